@@ -1,0 +1,209 @@
+//! Rust emission: a [`SymbolicLaw`] as straight-line code, via proc-macro2/quote and prettyplease.
+//!
+//! Every node with a name gets a `let`, everything else is inlined into its single user, with
+//! parentheses exactly where the DAG's evaluation order needs them (so the same DAG always
+//! compiles to bit-identical arithmetic, whichever function it is emitted into).
+
+use std::collections::HashMap;
+
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::quote;
+
+use crate::expr::{Graph, Node, NodeId};
+use crate::kernel::SymbolicLaw;
+use crate::scalar::OpCount;
+
+/// Prints DAG nodes as Rust expressions, referring to named nodes by name.
+pub struct RustExpr<'a> {
+    /// The DAG.
+    pub graph: &'a Graph,
+    /// Nodes bound to a local (printed by name, never inlined).
+    pub names: &'a HashMap<NodeId, String>,
+}
+
+/// An identifier token.
+pub fn ident(name: &str) -> Ident {
+    Ident::new(name, Span::call_site())
+}
+
+/// A float literal token stream (negative values as a unary minus).
+pub fn float(c: f64) -> TokenStream {
+    let lit = Literal::f64_unsuffixed(c.abs());
+    if c.is_sign_negative() && c != 0.0 { quote!(-#lit) } else { quote!(#lit) }
+}
+
+impl RustExpr<'_> {
+    /// A reference to node `id`: its name if it has one, else its inlined expression.
+    pub fn operand(&self, id: NodeId) -> TokenStream {
+        match self.names.get(&id) {
+            Some(name) => {
+                let n = ident(name);
+                quote!(#n)
+            }
+            None => self.definition(id),
+        }
+    }
+
+    fn is_sum(&self, id: NodeId) -> bool {
+        !self.names.contains_key(&id) && matches!(self.graph.node(id), Node::Add(..) | Node::Sub(..))
+    }
+
+    fn is_atom(&self, id: NodeId) -> bool {
+        self.names.contains_key(&id)
+            || matches!(self.graph.node(id), Node::Input(_) | Node::Sin(_) | Node::Cos(_))
+            || self.graph.constant_value(id).is_some_and(|c| c >= 0.0)
+    }
+
+    fn wrapped(&self, id: NodeId, paren: bool) -> TokenStream {
+        let t = self.operand(id);
+        if paren { quote!((#t)) } else { t }
+    }
+
+    /// The expression that computes node `id` from its operands.
+    pub fn definition(&self, id: NodeId) -> TokenStream {
+        match self.graph.node(id) {
+            Node::Const(bits) => float(f64::from_bits(bits)),
+            Node::Input(_) => unreachable!("inputs are always named"),
+            Node::Sin(x) => {
+                let t = self.wrapped(x, !self.is_atom(x));
+                quote!(#t.sin())
+            }
+            Node::Cos(x) => {
+                let t = self.wrapped(x, !self.is_atom(x));
+                quote!(#t.cos())
+            }
+            Node::Add(a, b) => {
+                let (a, b) = (self.operand(a), self.wrapped(b, self.is_sum(b)));
+                quote!(#a + #b)
+            }
+            Node::Sub(a, b) => {
+                let (a, b) = (self.operand(a), self.wrapped(b, self.is_sum(b)));
+                quote!(#a - #b)
+            }
+            Node::Mul(a, b) => {
+                let right_paren =
+                    self.is_sum(b) || (!self.names.contains_key(&b) && matches!(self.graph.node(b), Node::Mul(..)));
+                let (a, b) = (self.wrapped(a, self.is_sum(a)), self.wrapped(b, right_paren));
+                quote!(#a * #b)
+            }
+            Node::Neg(x) => {
+                let t = self.wrapped(x, !self.is_atom(x));
+                quote!(-#t)
+            }
+        }
+    }
+}
+
+/// Formats a token stream of items as a Rust source file, with a header comment.
+pub fn format_file(header: &str, tokens: TokenStream) -> String {
+    let file: syn::File = syn::parse2(tokens).expect("generated code must parse");
+    format!("{header}{}", prettyplease::unparse(&file))
+}
+
+fn ops_array(c: OpCount) -> TokenStream {
+    let [m, a, n, t] = [c.mul, c.add, c.neg, c.trig].map(Literal::u64_unsuffixed);
+    quote!([#m, #a, #n, #t])
+}
+
+/// The `kernel.rs` of a robot: constants describing the law and the fused `step` function.
+pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
+    let layout = law.layout();
+    let [n, nin, nout] = [layout.n, layout.input_len(), layout.output_len()].map(Literal::usize_unsuffixed);
+    let printer = RustExpr { graph: &law.graph, names: &law.names };
+    let mut body = TokenStream::new();
+    let mut last_section = None;
+    let mut ids: Vec<NodeId> = law.names.keys().copied().filter(|&id| law.live[id as usize]).collect();
+    ids.sort_unstable();
+    let owner = owners(law);
+    for id in ids {
+        let name = ident(&law.names[&id]);
+        if let Some(section) = owner.get(&id) {
+            if last_section != Some(section) {
+                let comment = format!(" {MARKER}{section}");
+                body.extend(quote!(#[doc = #comment] let _ = ();));
+                last_section = Some(section);
+            }
+        }
+        let value = match law.graph.node(id) {
+            Node::Input(i) => {
+                let i = Literal::usize_unsuffixed(i as usize);
+                quote!(input[#i])
+            }
+            _ => printer.definition(id),
+        };
+        body.extend(quote!(let #name = #value;));
+    }
+    for (i, &o) in law.outputs.iter().enumerate() {
+        let value = printer.operand(o);
+        let i = Literal::usize_unsuffixed(i);
+        body.extend(quote!(out[#i] = #value;));
+    }
+    let name = &law.robot.name;
+    let ops = ops_array(law.total_ops());
+    let naive = ops_array(law.total_naive());
+    let step_doc = format!(
+        " One cycle of the Slotine–Li adaptive law specialised to `{name}`: reads the flat input \
+         (layout `arcgen_controller::law::Layout {{ n: {n} }}`) and writes `τ` then `ȧ`."
+    );
+    let tokens = quote! {
+        /// Number of joints.
+        pub const DOF: usize = #n;
+        /// Length of the flat input (`27·DOF`).
+        pub const INPUT_LEN: usize = #nin;
+        /// Length of the flat output (`11·DOF`).
+        pub const OUTPUT_LEN: usize = #nout;
+        /// Operations of `step`: multiplications, additions, negations, sin/cos.
+        pub const OPS: [u64; 4] = #ops;
+        /// Operations of the naive dense 6×6 formulation of the same law.
+        pub const NAIVE_OPS: [u64; 4] = #naive;
+        #[doc = #step_doc]
+        pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
+            #body
+        }
+    };
+    let text = format_file(&header(source), tokens);
+    strip_link_markers(&text)
+}
+
+/// The header line every generated Rust file starts with.
+pub fn header(source: &str) -> String {
+    format!(
+        "// generated by arcgen-codegen from {source} — do not edit.\n// Regenerated by `cargo build` when the robot file or the generator changes.\n\n"
+    )
+}
+
+/// The section ("link 3, upward pass") each computed node belongs to, for comments.
+fn owners(law: &SymbolicLaw) -> HashMap<NodeId, String> {
+    let mut owner = HashMap::new();
+    for q in &law.quantities {
+        let section = q.quantity.section();
+        for id in q.nodes.clone() {
+            owner.insert(id, section.clone());
+        }
+    }
+    owner
+}
+
+/// Prefix of the doc attributes that carry section comments through prettyplease.
+const MARKER: &str = "@section ";
+
+/// prettyplease drops comments, so section markers travel as doc attributes on a dummy
+/// statement and become plain `// link k, upward pass` comments here.
+fn strip_link_markers(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut lines = text.lines().peekable();
+    while let Some(line) = lines.next() {
+        let trimmed = line.trim_start();
+        if let Some(rest) = trimmed.strip_prefix("/// ").and_then(|r| r.strip_prefix(MARKER)) {
+            if lines.peek().is_some_and(|l| l.trim() == "let _ = ();") {
+                lines.next();
+                let indent = &line[..line.len() - trimmed.len()];
+                out.push_str(&format!("{indent}// {rest}\n"));
+                continue;
+            }
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    out
+}

@@ -1,0 +1,452 @@
+//! A small hash-consed expression DAG over `f64` scalars: the symbolic engine.
+//!
+//! Every node is built through [`Graph`]'s constructors, which fold constants, apply the
+//! identities `x·0 = 0`, `x·1 = x`, `x·(−1) = −x`, `x + 0 = x`, `x − x = 0`, `−(−x) = x`,
+//! `c1·(c2·x) = (c1c2)·x`, move negations outwards, and look the result up in a table so that
+//! an expression built twice is one node (common sub-expressions are shared for free).
+//! Node ids grow in creation order, so they are a topological order of the DAG.
+//!
+//! [`Sym`] is the `Copy` handle used by the generic spatial code; it builds into the graph of
+//! the current thread, installed by [`trace`]. This module owns no robot or law knowledge.
+
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::ops::{Add, Mul, Neg, Sub};
+
+/// Index of a node in its [`Graph`].
+pub type NodeId = u32;
+
+/// One operation of the DAG. Constants are stored as bit patterns so nodes hash exactly.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Node {
+    /// A constant (bits of a finite `f64`; `-0.0` is normalised to `0.0`).
+    Const(u64),
+    /// Runtime input number `i` of the flat input array.
+    Input(u32),
+    /// `sin` of a node.
+    Sin(NodeId),
+    /// `cos` of a node.
+    Cos(NodeId),
+    /// Sum (operands ordered by id).
+    Add(NodeId, NodeId),
+    /// Difference.
+    Sub(NodeId, NodeId),
+    /// Product (operands ordered by id; a constant operand comes first).
+    Mul(NodeId, NodeId),
+    /// Negation.
+    Neg(NodeId),
+}
+
+/// The hash-consed DAG.
+#[derive(Clone, Debug, Default)]
+pub struct Graph {
+    nodes: Vec<Node>,
+    index: HashMap<Node, NodeId>,
+}
+
+impl Graph {
+    /// An empty graph.
+    pub fn new() -> Graph {
+        Graph::default()
+    }
+
+    /// Number of nodes.
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Whether the graph has no nodes.
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// The node with id `id`.
+    pub fn node(&self, id: NodeId) -> Node {
+        self.nodes[id as usize]
+    }
+
+    /// The value of a constant node.
+    pub fn constant_value(&self, id: NodeId) -> Option<f64> {
+        match self.node(id) {
+            Node::Const(bits) => Some(f64::from_bits(bits)),
+            _ => None,
+        }
+    }
+
+    fn intern(&mut self, node: Node) -> NodeId {
+        if let Some(&id) = self.index.get(&node) {
+            return id;
+        }
+        let id = NodeId::try_from(self.nodes.len()).expect("expression graph exceeds u32 nodes");
+        self.nodes.push(node);
+        self.index.insert(node, id);
+        id
+    }
+
+    /// A constant. Panics on a non-finite value: constants come from validated robot files.
+    pub fn constant(&mut self, c: f64) -> NodeId {
+        assert!(c.is_finite(), "non-finite constant {c} in a symbolic expression");
+        let c = if c == 0.0 { 0.0 } else { c };
+        self.intern(Node::Const(c.to_bits()))
+    }
+
+    /// Input number `i`.
+    pub fn input(&mut self, i: u32) -> NodeId {
+        self.intern(Node::Input(i))
+    }
+
+    fn negated(&self, id: NodeId) -> Option<NodeId> {
+        match self.node(id) {
+            Node::Neg(x) => Some(x),
+            _ => None,
+        }
+    }
+
+    /// `a + b`.
+    pub fn add(&mut self, a: NodeId, b: NodeId) -> NodeId {
+        match (self.constant_value(a), self.constant_value(b)) {
+            (Some(x), Some(y)) => return self.constant(x + y),
+            (Some(x), None) if x == 0.0 => return b,
+            (None, Some(y)) if y == 0.0 => return a,
+            (Some(x), None) if x < 0.0 => {
+                let c = self.constant(-x);
+                return self.sub(b, c);
+            }
+            (None, Some(y)) if y < 0.0 => {
+                let c = self.constant(-y);
+                return self.sub(a, c);
+            }
+            _ => {}
+        }
+        match (self.negated(a), self.negated(b)) {
+            (Some(x), Some(y)) => {
+                let s = self.add(x, y);
+                self.neg(s)
+            }
+            (None, Some(y)) => self.sub(a, y),
+            (Some(x), None) => self.sub(b, x),
+            (None, None) => self.intern(Node::Add(a.min(b), a.max(b))),
+        }
+    }
+
+    /// `a − b`.
+    pub fn sub(&mut self, a: NodeId, b: NodeId) -> NodeId {
+        if a == b {
+            return self.constant(0.0);
+        }
+        match (self.constant_value(a), self.constant_value(b)) {
+            (Some(x), Some(y)) => return self.constant(x - y),
+            (Some(x), None) if x == 0.0 => return self.neg(b),
+            (None, Some(y)) if y == 0.0 => return a,
+            (None, Some(y)) if y < 0.0 => {
+                let c = self.constant(-y);
+                return self.add(a, c);
+            }
+            _ => {}
+        }
+        match (self.negated(a), self.negated(b)) {
+            (_, Some(y)) => self.add(a, y),
+            (Some(x), None) => {
+                let s = self.add(x, b);
+                self.neg(s)
+            }
+            (None, None) => self.intern(Node::Sub(a, b)),
+        }
+    }
+
+    /// `a · b`.
+    pub fn mul(&mut self, a: NodeId, b: NodeId) -> NodeId {
+        let (a, b) = match (self.constant_value(a), self.constant_value(b)) {
+            (Some(x), Some(y)) => return self.constant(x * y),
+            (None, Some(_)) => (b, a),
+            _ => (a, b),
+        };
+        if let Some(c) = self.constant_value(a) {
+            if c == 0.0 {
+                return self.constant(0.0);
+            }
+            if c == 1.0 {
+                return b;
+            }
+            if c == -1.0 {
+                return self.neg(b);
+            }
+            if let Some(x) = self.negated(b) {
+                let p = self.mul(a, x);
+                return self.neg(p);
+            }
+            if let Node::Mul(inner, x) = self.node(b) {
+                if let Some(c2) = self.constant_value(inner) {
+                    let k = self.constant(c * c2);
+                    return self.mul(k, x);
+                }
+            }
+            return self.intern(Node::Mul(a, b));
+        }
+        match (self.negated(a), self.negated(b)) {
+            (Some(x), Some(y)) => self.mul(x, y),
+            (Some(x), None) => {
+                let p = self.mul(x, b);
+                self.neg(p)
+            }
+            (None, Some(y)) => {
+                let p = self.mul(a, y);
+                self.neg(p)
+            }
+            (None, None) => {
+                // A constant factor inside either operand moves to the front: c·x·y.
+                for (m, other) in [(a, b), (b, a)] {
+                    if let Node::Mul(c, x) = self.node(m) {
+                        if self.constant_value(c).is_some() {
+                            let p = self.mul(x, other);
+                            return self.mul(c, p);
+                        }
+                    }
+                }
+                self.intern(Node::Mul(a.min(b), a.max(b)))
+            }
+        }
+    }
+
+    /// `−a`.
+    pub fn neg(&mut self, a: NodeId) -> NodeId {
+        match self.node(a) {
+            Node::Const(bits) => self.constant(-f64::from_bits(bits)),
+            Node::Neg(x) => x,
+            Node::Sub(x, y) => self.sub(y, x),
+            Node::Mul(c, x) if self.constant_value(c).is_some() => {
+                let k = self.constant(-self.constant_value(c).unwrap_or_default());
+                self.mul(k, x)
+            }
+            _ => self.intern(Node::Neg(a)),
+        }
+    }
+
+    /// `sin a` (exact for constants at multiples of π/2).
+    pub fn sin(&mut self, a: NodeId) -> NodeId {
+        match self.constant_value(a) {
+            Some(x) => self.constant(arcgen_controller::spatial::exact_sin_cos(x).0),
+            None => self.intern(Node::Sin(a)),
+        }
+    }
+
+    /// `cos a` (exact for constants at multiples of π/2).
+    pub fn cos(&mut self, a: NodeId) -> NodeId {
+        match self.constant_value(a) {
+            Some(x) => self.constant(arcgen_controller::spatial::exact_sin_cos(x).1),
+            None => self.intern(Node::Cos(a)),
+        }
+    }
+
+    /// The operands of a node.
+    pub fn children(&self, id: NodeId) -> Vec<NodeId> {
+        match self.node(id) {
+            Node::Const(_) | Node::Input(_) => vec![],
+            Node::Sin(x) | Node::Cos(x) | Node::Neg(x) => vec![x],
+            Node::Add(x, y) | Node::Sub(x, y) | Node::Mul(x, y) => vec![x, y],
+        }
+    }
+
+    /// Marks every node that some root depends on (the roots included).
+    pub fn live(&self, roots: &[NodeId]) -> Vec<bool> {
+        let mut live = vec![false; self.len()];
+        for &r in roots {
+            live[r as usize] = true;
+        }
+        for id in (0..self.len()).rev() {
+            if live[id] {
+                for c in self.children(id as NodeId) {
+                    live[c as usize] = true;
+                }
+            }
+        }
+        live
+    }
+
+    /// Evaluates every node for the given inputs (for tests and checks).
+    pub fn eval(&self, inputs: &[f64]) -> Vec<f64> {
+        let mut val: Vec<f64> = Vec::with_capacity(self.len());
+        for node in &self.nodes {
+            let v = match *node {
+                Node::Const(bits) => f64::from_bits(bits),
+                Node::Input(i) => inputs[i as usize],
+                Node::Sin(x) => val[x as usize].sin(),
+                Node::Cos(x) => val[x as usize].cos(),
+                Node::Add(x, y) => val[x as usize] + val[y as usize],
+                Node::Sub(x, y) => val[x as usize] - val[y as usize],
+                Node::Mul(x, y) => val[x as usize] * val[y as usize],
+                Node::Neg(x) => -val[x as usize],
+            };
+            val.push(v);
+        }
+        val
+    }
+}
+
+thread_local! {
+    static CURRENT: RefCell<Option<Graph>> = const { RefCell::new(None) };
+}
+
+/// Runs `f` with a fresh graph installed for [`Sym`] arithmetic and returns the graph.
+pub fn trace<R>(f: impl FnOnce() -> R) -> (Graph, R) {
+    CURRENT.with(|g| {
+        let previous = g.borrow_mut().replace(Graph::new());
+        assert!(previous.is_none(), "nested symbolic traces are not supported");
+    });
+    let result = f();
+    let graph = CURRENT.with(|g| g.borrow_mut().take()).expect("trace graph vanished");
+    (graph, result)
+}
+
+/// Applies `f` to the current thread's graph (the one [`trace`] installed).
+pub fn with_graph<R>(f: impl FnOnce(&mut Graph) -> R) -> R {
+    CURRENT.with(|g| f(g.borrow_mut().as_mut().expect("symbolic arithmetic outside `expr::trace`")))
+}
+
+/// A symbolic scalar: a node of the current trace's graph.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Sym(pub NodeId);
+
+impl Sym {
+    /// Runtime input number `i`.
+    pub fn input(i: usize) -> Sym {
+        Sym(with_graph(|g| g.input(u32::try_from(i).expect("input index exceeds u32"))))
+    }
+}
+
+impl Add for Sym {
+    type Output = Sym;
+    fn add(self, o: Sym) -> Sym {
+        Sym(with_graph(|g| g.add(self.0, o.0)))
+    }
+}
+
+impl Sub for Sym {
+    type Output = Sym;
+    fn sub(self, o: Sym) -> Sym {
+        Sym(with_graph(|g| g.sub(self.0, o.0)))
+    }
+}
+
+impl Mul for Sym {
+    type Output = Sym;
+    fn mul(self, o: Sym) -> Sym {
+        Sym(with_graph(|g| g.mul(self.0, o.0)))
+    }
+}
+
+impl Neg for Sym {
+    type Output = Sym;
+    fn neg(self) -> Sym {
+        Sym(with_graph(|g| g.neg(self.0)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn graph() -> (Graph, NodeId, NodeId) {
+        let mut g = Graph::new();
+        let x = g.input(0);
+        let y = g.input(1);
+        (g, x, y)
+    }
+
+    #[test]
+    fn hash_consing_shares_identical_expressions() {
+        let (mut g, x, y) = graph();
+        let a = g.mul(x, y);
+        let s1 = g.add(a, x);
+        let before = g.len();
+        let b = g.mul(y, x); // commuted
+        let s2 = g.add(x, b);
+        assert_eq!((a, s1), (b, s2));
+        assert_eq!(g.len(), before, "rebuilding the same expression must add no node");
+        let c1 = g.constant(2.5);
+        assert_eq!(c1, g.constant(2.5));
+        assert_eq!(g.constant(0.0), g.constant(-0.0));
+    }
+
+    #[test]
+    fn identities_fold() {
+        let (mut g, x, y) = graph();
+        let zero = g.constant(0.0);
+        let one = g.constant(1.0);
+        let m1 = g.constant(-1.0);
+        assert_eq!(g.mul(x, zero), zero);
+        assert_eq!(g.mul(zero, x), zero);
+        assert_eq!(g.mul(x, one), x);
+        assert_eq!(g.add(x, zero), x);
+        assert_eq!(g.add(zero, x), x);
+        assert_eq!(g.sub(x, zero), x);
+        assert_eq!(g.sub(x, x), zero);
+        let nx = g.neg(x);
+        assert_eq!(g.neg(nx), x);
+        assert_eq!(g.mul(m1, x), nx);
+        assert_eq!(g.sub(zero, x), nx);
+        assert_eq!(g.add(y, nx), g.sub(y, x));
+        let nxy = g.mul(nx, y);
+        let xy = g.mul(x, y);
+        assert_eq!(nxy, g.neg(xy), "negation moves out of products");
+        let nn = g.mul(nx, g.neg(y));
+        assert_eq!(nn, xy);
+    }
+
+    #[test]
+    fn constants_fold_and_products_of_constants_combine() {
+        let (mut g, x, _) = graph();
+        let (c2, c3) = (g.constant(2.0), g.constant(3.0));
+        assert_eq!(g.add(c2, c3), g.constant(5.0));
+        assert_eq!(g.mul(c2, c3), g.constant(6.0));
+        let c3x = g.mul(c3, x);
+        let c2c3x = g.mul(c2, c3x);
+        assert_eq!(c2c3x, g.mul(g.constant(6.0), x), "c1·(c2·x) = (c1c2)·x");
+        let xc3 = g.mul(x, c3);
+        assert_eq!(xc3, c3x, "constant goes first");
+        let neg = g.constant(-0.5);
+        let sum = g.add(x, neg);
+        assert_eq!(g.node(sum), Node::Sub(x, g.constant(0.5)), "x + (−c) is x − c");
+        let half = g.constant(0.5);
+        assert_eq!(g.neg(g.mul(half, x)), g.mul(neg, x), "−(c·x) = (−c)·x");
+    }
+
+    #[test]
+    fn trig_of_dh_constants_is_exact() {
+        let mut g = Graph::new();
+        let half_pi = g.constant(std::f64::consts::FRAC_PI_2);
+        assert_eq!(g.constant_value(g.cos(half_pi)), Some(0.0));
+        assert_eq!(g.constant_value(g.sin(half_pi)), Some(1.0));
+        let minus_half_pi = g.constant(-std::f64::consts::FRAC_PI_2);
+        assert_eq!(g.constant_value(g.sin(minus_half_pi)), Some(-1.0));
+        let pi = g.constant(std::f64::consts::PI);
+        assert_eq!(g.constant_value(g.sin(pi)), Some(0.0));
+        let q = g.input(0);
+        let (s1, s2) = (g.sin(q), g.sin(q));
+        assert_eq!(s1, s2, "sin q is one leaf");
+    }
+
+    #[test]
+    fn eval_matches_direct_arithmetic() {
+        let (graph, (r, e)) = trace(|| {
+            let (x, y) = (Sym::input(0), Sym::input(1));
+            let r = (x * y - x) * (y + x) + -(x * x);
+            let e = y - y;
+            (r, e)
+        });
+        let (x, y) = (0.7_f64, -1.3_f64);
+        let v = graph.eval(&[x, y]);
+        assert_eq!(v[r.0 as usize], (x * y - x) * (y + x) - x * x);
+        assert_eq!(graph.constant_value(e.0), Some(0.0));
+    }
+
+    #[test]
+    fn live_marks_only_dependencies() {
+        let (mut g, x, y) = graph();
+        let used = g.mul(x, y);
+        let unused = g.add(x, y);
+        let live = g.live(&[used]);
+        assert!(live[used as usize] && live[x as usize] && live[y as usize]);
+        assert!(!live[unused as usize]);
+    }
+}

@@ -1,0 +1,121 @@
+//! arcgen-codegen: the build-time generator (what MAPLE did in the original work).
+//!
+//! `build.rs` calls [`generate_all`]: for every `robots/*.toml` it traces the adaptive law over
+//! the symbolic scalar ([`expr`]), with the robot's constants folded in, and emits the fused
+//! kernel and the equations listing into `generated/<robot>/`.
+//!
+//! - [`expr`]: hash-consed expression DAG with folding (the symbolic engine).
+//! - [`scalar`]: the `Scalar` trait over `f64`, symbols and operation counters.
+//! - [`spatial`]: dense spatial algebra over any scalar.
+//! - [`law`]: the law traced over any scalar, with named quantities.
+//! - [`kernel`]: one robot's traced, named DAG with operation counts.
+//! - [`emit`], [`equations`]: Rust code and the readable listing.
+
+pub mod emit;
+pub mod equations;
+pub mod expr;
+pub mod kernel;
+pub mod law;
+pub mod scalar;
+pub mod spatial;
+
+use std::path::{Path, PathBuf};
+
+use arcgen_controller::model::{ModelError, Robot};
+
+/// One generated file: its path relative to the output root, and its text.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct GeneratedFile {
+    /// Relative path, e.g. `puma560/kernel.rs`.
+    pub path: PathBuf,
+    /// Full contents.
+    pub contents: String,
+}
+
+/// Everything generated for one robot.
+#[derive(Clone, Debug)]
+pub struct GeneratedRobot {
+    /// The robot's name (its module name).
+    pub name: String,
+    /// Degrees of freedom.
+    pub dof: usize,
+    /// Path of the robot file it came from.
+    pub source: PathBuf,
+    /// The files.
+    pub files: Vec<GeneratedFile>,
+}
+
+/// Why generation failed.
+#[derive(Debug, thiserror::Error)]
+pub enum CodegenError {
+    /// A robot file is invalid.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The robots folder could not be listed.
+    #[error("{dir}: cannot list robot files: {source}")]
+    ListRobots {
+        /// The folder.
+        dir: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// Two robot files declare the same name.
+    #[error("{second}: robot name `{name}` is already used by {first}; names must be unique")]
+    DuplicateName {
+        /// The name.
+        name: String,
+        /// The first file with it.
+        first: String,
+        /// The second.
+        second: String,
+    },
+}
+
+/// The robot files in `dir`, sorted by path (generation order is deterministic).
+pub fn robot_files(dir: &Path) -> Result<Vec<PathBuf>, CodegenError> {
+    let list_err = |source| CodegenError::ListRobots { dir: dir.display().to_string(), source };
+    let mut files = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(list_err)? {
+        let path = entry.map_err(list_err)?.path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            files.push(path);
+        }
+    }
+    files.sort();
+    Ok(files)
+}
+
+/// Generates the files of one robot; `source` is the path shown in headers.
+pub fn generate_robot(robot: &Robot, source: &str) -> Vec<GeneratedFile> {
+    let law = kernel::SymbolicLaw::trace(robot);
+    let dir = PathBuf::from(&robot.name);
+    vec![
+        GeneratedFile { path: dir.join("kernel.rs"), contents: emit::kernel_file(&law, source) },
+        GeneratedFile { path: dir.join("EQUATIONS.md"), contents: equations::equations_file(&law, source) },
+    ]
+}
+
+/// Reads every robot file of `robots_dir` and generates its files. `display_root` is the
+/// folder paths are shown relative to in headers (the workspace root).
+pub fn generate_all(robots_dir: &Path, display_root: &Path) -> Result<Vec<GeneratedRobot>, CodegenError> {
+    let mut out: Vec<GeneratedRobot> = Vec::new();
+    for path in robot_files(robots_dir)? {
+        let shown = path.strip_prefix(display_root).unwrap_or(&path).display().to_string();
+        let robot = Robot::from_file(&path).map_err(|e| match e {
+            ModelError::Io { source, .. } => ModelError::Io { file: shown.clone(), source },
+            ModelError::Invalid { location, field, reason, .. } => {
+                ModelError::Invalid { file: shown.clone(), location, field, reason }
+            }
+        })?;
+        if let Some(first) = out.iter().find(|g| g.name == robot.name) {
+            return Err(CodegenError::DuplicateName {
+                name: robot.name.clone(),
+                first: first.source.display().to_string(),
+                second: shown,
+            });
+        }
+        let files = generate_robot(&robot, &shown);
+        out.push(GeneratedRobot { name: robot.name.clone(), dof: robot.dof(), source: PathBuf::from(shown), files });
+    }
+    Ok(out)
+}

@@ -1,0 +1,18 @@
+//! arcgen runtime: the robot model, the numeric reference (the oracle), scheduling and,
+//! later, the executor and the plant simulator.
+//!
+//! - [`model`]: robot files (`robots/*.toml`), parsed and validated into a [`model::Robot`].
+//! - [`inertia`]: the ten inertial parameters per link and their spatial basis `R_i`.
+//! - [`spatial`]: Featherstone spatial algebra and DH link transforms.
+//! - [`dynamics`]: RNEA, CRBA, ABA and gravity torque.
+//! - [`law`]: the recursive Slotine–Li adaptive law, and the flat [`law::Layout`] kernels share.
+//! - [`sample`]: reproducible random states for tests and benchmarks.
+//! - [`schedule`]: task graphs, critical path, CP/MISF and DF/IHS scheduling.
+
+pub mod dynamics;
+pub mod inertia;
+pub mod law;
+pub mod model;
+pub mod sample;
+pub mod schedule;
+pub mod spatial;

@@ -1,0 +1,1 @@
+//! Task-graph scheduling (being written).

@@ -1,0 +1,104 @@
+//! Featherstone spatial algebra on nalgebra, vectors ordered `[angular; linear]`.
+//!
+//! Owns the operators of "Rigid Body Dynamics Algorithms" ch. 2 (`crm`, `crf`, Plücker
+//! transforms) and the DH link transform `X_k = X_k^{k−1}(q_k)`. No dynamics here.
+
+use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+
+use crate::model::{Convention, JointType, Link};
+
+/// A spatial motion or force vector `[angular; linear]`.
+pub type SVec = Vector6<f64>;
+/// A 6×6 spatial matrix (Plücker transform, inertia, cross-product operator).
+pub type SMat = Matrix6<f64>;
+
+/// The 3×3 skew matrix `r×` with `(r×) u = r × u`.
+pub fn skew(r: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -r.z, r.y, r.z, 0.0, -r.x, -r.y, r.x, 0.0)
+}
+
+/// Motion cross-product operator: `crm(v) m = v × m`.
+pub fn crm(v: &SVec) -> SMat {
+    let w = skew(&v.fixed_rows::<3>(0).into_owned());
+    let u = skew(&v.fixed_rows::<3>(3).into_owned());
+    let mut x = SMat::zeros();
+    x.fixed_view_mut::<3, 3>(0, 0).copy_from(&w);
+    x.fixed_view_mut::<3, 3>(3, 0).copy_from(&u);
+    x.fixed_view_mut::<3, 3>(3, 3).copy_from(&w);
+    x
+}
+
+/// Force cross-product operator: `crf(v) f = v ×* f`, `crf = −crmᵀ`.
+pub fn crf(v: &SVec) -> SMat {
+    -crm(v).transpose()
+}
+
+/// Plücker transform of motion vectors from frame A to frame B, where B's axes have
+/// rotation `r` (columns: B's axes in A coordinates) and origin `p` (in A coordinates):
+/// `X = [E 0; −E p× E]` with `E = rᵀ`.
+pub fn plucker(r: &Matrix3<f64>, p: &Vector3<f64>) -> SMat {
+    let e = r.transpose();
+    let mut x = SMat::zeros();
+    x.fixed_view_mut::<3, 3>(0, 0).copy_from(&e);
+    x.fixed_view_mut::<3, 3>(3, 0).copy_from(&(-e * skew(p)));
+    x.fixed_view_mut::<3, 3>(3, 3).copy_from(&e);
+    x
+}
+
+/// `(sin x, cos x)` for a constant angle, exact (0, ±1) at multiples of π/2, so that DH
+/// twists such as α = π/2 give exact zeros rather than 6e-17.
+pub fn exact_sin_cos(x: f64) -> (f64, f64) {
+    let quarter = x / std::f64::consts::FRAC_PI_2;
+    let k = quarter.round();
+    if (quarter - k).abs() < 1e-13 {
+        match (k as i64).rem_euclid(4) {
+            0 => (0.0, 1.0),
+            1 => (1.0, 0.0),
+            2 => (0.0, -1.0),
+            _ => (-1.0, 0.0),
+        }
+    } else {
+        x.sin_cos()
+    }
+}
+
+fn rot_x(s: f64, c: f64) -> Matrix3<f64> {
+    Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c)
+}
+
+fn rot_z(s: f64, c: f64) -> Matrix3<f64> {
+    Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+}
+
+/// The link transform `X_k = X_k^{k−1}(q_k)`: maps motion vectors from frame `k−1` to frame `k`.
+/// Standard DH: frame k is `Rz(θ)·Tz(d)·Tx(a)·Rx(α)` from frame k−1; modified (Craig):
+/// `Rx(α)·Tx(a)·Rz(θ)·Tz(d)`. The joint variable adds to θ (revolute) or d (prismatic).
+pub fn link_transform(convention: Convention, link: &Link, q: f64) -> SMat {
+    let dh = &link.dh;
+    let (theta, d) = match link.joint {
+        JointType::Revolute => (dh.theta + q, dh.d),
+        JointType::Prismatic => (dh.theta, dh.d + q),
+    };
+    let (st, ct) = theta.sin_cos();
+    let (sa, ca) = exact_sin_cos(dh.alpha);
+    let (r, p) = match convention {
+        Convention::Standard => (rot_z(st, ct) * rot_x(sa, ca), Vector3::new(dh.a * ct, dh.a * st, d)),
+        Convention::Modified => (rot_x(sa, ca) * rot_z(st, ct), Vector3::new(dh.a, -sa * d, ca * d)),
+    };
+    plucker(&r, &p)
+}
+
+/// The joint axis `d`: `[0 0 1 0 0 0]` (revolute) or `[0 0 0 0 0 1]` (prismatic), expressed in
+/// frame `k−1` for standard DH and in frame `k` for modified DH (see [`axis_in_parent`]).
+pub fn joint_axis(joint: JointType) -> SVec {
+    match joint {
+        JointType::Revolute => SVec::new(0.0, 0.0, 1.0, 0.0, 0.0, 0.0),
+        JointType::Prismatic => SVec::new(0.0, 0.0, 0.0, 0.0, 0.0, 1.0),
+    }
+}
+
+/// Whether joint `k`'s axis lives in frame `k−1` (standard DH: `z_{k−1}`) rather than in
+/// frame `k` (modified DH: `z_k`).
+pub fn axis_in_parent(convention: Convention) -> bool {
+    convention == Convention::Standard
+}

@@ -1,0 +1,73 @@
+//! The robots built into this binary: each robot file with its generated kernel and listing.
+//!
+//! `build.rs` writes the table [`BUILT`] (and one module per robot, e.g. [`puma560`]);
+//! this module gives it a safe, by-name interface.
+
+use arcgen_controller::law::{LawInput, LawOutput};
+use arcgen_controller::model::{ModelError, Robot};
+
+include!(concat!(env!("OUT_DIR"), "/robots.rs"));
+
+/// A robot compiled into this binary.
+#[derive(Debug)]
+pub struct BuiltRobot {
+    /// Robot name (module name), e.g. `puma560`.
+    pub name: &'static str,
+    /// Path of the robot file, relative to the workspace root.
+    pub source: &'static str,
+    /// The robot file's text, as built.
+    pub toml: &'static str,
+    /// The generated `EQUATIONS.md`.
+    pub equations: &'static str,
+    /// Degrees of freedom.
+    pub dof: usize,
+    /// Operations of the generated kernel: mul, add, neg, sin/cos.
+    pub ops: [u64; 4],
+    /// Operations of the naive dense formulation: mul, add, neg, sin/cos.
+    pub naive_ops: [u64; 4],
+    kernel: fn(&[f64], &mut [f64]),
+}
+
+/// A law input or output whose joint count does not match the kernel.
+#[derive(Debug, thiserror::Error)]
+#[error("robot `{robot}` has {dof} joints, but the {what} is laid out for {got}")]
+pub struct DofMismatch {
+    /// The robot.
+    pub robot: &'static str,
+    /// Its joints.
+    pub dof: usize,
+    /// `input` or `output`.
+    pub what: &'static str,
+    /// The joint count of the buffer.
+    pub got: usize,
+}
+
+impl BuiltRobot {
+    /// The robot model, parsed from the embedded robot file.
+    pub fn robot(&self) -> Result<Robot, ModelError> {
+        Robot::from_toml(self.toml, self.source)
+    }
+
+    /// Runs the generated kernel: one control cycle of the adaptive law.
+    pub fn step(&self, input: &LawInput, out: &mut LawOutput) -> Result<(), DofMismatch> {
+        let mismatch = |what, got| DofMismatch { robot: self.name, dof: self.dof, what, got };
+        if input.layout().n != self.dof {
+            return Err(mismatch("input", input.layout().n));
+        }
+        if out.layout().n != self.dof {
+            return Err(mismatch("output", out.layout().n));
+        }
+        (self.kernel)(input.as_slice(), out.as_mut_slice());
+        Ok(())
+    }
+}
+
+/// The built-in robot called `name`.
+pub fn by_name(name: &str) -> Option<&'static BuiltRobot> {
+    BUILT.iter().find(|r| r.name == name)
+}
+
+/// Names of all built-in robots.
+pub fn names() -> Vec<&'static str> {
+    BUILT.iter().map(|r| r.name).collect()
+}

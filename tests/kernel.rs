@@ -1,0 +1,50 @@
+//! The generated kernels against the numeric reference law (the oracle).
+
+use arcgen::robots::{BUILT, by_name};
+use arcgen_controller::law::{LawInput, LawOutput, slotine_li};
+use arcgen_controller::sample::{law_input, rel_err, rng};
+
+const STATES: usize = 1000;
+
+#[test]
+fn every_robot_file_is_built() {
+    let files = arcgen_codegen::robot_files(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots")).unwrap();
+    assert_eq!(files.len(), BUILT.len(), "robots/ and the built-in table disagree");
+    for name in ["puma560", "planar2", "stanford"] {
+        assert!(by_name(name).is_some(), "{name} not built");
+    }
+}
+
+#[test]
+fn generated_kernel_equals_reference_law() {
+    for built in BUILT {
+        let robot = built.robot().unwrap();
+        let mut rng = rng(11);
+        let mut out = LawOutput::zeros(robot.dof());
+        let (mut worst_tau, mut worst_a) = (0.0_f64, 0.0_f64);
+        for _ in 0..STATES {
+            let input = law_input(&mut rng, &robot);
+            built.step(&input, &mut out).unwrap();
+            let oracle = slotine_li(&robot, &input);
+            worst_tau = worst_tau.max(rel_err(out.tau(), oracle.tau()));
+            worst_a = worst_a.max(rel_err(out.a_dot(), oracle.a_dot()));
+        }
+        assert!(worst_tau < 1e-12, "{}: τ differs from the reference by {worst_tau:e}", built.name);
+        assert!(worst_a < 1e-12, "{}: ȧ differs from the reference by {worst_a:e}", built.name);
+    }
+}
+
+#[test]
+fn generated_kernel_rejects_wrong_joint_count() {
+    let puma = by_name("puma560").unwrap();
+    let err = puma.step(&LawInput::zeros(2), &mut LawOutput::zeros(6)).unwrap_err();
+    assert_eq!(err.to_string(), "robot `puma560` has 6 joints, but the input is laid out for 2");
+}
+
+#[test]
+fn generated_law_is_at_least_ten_times_leaner_than_dense() {
+    let puma = by_name("puma560").unwrap();
+    let ops = puma.ops[0] + puma.ops[1];
+    let naive = puma.naive_ops[0] + puma.naive_ops[1];
+    assert!(naive >= 10 * ops, "generated {ops} vs naive {naive} multiplications + additions");
+}
