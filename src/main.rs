@@ -16,6 +16,12 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Closed-loop adaptive tracking on the true plant, against PD and computed torque.
+    Simulate(cmd::simulate::Args),
+    /// Time the generated kernel against the numeric reference of the same law.
+    Bench(cmd::bench::Args),
+    /// Print the generated equations of a robot, whole or one quantity down to the inputs.
+    Inspect(cmd::inspect::Args),
     /// Inverse dynamics τ(q, q̇, q̈) for JSON lines on stdin: {"q":[..],"qd":[..],"qdd":[..]}.
     Dynamics(cmd::dynamics::Args),
 }
@@ -23,10 +29,17 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Bench(args) => cmd::bench::run(args),
+        Command::Inspect(args) => cmd::inspect::run(args),
         Command::Dynamics(args) => cmd::dynamics::run(args),
     };
     match result {
         Ok(code) => code,
+        // A closed pipe (`arcgen inspect | head`) is the reader's choice, not an error.
+        Err(e) if e.downcast_ref::<std::io::Error>().is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe) => {
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::FAILURE

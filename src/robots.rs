@@ -3,7 +3,7 @@
 //! `build.rs` writes the table [`BUILT`] (and one module per robot, e.g. [`puma560`]);
 //! this module gives it a safe, by-name interface.
 
-use arcgen_controller::law::{LawInput, LawOutput};
+use arcgen_controller::law::{LawInput, LawKernel, LawOutput};
 use arcgen_controller::model::{ModelError, Robot};
 
 include!(concat!(env!("OUT_DIR"), "/robots.rs"));
@@ -70,4 +70,20 @@ pub fn by_name(name: &str) -> Option<&'static BuiltRobot> {
 /// Names of all built-in robots.
 pub fn names() -> Vec<&'static str> {
     BUILT.iter().map(|r| r.name).collect()
+}
+
+/// A built-in robot's generated kernel, as the simulator and executor use it. Lengths are
+/// checked once by the caller ([`BuiltRobot::step`] checks them on every call).
+#[derive(Clone, Copy, Debug)]
+pub struct GeneratedKernel(pub &'static BuiltRobot);
+
+impl LawKernel for GeneratedKernel {
+    fn dof(&self) -> usize {
+        self.0.dof
+    }
+    fn run(&mut self, input: &LawInput, out: &mut LawOutput) {
+        if let Err(e) = self.0.step(input, out) {
+            panic!("{e}");
+        }
+    }
 }

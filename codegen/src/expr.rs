@@ -102,6 +102,14 @@ impl Graph {
         }
     }
 
+    /// `(c, x)` when `id` is `c·x` with a negative constant `c`.
+    fn negative_product(&self, id: NodeId) -> Option<(f64, NodeId)> {
+        match self.node(id) {
+            Node::Mul(c, x) => self.constant_value(c).filter(|c| *c < 0.0).map(|c| (c, x)),
+            _ => None,
+        }
+    }
+
     /// `a + b`.
     pub fn add(&mut self, a: NodeId, b: NodeId) -> NodeId {
         match (self.constant_value(a), self.constant_value(b)) {
@@ -117,6 +125,13 @@ impl Graph {
                 return self.sub(a, c);
             }
             _ => {}
+        }
+        for (p, other) in [(b, a), (a, b)] {
+            if let Some((c, x)) = self.negative_product(p) {
+                let k = self.constant(-c);
+                let positive = self.mul(k, x);
+                return self.sub(other, positive);
+            }
         }
         match (self.negated(a), self.negated(b)) {
             (Some(x), Some(y)) => {
@@ -143,6 +158,11 @@ impl Graph {
                 return self.add(a, c);
             }
             _ => {}
+        }
+        if let Some((c, x)) = self.negative_product(b) {
+            let k = self.constant(-c);
+            let positive = self.mul(k, x);
+            return self.add(a, positive);
         }
         match (self.negated(a), self.negated(b)) {
             (_, Some(y)) => self.add(a, y),
@@ -389,7 +409,8 @@ mod tests {
         let nxy = g.mul(nx, y);
         let xy = g.mul(x, y);
         assert_eq!(nxy, g.neg(xy), "negation moves out of products");
-        let nn = g.mul(nx, g.neg(y));
+        let ny = g.neg(y);
+        let nn = g.mul(nx, ny);
         assert_eq!(nn, xy);
     }
 
@@ -401,26 +422,36 @@ mod tests {
         assert_eq!(g.mul(c2, c3), g.constant(6.0));
         let c3x = g.mul(c3, x);
         let c2c3x = g.mul(c2, c3x);
-        assert_eq!(c2c3x, g.mul(g.constant(6.0), x), "c1·(c2·x) = (c1c2)·x");
+        let c6 = g.constant(6.0);
+        assert_eq!(c2c3x, g.mul(c6, x), "c1·(c2·x) = (c1c2)·x");
         let xc3 = g.mul(x, c3);
         assert_eq!(xc3, c3x, "constant goes first");
         let neg = g.constant(-0.5);
         let sum = g.add(x, neg);
-        assert_eq!(g.node(sum), Node::Sub(x, g.constant(0.5)), "x + (−c) is x − c");
+        let c05 = g.constant(0.5);
+        assert_eq!(g.node(sum), Node::Sub(x, c05), "x + (−c) is x − c");
         let half = g.constant(0.5);
-        assert_eq!(g.neg(g.mul(half, x)), g.mul(neg, x), "−(c·x) = (−c)·x");
+        let hx = g.mul(half, x);
+        let nhx = g.mul(neg, x);
+        assert_eq!(g.neg(hx), nhx, "−(c·x) = (−c)·x");
+        let (y, minus_half_x) = (g.input(1), g.mul(neg, x));
+        let half_x = g.mul(half, x);
+        assert_eq!(g.add(y, minus_half_x), g.sub(y, half_x), "y + (−c)·x = y − c·x");
+        assert_eq!(g.sub(y, minus_half_x), g.add(y, half_x), "y − (−c)·x = y + c·x");
     }
 
     #[test]
     fn trig_of_dh_constants_is_exact() {
         let mut g = Graph::new();
         let half_pi = g.constant(std::f64::consts::FRAC_PI_2);
-        assert_eq!(g.constant_value(g.cos(half_pi)), Some(0.0));
-        assert_eq!(g.constant_value(g.sin(half_pi)), Some(1.0));
+        let (c, s) = (g.cos(half_pi), g.sin(half_pi));
+        assert_eq!((g.constant_value(c), g.constant_value(s)), (Some(0.0), Some(1.0)));
         let minus_half_pi = g.constant(-std::f64::consts::FRAC_PI_2);
-        assert_eq!(g.constant_value(g.sin(minus_half_pi)), Some(-1.0));
+        let s = g.sin(minus_half_pi);
+        assert_eq!(g.constant_value(s), Some(-1.0));
         let pi = g.constant(std::f64::consts::PI);
-        assert_eq!(g.constant_value(g.sin(pi)), Some(0.0));
+        let s = g.sin(pi);
+        assert_eq!(g.constant_value(s), Some(0.0));
         let q = g.input(0);
         let (s1, s2) = (g.sin(q), g.sin(q));
         assert_eq!(s1, s2, "sin q is one leaf");

@@ -326,3 +326,25 @@ pub fn slotine_li(robot: &Robot, input: &LawInput) -> LawOutput {
     }
     out
 }
+
+/// Anything that runs one cycle of the adaptive law on the flat [`Layout`]: the generated
+/// kernels (`arcgen::robots::BuiltRobot`), the task-graph executor, and [`ReferenceLaw`].
+pub trait LawKernel {
+    /// Joints of the robot this kernel is for.
+    fn dof(&self) -> usize;
+    /// Computes `τ` and `ȧ` for `input` into `out` (both laid out for [`LawKernel::dof`] joints).
+    fn run(&mut self, input: &LawInput, out: &mut LawOutput);
+}
+
+/// The numeric reference law as a [`LawKernel`] (slow; for checks and comparisons).
+#[derive(Clone, Debug)]
+pub struct ReferenceLaw(pub Robot);
+
+impl LawKernel for ReferenceLaw {
+    fn dof(&self) -> usize {
+        self.0.dof()
+    }
+    fn run(&mut self, input: &LawInput, out: &mut LawOutput) {
+        *out = slotine_li(&self.0, input);
+    }
+}

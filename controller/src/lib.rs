@@ -8,6 +8,7 @@
 //! - [`law`]: the recursive Slotine–Li adaptive law, and the flat [`law::Layout`] kernels share.
 //! - [`sample`]: reproducible random states for tests and benchmarks.
 //! - [`schedule`]: task graphs, critical path, CP/MISF and DF/IHS scheduling.
+//! - [`simulate`]: the plant (true robot + payload, RK4) in closed loop with the controllers.
 
 pub mod dynamics;
 pub mod inertia;
@@ -15,4 +16,5 @@ pub mod law;
 pub mod model;
 pub mod sample;
 pub mod schedule;
+pub mod simulate;
 pub mod spatial;

@@ -8,7 +8,7 @@ pub const INPUT_LEN: usize = 54;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 22;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [109, 82, 8, 4];
+pub const OPS: [u64; 4] = [96, 73, 8, 4];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [5346, 4726, 240, 4];
 /// One cycle of the Slotine–Li adaptive law specialised to `planar2`: reads the flat input (layout `arcgen_controller::law::Layout { n: 2 }`) and writes `τ` then `ȧ`.
@@ -66,55 +66,48 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let adot1_3 = -(p1_3 * (qddr1 * s1));
     let f1_6_t1 = qd1 * f1_1_t1 - qd1 * qdr1;
     let adot1_7 = -(p1_7 * (s1 * wd1_4 + qddr1 * e1_4));
-    let f1_8_2 = -9.81 * X1_01 + 0.5 * (f1_1_t2 - f1_1_t3 - (f1_1_t2 + f1_1_t3));
+    let f1_8_2 = 0.5 * (f1_1_t2 - f1_1_t3 - (f1_1_t2 + f1_1_t3)) - wd1_3;
     let adot1_8 = -(p1_8 * (s1 * f1_8_2 + 0.5 * (e1_4 * f1_6_t1)));
     let adot1_10 = -(p1_10 * (wd1_4 * e1_4));
     // link 2, upward pass
     let X2_01 = q2.sin();
     let X2_00 = q2.cos();
-    let X2_t1 = X2_01 * X2_00;
-    let X2_t2 = 0.8 * X2_t1 + -0.8 * X2_t1;
-    let X2_t3 = -0.8 * (X2_01 * X2_01) + -0.8 * (X2_00 * X2_00);
+    let X2_42 = 0.8 * (X2_01 * X2_01) + 0.8 * (X2_00 * X2_00);
     let v2_2 = qd1 + qd2;
-    let v2_3 = v1_4 * X2_01 - X2_t2 * v2_2;
-    let v2_t1 = X2_t3 * v2_2;
-    let v2_t2 = v1_4 * X2_00;
-    let v2_4 = v2_t2 - v2_t1;
+    let v2_3 = v1_4 * X2_01;
+    let v2_4 = X2_42 * v2_2 + v1_4 * X2_00;
     let w2_2 = qdr1 + qdr2;
-    let w2_t1 = X2_t2 * w2_2;
-    let w2_t2 = w1_4 * X2_01;
-    let w2_3 = w2_t2 - w2_t1;
-    let w2_t3 = X2_t3 * w2_2;
-    let w2_t4 = w1_4 * X2_00;
-    let w2_4 = w2_t4 - w2_t3;
+    let w2_3 = w1_4 * X2_01;
+    let w2_4 = X2_42 * w2_2 + w1_4 * X2_00;
     let wd2_2 = qddr1 + qddr2;
     let wd2_t1 = wd1_3 + qdr2 * v1_4;
-    let wd2_3 = X2_00 * wd2_t1 - X2_t2 * wd2_2 + wd1_4 * X2_01;
-    let wd2_4 = wd1_4 * X2_00 - (X2_t3 * wd2_2 + X2_01 * wd2_t1);
+    let wd2_3 = X2_00 * wd2_t1 + wd1_4 * X2_01;
+    let wd2_4 = X2_42 * wd2_2 - X2_01 * wd2_t1 + wd1_4 * X2_00;
     let e2_2 = v2_2 - w2_2;
     let e2_3 = v2_3 - w2_3;
     let e2_4 = v2_4 - w2_4;
-    let f2_1_t1 = v2_t1 - v2_t2;
-    let f2_1_t2 = w2_t3 - w2_t4;
-    let f2_1_t3 = v2_2 * w2_4;
-    let f2_1_t4 = v2_4 * w2_2;
-    let f2_1_t5 = v2_3 * w2_2;
+    let f2_1_t1 = v2_2 * w2_4;
+    let f2_1_t2 = v2_4 * w2_2;
+    let f2_1_t3 = v2_2 * w2_3;
+    let f2_1_t4 = v2_3 * w2_2;
     let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
     let f2_5_t1 = v2_2 * w2_2;
     let f2_5_t2 = f2_5_t1 + f2_5_t1;
-    let f2_7_2 = wd2_4
-        + 0.5 * (v2_2 * (w2_t1 - w2_t2) + f2_1_t5 + (f2_1_t5 + v2_2 * w2_3));
-    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 + -0.5 * (e2_3 * f2_5_t2) + wd2_2 * e2_4));
-    let f2_8_2 = 0.5 * (f2_1_t4 - f2_1_t3 - (w2_2 * f2_1_t1 + v2_2 * f2_1_t2)) - wd2_3;
-    let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - wd2_2 * e2_3 + -0.5 * (e2_4 * f2_5_t2)));
-    let f2_10_t1 = w2_3 * f2_1_t1 + v2_3 * w2_4 + (v2_3 * f2_1_t2 + v2_4 * w2_3);
-    let f2_10_3 = wd2_3 + 0.5 * (f2_1_t3 - f2_1_t4 - (f2_1_t3 + f2_1_t4));
-    let adot2_10 = -(p2_10 * (0.5 * (e2_2 * f2_10_t1) + e2_3 * f2_10_3 + e2_4 * f2_7_2));
+    let f2_7_2 = wd2_4 + 0.5 * (f2_1_t4 - f2_1_t3 + (f2_1_t3 + f2_1_t4));
+    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - 0.5 * (e2_3 * f2_5_t2) + wd2_2 * e2_4));
+    let f2_8_t1 = f2_1_t1 + f2_1_t2;
+    let f2_8_2 = 0.5 * (f2_8_t1 + (f2_1_t2 - f2_1_t1)) - wd2_3;
+    let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - wd2_2 * e2_3 - 0.5 * (e2_4 * f2_5_t2)));
+    let f2_9_1 = wd2_3 + 0.5 * (f2_1_t1 - f2_1_t2 - f2_8_t1);
+    let f2_10_t1 = v2_4 * w2_3;
+    let f2_10_t2 = v2_3 * w2_4;
+    let f2_10_t3 = f2_10_t2 - f2_10_t1 + (f2_10_t1 - f2_10_t2);
+    let adot2_10 = -(p2_10 * (0.5 * (e2_2 * f2_10_t3) + e2_3 * f2_9_1 + e2_4 * f2_7_2));
     // link 2, downward pass
-    let F2_2 = a2_3 * wd2_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2 + 0.5 * (a2_10 * f2_10_t1);
-    let F2_3 = -0.5 * (a2_7 * f2_5_t2) - a2_8 * wd2_2 + a2_10 * f2_10_3;
-    let F2_4 = a2_7 * wd2_2 + -0.5 * (a2_8 * f2_5_t2) + a2_10 * f2_7_2;
-    let tau2_t1 = F2_2 - X2_t2 * F2_3 - X2_t3 * F2_4;
+    let F2_2 = a2_3 * wd2_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2 + 0.5 * (a2_10 * f2_10_t3);
+    let F2_3 = a2_10 * f2_9_1 - (a2_8 * wd2_2 + 0.5 * (a2_7 * f2_5_t2));
+    let F2_4 = a2_7 * wd2_2 - 0.5 * (a2_8 * f2_5_t2) + a2_10 * f2_7_2;
+    let tau2_t1 = F2_2 + X2_42 * F2_4;
     let tau2 = tau2_t1 - kd2 * s2;
     // link 1, downward pass
     let F1_2 = tau2_t1 + a1_3 * qddr1 + a1_7 * wd1_4 + a1_8 * f1_8_2;

@@ -4,7 +4,10 @@ use std::io::{BufRead, Write};
 use std::process::ExitCode;
 
 use arcgen::RobotArg;
+use arcgen::robots::BuiltRobot;
 use arcgen_controller::dynamics::rnea;
+use arcgen_controller::law::{InputBlock, LawInput, LawOutput};
+use arcgen_controller::model::Robot;
 use serde::Deserialize;
 
 /// Options of `arcgen dynamics`.
@@ -13,6 +16,32 @@ pub struct Args {
     /// Robot: a built-in name (see `robots/`) or a path to a robot file.
     #[arg(long, default_value = "puma560")]
     robot: RobotArg,
+    /// Which implementation computes τ.
+    #[arg(long, value_enum, default_value_t = Engine::Reference)]
+    engine: Engine,
+}
+
+/// Implementation of the inverse dynamics.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum Engine {
+    /// The nalgebra RNEA (the oracle).
+    Reference,
+    /// The generated adaptive kernel with `q̇_r = q̇`, `q̈_r = q̈`, `â` = the robot's parameters, so `τ = Y a`.
+    Generated,
+}
+
+/// `τ = Y(q, q̇, q̇, q̈) a` through a generated kernel: Λ = 0 and a desired trajectory equal to
+/// the state make the reference motion the motion itself and `s = 0`.
+fn generated_tau(built: &BuiltRobot, robot: &Robot, q: &[f64], qd: &[f64], qdd: &[f64]) -> Vec<f64> {
+    use InputBlock::*;
+    let mut input = LawInput::zeros(robot.dof());
+    for (b, v) in [(Q, q), (QDes, q), (Qd, qd), (QdDes, qd), (QddDes, qdd)] {
+        input.get_mut(b).copy_from_slice(v);
+    }
+    input.get_mut(AHat).copy_from_slice(&robot.params());
+    let mut out = LawOutput::zeros(robot.dof());
+    built.step(&input, &mut out).expect("input built for the robot's joint count");
+    out.tau().to_vec()
 }
 
 #[derive(Deserialize)]
@@ -27,6 +56,10 @@ struct Query {
 /// their line number, skipped, and make the exit status non-zero.
 pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
     let robot = args.robot.load()?;
+    let built = match args.engine {
+        Engine::Reference => None,
+        Engine::Generated => Some(args.robot.built()?),
+    };
     let n = robot.dof();
     let stdin = std::io::stdin().lock();
     let mut stdout = std::io::stdout().lock();
@@ -42,10 +75,13 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
                     return Err(format!("`{name}` has {} entries, robot `{}` has {n} joints", v.len(), robot.name));
                 }
             }
-            Ok(rnea(&robot, &query.q, &query.qd, &query.qdd))
+            Ok(match built {
+                None => rnea(&robot, &query.q, &query.qd, &query.qdd).as_slice().to_vec(),
+                Some(b) => generated_tau(b, &robot, &query.q, &query.qd, &query.qdd),
+            })
         });
         match answer {
-            Ok(tau) => writeln!(stdout, "{}", serde_json::json!({ "tau": tau.as_slice() }))?,
+            Ok(tau) => writeln!(stdout, "{}", serde_json::json!({ "tau": tau }))?,
             Err(e) => {
                 failed += 1;
                 eprintln!("stdin:{}: {e}", i + 1);

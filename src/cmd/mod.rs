@@ -1,3 +1,6 @@
 //! One module per subcommand; each exposes `Args` (clap) and `run`.
 
+pub mod bench;
 pub mod dynamics;
+pub mod inspect;
+pub mod simulate;
