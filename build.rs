@@ -78,21 +78,31 @@ fn registry(root: &Path, dir: &Path, robots: &[arcgen_codegen::GeneratedRobot]) 
         let kernel = dir.join(&r.name).join("kernel.rs");
         let _ = writeln!(
             s,
-            "/// Generated kernel of `{0}`.\n#[allow(non_snake_case, clippy::excessive_precision, clippy::approx_constant, clippy::unreadable_literal)]\npub mod {0} {{\n    include!({1:?});\n}}",
+            "/// Generated kernel and task graphs of `{0}`.\n#[allow(non_snake_case, clippy::excessive_precision, clippy::approx_constant, clippy::unreadable_literal)]\npub mod {0} {{\n    include!({1:?});",
             r.name,
             kernel.display().to_string()
         );
+        for preset in &r.presets {
+            let tasks = dir.join(&r.name).join(format!("tasks_{preset}.rs"));
+            let _ = writeln!(
+                s,
+                "    /// Task functions and graph at the `{preset}` grain.\n    pub mod tasks_{preset} {{\n        include!({:?});\n    }}",
+                tasks.display().to_string()
+            );
+        }
+        s.push_str("}\n");
     }
     s.push_str("/// Every robot built into this binary, in robot-file order.\npub static BUILT: &[BuiltRobot] = &[\n");
     for r in robots {
         let _ = writeln!(
             s,
-            "    BuiltRobot {{ name: {name:?}, source: {src:?}, toml: include_str!({toml:?}), equations: include_str!({eq:?}), dof: {0}::DOF, ops: {0}::OPS, naive_ops: {0}::NAIVE_OPS, kernel: |i, o| {0}::step(i.try_into().expect(\"input length checked\"), o.try_into().expect(\"output length checked\")) }},",
+            "    BuiltRobot {{ name: {name:?}, source: {src:?}, toml: include_str!({toml:?}), equations: include_str!({eq:?}), dof: {0}::DOF, ops: {0}::OPS, naive_ops: {0}::NAIVE_OPS, graphs: &[{graphs}], kernel: |i, o| {0}::step(i.try_into().expect(\"input length checked\"), o.try_into().expect(\"output length checked\")) }},",
             r.name,
             name = r.name,
             src = r.source.display().to_string(),
             toml = root.join(&r.source).display().to_string(),
             eq = dir.join(&r.name).join("EQUATIONS.md").display().to_string(),
+            graphs = r.presets.iter().map(|p| format!("&{}::tasks_{p}::GRAPH", r.name)).collect::<Vec<_>>().join(", "),
         );
     }
     s.push_str("];\n");

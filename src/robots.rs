@@ -5,6 +5,7 @@
 
 use arcgen_controller::law::{LawInput, LawKernel, LawOutput};
 use arcgen_controller::model::{ModelError, Robot};
+use arcgen_controller::taskgraph::GeneratedGraph;
 
 include!(concat!(env!("OUT_DIR"), "/robots.rs"));
 
@@ -25,6 +26,8 @@ pub struct BuiltRobot {
     pub ops: [u64; 4],
     /// Operations of the naive dense formulation: mul, add, neg, sin/cos.
     pub naive_ops: [u64; 4],
+    /// Generated task graphs, one per preset (`coarse`, `fine`).
+    pub graphs: &'static [&'static GeneratedGraph],
     kernel: fn(&[f64], &mut [f64]),
 }
 
@@ -59,6 +62,13 @@ impl BuiltRobot {
         }
         (self.kernel)(input.as_slice(), out.as_mut_slice());
         Ok(())
+    }
+}
+
+impl BuiltRobot {
+    /// The task graph of a preset.
+    pub fn graph(&self, preset: &str) -> Option<&'static GeneratedGraph> {
+        self.graphs.iter().copied().find(|g| g.preset == preset)
     }
 }
 

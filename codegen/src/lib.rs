@@ -9,13 +9,16 @@
 //! - [`spatial`]: dense spatial algebra over any scalar.
 //! - [`law`]: the law traced over any scalar, with named quantities.
 //! - [`kernel`]: one robot's traced, named DAG with operation counts.
-//! - [`emit`], [`equations`]: Rust code and the readable listing.
+//! - [`partition`]: the law cut into grain-sized tasks.
+//! - [`emit`], [`emit_tasks`], [`equations`]: the kernel, the task functions and graphs, the listing.
 
 pub mod emit;
+pub mod emit_tasks;
 pub mod equations;
 pub mod expr;
 pub mod kernel;
 pub mod law;
+pub mod partition;
 pub mod scalar;
 pub mod spatial;
 
@@ -41,6 +44,8 @@ pub struct GeneratedRobot {
     pub dof: usize,
     /// Path of the robot file it came from.
     pub source: PathBuf,
+    /// Task-graph presets generated (`coarse`, `fine`).
+    pub presets: Vec<String>,
     /// The files.
     pub files: Vec<GeneratedFile>,
 }
@@ -89,10 +94,19 @@ pub fn robot_files(dir: &Path) -> Result<Vec<PathBuf>, CodegenError> {
 pub fn generate_robot(robot: &Robot, source: &str) -> Vec<GeneratedFile> {
     let law = kernel::SymbolicLaw::trace(robot);
     let dir = PathBuf::from(&robot.name);
-    vec![
+    let mut files = vec![
         GeneratedFile { path: dir.join("kernel.rs"), contents: emit::kernel_file(&law, source) },
         GeneratedFile { path: dir.join("EQUATIONS.md"), contents: equations::equations_file(&law, source) },
-    ]
+    ];
+    for grain in partition::PRESETS {
+        let part = partition::Partition::new(&law, grain);
+        let file =
+            |ext: &str| dir.join(format!("{}_{}.{ext}", if ext == "rs" { "tasks" } else { "taskgraph" }, grain.name));
+        files.push(GeneratedFile { path: file("rs"), contents: emit_tasks::tasks_file(&law, &part, source) });
+        files.push(GeneratedFile { path: file("json"), contents: emit_tasks::taskgraph_json(&law, &part) });
+        files.push(GeneratedFile { path: file("dot"), contents: emit_tasks::taskgraph_dot(&law, &part, source) });
+    }
+    files
 }
 
 /// Reads every robot file of `robots_dir` and generates its files. `display_root` is the
@@ -115,7 +129,13 @@ pub fn generate_all(robots_dir: &Path, display_root: &Path) -> Result<Vec<Genera
             });
         }
         let files = generate_robot(&robot, &shown);
-        out.push(GeneratedRobot { name: robot.name.clone(), dof: robot.dof(), source: PathBuf::from(shown), files });
+        out.push(GeneratedRobot {
+            name: robot.name.clone(),
+            dof: robot.dof(),
+            source: PathBuf::from(shown),
+            presets: partition::PRESETS.iter().map(|g| g.name.to_string()).collect(),
+            files,
+        });
     }
     Ok(out)
 }

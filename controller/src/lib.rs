@@ -8,6 +8,7 @@
 //! - [`law`]: the recursive Slotine–Li adaptive law, and the flat [`law::Layout`] kernels share.
 //! - [`sample`]: reproducible random states for tests and benchmarks.
 //! - [`schedule`]: task graphs, critical path, CP/MISF and DF/IHS scheduling.
+//! - [`taskgraph`]: generated task graphs at run time (slot arena, task table).
 //! - [`simulate`]: the plant (true robot + payload, RK4) in closed loop with the controllers.
 
 pub mod dynamics;
@@ -18,3 +19,4 @@ pub mod sample;
 pub mod schedule;
 pub mod simulate;
 pub mod spatial;
+pub mod taskgraph;

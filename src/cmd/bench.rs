@@ -76,10 +76,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
         println!("robot {}: one cycle of the adaptive law", built.name);
         println!("  generated kernel  {generated_ns:>10.1} ns   {ops_generated:>6} mul+add");
         println!("  reference (naive) {reference_ns:>10.1} ns   {ops_naive:>6} mul+add (dense 6×6 formulation)");
-        println!(
-            "  speed-up {ratio:.1}×, {:.1}× fewer operations",
-            ops_naive as f64 / ops_generated as f64
-        );
+        println!("  speed-up {ratio:.1}×, {:.1}× fewer operations", ops_naive as f64 / ops_generated as f64);
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -1,0 +1,188 @@
+//! Emission of a [`Partition`]: one Rust function per task over a shared slot arena, the
+//! static task graph, and the same graph as JSON and Graphviz.
+//!
+//! Arena layout: slots `0..INPUT_LEN` hold the inputs, the next `OUTPUT_LEN` the outputs, then
+//! one slot per value a task hands to another. A task loads what it reads from other tasks,
+//! computes its nodes exactly as the fused kernel does (same DAG, same evaluation order, so
+//! the same bits), and stores what others read. Every slot has exactly one writer.
+
+use std::collections::{BTreeSet, HashMap};
+use std::fmt::Write as _;
+
+use proc_macro2::{Literal, TokenStream};
+use quote::quote;
+
+use crate::emit::{RustExpr, float, format_file, header, ident};
+use crate::expr::{Node, NodeId};
+use crate::kernel::SymbolicLaw;
+use crate::partition::Partition;
+
+/// Where every value lives in the arena.
+struct Slots {
+    of: HashMap<NodeId, usize>,
+    len: usize,
+}
+
+fn slots(law: &SymbolicLaw, part: &Partition) -> Slots {
+    let layout = law.layout();
+    let (nin, nout) = (layout.input_len(), layout.output_len());
+    let mut of = HashMap::new();
+    for id in 0..law.graph.len() as NodeId {
+        if let Node::Input(i) = law.graph.node(id) {
+            of.insert(id, i as usize);
+        }
+    }
+    let shared = part.shared_nodes(law);
+    for (j, &id) in shared.iter().enumerate() {
+        if !matches!(law.graph.node(id), Node::Input(_)) {
+            of.insert(id, nin + nout + j);
+        }
+    }
+    Slots { of, len: nin + nout + shared.len() }
+}
+
+/// The `tasks_<preset>.rs` file of a robot.
+pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
+    let layout = law.layout();
+    let nin = layout.input_len();
+    let slots = slots(law, part);
+    let shared: BTreeSet<NodeId> = part.shared_nodes(law).into_iter().collect();
+    // Task-local names: the law's names, plus `n<id>` for handed-over values without one.
+    let mut names = law.names.clone();
+    for &id in &shared {
+        names.entry(id).or_insert_with(|| format!("n{id}"));
+    }
+    for &o in &law.outputs {
+        if law.graph.constant_value(o).is_none() {
+            names.entry(o).or_insert_with(|| format!("n{o}"));
+        }
+        assert!(!matches!(law.graph.node(o), Node::Input(_)), "an output equal to an input is not supported");
+    }
+    let printer = RustExpr { graph: &law.graph, names: &names };
+    let mut functions = TokenStream::new();
+    let mut specs = TokenStream::new();
+    for (t, task) in part.tasks.iter().enumerate() {
+        let own: BTreeSet<NodeId> = task.nodes.iter().copied().collect();
+        let mut reads = BTreeSet::new();
+        for &id in &task.nodes {
+            for c in law.graph.children(id) {
+                if !own.contains(&c) && slots.of.contains_key(&c) {
+                    reads.insert(c);
+                }
+            }
+        }
+        let mut body = TokenStream::new();
+        for &id in &reads {
+            let (n, s) = (ident(&names[&id]), Literal::usize_unsuffixed(slots.of[&id]));
+            body.extend(quote!(let #n = load(&a[#s]);));
+        }
+        for &id in &task.nodes {
+            if let Some(name) = names.get(&id) {
+                let (n, v) = (ident(name), printer.definition(id));
+                body.extend(quote!(let #n = #v;));
+            }
+        }
+        for &id in task.nodes.iter().filter(|id| shared.contains(id)) {
+            let (n, s) = (ident(&names[&id]), Literal::usize_unsuffixed(slots.of[&id]));
+            body.extend(quote!(store(&a[#s], #n);));
+        }
+        for (i, &o) in law.outputs.iter().enumerate() {
+            if own.contains(&o) {
+                let (n, s) = (ident(&names[&o]), Literal::usize_unsuffixed(nin + i));
+                body.extend(quote!(store(&a[#s], #n);));
+            }
+        }
+        let f = ident(&format!("task_{t}"));
+        let doc = format!(" Task {t} `{}`: {} operations (estimate).", task.name, task.cost);
+        functions.extend(quote! {
+            #[doc = #doc]
+            pub fn #f(a: &[AtomicU64; ARENA_LEN]) {
+                #body
+            }
+        });
+        let (name, cost) = (&task.name, Literal::u64_unsuffixed(task.cost));
+        let preds = task.preds.iter().map(|&(p, v)| {
+            let p = Literal::u32_unsuffixed(p as u32);
+            let v = Literal::u32_unsuffixed(v);
+            quote!((#p, #v))
+        });
+        specs.extend(quote! {
+            TaskSpec { name: #name, cost: #cost, preds: &[#(#preds),*], run: |a| #f(a.try_into().expect("arena sized by GRAPH")) },
+        });
+    }
+    let constants = law.outputs.iter().enumerate().filter_map(|(i, &o)| {
+        law.graph.constant_value(o).map(|c| {
+            let (s, c) = (Literal::u32_unsuffixed((nin + i) as u32), float(c));
+            quote!((#s, #c))
+        })
+    });
+    let (robot, preset, grain) = (&law.robot.name, part.grain.name, Literal::u64_unsuffixed(part.grain.ops));
+    let (arena_len, dof) = (Literal::usize_unsuffixed(slots.len), Literal::usize_unsuffixed(layout.n));
+    let tokens = quote! {
+        use std::sync::atomic::AtomicU64;
+
+        use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
+
+        /// Slots of the arena: inputs, outputs, then values handed between tasks.
+        pub const ARENA_LEN: usize = #arena_len;
+
+        #functions
+
+        /// The task graph: tasks in a topological order with cost estimates and the scalars
+        /// each edge carries.
+        pub static GRAPH: GeneratedGraph = GeneratedGraph {
+            robot: #robot,
+            preset: #preset,
+            grain_ops: #grain,
+            dof: #dof,
+            arena_len: ARENA_LEN,
+            tasks: &[#specs],
+            constant_outputs: &[#(#constants),*],
+        };
+    };
+    format_file(&header(source), tokens)
+}
+
+/// The task graph as JSON (`taskgraph_<preset>.json`).
+pub fn taskgraph_json(law: &SymbolicLaw, part: &Partition) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "{{");
+    let _ = writeln!(s, "  \"robot\": \"{}\",", law.robot.name);
+    let _ = writeln!(s, "  \"preset\": \"{}\",", part.grain.name);
+    let _ = writeln!(s, "  \"grain_ops\": {},", part.grain.ops);
+    let _ = writeln!(s, "  \"total_cost\": {},", part.total_cost());
+    let _ = writeln!(s, "  \"tasks\": [");
+    for (t, task) in part.tasks.iter().enumerate() {
+        let preds: Vec<String> =
+            task.preds.iter().map(|(p, v)| format!("{{\"task\": {p}, \"volume\": {v}}}")).collect();
+        let comma = if t + 1 < part.tasks.len() { "," } else { "" };
+        let _ = writeln!(
+            s,
+            "    {{\"id\": {t}, \"name\": \"{}\", \"cost\": {}, \"preds\": [{}]}}{comma}",
+            task.name,
+            task.cost,
+            preds.join(", ")
+        );
+    }
+    let _ = writeln!(s, "  ]");
+    let _ = writeln!(s, "}}");
+    s
+}
+
+/// The task graph for Graphviz (`taskgraph_<preset>.dot`): nodes labelled with name and cost,
+/// edges with the scalars they carry.
+pub fn taskgraph_dot(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
+    let mut s = format!("// generated by arcgen-codegen from {source} — do not edit.\n");
+    let _ = writeln!(s, "digraph \"{}_{}\" {{", law.robot.name, part.grain.name);
+    let _ = writeln!(s, "  rankdir=TB;\n  node [shape=box, fontname=\"Helvetica\"];");
+    for (t, task) in part.tasks.iter().enumerate() {
+        let _ = writeln!(s, "  t{t} [label=\"{t}: {}\\n{} ops\"];", task.name, task.cost);
+    }
+    for (t, task) in part.tasks.iter().enumerate() {
+        for (p, v) in &task.preds {
+            let _ = writeln!(s, "  t{p} -> t{t} [label=\"{v}\"];");
+        }
+    }
+    s.push_str("}\n");
+    s
+}

@@ -1,0 +1,116 @@
+//! Generated task graphs at run time: the slot arena, the static task table, and serial
+//! execution.
+//!
+//! A generated `tasks_<preset>.rs` defines one function per task and a [`GeneratedGraph`].
+//! Tasks communicate only through the arena, a slice of `AtomicU64` holding `f64` bits; a
+//! task reads slots written by its predecessors and writes its own, each slot by exactly one
+//! task. Relaxed loads and stores compile to plain moves; the executor orders them across
+//! threads with Release/Acquire on per-task completion flags. No `unsafe` is needed.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::law::{LawInput, LawOutput, Layout};
+use crate::schedule::{Edge, ScheduleError, Task, TaskGraph};
+
+/// Reads a slot.
+#[inline(always)]
+pub fn load(slot: &AtomicU64) -> f64 {
+    f64::from_bits(slot.load(Ordering::Relaxed))
+}
+
+/// Writes a slot.
+#[inline(always)]
+pub fn store(slot: &AtomicU64, value: f64) {
+    slot.store(value.to_bits(), Ordering::Relaxed);
+}
+
+/// One generated task.
+#[derive(Clone, Copy, Debug)]
+pub struct TaskSpec {
+    /// Name: the law quantities it computes, e.g. `up_3.2` or `f_2^4..6`.
+    pub name: &'static str,
+    /// Estimated cost (operations; sin/cos weighted).
+    pub cost: u64,
+    /// `(predecessor, scalars it hands over)`; predecessors come earlier in the table.
+    pub preds: &'static [(u32, u32)],
+    /// Runs the task on an arena of [`GeneratedGraph::arena_len`] slots.
+    pub run: fn(&[AtomicU64]),
+}
+
+/// A robot's law cut into tasks at one grain, as generated.
+#[derive(Debug)]
+pub struct GeneratedGraph {
+    /// Robot name.
+    pub robot: &'static str,
+    /// Preset name (`coarse`, `fine`).
+    pub preset: &'static str,
+    /// Average operations per task the preset aims at.
+    pub grain_ops: u64,
+    /// Joints.
+    pub dof: usize,
+    /// Slots of the arena: inputs, outputs, hand-over values.
+    pub arena_len: usize,
+    /// Tasks in a topological order.
+    pub tasks: &'static [TaskSpec],
+    /// Outputs that are constants (arena slot, value), written by [`GeneratedGraph::scatter`].
+    pub constant_outputs: &'static [(u32, f64)],
+}
+
+impl GeneratedGraph {
+    /// The flat layout of the law.
+    pub fn layout(&self) -> Layout {
+        Layout { n: self.dof }
+    }
+
+    /// A zeroed arena.
+    pub fn new_arena(&self) -> Box<[AtomicU64]> {
+        (0..self.arena_len).map(|_| AtomicU64::new(0)).collect()
+    }
+
+    /// Copies the input into the arena (and the constant outputs).
+    pub fn scatter(&self, input: &LawInput, arena: &[AtomicU64]) {
+        for (slot, &v) in arena.iter().zip(input.as_slice()) {
+            store(slot, v);
+        }
+        for &(slot, v) in self.constant_outputs {
+            store(&arena[slot as usize], v);
+        }
+    }
+
+    /// Copies the outputs out of the arena.
+    pub fn gather(&self, arena: &[AtomicU64], out: &mut LawOutput) {
+        let start = self.layout().input_len();
+        for (o, slot) in out.as_mut_slice().iter_mut().zip(&arena[start..]) {
+            *o = load(slot);
+        }
+    }
+
+    /// Runs every task in table order on one thread: one control cycle.
+    pub fn run_serial(&self, arena: &[AtomicU64], input: &LawInput, out: &mut LawOutput) {
+        self.scatter(input, arena);
+        for task in self.tasks {
+            (task.run)(arena);
+        }
+        self.gather(arena, out);
+    }
+
+    /// The graph for the scheduler, with each task weighted by `cost(task index)`.
+    pub fn task_graph_with(&self, cost: impl Fn(usize) -> u64) -> Result<TaskGraph, ScheduleError> {
+        let tasks = self
+            .tasks
+            .iter()
+            .enumerate()
+            .map(|(i, t)| Task {
+                name: t.name.to_string(),
+                cost: cost(i),
+                preds: t.preds.iter().map(|&(p, v)| Edge { from: p as usize, volume: v }).collect(),
+            })
+            .collect();
+        TaskGraph::new(tasks)
+    }
+
+    /// The graph for the scheduler with the generator's operation-count estimates.
+    pub fn task_graph(&self) -> TaskGraph {
+        self.task_graph_with(|i| self.tasks[i].cost).expect("generated task graphs are valid DAGs")
+    }
+}

@@ -1,0 +1,105 @@
+//! Generated task graphs: running the tasks in any topological order gives exactly the fused
+//! kernel's output, bit for bit, for every preset and robot.
+
+use arcgen::robots::BUILT;
+use arcgen_controller::law::LawOutput;
+use arcgen_controller::sample::{law_input, rng};
+use rand::RngExt;
+
+/// A random topological order of the task table (Kahn's algorithm with random choices).
+fn random_order(preds: &[Vec<usize>], r: &mut arcgen_controller::sample::Rng) -> Vec<usize> {
+    let n = preds.len();
+    let mut missing: Vec<usize> = preds.iter().map(Vec::len).collect();
+    let mut ready: Vec<usize> = (0..n).filter(|&t| missing[t] == 0).collect();
+    let mut order = Vec::with_capacity(n);
+    while !ready.is_empty() {
+        let t = ready.swap_remove(r.random_range(0..ready.len()));
+        order.push(t);
+        for s in 0..n {
+            if preds[s].contains(&t) {
+                missing[s] -= 1;
+                if missing[s] == 0 {
+                    ready.push(s);
+                }
+            }
+        }
+    }
+    assert_eq!(order.len(), n, "task graph has a cycle");
+    order
+}
+
+#[test]
+fn tasks_in_any_topological_order_equal_the_fused_kernel_bit_for_bit() {
+    for built in BUILT {
+        let robot = built.robot().unwrap();
+        assert_eq!(built.graphs.len(), 2, "{}: coarse and fine presets", built.name);
+        for graph in built.graphs {
+            let preds: Vec<Vec<usize>> =
+                graph.tasks.iter().map(|t| t.preds.iter().map(|&(p, _)| p as usize).collect()).collect();
+            for (t, p) in preds.iter().enumerate() {
+                assert!(p.iter().all(|&q| q < t), "{} {}: table is not topological", built.name, graph.preset);
+            }
+            let arena = graph.new_arena();
+            let mut r = rng(5);
+            let (mut fused, mut tasked) = (LawOutput::zeros(robot.dof()), LawOutput::zeros(robot.dof()));
+            for case in 0..200 {
+                let input = law_input(&mut r, &robot);
+                built.step(&input, &mut fused).unwrap();
+                let order = if case == 0 { (0..preds.len()).collect() } else { random_order(&preds, &mut r) };
+                graph.scatter(&input, &arena);
+                for &t in &order {
+                    (graph.tasks[t].run)(&arena);
+                }
+                graph.gather(&arena, &mut tasked);
+                let same = fused.as_slice().iter().zip(tasked.as_slice()).all(|(a, b)| a.to_bits() == b.to_bits());
+                assert!(same, "{} {} case {case}: tasks differ from the fused kernel", built.name, graph.preset);
+            }
+        }
+    }
+}
+
+#[test]
+fn presets_have_about_the_original_task_counts_for_puma560() {
+    let puma = arcgen::robots::by_name("puma560").unwrap();
+    let (coarse, fine) = (puma.graph("coarse").unwrap(), puma.graph("fine").unwrap());
+    // Ziauddin & Zalzal cut the law into 38 coarse and 65 fine tasks.
+    assert!((30..=46).contains(&coarse.tasks.len()), "coarse: {} tasks", coarse.tasks.len());
+    assert!((55..=75).contains(&fine.tasks.len()), "fine: {} tasks", fine.tasks.len());
+    let total = |g: &arcgen_controller::taskgraph::GeneratedGraph| g.tasks.iter().map(|t| t.cost).sum::<u64>();
+    assert_eq!(total(coarse), total(fine), "both presets cut the same work");
+}
+
+#[test]
+fn every_arena_slot_has_at_most_one_writer() {
+    // A slot written by two tasks would race in the executor; the generator gives each
+    // handed-over value its own slot. Check by running each task alone on a poisoned arena.
+    for built in BUILT {
+        for graph in built.graphs {
+            let n_in = graph.layout().input_len();
+            let mut writer: Vec<Option<usize>> = vec![None; graph.arena_len];
+            for (t, task) in graph.tasks.iter().enumerate() {
+                let arena = graph.new_arena();
+                let poison = f64::from_bits(0x7ff8_dead_beef_0001);
+                for slot in arena.iter() {
+                    arcgen_controller::taskgraph::store(slot, poison);
+                }
+                for slot in &arena[..n_in] {
+                    arcgen_controller::taskgraph::store(slot, 0.5);
+                }
+                (task.run)(&arena);
+                for (i, slot) in arena.iter().enumerate().skip(n_in) {
+                    if arcgen_controller::taskgraph::load(slot).to_bits() != poison.to_bits() {
+                        assert!(
+                            writer[i].is_none(),
+                            "{} {}: slot {i} written by tasks {:?} and {t}",
+                            built.name,
+                            graph.preset,
+                            writer[i]
+                        );
+                        writer[i] = Some(t);
+                    }
+                }
+            }
+        }
+    }
+}
