@@ -18,6 +18,8 @@ struct Cli {
 enum Command {
     /// Closed-loop adaptive tracking on the true plant, against PD and computed torque.
     Simulate(cmd::simulate::Args),
+    /// Measure each task's time and the cross-core hand-off cost, for `schedule --costs`.
+    Calibrate(cmd::calibrate::Args),
     /// Time the generated kernel against the numeric reference of the same law.
     Bench(cmd::bench::Args),
     /// Print the generated equations of a robot, whole or one quantity down to the inputs.
@@ -31,6 +33,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Bench(args) => cmd::bench::run(args),
+        Command::Calibrate(args) => cmd::calibrate::run(args),
         Command::Inspect(args) => cmd::inspect::run(args),
         Command::Dynamics(args) => cmd::dynamics::run(args),
     };

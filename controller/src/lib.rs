@@ -8,10 +8,12 @@
 //! - [`law`]: the recursive Slotine–Li adaptive law, and the flat [`law::Layout`] kernels share.
 //! - [`sample`]: reproducible random states for tests and benchmarks.
 //! - [`schedule`]: task graphs, critical path, CP/MISF and DF/IHS scheduling.
+//! - [`executor`]: runs a scheduled task graph on pinned worker threads every cycle.
 //! - [`taskgraph`]: generated task graphs at run time (slot arena, task table).
 //! - [`simulate`]: the plant (true robot + payload, RK4) in closed loop with the controllers.
 
 pub mod dynamics;
+pub mod executor;
 pub mod inertia;
 pub mod law;
 pub mod model;

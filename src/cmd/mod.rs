@@ -1,6 +1,7 @@
 //! One module per subcommand; each exposes `Args` (clap) and `run`.
 
 pub mod bench;
+pub mod calibrate;
 pub mod dynamics;
 pub mod inspect;
 pub mod simulate;

@@ -1,0 +1,1 @@
+//! Multi-core executor of generated task graphs (being written).
