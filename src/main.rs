@@ -18,6 +18,8 @@ struct Cli {
 enum Command {
     /// Closed-loop adaptive tracking on the true plant, against PD and computed torque.
     Simulate(cmd::simulate::Args),
+    /// Critical path, lower bounds and an optimal schedule of a task graph (robot or STG file).
+    Schedule(cmd::schedule::Args),
     /// Measure each task's time and the cross-core hand-off cost, for `schedule --costs`.
     Calibrate(cmd::calibrate::Args),
     /// Time the generated kernel against the numeric reference of the same law.
@@ -32,6 +34,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Schedule(args) => cmd::schedule::run(args),
         Command::Bench(args) => cmd::bench::run(args),
         Command::Calibrate(args) => cmd::calibrate::run(args),
         Command::Inspect(args) => cmd::inspect::run(args),

@@ -4,4 +4,5 @@ pub mod bench;
 pub mod calibrate;
 pub mod dynamics;
 pub mod inspect;
+pub mod schedule;
 pub mod simulate;

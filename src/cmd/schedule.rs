@@ -1,0 +1,168 @@
+//! `arcgen schedule`: critical path, lower bounds and an optimal (or best-found) schedule of
+//! a robot's task graph or of an STG file, with an optional Gantt chart.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use arcgen::RobotArg;
+use arcgen_codegen::kernel::SymbolicLaw;
+use arcgen_codegen::partition::{Grain, Partition};
+use arcgen_controller::schedule::{
+    Budget, CommModel, Edge, Schedule, Task, TaskGraph, cp_misf, critical_path, density_lower_bound, df_ihs, read_stg,
+    simple_lower_bound,
+};
+
+/// Options of `arcgen schedule`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Built-in robot whose task graph is scheduled.
+    #[arg(long, default_value = "puma560")]
+    robot: RobotArg,
+    /// Grain: `coarse`, `fine`, or an average number of operations per task.
+    #[arg(long, default_value = "coarse")]
+    grain: String,
+    /// Number of processors.
+    #[arg(long, default_value_t = 2)]
+    procs: usize,
+    /// Algorithm.
+    #[arg(long, value_enum, default_value_t = Algo::Dfihs)]
+    algo: Algo,
+    /// Schedule this Standard Task Graph Set file instead of a robot's graph.
+    #[arg(long)]
+    stg: Option<PathBuf>,
+    /// Communication model `LATENCY,PER_SCALAR` (same unit as task costs): an edge between
+    /// processors delays its successor by `latency + volume × per_scalar`.
+    #[arg(long, value_parser = parse_comm)]
+    comm: Option<CommModel>,
+    /// DF/IHS time budget in milliseconds.
+    #[arg(long, default_value_t = 1000)]
+    budget_ms: u64,
+    /// Write a Gantt chart (SVG) of the schedule here.
+    #[arg(long)]
+    gantt: Option<PathBuf>,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Scheduling algorithm.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Algo {
+    /// Depth-first implicit heuristic search (optimal when it proves so).
+    Dfihs,
+    /// Critical path / most immediate successors first list scheduling.
+    Cpmisf,
+}
+
+fn parse_comm(s: &str) -> Result<CommModel, String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let [l, p] = parts.as_slice() else {
+        return Err(format!("expected LATENCY,PER_SCALAR (two integers), got `{s}`"));
+    };
+    let num = |x: &str, what: &str| x.trim().parse::<u64>().map_err(|e| format!("{what} `{x}`: {e}"));
+    Ok(CommModel { latency: num(l, "latency")?, per_scalar: num(p, "per-scalar cost")? })
+}
+
+/// The task graph to schedule and a description of where it came from.
+fn graph(args: &Args) -> Result<(TaskGraph, String), Box<dyn std::error::Error>> {
+    if let Some(path) = &args.stg {
+        return Ok((read_stg(path)?, path.display().to_string()));
+    }
+    let built = args.robot.built()?;
+    if let Some(g) = built.graph(&args.grain) {
+        return Ok((g.task_graph(), format!("{} {} (generated)", built.name, g.preset)));
+    }
+    let ops: u64 = args.grain.parse().map_err(|_| {
+        format!("--grain `{}`: expected `coarse`, `fine` or a positive number of operations per task", args.grain)
+    })?;
+    if ops == 0 {
+        return Err("--grain: operations per task must be positive".into());
+    }
+    let law = SymbolicLaw::trace(&built.robot()?);
+    let part = Partition::new(&law, Grain { name: "custom", ops });
+    let tasks = part
+        .tasks
+        .iter()
+        .map(|t| Task {
+            name: t.name.clone(),
+            cost: t.cost,
+            preds: t.preds.iter().map(|&(p, v)| Edge { from: p, volume: v }).collect(),
+        })
+        .collect();
+    Ok((TaskGraph::new(tasks)?, format!("{} at {ops} ops/task", built.name)))
+}
+
+/// Schedules and reports.
+pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
+    if args.procs == 0 {
+        return Err("--procs must be at least 1".into());
+    }
+    let (graph, source) = graph(&args)?;
+    let comm = args.comm.unwrap_or_else(CommModel::none);
+    let m = args.procs;
+    let (cp, total) = (critical_path(&graph), graph.total_work());
+    let simple = simple_lower_bound(&graph, m);
+    let started = Instant::now();
+    let list = cp_misf(&graph, m, &comm);
+    let (schedule, lower_bound, optimal, nodes, stop): (Schedule, u64, bool, u64, String) = match args.algo {
+        Algo::Cpmisf => {
+            let lb = density_lower_bound(&graph, m).max(simple);
+            let optimal = list.length == lb;
+            (list.clone(), lb, optimal, 0, if optimal { "reached the lower bound" } else { "heuristic" }.into())
+        }
+        Algo::Dfihs => {
+            let r = df_ihs(&graph, m, &comm, Budget::time(Duration::from_millis(args.budget_ms)));
+            (r.schedule, r.lower_bound, r.optimal, r.nodes, format!("{:?}", r.stop))
+        }
+    };
+    let millis = started.elapsed().as_secs_f64() * 1e3;
+    schedule.validate(&graph, &comm)?;
+    if let Some(path) = &args.gantt {
+        let title = format!("{source}: {m} processors, length {} ({:?})", schedule.length, args.algo);
+        arcgen::gantt::write_atomically(path, &arcgen::gantt::svg(&graph, &schedule, &title)?)
+            .map_err(|e| format!("{}: cannot write the Gantt chart: {e}", path.display()))?;
+    }
+    let assignment = schedule.assignment();
+    if args.json {
+        let v = serde_json::json!({
+            "source": source,
+            "procs": m,
+            "algo": format!("{:?}", args.algo).to_lowercase(),
+            "comm": {"latency": comm.latency, "per_scalar": comm.per_scalar},
+            "tasks": graph.len(),
+            "total": total,
+            "cp": cp,
+            "simple_lower_bound": simple,
+            "lower_bound": lower_bound,
+            "length": schedule.length,
+            "cpmisf_length": list.length,
+            "optimal": optimal,
+            "stop": stop,
+            "nodes": nodes,
+            "millis": millis,
+            "assignment": assignment,
+        });
+        println!("{v}");
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!("{source}: {} tasks, total work {total}, critical path {cp}", graph.len());
+    if !comm.is_free() {
+        println!("communication: latency {} + {} per scalar", comm.latency, comm.per_scalar);
+    }
+    println!("processors {m}: lower bound {lower_bound} (max(CP, ⌈work/m⌉) = {simple})");
+    println!("CP/MISF length {}", list.length);
+    let verdict = if optimal { "optimal (proved)" } else { "best found, not proved optimal" };
+    println!(
+        "{:?} length {} — {verdict}; gap to the bound {}; {stop}; {nodes} nodes, {millis:.1} ms",
+        args.algo,
+        schedule.length,
+        schedule.length - lower_bound.min(schedule.length)
+    );
+    for (p, tasks) in assignment.iter().enumerate() {
+        let busy: u64 = tasks.iter().map(|&t| graph.tasks()[t].cost).sum();
+        let list: Vec<String> = tasks.iter().map(usize::to_string).collect();
+        println!("  P{p} (busy {busy}): {}", list.join(" "));
+    }
+    Ok(ExitCode::SUCCESS)
+}
