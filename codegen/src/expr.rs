@@ -42,7 +42,17 @@ pub enum Node {
 pub struct Graph {
     nodes: Vec<Node>,
     index: HashMap<Node, NodeId>,
+    /// Linear forms of additive nodes, computed on demand (see [`Graph::linear`]).
+    linear: HashMap<NodeId, Linear>,
+    /// Set while a sum is rebuilt from its linear form (no nested rebuilding).
+    rebuilding: bool,
 }
+
+/// A node as `Σ c_i · atom_i` over non-additive atoms, sorted by atom; `None` when too large.
+type Linear = Option<Vec<(NodeId, f64)>>;
+
+/// Largest linear form tracked: bigger sums count as atoms (correct, only less folding).
+const MAX_TERMS: usize = 12;
 
 impl Graph {
     /// An empty graph.
@@ -110,6 +120,55 @@ impl Graph {
         }
     }
 
+    /// The linear form of a node: sums, differences, negations and constant multiples are
+    /// flattened into `Σ c_i · atom_i`; anything else is an atom with coefficient 1.
+    fn linear(&mut self, id: NodeId) -> Linear {
+        if let Some(l) = self.linear.get(&id) {
+            return l.clone();
+        }
+        let scaled = |l: Linear, k: f64| l.map(|v| v.into_iter().map(|(a, c)| (a, c * k)).collect::<Vec<_>>());
+        let form = match self.node(id) {
+            Node::Add(x, y) => combine(self.linear(x), self.linear(y), 1.0),
+            Node::Sub(x, y) => combine(self.linear(x), self.linear(y), -1.0),
+            Node::Neg(x) => scaled(self.linear(x), -1.0),
+            Node::Mul(c, x) if self.constant_value(c).is_some() => {
+                let k = self.constant_value(c).unwrap_or_default();
+                scaled(self.linear(x), k)
+            }
+            _ => Some(vec![(id, 1.0)]),
+        };
+        self.linear.insert(id, form.clone());
+        form
+    }
+
+    /// `a + sign·b` rebuilt from the merged linear form when terms cancel (e.g.
+    /// `(x − y) + (y − x) = 0`, which arises in `v ×* (R w) + w ×* (R v)`); `None` otherwise.
+    fn cancel(&mut self, a: NodeId, b: NodeId, sign: f64) -> Option<NodeId> {
+        if self.rebuilding {
+            return None;
+        }
+        let (la, lb) = (self.linear(a)?, self.linear(b)?);
+        let before = la.len() + lb.len();
+        let merged = combine(Some(la), Some(lb), sign)?;
+        if merged.len() >= before {
+            return None;
+        }
+        self.rebuilding = true;
+        let mut acc: Option<NodeId> = None;
+        for (atom, c) in merged {
+            let k = self.constant(c.abs());
+            let term = self.mul(k, atom);
+            acc = Some(match (acc, c < 0.0) {
+                (None, false) => term,
+                (None, true) => self.neg(term),
+                (Some(s), false) => self.add(s, term),
+                (Some(s), true) => self.sub(s, term),
+            });
+        }
+        self.rebuilding = false;
+        Some(acc.unwrap_or_else(|| self.constant(0.0)))
+    }
+
     /// `a + b`.
     pub fn add(&mut self, a: NodeId, b: NodeId) -> NodeId {
         match (self.constant_value(a), self.constant_value(b)) {
@@ -125,6 +184,9 @@ impl Graph {
                 return self.sub(a, c);
             }
             _ => {}
+        }
+        if let Some(r) = self.cancel(a, b, 1.0) {
+            return r;
         }
         for (p, other) in [(b, a), (a, b)] {
             if let Some((c, x)) = self.negative_product(p) {
@@ -158,6 +220,9 @@ impl Graph {
                 return self.add(a, c);
             }
             _ => {}
+        }
+        if let Some(r) = self.cancel(a, b, -1.0) {
+            return r;
         }
         if let Some((c, x)) = self.negative_product(b) {
             let k = self.constant(-c);
@@ -303,6 +368,28 @@ impl Graph {
     }
 }
 
+/// `a + sign·b` of two linear forms, equal atoms merged and zero coefficients dropped.
+fn combine(a: Linear, b: Linear, sign: f64) -> Linear {
+    let (a, b) = (a?, b?);
+    let mut out: Vec<(NodeId, f64)> = Vec::with_capacity(a.len() + b.len());
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() || j < b.len() {
+        let take_a = j == b.len() || (i < a.len() && a[i].0 <= b[j].0);
+        let take_b = i == a.len() || (j < b.len() && b[j].0 <= a[i].0);
+        let (atom, c) = match (take_a, take_b) {
+            (true, true) => (a[i].0, a[i].1 + sign * b[j].1),
+            (true, false) => (a[i].0, a[i].1),
+            _ => (b[j].0, sign * b[j].1),
+        };
+        i += usize::from(take_a);
+        j += usize::from(take_b);
+        if c != 0.0 {
+            out.push((atom, c));
+        }
+    }
+    (out.len() <= MAX_TERMS).then_some(out)
+}
+
 thread_local! {
     static CURRENT: RefCell<Option<Graph>> = const { RefCell::new(None) };
 }
@@ -438,6 +525,25 @@ mod tests {
         let half_x = g.mul(half, x);
         assert_eq!(g.add(y, minus_half_x), g.sub(y, half_x), "y + (−c)·x = y − c·x");
         assert_eq!(g.sub(y, minus_half_x), g.add(y, half_x), "y − (−c)·x = y + c·x");
+    }
+
+    #[test]
+    fn opposite_terms_cancel_across_sums() {
+        let (mut g, x, y) = graph();
+        let z = g.input(2);
+        let (xy, yx) = (g.mul(x, y), g.mul(y, x));
+        let (d1, d2) = (g.sub(xy, z), g.sub(z, yx));
+        assert_eq!(g.add(d1, d2), g.constant(0.0), "(xy − z) + (z − yx) = 0");
+        let xz = g.mul(x, z);
+        let (s1, s2) = (g.add(xy, xz), g.sub(xy, z));
+        let r = g.sub(s1, s2);
+        let expected = g.add(xz, z);
+        assert_eq!(r, expected, "(xy + xz) − (xy − z) = xz + z");
+        let half = g.constant(0.5);
+        let (hx, hx2) = (g.mul(half, x), g.mul(half, x));
+        let sum = g.add(hx, hx2);
+        let v = g.eval(&[3.0, 0.0, 0.0]);
+        assert_eq!(v[sum as usize], 3.0, "½x + ½x = x");
     }
 
     #[test]

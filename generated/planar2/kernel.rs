@@ -8,7 +8,7 @@ pub const INPUT_LEN: usize = 54;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 22;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [96, 73, 8, 4];
+pub const OPS: [u64; 4] = [79, 56, 8, 4];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [5346, 4726, 240, 4];
 /// One cycle of the Slotine–Li adaptive law specialised to `planar2`: reads the flat input (layout `arcgen_controller::law::Layout { n: 2 }`) and writes `τ` then `ȧ`.
@@ -61,13 +61,12 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let wd1_4 = qddr1 * X1_42 + 9.81 * X1_00;
     let e1_4 = v1_4 - w1_4;
     let f1_1_t1 = qdr1_t1 - qd_d1;
-    let f1_1_t2 = qd1 * w1_4;
-    let f1_1_t3 = v1_4 * f1_1_t1;
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    let f1_6_t1 = qd1 * f1_1_t1 - qd1 * qdr1;
+    let f1_5_1 = qd1 * qdr1;
+    let f1_6_t1 = qd1 * f1_1_t1 - f1_5_1;
     let adot1_7 = -(p1_7 * (s1 * wd1_4 + qddr1 * e1_4));
-    let f1_8_2 = 0.5 * (f1_1_t2 - f1_1_t3 - (f1_1_t2 + f1_1_t3)) - wd1_3;
-    let adot1_8 = -(p1_8 * (s1 * f1_8_2 + 0.5 * (e1_4 * f1_6_t1)));
+    let f1_10_3 = wd1_3 + v1_4 * f1_1_t1;
+    let adot1_8 = -(p1_8 * (0.5 * (e1_4 * f1_6_t1) - s1 * f1_10_3));
     let adot1_10 = -(p1_10 * (wd1_4 * e1_4));
     // link 2, upward pass
     let X2_01 = q2.sin();
@@ -86,31 +85,23 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e2_2 = v2_2 - w2_2;
     let e2_3 = v2_3 - w2_3;
     let e2_4 = v2_4 - w2_4;
-    let f2_1_t1 = v2_2 * w2_4;
-    let f2_1_t2 = v2_4 * w2_2;
-    let f2_1_t3 = v2_2 * w2_3;
-    let f2_1_t4 = v2_3 * w2_2;
+    let f2_1_t1 = v2_4 * w2_2;
     let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
-    let f2_5_t1 = v2_2 * w2_2;
-    let f2_5_t2 = f2_5_t1 + f2_5_t1;
-    let f2_7_2 = wd2_4 + 0.5 * (f2_1_t4 - f2_1_t3 + (f2_1_t3 + f2_1_t4));
-    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - 0.5 * (e2_3 * f2_5_t2) + wd2_2 * e2_4));
-    let f2_8_t1 = f2_1_t1 + f2_1_t2;
-    let f2_8_2 = 0.5 * (f2_8_t1 + (f2_1_t2 - f2_1_t1)) - wd2_3;
-    let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - wd2_2 * e2_3 - 0.5 * (e2_4 * f2_5_t2)));
-    let f2_9_1 = wd2_3 + 0.5 * (f2_1_t1 - f2_1_t2 - f2_8_t1);
-    let f2_10_t1 = v2_4 * w2_3;
-    let f2_10_t2 = v2_3 * w2_4;
-    let f2_10_t3 = f2_10_t2 - f2_10_t1 + (f2_10_t1 - f2_10_t2);
-    let adot2_10 = -(p2_10 * (0.5 * (e2_2 * f2_10_t3) + e2_3 * f2_9_1 + e2_4 * f2_7_2));
+    let f2_5_1 = v2_2 * w2_2;
+    let f2_7_2 = wd2_4 + v2_3 * w2_2;
+    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - e2_3 * f2_5_1 + wd2_2 * e2_4));
+    let f2_8_2 = f2_1_t1 - wd2_3;
+    let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - wd2_2 * e2_3 - e2_4 * f2_5_1));
+    let f2_9_1 = wd2_3 - f2_1_t1;
+    let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_4 * f2_7_2));
     // link 2, downward pass
-    let F2_2 = a2_3 * wd2_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2 + 0.5 * (a2_10 * f2_10_t3);
-    let F2_3 = a2_10 * f2_9_1 - (a2_8 * wd2_2 + 0.5 * (a2_7 * f2_5_t2));
-    let F2_4 = a2_7 * wd2_2 - 0.5 * (a2_8 * f2_5_t2) + a2_10 * f2_7_2;
+    let F2_2 = a2_3 * wd2_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
+    let F2_3 = a2_10 * f2_9_1 - (a2_7 * f2_5_1 + a2_8 * wd2_2);
+    let F2_4 = a2_7 * wd2_2 - a2_8 * f2_5_1 + a2_10 * f2_7_2;
     let tau2_t1 = F2_2 + X2_42 * F2_4;
     let tau2 = tau2_t1 - kd2 * s2;
     // link 1, downward pass
-    let F1_2 = tau2_t1 + a1_3 * qddr1 + a1_7 * wd1_4 + a1_8 * f1_8_2;
+    let F1_2 = tau2_t1 + a1_3 * qddr1 + a1_7 * wd1_4 - a1_8 * f1_10_3;
     let F1_4 = X2_01 * F2_3 + X2_00 * F2_4 + a1_7 * qddr1 + 0.5 * (a1_8 * f1_6_t1)
         + a1_10 * wd1_4;
     let tau1 = F1_2 + X1_42 * F1_4 - kd1 * s1;

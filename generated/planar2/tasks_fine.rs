@@ -4,7 +4,7 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 115;
+pub const ARENA_LEN: usize = 106;
 /// Task 0 `up_1`: 33 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
@@ -77,16 +77,14 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[93], v2_3);
     store(&a[94], v2_4);
     store(&a[95], w2_2);
-    store(&a[96], w2_3);
-    store(&a[97], w2_4);
-    store(&a[98], wd2_2);
-    store(&a[99], wd2_3);
-    store(&a[100], wd2_4);
-    store(&a[101], e2_2);
-    store(&a[102], e2_3);
-    store(&a[103], e2_4);
+    store(&a[96], wd2_2);
+    store(&a[97], wd2_3);
+    store(&a[98], wd2_4);
+    store(&a[99], e2_2);
+    store(&a[100], e2_3);
+    store(&a[101], e2_4);
 }
-/// Task 2 `fshared_1+f_1^1..10`: 28 operations (estimate).
+/// Task 2 `fshared_1+f_1^1..10`: 23 operations (estimate).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd_d1 = load(&a[6]);
@@ -99,138 +97,98 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = load(&a[78]);
     let s1 = load(&a[79]);
     let v1_4 = load(&a[82]);
-    let w1_4 = load(&a[83]);
     let wd1_3 = load(&a[84]);
     let wd1_4 = load(&a[85]);
     let e1_4 = load(&a[86]);
     let f1_1_t1 = qdr1_t1 - qd_d1;
-    let f1_1_t2 = qd1 * w1_4;
-    let f1_1_t3 = v1_4 * f1_1_t1;
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    let f1_6_t1 = qd1 * f1_1_t1 - qd1 * qdr1;
+    let f1_5_1 = qd1 * qdr1;
+    let f1_6_t1 = qd1 * f1_1_t1 - f1_5_1;
     let adot1_7 = -(p1_7 * (s1 * wd1_4 + qddr1 * e1_4));
-    let f1_8_2 = 0.5 * (f1_1_t2 - f1_1_t3 - (f1_1_t2 + f1_1_t3)) - wd1_3;
-    let adot1_8 = -(p1_8 * (s1 * f1_8_2 + 0.5 * (e1_4 * f1_6_t1)));
+    let f1_10_3 = wd1_3 + v1_4 * f1_1_t1;
+    let adot1_8 = -(p1_8 * (0.5 * (e1_4 * f1_6_t1) - s1 * f1_10_3));
     let adot1_10 = -(p1_10 * (wd1_4 * e1_4));
     store(&a[87], f1_6_t1);
-    store(&a[88], f1_8_2);
+    store(&a[88], f1_10_3);
     store(&a[58], adot1_3);
     store(&a[62], adot1_7);
     store(&a[63], adot1_8);
     store(&a[65], adot1_10);
 }
-/// Task 3 `fshared_2`: 16 operations (estimate).
+/// Task 3 `fshared_2+f_2^1..10`: 28 operations (estimate).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let v2_2 = load(&a[92]);
-    let v2_3 = load(&a[93]);
-    let v2_4 = load(&a[94]);
-    let w2_2 = load(&a[95]);
-    let w2_3 = load(&a[96]);
-    let w2_4 = load(&a[97]);
-    let wd2_3 = load(&a[99]);
-    let wd2_4 = load(&a[100]);
-    let f2_1_t1 = v2_2 * w2_4;
-    let f2_1_t2 = v2_4 * w2_2;
-    let f2_1_t3 = v2_2 * w2_3;
-    let f2_1_t4 = v2_3 * w2_2;
-    let f2_5_t1 = v2_2 * w2_2;
-    let f2_5_t2 = f2_5_t1 + f2_5_t1;
-    let f2_7_2 = wd2_4 + 0.5 * (f2_1_t4 - f2_1_t3 + (f2_1_t3 + f2_1_t4));
-    let f2_8_t1 = f2_1_t1 + f2_1_t2;
-    let f2_9_1 = wd2_3 + 0.5 * (f2_1_t1 - f2_1_t2 - f2_8_t1);
-    store(&a[104], f2_1_t1);
-    store(&a[105], f2_1_t2);
-    store(&a[106], f2_5_t2);
-    store(&a[107], f2_7_2);
-    store(&a[108], f2_8_t1);
-    store(&a[110], f2_9_1);
-}
-/// Task 4 `f_2^1..10`: 36 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let p2_3 = load(&a[26]);
     let p2_7 = load(&a[30]);
     let p2_8 = load(&a[31]);
     let p2_10 = load(&a[33]);
+    let v2_2 = load(&a[92]);
     let v2_3 = load(&a[93]);
     let v2_4 = load(&a[94]);
-    let w2_3 = load(&a[96]);
-    let w2_4 = load(&a[97]);
-    let wd2_2 = load(&a[98]);
-    let wd2_3 = load(&a[99]);
-    let e2_2 = load(&a[101]);
-    let e2_3 = load(&a[102]);
-    let e2_4 = load(&a[103]);
-    let f2_1_t1 = load(&a[104]);
-    let f2_1_t2 = load(&a[105]);
-    let f2_5_t2 = load(&a[106]);
-    let f2_7_2 = load(&a[107]);
-    let f2_8_t1 = load(&a[108]);
-    let f2_9_1 = load(&a[110]);
+    let w2_2 = load(&a[95]);
+    let wd2_2 = load(&a[96]);
+    let wd2_3 = load(&a[97]);
+    let wd2_4 = load(&a[98]);
+    let e2_2 = load(&a[99]);
+    let e2_3 = load(&a[100]);
+    let e2_4 = load(&a[101]);
+    let f2_1_t1 = v2_4 * w2_2;
     let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
-    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - 0.5 * (e2_3 * f2_5_t2) + wd2_2 * e2_4));
-    let f2_8_2 = 0.5 * (f2_8_t1 + (f2_1_t2 - f2_1_t1)) - wd2_3;
-    let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - wd2_2 * e2_3 - 0.5 * (e2_4 * f2_5_t2)));
-    let f2_10_t1 = v2_4 * w2_3;
-    let f2_10_t2 = v2_3 * w2_4;
-    let f2_10_t3 = f2_10_t2 - f2_10_t1 + (f2_10_t1 - f2_10_t2);
-    let adot2_10 = -(p2_10 * (0.5 * (e2_2 * f2_10_t3) + e2_3 * f2_9_1 + e2_4 * f2_7_2));
-    store(&a[109], f2_8_2);
-    store(&a[111], f2_10_t3);
+    let f2_5_1 = v2_2 * w2_2;
+    let f2_7_2 = wd2_4 + v2_3 * w2_2;
+    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - e2_3 * f2_5_1 + wd2_2 * e2_4));
+    let f2_8_2 = f2_1_t1 - wd2_3;
+    let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - wd2_2 * e2_3 - e2_4 * f2_5_1));
+    let f2_9_1 = wd2_3 - f2_1_t1;
+    let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_4 * f2_7_2));
+    store(&a[102], f2_5_1);
+    store(&a[103], f2_7_2);
+    store(&a[104], f2_8_2);
+    store(&a[105], f2_9_1);
     store(&a[68], adot2_3);
     store(&a[72], adot2_7);
     store(&a[73], adot2_8);
     store(&a[75], adot2_10);
 }
-/// Task 5 `down_2`: 25 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 4 `down_2+down_1`: 40 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[3]);
-    let kd2 = load(&a[13]);
-    let a2_3 = load(&a[46]);
-    let a2_7 = load(&a[50]);
-    let a2_8 = load(&a[51]);
-    let a2_10 = load(&a[53]);
-    let qdr2 = load(&a[80]);
-    let X2_42 = load(&a[91]);
-    let wd2_2 = load(&a[98]);
-    let f2_5_t2 = load(&a[106]);
-    let f2_7_2 = load(&a[107]);
-    let f2_8_2 = load(&a[109]);
-    let f2_9_1 = load(&a[110]);
-    let f2_10_t3 = load(&a[111]);
-    let s2 = qd2 - qdr2;
-    let F2_2 = a2_3 * wd2_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2 + 0.5 * (a2_10 * f2_10_t3);
-    let F2_3 = a2_10 * f2_9_1 - (a2_8 * wd2_2 + 0.5 * (a2_7 * f2_5_t2));
-    let F2_4 = a2_7 * wd2_2 - 0.5 * (a2_8 * f2_5_t2) + a2_10 * f2_7_2;
-    let tau2_t1 = F2_2 + X2_42 * F2_4;
-    let tau2 = tau2_t1 - kd2 * s2;
-    store(&a[112], F2_3);
-    store(&a[113], F2_4);
-    store(&a[114], tau2_t1);
-    store(&a[55], tau2);
-}
-/// Task 6 `down_1`: 20 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[12]);
+    let kd2 = load(&a[13]);
     let a1_3 = load(&a[36]);
     let a1_7 = load(&a[40]);
     let a1_8 = load(&a[41]);
     let a1_10 = load(&a[43]);
+    let a2_3 = load(&a[46]);
+    let a2_7 = load(&a[50]);
+    let a2_8 = load(&a[51]);
+    let a2_10 = load(&a[53]);
     let qddr1 = load(&a[78]);
     let s1 = load(&a[79]);
+    let qdr2 = load(&a[80]);
     let X1_42 = load(&a[81]);
     let wd1_4 = load(&a[85]);
     let f1_6_t1 = load(&a[87]);
-    let f1_8_2 = load(&a[88]);
+    let f1_10_3 = load(&a[88]);
     let X2_01 = load(&a[89]);
     let X2_00 = load(&a[90]);
-    let F2_3 = load(&a[112]);
-    let F2_4 = load(&a[113]);
-    let tau2_t1 = load(&a[114]);
-    let F1_2 = tau2_t1 + a1_3 * qddr1 + a1_7 * wd1_4 + a1_8 * f1_8_2;
+    let X2_42 = load(&a[91]);
+    let wd2_2 = load(&a[96]);
+    let f2_5_1 = load(&a[102]);
+    let f2_7_2 = load(&a[103]);
+    let f2_8_2 = load(&a[104]);
+    let f2_9_1 = load(&a[105]);
+    let s2 = qd2 - qdr2;
+    let F2_2 = a2_3 * wd2_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
+    let F2_3 = a2_10 * f2_9_1 - (a2_7 * f2_5_1 + a2_8 * wd2_2);
+    let F2_4 = a2_7 * wd2_2 - a2_8 * f2_5_1 + a2_10 * f2_7_2;
+    let tau2_t1 = F2_2 + X2_42 * F2_4;
+    let tau2 = tau2_t1 - kd2 * s2;
+    let F1_2 = tau2_t1 + a1_3 * qddr1 + a1_7 * wd1_4 - a1_8 * f1_10_3;
     let F1_4 = X2_01 * F2_3 + X2_00 * F2_4 + a1_7 * qddr1 + 0.5 * (a1_8 * f1_6_t1)
         + a1_10 * wd1_4;
     let tau1 = F1_2 + X1_42 * F1_4 - kd1 * s1;
     store(&a[54], tau1);
+    store(&a[55], tau2);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -255,33 +213,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "fshared_1+f_1^1..10",
-            cost: 28,
-            preds: &[(0, 9)],
+            cost: 23,
+            preds: &[(0, 8)],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_2",
-            cost: 16,
-            preds: &[(1, 8)],
+            name: "fshared_2+f_2^1..10",
+            cost: 28,
+            preds: &[(1, 10)],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..10",
-            cost: 36,
-            preds: &[(1, 9), (3, 6)],
+            name: "down_2+down_1",
+            cost: 40,
+            preds: &[(0, 4), (1, 5), (2, 2), (3, 4)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_2",
-            cost: 25,
-            preds: &[(1, 3), (3, 3), (4, 2)],
-            run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_1",
-            cost: 20,
-            preds: &[(0, 4), (1, 2), (2, 2), (5, 3)],
-            run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[

@@ -4,7 +4,7 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 906;
+pub const ARENA_LEN: usize = 826;
 /// Task 0 `up_1`: 7 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
@@ -104,7 +104,7 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let wd2_t5 = load(&a[263]);
     let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
     let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
-    let f2_7_t8 = wd2_t5 - wd2_t4;
+    let f2_7_t3 = wd2_t5 - wd2_t4;
     let X3_01 = q3.sin();
     let X3_00 = q3.cos();
     let X3_52 = 0.0203 * (X3_01 * X3_01) + 0.0203 * (X3_00 * X3_00);
@@ -115,21 +115,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let v3_t4 = v2_0 * X3_01;
     let v3_t5 = v2_1 * X3_00;
     let v3_2 = v3_t5 - v3_t4;
-    let n634 = 0.15005 * v3_t5 - 0.15005 * v3_t4;
+    let n630 = 0.15005 * v3_t5 - 0.15005 * v3_t4;
     store(&a[235], qdr3);
     store(&a[236], qddr3);
-    store(&a[317], f2_7_t8);
-    store(&a[332], X3_01);
-    store(&a[333], X3_00);
-    store(&a[334], X3_52);
-    store(&a[335], v3_t1);
-    store(&a[336], v3_t2);
-    store(&a[337], v3_t3);
-    store(&a[338], v3_0);
-    store(&a[339], v3_t4);
-    store(&a[340], v3_t5);
-    store(&a[341], v3_2);
-    store(&a[342], n634);
+    store(&a[307], f2_7_t3);
+    store(&a[320], X3_01);
+    store(&a[321], X3_00);
+    store(&a[322], X3_52);
+    store(&a[323], v3_t1);
+    store(&a[324], v3_t2);
+    store(&a[325], v3_t3);
+    store(&a[326], v3_0);
+    store(&a[327], v3_t4);
+    store(&a[328], v3_t5);
+    store(&a[329], v3_2);
+    store(&a[330], n630);
 }
 /// Task 3 `fshared_1+f_1^1..10`: 3 operations (estimate).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -139,7 +139,7 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let adot1_2 = -(p1_2 * (qddr1 * s1));
     store(&a[169], adot1_2);
 }
-/// Task 4 `fshared_2`: 49 operations (estimate).
+/// Task 4 `fshared_2`: 28 operations (estimate).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qd_d2 = load(&a[19]);
@@ -152,47 +152,34 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let v2_4 = load(&a[252]);
     let w2_0 = load(&a[253]);
     let w2_1 = load(&a[254]);
-    let w2_4 = load(&a[255]);
     let wd2_4 = load(&a[261]);
     let wd2_5 = load(&a[264]);
     let e2_1 = load(&a[266]);
     let f2_1_t1 = qdr2_t1 - qd_d2;
     let f2_1_t2 = v2_1 * f2_1_t1;
     let f2_1_t3 = qd2 * w2_1;
-    let f2_1_t4 = f2_1_t2 + f2_1_t3;
-    let f2_1_t5 = qdr2 * v2_0;
-    let f2_1_t6 = qd2 * w2_0;
-    let f2_1_t7 = f2_1_t5 - f2_1_t6;
-    let f2_1_t8 = v2_0 * w2_1;
-    let f2_1_t9 = v2_1 * w2_0;
-    let f2_1_t10 = f2_1_t9 - f2_1_t8;
-    let f2_1_t11 = v2_1 * w2_1;
-    let f2_1_t12 = 0.4318 * f2_1_t11;
-    let f2_1_t13 = f2_1_t12 + qd2 * w2_4;
-    let f2_1_t14 = v2_4 * f2_1_t1;
-    let f2_1_t15 = f2_1_t13 + f2_1_t14;
-    let f2_1_t16 = 0.4318 * f2_1_t9;
-    let f2_1_t17 = 0.4318 * f2_1_t8;
-    let f2_1_t18 = v2_0 * w2_4;
-    let f2_1_t19 = v2_4 * w2_0;
-    let f2_1_t20 = f2_1_t5 + f2_1_t6;
-    let f2_1_t21 = f2_1_t8 + f2_1_t9;
-    let adot2_1_t1 = 0.5 * (e2_1 * f2_1_t20);
-    let adot2_1_t2 = 0.5 * (s2 * f2_1_t21);
+    let f2_1_t4 = qdr2 * v2_0;
+    let f2_1_t5 = qd2 * w2_0;
+    let f2_1_t6 = v2_0 * w2_1;
+    let f2_1_t7 = v2_1 * w2_0;
+    let f2_1_t8 = v2_1 * w2_1;
+    let f2_1_t9 = v2_4 * f2_1_t1;
+    let f2_1_t10 = v2_4 * w2_0;
+    let f2_1_t11 = f2_1_t4 + f2_1_t5;
+    let f2_1_t12 = f2_1_t6 + f2_1_t7;
+    let adot2_1_t1 = 0.5 * (e2_1 * f2_1_t11);
+    let adot2_1_t2 = 0.5 * (s2 * f2_1_t12);
     let f2_3_t1 = qdr2 * v2_1;
-    let f2_3_t2 = f2_1_t3 + f2_3_t1;
     let f2_4_t1 = v2_0 * w2_0;
+    let f2_4_t2 = 2.0 * f2_1_t8;
+    let f2_4_t3 = 2.0 * f2_4_t1;
     let f2_5_t1 = qd2 * qdr2;
-    let f2_5_0 = qddr2 + 0.5 * (f2_1_t10 + f2_1_t21);
+    let f2_5_0 = qddr2 + f2_1_t7;
     let f2_6_t1 = qd2 * f2_1_t1;
-    let f2_7_t1 = 0.4318 * f2_1_t3;
-    let f2_7_t2 = v2_1 * w2_4;
-    let f2_7_t3 = 0.4318 * f2_3_t1;
-    let f2_7_t4 = v2_4 * w2_1;
-    let f2_7_t5 = 0.4318 * f2_1_t2;
-    let f2_7_t7 = f2_1_t18 + f2_1_t19;
-    let f2_7_2 = wd2_4 + 0.5 * (f2_1_t16 - f2_1_t17 + (f2_1_t16 + f2_1_t17));
-    let f2_8_0 = wd2_5 + 0.5 * (f2_1_t19 - f2_1_t18 + f2_7_t7);
+    let f2_7_t1 = 0.4318 * f2_3_t1;
+    let f2_7_2 = wd2_4 + 0.4318 * f2_1_t7;
+    let f2_8_t2 = 0.8636 * f2_1_t8;
+    let f2_8_0 = wd2_5 + f2_1_t10;
     store(&a[271], f2_1_t1);
     store(&a[272], f2_1_t2);
     store(&a[273], f2_1_t3);
@@ -200,88 +187,27 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[275], f2_1_t5);
     store(&a[276], f2_1_t6);
     store(&a[277], f2_1_t7);
-    store(&a[278], f2_1_t9);
-    store(&a[279], f2_1_t10);
-    store(&a[280], f2_1_t11);
-    store(&a[281], f2_1_t12);
-    store(&a[282], f2_1_t13);
-    store(&a[283], f2_1_t14);
-    store(&a[284], f2_1_t15);
-    store(&a[285], f2_1_t16);
-    store(&a[286], f2_1_t17);
-    store(&a[287], f2_1_t18);
-    store(&a[288], f2_1_t19);
-    store(&a[289], f2_1_t20);
-    store(&a[290], f2_1_t21);
-    store(&a[292], adot2_1_t1);
-    store(&a[293], adot2_1_t2);
-    store(&a[296], f2_3_t2);
-    store(&a[298], f2_4_t1);
-    store(&a[302], f2_5_t1);
-    store(&a[304], f2_5_0);
-    store(&a[306], f2_6_t1);
-    store(&a[310], f2_7_t1);
-    store(&a[311], f2_7_t2);
-    store(&a[312], f2_7_t3);
-    store(&a[313], f2_7_t4);
-    store(&a[314], f2_7_t5);
-    store(&a[316], f2_7_t7);
-    store(&a[319], f2_7_2);
-    store(&a[323], f2_8_0);
+    store(&a[278], f2_1_t8);
+    store(&a[279], f2_1_t9);
+    store(&a[280], f2_1_t10);
+    store(&a[281], f2_1_t11);
+    store(&a[282], f2_1_t12);
+    store(&a[284], adot2_1_t1);
+    store(&a[285], adot2_1_t2);
+    store(&a[288], f2_3_t1);
+    store(&a[291], f2_4_t1);
+    store(&a[292], f2_4_t2);
+    store(&a[293], f2_4_t3);
+    store(&a[297], f2_5_t1);
+    store(&a[299], f2_5_0);
+    store(&a[301], f2_6_t1);
+    store(&a[305], f2_7_t1);
+    store(&a[309], f2_7_2);
+    store(&a[312], f2_8_t2);
+    store(&a[314], f2_8_0);
 }
-/// Task 5 `f_2^9..10`: 47 operations (estimate).
+/// Task 5 `f_2^1..4`: 50 operations (estimate).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_9 = load(&a[60]);
-    let p2_10 = load(&a[61]);
-    let qdr2 = load(&a[232]);
-    let s2 = load(&a[234]);
-    let v2_4 = load(&a[252]);
-    let wd2_0 = load(&a[256]);
-    let wd2_3 = load(&a[260]);
-    let wd2_4 = load(&a[261]);
-    let e2_0 = load(&a[265]);
-    let e2_1 = load(&a[266]);
-    let e2_4 = load(&a[267]);
-    let e2_5 = load(&a[270]);
-    let f2_1_t4 = load(&a[274]);
-    let f2_1_t9 = load(&a[278]);
-    let f2_1_t11 = load(&a[280]);
-    let f2_1_t12 = load(&a[281]);
-    let f2_1_t13 = load(&a[282]);
-    let f2_1_t15 = load(&a[284]);
-    let f2_1_t16 = load(&a[285]);
-    let f2_1_t17 = load(&a[286]);
-    let f2_3_t2 = load(&a[296]);
-    let f2_4_t1 = load(&a[298]);
-    let f2_7_t2 = load(&a[311]);
-    let f2_7_t4 = load(&a[313]);
-    let f2_7_2 = load(&a[319]);
-    let f2_8_0 = load(&a[323]);
-    let f2_9_t1 = f2_1_t11 + f2_4_t1;
-    let f2_9_t2 = f2_7_t2 - f2_7_t4 + (f2_7_t4 - f2_7_t2);
-    let f2_9_t3 = f2_9_t1 + f2_9_t1;
-    let f2_9_0 = 0.5 * (-0.4318 * f2_1_t9 - f2_1_t17 + (f2_1_t17 - f2_1_t16)) - wd2_4;
-    let f2_9_1 = wd2_3
-        + 0.5 * (f2_1_t15 - f2_1_t12 - (f2_1_t13 + (f2_1_t12 + qdr2 * v2_4)));
-    let f2_9_4 = 0.5 * (f2_3_t2 - f2_1_t4) - wd2_0;
-    let adot2_9 = -(p2_9
-        * (e2_0 * f2_9_0 + e2_1 * f2_9_1 + 0.5 * (s2 * f2_9_t2) + e2_4 * f2_9_4
-            - 0.5 * (e2_5 * f2_9_t3)));
-    let f2_10_t1 = 0.4318 * f2_7_t2;
-    let f2_10_t2 = 0.4318 * f2_7_t4;
-    let f2_10_t3 = f2_10_t1 - f2_10_t2 + (f2_10_t2 - f2_10_t1);
-    let adot2_10 = -(p2_10 * (0.5 * (e2_0 * f2_10_t3) + e2_4 * f2_7_2 + e2_5 * f2_8_0));
-    store(&a[326], f2_9_t2);
-    store(&a[327], f2_9_t3);
-    store(&a[328], f2_9_0);
-    store(&a[329], f2_9_1);
-    store(&a[330], f2_9_4);
-    store(&a[331], f2_10_t3);
-    store(&a[186], adot2_9);
-    store(&a[187], adot2_10);
-}
-/// Task 6 `f_2^1..4`: 44 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[52]);
     let p2_2 = load(&a[53]);
     let p2_3 = load(&a[54]);
@@ -297,39 +223,88 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let f2_1_t2 = load(&a[272]);
     let f2_1_t3 = load(&a[273]);
     let f2_1_t4 = load(&a[274]);
+    let f2_1_t5 = load(&a[275]);
     let f2_1_t6 = load(&a[276]);
     let f2_1_t7 = load(&a[277]);
-    let f2_1_t10 = load(&a[279]);
-    let f2_1_t11 = load(&a[280]);
-    let adot2_1_t1 = load(&a[292]);
-    let adot2_1_t2 = load(&a[293]);
-    let f2_3_t2 = load(&a[296]);
-    let f2_4_t1 = load(&a[298]);
-    let f2_1_0 = wd2_0 + 0.5 * f2_1_t4;
+    let adot2_1_t1 = load(&a[284]);
+    let adot2_1_t2 = load(&a[285]);
+    let f2_3_t1 = load(&a[288]);
+    let f2_4_t2 = load(&a[292]);
+    let f2_4_t3 = load(&a[293]);
+    let f2_1_0 = wd2_0 + 0.5 * (f2_1_t2 + f2_1_t3);
     let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + adot2_1_t1 - adot2_1_t2));
     let f2_2_t1 = f2_1_t2 - f2_1_t3;
-    let f2_2_1 = wd2_1 + 0.5 * f2_1_t7;
+    let f2_2_1 = wd2_1 + 0.5 * (f2_1_t4 - f2_1_t5);
     let adot2_2 = -(p2_2 * (adot2_1_t2 + (0.5 * (e2_0 * f2_2_t1) + e2_1 * f2_2_1)));
-    let f2_3_2 = qddr2 + 0.5 * f2_1_t10;
+    let f2_3_t2 = f2_1_t3 + f2_3_t1;
+    let f2_3_2 = qddr2 + 0.5 * (f2_1_t7 - f2_1_t6);
     let adot2_3 = -(p2_3 * (0.5 * (e2_0 * f2_3_t2) - adot2_1_t1 + s2 * f2_3_2));
-    let f2_4_t2 = f2_4_t1 - f2_1_t11;
-    let f2_4_t3 = f2_4_t2 + f2_4_t2;
-    let f2_4_0 = wd2_1 + 0.5 * (f2_1_t7 + (v2_0 * f2_1_t1 - f2_1_t6));
-    let f2_4_1 = wd2_0 + 0.5 * (f2_1_t4 + f2_3_t2);
-    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + 0.5 * (s2 * f2_4_t3)));
-    store(&a[291], f2_1_0);
-    store(&a[294], f2_2_t1);
-    store(&a[295], f2_2_1);
-    store(&a[297], f2_3_2);
-    store(&a[299], f2_4_t3);
-    store(&a[300], f2_4_0);
-    store(&a[301], f2_4_1);
+    let f2_4_t4 = f2_4_t3 - f2_4_t2;
+    let f2_4_0 = wd2_1 + 0.5 * (v2_0 * f2_1_t1 + (f2_1_t4 - 2.0 * f2_1_t5));
+    let f2_4_1 = wd2_0 + 0.5 * (f2_3_t1 + (f2_1_t2 + 2.0 * f2_1_t3));
+    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + 0.5 * (s2 * f2_4_t4)));
+    store(&a[283], f2_1_0);
+    store(&a[286], f2_2_t1);
+    store(&a[287], f2_2_1);
+    store(&a[289], f2_3_t2);
+    store(&a[290], f2_3_2);
+    store(&a[294], f2_4_t4);
+    store(&a[295], f2_4_0);
+    store(&a[296], f2_4_1);
     store(&a[178], adot2_1);
     store(&a[179], adot2_2);
     store(&a[180], adot2_3);
     store(&a[181], adot2_4);
 }
-/// Task 7 `f_2^5..7`: 58 operations (estimate).
+/// Task 6 `f_2^8..9`: 43 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_8 = load(&a[59]);
+    let p2_9 = load(&a[60]);
+    let qdr2 = load(&a[232]);
+    let s2 = load(&a[234]);
+    let v2_4 = load(&a[252]);
+    let wd2_0 = load(&a[256]);
+    let wd2_3 = load(&a[260]);
+    let e2_0 = load(&a[265]);
+    let e2_1 = load(&a[266]);
+    let e2_4 = load(&a[267]);
+    let e2_5 = load(&a[270]);
+    let f2_1_t2 = load(&a[272]);
+    let f2_1_t3 = load(&a[273]);
+    let f2_1_t8 = load(&a[278]);
+    let f2_1_t9 = load(&a[279]);
+    let f2_3_t1 = load(&a[288]);
+    let f2_4_t1 = load(&a[291]);
+    let f2_4_t3 = load(&a[293]);
+    let f2_5_t1 = load(&a[297]);
+    let f2_6_t1 = load(&a[301]);
+    let f2_7_t1 = load(&a[305]);
+    let f2_7_2 = load(&a[309]);
+    let f2_8_t2 = load(&a[312]);
+    let f2_8_0 = load(&a[314]);
+    let f2_8_t1 = -0.4318 * f2_1_t2 - f2_7_t1;
+    let f2_8_t3 = f2_6_t1 + (-2.0 * f2_4_t1 - f2_5_t1);
+    let f2_8_2 = 0.5 * (f2_8_t2 - 2.0 * f2_1_t9) - wd2_3;
+    let f2_8_5 = wd2_0 + f2_1_t3;
+    let adot2_8 = -(p2_8
+        * (e2_0 * f2_8_0 + 0.5 * (e2_1 * f2_8_t1) + s2 * f2_8_2 + 0.5 * (e2_4 * f2_8_t3)
+            + e2_5 * f2_8_5));
+    let f2_9_t1 = -2.0 * f2_1_t8 - f2_4_t3;
+    let f2_9_1 = wd2_3 + 0.5 * (f2_1_t9 - f2_8_t2 - qdr2 * v2_4);
+    let f2_9_4 = 0.5 * (f2_3_t1 - f2_1_t2) - wd2_0;
+    let adot2_9 = -(p2_9
+        * (e2_1 * f2_9_1 - e2_0 * f2_7_2 + e2_4 * f2_9_4 + 0.5 * (e2_5 * f2_9_t1)));
+    store(&a[311], f2_8_t1);
+    store(&a[313], f2_8_t3);
+    store(&a[315], f2_8_2);
+    store(&a[316], f2_8_5);
+    store(&a[317], f2_9_t1);
+    store(&a[318], f2_9_1);
+    store(&a[319], f2_9_4);
+    store(&a[185], adot2_8);
+    store(&a[186], adot2_9);
+}
+/// Task 7 `f_2^5..7`: 42 operations (estimate).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let p2_5 = load(&a[56]);
     let p2_6 = load(&a[57]);
@@ -344,93 +319,54 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let e2_1 = load(&a[266]);
     let e2_4 = load(&a[267]);
     let e2_5 = load(&a[270]);
+    let f2_1_t2 = load(&a[272]);
     let f2_1_t4 = load(&a[274]);
     let f2_1_t5 = load(&a[275]);
     let f2_1_t6 = load(&a[276]);
-    let f2_1_t7 = load(&a[277]);
-    let f2_1_t10 = load(&a[279]);
-    let f2_1_t11 = load(&a[280]);
-    let f2_1_t18 = load(&a[287]);
-    let f2_1_t19 = load(&a[288]);
-    let f2_1_t20 = load(&a[289]);
-    let f2_1_t21 = load(&a[290]);
-    let f2_3_t2 = load(&a[296]);
-    let f2_4_t1 = load(&a[298]);
-    let f2_5_t1 = load(&a[302]);
-    let f2_5_0 = load(&a[304]);
-    let f2_6_t1 = load(&a[306]);
-    let f2_7_t1 = load(&a[310]);
-    let f2_7_t2 = load(&a[311]);
-    let f2_7_t3 = load(&a[312]);
-    let f2_7_t4 = load(&a[313]);
-    let f2_7_t5 = load(&a[314]);
-    let f2_7_t7 = load(&a[316]);
-    let f2_7_t8 = load(&a[317]);
-    let f2_7_2 = load(&a[319]);
-    let f2_5_t2 = f2_5_t1 - f2_4_t1;
-    let f2_5_t3 = f2_5_t2 + f2_5_t2;
-    let f2_5_2 = wd2_0 + 0.5 * (f2_1_t4 - f2_3_t2);
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + 0.5 * (e2_1 * f2_5_t3) + s2 * f2_5_2));
-    let f2_6_t2 = f2_1_t11 - f2_5_t1 + (f2_1_t11 + f2_6_t1);
-    let f2_6_1 = qddr2 + 0.5 * (f2_1_t10 - f2_1_t21);
-    let f2_6_2 = wd2_1 + 0.5 * (f2_1_t7 + f2_1_t20);
+    let f2_1_t10 = load(&a[280]);
+    let f2_3_t1 = load(&a[288]);
+    let f2_4_t2 = load(&a[292]);
+    let f2_4_t3 = load(&a[293]);
+    let f2_5_t1 = load(&a[297]);
+    let f2_5_0 = load(&a[299]);
+    let f2_6_t1 = load(&a[301]);
+    let f2_7_t1 = load(&a[305]);
+    let f2_7_t3 = load(&a[307]);
+    let f2_7_2 = load(&a[309]);
+    let f2_5_t2 = 2.0 * f2_5_t1 - f2_4_t3;
+    let f2_5_2 = wd2_0 + 0.5 * (f2_1_t2 - f2_3_t1);
+    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + 0.5 * (e2_1 * f2_5_t2) + s2 * f2_5_2));
+    let f2_6_t2 = f2_6_t1 + (f2_4_t2 - f2_5_t1);
+    let f2_6_1 = qddr2 - f2_1_t6;
+    let f2_6_2 = wd2_1 + f2_1_t4;
     let adot2_6 = -(p2_6 * (0.5 * (e2_0 * f2_6_t2) + e2_1 * f2_6_1 + s2 * f2_6_2));
-    let f2_7_t6 = f2_7_t2 - f2_7_t1 + f2_7_t3 - f2_7_t4
-        + (f2_7_t1 + (f2_7_t4 + f2_7_t5) - f2_7_t2);
-    let f2_7_1 = f2_7_t8 + 0.5 * (f2_1_t18 - f2_1_t19 - f2_7_t7);
-    let f2_7_5 = wd2_t2 - wd2_t3 + 0.5 * (f2_1_t20 + (f2_1_t6 - f2_1_t5));
+    let f2_7_t2 = f2_7_t1 + 0.4318 * f2_1_t2;
+    let f2_7_1 = f2_7_t3 - f2_1_t10;
+    let f2_7_5 = f2_1_t5 + (wd2_t2 - wd2_t3);
     let adot2_7 = -(p2_7
-        * (0.5 * (e2_0 * f2_7_t6) + e2_1 * f2_7_1 + s2 * f2_7_2 + e2_4 * f2_5_0
+        * (0.5 * (e2_0 * f2_7_t2) + e2_1 * f2_7_1 + s2 * f2_7_2 + e2_4 * f2_5_0
             + e2_5 * f2_7_5));
-    store(&a[303], f2_5_t3);
-    store(&a[305], f2_5_2);
-    store(&a[307], f2_6_t2);
-    store(&a[308], f2_6_1);
-    store(&a[309], f2_6_2);
-    store(&a[315], f2_7_t6);
-    store(&a[318], f2_7_1);
-    store(&a[320], f2_7_5);
+    store(&a[298], f2_5_t2);
+    store(&a[300], f2_5_2);
+    store(&a[302], f2_6_t2);
+    store(&a[303], f2_6_1);
+    store(&a[304], f2_6_2);
+    store(&a[306], f2_7_t2);
+    store(&a[308], f2_7_1);
+    store(&a[310], f2_7_5);
     store(&a[182], adot2_5);
     store(&a[183], adot2_6);
     store(&a[184], adot2_7);
 }
-/// Task 8 `f_2^8`: 30 operations (estimate).
+/// Task 8 `f_2^10`: 5 operations (estimate).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_8 = load(&a[59]);
-    let s2 = load(&a[234]);
-    let wd2_0 = load(&a[256]);
-    let wd2_3 = load(&a[260]);
-    let e2_0 = load(&a[265]);
-    let e2_1 = load(&a[266]);
+    let p2_10 = load(&a[61]);
     let e2_4 = load(&a[267]);
     let e2_5 = load(&a[270]);
-    let f2_1_t2 = load(&a[272]);
-    let f2_1_t3 = load(&a[273]);
-    let f2_1_t4 = load(&a[274]);
-    let f2_1_t12 = load(&a[281]);
-    let f2_1_t13 = load(&a[282]);
-    let f2_1_t14 = load(&a[283]);
-    let f2_1_t15 = load(&a[284]);
-    let f2_4_t1 = load(&a[298]);
-    let f2_5_t1 = load(&a[302]);
-    let f2_6_t1 = load(&a[306]);
-    let f2_7_t1 = load(&a[310]);
-    let f2_7_t3 = load(&a[312]);
-    let f2_7_t5 = load(&a[314]);
-    let f2_8_0 = load(&a[323]);
-    let f2_8_t1 = -0.4318 * f2_1_t3 - f2_7_t5 + (f2_7_t1 - f2_7_t3);
-    let f2_8_t2 = f2_6_t1 - f2_4_t1 - (f2_4_t1 + f2_5_t1);
-    let f2_8_2 = 0.5 * (f2_1_t13 + (f2_1_t12 - f2_1_t14) + (f2_1_t12 - f2_1_t15))
-        - wd2_3;
-    let f2_8_5 = wd2_0 + 0.5 * (f2_1_t4 + (f2_1_t3 - f2_1_t2));
-    let adot2_8 = -(p2_8
-        * (e2_0 * f2_8_0 + 0.5 * (e2_1 * f2_8_t1) + s2 * f2_8_2 + 0.5 * (e2_4 * f2_8_t2)
-            + e2_5 * f2_8_5));
-    store(&a[321], f2_8_t1);
-    store(&a[322], f2_8_t2);
-    store(&a[324], f2_8_2);
-    store(&a[325], f2_8_5);
-    store(&a[185], adot2_8);
+    let f2_7_2 = load(&a[309]);
+    let f2_8_0 = load(&a[314]);
+    let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
+    store(&a[187], adot2_10);
 }
 /// Task 9 `up_3.2`: 38 operations (estimate).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
@@ -444,16 +380,16 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let w2_4 = load(&a[255]);
     let e2_t1 = load(&a[268]);
     let e2_t2 = load(&a[269]);
-    let X3_01 = load(&a[332]);
-    let X3_00 = load(&a[333]);
-    let X3_52 = load(&a[334]);
-    let v3_t1 = load(&a[335]);
-    let v3_t2 = load(&a[336]);
-    let v3_t3 = load(&a[337]);
-    let v3_t4 = load(&a[339]);
-    let v3_t5 = load(&a[340]);
-    let n634 = load(&a[342]);
-    let v3_3 = n634 + v2_4 * X3_01;
+    let X3_01 = load(&a[320]);
+    let X3_00 = load(&a[321]);
+    let X3_52 = load(&a[322]);
+    let v3_t1 = load(&a[323]);
+    let v3_t2 = load(&a[324]);
+    let v3_t3 = load(&a[325]);
+    let v3_t4 = load(&a[327]);
+    let v3_t5 = load(&a[328]);
+    let n630 = load(&a[330]);
+    let v3_3 = n630 + v2_4 * X3_01;
     let v3_4 = e2_t2 + (0.0203 * v3_t5 - 0.0203 * v3_t4);
     let v3_5 = -0.15005 * v3_t2 - 0.15005 * v3_t3 + X3_52 * v3_t1 + v2_4 * X3_00;
     let w3_t1 = qdr2 + qdr3;
@@ -466,21 +402,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let w3_3 = 0.15005 * w3_t5 - 0.15005 * w3_t4 + w2_4 * X3_01;
     let w3_4 = e2_t1 + (0.0203 * w3_t5 - 0.0203 * w3_t4);
     let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + X3_52 * w3_t1 + w2_4 * X3_00;
-    let n678 = qdr3 * v2_1;
-    let n679 = qdr3 * v2_0;
-    store(&a[343], v3_3);
-    store(&a[344], v3_4);
-    store(&a[345], v3_5);
-    store(&a[346], w3_t1);
-    store(&a[347], w3_0);
-    store(&a[348], w3_t4);
-    store(&a[349], w3_t5);
-    store(&a[350], w3_2);
-    store(&a[351], w3_3);
-    store(&a[352], w3_4);
-    store(&a[353], w3_5);
-    store(&a[354], n678);
-    store(&a[355], n679);
+    let n674 = qdr3 * v2_1;
+    let n675 = qdr3 * v2_0;
+    store(&a[331], v3_3);
+    store(&a[332], v3_4);
+    store(&a[333], v3_5);
+    store(&a[334], w3_t1);
+    store(&a[335], w3_0);
+    store(&a[336], w3_t4);
+    store(&a[337], w3_t5);
+    store(&a[338], w3_2);
+    store(&a[339], w3_3);
+    store(&a[340], w3_4);
+    store(&a[341], w3_5);
+    store(&a[342], n674);
+    store(&a[343], n675);
 }
 /// Task 10 `up_4.1`: 33 operations (estimate).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
@@ -490,10 +426,10 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let qd_d4 = load(&a[21]);
     let qdd_d4 = load(&a[27]);
     let lambda4 = load(&a[33]);
-    let v3_t1 = load(&a[335]);
-    let v3_0 = load(&a[338]);
-    let v3_2 = load(&a[341]);
-    let v3_3 = load(&a[343]);
+    let v3_t1 = load(&a[323]);
+    let v3_0 = load(&a[326]);
+    let v3_2 = load(&a[329]);
+    let v3_3 = load(&a[331]);
     let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
     let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
     let X4_01 = q4.sin();
@@ -505,19 +441,19 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let v4_t3 = v3_0 * X4_01;
     let v4_t4 = v3_t1 * X4_00;
     let v4_2 = v4_t3 + v4_t4;
-    let n1154 = -0.4318 * v4_t3 - 0.4318 * v4_t4;
-    let n1155 = v3_3 * X4_00;
+    let n1147 = -0.4318 * v4_t3 - 0.4318 * v4_t4;
+    let n1148 = v3_3 * X4_00;
     store(&a[238], qdr4);
     store(&a[239], qddr4);
-    store(&a[453], X4_01);
-    store(&a[454], X4_00);
-    store(&a[455], v4_1);
-    store(&a[456], v4_t1);
-    store(&a[457], v4_t2);
-    store(&a[458], v4_0);
-    store(&a[459], v4_2);
-    store(&a[460], n1154);
-    store(&a[461], n1155);
+    store(&a[417], X4_01);
+    store(&a[418], X4_00);
+    store(&a[419], v4_1);
+    store(&a[420], v4_t1);
+    store(&a[421], v4_t2);
+    store(&a[422], v4_0);
+    store(&a[423], v4_2);
+    store(&a[424], n1147);
+    store(&a[425], n1148);
 }
 /// Task 11 `up_3.3`: 37 operations (estimate).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
@@ -529,27 +465,27 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let wd2_1 = load(&a[259]);
     let wd2_3 = load(&a[260]);
     let wd2_4 = load(&a[261]);
-    let f2_7_t8 = load(&a[317]);
-    let X3_01 = load(&a[332]);
-    let X3_00 = load(&a[333]);
-    let X3_52 = load(&a[334]);
-    let v3_t1 = load(&a[335]);
-    let v3_0 = load(&a[338]);
-    let v3_2 = load(&a[341]);
-    let v3_3 = load(&a[343]);
-    let v3_4 = load(&a[344]);
-    let v3_5 = load(&a[345]);
-    let w3_t1 = load(&a[346]);
-    let w3_0 = load(&a[347]);
-    let w3_2 = load(&a[350]);
-    let w3_3 = load(&a[351]);
-    let w3_4 = load(&a[352]);
-    let w3_5 = load(&a[353]);
-    let n678 = load(&a[354]);
-    let n679 = load(&a[355]);
+    let f2_7_t3 = load(&a[307]);
+    let X3_01 = load(&a[320]);
+    let X3_00 = load(&a[321]);
+    let X3_52 = load(&a[322]);
+    let v3_t1 = load(&a[323]);
+    let v3_0 = load(&a[326]);
+    let v3_2 = load(&a[329]);
+    let v3_3 = load(&a[331]);
+    let v3_4 = load(&a[332]);
+    let v3_5 = load(&a[333]);
+    let w3_t1 = load(&a[334]);
+    let w3_0 = load(&a[335]);
+    let w3_2 = load(&a[338]);
+    let w3_3 = load(&a[339]);
+    let w3_4 = load(&a[340]);
+    let w3_5 = load(&a[341]);
+    let n674 = load(&a[342]);
+    let n675 = load(&a[343]);
     let wd3_t1 = qddr2 + qddr3;
-    let wd3_t2 = wd2_0 + n678;
-    let wd3_t3 = wd2_1 - n679;
+    let wd3_t2 = wd2_0 + n674;
+    let wd3_t3 = wd2_1 - n675;
     let wd3_t4 = wd2_3 + qdr3 * v2_4;
     let wd3_t5 = X3_00 * wd3_t2;
     let wd3_t6 = X3_01 * wd3_t3;
@@ -558,7 +494,7 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let wd3_t8 = X3_00 * wd3_t3;
     let wd3_2 = wd3_t8 - wd3_t7;
     let wd3_3 = 0.15005 * wd3_t8 - 0.15005 * wd3_t7 + X3_00 * wd3_t4 + wd2_4 * X3_01;
-    let wd3_4 = f2_7_t8 + (0.0203 * wd3_t8 - 0.0203 * wd3_t7);
+    let wd3_4 = f2_7_t3 + (0.0203 * wd3_t8 - 0.0203 * wd3_t7);
     let wd3_5 = -0.15005 * wd3_t5 - 0.15005 * wd3_t6 + X3_52 * wd3_t1 - X3_01 * wd3_t4
         + wd2_4 * X3_00;
     let e3_0 = v3_0 - w3_0;
@@ -567,486 +503,322 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let e3_3 = v3_3 - w3_3;
     let e3_4 = v3_4 - w3_4;
     let e3_5 = v3_5 - w3_5;
-    store(&a[356], wd3_t1);
-    store(&a[357], wd3_0);
-    store(&a[358], wd3_t7);
-    store(&a[359], wd3_t8);
-    store(&a[360], wd3_2);
-    store(&a[361], wd3_3);
-    store(&a[362], wd3_4);
-    store(&a[363], wd3_5);
-    store(&a[364], e3_0);
-    store(&a[365], e3_1);
-    store(&a[366], e3_2);
-    store(&a[367], e3_3);
-    store(&a[368], e3_4);
-    store(&a[369], e3_5);
+    store(&a[344], wd3_t1);
+    store(&a[345], wd3_0);
+    store(&a[346], wd3_t7);
+    store(&a[347], wd3_t8);
+    store(&a[348], wd3_2);
+    store(&a[349], wd3_3);
+    store(&a[350], wd3_4);
+    store(&a[351], wd3_5);
+    store(&a[352], e3_0);
+    store(&a[353], e3_1);
+    store(&a[354], e3_2);
+    store(&a[355], e3_3);
+    store(&a[356], e3_4);
+    store(&a[357], e3_5);
 }
-/// Task 12 `fshared_3.1`: 34 operations (estimate).
+/// Task 12 `fshared_3`: 55 operations (estimate).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t1 = load(&a[335]);
-    let v3_0 = load(&a[338]);
-    let v3_t4 = load(&a[339]);
-    let v3_t5 = load(&a[340]);
-    let v3_2 = load(&a[341]);
-    let v3_3 = load(&a[343]);
-    let v3_4 = load(&a[344]);
-    let v3_5 = load(&a[345]);
-    let w3_t1 = load(&a[346]);
-    let w3_0 = load(&a[347]);
-    let w3_t4 = load(&a[348]);
-    let w3_t5 = load(&a[349]);
-    let w3_2 = load(&a[350]);
-    let w3_3 = load(&a[351]);
-    let w3_4 = load(&a[352]);
-    let w3_5 = load(&a[353]);
+    let v3_t1 = load(&a[323]);
+    let v3_0 = load(&a[326]);
+    let v3_t4 = load(&a[327]);
+    let v3_t5 = load(&a[328]);
+    let v3_2 = load(&a[329]);
+    let v3_3 = load(&a[331]);
+    let v3_4 = load(&a[332]);
+    let v3_5 = load(&a[333]);
+    let w3_t1 = load(&a[334]);
+    let w3_0 = load(&a[335]);
+    let w3_t4 = load(&a[336]);
+    let w3_t5 = load(&a[337]);
+    let w3_2 = load(&a[338]);
+    let w3_4 = load(&a[340]);
+    let w3_5 = load(&a[341]);
+    let wd3_2 = load(&a[348]);
+    let wd3_4 = load(&a[350]);
+    let wd3_5 = load(&a[351]);
+    let e3_1 = load(&a[353]);
+    let e3_2 = load(&a[354]);
     let f3_1_t1 = v3_t4 - v3_t5;
     let f3_1_t2 = w3_t4 - w3_t5;
     let f3_1_t3 = v3_t1 * f3_1_t2;
     let f3_1_t4 = v3_2 * w3_t1;
-    let f3_1_t5 = f3_1_t3 + f3_1_t4;
-    let f3_1_t6 = v3_0 * w3_2;
-    let f3_1_t7 = v3_2 * w3_0;
-    let f3_1_t8 = f3_1_t6 - f3_1_t7;
-    let f3_1_t9 = v3_0 * w3_t1;
-    let f3_1_t10 = v3_t1 * w3_0;
-    let f3_1_t11 = f3_1_t9 - f3_1_t10;
-    let f3_1_t12 = v3_t1 * w3_5;
-    let f3_1_t13 = v3_2 * w3_4;
-    let f3_1_t14 = v3_4 * f3_1_t2;
-    let f3_1_t15 = f3_1_t12 + f3_1_t13 + f3_1_t14;
-    let f3_1_t16 = v3_5 * w3_t1;
-    let f3_1_t17 = f3_1_t15 - f3_1_t16;
-    let f3_1_t18 = v3_0 * w3_5;
-    let f3_1_t19 = v3_2 * w3_3;
-    let f3_1_t20 = v3_3 * w3_2;
-    let f3_1_t21 = f3_1_t18 - f3_1_t19 + f3_1_t20;
-    let f3_1_t22 = v3_5 * w3_0;
-    let f3_1_t23 = f3_1_t21 - f3_1_t22;
-    let f3_1_t24 = v3_0 * w3_4;
-    let f3_1_t25 = v3_t1 * w3_3;
-    let f3_1_t26 = f3_1_t24 + f3_1_t25;
-    let f3_1_t27 = v3_3 * w3_t1;
-    let f3_1_t28 = v3_4 * w3_0;
-    let f3_1_t29 = f3_1_t27 - f3_1_t26 + f3_1_t28;
-    let f3_1_t30 = f3_1_t6 + f3_1_t7;
-    let f3_1_t31 = f3_1_t9 + f3_1_t10;
-    store(&a[370], f3_1_t1);
-    store(&a[371], f3_1_t2);
-    store(&a[372], f3_1_t3);
-    store(&a[373], f3_1_t4);
-    store(&a[374], f3_1_t5);
-    store(&a[375], f3_1_t6);
-    store(&a[376], f3_1_t7);
-    store(&a[377], f3_1_t8);
-    store(&a[378], f3_1_t9);
-    store(&a[379], f3_1_t10);
-    store(&a[380], f3_1_t11);
-    store(&a[381], f3_1_t12);
-    store(&a[382], f3_1_t13);
-    store(&a[383], f3_1_t14);
-    store(&a[384], f3_1_t15);
-    store(&a[385], f3_1_t16);
-    store(&a[386], f3_1_t17);
-    store(&a[387], f3_1_t18);
-    store(&a[388], f3_1_t19);
-    store(&a[389], f3_1_t20);
-    store(&a[390], f3_1_t21);
-    store(&a[391], f3_1_t22);
-    store(&a[392], f3_1_t23);
-    store(&a[393], f3_1_t24);
-    store(&a[394], f3_1_t25);
-    store(&a[395], f3_1_t26);
-    store(&a[396], f3_1_t27);
-    store(&a[397], f3_1_t28);
-    store(&a[398], f3_1_t29);
-    store(&a[399], f3_1_t30);
-    store(&a[400], f3_1_t31);
-}
-/// Task 13 `fshared_3.2`: 33 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t1 = load(&a[335]);
-    let v3_0 = load(&a[338]);
-    let v3_2 = load(&a[341]);
-    let v3_3 = load(&a[343]);
-    let v3_4 = load(&a[344]);
-    let v3_5 = load(&a[345]);
-    let w3_t1 = load(&a[346]);
-    let w3_0 = load(&a[347]);
-    let w3_2 = load(&a[350]);
-    let w3_3 = load(&a[351]);
-    let w3_4 = load(&a[352]);
-    let w3_5 = load(&a[353]);
-    let wd3_2 = load(&a[360]);
-    let wd3_5 = load(&a[363]);
-    let e3_1 = load(&a[365]);
-    let e3_2 = load(&a[366]);
-    let f3_1_t1 = load(&a[370]);
-    let f3_1_t2 = load(&a[371]);
-    let f3_1_t3 = load(&a[372]);
-    let f3_1_t4 = load(&a[373]);
-    let f3_1_t11 = load(&a[380]);
-    let f3_1_t24 = load(&a[393]);
-    let f3_1_t25 = load(&a[394]);
-    let f3_1_t27 = load(&a[396]);
-    let f3_1_t28 = load(&a[397]);
-    let f3_1_t29 = load(&a[398]);
-    let f3_1_t30 = load(&a[399]);
-    let f3_1_t31 = load(&a[400]);
-    let adot3_1_t1 = 0.5 * (e3_1 * f3_1_t30);
-    let adot3_1_t2 = 0.5 * (e3_2 * f3_1_t31);
-    let f3_2_t1 = f3_1_t3 + w3_t1 * f3_1_t1;
-    let f3_3_t1 = f3_1_t4 + v3_t1 * w3_2;
+    let f3_1_t5 = v3_0 * w3_2;
+    let f3_1_t6 = v3_2 * w3_0;
+    let f3_1_t7 = f3_1_t5 - f3_1_t6;
+    let f3_1_t8 = v3_0 * w3_t1;
+    let f3_1_t9 = v3_t1 * w3_0;
+    let f3_1_t10 = v3_4 * f3_1_t2;
+    let f3_1_t11 = v3_3 * w3_2;
+    let f3_1_t12 = v3_3 * w3_t1;
+    let f3_1_t13 = f3_1_t5 + f3_1_t6;
+    let f3_1_t14 = f3_1_t8 + f3_1_t9;
+    let adot3_1_t1 = 0.5 * (e3_1 * f3_1_t13);
+    let adot3_1_t2 = 0.5 * (e3_2 * f3_1_t14);
+    let f3_2_t1 = w3_t1 * f3_1_t1;
+    let f3_3_t1 = v3_t1 * w3_2;
     let f3_4_t1 = v3_t1 * w3_t1;
-    let f3_4_t2 = v3_0 * w3_0;
-    let f3_4_t4 = w3_0 * f3_1_t1 + v3_0 * f3_1_t2;
-    let f3_5_0 = wd3_2 + 0.5 * (f3_1_t11 - f3_1_t31);
+    let f3_4_t2 = w3_0 * f3_1_t1 + v3_0 * f3_1_t2;
+    let f3_4_t3 = 2.0 * f3_4_t1;
+    let f3_4_t4 = 2.0 * (v3_0 * w3_0);
+    let f3_5_0 = wd3_2 - f3_1_t9;
     let f3_6_t1 = w3_2 * f3_1_t1;
     let f3_6_t2 = v3_2 * f3_1_t2;
-    let f3_7_t1 = w3_5 * f3_1_t1;
-    let f3_7_t2 = v3_t1 * w3_4;
-    let f3_7_t3 = v3_5 * w3_2;
-    let f3_7_t4 = v3_4 * w3_t1;
-    let f3_7_t5 = v3_5 * f3_1_t2;
-    let f3_7_t6 = v3_2 * w3_5;
-    let f3_8_0 = wd3_5
-        + 0.5 * (f3_1_t29 + (f3_1_t24 + f3_1_t27 + (f3_1_t25 + f3_1_t28)));
-    let f3_8_t1 = v3_0 * w3_3;
-    let f3_8_t2 = v3_3 * w3_0;
-    let f3_8_t3 = w3_4 * f3_1_t1;
-    store(&a[402], adot3_1_t1);
-    store(&a[403], adot3_1_t2);
-    store(&a[404], f3_2_t1);
-    store(&a[406], f3_3_t1);
-    store(&a[408], f3_4_t1);
-    store(&a[409], f3_4_t2);
-    store(&a[410], f3_4_t4);
-    store(&a[415], f3_5_0);
-    store(&a[417], f3_6_t1);
-    store(&a[418], f3_6_t2);
-    store(&a[422], f3_7_t1);
-    store(&a[423], f3_7_t2);
-    store(&a[424], f3_7_t3);
-    store(&a[425], f3_7_t4);
-    store(&a[426], f3_7_t5);
-    store(&a[427], f3_7_t6);
-    store(&a[430], f3_8_0);
-    store(&a[433], f3_8_t1);
-    store(&a[434], f3_8_t2);
-    store(&a[435], f3_8_t3);
+    let f3_7_t1 = v3_2 * w3_5 + (v3_5 * f3_1_t2 + (w3_5 * f3_1_t1 + v3_5 * w3_2));
+    let f3_7_t3 = 2.0 * (v3_4 * w3_0);
+    let f3_7_t4 = 2.0 * (v3_5 * w3_0);
+    let f3_7_2 = wd3_4 + 0.5 * (2.0 * f3_1_t11 - f3_7_t4);
+    let f3_8_t1 = w3_4 * f3_1_t1;
+    let f3_8_t3 = v3_2 * w3_4 + 2.0 * f3_1_t10;
+    let f3_8_t4 = 2.0 * (v3_5 * w3_t1);
+    let f3_8_0 = wd3_5 + 0.5 * (2.0 * f3_1_t12 + f3_7_t3);
+    store(&a[358], f3_1_t1);
+    store(&a[359], f3_1_t2);
+    store(&a[360], f3_1_t3);
+    store(&a[361], f3_1_t4);
+    store(&a[362], f3_1_t5);
+    store(&a[363], f3_1_t6);
+    store(&a[364], f3_1_t7);
+    store(&a[365], f3_1_t8);
+    store(&a[366], f3_1_t9);
+    store(&a[367], f3_1_t10);
+    store(&a[368], f3_1_t11);
+    store(&a[369], f3_1_t12);
+    store(&a[370], f3_1_t13);
+    store(&a[371], f3_1_t14);
+    store(&a[373], adot3_1_t1);
+    store(&a[374], adot3_1_t2);
+    store(&a[375], f3_2_t1);
+    store(&a[378], f3_3_t1);
+    store(&a[381], f3_4_t1);
+    store(&a[382], f3_4_t2);
+    store(&a[383], f3_4_t3);
+    store(&a[384], f3_4_t4);
+    store(&a[389], f3_5_0);
+    store(&a[391], f3_6_t1);
+    store(&a[392], f3_6_t2);
+    store(&a[396], f3_7_t1);
+    store(&a[398], f3_7_t3);
+    store(&a[399], f3_7_t4);
+    store(&a[401], f3_7_2);
+    store(&a[403], f3_8_t1);
+    store(&a[405], f3_8_t3);
+    store(&a[406], f3_8_t4);
+    store(&a[407], f3_8_0);
 }
-/// Task 14 `f_3^1..4`: 41 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 13 `f_3^1..4`: 46 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[62]);
     let p3_2 = load(&a[63]);
     let p3_3 = load(&a[64]);
     let p3_4 = load(&a[65]);
-    let wd3_t1 = load(&a[356]);
-    let wd3_0 = load(&a[357]);
-    let wd3_2 = load(&a[360]);
-    let e3_0 = load(&a[364]);
-    let e3_1 = load(&a[365]);
-    let e3_2 = load(&a[366]);
-    let f3_1_t5 = load(&a[374]);
-    let f3_1_t8 = load(&a[377]);
-    let f3_1_t11 = load(&a[380]);
-    let adot3_1_t1 = load(&a[402]);
-    let adot3_1_t2 = load(&a[403]);
-    let f3_2_t1 = load(&a[404]);
-    let f3_3_t1 = load(&a[406]);
-    let f3_4_t1 = load(&a[408]);
-    let f3_4_t2 = load(&a[409]);
-    let f3_4_t4 = load(&a[410]);
-    let f3_1_0 = wd3_0 - 0.5 * f3_1_t5;
+    let wd3_t1 = load(&a[344]);
+    let wd3_0 = load(&a[345]);
+    let wd3_2 = load(&a[348]);
+    let e3_0 = load(&a[352]);
+    let e3_1 = load(&a[353]);
+    let e3_2 = load(&a[354]);
+    let f3_1_t3 = load(&a[360]);
+    let f3_1_t4 = load(&a[361]);
+    let f3_1_t7 = load(&a[364]);
+    let f3_1_t8 = load(&a[365]);
+    let f3_1_t9 = load(&a[366]);
+    let adot3_1_t1 = load(&a[373]);
+    let adot3_1_t2 = load(&a[374]);
+    let f3_2_t1 = load(&a[375]);
+    let f3_3_t1 = load(&a[378]);
+    let f3_4_t2 = load(&a[382]);
+    let f3_4_t3 = load(&a[383]);
+    let f3_4_t4 = load(&a[384]);
+    let f3_1_0 = wd3_0 - 0.5 * (f3_1_t3 + f3_1_t4);
     let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + adot3_1_t2));
-    let f3_2_1 = 0.5 * f3_1_t8 - wd3_t1;
-    let adot3_2 = -(p3_2 * (e3_1 * f3_2_1 - 0.5 * (e3_0 * f3_2_t1) - adot3_1_t2));
-    let f3_3_2 = wd3_2 + 0.5 * f3_1_t11;
-    let adot3_3 = -(p3_3 * (-0.5 * (e3_0 * f3_3_t1) - adot3_1_t1 + e3_2 * f3_3_2));
-    let f3_4_t3 = f3_4_t2 - f3_4_t1;
-    let f3_4_t5 = f3_4_t3 + f3_4_t3;
-    let f3_4_0 = 0.5 * (f3_1_t8 + f3_4_t4) - wd3_t1;
-    let f3_4_1 = wd3_0 - 0.5 * (f3_1_t5 + f3_3_t1);
+    let f3_2_t2 = f3_1_t3 + f3_2_t1;
+    let f3_2_1 = 0.5 * f3_1_t7 - wd3_t1;
+    let adot3_2 = -(p3_2 * (e3_1 * f3_2_1 - 0.5 * (e3_0 * f3_2_t2) - adot3_1_t2));
+    let f3_3_t2 = f3_1_t4 + f3_3_t1;
+    let f3_3_2 = wd3_2 + 0.5 * (f3_1_t8 - f3_1_t9);
+    let adot3_3 = -(p3_3 * (-0.5 * (e3_0 * f3_3_t2) - adot3_1_t1 + e3_2 * f3_3_2));
+    let f3_4_t5 = f3_4_t4 - f3_4_t3;
+    let f3_4_0 = 0.5 * (f3_1_t7 + f3_4_t2) - wd3_t1;
+    let f3_4_1 = wd3_0 - 0.5 * (f3_3_t1 + (f3_1_t3 + 2.0 * f3_1_t4));
     let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + 0.5 * (e3_2 * f3_4_t5)));
-    store(&a[401], f3_1_0);
-    store(&a[405], f3_2_1);
-    store(&a[407], f3_3_2);
-    store(&a[411], f3_4_t5);
-    store(&a[412], f3_4_0);
-    store(&a[413], f3_4_1);
+    store(&a[372], f3_1_0);
+    store(&a[376], f3_2_t2);
+    store(&a[377], f3_2_1);
+    store(&a[379], f3_3_t2);
+    store(&a[380], f3_3_2);
+    store(&a[385], f3_4_t5);
+    store(&a[386], f3_4_0);
+    store(&a[387], f3_4_1);
     store(&a[188], adot3_1);
     store(&a[189], adot3_2);
     store(&a[190], adot3_3);
     store(&a[191], adot3_4);
 }
-/// Task 15 `f_3^5..6`: 31 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 14 `f_3^5..7`: 48 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let p3_5 = load(&a[66]);
     let p3_6 = load(&a[67]);
-    let v3_2 = load(&a[341]);
-    let w3_2 = load(&a[350]);
-    let wd3_t1 = load(&a[356]);
-    let wd3_0 = load(&a[357]);
-    let wd3_2 = load(&a[360]);
-    let e3_0 = load(&a[364]);
-    let e3_1 = load(&a[365]);
-    let e3_2 = load(&a[366]);
-    let f3_1_t5 = load(&a[374]);
-    let f3_1_t8 = load(&a[377]);
-    let f3_1_t11 = load(&a[380]);
-    let f3_1_t30 = load(&a[399]);
-    let f3_1_t31 = load(&a[400]);
-    let f3_3_t1 = load(&a[406]);
-    let f3_4_t1 = load(&a[408]);
-    let f3_4_t2 = load(&a[409]);
-    let f3_5_0 = load(&a[415]);
-    let f3_6_t1 = load(&a[417]);
-    let f3_6_t2 = load(&a[418]);
-    let f3_5_t1 = v3_2 * w3_2 - f3_4_t2;
-    let f3_5_t2 = f3_5_t1 + f3_5_t1;
-    let f3_5_2 = wd3_0 + 0.5 * (f3_3_t1 - f3_1_t5);
-    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + 0.5 * (e3_1 * f3_5_t2) + e3_2 * f3_5_2));
-    let f3_6_t3 = f3_4_t1 + f3_6_t1 + (f3_4_t1 + f3_6_t2);
-    let f3_6_1 = wd3_2 + 0.5 * (f3_1_t11 + f3_1_t31);
-    let f3_6_2 = 0.5 * (f3_1_t8 + f3_1_t30) - wd3_t1;
+    let p3_7 = load(&a[68]);
+    let v3_2 = load(&a[329]);
+    let w3_2 = load(&a[338]);
+    let wd3_t1 = load(&a[344]);
+    let wd3_0 = load(&a[345]);
+    let wd3_2 = load(&a[348]);
+    let wd3_5 = load(&a[351]);
+    let e3_0 = load(&a[352]);
+    let e3_1 = load(&a[353]);
+    let e3_2 = load(&a[354]);
+    let e3_3 = load(&a[355]);
+    let e3_4 = load(&a[356]);
+    let e3_5 = load(&a[357]);
+    let f3_1_t3 = load(&a[360]);
+    let f3_1_t5 = load(&a[362]);
+    let f3_1_t6 = load(&a[363]);
+    let f3_1_t8 = load(&a[365]);
+    let f3_1_t12 = load(&a[369]);
+    let f3_3_t1 = load(&a[378]);
+    let f3_4_t3 = load(&a[383]);
+    let f3_4_t4 = load(&a[384]);
+    let f3_5_0 = load(&a[389]);
+    let f3_6_t1 = load(&a[391]);
+    let f3_6_t2 = load(&a[392]);
+    let f3_7_t1 = load(&a[396]);
+    let f3_7_t3 = load(&a[398]);
+    let f3_7_2 = load(&a[401]);
+    let f3_5_t1 = 2.0 * (v3_2 * w3_2) - f3_4_t4;
+    let f3_5_2 = wd3_0 + 0.5 * (f3_3_t1 - f3_1_t3);
+    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + 0.5 * (e3_1 * f3_5_t1) + e3_2 * f3_5_2));
+    let f3_6_t3 = f3_6_t2 + (f3_4_t3 + f3_6_t1);
+    let f3_6_1 = wd3_2 + f3_1_t8;
+    let f3_6_2 = f3_1_t5 - wd3_t1;
     let adot3_6 = -(p3_6 * (0.5 * (e3_0 * f3_6_t3) + e3_1 * f3_6_1 + e3_2 * f3_6_2));
-    store(&a[414], f3_5_t2);
-    store(&a[416], f3_5_2);
-    store(&a[419], f3_6_t3);
-    store(&a[420], f3_6_1);
-    store(&a[421], f3_6_2);
+    let f3_7_t2 = f3_6_t2 + (f3_6_t1 - f3_4_t3);
+    let f3_7_1 = 0.5 * (-2.0 * f3_1_t12 - f3_7_t3) - wd3_5;
+    let f3_7_5 = wd3_t1 + f3_1_t6;
+    let adot3_7 = -(p3_7
+        * (e3_1 * f3_7_1 - 0.5 * (e3_0 * f3_7_t1) + e3_2 * f3_7_2
+            + 0.5 * (e3_3 * f3_7_t2) + e3_4 * f3_5_0 + e3_5 * f3_7_5));
+    store(&a[388], f3_5_t1);
+    store(&a[390], f3_5_2);
+    store(&a[393], f3_6_t3);
+    store(&a[394], f3_6_1);
+    store(&a[395], f3_6_2);
+    store(&a[397], f3_7_t2);
+    store(&a[400], f3_7_1);
+    store(&a[402], f3_7_5);
     store(&a[192], adot3_5);
     store(&a[193], adot3_6);
-}
-/// Task 16 `f_3^7`: 35 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_7 = load(&a[68]);
-    let wd3_t1 = load(&a[356]);
-    let wd3_4 = load(&a[362]);
-    let e3_0 = load(&a[364]);
-    let e3_1 = load(&a[365]);
-    let e3_2 = load(&a[366]);
-    let e3_3 = load(&a[367]);
-    let e3_4 = load(&a[368]);
-    let e3_5 = load(&a[369]);
-    let f3_1_t6 = load(&a[375]);
-    let f3_1_t7 = load(&a[376]);
-    let f3_1_t18 = load(&a[387]);
-    let f3_1_t19 = load(&a[388]);
-    let f3_1_t20 = load(&a[389]);
-    let f3_1_t22 = load(&a[391]);
-    let f3_1_t23 = load(&a[392]);
-    let f3_1_t30 = load(&a[399]);
-    let f3_4_t1 = load(&a[408]);
-    let f3_5_0 = load(&a[415]);
-    let f3_6_t1 = load(&a[417]);
-    let f3_6_t2 = load(&a[418]);
-    let f3_7_t1 = load(&a[422]);
-    let f3_7_t2 = load(&a[423]);
-    let f3_7_t3 = load(&a[424]);
-    let f3_7_t4 = load(&a[425]);
-    let f3_7_t5 = load(&a[426]);
-    let f3_7_t6 = load(&a[427]);
-    let f3_8_0 = load(&a[430]);
-    let f3_7_t7 = f3_7_t4 - (f3_7_t1 + f3_7_t2 + f3_7_t3)
-        + (f3_7_t2 - (f3_7_t4 + f3_7_t5 + f3_7_t6));
-    let f3_7_t8 = f3_6_t1 - f3_4_t1 + (f3_6_t2 - f3_4_t1);
-    let f3_7_2 = wd3_4
-        + 0.5 * (f3_1_t23 + (f3_1_t20 - f3_1_t18 + (f3_1_t19 - f3_1_t22)));
-    let f3_7_5 = wd3_t1 + 0.5 * (f3_1_t30 + (f3_1_t7 - f3_1_t6));
-    let adot3_7 = -(p3_7
-        * (0.5 * (e3_0 * f3_7_t7) - e3_1 * f3_8_0 + e3_2 * f3_7_2
-            + 0.5 * (e3_3 * f3_7_t8) + e3_4 * f3_5_0 + e3_5 * f3_7_5));
-    store(&a[428], f3_7_t7);
-    store(&a[429], f3_7_t8);
-    store(&a[431], f3_7_2);
-    store(&a[432], f3_7_5);
     store(&a[194], adot3_7);
 }
-/// Task 17 `f_3^8`: 40 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 15 `f_3^8..9`: 60 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let p3_8 = load(&a[69]);
-    let wd3_0 = load(&a[357]);
-    let wd3_t7 = load(&a[358]);
-    let wd3_t8 = load(&a[359]);
-    let wd3_3 = load(&a[361]);
-    let e3_0 = load(&a[364]);
-    let e3_1 = load(&a[365]);
-    let e3_2 = load(&a[366]);
-    let e3_3 = load(&a[367]);
-    let e3_4 = load(&a[368]);
-    let e3_5 = load(&a[369]);
-    let f3_1_t5 = load(&a[374]);
-    let f3_1_t9 = load(&a[378]);
-    let f3_1_t10 = load(&a[379]);
-    let f3_1_t12 = load(&a[381]);
-    let f3_1_t14 = load(&a[383]);
-    let f3_1_t15 = load(&a[384]);
-    let f3_1_t16 = load(&a[385]);
-    let f3_1_t31 = load(&a[400]);
-    let f3_2_t1 = load(&a[404]);
-    let f3_4_t2 = load(&a[409]);
-    let f3_6_t1 = load(&a[417]);
-    let f3_6_t2 = load(&a[418]);
-    let f3_7_t1 = load(&a[422]);
-    let f3_7_t3 = load(&a[424]);
-    let f3_7_t5 = load(&a[426]);
-    let f3_7_t6 = load(&a[427]);
-    let f3_8_0 = load(&a[430]);
-    let f3_8_t1 = load(&a[433]);
-    let f3_8_t2 = load(&a[434]);
-    let f3_8_t3 = load(&a[435]);
-    let f3_8_t4 = f3_7_t5 + (f3_7_t6 + f3_8_t1) - f3_8_t2
-        + (f3_7_t1 + (f3_7_t3 + f3_8_t2) - f3_8_t1);
-    let f3_8_t5 = f3_6_t2 - f3_4_t2 + (f3_6_t1 - f3_4_t2);
-    let f3_8_2 = 0.5
-        * (f3_1_t12 - f3_1_t14 + (f3_1_t16 - f3_8_t3) + (f3_1_t16 - f3_1_t15)) - wd3_3;
-    let f3_8_3 = wd3_t7 - wd3_t8 + 0.5 * (f3_1_t10 - f3_1_t9 - f3_1_t31);
-    let f3_8_5 = wd3_0 + 0.5 * (f3_2_t1 - f3_1_t5);
-    let adot3_8 = -(p3_8
-        * (e3_0 * f3_8_0 + 0.5 * (e3_1 * f3_8_t4) + e3_2 * f3_8_2 + e3_3 * f3_8_3
-            + 0.5 * (e3_4 * f3_8_t5) + e3_5 * f3_8_5));
-    store(&a[436], f3_8_t4);
-    store(&a[437], f3_8_t5);
-    store(&a[438], f3_8_2);
-    store(&a[439], f3_8_3);
-    store(&a[440], f3_8_5);
-    store(&a[195], adot3_8);
-}
-/// Task 18 `f_3^9`: 46 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     let p3_9 = load(&a[70]);
-    let v3_3 = load(&a[343]);
-    let v3_4 = load(&a[344]);
-    let w3_2 = load(&a[350]);
-    let w3_3 = load(&a[351]);
-    let wd3_t1 = load(&a[356]);
-    let wd3_0 = load(&a[357]);
-    let wd3_3 = load(&a[361]);
-    let wd3_4 = load(&a[362]);
-    let e3_0 = load(&a[364]);
-    let e3_1 = load(&a[365]);
-    let e3_2 = load(&a[366]);
-    let e3_3 = load(&a[367]);
-    let e3_4 = load(&a[368]);
-    let e3_5 = load(&a[369]);
-    let f3_1_t1 = load(&a[370]);
-    let f3_1_t2 = load(&a[371]);
-    let f3_1_t5 = load(&a[374]);
-    let f3_1_t8 = load(&a[377]);
-    let f3_1_t12 = load(&a[381]);
-    let f3_1_t13 = load(&a[382]);
-    let f3_1_t16 = load(&a[385]);
-    let f3_1_t17 = load(&a[386]);
-    let f3_1_t18 = load(&a[387]);
-    let f3_1_t21 = load(&a[390]);
-    let f3_1_t22 = load(&a[391]);
-    let f3_3_t1 = load(&a[406]);
-    let f3_4_t1 = load(&a[408]);
-    let f3_4_t2 = load(&a[409]);
-    let f3_4_t4 = load(&a[410]);
-    let f3_7_t2 = load(&a[423]);
-    let f3_7_t4 = load(&a[425]);
-    let f3_8_t1 = load(&a[433]);
-    let f3_8_t2 = load(&a[434]);
-    let f3_9_t1 = f3_4_t1 + f3_4_t2;
-    let f3_9_t2 = f3_7_t4 + (f3_8_t1 - f3_7_t2) - f3_8_t2
-        + (f3_7_t2 + (f3_8_t2 - f3_7_t4) - f3_8_t1);
-    let f3_9_t3 = f3_9_t1 + f3_9_t1;
+    let v3_2 = load(&a[329]);
+    let v3_3 = load(&a[331]);
+    let v3_4 = load(&a[332]);
+    let w3_2 = load(&a[338]);
+    let w3_3 = load(&a[339]);
+    let wd3_t1 = load(&a[344]);
+    let wd3_0 = load(&a[345]);
+    let wd3_t7 = load(&a[346]);
+    let wd3_t8 = load(&a[347]);
+    let wd3_3 = load(&a[349]);
+    let wd3_4 = load(&a[350]);
+    let e3_0 = load(&a[352]);
+    let e3_1 = load(&a[353]);
+    let e3_2 = load(&a[354]);
+    let e3_3 = load(&a[355]);
+    let e3_4 = load(&a[356]);
+    let e3_5 = load(&a[357]);
+    let f3_1_t1 = load(&a[358]);
+    let f3_1_t2 = load(&a[359]);
+    let f3_1_t3 = load(&a[360]);
+    let f3_1_t4 = load(&a[361]);
+    let f3_1_t7 = load(&a[364]);
+    let f3_1_t8 = load(&a[365]);
+    let f3_1_t10 = load(&a[367]);
+    let f3_1_t11 = load(&a[368]);
+    let f3_2_t1 = load(&a[375]);
+    let f3_3_t1 = load(&a[378]);
+    let f3_4_t1 = load(&a[381]);
+    let f3_4_t2 = load(&a[382]);
+    let f3_4_t4 = load(&a[384]);
+    let f3_6_t1 = load(&a[391]);
+    let f3_6_t2 = load(&a[392]);
+    let f3_7_t1 = load(&a[396]);
+    let f3_7_t4 = load(&a[399]);
+    let f3_8_t1 = load(&a[403]);
+    let f3_8_t3 = load(&a[405]);
+    let f3_8_t4 = load(&a[406]);
+    let f3_8_0 = load(&a[407]);
+    let f3_8_t2 = f3_6_t2 + (f3_6_t1 - f3_4_t4);
+    let f3_8_2 = 0.5 * (f3_8_t4 - f3_8_t3 - f3_8_t1) - wd3_3;
+    let f3_8_3 = wd3_t7 - wd3_t8 - f3_1_t8;
+    let f3_8_5 = wd3_0 + 0.5 * (f3_2_t1 - f3_1_t4);
+    let adot3_8 = -(p3_8
+        * (e3_0 * f3_8_0 + 0.5 * (e3_1 * f3_7_t1) + e3_2 * f3_8_2 + e3_3 * f3_8_3
+            + 0.5 * (e3_4 * f3_8_t2) + e3_5 * f3_8_5));
+    let f3_9_t1 = -2.0 * f3_4_t1 - f3_4_t4;
     let f3_9_0 = 0.5
-        * (f3_1_t22 + w3_3 * f3_1_t1 + (f3_1_t18 + v3_3 * f3_1_t2)
-            + (f3_1_t22 - f3_1_t21)) - wd3_4;
-    let f3_9_1 = wd3_3
-        + 0.5 * (f3_1_t17 - (f3_1_t13 + f3_1_t16 + (f3_1_t12 + v3_4 * w3_2)));
-    let f3_9_3 = 0.5 * (f3_1_t8 - f3_4_t4) - wd3_t1;
-    let f3_9_4 = 0.5 * (f3_1_t5 - f3_3_t1) - wd3_0;
+        * (v3_3 * f3_1_t2 + (w3_3 * f3_1_t1 + (f3_7_t4 + (v3_2 * w3_3 - f3_1_t11))))
+        - wd3_4;
+    let f3_9_1 = wd3_3 + 0.5 * (f3_1_t10 - f3_8_t4 - v3_4 * w3_2);
+    let f3_9_3 = 0.5 * (f3_1_t7 - f3_4_t2) - wd3_t1;
+    let f3_9_4 = 0.5 * (f3_1_t3 - f3_3_t1) - wd3_0;
     let adot3_9 = -(p3_9
-        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + 0.5 * (e3_2 * f3_9_t2) + e3_3 * f3_9_3
-            + e3_4 * f3_9_4 - 0.5 * (e3_5 * f3_9_t3)));
-    store(&a[441], f3_9_t2);
-    store(&a[442], f3_9_t3);
-    store(&a[443], f3_9_0);
-    store(&a[444], f3_9_1);
-    store(&a[445], f3_9_3);
-    store(&a[446], f3_9_4);
+        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_9_3 + e3_4 * f3_9_4
+            + 0.5 * (e3_5 * f3_9_t1)));
+    store(&a[404], f3_8_t2);
+    store(&a[408], f3_8_2);
+    store(&a[409], f3_8_3);
+    store(&a[410], f3_8_5);
+    store(&a[411], f3_9_t1);
+    store(&a[412], f3_9_0);
+    store(&a[413], f3_9_1);
+    store(&a[414], f3_9_3);
+    store(&a[415], f3_9_4);
+    store(&a[195], adot3_8);
     store(&a[196], adot3_9);
 }
-/// Task 19 `f_3^10`: 48 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 16 `f_3^10`: 11 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let p3_10 = load(&a[71]);
-    let v3_3 = load(&a[343]);
-    let v3_4 = load(&a[344]);
-    let v3_5 = load(&a[345]);
-    let w3_3 = load(&a[351]);
-    let w3_4 = load(&a[352]);
-    let w3_5 = load(&a[353]);
-    let wd3_3 = load(&a[361]);
-    let wd3_4 = load(&a[362]);
-    let wd3_5 = load(&a[363]);
-    let e3_0 = load(&a[364]);
-    let e3_1 = load(&a[365]);
-    let e3_2 = load(&a[366]);
-    let e3_3 = load(&a[367]);
-    let e3_4 = load(&a[368]);
-    let e3_5 = load(&a[369]);
-    let f3_1_t12 = load(&a[381]);
-    let f3_1_t14 = load(&a[383]);
-    let f3_1_t16 = load(&a[385]);
-    let f3_1_t17 = load(&a[386]);
-    let f3_1_t18 = load(&a[387]);
-    let f3_1_t19 = load(&a[388]);
-    let f3_1_t20 = load(&a[389]);
-    let f3_1_t22 = load(&a[391]);
-    let f3_1_t23 = load(&a[392]);
-    let f3_1_t26 = load(&a[395]);
-    let f3_1_t27 = load(&a[396]);
-    let f3_1_t28 = load(&a[397]);
-    let f3_1_t29 = load(&a[398]);
-    let f3_8_t3 = load(&a[435]);
-    let f3_10_t1 = v3_5 * w3_4;
-    let f3_10_t2 = v3_4 * w3_5;
-    let f3_10_t3 = v3_5 * w3_3;
-    let f3_10_t4 = v3_3 * w3_5;
-    let f3_10_t5 = v3_4 * w3_3;
-    let f3_10_t6 = v3_3 * w3_4;
-    let f3_10_t7 = f3_10_t2 - f3_10_t1 + (f3_10_t1 - f3_10_t2);
-    let f3_10_t8 = f3_10_t3 - f3_10_t4 + (f3_10_t4 - f3_10_t3);
-    let f3_10_t9 = f3_10_t6 - f3_10_t5 + (f3_10_t5 - f3_10_t6);
-    let f3_10_3 = wd3_3
-        + 0.5 * (f3_1_t17 + (f3_8_t3 - f3_1_t12 + (f3_1_t14 - f3_1_t16)));
-    let f3_10_4 = wd3_4
-        + 0.5 * (f3_1_t23 + (f3_1_t19 - f3_1_t18 + (f3_1_t20 - f3_1_t22)));
-    let f3_10_5 = wd3_5 + 0.5 * (f3_1_t29 + (f3_1_t26 + (f3_1_t27 + f3_1_t28)));
-    let adot3_10 = -(p3_10
-        * (0.5 * (e3_0 * f3_10_t7) + 0.5 * (e3_1 * f3_10_t8) + 0.5 * (e3_2 * f3_10_t9)
-            + e3_3 * f3_10_3 + e3_4 * f3_10_4 + e3_5 * f3_10_5));
-    store(&a[447], f3_10_t7);
-    store(&a[448], f3_10_t8);
-    store(&a[449], f3_10_t9);
-    store(&a[450], f3_10_3);
-    store(&a[451], f3_10_4);
-    store(&a[452], f3_10_5);
+    let wd3_3 = load(&a[349]);
+    let e3_3 = load(&a[355]);
+    let e3_4 = load(&a[356]);
+    let e3_5 = load(&a[357]);
+    let f3_7_2 = load(&a[401]);
+    let f3_8_t1 = load(&a[403]);
+    let f3_8_t3 = load(&a[405]);
+    let f3_8_t4 = load(&a[406]);
+    let f3_8_0 = load(&a[407]);
+    let f3_10_3 = wd3_3 + 0.5 * (f3_8_t1 + (f3_8_t3 - f3_8_t4));
+    let adot3_10 = -(p3_10 * (e3_3 * f3_10_3 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
+    store(&a[416], f3_10_3);
     store(&a[197], adot3_10);
 }
-/// Task 20 `up_4.2`: 33 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 17 `up_4.2`: 33 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let qdr4 = load(&a[238]);
-    let v3_t1 = load(&a[335]);
-    let v3_0 = load(&a[338]);
-    let v3_3 = load(&a[343]);
-    let v3_4 = load(&a[344]);
-    let w3_t1 = load(&a[346]);
-    let w3_0 = load(&a[347]);
-    let w3_2 = load(&a[350]);
-    let w3_3 = load(&a[351]);
-    let w3_4 = load(&a[352]);
-    let X4_01 = load(&a[453]);
-    let X4_00 = load(&a[454]);
-    let v4_t1 = load(&a[456]);
-    let v4_t2 = load(&a[457]);
-    let n1154 = load(&a[460]);
-    let n1155 = load(&a[461]);
-    let v4_3 = n1154 + n1155 + v3_4 * X4_01;
+    let v3_t1 = load(&a[323]);
+    let v3_0 = load(&a[326]);
+    let v3_3 = load(&a[331]);
+    let v3_4 = load(&a[332]);
+    let w3_t1 = load(&a[334]);
+    let w3_0 = load(&a[335]);
+    let w3_2 = load(&a[338]);
+    let w3_3 = load(&a[339]);
+    let w3_4 = load(&a[340]);
+    let X4_01 = load(&a[417]);
+    let X4_00 = load(&a[418]);
+    let v4_t1 = load(&a[420]);
+    let v4_t2 = load(&a[421]);
+    let n1147 = load(&a[424]);
+    let n1148 = load(&a[425]);
+    let v4_3 = n1147 + n1148 + v3_4 * X4_01;
     let v4_t5 = 0.4318 * v4_t1 - 0.4318 * v4_t2 + v3_3 * X4_01;
     let v4_t6 = v3_4 * X4_00;
     let v4_5 = v4_t5 - v4_t6;
@@ -1061,52 +833,52 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let w4_t5 = 0.4318 * w4_t1 - 0.4318 * w4_t2 + w3_3 * X4_01;
     let w4_t6 = w3_4 * X4_00;
     let w4_5 = w4_t5 - w4_t6;
-    let n1193 = qdr4 * v3_t1;
-    let n1195 = qdr4 * v3_0;
-    store(&a[462], v4_3);
-    store(&a[463], v4_t5);
-    store(&a[464], v4_t6);
-    store(&a[465], v4_5);
-    store(&a[466], w4_1);
-    store(&a[467], w4_t1);
-    store(&a[468], w4_t2);
-    store(&a[469], w4_0);
-    store(&a[470], w4_2);
-    store(&a[471], w4_3);
-    store(&a[472], w4_t5);
-    store(&a[473], w4_t6);
-    store(&a[474], w4_5);
-    store(&a[475], n1193);
-    store(&a[476], n1195);
+    let n1186 = qdr4 * v3_t1;
+    let n1188 = qdr4 * v3_0;
+    store(&a[426], v4_3);
+    store(&a[427], v4_t5);
+    store(&a[428], v4_t6);
+    store(&a[429], v4_5);
+    store(&a[430], w4_1);
+    store(&a[431], w4_t1);
+    store(&a[432], w4_t2);
+    store(&a[433], w4_0);
+    store(&a[434], w4_2);
+    store(&a[435], w4_3);
+    store(&a[436], w4_t5);
+    store(&a[437], w4_t6);
+    store(&a[438], w4_5);
+    store(&a[439], n1186);
+    store(&a[440], n1188);
 }
-/// Task 21 `up_4.3`: 32 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 18 `up_4.3`: 32 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     let qdr4 = load(&a[238]);
     let qddr4 = load(&a[239]);
-    let v3_3 = load(&a[343]);
-    let v3_4 = load(&a[344]);
-    let wd3_t1 = load(&a[356]);
-    let wd3_0 = load(&a[357]);
-    let wd3_2 = load(&a[360]);
-    let wd3_3 = load(&a[361]);
-    let wd3_4 = load(&a[362]);
-    let X4_01 = load(&a[453]);
-    let X4_00 = load(&a[454]);
-    let v4_1 = load(&a[455]);
-    let v4_0 = load(&a[458]);
-    let v4_2 = load(&a[459]);
-    let v4_3 = load(&a[462]);
-    let v4_5 = load(&a[465]);
-    let w4_1 = load(&a[466]);
-    let w4_0 = load(&a[469]);
-    let w4_2 = load(&a[470]);
-    let w4_3 = load(&a[471]);
-    let w4_5 = load(&a[474]);
-    let n1193 = load(&a[475]);
-    let n1195 = load(&a[476]);
+    let v3_3 = load(&a[331]);
+    let v3_4 = load(&a[332]);
+    let wd3_t1 = load(&a[344]);
+    let wd3_0 = load(&a[345]);
+    let wd3_2 = load(&a[348]);
+    let wd3_3 = load(&a[349]);
+    let wd3_4 = load(&a[350]);
+    let X4_01 = load(&a[417]);
+    let X4_00 = load(&a[418]);
+    let v4_1 = load(&a[419]);
+    let v4_0 = load(&a[422]);
+    let v4_2 = load(&a[423]);
+    let v4_3 = load(&a[426]);
+    let v4_5 = load(&a[429]);
+    let w4_1 = load(&a[430]);
+    let w4_0 = load(&a[433]);
+    let w4_2 = load(&a[434]);
+    let w4_3 = load(&a[435]);
+    let w4_5 = load(&a[438]);
+    let n1186 = load(&a[439]);
+    let n1188 = load(&a[440]);
     let wd4_1 = qddr4 + wd3_2;
-    let wd4_t1 = wd3_0 - n1193;
-    let wd4_t2 = wd3_t1 + n1195;
+    let wd4_t1 = wd3_0 - n1186;
+    let wd4_t2 = wd3_t1 + n1188;
     let wd4_t3 = wd3_3 + qdr4 * v3_4;
     let wd4_t4 = wd3_4 - qdr4 * v3_3;
     let wd4_t5 = X4_00 * wd4_t1;
@@ -1124,42 +896,42 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let e4_2 = v4_2 - w4_2;
     let e4_3 = v4_3 - w4_3;
     let e4_5 = v4_5 - w4_5;
-    store(&a[477], wd4_1);
-    store(&a[478], wd4_t5);
-    store(&a[479], wd4_t6);
-    store(&a[480], wd4_0);
-    store(&a[481], wd4_2);
-    store(&a[482], wd4_3);
-    store(&a[483], wd4_t9);
-    store(&a[484], wd4_t10);
-    store(&a[485], wd4_5);
-    store(&a[486], e4_0);
-    store(&a[487], e4_1);
-    store(&a[488], e4_2);
-    store(&a[489], e4_3);
-    store(&a[490], e4_5);
+    store(&a[441], wd4_1);
+    store(&a[442], wd4_t5);
+    store(&a[443], wd4_t6);
+    store(&a[444], wd4_0);
+    store(&a[445], wd4_2);
+    store(&a[446], wd4_3);
+    store(&a[447], wd4_t9);
+    store(&a[448], wd4_t10);
+    store(&a[449], wd4_5);
+    store(&a[450], e4_0);
+    store(&a[451], e4_1);
+    store(&a[452], e4_2);
+    store(&a[453], e4_3);
+    store(&a[454], e4_5);
 }
-/// Task 22 `up_5.1`: 39 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 19 `up_5.1`: 39 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let qd5 = load(&a[10]);
     let q_d5 = load(&a[16]);
     let qd_d5 = load(&a[22]);
     let qdd_d5 = load(&a[28]);
     let lambda5 = load(&a[34]);
-    let v3_5 = load(&a[345]);
-    let v4_1 = load(&a[455]);
-    let v4_t1 = load(&a[456]);
-    let v4_t2 = load(&a[457]);
-    let v4_0 = load(&a[458]);
-    let v4_2 = load(&a[459]);
-    let v4_3 = load(&a[462]);
-    let v4_t5 = load(&a[463]);
-    let v4_t6 = load(&a[464]);
-    let w4_t5 = load(&a[472]);
-    let w4_t6 = load(&a[473]);
-    let wd4_t9 = load(&a[483]);
-    let wd4_t10 = load(&a[484]);
+    let v3_5 = load(&a[333]);
+    let v4_1 = load(&a[419]);
+    let v4_t1 = load(&a[420]);
+    let v4_t2 = load(&a[421]);
+    let v4_0 = load(&a[422]);
+    let v4_2 = load(&a[423]);
+    let v4_3 = load(&a[426]);
+    let v4_t5 = load(&a[427]);
+    let v4_t6 = load(&a[428]);
+    let w4_t5 = load(&a[436]);
+    let w4_t6 = load(&a[437]);
+    let wd4_t9 = load(&a[447]);
+    let wd4_t10 = load(&a[448]);
     let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
     let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
     let f4_1_t1 = v4_t2 - v4_t1;
@@ -1179,24 +951,24 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let v5_5 = v5_t5 - v5_t4;
     store(&a[241], qdr5);
     store(&a[242], qddr5);
-    store(&a[491], f4_1_t1);
-    store(&a[492], v5_4);
-    store(&a[494], w5_4);
-    store(&a[542], wd5_4);
-    store(&a[569], X5_01);
-    store(&a[570], X5_00);
-    store(&a[571], v5_t1);
-    store(&a[572], v5_0);
-    store(&a[573], v5_t2);
-    store(&a[574], v5_t3);
-    store(&a[575], v5_2);
-    store(&a[576], v5_3);
-    store(&a[577], v5_t4);
-    store(&a[578], v5_t5);
-    store(&a[579], v5_5);
+    store(&a[455], f4_1_t1);
+    store(&a[456], v5_4);
+    store(&a[458], w5_4);
+    store(&a[499], wd5_4);
+    store(&a[519], X5_01);
+    store(&a[520], X5_00);
+    store(&a[521], v5_t1);
+    store(&a[522], v5_0);
+    store(&a[523], v5_t2);
+    store(&a[524], v5_t3);
+    store(&a[525], v5_2);
+    store(&a[526], v5_3);
+    store(&a[527], v5_t4);
+    store(&a[528], v5_t5);
+    store(&a[529], v5_5);
 }
-/// Task 23 `up_6.1`: 36 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 20 `up_6.1`: 36 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let qd6 = load(&a[11]);
     let q_d6 = load(&a[17]);
@@ -1204,12 +976,12 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     let qdd_d6 = load(&a[29]);
     let lambda6 = load(&a[35]);
     let qddr5 = load(&a[242]);
-    let wd4_2 = load(&a[481]);
-    let v5_4 = load(&a[492]);
-    let v5_t1 = load(&a[571]);
-    let v5_0 = load(&a[572]);
-    let v5_2 = load(&a[575]);
-    let v5_3 = load(&a[576]);
+    let wd4_2 = load(&a[445]);
+    let v5_4 = load(&a[456]);
+    let v5_t1 = load(&a[521]);
+    let v5_0 = load(&a[522]);
+    let v5_2 = load(&a[525]);
+    let v5_3 = load(&a[526]);
     let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
     let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
     let wd5_t1 = qddr5 + wd4_2;
@@ -1226,464 +998,351 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     let v6_4 = v6_t5 - v6_t4;
     store(&a[244], qdr6);
     store(&a[245], qddr6);
-    store(&a[589], wd5_t1);
-    store(&a[683], X6_01);
-    store(&a[684], X6_00);
-    store(&a[685], v6_2);
-    store(&a[686], v6_t1);
-    store(&a[687], v6_t2);
-    store(&a[688], v6_0);
-    store(&a[689], v6_t3);
-    store(&a[690], v6_3);
-    store(&a[691], v6_t4);
-    store(&a[692], v6_t5);
-    store(&a[693], v6_4);
+    store(&a[539], wd5_t1);
+    store(&a[625], X6_01);
+    store(&a[626], X6_00);
+    store(&a[627], v6_2);
+    store(&a[628], v6_t1);
+    store(&a[629], v6_t2);
+    store(&a[630], v6_0);
+    store(&a[631], v6_t3);
+    store(&a[632], v6_3);
+    store(&a[633], v6_t4);
+    store(&a[634], v6_t5);
+    store(&a[635], v6_4);
 }
-/// Task 24 `fshared_4`: 58 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let v3_5 = load(&a[345]);
-    let w3_5 = load(&a[353]);
-    let v4_1 = load(&a[455]);
-    let v4_0 = load(&a[458]);
-    let v4_2 = load(&a[459]);
-    let v4_3 = load(&a[462]);
-    let v4_5 = load(&a[465]);
-    let w4_1 = load(&a[466]);
-    let w4_t1 = load(&a[467]);
-    let w4_t2 = load(&a[468]);
-    let w4_0 = load(&a[469]);
-    let w4_2 = load(&a[470]);
-    let w4_3 = load(&a[471]);
-    let w4_5 = load(&a[474]);
-    let wd4_0 = load(&a[480]);
-    let e4_0 = load(&a[486]);
-    let e4_2 = load(&a[488]);
-    let f4_1_t1 = load(&a[491]);
-    let w5_4 = load(&a[494]);
+/// Task 21 `fshared_4`: 57 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let v3_5 = load(&a[333]);
+    let v4_1 = load(&a[419]);
+    let v4_0 = load(&a[422]);
+    let v4_2 = load(&a[423]);
+    let v4_3 = load(&a[426]);
+    let v4_5 = load(&a[429]);
+    let w4_1 = load(&a[430]);
+    let w4_t1 = load(&a[431]);
+    let w4_t2 = load(&a[432]);
+    let w4_0 = load(&a[433]);
+    let w4_2 = load(&a[434]);
+    let w4_3 = load(&a[435]);
+    let w4_5 = load(&a[438]);
+    let wd4_0 = load(&a[444]);
+    let wd4_3 = load(&a[446]);
+    let wd4_5 = load(&a[449]);
+    let e4_0 = load(&a[450]);
+    let e4_2 = load(&a[452]);
+    let f4_1_t1 = load(&a[455]);
+    let w5_4 = load(&a[458]);
     let f4_1_t2 = w4_t2 - w4_t1;
     let f4_1_t3 = v4_1 * w4_2;
     let f4_1_t4 = v4_2 * w4_1;
-    let f4_1_t5 = f4_1_t4 - f4_1_t3;
-    let f4_1_t6 = v4_0 * w4_2;
-    let f4_1_t7 = v4_2 * f4_1_t2;
-    let f4_1_t8 = f4_1_t6 + f4_1_t7;
-    let f4_1_t9 = v4_0 * w4_1;
-    let f4_1_t10 = v4_1 * w4_0;
-    let f4_1_t11 = f4_1_t10 - f4_1_t9;
-    let f4_1_t12 = w3_5 * v4_2;
-    let f4_1_t13 = v3_5 * w4_2;
-    let f4_1_t14 = v4_5 * w4_1;
-    let f4_1_t15 = v4_1 * w5_4 + f4_1_t12 - f4_1_t13 + f4_1_t14;
-    let f4_1_t16 = v4_2 * w4_3;
-    let f4_1_t17 = v4_3 * w4_2;
-    let f4_1_t18 = v4_5 * f4_1_t2;
-    let f4_1_t19 = v4_0 * w4_5 - f4_1_t16 + f4_1_t17 + f4_1_t18;
-    let f4_1_t20 = w3_5 * v4_0;
-    let f4_1_t21 = v4_1 * w4_3;
-    let f4_1_t22 = v4_3 * w4_1;
-    let f4_1_t23 = v3_5 * w4_0;
-    let f4_1_t24 = f4_1_t21 - f4_1_t20 - f4_1_t22 + f4_1_t23;
-    let f4_1_t25 = f4_1_t6 + v4_2 * w4_0;
-    let f4_1_t26 = f4_1_t9 + f4_1_t10;
-    let adot4_1_t1 = 0.5 * (e4_2 * f4_1_t26);
+    let f4_1_t5 = v4_0 * w4_2;
+    let f4_1_t6 = v4_2 * f4_1_t2;
+    let f4_1_t7 = v4_0 * w4_1;
+    let f4_1_t8 = v4_1 * w4_0;
+    let f4_1_t9 = f4_1_t8 - f4_1_t7;
+    let f4_1_t10 = v4_1 * w5_4;
+    let f4_1_t11 = v4_5 * f4_1_t2;
+    let f4_1_t12 = v3_5 * w4_0;
+    let f4_1_t13 = v4_2 * w4_0;
+    let f4_1_t15 = f4_1_t7 + f4_1_t8;
+    let adot4_1_t1 = 0.5 * (e4_2 * f4_1_t15);
     let f4_2_t1 = f4_1_t3 + f4_1_t4;
     let adot4_2_t1 = 0.5 * (e4_0 * f4_2_t1);
-    let f4_3_t1 = f4_1_t7 + w4_2 * f4_1_t1;
+    let f4_3_t1 = w4_2 * f4_1_t1;
     let f4_4_t1 = v4_1 * w4_1;
-    let f4_4_1 = wd4_0 + 0.5 * (f4_1_t5 + f4_2_t1);
-    let f4_5_t1 = v4_2 * w4_2;
-    let f4_5_t2 = w4_0 * f4_1_t1;
-    let f4_5_t3 = v4_0 * f4_1_t2;
-    let f4_6_t3 = w4_1 * f4_1_t1 + v4_1 * f4_1_t2;
-    let f4_7_t2 = w3_5 * v4_1;
-    let f4_7_t4 = v3_5 * w4_1;
-    let f4_8_t2 = w4_3 * f4_1_t1;
-    let f4_8_t4 = v4_3 * w4_0;
-    let f4_8_t5 = v4_1 * w4_5;
-    let f4_8_t6 = v4_3 * f4_1_t2;
-    let f4_8_t7 = v4_0 * w4_3;
-    store(&a[493], f4_1_t2);
-    store(&a[495], f4_1_t3);
-    store(&a[496], f4_1_t4);
-    store(&a[497], f4_1_t5);
-    store(&a[498], f4_1_t8);
-    store(&a[499], f4_1_t9);
-    store(&a[500], f4_1_t10);
-    store(&a[501], f4_1_t11);
-    store(&a[502], f4_1_t12);
-    store(&a[503], f4_1_t13);
-    store(&a[504], f4_1_t14);
-    store(&a[505], f4_1_t15);
-    store(&a[506], f4_1_t16);
-    store(&a[507], f4_1_t17);
-    store(&a[508], f4_1_t18);
-    store(&a[509], f4_1_t19);
-    store(&a[510], f4_1_t20);
-    store(&a[511], f4_1_t21);
-    store(&a[512], f4_1_t22);
-    store(&a[513], f4_1_t23);
-    store(&a[514], f4_1_t24);
-    store(&a[515], f4_1_t25);
-    store(&a[516], f4_1_t26);
-    store(&a[518], adot4_1_t1);
-    store(&a[519], f4_2_t1);
-    store(&a[521], adot4_2_t1);
-    store(&a[522], f4_3_t1);
-    store(&a[524], f4_4_t1);
-    store(&a[527], f4_4_1);
-    store(&a[528], f4_5_t1);
-    store(&a[529], f4_5_t2);
-    store(&a[530], f4_5_t3);
-    store(&a[535], f4_6_t3);
-    store(&a[538], f4_7_t2);
-    store(&a[539], f4_7_t4);
-    store(&a[547], f4_8_t2);
-    store(&a[548], f4_8_t4);
-    store(&a[549], f4_8_t5);
-    store(&a[550], f4_8_t6);
-    store(&a[551], f4_8_t7);
+    let f4_4_t2 = 2.0 * f4_4_t1;
+    let f4_4_1 = wd4_0 + f4_1_t4;
+    let f4_5_t1 = w4_0 * f4_1_t1;
+    let f4_5_t2 = v4_0 * f4_1_t2;
+    let f4_5_t3 = 2.0 * (v4_2 * w4_2);
+    let f4_6_t2 = w4_1 * f4_1_t1 + v4_1 * f4_1_t2;
+    let f4_7_t2 = 2.0 * (v4_3 * w4_1);
+    let f4_7_t3 = v4_0 * w4_5 + 2.0 * (v4_3 * w4_2);
+    let f4_7_t4 = f4_1_t11 + f4_7_t3;
+    let f4_8_t1 = v4_1 * w4_5;
+    let f4_8_t2 = v4_0 * w4_3 + (v4_3 * f4_1_t2 + (w4_3 * f4_1_t1 + v4_3 * w4_0));
+    let f4_8_t4 = 2.0 * (v3_5 * w4_2);
+    let f4_8_t5 = 2.0 * (v4_5 * w4_1);
+    let f4_8_0 = wd4_5 + 0.5 * (2.0 * f4_1_t12 - f4_7_t2);
+    let f4_9_1 = wd4_3 + 0.5 * (f4_8_t1 + (f4_8_t5 + (f4_1_t10 - f4_8_t4)));
+    store(&a[457], f4_1_t2);
+    store(&a[459], f4_1_t3);
+    store(&a[460], f4_1_t4);
+    store(&a[461], f4_1_t5);
+    store(&a[462], f4_1_t6);
+    store(&a[463], f4_1_t7);
+    store(&a[464], f4_1_t8);
+    store(&a[465], f4_1_t9);
+    store(&a[466], f4_1_t10);
+    store(&a[467], f4_1_t11);
+    store(&a[468], f4_1_t12);
+    store(&a[469], f4_1_t13);
+    store(&a[471], f4_1_t15);
+    store(&a[473], adot4_1_t1);
+    store(&a[474], f4_2_t1);
+    store(&a[476], adot4_2_t1);
+    store(&a[477], f4_3_t1);
+    store(&a[480], f4_4_t1);
+    store(&a[481], f4_4_t2);
+    store(&a[484], f4_4_1);
+    store(&a[485], f4_5_t1);
+    store(&a[486], f4_5_t2);
+    store(&a[487], f4_5_t3);
+    store(&a[492], f4_6_t2);
+    store(&a[496], f4_7_t2);
+    store(&a[497], f4_7_t3);
+    store(&a[498], f4_7_t4);
+    store(&a[504], f4_8_t1);
+    store(&a[505], f4_8_t2);
+    store(&a[507], f4_8_t4);
+    store(&a[508], f4_8_t5);
+    store(&a[509], f4_8_0);
+    store(&a[514], f4_9_1);
 }
-/// Task 25 `f_4^1..4`: 39 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 22 `f_4^1..4`: 43 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[72]);
     let p4_2 = load(&a[73]);
     let p4_3 = load(&a[74]);
     let p4_4 = load(&a[75]);
-    let v4_0 = load(&a[458]);
-    let w4_0 = load(&a[469]);
-    let wd4_1 = load(&a[477]);
-    let wd4_0 = load(&a[480]);
-    let wd4_2 = load(&a[481]);
-    let e4_0 = load(&a[486]);
-    let e4_1 = load(&a[487]);
-    let e4_2 = load(&a[488]);
-    let f4_1_t5 = load(&a[497]);
-    let f4_1_t8 = load(&a[498]);
-    let f4_1_t11 = load(&a[501]);
-    let f4_1_t25 = load(&a[515]);
-    let adot4_1_t1 = load(&a[518]);
-    let adot4_2_t1 = load(&a[521]);
-    let f4_3_t1 = load(&a[522]);
-    let f4_4_t1 = load(&a[524]);
-    let f4_4_1 = load(&a[527]);
-    let f4_1_0 = wd4_0 + 0.5 * f4_1_t5;
-    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + 0.5 * (e4_1 * f4_1_t25) - adot4_1_t1));
-    let f4_2_1 = wd4_1 + 0.5 * f4_1_t8;
+    let v4_0 = load(&a[422]);
+    let w4_0 = load(&a[433]);
+    let wd4_1 = load(&a[441]);
+    let wd4_0 = load(&a[444]);
+    let wd4_2 = load(&a[445]);
+    let e4_0 = load(&a[450]);
+    let e4_1 = load(&a[451]);
+    let e4_2 = load(&a[452]);
+    let f4_1_t3 = load(&a[459]);
+    let f4_1_t4 = load(&a[460]);
+    let f4_1_t5 = load(&a[461]);
+    let f4_1_t6 = load(&a[462]);
+    let f4_1_t9 = load(&a[465]);
+    let f4_1_t13 = load(&a[469]);
+    let adot4_1_t1 = load(&a[473]);
+    let adot4_2_t1 = load(&a[476]);
+    let f4_3_t1 = load(&a[477]);
+    let f4_4_t2 = load(&a[481]);
+    let f4_4_1 = load(&a[484]);
+    let f4_1_t14 = f4_1_t5 + f4_1_t13;
+    let f4_1_0 = wd4_0 + 0.5 * (f4_1_t4 - f4_1_t3);
+    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + 0.5 * (e4_1 * f4_1_t14) - adot4_1_t1));
+    let f4_2_1 = wd4_1 + 0.5 * (f4_1_t5 + f4_1_t6);
     let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1 * f4_2_1 - adot4_2_t1)));
-    let f4_3_2 = wd4_2 + 0.5 * f4_1_t11;
-    let adot4_3 = -(p4_3 * (adot4_2_t1 + 0.5 * (e4_1 * f4_3_t1) + e4_2 * f4_3_2));
-    let f4_4_t2 = v4_0 * w4_0 - f4_4_t1;
-    let f4_4_t3 = f4_4_t2 + f4_4_t2;
-    let f4_4_0 = wd4_1 + 0.5 * (f4_1_t8 - f4_1_t25);
+    let f4_3_t2 = f4_1_t6 + f4_3_t1;
+    let f4_3_2 = wd4_2 + 0.5 * f4_1_t9;
+    let adot4_3 = -(p4_3 * (adot4_2_t1 + 0.5 * (e4_1 * f4_3_t2) + e4_2 * f4_3_2));
+    let f4_4_t3 = 2.0 * (v4_0 * w4_0) - f4_4_t2;
+    let f4_4_0 = wd4_1 + 0.5 * (f4_1_t6 - f4_1_t13);
     let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + 0.5 * (e4_2 * f4_4_t3)));
-    store(&a[517], f4_1_0);
-    store(&a[520], f4_2_1);
-    store(&a[523], f4_3_2);
-    store(&a[525], f4_4_t3);
-    store(&a[526], f4_4_0);
+    store(&a[470], f4_1_t14);
+    store(&a[472], f4_1_0);
+    store(&a[475], f4_2_1);
+    store(&a[478], f4_3_t2);
+    store(&a[479], f4_3_2);
+    store(&a[482], f4_4_t3);
+    store(&a[483], f4_4_0);
     store(&a[198], adot4_1);
     store(&a[199], adot4_2);
     store(&a[200], adot4_3);
     store(&a[201], adot4_4);
 }
-/// Task 26 `f_4^5..6`: 33 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 23 `f_4^7`: 35 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_7 = load(&a[78]);
+    let v3_5 = load(&a[333]);
+    let w3_5 = load(&a[341]);
+    let wd3_5 = load(&a[351]);
+    let e3_5 = load(&a[357]);
+    let v4_0 = load(&a[422]);
+    let w4_0 = load(&a[433]);
+    let wd4_1 = load(&a[441]);
+    let wd4_2 = load(&a[445]);
+    let e4_1 = load(&a[451]);
+    let e4_2 = load(&a[452]);
+    let e4_3 = load(&a[453]);
+    let e4_5 = load(&a[454]);
+    let f4_1_t1 = load(&a[455]);
+    let v5_4 = load(&a[456]);
+    let f4_1_t2 = load(&a[457]);
+    let w5_4 = load(&a[458]);
+    let f4_1_t6 = load(&a[462]);
+    let f4_1_t9 = load(&a[465]);
+    let f4_1_t12 = load(&a[468]);
+    let f4_1_t13 = load(&a[469]);
+    let f4_4_t1 = load(&a[480]);
+    let f4_5_t3 = load(&a[487]);
+    let f4_6_t2 = load(&a[492]);
+    let f4_7_t2 = load(&a[496]);
+    let f4_7_t4 = load(&a[498]);
+    let wd5_4 = load(&a[499]);
+    let f4_7_t1 = -2.0 * f4_4_t1 - f4_5_t3;
+    let f4_7_1 = wd5_4
+        + 0.5 * (v3_5 * f4_1_t2 + (w3_5 * f4_1_t1 + (w3_5 * v4_0 + f4_7_t2 - f4_1_t12)));
+    let f4_7_2 = wd3_5 + 0.5 * (w4_0 * v5_4 + (v4_0 * w5_4 + f4_7_t4));
+    let f4_7_4 = wd4_2 + 0.5 * (f4_1_t9 - f4_6_t2);
+    let f4_7_5 = 0.5 * (f4_1_t13 - f4_1_t6) - wd4_1;
+    let adot4_7 = -(p4_7
+        * (e4_1 * f4_7_1 + e4_2 * f4_7_2 + 0.5 * (e4_3 * f4_7_t1) + e3_5 * f4_7_4
+            + e4_5 * f4_7_5));
+    store(&a[495], f4_7_t1);
+    store(&a[500], f4_7_1);
+    store(&a[501], f4_7_2);
+    store(&a[502], f4_7_4);
+    store(&a[503], f4_7_5);
+    store(&a[204], adot4_7);
+}
+/// Task 24 `f_4^5..6`: 29 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let p4_5 = load(&a[76]);
     let p4_6 = load(&a[77]);
-    let wd4_1 = load(&a[477]);
-    let wd4_0 = load(&a[480]);
-    let wd4_2 = load(&a[481]);
-    let e4_0 = load(&a[486]);
-    let e4_1 = load(&a[487]);
-    let e4_2 = load(&a[488]);
-    let f4_1_t5 = load(&a[497]);
-    let f4_1_t8 = load(&a[498]);
-    let f4_1_t11 = load(&a[501]);
-    let f4_1_t25 = load(&a[515]);
-    let f4_1_t26 = load(&a[516]);
-    let f4_2_t1 = load(&a[519]);
-    let f4_4_t1 = load(&a[524]);
-    let f4_5_t1 = load(&a[528]);
-    let f4_5_t2 = load(&a[529]);
-    let f4_5_t3 = load(&a[530]);
-    let f4_6_t3 = load(&a[535]);
-    let f4_5_t4 = f4_5_t1 + f4_5_t2 + (f4_5_t1 + f4_5_t3);
-    let f4_5_0 = wd4_2 + 0.5 * (f4_1_t11 + f4_1_t26);
-    let f4_5_2 = wd4_0 + 0.5 * (f4_1_t5 - f4_2_t1);
+    let wd4_1 = load(&a[441]);
+    let wd4_0 = load(&a[444]);
+    let wd4_2 = load(&a[445]);
+    let e4_0 = load(&a[450]);
+    let e4_1 = load(&a[451]);
+    let e4_2 = load(&a[452]);
+    let f4_1_t3 = load(&a[459]);
+    let f4_1_t5 = load(&a[461]);
+    let f4_1_t6 = load(&a[462]);
+    let f4_1_t8 = load(&a[464]);
+    let f4_1_t9 = load(&a[465]);
+    let f4_1_t13 = load(&a[469]);
+    let f4_4_t2 = load(&a[481]);
+    let f4_5_t1 = load(&a[485]);
+    let f4_5_t2 = load(&a[486]);
+    let f4_5_t3 = load(&a[487]);
+    let f4_6_t2 = load(&a[492]);
+    let f4_5_t4 = f4_5_t2 + (f4_5_t1 + f4_5_t3);
+    let f4_5_0 = wd4_2 + f4_1_t8;
+    let f4_5_2 = wd4_0 - f4_1_t3;
     let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + 0.5 * (e4_1 * f4_5_t4) + e4_2 * f4_5_2));
-    let f4_6_t1 = f4_4_t1 - f4_5_t1;
-    let f4_6_t2 = f4_6_t1 + f4_6_t1;
-    let f4_6_1 = wd4_2 + 0.5 * (f4_1_t11 + f4_6_t3);
-    let f4_6_2 = wd4_1 + 0.5 * (f4_1_t8 + f4_1_t25);
-    let adot4_6 = -(p4_6 * (0.5 * (e4_0 * f4_6_t2) + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    store(&a[531], f4_5_t4);
-    store(&a[532], f4_5_0);
-    store(&a[533], f4_5_2);
-    store(&a[534], f4_6_t2);
-    store(&a[536], f4_6_1);
-    store(&a[537], f4_6_2);
+    let f4_6_t1 = f4_4_t2 - f4_5_t3;
+    let f4_6_1 = wd4_2 + 0.5 * (f4_1_t9 + f4_6_t2);
+    let f4_6_2 = wd4_1 + 0.5 * (f4_1_t13 + (f4_1_t6 + 2.0 * f4_1_t5));
+    let adot4_6 = -(p4_6 * (0.5 * (e4_0 * f4_6_t1) + e4_1 * f4_6_1 + e4_2 * f4_6_2));
+    store(&a[488], f4_5_t4);
+    store(&a[489], f4_5_0);
+    store(&a[490], f4_5_2);
+    store(&a[491], f4_6_t1);
+    store(&a[493], f4_6_1);
+    store(&a[494], f4_6_2);
     store(&a[202], adot4_5);
     store(&a[203], adot4_6);
 }
-/// Task 27 `f_4^7`: 48 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_7 = load(&a[78]);
-    let v3_5 = load(&a[345]);
-    let w3_5 = load(&a[353]);
-    let wd3_5 = load(&a[363]);
-    let e3_5 = load(&a[369]);
-    let v4_0 = load(&a[458]);
-    let v4_2 = load(&a[459]);
-    let w4_0 = load(&a[469]);
-    let w4_2 = load(&a[470]);
-    let wd4_1 = load(&a[477]);
-    let wd4_2 = load(&a[481]);
-    let e4_0 = load(&a[486]);
-    let e4_1 = load(&a[487]);
-    let e4_2 = load(&a[488]);
-    let e4_3 = load(&a[489]);
-    let e4_5 = load(&a[490]);
-    let f4_1_t1 = load(&a[491]);
-    let v5_4 = load(&a[492]);
-    let f4_1_t2 = load(&a[493]);
-    let w5_4 = load(&a[494]);
-    let f4_1_t8 = load(&a[498]);
-    let f4_1_t11 = load(&a[501]);
-    let f4_1_t16 = load(&a[506]);
-    let f4_1_t17 = load(&a[507]);
-    let f4_1_t19 = load(&a[509]);
-    let f4_1_t21 = load(&a[511]);
-    let f4_1_t22 = load(&a[512]);
-    let f4_1_t24 = load(&a[514]);
-    let f4_1_t25 = load(&a[515]);
-    let f4_4_t1 = load(&a[524]);
-    let f4_5_t1 = load(&a[528]);
-    let f4_6_t3 = load(&a[535]);
-    let f4_7_t2 = load(&a[538]);
-    let f4_7_t4 = load(&a[539]);
-    let wd5_4 = load(&a[542]);
-    let f4_7_t1 = v4_2 * w5_4;
-    let f4_7_t3 = w4_2 * v5_4;
-    let f4_7_t5 = f4_4_t1 + f4_5_t1;
-    let f4_7_t6 = f4_7_t2 - f4_7_t1 + f4_7_t3 - f4_7_t4
-        + (f4_7_t1 + (f4_7_t4 - f4_7_t3) - f4_7_t2);
-    let f4_7_t7 = f4_7_t5 + f4_7_t5;
-    let f4_7_1 = wd5_4
-        + 0.5 * (f4_1_t22 + w3_5 * f4_1_t1 + (f4_1_t21 + v3_5 * f4_1_t2) - f4_1_t24);
-    let f4_7_2 = wd3_5
-        + 0.5 * (f4_1_t19 + (f4_1_t17 + v4_0 * w5_4 + (f4_1_t16 + w4_0 * v5_4)));
-    let f4_7_4 = wd4_2 + 0.5 * (f4_1_t11 - f4_6_t3);
-    let f4_7_5 = 0.5 * (f4_1_t25 - f4_1_t8) - wd4_1;
-    let adot4_7 = -(p4_7
-        * (0.5 * (e4_0 * f4_7_t6) + e4_1 * f4_7_1 + e4_2 * f4_7_2
-            - 0.5 * (e4_3 * f4_7_t7) + e3_5 * f4_7_4 + e4_5 * f4_7_5));
-    store(&a[540], f4_7_t6);
-    store(&a[541], f4_7_t7);
-    store(&a[543], f4_7_1);
-    store(&a[544], f4_7_2);
-    store(&a[545], f4_7_4);
-    store(&a[546], f4_7_5);
-    store(&a[204], adot4_7);
-}
-/// Task 28 `f_4^8`: 43 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 25 `f_4^8..9`: 51 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let p4_8 = load(&a[79]);
-    let e3_5 = load(&a[369]);
-    let v4_2 = load(&a[459]);
-    let v4_5 = load(&a[465]);
-    let w4_2 = load(&a[470]);
-    let w4_5 = load(&a[474]);
-    let wd4_2 = load(&a[481]);
-    let wd4_3 = load(&a[482]);
-    let wd4_5 = load(&a[485]);
-    let e4_0 = load(&a[486]);
-    let e4_1 = load(&a[487]);
-    let e4_2 = load(&a[488]);
-    let e4_3 = load(&a[489]);
-    let e4_5 = load(&a[490]);
-    let f4_1_t9 = load(&a[499]);
-    let f4_1_t10 = load(&a[500]);
-    let f4_1_t12 = load(&a[502]);
-    let f4_1_t13 = load(&a[503]);
-    let f4_1_t14 = load(&a[504]);
-    let f4_1_t15 = load(&a[505]);
-    let f4_1_t20 = load(&a[510]);
-    let f4_1_t21 = load(&a[511]);
-    let f4_1_t22 = load(&a[512]);
-    let f4_1_t23 = load(&a[513]);
-    let f4_1_t24 = load(&a[514]);
-    let f4_1_t26 = load(&a[516]);
-    let f4_4_1 = load(&a[527]);
-    let f4_5_t1 = load(&a[528]);
-    let f4_5_t2 = load(&a[529]);
-    let f4_5_t3 = load(&a[530]);
-    let f4_8_t2 = load(&a[547]);
-    let f4_8_t4 = load(&a[548]);
-    let f4_8_t5 = load(&a[549]);
-    let f4_8_t6 = load(&a[550]);
-    let f4_8_t7 = load(&a[551]);
-    let f4_8_t1 = v4_2 * w4_5;
-    let f4_8_t3 = v4_5 * w4_2;
-    let f4_8_t8 = f4_8_t1 - f4_8_t2 - f4_8_t3 - f4_8_t4
-        + (f4_8_t3 - f4_8_t6 - f4_8_t1 - f4_8_t7);
-    let f4_8_t9 = f4_5_t2 - f4_5_t1 + (f4_5_t3 - f4_5_t1);
-    let f4_8_0 = wd4_5
-        + 0.5 * (f4_1_t24 + (f4_1_t23 - f4_1_t21 + (f4_1_t20 - f4_1_t22)));
-    let f4_8_2 = 0.5 * (f4_1_t13 - f4_8_t5 + (f4_1_t12 - f4_1_t14) - f4_1_t15) - wd4_3;
-    let f4_8_3 = 0.5 * (f4_1_t26 + (f4_1_t9 - f4_1_t10)) - wd4_2;
-    let adot4_8 = -(p4_8
-        * (e4_0 * f4_8_0 + 0.5 * (e4_1 * f4_8_t8) + e4_2 * f4_8_2 + e4_3 * f4_8_3
-            + 0.5 * (e3_5 * f4_8_t9) + e4_5 * f4_4_1));
-    store(&a[552], f4_8_t8);
-    store(&a[553], f4_8_t9);
-    store(&a[554], f4_8_0);
-    store(&a[555], f4_8_2);
-    store(&a[556], f4_8_3);
-    store(&a[205], adot4_8);
-}
-/// Task 29 `f_4^9`: 47 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let p4_9 = load(&a[80]);
-    let wd3_5 = load(&a[363]);
-    let e3_5 = load(&a[369]);
-    let wd4_1 = load(&a[477]);
-    let wd4_t5 = load(&a[478]);
-    let wd4_t6 = load(&a[479]);
-    let wd4_3 = load(&a[482]);
-    let e4_0 = load(&a[486]);
-    let e4_1 = load(&a[487]);
-    let e4_2 = load(&a[488]);
-    let e4_3 = load(&a[489]);
-    let e4_5 = load(&a[490]);
-    let f4_1_t1 = load(&a[491]);
-    let v5_4 = load(&a[492]);
-    let f4_1_t2 = load(&a[493]);
-    let w5_4 = load(&a[494]);
-    let f4_1_t3 = load(&a[495]);
-    let f4_1_t4 = load(&a[496]);
-    let f4_1_t8 = load(&a[498]);
-    let f4_1_t12 = load(&a[502]);
-    let f4_1_t13 = load(&a[503]);
-    let f4_1_t14 = load(&a[504]);
-    let f4_1_t15 = load(&a[505]);
-    let f4_1_t16 = load(&a[506]);
-    let f4_1_t17 = load(&a[507]);
-    let f4_1_t19 = load(&a[509]);
-    let f4_2_t1 = load(&a[519]);
-    let f4_3_t1 = load(&a[522]);
-    let f4_4_t1 = load(&a[524]);
-    let f4_5_t2 = load(&a[529]);
-    let f4_5_t3 = load(&a[530]);
-    let f4_7_t2 = load(&a[538]);
-    let f4_7_t4 = load(&a[539]);
-    let f4_8_t2 = load(&a[547]);
-    let f4_8_t4 = load(&a[548]);
-    let f4_8_t5 = load(&a[549]);
-    let f4_8_t6 = load(&a[550]);
-    let f4_8_t7 = load(&a[551]);
-    let f4_9_t1 = f4_8_t6 + (f4_7_t2 + f4_8_t7 - f4_7_t4)
-        + (f4_8_t2 + (f4_7_t4 + f4_8_t4 - f4_7_t2));
-    let f4_9_t2 = f4_5_t3 - f4_4_t1 + (f4_5_t2 - f4_4_t1);
-    let f4_9_0 = 0.5
-        * (v5_4 * f4_1_t2 - f4_1_t16 + (f4_1_t1 * w5_4 - f4_1_t17) - f4_1_t19) - wd3_5;
-    let f4_9_1 = wd4_3 + 0.5 * (f4_1_t15 + (f4_1_t14 - f4_1_t12 + (f4_8_t5 - f4_1_t13)));
-    let f4_9_3 = wd4_1 + 0.5 * (f4_1_t8 - f4_3_t1);
-    let f4_9_4 = wd4_t6 - wd4_t5 + 0.5 * (f4_2_t1 + (f4_1_t3 - f4_1_t4));
+    let wd3_5 = load(&a[351]);
+    let e3_5 = load(&a[357]);
+    let wd4_1 = load(&a[441]);
+    let wd4_t5 = load(&a[442]);
+    let wd4_t6 = load(&a[443]);
+    let wd4_2 = load(&a[445]);
+    let wd4_3 = load(&a[446]);
+    let e4_0 = load(&a[450]);
+    let e4_1 = load(&a[451]);
+    let e4_2 = load(&a[452]);
+    let e4_3 = load(&a[453]);
+    let e4_5 = load(&a[454]);
+    let f4_1_t1 = load(&a[455]);
+    let v5_4 = load(&a[456]);
+    let f4_1_t2 = load(&a[457]);
+    let w5_4 = load(&a[458]);
+    let f4_1_t3 = load(&a[459]);
+    let f4_1_t5 = load(&a[461]);
+    let f4_1_t7 = load(&a[463]);
+    let f4_1_t10 = load(&a[466]);
+    let f4_3_t1 = load(&a[477]);
+    let f4_4_t2 = load(&a[481]);
+    let f4_4_1 = load(&a[484]);
+    let f4_5_t1 = load(&a[485]);
+    let f4_5_t2 = load(&a[486]);
+    let f4_5_t3 = load(&a[487]);
+    let f4_7_t4 = load(&a[498]);
+    let f4_8_t1 = load(&a[504]);
+    let f4_8_t2 = load(&a[505]);
+    let f4_8_t4 = load(&a[507]);
+    let f4_8_t5 = load(&a[508]);
+    let f4_8_0 = load(&a[509]);
+    let f4_9_1 = load(&a[514]);
+    let f4_8_t3 = f4_5_t2 + (f4_5_t1 - f4_5_t3);
+    let f4_8_2 = 0.5 * (f4_8_t4 - f4_1_t10 - f4_8_t5 - f4_8_t1) - wd4_3;
+    let f4_8_3 = f4_1_t7 - wd4_2;
+    let adot4_8 = -(p4_8
+        * (e4_0 * f4_8_0 - 0.5 * (e4_1 * f4_8_t2) + e4_2 * f4_8_2 + e4_3 * f4_8_3
+            + 0.5 * (e3_5 * f4_8_t3) + e4_5 * f4_4_1));
+    let f4_9_t1 = f4_5_t2 + (f4_5_t1 - f4_4_t2);
+    let f4_9_0 = 0.5 * (f4_1_t1 * w5_4 + (v5_4 * f4_1_t2 - f4_7_t4)) - wd3_5;
+    let f4_9_3 = wd4_1 + 0.5 * (f4_1_t5 - f4_3_t1);
+    let f4_9_4 = f4_1_t3 + (wd4_t6 - wd4_t5);
     let adot4_9 = -(p4_9
-        * (e4_0 * f4_9_0 + e4_1 * f4_9_1 + 0.5 * (e4_2 * f4_9_t1) + e4_3 * f4_9_3
-            + e3_5 * f4_9_4 + 0.5 * (e4_5 * f4_9_t2)));
-    store(&a[557], f4_9_t1);
-    store(&a[558], f4_9_t2);
-    store(&a[559], f4_9_0);
-    store(&a[560], f4_9_1);
-    store(&a[561], f4_9_3);
-    store(&a[562], f4_9_4);
+        * (e4_0 * f4_9_0 + e4_1 * f4_9_1 + 0.5 * (e4_2 * f4_8_t2) + e4_3 * f4_9_3
+            + e3_5 * f4_9_4 + 0.5 * (e4_5 * f4_9_t1)));
+    store(&a[506], f4_8_t3);
+    store(&a[510], f4_8_2);
+    store(&a[511], f4_8_3);
+    store(&a[512], f4_9_t1);
+    store(&a[513], f4_9_0);
+    store(&a[515], f4_9_3);
+    store(&a[516], f4_9_4);
+    store(&a[205], adot4_8);
     store(&a[206], adot4_9);
 }
-/// Task 30 `f_4^10`: 52 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 26 `f_4^10`: 23 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let p4_10 = load(&a[81]);
-    let v3_5 = load(&a[345]);
-    let w3_5 = load(&a[353]);
-    let wd3_5 = load(&a[363]);
-    let e3_5 = load(&a[369]);
-    let v4_3 = load(&a[462]);
-    let v4_5 = load(&a[465]);
-    let w4_3 = load(&a[471]);
-    let w4_5 = load(&a[474]);
-    let wd4_3 = load(&a[482]);
-    let wd4_5 = load(&a[485]);
-    let e4_0 = load(&a[486]);
-    let e4_1 = load(&a[487]);
-    let e4_2 = load(&a[488]);
-    let e4_3 = load(&a[489]);
-    let e4_5 = load(&a[490]);
-    let f4_1_t1 = load(&a[491]);
-    let v5_4 = load(&a[492]);
-    let w5_4 = load(&a[494]);
-    let f4_1_t12 = load(&a[502]);
-    let f4_1_t13 = load(&a[503]);
-    let f4_1_t14 = load(&a[504]);
-    let f4_1_t15 = load(&a[505]);
-    let f4_1_t16 = load(&a[506]);
-    let f4_1_t17 = load(&a[507]);
-    let f4_1_t18 = load(&a[508]);
-    let f4_1_t19 = load(&a[509]);
-    let f4_1_t20 = load(&a[510]);
-    let f4_1_t21 = load(&a[511]);
-    let f4_1_t22 = load(&a[512]);
-    let f4_1_t23 = load(&a[513]);
-    let f4_1_t24 = load(&a[514]);
-    let f4_8_t5 = load(&a[549]);
-    let f4_10_t1 = v4_5 * w4_3;
-    let f4_10_t2 = v4_3 * w4_5;
-    let f4_10_t3 = v3_5 * w4_3;
-    let f4_10_t4 = w3_5 * v4_3;
-    let f4_10_t5 = w3_5 * v5_4 + v3_5 * w4_5 + (v3_5 * w5_4 + w3_5 * v4_5);
-    let f4_10_t6 = f4_10_t1 - f4_10_t2 + (f4_10_t2 - f4_10_t1);
-    let f4_10_t7 = f4_10_t4 - f4_10_t3 + (f4_10_t3 - f4_10_t4);
-    let f4_10_3 = wd4_3
-        + 0.5 * (f4_1_t15 + (f4_8_t5 - f4_1_t12 + (f4_1_t14 - f4_1_t13)));
-    let f4_10_4 = wd3_5
-        + 0.5 * (f4_1_t19 + (f4_1_t16 + w4_5 * f4_1_t1 + (f4_1_t17 + f4_1_t18)));
-    let f4_10_5 = wd4_5
-        + 0.5 * (f4_1_t24 + (f4_1_t20 - f4_1_t21 + (f4_1_t23 - f4_1_t22)));
+    let v3_5 = load(&a[333]);
+    let w3_5 = load(&a[341]);
+    let wd3_5 = load(&a[351]);
+    let e3_5 = load(&a[357]);
+    let v4_5 = load(&a[429]);
+    let w4_5 = load(&a[438]);
+    let e4_0 = load(&a[450]);
+    let e4_3 = load(&a[453]);
+    let e4_5 = load(&a[454]);
+    let f4_1_t1 = load(&a[455]);
+    let v5_4 = load(&a[456]);
+    let w5_4 = load(&a[458]);
+    let f4_1_t11 = load(&a[467]);
+    let f4_7_t3 = load(&a[497]);
+    let f4_8_0 = load(&a[509]);
+    let f4_9_1 = load(&a[514]);
+    let f4_10_t1 = w3_5 * v5_4 + v3_5 * w4_5 + (v3_5 * w5_4 + w3_5 * v4_5);
+    let f4_10_4 = wd3_5 + 0.5 * (w4_5 * f4_1_t1 + (f4_7_t3 + 2.0 * f4_1_t11));
     let adot4_10 = -(p4_10
-        * (0.5 * (e4_0 * f4_10_t5) + 0.5 * (e4_1 * f4_10_t6) + 0.5 * (e4_2 * f4_10_t7)
-            + e4_3 * f4_10_3 + e3_5 * f4_10_4 + e4_5 * f4_10_5));
-    store(&a[563], f4_10_t5);
-    store(&a[564], f4_10_t6);
-    store(&a[565], f4_10_t7);
-    store(&a[566], f4_10_3);
-    store(&a[567], f4_10_4);
-    store(&a[568], f4_10_5);
+        * (0.5 * (e4_0 * f4_10_t1) + e4_3 * f4_9_1 + e3_5 * f4_10_4 + e4_5 * f4_8_0));
+    store(&a[517], f4_10_t1);
+    store(&a[518], f4_10_4);
     store(&a[207], adot4_10);
 }
-/// Task 31 `up_5.2`: 39 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 27 `up_5.2`: 39 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     let qdr5 = load(&a[241]);
-    let v3_5 = load(&a[345]);
-    let w3_5 = load(&a[353]);
-    let wd3_5 = load(&a[363]);
-    let v4_1 = load(&a[455]);
-    let v4_3 = load(&a[462]);
-    let w4_1 = load(&a[466]);
-    let w4_0 = load(&a[469]);
-    let w4_2 = load(&a[470]);
-    let w4_3 = load(&a[471]);
-    let wd4_1 = load(&a[477]);
-    let wd4_0 = load(&a[480]);
-    let wd4_3 = load(&a[482]);
-    let f4_1_t1 = load(&a[491]);
-    let v5_4 = load(&a[492]);
-    let w5_4 = load(&a[494]);
-    let X5_01 = load(&a[569]);
-    let X5_00 = load(&a[570]);
-    let v5_t1 = load(&a[571]);
-    let v5_0 = load(&a[572]);
-    let v5_2 = load(&a[575]);
-    let v5_3 = load(&a[576]);
-    let v5_5 = load(&a[579]);
+    let v3_5 = load(&a[333]);
+    let w3_5 = load(&a[341]);
+    let wd3_5 = load(&a[351]);
+    let v4_1 = load(&a[419]);
+    let v4_3 = load(&a[426]);
+    let w4_1 = load(&a[430]);
+    let w4_0 = load(&a[433]);
+    let w4_2 = load(&a[434]);
+    let w4_3 = load(&a[435]);
+    let wd4_1 = load(&a[441]);
+    let wd4_0 = load(&a[444]);
+    let wd4_3 = load(&a[446]);
+    let f4_1_t1 = load(&a[455]);
+    let v5_4 = load(&a[456]);
+    let w5_4 = load(&a[458]);
+    let X5_01 = load(&a[519]);
+    let X5_00 = load(&a[520]);
+    let v5_t1 = load(&a[521]);
+    let v5_0 = load(&a[522]);
+    let v5_2 = load(&a[525]);
+    let v5_3 = load(&a[526]);
+    let v5_5 = load(&a[529]);
     let w5_t1 = qdr5 + w4_2;
     let w5_0 = w4_0 * X5_00 + w4_1 * X5_01;
     let w5_t2 = w4_0 * X5_01;
@@ -1711,489 +1370,427 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let e5_3 = v5_3 - w5_3;
     let e5_4 = v5_4 - w5_4;
     let e5_5 = v5_5 - w5_5;
-    store(&a[580], w5_t1);
-    store(&a[581], w5_0);
-    store(&a[582], w5_t2);
-    store(&a[583], w5_t3);
-    store(&a[584], w5_2);
-    store(&a[585], w5_3);
-    store(&a[586], w5_t4);
-    store(&a[587], w5_t5);
-    store(&a[588], w5_5);
-    store(&a[590], wd5_0);
-    store(&a[591], wd5_t6);
-    store(&a[592], wd5_t7);
-    store(&a[593], wd5_2);
-    store(&a[594], wd5_3);
-    store(&a[595], wd5_t8);
-    store(&a[596], wd5_t9);
-    store(&a[597], wd5_5);
-    store(&a[598], e5_0);
-    store(&a[599], e5_1);
-    store(&a[600], e5_2);
-    store(&a[601], e5_3);
-    store(&a[602], e5_4);
-    store(&a[603], e5_5);
+    store(&a[530], w5_t1);
+    store(&a[531], w5_0);
+    store(&a[532], w5_t2);
+    store(&a[533], w5_t3);
+    store(&a[534], w5_2);
+    store(&a[535], w5_3);
+    store(&a[536], w5_t4);
+    store(&a[537], w5_t5);
+    store(&a[538], w5_5);
+    store(&a[540], wd5_0);
+    store(&a[541], wd5_t6);
+    store(&a[542], wd5_t7);
+    store(&a[543], wd5_2);
+    store(&a[544], wd5_3);
+    store(&a[545], wd5_t8);
+    store(&a[546], wd5_t9);
+    store(&a[547], wd5_5);
+    store(&a[548], e5_0);
+    store(&a[549], e5_1);
+    store(&a[550], e5_2);
+    store(&a[551], e5_3);
+    store(&a[552], e5_4);
+    store(&a[553], e5_5);
 }
-/// Task 32 `fshared_5`: 65 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = load(&a[474]);
-    let v5_4 = load(&a[492]);
-    let w5_4 = load(&a[494]);
-    let v5_t1 = load(&a[571]);
-    let v5_0 = load(&a[572]);
-    let v5_t2 = load(&a[573]);
-    let v5_t3 = load(&a[574]);
-    let v5_2 = load(&a[575]);
-    let v5_3 = load(&a[576]);
-    let v5_t4 = load(&a[577]);
-    let v5_t5 = load(&a[578]);
-    let v5_5 = load(&a[579]);
-    let w5_t1 = load(&a[580]);
-    let w5_0 = load(&a[581]);
-    let w5_t2 = load(&a[582]);
-    let w5_t3 = load(&a[583]);
-    let w5_2 = load(&a[584]);
-    let w5_3 = load(&a[585]);
-    let w5_t4 = load(&a[586]);
-    let w5_t5 = load(&a[587]);
-    let w5_5 = load(&a[588]);
-    let wd5_2 = load(&a[593]);
-    let e5_1 = load(&a[599]);
-    let e5_2 = load(&a[600]);
+/// Task 28 `fshared_5`: 53 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let w4_5 = load(&a[438]);
+    let v5_4 = load(&a[456]);
+    let w5_4 = load(&a[458]);
+    let v5_t1 = load(&a[521]);
+    let v5_0 = load(&a[522]);
+    let v5_t2 = load(&a[523]);
+    let v5_t3 = load(&a[524]);
+    let v5_2 = load(&a[525]);
+    let v5_3 = load(&a[526]);
+    let v5_t4 = load(&a[527]);
+    let v5_t5 = load(&a[528]);
+    let v5_5 = load(&a[529]);
+    let w5_t1 = load(&a[530]);
+    let w5_0 = load(&a[531]);
+    let w5_t2 = load(&a[532]);
+    let w5_t3 = load(&a[533]);
+    let w5_2 = load(&a[534]);
+    let w5_t4 = load(&a[536]);
+    let w5_t5 = load(&a[537]);
+    let w5_5 = load(&a[538]);
+    let wd5_2 = load(&a[543]);
+    let wd5_5 = load(&a[547]);
+    let e5_1 = load(&a[549]);
+    let e5_2 = load(&a[550]);
     let f5_1_t1 = v5_t2 - v5_t3;
     let f5_1_t2 = v5_t4 - v5_t5;
     let f5_1_t3 = w5_t2 - w5_t3;
     let f5_1_t4 = w5_t4 - w5_t5;
     let f5_1_t5 = v5_t1 * f5_1_t3;
     let f5_1_t6 = v5_2 * w5_t1;
-    let f5_1_t7 = f5_1_t5 + f5_1_t6;
-    let f5_1_t8 = v5_0 * w5_2;
-    let f5_1_t9 = v5_2 * w5_0;
-    let f5_1_t10 = f5_1_t8 - f5_1_t9;
-    let f5_1_t11 = v5_0 * w5_t1;
-    let f5_1_t12 = v5_t1 * w5_0;
-    let f5_1_t13 = f5_1_t11 - f5_1_t12;
-    let f5_1_t14 = v5_4 * f5_1_t3;
-    let f5_1_t15 = w5_4 * v5_2 - v5_t1 * f5_1_t4 + f5_1_t14;
-    let f5_1_t16 = v5_5 * w5_t1;
-    let f5_1_t17 = f5_1_t15 - f5_1_t16;
-    let f5_1_t18 = v5_0 * w5_5;
-    let f5_1_t19 = v5_2 * w5_3;
-    let f5_1_t20 = v5_3 * w5_2;
-    let f5_1_t21 = f5_1_t18 - f5_1_t19 + f5_1_t20;
-    let f5_1_t22 = v5_5 * w5_0;
-    let f5_1_t23 = f5_1_t21 - f5_1_t22;
-    let f5_1_t24 = v5_t1 * w5_3;
-    let f5_1_t25 = v5_3 * w5_t1;
-    let f5_1_t26 = v5_4 * w5_0;
-    let f5_1_t27 = w4_5 * v5_0 - f5_1_t24 + f5_1_t25 + f5_1_t26;
-    let f5_1_t28 = f5_1_t8 + f5_1_t9;
-    let f5_1_t29 = f5_1_t11 + f5_1_t12;
-    let adot5_1_t1 = 0.5 * (e5_1 * f5_1_t28);
-    let adot5_1_t2 = 0.5 * (e5_2 * f5_1_t29);
-    let f5_2_t1 = f5_1_t5 + w5_t1 * f5_1_t1;
-    let f5_3_t1 = f5_1_t6 + v5_t1 * w5_2;
+    let f5_1_t7 = v5_0 * w5_2;
+    let f5_1_t8 = v5_2 * w5_0;
+    let f5_1_t9 = f5_1_t7 - f5_1_t8;
+    let f5_1_t10 = v5_0 * w5_t1;
+    let f5_1_t11 = v5_t1 * w5_0;
+    let f5_1_t12 = v5_t1 * f5_1_t4;
+    let f5_1_t13 = w5_4 * v5_2;
+    let f5_1_t14 = f5_1_t13 - f5_1_t12;
+    let f5_1_t15 = v5_4 * f5_1_t3;
+    let f5_1_t16 = v5_0 * w5_5;
+    let f5_1_t17 = v5_3 * w5_2;
+    let f5_1_t18 = v5_5 * w5_0;
+    let f5_1_t19 = f5_1_t7 + f5_1_t8;
+    let f5_1_t20 = f5_1_t10 + f5_1_t11;
+    let adot5_1_t1 = 0.5 * (e5_1 * f5_1_t19);
+    let adot5_1_t2 = 0.5 * (e5_2 * f5_1_t20);
+    let f5_2_t1 = w5_t1 * f5_1_t1;
+    let f5_3_t1 = v5_t1 * w5_2;
     let f5_4_t1 = v5_t1 * w5_t1;
-    let f5_4_t2 = v5_0 * w5_0;
-    let f5_4_t4 = w5_0 * f5_1_t1 + v5_0 * f5_1_t3;
-    let f5_5_0 = wd5_2 + 0.5 * (f5_1_t13 - f5_1_t29);
+    let f5_4_t2 = w5_0 * f5_1_t1 + v5_0 * f5_1_t3;
+    let f5_4_t3 = 2.0 * f5_4_t1;
+    let f5_4_t4 = 2.0 * (v5_0 * w5_0);
+    let f5_5_0 = wd5_2 - f5_1_t11;
     let f5_6_t1 = w5_2 * f5_1_t1;
     let f5_6_t2 = v5_2 * f5_1_t3;
-    let f5_7_t3 = w5_4 * v5_0;
-    let f5_7_t4 = v5_0 * f5_1_t4;
-    let f5_7_t5 = w5_0 * f5_1_t2;
-    let f5_7_t9 = 0.5 * (f5_1_t27 + (f5_1_t25 + f5_7_t3 + (f5_1_t24 + f5_1_t26)));
-    let f5_8_t1 = v5_0 * w5_3;
-    let f5_8_t2 = v5_3 * w5_0;
-    let f5_8_t3 = v5_t1 * w5_5;
-    store(&a[604], f5_1_t1);
-    store(&a[605], f5_1_t2);
-    store(&a[606], f5_1_t3);
-    store(&a[607], f5_1_t4);
-    store(&a[608], f5_1_t7);
-    store(&a[609], f5_1_t8);
-    store(&a[610], f5_1_t9);
-    store(&a[611], f5_1_t10);
-    store(&a[612], f5_1_t11);
-    store(&a[613], f5_1_t12);
-    store(&a[614], f5_1_t13);
-    store(&a[615], f5_1_t14);
-    store(&a[616], f5_1_t15);
-    store(&a[617], f5_1_t16);
-    store(&a[618], f5_1_t17);
-    store(&a[619], f5_1_t18);
-    store(&a[620], f5_1_t19);
-    store(&a[621], f5_1_t20);
-    store(&a[622], f5_1_t21);
-    store(&a[623], f5_1_t22);
-    store(&a[624], f5_1_t23);
-    store(&a[625], f5_1_t24);
-    store(&a[626], f5_1_t25);
-    store(&a[627], f5_1_t26);
-    store(&a[628], f5_1_t27);
-    store(&a[629], f5_1_t28);
-    store(&a[630], f5_1_t29);
-    store(&a[632], adot5_1_t1);
-    store(&a[633], adot5_1_t2);
-    store(&a[634], f5_2_t1);
-    store(&a[636], f5_3_t1);
-    store(&a[638], f5_4_t1);
-    store(&a[639], f5_4_t2);
-    store(&a[640], f5_4_t4);
-    store(&a[645], f5_5_0);
-    store(&a[647], f5_6_t1);
-    store(&a[648], f5_6_t2);
-    store(&a[652], f5_7_t3);
-    store(&a[653], f5_7_t4);
-    store(&a[654], f5_7_t5);
-    store(&a[658], f5_7_t9);
-    store(&a[662], f5_8_t1);
-    store(&a[663], f5_8_t2);
-    store(&a[664], f5_8_t3);
+    let f5_7_t1 = v5_0 * f5_1_t4;
+    let f5_7_t2 = w5_0 * f5_1_t2;
+    let f5_7_t5 = 2.0 * f5_1_t17;
+    let f5_7_t7 = 0.5
+        * (w5_4 * v5_0 + (w4_5 * v5_0 + 2.0 * (v5_3 * w5_t1) + 2.0 * (v5_4 * w5_0)));
+    let f5_8_t1 = v5_t1 * w5_5;
+    let f5_8_t4 = 2.0 * (v5_5 * w5_t1);
+    let f5_8_0 = wd5_5 + f5_7_t7;
+    store(&a[554], f5_1_t1);
+    store(&a[555], f5_1_t2);
+    store(&a[556], f5_1_t3);
+    store(&a[557], f5_1_t4);
+    store(&a[558], f5_1_t5);
+    store(&a[559], f5_1_t6);
+    store(&a[560], f5_1_t7);
+    store(&a[561], f5_1_t8);
+    store(&a[562], f5_1_t9);
+    store(&a[563], f5_1_t10);
+    store(&a[564], f5_1_t11);
+    store(&a[565], f5_1_t12);
+    store(&a[566], f5_1_t13);
+    store(&a[567], f5_1_t14);
+    store(&a[568], f5_1_t15);
+    store(&a[569], f5_1_t16);
+    store(&a[570], f5_1_t17);
+    store(&a[571], f5_1_t18);
+    store(&a[572], f5_1_t19);
+    store(&a[573], f5_1_t20);
+    store(&a[575], adot5_1_t1);
+    store(&a[576], adot5_1_t2);
+    store(&a[577], f5_2_t1);
+    store(&a[580], f5_3_t1);
+    store(&a[583], f5_4_t1);
+    store(&a[584], f5_4_t2);
+    store(&a[585], f5_4_t3);
+    store(&a[586], f5_4_t4);
+    store(&a[591], f5_5_0);
+    store(&a[593], f5_6_t1);
+    store(&a[594], f5_6_t2);
+    store(&a[598], f5_7_t1);
+    store(&a[599], f5_7_t2);
+    store(&a[602], f5_7_t5);
+    store(&a[604], f5_7_t7);
+    store(&a[608], f5_8_t1);
+    store(&a[611], f5_8_t4);
+    store(&a[612], f5_8_0);
 }
-/// Task 33 `f_5^1..4`: 41 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 29 `f_5^1..4`: 46 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[82]);
     let p5_2 = load(&a[83]);
     let p5_3 = load(&a[84]);
     let p5_4 = load(&a[85]);
-    let wd5_t1 = load(&a[589]);
-    let wd5_0 = load(&a[590]);
-    let wd5_2 = load(&a[593]);
-    let e5_0 = load(&a[598]);
-    let e5_1 = load(&a[599]);
-    let e5_2 = load(&a[600]);
-    let f5_1_t7 = load(&a[608]);
-    let f5_1_t10 = load(&a[611]);
-    let f5_1_t13 = load(&a[614]);
-    let adot5_1_t1 = load(&a[632]);
-    let adot5_1_t2 = load(&a[633]);
-    let f5_2_t1 = load(&a[634]);
-    let f5_3_t1 = load(&a[636]);
-    let f5_4_t1 = load(&a[638]);
-    let f5_4_t2 = load(&a[639]);
-    let f5_4_t4 = load(&a[640]);
-    let f5_1_0 = wd5_0 - 0.5 * f5_1_t7;
+    let wd5_t1 = load(&a[539]);
+    let wd5_0 = load(&a[540]);
+    let wd5_2 = load(&a[543]);
+    let e5_0 = load(&a[548]);
+    let e5_1 = load(&a[549]);
+    let e5_2 = load(&a[550]);
+    let f5_1_t5 = load(&a[558]);
+    let f5_1_t6 = load(&a[559]);
+    let f5_1_t9 = load(&a[562]);
+    let f5_1_t10 = load(&a[563]);
+    let f5_1_t11 = load(&a[564]);
+    let adot5_1_t1 = load(&a[575]);
+    let adot5_1_t2 = load(&a[576]);
+    let f5_2_t1 = load(&a[577]);
+    let f5_3_t1 = load(&a[580]);
+    let f5_4_t2 = load(&a[584]);
+    let f5_4_t3 = load(&a[585]);
+    let f5_4_t4 = load(&a[586]);
+    let f5_1_0 = wd5_0 - 0.5 * (f5_1_t5 + f5_1_t6);
     let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + adot5_1_t2));
-    let f5_2_1 = 0.5 * f5_1_t10 - wd5_t1;
-    let adot5_2 = -(p5_2 * (e5_1 * f5_2_1 - 0.5 * (e5_0 * f5_2_t1) - adot5_1_t2));
-    let f5_3_2 = wd5_2 + 0.5 * f5_1_t13;
-    let adot5_3 = -(p5_3 * (-0.5 * (e5_0 * f5_3_t1) - adot5_1_t1 + e5_2 * f5_3_2));
-    let f5_4_t3 = f5_4_t2 - f5_4_t1;
-    let f5_4_t5 = f5_4_t3 + f5_4_t3;
-    let f5_4_0 = 0.5 * (f5_1_t10 + f5_4_t4) - wd5_t1;
-    let f5_4_1 = wd5_0 - 0.5 * (f5_1_t7 + f5_3_t1);
+    let f5_2_t2 = f5_1_t5 + f5_2_t1;
+    let f5_2_1 = 0.5 * f5_1_t9 - wd5_t1;
+    let adot5_2 = -(p5_2 * (e5_1 * f5_2_1 - 0.5 * (e5_0 * f5_2_t2) - adot5_1_t2));
+    let f5_3_t2 = f5_1_t6 + f5_3_t1;
+    let f5_3_2 = wd5_2 + 0.5 * (f5_1_t10 - f5_1_t11);
+    let adot5_3 = -(p5_3 * (-0.5 * (e5_0 * f5_3_t2) - adot5_1_t1 + e5_2 * f5_3_2));
+    let f5_4_t5 = f5_4_t4 - f5_4_t3;
+    let f5_4_0 = 0.5 * (f5_1_t9 + f5_4_t2) - wd5_t1;
+    let f5_4_1 = wd5_0 - 0.5 * (f5_3_t1 + (f5_1_t5 + 2.0 * f5_1_t6));
     let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + 0.5 * (e5_2 * f5_4_t5)));
-    store(&a[631], f5_1_0);
-    store(&a[635], f5_2_1);
-    store(&a[637], f5_3_2);
-    store(&a[641], f5_4_t5);
-    store(&a[642], f5_4_0);
-    store(&a[643], f5_4_1);
+    store(&a[574], f5_1_0);
+    store(&a[578], f5_2_t2);
+    store(&a[579], f5_2_1);
+    store(&a[581], f5_3_t2);
+    store(&a[582], f5_3_2);
+    store(&a[587], f5_4_t5);
+    store(&a[588], f5_4_0);
+    store(&a[589], f5_4_1);
     store(&a[208], adot5_1);
     store(&a[209], adot5_2);
     store(&a[210], adot5_3);
     store(&a[211], adot5_4);
 }
-/// Task 34 `f_5^5..6`: 31 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_5 = load(&a[86]);
-    let p5_6 = load(&a[87]);
-    let v5_2 = load(&a[575]);
-    let w5_2 = load(&a[584]);
-    let wd5_t1 = load(&a[589]);
-    let wd5_0 = load(&a[590]);
-    let wd5_2 = load(&a[593]);
-    let e5_0 = load(&a[598]);
-    let e5_1 = load(&a[599]);
-    let e5_2 = load(&a[600]);
-    let f5_1_t7 = load(&a[608]);
-    let f5_1_t10 = load(&a[611]);
-    let f5_1_t13 = load(&a[614]);
-    let f5_1_t28 = load(&a[629]);
-    let f5_1_t29 = load(&a[630]);
-    let f5_3_t1 = load(&a[636]);
-    let f5_4_t1 = load(&a[638]);
-    let f5_4_t2 = load(&a[639]);
-    let f5_5_0 = load(&a[645]);
-    let f5_6_t1 = load(&a[647]);
-    let f5_6_t2 = load(&a[648]);
-    let f5_5_t1 = v5_2 * w5_2 - f5_4_t2;
-    let f5_5_t2 = f5_5_t1 + f5_5_t1;
-    let f5_5_2 = wd5_0 + 0.5 * (f5_3_t1 - f5_1_t7);
-    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + 0.5 * (e5_1 * f5_5_t2) + e5_2 * f5_5_2));
-    let f5_6_t3 = f5_4_t1 + f5_6_t1 + (f5_4_t1 + f5_6_t2);
-    let f5_6_1 = wd5_2 + 0.5 * (f5_1_t13 + f5_1_t29);
-    let f5_6_2 = 0.5 * (f5_1_t10 + f5_1_t28) - wd5_t1;
-    let adot5_6 = -(p5_6 * (0.5 * (e5_0 * f5_6_t3) + e5_1 * f5_6_1 + e5_2 * f5_6_2));
-    store(&a[644], f5_5_t2);
-    store(&a[646], f5_5_2);
-    store(&a[649], f5_6_t3);
-    store(&a[650], f5_6_1);
-    store(&a[651], f5_6_2);
-    store(&a[212], adot5_5);
-    store(&a[213], adot5_6);
-}
-/// Task 35 `f_5^7`: 43 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_7 = load(&a[88]);
-    let v5_4 = load(&a[492]);
-    let w5_4 = load(&a[494]);
-    let wd5_4 = load(&a[542]);
-    let v5_t1 = load(&a[571]);
-    let v5_2 = load(&a[575]);
-    let w5_t1 = load(&a[580]);
-    let w5_2 = load(&a[584]);
-    let wd5_t1 = load(&a[589]);
-    let wd5_t8 = load(&a[595]);
-    let wd5_t9 = load(&a[596]);
-    let e5_0 = load(&a[598]);
-    let e5_1 = load(&a[599]);
-    let e5_2 = load(&a[600]);
-    let e5_3 = load(&a[601]);
-    let e5_4 = load(&a[602]);
-    let e5_5 = load(&a[603]);
-    let f5_1_t1 = load(&a[604]);
-    let f5_1_t2 = load(&a[605]);
-    let f5_1_t3 = load(&a[606]);
-    let f5_1_t4 = load(&a[607]);
-    let f5_1_t8 = load(&a[609]);
-    let f5_1_t9 = load(&a[610]);
-    let f5_1_t19 = load(&a[620]);
-    let f5_1_t20 = load(&a[621]);
-    let f5_1_t23 = load(&a[624]);
-    let f5_1_t28 = load(&a[629]);
-    let f5_4_t1 = load(&a[638]);
-    let f5_5_0 = load(&a[645]);
-    let f5_6_t1 = load(&a[647]);
-    let f5_6_t2 = load(&a[648]);
-    let f5_7_t4 = load(&a[653]);
-    let f5_7_t5 = load(&a[654]);
-    let f5_7_t9 = load(&a[658]);
-    let f5_7_t1 = w5_4 * v5_t1;
-    let f5_7_t2 = v5_4 * w5_t1;
-    let f5_7_t6 = f5_1_t1 * f5_1_t4 - f5_7_t1 + w5_2 * f5_1_t2 + f5_7_t2
-        + (f5_7_t1 + (f5_1_t2 * f5_1_t3 - f5_7_t2 + v5_2 * f5_1_t4));
-    let f5_7_t7 = f5_6_t1 - f5_4_t1 + (f5_6_t2 - f5_4_t1);
-    let f5_7_t8 = wd5_t8 - wd5_t9;
-    let f5_7_1 = f5_7_t8 - f5_7_t9;
-    let f5_7_2 = wd5_4 + 0.5 * (f5_1_t23 + (f5_1_t20 + f5_7_t4 + (f5_1_t19 + f5_7_t5)));
-    let f5_7_5 = wd5_t1 + 0.5 * (f5_1_t28 + (f5_1_t9 - f5_1_t8));
-    let adot5_7 = -(p5_7
-        * (0.5 * (e5_0 * f5_7_t6) + e5_1 * f5_7_1 + e5_2 * f5_7_2
-            + 0.5 * (e5_3 * f5_7_t7) + e5_4 * f5_5_0 + e5_5 * f5_7_5));
-    store(&a[655], f5_7_t6);
-    store(&a[656], f5_7_t7);
-    store(&a[657], f5_7_t8);
-    store(&a[659], f5_7_1);
-    store(&a[660], f5_7_2);
-    store(&a[661], f5_7_5);
-    store(&a[214], adot5_7);
-}
-/// Task 36 `f_5^8`: 47 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_8 = load(&a[89]);
-    let v4_5 = load(&a[465]);
-    let w4_5 = load(&a[474]);
-    let v5_2 = load(&a[575]);
-    let v5_5 = load(&a[579]);
-    let w5_2 = load(&a[584]);
-    let w5_5 = load(&a[588]);
-    let wd5_0 = load(&a[590]);
-    let wd5_t6 = load(&a[591]);
-    let wd5_t7 = load(&a[592]);
-    let wd5_3 = load(&a[594]);
-    let wd5_5 = load(&a[597]);
-    let e5_0 = load(&a[598]);
-    let e5_1 = load(&a[599]);
-    let e5_2 = load(&a[600]);
-    let e5_3 = load(&a[601]);
-    let e5_4 = load(&a[602]);
-    let e5_5 = load(&a[603]);
-    let f5_1_t1 = load(&a[604]);
-    let f5_1_t3 = load(&a[606]);
-    let f5_1_t7 = load(&a[608]);
-    let f5_1_t11 = load(&a[612]);
-    let f5_1_t12 = load(&a[613]);
-    let f5_1_t15 = load(&a[616]);
-    let f5_1_t16 = load(&a[617]);
-    let f5_1_t29 = load(&a[630]);
-    let f5_2_t1 = load(&a[634]);
-    let f5_4_t2 = load(&a[639]);
-    let f5_6_t1 = load(&a[647]);
-    let f5_6_t2 = load(&a[648]);
-    let f5_7_t9 = load(&a[658]);
-    let f5_8_t1 = load(&a[662]);
-    let f5_8_t2 = load(&a[663]);
-    let f5_8_t3 = load(&a[664]);
-    let f5_8_t4 = v5_2 * w5_5 + f5_8_t1 + v5_5 * f5_1_t3 - f5_8_t2
-        + (f5_8_t2 + v5_5 * w5_2 + w5_5 * f5_1_t1 - f5_8_t1);
-    let f5_8_t5 = f5_6_t2 - f5_4_t2 + (f5_6_t1 - f5_4_t2);
-    let f5_8_0 = wd5_5 + f5_7_t9;
-    let f5_8_2 = 0.5
-        * (f5_8_t3 + v4_5 * f5_1_t3 + (f5_1_t16 + w4_5 * f5_1_t1)
-            + (f5_1_t16 - f5_1_t15)) - wd5_3;
-    let f5_8_3 = wd5_t6 - wd5_t7 + 0.5 * (f5_1_t12 - f5_1_t11 - f5_1_t29);
-    let f5_8_5 = wd5_0 + 0.5 * (f5_2_t1 - f5_1_t7);
-    let adot5_8 = -(p5_8
-        * (e5_0 * f5_8_0 + 0.5 * (e5_1 * f5_8_t4) + e5_2 * f5_8_2 + e5_3 * f5_8_3
-            + 0.5 * (e5_4 * f5_8_t5) + e5_5 * f5_8_5));
-    store(&a[665], f5_8_t4);
-    store(&a[666], f5_8_t5);
-    store(&a[667], f5_8_0);
-    store(&a[668], f5_8_2);
-    store(&a[669], f5_8_3);
-    store(&a[670], f5_8_5);
-    store(&a[215], adot5_8);
-}
-/// Task 37 `f_5^9`: 49 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 30 `f_5^9`: 41 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let p5_9 = load(&a[90]);
-    let v4_5 = load(&a[465]);
-    let w4_5 = load(&a[474]);
-    let wd4_5 = load(&a[485]);
-    let v5_t1 = load(&a[571]);
-    let v5_2 = load(&a[575]);
-    let v5_3 = load(&a[576]);
-    let w5_t1 = load(&a[580]);
-    let w5_2 = load(&a[584]);
-    let w5_3 = load(&a[585]);
-    let wd5_t1 = load(&a[589]);
-    let wd5_0 = load(&a[590]);
-    let wd5_3 = load(&a[594]);
-    let e5_0 = load(&a[598]);
-    let e5_1 = load(&a[599]);
-    let e5_2 = load(&a[600]);
-    let e5_3 = load(&a[601]);
-    let e5_4 = load(&a[602]);
-    let e5_5 = load(&a[603]);
-    let f5_1_t1 = load(&a[604]);
-    let f5_1_t3 = load(&a[606]);
-    let f5_1_t7 = load(&a[608]);
-    let f5_1_t10 = load(&a[611]);
-    let f5_1_t16 = load(&a[617]);
-    let f5_1_t17 = load(&a[618]);
-    let f5_1_t21 = load(&a[622]);
-    let f5_1_t22 = load(&a[623]);
-    let f5_3_t1 = load(&a[636]);
-    let f5_4_t1 = load(&a[638]);
-    let f5_4_t2 = load(&a[639]);
-    let f5_4_t4 = load(&a[640]);
-    let f5_7_t4 = load(&a[653]);
-    let f5_7_t5 = load(&a[654]);
-    let f5_8_t1 = load(&a[662]);
-    let f5_8_t2 = load(&a[663]);
-    let f5_8_t3 = load(&a[664]);
-    let f5_9_t1 = w4_5 * v5_t1;
-    let f5_9_t2 = v4_5 * w5_t1;
-    let f5_9_t3 = f5_4_t1 + f5_4_t2;
-    let f5_9_t4 = f5_8_t1 + f5_9_t1 - f5_9_t2 - f5_8_t2
-        + (f5_8_t2 + f5_9_t2 - f5_9_t1 - f5_8_t1);
-    let f5_9_t5 = f5_9_t3 + f5_9_t3;
+    let v4_5 = load(&a[429]);
+    let w4_5 = load(&a[438]);
+    let wd4_5 = load(&a[449]);
+    let v5_2 = load(&a[525]);
+    let v5_3 = load(&a[526]);
+    let w5_2 = load(&a[534]);
+    let w5_3 = load(&a[535]);
+    let wd5_t1 = load(&a[539]);
+    let wd5_0 = load(&a[540]);
+    let wd5_3 = load(&a[544]);
+    let e5_0 = load(&a[548]);
+    let e5_1 = load(&a[549]);
+    let e5_3 = load(&a[551]);
+    let e5_4 = load(&a[552]);
+    let e5_5 = load(&a[553]);
+    let f5_1_t1 = load(&a[554]);
+    let f5_1_t3 = load(&a[556]);
+    let f5_1_t5 = load(&a[558]);
+    let f5_1_t9 = load(&a[562]);
+    let f5_1_t14 = load(&a[567]);
+    let f5_1_t15 = load(&a[568]);
+    let f5_1_t16 = load(&a[569]);
+    let f5_1_t17 = load(&a[570]);
+    let f5_1_t18 = load(&a[571]);
+    let f5_3_t1 = load(&a[580]);
+    let f5_4_t1 = load(&a[583]);
+    let f5_4_t2 = load(&a[584]);
+    let f5_4_t4 = load(&a[586]);
+    let f5_7_t1 = load(&a[598]);
+    let f5_7_t2 = load(&a[599]);
+    let f5_8_t1 = load(&a[608]);
+    let f5_8_t4 = load(&a[611]);
+    let f5_9_t1 = -2.0 * f5_4_t1 - f5_4_t4;
     let f5_9_0 = wd4_5
         + 0.5
-            * (w5_3 * f5_1_t1 - f5_7_t5 + (v5_3 * f5_1_t3 - f5_7_t4)
-                + (f5_1_t22 - f5_1_t21));
+            * (w5_3 * f5_1_t1 - f5_7_t2 + (v5_3 * f5_1_t3 - f5_7_t1)
+                + (f5_1_t18 - (f5_1_t16 - v5_2 * w5_3 + f5_1_t17)));
     let f5_9_1 = wd5_3
-        + 0.5 * (f5_1_t17 + (w4_5 * v5_2 - f5_1_t16 + (v4_5 * w5_2 - f5_8_t3)));
-    let f5_9_3 = 0.5 * (f5_1_t10 - f5_4_t4) - wd5_t1;
-    let f5_9_4 = 0.5 * (f5_1_t7 - f5_3_t1) - wd5_0;
+        + 0.5
+            * (v4_5 * w5_2 + (w4_5 * v5_2 + (f5_1_t14 + f5_1_t15 - f5_8_t4 - f5_8_t1)));
+    let f5_9_3 = 0.5 * (f5_1_t9 - f5_4_t2) - wd5_t1;
+    let f5_9_4 = 0.5 * (f5_1_t5 - f5_3_t1) - wd5_0;
     let adot5_9 = -(p5_9
-        * (e5_0 * f5_9_0 + e5_1 * f5_9_1 + 0.5 * (e5_2 * f5_9_t4) + e5_3 * f5_9_3
-            + e5_4 * f5_9_4 - 0.5 * (e5_5 * f5_9_t5)));
-    store(&a[671], f5_9_t4);
-    store(&a[672], f5_9_t5);
-    store(&a[673], f5_9_0);
-    store(&a[674], f5_9_1);
-    store(&a[675], f5_9_3);
-    store(&a[676], f5_9_4);
+        * (e5_0 * f5_9_0 + e5_1 * f5_9_1 + e5_3 * f5_9_3 + e5_4 * f5_9_4
+            + 0.5 * (e5_5 * f5_9_t1)));
+    store(&a[616], f5_9_t1);
+    store(&a[617], f5_9_0);
+    store(&a[618], f5_9_1);
+    store(&a[619], f5_9_3);
+    store(&a[620], f5_9_4);
     store(&a[216], adot5_9);
 }
-/// Task 38 `f_5^10`: 54 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 31 `f_5^5..7`: 59 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_5 = load(&a[86]);
+    let p5_6 = load(&a[87]);
+    let p5_7 = load(&a[88]);
+    let wd5_4 = load(&a[499]);
+    let v5_2 = load(&a[525]);
+    let w5_2 = load(&a[534]);
+    let wd5_t1 = load(&a[539]);
+    let wd5_0 = load(&a[540]);
+    let wd5_2 = load(&a[543]);
+    let wd5_t8 = load(&a[545]);
+    let wd5_t9 = load(&a[546]);
+    let e5_0 = load(&a[548]);
+    let e5_1 = load(&a[549]);
+    let e5_2 = load(&a[550]);
+    let e5_3 = load(&a[551]);
+    let e5_4 = load(&a[552]);
+    let e5_5 = load(&a[553]);
+    let f5_1_t1 = load(&a[554]);
+    let f5_1_t2 = load(&a[555]);
+    let f5_1_t3 = load(&a[556]);
+    let f5_1_t4 = load(&a[557]);
+    let f5_1_t5 = load(&a[558]);
+    let f5_1_t7 = load(&a[560]);
+    let f5_1_t8 = load(&a[561]);
+    let f5_1_t10 = load(&a[563]);
+    let f5_1_t16 = load(&a[569]);
+    let f5_1_t18 = load(&a[571]);
+    let f5_3_t1 = load(&a[580]);
+    let f5_4_t3 = load(&a[585]);
+    let f5_4_t4 = load(&a[586]);
+    let f5_5_0 = load(&a[591]);
+    let f5_6_t1 = load(&a[593]);
+    let f5_6_t2 = load(&a[594]);
+    let f5_7_t1 = load(&a[598]);
+    let f5_7_t2 = load(&a[599]);
+    let f5_7_t5 = load(&a[602]);
+    let f5_7_t7 = load(&a[604]);
+    let f5_5_t1 = 2.0 * (v5_2 * w5_2) - f5_4_t4;
+    let f5_5_2 = wd5_0 + 0.5 * (f5_3_t1 - f5_1_t5);
+    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + 0.5 * (e5_1 * f5_5_t1) + e5_2 * f5_5_2));
+    let f5_6_t3 = f5_6_t2 + (f5_4_t3 + f5_6_t1);
+    let f5_6_1 = wd5_2 + f5_1_t10;
+    let f5_6_2 = f5_1_t7 - wd5_t1;
+    let adot5_6 = -(p5_6 * (0.5 * (e5_0 * f5_6_t3) + e5_1 * f5_6_1 + e5_2 * f5_6_2));
+    let f5_7_t3 = v5_2 * f5_1_t4
+        + (f5_1_t2 * f5_1_t3 + (f5_1_t1 * f5_1_t4 + w5_2 * f5_1_t2));
+    let f5_7_t4 = f5_6_t2 + (f5_6_t1 - f5_4_t3);
+    let f5_7_t6 = wd5_t8 - wd5_t9;
+    let f5_7_1 = f5_7_t6 - f5_7_t7;
+    let f5_7_2 = wd5_4 + 0.5 * (f5_7_t2 + (f5_7_t1 + (f5_1_t16 + f5_7_t5 - f5_1_t18)));
+    let f5_7_5 = wd5_t1 + f5_1_t8;
+    let adot5_7 = -(p5_7
+        * (0.5 * (e5_0 * f5_7_t3) + e5_1 * f5_7_1 + e5_2 * f5_7_2
+            + 0.5 * (e5_3 * f5_7_t4) + e5_4 * f5_5_0 + e5_5 * f5_7_5));
+    store(&a[590], f5_5_t1);
+    store(&a[592], f5_5_2);
+    store(&a[595], f5_6_t3);
+    store(&a[596], f5_6_1);
+    store(&a[597], f5_6_2);
+    store(&a[600], f5_7_t3);
+    store(&a[601], f5_7_t4);
+    store(&a[603], f5_7_t6);
+    store(&a[605], f5_7_1);
+    store(&a[606], f5_7_2);
+    store(&a[607], f5_7_5);
+    store(&a[212], adot5_5);
+    store(&a[213], adot5_6);
+    store(&a[214], adot5_7);
+}
+/// Task 32 `f_5^8`: 39 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_8 = load(&a[89]);
+    let v4_5 = load(&a[429]);
+    let w4_5 = load(&a[438]);
+    let v5_2 = load(&a[525]);
+    let v5_5 = load(&a[529]);
+    let w5_2 = load(&a[534]);
+    let w5_5 = load(&a[538]);
+    let wd5_0 = load(&a[540]);
+    let wd5_t6 = load(&a[541]);
+    let wd5_t7 = load(&a[542]);
+    let wd5_3 = load(&a[544]);
+    let e5_0 = load(&a[548]);
+    let e5_1 = load(&a[549]);
+    let e5_2 = load(&a[550]);
+    let e5_3 = load(&a[551]);
+    let e5_4 = load(&a[552]);
+    let e5_5 = load(&a[553]);
+    let f5_1_t1 = load(&a[554]);
+    let f5_1_t3 = load(&a[556]);
+    let f5_1_t6 = load(&a[559]);
+    let f5_1_t10 = load(&a[563]);
+    let f5_1_t12 = load(&a[565]);
+    let f5_1_t13 = load(&a[566]);
+    let f5_1_t15 = load(&a[568]);
+    let f5_2_t1 = load(&a[577]);
+    let f5_4_t4 = load(&a[586]);
+    let f5_6_t1 = load(&a[593]);
+    let f5_6_t2 = load(&a[594]);
+    let f5_8_t1 = load(&a[608]);
+    let f5_8_t4 = load(&a[611]);
+    let f5_8_0 = load(&a[612]);
+    let f5_8_t2 = w5_5 * f5_1_t1 + (v5_5 * w5_2 + (v5_2 * w5_5 + v5_5 * f5_1_t3));
+    let f5_8_t3 = f5_6_t2 + (f5_6_t1 - f5_4_t4);
+    let f5_8_2 = 0.5
+        * (w4_5 * f5_1_t1
+            + (v4_5 * f5_1_t3 + (f5_8_t1 + (f5_1_t12 - f5_1_t13 - f5_1_t15 + f5_8_t4))))
+        - wd5_3;
+    let f5_8_3 = wd5_t6 - wd5_t7 - f5_1_t10;
+    let f5_8_5 = wd5_0 + 0.5 * (f5_2_t1 - f5_1_t6);
+    let adot5_8 = -(p5_8
+        * (e5_0 * f5_8_0 + 0.5 * (e5_1 * f5_8_t2) + e5_2 * f5_8_2 + e5_3 * f5_8_3
+            + 0.5 * (e5_4 * f5_8_t3) + e5_5 * f5_8_5));
+    store(&a[609], f5_8_t2);
+    store(&a[610], f5_8_t3);
+    store(&a[613], f5_8_2);
+    store(&a[614], f5_8_3);
+    store(&a[615], f5_8_5);
+    store(&a[215], adot5_8);
+}
+/// Task 33 `f_5^10`: 39 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let p5_10 = load(&a[91]);
-    let v4_5 = load(&a[465]);
-    let w4_5 = load(&a[474]);
-    let v5_4 = load(&a[492]);
-    let w5_4 = load(&a[494]);
-    let wd5_4 = load(&a[542]);
-    let v5_3 = load(&a[576]);
-    let v5_5 = load(&a[579]);
-    let w5_3 = load(&a[585]);
-    let w5_5 = load(&a[588]);
-    let wd5_3 = load(&a[594]);
-    let wd5_5 = load(&a[597]);
-    let e5_0 = load(&a[598]);
-    let e5_1 = load(&a[599]);
-    let e5_2 = load(&a[600]);
-    let e5_3 = load(&a[601]);
-    let e5_4 = load(&a[602]);
-    let e5_5 = load(&a[603]);
-    let f5_1_t1 = load(&a[604]);
-    let f5_1_t2 = load(&a[605]);
-    let f5_1_t4 = load(&a[607]);
-    let f5_1_t14 = load(&a[615]);
-    let f5_1_t16 = load(&a[617]);
-    let f5_1_t17 = load(&a[618]);
-    let f5_1_t18 = load(&a[619]);
-    let f5_1_t19 = load(&a[620]);
-    let f5_1_t20 = load(&a[621]);
-    let f5_1_t22 = load(&a[623]);
-    let f5_1_t23 = load(&a[624]);
-    let f5_1_t24 = load(&a[625]);
-    let f5_1_t25 = load(&a[626]);
-    let f5_1_t26 = load(&a[627]);
-    let f5_1_t27 = load(&a[628]);
-    let f5_7_t3 = load(&a[652]);
-    let f5_8_t3 = load(&a[664]);
-    let f5_10_t1 = v5_5 * w5_3;
-    let f5_10_t2 = v5_3 * w5_5;
-    let f5_10_t3 = w5_4 * f5_1_t2 + v5_4 * w5_5 + (v5_4 * f5_1_t4 + w5_4 * v5_5);
-    let f5_10_t4 = f5_10_t1 - f5_10_t2 + (f5_10_t2 - f5_10_t1);
-    let f5_10_t5 = v4_5 * w5_3 + w5_4 * v5_3 + (w4_5 * v5_3 + v5_4 * w5_3);
+    let v4_5 = load(&a[429]);
+    let w4_5 = load(&a[438]);
+    let v5_4 = load(&a[456]);
+    let w5_4 = load(&a[458]);
+    let wd5_4 = load(&a[499]);
+    let v5_3 = load(&a[526]);
+    let v5_5 = load(&a[529]);
+    let w5_3 = load(&a[535]);
+    let w5_5 = load(&a[538]);
+    let wd5_3 = load(&a[544]);
+    let e5_0 = load(&a[548]);
+    let e5_2 = load(&a[550]);
+    let e5_3 = load(&a[551]);
+    let e5_4 = load(&a[552]);
+    let e5_5 = load(&a[553]);
+    let f5_1_t1 = load(&a[554]);
+    let f5_1_t2 = load(&a[555]);
+    let f5_1_t4 = load(&a[557]);
+    let f5_1_t14 = load(&a[567]);
+    let f5_1_t15 = load(&a[568]);
+    let f5_1_t18 = load(&a[571]);
+    let f5_7_t5 = load(&a[602]);
+    let f5_8_t1 = load(&a[608]);
+    let f5_8_t4 = load(&a[611]);
+    let f5_8_0 = load(&a[612]);
+    let f5_10_t1 = w5_4 * f5_1_t2 + v5_4 * w5_5 + (v5_4 * f5_1_t4 + w5_4 * v5_5);
+    let f5_10_t2 = v4_5 * w5_3 + w5_4 * v5_3 + (w4_5 * v5_3 + v5_4 * w5_3);
     let f5_10_3 = wd5_3
-        + 0.5 * (f5_1_t17 + (w5_4 * f5_1_t1 - f5_8_t3 + (f5_1_t14 - f5_1_t16)));
-    let f5_10_4 = wd5_4
-        + 0.5 * (f5_1_t23 + (f5_1_t19 - f5_1_t18 + (f5_1_t20 - f5_1_t22)));
-    let f5_10_5 = wd5_5
-        + 0.5 * (f5_1_t27 + (f5_1_t24 + f5_7_t3 + (f5_1_t25 + f5_1_t26)));
+        + 0.5 * (w5_4 * f5_1_t1 + (f5_1_t14 + 2.0 * f5_1_t15 - f5_8_t4 - f5_8_t1));
+    let f5_10_4 = wd5_4 + 0.5 * (f5_7_t5 - 2.0 * f5_1_t18);
     let adot5_10 = -(p5_10
-        * (0.5 * (e5_0 * f5_10_t3) + 0.5 * (e5_1 * f5_10_t4) + 0.5 * (e5_2 * f5_10_t5)
-            + e5_3 * f5_10_3 + e5_4 * f5_10_4 + e5_5 * f5_10_5));
-    store(&a[677], f5_10_t3);
-    store(&a[678], f5_10_t4);
-    store(&a[679], f5_10_t5);
-    store(&a[680], f5_10_3);
-    store(&a[681], f5_10_4);
-    store(&a[682], f5_10_5);
+        * (0.5 * (e5_0 * f5_10_t1) + 0.5 * (e5_2 * f5_10_t2) + e5_3 * f5_10_3
+            + e5_4 * f5_10_4 + e5_5 * f5_8_0));
+    store(&a[621], f5_10_t1);
+    store(&a[622], f5_10_t2);
+    store(&a[623], f5_10_3);
+    store(&a[624], f5_10_4);
     store(&a[217], adot5_10);
 }
-/// Task 39 `up_6.2`: 36 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 34 `up_6.2`: 36 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let qdr6 = load(&a[244]);
     let qddr6 = load(&a[245]);
-    let v5_4 = load(&a[492]);
-    let w5_4 = load(&a[494]);
-    let wd5_4 = load(&a[542]);
-    let v5_t1 = load(&a[571]);
-    let v5_0 = load(&a[572]);
-    let v5_3 = load(&a[576]);
-    let w5_t1 = load(&a[580]);
-    let w5_0 = load(&a[581]);
-    let w5_2 = load(&a[584]);
-    let w5_3 = load(&a[585]);
-    let wd5_t1 = load(&a[589]);
-    let wd5_0 = load(&a[590]);
-    let wd5_2 = load(&a[593]);
-    let wd5_3 = load(&a[594]);
-    let X6_01 = load(&a[683]);
-    let X6_00 = load(&a[684]);
-    let v6_2 = load(&a[685]);
-    let v6_0 = load(&a[688]);
-    let v6_t3 = load(&a[689]);
-    let v6_3 = load(&a[690]);
-    let v6_4 = load(&a[693]);
+    let v5_4 = load(&a[456]);
+    let w5_4 = load(&a[458]);
+    let wd5_4 = load(&a[499]);
+    let v5_t1 = load(&a[521]);
+    let v5_0 = load(&a[522]);
+    let v5_3 = load(&a[526]);
+    let w5_t1 = load(&a[530]);
+    let w5_0 = load(&a[531]);
+    let w5_2 = load(&a[534]);
+    let w5_3 = load(&a[535]);
+    let wd5_t1 = load(&a[539]);
+    let wd5_0 = load(&a[540]);
+    let wd5_2 = load(&a[543]);
+    let wd5_3 = load(&a[544]);
+    let X6_01 = load(&a[625]);
+    let X6_00 = load(&a[626]);
+    let v6_2 = load(&a[627]);
+    let v6_0 = load(&a[630]);
+    let v6_t3 = load(&a[631]);
+    let v6_3 = load(&a[632]);
+    let v6_4 = load(&a[635]);
     let w6_2 = qdr6 + w5_2;
     let w6_t1 = w5_0 * X6_00;
     let w6_t2 = w5_t1 * X6_01;
@@ -2220,61 +1817,62 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let e6_2 = v6_2 - w6_2;
     let e6_3 = v6_3 - w6_3;
     let e6_4 = v6_4 - w6_4;
-    store(&a[694], w6_2);
-    store(&a[695], w6_t1);
-    store(&a[696], w6_t2);
-    store(&a[697], w6_0);
-    store(&a[698], w6_t3);
-    store(&a[699], w6_3);
-    store(&a[700], w6_t4);
-    store(&a[701], w6_t5);
-    store(&a[702], w6_4);
-    store(&a[703], wd6_2);
-    store(&a[704], wd6_t1);
-    store(&a[705], wd6_t2);
-    store(&a[706], wd6_t5);
-    store(&a[707], wd6_t6);
-    store(&a[708], wd6_0);
-    store(&a[710], wd6_3);
-    store(&a[711], wd6_t8);
-    store(&a[712], wd6_t9);
-    store(&a[713], wd6_4);
-    store(&a[714], e6_0);
-    store(&a[715], e6_1);
-    store(&a[716], e6_2);
-    store(&a[717], e6_3);
-    store(&a[718], e6_4);
+    store(&a[636], w6_2);
+    store(&a[637], w6_t1);
+    store(&a[638], w6_t2);
+    store(&a[639], w6_0);
+    store(&a[640], w6_t3);
+    store(&a[641], w6_3);
+    store(&a[642], w6_t4);
+    store(&a[643], w6_t5);
+    store(&a[644], w6_4);
+    store(&a[645], wd6_2);
+    store(&a[646], wd6_t1);
+    store(&a[647], wd6_t2);
+    store(&a[648], wd6_t5);
+    store(&a[649], wd6_t6);
+    store(&a[650], wd6_0);
+    store(&a[652], wd6_3);
+    store(&a[653], wd6_t8);
+    store(&a[654], wd6_t9);
+    store(&a[655], wd6_4);
+    store(&a[656], e6_0);
+    store(&a[657], e6_1);
+    store(&a[658], e6_2);
+    store(&a[659], e6_3);
+    store(&a[660], e6_4);
 }
-/// Task 40 `fshared_6`: 65 operations (estimate).
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
-    let v5_5 = load(&a[579]);
-    let w5_5 = load(&a[588]);
-    let f5_1_t4 = load(&a[607]);
-    let X6_01 = load(&a[683]);
-    let X6_00 = load(&a[684]);
-    let v6_2 = load(&a[685]);
-    let v6_t1 = load(&a[686]);
-    let v6_t2 = load(&a[687]);
-    let v6_0 = load(&a[688]);
-    let v6_t3 = load(&a[689]);
-    let v6_3 = load(&a[690]);
-    let v6_t4 = load(&a[691]);
-    let v6_t5 = load(&a[692]);
-    let v6_4 = load(&a[693]);
-    let w6_2 = load(&a[694]);
-    let w6_t1 = load(&a[695]);
-    let w6_t2 = load(&a[696]);
-    let w6_0 = load(&a[697]);
-    let w6_t3 = load(&a[698]);
-    let w6_3 = load(&a[699]);
-    let w6_t4 = load(&a[700]);
-    let w6_t5 = load(&a[701]);
-    let w6_4 = load(&a[702]);
-    let wd6_t1 = load(&a[704]);
-    let wd6_t2 = load(&a[705]);
-    let wd6_0 = load(&a[708]);
-    let e6_0 = load(&a[714]);
-    let e6_2 = load(&a[716]);
+/// Task 35 `fshared_6`: 64 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    let v5_5 = load(&a[529]);
+    let w5_5 = load(&a[538]);
+    let wd5_5 = load(&a[547]);
+    let f5_1_t4 = load(&a[557]);
+    let X6_01 = load(&a[625]);
+    let X6_00 = load(&a[626]);
+    let v6_2 = load(&a[627]);
+    let v6_t1 = load(&a[628]);
+    let v6_t2 = load(&a[629]);
+    let v6_0 = load(&a[630]);
+    let v6_t3 = load(&a[631]);
+    let v6_3 = load(&a[632]);
+    let v6_t4 = load(&a[633]);
+    let v6_t5 = load(&a[634]);
+    let v6_4 = load(&a[635]);
+    let w6_2 = load(&a[636]);
+    let w6_t1 = load(&a[637]);
+    let w6_t2 = load(&a[638]);
+    let w6_0 = load(&a[639]);
+    let w6_t3 = load(&a[640]);
+    let w6_3 = load(&a[641]);
+    let w6_t4 = load(&a[642]);
+    let w6_t5 = load(&a[643]);
+    let w6_4 = load(&a[644]);
+    let wd6_t1 = load(&a[646]);
+    let wd6_t2 = load(&a[647]);
+    let wd6_0 = load(&a[650]);
+    let e6_0 = load(&a[656]);
+    let e6_2 = load(&a[658]);
     let wd6_t7 = X6_01 * wd6_t1 + X6_00 * wd6_t2;
     let f6_1_t1 = v6_t2 - v6_t1;
     let f6_1_t2 = v6_t4 - v6_t5;
@@ -2282,176 +1880,211 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     let f6_1_t4 = w6_t4 - w6_t5;
     let f6_1_t5 = v6_t3 * w6_2;
     let f6_1_t6 = v6_2 * w6_t3;
-    let f6_1_t7 = f6_1_t5 - f6_1_t6;
-    let f6_1_t8 = v6_0 * w6_2;
-    let f6_1_t9 = v6_2 * f6_1_t3;
-    let f6_1_t10 = f6_1_t8 + f6_1_t9;
-    let f6_1_t11 = v6_0 * w6_t3;
-    let f6_1_t12 = v6_t3 * w6_0;
-    let f6_1_t13 = f6_1_t11 - f6_1_t12;
-    let f6_1_t14 = v6_2 * w6_4;
-    let f6_1_t15 = v6_4 * w6_2;
-    let f6_1_t16 = f6_1_t14 - f5_1_t4 * v6_t3 - f6_1_t15;
-    let f6_1_t17 = v5_5 * w6_t3;
-    let f6_1_t18 = f6_1_t16 - f6_1_t17;
-    let f6_1_t19 = v6_2 * w6_3;
-    let f6_1_t20 = v6_3 * w6_2;
-    let f6_1_t21 = v5_5 * f6_1_t3;
-    let f6_1_t22 = w5_5 * v6_0 - f6_1_t19 + f6_1_t20 + f6_1_t21;
-    let f6_1_t23 = v6_t3 * w6_3;
-    let f6_1_t24 = v6_3 * w6_t3;
-    let f6_1_t25 = v6_4 * w6_0;
-    let f6_1_t26 = v6_0 * f6_1_t4 - f6_1_t23 + f6_1_t24 + f6_1_t25;
-    let f6_1_t27 = f6_1_t8 + v6_2 * w6_0;
-    let f6_1_t28 = f6_1_t11 + f6_1_t12;
-    let adot6_1_t1 = 0.5 * (e6_2 * f6_1_t28);
+    let f6_1_t7 = v6_0 * w6_2;
+    let f6_1_t8 = v6_2 * f6_1_t3;
+    let f6_1_t9 = v6_0 * w6_t3;
+    let f6_1_t10 = v6_t3 * w6_0;
+    let f6_1_t11 = f6_1_t9 - f6_1_t10;
+    let f6_1_t12 = f5_1_t4 * v6_t3;
+    let f6_1_t13 = v6_2 * w6_4;
+    let f6_1_t14 = v6_4 * w6_2;
+    let f6_1_t15 = v5_5 * f6_1_t3;
+    let f6_1_t16 = v6_4 * w6_0;
+    let f6_1_t17 = v6_2 * w6_0;
+    let f6_1_t19 = f6_1_t9 + f6_1_t10;
+    let adot6_1_t1 = 0.5 * (e6_2 * f6_1_t19);
     let f6_2_t1 = f6_1_t5 + f6_1_t6;
     let adot6_2_t1 = 0.5 * (e6_0 * f6_2_t1);
-    let f6_3_t1 = f6_1_t9 + w6_2 * f6_1_t1;
+    let f6_3_t1 = w6_2 * f6_1_t1;
     let f6_4_t1 = v6_t3 * w6_t3;
-    let f6_4_1 = wd6_0 + 0.5 * (f6_1_t7 - f6_2_t1);
-    let f6_5_t1 = v6_2 * w6_2;
-    let f6_5_t2 = w6_0 * f6_1_t1;
-    let f6_5_t3 = v6_0 * f6_1_t3;
-    let f6_6_t3 = w6_t3 * f6_1_t1 + v6_t3 * f6_1_t3;
-    let f6_8_t2 = w6_3 * f6_1_t1;
-    let f6_8_t4 = v6_3 * w6_0;
-    let f6_8_t5 = w5_5 * v6_t3;
-    let f6_8_t6 = w6_2 * f6_1_t2;
-    let f6_8_t7 = v6_0 * w6_4;
-    let f6_8_t8 = v6_3 * f6_1_t3;
-    let f6_8_t9 = v6_0 * w6_3;
-    let f6_8_t10 = v6_2 * f6_1_t4;
-    store(&a[709], wd6_t7);
-    store(&a[719], f6_1_t1);
-    store(&a[720], f6_1_t2);
-    store(&a[721], f6_1_t3);
-    store(&a[722], f6_1_t4);
-    store(&a[723], f6_1_t5);
-    store(&a[724], f6_1_t6);
-    store(&a[725], f6_1_t7);
-    store(&a[726], f6_1_t10);
-    store(&a[727], f6_1_t11);
-    store(&a[728], f6_1_t12);
-    store(&a[729], f6_1_t13);
-    store(&a[730], f6_1_t14);
-    store(&a[731], f6_1_t15);
-    store(&a[732], f6_1_t16);
-    store(&a[733], f6_1_t17);
-    store(&a[734], f6_1_t18);
-    store(&a[735], f6_1_t19);
-    store(&a[736], f6_1_t20);
-    store(&a[737], f6_1_t21);
-    store(&a[738], f6_1_t22);
-    store(&a[739], f6_1_t23);
-    store(&a[740], f6_1_t24);
-    store(&a[741], f6_1_t25);
-    store(&a[742], f6_1_t26);
-    store(&a[743], f6_1_t27);
-    store(&a[744], f6_1_t28);
-    store(&a[746], adot6_1_t1);
-    store(&a[747], f6_2_t1);
-    store(&a[749], adot6_2_t1);
-    store(&a[750], f6_3_t1);
-    store(&a[752], f6_4_t1);
-    store(&a[755], f6_4_1);
-    store(&a[756], f6_5_t1);
-    store(&a[757], f6_5_t2);
-    store(&a[758], f6_5_t3);
-    store(&a[763], f6_6_t3);
-    store(&a[772], f6_8_t2);
-    store(&a[773], f6_8_t4);
-    store(&a[774], f6_8_t5);
-    store(&a[775], f6_8_t6);
-    store(&a[776], f6_8_t7);
-    store(&a[777], f6_8_t8);
-    store(&a[778], f6_8_t9);
-    store(&a[779], f6_8_t10);
+    let f6_4_t2 = 2.0 * f6_4_t1;
+    let f6_4_1 = wd6_0 - f6_1_t6;
+    let f6_5_t1 = w6_0 * f6_1_t1;
+    let f6_5_t2 = v6_0 * f6_1_t3;
+    let f6_5_t3 = 2.0 * (v6_2 * w6_2);
+    let f6_6_t2 = w6_t3 * f6_1_t1 + v6_t3 * f6_1_t3;
+    let f6_7_t2 = v6_0 * f6_1_t4 + 2.0 * (v6_3 * w6_t3);
+    let f6_7_t3 = w5_5 * v6_0 + 2.0 * (v6_3 * w6_2);
+    let f6_7_t4 = f6_1_t15 + f6_7_t3;
+    let f6_8_t1 = w5_5 * v6_t3;
+    let f6_8_t2 = w6_2 * f6_1_t2;
+    let f6_8_t3 = v6_2 * f6_1_t4;
+    let f6_8_t4 = v6_0 * w6_3 + (v6_3 * f6_1_t3 + (w6_3 * f6_1_t1 + v6_3 * w6_0));
+    let f6_8_t6 = 2.0 * (v5_5 * w6_t3);
+    let f6_8_0 = wd5_5 + 0.5 * (v6_0 * w6_4 + (f6_7_t2 + 2.0 * f6_1_t16));
+    store(&a[651], wd6_t7);
+    store(&a[661], f6_1_t1);
+    store(&a[662], f6_1_t2);
+    store(&a[663], f6_1_t3);
+    store(&a[664], f6_1_t4);
+    store(&a[665], f6_1_t5);
+    store(&a[666], f6_1_t6);
+    store(&a[667], f6_1_t7);
+    store(&a[668], f6_1_t8);
+    store(&a[669], f6_1_t9);
+    store(&a[670], f6_1_t10);
+    store(&a[671], f6_1_t11);
+    store(&a[672], f6_1_t12);
+    store(&a[673], f6_1_t13);
+    store(&a[674], f6_1_t14);
+    store(&a[675], f6_1_t15);
+    store(&a[676], f6_1_t16);
+    store(&a[677], f6_1_t17);
+    store(&a[679], f6_1_t19);
+    store(&a[681], adot6_1_t1);
+    store(&a[682], f6_2_t1);
+    store(&a[684], adot6_2_t1);
+    store(&a[685], f6_3_t1);
+    store(&a[688], f6_4_t1);
+    store(&a[689], f6_4_t2);
+    store(&a[692], f6_4_1);
+    store(&a[693], f6_5_t1);
+    store(&a[694], f6_5_t2);
+    store(&a[695], f6_5_t3);
+    store(&a[700], f6_6_t2);
+    store(&a[704], f6_7_t2);
+    store(&a[705], f6_7_t3);
+    store(&a[706], f6_7_t4);
+    store(&a[711], f6_8_t1);
+    store(&a[712], f6_8_t2);
+    store(&a[713], f6_8_t3);
+    store(&a[714], f6_8_t4);
+    store(&a[716], f6_8_t6);
+    store(&a[717], f6_8_0);
 }
-/// Task 41 `f_6^1..4`: 39 operations (estimate).
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 36 `f_6^1..4`: 43 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
     let p6_3 = load(&a[94]);
     let p6_4 = load(&a[95]);
-    let v6_0 = load(&a[688]);
-    let w6_0 = load(&a[697]);
-    let wd6_2 = load(&a[703]);
-    let wd6_0 = load(&a[708]);
-    let wd6_t7 = load(&a[709]);
-    let e6_0 = load(&a[714]);
-    let e6_1 = load(&a[715]);
-    let e6_2 = load(&a[716]);
-    let f6_1_t7 = load(&a[725]);
-    let f6_1_t10 = load(&a[726]);
-    let f6_1_t13 = load(&a[729]);
-    let f6_1_t27 = load(&a[743]);
-    let adot6_1_t1 = load(&a[746]);
-    let adot6_2_t1 = load(&a[749]);
-    let f6_3_t1 = load(&a[750]);
-    let f6_4_t1 = load(&a[752]);
-    let f6_4_1 = load(&a[755]);
-    let f6_1_0 = wd6_0 + 0.5 * f6_1_t7;
-    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + 0.5 * (e6_1 * f6_1_t27) + adot6_1_t1));
-    let f6_2_1 = 0.5 * f6_1_t10 - wd6_t7;
+    let v6_0 = load(&a[630]);
+    let w6_0 = load(&a[639]);
+    let wd6_2 = load(&a[645]);
+    let wd6_0 = load(&a[650]);
+    let wd6_t7 = load(&a[651]);
+    let e6_0 = load(&a[656]);
+    let e6_1 = load(&a[657]);
+    let e6_2 = load(&a[658]);
+    let f6_1_t5 = load(&a[665]);
+    let f6_1_t6 = load(&a[666]);
+    let f6_1_t7 = load(&a[667]);
+    let f6_1_t8 = load(&a[668]);
+    let f6_1_t11 = load(&a[671]);
+    let f6_1_t17 = load(&a[677]);
+    let adot6_1_t1 = load(&a[681]);
+    let adot6_2_t1 = load(&a[684]);
+    let f6_3_t1 = load(&a[685]);
+    let f6_4_t2 = load(&a[689]);
+    let f6_4_1 = load(&a[692]);
+    let f6_1_t18 = f6_1_t7 + f6_1_t17;
+    let f6_1_0 = wd6_0 + 0.5 * (f6_1_t5 - f6_1_t6);
+    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + 0.5 * (e6_1 * f6_1_t18) + adot6_1_t1));
+    let f6_2_1 = 0.5 * (f6_1_t7 + f6_1_t8) - wd6_t7;
     let adot6_2 = -(p6_2 * (adot6_2_t1 + e6_1 * f6_2_1 - adot6_1_t1));
-    let f6_3_2 = wd6_2 + 0.5 * f6_1_t13;
-    let adot6_3 = -(p6_3 * (0.5 * (e6_1 * f6_3_t1) - adot6_2_t1 + e6_2 * f6_3_2));
-    let f6_4_t2 = v6_0 * w6_0 - f6_4_t1;
-    let f6_4_t3 = f6_4_t2 + f6_4_t2;
-    let f6_4_0 = 0.5 * (f6_1_t10 - f6_1_t27) - wd6_t7;
+    let f6_3_t2 = f6_1_t8 + f6_3_t1;
+    let f6_3_2 = wd6_2 + 0.5 * f6_1_t11;
+    let adot6_3 = -(p6_3 * (0.5 * (e6_1 * f6_3_t2) - adot6_2_t1 + e6_2 * f6_3_2));
+    let f6_4_t3 = 2.0 * (v6_0 * w6_0) - f6_4_t2;
+    let f6_4_0 = 0.5 * (f6_1_t8 - f6_1_t17) - wd6_t7;
     let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + 0.5 * (e6_2 * f6_4_t3)));
-    store(&a[745], f6_1_0);
-    store(&a[748], f6_2_1);
-    store(&a[751], f6_3_2);
-    store(&a[753], f6_4_t3);
-    store(&a[754], f6_4_0);
+    store(&a[678], f6_1_t18);
+    store(&a[680], f6_1_0);
+    store(&a[683], f6_2_1);
+    store(&a[686], f6_3_t2);
+    store(&a[687], f6_3_2);
+    store(&a[690], f6_4_t3);
+    store(&a[691], f6_4_0);
     store(&a[218], adot6_1);
     store(&a[219], adot6_2);
     store(&a[220], adot6_3);
     store(&a[221], adot6_4);
 }
-/// Task 42 `f_6^5..6`: 33 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 37 `f_6^7`: 33 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_7 = load(&a[98]);
+    let e5_5 = load(&a[553]);
+    let f5_1_t2 = load(&a[555]);
+    let f5_1_t4 = load(&a[557]);
+    let f5_7_t6 = load(&a[603]);
+    let v6_0 = load(&a[630]);
+    let v6_4 = load(&a[635]);
+    let w6_0 = load(&a[639]);
+    let w6_4 = load(&a[644]);
+    let wd6_2 = load(&a[645]);
+    let wd6_t7 = load(&a[651]);
+    let wd6_4 = load(&a[655]);
+    let e6_1 = load(&a[657]);
+    let e6_2 = load(&a[658]);
+    let e6_3 = load(&a[659]);
+    let e6_4 = load(&a[660]);
+    let f6_1_t1 = load(&a[661]);
+    let f6_1_t3 = load(&a[663]);
+    let f6_1_t8 = load(&a[668]);
+    let f6_1_t11 = load(&a[671]);
+    let f6_1_t16 = load(&a[676]);
+    let f6_1_t17 = load(&a[677]);
+    let f6_4_t1 = load(&a[688]);
+    let f6_5_t3 = load(&a[695]);
+    let f6_6_t2 = load(&a[700]);
+    let f6_7_t2 = load(&a[704]);
+    let f6_7_t4 = load(&a[706]);
+    let f6_7_t1 = -2.0 * f6_4_t1 - f6_5_t3;
+    let f6_7_1 = f5_7_t6
+        + 0.5 * (v6_4 * f6_1_t3 + (w6_4 * f6_1_t1 - (f6_1_t16 + f6_7_t2)));
+    let f6_7_2 = wd6_4 + 0.5 * (f5_1_t2 * w6_0 + (f5_1_t4 * v6_0 + f6_7_t4));
+    let f6_7_4 = wd6_2 + 0.5 * (f6_1_t11 + f6_6_t2);
+    let f6_7_5 = wd6_t7 + 0.5 * (f6_1_t17 - f6_1_t8);
+    let adot6_7 = -(p6_7
+        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + 0.5 * (e6_3 * f6_7_t1) + e6_4 * f6_7_4
+            + e5_5 * f6_7_5));
+    store(&a[703], f6_7_t1);
+    store(&a[707], f6_7_1);
+    store(&a[708], f6_7_2);
+    store(&a[709], f6_7_4);
+    store(&a[710], f6_7_5);
+    store(&a[224], adot6_7);
+}
+/// Task 38 `f_6^5..6`: 29 operations (estimate).
+pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let p6_5 = load(&a[96]);
     let p6_6 = load(&a[97]);
-    let wd6_2 = load(&a[703]);
-    let wd6_0 = load(&a[708]);
-    let wd6_t7 = load(&a[709]);
-    let e6_0 = load(&a[714]);
-    let e6_1 = load(&a[715]);
-    let e6_2 = load(&a[716]);
-    let f6_1_t7 = load(&a[725]);
-    let f6_1_t10 = load(&a[726]);
-    let f6_1_t13 = load(&a[729]);
-    let f6_1_t27 = load(&a[743]);
-    let f6_1_t28 = load(&a[744]);
-    let f6_2_t1 = load(&a[747]);
-    let f6_4_t1 = load(&a[752]);
-    let f6_5_t1 = load(&a[756]);
-    let f6_5_t2 = load(&a[757]);
-    let f6_5_t3 = load(&a[758]);
-    let f6_6_t3 = load(&a[763]);
-    let f6_5_t4 = f6_5_t1 + f6_5_t2 + (f6_5_t1 + f6_5_t3);
-    let f6_5_0 = wd6_2 + 0.5 * (f6_1_t13 - f6_1_t28);
-    let f6_5_2 = wd6_0 + 0.5 * (f6_1_t7 + f6_2_t1);
+    let wd6_2 = load(&a[645]);
+    let wd6_0 = load(&a[650]);
+    let wd6_t7 = load(&a[651]);
+    let e6_0 = load(&a[656]);
+    let e6_1 = load(&a[657]);
+    let e6_2 = load(&a[658]);
+    let f6_1_t5 = load(&a[665]);
+    let f6_1_t7 = load(&a[667]);
+    let f6_1_t8 = load(&a[668]);
+    let f6_1_t10 = load(&a[670]);
+    let f6_1_t11 = load(&a[671]);
+    let f6_1_t17 = load(&a[677]);
+    let f6_4_t2 = load(&a[689]);
+    let f6_5_t1 = load(&a[693]);
+    let f6_5_t2 = load(&a[694]);
+    let f6_5_t3 = load(&a[695]);
+    let f6_6_t2 = load(&a[700]);
+    let f6_5_t4 = f6_5_t2 + (f6_5_t1 + f6_5_t3);
+    let f6_5_0 = wd6_2 - f6_1_t10;
+    let f6_5_2 = wd6_0 + f6_1_t5;
     let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + 0.5 * (e6_1 * f6_5_t4) + e6_2 * f6_5_2));
-    let f6_6_t1 = f6_4_t1 - f6_5_t1;
-    let f6_6_t2 = f6_6_t1 + f6_6_t1;
-    let f6_6_1 = wd6_2 + 0.5 * (f6_1_t13 - f6_6_t3);
-    let f6_6_2 = 0.5 * (f6_1_t10 + f6_1_t27) - wd6_t7;
-    let adot6_6 = -(p6_6 * (0.5 * (e6_0 * f6_6_t2) + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    store(&a[759], f6_5_t4);
-    store(&a[760], f6_5_0);
-    store(&a[761], f6_5_2);
-    store(&a[762], f6_6_t2);
-    store(&a[764], f6_6_1);
-    store(&a[765], f6_6_2);
+    let f6_6_t1 = f6_4_t2 - f6_5_t3;
+    let f6_6_1 = wd6_2 + 0.5 * (f6_1_t11 - f6_6_t2);
+    let f6_6_2 = 0.5 * (f6_1_t17 + (f6_1_t8 + 2.0 * f6_1_t7)) - wd6_t7;
+    let adot6_6 = -(p6_6 * (0.5 * (e6_0 * f6_6_t1) + e6_1 * f6_6_1 + e6_2 * f6_6_2));
+    store(&a[696], f6_5_t4);
+    store(&a[697], f6_5_0);
+    store(&a[698], f6_5_2);
+    store(&a[699], f6_6_t1);
+    store(&a[701], f6_6_1);
+    store(&a[702], f6_6_2);
     store(&a[222], adot6_5);
     store(&a[223], adot6_6);
 }
-/// Task 43 `down_6.1`: 33 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 39 `down_6.1`: 31 operations (estimate).
+pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[11]);
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
@@ -2459,940 +2092,766 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     let a6_4 = load(&a[155]);
     let a6_5 = load(&a[156]);
     let qdr6 = load(&a[244]);
-    let f6_1_t27 = load(&a[743]);
-    let f6_1_t28 = load(&a[744]);
-    let f6_1_0 = load(&a[745]);
-    let f6_2_t1 = load(&a[747]);
-    let f6_2_1 = load(&a[748]);
-    let f6_3_t1 = load(&a[750]);
-    let f6_3_2 = load(&a[751]);
-    let f6_4_t3 = load(&a[753]);
-    let f6_4_0 = load(&a[754]);
-    let f6_4_1 = load(&a[755]);
-    let f6_5_t4 = load(&a[759]);
-    let f6_5_0 = load(&a[760]);
-    let f6_5_2 = load(&a[761]);
+    let f6_1_t18 = load(&a[678]);
+    let f6_1_t19 = load(&a[679]);
+    let f6_1_0 = load(&a[680]);
+    let f6_2_t1 = load(&a[682]);
+    let f6_2_1 = load(&a[683]);
+    let f6_3_t2 = load(&a[686]);
+    let f6_3_2 = load(&a[687]);
+    let f6_4_t3 = load(&a[690]);
+    let f6_4_0 = load(&a[691]);
+    let f6_4_1 = load(&a[692]);
+    let f6_5_t4 = load(&a[696]);
+    let f6_5_0 = load(&a[697]);
     let s6 = qd6 - qdr6;
-    let n2625 = a6_1 * f6_1_0 + 0.5 * (a6_2 * f6_2_t1) - 0.5 * (a6_3 * f6_2_t1)
+    let n2681 = a6_1 * f6_1_0 + 0.5 * (a6_2 * f6_2_t1) - 0.5 * (a6_3 * f6_2_t1)
         + a6_4 * f6_4_0;
-    let n2626 = 0.5 * (a6_1 * f6_1_t27) + a6_2 * f6_2_1 + 0.5 * (a6_3 * f6_3_t1)
+    let n2682 = 0.5 * (a6_1 * f6_1_t18) + a6_2 * f6_2_1 + 0.5 * (a6_3 * f6_3_t2)
         + a6_4 * f6_4_1;
-    let n2627 = 0.5 * (a6_1 * f6_1_t28) - 0.5 * (a6_2 * f6_1_t28) + a6_3 * f6_3_2
+    let n2683 = 0.5 * (a6_1 * f6_1_t19) - 0.5 * (a6_2 * f6_1_t19) + a6_3 * f6_3_2
         + 0.5 * (a6_4 * f6_4_t3);
-    let n2628 = a6_5 * f6_5_0;
-    let n2630 = 0.5 * (a6_5 * f6_5_t4);
-    let n2631 = a6_5 * f6_5_2;
+    let n2684 = a6_5 * f6_5_0;
+    let n2685 = a6_5 * f6_5_t4;
     store(&a[246], s6);
-    store(&a[797], n2625);
-    store(&a[798], n2626);
-    store(&a[799], n2627);
-    store(&a[800], n2628);
-    store(&a[801], n2630);
-    store(&a[802], n2631);
+    store(&a[729], n2681);
+    store(&a[730], n2682);
+    store(&a[731], n2683);
+    store(&a[732], n2684);
+    store(&a[733], n2685);
 }
-/// Task 44 `f_6^7`: 50 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_7 = load(&a[98]);
-    let e5_5 = load(&a[603]);
-    let f5_1_t2 = load(&a[605]);
-    let f5_1_t4 = load(&a[607]);
-    let f5_7_t8 = load(&a[657]);
-    let v6_2 = load(&a[685]);
-    let v6_0 = load(&a[688]);
-    let v6_t3 = load(&a[689]);
-    let v6_4 = load(&a[693]);
-    let w6_2 = load(&a[694]);
-    let w6_0 = load(&a[697]);
-    let w6_t3 = load(&a[698]);
-    let w6_4 = load(&a[702]);
-    let wd6_2 = load(&a[703]);
-    let wd6_t7 = load(&a[709]);
-    let wd6_4 = load(&a[713]);
-    let e6_0 = load(&a[714]);
-    let e6_1 = load(&a[715]);
-    let e6_2 = load(&a[716]);
-    let e6_3 = load(&a[717]);
-    let e6_4 = load(&a[718]);
-    let f6_1_t1 = load(&a[719]);
-    let f6_1_t3 = load(&a[721]);
-    let f6_1_t10 = load(&a[726]);
-    let f6_1_t13 = load(&a[729]);
-    let f6_1_t19 = load(&a[735]);
-    let f6_1_t20 = load(&a[736]);
-    let f6_1_t22 = load(&a[738]);
-    let f6_1_t23 = load(&a[739]);
-    let f6_1_t24 = load(&a[740]);
-    let f6_1_t26 = load(&a[742]);
-    let f6_1_t27 = load(&a[743]);
-    let f6_4_t1 = load(&a[752]);
-    let f6_5_t1 = load(&a[756]);
-    let f6_6_t3 = load(&a[763]);
-    let f6_7_t1 = f5_1_t4 * v6_2;
-    let f6_7_t2 = v6_t3 * w6_4;
-    let f6_7_t3 = f5_1_t2 * w6_2;
-    let f6_7_t4 = v6_4 * w6_t3;
-    let f6_7_t5 = f6_4_t1 + f6_5_t1;
-    let f6_7_t6 = f6_7_t3 - (f6_7_t1 + f6_7_t2) + f6_7_t4
-        + (f6_7_t2 + (f6_7_t1 - (f6_7_t3 + f6_7_t4)));
-    let f6_7_t7 = f6_7_t5 + f6_7_t5;
-    let f6_7_1 = f5_7_t8
-        + 0.5 * (w6_4 * f6_1_t1 - f6_1_t24 + (v6_4 * f6_1_t3 - f6_1_t23) - f6_1_t26);
-    let f6_7_2 = wd6_4
-        + 0.5 * (f6_1_t22 + (f6_1_t20 + f5_1_t4 * v6_0 + (f6_1_t19 + f5_1_t2 * w6_0)));
-    let f6_7_4 = wd6_2 + 0.5 * (f6_1_t13 + f6_6_t3);
-    let f6_7_5 = wd6_t7 + 0.5 * (f6_1_t27 - f6_1_t10);
-    let adot6_7 = -(p6_7
-        * (0.5 * (e6_0 * f6_7_t6) + e6_1 * f6_7_1 + e6_2 * f6_7_2
-            - 0.5 * (e6_3 * f6_7_t7) + e6_4 * f6_7_4 + e5_5 * f6_7_5));
-    store(&a[766], f6_7_t6);
-    store(&a[767], f6_7_t7);
-    store(&a[768], f6_7_1);
-    store(&a[769], f6_7_2);
-    store(&a[770], f6_7_4);
-    store(&a[771], f6_7_5);
-    store(&a[224], adot6_7);
-}
-/// Task 45 `f_6^8`: 44 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 40 `f_6^8..9`: 63 operations (estimate).
+pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     let p6_8 = load(&a[99]);
-    let v5_5 = load(&a[579]);
-    let w5_5 = load(&a[588]);
-    let wd5_5 = load(&a[597]);
-    let e5_5 = load(&a[603]);
-    let v6_2 = load(&a[685]);
-    let w6_2 = load(&a[694]);
-    let wd6_2 = load(&a[703]);
-    let wd6_3 = load(&a[710]);
-    let e6_0 = load(&a[714]);
-    let e6_1 = load(&a[715]);
-    let e6_2 = load(&a[716]);
-    let e6_3 = load(&a[717]);
-    let e6_4 = load(&a[718]);
-    let f6_1_t11 = load(&a[727]);
-    let f6_1_t12 = load(&a[728]);
-    let f6_1_t16 = load(&a[732]);
-    let f6_1_t17 = load(&a[733]);
-    let f6_1_t23 = load(&a[739]);
-    let f6_1_t24 = load(&a[740]);
-    let f6_1_t25 = load(&a[741]);
-    let f6_1_t26 = load(&a[742]);
-    let f6_1_t28 = load(&a[744]);
-    let f6_4_1 = load(&a[755]);
-    let f6_5_t1 = load(&a[756]);
-    let f6_5_t2 = load(&a[757]);
-    let f6_5_t3 = load(&a[758]);
-    let f6_8_t2 = load(&a[772]);
-    let f6_8_t4 = load(&a[773]);
-    let f6_8_t5 = load(&a[774]);
-    let f6_8_t6 = load(&a[775]);
-    let f6_8_t7 = load(&a[776]);
-    let f6_8_t8 = load(&a[777]);
-    let f6_8_t9 = load(&a[778]);
-    let f6_8_t10 = load(&a[779]);
-    let f6_8_t1 = w5_5 * v6_2;
-    let f6_8_t3 = v5_5 * w6_2;
-    let f6_8_t11 = f6_8_t1 - f6_8_t2 - f6_8_t3 - f6_8_t4
-        + (f6_8_t3 - f6_8_t8 - f6_8_t1 - f6_8_t9);
-    let f6_8_t12 = f6_5_t2 - f6_5_t1 + (f6_5_t3 - f6_5_t1);
-    let f6_8_0 = wd5_5 + 0.5 * (f6_1_t26 + (f6_1_t23 + f6_1_t25 + (f6_1_t24 + f6_8_t7)));
-    let f6_8_2 = 0.5
-        * (f6_8_t5 - f6_8_t6 + (f6_1_t17 - f6_8_t10) + (f6_1_t17 - f6_1_t16)) - wd6_3;
-    let f6_8_3 = 0.5 * (f6_1_t12 - f6_1_t11 - f6_1_t28) - wd6_2;
-    let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 + 0.5 * (e6_1 * f6_8_t11) + e6_2 * f6_8_2 + e6_3 * f6_8_3
-            + 0.5 * (e6_4 * f6_8_t12) + e5_5 * f6_4_1));
-    store(&a[780], f6_8_t11);
-    store(&a[781], f6_8_t12);
-    store(&a[782], f6_8_0);
-    store(&a[783], f6_8_2);
-    store(&a[784], f6_8_3);
-    store(&a[225], adot6_8);
-}
-/// Task 46 `f_6^9`: 50 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     let p6_9 = load(&a[100]);
-    let e5_5 = load(&a[603]);
-    let f5_1_t2 = load(&a[605]);
-    let f5_1_t4 = load(&a[607]);
-    let v6_t3 = load(&a[689]);
-    let w6_t3 = load(&a[698]);
-    let wd6_t5 = load(&a[706]);
-    let wd6_t6 = load(&a[707]);
-    let wd6_t7 = load(&a[709]);
-    let wd6_3 = load(&a[710]);
-    let wd6_t8 = load(&a[711]);
-    let wd6_t9 = load(&a[712]);
-    let e6_0 = load(&a[714]);
-    let e6_1 = load(&a[715]);
-    let e6_2 = load(&a[716]);
-    let e6_3 = load(&a[717]);
-    let e6_4 = load(&a[718]);
-    let f6_1_t1 = load(&a[719]);
-    let f6_1_t2 = load(&a[720]);
-    let f6_1_t3 = load(&a[721]);
-    let f6_1_t4 = load(&a[722]);
-    let f6_1_t5 = load(&a[723]);
-    let f6_1_t6 = load(&a[724]);
-    let f6_1_t10 = load(&a[726]);
-    let f6_1_t17 = load(&a[733]);
-    let f6_1_t18 = load(&a[734]);
-    let f6_1_t19 = load(&a[735]);
-    let f6_1_t20 = load(&a[736]);
-    let f6_1_t22 = load(&a[738]);
-    let f6_2_t1 = load(&a[747]);
-    let f6_3_t1 = load(&a[750]);
-    let f6_4_t1 = load(&a[752]);
-    let f6_5_t2 = load(&a[757]);
-    let f6_5_t3 = load(&a[758]);
-    let f6_8_t2 = load(&a[772]);
-    let f6_8_t4 = load(&a[773]);
-    let f6_8_t5 = load(&a[774]);
-    let f6_8_t6 = load(&a[775]);
-    let f6_8_t8 = load(&a[777]);
-    let f6_8_t9 = load(&a[778]);
-    let f6_8_t10 = load(&a[779]);
-    let f6_9_t1 = v6_t3 * f6_1_t4;
-    let f6_9_t2 = w6_t3 * f6_1_t2;
-    let f6_9_t3 = f6_8_t8 + (f6_8_t9 + f6_9_t1 - f6_9_t2)
-        + (f6_8_t2 + (f6_8_t4 + f6_9_t2 - f6_9_t1));
-    let f6_9_t4 = f6_5_t3 - f6_4_t1 + (f6_5_t2 - f6_4_t1);
+    let e5_5 = load(&a[553]);
+    let f5_1_t2 = load(&a[555]);
+    let f5_1_t4 = load(&a[557]);
+    let wd6_2 = load(&a[645]);
+    let wd6_t5 = load(&a[648]);
+    let wd6_t6 = load(&a[649]);
+    let wd6_t7 = load(&a[651]);
+    let wd6_3 = load(&a[652]);
+    let wd6_t8 = load(&a[653]);
+    let wd6_t9 = load(&a[654]);
+    let e6_0 = load(&a[656]);
+    let e6_1 = load(&a[657]);
+    let e6_2 = load(&a[658]);
+    let e6_3 = load(&a[659]);
+    let e6_4 = load(&a[660]);
+    let f6_1_t1 = load(&a[661]);
+    let f6_1_t3 = load(&a[663]);
+    let f6_1_t5 = load(&a[665]);
+    let f6_1_t7 = load(&a[667]);
+    let f6_1_t9 = load(&a[669]);
+    let f6_1_t12 = load(&a[672]);
+    let f6_1_t13 = load(&a[673]);
+    let f6_1_t14 = load(&a[674]);
+    let f6_3_t1 = load(&a[685]);
+    let f6_4_t2 = load(&a[689]);
+    let f6_4_1 = load(&a[692]);
+    let f6_5_t1 = load(&a[693]);
+    let f6_5_t2 = load(&a[694]);
+    let f6_5_t3 = load(&a[695]);
+    let f6_7_t4 = load(&a[706]);
+    let f6_8_t1 = load(&a[711]);
+    let f6_8_t2 = load(&a[712]);
+    let f6_8_t3 = load(&a[713]);
+    let f6_8_t4 = load(&a[714]);
+    let f6_8_t6 = load(&a[716]);
+    let f6_8_0 = load(&a[717]);
+    let f6_8_t5 = f6_5_t2 + (f6_5_t1 - f6_5_t3);
+    let f6_8_2 = 0.5
+        * (f6_8_t1 + (f6_1_t14 + (f6_1_t12 - f6_1_t13) + f6_8_t6) - f6_8_t2 - f6_8_t3)
+        - wd6_3;
+    let f6_8_t7 = wd6_2 + f6_1_t9;
+    let adot6_8 = -(p6_8
+        * (e6_0 * f6_8_0 - 0.5 * (e6_1 * f6_8_t4) + e6_2 * f6_8_2 - e6_3 * f6_8_t7
+            + 0.5 * (e6_4 * f6_8_t5) + e5_5 * f6_4_1));
+    let f6_9_t1 = f6_5_t2 + (f6_5_t1 - f6_4_t2);
     let f6_9_0 = wd6_t8 - wd6_t9
+        + 0.5 * (f5_1_t4 * f6_1_t1 + (f5_1_t2 * f6_1_t3 - f6_7_t4));
+    let f6_9_1 = wd6_3
         + 0.5
-            * (f5_1_t2 * f6_1_t3 - f6_1_t19 + (f5_1_t4 * f6_1_t1 - f6_1_t20) - f6_1_t22);
-    let f6_9_1 = wd6_3 + 0.5 * (f6_1_t18 + (f6_8_t10 - f6_1_t17 + (f6_8_t6 - f6_8_t5)));
-    let f6_9_3 = 0.5 * (f6_1_t10 - f6_3_t1) - wd6_t7;
-    let f6_9_4 = wd6_t6 - wd6_t5 + 0.5 * (f6_1_t6 - f6_1_t5 - f6_2_t1);
+            * (f6_8_t3
+                + (f6_8_t2 + (f6_1_t13 - f6_1_t12 - f6_1_t14 - f6_8_t6 - f6_8_t1)));
+    let f6_9_3 = 0.5 * (f6_1_t7 - f6_3_t1) - wd6_t7;
+    let f6_9_4 = wd6_t6 - wd6_t5 - f6_1_t5;
     let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + 0.5 * (e6_2 * f6_9_t3) + e6_3 * f6_9_3
-            + e6_4 * f6_9_4 + 0.5 * (e5_5 * f6_9_t4)));
-    store(&a[785], f6_9_t3);
-    store(&a[786], f6_9_t4);
-    store(&a[787], f6_9_0);
-    store(&a[788], f6_9_1);
-    store(&a[789], f6_9_3);
-    store(&a[790], f6_9_4);
+        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + 0.5 * (e6_2 * f6_8_t4) + e6_3 * f6_9_3
+            + e6_4 * f6_9_4 + 0.5 * (e5_5 * f6_9_t1)));
+    store(&a[715], f6_8_t5);
+    store(&a[718], f6_8_2);
+    store(&a[719], f6_8_t7);
+    store(&a[720], f6_9_t1);
+    store(&a[721], f6_9_0);
+    store(&a[722], f6_9_1);
+    store(&a[723], f6_9_3);
+    store(&a[724], f6_9_4);
+    store(&a[225], adot6_8);
     store(&a[226], adot6_9);
 }
-/// Task 47 `f_6^10`: 54 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 41 `f_6^10`: 39 operations (estimate).
+pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     let p6_10 = load(&a[101]);
-    let v5_5 = load(&a[579]);
-    let w5_5 = load(&a[588]);
-    let wd5_5 = load(&a[597]);
-    let e5_5 = load(&a[603]);
-    let f5_1_t2 = load(&a[605]);
-    let f5_1_t4 = load(&a[607]);
-    let v6_3 = load(&a[690]);
-    let v6_4 = load(&a[693]);
-    let w6_3 = load(&a[699]);
-    let w6_4 = load(&a[702]);
-    let wd6_3 = load(&a[710]);
-    let wd6_4 = load(&a[713]);
-    let e6_0 = load(&a[714]);
-    let e6_1 = load(&a[715]);
-    let e6_2 = load(&a[716]);
-    let e6_3 = load(&a[717]);
-    let e6_4 = load(&a[718]);
-    let f6_1_t1 = load(&a[719]);
-    let f6_1_t2 = load(&a[720]);
-    let f6_1_t4 = load(&a[722]);
-    let f6_1_t14 = load(&a[730]);
-    let f6_1_t15 = load(&a[731]);
-    let f6_1_t17 = load(&a[733]);
-    let f6_1_t18 = load(&a[734]);
-    let f6_1_t19 = load(&a[735]);
-    let f6_1_t20 = load(&a[736]);
-    let f6_1_t21 = load(&a[737]);
-    let f6_1_t22 = load(&a[738]);
-    let f6_1_t23 = load(&a[739]);
-    let f6_1_t24 = load(&a[740]);
-    let f6_1_t25 = load(&a[741]);
-    let f6_1_t26 = load(&a[742]);
-    let f6_8_t5 = load(&a[774]);
-    let f6_8_t7 = load(&a[776]);
-    let f6_10_t1 = v5_5 * w6_3;
-    let f6_10_t2 = w5_5 * v6_3;
-    let f6_10_t3 = f5_1_t2 * w6_4 + w5_5 * v6_4 + (f5_1_t4 * v6_4 + v5_5 * w6_4);
-    let f6_10_t4 = f6_10_t1 - f6_10_t2 + (f6_10_t2 - f6_10_t1);
-    let f6_10_t5 = w6_3 * f6_1_t2 + v6_3 * w6_4 + (v6_3 * f6_1_t4 + v6_4 * w6_3);
-    let f6_10_3 = wd6_3
-        + 0.5 * (f6_1_t18 - (f6_1_t14 + f6_8_t5 + (f6_1_t15 + f6_1_t17)));
-    let f6_10_4 = wd6_4
-        + 0.5 * (f6_1_t22 + (f6_1_t19 + w5_5 * f6_1_t1 + (f6_1_t20 + f6_1_t21)));
-    let f6_10_5 = wd5_5
-        + 0.5 * (f6_1_t26 + (f6_1_t23 + f6_8_t7 + (f6_1_t24 + f6_1_t25)));
+    let v5_5 = load(&a[529]);
+    let w5_5 = load(&a[538]);
+    let e5_5 = load(&a[553]);
+    let f5_1_t2 = load(&a[555]);
+    let f5_1_t4 = load(&a[557]);
+    let v6_3 = load(&a[632]);
+    let v6_4 = load(&a[635]);
+    let w6_3 = load(&a[641]);
+    let w6_4 = load(&a[644]);
+    let wd6_3 = load(&a[652]);
+    let wd6_4 = load(&a[655]);
+    let e6_0 = load(&a[656]);
+    let e6_2 = load(&a[658]);
+    let e6_3 = load(&a[659]);
+    let e6_4 = load(&a[660]);
+    let f6_1_t1 = load(&a[661]);
+    let f6_1_t2 = load(&a[662]);
+    let f6_1_t4 = load(&a[664]);
+    let f6_1_t12 = load(&a[672]);
+    let f6_1_t14 = load(&a[674]);
+    let f6_1_t15 = load(&a[675]);
+    let f6_7_t3 = load(&a[705]);
+    let f6_8_t1 = load(&a[711]);
+    let f6_8_t6 = load(&a[716]);
+    let f6_8_0 = load(&a[717]);
+    let f6_10_t1 = f5_1_t2 * w6_4 + w5_5 * v6_4 + (f5_1_t4 * v6_4 + v5_5 * w6_4);
+    let f6_10_t2 = w6_3 * f6_1_t2 + v6_3 * w6_4 + (v6_3 * f6_1_t4 + v6_4 * w6_3);
+    let f6_10_3 = wd6_3 - 0.5 * (f6_8_t1 + (f6_8_t6 + (f6_1_t12 + 2.0 * f6_1_t14)));
+    let f6_10_4 = wd6_4 + 0.5 * (w5_5 * f6_1_t1 + (f6_7_t3 + 2.0 * f6_1_t15));
     let adot6_10 = -(p6_10
-        * (0.5 * (e6_0 * f6_10_t3) + 0.5 * (e6_1 * f6_10_t4) + 0.5 * (e6_2 * f6_10_t5)
-            + e6_3 * f6_10_3 + e6_4 * f6_10_4 + e5_5 * f6_10_5));
-    store(&a[791], f6_10_t3);
-    store(&a[792], f6_10_t4);
-    store(&a[793], f6_10_t5);
-    store(&a[794], f6_10_3);
-    store(&a[795], f6_10_4);
-    store(&a[796], f6_10_5);
+        * (0.5 * (e6_0 * f6_10_t1) + 0.5 * (e6_2 * f6_10_t2) + e6_3 * f6_10_3
+            + e6_4 * f6_10_4 + e5_5 * f6_8_0));
+    store(&a[725], f6_10_t1);
+    store(&a[726], f6_10_t2);
+    store(&a[727], f6_10_3);
+    store(&a[728], f6_10_4);
     store(&a[227], adot6_10);
 }
-/// Task 48 `down_6.2`: 33 operations (estimate).
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 42 `down_6.2`: 31 operations (estimate).
+pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_5 = load(&a[156]);
     let a6_6 = load(&a[157]);
     let a6_7 = load(&a[158]);
     let a6_8 = load(&a[159]);
-    let f6_4_1 = load(&a[755]);
-    let f6_6_t2 = load(&a[762]);
-    let f6_6_1 = load(&a[764]);
-    let f6_6_2 = load(&a[765]);
-    let f6_7_t6 = load(&a[766]);
-    let f6_7_t7 = load(&a[767]);
-    let f6_7_1 = load(&a[768]);
-    let f6_7_2 = load(&a[769]);
-    let f6_7_4 = load(&a[770]);
-    let f6_7_5 = load(&a[771]);
-    let f6_8_t11 = load(&a[780]);
-    let f6_8_t12 = load(&a[781]);
-    let f6_8_0 = load(&a[782]);
-    let f6_8_2 = load(&a[783]);
-    let f6_8_3 = load(&a[784]);
-    let n2625 = load(&a[797]);
-    let n2626 = load(&a[798]);
-    let n2627 = load(&a[799]);
-    let n2628 = load(&a[800]);
-    let n2630 = load(&a[801]);
-    let n2631 = load(&a[802]);
-    let n2648 = a6_7 * f6_7_4;
-    let n2649 = a6_7 * f6_7_5;
-    let n2659 = 0.5 * (a6_8 * f6_8_t12);
-    let n2660 = a6_8 * f6_4_1;
-    let n2661 = n2625 + n2628 + 0.5 * (a6_6 * f6_6_t2) + 0.5 * (a6_7 * f6_7_t6)
-        + a6_8 * f6_8_0;
-    let n2662 = n2626 + n2630 + a6_6 * f6_6_1 + a6_7 * f6_7_1 + 0.5 * (a6_8 * f6_8_t11);
-    let n2663 = n2627 + n2631 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2;
-    let n2665 = a6_8 * f6_8_3 - 0.5 * (a6_7 * f6_7_t7);
-    store(&a[803], n2648);
-    store(&a[804], n2649);
-    store(&a[805], n2659);
-    store(&a[806], n2660);
-    store(&a[807], n2661);
-    store(&a[808], n2662);
-    store(&a[809], n2663);
-    store(&a[810], n2665);
+    let f6_4_1 = load(&a[692]);
+    let f6_5_2 = load(&a[698]);
+    let f6_6_t1 = load(&a[699]);
+    let f6_6_1 = load(&a[701]);
+    let f6_6_2 = load(&a[702]);
+    let f6_7_t1 = load(&a[703]);
+    let f6_7_1 = load(&a[707]);
+    let f6_7_2 = load(&a[708]);
+    let f6_7_4 = load(&a[709]);
+    let f6_7_5 = load(&a[710]);
+    let f6_8_t4 = load(&a[714]);
+    let f6_8_t5 = load(&a[715]);
+    let f6_8_0 = load(&a[717]);
+    let f6_8_2 = load(&a[718]);
+    let f6_8_t7 = load(&a[719]);
+    let n2681 = load(&a[729]);
+    let n2682 = load(&a[730]);
+    let n2683 = load(&a[731]);
+    let n2684 = load(&a[732]);
+    let n2685 = load(&a[733]);
+    let n2701 = 0.5 * (a6_7 * f6_7_t1);
+    let n2702 = a6_7 * f6_7_4;
+    let n2703 = a6_7 * f6_7_5;
+    let n2710 = a6_8 * f6_8_t7;
+    let n2713 = 0.5 * (a6_8 * f6_8_t5);
+    let n2714 = a6_8 * f6_4_1;
+    let n2715 = n2681 + n2684 + 0.5 * (a6_6 * f6_6_t1) + a6_8 * f6_8_0;
+    let n2717 = n2682 + 0.5 * n2685 + a6_6 * f6_6_1 + a6_7 * f6_7_1
+        - 0.5 * (a6_8 * f6_8_t4);
+    let n2718 = n2683 + a6_5 * f6_5_2 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2;
+    store(&a[734], n2701);
+    store(&a[735], n2702);
+    store(&a[736], n2703);
+    store(&a[737], n2710);
+    store(&a[738], n2713);
+    store(&a[739], n2714);
+    store(&a[740], n2715);
+    store(&a[741], n2717);
+    store(&a[742], n2718);
 }
-/// Task 49 `down_6.3`: 33 operations (estimate).
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 43 `down_6.3`: 31 operations (estimate).
+pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     let kd6 = load(&a[41]);
     let a6_9 = load(&a[160]);
     let a6_10 = load(&a[161]);
     let s6 = load(&a[246]);
-    let f6_9_t3 = load(&a[785]);
-    let f6_9_t4 = load(&a[786]);
-    let f6_9_0 = load(&a[787]);
-    let f6_9_1 = load(&a[788]);
-    let f6_9_3 = load(&a[789]);
-    let f6_9_4 = load(&a[790]);
-    let f6_10_t3 = load(&a[791]);
-    let f6_10_t4 = load(&a[792]);
-    let f6_10_t5 = load(&a[793]);
-    let f6_10_3 = load(&a[794]);
-    let f6_10_4 = load(&a[795]);
-    let f6_10_5 = load(&a[796]);
-    let n2648 = load(&a[803]);
-    let n2649 = load(&a[804]);
-    let n2659 = load(&a[805]);
-    let n2660 = load(&a[806]);
-    let n2661 = load(&a[807]);
-    let n2662 = load(&a[808]);
-    let n2663 = load(&a[809]);
-    let n2665 = load(&a[810]);
-    let F6_0 = n2661 + a6_9 * f6_9_0 + 0.5 * (a6_10 * f6_10_t3);
-    let F6_1 = n2662 + a6_9 * f6_9_1 + 0.5 * (a6_10 * f6_10_t4);
-    let F6_2 = n2663 + 0.5 * (a6_9 * f6_9_t3) + 0.5 * (a6_10 * f6_10_t5);
-    let F6_3 = n2665 + a6_9 * f6_9_3 + a6_10 * f6_10_3;
-    let F6_4 = n2648 + n2659 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
-    let F6_5 = n2649 + n2660 + 0.5 * (a6_9 * f6_9_t4) + a6_10 * f6_10_5;
+    let f6_8_t4 = load(&a[714]);
+    let f6_8_0 = load(&a[717]);
+    let f6_9_t1 = load(&a[720]);
+    let f6_9_0 = load(&a[721]);
+    let f6_9_1 = load(&a[722]);
+    let f6_9_3 = load(&a[723]);
+    let f6_9_4 = load(&a[724]);
+    let f6_10_t1 = load(&a[725]);
+    let f6_10_t2 = load(&a[726]);
+    let f6_10_3 = load(&a[727]);
+    let f6_10_4 = load(&a[728]);
+    let n2701 = load(&a[734]);
+    let n2702 = load(&a[735]);
+    let n2703 = load(&a[736]);
+    let n2710 = load(&a[737]);
+    let n2713 = load(&a[738]);
+    let n2714 = load(&a[739]);
+    let n2715 = load(&a[740]);
+    let n2717 = load(&a[741]);
+    let n2718 = load(&a[742]);
+    let F6_1 = n2717 + a6_9 * f6_9_1;
+    let F6_0 = n2715 + a6_9 * f6_9_0 + 0.5 * (a6_10 * f6_10_t1);
+    let F6_2 = n2718 + 0.5 * (a6_9 * f6_8_t4) + 0.5 * (a6_10 * f6_10_t2);
+    let F6_3 = n2701 - n2710 + a6_9 * f6_9_3 + a6_10 * f6_10_3;
+    let F6_4 = n2702 + n2713 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
+    let F6_5 = n2703 + n2714 + 0.5 * (a6_9 * f6_9_t1) + a6_10 * f6_8_0;
     let tau6 = F6_2 - kd6 * s6;
-    store(&a[811], F6_0);
-    store(&a[812], F6_1);
-    store(&a[813], F6_2);
-    store(&a[814], F6_3);
-    store(&a[815], F6_4);
-    store(&a[816], F6_5);
+    store(&a[743], F6_1);
+    store(&a[744], F6_0);
+    store(&a[745], F6_2);
+    store(&a[746], F6_3);
+    store(&a[747], F6_4);
+    store(&a[748], F6_5);
     store(&a[167], tau6);
 }
-/// Task 50 `down_5.1`: 40 operations (estimate).
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 44 `down_5.1`: 38 operations (estimate).
+pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
     let a5_3 = load(&a[144]);
     let a5_4 = load(&a[145]);
     let qdr5 = load(&a[241]);
-    let f5_1_t28 = load(&a[629]);
-    let f5_1_t29 = load(&a[630]);
-    let f5_1_0 = load(&a[631]);
-    let f5_2_t1 = load(&a[634]);
-    let f5_2_1 = load(&a[635]);
-    let f5_3_t1 = load(&a[636]);
-    let f5_3_2 = load(&a[637]);
-    let f5_4_t5 = load(&a[641]);
-    let f5_4_0 = load(&a[642]);
-    let f5_4_1 = load(&a[643]);
-    let X6_01 = load(&a[683]);
-    let X6_00 = load(&a[684]);
-    let F6_0 = load(&a[811]);
-    let F6_1 = load(&a[812]);
-    let F6_2 = load(&a[813]);
-    let F6_3 = load(&a[814]);
-    let F6_4 = load(&a[815]);
+    let f5_1_t19 = load(&a[572]);
+    let f5_1_t20 = load(&a[573]);
+    let f5_1_0 = load(&a[574]);
+    let f5_2_t2 = load(&a[578]);
+    let f5_2_1 = load(&a[579]);
+    let f5_3_t2 = load(&a[581]);
+    let f5_3_2 = load(&a[582]);
+    let f5_4_0 = load(&a[588]);
+    let X6_01 = load(&a[625]);
+    let X6_00 = load(&a[626]);
+    let F6_1 = load(&a[743]);
+    let F6_0 = load(&a[744]);
+    let F6_2 = load(&a[745]);
+    let F6_3 = load(&a[746]);
+    let F6_4 = load(&a[747]);
     let s5 = qd5 - qdr5;
-    let n2707 = X6_00 * F6_3 - X6_01 * F6_4;
-    let n2710 = X6_01 * F6_3 + X6_00 * F6_4;
-    let n2737 = X6_00 * F6_0 - X6_01 * F6_1 + a5_1 * f5_1_0 - 0.5 * (a5_2 * f5_2_t1)
-        - 0.5 * (a5_3 * f5_3_t1);
-    let n2739 = X6_01 * F6_0 + X6_00 * F6_1 + 0.5 * (a5_1 * f5_1_t28) + a5_2 * f5_2_1
-        - 0.5 * (a5_3 * f5_1_t28);
-    let n2740 = F6_2 + 0.5 * (a5_1 * f5_1_t29) - 0.5 * (a5_2 * f5_1_t29) + a5_3 * f5_3_2;
-    let n2741 = a5_4 * f5_4_0;
-    let n2742 = a5_4 * f5_4_1;
-    let n2743 = a5_4 * f5_4_t5;
+    let n2758 = X6_00 * F6_3 - X6_01 * F6_4;
+    let n2761 = X6_01 * F6_3 + X6_00 * F6_4;
+    let n2788 = X6_00 * F6_0 - X6_01 * F6_1 + a5_1 * f5_1_0 - 0.5 * (a5_2 * f5_2_t2)
+        - 0.5 * (a5_3 * f5_3_t2);
+    let n2790 = X6_01 * F6_0 + X6_00 * F6_1 + 0.5 * (a5_1 * f5_1_t19) + a5_2 * f5_2_1
+        - 0.5 * (a5_3 * f5_1_t19);
+    let n2791 = F6_2 + 0.5 * (a5_1 * f5_1_t20) - 0.5 * (a5_2 * f5_1_t20) + a5_3 * f5_3_2;
+    let n2792 = a5_4 * f5_4_0;
     store(&a[243], s5);
-    store(&a[817], n2707);
-    store(&a[818], n2710);
-    store(&a[819], n2737);
-    store(&a[820], n2739);
-    store(&a[821], n2740);
-    store(&a[822], n2741);
-    store(&a[823], n2742);
-    store(&a[824], n2743);
+    store(&a[749], n2758);
+    store(&a[750], n2761);
+    store(&a[751], n2788);
+    store(&a[752], n2790);
+    store(&a[753], n2791);
+    store(&a[754], n2792);
 }
-/// Task 51 `down_5.2`: 40 operations (estimate).
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 45 `down_5.2`: 38 operations (estimate).
+pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_4 = load(&a[145]);
     let a5_5 = load(&a[146]);
     let a5_6 = load(&a[147]);
     let a5_7 = load(&a[148]);
     let a5_8 = load(&a[149]);
-    let f5_5_t2 = load(&a[644]);
-    let f5_5_0 = load(&a[645]);
-    let f5_5_2 = load(&a[646]);
-    let f5_6_t3 = load(&a[649]);
-    let f5_6_1 = load(&a[650]);
-    let f5_6_2 = load(&a[651]);
-    let f5_7_t6 = load(&a[655]);
-    let f5_7_t7 = load(&a[656]);
-    let f5_7_1 = load(&a[659]);
-    let f5_7_2 = load(&a[660]);
-    let f5_7_5 = load(&a[661]);
-    let f5_8_t4 = load(&a[665]);
-    let f5_8_t5 = load(&a[666]);
-    let f5_8_0 = load(&a[667]);
-    let f5_8_2 = load(&a[668]);
-    let f5_8_3 = load(&a[669]);
-    let f5_8_5 = load(&a[670]);
-    let F6_5 = load(&a[816]);
-    let n2707 = load(&a[817]);
-    let n2710 = load(&a[818]);
-    let n2737 = load(&a[819]);
-    let n2739 = load(&a[820]);
-    let n2740 = load(&a[821]);
-    let n2741 = load(&a[822]);
-    let n2742 = load(&a[823]);
-    let n2743 = load(&a[824]);
-    let n2770 = n2737 + n2741 + a5_5 * f5_5_0 + 0.5 * (a5_6 * f5_6_t3)
-        + 0.5 * (a5_7 * f5_7_t6);
-    let n2771 = n2739 + n2742 + 0.5 * (a5_5 * f5_5_t2) + a5_6 * f5_6_1 + a5_7 * f5_7_1;
-    let n2772 = n2740 + 0.5 * n2743 + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2;
-    let n2773 = n2707 + 0.5 * (a5_7 * f5_7_t7);
-    let n2774 = n2710 + a5_7 * f5_5_0;
-    let n2775 = F6_5 + a5_7 * f5_7_5;
-    let n2776 = a5_8 * f5_8_0;
-    let n2778 = 0.5 * (a5_8 * f5_8_t4);
-    let n2779 = a5_8 * f5_8_2;
-    let n2780 = a5_8 * f5_8_3;
-    let n2782 = 0.5 * (a5_8 * f5_8_t5);
-    let n2783 = a5_8 * f5_8_5;
-    store(&a[825], n2770);
-    store(&a[826], n2771);
-    store(&a[827], n2772);
-    store(&a[828], n2773);
-    store(&a[829], n2774);
-    store(&a[830], n2775);
-    store(&a[831], n2776);
-    store(&a[832], n2778);
-    store(&a[833], n2779);
-    store(&a[834], n2780);
-    store(&a[835], n2782);
-    store(&a[836], n2783);
+    let f5_4_t5 = load(&a[587]);
+    let f5_4_1 = load(&a[589]);
+    let f5_5_t1 = load(&a[590]);
+    let f5_5_0 = load(&a[591]);
+    let f5_5_2 = load(&a[592]);
+    let f5_6_t3 = load(&a[595]);
+    let f5_6_1 = load(&a[596]);
+    let f5_6_2 = load(&a[597]);
+    let f5_7_t3 = load(&a[600]);
+    let f5_7_t4 = load(&a[601]);
+    let f5_7_1 = load(&a[605]);
+    let f5_7_2 = load(&a[606]);
+    let f5_7_5 = load(&a[607]);
+    let f5_8_t2 = load(&a[609]);
+    let f5_8_0 = load(&a[612]);
+    let f5_8_2 = load(&a[613]);
+    let F6_5 = load(&a[748]);
+    let n2758 = load(&a[749]);
+    let n2761 = load(&a[750]);
+    let n2788 = load(&a[751]);
+    let n2790 = load(&a[752]);
+    let n2791 = load(&a[753]);
+    let n2792 = load(&a[754]);
+    let n2821 = n2788 + n2792 + a5_5 * f5_5_0 + 0.5 * (a5_6 * f5_6_t3)
+        + 0.5 * (a5_7 * f5_7_t3);
+    let n2822 = n2790 + a5_4 * f5_4_1 + 0.5 * (a5_5 * f5_5_t1) + a5_6 * f5_6_1
+        + a5_7 * f5_7_1;
+    let n2823 = n2791 + 0.5 * (a5_4 * f5_4_t5) + a5_5 * f5_5_2 + a5_6 * f5_6_2
+        + a5_7 * f5_7_2;
+    let n2824 = n2758 + 0.5 * (a5_7 * f5_7_t4);
+    let n2825 = n2761 + a5_7 * f5_5_0;
+    let n2826 = F6_5 + a5_7 * f5_7_5;
+    let n2827 = a5_8 * f5_8_0;
+    let n2829 = 0.5 * (a5_8 * f5_8_t2);
+    let n2830 = a5_8 * f5_8_2;
+    store(&a[755], n2821);
+    store(&a[756], n2822);
+    store(&a[757], n2823);
+    store(&a[758], n2824);
+    store(&a[759], n2825);
+    store(&a[760], n2826);
+    store(&a[761], n2827);
+    store(&a[762], n2829);
+    store(&a[763], n2830);
 }
-/// Task 52 `down_5.3`: 38 operations (estimate).
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 46 `down_5.3`: 36 operations (estimate).
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     let kd5 = load(&a[40]);
+    let a5_8 = load(&a[149]);
     let a5_9 = load(&a[150]);
     let a5_10 = load(&a[151]);
     let s5 = load(&a[243]);
-    let f5_9_t4 = load(&a[671]);
-    let f5_9_t5 = load(&a[672]);
-    let f5_9_0 = load(&a[673]);
-    let f5_9_1 = load(&a[674]);
-    let f5_9_3 = load(&a[675]);
-    let f5_9_4 = load(&a[676]);
-    let f5_10_t3 = load(&a[677]);
-    let f5_10_t4 = load(&a[678]);
-    let f5_10_t5 = load(&a[679]);
-    let f5_10_3 = load(&a[680]);
-    let f5_10_4 = load(&a[681]);
-    let f5_10_5 = load(&a[682]);
-    let n2770 = load(&a[825]);
-    let n2771 = load(&a[826]);
-    let n2772 = load(&a[827]);
-    let n2773 = load(&a[828]);
-    let n2774 = load(&a[829]);
-    let n2775 = load(&a[830]);
-    let n2776 = load(&a[831]);
-    let n2778 = load(&a[832]);
-    let n2779 = load(&a[833]);
-    let n2780 = load(&a[834]);
-    let n2782 = load(&a[835]);
-    let n2783 = load(&a[836]);
-    let F5_0 = n2770 + n2776 + a5_9 * f5_9_0 + 0.5 * (a5_10 * f5_10_t3);
-    let F5_1 = n2771 + n2778 + a5_9 * f5_9_1 + 0.5 * (a5_10 * f5_10_t4);
-    let F5_2 = n2772 + n2779 + 0.5 * (a5_9 * f5_9_t4) + 0.5 * (a5_10 * f5_10_t5);
-    let F5_3 = n2773 + n2780 + a5_9 * f5_9_3 + a5_10 * f5_10_3;
-    let F5_4 = n2774 + n2782 + a5_9 * f5_9_4 + a5_10 * f5_10_4;
-    let F5_5 = n2775 + n2783 - 0.5 * (a5_9 * f5_9_t5) + a5_10 * f5_10_5;
+    let f5_8_t3 = load(&a[610]);
+    let f5_8_0 = load(&a[612]);
+    let f5_8_3 = load(&a[614]);
+    let f5_8_5 = load(&a[615]);
+    let f5_9_t1 = load(&a[616]);
+    let f5_9_0 = load(&a[617]);
+    let f5_9_1 = load(&a[618]);
+    let f5_9_3 = load(&a[619]);
+    let f5_9_4 = load(&a[620]);
+    let f5_10_t1 = load(&a[621]);
+    let f5_10_t2 = load(&a[622]);
+    let f5_10_3 = load(&a[623]);
+    let f5_10_4 = load(&a[624]);
+    let n2821 = load(&a[755]);
+    let n2822 = load(&a[756]);
+    let n2823 = load(&a[757]);
+    let n2824 = load(&a[758]);
+    let n2825 = load(&a[759]);
+    let n2826 = load(&a[760]);
+    let n2827 = load(&a[761]);
+    let n2829 = load(&a[762]);
+    let n2830 = load(&a[763]);
+    let F5_1 = n2822 + n2829 + a5_9 * f5_9_1;
+    let F5_0 = n2821 + n2827 + a5_9 * f5_9_0 + 0.5 * (a5_10 * f5_10_t1);
+    let F5_2 = n2823 + n2830 + 0.5 * (a5_10 * f5_10_t2);
+    let F5_3 = n2824 + a5_8 * f5_8_3 + a5_9 * f5_9_3 + a5_10 * f5_10_3;
+    let F5_4 = n2825 + 0.5 * (a5_8 * f5_8_t3) + a5_9 * f5_9_4 + a5_10 * f5_10_4;
+    let F5_5 = n2826 + a5_8 * f5_8_5 + 0.5 * (a5_9 * f5_9_t1) + a5_10 * f5_8_0;
     let tau5 = -(F5_1 + kd5 * s5);
-    store(&a[837], F5_0);
-    store(&a[838], F5_1);
-    store(&a[839], F5_2);
-    store(&a[840], F5_3);
-    store(&a[841], F5_4);
-    store(&a[842], F5_5);
+    store(&a[764], F5_1);
+    store(&a[765], F5_0);
+    store(&a[766], F5_2);
+    store(&a[767], F5_3);
+    store(&a[768], F5_4);
+    store(&a[769], F5_5);
     store(&a[166], tau5);
 }
-/// Task 53 `down_4.1`: 39 operations (estimate).
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 47 `down_4.1`: 36 operations (estimate).
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[9]);
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_3 = load(&a[134]);
-    let a4_4 = load(&a[135]);
     let qdr4 = load(&a[238]);
-    let f4_1_t25 = load(&a[515]);
-    let f4_1_t26 = load(&a[516]);
-    let f4_1_0 = load(&a[517]);
-    let f4_2_t1 = load(&a[519]);
-    let f4_2_1 = load(&a[520]);
-    let f4_3_t1 = load(&a[522]);
-    let f4_3_2 = load(&a[523]);
-    let f4_4_0 = load(&a[526]);
-    let f4_4_1 = load(&a[527]);
-    let X5_01 = load(&a[569]);
-    let X5_00 = load(&a[570]);
-    let F5_0 = load(&a[837]);
-    let F5_1 = load(&a[838]);
-    let F5_2 = load(&a[839]);
-    let F5_3 = load(&a[840]);
-    let F5_5 = load(&a[842]);
+    let f4_1_t14 = load(&a[470]);
+    let f4_1_t15 = load(&a[471]);
+    let f4_1_0 = load(&a[472]);
+    let f4_2_t1 = load(&a[474]);
+    let f4_2_1 = load(&a[475]);
+    let f4_3_t2 = load(&a[478]);
+    let f4_3_2 = load(&a[479]);
+    let X5_01 = load(&a[519]);
+    let X5_00 = load(&a[520]);
+    let F5_1 = load(&a[764]);
+    let F5_0 = load(&a[765]);
+    let F5_2 = load(&a[766]);
+    let F5_3 = load(&a[767]);
+    let F5_5 = load(&a[769]);
     let s4 = qd4 - qdr4;
-    let n2831 = X5_00 * F5_3 - X5_01 * F5_5;
-    let n2834 = X5_01 * F5_3 + X5_00 * F5_5;
-    let n2863 = X5_00 * F5_0 - X5_01 * F5_2 + a4_1 * f4_1_0 - 0.5 * (a4_2 * f4_2_t1)
+    let n2875 = X5_00 * F5_3 - X5_01 * F5_5;
+    let n2878 = X5_01 * F5_3 + X5_00 * F5_5;
+    let n2901 = 0.5 * (a4_2 * f4_1_t15) - (F5_1 + 0.5 * (a4_1 * f4_1_t15));
+    let n2906 = a4_3 * f4_3_2;
+    let n2907 = X5_00 * F5_0 - X5_01 * F5_2 + a4_1 * f4_1_0 - 0.5 * (a4_2 * f4_2_t1)
         + 0.5 * (a4_3 * f4_2_t1);
-    let n2864 = X5_01 * F5_0 + X5_00 * F5_2 + 0.5 * (a4_1 * f4_1_t25) + a4_2 * f4_2_1
-        + 0.5 * (a4_3 * f4_3_t1);
-    let n2865 = 0.5 * (a4_2 * f4_1_t26) - (F5_1 + 0.5 * (a4_1 * f4_1_t26))
-        + a4_3 * f4_3_2;
-    let n2866 = a4_4 * f4_4_0;
-    let n2867 = a4_4 * f4_4_1;
+    let n2908 = X5_01 * F5_0 + X5_00 * F5_2 + 0.5 * (a4_1 * f4_1_t14) + a4_2 * f4_2_1
+        + 0.5 * (a4_3 * f4_3_t2);
     store(&a[240], s4);
-    store(&a[843], n2831);
-    store(&a[844], n2834);
-    store(&a[845], n2863);
-    store(&a[846], n2864);
-    store(&a[847], n2865);
-    store(&a[848], n2866);
-    store(&a[849], n2867);
+    store(&a[770], n2875);
+    store(&a[771], n2878);
+    store(&a[772], n2901);
+    store(&a[773], n2906);
+    store(&a[774], n2907);
+    store(&a[775], n2908);
 }
-/// Task 54 `down_4.2`: 39 operations (estimate).
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 48 `down_4.2`: 36 operations (estimate).
+pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     let a4_4 = load(&a[135]);
     let a4_5 = load(&a[136]);
     let a4_6 = load(&a[137]);
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
-    let f4_4_t3 = load(&a[525]);
-    let f4_5_t4 = load(&a[531]);
-    let f4_5_0 = load(&a[532]);
-    let f4_5_2 = load(&a[533]);
-    let f4_6_t2 = load(&a[534]);
-    let f4_6_1 = load(&a[536]);
-    let f4_6_2 = load(&a[537]);
-    let f4_7_t6 = load(&a[540]);
-    let f4_7_t7 = load(&a[541]);
-    let f4_7_1 = load(&a[543]);
-    let f4_7_2 = load(&a[544]);
-    let f4_7_4 = load(&a[545]);
-    let f4_7_5 = load(&a[546]);
-    let f4_8_t8 = load(&a[552]);
-    let f4_8_t9 = load(&a[553]);
-    let f4_8_0 = load(&a[554]);
-    let f4_8_2 = load(&a[555]);
-    let f4_8_3 = load(&a[556]);
-    let F5_4 = load(&a[841]);
-    let n2831 = load(&a[843]);
-    let n2834 = load(&a[844]);
-    let n2863 = load(&a[845]);
-    let n2864 = load(&a[846]);
-    let n2865 = load(&a[847]);
-    let n2866 = load(&a[848]);
-    let n2867 = load(&a[849]);
-    let n2895 = n2863 + n2866 + a4_5 * f4_5_0 + 0.5 * (a4_6 * f4_6_t2)
-        + 0.5 * (a4_7 * f4_7_t6);
-    let n2896 = n2864 + n2867 + 0.5 * (a4_5 * f4_5_t4) + a4_6 * f4_6_1 + a4_7 * f4_7_1;
-    let n2897 = n2865 + 0.5 * (a4_4 * f4_4_t3) + a4_5 * f4_5_2 + a4_6 * f4_6_2
+    let f4_4_t3 = load(&a[482]);
+    let f4_4_0 = load(&a[483]);
+    let f4_4_1 = load(&a[484]);
+    let f4_5_t4 = load(&a[488]);
+    let f4_5_0 = load(&a[489]);
+    let f4_5_2 = load(&a[490]);
+    let f4_6_t1 = load(&a[491]);
+    let f4_6_1 = load(&a[493]);
+    let f4_6_2 = load(&a[494]);
+    let f4_7_t1 = load(&a[495]);
+    let f4_7_1 = load(&a[500]);
+    let f4_7_2 = load(&a[501]);
+    let f4_7_4 = load(&a[502]);
+    let f4_7_5 = load(&a[503]);
+    let f4_8_t2 = load(&a[505]);
+    let f4_8_0 = load(&a[509]);
+    let f4_8_2 = load(&a[510]);
+    let F5_4 = load(&a[768]);
+    let n2875 = load(&a[770]);
+    let n2878 = load(&a[771]);
+    let n2901 = load(&a[772]);
+    let n2906 = load(&a[773]);
+    let n2907 = load(&a[774]);
+    let n2908 = load(&a[775]);
+    let n2928 = n2907 + a4_4 * f4_4_0 + a4_5 * f4_5_0 + 0.5 * (a4_6 * f4_6_t1);
+    let n2937 = n2908 + a4_4 * f4_4_1 + 0.5 * (a4_5 * f4_5_t4) + a4_6 * f4_6_1
+        + a4_7 * f4_7_1;
+    let n2938 = n2901 + n2906 + 0.5 * (a4_4 * f4_4_t3) + a4_5 * f4_5_2 + a4_6 * f4_6_2
         + a4_7 * f4_7_2;
-    let n2899 = n2831 - 0.5 * (a4_7 * f4_7_t7);
-    let n2900 = n2834 + a4_7 * f4_7_4;
-    let n2901 = a4_7 * f4_7_5 - F5_4;
-    let n2902 = a4_8 * f4_8_0;
-    let n2904 = 0.5 * (a4_8 * f4_8_t8);
-    let n2905 = a4_8 * f4_8_2;
-    let n2906 = a4_8 * f4_8_3;
-    let n2907 = a4_8 * f4_8_t9;
-    store(&a[850], n2895);
-    store(&a[851], n2896);
-    store(&a[852], n2897);
-    store(&a[853], n2899);
-    store(&a[854], n2900);
-    store(&a[855], n2901);
-    store(&a[856], n2902);
-    store(&a[857], n2904);
-    store(&a[858], n2905);
-    store(&a[859], n2906);
-    store(&a[860], n2907);
+    let n2939 = n2875 + 0.5 * (a4_7 * f4_7_t1);
+    let n2940 = n2878 + a4_7 * f4_7_4;
+    let n2941 = a4_7 * f4_7_5 - F5_4;
+    let n2942 = a4_8 * f4_8_0;
+    let n2943 = a4_8 * f4_8_t2;
+    let n2945 = a4_8 * f4_8_2;
+    store(&a[776], n2928);
+    store(&a[777], n2937);
+    store(&a[778], n2938);
+    store(&a[779], n2939);
+    store(&a[780], n2940);
+    store(&a[781], n2941);
+    store(&a[782], n2942);
+    store(&a[783], n2943);
+    store(&a[784], n2945);
 }
-/// Task 55 `down_4.3`: 39 operations (estimate).
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 49 `down_4.3`: 36 operations (estimate).
+pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     let kd4 = load(&a[39]);
     let a4_8 = load(&a[139]);
     let a4_9 = load(&a[140]);
     let a4_10 = load(&a[141]);
     let s4 = load(&a[240]);
-    let f4_4_1 = load(&a[527]);
-    let f4_9_t1 = load(&a[557]);
-    let f4_9_t2 = load(&a[558]);
-    let f4_9_0 = load(&a[559]);
-    let f4_9_1 = load(&a[560]);
-    let f4_9_3 = load(&a[561]);
-    let f4_9_4 = load(&a[562]);
-    let f4_10_t5 = load(&a[563]);
-    let f4_10_t6 = load(&a[564]);
-    let f4_10_t7 = load(&a[565]);
-    let f4_10_3 = load(&a[566]);
-    let f4_10_4 = load(&a[567]);
-    let f4_10_5 = load(&a[568]);
-    let n2895 = load(&a[850]);
-    let n2896 = load(&a[851]);
-    let n2897 = load(&a[852]);
-    let n2899 = load(&a[853]);
-    let n2900 = load(&a[854]);
-    let n2901 = load(&a[855]);
-    let n2902 = load(&a[856]);
-    let n2904 = load(&a[857]);
-    let n2905 = load(&a[858]);
-    let n2906 = load(&a[859]);
-    let n2907 = load(&a[860]);
-    let F4_0 = n2895 + n2902 + a4_9 * f4_9_0 + 0.5 * (a4_10 * f4_10_t5);
-    let F4_1 = n2896 + n2904 + a4_9 * f4_9_1 + 0.5 * (a4_10 * f4_10_t6);
-    let F4_2 = n2897 + n2905 + 0.5 * (a4_9 * f4_9_t1) + 0.5 * (a4_10 * f4_10_t7);
-    let F4_3 = n2899 + n2906 + a4_9 * f4_9_3 + a4_10 * f4_10_3;
-    let F4_4 = n2900 + 0.5 * n2907 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
-    let F4_5 = n2901 + a4_8 * f4_4_1 + 0.5 * (a4_9 * f4_9_t2) + a4_10 * f4_10_5;
+    let f4_4_1 = load(&a[484]);
+    let f4_8_t2 = load(&a[505]);
+    let f4_8_t3 = load(&a[506]);
+    let f4_8_0 = load(&a[509]);
+    let f4_8_3 = load(&a[511]);
+    let f4_9_t1 = load(&a[512]);
+    let f4_9_0 = load(&a[513]);
+    let f4_9_1 = load(&a[514]);
+    let f4_9_3 = load(&a[515]);
+    let f4_9_4 = load(&a[516]);
+    let f4_10_t1 = load(&a[517]);
+    let f4_10_4 = load(&a[518]);
+    let n2928 = load(&a[776]);
+    let n2937 = load(&a[777]);
+    let n2938 = load(&a[778]);
+    let n2939 = load(&a[779]);
+    let n2940 = load(&a[780]);
+    let n2941 = load(&a[781]);
+    let n2942 = load(&a[782]);
+    let n2943 = load(&a[783]);
+    let n2945 = load(&a[784]);
+    let F4_1 = n2937 - 0.5 * n2943 + a4_9 * f4_9_1;
+    let F4_2 = n2938 + n2945 + 0.5 * (a4_9 * f4_8_t2);
+    let F4_0 = n2928 + n2942 + a4_9 * f4_9_0 + 0.5 * (a4_10 * f4_10_t1);
+    let F4_3 = n2939 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_9_1;
+    let F4_4 = n2940 + 0.5 * (a4_8 * f4_8_t3) + a4_9 * f4_9_4 + a4_10 * f4_10_4;
+    let F4_5 = n2941 + a4_8 * f4_4_1 + 0.5 * (a4_9 * f4_9_t1) + a4_10 * f4_8_0;
     let tau4 = F4_1 - kd4 * s4;
-    store(&a[861], F4_0);
-    store(&a[862], F4_1);
-    store(&a[863], F4_2);
-    store(&a[864], F4_3);
-    store(&a[865], F4_4);
-    store(&a[866], F4_5);
+    store(&a[785], F4_1);
+    store(&a[786], F4_2);
+    store(&a[787], F4_0);
+    store(&a[788], F4_3);
+    store(&a[789], F4_4);
+    store(&a[790], F4_5);
     store(&a[165], tau4);
 }
-/// Task 56 `down_3.1`: 43 operations (estimate).
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 50 `down_3.1`: 39 operations (estimate).
+pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[8]);
     let a3_1 = load(&a[122]);
     let a3_2 = load(&a[123]);
     let a3_3 = load(&a[124]);
     let qdr3 = load(&a[235]);
-    let f3_1_t30 = load(&a[399]);
-    let f3_1_t31 = load(&a[400]);
-    let f3_1_0 = load(&a[401]);
-    let f3_2_t1 = load(&a[404]);
-    let f3_2_1 = load(&a[405]);
-    let f3_3_t1 = load(&a[406]);
-    let f3_3_2 = load(&a[407]);
-    let X4_01 = load(&a[453]);
-    let X4_00 = load(&a[454]);
-    let F4_0 = load(&a[861]);
-    let F4_1 = load(&a[862]);
-    let F4_2 = load(&a[863]);
-    let F4_3 = load(&a[864]);
-    let F4_5 = load(&a[866]);
+    let f3_1_t13 = load(&a[370]);
+    let f3_1_t14 = load(&a[371]);
+    let f3_1_0 = load(&a[372]);
+    let f3_2_t2 = load(&a[376]);
+    let f3_2_1 = load(&a[377]);
+    let f3_3_t2 = load(&a[379]);
+    let X4_01 = load(&a[417]);
+    let X4_00 = load(&a[418]);
+    let F4_1 = load(&a[785]);
+    let F4_2 = load(&a[786]);
+    let F4_0 = load(&a[787]);
+    let F4_3 = load(&a[788]);
+    let F4_5 = load(&a[790]);
     let s3 = qd3 - qdr3;
     let tau4_t1 = X4_01 * F4_3;
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
-    let n2965 = tau4_t3 + tau4_t4;
-    let n2967 = tau4_t1 - tau4_t2;
-    let n2985 = X4_01 * F4_0 - X4_00 * F4_2 + 0.4318 * tau4_t3 + 0.4318 * tau4_t4
-        + 0.5 * (a3_1 * f3_1_t30) + a3_2 * f3_2_1;
-    let n2987 = F4_1 + 0.5 * (a3_1 * f3_1_t31) - 0.5 * (a3_2 * f3_1_t31);
-    let n2992 = a3_3 * f3_3_2;
-    let n2994 = X4_00 * F4_0 + X4_01 * F4_2 - 0.4318 * tau4_t1 + 0.4318 * tau4_t2
-        + a3_1 * f3_1_0 - 0.5 * (a3_2 * f3_2_t1) - 0.5 * (a3_3 * f3_3_t1);
-    let n2995 = 0.5 * (a3_3 * f3_1_t30);
+    let n3000 = tau4_t3 + tau4_t4;
+    let n3002 = tau4_t1 - tau4_t2;
+    let n3019 = X4_00 * F4_0 + X4_01 * F4_2 - 0.4318 * tau4_t1 + 0.4318 * tau4_t2
+        + a3_1 * f3_1_0 - 0.5 * (a3_2 * f3_2_t2);
+    let n3020 = X4_01 * F4_0 - X4_00 * F4_2 + 0.4318 * tau4_t3 + 0.4318 * tau4_t4
+        + 0.5 * (a3_1 * f3_1_t13) + a3_2 * f3_2_1;
+    let n3022 = F4_1 + 0.5 * (a3_1 * f3_1_t14) - 0.5 * (a3_2 * f3_1_t14);
+    let n3023 = a3_3 * f3_3_t2;
+    let n3025 = a3_3 * f3_1_t13;
     store(&a[237], s3);
-    store(&a[867], n2965);
-    store(&a[868], n2967);
-    store(&a[869], n2985);
-    store(&a[870], n2987);
-    store(&a[871], n2992);
-    store(&a[872], n2994);
-    store(&a[873], n2995);
+    store(&a[791], n3000);
+    store(&a[792], n3002);
+    store(&a[793], n3019);
+    store(&a[794], n3020);
+    store(&a[795], n3022);
+    store(&a[796], n3023);
+    store(&a[797], n3025);
 }
-/// Task 57 `down_3.2`: 43 operations (estimate).
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 51 `down_3.2`: 39 operations (estimate).
+pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_3 = load(&a[124]);
     let a3_4 = load(&a[125]);
     let a3_5 = load(&a[126]);
     let a3_6 = load(&a[127]);
     let a3_7 = load(&a[128]);
-    let a3_8 = load(&a[129]);
-    let f3_4_t5 = load(&a[411]);
-    let f3_4_0 = load(&a[412]);
-    let f3_4_1 = load(&a[413]);
-    let f3_5_t2 = load(&a[414]);
-    let f3_5_0 = load(&a[415]);
-    let f3_5_2 = load(&a[416]);
-    let f3_6_t3 = load(&a[419]);
-    let f3_6_1 = load(&a[420]);
-    let f3_6_2 = load(&a[421]);
-    let f3_7_t7 = load(&a[428]);
-    let f3_7_t8 = load(&a[429]);
-    let f3_8_0 = load(&a[430]);
-    let f3_7_2 = load(&a[431]);
-    let f3_7_5 = load(&a[432]);
-    let f3_8_t4 = load(&a[436]);
-    let f3_8_t5 = load(&a[437]);
-    let f3_8_2 = load(&a[438]);
-    let f3_8_3 = load(&a[439]);
-    let F4_4 = load(&a[865]);
-    let n2965 = load(&a[867]);
-    let n2967 = load(&a[868]);
-    let n2985 = load(&a[869]);
-    let n2987 = load(&a[870]);
-    let n2992 = load(&a[871]);
-    let n2994 = load(&a[872]);
-    let n2995 = load(&a[873]);
-    let n3028 = n2994 + a3_4 * f3_4_0 + a3_5 * f3_5_0 + 0.5 * (a3_6 * f3_6_t3)
-        + 0.5 * (a3_7 * f3_7_t7);
-    let n3029 = n2985 - n2995 + a3_4 * f3_4_1 + 0.5 * (a3_5 * f3_5_t2) + a3_6 * f3_6_1
-        - a3_7 * f3_8_0;
-    let n3030 = n2987 + n2992 + 0.5 * (a3_4 * f3_4_t5) + a3_5 * f3_5_2 + a3_6 * f3_6_2
-        + a3_7 * f3_7_2;
-    let n3031 = n2965 + 0.5 * (a3_7 * f3_7_t8);
-    let n3032 = n2967 + a3_7 * f3_5_0;
-    let n3033 = F4_4 + a3_7 * f3_7_5;
-    let n3034 = a3_8 * f3_8_0;
-    let n3036 = 0.5 * (a3_8 * f3_8_t4);
-    let n3037 = a3_8 * f3_8_2;
-    let n3038 = a3_8 * f3_8_3;
-    let n3039 = a3_8 * f3_8_t5;
-    store(&a[874], n3028);
-    store(&a[875], n3029);
-    store(&a[876], n3030);
-    store(&a[877], n3031);
-    store(&a[878], n3032);
-    store(&a[879], n3033);
-    store(&a[880], n3034);
-    store(&a[881], n3036);
-    store(&a[882], n3037);
-    store(&a[883], n3038);
-    store(&a[884], n3039);
+    let f3_3_2 = load(&a[380]);
+    let f3_4_t5 = load(&a[385]);
+    let f3_4_0 = load(&a[386]);
+    let f3_4_1 = load(&a[387]);
+    let f3_5_t1 = load(&a[388]);
+    let f3_5_0 = load(&a[389]);
+    let f3_5_2 = load(&a[390]);
+    let f3_6_t3 = load(&a[393]);
+    let f3_6_1 = load(&a[394]);
+    let f3_6_2 = load(&a[395]);
+    let f3_7_t1 = load(&a[396]);
+    let f3_7_t2 = load(&a[397]);
+    let f3_7_1 = load(&a[400]);
+    let f3_7_2 = load(&a[401]);
+    let f3_7_5 = load(&a[402]);
+    let n3000 = load(&a[791]);
+    let n3019 = load(&a[793]);
+    let n3020 = load(&a[794]);
+    let n3022 = load(&a[795]);
+    let n3023 = load(&a[796]);
+    let n3025 = load(&a[797]);
+    let n3060 = a3_7 * f3_5_0;
+    let n3061 = a3_7 * f3_7_5;
+    let n3063 = n3019 - 0.5 * n3023 + a3_4 * f3_4_0 + a3_5 * f3_5_0
+        + 0.5 * (a3_6 * f3_6_t3) - 0.5 * (a3_7 * f3_7_t1);
+    let n3064 = n3020 - 0.5 * n3025 + a3_4 * f3_4_1 + 0.5 * (a3_5 * f3_5_t1)
+        + a3_6 * f3_6_1 + a3_7 * f3_7_1;
+    let n3065 = n3022 + a3_3 * f3_3_2 + 0.5 * (a3_4 * f3_4_t5) + a3_5 * f3_5_2
+        + a3_6 * f3_6_2 + a3_7 * f3_7_2;
+    let n3066 = n3000 + 0.5 * (a3_7 * f3_7_t2);
+    store(&a[798], n3060);
+    store(&a[799], n3061);
+    store(&a[800], n3063);
+    store(&a[801], n3064);
+    store(&a[802], n3065);
+    store(&a[803], n3066);
 }
-/// Task 58 `down_3.3`: 41 operations (estimate).
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 52 `down_3.3`: 37 operations (estimate).
+pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     let kd3 = load(&a[38]);
     let a3_8 = load(&a[129]);
     let a3_9 = load(&a[130]);
     let a3_10 = load(&a[131]);
     let s3 = load(&a[237]);
-    let X3_52 = load(&a[334]);
-    let f3_8_5 = load(&a[440]);
-    let f3_9_t2 = load(&a[441]);
-    let f3_9_t3 = load(&a[442]);
-    let f3_9_0 = load(&a[443]);
-    let f3_9_1 = load(&a[444]);
-    let f3_9_3 = load(&a[445]);
-    let f3_9_4 = load(&a[446]);
-    let f3_10_t7 = load(&a[447]);
-    let f3_10_t8 = load(&a[448]);
-    let f3_10_t9 = load(&a[449]);
-    let f3_10_3 = load(&a[450]);
-    let f3_10_4 = load(&a[451]);
-    let f3_10_5 = load(&a[452]);
-    let n3028 = load(&a[874]);
-    let n3029 = load(&a[875]);
-    let n3030 = load(&a[876]);
-    let n3031 = load(&a[877]);
-    let n3032 = load(&a[878]);
-    let n3033 = load(&a[879]);
-    let n3034 = load(&a[880]);
-    let n3036 = load(&a[881]);
-    let n3037 = load(&a[882]);
-    let n3038 = load(&a[883]);
-    let n3039 = load(&a[884]);
-    let F3_0 = n3028 + n3034 + a3_9 * f3_9_0 + 0.5 * (a3_10 * f3_10_t7);
-    let F3_1 = n3029 + n3036 + a3_9 * f3_9_1 + 0.5 * (a3_10 * f3_10_t8);
-    let F3_2 = n3030 + n3037 + 0.5 * (a3_9 * f3_9_t2) + 0.5 * (a3_10 * f3_10_t9);
-    let F3_3 = n3031 + n3038 + a3_9 * f3_9_3 + a3_10 * f3_10_3;
-    let F3_4 = n3032 + 0.5 * n3039 + a3_9 * f3_9_4 + a3_10 * f3_10_4;
-    let F3_5 = n3033 + a3_8 * f3_8_5 - 0.5 * (a3_9 * f3_9_t3) + a3_10 * f3_10_5;
+    let X3_52 = load(&a[322]);
+    let f3_7_t1 = load(&a[396]);
+    let f3_7_2 = load(&a[401]);
+    let f3_8_t2 = load(&a[404]);
+    let f3_8_0 = load(&a[407]);
+    let f3_8_2 = load(&a[408]);
+    let f3_8_3 = load(&a[409]);
+    let f3_8_5 = load(&a[410]);
+    let f3_9_t1 = load(&a[411]);
+    let f3_9_0 = load(&a[412]);
+    let f3_9_1 = load(&a[413]);
+    let f3_9_3 = load(&a[414]);
+    let f3_9_4 = load(&a[415]);
+    let f3_10_3 = load(&a[416]);
+    let F4_4 = load(&a[789]);
+    let n3002 = load(&a[792]);
+    let n3060 = load(&a[798]);
+    let n3061 = load(&a[799]);
+    let n3063 = load(&a[800]);
+    let n3064 = load(&a[801]);
+    let n3065 = load(&a[802]);
+    let n3066 = load(&a[803]);
+    let F3_2 = n3065 + a3_8 * f3_8_2;
+    let F3_0 = n3063 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
+    let F3_1 = n3064 + 0.5 * (a3_8 * f3_7_t1) + a3_9 * f3_9_1;
+    let F3_3 = n3066 + a3_8 * f3_8_3 + a3_9 * f3_9_3 + a3_10 * f3_10_3;
+    let F3_4 = n3002 + n3060 + 0.5 * (a3_8 * f3_8_t2) + a3_9 * f3_9_4 + a3_10 * f3_7_2;
+    let F3_5 = F4_4 + n3061 + a3_8 * f3_8_5 + 0.5 * (a3_9 * f3_9_t1) + a3_10 * f3_8_0;
     let tau3_t3 = X3_52 * F3_5 - F3_1;
     let tau3 = tau3_t3 - kd3 * s3;
-    store(&a[885], F3_0);
-    store(&a[886], F3_2);
-    store(&a[887], F3_3);
-    store(&a[888], F3_4);
-    store(&a[889], F3_5);
-    store(&a[890], tau3_t3);
+    store(&a[804], F3_2);
+    store(&a[805], F3_0);
+    store(&a[806], F3_3);
+    store(&a[807], F3_4);
+    store(&a[808], F3_5);
+    store(&a[809], tau3_t3);
     store(&a[164], tau3);
 }
-/// Task 59 `down_2.1`: 39 operations (estimate).
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 53 `down_2.1`: 37 operations (estimate).
+pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     let a2_1 = load(&a[112]);
     let a2_2 = load(&a[113]);
-    let f2_1_t20 = load(&a[289]);
-    let f2_1_t21 = load(&a[290]);
-    let f2_1_0 = load(&a[291]);
-    let f2_2_t1 = load(&a[294]);
-    let f2_2_1 = load(&a[295]);
-    let X3_01 = load(&a[332]);
-    let X3_00 = load(&a[333]);
-    let F3_0 = load(&a[885]);
-    let F3_2 = load(&a[886]);
-    let F3_3 = load(&a[887]);
-    let F3_4 = load(&a[888]);
-    let F3_5 = load(&a[889]);
-    let tau3_t3 = load(&a[890]);
+    let f2_1_t11 = load(&a[281]);
+    let f2_1_t12 = load(&a[282]);
+    let f2_1_0 = load(&a[283]);
+    let f2_2_t1 = load(&a[286]);
+    let f2_2_1 = load(&a[287]);
+    let X3_01 = load(&a[320]);
+    let X3_00 = load(&a[321]);
+    let F3_2 = load(&a[804]);
+    let F3_0 = load(&a[805]);
+    let F3_3 = load(&a[806]);
+    let F3_4 = load(&a[807]);
+    let F3_5 = load(&a[808]);
+    let tau3_t3 = load(&a[809]);
     let tau3_t1 = X3_01 * F3_3;
     let tau3_t2 = X3_00 * F3_5;
-    let n3112 = tau3_t1 + tau3_t2;
-    let n3122 = X3_01 * F3_0 + X3_00 * F3_2 + 0.15005 * (X3_00 * F3_3)
-        + 0.0203 * (X3_00 * F3_4) - 0.15005 * (X3_01 * F3_5) + 0.5 * (a2_1 * f2_1_t20);
-    let n3124 = tau3_t3 - 0.5 * (a2_1 * f2_1_t21);
-    let n3127 = a2_2 * f2_2_1;
-    let n3129 = 0.5 * (a2_2 * f2_1_t21);
-    let n3130 = X3_00 * F3_0 - X3_01 * F3_2 - 0.15005 * tau3_t1 - 0.0203 * (X3_01 * F3_4)
-        - 0.15005 * tau3_t2 + a2_1 * f2_1_0 + 0.5 * (a2_2 * f2_2_t1);
-    store(&a[891], n3112);
-    store(&a[892], n3122);
-    store(&a[893], n3124);
-    store(&a[894], n3127);
-    store(&a[895], n3129);
-    store(&a[896], n3130);
+    let n3134 = tau3_t1 + tau3_t2;
+    let n3143 = X3_00 * F3_0 - X3_01 * F3_2 - 0.15005 * tau3_t1 - 0.0203 * (X3_01 * F3_4)
+        - 0.15005 * tau3_t2 + a2_1 * f2_1_0;
+    let n3144 = X3_01 * F3_0 + X3_00 * F3_2 + 0.15005 * (X3_00 * F3_3)
+        + 0.0203 * (X3_00 * F3_4) - 0.15005 * (X3_01 * F3_5) + 0.5 * (a2_1 * f2_1_t11);
+    let n3146 = tau3_t3 - 0.5 * (a2_1 * f2_1_t12);
+    let n3148 = 0.5 * (a2_2 * f2_2_t1);
+    let n3149 = a2_2 * f2_2_1;
+    let n3150 = a2_2 * f2_1_t12;
+    store(&a[810], n3134);
+    store(&a[811], n3143);
+    store(&a[812], n3144);
+    store(&a[813], n3146);
+    store(&a[814], n3148);
+    store(&a[815], n3149);
+    store(&a[816], n3150);
 }
-/// Task 60 `down_2.2`: 39 operations (estimate).
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 54 `down_2.2`: 37 operations (estimate).
+pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     let a2_3 = load(&a[114]);
     let a2_4 = load(&a[115]);
     let a2_5 = load(&a[116]);
     let a2_6 = load(&a[117]);
     let a2_7 = load(&a[118]);
-    let f2_1_t20 = load(&a[289]);
-    let f2_3_t2 = load(&a[296]);
-    let f2_3_2 = load(&a[297]);
-    let f2_4_t3 = load(&a[299]);
-    let f2_4_0 = load(&a[300]);
-    let f2_4_1 = load(&a[301]);
-    let f2_5_t3 = load(&a[303]);
-    let f2_5_0 = load(&a[304]);
-    let f2_5_2 = load(&a[305]);
-    let f2_6_t2 = load(&a[307]);
-    let f2_6_1 = load(&a[308]);
-    let f2_6_2 = load(&a[309]);
-    let f2_7_t6 = load(&a[315]);
-    let f2_7_1 = load(&a[318]);
-    let f2_7_2 = load(&a[319]);
-    let f2_7_5 = load(&a[320]);
-    let n3122 = load(&a[892]);
-    let n3124 = load(&a[893]);
-    let n3127 = load(&a[894]);
-    let n3129 = load(&a[895]);
-    let n3130 = load(&a[896]);
-    let n3162 = n3124 + n3129 + a2_3 * f2_3_2 + 0.5 * (a2_4 * f2_4_t3) + a2_5 * f2_5_2
-        + a2_6 * f2_6_2;
-    let n3166 = a2_7 * f2_7_2;
-    let n3169 = a2_7 * f2_5_0;
-    let n3170 = a2_7 * f2_7_5;
-    let n3171 = n3130 + 0.5 * (a2_3 * f2_3_t2) + a2_4 * f2_4_0 + a2_5 * f2_5_0
-        + 0.5 * (a2_6 * f2_6_t2) + 0.5 * (a2_7 * f2_7_t6);
-    let n3172 = n3122 + n3127 - 0.5 * (a2_3 * f2_1_t20) + a2_4 * f2_4_1
-        + 0.5 * (a2_5 * f2_5_t3) + a2_6 * f2_6_1 + a2_7 * f2_7_1;
-    store(&a[897], n3162);
-    store(&a[898], n3166);
-    store(&a[899], n3169);
-    store(&a[900], n3170);
-    store(&a[901], n3171);
-    store(&a[902], n3172);
+    let f2_1_t11 = load(&a[281]);
+    let f2_3_t2 = load(&a[289]);
+    let f2_3_2 = load(&a[290]);
+    let f2_4_t4 = load(&a[294]);
+    let f2_4_0 = load(&a[295]);
+    let f2_4_1 = load(&a[296]);
+    let f2_5_t2 = load(&a[298]);
+    let f2_5_0 = load(&a[299]);
+    let f2_5_2 = load(&a[300]);
+    let f2_6_t2 = load(&a[302]);
+    let f2_6_1 = load(&a[303]);
+    let f2_6_2 = load(&a[304]);
+    let f2_7_t2 = load(&a[306]);
+    let f2_7_1 = load(&a[308]);
+    let f2_7_2 = load(&a[309]);
+    let n3143 = load(&a[811]);
+    let n3144 = load(&a[812]);
+    let n3146 = load(&a[813]);
+    let n3148 = load(&a[814]);
+    let n3149 = load(&a[815]);
+    let n3150 = load(&a[816]);
+    let n3182 = n3143 + n3148 + 0.5 * (a2_3 * f2_3_t2) + a2_4 * f2_4_0 + a2_5 * f2_5_0
+        + 0.5 * (a2_6 * f2_6_t2);
+    let n3183 = n3144 + n3149 - 0.5 * (a2_3 * f2_1_t11) + a2_4 * f2_4_1
+        + 0.5 * (a2_5 * f2_5_t2) + a2_6 * f2_6_1;
+    let n3184 = n3146 + 0.5 * n3150 + a2_3 * f2_3_2 + 0.5 * (a2_4 * f2_4_t4)
+        + a2_5 * f2_5_2 + a2_6 * f2_6_2;
+    let n3186 = 0.5 * (a2_7 * f2_7_t2);
+    let n3187 = a2_7 * f2_7_1;
+    let n3188 = a2_7 * f2_7_2;
+    store(&a[817], n3182);
+    store(&a[818], n3183);
+    store(&a[819], n3184);
+    store(&a[820], n3186);
+    store(&a[821], n3187);
+    store(&a[822], n3188);
 }
-/// Task 61 `down_2.3`: 38 operations (estimate).
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 55 `down_2.3`: 36 operations (estimate).
+pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     let kd2 = load(&a[37]);
+    let a2_7 = load(&a[118]);
     let a2_8 = load(&a[119]);
     let a2_9 = load(&a[120]);
     let a2_10 = load(&a[121]);
     let s2 = load(&a[234]);
     let X2_42 = load(&a[249]);
-    let f2_7_2 = load(&a[319]);
-    let f2_8_t1 = load(&a[321]);
-    let f2_8_t2 = load(&a[322]);
-    let f2_8_0 = load(&a[323]);
-    let f2_8_2 = load(&a[324]);
-    let f2_8_5 = load(&a[325]);
-    let f2_9_t2 = load(&a[326]);
-    let f2_9_t3 = load(&a[327]);
-    let f2_9_0 = load(&a[328]);
-    let f2_9_1 = load(&a[329]);
-    let f2_9_4 = load(&a[330]);
-    let f2_10_t3 = load(&a[331]);
-    let F3_4 = load(&a[888]);
-    let n3112 = load(&a[891]);
-    let n3162 = load(&a[897]);
-    let n3166 = load(&a[898]);
-    let n3169 = load(&a[899]);
-    let n3170 = load(&a[900]);
-    let n3171 = load(&a[901]);
-    let n3172 = load(&a[902]);
-    let F2_1 = n3172 + 0.5 * (a2_8 * f2_8_t1) + a2_9 * f2_9_1;
-    let F2_2 = n3162 + n3166 + a2_8 * f2_8_2 + 0.5 * (a2_9 * f2_9_t2);
-    let F2_0 = n3171 + a2_8 * f2_8_0 + a2_9 * f2_9_0 + 0.5 * (a2_10 * f2_10_t3);
-    let F2_4 = n3112 + n3169 + 0.5 * (a2_8 * f2_8_t2) + a2_9 * f2_9_4 + a2_10 * f2_7_2;
-    let F2_5 = n3170 - F3_4 + a2_8 * f2_8_5 - 0.5 * (a2_9 * f2_9_t3) + a2_10 * f2_8_0;
+    let f2_5_0 = load(&a[299]);
+    let f2_7_2 = load(&a[309]);
+    let f2_7_5 = load(&a[310]);
+    let f2_8_t1 = load(&a[311]);
+    let f2_8_t3 = load(&a[313]);
+    let f2_8_0 = load(&a[314]);
+    let f2_8_2 = load(&a[315]);
+    let f2_8_5 = load(&a[316]);
+    let f2_9_t1 = load(&a[317]);
+    let f2_9_1 = load(&a[318]);
+    let f2_9_4 = load(&a[319]);
+    let F3_4 = load(&a[807]);
+    let n3134 = load(&a[810]);
+    let n3182 = load(&a[817]);
+    let n3183 = load(&a[818]);
+    let n3184 = load(&a[819]);
+    let n3186 = load(&a[820]);
+    let n3187 = load(&a[821]);
+    let n3188 = load(&a[822]);
+    let F2_2 = n3184 + n3188 + a2_8 * f2_8_2;
+    let F2_0 = n3182 + n3186 + a2_8 * f2_8_0 - a2_9 * f2_7_2;
+    let F2_1 = n3183 + n3187 + 0.5 * (a2_8 * f2_8_t1) + a2_9 * f2_9_1;
+    let F2_4 = n3134 + a2_7 * f2_5_0 + 0.5 * (a2_8 * f2_8_t3) + a2_9 * f2_9_4
+        + a2_10 * f2_7_2;
+    let F2_5 = a2_7 * f2_7_5 - F3_4 + a2_8 * f2_8_5 + 0.5 * (a2_9 * f2_9_t1)
+        + a2_10 * f2_8_0;
     let tau2 = F2_2 + X2_42 * F2_4 - kd2 * s2;
-    store(&a[903], F2_1);
-    store(&a[904], F2_0);
-    store(&a[905], F2_5);
+    store(&a[823], F2_0);
+    store(&a[824], F2_1);
+    store(&a[825], F2_5);
     store(&a[163], tau2);
 }
-/// Task 62 `down_1`: 10 operations (estimate).
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 56 `down_1`: 10 operations (estimate).
+pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[36]);
     let a1_2 = load(&a[103]);
     let qddr1 = load(&a[229]);
     let s1 = load(&a[230]);
     let X2_01 = load(&a[247]);
     let X2_00 = load(&a[248]);
-    let F2_1 = load(&a[903]);
-    let F2_0 = load(&a[904]);
-    let F2_5 = load(&a[905]);
+    let F2_0 = load(&a[823]);
+    let F2_1 = load(&a[824]);
+    let F2_5 = load(&a[825]);
     let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - 0.4318 * (X2_00 * F2_5) + a1_2 * qddr1;
     let tau1 = F1_1 - kd1 * s1;
     store(&a[162], tau1);
@@ -3432,32 +2891,32 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "fshared_2",
-            cost: 49,
-            preds: &[(1, 13)],
+            cost: 28,
+            preds: &[(1, 12)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^9..10",
-            cost: 47,
-            preds: &[(1, 10), (4, 14)],
+            name: "f_2^1..4",
+            cost: 50,
+            preds: &[(1, 7), (4, 12)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..4",
-            cost: 44,
-            preds: &[(1, 7), (4, 12)],
+            name: "f_2^8..9",
+            cost: 43,
+            preds: &[(1, 9), (4, 13)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_2^5..7",
-            cost: 58,
-            preds: &[(1, 10), (2, 1), (4, 22)],
+            cost: 42,
+            preds: &[(1, 10), (2, 1), (4, 13)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^8",
-            cost: 30,
-            preds: &[(1, 7), (4, 14)],
+            name: "f_2^10",
+            cost: 5,
+            preds: &[(1, 2), (4, 2)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
@@ -3479,310 +2938,274 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_3.1",
-            cost: 34,
-            preds: &[(2, 5), (9, 11)],
+            name: "fshared_3",
+            cost: 55,
+            preds: &[(2, 5), (9, 10), (11, 5)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_3.2",
-            cost: 33,
-            preds: &[(2, 3), (9, 9), (11, 4), (12, 12)],
+            name: "f_3^1..4",
+            cost: 46,
+            preds: &[(11, 6), (12, 12)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..4",
-            cost: 41,
-            preds: &[(11, 6), (12, 3), (13, 7)],
+            name: "f_3^5..7",
+            cost: 48,
+            preds: &[(2, 1), (9, 1), (11, 10), (12, 14)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^5..6",
-            cost: 31,
-            preds: &[(2, 1), (9, 1), (11, 6), (12, 5), (13, 6)],
+            name: "f_3^8..9",
+            cost: 60,
+            preds: &[(2, 1), (9, 4), (11, 12), (12, 21)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^7",
-            cost: 35,
-            preds: &[(11, 8), (12, 8), (13, 11)],
-            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_3^8",
-            cost: 40,
-            preds: &[(11, 10), (12, 8), (13, 12)],
-            run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_3^9",
-            cost: 46,
-            preds: &[(9, 4), (11, 10), (12, 11), (13, 8)],
-            run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
             name: "f_3^10",
-            cost: 48,
-            preds: &[(9, 6), (11, 9), (12, 13), (13, 1)],
-            run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
+            cost: 11,
+            preds: &[(11, 4), (12, 5)],
+            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_4.2",
             cost: 33,
             preds: &[(2, 2), (9, 7), (10, 7)],
-            run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
+            run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_4.3",
             cost: 32,
-            preds: &[(9, 2), (10, 7), (11, 5), (20, 9)],
-            run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(9, 2), (10, 7), (11, 5), (17, 9)],
+            run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_5.1",
             cost: 39,
-            preds: &[(9, 1), (10, 5), (20, 5), (21, 2)],
-            run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(9, 1), (10, 5), (17, 5), (18, 2)],
+            run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_6.1",
             cost: 36,
-            preds: &[(21, 1), (22, 6)],
-            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(18, 1), (19, 6)],
+            run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_4",
-            cost: 58,
-            preds: &[(9, 2), (10, 3), (20, 9), (21, 3), (22, 2)],
-            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
+            cost: 57,
+            preds: &[(9, 1), (10, 3), (17, 9), (18, 5), (19, 2)],
+            run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^1..4",
-            cost: 39,
-            preds: &[(10, 1), (20, 1), (21, 6), (24, 9)],
-            run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_4^5..6",
-            cost: 33,
-            preds: &[(21, 6), (24, 11)],
-            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
+            cost: 43,
+            preds: &[(10, 1), (17, 1), (18, 6), (21, 11)],
+            run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^7",
-            cost: 48,
-            preds: &[(9, 2), (10, 2), (11, 2), (20, 2), (21, 7), (22, 4), (24, 15)],
-            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
+            cost: 35,
+            preds: &[(9, 2), (10, 1), (11, 2), (17, 1), (18, 6), (19, 4), (21, 10)],
+            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^8",
-            cost: 43,
-            preds: &[(10, 1), (11, 1), (20, 3), (21, 8), (24, 21)],
-            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_4^5..6",
+            cost: 29,
+            preds: &[(18, 6), (21, 11)],
+            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^9",
-            cost: 47,
-            preds: &[(11, 2), (21, 9), (22, 3), (24, 23)],
-            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_4^8..9",
+            cost: 51,
+            preds: &[(11, 2), (18, 10), (19, 3), (21, 18)],
+            run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^10",
-            cost: 52,
-            preds: &[(9, 2), (11, 2), (20, 4), (21, 7), (22, 3), (24, 14)],
-            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
+            cost: 23,
+            preds: &[(9, 2), (11, 2), (17, 2), (18, 3), (19, 3), (21, 4)],
+            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_5.2",
             cost: 39,
-            preds: &[(9, 2), (10, 1), (11, 1), (20, 5), (21, 3), (22, 11)],
-            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(9, 2), (10, 1), (11, 1), (17, 5), (18, 3), (19, 11)],
+            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_5",
-            cost: 65,
-            preds: &[(20, 1), (22, 11), (31, 12)],
-            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
+            cost: 53,
+            preds: &[(17, 1), (19, 11), (27, 12)],
+            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^1..4",
-            cost: 41,
-            preds: &[(23, 1), (31, 5), (32, 10)],
-            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_5^5..6",
-            cost: 31,
-            preds: &[(22, 1), (23, 1), (31, 6), (32, 11)],
-            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_5^7",
-            cost: 43,
-            preds: &[(22, 5), (23, 1), (31, 10), (32, 17)],
-            run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_5^8",
-            cost: 47,
-            preds: &[(20, 2), (22, 2), (31, 13), (32, 16)],
-            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
+            cost: 46,
+            preds: &[(20, 1), (27, 5), (28, 12)],
+            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^9",
-            cost: 49,
-            preds: &[(20, 2), (21, 1), (22, 3), (23, 1), (31, 11), (32, 17)],
-            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
+            cost: 41,
+            preds: &[(17, 2), (18, 1), (19, 2), (20, 1), (27, 9), (28, 17)],
+            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_5^5..7",
+            cost: 59,
+            preds: &[(19, 2), (20, 1), (27, 11), (28, 20)],
+            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_5^8",
+            cost: 39,
+            preds: &[(17, 2), (19, 2), (27, 12), (28, 14)],
+            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^10",
-            cost: 54,
-            preds: &[(20, 2), (22, 5), (31, 10), (32, 17)],
-            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
+            cost: 39,
+            preds: &[(17, 2), (19, 5), (27, 8), (28, 10)],
+            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_6.2",
             cost: 36,
-            preds: &[(22, 6), (23, 10), (31, 7)],
-            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(19, 6), (20, 10), (27, 7)],
+            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_6",
-            cost: 65,
-            preds: &[(22, 1), (23, 11), (31, 1), (32, 1), (39, 14)],
-            run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
+            cost: 64,
+            preds: &[(19, 1), (20, 11), (27, 2), (28, 1), (34, 14)],
+            run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^1..4",
-            cost: 39,
-            preds: &[(23, 1), (39, 6), (40, 10)],
-            run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_6^5..6",
-            cost: 33,
-            preds: &[(39, 5), (40, 12)],
-            run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_6.1",
-            cost: 33,
-            preds: &[(23, 1), (40, 5), (41, 5), (42, 3)],
-            run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
+            cost: 43,
+            preds: &[(20, 1), (34, 6), (35, 12)],
+            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^7",
-            cost: 50,
-            preds: &[(23, 4), (31, 1), (32, 2), (35, 1), (39, 11), (40, 15)],
-            run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
+            cost: 33,
+            preds: &[(20, 2), (27, 1), (28, 2), (31, 1), (34, 8), (35, 12)],
+            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^8",
-            cost: 44,
-            preds: &[(22, 1), (23, 1), (31, 3), (39, 8), (40, 21)],
-            run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_6^5..6",
+            cost: 29,
+            preds: &[(34, 5), (35, 12)],
+            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^9",
-            cost: 50,
-            preds: &[(23, 1), (31, 1), (32, 2), (39, 11), (40, 25)],
-            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
+            name: "down_6.1",
+            cost: 31,
+            preds: &[(20, 1), (35, 3), (36, 7), (38, 2)],
+            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_6^8..9",
+            cost: 63,
+            preds: &[(27, 1), (28, 2), (34, 11), (35, 22)],
+            run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^10",
-            cost: 54,
-            preds: &[(22, 1), (23, 2), (31, 3), (32, 2), (39, 9), (40, 17)],
-            run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
+            cost: 39,
+            preds: &[(19, 1), (20, 2), (27, 2), (28, 2), (34, 8), (35, 10)],
+            run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.2",
-            cost: 33,
-            preds: &[(40, 1), (42, 3), (43, 6), (44, 6), (45, 5)],
-            run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
+            cost: 31,
+            preds: &[(35, 3), (37, 5), (38, 4), (39, 5), (40, 3)],
+            run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.3",
-            cost: 33,
-            preds: &[(43, 1), (46, 6), (47, 6), (48, 8)],
-            run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
+            cost: 31,
+            preds: &[(35, 2), (39, 1), (40, 5), (41, 4), (42, 9)],
+            run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.1",
-            cost: 40,
-            preds: &[(22, 1), (23, 2), (32, 4), (33, 6), (49, 5)],
-            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
+            cost: 38,
+            preds: &[(19, 1), (20, 2), (28, 2), (29, 6), (43, 5)],
+            run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.2",
-            cost: 40,
-            preds: &[(32, 1), (34, 5), (35, 5), (36, 6), (49, 1), (50, 8)],
-            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
+            cost: 38,
+            preds: &[(28, 2), (29, 2), (31, 10), (32, 2), (43, 1), (44, 6)],
+            run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.3",
-            cost: 38,
-            preds: &[(37, 6), (38, 6), (50, 1), (51, 12)],
-            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
+            cost: 36,
+            preds: &[(28, 1), (30, 5), (32, 3), (33, 4), (44, 1), (45, 9)],
+            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_4.1",
-            cost: 39,
-            preds: &[(10, 1), (22, 2), (24, 5), (25, 4), (52, 5)],
-            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
+            cost: 36,
+            preds: &[(10, 1), (19, 2), (21, 2), (22, 5), (46, 5)],
+            run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_4.2",
-            cost: 39,
-            preds: &[(25, 1), (26, 6), (27, 6), (28, 5), (52, 1), (53, 7)],
-            run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
+            cost: 36,
+            preds: &[(21, 3), (22, 2), (23, 5), (24, 6), (25, 1), (46, 1), (47, 6)],
+            run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_4.3",
-            cost: 39,
-            preds: &[(24, 1), (29, 6), (30, 6), (53, 1), (54, 11)],
-            run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
+            cost: 36,
+            preds: &[(21, 4), (25, 6), (26, 2), (47, 1), (48, 9)],
+            run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.1",
-            cost: 43,
-            preds: &[(2, 1), (10, 2), (12, 2), (13, 2), (14, 3), (55, 5)],
-            run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
+            cost: 39,
+            preds: &[(2, 1), (10, 2), (12, 2), (13, 4), (49, 5)],
+            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.2",
-            cost: 43,
-            preds: &[(13, 2), (14, 3), (15, 5), (16, 4), (17, 4), (55, 1), (56, 7)],
-            run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
+            cost: 39,
+            preds: &[(12, 3), (13, 4), (14, 8), (50, 6)],
+            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.3",
-            cost: 41,
-            preds: &[(2, 1), (17, 1), (18, 6), (19, 6), (56, 1), (57, 11)],
-            run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
+            cost: 37,
+            preds: &[(2, 1), (12, 3), (15, 9), (16, 1), (49, 1), (50, 2), (51, 6)],
+            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.1",
-            cost: 39,
-            preds: &[(2, 2), (4, 2), (6, 3), (58, 6)],
-            run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
+            cost: 37,
+            preds: &[(2, 2), (4, 2), (5, 3), (52, 6)],
+            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.2",
-            cost: 39,
-            preds: &[(4, 4), (6, 4), (7, 8), (59, 5)],
-            run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
+            cost: 37,
+            preds: &[(4, 3), (5, 5), (7, 7), (53, 6)],
+            run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.3",
-            cost: 38,
-            preds: &[(1, 2), (4, 2), (5, 6), (8, 4), (58, 1), (59, 1), (60, 6)],
-            run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
+            cost: 36,
+            preds: &[(1, 2), (4, 3), (6, 7), (7, 1), (52, 1), (53, 1), (54, 6)],
+            run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_1",
             cost: 10,
-            preds: &[(0, 2), (1, 2), (61, 3)],
-            run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 2), (1, 2), (55, 3)],
+            run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[
