@@ -117,12 +117,12 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
     let owner = owners(law);
     for id in ids {
         let name = ident(&law.names[&id]);
-        if let Some(section) = owner.get(&id) {
-            if last_section != Some(section) {
-                let comment = format!(" {MARKER}{section}");
-                body.extend(quote!(#[doc = #comment] let _ = ();));
-                last_section = Some(section);
-            }
+        if let Some(section) = owner.get(&id)
+            && last_section != Some(section)
+        {
+            let comment = format!(" {MARKER}{section}");
+            body.extend(quote!(#[doc = #comment] let _ = ();));
+            last_section = Some(section);
         }
         let value = match law.graph.node(id) {
             Node::Input(i) => {
@@ -194,13 +194,13 @@ fn strip_link_markers(text: &str) -> String {
     let mut lines = text.lines().peekable();
     while let Some(line) = lines.next() {
         let trimmed = line.trim_start();
-        if let Some(rest) = trimmed.strip_prefix("/// ").and_then(|r| r.strip_prefix(MARKER)) {
-            if lines.peek().is_some_and(|l| l.trim() == "let _ = ();") {
-                lines.next();
-                let indent = &line[..line.len() - trimmed.len()];
-                out.push_str(&format!("{indent}// {rest}\n"));
-                continue;
-            }
+        if let Some(rest) = trimmed.strip_prefix("/// ").and_then(|r| r.strip_prefix(MARKER))
+            && lines.peek().is_some_and(|l| l.trim() == "let _ = ();")
+        {
+            lines.next();
+            let indent = &line[..line.len() - trimmed.len()];
+            out.push_str(&format!("{indent}// {rest}\n"));
+            continue;
         }
         out.push_str(line);
         out.push('\n');

@@ -173,8 +173,8 @@ impl Graph {
     pub fn add(&mut self, a: NodeId, b: NodeId) -> NodeId {
         match (self.constant_value(a), self.constant_value(b)) {
             (Some(x), Some(y)) => return self.constant(x + y),
-            (Some(x), None) if x == 0.0 => return b,
-            (None, Some(y)) if y == 0.0 => return a,
+            (Some(0.0), None) => return b,
+            (None, Some(0.0)) => return a,
             (Some(x), None) if x < 0.0 => {
                 let c = self.constant(-x);
                 return self.sub(b, c);
@@ -213,8 +213,8 @@ impl Graph {
         }
         match (self.constant_value(a), self.constant_value(b)) {
             (Some(x), Some(y)) => return self.constant(x - y),
-            (Some(x), None) if x == 0.0 => return self.neg(b),
-            (None, Some(y)) if y == 0.0 => return a,
+            (Some(0.0), None) => return self.neg(b),
+            (None, Some(0.0)) => return a,
             (None, Some(y)) if y < 0.0 => {
                 let c = self.constant(-y);
                 return self.add(a, c);
@@ -260,11 +260,11 @@ impl Graph {
                 let p = self.mul(a, x);
                 return self.neg(p);
             }
-            if let Node::Mul(inner, x) = self.node(b) {
-                if let Some(c2) = self.constant_value(inner) {
-                    let k = self.constant(c * c2);
-                    return self.mul(k, x);
-                }
+            if let Node::Mul(inner, x) = self.node(b)
+                && let Some(c2) = self.constant_value(inner)
+            {
+                let k = self.constant(c * c2);
+                return self.mul(k, x);
             }
             return self.intern(Node::Mul(a, b));
         }
@@ -281,11 +281,11 @@ impl Graph {
             (None, None) => {
                 // A constant factor inside either operand moves to the front: c·x·y.
                 for (m, other) in [(a, b), (b, a)] {
-                    if let Node::Mul(c, x) = self.node(m) {
-                        if self.constant_value(c).is_some() {
-                            let p = self.mul(x, other);
-                            return self.mul(c, p);
-                        }
+                    if let Node::Mul(c, x) = self.node(m)
+                        && self.constant_value(c).is_some()
+                    {
+                        let p = self.mul(x, other);
+                        return self.mul(c, p);
                     }
                 }
                 self.intern(Node::Mul(a.min(b), a.max(b)))

@@ -212,8 +212,8 @@ pub fn trace_law<S: Scalar>(robot: &Robot, input: &[S], observe: &mut dyn FnMut(
         if k + 1 < n {
             big_f = mat_t_vec(&xs[k + 1], &big_f);
         }
-        for i in 0..PARAMS_PER_LINK {
-            big_f = add(&big_f, &scale(&fs[k][i], get(AHat, PARAMS_PER_LINK * k + i)));
+        for (i, f) in fs[k].iter().enumerate() {
+            big_f = add(&big_f, &scale(f, get(AHat, PARAMS_PER_LINK * k + i)));
         }
         observe(Quantity::BigF(k), &big_f);
         let d = joint_axis::<S>(robot.links[k].joint);
