@@ -4,7 +4,7 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 106;
+pub const ARENA_LEN: usize = 109;
 /// Task 0 `up_1`: 33 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
@@ -149,28 +149,15 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[73], adot2_8);
     store(&a[75], adot2_10);
 }
-/// Task 4 `down_2+down_1`: 40 operations (estimate).
+/// Task 4 `down_2`: 20 operations (estimate).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[3]);
-    let kd1 = load(&a[12]);
     let kd2 = load(&a[13]);
-    let a1_3 = load(&a[36]);
-    let a1_7 = load(&a[40]);
-    let a1_8 = load(&a[41]);
-    let a1_10 = load(&a[43]);
     let a2_3 = load(&a[46]);
     let a2_7 = load(&a[50]);
     let a2_8 = load(&a[51]);
     let a2_10 = load(&a[53]);
-    let qddr1 = load(&a[78]);
-    let s1 = load(&a[79]);
     let qdr2 = load(&a[80]);
-    let X1_42 = load(&a[81]);
-    let wd1_4 = load(&a[85]);
-    let f1_6_t1 = load(&a[87]);
-    let f1_10_3 = load(&a[88]);
-    let X2_01 = load(&a[89]);
-    let X2_00 = load(&a[90]);
     let X2_42 = load(&a[91]);
     let wd2_2 = load(&a[96]);
     let f2_5_1 = load(&a[102]);
@@ -183,19 +170,41 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let F2_4 = a2_7 * wd2_2 - a2_8 * f2_5_1 + a2_10 * f2_7_2;
     let tau2_t1 = F2_2 + X2_42 * F2_4;
     let tau2 = tau2_t1 - kd2 * s2;
+    store(&a[106], F2_3);
+    store(&a[107], F2_4);
+    store(&a[108], tau2_t1);
+    store(&a[55], tau2);
+}
+/// Task 5 `down_1`: 20 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    let kd1 = load(&a[12]);
+    let a1_3 = load(&a[36]);
+    let a1_7 = load(&a[40]);
+    let a1_8 = load(&a[41]);
+    let a1_10 = load(&a[43]);
+    let qddr1 = load(&a[78]);
+    let s1 = load(&a[79]);
+    let X1_42 = load(&a[81]);
+    let wd1_4 = load(&a[85]);
+    let f1_6_t1 = load(&a[87]);
+    let f1_10_3 = load(&a[88]);
+    let X2_01 = load(&a[89]);
+    let X2_00 = load(&a[90]);
+    let F2_3 = load(&a[106]);
+    let F2_4 = load(&a[107]);
+    let tau2_t1 = load(&a[108]);
     let F1_2 = tau2_t1 + a1_3 * qddr1 + a1_7 * wd1_4 - a1_8 * f1_10_3;
     let F1_4 = X2_01 * F2_3 + X2_00 * F2_4 + a1_7 * qddr1 + 0.5 * (a1_8 * f1_6_t1)
         + a1_10 * wd1_4;
     let tau1 = F1_2 + X1_42 * F1_4 - kd1 * s1;
     store(&a[54], tau1);
-    store(&a[55], tau2);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "planar2",
     preset: "fine",
-    grain_ops: 44,
+    grain_ops: 38,
     dof: 2,
     arena_len: ARENA_LEN,
     tasks: &[
@@ -224,10 +233,16 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_2+down_1",
-            cost: 40,
-            preds: &[(0, 4), (1, 5), (2, 2), (3, 4)],
+            name: "down_2",
+            cost: 20,
+            preds: &[(1, 3), (3, 4)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_1",
+            cost: 20,
+            preds: &[(0, 4), (1, 2), (2, 2), (4, 3)],
+            run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[

@@ -4,7 +4,7 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 826;
+pub const ARENA_LEN: usize = 838;
 /// Task 0 `up_1`: 7 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
@@ -206,13 +206,47 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[312], f2_8_t2);
     store(&a[314], f2_8_0);
 }
-/// Task 5 `f_2^1..4`: 50 operations (estimate).
+/// Task 5 `f_2^1..3`: 30 operations (estimate).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[52]);
     let p2_2 = load(&a[53]);
     let p2_3 = load(&a[54]);
-    let p2_4 = load(&a[55]);
     let qddr2 = load(&a[233]);
+    let s2 = load(&a[234]);
+    let wd2_0 = load(&a[256]);
+    let wd2_1 = load(&a[259]);
+    let e2_0 = load(&a[265]);
+    let e2_1 = load(&a[266]);
+    let f2_1_t2 = load(&a[272]);
+    let f2_1_t3 = load(&a[273]);
+    let f2_1_t4 = load(&a[274]);
+    let f2_1_t5 = load(&a[275]);
+    let f2_1_t6 = load(&a[276]);
+    let f2_1_t7 = load(&a[277]);
+    let adot2_1_t1 = load(&a[284]);
+    let adot2_1_t2 = load(&a[285]);
+    let f2_3_t1 = load(&a[288]);
+    let f2_1_0 = wd2_0 + 0.5 * (f2_1_t2 + f2_1_t3);
+    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + adot2_1_t1 - adot2_1_t2));
+    let f2_2_t1 = f2_1_t2 - f2_1_t3;
+    let f2_2_1 = wd2_1 + 0.5 * (f2_1_t4 - f2_1_t5);
+    let adot2_2 = -(p2_2 * (adot2_1_t2 + (0.5 * (e2_0 * f2_2_t1) + e2_1 * f2_2_1)));
+    let f2_3_t2 = f2_1_t3 + f2_3_t1;
+    let f2_3_2 = qddr2 + 0.5 * (f2_1_t7 - f2_1_t6);
+    let adot2_3 = -(p2_3 * (0.5 * (e2_0 * f2_3_t2) - adot2_1_t1 + s2 * f2_3_2));
+    store(&a[283], f2_1_0);
+    store(&a[286], f2_2_t1);
+    store(&a[287], f2_2_1);
+    store(&a[289], f2_3_t2);
+    store(&a[290], f2_3_2);
+    store(&a[178], adot2_1);
+    store(&a[179], adot2_2);
+    store(&a[180], adot2_3);
+}
+/// Task 6 `f_2^4..5`: 33 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_4 = load(&a[55]);
+    let p2_5 = load(&a[56]);
     let s2 = load(&a[234]);
     let v2_0 = load(&a[250]);
     let wd2_0 = load(&a[256]);
@@ -224,40 +258,28 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let f2_1_t3 = load(&a[273]);
     let f2_1_t4 = load(&a[274]);
     let f2_1_t5 = load(&a[275]);
-    let f2_1_t6 = load(&a[276]);
-    let f2_1_t7 = load(&a[277]);
-    let adot2_1_t1 = load(&a[284]);
-    let adot2_1_t2 = load(&a[285]);
     let f2_3_t1 = load(&a[288]);
     let f2_4_t2 = load(&a[292]);
     let f2_4_t3 = load(&a[293]);
-    let f2_1_0 = wd2_0 + 0.5 * (f2_1_t2 + f2_1_t3);
-    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + adot2_1_t1 - adot2_1_t2));
-    let f2_2_t1 = f2_1_t2 - f2_1_t3;
-    let f2_2_1 = wd2_1 + 0.5 * (f2_1_t4 - f2_1_t5);
-    let adot2_2 = -(p2_2 * (adot2_1_t2 + (0.5 * (e2_0 * f2_2_t1) + e2_1 * f2_2_1)));
-    let f2_3_t2 = f2_1_t3 + f2_3_t1;
-    let f2_3_2 = qddr2 + 0.5 * (f2_1_t7 - f2_1_t6);
-    let adot2_3 = -(p2_3 * (0.5 * (e2_0 * f2_3_t2) - adot2_1_t1 + s2 * f2_3_2));
+    let f2_5_t1 = load(&a[297]);
+    let f2_5_0 = load(&a[299]);
     let f2_4_t4 = f2_4_t3 - f2_4_t2;
     let f2_4_0 = wd2_1 + 0.5 * (v2_0 * f2_1_t1 + (f2_1_t4 - 2.0 * f2_1_t5));
     let f2_4_1 = wd2_0 + 0.5 * (f2_3_t1 + (f2_1_t2 + 2.0 * f2_1_t3));
     let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + 0.5 * (s2 * f2_4_t4)));
-    store(&a[283], f2_1_0);
-    store(&a[286], f2_2_t1);
-    store(&a[287], f2_2_1);
-    store(&a[289], f2_3_t2);
-    store(&a[290], f2_3_2);
+    let f2_5_t2 = 2.0 * f2_5_t1 - f2_4_t3;
+    let f2_5_2 = wd2_0 + 0.5 * (f2_1_t2 - f2_3_t1);
+    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + 0.5 * (e2_1 * f2_5_t2) + s2 * f2_5_2));
     store(&a[294], f2_4_t4);
     store(&a[295], f2_4_0);
     store(&a[296], f2_4_1);
-    store(&a[178], adot2_1);
-    store(&a[179], adot2_2);
-    store(&a[180], adot2_3);
+    store(&a[298], f2_5_t2);
+    store(&a[300], f2_5_2);
     store(&a[181], adot2_4);
+    store(&a[182], adot2_5);
 }
-/// Task 6 `f_2^8..9`: 43 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 7 `f_2^8..9`: 43 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let p2_8 = load(&a[59]);
     let p2_9 = load(&a[60]);
     let qdr2 = load(&a[232]);
@@ -304,14 +326,12 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[185], adot2_8);
     store(&a[186], adot2_9);
 }
-/// Task 7 `f_2^5..7`: 42 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_5 = load(&a[56]);
+/// Task 8 `f_2^6..7`: 29 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let p2_6 = load(&a[57]);
     let p2_7 = load(&a[58]);
     let qddr2 = load(&a[233]);
     let s2 = load(&a[234]);
-    let wd2_0 = load(&a[256]);
     let wd2_t2 = load(&a[257]);
     let wd2_t3 = load(&a[258]);
     let wd2_1 = load(&a[259]);
@@ -324,18 +344,13 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let f2_1_t5 = load(&a[275]);
     let f2_1_t6 = load(&a[276]);
     let f2_1_t10 = load(&a[280]);
-    let f2_3_t1 = load(&a[288]);
     let f2_4_t2 = load(&a[292]);
-    let f2_4_t3 = load(&a[293]);
     let f2_5_t1 = load(&a[297]);
     let f2_5_0 = load(&a[299]);
     let f2_6_t1 = load(&a[301]);
     let f2_7_t1 = load(&a[305]);
     let f2_7_t3 = load(&a[307]);
     let f2_7_2 = load(&a[309]);
-    let f2_5_t2 = 2.0 * f2_5_t1 - f2_4_t3;
-    let f2_5_2 = wd2_0 + 0.5 * (f2_1_t2 - f2_3_t1);
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + 0.5 * (e2_1 * f2_5_t2) + s2 * f2_5_2));
     let f2_6_t2 = f2_6_t1 + (f2_4_t2 - f2_5_t1);
     let f2_6_1 = qddr2 - f2_1_t6;
     let f2_6_2 = wd2_1 + f2_1_t4;
@@ -346,20 +361,17 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let adot2_7 = -(p2_7
         * (0.5 * (e2_0 * f2_7_t2) + e2_1 * f2_7_1 + s2 * f2_7_2 + e2_4 * f2_5_0
             + e2_5 * f2_7_5));
-    store(&a[298], f2_5_t2);
-    store(&a[300], f2_5_2);
     store(&a[302], f2_6_t2);
     store(&a[303], f2_6_1);
     store(&a[304], f2_6_2);
     store(&a[306], f2_7_t2);
     store(&a[308], f2_7_1);
     store(&a[310], f2_7_5);
-    store(&a[182], adot2_5);
     store(&a[183], adot2_6);
     store(&a[184], adot2_7);
 }
-/// Task 8 `f_2^10`: 5 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 9 `f_2^10`: 5 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let p2_10 = load(&a[61]);
     let e2_4 = load(&a[267]);
     let e2_5 = load(&a[270]);
@@ -368,8 +380,8 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
     store(&a[187], adot2_10);
 }
-/// Task 9 `up_3.2`: 38 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 10 `up_3.2`: 38 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let qdr2 = load(&a[232]);
     let qdr3 = load(&a[235]);
     let v2_0 = load(&a[250]);
@@ -418,8 +430,8 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[342], n674);
     store(&a[343], n675);
 }
-/// Task 10 `up_4.1`: 33 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 11 `up_4.1`: 33 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let qd4 = load(&a[9]);
     let q_d4 = load(&a[15]);
@@ -455,8 +467,8 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[424], n1147);
     store(&a[425], n1148);
 }
-/// Task 11 `up_3.3`: 37 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 12 `up_3.3`: 37 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let qddr2 = load(&a[233]);
     let qdr3 = load(&a[235]);
     let qddr3 = load(&a[236]);
@@ -518,8 +530,8 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[356], e3_4);
     store(&a[357], e3_5);
 }
-/// Task 12 `fshared_3`: 55 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 13 `fshared_3`: 55 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let v3_t1 = load(&a[323]);
     let v3_0 = load(&a[326]);
     let v3_t4 = load(&a[327]);
@@ -607,8 +619,8 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[406], f3_8_t4);
     store(&a[407], f3_8_0);
 }
-/// Task 13 `f_3^1..4`: 46 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 14 `f_3^1..4`: 46 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[62]);
     let p3_2 = load(&a[63]);
     let p3_3 = load(&a[64]);
@@ -656,8 +668,54 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[190], adot3_3);
     store(&a[191], adot3_4);
 }
-/// Task 14 `f_3^5..7`: 48 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 15 `f_3^9`: 34 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_9 = load(&a[70]);
+    let v3_2 = load(&a[329]);
+    let v3_3 = load(&a[331]);
+    let v3_4 = load(&a[332]);
+    let w3_2 = load(&a[338]);
+    let w3_3 = load(&a[339]);
+    let wd3_t1 = load(&a[344]);
+    let wd3_0 = load(&a[345]);
+    let wd3_3 = load(&a[349]);
+    let wd3_4 = load(&a[350]);
+    let e3_0 = load(&a[352]);
+    let e3_1 = load(&a[353]);
+    let e3_3 = load(&a[355]);
+    let e3_4 = load(&a[356]);
+    let e3_5 = load(&a[357]);
+    let f3_1_t1 = load(&a[358]);
+    let f3_1_t2 = load(&a[359]);
+    let f3_1_t3 = load(&a[360]);
+    let f3_1_t7 = load(&a[364]);
+    let f3_1_t10 = load(&a[367]);
+    let f3_1_t11 = load(&a[368]);
+    let f3_3_t1 = load(&a[378]);
+    let f3_4_t1 = load(&a[381]);
+    let f3_4_t2 = load(&a[382]);
+    let f3_4_t4 = load(&a[384]);
+    let f3_7_t4 = load(&a[399]);
+    let f3_8_t4 = load(&a[406]);
+    let f3_9_t1 = -2.0 * f3_4_t1 - f3_4_t4;
+    let f3_9_0 = 0.5
+        * (v3_3 * f3_1_t2 + (w3_3 * f3_1_t1 + (f3_7_t4 + (v3_2 * w3_3 - f3_1_t11))))
+        - wd3_4;
+    let f3_9_1 = wd3_3 + 0.5 * (f3_1_t10 - f3_8_t4 - v3_4 * w3_2);
+    let f3_9_3 = 0.5 * (f3_1_t7 - f3_4_t2) - wd3_t1;
+    let f3_9_4 = 0.5 * (f3_1_t3 - f3_3_t1) - wd3_0;
+    let adot3_9 = -(p3_9
+        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_9_3 + e3_4 * f3_9_4
+            + 0.5 * (e3_5 * f3_9_t1)));
+    store(&a[411], f3_9_t1);
+    store(&a[412], f3_9_0);
+    store(&a[413], f3_9_1);
+    store(&a[414], f3_9_3);
+    store(&a[415], f3_9_4);
+    store(&a[196], adot3_9);
+}
+/// Task 16 `f_3^5..7`: 48 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let p3_5 = load(&a[66]);
     let p3_6 = load(&a[67]);
     let p3_7 = load(&a[68]);
@@ -712,44 +770,26 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[193], adot3_6);
     store(&a[194], adot3_7);
 }
-/// Task 15 `f_3^8..9`: 60 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 17 `f_3^8`: 26 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let p3_8 = load(&a[69]);
-    let p3_9 = load(&a[70]);
-    let v3_2 = load(&a[329]);
-    let v3_3 = load(&a[331]);
-    let v3_4 = load(&a[332]);
-    let w3_2 = load(&a[338]);
-    let w3_3 = load(&a[339]);
-    let wd3_t1 = load(&a[344]);
     let wd3_0 = load(&a[345]);
     let wd3_t7 = load(&a[346]);
     let wd3_t8 = load(&a[347]);
     let wd3_3 = load(&a[349]);
-    let wd3_4 = load(&a[350]);
     let e3_0 = load(&a[352]);
     let e3_1 = load(&a[353]);
     let e3_2 = load(&a[354]);
     let e3_3 = load(&a[355]);
     let e3_4 = load(&a[356]);
     let e3_5 = load(&a[357]);
-    let f3_1_t1 = load(&a[358]);
-    let f3_1_t2 = load(&a[359]);
-    let f3_1_t3 = load(&a[360]);
     let f3_1_t4 = load(&a[361]);
-    let f3_1_t7 = load(&a[364]);
     let f3_1_t8 = load(&a[365]);
-    let f3_1_t10 = load(&a[367]);
-    let f3_1_t11 = load(&a[368]);
     let f3_2_t1 = load(&a[375]);
-    let f3_3_t1 = load(&a[378]);
-    let f3_4_t1 = load(&a[381]);
-    let f3_4_t2 = load(&a[382]);
     let f3_4_t4 = load(&a[384]);
     let f3_6_t1 = load(&a[391]);
     let f3_6_t2 = load(&a[392]);
     let f3_7_t1 = load(&a[396]);
-    let f3_7_t4 = load(&a[399]);
     let f3_8_t1 = load(&a[403]);
     let f3_8_t3 = load(&a[405]);
     let f3_8_t4 = load(&a[406]);
@@ -761,30 +801,14 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let adot3_8 = -(p3_8
         * (e3_0 * f3_8_0 + 0.5 * (e3_1 * f3_7_t1) + e3_2 * f3_8_2 + e3_3 * f3_8_3
             + 0.5 * (e3_4 * f3_8_t2) + e3_5 * f3_8_5));
-    let f3_9_t1 = -2.0 * f3_4_t1 - f3_4_t4;
-    let f3_9_0 = 0.5
-        * (v3_3 * f3_1_t2 + (w3_3 * f3_1_t1 + (f3_7_t4 + (v3_2 * w3_3 - f3_1_t11))))
-        - wd3_4;
-    let f3_9_1 = wd3_3 + 0.5 * (f3_1_t10 - f3_8_t4 - v3_4 * w3_2);
-    let f3_9_3 = 0.5 * (f3_1_t7 - f3_4_t2) - wd3_t1;
-    let f3_9_4 = 0.5 * (f3_1_t3 - f3_3_t1) - wd3_0;
-    let adot3_9 = -(p3_9
-        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_9_3 + e3_4 * f3_9_4
-            + 0.5 * (e3_5 * f3_9_t1)));
     store(&a[404], f3_8_t2);
     store(&a[408], f3_8_2);
     store(&a[409], f3_8_3);
     store(&a[410], f3_8_5);
-    store(&a[411], f3_9_t1);
-    store(&a[412], f3_9_0);
-    store(&a[413], f3_9_1);
-    store(&a[414], f3_9_3);
-    store(&a[415], f3_9_4);
     store(&a[195], adot3_8);
-    store(&a[196], adot3_9);
 }
-/// Task 16 `f_3^10`: 11 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 18 `f_3^10`: 11 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     let p3_10 = load(&a[71]);
     let wd3_3 = load(&a[349]);
     let e3_3 = load(&a[355]);
@@ -800,8 +824,8 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[416], f3_10_3);
     store(&a[197], adot3_10);
 }
-/// Task 17 `up_4.2`: 33 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 19 `up_4.2`: 33 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let qdr4 = load(&a[238]);
     let v3_t1 = load(&a[323]);
     let v3_0 = load(&a[326]);
@@ -851,8 +875,8 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[439], n1186);
     store(&a[440], n1188);
 }
-/// Task 18 `up_4.3`: 32 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 20 `up_4.3`: 32 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let qdr4 = load(&a[238]);
     let qddr4 = load(&a[239]);
     let v3_3 = load(&a[331]);
@@ -911,21 +935,16 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[453], e4_3);
     store(&a[454], e4_5);
 }
-/// Task 19 `up_5.1`: 39 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 21 `up_5.1`: 26 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let qd5 = load(&a[10]);
     let q_d5 = load(&a[16]);
     let qd_d5 = load(&a[22]);
     let qdd_d5 = load(&a[28]);
     let lambda5 = load(&a[34]);
-    let v3_5 = load(&a[333]);
-    let v4_1 = load(&a[419]);
     let v4_t1 = load(&a[420]);
     let v4_t2 = load(&a[421]);
-    let v4_0 = load(&a[422]);
-    let v4_2 = load(&a[423]);
-    let v4_3 = load(&a[426]);
     let v4_t5 = load(&a[427]);
     let v4_t6 = load(&a[428]);
     let w4_t5 = load(&a[436]);
@@ -940,15 +959,6 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let wd5_4 = wd4_t10 - wd4_t9;
     let X5_01 = q5.sin();
     let X5_00 = q5.cos();
-    let v5_t1 = qd5 + v4_2;
-    let v5_0 = v4_0 * X5_00 + v4_1 * X5_01;
-    let v5_t2 = v4_0 * X5_01;
-    let v5_t3 = v4_1 * X5_00;
-    let v5_2 = v5_t3 - v5_t2;
-    let v5_3 = v4_3 * X5_00 + v3_5 * X5_01;
-    let v5_t4 = v4_3 * X5_01;
-    let v5_t5 = v3_5 * X5_00;
-    let v5_5 = v5_t5 - v5_t4;
     store(&a[241], qdr5);
     store(&a[242], qddr5);
     store(&a[455], f4_1_t1);
@@ -957,62 +967,9 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[499], wd5_4);
     store(&a[519], X5_01);
     store(&a[520], X5_00);
-    store(&a[521], v5_t1);
-    store(&a[522], v5_0);
-    store(&a[523], v5_t2);
-    store(&a[524], v5_t3);
-    store(&a[525], v5_2);
-    store(&a[526], v5_3);
-    store(&a[527], v5_t4);
-    store(&a[528], v5_t5);
-    store(&a[529], v5_5);
 }
-/// Task 20 `up_6.1`: 36 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let qd6 = load(&a[11]);
-    let q_d6 = load(&a[17]);
-    let qd_d6 = load(&a[23]);
-    let qdd_d6 = load(&a[29]);
-    let lambda6 = load(&a[35]);
-    let qddr5 = load(&a[242]);
-    let wd4_2 = load(&a[445]);
-    let v5_4 = load(&a[456]);
-    let v5_t1 = load(&a[521]);
-    let v5_0 = load(&a[522]);
-    let v5_2 = load(&a[525]);
-    let v5_3 = load(&a[526]);
-    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let wd5_t1 = qddr5 + wd4_2;
-    let X6_01 = q6.sin();
-    let X6_00 = q6.cos();
-    let v6_2 = qd6 + v5_2;
-    let v6_t1 = v5_0 * X6_00;
-    let v6_t2 = v5_t1 * X6_01;
-    let v6_0 = v6_t1 - v6_t2;
-    let v6_t3 = v5_0 * X6_01 + v5_t1 * X6_00;
-    let v6_3 = v5_3 * X6_00 + v5_4 * X6_01;
-    let v6_t4 = v5_3 * X6_01;
-    let v6_t5 = v5_4 * X6_00;
-    let v6_4 = v6_t5 - v6_t4;
-    store(&a[244], qdr6);
-    store(&a[245], qddr6);
-    store(&a[539], wd5_t1);
-    store(&a[625], X6_01);
-    store(&a[626], X6_00);
-    store(&a[627], v6_2);
-    store(&a[628], v6_t1);
-    store(&a[629], v6_t2);
-    store(&a[630], v6_0);
-    store(&a[631], v6_t3);
-    store(&a[632], v6_3);
-    store(&a[633], v6_t4);
-    store(&a[634], v6_t5);
-    store(&a[635], v6_4);
-}
-/// Task 21 `fshared_4`: 57 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 22 `fshared_4`: 57 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let v3_5 = load(&a[333]);
     let v4_1 = load(&a[419]);
     let v4_0 = load(&a[422]);
@@ -1100,8 +1057,8 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[509], f4_8_0);
     store(&a[514], f4_9_1);
 }
-/// Task 22 `f_4^1..4`: 43 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 23 `f_4^1..4`: 43 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[72]);
     let p4_2 = load(&a[73]);
     let p4_3 = load(&a[74]);
@@ -1148,8 +1105,8 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[200], adot4_3);
     store(&a[201], adot4_4);
 }
-/// Task 23 `f_4^7`: 35 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 24 `f_4^7`: 35 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let p4_7 = load(&a[78]);
     let v3_5 = load(&a[333]);
     let w3_5 = load(&a[341]);
@@ -1193,8 +1150,8 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[503], f4_7_5);
     store(&a[204], adot4_7);
 }
-/// Task 24 `f_4^5..6`: 29 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 25 `f_4^5..6`: 29 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let p4_5 = load(&a[76]);
     let p4_6 = load(&a[77]);
     let wd4_1 = load(&a[441]);
@@ -1231,8 +1188,8 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[202], adot4_5);
     store(&a[203], adot4_6);
 }
-/// Task 25 `f_4^8..9`: 51 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 26 `f_4^8..9`: 51 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let p4_8 = load(&a[79]);
     let p4_9 = load(&a[80]);
     let wd3_5 = load(&a[351]);
@@ -1291,8 +1248,8 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[205], adot4_8);
     store(&a[206], adot4_9);
 }
-/// Task 26 `f_4^10`: 23 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 27 `f_4^10`: 23 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     let p4_10 = load(&a[81]);
     let v3_5 = load(&a[333]);
     let w3_5 = load(&a[341]);
@@ -1318,18 +1275,110 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[518], f4_10_4);
     store(&a[207], adot4_10);
 }
-/// Task 27 `up_5.2`: 39 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 28 `up_5.2`: 26 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let qd5 = load(&a[10]);
     let qdr5 = load(&a[241]);
     let v3_5 = load(&a[333]);
     let w3_5 = load(&a[341]);
-    let wd3_5 = load(&a[351]);
     let v4_1 = load(&a[419]);
+    let v4_0 = load(&a[422]);
+    let v4_2 = load(&a[423]);
     let v4_3 = load(&a[426]);
     let w4_1 = load(&a[430]);
     let w4_0 = load(&a[433]);
     let w4_2 = load(&a[434]);
     let w4_3 = load(&a[435]);
+    let X5_01 = load(&a[519]);
+    let X5_00 = load(&a[520]);
+    let v5_t1 = qd5 + v4_2;
+    let v5_0 = v4_0 * X5_00 + v4_1 * X5_01;
+    let v5_t2 = v4_0 * X5_01;
+    let v5_t3 = v4_1 * X5_00;
+    let v5_2 = v5_t3 - v5_t2;
+    let v5_3 = v4_3 * X5_00 + v3_5 * X5_01;
+    let v5_t4 = v4_3 * X5_01;
+    let v5_t5 = v3_5 * X5_00;
+    let v5_5 = v5_t5 - v5_t4;
+    let w5_t1 = qdr5 + w4_2;
+    let w5_0 = w4_0 * X5_00 + w4_1 * X5_01;
+    let w5_t2 = w4_0 * X5_01;
+    let w5_t3 = w4_1 * X5_00;
+    let w5_2 = w5_t3 - w5_t2;
+    let w5_3 = w4_3 * X5_00 + w3_5 * X5_01;
+    let w5_t4 = w4_3 * X5_01;
+    let w5_t5 = w3_5 * X5_00;
+    let w5_5 = w5_t5 - w5_t4;
+    store(&a[521], v5_t1);
+    store(&a[522], v5_0);
+    store(&a[523], v5_t2);
+    store(&a[524], v5_t3);
+    store(&a[525], v5_2);
+    store(&a[526], v5_3);
+    store(&a[527], v5_t4);
+    store(&a[528], v5_t5);
+    store(&a[529], v5_5);
+    store(&a[530], w5_t1);
+    store(&a[531], w5_0);
+    store(&a[532], w5_t2);
+    store(&a[533], w5_t3);
+    store(&a[534], w5_2);
+    store(&a[535], w5_3);
+    store(&a[536], w5_t4);
+    store(&a[537], w5_t5);
+    store(&a[538], w5_5);
+}
+/// Task 29 `up_6.1`: 36 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
+    let qd6 = load(&a[11]);
+    let q_d6 = load(&a[17]);
+    let qd_d6 = load(&a[23]);
+    let qdd_d6 = load(&a[29]);
+    let lambda6 = load(&a[35]);
+    let qddr5 = load(&a[242]);
+    let wd4_2 = load(&a[445]);
+    let v5_4 = load(&a[456]);
+    let v5_t1 = load(&a[521]);
+    let v5_0 = load(&a[522]);
+    let v5_2 = load(&a[525]);
+    let v5_3 = load(&a[526]);
+    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
+    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let wd5_t1 = qddr5 + wd4_2;
+    let X6_01 = q6.sin();
+    let X6_00 = q6.cos();
+    let v6_2 = qd6 + v5_2;
+    let v6_t1 = v5_0 * X6_00;
+    let v6_t2 = v5_t1 * X6_01;
+    let v6_0 = v6_t1 - v6_t2;
+    let v6_t3 = v5_0 * X6_01 + v5_t1 * X6_00;
+    let v6_3 = v5_3 * X6_00 + v5_4 * X6_01;
+    let v6_t4 = v5_3 * X6_01;
+    let v6_t5 = v5_4 * X6_00;
+    let v6_4 = v6_t5 - v6_t4;
+    store(&a[244], qdr6);
+    store(&a[245], qddr6);
+    store(&a[539], wd5_t1);
+    store(&a[625], X6_01);
+    store(&a[626], X6_00);
+    store(&a[627], v6_2);
+    store(&a[628], v6_t1);
+    store(&a[629], v6_t2);
+    store(&a[630], v6_0);
+    store(&a[631], v6_t3);
+    store(&a[632], v6_3);
+    store(&a[633], v6_t4);
+    store(&a[634], v6_t5);
+    store(&a[635], v6_4);
+}
+/// Task 30 `up_5.3`: 26 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr5 = load(&a[241]);
+    let v3_5 = load(&a[333]);
+    let wd3_5 = load(&a[351]);
+    let v4_1 = load(&a[419]);
+    let v4_3 = load(&a[426]);
     let wd4_1 = load(&a[441]);
     let wd4_0 = load(&a[444]);
     let wd4_3 = load(&a[446]);
@@ -1343,15 +1392,11 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     let v5_2 = load(&a[525]);
     let v5_3 = load(&a[526]);
     let v5_5 = load(&a[529]);
-    let w5_t1 = qdr5 + w4_2;
-    let w5_0 = w4_0 * X5_00 + w4_1 * X5_01;
-    let w5_t2 = w4_0 * X5_01;
-    let w5_t3 = w4_1 * X5_00;
-    let w5_2 = w5_t3 - w5_t2;
-    let w5_3 = w4_3 * X5_00 + w3_5 * X5_01;
-    let w5_t4 = w4_3 * X5_01;
-    let w5_t5 = w3_5 * X5_00;
-    let w5_5 = w5_t5 - w5_t4;
+    let w5_t1 = load(&a[530]);
+    let w5_0 = load(&a[531]);
+    let w5_2 = load(&a[534]);
+    let w5_3 = load(&a[535]);
+    let w5_5 = load(&a[538]);
     let wd5_t2 = wd4_0 + qdr5 * v4_1;
     let wd5_t3 = wd4_1 + qdr5 * f4_1_t1;
     let wd5_t4 = wd4_3 + qdr5 * v3_5;
@@ -1370,15 +1415,6 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     let e5_3 = v5_3 - w5_3;
     let e5_4 = v5_4 - w5_4;
     let e5_5 = v5_5 - w5_5;
-    store(&a[530], w5_t1);
-    store(&a[531], w5_0);
-    store(&a[532], w5_t2);
-    store(&a[533], w5_t3);
-    store(&a[534], w5_2);
-    store(&a[535], w5_3);
-    store(&a[536], w5_t4);
-    store(&a[537], w5_t5);
-    store(&a[538], w5_5);
     store(&a[540], wd5_0);
     store(&a[541], wd5_t6);
     store(&a[542], wd5_t7);
@@ -1394,8 +1430,8 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[552], e5_4);
     store(&a[553], e5_5);
 }
-/// Task 28 `fshared_5`: 53 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 31 `fshared_5`: 53 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let w4_5 = load(&a[438]);
     let v5_4 = load(&a[456]);
     let w5_4 = load(&a[458]);
@@ -1498,8 +1534,8 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[611], f5_8_t4);
     store(&a[612], f5_8_0);
 }
-/// Task 29 `f_5^1..4`: 46 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 32 `f_5^1..4`: 46 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[82]);
     let p5_2 = load(&a[83]);
     let p5_3 = load(&a[84]);
@@ -1547,8 +1583,8 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[210], adot5_3);
     store(&a[211], adot5_4);
 }
-/// Task 30 `f_5^9`: 41 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 33 `f_5^9`: 41 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let p5_9 = load(&a[90]);
     let v4_5 = load(&a[429]);
     let w4_5 = load(&a[438]);
@@ -1602,17 +1638,49 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[620], f5_9_4);
     store(&a[216], adot5_9);
 }
-/// Task 31 `f_5^5..7`: 59 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 34 `f_5^5..6`: 26 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let p5_5 = load(&a[86]);
     let p5_6 = load(&a[87]);
-    let p5_7 = load(&a[88]);
-    let wd5_4 = load(&a[499]);
     let v5_2 = load(&a[525]);
     let w5_2 = load(&a[534]);
     let wd5_t1 = load(&a[539]);
     let wd5_0 = load(&a[540]);
     let wd5_2 = load(&a[543]);
+    let e5_0 = load(&a[548]);
+    let e5_1 = load(&a[549]);
+    let e5_2 = load(&a[550]);
+    let f5_1_t5 = load(&a[558]);
+    let f5_1_t7 = load(&a[560]);
+    let f5_1_t10 = load(&a[563]);
+    let f5_3_t1 = load(&a[580]);
+    let f5_4_t3 = load(&a[585]);
+    let f5_4_t4 = load(&a[586]);
+    let f5_5_0 = load(&a[591]);
+    let f5_6_t1 = load(&a[593]);
+    let f5_6_t2 = load(&a[594]);
+    let f5_5_t1 = 2.0 * (v5_2 * w5_2) - f5_4_t4;
+    let f5_5_2 = wd5_0 + 0.5 * (f5_3_t1 - f5_1_t5);
+    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + 0.5 * (e5_1 * f5_5_t1) + e5_2 * f5_5_2));
+    let f5_6_t3 = f5_6_t2 + (f5_4_t3 + f5_6_t1);
+    let f5_6_1 = wd5_2 + f5_1_t10;
+    let f5_6_2 = f5_1_t7 - wd5_t1;
+    let adot5_6 = -(p5_6 * (0.5 * (e5_0 * f5_6_t3) + e5_1 * f5_6_1 + e5_2 * f5_6_2));
+    store(&a[590], f5_5_t1);
+    store(&a[592], f5_5_2);
+    store(&a[595], f5_6_t3);
+    store(&a[596], f5_6_1);
+    store(&a[597], f5_6_2);
+    store(&a[212], adot5_5);
+    store(&a[213], adot5_6);
+}
+/// Task 35 `f_5^7`: 33 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_7 = load(&a[88]);
+    let wd5_4 = load(&a[499]);
+    let v5_2 = load(&a[525]);
+    let w5_2 = load(&a[534]);
+    let wd5_t1 = load(&a[539]);
     let wd5_t8 = load(&a[545]);
     let wd5_t9 = load(&a[546]);
     let e5_0 = load(&a[548]);
@@ -1625,15 +1693,10 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let f5_1_t2 = load(&a[555]);
     let f5_1_t3 = load(&a[556]);
     let f5_1_t4 = load(&a[557]);
-    let f5_1_t5 = load(&a[558]);
-    let f5_1_t7 = load(&a[560]);
     let f5_1_t8 = load(&a[561]);
-    let f5_1_t10 = load(&a[563]);
     let f5_1_t16 = load(&a[569]);
     let f5_1_t18 = load(&a[571]);
-    let f5_3_t1 = load(&a[580]);
     let f5_4_t3 = load(&a[585]);
-    let f5_4_t4 = load(&a[586]);
     let f5_5_0 = load(&a[591]);
     let f5_6_t1 = load(&a[593]);
     let f5_6_t2 = load(&a[594]);
@@ -1641,13 +1704,6 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let f5_7_t2 = load(&a[599]);
     let f5_7_t5 = load(&a[602]);
     let f5_7_t7 = load(&a[604]);
-    let f5_5_t1 = 2.0 * (v5_2 * w5_2) - f5_4_t4;
-    let f5_5_2 = wd5_0 + 0.5 * (f5_3_t1 - f5_1_t5);
-    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + 0.5 * (e5_1 * f5_5_t1) + e5_2 * f5_5_2));
-    let f5_6_t3 = f5_6_t2 + (f5_4_t3 + f5_6_t1);
-    let f5_6_1 = wd5_2 + f5_1_t10;
-    let f5_6_2 = f5_1_t7 - wd5_t1;
-    let adot5_6 = -(p5_6 * (0.5 * (e5_0 * f5_6_t3) + e5_1 * f5_6_1 + e5_2 * f5_6_2));
     let f5_7_t3 = v5_2 * f5_1_t4
         + (f5_1_t2 * f5_1_t3 + (f5_1_t1 * f5_1_t4 + w5_2 * f5_1_t2));
     let f5_7_t4 = f5_6_t2 + (f5_6_t1 - f5_4_t3);
@@ -1658,23 +1714,16 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let adot5_7 = -(p5_7
         * (0.5 * (e5_0 * f5_7_t3) + e5_1 * f5_7_1 + e5_2 * f5_7_2
             + 0.5 * (e5_3 * f5_7_t4) + e5_4 * f5_5_0 + e5_5 * f5_7_5));
-    store(&a[590], f5_5_t1);
-    store(&a[592], f5_5_2);
-    store(&a[595], f5_6_t3);
-    store(&a[596], f5_6_1);
-    store(&a[597], f5_6_2);
     store(&a[600], f5_7_t3);
     store(&a[601], f5_7_t4);
     store(&a[603], f5_7_t6);
     store(&a[605], f5_7_1);
     store(&a[606], f5_7_2);
     store(&a[607], f5_7_5);
-    store(&a[212], adot5_5);
-    store(&a[213], adot5_6);
     store(&a[214], adot5_7);
 }
-/// Task 32 `f_5^8`: 39 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 36 `f_5^8`: 39 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let p5_8 = load(&a[89]);
     let v4_5 = load(&a[429]);
     let w4_5 = load(&a[438]);
@@ -1724,8 +1773,8 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[615], f5_8_5);
     store(&a[215], adot5_8);
 }
-/// Task 33 `f_5^10`: 39 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 37 `f_5^10`: 39 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     let p5_10 = load(&a[91]);
     let v4_5 = load(&a[429]);
     let w4_5 = load(&a[438]);
@@ -1766,8 +1815,8 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[624], f5_10_4);
     store(&a[217], adot5_10);
 }
-/// Task 34 `up_6.2`: 36 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 38 `up_6.2`: 36 operations (estimate).
+pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let qdr6 = load(&a[244]);
     let qddr6 = load(&a[245]);
     let v5_4 = load(&a[456]);
@@ -1842,11 +1891,10 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[659], e6_3);
     store(&a[660], e6_4);
 }
-/// Task 35 `fshared_6`: 64 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 39 `fshared_6.1`: 32 operations (estimate).
+pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let v5_5 = load(&a[529]);
     let w5_5 = load(&a[538]);
-    let wd5_5 = load(&a[547]);
     let f5_1_t4 = load(&a[557]);
     let X6_01 = load(&a[625]);
     let X6_00 = load(&a[626]);
@@ -1864,13 +1912,11 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let w6_t2 = load(&a[638]);
     let w6_0 = load(&a[639]);
     let w6_t3 = load(&a[640]);
-    let w6_3 = load(&a[641]);
     let w6_t4 = load(&a[642]);
     let w6_t5 = load(&a[643]);
     let w6_4 = load(&a[644]);
     let wd6_t1 = load(&a[646]);
     let wd6_t2 = load(&a[647]);
-    let wd6_0 = load(&a[650]);
     let e6_0 = load(&a[656]);
     let e6_2 = load(&a[658]);
     let wd6_t7 = X6_01 * wd6_t1 + X6_00 * wd6_t2;
@@ -1888,7 +1934,12 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let f6_1_t12 = f5_1_t4 * v6_t3;
     let f6_1_t13 = v6_2 * w6_4;
     let f6_1_t14 = v6_4 * w6_2;
+    let n2234 = v5_5 * w6_t3;
+    let n2237 = w5_5 * v6_0;
+    let n2241 = v6_3 * w6_2;
     let f6_1_t15 = v5_5 * f6_1_t3;
+    let n2245 = v6_0 * f6_1_t4;
+    let n2249 = v6_3 * w6_t3;
     let f6_1_t16 = v6_4 * w6_0;
     let f6_1_t17 = v6_2 * w6_0;
     let f6_1_t19 = f6_1_t9 + f6_1_t10;
@@ -1896,22 +1947,6 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let f6_2_t1 = f6_1_t5 + f6_1_t6;
     let adot6_2_t1 = 0.5 * (e6_0 * f6_2_t1);
     let f6_3_t1 = w6_2 * f6_1_t1;
-    let f6_4_t1 = v6_t3 * w6_t3;
-    let f6_4_t2 = 2.0 * f6_4_t1;
-    let f6_4_1 = wd6_0 - f6_1_t6;
-    let f6_5_t1 = w6_0 * f6_1_t1;
-    let f6_5_t2 = v6_0 * f6_1_t3;
-    let f6_5_t3 = 2.0 * (v6_2 * w6_2);
-    let f6_6_t2 = w6_t3 * f6_1_t1 + v6_t3 * f6_1_t3;
-    let f6_7_t2 = v6_0 * f6_1_t4 + 2.0 * (v6_3 * w6_t3);
-    let f6_7_t3 = w5_5 * v6_0 + 2.0 * (v6_3 * w6_2);
-    let f6_7_t4 = f6_1_t15 + f6_7_t3;
-    let f6_8_t1 = w5_5 * v6_t3;
-    let f6_8_t2 = w6_2 * f6_1_t2;
-    let f6_8_t3 = v6_2 * f6_1_t4;
-    let f6_8_t4 = v6_0 * w6_3 + (v6_3 * f6_1_t3 + (w6_3 * f6_1_t1 + v6_3 * w6_0));
-    let f6_8_t6 = 2.0 * (v5_5 * w6_t3);
-    let f6_8_0 = wd5_5 + 0.5 * (v6_0 * w6_4 + (f6_7_t2 + 2.0 * f6_1_t16));
     store(&a[651], wd6_t7);
     store(&a[661], f6_1_t1);
     store(&a[662], f6_1_t2);
@@ -1927,33 +1962,81 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[672], f6_1_t12);
     store(&a[673], f6_1_t13);
     store(&a[674], f6_1_t14);
-    store(&a[675], f6_1_t15);
-    store(&a[676], f6_1_t16);
-    store(&a[677], f6_1_t17);
-    store(&a[679], f6_1_t19);
-    store(&a[681], adot6_1_t1);
-    store(&a[682], f6_2_t1);
-    store(&a[684], adot6_2_t1);
-    store(&a[685], f6_3_t1);
-    store(&a[688], f6_4_t1);
-    store(&a[689], f6_4_t2);
-    store(&a[692], f6_4_1);
-    store(&a[693], f6_5_t1);
-    store(&a[694], f6_5_t2);
-    store(&a[695], f6_5_t3);
-    store(&a[700], f6_6_t2);
-    store(&a[704], f6_7_t2);
-    store(&a[705], f6_7_t3);
-    store(&a[706], f6_7_t4);
-    store(&a[711], f6_8_t1);
-    store(&a[712], f6_8_t2);
-    store(&a[713], f6_8_t3);
-    store(&a[714], f6_8_t4);
-    store(&a[716], f6_8_t6);
-    store(&a[717], f6_8_0);
+    store(&a[675], n2234);
+    store(&a[676], n2237);
+    store(&a[677], n2241);
+    store(&a[678], f6_1_t15);
+    store(&a[679], n2245);
+    store(&a[680], n2249);
+    store(&a[681], f6_1_t16);
+    store(&a[682], f6_1_t17);
+    store(&a[684], f6_1_t19);
+    store(&a[686], adot6_1_t1);
+    store(&a[687], f6_2_t1);
+    store(&a[689], adot6_2_t1);
+    store(&a[690], f6_3_t1);
 }
-/// Task 36 `f_6^1..4`: 43 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 40 `fshared_6.2`: 32 operations (estimate).
+pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+    let w5_5 = load(&a[538]);
+    let wd5_5 = load(&a[547]);
+    let v6_2 = load(&a[627]);
+    let v6_0 = load(&a[630]);
+    let v6_t3 = load(&a[631]);
+    let v6_3 = load(&a[632]);
+    let w6_2 = load(&a[636]);
+    let w6_0 = load(&a[639]);
+    let w6_t3 = load(&a[640]);
+    let w6_3 = load(&a[641]);
+    let w6_4 = load(&a[644]);
+    let wd6_0 = load(&a[650]);
+    let f6_1_t1 = load(&a[661]);
+    let f6_1_t2 = load(&a[662]);
+    let f6_1_t3 = load(&a[663]);
+    let f6_1_t4 = load(&a[664]);
+    let f6_1_t6 = load(&a[666]);
+    let n2234 = load(&a[675]);
+    let n2237 = load(&a[676]);
+    let n2241 = load(&a[677]);
+    let f6_1_t15 = load(&a[678]);
+    let n2245 = load(&a[679]);
+    let n2249 = load(&a[680]);
+    let f6_1_t16 = load(&a[681]);
+    let f6_4_t1 = v6_t3 * w6_t3;
+    let f6_4_t2 = 2.0 * f6_4_t1;
+    let f6_4_1 = wd6_0 - f6_1_t6;
+    let f6_5_t1 = w6_0 * f6_1_t1;
+    let f6_5_t2 = v6_0 * f6_1_t3;
+    let f6_5_t3 = 2.0 * (v6_2 * w6_2);
+    let f6_6_t2 = w6_t3 * f6_1_t1 + v6_t3 * f6_1_t3;
+    let f6_7_t2 = n2245 + 2.0 * n2249;
+    let f6_7_t3 = n2237 + 2.0 * n2241;
+    let f6_7_t4 = f6_1_t15 + f6_7_t3;
+    let f6_8_t1 = w5_5 * v6_t3;
+    let f6_8_t2 = w6_2 * f6_1_t2;
+    let f6_8_t3 = v6_2 * f6_1_t4;
+    let f6_8_t4 = v6_0 * w6_3 + (v6_3 * f6_1_t3 + (w6_3 * f6_1_t1 + v6_3 * w6_0));
+    let f6_8_t6 = 2.0 * n2234;
+    let f6_8_0 = wd5_5 + 0.5 * (v6_0 * w6_4 + (f6_7_t2 + 2.0 * f6_1_t16));
+    store(&a[693], f6_4_t1);
+    store(&a[694], f6_4_t2);
+    store(&a[697], f6_4_1);
+    store(&a[698], f6_5_t1);
+    store(&a[699], f6_5_t2);
+    store(&a[700], f6_5_t3);
+    store(&a[705], f6_6_t2);
+    store(&a[709], f6_7_t2);
+    store(&a[710], f6_7_t3);
+    store(&a[711], f6_7_t4);
+    store(&a[716], f6_8_t1);
+    store(&a[717], f6_8_t2);
+    store(&a[718], f6_8_t3);
+    store(&a[719], f6_8_t4);
+    store(&a[721], f6_8_t6);
+    store(&a[722], f6_8_0);
+}
+/// Task 41 `f_6^1..4`: 43 operations (estimate).
+pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
     let p6_3 = load(&a[94]);
@@ -1971,12 +2054,12 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let f6_1_t7 = load(&a[667]);
     let f6_1_t8 = load(&a[668]);
     let f6_1_t11 = load(&a[671]);
-    let f6_1_t17 = load(&a[677]);
-    let adot6_1_t1 = load(&a[681]);
-    let adot6_2_t1 = load(&a[684]);
-    let f6_3_t1 = load(&a[685]);
-    let f6_4_t2 = load(&a[689]);
-    let f6_4_1 = load(&a[692]);
+    let f6_1_t17 = load(&a[682]);
+    let adot6_1_t1 = load(&a[686]);
+    let adot6_2_t1 = load(&a[689]);
+    let f6_3_t1 = load(&a[690]);
+    let f6_4_t2 = load(&a[694]);
+    let f6_4_1 = load(&a[697]);
     let f6_1_t18 = f6_1_t7 + f6_1_t17;
     let f6_1_0 = wd6_0 + 0.5 * (f6_1_t5 - f6_1_t6);
     let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + 0.5 * (e6_1 * f6_1_t18) + adot6_1_t1));
@@ -1988,20 +2071,73 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let f6_4_t3 = 2.0 * (v6_0 * w6_0) - f6_4_t2;
     let f6_4_0 = 0.5 * (f6_1_t8 - f6_1_t17) - wd6_t7;
     let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + 0.5 * (e6_2 * f6_4_t3)));
-    store(&a[678], f6_1_t18);
-    store(&a[680], f6_1_0);
-    store(&a[683], f6_2_1);
-    store(&a[686], f6_3_t2);
-    store(&a[687], f6_3_2);
-    store(&a[690], f6_4_t3);
-    store(&a[691], f6_4_0);
+    store(&a[683], f6_1_t18);
+    store(&a[685], f6_1_0);
+    store(&a[688], f6_2_1);
+    store(&a[691], f6_3_t2);
+    store(&a[692], f6_3_2);
+    store(&a[695], f6_4_t3);
+    store(&a[696], f6_4_0);
     store(&a[218], adot6_1);
     store(&a[219], adot6_2);
     store(&a[220], adot6_3);
     store(&a[221], adot6_4);
 }
-/// Task 37 `f_6^7`: 33 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 42 `f_6^9`: 37 operations (estimate).
+pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_9 = load(&a[100]);
+    let e5_5 = load(&a[553]);
+    let f5_1_t2 = load(&a[555]);
+    let f5_1_t4 = load(&a[557]);
+    let wd6_t5 = load(&a[648]);
+    let wd6_t6 = load(&a[649]);
+    let wd6_t7 = load(&a[651]);
+    let wd6_3 = load(&a[652]);
+    let wd6_t8 = load(&a[653]);
+    let wd6_t9 = load(&a[654]);
+    let e6_0 = load(&a[656]);
+    let e6_1 = load(&a[657]);
+    let e6_2 = load(&a[658]);
+    let e6_3 = load(&a[659]);
+    let e6_4 = load(&a[660]);
+    let f6_1_t1 = load(&a[661]);
+    let f6_1_t3 = load(&a[663]);
+    let f6_1_t5 = load(&a[665]);
+    let f6_1_t7 = load(&a[667]);
+    let f6_1_t12 = load(&a[672]);
+    let f6_1_t13 = load(&a[673]);
+    let f6_1_t14 = load(&a[674]);
+    let f6_3_t1 = load(&a[690]);
+    let f6_4_t2 = load(&a[694]);
+    let f6_5_t1 = load(&a[698]);
+    let f6_5_t2 = load(&a[699]);
+    let f6_7_t4 = load(&a[711]);
+    let f6_8_t1 = load(&a[716]);
+    let f6_8_t2 = load(&a[717]);
+    let f6_8_t3 = load(&a[718]);
+    let f6_8_t4 = load(&a[719]);
+    let f6_8_t6 = load(&a[721]);
+    let f6_9_t1 = f6_5_t2 + (f6_5_t1 - f6_4_t2);
+    let f6_9_0 = wd6_t8 - wd6_t9
+        + 0.5 * (f5_1_t4 * f6_1_t1 + (f5_1_t2 * f6_1_t3 - f6_7_t4));
+    let f6_9_1 = wd6_3
+        + 0.5
+            * (f6_8_t3
+                + (f6_8_t2 + (f6_1_t13 - f6_1_t12 - f6_1_t14 - f6_8_t6 - f6_8_t1)));
+    let f6_9_3 = 0.5 * (f6_1_t7 - f6_3_t1) - wd6_t7;
+    let f6_9_4 = wd6_t6 - wd6_t5 - f6_1_t5;
+    let adot6_9 = -(p6_9
+        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + 0.5 * (e6_2 * f6_8_t4) + e6_3 * f6_9_3
+            + e6_4 * f6_9_4 + 0.5 * (e5_5 * f6_9_t1)));
+    store(&a[725], f6_9_t1);
+    store(&a[726], f6_9_0);
+    store(&a[727], f6_9_1);
+    store(&a[728], f6_9_3);
+    store(&a[729], f6_9_4);
+    store(&a[226], adot6_9);
+}
+/// Task 43 `f_6^7`: 33 operations (estimate).
+pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     let p6_7 = load(&a[98]);
     let e5_5 = load(&a[553]);
     let f5_1_t2 = load(&a[555]);
@@ -2022,13 +2158,13 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     let f6_1_t3 = load(&a[663]);
     let f6_1_t8 = load(&a[668]);
     let f6_1_t11 = load(&a[671]);
-    let f6_1_t16 = load(&a[676]);
-    let f6_1_t17 = load(&a[677]);
-    let f6_4_t1 = load(&a[688]);
-    let f6_5_t3 = load(&a[695]);
-    let f6_6_t2 = load(&a[700]);
-    let f6_7_t2 = load(&a[704]);
-    let f6_7_t4 = load(&a[706]);
+    let f6_1_t16 = load(&a[681]);
+    let f6_1_t17 = load(&a[682]);
+    let f6_4_t1 = load(&a[693]);
+    let f6_5_t3 = load(&a[700]);
+    let f6_6_t2 = load(&a[705]);
+    let f6_7_t2 = load(&a[709]);
+    let f6_7_t4 = load(&a[711]);
     let f6_7_t1 = -2.0 * f6_4_t1 - f6_5_t3;
     let f6_7_1 = f5_7_t6
         + 0.5 * (v6_4 * f6_1_t3 + (w6_4 * f6_1_t1 - (f6_1_t16 + f6_7_t2)));
@@ -2038,15 +2174,15 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_7 = -(p6_7
         * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + 0.5 * (e6_3 * f6_7_t1) + e6_4 * f6_7_4
             + e5_5 * f6_7_5));
-    store(&a[703], f6_7_t1);
-    store(&a[707], f6_7_1);
-    store(&a[708], f6_7_2);
-    store(&a[709], f6_7_4);
-    store(&a[710], f6_7_5);
+    store(&a[708], f6_7_t1);
+    store(&a[712], f6_7_1);
+    store(&a[713], f6_7_2);
+    store(&a[714], f6_7_4);
+    store(&a[715], f6_7_5);
     store(&a[224], adot6_7);
 }
-/// Task 38 `f_6^5..6`: 29 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 44 `f_6^5..6`: 29 operations (estimate).
+pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     let p6_5 = load(&a[96]);
     let p6_6 = load(&a[97]);
     let wd6_2 = load(&a[645]);
@@ -2060,12 +2196,12 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let f6_1_t8 = load(&a[668]);
     let f6_1_t10 = load(&a[670]);
     let f6_1_t11 = load(&a[671]);
-    let f6_1_t17 = load(&a[677]);
-    let f6_4_t2 = load(&a[689]);
-    let f6_5_t1 = load(&a[693]);
-    let f6_5_t2 = load(&a[694]);
-    let f6_5_t3 = load(&a[695]);
-    let f6_6_t2 = load(&a[700]);
+    let f6_1_t17 = load(&a[682]);
+    let f6_4_t2 = load(&a[694]);
+    let f6_5_t1 = load(&a[698]);
+    let f6_5_t2 = load(&a[699]);
+    let f6_5_t3 = load(&a[700]);
+    let f6_6_t2 = load(&a[705]);
     let f6_5_t4 = f6_5_t2 + (f6_5_t1 + f6_5_t3);
     let f6_5_0 = wd6_2 - f6_1_t10;
     let f6_5_2 = wd6_0 + f6_1_t5;
@@ -2074,17 +2210,17 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let f6_6_1 = wd6_2 + 0.5 * (f6_1_t11 - f6_6_t2);
     let f6_6_2 = 0.5 * (f6_1_t17 + (f6_1_t8 + 2.0 * f6_1_t7)) - wd6_t7;
     let adot6_6 = -(p6_6 * (0.5 * (e6_0 * f6_6_t1) + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    store(&a[696], f6_5_t4);
-    store(&a[697], f6_5_0);
-    store(&a[698], f6_5_2);
-    store(&a[699], f6_6_t1);
-    store(&a[701], f6_6_1);
-    store(&a[702], f6_6_2);
+    store(&a[701], f6_5_t4);
+    store(&a[702], f6_5_0);
+    store(&a[703], f6_5_2);
+    store(&a[704], f6_6_t1);
+    store(&a[706], f6_6_1);
+    store(&a[707], f6_6_2);
     store(&a[222], adot6_5);
     store(&a[223], adot6_6);
 }
-/// Task 39 `down_6.1`: 31 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 45 `down_6.1`: 31 operations (estimate).
+pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[11]);
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
@@ -2092,18 +2228,18 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let a6_4 = load(&a[155]);
     let a6_5 = load(&a[156]);
     let qdr6 = load(&a[244]);
-    let f6_1_t18 = load(&a[678]);
-    let f6_1_t19 = load(&a[679]);
-    let f6_1_0 = load(&a[680]);
-    let f6_2_t1 = load(&a[682]);
-    let f6_2_1 = load(&a[683]);
-    let f6_3_t2 = load(&a[686]);
-    let f6_3_2 = load(&a[687]);
-    let f6_4_t3 = load(&a[690]);
-    let f6_4_0 = load(&a[691]);
-    let f6_4_1 = load(&a[692]);
-    let f6_5_t4 = load(&a[696]);
-    let f6_5_0 = load(&a[697]);
+    let f6_1_t18 = load(&a[683]);
+    let f6_1_t19 = load(&a[684]);
+    let f6_1_0 = load(&a[685]);
+    let f6_2_t1 = load(&a[687]);
+    let f6_2_1 = load(&a[688]);
+    let f6_3_t2 = load(&a[691]);
+    let f6_3_2 = load(&a[692]);
+    let f6_4_t3 = load(&a[695]);
+    let f6_4_0 = load(&a[696]);
+    let f6_4_1 = load(&a[697]);
+    let f6_5_t4 = load(&a[701]);
+    let f6_5_0 = load(&a[702]);
     let s6 = qd6 - qdr6;
     let n2681 = a6_1 * f6_1_0 + 0.5 * (a6_2 * f6_2_t1) - 0.5 * (a6_3 * f6_2_t1)
         + a6_4 * f6_4_0;
@@ -2114,52 +2250,37 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let n2684 = a6_5 * f6_5_0;
     let n2685 = a6_5 * f6_5_t4;
     store(&a[246], s6);
-    store(&a[729], n2681);
-    store(&a[730], n2682);
-    store(&a[731], n2683);
-    store(&a[732], n2684);
-    store(&a[733], n2685);
+    store(&a[734], n2681);
+    store(&a[735], n2682);
+    store(&a[736], n2683);
+    store(&a[737], n2684);
+    store(&a[738], n2685);
 }
-/// Task 40 `f_6^8..9`: 63 operations (estimate).
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 46 `f_6^8`: 26 operations (estimate).
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     let p6_8 = load(&a[99]);
-    let p6_9 = load(&a[100]);
     let e5_5 = load(&a[553]);
-    let f5_1_t2 = load(&a[555]);
-    let f5_1_t4 = load(&a[557]);
     let wd6_2 = load(&a[645]);
-    let wd6_t5 = load(&a[648]);
-    let wd6_t6 = load(&a[649]);
-    let wd6_t7 = load(&a[651]);
     let wd6_3 = load(&a[652]);
-    let wd6_t8 = load(&a[653]);
-    let wd6_t9 = load(&a[654]);
     let e6_0 = load(&a[656]);
     let e6_1 = load(&a[657]);
     let e6_2 = load(&a[658]);
     let e6_3 = load(&a[659]);
     let e6_4 = load(&a[660]);
-    let f6_1_t1 = load(&a[661]);
-    let f6_1_t3 = load(&a[663]);
-    let f6_1_t5 = load(&a[665]);
-    let f6_1_t7 = load(&a[667]);
     let f6_1_t9 = load(&a[669]);
     let f6_1_t12 = load(&a[672]);
     let f6_1_t13 = load(&a[673]);
     let f6_1_t14 = load(&a[674]);
-    let f6_3_t1 = load(&a[685]);
-    let f6_4_t2 = load(&a[689]);
-    let f6_4_1 = load(&a[692]);
-    let f6_5_t1 = load(&a[693]);
-    let f6_5_t2 = load(&a[694]);
-    let f6_5_t3 = load(&a[695]);
-    let f6_7_t4 = load(&a[706]);
-    let f6_8_t1 = load(&a[711]);
-    let f6_8_t2 = load(&a[712]);
-    let f6_8_t3 = load(&a[713]);
-    let f6_8_t4 = load(&a[714]);
-    let f6_8_t6 = load(&a[716]);
-    let f6_8_0 = load(&a[717]);
+    let f6_4_1 = load(&a[697]);
+    let f6_5_t1 = load(&a[698]);
+    let f6_5_t2 = load(&a[699]);
+    let f6_5_t3 = load(&a[700]);
+    let f6_8_t1 = load(&a[716]);
+    let f6_8_t2 = load(&a[717]);
+    let f6_8_t3 = load(&a[718]);
+    let f6_8_t4 = load(&a[719]);
+    let f6_8_t6 = load(&a[721]);
+    let f6_8_0 = load(&a[722]);
     let f6_8_t5 = f6_5_t2 + (f6_5_t1 - f6_5_t3);
     let f6_8_2 = 0.5
         * (f6_8_t1 + (f6_1_t14 + (f6_1_t12 - f6_1_t13) + f6_8_t6) - f6_8_t2 - f6_8_t3)
@@ -2168,31 +2289,13 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_8 = -(p6_8
         * (e6_0 * f6_8_0 - 0.5 * (e6_1 * f6_8_t4) + e6_2 * f6_8_2 - e6_3 * f6_8_t7
             + 0.5 * (e6_4 * f6_8_t5) + e5_5 * f6_4_1));
-    let f6_9_t1 = f6_5_t2 + (f6_5_t1 - f6_4_t2);
-    let f6_9_0 = wd6_t8 - wd6_t9
-        + 0.5 * (f5_1_t4 * f6_1_t1 + (f5_1_t2 * f6_1_t3 - f6_7_t4));
-    let f6_9_1 = wd6_3
-        + 0.5
-            * (f6_8_t3
-                + (f6_8_t2 + (f6_1_t13 - f6_1_t12 - f6_1_t14 - f6_8_t6 - f6_8_t1)));
-    let f6_9_3 = 0.5 * (f6_1_t7 - f6_3_t1) - wd6_t7;
-    let f6_9_4 = wd6_t6 - wd6_t5 - f6_1_t5;
-    let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + 0.5 * (e6_2 * f6_8_t4) + e6_3 * f6_9_3
-            + e6_4 * f6_9_4 + 0.5 * (e5_5 * f6_9_t1)));
-    store(&a[715], f6_8_t5);
-    store(&a[718], f6_8_2);
-    store(&a[719], f6_8_t7);
-    store(&a[720], f6_9_t1);
-    store(&a[721], f6_9_0);
-    store(&a[722], f6_9_1);
-    store(&a[723], f6_9_3);
-    store(&a[724], f6_9_4);
+    store(&a[720], f6_8_t5);
+    store(&a[723], f6_8_2);
+    store(&a[724], f6_8_t7);
     store(&a[225], adot6_8);
-    store(&a[226], adot6_9);
 }
-/// Task 41 `f_6^10`: 39 operations (estimate).
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 47 `f_6^10`: 39 operations (estimate).
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     let p6_10 = load(&a[101]);
     let v5_5 = load(&a[529]);
     let w5_5 = load(&a[538]);
@@ -2214,11 +2317,11 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     let f6_1_t4 = load(&a[664]);
     let f6_1_t12 = load(&a[672]);
     let f6_1_t14 = load(&a[674]);
-    let f6_1_t15 = load(&a[675]);
-    let f6_7_t3 = load(&a[705]);
-    let f6_8_t1 = load(&a[711]);
-    let f6_8_t6 = load(&a[716]);
-    let f6_8_0 = load(&a[717]);
+    let f6_1_t15 = load(&a[678]);
+    let f6_7_t3 = load(&a[710]);
+    let f6_8_t1 = load(&a[716]);
+    let f6_8_t6 = load(&a[721]);
+    let f6_8_0 = load(&a[722]);
     let f6_10_t1 = f5_1_t2 * w6_4 + w5_5 * v6_4 + (f5_1_t4 * v6_4 + v5_5 * w6_4);
     let f6_10_t2 = w6_3 * f6_1_t2 + v6_3 * w6_4 + (v6_3 * f6_1_t4 + v6_4 * w6_3);
     let f6_10_3 = wd6_3 - 0.5 * (f6_8_t1 + (f6_8_t6 + (f6_1_t12 + 2.0 * f6_1_t14)));
@@ -2226,38 +2329,38 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_10 = -(p6_10
         * (0.5 * (e6_0 * f6_10_t1) + 0.5 * (e6_2 * f6_10_t2) + e6_3 * f6_10_3
             + e6_4 * f6_10_4 + e5_5 * f6_8_0));
-    store(&a[725], f6_10_t1);
-    store(&a[726], f6_10_t2);
-    store(&a[727], f6_10_3);
-    store(&a[728], f6_10_4);
+    store(&a[730], f6_10_t1);
+    store(&a[731], f6_10_t2);
+    store(&a[732], f6_10_3);
+    store(&a[733], f6_10_4);
     store(&a[227], adot6_10);
 }
-/// Task 42 `down_6.2`: 31 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 48 `down_6.2`: 31 operations (estimate).
+pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     let a6_5 = load(&a[156]);
     let a6_6 = load(&a[157]);
     let a6_7 = load(&a[158]);
     let a6_8 = load(&a[159]);
-    let f6_4_1 = load(&a[692]);
-    let f6_5_2 = load(&a[698]);
-    let f6_6_t1 = load(&a[699]);
-    let f6_6_1 = load(&a[701]);
-    let f6_6_2 = load(&a[702]);
-    let f6_7_t1 = load(&a[703]);
-    let f6_7_1 = load(&a[707]);
-    let f6_7_2 = load(&a[708]);
-    let f6_7_4 = load(&a[709]);
-    let f6_7_5 = load(&a[710]);
-    let f6_8_t4 = load(&a[714]);
-    let f6_8_t5 = load(&a[715]);
-    let f6_8_0 = load(&a[717]);
-    let f6_8_2 = load(&a[718]);
-    let f6_8_t7 = load(&a[719]);
-    let n2681 = load(&a[729]);
-    let n2682 = load(&a[730]);
-    let n2683 = load(&a[731]);
-    let n2684 = load(&a[732]);
-    let n2685 = load(&a[733]);
+    let f6_4_1 = load(&a[697]);
+    let f6_5_2 = load(&a[703]);
+    let f6_6_t1 = load(&a[704]);
+    let f6_6_1 = load(&a[706]);
+    let f6_6_2 = load(&a[707]);
+    let f6_7_t1 = load(&a[708]);
+    let f6_7_1 = load(&a[712]);
+    let f6_7_2 = load(&a[713]);
+    let f6_7_4 = load(&a[714]);
+    let f6_7_5 = load(&a[715]);
+    let f6_8_t4 = load(&a[719]);
+    let f6_8_t5 = load(&a[720]);
+    let f6_8_0 = load(&a[722]);
+    let f6_8_2 = load(&a[723]);
+    let f6_8_t7 = load(&a[724]);
+    let n2681 = load(&a[734]);
+    let n2682 = load(&a[735]);
+    let n2683 = load(&a[736]);
+    let n2684 = load(&a[737]);
+    let n2685 = load(&a[738]);
     let n2701 = 0.5 * (a6_7 * f6_7_t1);
     let n2702 = a6_7 * f6_7_4;
     let n2703 = a6_7 * f6_7_5;
@@ -2268,42 +2371,42 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     let n2717 = n2682 + 0.5 * n2685 + a6_6 * f6_6_1 + a6_7 * f6_7_1
         - 0.5 * (a6_8 * f6_8_t4);
     let n2718 = n2683 + a6_5 * f6_5_2 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2;
-    store(&a[734], n2701);
-    store(&a[735], n2702);
-    store(&a[736], n2703);
-    store(&a[737], n2710);
-    store(&a[738], n2713);
-    store(&a[739], n2714);
-    store(&a[740], n2715);
-    store(&a[741], n2717);
-    store(&a[742], n2718);
+    store(&a[739], n2701);
+    store(&a[740], n2702);
+    store(&a[741], n2703);
+    store(&a[742], n2710);
+    store(&a[743], n2713);
+    store(&a[744], n2714);
+    store(&a[745], n2715);
+    store(&a[746], n2717);
+    store(&a[747], n2718);
 }
-/// Task 43 `down_6.3`: 31 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 49 `down_6.3`: 31 operations (estimate).
+pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     let kd6 = load(&a[41]);
     let a6_9 = load(&a[160]);
     let a6_10 = load(&a[161]);
     let s6 = load(&a[246]);
-    let f6_8_t4 = load(&a[714]);
-    let f6_8_0 = load(&a[717]);
-    let f6_9_t1 = load(&a[720]);
-    let f6_9_0 = load(&a[721]);
-    let f6_9_1 = load(&a[722]);
-    let f6_9_3 = load(&a[723]);
-    let f6_9_4 = load(&a[724]);
-    let f6_10_t1 = load(&a[725]);
-    let f6_10_t2 = load(&a[726]);
-    let f6_10_3 = load(&a[727]);
-    let f6_10_4 = load(&a[728]);
-    let n2701 = load(&a[734]);
-    let n2702 = load(&a[735]);
-    let n2703 = load(&a[736]);
-    let n2710 = load(&a[737]);
-    let n2713 = load(&a[738]);
-    let n2714 = load(&a[739]);
-    let n2715 = load(&a[740]);
-    let n2717 = load(&a[741]);
-    let n2718 = load(&a[742]);
+    let f6_8_t4 = load(&a[719]);
+    let f6_8_0 = load(&a[722]);
+    let f6_9_t1 = load(&a[725]);
+    let f6_9_0 = load(&a[726]);
+    let f6_9_1 = load(&a[727]);
+    let f6_9_3 = load(&a[728]);
+    let f6_9_4 = load(&a[729]);
+    let f6_10_t1 = load(&a[730]);
+    let f6_10_t2 = load(&a[731]);
+    let f6_10_3 = load(&a[732]);
+    let f6_10_4 = load(&a[733]);
+    let n2701 = load(&a[739]);
+    let n2702 = load(&a[740]);
+    let n2703 = load(&a[741]);
+    let n2710 = load(&a[742]);
+    let n2713 = load(&a[743]);
+    let n2714 = load(&a[744]);
+    let n2715 = load(&a[745]);
+    let n2717 = load(&a[746]);
+    let n2718 = load(&a[747]);
     let F6_1 = n2717 + a6_9 * f6_9_1;
     let F6_0 = n2715 + a6_9 * f6_9_0 + 0.5 * (a6_10 * f6_10_t1);
     let F6_2 = n2718 + 0.5 * (a6_9 * f6_8_t4) + 0.5 * (a6_10 * f6_10_t2);
@@ -2311,16 +2414,16 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     let F6_4 = n2702 + n2713 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
     let F6_5 = n2703 + n2714 + 0.5 * (a6_9 * f6_9_t1) + a6_10 * f6_8_0;
     let tau6 = F6_2 - kd6 * s6;
-    store(&a[743], F6_1);
-    store(&a[744], F6_0);
-    store(&a[745], F6_2);
-    store(&a[746], F6_3);
-    store(&a[747], F6_4);
-    store(&a[748], F6_5);
+    store(&a[748], F6_1);
+    store(&a[749], F6_0);
+    store(&a[750], F6_2);
+    store(&a[751], F6_3);
+    store(&a[752], F6_4);
+    store(&a[753], F6_5);
     store(&a[167], tau6);
 }
-/// Task 44 `down_5.1`: 38 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 50 `down_5.1`: 38 operations (estimate).
+pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
@@ -2337,11 +2440,11 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     let f5_4_0 = load(&a[588]);
     let X6_01 = load(&a[625]);
     let X6_00 = load(&a[626]);
-    let F6_1 = load(&a[743]);
-    let F6_0 = load(&a[744]);
-    let F6_2 = load(&a[745]);
-    let F6_3 = load(&a[746]);
-    let F6_4 = load(&a[747]);
+    let F6_1 = load(&a[748]);
+    let F6_0 = load(&a[749]);
+    let F6_2 = load(&a[750]);
+    let F6_3 = load(&a[751]);
+    let F6_4 = load(&a[752]);
     let s5 = qd5 - qdr5;
     let n2758 = X6_00 * F6_3 - X6_01 * F6_4;
     let n2761 = X6_01 * F6_3 + X6_00 * F6_4;
@@ -2352,15 +2455,15 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     let n2791 = F6_2 + 0.5 * (a5_1 * f5_1_t20) - 0.5 * (a5_2 * f5_1_t20) + a5_3 * f5_3_2;
     let n2792 = a5_4 * f5_4_0;
     store(&a[243], s5);
-    store(&a[749], n2758);
-    store(&a[750], n2761);
-    store(&a[751], n2788);
-    store(&a[752], n2790);
-    store(&a[753], n2791);
-    store(&a[754], n2792);
+    store(&a[754], n2758);
+    store(&a[755], n2761);
+    store(&a[756], n2788);
+    store(&a[757], n2790);
+    store(&a[758], n2791);
+    store(&a[759], n2792);
 }
-/// Task 45 `down_5.2`: 38 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 51 `down_5.2`: 38 operations (estimate).
+pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     let a5_4 = load(&a[145]);
     let a5_5 = load(&a[146]);
     let a5_6 = load(&a[147]);
@@ -2382,13 +2485,13 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     let f5_8_t2 = load(&a[609]);
     let f5_8_0 = load(&a[612]);
     let f5_8_2 = load(&a[613]);
-    let F6_5 = load(&a[748]);
-    let n2758 = load(&a[749]);
-    let n2761 = load(&a[750]);
-    let n2788 = load(&a[751]);
-    let n2790 = load(&a[752]);
-    let n2791 = load(&a[753]);
-    let n2792 = load(&a[754]);
+    let F6_5 = load(&a[753]);
+    let n2758 = load(&a[754]);
+    let n2761 = load(&a[755]);
+    let n2788 = load(&a[756]);
+    let n2790 = load(&a[757]);
+    let n2791 = load(&a[758]);
+    let n2792 = load(&a[759]);
     let n2821 = n2788 + n2792 + a5_5 * f5_5_0 + 0.5 * (a5_6 * f5_6_t3)
         + 0.5 * (a5_7 * f5_7_t3);
     let n2822 = n2790 + a5_4 * f5_4_1 + 0.5 * (a5_5 * f5_5_t1) + a5_6 * f5_6_1
@@ -2401,18 +2504,18 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     let n2827 = a5_8 * f5_8_0;
     let n2829 = 0.5 * (a5_8 * f5_8_t2);
     let n2830 = a5_8 * f5_8_2;
-    store(&a[755], n2821);
-    store(&a[756], n2822);
-    store(&a[757], n2823);
-    store(&a[758], n2824);
-    store(&a[759], n2825);
-    store(&a[760], n2826);
-    store(&a[761], n2827);
-    store(&a[762], n2829);
-    store(&a[763], n2830);
+    store(&a[760], n2821);
+    store(&a[761], n2822);
+    store(&a[762], n2823);
+    store(&a[763], n2824);
+    store(&a[764], n2825);
+    store(&a[765], n2826);
+    store(&a[766], n2827);
+    store(&a[767], n2829);
+    store(&a[768], n2830);
 }
-/// Task 46 `down_5.3`: 36 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 52 `down_5.3`: 36 operations (estimate).
+pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     let kd5 = load(&a[40]);
     let a5_8 = load(&a[149]);
     let a5_9 = load(&a[150]);
@@ -2431,15 +2534,15 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     let f5_10_t2 = load(&a[622]);
     let f5_10_3 = load(&a[623]);
     let f5_10_4 = load(&a[624]);
-    let n2821 = load(&a[755]);
-    let n2822 = load(&a[756]);
-    let n2823 = load(&a[757]);
-    let n2824 = load(&a[758]);
-    let n2825 = load(&a[759]);
-    let n2826 = load(&a[760]);
-    let n2827 = load(&a[761]);
-    let n2829 = load(&a[762]);
-    let n2830 = load(&a[763]);
+    let n2821 = load(&a[760]);
+    let n2822 = load(&a[761]);
+    let n2823 = load(&a[762]);
+    let n2824 = load(&a[763]);
+    let n2825 = load(&a[764]);
+    let n2826 = load(&a[765]);
+    let n2827 = load(&a[766]);
+    let n2829 = load(&a[767]);
+    let n2830 = load(&a[768]);
     let F5_1 = n2822 + n2829 + a5_9 * f5_9_1;
     let F5_0 = n2821 + n2827 + a5_9 * f5_9_0 + 0.5 * (a5_10 * f5_10_t1);
     let F5_2 = n2823 + n2830 + 0.5 * (a5_10 * f5_10_t2);
@@ -2447,16 +2550,16 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     let F5_4 = n2825 + 0.5 * (a5_8 * f5_8_t3) + a5_9 * f5_9_4 + a5_10 * f5_10_4;
     let F5_5 = n2826 + a5_8 * f5_8_5 + 0.5 * (a5_9 * f5_9_t1) + a5_10 * f5_8_0;
     let tau5 = -(F5_1 + kd5 * s5);
-    store(&a[764], F5_1);
-    store(&a[765], F5_0);
-    store(&a[766], F5_2);
-    store(&a[767], F5_3);
-    store(&a[768], F5_4);
-    store(&a[769], F5_5);
+    store(&a[769], F5_1);
+    store(&a[770], F5_0);
+    store(&a[771], F5_2);
+    store(&a[772], F5_3);
+    store(&a[773], F5_4);
+    store(&a[774], F5_5);
     store(&a[166], tau5);
 }
-/// Task 47 `down_4.1`: 36 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 53 `down_4.1`: 36 operations (estimate).
+pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[9]);
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
@@ -2471,11 +2574,11 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     let f4_3_2 = load(&a[479]);
     let X5_01 = load(&a[519]);
     let X5_00 = load(&a[520]);
-    let F5_1 = load(&a[764]);
-    let F5_0 = load(&a[765]);
-    let F5_2 = load(&a[766]);
-    let F5_3 = load(&a[767]);
-    let F5_5 = load(&a[769]);
+    let F5_1 = load(&a[769]);
+    let F5_0 = load(&a[770]);
+    let F5_2 = load(&a[771]);
+    let F5_3 = load(&a[772]);
+    let F5_5 = load(&a[774]);
     let s4 = qd4 - qdr4;
     let n2875 = X5_00 * F5_3 - X5_01 * F5_5;
     let n2878 = X5_01 * F5_3 + X5_00 * F5_5;
@@ -2486,15 +2589,15 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     let n2908 = X5_01 * F5_0 + X5_00 * F5_2 + 0.5 * (a4_1 * f4_1_t14) + a4_2 * f4_2_1
         + 0.5 * (a4_3 * f4_3_t2);
     store(&a[240], s4);
-    store(&a[770], n2875);
-    store(&a[771], n2878);
-    store(&a[772], n2901);
-    store(&a[773], n2906);
-    store(&a[774], n2907);
-    store(&a[775], n2908);
+    store(&a[775], n2875);
+    store(&a[776], n2878);
+    store(&a[777], n2901);
+    store(&a[778], n2906);
+    store(&a[779], n2907);
+    store(&a[780], n2908);
 }
-/// Task 48 `down_4.2`: 36 operations (estimate).
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 54 `down_4.2`: 36 operations (estimate).
+pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     let a4_4 = load(&a[135]);
     let a4_5 = load(&a[136]);
     let a4_6 = load(&a[137]);
@@ -2517,13 +2620,13 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     let f4_8_t2 = load(&a[505]);
     let f4_8_0 = load(&a[509]);
     let f4_8_2 = load(&a[510]);
-    let F5_4 = load(&a[768]);
-    let n2875 = load(&a[770]);
-    let n2878 = load(&a[771]);
-    let n2901 = load(&a[772]);
-    let n2906 = load(&a[773]);
-    let n2907 = load(&a[774]);
-    let n2908 = load(&a[775]);
+    let F5_4 = load(&a[773]);
+    let n2875 = load(&a[775]);
+    let n2878 = load(&a[776]);
+    let n2901 = load(&a[777]);
+    let n2906 = load(&a[778]);
+    let n2907 = load(&a[779]);
+    let n2908 = load(&a[780]);
     let n2928 = n2907 + a4_4 * f4_4_0 + a4_5 * f4_5_0 + 0.5 * (a4_6 * f4_6_t1);
     let n2937 = n2908 + a4_4 * f4_4_1 + 0.5 * (a4_5 * f4_5_t4) + a4_6 * f4_6_1
         + a4_7 * f4_7_1;
@@ -2535,18 +2638,18 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     let n2942 = a4_8 * f4_8_0;
     let n2943 = a4_8 * f4_8_t2;
     let n2945 = a4_8 * f4_8_2;
-    store(&a[776], n2928);
-    store(&a[777], n2937);
-    store(&a[778], n2938);
-    store(&a[779], n2939);
-    store(&a[780], n2940);
-    store(&a[781], n2941);
-    store(&a[782], n2942);
-    store(&a[783], n2943);
-    store(&a[784], n2945);
+    store(&a[781], n2928);
+    store(&a[782], n2937);
+    store(&a[783], n2938);
+    store(&a[784], n2939);
+    store(&a[785], n2940);
+    store(&a[786], n2941);
+    store(&a[787], n2942);
+    store(&a[788], n2943);
+    store(&a[789], n2945);
 }
-/// Task 49 `down_4.3`: 36 operations (estimate).
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 55 `down_4.3`: 36 operations (estimate).
+pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     let kd4 = load(&a[39]);
     let a4_8 = load(&a[139]);
     let a4_9 = load(&a[140]);
@@ -2564,15 +2667,15 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     let f4_9_4 = load(&a[516]);
     let f4_10_t1 = load(&a[517]);
     let f4_10_4 = load(&a[518]);
-    let n2928 = load(&a[776]);
-    let n2937 = load(&a[777]);
-    let n2938 = load(&a[778]);
-    let n2939 = load(&a[779]);
-    let n2940 = load(&a[780]);
-    let n2941 = load(&a[781]);
-    let n2942 = load(&a[782]);
-    let n2943 = load(&a[783]);
-    let n2945 = load(&a[784]);
+    let n2928 = load(&a[781]);
+    let n2937 = load(&a[782]);
+    let n2938 = load(&a[783]);
+    let n2939 = load(&a[784]);
+    let n2940 = load(&a[785]);
+    let n2941 = load(&a[786]);
+    let n2942 = load(&a[787]);
+    let n2943 = load(&a[788]);
+    let n2945 = load(&a[789]);
     let F4_1 = n2937 - 0.5 * n2943 + a4_9 * f4_9_1;
     let F4_2 = n2938 + n2945 + 0.5 * (a4_9 * f4_8_t2);
     let F4_0 = n2928 + n2942 + a4_9 * f4_9_0 + 0.5 * (a4_10 * f4_10_t1);
@@ -2580,34 +2683,29 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     let F4_4 = n2940 + 0.5 * (a4_8 * f4_8_t3) + a4_9 * f4_9_4 + a4_10 * f4_10_4;
     let F4_5 = n2941 + a4_8 * f4_4_1 + 0.5 * (a4_9 * f4_9_t1) + a4_10 * f4_8_0;
     let tau4 = F4_1 - kd4 * s4;
-    store(&a[785], F4_1);
-    store(&a[786], F4_2);
-    store(&a[787], F4_0);
-    store(&a[788], F4_3);
-    store(&a[789], F4_4);
-    store(&a[790], F4_5);
+    store(&a[790], F4_1);
+    store(&a[791], F4_2);
+    store(&a[792], F4_0);
+    store(&a[793], F4_3);
+    store(&a[794], F4_4);
+    store(&a[795], F4_5);
     store(&a[165], tau4);
 }
-/// Task 50 `down_3.1`: 39 operations (estimate).
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 56 `down_3.1`: 29 operations (estimate).
+pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[8]);
     let a3_1 = load(&a[122]);
-    let a3_2 = load(&a[123]);
-    let a3_3 = load(&a[124]);
     let qdr3 = load(&a[235]);
     let f3_1_t13 = load(&a[370]);
     let f3_1_t14 = load(&a[371]);
     let f3_1_0 = load(&a[372]);
-    let f3_2_t2 = load(&a[376]);
-    let f3_2_1 = load(&a[377]);
-    let f3_3_t2 = load(&a[379]);
     let X4_01 = load(&a[417]);
     let X4_00 = load(&a[418]);
-    let F4_1 = load(&a[785]);
-    let F4_2 = load(&a[786]);
-    let F4_0 = load(&a[787]);
-    let F4_3 = load(&a[788]);
-    let F4_5 = load(&a[790]);
+    let F4_1 = load(&a[790]);
+    let F4_2 = load(&a[791]);
+    let F4_0 = load(&a[792]);
+    let F4_3 = load(&a[793]);
+    let F4_5 = load(&a[795]);
     let s3 = qd3 - qdr3;
     let tau4_t1 = X4_01 * F4_3;
     let tau4_t2 = X4_00 * F4_5;
@@ -2615,29 +2713,29 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     let tau4_t4 = X4_01 * F4_5;
     let n3000 = tau4_t3 + tau4_t4;
     let n3002 = tau4_t1 - tau4_t2;
-    let n3019 = X4_00 * F4_0 + X4_01 * F4_2 - 0.4318 * tau4_t1 + 0.4318 * tau4_t2
-        + a3_1 * f3_1_0 - 0.5 * (a3_2 * f3_2_t2);
-    let n3020 = X4_01 * F4_0 - X4_00 * F4_2 + 0.4318 * tau4_t3 + 0.4318 * tau4_t4
-        + 0.5 * (a3_1 * f3_1_t13) + a3_2 * f3_2_1;
-    let n3022 = F4_1 + 0.5 * (a3_1 * f3_1_t14) - 0.5 * (a3_2 * f3_1_t14);
-    let n3023 = a3_3 * f3_3_t2;
-    let n3025 = a3_3 * f3_1_t13;
+    let n3010 = X4_00 * F4_0 + X4_01 * F4_2 - 0.4318 * tau4_t1 + 0.4318 * tau4_t2
+        + a3_1 * f3_1_0;
+    let n3011 = X4_01 * F4_0 - X4_00 * F4_2 + 0.4318 * tau4_t3 + 0.4318 * tau4_t4
+        + 0.5 * (a3_1 * f3_1_t13);
+    let n3012 = F4_1 + 0.5 * (a3_1 * f3_1_t14);
     store(&a[237], s3);
-    store(&a[791], n3000);
-    store(&a[792], n3002);
-    store(&a[793], n3019);
-    store(&a[794], n3020);
-    store(&a[795], n3022);
-    store(&a[796], n3023);
-    store(&a[797], n3025);
+    store(&a[796], n3000);
+    store(&a[797], n3002);
+    store(&a[798], n3010);
+    store(&a[799], n3011);
+    store(&a[800], n3012);
 }
-/// Task 51 `down_3.2`: 39 operations (estimate).
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 57 `down_3.2`: 29 operations (estimate).
+pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_2 = load(&a[123]);
     let a3_3 = load(&a[124]);
     let a3_4 = load(&a[125]);
     let a3_5 = load(&a[126]);
-    let a3_6 = load(&a[127]);
-    let a3_7 = load(&a[128]);
+    let f3_1_t13 = load(&a[370]);
+    let f3_1_t14 = load(&a[371]);
+    let f3_2_t2 = load(&a[376]);
+    let f3_2_1 = load(&a[377]);
+    let f3_3_t2 = load(&a[379]);
     let f3_3_2 = load(&a[380]);
     let f3_4_t5 = load(&a[385]);
     let f3_4_0 = load(&a[386]);
@@ -2645,6 +2743,26 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     let f3_5_t1 = load(&a[388]);
     let f3_5_0 = load(&a[389]);
     let f3_5_2 = load(&a[390]);
+    let n3010 = load(&a[798]);
+    let n3011 = load(&a[799]);
+    let n3012 = load(&a[800]);
+    let n3039 = n3012 - 0.5 * (a3_2 * f3_1_t14) + a3_3 * f3_3_2 + 0.5 * (a3_4 * f3_4_t5);
+    let n3043 = a3_5 * f3_5_2;
+    let n3044 = n3010 - 0.5 * (a3_2 * f3_2_t2) - 0.5 * (a3_3 * f3_3_t2) + a3_4 * f3_4_0
+        + a3_5 * f3_5_0;
+    let n3045 = n3011 + a3_2 * f3_2_1 - 0.5 * (a3_3 * f3_1_t13) + a3_4 * f3_4_1
+        + 0.5 * (a3_5 * f3_5_t1);
+    store(&a[801], n3039);
+    store(&a[802], n3043);
+    store(&a[803], n3044);
+    store(&a[804], n3045);
+}
+/// Task 58 `down_3.3`: 29 operations (estimate).
+pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_6 = load(&a[127]);
+    let a3_7 = load(&a[128]);
+    let a3_8 = load(&a[129]);
+    let f3_5_0 = load(&a[389]);
     let f3_6_t3 = load(&a[393]);
     let f3_6_1 = load(&a[394]);
     let f3_6_2 = load(&a[395]);
@@ -2653,42 +2771,50 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     let f3_7_1 = load(&a[400]);
     let f3_7_2 = load(&a[401]);
     let f3_7_5 = load(&a[402]);
-    let n3000 = load(&a[791]);
-    let n3019 = load(&a[793]);
-    let n3020 = load(&a[794]);
-    let n3022 = load(&a[795]);
-    let n3023 = load(&a[796]);
-    let n3025 = load(&a[797]);
-    let n3060 = a3_7 * f3_5_0;
-    let n3061 = a3_7 * f3_7_5;
-    let n3063 = n3019 - 0.5 * n3023 + a3_4 * f3_4_0 + a3_5 * f3_5_0
-        + 0.5 * (a3_6 * f3_6_t3) - 0.5 * (a3_7 * f3_7_t1);
-    let n3064 = n3020 - 0.5 * n3025 + a3_4 * f3_4_1 + 0.5 * (a3_5 * f3_5_t1)
-        + a3_6 * f3_6_1 + a3_7 * f3_7_1;
-    let n3065 = n3022 + a3_3 * f3_3_2 + 0.5 * (a3_4 * f3_4_t5) + a3_5 * f3_5_2
-        + a3_6 * f3_6_2 + a3_7 * f3_7_2;
+    let f3_8_t2 = load(&a[404]);
+    let f3_8_0 = load(&a[407]);
+    let f3_8_2 = load(&a[408]);
+    let f3_8_3 = load(&a[409]);
+    let F4_4 = load(&a[794]);
+    let n3000 = load(&a[796]);
+    let n3002 = load(&a[797]);
+    let n3039 = load(&a[801]);
+    let n3043 = load(&a[802]);
+    let n3044 = load(&a[803]);
+    let n3045 = load(&a[804]);
+    let n3063 = n3044 + 0.5 * (a3_6 * f3_6_t3) - 0.5 * (a3_7 * f3_7_t1);
+    let n3064 = n3045 + a3_6 * f3_6_1 + a3_7 * f3_7_1;
+    let n3065 = n3039 + n3043 + a3_6 * f3_6_2 + a3_7 * f3_7_2;
     let n3066 = n3000 + 0.5 * (a3_7 * f3_7_t2);
-    store(&a[798], n3060);
-    store(&a[799], n3061);
-    store(&a[800], n3063);
-    store(&a[801], n3064);
-    store(&a[802], n3065);
-    store(&a[803], n3066);
+    let n3067 = n3002 + a3_7 * f3_5_0;
+    let n3068 = F4_4 + a3_7 * f3_7_5;
+    let n3069 = a3_8 * f3_8_0;
+    let n3071 = 0.5 * (a3_8 * f3_7_t1);
+    let n3072 = a3_8 * f3_8_2;
+    let n3073 = a3_8 * f3_8_3;
+    let n3075 = 0.5 * (a3_8 * f3_8_t2);
+    store(&a[805], n3063);
+    store(&a[806], n3064);
+    store(&a[807], n3065);
+    store(&a[808], n3066);
+    store(&a[809], n3067);
+    store(&a[810], n3068);
+    store(&a[811], n3069);
+    store(&a[812], n3071);
+    store(&a[813], n3072);
+    store(&a[814], n3073);
+    store(&a[815], n3075);
 }
-/// Task 52 `down_3.3`: 37 operations (estimate).
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 59 `down_3.4`: 28 operations (estimate).
+pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     let kd3 = load(&a[38]);
     let a3_8 = load(&a[129]);
     let a3_9 = load(&a[130]);
     let a3_10 = load(&a[131]);
     let s3 = load(&a[237]);
     let X3_52 = load(&a[322]);
-    let f3_7_t1 = load(&a[396]);
     let f3_7_2 = load(&a[401]);
-    let f3_8_t2 = load(&a[404]);
     let f3_8_0 = load(&a[407]);
-    let f3_8_2 = load(&a[408]);
-    let f3_8_3 = load(&a[409]);
     let f3_8_5 = load(&a[410]);
     let f3_9_t1 = load(&a[411]);
     let f3_9_0 = load(&a[412]);
@@ -2696,32 +2822,35 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     let f3_9_3 = load(&a[414]);
     let f3_9_4 = load(&a[415]);
     let f3_10_3 = load(&a[416]);
-    let F4_4 = load(&a[789]);
-    let n3002 = load(&a[792]);
-    let n3060 = load(&a[798]);
-    let n3061 = load(&a[799]);
-    let n3063 = load(&a[800]);
-    let n3064 = load(&a[801]);
-    let n3065 = load(&a[802]);
-    let n3066 = load(&a[803]);
-    let F3_2 = n3065 + a3_8 * f3_8_2;
-    let F3_0 = n3063 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
-    let F3_1 = n3064 + 0.5 * (a3_8 * f3_7_t1) + a3_9 * f3_9_1;
-    let F3_3 = n3066 + a3_8 * f3_8_3 + a3_9 * f3_9_3 + a3_10 * f3_10_3;
-    let F3_4 = n3002 + n3060 + 0.5 * (a3_8 * f3_8_t2) + a3_9 * f3_9_4 + a3_10 * f3_7_2;
-    let F3_5 = F4_4 + n3061 + a3_8 * f3_8_5 + 0.5 * (a3_9 * f3_9_t1) + a3_10 * f3_8_0;
+    let n3063 = load(&a[805]);
+    let n3064 = load(&a[806]);
+    let n3065 = load(&a[807]);
+    let n3066 = load(&a[808]);
+    let n3067 = load(&a[809]);
+    let n3068 = load(&a[810]);
+    let n3069 = load(&a[811]);
+    let n3071 = load(&a[812]);
+    let n3072 = load(&a[813]);
+    let n3073 = load(&a[814]);
+    let n3075 = load(&a[815]);
+    let F3_2 = n3065 + n3072;
+    let F3_0 = n3063 + n3069 + a3_9 * f3_9_0;
+    let F3_1 = n3064 + n3071 + a3_9 * f3_9_1;
+    let F3_3 = n3066 + n3073 + a3_9 * f3_9_3 + a3_10 * f3_10_3;
+    let F3_4 = n3067 + n3075 + a3_9 * f3_9_4 + a3_10 * f3_7_2;
+    let F3_5 = n3068 + a3_8 * f3_8_5 + 0.5 * (a3_9 * f3_9_t1) + a3_10 * f3_8_0;
     let tau3_t3 = X3_52 * F3_5 - F3_1;
     let tau3 = tau3_t3 - kd3 * s3;
-    store(&a[804], F3_2);
-    store(&a[805], F3_0);
-    store(&a[806], F3_3);
-    store(&a[807], F3_4);
-    store(&a[808], F3_5);
-    store(&a[809], tau3_t3);
+    store(&a[816], F3_2);
+    store(&a[817], F3_0);
+    store(&a[818], F3_3);
+    store(&a[819], F3_4);
+    store(&a[820], F3_5);
+    store(&a[821], tau3_t3);
     store(&a[164], tau3);
 }
-/// Task 53 `down_2.1`: 37 operations (estimate).
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 60 `down_2.1`: 37 operations (estimate).
+pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     let a2_1 = load(&a[112]);
     let a2_2 = load(&a[113]);
     let f2_1_t11 = load(&a[281]);
@@ -2731,12 +2860,12 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     let f2_2_1 = load(&a[287]);
     let X3_01 = load(&a[320]);
     let X3_00 = load(&a[321]);
-    let F3_2 = load(&a[804]);
-    let F3_0 = load(&a[805]);
-    let F3_3 = load(&a[806]);
-    let F3_4 = load(&a[807]);
-    let F3_5 = load(&a[808]);
-    let tau3_t3 = load(&a[809]);
+    let F3_2 = load(&a[816]);
+    let F3_0 = load(&a[817]);
+    let F3_3 = load(&a[818]);
+    let F3_4 = load(&a[819]);
+    let F3_5 = load(&a[820]);
+    let tau3_t3 = load(&a[821]);
     let tau3_t1 = X3_01 * F3_3;
     let tau3_t2 = X3_00 * F3_5;
     let n3134 = tau3_t1 + tau3_t2;
@@ -2748,16 +2877,16 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     let n3148 = 0.5 * (a2_2 * f2_2_t1);
     let n3149 = a2_2 * f2_2_1;
     let n3150 = a2_2 * f2_1_t12;
-    store(&a[810], n3134);
-    store(&a[811], n3143);
-    store(&a[812], n3144);
-    store(&a[813], n3146);
-    store(&a[814], n3148);
-    store(&a[815], n3149);
-    store(&a[816], n3150);
+    store(&a[822], n3134);
+    store(&a[823], n3143);
+    store(&a[824], n3144);
+    store(&a[825], n3146);
+    store(&a[826], n3148);
+    store(&a[827], n3149);
+    store(&a[828], n3150);
 }
-/// Task 54 `down_2.2`: 37 operations (estimate).
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 61 `down_2.2`: 37 operations (estimate).
+pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     let a2_3 = load(&a[114]);
     let a2_4 = load(&a[115]);
     let a2_5 = load(&a[116]);
@@ -2778,12 +2907,12 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     let f2_7_t2 = load(&a[306]);
     let f2_7_1 = load(&a[308]);
     let f2_7_2 = load(&a[309]);
-    let n3143 = load(&a[811]);
-    let n3144 = load(&a[812]);
-    let n3146 = load(&a[813]);
-    let n3148 = load(&a[814]);
-    let n3149 = load(&a[815]);
-    let n3150 = load(&a[816]);
+    let n3143 = load(&a[823]);
+    let n3144 = load(&a[824]);
+    let n3146 = load(&a[825]);
+    let n3148 = load(&a[826]);
+    let n3149 = load(&a[827]);
+    let n3150 = load(&a[828]);
     let n3182 = n3143 + n3148 + 0.5 * (a2_3 * f2_3_t2) + a2_4 * f2_4_0 + a2_5 * f2_5_0
         + 0.5 * (a2_6 * f2_6_t2);
     let n3183 = n3144 + n3149 - 0.5 * (a2_3 * f2_1_t11) + a2_4 * f2_4_1
@@ -2793,15 +2922,15 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     let n3186 = 0.5 * (a2_7 * f2_7_t2);
     let n3187 = a2_7 * f2_7_1;
     let n3188 = a2_7 * f2_7_2;
-    store(&a[817], n3182);
-    store(&a[818], n3183);
-    store(&a[819], n3184);
-    store(&a[820], n3186);
-    store(&a[821], n3187);
-    store(&a[822], n3188);
+    store(&a[829], n3182);
+    store(&a[830], n3183);
+    store(&a[831], n3184);
+    store(&a[832], n3186);
+    store(&a[833], n3187);
+    store(&a[834], n3188);
 }
-/// Task 55 `down_2.3`: 36 operations (estimate).
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 62 `down_2.3`: 36 operations (estimate).
+pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     let kd2 = load(&a[37]);
     let a2_7 = load(&a[118]);
     let a2_8 = load(&a[119]);
@@ -2820,14 +2949,14 @@ pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     let f2_9_t1 = load(&a[317]);
     let f2_9_1 = load(&a[318]);
     let f2_9_4 = load(&a[319]);
-    let F3_4 = load(&a[807]);
-    let n3134 = load(&a[810]);
-    let n3182 = load(&a[817]);
-    let n3183 = load(&a[818]);
-    let n3184 = load(&a[819]);
-    let n3186 = load(&a[820]);
-    let n3187 = load(&a[821]);
-    let n3188 = load(&a[822]);
+    let F3_4 = load(&a[819]);
+    let n3134 = load(&a[822]);
+    let n3182 = load(&a[829]);
+    let n3183 = load(&a[830]);
+    let n3184 = load(&a[831]);
+    let n3186 = load(&a[832]);
+    let n3187 = load(&a[833]);
+    let n3188 = load(&a[834]);
     let F2_2 = n3184 + n3188 + a2_8 * f2_8_2;
     let F2_0 = n3182 + n3186 + a2_8 * f2_8_0 - a2_9 * f2_7_2;
     let F2_1 = n3183 + n3187 + 0.5 * (a2_8 * f2_8_t1) + a2_9 * f2_9_1;
@@ -2836,22 +2965,22 @@ pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     let F2_5 = a2_7 * f2_7_5 - F3_4 + a2_8 * f2_8_5 + 0.5 * (a2_9 * f2_9_t1)
         + a2_10 * f2_8_0;
     let tau2 = F2_2 + X2_42 * F2_4 - kd2 * s2;
-    store(&a[823], F2_0);
-    store(&a[824], F2_1);
-    store(&a[825], F2_5);
+    store(&a[835], F2_0);
+    store(&a[836], F2_1);
+    store(&a[837], F2_5);
     store(&a[163], tau2);
 }
-/// Task 56 `down_1`: 10 operations (estimate).
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 63 `down_1`: 10 operations (estimate).
+pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[36]);
     let a1_2 = load(&a[103]);
     let qddr1 = load(&a[229]);
     let s1 = load(&a[230]);
     let X2_01 = load(&a[247]);
     let X2_00 = load(&a[248]);
-    let F2_0 = load(&a[823]);
-    let F2_1 = load(&a[824]);
-    let F2_5 = load(&a[825]);
+    let F2_0 = load(&a[835]);
+    let F2_1 = load(&a[836]);
+    let F2_5 = load(&a[837]);
     let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - 0.4318 * (X2_00 * F2_5) + a1_2 * qddr1;
     let tau1 = F1_1 - kd1 * s1;
     store(&a[162], tau1);
@@ -2861,7 +2990,7 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "puma560",
     preset: "fine",
-    grain_ops: 44,
+    grain_ops: 38,
     dof: 6,
     arena_len: ARENA_LEN,
     tasks: &[
@@ -2896,316 +3025,358 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..4",
-            cost: 50,
-            preds: &[(1, 7), (4, 12)],
+            name: "f_2^1..3",
+            cost: 30,
+            preds: &[(1, 6), (4, 9)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_2^4..5",
+            cost: 33,
+            preds: &[(1, 6), (4, 10)],
+            run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_2^8..9",
             cost: 43,
             preds: &[(1, 9), (4, 13)],
-            run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
+            run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^5..7",
-            cost: 42,
-            preds: &[(1, 10), (2, 1), (4, 13)],
-            run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_2^6..7",
+            cost: 29,
+            preds: &[(1, 9), (2, 1), (4, 11)],
+            run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_2^10",
             cost: 5,
             preds: &[(1, 2), (4, 2)],
-            run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
+            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_3.2",
             cost: 38,
             preds: &[(1, 9), (2, 10)],
-            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
+            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_4.1",
             cost: 33,
-            preds: &[(2, 3), (9, 1)],
-            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 3), (10, 1)],
+            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_3.3",
             cost: 37,
-            preds: &[(1, 6), (2, 9), (9, 11)],
-            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 6), (2, 9), (10, 11)],
+            run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_3",
             cost: 55,
-            preds: &[(2, 5), (9, 10), (11, 5)],
-            run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 5), (10, 10), (12, 5)],
+            run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_3^1..4",
             cost: 46,
-            preds: &[(11, 6), (12, 12)],
-            run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(12, 6), (13, 12)],
+            run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_3^9",
+            cost: 34,
+            preds: &[(2, 1), (10, 4), (12, 9), (13, 12)],
+            run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_3^5..7",
             cost: 48,
-            preds: &[(2, 1), (9, 1), (11, 10), (12, 14)],
-            run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 1), (10, 1), (12, 10), (13, 14)],
+            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^8..9",
-            cost: 60,
-            preds: &[(2, 1), (9, 4), (11, 12), (12, 21)],
-            run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_3^8",
+            cost: 26,
+            preds: &[(12, 10), (13, 11)],
+            run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_3^10",
             cost: 11,
-            preds: &[(11, 4), (12, 5)],
-            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(12, 4), (13, 5)],
+            run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_4.2",
             cost: 33,
-            preds: &[(2, 2), (9, 7), (10, 7)],
-            run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 2), (10, 7), (11, 7)],
+            run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_4.3",
             cost: 32,
-            preds: &[(9, 2), (10, 7), (11, 5), (17, 9)],
-            run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(10, 2), (11, 7), (12, 5), (19, 9)],
+            run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_5.1",
-            cost: 39,
-            preds: &[(9, 1), (10, 5), (17, 5), (18, 2)],
-            run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_6.1",
-            cost: 36,
-            preds: &[(18, 1), (19, 6)],
-            run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
+            cost: 26,
+            preds: &[(11, 2), (19, 4), (20, 2)],
+            run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_4",
             cost: 57,
-            preds: &[(9, 1), (10, 3), (17, 9), (18, 5), (19, 2)],
-            run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(10, 1), (11, 3), (19, 9), (20, 5), (21, 2)],
+            run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^1..4",
             cost: 43,
-            preds: &[(10, 1), (17, 1), (18, 6), (21, 11)],
-            run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(11, 1), (19, 1), (20, 6), (22, 11)],
+            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^7",
             cost: 35,
-            preds: &[(9, 2), (10, 1), (11, 2), (17, 1), (18, 6), (19, 4), (21, 10)],
-            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(10, 2), (11, 1), (12, 2), (19, 1), (20, 6), (21, 4), (22, 10)],
+            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^5..6",
             cost: 29,
-            preds: &[(18, 6), (21, 11)],
-            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(20, 6), (22, 11)],
+            run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^8..9",
             cost: 51,
-            preds: &[(11, 2), (18, 10), (19, 3), (21, 18)],
-            run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(12, 2), (20, 10), (21, 3), (22, 18)],
+            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^10",
             cost: 23,
-            preds: &[(9, 2), (11, 2), (17, 2), (18, 3), (19, 3), (21, 4)],
-            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(10, 2), (12, 2), (19, 2), (20, 3), (21, 3), (22, 4)],
+            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_5.2",
-            cost: 39,
-            preds: &[(9, 2), (10, 1), (11, 1), (17, 5), (18, 3), (19, 11)],
-            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
+            cost: 26,
+            preds: &[(10, 2), (11, 3), (19, 5), (21, 3)],
+            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_6.1",
+            cost: 36,
+            preds: &[(20, 1), (21, 2), (28, 4)],
+            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_5.3",
+            cost: 26,
+            preds: &[(10, 1), (11, 1), (12, 1), (19, 1), (20, 3), (21, 6), (28, 10)],
+            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_5",
             cost: 53,
-            preds: &[(17, 1), (19, 11), (27, 12)],
-            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(19, 1), (21, 2), (28, 17), (30, 4)],
+            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^1..4",
             cost: 46,
-            preds: &[(20, 1), (27, 5), (28, 12)],
-            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(29, 1), (30, 5), (31, 12)],
+            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^9",
             cost: 41,
-            preds: &[(17, 2), (18, 1), (19, 2), (20, 1), (27, 9), (28, 17)],
-            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(19, 2), (20, 1), (28, 4), (29, 1), (30, 7), (31, 17)],
+            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^5..7",
-            cost: 59,
-            preds: &[(19, 2), (20, 1), (27, 11), (28, 20)],
-            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_5^5..6",
+            cost: 26,
+            preds: &[(28, 2), (29, 1), (30, 5), (31, 9)],
+            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_5^7",
+            cost: 33,
+            preds: &[(21, 1), (28, 2), (29, 1), (30, 8), (31, 15)],
+            run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^8",
             cost: 39,
-            preds: &[(17, 2), (19, 2), (27, 12), (28, 14)],
-            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(19, 2), (28, 4), (30, 10), (31, 14)],
+            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^10",
             cost: 39,
-            preds: &[(17, 2), (19, 5), (27, 8), (28, 10)],
-            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(19, 2), (21, 3), (28, 4), (30, 6), (31, 10)],
+            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_6.2",
             cost: 36,
-            preds: &[(19, 6), (20, 10), (27, 7)],
-            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(21, 3), (28, 7), (29, 10), (30, 3)],
+            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_6",
-            cost: 64,
-            preds: &[(19, 1), (20, 11), (27, 2), (28, 1), (34, 14)],
-            run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
+            name: "fshared_6.1",
+            cost: 32,
+            preds: &[(28, 2), (29, 11), (31, 1), (38, 12)],
+            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "fshared_6.2",
+            cost: 32,
+            preds: &[(28, 1), (29, 4), (30, 1), (38, 6), (39, 12)],
+            run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^1..4",
             cost: 43,
-            preds: &[(20, 1), (34, 6), (35, 12)],
-            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(29, 1), (38, 6), (39, 10), (40, 2)],
+            run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_6^9",
+            cost: 37,
+            preds: &[(30, 1), (31, 2), (38, 10), (39, 9), (40, 9)],
+            run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^7",
             cost: 33,
-            preds: &[(20, 2), (27, 1), (28, 2), (31, 1), (34, 8), (35, 12)],
-            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(29, 2), (30, 1), (31, 2), (35, 1), (38, 8), (39, 7), (40, 5)],
+            run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^5..6",
             cost: 29,
-            preds: &[(34, 5), (35, 12)],
-            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(38, 5), (39, 7), (40, 5)],
+            run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.1",
             cost: 31,
-            preds: &[(20, 1), (35, 3), (36, 7), (38, 2)],
-            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(29, 1), (39, 2), (40, 1), (41, 7), (44, 2)],
+            run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^8..9",
-            cost: 63,
-            preds: &[(27, 1), (28, 2), (34, 11), (35, 22)],
-            run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_6^8",
+            cost: 26,
+            preds: &[(30, 1), (38, 7), (39, 4), (40, 10)],
+            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^10",
             cost: 39,
-            preds: &[(19, 1), (20, 2), (27, 2), (28, 2), (34, 8), (35, 10)],
-            run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(28, 2), (29, 2), (30, 1), (31, 2), (38, 8), (39, 6), (40, 4)],
+            run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.2",
             cost: 31,
-            preds: &[(35, 3), (37, 5), (38, 4), (39, 5), (40, 3)],
-            run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(40, 3), (43, 5), (44, 4), (45, 5), (46, 3)],
+            run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.3",
             cost: 31,
-            preds: &[(35, 2), (39, 1), (40, 5), (41, 4), (42, 9)],
-            run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(40, 2), (42, 5), (45, 1), (47, 4), (48, 9)],
+            run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.1",
             cost: 38,
-            preds: &[(19, 1), (20, 2), (28, 2), (29, 6), (43, 5)],
-            run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(21, 1), (29, 2), (31, 2), (32, 6), (49, 5)],
+            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.2",
             cost: 38,
-            preds: &[(28, 2), (29, 2), (31, 10), (32, 2), (43, 1), (44, 6)],
-            run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(31, 2), (32, 2), (34, 5), (35, 5), (36, 2), (49, 1), (50, 6)],
+            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.3",
             cost: 36,
-            preds: &[(28, 1), (30, 5), (32, 3), (33, 4), (44, 1), (45, 9)],
-            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(31, 1), (33, 5), (36, 3), (37, 4), (50, 1), (51, 9)],
+            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_4.1",
             cost: 36,
-            preds: &[(10, 1), (19, 2), (21, 2), (22, 5), (46, 5)],
-            run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(11, 1), (21, 2), (22, 2), (23, 5), (52, 5)],
+            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_4.2",
             cost: 36,
-            preds: &[(21, 3), (22, 2), (23, 5), (24, 6), (25, 1), (46, 1), (47, 6)],
-            run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(22, 3), (23, 2), (24, 5), (25, 6), (26, 1), (52, 1), (53, 6)],
+            run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_4.3",
             cost: 36,
-            preds: &[(21, 4), (25, 6), (26, 2), (47, 1), (48, 9)],
-            run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(22, 4), (26, 6), (27, 2), (53, 1), (54, 9)],
+            run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.1",
-            cost: 39,
-            preds: &[(2, 1), (10, 2), (12, 2), (13, 4), (49, 5)],
-            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
+            cost: 29,
+            preds: &[(2, 1), (11, 2), (13, 2), (14, 1), (55, 5)],
+            run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.2",
-            cost: 39,
-            preds: &[(12, 3), (13, 4), (14, 8), (50, 6)],
-            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
+            cost: 29,
+            preds: &[(13, 3), (14, 7), (16, 2), (56, 3)],
+            run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.3",
-            cost: 37,
-            preds: &[(2, 1), (12, 3), (15, 9), (16, 1), (49, 1), (50, 2), (51, 6)],
-            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
+            cost: 29,
+            preds: &[(13, 4), (16, 6), (17, 3), (55, 1), (56, 2), (57, 4)],
+            run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_3.4",
+            cost: 28,
+            preds: &[(2, 1), (13, 2), (15, 5), (17, 1), (18, 1), (56, 1), (58, 11)],
+            run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.1",
             cost: 37,
-            preds: &[(2, 2), (4, 2), (5, 3), (52, 6)],
-            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 2), (4, 2), (5, 3), (59, 6)],
+            run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.2",
             cost: 37,
-            preds: &[(4, 3), (5, 5), (7, 7), (53, 6)],
-            run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(4, 3), (5, 2), (6, 5), (8, 5), (60, 6)],
+            run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.3",
             cost: 36,
-            preds: &[(1, 2), (4, 3), (6, 7), (7, 1), (52, 1), (53, 1), (54, 6)],
-            run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 2), (4, 3), (7, 7), (8, 1), (59, 1), (60, 1), (61, 6)],
+            run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_1",
             cost: 10,
-            preds: &[(0, 2), (1, 2), (55, 3)],
-            run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 2), (1, 2), (62, 3)],
+            run: |a| task_63(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[

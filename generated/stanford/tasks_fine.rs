@@ -4,7 +4,7 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 815;
+pub const ARENA_LEN: usize = 821;
 /// Task 0 `up_1`: 7 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
@@ -270,12 +270,11 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[310], f2_7_t1);
     store(&a[323], f2_9_1);
 }
-/// Task 6 `f_2^1..4`: 49 operations (estimate).
+/// Task 6 `f_2^1..3`: 36 operations (estimate).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[52]);
     let p2_2 = load(&a[53]);
     let p2_3 = load(&a[54]);
-    let p2_4 = load(&a[55]);
     let qddr2 = load(&a[232]);
     let s2 = load(&a[233]);
     let wd2_0 = load(&a[255]);
@@ -289,10 +288,7 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let f2_1_t5 = load(&a[273]);
     let f2_1_t6 = load(&a[274]);
     let f2_1_t7 = load(&a[275]);
-    let f2_1_t9 = load(&a[277]);
     let adot2_1_t2 = load(&a[285]);
-    let f2_4_t1 = load(&a[294]);
-    let f2_4_t2 = load(&a[295]);
     let f2_1_t14 = f2_1_t5 + f2_1_t6;
     let f2_1_0 = wd2_0 + 0.5 * (f2_1_t1 + f2_1_t2);
     let adot2_1_t1 = e2_t1 * f2_1_0;
@@ -308,10 +304,6 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let adot2_3_t1 = e2_t1 * f2_3_t1;
     let adot2_3_t2 = e2_2 * f2_3_2;
     let adot2_3 = -(p2_3 * (-0.5 * adot2_3_t1 - adot2_1_t2 + adot2_3_t2));
-    let f2_4_t4 = f2_4_t2 + (-2.0 * f2_1_t9 - f2_4_t1);
-    let f2_4_0 = qddr2 - f2_1_t4;
-    let f2_4_1 = wd2_0 + f2_1_t2;
-    let adot2_4 = -(p2_4 * (s2 * f2_4_1 - e2_t1 * f2_4_0 + 0.5 * (e2_2 * f2_4_t4)));
     store(&a[282], f2_1_t14);
     store(&a[283], f2_1_0);
     store(&a[284], adot2_1_t1);
@@ -323,27 +315,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[291], f2_3_2);
     store(&a[292], adot2_3_t1);
     store(&a[293], adot2_3_t2);
-    store(&a[297], f2_4_t4);
-    store(&a[298], f2_4_0);
-    store(&a[299], f2_4_1);
     store(&a[178], adot2_1);
     store(&a[179], adot2_2);
     store(&a[180], adot2_3);
-    store(&a[181], adot2_4);
 }
-/// Task 7 `f_2^5..7`: 49 operations (estimate).
+/// Task 7 `f_2^4..6`: 45 operations (estimate).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_4 = load(&a[55]);
     let p2_5 = load(&a[56]);
     let p2_6 = load(&a[57]);
-    let p2_7 = load(&a[58]);
+    let qddr2 = load(&a[232]);
     let s2 = load(&a[233]);
     let wd2_0 = load(&a[255]);
     let wd2_t6 = load(&a[258]);
-    let wd2_5 = load(&a[263]);
     let e2_t1 = load(&a[264]);
     let e2_2 = load(&a[265]);
-    let e2_3 = load(&a[266]);
-    let e2_5 = load(&a[267]);
     let f2_1_t1 = load(&a[269]);
     let f2_1_t2 = load(&a[270]);
     let f2_1_t4 = load(&a[272]);
@@ -352,14 +338,15 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let f2_1_t7 = load(&a[275]);
     let f2_1_t9 = load(&a[277]);
     let f2_1_t11 = load(&a[279]);
-    let f2_1_t12 = load(&a[280]);
     let f2_4_t1 = load(&a[294]);
     let f2_4_t2 = load(&a[295]);
     let f2_4_t3 = load(&a[296]);
     let f2_5_t1 = load(&a[300]);
     let f2_6_2 = load(&a[309]);
-    let f2_7_t1 = load(&a[310]);
-    let wd3_0 = load(&a[313]);
+    let f2_4_t4 = f2_4_t2 + (-2.0 * f2_1_t9 - f2_4_t1);
+    let f2_4_0 = qddr2 - f2_1_t4;
+    let f2_4_1 = wd2_0 + f2_1_t2;
+    let adot2_4 = -(p2_4 * (s2 * f2_4_1 - e2_t1 * f2_4_0 + 0.5 * (e2_2 * f2_4_t4)));
     let f2_5_t2 = f2_4_t3 - f2_5_t1;
     let f2_5_0 = 0.5 * (2.0 * f2_1_t6 - f2_1_t5 - f2_1_t7) - wd2_t6;
     let f2_5_2 = wd2_0 + 0.5 * (f2_1_t11 + (f2_1_t2 + 2.0 * f2_1_t1));
@@ -369,13 +356,9 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let f2_6_t1 = f2_5_t1 + 2.0 * f2_4_t1;
     let f2_6_1 = 0.5 * (f2_1_t7 - f2_1_t5) - wd2_t6;
     let adot2_6 = -(p2_6 * (s2 * f2_6_1 - 0.5 * (e2_t1 * f2_6_t1) + e2_2 * f2_6_2));
-    let f2_7_t2 = 0.308 * f2_1_t9 + f2_7_t1;
-    let f2_7_t3 = f2_4_t2 + (f2_5_t1 - f2_4_t1);
-    let f2_7_1 = f2_1_t12 - wd2_5;
-    let f2_7_5 = f2_1_t4 + wd3_0;
-    let adot2_7 = -(p2_7
-        * (s2 * f2_7_1 + 0.5 * (e2_2 * f2_7_t2) + 0.5 * (e2_3 * f2_7_t3)
-            + e2_5 * f2_7_5));
+    store(&a[297], f2_4_t4);
+    store(&a[298], f2_4_0);
+    store(&a[299], f2_4_1);
     store(&a[301], f2_5_t2);
     store(&a[303], f2_5_0);
     store(&a[304], f2_5_2);
@@ -383,19 +366,14 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[306], adot2_5_t2);
     store(&a[307], f2_6_t1);
     store(&a[308], f2_6_1);
-    store(&a[311], f2_7_t2);
-    store(&a[312], f2_7_t3);
-    store(&a[314], f2_7_1);
-    store(&a[315], f2_7_5);
+    store(&a[181], adot2_4);
     store(&a[182], adot2_5);
     store(&a[183], adot2_6);
-    store(&a[184], adot2_7);
 }
-/// Task 8 `f_2^8..10`: 45 operations (estimate).
+/// Task 8 `f_2^7..8`: 41 operations (estimate).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_7 = load(&a[58]);
     let p2_8 = load(&a[59]);
-    let p2_9 = load(&a[60]);
-    let p2_10 = load(&a[61]);
     let s2 = load(&a[233]);
     let wd2_0 = load(&a[255]);
     let wd2_t6 = load(&a[258]);
@@ -407,6 +385,7 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let e2_3 = load(&a[266]);
     let e2_5 = load(&a[267]);
     let f2_1_t2 = load(&a[270]);
+    let f2_1_t4 = load(&a[272]);
     let f2_1_t5 = load(&a[273]);
     let f2_1_t7 = load(&a[275]);
     let f2_1_t8 = load(&a[276]);
@@ -415,16 +394,50 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let f2_1_t12 = load(&a[280]);
     let f2_4_t1 = load(&a[294]);
     let f2_4_t2 = load(&a[295]);
-    let f2_4_t3 = load(&a[296]);
-    let f2_6_2 = load(&a[309]);
+    let f2_5_t1 = load(&a[300]);
     let f2_7_t1 = load(&a[310]);
-    let f2_9_1 = load(&a[323]);
+    let wd3_0 = load(&a[313]);
+    let f2_7_t2 = 0.308 * f2_1_t9 + f2_7_t1;
+    let f2_7_t3 = f2_4_t2 + (f2_5_t1 - f2_4_t1);
+    let f2_7_1 = f2_1_t12 - wd2_5;
+    let f2_7_5 = f2_1_t4 + wd3_0;
+    let adot2_7 = -(p2_7
+        * (s2 * f2_7_1 + 0.5 * (e2_2 * f2_7_t2) + 0.5 * (e2_3 * f2_7_t3)
+            + e2_5 * f2_7_5));
     let f2_8_0 = wd2_5 + 0.5 * (0.154 * f2_1_t2 - f2_1_t12);
     let f2_8_2 = wd2_t8 - wd2_t7 + 0.5 * (f2_1_t8 - 0.154 * f2_1_t5);
     let f2_8_3 = wd2_t6 + 0.5 * (f2_1_t5 - f2_1_t7);
     let f2_8_5 = wd2_0 + 0.5 * (f2_1_t2 - f2_1_t11);
     let adot2_8 = -(p2_8
         * (e2_2 * f2_8_2 - e2_t1 * f2_8_0 + e2_3 * f2_8_3 + e2_5 * f2_8_5));
+    store(&a[311], f2_7_t2);
+    store(&a[312], f2_7_t3);
+    store(&a[314], f2_7_1);
+    store(&a[315], f2_7_5);
+    store(&a[317], f2_8_0);
+    store(&a[318], f2_8_2);
+    store(&a[319], f2_8_3);
+    store(&a[320], f2_8_5);
+    store(&a[184], adot2_7);
+    store(&a[185], adot2_8);
+}
+/// Task 9 `f_2^9..10`: 21 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_9 = load(&a[60]);
+    let p2_10 = load(&a[61]);
+    let s2 = load(&a[233]);
+    let wd2_5 = load(&a[263]);
+    let e2_t1 = load(&a[264]);
+    let e2_3 = load(&a[266]);
+    let e2_5 = load(&a[267]);
+    let f2_1_t9 = load(&a[277]);
+    let f2_1_t12 = load(&a[280]);
+    let f2_4_t1 = load(&a[294]);
+    let f2_4_t2 = load(&a[295]);
+    let f2_4_t3 = load(&a[296]);
+    let f2_6_2 = load(&a[309]);
+    let f2_7_t1 = load(&a[310]);
+    let f2_9_1 = load(&a[323]);
     let f2_9_t1 = -0.308 * f2_1_t9 - f2_7_t1;
     let f2_9_t2 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
     let adot2_9 = -(p2_9
@@ -432,19 +445,14 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
             + 0.5 * (e2_5 * f2_9_t2)));
     let f2_10_5 = wd2_5 - f2_1_t12;
     let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_5 * f2_10_5));
-    store(&a[317], f2_8_0);
-    store(&a[318], f2_8_2);
-    store(&a[319], f2_8_3);
-    store(&a[320], f2_8_5);
     store(&a[321], f2_9_t1);
     store(&a[322], f2_9_t2);
     store(&a[324], f2_10_5);
-    store(&a[185], adot2_8);
     store(&a[186], adot2_9);
     store(&a[187], adot2_10);
 }
-/// Task 9 `fshared_3`: 22 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 10 `fshared_3`: 22 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qdr2 = load(&a[230]);
     let w2_0 = load(&a[251]);
@@ -489,8 +497,8 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[364], f3_8_t4);
     store(&a[365], f3_8_0);
 }
-/// Task 10 `f_3^1..5`: 45 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 11 `f_3^1..5`: 45 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[62]);
     let p3_2 = load(&a[63]);
     let p3_3 = load(&a[64]);
@@ -540,8 +548,8 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[191], adot3_4);
     store(&a[192], adot3_5);
 }
-/// Task 11 `f_3^6..7`: 35 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 12 `f_3^6..7`: 35 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let p3_6 = load(&a[67]);
     let p3_7 = load(&a[68]);
     let qdr2 = load(&a[230]);
@@ -586,8 +594,8 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[193], adot3_6);
     store(&a[194], adot3_7);
 }
-/// Task 12 `f_3^8..9`: 45 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 13 `f_3^8..9`: 45 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let p3_8 = load(&a[69]);
     let p3_9 = load(&a[70]);
     let qdr2 = load(&a[230]);
@@ -636,8 +644,8 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[195], adot3_8);
     store(&a[196], adot3_9);
 }
-/// Task 13 `f_3^10`: 27 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 14 `f_3^10`: 27 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let p3_10 = load(&a[71]);
     let e2_2 = load(&a[265]);
     let v3_4 = load(&a[328]);
@@ -670,8 +678,8 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[374], f3_10_4);
     store(&a[197], adot3_10);
 }
-/// Task 14 `up_4.2`: 36 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 15 `up_4.2`: 36 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qdr4 = load(&a[236]);
     let qddr4 = load(&a[237]);
@@ -746,8 +754,8 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[411], e4_4);
     store(&a[412], e4_5);
 }
-/// Task 15 `up_5.1`: 38 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 16 `up_5.1`: 38 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let qd2 = load(&a[7]);
     let qd4 = load(&a[9]);
@@ -799,8 +807,34 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[504], v5_5);
     store(&a[505], w5_1);
 }
-/// Task 16 `fshared_4`: 44 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 17 `up_6.1`: 26 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
+    let qd6 = load(&a[11]);
+    let q_d6 = load(&a[17]);
+    let qd_d6 = load(&a[23]);
+    let qdd_d6 = load(&a[29]);
+    let lambda6 = load(&a[35]);
+    let v4_t1 = load(&a[377]);
+    let v4_t2 = load(&a[378]);
+    let X5_01 = load(&a[494]);
+    let X5_00 = load(&a[495]);
+    let v5_2 = load(&a[500]);
+    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
+    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let v5_t1 = v4_t2 * X5_00 + v4_t1 * X5_01;
+    let X6_01 = q6.sin();
+    let X6_00 = q6.cos();
+    let v6_2 = qd6 + v5_2;
+    store(&a[242], qdr6);
+    store(&a[243], qddr6);
+    store(&a[497], v5_t1);
+    store(&a[607], X6_01);
+    store(&a[608], X6_00);
+    store(&a[609], v6_2);
+}
+/// Task 18 `fshared_4`: 44 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     let qdr4 = load(&a[236]);
     let w2_t1 = load(&a[252]);
     let w3_5 = load(&a[333]);
@@ -901,8 +935,8 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[474], f4_8_t2);
     store(&a[483], f4_9_t3);
 }
-/// Task 17 `f_4^8`: 44 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 19 `f_4^8`: 44 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let p4_8 = load(&a[79]);
     let v3_5 = load(&a[330]);
     let v4_2 = load(&a[381]);
@@ -957,8 +991,8 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[480], f4_8_5);
     store(&a[205], adot4_8);
 }
-/// Task 18 `f_4^9`: 45 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 20 `f_4^9`: 45 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let p4_9 = load(&a[80]);
     let v3_5 = load(&a[330]);
     let wd3_5 = load(&a[338]);
@@ -1016,8 +1050,8 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[487], f4_9_4);
     store(&a[206], adot4_9);
 }
-/// Task 19 `f_4^1..3`: 40 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 21 `f_4^1..3`: 40 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[72]);
     let p4_2 = load(&a[73]);
     let p4_3 = load(&a[74]);
@@ -1067,8 +1101,8 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[199], adot4_2);
     store(&a[200], adot4_3);
 }
-/// Task 20 `f_4^4..5`: 40 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 22 `f_4^4..5`: 40 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let p4_4 = load(&a[75]);
     let p4_5 = load(&a[76]);
     let v4_2 = load(&a[381]);
@@ -1110,8 +1144,8 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[201], adot4_4);
     store(&a[202], adot4_5);
 }
-/// Task 21 `f_4^6..7`: 55 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 23 `f_4^6..7`: 55 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     let p4_6 = load(&a[77]);
     let p4_7 = load(&a[78]);
     let qddr4 = load(&a[237]);
@@ -1178,8 +1212,8 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[203], adot4_6);
     store(&a[204], adot4_7);
 }
-/// Task 22 `f_4^10`: 39 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 24 `f_4^10`: 39 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let p4_10 = load(&a[81]);
     let v3_5 = load(&a[330]);
     let wd3_5 = load(&a[338]);
@@ -1224,8 +1258,8 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[493], f4_10_5);
     store(&a[207], adot4_10);
 }
-/// Task 23 `up_5.2`: 37 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 25 `up_5.2`: 37 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let qdr5 = load(&a[239]);
     let qddr5 = load(&a[240]);
     let w3_5 = load(&a[333]);
@@ -1295,56 +1329,8 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[526], e5_3);
     store(&a[527], e5_5);
 }
-/// Task 24 `up_6.1`: 39 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let qd6 = load(&a[11]);
-    let q_d6 = load(&a[17]);
-    let qd_d6 = load(&a[23]);
-    let qdd_d6 = load(&a[29]);
-    let lambda6 = load(&a[35]);
-    let v4_t1 = load(&a[377]);
-    let v4_t2 = load(&a[378]);
-    let v4_5 = load(&a[385]);
-    let X5_01 = load(&a[494]);
-    let X5_00 = load(&a[495]);
-    let v5_1 = load(&a[496]);
-    let v5_2 = load(&a[500]);
-    let v5_3 = load(&a[501]);
-    let w5_2 = load(&a[509]);
-    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let v5_t1 = v4_t2 * X5_00 + v4_t1 * X5_01;
-    let X6_01 = q6.sin();
-    let X6_00 = q6.cos();
-    let v6_2 = qd6 + v5_2;
-    let v6_t1 = v5_t1 * X6_00;
-    let v6_t2 = v5_1 * X6_01;
-    let v6_0 = v6_t2 - v6_t1;
-    let v6_1 = v5_t1 * X6_01 + v5_1 * X6_00;
-    let v6_3 = v5_3 * X6_00 + v4_5 * X6_01;
-    let v6_t3 = v5_3 * X6_01;
-    let v6_t4 = v4_5 * X6_00;
-    let v6_4 = v6_t4 - v6_t3;
-    let w6_2 = qdr6 + w5_2;
-    store(&a[242], qdr6);
-    store(&a[243], qddr6);
-    store(&a[497], v5_t1);
-    store(&a[607], X6_01);
-    store(&a[608], X6_00);
-    store(&a[609], v6_2);
-    store(&a[610], v6_t1);
-    store(&a[611], v6_t2);
-    store(&a[612], v6_0);
-    store(&a[613], v6_1);
-    store(&a[614], v6_3);
-    store(&a[615], v6_t3);
-    store(&a[616], v6_t4);
-    store(&a[617], v6_4);
-    store(&a[618], w6_2);
-}
-/// Task 25 `fshared_5`: 47 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 26 `fshared_5`: 47 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let v4_5 = load(&a[385]);
     let w4_5 = load(&a[397]);
     let f4_1_t4 = load(&a[416]);
@@ -1448,8 +1434,8 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[590], f5_8_t3);
     store(&a[591], f5_8_t4);
 }
-/// Task 26 `f_5^1..3`: 41 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 27 `f_5^1..3`: 41 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[82]);
     let p5_2 = load(&a[83]);
     let p5_3 = load(&a[84]);
@@ -1496,8 +1482,8 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[209], adot5_2);
     store(&a[210], adot5_3);
 }
-/// Task 27 `f_5^8`: 38 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 28 `f_5^8`: 38 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let p5_8 = load(&a[89]);
     let e4_5 = load(&a[412]);
     let f4_1_t4 = load(&a[416]);
@@ -1548,33 +1534,26 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[595], f5_8_5);
     store(&a[215], adot5_8);
 }
-/// Task 28 `f_5^4..6`: 45 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 29 `f_5^4..5`: 33 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let p5_4 = load(&a[85]);
     let p5_5 = load(&a[86]);
-    let p5_6 = load(&a[87]);
     let v5_2 = load(&a[500]);
     let w5_2 = load(&a[509]);
     let wd5_1 = load(&a[514]);
     let wd5_0 = load(&a[515]);
-    let wd5_2 = load(&a[518]);
     let e5_t1 = load(&a[523]);
     let e5_1 = load(&a[524]);
     let e5_2 = load(&a[525]);
     let f5_1_t5 = load(&a[532]);
     let f5_1_t6 = load(&a[533]);
-    let f5_1_t7 = load(&a[534]);
     let f5_1_t9 = load(&a[536]);
-    let f5_1_t10 = load(&a[537]);
     let f5_3_t1 = load(&a[553]);
     let f5_4_t1 = load(&a[557]);
     let f5_4_t2 = load(&a[558]);
     let f5_4_t3 = load(&a[559]);
-    let f5_4_t4 = load(&a[560]);
     let f5_4_t5 = load(&a[561]);
     let f5_5_0 = load(&a[566]);
-    let f5_6_t1 = load(&a[568]);
-    let f5_6_t2 = load(&a[569]);
     let f5_4_t6 = -2.0 * f5_4_t2 - f5_4_t5;
     let f5_4_0 = wd5_1 + 0.5 * (f5_4_t1 - f5_4_t3 - f5_1_t9);
     let f5_4_1 = wd5_0 + 0.5 * (f5_3_t1 + (f5_1_t5 + 2.0 * f5_1_t6));
@@ -1582,29 +1561,23 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let f5_5_t1 = f5_4_t5 + 2.0 * (v5_2 * w5_2);
     let f5_5_2 = wd5_0 + 0.5 * (f5_1_t5 - f5_3_t1);
     let adot5_5 = -(p5_5 * (0.5 * (e5_1 * f5_5_t1) - e5_t1 * f5_5_0 + e5_2 * f5_5_2));
-    let f5_6_t3 = f5_6_t2 + (f5_4_t4 + f5_6_t1);
-    let f5_6_1 = wd5_2 + f5_1_t10;
-    let f5_6_2 = wd5_1 - f5_1_t7;
-    let adot5_6 = -(p5_6 * (e5_1 * f5_6_1 - 0.5 * (e5_t1 * f5_6_t3) + e5_2 * f5_6_2));
     store(&a[562], f5_4_t6);
     store(&a[563], f5_4_0);
     store(&a[564], f5_4_1);
     store(&a[565], f5_5_t1);
     store(&a[567], f5_5_2);
-    store(&a[570], f5_6_t3);
-    store(&a[571], f5_6_1);
-    store(&a[572], f5_6_2);
     store(&a[211], adot5_4);
     store(&a[212], adot5_5);
-    store(&a[213], adot5_6);
 }
-/// Task 29 `f_5^7`: 36 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 30 `f_5^6..7`: 48 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_6 = load(&a[87]);
     let p5_7 = load(&a[88]);
     let wd4_5 = load(&a[406]);
     let e4_5 = load(&a[412]);
     let w5_2 = load(&a[509]);
     let wd5_1 = load(&a[514]);
+    let wd5_2 = load(&a[518]);
     let wd5_t7 = load(&a[520]);
     let wd5_t8 = load(&a[521]);
     let e5_t1 = load(&a[523]);
@@ -1614,7 +1587,9 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let e5_5 = load(&a[527]);
     let f5_1_t2 = load(&a[529]);
     let f5_1_t3 = load(&a[530]);
+    let f5_1_t7 = load(&a[534]);
     let f5_1_t8 = load(&a[535]);
+    let f5_1_t10 = load(&a[537]);
     let f5_1_t16 = load(&a[543]);
     let f5_1_t17 = load(&a[544]);
     let f5_1_t18 = load(&a[545]);
@@ -1631,6 +1606,10 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let f5_7_t9 = load(&a[581]);
     let f5_7_t10 = load(&a[582]);
     let f5_7_t11 = load(&a[583]);
+    let f5_6_t3 = f5_6_t2 + (f5_4_t4 + f5_6_t1);
+    let f5_6_1 = wd5_2 + f5_1_t10;
+    let f5_6_2 = wd5_1 - f5_1_t7;
+    let adot5_6 = -(p5_6 * (e5_1 * f5_6_1 - 0.5 * (e5_t1 * f5_6_t3) + e5_2 * f5_6_2));
     let f5_7_t7 = f5_1_t2 * f5_1_t3 + (w5_2 * f5_1_t2 - f5_7_t1) - f5_7_t3;
     let f5_7_t8 = f5_6_t2 + (f5_6_t1 - f5_4_t4);
     let f5_7_t12 = wd5_t8 - wd5_t7;
@@ -1641,16 +1620,20 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let adot5_7 = -(p5_7
         * (e5_1 * f5_7_1 - 0.5 * (e5_t1 * f5_7_t7) + e5_2 * f5_7_2
             + 0.5 * (e5_3 * f5_7_t8) + e4_5 * f5_5_0 + e5_5 * f5_7_5));
+    store(&a[570], f5_6_t3);
+    store(&a[571], f5_6_1);
+    store(&a[572], f5_6_2);
     store(&a[579], f5_7_t7);
     store(&a[580], f5_7_t8);
     store(&a[584], f5_7_t12);
     store(&a[585], f5_7_1);
     store(&a[586], f5_7_2);
     store(&a[587], f5_7_5);
+    store(&a[213], adot5_6);
     store(&a[214], adot5_7);
 }
-/// Task 30 `f_5^9`: 37 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 31 `f_5^9`: 37 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let p5_9 = load(&a[90]);
     let v4_5 = load(&a[385]);
     let e4_5 = load(&a[412]);
@@ -1702,8 +1685,8 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[600], f5_9_4);
     store(&a[216], adot5_9);
 }
-/// Task 31 `f_5^10`: 39 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 32 `f_5^10`: 39 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let p5_10 = load(&a[91]);
     let w4_5 = load(&a[397]);
     let wd4_5 = load(&a[406]);
@@ -1747,19 +1730,65 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[606], f5_10_5);
     store(&a[217], adot5_10);
 }
-/// Task 32 `up_6.2`: 38 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 33 `up_6.2`: 26 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let qdr6 = load(&a[242]);
-    let qddr6 = load(&a[243]);
     let v4_5 = load(&a[385]);
     let w4_5 = load(&a[397]);
-    let wd4_5 = load(&a[406]);
     let v5_1 = load(&a[496]);
     let v5_t1 = load(&a[497]);
     let v5_3 = load(&a[501]);
     let w5_1 = load(&a[505]);
     let w5_0 = load(&a[506]);
+    let w5_2 = load(&a[509]);
     let w5_3 = load(&a[512]);
+    let X6_01 = load(&a[607]);
+    let X6_00 = load(&a[608]);
+    let v6_t1 = v5_t1 * X6_00;
+    let v6_t2 = v5_1 * X6_01;
+    let v6_0 = v6_t2 - v6_t1;
+    let v6_1 = v5_t1 * X6_01 + v5_1 * X6_00;
+    let v6_3 = v5_3 * X6_00 + v4_5 * X6_01;
+    let v6_t3 = v5_3 * X6_01;
+    let v6_t4 = v4_5 * X6_00;
+    let v6_4 = v6_t4 - v6_t3;
+    let w6_2 = qdr6 + w5_2;
+    let w6_0 = w5_0 * X6_00 + w5_1 * X6_01;
+    let w6_t1 = w5_0 * X6_01;
+    let w6_t2 = w5_1 * X6_00;
+    let w6_1 = w6_t2 - w6_t1;
+    let w6_3 = w5_3 * X6_00 + w4_5 * X6_01;
+    let w6_t3 = w5_3 * X6_01;
+    let w6_t4 = w4_5 * X6_00;
+    let w6_4 = w6_t4 - w6_t3;
+    let n2075 = qdr6 * v5_1;
+    store(&a[610], v6_t1);
+    store(&a[611], v6_t2);
+    store(&a[612], v6_0);
+    store(&a[613], v6_1);
+    store(&a[614], v6_3);
+    store(&a[615], v6_t3);
+    store(&a[616], v6_t4);
+    store(&a[617], v6_4);
+    store(&a[618], w6_2);
+    store(&a[619], w6_0);
+    store(&a[620], w6_t1);
+    store(&a[621], w6_t2);
+    store(&a[622], w6_1);
+    store(&a[623], w6_3);
+    store(&a[624], w6_t3);
+    store(&a[625], w6_t4);
+    store(&a[626], w6_4);
+    store(&a[627], n2075);
+}
+/// Task 34 `up_6.3`: 25 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr6 = load(&a[242]);
+    let qddr6 = load(&a[243]);
+    let v4_5 = load(&a[385]);
+    let wd4_5 = load(&a[406]);
+    let v5_t1 = load(&a[497]);
+    let v5_3 = load(&a[501]);
     let wd5_1 = load(&a[514]);
     let wd5_0 = load(&a[515]);
     let wd5_2 = load(&a[518]);
@@ -1772,16 +1801,13 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let v6_3 = load(&a[614]);
     let v6_4 = load(&a[617]);
     let w6_2 = load(&a[618]);
-    let w6_0 = w5_0 * X6_00 + w5_1 * X6_01;
-    let w6_t1 = w5_0 * X6_01;
-    let w6_t2 = w5_1 * X6_00;
-    let w6_1 = w6_t2 - w6_t1;
-    let w6_3 = w5_3 * X6_00 + w4_5 * X6_01;
-    let w6_t3 = w5_3 * X6_01;
-    let w6_t4 = w4_5 * X6_00;
-    let w6_4 = w6_t4 - w6_t3;
+    let w6_0 = load(&a[619]);
+    let w6_1 = load(&a[622]);
+    let w6_3 = load(&a[623]);
+    let w6_4 = load(&a[626]);
+    let n2075 = load(&a[627]);
     let wd6_2 = qddr6 + wd5_2;
-    let wd6_t1 = wd5_0 + qdr6 * v5_1;
+    let wd6_t1 = wd5_0 + n2075;
     let wd6_t2 = wd5_1 + qdr6 * v5_t1;
     let wd6_t3 = wd5_3 + qdr6 * v4_5;
     let wd6_t4 = wd4_5 - qdr6 * v5_3;
@@ -1798,31 +1824,23 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let e6_2 = v6_2 - w6_2;
     let e6_3 = v6_3 - w6_3;
     let e6_4 = v6_4 - w6_4;
-    store(&a[619], w6_0);
-    store(&a[620], w6_t1);
-    store(&a[621], w6_t2);
-    store(&a[622], w6_1);
-    store(&a[623], w6_3);
-    store(&a[624], w6_t3);
-    store(&a[625], w6_t4);
-    store(&a[626], w6_4);
-    store(&a[627], wd6_2);
-    store(&a[628], wd6_0);
-    store(&a[629], wd6_t5);
-    store(&a[630], wd6_t6);
-    store(&a[631], wd6_1);
-    store(&a[632], wd6_3);
-    store(&a[633], wd6_t7);
-    store(&a[634], wd6_t8);
-    store(&a[635], wd6_4);
-    store(&a[636], e6_0);
-    store(&a[637], e6_1);
-    store(&a[638], e6_2);
-    store(&a[639], e6_3);
-    store(&a[640], e6_4);
+    store(&a[628], wd6_2);
+    store(&a[629], wd6_0);
+    store(&a[630], wd6_t5);
+    store(&a[631], wd6_t6);
+    store(&a[632], wd6_1);
+    store(&a[633], wd6_3);
+    store(&a[634], wd6_t7);
+    store(&a[635], wd6_t8);
+    store(&a[636], wd6_4);
+    store(&a[637], e6_0);
+    store(&a[638], e6_1);
+    store(&a[639], e6_2);
+    store(&a[640], e6_3);
+    store(&a[641], e6_4);
 }
-/// Task 33 `fshared_6`: 48 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 35 `fshared_6`: 48 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let v5_5 = load(&a[504]);
     let w5_5 = load(&a[513]);
     let f5_1_t2 = load(&a[529]);
@@ -1844,7 +1862,7 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let w6_t3 = load(&a[624]);
     let w6_t4 = load(&a[625]);
     let w6_4 = load(&a[626]);
-    let e6_0 = load(&a[636]);
+    let e6_0 = load(&a[637]);
     let f6_1_t1 = v6_t1 - v6_t2;
     let f6_1_t2 = v6_t3 - v6_t4;
     let f6_1_t3 = w6_t1 - w6_t2;
@@ -1883,69 +1901,65 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let f6_9_t1 = w5_5 * f6_1_t1;
     let f6_9_t4 = w5_5 * v6_0 + f6_7_t6;
     let f6_9_t5 = 2.0 * f6_1_t13;
-    store(&a[641], f6_1_t1);
-    store(&a[642], f6_1_t2);
-    store(&a[643], f6_1_t3);
-    store(&a[644], f6_1_t4);
-    store(&a[645], f6_1_t5);
-    store(&a[646], f6_1_t6);
-    store(&a[647], f6_1_t7);
-    store(&a[648], f6_1_t8);
-    store(&a[649], f6_1_t9);
-    store(&a[650], f6_1_t10);
-    store(&a[651], f6_1_t11);
-    store(&a[652], f6_1_t12);
-    store(&a[653], f6_1_t13);
-    store(&a[654], f6_1_t14);
-    store(&a[655], f6_1_t15);
-    store(&a[656], f6_1_t16);
-    store(&a[660], f6_2_t1);
-    store(&a[661], f6_2_t2);
-    store(&a[664], adot6_2_t1);
-    store(&a[665], f6_3_t1);
-    store(&a[668], f6_4_t1);
-    store(&a[669], f6_4_t2);
-    store(&a[670], f6_4_t3);
-    store(&a[674], f6_5_t1);
-    store(&a[675], f6_5_t2);
-    store(&a[676], f6_5_t3);
-    store(&a[678], f6_5_t5);
-    store(&a[684], f6_7_t1);
-    store(&a[687], f6_7_t4);
-    store(&a[688], f6_7_t5);
-    store(&a[689], f6_7_t6);
-    store(&a[694], f6_8_t1);
-    store(&a[695], f6_8_t2);
-    store(&a[696], f6_8_t3);
-    store(&a[697], f6_8_t4);
-    store(&a[703], f6_9_t1);
-    store(&a[706], f6_9_t4);
-    store(&a[707], f6_9_t5);
+    store(&a[642], f6_1_t1);
+    store(&a[643], f6_1_t2);
+    store(&a[644], f6_1_t3);
+    store(&a[645], f6_1_t4);
+    store(&a[646], f6_1_t5);
+    store(&a[647], f6_1_t6);
+    store(&a[648], f6_1_t7);
+    store(&a[649], f6_1_t8);
+    store(&a[650], f6_1_t9);
+    store(&a[651], f6_1_t10);
+    store(&a[652], f6_1_t11);
+    store(&a[653], f6_1_t12);
+    store(&a[654], f6_1_t13);
+    store(&a[655], f6_1_t14);
+    store(&a[656], f6_1_t15);
+    store(&a[657], f6_1_t16);
+    store(&a[661], f6_2_t1);
+    store(&a[662], f6_2_t2);
+    store(&a[665], adot6_2_t1);
+    store(&a[666], f6_3_t1);
+    store(&a[669], f6_4_t1);
+    store(&a[670], f6_4_t2);
+    store(&a[671], f6_4_t3);
+    store(&a[675], f6_5_t1);
+    store(&a[676], f6_5_t2);
+    store(&a[677], f6_5_t3);
+    store(&a[679], f6_5_t5);
+    store(&a[685], f6_7_t1);
+    store(&a[688], f6_7_t4);
+    store(&a[689], f6_7_t5);
+    store(&a[690], f6_7_t6);
+    store(&a[695], f6_8_t1);
+    store(&a[696], f6_8_t2);
+    store(&a[697], f6_8_t3);
+    store(&a[698], f6_8_t4);
+    store(&a[704], f6_9_t1);
+    store(&a[707], f6_9_t4);
+    store(&a[708], f6_9_t5);
 }
-/// Task 34 `f_6^1..4`: 49 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 36 `f_6^1..3`: 36 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
     let p6_3 = load(&a[94]);
-    let p6_4 = load(&a[95]);
-    let wd6_2 = load(&a[627]);
-    let wd6_0 = load(&a[628]);
-    let wd6_1 = load(&a[631]);
-    let e6_0 = load(&a[636]);
-    let e6_1 = load(&a[637]);
-    let e6_2 = load(&a[638]);
-    let f6_1_t5 = load(&a[645]);
-    let f6_1_t6 = load(&a[646]);
-    let f6_1_t7 = load(&a[647]);
-    let f6_1_t8 = load(&a[648]);
-    let f6_1_t9 = load(&a[649]);
-    let f6_1_t10 = load(&a[650]);
-    let f6_2_t1 = load(&a[660]);
-    let adot6_2_t1 = load(&a[664]);
-    let f6_3_t1 = load(&a[665]);
-    let f6_4_t1 = load(&a[668]);
-    let f6_4_t2 = load(&a[669]);
-    let f6_4_t3 = load(&a[670]);
+    let wd6_2 = load(&a[628]);
+    let wd6_0 = load(&a[629]);
+    let wd6_1 = load(&a[632]);
+    let e6_0 = load(&a[637]);
+    let e6_1 = load(&a[638]);
+    let e6_2 = load(&a[639]);
+    let f6_1_t5 = load(&a[646]);
+    let f6_1_t6 = load(&a[647]);
+    let f6_1_t7 = load(&a[648]);
+    let f6_1_t8 = load(&a[649]);
+    let f6_1_t9 = load(&a[650]);
+    let f6_1_t10 = load(&a[651]);
+    let f6_2_t1 = load(&a[661]);
+    let adot6_2_t1 = load(&a[665]);
+    let f6_3_t1 = load(&a[666]);
     let f6_1_t17 = f6_1_t7 + f6_1_t8;
     let f6_1_t18 = f6_1_t9 - f6_1_t10;
     let f6_1_0 = wd6_0 + 0.5 * (f6_1_t6 - f6_1_t5);
@@ -1957,48 +1971,47 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let f6_3_t2 = f6_3_t1 - f6_1_t8;
     let f6_3_2 = wd6_2 + 0.5 * (f6_1_t9 + f6_1_t10);
     let adot6_3 = -(p6_3 * (adot6_2_t1 + 0.5 * (e6_1 * f6_3_t2) + e6_2 * f6_3_2));
+    store(&a[658], f6_1_t17);
+    store(&a[659], f6_1_t18);
+    store(&a[660], f6_1_0);
+    store(&a[663], f6_2_t3);
+    store(&a[664], f6_2_1);
+    store(&a[667], f6_3_t2);
+    store(&a[668], f6_3_2);
+    store(&a[218], adot6_1);
+    store(&a[219], adot6_2);
+    store(&a[220], adot6_3);
+}
+/// Task 37 `f_6^4..6`: 46 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_4 = load(&a[95]);
+    let p6_5 = load(&a[96]);
+    let p6_6 = load(&a[97]);
+    let w6_1 = load(&a[622]);
+    let wd6_2 = load(&a[628]);
+    let wd6_0 = load(&a[629]);
+    let wd6_1 = load(&a[632]);
+    let e6_0 = load(&a[637]);
+    let e6_1 = load(&a[638]);
+    let e6_2 = load(&a[639]);
+    let f6_1_t1 = load(&a[642]);
+    let f6_1_t5 = load(&a[646]);
+    let f6_1_t6 = load(&a[647]);
+    let f6_1_t7 = load(&a[648]);
+    let f6_1_t8 = load(&a[649]);
+    let f6_1_t9 = load(&a[650]);
+    let f6_2_t1 = load(&a[661]);
+    let f6_4_t1 = load(&a[669]);
+    let f6_4_t2 = load(&a[670]);
+    let f6_4_t3 = load(&a[671]);
+    let f6_5_t1 = load(&a[675]);
+    let f6_5_t2 = load(&a[676]);
+    let f6_5_t3 = load(&a[677]);
+    let f6_5_t5 = load(&a[679]);
     let f6_4_t4 = f6_4_t3 + (2.0 * f6_4_t2 - f6_4_t1);
     let f6_4_0 = wd6_1 - f6_1_t8;
     let f6_4_1 = wd6_0 + f6_1_t6;
     let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + 0.5 * (e6_2 * f6_4_t4)));
-    store(&a[657], f6_1_t17);
-    store(&a[658], f6_1_t18);
-    store(&a[659], f6_1_0);
-    store(&a[662], f6_2_t3);
-    store(&a[663], f6_2_1);
-    store(&a[666], f6_3_t2);
-    store(&a[667], f6_3_2);
-    store(&a[671], f6_4_t4);
-    store(&a[672], f6_4_0);
-    store(&a[673], f6_4_1);
-    store(&a[218], adot6_1);
-    store(&a[219], adot6_2);
-    store(&a[220], adot6_3);
-    store(&a[221], adot6_4);
-}
-/// Task 35 `f_6^5..6`: 33 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_5 = load(&a[96]);
-    let p6_6 = load(&a[97]);
-    let w6_1 = load(&a[622]);
-    let wd6_2 = load(&a[627]);
-    let wd6_0 = load(&a[628]);
-    let wd6_1 = load(&a[631]);
-    let e6_0 = load(&a[636]);
-    let e6_1 = load(&a[637]);
-    let e6_2 = load(&a[638]);
-    let f6_1_t1 = load(&a[641]);
-    let f6_1_t5 = load(&a[645]);
-    let f6_1_t6 = load(&a[646]);
-    let f6_1_t7 = load(&a[647]);
-    let f6_1_t9 = load(&a[649]);
-    let f6_2_t1 = load(&a[660]);
-    let f6_4_t1 = load(&a[668]);
-    let f6_4_t2 = load(&a[669]);
-    let f6_5_t1 = load(&a[674]);
-    let f6_5_t2 = load(&a[675]);
-    let f6_5_t3 = load(&a[676]);
-    let f6_5_t5 = load(&a[678]);
     let f6_5_t4 = f6_5_t1 + (f6_5_t3 - f6_4_t2);
     let f6_5_0 = wd6_2 + 0.5 * (f6_2_t1 + f6_5_t5);
     let f6_5_2 = wd6_0 + 0.5 * (f6_5_t2 + (f6_1_t6 - 2.0 * f6_1_t5));
@@ -2007,17 +2020,21 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let f6_6_1 = wd6_2 + 0.5 * (f6_1_t9 + w6_1 * f6_1_t1);
     let f6_6_2 = wd6_1 + f6_1_t7;
     let adot6_6 = -(p6_6 * (0.5 * (e6_0 * f6_6_t1) + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    store(&a[677], f6_5_t4);
-    store(&a[679], f6_5_0);
-    store(&a[680], f6_5_2);
-    store(&a[681], f6_6_t1);
-    store(&a[682], f6_6_1);
-    store(&a[683], f6_6_2);
+    store(&a[672], f6_4_t4);
+    store(&a[673], f6_4_0);
+    store(&a[674], f6_4_1);
+    store(&a[678], f6_5_t4);
+    store(&a[680], f6_5_0);
+    store(&a[681], f6_5_2);
+    store(&a[682], f6_6_t1);
+    store(&a[683], f6_6_1);
+    store(&a[684], f6_6_2);
+    store(&a[221], adot6_4);
     store(&a[222], adot6_5);
     store(&a[223], adot6_6);
 }
-/// Task 36 `down_6.1`: 32 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 38 `down_6.1`: 32 operations (estimate).
+pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[11]);
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
@@ -2025,19 +2042,19 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let a6_4 = load(&a[155]);
     let a6_5 = load(&a[156]);
     let qdr6 = load(&a[242]);
-    let f6_1_t17 = load(&a[657]);
-    let f6_1_t18 = load(&a[658]);
-    let f6_1_0 = load(&a[659]);
-    let f6_2_t2 = load(&a[661]);
-    let f6_2_t3 = load(&a[662]);
-    let f6_2_1 = load(&a[663]);
-    let f6_3_t2 = load(&a[666]);
-    let f6_3_2 = load(&a[667]);
-    let f6_4_t4 = load(&a[671]);
-    let f6_4_0 = load(&a[672]);
-    let f6_4_1 = load(&a[673]);
-    let f6_5_t4 = load(&a[677]);
-    let f6_5_0 = load(&a[679]);
+    let f6_1_t17 = load(&a[658]);
+    let f6_1_t18 = load(&a[659]);
+    let f6_1_0 = load(&a[660]);
+    let f6_2_t2 = load(&a[662]);
+    let f6_2_t3 = load(&a[663]);
+    let f6_2_1 = load(&a[664]);
+    let f6_3_t2 = load(&a[667]);
+    let f6_3_2 = load(&a[668]);
+    let f6_4_t4 = load(&a[672]);
+    let f6_4_0 = load(&a[673]);
+    let f6_4_1 = load(&a[674]);
+    let f6_5_t4 = load(&a[678]);
+    let f6_5_0 = load(&a[680]);
     let s6 = qd6 - qdr6;
     let n2580 = a6_1 * f6_1_0 - 0.5 * (a6_2 * f6_2_t2) + 0.5 * (a6_3 * f6_2_t2)
         + a6_4 * f6_4_0;
@@ -2048,40 +2065,40 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let n2583 = a6_5 * f6_5_0;
     let n2585 = 0.5 * (a6_5 * f6_5_t4);
     store(&a[244], s6);
-    store(&a[717], n2580);
-    store(&a[718], n2581);
-    store(&a[719], n2582);
-    store(&a[720], n2583);
-    store(&a[721], n2585);
+    store(&a[718], n2580);
+    store(&a[719], n2581);
+    store(&a[720], n2582);
+    store(&a[721], n2583);
+    store(&a[722], n2585);
 }
-/// Task 37 `f_6^7`: 34 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 39 `f_6^7`: 34 operations (estimate).
+pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let p6_7 = load(&a[98]);
     let e5_5 = load(&a[527]);
     let f5_7_t12 = load(&a[584]);
     let v6_4 = load(&a[617]);
     let w6_1 = load(&a[622]);
     let w6_4 = load(&a[626]);
-    let wd6_2 = load(&a[627]);
-    let wd6_t5 = load(&a[629]);
-    let wd6_t6 = load(&a[630]);
-    let wd6_4 = load(&a[635]);
-    let e6_0 = load(&a[636]);
-    let e6_1 = load(&a[637]);
-    let e6_2 = load(&a[638]);
-    let e6_3 = load(&a[639]);
-    let e6_4 = load(&a[640]);
-    let f6_1_t1 = load(&a[641]);
-    let f6_1_t3 = load(&a[643]);
-    let f6_1_t8 = load(&a[648]);
-    let f6_1_t14 = load(&a[654]);
-    let f6_4_t1 = load(&a[668]);
-    let f6_4_t3 = load(&a[670]);
-    let f6_5_t3 = load(&a[676]);
-    let f6_5_t5 = load(&a[678]);
-    let f6_7_t1 = load(&a[684]);
-    let f6_7_t5 = load(&a[688]);
-    let f6_7_t6 = load(&a[689]);
+    let wd6_2 = load(&a[628]);
+    let wd6_t5 = load(&a[630]);
+    let wd6_t6 = load(&a[631]);
+    let wd6_4 = load(&a[636]);
+    let e6_0 = load(&a[637]);
+    let e6_1 = load(&a[638]);
+    let e6_2 = load(&a[639]);
+    let e6_3 = load(&a[640]);
+    let e6_4 = load(&a[641]);
+    let f6_1_t1 = load(&a[642]);
+    let f6_1_t3 = load(&a[644]);
+    let f6_1_t8 = load(&a[649]);
+    let f6_1_t14 = load(&a[655]);
+    let f6_4_t1 = load(&a[669]);
+    let f6_4_t3 = load(&a[671]);
+    let f6_5_t3 = load(&a[677]);
+    let f6_5_t5 = load(&a[679]);
+    let f6_7_t1 = load(&a[685]);
+    let f6_7_t5 = load(&a[689]);
+    let f6_7_t6 = load(&a[690]);
     let f6_7_t2 = v6_4 * f6_1_t3 + v6_4 * w6_1;
     let f6_7_t3 = f6_4_t3 - f6_4_t1 - f6_5_t3;
     let f6_7_1 = f5_7_t12 + 0.5 * (w6_4 * f6_1_t1 - f6_7_t5);
@@ -2091,48 +2108,48 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_7 = -(p6_7
         * (0.5 * (e6_0 * f6_7_t2) + e6_1 * f6_7_1 + e6_2 * f6_7_2
             + 0.5 * (e6_3 * f6_7_t3) + e6_4 * f6_7_4 + e5_5 * f6_7_5));
-    store(&a[685], f6_7_t2);
-    store(&a[686], f6_7_t3);
-    store(&a[690], f6_7_1);
-    store(&a[691], f6_7_2);
-    store(&a[692], f6_7_4);
-    store(&a[693], f6_7_5);
+    store(&a[686], f6_7_t2);
+    store(&a[687], f6_7_t3);
+    store(&a[691], f6_7_1);
+    store(&a[692], f6_7_2);
+    store(&a[693], f6_7_4);
+    store(&a[694], f6_7_5);
     store(&a[224], adot6_7);
 }
-/// Task 38 `f_6^8`: 38 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 40 `f_6^8`: 38 operations (estimate).
+pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     let p6_8 = load(&a[99]);
     let v5_5 = load(&a[504]);
     let wd5_5 = load(&a[522]);
     let e5_5 = load(&a[527]);
     let v6_3 = load(&a[614]);
     let w6_1 = load(&a[622]);
-    let wd6_2 = load(&a[627]);
-    let wd6_0 = load(&a[628]);
-    let wd6_3 = load(&a[632]);
-    let e6_0 = load(&a[636]);
-    let e6_1 = load(&a[637]);
-    let e6_2 = load(&a[638]);
-    let e6_3 = load(&a[639]);
-    let e6_4 = load(&a[640]);
-    let f6_1_t3 = load(&a[643]);
-    let f6_1_t6 = load(&a[646]);
-    let f6_1_t9 = load(&a[649]);
-    let f6_1_t11 = load(&a[651]);
-    let f6_1_t12 = load(&a[652]);
-    let f6_1_t13 = load(&a[653]);
-    let f6_1_t15 = load(&a[655]);
-    let f6_1_t16 = load(&a[656]);
-    let f6_2_t1 = load(&a[660]);
-    let f6_4_t2 = load(&a[669]);
-    let f6_5_t1 = load(&a[674]);
-    let f6_5_t2 = load(&a[675]);
-    let f6_5_t3 = load(&a[676]);
-    let f6_7_t4 = load(&a[687]);
-    let f6_8_t1 = load(&a[694]);
-    let f6_8_t2 = load(&a[695]);
-    let f6_8_t3 = load(&a[696]);
-    let f6_8_t4 = load(&a[697]);
+    let wd6_2 = load(&a[628]);
+    let wd6_0 = load(&a[629]);
+    let wd6_3 = load(&a[633]);
+    let e6_0 = load(&a[637]);
+    let e6_1 = load(&a[638]);
+    let e6_2 = load(&a[639]);
+    let e6_3 = load(&a[640]);
+    let e6_4 = load(&a[641]);
+    let f6_1_t3 = load(&a[644]);
+    let f6_1_t6 = load(&a[647]);
+    let f6_1_t9 = load(&a[650]);
+    let f6_1_t11 = load(&a[652]);
+    let f6_1_t12 = load(&a[653]);
+    let f6_1_t13 = load(&a[654]);
+    let f6_1_t15 = load(&a[656]);
+    let f6_1_t16 = load(&a[657]);
+    let f6_2_t1 = load(&a[661]);
+    let f6_4_t2 = load(&a[670]);
+    let f6_5_t1 = load(&a[675]);
+    let f6_5_t2 = load(&a[676]);
+    let f6_5_t3 = load(&a[677]);
+    let f6_7_t4 = load(&a[688]);
+    let f6_8_t1 = load(&a[695]);
+    let f6_8_t2 = load(&a[696]);
+    let f6_8_t3 = load(&a[697]);
+    let f6_8_t4 = load(&a[698]);
     let f6_8_t5 = f6_5_t1 - (f6_4_t2 + f6_5_t3);
     let f6_8_0 = wd5_5
         + 0.5 * (f6_8_t2 + (f6_7_t4 + (f6_1_t15 + f6_1_t16) - v6_3 * w6_1));
@@ -2144,47 +2161,47 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_8 = -(p6_8
         * (e6_0 * f6_8_0 - 0.5 * (e6_1 * f6_8_t4) + e6_2 * f6_8_2 + e6_3 * f6_8_3
             + 0.5 * (e6_4 * f6_8_t5) + e5_5 * f6_8_5));
-    store(&a[698], f6_8_t5);
-    store(&a[699], f6_8_0);
-    store(&a[700], f6_8_2);
-    store(&a[701], f6_8_3);
-    store(&a[702], f6_8_5);
+    store(&a[699], f6_8_t5);
+    store(&a[700], f6_8_0);
+    store(&a[701], f6_8_2);
+    store(&a[702], f6_8_3);
+    store(&a[703], f6_8_5);
     store(&a[225], adot6_8);
 }
-/// Task 39 `f_6^9`: 38 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 41 `f_6^9`: 38 operations (estimate).
+pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     let p6_9 = load(&a[100]);
     let e5_5 = load(&a[527]);
     let w6_1 = load(&a[622]);
-    let wd6_0 = load(&a[628]);
-    let wd6_1 = load(&a[631]);
-    let wd6_3 = load(&a[632]);
-    let wd6_t7 = load(&a[633]);
-    let wd6_t8 = load(&a[634]);
-    let e6_0 = load(&a[636]);
-    let e6_1 = load(&a[637]);
-    let e6_2 = load(&a[638]);
-    let e6_3 = load(&a[639]);
-    let e6_4 = load(&a[640]);
-    let f6_1_t2 = load(&a[642]);
-    let f6_1_t3 = load(&a[643]);
-    let f6_1_t5 = load(&a[645]);
-    let f6_1_t7 = load(&a[647]);
-    let f6_1_t11 = load(&a[651]);
-    let f6_1_t12 = load(&a[652]);
-    let f6_1_t14 = load(&a[654]);
-    let f6_3_t1 = load(&a[665]);
-    let f6_4_t1 = load(&a[668]);
-    let f6_4_t2 = load(&a[669]);
-    let f6_4_t3 = load(&a[670]);
-    let f6_5_t1 = load(&a[674]);
-    let f6_7_t1 = load(&a[684]);
-    let f6_8_t1 = load(&a[694]);
-    let f6_8_t3 = load(&a[696]);
-    let f6_8_t4 = load(&a[697]);
-    let f6_9_t1 = load(&a[703]);
-    let f6_9_t4 = load(&a[706]);
-    let f6_9_t5 = load(&a[707]);
+    let wd6_0 = load(&a[629]);
+    let wd6_1 = load(&a[632]);
+    let wd6_3 = load(&a[633]);
+    let wd6_t7 = load(&a[634]);
+    let wd6_t8 = load(&a[635]);
+    let e6_0 = load(&a[637]);
+    let e6_1 = load(&a[638]);
+    let e6_2 = load(&a[639]);
+    let e6_3 = load(&a[640]);
+    let e6_4 = load(&a[641]);
+    let f6_1_t2 = load(&a[643]);
+    let f6_1_t3 = load(&a[644]);
+    let f6_1_t5 = load(&a[646]);
+    let f6_1_t7 = load(&a[648]);
+    let f6_1_t11 = load(&a[652]);
+    let f6_1_t12 = load(&a[653]);
+    let f6_1_t14 = load(&a[655]);
+    let f6_3_t1 = load(&a[666]);
+    let f6_4_t1 = load(&a[669]);
+    let f6_4_t2 = load(&a[670]);
+    let f6_4_t3 = load(&a[671]);
+    let f6_5_t1 = load(&a[675]);
+    let f6_7_t1 = load(&a[685]);
+    let f6_8_t1 = load(&a[695]);
+    let f6_8_t3 = load(&a[697]);
+    let f6_8_t4 = load(&a[698]);
+    let f6_9_t1 = load(&a[704]);
+    let f6_9_t4 = load(&a[707]);
+    let f6_9_t5 = load(&a[708]);
     let f6_9_t2 = f6_1_t2 * f6_1_t3 + (f6_8_t4 + w6_1 * f6_1_t2);
     let f6_9_t3 = f6_4_t3 + f6_5_t1 - (f6_4_t1 + f6_4_t2);
     let f6_9_0 = wd6_t7 - wd6_t8 + 0.5 * (f6_1_t14 - f6_9_t4 - f6_7_t1 - f6_9_t1);
@@ -2194,16 +2211,16 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_9 = -(p6_9
         * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + 0.5 * (e6_2 * f6_9_t2) + e6_3 * f6_9_3
             + e6_4 * f6_9_4 + 0.5 * (e5_5 * f6_9_t3)));
-    store(&a[704], f6_9_t2);
-    store(&a[705], f6_9_t3);
-    store(&a[708], f6_9_0);
-    store(&a[709], f6_9_1);
-    store(&a[710], f6_9_3);
-    store(&a[711], f6_9_4);
+    store(&a[705], f6_9_t2);
+    store(&a[706], f6_9_t3);
+    store(&a[709], f6_9_0);
+    store(&a[710], f6_9_1);
+    store(&a[711], f6_9_3);
+    store(&a[712], f6_9_4);
     store(&a[226], adot6_9);
 }
-/// Task 40 `f_6^10`: 35 operations (estimate).
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 42 `f_6^10`: 35 operations (estimate).
+pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     let p6_10 = load(&a[101]);
     let v5_5 = load(&a[504]);
     let wd5_5 = load(&a[522]);
@@ -2213,21 +2230,21 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     let v6_4 = load(&a[617]);
     let w6_3 = load(&a[623]);
     let w6_4 = load(&a[626]);
-    let wd6_3 = load(&a[632]);
-    let wd6_4 = load(&a[635]);
-    let e6_0 = load(&a[636]);
-    let e6_2 = load(&a[638]);
-    let e6_3 = load(&a[639]);
-    let e6_4 = load(&a[640]);
-    let f6_1_t2 = load(&a[642]);
-    let f6_1_t4 = load(&a[644]);
-    let f6_1_t12 = load(&a[652]);
-    let f6_1_t14 = load(&a[654]);
-    let f6_7_t5 = load(&a[688]);
-    let f6_8_t2 = load(&a[695]);
-    let f6_9_t1 = load(&a[703]);
-    let f6_9_t4 = load(&a[706]);
-    let f6_9_t5 = load(&a[707]);
+    let wd6_3 = load(&a[633]);
+    let wd6_4 = load(&a[636]);
+    let e6_0 = load(&a[637]);
+    let e6_2 = load(&a[639]);
+    let e6_3 = load(&a[640]);
+    let e6_4 = load(&a[641]);
+    let f6_1_t2 = load(&a[643]);
+    let f6_1_t4 = load(&a[645]);
+    let f6_1_t12 = load(&a[653]);
+    let f6_1_t14 = load(&a[655]);
+    let f6_7_t5 = load(&a[689]);
+    let f6_8_t2 = load(&a[696]);
+    let f6_9_t1 = load(&a[704]);
+    let f6_9_t4 = load(&a[707]);
+    let f6_9_t5 = load(&a[708]);
     let f6_10_t1 = f5_1_t2 * w6_4 + v5_5 * w6_4;
     let f6_10_t2 = w6_3 * f6_1_t2 + v6_3 * w6_4 + (v6_3 * f6_1_t4 + v6_4 * w6_3);
     let f6_10_3 = wd6_3 + 0.5 * (f6_9_t5 - 2.0 * f6_1_t12);
@@ -2236,40 +2253,40 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_10 = -(p6_10
         * (0.5 * (e6_0 * f6_10_t1) + 0.5 * (e6_2 * f6_10_t2) + e6_3 * f6_10_3
             + e6_4 * f6_10_4 + e5_5 * f6_10_5));
-    store(&a[712], f6_10_t1);
-    store(&a[713], f6_10_t2);
-    store(&a[714], f6_10_3);
-    store(&a[715], f6_10_4);
-    store(&a[716], f6_10_5);
+    store(&a[713], f6_10_t1);
+    store(&a[714], f6_10_t2);
+    store(&a[715], f6_10_3);
+    store(&a[716], f6_10_4);
+    store(&a[717], f6_10_5);
     store(&a[227], adot6_10);
 }
-/// Task 41 `down_6.2`: 32 operations (estimate).
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 43 `down_6.2`: 32 operations (estimate).
+pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     let a6_5 = load(&a[156]);
     let a6_6 = load(&a[157]);
     let a6_7 = load(&a[158]);
     let a6_8 = load(&a[159]);
-    let f6_5_2 = load(&a[680]);
-    let f6_6_t1 = load(&a[681]);
-    let f6_6_1 = load(&a[682]);
-    let f6_6_2 = load(&a[683]);
-    let f6_7_t2 = load(&a[685]);
-    let f6_7_t3 = load(&a[686]);
-    let f6_7_1 = load(&a[690]);
-    let f6_7_2 = load(&a[691]);
-    let f6_7_4 = load(&a[692]);
-    let f6_7_5 = load(&a[693]);
-    let f6_8_t4 = load(&a[697]);
-    let f6_8_t5 = load(&a[698]);
-    let f6_8_0 = load(&a[699]);
-    let f6_8_2 = load(&a[700]);
-    let f6_8_3 = load(&a[701]);
-    let f6_8_5 = load(&a[702]);
-    let n2580 = load(&a[717]);
-    let n2581 = load(&a[718]);
-    let n2582 = load(&a[719]);
-    let n2583 = load(&a[720]);
-    let n2585 = load(&a[721]);
+    let f6_5_2 = load(&a[681]);
+    let f6_6_t1 = load(&a[682]);
+    let f6_6_1 = load(&a[683]);
+    let f6_6_2 = load(&a[684]);
+    let f6_7_t2 = load(&a[686]);
+    let f6_7_t3 = load(&a[687]);
+    let f6_7_1 = load(&a[691]);
+    let f6_7_2 = load(&a[692]);
+    let f6_7_4 = load(&a[693]);
+    let f6_7_5 = load(&a[694]);
+    let f6_8_t4 = load(&a[698]);
+    let f6_8_t5 = load(&a[699]);
+    let f6_8_0 = load(&a[700]);
+    let f6_8_2 = load(&a[701]);
+    let f6_8_3 = load(&a[702]);
+    let f6_8_5 = load(&a[703]);
+    let n2580 = load(&a[718]);
+    let n2581 = load(&a[719]);
+    let n2582 = load(&a[720]);
+    let n2583 = load(&a[721]);
+    let n2585 = load(&a[722]);
     let n2602 = 0.5 * (a6_7 * f6_7_t3);
     let n2603 = a6_7 * f6_7_4;
     let n2604 = a6_7 * f6_7_5;
@@ -2281,44 +2298,44 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     let n2616 = n2580 + n2583 + 0.5 * (a6_6 * f6_6_t1) + 0.5 * (a6_7 * f6_7_t2)
         + a6_8 * f6_8_0;
     let n2618 = n2581 + n2585 + a6_6 * f6_6_1 + a6_7 * f6_7_1 - 0.5 * (a6_8 * f6_8_t4);
-    store(&a[722], n2602);
-    store(&a[723], n2603);
-    store(&a[724], n2604);
-    store(&a[725], n2607);
-    store(&a[726], n2611);
-    store(&a[727], n2612);
-    store(&a[728], n2614);
-    store(&a[729], n2615);
-    store(&a[730], n2616);
-    store(&a[731], n2618);
+    store(&a[723], n2602);
+    store(&a[724], n2603);
+    store(&a[725], n2604);
+    store(&a[726], n2607);
+    store(&a[727], n2611);
+    store(&a[728], n2612);
+    store(&a[729], n2614);
+    store(&a[730], n2615);
+    store(&a[731], n2616);
+    store(&a[732], n2618);
 }
-/// Task 42 `down_6.3`: 32 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 44 `down_6.3`: 32 operations (estimate).
+pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     let kd6 = load(&a[41]);
     let a6_9 = load(&a[160]);
     let a6_10 = load(&a[161]);
     let s6 = load(&a[244]);
-    let f6_9_t2 = load(&a[704]);
-    let f6_9_t3 = load(&a[705]);
-    let f6_9_0 = load(&a[708]);
-    let f6_9_1 = load(&a[709]);
-    let f6_9_3 = load(&a[710]);
-    let f6_9_4 = load(&a[711]);
-    let f6_10_t1 = load(&a[712]);
-    let f6_10_t2 = load(&a[713]);
-    let f6_10_3 = load(&a[714]);
-    let f6_10_4 = load(&a[715]);
-    let f6_10_5 = load(&a[716]);
-    let n2602 = load(&a[722]);
-    let n2603 = load(&a[723]);
-    let n2604 = load(&a[724]);
-    let n2607 = load(&a[725]);
-    let n2611 = load(&a[726]);
-    let n2612 = load(&a[727]);
-    let n2614 = load(&a[728]);
-    let n2615 = load(&a[729]);
-    let n2616 = load(&a[730]);
-    let n2618 = load(&a[731]);
+    let f6_9_t2 = load(&a[705]);
+    let f6_9_t3 = load(&a[706]);
+    let f6_9_0 = load(&a[709]);
+    let f6_9_1 = load(&a[710]);
+    let f6_9_3 = load(&a[711]);
+    let f6_9_4 = load(&a[712]);
+    let f6_10_t1 = load(&a[713]);
+    let f6_10_t2 = load(&a[714]);
+    let f6_10_3 = load(&a[715]);
+    let f6_10_4 = load(&a[716]);
+    let f6_10_5 = load(&a[717]);
+    let n2602 = load(&a[723]);
+    let n2603 = load(&a[724]);
+    let n2604 = load(&a[725]);
+    let n2607 = load(&a[726]);
+    let n2611 = load(&a[727]);
+    let n2612 = load(&a[728]);
+    let n2614 = load(&a[729]);
+    let n2615 = load(&a[730]);
+    let n2616 = load(&a[731]);
+    let n2618 = load(&a[732]);
     let F6_1 = n2618 + a6_9 * f6_9_1;
     let F6_0 = n2616 + a6_9 * f6_9_0 + 0.5 * (a6_10 * f6_10_t1);
     let F6_2 = n2607 + n2611 + 0.5 * (a6_9 * f6_9_t2) + 0.5 * (a6_10 * f6_10_t2);
@@ -2326,16 +2343,16 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     let F6_4 = n2603 + n2614 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
     let F6_5 = n2604 + n2615 + 0.5 * (a6_9 * f6_9_t3) + a6_10 * f6_10_5;
     let tau6 = F6_2 - kd6 * s6;
-    store(&a[732], F6_1);
-    store(&a[733], F6_0);
-    store(&a[734], F6_2);
-    store(&a[735], F6_3);
-    store(&a[736], F6_4);
-    store(&a[737], F6_5);
+    store(&a[733], F6_1);
+    store(&a[734], F6_0);
+    store(&a[735], F6_2);
+    store(&a[736], F6_3);
+    store(&a[737], F6_4);
+    store(&a[738], F6_5);
     store(&a[167], tau6);
 }
-/// Task 43 `down_5.1`: 38 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 45 `down_5.1`: 38 operations (estimate).
+pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
@@ -2354,11 +2371,11 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     let f5_4_0 = load(&a[563]);
     let X6_01 = load(&a[607]);
     let X6_00 = load(&a[608]);
-    let F6_1 = load(&a[732]);
-    let F6_0 = load(&a[733]);
-    let F6_2 = load(&a[734]);
-    let F6_3 = load(&a[735]);
-    let F6_4 = load(&a[736]);
+    let F6_1 = load(&a[733]);
+    let F6_0 = load(&a[734]);
+    let F6_2 = load(&a[735]);
+    let F6_3 = load(&a[736]);
+    let F6_4 = load(&a[737]);
     let s5 = qd5 - qdr5;
     let n2659 = X6_00 * F6_3 - X6_01 * F6_4;
     let n2662 = X6_01 * F6_3 + X6_00 * F6_4;
@@ -2369,15 +2386,15 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     let n2688 = F6_2 + 0.5 * (a5_1 * f5_1_t20) + 0.5 * (a5_2 * f5_2_t3) + a5_3 * f5_3_2;
     let n2689 = a5_4 * f5_4_0;
     store(&a[241], s5);
-    store(&a[738], n2659);
-    store(&a[739], n2662);
-    store(&a[740], n2686);
-    store(&a[741], n2687);
-    store(&a[742], n2688);
-    store(&a[743], n2689);
+    store(&a[739], n2659);
+    store(&a[740], n2662);
+    store(&a[741], n2686);
+    store(&a[742], n2687);
+    store(&a[743], n2688);
+    store(&a[744], n2689);
 }
-/// Task 44 `down_5.2`: 38 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 46 `down_5.2`: 38 operations (estimate).
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     let a5_4 = load(&a[145]);
     let a5_5 = load(&a[146]);
     let a5_6 = load(&a[147]);
@@ -2399,13 +2416,13 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     let f5_8_t1 = load(&a[588]);
     let f5_8_0 = load(&a[592]);
     let f5_8_2 = load(&a[593]);
-    let F6_5 = load(&a[737]);
-    let n2659 = load(&a[738]);
-    let n2662 = load(&a[739]);
-    let n2686 = load(&a[740]);
-    let n2687 = load(&a[741]);
-    let n2688 = load(&a[742]);
-    let n2689 = load(&a[743]);
+    let F6_5 = load(&a[738]);
+    let n2659 = load(&a[739]);
+    let n2662 = load(&a[740]);
+    let n2686 = load(&a[741]);
+    let n2687 = load(&a[742]);
+    let n2688 = load(&a[743]);
+    let n2689 = load(&a[744]);
     let n2718 = n2686 + n2689 + a5_5 * f5_5_0 + 0.5 * (a5_6 * f5_6_t3)
         + 0.5 * (a5_7 * f5_7_t7);
     let n2719 = n2687 + a5_4 * f5_4_1 + 0.5 * (a5_5 * f5_5_t1) + a5_6 * f5_6_1
@@ -2418,18 +2435,18 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     let n2724 = a5_8 * f5_8_0;
     let n2726 = 0.5 * (a5_8 * f5_8_t1);
     let n2727 = a5_8 * f5_8_2;
-    store(&a[744], n2718);
-    store(&a[745], n2719);
-    store(&a[746], n2720);
-    store(&a[747], n2721);
-    store(&a[748], n2722);
-    store(&a[749], n2723);
-    store(&a[750], n2724);
-    store(&a[751], n2726);
-    store(&a[752], n2727);
+    store(&a[745], n2718);
+    store(&a[746], n2719);
+    store(&a[747], n2720);
+    store(&a[748], n2721);
+    store(&a[749], n2722);
+    store(&a[750], n2723);
+    store(&a[751], n2724);
+    store(&a[752], n2726);
+    store(&a[753], n2727);
 }
-/// Task 45 `down_5.3`: 38 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 47 `down_5.3`: 38 operations (estimate).
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     let kd5 = load(&a[40]);
     let a5_8 = load(&a[149]);
     let a5_9 = load(&a[150]);
@@ -2449,15 +2466,15 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     let f5_10_3 = load(&a[604]);
     let f5_10_4 = load(&a[605]);
     let f5_10_5 = load(&a[606]);
-    let n2718 = load(&a[744]);
-    let n2719 = load(&a[745]);
-    let n2720 = load(&a[746]);
-    let n2721 = load(&a[747]);
-    let n2722 = load(&a[748]);
-    let n2723 = load(&a[749]);
-    let n2724 = load(&a[750]);
-    let n2726 = load(&a[751]);
-    let n2727 = load(&a[752]);
+    let n2718 = load(&a[745]);
+    let n2719 = load(&a[746]);
+    let n2720 = load(&a[747]);
+    let n2721 = load(&a[748]);
+    let n2722 = load(&a[749]);
+    let n2723 = load(&a[750]);
+    let n2724 = load(&a[751]);
+    let n2726 = load(&a[752]);
+    let n2727 = load(&a[753]);
     let F5_0 = n2718 + n2724 + a5_9 * f5_9_0 + 0.5 * (a5_10 * f5_10_t1);
     let F5_1 = n2719 + n2726 + a5_9 * f5_9_1 + 0.5 * (a5_10 * f5_10_t2);
     let F5_2 = n2720 + n2727 + 0.5 * (a5_10 * f5_10_t3);
@@ -2465,21 +2482,20 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     let F5_4 = n2722 + 0.5 * (a5_8 * f5_8_t2) + a5_9 * f5_9_4 + a5_10 * f5_10_4;
     let F5_5 = n2723 + a5_8 * f5_8_5 + 0.5 * (a5_9 * f5_9_t1) + a5_10 * f5_10_5;
     let tau5 = F5_1 - kd5 * s5;
-    store(&a[753], F5_0);
-    store(&a[754], F5_1);
-    store(&a[755], F5_2);
-    store(&a[756], F5_3);
-    store(&a[757], F5_4);
-    store(&a[758], F5_5);
+    store(&a[754], F5_0);
+    store(&a[755], F5_1);
+    store(&a[756], F5_2);
+    store(&a[757], F5_3);
+    store(&a[758], F5_4);
+    store(&a[759], F5_5);
     store(&a[166], tau5);
 }
-/// Task 46 `down_4.1`: 40 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 48 `down_4.1`: 30 operations (estimate).
+pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[9]);
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_3 = load(&a[134]);
-    let a4_4 = load(&a[135]);
     let qdr4 = load(&a[236]);
     let f4_1_t20 = load(&a[432]);
     let f4_1_t21 = load(&a[433]);
@@ -2488,45 +2504,40 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     let f4_2_t3 = load(&a[437]);
     let f4_2_1 = load(&a[438]);
     let f4_3_t2 = load(&a[440]);
+    let X5_01 = load(&a[494]);
+    let X5_00 = load(&a[495]);
+    let F5_0 = load(&a[754]);
+    let F5_1 = load(&a[755]);
+    let F5_2 = load(&a[756]);
+    let F5_3 = load(&a[757]);
+    let F5_5 = load(&a[759]);
+    let s4 = qd4 - qdr4;
+    let n2773 = X5_00 * F5_3 + X5_01 * F5_5;
+    let n2777 = X5_01 * F5_3 - X5_00 * F5_5;
+    let n2793 = X5_00 * F5_0 + X5_01 * F5_2 + a4_1 * f4_1_0 + 0.5 * (a4_2 * f4_2_t2);
+    let n2794 = X5_01 * F5_0 - X5_00 * F5_2 + 0.5 * (a4_1 * f4_1_t20) + a4_2 * f4_2_1;
+    let n2796 = F5_1 + 0.5 * (a4_1 * f4_1_t21) - 0.5 * (a4_2 * f4_2_t3);
+    let n2797 = a4_3 * f4_3_t2;
+    store(&a[238], s4);
+    store(&a[760], n2773);
+    store(&a[761], n2777);
+    store(&a[762], n2793);
+    store(&a[763], n2794);
+    store(&a[764], n2796);
+    store(&a[765], n2797);
+}
+/// Task 49 `down_4.2`: 30 operations (estimate).
+pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_3 = load(&a[134]);
+    let a4_4 = load(&a[135]);
+    let a4_5 = load(&a[136]);
+    let a4_6 = load(&a[137]);
+    let a4_7 = load(&a[138]);
     let f4_3_t3 = load(&a[441]);
     let f4_3_2 = load(&a[442]);
     let f4_4_t6 = load(&a[448]);
     let f4_4_0 = load(&a[449]);
     let f4_4_1 = load(&a[450]);
-    let X5_01 = load(&a[494]);
-    let X5_00 = load(&a[495]);
-    let F5_0 = load(&a[753]);
-    let F5_1 = load(&a[754]);
-    let F5_2 = load(&a[755]);
-    let F5_3 = load(&a[756]);
-    let F5_5 = load(&a[758]);
-    let s4 = qd4 - qdr4;
-    let n2773 = X5_00 * F5_3 + X5_01 * F5_5;
-    let n2777 = X5_01 * F5_3 - X5_00 * F5_5;
-    let n2802 = X5_00 * F5_0 + X5_01 * F5_2 + a4_1 * f4_1_0 + 0.5 * (a4_2 * f4_2_t2)
-        + 0.5 * (a4_3 * f4_3_t2);
-    let n2803 = X5_01 * F5_0 - X5_00 * F5_2 + 0.5 * (a4_1 * f4_1_t20) + a4_2 * f4_2_1
-        + 0.5 * (a4_3 * f4_3_t3);
-    let n2804 = F5_1 + 0.5 * (a4_1 * f4_1_t21) - 0.5 * (a4_2 * f4_2_t3) + a4_3 * f4_3_2;
-    let n2805 = a4_4 * f4_4_0;
-    let n2806 = a4_4 * f4_4_1;
-    let n2807 = a4_4 * f4_4_t6;
-    store(&a[238], s4);
-    store(&a[759], n2773);
-    store(&a[760], n2777);
-    store(&a[761], n2802);
-    store(&a[762], n2803);
-    store(&a[763], n2804);
-    store(&a[764], n2805);
-    store(&a[765], n2806);
-    store(&a[766], n2807);
-}
-/// Task 47 `down_4.2`: 40 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_5 = load(&a[136]);
-    let a4_6 = load(&a[137]);
-    let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
     let f4_5_t1 = load(&a[451]);
     let f4_5_0 = load(&a[452]);
     let f4_5_2 = load(&a[453]);
@@ -2534,6 +2545,27 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     let f4_6_1 = load(&a[457]);
     let f4_6_2 = load(&a[458]);
     let f4_7_t4 = load(&a[462]);
+    let n2793 = load(&a[762]);
+    let n2794 = load(&a[763]);
+    let n2796 = load(&a[764]);
+    let n2797 = load(&a[765]);
+    let n2823 = n2793 + 0.5 * n2797 + a4_4 * f4_4_0 + a4_5 * f4_5_0
+        + 0.5 * (a4_6 * f4_6_t3);
+    let n2824 = n2794 + 0.5 * (a4_3 * f4_3_t3) + a4_4 * f4_4_1 + 0.5 * (a4_5 * f4_5_t1)
+        + a4_6 * f4_6_1;
+    let n2825 = n2796 + a4_3 * f4_3_2 + 0.5 * (a4_4 * f4_4_t6) + a4_5 * f4_5_2
+        + a4_6 * f4_6_2;
+    let n2827 = 0.5 * (a4_7 * f4_7_t4);
+    store(&a[766], n2823);
+    store(&a[767], n2824);
+    store(&a[768], n2825);
+    store(&a[769], n2827);
+}
+/// Task 50 `down_4.3`: 30 operations (estimate).
+pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
     let f4_7_t5 = load(&a[463]);
     let f4_7_1 = load(&a[469]);
     let f4_7_2 = load(&a[470]);
@@ -2545,51 +2577,42 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     let f4_8_2 = load(&a[478]);
     let f4_8_3 = load(&a[479]);
     let f4_8_5 = load(&a[480]);
-    let F5_4 = load(&a[757]);
-    let n2773 = load(&a[759]);
-    let n2777 = load(&a[760]);
-    let n2802 = load(&a[761]);
-    let n2803 = load(&a[762]);
-    let n2804 = load(&a[763]);
-    let n2805 = load(&a[764]);
-    let n2806 = load(&a[765]);
-    let n2807 = load(&a[766]);
-    let n2834 = n2802 + n2805 + a4_5 * f4_5_0 + 0.5 * (a4_6 * f4_6_t3)
-        + 0.5 * (a4_7 * f4_7_t4);
-    let n2835 = n2803 + n2806 + 0.5 * (a4_5 * f4_5_t1) + a4_6 * f4_6_1 + a4_7 * f4_7_1;
-    let n2836 = n2804 + 0.5 * n2807 + a4_5 * f4_5_2 + a4_6 * f4_6_2 + a4_7 * f4_7_2;
-    let n2837 = n2773 + 0.5 * (a4_7 * f4_7_t5);
-    let n2838 = n2777 + a4_7 * f4_7_4;
-    let n2839 = F5_4 + a4_7 * f4_7_5;
-    let n2840 = a4_8 * f4_8_0;
-    let n2842 = 0.5 * (a4_8 * f4_8_t3);
-    let n2843 = a4_8 * f4_8_2;
-    let n2844 = a4_8 * f4_8_3;
-    let n2846 = 0.5 * (a4_8 * f4_8_t4);
-    let n2847 = a4_8 * f4_8_5;
-    store(&a[767], n2834);
-    store(&a[768], n2835);
-    store(&a[769], n2836);
-    store(&a[770], n2837);
-    store(&a[771], n2838);
-    store(&a[772], n2839);
-    store(&a[773], n2840);
-    store(&a[774], n2842);
-    store(&a[775], n2843);
-    store(&a[776], n2844);
-    store(&a[777], n2846);
-    store(&a[778], n2847);
+    let f4_9_t1 = load(&a[481]);
+    let f4_9_0 = load(&a[484]);
+    let f4_9_1 = load(&a[485]);
+    let F5_4 = load(&a[758]);
+    let n2773 = load(&a[760]);
+    let n2777 = load(&a[761]);
+    let n2823 = load(&a[766]);
+    let n2824 = load(&a[767]);
+    let n2825 = load(&a[768]);
+    let n2827 = load(&a[769]);
+    let n2848 = n2823 + n2827 + a4_8 * f4_8_0;
+    let n2849 = n2824 + a4_7 * f4_7_1 + 0.5 * (a4_8 * f4_8_t3);
+    let n2850 = n2825 + a4_7 * f4_7_2 + a4_8 * f4_8_2;
+    let n2851 = n2773 + 0.5 * (a4_7 * f4_7_t5) + a4_8 * f4_8_3;
+    let n2852 = n2777 + a4_7 * f4_7_4 + 0.5 * (a4_8 * f4_8_t4);
+    let n2853 = F5_4 + a4_7 * f4_7_5 + a4_8 * f4_8_5;
+    let n2854 = a4_9 * f4_9_0;
+    let n2855 = a4_9 * f4_9_1;
+    let n2857 = 0.5 * (a4_9 * f4_9_t1);
+    store(&a[770], n2848);
+    store(&a[771], n2849);
+    store(&a[772], n2850);
+    store(&a[773], n2851);
+    store(&a[774], n2852);
+    store(&a[775], n2853);
+    store(&a[776], n2854);
+    store(&a[777], n2855);
+    store(&a[778], n2857);
 }
-/// Task 48 `down_4.3`: 38 operations (estimate).
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 51 `down_4.4`: 28 operations (estimate).
+pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     let kd4 = load(&a[39]);
     let a4_9 = load(&a[140]);
     let a4_10 = load(&a[141]);
     let s4 = load(&a[238]);
-    let f4_9_t1 = load(&a[481]);
     let f4_9_t2 = load(&a[482]);
-    let f4_9_0 = load(&a[484]);
-    let f4_9_1 = load(&a[485]);
     let f4_9_3 = load(&a[486]);
     let f4_9_4 = load(&a[487]);
     let f4_10_t1 = load(&a[488]);
@@ -2598,24 +2621,21 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     let f4_10_3 = load(&a[491]);
     let f4_10_4 = load(&a[492]);
     let f4_10_5 = load(&a[493]);
-    let n2834 = load(&a[767]);
-    let n2835 = load(&a[768]);
-    let n2836 = load(&a[769]);
-    let n2837 = load(&a[770]);
-    let n2838 = load(&a[771]);
-    let n2839 = load(&a[772]);
-    let n2840 = load(&a[773]);
-    let n2842 = load(&a[774]);
-    let n2843 = load(&a[775]);
-    let n2844 = load(&a[776]);
-    let n2846 = load(&a[777]);
-    let n2847 = load(&a[778]);
-    let F4_0 = n2834 + n2840 + a4_9 * f4_9_0 + 0.5 * (a4_10 * f4_10_t1);
-    let F4_1 = n2835 + n2842 + a4_9 * f4_9_1 + 0.5 * (a4_10 * f4_10_t2);
-    let F4_2 = n2836 + n2843 + 0.5 * (a4_9 * f4_9_t1) + 0.5 * (a4_10 * f4_10_t3);
-    let F4_3 = n2837 + n2844 + a4_9 * f4_9_3 + a4_10 * f4_10_3;
-    let F4_4 = n2838 + n2846 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
-    let F4_5 = n2839 + n2847 + 0.5 * (a4_9 * f4_9_t2) + a4_10 * f4_10_5;
+    let n2848 = load(&a[770]);
+    let n2849 = load(&a[771]);
+    let n2850 = load(&a[772]);
+    let n2851 = load(&a[773]);
+    let n2852 = load(&a[774]);
+    let n2853 = load(&a[775]);
+    let n2854 = load(&a[776]);
+    let n2855 = load(&a[777]);
+    let n2857 = load(&a[778]);
+    let F4_0 = n2848 + n2854 + 0.5 * (a4_10 * f4_10_t1);
+    let F4_1 = n2849 + n2855 + 0.5 * (a4_10 * f4_10_t2);
+    let F4_2 = n2850 + n2857 + 0.5 * (a4_10 * f4_10_t3);
+    let F4_3 = n2851 + a4_9 * f4_9_3 + a4_10 * f4_10_3;
+    let F4_4 = n2852 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
+    let F4_5 = n2853 + 0.5 * (a4_9 * f4_9_t2) + a4_10 * f4_10_5;
     let tau4 = -(F4_1 + kd4 * s4);
     store(&a[779], F4_0);
     store(&a[780], F4_1);
@@ -2625,8 +2645,8 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[784], F4_5);
     store(&a[165], tau4);
 }
-/// Task 49 `down_3.1`: 37 operations (estimate).
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 52 `down_3.1`: 37 operations (estimate).
+pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[8]);
     let a3_1 = load(&a[122]);
     let a3_2 = load(&a[123]);
@@ -2661,8 +2681,8 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[788], n2926);
     store(&a[789], n2927);
 }
-/// Task 50 `down_3.2`: 37 operations (estimate).
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 53 `down_3.2`: 37 operations (estimate).
+pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     let a3_4 = load(&a[125]);
     let a3_5 = load(&a[126]);
     let a3_6 = load(&a[127]);
@@ -2715,8 +2735,8 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[798], n2964);
     store(&a[799], n2965);
 }
-/// Task 51 `down_3.3`: 37 operations (estimate).
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 54 `down_3.3`: 37 operations (estimate).
+pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     let kd3 = load(&a[38]);
     let a3_8 = load(&a[129]);
     let a3_9 = load(&a[130]);
@@ -2760,14 +2780,12 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[805], F3_5);
     store(&a[164], tau3);
 }
-/// Task 52 `down_2.1`: 44 operations (estimate).
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 55 `down_2.1`: 29 operations (estimate).
+pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let a2_1 = load(&a[112]);
     let a2_2 = load(&a[113]);
     let a2_3 = load(&a[114]);
-    let a2_4 = load(&a[115]);
-    let a2_5 = load(&a[116]);
     let f2_1_t13 = load(&a[281]);
     let f2_1_t14 = load(&a[282]);
     let f2_1_0 = load(&a[283]);
@@ -2776,47 +2794,70 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     let f2_2_1 = load(&a[289]);
     let f2_3_t1 = load(&a[290]);
     let f2_3_2 = load(&a[291]);
-    let f2_4_t4 = load(&a[297]);
-    let f2_4_0 = load(&a[298]);
-    let f2_4_1 = load(&a[299]);
-    let f2_5_t2 = load(&a[301]);
-    let f2_5_0 = load(&a[303]);
-    let f2_5_2 = load(&a[304]);
     let F3_1 = load(&a[800]);
     let F3_0 = load(&a[801]);
     let F3_2 = load(&a[802]);
     let F3_3 = load(&a[803]);
     let F3_4 = load(&a[804]);
     let F3_5 = load(&a[805]);
-    let n3046 = q3 * F3_4 - F3_0 + 0.5 * (a2_1 * f2_1_t13) + a2_2 * f2_2_1
-        - 0.5 * (a2_3 * f2_1_t13) + a2_4 * f2_4_1;
-    let n3047 = F3_2 + 0.0203 * F3_4 - 0.5 * (a2_1 * f2_1_t14) + 0.5 * (a2_2 * f2_2_t2)
-        + a2_3 * f2_3_2 + 0.5 * (a2_4 * f2_4_t4);
-    let n3050 = 0.5 * (a2_5 * f2_5_t2);
-    let n3051 = a2_5 * f2_5_2;
-    let n3052 = F3_1 + q3 * F3_3 - 0.0203 * F3_5 + a2_1 * f2_1_0 + 0.5 * (a2_2 * f2_2_t1)
-        + 0.5 * (a2_3 * f2_3_t1) + a2_4 * f2_4_0 + a2_5 * f2_5_0;
-    store(&a[806], n3046);
-    store(&a[807], n3047);
-    store(&a[808], n3050);
-    store(&a[809], n3051);
-    store(&a[810], n3052);
+    let n3030 = q3 * F3_4 - F3_0 + 0.5 * (a2_1 * f2_1_t13) + a2_2 * f2_2_1;
+    let n3031 = F3_2 + 0.0203 * F3_4 - 0.5 * (a2_1 * f2_1_t14) + 0.5 * (a2_2 * f2_2_t2);
+    let n3034 = a2_3 * f2_1_t13;
+    let n3036 = a2_3 * f2_3_2;
+    let n3037 = F3_1 + q3 * F3_3 - 0.0203 * F3_5 + a2_1 * f2_1_0 + 0.5 * (a2_2 * f2_2_t1)
+        + 0.5 * (a2_3 * f2_3_t1);
+    store(&a[806], n3030);
+    store(&a[807], n3031);
+    store(&a[808], n3034);
+    store(&a[809], n3036);
+    store(&a[810], n3037);
 }
-/// Task 53 `down_2.2`: 43 operations (estimate).
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
-    let kd2 = load(&a[37]);
+/// Task 56 `down_2.2`: 29 operations (estimate).
+pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+    let a2_4 = load(&a[115]);
+    let a2_5 = load(&a[116]);
     let a2_6 = load(&a[117]);
     let a2_7 = load(&a[118]);
-    let a2_8 = load(&a[119]);
-    let a2_9 = load(&a[120]);
-    let a2_10 = load(&a[121]);
-    let s2 = load(&a[233]);
+    let f2_4_t4 = load(&a[297]);
+    let f2_4_0 = load(&a[298]);
+    let f2_4_1 = load(&a[299]);
+    let f2_5_t2 = load(&a[301]);
+    let f2_5_0 = load(&a[303]);
+    let f2_5_2 = load(&a[304]);
     let f2_6_t1 = load(&a[307]);
     let f2_6_1 = load(&a[308]);
     let f2_6_2 = load(&a[309]);
     let f2_7_t2 = load(&a[311]);
     let f2_7_t3 = load(&a[312]);
     let f2_7_1 = load(&a[314]);
+    let n3030 = load(&a[806]);
+    let n3031 = load(&a[807]);
+    let n3034 = load(&a[808]);
+    let n3036 = load(&a[809]);
+    let n3037 = load(&a[810]);
+    let n3059 = n3037 + a2_4 * f2_4_0 + a2_5 * f2_5_0 + 0.5 * (a2_6 * f2_6_t1);
+    let n3060 = n3030 - 0.5 * n3034 + a2_4 * f2_4_1 + 0.5 * (a2_5 * f2_5_t2)
+        + a2_6 * f2_6_1;
+    let n3061 = n3031 + n3036 + 0.5 * (a2_4 * f2_4_t4) + a2_5 * f2_5_2 + a2_6 * f2_6_2;
+    let n3062 = a2_7 * f2_7_1;
+    let n3064 = 0.5 * (a2_7 * f2_7_t2);
+    let n3066 = 0.5 * (a2_7 * f2_7_t3);
+    store(&a[811], n3059);
+    store(&a[812], n3060);
+    store(&a[813], n3061);
+    store(&a[814], n3062);
+    store(&a[815], n3064);
+    store(&a[816], n3066);
+}
+/// Task 57 `down_2.3`: 29 operations (estimate).
+pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    let kd2 = load(&a[37]);
+    let a2_7 = load(&a[118]);
+    let a2_8 = load(&a[119]);
+    let a2_9 = load(&a[120]);
+    let a2_10 = load(&a[121]);
+    let s2 = load(&a[233]);
+    let f2_6_2 = load(&a[309]);
     let f2_7_5 = load(&a[315]);
     let f2_8_0 = load(&a[317]);
     let f2_8_2 = load(&a[318]);
@@ -2828,27 +2869,27 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     let f2_10_5 = load(&a[324]);
     let F3_4 = load(&a[804]);
     let F3_5 = load(&a[805]);
-    let n3046 = load(&a[806]);
-    let n3047 = load(&a[807]);
-    let n3050 = load(&a[808]);
-    let n3051 = load(&a[809]);
-    let n3052 = load(&a[810]);
-    let F2_2 = n3047 + n3051 + a2_6 * f2_6_2 + 0.5 * (a2_7 * f2_7_t2) + a2_8 * f2_8_2;
-    let F2_0 = n3052 + 0.5 * (a2_6 * f2_6_t1) + a2_8 * f2_8_0 + 0.5 * (a2_9 * f2_9_t1);
-    let F2_1 = n3046 + n3050 + a2_6 * f2_6_1 + a2_7 * f2_7_1 + a2_9 * f2_9_1;
-    let F2_3 = F3_4 + 0.5 * (a2_7 * f2_7_t3) + a2_8 * f2_8_3 + a2_9 * f2_6_2
-        + a2_10 * f2_9_1;
+    let n3059 = load(&a[811]);
+    let n3060 = load(&a[812]);
+    let n3061 = load(&a[813]);
+    let n3062 = load(&a[814]);
+    let n3064 = load(&a[815]);
+    let n3066 = load(&a[816]);
+    let F2_2 = n3061 + n3064 + a2_8 * f2_8_2;
+    let F2_0 = n3059 + a2_8 * f2_8_0 + 0.5 * (a2_9 * f2_9_t1);
+    let F2_1 = n3060 + n3062 + a2_9 * f2_9_1;
+    let F2_3 = F3_4 + n3066 + a2_8 * f2_8_3 + a2_9 * f2_6_2 + a2_10 * f2_9_1;
     let F2_5 = F3_5 + a2_7 * f2_7_5 + a2_8 * f2_8_5 + 0.5 * (a2_9 * f2_9_t2)
         + a2_10 * f2_10_5;
     let tau2 = F2_1 - kd2 * s2;
-    store(&a[811], F2_2);
-    store(&a[812], F2_0);
-    store(&a[813], F2_3);
-    store(&a[814], F2_5);
+    store(&a[817], F2_2);
+    store(&a[818], F2_0);
+    store(&a[819], F2_3);
+    store(&a[820], F2_5);
     store(&a[163], tau2);
 }
-/// Task 54 `down_1`: 15 operations (estimate).
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 58 `down_1`: 15 operations (estimate).
+pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[6]);
     let kd1 = load(&a[36]);
     let a1_2 = load(&a[103]);
@@ -2856,10 +2897,10 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     let wd1_1 = load(&a[246]);
     let X2_01 = load(&a[247]);
     let X2_00 = load(&a[248]);
-    let F2_2 = load(&a[811]);
-    let F2_0 = load(&a[812]);
-    let F2_3 = load(&a[813]);
-    let F2_5 = load(&a[814]);
+    let F2_2 = load(&a[817]);
+    let F2_0 = load(&a[818]);
+    let F2_3 = load(&a[819]);
+    let F2_5 = load(&a[820]);
     let s1 = qd1 - qdr1;
     let F1_1 = X2_01 * F2_0 - X2_00 * F2_2 + 0.154 * (X2_00 * F2_3)
         + 0.154 * (X2_01 * F2_5) + a1_2 * wd1_1;
@@ -2871,7 +2912,7 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "stanford",
     preset: "fine",
-    grain_ops: 44,
+    grain_ops: 38,
     dof: 6,
     arena_len: ARENA_LEN,
     tasks: &[
@@ -2912,316 +2953,340 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..4",
-            cost: 49,
-            preds: &[(1, 4), (3, 1), (5, 12)],
+            name: "f_2^1..3",
+            cost: 36,
+            preds: &[(1, 4), (3, 1), (5, 9)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^5..7",
-            cost: 49,
-            preds: &[(1, 6), (2, 1), (3, 1), (5, 16)],
+            name: "f_2^4..6",
+            cost: 45,
+            preds: &[(1, 4), (3, 1), (5, 14)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^8..10",
-            cost: 45,
-            preds: &[(1, 8), (3, 1), (5, 14)],
+            name: "f_2^7..8",
+            cost: 41,
+            preds: &[(1, 8), (2, 1), (3, 1), (5, 13)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_2^9..10",
+            cost: 21,
+            preds: &[(1, 4), (5, 9)],
+            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_3",
             cost: 22,
             preds: &[(1, 3), (2, 7), (3, 1), (5, 1)],
-            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
+            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_3^1..5",
             cost: 45,
-            preds: &[(1, 1), (2, 1), (3, 1), (5, 10), (6, 4), (7, 1), (8, 1), (9, 2)],
-            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 1), (2, 1), (3, 1), (5, 10), (6, 4), (8, 2), (10, 2)],
+            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_3^6..7",
             cost: 35,
-            preds: &[(1, 4), (2, 6), (3, 1), (5, 5), (7, 3), (9, 6)],
-            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 4), (2, 6), (3, 1), (5, 5), (7, 3), (10, 6)],
+            run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_3^8..9",
             cost: 45,
-            preds: &[(1, 3), (2, 6), (3, 2), (5, 4), (7, 2), (8, 1), (9, 8)],
-            run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 3), (2, 6), (3, 2), (5, 4), (8, 2), (9, 1), (10, 8)],
+            run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_3^10",
             cost: 27,
-            preds: &[(1, 1), (2, 8), (3, 1), (9, 8)],
-            run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 1), (2, 8), (3, 1), (10, 8)],
+            run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_4.2",
             cost: 36,
             preds: &[(1, 4), (2, 8), (3, 12)],
-            run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_5.1",
             cost: 38,
-            preds: &[(1, 2), (3, 7), (14, 1)],
-            run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 2), (3, 7), (15, 1)],
+            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_6.1",
+            cost: 26,
+            preds: &[(16, 5)],
+            run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_4",
             cost: 44,
-            preds: &[(1, 1), (2, 1), (3, 7), (14, 8), (15, 2)],
-            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 1), (2, 1), (3, 7), (15, 8), (16, 2)],
+            run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^8",
             cost: 44,
-            preds: &[(2, 1), (3, 2), (14, 11), (15, 1), (16, 19)],
-            run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 1), (3, 2), (15, 11), (16, 1), (18, 19)],
+            run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^9",
             cost: 45,
-            preds: &[(2, 2), (3, 2), (14, 10), (16, 21)],
-            run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 2), (3, 2), (15, 10), (18, 21)],
+            run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^1..3",
             cost: 40,
-            preds: &[(14, 5), (16, 13)],
-            run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(15, 5), (18, 13)],
+            run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^4..5",
             cost: 40,
-            preds: &[(3, 1), (14, 5), (16, 16)],
-            run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(3, 1), (15, 5), (18, 16)],
+            run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^6..7",
             cost: 55,
-            preds: &[(2, 1), (3, 4), (14, 9), (15, 1), (16, 21)],
-            run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 1), (3, 4), (15, 9), (16, 1), (18, 21)],
+            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^10",
             cost: 39,
-            preds: &[(2, 2), (3, 2), (14, 8), (15, 1), (16, 12)],
-            run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 2), (3, 2), (15, 8), (16, 1), (18, 12)],
+            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_5.2",
             cost: 37,
-            preds: &[(2, 2), (3, 1), (14, 7), (15, 12)],
-            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_6.1",
-            cost: 39,
-            preds: &[(3, 1), (15, 7), (23, 1)],
-            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 2), (3, 1), (15, 7), (16, 12)],
+            run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_5",
             cost: 47,
-            preds: &[(3, 1), (14, 1), (15, 9), (16, 1), (23, 9), (24, 1)],
-            run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(3, 1), (15, 1), (16, 9), (17, 1), (18, 1), (25, 9)],
+            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^1..3",
             cost: 41,
-            preds: &[(23, 5), (25, 10)],
-            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(25, 5), (26, 10)],
+            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^8",
             cost: 38,
-            preds: &[(14, 1), (15, 1), (16, 1), (23, 10), (25, 18)],
-            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_5^4..6",
-            cost: 45,
-            preds: &[(15, 1), (23, 6), (25, 15)],
+            preds: &[(15, 1), (16, 1), (18, 1), (25, 10), (26, 18)],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^7",
-            cost: 36,
-            preds: &[(14, 2), (23, 8), (25, 20)],
+            name: "f_5^4..5",
+            cost: 33,
+            preds: &[(16, 1), (25, 5), (26, 10)],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_5^6..7",
+            cost: 48,
+            preds: &[(15, 2), (25, 9), (26, 22)],
+            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^9",
             cost: 37,
-            preds: &[(3, 1), (14, 1), (15, 2), (16, 1), (21, 1), (23, 8), (25, 17)],
-            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(3, 1), (15, 1), (16, 2), (18, 1), (23, 1), (25, 8), (26, 17)],
+            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^10",
             cost: 39,
-            preds: &[(14, 3), (15, 2), (16, 1), (23, 7), (25, 12)],
-            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(15, 3), (16, 2), (18, 1), (25, 7), (26, 12)],
+            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_6.2",
-            cost: 38,
-            preds: &[(3, 1), (14, 2), (15, 3), (23, 6), (24, 11)],
-            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
+            cost: 26,
+            preds: &[(3, 1), (15, 1), (16, 3), (17, 4), (25, 3)],
+            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_6.3",
+            cost: 25,
+            preds: &[(3, 1), (15, 1), (16, 1), (17, 6), (25, 4), (33, 10)],
+            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_6",
             cost: 48,
-            preds: &[(15, 1), (23, 1), (24, 10), (25, 1), (32, 9)],
-            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_6^1..4",
-            cost: 49,
-            preds: &[(32, 6), (33, 12)],
-            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_6^5..6",
-            cost: 33,
-            preds: &[(32, 7), (33, 12)],
+            preds: &[(16, 1), (17, 1), (25, 1), (26, 1), (33, 17), (34, 1)],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_6^1..3",
+            cost: 36,
+            preds: &[(34, 6), (35, 9)],
+            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_6^4..6",
+            cost: 46,
+            preds: &[(33, 1), (34, 6), (35, 14)],
+            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.1",
             cost: 32,
-            preds: &[(24, 1), (33, 1), (34, 10), (35, 2)],
-            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(17, 1), (35, 1), (36, 7), (37, 5)],
+            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^7",
             cost: 34,
-            preds: &[(23, 1), (24, 1), (29, 1), (32, 11), (33, 11)],
-            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(25, 1), (30, 1), (33, 3), (34, 9), (35, 11)],
+            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^8",
             cost: 38,
-            preds: &[(15, 1), (23, 2), (24, 1), (32, 9), (33, 18)],
-            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(16, 1), (25, 2), (33, 2), (34, 8), (35, 18)],
+            run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^9",
             cost: 38,
-            preds: &[(23, 1), (32, 11), (33, 19)],
-            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(25, 1), (33, 1), (34, 10), (35, 19)],
+            run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^10",
             cost: 35,
-            preds: &[(15, 1), (23, 2), (24, 2), (25, 1), (32, 8), (33, 9)],
-            run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(16, 1), (25, 2), (26, 1), (33, 4), (34, 6), (35, 9)],
+            run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.2",
             cost: 32,
-            preds: &[(33, 1), (35, 4), (36, 5), (37, 6), (38, 5)],
-            run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(35, 1), (37, 4), (38, 5), (39, 6), (40, 5)],
+            run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.3",
             cost: 32,
-            preds: &[(36, 1), (39, 6), (40, 5), (41, 10)],
-            run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(38, 1), (41, 6), (42, 5), (43, 10)],
+            run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.1",
             cost: 38,
-            preds: &[(15, 1), (24, 2), (26, 9), (28, 1), (42, 5)],
-            run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(16, 1), (17, 2), (27, 9), (29, 1), (44, 5)],
+            run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.2",
             cost: 38,
-            preds: &[(25, 1), (27, 3), (28, 7), (29, 5), (42, 1), (43, 6)],
-            run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(26, 1), (28, 3), (29, 4), (30, 8), (44, 1), (45, 6)],
+            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.3",
             cost: 38,
-            preds: &[(27, 3), (30, 5), (31, 6), (43, 1), (44, 9)],
-            run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_4.1",
-            cost: 40,
-            preds: &[(3, 1), (15, 2), (19, 9), (20, 3), (45, 5)],
-            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_4.2",
-            cost: 40,
-            preds: &[(17, 6), (20, 3), (21, 9), (45, 1), (46, 8)],
+            preds: &[(28, 3), (31, 5), (32, 6), (45, 1), (46, 9)],
             run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_4.3",
-            cost: 38,
-            preds: &[(18, 6), (22, 6), (46, 1), (47, 12)],
+            name: "down_4.1",
+            cost: 30,
+            preds: &[(3, 1), (16, 2), (21, 7), (47, 5)],
             run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_4.2",
+            cost: 30,
+            preds: &[(21, 2), (22, 6), (23, 4), (48, 4)],
+            run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_4.3",
+            cost: 30,
+            preds: &[(19, 6), (20, 3), (23, 5), (47, 1), (48, 2), (49, 4)],
+            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_4.4",
+            cost: 28,
+            preds: &[(20, 3), (24, 6), (48, 1), (50, 9)],
+            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.1",
             cost: 37,
-            preds: &[(2, 1), (3, 2), (5, 1), (6, 4), (10, 2), (48, 5)],
-            run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 1), (3, 2), (5, 1), (6, 4), (11, 2), (51, 5)],
+            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.2",
             cost: 37,
             preds: &[
-                (7, 4),
-                (8, 1),
-                (9, 2),
-                (10, 4),
-                (11, 5),
-                (12, 2),
-                (48, 1),
-                (49, 5),
+                (7, 3),
+                (8, 2),
+                (10, 2),
+                (11, 4),
+                (12, 5),
+                (13, 2),
+                (51, 1),
+                (52, 5),
             ],
-            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
+            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.3",
             cost: 37,
             preds: &[
                 (5, 1),
-                (7, 2),
-                (8, 1),
-                (9, 2),
-                (12, 3),
-                (13, 4),
-                (49, 1),
-                (50, 10),
+                (8, 2),
+                (9, 1),
+                (10, 2),
+                (13, 3),
+                (14, 4),
+                (52, 1),
+                (53, 10),
             ],
-            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
+            run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.1",
-            cost: 44,
-            preds: &[(5, 1), (6, 10), (7, 3), (51, 6)],
-            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
+            cost: 29,
+            preds: &[(5, 1), (6, 7), (54, 6)],
+            run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.2",
-            cost: 43,
-            preds: &[(1, 1), (5, 2), (7, 6), (8, 7), (51, 2), (52, 5)],
-            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
+            cost: 29,
+            preds: &[(5, 1), (7, 8), (8, 3), (55, 5)],
+            run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_2.3",
+            cost: 29,
+            preds: &[(1, 1), (5, 2), (8, 5), (9, 3), (54, 2), (56, 6)],
+            run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_1",
             cost: 15,
-            preds: &[(0, 2), (1, 2), (53, 4)],
-            run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 2), (1, 2), (57, 4)],
+            run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[
