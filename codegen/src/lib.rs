@@ -12,8 +12,11 @@
 //! - [`partition`]: the law cut into grain-sized tasks.
 //! - [`emit`], [`emit_tasks`], [`equations`]: the kernel, the task functions and graphs, the listing.
 
+#[cfg(feature = "emit")]
 pub mod emit;
+#[cfg(feature = "emit")]
 pub mod emit_tasks;
+#[cfg(feature = "emit")]
 pub mod equations;
 pub mod expr;
 pub mod kernel;
@@ -24,7 +27,9 @@ pub mod spatial;
 
 use std::path::{Path, PathBuf};
 
-use arcgen_controller::model::{ModelError, Robot};
+use arcgen_controller::model::ModelError;
+#[cfg(feature = "emit")]
+use arcgen_controller::model::Robot;
 
 /// One generated file: its path relative to the output root, and its text.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -90,6 +95,7 @@ pub fn robot_files(dir: &Path) -> Result<Vec<PathBuf>, CodegenError> {
     Ok(files)
 }
 
+#[cfg(feature = "emit")]
 /// Generates the files of one robot; `source` is the path shown in headers.
 pub fn generate_robot(robot: &Robot, source: &str) -> Vec<GeneratedFile> {
     let law = kernel::SymbolicLaw::trace(robot);
@@ -109,6 +115,7 @@ pub fn generate_robot(robot: &Robot, source: &str) -> Vec<GeneratedFile> {
     files
 }
 
+#[cfg(feature = "emit")]
 /// Reads every robot file of `robots_dir` and generates its files. `display_root` is the
 /// folder paths are shown relative to in headers (the workspace root).
 pub fn generate_all(robots_dir: &Path, display_root: &Path) -> Result<Vec<GeneratedRobot>, CodegenError> {
