@@ -46,11 +46,7 @@ fn rnea_matches_robotics_toolbox_puma560() {
         -0.027619766663390093,
         9.371735754996694e-05,
     ];
-    let tau = rnea(&robot("puma560"), &q, &qd, &qdd);
-    for k in 0..6 {
-        let err = (tau[k] - expected[k]).abs() / expected[k].abs();
-        assert!(err < 1e-9, "joint {k}: {} vs toolbox {} (relative error {err:e})", tau[k], expected[k]);
-    }
+    assert_matches_toolbox("puma560", &q, &qd, &qdd, &expected);
 }
 
 #[test]
@@ -67,10 +63,15 @@ fn rnea_matches_robotics_toolbox_stanford() {
         8.874_025_705_530_912,
         -8.564_475_296_241_795e-4,
     ];
-    let tau = rnea(&robot("stanford"), &q, &qd, &qdd);
-    for k in 0..6 {
+    assert_matches_toolbox("stanford", &q, &qd, &qdd, &expected);
+}
+
+/// RNEA of a robot file against a Robotics Toolbox value, every joint to 1e-9 relative.
+fn assert_matches_toolbox(name: &str, q: &[f64], qd: &[f64], qdd: &[f64], expected: &[f64]) {
+    let tau = rnea(&robot(name), q, qd, qdd);
+    for k in 0..expected.len() {
         let err = (tau[k] - expected[k]).abs() / expected[k].abs();
-        assert!(err < 1e-9, "joint {k}: {} vs toolbox {} (relative error {err:e})", tau[k], expected[k]);
+        assert!(err < 1e-9, "{name} joint {k}: {} vs toolbox {} (relative error {err:e})", tau[k], expected[k]);
     }
 }
 
