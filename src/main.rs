@@ -1,6 +1,7 @@
 //! `arcgen`: the command-line front end (simulate, schedule, bench, inspect, dynamics).
 
 mod cmd;
+mod plot;
 
 use std::process::ExitCode;
 

@@ -1,0 +1,202 @@
+//! What every simulated controller shares: the [`Controller`] interface, input validation with
+//! its error type, and `LawCycle`, a law kernel with its preallocated input and output (the
+//! Model/Data split: the kernel and gains are fixed, the buffers are reused every cycle, and a
+//! control cycle allocates nothing).
+//!
+//! Safe torque: when a cycle's input is rejected, the controller commands *gravity hold*, the
+//! torque `ĝ(q) = Y(q, 0, 0, 0) â` that holds the arm still at the last accepted position
+//! with the controller's current model, or zero torque if no input has been accepted yet.
+//! The parameter estimates are left exactly as they were.
+
+use crate::law::{InputBlock, LawInput, LawKernel, LawOutput};
+
+use super::gains::Gains;
+use super::trajectory::Desired;
+
+/// Why a control cycle rejected its input (the controller then commands its safe torque).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum StepError {
+    /// An input vector has the wrong number of entries.
+    #[error("input `{what}` has {got} entries, the robot has {dof} joints")]
+    Length {
+        /// `q`, `qd`, `q_d`, `qd_d` or `qdd_d`.
+        what: &'static str,
+        /// Entries given.
+        got: usize,
+        /// Joints of the robot.
+        dof: usize,
+    },
+    /// An input entry is NaN or infinite.
+    #[error("input `{what}[{joint}]` is {value}, not a finite number")]
+    NonFinite {
+        /// `q`, `qd`, `q_d`, `qd_d` or `qdd_d`.
+        what: &'static str,
+        /// Joint index.
+        joint: usize,
+        /// The offending value.
+        value: f64,
+    },
+}
+
+/// A joint-torque controller run once per control period.
+pub trait Controller {
+    /// One control cycle from the measured state `(q, q̇)` and the desired motion. On `Err` the
+    /// input is rejected, [`Controller::tau`] holds the safe torque (gravity hold, see the
+    /// module documentation) and any learned state is unchanged.
+    fn step(&mut self, q: &[f64], qd: &[f64], desired: &Desired) -> Result<(), StepError>;
+
+    /// The torque to apply until the next cycle.
+    fn tau(&self) -> &[f64];
+}
+
+/// Why a controller could not be set up.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SetupError {
+    /// A gain, estimate or bound vector does not fit the kernel's joint count.
+    #[error("the law kernel is for {dof} joints, so `{what}` needs {expected} entries, not {got}")]
+    Length {
+        /// Joints of the kernel.
+        dof: usize,
+        /// Name of the vector.
+        what: &'static str,
+        /// Entries needed.
+        expected: usize,
+        /// Entries given.
+        got: usize,
+    },
+    /// A gain or estimate is NaN or infinite.
+    #[error("`{what}[{index}]` is {value}, not a finite number")]
+    NotFinite {
+        /// Name of the vector.
+        what: &'static str,
+        /// Index of the entry.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// The control period is not a positive, finite number of seconds.
+    #[error("control period {0} s must be positive and finite")]
+    Period(f64),
+    /// A robustness remedy's settings are unusable.
+    #[error("robustness remedy: {0}")]
+    Remedy(String),
+}
+
+/// Checks that `v` has `expected` finite entries.
+pub(crate) fn check_len(dof: usize, what: &'static str, v: &[f64], expected: usize) -> Result<(), SetupError> {
+    if v.len() != expected {
+        return Err(SetupError::Length { dof, what, expected, got: v.len() });
+    }
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(SetupError::NotFinite { what, index, value: v[index] }),
+        None => Ok(()),
+    }
+}
+
+/// Checks that `v` has `n` finite entries.
+fn check(what: &'static str, v: &[f64], n: usize) -> Result<(), StepError> {
+    if v.len() != n {
+        return Err(StepError::Length { what, got: v.len(), dof: n });
+    }
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(joint) => Err(StepError::NonFinite { what, joint, value: v[joint] }),
+        None => Ok(()),
+    }
+}
+
+/// A law kernel with its reusable input and output buffers.
+#[derive(Clone, Debug)]
+pub(crate) struct LawCycle<K> {
+    kernel: K,
+    input: LawInput,
+    output: LawOutput,
+    /// Whether `q` in the input is an accepted measurement (gravity hold needs one).
+    accepted: bool,
+}
+
+impl<K: LawKernel> LawCycle<K> {
+    /// A cycle with gains `Λ, K_d`, adaptation gains `p` and estimates `a`.
+    pub(crate) fn new(kernel: K, gains: &Gains, p: &[f64], a: &[f64]) -> Result<LawCycle<K>, SetupError> {
+        let n = kernel.dof();
+        check_len(n, "lambda", &gains.lambda, n)?;
+        check_len(n, "kd", &gains.kd, n)?;
+        check_len(n, "p", p, 10 * n)?;
+        check_len(n, "estimates", a, 10 * n)?;
+        let mut input = LawInput::zeros(n);
+        input.get_mut(InputBlock::Lambda).copy_from_slice(&gains.lambda);
+        input.get_mut(InputBlock::Kd).copy_from_slice(&gains.kd);
+        input.get_mut(InputBlock::P).copy_from_slice(p);
+        input.get_mut(InputBlock::AHat).copy_from_slice(a);
+        Ok(LawCycle { kernel, input, output: LawOutput::zeros(n), accepted: false })
+    }
+
+    /// Joints.
+    pub(crate) fn dof(&self) -> usize {
+        self.input.layout().n
+    }
+
+    /// The input of the last cycle.
+    pub(crate) fn input(&self) -> &LawInput {
+        &self.input
+    }
+
+    /// The output of the last kernel run.
+    pub(crate) fn output(&self) -> &LawOutput {
+        &self.output
+    }
+
+    /// The estimates `â` (inside the input) and the last `ȧ`, for the update.
+    pub(crate) fn estimates_and_rate(&mut self) -> (&mut [f64], &[f64]) {
+        (self.input.get_mut(InputBlock::AHat), self.output.a_dot())
+    }
+
+    /// Validates a cycle's input and, only if all of it is valid, loads it.
+    pub(crate) fn load(&mut self, q: &[f64], qd: &[f64], desired: &Desired) -> Result<(), StepError> {
+        use InputBlock::*;
+        let n = self.dof();
+        let blocks = [(Q, "q", q), (Qd, "qd", qd), (QDes, "q_d", &desired.q[..])];
+        let more = [(QdDes, "qd_d", &desired.qd[..]), (QddDes, "qdd_d", &desired.qdd[..])];
+        for &(_, what, v) in blocks.iter().chain(&more) {
+            check(what, v, n)?;
+        }
+        for &(b, _, v) in blocks.iter().chain(&more) {
+            self.input.get_mut(b).copy_from_slice(v);
+        }
+        self.accepted = true;
+        Ok(())
+    }
+
+    /// Runs the kernel on the loaded input.
+    pub(crate) fn run(&mut self) {
+        self.kernel.run(&self.input, &mut self.output);
+    }
+
+    /// Runs the kernel for the torque that holds the arm still at the input's `q`:
+    /// `q̇ = 0`, `q_d = q`, `q̇_d = q̈_d = 0`, so `τ = ĝ(q)` (and `ȧ = 0`).
+    pub(crate) fn run_gravity(&mut self) {
+        use InputBlock::*;
+        for b in [Qd, QdDes, QddDes] {
+            self.input.get_mut(b).fill(0.0);
+        }
+        let layout = self.input.layout();
+        self.input.as_mut_slice().copy_within(layout.block(Q), layout.block(QDes).start);
+        self.kernel.run(&self.input, &mut self.output);
+    }
+
+    /// Writes the safe torque into `tau`: gravity hold at the last accepted `q`, or zero.
+    pub(crate) fn safe_torque(&mut self, tau: &mut [f64]) {
+        if self.accepted {
+            self.run_gravity();
+            tau.copy_from_slice(self.output.tau());
+        } else {
+            tau.fill(0.0);
+        }
+    }
+
+    /// The sliding variable `s = q̇ − q̇_d + Λ(q − q_d)` of the loaded input, entry `k`.
+    pub(crate) fn s(&self, k: usize) -> f64 {
+        use InputBlock::*;
+        let i = &self.input;
+        (i.get(Qd)[k] - i.get(QdDes)[k]) + i.get(Lambda)[k] * (i.get(Q)[k] - i.get(QDes)[k])
+    }
+}
