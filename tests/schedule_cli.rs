@@ -56,3 +56,22 @@ fn bad_arguments_are_explained() {
     let (_, ok, err) = schedule(&["--stg", "/nonexistent.stg"]);
     assert!(!ok && err.contains("/nonexistent.stg"), "{err}");
 }
+
+#[test]
+fn measured_costs_from_calibrate_feed_the_scheduler() {
+    let file = std::env::temp_dir().join(format!("arcgen-cal-{}.json", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_arcgen"))
+        .args(["calibrate", "--grain", "coarse", "--out", file.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (v, ok, err) =
+        schedule(&["--grain", "coarse", "--costs", file.to_str().unwrap(), "--budget-ms", "200", "--json"]);
+    assert!(ok, "{err}");
+    assert!(v["source"].as_str().unwrap().contains("measured costs"), "{v}");
+    assert!(v["comm"]["latency"].as_u64().unwrap() > 0, "the measured hand-off becomes the communication model");
+    assert!(v["length"].as_u64().unwrap() >= v["lower_bound"].as_u64().unwrap());
+    let (_, ok, err) = schedule(&["--grain", "40", "--costs", file.to_str().unwrap()]);
+    assert!(!ok && err.contains("--costs needs a generated grain"), "{err}");
+    std::fs::remove_file(file).unwrap();
+}

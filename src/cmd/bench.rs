@@ -1,12 +1,38 @@
-//! `arcgen bench`: the generated kernel against the numeric reference, timed in one process.
+//! `arcgen bench`: the generated kernel against the numeric reference, then the per-cycle
+//! latency of every executor configuration next to what the cost model predicted, the
+//! automatic choice (`--auto`) and the scale-up over the built-in arms (`--scale`).
+//!
+//! Owns the benchmark's configurations, tables and JSON; the measuring primitives, the
+//! executor and the schedulers live in the controller and are only used here.
 
+use std::error::Error;
 use std::hint::black_box;
+use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use arcgen::RobotArg;
+use arcgen::robots::{BUILT, BuiltRobot};
+use arcgen_controller::executor::{
+    Calibration, Config, DeadlineMonitor, Executor, LatencyStats, Machine, Pin, Wait, pin_current_thread,
+    predicted_cycle, task_io,
+};
 use arcgen_controller::law::{LawInput, LawOutput, slotine_li};
 use arcgen_controller::sample::{law_input, rng};
+use arcgen_controller::schedule::{Budget, CommModel, Schedule, cp_misf, df_ihs};
+use arcgen_controller::taskgraph::GeneratedGraph;
+use serde::Serialize;
+
+/// How workers wait, on the command line.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum WaitArg {
+    /// Pure spinning (dedicated cores).
+    Spin,
+    /// Spin, then yield the core.
+    Yield,
+    /// Spin, then park between cycles.
+    Park,
+}
 
 /// Options of `arcgen bench`.
 #[derive(clap::Args)]
@@ -14,9 +40,36 @@ pub struct Args {
     /// Built-in robot.
     #[arg(long, default_value = "puma560")]
     robot: RobotArg,
-    /// Print one JSON object instead of a table.
+    /// Print one JSON object instead of tables.
     #[arg(long)]
     json: bool,
+    /// Cycles timed per configuration.
+    #[arg(long, default_value_t = 100_000)]
+    cycles: usize,
+    /// Calibration file from `arcgen calibrate` (task times and hand-off cost); measured now if absent.
+    #[arg(long)]
+    costs: Option<PathBuf>,
+    /// Largest number of workers tried (default: the machine's cores, at least 2, at most 4).
+    #[arg(long)]
+    max_workers: Option<usize>,
+    /// Pick the fastest configuration for this machine, and say why.
+    #[arg(long)]
+    auto: bool,
+    /// Also measure the speed-up of M = 2 over the fused kernel for every built-in robot, by joints.
+    #[arg(long)]
+    scale: bool,
+    /// How workers wait.
+    #[arg(long, value_enum, default_value = "yield")]
+    wait: WaitArg,
+    /// Spin rounds before yielding or parking.
+    #[arg(long, default_value_t = 4096)]
+    spins: u32,
+    /// Control period of the deadline count, microseconds.
+    #[arg(long, default_value_t = 1000)]
+    period_us: u64,
+    /// DF/IHS search budget per schedule, in nodes.
+    #[arg(long, default_value_t = 200_000)]
+    budget: u64,
 }
 
 /// Median nanoseconds per call of `f`, over 31 samples of about 2 ms each.
@@ -42,12 +95,323 @@ pub fn median_ns(mut f: impl FnMut()) -> f64 {
     samples[samples.len() / 2]
 }
 
-/// Times both implementations on the same 64 random inputs and prints the figures.
-pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
-    let built = args.robot.built()?;
+/// One configuration to measure: a schedule of a preset on some workers.
+struct Setup {
+    name: String,
+    graph: &'static GeneratedGraph,
+    workers: usize,
+    comm: &'static str,
+    schedule: Schedule,
+    /// The scheduler's own length for it, ns (without communication when oblivious).
+    schedule_ns: f64,
+    /// The executor's cost model under the measured communication, scatter/gather included, ns.
+    predicted_ns: f64,
+}
+
+/// One measured configuration, as printed and in the JSON.
+#[derive(Serialize)]
+struct Measured {
+    name: String,
+    kind: &'static str,
+    preset: Option<&'static str>,
+    workers: usize,
+    comm: Option<&'static str>,
+    threads: usize,
+    handoffs: usize,
+    pinned: Vec<Option<usize>>,
+    schedule_ns: Option<f64>,
+    predicted_ns: Option<f64>,
+    latency: LatencyStats,
+    deadline_misses: u64,
+    /// Kernel median over this median: above 1 is faster than the fused kernel.
+    speedup: f64,
+}
+
+/// What the executor part of the benchmark shares between configurations.
+struct Bench<'a> {
+    built: &'static BuiltRobot,
+    inputs: &'a [LawInput],
+    cycles: usize,
+    wait: Wait,
+    period: Duration,
+}
+
+impl Bench<'_> {
+    fn warmup(&self) -> usize {
+        (self.cycles / 10).clamp(100, 10_000)
+    }
+
+    /// The fused kernel, timed cycle by cycle.
+    fn kernel(&self) -> Result<Measured, Box<dyn Error>> {
+        let mut out = LawOutput::zeros(self.built.dof);
+        let mut monitor = DeadlineMonitor::new(self.period);
+        let n = self.inputs.len();
+        let latency = LatencyStats::measure(self.warmup(), self.cycles, Some(&mut monitor), |i| {
+            self.built.step(black_box(&self.inputs[i % n]), &mut out)
+        })?;
+        Ok(Measured {
+            name: "kernel".into(),
+            kind: "kernel",
+            preset: None,
+            workers: 1,
+            comm: None,
+            threads: 1,
+            handoffs: 0,
+            pinned: vec![],
+            schedule_ns: None,
+            predicted_ns: None,
+            latency,
+            deadline_misses: monitor.missed(),
+            speedup: 1.0,
+        })
+    }
+
+    /// One executor configuration, timed cycle by cycle.
+    fn executor(&self, setup: &Setup, cycles: usize, kernel_median: f64) -> Result<Measured, Box<dyn Error>> {
+        let config = Config { wait: self.wait, pin: Pin::All, deadline: None };
+        let mut ex = Executor::new(setup.graph, &setup.schedule, config)?;
+        let mut out = LawOutput::zeros(self.built.dof);
+        let mut monitor = DeadlineMonitor::new(self.period);
+        let n = self.inputs.len();
+        let latency = LatencyStats::measure(self.warmup(), cycles, Some(&mut monitor), |i| {
+            ex.step(black_box(&self.inputs[i % n]), &mut out)
+        })?;
+        Ok(Measured {
+            name: setup.name.clone(),
+            kind: "executor",
+            preset: Some(setup.graph.preset),
+            workers: setup.workers,
+            comm: Some(setup.comm),
+            threads: ex.threads(),
+            handoffs: ex.handoffs(),
+            pinned: ex.pinned().to_vec(),
+            schedule_ns: Some(setup.schedule_ns),
+            predicted_ns: Some(setup.predicted_ns),
+            speedup: kernel_median / latency.median_ns,
+            latency,
+            deadline_misses: monitor.missed(),
+        })
+    }
+}
+
+/// The configurations of `built` on 1 and `workers` processors: M = 1 per preset, and per
+/// preset and M ≥ 2 a DF/IHS schedule without and with the measured communication cost.
+fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64) -> Result<Vec<Setup>, Box<dyn Error>> {
+    let aware = cal.comm_model_ps();
+    let mut graphs = Vec::new();
+    for &graph in built.graphs {
+        let costs = cal.task_costs_ps(graph)?;
+        graphs.push((graph, graph.task_graph_with(|i| costs[i])?, cal.preset(graph)?.io_ns, task_io(graph)?));
+    }
+    let mut out = Vec::new();
+    for &m in workers {
+        for (graph, tg, io_ns, io) in &graphs {
+            let (graph, tg, io_ns, io) = (*graph, tg, *io_ns, io);
+            let comms: &[(&str, CommModel)] = if m == 1 {
+                &[("-", CommModel::none())]
+            } else {
+                &[("oblivious", CommModel::none()), ("aware", aware)]
+            };
+            for &(comm, model) in comms {
+                let schedule =
+                    if m == 1 { cp_misf(tg, 1, &model) } else { df_ihs(tg, m, &model, Budget::nodes(budget)).schedule };
+                schedule.validate(tg, &model)?;
+                let predicted =
+                    predicted_cycle(tg, &schedule, &aware, io).ok_or("the scheduler's schedule deadlocks")?;
+                let name =
+                    if m == 1 { format!("M=1 {}", graph.preset) } else { format!("M={m} {} {comm}", graph.preset) };
+                out.push(Setup {
+                    name,
+                    graph,
+                    workers: m,
+                    comm,
+                    schedule_ns: schedule.length as f64 / 1000.0,
+                    predicted_ns: io_ns + predicted as f64 / 1000.0,
+                    schedule,
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// 64 random inputs of the robot, cycled through.
+fn inputs(built: &BuiltRobot) -> Result<Vec<LawInput>, Box<dyn Error>> {
     let robot = built.robot()?;
     let mut r = rng(1);
-    let inputs: Vec<LawInput> = (0..64).map(|_| law_input(&mut r, &robot)).collect();
+    Ok((0..64).map(|_| law_input(&mut r, &robot)).collect())
+}
+
+/// The figures of `--auto`.
+#[derive(Serialize)]
+struct Auto {
+    choice: String,
+    reason: String,
+}
+
+/// Picks the fastest configuration by median; an executor configuration only if it also beats
+/// the kernel's median and p99 in a re-measurement that interleaves the two.
+fn auto(bench: &Bench, setups: &[Setup], measured: &[Measured], handoff_ns: f64) -> Result<Auto, Box<dyn Error>> {
+    let kernel = &measured[0];
+    let best = measured[1..]
+        .iter()
+        .min_by(|a, b| a.latency.median_ns.total_cmp(&b.latency.median_ns))
+        .ok_or("no executor configuration was measured")?;
+    let k = kernel.latency.median_ns;
+    if best.latency.median_ns >= k {
+        let serial =
+            measured[1..].iter().filter(|m| m.threads == 1).map(|m| m.latency.median_ns).fold(f64::MAX, f64::min);
+        let mut reason = format!(
+            "the fused serial kernel ({k:.0} ns median) is the fastest configuration on this machine: running the law as separate tasks through the arena costs {:.2}x the fused code on one core",
+            serial / k
+        );
+        let parallel = measured[1..]
+            .iter()
+            .filter(|m| m.threads > 1)
+            .min_by(|a, b| a.latency.median_ns.total_cmp(&b.latency.median_ns));
+        if let Some(p) = parallel {
+            reason += &format!(
+                ", and the best parallel one, {} ({:.0} ns, {:.2}x the kernel's time, the model predicted {:.0} ns), waits {} times per cycle for another core at {handoff_ns:.0} ns a hand-off, and pulls every scalar it shares across cores: the communication costs more than splitting the work saves",
+                p.name,
+                p.latency.median_ns,
+                p.latency.median_ns / k,
+                p.predicted_ns.unwrap_or(f64::NAN),
+                p.handoffs
+            );
+        }
+        return Ok(Auto { choice: "kernel".into(), reason });
+    }
+    let setup = setups.iter().find(|s| s.name == best.name).ok_or("the best configuration has no setup")?;
+    let rounds = 5;
+    let round_cycles = (bench.cycles / rounds).max(1000);
+    let (mut km, mut cm, mut kp, mut cp) = (vec![], vec![], vec![], vec![]);
+    for _ in 0..rounds {
+        let kr = Bench { cycles: round_cycles, ..*bench }.kernel()?;
+        let cr = bench.executor(setup, round_cycles, k)?;
+        km.push(kr.latency.median_ns);
+        kp.push(kr.latency.p99_ns);
+        cm.push(cr.latency.median_ns);
+        cp.push(cr.latency.p99_ns);
+    }
+    let mid = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (km, cm, kp, cp) = (mid(&mut km), mid(&mut cm), mid(&mut kp), mid(&mut cp));
+    if cm < 0.98 * km && cp <= kp {
+        Ok(Auto {
+            choice: best.name.clone(),
+            reason: format!(
+                "{} is {:.2}x faster than the fused kernel: {cm:.0} ns against {km:.0} ns median, p99 {cp:.0} against {kp:.0} ns, in {rounds} rounds interleaving the two",
+                best.name,
+                km / cm
+            ),
+        })
+    } else {
+        Ok(Auto {
+            choice: "kernel".into(),
+            reason: format!(
+                "{} looked faster ({:.0} ns against {k:.0} ns median) but not when re-measured interleaved with the kernel ({cm:.0} against {km:.0} ns median, p99 {cp:.0} against {kp:.0} ns): the gain is within the noise, so the fused serial kernel",
+                best.name, best.latency.median_ns
+            ),
+        })
+    }
+}
+
+/// One robot of the scale-up.
+#[derive(Serialize)]
+struct ScalePoint {
+    robot: &'static str,
+    dof: usize,
+    kernel_ns: f64,
+    best: String,
+    threads: usize,
+    best_ns: f64,
+    speedup: f64,
+    predicted_ns: f64,
+    predicted_speedup: f64,
+    configs: Vec<Measured>,
+}
+
+/// M = 2 against the fused kernel for every built-in robot, by joints.
+fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error>> {
+    let mut robots: Vec<&'static BuiltRobot> = BUILT.iter().collect();
+    robots.sort_by_key(|b| (b.dof, b.name));
+    let mut points = Vec::new();
+    for built in robots {
+        let inputs = inputs(built)?;
+        let cal = Calibration::measure(built.graphs, &inputs[0]);
+        let b = Bench { built, inputs: &inputs, ..*bench };
+        let kernel = b.kernel()?;
+        let k = kernel.latency.median_ns;
+        let setups = setups(built, &cal, &[2], budget)?;
+        let configs = setups.iter().map(|s| b.executor(s, b.cycles, k)).collect::<Result<Vec<_>, _>>()?;
+        let best = configs
+            .iter()
+            .min_by(|a, b| a.latency.median_ns.total_cmp(&b.latency.median_ns))
+            .ok_or("no configuration")?;
+        let predicted_ns = best.predicted_ns.unwrap_or(f64::NAN);
+        points.push(ScalePoint {
+            robot: built.name,
+            dof: built.dof,
+            kernel_ns: k,
+            best: best.name.clone(),
+            threads: best.threads,
+            best_ns: best.latency.median_ns,
+            speedup: k / best.latency.median_ns,
+            predicted_ns,
+            predicted_speedup: k / predicted_ns,
+            configs,
+        });
+    }
+    Ok(points)
+}
+
+fn print_table(rows: &[Measured], period: Duration) {
+    println!(
+        "  {:<24} {:>3} {:>5} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8} {:>6}",
+        "configuration",
+        "thr",
+        "h-off",
+        "schedule",
+        "predicted",
+        "median",
+        "p99",
+        "p99.9",
+        "max",
+        "speed-up",
+        format!(">{}", fmt_period(period))
+    );
+    let opt = |x: Option<f64>| x.map_or_else(|| "-".to_string(), |v| format!("{v:.0}"));
+    for r in rows {
+        println!(
+            "  {:<24} {:>3} {:>5} {:>9} {:>9} {:>9.0} {:>9.0} {:>9.0} {:>10.0} {:>7.2}x {:>6}",
+            r.name,
+            r.threads,
+            r.handoffs,
+            opt(r.schedule_ns),
+            opt(r.predicted_ns),
+            r.latency.median_ns,
+            r.latency.p99_ns,
+            r.latency.p999_ns,
+            r.latency.max_ns,
+            r.speedup,
+            r.deadline_misses
+        );
+    }
+}
+
+fn fmt_period(p: Duration) -> String {
+    if p.as_micros().is_multiple_of(1000) { format!("{}ms", p.as_millis()) } else { format!("{}us", p.as_micros()) }
+}
+
+/// Runs the benchmark and prints tables or one JSON object.
+pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
+    let built = args.robot.built()?;
+    let robot = built.robot()?;
+    let inputs = inputs(built)?;
+    // Every figure below is taken on the core of the executors' worker 0.
+    pin_current_thread(0);
     let mut out = LawOutput::zeros(robot.dof());
     let mut i = 0;
     let generated_ns = median_ns(|| {
@@ -62,6 +426,37 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
     let ops_generated = built.ops[0] + built.ops[1];
     let ops_naive = built.naive_ops[0] + built.naive_ops[1];
     let ratio = reference_ns / generated_ns;
+    if !args.json {
+        println!("robot {}: one cycle of the adaptive law", built.name);
+        println!("  generated kernel  {generated_ns:>10.1} ns   {ops_generated:>6} mul+add");
+        println!("  reference (naive) {reference_ns:>10.1} ns   {ops_naive:>6} mul+add (dense 6×6 formulation)");
+        println!("  speed-up {ratio:.1}×, {:.1}× fewer operations", ops_naive as f64 / ops_generated as f64);
+    }
+
+    let machine = Machine::current();
+    let (cal, source) = match &args.costs {
+        Some(path) => (Calibration::read(path)?, path.display().to_string()),
+        None => (Calibration::measure(built.graphs, &inputs[0]), "measured now".to_string()),
+    };
+    let wait = match args.wait {
+        WaitArg::Spin => Wait::Spin,
+        WaitArg::Yield => Wait::SpinThenYield { spins: args.spins },
+        WaitArg::Park => Wait::SpinThenPark { spins: args.spins },
+    };
+    let period = Duration::from_micros(args.period_us);
+    let bench = Bench { built, inputs: &inputs, cycles: args.cycles, wait, period };
+    let clock = LatencyStats::measure(1000, 10_000, None, |_| Ok::<(), std::convert::Infallible>(()))?;
+    let max_m = args.max_workers.unwrap_or(machine.cores.clamp(2, 4)).max(1);
+    let workers: Vec<usize> = (1..=max_m).collect();
+    let setups = setups(built, &cal, &workers, args.budget)?;
+    let mut measured = vec![bench.kernel()?];
+    let k = measured[0].latency.median_ns;
+    for s in &setups {
+        measured.push(bench.executor(s, args.cycles, k)?);
+    }
+    let chosen = if args.auto { Some(auto(&bench, &setups, &measured, cal.handoff.latency_ns)?) } else { None };
+    let scale = if args.scale { Some(scale_up(&bench, args.budget)?) } else { None };
+
     if args.json {
         let v = serde_json::json!({
             "robot": built.name,
@@ -70,13 +465,65 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
             "ratio": ratio,
             "ops_generated": ops_generated,
             "ops_naive": ops_naive,
+            "executor": {
+                "machine": machine,
+                "calibration": source,
+                "handoff": cal.handoff,
+                "cycles": args.cycles,
+                "wait": format!("{wait:?}"),
+                "period_us": args.period_us,
+                "clock_ns": clock.median_ns,
+                "configs": measured,
+                "auto": chosen,
+                "scale_up": scale,
+            },
         });
         println!("{v}");
-    } else {
-        println!("robot {}: one cycle of the adaptive law", built.name);
-        println!("  generated kernel  {generated_ns:>10.1} ns   {ops_generated:>6} mul+add");
-        println!("  reference (naive) {reference_ns:>10.1} ns   {ops_naive:>6} mul+add (dense 6×6 formulation)");
-        println!("  speed-up {ratio:.1}×, {:.1}× fewer operations", ops_naive as f64 / ops_generated as f64);
+        return Ok(ExitCode::SUCCESS);
+    }
+    let load = machine.load_avg.map_or_else(|| "unknown".to_string(), |l| format!("{:.2}", l[0]));
+    println!();
+    println!(
+        "executor: {} cycles per configuration, {wait:?}, load average {load} on {} cores",
+        args.cycles, machine.cores
+    );
+    println!(
+        "  hand-off ({source}): {:.0} ns one way, {:.2} ns per scalar{}; each sample includes ~{:.0} ns of clock reads",
+        cal.handoff.latency_ns,
+        cal.handoff.per_scalar_ns,
+        if cal.handoff.pinned { "" } else { " (threads not pinned)" },
+        clock.median_ns
+    );
+    println!(
+        "  ns; schedule: the scheduler's length (measured task times; oblivious: free communication, aware: measured latency\n  and per-scalar cost as arrival delays); predicted: the executor's model (hand-offs pulled by the consumer,\n  helpers' inputs and outputs included, scatter/gather added); thr: threads; h-off: cross-worker waits per cycle"
+    );
+    print_table(&measured, period);
+    if let Some(a) = &chosen {
+        println!();
+        println!("auto: {}", a.choice);
+        println!("  {}", a.reason);
+    }
+    if let Some(points) = &scale {
+        println!();
+        println!("scale-up, M = 2 against the fused kernel ({} cycles each):", args.cycles);
+        println!(
+            "  {:<10} {:>3} {:>10} {:<22} {:>3} {:>10} {:>8} {:>10} {:>9}",
+            "robot", "N", "kernel ns", "best M=2", "thr", "median ns", "speed-up", "predicted", "pred. s-u"
+        );
+        for p in points {
+            println!(
+                "  {:<10} {:>3} {:>10.0} {:<22} {:>3} {:>10.0} {:>7.2}x {:>10.0} {:>8.2}x",
+                p.robot,
+                p.dof,
+                p.kernel_ns,
+                p.best,
+                p.threads,
+                p.best_ns,
+                p.speedup,
+                p.predicted_ns,
+                p.predicted_speedup
+            );
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

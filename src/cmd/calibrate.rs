@@ -1,12 +1,86 @@
-//! `arcgen calibrate` (being written).
+//! `arcgen calibrate`: measures each task's time and the cross-core hand-off cost on this
+//! machine and writes them to a calibration file for `arcgen schedule --costs` and `arcgen bench --costs`.
+//!
+//! Owns the command line and the summary it prints; the measuring and the file format are
+//! the controller's (`arcgen_controller::executor::Calibration`).
 
+use std::error::Error;
+use std::path::PathBuf;
 use std::process::ExitCode;
+
+use arcgen::RobotArg;
+use arcgen_controller::executor::Calibration;
+use arcgen_controller::sample::{law_input, rng};
+use arcgen_controller::taskgraph::GeneratedGraph;
 
 /// Options of `arcgen calibrate`.
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Built-in robot.
+    #[arg(long, default_value = "puma560")]
+    robot: RobotArg,
+    /// Task-graph presets to time (repeat the option for several); default: every preset.
+    #[arg(long = "grain")]
+    grains: Vec<String>,
+    /// Calibration file to write (default: `calibration-<robot>.json`).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
 
-/// Measures task times and hand-off costs.
-pub fn run(_args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
-    Err("not yet".into())
+/// Measures, prints a summary and writes the calibration file.
+pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
+    let built = args.robot.built()?;
+    let graphs: Vec<&'static GeneratedGraph> = if args.grains.is_empty() {
+        built.graphs.to_vec()
+    } else {
+        args.grains
+            .iter()
+            .map(|g| {
+                built.graph(g).ok_or_else(|| {
+                    let have: Vec<&str> = built.graphs.iter().map(|g| g.preset).collect();
+                    format!("robot `{}` has no preset `{g}` (it has: {})", built.name, have.join(", "))
+                })
+            })
+            .collect::<Result<_, _>>()?
+    };
+    let robot = built.robot()?;
+    let input = law_input(&mut rng(1), &robot);
+    let cal = Calibration::measure(&graphs, &input);
+    let out = args.out.unwrap_or_else(|| PathBuf::from(format!("calibration-{}.json", built.name)));
+    cal.write(&out)?;
+
+    let m = &cal.machine;
+    let load = m.load_avg.map_or_else(|| "unknown".to_string(), |l| format!("{:.2} {:.2} {:.2}", l[0], l[1], l[2]));
+    println!(
+        "calibration of {} on {} ({} cores, load average {load})",
+        cal.robot,
+        m.cpu.as_deref().unwrap_or("an unknown CPU"),
+        m.cores
+    );
+    if m.load_avg.is_some_and(|l| l[0] > 0.5) {
+        println!("  the machine is busy: the figures are noisy; calibrate again when it is quiet");
+    }
+    for p in &cal.presets {
+        let sum: f64 = p.tasks.iter().map(|t| t.median_ns).sum();
+        println!(
+            "  {:<6} {:>3} tasks: {sum:>8.0} ns timed alone, serial cycle {:>8.0} ns (scatter + gather {:.0} ns); scheduler costs scaled by {:.2}",
+            p.preset,
+            p.tasks.len(),
+            p.serial_cycle_ns,
+            p.io_ns,
+            p.context_factor()
+        );
+    }
+    let h = &cal.handoff;
+    let points: Vec<String> = h.round_trips.iter().map(|r| format!("{}: {:.0}", r.scalars, r.ns)).collect();
+    println!(
+        "  hand-off between cores {:?}{}: {:.0} ns one way, {:.2} ns per extra scalar (round trips by scalars, ns: {})",
+        h.cores,
+        if h.pinned { "" } else { " (not pinned)" },
+        h.latency_ns,
+        h.per_scalar_ns,
+        points.join(", ")
+    );
+    println!("wrote {}", out.display());
+    Ok(ExitCode::SUCCESS)
 }

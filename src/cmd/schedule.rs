@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 use arcgen::RobotArg;
 use arcgen_codegen::kernel::SymbolicLaw;
 use arcgen_codegen::partition::{Grain, Partition};
+use arcgen_controller::executor::Calibration;
 use arcgen_controller::schedule::{
     Budget, CommModel, Edge, Schedule, Task, TaskGraph, cp_misf, critical_path, density_lower_bound, df_ihs, read_stg,
     simple_lower_bound,
@@ -38,6 +39,10 @@ pub struct Args {
     /// DF/IHS time budget in milliseconds.
     #[arg(long, default_value_t = 1000)]
     budget_ms: u64,
+    /// Calibration file from `arcgen calibrate`: task weights become measured times and the
+    /// communication model the measured hand-off cost (both in picoseconds), unless `--comm` is given.
+    #[arg(long)]
+    costs: Option<PathBuf>,
     /// Write a Gantt chart (SVG) of the schedule here.
     #[arg(long)]
     gantt: Option<PathBuf>,
@@ -64,14 +69,28 @@ fn parse_comm(s: &str) -> Result<CommModel, String> {
     Ok(CommModel { latency: num(l, "latency")?, per_scalar: num(p, "per-scalar cost")? })
 }
 
-/// The task graph to schedule and a description of where it came from.
-fn graph(args: &Args) -> Result<(TaskGraph, String), Box<dyn std::error::Error>> {
+/// The task graph to schedule, a description of where it came from, and the measured
+/// communication model when `--costs` gave one.
+fn graph(args: &Args) -> Result<(TaskGraph, String, Option<CommModel>), Box<dyn std::error::Error>> {
     if let Some(path) = &args.stg {
-        return Ok((read_stg(path)?, path.display().to_string()));
+        if args.costs.is_some() {
+            return Err("--costs applies to a robot's generated task graph, not to --stg".into());
+        }
+        return Ok((read_stg(path)?, path.display().to_string(), None));
     }
     let built = args.robot.built()?;
     if let Some(g) = built.graph(&args.grain) {
-        return Ok((g.task_graph(), format!("{} {} (generated)", built.name, g.preset)));
+        if let Some(file) = &args.costs {
+            let cal = Calibration::read(file)?;
+            let ps = cal.task_costs_ps(g)?;
+            let graph = g.task_graph_with(|i| ps[i])?;
+            let source = format!("{} {} (measured costs in ps from {})", built.name, g.preset, file.display());
+            return Ok((graph, source, Some(cal.comm_model_ps())));
+        }
+        return Ok((g.task_graph(), format!("{} {} (generated)", built.name, g.preset), None));
+    }
+    if args.costs.is_some() {
+        return Err("--costs needs a generated grain (`coarse` or `fine`): only their tasks were timed".into());
     }
     let ops: u64 = args.grain.parse().map_err(|_| {
         format!("--grain `{}`: expected `coarse`, `fine` or a positive number of operations per task", args.grain)
@@ -90,7 +109,7 @@ fn graph(args: &Args) -> Result<(TaskGraph, String), Box<dyn std::error::Error>>
             preds: t.preds.iter().map(|&(p, v)| Edge { from: p, volume: v }).collect(),
         })
         .collect();
-    Ok((TaskGraph::new(tasks)?, format!("{} at {ops} ops/task", built.name)))
+    Ok((TaskGraph::new(tasks)?, format!("{} at {ops} ops/task", built.name), None))
 }
 
 /// Schedules and reports.
@@ -98,8 +117,8 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
     if args.procs == 0 {
         return Err("--procs must be at least 1".into());
     }
-    let (graph, source) = graph(&args)?;
-    let comm = args.comm.unwrap_or_else(CommModel::none);
+    let (graph, source, measured_comm) = graph(&args)?;
+    let comm = args.comm.or(measured_comm).unwrap_or_else(CommModel::none);
     let m = args.procs;
     let (cp, total) = (critical_path(&graph), graph.total_work());
     let simple = simple_lower_bound(&graph, m);

@@ -1,1 +1,263 @@
-//! Multi-core executor of generated task graphs (being written).
+//! The multi-core executor: runs a robot's generated task graph, as scheduled, on pinned
+//! worker threads every control cycle, and the measurements that feed the scheduler.
+//!
+//! This module owns the executor ([`Executor`]: threads, hand-offs, shutdown), its checks,
+//! the deadline monitor, the calibration file and the timing helpers. It must not change the
+//! generated code, the task table or the schedulers; it only reads them.
+//!
+//! # Design
+//! - **Workers.** A schedule on `M` processors runs on `M` workers: the calling thread is
+//!   worker 0 and runs processor 0's list inside [`Executor::step`]; `M − 1` helper threads
+//!   run the others. The caller has to write the inputs and wait for the outputs anyway, so
+//!   making it a worker saves a core and a wake-up hop at the start of the critical path
+//!   (list schedulers put the entry tasks on processor 0); with `M = 1` no thread is started
+//!   at all. Helpers are pinned to their own cores when the OS allows ([`Pin`]).
+//! - **Hand-offs.** A task waits only for predecessors on other workers, and only for those
+//!   whose completion is not already implied by an earlier wait or an earlier task of its own
+//!   list. Completion counters hold the cycle a task last completed (Release after the task,
+//!   Acquire before use), so they only grow and are never reset. The hot path neither locks,
+//!   allocates nor makes syscalls (see [`Wait`] for the bounded spin and its back-off).
+//! - **Safety.** There is no `unsafe` here (`forbid(unsafe_code)`): the arena is a slice of
+//!   `AtomicU64`, so even a wrong graph could give wrong numbers, never undefined behaviour.
+//!   Wrong numbers are ruled out at construction: every slot is proven to have one writer and
+//!   every task to read only what its ancestors write (module `proof`), and the schedule to
+//!   place every task once in orders that cannot deadlock (module `plan`). Given that, each cycle's result
+//!   is bit for bit the fused kernel's: every task computes the same expression DAG in the same
+//!   order whichever worker runs it.
+//! - **Failure.** Each worker catches a panicking task; the first one is recorded, the other
+//!   workers stop at their next wait, `step` returns [`ExecutorError::WorkerPanicked`] and so
+//!   does every later `step`. Dropping the executor stops and joins its threads.
+//! - **Measurement.** [`Calibration`] times every task and the cross-core hand-off (one-scalar
+//!   ping-pong latency, per-scalar cost) and converts them into scheduler costs;
+//!   [`predicted_cycle`] is the executor's own cost model, which also charges what the
+//!   scheduler's model leaves out: on a cache-coherent machine the consumer pulls every
+//!   shared scalar, including the caller's inputs and outputs, whatever the slack.
+
+#![forbid(unsafe_code)]
+
+mod ancestry;
+mod calibration;
+mod config;
+mod deadline;
+mod error;
+mod measure;
+mod plan;
+mod predict;
+mod proof;
+mod runtime;
+mod stats;
+mod wait;
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, OnceLock};
+use std::thread::JoinHandle;
+use std::time::Instant;
+
+pub use calibration::{
+    CALIBRATION_FORMAT, Calibration, CalibrationError, Handoff, Machine, PresetTimes, RoundTrip, TaskTime,
+};
+pub use config::{Config, Pin, pin_current_thread};
+pub use deadline::{DeadlineMonitor, Miss};
+pub use error::ExecutorError;
+pub use measure::{io_time_ns, measure_handoff, serial_cycle_ns, task_times_ns};
+pub use predict::{TaskIo, predicted_cycle, task_io};
+pub use stats::LatencyStats;
+pub use wait::Wait;
+
+use crate::law::{LawInput, LawOutput};
+use crate::schedule::Schedule;
+use crate::taskgraph::GeneratedGraph;
+use plan::Plan;
+use runtime::{Padded, SHUTDOWN, Shared, helper};
+
+/// A scheduled task graph, ready to run one control cycle per [`step`](Executor::step).
+pub struct Executor {
+    graph: &'static GeneratedGraph,
+    shared: Arc<Shared>,
+    /// Worker 0's list, run by the calling thread.
+    plan0: Plan,
+    /// Helper threads with their worker numbers (processors with an empty list get none).
+    helpers: Vec<(usize, JoinHandle<()>)>,
+    procs: usize,
+    handoffs: usize,
+    pinned: Vec<Option<usize>>,
+    cycle: u64,
+    monitor: Option<DeadlineMonitor>,
+}
+
+impl std::fmt::Debug for Executor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Executor")
+            .field("robot", &self.graph.robot)
+            .field("preset", &self.graph.preset)
+            .field("procs", &self.procs)
+            .field("threads", &self.threads())
+            .field("handoffs", &self.handoffs)
+            .field("pinned", &self.pinned)
+            .field("cycle", &self.cycle)
+            .finish()
+    }
+}
+
+impl Executor {
+    /// Checks `graph` and `schedule` (see the module documentation), starts the helper
+    /// threads and waits until each has started (and pinned itself).
+    ///
+    /// # Errors
+    /// Any check that fails ([`ExecutorError`] says which and what to do), or a thread that
+    /// cannot be started.
+    pub fn new(graph: &'static GeneratedGraph, schedule: &Schedule, config: Config) -> Result<Executor, ExecutorError> {
+        let proof = proof::prove(graph)?;
+        let mut plans = plan::plans(graph, &proof.ancestry, schedule)?;
+        let procs = plans.len();
+        let per_worker = |n: usize| -> Box<[Padded<AtomicU64>]> { (0..n).map(|_| Padded::default()).collect() };
+        let (storage, offset) = runtime::aligned_arena(graph.arena_len);
+        let shared = Arc::new(Shared {
+            storage,
+            offset,
+            arena_len: graph.arena_len,
+            tasks: graph.tasks,
+            done: per_worker(graph.tasks.len()),
+            finished: per_worker(procs),
+            parked: (0..procs).map(|_| Padded(AtomicBool::new(false))).collect(),
+            started: per_worker(procs),
+            cycle: Padded(AtomicU64::new(0)),
+            failure: OnceLock::new(),
+            wait: config.wait,
+        });
+        let core_for = |k: usize| if config.pin == Pin::None { None } else { config::core_for(k) };
+        let mut pinned = vec![None; procs];
+        if config.pin == Pin::All {
+            pinned[0] = config::pin_current_thread(0);
+        }
+        let handoffs = plans.iter().map(|p| p.waits.len()).sum();
+        let plan0 = std::mem::take(&mut plans[0]);
+        let mut executor = Executor {
+            graph,
+            shared,
+            plan0,
+            helpers: Vec::new(),
+            procs,
+            handoffs,
+            pinned,
+            cycle: 0,
+            monitor: config.deadline.map(DeadlineMonitor::new),
+        };
+        for (k, plan) in plans.into_iter().enumerate().skip(1).filter(|(_, p)| !p.steps.is_empty()) {
+            let shared = Arc::clone(&executor.shared);
+            let core = core_for(k);
+            // On error, dropping `executor` stops and joins the helpers started so far.
+            let handle = std::thread::Builder::new()
+                .name(format!("arcgen-worker-{k}"))
+                .spawn(move || helper(shared, k, plan, core))
+                .map_err(|source| ExecutorError::Spawn { worker: k, source })?;
+            executor.helpers.push((k, handle));
+        }
+        for &(k, _) in &executor.helpers {
+            let started = loop {
+                match executor.shared.started[k].load(Ordering::Acquire) {
+                    0 => std::thread::yield_now(),
+                    s => break s,
+                }
+            };
+            executor.pinned[k] = (started >= 2).then(|| started as usize - 2);
+        }
+        Ok(executor)
+    }
+
+    /// Runs one control cycle: writes `input` into the arena, runs every worker's list and
+    /// returns once every output is in `out`. Bit for bit the fused kernel's result.
+    ///
+    /// # Errors
+    /// [`ExecutorError::DofMismatch`] for buffers of another robot;
+    /// [`ExecutorError::WorkerPanicked`] if a task panicked, in this cycle or an earlier one.
+    pub fn step(&mut self, input: &LawInput, out: &mut LawOutput) -> Result<(), ExecutorError> {
+        let shared = &*self.shared;
+        if shared.failure.get().is_some() {
+            return Err(self.failure());
+        }
+        let dof = self.graph.dof;
+        let mismatch = |what, got| ExecutorError::DofMismatch { robot: self.graph.robot, dof, what, got };
+        if input.layout().n != dof {
+            return Err(mismatch("input", input.layout().n));
+        }
+        if out.layout().n != dof {
+            return Err(mismatch("output", out.layout().n));
+        }
+        let started = self.monitor.is_some().then(Instant::now);
+        let cycle = self.cycle + 1;
+        self.graph.scatter(input, shared.arena());
+        shared.cycle.store(cycle, Ordering::Release);
+        if shared.wait.parks() {
+            shared.wake_parked(&self.helpers);
+        }
+        let ran = shared.run_list_catching(0, &self.plan0, cycle).is_ok()
+            && self.helpers.iter().all(|(k, _)| shared.wait_for(&shared.finished[*k], cycle).is_ok());
+        if !ran {
+            return Err(self.failure());
+        }
+        self.graph.gather(shared.arena(), out);
+        self.cycle = cycle;
+        if let (Some(monitor), Some(started)) = (&mut self.monitor, started) {
+            monitor.record(cycle, started.elapsed());
+        }
+        Ok(())
+    }
+
+    /// The error for the recorded task panic.
+    fn failure(&self) -> ExecutorError {
+        // A wait aborts only on a failure or on shutdown, and shutdown happens only in `drop`.
+        let f = self.shared.failure.get().expect("a worker stopped, so a failure was recorded");
+        let name = self.graph.tasks.get(f.task).map_or("(between tasks)", |t| t.name);
+        ExecutorError::WorkerPanicked { worker: f.worker, task: f.task, name, message: f.message.clone() }
+    }
+
+    /// The graph it runs.
+    pub fn graph(&self) -> &'static GeneratedGraph {
+        self.graph
+    }
+
+    /// Processors of the schedule (workers, counting those with nothing to do).
+    pub fn procs(&self) -> usize {
+        self.procs
+    }
+
+    /// Threads that run tasks: the caller plus one helper per non-empty processor list.
+    pub fn threads(&self) -> usize {
+        1 + self.helpers.len()
+    }
+
+    /// Cross-worker waits per cycle, after pruning the implied ones.
+    pub fn handoffs(&self) -> usize {
+        self.handoffs
+    }
+
+    /// The core each worker is pinned to (`None`: not pinned, or the OS refused).
+    pub fn pinned(&self) -> &[Option<usize>] {
+        &self.pinned
+    }
+
+    /// Cycles completed.
+    pub fn cycles(&self) -> u64 {
+        self.cycle
+    }
+
+    /// The deadline monitor, if [`Config::deadline`] was set.
+    pub fn deadline(&self) -> Option<&DeadlineMonitor> {
+        self.monitor.as_ref()
+    }
+}
+
+impl Drop for Executor {
+    /// Stops the helpers (waking parked ones) and joins them.
+    fn drop(&mut self) {
+        self.shared.cycle.store(SHUTDOWN, Ordering::Release);
+        for (_, handle) in &self.helpers {
+            handle.thread().unpark();
+        }
+        for (_, handle) in self.helpers.drain(..) {
+            // Helpers catch task panics, so a join error cannot carry anything new.
+            let _ = handle.join();
+        }
+    }
+}

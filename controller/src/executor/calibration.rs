@@ -1,0 +1,348 @@
+//! The calibration file (`arcgen calibrate` writes it, `arcgen schedule --costs` and
+//! `arcgen bench` read it): measured task times per preset and the cross-core hand-off cost,
+//! with the machine they were measured on, and their conversion into scheduler inputs.
+//!
+//! Owns the JSON format ([`CALIBRATION_FORMAT`]), reading and atomic writing, and the check
+//! that a calibration fits a graph. The measuring itself is in [`measure`](super::measure).
+//!
+//! Scheduler costs are in **picoseconds** ([`Calibration::task_costs_ps`],
+//! [`Calibration::comm_model_ps`]): fine enough that a 3 ns task or a 2.5 ns per-scalar cost
+//! keeps its precision in the integer costs of [`TaskGraph`](crate::schedule::TaskGraph).
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use super::measure::{io_time_ns, measure_handoff, serial_cycle_ns, task_times_ns};
+use crate::law::LawInput;
+use crate::schedule::CommModel;
+use crate::taskgraph::GeneratedGraph;
+
+/// The `format` field of calibration files this version reads and writes.
+pub const CALIBRATION_FORMAT: &str = "arcgen-calibration/1";
+
+/// Scalar volumes of the hand-off measurement.
+const VOLUMES: [u32; 5] = [1, 4, 16, 64, 256];
+
+/// Where and when a calibration was measured.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Machine {
+    /// Cores the process may run on (hardware threads; from the OS's affinity list, or its
+    /// available parallelism where it has none).
+    pub cores: usize,
+    /// Whether threads can be pinned to those cores.
+    pub pinnable: bool,
+    /// `std::env::consts::OS`.
+    pub os: String,
+    /// `std::env::consts::ARCH`.
+    pub arch: String,
+    /// CPU model, where the OS tells (`/proc/cpuinfo`).
+    pub cpu: Option<String>,
+    /// Load average over 1, 5 and 15 minutes when measuring started, where the OS tells.
+    pub load_avg: Option<[f64; 3]>,
+    /// Seconds since the Unix epoch when measuring started.
+    pub unix_time_s: u64,
+}
+
+impl Machine {
+    /// This machine, now.
+    pub fn current() -> Machine {
+        let cpuinfo = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+        let cpu = cpuinfo
+            .lines()
+            .find(|l| l.starts_with("model name"))
+            .and_then(|l| l.split_once(':'))
+            .map(|(_, m)| m.trim().to_string());
+        let load_avg = std::fs::read_to_string("/proc/loadavg").ok().and_then(|s| {
+            let v: Vec<f64> = s.split_whitespace().take(3).filter_map(|x| x.parse().ok()).collect();
+            <[f64; 3]>::try_from(v).ok()
+        });
+        Machine {
+            cores: match super::config::cores().len() {
+                0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+                n => n,
+            },
+            pinnable: !super::config::cores().is_empty(),
+            os: std::env::consts::OS.to_string(),
+            arch: std::env::consts::ARCH.to_string(),
+            cpu,
+            load_avg,
+            unix_time_s: std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()),
+        }
+    }
+}
+
+/// One point of the hand-off measurement.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RoundTrip {
+    /// Scalars handed over one way.
+    pub scalars: u32,
+    /// Median round trip, nanoseconds.
+    pub ns: f64,
+}
+
+/// The measured cross-core hand-off cost.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Handoff {
+    /// Whether both threads were pinned (to `cores`).
+    pub pinned: bool,
+    /// The two cores used.
+    pub cores: Vec<usize>,
+    /// One-way latency of a one-scalar hand-off (half the round trip), nanoseconds.
+    pub latency_ns: f64,
+    /// Extra round-trip time per scalar handed over, nanoseconds.
+    pub per_scalar_ns: f64,
+    /// The measured points.
+    pub round_trips: Vec<RoundTrip>,
+}
+
+/// One task's measured time.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TaskTime {
+    /// Task name (checked against the graph).
+    pub name: String,
+    /// Median time, nanoseconds.
+    pub median_ns: f64,
+}
+
+/// Measured times of one preset's tasks.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PresetTimes {
+    /// Preset name.
+    pub preset: String,
+    /// Median serial cycle of the task graph (scatter, all tasks, gather), nanoseconds.
+    pub serial_cycle_ns: f64,
+    /// Median of scatter plus gather alone, nanoseconds.
+    pub io_ns: f64,
+    /// Per task, in table order.
+    pub tasks: Vec<TaskTime>,
+}
+
+impl PresetTimes {
+    /// Factor that scales the tasks' isolated times to their in-context total
+    /// (`(serial cycle − io) / Σ task times`; 1 if that is not positive).
+    pub fn context_factor(&self) -> f64 {
+        let sum: f64 = self.tasks.iter().map(|t| t.median_ns).sum();
+        let ctx = self.serial_cycle_ns - self.io_ns;
+        if sum > 0.0 && ctx > 0.0 { ctx / sum } else { 1.0 }
+    }
+}
+
+/// A calibration file's contents.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// Always [`CALIBRATION_FORMAT`].
+    pub format: String,
+    /// Robot name.
+    pub robot: String,
+    /// Where and when.
+    pub machine: Machine,
+    /// Cross-core hand-off cost.
+    pub handoff: Handoff,
+    /// Task times per preset.
+    pub presets: Vec<PresetTimes>,
+}
+
+/// Why a calibration file could not be used.
+#[derive(Debug, Error)]
+pub enum CalibrationError {
+    /// The file could not be read or written.
+    #[error("{path}: {action} the calibration file failed: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// `reading` or `writing`.
+        action: &'static str,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is not valid calibration JSON.
+    #[error("{path}: not a calibration file ({source}); write one with `arcgen calibrate`")]
+    Parse {
+        /// The file.
+        path: String,
+        /// What the JSON reader found.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// The file is of another format version.
+    #[error(
+        "{path}: calibration format `{found}`, this arcgen reads `{CALIBRATION_FORMAT}`; run `arcgen calibrate` again"
+    )]
+    Format {
+        /// The file.
+        path: String,
+        /// Its `format` field.
+        found: String,
+    },
+    /// A measured time is negative or not finite.
+    #[error("{path}: {what} is {value}, not a finite non-negative time; run `arcgen calibrate` again")]
+    BadTime {
+        /// The file.
+        path: String,
+        /// Which figure.
+        what: String,
+        /// Its value.
+        value: f64,
+    },
+    /// The calibration is for another robot.
+    #[error("the calibration is for robot `{found}`, not `{robot}`: run `arcgen calibrate --robot {robot}`")]
+    Robot {
+        /// The robot wanted.
+        robot: String,
+        /// The robot calibrated.
+        found: String,
+    },
+    /// The calibration lacks the preset.
+    #[error(
+        "the calibration of `{robot}` has no preset `{preset}` (it has: {have}); run `arcgen calibrate --robot {robot} --grain {preset}`"
+    )]
+    NoPreset {
+        /// Robot name.
+        robot: String,
+        /// The preset wanted.
+        preset: String,
+        /// Presets it has.
+        have: String,
+    },
+    /// The calibrated tasks are not the graph's (the generator changed since).
+    #[error(
+        "the calibration of `{robot}`/`{preset}` does not fit the task graph ({reason}); the graph was regenerated since: run `arcgen calibrate` again"
+    )]
+    Stale {
+        /// Robot name.
+        robot: String,
+        /// Preset name.
+        preset: String,
+        /// The first difference.
+        reason: String,
+    },
+}
+
+impl Calibration {
+    /// Measures `graphs` (one robot's presets) on this machine: task times on `input`, the
+    /// serial cycle, scatter/gather, and the hand-off between two pinned threads.
+    pub fn measure(graphs: &[&GeneratedGraph], input: &LawInput) -> Calibration {
+        let machine = Machine::current();
+        let presets = graphs
+            .iter()
+            .map(|g| PresetTimes {
+                preset: g.preset.to_string(),
+                serial_cycle_ns: serial_cycle_ns(g, input),
+                io_ns: io_time_ns(g, input),
+                tasks: g
+                    .tasks
+                    .iter()
+                    .zip(task_times_ns(g, input))
+                    .map(|(t, ns)| TaskTime { name: t.name.to_string(), median_ns: ns })
+                    .collect(),
+            })
+            .collect();
+        Calibration {
+            format: CALIBRATION_FORMAT.to_string(),
+            robot: graphs.first().map_or_else(String::new, |g| g.robot.to_string()),
+            machine,
+            handoff: measure_handoff(&VOLUMES),
+            presets,
+        }
+    }
+
+    /// Reads and checks a calibration file.
+    ///
+    /// # Errors
+    /// The file cannot be read, is not calibration JSON, has another format version, or
+    /// holds a time that is negative or not finite.
+    pub fn read(path: impl AsRef<Path>) -> Result<Calibration, CalibrationError> {
+        let path = path.as_ref();
+        let shown = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| CalibrationError::Io {
+            path: shown.clone(),
+            action: "reading",
+            source,
+        })?;
+        let c: Calibration =
+            serde_json::from_str(&text).map_err(|source| CalibrationError::Parse { path: shown.clone(), source })?;
+        if c.format != CALIBRATION_FORMAT {
+            return Err(CalibrationError::Format { path: shown, found: c.format });
+        }
+        let mut times = vec![
+            ("handoff.latency_ns".to_string(), c.handoff.latency_ns),
+            ("handoff.per_scalar_ns".to_string(), c.handoff.per_scalar_ns),
+        ];
+        for p in &c.presets {
+            times.push((format!("{}: serial_cycle_ns", p.preset), p.serial_cycle_ns));
+            times.push((format!("{}: io_ns", p.preset), p.io_ns));
+            times.extend(p.tasks.iter().map(|t| (format!("{}: task `{}`", p.preset, t.name), t.median_ns)));
+        }
+        if let Some((what, value)) = times.into_iter().find(|(_, v)| !v.is_finite() || *v < 0.0) {
+            return Err(CalibrationError::BadTime { path: shown, what, value });
+        }
+        Ok(c)
+    }
+
+    /// Writes the calibration as JSON, atomically (a temporary file renamed over `path`).
+    ///
+    /// # Errors
+    /// The file cannot be written.
+    pub fn write(&self, path: impl AsRef<Path>) -> Result<(), CalibrationError> {
+        let path = path.as_ref();
+        let io = |source| CalibrationError::Io { path: path.display().to_string(), action: "writing", source };
+        let mut text = serde_json::to_string_pretty(self).expect("a calibration serialises");
+        text.push('\n');
+        let mut tmp = path.as_os_str().to_owned();
+        tmp.push(".tmp");
+        std::fs::write(&tmp, text).map_err(io)?;
+        std::fs::rename(&tmp, path).map_err(io)
+    }
+
+    /// The measured times of `graph`'s preset, checked against the graph's task names.
+    ///
+    /// # Errors
+    /// The calibration is for another robot, lacks the preset, or its tasks differ.
+    pub fn preset(&self, graph: &GeneratedGraph) -> Result<&PresetTimes, CalibrationError> {
+        if self.robot != graph.robot {
+            return Err(CalibrationError::Robot { robot: graph.robot.to_string(), found: self.robot.clone() });
+        }
+        let Some(p) = self.presets.iter().find(|p| p.preset == graph.preset) else {
+            return Err(CalibrationError::NoPreset {
+                robot: graph.robot.to_string(),
+                preset: graph.preset.to_string(),
+                have: self.presets.iter().map(|p| p.preset.as_str()).collect::<Vec<_>>().join(", "),
+            });
+        };
+        let stale = |reason| CalibrationError::Stale {
+            robot: graph.robot.to_string(),
+            preset: graph.preset.to_string(),
+            reason,
+        };
+        if p.tasks.len() != graph.tasks.len() {
+            return Err(stale(format!("{} tasks calibrated, the graph has {}", p.tasks.len(), graph.tasks.len())));
+        }
+        if let Some((i, (c, t))) = p.tasks.iter().zip(graph.tasks).enumerate().find(|(_, (c, t))| c.name != t.name) {
+            return Err(stale(format!("task {i} is `{}` in the calibration and `{}` in the graph", c.name, t.name)));
+        }
+        Ok(p)
+    }
+
+    /// Task costs for the scheduler, in picoseconds, in table order: each task's median time
+    /// scaled by [`PresetTimes::context_factor`], so that they add up to the measured serial
+    /// cycle without scatter and gather.
+    ///
+    /// # Errors
+    /// As [`Calibration::preset`].
+    pub fn task_costs_ps(&self, graph: &GeneratedGraph) -> Result<Vec<u64>, CalibrationError> {
+        let p = self.preset(graph)?;
+        let k = p.context_factor();
+        Ok(p.tasks.iter().map(|t| (t.median_ns * k * 1000.0).round() as u64).collect())
+    }
+
+    /// The measured communication model in picoseconds: one-way latency and per-scalar cost.
+    pub fn comm_model_ps(&self) -> CommModel {
+        CommModel {
+            latency: (self.handoff.latency_ns * 1000.0).round() as u64,
+            per_scalar: (self.handoff.per_scalar_ns * 1000.0).round() as u64,
+        }
+    }
+}

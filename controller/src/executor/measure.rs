@@ -1,0 +1,183 @@
+//! Measurements that feed the scheduler: each task's time, the cost of writing the inputs and
+//! reading the outputs, and the cross-core hand-off cost (one-scalar ping-pong latency and the
+//! per-scalar cost of larger hand-offs between two pinned threads).
+//!
+//! Owns the measuring loops; it runs tasks on private arenas and starts its own two threads,
+//! never an executor's. Times are medians of batches, robust to the odd preemption, but
+//! still only as quiet as the machine is (the calibration file records the load average).
+
+use std::hint::black_box;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+use super::calibration::{Handoff, RoundTrip};
+use super::config;
+use super::runtime::Padded;
+use super::wait::{Backoff, Wait};
+use crate::law::{LawInput, LawOutput};
+use crate::taskgraph::GeneratedGraph;
+
+/// Batches per median.
+const BATCHES: usize = 51;
+/// Target duration of one timed batch, nanoseconds (long against the clock's resolution).
+const BATCH_NS: f64 = 4_000.0;
+
+/// Median nanoseconds per call of `f`: calls are batched to about 4 µs, 51 batches.
+fn median_ns(mut f: impl FnMut()) -> f64 {
+    let start = Instant::now();
+    let mut calls = 0u64;
+    while calls < 100 || start.elapsed().as_nanos() < 200_000 {
+        f();
+        calls += 1;
+    }
+    let per_call = start.elapsed().as_nanos() as f64 / calls as f64;
+    let reps = ((BATCH_NS / per_call.max(1.0)) as u64).max(1);
+    let mut samples: Vec<f64> = (0..BATCHES)
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..reps {
+                f();
+            }
+            t.elapsed().as_nanos() as f64 / reps as f64
+        })
+        .collect();
+    samples.sort_by(f64::total_cmp);
+    samples[BATCHES / 2]
+}
+
+/// Median time of each task in nanoseconds, in table order. Each task is repeated on an arena
+/// that holds the values of a real cycle for `input`, so it computes what it would in a cycle
+/// (with warm caches; [`serial_cycle_ns`] is the in-context total to compare with).
+pub fn task_times_ns(graph: &GeneratedGraph, input: &LawInput) -> Vec<f64> {
+    let arena = graph.new_arena();
+    let mut out = LawOutput::zeros(graph.dof);
+    graph.run_serial(&arena, input, &mut out);
+    graph.tasks.iter().map(|task| median_ns(|| (task.run)(black_box(&arena)))).collect()
+}
+
+/// Median time of one serial cycle of the task graph (scatter, every task in table order,
+/// gather) in nanoseconds.
+pub fn serial_cycle_ns(graph: &GeneratedGraph, input: &LawInput) -> f64 {
+    let arena = graph.new_arena();
+    let mut out = LawOutput::zeros(graph.dof);
+    median_ns(|| graph.run_serial(&arena, black_box(input), &mut out))
+}
+
+/// Median time of writing the inputs into the arena and reading the outputs back, the part
+/// of a cycle that no task accounts for, in nanoseconds.
+pub fn io_time_ns(graph: &GeneratedGraph, input: &LawInput) -> f64 {
+    let arena = graph.new_arena();
+    let mut out = LawOutput::zeros(graph.dof);
+    median_ns(|| {
+        graph.scatter(black_box(input), &arena);
+        graph.gather(&arena, &mut out);
+        black_box(&out);
+    })
+}
+
+/// One side's view of the ping-pong: flags and the scalars handed over.
+struct PingPong {
+    ping: Padded<AtomicU64>,
+    pong: Padded<AtomicU64>,
+    data: Box<[AtomicU64]>,
+}
+
+impl PingPong {
+    fn wait(flag: &AtomicU64, round: u64) {
+        let mut backoff = Backoff::new(Wait::default());
+        while flag.load(Ordering::Acquire) < round {
+            backoff.snooze();
+        }
+    }
+}
+
+/// Round trips per timed batch, and untimed warm-up round trips.
+const ROUNDS: u64 = 200;
+const WARMUP: u64 = 2_000;
+
+/// Measures the cross-core hand-off between two threads of its own, pinned to the first two allowed
+/// cores (unpinned if the OS does not allow it, e.g. on one core): for each volume `v` in
+/// `volumes`, the median round trip where one thread writes `v` scalars and a flag, and the
+/// other reads them and answers with a flag. The one-way latency is half the round trip of
+/// the smallest volume; the per-scalar cost is the least-squares slope of the round trip in `v`.
+pub fn measure_handoff(volumes: &[u32]) -> Handoff {
+    let volumes: Vec<u32> = if volumes.is_empty() { vec![1] } else { volumes.to_vec() };
+    let largest = volumes.iter().copied().max().unwrap_or(1) as usize;
+    let pp = PingPong {
+        ping: Padded::default(),
+        pong: Padded::default(),
+        data: (0..largest.max(1)).map(|_| AtomicU64::new(0)).collect(),
+    };
+    let cores = config::cores();
+    let pair = (cores.len() >= 2).then(|| [cores[0], cores[1]]);
+    let batches = BATCHES as u64;
+    let schedule: Vec<(usize, u64)> = volumes.iter().map(|&v| (v as usize, WARMUP + batches * ROUNDS)).collect();
+    let (round_trips, pinned) = std::thread::scope(|s| {
+        let answer = s.spawn(|| {
+            let pinned = pair.is_some_and(|p| core_affinity::set_for_current(p[1]));
+            let mut round = 0;
+            for &(v, rounds) in &schedule {
+                for _ in 0..rounds {
+                    round += 1;
+                    PingPong::wait(&pp.ping, round);
+                    let sum: u64 = pp.data[..v].iter().map(|d| d.load(Ordering::Relaxed)).sum();
+                    black_box(sum);
+                    pp.pong.store(round, Ordering::Release);
+                }
+            }
+            pinned
+        });
+        let timer = s.spawn(|| {
+            let pinned = pair.is_some_and(|p| core_affinity::set_for_current(p[0]));
+            let mut round = 0;
+            let mut one = |v: usize| {
+                round += 1;
+                for d in &pp.data[..v] {
+                    d.store(round, Ordering::Relaxed);
+                }
+                pp.ping.store(round, Ordering::Release);
+                PingPong::wait(&pp.pong, round);
+            };
+            let mut trips = Vec::with_capacity(schedule.len());
+            for &(v, _) in &schedule {
+                for _ in 0..WARMUP {
+                    one(v);
+                }
+                let mut samples: Vec<f64> = (0..batches)
+                    .map(|_| {
+                        let t = Instant::now();
+                        for _ in 0..ROUNDS {
+                            one(v);
+                        }
+                        t.elapsed().as_nanos() as f64 / ROUNDS as f64
+                    })
+                    .collect();
+                samples.sort_by(f64::total_cmp);
+                trips.push(RoundTrip { scalars: v as u32, ns: samples[samples.len() / 2] });
+            }
+            (trips, pinned)
+        });
+        // Neither side panics: both only load, store and spin.
+        let (trips, pinned) = timer.join().unwrap_or_default();
+        let other = answer.join().unwrap_or(false);
+        (trips, pinned && other)
+    });
+    let smallest = round_trips.iter().min_by_key(|r| r.scalars).map_or(0.0, |r| r.ns);
+    Handoff {
+        pinned,
+        cores: pair.map(|p| vec![p[0].id, p[1].id]).unwrap_or_default(),
+        latency_ns: smallest / 2.0,
+        per_scalar_ns: slope(&round_trips).max(0.0),
+        round_trips,
+    }
+}
+
+/// Least-squares slope of round-trip time against scalars (0 for fewer than two volumes).
+fn slope(points: &[RoundTrip]) -> f64 {
+    let n = points.len() as f64;
+    let mx = points.iter().map(|p| p.scalars as f64).sum::<f64>() / n;
+    let my = points.iter().map(|p| p.ns).sum::<f64>() / n;
+    let sxx: f64 = points.iter().map(|p| (p.scalars as f64 - mx).powi(2)).sum();
+    let sxy: f64 = points.iter().map(|p| (p.scalars as f64 - mx) * (p.ns - my)).sum();
+    if sxx > 0.0 { sxy / sxx } else { 0.0 }
+}

@@ -1,0 +1,113 @@
+//! The executor's cost model: how long one cycle of a schedule should take, given task costs,
+//! the measured hand-off cost, and what each task reads from and writes for the caller.
+//!
+//! Owns [`predicted_cycle`] and [`TaskIo`]. It replays the per-processor orders the executor
+//! runs (not the schedule's start times), so a schedule made without communication can be
+//! judged under the measured communication cost. It does not schedule anything itself.
+//!
+//! # Model
+//! On a cache-coherent machine a hand-off is pulled by its consumer: the flag arrives one
+//! `latency` after the producer finished (slack can hide that), but the consumer then reads
+//! every scalar from the other core's cache, and that `per_scalar` time is spent by the
+//! consumer whenever it reads (slack hides none of it). The caller's inputs and outputs are
+//! hand-offs too: a helper reads its tasks' inputs from the caller's core, and the caller
+//! reads the helpers' outputs back.
+
+use super::error::ExecutorError;
+use super::proof::{input_reads, prove};
+use crate::schedule::{CommModel, Schedule, TaskGraph};
+use crate::taskgraph::GeneratedGraph;
+
+/// What one task exchanges with the caller every cycle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct TaskIo {
+    /// Input scalars it reads.
+    pub inputs: u32,
+    /// Output scalars it writes.
+    pub outputs: u32,
+}
+
+/// The input and output scalars of every task of `graph`, found by running the tasks (inputs:
+/// the tasks whose results turn NaN when one input is NaN; outputs: the output slots they write).
+///
+/// # Errors
+/// As [`Executor::new`](super::Executor::new) for a graph that fails its checks.
+pub fn task_io(graph: &GeneratedGraph) -> Result<Vec<TaskIo>, ExecutorError> {
+    let proof = prove(graph)?;
+    let reads = input_reads(graph, &proof.writes)?;
+    let layout = graph.layout();
+    let outputs = layout.input_len()..layout.input_len() + layout.output_len();
+    Ok(reads
+        .into_iter()
+        .zip(&proof.writes)
+        .map(|(inputs, w)| TaskIo { inputs, outputs: w.iter().filter(|s| outputs.contains(s)).count() as u32 })
+        .collect())
+}
+
+/// Predicted length of one executor cycle of `schedule` under `comm` (see the module
+/// documentation), in the graph's cost unit; `io` is [`task_io`]'s answer, or empty to leave
+/// the caller's inputs and outputs out.
+///
+/// Each processor runs its list in order. A task starts once its processor is free and, for
+/// each predecessor, its finish has been seen: at once on the same processor, one
+/// `comm.latency` later from another one; helpers start one `comm.latency` into the cycle.
+/// A task then takes its cost plus `comm.per_scalar` for each scalar it pulls from another
+/// processor (edge volumes, and its inputs if it runs on a helper). The caller sees each
+/// helper's end one `comm.latency` later, and then pulls all helpers' outputs. Scattering and
+/// gathering on the caller's side are not included. `None` if the schedule does not place
+/// every task of `graph` exactly once on its processors, or if its orders deadlock.
+pub fn predicted_cycle(graph: &TaskGraph, schedule: &Schedule, comm: &CommModel, io: &[TaskIo]) -> Option<u64> {
+    let n = graph.len();
+    let mut proc_of = vec![usize::MAX; n];
+    for slot in &schedule.slots {
+        if slot.task >= n || slot.proc >= schedule.procs || proc_of[slot.task] != usize::MAX {
+            return None;
+        }
+        proc_of[slot.task] = slot.proc;
+    }
+    if proc_of.contains(&usize::MAX) {
+        return None;
+    }
+    let io_of = |t: usize| io.get(t).copied().unwrap_or_default();
+    let pull = |scalars: u64| scalars.saturating_mul(comm.per_scalar);
+    let lists = schedule.assignment();
+    let mut finish: Vec<Option<u64>> = vec![None; n];
+    let mut free: Vec<u64> = (0..lists.len()).map(|p| if p == 0 { 0 } else { comm.latency }).collect();
+    let mut outputs = vec![0u64; lists.len()];
+    let mut pos = vec![0usize; lists.len()];
+    let mut placed = 0;
+    while placed < n {
+        let before = placed;
+        for (p, list) in lists.iter().enumerate() {
+            'list: while let Some(&t) = list.get(pos[p]) {
+                let (mut start, mut pulled) = (free[p], 0u64);
+                for e in &graph.tasks()[t].preds {
+                    let Some(f) = finish[e.from] else {
+                        break 'list;
+                    };
+                    if proc_of[e.from] == p {
+                        start = start.max(f);
+                    } else {
+                        start = start.max(f.saturating_add(comm.latency));
+                        pulled += u64::from(e.volume);
+                    }
+                }
+                if p != 0 {
+                    pulled += u64::from(io_of(t).inputs);
+                    outputs[p] += u64::from(io_of(t).outputs);
+                }
+                let end = start.saturating_add(graph.tasks()[t].cost).saturating_add(pull(pulled));
+                finish[t] = Some(end);
+                free[p] = end;
+                pos[p] += 1;
+                placed += 1;
+            }
+        }
+        if placed == before {
+            return None;
+        }
+    }
+    let seen = (1..lists.len()).filter(|&p| !lists[p].is_empty()).map(|p| free[p].saturating_add(comm.latency));
+    let end = seen.fold(free[0], u64::max);
+    Some(end.saturating_add(pull(outputs.iter().sum())))
+}

@@ -1,0 +1,192 @@
+//! The construction-time proof that a generated task graph runs race-free on any number of
+//! workers: every slot has at most one writer, no task writes a slot the caller writes, every
+//! output is produced, and every task reads only what its (transitive) predecessors write.
+//!
+//! Owns [`prove`]. It runs the tasks on private arenas and never touches an executor's state.
+//! The executor turns every predecessor edge into a happens-before edge (Release on
+//! completion, Acquire before use), so these properties are all a race needs to be ruled out.
+//!
+//! # How
+//! Writes are found by running each task alone on an arena filled with finite values, twice
+//! with different fills: a slot whose bits changed in either run was written (a task would have
+//! to compute exactly the fill value, in both runs, to hide a write). Reads are checked by
+//! running each task after its ancestors only, on an arena whose other slots hold NaN: the
+//! generated tasks are straight-line `+ − × neg sin cos` over finite values, so every written
+//! value stays finite unless it depends on a slot no ancestor wrote (NaN propagates through
+//! all of those). A read that feeds nothing is harmless and goes unnoticed, as it should.
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::atomic::AtomicU64;
+
+use super::ancestry::Ancestry;
+use super::error::{ExecutorError, panic_message};
+use crate::taskgraph::{GeneratedGraph, load, store};
+
+/// A NaN with a payload no arithmetic produces from finite values.
+const POISON: u64 = 0x7ff8_dead_beef_0001;
+
+/// What the proof found out about a graph.
+pub(crate) struct Proof {
+    /// `{t} ∪ ancestors(t)` of every task.
+    pub(crate) ancestry: Ancestry,
+    /// The slots each task writes, ascending.
+    pub(crate) writes: Vec<Vec<usize>>,
+}
+
+/// Checks the graph (see the module documentation).
+pub(crate) fn prove(graph: &GeneratedGraph) -> Result<Proof, ExecutorError> {
+    let tasks = graph.tasks;
+    for (t, task) in tasks.iter().enumerate() {
+        if let Some(&(p, _)) = task.preds.iter().find(|&&(p, _)| p as usize >= t) {
+            return Err(ExecutorError::NotTopological { task: t, name: task.name, pred: p as usize });
+        }
+    }
+    graph.task_graph_with(|_| 0).map_err(|source| ExecutorError::Graph {
+        robot: graph.robot,
+        preset: graph.preset,
+        source,
+    })?;
+    let layout = graph.layout();
+    let (n_in, n_out) = (layout.input_len(), layout.output_len());
+    if graph.arena_len < n_in + n_out {
+        return Err(ExecutorError::ArenaTooShort {
+            robot: graph.robot,
+            preset: graph.preset,
+            arena_len: graph.arena_len,
+            dof: graph.dof,
+            needed: n_in + n_out,
+        });
+    }
+    let writes = writes(graph)?;
+    let mut caller = vec![false; graph.arena_len];
+    caller[..n_in].fill(true);
+    for &(slot, _) in graph.constant_outputs {
+        caller[slot as usize] = true;
+    }
+    let mut written = caller.clone();
+    for (t, slots) in writes.iter().enumerate() {
+        if let Some(&slot) = slots.iter().find(|&&s| caller[s]) {
+            return Err(ExecutorError::WritesCallerSlot { task: t, name: tasks[t].name, slot });
+        }
+        for &s in slots {
+            written[s] = true;
+        }
+    }
+    if let Some(output) = (0..n_out).find(|&o| !written[n_in + o]) {
+        return Err(ExecutorError::OutputNeverWritten { output, slot: n_in + output });
+    }
+    let ancestry = Ancestry::new(tasks);
+    reads_from_ancestors(graph, &ancestry, &writes)?;
+    Ok(Proof { ancestry, writes })
+}
+
+/// How many input slots each task reads: for each input slot, the tasks whose writes turn
+/// NaN when that slot alone is NaN (the same propagation argument as for the reads check).
+pub(crate) fn input_reads(graph: &GeneratedGraph, writes: &[Vec<usize>]) -> Result<Vec<u32>, ExecutorError> {
+    let arena = graph.new_arena();
+    for (s, slot) in arena.iter().enumerate() {
+        store(slot, fill(s, 0));
+    }
+    let mut reads = vec![0u32; graph.tasks.len()];
+    for i in 0..graph.layout().input_len() {
+        store(&arena[i], f64::from_bits(POISON));
+        for (t, count) in reads.iter_mut().enumerate() {
+            run(graph, t, &arena)?;
+            if writes[t].iter().any(|&s| load(&arena[s]).is_nan()) {
+                *count += 1;
+            }
+            for &s in &writes[t] {
+                store(&arena[s], fill(s, 0));
+            }
+        }
+        store(&arena[i], fill(i, 0));
+    }
+    Ok(reads)
+}
+
+/// Runs one task, turning a panic into an error.
+fn run(graph: &GeneratedGraph, t: usize, arena: &[AtomicU64]) -> Result<(), ExecutorError> {
+    let task = &graph.tasks[t];
+    catch_unwind(AssertUnwindSafe(|| (task.run)(arena))).map_err(|payload| ExecutorError::CheckPanicked {
+        task: t,
+        name: task.name,
+        message: panic_message(payload.as_ref()),
+    })
+}
+
+/// A finite fill value in `[0.5, 1)` for `slot` in run `run`, different in the two runs.
+fn fill(slot: usize, run: usize) -> f64 {
+    0.5 + (slot.wrapping_mul(2_654_435_761).wrapping_add(run * 40_503) % 1000) as f64 / 2000.0
+}
+
+/// The slots each task writes, ascending; an error if a slot has two writers.
+fn writes(graph: &GeneratedGraph) -> Result<Vec<Vec<usize>>, ExecutorError> {
+    let mut writer: Vec<Option<usize>> = vec![None; graph.arena_len];
+    let mut writes = vec![Vec::new(); graph.tasks.len()];
+    for pass in 0..2 {
+        let arena = graph.new_arena();
+        for (s, slot) in arena.iter().enumerate() {
+            store(slot, fill(s, pass));
+        }
+        for (t, own) in writes.iter_mut().enumerate() {
+            run(graph, t, &arena)?;
+            for (s, slot) in arena.iter().enumerate() {
+                if load(slot).to_bits() == fill(s, pass).to_bits() {
+                    continue;
+                }
+                store(slot, fill(s, pass));
+                match writer[s] {
+                    Some(w) if w == t => {}
+                    Some(w) => {
+                        return Err(ExecutorError::TwoWriters {
+                            slot: s,
+                            first: w,
+                            first_name: graph.tasks[w].name,
+                            second: t,
+                            second_name: graph.tasks[t].name,
+                        });
+                    }
+                    None => {
+                        writer[s] = Some(t);
+                        own.push(s);
+                    }
+                }
+            }
+        }
+    }
+    for w in &mut writes {
+        w.sort_unstable();
+    }
+    Ok(writes)
+}
+
+/// Runs each task after its ancestors only, on a NaN-filled arena: its writes must be finite.
+fn reads_from_ancestors(
+    graph: &GeneratedGraph,
+    ancestry: &Ancestry,
+    writes: &[Vec<usize>],
+) -> Result<(), ExecutorError> {
+    let arena = graph.new_arena();
+    let n_in = graph.layout().input_len();
+    for (s, slot) in arena.iter().enumerate() {
+        store(slot, if s < n_in { fill(s, 0) } else { f64::from_bits(POISON) });
+    }
+    for &(slot, v) in graph.constant_outputs {
+        store(&arena[slot as usize], v);
+    }
+    for t in 0..graph.tasks.len() {
+        for a in ancestry.ancestors(t) {
+            run(graph, a, &arena)?;
+        }
+        run(graph, t, &arena)?;
+        if writes[t].iter().any(|&s| load(&arena[s]).is_nan()) {
+            return Err(ExecutorError::ReadsUnordered { task: t, name: graph.tasks[t].name });
+        }
+        for a in ancestry.ancestors(t).chain([t]) {
+            for &s in &writes[a] {
+                store(&arena[s], f64::from_bits(POISON));
+            }
+        }
+    }
+    Ok(())
+}

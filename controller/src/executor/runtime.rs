@@ -1,0 +1,204 @@
+//! The state workers share and the code they run every cycle: the hot path.
+//!
+//! Owns [`Shared`] (arena, completion counters, cycle counter, failure record) and the helper
+//! thread's loop. It must not allocate, lock or make syscalls while a cycle runs; the only
+//! syscalls are a yield after a wait has spun out, and park/unpark between cycles when the
+//! policy asks for them. Building and tearing down the threads is [`Executor`](super::Executor)'s job.
+//!
+//! # Memory ordering
+//! The caller writes the inputs (Relaxed) and then publishes the cycle number `c` (Release);
+//! a helper that reads `c` (Acquire) sees the inputs. A task that another worker waits for
+//! stores `c` into its completion counter after running (Release); the waiting worker reads
+//! it (Acquire) before running the dependent task, so it sees every slot the predecessor and
+//! everything before it wrote. A helper stores `c` into its `finished` counter after its
+//! last task; the caller reads all of them (Acquire) before gathering the outputs, so no task
+//! of cycle `c` still reads a slot when the caller writes the inputs of cycle `c + 1`.
+//! Counters only grow (the cycle number), so nothing is ever reset.
+
+use std::cell::Cell;
+use std::ops::Deref;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering, fence};
+use std::sync::{Arc, OnceLock};
+use std::thread::JoinHandle;
+
+use super::error::panic_message;
+use super::plan::Plan;
+use super::wait::{Backoff, Wait};
+use crate::taskgraph::TaskSpec;
+
+/// The cycle number that tells helpers to exit.
+pub(crate) const SHUTDOWN: u64 = u64::MAX;
+
+/// A value alone on its cache lines (two, for the adjacent-line prefetcher), so that one
+/// worker's stores do not evict another worker's data.
+#[repr(align(128))]
+#[derive(Default, Debug)]
+pub(crate) struct Padded<T>(pub(crate) T);
+
+impl<T> Deref for Padded<T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        &self.0
+    }
+}
+
+/// The first task panic of an executor.
+#[derive(Debug)]
+pub(crate) struct Failure {
+    /// Worker that panicked.
+    pub(crate) worker: usize,
+    /// Task it was running.
+    pub(crate) task: usize,
+    /// Panic message.
+    pub(crate) message: String,
+}
+
+/// Why a worker stopped in the middle of a cycle.
+pub(crate) struct Abort;
+
+/// Slots per 128 bytes: the arena starts on a 128-byte boundary, so a generator that groups
+/// each task's slots into aligned blocks keeps workers off each other's cache lines.
+const ALIGN_SLOTS: usize = 16;
+
+/// A zeroed arena of `len` slots starting on a 128-byte boundary: the storage and the offset.
+pub(crate) fn aligned_arena(len: usize) -> (Box<[AtomicU64]>, usize) {
+    let storage: Box<[AtomicU64]> = (0..len + ALIGN_SLOTS).map(|_| AtomicU64::new(0)).collect();
+    let misalign = (storage.as_ptr() as usize / std::mem::size_of::<AtomicU64>()) % ALIGN_SLOTS;
+    (storage, (ALIGN_SLOTS - misalign) % ALIGN_SLOTS)
+}
+
+/// Everything the workers share.
+pub(crate) struct Shared {
+    /// Storage of the slot arena (see [`Shared::arena`]).
+    pub(crate) storage: Box<[AtomicU64]>,
+    /// Where the arena starts in `storage`.
+    pub(crate) offset: usize,
+    /// Slots of the arena.
+    pub(crate) arena_len: usize,
+    /// The task table.
+    pub(crate) tasks: &'static [TaskSpec],
+    /// Per task, the last cycle it completed (only for tasks that publish).
+    pub(crate) done: Box<[Padded<AtomicU64>]>,
+    /// Per worker, the last cycle it finished (helpers only; entry 0 is unused).
+    pub(crate) finished: Box<[Padded<AtomicU64>]>,
+    /// Per worker, whether it is parked or about to park ([`Wait::SpinThenPark`]).
+    pub(crate) parked: Box<[Padded<AtomicBool>]>,
+    /// Per worker, `core + 2` once started pinned to `core`, 1 once started unpinned.
+    pub(crate) started: Box<[Padded<AtomicU64>]>,
+    /// The cycle the caller has published; [`SHUTDOWN`] to stop.
+    pub(crate) cycle: Padded<AtomicU64>,
+    /// Set once, by the first worker whose task panics.
+    pub(crate) failure: OnceLock<Failure>,
+    /// The waiting policy.
+    pub(crate) wait: Wait,
+}
+
+impl Shared {
+    /// The slot arena.
+    pub(crate) fn arena(&self) -> &[AtomicU64] {
+        &self.storage[self.offset..self.offset + self.arena_len]
+    }
+
+    /// Whether a worker failed or the executor is shutting down.
+    fn stopping(&self) -> bool {
+        self.failure.get().is_some() || self.cycle.load(Ordering::Relaxed) == SHUTDOWN
+    }
+
+    /// Waits until `counter` reaches `cycle`; `Abort` if the executor fails or stops first.
+    pub(crate) fn wait_for(&self, counter: &AtomicU64, cycle: u64) -> Result<(), Abort> {
+        let mut backoff = Backoff::new(self.wait);
+        while counter.load(Ordering::Acquire) < cycle {
+            if self.stopping() {
+                return Err(Abort);
+            }
+            backoff.snooze();
+        }
+        Ok(())
+    }
+
+    /// Runs one worker's list for `cycle`; `current` tracks the running task for panic reports.
+    pub(crate) fn run_list(&self, plan: &Plan, cycle: u64, current: &Cell<usize>) -> Result<(), Abort> {
+        let arena = self.arena();
+        let mut start = 0;
+        for step in plan.steps.iter() {
+            let end = step.waits_end as usize;
+            for &p in &plan.waits[start..end] {
+                self.wait_for(&self.done[p as usize], cycle)?;
+            }
+            start = end;
+            let t = step.task as usize;
+            current.set(t);
+            (self.tasks[t].run)(arena);
+            if step.publish {
+                self.done[t].store(cycle, Ordering::Release);
+            }
+        }
+        Ok(())
+    }
+
+    /// Runs one worker's list for `cycle`, recording a task panic as the executor's failure.
+    pub(crate) fn run_list_catching(&self, worker: usize, plan: &Plan, cycle: u64) -> Result<(), Abort> {
+        let current = Cell::new(usize::MAX);
+        match catch_unwind(AssertUnwindSafe(|| self.run_list(plan, cycle, &current))) {
+            Ok(r) => r,
+            Err(payload) => {
+                let _ =
+                    self.failure.set(Failure { worker, task: current.get(), message: panic_message(payload.as_ref()) });
+                Err(Abort)
+            }
+        }
+    }
+
+    /// After publishing a cycle: wakes the helpers that parked (only under [`Wait::SpinThenPark`]).
+    pub(crate) fn wake_parked(&self, helpers: &[(usize, JoinHandle<()>)]) {
+        // Pairs with the fence in `next_cycle`: either the helper sees the new cycle, or we
+        // see its `parked` flag and unpark it.
+        fence(Ordering::SeqCst);
+        for (worker, thread) in helpers {
+            let flag = &self.parked[*worker];
+            if flag.load(Ordering::Relaxed) && flag.swap(false, Ordering::Relaxed) {
+                thread.thread().unpark();
+            }
+        }
+    }
+
+    /// A helper's wait for cycle `next`; `None` on shutdown.
+    fn next_cycle(&self, worker: usize, next: u64) -> Option<u64> {
+        let mut backoff = Backoff::new(self.wait);
+        loop {
+            let c = self.cycle.load(Ordering::Acquire);
+            if c == SHUTDOWN {
+                return None;
+            }
+            if c >= next {
+                return Some(c);
+            }
+            if self.wait.parks() && backoff.spun_out() {
+                let flag = &self.parked[worker];
+                flag.store(true, Ordering::Relaxed);
+                fence(Ordering::SeqCst);
+                if self.cycle.load(Ordering::Relaxed) < next {
+                    std::thread::park();
+                }
+                flag.store(false, Ordering::Relaxed);
+            } else {
+                backoff.snooze();
+            }
+        }
+    }
+}
+
+/// A helper thread: pins itself, then runs its list every cycle until shutdown or failure.
+pub(crate) fn helper(shared: Arc<Shared>, worker: usize, plan: Plan, core: Option<core_affinity::CoreId>) {
+    let pinned = core.filter(|&c| core_affinity::set_for_current(c));
+    shared.started[worker].store(pinned.map_or(1, |c| c.id as u64 + 2), Ordering::Release);
+    let mut next = 1;
+    while let Some(cycle) = shared.next_cycle(worker, next) {
+        if shared.failure.get().is_some() || shared.run_list_catching(worker, &plan, cycle).is_err() {
+            return;
+        }
+        shared.finished[worker].store(cycle, Ordering::Release);
+        next = cycle + 1;
+    }
+}

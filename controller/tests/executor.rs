@@ -1,0 +1,396 @@
+//! The executor on hand-built task tables: results, every wait policy, the graph proof and the
+//! schedule checks rejecting what would race or deadlock, worker panics, shutdown, the
+//! deadline monitor, the cost model and the calibration file. (The generated graphs are
+//! tested bit for bit against the fused kernels in the workspace's `tests/executor.rs`.)
+//! Owns only these tests and their toy task tables.
+
+use std::sync::atomic::AtomicU64;
+use std::time::Duration;
+
+use arcgen_controller::executor::{
+    CALIBRATION_FORMAT, Calibration, CalibrationError, Config, DeadlineMonitor, Executor, ExecutorError, LatencyStats,
+    Pin, TaskIo, Wait, predicted_cycle, task_io,
+};
+use arcgen_controller::law::{InputBlock, LawInput, LawOutput};
+use arcgen_controller::schedule::{CommModel, Edge, Schedule, Slot, Task, TaskGraph};
+use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
+
+// A one-joint law: inputs are slots 0..27 (q at 0, q̇ at 1), outputs 27..38 (τ, then ȧ),
+// hand-over slots from 38.
+fn double_q(a: &[AtomicU64]) {
+    store(&a[38], 2.0 * load(&a[0]));
+}
+fn tau(a: &[AtomicU64]) {
+    store(&a[27], load(&a[38]) + 1.0);
+}
+fn adot(a: &[AtomicU64]) {
+    let (h, qd) = (load(&a[38]), load(&a[1]));
+    for i in 0..10 {
+        store(&a[28 + i], h * qd + i as f64);
+    }
+}
+fn boom(a: &[AtomicU64]) {
+    let qd = load(&a[1]);
+    if qd > 100.0 {
+        panic!("boom at q̇ = {qd}");
+    }
+    store(&a[39], qd.sin());
+}
+fn tau_twice(a: &[AtomicU64]) {
+    store(&a[27], load(&a[38]) + 1.0);
+    store(&a[38], 0.0);
+}
+fn tau_from_boom(a: &[AtomicU64]) {
+    store(&a[27], load(&a[38]) + load(&a[39]));
+}
+fn writes_q(a: &[AtomicU64]) {
+    store(&a[0], 1.0);
+    store(&a[27], 1.0);
+}
+
+const fn spec(name: &'static str, preds: &'static [(u32, u32)], run: fn(&[AtomicU64])) -> TaskSpec {
+    TaskSpec { name, cost: 10, preds, run }
+}
+
+const fn toy(tasks: &'static [TaskSpec], constant_outputs: &'static [(u32, f64)]) -> GeneratedGraph {
+    GeneratedGraph { robot: "toy", preset: "test", grain_ops: 10, dof: 1, arena_len: 40, tasks, constant_outputs }
+}
+
+static GOOD: GeneratedGraph = toy(
+    &[
+        spec("double_q", &[], double_q),
+        spec("tau", &[(0, 1)], tau),
+        spec("adot", &[(0, 1)], adot),
+        spec("boom", &[], boom),
+    ],
+    &[],
+);
+
+/// A schedule with the given per-processor lists (times are the list positions).
+fn schedule(lists: &[&[usize]]) -> Schedule {
+    let slots: Vec<Slot> = lists
+        .iter()
+        .enumerate()
+        .flat_map(|(proc, list)| {
+            list.iter().enumerate().map(move |(i, &task)| Slot { task, proc, start: i as u64, finish: i as u64 + 1 })
+        })
+        .collect();
+    let length = slots.iter().map(|s| s.finish).max().unwrap_or(0);
+    Schedule { procs: lists.len(), slots, length }
+}
+
+fn input(q: f64, qd: f64) -> LawInput {
+    let mut i = LawInput::zeros(1);
+    i.get_mut(InputBlock::Q)[0] = q;
+    i.get_mut(InputBlock::Qd)[0] = qd;
+    i
+}
+
+fn expected(q: f64, qd: f64) -> Vec<f64> {
+    let h = 2.0 * q;
+    std::iter::once(h + 1.0).chain((0..10).map(|i| h * qd + i as f64)).collect()
+}
+
+fn config(wait: Wait) -> Config {
+    Config { wait, pin: Pin::Helpers, deadline: None }
+}
+
+#[test]
+fn every_wait_policy_and_layout_gives_the_serial_result() {
+    let layouts: [&[&[usize]]; 5] =
+        [&[&[0, 1, 2, 3]], &[&[0, 1], &[2, 3]], &[&[3, 2], &[0, 1]], &[&[0], &[1], &[2, 3]], &[&[0, 2], &[3], &[1]]];
+    for wait in [Wait::Spin, Wait::SpinThenYield { spins: 64 }, Wait::SpinThenPark { spins: 64 }] {
+        for lists in layouts {
+            let mut ex = Executor::new(&GOOD, &schedule(lists), config(wait)).unwrap();
+            assert_eq!(ex.threads(), lists.len());
+            let mut out = LawOutput::zeros(1);
+            for c in 0..300 {
+                let (q, qd) = (c as f64 * 0.25 - 3.0, (c % 7) as f64);
+                ex.step(&input(q, qd), &mut out).unwrap();
+                assert_eq!(out.as_slice(), expected(q, qd), "{wait:?} {lists:?} cycle {c}");
+            }
+            assert_eq!(ex.cycles(), 300);
+        }
+    }
+}
+
+#[test]
+fn parked_helpers_wake_up_and_drop_joins_them() {
+    let mut ex = Executor::new(&GOOD, &schedule(&[&[0, 1], &[2, 3]]), config(Wait::SpinThenPark { spins: 8 })).unwrap();
+    let mut out = LawOutput::zeros(1);
+    for c in 0..20 {
+        // Long enough for the helper to spin out and park between cycles.
+        std::thread::sleep(Duration::from_millis(2));
+        ex.step(&input(c as f64, 1.5), &mut out).unwrap();
+        assert_eq!(out.as_slice(), expected(c as f64, 1.5));
+    }
+    std::thread::sleep(Duration::from_millis(2));
+    drop(ex);
+}
+
+#[test]
+fn idle_processors_get_no_thread_and_pinning_is_reported() {
+    let ex = Executor::new(&GOOD, &schedule(&[&[0, 1, 2], &[], &[3]]), config(Wait::default())).unwrap();
+    assert_eq!((ex.procs(), ex.threads()), (3, 2));
+    assert_eq!(ex.pinned().len(), 3);
+    assert_eq!(ex.pinned()[0], None, "Pin::Helpers leaves the calling thread alone");
+    assert_eq!(ex.pinned()[1], None, "processor 1 has no thread");
+    // boom (3) is independent; double_q feeds tau and adot on the same worker: no hand-off.
+    assert_eq!(ex.handoffs(), 0);
+    let ex = Executor::new(&GOOD, &schedule(&[&[0], &[1, 2, 3]]), config(Wait::default())).unwrap();
+    // tau waits for double_q; adot's wait is implied by tau's.
+    assert_eq!(ex.handoffs(), 1);
+}
+
+#[test]
+fn constant_outputs_are_written_by_step() {
+    static CONST: GeneratedGraph = toy(
+        &[spec("double_q", &[], double_q), spec("tau", &[(0, 1)], tau)],
+        &[(28, 0.0), (29, 1.0), (30, 2.0), (31, 3.0), (32, 4.0), (33, 5.0), (34, 6.0), (35, 7.0), (36, 8.0), (37, 9.0)],
+    );
+    let mut ex = Executor::new(&CONST, &schedule(&[&[0], &[1]]), config(Wait::default())).unwrap();
+    let mut out = LawOutput::zeros(1);
+    ex.step(&input(2.0, 0.0), &mut out).unwrap();
+    assert_eq!(out.as_slice(), expected(2.0, 0.0));
+}
+
+fn panics_then_stays_failed(lists: &[&[usize]], worker: usize, wait: Wait) {
+    let mut ex = Executor::new(&GOOD, &schedule(lists), config(wait)).unwrap();
+    let mut out = LawOutput::zeros(1);
+    for _ in 0..10 {
+        ex.step(&input(1.0, 2.0), &mut out).unwrap();
+    }
+    let err = ex.step(&input(1.0, 500.0), &mut out).unwrap_err();
+    let ExecutorError::WorkerPanicked { worker: w, task, name, message } = &err else {
+        panic!("expected WorkerPanicked, got {err}");
+    };
+    assert_eq!((*w, *task, *name), (worker, 3, "boom"), "{err}");
+    assert!(message.contains("boom at q̇ = 500"), "{message}");
+    assert!(err.to_string().contains("build a new executor"), "{err}");
+    let again = ex.step(&input(1.0, 2.0), &mut out).unwrap_err();
+    assert!(matches!(again, ExecutorError::WorkerPanicked { task: 3, .. }), "{again}");
+    drop(ex);
+}
+
+#[test]
+fn a_panicking_helper_fails_the_step_and_every_later_one() {
+    // boom last on the helper, and boom first with dependants waiting on the helper.
+    panics_then_stays_failed(&[&[0, 1], &[2, 3]], 1, Wait::SpinThenYield { spins: 64 });
+    panics_then_stays_failed(&[&[0, 1], &[3, 2]], 1, Wait::Spin);
+    panics_then_stays_failed(&[&[0], &[3, 1, 2]], 1, Wait::SpinThenPark { spins: 64 });
+}
+
+#[test]
+fn a_panicking_task_on_the_calling_thread_fails_the_step() {
+    panics_then_stays_failed(&[&[3, 0, 1], &[2]], 0, Wait::SpinThenYield { spins: 64 });
+    panics_then_stays_failed(&[&[3, 0], &[1], &[2]], 0, Wait::SpinThenPark { spins: 64 });
+}
+
+fn build_err(graph: &'static GeneratedGraph, lists: &[&[usize]]) -> String {
+    match Executor::new(graph, &schedule(lists), Config::default()) {
+        Ok(_) => panic!("{}: accepted", graph.robot),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn racy_graphs_are_rejected_at_construction() {
+    static TWO_WRITERS: GeneratedGraph = toy(
+        &[spec("double_q", &[], double_q), spec("tau_twice", &[(0, 1)], tau_twice), spec("adot", &[(0, 1)], adot)],
+        &[],
+    );
+    let e = build_err(&TWO_WRITERS, &[&[0, 1, 2]]);
+    assert!(e.contains("slot 38 is written by task 0 `double_q` and by task 1 `tau_twice`"), "{e}");
+
+    static UNORDERED: GeneratedGraph = toy(
+        &[
+            spec("double_q", &[], double_q),
+            spec("boom", &[], boom),
+            spec("tau_from_boom", &[(0, 1)], tau_from_boom),
+            spec("adot", &[(0, 1)], adot),
+        ],
+        &[],
+    );
+    let e = build_err(&UNORDERED, &[&[0, 1, 2, 3]]);
+    assert!(e.contains("task 2 `tau_from_boom` reads a value that none of its predecessors writes"), "{e}");
+
+    static WRITES_INPUT: GeneratedGraph = toy(&[spec("writes_q", &[], writes_q), spec("adot", &[], adot)], &[]);
+    let e = build_err(&WRITES_INPUT, &[&[0, 1]]);
+    assert!(e.contains("task 0 `writes_q` writes slot 0, which holds an input"), "{e}");
+
+    static NO_ADOT: GeneratedGraph = toy(&[spec("double_q", &[], double_q), spec("tau", &[(0, 1)], tau)], &[]);
+    let e = build_err(&NO_ADOT, &[&[0, 1]]);
+    assert!(e.contains("output 1 (arena slot 28) is written by no task"), "{e}");
+
+    static BACKWARDS: GeneratedGraph = toy(&[spec("tau", &[(1, 1)], tau), spec("double_q", &[], double_q)], &[]);
+    let e = build_err(&BACKWARDS, &[&[1, 0]]);
+    assert!(e.contains("task 0 `tau` has predecessor 1, which does not come before it"), "{e}");
+
+    static PANICS_IN_CHECK: GeneratedGraph = toy(&[spec("always", &[], |_| panic!("always panics"))], &[]);
+    let e = build_err(&PANICS_IN_CHECK, &[&[0]]);
+    assert!(e.contains("task 0 `always` panicked while the executor checked") && e.contains("always panics"), "{e}");
+}
+
+#[test]
+fn bad_schedules_are_rejected_at_construction() {
+    let e = build_err(&GOOD, &[&[0, 1, 2]]);
+    assert!(e.contains("the schedule places 3 tasks but the graph `toy`/`test` has 4"), "{e}");
+    let e = build_err(&GOOD, &[&[0, 1, 2, 2]]);
+    assert!(e.contains("schedule slot 3 names task 2, which is out of range or already placed"), "{e}");
+    let e = build_err(&GOOD, &[&[0, 1, 2, 9]]);
+    assert!(e.contains("names task 9"), "{e}");
+    let e = build_err(&GOOD, &[&[1, 0, 2, 3]]);
+    assert!(
+        e.contains("processor 0 is stuck at task 1 `tau`, which needs task 0 `double_q`, but processor 0 runs that only after task 1 `tau`"),
+        "{e}"
+    );
+    let mut s = schedule(&[&[0, 1], &[2, 3]]);
+    s.slots[3].proc = 5;
+    let e = Executor::new(&GOOD, &s, Config::default()).unwrap_err().to_string();
+    assert!(e.contains("task 3 is placed on processor 5, but the schedule has only 2"), "{e}");
+    let empty = Schedule { procs: 0, slots: vec![], length: 0 };
+    let e = Executor::new(&GOOD, &empty, Config::default()).unwrap_err().to_string();
+    assert!(e.contains("0 processors"), "{e}");
+}
+
+#[test]
+fn step_rejects_buffers_of_another_robot() {
+    let mut ex = Executor::new(&GOOD, &schedule(&[&[0, 1, 2, 3]]), Config::default()).unwrap();
+    let e = ex.step(&LawInput::zeros(2), &mut LawOutput::zeros(1)).unwrap_err().to_string();
+    assert!(e.contains("robot `toy` has 1 joints, but the input of `step` is laid out for 2"), "{e}");
+    let e = ex.step(&LawInput::zeros(1), &mut LawOutput::zeros(3)).unwrap_err().to_string();
+    assert!(e.contains("the output of `step` is laid out for 3"), "{e}");
+}
+
+#[test]
+fn the_deadline_monitor_counts_and_keeps_recent_misses() {
+    let lists: &[&[usize]] = &[&[0, 1], &[2, 3]];
+    let cfg = |deadline| Config { deadline: Some(deadline), ..Config::default() };
+    let mut out = LawOutput::zeros(1);
+    let mut all_miss = Executor::new(&GOOD, &schedule(lists), cfg(Duration::ZERO)).unwrap();
+    let mut none_miss = Executor::new(&GOOD, &schedule(lists), cfg(Duration::from_secs(3600))).unwrap();
+    for _ in 0..40 {
+        all_miss.step(&input(1.0, 1.0), &mut out).unwrap();
+        none_miss.step(&input(1.0, 1.0), &mut out).unwrap();
+    }
+    let m = all_miss.deadline().unwrap();
+    assert_eq!((m.cycles(), m.missed()), (40, 40));
+    let recent: Vec<u64> = m.recent_misses().iter().map(|x| x.cycle).collect();
+    assert_eq!(recent, (25..=40).collect::<Vec<_>>());
+    assert!(m.to_string().starts_with("40 of 40 cycles exceeded 0ns (100.000 %)"), "{m}");
+    let m = none_miss.deadline().unwrap();
+    assert_eq!((m.missed(), m.recent_misses().len()), (0, 0));
+    assert!(Executor::new(&GOOD, &schedule(lists), Config::default()).unwrap().deadline().is_none());
+
+    let mut d = DeadlineMonitor::new(Duration::from_millis(1));
+    d.record(1, Duration::from_micros(900));
+    d.record(2, Duration::from_micros(1100));
+    assert_eq!((d.cycles(), d.missed(), d.worst()), (2, 1, Duration::from_micros(1100)));
+    assert_eq!(d.to_string(), "1 of 2 cycles exceeded 1ms (50.000 %), worst 1.1ms; last: cycle 2 (1.1ms)");
+}
+
+#[test]
+fn latency_stats_use_nearest_rank_percentiles() {
+    let mut v: Vec<u64> = (1..=1000).rev().collect();
+    let s = LatencyStats::from_ns(&mut v).unwrap();
+    assert_eq!(
+        (s.cycles, s.median_ns, s.p99_ns, s.p999_ns, s.max_ns, s.mean_ns),
+        (1000, 500.0, 990.0, 999.0, 1000.0, 500.5)
+    );
+    assert!(LatencyStats::from_ns(&mut []).is_none());
+    let mut calls = 0;
+    let mut monitor = DeadlineMonitor::new(Duration::ZERO);
+    let s = LatencyStats::measure(5, 10, Some(&mut monitor), |_| {
+        calls += 1;
+        Ok::<(), ()>(())
+    })
+    .unwrap();
+    assert_eq!((calls, s.cycles, monitor.cycles()), (15, 10, 10));
+    assert_eq!(LatencyStats::measure(0, 10, None, |i| if i == 3 { Err(i) } else { Ok(()) }), Err(3));
+}
+
+#[test]
+fn the_cost_model_replays_the_orders_with_fork_join_and_hand_offs() {
+    let task = |name: &str, cost, preds: &[(usize, u32)]| Task {
+        name: name.into(),
+        cost,
+        preds: preds.iter().map(|&(from, volume)| Edge { from, volume }).collect(),
+    };
+    // a → b, a → c; c on processor 1.
+    let g = TaskGraph::new(vec![task("a", 10, &[]), task("b", 20, &[(0, 2)]), task("c", 5, &[(0, 3)])]).unwrap();
+    let comm = CommModel { latency: 100, per_scalar: 10 };
+    let s = schedule(&[&[0, 1], &[2]]);
+    // c starts at 10 + 100, pulls 3 scalars (30) and ends at 145; the caller sees it at 245;
+    // b ends at 30.
+    assert_eq!(predicted_cycle(&g, &s, &comm, &[]), Some(245));
+    assert_eq!(predicted_cycle(&g, &s, &CommModel::none(), &[]), Some(30));
+    assert_eq!(predicted_cycle(&g, &schedule(&[&[0, 1, 2]]), &comm, &[]), Some(35));
+    assert_eq!(predicted_cycle(&g, &schedule(&[&[1, 0, 2]]), &comm, &[]), None, "deadlock");
+    assert_eq!(predicted_cycle(&g, &schedule(&[&[0, 1]]), &comm, &[]), None, "task 2 missing");
+    // With the caller's inputs and outputs: c reads 4 inputs (40 more) and writes 2 outputs,
+    // which the caller pulls (20) after seeing c's end at 285.
+    let io = [TaskIo { inputs: 1, outputs: 0 }, TaskIo { inputs: 0, outputs: 1 }, TaskIo { inputs: 4, outputs: 2 }];
+    assert_eq!(predicted_cycle(&g, &s, &comm, &io), Some(305));
+    // On the caller alone, inputs and outputs cost nothing extra.
+    assert_eq!(predicted_cycle(&g, &schedule(&[&[0, 1, 2]]), &comm, &io), Some(35));
+}
+
+#[test]
+fn task_io_counts_what_each_task_reads_from_and_writes_for_the_caller() {
+    let io = task_io(&GOOD).unwrap();
+    let want = [(1, 0), (0, 1), (1, 10), (1, 0)].map(|(inputs, outputs)| TaskIo { inputs, outputs });
+    assert_eq!(io, want);
+}
+
+#[test]
+fn calibrations_round_trip_and_are_checked_against_the_graph() {
+    let mut cal = Calibration::measure(&[&GOOD], &input(0.5, 0.5));
+    assert_eq!((cal.format.as_str(), cal.robot.as_str()), (CALIBRATION_FORMAT, "toy"));
+    assert_eq!(cal.presets[0].tasks.len(), 4);
+    assert!(cal.handoff.latency_ns > 0.0 && cal.handoff.round_trips.len() == 5, "{:?}", cal.handoff);
+    let costs = cal.task_costs_ps(&GOOD).unwrap();
+    assert_eq!(costs.len(), 4);
+    let comm = cal.comm_model_ps();
+    assert_eq!(comm.latency, (cal.handoff.latency_ns * 1000.0).round() as u64);
+
+    let dir = std::env::temp_dir().join(format!("arcgen-executor-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("cal.json");
+    cal.write(&path).unwrap();
+    assert_eq!(Calibration::read(&path).unwrap(), cal);
+
+    static OTHER: GeneratedGraph = GeneratedGraph {
+        robot: "toy",
+        preset: "coarse",
+        grain_ops: 10,
+        dof: 1,
+        arena_len: 40,
+        tasks: &[],
+        constant_outputs: &[],
+    };
+    let e = cal.task_costs_ps(&OTHER).unwrap_err().to_string();
+    assert!(e.contains("has no preset `coarse` (it has: test)"), "{e}");
+    cal.presets[0].tasks[2].name = "renamed".into();
+    let e = cal.task_costs_ps(&GOOD).unwrap_err();
+    assert!(matches!(e, CalibrationError::Stale { .. }), "{e}");
+    assert!(e.to_string().contains("task 2 is `renamed` in the calibration and `adot` in the graph"), "{e}");
+    cal.robot = "puma560".into();
+    let e = cal.task_costs_ps(&GOOD).unwrap_err().to_string();
+    assert!(e.contains("the calibration is for robot `puma560`, not `toy`"), "{e}");
+
+    cal.presets[0].io_ns = -1.0;
+    cal.write(&path).unwrap();
+    let e = Calibration::read(&path).unwrap_err().to_string();
+    assert!(e.contains("test: io_ns is -1, not a finite non-negative time"), "{e}");
+    std::fs::write(&path, r#"{"format": "arcgen-calibration/0"}"#).unwrap();
+    let e = Calibration::read(&path).unwrap_err().to_string();
+    assert!(e.contains("not a calibration file"), "{e}");
+    let mut v = serde_json::to_value(&cal).unwrap();
+    v["format"] = "arcgen-calibration/0".into();
+    std::fs::write(&path, v.to_string()).unwrap();
+    let e = Calibration::read(&path).unwrap_err().to_string();
+    assert!(e.contains("calibration format `arcgen-calibration/0`"), "{e}");
+    let e = Calibration::read(dir.join("missing.json")).unwrap_err().to_string();
+    assert!(e.contains("missing.json: reading the calibration file failed"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

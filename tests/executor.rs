@@ -1,0 +1,146 @@
+//! The executor on the generated task graphs: bit for bit the fused kernel, for every preset,
+//! schedule (CP/MISF and DF/IHS, communication-oblivious and -aware, random valid ones) and
+//! worker count, over thousands of cycles with changing inputs; and the `calibrate` and
+//! `bench` commands from the outside. Run it optimised too: `cargo test --release --test executor`.
+//! Owns only these tests; the hand-built-table tests are in `controller/tests/executor.rs`.
+
+use std::process::Command;
+
+use arcgen::robots::{BUILT, BuiltRobot};
+use arcgen_controller::executor::{Calibration, Config, Executor, Pin, Wait};
+use arcgen_controller::law::{LawInput, LawOutput};
+use arcgen_controller::sample::{Rng, law_input, rng};
+use arcgen_controller::schedule::{Budget, CommModel, Schedule, Slot, cp_misf, df_ihs};
+use arcgen_controller::taskgraph::GeneratedGraph;
+use rand::RngExt;
+
+/// A communication model in the generator's cost unit (operations): a hand-off costs about
+/// as much as a small task.
+const AWARE: CommModel = CommModel { latency: 60, per_scalar: 2 };
+
+/// Every task on a random processor, each processor's tasks in a random topological order.
+fn random_schedule(graph: &GeneratedGraph, m: usize, r: &mut Rng) -> Schedule {
+    let n = graph.tasks.len();
+    let mut missing: Vec<usize> = graph.tasks.iter().map(|t| t.preds.len()).collect();
+    let mut ready: Vec<usize> = (0..n).filter(|&t| missing[t] == 0).collect();
+    let mut slots = Vec::with_capacity(n);
+    while !ready.is_empty() {
+        let t = ready.swap_remove(r.random_range(0..ready.len()));
+        let start = slots.len() as u64;
+        slots.push(Slot { task: t, proc: r.random_range(0..m), start, finish: start });
+        for (s, task) in graph.tasks.iter().enumerate() {
+            if task.preds.iter().any(|&(p, _)| p as usize == t) {
+                missing[s] -= 1;
+                if missing[s] == 0 {
+                    ready.push(s);
+                }
+            }
+        }
+    }
+    Schedule { procs: m, length: n as u64, slots }
+}
+
+/// The schedules every graph is run with, named.
+fn schedules(graph: &GeneratedGraph, max_m: usize, r: &mut Rng) -> Vec<(String, Schedule)> {
+    let tg = graph.task_graph();
+    let mut out = vec![("M=1 cp_misf".to_string(), cp_misf(&tg, 1, &CommModel::none()))];
+    for m in 2..=max_m {
+        for (cname, comm) in [("oblivious", CommModel::none()), ("aware", AWARE)] {
+            let list = cp_misf(&tg, m, &comm);
+            let search = df_ihs(&tg, m, &comm, Budget::nodes(20_000)).schedule;
+            for (sname, s) in [("cp_misf", list), ("df_ihs", search)] {
+                s.validate(&tg, &comm).unwrap_or_else(|e| panic!("{} {sname} M={m}: {e}", graph.preset));
+                out.push((format!("M={m} {sname} {cname}"), s));
+            }
+        }
+        out.push((format!("M={m} random"), random_schedule(graph, m, r)));
+    }
+    out
+}
+
+/// Runs every schedule of every preset of `built` for `cycles` cycles and compares each
+/// cycle's output bits with the fused kernel's.
+fn bit_for_bit(built: &BuiltRobot, cycles: usize, max_m: usize, wait: Wait) {
+    let robot = built.robot().unwrap();
+    let mut r = rng(11);
+    let inputs: Vec<LawInput> = (0..cycles).map(|_| law_input(&mut r, &robot)).collect();
+    let fused: Vec<LawOutput> = inputs
+        .iter()
+        .map(|i| {
+            let mut o = LawOutput::zeros(robot.dof());
+            built.step(i, &mut o).unwrap();
+            o
+        })
+        .collect();
+    let mut out = LawOutput::zeros(robot.dof());
+    for graph in built.graphs {
+        for (name, s) in schedules(graph, max_m, &mut r) {
+            let config = Config { wait, pin: Pin::Helpers, deadline: None };
+            let mut ex = Executor::new(graph, &s, config).unwrap_or_else(|e| panic!("{} {name}: {e}", graph.preset));
+            for (c, (input, want)) in inputs.iter().zip(&fused).enumerate() {
+                ex.step(input, &mut out).unwrap();
+                let same = out.as_slice().iter().zip(want.as_slice()).all(|(a, b)| a.to_bits() == b.to_bits());
+                assert!(same, "{} {} {name}: cycle {c} differs from the fused kernel", built.name, graph.preset);
+            }
+        }
+    }
+}
+
+#[test]
+fn puma560_is_bit_for_bit_the_fused_kernel_for_every_preset_schedule_and_worker_count() {
+    let puma = arcgen::robots::by_name("puma560").unwrap();
+    bit_for_bit(puma, 10_000, 3, Wait::SpinThenYield { spins: 256 });
+}
+
+#[test]
+fn every_robot_and_wait_policy_is_bit_for_bit_the_fused_kernel() {
+    for (k, built) in BUILT.iter().enumerate() {
+        let wait = [Wait::Spin, Wait::SpinThenYield { spins: 64 }, Wait::SpinThenPark { spins: 64 }][k % 3];
+        bit_for_bit(built, 1_000, 2, wait);
+    }
+}
+
+fn arcgen(args: &[&str]) -> (String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_arcgen")).args(args).output().expect("arcgen runs");
+    let (stdout, stderr) = (String::from_utf8(out.stdout).unwrap(), String::from_utf8(out.stderr).unwrap());
+    assert!(out.status.success(), "arcgen {args:?} failed: {stderr}");
+    (stdout, stderr)
+}
+
+#[test]
+fn calibrate_writes_a_calibration_the_graphs_accept() {
+    let dir = std::env::temp_dir().join(format!("arcgen-calibrate-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("planar2.json");
+    let (stdout, _) = arcgen(&["calibrate", "--robot", "planar2", "--out", file.to_str().unwrap()]);
+    assert!(stdout.contains("hand-off"), "{stdout}");
+    let cal = Calibration::read(&file).unwrap();
+    let built = arcgen::robots::by_name("planar2").unwrap();
+    for graph in built.graphs {
+        assert_eq!(cal.task_costs_ps(graph).unwrap().len(), graph.tasks.len());
+    }
+    let only = dir.join("fine.json");
+    arcgen(&["calibrate", "--robot", "planar2", "--grain", "fine", "--out", only.to_str().unwrap()]);
+    let cal = Calibration::read(&only).unwrap();
+    assert_eq!(cal.presets.iter().map(|p| p.preset.as_str()).collect::<Vec<_>>(), ["fine"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bench_reports_every_configuration_and_an_auto_choice_in_json() {
+    let (stdout, _) = arcgen(&["bench", "--robot", "planar2", "--json", "--auto", "--cycles", "2000"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    for key in ["robot", "generated_ns", "reference_ns", "ratio", "ops_generated", "ops_naive"] {
+        assert!(v.get(key).is_some(), "missing `{key}`: {v}");
+    }
+    let configs = v["executor"]["configs"].as_array().unwrap();
+    assert!(configs.iter().any(|c| c["name"] == "kernel"), "{v}");
+    assert!(configs.iter().any(|c| c["workers"] == 1 && c["preset"] == "fine"), "{v}");
+    for c in configs {
+        for key in ["median_ns", "p99_ns", "p999_ns", "max_ns"] {
+            assert!(c["latency"][key].as_f64().is_some_and(|x| x > 0.0), "{key} in {c}");
+        }
+    }
+    let auto = &v["executor"]["auto"];
+    assert!(auto["choice"].is_string() && auto["reason"].is_string(), "{v}");
+}
