@@ -285,3 +285,43 @@ fn h_dot_minus_two_c_is_skew() {
         }
     }
 }
+
+/// planar2 again, in modified (Craig) DH: frame k sits at joint k, so each point mass is at
+/// `(l_k, 0, 0)` and link 2 carries `a = l_1`. The dynamics must be the same arm's.
+const PLANAR2_MODIFIED: &str = r#"
+name = "planar2_modified"
+convention = "modified"
+gravity = [0.0, -9.81, 0.0]
+
+[[links]]
+d = 0.0
+a = 0.0
+alpha = 0.0
+mass = 2.0
+com = [1.0, 0.0, 0.0]
+inertia = [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.02]]
+
+[[links]]
+d = 0.0
+a = 1.0
+alpha = 0.0
+mass = 1.5
+com = [0.8, 0.0, 0.0]
+inertia = [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.02]]
+"#;
+
+#[test]
+fn modified_dh_gives_the_same_arm() {
+    let standard = robot("planar2");
+    let modified = Robot::from_toml(PLANAR2_MODIFIED, "planar2_modified.toml").unwrap();
+    let mut rng = rng(8);
+    for _ in 0..STATES {
+        let (q, qd, qdd) = (vec(&mut rng, 2, 3.0), vec(&mut rng, 2, 2.0), vec(&mut rng, 2, 4.0));
+        let (a, b) = (rnea(&standard, &q, &qd, &qdd), rnea(&modified, &q, &qd, &qdd));
+        assert!(rel_err(b.as_slice(), a.as_slice()) < 1e-12, "modified {b} vs standard {a}");
+        let out = slotine_li(&modified, &tracking_input(&modified, &q, &qd, &qdd, &modified.params()));
+        assert!(rel_err(out.tau(), a.as_slice()) < 1e-12, "modified-DH law Y·a ≠ RNEA");
+        let back = aba(&modified, &q, &qd, b.as_slice());
+        assert!(rel_err(back.as_slice(), &qdd) < 1e-9, "modified-DH ABA");
+    }
+}
