@@ -20,8 +20,9 @@ pub struct Args {
     /// Built-in robot whose task graph is scheduled.
     #[arg(long, default_value = "puma560")]
     robot: RobotArg,
-    /// Grain: `coarse`, `fine`, or an average number of operations per task.
-    #[arg(long, default_value = "coarse")]
+    /// Grain: `coarse`, `fine`, or an average number of operations per task (`--grain-ops N`
+    /// is the same option).
+    #[arg(long, alias = "grain-ops", default_value = "coarse")]
     grain: String,
     /// Number of processors.
     #[arg(long, default_value_t = 2)]
