@@ -66,9 +66,7 @@ fn write_if_changed(path: &Path, contents: &str) -> std::io::Result<()> {
     if let Some(parent) = path.parent() {
         std::fs::create_dir_all(parent)?;
     }
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, contents)?;
-    std::fs::rename(&tmp, path)
+    arcgen_controller::atomic_file::write_atomically(path, contents)
 }
 
 /// `robots.rs`: one module per robot around its kernel, and the table `BUILT`.

@@ -1,8 +1,6 @@
 //! Gantt charts of schedules as SVG (plotters): one row per processor, tasks as labelled
 //! boxes, idle time left blank, like the figures of the original work.
 
-use std::path::Path;
-
 use arcgen_controller::schedule::{Schedule, TaskGraph};
 use plotters::prelude::*;
 
@@ -48,15 +46,4 @@ pub fn svg(graph: &TaskGraph, schedule: &Schedule, title: &str) -> Result<String
         root.present()?;
     }
     Ok(text)
-}
-
-/// Writes text to `path` atomically (temporary file in the same folder, then rename).
-pub fn write_atomically(path: &Path, text: &str) -> std::io::Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    std::fs::write(&tmp, text)?;
-    std::fs::rename(&tmp, path).inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
-    })
 }

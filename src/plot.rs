@@ -5,6 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
+use arcgen_controller::atomic_file::write_atomically;
 use arcgen_controller::inertia::{PARAM_NAMES, PARAMS_PER_LINK};
 use arcgen_controller::simulate::Trace;
 use plotters::coord::Shift;
@@ -35,6 +36,16 @@ struct Figure {
     name: &'static str,
     title: String,
     panels: Vec<(String, &'static str, bool, Vec<Curve>)>,
+}
+
+/// An 8-bit RGB buffer as PNG bytes.
+fn encode_png(rgb: &[u8], (w, h): (u32, u32)) -> Result<Vec<u8>, png::EncodingError> {
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, w, h);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.write_header()?.write_image_data(rgb)?;
+    Ok(bytes)
 }
 
 /// Every figure of `trace`.
@@ -231,9 +242,16 @@ pub fn write_all(dir: &Path, trace: &Trace, robot: &str) -> Result<Vec<PathBuf>,
     for figure in figures(trace, robot) {
         let png = dir.join(format!("{}.png", figure.name));
         let svg = dir.join(format!("{}.svg", figure.name));
-        let fail = |file: &Path, reason| PlotError { file: file.display().to_string(), reason };
-        draw(BitMapBackend::new(&png, SIZE).into_drawing_area(), &figure, &trace.t).map_err(|r| fail(&png, r))?;
-        draw(SVGBackend::new(&svg, SIZE).into_drawing_area(), &figure, &trace.t).map_err(|r| fail(&svg, r))?;
+        let fail = |file: &Path, reason: String| PlotError { file: file.display().to_string(), reason };
+        let mut rgb = vec![0u8; 3 * SIZE.0 as usize * SIZE.1 as usize];
+        draw(BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area(), &figure, &trace.t)
+            .map_err(|r| fail(&png, r))?;
+        let mut svg_text = String::new();
+        draw(SVGBackend::with_string(&mut svg_text, SIZE).into_drawing_area(), &figure, &trace.t)
+            .map_err(|r| fail(&svg, r))?;
+        let png_bytes = encode_png(&rgb, SIZE).map_err(|e| fail(&png, e.to_string()))?;
+        write_atomically(&png, png_bytes).map_err(|e| fail(&png, e.to_string()))?;
+        write_atomically(&svg, svg_text).map_err(|e| fail(&svg, e.to_string()))?;
         files.extend([png, svg]);
     }
     Ok(files)

@@ -247,7 +247,7 @@ fn estimates_round_trip_and_bad_files_are_rejected() {
     std::fs::create_dir(&blocked).unwrap();
     let before = entries(&dir);
     let err = estimates::save(&blocked, &robot, &params).unwrap_err();
-    assert!(matches!(err, EstimatesError::Io { action: "cannot replace the file", .. }), "{err}");
+    assert!(matches!(err, EstimatesError::Io { action: "cannot write estimates", .. }), "{err}");
     assert_eq!(entries(&dir), before, "the temporary file must be removed");
     // Overwriting an existing file replaces it whole.
     estimates::save(&path, &robot, &robot.params()).unwrap();

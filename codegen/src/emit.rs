@@ -4,7 +4,7 @@
 //! parentheses exactly where the DAG's evaluation order needs them (so the same DAG always
 //! compiles to bit-identical arithmetic, whichever function it is emitted into).
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::quote;
@@ -24,6 +24,11 @@ pub struct RustExpr<'a> {
 /// An identifier token.
 pub fn ident(name: &str) -> Ident {
     Ident::new(name, Span::call_site())
+}
+
+/// The local holding `(sin, cos)` of the angle called `angle`.
+fn sin_cos_name(angle: &str) -> Ident {
+    ident(&format!("sincos_{angle}"))
 }
 
 /// A float literal token stream (negative values as a unary minus).
@@ -59,11 +64,27 @@ impl RustExpr<'_> {
         if paren { quote!((#t)) } else { t }
     }
 
+    /// What must precede node `id`'s `let`: for the first sine or cosine of a named angle in a
+    /// function, `let sincos_q = sin_cos(q);`, which both then read (one range reduction).
+    pub fn prelude(&self, id: NodeId, paired: &mut HashSet<NodeId>) -> TokenStream {
+        match self.graph.node(id) {
+            Node::Sin(x) | Node::Cos(x) if self.names.contains_key(&x) && paired.insert(x) => {
+                let (pair, angle) = (sin_cos_name(&self.names[&x]), ident(&self.names[&x]));
+                quote!(let #pair = arcgen_controller::spatial::sin_cos(#angle);)
+            }
+            _ => TokenStream::new(),
+        }
+    }
+
     /// The expression that computes node `id` from its operands.
     pub fn definition(&self, id: NodeId) -> TokenStream {
         match self.graph.node(id) {
             Node::Const(bits) => float(f64::from_bits(bits)),
             Node::Input(_) => unreachable!("inputs are always named"),
+            Node::Sin(x) | Node::Cos(x) if self.names.contains_key(&x) => {
+                let pair = sin_cos_name(&self.names[&x]);
+                if matches!(self.graph.node(id), Node::Sin(_)) { quote!(#pair.0) } else { quote!(#pair.1) }
+            }
             Node::Sin(x) => {
                 let t = self.wrapped(x, !self.is_atom(x));
                 quote!(#t.sin())
@@ -90,6 +111,10 @@ impl RustExpr<'_> {
                 let t = self.wrapped(x, !self.is_atom(x));
                 quote!(-#t)
             }
+            Node::Scaled(c, x) => {
+                let (c, x) = (self.operand(c), self.wrapped(x, !self.is_atom(x)));
+                quote!(#c * #x)
+            }
         }
     }
 }
@@ -115,6 +140,7 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
     let mut ids: Vec<NodeId> = law.names.keys().copied().filter(|&id| law.live[id as usize]).collect();
     ids.sort_unstable();
     let owner = owners(law);
+    let mut paired = HashSet::new();
     for id in ids {
         let name = ident(&law.names[&id]);
         if let Some(section) = owner.get(&id)
@@ -124,6 +150,7 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
             body.extend(quote!(#[doc = #comment] let _ = ();));
             last_section = Some(section);
         }
+        body.extend(printer.prelude(id, &mut paired));
         let value = match law.graph.node(id) {
             Node::Input(i) => {
                 let i = Literal::usize_unsuffixed(i as usize);

@@ -6,7 +6,7 @@
 //! computes its nodes exactly as the fused kernel does (same DAG, same evaluation order, so
 //! the same bits), and stores what others read. Every slot has exactly one writer.
 
-use std::collections::{BTreeSet, HashMap};
+use std::collections::{BTreeSet, HashMap, HashSet};
 use std::fmt::Write as _;
 
 use proc_macro2::{Literal, TokenStream};
@@ -76,8 +76,10 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             let (n, s) = (ident(&names[&id]), Literal::usize_unsuffixed(slots.of[&id]));
             body.extend(quote!(let #n = load(&a[#s]);));
         }
+        let mut paired = HashSet::new();
         for &id in &task.nodes {
             if let Some(name) = names.get(&id) {
+                body.extend(printer.prelude(id, &mut paired));
                 let (n, v) = (ident(name), printer.definition(id));
                 body.extend(quote!(let #n = #v;));
             }

@@ -13,6 +13,8 @@ use std::cell::RefCell;
 use std::collections::HashMap;
 use std::ops::{Add, Mul, Neg, Sub};
 
+use arcgen_controller::spatial::sin_cos;
+
 /// Index of a node in its [`Graph`].
 pub type NodeId = u32;
 
@@ -35,6 +37,9 @@ pub enum Node {
     Mul(NodeId, NodeId),
     /// Negation.
     Neg(NodeId),
+    /// `c·x` for a constant node `c`, kept whole: the folding rules treat it as an atom, so a
+    /// constant factor shared by many products is paid once, here.
+    Scaled(NodeId, NodeId),
 }
 
 /// The hash-consed DAG.
@@ -307,6 +312,15 @@ impl Graph {
         }
     }
 
+    /// `c·a` as one atom ([`Node::Scaled`]); plain folding when `c` is 0 or 1 or `a` is constant.
+    pub fn scaled(&mut self, c: f64, a: NodeId) -> NodeId {
+        let k = self.constant(c);
+        if c == 0.0 || c == 1.0 || self.constant_value(a).is_some() {
+            return self.mul(k, a);
+        }
+        self.intern(Node::Scaled(k, a))
+    }
+
     /// `sin a` (exact for constants at multiples of π/2).
     pub fn sin(&mut self, a: NodeId) -> NodeId {
         match self.constant_value(a) {
@@ -328,7 +342,7 @@ impl Graph {
         match self.node(id) {
             Node::Const(_) | Node::Input(_) => vec![],
             Node::Sin(x) | Node::Cos(x) | Node::Neg(x) => vec![x],
-            Node::Add(x, y) | Node::Sub(x, y) | Node::Mul(x, y) => vec![x, y],
+            Node::Add(x, y) | Node::Sub(x, y) | Node::Mul(x, y) | Node::Scaled(x, y) => vec![x, y],
         }
     }
 
@@ -355,11 +369,11 @@ impl Graph {
             let v = match *node {
                 Node::Const(bits) => f64::from_bits(bits),
                 Node::Input(i) => inputs[i as usize],
-                Node::Sin(x) => val[x as usize].sin(),
-                Node::Cos(x) => val[x as usize].cos(),
+                Node::Sin(x) => sin_cos(val[x as usize]).0,
+                Node::Cos(x) => sin_cos(val[x as usize]).1,
                 Node::Add(x, y) => val[x as usize] + val[y as usize],
                 Node::Sub(x, y) => val[x as usize] - val[y as usize],
-                Node::Mul(x, y) => val[x as usize] * val[y as usize],
+                Node::Mul(x, y) | Node::Scaled(x, y) => val[x as usize] * val[y as usize],
                 Node::Neg(x) => -val[x as usize],
             };
             val.push(v);
@@ -544,6 +558,27 @@ mod tests {
         let sum = g.add(hx, hx2);
         let v = g.eval(&[3.0, 0.0, 0.0]);
         assert_eq!(v[sum as usize], 3.0, "½x + ½x = x");
+    }
+
+    #[test]
+    fn a_scaled_atom_keeps_its_constant_out_of_products() {
+        let (mut g, x, y) = graph();
+        let half = g.constant(0.5);
+        // A plain constant multiple is pulled to the front of the product: 0.5·(x·y).
+        let plain = g.mul(half, x);
+        let p = g.mul(plain, y);
+        assert!(matches!(g.node(p), Node::Mul(c, _) if c == half), "{:?}", g.node(p));
+        // A scaled atom is not: (½x)·y stays one product of two atoms, and it is shared.
+        let x_half = g.scaled(0.5, x);
+        assert_eq!(g.node(x_half), Node::Scaled(half, x));
+        assert_eq!(g.scaled(0.5, x), x_half, "hash-consed");
+        let q = g.mul(x_half, y);
+        assert_eq!(g.node(q), Node::Mul(x_half.min(y), x_half.max(y)));
+        assert_eq!(g.eval(&[3.0, 5.0])[q as usize], 7.5);
+        // Trivial scales fold as products do.
+        assert_eq!(g.scaled(1.0, x), x);
+        let zero = g.scaled(0.0, x);
+        assert_eq!(g.constant_value(zero), Some(0.0));
     }
 
     #[test]

@@ -186,7 +186,7 @@ pub fn node_ops(node: Node) -> OpCount {
     let mut c = OpCount::default();
     match node {
         Node::Add(..) | Node::Sub(..) => c.add = 1,
-        Node::Mul(..) => c.mul = 1,
+        Node::Mul(..) | Node::Scaled(..) => c.mul = 1,
         Node::Neg(_) => c.neg = 1,
         Node::Sin(_) | Node::Cos(_) => c.trig = 1,
         Node::Const(_) | Node::Input(_) => {}

@@ -190,13 +190,17 @@ pub fn trace_law<S: Scalar>(robot: &Robot, input: &[S], observe: &mut dyn FnMut(
         observe(Quantity::Wd(k), &wd);
         let e = sub(&v, &w);
         observe(Quantity::E(k), &e);
-        let (crf_v, crf_w, w_x_v) = (crf(&v), crf(&w), mat_vec(&crm(&w), &v));
-        let half = S::constant(0.5);
+        // The bracket is bilinear in v, so its ½ goes into v once (exactly: ½ is a power of
+        // two) instead of into every component of every column.
+        let v_half = v.map(|x| x.scaled(0.5));
+        let (crf_v, crf_w, w_x_v) = (crf(&v_half), crf(&w), mat_vec(&crm(&w), &v_half));
         let f: [V6<S>; PARAMS_PER_LINK] = std::array::from_fn(|i| {
             let r = basis::<S>(i);
-            let sym =
-                add(&add(&mat_vec(&crf_v, &mat_vec(&r, &w)), &mat_vec(&crf_w, &mat_vec(&r, &v))), &mat_vec(&r, &w_x_v));
-            let f = add(&mat_vec(&r, &wd), &scale(&sym, half));
+            let bracket = add(
+                &add(&mat_vec(&crf_v, &mat_vec(&r, &w)), &mat_vec(&crf_w, &mat_vec(&r, &v_half))),
+                &mat_vec(&r, &w_x_v),
+            );
+            let f = add(&mat_vec(&r, &wd), &bracket);
             observe(Quantity::F(k, i), &f);
             let j = PARAMS_PER_LINK * k + i;
             out[n + j] = -(get(P, j) * dot(&e, &f));

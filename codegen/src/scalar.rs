@@ -27,6 +27,11 @@ pub trait Scalar: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = 
     fn one() -> Self {
         Self::constant(1.0)
     }
+    /// `c·self`, kept as one value: over [`Sym`] the folding rules do not pull `c` out of the
+    /// products it enters ([`crate::expr::Node::Scaled`]), so `c` is paid once here.
+    fn scaled(self, c: f64) -> Self {
+        Self::constant(c) * self
+    }
     /// `(sin c, cos c)` of a constant angle, exact at multiples of π/2.
     fn sin_cos_const(c: f64) -> (Self, Self) {
         let (s, c) = exact_sin_cos(c);
@@ -49,6 +54,9 @@ impl Scalar for f64 {
 impl Scalar for Sym {
     fn constant(c: f64) -> Sym {
         Sym(with_graph(|g| g.constant(c)))
+    }
+    fn scaled(self, c: f64) -> Sym {
+        Sym(with_graph(|g| g.scaled(c, self.0)))
     }
     fn sin(self) -> Sym {
         Sym(with_graph(|g| g.sin(self.0)))

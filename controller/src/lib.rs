@@ -10,8 +10,10 @@
 //! - [`schedule`]: task graphs, critical path, CP/MISF and DF/IHS scheduling.
 //! - [`executor`]: runs a scheduled task graph on pinned worker threads every cycle.
 //! - [`taskgraph`]: generated task graphs at run time (slot arena, task table).
+//! - [`atomic_file`]: files written whole or not at all (temporary file, then rename).
 //! - [`simulate`]: the plant (true robot + payload, RK4) in closed loop with the controllers.
 
+pub mod atomic_file;
 pub mod dynamics;
 pub mod executor;
 pub mod inertia;

@@ -45,6 +45,13 @@ pub fn plucker(r: &Matrix3<f64>, p: &Vector3<f64>) -> SMat {
     x
 }
 
+/// `(sin x, cos x)` of a joint angle with one shared range reduction (libm's `sincos`, under
+/// 1 ulp): what the generated kernels and tasks call, about half the cost of `sin` then `cos`.
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    libm::sincos(x)
+}
+
 /// `(sin x, cos x)` for a constant angle, exact (0, ±1) at multiples of π/2, so that DH
 /// twists such as α = π/2 give exact zeros rather than 6e-17.
 pub fn exact_sin_cos(x: f64) -> (f64, f64) {

@@ -8,9 +8,9 @@ pub const INPUT_LEN: usize = 324;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 132;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [2548, 2079, 113, 22];
+pub const OPS: [u64; 4] = [2053, 1971, 119, 22];
 /// Operations of the naive dense 6×6 formulation of the same law.
-pub const NAIVE_OPS: [u64; 4] = [32256, 28506, 1440, 24];
+pub const NAIVE_OPS: [u64; 4] = [31608, 28506, 1440, 24];
 /// One cycle of the Slotine–Li adaptive law specialised to `arm12`: reads the flat input (layout `arcgen_controller::law::Layout { n: 12 }`) and writes `τ` then `ȧ`.
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let q1 = input[0];
@@ -360,12 +360,14 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     // link 1, upward pass
     let adot1_2 = -(p1_2 * (qddr1 * s1));
     // link 2, upward pass
-    let X2_01 = q2.sin();
-    let X2_00 = q2.cos();
+    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
+    let X2_01 = sincos_q2.0;
+    let X2_00 = sincos_q2.1;
     let X2_42 = 0.4318 * (X2_01 * X2_01) + 0.4318 * (X2_00 * X2_00);
     let v2_0 = qd1 * X2_01;
     let v2_1 = qd1 * X2_00;
     let v2_4 = qd2 * X2_42;
+    let v2_5 = -0.4318 * v2_1;
     let w2_0 = qdr1 * X2_01;
     let w2_1 = qdr1 * X2_00;
     let w2_4 = qdr2 * X2_42;
@@ -385,78 +387,85 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e2_t1 = 0.4318 * w2_1;
     let e2_t2 = 0.4318 * v2_1;
     let e2_5 = e2_t1 - e2_t2;
-    let f2_1_t1 = qdr2_t1 - qd_d2;
-    let f2_1_t2 = v2_1 * f2_1_t1;
-    let f2_1_t3 = qd2 * w2_1;
-    let f2_1_t4 = qdr2 * v2_0;
-    let f2_1_t5 = qd2 * w2_0;
-    let f2_1_t6 = v2_0 * w2_1;
-    let f2_1_t7 = v2_1 * w2_0;
-    let f2_1_t8 = v2_1 * w2_1;
-    let f2_1_t9 = v2_4 * f2_1_t1;
-    let f2_1_t10 = v2_4 * w2_0;
-    let f2_1_t11 = f2_1_t4 + f2_1_t5;
-    let f2_1_t12 = f2_1_t6 + f2_1_t7;
-    let f2_1_0 = wd2_0 + 0.5 * (f2_1_t2 + f2_1_t3);
-    let adot2_1_t1 = 0.5 * (e2_1 * f2_1_t11);
-    let adot2_1_t2 = 0.5 * (s2 * f2_1_t12);
+    let f2_1_t1 = 0.5 * v2_0;
+    let f2_1_t2 = 0.5 * v2_1;
+    let f2_1_t3 = 0.5 * qd2;
+    let f2_1_t4 = 0.5 * v2_4;
+    let f2_1_t5 = 0.5 * v2_5;
+    let f2_1_t6 = qdr2_t1 - qd_d2;
+    let f2_1_t7 = f2_1_t2 * f2_1_t6;
+    let f2_1_t8 = w2_1 * f2_1_t3;
+    let f2_1_t9 = qdr2 * f2_1_t1;
+    let f2_1_t10 = w2_0 * f2_1_t3;
+    let f2_1_t11 = w2_1 * f2_1_t1;
+    let f2_1_t12 = w2_0 * f2_1_t2;
+    let f2_1_t13 = w2_1 * f2_1_t2;
+    let f2_1_t14 = f2_1_t4 * f2_1_t6;
+    let f2_1_1 = f2_1_t9 + f2_1_t10;
+    let f2_2_2 = f2_1_t11 + f2_1_t12;
+    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
+    let adot2_1_t1 = e2_1 * f2_1_1;
+    let adot2_1_t2 = s2 * f2_2_2;
     let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + adot2_1_t1 - adot2_1_t2));
-    let f2_2_t1 = f2_1_t2 - f2_1_t3;
-    let f2_2_1 = wd2_1 + 0.5 * (f2_1_t4 - f2_1_t5);
-    let adot2_2 = -(p2_2 * (adot2_1_t2 + (0.5 * (e2_0 * f2_2_t1) + e2_1 * f2_2_1)));
-    let f2_3_t1 = qdr2 * v2_1;
-    let f2_3_t2 = f2_1_t3 + f2_3_t1;
-    let f2_3_2 = qddr2 + 0.5 * (f2_1_t7 - f2_1_t6);
-    let adot2_3 = -(p2_3 * (0.5 * (e2_0 * f2_3_t2) - adot2_1_t1 + s2 * f2_3_2));
-    let f2_4_t1 = v2_0 * w2_0;
-    let f2_4_t2 = 2.0 * f2_1_t8;
+    let f2_2_0 = f2_1_t7 - f2_1_t8;
+    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
+    let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_0 * f2_2_0 + e2_1 * f2_2_1)));
+    let f2_3_t1 = qdr2 * f2_1_t2;
+    let f2_3_0 = f2_1_t8 + f2_3_t1;
+    let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
+    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 - adot2_1_t1 + s2 * f2_3_2));
+    let f2_4_t1 = w2_0 * f2_1_t1;
+    let f2_4_t2 = 2.0 * f2_1_t13;
     let f2_4_t3 = 2.0 * f2_4_t1;
-    let f2_4_t4 = f2_4_t3 - f2_4_t2;
-    let f2_4_0 = wd2_1 + 0.5 * (v2_0 * f2_1_t1 + (f2_1_t4 - 2.0 * f2_1_t5));
-    let f2_4_1 = wd2_0 + 0.5 * (f2_3_t1 + (f2_1_t2 + 2.0 * f2_1_t3));
-    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + 0.5 * (s2 * f2_4_t4)));
-    let f2_5_t1 = qd2 * qdr2;
-    let f2_5_t2 = 2.0 * f2_5_t1 - f2_4_t3;
-    let f2_5_0 = qddr2 + f2_1_t7;
-    let f2_5_2 = wd2_0 + 0.5 * (f2_1_t2 - f2_3_t1);
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + 0.5 * (e2_1 * f2_5_t2) + s2 * f2_5_2));
-    let f2_6_t1 = qd2 * f2_1_t1;
-    let f2_6_t2 = f2_6_t1 + (f2_4_t2 - f2_5_t1);
-    let f2_6_1 = qddr2 - f2_1_t6;
-    let f2_6_2 = wd2_1 + f2_1_t4;
-    let adot2_6 = -(p2_6 * (0.5 * (e2_0 * f2_6_t2) + e2_1 * f2_6_1 + s2 * f2_6_2));
-    let f2_7_t1 = 0.4318 * f2_3_t1;
-    let f2_7_t2 = f2_7_t1 + 0.4318 * f2_1_t2;
+    let f2_4_2 = f2_4_t3 - f2_4_t2;
+    let f2_4_t4 = 2.0 * f2_1_t10;
+    let f2_4_t5 = 2.0 * f2_1_t8;
+    let f2_4_0 = wd2_1 + (f2_1_t1 * f2_1_t6 + (f2_1_t9 - f2_4_t4));
+    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t5));
+    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + s2 * f2_4_2));
+    let f2_5_t1 = qdr2 * f2_1_t3;
+    let f2_5_1 = 2.0 * f2_5_t1 - f2_4_t3;
+    let f2_5_0 = qddr2 + 2.0 * f2_1_t12;
+    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
+    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + s2 * f2_5_2));
+    let f2_6_t1 = f2_1_t3 * f2_1_t6;
+    let f2_6_0 = f2_6_t1 + (f2_4_t2 - f2_5_t1);
+    let f2_6_1 = qddr2 - 2.0 * f2_1_t11;
+    let f2_6_2 = wd2_1 + 2.0 * f2_1_t9;
+    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
+    let f2_8_1 = qdr2 * f2_1_t5 + f2_1_t5 * f2_1_t6;
+    let f2_7_t1 = 2.0 * (w2_0 * f2_1_t4);
+    let f2_7_t2 = 2.0 * (w2_0 * f2_1_t5);
     let f2_7_t3 = wd2_t5 - wd2_t4;
-    let f2_7_1 = f2_7_t3 - f2_1_t10;
-    let f2_7_2 = wd2_4 + 0.4318 * f2_1_t7;
-    let f2_7_5 = f2_1_t5 + (wd2_t2 - wd2_t3);
+    let f2_7_1 = f2_7_t3 - f2_7_t1;
+    let f2_7_2 = wd2_4 - f2_7_t2;
+    let f2_7_5 = f2_4_t4 + (wd2_t2 - wd2_t3);
     let adot2_7 = -(p2_7
-        * (0.5 * (e2_0 * f2_7_t2) + e2_1 * f2_7_1 + s2 * f2_7_2 + e2_4 * f2_5_0
-            + e2_5 * f2_7_5));
-    let f2_8_t1 = -0.4318 * f2_1_t2 - f2_7_t1;
-    let f2_8_t2 = 0.8636 * f2_1_t8;
-    let f2_8_t3 = f2_6_t1 + (-2.0 * f2_4_t1 - f2_5_t1);
-    let f2_8_0 = wd2_5 + f2_1_t10;
-    let f2_8_2 = 0.5 * (f2_8_t2 - 2.0 * f2_1_t9) - wd2_3;
-    let f2_8_5 = wd2_0 + f2_1_t3;
+        * (e2_1 * f2_7_1 - e2_0 * f2_8_1 + s2 * f2_7_2 + e2_4 * f2_5_0 + e2_5 * f2_7_5));
+    let f2_8_4 = f2_6_t1 + (-2.0 * f2_4_t1 - f2_5_t1);
+    let f2_8_t1 = 2.0 * (w2_1 * f2_1_t5);
+    let f2_8_0 = wd2_5 + f2_7_t1;
+    let f2_8_2 = -2.0 * f2_1_t14 - f2_8_t1 - wd2_3;
+    let f2_8_5 = wd2_0 + f2_4_t5;
     let adot2_8 = -(p2_8
-        * (e2_0 * f2_8_0 + 0.5 * (e2_1 * f2_8_t1) + s2 * f2_8_2 + 0.5 * (e2_4 * f2_8_t3)
-            + e2_5 * f2_8_5));
-    let f2_9_t1 = -2.0 * f2_1_t8 - f2_4_t3;
-    let f2_9_1 = wd2_3 + 0.5 * (f2_1_t9 - f2_8_t2 - qdr2 * v2_4);
-    let f2_9_4 = 0.5 * (f2_3_t1 - f2_1_t2) - wd2_0;
+        * (e2_0 * f2_8_0 + e2_1 * f2_8_1 + s2 * f2_8_2 + e2_4 * f2_8_4 + e2_5 * f2_8_5));
+    let f2_9_5 = -2.0 * f2_1_t13 - f2_4_t3;
+    let f2_9_0 = f2_7_t2 - wd2_4;
+    let f2_9_1 = wd2_3 + (f2_1_t14 + f2_8_t1 - qdr2 * f2_1_t4);
+    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
     let adot2_9 = -(p2_9
-        * (e2_1 * f2_9_1 - e2_0 * f2_7_2 + e2_4 * f2_9_4 + 0.5 * (e2_5 * f2_9_t1)));
+        * (e2_0 * f2_9_0 + e2_1 * f2_9_1 + e2_4 * f2_9_4 + e2_5 * f2_9_5));
     let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
     // link 3, upward pass
-    let X3_01 = q3.sin();
-    let X3_00 = q3.cos();
+    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
+    let X3_01 = sincos_q3.0;
+    let X3_00 = sincos_q3.1;
     let X3_52 = 0.0203 * (X3_01 * X3_01) + 0.0203 * (X3_00 * X3_00);
     let v3_t1 = qd2 + qd3;
     let v3_t2 = v2_0 * X3_00;
     let v3_t3 = v2_1 * X3_01;
     let v3_0 = v3_t2 + v3_t3;
+    let v3_1 = -v3_t1;
     let v3_t4 = v2_0 * X3_01;
     let v3_t5 = v2_1 * X3_00;
     let v3_2 = v3_t5 - v3_t4;
@@ -493,86 +502,91 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e3_3 = v3_3 - w3_3;
     let e3_4 = v3_4 - w3_4;
     let e3_5 = v3_5 - w3_5;
-    let f3_1_t1 = v3_t4 - v3_t5;
-    let f3_1_t2 = w3_t4 - w3_t5;
-    let f3_1_t3 = v3_t1 * f3_1_t2;
-    let f3_1_t4 = v3_2 * w3_t1;
-    let f3_1_t5 = v3_0 * w3_2;
-    let f3_1_t6 = v3_2 * w3_0;
-    let f3_1_t7 = f3_1_t5 - f3_1_t6;
-    let f3_1_t8 = v3_0 * w3_t1;
-    let f3_1_t9 = v3_t1 * w3_0;
-    let f3_1_t10 = v3_4 * f3_1_t2;
-    let f3_1_t11 = v3_3 * w3_2;
-    let f3_1_t12 = v3_3 * w3_t1;
-    let f3_1_t13 = f3_1_t5 + f3_1_t6;
-    let f3_1_t14 = f3_1_t8 + f3_1_t9;
-    let f3_1_0 = wd3_0 - 0.5 * (f3_1_t3 + f3_1_t4);
-    let adot3_1_t1 = 0.5 * (e3_1 * f3_1_t13);
-    let adot3_1_t2 = 0.5 * (e3_2 * f3_1_t14);
-    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + adot3_1_t2));
-    let f3_2_t1 = w3_t1 * f3_1_t1;
-    let f3_2_t2 = f3_1_t3 + f3_2_t1;
-    let f3_2_1 = 0.5 * f3_1_t7 - wd3_t1;
-    let adot3_2 = -(p3_2 * (e3_1 * f3_2_1 - 0.5 * (e3_0 * f3_2_t2) - adot3_1_t2));
-    let f3_3_t1 = v3_t1 * w3_2;
-    let f3_3_t2 = f3_1_t4 + f3_3_t1;
-    let f3_3_2 = wd3_2 + 0.5 * (f3_1_t8 - f3_1_t9);
-    let adot3_3 = -(p3_3 * (-0.5 * (e3_0 * f3_3_t2) - adot3_1_t1 + e3_2 * f3_3_2));
-    let f3_4_t1 = v3_t1 * w3_t1;
-    let f3_4_t2 = w3_0 * f3_1_t1 + v3_0 * f3_1_t2;
-    let f3_4_t3 = 2.0 * f3_4_t1;
-    let f3_4_t4 = 2.0 * (v3_0 * w3_0);
-    let f3_4_t5 = f3_4_t4 - f3_4_t3;
-    let f3_4_0 = 0.5 * (f3_1_t7 + f3_4_t2) - wd3_t1;
-    let f3_4_1 = wd3_0 - 0.5 * (f3_3_t1 + (f3_1_t3 + 2.0 * f3_1_t4));
-    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + 0.5 * (e3_2 * f3_4_t5)));
-    let f3_5_t1 = 2.0 * (v3_2 * w3_2) - f3_4_t4;
-    let f3_5_0 = wd3_2 - f3_1_t9;
-    let f3_5_2 = wd3_0 + 0.5 * (f3_3_t1 - f3_1_t3);
-    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + 0.5 * (e3_1 * f3_5_t1) + e3_2 * f3_5_2));
-    let f3_6_t1 = w3_2 * f3_1_t1;
-    let f3_6_t2 = v3_2 * f3_1_t2;
-    let f3_6_t3 = f3_6_t2 + (f3_4_t3 + f3_6_t1);
-    let f3_6_1 = wd3_2 + f3_1_t8;
-    let f3_6_2 = f3_1_t5 - wd3_t1;
-    let adot3_6 = -(p3_6 * (0.5 * (e3_0 * f3_6_t3) + e3_1 * f3_6_1 + e3_2 * f3_6_2));
-    let f3_7_t1 = v3_2 * w3_5 + (v3_5 * f3_1_t2 + (w3_5 * f3_1_t1 + v3_5 * w3_2));
-    let f3_7_t2 = f3_6_t2 + (f3_6_t1 - f3_4_t3);
-    let f3_7_t3 = 2.0 * (v3_4 * w3_0);
-    let f3_7_t4 = 2.0 * (v3_5 * w3_0);
-    let f3_7_1 = 0.5 * (-2.0 * f3_1_t12 - f3_7_t3) - wd3_5;
-    let f3_7_2 = wd3_4 + 0.5 * (2.0 * f3_1_t11 - f3_7_t4);
-    let f3_7_5 = wd3_t1 + f3_1_t6;
+    let f3_1_t1 = 0.5 * v3_0;
+    let f3_1_t2 = 0.5 * v3_1;
+    let f3_1_t3 = 0.5 * v3_2;
+    let f3_1_t4 = 0.5 * v3_3;
+    let f3_1_t5 = 0.5 * v3_4;
+    let f3_1_t6 = 0.5 * v3_5;
+    let f3_1_t7 = w3_t4 - w3_t5;
+    let f3_1_t8 = f3_1_t2 * f3_1_t7;
+    let f3_1_t9 = w3_t1 * f3_1_t3;
+    let f3_1_t10 = w3_2 * f3_1_t1;
+    let f3_1_t11 = w3_0 * f3_1_t3;
+    let f3_1_t12 = w3_t1 * f3_1_t1;
+    let f3_1_t13 = w3_0 * f3_1_t2;
+    let f3_1_t14 = f3_1_t5 * f3_1_t7;
+    let f3_1_t15 = w3_2 * f3_1_t4;
+    let f3_1_t16 = w3_t1 * f3_1_t4;
+    let f3_1_1 = f3_1_t10 + f3_1_t11;
+    let f3_1_2 = f3_1_t12 - f3_1_t13;
+    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
+    let adot3_1_t1 = e3_1 * f3_1_1;
+    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + e3_2 * f3_1_2));
+    let f3_2_0 = f3_1_t8 + f3_1_t9;
+    let f3_2_2 = f3_1_t13 - f3_1_t12;
+    let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
+    let adot3_2 = -(p3_2 * (e3_0 * f3_2_0 + e3_1 * f3_2_1 + e3_2 * f3_2_2));
+    let f3_3_t1 = w3_2 * f3_1_t2;
+    let f3_3_0 = f3_3_t1 - f3_1_t9;
+    let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
+    let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 - adot3_1_t1 + e3_2 * f3_3_2));
+    let f3_4_t1 = w3_t1 * f3_1_t2;
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_t3 = f3_1_t1 * f3_1_t7;
+    let f3_4_t4 = 2.0 * f3_4_t1;
+    let f3_4_t5 = 2.0 * f3_4_t2;
+    let f3_4_2 = f3_4_t4 + f3_4_t5;
+    let f3_4_t6 = 2.0 * f3_1_t11;
+    let f3_4_t7 = 2.0 * f3_1_t9;
+    let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
+    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
+    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    let f3_5_1 = 2.0 * f3_5_t1 - f3_4_t5;
+    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
+    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
+    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
+    let f3_6_t1 = f3_1_t3 * f3_1_t7;
+    let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
+    let f3_6_t2 = 2.0 * f3_1_t12;
+    let f3_6_1 = wd3_2 + f3_6_t2;
+    let f3_6_2 = 2.0 * f3_1_t10 - wd3_t1;
+    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
+    let f3_8_1 = w3_2 * f3_1_t6 + f3_1_t6 * f3_1_t7;
+    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
+    let f3_7_t1 = 2.0 * (w3_0 * f3_1_t5);
+    let f3_7_t2 = 2.0 * (w3_0 * f3_1_t6);
+    let f3_7_1 = -2.0 * f3_1_t16 - f3_7_t1 - wd3_5;
+    let f3_7_2 = wd3_4 + (2.0 * f3_1_t15 - f3_7_t2);
+    let f3_7_5 = wd3_t1 + f3_4_t6;
     let adot3_7 = -(p3_7
-        * (e3_1 * f3_7_1 - 0.5 * (e3_0 * f3_7_t1) + e3_2 * f3_7_2
-            + 0.5 * (e3_3 * f3_7_t2) + e3_4 * f3_5_0 + e3_5 * f3_7_5));
-    let f3_8_t1 = w3_4 * f3_1_t1;
-    let f3_8_t2 = f3_6_t2 + (f3_6_t1 - f3_4_t4);
-    let f3_8_t3 = v3_2 * w3_4 + 2.0 * f3_1_t10;
-    let f3_8_t4 = 2.0 * (v3_5 * w3_t1);
-    let f3_8_0 = wd3_5 + 0.5 * (2.0 * f3_1_t12 + f3_7_t3);
-    let f3_8_2 = 0.5 * (f3_8_t4 - f3_8_t3 - f3_8_t1) - wd3_3;
-    let f3_8_3 = wd3_t7 - wd3_t8 - f3_1_t8;
-    let f3_8_5 = wd3_0 + 0.5 * (f3_2_t1 - f3_1_t4);
+        * (e3_1 * f3_7_1 - e3_0 * f3_8_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_5_0
+            + e3_5 * f3_7_5));
+    let f3_8_4 = f3_6_t1 + (-2.0 * f3_4_t2 - f3_5_t1);
+    let f3_8_t1 = 2.0 * f3_1_t14;
+    let f3_8_t2 = 2.0 * (w3_t1 * f3_1_t6);
+    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 + f3_7_t1);
+    let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
+    let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
+    let f3_8_5 = wd3_0 - f3_4_t7;
     let adot3_8 = -(p3_8
-        * (e3_0 * f3_8_0 + 0.5 * (e3_1 * f3_7_t1) + e3_2 * f3_8_2 + e3_3 * f3_8_3
-            + 0.5 * (e3_4 * f3_8_t2) + e3_5 * f3_8_5));
-    let f3_9_t1 = -2.0 * f3_4_t1 - f3_4_t4;
-    let f3_9_0 = 0.5
-        * (v3_3 * f3_1_t2 + (w3_3 * f3_1_t1 + (f3_7_t4 + (v3_2 * w3_3 - f3_1_t11))))
-        - wd3_4;
-    let f3_9_1 = wd3_3 + 0.5 * (f3_1_t10 - f3_8_t4 - v3_4 * w3_2);
-    let f3_9_3 = 0.5 * (f3_1_t7 - f3_4_t2) - wd3_t1;
-    let f3_9_4 = 0.5 * (f3_1_t3 - f3_3_t1) - wd3_0;
+        * (e3_0 * f3_8_0 + e3_1 * f3_8_1 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4
+            + e3_5 * f3_8_5));
+    let f3_9_5 = f3_4_t4 - f3_4_t5;
+    let f3_9_0 = f3_1_t4 * f3_1_t7 + (f3_7_t2 - f3_1_t15) - wd3_4;
+    let f3_9_1 = wd3_3 + (f3_1_t14 - f3_8_t2 - w3_2 * f3_1_t5);
+    let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
+    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
     let adot3_9 = -(p3_9
         * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_9_3 + e3_4 * f3_9_4
-            + 0.5 * (e3_5 * f3_9_t1)));
-    let f3_10_3 = wd3_3 + 0.5 * (f3_8_t1 + (f3_8_t3 - f3_8_t4));
+            + e3_5 * f3_9_5));
+    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
     let adot3_10 = -(p3_10 * (e3_3 * f3_10_3 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
     // link 4, upward pass
-    let X4_01 = q4.sin();
-    let X4_00 = q4.cos();
+    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let X4_01 = sincos_q4.0;
+    let X4_00 = sincos_q4.1;
     let v4_1 = qd4 + v3_2;
     let v4_t1 = v3_0 * X4_00;
     let v4_t2 = v3_t1 * X4_01;
@@ -615,100 +629,105 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e4_2 = v4_2 - w4_2;
     let e4_3 = v4_3 - w4_3;
     let e4_5 = v4_5 - w4_5;
-    let f4_1_t1 = v4_t2 - v4_t1;
-    let v5_4 = v4_t6 - v4_t5;
-    let f4_1_t2 = w4_t2 - w4_t1;
+    let f4_1_t1 = 0.5 * v4_0;
+    let f4_1_t2 = 0.5 * v4_1;
+    let f4_1_t3 = 0.5 * v4_2;
+    let f4_1_t4 = 0.5 * v4_3;
+    let f4_1_t5 = 0.5 * v4_5;
+    let f4_1_t6 = w4_t2 - w4_t1;
     let w5_4 = w4_t6 - w4_t5;
-    let f4_1_t3 = v4_1 * w4_2;
-    let f4_1_t4 = v4_2 * w4_1;
-    let f4_1_t5 = v4_0 * w4_2;
-    let f4_1_t6 = v4_2 * f4_1_t2;
-    let f4_1_t7 = v4_0 * w4_1;
-    let f4_1_t8 = v4_1 * w4_0;
-    let f4_1_t9 = f4_1_t8 - f4_1_t7;
-    let f4_1_t10 = v4_1 * w5_4;
-    let f4_1_t11 = v4_5 * f4_1_t2;
-    let f4_1_t12 = v3_5 * w4_0;
-    let f4_1_t13 = v4_2 * w4_0;
-    let f4_1_t14 = f4_1_t5 + f4_1_t13;
-    let f4_1_t15 = f4_1_t7 + f4_1_t8;
-    let f4_1_0 = wd4_0 + 0.5 * (f4_1_t4 - f4_1_t3);
-    let adot4_1_t1 = 0.5 * (e4_2 * f4_1_t15);
-    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + 0.5 * (e4_1 * f4_1_t14) - adot4_1_t1));
-    let f4_2_t1 = f4_1_t3 + f4_1_t4;
-    let f4_2_1 = wd4_1 + 0.5 * (f4_1_t5 + f4_1_t6);
-    let adot4_2_t1 = 0.5 * (e4_0 * f4_2_t1);
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    let f4_1_t10 = f4_1_t3 * f4_1_t6;
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    let f4_1_t13 = f4_1_t2 * w5_4;
+    let f4_1_t14 = f4_1_t5 * f4_1_t6;
+    let f4_1_t15 = f3_1_t6 * w4_0;
+    let f4_1_t16 = w4_0 * f4_1_t3;
+    let f4_1_1 = f4_1_t9 + f4_1_t16;
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
+    let adot4_1_t1 = e4_2 * f4_2_2;
+    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + e4_1 * f4_1_1 - adot4_1_t1));
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
+    let adot4_2_t1 = e4_0 * f4_3_0;
     let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1 * f4_2_1 - adot4_2_t1)));
-    let f4_3_t1 = w4_2 * f4_1_t1;
-    let f4_3_t2 = f4_1_t6 + f4_3_t1;
-    let f4_3_2 = wd4_2 + 0.5 * f4_1_t9;
-    let adot4_3 = -(p4_3 * (adot4_2_t1 + 0.5 * (e4_1 * f4_3_t2) + e4_2 * f4_3_2));
-    let f4_4_t1 = v4_1 * w4_1;
-    let f4_4_t2 = 2.0 * f4_4_t1;
-    let f4_4_t3 = 2.0 * (v4_0 * w4_0) - f4_4_t2;
-    let f4_4_0 = wd4_1 + 0.5 * (f4_1_t6 - f4_1_t13);
-    let f4_4_1 = wd4_0 + f4_1_t4;
-    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + 0.5 * (e4_2 * f4_4_t3)));
-    let f4_5_t1 = w4_0 * f4_1_t1;
-    let f4_5_t2 = v4_0 * f4_1_t2;
-    let f4_5_t3 = 2.0 * (v4_2 * w4_2);
-    let f4_5_t4 = f4_5_t2 + (f4_5_t1 + f4_5_t3);
-    let f4_5_0 = wd4_2 + f4_1_t8;
-    let f4_5_2 = wd4_0 - f4_1_t3;
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + 0.5 * (e4_1 * f4_5_t4) + e4_2 * f4_5_2));
-    let f4_6_t1 = f4_4_t2 - f4_5_t3;
-    let f4_6_t2 = w4_1 * f4_1_t1 + v4_1 * f4_1_t2;
-    let f4_6_1 = wd4_2 + 0.5 * (f4_1_t9 + f4_6_t2);
-    let f4_6_2 = wd4_1 + 0.5 * (f4_1_t13 + (f4_1_t6 + 2.0 * f4_1_t5));
-    let adot4_6 = -(p4_6 * (0.5 * (e4_0 * f4_6_t1) + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    let f4_7_t1 = -2.0 * f4_4_t1 - f4_5_t3;
-    let f4_7_t2 = 2.0 * (v4_3 * w4_1);
-    let f4_7_t3 = v4_0 * w4_5 + 2.0 * (v4_3 * w4_2);
-    let f4_7_t4 = f4_1_t11 + f4_7_t3;
+    let f4_3_1 = f4_1_t10 - f4_1_t9;
+    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
+    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + e4_2 * f4_3_2));
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t3 = 2.0 * f4_4_t1;
+    let f4_4_t4 = -2.0 * f4_4_t1;
+    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
+    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
+    let f4_4_1 = wd4_0 + 2.0 * f4_1_t8;
+    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
+    let f4_5_t1 = f4_1_t1 * f4_1_t6;
+    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
+    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
+    let f4_5_t3 = 2.0 * f4_1_t7;
+    let f4_5_0 = wd4_2 + 2.0 * f4_1_t12;
+    let f4_5_2 = wd4_0 - f4_5_t3;
+    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
+    let f4_6_t1 = f4_1_t2 * f4_1_t6;
+    let f4_6_0 = f4_4_t3 - f4_5_t2;
+    let f4_6_t2 = 2.0 * f4_1_t11;
+    let f4_6_t3 = 2.0 * f4_1_t9;
+    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
+    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
+    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
+    let f4_7_t1 = f4_1_t1 * w5_4;
+    let f4_7_3 = f4_4_t4 - f4_5_t2;
+    let f4_7_t2 = 2.0 * (w4_1 * f4_1_t4);
+    let f4_7_t3 = 2.0 * (w4_2 * f4_1_t4);
+    let f4_7_t4 = w4_5 * f4_1_t1 + f4_7_t3;
     let wd5_4 = wd4_t10 - wd4_t9;
-    let f4_7_1 = wd5_4
-        + 0.5 * (v3_5 * f4_1_t2 + (w3_5 * f4_1_t1 + (w3_5 * v4_0 + f4_7_t2 - f4_1_t12)));
-    let f4_7_2 = wd3_5 + 0.5 * (w4_0 * v5_4 + (v4_0 * w5_4 + f4_7_t4));
-    let f4_7_4 = wd4_2 + 0.5 * (f4_1_t9 - f4_6_t2);
-    let f4_7_5 = 0.5 * (f4_1_t13 - f4_1_t6) - wd4_1;
+    let f4_7_1 = f3_1_t6 * f4_1_t6 + (f4_7_t2 - f4_1_t15) + wd5_4;
+    let f4_7_2 = wd3_5 + (f4_7_t1 + (f4_1_t14 + f4_7_t4) - w4_0 * f4_1_t5);
+    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
+    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
     let adot4_7 = -(p4_7
-        * (e4_1 * f4_7_1 + e4_2 * f4_7_2 + 0.5 * (e4_3 * f4_7_t1) + e3_5 * f4_7_4
+        * (e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e3_5 * f4_7_4
             + e4_5 * f4_7_5));
-    let f4_8_t1 = v4_1 * w4_5;
-    let f4_8_t2 = v4_0 * w4_3 + (v4_3 * f4_1_t2 + (w4_3 * f4_1_t1 + v4_3 * w4_0));
-    let f4_8_t3 = f4_5_t2 + (f4_5_t1 - f4_5_t3);
-    let f4_8_t4 = 2.0 * (v3_5 * w4_2);
-    let f4_8_t5 = 2.0 * (v4_5 * w4_1);
-    let f4_8_0 = wd4_5 + 0.5 * (2.0 * f4_1_t12 - f4_7_t2);
-    let f4_8_2 = 0.5 * (f4_8_t4 - f4_1_t10 - f4_8_t5 - f4_8_t1) - wd4_3;
-    let f4_8_3 = f4_1_t7 - wd4_2;
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t6;
+    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
+    let f4_8_t2 = 2.0 * (f3_1_t6 * w4_2);
+    let f4_8_t3 = 2.0 * (w4_1 * f4_1_t5);
+    let f4_8_0 = wd4_5 + (2.0 * f4_1_t15 - f4_7_t2);
+    let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
+    let f4_8_3 = f4_6_t2 - wd4_2;
     let adot4_8 = -(p4_8
-        * (e4_0 * f4_8_0 - 0.5 * (e4_1 * f4_8_t2) + e4_2 * f4_8_2 + e4_3 * f4_8_3
-            + 0.5 * (e3_5 * f4_8_t3) + e4_5 * f4_4_1));
-    let f4_9_t1 = f4_5_t2 + (f4_5_t1 - f4_4_t2);
-    let f4_9_0 = 0.5 * (f4_1_t1 * w5_4 + (v5_4 * f4_1_t2 - f4_7_t4)) - wd3_5;
-    let f4_9_1 = wd4_3 + 0.5 * (f4_8_t1 + (f4_8_t5 + (f4_1_t10 - f4_8_t4)));
-    let f4_9_3 = wd4_1 + 0.5 * (f4_1_t5 - f4_3_t1);
-    let f4_9_4 = f4_1_t3 + (wd4_t6 - wd4_t5);
+        * (e4_0 * f4_8_0 - e4_1 * f4_9_2 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + e3_5 * f4_8_4
+            + e4_5 * f4_4_1));
+    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
+    let f4_9_t1 = 2.0 * f4_1_t14;
+    let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
+    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
+    let f4_9_3 = wd4_1 + f4_6_t3;
+    let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
     let adot4_9 = -(p4_9
-        * (e4_0 * f4_9_0 + e4_1 * f4_9_1 + 0.5 * (e4_2 * f4_8_t2) + e4_3 * f4_9_3
-            + e3_5 * f4_9_4 + 0.5 * (e4_5 * f4_9_t1)));
-    let f4_10_t1 = w3_5 * v5_4 + v3_5 * w4_5 + (v3_5 * w5_4 + w3_5 * v4_5);
-    let f4_10_4 = wd3_5 + 0.5 * (w4_5 * f4_1_t1 + (f4_7_t3 + 2.0 * f4_1_t11));
+        * (e4_1 * f4_9_1 - e4_0 * f4_9_t2 + e4_2 * f4_9_2 + e4_3 * f4_9_3 + e3_5 * f4_9_4
+            + e4_5 * f4_9_5));
+    let f4_10_0 = f3_1_t6 * w4_5 + f3_1_t6 * w5_4;
+    let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
     let adot4_10 = -(p4_10
-        * (0.5 * (e4_0 * f4_10_t1) + e4_3 * f4_9_1 + e3_5 * f4_10_4 + e4_5 * f4_8_0));
+        * (e4_0 * f4_10_0 + e4_3 * f4_9_1 + e3_5 * f4_10_4 + e4_5 * f4_8_0));
     // link 5, upward pass
-    let X5_01 = q5.sin();
-    let X5_00 = q5.cos();
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_01 = sincos_q5.0;
+    let X5_00 = sincos_q5.1;
     let v5_t1 = qd5 + v4_2;
     let v5_0 = v4_0 * X5_00 + v4_1 * X5_01;
-    let v5_t2 = v4_0 * X5_01;
-    let v5_t3 = v4_1 * X5_00;
-    let v5_2 = v5_t3 - v5_t2;
+    let v5_1 = -v5_t1;
+    let v5_2 = v4_1 * X5_00 - v4_0 * X5_01;
     let v5_3 = v4_3 * X5_00 + v3_5 * X5_01;
-    let v5_t4 = v4_3 * X5_01;
-    let v5_t5 = v3_5 * X5_00;
-    let v5_5 = v5_t5 - v5_t4;
+    let v5_4 = v4_t6 - v4_t5;
+    let v5_5 = v3_5 * X5_00 - v4_3 * X5_01;
     let w5_t1 = qdr5 + w4_2;
     let w5_0 = w4_0 * X5_00 + w4_1 * X5_01;
     let w5_t2 = w4_0 * X5_01;
@@ -720,7 +739,7 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let w5_5 = w5_t5 - w5_t4;
     let wd5_t1 = qddr5 + wd4_2;
     let wd5_t2 = wd4_0 + qdr5 * v4_1;
-    let wd5_t3 = wd4_1 + qdr5 * f4_1_t1;
+    let wd5_t3 = wd4_1 + qdr5 * (v4_t2 - v4_t1);
     let wd5_t4 = wd4_3 + qdr5 * v3_5;
     let wd5_t5 = wd3_5 - qdr5 * v4_3;
     let wd5_0 = X5_00 * wd5_t2 + X5_01 * wd5_t3;
@@ -737,118 +756,115 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e5_3 = v5_3 - w5_3;
     let e5_4 = v5_4 - w5_4;
     let e5_5 = v5_5 - w5_5;
-    let f5_1_t1 = v5_t2 - v5_t3;
-    let f5_1_t2 = v5_t4 - v5_t5;
-    let f5_1_t3 = w5_t2 - w5_t3;
-    let f5_1_t4 = w5_t4 - w5_t5;
-    let f5_1_t5 = v5_t1 * f5_1_t3;
-    let f5_1_t6 = v5_2 * w5_t1;
-    let f5_1_t7 = v5_0 * w5_2;
-    let f5_1_t8 = v5_2 * w5_0;
-    let f5_1_t9 = f5_1_t7 - f5_1_t8;
-    let f5_1_t10 = v5_0 * w5_t1;
-    let f5_1_t11 = v5_t1 * w5_0;
-    let f5_1_t12 = v5_t1 * f5_1_t4;
-    let f5_1_t13 = w5_4 * v5_2;
-    let f5_1_t14 = f5_1_t13 - f5_1_t12;
-    let f5_1_t15 = v5_4 * f5_1_t3;
-    let f5_1_t16 = v5_0 * w5_5;
-    let f5_1_t17 = v5_3 * w5_2;
-    let f5_1_t18 = v5_5 * w5_0;
-    let f5_1_t19 = f5_1_t7 + f5_1_t8;
-    let f5_1_t20 = f5_1_t10 + f5_1_t11;
-    let f5_1_0 = wd5_0 - 0.5 * (f5_1_t5 + f5_1_t6);
-    let adot5_1_t1 = 0.5 * (e5_1 * f5_1_t19);
-    let adot5_1_t2 = 0.5 * (e5_2 * f5_1_t20);
-    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + adot5_1_t2));
-    let f5_2_t1 = w5_t1 * f5_1_t1;
-    let f5_2_t2 = f5_1_t5 + f5_2_t1;
-    let f5_2_1 = 0.5 * f5_1_t9 - wd5_t1;
-    let adot5_2 = -(p5_2 * (e5_1 * f5_2_1 - 0.5 * (e5_0 * f5_2_t2) - adot5_1_t2));
-    let f5_3_t1 = v5_t1 * w5_2;
-    let f5_3_t2 = f5_1_t6 + f5_3_t1;
-    let f5_3_2 = wd5_2 + 0.5 * (f5_1_t10 - f5_1_t11);
-    let adot5_3 = -(p5_3 * (-0.5 * (e5_0 * f5_3_t2) - adot5_1_t1 + e5_2 * f5_3_2));
-    let f5_4_t1 = v5_t1 * w5_t1;
-    let f5_4_t2 = w5_0 * f5_1_t1 + v5_0 * f5_1_t3;
-    let f5_4_t3 = 2.0 * f5_4_t1;
-    let f5_4_t4 = 2.0 * (v5_0 * w5_0);
-    let f5_4_t5 = f5_4_t4 - f5_4_t3;
-    let f5_4_0 = 0.5 * (f5_1_t9 + f5_4_t2) - wd5_t1;
-    let f5_4_1 = wd5_0 - 0.5 * (f5_3_t1 + (f5_1_t5 + 2.0 * f5_1_t6));
-    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + 0.5 * (e5_2 * f5_4_t5)));
-    let f5_5_t1 = 2.0 * (v5_2 * w5_2) - f5_4_t4;
-    let f5_5_0 = wd5_2 - f5_1_t11;
-    let f5_5_2 = wd5_0 + 0.5 * (f5_3_t1 - f5_1_t5);
-    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + 0.5 * (e5_1 * f5_5_t1) + e5_2 * f5_5_2));
-    let f5_6_t1 = w5_2 * f5_1_t1;
-    let f5_6_t2 = v5_2 * f5_1_t3;
-    let f5_6_t3 = f5_6_t2 + (f5_4_t3 + f5_6_t1);
-    let f5_6_1 = wd5_2 + f5_1_t10;
-    let f5_6_2 = f5_1_t7 - wd5_t1;
-    let adot5_6 = -(p5_6 * (0.5 * (e5_0 * f5_6_t3) + e5_1 * f5_6_1 + e5_2 * f5_6_2));
-    let f5_7_t1 = v5_0 * f5_1_t4;
-    let f5_7_t2 = w5_0 * f5_1_t2;
-    let f5_7_t3 = v5_2 * f5_1_t4
-        + (f5_1_t2 * f5_1_t3 + (f5_1_t1 * f5_1_t4 + w5_2 * f5_1_t2));
-    let f5_7_t4 = f5_6_t2 + (f5_6_t1 - f5_4_t3);
-    let f5_7_t5 = 2.0 * f5_1_t17;
-    let f5_7_t6 = wd5_t8 - wd5_t9;
-    let f5_7_t7 = 0.5
-        * (w5_4 * v5_0 + (w4_5 * v5_0 + 2.0 * (v5_3 * w5_t1) + 2.0 * (v5_4 * w5_0)));
-    let f5_7_1 = f5_7_t6 - f5_7_t7;
-    let f5_7_2 = wd5_4 + 0.5 * (f5_7_t2 + (f5_7_t1 + (f5_1_t16 + f5_7_t5 - f5_1_t18)));
-    let f5_7_5 = wd5_t1 + f5_1_t8;
+    let f5_1_t1 = 0.5 * v5_0;
+    let f5_1_t2 = 0.5 * v5_1;
+    let f5_1_t3 = 0.5 * v5_2;
+    let f5_1_t4 = 0.5 * v5_3;
+    let f5_1_t5 = 0.5 * v5_4;
+    let f5_1_t6 = 0.5 * v5_5;
+    let f5_1_t7 = w5_t2 - w5_t3;
+    let f5_1_t8 = w5_t4 - w5_t5;
+    let f5_1_t9 = f5_1_t2 * f5_1_t7;
+    let f5_1_t10 = w5_t1 * f5_1_t3;
+    let f5_1_t11 = w5_2 * f5_1_t1;
+    let f5_1_t12 = w5_0 * f5_1_t3;
+    let f5_1_t13 = w5_t1 * f5_1_t1;
+    let f5_1_t14 = w5_0 * f5_1_t2;
+    let f5_1_t15 = f5_1_t2 * f5_1_t8;
+    let f5_1_t16 = f5_1_t15 + w5_4 * f5_1_t3;
+    let f5_1_t17 = f5_1_t5 * f5_1_t7;
+    let f5_1_t18 = w5_5 * f5_1_t1;
+    let f5_1_t19 = w5_2 * f5_1_t4;
+    let f5_1_1 = f5_1_t11 + f5_1_t12;
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
+    let adot5_1_t1 = e5_1 * f5_1_1;
+    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
+    let f5_2_0 = f5_1_t9 + f5_1_t10;
+    let f5_2_2 = f5_1_t14 - f5_1_t13;
+    let f5_2_1 = f5_1_t11 - f5_1_t12 - wd5_t1;
+    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
+    let f5_3_t1 = w5_2 * f5_1_t2;
+    let f5_3_0 = f5_3_t1 - f5_1_t10;
+    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 - adot5_1_t1 + e5_2 * f5_3_2));
+    let f5_4_t1 = w5_t1 * f5_1_t2;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_t3 = f5_1_t1 * f5_1_t7;
+    let f5_4_t4 = 2.0 * f5_4_t1;
+    let f5_4_t5 = 2.0 * f5_4_t2;
+    let f5_4_2 = f5_4_t4 + f5_4_t5;
+    let f5_4_t6 = 2.0 * f5_1_t12;
+    let f5_4_t7 = 2.0 * f5_1_t10;
+    let f5_4_0 = f5_4_t3 + (f5_1_t11 - f5_4_t6) - wd5_t1;
+    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t9 - f5_4_t7));
+    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t5;
+    let f5_5_0 = wd5_2 + 2.0 * f5_1_t14;
+    let f5_5_2 = wd5_0 + (f5_1_t9 - f5_3_t1);
+    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
+    let f5_6_t1 = f5_1_t3 * f5_1_t7;
+    let f5_6_0 = f5_6_t1 + (-2.0 * f5_4_t1 - f5_5_t1);
+    let f5_6_t2 = 2.0 * f5_1_t13;
+    let f5_6_1 = wd5_2 + f5_6_t2;
+    let f5_6_2 = 2.0 * f5_1_t11 - wd5_t1;
+    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
+    let f5_7_t1 = f5_1_t1 * f5_1_t8;
+    let f5_8_1 = w5_2 * f5_1_t6 + f5_1_t6 * f5_1_t7;
+    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
+    let f5_7_t2 = w5_4 * f5_1_t1
+        + (w4_5 * f5_1_t1 + 2.0 * (w5_t1 * f5_1_t4) + 2.0 * (w5_0 * f5_1_t5));
+    let f5_7_t3 = 2.0 * f5_1_t19;
+    let f5_7_t4 = 2.0 * (w5_0 * f5_1_t6);
+    let f5_7_t5 = wd5_t8 - wd5_t9;
+    let f5_7_1 = f5_7_t5 - f5_7_t2;
+    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_1_t18 + f5_7_t3 - f5_7_t4));
+    let f5_7_5 = wd5_t1 + f5_4_t6;
     let adot5_7 = -(p5_7
-        * (0.5 * (e5_0 * f5_7_t3) + e5_1 * f5_7_1 + e5_2 * f5_7_2
-            + 0.5 * (e5_3 * f5_7_t4) + e5_4 * f5_5_0 + e5_5 * f5_7_5));
-    let f5_8_t1 = v5_t1 * w5_5;
-    let f5_8_t2 = w5_5 * f5_1_t1 + (v5_5 * w5_2 + (v5_2 * w5_5 + v5_5 * f5_1_t3));
-    let f5_8_t3 = f5_6_t2 + (f5_6_t1 - f5_4_t4);
-    let f5_8_t4 = 2.0 * (v5_5 * w5_t1);
-    let f5_8_0 = wd5_5 + f5_7_t7;
-    let f5_8_2 = 0.5
-        * (w4_5 * f5_1_t1
-            + (v4_5 * f5_1_t3 + (f5_8_t1 + (f5_1_t12 - f5_1_t13 - f5_1_t15 + f5_8_t4))))
-        - wd5_3;
-    let f5_8_3 = wd5_t6 - wd5_t7 - f5_1_t10;
-    let f5_8_5 = wd5_0 + 0.5 * (f5_2_t1 - f5_1_t6);
+        * (e5_1 * f5_7_1 - e5_0 * f5_8_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_5_0
+            + e5_5 * f5_7_5));
+    let f5_8_t1 = w5_5 * f5_1_t2;
+    let f5_8_t2 = w4_5 * f5_1_t3;
+    let f5_8_4 = f5_6_t1 + (-2.0 * f5_4_t2 - f5_5_t1);
+    let f5_8_t3 = 2.0 * f5_1_t17;
+    let f5_8_t4 = 2.0 * (w5_t1 * f5_1_t6);
+    let f5_8_0 = wd5_5 + f5_7_t2;
+    let f5_8_2 = f5_8_t4 - (f5_1_t16 + f5_8_t3) - f5_8_t1 - f5_8_t2 - wd5_3;
+    let f5_8_3 = wd5_t6 - wd5_t7 - f5_6_t2;
+    let f5_8_5 = wd5_0 - f5_4_t7;
     let adot5_8 = -(p5_8
-        * (e5_0 * f5_8_0 + 0.5 * (e5_1 * f5_8_t2) + e5_2 * f5_8_2 + e5_3 * f5_8_3
-            + 0.5 * (e5_4 * f5_8_t3) + e5_5 * f5_8_5));
-    let f5_9_t1 = -2.0 * f5_4_t1 - f5_4_t4;
+        * (e5_0 * f5_8_0 + e5_1 * f5_8_1 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
+            + e5_5 * f5_8_5));
+    let f5_9_5 = f5_4_t4 - f5_4_t5;
     let f5_9_0 = wd4_5
-        + 0.5
-            * (w5_3 * f5_1_t1 - f5_7_t2 + (v5_3 * f5_1_t3 - f5_7_t1)
-                + (f5_1_t18 - (f5_1_t16 - v5_2 * w5_3 + f5_1_t17)));
+        + (f5_1_t4 * f5_1_t7 + (f5_7_t4 - (f5_1_t18 + f5_1_t19) - f5_7_t1));
     let f5_9_1 = wd5_3
-        + 0.5
-            * (v4_5 * w5_2 + (w4_5 * v5_2 + (f5_1_t14 + f5_1_t15 - f5_8_t4 - f5_8_t1)));
-    let f5_9_3 = 0.5 * (f5_1_t9 - f5_4_t2) - wd5_t1;
-    let f5_9_4 = 0.5 * (f5_1_t5 - f5_3_t1) - wd5_0;
+        + (f5_8_t2 + (f5_8_t1 + (f5_1_t16 + f5_1_t17 - f5_8_t4)) - w5_2 * f5_1_t5);
+    let f5_9_3 = f5_1_t11 - f5_4_t3 - wd5_t1;
+    let f5_9_4 = f5_3_t1 - f5_1_t9 - wd5_0;
     let adot5_9 = -(p5_9
         * (e5_0 * f5_9_0 + e5_1 * f5_9_1 + e5_3 * f5_9_3 + e5_4 * f5_9_4
-            + 0.5 * (e5_5 * f5_9_t1)));
-    let f5_10_t1 = w5_4 * f5_1_t2 + v5_4 * w5_5 + (v5_4 * f5_1_t4 + w5_4 * v5_5);
-    let f5_10_t2 = v4_5 * w5_3 + w5_4 * v5_3 + (w4_5 * v5_3 + v5_4 * w5_3);
-    let f5_10_3 = wd5_3
-        + 0.5 * (w5_4 * f5_1_t1 + (f5_1_t14 + 2.0 * f5_1_t15 - f5_8_t4 - f5_8_t1));
-    let f5_10_4 = wd5_4 + 0.5 * (f5_7_t5 - 2.0 * f5_1_t18);
+            + e5_5 * f5_9_5));
+    let f5_10_0 = w5_5 * f5_1_t5 + f5_1_t5 * f5_1_t8;
+    let f5_10_2 = w5_4 * f5_1_t4 + w4_5 * f5_1_t4;
+    let f5_10_3 = wd5_3 + (f5_8_t1 + (f5_1_t15 + f5_8_t3 - f5_8_t4));
+    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t4);
     let adot5_10 = -(p5_10
-        * (0.5 * (e5_0 * f5_10_t1) + 0.5 * (e5_2 * f5_10_t2) + e5_3 * f5_10_3
-            + e5_4 * f5_10_4 + e5_5 * f5_8_0));
+        * (e5_0 * f5_10_0 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_10_4
+            + e5_5 * f5_8_0));
     // link 6, upward pass
-    let X6_01 = q6.sin();
-    let X6_00 = q6.cos();
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_01 = sincos_q6.0;
+    let X6_00 = sincos_q6.1;
     let v6_2 = qd6 + v5_2;
     let v6_t1 = v5_0 * X6_00;
     let v6_t2 = v5_t1 * X6_01;
     let v6_0 = v6_t1 - v6_t2;
     let v6_t3 = v5_0 * X6_01 + v5_t1 * X6_00;
+    let v6_1 = -v6_t3;
     let v6_3 = v5_3 * X6_00 + v5_4 * X6_01;
-    let v6_t4 = v5_3 * X6_01;
-    let v6_t5 = v5_4 * X6_00;
-    let v6_4 = v6_t5 - v6_t4;
+    let v6_4 = v5_4 * X6_00 - v5_3 * X6_01;
     let w6_2 = qdr6 + w5_2;
     let w6_t1 = w5_0 * X6_00;
     let w6_t2 = w5_t1 * X6_01;
@@ -876,102 +892,102 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e6_2 = v6_2 - w6_2;
     let e6_3 = v6_3 - w6_3;
     let e6_4 = v6_4 - w6_4;
-    let f6_1_t1 = v6_t2 - v6_t1;
-    let f6_1_t2 = v6_t4 - v6_t5;
-    let f6_1_t3 = w6_t2 - w6_t1;
-    let f6_1_t4 = w6_t4 - w6_t5;
-    let f6_1_t5 = v6_t3 * w6_2;
-    let f6_1_t6 = v6_2 * w6_t3;
-    let f6_1_t7 = v6_0 * w6_2;
-    let f6_1_t8 = v6_2 * f6_1_t3;
-    let f6_1_t9 = v6_0 * w6_t3;
-    let f6_1_t10 = v6_t3 * w6_0;
-    let f6_1_t11 = f6_1_t9 - f6_1_t10;
-    let f6_1_t12 = f5_1_t4 * v6_t3;
-    let f6_1_t13 = v6_2 * w6_4;
-    let f6_1_t14 = v6_4 * w6_2;
-    let f6_1_t15 = v5_5 * f6_1_t3;
-    let f6_1_t16 = v6_4 * w6_0;
-    let f6_1_t17 = v6_2 * w6_0;
-    let f6_1_t18 = f6_1_t7 + f6_1_t17;
-    let f6_1_t19 = f6_1_t9 + f6_1_t10;
-    let f6_1_0 = wd6_0 + 0.5 * (f6_1_t5 - f6_1_t6);
-    let adot6_1_t1 = 0.5 * (e6_2 * f6_1_t19);
-    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + 0.5 * (e6_1 * f6_1_t18) + adot6_1_t1));
-    let f6_2_t1 = f6_1_t5 + f6_1_t6;
-    let f6_2_1 = 0.5 * (f6_1_t7 + f6_1_t8) - wd6_t7;
-    let adot6_2_t1 = 0.5 * (e6_0 * f6_2_t1);
-    let adot6_2 = -(p6_2 * (adot6_2_t1 + e6_1 * f6_2_1 - adot6_1_t1));
-    let f6_3_t1 = w6_2 * f6_1_t1;
-    let f6_3_t2 = f6_1_t8 + f6_3_t1;
-    let f6_3_2 = wd6_2 + 0.5 * f6_1_t11;
-    let adot6_3 = -(p6_3 * (0.5 * (e6_1 * f6_3_t2) - adot6_2_t1 + e6_2 * f6_3_2));
-    let f6_4_t1 = v6_t3 * w6_t3;
-    let f6_4_t2 = 2.0 * f6_4_t1;
-    let f6_4_t3 = 2.0 * (v6_0 * w6_0) - f6_4_t2;
-    let f6_4_0 = 0.5 * (f6_1_t8 - f6_1_t17) - wd6_t7;
-    let f6_4_1 = wd6_0 - f6_1_t6;
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + 0.5 * (e6_2 * f6_4_t3)));
-    let f6_5_t1 = w6_0 * f6_1_t1;
-    let f6_5_t2 = v6_0 * f6_1_t3;
-    let f6_5_t3 = 2.0 * (v6_2 * w6_2);
-    let f6_5_t4 = f6_5_t2 + (f6_5_t1 + f6_5_t3);
-    let f6_5_0 = wd6_2 - f6_1_t10;
-    let f6_5_2 = wd6_0 + f6_1_t5;
-    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + 0.5 * (e6_1 * f6_5_t4) + e6_2 * f6_5_2));
-    let f6_6_t1 = f6_4_t2 - f6_5_t3;
-    let f6_6_t2 = w6_t3 * f6_1_t1 + v6_t3 * f6_1_t3;
-    let f6_6_1 = wd6_2 + 0.5 * (f6_1_t11 - f6_6_t2);
-    let f6_6_2 = 0.5 * (f6_1_t17 + (f6_1_t8 + 2.0 * f6_1_t7)) - wd6_t7;
-    let adot6_6 = -(p6_6 * (0.5 * (e6_0 * f6_6_t1) + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    let f6_7_t1 = -2.0 * f6_4_t1 - f6_5_t3;
-    let f6_7_t2 = v6_0 * f6_1_t4 + 2.0 * (v6_3 * w6_t3);
-    let f6_7_t3 = w5_5 * v6_0 + 2.0 * (v6_3 * w6_2);
-    let f6_7_t4 = f6_1_t15 + f6_7_t3;
-    let f6_7_1 = f5_7_t6
-        + 0.5 * (v6_4 * f6_1_t3 + (w6_4 * f6_1_t1 - (f6_1_t16 + f6_7_t2)));
-    let f6_7_2 = wd6_4 + 0.5 * (f5_1_t2 * w6_0 + (f5_1_t4 * v6_0 + f6_7_t4));
-    let f6_7_4 = wd6_2 + 0.5 * (f6_1_t11 + f6_6_t2);
-    let f6_7_5 = wd6_t7 + 0.5 * (f6_1_t17 - f6_1_t8);
+    let f6_1_t1 = 0.5 * v6_0;
+    let f6_1_t2 = 0.5 * v6_1;
+    let f6_1_t3 = 0.5 * v6_2;
+    let f6_1_t4 = 0.5 * v6_3;
+    let f6_1_t5 = 0.5 * v6_4;
+    let f6_1_t6 = w6_t2 - w6_t1;
+    let f6_1_t7 = w6_t4 - w6_t5;
+    let f6_1_t8 = w6_2 * f6_1_t2;
+    let f6_1_t9 = w6_t3 * f6_1_t3;
+    let f6_1_t10 = w6_2 * f6_1_t1;
+    let f6_1_t11 = f6_1_t3 * f6_1_t6;
+    let f6_1_t12 = w6_t3 * f6_1_t1;
+    let f6_1_t13 = w6_0 * f6_1_t2;
+    let f6_1_t14 = f5_1_t8 * f6_1_t2;
+    let f6_1_t15 = f6_1_t14 + w6_4 * f6_1_t3;
+    let f6_1_t16 = f5_1_t6 * f6_1_t6;
+    let f6_1_t17 = w6_0 * f6_1_t5;
+    let f6_1_t18 = w6_0 * f6_1_t3;
+    let f6_1_1 = f6_1_t10 + f6_1_t18;
+    let f6_1_2 = f6_1_t12 - f6_1_t13;
+    let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
+    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + e6_1 * f6_1_1 + e6_2 * f6_1_2));
+    let f6_2_0 = f6_1_t9 - f6_1_t8;
+    let f6_2_2 = f6_1_t13 - f6_1_t12;
+    let f6_2_1 = f6_1_t10 + f6_1_t11 - wd6_t7;
+    let adot6_2 = -(p6_2 * (e6_0 * f6_2_0 + e6_1 * f6_2_1 + e6_2 * f6_2_2));
+    let f6_3_0 = f6_1_t8 - f6_1_t9;
+    let f6_3_1 = f6_1_t11 - f6_1_t10;
+    let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
+    let adot6_3 = -(p6_3 * (e6_0 * f6_3_0 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
+    let f6_4_t1 = w6_t3 * f6_1_t2;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t3 = 2.0 * f6_4_t1;
+    let f6_4_2 = f6_4_t3 + 2.0 * f6_4_t2;
+    let f6_4_0 = f6_1_t11 - f6_1_t18 - wd6_t7;
+    let f6_4_1 = wd6_0 - 2.0 * f6_1_t9;
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    let f6_5_t1 = f6_1_t1 * f6_1_t6;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
+    let f6_5_t3 = 2.0 * f6_1_t8;
+    let f6_5_0 = wd6_2 + 2.0 * f6_1_t13;
+    let f6_5_2 = wd6_0 - f6_5_t3;
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
+    let f6_6_t1 = f6_1_t2 * f6_1_t6;
+    let f6_6_0 = -2.0 * f6_4_t1 - f6_5_t2;
+    let f6_6_t2 = 2.0 * f6_1_t12;
+    let f6_6_t3 = 2.0 * f6_1_t10;
+    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
+    let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
+    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    let f6_7_t2 = f5_1_t8 * f6_1_t1;
+    let f6_7_3 = f6_4_t3 - f6_5_t2;
+    let f6_7_t3 = f6_1_t1 * f6_1_t7 + 2.0 * (w6_t3 * f6_1_t4);
+    let f6_7_t4 = 2.0 * (w6_2 * f6_1_t4);
+    let f6_7_t5 = w5_5 * f6_1_t1 + f6_7_t4;
+    let f6_7_1 = f5_7_t5 + (f6_1_t5 * f6_1_t6 - (f6_7_t1 + (f6_1_t17 + f6_7_t3)));
+    let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_1_t16 + f6_7_t5) - f5_1_t6 * w6_0);
+    let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
+    let f6_7_5 = wd6_t7 + (f6_1_t18 - f6_1_t11);
     let adot6_7 = -(p6_7
-        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + 0.5 * (e6_3 * f6_7_t1) + e6_4 * f6_7_4
+        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
             + e5_5 * f6_7_5));
-    let f6_8_t1 = w5_5 * v6_t3;
-    let f6_8_t2 = w6_2 * f6_1_t2;
-    let f6_8_t3 = v6_2 * f6_1_t4;
-    let f6_8_t4 = v6_0 * w6_3 + (v6_3 * f6_1_t3 + (w6_3 * f6_1_t1 + v6_3 * w6_0));
-    let f6_8_t5 = f6_5_t2 + (f6_5_t1 - f6_5_t3);
-    let f6_8_t6 = 2.0 * (v5_5 * w6_t3);
-    let f6_8_0 = wd5_5 + 0.5 * (v6_0 * w6_4 + (f6_7_t2 + 2.0 * f6_1_t16));
-    let f6_8_2 = 0.5
-        * (f6_8_t1 + (f6_1_t14 + (f6_1_t12 - f6_1_t13) + f6_8_t6) - f6_8_t2 - f6_8_t3)
-        - wd6_3;
-    let f6_8_t7 = wd6_2 + f6_1_t9;
+    let f6_8_t1 = w5_5 * f6_1_t2;
+    let f6_8_t2 = f6_1_t3 * f6_1_t7;
+    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t6;
+    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
+    let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
+    let f6_8_t4 = 2.0 * (f5_1_t6 * w6_t3);
+    let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t3 + 2.0 * f6_1_t17));
+    let f6_8_2 = f6_8_t3 - f6_1_t15 + f6_8_t4 - f6_8_t1 - f6_8_t2 - wd6_3;
+    let f6_8_t5 = wd6_2 + f6_6_t2;
     let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 - 0.5 * (e6_1 * f6_8_t4) + e6_2 * f6_8_2 - e6_3 * f6_8_t7
-            + 0.5 * (e6_4 * f6_8_t5) + e5_5 * f6_4_1));
-    let f6_9_t1 = f6_5_t2 + (f6_5_t1 - f6_4_t2);
-    let f6_9_0 = wd6_t8 - wd6_t9
-        + 0.5 * (f5_1_t4 * f6_1_t1 + (f5_1_t2 * f6_1_t3 - f6_7_t4));
-    let f6_9_1 = wd6_3
-        + 0.5
-            * (f6_8_t3
-                + (f6_8_t2 + (f6_1_t13 - f6_1_t12 - f6_1_t14 - f6_8_t6 - f6_8_t1)));
-    let f6_9_3 = 0.5 * (f6_1_t7 - f6_3_t1) - wd6_t7;
-    let f6_9_4 = wd6_t6 - wd6_t5 - f6_1_t5;
+        * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 - e6_3 * f6_8_t5 + e6_4 * f6_8_4
+            + e5_5 * f6_4_1));
+    let f6_9_5 = f6_5_t1 + (f6_4_t3 - f6_4_t2);
+    let f6_9_t1 = 2.0 * f6_1_t16;
+    let f6_9_0 = wd6_t8 - wd6_t9 - (f6_7_t2 + (f6_7_t5 + f6_9_t1));
+    let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_8_t1 + (f6_1_t15 - f6_8_t3 - f6_8_t4)));
+    let f6_9_3 = f6_6_t3 - wd6_t7;
+    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
     let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + 0.5 * (e6_2 * f6_8_t4) + e6_3 * f6_9_3
-            + e6_4 * f6_9_4 + 0.5 * (e5_5 * f6_9_t1)));
-    let f6_10_t1 = f5_1_t2 * w6_4 + w5_5 * v6_4 + (f5_1_t4 * v6_4 + v5_5 * w6_4);
-    let f6_10_t2 = w6_3 * f6_1_t2 + v6_3 * w6_4 + (v6_3 * f6_1_t4 + v6_4 * w6_3);
-    let f6_10_3 = wd6_3 - 0.5 * (f6_8_t1 + (f6_8_t6 + (f6_1_t12 + 2.0 * f6_1_t14)));
-    let f6_10_4 = wd6_4 + 0.5 * (w5_5 * f6_1_t1 + (f6_7_t3 + 2.0 * f6_1_t15));
+        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e6_4 * f6_9_4
+            + e5_5 * f6_9_5));
+    let f6_10_0 = w5_5 * f6_1_t5 + f5_1_t8 * f6_1_t5;
+    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t7;
+    let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t3 - f6_8_t4));
+    let f6_10_4 = wd6_4 + (f6_7_t4 + f6_9_t1);
     let adot6_10 = -(p6_10
-        * (0.5 * (e6_0 * f6_10_t1) + 0.5 * (e6_2 * f6_10_t2) + e6_3 * f6_10_3
-            + e6_4 * f6_10_4 + e5_5 * f6_8_0));
+        * (e6_0 * f6_10_0 + e6_2 * f6_10_2 + e6_3 * f6_10_3 + e6_4 * f6_10_4
+            + e5_5 * f6_8_0));
     // link 7, upward pass
-    let X7_01 = q7.sin();
-    let X7_00 = q7.cos();
+    let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
+    let X7_01 = sincos_q7.0;
+    let X7_00 = sincos_q7.1;
     let v7_1 = qd7 + v6_2;
     let v7_t1 = v6_0 * X7_00;
     let v7_t2 = v6_t3 * X7_01;
@@ -980,9 +996,7 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let v7_t4 = v6_t3 * X7_00;
     let v7_2 = v7_t3 + v7_t4;
     let v7_3 = -0.2 * v7_t3 - 0.2 * v7_t4 + v6_3 * X7_00 + v6_4 * X7_01;
-    let v7_t5 = 0.2 * v7_t1 - 0.2 * v7_t2 + v6_3 * X7_01;
-    let v7_t6 = v6_4 * X7_00;
-    let v7_5 = v7_t5 - v7_t6;
+    let v7_5 = 0.2 * v7_t1 - 0.2 * v7_t2 + v6_3 * X7_01 - v6_4 * X7_00;
     let w7_1 = qdr7 + w6_2;
     let w7_t1 = w6_0 * X7_00;
     let w7_t2 = w6_t3 * X7_01;
@@ -996,7 +1010,7 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let w7_5 = w7_t5 - w7_t6;
     let wd7_1 = qddr7 + wd6_2;
     let wd7_t1 = wd6_0 - qdr7 * v6_t3;
-    let wd7_t2 = qdr7 * f6_1_t1 - wd6_t7;
+    let wd7_t2 = qdr7 * (v6_t2 - v6_t1) - wd6_t7;
     let wd7_t3 = wd6_3 + qdr7 * v6_4;
     let wd7_t4 = wd6_4 - qdr7 * v6_3;
     let wd7_t5 = X7_00 * wd7_t1;
@@ -1014,99 +1028,105 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e7_2 = v7_2 - w7_2;
     let e7_3 = v7_3 - w7_3;
     let e7_5 = v7_5 - w7_5;
-    let f7_1_t1 = v7_t2 - v7_t1;
-    let f7_1_t2 = v7_t6 - v7_t5;
-    let f7_1_t3 = w7_t2 - w7_t1;
-    let f7_1_t4 = w7_t6 - w7_t5;
-    let f7_1_t5 = v7_1 * w7_2;
-    let f7_1_t6 = v7_2 * w7_1;
-    let f7_1_t7 = v7_0 * w7_2;
-    let f7_1_t8 = v7_2 * f7_1_t3;
-    let f7_1_t9 = v7_0 * w7_1;
-    let f7_1_t10 = v7_1 * w7_0;
-    let f7_1_t11 = f7_1_t10 - f7_1_t9;
-    let f7_1_t12 = v7_1 * f7_1_t4;
-    let f7_1_t13 = f7_1_t12 + w5_5 * v7_2;
-    let f7_1_t14 = v5_5 * w7_2;
-    let f7_1_t15 = v7_5 * f7_1_t3;
-    let f7_1_t16 = f5_1_t4 * v7_0;
-    let f7_1_t17 = v5_5 * w7_0;
-    let f7_1_t18 = v7_2 * w7_0;
-    let f7_1_t19 = f7_1_t7 + f7_1_t18;
-    let f7_1_t20 = f7_1_t9 + f7_1_t10;
-    let f7_1_0 = wd7_0 + 0.5 * (f7_1_t6 - f7_1_t5);
-    let adot7_1_t1 = 0.5 * (e7_2 * f7_1_t20);
-    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + 0.5 * (e7_1 * f7_1_t19) - adot7_1_t1));
-    let f7_2_t1 = f7_1_t5 + f7_1_t6;
-    let f7_2_1 = wd7_1 + 0.5 * (f7_1_t7 + f7_1_t8);
-    let adot7_2_t1 = 0.5 * (e7_0 * f7_2_t1);
+    let f7_1_t1 = 0.5 * v7_0;
+    let f7_1_t2 = 0.5 * v7_1;
+    let f7_1_t3 = 0.5 * v7_2;
+    let f7_1_t4 = 0.5 * v7_3;
+    let f7_1_t5 = 0.5 * v7_5;
+    let f7_1_t6 = w7_t2 - w7_t1;
+    let f7_1_t7 = w7_t6 - w7_t5;
+    let f7_1_t8 = w7_2 * f7_1_t2;
+    let f7_1_t9 = w7_1 * f7_1_t3;
+    let f7_1_t10 = w7_2 * f7_1_t1;
+    let f7_1_t11 = f7_1_t3 * f7_1_t6;
+    let f7_1_t12 = w7_1 * f7_1_t1;
+    let f7_1_t13 = w7_0 * f7_1_t2;
+    let f7_1_t14 = f7_1_t2 * f7_1_t7;
+    let f7_1_t15 = f7_1_t14 + w5_5 * f7_1_t3;
+    let f7_1_t16 = f7_1_t5 * f7_1_t6;
+    let f7_1_t17 = f5_1_t8 * f7_1_t1;
+    let f7_1_t18 = f5_1_t6 * w7_0;
+    let f7_1_t19 = w7_0 * f7_1_t3;
+    let f7_1_1 = f7_1_t10 + f7_1_t19;
+    let f7_2_2 = f7_1_t12 + f7_1_t13;
+    let f7_1_0 = wd7_0 + (f7_1_t9 - f7_1_t8);
+    let adot7_1_t1 = e7_2 * f7_2_2;
+    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + e7_1 * f7_1_1 - adot7_1_t1));
+    let f7_3_0 = f7_1_t8 + f7_1_t9;
+    let f7_2_1 = wd7_1 + (f7_1_t10 + f7_1_t11);
+    let adot7_2_t1 = e7_0 * f7_3_0;
     let adot7_2 = -(p7_2 * (adot7_1_t1 + (e7_1 * f7_2_1 - adot7_2_t1)));
-    let f7_3_t1 = w7_2 * f7_1_t1;
-    let f7_3_t2 = f7_1_t8 + f7_3_t1;
-    let f7_3_2 = wd7_2 + 0.5 * f7_1_t11;
-    let adot7_3 = -(p7_3 * (adot7_2_t1 + 0.5 * (e7_1 * f7_3_t2) + e7_2 * f7_3_2));
-    let f7_4_t1 = v7_1 * w7_1;
-    let f7_4_t2 = 2.0 * f7_4_t1;
-    let f7_4_t3 = 2.0 * (v7_0 * w7_0) - f7_4_t2;
-    let f7_4_0 = wd7_1 + 0.5 * (f7_1_t8 - f7_1_t18);
-    let f7_4_1 = wd7_0 + f7_1_t6;
-    let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + 0.5 * (e7_2 * f7_4_t3)));
-    let f7_5_t1 = w7_0 * f7_1_t1;
-    let f7_5_t2 = v7_0 * f7_1_t3;
-    let f7_5_t3 = 2.0 * (v7_2 * w7_2);
-    let f7_5_t4 = f7_5_t2 + (f7_5_t1 + f7_5_t3);
-    let f7_5_0 = wd7_2 + f7_1_t10;
-    let f7_5_2 = wd7_0 - f7_1_t5;
-    let adot7_5 = -(p7_5 * (e7_0 * f7_5_0 + 0.5 * (e7_1 * f7_5_t4) + e7_2 * f7_5_2));
-    let f7_6_t1 = f7_4_t2 - f7_5_t3;
-    let f7_6_t2 = w7_1 * f7_1_t1 + v7_1 * f7_1_t3;
-    let f7_6_1 = wd7_2 + 0.5 * (f7_1_t11 + f7_6_t2);
-    let f7_6_2 = wd7_1 + 0.5 * (f7_1_t18 + (f7_1_t8 + 2.0 * f7_1_t7));
-    let adot7_6 = -(p7_6 * (0.5 * (e7_0 * f7_6_t1) + e7_1 * f7_6_1 + e7_2 * f7_6_2));
-    let f7_7_t1 = -2.0 * f7_4_t1 - f7_5_t3;
-    let f7_7_t2 = 2.0 * (v7_3 * w7_1);
-    let f7_7_t3 = v7_0 * w7_5 + 2.0 * (v7_3 * w7_2);
-    let f7_7_t4 = f7_1_t15 + f7_7_t3;
-    let f7_7_1 = wd7_t10 - wd7_t9
-        + 0.5 * (v5_5 * f7_1_t3 + (w5_5 * f7_1_t1 + (f7_7_t2 - f7_1_t16 - f7_1_t17)));
-    let f7_7_2 = wd5_5 + 0.5 * (w7_0 * f7_1_t2 + (v7_0 * f7_1_t4 + f7_7_t4));
-    let f7_7_4 = wd7_2 + 0.5 * (f7_1_t11 - f7_6_t2);
-    let f7_7_5 = 0.5 * (f7_1_t18 - f7_1_t8) - wd7_1;
+    let f7_3_1 = f7_1_t11 - f7_1_t10;
+    let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
+    let adot7_3 = -(p7_3 * (adot7_2_t1 + e7_1 * f7_3_1 + e7_2 * f7_3_2));
+    let f7_4_t1 = w7_1 * f7_1_t2;
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    let f7_4_t3 = 2.0 * f7_4_t1;
+    let f7_4_t4 = -2.0 * f7_4_t1;
+    let f7_4_2 = 2.0 * f7_4_t2 - f7_4_t3;
+    let f7_4_0 = wd7_1 + (f7_1_t11 - f7_1_t19);
+    let f7_4_1 = wd7_0 + 2.0 * f7_1_t9;
+    let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + e7_2 * f7_4_2));
+    let f7_5_t1 = f7_1_t1 * f7_1_t6;
+    let f7_5_t2 = 2.0 * (w7_2 * f7_1_t3);
+    let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
+    let f7_5_t3 = 2.0 * f7_1_t8;
+    let f7_5_0 = wd7_2 + 2.0 * f7_1_t13;
+    let f7_5_2 = wd7_0 - f7_5_t3;
+    let adot7_5 = -(p7_5 * (e7_0 * f7_5_0 + e7_1 * f7_5_1 + e7_2 * f7_5_2));
+    let f7_6_t1 = f7_1_t2 * f7_1_t6;
+    let f7_6_0 = f7_4_t3 - f7_5_t2;
+    let f7_6_t2 = 2.0 * f7_1_t12;
+    let f7_6_t3 = 2.0 * f7_1_t10;
+    let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t13 - f7_6_t2));
+    let f7_6_2 = wd7_1 + (f7_1_t19 + (f7_1_t11 + f7_6_t3));
+    let adot7_6 = -(p7_6 * (e7_0 * f7_6_0 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
+    let f7_7_t1 = w5_5 * f7_1_t1;
+    let f7_7_t2 = f7_1_t1 * f7_1_t7;
+    let f7_7_3 = f7_4_t4 - f7_5_t2;
+    let f7_7_t3 = 2.0 * (w7_1 * f7_1_t4);
+    let f7_7_t4 = 2.0 * (w7_2 * f7_1_t4);
+    let f7_7_t5 = w7_5 * f7_1_t1 + f7_7_t4;
+    let f7_7_1 = f5_1_t6 * f7_1_t6 + (f7_7_t3 - f7_1_t17 - f7_1_t18 - f7_7_t1)
+        + (wd7_t10 - wd7_t9);
+    let f7_7_2 = wd5_5 + (f7_7_t2 + (f7_1_t16 + f7_7_t5) - w7_0 * f7_1_t5);
+    let f7_7_4 = wd7_2 + (f7_1_t13 - f7_6_t1);
+    let f7_7_5 = f7_1_t19 - f7_1_t11 - wd7_1;
     let adot7_7 = -(p7_7
-        * (e7_1 * f7_7_1 + e7_2 * f7_7_2 + 0.5 * (e7_3 * f7_7_t1) + e5_5 * f7_7_4
+        * (e7_1 * f7_7_1 + e7_2 * f7_7_2 + e7_3 * f7_7_3 + e5_5 * f7_7_4
             + e7_5 * f7_7_5));
-    let f7_8_t1 = v7_1 * w7_5;
-    let f7_8_t2 = f5_1_t2 * w7_2;
-    let f7_8_t3 = f5_1_t4 * v7_2;
-    let f7_8_t4 = v7_0 * w7_3 + (v7_3 * f7_1_t3 + (w7_3 * f7_1_t1 + v7_3 * w7_0));
-    let f7_8_t5 = f7_5_t2 + (f7_5_t1 - f7_5_t3);
-    let f7_8_t6 = 2.0 * (v7_5 * w7_1);
-    let f7_8_0 = wd7_5 + 0.5 * (w5_5 * v7_0 + (f7_1_t16 - f7_7_t2 + 2.0 * f7_1_t17));
-    let f7_8_2 = 0.5 * (f7_1_t14 - f7_1_t13 - f7_8_t6 - f7_8_t1 - f7_8_t2 - f7_8_t3)
-        - wd7_3;
-    let f7_8_3 = f7_1_t9 + (wd7_t8 - wd7_t7);
+    let f7_8_t1 = w7_5 * f7_1_t2;
+    let f7_8_t2 = f5_1_t8 * f7_1_t3;
+    let f7_9_2 = w7_0 * f7_1_t4 + f7_1_t4 * f7_1_t6;
+    let f7_8_4 = f7_5_t1 - (f7_4_t2 + f7_5_t2);
+    let f7_8_t3 = 2.0 * (f5_1_t6 * w7_2);
+    let f7_8_t4 = 2.0 * (w7_1 * f7_1_t5);
+    let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_1_t17 - f7_7_t3 + 2.0 * f7_1_t18));
+    let f7_8_2 = f7_8_t3 - f7_1_t15 - f7_8_t4 - f7_8_t1 - f7_8_t2 - wd7_3;
+    let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
     let adot7_8 = -(p7_8
-        * (e7_0 * f7_8_0 - 0.5 * (e7_1 * f7_8_t4) + e7_2 * f7_8_2 + e7_3 * f7_8_3
-            + 0.5 * (e5_5 * f7_8_t5) + e7_5 * f7_4_1));
-    let f7_9_t1 = f7_5_t2 + (f7_5_t1 - f7_4_t2);
-    let f7_9_0 = f5_7_t6 + 0.5 * (f7_1_t1 * f7_1_t4 + (f7_1_t2 * f7_1_t3 - f7_7_t4));
-    let f7_9_1 = wd7_3
-        + 0.5 * (f7_8_t3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t13 - f7_1_t14 + f7_8_t6))));
-    let f7_9_3 = wd7_1 + 0.5 * (f7_1_t7 - f7_3_t1);
-    let f7_9_4 = f7_1_t5 - wd7_0;
+        * (e7_0 * f7_8_0 - e7_1 * f7_9_2 + e7_2 * f7_8_2 + e7_3 * f7_8_3 + e5_5 * f7_8_4
+            + e7_5 * f7_4_1));
+    let f7_9_5 = f7_5_t1 + (f7_4_t4 - f7_4_t2);
+    let f7_9_t1 = 2.0 * f7_1_t16;
+    let f7_9_0 = f5_7_t5 - (f7_7_t2 + (f7_7_t5 + f7_9_t1));
+    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_8_t4 + (f7_1_t15 - f7_8_t3))));
+    let f7_9_3 = wd7_1 + f7_6_t3;
+    let f7_9_4 = f7_5_t3 - wd7_0;
     let adot7_9 = -(p7_9
-        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 + 0.5 * (e7_2 * f7_8_t4) + e7_3 * f7_9_3
-            + e5_5 * f7_9_4 + 0.5 * (e7_5 * f7_9_t1)));
-    let f7_10_t1 = w5_5 * f7_1_t2 + v5_5 * w7_5 + (v5_5 * f7_1_t4 + w5_5 * v7_5);
-    let f7_10_t2 = f5_1_t2 * w7_3 + w5_5 * v7_3 + (f5_1_t4 * v7_3 + v5_5 * w7_3);
-    let f7_10_3 = wd7_3 + 0.5 * (f7_8_t1 + (f7_8_t6 + (f7_1_t12 - 2.0 * f7_1_t14)));
-    let f7_10_4 = wd5_5 + 0.5 * (w7_5 * f7_1_t1 + (f7_7_t3 + 2.0 * f7_1_t15));
+        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 + e7_2 * f7_9_2 + e7_3 * f7_9_3 + e5_5 * f7_9_4
+            + e7_5 * f7_9_5));
+    let f7_10_0 = f5_1_t6 * w7_5 + f5_1_t6 * f7_1_t7;
+    let f7_10_2 = w5_5 * f7_1_t4 + f5_1_t8 * f7_1_t4;
+    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 - f7_8_t3)));
+    let f7_10_4 = wd5_5 + (f7_7_t4 + f7_9_t1);
     let adot7_10 = -(p7_10
-        * (0.5 * (e7_0 * f7_10_t1) + 0.5 * (e7_2 * f7_10_t2) + e7_3 * f7_10_3
-            + e5_5 * f7_10_4 + e7_5 * f7_8_0));
+        * (e7_0 * f7_10_0 + e7_2 * f7_10_2 + e7_3 * f7_10_3 + e5_5 * f7_10_4
+            + e7_5 * f7_8_0));
     // link 8, upward pass
-    let X8_01 = q8.sin();
-    let X8_00 = q8.cos();
+    let sincos_q8 = arcgen_controller::spatial::sin_cos(q8);
+    let X8_01 = sincos_q8.0;
+    let X8_00 = sincos_q8.1;
     let X8_42 = 0.4318 * (X8_01 * X8_01) + 0.4318 * (X8_00 * X8_00);
     let v8_2 = qd8 + v7_2;
     let v8_0 = v7_0 * X8_00 + v7_1 * X8_01;
@@ -1126,7 +1146,7 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let w8_5 = w7_5 + (0.4318 * w8_t1 - 0.4318 * w8_t2);
     let wd8_2 = qddr8 + wd7_2;
     let wd8_t1 = wd7_0 + qdr8 * v7_1;
-    let wd8_t2 = wd7_1 + qdr8 * f7_1_t1;
+    let wd8_t2 = wd7_1 + qdr8 * (v7_t2 - v7_t1);
     let wd8_t3 = wd7_3 + qdr8 * v5_5;
     let wd8_t4 = wd5_5 - qdr8 * v7_3;
     let wd8_0 = X8_00 * wd8_t1 + X8_01 * wd8_t2;
@@ -1142,95 +1162,100 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e8_3 = v8_3 - w8_3;
     let e8_4 = v8_4 - w8_4;
     let e8_5 = v8_5 - w8_5;
-    let f8_1_t1 = v8_t1 - v8_t2;
-    let f8_1_t2 = w8_t1 - w8_t2;
-    let f8_1_t3 = v8_1 * w8_2;
-    let f8_1_t4 = v8_2 * w8_1;
-    let f8_1_t5 = f8_1_t4 - f8_1_t3;
-    let f8_1_t6 = v8_0 * w8_2;
-    let f8_1_t7 = v8_2 * w8_0;
-    let f8_1_t8 = v8_0 * f8_1_t2;
-    let f8_1_t9 = v8_1 * w8_0;
-    let f8_1_t10 = v8_5 * w8_1;
-    let f8_1_t11 = v8_3 * f8_1_t2;
-    let f8_1_t12 = w8_0 * f8_1_t1;
-    let f8_1_t13 = f8_1_t6 + f8_1_t7;
-    let f8_1_t14 = f8_1_t8 + f8_1_t12;
-    let f8_1_0 = wd8_0 + 0.5 * f8_1_t5;
-    let adot8_1_t1 = 0.5 * (e8_1 * f8_1_t13);
-    let adot8_1 = -(p8_1 * (e8_0 * f8_1_0 + adot8_1_t1 + 0.5 * (e8_2 * f8_1_t14)));
-    let f8_2_t1 = v8_0 * w8_1;
-    let f8_2_t2 = f8_1_t3 + f8_1_t4;
-    let f8_2_t3 = f8_1_t9 + f8_2_t1;
-    let f8_2_1 = wd8_1 + 0.5 * (f8_1_t6 - f8_1_t7);
-    let adot8_2_t1 = 0.5 * (e8_0 * f8_2_t2);
-    let adot8_2 = -(p8_2 * (e8_1 * f8_2_1 - adot8_2_t1 + 0.5 * (e8_2 * f8_2_t3)));
-    let f8_3_2 = wd8_2 + 0.5 * (f8_1_t8 + f8_1_t9);
+    let f8_1_t1 = 0.5 * v8_0;
+    let f8_1_t2 = 0.5 * v8_1;
+    let f8_1_t3 = 0.5 * v8_2;
+    let f8_1_t4 = 0.5 * v8_3;
+    let f8_1_t5 = 0.5 * v8_4;
+    let f8_1_t6 = 0.5 * v8_5;
+    let f8_1_t7 = w8_t1 - w8_t2;
+    let f8_1_t8 = w8_2 * f8_1_t2;
+    let f8_1_t9 = w8_1 * f8_1_t3;
+    let f8_1_t10 = w8_2 * f8_1_t1;
+    let f8_1_t11 = w8_0 * f8_1_t3;
+    let f8_1_t12 = f8_1_t1 * f8_1_t7;
+    let f8_1_t13 = w8_0 * f8_1_t2;
+    let f8_1_t14 = w8_1 * f8_1_t6;
+    let f8_1_t15 = f8_1_t4 * f8_1_t7;
+    let f8_1_1 = f8_1_t10 + f8_1_t11;
+    let f8_1_2 = f8_1_t12 - f8_1_t13;
+    let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
+    let adot8_1_t1 = e8_1 * f8_1_1;
+    let adot8_1 = -(p8_1 * (e8_0 * f8_1_0 + adot8_1_t1 + e8_2 * f8_1_2));
+    let f8_2_t1 = w8_1 * f8_1_t1;
+    let f8_3_0 = f8_1_t8 + f8_1_t9;
+    let f8_2_2 = f8_1_t13 + f8_2_t1;
+    let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
+    let adot8_2_t1 = e8_0 * f8_3_0;
+    let adot8_2 = -(p8_2 * (e8_1 * f8_2_1 - adot8_2_t1 + e8_2 * f8_2_2));
+    let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
     let adot8_3 = -(p8_3 * (adot8_2_t1 - adot8_1_t1 + e8_2 * f8_3_2));
-    let f8_4_t1 = w8_1 * f8_1_t1;
-    let f8_4_t2 = v8_0 * w8_0;
-    let f8_4_t3 = v8_1 * f8_1_t2;
+    let f8_4_t1 = w8_1 * f8_1_t2;
+    let f8_4_t2 = w8_0 * f8_1_t1;
+    let f8_4_t3 = f8_1_t2 * f8_1_t7;
     let f8_4_t4 = 2.0 * f8_4_t2;
-    let f8_4_t5 = f8_4_t3 + (f8_4_t1 + f8_4_t4);
-    let f8_4_0 = wd8_1 - f8_1_t7;
-    let f8_4_1 = wd8_0 + f8_1_t4;
-    let adot8_4 = -(p8_4 * (e8_0 * f8_4_0 + e8_1 * f8_4_1 + 0.5 * (e8_2 * f8_4_t5)));
-    let f8_5_t1 = 2.0 * (v8_2 * w8_2);
-    let f8_5_t2 = f8_5_t1 - f8_4_t4;
-    let f8_5_t3 = w8_2 * f8_1_t1 + v8_2 * f8_1_t2;
-    let f8_5_0 = wd8_2 + 0.5 * (f8_2_t1 + (f8_1_t8 + 2.0 * f8_1_t9));
-    let f8_5_2 = wd8_0 + 0.5 * (f8_1_t5 + f8_5_t3);
-    let adot8_5 = -(p8_5 * (e8_0 * f8_5_0 + 0.5 * (e8_1 * f8_5_t2) + e8_2 * f8_5_2));
-    let f8_6_t1 = 2.0 * (v8_1 * w8_1) - f8_5_t1;
-    let f8_6_1 = wd8_2 + 0.5 * (f8_1_t8 - f8_2_t1);
-    let f8_6_2 = wd8_1 + f8_1_t6;
-    let adot8_6 = -(p8_6 * (0.5 * (e8_0 * f8_6_t1) + e8_1 * f8_6_1 + e8_2 * f8_6_2));
-    let f8_7_t1 = w8_4 * f8_1_t1 + (v8_4 * w8_1 + (v8_1 * w8_4 + v8_4 * f8_1_t2));
-    let f8_7_t2 = f8_4_t1 + f8_4_t3 - f8_5_t1;
-    let f8_7_t3 = 2.0 * (v8_4 * w8_0);
-    let f8_7_t4 = 2.0 * (v8_3 * w8_2);
-    let f8_7_t5 = 2.0 * (v8_5 * w8_0);
-    let f8_10_5 = wd8_5
-        + 0.5 * (w8_3 * f8_1_t1 + (v8_1 * w8_3 + 2.0 * f8_1_t11 + f8_7_t3));
-    let f8_7_2 = wd8_4 + 0.5 * (f8_7_t4 - f8_7_t5);
-    let f8_7_4 = wd8_2 + 0.5 * (f8_1_t9 - f8_1_t12);
-    let f8_7_5 = f8_1_t7 + (wd8_t5 - wd8_t6);
+    let f8_4_2 = f8_4_t3 + (f8_4_t4 - f8_4_t1);
+    let f8_4_t5 = 2.0 * f8_1_t11;
+    let f8_4_0 = wd8_1 - f8_4_t5;
+    let f8_4_1 = wd8_0 + 2.0 * f8_1_t9;
+    let adot8_4 = -(p8_4 * (e8_0 * f8_4_0 + e8_1 * f8_4_1 + e8_2 * f8_4_2));
+    let f8_5_t1 = f8_1_t3 * f8_1_t7;
+    let f8_5_t2 = 2.0 * (w8_2 * f8_1_t3);
+    let f8_5_1 = f8_5_t2 - f8_4_t4;
+    let f8_5_t3 = 2.0 * f8_1_t13;
+    let f8_5_t4 = 2.0 * f8_1_t8;
+    let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
+    let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
+    let adot8_5 = -(p8_5 * (e8_0 * f8_5_0 + e8_1 * f8_5_1 + e8_2 * f8_5_2));
+    let f8_6_0 = 2.0 * f8_4_t1 - f8_5_t2;
+    let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
+    let f8_6_2 = wd8_1 + 2.0 * f8_1_t10;
+    let adot8_6 = -(p8_6 * (e8_0 * f8_6_0 + e8_1 * f8_6_1 + e8_2 * f8_6_2));
+    let f8_7_0 = f8_1_t5 * f8_1_t7 + w8_1 * f8_1_t5;
+    let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
+    let f8_7_t1 = 2.0 * (w8_0 * f8_1_t5);
+    let f8_7_t2 = 2.0 * (w8_2 * f8_1_t4);
+    let f8_7_t3 = 2.0 * (w8_0 * f8_1_t6);
+    let f8_7_1 = -2.0 * f8_1_t15 - f8_7_t1 - wd8_5;
+    let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
+    let f8_7_4 = wd8_2 + f8_5_t3;
+    let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
     let adot8_7 = -(p8_7
-        * (0.5 * (e8_0 * f8_7_t1) - e8_1 * f8_10_5 + e8_2 * f8_7_2
-            + 0.5 * (e8_3 * f8_7_t2) + e8_4 * f8_7_4 + e8_5 * f8_7_5));
-    let f8_8_t1 = -2.0 * f8_4_t2 - f8_5_t1;
-    let f8_8_t2 = 2.0 * (v8_4 * w8_2);
-    let f8_8_0 = wd8_5 + 0.5 * (f8_1_t11 + f8_7_t3 - v8_3 * w8_1);
-    let f8_8_2 = 0.5
-        * (v8_5 * f8_1_t2 + (w8_5 * f8_1_t1 + (v8_1 * w8_5 + f8_8_t2 - f8_1_t10)))
-        - wd8_3;
-    let f8_8_3 = 0.5 * (f8_2_t1 - f8_1_t8) - wd8_2;
-    let f8_8_5 = wd8_0 + 0.5 * (f8_1_t5 - f8_5_t3);
+        * (e8_0 * f8_7_0 + e8_1 * f8_7_1 + e8_2 * f8_7_2 + e8_3 * f8_7_3 + e8_4 * f8_7_4
+            + e8_5 * f8_7_5));
+    let f8_8_4 = -2.0 * f8_4_t2 - f8_5_t2;
+    let f8_8_t1 = 2.0 * (w8_2 * f8_1_t5);
+    let f8_8_0 = wd8_5 + (f8_1_t15 + f8_7_t1 - w8_1 * f8_1_t4);
+    let f8_8_2 = f8_1_t6 * f8_1_t7 + (f8_8_t1 - f8_1_t14) - wd8_3;
+    let f8_8_3 = f8_2_t1 - f8_1_t12 - wd8_2;
+    let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
     let adot8_8 = -(p8_8
-        * (e8_0 * f8_8_0 + e8_2 * f8_8_2 + e8_3 * f8_8_3 + 0.5 * (e8_4 * f8_8_t1)
+        * (e8_0 * f8_8_0 + e8_2 * f8_8_2 + e8_3 * f8_8_3 + e8_4 * f8_8_4
             + e8_5 * f8_8_5));
-    let f8_9_t1 = f8_4_t3 + (f8_4_t1 - f8_4_t4);
-    let f8_9_0 = 0.5 * (f8_7_t5 - f8_7_t4) - wd8_4;
-    let f8_9_1 = wd8_3 + 0.5 * (2.0 * f8_1_t10 - f8_8_t2);
-    let f8_9_4 = f8_1_t3 - wd8_0;
+    let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
+    let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
+    let f8_9_1 = wd8_3 + (2.0 * f8_1_t14 - f8_8_t1);
+    let f8_9_4 = f8_5_t4 - wd8_0;
     let adot8_9 = -(p8_9
-        * (e8_0 * f8_9_0 + e8_1 * f8_9_1 - 0.5 * (e8_2 * f8_7_t1) + e8_3 * f8_6_2
-            + e8_4 * f8_9_4 + 0.5 * (e8_5 * f8_9_t1)));
+        * (e8_0 * f8_9_0 + e8_1 * f8_9_1 - e8_2 * f8_7_0 + e8_3 * f8_6_2 + e8_4 * f8_9_4
+            + e8_5 * f8_9_5));
+    let f8_10_5 = wd8_5 + (2.0 * f8_1_t15 + f8_7_t1);
     let adot8_10 = -(p8_10 * (e8_3 * f8_9_1 + e8_4 * f8_7_2 + e8_5 * f8_10_5));
     // link 9, upward pass
-    let X9_01 = q9.sin();
-    let X9_00 = q9.cos();
+    let sincos_q9 = arcgen_controller::spatial::sin_cos(q9);
+    let X9_01 = sincos_q9.0;
+    let X9_00 = sincos_q9.1;
     let X9_52 = 0.0203 * (X9_01 * X9_01) + 0.0203 * (X9_00 * X9_00);
     let v9_t1 = qd9 + v8_2;
     let v9_t2 = v8_0 * X9_00;
     let v9_t3 = v8_1 * X9_01;
     let v9_0 = v9_t2 + v9_t3;
+    let v9_1 = -v9_t1;
     let v9_t4 = v8_0 * X9_01;
     let v9_t5 = v8_1 * X9_00;
     let v9_2 = v9_t5 - v9_t4;
     let v9_3 = 0.15005 * v9_t5 - 0.15005 * v9_t4 + v8_3 * X9_00 + v8_4 * X9_01;
-    let v9_t6 = 0.0203 * v9_t5 - 0.0203 * v9_t4;
-    let v9_4 = v9_t6 - v8_5;
+    let v9_4 = 0.0203 * v9_t5 - 0.0203 * v9_t4 - v8_5;
     let v9_5 = -0.15005 * v9_t2 - 0.15005 * v9_t3 + X9_52 * v9_t1 - v8_3 * X9_01
         + v8_4 * X9_00;
     let w9_t1 = qdr9 + w8_2;
@@ -1267,91 +1292,95 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e9_3 = v9_3 - w9_3;
     let e9_4 = v9_4 - w9_4;
     let e9_5 = v9_5 - w9_5;
-    let f9_1_t1 = v9_t4 - v9_t5;
-    let f9_1_t2 = v8_5 - v9_t6;
-    let f9_1_t3 = w9_t4 - w9_t5;
-    let f9_1_t4 = w8_5 - w9_t6;
-    let f9_1_t5 = v9_t1 * f9_1_t3;
-    let f9_1_t6 = v9_2 * w9_t1;
-    let f9_1_t7 = v9_0 * w9_2;
-    let f9_1_t8 = v9_2 * w9_0;
-    let f9_1_t9 = f9_1_t7 - f9_1_t8;
-    let f9_1_t10 = v9_0 * w9_t1;
-    let f9_1_t11 = v9_t1 * w9_0;
-    let f9_1_t12 = v9_2 * w9_4;
-    let f9_1_t13 = v9_4 * f9_1_t3;
-    let f9_1_t14 = v9_3 * w9_2;
-    let f9_1_t15 = f9_1_t7 + f9_1_t8;
-    let f9_1_t16 = f9_1_t10 + f9_1_t11;
-    let f9_1_0 = wd9_0 - 0.5 * (f9_1_t5 + f9_1_t6);
-    let adot9_1_t1 = 0.5 * (e9_1 * f9_1_t15);
-    let adot9_1_t2 = 0.5 * (e9_2 * f9_1_t16);
-    let adot9_1 = -(p9_1 * (e9_0 * f9_1_0 + adot9_1_t1 + adot9_1_t2));
-    let f9_2_t1 = w9_t1 * f9_1_t1;
-    let f9_2_t2 = f9_1_t5 + f9_2_t1;
-    let f9_2_1 = 0.5 * f9_1_t9 - wd9_t1;
-    let adot9_2 = -(p9_2 * (e9_1 * f9_2_1 - 0.5 * (e9_0 * f9_2_t2) - adot9_1_t2));
-    let f9_3_t1 = v9_t1 * w9_2;
-    let f9_3_t2 = f9_1_t6 + f9_3_t1;
-    let f9_3_2 = wd9_2 + 0.5 * (f9_1_t10 - f9_1_t11);
-    let adot9_3 = -(p9_3 * (-0.5 * (e9_0 * f9_3_t2) - adot9_1_t1 + e9_2 * f9_3_2));
-    let f9_4_t1 = v9_t1 * w9_t1;
-    let f9_4_t2 = w9_0 * f9_1_t1 + v9_0 * f9_1_t3;
-    let f9_4_t3 = 2.0 * f9_4_t1;
-    let f9_4_t4 = 2.0 * (v9_0 * w9_0);
-    let f9_4_t5 = f9_4_t4 - f9_4_t3;
-    let f9_4_0 = 0.5 * (f9_1_t9 + f9_4_t2) - wd9_t1;
-    let f9_4_1 = wd9_0 - 0.5 * (f9_3_t1 + (f9_1_t5 + 2.0 * f9_1_t6));
-    let adot9_4 = -(p9_4 * (e9_0 * f9_4_0 + e9_1 * f9_4_1 + 0.5 * (e9_2 * f9_4_t5)));
-    let f9_5_t1 = 2.0 * (v9_2 * w9_2) - f9_4_t4;
-    let f9_5_0 = wd9_2 - f9_1_t11;
-    let f9_5_2 = wd9_0 + 0.5 * (f9_3_t1 - f9_1_t5);
-    let adot9_5 = -(p9_5 * (e9_0 * f9_5_0 + 0.5 * (e9_1 * f9_5_t1) + e9_2 * f9_5_2));
-    let f9_6_t1 = w9_2 * f9_1_t1;
-    let f9_6_t2 = v9_2 * f9_1_t3;
-    let f9_6_t3 = f9_6_t2 + (f9_4_t3 + f9_6_t1);
-    let f9_6_1 = wd9_2 + f9_1_t10;
-    let f9_6_2 = f9_1_t7 - wd9_t1;
-    let adot9_6 = -(p9_6 * (0.5 * (e9_0 * f9_6_t3) + e9_1 * f9_6_1 + e9_2 * f9_6_2));
-    let f9_7_t1 = v9_2 * w9_5 + (v9_5 * f9_1_t3 + (w9_5 * f9_1_t1 + v9_5 * w9_2));
-    let f9_7_t2 = f9_6_t2 + (f9_6_t1 - f9_4_t3);
-    let f9_7_t3 = 2.0 * (v9_5 * w9_0);
+    let f9_1_t1 = 0.5 * v9_0;
+    let f9_1_t2 = 0.5 * v9_1;
+    let f9_1_t3 = 0.5 * v9_2;
+    let f9_1_t4 = 0.5 * v9_3;
+    let f9_1_t5 = 0.5 * v9_4;
+    let f9_1_t6 = 0.5 * v9_5;
+    let f9_1_t7 = w9_t4 - w9_t5;
+    let f9_1_t8 = w8_5 - w9_t6;
+    let f9_1_t9 = f9_1_t2 * f9_1_t7;
+    let f9_1_t10 = w9_t1 * f9_1_t3;
+    let f9_1_t11 = w9_2 * f9_1_t1;
+    let f9_1_t12 = w9_0 * f9_1_t3;
+    let f9_1_t13 = w9_t1 * f9_1_t1;
+    let f9_1_t14 = w9_0 * f9_1_t2;
+    let f9_1_t15 = w9_4 * f9_1_t3;
+    let f9_1_t16 = f9_1_t5 * f9_1_t7;
+    let f9_1_t17 = w9_2 * f9_1_t4;
+    let f9_1_1 = f9_1_t11 + f9_1_t12;
+    let f9_1_2 = f9_1_t13 - f9_1_t14;
+    let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
+    let adot9_1_t1 = e9_1 * f9_1_1;
+    let adot9_1 = -(p9_1 * (e9_0 * f9_1_0 + adot9_1_t1 + e9_2 * f9_1_2));
+    let f9_2_0 = f9_1_t9 + f9_1_t10;
+    let f9_2_2 = f9_1_t14 - f9_1_t13;
+    let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
+    let adot9_2 = -(p9_2 * (e9_0 * f9_2_0 + e9_1 * f9_2_1 + e9_2 * f9_2_2));
+    let f9_3_t1 = w9_2 * f9_1_t2;
+    let f9_3_0 = f9_3_t1 - f9_1_t10;
+    let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
+    let adot9_3 = -(p9_3 * (e9_0 * f9_3_0 - adot9_1_t1 + e9_2 * f9_3_2));
+    let f9_4_t1 = w9_t1 * f9_1_t2;
+    let f9_4_t2 = w9_0 * f9_1_t1;
+    let f9_4_t3 = f9_1_t1 * f9_1_t7;
+    let f9_4_t4 = 2.0 * f9_4_t1;
+    let f9_4_t5 = 2.0 * f9_4_t2;
+    let f9_4_2 = f9_4_t4 + f9_4_t5;
+    let f9_4_t6 = 2.0 * f9_1_t12;
+    let f9_4_t7 = 2.0 * f9_1_t10;
+    let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
+    let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
+    let adot9_4 = -(p9_4 * (e9_0 * f9_4_0 + e9_1 * f9_4_1 + e9_2 * f9_4_2));
+    let f9_5_t1 = w9_2 * f9_1_t3;
+    let f9_5_1 = 2.0 * f9_5_t1 - f9_4_t5;
+    let f9_5_0 = wd9_2 + 2.0 * f9_1_t14;
+    let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
+    let adot9_5 = -(p9_5 * (e9_0 * f9_5_0 + e9_1 * f9_5_1 + e9_2 * f9_5_2));
+    let f9_6_t1 = f9_1_t3 * f9_1_t7;
+    let f9_6_0 = f9_6_t1 + (-2.0 * f9_4_t1 - f9_5_t1);
+    let f9_6_t2 = 2.0 * f9_1_t13;
+    let f9_6_1 = wd9_2 + f9_6_t2;
+    let f9_6_2 = 2.0 * f9_1_t11 - wd9_t1;
+    let adot9_6 = -(p9_6 * (e9_0 * f9_6_0 + e9_1 * f9_6_1 + e9_2 * f9_6_2));
+    let f9_8_1 = w9_2 * f9_1_t6 + f9_1_t6 * f9_1_t7;
+    let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
+    let f9_7_t1 = 2.0 * (w9_0 * f9_1_t6);
     let f9_8_0 = wd9_5
-        + 0.5
-            * (v9_0 * w9_4
-                + (v9_0 * f9_1_t4 + 2.0 * (v9_3 * w9_t1) + 2.0 * (v9_4 * w9_0)));
-    let f9_7_2 = wd9_4 + 0.5 * (2.0 * f9_1_t14 - f9_7_t3);
-    let f9_7_5 = wd9_t1 + f9_1_t8;
+        + (w9_4 * f9_1_t1
+            + (f9_1_t1 * f9_1_t8 + 2.0 * (w9_t1 * f9_1_t4) + 2.0 * (w9_0 * f9_1_t5)));
+    let f9_7_2 = wd9_4 + (2.0 * f9_1_t17 - f9_7_t1);
+    let f9_7_5 = wd9_t1 + f9_4_t6;
     let adot9_7 = -(p9_7
-        * (e9_2 * f9_7_2 - (e9_1 * f9_8_0 + 0.5 * (e9_0 * f9_7_t1))
-            + 0.5 * (e9_3 * f9_7_t2) + e9_4 * f9_5_0 + e9_5 * f9_7_5));
-    let f9_8_t1 = f9_6_t2 + (f9_6_t1 - f9_4_t4);
-    let f9_8_t2 = f9_1_t12 + f9_1_t13;
-    let f9_8_t3 = 2.0 * (v9_5 * w9_t1);
-    let f9_8_2 = 0.5 * (f9_1_t1 * f9_1_t4 + (f9_1_t2 * f9_1_t3 + (f9_8_t3 - f9_8_t2)))
-        - wd9_3;
-    let f9_8_3 = wd9_t8 - wd9_t9 - f9_1_t10;
-    let f9_8_5 = wd9_0 + 0.5 * (f9_2_t1 - f9_1_t6);
+        * (e9_2 * f9_7_2 - (e9_0 * f9_8_1 + e9_1 * f9_8_0) + e9_3 * f9_7_3
+            + e9_4 * f9_5_0 + e9_5 * f9_7_5));
+    let f9_8_t1 = f9_1_t3 * f9_1_t8;
+    let f9_8_4 = f9_6_t1 + (-2.0 * f9_4_t2 - f9_5_t1);
+    let f9_8_t2 = 2.0 * f9_1_t16;
+    let f9_8_t3 = 2.0 * (w9_t1 * f9_1_t6);
+    let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
+    let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
+    let f9_8_5 = wd9_0 - f9_4_t7;
     let adot9_8 = -(p9_8
-        * (e9_0 * f9_8_0 + 0.5 * (e9_1 * f9_7_t1) + e9_2 * f9_8_2 + e9_3 * f9_8_3
-            + 0.5 * (e9_4 * f9_8_t1) + e9_5 * f9_8_5));
-    let f9_9_t1 = -2.0 * f9_4_t1 - f9_4_t4;
-    let f9_9_0 = wd8_5 - wd9_t10
-        + 0.5
-            * (v9_3 * f9_1_t3 + (w9_3 * f9_1_t1 + (f9_7_t3 + (v9_2 * w9_3 - f9_1_t14))));
-    let f9_9_1 = wd9_3 + 0.5 * (w9_2 * f9_1_t2 + (v9_2 * f9_1_t4 + (f9_8_t2 - f9_8_t3)));
-    let f9_9_3 = 0.5 * (f9_1_t9 - f9_4_t2) - wd9_t1;
-    let f9_9_4 = 0.5 * (f9_1_t5 - f9_3_t1) - wd9_0;
+        * (e9_0 * f9_8_0 + e9_1 * f9_8_1 + e9_2 * f9_8_2 + e9_3 * f9_8_3 + e9_4 * f9_8_4
+            + e9_5 * f9_8_5));
+    let f9_9_5 = f9_4_t4 - f9_4_t5;
+    let f9_9_0 = f9_1_t4 * f9_1_t7 + (f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
+    let f9_9_1 = wd9_3 + (f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3) - w9_2 * f9_1_t5);
+    let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
+    let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
     let adot9_9 = -(p9_9
         * (e9_0 * f9_9_0 + e9_1 * f9_9_1 + e9_3 * f9_9_3 + e9_4 * f9_9_4
-            + 0.5 * (e9_5 * f9_9_t1)));
-    let f9_10_t1 = w9_3 * f9_1_t2 + v9_3 * w9_4 + (v9_3 * f9_1_t4 + v9_4 * w9_3);
-    let f9_10_3 = wd9_3 + 0.5 * (w9_4 * f9_1_t1 + (f9_1_t12 + 2.0 * f9_1_t13 - f9_8_t3));
+            + e9_5 * f9_9_5));
+    let f9_10_2 = w9_4 * f9_1_t4 + f9_1_t4 * f9_1_t8;
+    let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
     let adot9_10 = -(p9_10
-        * (0.5 * (e9_2 * f9_10_t1) + e9_3 * f9_10_3 + e9_4 * f9_7_2 + e9_5 * f9_8_0));
+        * (e9_2 * f9_10_2 + e9_3 * f9_10_3 + e9_4 * f9_7_2 + e9_5 * f9_8_0));
     // link 10, upward pass
-    let X10_01 = q10.sin();
-    let X10_00 = q10.cos();
+    let sincos_q10 = arcgen_controller::spatial::sin_cos(q10);
+    let X10_01 = sincos_q10.0;
+    let X10_00 = sincos_q10.1;
     let v10_1 = qd10 + v9_2;
     let v10_t1 = v9_0 * X10_00;
     let v10_t2 = v9_t1 * X10_01;
@@ -1395,108 +1424,105 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e10_2 = v10_2 - w10_2;
     let e10_3 = v10_3 - w10_3;
     let e10_5 = v10_5 - w10_5;
-    let f10_1_t1 = v10_t2 - v10_t1;
-    let v11_4 = v10_t6 - v10_t5;
-    let f10_1_t2 = w10_t2 - w10_t1;
+    let f10_1_t1 = 0.5 * v10_0;
+    let f10_1_t2 = 0.5 * v10_1;
+    let f10_1_t3 = 0.5 * v10_2;
+    let f10_1_t4 = 0.5 * v10_3;
+    let f10_1_t5 = 0.5 * v10_5;
+    let f10_1_t6 = w10_t2 - w10_t1;
     let w11_4 = w10_t6 - w10_t5;
-    let f10_1_t3 = v10_1 * w10_2;
-    let f10_1_t4 = v10_2 * w10_1;
-    let f10_1_t5 = v10_0 * w10_2;
-    let f10_1_t6 = v10_2 * f10_1_t2;
-    let f10_1_t7 = v10_0 * w10_1;
-    let f10_1_t8 = v10_1 * w10_0;
-    let f10_1_t9 = f10_1_t8 - f10_1_t7;
-    let f10_1_t10 = v10_1 * w11_4;
-    let f10_1_t11 = v10_5 * f10_1_t2;
-    let f10_1_t12 = v9_5 * w10_0;
-    let f10_1_t13 = v10_2 * w10_0;
-    let f10_1_t14 = f10_1_t5 + f10_1_t13;
-    let f10_1_t15 = f10_1_t7 + f10_1_t8;
-    let f10_1_0 = wd10_0 + 0.5 * (f10_1_t4 - f10_1_t3);
-    let adot10_1_t1 = 0.5 * (e10_2 * f10_1_t15);
-    let adot10_1 = -(p10_1
-        * (e10_0 * f10_1_0 + 0.5 * (e10_1 * f10_1_t14) - adot10_1_t1));
-    let f10_2_t1 = f10_1_t3 + f10_1_t4;
-    let f10_2_1 = wd10_1 + 0.5 * (f10_1_t5 + f10_1_t6);
-    let adot10_2_t1 = 0.5 * (e10_0 * f10_2_t1);
+    let f10_1_t7 = w10_2 * f10_1_t2;
+    let f10_1_t8 = w10_1 * f10_1_t3;
+    let f10_1_t9 = w10_2 * f10_1_t1;
+    let f10_1_t10 = f10_1_t3 * f10_1_t6;
+    let f10_1_t11 = w10_1 * f10_1_t1;
+    let f10_1_t12 = w10_0 * f10_1_t2;
+    let f10_1_t13 = f10_1_t2 * w11_4;
+    let f10_1_t14 = f10_1_t5 * f10_1_t6;
+    let f10_1_t15 = f9_1_t6 * w10_0;
+    let f10_1_t16 = w10_0 * f10_1_t3;
+    let f10_1_1 = f10_1_t9 + f10_1_t16;
+    let f10_2_2 = f10_1_t11 + f10_1_t12;
+    let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
+    let adot10_1_t1 = e10_2 * f10_2_2;
+    let adot10_1 = -(p10_1 * (e10_0 * f10_1_0 + e10_1 * f10_1_1 - adot10_1_t1));
+    let f10_3_0 = f10_1_t7 + f10_1_t8;
+    let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
+    let adot10_2_t1 = e10_0 * f10_3_0;
     let adot10_2 = -(p10_2 * (adot10_1_t1 + (e10_1 * f10_2_1 - adot10_2_t1)));
-    let f10_3_t1 = w10_2 * f10_1_t1;
-    let f10_3_t2 = f10_1_t6 + f10_3_t1;
-    let f10_3_2 = wd10_2 + 0.5 * f10_1_t9;
-    let adot10_3 = -(p10_3 * (adot10_2_t1 + 0.5 * (e10_1 * f10_3_t2) + e10_2 * f10_3_2));
-    let f10_4_t1 = v10_1 * w10_1;
-    let f10_4_t2 = 2.0 * f10_4_t1;
-    let f10_4_t3 = 2.0 * (v10_0 * w10_0) - f10_4_t2;
-    let f10_4_0 = wd10_1 + 0.5 * (f10_1_t6 - f10_1_t13);
-    let f10_4_1 = wd10_0 + f10_1_t4;
-    let adot10_4 = -(p10_4
-        * (e10_0 * f10_4_0 + e10_1 * f10_4_1 + 0.5 * (e10_2 * f10_4_t3)));
-    let f10_5_t1 = w10_0 * f10_1_t1;
-    let f10_5_t2 = v10_0 * f10_1_t2;
-    let f10_5_t3 = 2.0 * (v10_2 * w10_2);
-    let f10_5_t4 = f10_5_t2 + (f10_5_t1 + f10_5_t3);
-    let f10_5_0 = wd10_2 + f10_1_t8;
-    let f10_5_2 = wd10_0 - f10_1_t3;
-    let adot10_5 = -(p10_5
-        * (e10_0 * f10_5_0 + 0.5 * (e10_1 * f10_5_t4) + e10_2 * f10_5_2));
-    let f10_6_t1 = f10_4_t2 - f10_5_t3;
-    let f10_6_t2 = w10_1 * f10_1_t1 + v10_1 * f10_1_t2;
-    let f10_6_1 = wd10_2 + 0.5 * (f10_1_t9 + f10_6_t2);
-    let f10_6_2 = wd10_1 + 0.5 * (f10_1_t13 + (f10_1_t6 + 2.0 * f10_1_t5));
-    let adot10_6 = -(p10_6
-        * (0.5 * (e10_0 * f10_6_t1) + e10_1 * f10_6_1 + e10_2 * f10_6_2));
-    let f10_7_t1 = -2.0 * f10_4_t1 - f10_5_t3;
-    let f10_7_t2 = 2.0 * (v10_3 * w10_1);
-    let f10_7_t3 = v10_0 * w10_5 + 2.0 * (v10_3 * w10_2);
-    let f10_7_t4 = f10_1_t11 + f10_7_t3;
+    let f10_3_1 = f10_1_t10 - f10_1_t9;
+    let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
+    let adot10_3 = -(p10_3 * (adot10_2_t1 + e10_1 * f10_3_1 + e10_2 * f10_3_2));
+    let f10_4_t1 = w10_1 * f10_1_t2;
+    let f10_4_t2 = w10_0 * f10_1_t1;
+    let f10_4_t3 = 2.0 * f10_4_t1;
+    let f10_4_t4 = -2.0 * f10_4_t1;
+    let f10_4_2 = 2.0 * f10_4_t2 - f10_4_t3;
+    let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
+    let f10_4_1 = wd10_0 + 2.0 * f10_1_t8;
+    let adot10_4 = -(p10_4 * (e10_0 * f10_4_0 + e10_1 * f10_4_1 + e10_2 * f10_4_2));
+    let f10_5_t1 = f10_1_t1 * f10_1_t6;
+    let f10_5_t2 = 2.0 * (w10_2 * f10_1_t3);
+    let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
+    let f10_5_t3 = 2.0 * f10_1_t7;
+    let f10_5_0 = wd10_2 + 2.0 * f10_1_t12;
+    let f10_5_2 = wd10_0 - f10_5_t3;
+    let adot10_5 = -(p10_5 * (e10_0 * f10_5_0 + e10_1 * f10_5_1 + e10_2 * f10_5_2));
+    let f10_6_t1 = f10_1_t2 * f10_1_t6;
+    let f10_6_0 = f10_4_t3 - f10_5_t2;
+    let f10_6_t2 = 2.0 * f10_1_t11;
+    let f10_6_t3 = 2.0 * f10_1_t9;
+    let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
+    let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
+    let adot10_6 = -(p10_6 * (e10_0 * f10_6_0 + e10_1 * f10_6_1 + e10_2 * f10_6_2));
+    let f10_7_t1 = f10_1_t1 * w11_4;
+    let f10_7_3 = f10_4_t4 - f10_5_t2;
+    let f10_7_t2 = 2.0 * (w10_1 * f10_1_t4);
+    let f10_7_t3 = 2.0 * (w10_2 * f10_1_t4);
+    let f10_7_t4 = w10_5 * f10_1_t1 + f10_7_t3;
     let wd11_4 = wd10_t10 - wd10_t9;
-    let f10_7_1 = wd11_4
-        + 0.5
-            * (v9_5 * f10_1_t2
-                + (w9_5 * f10_1_t1 + (w9_5 * v10_0 + f10_7_t2 - f10_1_t12)));
-    let f10_7_2 = wd9_5 + 0.5 * (w10_0 * v11_4 + (v10_0 * w11_4 + f10_7_t4));
-    let f10_7_4 = wd10_2 + 0.5 * (f10_1_t9 - f10_6_t2);
-    let f10_7_5 = 0.5 * (f10_1_t13 - f10_1_t6) - wd10_1;
+    let f10_7_1 = f9_1_t6 * f10_1_t6 + (f10_7_t2 - f10_1_t15) + wd11_4;
+    let f10_7_2 = wd9_5 + (f10_7_t1 + (f10_1_t14 + f10_7_t4) - w10_0 * f10_1_t5);
+    let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
+    let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
     let adot10_7 = -(p10_7
-        * (e10_1 * f10_7_1 + e10_2 * f10_7_2 + 0.5 * (e10_3 * f10_7_t1) + e9_5 * f10_7_4
+        * (e10_1 * f10_7_1 + e10_2 * f10_7_2 + e10_3 * f10_7_3 + e9_5 * f10_7_4
             + e10_5 * f10_7_5));
-    let f10_8_t1 = v10_1 * w10_5;
-    let f10_8_t2 = v10_0 * w10_3
-        + (v10_3 * f10_1_t2 + (w10_3 * f10_1_t1 + v10_3 * w10_0));
-    let f10_8_t3 = f10_5_t2 + (f10_5_t1 - f10_5_t3);
-    let f10_8_t4 = 2.0 * (v9_5 * w10_2);
-    let f10_8_t5 = 2.0 * (v10_5 * w10_1);
-    let f10_8_0 = wd10_5 + 0.5 * (2.0 * f10_1_t12 - f10_7_t2);
-    let f10_8_2 = 0.5 * (f10_8_t4 - f10_1_t10 - f10_8_t5 - f10_8_t1) - wd10_3;
-    let f10_8_3 = f10_1_t7 - wd10_2;
+    let f10_8_t1 = w10_5 * f10_1_t2;
+    let f10_9_2 = w10_0 * f10_1_t4 + f10_1_t4 * f10_1_t6;
+    let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
+    let f10_8_t2 = 2.0 * (f9_1_t6 * w10_2);
+    let f10_8_t3 = 2.0 * (w10_1 * f10_1_t5);
+    let f10_8_0 = wd10_5 + (2.0 * f10_1_t15 - f10_7_t2);
+    let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
+    let f10_8_3 = f10_6_t2 - wd10_2;
     let adot10_8 = -(p10_8
-        * (e10_0 * f10_8_0 - 0.5 * (e10_1 * f10_8_t2) + e10_2 * f10_8_2 + e10_3 * f10_8_3
-            + 0.5 * (e9_5 * f10_8_t3) + e10_5 * f10_4_1));
-    let f10_9_t1 = f10_5_t2 + (f10_5_t1 - f10_4_t2);
-    let f10_9_0 = 0.5 * (f10_1_t1 * w11_4 + (v11_4 * f10_1_t2 - f10_7_t4)) - wd9_5;
-    let f10_9_1 = wd10_3 + 0.5 * (f10_8_t1 + (f10_8_t5 + (f10_1_t10 - f10_8_t4)));
-    let f10_9_3 = wd10_1 + 0.5 * (f10_1_t5 - f10_3_t1);
-    let f10_9_4 = f10_1_t3 + (wd10_t6 - wd10_t5);
+        * (e10_0 * f10_8_0 - e10_1 * f10_9_2 + e10_2 * f10_8_2 + e10_3 * f10_8_3
+            + e9_5 * f10_8_4 + e10_5 * f10_4_1));
+    let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
+    let f10_9_t1 = 2.0 * f10_1_t14;
+    let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
+    let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
+    let f10_9_3 = wd10_1 + f10_6_t3;
+    let f10_9_4 = f10_5_t3 + (wd10_t6 - wd10_t5);
     let adot10_9 = -(p10_9
-        * (e10_0 * f10_9_0 + e10_1 * f10_9_1 + 0.5 * (e10_2 * f10_8_t2) + e10_3 * f10_9_3
-            + e9_5 * f10_9_4 + 0.5 * (e10_5 * f10_9_t1)));
-    let f10_10_t1 = w9_5 * v11_4 + v9_5 * w10_5 + (v9_5 * w11_4 + w9_5 * v10_5);
-    let f10_10_4 = wd9_5 + 0.5 * (w10_5 * f10_1_t1 + (f10_7_t3 + 2.0 * f10_1_t11));
+        * (e10_1 * f10_9_1 - e10_0 * f10_9_t2 + e10_2 * f10_9_2 + e10_3 * f10_9_3
+            + e9_5 * f10_9_4 + e10_5 * f10_9_5));
+    let f10_10_0 = f9_1_t6 * w10_5 + f9_1_t6 * w11_4;
+    let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
     let adot10_10 = -(p10_10
-        * (0.5 * (e10_0 * f10_10_t1) + e10_3 * f10_9_1 + e9_5 * f10_10_4
-            + e10_5 * f10_8_0));
+        * (e10_0 * f10_10_0 + e10_3 * f10_9_1 + e9_5 * f10_10_4 + e10_5 * f10_8_0));
     // link 11, upward pass
-    let X11_01 = q11.sin();
-    let X11_00 = q11.cos();
+    let sincos_q11 = arcgen_controller::spatial::sin_cos(q11);
+    let X11_01 = sincos_q11.0;
+    let X11_00 = sincos_q11.1;
     let v11_t1 = qd11 + v10_2;
     let v11_0 = v10_0 * X11_00 + v10_1 * X11_01;
-    let v11_t2 = v10_0 * X11_01;
-    let v11_t3 = v10_1 * X11_00;
-    let v11_2 = v11_t3 - v11_t2;
+    let v11_1 = -v11_t1;
+    let v11_2 = v10_1 * X11_00 - v10_0 * X11_01;
     let v11_3 = v10_3 * X11_00 + v9_5 * X11_01;
-    let v11_t4 = v10_3 * X11_01;
-    let v11_t5 = v9_5 * X11_00;
-    let v11_5 = v11_t5 - v11_t4;
+    let v11_4 = v10_t6 - v10_t5;
+    let v11_5 = v9_5 * X11_00 - v10_3 * X11_01;
     let w11_t1 = qdr11 + w10_2;
     let w11_0 = w10_0 * X11_00 + w10_1 * X11_01;
     let w11_t2 = w10_0 * X11_01;
@@ -1508,7 +1534,7 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let w11_5 = w11_t5 - w11_t4;
     let wd11_t1 = qddr11 + wd10_2;
     let wd11_t2 = wd10_0 + qdr11 * v10_1;
-    let wd11_t3 = wd10_1 + qdr11 * f10_1_t1;
+    let wd11_t3 = wd10_1 + qdr11 * (v10_t2 - v10_t1);
     let wd11_t4 = wd10_3 + qdr11 * v9_5;
     let wd11_t5 = wd9_5 - qdr11 * v10_3;
     let wd11_0 = X11_00 * wd11_t2 + X11_01 * wd11_t3;
@@ -1525,127 +1551,114 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e11_3 = v11_3 - w11_3;
     let e11_4 = v11_4 - w11_4;
     let e11_5 = v11_5 - w11_5;
-    let f11_1_t1 = v11_t2 - v11_t3;
-    let f11_1_t2 = v11_t4 - v11_t5;
-    let f11_1_t3 = w11_t2 - w11_t3;
-    let f11_1_t4 = w11_t4 - w11_t5;
-    let f11_1_t5 = v11_t1 * f11_1_t3;
-    let f11_1_t6 = v11_2 * w11_t1;
-    let f11_1_t7 = v11_0 * w11_2;
-    let f11_1_t8 = v11_2 * w11_0;
-    let f11_1_t9 = f11_1_t7 - f11_1_t8;
-    let f11_1_t10 = v11_0 * w11_t1;
-    let f11_1_t11 = v11_t1 * w11_0;
-    let f11_1_t12 = v11_t1 * f11_1_t4;
-    let f11_1_t13 = w11_4 * v11_2;
-    let f11_1_t14 = f11_1_t13 - f11_1_t12;
-    let f11_1_t15 = v11_4 * f11_1_t3;
-    let f11_1_t16 = v11_0 * w11_5;
-    let f11_1_t17 = v11_3 * w11_2;
-    let f11_1_t18 = v11_5 * w11_0;
-    let f11_1_t19 = f11_1_t7 + f11_1_t8;
-    let f11_1_t20 = f11_1_t10 + f11_1_t11;
-    let f11_1_0 = wd11_0 - 0.5 * (f11_1_t5 + f11_1_t6);
-    let adot11_1_t1 = 0.5 * (e11_1 * f11_1_t19);
-    let adot11_1_t2 = 0.5 * (e11_2 * f11_1_t20);
-    let adot11_1 = -(p11_1 * (e11_0 * f11_1_0 + adot11_1_t1 + adot11_1_t2));
-    let f11_2_t1 = w11_t1 * f11_1_t1;
-    let f11_2_t2 = f11_1_t5 + f11_2_t1;
-    let f11_2_1 = 0.5 * f11_1_t9 - wd11_t1;
-    let adot11_2 = -(p11_2 * (e11_1 * f11_2_1 - 0.5 * (e11_0 * f11_2_t2) - adot11_1_t2));
-    let f11_3_t1 = v11_t1 * w11_2;
-    let f11_3_t2 = f11_1_t6 + f11_3_t1;
-    let f11_3_2 = wd11_2 + 0.5 * (f11_1_t10 - f11_1_t11);
-    let adot11_3 = -(p11_3
-        * (-0.5 * (e11_0 * f11_3_t2) - adot11_1_t1 + e11_2 * f11_3_2));
-    let f11_4_t1 = v11_t1 * w11_t1;
-    let f11_4_t2 = w11_0 * f11_1_t1 + v11_0 * f11_1_t3;
-    let f11_4_t3 = 2.0 * f11_4_t1;
-    let f11_4_t4 = 2.0 * (v11_0 * w11_0);
-    let f11_4_t5 = f11_4_t4 - f11_4_t3;
-    let f11_4_0 = 0.5 * (f11_1_t9 + f11_4_t2) - wd11_t1;
-    let f11_4_1 = wd11_0 - 0.5 * (f11_3_t1 + (f11_1_t5 + 2.0 * f11_1_t6));
-    let adot11_4 = -(p11_4
-        * (e11_0 * f11_4_0 + e11_1 * f11_4_1 + 0.5 * (e11_2 * f11_4_t5)));
-    let f11_5_t1 = 2.0 * (v11_2 * w11_2) - f11_4_t4;
-    let f11_5_0 = wd11_2 - f11_1_t11;
-    let f11_5_2 = wd11_0 + 0.5 * (f11_3_t1 - f11_1_t5);
-    let adot11_5 = -(p11_5
-        * (e11_0 * f11_5_0 + 0.5 * (e11_1 * f11_5_t1) + e11_2 * f11_5_2));
-    let f11_6_t1 = w11_2 * f11_1_t1;
-    let f11_6_t2 = v11_2 * f11_1_t3;
-    let f11_6_t3 = f11_6_t2 + (f11_4_t3 + f11_6_t1);
-    let f11_6_1 = wd11_2 + f11_1_t10;
-    let f11_6_2 = f11_1_t7 - wd11_t1;
-    let adot11_6 = -(p11_6
-        * (0.5 * (e11_0 * f11_6_t3) + e11_1 * f11_6_1 + e11_2 * f11_6_2));
-    let f11_7_t1 = v11_0 * f11_1_t4;
-    let f11_7_t2 = w11_0 * f11_1_t2;
-    let f11_7_t3 = v11_2 * f11_1_t4
-        + (f11_1_t2 * f11_1_t3 + (f11_1_t1 * f11_1_t4 + w11_2 * f11_1_t2));
-    let f11_7_t4 = f11_6_t2 + (f11_6_t1 - f11_4_t3);
-    let f11_7_t5 = 2.0 * f11_1_t17;
-    let f11_7_t6 = wd11_t8 - wd11_t9;
-    let f11_7_t7 = 0.5
-        * (w11_4 * v11_0
-            + (w10_5 * v11_0 + 2.0 * (v11_3 * w11_t1) + 2.0 * (v11_4 * w11_0)));
-    let f11_7_1 = f11_7_t6 - f11_7_t7;
-    let f11_7_2 = wd11_4
-        + 0.5 * (f11_7_t2 + (f11_7_t1 + (f11_1_t16 + f11_7_t5 - f11_1_t18)));
-    let f11_7_5 = wd11_t1 + f11_1_t8;
+    let f11_1_t1 = 0.5 * v11_0;
+    let f11_1_t2 = 0.5 * v11_1;
+    let f11_1_t3 = 0.5 * v11_2;
+    let f11_1_t4 = 0.5 * v11_3;
+    let f11_1_t5 = 0.5 * v11_4;
+    let f11_1_t6 = 0.5 * v11_5;
+    let f11_1_t7 = w11_t2 - w11_t3;
+    let f11_1_t8 = w11_t4 - w11_t5;
+    let f11_1_t9 = f11_1_t2 * f11_1_t7;
+    let f11_1_t10 = w11_t1 * f11_1_t3;
+    let f11_1_t11 = w11_2 * f11_1_t1;
+    let f11_1_t12 = w11_0 * f11_1_t3;
+    let f11_1_t13 = w11_t1 * f11_1_t1;
+    let f11_1_t14 = w11_0 * f11_1_t2;
+    let f11_1_t15 = f11_1_t2 * f11_1_t8;
+    let f11_1_t16 = f11_1_t15 + w11_4 * f11_1_t3;
+    let f11_1_t17 = f11_1_t5 * f11_1_t7;
+    let f11_1_t18 = w11_5 * f11_1_t1;
+    let f11_1_t19 = w11_2 * f11_1_t4;
+    let f11_1_1 = f11_1_t11 + f11_1_t12;
+    let f11_1_2 = f11_1_t13 - f11_1_t14;
+    let f11_1_0 = wd11_0 + (f11_1_t9 - f11_1_t10);
+    let adot11_1_t1 = e11_1 * f11_1_1;
+    let adot11_1 = -(p11_1 * (e11_0 * f11_1_0 + adot11_1_t1 + e11_2 * f11_1_2));
+    let f11_2_0 = f11_1_t9 + f11_1_t10;
+    let f11_2_2 = f11_1_t14 - f11_1_t13;
+    let f11_2_1 = f11_1_t11 - f11_1_t12 - wd11_t1;
+    let adot11_2 = -(p11_2 * (e11_0 * f11_2_0 + e11_1 * f11_2_1 + e11_2 * f11_2_2));
+    let f11_3_t1 = w11_2 * f11_1_t2;
+    let f11_3_0 = f11_3_t1 - f11_1_t10;
+    let f11_3_2 = wd11_2 + (f11_1_t13 + f11_1_t14);
+    let adot11_3 = -(p11_3 * (e11_0 * f11_3_0 - adot11_1_t1 + e11_2 * f11_3_2));
+    let f11_4_t1 = w11_t1 * f11_1_t2;
+    let f11_4_t2 = w11_0 * f11_1_t1;
+    let f11_4_t3 = f11_1_t1 * f11_1_t7;
+    let f11_4_t4 = 2.0 * f11_4_t1;
+    let f11_4_t5 = 2.0 * f11_4_t2;
+    let f11_4_2 = f11_4_t4 + f11_4_t5;
+    let f11_4_t6 = 2.0 * f11_1_t12;
+    let f11_4_t7 = 2.0 * f11_1_t10;
+    let f11_4_0 = f11_4_t3 + (f11_1_t11 - f11_4_t6) - wd11_t1;
+    let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t9 - f11_4_t7));
+    let adot11_4 = -(p11_4 * (e11_0 * f11_4_0 + e11_1 * f11_4_1 + e11_2 * f11_4_2));
+    let f11_5_t1 = w11_2 * f11_1_t3;
+    let f11_5_1 = 2.0 * f11_5_t1 - f11_4_t5;
+    let f11_5_0 = wd11_2 + 2.0 * f11_1_t14;
+    let f11_5_2 = wd11_0 + (f11_1_t9 - f11_3_t1);
+    let adot11_5 = -(p11_5 * (e11_0 * f11_5_0 + e11_1 * f11_5_1 + e11_2 * f11_5_2));
+    let f11_6_t1 = f11_1_t3 * f11_1_t7;
+    let f11_6_0 = f11_6_t1 + (-2.0 * f11_4_t1 - f11_5_t1);
+    let f11_6_t2 = 2.0 * f11_1_t13;
+    let f11_6_1 = wd11_2 + f11_6_t2;
+    let f11_6_2 = 2.0 * f11_1_t11 - wd11_t1;
+    let adot11_6 = -(p11_6 * (e11_0 * f11_6_0 + e11_1 * f11_6_1 + e11_2 * f11_6_2));
+    let f11_7_t1 = f11_1_t1 * f11_1_t8;
+    let f11_8_1 = w11_2 * f11_1_t6 + f11_1_t6 * f11_1_t7;
+    let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
+    let f11_7_t2 = w11_4 * f11_1_t1
+        + (w10_5 * f11_1_t1 + 2.0 * (w11_t1 * f11_1_t4) + 2.0 * (w11_0 * f11_1_t5));
+    let f11_7_t3 = 2.0 * f11_1_t19;
+    let f11_7_t4 = 2.0 * (w11_0 * f11_1_t6);
+    let f11_7_t5 = wd11_t8 - wd11_t9;
+    let f11_7_1 = f11_7_t5 - f11_7_t2;
+    let f11_7_2 = wd11_4 + (f11_7_t1 + (f11_1_t18 + f11_7_t3 - f11_7_t4));
+    let f11_7_5 = wd11_t1 + f11_4_t6;
     let adot11_7 = -(p11_7
-        * (0.5 * (e11_0 * f11_7_t3) + e11_1 * f11_7_1 + e11_2 * f11_7_2
-            + 0.5 * (e11_3 * f11_7_t4) + e11_4 * f11_5_0 + e11_5 * f11_7_5));
-    let f11_8_t1 = v11_t1 * w11_5;
-    let f11_8_t2 = w11_5 * f11_1_t1
-        + (v11_5 * w11_2 + (v11_2 * w11_5 + v11_5 * f11_1_t3));
-    let f11_8_t3 = f11_6_t2 + (f11_6_t1 - f11_4_t4);
-    let f11_8_t4 = 2.0 * (v11_5 * w11_t1);
-    let f11_8_0 = wd11_5 + f11_7_t7;
-    let f11_8_2 = 0.5
-        * (w10_5 * f11_1_t1
-            + (v10_5 * f11_1_t3
-                + (f11_8_t1 + (f11_1_t12 - f11_1_t13 - f11_1_t15 + f11_8_t4)))) - wd11_3;
-    let f11_8_3 = wd11_t6 - wd11_t7 - f11_1_t10;
-    let f11_8_5 = wd11_0 + 0.5 * (f11_2_t1 - f11_1_t6);
+        * (e11_1 * f11_7_1 - e11_0 * f11_8_1 + e11_2 * f11_7_2 + e11_3 * f11_7_3
+            + e11_4 * f11_5_0 + e11_5 * f11_7_5));
+    let f11_8_t1 = w11_5 * f11_1_t2;
+    let f11_8_t2 = w10_5 * f11_1_t3;
+    let f11_8_4 = f11_6_t1 + (-2.0 * f11_4_t2 - f11_5_t1);
+    let f11_8_t3 = 2.0 * f11_1_t17;
+    let f11_8_t4 = 2.0 * (w11_t1 * f11_1_t6);
+    let f11_8_0 = wd11_5 + f11_7_t2;
+    let f11_8_2 = f11_8_t4 - (f11_1_t16 + f11_8_t3) - f11_8_t1 - f11_8_t2 - wd11_3;
+    let f11_8_3 = wd11_t6 - wd11_t7 - f11_6_t2;
+    let f11_8_5 = wd11_0 - f11_4_t7;
     let adot11_8 = -(p11_8
-        * (e11_0 * f11_8_0 + 0.5 * (e11_1 * f11_8_t2) + e11_2 * f11_8_2 + e11_3 * f11_8_3
-            + 0.5 * (e11_4 * f11_8_t3) + e11_5 * f11_8_5));
-    let f11_9_t1 = -2.0 * f11_4_t1 - f11_4_t4;
+        * (e11_0 * f11_8_0 + e11_1 * f11_8_1 + e11_2 * f11_8_2 + e11_3 * f11_8_3
+            + e11_4 * f11_8_4 + e11_5 * f11_8_5));
+    let f11_9_5 = f11_4_t4 - f11_4_t5;
     let f11_9_0 = wd10_5
-        + 0.5
-            * (w11_3 * f11_1_t1 - f11_7_t2 + (v11_3 * f11_1_t3 - f11_7_t1)
-                + (f11_1_t18 - (f11_1_t16 - v11_2 * w11_3 + f11_1_t17)));
+        + (f11_1_t4 * f11_1_t7 + (f11_7_t4 - (f11_1_t18 + f11_1_t19) - f11_7_t1));
     let f11_9_1 = wd11_3
-        + 0.5
-            * (v10_5 * w11_2
-                + (w10_5 * v11_2 + (f11_1_t14 + f11_1_t15 - f11_8_t4 - f11_8_t1)));
-    let f11_9_3 = 0.5 * (f11_1_t9 - f11_4_t2) - wd11_t1;
-    let f11_9_4 = 0.5 * (f11_1_t5 - f11_3_t1) - wd11_0;
+        + (f11_8_t2 + (f11_8_t1 + (f11_1_t16 + f11_1_t17 - f11_8_t4))
+            - w11_2 * f11_1_t5);
+    let f11_9_3 = f11_1_t11 - f11_4_t3 - wd11_t1;
+    let f11_9_4 = f11_3_t1 - f11_1_t9 - wd11_0;
     let adot11_9 = -(p11_9
         * (e11_0 * f11_9_0 + e11_1 * f11_9_1 + e11_3 * f11_9_3 + e11_4 * f11_9_4
-            + 0.5 * (e11_5 * f11_9_t1)));
-    let f11_10_t1 = w11_4 * f11_1_t2 + v11_4 * w11_5
-        + (v11_4 * f11_1_t4 + w11_4 * v11_5);
-    let f11_10_t2 = v10_5 * w11_3 + w11_4 * v11_3 + (w10_5 * v11_3 + v11_4 * w11_3);
-    let f11_10_3 = wd11_3
-        + 0.5 * (w11_4 * f11_1_t1 + (f11_1_t14 + 2.0 * f11_1_t15 - f11_8_t4 - f11_8_t1));
-    let f11_10_4 = wd11_4 + 0.5 * (f11_7_t5 - 2.0 * f11_1_t18);
+            + e11_5 * f11_9_5));
+    let f11_10_0 = w11_5 * f11_1_t5 + f11_1_t5 * f11_1_t8;
+    let f11_10_2 = w11_4 * f11_1_t4 + w10_5 * f11_1_t4;
+    let f11_10_3 = wd11_3 + (f11_8_t1 + (f11_1_t15 + f11_8_t3 - f11_8_t4));
+    let f11_10_4 = wd11_4 + (f11_7_t3 - f11_7_t4);
     let adot11_10 = -(p11_10
-        * (0.5 * (e11_0 * f11_10_t1) + 0.5 * (e11_2 * f11_10_t2) + e11_3 * f11_10_3
-            + e11_4 * f11_10_4 + e11_5 * f11_8_0));
+        * (e11_0 * f11_10_0 + e11_2 * f11_10_2 + e11_3 * f11_10_3 + e11_4 * f11_10_4
+            + e11_5 * f11_8_0));
     // link 12, upward pass
-    let X12_01 = q12.sin();
-    let X12_00 = q12.cos();
+    let sincos_q12 = arcgen_controller::spatial::sin_cos(q12);
+    let X12_01 = sincos_q12.0;
+    let X12_00 = sincos_q12.1;
     let v12_2 = qd12 + v11_2;
-    let v12_t1 = v11_0 * X12_00;
-    let v12_t2 = v11_t1 * X12_01;
-    let v12_0 = v12_t1 - v12_t2;
-    let v12_t3 = v11_0 * X12_01 + v11_t1 * X12_00;
+    let v12_0 = v11_0 * X12_00 - v11_t1 * X12_01;
+    let v12_t1 = v11_0 * X12_01 + v11_t1 * X12_00;
+    let v12_1 = -v12_t1;
     let v12_3 = v11_3 * X12_00 + v11_4 * X12_01;
-    let v12_t4 = v11_3 * X12_01;
-    let v12_t5 = v11_4 * X12_00;
-    let v12_4 = v12_t5 - v12_t4;
+    let v12_4 = v11_4 * X12_00 - v11_3 * X12_01;
     let w12_2 = qdr12 + w11_2;
     let w12_t1 = w11_0 * X12_00;
     let w12_t2 = w11_t1 * X12_01;
@@ -1669,165 +1682,148 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let wd12_t9 = X12_00 * wd12_t4;
     let wd12_4 = wd12_t9 - wd12_t8;
     let e12_0 = v12_0 - w12_0;
-    let e12_1 = w12_t3 - v12_t3;
+    let e12_1 = w12_t3 - v12_t1;
     let e12_2 = v12_2 - w12_2;
     let e12_3 = v12_3 - w12_3;
     let e12_4 = v12_4 - w12_4;
-    let f12_1_t1 = v12_t2 - v12_t1;
-    let f12_1_t2 = v12_t4 - v12_t5;
-    let f12_1_t3 = w12_t2 - w12_t1;
-    let f12_1_t4 = w12_t4 - w12_t5;
-    let f12_1_t5 = v12_t3 * w12_2;
-    let f12_1_t6 = v12_2 * w12_t3;
-    let f12_1_t7 = v12_0 * w12_2;
-    let f12_1_t8 = v12_2 * f12_1_t3;
-    let f12_1_t9 = v12_0 * w12_t3;
-    let f12_1_t10 = v12_t3 * w12_0;
-    let f12_1_t11 = f12_1_t9 - f12_1_t10;
-    let f12_1_t12 = f11_1_t4 * v12_t3;
-    let f12_1_t13 = v12_2 * w12_4;
-    let f12_1_t14 = v12_4 * w12_2;
-    let f12_1_t15 = v11_5 * f12_1_t3;
-    let f12_1_t16 = v12_4 * w12_0;
-    let f12_1_t17 = v12_2 * w12_0;
-    let f12_1_t18 = f12_1_t7 + f12_1_t17;
-    let f12_1_t19 = f12_1_t9 + f12_1_t10;
-    let f12_1_0 = wd12_0 + 0.5 * (f12_1_t5 - f12_1_t6);
-    let adot12_1_t1 = 0.5 * (e12_2 * f12_1_t19);
-    let adot12_1 = -(p12_1
-        * (e12_0 * f12_1_0 + 0.5 * (e12_1 * f12_1_t18) + adot12_1_t1));
-    let f12_2_t1 = f12_1_t5 + f12_1_t6;
-    let f12_2_1 = 0.5 * (f12_1_t7 + f12_1_t8) - wd12_t7;
-    let adot12_2_t1 = 0.5 * (e12_0 * f12_2_t1);
-    let adot12_2 = -(p12_2 * (adot12_2_t1 + e12_1 * f12_2_1 - adot12_1_t1));
-    let f12_3_t1 = w12_2 * f12_1_t1;
-    let f12_3_t2 = f12_1_t8 + f12_3_t1;
-    let f12_3_2 = wd12_2 + 0.5 * f12_1_t11;
-    let adot12_3 = -(p12_3 * (0.5 * (e12_1 * f12_3_t2) - adot12_2_t1 + e12_2 * f12_3_2));
-    let f12_4_t1 = v12_t3 * w12_t3;
-    let f12_4_t2 = 2.0 * f12_4_t1;
-    let f12_4_t3 = 2.0 * (v12_0 * w12_0) - f12_4_t2;
-    let f12_4_0 = 0.5 * (f12_1_t8 - f12_1_t17) - wd12_t7;
-    let f12_4_1 = wd12_0 - f12_1_t6;
-    let adot12_4 = -(p12_4
-        * (e12_0 * f12_4_0 + e12_1 * f12_4_1 + 0.5 * (e12_2 * f12_4_t3)));
-    let f12_5_t1 = w12_0 * f12_1_t1;
-    let f12_5_t2 = v12_0 * f12_1_t3;
-    let f12_5_t3 = 2.0 * (v12_2 * w12_2);
-    let f12_5_t4 = f12_5_t2 + (f12_5_t1 + f12_5_t3);
-    let f12_5_0 = wd12_2 - f12_1_t10;
-    let f12_5_2 = wd12_0 + f12_1_t5;
-    let adot12_5 = -(p12_5
-        * (e12_0 * f12_5_0 + 0.5 * (e12_1 * f12_5_t4) + e12_2 * f12_5_2));
-    let f12_6_t1 = f12_4_t2 - f12_5_t3;
-    let f12_6_t2 = w12_t3 * f12_1_t1 + v12_t3 * f12_1_t3;
-    let f12_6_1 = wd12_2 + 0.5 * (f12_1_t11 - f12_6_t2);
-    let f12_6_2 = 0.5 * (f12_1_t17 + (f12_1_t8 + 2.0 * f12_1_t7)) - wd12_t7;
-    let adot12_6 = -(p12_6
-        * (0.5 * (e12_0 * f12_6_t1) + e12_1 * f12_6_1 + e12_2 * f12_6_2));
-    let f12_7_t1 = -2.0 * f12_4_t1 - f12_5_t3;
-    let f12_7_t2 = v12_0 * f12_1_t4 + 2.0 * (v12_3 * w12_t3);
-    let f12_7_t3 = w11_5 * v12_0 + 2.0 * (v12_3 * w12_2);
-    let f12_7_t4 = f12_1_t15 + f12_7_t3;
-    let f12_7_1 = f11_7_t6
-        + 0.5 * (v12_4 * f12_1_t3 + (w12_4 * f12_1_t1 - (f12_1_t16 + f12_7_t2)));
-    let f12_7_2 = wd12_4 + 0.5 * (f11_1_t2 * w12_0 + (f11_1_t4 * v12_0 + f12_7_t4));
-    let f12_7_4 = wd12_2 + 0.5 * (f12_1_t11 + f12_6_t2);
-    let f12_7_5 = wd12_t7 + 0.5 * (f12_1_t17 - f12_1_t8);
+    let f12_1_t1 = 0.5 * v12_0;
+    let f12_1_t2 = 0.5 * v12_1;
+    let f12_1_t3 = 0.5 * v12_2;
+    let f12_1_t4 = 0.5 * v12_3;
+    let f12_1_t5 = 0.5 * v12_4;
+    let f12_1_t6 = w12_t2 - w12_t1;
+    let f12_1_t7 = w12_t4 - w12_t5;
+    let f12_1_t8 = w12_2 * f12_1_t2;
+    let f12_1_t9 = w12_t3 * f12_1_t3;
+    let f12_1_t10 = w12_2 * f12_1_t1;
+    let f12_1_t11 = f12_1_t3 * f12_1_t6;
+    let f12_1_t12 = w12_t3 * f12_1_t1;
+    let f12_1_t13 = w12_0 * f12_1_t2;
+    let f12_1_t14 = f11_1_t8 * f12_1_t2;
+    let f12_1_t15 = f12_1_t14 + w12_4 * f12_1_t3;
+    let f12_1_t16 = f11_1_t6 * f12_1_t6;
+    let f12_1_t17 = w12_0 * f12_1_t5;
+    let f12_1_t18 = w12_0 * f12_1_t3;
+    let f12_1_1 = f12_1_t10 + f12_1_t18;
+    let f12_1_2 = f12_1_t12 - f12_1_t13;
+    let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
+    let adot12_1 = -(p12_1 * (e12_0 * f12_1_0 + e12_1 * f12_1_1 + e12_2 * f12_1_2));
+    let f12_2_0 = f12_1_t9 - f12_1_t8;
+    let f12_2_2 = f12_1_t13 - f12_1_t12;
+    let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
+    let adot12_2 = -(p12_2 * (e12_0 * f12_2_0 + e12_1 * f12_2_1 + e12_2 * f12_2_2));
+    let f12_3_0 = f12_1_t8 - f12_1_t9;
+    let f12_3_1 = f12_1_t11 - f12_1_t10;
+    let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
+    let adot12_3 = -(p12_3 * (e12_0 * f12_3_0 + e12_1 * f12_3_1 + e12_2 * f12_3_2));
+    let f12_4_t1 = w12_t3 * f12_1_t2;
+    let f12_4_t2 = w12_0 * f12_1_t1;
+    let f12_4_t3 = 2.0 * f12_4_t1;
+    let f12_4_2 = f12_4_t3 + 2.0 * f12_4_t2;
+    let f12_4_0 = f12_1_t11 - f12_1_t18 - wd12_t7;
+    let f12_4_1 = wd12_0 - 2.0 * f12_1_t9;
+    let adot12_4 = -(p12_4 * (e12_0 * f12_4_0 + e12_1 * f12_4_1 + e12_2 * f12_4_2));
+    let f12_5_t1 = f12_1_t1 * f12_1_t6;
+    let f12_5_t2 = 2.0 * (w12_2 * f12_1_t3);
+    let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
+    let f12_5_t3 = 2.0 * f12_1_t8;
+    let f12_5_0 = wd12_2 + 2.0 * f12_1_t13;
+    let f12_5_2 = wd12_0 - f12_5_t3;
+    let adot12_5 = -(p12_5 * (e12_0 * f12_5_0 + e12_1 * f12_5_1 + e12_2 * f12_5_2));
+    let f12_6_t1 = f12_1_t2 * f12_1_t6;
+    let f12_6_0 = -2.0 * f12_4_t1 - f12_5_t2;
+    let f12_6_t2 = 2.0 * f12_1_t12;
+    let f12_6_t3 = 2.0 * f12_1_t10;
+    let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
+    let f12_6_2 = f12_1_t18 + (f12_1_t11 + f12_6_t3) - wd12_t7;
+    let adot12_6 = -(p12_6 * (e12_0 * f12_6_0 + e12_1 * f12_6_1 + e12_2 * f12_6_2));
+    let f12_7_t1 = w12_4 * f12_1_t1;
+    let f12_7_t2 = f11_1_t8 * f12_1_t1;
+    let f12_7_3 = f12_4_t3 - f12_5_t2;
+    let f12_7_t3 = f12_1_t1 * f12_1_t7 + 2.0 * (w12_t3 * f12_1_t4);
+    let f12_7_t4 = 2.0 * (w12_2 * f12_1_t4);
+    let f12_7_t5 = w11_5 * f12_1_t1 + f12_7_t4;
+    let f12_7_1 = f11_7_t5 + (f12_1_t5 * f12_1_t6 - (f12_7_t1 + (f12_1_t17 + f12_7_t3)));
+    let f12_7_2 = wd12_4 + (f12_7_t2 + (f12_1_t16 + f12_7_t5) - f11_1_t6 * w12_0);
+    let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
+    let f12_7_5 = wd12_t7 + (f12_1_t18 - f12_1_t11);
     let adot12_7 = -(p12_7
-        * (e12_1 * f12_7_1 + e12_2 * f12_7_2 + 0.5 * (e12_3 * f12_7_t1) + e12_4 * f12_7_4
+        * (e12_1 * f12_7_1 + e12_2 * f12_7_2 + e12_3 * f12_7_3 + e12_4 * f12_7_4
             + e11_5 * f12_7_5));
-    let f12_8_t1 = w11_5 * v12_t3;
-    let f12_8_t2 = w12_2 * f12_1_t2;
-    let f12_8_t3 = v12_2 * f12_1_t4;
-    let f12_8_t4 = v12_0 * w12_3
-        + (v12_3 * f12_1_t3 + (w12_3 * f12_1_t1 + v12_3 * w12_0));
-    let f12_8_t5 = f12_5_t2 + (f12_5_t1 - f12_5_t3);
-    let f12_8_t6 = 2.0 * (v11_5 * w12_t3);
-    let f12_8_0 = wd11_5 + 0.5 * (v12_0 * w12_4 + (f12_7_t2 + 2.0 * f12_1_t16));
-    let f12_8_2 = 0.5
-        * (f12_8_t1 + (f12_1_t14 + (f12_1_t12 - f12_1_t13) + f12_8_t6) - f12_8_t2
-            - f12_8_t3) - wd12_3;
-    let f12_8_t7 = wd12_2 + f12_1_t9;
+    let f12_8_t1 = w11_5 * f12_1_t2;
+    let f12_8_t2 = f12_1_t3 * f12_1_t7;
+    let f12_9_2 = w12_0 * f12_1_t4 + f12_1_t4 * f12_1_t6;
+    let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
+    let f12_8_t3 = 2.0 * (w12_2 * f12_1_t5);
+    let f12_8_t4 = 2.0 * (f11_1_t6 * w12_t3);
+    let f12_8_0 = wd11_5 + (f12_7_t1 + (f12_7_t3 + 2.0 * f12_1_t17));
+    let f12_8_2 = f12_8_t3 - f12_1_t15 + f12_8_t4 - f12_8_t1 - f12_8_t2 - wd12_3;
+    let f12_8_t5 = wd12_2 + f12_6_t2;
     let adot12_8 = -(p12_8
-        * (e12_0 * f12_8_0 - 0.5 * (e12_1 * f12_8_t4) + e12_2 * f12_8_2
-            - e12_3 * f12_8_t7 + 0.5 * (e12_4 * f12_8_t5) + e11_5 * f12_4_1));
-    let f12_9_t1 = f12_5_t2 + (f12_5_t1 - f12_4_t2);
-    let f12_9_0 = wd12_t8 - wd12_t9
-        + 0.5 * (f11_1_t4 * f12_1_t1 + (f11_1_t2 * f12_1_t3 - f12_7_t4));
-    let f12_9_1 = wd12_3
-        + 0.5
-            * (f12_8_t3
-                + (f12_8_t2
-                    + (f12_1_t13 - f12_1_t12 - f12_1_t14 - f12_8_t6 - f12_8_t1)));
-    let f12_9_3 = 0.5 * (f12_1_t7 - f12_3_t1) - wd12_t7;
-    let f12_9_4 = wd12_t6 - wd12_t5 - f12_1_t5;
+        * (e12_0 * f12_8_0 - e12_1 * f12_9_2 + e12_2 * f12_8_2 - e12_3 * f12_8_t5
+            + e12_4 * f12_8_4 + e11_5 * f12_4_1));
+    let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
+    let f12_9_t1 = 2.0 * f12_1_t16;
+    let f12_9_0 = wd12_t8 - wd12_t9 - (f12_7_t2 + (f12_7_t5 + f12_9_t1));
+    let f12_9_1 = wd12_3 + (f12_8_t2 + (f12_8_t1 + (f12_1_t15 - f12_8_t3 - f12_8_t4)));
+    let f12_9_3 = f12_6_t3 - wd12_t7;
+    let f12_9_4 = f12_5_t3 + (wd12_t6 - wd12_t5);
     let adot12_9 = -(p12_9
-        * (e12_0 * f12_9_0 + e12_1 * f12_9_1 + 0.5 * (e12_2 * f12_8_t4) + e12_3 * f12_9_3
-            + e12_4 * f12_9_4 + 0.5 * (e11_5 * f12_9_t1)));
-    let f12_10_t1 = f11_1_t2 * w12_4 + w11_5 * v12_4
-        + (f11_1_t4 * v12_4 + v11_5 * w12_4);
-    let f12_10_t2 = w12_3 * f12_1_t2 + v12_3 * w12_4
-        + (v12_3 * f12_1_t4 + v12_4 * w12_3);
-    let f12_10_3 = wd12_3
-        - 0.5 * (f12_8_t1 + (f12_8_t6 + (f12_1_t12 + 2.0 * f12_1_t14)));
-    let f12_10_4 = wd12_4 + 0.5 * (w11_5 * f12_1_t1 + (f12_7_t3 + 2.0 * f12_1_t15));
+        * (e12_0 * f12_9_0 + e12_1 * f12_9_1 + e12_2 * f12_9_2 + e12_3 * f12_9_3
+            + e12_4 * f12_9_4 + e11_5 * f12_9_5));
+    let f12_10_0 = w11_5 * f12_1_t5 + f11_1_t8 * f12_1_t5;
+    let f12_10_2 = w12_4 * f12_1_t4 + f12_1_t4 * f12_1_t7;
+    let f12_10_3 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t3 - f12_8_t4));
+    let f12_10_4 = wd12_4 + (f12_7_t4 + f12_9_t1);
     let adot12_10 = -(p12_10
-        * (0.5 * (e12_0 * f12_10_t1) + 0.5 * (e12_2 * f12_10_t2) + e12_3 * f12_10_3
-            + e12_4 * f12_10_4 + e11_5 * f12_8_0));
+        * (e12_0 * f12_10_0 + e12_2 * f12_10_2 + e12_3 * f12_10_3 + e12_4 * f12_10_4
+            + e11_5 * f12_8_0));
     // link 12, downward pass
-    let F12_1 = 0.5 * (a12_1 * f12_1_t18) + a12_2 * f12_2_1 + 0.5 * (a12_3 * f12_3_t2)
-        + a12_4 * f12_4_1 + 0.5 * (a12_5 * f12_5_t4) + a12_6 * f12_6_1 + a12_7 * f12_7_1
-        - 0.5 * (a12_8 * f12_8_t4) + a12_9 * f12_9_1;
-    let F12_0 = a12_1 * f12_1_0 + 0.5 * (a12_2 * f12_2_t1) - 0.5 * (a12_3 * f12_2_t1)
-        + a12_4 * f12_4_0 + a12_5 * f12_5_0 + 0.5 * (a12_6 * f12_6_t1) + a12_8 * f12_8_0
-        + a12_9 * f12_9_0 + 0.5 * (a12_10 * f12_10_t1);
-    let F12_2 = 0.5 * (a12_1 * f12_1_t19) - 0.5 * (a12_2 * f12_1_t19) + a12_3 * f12_3_2
-        + 0.5 * (a12_4 * f12_4_t3) + a12_5 * f12_5_2 + a12_6 * f12_6_2 + a12_7 * f12_7_2
-        + a12_8 * f12_8_2 + 0.5 * (a12_9 * f12_8_t4) + 0.5 * (a12_10 * f12_10_t2);
-    let F12_3 = 0.5 * (a12_7 * f12_7_t1) - a12_8 * f12_8_t7 + a12_9 * f12_9_3
-        + a12_10 * f12_10_3;
-    let F12_4 = a12_7 * f12_7_4 + 0.5 * (a12_8 * f12_8_t5) + a12_9 * f12_9_4
-        + a12_10 * f12_10_4;
-    let F12_5 = a12_7 * f12_7_5 + a12_8 * f12_4_1 + 0.5 * (a12_9 * f12_9_t1)
-        + a12_10 * f12_8_0;
+    let F12_1 = a12_1 * f12_1_1 + a12_2 * f12_2_1 + a12_3 * f12_3_1 + a12_4 * f12_4_1
+        + a12_5 * f12_5_1 + a12_6 * f12_6_1 + a12_7 * f12_7_1 - a12_8 * f12_9_2
+        + a12_9 * f12_9_1;
+    let F12_0 = a12_1 * f12_1_0 + a12_2 * f12_2_0 + a12_3 * f12_3_0 + a12_4 * f12_4_0
+        + a12_5 * f12_5_0 + a12_6 * f12_6_0 + a12_8 * f12_8_0 + a12_9 * f12_9_0
+        + a12_10 * f12_10_0;
+    let F12_2 = a12_1 * f12_1_2 + a12_2 * f12_2_2 + a12_3 * f12_3_2 + a12_4 * f12_4_2
+        + a12_5 * f12_5_2 + a12_6 * f12_6_2 + a12_7 * f12_7_2 + a12_8 * f12_8_2
+        + a12_9 * f12_9_2 + a12_10 * f12_10_2;
+    let F12_3 = a12_7 * f12_7_3 - a12_8 * f12_8_t5 + a12_9 * f12_9_3 + a12_10 * f12_10_3;
+    let F12_4 = a12_7 * f12_7_4 + a12_8 * f12_8_4 + a12_9 * f12_9_4 + a12_10 * f12_10_4;
+    let F12_5 = a12_7 * f12_7_5 + a12_8 * f12_4_1 + a12_9 * f12_9_5 + a12_10 * f12_8_0;
     let tau12 = F12_2 - kd12 * s12;
     // link 11, downward pass
-    let F11_1 = X12_01 * F12_0 + X12_00 * F12_1 + 0.5 * (a11_1 * f11_1_t19)
-        + a11_2 * f11_2_1 - 0.5 * (a11_3 * f11_1_t19) + a11_4 * f11_4_1
-        + 0.5 * (a11_5 * f11_5_t1) + a11_6 * f11_6_1 + a11_7 * f11_7_1
-        + 0.5 * (a11_8 * f11_8_t2) + a11_9 * f11_9_1;
-    let F11_0 = X12_00 * F12_0 - X12_01 * F12_1 + a11_1 * f11_1_0
-        - 0.5 * (a11_2 * f11_2_t2) - 0.5 * (a11_3 * f11_3_t2) + a11_4 * f11_4_0
-        + a11_5 * f11_5_0 + 0.5 * (a11_6 * f11_6_t3) + 0.5 * (a11_7 * f11_7_t3)
-        + a11_8 * f11_8_0 + a11_9 * f11_9_0 + 0.5 * (a11_10 * f11_10_t1);
-    let F11_2 = F12_2 + 0.5 * (a11_1 * f11_1_t20) - 0.5 * (a11_2 * f11_1_t20)
-        + a11_3 * f11_3_2 + 0.5 * (a11_4 * f11_4_t5) + a11_5 * f11_5_2 + a11_6 * f11_6_2
-        + a11_7 * f11_7_2 + a11_8 * f11_8_2 + 0.5 * (a11_10 * f11_10_t2);
-    let F11_3 = X12_00 * F12_3 - X12_01 * F12_4 + 0.5 * (a11_7 * f11_7_t4)
-        + a11_8 * f11_8_3 + a11_9 * f11_9_3 + a11_10 * f11_10_3;
-    let F11_4 = X12_01 * F12_3 + X12_00 * F12_4 + a11_7 * f11_5_0
-        + 0.5 * (a11_8 * f11_8_t3) + a11_9 * f11_9_4 + a11_10 * f11_10_4;
-    let F11_5 = F12_5 + a11_7 * f11_7_5 + a11_8 * f11_8_5 + 0.5 * (a11_9 * f11_9_t1)
+    let F11_1 = X12_01 * F12_0 + X12_00 * F12_1 + a11_1 * f11_1_1 + a11_2 * f11_2_1
+        - a11_3 * f11_1_1 + a11_4 * f11_4_1 + a11_5 * f11_5_1 + a11_6 * f11_6_1
+        + a11_7 * f11_7_1 + a11_8 * f11_8_1 + a11_9 * f11_9_1;
+    let F11_0 = X12_00 * F12_0 - X12_01 * F12_1 + a11_1 * f11_1_0 + a11_2 * f11_2_0
+        + a11_3 * f11_3_0 + a11_4 * f11_4_0 + a11_5 * f11_5_0 + a11_6 * f11_6_0
+        - a11_7 * f11_8_1 + a11_8 * f11_8_0 + a11_9 * f11_9_0 + a11_10 * f11_10_0;
+    let F11_2 = F12_2 + a11_1 * f11_1_2 + a11_2 * f11_2_2 + a11_3 * f11_3_2
+        + a11_4 * f11_4_2 + a11_5 * f11_5_2 + a11_6 * f11_6_2 + a11_7 * f11_7_2
+        + a11_8 * f11_8_2 + a11_10 * f11_10_2;
+    let F11_3 = X12_00 * F12_3 - X12_01 * F12_4 + a11_7 * f11_7_3 + a11_8 * f11_8_3
+        + a11_9 * f11_9_3 + a11_10 * f11_10_3;
+    let F11_4 = X12_01 * F12_3 + X12_00 * F12_4 + a11_7 * f11_5_0 + a11_8 * f11_8_4
+        + a11_9 * f11_9_4 + a11_10 * f11_10_4;
+    let F11_5 = F12_5 + a11_7 * f11_7_5 + a11_8 * f11_8_5 + a11_9 * f11_9_5
         + a11_10 * f11_8_0;
     let tau11 = -(F11_1 + kd11 * s11);
     // link 10, downward pass
-    let F10_1 = X11_01 * F11_0 + X11_00 * F11_2 + 0.5 * (a10_1 * f10_1_t14)
-        + a10_2 * f10_2_1 + 0.5 * (a10_3 * f10_3_t2) + a10_4 * f10_4_1
-        + 0.5 * (a10_5 * f10_5_t4) + a10_6 * f10_6_1 + a10_7 * f10_7_1
-        - 0.5 * (a10_8 * f10_8_t2) + a10_9 * f10_9_1;
-    let F10_2 = 0.5 * (a10_2 * f10_1_t15) - (F11_1 + 0.5 * (a10_1 * f10_1_t15))
-        + a10_3 * f10_3_2 + 0.5 * (a10_4 * f10_4_t3) + a10_5 * f10_5_2 + a10_6 * f10_6_2
-        + a10_7 * f10_7_2 + a10_8 * f10_8_2 + 0.5 * (a10_9 * f10_8_t2);
-    let F10_0 = X11_00 * F11_0 - X11_01 * F11_2 + a10_1 * f10_1_0
-        - 0.5 * (a10_2 * f10_2_t1) + 0.5 * (a10_3 * f10_2_t1) + a10_4 * f10_4_0
-        + a10_5 * f10_5_0 + 0.5 * (a10_6 * f10_6_t1) + a10_8 * f10_8_0 + a10_9 * f10_9_0
-        + 0.5 * (a10_10 * f10_10_t1);
-    let F10_3 = X11_00 * F11_3 - X11_01 * F11_5 + 0.5 * (a10_7 * f10_7_t1)
-        + a10_8 * f10_8_3 + a10_9 * f10_9_3 + a10_10 * f10_9_1;
-    let F10_4 = X11_01 * F11_3 + X11_00 * F11_5 + a10_7 * f10_7_4
-        + 0.5 * (a10_8 * f10_8_t3) + a10_9 * f10_9_4 + a10_10 * f10_10_4;
-    let F10_5 = a10_7 * f10_7_5 - F11_4 + a10_8 * f10_4_1 + 0.5 * (a10_9 * f10_9_t1)
+    let F10_1 = X11_01 * F11_0 + X11_00 * F11_2 + a10_1 * f10_1_1 + a10_2 * f10_2_1
+        + a10_3 * f10_3_1 + a10_4 * f10_4_1 + a10_5 * f10_5_1 + a10_6 * f10_6_1
+        + a10_7 * f10_7_1 - a10_8 * f10_9_2 + a10_9 * f10_9_1;
+    let F10_2 = a10_2 * f10_2_2 - (F11_1 + a10_1 * f10_2_2) + a10_3 * f10_3_2
+        + a10_4 * f10_4_2 + a10_5 * f10_5_2 + a10_6 * f10_6_2 + a10_7 * f10_7_2
+        + a10_8 * f10_8_2 + a10_9 * f10_9_2;
+    let F10_0 = X11_00 * F11_0 - X11_01 * F11_2 + a10_1 * f10_1_0 - a10_2 * f10_3_0
+        + a10_3 * f10_3_0 + a10_4 * f10_4_0 + a10_5 * f10_5_0 + a10_6 * f10_6_0
+        + a10_8 * f10_8_0 - a10_9 * f10_9_t2 + a10_10 * f10_10_0;
+    let F10_3 = X11_00 * F11_3 - X11_01 * F11_5 + a10_7 * f10_7_3 + a10_8 * f10_8_3
+        + a10_9 * f10_9_3 + a10_10 * f10_9_1;
+    let F10_4 = X11_01 * F11_3 + X11_00 * F11_5 + a10_7 * f10_7_4 + a10_8 * f10_8_4
+        + a10_9 * f10_9_4 + a10_10 * f10_10_4;
+    let F10_5 = a10_7 * f10_7_5 - F11_4 + a10_8 * f10_4_1 + a10_9 * f10_9_5
         + a10_10 * f10_8_0;
     let tau10_t1 = X10_01 * F10_3;
     let tau10_t2 = X10_00 * F10_5;
@@ -1836,22 +1832,19 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let tau10 = F10_1 - kd10 * s10;
     // link 9, downward pass
     let F9_0 = X10_00 * F10_0 + X10_01 * F10_2 - 0.4318 * tau10_t1 + 0.4318 * tau10_t2
-        + a9_1 * f9_1_0 - 0.5 * (a9_2 * f9_2_t2) - 0.5 * (a9_3 * f9_3_t2) + a9_4 * f9_4_0
-        + a9_5 * f9_5_0 + 0.5 * (a9_6 * f9_6_t3) - 0.5 * (a9_7 * f9_7_t1) + a9_8 * f9_8_0
-        + a9_9 * f9_9_0;
+        + a9_1 * f9_1_0 + a9_2 * f9_2_0 + a9_3 * f9_3_0 + a9_4 * f9_4_0 + a9_5 * f9_5_0
+        + a9_6 * f9_6_0 - a9_7 * f9_8_1 + a9_8 * f9_8_0 + a9_9 * f9_9_0;
     let F9_1 = X10_01 * F10_0 - X10_00 * F10_2 + 0.4318 * tau10_t3 + 0.4318 * tau10_t4
-        + 0.5 * (a9_1 * f9_1_t15) + a9_2 * f9_2_1 - 0.5 * (a9_3 * f9_1_t15)
-        + a9_4 * f9_4_1 + 0.5 * (a9_5 * f9_5_t1) + a9_6 * f9_6_1 - a9_7 * f9_8_0
-        + 0.5 * (a9_8 * f9_7_t1) + a9_9 * f9_9_1;
-    let F9_2 = F10_1 + 0.5 * (a9_1 * f9_1_t16) - 0.5 * (a9_2 * f9_1_t16) + a9_3 * f9_3_2
-        + 0.5 * (a9_4 * f9_4_t5) + a9_5 * f9_5_2 + a9_6 * f9_6_2 + a9_7 * f9_7_2
-        + a9_8 * f9_8_2 + 0.5 * (a9_10 * f9_10_t1);
-    let F9_3 = tau10_t3 + tau10_t4 + 0.5 * (a9_7 * f9_7_t2) + a9_8 * f9_8_3
-        + a9_9 * f9_9_3 + a9_10 * f9_10_3;
-    let F9_4 = tau10_t1 - tau10_t2 + a9_7 * f9_5_0 + 0.5 * (a9_8 * f9_8_t1)
-        + a9_9 * f9_9_4 + a9_10 * f9_7_2;
-    let F9_5 = F10_4 + a9_7 * f9_7_5 + a9_8 * f9_8_5 + 0.5 * (a9_9 * f9_9_t1)
-        + a9_10 * f9_8_0;
+        + a9_1 * f9_1_1 + a9_2 * f9_2_1 - a9_3 * f9_1_1 + a9_4 * f9_4_1 + a9_5 * f9_5_1
+        + a9_6 * f9_6_1 - a9_7 * f9_8_0 + a9_8 * f9_8_1 + a9_9 * f9_9_1;
+    let F9_2 = F10_1 + a9_1 * f9_1_2 + a9_2 * f9_2_2 + a9_3 * f9_3_2 + a9_4 * f9_4_2
+        + a9_5 * f9_5_2 + a9_6 * f9_6_2 + a9_7 * f9_7_2 + a9_8 * f9_8_2
+        + a9_10 * f9_10_2;
+    let F9_3 = tau10_t3 + tau10_t4 + a9_7 * f9_7_3 + a9_8 * f9_8_3 + a9_9 * f9_9_3
+        + a9_10 * f9_10_3;
+    let F9_4 = tau10_t1 - tau10_t2 + a9_7 * f9_5_0 + a9_8 * f9_8_4 + a9_9 * f9_9_4
+        + a9_10 * f9_7_2;
+    let F9_5 = F10_4 + a9_7 * f9_7_5 + a9_8 * f9_8_5 + a9_9 * f9_9_5 + a9_10 * f9_8_0;
     let tau9_t1 = X9_01 * F9_3;
     let tau9_t2 = X9_00 * F9_5;
     let tau9_t3 = X9_00 * F9_3;
@@ -1860,43 +1853,36 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let tau9 = tau9_t5 - kd9 * s9;
     // link 8, downward pass
     let F8_0 = X9_00 * F9_0 - X9_01 * F9_2 - 0.15005 * tau9_t1 - 0.0203 * (X9_01 * F9_4)
-        - 0.15005 * tau9_t2 + a8_1 * f8_1_0 - 0.5 * (a8_2 * f8_2_t2)
-        + 0.5 * (a8_3 * f8_2_t2) + a8_4 * f8_4_0 + a8_5 * f8_5_0 + 0.5 * (a8_6 * f8_6_t1)
-        + 0.5 * (a8_7 * f8_7_t1) + a8_8 * f8_8_0 + a8_9 * f8_9_0;
+        - 0.15005 * tau9_t2 + a8_1 * f8_1_0 - a8_2 * f8_3_0 + a8_3 * f8_3_0
+        + a8_4 * f8_4_0 + a8_5 * f8_5_0 + a8_6 * f8_6_0 + a8_7 * f8_7_0 + a8_8 * f8_8_0
+        + a8_9 * f8_9_0;
     let F8_1 = X9_01 * F9_0 + X9_00 * F9_2 + 0.15005 * tau9_t3 + 0.0203 * (X9_00 * F9_4)
-        - 0.15005 * tau9_t4 + 0.5 * (a8_1 * f8_1_t13) + a8_2 * f8_2_1
-        - 0.5 * (a8_3 * f8_1_t13) + a8_4 * f8_4_1 + 0.5 * (a8_5 * f8_5_t2)
-        + a8_6 * f8_6_1 - a8_7 * f8_10_5 + a8_9 * f8_9_1;
-    let F8_2 = tau9_t5 + 0.5 * (a8_1 * f8_1_t14) + 0.5 * (a8_2 * f8_2_t3) + a8_3 * f8_3_2
-        + 0.5 * (a8_4 * f8_4_t5) + a8_5 * f8_5_2 + a8_6 * f8_6_2 + a8_7 * f8_7_2
-        + a8_8 * f8_8_2 - 0.5 * (a8_9 * f8_7_t1);
-    let F8_3 = tau9_t3 - tau9_t4 + 0.5 * (a8_7 * f8_7_t2) + a8_8 * f8_8_3 + a8_9 * f8_6_2
+        - 0.15005 * tau9_t4 + a8_1 * f8_1_1 + a8_2 * f8_2_1 - a8_3 * f8_1_1
+        + a8_4 * f8_4_1 + a8_5 * f8_5_1 + a8_6 * f8_6_1 + a8_7 * f8_7_1 + a8_9 * f8_9_1;
+    let F8_2 = tau9_t5 + a8_1 * f8_1_2 + a8_2 * f8_2_2 + a8_3 * f8_3_2 + a8_4 * f8_4_2
+        + a8_5 * f8_5_2 + a8_6 * f8_6_2 + a8_7 * f8_7_2 + a8_8 * f8_8_2 - a8_9 * f8_7_0;
+    let F8_3 = tau9_t3 - tau9_t4 + a8_7 * f8_7_3 + a8_8 * f8_8_3 + a8_9 * f8_6_2
         + a8_10 * f8_9_1;
-    let F8_4 = tau9_t1 + tau9_t2 + a8_7 * f8_7_4 + 0.5 * (a8_8 * f8_8_t1) + a8_9 * f8_9_4
+    let F8_4 = tau9_t1 + tau9_t2 + a8_7 * f8_7_4 + a8_8 * f8_8_4 + a8_9 * f8_9_4
         + a8_10 * f8_7_2;
-    let F8_5 = a8_7 * f8_7_5 - F9_4 + a8_8 * f8_8_5 + 0.5 * (a8_9 * f8_9_t1)
-        + a8_10 * f8_10_5;
+    let F8_5 = a8_7 * f8_7_5 - F9_4 + a8_8 * f8_8_5 + a8_9 * f8_9_5 + a8_10 * f8_10_5;
     let tau8_t1 = F8_2 + X8_42 * F8_4;
     let tau8 = tau8_t1 - kd8 * s8;
     // link 7, downward pass
-    let F7_1 = X8_01 * F8_0 + X8_00 * F8_1 - 0.4318 * (X8_00 * F8_5)
-        + 0.5 * (a7_1 * f7_1_t19) + a7_2 * f7_2_1 + 0.5 * (a7_3 * f7_3_t2)
-        + a7_4 * f7_4_1 + 0.5 * (a7_5 * f7_5_t4) + a7_6 * f7_6_1 + a7_7 * f7_7_1
-        - 0.5 * (a7_8 * f7_8_t4) + a7_9 * f7_9_1;
+    let F7_1 = X8_01 * F8_0 + X8_00 * F8_1 - 0.4318 * (X8_00 * F8_5) + a7_1 * f7_1_1
+        + a7_2 * f7_2_1 + a7_3 * f7_3_1 + a7_4 * f7_4_1 + a7_5 * f7_5_1 + a7_6 * f7_6_1
+        + a7_7 * f7_7_1 - a7_8 * f7_9_2 + a7_9 * f7_9_1;
     let F7_0 = X8_00 * F8_0 - X8_01 * F8_1 + 0.4318 * (X8_01 * F8_5) + a7_1 * f7_1_0
-        - 0.5 * (a7_2 * f7_2_t1) + 0.5 * (a7_3 * f7_2_t1) + a7_4 * f7_4_0 + a7_5 * f7_5_0
-        + 0.5 * (a7_6 * f7_6_t1) + a7_8 * f7_8_0 + a7_9 * f7_9_0
-        + 0.5 * (a7_10 * f7_10_t1);
-    let F7_2 = tau8_t1 - 0.5 * (a7_1 * f7_1_t20) + 0.5 * (a7_2 * f7_1_t20)
-        + a7_3 * f7_3_2 + 0.5 * (a7_4 * f7_4_t3) + a7_5 * f7_5_2 + a7_6 * f7_6_2
-        + a7_7 * f7_7_2 + a7_8 * f7_8_2 + 0.5 * (a7_9 * f7_8_t4)
-        + 0.5 * (a7_10 * f7_10_t2);
-    let F7_3 = X8_00 * F8_3 - X8_01 * F8_4 + 0.5 * (a7_7 * f7_7_t1) + a7_8 * f7_8_3
+        - a7_2 * f7_3_0 + a7_3 * f7_3_0 + a7_4 * f7_4_0 + a7_5 * f7_5_0 + a7_6 * f7_6_0
+        + a7_8 * f7_8_0 + a7_9 * f7_9_0 + a7_10 * f7_10_0;
+    let F7_2 = tau8_t1 - a7_1 * f7_2_2 + a7_2 * f7_2_2 + a7_3 * f7_3_2 + a7_4 * f7_4_2
+        + a7_5 * f7_5_2 + a7_6 * f7_6_2 + a7_7 * f7_7_2 + a7_8 * f7_8_2 + a7_9 * f7_9_2
+        + a7_10 * f7_10_2;
+    let F7_3 = X8_00 * F8_3 - X8_01 * F8_4 + a7_7 * f7_7_3 + a7_8 * f7_8_3
         + a7_9 * f7_9_3 + a7_10 * f7_10_3;
-    let F7_4 = X8_01 * F8_3 + X8_00 * F8_4 + a7_7 * f7_7_4 + 0.5 * (a7_8 * f7_8_t5)
+    let F7_4 = X8_01 * F8_3 + X8_00 * F8_4 + a7_7 * f7_7_4 + a7_8 * f7_8_4
         + a7_9 * f7_9_4 + a7_10 * f7_10_4;
-    let F7_5 = F8_5 + a7_7 * f7_7_5 + a7_8 * f7_4_1 + 0.5 * (a7_9 * f7_9_t1)
-        + a7_10 * f7_8_0;
+    let F7_5 = F8_5 + a7_7 * f7_7_5 + a7_8 * f7_4_1 + a7_9 * f7_9_5 + a7_10 * f7_8_0;
     let tau7_t1 = X7_01 * F7_3;
     let tau7_t2 = X7_00 * F7_5;
     let tau7_t3 = X7_00 * F7_3;
@@ -1904,101 +1890,87 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let tau7 = F7_1 - kd7 * s7;
     // link 6, downward pass
     let F6_1 = X7_01 * F7_0 - X7_00 * F7_2 + 0.2 * tau7_t3 + 0.2 * tau7_t4
-        + 0.5 * (a6_1 * f6_1_t18) + a6_2 * f6_2_1 + 0.5 * (a6_3 * f6_3_t2)
-        + a6_4 * f6_4_1 + 0.5 * (a6_5 * f6_5_t4) + a6_6 * f6_6_1 + a6_7 * f6_7_1
-        - 0.5 * (a6_8 * f6_8_t4) + a6_9 * f6_9_1;
+        + a6_1 * f6_1_1 + a6_2 * f6_2_1 + a6_3 * f6_3_1 + a6_4 * f6_4_1 + a6_5 * f6_5_1
+        + a6_6 * f6_6_1 + a6_7 * f6_7_1 - a6_8 * f6_9_2 + a6_9 * f6_9_1;
     let F6_0 = X7_00 * F7_0 + X7_01 * F7_2 - 0.2 * tau7_t1 + 0.2 * tau7_t2
-        + a6_1 * f6_1_0 + 0.5 * (a6_2 * f6_2_t1) - 0.5 * (a6_3 * f6_2_t1) + a6_4 * f6_4_0
-        + a6_5 * f6_5_0 + 0.5 * (a6_6 * f6_6_t1) + a6_8 * f6_8_0 + a6_9 * f6_9_0
-        + 0.5 * (a6_10 * f6_10_t1);
-    let F6_2 = F7_1 + 0.5 * (a6_1 * f6_1_t19) - 0.5 * (a6_2 * f6_1_t19) + a6_3 * f6_3_2
-        + 0.5 * (a6_4 * f6_4_t3) + a6_5 * f6_5_2 + a6_6 * f6_6_2 + a6_7 * f6_7_2
-        + a6_8 * f6_8_2 + 0.5 * (a6_9 * f6_8_t4) + 0.5 * (a6_10 * f6_10_t2);
-    let F6_3 = tau7_t3 + tau7_t4 + 0.5 * (a6_7 * f6_7_t1) - a6_8 * f6_8_t7
-        + a6_9 * f6_9_3 + a6_10 * f6_10_3;
-    let F6_4 = tau7_t1 - tau7_t2 + a6_7 * f6_7_4 + 0.5 * (a6_8 * f6_8_t5) + a6_9 * f6_9_4
+        + a6_1 * f6_1_0 + a6_2 * f6_2_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0 + a6_5 * f6_5_0
+        + a6_6 * f6_6_0 + a6_8 * f6_8_0 + a6_9 * f6_9_0 + a6_10 * f6_10_0;
+    let F6_2 = F7_1 + a6_1 * f6_1_2 + a6_2 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2
+        + a6_5 * f6_5_2 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2 + a6_9 * f6_9_2
+        + a6_10 * f6_10_2;
+    let F6_3 = tau7_t3 + tau7_t4 + a6_7 * f6_7_3 - a6_8 * f6_8_t5 + a6_9 * f6_9_3
+        + a6_10 * f6_10_3;
+    let F6_4 = tau7_t1 - tau7_t2 + a6_7 * f6_7_4 + a6_8 * f6_8_4 + a6_9 * f6_9_4
         + a6_10 * f6_10_4;
-    let F6_5 = F7_4 + a6_7 * f6_7_5 + a6_8 * f6_4_1 + 0.5 * (a6_9 * f6_9_t1)
-        + a6_10 * f6_8_0;
+    let F6_5 = F7_4 + a6_7 * f6_7_5 + a6_8 * f6_4_1 + a6_9 * f6_9_5 + a6_10 * f6_8_0;
     let tau6 = F6_2 - kd6 * s6;
     // link 5, downward pass
-    let F5_1 = X6_01 * F6_0 + X6_00 * F6_1 + 0.5 * (a5_1 * f5_1_t19) + a5_2 * f5_2_1
-        - 0.5 * (a5_3 * f5_1_t19) + a5_4 * f5_4_1 + 0.5 * (a5_5 * f5_5_t1)
-        + a5_6 * f5_6_1 + a5_7 * f5_7_1 + 0.5 * (a5_8 * f5_8_t2) + a5_9 * f5_9_1;
-    let F5_0 = X6_00 * F6_0 - X6_01 * F6_1 + a5_1 * f5_1_0 - 0.5 * (a5_2 * f5_2_t2)
-        - 0.5 * (a5_3 * f5_3_t2) + a5_4 * f5_4_0 + a5_5 * f5_5_0 + 0.5 * (a5_6 * f5_6_t3)
-        + 0.5 * (a5_7 * f5_7_t3) + a5_8 * f5_8_0 + a5_9 * f5_9_0
-        + 0.5 * (a5_10 * f5_10_t1);
-    let F5_2 = F6_2 + 0.5 * (a5_1 * f5_1_t20) - 0.5 * (a5_2 * f5_1_t20) + a5_3 * f5_3_2
-        + 0.5 * (a5_4 * f5_4_t5) + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2
-        + a5_8 * f5_8_2 + 0.5 * (a5_10 * f5_10_t2);
-    let F5_3 = X6_00 * F6_3 - X6_01 * F6_4 + 0.5 * (a5_7 * f5_7_t4) + a5_8 * f5_8_3
+    let F5_1 = X6_01 * F6_0 + X6_00 * F6_1 + a5_1 * f5_1_1 + a5_2 * f5_2_1
+        - a5_3 * f5_1_1 + a5_4 * f5_4_1 + a5_5 * f5_5_1 + a5_6 * f5_6_1 + a5_7 * f5_7_1
+        + a5_8 * f5_8_1 + a5_9 * f5_9_1;
+    let F5_0 = X6_00 * F6_0 - X6_01 * F6_1 + a5_1 * f5_1_0 + a5_2 * f5_2_0
+        + a5_3 * f5_3_0 + a5_4 * f5_4_0 + a5_5 * f5_5_0 + a5_6 * f5_6_0 - a5_7 * f5_8_1
+        + a5_8 * f5_8_0 + a5_9 * f5_9_0 + a5_10 * f5_10_0;
+    let F5_2 = F6_2 + a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2
+        + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2 + a5_8 * f5_8_2
+        + a5_10 * f5_10_2;
+    let F5_3 = X6_00 * F6_3 - X6_01 * F6_4 + a5_7 * f5_7_3 + a5_8 * f5_8_3
         + a5_9 * f5_9_3 + a5_10 * f5_10_3;
-    let F5_4 = X6_01 * F6_3 + X6_00 * F6_4 + a5_7 * f5_5_0 + 0.5 * (a5_8 * f5_8_t3)
+    let F5_4 = X6_01 * F6_3 + X6_00 * F6_4 + a5_7 * f5_5_0 + a5_8 * f5_8_4
         + a5_9 * f5_9_4 + a5_10 * f5_10_4;
-    let F5_5 = F6_5 + a5_7 * f5_7_5 + a5_8 * f5_8_5 + 0.5 * (a5_9 * f5_9_t1)
-        + a5_10 * f5_8_0;
+    let F5_5 = F6_5 + a5_7 * f5_7_5 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_8_0;
     let tau5 = -(F5_1 + kd5 * s5);
     // link 4, downward pass
-    let F4_1 = X5_01 * F5_0 + X5_00 * F5_2 + 0.5 * (a4_1 * f4_1_t14) + a4_2 * f4_2_1
-        + 0.5 * (a4_3 * f4_3_t2) + a4_4 * f4_4_1 + 0.5 * (a4_5 * f4_5_t4) + a4_6 * f4_6_1
-        + a4_7 * f4_7_1 - 0.5 * (a4_8 * f4_8_t2) + a4_9 * f4_9_1;
-    let F4_2 = 0.5 * (a4_2 * f4_1_t15) - (F5_1 + 0.5 * (a4_1 * f4_1_t15)) + a4_3 * f4_3_2
-        + 0.5 * (a4_4 * f4_4_t3) + a4_5 * f4_5_2 + a4_6 * f4_6_2 + a4_7 * f4_7_2
-        + a4_8 * f4_8_2 + 0.5 * (a4_9 * f4_8_t2);
-    let F4_0 = X5_00 * F5_0 - X5_01 * F5_2 + a4_1 * f4_1_0 - 0.5 * (a4_2 * f4_2_t1)
-        + 0.5 * (a4_3 * f4_2_t1) + a4_4 * f4_4_0 + a4_5 * f4_5_0 + 0.5 * (a4_6 * f4_6_t1)
-        + a4_8 * f4_8_0 + a4_9 * f4_9_0 + 0.5 * (a4_10 * f4_10_t1);
-    let F4_3 = X5_00 * F5_3 - X5_01 * F5_5 + 0.5 * (a4_7 * f4_7_t1) + a4_8 * f4_8_3
+    let F4_1 = X5_01 * F5_0 + X5_00 * F5_2 + a4_1 * f4_1_1 + a4_2 * f4_2_1
+        + a4_3 * f4_3_1 + a4_4 * f4_4_1 + a4_5 * f4_5_1 + a4_6 * f4_6_1 + a4_7 * f4_7_1
+        - a4_8 * f4_9_2 + a4_9 * f4_9_1;
+    let F4_2 = a4_2 * f4_2_2 - (F5_1 + a4_1 * f4_2_2) + a4_3 * f4_3_2 + a4_4 * f4_4_2
+        + a4_5 * f4_5_2 + a4_6 * f4_6_2 + a4_7 * f4_7_2 + a4_8 * f4_8_2 + a4_9 * f4_9_2;
+    let F4_0 = X5_00 * F5_0 - X5_01 * F5_2 + a4_1 * f4_1_0 - a4_2 * f4_3_0
+        + a4_3 * f4_3_0 + a4_4 * f4_4_0 + a4_5 * f4_5_0 + a4_6 * f4_6_0 + a4_8 * f4_8_0
+        - a4_9 * f4_9_t2 + a4_10 * f4_10_0;
+    let F4_3 = X5_00 * F5_3 - X5_01 * F5_5 + a4_7 * f4_7_3 + a4_8 * f4_8_3
         + a4_9 * f4_9_3 + a4_10 * f4_9_1;
-    let F4_4 = X5_01 * F5_3 + X5_00 * F5_5 + a4_7 * f4_7_4 + 0.5 * (a4_8 * f4_8_t3)
+    let F4_4 = X5_01 * F5_3 + X5_00 * F5_5 + a4_7 * f4_7_4 + a4_8 * f4_8_4
         + a4_9 * f4_9_4 + a4_10 * f4_10_4;
-    let F4_5 = a4_7 * f4_7_5 - F5_4 + a4_8 * f4_4_1 + 0.5 * (a4_9 * f4_9_t1)
-        + a4_10 * f4_8_0;
+    let F4_5 = a4_7 * f4_7_5 - F5_4 + a4_8 * f4_4_1 + a4_9 * f4_9_5 + a4_10 * f4_8_0;
     let tau4_t1 = X4_01 * F4_3;
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
     let tau4 = F4_1 - kd4 * s4;
     // link 3, downward pass
-    let F3_2 = F4_1 + 0.5 * (a3_1 * f3_1_t14) - 0.5 * (a3_2 * f3_1_t14) + a3_3 * f3_3_2
-        + 0.5 * (a3_4 * f3_4_t5) + a3_5 * f3_5_2 + a3_6 * f3_6_2 + a3_7 * f3_7_2
-        + a3_8 * f3_8_2;
+    let F3_2 = F4_1 + a3_1 * f3_1_2 + a3_2 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2
+        + a3_5 * f3_5_2 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2;
     let F3_0 = X4_00 * F4_0 + X4_01 * F4_2 - 0.4318 * tau4_t1 + 0.4318 * tau4_t2
-        + a3_1 * f3_1_0 - 0.5 * (a3_2 * f3_2_t2) - 0.5 * (a3_3 * f3_3_t2) + a3_4 * f3_4_0
-        + a3_5 * f3_5_0 + 0.5 * (a3_6 * f3_6_t3) - 0.5 * (a3_7 * f3_7_t1) + a3_8 * f3_8_0
-        + a3_9 * f3_9_0;
+        + a3_1 * f3_1_0 + a3_2 * f3_2_0 + a3_3 * f3_3_0 + a3_4 * f3_4_0 + a3_5 * f3_5_0
+        + a3_6 * f3_6_0 - a3_7 * f3_8_1 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
     let F3_1 = X4_01 * F4_0 - X4_00 * F4_2 + 0.4318 * tau4_t3 + 0.4318 * tau4_t4
-        + 0.5 * (a3_1 * f3_1_t13) + a3_2 * f3_2_1 - 0.5 * (a3_3 * f3_1_t13)
-        + a3_4 * f3_4_1 + 0.5 * (a3_5 * f3_5_t1) + a3_6 * f3_6_1 + a3_7 * f3_7_1
-        + 0.5 * (a3_8 * f3_7_t1) + a3_9 * f3_9_1;
-    let F3_3 = tau4_t3 + tau4_t4 + 0.5 * (a3_7 * f3_7_t2) + a3_8 * f3_8_3 + a3_9 * f3_9_3
+        + a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1 + a3_4 * f3_4_1 + a3_5 * f3_5_1
+        + a3_6 * f3_6_1 + a3_7 * f3_7_1 + a3_8 * f3_8_1 + a3_9 * f3_9_1;
+    let F3_3 = tau4_t3 + tau4_t4 + a3_7 * f3_7_3 + a3_8 * f3_8_3 + a3_9 * f3_9_3
         + a3_10 * f3_10_3;
-    let F3_4 = tau4_t1 - tau4_t2 + a3_7 * f3_5_0 + 0.5 * (a3_8 * f3_8_t2) + a3_9 * f3_9_4
+    let F3_4 = tau4_t1 - tau4_t2 + a3_7 * f3_5_0 + a3_8 * f3_8_4 + a3_9 * f3_9_4
         + a3_10 * f3_7_2;
-    let F3_5 = F4_4 + a3_7 * f3_7_5 + a3_8 * f3_8_5 + 0.5 * (a3_9 * f3_9_t1)
-        + a3_10 * f3_8_0;
+    let F3_5 = F4_4 + a3_7 * f3_7_5 + a3_8 * f3_8_5 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
     let tau3_t1 = X3_01 * F3_3;
     let tau3_t2 = X3_00 * F3_5;
     let tau3_t3 = X3_52 * F3_5 - F3_1;
     let tau3 = tau3_t3 - kd3 * s3;
     // link 2, downward pass
-    let F2_2 = tau3_t3 - 0.5 * (a2_1 * f2_1_t12) + 0.5 * (a2_2 * f2_1_t12)
-        + a2_3 * f2_3_2 + 0.5 * (a2_4 * f2_4_t4) + a2_5 * f2_5_2 + a2_6 * f2_6_2
-        + a2_7 * f2_7_2 + a2_8 * f2_8_2;
+    let F2_2 = tau3_t3 - a2_1 * f2_2_2 + a2_2 * f2_2_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2
+        + a2_5 * f2_5_2 + a2_6 * f2_6_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
     let F2_0 = X3_00 * F3_0 - X3_01 * F3_2 - 0.15005 * tau3_t1 - 0.0203 * (X3_01 * F3_4)
-        - 0.15005 * tau3_t2 + a2_1 * f2_1_0 + 0.5 * (a2_2 * f2_2_t1)
-        + 0.5 * (a2_3 * f2_3_t2) + a2_4 * f2_4_0 + a2_5 * f2_5_0 + 0.5 * (a2_6 * f2_6_t2)
-        + 0.5 * (a2_7 * f2_7_t2) + a2_8 * f2_8_0 - a2_9 * f2_7_2;
+        - 0.15005 * tau3_t2 + a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0
+        + a2_4 * f2_4_0 + a2_5 * f2_5_0 + a2_6 * f2_6_0 - a2_7 * f2_8_1 + a2_8 * f2_8_0
+        + a2_9 * f2_9_0;
     let F2_1 = X3_01 * F3_0 + X3_00 * F3_2 + 0.15005 * (X3_00 * F3_3)
-        + 0.0203 * (X3_00 * F3_4) - 0.15005 * (X3_01 * F3_5) + 0.5 * (a2_1 * f2_1_t11)
-        + a2_2 * f2_2_1 - 0.5 * (a2_3 * f2_1_t11) + a2_4 * f2_4_1
-        + 0.5 * (a2_5 * f2_5_t2) + a2_6 * f2_6_1 + a2_7 * f2_7_1 + 0.5 * (a2_8 * f2_8_t1)
-        + a2_9 * f2_9_1;
-    let F2_4 = tau3_t1 + tau3_t2 + a2_7 * f2_5_0 + 0.5 * (a2_8 * f2_8_t3) + a2_9 * f2_9_4
+        + 0.0203 * (X3_00 * F3_4) - 0.15005 * (X3_01 * F3_5) + a2_1 * f2_1_1
+        + a2_2 * f2_2_1 - a2_3 * f2_1_1 + a2_4 * f2_4_1 + a2_5 * f2_5_1 + a2_6 * f2_6_1
+        + a2_7 * f2_7_1 + a2_8 * f2_8_1 + a2_9 * f2_9_1;
+    let F2_4 = tau3_t1 + tau3_t2 + a2_7 * f2_5_0 + a2_8 * f2_8_4 + a2_9 * f2_9_4
         + a2_10 * f2_7_2;
-    let F2_5 = a2_7 * f2_7_5 - F3_4 + a2_8 * f2_8_5 + 0.5 * (a2_9 * f2_9_t1)
-        + a2_10 * f2_8_0;
+    let F2_5 = a2_7 * f2_7_5 - F3_4 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_8_0;
     let tau2 = F2_2 + X2_42 * F2_4 - kd2 * s2;
     // link 1, downward pass
     let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - 0.4318 * (X2_00 * F2_5) + a1_2 * qddr1;

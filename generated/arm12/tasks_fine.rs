@@ -4,7 +4,7 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 1865;
+pub const ARENA_LEN: usize = 1854;
 /// Task 0 `up_1`: 7 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
@@ -20,7 +20,7 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[457], qddr1);
     store(&a[458], s1);
 }
-/// Task 1 `up_2`: 54 operations (estimate).
+/// Task 1 `up_2`: 55 operations (estimate).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let qd1 = load(&a[12]);
@@ -35,12 +35,14 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let qdr2 = qd_d2 - qdr2_t1;
     let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
     let s2 = qd2 - qdr2;
-    let X2_01 = q2.sin();
-    let X2_00 = q2.cos();
+    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
+    let X2_01 = sincos_q2.0;
+    let X2_00 = sincos_q2.1;
     let X2_42 = 0.4318 * (X2_01 * X2_01) + 0.4318 * (X2_00 * X2_00);
     let v2_0 = qd1 * X2_01;
     let v2_1 = qd1 * X2_00;
     let v2_4 = qd2 * X2_42;
+    let v2_5 = -0.4318 * v2_1;
     let w2_0 = qdr1 * X2_01;
     let w2_1 = qdr1 * X2_00;
     let w2_4 = qdr2 * X2_42;
@@ -70,24 +72,25 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[496], v2_0);
     store(&a[497], v2_1);
     store(&a[498], v2_4);
-    store(&a[499], w2_0);
-    store(&a[500], w2_1);
-    store(&a[501], w2_4);
-    store(&a[502], wd2_0);
-    store(&a[503], wd2_t2);
-    store(&a[504], wd2_t3);
-    store(&a[505], wd2_1);
-    store(&a[506], wd2_3);
-    store(&a[507], wd2_4);
-    store(&a[508], wd2_t4);
-    store(&a[509], wd2_t5);
-    store(&a[510], wd2_5);
-    store(&a[511], e2_0);
-    store(&a[512], e2_1);
-    store(&a[513], e2_4);
-    store(&a[514], e2_t1);
-    store(&a[515], e2_t2);
-    store(&a[516], e2_5);
+    store(&a[499], v2_5);
+    store(&a[500], w2_0);
+    store(&a[501], w2_1);
+    store(&a[502], w2_4);
+    store(&a[503], wd2_0);
+    store(&a[504], wd2_t2);
+    store(&a[505], wd2_t3);
+    store(&a[506], wd2_1);
+    store(&a[507], wd2_3);
+    store(&a[508], wd2_4);
+    store(&a[509], wd2_t4);
+    store(&a[510], wd2_t5);
+    store(&a[511], wd2_5);
+    store(&a[512], e2_0);
+    store(&a[513], e2_1);
+    store(&a[514], e2_4);
+    store(&a[515], e2_t1);
+    store(&a[516], e2_t2);
+    store(&a[517], e2_5);
 }
 /// Task 2 `up_3.1`: 38 operations (estimate).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -100,36 +103,41 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let lambda3 = load(&a[62]);
     let v2_0 = load(&a[496]);
     let v2_1 = load(&a[497]);
-    let wd2_t4 = load(&a[508]);
-    let wd2_t5 = load(&a[509]);
+    let wd2_t4 = load(&a[509]);
+    let wd2_t5 = load(&a[510]);
     let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
     let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
     let f2_7_t3 = wd2_t5 - wd2_t4;
-    let X3_01 = q3.sin();
-    let X3_00 = q3.cos();
+    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
+    let X3_01 = sincos_q3.0;
+    let X3_00 = sincos_q3.1;
     let X3_52 = 0.0203 * (X3_01 * X3_01) + 0.0203 * (X3_00 * X3_00);
     let v3_t1 = qd2 + qd3;
     let v3_t2 = v2_0 * X3_00;
     let v3_t3 = v2_1 * X3_01;
     let v3_0 = v3_t2 + v3_t3;
+    let v3_1 = -v3_t1;
     let v3_t4 = v2_0 * X3_01;
     let v3_t5 = v2_1 * X3_00;
     let v3_2 = v3_t5 - v3_t4;
-    let n834 = 0.15005 * v3_t5 - 0.15005 * v3_t4;
+    let n802 = 0.15005 * v3_t5;
+    let n803 = 0.15005 * v3_t4;
     store(&a[463], qdr3);
     store(&a[464], qddr3);
-    store(&a[553], f2_7_t3);
-    store(&a[566], X3_01);
-    store(&a[567], X3_00);
-    store(&a[568], X3_52);
-    store(&a[569], v3_t1);
-    store(&a[570], v3_t2);
-    store(&a[571], v3_t3);
-    store(&a[572], v3_0);
-    store(&a[573], v3_t4);
-    store(&a[574], v3_t5);
-    store(&a[575], v3_2);
-    store(&a[576], n834);
+    store(&a[558], f2_7_t3);
+    store(&a[571], X3_01);
+    store(&a[572], X3_00);
+    store(&a[573], X3_52);
+    store(&a[574], v3_t1);
+    store(&a[575], v3_t2);
+    store(&a[576], v3_t3);
+    store(&a[577], v3_0);
+    store(&a[578], v3_1);
+    store(&a[579], v3_t4);
+    store(&a[580], v3_t5);
+    store(&a[581], v3_2);
+    store(&a[582], n802);
+    store(&a[583], n803);
 }
 /// Task 3 `fshared_1+f_1^1..10`: 3 operations (estimate).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -139,7 +147,7 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let adot1_2 = -(p1_2 * (qddr1 * s1));
     store(&a[337], adot1_2);
 }
-/// Task 4 `fshared_2`: 28 operations (estimate).
+/// Task 4 `fshared_2`: 39 operations (estimate).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[13]);
     let qd_d2 = load(&a[37]);
@@ -150,258 +158,253 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let v2_0 = load(&a[496]);
     let v2_1 = load(&a[497]);
     let v2_4 = load(&a[498]);
-    let w2_0 = load(&a[499]);
-    let w2_1 = load(&a[500]);
-    let wd2_4 = load(&a[507]);
-    let wd2_5 = load(&a[510]);
-    let e2_1 = load(&a[512]);
-    let f2_1_t1 = qdr2_t1 - qd_d2;
-    let f2_1_t2 = v2_1 * f2_1_t1;
-    let f2_1_t3 = qd2 * w2_1;
-    let f2_1_t4 = qdr2 * v2_0;
-    let f2_1_t5 = qd2 * w2_0;
-    let f2_1_t6 = v2_0 * w2_1;
-    let f2_1_t7 = v2_1 * w2_0;
-    let f2_1_t8 = v2_1 * w2_1;
-    let f2_1_t9 = v2_4 * f2_1_t1;
-    let f2_1_t10 = v2_4 * w2_0;
-    let f2_1_t11 = f2_1_t4 + f2_1_t5;
-    let f2_1_t12 = f2_1_t6 + f2_1_t7;
-    let adot2_1_t1 = 0.5 * (e2_1 * f2_1_t11);
-    let adot2_1_t2 = 0.5 * (s2 * f2_1_t12);
-    let f2_3_t1 = qdr2 * v2_1;
-    let f2_4_t1 = v2_0 * w2_0;
-    let f2_4_t2 = 2.0 * f2_1_t8;
+    let v2_5 = load(&a[499]);
+    let w2_0 = load(&a[500]);
+    let w2_1 = load(&a[501]);
+    let wd2_4 = load(&a[508]);
+    let wd2_5 = load(&a[511]);
+    let e2_1 = load(&a[513]);
+    let f2_1_t1 = 0.5 * v2_0;
+    let f2_1_t2 = 0.5 * v2_1;
+    let f2_1_t3 = 0.5 * qd2;
+    let f2_1_t4 = 0.5 * v2_4;
+    let f2_1_t5 = 0.5 * v2_5;
+    let f2_1_t6 = qdr2_t1 - qd_d2;
+    let f2_1_t7 = f2_1_t2 * f2_1_t6;
+    let f2_1_t8 = w2_1 * f2_1_t3;
+    let f2_1_t9 = qdr2 * f2_1_t1;
+    let f2_1_t10 = w2_0 * f2_1_t3;
+    let f2_1_t11 = w2_1 * f2_1_t1;
+    let f2_1_t12 = w2_0 * f2_1_t2;
+    let f2_1_t13 = w2_1 * f2_1_t2;
+    let f2_1_t14 = f2_1_t4 * f2_1_t6;
+    let f2_1_1 = f2_1_t9 + f2_1_t10;
+    let f2_2_2 = f2_1_t11 + f2_1_t12;
+    let adot2_1_t1 = e2_1 * f2_1_1;
+    let adot2_1_t2 = s2 * f2_2_2;
+    let f2_3_t1 = qdr2 * f2_1_t2;
+    let f2_4_t1 = w2_0 * f2_1_t1;
+    let f2_4_t2 = 2.0 * f2_1_t13;
     let f2_4_t3 = 2.0 * f2_4_t1;
-    let f2_5_t1 = qd2 * qdr2;
-    let f2_5_0 = qddr2 + f2_1_t7;
-    let f2_6_t1 = qd2 * f2_1_t1;
-    let f2_7_t1 = 0.4318 * f2_3_t1;
-    let f2_7_2 = wd2_4 + 0.4318 * f2_1_t7;
-    let f2_8_t2 = 0.8636 * f2_1_t8;
-    let f2_8_0 = wd2_5 + f2_1_t10;
-    store(&a[517], f2_1_t1);
-    store(&a[518], f2_1_t2);
-    store(&a[519], f2_1_t3);
-    store(&a[520], f2_1_t4);
-    store(&a[521], f2_1_t5);
-    store(&a[522], f2_1_t6);
-    store(&a[523], f2_1_t7);
-    store(&a[524], f2_1_t8);
-    store(&a[525], f2_1_t9);
-    store(&a[526], f2_1_t10);
-    store(&a[527], f2_1_t11);
-    store(&a[528], f2_1_t12);
-    store(&a[530], adot2_1_t1);
-    store(&a[531], adot2_1_t2);
-    store(&a[534], f2_3_t1);
-    store(&a[537], f2_4_t1);
-    store(&a[538], f2_4_t2);
-    store(&a[539], f2_4_t3);
-    store(&a[543], f2_5_t1);
-    store(&a[545], f2_5_0);
-    store(&a[547], f2_6_t1);
-    store(&a[551], f2_7_t1);
-    store(&a[555], f2_7_2);
-    store(&a[558], f2_8_t2);
-    store(&a[560], f2_8_0);
+    let f2_4_t4 = 2.0 * f2_1_t10;
+    let f2_4_t5 = 2.0 * f2_1_t8;
+    let f2_5_t1 = qdr2 * f2_1_t3;
+    let f2_5_0 = qddr2 + 2.0 * f2_1_t12;
+    let f2_6_t1 = f2_1_t3 * f2_1_t6;
+    let f2_8_1 = qdr2 * f2_1_t5 + f2_1_t5 * f2_1_t6;
+    let f2_7_t1 = 2.0 * (w2_0 * f2_1_t4);
+    let f2_7_t2 = 2.0 * (w2_0 * f2_1_t5);
+    let f2_7_2 = wd2_4 - f2_7_t2;
+    let f2_8_t1 = 2.0 * (w2_1 * f2_1_t5);
+    let f2_8_0 = wd2_5 + f2_7_t1;
+    store(&a[518], f2_1_t1);
+    store(&a[519], f2_1_t4);
+    store(&a[520], f2_1_t6);
+    store(&a[521], f2_1_t7);
+    store(&a[522], f2_1_t8);
+    store(&a[523], f2_1_t9);
+    store(&a[524], f2_1_t10);
+    store(&a[525], f2_1_t11);
+    store(&a[526], f2_1_t12);
+    store(&a[527], f2_1_t13);
+    store(&a[528], f2_1_t14);
+    store(&a[529], f2_1_1);
+    store(&a[530], f2_2_2);
+    store(&a[532], adot2_1_t1);
+    store(&a[533], adot2_1_t2);
+    store(&a[536], f2_3_t1);
+    store(&a[539], f2_4_t1);
+    store(&a[540], f2_4_t2);
+    store(&a[541], f2_4_t3);
+    store(&a[543], f2_4_t4);
+    store(&a[544], f2_4_t5);
+    store(&a[547], f2_5_t1);
+    store(&a[549], f2_5_0);
+    store(&a[551], f2_6_t1);
+    store(&a[555], f2_8_1);
+    store(&a[556], f2_7_t1);
+    store(&a[557], f2_7_t2);
+    store(&a[560], f2_7_2);
+    store(&a[563], f2_8_t1);
+    store(&a[564], f2_8_0);
 }
-/// Task 5 `f_2^1..3`: 30 operations (estimate).
+/// Task 5 `f_2^1..4`: 40 operations (estimate).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[94]);
     let p2_2 = load(&a[95]);
     let p2_3 = load(&a[96]);
+    let p2_4 = load(&a[97]);
     let qddr2 = load(&a[461]);
     let s2 = load(&a[462]);
-    let wd2_0 = load(&a[502]);
-    let wd2_1 = load(&a[505]);
-    let e2_0 = load(&a[511]);
-    let e2_1 = load(&a[512]);
-    let f2_1_t2 = load(&a[518]);
-    let f2_1_t3 = load(&a[519]);
-    let f2_1_t4 = load(&a[520]);
-    let f2_1_t5 = load(&a[521]);
-    let f2_1_t6 = load(&a[522]);
-    let f2_1_t7 = load(&a[523]);
-    let adot2_1_t1 = load(&a[530]);
-    let adot2_1_t2 = load(&a[531]);
-    let f2_3_t1 = load(&a[534]);
-    let f2_1_0 = wd2_0 + 0.5 * (f2_1_t2 + f2_1_t3);
+    let wd2_0 = load(&a[503]);
+    let wd2_1 = load(&a[506]);
+    let e2_0 = load(&a[512]);
+    let e2_1 = load(&a[513]);
+    let f2_1_t1 = load(&a[518]);
+    let f2_1_t6 = load(&a[520]);
+    let f2_1_t7 = load(&a[521]);
+    let f2_1_t8 = load(&a[522]);
+    let f2_1_t9 = load(&a[523]);
+    let f2_1_t10 = load(&a[524]);
+    let f2_1_t11 = load(&a[525]);
+    let f2_1_t12 = load(&a[526]);
+    let adot2_1_t1 = load(&a[532]);
+    let adot2_1_t2 = load(&a[533]);
+    let f2_3_t1 = load(&a[536]);
+    let f2_4_t2 = load(&a[540]);
+    let f2_4_t3 = load(&a[541]);
+    let f2_4_t4 = load(&a[543]);
+    let f2_4_t5 = load(&a[544]);
+    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
     let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + adot2_1_t1 - adot2_1_t2));
-    let f2_2_t1 = f2_1_t2 - f2_1_t3;
-    let f2_2_1 = wd2_1 + 0.5 * (f2_1_t4 - f2_1_t5);
-    let adot2_2 = -(p2_2 * (adot2_1_t2 + (0.5 * (e2_0 * f2_2_t1) + e2_1 * f2_2_1)));
-    let f2_3_t2 = f2_1_t3 + f2_3_t1;
-    let f2_3_2 = qddr2 + 0.5 * (f2_1_t7 - f2_1_t6);
-    let adot2_3 = -(p2_3 * (0.5 * (e2_0 * f2_3_t2) - adot2_1_t1 + s2 * f2_3_2));
-    store(&a[529], f2_1_0);
-    store(&a[532], f2_2_t1);
-    store(&a[533], f2_2_1);
-    store(&a[535], f2_3_t2);
-    store(&a[536], f2_3_2);
+    let f2_2_0 = f2_1_t7 - f2_1_t8;
+    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
+    let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_0 * f2_2_0 + e2_1 * f2_2_1)));
+    let f2_3_0 = f2_1_t8 + f2_3_t1;
+    let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
+    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 - adot2_1_t1 + s2 * f2_3_2));
+    let f2_4_2 = f2_4_t3 - f2_4_t2;
+    let f2_4_0 = wd2_1 + (f2_1_t1 * f2_1_t6 + (f2_1_t9 - f2_4_t4));
+    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t5));
+    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + s2 * f2_4_2));
+    store(&a[531], f2_1_0);
+    store(&a[534], f2_2_0);
+    store(&a[535], f2_2_1);
+    store(&a[537], f2_3_0);
+    store(&a[538], f2_3_2);
+    store(&a[542], f2_4_2);
+    store(&a[545], f2_4_0);
+    store(&a[546], f2_4_1);
     store(&a[346], adot2_1);
     store(&a[347], adot2_2);
     store(&a[348], adot2_3);
-}
-/// Task 6 `f_2^4..5`: 33 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_4 = load(&a[97]);
-    let p2_5 = load(&a[98]);
-    let s2 = load(&a[462]);
-    let v2_0 = load(&a[496]);
-    let wd2_0 = load(&a[502]);
-    let wd2_1 = load(&a[505]);
-    let e2_0 = load(&a[511]);
-    let e2_1 = load(&a[512]);
-    let f2_1_t1 = load(&a[517]);
-    let f2_1_t2 = load(&a[518]);
-    let f2_1_t3 = load(&a[519]);
-    let f2_1_t4 = load(&a[520]);
-    let f2_1_t5 = load(&a[521]);
-    let f2_3_t1 = load(&a[534]);
-    let f2_4_t2 = load(&a[538]);
-    let f2_4_t3 = load(&a[539]);
-    let f2_5_t1 = load(&a[543]);
-    let f2_5_0 = load(&a[545]);
-    let f2_4_t4 = f2_4_t3 - f2_4_t2;
-    let f2_4_0 = wd2_1 + 0.5 * (v2_0 * f2_1_t1 + (f2_1_t4 - 2.0 * f2_1_t5));
-    let f2_4_1 = wd2_0 + 0.5 * (f2_3_t1 + (f2_1_t2 + 2.0 * f2_1_t3));
-    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + 0.5 * (s2 * f2_4_t4)));
-    let f2_5_t2 = 2.0 * f2_5_t1 - f2_4_t3;
-    let f2_5_2 = wd2_0 + 0.5 * (f2_1_t2 - f2_3_t1);
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + 0.5 * (e2_1 * f2_5_t2) + s2 * f2_5_2));
-    store(&a[540], f2_4_t4);
-    store(&a[541], f2_4_0);
-    store(&a[542], f2_4_1);
-    store(&a[544], f2_5_t2);
-    store(&a[546], f2_5_2);
     store(&a[349], adot2_4);
-    store(&a[350], adot2_5);
 }
-/// Task 7 `f_2^8..9`: 43 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 6 `f_2^8..10`: 41 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let p2_8 = load(&a[101]);
     let p2_9 = load(&a[102]);
+    let p2_10 = load(&a[103]);
     let qdr2 = load(&a[460]);
     let s2 = load(&a[462]);
-    let v2_4 = load(&a[498]);
-    let wd2_0 = load(&a[502]);
-    let wd2_3 = load(&a[506]);
-    let e2_0 = load(&a[511]);
-    let e2_1 = load(&a[512]);
-    let e2_4 = load(&a[513]);
-    let e2_5 = load(&a[516]);
-    let f2_1_t2 = load(&a[518]);
-    let f2_1_t3 = load(&a[519]);
-    let f2_1_t8 = load(&a[524]);
-    let f2_1_t9 = load(&a[525]);
-    let f2_3_t1 = load(&a[534]);
-    let f2_4_t1 = load(&a[537]);
-    let f2_4_t3 = load(&a[539]);
-    let f2_5_t1 = load(&a[543]);
-    let f2_6_t1 = load(&a[547]);
-    let f2_7_t1 = load(&a[551]);
-    let f2_7_2 = load(&a[555]);
-    let f2_8_t2 = load(&a[558]);
-    let f2_8_0 = load(&a[560]);
-    let f2_8_t1 = -0.4318 * f2_1_t2 - f2_7_t1;
-    let f2_8_t3 = f2_6_t1 + (-2.0 * f2_4_t1 - f2_5_t1);
-    let f2_8_2 = 0.5 * (f2_8_t2 - 2.0 * f2_1_t9) - wd2_3;
-    let f2_8_5 = wd2_0 + f2_1_t3;
+    let wd2_0 = load(&a[503]);
+    let wd2_3 = load(&a[507]);
+    let wd2_4 = load(&a[508]);
+    let e2_0 = load(&a[512]);
+    let e2_1 = load(&a[513]);
+    let e2_4 = load(&a[514]);
+    let e2_5 = load(&a[517]);
+    let f2_1_t4 = load(&a[519]);
+    let f2_1_t7 = load(&a[521]);
+    let f2_1_t13 = load(&a[527]);
+    let f2_1_t14 = load(&a[528]);
+    let f2_3_t1 = load(&a[536]);
+    let f2_4_t1 = load(&a[539]);
+    let f2_4_t3 = load(&a[541]);
+    let f2_4_t5 = load(&a[544]);
+    let f2_5_t1 = load(&a[547]);
+    let f2_6_t1 = load(&a[551]);
+    let f2_8_1 = load(&a[555]);
+    let f2_7_t2 = load(&a[557]);
+    let f2_7_2 = load(&a[560]);
+    let f2_8_t1 = load(&a[563]);
+    let f2_8_0 = load(&a[564]);
+    let f2_8_4 = f2_6_t1 + (-2.0 * f2_4_t1 - f2_5_t1);
+    let f2_8_2 = -2.0 * f2_1_t14 - f2_8_t1 - wd2_3;
+    let f2_8_5 = wd2_0 + f2_4_t5;
     let adot2_8 = -(p2_8
-        * (e2_0 * f2_8_0 + 0.5 * (e2_1 * f2_8_t1) + s2 * f2_8_2 + 0.5 * (e2_4 * f2_8_t3)
-            + e2_5 * f2_8_5));
-    let f2_9_t1 = -2.0 * f2_1_t8 - f2_4_t3;
-    let f2_9_1 = wd2_3 + 0.5 * (f2_1_t9 - f2_8_t2 - qdr2 * v2_4);
-    let f2_9_4 = 0.5 * (f2_3_t1 - f2_1_t2) - wd2_0;
+        * (e2_0 * f2_8_0 + e2_1 * f2_8_1 + s2 * f2_8_2 + e2_4 * f2_8_4 + e2_5 * f2_8_5));
+    let f2_9_5 = -2.0 * f2_1_t13 - f2_4_t3;
+    let f2_9_0 = f2_7_t2 - wd2_4;
+    let f2_9_1 = wd2_3 + (f2_1_t14 + f2_8_t1 - qdr2 * f2_1_t4);
+    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
     let adot2_9 = -(p2_9
-        * (e2_1 * f2_9_1 - e2_0 * f2_7_2 + e2_4 * f2_9_4 + 0.5 * (e2_5 * f2_9_t1)));
-    store(&a[557], f2_8_t1);
-    store(&a[559], f2_8_t3);
-    store(&a[561], f2_8_2);
-    store(&a[562], f2_8_5);
-    store(&a[563], f2_9_t1);
-    store(&a[564], f2_9_1);
-    store(&a[565], f2_9_4);
+        * (e2_0 * f2_9_0 + e2_1 * f2_9_1 + e2_4 * f2_9_4 + e2_5 * f2_9_5));
+    let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
+    store(&a[562], f2_8_4);
+    store(&a[565], f2_8_2);
+    store(&a[566], f2_8_5);
+    store(&a[567], f2_9_5);
+    store(&a[568], f2_9_0);
+    store(&a[569], f2_9_1);
+    store(&a[570], f2_9_4);
     store(&a[353], adot2_8);
     store(&a[354], adot2_9);
+    store(&a[355], adot2_10);
 }
-/// Task 8 `f_2^6..7`: 29 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 7 `f_2^5..7`: 38 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_5 = load(&a[98]);
     let p2_6 = load(&a[99]);
     let p2_7 = load(&a[100]);
     let qddr2 = load(&a[461]);
     let s2 = load(&a[462]);
-    let wd2_t2 = load(&a[503]);
-    let wd2_t3 = load(&a[504]);
-    let wd2_1 = load(&a[505]);
-    let e2_0 = load(&a[511]);
-    let e2_1 = load(&a[512]);
-    let e2_4 = load(&a[513]);
-    let e2_5 = load(&a[516]);
-    let f2_1_t2 = load(&a[518]);
-    let f2_1_t4 = load(&a[520]);
-    let f2_1_t5 = load(&a[521]);
-    let f2_1_t6 = load(&a[522]);
-    let f2_1_t10 = load(&a[526]);
-    let f2_4_t2 = load(&a[538]);
-    let f2_5_t1 = load(&a[543]);
-    let f2_5_0 = load(&a[545]);
-    let f2_6_t1 = load(&a[547]);
-    let f2_7_t1 = load(&a[551]);
-    let f2_7_t3 = load(&a[553]);
-    let f2_7_2 = load(&a[555]);
-    let f2_6_t2 = f2_6_t1 + (f2_4_t2 - f2_5_t1);
-    let f2_6_1 = qddr2 - f2_1_t6;
-    let f2_6_2 = wd2_1 + f2_1_t4;
-    let adot2_6 = -(p2_6 * (0.5 * (e2_0 * f2_6_t2) + e2_1 * f2_6_1 + s2 * f2_6_2));
-    let f2_7_t2 = f2_7_t1 + 0.4318 * f2_1_t2;
-    let f2_7_1 = f2_7_t3 - f2_1_t10;
-    let f2_7_5 = f2_1_t5 + (wd2_t2 - wd2_t3);
+    let wd2_0 = load(&a[503]);
+    let wd2_t2 = load(&a[504]);
+    let wd2_t3 = load(&a[505]);
+    let wd2_1 = load(&a[506]);
+    let e2_0 = load(&a[512]);
+    let e2_1 = load(&a[513]);
+    let e2_4 = load(&a[514]);
+    let e2_5 = load(&a[517]);
+    let f2_1_t7 = load(&a[521]);
+    let f2_1_t9 = load(&a[523]);
+    let f2_1_t11 = load(&a[525]);
+    let f2_3_t1 = load(&a[536]);
+    let f2_4_t2 = load(&a[540]);
+    let f2_4_t3 = load(&a[541]);
+    let f2_4_t4 = load(&a[543]);
+    let f2_5_t1 = load(&a[547]);
+    let f2_5_0 = load(&a[549]);
+    let f2_6_t1 = load(&a[551]);
+    let f2_8_1 = load(&a[555]);
+    let f2_7_t1 = load(&a[556]);
+    let f2_7_t3 = load(&a[558]);
+    let f2_7_2 = load(&a[560]);
+    let f2_5_1 = 2.0 * f2_5_t1 - f2_4_t3;
+    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
+    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + s2 * f2_5_2));
+    let f2_6_0 = f2_6_t1 + (f2_4_t2 - f2_5_t1);
+    let f2_6_1 = qddr2 - 2.0 * f2_1_t11;
+    let f2_6_2 = wd2_1 + 2.0 * f2_1_t9;
+    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
+    let f2_7_1 = f2_7_t3 - f2_7_t1;
+    let f2_7_5 = f2_4_t4 + (wd2_t2 - wd2_t3);
     let adot2_7 = -(p2_7
-        * (0.5 * (e2_0 * f2_7_t2) + e2_1 * f2_7_1 + s2 * f2_7_2 + e2_4 * f2_5_0
-            + e2_5 * f2_7_5));
-    store(&a[548], f2_6_t2);
-    store(&a[549], f2_6_1);
-    store(&a[550], f2_6_2);
-    store(&a[552], f2_7_t2);
-    store(&a[554], f2_7_1);
-    store(&a[556], f2_7_5);
+        * (e2_1 * f2_7_1 - e2_0 * f2_8_1 + s2 * f2_7_2 + e2_4 * f2_5_0 + e2_5 * f2_7_5));
+    store(&a[548], f2_5_1);
+    store(&a[550], f2_5_2);
+    store(&a[552], f2_6_0);
+    store(&a[553], f2_6_1);
+    store(&a[554], f2_6_2);
+    store(&a[559], f2_7_1);
+    store(&a[561], f2_7_5);
+    store(&a[350], adot2_5);
     store(&a[351], adot2_6);
     store(&a[352], adot2_7);
 }
-/// Task 9 `f_2^10`: 5 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_10 = load(&a[103]);
-    let e2_4 = load(&a[513]);
-    let e2_5 = load(&a[516]);
-    let f2_7_2 = load(&a[555]);
-    let f2_8_0 = load(&a[560]);
-    let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
-    store(&a[355], adot2_10);
-}
-/// Task 10 `up_3.2`: 38 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 8 `up_3.2`: 38 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let qdr2 = load(&a[460]);
     let qdr3 = load(&a[463]);
-    let v2_0 = load(&a[496]);
     let v2_1 = load(&a[497]);
     let v2_4 = load(&a[498]);
-    let w2_0 = load(&a[499]);
-    let w2_1 = load(&a[500]);
-    let w2_4 = load(&a[501]);
-    let e2_t1 = load(&a[514]);
-    let e2_t2 = load(&a[515]);
-    let X3_01 = load(&a[566]);
-    let X3_00 = load(&a[567]);
-    let X3_52 = load(&a[568]);
-    let v3_t1 = load(&a[569]);
-    let v3_t2 = load(&a[570]);
-    let v3_t3 = load(&a[571]);
-    let v3_t4 = load(&a[573]);
-    let v3_t5 = load(&a[574]);
-    let n834 = load(&a[576]);
-    let v3_3 = n834 + v2_4 * X3_01;
+    let w2_0 = load(&a[500]);
+    let w2_1 = load(&a[501]);
+    let w2_4 = load(&a[502]);
+    let e2_t1 = load(&a[515]);
+    let e2_t2 = load(&a[516]);
+    let X3_01 = load(&a[571]);
+    let X3_00 = load(&a[572]);
+    let X3_52 = load(&a[573]);
+    let v3_t1 = load(&a[574]);
+    let v3_t2 = load(&a[575]);
+    let v3_t3 = load(&a[576]);
+    let v3_t4 = load(&a[579]);
+    let v3_t5 = load(&a[580]);
+    let n802 = load(&a[582]);
+    let n803 = load(&a[583]);
+    let v3_3 = n802 - n803 + v2_4 * X3_01;
     let v3_4 = e2_t2 + (0.0203 * v3_t5 - 0.0203 * v3_t4);
     let v3_5 = -0.15005 * v3_t2 - 0.15005 * v3_t3 + X3_52 * v3_t1 + v2_4 * X3_00;
     let w3_t1 = qdr2 + qdr3;
@@ -414,38 +417,37 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let w3_3 = 0.15005 * w3_t5 - 0.15005 * w3_t4 + w2_4 * X3_01;
     let w3_4 = e2_t1 + (0.0203 * w3_t5 - 0.0203 * w3_t4);
     let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + X3_52 * w3_t1 + w2_4 * X3_00;
-    let n878 = qdr3 * v2_1;
-    let n879 = qdr3 * v2_0;
-    store(&a[577], v3_3);
-    store(&a[578], v3_4);
-    store(&a[579], v3_5);
-    store(&a[580], w3_t1);
-    store(&a[581], w3_0);
-    store(&a[582], w3_t4);
-    store(&a[583], w3_t5);
-    store(&a[584], w3_2);
-    store(&a[585], w3_3);
-    store(&a[586], w3_4);
-    store(&a[587], w3_5);
-    store(&a[588], n878);
-    store(&a[589], n879);
+    let n852 = qdr3 * v2_1;
+    store(&a[584], v3_3);
+    store(&a[585], v3_4);
+    store(&a[586], v3_5);
+    store(&a[587], w3_t1);
+    store(&a[588], w3_0);
+    store(&a[589], w3_t4);
+    store(&a[590], w3_t5);
+    store(&a[591], w3_2);
+    store(&a[592], w3_3);
+    store(&a[593], w3_4);
+    store(&a[594], w3_5);
+    store(&a[595], n852);
 }
-/// Task 11 `up_4.1`: 33 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 9 `up_4.1`: 33 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let qd4 = load(&a[15]);
     let q_d4 = load(&a[27]);
     let qd_d4 = load(&a[39]);
     let qdd_d4 = load(&a[51]);
     let lambda4 = load(&a[63]);
-    let v3_t1 = load(&a[569]);
-    let v3_0 = load(&a[572]);
-    let v3_2 = load(&a[575]);
-    let v3_3 = load(&a[577]);
+    let v3_t1 = load(&a[574]);
+    let v3_0 = load(&a[577]);
+    let v3_2 = load(&a[581]);
+    let v3_3 = load(&a[584]);
     let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
     let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
-    let X4_01 = q4.sin();
-    let X4_00 = q4.cos();
+    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let X4_01 = sincos_q4.0;
+    let X4_00 = sincos_q4.1;
     let v4_1 = qd4 + v3_2;
     let v4_t1 = v3_0 * X4_00;
     let v4_t2 = v3_t1 * X4_01;
@@ -453,51 +455,51 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let v4_t3 = v3_0 * X4_01;
     let v4_t4 = v3_t1 * X4_00;
     let v4_2 = v4_t3 + v4_t4;
-    let n1351 = -0.4318 * v4_t3 - 0.4318 * v4_t4;
-    let n1352 = v3_3 * X4_00;
+    let n1264 = -0.4318 * v4_t3 - 0.4318 * v4_t4;
+    let n1265 = v3_3 * X4_00;
     store(&a[466], qdr4);
     store(&a[467], qddr4);
-    store(&a[663], X4_01);
-    store(&a[664], X4_00);
-    store(&a[665], v4_1);
-    store(&a[666], v4_t1);
-    store(&a[667], v4_t2);
-    store(&a[668], v4_0);
-    store(&a[669], v4_2);
-    store(&a[670], n1351);
-    store(&a[671], n1352);
+    store(&a[672], X4_01);
+    store(&a[673], X4_00);
+    store(&a[674], v4_1);
+    store(&a[675], v4_t1);
+    store(&a[676], v4_t2);
+    store(&a[677], v4_0);
+    store(&a[678], v4_2);
+    store(&a[679], n1264);
+    store(&a[680], n1265);
 }
-/// Task 12 `up_3.3`: 37 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 10 `up_3.3`: 38 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let qddr2 = load(&a[461]);
     let qdr3 = load(&a[463]);
     let qddr3 = load(&a[464]);
+    let v2_0 = load(&a[496]);
     let v2_4 = load(&a[498]);
-    let wd2_0 = load(&a[502]);
-    let wd2_1 = load(&a[505]);
-    let wd2_3 = load(&a[506]);
-    let wd2_4 = load(&a[507]);
-    let f2_7_t3 = load(&a[553]);
-    let X3_01 = load(&a[566]);
-    let X3_00 = load(&a[567]);
-    let X3_52 = load(&a[568]);
-    let v3_t1 = load(&a[569]);
-    let v3_0 = load(&a[572]);
-    let v3_2 = load(&a[575]);
-    let v3_3 = load(&a[577]);
-    let v3_4 = load(&a[578]);
-    let v3_5 = load(&a[579]);
-    let w3_t1 = load(&a[580]);
-    let w3_0 = load(&a[581]);
-    let w3_2 = load(&a[584]);
-    let w3_3 = load(&a[585]);
-    let w3_4 = load(&a[586]);
-    let w3_5 = load(&a[587]);
-    let n878 = load(&a[588]);
-    let n879 = load(&a[589]);
+    let wd2_0 = load(&a[503]);
+    let wd2_1 = load(&a[506]);
+    let wd2_3 = load(&a[507]);
+    let wd2_4 = load(&a[508]);
+    let f2_7_t3 = load(&a[558]);
+    let X3_01 = load(&a[571]);
+    let X3_00 = load(&a[572]);
+    let X3_52 = load(&a[573]);
+    let v3_t1 = load(&a[574]);
+    let v3_0 = load(&a[577]);
+    let v3_2 = load(&a[581]);
+    let v3_3 = load(&a[584]);
+    let v3_4 = load(&a[585]);
+    let v3_5 = load(&a[586]);
+    let w3_t1 = load(&a[587]);
+    let w3_0 = load(&a[588]);
+    let w3_2 = load(&a[591]);
+    let w3_3 = load(&a[592]);
+    let w3_4 = load(&a[593]);
+    let w3_5 = load(&a[594]);
+    let n852 = load(&a[595]);
     let wd3_t1 = qddr2 + qddr3;
-    let wd3_t2 = wd2_0 + n878;
-    let wd3_t3 = wd2_1 - n879;
+    let wd3_t2 = wd2_0 + n852;
+    let wd3_t3 = wd2_1 - qdr3 * v2_0;
     let wd3_t4 = wd2_3 + qdr3 * v2_4;
     let wd3_t5 = X3_00 * wd3_t2;
     let wd3_t6 = X3_01 * wd3_t3;
@@ -515,334 +517,319 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let e3_3 = v3_3 - w3_3;
     let e3_4 = v3_4 - w3_4;
     let e3_5 = v3_5 - w3_5;
-    store(&a[590], wd3_t1);
-    store(&a[591], wd3_0);
-    store(&a[592], wd3_t7);
-    store(&a[593], wd3_t8);
-    store(&a[594], wd3_2);
-    store(&a[595], wd3_3);
-    store(&a[596], wd3_4);
-    store(&a[597], wd3_5);
-    store(&a[598], e3_0);
-    store(&a[599], e3_1);
-    store(&a[600], e3_2);
-    store(&a[601], e3_3);
-    store(&a[602], e3_4);
-    store(&a[603], e3_5);
+    store(&a[596], wd3_t1);
+    store(&a[597], wd3_0);
+    store(&a[598], wd3_t7);
+    store(&a[599], wd3_t8);
+    store(&a[600], wd3_2);
+    store(&a[601], wd3_3);
+    store(&a[602], wd3_4);
+    store(&a[603], wd3_5);
+    store(&a[604], e3_0);
+    store(&a[605], e3_1);
+    store(&a[606], e3_2);
+    store(&a[607], e3_3);
+    store(&a[608], e3_4);
+    store(&a[609], e3_5);
 }
-/// Task 13 `fshared_3`: 55 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t1 = load(&a[569]);
-    let v3_0 = load(&a[572]);
-    let v3_t4 = load(&a[573]);
-    let v3_t5 = load(&a[574]);
-    let v3_2 = load(&a[575]);
-    let v3_3 = load(&a[577]);
-    let v3_4 = load(&a[578]);
-    let v3_5 = load(&a[579]);
-    let w3_t1 = load(&a[580]);
-    let w3_0 = load(&a[581]);
-    let w3_t4 = load(&a[582]);
-    let w3_t5 = load(&a[583]);
-    let w3_2 = load(&a[584]);
-    let w3_4 = load(&a[586]);
-    let w3_5 = load(&a[587]);
-    let wd3_2 = load(&a[594]);
-    let wd3_4 = load(&a[596]);
-    let wd3_5 = load(&a[597]);
-    let e3_1 = load(&a[599]);
-    let e3_2 = load(&a[600]);
-    let f3_1_t1 = v3_t4 - v3_t5;
-    let f3_1_t2 = w3_t4 - w3_t5;
-    let f3_1_t3 = v3_t1 * f3_1_t2;
-    let f3_1_t4 = v3_2 * w3_t1;
-    let f3_1_t5 = v3_0 * w3_2;
-    let f3_1_t6 = v3_2 * w3_0;
-    let f3_1_t7 = f3_1_t5 - f3_1_t6;
-    let f3_1_t8 = v3_0 * w3_t1;
-    let f3_1_t9 = v3_t1 * w3_0;
-    let f3_1_t10 = v3_4 * f3_1_t2;
-    let f3_1_t11 = v3_3 * w3_2;
-    let f3_1_t12 = v3_3 * w3_t1;
-    let f3_1_t13 = f3_1_t5 + f3_1_t6;
-    let f3_1_t14 = f3_1_t8 + f3_1_t9;
-    let adot3_1_t1 = 0.5 * (e3_1 * f3_1_t13);
-    let adot3_1_t2 = 0.5 * (e3_2 * f3_1_t14);
-    let f3_2_t1 = w3_t1 * f3_1_t1;
-    let f3_3_t1 = v3_t1 * w3_2;
-    let f3_4_t1 = v3_t1 * w3_t1;
-    let f3_4_t2 = w3_0 * f3_1_t1 + v3_0 * f3_1_t2;
-    let f3_4_t3 = 2.0 * f3_4_t1;
-    let f3_4_t4 = 2.0 * (v3_0 * w3_0);
-    let f3_5_0 = wd3_2 - f3_1_t9;
-    let f3_6_t1 = w3_2 * f3_1_t1;
-    let f3_6_t2 = v3_2 * f3_1_t2;
-    let f3_7_t1 = v3_2 * w3_5 + (v3_5 * f3_1_t2 + (w3_5 * f3_1_t1 + v3_5 * w3_2));
-    let f3_7_t3 = 2.0 * (v3_4 * w3_0);
-    let f3_7_t4 = 2.0 * (v3_5 * w3_0);
-    let f3_7_2 = wd3_4 + 0.5 * (2.0 * f3_1_t11 - f3_7_t4);
-    let f3_8_t1 = w3_4 * f3_1_t1;
-    let f3_8_t3 = v3_2 * w3_4 + 2.0 * f3_1_t10;
-    let f3_8_t4 = 2.0 * (v3_5 * w3_t1);
-    let f3_8_0 = wd3_5 + 0.5 * (2.0 * f3_1_t12 + f3_7_t3);
-    store(&a[604], f3_1_t1);
-    store(&a[605], f3_1_t2);
-    store(&a[606], f3_1_t3);
-    store(&a[607], f3_1_t4);
-    store(&a[608], f3_1_t5);
-    store(&a[609], f3_1_t6);
-    store(&a[610], f3_1_t7);
-    store(&a[611], f3_1_t8);
-    store(&a[612], f3_1_t9);
-    store(&a[613], f3_1_t10);
-    store(&a[614], f3_1_t11);
-    store(&a[615], f3_1_t12);
-    store(&a[616], f3_1_t13);
-    store(&a[617], f3_1_t14);
-    store(&a[619], adot3_1_t1);
-    store(&a[620], adot3_1_t2);
-    store(&a[621], f3_2_t1);
-    store(&a[624], f3_3_t1);
-    store(&a[627], f3_4_t1);
-    store(&a[628], f3_4_t2);
-    store(&a[629], f3_4_t3);
-    store(&a[630], f3_4_t4);
-    store(&a[635], f3_5_0);
-    store(&a[637], f3_6_t1);
-    store(&a[638], f3_6_t2);
-    store(&a[642], f3_7_t1);
-    store(&a[644], f3_7_t3);
-    store(&a[645], f3_7_t4);
-    store(&a[647], f3_7_2);
-    store(&a[649], f3_8_t1);
-    store(&a[651], f3_8_t3);
-    store(&a[652], f3_8_t4);
-    store(&a[653], f3_8_0);
+/// Task 11 `fshared_3`: 47 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let v3_0 = load(&a[577]);
+    let v3_1 = load(&a[578]);
+    let v3_2 = load(&a[581]);
+    let v3_3 = load(&a[584]);
+    let v3_4 = load(&a[585]);
+    let v3_5 = load(&a[586]);
+    let w3_t1 = load(&a[587]);
+    let w3_0 = load(&a[588]);
+    let w3_t4 = load(&a[589]);
+    let w3_t5 = load(&a[590]);
+    let w3_2 = load(&a[591]);
+    let wd3_2 = load(&a[600]);
+    let wd3_4 = load(&a[602]);
+    let wd3_5 = load(&a[603]);
+    let e3_1 = load(&a[605]);
+    let f3_1_t1 = 0.5 * v3_0;
+    let f3_1_t2 = 0.5 * v3_1;
+    let f3_1_t3 = 0.5 * v3_2;
+    let f3_1_t4 = 0.5 * v3_3;
+    let f3_1_t5 = 0.5 * v3_4;
+    let f3_1_t6 = 0.5 * v3_5;
+    let f3_1_t7 = w3_t4 - w3_t5;
+    let f3_1_t8 = f3_1_t2 * f3_1_t7;
+    let f3_1_t9 = w3_t1 * f3_1_t3;
+    let f3_1_t10 = w3_2 * f3_1_t1;
+    let f3_1_t11 = w3_0 * f3_1_t3;
+    let f3_1_t12 = w3_t1 * f3_1_t1;
+    let f3_1_t13 = w3_0 * f3_1_t2;
+    let f3_1_t14 = f3_1_t5 * f3_1_t7;
+    let f3_1_t15 = w3_2 * f3_1_t4;
+    let f3_1_t16 = w3_t1 * f3_1_t4;
+    let f3_1_1 = f3_1_t10 + f3_1_t11;
+    let adot3_1_t1 = e3_1 * f3_1_1;
+    let f3_3_t1 = w3_2 * f3_1_t2;
+    let f3_4_t1 = w3_t1 * f3_1_t2;
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_t3 = f3_1_t1 * f3_1_t7;
+    let f3_4_t4 = 2.0 * f3_4_t1;
+    let f3_4_t5 = 2.0 * f3_4_t2;
+    let f3_4_t6 = 2.0 * f3_1_t11;
+    let f3_4_t7 = 2.0 * f3_1_t9;
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
+    let f3_6_t1 = f3_1_t3 * f3_1_t7;
+    let f3_6_t2 = 2.0 * f3_1_t12;
+    let f3_8_1 = w3_2 * f3_1_t6 + f3_1_t6 * f3_1_t7;
+    let f3_7_t1 = 2.0 * (w3_0 * f3_1_t5);
+    let f3_7_t2 = 2.0 * (w3_0 * f3_1_t6);
+    let f3_7_2 = wd3_4 + (2.0 * f3_1_t15 - f3_7_t2);
+    let f3_8_t1 = 2.0 * f3_1_t14;
+    let f3_8_t2 = 2.0 * (w3_t1 * f3_1_t6);
+    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 + f3_7_t1);
+    store(&a[610], f3_1_t4);
+    store(&a[611], f3_1_t5);
+    store(&a[612], f3_1_t6);
+    store(&a[613], f3_1_t7);
+    store(&a[614], f3_1_t8);
+    store(&a[615], f3_1_t9);
+    store(&a[616], f3_1_t10);
+    store(&a[617], f3_1_t11);
+    store(&a[618], f3_1_t12);
+    store(&a[619], f3_1_t13);
+    store(&a[620], f3_1_t14);
+    store(&a[621], f3_1_t15);
+    store(&a[622], f3_1_t16);
+    store(&a[623], f3_1_1);
+    store(&a[626], adot3_1_t1);
+    store(&a[630], f3_3_t1);
+    store(&a[633], f3_4_t1);
+    store(&a[634], f3_4_t2);
+    store(&a[635], f3_4_t3);
+    store(&a[636], f3_4_t4);
+    store(&a[637], f3_4_t5);
+    store(&a[639], f3_4_t6);
+    store(&a[640], f3_4_t7);
+    store(&a[643], f3_5_t1);
+    store(&a[645], f3_5_0);
+    store(&a[647], f3_6_t1);
+    store(&a[649], f3_6_t2);
+    store(&a[652], f3_8_1);
+    store(&a[654], f3_7_t1);
+    store(&a[655], f3_7_t2);
+    store(&a[657], f3_7_2);
+    store(&a[660], f3_8_t1);
+    store(&a[661], f3_8_t2);
+    store(&a[662], f3_8_0);
 }
-/// Task 14 `f_3^1..4`: 46 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 12 `f_3^1..4`: 43 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[104]);
     let p3_2 = load(&a[105]);
     let p3_3 = load(&a[106]);
     let p3_4 = load(&a[107]);
-    let wd3_t1 = load(&a[590]);
-    let wd3_0 = load(&a[591]);
-    let wd3_2 = load(&a[594]);
-    let e3_0 = load(&a[598]);
-    let e3_1 = load(&a[599]);
-    let e3_2 = load(&a[600]);
-    let f3_1_t3 = load(&a[606]);
-    let f3_1_t4 = load(&a[607]);
-    let f3_1_t7 = load(&a[610]);
-    let f3_1_t8 = load(&a[611]);
-    let f3_1_t9 = load(&a[612]);
-    let adot3_1_t1 = load(&a[619]);
-    let adot3_1_t2 = load(&a[620]);
-    let f3_2_t1 = load(&a[621]);
-    let f3_3_t1 = load(&a[624]);
-    let f3_4_t2 = load(&a[628]);
-    let f3_4_t3 = load(&a[629]);
-    let f3_4_t4 = load(&a[630]);
-    let f3_1_0 = wd3_0 - 0.5 * (f3_1_t3 + f3_1_t4);
-    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + adot3_1_t2));
-    let f3_2_t2 = f3_1_t3 + f3_2_t1;
-    let f3_2_1 = 0.5 * f3_1_t7 - wd3_t1;
-    let adot3_2 = -(p3_2 * (e3_1 * f3_2_1 - 0.5 * (e3_0 * f3_2_t2) - adot3_1_t2));
-    let f3_3_t2 = f3_1_t4 + f3_3_t1;
-    let f3_3_2 = wd3_2 + 0.5 * (f3_1_t8 - f3_1_t9);
-    let adot3_3 = -(p3_3 * (-0.5 * (e3_0 * f3_3_t2) - adot3_1_t1 + e3_2 * f3_3_2));
-    let f3_4_t5 = f3_4_t4 - f3_4_t3;
-    let f3_4_0 = 0.5 * (f3_1_t7 + f3_4_t2) - wd3_t1;
-    let f3_4_1 = wd3_0 - 0.5 * (f3_3_t1 + (f3_1_t3 + 2.0 * f3_1_t4));
-    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + 0.5 * (e3_2 * f3_4_t5)));
-    store(&a[618], f3_1_0);
-    store(&a[622], f3_2_t2);
-    store(&a[623], f3_2_1);
-    store(&a[625], f3_3_t2);
-    store(&a[626], f3_3_2);
-    store(&a[631], f3_4_t5);
-    store(&a[632], f3_4_0);
-    store(&a[633], f3_4_1);
+    let wd3_t1 = load(&a[596]);
+    let wd3_0 = load(&a[597]);
+    let wd3_2 = load(&a[600]);
+    let e3_0 = load(&a[604]);
+    let e3_1 = load(&a[605]);
+    let e3_2 = load(&a[606]);
+    let f3_1_t8 = load(&a[614]);
+    let f3_1_t9 = load(&a[615]);
+    let f3_1_t10 = load(&a[616]);
+    let f3_1_t11 = load(&a[617]);
+    let f3_1_t12 = load(&a[618]);
+    let f3_1_t13 = load(&a[619]);
+    let adot3_1_t1 = load(&a[626]);
+    let f3_3_t1 = load(&a[630]);
+    let f3_4_t3 = load(&a[635]);
+    let f3_4_t4 = load(&a[636]);
+    let f3_4_t5 = load(&a[637]);
+    let f3_4_t6 = load(&a[639]);
+    let f3_4_t7 = load(&a[640]);
+    let f3_1_2 = f3_1_t12 - f3_1_t13;
+    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
+    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + e3_2 * f3_1_2));
+    let f3_2_0 = f3_1_t8 + f3_1_t9;
+    let f3_2_2 = f3_1_t13 - f3_1_t12;
+    let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
+    let adot3_2 = -(p3_2 * (e3_0 * f3_2_0 + e3_1 * f3_2_1 + e3_2 * f3_2_2));
+    let f3_3_0 = f3_3_t1 - f3_1_t9;
+    let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
+    let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 - adot3_1_t1 + e3_2 * f3_3_2));
+    let f3_4_2 = f3_4_t4 + f3_4_t5;
+    let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
+    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
+    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
+    store(&a[624], f3_1_2);
+    store(&a[625], f3_1_0);
+    store(&a[627], f3_2_0);
+    store(&a[628], f3_2_2);
+    store(&a[629], f3_2_1);
+    store(&a[631], f3_3_0);
+    store(&a[632], f3_3_2);
+    store(&a[638], f3_4_2);
+    store(&a[641], f3_4_0);
+    store(&a[642], f3_4_1);
     store(&a[356], adot3_1);
     store(&a[357], adot3_2);
     store(&a[358], adot3_3);
     store(&a[359], adot3_4);
 }
-/// Task 15 `f_3^9`: 34 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 13 `f_3^8..9`: 45 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_8 = load(&a[111]);
     let p3_9 = load(&a[112]);
-    let v3_2 = load(&a[575]);
-    let v3_3 = load(&a[577]);
-    let v3_4 = load(&a[578]);
-    let w3_2 = load(&a[584]);
-    let w3_3 = load(&a[585]);
-    let wd3_t1 = load(&a[590]);
-    let wd3_0 = load(&a[591]);
-    let wd3_3 = load(&a[595]);
-    let wd3_4 = load(&a[596]);
-    let e3_0 = load(&a[598]);
-    let e3_1 = load(&a[599]);
-    let e3_3 = load(&a[601]);
-    let e3_4 = load(&a[602]);
-    let e3_5 = load(&a[603]);
-    let f3_1_t1 = load(&a[604]);
-    let f3_1_t2 = load(&a[605]);
-    let f3_1_t3 = load(&a[606]);
-    let f3_1_t7 = load(&a[610]);
-    let f3_1_t10 = load(&a[613]);
-    let f3_1_t11 = load(&a[614]);
-    let f3_3_t1 = load(&a[624]);
-    let f3_4_t1 = load(&a[627]);
-    let f3_4_t2 = load(&a[628]);
-    let f3_4_t4 = load(&a[630]);
-    let f3_7_t4 = load(&a[645]);
-    let f3_8_t4 = load(&a[652]);
-    let f3_9_t1 = -2.0 * f3_4_t1 - f3_4_t4;
-    let f3_9_0 = 0.5
-        * (v3_3 * f3_1_t2 + (w3_3 * f3_1_t1 + (f3_7_t4 + (v3_2 * w3_3 - f3_1_t11))))
-        - wd3_4;
-    let f3_9_1 = wd3_3 + 0.5 * (f3_1_t10 - f3_8_t4 - v3_4 * w3_2);
-    let f3_9_3 = 0.5 * (f3_1_t7 - f3_4_t2) - wd3_t1;
-    let f3_9_4 = 0.5 * (f3_1_t3 - f3_3_t1) - wd3_0;
+    let w3_2 = load(&a[591]);
+    let wd3_t1 = load(&a[596]);
+    let wd3_0 = load(&a[597]);
+    let wd3_t7 = load(&a[598]);
+    let wd3_t8 = load(&a[599]);
+    let wd3_3 = load(&a[601]);
+    let wd3_4 = load(&a[602]);
+    let e3_0 = load(&a[604]);
+    let e3_1 = load(&a[605]);
+    let e3_2 = load(&a[606]);
+    let e3_3 = load(&a[607]);
+    let e3_4 = load(&a[608]);
+    let e3_5 = load(&a[609]);
+    let f3_1_t4 = load(&a[610]);
+    let f3_1_t5 = load(&a[611]);
+    let f3_1_t7 = load(&a[613]);
+    let f3_1_t8 = load(&a[614]);
+    let f3_1_t10 = load(&a[616]);
+    let f3_1_t14 = load(&a[620]);
+    let f3_1_t15 = load(&a[621]);
+    let f3_3_t1 = load(&a[630]);
+    let f3_4_t2 = load(&a[634]);
+    let f3_4_t3 = load(&a[635]);
+    let f3_4_t4 = load(&a[636]);
+    let f3_4_t5 = load(&a[637]);
+    let f3_4_t7 = load(&a[640]);
+    let f3_5_t1 = load(&a[643]);
+    let f3_6_t1 = load(&a[647]);
+    let f3_6_t2 = load(&a[649]);
+    let f3_8_1 = load(&a[652]);
+    let f3_7_t2 = load(&a[655]);
+    let f3_8_t1 = load(&a[660]);
+    let f3_8_t2 = load(&a[661]);
+    let f3_8_0 = load(&a[662]);
+    let f3_8_4 = f3_6_t1 + (-2.0 * f3_4_t2 - f3_5_t1);
+    let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
+    let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
+    let f3_8_5 = wd3_0 - f3_4_t7;
+    let adot3_8 = -(p3_8
+        * (e3_0 * f3_8_0 + e3_1 * f3_8_1 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4
+            + e3_5 * f3_8_5));
+    let f3_9_5 = f3_4_t4 - f3_4_t5;
+    let f3_9_0 = f3_1_t4 * f3_1_t7 + (f3_7_t2 - f3_1_t15) - wd3_4;
+    let f3_9_1 = wd3_3 + (f3_1_t14 - f3_8_t2 - w3_2 * f3_1_t5);
+    let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
+    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
     let adot3_9 = -(p3_9
         * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_9_3 + e3_4 * f3_9_4
-            + 0.5 * (e3_5 * f3_9_t1)));
-    store(&a[657], f3_9_t1);
-    store(&a[658], f3_9_0);
-    store(&a[659], f3_9_1);
-    store(&a[660], f3_9_3);
-    store(&a[661], f3_9_4);
+            + e3_5 * f3_9_5));
+    store(&a[659], f3_8_4);
+    store(&a[663], f3_8_2);
+    store(&a[664], f3_8_3);
+    store(&a[665], f3_8_5);
+    store(&a[666], f3_9_5);
+    store(&a[667], f3_9_0);
+    store(&a[668], f3_9_1);
+    store(&a[669], f3_9_3);
+    store(&a[670], f3_9_4);
+    store(&a[363], adot3_8);
     store(&a[364], adot3_9);
 }
-/// Task 16 `f_3^5..7`: 48 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 14 `f_3^5..7`: 43 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let p3_5 = load(&a[108]);
     let p3_6 = load(&a[109]);
     let p3_7 = load(&a[110]);
-    let v3_2 = load(&a[575]);
-    let w3_2 = load(&a[584]);
-    let wd3_t1 = load(&a[590]);
-    let wd3_0 = load(&a[591]);
-    let wd3_2 = load(&a[594]);
-    let wd3_5 = load(&a[597]);
-    let e3_0 = load(&a[598]);
-    let e3_1 = load(&a[599]);
-    let e3_2 = load(&a[600]);
-    let e3_3 = load(&a[601]);
-    let e3_4 = load(&a[602]);
-    let e3_5 = load(&a[603]);
-    let f3_1_t3 = load(&a[606]);
-    let f3_1_t5 = load(&a[608]);
-    let f3_1_t6 = load(&a[609]);
-    let f3_1_t8 = load(&a[611]);
-    let f3_1_t12 = load(&a[615]);
-    let f3_3_t1 = load(&a[624]);
-    let f3_4_t3 = load(&a[629]);
-    let f3_4_t4 = load(&a[630]);
-    let f3_5_0 = load(&a[635]);
-    let f3_6_t1 = load(&a[637]);
-    let f3_6_t2 = load(&a[638]);
-    let f3_7_t1 = load(&a[642]);
-    let f3_7_t3 = load(&a[644]);
-    let f3_7_2 = load(&a[647]);
-    let f3_5_t1 = 2.0 * (v3_2 * w3_2) - f3_4_t4;
-    let f3_5_2 = wd3_0 + 0.5 * (f3_3_t1 - f3_1_t3);
-    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + 0.5 * (e3_1 * f3_5_t1) + e3_2 * f3_5_2));
-    let f3_6_t3 = f3_6_t2 + (f3_4_t3 + f3_6_t1);
-    let f3_6_1 = wd3_2 + f3_1_t8;
-    let f3_6_2 = f3_1_t5 - wd3_t1;
-    let adot3_6 = -(p3_6 * (0.5 * (e3_0 * f3_6_t3) + e3_1 * f3_6_1 + e3_2 * f3_6_2));
-    let f3_7_t2 = f3_6_t2 + (f3_6_t1 - f3_4_t3);
-    let f3_7_1 = 0.5 * (-2.0 * f3_1_t12 - f3_7_t3) - wd3_5;
-    let f3_7_5 = wd3_t1 + f3_1_t6;
+    let wd3_t1 = load(&a[596]);
+    let wd3_0 = load(&a[597]);
+    let wd3_2 = load(&a[600]);
+    let wd3_5 = load(&a[603]);
+    let e3_0 = load(&a[604]);
+    let e3_1 = load(&a[605]);
+    let e3_2 = load(&a[606]);
+    let e3_3 = load(&a[607]);
+    let e3_4 = load(&a[608]);
+    let e3_5 = load(&a[609]);
+    let f3_1_t8 = load(&a[614]);
+    let f3_1_t10 = load(&a[616]);
+    let f3_1_t16 = load(&a[622]);
+    let f3_3_t1 = load(&a[630]);
+    let f3_4_t1 = load(&a[633]);
+    let f3_4_t4 = load(&a[636]);
+    let f3_4_t5 = load(&a[637]);
+    let f3_4_t6 = load(&a[639]);
+    let f3_5_t1 = load(&a[643]);
+    let f3_5_0 = load(&a[645]);
+    let f3_6_t1 = load(&a[647]);
+    let f3_6_t2 = load(&a[649]);
+    let f3_8_1 = load(&a[652]);
+    let f3_7_t1 = load(&a[654]);
+    let f3_7_2 = load(&a[657]);
+    let f3_5_1 = 2.0 * f3_5_t1 - f3_4_t5;
+    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
+    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
+    let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
+    let f3_6_1 = wd3_2 + f3_6_t2;
+    let f3_6_2 = 2.0 * f3_1_t10 - wd3_t1;
+    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
+    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
+    let f3_7_1 = -2.0 * f3_1_t16 - f3_7_t1 - wd3_5;
+    let f3_7_5 = wd3_t1 + f3_4_t6;
     let adot3_7 = -(p3_7
-        * (e3_1 * f3_7_1 - 0.5 * (e3_0 * f3_7_t1) + e3_2 * f3_7_2
-            + 0.5 * (e3_3 * f3_7_t2) + e3_4 * f3_5_0 + e3_5 * f3_7_5));
-    store(&a[634], f3_5_t1);
-    store(&a[636], f3_5_2);
-    store(&a[639], f3_6_t3);
-    store(&a[640], f3_6_1);
-    store(&a[641], f3_6_2);
-    store(&a[643], f3_7_t2);
-    store(&a[646], f3_7_1);
-    store(&a[648], f3_7_5);
+        * (e3_1 * f3_7_1 - e3_0 * f3_8_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_5_0
+            + e3_5 * f3_7_5));
+    store(&a[644], f3_5_1);
+    store(&a[646], f3_5_2);
+    store(&a[648], f3_6_0);
+    store(&a[650], f3_6_1);
+    store(&a[651], f3_6_2);
+    store(&a[653], f3_7_3);
+    store(&a[656], f3_7_1);
+    store(&a[658], f3_7_5);
     store(&a[360], adot3_5);
     store(&a[361], adot3_6);
     store(&a[362], adot3_7);
 }
-/// Task 17 `f_3^8`: 26 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_8 = load(&a[111]);
-    let wd3_0 = load(&a[591]);
-    let wd3_t7 = load(&a[592]);
-    let wd3_t8 = load(&a[593]);
-    let wd3_3 = load(&a[595]);
-    let e3_0 = load(&a[598]);
-    let e3_1 = load(&a[599]);
-    let e3_2 = load(&a[600]);
-    let e3_3 = load(&a[601]);
-    let e3_4 = load(&a[602]);
-    let e3_5 = load(&a[603]);
-    let f3_1_t4 = load(&a[607]);
-    let f3_1_t8 = load(&a[611]);
-    let f3_2_t1 = load(&a[621]);
-    let f3_4_t4 = load(&a[630]);
-    let f3_6_t1 = load(&a[637]);
-    let f3_6_t2 = load(&a[638]);
-    let f3_7_t1 = load(&a[642]);
-    let f3_8_t1 = load(&a[649]);
-    let f3_8_t3 = load(&a[651]);
-    let f3_8_t4 = load(&a[652]);
-    let f3_8_0 = load(&a[653]);
-    let f3_8_t2 = f3_6_t2 + (f3_6_t1 - f3_4_t4);
-    let f3_8_2 = 0.5 * (f3_8_t4 - f3_8_t3 - f3_8_t1) - wd3_3;
-    let f3_8_3 = wd3_t7 - wd3_t8 - f3_1_t8;
-    let f3_8_5 = wd3_0 + 0.5 * (f3_2_t1 - f3_1_t4);
-    let adot3_8 = -(p3_8
-        * (e3_0 * f3_8_0 + 0.5 * (e3_1 * f3_7_t1) + e3_2 * f3_8_2 + e3_3 * f3_8_3
-            + 0.5 * (e3_4 * f3_8_t2) + e3_5 * f3_8_5));
-    store(&a[650], f3_8_t2);
-    store(&a[654], f3_8_2);
-    store(&a[655], f3_8_3);
-    store(&a[656], f3_8_5);
-    store(&a[363], adot3_8);
-}
-/// Task 18 `f_3^10`: 11 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 15 `f_3^10`: 9 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let p3_10 = load(&a[113]);
-    let wd3_3 = load(&a[595]);
-    let e3_3 = load(&a[601]);
-    let e3_4 = load(&a[602]);
-    let e3_5 = load(&a[603]);
-    let f3_7_2 = load(&a[647]);
-    let f3_8_t1 = load(&a[649]);
-    let f3_8_t3 = load(&a[651]);
-    let f3_8_t4 = load(&a[652]);
-    let f3_8_0 = load(&a[653]);
-    let f3_10_3 = wd3_3 + 0.5 * (f3_8_t1 + (f3_8_t3 - f3_8_t4));
+    let wd3_3 = load(&a[601]);
+    let e3_3 = load(&a[607]);
+    let e3_4 = load(&a[608]);
+    let e3_5 = load(&a[609]);
+    let f3_7_2 = load(&a[657]);
+    let f3_8_t1 = load(&a[660]);
+    let f3_8_t2 = load(&a[661]);
+    let f3_8_0 = load(&a[662]);
+    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
     let adot3_10 = -(p3_10 * (e3_3 * f3_10_3 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
-    store(&a[662], f3_10_3);
+    store(&a[671], f3_10_3);
     store(&a[365], adot3_10);
 }
-/// Task 19 `up_4.2`: 33 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 16 `up_4.2`: 33 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let qdr4 = load(&a[466]);
-    let v3_t1 = load(&a[569]);
-    let v3_0 = load(&a[572]);
-    let v3_3 = load(&a[577]);
-    let v3_4 = load(&a[578]);
-    let w3_t1 = load(&a[580]);
-    let w3_0 = load(&a[581]);
-    let w3_2 = load(&a[584]);
-    let w3_3 = load(&a[585]);
-    let w3_4 = load(&a[586]);
-    let X4_01 = load(&a[663]);
-    let X4_00 = load(&a[664]);
-    let v4_t1 = load(&a[666]);
-    let v4_t2 = load(&a[667]);
-    let n1351 = load(&a[670]);
-    let n1352 = load(&a[671]);
-    let v4_3 = n1351 + n1352 + v3_4 * X4_01;
+    let v3_t1 = load(&a[574]);
+    let v3_0 = load(&a[577]);
+    let v3_3 = load(&a[584]);
+    let v3_4 = load(&a[585]);
+    let w3_t1 = load(&a[587]);
+    let w3_0 = load(&a[588]);
+    let w3_2 = load(&a[591]);
+    let w3_3 = load(&a[592]);
+    let w3_4 = load(&a[593]);
+    let X4_01 = load(&a[672]);
+    let X4_00 = load(&a[673]);
+    let v4_t1 = load(&a[675]);
+    let v4_t2 = load(&a[676]);
+    let n1264 = load(&a[679]);
+    let n1265 = load(&a[680]);
+    let v4_3 = n1264 + n1265 + v3_4 * X4_01;
     let v4_t5 = 0.4318 * v4_t1 - 0.4318 * v4_t2 + v3_3 * X4_01;
     let v4_t6 = v3_4 * X4_00;
     let v4_5 = v4_t5 - v4_t6;
@@ -857,52 +844,52 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let w4_t5 = 0.4318 * w4_t1 - 0.4318 * w4_t2 + w3_3 * X4_01;
     let w4_t6 = w3_4 * X4_00;
     let w4_5 = w4_t5 - w4_t6;
-    let n1390 = qdr4 * v3_t1;
-    let n1392 = qdr4 * v3_0;
-    store(&a[672], v4_3);
-    store(&a[673], v4_t5);
-    store(&a[674], v4_t6);
-    store(&a[675], v4_5);
-    store(&a[676], w4_1);
-    store(&a[677], w4_t1);
-    store(&a[678], w4_t2);
-    store(&a[679], w4_0);
-    store(&a[680], w4_2);
-    store(&a[681], w4_3);
-    store(&a[682], w4_t5);
-    store(&a[683], w4_t6);
-    store(&a[684], w4_5);
-    store(&a[685], n1390);
-    store(&a[686], n1392);
+    let n1308 = qdr4 * v3_t1;
+    let n1310 = qdr4 * v3_0;
+    store(&a[681], v4_3);
+    store(&a[682], v4_t5);
+    store(&a[683], v4_t6);
+    store(&a[684], v4_5);
+    store(&a[685], w4_1);
+    store(&a[686], w4_t1);
+    store(&a[687], w4_t2);
+    store(&a[688], w4_0);
+    store(&a[689], w4_2);
+    store(&a[690], w4_3);
+    store(&a[691], w4_t5);
+    store(&a[692], w4_t6);
+    store(&a[693], w4_5);
+    store(&a[694], n1308);
+    store(&a[695], n1310);
 }
-/// Task 20 `up_4.3`: 32 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 17 `up_4.3`: 32 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let qdr4 = load(&a[466]);
     let qddr4 = load(&a[467]);
-    let v3_3 = load(&a[577]);
-    let v3_4 = load(&a[578]);
-    let wd3_t1 = load(&a[590]);
-    let wd3_0 = load(&a[591]);
-    let wd3_2 = load(&a[594]);
-    let wd3_3 = load(&a[595]);
-    let wd3_4 = load(&a[596]);
-    let X4_01 = load(&a[663]);
-    let X4_00 = load(&a[664]);
-    let v4_1 = load(&a[665]);
-    let v4_0 = load(&a[668]);
-    let v4_2 = load(&a[669]);
-    let v4_3 = load(&a[672]);
-    let v4_5 = load(&a[675]);
-    let w4_1 = load(&a[676]);
-    let w4_0 = load(&a[679]);
-    let w4_2 = load(&a[680]);
-    let w4_3 = load(&a[681]);
-    let w4_5 = load(&a[684]);
-    let n1390 = load(&a[685]);
-    let n1392 = load(&a[686]);
+    let v3_3 = load(&a[584]);
+    let v3_4 = load(&a[585]);
+    let wd3_t1 = load(&a[596]);
+    let wd3_0 = load(&a[597]);
+    let wd3_2 = load(&a[600]);
+    let wd3_3 = load(&a[601]);
+    let wd3_4 = load(&a[602]);
+    let X4_01 = load(&a[672]);
+    let X4_00 = load(&a[673]);
+    let v4_1 = load(&a[674]);
+    let v4_0 = load(&a[677]);
+    let v4_2 = load(&a[678]);
+    let v4_3 = load(&a[681]);
+    let v4_5 = load(&a[684]);
+    let w4_1 = load(&a[685]);
+    let w4_0 = load(&a[688]);
+    let w4_2 = load(&a[689]);
+    let w4_3 = load(&a[690]);
+    let w4_5 = load(&a[693]);
+    let n1308 = load(&a[694]);
+    let n1310 = load(&a[695]);
     let wd4_1 = qddr4 + wd3_2;
-    let wd4_t1 = wd3_0 - n1390;
-    let wd4_t2 = wd3_t1 + n1392;
+    let wd4_t1 = wd3_0 - n1308;
+    let wd4_t2 = wd3_t1 + n1310;
     let wd4_t3 = wd3_3 + qdr4 * v3_4;
     let wd4_t4 = wd3_4 - qdr4 * v3_3;
     let wd4_t5 = X4_00 * wd4_t1;
@@ -920,386 +907,378 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let e4_2 = v4_2 - w4_2;
     let e4_3 = v4_3 - w4_3;
     let e4_5 = v4_5 - w4_5;
-    store(&a[687], wd4_1);
-    store(&a[688], wd4_t5);
-    store(&a[689], wd4_t6);
-    store(&a[690], wd4_0);
-    store(&a[691], wd4_2);
-    store(&a[692], wd4_3);
-    store(&a[693], wd4_t9);
-    store(&a[694], wd4_t10);
-    store(&a[695], wd4_5);
-    store(&a[696], e4_0);
-    store(&a[697], e4_1);
-    store(&a[698], e4_2);
-    store(&a[699], e4_3);
-    store(&a[700], e4_5);
+    store(&a[696], wd4_1);
+    store(&a[697], wd4_t5);
+    store(&a[698], wd4_t6);
+    store(&a[699], wd4_0);
+    store(&a[700], wd4_2);
+    store(&a[701], wd4_3);
+    store(&a[702], wd4_t9);
+    store(&a[703], wd4_t10);
+    store(&a[704], wd4_5);
+    store(&a[705], e4_0);
+    store(&a[706], e4_1);
+    store(&a[707], e4_2);
+    store(&a[708], e4_3);
+    store(&a[709], e4_5);
 }
-/// Task 21 `up_5.1`: 26 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 18 `up_5.1`: 27 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let qd5 = load(&a[16]);
     let q_d5 = load(&a[28]);
     let qd_d5 = load(&a[40]);
     let qdd_d5 = load(&a[52]);
     let lambda5 = load(&a[64]);
-    let v4_t1 = load(&a[666]);
-    let v4_t2 = load(&a[667]);
-    let v4_t5 = load(&a[673]);
-    let v4_t6 = load(&a[674]);
-    let w4_t5 = load(&a[682]);
-    let w4_t6 = load(&a[683]);
-    let wd4_t9 = load(&a[693]);
-    let wd4_t10 = load(&a[694]);
+    let v4_1 = load(&a[674]);
+    let v4_0 = load(&a[677]);
+    let v4_2 = load(&a[678]);
+    let w4_t5 = load(&a[691]);
+    let w4_t6 = load(&a[692]);
+    let wd4_t9 = load(&a[702]);
+    let wd4_t10 = load(&a[703]);
     let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
     let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
-    let f4_1_t1 = v4_t2 - v4_t1;
-    let v5_4 = v4_t6 - v4_t5;
     let w5_4 = w4_t6 - w4_t5;
     let wd5_4 = wd4_t10 - wd4_t9;
-    let X5_01 = q5.sin();
-    let X5_00 = q5.cos();
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_01 = sincos_q5.0;
+    let X5_00 = sincos_q5.1;
+    let v5_t1 = qd5 + v4_2;
+    let n1717 = v4_0 * X5_00;
+    let n1718 = v4_1 * X5_01;
     store(&a[469], qdr5);
     store(&a[470], qddr5);
-    store(&a[701], f4_1_t1);
-    store(&a[702], v5_4);
-    store(&a[704], w5_4);
-    store(&a[745], wd5_4);
-    store(&a[765], X5_01);
-    store(&a[766], X5_00);
+    store(&a[712], w5_4);
+    store(&a[755], wd5_4);
+    store(&a[776], X5_01);
+    store(&a[777], X5_00);
+    store(&a[778], v5_t1);
+    store(&a[779], n1717);
+    store(&a[780], n1718);
 }
-/// Task 22 `fshared_4`: 57 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let v3_5 = load(&a[579]);
-    let v4_1 = load(&a[665]);
-    let v4_0 = load(&a[668]);
-    let v4_2 = load(&a[669]);
-    let v4_3 = load(&a[672]);
-    let v4_5 = load(&a[675]);
-    let w4_1 = load(&a[676]);
-    let w4_t1 = load(&a[677]);
-    let w4_t2 = load(&a[678]);
-    let w4_0 = load(&a[679]);
-    let w4_2 = load(&a[680]);
-    let w4_3 = load(&a[681]);
-    let w4_5 = load(&a[684]);
-    let wd4_0 = load(&a[690]);
-    let wd4_3 = load(&a[692]);
-    let wd4_5 = load(&a[695]);
-    let e4_0 = load(&a[696]);
-    let e4_2 = load(&a[698]);
-    let f4_1_t1 = load(&a[701]);
-    let w5_4 = load(&a[704]);
-    let f4_1_t2 = w4_t2 - w4_t1;
-    let f4_1_t3 = v4_1 * w4_2;
-    let f4_1_t4 = v4_2 * w4_1;
-    let f4_1_t5 = v4_0 * w4_2;
-    let f4_1_t6 = v4_2 * f4_1_t2;
-    let f4_1_t7 = v4_0 * w4_1;
-    let f4_1_t8 = v4_1 * w4_0;
-    let f4_1_t9 = f4_1_t8 - f4_1_t7;
-    let f4_1_t10 = v4_1 * w5_4;
-    let f4_1_t11 = v4_5 * f4_1_t2;
-    let f4_1_t12 = v3_5 * w4_0;
-    let f4_1_t13 = v4_2 * w4_0;
-    let f4_1_t15 = f4_1_t7 + f4_1_t8;
-    let adot4_1_t1 = 0.5 * (e4_2 * f4_1_t15);
-    let f4_2_t1 = f4_1_t3 + f4_1_t4;
-    let adot4_2_t1 = 0.5 * (e4_0 * f4_2_t1);
-    let f4_3_t1 = w4_2 * f4_1_t1;
-    let f4_4_t1 = v4_1 * w4_1;
-    let f4_4_t2 = 2.0 * f4_4_t1;
-    let f4_4_1 = wd4_0 + f4_1_t4;
-    let f4_5_t1 = w4_0 * f4_1_t1;
-    let f4_5_t2 = v4_0 * f4_1_t2;
-    let f4_5_t3 = 2.0 * (v4_2 * w4_2);
-    let f4_6_t2 = w4_1 * f4_1_t1 + v4_1 * f4_1_t2;
-    let f4_7_t2 = 2.0 * (v4_3 * w4_1);
-    let f4_7_t3 = v4_0 * w4_5 + 2.0 * (v4_3 * w4_2);
-    let f4_7_t4 = f4_1_t11 + f4_7_t3;
-    let f4_8_t1 = v4_1 * w4_5;
-    let f4_8_t2 = v4_0 * w4_3 + (v4_3 * f4_1_t2 + (w4_3 * f4_1_t1 + v4_3 * w4_0));
-    let f4_8_t4 = 2.0 * (v3_5 * w4_2);
-    let f4_8_t5 = 2.0 * (v4_5 * w4_1);
-    let f4_8_0 = wd4_5 + 0.5 * (2.0 * f4_1_t12 - f4_7_t2);
-    let f4_9_1 = wd4_3 + 0.5 * (f4_8_t1 + (f4_8_t5 + (f4_1_t10 - f4_8_t4)));
-    store(&a[703], f4_1_t2);
-    store(&a[705], f4_1_t3);
-    store(&a[706], f4_1_t4);
-    store(&a[707], f4_1_t5);
-    store(&a[708], f4_1_t6);
-    store(&a[709], f4_1_t7);
-    store(&a[710], f4_1_t8);
-    store(&a[711], f4_1_t9);
-    store(&a[712], f4_1_t10);
-    store(&a[713], f4_1_t11);
-    store(&a[714], f4_1_t12);
-    store(&a[715], f4_1_t13);
-    store(&a[717], f4_1_t15);
-    store(&a[719], adot4_1_t1);
-    store(&a[720], f4_2_t1);
-    store(&a[722], adot4_2_t1);
-    store(&a[723], f4_3_t1);
-    store(&a[726], f4_4_t1);
-    store(&a[727], f4_4_t2);
-    store(&a[730], f4_4_1);
-    store(&a[731], f4_5_t1);
-    store(&a[732], f4_5_t2);
-    store(&a[733], f4_5_t3);
-    store(&a[738], f4_6_t2);
-    store(&a[742], f4_7_t2);
-    store(&a[743], f4_7_t3);
-    store(&a[744], f4_7_t4);
-    store(&a[750], f4_8_t1);
-    store(&a[751], f4_8_t2);
-    store(&a[753], f4_8_t4);
-    store(&a[754], f4_8_t5);
-    store(&a[755], f4_8_0);
-    store(&a[760], f4_9_1);
+/// Task 19 `fshared_4`: 56 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let f3_1_t6 = load(&a[612]);
+    let v4_1 = load(&a[674]);
+    let v4_0 = load(&a[677]);
+    let v4_2 = load(&a[678]);
+    let v4_3 = load(&a[681]);
+    let v4_5 = load(&a[684]);
+    let w4_1 = load(&a[685]);
+    let w4_t1 = load(&a[686]);
+    let w4_t2 = load(&a[687]);
+    let w4_0 = load(&a[688]);
+    let w4_2 = load(&a[689]);
+    let w4_5 = load(&a[693]);
+    let wd4_0 = load(&a[699]);
+    let wd4_3 = load(&a[701]);
+    let wd4_5 = load(&a[704]);
+    let e4_0 = load(&a[705]);
+    let e4_2 = load(&a[707]);
+    let w5_4 = load(&a[712]);
+    let f4_1_t1 = 0.5 * v4_0;
+    let f4_1_t2 = 0.5 * v4_1;
+    let f4_1_t3 = 0.5 * v4_2;
+    let f4_1_t4 = 0.5 * v4_3;
+    let f4_1_t5 = 0.5 * v4_5;
+    let f4_1_t6 = w4_t2 - w4_t1;
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    let f4_1_t10 = f4_1_t3 * f4_1_t6;
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    let f4_1_t13 = f4_1_t2 * w5_4;
+    let f4_1_t14 = f4_1_t5 * f4_1_t6;
+    let f4_1_t15 = f3_1_t6 * w4_0;
+    let f4_1_t16 = w4_0 * f4_1_t3;
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    let adot4_1_t1 = e4_2 * f4_2_2;
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    let adot4_2_t1 = e4_0 * f4_3_0;
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t3 = 2.0 * f4_4_t1;
+    let f4_4_t4 = -2.0 * f4_4_t1;
+    let f4_4_1 = wd4_0 + 2.0 * f4_1_t8;
+    let f4_5_t1 = f4_1_t1 * f4_1_t6;
+    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
+    let f4_5_t3 = 2.0 * f4_1_t7;
+    let f4_6_t1 = f4_1_t2 * f4_1_t6;
+    let f4_6_t2 = 2.0 * f4_1_t11;
+    let f4_6_t3 = 2.0 * f4_1_t9;
+    let f4_7_t1 = f4_1_t1 * w5_4;
+    let f4_7_t2 = 2.0 * (w4_1 * f4_1_t4);
+    let f4_7_t3 = 2.0 * (w4_2 * f4_1_t4);
+    let f4_7_t4 = w4_5 * f4_1_t1 + f4_7_t3;
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t6;
+    let f4_8_t2 = 2.0 * (f3_1_t6 * w4_2);
+    let f4_8_t3 = 2.0 * (w4_1 * f4_1_t5);
+    let f4_8_0 = wd4_5 + (2.0 * f4_1_t15 - f4_7_t2);
+    let f4_9_t1 = 2.0 * f4_1_t14;
+    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
+    store(&a[710], f4_1_t5);
+    store(&a[711], f4_1_t6);
+    store(&a[713], f4_1_t7);
+    store(&a[714], f4_1_t8);
+    store(&a[715], f4_1_t9);
+    store(&a[716], f4_1_t10);
+    store(&a[717], f4_1_t11);
+    store(&a[718], f4_1_t12);
+    store(&a[719], f4_1_t13);
+    store(&a[720], f4_1_t14);
+    store(&a[721], f4_1_t15);
+    store(&a[722], f4_1_t16);
+    store(&a[724], f4_2_2);
+    store(&a[726], adot4_1_t1);
+    store(&a[727], f4_3_0);
+    store(&a[729], adot4_2_t1);
+    store(&a[732], f4_4_t2);
+    store(&a[733], f4_4_t3);
+    store(&a[734], f4_4_t4);
+    store(&a[737], f4_4_1);
+    store(&a[738], f4_5_t1);
+    store(&a[739], f4_5_t2);
+    store(&a[741], f4_5_t3);
+    store(&a[744], f4_6_t1);
+    store(&a[746], f4_6_t2);
+    store(&a[747], f4_6_t3);
+    store(&a[750], f4_7_t1);
+    store(&a[752], f4_7_t2);
+    store(&a[753], f4_7_t3);
+    store(&a[754], f4_7_t4);
+    store(&a[760], f4_8_t1);
+    store(&a[761], f4_9_2);
+    store(&a[763], f4_8_t2);
+    store(&a[764], f4_8_t3);
+    store(&a[765], f4_8_0);
+    store(&a[769], f4_9_t1);
+    store(&a[771], f4_9_1);
 }
-/// Task 23 `f_4^1..4`: 43 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 20 `f_4^1..4`: 36 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[114]);
     let p4_2 = load(&a[115]);
     let p4_3 = load(&a[116]);
     let p4_4 = load(&a[117]);
-    let v4_0 = load(&a[668]);
-    let w4_0 = load(&a[679]);
-    let wd4_1 = load(&a[687]);
-    let wd4_0 = load(&a[690]);
-    let wd4_2 = load(&a[691]);
-    let e4_0 = load(&a[696]);
-    let e4_1 = load(&a[697]);
-    let e4_2 = load(&a[698]);
-    let f4_1_t3 = load(&a[705]);
-    let f4_1_t4 = load(&a[706]);
-    let f4_1_t5 = load(&a[707]);
-    let f4_1_t6 = load(&a[708]);
-    let f4_1_t9 = load(&a[711]);
-    let f4_1_t13 = load(&a[715]);
-    let adot4_1_t1 = load(&a[719]);
-    let adot4_2_t1 = load(&a[722]);
-    let f4_3_t1 = load(&a[723]);
-    let f4_4_t2 = load(&a[727]);
-    let f4_4_1 = load(&a[730]);
-    let f4_1_t14 = f4_1_t5 + f4_1_t13;
-    let f4_1_0 = wd4_0 + 0.5 * (f4_1_t4 - f4_1_t3);
-    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + 0.5 * (e4_1 * f4_1_t14) - adot4_1_t1));
-    let f4_2_1 = wd4_1 + 0.5 * (f4_1_t5 + f4_1_t6);
+    let wd4_1 = load(&a[696]);
+    let wd4_0 = load(&a[699]);
+    let wd4_2 = load(&a[700]);
+    let e4_0 = load(&a[705]);
+    let e4_1 = load(&a[706]);
+    let e4_2 = load(&a[707]);
+    let f4_1_t7 = load(&a[713]);
+    let f4_1_t8 = load(&a[714]);
+    let f4_1_t9 = load(&a[715]);
+    let f4_1_t10 = load(&a[716]);
+    let f4_1_t11 = load(&a[717]);
+    let f4_1_t12 = load(&a[718]);
+    let f4_1_t16 = load(&a[722]);
+    let adot4_1_t1 = load(&a[726]);
+    let adot4_2_t1 = load(&a[729]);
+    let f4_4_t2 = load(&a[732]);
+    let f4_4_t3 = load(&a[733]);
+    let f4_4_1 = load(&a[737]);
+    let f4_1_1 = f4_1_t9 + f4_1_t16;
+    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
+    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + e4_1 * f4_1_1 - adot4_1_t1));
+    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
     let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1 * f4_2_1 - adot4_2_t1)));
-    let f4_3_t2 = f4_1_t6 + f4_3_t1;
-    let f4_3_2 = wd4_2 + 0.5 * f4_1_t9;
-    let adot4_3 = -(p4_3 * (adot4_2_t1 + 0.5 * (e4_1 * f4_3_t2) + e4_2 * f4_3_2));
-    let f4_4_t3 = 2.0 * (v4_0 * w4_0) - f4_4_t2;
-    let f4_4_0 = wd4_1 + 0.5 * (f4_1_t6 - f4_1_t13);
-    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + 0.5 * (e4_2 * f4_4_t3)));
-    store(&a[716], f4_1_t14);
-    store(&a[718], f4_1_0);
-    store(&a[721], f4_2_1);
-    store(&a[724], f4_3_t2);
-    store(&a[725], f4_3_2);
-    store(&a[728], f4_4_t3);
-    store(&a[729], f4_4_0);
+    let f4_3_1 = f4_1_t10 - f4_1_t9;
+    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
+    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + e4_2 * f4_3_2));
+    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
+    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
+    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
+    store(&a[723], f4_1_1);
+    store(&a[725], f4_1_0);
+    store(&a[728], f4_2_1);
+    store(&a[730], f4_3_1);
+    store(&a[731], f4_3_2);
+    store(&a[735], f4_4_2);
+    store(&a[736], f4_4_0);
     store(&a[366], adot4_1);
     store(&a[367], adot4_2);
     store(&a[368], adot4_3);
     store(&a[369], adot4_4);
 }
-/// Task 24 `f_4^7`: 35 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_7 = load(&a[120]);
-    let v3_5 = load(&a[579]);
-    let w3_5 = load(&a[587]);
-    let wd3_5 = load(&a[597]);
-    let e3_5 = load(&a[603]);
-    let v4_0 = load(&a[668]);
-    let w4_0 = load(&a[679]);
-    let wd4_1 = load(&a[687]);
-    let wd4_2 = load(&a[691]);
-    let e4_1 = load(&a[697]);
-    let e4_2 = load(&a[698]);
-    let e4_3 = load(&a[699]);
-    let e4_5 = load(&a[700]);
-    let f4_1_t1 = load(&a[701]);
-    let v5_4 = load(&a[702]);
-    let f4_1_t2 = load(&a[703]);
-    let w5_4 = load(&a[704]);
-    let f4_1_t6 = load(&a[708]);
-    let f4_1_t9 = load(&a[711]);
-    let f4_1_t12 = load(&a[714]);
-    let f4_1_t13 = load(&a[715]);
-    let f4_4_t1 = load(&a[726]);
-    let f4_5_t3 = load(&a[733]);
-    let f4_6_t2 = load(&a[738]);
-    let f4_7_t2 = load(&a[742]);
-    let f4_7_t4 = load(&a[744]);
-    let wd5_4 = load(&a[745]);
-    let f4_7_t1 = -2.0 * f4_4_t1 - f4_5_t3;
-    let f4_7_1 = wd5_4
-        + 0.5 * (v3_5 * f4_1_t2 + (w3_5 * f4_1_t1 + (w3_5 * v4_0 + f4_7_t2 - f4_1_t12)));
-    let f4_7_2 = wd3_5 + 0.5 * (w4_0 * v5_4 + (v4_0 * w5_4 + f4_7_t4));
-    let f4_7_4 = wd4_2 + 0.5 * (f4_1_t9 - f4_6_t2);
-    let f4_7_5 = 0.5 * (f4_1_t13 - f4_1_t6) - wd4_1;
-    let adot4_7 = -(p4_7
-        * (e4_1 * f4_7_1 + e4_2 * f4_7_2 + 0.5 * (e4_3 * f4_7_t1) + e3_5 * f4_7_4
-            + e4_5 * f4_7_5));
-    store(&a[741], f4_7_t1);
-    store(&a[746], f4_7_1);
-    store(&a[747], f4_7_2);
-    store(&a[748], f4_7_4);
-    store(&a[749], f4_7_5);
-    store(&a[372], adot4_7);
-}
-/// Task 25 `f_4^5..6`: 29 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 21 `f_4^5..7`: 51 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let p4_5 = load(&a[118]);
     let p4_6 = load(&a[119]);
-    let wd4_1 = load(&a[687]);
-    let wd4_0 = load(&a[690]);
-    let wd4_2 = load(&a[691]);
-    let e4_0 = load(&a[696]);
-    let e4_1 = load(&a[697]);
-    let e4_2 = load(&a[698]);
-    let f4_1_t3 = load(&a[705]);
-    let f4_1_t5 = load(&a[707]);
-    let f4_1_t6 = load(&a[708]);
-    let f4_1_t8 = load(&a[710]);
-    let f4_1_t9 = load(&a[711]);
-    let f4_1_t13 = load(&a[715]);
-    let f4_4_t2 = load(&a[727]);
-    let f4_5_t1 = load(&a[731]);
-    let f4_5_t2 = load(&a[732]);
-    let f4_5_t3 = load(&a[733]);
-    let f4_6_t2 = load(&a[738]);
-    let f4_5_t4 = f4_5_t2 + (f4_5_t1 + f4_5_t3);
-    let f4_5_0 = wd4_2 + f4_1_t8;
-    let f4_5_2 = wd4_0 - f4_1_t3;
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + 0.5 * (e4_1 * f4_5_t4) + e4_2 * f4_5_2));
-    let f4_6_t1 = f4_4_t2 - f4_5_t3;
-    let f4_6_1 = wd4_2 + 0.5 * (f4_1_t9 + f4_6_t2);
-    let f4_6_2 = wd4_1 + 0.5 * (f4_1_t13 + (f4_1_t6 + 2.0 * f4_1_t5));
-    let adot4_6 = -(p4_6 * (0.5 * (e4_0 * f4_6_t1) + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    store(&a[734], f4_5_t4);
-    store(&a[735], f4_5_0);
-    store(&a[736], f4_5_2);
-    store(&a[737], f4_6_t1);
-    store(&a[739], f4_6_1);
-    store(&a[740], f4_6_2);
+    let p4_7 = load(&a[120]);
+    let wd3_5 = load(&a[603]);
+    let e3_5 = load(&a[609]);
+    let f3_1_t6 = load(&a[612]);
+    let w4_0 = load(&a[688]);
+    let wd4_1 = load(&a[696]);
+    let wd4_0 = load(&a[699]);
+    let wd4_2 = load(&a[700]);
+    let e4_0 = load(&a[705]);
+    let e4_1 = load(&a[706]);
+    let e4_2 = load(&a[707]);
+    let e4_3 = load(&a[708]);
+    let e4_5 = load(&a[709]);
+    let f4_1_t5 = load(&a[710]);
+    let f4_1_t6 = load(&a[711]);
+    let f4_1_t10 = load(&a[716]);
+    let f4_1_t12 = load(&a[718]);
+    let f4_1_t14 = load(&a[720]);
+    let f4_1_t15 = load(&a[721]);
+    let f4_1_t16 = load(&a[722]);
+    let f4_4_t2 = load(&a[732]);
+    let f4_4_t3 = load(&a[733]);
+    let f4_4_t4 = load(&a[734]);
+    let f4_5_t1 = load(&a[738]);
+    let f4_5_t2 = load(&a[739]);
+    let f4_5_t3 = load(&a[741]);
+    let f4_6_t1 = load(&a[744]);
+    let f4_6_t2 = load(&a[746]);
+    let f4_6_t3 = load(&a[747]);
+    let f4_7_t1 = load(&a[750]);
+    let f4_7_t2 = load(&a[752]);
+    let f4_7_t4 = load(&a[754]);
+    let wd5_4 = load(&a[755]);
+    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
+    let f4_5_0 = wd4_2 + 2.0 * f4_1_t12;
+    let f4_5_2 = wd4_0 - f4_5_t3;
+    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
+    let f4_6_0 = f4_4_t3 - f4_5_t2;
+    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
+    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
+    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
+    let f4_7_3 = f4_4_t4 - f4_5_t2;
+    let f4_7_1 = f3_1_t6 * f4_1_t6 + (f4_7_t2 - f4_1_t15) + wd5_4;
+    let f4_7_2 = wd3_5 + (f4_7_t1 + (f4_1_t14 + f4_7_t4) - w4_0 * f4_1_t5);
+    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
+    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
+    let adot4_7 = -(p4_7
+        * (e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e3_5 * f4_7_4
+            + e4_5 * f4_7_5));
+    store(&a[740], f4_5_1);
+    store(&a[742], f4_5_0);
+    store(&a[743], f4_5_2);
+    store(&a[745], f4_6_0);
+    store(&a[748], f4_6_1);
+    store(&a[749], f4_6_2);
+    store(&a[751], f4_7_3);
+    store(&a[756], f4_7_1);
+    store(&a[757], f4_7_2);
+    store(&a[758], f4_7_4);
+    store(&a[759], f4_7_5);
     store(&a[370], adot4_5);
     store(&a[371], adot4_6);
+    store(&a[372], adot4_7);
 }
-/// Task 26 `f_4^8..9`: 51 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 22 `f_4^8..9`: 41 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let p4_8 = load(&a[121]);
     let p4_9 = load(&a[122]);
-    let wd3_5 = load(&a[597]);
-    let e3_5 = load(&a[603]);
-    let wd4_1 = load(&a[687]);
-    let wd4_t5 = load(&a[688]);
-    let wd4_t6 = load(&a[689]);
-    let wd4_2 = load(&a[691]);
-    let wd4_3 = load(&a[692]);
-    let e4_0 = load(&a[696]);
-    let e4_1 = load(&a[697]);
-    let e4_2 = load(&a[698]);
-    let e4_3 = load(&a[699]);
-    let e4_5 = load(&a[700]);
-    let f4_1_t1 = load(&a[701]);
-    let v5_4 = load(&a[702]);
-    let f4_1_t2 = load(&a[703]);
-    let w5_4 = load(&a[704]);
-    let f4_1_t3 = load(&a[705]);
-    let f4_1_t5 = load(&a[707]);
-    let f4_1_t7 = load(&a[709]);
-    let f4_1_t10 = load(&a[712]);
-    let f4_3_t1 = load(&a[723]);
-    let f4_4_t2 = load(&a[727]);
-    let f4_4_1 = load(&a[730]);
-    let f4_5_t1 = load(&a[731]);
-    let f4_5_t2 = load(&a[732]);
-    let f4_5_t3 = load(&a[733]);
-    let f4_7_t4 = load(&a[744]);
-    let f4_8_t1 = load(&a[750]);
-    let f4_8_t2 = load(&a[751]);
-    let f4_8_t4 = load(&a[753]);
-    let f4_8_t5 = load(&a[754]);
-    let f4_8_0 = load(&a[755]);
-    let f4_9_1 = load(&a[760]);
-    let f4_8_t3 = f4_5_t2 + (f4_5_t1 - f4_5_t3);
-    let f4_8_2 = 0.5 * (f4_8_t4 - f4_1_t10 - f4_8_t5 - f4_8_t1) - wd4_3;
-    let f4_8_3 = f4_1_t7 - wd4_2;
+    let wd3_5 = load(&a[603]);
+    let e3_5 = load(&a[609]);
+    let wd4_1 = load(&a[696]);
+    let wd4_t5 = load(&a[697]);
+    let wd4_t6 = load(&a[698]);
+    let wd4_2 = load(&a[700]);
+    let wd4_3 = load(&a[701]);
+    let e4_0 = load(&a[705]);
+    let e4_1 = load(&a[706]);
+    let e4_2 = load(&a[707]);
+    let e4_3 = load(&a[708]);
+    let e4_5 = load(&a[709]);
+    let f4_1_t13 = load(&a[719]);
+    let f4_4_t2 = load(&a[732]);
+    let f4_4_t4 = load(&a[734]);
+    let f4_4_1 = load(&a[737]);
+    let f4_5_t1 = load(&a[738]);
+    let f4_5_t2 = load(&a[739]);
+    let f4_5_t3 = load(&a[741]);
+    let f4_6_t2 = load(&a[746]);
+    let f4_6_t3 = load(&a[747]);
+    let f4_7_t1 = load(&a[750]);
+    let f4_7_t4 = load(&a[754]);
+    let f4_8_t1 = load(&a[760]);
+    let f4_9_2 = load(&a[761]);
+    let f4_8_t2 = load(&a[763]);
+    let f4_8_t3 = load(&a[764]);
+    let f4_8_0 = load(&a[765]);
+    let f4_9_t1 = load(&a[769]);
+    let f4_9_1 = load(&a[771]);
+    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
+    let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
+    let f4_8_3 = f4_6_t2 - wd4_2;
     let adot4_8 = -(p4_8
-        * (e4_0 * f4_8_0 - 0.5 * (e4_1 * f4_8_t2) + e4_2 * f4_8_2 + e4_3 * f4_8_3
-            + 0.5 * (e3_5 * f4_8_t3) + e4_5 * f4_4_1));
-    let f4_9_t1 = f4_5_t2 + (f4_5_t1 - f4_4_t2);
-    let f4_9_0 = 0.5 * (f4_1_t1 * w5_4 + (v5_4 * f4_1_t2 - f4_7_t4)) - wd3_5;
-    let f4_9_3 = wd4_1 + 0.5 * (f4_1_t5 - f4_3_t1);
-    let f4_9_4 = f4_1_t3 + (wd4_t6 - wd4_t5);
+        * (e4_0 * f4_8_0 - e4_1 * f4_9_2 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + e3_5 * f4_8_4
+            + e4_5 * f4_4_1));
+    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
+    let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
+    let f4_9_3 = wd4_1 + f4_6_t3;
+    let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
     let adot4_9 = -(p4_9
-        * (e4_0 * f4_9_0 + e4_1 * f4_9_1 + 0.5 * (e4_2 * f4_8_t2) + e4_3 * f4_9_3
-            + e3_5 * f4_9_4 + 0.5 * (e4_5 * f4_9_t1)));
-    store(&a[752], f4_8_t3);
-    store(&a[756], f4_8_2);
-    store(&a[757], f4_8_3);
-    store(&a[758], f4_9_t1);
-    store(&a[759], f4_9_0);
-    store(&a[761], f4_9_3);
-    store(&a[762], f4_9_4);
+        * (e4_1 * f4_9_1 - e4_0 * f4_9_t2 + e4_2 * f4_9_2 + e4_3 * f4_9_3 + e3_5 * f4_9_4
+            + e4_5 * f4_9_5));
+    store(&a[762], f4_8_4);
+    store(&a[766], f4_8_2);
+    store(&a[767], f4_8_3);
+    store(&a[768], f4_9_5);
+    store(&a[770], f4_9_t2);
+    store(&a[772], f4_9_3);
+    store(&a[773], f4_9_4);
     store(&a[373], adot4_8);
     store(&a[374], adot4_9);
 }
-/// Task 27 `f_4^10`: 23 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 23 `f_4^10`: 14 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     let p4_10 = load(&a[123]);
-    let v3_5 = load(&a[579]);
-    let w3_5 = load(&a[587]);
-    let wd3_5 = load(&a[597]);
-    let e3_5 = load(&a[603]);
-    let v4_5 = load(&a[675]);
-    let w4_5 = load(&a[684]);
-    let e4_0 = load(&a[696]);
-    let e4_3 = load(&a[699]);
-    let e4_5 = load(&a[700]);
-    let f4_1_t1 = load(&a[701]);
-    let v5_4 = load(&a[702]);
-    let w5_4 = load(&a[704]);
-    let f4_1_t11 = load(&a[713]);
-    let f4_7_t3 = load(&a[743]);
-    let f4_8_0 = load(&a[755]);
-    let f4_9_1 = load(&a[760]);
-    let f4_10_t1 = w3_5 * v5_4 + v3_5 * w4_5 + (v3_5 * w5_4 + w3_5 * v4_5);
-    let f4_10_4 = wd3_5 + 0.5 * (w4_5 * f4_1_t1 + (f4_7_t3 + 2.0 * f4_1_t11));
+    let wd3_5 = load(&a[603]);
+    let e3_5 = load(&a[609]);
+    let f3_1_t6 = load(&a[612]);
+    let w4_5 = load(&a[693]);
+    let e4_0 = load(&a[705]);
+    let e4_3 = load(&a[708]);
+    let e4_5 = load(&a[709]);
+    let w5_4 = load(&a[712]);
+    let f4_7_t3 = load(&a[753]);
+    let f4_8_0 = load(&a[765]);
+    let f4_9_t1 = load(&a[769]);
+    let f4_9_1 = load(&a[771]);
+    let f4_10_0 = f3_1_t6 * w4_5 + f3_1_t6 * w5_4;
+    let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
     let adot4_10 = -(p4_10
-        * (0.5 * (e4_0 * f4_10_t1) + e4_3 * f4_9_1 + e3_5 * f4_10_4 + e4_5 * f4_8_0));
-    store(&a[763], f4_10_t1);
-    store(&a[764], f4_10_4);
+        * (e4_0 * f4_10_0 + e4_3 * f4_9_1 + e3_5 * f4_10_4 + e4_5 * f4_8_0));
+    store(&a[774], f4_10_0);
+    store(&a[775], f4_10_4);
     store(&a[375], adot4_10);
 }
-/// Task 28 `up_5.2`: 26 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[16]);
+/// Task 24 `up_5.2`: 27 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let qdr5 = load(&a[469]);
-    let v3_5 = load(&a[579]);
-    let w3_5 = load(&a[587]);
-    let v4_1 = load(&a[665]);
-    let v4_0 = load(&a[668]);
-    let v4_2 = load(&a[669]);
-    let v4_3 = load(&a[672]);
-    let w4_1 = load(&a[676]);
-    let w4_0 = load(&a[679]);
-    let w4_2 = load(&a[680]);
-    let w4_3 = load(&a[681]);
-    let X5_01 = load(&a[765]);
-    let X5_00 = load(&a[766]);
-    let v5_t1 = qd5 + v4_2;
-    let v5_0 = v4_0 * X5_00 + v4_1 * X5_01;
-    let v5_t2 = v4_0 * X5_01;
-    let v5_t3 = v4_1 * X5_00;
-    let v5_2 = v5_t3 - v5_t2;
+    let v3_5 = load(&a[586]);
+    let w3_5 = load(&a[594]);
+    let v4_1 = load(&a[674]);
+    let v4_t1 = load(&a[675]);
+    let v4_t2 = load(&a[676]);
+    let v4_0 = load(&a[677]);
+    let v4_3 = load(&a[681]);
+    let v4_t5 = load(&a[682]);
+    let v4_t6 = load(&a[683]);
+    let w4_1 = load(&a[685]);
+    let w4_0 = load(&a[688]);
+    let w4_2 = load(&a[689]);
+    let w4_3 = load(&a[690]);
+    let X5_01 = load(&a[776]);
+    let X5_00 = load(&a[777]);
+    let v5_t1 = load(&a[778]);
+    let n1717 = load(&a[779]);
+    let n1718 = load(&a[780]);
+    let v5_0 = n1717 + n1718;
+    let v5_1 = -v5_t1;
+    let v5_2 = v4_1 * X5_00 - v4_0 * X5_01;
     let v5_3 = v4_3 * X5_00 + v3_5 * X5_01;
-    let v5_t4 = v4_3 * X5_01;
-    let v5_t5 = v3_5 * X5_00;
-    let v5_5 = v5_t5 - v5_t4;
+    let v5_4 = v4_t6 - v4_t5;
+    let v5_5 = v3_5 * X5_00 - v4_3 * X5_01;
     let w5_t1 = qdr5 + w4_2;
     let w5_0 = w4_0 * X5_00 + w4_1 * X5_01;
     let w5_t2 = w4_0 * X5_01;
@@ -1309,27 +1288,28 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let w5_t4 = w4_3 * X5_01;
     let w5_t5 = w3_5 * X5_00;
     let w5_5 = w5_t5 - w5_t4;
-    store(&a[767], v5_t1);
-    store(&a[768], v5_0);
-    store(&a[769], v5_t2);
-    store(&a[770], v5_t3);
-    store(&a[771], v5_2);
-    store(&a[772], v5_3);
-    store(&a[773], v5_t4);
-    store(&a[774], v5_t5);
-    store(&a[775], v5_5);
-    store(&a[776], w5_t1);
-    store(&a[777], w5_0);
-    store(&a[778], w5_t2);
-    store(&a[779], w5_t3);
-    store(&a[780], w5_2);
-    store(&a[781], w5_3);
-    store(&a[782], w5_t4);
-    store(&a[783], w5_t5);
-    store(&a[784], w5_5);
+    let n1750 = v4_t2 - v4_t1;
+    let n1753 = qdr5 * v4_1;
+    store(&a[781], v5_0);
+    store(&a[782], v5_1);
+    store(&a[783], v5_2);
+    store(&a[784], v5_3);
+    store(&a[785], v5_4);
+    store(&a[786], v5_5);
+    store(&a[787], w5_t1);
+    store(&a[788], w5_0);
+    store(&a[789], w5_t2);
+    store(&a[790], w5_t3);
+    store(&a[791], w5_2);
+    store(&a[792], w5_3);
+    store(&a[793], w5_t4);
+    store(&a[794], w5_t5);
+    store(&a[795], w5_5);
+    store(&a[796], n1750);
+    store(&a[797], n1753);
 }
-/// Task 29 `up_6.1`: 36 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 25 `up_6.1`: 37 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let qd6 = load(&a[17]);
     let q_d6 = load(&a[29]);
@@ -1337,68 +1317,67 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let qdd_d6 = load(&a[53]);
     let lambda6 = load(&a[65]);
     let qddr5 = load(&a[470]);
-    let wd4_2 = load(&a[691]);
-    let v5_4 = load(&a[702]);
-    let v5_t1 = load(&a[767]);
-    let v5_0 = load(&a[768]);
-    let v5_2 = load(&a[771]);
-    let v5_3 = load(&a[772]);
+    let wd4_2 = load(&a[700]);
+    let v5_t1 = load(&a[778]);
+    let v5_0 = load(&a[781]);
+    let v5_2 = load(&a[783]);
+    let v5_3 = load(&a[784]);
+    let v5_4 = load(&a[785]);
     let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
     let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
     let wd5_t1 = qddr5 + wd4_2;
-    let X6_01 = q6.sin();
-    let X6_00 = q6.cos();
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_01 = sincos_q6.0;
+    let X6_00 = sincos_q6.1;
     let v6_2 = qd6 + v5_2;
     let v6_t1 = v5_0 * X6_00;
     let v6_t2 = v5_t1 * X6_01;
     let v6_0 = v6_t1 - v6_t2;
     let v6_t3 = v5_0 * X6_01 + v5_t1 * X6_00;
+    let v6_1 = -v6_t3;
     let v6_3 = v5_3 * X6_00 + v5_4 * X6_01;
-    let v6_t4 = v5_3 * X6_01;
-    let v6_t5 = v5_4 * X6_00;
-    let v6_4 = v6_t5 - v6_t4;
+    let v6_4 = v5_4 * X6_00 - v5_3 * X6_01;
     store(&a[472], qdr6);
     store(&a[473], qddr6);
-    store(&a[785], wd5_t1);
-    store(&a[871], X6_01);
-    store(&a[872], X6_00);
-    store(&a[873], v6_2);
-    store(&a[874], v6_t1);
-    store(&a[875], v6_t2);
-    store(&a[876], v6_0);
-    store(&a[877], v6_t3);
-    store(&a[878], v6_3);
-    store(&a[879], v6_t4);
-    store(&a[880], v6_t5);
-    store(&a[881], v6_4);
+    store(&a[798], wd5_t1);
+    store(&a[886], X6_01);
+    store(&a[887], X6_00);
+    store(&a[888], v6_2);
+    store(&a[889], v6_t1);
+    store(&a[890], v6_t2);
+    store(&a[891], v6_0);
+    store(&a[892], v6_t3);
+    store(&a[893], v6_1);
+    store(&a[894], v6_3);
+    store(&a[895], v6_4);
 }
-/// Task 30 `up_5.3`: 26 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 26 `up_5.3`: 25 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let qdr5 = load(&a[469]);
-    let v3_5 = load(&a[579]);
-    let wd3_5 = load(&a[597]);
-    let v4_1 = load(&a[665]);
-    let v4_3 = load(&a[672]);
-    let wd4_1 = load(&a[687]);
-    let wd4_0 = load(&a[690]);
-    let wd4_3 = load(&a[692]);
-    let f4_1_t1 = load(&a[701]);
-    let v5_4 = load(&a[702]);
-    let w5_4 = load(&a[704]);
-    let X5_01 = load(&a[765]);
-    let X5_00 = load(&a[766]);
-    let v5_t1 = load(&a[767]);
-    let v5_0 = load(&a[768]);
-    let v5_2 = load(&a[771]);
-    let v5_3 = load(&a[772]);
-    let v5_5 = load(&a[775]);
-    let w5_t1 = load(&a[776]);
-    let w5_0 = load(&a[777]);
-    let w5_2 = load(&a[780]);
-    let w5_3 = load(&a[781]);
-    let w5_5 = load(&a[784]);
-    let wd5_t2 = wd4_0 + qdr5 * v4_1;
-    let wd5_t3 = wd4_1 + qdr5 * f4_1_t1;
+    let v3_5 = load(&a[586]);
+    let wd3_5 = load(&a[603]);
+    let v4_3 = load(&a[681]);
+    let wd4_1 = load(&a[696]);
+    let wd4_0 = load(&a[699]);
+    let wd4_3 = load(&a[701]);
+    let w5_4 = load(&a[712]);
+    let X5_01 = load(&a[776]);
+    let X5_00 = load(&a[777]);
+    let v5_t1 = load(&a[778]);
+    let v5_0 = load(&a[781]);
+    let v5_2 = load(&a[783]);
+    let v5_3 = load(&a[784]);
+    let v5_4 = load(&a[785]);
+    let v5_5 = load(&a[786]);
+    let w5_t1 = load(&a[787]);
+    let w5_0 = load(&a[788]);
+    let w5_2 = load(&a[791]);
+    let w5_3 = load(&a[792]);
+    let w5_5 = load(&a[795]);
+    let n1750 = load(&a[796]);
+    let n1753 = load(&a[797]);
+    let wd5_t2 = wd4_0 + n1753;
+    let wd5_t3 = wd4_1 + qdr5 * n1750;
     let wd5_t4 = wd4_3 + qdr5 * v3_5;
     let wd5_t5 = wd3_5 - qdr5 * v4_3;
     let wd5_0 = X5_00 * wd5_t2 + X5_01 * wd5_t3;
@@ -1415,431 +1394,377 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let e5_3 = v5_3 - w5_3;
     let e5_4 = v5_4 - w5_4;
     let e5_5 = v5_5 - w5_5;
-    store(&a[786], wd5_0);
-    store(&a[787], wd5_t6);
-    store(&a[788], wd5_t7);
-    store(&a[789], wd5_2);
-    store(&a[790], wd5_3);
-    store(&a[791], wd5_t8);
-    store(&a[792], wd5_t9);
-    store(&a[793], wd5_5);
-    store(&a[794], e5_0);
-    store(&a[795], e5_1);
-    store(&a[796], e5_2);
-    store(&a[797], e5_3);
-    store(&a[798], e5_4);
-    store(&a[799], e5_5);
+    store(&a[799], wd5_0);
+    store(&a[800], wd5_t6);
+    store(&a[801], wd5_t7);
+    store(&a[802], wd5_2);
+    store(&a[803], wd5_3);
+    store(&a[804], wd5_t8);
+    store(&a[805], wd5_t9);
+    store(&a[806], wd5_5);
+    store(&a[807], e5_0);
+    store(&a[808], e5_1);
+    store(&a[809], e5_2);
+    store(&a[810], e5_3);
+    store(&a[811], e5_4);
+    store(&a[812], e5_5);
 }
-/// Task 31 `fshared_5`: 53 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = load(&a[684]);
-    let v5_4 = load(&a[702]);
-    let w5_4 = load(&a[704]);
-    let v5_t1 = load(&a[767]);
-    let v5_0 = load(&a[768]);
-    let v5_t2 = load(&a[769]);
-    let v5_t3 = load(&a[770]);
-    let v5_2 = load(&a[771]);
-    let v5_3 = load(&a[772]);
-    let v5_t4 = load(&a[773]);
-    let v5_t5 = load(&a[774]);
-    let v5_5 = load(&a[775]);
-    let w5_t1 = load(&a[776]);
-    let w5_0 = load(&a[777]);
-    let w5_t2 = load(&a[778]);
-    let w5_t3 = load(&a[779]);
-    let w5_2 = load(&a[780]);
-    let w5_t4 = load(&a[782]);
-    let w5_t5 = load(&a[783]);
-    let w5_5 = load(&a[784]);
-    let wd5_2 = load(&a[789]);
-    let wd5_5 = load(&a[793]);
-    let e5_1 = load(&a[795]);
-    let e5_2 = load(&a[796]);
-    let f5_1_t1 = v5_t2 - v5_t3;
-    let f5_1_t2 = v5_t4 - v5_t5;
-    let f5_1_t3 = w5_t2 - w5_t3;
-    let f5_1_t4 = w5_t4 - w5_t5;
-    let f5_1_t5 = v5_t1 * f5_1_t3;
-    let f5_1_t6 = v5_2 * w5_t1;
-    let f5_1_t7 = v5_0 * w5_2;
-    let f5_1_t8 = v5_2 * w5_0;
-    let f5_1_t9 = f5_1_t7 - f5_1_t8;
-    let f5_1_t10 = v5_0 * w5_t1;
-    let f5_1_t11 = v5_t1 * w5_0;
-    let f5_1_t12 = v5_t1 * f5_1_t4;
-    let f5_1_t13 = w5_4 * v5_2;
-    let f5_1_t14 = f5_1_t13 - f5_1_t12;
-    let f5_1_t15 = v5_4 * f5_1_t3;
-    let f5_1_t16 = v5_0 * w5_5;
-    let f5_1_t17 = v5_3 * w5_2;
-    let f5_1_t18 = v5_5 * w5_0;
-    let f5_1_t19 = f5_1_t7 + f5_1_t8;
-    let f5_1_t20 = f5_1_t10 + f5_1_t11;
-    let adot5_1_t1 = 0.5 * (e5_1 * f5_1_t19);
-    let adot5_1_t2 = 0.5 * (e5_2 * f5_1_t20);
-    let f5_2_t1 = w5_t1 * f5_1_t1;
-    let f5_3_t1 = v5_t1 * w5_2;
-    let f5_4_t1 = v5_t1 * w5_t1;
-    let f5_4_t2 = w5_0 * f5_1_t1 + v5_0 * f5_1_t3;
-    let f5_4_t3 = 2.0 * f5_4_t1;
-    let f5_4_t4 = 2.0 * (v5_0 * w5_0);
-    let f5_5_0 = wd5_2 - f5_1_t11;
-    let f5_6_t1 = w5_2 * f5_1_t1;
-    let f5_6_t2 = v5_2 * f5_1_t3;
-    let f5_7_t1 = v5_0 * f5_1_t4;
-    let f5_7_t2 = w5_0 * f5_1_t2;
-    let f5_7_t5 = 2.0 * f5_1_t17;
-    let f5_7_t7 = 0.5
-        * (w5_4 * v5_0 + (w4_5 * v5_0 + 2.0 * (v5_3 * w5_t1) + 2.0 * (v5_4 * w5_0)));
-    let f5_8_t1 = v5_t1 * w5_5;
-    let f5_8_t4 = 2.0 * (v5_5 * w5_t1);
-    let f5_8_0 = wd5_5 + f5_7_t7;
-    store(&a[800], f5_1_t1);
-    store(&a[801], f5_1_t2);
-    store(&a[802], f5_1_t3);
-    store(&a[803], f5_1_t4);
-    store(&a[804], f5_1_t5);
-    store(&a[805], f5_1_t6);
-    store(&a[806], f5_1_t7);
-    store(&a[807], f5_1_t8);
-    store(&a[808], f5_1_t9);
-    store(&a[809], f5_1_t10);
-    store(&a[810], f5_1_t11);
-    store(&a[811], f5_1_t12);
-    store(&a[812], f5_1_t13);
-    store(&a[813], f5_1_t14);
-    store(&a[814], f5_1_t15);
-    store(&a[815], f5_1_t16);
-    store(&a[816], f5_1_t17);
-    store(&a[817], f5_1_t18);
-    store(&a[818], f5_1_t19);
-    store(&a[819], f5_1_t20);
-    store(&a[821], adot5_1_t1);
-    store(&a[822], adot5_1_t2);
-    store(&a[823], f5_2_t1);
-    store(&a[826], f5_3_t1);
-    store(&a[829], f5_4_t1);
-    store(&a[830], f5_4_t2);
-    store(&a[831], f5_4_t3);
-    store(&a[832], f5_4_t4);
-    store(&a[837], f5_5_0);
-    store(&a[839], f5_6_t1);
-    store(&a[840], f5_6_t2);
-    store(&a[844], f5_7_t1);
-    store(&a[845], f5_7_t2);
-    store(&a[848], f5_7_t5);
-    store(&a[850], f5_7_t7);
-    store(&a[854], f5_8_t1);
-    store(&a[857], f5_8_t4);
-    store(&a[858], f5_8_0);
+/// Task 27 `fshared_5`: 57 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let w4_5 = load(&a[693]);
+    let w5_4 = load(&a[712]);
+    let v5_0 = load(&a[781]);
+    let v5_1 = load(&a[782]);
+    let v5_2 = load(&a[783]);
+    let v5_3 = load(&a[784]);
+    let v5_4 = load(&a[785]);
+    let v5_5 = load(&a[786]);
+    let w5_t1 = load(&a[787]);
+    let w5_0 = load(&a[788]);
+    let w5_t2 = load(&a[789]);
+    let w5_t3 = load(&a[790]);
+    let w5_2 = load(&a[791]);
+    let w5_t4 = load(&a[793]);
+    let w5_t5 = load(&a[794]);
+    let w5_5 = load(&a[795]);
+    let wd5_2 = load(&a[802]);
+    let wd5_5 = load(&a[806]);
+    let e5_1 = load(&a[808]);
+    let f5_1_t1 = 0.5 * v5_0;
+    let f5_1_t2 = 0.5 * v5_1;
+    let f5_1_t3 = 0.5 * v5_2;
+    let f5_1_t4 = 0.5 * v5_3;
+    let f5_1_t5 = 0.5 * v5_4;
+    let f5_1_t6 = 0.5 * v5_5;
+    let f5_1_t7 = w5_t2 - w5_t3;
+    let f5_1_t8 = w5_t4 - w5_t5;
+    let f5_1_t9 = f5_1_t2 * f5_1_t7;
+    let f5_1_t10 = w5_t1 * f5_1_t3;
+    let f5_1_t11 = w5_2 * f5_1_t1;
+    let f5_1_t12 = w5_0 * f5_1_t3;
+    let f5_1_t13 = w5_t1 * f5_1_t1;
+    let f5_1_t14 = w5_0 * f5_1_t2;
+    let f5_1_t15 = f5_1_t2 * f5_1_t8;
+    let f5_1_t16 = f5_1_t15 + w5_4 * f5_1_t3;
+    let f5_1_t17 = f5_1_t5 * f5_1_t7;
+    let f5_1_t18 = w5_5 * f5_1_t1;
+    let f5_1_t19 = w5_2 * f5_1_t4;
+    let f5_1_1 = f5_1_t11 + f5_1_t12;
+    let adot5_1_t1 = e5_1 * f5_1_1;
+    let f5_3_t1 = w5_2 * f5_1_t2;
+    let f5_4_t1 = w5_t1 * f5_1_t2;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_t3 = f5_1_t1 * f5_1_t7;
+    let f5_4_t4 = 2.0 * f5_4_t1;
+    let f5_4_t5 = 2.0 * f5_4_t2;
+    let f5_4_t6 = 2.0 * f5_1_t12;
+    let f5_4_t7 = 2.0 * f5_1_t10;
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_5_0 = wd5_2 + 2.0 * f5_1_t14;
+    let f5_6_t1 = f5_1_t3 * f5_1_t7;
+    let f5_6_t2 = 2.0 * f5_1_t13;
+    let f5_7_t1 = f5_1_t1 * f5_1_t8;
+    let f5_8_1 = w5_2 * f5_1_t6 + f5_1_t6 * f5_1_t7;
+    let f5_7_t2 = w5_4 * f5_1_t1
+        + (w4_5 * f5_1_t1 + 2.0 * (w5_t1 * f5_1_t4) + 2.0 * (w5_0 * f5_1_t5));
+    let f5_7_t3 = 2.0 * f5_1_t19;
+    let f5_7_t4 = 2.0 * (w5_0 * f5_1_t6);
+    let f5_8_t1 = w5_5 * f5_1_t2;
+    let f5_8_t2 = w4_5 * f5_1_t3;
+    let f5_8_t3 = 2.0 * f5_1_t17;
+    let f5_8_t4 = 2.0 * (w5_t1 * f5_1_t6);
+    let f5_8_0 = wd5_5 + f5_7_t2;
+    store(&a[813], f5_1_t4);
+    store(&a[814], f5_1_t5);
+    store(&a[815], f5_1_t6);
+    store(&a[816], f5_1_t7);
+    store(&a[817], f5_1_t8);
+    store(&a[818], f5_1_t9);
+    store(&a[819], f5_1_t10);
+    store(&a[820], f5_1_t11);
+    store(&a[821], f5_1_t12);
+    store(&a[822], f5_1_t13);
+    store(&a[823], f5_1_t14);
+    store(&a[824], f5_1_t15);
+    store(&a[825], f5_1_t16);
+    store(&a[826], f5_1_t17);
+    store(&a[827], f5_1_t18);
+    store(&a[828], f5_1_t19);
+    store(&a[829], f5_1_1);
+    store(&a[832], adot5_1_t1);
+    store(&a[836], f5_3_t1);
+    store(&a[839], f5_4_t1);
+    store(&a[840], f5_4_t2);
+    store(&a[841], f5_4_t3);
+    store(&a[842], f5_4_t4);
+    store(&a[843], f5_4_t5);
+    store(&a[845], f5_4_t6);
+    store(&a[846], f5_4_t7);
+    store(&a[849], f5_5_t1);
+    store(&a[851], f5_5_0);
+    store(&a[853], f5_6_t1);
+    store(&a[855], f5_6_t2);
+    store(&a[858], f5_7_t1);
+    store(&a[859], f5_8_1);
+    store(&a[861], f5_7_t2);
+    store(&a[862], f5_7_t3);
+    store(&a[863], f5_7_t4);
+    store(&a[868], f5_8_t1);
+    store(&a[869], f5_8_t2);
+    store(&a[871], f5_8_t3);
+    store(&a[872], f5_8_t4);
+    store(&a[873], f5_8_0);
 }
-/// Task 32 `f_5^1..4`: 46 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 28 `f_5^1..4`: 43 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[124]);
     let p5_2 = load(&a[125]);
     let p5_3 = load(&a[126]);
     let p5_4 = load(&a[127]);
-    let wd5_t1 = load(&a[785]);
-    let wd5_0 = load(&a[786]);
-    let wd5_2 = load(&a[789]);
-    let e5_0 = load(&a[794]);
-    let e5_1 = load(&a[795]);
-    let e5_2 = load(&a[796]);
-    let f5_1_t5 = load(&a[804]);
-    let f5_1_t6 = load(&a[805]);
-    let f5_1_t9 = load(&a[808]);
-    let f5_1_t10 = load(&a[809]);
-    let f5_1_t11 = load(&a[810]);
-    let adot5_1_t1 = load(&a[821]);
-    let adot5_1_t2 = load(&a[822]);
-    let f5_2_t1 = load(&a[823]);
-    let f5_3_t1 = load(&a[826]);
-    let f5_4_t2 = load(&a[830]);
-    let f5_4_t3 = load(&a[831]);
-    let f5_4_t4 = load(&a[832]);
-    let f5_1_0 = wd5_0 - 0.5 * (f5_1_t5 + f5_1_t6);
-    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + adot5_1_t2));
-    let f5_2_t2 = f5_1_t5 + f5_2_t1;
-    let f5_2_1 = 0.5 * f5_1_t9 - wd5_t1;
-    let adot5_2 = -(p5_2 * (e5_1 * f5_2_1 - 0.5 * (e5_0 * f5_2_t2) - adot5_1_t2));
-    let f5_3_t2 = f5_1_t6 + f5_3_t1;
-    let f5_3_2 = wd5_2 + 0.5 * (f5_1_t10 - f5_1_t11);
-    let adot5_3 = -(p5_3 * (-0.5 * (e5_0 * f5_3_t2) - adot5_1_t1 + e5_2 * f5_3_2));
-    let f5_4_t5 = f5_4_t4 - f5_4_t3;
-    let f5_4_0 = 0.5 * (f5_1_t9 + f5_4_t2) - wd5_t1;
-    let f5_4_1 = wd5_0 - 0.5 * (f5_3_t1 + (f5_1_t5 + 2.0 * f5_1_t6));
-    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + 0.5 * (e5_2 * f5_4_t5)));
-    store(&a[820], f5_1_0);
-    store(&a[824], f5_2_t2);
-    store(&a[825], f5_2_1);
-    store(&a[827], f5_3_t2);
-    store(&a[828], f5_3_2);
-    store(&a[833], f5_4_t5);
-    store(&a[834], f5_4_0);
-    store(&a[835], f5_4_1);
+    let wd5_t1 = load(&a[798]);
+    let wd5_0 = load(&a[799]);
+    let wd5_2 = load(&a[802]);
+    let e5_0 = load(&a[807]);
+    let e5_1 = load(&a[808]);
+    let e5_2 = load(&a[809]);
+    let f5_1_t9 = load(&a[818]);
+    let f5_1_t10 = load(&a[819]);
+    let f5_1_t11 = load(&a[820]);
+    let f5_1_t12 = load(&a[821]);
+    let f5_1_t13 = load(&a[822]);
+    let f5_1_t14 = load(&a[823]);
+    let adot5_1_t1 = load(&a[832]);
+    let f5_3_t1 = load(&a[836]);
+    let f5_4_t3 = load(&a[841]);
+    let f5_4_t4 = load(&a[842]);
+    let f5_4_t5 = load(&a[843]);
+    let f5_4_t6 = load(&a[845]);
+    let f5_4_t7 = load(&a[846]);
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
+    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
+    let f5_2_0 = f5_1_t9 + f5_1_t10;
+    let f5_2_2 = f5_1_t14 - f5_1_t13;
+    let f5_2_1 = f5_1_t11 - f5_1_t12 - wd5_t1;
+    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
+    let f5_3_0 = f5_3_t1 - f5_1_t10;
+    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 - adot5_1_t1 + e5_2 * f5_3_2));
+    let f5_4_2 = f5_4_t4 + f5_4_t5;
+    let f5_4_0 = f5_4_t3 + (f5_1_t11 - f5_4_t6) - wd5_t1;
+    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t9 - f5_4_t7));
+    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
+    store(&a[830], f5_1_2);
+    store(&a[831], f5_1_0);
+    store(&a[833], f5_2_0);
+    store(&a[834], f5_2_2);
+    store(&a[835], f5_2_1);
+    store(&a[837], f5_3_0);
+    store(&a[838], f5_3_2);
+    store(&a[844], f5_4_2);
+    store(&a[847], f5_4_0);
+    store(&a[848], f5_4_1);
     store(&a[376], adot5_1);
     store(&a[377], adot5_2);
     store(&a[378], adot5_3);
     store(&a[379], adot5_4);
 }
-/// Task 33 `f_5^9`: 41 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 29 `f_5^8..9`: 53 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_8 = load(&a[131]);
     let p5_9 = load(&a[132]);
-    let v4_5 = load(&a[675]);
-    let w4_5 = load(&a[684]);
-    let wd4_5 = load(&a[695]);
-    let v5_2 = load(&a[771]);
-    let v5_3 = load(&a[772]);
-    let w5_2 = load(&a[780]);
-    let w5_3 = load(&a[781]);
-    let wd5_t1 = load(&a[785]);
-    let wd5_0 = load(&a[786]);
-    let wd5_3 = load(&a[790]);
-    let e5_0 = load(&a[794]);
-    let e5_1 = load(&a[795]);
-    let e5_3 = load(&a[797]);
-    let e5_4 = load(&a[798]);
-    let e5_5 = load(&a[799]);
-    let f5_1_t1 = load(&a[800]);
-    let f5_1_t3 = load(&a[802]);
-    let f5_1_t5 = load(&a[804]);
-    let f5_1_t9 = load(&a[808]);
-    let f5_1_t14 = load(&a[813]);
-    let f5_1_t15 = load(&a[814]);
-    let f5_1_t16 = load(&a[815]);
-    let f5_1_t17 = load(&a[816]);
-    let f5_1_t18 = load(&a[817]);
-    let f5_3_t1 = load(&a[826]);
-    let f5_4_t1 = load(&a[829]);
-    let f5_4_t2 = load(&a[830]);
-    let f5_4_t4 = load(&a[832]);
-    let f5_7_t1 = load(&a[844]);
-    let f5_7_t2 = load(&a[845]);
-    let f5_8_t1 = load(&a[854]);
-    let f5_8_t4 = load(&a[857]);
-    let f5_9_t1 = -2.0 * f5_4_t1 - f5_4_t4;
+    let wd4_5 = load(&a[704]);
+    let w5_2 = load(&a[791]);
+    let wd5_t1 = load(&a[798]);
+    let wd5_0 = load(&a[799]);
+    let wd5_t6 = load(&a[800]);
+    let wd5_t7 = load(&a[801]);
+    let wd5_3 = load(&a[803]);
+    let e5_0 = load(&a[807]);
+    let e5_1 = load(&a[808]);
+    let e5_2 = load(&a[809]);
+    let e5_3 = load(&a[810]);
+    let e5_4 = load(&a[811]);
+    let e5_5 = load(&a[812]);
+    let f5_1_t4 = load(&a[813]);
+    let f5_1_t5 = load(&a[814]);
+    let f5_1_t7 = load(&a[816]);
+    let f5_1_t9 = load(&a[818]);
+    let f5_1_t11 = load(&a[820]);
+    let f5_1_t16 = load(&a[825]);
+    let f5_1_t17 = load(&a[826]);
+    let f5_1_t18 = load(&a[827]);
+    let f5_1_t19 = load(&a[828]);
+    let f5_3_t1 = load(&a[836]);
+    let f5_4_t2 = load(&a[840]);
+    let f5_4_t3 = load(&a[841]);
+    let f5_4_t4 = load(&a[842]);
+    let f5_4_t5 = load(&a[843]);
+    let f5_4_t7 = load(&a[846]);
+    let f5_5_t1 = load(&a[849]);
+    let f5_6_t1 = load(&a[853]);
+    let f5_6_t2 = load(&a[855]);
+    let f5_7_t1 = load(&a[858]);
+    let f5_8_1 = load(&a[859]);
+    let f5_7_t4 = load(&a[863]);
+    let f5_8_t1 = load(&a[868]);
+    let f5_8_t2 = load(&a[869]);
+    let f5_8_t3 = load(&a[871]);
+    let f5_8_t4 = load(&a[872]);
+    let f5_8_0 = load(&a[873]);
+    let f5_8_4 = f5_6_t1 + (-2.0 * f5_4_t2 - f5_5_t1);
+    let f5_8_2 = f5_8_t4 - (f5_1_t16 + f5_8_t3) - f5_8_t1 - f5_8_t2 - wd5_3;
+    let f5_8_3 = wd5_t6 - wd5_t7 - f5_6_t2;
+    let f5_8_5 = wd5_0 - f5_4_t7;
+    let adot5_8 = -(p5_8
+        * (e5_0 * f5_8_0 + e5_1 * f5_8_1 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
+            + e5_5 * f5_8_5));
+    let f5_9_5 = f5_4_t4 - f5_4_t5;
     let f5_9_0 = wd4_5
-        + 0.5
-            * (w5_3 * f5_1_t1 - f5_7_t2 + (v5_3 * f5_1_t3 - f5_7_t1)
-                + (f5_1_t18 - (f5_1_t16 - v5_2 * w5_3 + f5_1_t17)));
+        + (f5_1_t4 * f5_1_t7 + (f5_7_t4 - (f5_1_t18 + f5_1_t19) - f5_7_t1));
     let f5_9_1 = wd5_3
-        + 0.5
-            * (v4_5 * w5_2 + (w4_5 * v5_2 + (f5_1_t14 + f5_1_t15 - f5_8_t4 - f5_8_t1)));
-    let f5_9_3 = 0.5 * (f5_1_t9 - f5_4_t2) - wd5_t1;
-    let f5_9_4 = 0.5 * (f5_1_t5 - f5_3_t1) - wd5_0;
+        + (f5_8_t2 + (f5_8_t1 + (f5_1_t16 + f5_1_t17 - f5_8_t4)) - w5_2 * f5_1_t5);
+    let f5_9_3 = f5_1_t11 - f5_4_t3 - wd5_t1;
+    let f5_9_4 = f5_3_t1 - f5_1_t9 - wd5_0;
     let adot5_9 = -(p5_9
         * (e5_0 * f5_9_0 + e5_1 * f5_9_1 + e5_3 * f5_9_3 + e5_4 * f5_9_4
-            + 0.5 * (e5_5 * f5_9_t1)));
-    store(&a[862], f5_9_t1);
-    store(&a[863], f5_9_0);
-    store(&a[864], f5_9_1);
-    store(&a[865], f5_9_3);
-    store(&a[866], f5_9_4);
+            + e5_5 * f5_9_5));
+    store(&a[870], f5_8_4);
+    store(&a[874], f5_8_2);
+    store(&a[875], f5_8_3);
+    store(&a[876], f5_8_5);
+    store(&a[877], f5_9_5);
+    store(&a[878], f5_9_0);
+    store(&a[879], f5_9_1);
+    store(&a[880], f5_9_3);
+    store(&a[881], f5_9_4);
+    store(&a[383], adot5_8);
     store(&a[384], adot5_9);
 }
-/// Task 34 `f_5^5..6`: 26 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 30 `f_5^5..7`: 46 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let p5_5 = load(&a[128]);
     let p5_6 = load(&a[129]);
-    let v5_2 = load(&a[771]);
-    let w5_2 = load(&a[780]);
-    let wd5_t1 = load(&a[785]);
-    let wd5_0 = load(&a[786]);
-    let wd5_2 = load(&a[789]);
-    let e5_0 = load(&a[794]);
-    let e5_1 = load(&a[795]);
-    let e5_2 = load(&a[796]);
-    let f5_1_t5 = load(&a[804]);
-    let f5_1_t7 = load(&a[806]);
-    let f5_1_t10 = load(&a[809]);
-    let f5_3_t1 = load(&a[826]);
-    let f5_4_t3 = load(&a[831]);
-    let f5_4_t4 = load(&a[832]);
-    let f5_5_0 = load(&a[837]);
-    let f5_6_t1 = load(&a[839]);
-    let f5_6_t2 = load(&a[840]);
-    let f5_5_t1 = 2.0 * (v5_2 * w5_2) - f5_4_t4;
-    let f5_5_2 = wd5_0 + 0.5 * (f5_3_t1 - f5_1_t5);
-    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + 0.5 * (e5_1 * f5_5_t1) + e5_2 * f5_5_2));
-    let f5_6_t3 = f5_6_t2 + (f5_4_t3 + f5_6_t1);
-    let f5_6_1 = wd5_2 + f5_1_t10;
-    let f5_6_2 = f5_1_t7 - wd5_t1;
-    let adot5_6 = -(p5_6 * (0.5 * (e5_0 * f5_6_t3) + e5_1 * f5_6_1 + e5_2 * f5_6_2));
-    store(&a[836], f5_5_t1);
-    store(&a[838], f5_5_2);
-    store(&a[841], f5_6_t3);
-    store(&a[842], f5_6_1);
-    store(&a[843], f5_6_2);
+    let p5_7 = load(&a[130]);
+    let wd5_4 = load(&a[755]);
+    let wd5_t1 = load(&a[798]);
+    let wd5_0 = load(&a[799]);
+    let wd5_2 = load(&a[802]);
+    let wd5_t8 = load(&a[804]);
+    let wd5_t9 = load(&a[805]);
+    let e5_0 = load(&a[807]);
+    let e5_1 = load(&a[808]);
+    let e5_2 = load(&a[809]);
+    let e5_3 = load(&a[810]);
+    let e5_4 = load(&a[811]);
+    let e5_5 = load(&a[812]);
+    let f5_1_t9 = load(&a[818]);
+    let f5_1_t11 = load(&a[820]);
+    let f5_1_t18 = load(&a[827]);
+    let f5_3_t1 = load(&a[836]);
+    let f5_4_t1 = load(&a[839]);
+    let f5_4_t4 = load(&a[842]);
+    let f5_4_t5 = load(&a[843]);
+    let f5_4_t6 = load(&a[845]);
+    let f5_5_t1 = load(&a[849]);
+    let f5_5_0 = load(&a[851]);
+    let f5_6_t1 = load(&a[853]);
+    let f5_6_t2 = load(&a[855]);
+    let f5_7_t1 = load(&a[858]);
+    let f5_8_1 = load(&a[859]);
+    let f5_7_t2 = load(&a[861]);
+    let f5_7_t3 = load(&a[862]);
+    let f5_7_t4 = load(&a[863]);
+    let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t5;
+    let f5_5_2 = wd5_0 + (f5_1_t9 - f5_3_t1);
+    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
+    let f5_6_0 = f5_6_t1 + (-2.0 * f5_4_t1 - f5_5_t1);
+    let f5_6_1 = wd5_2 + f5_6_t2;
+    let f5_6_2 = 2.0 * f5_1_t11 - wd5_t1;
+    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
+    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
+    let f5_7_t5 = wd5_t8 - wd5_t9;
+    let f5_7_1 = f5_7_t5 - f5_7_t2;
+    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_1_t18 + f5_7_t3 - f5_7_t4));
+    let f5_7_5 = wd5_t1 + f5_4_t6;
+    let adot5_7 = -(p5_7
+        * (e5_1 * f5_7_1 - e5_0 * f5_8_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_5_0
+            + e5_5 * f5_7_5));
+    store(&a[850], f5_5_1);
+    store(&a[852], f5_5_2);
+    store(&a[854], f5_6_0);
+    store(&a[856], f5_6_1);
+    store(&a[857], f5_6_2);
+    store(&a[860], f5_7_3);
+    store(&a[864], f5_7_t5);
+    store(&a[865], f5_7_1);
+    store(&a[866], f5_7_2);
+    store(&a[867], f5_7_5);
     store(&a[380], adot5_5);
     store(&a[381], adot5_6);
-}
-/// Task 35 `f_5^7`: 33 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_7 = load(&a[130]);
-    let wd5_4 = load(&a[745]);
-    let v5_2 = load(&a[771]);
-    let w5_2 = load(&a[780]);
-    let wd5_t1 = load(&a[785]);
-    let wd5_t8 = load(&a[791]);
-    let wd5_t9 = load(&a[792]);
-    let e5_0 = load(&a[794]);
-    let e5_1 = load(&a[795]);
-    let e5_2 = load(&a[796]);
-    let e5_3 = load(&a[797]);
-    let e5_4 = load(&a[798]);
-    let e5_5 = load(&a[799]);
-    let f5_1_t1 = load(&a[800]);
-    let f5_1_t2 = load(&a[801]);
-    let f5_1_t3 = load(&a[802]);
-    let f5_1_t4 = load(&a[803]);
-    let f5_1_t8 = load(&a[807]);
-    let f5_1_t16 = load(&a[815]);
-    let f5_1_t18 = load(&a[817]);
-    let f5_4_t3 = load(&a[831]);
-    let f5_5_0 = load(&a[837]);
-    let f5_6_t1 = load(&a[839]);
-    let f5_6_t2 = load(&a[840]);
-    let f5_7_t1 = load(&a[844]);
-    let f5_7_t2 = load(&a[845]);
-    let f5_7_t5 = load(&a[848]);
-    let f5_7_t7 = load(&a[850]);
-    let f5_7_t3 = v5_2 * f5_1_t4
-        + (f5_1_t2 * f5_1_t3 + (f5_1_t1 * f5_1_t4 + w5_2 * f5_1_t2));
-    let f5_7_t4 = f5_6_t2 + (f5_6_t1 - f5_4_t3);
-    let f5_7_t6 = wd5_t8 - wd5_t9;
-    let f5_7_1 = f5_7_t6 - f5_7_t7;
-    let f5_7_2 = wd5_4 + 0.5 * (f5_7_t2 + (f5_7_t1 + (f5_1_t16 + f5_7_t5 - f5_1_t18)));
-    let f5_7_5 = wd5_t1 + f5_1_t8;
-    let adot5_7 = -(p5_7
-        * (0.5 * (e5_0 * f5_7_t3) + e5_1 * f5_7_1 + e5_2 * f5_7_2
-            + 0.5 * (e5_3 * f5_7_t4) + e5_4 * f5_5_0 + e5_5 * f5_7_5));
-    store(&a[846], f5_7_t3);
-    store(&a[847], f5_7_t4);
-    store(&a[849], f5_7_t6);
-    store(&a[851], f5_7_1);
-    store(&a[852], f5_7_2);
-    store(&a[853], f5_7_5);
     store(&a[382], adot5_7);
 }
-/// Task 36 `f_5^8`: 39 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_8 = load(&a[131]);
-    let v4_5 = load(&a[675]);
-    let w4_5 = load(&a[684]);
-    let v5_2 = load(&a[771]);
-    let v5_5 = load(&a[775]);
-    let w5_2 = load(&a[780]);
-    let w5_5 = load(&a[784]);
-    let wd5_0 = load(&a[786]);
-    let wd5_t6 = load(&a[787]);
-    let wd5_t7 = load(&a[788]);
-    let wd5_3 = load(&a[790]);
-    let e5_0 = load(&a[794]);
-    let e5_1 = load(&a[795]);
-    let e5_2 = load(&a[796]);
-    let e5_3 = load(&a[797]);
-    let e5_4 = load(&a[798]);
-    let e5_5 = load(&a[799]);
-    let f5_1_t1 = load(&a[800]);
-    let f5_1_t3 = load(&a[802]);
-    let f5_1_t6 = load(&a[805]);
-    let f5_1_t10 = load(&a[809]);
-    let f5_1_t12 = load(&a[811]);
-    let f5_1_t13 = load(&a[812]);
-    let f5_1_t15 = load(&a[814]);
-    let f5_2_t1 = load(&a[823]);
-    let f5_4_t4 = load(&a[832]);
-    let f5_6_t1 = load(&a[839]);
-    let f5_6_t2 = load(&a[840]);
-    let f5_8_t1 = load(&a[854]);
-    let f5_8_t4 = load(&a[857]);
-    let f5_8_0 = load(&a[858]);
-    let f5_8_t2 = w5_5 * f5_1_t1 + (v5_5 * w5_2 + (v5_2 * w5_5 + v5_5 * f5_1_t3));
-    let f5_8_t3 = f5_6_t2 + (f5_6_t1 - f5_4_t4);
-    let f5_8_2 = 0.5
-        * (w4_5 * f5_1_t1
-            + (v4_5 * f5_1_t3 + (f5_8_t1 + (f5_1_t12 - f5_1_t13 - f5_1_t15 + f5_8_t4))))
-        - wd5_3;
-    let f5_8_3 = wd5_t6 - wd5_t7 - f5_1_t10;
-    let f5_8_5 = wd5_0 + 0.5 * (f5_2_t1 - f5_1_t6);
-    let adot5_8 = -(p5_8
-        * (e5_0 * f5_8_0 + 0.5 * (e5_1 * f5_8_t2) + e5_2 * f5_8_2 + e5_3 * f5_8_3
-            + 0.5 * (e5_4 * f5_8_t3) + e5_5 * f5_8_5));
-    store(&a[855], f5_8_t2);
-    store(&a[856], f5_8_t3);
-    store(&a[859], f5_8_2);
-    store(&a[860], f5_8_3);
-    store(&a[861], f5_8_5);
-    store(&a[383], adot5_8);
-}
-/// Task 37 `f_5^10`: 39 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 31 `f_5^10`: 23 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let p5_10 = load(&a[133]);
-    let v4_5 = load(&a[675]);
-    let w4_5 = load(&a[684]);
-    let v5_4 = load(&a[702]);
-    let w5_4 = load(&a[704]);
-    let wd5_4 = load(&a[745]);
-    let v5_3 = load(&a[772]);
-    let v5_5 = load(&a[775]);
-    let w5_3 = load(&a[781]);
-    let w5_5 = load(&a[784]);
-    let wd5_3 = load(&a[790]);
-    let e5_0 = load(&a[794]);
-    let e5_2 = load(&a[796]);
-    let e5_3 = load(&a[797]);
-    let e5_4 = load(&a[798]);
-    let e5_5 = load(&a[799]);
-    let f5_1_t1 = load(&a[800]);
-    let f5_1_t2 = load(&a[801]);
-    let f5_1_t4 = load(&a[803]);
-    let f5_1_t14 = load(&a[813]);
-    let f5_1_t15 = load(&a[814]);
-    let f5_1_t18 = load(&a[817]);
-    let f5_7_t5 = load(&a[848]);
-    let f5_8_t1 = load(&a[854]);
-    let f5_8_t4 = load(&a[857]);
-    let f5_8_0 = load(&a[858]);
-    let f5_10_t1 = w5_4 * f5_1_t2 + v5_4 * w5_5 + (v5_4 * f5_1_t4 + w5_4 * v5_5);
-    let f5_10_t2 = v4_5 * w5_3 + w5_4 * v5_3 + (w4_5 * v5_3 + v5_4 * w5_3);
-    let f5_10_3 = wd5_3
-        + 0.5 * (w5_4 * f5_1_t1 + (f5_1_t14 + 2.0 * f5_1_t15 - f5_8_t4 - f5_8_t1));
-    let f5_10_4 = wd5_4 + 0.5 * (f5_7_t5 - 2.0 * f5_1_t18);
+    let w4_5 = load(&a[693]);
+    let w5_4 = load(&a[712]);
+    let wd5_4 = load(&a[755]);
+    let w5_5 = load(&a[795]);
+    let wd5_3 = load(&a[803]);
+    let e5_0 = load(&a[807]);
+    let e5_2 = load(&a[809]);
+    let e5_3 = load(&a[810]);
+    let e5_4 = load(&a[811]);
+    let e5_5 = load(&a[812]);
+    let f5_1_t4 = load(&a[813]);
+    let f5_1_t5 = load(&a[814]);
+    let f5_1_t8 = load(&a[817]);
+    let f5_1_t15 = load(&a[824]);
+    let f5_7_t3 = load(&a[862]);
+    let f5_7_t4 = load(&a[863]);
+    let f5_8_t1 = load(&a[868]);
+    let f5_8_t3 = load(&a[871]);
+    let f5_8_t4 = load(&a[872]);
+    let f5_8_0 = load(&a[873]);
+    let f5_10_0 = w5_5 * f5_1_t5 + f5_1_t5 * f5_1_t8;
+    let f5_10_2 = w5_4 * f5_1_t4 + w4_5 * f5_1_t4;
+    let f5_10_3 = wd5_3 + (f5_8_t1 + (f5_1_t15 + f5_8_t3 - f5_8_t4));
+    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t4);
     let adot5_10 = -(p5_10
-        * (0.5 * (e5_0 * f5_10_t1) + 0.5 * (e5_2 * f5_10_t2) + e5_3 * f5_10_3
-            + e5_4 * f5_10_4 + e5_5 * f5_8_0));
-    store(&a[867], f5_10_t1);
-    store(&a[868], f5_10_t2);
-    store(&a[869], f5_10_3);
-    store(&a[870], f5_10_4);
+        * (e5_0 * f5_10_0 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_10_4
+            + e5_5 * f5_8_0));
+    store(&a[882], f5_10_0);
+    store(&a[883], f5_10_2);
+    store(&a[884], f5_10_3);
+    store(&a[885], f5_10_4);
     store(&a[385], adot5_10);
 }
-/// Task 38 `up_6.2`: 36 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 32 `up_6.2`: 36 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let qdr6 = load(&a[472]);
     let qddr6 = load(&a[473]);
-    let v5_4 = load(&a[702]);
-    let w5_4 = load(&a[704]);
-    let wd5_4 = load(&a[745]);
-    let v5_t1 = load(&a[767]);
-    let v5_0 = load(&a[768]);
-    let v5_3 = load(&a[772]);
-    let w5_t1 = load(&a[776]);
-    let w5_0 = load(&a[777]);
-    let w5_2 = load(&a[780]);
-    let w5_3 = load(&a[781]);
-    let wd5_t1 = load(&a[785]);
-    let wd5_0 = load(&a[786]);
-    let wd5_2 = load(&a[789]);
-    let wd5_3 = load(&a[790]);
-    let X6_01 = load(&a[871]);
-    let X6_00 = load(&a[872]);
-    let v6_2 = load(&a[873]);
-    let v6_0 = load(&a[876]);
-    let v6_t3 = load(&a[877]);
-    let v6_3 = load(&a[878]);
-    let v6_4 = load(&a[881]);
+    let w5_4 = load(&a[712]);
+    let wd5_4 = load(&a[755]);
+    let v5_t1 = load(&a[778]);
+    let v5_0 = load(&a[781]);
+    let v5_3 = load(&a[784]);
+    let v5_4 = load(&a[785]);
+    let w5_t1 = load(&a[787]);
+    let w5_0 = load(&a[788]);
+    let w5_2 = load(&a[791]);
+    let w5_3 = load(&a[792]);
+    let wd5_t1 = load(&a[798]);
+    let wd5_0 = load(&a[799]);
+    let wd5_2 = load(&a[802]);
+    let wd5_3 = load(&a[803]);
+    let X6_01 = load(&a[886]);
+    let X6_00 = load(&a[887]);
+    let v6_2 = load(&a[888]);
+    let v6_0 = load(&a[891]);
+    let v6_t3 = load(&a[892]);
+    let v6_3 = load(&a[894]);
+    let v6_4 = load(&a[895]);
     let w6_2 = qdr6 + w5_2;
     let w6_t1 = w5_0 * X6_00;
     let w6_t2 = w5_t1 * X6_01;
@@ -1866,54 +1791,52 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let e6_2 = v6_2 - w6_2;
     let e6_3 = v6_3 - w6_3;
     let e6_4 = v6_4 - w6_4;
-    store(&a[882], w6_2);
-    store(&a[883], w6_t1);
-    store(&a[884], w6_t2);
-    store(&a[885], w6_0);
-    store(&a[886], w6_t3);
-    store(&a[887], w6_3);
-    store(&a[888], w6_t4);
-    store(&a[889], w6_t5);
-    store(&a[890], w6_4);
-    store(&a[891], wd6_2);
-    store(&a[892], wd6_t1);
-    store(&a[893], wd6_t2);
-    store(&a[894], wd6_t5);
-    store(&a[895], wd6_t6);
-    store(&a[896], wd6_0);
-    store(&a[898], wd6_3);
-    store(&a[899], wd6_t8);
-    store(&a[900], wd6_t9);
-    store(&a[901], wd6_4);
-    store(&a[902], e6_0);
-    store(&a[903], e6_1);
-    store(&a[904], e6_2);
-    store(&a[905], e6_3);
-    store(&a[906], e6_4);
+    store(&a[896], w6_2);
+    store(&a[897], w6_t1);
+    store(&a[898], w6_t2);
+    store(&a[899], w6_0);
+    store(&a[900], w6_t3);
+    store(&a[901], w6_3);
+    store(&a[902], w6_t4);
+    store(&a[903], w6_t5);
+    store(&a[904], w6_4);
+    store(&a[905], wd6_2);
+    store(&a[906], wd6_t1);
+    store(&a[907], wd6_t2);
+    store(&a[908], wd6_t5);
+    store(&a[909], wd6_t6);
+    store(&a[910], wd6_0);
+    store(&a[912], wd6_3);
+    store(&a[913], wd6_t8);
+    store(&a[914], wd6_t9);
+    store(&a[915], wd6_4);
+    store(&a[916], e6_0);
+    store(&a[917], e6_1);
+    store(&a[918], e6_2);
+    store(&a[919], e6_3);
+    store(&a[920], e6_4);
 }
-/// Task 39 `up_7.1`: 34 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 33 `up_7.1`: 34 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let q7 = load(&a[6]);
     let qd7 = load(&a[18]);
     let q_d7 = load(&a[30]);
     let qd_d7 = load(&a[42]);
     let qdd_d7 = load(&a[54]);
     let lambda7 = load(&a[66]);
-    let X6_01 = load(&a[871]);
-    let X6_00 = load(&a[872]);
-    let v6_2 = load(&a[873]);
-    let v6_t1 = load(&a[874]);
-    let v6_t2 = load(&a[875]);
-    let v6_0 = load(&a[876]);
-    let v6_t3 = load(&a[877]);
-    let wd6_t1 = load(&a[892]);
-    let wd6_t2 = load(&a[893]);
+    let X6_01 = load(&a[886]);
+    let X6_00 = load(&a[887]);
+    let v6_2 = load(&a[888]);
+    let v6_0 = load(&a[891]);
+    let v6_t3 = load(&a[892]);
+    let wd6_t1 = load(&a[906]);
+    let wd6_t2 = load(&a[907]);
     let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
     let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
     let wd6_t7 = X6_01 * wd6_t1 + X6_00 * wd6_t2;
-    let f6_1_t1 = v6_t2 - v6_t1;
-    let X7_01 = q7.sin();
-    let X7_00 = q7.cos();
+    let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
+    let X7_01 = sincos_q7.0;
+    let X7_00 = sincos_q7.1;
     let v7_1 = qd7 + v6_2;
     let v7_t1 = v6_0 * X7_00;
     let v7_t2 = v6_t3 * X7_01;
@@ -1921,471 +1844,395 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let v7_t3 = v6_0 * X7_01;
     let v7_t4 = v6_t3 * X7_00;
     let v7_2 = v7_t3 + v7_t4;
-    let n2874 = -0.2 * v7_t3;
+    let n2639 = -0.2 * v7_t3;
+    let n2640 = 0.2 * v7_t4;
     store(&a[475], qdr7);
     store(&a[476], qddr7);
-    store(&a[897], wd6_t7);
-    store(&a[907], f6_1_t1);
-    store(&a[980], X7_01);
-    store(&a[981], X7_00);
-    store(&a[982], v7_1);
-    store(&a[983], v7_t1);
-    store(&a[984], v7_t2);
-    store(&a[985], v7_0);
-    store(&a[986], v7_t4);
-    store(&a[987], v7_2);
-    store(&a[988], n2874);
+    store(&a[911], wd6_t7);
+    store(&a[992], X7_01);
+    store(&a[993], X7_00);
+    store(&a[994], v7_1);
+    store(&a[995], v7_t1);
+    store(&a[996], v7_t2);
+    store(&a[997], v7_0);
+    store(&a[998], v7_2);
+    store(&a[999], n2639);
+    store(&a[1000], n2640);
 }
-/// Task 40 `up_8.1`: 33 operations (estimate).
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 34 `up_8.1`: 33 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let q8 = load(&a[7]);
     let qd8 = load(&a[19]);
     let q_d8 = load(&a[31]);
     let qd_d8 = load(&a[43]);
     let qdd_d8 = load(&a[55]);
     let lambda8 = load(&a[67]);
-    let v7_1 = load(&a[982]);
-    let v7_t1 = load(&a[983]);
-    let v7_t2 = load(&a[984]);
-    let v7_0 = load(&a[985]);
-    let v7_2 = load(&a[987]);
+    let v7_1 = load(&a[994]);
+    let v7_0 = load(&a[997]);
+    let v7_2 = load(&a[998]);
     let qdr8 = qd_d8 - lambda8 * (q8 - q_d8);
     let qddr8 = qdd_d8 - lambda8 * (qd8 - qd_d8);
-    let f7_1_t1 = v7_t2 - v7_t1;
-    let X8_01 = q8.sin();
-    let X8_00 = q8.cos();
+    let sincos_q8 = arcgen_controller::spatial::sin_cos(q8);
+    let X8_01 = sincos_q8.0;
+    let X8_00 = sincos_q8.1;
     let X8_42 = 0.4318 * (X8_01 * X8_01) + 0.4318 * (X8_00 * X8_00);
     let v8_2 = qd8 + v7_2;
     let v8_0 = v7_0 * X8_00 + v7_1 * X8_01;
     let v8_t1 = v7_0 * X8_01;
+    let v8_t2 = v7_1 * X8_00;
     store(&a[478], qdr8);
     store(&a[479], qddr8);
-    store(&a[1016], f7_1_t1);
-    store(&a[1089], X8_01);
-    store(&a[1090], X8_00);
-    store(&a[1091], X8_42);
-    store(&a[1092], v8_2);
-    store(&a[1093], v8_0);
-    store(&a[1094], v8_t1);
+    store(&a[1108], X8_01);
+    store(&a[1109], X8_00);
+    store(&a[1110], X8_42);
+    store(&a[1111], v8_2);
+    store(&a[1112], v8_0);
+    store(&a[1113], v8_t1);
+    store(&a[1114], v8_t2);
 }
-/// Task 41 `fshared_6.1`: 30 operations (estimate).
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
-    let v5_5 = load(&a[775]);
-    let w5_5 = load(&a[784]);
-    let f5_1_t4 = load(&a[803]);
-    let v6_2 = load(&a[873]);
-    let v6_0 = load(&a[876]);
-    let v6_t3 = load(&a[877]);
-    let v6_3 = load(&a[878]);
-    let v6_t4 = load(&a[879]);
-    let v6_t5 = load(&a[880]);
-    let v6_4 = load(&a[881]);
-    let w6_2 = load(&a[882]);
-    let w6_t1 = load(&a[883]);
-    let w6_t2 = load(&a[884]);
-    let w6_0 = load(&a[885]);
-    let w6_t3 = load(&a[886]);
-    let w6_t4 = load(&a[888]);
-    let w6_t5 = load(&a[889]);
-    let w6_4 = load(&a[890]);
-    let e6_0 = load(&a[902]);
-    let e6_2 = load(&a[904]);
-    let f6_1_t1 = load(&a[907]);
-    let f6_1_t2 = v6_t4 - v6_t5;
-    let f6_1_t3 = w6_t2 - w6_t1;
-    let f6_1_t4 = w6_t4 - w6_t5;
-    let f6_1_t5 = v6_t3 * w6_2;
-    let f6_1_t6 = v6_2 * w6_t3;
-    let f6_1_t7 = v6_0 * w6_2;
-    let f6_1_t8 = v6_2 * f6_1_t3;
-    let f6_1_t9 = v6_0 * w6_t3;
-    let f6_1_t10 = v6_t3 * w6_0;
-    let f6_1_t11 = f6_1_t9 - f6_1_t10;
-    let f6_1_t12 = f5_1_t4 * v6_t3;
-    let f6_1_t13 = v6_2 * w6_4;
-    let f6_1_t14 = v6_4 * w6_2;
-    let n2438 = v5_5 * w6_t3;
-    let n2441 = w5_5 * v6_0;
-    let n2445 = v6_3 * w6_2;
-    let f6_1_t15 = v5_5 * f6_1_t3;
-    let n2449 = v6_0 * f6_1_t4;
-    let n2453 = v6_3 * w6_t3;
-    let f6_1_t16 = v6_4 * w6_0;
-    let f6_1_t17 = v6_2 * w6_0;
-    let f6_1_t19 = f6_1_t9 + f6_1_t10;
-    let adot6_1_t1 = 0.5 * (e6_2 * f6_1_t19);
-    let f6_2_t1 = f6_1_t5 + f6_1_t6;
-    let adot6_2_t1 = 0.5 * (e6_0 * f6_2_t1);
-    let f6_3_t1 = w6_2 * f6_1_t1;
-    let f6_4_t1 = v6_t3 * w6_t3;
-    let f6_4_t2 = 2.0 * f6_4_t1;
-    store(&a[908], f6_1_t2);
-    store(&a[909], f6_1_t3);
-    store(&a[910], f6_1_t4);
-    store(&a[911], f6_1_t5);
-    store(&a[912], f6_1_t6);
-    store(&a[913], f6_1_t7);
-    store(&a[914], f6_1_t8);
-    store(&a[915], f6_1_t9);
-    store(&a[916], f6_1_t10);
-    store(&a[917], f6_1_t11);
-    store(&a[918], f6_1_t12);
-    store(&a[919], f6_1_t13);
-    store(&a[920], f6_1_t14);
-    store(&a[921], n2438);
-    store(&a[922], n2441);
-    store(&a[923], n2445);
-    store(&a[924], f6_1_t15);
-    store(&a[925], n2449);
-    store(&a[926], n2453);
-    store(&a[927], f6_1_t16);
-    store(&a[928], f6_1_t17);
-    store(&a[930], f6_1_t19);
-    store(&a[932], adot6_1_t1);
-    store(&a[933], f6_2_t1);
-    store(&a[935], adot6_2_t1);
-    store(&a[936], f6_3_t1);
-    store(&a[939], f6_4_t1);
-    store(&a[940], f6_4_t2);
+/// Task 35 `fshared_6`: 55 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    let w5_5 = load(&a[795]);
+    let wd5_5 = load(&a[806]);
+    let f5_1_t6 = load(&a[815]);
+    let f5_1_t8 = load(&a[817]);
+    let v6_2 = load(&a[888]);
+    let v6_0 = load(&a[891]);
+    let v6_1 = load(&a[893]);
+    let v6_3 = load(&a[894]);
+    let v6_4 = load(&a[895]);
+    let w6_2 = load(&a[896]);
+    let w6_t1 = load(&a[897]);
+    let w6_t2 = load(&a[898]);
+    let w6_0 = load(&a[899]);
+    let w6_t3 = load(&a[900]);
+    let w6_t4 = load(&a[902]);
+    let w6_t5 = load(&a[903]);
+    let w6_4 = load(&a[904]);
+    let wd6_0 = load(&a[910]);
+    let f6_1_t1 = 0.5 * v6_0;
+    let f6_1_t2 = 0.5 * v6_1;
+    let f6_1_t3 = 0.5 * v6_2;
+    let f6_1_t4 = 0.5 * v6_3;
+    let f6_1_t5 = 0.5 * v6_4;
+    let f6_1_t6 = w6_t2 - w6_t1;
+    let f6_1_t7 = w6_t4 - w6_t5;
+    let f6_1_t8 = w6_2 * f6_1_t2;
+    let f6_1_t9 = w6_t3 * f6_1_t3;
+    let f6_1_t10 = w6_2 * f6_1_t1;
+    let f6_1_t11 = f6_1_t3 * f6_1_t6;
+    let f6_1_t12 = w6_t3 * f6_1_t1;
+    let f6_1_t13 = w6_0 * f6_1_t2;
+    let f6_1_t14 = f5_1_t8 * f6_1_t2;
+    let f6_1_t15 = f6_1_t14 + w6_4 * f6_1_t3;
+    let f6_1_t16 = f5_1_t6 * f6_1_t6;
+    let f6_1_t17 = w6_0 * f6_1_t5;
+    let f6_1_t18 = w6_0 * f6_1_t3;
+    let f6_4_t1 = w6_t3 * f6_1_t2;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t3 = 2.0 * f6_4_t1;
+    let f6_4_1 = wd6_0 - 2.0 * f6_1_t9;
+    let f6_5_t1 = f6_1_t1 * f6_1_t6;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let f6_5_t3 = 2.0 * f6_1_t8;
+    let f6_6_t1 = f6_1_t2 * f6_1_t6;
+    let f6_6_t2 = 2.0 * f6_1_t12;
+    let f6_6_t3 = 2.0 * f6_1_t10;
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    let f6_7_t2 = f5_1_t8 * f6_1_t1;
+    let f6_7_t3 = f6_1_t1 * f6_1_t7 + 2.0 * (w6_t3 * f6_1_t4);
+    let f6_7_t4 = 2.0 * (w6_2 * f6_1_t4);
+    let f6_7_t5 = w5_5 * f6_1_t1 + f6_7_t4;
+    let f6_8_t1 = w5_5 * f6_1_t2;
+    let f6_8_t2 = f6_1_t3 * f6_1_t7;
+    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t6;
+    let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
+    let f6_8_t4 = 2.0 * (f5_1_t6 * w6_t3);
+    let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t3 + 2.0 * f6_1_t17));
+    let f6_9_t1 = 2.0 * f6_1_t16;
+    store(&a[921], f6_1_t4);
+    store(&a[922], f6_1_t5);
+    store(&a[923], f6_1_t6);
+    store(&a[924], f6_1_t7);
+    store(&a[925], f6_1_t8);
+    store(&a[926], f6_1_t9);
+    store(&a[927], f6_1_t10);
+    store(&a[928], f6_1_t11);
+    store(&a[929], f6_1_t12);
+    store(&a[930], f6_1_t13);
+    store(&a[931], f6_1_t14);
+    store(&a[932], f6_1_t15);
+    store(&a[933], f6_1_t16);
+    store(&a[934], f6_1_t17);
+    store(&a[935], f6_1_t18);
+    store(&a[945], f6_4_t1);
+    store(&a[946], f6_4_t2);
+    store(&a[947], f6_4_t3);
+    store(&a[950], f6_4_1);
+    store(&a[951], f6_5_t1);
+    store(&a[952], f6_5_t2);
+    store(&a[954], f6_5_t3);
+    store(&a[957], f6_6_t1);
+    store(&a[959], f6_6_t2);
+    store(&a[960], f6_6_t3);
+    store(&a[963], f6_7_t1);
+    store(&a[964], f6_7_t2);
+    store(&a[966], f6_7_t3);
+    store(&a[967], f6_7_t4);
+    store(&a[968], f6_7_t5);
+    store(&a[973], f6_8_t1);
+    store(&a[974], f6_8_t2);
+    store(&a[975], f6_9_2);
+    store(&a[977], f6_8_t3);
+    store(&a[978], f6_8_t4);
+    store(&a[979], f6_8_0);
+    store(&a[983], f6_9_t1);
 }
-/// Task 42 `fshared_6.2`: 30 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
-    let w5_5 = load(&a[784]);
-    let wd5_5 = load(&a[793]);
-    let v6_2 = load(&a[873]);
-    let v6_0 = load(&a[876]);
-    let v6_t3 = load(&a[877]);
-    let v6_3 = load(&a[878]);
-    let w6_2 = load(&a[882]);
-    let w6_0 = load(&a[885]);
-    let w6_t3 = load(&a[886]);
-    let w6_3 = load(&a[887]);
-    let w6_4 = load(&a[890]);
-    let wd6_0 = load(&a[896]);
-    let f6_1_t1 = load(&a[907]);
-    let f6_1_t2 = load(&a[908]);
-    let f6_1_t3 = load(&a[909]);
-    let f6_1_t4 = load(&a[910]);
-    let f6_1_t6 = load(&a[912]);
-    let n2438 = load(&a[921]);
-    let n2441 = load(&a[922]);
-    let n2445 = load(&a[923]);
-    let f6_1_t15 = load(&a[924]);
-    let n2449 = load(&a[925]);
-    let n2453 = load(&a[926]);
-    let f6_1_t16 = load(&a[927]);
-    let f6_4_1 = wd6_0 - f6_1_t6;
-    let f6_5_t1 = w6_0 * f6_1_t1;
-    let f6_5_t2 = v6_0 * f6_1_t3;
-    let f6_5_t3 = 2.0 * (v6_2 * w6_2);
-    let f6_6_t2 = w6_t3 * f6_1_t1 + v6_t3 * f6_1_t3;
-    let f6_7_t2 = n2449 + 2.0 * n2453;
-    let f6_7_t3 = n2441 + 2.0 * n2445;
-    let f6_7_t4 = f6_1_t15 + f6_7_t3;
-    let f6_8_t1 = w5_5 * v6_t3;
-    let f6_8_t2 = w6_2 * f6_1_t2;
-    let f6_8_t3 = v6_2 * f6_1_t4;
-    let f6_8_t4 = v6_0 * w6_3 + (v6_3 * f6_1_t3 + (w6_3 * f6_1_t1 + v6_3 * w6_0));
-    let f6_8_t6 = 2.0 * n2438;
-    let f6_8_0 = wd5_5 + 0.5 * (v6_0 * w6_4 + (f6_7_t2 + 2.0 * f6_1_t16));
-    store(&a[943], f6_4_1);
-    store(&a[944], f6_5_t1);
-    store(&a[945], f6_5_t2);
-    store(&a[946], f6_5_t3);
-    store(&a[951], f6_6_t2);
-    store(&a[955], f6_7_t2);
-    store(&a[956], f6_7_t3);
-    store(&a[957], f6_7_t4);
-    store(&a[962], f6_8_t1);
-    store(&a[963], f6_8_t2);
-    store(&a[964], f6_8_t3);
-    store(&a[965], f6_8_t4);
-    store(&a[967], f6_8_t6);
-    store(&a[968], f6_8_0);
-}
-/// Task 43 `f_6^1..4`: 43 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 36 `f_6^1..4`: 44 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[134]);
     let p6_2 = load(&a[135]);
     let p6_3 = load(&a[136]);
     let p6_4 = load(&a[137]);
-    let v6_0 = load(&a[876]);
-    let w6_0 = load(&a[885]);
-    let wd6_2 = load(&a[891]);
-    let wd6_0 = load(&a[896]);
-    let wd6_t7 = load(&a[897]);
-    let e6_0 = load(&a[902]);
-    let e6_1 = load(&a[903]);
-    let e6_2 = load(&a[904]);
-    let f6_1_t5 = load(&a[911]);
-    let f6_1_t6 = load(&a[912]);
-    let f6_1_t7 = load(&a[913]);
-    let f6_1_t8 = load(&a[914]);
-    let f6_1_t11 = load(&a[917]);
-    let f6_1_t17 = load(&a[928]);
-    let adot6_1_t1 = load(&a[932]);
-    let adot6_2_t1 = load(&a[935]);
-    let f6_3_t1 = load(&a[936]);
-    let f6_4_t2 = load(&a[940]);
-    let f6_4_1 = load(&a[943]);
-    let f6_1_t18 = f6_1_t7 + f6_1_t17;
-    let f6_1_0 = wd6_0 + 0.5 * (f6_1_t5 - f6_1_t6);
-    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + 0.5 * (e6_1 * f6_1_t18) + adot6_1_t1));
-    let f6_2_1 = 0.5 * (f6_1_t7 + f6_1_t8) - wd6_t7;
-    let adot6_2 = -(p6_2 * (adot6_2_t1 + e6_1 * f6_2_1 - adot6_1_t1));
-    let f6_3_t2 = f6_1_t8 + f6_3_t1;
-    let f6_3_2 = wd6_2 + 0.5 * f6_1_t11;
-    let adot6_3 = -(p6_3 * (0.5 * (e6_1 * f6_3_t2) - adot6_2_t1 + e6_2 * f6_3_2));
-    let f6_4_t3 = 2.0 * (v6_0 * w6_0) - f6_4_t2;
-    let f6_4_0 = 0.5 * (f6_1_t8 - f6_1_t17) - wd6_t7;
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + 0.5 * (e6_2 * f6_4_t3)));
-    store(&a[929], f6_1_t18);
-    store(&a[931], f6_1_0);
-    store(&a[934], f6_2_1);
-    store(&a[937], f6_3_t2);
-    store(&a[938], f6_3_2);
-    store(&a[941], f6_4_t3);
-    store(&a[942], f6_4_0);
+    let wd6_2 = load(&a[905]);
+    let wd6_0 = load(&a[910]);
+    let wd6_t7 = load(&a[911]);
+    let e6_0 = load(&a[916]);
+    let e6_1 = load(&a[917]);
+    let e6_2 = load(&a[918]);
+    let f6_1_t8 = load(&a[925]);
+    let f6_1_t9 = load(&a[926]);
+    let f6_1_t10 = load(&a[927]);
+    let f6_1_t11 = load(&a[928]);
+    let f6_1_t12 = load(&a[929]);
+    let f6_1_t13 = load(&a[930]);
+    let f6_1_t18 = load(&a[935]);
+    let f6_4_t2 = load(&a[946]);
+    let f6_4_t3 = load(&a[947]);
+    let f6_4_1 = load(&a[950]);
+    let f6_1_1 = f6_1_t10 + f6_1_t18;
+    let f6_1_2 = f6_1_t12 - f6_1_t13;
+    let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
+    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + e6_1 * f6_1_1 + e6_2 * f6_1_2));
+    let f6_2_0 = f6_1_t9 - f6_1_t8;
+    let f6_2_2 = f6_1_t13 - f6_1_t12;
+    let f6_2_1 = f6_1_t10 + f6_1_t11 - wd6_t7;
+    let adot6_2 = -(p6_2 * (e6_0 * f6_2_0 + e6_1 * f6_2_1 + e6_2 * f6_2_2));
+    let f6_3_0 = f6_1_t8 - f6_1_t9;
+    let f6_3_1 = f6_1_t11 - f6_1_t10;
+    let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
+    let adot6_3 = -(p6_3 * (e6_0 * f6_3_0 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
+    let f6_4_2 = f6_4_t3 + 2.0 * f6_4_t2;
+    let f6_4_0 = f6_1_t11 - f6_1_t18 - wd6_t7;
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    store(&a[936], f6_1_1);
+    store(&a[937], f6_1_2);
+    store(&a[938], f6_1_0);
+    store(&a[939], f6_2_0);
+    store(&a[940], f6_2_2);
+    store(&a[941], f6_2_1);
+    store(&a[942], f6_3_0);
+    store(&a[943], f6_3_1);
+    store(&a[944], f6_3_2);
+    store(&a[948], f6_4_2);
+    store(&a[949], f6_4_0);
     store(&a[386], adot6_1);
     store(&a[387], adot6_2);
     store(&a[388], adot6_3);
     store(&a[389], adot6_4);
 }
-/// Task 44 `f_6^9`: 37 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_9 = load(&a[142]);
-    let e5_5 = load(&a[799]);
-    let f5_1_t2 = load(&a[801]);
-    let f5_1_t4 = load(&a[803]);
-    let wd6_t5 = load(&a[894]);
-    let wd6_t6 = load(&a[895]);
-    let wd6_t7 = load(&a[897]);
-    let wd6_3 = load(&a[898]);
-    let wd6_t8 = load(&a[899]);
-    let wd6_t9 = load(&a[900]);
-    let e6_0 = load(&a[902]);
-    let e6_1 = load(&a[903]);
-    let e6_2 = load(&a[904]);
-    let e6_3 = load(&a[905]);
-    let e6_4 = load(&a[906]);
-    let f6_1_t1 = load(&a[907]);
-    let f6_1_t3 = load(&a[909]);
-    let f6_1_t5 = load(&a[911]);
-    let f6_1_t7 = load(&a[913]);
-    let f6_1_t12 = load(&a[918]);
-    let f6_1_t13 = load(&a[919]);
-    let f6_1_t14 = load(&a[920]);
-    let f6_3_t1 = load(&a[936]);
-    let f6_4_t2 = load(&a[940]);
-    let f6_5_t1 = load(&a[944]);
-    let f6_5_t2 = load(&a[945]);
-    let f6_7_t4 = load(&a[957]);
-    let f6_8_t1 = load(&a[962]);
-    let f6_8_t2 = load(&a[963]);
-    let f6_8_t3 = load(&a[964]);
-    let f6_8_t4 = load(&a[965]);
-    let f6_8_t6 = load(&a[967]);
-    let f6_9_t1 = f6_5_t2 + (f6_5_t1 - f6_4_t2);
-    let f6_9_0 = wd6_t8 - wd6_t9
-        + 0.5 * (f5_1_t4 * f6_1_t1 + (f5_1_t2 * f6_1_t3 - f6_7_t4));
-    let f6_9_1 = wd6_3
-        + 0.5
-            * (f6_8_t3
-                + (f6_8_t2 + (f6_1_t13 - f6_1_t12 - f6_1_t14 - f6_8_t6 - f6_8_t1)));
-    let f6_9_3 = 0.5 * (f6_1_t7 - f6_3_t1) - wd6_t7;
-    let f6_9_4 = wd6_t6 - wd6_t5 - f6_1_t5;
-    let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + 0.5 * (e6_2 * f6_8_t4) + e6_3 * f6_9_3
-            + e6_4 * f6_9_4 + 0.5 * (e5_5 * f6_9_t1)));
-    store(&a[971], f6_9_t1);
-    store(&a[972], f6_9_0);
-    store(&a[973], f6_9_1);
-    store(&a[974], f6_9_3);
-    store(&a[975], f6_9_4);
-    store(&a[394], adot6_9);
-}
-/// Task 45 `f_6^7`: 33 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_7 = load(&a[140]);
-    let e5_5 = load(&a[799]);
-    let f5_1_t2 = load(&a[801]);
-    let f5_1_t4 = load(&a[803]);
-    let f5_7_t6 = load(&a[849]);
-    let v6_0 = load(&a[876]);
-    let v6_4 = load(&a[881]);
-    let w6_0 = load(&a[885]);
-    let w6_4 = load(&a[890]);
-    let wd6_2 = load(&a[891]);
-    let wd6_t7 = load(&a[897]);
-    let wd6_4 = load(&a[901]);
-    let e6_1 = load(&a[903]);
-    let e6_2 = load(&a[904]);
-    let e6_3 = load(&a[905]);
-    let e6_4 = load(&a[906]);
-    let f6_1_t1 = load(&a[907]);
-    let f6_1_t3 = load(&a[909]);
-    let f6_1_t8 = load(&a[914]);
-    let f6_1_t11 = load(&a[917]);
-    let f6_1_t16 = load(&a[927]);
-    let f6_1_t17 = load(&a[928]);
-    let f6_4_t1 = load(&a[939]);
-    let f6_5_t3 = load(&a[946]);
-    let f6_6_t2 = load(&a[951]);
-    let f6_7_t2 = load(&a[955]);
-    let f6_7_t4 = load(&a[957]);
-    let f6_7_t1 = -2.0 * f6_4_t1 - f6_5_t3;
-    let f6_7_1 = f5_7_t6
-        + 0.5 * (v6_4 * f6_1_t3 + (w6_4 * f6_1_t1 - (f6_1_t16 + f6_7_t2)));
-    let f6_7_2 = wd6_4 + 0.5 * (f5_1_t2 * w6_0 + (f5_1_t4 * v6_0 + f6_7_t4));
-    let f6_7_4 = wd6_2 + 0.5 * (f6_1_t11 + f6_6_t2);
-    let f6_7_5 = wd6_t7 + 0.5 * (f6_1_t17 - f6_1_t8);
-    let adot6_7 = -(p6_7
-        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + 0.5 * (e6_3 * f6_7_t1) + e6_4 * f6_7_4
-            + e5_5 * f6_7_5));
-    store(&a[954], f6_7_t1);
-    store(&a[958], f6_7_1);
-    store(&a[959], f6_7_2);
-    store(&a[960], f6_7_4);
-    store(&a[961], f6_7_5);
-    store(&a[392], adot6_7);
-}
-/// Task 46 `f_6^5..6`: 29 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 37 `f_6^5..6`: 27 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     let p6_5 = load(&a[138]);
     let p6_6 = load(&a[139]);
-    let wd6_2 = load(&a[891]);
-    let wd6_0 = load(&a[896]);
-    let wd6_t7 = load(&a[897]);
-    let e6_0 = load(&a[902]);
-    let e6_1 = load(&a[903]);
-    let e6_2 = load(&a[904]);
-    let f6_1_t5 = load(&a[911]);
-    let f6_1_t7 = load(&a[913]);
-    let f6_1_t8 = load(&a[914]);
-    let f6_1_t10 = load(&a[916]);
-    let f6_1_t11 = load(&a[917]);
-    let f6_1_t17 = load(&a[928]);
-    let f6_4_t2 = load(&a[940]);
-    let f6_5_t1 = load(&a[944]);
-    let f6_5_t2 = load(&a[945]);
-    let f6_5_t3 = load(&a[946]);
-    let f6_6_t2 = load(&a[951]);
-    let f6_5_t4 = f6_5_t2 + (f6_5_t1 + f6_5_t3);
-    let f6_5_0 = wd6_2 - f6_1_t10;
-    let f6_5_2 = wd6_0 + f6_1_t5;
-    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + 0.5 * (e6_1 * f6_5_t4) + e6_2 * f6_5_2));
-    let f6_6_t1 = f6_4_t2 - f6_5_t3;
-    let f6_6_1 = wd6_2 + 0.5 * (f6_1_t11 - f6_6_t2);
-    let f6_6_2 = 0.5 * (f6_1_t17 + (f6_1_t8 + 2.0 * f6_1_t7)) - wd6_t7;
-    let adot6_6 = -(p6_6 * (0.5 * (e6_0 * f6_6_t1) + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    store(&a[947], f6_5_t4);
-    store(&a[948], f6_5_0);
-    store(&a[949], f6_5_2);
-    store(&a[950], f6_6_t1);
-    store(&a[952], f6_6_1);
-    store(&a[953], f6_6_2);
+    let wd6_2 = load(&a[905]);
+    let wd6_0 = load(&a[910]);
+    let wd6_t7 = load(&a[911]);
+    let e6_0 = load(&a[916]);
+    let e6_1 = load(&a[917]);
+    let e6_2 = load(&a[918]);
+    let f6_1_t11 = load(&a[928]);
+    let f6_1_t13 = load(&a[930]);
+    let f6_1_t18 = load(&a[935]);
+    let f6_4_t1 = load(&a[945]);
+    let f6_4_t2 = load(&a[946]);
+    let f6_5_t1 = load(&a[951]);
+    let f6_5_t2 = load(&a[952]);
+    let f6_5_t3 = load(&a[954]);
+    let f6_6_t1 = load(&a[957]);
+    let f6_6_t2 = load(&a[959]);
+    let f6_6_t3 = load(&a[960]);
+    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
+    let f6_5_0 = wd6_2 + 2.0 * f6_1_t13;
+    let f6_5_2 = wd6_0 - f6_5_t3;
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
+    let f6_6_0 = -2.0 * f6_4_t1 - f6_5_t2;
+    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
+    let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
+    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
+    store(&a[953], f6_5_1);
+    store(&a[955], f6_5_0);
+    store(&a[956], f6_5_2);
+    store(&a[958], f6_6_0);
+    store(&a[961], f6_6_1);
+    store(&a[962], f6_6_2);
     store(&a[390], adot6_5);
     store(&a[391], adot6_6);
 }
-/// Task 47 `f_6^8`: 26 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 38 `f_6^7..8`: 47 operations (estimate).
+pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_7 = load(&a[140]);
     let p6_8 = load(&a[141]);
-    let e5_5 = load(&a[799]);
-    let wd6_2 = load(&a[891]);
-    let wd6_3 = load(&a[898]);
-    let e6_0 = load(&a[902]);
-    let e6_1 = load(&a[903]);
-    let e6_2 = load(&a[904]);
-    let e6_3 = load(&a[905]);
-    let e6_4 = load(&a[906]);
-    let f6_1_t9 = load(&a[915]);
-    let f6_1_t12 = load(&a[918]);
-    let f6_1_t13 = load(&a[919]);
-    let f6_1_t14 = load(&a[920]);
-    let f6_4_1 = load(&a[943]);
-    let f6_5_t1 = load(&a[944]);
-    let f6_5_t2 = load(&a[945]);
-    let f6_5_t3 = load(&a[946]);
-    let f6_8_t1 = load(&a[962]);
-    let f6_8_t2 = load(&a[963]);
-    let f6_8_t3 = load(&a[964]);
-    let f6_8_t4 = load(&a[965]);
-    let f6_8_t6 = load(&a[967]);
-    let f6_8_0 = load(&a[968]);
-    let f6_8_t5 = f6_5_t2 + (f6_5_t1 - f6_5_t3);
-    let f6_8_2 = 0.5
-        * (f6_8_t1 + (f6_1_t14 + (f6_1_t12 - f6_1_t13) + f6_8_t6) - f6_8_t2 - f6_8_t3)
-        - wd6_3;
-    let f6_8_t7 = wd6_2 + f6_1_t9;
+    let e5_5 = load(&a[812]);
+    let f5_1_t6 = load(&a[815]);
+    let f5_7_t5 = load(&a[864]);
+    let w6_0 = load(&a[899]);
+    let wd6_2 = load(&a[905]);
+    let wd6_t7 = load(&a[911]);
+    let wd6_3 = load(&a[912]);
+    let wd6_4 = load(&a[915]);
+    let e6_0 = load(&a[916]);
+    let e6_1 = load(&a[917]);
+    let e6_2 = load(&a[918]);
+    let e6_3 = load(&a[919]);
+    let e6_4 = load(&a[920]);
+    let f6_1_t5 = load(&a[922]);
+    let f6_1_t6 = load(&a[923]);
+    let f6_1_t11 = load(&a[928]);
+    let f6_1_t13 = load(&a[930]);
+    let f6_1_t15 = load(&a[932]);
+    let f6_1_t16 = load(&a[933]);
+    let f6_1_t17 = load(&a[934]);
+    let f6_1_t18 = load(&a[935]);
+    let f6_4_t2 = load(&a[946]);
+    let f6_4_t3 = load(&a[947]);
+    let f6_4_1 = load(&a[950]);
+    let f6_5_t1 = load(&a[951]);
+    let f6_5_t2 = load(&a[952]);
+    let f6_6_t1 = load(&a[957]);
+    let f6_6_t2 = load(&a[959]);
+    let f6_7_t1 = load(&a[963]);
+    let f6_7_t2 = load(&a[964]);
+    let f6_7_t3 = load(&a[966]);
+    let f6_7_t5 = load(&a[968]);
+    let f6_8_t1 = load(&a[973]);
+    let f6_8_t2 = load(&a[974]);
+    let f6_9_2 = load(&a[975]);
+    let f6_8_t3 = load(&a[977]);
+    let f6_8_t4 = load(&a[978]);
+    let f6_8_0 = load(&a[979]);
+    let f6_7_3 = f6_4_t3 - f6_5_t2;
+    let f6_7_1 = f5_7_t5 + (f6_1_t5 * f6_1_t6 - (f6_7_t1 + (f6_1_t17 + f6_7_t3)));
+    let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_1_t16 + f6_7_t5) - f5_1_t6 * w6_0);
+    let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
+    let f6_7_5 = wd6_t7 + (f6_1_t18 - f6_1_t11);
+    let adot6_7 = -(p6_7
+        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
+            + e5_5 * f6_7_5));
+    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
+    let f6_8_2 = f6_8_t3 - f6_1_t15 + f6_8_t4 - f6_8_t1 - f6_8_t2 - wd6_3;
+    let f6_8_t5 = wd6_2 + f6_6_t2;
     let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 - 0.5 * (e6_1 * f6_8_t4) + e6_2 * f6_8_2 - e6_3 * f6_8_t7
-            + 0.5 * (e6_4 * f6_8_t5) + e5_5 * f6_4_1));
-    store(&a[966], f6_8_t5);
-    store(&a[969], f6_8_2);
-    store(&a[970], f6_8_t7);
+        * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 - e6_3 * f6_8_t5 + e6_4 * f6_8_4
+            + e5_5 * f6_4_1));
+    store(&a[965], f6_7_3);
+    store(&a[969], f6_7_1);
+    store(&a[970], f6_7_2);
+    store(&a[971], f6_7_4);
+    store(&a[972], f6_7_5);
+    store(&a[976], f6_8_4);
+    store(&a[980], f6_8_2);
+    store(&a[981], f6_8_t5);
+    store(&a[392], adot6_7);
     store(&a[393], adot6_8);
 }
-/// Task 48 `f_6^10`: 39 operations (estimate).
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 39 `f_6^9..10`: 50 operations (estimate).
+pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_9 = load(&a[142]);
     let p6_10 = load(&a[143]);
-    let v5_5 = load(&a[775]);
-    let w5_5 = load(&a[784]);
-    let e5_5 = load(&a[799]);
-    let f5_1_t2 = load(&a[801]);
-    let f5_1_t4 = load(&a[803]);
-    let v6_3 = load(&a[878]);
-    let v6_4 = load(&a[881]);
-    let w6_3 = load(&a[887]);
-    let w6_4 = load(&a[890]);
-    let wd6_3 = load(&a[898]);
-    let wd6_4 = load(&a[901]);
-    let e6_0 = load(&a[902]);
-    let e6_2 = load(&a[904]);
-    let e6_3 = load(&a[905]);
-    let e6_4 = load(&a[906]);
-    let f6_1_t1 = load(&a[907]);
-    let f6_1_t2 = load(&a[908]);
-    let f6_1_t4 = load(&a[910]);
-    let f6_1_t12 = load(&a[918]);
-    let f6_1_t14 = load(&a[920]);
-    let f6_1_t15 = load(&a[924]);
-    let f6_7_t3 = load(&a[956]);
-    let f6_8_t1 = load(&a[962]);
-    let f6_8_t6 = load(&a[967]);
-    let f6_8_0 = load(&a[968]);
-    let f6_10_t1 = f5_1_t2 * w6_4 + w5_5 * v6_4 + (f5_1_t4 * v6_4 + v5_5 * w6_4);
-    let f6_10_t2 = w6_3 * f6_1_t2 + v6_3 * w6_4 + (v6_3 * f6_1_t4 + v6_4 * w6_3);
-    let f6_10_3 = wd6_3 - 0.5 * (f6_8_t1 + (f6_8_t6 + (f6_1_t12 + 2.0 * f6_1_t14)));
-    let f6_10_4 = wd6_4 + 0.5 * (w5_5 * f6_1_t1 + (f6_7_t3 + 2.0 * f6_1_t15));
+    let w5_5 = load(&a[795]);
+    let e5_5 = load(&a[812]);
+    let f5_1_t8 = load(&a[817]);
+    let w6_4 = load(&a[904]);
+    let wd6_t5 = load(&a[908]);
+    let wd6_t6 = load(&a[909]);
+    let wd6_t7 = load(&a[911]);
+    let wd6_3 = load(&a[912]);
+    let wd6_t8 = load(&a[913]);
+    let wd6_t9 = load(&a[914]);
+    let wd6_4 = load(&a[915]);
+    let e6_0 = load(&a[916]);
+    let e6_1 = load(&a[917]);
+    let e6_2 = load(&a[918]);
+    let e6_3 = load(&a[919]);
+    let e6_4 = load(&a[920]);
+    let f6_1_t4 = load(&a[921]);
+    let f6_1_t5 = load(&a[922]);
+    let f6_1_t7 = load(&a[924]);
+    let f6_1_t14 = load(&a[931]);
+    let f6_1_t15 = load(&a[932]);
+    let f6_4_t2 = load(&a[946]);
+    let f6_4_t3 = load(&a[947]);
+    let f6_5_t1 = load(&a[951]);
+    let f6_5_t3 = load(&a[954]);
+    let f6_6_t3 = load(&a[960]);
+    let f6_7_t2 = load(&a[964]);
+    let f6_7_t4 = load(&a[967]);
+    let f6_7_t5 = load(&a[968]);
+    let f6_8_t1 = load(&a[973]);
+    let f6_8_t2 = load(&a[974]);
+    let f6_9_2 = load(&a[975]);
+    let f6_8_t3 = load(&a[977]);
+    let f6_8_t4 = load(&a[978]);
+    let f6_8_0 = load(&a[979]);
+    let f6_9_t1 = load(&a[983]);
+    let f6_9_5 = f6_5_t1 + (f6_4_t3 - f6_4_t2);
+    let f6_9_0 = wd6_t8 - wd6_t9 - (f6_7_t2 + (f6_7_t5 + f6_9_t1));
+    let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_8_t1 + (f6_1_t15 - f6_8_t3 - f6_8_t4)));
+    let f6_9_3 = f6_6_t3 - wd6_t7;
+    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
+    let adot6_9 = -(p6_9
+        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e6_4 * f6_9_4
+            + e5_5 * f6_9_5));
+    let f6_10_0 = w5_5 * f6_1_t5 + f5_1_t8 * f6_1_t5;
+    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t7;
+    let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t3 - f6_8_t4));
+    let f6_10_4 = wd6_4 + (f6_7_t4 + f6_9_t1);
     let adot6_10 = -(p6_10
-        * (0.5 * (e6_0 * f6_10_t1) + 0.5 * (e6_2 * f6_10_t2) + e6_3 * f6_10_3
-            + e6_4 * f6_10_4 + e5_5 * f6_8_0));
-    store(&a[976], f6_10_t1);
-    store(&a[977], f6_10_t2);
-    store(&a[978], f6_10_3);
-    store(&a[979], f6_10_4);
+        * (e6_0 * f6_10_0 + e6_2 * f6_10_2 + e6_3 * f6_10_3 + e6_4 * f6_10_4
+            + e5_5 * f6_8_0));
+    store(&a[982], f6_9_5);
+    store(&a[984], f6_9_0);
+    store(&a[985], f6_9_1);
+    store(&a[986], f6_9_3);
+    store(&a[987], f6_9_4);
+    store(&a[988], f6_10_0);
+    store(&a[989], f6_10_2);
+    store(&a[990], f6_10_3);
+    store(&a[991], f6_10_4);
+    store(&a[394], adot6_9);
     store(&a[395], adot6_10);
 }
-/// Task 49 `up_7.2`: 34 operations (estimate).
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 40 `up_7.2`: 34 operations (estimate).
+pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     let qdr7 = load(&a[475]);
-    let v6_3 = load(&a[878]);
-    let v6_4 = load(&a[881]);
-    let w6_2 = load(&a[882]);
-    let w6_0 = load(&a[885]);
-    let w6_t3 = load(&a[886]);
-    let w6_3 = load(&a[887]);
-    let w6_4 = load(&a[890]);
-    let X7_01 = load(&a[980]);
-    let X7_00 = load(&a[981]);
-    let v7_t1 = load(&a[983]);
-    let v7_t2 = load(&a[984]);
-    let v7_t4 = load(&a[986]);
-    let n2874 = load(&a[988]);
-    let v7_3 = n2874 - 0.2 * v7_t4 + v6_3 * X7_00 + v6_4 * X7_01;
-    let v7_t5 = 0.2 * v7_t1 - 0.2 * v7_t2 + v6_3 * X7_01;
-    let v7_t6 = v6_4 * X7_00;
-    let v7_5 = v7_t5 - v7_t6;
+    let v6_t1 = load(&a[889]);
+    let v6_t2 = load(&a[890]);
+    let v6_3 = load(&a[894]);
+    let v6_4 = load(&a[895]);
+    let w6_2 = load(&a[896]);
+    let w6_0 = load(&a[899]);
+    let w6_t3 = load(&a[900]);
+    let w6_3 = load(&a[901]);
+    let w6_4 = load(&a[904]);
+    let X7_01 = load(&a[992]);
+    let X7_00 = load(&a[993]);
+    let v7_t1 = load(&a[995]);
+    let v7_t2 = load(&a[996]);
+    let n2639 = load(&a[999]);
+    let n2640 = load(&a[1000]);
+    let v7_3 = n2639 - n2640 + v6_3 * X7_00 + v6_4 * X7_01;
+    let v7_5 = 0.2 * v7_t1 - 0.2 * v7_t2 + v6_3 * X7_01 - v6_4 * X7_00;
     let w7_1 = qdr7 + w6_2;
     let w7_t1 = w6_0 * X7_00;
     let w7_t2 = w6_t3 * X7_01;
@@ -2397,48 +2244,48 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     let w7_t5 = 0.2 * w7_t1 - 0.2 * w7_t2 + w6_3 * X7_01;
     let w7_t6 = w6_4 * X7_00;
     let w7_5 = w7_t5 - w7_t6;
-    store(&a[989], v7_3);
-    store(&a[990], v7_t5);
-    store(&a[991], v7_t6);
-    store(&a[992], v7_5);
-    store(&a[993], w7_1);
-    store(&a[994], w7_t1);
-    store(&a[995], w7_t2);
-    store(&a[996], w7_0);
-    store(&a[997], w7_2);
-    store(&a[998], w7_3);
-    store(&a[999], w7_t5);
-    store(&a[1000], w7_t6);
-    store(&a[1001], w7_5);
+    let n2682 = v6_t2 - v6_t1;
+    store(&a[1001], v7_3);
+    store(&a[1002], v7_5);
+    store(&a[1003], w7_1);
+    store(&a[1004], w7_t1);
+    store(&a[1005], w7_t2);
+    store(&a[1006], w7_0);
+    store(&a[1007], w7_2);
+    store(&a[1008], w7_3);
+    store(&a[1009], w7_t5);
+    store(&a[1010], w7_t6);
+    store(&a[1011], w7_5);
+    store(&a[1012], n2682);
 }
-/// Task 50 `up_7.3`: 34 operations (estimate).
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 41 `up_7.3`: 34 operations (estimate).
+pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     let qdr7 = load(&a[475]);
     let qddr7 = load(&a[476]);
-    let v6_t3 = load(&a[877]);
-    let v6_3 = load(&a[878]);
-    let v6_4 = load(&a[881]);
-    let wd6_2 = load(&a[891]);
-    let wd6_0 = load(&a[896]);
-    let wd6_t7 = load(&a[897]);
-    let wd6_3 = load(&a[898]);
-    let wd6_4 = load(&a[901]);
-    let f6_1_t1 = load(&a[907]);
-    let X7_01 = load(&a[980]);
-    let X7_00 = load(&a[981]);
-    let v7_1 = load(&a[982]);
-    let v7_0 = load(&a[985]);
-    let v7_2 = load(&a[987]);
-    let v7_3 = load(&a[989]);
-    let v7_5 = load(&a[992]);
-    let w7_1 = load(&a[993]);
-    let w7_0 = load(&a[996]);
-    let w7_2 = load(&a[997]);
-    let w7_3 = load(&a[998]);
-    let w7_5 = load(&a[1001]);
+    let v6_t3 = load(&a[892]);
+    let v6_3 = load(&a[894]);
+    let v6_4 = load(&a[895]);
+    let wd6_2 = load(&a[905]);
+    let wd6_0 = load(&a[910]);
+    let wd6_t7 = load(&a[911]);
+    let wd6_3 = load(&a[912]);
+    let wd6_4 = load(&a[915]);
+    let X7_01 = load(&a[992]);
+    let X7_00 = load(&a[993]);
+    let v7_1 = load(&a[994]);
+    let v7_0 = load(&a[997]);
+    let v7_2 = load(&a[998]);
+    let v7_3 = load(&a[1001]);
+    let v7_5 = load(&a[1002]);
+    let w7_1 = load(&a[1003]);
+    let w7_0 = load(&a[1006]);
+    let w7_2 = load(&a[1007]);
+    let w7_3 = load(&a[1008]);
+    let w7_5 = load(&a[1011]);
+    let n2682 = load(&a[1012]);
     let wd7_1 = qddr7 + wd6_2;
     let wd7_t1 = wd6_0 - qdr7 * v6_t3;
-    let wd7_t2 = qdr7 * f6_1_t1 - wd6_t7;
+    let wd7_t2 = qdr7 * n2682 - wd6_t7;
     let wd7_t3 = wd6_3 + qdr7 * v6_4;
     let wd7_t4 = wd6_4 - qdr7 * v6_3;
     let wd7_t5 = X7_00 * wd7_t1;
@@ -2456,433 +2303,419 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     let e7_2 = v7_2 - w7_2;
     let e7_3 = v7_3 - w7_3;
     let e7_5 = v7_5 - w7_5;
-    store(&a[1002], wd7_1);
-    store(&a[1003], wd7_0);
-    store(&a[1004], wd7_t7);
-    store(&a[1005], wd7_t8);
-    store(&a[1006], wd7_2);
-    store(&a[1007], wd7_3);
-    store(&a[1008], wd7_t9);
-    store(&a[1009], wd7_t10);
-    store(&a[1010], wd7_5);
-    store(&a[1011], e7_0);
-    store(&a[1012], e7_1);
-    store(&a[1013], e7_2);
-    store(&a[1014], e7_3);
-    store(&a[1015], e7_5);
+    store(&a[1013], wd7_1);
+    store(&a[1014], wd7_0);
+    store(&a[1015], wd7_t7);
+    store(&a[1016], wd7_t8);
+    store(&a[1017], wd7_2);
+    store(&a[1018], wd7_3);
+    store(&a[1019], wd7_t9);
+    store(&a[1020], wd7_t10);
+    store(&a[1021], wd7_5);
+    store(&a[1022], e7_0);
+    store(&a[1023], e7_1);
+    store(&a[1024], e7_2);
+    store(&a[1025], e7_3);
+    store(&a[1026], e7_5);
 }
-/// Task 51 `fshared_7.1`: 31 operations (estimate).
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
-    let v5_5 = load(&a[775]);
-    let w5_5 = load(&a[784]);
-    let f5_1_t4 = load(&a[803]);
-    let v7_1 = load(&a[982]);
-    let v7_0 = load(&a[985]);
-    let v7_2 = load(&a[987]);
-    let v7_3 = load(&a[989]);
-    let v7_t5 = load(&a[990]);
-    let v7_t6 = load(&a[991]);
-    let v7_5 = load(&a[992]);
-    let w7_1 = load(&a[993]);
-    let w7_t1 = load(&a[994]);
-    let w7_t2 = load(&a[995]);
-    let w7_0 = load(&a[996]);
-    let w7_2 = load(&a[997]);
-    let w7_t5 = load(&a[999]);
-    let w7_t6 = load(&a[1000]);
-    let w7_5 = load(&a[1001]);
-    let e7_0 = load(&a[1011]);
-    let e7_2 = load(&a[1013]);
-    let f7_1_t1 = load(&a[1016]);
-    let f7_1_t2 = v7_t6 - v7_t5;
-    let f7_1_t3 = w7_t2 - w7_t1;
-    let f7_1_t4 = w7_t6 - w7_t5;
-    let f7_1_t5 = v7_1 * w7_2;
-    let f7_1_t6 = v7_2 * w7_1;
-    let f7_1_t7 = v7_0 * w7_2;
-    let f7_1_t8 = v7_2 * f7_1_t3;
-    let f7_1_t9 = v7_0 * w7_1;
-    let f7_1_t10 = v7_1 * w7_0;
-    let f7_1_t11 = f7_1_t10 - f7_1_t9;
-    let f7_1_t12 = v7_1 * f7_1_t4;
-    let f7_1_t13 = f7_1_t12 + w5_5 * v7_2;
-    let f7_1_t14 = v5_5 * w7_2;
-    let n2982 = v7_5 * w7_1;
-    let n2984 = v7_0 * w7_5;
-    let n2988 = v7_3 * w7_2;
-    let f7_1_t15 = v7_5 * f7_1_t3;
-    let f7_1_t16 = f5_1_t4 * v7_0;
-    let n2995 = v7_3 * w7_1;
-    let f7_1_t17 = v5_5 * w7_0;
-    let f7_1_t18 = v7_2 * w7_0;
-    let f7_1_t20 = f7_1_t9 + f7_1_t10;
-    let adot7_1_t1 = 0.5 * (e7_2 * f7_1_t20);
-    let f7_2_t1 = f7_1_t5 + f7_1_t6;
-    let adot7_2_t1 = 0.5 * (e7_0 * f7_2_t1);
-    let f7_3_t1 = w7_2 * f7_1_t1;
-    let f7_4_t1 = v7_1 * w7_1;
-    let f7_4_t2 = 2.0 * f7_4_t1;
-    store(&a[1017], f7_1_t2);
-    store(&a[1018], f7_1_t3);
-    store(&a[1019], f7_1_t4);
-    store(&a[1020], f7_1_t5);
-    store(&a[1021], f7_1_t6);
-    store(&a[1022], f7_1_t7);
-    store(&a[1023], f7_1_t8);
-    store(&a[1024], f7_1_t9);
-    store(&a[1025], f7_1_t10);
-    store(&a[1026], f7_1_t11);
-    store(&a[1027], f7_1_t12);
-    store(&a[1028], f7_1_t13);
-    store(&a[1029], f7_1_t14);
-    store(&a[1030], n2982);
-    store(&a[1031], n2984);
-    store(&a[1032], n2988);
-    store(&a[1033], f7_1_t15);
-    store(&a[1034], f7_1_t16);
-    store(&a[1035], n2995);
-    store(&a[1036], f7_1_t17);
-    store(&a[1037], f7_1_t18);
-    store(&a[1039], f7_1_t20);
-    store(&a[1041], adot7_1_t1);
-    store(&a[1042], f7_2_t1);
-    store(&a[1044], adot7_2_t1);
-    store(&a[1045], f7_3_t1);
-    store(&a[1048], f7_4_t1);
-    store(&a[1049], f7_4_t2);
+/// Task 42 `fshared_7.1`: 30 operations (estimate).
+pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    let w5_5 = load(&a[795]);
+    let f5_1_t6 = load(&a[815]);
+    let f5_1_t8 = load(&a[817]);
+    let v7_1 = load(&a[994]);
+    let v7_0 = load(&a[997]);
+    let v7_2 = load(&a[998]);
+    let v7_3 = load(&a[1001]);
+    let v7_5 = load(&a[1002]);
+    let w7_1 = load(&a[1003]);
+    let w7_t1 = load(&a[1004]);
+    let w7_t2 = load(&a[1005]);
+    let w7_0 = load(&a[1006]);
+    let w7_2 = load(&a[1007]);
+    let w7_t5 = load(&a[1009]);
+    let w7_t6 = load(&a[1010]);
+    let w7_5 = load(&a[1011]);
+    let e7_0 = load(&a[1022]);
+    let e7_2 = load(&a[1024]);
+    let f7_1_t1 = 0.5 * v7_0;
+    let f7_1_t2 = 0.5 * v7_1;
+    let f7_1_t3 = 0.5 * v7_2;
+    let f7_1_t4 = 0.5 * v7_3;
+    let f7_1_t5 = 0.5 * v7_5;
+    let f7_1_t6 = w7_t2 - w7_t1;
+    let f7_1_t7 = w7_t6 - w7_t5;
+    let f7_1_t8 = w7_2 * f7_1_t2;
+    let f7_1_t9 = w7_1 * f7_1_t3;
+    let f7_1_t10 = w7_2 * f7_1_t1;
+    let f7_1_t11 = f7_1_t3 * f7_1_t6;
+    let f7_1_t12 = w7_1 * f7_1_t1;
+    let f7_1_t13 = w7_0 * f7_1_t2;
+    let f7_1_t14 = f7_1_t2 * f7_1_t7;
+    let f7_1_t15 = f7_1_t14 + w5_5 * f7_1_t3;
+    let n2753 = f5_1_t6 * w7_2;
+    let n2756 = w7_1 * f7_1_t5;
+    let n2758 = w7_5 * f7_1_t1;
+    let n2762 = w7_2 * f7_1_t4;
+    let f7_1_t16 = f7_1_t5 * f7_1_t6;
+    let f7_1_t17 = f5_1_t8 * f7_1_t1;
+    let n2769 = w7_1 * f7_1_t4;
+    let f7_1_t18 = f5_1_t6 * w7_0;
+    let f7_1_t19 = w7_0 * f7_1_t3;
+    let f7_2_2 = f7_1_t12 + f7_1_t13;
+    let adot7_1_t1 = e7_2 * f7_2_2;
+    let f7_3_0 = f7_1_t8 + f7_1_t9;
+    let adot7_2_t1 = e7_0 * f7_3_0;
+    let f7_4_t1 = w7_1 * f7_1_t2;
+    store(&a[1027], f7_1_t1);
+    store(&a[1028], f7_1_t2);
+    store(&a[1029], f7_1_t3);
+    store(&a[1030], f7_1_t4);
+    store(&a[1031], f7_1_t5);
+    store(&a[1032], f7_1_t6);
+    store(&a[1033], f7_1_t7);
+    store(&a[1034], f7_1_t8);
+    store(&a[1035], f7_1_t9);
+    store(&a[1036], f7_1_t10);
+    store(&a[1037], f7_1_t11);
+    store(&a[1038], f7_1_t12);
+    store(&a[1039], f7_1_t13);
+    store(&a[1040], f7_1_t14);
+    store(&a[1041], f7_1_t15);
+    store(&a[1042], n2753);
+    store(&a[1043], n2756);
+    store(&a[1044], n2758);
+    store(&a[1045], n2762);
+    store(&a[1046], f7_1_t16);
+    store(&a[1047], f7_1_t17);
+    store(&a[1048], n2769);
+    store(&a[1049], f7_1_t18);
+    store(&a[1050], f7_1_t19);
+    store(&a[1052], f7_2_2);
+    store(&a[1054], adot7_1_t1);
+    store(&a[1055], f7_3_0);
+    store(&a[1057], adot7_2_t1);
+    store(&a[1060], f7_4_t1);
 }
-/// Task 52 `fshared_7.2`: 30 operations (estimate).
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
-    let w5_5 = load(&a[784]);
-    let f5_1_t2 = load(&a[801]);
-    let f5_1_t4 = load(&a[803]);
-    let v7_1 = load(&a[982]);
-    let v7_0 = load(&a[985]);
-    let v7_2 = load(&a[987]);
-    let v7_3 = load(&a[989]);
-    let w7_1 = load(&a[993]);
-    let w7_0 = load(&a[996]);
-    let w7_2 = load(&a[997]);
-    let w7_3 = load(&a[998]);
-    let w7_5 = load(&a[1001]);
-    let wd7_0 = load(&a[1003]);
-    let wd7_5 = load(&a[1010]);
-    let f7_1_t1 = load(&a[1016]);
-    let f7_1_t3 = load(&a[1018]);
-    let f7_1_t6 = load(&a[1021]);
-    let n2982 = load(&a[1030]);
-    let n2984 = load(&a[1031]);
-    let n2988 = load(&a[1032]);
-    let f7_1_t15 = load(&a[1033]);
-    let f7_1_t16 = load(&a[1034]);
-    let n2995 = load(&a[1035]);
-    let f7_1_t17 = load(&a[1036]);
-    let f7_4_1 = wd7_0 + f7_1_t6;
-    let f7_5_t1 = w7_0 * f7_1_t1;
-    let f7_5_t2 = v7_0 * f7_1_t3;
-    let f7_5_t3 = 2.0 * (v7_2 * w7_2);
-    let f7_6_t2 = w7_1 * f7_1_t1 + v7_1 * f7_1_t3;
-    let f7_7_t2 = 2.0 * n2995;
-    let f7_7_t3 = n2984 + 2.0 * n2988;
-    let f7_7_t4 = f7_1_t15 + f7_7_t3;
-    let f7_8_t1 = v7_1 * w7_5;
-    let f7_8_t2 = f5_1_t2 * w7_2;
-    let f7_8_t3 = f5_1_t4 * v7_2;
-    let f7_8_t4 = v7_0 * w7_3 + (v7_3 * f7_1_t3 + (w7_3 * f7_1_t1 + v7_3 * w7_0));
-    let f7_8_t6 = 2.0 * n2982;
-    let f7_8_0 = wd7_5 + 0.5 * (w5_5 * v7_0 + (f7_1_t16 - f7_7_t2 + 2.0 * f7_1_t17));
-    store(&a[1052], f7_4_1);
-    store(&a[1053], f7_5_t1);
-    store(&a[1054], f7_5_t2);
-    store(&a[1055], f7_5_t3);
-    store(&a[1060], f7_6_t2);
-    store(&a[1064], f7_7_t2);
-    store(&a[1065], f7_7_t3);
-    store(&a[1066], f7_7_t4);
-    store(&a[1071], f7_8_t1);
-    store(&a[1072], f7_8_t2);
-    store(&a[1073], f7_8_t3);
-    store(&a[1074], f7_8_t4);
-    store(&a[1076], f7_8_t6);
-    store(&a[1077], f7_8_0);
+/// Task 43 `fshared_7.2`: 30 operations (estimate).
+pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    let w5_5 = load(&a[795]);
+    let f5_1_t8 = load(&a[817]);
+    let w7_0 = load(&a[1006]);
+    let w7_2 = load(&a[1007]);
+    let w7_5 = load(&a[1011]);
+    let wd7_0 = load(&a[1014]);
+    let wd7_5 = load(&a[1021]);
+    let f7_1_t1 = load(&a[1027]);
+    let f7_1_t2 = load(&a[1028]);
+    let f7_1_t3 = load(&a[1029]);
+    let f7_1_t4 = load(&a[1030]);
+    let f7_1_t6 = load(&a[1032]);
+    let f7_1_t7 = load(&a[1033]);
+    let f7_1_t8 = load(&a[1034]);
+    let f7_1_t9 = load(&a[1035]);
+    let f7_1_t10 = load(&a[1036]);
+    let f7_1_t12 = load(&a[1038]);
+    let n2753 = load(&a[1042]);
+    let n2756 = load(&a[1043]);
+    let n2758 = load(&a[1044]);
+    let n2762 = load(&a[1045]);
+    let f7_1_t16 = load(&a[1046]);
+    let f7_1_t17 = load(&a[1047]);
+    let n2769 = load(&a[1048]);
+    let f7_1_t18 = load(&a[1049]);
+    let f7_4_t1 = load(&a[1060]);
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    let f7_4_t3 = 2.0 * f7_4_t1;
+    let f7_4_t4 = -2.0 * f7_4_t1;
+    let f7_4_1 = wd7_0 + 2.0 * f7_1_t9;
+    let f7_5_t1 = f7_1_t1 * f7_1_t6;
+    let f7_5_t2 = 2.0 * (w7_2 * f7_1_t3);
+    let f7_5_t3 = 2.0 * f7_1_t8;
+    let f7_6_t1 = f7_1_t2 * f7_1_t6;
+    let f7_6_t2 = 2.0 * f7_1_t12;
+    let f7_6_t3 = 2.0 * f7_1_t10;
+    let f7_7_t1 = w5_5 * f7_1_t1;
+    let f7_7_t2 = f7_1_t1 * f7_1_t7;
+    let f7_7_t3 = 2.0 * n2769;
+    let f7_7_t4 = 2.0 * n2762;
+    let f7_7_t5 = n2758 + f7_7_t4;
+    let f7_8_t1 = w7_5 * f7_1_t2;
+    let f7_8_t2 = f5_1_t8 * f7_1_t3;
+    let f7_9_2 = w7_0 * f7_1_t4 + f7_1_t4 * f7_1_t6;
+    let f7_8_t3 = 2.0 * n2753;
+    let f7_8_t4 = 2.0 * n2756;
+    let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_1_t17 - f7_7_t3 + 2.0 * f7_1_t18));
+    let f7_9_t1 = 2.0 * f7_1_t16;
+    store(&a[1061], f7_4_t2);
+    store(&a[1062], f7_4_t3);
+    store(&a[1063], f7_4_t4);
+    store(&a[1066], f7_4_1);
+    store(&a[1067], f7_5_t1);
+    store(&a[1068], f7_5_t2);
+    store(&a[1070], f7_5_t3);
+    store(&a[1073], f7_6_t1);
+    store(&a[1075], f7_6_t2);
+    store(&a[1076], f7_6_t3);
+    store(&a[1079], f7_7_t1);
+    store(&a[1080], f7_7_t2);
+    store(&a[1082], f7_7_t3);
+    store(&a[1083], f7_7_t4);
+    store(&a[1084], f7_7_t5);
+    store(&a[1089], f7_8_t1);
+    store(&a[1090], f7_8_t2);
+    store(&a[1091], f7_9_2);
+    store(&a[1093], f7_8_t3);
+    store(&a[1094], f7_8_t4);
+    store(&a[1095], f7_8_0);
+    store(&a[1099], f7_9_t1);
 }
-/// Task 53 `f_7^1..4`: 43 operations (estimate).
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 44 `f_7^1..4`: 36 operations (estimate).
+pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     let p7_1 = load(&a[144]);
     let p7_2 = load(&a[145]);
     let p7_3 = load(&a[146]);
     let p7_4 = load(&a[147]);
-    let v7_0 = load(&a[985]);
-    let w7_0 = load(&a[996]);
-    let wd7_1 = load(&a[1002]);
-    let wd7_0 = load(&a[1003]);
-    let wd7_2 = load(&a[1006]);
-    let e7_0 = load(&a[1011]);
-    let e7_1 = load(&a[1012]);
-    let e7_2 = load(&a[1013]);
-    let f7_1_t5 = load(&a[1020]);
-    let f7_1_t6 = load(&a[1021]);
-    let f7_1_t7 = load(&a[1022]);
-    let f7_1_t8 = load(&a[1023]);
-    let f7_1_t11 = load(&a[1026]);
-    let f7_1_t18 = load(&a[1037]);
-    let adot7_1_t1 = load(&a[1041]);
-    let adot7_2_t1 = load(&a[1044]);
-    let f7_3_t1 = load(&a[1045]);
-    let f7_4_t2 = load(&a[1049]);
-    let f7_4_1 = load(&a[1052]);
-    let f7_1_t19 = f7_1_t7 + f7_1_t18;
-    let f7_1_0 = wd7_0 + 0.5 * (f7_1_t6 - f7_1_t5);
-    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + 0.5 * (e7_1 * f7_1_t19) - adot7_1_t1));
-    let f7_2_1 = wd7_1 + 0.5 * (f7_1_t7 + f7_1_t8);
+    let wd7_1 = load(&a[1013]);
+    let wd7_0 = load(&a[1014]);
+    let wd7_2 = load(&a[1017]);
+    let e7_0 = load(&a[1022]);
+    let e7_1 = load(&a[1023]);
+    let e7_2 = load(&a[1024]);
+    let f7_1_t8 = load(&a[1034]);
+    let f7_1_t9 = load(&a[1035]);
+    let f7_1_t10 = load(&a[1036]);
+    let f7_1_t11 = load(&a[1037]);
+    let f7_1_t12 = load(&a[1038]);
+    let f7_1_t13 = load(&a[1039]);
+    let f7_1_t19 = load(&a[1050]);
+    let adot7_1_t1 = load(&a[1054]);
+    let adot7_2_t1 = load(&a[1057]);
+    let f7_4_t2 = load(&a[1061]);
+    let f7_4_t3 = load(&a[1062]);
+    let f7_4_1 = load(&a[1066]);
+    let f7_1_1 = f7_1_t10 + f7_1_t19;
+    let f7_1_0 = wd7_0 + (f7_1_t9 - f7_1_t8);
+    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + e7_1 * f7_1_1 - adot7_1_t1));
+    let f7_2_1 = wd7_1 + (f7_1_t10 + f7_1_t11);
     let adot7_2 = -(p7_2 * (adot7_1_t1 + (e7_1 * f7_2_1 - adot7_2_t1)));
-    let f7_3_t2 = f7_1_t8 + f7_3_t1;
-    let f7_3_2 = wd7_2 + 0.5 * f7_1_t11;
-    let adot7_3 = -(p7_3 * (adot7_2_t1 + 0.5 * (e7_1 * f7_3_t2) + e7_2 * f7_3_2));
-    let f7_4_t3 = 2.0 * (v7_0 * w7_0) - f7_4_t2;
-    let f7_4_0 = wd7_1 + 0.5 * (f7_1_t8 - f7_1_t18);
-    let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + 0.5 * (e7_2 * f7_4_t3)));
-    store(&a[1038], f7_1_t19);
-    store(&a[1040], f7_1_0);
-    store(&a[1043], f7_2_1);
-    store(&a[1046], f7_3_t2);
-    store(&a[1047], f7_3_2);
-    store(&a[1050], f7_4_t3);
-    store(&a[1051], f7_4_0);
+    let f7_3_1 = f7_1_t11 - f7_1_t10;
+    let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
+    let adot7_3 = -(p7_3 * (adot7_2_t1 + e7_1 * f7_3_1 + e7_2 * f7_3_2));
+    let f7_4_2 = 2.0 * f7_4_t2 - f7_4_t3;
+    let f7_4_0 = wd7_1 + (f7_1_t11 - f7_1_t19);
+    let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + e7_2 * f7_4_2));
+    store(&a[1051], f7_1_1);
+    store(&a[1053], f7_1_0);
+    store(&a[1056], f7_2_1);
+    store(&a[1058], f7_3_1);
+    store(&a[1059], f7_3_2);
+    store(&a[1064], f7_4_2);
+    store(&a[1065], f7_4_0);
     store(&a[396], adot7_1);
     store(&a[397], adot7_2);
     store(&a[398], adot7_3);
     store(&a[399], adot7_4);
 }
-/// Task 54 `f_7^9`: 34 operations (estimate).
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_9 = load(&a[152]);
-    let e5_5 = load(&a[799]);
-    let f5_7_t6 = load(&a[849]);
-    let wd7_1 = load(&a[1002]);
-    let wd7_0 = load(&a[1003]);
-    let wd7_3 = load(&a[1007]);
-    let e7_0 = load(&a[1011]);
-    let e7_1 = load(&a[1012]);
-    let e7_2 = load(&a[1013]);
-    let e7_3 = load(&a[1014]);
-    let e7_5 = load(&a[1015]);
-    let f7_1_t1 = load(&a[1016]);
-    let f7_1_t2 = load(&a[1017]);
-    let f7_1_t3 = load(&a[1018]);
-    let f7_1_t4 = load(&a[1019]);
-    let f7_1_t5 = load(&a[1020]);
-    let f7_1_t7 = load(&a[1022]);
-    let f7_1_t13 = load(&a[1028]);
-    let f7_1_t14 = load(&a[1029]);
-    let f7_3_t1 = load(&a[1045]);
-    let f7_4_t2 = load(&a[1049]);
-    let f7_5_t1 = load(&a[1053]);
-    let f7_5_t2 = load(&a[1054]);
-    let f7_7_t4 = load(&a[1066]);
-    let f7_8_t1 = load(&a[1071]);
-    let f7_8_t2 = load(&a[1072]);
-    let f7_8_t3 = load(&a[1073]);
-    let f7_8_t4 = load(&a[1074]);
-    let f7_8_t6 = load(&a[1076]);
-    let f7_9_t1 = f7_5_t2 + (f7_5_t1 - f7_4_t2);
-    let f7_9_0 = f5_7_t6 + 0.5 * (f7_1_t1 * f7_1_t4 + (f7_1_t2 * f7_1_t3 - f7_7_t4));
-    let f7_9_1 = wd7_3
-        + 0.5 * (f7_8_t3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t13 - f7_1_t14 + f7_8_t6))));
-    let f7_9_3 = wd7_1 + 0.5 * (f7_1_t7 - f7_3_t1);
-    let f7_9_4 = f7_1_t5 - wd7_0;
-    let adot7_9 = -(p7_9
-        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 + 0.5 * (e7_2 * f7_8_t4) + e7_3 * f7_9_3
-            + e5_5 * f7_9_4 + 0.5 * (e7_5 * f7_9_t1)));
-    store(&a[1080], f7_9_t1);
-    store(&a[1081], f7_9_0);
-    store(&a[1082], f7_9_1);
-    store(&a[1083], f7_9_3);
-    store(&a[1084], f7_9_4);
-    store(&a[404], adot7_9);
-}
-/// Task 55 `f_7^7`: 35 operations (estimate).
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_7 = load(&a[150]);
-    let v5_5 = load(&a[775]);
-    let w5_5 = load(&a[784]);
-    let wd5_5 = load(&a[793]);
-    let e5_5 = load(&a[799]);
-    let v7_0 = load(&a[985]);
-    let w7_0 = load(&a[996]);
-    let wd7_1 = load(&a[1002]);
-    let wd7_2 = load(&a[1006]);
-    let wd7_t9 = load(&a[1008]);
-    let wd7_t10 = load(&a[1009]);
-    let e7_1 = load(&a[1012]);
-    let e7_2 = load(&a[1013]);
-    let e7_3 = load(&a[1014]);
-    let e7_5 = load(&a[1015]);
-    let f7_1_t1 = load(&a[1016]);
-    let f7_1_t2 = load(&a[1017]);
-    let f7_1_t3 = load(&a[1018]);
-    let f7_1_t4 = load(&a[1019]);
-    let f7_1_t8 = load(&a[1023]);
-    let f7_1_t11 = load(&a[1026]);
-    let f7_1_t16 = load(&a[1034]);
-    let f7_1_t17 = load(&a[1036]);
-    let f7_1_t18 = load(&a[1037]);
-    let f7_4_t1 = load(&a[1048]);
-    let f7_5_t3 = load(&a[1055]);
-    let f7_6_t2 = load(&a[1060]);
-    let f7_7_t2 = load(&a[1064]);
-    let f7_7_t4 = load(&a[1066]);
-    let f7_7_t1 = -2.0 * f7_4_t1 - f7_5_t3;
-    let f7_7_1 = wd7_t10 - wd7_t9
-        + 0.5 * (v5_5 * f7_1_t3 + (w5_5 * f7_1_t1 + (f7_7_t2 - f7_1_t16 - f7_1_t17)));
-    let f7_7_2 = wd5_5 + 0.5 * (w7_0 * f7_1_t2 + (v7_0 * f7_1_t4 + f7_7_t4));
-    let f7_7_4 = wd7_2 + 0.5 * (f7_1_t11 - f7_6_t2);
-    let f7_7_5 = 0.5 * (f7_1_t18 - f7_1_t8) - wd7_1;
-    let adot7_7 = -(p7_7
-        * (e7_1 * f7_7_1 + e7_2 * f7_7_2 + 0.5 * (e7_3 * f7_7_t1) + e5_5 * f7_7_4
-            + e7_5 * f7_7_5));
-    store(&a[1063], f7_7_t1);
-    store(&a[1067], f7_7_1);
-    store(&a[1068], f7_7_2);
-    store(&a[1069], f7_7_4);
-    store(&a[1070], f7_7_5);
-    store(&a[402], adot7_7);
-}
-/// Task 56 `f_7^5..6`: 29 operations (estimate).
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 45 `f_7^5..6`: 26 operations (estimate).
+pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     let p7_5 = load(&a[148]);
     let p7_6 = load(&a[149]);
-    let wd7_1 = load(&a[1002]);
-    let wd7_0 = load(&a[1003]);
-    let wd7_2 = load(&a[1006]);
-    let e7_0 = load(&a[1011]);
-    let e7_1 = load(&a[1012]);
-    let e7_2 = load(&a[1013]);
-    let f7_1_t5 = load(&a[1020]);
-    let f7_1_t7 = load(&a[1022]);
-    let f7_1_t8 = load(&a[1023]);
-    let f7_1_t10 = load(&a[1025]);
-    let f7_1_t11 = load(&a[1026]);
-    let f7_1_t18 = load(&a[1037]);
-    let f7_4_t2 = load(&a[1049]);
-    let f7_5_t1 = load(&a[1053]);
-    let f7_5_t2 = load(&a[1054]);
-    let f7_5_t3 = load(&a[1055]);
-    let f7_6_t2 = load(&a[1060]);
-    let f7_5_t4 = f7_5_t2 + (f7_5_t1 + f7_5_t3);
-    let f7_5_0 = wd7_2 + f7_1_t10;
-    let f7_5_2 = wd7_0 - f7_1_t5;
-    let adot7_5 = -(p7_5 * (e7_0 * f7_5_0 + 0.5 * (e7_1 * f7_5_t4) + e7_2 * f7_5_2));
-    let f7_6_t1 = f7_4_t2 - f7_5_t3;
-    let f7_6_1 = wd7_2 + 0.5 * (f7_1_t11 + f7_6_t2);
-    let f7_6_2 = wd7_1 + 0.5 * (f7_1_t18 + (f7_1_t8 + 2.0 * f7_1_t7));
-    let adot7_6 = -(p7_6 * (0.5 * (e7_0 * f7_6_t1) + e7_1 * f7_6_1 + e7_2 * f7_6_2));
-    store(&a[1056], f7_5_t4);
-    store(&a[1057], f7_5_0);
-    store(&a[1058], f7_5_2);
-    store(&a[1059], f7_6_t1);
-    store(&a[1061], f7_6_1);
-    store(&a[1062], f7_6_2);
+    let wd7_1 = load(&a[1013]);
+    let wd7_0 = load(&a[1014]);
+    let wd7_2 = load(&a[1017]);
+    let e7_0 = load(&a[1022]);
+    let e7_1 = load(&a[1023]);
+    let e7_2 = load(&a[1024]);
+    let f7_1_t11 = load(&a[1037]);
+    let f7_1_t13 = load(&a[1039]);
+    let f7_1_t19 = load(&a[1050]);
+    let f7_4_t2 = load(&a[1061]);
+    let f7_4_t3 = load(&a[1062]);
+    let f7_5_t1 = load(&a[1067]);
+    let f7_5_t2 = load(&a[1068]);
+    let f7_5_t3 = load(&a[1070]);
+    let f7_6_t1 = load(&a[1073]);
+    let f7_6_t2 = load(&a[1075]);
+    let f7_6_t3 = load(&a[1076]);
+    let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
+    let f7_5_0 = wd7_2 + 2.0 * f7_1_t13;
+    let f7_5_2 = wd7_0 - f7_5_t3;
+    let adot7_5 = -(p7_5 * (e7_0 * f7_5_0 + e7_1 * f7_5_1 + e7_2 * f7_5_2));
+    let f7_6_0 = f7_4_t3 - f7_5_t2;
+    let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t13 - f7_6_t2));
+    let f7_6_2 = wd7_1 + (f7_1_t19 + (f7_1_t11 + f7_6_t3));
+    let adot7_6 = -(p7_6 * (e7_0 * f7_6_0 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
+    store(&a[1069], f7_5_1);
+    store(&a[1071], f7_5_0);
+    store(&a[1072], f7_5_2);
+    store(&a[1074], f7_6_0);
+    store(&a[1077], f7_6_1);
+    store(&a[1078], f7_6_2);
     store(&a[400], adot7_5);
     store(&a[401], adot7_6);
 }
-/// Task 57 `f_7^8`: 26 operations (estimate).
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_8 = load(&a[151]);
-    let e5_5 = load(&a[799]);
-    let wd7_t7 = load(&a[1004]);
-    let wd7_t8 = load(&a[1005]);
-    let wd7_3 = load(&a[1007]);
-    let e7_0 = load(&a[1011]);
-    let e7_1 = load(&a[1012]);
-    let e7_2 = load(&a[1013]);
-    let e7_3 = load(&a[1014]);
-    let e7_5 = load(&a[1015]);
-    let f7_1_t9 = load(&a[1024]);
-    let f7_1_t13 = load(&a[1028]);
-    let f7_1_t14 = load(&a[1029]);
-    let f7_4_1 = load(&a[1052]);
-    let f7_5_t1 = load(&a[1053]);
-    let f7_5_t2 = load(&a[1054]);
-    let f7_5_t3 = load(&a[1055]);
-    let f7_8_t1 = load(&a[1071]);
-    let f7_8_t2 = load(&a[1072]);
-    let f7_8_t3 = load(&a[1073]);
-    let f7_8_t4 = load(&a[1074]);
-    let f7_8_t6 = load(&a[1076]);
-    let f7_8_0 = load(&a[1077]);
-    let f7_8_t5 = f7_5_t2 + (f7_5_t1 - f7_5_t3);
-    let f7_8_2 = 0.5 * (f7_1_t14 - f7_1_t13 - f7_8_t6 - f7_8_t1 - f7_8_t2 - f7_8_t3)
-        - wd7_3;
-    let f7_8_3 = f7_1_t9 + (wd7_t8 - wd7_t7);
-    let adot7_8 = -(p7_8
-        * (e7_0 * f7_8_0 - 0.5 * (e7_1 * f7_8_t4) + e7_2 * f7_8_2 + e7_3 * f7_8_3
-            + 0.5 * (e5_5 * f7_8_t5) + e7_5 * f7_4_1));
-    store(&a[1075], f7_8_t5);
-    store(&a[1078], f7_8_2);
-    store(&a[1079], f7_8_3);
-    store(&a[403], adot7_8);
+/// Task 46 `f_7^7`: 28 operations (estimate).
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    let p7_7 = load(&a[150]);
+    let wd5_5 = load(&a[806]);
+    let e5_5 = load(&a[812]);
+    let f5_1_t6 = load(&a[815]);
+    let w7_0 = load(&a[1006]);
+    let wd7_1 = load(&a[1013]);
+    let wd7_2 = load(&a[1017]);
+    let wd7_t9 = load(&a[1019]);
+    let wd7_t10 = load(&a[1020]);
+    let e7_1 = load(&a[1023]);
+    let e7_2 = load(&a[1024]);
+    let e7_3 = load(&a[1025]);
+    let e7_5 = load(&a[1026]);
+    let f7_1_t5 = load(&a[1031]);
+    let f7_1_t6 = load(&a[1032]);
+    let f7_1_t11 = load(&a[1037]);
+    let f7_1_t13 = load(&a[1039]);
+    let f7_1_t16 = load(&a[1046]);
+    let f7_1_t17 = load(&a[1047]);
+    let f7_1_t18 = load(&a[1049]);
+    let f7_1_t19 = load(&a[1050]);
+    let f7_4_t4 = load(&a[1063]);
+    let f7_5_t2 = load(&a[1068]);
+    let f7_6_t1 = load(&a[1073]);
+    let f7_7_t1 = load(&a[1079]);
+    let f7_7_t2 = load(&a[1080]);
+    let f7_7_t3 = load(&a[1082]);
+    let f7_7_t5 = load(&a[1084]);
+    let f7_7_3 = f7_4_t4 - f7_5_t2;
+    let f7_7_1 = f5_1_t6 * f7_1_t6 + (f7_7_t3 - f7_1_t17 - f7_1_t18 - f7_7_t1)
+        + (wd7_t10 - wd7_t9);
+    let f7_7_2 = wd5_5 + (f7_7_t2 + (f7_1_t16 + f7_7_t5) - w7_0 * f7_1_t5);
+    let f7_7_4 = wd7_2 + (f7_1_t13 - f7_6_t1);
+    let f7_7_5 = f7_1_t19 - f7_1_t11 - wd7_1;
+    let adot7_7 = -(p7_7
+        * (e7_1 * f7_7_1 + e7_2 * f7_7_2 + e7_3 * f7_7_3 + e5_5 * f7_7_4
+            + e7_5 * f7_7_5));
+    store(&a[1081], f7_7_3);
+    store(&a[1085], f7_7_1);
+    store(&a[1086], f7_7_2);
+    store(&a[1087], f7_7_4);
+    store(&a[1088], f7_7_5);
+    store(&a[402], adot7_7);
 }
-/// Task 58 `f_7^10`: 39 operations (estimate).
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 47 `f_7^8..9`: 47 operations (estimate).
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    let p7_8 = load(&a[151]);
+    let p7_9 = load(&a[152]);
+    let e5_5 = load(&a[812]);
+    let f5_7_t5 = load(&a[864]);
+    let wd7_1 = load(&a[1013]);
+    let wd7_0 = load(&a[1014]);
+    let wd7_t7 = load(&a[1015]);
+    let wd7_t8 = load(&a[1016]);
+    let wd7_3 = load(&a[1018]);
+    let e7_0 = load(&a[1022]);
+    let e7_1 = load(&a[1023]);
+    let e7_2 = load(&a[1024]);
+    let e7_3 = load(&a[1025]);
+    let e7_5 = load(&a[1026]);
+    let f7_1_t15 = load(&a[1041]);
+    let f7_4_t2 = load(&a[1061]);
+    let f7_4_t4 = load(&a[1063]);
+    let f7_4_1 = load(&a[1066]);
+    let f7_5_t1 = load(&a[1067]);
+    let f7_5_t2 = load(&a[1068]);
+    let f7_5_t3 = load(&a[1070]);
+    let f7_6_t2 = load(&a[1075]);
+    let f7_6_t3 = load(&a[1076]);
+    let f7_7_t2 = load(&a[1080]);
+    let f7_7_t5 = load(&a[1084]);
+    let f7_8_t1 = load(&a[1089]);
+    let f7_8_t2 = load(&a[1090]);
+    let f7_9_2 = load(&a[1091]);
+    let f7_8_t3 = load(&a[1093]);
+    let f7_8_t4 = load(&a[1094]);
+    let f7_8_0 = load(&a[1095]);
+    let f7_9_t1 = load(&a[1099]);
+    let f7_8_4 = f7_5_t1 - (f7_4_t2 + f7_5_t2);
+    let f7_8_2 = f7_8_t3 - f7_1_t15 - f7_8_t4 - f7_8_t1 - f7_8_t2 - wd7_3;
+    let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
+    let adot7_8 = -(p7_8
+        * (e7_0 * f7_8_0 - e7_1 * f7_9_2 + e7_2 * f7_8_2 + e7_3 * f7_8_3 + e5_5 * f7_8_4
+            + e7_5 * f7_4_1));
+    let f7_9_5 = f7_5_t1 + (f7_4_t4 - f7_4_t2);
+    let f7_9_0 = f5_7_t5 - (f7_7_t2 + (f7_7_t5 + f7_9_t1));
+    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_8_t4 + (f7_1_t15 - f7_8_t3))));
+    let f7_9_3 = wd7_1 + f7_6_t3;
+    let f7_9_4 = f7_5_t3 - wd7_0;
+    let adot7_9 = -(p7_9
+        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 + e7_2 * f7_9_2 + e7_3 * f7_9_3 + e5_5 * f7_9_4
+            + e7_5 * f7_9_5));
+    store(&a[1092], f7_8_4);
+    store(&a[1096], f7_8_2);
+    store(&a[1097], f7_8_3);
+    store(&a[1098], f7_9_5);
+    store(&a[1100], f7_9_0);
+    store(&a[1101], f7_9_1);
+    store(&a[1102], f7_9_3);
+    store(&a[1103], f7_9_4);
+    store(&a[403], adot7_8);
+    store(&a[404], adot7_9);
+}
+/// Task 48 `f_7^10`: 23 operations (estimate).
+pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     let p7_10 = load(&a[153]);
-    let v5_5 = load(&a[775]);
-    let w5_5 = load(&a[784]);
-    let wd5_5 = load(&a[793]);
-    let e5_5 = load(&a[799]);
-    let f5_1_t2 = load(&a[801]);
-    let f5_1_t4 = load(&a[803]);
-    let v7_3 = load(&a[989]);
-    let v7_5 = load(&a[992]);
-    let w7_3 = load(&a[998]);
-    let w7_5 = load(&a[1001]);
-    let wd7_3 = load(&a[1007]);
-    let e7_0 = load(&a[1011]);
-    let e7_2 = load(&a[1013]);
-    let e7_3 = load(&a[1014]);
-    let e7_5 = load(&a[1015]);
-    let f7_1_t1 = load(&a[1016]);
-    let f7_1_t2 = load(&a[1017]);
-    let f7_1_t4 = load(&a[1019]);
-    let f7_1_t12 = load(&a[1027]);
-    let f7_1_t14 = load(&a[1029]);
-    let f7_1_t15 = load(&a[1033]);
-    let f7_7_t3 = load(&a[1065]);
-    let f7_8_t1 = load(&a[1071]);
-    let f7_8_t6 = load(&a[1076]);
-    let f7_8_0 = load(&a[1077]);
-    let f7_10_t1 = w5_5 * f7_1_t2 + v5_5 * w7_5 + (v5_5 * f7_1_t4 + w5_5 * v7_5);
-    let f7_10_t2 = f5_1_t2 * w7_3 + w5_5 * v7_3 + (f5_1_t4 * v7_3 + v5_5 * w7_3);
-    let f7_10_3 = wd7_3 + 0.5 * (f7_8_t1 + (f7_8_t6 + (f7_1_t12 - 2.0 * f7_1_t14)));
-    let f7_10_4 = wd5_5 + 0.5 * (w7_5 * f7_1_t1 + (f7_7_t3 + 2.0 * f7_1_t15));
+    let w5_5 = load(&a[795]);
+    let wd5_5 = load(&a[806]);
+    let e5_5 = load(&a[812]);
+    let f5_1_t6 = load(&a[815]);
+    let f5_1_t8 = load(&a[817]);
+    let w7_5 = load(&a[1011]);
+    let wd7_3 = load(&a[1018]);
+    let e7_0 = load(&a[1022]);
+    let e7_2 = load(&a[1024]);
+    let e7_3 = load(&a[1025]);
+    let e7_5 = load(&a[1026]);
+    let f7_1_t4 = load(&a[1030]);
+    let f7_1_t7 = load(&a[1033]);
+    let f7_1_t14 = load(&a[1040]);
+    let f7_7_t4 = load(&a[1083]);
+    let f7_8_t1 = load(&a[1089]);
+    let f7_8_t3 = load(&a[1093]);
+    let f7_8_t4 = load(&a[1094]);
+    let f7_8_0 = load(&a[1095]);
+    let f7_9_t1 = load(&a[1099]);
+    let f7_10_0 = f5_1_t6 * w7_5 + f5_1_t6 * f7_1_t7;
+    let f7_10_2 = w5_5 * f7_1_t4 + f5_1_t8 * f7_1_t4;
+    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 - f7_8_t3)));
+    let f7_10_4 = wd5_5 + (f7_7_t4 + f7_9_t1);
     let adot7_10 = -(p7_10
-        * (0.5 * (e7_0 * f7_10_t1) + 0.5 * (e7_2 * f7_10_t2) + e7_3 * f7_10_3
-            + e5_5 * f7_10_4 + e7_5 * f7_8_0));
-    store(&a[1085], f7_10_t1);
-    store(&a[1086], f7_10_t2);
-    store(&a[1087], f7_10_3);
-    store(&a[1088], f7_10_4);
+        * (e7_0 * f7_10_0 + e7_2 * f7_10_2 + e7_3 * f7_10_3 + e5_5 * f7_10_4
+            + e7_5 * f7_8_0));
+    store(&a[1104], f7_10_0);
+    store(&a[1105], f7_10_2);
+    store(&a[1106], f7_10_3);
+    store(&a[1107], f7_10_4);
     store(&a[405], adot7_10);
 }
-/// Task 59 `up_8.2`: 33 operations (estimate).
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 49 `up_8.2`: 33 operations (estimate).
+pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     let qdr8 = load(&a[478]);
-    let v5_5 = load(&a[775]);
-    let w5_5 = load(&a[784]);
-    let v7_1 = load(&a[982]);
-    let v7_3 = load(&a[989]);
-    let v7_5 = load(&a[992]);
-    let w7_1 = load(&a[993]);
-    let w7_0 = load(&a[996]);
-    let w7_2 = load(&a[997]);
-    let w7_3 = load(&a[998]);
-    let w7_5 = load(&a[1001]);
-    let X8_01 = load(&a[1089]);
-    let X8_00 = load(&a[1090]);
-    let X8_42 = load(&a[1091]);
-    let v8_2 = load(&a[1092]);
-    let v8_t1 = load(&a[1094]);
-    let v8_t2 = v7_1 * X8_00;
+    let v5_5 = load(&a[786]);
+    let w5_5 = load(&a[795]);
+    let v7_t1 = load(&a[995]);
+    let v7_t2 = load(&a[996]);
+    let v7_3 = load(&a[1001]);
+    let v7_5 = load(&a[1002]);
+    let w7_1 = load(&a[1003]);
+    let w7_0 = load(&a[1006]);
+    let w7_2 = load(&a[1007]);
+    let w7_3 = load(&a[1008]);
+    let w7_5 = load(&a[1011]);
+    let X8_01 = load(&a[1108]);
+    let X8_00 = load(&a[1109]);
+    let X8_42 = load(&a[1110]);
+    let v8_2 = load(&a[1111]);
+    let v8_t1 = load(&a[1113]);
+    let v8_t2 = load(&a[1114]);
     let v8_1 = v8_t2 - v8_t1;
     let v8_3 = v7_3 * X8_00 + v5_5 * X8_01;
     let v8_4 = X8_42 * v8_2 - v7_3 * X8_01 + v5_5 * X8_00;
@@ -2895,35 +2728,37 @@ pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     let w8_3 = w7_3 * X8_00 + w5_5 * X8_01;
     let w8_4 = X8_42 * w8_2 - w7_3 * X8_01 + w5_5 * X8_00;
     let w8_5 = w7_5 + (0.4318 * w8_t1 - 0.4318 * w8_t2);
-    store(&a[1095], v8_t2);
-    store(&a[1096], v8_1);
-    store(&a[1097], v8_3);
-    store(&a[1098], v8_4);
-    store(&a[1099], v8_5);
-    store(&a[1100], w8_2);
-    store(&a[1101], w8_0);
-    store(&a[1102], w8_t1);
-    store(&a[1103], w8_t2);
-    store(&a[1104], w8_1);
-    store(&a[1105], w8_3);
-    store(&a[1106], w8_4);
-    store(&a[1107], w8_5);
+    let n3167 = v7_t2 - v7_t1;
+    store(&a[1115], v8_1);
+    store(&a[1116], v8_3);
+    store(&a[1117], v8_4);
+    store(&a[1118], v8_5);
+    store(&a[1119], w8_2);
+    store(&a[1120], w8_0);
+    store(&a[1121], w8_t1);
+    store(&a[1122], w8_t2);
+    store(&a[1123], w8_1);
+    store(&a[1124], w8_3);
+    store(&a[1125], w8_4);
+    store(&a[1126], w8_5);
+    store(&a[1127], n3167);
 }
-/// Task 60 `up_9.1`: 31 operations (estimate).
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 50 `up_9.1`: 31 operations (estimate).
+pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     let q9 = load(&a[8]);
     let qd9 = load(&a[20]);
     let q_d9 = load(&a[32]);
     let qd_d9 = load(&a[44]);
     let qdd_d9 = load(&a[56]);
     let lambda9 = load(&a[68]);
-    let v8_2 = load(&a[1092]);
-    let v8_0 = load(&a[1093]);
-    let v8_1 = load(&a[1096]);
+    let v8_2 = load(&a[1111]);
+    let v8_0 = load(&a[1112]);
+    let v8_1 = load(&a[1115]);
     let qdr9 = qd_d9 - lambda9 * (q9 - q_d9);
     let qddr9 = qdd_d9 - lambda9 * (qd9 - qd_d9);
-    let X9_01 = q9.sin();
-    let X9_00 = q9.cos();
+    let sincos_q9 = arcgen_controller::spatial::sin_cos(q9);
+    let X9_01 = sincos_q9.0;
+    let X9_00 = sincos_q9.1;
     let X9_52 = 0.0203 * (X9_01 * X9_01) + 0.0203 * (X9_00 * X9_00);
     let v9_t1 = qd9 + v8_2;
     let v9_t2 = v8_0 * X9_00;
@@ -2931,46 +2766,46 @@ pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     let v9_0 = v9_t2 + v9_t3;
     store(&a[481], qdr9);
     store(&a[482], qddr9);
-    store(&a[1185], X9_01);
-    store(&a[1186], X9_00);
-    store(&a[1187], X9_52);
-    store(&a[1188], v9_t1);
-    store(&a[1189], v9_t2);
-    store(&a[1190], v9_t3);
-    store(&a[1191], v9_0);
+    store(&a[1201], X9_01);
+    store(&a[1202], X9_00);
+    store(&a[1203], X9_52);
+    store(&a[1204], v9_t1);
+    store(&a[1205], v9_t2);
+    store(&a[1206], v9_t3);
+    store(&a[1207], v9_0);
 }
-/// Task 61 `up_8.3`: 33 operations (estimate).
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 51 `up_8.3`: 33 operations (estimate).
+pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     let qdr8 = load(&a[478]);
     let qddr8 = load(&a[479]);
-    let v5_5 = load(&a[775]);
-    let wd5_5 = load(&a[793]);
-    let v7_1 = load(&a[982]);
-    let v7_3 = load(&a[989]);
-    let wd7_1 = load(&a[1002]);
-    let wd7_0 = load(&a[1003]);
-    let wd7_2 = load(&a[1006]);
-    let wd7_3 = load(&a[1007]);
-    let wd7_5 = load(&a[1010]);
-    let f7_1_t1 = load(&a[1016]);
-    let X8_01 = load(&a[1089]);
-    let X8_00 = load(&a[1090]);
-    let X8_42 = load(&a[1091]);
-    let v8_2 = load(&a[1092]);
-    let v8_0 = load(&a[1093]);
-    let v8_1 = load(&a[1096]);
-    let v8_3 = load(&a[1097]);
-    let v8_4 = load(&a[1098]);
-    let v8_5 = load(&a[1099]);
-    let w8_2 = load(&a[1100]);
-    let w8_0 = load(&a[1101]);
-    let w8_1 = load(&a[1104]);
-    let w8_3 = load(&a[1105]);
-    let w8_4 = load(&a[1106]);
-    let w8_5 = load(&a[1107]);
+    let v5_5 = load(&a[786]);
+    let wd5_5 = load(&a[806]);
+    let v7_1 = load(&a[994]);
+    let v7_3 = load(&a[1001]);
+    let wd7_1 = load(&a[1013]);
+    let wd7_0 = load(&a[1014]);
+    let wd7_2 = load(&a[1017]);
+    let wd7_3 = load(&a[1018]);
+    let wd7_5 = load(&a[1021]);
+    let X8_01 = load(&a[1108]);
+    let X8_00 = load(&a[1109]);
+    let X8_42 = load(&a[1110]);
+    let v8_2 = load(&a[1111]);
+    let v8_0 = load(&a[1112]);
+    let v8_1 = load(&a[1115]);
+    let v8_3 = load(&a[1116]);
+    let v8_4 = load(&a[1117]);
+    let v8_5 = load(&a[1118]);
+    let w8_2 = load(&a[1119]);
+    let w8_0 = load(&a[1120]);
+    let w8_1 = load(&a[1123]);
+    let w8_3 = load(&a[1124]);
+    let w8_4 = load(&a[1125]);
+    let w8_5 = load(&a[1126]);
+    let n3167 = load(&a[1127]);
     let wd8_2 = qddr8 + wd7_2;
     let wd8_t1 = wd7_0 + qdr8 * v7_1;
-    let wd8_t2 = wd7_1 + qdr8 * f7_1_t1;
+    let wd8_t2 = wd7_1 + qdr8 * n3167;
     let wd8_t3 = wd7_3 + qdr8 * v5_5;
     let wd8_t4 = wd5_5 - qdr8 * v7_3;
     let wd8_0 = X8_00 * wd8_t1 + X8_01 * wd8_t2;
@@ -2986,364 +2821,321 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     let e8_3 = v8_3 - w8_3;
     let e8_4 = v8_4 - w8_4;
     let e8_5 = v8_5 - w8_5;
-    store(&a[1108], wd8_2);
-    store(&a[1109], wd8_0);
-    store(&a[1110], wd8_t5);
-    store(&a[1111], wd8_t6);
-    store(&a[1112], wd8_1);
-    store(&a[1113], wd8_3);
-    store(&a[1114], wd8_4);
-    store(&a[1115], wd8_5);
-    store(&a[1116], e8_0);
-    store(&a[1117], e8_1);
-    store(&a[1118], e8_2);
-    store(&a[1119], e8_3);
-    store(&a[1120], e8_4);
-    store(&a[1121], e8_5);
+    store(&a[1128], wd8_2);
+    store(&a[1129], wd8_0);
+    store(&a[1130], wd8_t5);
+    store(&a[1131], wd8_t6);
+    store(&a[1132], wd8_1);
+    store(&a[1133], wd8_3);
+    store(&a[1134], wd8_4);
+    store(&a[1135], wd8_5);
+    store(&a[1136], e8_0);
+    store(&a[1137], e8_1);
+    store(&a[1138], e8_2);
+    store(&a[1139], e8_3);
+    store(&a[1140], e8_4);
+    store(&a[1141], e8_5);
 }
-/// Task 62 `fshared_8.1`: 30 operations (estimate).
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
-    let v8_2 = load(&a[1092]);
-    let v8_0 = load(&a[1093]);
-    let v8_t1 = load(&a[1094]);
-    let v8_t2 = load(&a[1095]);
-    let v8_1 = load(&a[1096]);
-    let v8_3 = load(&a[1097]);
-    let v8_4 = load(&a[1098]);
-    let v8_5 = load(&a[1099]);
-    let w8_2 = load(&a[1100]);
-    let w8_0 = load(&a[1101]);
-    let w8_t1 = load(&a[1102]);
-    let w8_t2 = load(&a[1103]);
-    let w8_1 = load(&a[1104]);
-    let w8_3 = load(&a[1105]);
-    let e8_0 = load(&a[1116]);
-    let e8_1 = load(&a[1117]);
-    let f8_1_t1 = v8_t1 - v8_t2;
-    let f8_1_t2 = w8_t1 - w8_t2;
-    let f8_1_t3 = v8_1 * w8_2;
-    let f8_1_t4 = v8_2 * w8_1;
-    let f8_1_t5 = f8_1_t4 - f8_1_t3;
-    let f8_1_t6 = v8_0 * w8_2;
-    let f8_1_t7 = v8_2 * w8_0;
-    let f8_1_t8 = v8_0 * f8_1_t2;
-    let f8_1_t9 = v8_1 * w8_0;
-    let n3515 = v8_4 * w8_2;
-    let f8_1_t10 = v8_5 * w8_1;
-    let n3524 = v8_3 * w8_2;
-    let n3526 = v8_5 * w8_0;
-    let n3531 = v8_1 * w8_3;
-    let f8_1_t11 = v8_3 * f8_1_t2;
-    let n3535 = v8_4 * w8_0;
-    let f8_1_t12 = w8_0 * f8_1_t1;
-    let f8_1_t13 = f8_1_t6 + f8_1_t7;
-    let adot8_1_t1 = 0.5 * (e8_1 * f8_1_t13);
-    let f8_2_t1 = v8_0 * w8_1;
-    let f8_2_t2 = f8_1_t3 + f8_1_t4;
-    let adot8_2_t1 = 0.5 * (e8_0 * f8_2_t2);
-    let f8_4_t1 = w8_1 * f8_1_t1;
-    let f8_4_t2 = v8_0 * w8_0;
-    let f8_4_t3 = v8_1 * f8_1_t2;
+/// Task 52 `fshared_8`: 48 operations (estimate).
+pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+    let v8_2 = load(&a[1111]);
+    let v8_0 = load(&a[1112]);
+    let v8_1 = load(&a[1115]);
+    let v8_3 = load(&a[1116]);
+    let v8_4 = load(&a[1117]);
+    let v8_5 = load(&a[1118]);
+    let w8_2 = load(&a[1119]);
+    let w8_0 = load(&a[1120]);
+    let w8_t1 = load(&a[1121]);
+    let w8_t2 = load(&a[1122]);
+    let w8_1 = load(&a[1123]);
+    let wd8_1 = load(&a[1132]);
+    let wd8_3 = load(&a[1133]);
+    let wd8_4 = load(&a[1134]);
+    let e8_0 = load(&a[1136]);
+    let e8_1 = load(&a[1137]);
+    let f8_1_t1 = 0.5 * v8_0;
+    let f8_1_t2 = 0.5 * v8_1;
+    let f8_1_t3 = 0.5 * v8_2;
+    let f8_1_t4 = 0.5 * v8_3;
+    let f8_1_t5 = 0.5 * v8_4;
+    let f8_1_t6 = 0.5 * v8_5;
+    let f8_1_t7 = w8_t1 - w8_t2;
+    let f8_1_t8 = w8_2 * f8_1_t2;
+    let f8_1_t9 = w8_1 * f8_1_t3;
+    let f8_1_t10 = w8_2 * f8_1_t1;
+    let f8_1_t11 = w8_0 * f8_1_t3;
+    let f8_1_t12 = f8_1_t1 * f8_1_t7;
+    let f8_1_t13 = w8_0 * f8_1_t2;
+    let f8_1_t14 = w8_1 * f8_1_t6;
+    let f8_1_t15 = f8_1_t4 * f8_1_t7;
+    let f8_1_1 = f8_1_t10 + f8_1_t11;
+    let adot8_1_t1 = e8_1 * f8_1_1;
+    let f8_2_t1 = w8_1 * f8_1_t1;
+    let f8_3_0 = f8_1_t8 + f8_1_t9;
+    let adot8_2_t1 = e8_0 * f8_3_0;
+    let f8_4_t1 = w8_1 * f8_1_t2;
+    let f8_4_t2 = w8_0 * f8_1_t1;
+    let f8_4_t3 = f8_1_t2 * f8_1_t7;
     let f8_4_t4 = 2.0 * f8_4_t2;
-    let n3606 = v8_2 * w8_2;
-    let n3609 = w8_2 * f8_1_t1;
-    store(&a[1122], f8_1_t1);
-    store(&a[1123], f8_1_t2);
-    store(&a[1124], f8_1_t3);
-    store(&a[1125], f8_1_t4);
-    store(&a[1126], f8_1_t5);
-    store(&a[1127], f8_1_t6);
-    store(&a[1128], f8_1_t7);
-    store(&a[1129], f8_1_t8);
-    store(&a[1130], f8_1_t9);
-    store(&a[1131], n3515);
-    store(&a[1132], f8_1_t10);
-    store(&a[1133], n3524);
-    store(&a[1134], n3526);
-    store(&a[1135], n3531);
-    store(&a[1136], f8_1_t11);
-    store(&a[1137], n3535);
-    store(&a[1138], f8_1_t12);
-    store(&a[1139], f8_1_t13);
-    store(&a[1142], adot8_1_t1);
-    store(&a[1143], f8_2_t1);
-    store(&a[1144], f8_2_t2);
-    store(&a[1147], adot8_2_t1);
-    store(&a[1149], f8_4_t1);
-    store(&a[1150], f8_4_t2);
-    store(&a[1151], f8_4_t3);
-    store(&a[1152], f8_4_t4);
-    store(&a[1156], n3606);
-    store(&a[1157], n3609);
+    let f8_4_t5 = 2.0 * f8_1_t11;
+    let f8_5_t1 = f8_1_t3 * f8_1_t7;
+    let f8_5_t2 = 2.0 * (w8_2 * f8_1_t3);
+    let f8_5_t3 = 2.0 * f8_1_t13;
+    let f8_5_t4 = 2.0 * f8_1_t8;
+    let f8_6_2 = wd8_1 + 2.0 * f8_1_t10;
+    let f8_7_0 = f8_1_t5 * f8_1_t7 + w8_1 * f8_1_t5;
+    let f8_7_t1 = 2.0 * (w8_0 * f8_1_t5);
+    let f8_7_t2 = 2.0 * (w8_2 * f8_1_t4);
+    let f8_7_t3 = 2.0 * (w8_0 * f8_1_t6);
+    let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
+    let f8_8_t1 = 2.0 * (w8_2 * f8_1_t5);
+    let f8_9_1 = wd8_3 + (2.0 * f8_1_t14 - f8_8_t1);
+    store(&a[1142], f8_1_t4);
+    store(&a[1143], f8_1_t6);
+    store(&a[1144], f8_1_t7);
+    store(&a[1145], f8_1_t8);
+    store(&a[1146], f8_1_t9);
+    store(&a[1147], f8_1_t10);
+    store(&a[1148], f8_1_t11);
+    store(&a[1149], f8_1_t12);
+    store(&a[1150], f8_1_t13);
+    store(&a[1151], f8_1_t14);
+    store(&a[1152], f8_1_t15);
+    store(&a[1153], f8_1_1);
+    store(&a[1156], adot8_1_t1);
+    store(&a[1157], f8_2_t1);
+    store(&a[1158], f8_3_0);
+    store(&a[1161], adot8_2_t1);
+    store(&a[1163], f8_4_t1);
+    store(&a[1164], f8_4_t2);
+    store(&a[1165], f8_4_t3);
+    store(&a[1166], f8_4_t4);
+    store(&a[1168], f8_4_t5);
+    store(&a[1171], f8_5_t1);
+    store(&a[1172], f8_5_t2);
+    store(&a[1174], f8_5_t3);
+    store(&a[1175], f8_5_t4);
+    store(&a[1180], f8_6_2);
+    store(&a[1181], f8_7_0);
+    store(&a[1183], f8_7_t1);
+    store(&a[1184], f8_7_t2);
+    store(&a[1185], f8_7_t3);
+    store(&a[1187], f8_7_2);
+    store(&a[1191], f8_8_t1);
+    store(&a[1198], f8_9_1);
 }
-/// Task 63 `f_8^1..4`: 41 operations (estimate).
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 53 `f_8^1..4`: 37 operations (estimate).
+pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     let p8_1 = load(&a[154]);
     let p8_2 = load(&a[155]);
     let p8_3 = load(&a[156]);
     let p8_4 = load(&a[157]);
-    let wd8_2 = load(&a[1108]);
-    let wd8_0 = load(&a[1109]);
-    let wd8_1 = load(&a[1112]);
-    let e8_0 = load(&a[1116]);
-    let e8_1 = load(&a[1117]);
-    let e8_2 = load(&a[1118]);
-    let f8_1_t4 = load(&a[1125]);
-    let f8_1_t5 = load(&a[1126]);
-    let f8_1_t6 = load(&a[1127]);
-    let f8_1_t7 = load(&a[1128]);
-    let f8_1_t8 = load(&a[1129]);
-    let f8_1_t9 = load(&a[1130]);
-    let f8_1_t12 = load(&a[1138]);
-    let adot8_1_t1 = load(&a[1142]);
-    let f8_2_t1 = load(&a[1143]);
-    let adot8_2_t1 = load(&a[1147]);
-    let f8_4_t1 = load(&a[1149]);
-    let f8_4_t3 = load(&a[1151]);
-    let f8_4_t4 = load(&a[1152]);
-    let f8_1_t14 = f8_1_t8 + f8_1_t12;
-    let f8_1_0 = wd8_0 + 0.5 * f8_1_t5;
-    let adot8_1 = -(p8_1 * (e8_0 * f8_1_0 + adot8_1_t1 + 0.5 * (e8_2 * f8_1_t14)));
-    let f8_2_t3 = f8_1_t9 + f8_2_t1;
-    let f8_2_1 = wd8_1 + 0.5 * (f8_1_t6 - f8_1_t7);
-    let adot8_2 = -(p8_2 * (e8_1 * f8_2_1 - adot8_2_t1 + 0.5 * (e8_2 * f8_2_t3)));
-    let f8_3_2 = wd8_2 + 0.5 * (f8_1_t8 + f8_1_t9);
+    let wd8_2 = load(&a[1128]);
+    let wd8_0 = load(&a[1129]);
+    let wd8_1 = load(&a[1132]);
+    let e8_0 = load(&a[1136]);
+    let e8_1 = load(&a[1137]);
+    let e8_2 = load(&a[1138]);
+    let f8_1_t8 = load(&a[1145]);
+    let f8_1_t9 = load(&a[1146]);
+    let f8_1_t10 = load(&a[1147]);
+    let f8_1_t11 = load(&a[1148]);
+    let f8_1_t12 = load(&a[1149]);
+    let f8_1_t13 = load(&a[1150]);
+    let adot8_1_t1 = load(&a[1156]);
+    let f8_2_t1 = load(&a[1157]);
+    let adot8_2_t1 = load(&a[1161]);
+    let f8_4_t1 = load(&a[1163]);
+    let f8_4_t3 = load(&a[1165]);
+    let f8_4_t4 = load(&a[1166]);
+    let f8_4_t5 = load(&a[1168]);
+    let f8_1_2 = f8_1_t12 - f8_1_t13;
+    let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
+    let adot8_1 = -(p8_1 * (e8_0 * f8_1_0 + adot8_1_t1 + e8_2 * f8_1_2));
+    let f8_2_2 = f8_1_t13 + f8_2_t1;
+    let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
+    let adot8_2 = -(p8_2 * (e8_1 * f8_2_1 - adot8_2_t1 + e8_2 * f8_2_2));
+    let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
     let adot8_3 = -(p8_3 * (adot8_2_t1 - adot8_1_t1 + e8_2 * f8_3_2));
-    let f8_4_t5 = f8_4_t3 + (f8_4_t1 + f8_4_t4);
-    let f8_4_0 = wd8_1 - f8_1_t7;
-    let f8_4_1 = wd8_0 + f8_1_t4;
-    let adot8_4 = -(p8_4 * (e8_0 * f8_4_0 + e8_1 * f8_4_1 + 0.5 * (e8_2 * f8_4_t5)));
-    store(&a[1140], f8_1_t14);
-    store(&a[1141], f8_1_0);
-    store(&a[1145], f8_2_t3);
-    store(&a[1146], f8_2_1);
-    store(&a[1148], f8_3_2);
-    store(&a[1153], f8_4_t5);
-    store(&a[1154], f8_4_0);
-    store(&a[1155], f8_4_1);
+    let f8_4_2 = f8_4_t3 + (f8_4_t4 - f8_4_t1);
+    let f8_4_0 = wd8_1 - f8_4_t5;
+    let f8_4_1 = wd8_0 + 2.0 * f8_1_t9;
+    let adot8_4 = -(p8_4 * (e8_0 * f8_4_0 + e8_1 * f8_4_1 + e8_2 * f8_4_2));
+    store(&a[1154], f8_1_2);
+    store(&a[1155], f8_1_0);
+    store(&a[1159], f8_2_2);
+    store(&a[1160], f8_2_1);
+    store(&a[1162], f8_3_2);
+    store(&a[1167], f8_4_2);
+    store(&a[1169], f8_4_0);
+    store(&a[1170], f8_4_1);
     store(&a[406], adot8_1);
     store(&a[407], adot8_2);
     store(&a[408], adot8_3);
     store(&a[409], adot8_4);
 }
-/// Task 64 `fshared_8.2`: 29 operations (estimate).
-pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
-    let v8_2 = load(&a[1092]);
-    let v8_1 = load(&a[1096]);
-    let v8_4 = load(&a[1098]);
-    let w8_1 = load(&a[1104]);
-    let w8_3 = load(&a[1105]);
-    let w8_4 = load(&a[1106]);
-    let wd8_1 = load(&a[1112]);
-    let wd8_3 = load(&a[1113]);
-    let wd8_4 = load(&a[1114]);
-    let wd8_5 = load(&a[1115]);
-    let f8_1_t1 = load(&a[1122]);
-    let f8_1_t2 = load(&a[1123]);
-    let f8_1_t6 = load(&a[1127]);
-    let n3515 = load(&a[1131]);
-    let f8_1_t10 = load(&a[1132]);
-    let n3524 = load(&a[1133]);
-    let n3526 = load(&a[1134]);
-    let n3531 = load(&a[1135]);
-    let f8_1_t11 = load(&a[1136]);
-    let n3535 = load(&a[1137]);
-    let n3606 = load(&a[1156]);
-    let n3609 = load(&a[1157]);
-    let f8_5_t1 = 2.0 * n3606;
-    let f8_5_t3 = n3609 + v8_2 * f8_1_t2;
-    let f8_6_2 = wd8_1 + f8_1_t6;
-    let f8_7_t1 = w8_4 * f8_1_t1 + (v8_4 * w8_1 + (v8_1 * w8_4 + v8_4 * f8_1_t2));
-    let f8_7_t3 = 2.0 * n3535;
-    let f8_7_t4 = 2.0 * n3524;
-    let f8_7_t5 = 2.0 * n3526;
-    let f8_10_5 = wd8_5 + 0.5 * (w8_3 * f8_1_t1 + (n3531 + 2.0 * f8_1_t11 + f8_7_t3));
-    let f8_7_2 = wd8_4 + 0.5 * (f8_7_t4 - f8_7_t5);
-    let f8_8_t2 = 2.0 * n3515;
-    let f8_9_1 = wd8_3 + 0.5 * (2.0 * f8_1_t10 - f8_8_t2);
-    store(&a[1158], f8_5_t1);
-    store(&a[1160], f8_5_t3);
-    store(&a[1165], f8_6_2);
-    store(&a[1166], f8_7_t1);
-    store(&a[1168], f8_7_t3);
-    store(&a[1169], f8_7_t4);
-    store(&a[1170], f8_7_t5);
-    store(&a[1171], f8_10_5);
-    store(&a[1172], f8_7_2);
-    store(&a[1176], f8_8_t2);
-    store(&a[1183], f8_9_1);
-}
-/// Task 65 `f_8^8`: 34 operations (estimate).
-pub fn task_65(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 54 `f_8^8..9`: 43 operations (estimate).
+pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     let p8_8 = load(&a[161]);
-    let v8_1 = load(&a[1096]);
-    let v8_3 = load(&a[1097]);
-    let v8_5 = load(&a[1099]);
-    let w8_1 = load(&a[1104]);
-    let w8_5 = load(&a[1107]);
-    let wd8_2 = load(&a[1108]);
-    let wd8_0 = load(&a[1109]);
-    let wd8_3 = load(&a[1113]);
-    let wd8_5 = load(&a[1115]);
-    let e8_0 = load(&a[1116]);
-    let e8_2 = load(&a[1118]);
-    let e8_3 = load(&a[1119]);
-    let e8_4 = load(&a[1120]);
-    let e8_5 = load(&a[1121]);
-    let f8_1_t1 = load(&a[1122]);
-    let f8_1_t2 = load(&a[1123]);
-    let f8_1_t5 = load(&a[1126]);
-    let f8_1_t8 = load(&a[1129]);
-    let f8_1_t10 = load(&a[1132]);
-    let f8_1_t11 = load(&a[1136]);
-    let f8_2_t1 = load(&a[1143]);
-    let f8_4_t2 = load(&a[1150]);
-    let f8_5_t1 = load(&a[1158]);
-    let f8_5_t3 = load(&a[1160]);
-    let f8_7_t3 = load(&a[1168]);
-    let f8_8_t2 = load(&a[1176]);
-    let f8_8_t1 = -2.0 * f8_4_t2 - f8_5_t1;
-    let f8_8_0 = wd8_5 + 0.5 * (f8_1_t11 + f8_7_t3 - v8_3 * w8_1);
-    let f8_8_2 = 0.5
-        * (v8_5 * f8_1_t2 + (w8_5 * f8_1_t1 + (v8_1 * w8_5 + f8_8_t2 - f8_1_t10)))
-        - wd8_3;
-    let f8_8_3 = 0.5 * (f8_2_t1 - f8_1_t8) - wd8_2;
-    let f8_8_5 = wd8_0 + 0.5 * (f8_1_t5 - f8_5_t3);
+    let p8_9 = load(&a[162]);
+    let w8_1 = load(&a[1123]);
+    let wd8_2 = load(&a[1128]);
+    let wd8_0 = load(&a[1129]);
+    let wd8_3 = load(&a[1133]);
+    let wd8_4 = load(&a[1134]);
+    let wd8_5 = load(&a[1135]);
+    let e8_0 = load(&a[1136]);
+    let e8_1 = load(&a[1137]);
+    let e8_2 = load(&a[1138]);
+    let e8_3 = load(&a[1139]);
+    let e8_4 = load(&a[1140]);
+    let e8_5 = load(&a[1141]);
+    let f8_1_t4 = load(&a[1142]);
+    let f8_1_t6 = load(&a[1143]);
+    let f8_1_t7 = load(&a[1144]);
+    let f8_1_t9 = load(&a[1146]);
+    let f8_1_t12 = load(&a[1149]);
+    let f8_1_t14 = load(&a[1151]);
+    let f8_1_t15 = load(&a[1152]);
+    let f8_2_t1 = load(&a[1157]);
+    let f8_4_t1 = load(&a[1163]);
+    let f8_4_t2 = load(&a[1164]);
+    let f8_4_t3 = load(&a[1165]);
+    let f8_4_t4 = load(&a[1166]);
+    let f8_5_t1 = load(&a[1171]);
+    let f8_5_t2 = load(&a[1172]);
+    let f8_5_t4 = load(&a[1175]);
+    let f8_6_2 = load(&a[1180]);
+    let f8_7_0 = load(&a[1181]);
+    let f8_7_t1 = load(&a[1183]);
+    let f8_7_t2 = load(&a[1184]);
+    let f8_7_t3 = load(&a[1185]);
+    let f8_8_t1 = load(&a[1191]);
+    let f8_9_1 = load(&a[1198]);
+    let f8_8_4 = -2.0 * f8_4_t2 - f8_5_t2;
+    let f8_8_0 = wd8_5 + (f8_1_t15 + f8_7_t1 - w8_1 * f8_1_t4);
+    let f8_8_2 = f8_1_t6 * f8_1_t7 + (f8_8_t1 - f8_1_t14) - wd8_3;
+    let f8_8_3 = f8_2_t1 - f8_1_t12 - wd8_2;
+    let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
     let adot8_8 = -(p8_8
-        * (e8_0 * f8_8_0 + e8_2 * f8_8_2 + e8_3 * f8_8_3 + 0.5 * (e8_4 * f8_8_t1)
+        * (e8_0 * f8_8_0 + e8_2 * f8_8_2 + e8_3 * f8_8_3 + e8_4 * f8_8_4
             + e8_5 * f8_8_5));
-    store(&a[1175], f8_8_t1);
-    store(&a[1177], f8_8_0);
-    store(&a[1178], f8_8_2);
-    store(&a[1179], f8_8_3);
-    store(&a[1180], f8_8_5);
+    let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
+    let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
+    let f8_9_4 = f8_5_t4 - wd8_0;
+    let adot8_9 = -(p8_9
+        * (e8_0 * f8_9_0 + e8_1 * f8_9_1 - e8_2 * f8_7_0 + e8_3 * f8_6_2 + e8_4 * f8_9_4
+            + e8_5 * f8_9_5));
+    store(&a[1190], f8_8_4);
+    store(&a[1192], f8_8_0);
+    store(&a[1193], f8_8_2);
+    store(&a[1194], f8_8_3);
+    store(&a[1195], f8_8_5);
+    store(&a[1196], f8_9_5);
+    store(&a[1197], f8_9_0);
+    store(&a[1199], f8_9_4);
     store(&a[413], adot8_8);
+    store(&a[414], adot8_9);
 }
-/// Task 66 `f_8^5..6`: 31 operations (estimate).
-pub fn task_66(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 55 `f_8^5..7`: 46 operations (estimate).
+pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     let p8_5 = load(&a[158]);
     let p8_6 = load(&a[159]);
-    let v8_1 = load(&a[1096]);
-    let w8_1 = load(&a[1104]);
-    let wd8_2 = load(&a[1108]);
-    let wd8_0 = load(&a[1109]);
-    let e8_0 = load(&a[1116]);
-    let e8_1 = load(&a[1117]);
-    let e8_2 = load(&a[1118]);
-    let f8_1_t5 = load(&a[1126]);
-    let f8_1_t8 = load(&a[1129]);
-    let f8_1_t9 = load(&a[1130]);
-    let f8_2_t1 = load(&a[1143]);
-    let f8_4_t4 = load(&a[1152]);
-    let f8_5_t1 = load(&a[1158]);
-    let f8_5_t3 = load(&a[1160]);
-    let f8_6_2 = load(&a[1165]);
-    let f8_5_t2 = f8_5_t1 - f8_4_t4;
-    let f8_5_0 = wd8_2 + 0.5 * (f8_2_t1 + (f8_1_t8 + 2.0 * f8_1_t9));
-    let f8_5_2 = wd8_0 + 0.5 * (f8_1_t5 + f8_5_t3);
-    let adot8_5 = -(p8_5 * (e8_0 * f8_5_0 + 0.5 * (e8_1 * f8_5_t2) + e8_2 * f8_5_2));
-    let f8_6_t1 = 2.0 * (v8_1 * w8_1) - f8_5_t1;
-    let f8_6_1 = wd8_2 + 0.5 * (f8_1_t8 - f8_2_t1);
-    let adot8_6 = -(p8_6 * (0.5 * (e8_0 * f8_6_t1) + e8_1 * f8_6_1 + e8_2 * f8_6_2));
-    store(&a[1159], f8_5_t2);
-    store(&a[1161], f8_5_0);
-    store(&a[1162], f8_5_2);
-    store(&a[1163], f8_6_t1);
-    store(&a[1164], f8_6_1);
+    let p8_7 = load(&a[160]);
+    let wd8_2 = load(&a[1128]);
+    let wd8_0 = load(&a[1129]);
+    let wd8_t5 = load(&a[1130]);
+    let wd8_t6 = load(&a[1131]);
+    let wd8_5 = load(&a[1135]);
+    let e8_0 = load(&a[1136]);
+    let e8_1 = load(&a[1137]);
+    let e8_2 = load(&a[1138]);
+    let e8_3 = load(&a[1139]);
+    let e8_4 = load(&a[1140]);
+    let e8_5 = load(&a[1141]);
+    let f8_1_t9 = load(&a[1146]);
+    let f8_1_t12 = load(&a[1149]);
+    let f8_1_t15 = load(&a[1152]);
+    let f8_2_t1 = load(&a[1157]);
+    let f8_4_t1 = load(&a[1163]);
+    let f8_4_t3 = load(&a[1165]);
+    let f8_4_t4 = load(&a[1166]);
+    let f8_4_t5 = load(&a[1168]);
+    let f8_5_t1 = load(&a[1171]);
+    let f8_5_t2 = load(&a[1172]);
+    let f8_5_t3 = load(&a[1174]);
+    let f8_5_t4 = load(&a[1175]);
+    let f8_6_2 = load(&a[1180]);
+    let f8_7_0 = load(&a[1181]);
+    let f8_7_t1 = load(&a[1183]);
+    let f8_7_2 = load(&a[1187]);
+    let f8_5_1 = f8_5_t2 - f8_4_t4;
+    let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
+    let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
+    let adot8_5 = -(p8_5 * (e8_0 * f8_5_0 + e8_1 * f8_5_1 + e8_2 * f8_5_2));
+    let f8_6_0 = 2.0 * f8_4_t1 - f8_5_t2;
+    let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
+    let adot8_6 = -(p8_6 * (e8_0 * f8_6_0 + e8_1 * f8_6_1 + e8_2 * f8_6_2));
+    let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
+    let f8_7_1 = -2.0 * f8_1_t15 - f8_7_t1 - wd8_5;
+    let f8_7_4 = wd8_2 + f8_5_t3;
+    let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
+    let adot8_7 = -(p8_7
+        * (e8_0 * f8_7_0 + e8_1 * f8_7_1 + e8_2 * f8_7_2 + e8_3 * f8_7_3 + e8_4 * f8_7_4
+            + e8_5 * f8_7_5));
+    store(&a[1173], f8_5_1);
+    store(&a[1176], f8_5_0);
+    store(&a[1177], f8_5_2);
+    store(&a[1178], f8_6_0);
+    store(&a[1179], f8_6_1);
+    store(&a[1182], f8_7_3);
+    store(&a[1186], f8_7_1);
+    store(&a[1188], f8_7_4);
+    store(&a[1189], f8_7_5);
     store(&a[410], adot8_5);
     store(&a[411], adot8_6);
-}
-/// Task 67 `f_8^7`: 22 operations (estimate).
-pub fn task_67(a: &[AtomicU64; ARENA_LEN]) {
-    let p8_7 = load(&a[160]);
-    let wd8_2 = load(&a[1108]);
-    let wd8_t5 = load(&a[1110]);
-    let wd8_t6 = load(&a[1111]);
-    let e8_0 = load(&a[1116]);
-    let e8_1 = load(&a[1117]);
-    let e8_2 = load(&a[1118]);
-    let e8_3 = load(&a[1119]);
-    let e8_4 = load(&a[1120]);
-    let e8_5 = load(&a[1121]);
-    let f8_1_t7 = load(&a[1128]);
-    let f8_1_t9 = load(&a[1130]);
-    let f8_1_t12 = load(&a[1138]);
-    let f8_4_t1 = load(&a[1149]);
-    let f8_4_t3 = load(&a[1151]);
-    let f8_5_t1 = load(&a[1158]);
-    let f8_7_t1 = load(&a[1166]);
-    let f8_10_5 = load(&a[1171]);
-    let f8_7_2 = load(&a[1172]);
-    let f8_7_t2 = f8_4_t1 + f8_4_t3 - f8_5_t1;
-    let f8_7_4 = wd8_2 + 0.5 * (f8_1_t9 - f8_1_t12);
-    let f8_7_5 = f8_1_t7 + (wd8_t5 - wd8_t6);
-    let adot8_7 = -(p8_7
-        * (0.5 * (e8_0 * f8_7_t1) - e8_1 * f8_10_5 + e8_2 * f8_7_2
-            + 0.5 * (e8_3 * f8_7_t2) + e8_4 * f8_7_4 + e8_5 * f8_7_5));
-    store(&a[1167], f8_7_t2);
-    store(&a[1173], f8_7_4);
-    store(&a[1174], f8_7_5);
     store(&a[412], adot8_7);
 }
-/// Task 68 `f_8^9..10`: 28 operations (estimate).
-pub fn task_68(a: &[AtomicU64; ARENA_LEN]) {
-    let p8_9 = load(&a[162]);
+/// Task 56 `f_8^10`: 10 operations (estimate).
+pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     let p8_10 = load(&a[163]);
-    let wd8_0 = load(&a[1109]);
-    let wd8_4 = load(&a[1114]);
-    let e8_0 = load(&a[1116]);
-    let e8_1 = load(&a[1117]);
-    let e8_2 = load(&a[1118]);
-    let e8_3 = load(&a[1119]);
-    let e8_4 = load(&a[1120]);
-    let e8_5 = load(&a[1121]);
-    let f8_1_t3 = load(&a[1124]);
-    let f8_4_t1 = load(&a[1149]);
-    let f8_4_t3 = load(&a[1151]);
-    let f8_4_t4 = load(&a[1152]);
-    let f8_6_2 = load(&a[1165]);
-    let f8_7_t1 = load(&a[1166]);
-    let f8_7_t4 = load(&a[1169]);
-    let f8_7_t5 = load(&a[1170]);
-    let f8_10_5 = load(&a[1171]);
-    let f8_7_2 = load(&a[1172]);
-    let f8_9_1 = load(&a[1183]);
-    let f8_9_t1 = f8_4_t3 + (f8_4_t1 - f8_4_t4);
-    let f8_9_0 = 0.5 * (f8_7_t5 - f8_7_t4) - wd8_4;
-    let f8_9_4 = f8_1_t3 - wd8_0;
-    let adot8_9 = -(p8_9
-        * (e8_0 * f8_9_0 + e8_1 * f8_9_1 - 0.5 * (e8_2 * f8_7_t1) + e8_3 * f8_6_2
-            + e8_4 * f8_9_4 + 0.5 * (e8_5 * f8_9_t1)));
+    let wd8_5 = load(&a[1135]);
+    let e8_3 = load(&a[1139]);
+    let e8_4 = load(&a[1140]);
+    let e8_5 = load(&a[1141]);
+    let f8_1_t15 = load(&a[1152]);
+    let f8_7_t1 = load(&a[1183]);
+    let f8_7_2 = load(&a[1187]);
+    let f8_9_1 = load(&a[1198]);
+    let f8_10_5 = wd8_5 + (2.0 * f8_1_t15 + f8_7_t1);
     let adot8_10 = -(p8_10 * (e8_3 * f8_9_1 + e8_4 * f8_7_2 + e8_5 * f8_10_5));
-    store(&a[1181], f8_9_t1);
-    store(&a[1182], f8_9_0);
-    store(&a[1184], f8_9_4);
-    store(&a[414], adot8_9);
+    store(&a[1200], f8_10_5);
     store(&a[415], adot8_10);
 }
-/// Task 69 `up_9.2`: 31 operations (estimate).
-pub fn task_69(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 57 `up_9.2`: 31 operations (estimate).
+pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     let qdr9 = load(&a[481]);
-    let v8_0 = load(&a[1093]);
-    let v8_1 = load(&a[1096]);
-    let v8_3 = load(&a[1097]);
-    let v8_4 = load(&a[1098]);
-    let v8_5 = load(&a[1099]);
-    let w8_2 = load(&a[1100]);
-    let w8_0 = load(&a[1101]);
-    let w8_1 = load(&a[1104]);
-    let X9_01 = load(&a[1185]);
-    let X9_00 = load(&a[1186]);
-    let X9_52 = load(&a[1187]);
-    let v9_t1 = load(&a[1188]);
-    let v9_t2 = load(&a[1189]);
-    let v9_t3 = load(&a[1190]);
+    let v8_0 = load(&a[1112]);
+    let v8_1 = load(&a[1115]);
+    let v8_3 = load(&a[1116]);
+    let v8_4 = load(&a[1117]);
+    let v8_5 = load(&a[1118]);
+    let w8_2 = load(&a[1119]);
+    let w8_0 = load(&a[1120]);
+    let w8_1 = load(&a[1123]);
+    let X9_01 = load(&a[1201]);
+    let X9_00 = load(&a[1202]);
+    let X9_52 = load(&a[1203]);
+    let v9_t1 = load(&a[1204]);
+    let v9_t2 = load(&a[1205]);
+    let v9_t3 = load(&a[1206]);
+    let v9_1 = -v9_t1;
     let v9_t4 = v8_0 * X9_01;
     let v9_t5 = v8_1 * X9_00;
     let v9_2 = v9_t5 - v9_t4;
     let v9_3 = 0.15005 * v9_t5 - 0.15005 * v9_t4 + v8_3 * X9_00 + v8_4 * X9_01;
-    let v9_t6 = 0.0203 * v9_t5 - 0.0203 * v9_t4;
-    let v9_4 = v9_t6 - v8_5;
+    let v9_4 = 0.0203 * v9_t5 - 0.0203 * v9_t4 - v8_5;
     let v9_5 = -0.15005 * v9_t2 - 0.15005 * v9_t3 + X9_52 * v9_t1 - v8_3 * X9_01
         + v8_4 * X9_00;
     let w9_t1 = qdr9 + w8_2;
@@ -3353,39 +3145,36 @@ pub fn task_69(a: &[AtomicU64; ARENA_LEN]) {
     let w9_t4 = w8_0 * X9_01;
     let w9_t5 = w8_1 * X9_00;
     let w9_2 = w9_t5 - w9_t4;
-    let n3954 = 0.15005 * w9_t5;
-    store(&a[1192], v9_t4);
-    store(&a[1193], v9_t5);
-    store(&a[1194], v9_2);
-    store(&a[1195], v9_3);
-    store(&a[1196], v9_t6);
-    store(&a[1197], v9_4);
-    store(&a[1198], v9_5);
-    store(&a[1199], w9_t1);
-    store(&a[1200], w9_t2);
-    store(&a[1201], w9_t3);
-    store(&a[1202], w9_0);
-    store(&a[1203], w9_t4);
-    store(&a[1204], w9_t5);
-    store(&a[1205], w9_2);
-    store(&a[1206], n3954);
+    store(&a[1208], v9_1);
+    store(&a[1209], v9_2);
+    store(&a[1210], v9_3);
+    store(&a[1211], v9_4);
+    store(&a[1212], v9_5);
+    store(&a[1213], w9_t1);
+    store(&a[1214], w9_t2);
+    store(&a[1215], w9_t3);
+    store(&a[1216], w9_0);
+    store(&a[1217], w9_t4);
+    store(&a[1218], w9_t5);
+    store(&a[1219], w9_2);
 }
-/// Task 70 `up_10.1`: 33 operations (estimate).
-pub fn task_70(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 58 `up_10.1`: 33 operations (estimate).
+pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     let q10 = load(&a[9]);
     let qd10 = load(&a[21]);
     let q_d10 = load(&a[33]);
     let qd_d10 = load(&a[45]);
     let qdd_d10 = load(&a[57]);
     let lambda10 = load(&a[69]);
-    let v9_t1 = load(&a[1188]);
-    let v9_0 = load(&a[1191]);
-    let v9_2 = load(&a[1194]);
-    let v9_3 = load(&a[1195]);
+    let v9_t1 = load(&a[1204]);
+    let v9_0 = load(&a[1207]);
+    let v9_2 = load(&a[1209]);
+    let v9_3 = load(&a[1210]);
     let qdr10 = qd_d10 - lambda10 * (q10 - q_d10);
     let qddr10 = qdd_d10 - lambda10 * (qd10 - qd_d10);
-    let X10_01 = q10.sin();
-    let X10_00 = q10.cos();
+    let sincos_q10 = arcgen_controller::spatial::sin_cos(q10);
+    let X10_01 = sincos_q10.0;
+    let X10_00 = sincos_q10.1;
     let v10_1 = qd10 + v9_2;
     let v10_t1 = v9_0 * X10_00;
     let v10_t2 = v9_t1 * X10_01;
@@ -3393,46 +3182,45 @@ pub fn task_70(a: &[AtomicU64; ARENA_LEN]) {
     let v10_t3 = v9_0 * X10_01;
     let v10_t4 = v9_t1 * X10_00;
     let v10_2 = v10_t3 + v10_t4;
-    let n4469 = -0.4318 * v10_t3 - 0.4318 * v10_t4;
-    let n4470 = v9_3 * X10_00;
+    let n4082 = -0.4318 * v10_t3 - 0.4318 * v10_t4;
+    let n4083 = v9_3 * X10_00;
     store(&a[484], qdr10);
     store(&a[485], qddr10);
-    store(&a[1298], X10_01);
-    store(&a[1299], X10_00);
-    store(&a[1300], v10_1);
-    store(&a[1301], v10_t1);
-    store(&a[1302], v10_t2);
-    store(&a[1303], v10_0);
-    store(&a[1304], v10_2);
-    store(&a[1305], n4469);
-    store(&a[1306], n4470);
+    store(&a[1308], X10_01);
+    store(&a[1309], X10_00);
+    store(&a[1310], v10_1);
+    store(&a[1311], v10_t1);
+    store(&a[1312], v10_t2);
+    store(&a[1313], v10_0);
+    store(&a[1314], v10_2);
+    store(&a[1315], n4082);
+    store(&a[1316], n4083);
 }
-/// Task 71 `up_9.3`: 31 operations (estimate).
-pub fn task_71(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 59 `up_9.3`: 31 operations (estimate).
+pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     let qdr9 = load(&a[481]);
     let qddr9 = load(&a[482]);
-    let v8_0 = load(&a[1093]);
-    let v8_1 = load(&a[1096]);
-    let v8_3 = load(&a[1097]);
-    let v8_4 = load(&a[1098]);
-    let w8_3 = load(&a[1105]);
-    let w8_4 = load(&a[1106]);
-    let w8_5 = load(&a[1107]);
-    let wd8_2 = load(&a[1108]);
-    let wd8_0 = load(&a[1109]);
-    let wd8_1 = load(&a[1112]);
-    let wd8_3 = load(&a[1113]);
-    let wd8_4 = load(&a[1114]);
-    let X9_01 = load(&a[1185]);
-    let X9_00 = load(&a[1186]);
-    let X9_52 = load(&a[1187]);
-    let w9_t1 = load(&a[1199]);
-    let w9_t2 = load(&a[1200]);
-    let w9_t3 = load(&a[1201]);
-    let w9_t4 = load(&a[1203]);
-    let w9_t5 = load(&a[1204]);
-    let n3954 = load(&a[1206]);
-    let w9_3 = n3954 - 0.15005 * w9_t4 + w8_3 * X9_00 + w8_4 * X9_01;
+    let v8_0 = load(&a[1112]);
+    let v8_1 = load(&a[1115]);
+    let v8_3 = load(&a[1116]);
+    let v8_4 = load(&a[1117]);
+    let w8_3 = load(&a[1124]);
+    let w8_4 = load(&a[1125]);
+    let w8_5 = load(&a[1126]);
+    let wd8_2 = load(&a[1128]);
+    let wd8_0 = load(&a[1129]);
+    let wd8_1 = load(&a[1132]);
+    let wd8_3 = load(&a[1133]);
+    let wd8_4 = load(&a[1134]);
+    let X9_01 = load(&a[1201]);
+    let X9_00 = load(&a[1202]);
+    let X9_52 = load(&a[1203]);
+    let w9_t1 = load(&a[1213]);
+    let w9_t2 = load(&a[1214]);
+    let w9_t3 = load(&a[1215]);
+    let w9_t4 = load(&a[1217]);
+    let w9_t5 = load(&a[1218]);
+    let w9_3 = 0.15005 * w9_t5 - 0.15005 * w9_t4 + w8_3 * X9_00 + w8_4 * X9_01;
     let w9_t6 = 0.0203 * w9_t5 - 0.0203 * w9_t4;
     let w9_4 = w9_t6 - w8_5;
     let w9_5 = -0.15005 * w9_t2 - 0.15005 * w9_t3 + X9_52 * w9_t1 - w8_3 * X9_01
@@ -3444,45 +3232,44 @@ pub fn task_71(a: &[AtomicU64; ARENA_LEN]) {
     let wd9_t5 = wd8_4 - qdr9 * v8_3;
     let wd9_t6 = X9_00 * wd9_t2;
     let wd9_t7 = X9_01 * wd9_t3;
-    let wd9_0 = wd9_t6 + wd9_t7;
-    store(&a[1207], w9_3);
-    store(&a[1208], w9_t6);
-    store(&a[1209], w9_4);
-    store(&a[1210], w9_5);
-    store(&a[1211], wd9_t1);
-    store(&a[1212], wd9_t2);
-    store(&a[1213], wd9_t3);
-    store(&a[1214], wd9_t4);
-    store(&a[1215], wd9_t5);
-    store(&a[1216], wd9_t6);
-    store(&a[1217], wd9_t7);
-    store(&a[1218], wd9_0);
+    store(&a[1220], w9_3);
+    store(&a[1221], w9_t6);
+    store(&a[1222], w9_4);
+    store(&a[1223], w9_5);
+    store(&a[1224], wd9_t1);
+    store(&a[1225], wd9_t2);
+    store(&a[1226], wd9_t3);
+    store(&a[1227], wd9_t4);
+    store(&a[1228], wd9_t5);
+    store(&a[1229], wd9_t6);
+    store(&a[1230], wd9_t7);
 }
-/// Task 72 `up_9.4`: 29 operations (estimate).
-pub fn task_72(a: &[AtomicU64; ARENA_LEN]) {
-    let wd8_5 = load(&a[1115]);
-    let X9_01 = load(&a[1185]);
-    let X9_00 = load(&a[1186]);
-    let X9_52 = load(&a[1187]);
-    let v9_t1 = load(&a[1188]);
-    let v9_0 = load(&a[1191]);
-    let v9_2 = load(&a[1194]);
-    let v9_3 = load(&a[1195]);
-    let v9_4 = load(&a[1197]);
-    let v9_5 = load(&a[1198]);
-    let w9_t1 = load(&a[1199]);
-    let w9_0 = load(&a[1202]);
-    let w9_2 = load(&a[1205]);
-    let w9_3 = load(&a[1207]);
-    let w9_4 = load(&a[1209]);
-    let w9_5 = load(&a[1210]);
-    let wd9_t1 = load(&a[1211]);
-    let wd9_t2 = load(&a[1212]);
-    let wd9_t3 = load(&a[1213]);
-    let wd9_t4 = load(&a[1214]);
-    let wd9_t5 = load(&a[1215]);
-    let wd9_t6 = load(&a[1216]);
-    let wd9_t7 = load(&a[1217]);
+/// Task 60 `up_9.4`: 30 operations (estimate).
+pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+    let wd8_5 = load(&a[1135]);
+    let X9_01 = load(&a[1201]);
+    let X9_00 = load(&a[1202]);
+    let X9_52 = load(&a[1203]);
+    let v9_t1 = load(&a[1204]);
+    let v9_0 = load(&a[1207]);
+    let v9_2 = load(&a[1209]);
+    let v9_3 = load(&a[1210]);
+    let v9_4 = load(&a[1211]);
+    let v9_5 = load(&a[1212]);
+    let w9_t1 = load(&a[1213]);
+    let w9_0 = load(&a[1216]);
+    let w9_2 = load(&a[1219]);
+    let w9_3 = load(&a[1220]);
+    let w9_4 = load(&a[1222]);
+    let w9_5 = load(&a[1223]);
+    let wd9_t1 = load(&a[1224]);
+    let wd9_t2 = load(&a[1225]);
+    let wd9_t3 = load(&a[1226]);
+    let wd9_t4 = load(&a[1227]);
+    let wd9_t5 = load(&a[1228]);
+    let wd9_t6 = load(&a[1229]);
+    let wd9_t7 = load(&a[1230]);
+    let wd9_0 = wd9_t6 + wd9_t7;
     let wd9_t8 = X9_01 * wd9_t2;
     let wd9_t9 = X9_00 * wd9_t3;
     let wd9_2 = wd9_t9 - wd9_t8;
@@ -3497,386 +3284,332 @@ pub fn task_72(a: &[AtomicU64; ARENA_LEN]) {
     let e9_3 = v9_3 - w9_3;
     let e9_4 = v9_4 - w9_4;
     let e9_5 = v9_5 - w9_5;
-    store(&a[1219], wd9_t8);
-    store(&a[1220], wd9_t9);
-    store(&a[1221], wd9_2);
-    store(&a[1222], wd9_3);
-    store(&a[1223], wd9_t10);
-    store(&a[1224], wd9_4);
-    store(&a[1225], wd9_5);
-    store(&a[1226], e9_0);
-    store(&a[1227], e9_1);
-    store(&a[1228], e9_2);
-    store(&a[1229], e9_3);
-    store(&a[1230], e9_4);
-    store(&a[1231], e9_5);
+    store(&a[1231], wd9_0);
+    store(&a[1232], wd9_t8);
+    store(&a[1233], wd9_t9);
+    store(&a[1234], wd9_2);
+    store(&a[1235], wd9_3);
+    store(&a[1236], wd9_t10);
+    store(&a[1237], wd9_4);
+    store(&a[1238], wd9_5);
+    store(&a[1239], e9_0);
+    store(&a[1240], e9_1);
+    store(&a[1241], e9_2);
+    store(&a[1242], e9_3);
+    store(&a[1243], e9_4);
+    store(&a[1244], e9_5);
 }
-/// Task 73 `fshared_9.1`: 30 operations (estimate).
-pub fn task_73(a: &[AtomicU64; ARENA_LEN]) {
-    let v8_5 = load(&a[1099]);
-    let w8_5 = load(&a[1107]);
-    let v9_t1 = load(&a[1188]);
-    let v9_0 = load(&a[1191]);
-    let v9_t4 = load(&a[1192]);
-    let v9_t5 = load(&a[1193]);
-    let v9_2 = load(&a[1194]);
-    let v9_3 = load(&a[1195]);
-    let v9_t6 = load(&a[1196]);
-    let v9_4 = load(&a[1197]);
-    let v9_5 = load(&a[1198]);
-    let w9_t1 = load(&a[1199]);
-    let w9_0 = load(&a[1202]);
-    let w9_t4 = load(&a[1203]);
-    let w9_t5 = load(&a[1204]);
-    let w9_2 = load(&a[1205]);
-    let w9_t6 = load(&a[1208]);
-    let w9_4 = load(&a[1209]);
-    let e9_1 = load(&a[1227]);
-    let e9_2 = load(&a[1228]);
-    let f9_1_t1 = v9_t4 - v9_t5;
-    let f9_1_t2 = v8_5 - v9_t6;
-    let f9_1_t3 = w9_t4 - w9_t5;
-    let f9_1_t4 = w8_5 - w9_t6;
-    let f9_1_t5 = v9_t1 * f9_1_t3;
-    let f9_1_t6 = v9_2 * w9_t1;
-    let f9_1_t7 = v9_0 * w9_2;
-    let f9_1_t8 = v9_2 * w9_0;
-    let f9_1_t9 = f9_1_t7 - f9_1_t8;
-    let f9_1_t10 = v9_0 * w9_t1;
-    let f9_1_t11 = v9_t1 * w9_0;
-    let f9_1_t12 = v9_2 * w9_4;
-    let f9_1_t13 = v9_4 * f9_1_t3;
-    let n4055 = v9_5 * w9_t1;
-    let f9_1_t14 = v9_3 * w9_2;
-    let n4064 = v9_5 * w9_0;
-    let n4067 = v9_0 * f9_1_t4;
-    let n4071 = v9_3 * w9_t1;
-    let n4073 = v9_4 * w9_0;
-    let f9_1_t15 = f9_1_t7 + f9_1_t8;
-    let f9_1_t16 = f9_1_t10 + f9_1_t11;
-    let adot9_1_t1 = 0.5 * (e9_1 * f9_1_t15);
-    let adot9_1_t2 = 0.5 * (e9_2 * f9_1_t16);
-    let f9_2_t1 = w9_t1 * f9_1_t1;
-    let f9_3_t1 = v9_t1 * w9_2;
-    let n4130 = w9_0 * f9_1_t1;
-    let f9_4_t1 = v9_t1 * w9_t1;
-    let n4133 = v9_0 * w9_0;
-    store(&a[1232], f9_1_t1);
-    store(&a[1233], f9_1_t2);
-    store(&a[1234], f9_1_t3);
-    store(&a[1235], f9_1_t4);
-    store(&a[1236], f9_1_t5);
-    store(&a[1237], f9_1_t6);
-    store(&a[1238], f9_1_t7);
-    store(&a[1239], f9_1_t8);
-    store(&a[1240], f9_1_t9);
-    store(&a[1241], f9_1_t10);
-    store(&a[1242], f9_1_t11);
-    store(&a[1243], f9_1_t12);
-    store(&a[1244], f9_1_t13);
-    store(&a[1245], n4055);
-    store(&a[1246], f9_1_t14);
-    store(&a[1247], n4064);
-    store(&a[1248], n4067);
-    store(&a[1249], n4071);
-    store(&a[1250], n4073);
-    store(&a[1251], f9_1_t15);
-    store(&a[1252], f9_1_t16);
-    store(&a[1254], adot9_1_t1);
-    store(&a[1255], adot9_1_t2);
-    store(&a[1256], f9_2_t1);
-    store(&a[1259], f9_3_t1);
-    store(&a[1262], n4130);
-    store(&a[1263], f9_4_t1);
-    store(&a[1264], n4133);
+/// Task 61 `fshared_9`: 54 operations (estimate).
+pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+    let w8_5 = load(&a[1126]);
+    let v9_0 = load(&a[1207]);
+    let v9_1 = load(&a[1208]);
+    let v9_2 = load(&a[1209]);
+    let v9_3 = load(&a[1210]);
+    let v9_4 = load(&a[1211]);
+    let v9_5 = load(&a[1212]);
+    let w9_t1 = load(&a[1213]);
+    let w9_0 = load(&a[1216]);
+    let w9_t4 = load(&a[1217]);
+    let w9_t5 = load(&a[1218]);
+    let w9_2 = load(&a[1219]);
+    let w9_t6 = load(&a[1221]);
+    let w9_4 = load(&a[1222]);
+    let wd9_2 = load(&a[1234]);
+    let wd9_4 = load(&a[1237]);
+    let wd9_5 = load(&a[1238]);
+    let e9_1 = load(&a[1240]);
+    let f9_1_t1 = 0.5 * v9_0;
+    let f9_1_t2 = 0.5 * v9_1;
+    let f9_1_t3 = 0.5 * v9_2;
+    let f9_1_t4 = 0.5 * v9_3;
+    let f9_1_t5 = 0.5 * v9_4;
+    let f9_1_t6 = 0.5 * v9_5;
+    let f9_1_t7 = w9_t4 - w9_t5;
+    let f9_1_t8 = w8_5 - w9_t6;
+    let f9_1_t9 = f9_1_t2 * f9_1_t7;
+    let f9_1_t10 = w9_t1 * f9_1_t3;
+    let f9_1_t11 = w9_2 * f9_1_t1;
+    let f9_1_t12 = w9_0 * f9_1_t3;
+    let f9_1_t13 = w9_t1 * f9_1_t1;
+    let f9_1_t14 = w9_0 * f9_1_t2;
+    let f9_1_t15 = w9_4 * f9_1_t3;
+    let f9_1_t16 = f9_1_t5 * f9_1_t7;
+    let f9_1_t17 = w9_2 * f9_1_t4;
+    let f9_1_1 = f9_1_t11 + f9_1_t12;
+    let adot9_1_t1 = e9_1 * f9_1_1;
+    let f9_3_t1 = w9_2 * f9_1_t2;
+    let f9_4_t1 = w9_t1 * f9_1_t2;
+    let f9_4_t2 = w9_0 * f9_1_t1;
+    let f9_4_t3 = f9_1_t1 * f9_1_t7;
+    let f9_4_t4 = 2.0 * f9_4_t1;
+    let f9_4_t5 = 2.0 * f9_4_t2;
+    let f9_4_t6 = 2.0 * f9_1_t12;
+    let f9_4_t7 = 2.0 * f9_1_t10;
+    let f9_5_t1 = w9_2 * f9_1_t3;
+    let f9_5_0 = wd9_2 + 2.0 * f9_1_t14;
+    let f9_6_t1 = f9_1_t3 * f9_1_t7;
+    let f9_6_t2 = 2.0 * f9_1_t13;
+    let f9_8_1 = w9_2 * f9_1_t6 + f9_1_t6 * f9_1_t7;
+    let f9_7_t1 = 2.0 * (w9_0 * f9_1_t6);
+    let f9_8_0 = wd9_5
+        + (w9_4 * f9_1_t1
+            + (f9_1_t1 * f9_1_t8 + 2.0 * (w9_t1 * f9_1_t4) + 2.0 * (w9_0 * f9_1_t5)));
+    let f9_7_2 = wd9_4 + (2.0 * f9_1_t17 - f9_7_t1);
+    let f9_8_t1 = f9_1_t3 * f9_1_t8;
+    let f9_8_t2 = 2.0 * f9_1_t16;
+    let f9_8_t3 = 2.0 * (w9_t1 * f9_1_t6);
+    store(&a[1245], f9_1_t4);
+    store(&a[1246], f9_1_t5);
+    store(&a[1247], f9_1_t6);
+    store(&a[1248], f9_1_t7);
+    store(&a[1249], f9_1_t8);
+    store(&a[1250], f9_1_t9);
+    store(&a[1251], f9_1_t10);
+    store(&a[1252], f9_1_t11);
+    store(&a[1253], f9_1_t12);
+    store(&a[1254], f9_1_t13);
+    store(&a[1255], f9_1_t14);
+    store(&a[1256], f9_1_t15);
+    store(&a[1257], f9_1_t16);
+    store(&a[1258], f9_1_t17);
+    store(&a[1259], f9_1_1);
+    store(&a[1262], adot9_1_t1);
+    store(&a[1266], f9_3_t1);
+    store(&a[1269], f9_4_t1);
+    store(&a[1270], f9_4_t2);
+    store(&a[1271], f9_4_t3);
+    store(&a[1272], f9_4_t4);
+    store(&a[1273], f9_4_t5);
+    store(&a[1275], f9_4_t6);
+    store(&a[1276], f9_4_t7);
+    store(&a[1279], f9_5_t1);
+    store(&a[1281], f9_5_0);
+    store(&a[1283], f9_6_t1);
+    store(&a[1285], f9_6_t2);
+    store(&a[1288], f9_8_1);
+    store(&a[1290], f9_7_t1);
+    store(&a[1291], f9_8_0);
+    store(&a[1292], f9_7_2);
+    store(&a[1294], f9_8_t1);
+    store(&a[1296], f9_8_t2);
+    store(&a[1297], f9_8_t3);
 }
-/// Task 74 `fshared_9.2`: 29 operations (estimate).
-pub fn task_74(a: &[AtomicU64; ARENA_LEN]) {
-    let v9_0 = load(&a[1191]);
-    let v9_2 = load(&a[1194]);
-    let v9_5 = load(&a[1198]);
-    let w9_2 = load(&a[1205]);
-    let w9_4 = load(&a[1209]);
-    let w9_5 = load(&a[1210]);
-    let wd9_2 = load(&a[1221]);
-    let wd9_4 = load(&a[1224]);
-    let wd9_5 = load(&a[1225]);
-    let f9_1_t1 = load(&a[1232]);
-    let f9_1_t3 = load(&a[1234]);
-    let f9_1_t11 = load(&a[1242]);
-    let f9_1_t12 = load(&a[1243]);
-    let f9_1_t13 = load(&a[1244]);
-    let n4055 = load(&a[1245]);
-    let f9_1_t14 = load(&a[1246]);
-    let n4064 = load(&a[1247]);
-    let n4067 = load(&a[1248]);
-    let n4071 = load(&a[1249]);
-    let n4073 = load(&a[1250]);
-    let n4130 = load(&a[1262]);
-    let f9_4_t1 = load(&a[1263]);
-    let n4133 = load(&a[1264]);
-    let f9_4_t2 = n4130 + v9_0 * f9_1_t3;
-    let f9_4_t3 = 2.0 * f9_4_t1;
-    let f9_4_t4 = 2.0 * n4133;
-    let f9_5_0 = wd9_2 - f9_1_t11;
-    let f9_6_t1 = w9_2 * f9_1_t1;
-    let f9_6_t2 = v9_2 * f9_1_t3;
-    let f9_7_t1 = v9_2 * w9_5 + (v9_5 * f9_1_t3 + (w9_5 * f9_1_t1 + v9_5 * w9_2));
-    let f9_7_t3 = 2.0 * n4064;
-    let f9_8_0 = wd9_5 + 0.5 * (v9_0 * w9_4 + (n4067 + 2.0 * n4071 + 2.0 * n4073));
-    let f9_7_2 = wd9_4 + 0.5 * (2.0 * f9_1_t14 - f9_7_t3);
-    let f9_8_t2 = f9_1_t12 + f9_1_t13;
-    let f9_8_t3 = 2.0 * n4055;
-    store(&a[1265], f9_4_t2);
-    store(&a[1266], f9_4_t3);
-    store(&a[1267], f9_4_t4);
-    store(&a[1272], f9_5_0);
-    store(&a[1274], f9_6_t1);
-    store(&a[1275], f9_6_t2);
-    store(&a[1279], f9_7_t1);
-    store(&a[1281], f9_7_t3);
-    store(&a[1282], f9_8_0);
-    store(&a[1283], f9_7_2);
-    store(&a[1286], f9_8_t2);
-    store(&a[1287], f9_8_t3);
-}
-/// Task 75 `f_9^1..4`: 46 operations (estimate).
-pub fn task_75(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 62 `f_9^1..4`: 43 operations (estimate).
+pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     let p9_1 = load(&a[164]);
     let p9_2 = load(&a[165]);
     let p9_3 = load(&a[166]);
     let p9_4 = load(&a[167]);
-    let wd9_t1 = load(&a[1211]);
-    let wd9_0 = load(&a[1218]);
-    let wd9_2 = load(&a[1221]);
-    let e9_0 = load(&a[1226]);
-    let e9_1 = load(&a[1227]);
-    let e9_2 = load(&a[1228]);
-    let f9_1_t5 = load(&a[1236]);
-    let f9_1_t6 = load(&a[1237]);
-    let f9_1_t9 = load(&a[1240]);
-    let f9_1_t10 = load(&a[1241]);
-    let f9_1_t11 = load(&a[1242]);
-    let adot9_1_t1 = load(&a[1254]);
-    let adot9_1_t2 = load(&a[1255]);
-    let f9_2_t1 = load(&a[1256]);
-    let f9_3_t1 = load(&a[1259]);
-    let f9_4_t2 = load(&a[1265]);
-    let f9_4_t3 = load(&a[1266]);
-    let f9_4_t4 = load(&a[1267]);
-    let f9_1_0 = wd9_0 - 0.5 * (f9_1_t5 + f9_1_t6);
-    let adot9_1 = -(p9_1 * (e9_0 * f9_1_0 + adot9_1_t1 + adot9_1_t2));
-    let f9_2_t2 = f9_1_t5 + f9_2_t1;
-    let f9_2_1 = 0.5 * f9_1_t9 - wd9_t1;
-    let adot9_2 = -(p9_2 * (e9_1 * f9_2_1 - 0.5 * (e9_0 * f9_2_t2) - adot9_1_t2));
-    let f9_3_t2 = f9_1_t6 + f9_3_t1;
-    let f9_3_2 = wd9_2 + 0.5 * (f9_1_t10 - f9_1_t11);
-    let adot9_3 = -(p9_3 * (-0.5 * (e9_0 * f9_3_t2) - adot9_1_t1 + e9_2 * f9_3_2));
-    let f9_4_t5 = f9_4_t4 - f9_4_t3;
-    let f9_4_0 = 0.5 * (f9_1_t9 + f9_4_t2) - wd9_t1;
-    let f9_4_1 = wd9_0 - 0.5 * (f9_3_t1 + (f9_1_t5 + 2.0 * f9_1_t6));
-    let adot9_4 = -(p9_4 * (e9_0 * f9_4_0 + e9_1 * f9_4_1 + 0.5 * (e9_2 * f9_4_t5)));
-    store(&a[1253], f9_1_0);
-    store(&a[1257], f9_2_t2);
-    store(&a[1258], f9_2_1);
-    store(&a[1260], f9_3_t2);
-    store(&a[1261], f9_3_2);
-    store(&a[1268], f9_4_t5);
-    store(&a[1269], f9_4_0);
-    store(&a[1270], f9_4_1);
+    let wd9_t1 = load(&a[1224]);
+    let wd9_0 = load(&a[1231]);
+    let wd9_2 = load(&a[1234]);
+    let e9_0 = load(&a[1239]);
+    let e9_1 = load(&a[1240]);
+    let e9_2 = load(&a[1241]);
+    let f9_1_t9 = load(&a[1250]);
+    let f9_1_t10 = load(&a[1251]);
+    let f9_1_t11 = load(&a[1252]);
+    let f9_1_t12 = load(&a[1253]);
+    let f9_1_t13 = load(&a[1254]);
+    let f9_1_t14 = load(&a[1255]);
+    let adot9_1_t1 = load(&a[1262]);
+    let f9_3_t1 = load(&a[1266]);
+    let f9_4_t3 = load(&a[1271]);
+    let f9_4_t4 = load(&a[1272]);
+    let f9_4_t5 = load(&a[1273]);
+    let f9_4_t6 = load(&a[1275]);
+    let f9_4_t7 = load(&a[1276]);
+    let f9_1_2 = f9_1_t13 - f9_1_t14;
+    let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
+    let adot9_1 = -(p9_1 * (e9_0 * f9_1_0 + adot9_1_t1 + e9_2 * f9_1_2));
+    let f9_2_0 = f9_1_t9 + f9_1_t10;
+    let f9_2_2 = f9_1_t14 - f9_1_t13;
+    let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
+    let adot9_2 = -(p9_2 * (e9_0 * f9_2_0 + e9_1 * f9_2_1 + e9_2 * f9_2_2));
+    let f9_3_0 = f9_3_t1 - f9_1_t10;
+    let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
+    let adot9_3 = -(p9_3 * (e9_0 * f9_3_0 - adot9_1_t1 + e9_2 * f9_3_2));
+    let f9_4_2 = f9_4_t4 + f9_4_t5;
+    let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
+    let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
+    let adot9_4 = -(p9_4 * (e9_0 * f9_4_0 + e9_1 * f9_4_1 + e9_2 * f9_4_2));
+    store(&a[1260], f9_1_2);
+    store(&a[1261], f9_1_0);
+    store(&a[1263], f9_2_0);
+    store(&a[1264], f9_2_2);
+    store(&a[1265], f9_2_1);
+    store(&a[1267], f9_3_0);
+    store(&a[1268], f9_3_2);
+    store(&a[1274], f9_4_2);
+    store(&a[1277], f9_4_0);
+    store(&a[1278], f9_4_1);
     store(&a[416], adot9_1);
     store(&a[417], adot9_2);
     store(&a[418], adot9_3);
     store(&a[419], adot9_4);
 }
-/// Task 76 `f_9^9`: 37 operations (estimate).
-pub fn task_76(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 63 `f_9^8..9`: 50 operations (estimate).
+pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+    let p9_8 = load(&a[171]);
     let p9_9 = load(&a[172]);
-    let wd8_5 = load(&a[1115]);
-    let v9_2 = load(&a[1194]);
-    let v9_3 = load(&a[1195]);
-    let w9_2 = load(&a[1205]);
-    let w9_3 = load(&a[1207]);
-    let wd9_t1 = load(&a[1211]);
-    let wd9_0 = load(&a[1218]);
-    let wd9_3 = load(&a[1222]);
-    let wd9_t10 = load(&a[1223]);
-    let e9_0 = load(&a[1226]);
-    let e9_1 = load(&a[1227]);
-    let e9_3 = load(&a[1229]);
-    let e9_4 = load(&a[1230]);
-    let e9_5 = load(&a[1231]);
-    let f9_1_t1 = load(&a[1232]);
-    let f9_1_t2 = load(&a[1233]);
-    let f9_1_t3 = load(&a[1234]);
-    let f9_1_t4 = load(&a[1235]);
-    let f9_1_t5 = load(&a[1236]);
-    let f9_1_t9 = load(&a[1240]);
-    let f9_1_t14 = load(&a[1246]);
-    let f9_3_t1 = load(&a[1259]);
-    let f9_4_t1 = load(&a[1263]);
-    let f9_4_t2 = load(&a[1265]);
-    let f9_4_t4 = load(&a[1267]);
-    let f9_7_t3 = load(&a[1281]);
-    let f9_8_t2 = load(&a[1286]);
-    let f9_8_t3 = load(&a[1287]);
-    let f9_9_t1 = -2.0 * f9_4_t1 - f9_4_t4;
-    let f9_9_0 = wd8_5 - wd9_t10
-        + 0.5
-            * (v9_3 * f9_1_t3 + (w9_3 * f9_1_t1 + (f9_7_t3 + (v9_2 * w9_3 - f9_1_t14))));
-    let f9_9_1 = wd9_3 + 0.5 * (w9_2 * f9_1_t2 + (v9_2 * f9_1_t4 + (f9_8_t2 - f9_8_t3)));
-    let f9_9_3 = 0.5 * (f9_1_t9 - f9_4_t2) - wd9_t1;
-    let f9_9_4 = 0.5 * (f9_1_t5 - f9_3_t1) - wd9_0;
+    let wd8_5 = load(&a[1135]);
+    let w9_2 = load(&a[1219]);
+    let wd9_t1 = load(&a[1224]);
+    let wd9_0 = load(&a[1231]);
+    let wd9_t8 = load(&a[1232]);
+    let wd9_t9 = load(&a[1233]);
+    let wd9_3 = load(&a[1235]);
+    let wd9_t10 = load(&a[1236]);
+    let e9_0 = load(&a[1239]);
+    let e9_1 = load(&a[1240]);
+    let e9_2 = load(&a[1241]);
+    let e9_3 = load(&a[1242]);
+    let e9_4 = load(&a[1243]);
+    let e9_5 = load(&a[1244]);
+    let f9_1_t4 = load(&a[1245]);
+    let f9_1_t5 = load(&a[1246]);
+    let f9_1_t7 = load(&a[1248]);
+    let f9_1_t9 = load(&a[1250]);
+    let f9_1_t11 = load(&a[1252]);
+    let f9_1_t15 = load(&a[1256]);
+    let f9_1_t16 = load(&a[1257]);
+    let f9_1_t17 = load(&a[1258]);
+    let f9_3_t1 = load(&a[1266]);
+    let f9_4_t2 = load(&a[1270]);
+    let f9_4_t3 = load(&a[1271]);
+    let f9_4_t4 = load(&a[1272]);
+    let f9_4_t5 = load(&a[1273]);
+    let f9_4_t7 = load(&a[1276]);
+    let f9_5_t1 = load(&a[1279]);
+    let f9_6_t1 = load(&a[1283]);
+    let f9_6_t2 = load(&a[1285]);
+    let f9_8_1 = load(&a[1288]);
+    let f9_7_t1 = load(&a[1290]);
+    let f9_8_0 = load(&a[1291]);
+    let f9_8_t1 = load(&a[1294]);
+    let f9_8_t2 = load(&a[1296]);
+    let f9_8_t3 = load(&a[1297]);
+    let f9_8_4 = f9_6_t1 + (-2.0 * f9_4_t2 - f9_5_t1);
+    let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
+    let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
+    let f9_8_5 = wd9_0 - f9_4_t7;
+    let adot9_8 = -(p9_8
+        * (e9_0 * f9_8_0 + e9_1 * f9_8_1 + e9_2 * f9_8_2 + e9_3 * f9_8_3 + e9_4 * f9_8_4
+            + e9_5 * f9_8_5));
+    let f9_9_5 = f9_4_t4 - f9_4_t5;
+    let f9_9_0 = f9_1_t4 * f9_1_t7 + (f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
+    let f9_9_1 = wd9_3 + (f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3) - w9_2 * f9_1_t5);
+    let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
+    let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
     let adot9_9 = -(p9_9
         * (e9_0 * f9_9_0 + e9_1 * f9_9_1 + e9_3 * f9_9_3 + e9_4 * f9_9_4
-            + 0.5 * (e9_5 * f9_9_t1)));
-    store(&a[1291], f9_9_t1);
-    store(&a[1292], f9_9_0);
-    store(&a[1293], f9_9_1);
-    store(&a[1294], f9_9_3);
-    store(&a[1295], f9_9_4);
+            + e9_5 * f9_9_5));
+    store(&a[1295], f9_8_4);
+    store(&a[1298], f9_8_2);
+    store(&a[1299], f9_8_3);
+    store(&a[1300], f9_8_5);
+    store(&a[1301], f9_9_5);
+    store(&a[1302], f9_9_0);
+    store(&a[1303], f9_9_1);
+    store(&a[1304], f9_9_3);
+    store(&a[1305], f9_9_4);
+    store(&a[423], adot9_8);
     store(&a[424], adot9_9);
 }
-/// Task 77 `f_9^5..7`: 44 operations (estimate).
-pub fn task_77(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 64 `f_9^5..7`: 40 operations (estimate).
+pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     let p9_5 = load(&a[168]);
     let p9_6 = load(&a[169]);
     let p9_7 = load(&a[170]);
-    let v9_2 = load(&a[1194]);
-    let w9_2 = load(&a[1205]);
-    let wd9_t1 = load(&a[1211]);
-    let wd9_0 = load(&a[1218]);
-    let wd9_2 = load(&a[1221]);
-    let e9_0 = load(&a[1226]);
-    let e9_1 = load(&a[1227]);
-    let e9_2 = load(&a[1228]);
-    let e9_3 = load(&a[1229]);
-    let e9_4 = load(&a[1230]);
-    let e9_5 = load(&a[1231]);
-    let f9_1_t5 = load(&a[1236]);
-    let f9_1_t7 = load(&a[1238]);
-    let f9_1_t8 = load(&a[1239]);
-    let f9_1_t10 = load(&a[1241]);
-    let f9_3_t1 = load(&a[1259]);
-    let f9_4_t3 = load(&a[1266]);
-    let f9_4_t4 = load(&a[1267]);
-    let f9_5_0 = load(&a[1272]);
-    let f9_6_t1 = load(&a[1274]);
-    let f9_6_t2 = load(&a[1275]);
-    let f9_7_t1 = load(&a[1279]);
-    let f9_8_0 = load(&a[1282]);
-    let f9_7_2 = load(&a[1283]);
-    let f9_5_t1 = 2.0 * (v9_2 * w9_2) - f9_4_t4;
-    let f9_5_2 = wd9_0 + 0.5 * (f9_3_t1 - f9_1_t5);
-    let adot9_5 = -(p9_5 * (e9_0 * f9_5_0 + 0.5 * (e9_1 * f9_5_t1) + e9_2 * f9_5_2));
-    let f9_6_t3 = f9_6_t2 + (f9_4_t3 + f9_6_t1);
-    let f9_6_1 = wd9_2 + f9_1_t10;
-    let f9_6_2 = f9_1_t7 - wd9_t1;
-    let adot9_6 = -(p9_6 * (0.5 * (e9_0 * f9_6_t3) + e9_1 * f9_6_1 + e9_2 * f9_6_2));
-    let f9_7_t2 = f9_6_t2 + (f9_6_t1 - f9_4_t3);
-    let f9_7_5 = wd9_t1 + f9_1_t8;
+    let wd9_t1 = load(&a[1224]);
+    let wd9_0 = load(&a[1231]);
+    let wd9_2 = load(&a[1234]);
+    let e9_0 = load(&a[1239]);
+    let e9_1 = load(&a[1240]);
+    let e9_2 = load(&a[1241]);
+    let e9_3 = load(&a[1242]);
+    let e9_4 = load(&a[1243]);
+    let e9_5 = load(&a[1244]);
+    let f9_1_t9 = load(&a[1250]);
+    let f9_1_t11 = load(&a[1252]);
+    let f9_3_t1 = load(&a[1266]);
+    let f9_4_t1 = load(&a[1269]);
+    let f9_4_t4 = load(&a[1272]);
+    let f9_4_t5 = load(&a[1273]);
+    let f9_4_t6 = load(&a[1275]);
+    let f9_5_t1 = load(&a[1279]);
+    let f9_5_0 = load(&a[1281]);
+    let f9_6_t1 = load(&a[1283]);
+    let f9_6_t2 = load(&a[1285]);
+    let f9_8_1 = load(&a[1288]);
+    let f9_8_0 = load(&a[1291]);
+    let f9_7_2 = load(&a[1292]);
+    let f9_5_1 = 2.0 * f9_5_t1 - f9_4_t5;
+    let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
+    let adot9_5 = -(p9_5 * (e9_0 * f9_5_0 + e9_1 * f9_5_1 + e9_2 * f9_5_2));
+    let f9_6_0 = f9_6_t1 + (-2.0 * f9_4_t1 - f9_5_t1);
+    let f9_6_1 = wd9_2 + f9_6_t2;
+    let f9_6_2 = 2.0 * f9_1_t11 - wd9_t1;
+    let adot9_6 = -(p9_6 * (e9_0 * f9_6_0 + e9_1 * f9_6_1 + e9_2 * f9_6_2));
+    let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
+    let f9_7_5 = wd9_t1 + f9_4_t6;
     let adot9_7 = -(p9_7
-        * (e9_2 * f9_7_2 - (e9_1 * f9_8_0 + 0.5 * (e9_0 * f9_7_t1))
-            + 0.5 * (e9_3 * f9_7_t2) + e9_4 * f9_5_0 + e9_5 * f9_7_5));
-    store(&a[1271], f9_5_t1);
-    store(&a[1273], f9_5_2);
-    store(&a[1276], f9_6_t3);
-    store(&a[1277], f9_6_1);
-    store(&a[1278], f9_6_2);
-    store(&a[1280], f9_7_t2);
-    store(&a[1284], f9_7_5);
+        * (e9_2 * f9_7_2 - (e9_0 * f9_8_1 + e9_1 * f9_8_0) + e9_3 * f9_7_3
+            + e9_4 * f9_5_0 + e9_5 * f9_7_5));
+    store(&a[1280], f9_5_1);
+    store(&a[1282], f9_5_2);
+    store(&a[1284], f9_6_0);
+    store(&a[1286], f9_6_1);
+    store(&a[1287], f9_6_2);
+    store(&a[1289], f9_7_3);
+    store(&a[1293], f9_7_5);
     store(&a[420], adot9_5);
     store(&a[421], adot9_6);
     store(&a[422], adot9_7);
 }
-/// Task 78 `f_9^8`: 29 operations (estimate).
-pub fn task_78(a: &[AtomicU64; ARENA_LEN]) {
-    let p9_8 = load(&a[171]);
-    let wd9_0 = load(&a[1218]);
-    let wd9_t8 = load(&a[1219]);
-    let wd9_t9 = load(&a[1220]);
-    let wd9_3 = load(&a[1222]);
-    let e9_0 = load(&a[1226]);
-    let e9_1 = load(&a[1227]);
-    let e9_2 = load(&a[1228]);
-    let e9_3 = load(&a[1229]);
-    let e9_4 = load(&a[1230]);
-    let e9_5 = load(&a[1231]);
-    let f9_1_t1 = load(&a[1232]);
-    let f9_1_t2 = load(&a[1233]);
-    let f9_1_t3 = load(&a[1234]);
-    let f9_1_t4 = load(&a[1235]);
-    let f9_1_t6 = load(&a[1237]);
-    let f9_1_t10 = load(&a[1241]);
-    let f9_2_t1 = load(&a[1256]);
-    let f9_4_t4 = load(&a[1267]);
-    let f9_6_t1 = load(&a[1274]);
-    let f9_6_t2 = load(&a[1275]);
-    let f9_7_t1 = load(&a[1279]);
-    let f9_8_0 = load(&a[1282]);
-    let f9_8_t2 = load(&a[1286]);
-    let f9_8_t3 = load(&a[1287]);
-    let f9_8_t1 = f9_6_t2 + (f9_6_t1 - f9_4_t4);
-    let f9_8_2 = 0.5 * (f9_1_t1 * f9_1_t4 + (f9_1_t2 * f9_1_t3 + (f9_8_t3 - f9_8_t2)))
-        - wd9_3;
-    let f9_8_3 = wd9_t8 - wd9_t9 - f9_1_t10;
-    let f9_8_5 = wd9_0 + 0.5 * (f9_2_t1 - f9_1_t6);
-    let adot9_8 = -(p9_8
-        * (e9_0 * f9_8_0 + 0.5 * (e9_1 * f9_7_t1) + e9_2 * f9_8_2 + e9_3 * f9_8_3
-            + 0.5 * (e9_4 * f9_8_t1) + e9_5 * f9_8_5));
-    store(&a[1285], f9_8_t1);
-    store(&a[1288], f9_8_2);
-    store(&a[1289], f9_8_3);
-    store(&a[1290], f9_8_5);
-    store(&a[423], adot9_8);
-}
-/// Task 79 `f_9^10`: 24 operations (estimate).
-pub fn task_79(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 65 `f_9^10`: 14 operations (estimate).
+pub fn task_65(a: &[AtomicU64; ARENA_LEN]) {
     let p9_10 = load(&a[173]);
-    let v9_3 = load(&a[1195]);
-    let v9_4 = load(&a[1197]);
-    let w9_3 = load(&a[1207]);
-    let w9_4 = load(&a[1209]);
-    let wd9_3 = load(&a[1222]);
-    let e9_2 = load(&a[1228]);
-    let e9_3 = load(&a[1229]);
-    let e9_4 = load(&a[1230]);
-    let e9_5 = load(&a[1231]);
-    let f9_1_t1 = load(&a[1232]);
-    let f9_1_t2 = load(&a[1233]);
-    let f9_1_t4 = load(&a[1235]);
-    let f9_1_t12 = load(&a[1243]);
-    let f9_1_t13 = load(&a[1244]);
-    let f9_8_0 = load(&a[1282]);
-    let f9_7_2 = load(&a[1283]);
-    let f9_8_t3 = load(&a[1287]);
-    let f9_10_t1 = w9_3 * f9_1_t2 + v9_3 * w9_4 + (v9_3 * f9_1_t4 + v9_4 * w9_3);
-    let f9_10_3 = wd9_3 + 0.5 * (w9_4 * f9_1_t1 + (f9_1_t12 + 2.0 * f9_1_t13 - f9_8_t3));
+    let w9_4 = load(&a[1222]);
+    let wd9_3 = load(&a[1235]);
+    let e9_2 = load(&a[1241]);
+    let e9_3 = load(&a[1242]);
+    let e9_4 = load(&a[1243]);
+    let e9_5 = load(&a[1244]);
+    let f9_1_t4 = load(&a[1245]);
+    let f9_1_t8 = load(&a[1249]);
+    let f9_8_0 = load(&a[1291]);
+    let f9_7_2 = load(&a[1292]);
+    let f9_8_t2 = load(&a[1296]);
+    let f9_8_t3 = load(&a[1297]);
+    let f9_10_2 = w9_4 * f9_1_t4 + f9_1_t4 * f9_1_t8;
+    let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
     let adot9_10 = -(p9_10
-        * (0.5 * (e9_2 * f9_10_t1) + e9_3 * f9_10_3 + e9_4 * f9_7_2 + e9_5 * f9_8_0));
-    store(&a[1296], f9_10_t1);
-    store(&a[1297], f9_10_3);
+        * (e9_2 * f9_10_2 + e9_3 * f9_10_3 + e9_4 * f9_7_2 + e9_5 * f9_8_0));
+    store(&a[1306], f9_10_2);
+    store(&a[1307], f9_10_3);
     store(&a[425], adot9_10);
 }
-/// Task 80 `up_10.2`: 33 operations (estimate).
-pub fn task_80(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 66 `up_10.2`: 33 operations (estimate).
+pub fn task_66(a: &[AtomicU64; ARENA_LEN]) {
     let qdr10 = load(&a[484]);
-    let v9_t1 = load(&a[1188]);
-    let v9_0 = load(&a[1191]);
-    let v9_3 = load(&a[1195]);
-    let v9_4 = load(&a[1197]);
-    let w9_t1 = load(&a[1199]);
-    let w9_0 = load(&a[1202]);
-    let w9_2 = load(&a[1205]);
-    let w9_3 = load(&a[1207]);
-    let w9_4 = load(&a[1209]);
-    let X10_01 = load(&a[1298]);
-    let X10_00 = load(&a[1299]);
-    let v10_t1 = load(&a[1301]);
-    let v10_t2 = load(&a[1302]);
-    let n4469 = load(&a[1305]);
-    let n4470 = load(&a[1306]);
-    let v10_3 = n4469 + n4470 + v9_4 * X10_01;
+    let v9_t1 = load(&a[1204]);
+    let v9_0 = load(&a[1207]);
+    let v9_3 = load(&a[1210]);
+    let v9_4 = load(&a[1211]);
+    let w9_t1 = load(&a[1213]);
+    let w9_0 = load(&a[1216]);
+    let w9_2 = load(&a[1219]);
+    let w9_3 = load(&a[1220]);
+    let w9_4 = load(&a[1222]);
+    let X10_01 = load(&a[1308]);
+    let X10_00 = load(&a[1309]);
+    let v10_t1 = load(&a[1311]);
+    let v10_t2 = load(&a[1312]);
+    let n4082 = load(&a[1315]);
+    let n4083 = load(&a[1316]);
+    let v10_3 = n4082 + n4083 + v9_4 * X10_01;
     let v10_t5 = 0.4318 * v10_t1 - 0.4318 * v10_t2 + v9_3 * X10_01;
     let v10_t6 = v9_4 * X10_00;
     let v10_5 = v10_t5 - v10_t6;
@@ -3891,52 +3624,52 @@ pub fn task_80(a: &[AtomicU64; ARENA_LEN]) {
     let w10_t5 = 0.4318 * w10_t1 - 0.4318 * w10_t2 + w9_3 * X10_01;
     let w10_t6 = w9_4 * X10_00;
     let w10_5 = w10_t5 - w10_t6;
-    let n4508 = qdr10 * v9_t1;
-    let n4510 = qdr10 * v9_0;
-    store(&a[1307], v10_3);
-    store(&a[1308], v10_t5);
-    store(&a[1309], v10_t6);
-    store(&a[1310], v10_5);
-    store(&a[1311], w10_1);
-    store(&a[1312], w10_t1);
-    store(&a[1313], w10_t2);
-    store(&a[1314], w10_0);
-    store(&a[1315], w10_2);
-    store(&a[1316], w10_3);
-    store(&a[1317], w10_t5);
-    store(&a[1318], w10_t6);
-    store(&a[1319], w10_5);
-    store(&a[1320], n4508);
-    store(&a[1321], n4510);
+    let n4126 = qdr10 * v9_t1;
+    let n4128 = qdr10 * v9_0;
+    store(&a[1317], v10_3);
+    store(&a[1318], v10_t5);
+    store(&a[1319], v10_t6);
+    store(&a[1320], v10_5);
+    store(&a[1321], w10_1);
+    store(&a[1322], w10_t1);
+    store(&a[1323], w10_t2);
+    store(&a[1324], w10_0);
+    store(&a[1325], w10_2);
+    store(&a[1326], w10_3);
+    store(&a[1327], w10_t5);
+    store(&a[1328], w10_t6);
+    store(&a[1329], w10_5);
+    store(&a[1330], n4126);
+    store(&a[1331], n4128);
 }
-/// Task 81 `up_10.3`: 32 operations (estimate).
-pub fn task_81(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 67 `up_10.3`: 32 operations (estimate).
+pub fn task_67(a: &[AtomicU64; ARENA_LEN]) {
     let qdr10 = load(&a[484]);
     let qddr10 = load(&a[485]);
-    let v9_3 = load(&a[1195]);
-    let v9_4 = load(&a[1197]);
-    let wd9_t1 = load(&a[1211]);
-    let wd9_0 = load(&a[1218]);
-    let wd9_2 = load(&a[1221]);
-    let wd9_3 = load(&a[1222]);
-    let wd9_4 = load(&a[1224]);
-    let X10_01 = load(&a[1298]);
-    let X10_00 = load(&a[1299]);
-    let v10_1 = load(&a[1300]);
-    let v10_0 = load(&a[1303]);
-    let v10_2 = load(&a[1304]);
-    let v10_3 = load(&a[1307]);
-    let v10_5 = load(&a[1310]);
-    let w10_1 = load(&a[1311]);
-    let w10_0 = load(&a[1314]);
-    let w10_2 = load(&a[1315]);
-    let w10_3 = load(&a[1316]);
-    let w10_5 = load(&a[1319]);
-    let n4508 = load(&a[1320]);
-    let n4510 = load(&a[1321]);
+    let v9_3 = load(&a[1210]);
+    let v9_4 = load(&a[1211]);
+    let wd9_t1 = load(&a[1224]);
+    let wd9_0 = load(&a[1231]);
+    let wd9_2 = load(&a[1234]);
+    let wd9_3 = load(&a[1235]);
+    let wd9_4 = load(&a[1237]);
+    let X10_01 = load(&a[1308]);
+    let X10_00 = load(&a[1309]);
+    let v10_1 = load(&a[1310]);
+    let v10_0 = load(&a[1313]);
+    let v10_2 = load(&a[1314]);
+    let v10_3 = load(&a[1317]);
+    let v10_5 = load(&a[1320]);
+    let w10_1 = load(&a[1321]);
+    let w10_0 = load(&a[1324]);
+    let w10_2 = load(&a[1325]);
+    let w10_3 = load(&a[1326]);
+    let w10_5 = load(&a[1329]);
+    let n4126 = load(&a[1330]);
+    let n4128 = load(&a[1331]);
     let wd10_1 = qddr10 + wd9_2;
-    let wd10_t1 = wd9_0 - n4508;
-    let wd10_t2 = wd9_t1 + n4510;
+    let wd10_t1 = wd9_0 - n4126;
+    let wd10_t2 = wd9_t1 + n4128;
     let wd10_t3 = wd9_3 + qdr10 * v9_4;
     let wd10_t4 = wd9_4 - qdr10 * v9_3;
     let wd10_t5 = X10_00 * wd10_t1;
@@ -3955,394 +3688,378 @@ pub fn task_81(a: &[AtomicU64; ARENA_LEN]) {
     let e10_2 = v10_2 - w10_2;
     let e10_3 = v10_3 - w10_3;
     let e10_5 = v10_5 - w10_5;
-    store(&a[1322], wd10_1);
-    store(&a[1323], wd10_t5);
-    store(&a[1324], wd10_t6);
-    store(&a[1325], wd10_0);
-    store(&a[1326], wd10_2);
-    store(&a[1327], wd10_3);
-    store(&a[1328], wd10_t9);
-    store(&a[1329], wd10_t10);
-    store(&a[1330], wd10_5);
-    store(&a[1331], e10_0);
-    store(&a[1332], e10_1);
-    store(&a[1333], e10_2);
-    store(&a[1334], e10_3);
-    store(&a[1335], e10_5);
+    store(&a[1332], wd10_1);
+    store(&a[1333], wd10_t5);
+    store(&a[1334], wd10_t6);
+    store(&a[1335], wd10_0);
+    store(&a[1336], wd10_2);
+    store(&a[1337], wd10_3);
+    store(&a[1338], wd10_t9);
+    store(&a[1339], wd10_t10);
+    store(&a[1340], wd10_5);
+    store(&a[1341], e10_0);
+    store(&a[1342], e10_1);
+    store(&a[1343], e10_2);
+    store(&a[1344], e10_3);
+    store(&a[1345], e10_5);
 }
-/// Task 82 `up_11.1`: 26 operations (estimate).
-pub fn task_82(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 68 `up_11.1`: 27 operations (estimate).
+pub fn task_68(a: &[AtomicU64; ARENA_LEN]) {
     let q11 = load(&a[10]);
     let qd11 = load(&a[22]);
     let q_d11 = load(&a[34]);
     let qd_d11 = load(&a[46]);
     let qdd_d11 = load(&a[58]);
     let lambda11 = load(&a[70]);
-    let v10_t1 = load(&a[1301]);
-    let v10_t2 = load(&a[1302]);
-    let v10_t5 = load(&a[1308]);
-    let v10_t6 = load(&a[1309]);
-    let w10_t5 = load(&a[1317]);
-    let w10_t6 = load(&a[1318]);
-    let wd10_t9 = load(&a[1328]);
-    let wd10_t10 = load(&a[1329]);
+    let v10_1 = load(&a[1310]);
+    let v10_0 = load(&a[1313]);
+    let v10_2 = load(&a[1314]);
+    let w10_t5 = load(&a[1327]);
+    let w10_t6 = load(&a[1328]);
+    let wd10_t9 = load(&a[1338]);
+    let wd10_t10 = load(&a[1339]);
     let qdr11 = qd_d11 - lambda11 * (q11 - q_d11);
     let qddr11 = qdd_d11 - lambda11 * (qd11 - qd_d11);
-    let f10_1_t1 = v10_t2 - v10_t1;
-    let v11_4 = v10_t6 - v10_t5;
     let w11_4 = w10_t6 - w10_t5;
     let wd11_4 = wd10_t10 - wd10_t9;
-    let X11_01 = q11.sin();
-    let X11_00 = q11.cos();
+    let sincos_q11 = arcgen_controller::spatial::sin_cos(q11);
+    let X11_01 = sincos_q11.0;
+    let X11_00 = sincos_q11.1;
+    let v11_t1 = qd11 + v10_2;
+    let n4535 = v10_0 * X11_00;
+    let n4536 = v10_1 * X11_01;
     store(&a[487], qdr11);
     store(&a[488], qddr11);
-    store(&a[1336], f10_1_t1);
-    store(&a[1337], v11_4);
-    store(&a[1339], w11_4);
-    store(&a[1380], wd11_4);
-    store(&a[1400], X11_01);
-    store(&a[1401], X11_00);
+    store(&a[1348], w11_4);
+    store(&a[1391], wd11_4);
+    store(&a[1412], X11_01);
+    store(&a[1413], X11_00);
+    store(&a[1414], v11_t1);
+    store(&a[1415], n4535);
+    store(&a[1416], n4536);
 }
-/// Task 83 `fshared_10`: 57 operations (estimate).
-pub fn task_83(a: &[AtomicU64; ARENA_LEN]) {
-    let v9_5 = load(&a[1198]);
-    let v10_1 = load(&a[1300]);
-    let v10_0 = load(&a[1303]);
-    let v10_2 = load(&a[1304]);
-    let v10_3 = load(&a[1307]);
-    let v10_5 = load(&a[1310]);
-    let w10_1 = load(&a[1311]);
-    let w10_t1 = load(&a[1312]);
-    let w10_t2 = load(&a[1313]);
-    let w10_0 = load(&a[1314]);
-    let w10_2 = load(&a[1315]);
-    let w10_3 = load(&a[1316]);
-    let w10_5 = load(&a[1319]);
-    let wd10_0 = load(&a[1325]);
-    let wd10_3 = load(&a[1327]);
-    let wd10_5 = load(&a[1330]);
-    let e10_0 = load(&a[1331]);
-    let e10_2 = load(&a[1333]);
-    let f10_1_t1 = load(&a[1336]);
-    let w11_4 = load(&a[1339]);
-    let f10_1_t2 = w10_t2 - w10_t1;
-    let f10_1_t3 = v10_1 * w10_2;
-    let f10_1_t4 = v10_2 * w10_1;
-    let f10_1_t5 = v10_0 * w10_2;
-    let f10_1_t6 = v10_2 * f10_1_t2;
-    let f10_1_t7 = v10_0 * w10_1;
-    let f10_1_t8 = v10_1 * w10_0;
-    let f10_1_t9 = f10_1_t8 - f10_1_t7;
-    let f10_1_t10 = v10_1 * w11_4;
-    let f10_1_t11 = v10_5 * f10_1_t2;
-    let f10_1_t12 = v9_5 * w10_0;
-    let f10_1_t13 = v10_2 * w10_0;
-    let f10_1_t15 = f10_1_t7 + f10_1_t8;
-    let adot10_1_t1 = 0.5 * (e10_2 * f10_1_t15);
-    let f10_2_t1 = f10_1_t3 + f10_1_t4;
-    let adot10_2_t1 = 0.5 * (e10_0 * f10_2_t1);
-    let f10_3_t1 = w10_2 * f10_1_t1;
-    let f10_4_t1 = v10_1 * w10_1;
-    let f10_4_t2 = 2.0 * f10_4_t1;
-    let f10_4_1 = wd10_0 + f10_1_t4;
-    let f10_5_t1 = w10_0 * f10_1_t1;
-    let f10_5_t2 = v10_0 * f10_1_t2;
-    let f10_5_t3 = 2.0 * (v10_2 * w10_2);
-    let f10_6_t2 = w10_1 * f10_1_t1 + v10_1 * f10_1_t2;
-    let f10_7_t2 = 2.0 * (v10_3 * w10_1);
-    let f10_7_t3 = v10_0 * w10_5 + 2.0 * (v10_3 * w10_2);
-    let f10_7_t4 = f10_1_t11 + f10_7_t3;
-    let f10_8_t1 = v10_1 * w10_5;
-    let f10_8_t2 = v10_0 * w10_3
-        + (v10_3 * f10_1_t2 + (w10_3 * f10_1_t1 + v10_3 * w10_0));
-    let f10_8_t4 = 2.0 * (v9_5 * w10_2);
-    let f10_8_t5 = 2.0 * (v10_5 * w10_1);
-    let f10_8_0 = wd10_5 + 0.5 * (2.0 * f10_1_t12 - f10_7_t2);
-    let f10_9_1 = wd10_3 + 0.5 * (f10_8_t1 + (f10_8_t5 + (f10_1_t10 - f10_8_t4)));
-    store(&a[1338], f10_1_t2);
-    store(&a[1340], f10_1_t3);
-    store(&a[1341], f10_1_t4);
-    store(&a[1342], f10_1_t5);
-    store(&a[1343], f10_1_t6);
-    store(&a[1344], f10_1_t7);
-    store(&a[1345], f10_1_t8);
-    store(&a[1346], f10_1_t9);
-    store(&a[1347], f10_1_t10);
-    store(&a[1348], f10_1_t11);
-    store(&a[1349], f10_1_t12);
-    store(&a[1350], f10_1_t13);
-    store(&a[1352], f10_1_t15);
-    store(&a[1354], adot10_1_t1);
-    store(&a[1355], f10_2_t1);
-    store(&a[1357], adot10_2_t1);
-    store(&a[1358], f10_3_t1);
-    store(&a[1361], f10_4_t1);
-    store(&a[1362], f10_4_t2);
-    store(&a[1365], f10_4_1);
-    store(&a[1366], f10_5_t1);
-    store(&a[1367], f10_5_t2);
-    store(&a[1368], f10_5_t3);
-    store(&a[1373], f10_6_t2);
-    store(&a[1377], f10_7_t2);
-    store(&a[1378], f10_7_t3);
-    store(&a[1379], f10_7_t4);
-    store(&a[1385], f10_8_t1);
-    store(&a[1386], f10_8_t2);
-    store(&a[1388], f10_8_t4);
-    store(&a[1389], f10_8_t5);
-    store(&a[1390], f10_8_0);
-    store(&a[1395], f10_9_1);
+/// Task 69 `fshared_10`: 56 operations (estimate).
+pub fn task_69(a: &[AtomicU64; ARENA_LEN]) {
+    let f9_1_t6 = load(&a[1247]);
+    let v10_1 = load(&a[1310]);
+    let v10_0 = load(&a[1313]);
+    let v10_2 = load(&a[1314]);
+    let v10_3 = load(&a[1317]);
+    let v10_5 = load(&a[1320]);
+    let w10_1 = load(&a[1321]);
+    let w10_t1 = load(&a[1322]);
+    let w10_t2 = load(&a[1323]);
+    let w10_0 = load(&a[1324]);
+    let w10_2 = load(&a[1325]);
+    let w10_5 = load(&a[1329]);
+    let wd10_0 = load(&a[1335]);
+    let wd10_3 = load(&a[1337]);
+    let wd10_5 = load(&a[1340]);
+    let e10_0 = load(&a[1341]);
+    let e10_2 = load(&a[1343]);
+    let w11_4 = load(&a[1348]);
+    let f10_1_t1 = 0.5 * v10_0;
+    let f10_1_t2 = 0.5 * v10_1;
+    let f10_1_t3 = 0.5 * v10_2;
+    let f10_1_t4 = 0.5 * v10_3;
+    let f10_1_t5 = 0.5 * v10_5;
+    let f10_1_t6 = w10_t2 - w10_t1;
+    let f10_1_t7 = w10_2 * f10_1_t2;
+    let f10_1_t8 = w10_1 * f10_1_t3;
+    let f10_1_t9 = w10_2 * f10_1_t1;
+    let f10_1_t10 = f10_1_t3 * f10_1_t6;
+    let f10_1_t11 = w10_1 * f10_1_t1;
+    let f10_1_t12 = w10_0 * f10_1_t2;
+    let f10_1_t13 = f10_1_t2 * w11_4;
+    let f10_1_t14 = f10_1_t5 * f10_1_t6;
+    let f10_1_t15 = f9_1_t6 * w10_0;
+    let f10_1_t16 = w10_0 * f10_1_t3;
+    let f10_2_2 = f10_1_t11 + f10_1_t12;
+    let adot10_1_t1 = e10_2 * f10_2_2;
+    let f10_3_0 = f10_1_t7 + f10_1_t8;
+    let adot10_2_t1 = e10_0 * f10_3_0;
+    let f10_4_t1 = w10_1 * f10_1_t2;
+    let f10_4_t2 = w10_0 * f10_1_t1;
+    let f10_4_t3 = 2.0 * f10_4_t1;
+    let f10_4_t4 = -2.0 * f10_4_t1;
+    let f10_4_1 = wd10_0 + 2.0 * f10_1_t8;
+    let f10_5_t1 = f10_1_t1 * f10_1_t6;
+    let f10_5_t2 = 2.0 * (w10_2 * f10_1_t3);
+    let f10_5_t3 = 2.0 * f10_1_t7;
+    let f10_6_t1 = f10_1_t2 * f10_1_t6;
+    let f10_6_t2 = 2.0 * f10_1_t11;
+    let f10_6_t3 = 2.0 * f10_1_t9;
+    let f10_7_t1 = f10_1_t1 * w11_4;
+    let f10_7_t2 = 2.0 * (w10_1 * f10_1_t4);
+    let f10_7_t3 = 2.0 * (w10_2 * f10_1_t4);
+    let f10_7_t4 = w10_5 * f10_1_t1 + f10_7_t3;
+    let f10_8_t1 = w10_5 * f10_1_t2;
+    let f10_9_2 = w10_0 * f10_1_t4 + f10_1_t4 * f10_1_t6;
+    let f10_8_t2 = 2.0 * (f9_1_t6 * w10_2);
+    let f10_8_t3 = 2.0 * (w10_1 * f10_1_t5);
+    let f10_8_0 = wd10_5 + (2.0 * f10_1_t15 - f10_7_t2);
+    let f10_9_t1 = 2.0 * f10_1_t14;
+    let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
+    store(&a[1346], f10_1_t5);
+    store(&a[1347], f10_1_t6);
+    store(&a[1349], f10_1_t7);
+    store(&a[1350], f10_1_t8);
+    store(&a[1351], f10_1_t9);
+    store(&a[1352], f10_1_t10);
+    store(&a[1353], f10_1_t11);
+    store(&a[1354], f10_1_t12);
+    store(&a[1355], f10_1_t13);
+    store(&a[1356], f10_1_t14);
+    store(&a[1357], f10_1_t15);
+    store(&a[1358], f10_1_t16);
+    store(&a[1360], f10_2_2);
+    store(&a[1362], adot10_1_t1);
+    store(&a[1363], f10_3_0);
+    store(&a[1365], adot10_2_t1);
+    store(&a[1368], f10_4_t2);
+    store(&a[1369], f10_4_t3);
+    store(&a[1370], f10_4_t4);
+    store(&a[1373], f10_4_1);
+    store(&a[1374], f10_5_t1);
+    store(&a[1375], f10_5_t2);
+    store(&a[1377], f10_5_t3);
+    store(&a[1380], f10_6_t1);
+    store(&a[1382], f10_6_t2);
+    store(&a[1383], f10_6_t3);
+    store(&a[1386], f10_7_t1);
+    store(&a[1388], f10_7_t2);
+    store(&a[1389], f10_7_t3);
+    store(&a[1390], f10_7_t4);
+    store(&a[1396], f10_8_t1);
+    store(&a[1397], f10_9_2);
+    store(&a[1399], f10_8_t2);
+    store(&a[1400], f10_8_t3);
+    store(&a[1401], f10_8_0);
+    store(&a[1405], f10_9_t1);
+    store(&a[1407], f10_9_1);
 }
-/// Task 84 `f_10^1..4`: 43 operations (estimate).
-pub fn task_84(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 70 `f_10^1..4`: 36 operations (estimate).
+pub fn task_70(a: &[AtomicU64; ARENA_LEN]) {
     let p10_1 = load(&a[174]);
     let p10_2 = load(&a[175]);
     let p10_3 = load(&a[176]);
     let p10_4 = load(&a[177]);
-    let v10_0 = load(&a[1303]);
-    let w10_0 = load(&a[1314]);
-    let wd10_1 = load(&a[1322]);
-    let wd10_0 = load(&a[1325]);
-    let wd10_2 = load(&a[1326]);
-    let e10_0 = load(&a[1331]);
-    let e10_1 = load(&a[1332]);
-    let e10_2 = load(&a[1333]);
-    let f10_1_t3 = load(&a[1340]);
-    let f10_1_t4 = load(&a[1341]);
-    let f10_1_t5 = load(&a[1342]);
-    let f10_1_t6 = load(&a[1343]);
-    let f10_1_t9 = load(&a[1346]);
-    let f10_1_t13 = load(&a[1350]);
-    let adot10_1_t1 = load(&a[1354]);
-    let adot10_2_t1 = load(&a[1357]);
-    let f10_3_t1 = load(&a[1358]);
-    let f10_4_t2 = load(&a[1362]);
-    let f10_4_1 = load(&a[1365]);
-    let f10_1_t14 = f10_1_t5 + f10_1_t13;
-    let f10_1_0 = wd10_0 + 0.5 * (f10_1_t4 - f10_1_t3);
-    let adot10_1 = -(p10_1
-        * (e10_0 * f10_1_0 + 0.5 * (e10_1 * f10_1_t14) - adot10_1_t1));
-    let f10_2_1 = wd10_1 + 0.5 * (f10_1_t5 + f10_1_t6);
+    let wd10_1 = load(&a[1332]);
+    let wd10_0 = load(&a[1335]);
+    let wd10_2 = load(&a[1336]);
+    let e10_0 = load(&a[1341]);
+    let e10_1 = load(&a[1342]);
+    let e10_2 = load(&a[1343]);
+    let f10_1_t7 = load(&a[1349]);
+    let f10_1_t8 = load(&a[1350]);
+    let f10_1_t9 = load(&a[1351]);
+    let f10_1_t10 = load(&a[1352]);
+    let f10_1_t11 = load(&a[1353]);
+    let f10_1_t12 = load(&a[1354]);
+    let f10_1_t16 = load(&a[1358]);
+    let adot10_1_t1 = load(&a[1362]);
+    let adot10_2_t1 = load(&a[1365]);
+    let f10_4_t2 = load(&a[1368]);
+    let f10_4_t3 = load(&a[1369]);
+    let f10_4_1 = load(&a[1373]);
+    let f10_1_1 = f10_1_t9 + f10_1_t16;
+    let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
+    let adot10_1 = -(p10_1 * (e10_0 * f10_1_0 + e10_1 * f10_1_1 - adot10_1_t1));
+    let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
     let adot10_2 = -(p10_2 * (adot10_1_t1 + (e10_1 * f10_2_1 - adot10_2_t1)));
-    let f10_3_t2 = f10_1_t6 + f10_3_t1;
-    let f10_3_2 = wd10_2 + 0.5 * f10_1_t9;
-    let adot10_3 = -(p10_3 * (adot10_2_t1 + 0.5 * (e10_1 * f10_3_t2) + e10_2 * f10_3_2));
-    let f10_4_t3 = 2.0 * (v10_0 * w10_0) - f10_4_t2;
-    let f10_4_0 = wd10_1 + 0.5 * (f10_1_t6 - f10_1_t13);
-    let adot10_4 = -(p10_4
-        * (e10_0 * f10_4_0 + e10_1 * f10_4_1 + 0.5 * (e10_2 * f10_4_t3)));
-    store(&a[1351], f10_1_t14);
-    store(&a[1353], f10_1_0);
-    store(&a[1356], f10_2_1);
-    store(&a[1359], f10_3_t2);
-    store(&a[1360], f10_3_2);
-    store(&a[1363], f10_4_t3);
-    store(&a[1364], f10_4_0);
+    let f10_3_1 = f10_1_t10 - f10_1_t9;
+    let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
+    let adot10_3 = -(p10_3 * (adot10_2_t1 + e10_1 * f10_3_1 + e10_2 * f10_3_2));
+    let f10_4_2 = 2.0 * f10_4_t2 - f10_4_t3;
+    let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
+    let adot10_4 = -(p10_4 * (e10_0 * f10_4_0 + e10_1 * f10_4_1 + e10_2 * f10_4_2));
+    store(&a[1359], f10_1_1);
+    store(&a[1361], f10_1_0);
+    store(&a[1364], f10_2_1);
+    store(&a[1366], f10_3_1);
+    store(&a[1367], f10_3_2);
+    store(&a[1371], f10_4_2);
+    store(&a[1372], f10_4_0);
     store(&a[426], adot10_1);
     store(&a[427], adot10_2);
     store(&a[428], adot10_3);
     store(&a[429], adot10_4);
 }
-/// Task 85 `f_10^7`: 35 operations (estimate).
-pub fn task_85(a: &[AtomicU64; ARENA_LEN]) {
-    let p10_7 = load(&a[180]);
-    let v9_5 = load(&a[1198]);
-    let w9_5 = load(&a[1210]);
-    let wd9_5 = load(&a[1225]);
-    let e9_5 = load(&a[1231]);
-    let v10_0 = load(&a[1303]);
-    let w10_0 = load(&a[1314]);
-    let wd10_1 = load(&a[1322]);
-    let wd10_2 = load(&a[1326]);
-    let e10_1 = load(&a[1332]);
-    let e10_2 = load(&a[1333]);
-    let e10_3 = load(&a[1334]);
-    let e10_5 = load(&a[1335]);
-    let f10_1_t1 = load(&a[1336]);
-    let v11_4 = load(&a[1337]);
-    let f10_1_t2 = load(&a[1338]);
-    let w11_4 = load(&a[1339]);
-    let f10_1_t6 = load(&a[1343]);
-    let f10_1_t9 = load(&a[1346]);
-    let f10_1_t12 = load(&a[1349]);
-    let f10_1_t13 = load(&a[1350]);
-    let f10_4_t1 = load(&a[1361]);
-    let f10_5_t3 = load(&a[1368]);
-    let f10_6_t2 = load(&a[1373]);
-    let f10_7_t2 = load(&a[1377]);
-    let f10_7_t4 = load(&a[1379]);
-    let wd11_4 = load(&a[1380]);
-    let f10_7_t1 = -2.0 * f10_4_t1 - f10_5_t3;
-    let f10_7_1 = wd11_4
-        + 0.5
-            * (v9_5 * f10_1_t2
-                + (w9_5 * f10_1_t1 + (w9_5 * v10_0 + f10_7_t2 - f10_1_t12)));
-    let f10_7_2 = wd9_5 + 0.5 * (w10_0 * v11_4 + (v10_0 * w11_4 + f10_7_t4));
-    let f10_7_4 = wd10_2 + 0.5 * (f10_1_t9 - f10_6_t2);
-    let f10_7_5 = 0.5 * (f10_1_t13 - f10_1_t6) - wd10_1;
-    let adot10_7 = -(p10_7
-        * (e10_1 * f10_7_1 + e10_2 * f10_7_2 + 0.5 * (e10_3 * f10_7_t1) + e9_5 * f10_7_4
-            + e10_5 * f10_7_5));
-    store(&a[1376], f10_7_t1);
-    store(&a[1381], f10_7_1);
-    store(&a[1382], f10_7_2);
-    store(&a[1383], f10_7_4);
-    store(&a[1384], f10_7_5);
-    store(&a[432], adot10_7);
-}
-/// Task 86 `f_10^5..6`: 29 operations (estimate).
-pub fn task_86(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 71 `f_10^5..7`: 51 operations (estimate).
+pub fn task_71(a: &[AtomicU64; ARENA_LEN]) {
     let p10_5 = load(&a[178]);
     let p10_6 = load(&a[179]);
-    let wd10_1 = load(&a[1322]);
-    let wd10_0 = load(&a[1325]);
-    let wd10_2 = load(&a[1326]);
-    let e10_0 = load(&a[1331]);
-    let e10_1 = load(&a[1332]);
-    let e10_2 = load(&a[1333]);
-    let f10_1_t3 = load(&a[1340]);
-    let f10_1_t5 = load(&a[1342]);
-    let f10_1_t6 = load(&a[1343]);
-    let f10_1_t8 = load(&a[1345]);
-    let f10_1_t9 = load(&a[1346]);
-    let f10_1_t13 = load(&a[1350]);
-    let f10_4_t2 = load(&a[1362]);
-    let f10_5_t1 = load(&a[1366]);
-    let f10_5_t2 = load(&a[1367]);
-    let f10_5_t3 = load(&a[1368]);
-    let f10_6_t2 = load(&a[1373]);
-    let f10_5_t4 = f10_5_t2 + (f10_5_t1 + f10_5_t3);
-    let f10_5_0 = wd10_2 + f10_1_t8;
-    let f10_5_2 = wd10_0 - f10_1_t3;
-    let adot10_5 = -(p10_5
-        * (e10_0 * f10_5_0 + 0.5 * (e10_1 * f10_5_t4) + e10_2 * f10_5_2));
-    let f10_6_t1 = f10_4_t2 - f10_5_t3;
-    let f10_6_1 = wd10_2 + 0.5 * (f10_1_t9 + f10_6_t2);
-    let f10_6_2 = wd10_1 + 0.5 * (f10_1_t13 + (f10_1_t6 + 2.0 * f10_1_t5));
-    let adot10_6 = -(p10_6
-        * (0.5 * (e10_0 * f10_6_t1) + e10_1 * f10_6_1 + e10_2 * f10_6_2));
-    store(&a[1369], f10_5_t4);
-    store(&a[1370], f10_5_0);
-    store(&a[1371], f10_5_2);
-    store(&a[1372], f10_6_t1);
-    store(&a[1374], f10_6_1);
-    store(&a[1375], f10_6_2);
+    let p10_7 = load(&a[180]);
+    let wd9_5 = load(&a[1238]);
+    let e9_5 = load(&a[1244]);
+    let f9_1_t6 = load(&a[1247]);
+    let w10_0 = load(&a[1324]);
+    let wd10_1 = load(&a[1332]);
+    let wd10_0 = load(&a[1335]);
+    let wd10_2 = load(&a[1336]);
+    let e10_0 = load(&a[1341]);
+    let e10_1 = load(&a[1342]);
+    let e10_2 = load(&a[1343]);
+    let e10_3 = load(&a[1344]);
+    let e10_5 = load(&a[1345]);
+    let f10_1_t5 = load(&a[1346]);
+    let f10_1_t6 = load(&a[1347]);
+    let f10_1_t10 = load(&a[1352]);
+    let f10_1_t12 = load(&a[1354]);
+    let f10_1_t14 = load(&a[1356]);
+    let f10_1_t15 = load(&a[1357]);
+    let f10_1_t16 = load(&a[1358]);
+    let f10_4_t2 = load(&a[1368]);
+    let f10_4_t3 = load(&a[1369]);
+    let f10_4_t4 = load(&a[1370]);
+    let f10_5_t1 = load(&a[1374]);
+    let f10_5_t2 = load(&a[1375]);
+    let f10_5_t3 = load(&a[1377]);
+    let f10_6_t1 = load(&a[1380]);
+    let f10_6_t2 = load(&a[1382]);
+    let f10_6_t3 = load(&a[1383]);
+    let f10_7_t1 = load(&a[1386]);
+    let f10_7_t2 = load(&a[1388]);
+    let f10_7_t4 = load(&a[1390]);
+    let wd11_4 = load(&a[1391]);
+    let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
+    let f10_5_0 = wd10_2 + 2.0 * f10_1_t12;
+    let f10_5_2 = wd10_0 - f10_5_t3;
+    let adot10_5 = -(p10_5 * (e10_0 * f10_5_0 + e10_1 * f10_5_1 + e10_2 * f10_5_2));
+    let f10_6_0 = f10_4_t3 - f10_5_t2;
+    let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
+    let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
+    let adot10_6 = -(p10_6 * (e10_0 * f10_6_0 + e10_1 * f10_6_1 + e10_2 * f10_6_2));
+    let f10_7_3 = f10_4_t4 - f10_5_t2;
+    let f10_7_1 = f9_1_t6 * f10_1_t6 + (f10_7_t2 - f10_1_t15) + wd11_4;
+    let f10_7_2 = wd9_5 + (f10_7_t1 + (f10_1_t14 + f10_7_t4) - w10_0 * f10_1_t5);
+    let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
+    let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
+    let adot10_7 = -(p10_7
+        * (e10_1 * f10_7_1 + e10_2 * f10_7_2 + e10_3 * f10_7_3 + e9_5 * f10_7_4
+            + e10_5 * f10_7_5));
+    store(&a[1376], f10_5_1);
+    store(&a[1378], f10_5_0);
+    store(&a[1379], f10_5_2);
+    store(&a[1381], f10_6_0);
+    store(&a[1384], f10_6_1);
+    store(&a[1385], f10_6_2);
+    store(&a[1387], f10_7_3);
+    store(&a[1392], f10_7_1);
+    store(&a[1393], f10_7_2);
+    store(&a[1394], f10_7_4);
+    store(&a[1395], f10_7_5);
     store(&a[430], adot10_5);
     store(&a[431], adot10_6);
+    store(&a[432], adot10_7);
 }
-/// Task 87 `f_10^8..9`: 51 operations (estimate).
-pub fn task_87(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 72 `f_10^8..9`: 41 operations (estimate).
+pub fn task_72(a: &[AtomicU64; ARENA_LEN]) {
     let p10_8 = load(&a[181]);
     let p10_9 = load(&a[182]);
-    let wd9_5 = load(&a[1225]);
-    let e9_5 = load(&a[1231]);
-    let wd10_1 = load(&a[1322]);
-    let wd10_t5 = load(&a[1323]);
-    let wd10_t6 = load(&a[1324]);
-    let wd10_2 = load(&a[1326]);
-    let wd10_3 = load(&a[1327]);
-    let e10_0 = load(&a[1331]);
-    let e10_1 = load(&a[1332]);
-    let e10_2 = load(&a[1333]);
-    let e10_3 = load(&a[1334]);
-    let e10_5 = load(&a[1335]);
-    let f10_1_t1 = load(&a[1336]);
-    let v11_4 = load(&a[1337]);
-    let f10_1_t2 = load(&a[1338]);
-    let w11_4 = load(&a[1339]);
-    let f10_1_t3 = load(&a[1340]);
-    let f10_1_t5 = load(&a[1342]);
-    let f10_1_t7 = load(&a[1344]);
-    let f10_1_t10 = load(&a[1347]);
-    let f10_3_t1 = load(&a[1358]);
-    let f10_4_t2 = load(&a[1362]);
-    let f10_4_1 = load(&a[1365]);
-    let f10_5_t1 = load(&a[1366]);
-    let f10_5_t2 = load(&a[1367]);
-    let f10_5_t3 = load(&a[1368]);
-    let f10_7_t4 = load(&a[1379]);
-    let f10_8_t1 = load(&a[1385]);
-    let f10_8_t2 = load(&a[1386]);
-    let f10_8_t4 = load(&a[1388]);
-    let f10_8_t5 = load(&a[1389]);
-    let f10_8_0 = load(&a[1390]);
-    let f10_9_1 = load(&a[1395]);
-    let f10_8_t3 = f10_5_t2 + (f10_5_t1 - f10_5_t3);
-    let f10_8_2 = 0.5 * (f10_8_t4 - f10_1_t10 - f10_8_t5 - f10_8_t1) - wd10_3;
-    let f10_8_3 = f10_1_t7 - wd10_2;
+    let wd9_5 = load(&a[1238]);
+    let e9_5 = load(&a[1244]);
+    let wd10_1 = load(&a[1332]);
+    let wd10_t5 = load(&a[1333]);
+    let wd10_t6 = load(&a[1334]);
+    let wd10_2 = load(&a[1336]);
+    let wd10_3 = load(&a[1337]);
+    let e10_0 = load(&a[1341]);
+    let e10_1 = load(&a[1342]);
+    let e10_2 = load(&a[1343]);
+    let e10_3 = load(&a[1344]);
+    let e10_5 = load(&a[1345]);
+    let f10_1_t13 = load(&a[1355]);
+    let f10_4_t2 = load(&a[1368]);
+    let f10_4_t4 = load(&a[1370]);
+    let f10_4_1 = load(&a[1373]);
+    let f10_5_t1 = load(&a[1374]);
+    let f10_5_t2 = load(&a[1375]);
+    let f10_5_t3 = load(&a[1377]);
+    let f10_6_t2 = load(&a[1382]);
+    let f10_6_t3 = load(&a[1383]);
+    let f10_7_t1 = load(&a[1386]);
+    let f10_7_t4 = load(&a[1390]);
+    let f10_8_t1 = load(&a[1396]);
+    let f10_9_2 = load(&a[1397]);
+    let f10_8_t2 = load(&a[1399]);
+    let f10_8_t3 = load(&a[1400]);
+    let f10_8_0 = load(&a[1401]);
+    let f10_9_t1 = load(&a[1405]);
+    let f10_9_1 = load(&a[1407]);
+    let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
+    let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
+    let f10_8_3 = f10_6_t2 - wd10_2;
     let adot10_8 = -(p10_8
-        * (e10_0 * f10_8_0 - 0.5 * (e10_1 * f10_8_t2) + e10_2 * f10_8_2 + e10_3 * f10_8_3
-            + 0.5 * (e9_5 * f10_8_t3) + e10_5 * f10_4_1));
-    let f10_9_t1 = f10_5_t2 + (f10_5_t1 - f10_4_t2);
-    let f10_9_0 = 0.5 * (f10_1_t1 * w11_4 + (v11_4 * f10_1_t2 - f10_7_t4)) - wd9_5;
-    let f10_9_3 = wd10_1 + 0.5 * (f10_1_t5 - f10_3_t1);
-    let f10_9_4 = f10_1_t3 + (wd10_t6 - wd10_t5);
+        * (e10_0 * f10_8_0 - e10_1 * f10_9_2 + e10_2 * f10_8_2 + e10_3 * f10_8_3
+            + e9_5 * f10_8_4 + e10_5 * f10_4_1));
+    let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
+    let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
+    let f10_9_3 = wd10_1 + f10_6_t3;
+    let f10_9_4 = f10_5_t3 + (wd10_t6 - wd10_t5);
     let adot10_9 = -(p10_9
-        * (e10_0 * f10_9_0 + e10_1 * f10_9_1 + 0.5 * (e10_2 * f10_8_t2) + e10_3 * f10_9_3
-            + e9_5 * f10_9_4 + 0.5 * (e10_5 * f10_9_t1)));
-    store(&a[1387], f10_8_t3);
-    store(&a[1391], f10_8_2);
-    store(&a[1392], f10_8_3);
-    store(&a[1393], f10_9_t1);
-    store(&a[1394], f10_9_0);
-    store(&a[1396], f10_9_3);
-    store(&a[1397], f10_9_4);
+        * (e10_1 * f10_9_1 - e10_0 * f10_9_t2 + e10_2 * f10_9_2 + e10_3 * f10_9_3
+            + e9_5 * f10_9_4 + e10_5 * f10_9_5));
+    store(&a[1398], f10_8_4);
+    store(&a[1402], f10_8_2);
+    store(&a[1403], f10_8_3);
+    store(&a[1404], f10_9_5);
+    store(&a[1406], f10_9_t2);
+    store(&a[1408], f10_9_3);
+    store(&a[1409], f10_9_4);
     store(&a[433], adot10_8);
     store(&a[434], adot10_9);
 }
-/// Task 88 `f_10^10`: 23 operations (estimate).
-pub fn task_88(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 73 `f_10^10`: 14 operations (estimate).
+pub fn task_73(a: &[AtomicU64; ARENA_LEN]) {
     let p10_10 = load(&a[183]);
-    let v9_5 = load(&a[1198]);
-    let w9_5 = load(&a[1210]);
-    let wd9_5 = load(&a[1225]);
-    let e9_5 = load(&a[1231]);
-    let v10_5 = load(&a[1310]);
-    let w10_5 = load(&a[1319]);
-    let e10_0 = load(&a[1331]);
-    let e10_3 = load(&a[1334]);
-    let e10_5 = load(&a[1335]);
-    let f10_1_t1 = load(&a[1336]);
-    let v11_4 = load(&a[1337]);
-    let w11_4 = load(&a[1339]);
-    let f10_1_t11 = load(&a[1348]);
-    let f10_7_t3 = load(&a[1378]);
-    let f10_8_0 = load(&a[1390]);
-    let f10_9_1 = load(&a[1395]);
-    let f10_10_t1 = w9_5 * v11_4 + v9_5 * w10_5 + (v9_5 * w11_4 + w9_5 * v10_5);
-    let f10_10_4 = wd9_5 + 0.5 * (w10_5 * f10_1_t1 + (f10_7_t3 + 2.0 * f10_1_t11));
+    let wd9_5 = load(&a[1238]);
+    let e9_5 = load(&a[1244]);
+    let f9_1_t6 = load(&a[1247]);
+    let w10_5 = load(&a[1329]);
+    let e10_0 = load(&a[1341]);
+    let e10_3 = load(&a[1344]);
+    let e10_5 = load(&a[1345]);
+    let w11_4 = load(&a[1348]);
+    let f10_7_t3 = load(&a[1389]);
+    let f10_8_0 = load(&a[1401]);
+    let f10_9_t1 = load(&a[1405]);
+    let f10_9_1 = load(&a[1407]);
+    let f10_10_0 = f9_1_t6 * w10_5 + f9_1_t6 * w11_4;
+    let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
     let adot10_10 = -(p10_10
-        * (0.5 * (e10_0 * f10_10_t1) + e10_3 * f10_9_1 + e9_5 * f10_10_4
-            + e10_5 * f10_8_0));
-    store(&a[1398], f10_10_t1);
-    store(&a[1399], f10_10_4);
+        * (e10_0 * f10_10_0 + e10_3 * f10_9_1 + e9_5 * f10_10_4 + e10_5 * f10_8_0));
+    store(&a[1410], f10_10_0);
+    store(&a[1411], f10_10_4);
     store(&a[435], adot10_10);
 }
-/// Task 89 `up_11.2`: 26 operations (estimate).
-pub fn task_89(a: &[AtomicU64; ARENA_LEN]) {
-    let qd11 = load(&a[22]);
+/// Task 74 `up_11.2`: 27 operations (estimate).
+pub fn task_74(a: &[AtomicU64; ARENA_LEN]) {
     let qdr11 = load(&a[487]);
-    let v9_5 = load(&a[1198]);
-    let w9_5 = load(&a[1210]);
-    let v10_1 = load(&a[1300]);
-    let v10_0 = load(&a[1303]);
-    let v10_2 = load(&a[1304]);
-    let v10_3 = load(&a[1307]);
-    let w10_1 = load(&a[1311]);
-    let w10_0 = load(&a[1314]);
-    let w10_2 = load(&a[1315]);
-    let w10_3 = load(&a[1316]);
-    let X11_01 = load(&a[1400]);
-    let X11_00 = load(&a[1401]);
-    let v11_t1 = qd11 + v10_2;
-    let v11_0 = v10_0 * X11_00 + v10_1 * X11_01;
-    let v11_t2 = v10_0 * X11_01;
-    let v11_t3 = v10_1 * X11_00;
-    let v11_2 = v11_t3 - v11_t2;
+    let v9_5 = load(&a[1212]);
+    let w9_5 = load(&a[1223]);
+    let v10_1 = load(&a[1310]);
+    let v10_t1 = load(&a[1311]);
+    let v10_t2 = load(&a[1312]);
+    let v10_0 = load(&a[1313]);
+    let v10_3 = load(&a[1317]);
+    let v10_t5 = load(&a[1318]);
+    let v10_t6 = load(&a[1319]);
+    let w10_1 = load(&a[1321]);
+    let w10_0 = load(&a[1324]);
+    let w10_2 = load(&a[1325]);
+    let w10_3 = load(&a[1326]);
+    let X11_01 = load(&a[1412]);
+    let X11_00 = load(&a[1413]);
+    let v11_t1 = load(&a[1414]);
+    let n4535 = load(&a[1415]);
+    let n4536 = load(&a[1416]);
+    let v11_0 = n4535 + n4536;
+    let v11_1 = -v11_t1;
+    let v11_2 = v10_1 * X11_00 - v10_0 * X11_01;
     let v11_3 = v10_3 * X11_00 + v9_5 * X11_01;
-    let v11_t4 = v10_3 * X11_01;
-    let v11_t5 = v9_5 * X11_00;
-    let v11_5 = v11_t5 - v11_t4;
+    let v11_4 = v10_t6 - v10_t5;
+    let v11_5 = v9_5 * X11_00 - v10_3 * X11_01;
     let w11_t1 = qdr11 + w10_2;
     let w11_0 = w10_0 * X11_00 + w10_1 * X11_01;
     let w11_t2 = w10_0 * X11_01;
@@ -4352,27 +4069,28 @@ pub fn task_89(a: &[AtomicU64; ARENA_LEN]) {
     let w11_t4 = w10_3 * X11_01;
     let w11_t5 = w9_5 * X11_00;
     let w11_5 = w11_t5 - w11_t4;
-    store(&a[1402], v11_t1);
-    store(&a[1403], v11_0);
-    store(&a[1404], v11_t2);
-    store(&a[1405], v11_t3);
-    store(&a[1406], v11_2);
-    store(&a[1407], v11_3);
-    store(&a[1408], v11_t4);
-    store(&a[1409], v11_t5);
-    store(&a[1410], v11_5);
-    store(&a[1411], w11_t1);
-    store(&a[1412], w11_0);
-    store(&a[1413], w11_t2);
-    store(&a[1414], w11_t3);
-    store(&a[1415], w11_2);
-    store(&a[1416], w11_3);
-    store(&a[1417], w11_t4);
-    store(&a[1418], w11_t5);
-    store(&a[1419], w11_5);
+    let n4568 = v10_t2 - v10_t1;
+    let n4571 = qdr11 * v10_1;
+    store(&a[1417], v11_0);
+    store(&a[1418], v11_1);
+    store(&a[1419], v11_2);
+    store(&a[1420], v11_3);
+    store(&a[1421], v11_4);
+    store(&a[1422], v11_5);
+    store(&a[1423], w11_t1);
+    store(&a[1424], w11_0);
+    store(&a[1425], w11_t2);
+    store(&a[1426], w11_t3);
+    store(&a[1427], w11_2);
+    store(&a[1428], w11_3);
+    store(&a[1429], w11_t4);
+    store(&a[1430], w11_t5);
+    store(&a[1431], w11_5);
+    store(&a[1432], n4568);
+    store(&a[1433], n4571);
 }
-/// Task 90 `up_12.1`: 36 operations (estimate).
-pub fn task_90(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 75 `up_12.1`: 37 operations (estimate).
+pub fn task_75(a: &[AtomicU64; ARENA_LEN]) {
     let q12 = load(&a[11]);
     let qd12 = load(&a[23]);
     let q_d12 = load(&a[35]);
@@ -4380,68 +4098,63 @@ pub fn task_90(a: &[AtomicU64; ARENA_LEN]) {
     let qdd_d12 = load(&a[59]);
     let lambda12 = load(&a[71]);
     let qddr11 = load(&a[488]);
-    let wd10_2 = load(&a[1326]);
-    let v11_4 = load(&a[1337]);
-    let v11_t1 = load(&a[1402]);
-    let v11_0 = load(&a[1403]);
-    let v11_2 = load(&a[1406]);
-    let v11_3 = load(&a[1407]);
+    let wd10_2 = load(&a[1336]);
+    let v11_t1 = load(&a[1414]);
+    let v11_0 = load(&a[1417]);
+    let v11_2 = load(&a[1419]);
+    let v11_3 = load(&a[1420]);
+    let v11_4 = load(&a[1421]);
     let qdr12 = qd_d12 - lambda12 * (q12 - q_d12);
     let qddr12 = qdd_d12 - lambda12 * (qd12 - qd_d12);
     let wd11_t1 = qddr11 + wd10_2;
-    let X12_01 = q12.sin();
-    let X12_00 = q12.cos();
+    let sincos_q12 = arcgen_controller::spatial::sin_cos(q12);
+    let X12_01 = sincos_q12.0;
+    let X12_00 = sincos_q12.1;
     let v12_2 = qd12 + v11_2;
-    let v12_t1 = v11_0 * X12_00;
-    let v12_t2 = v11_t1 * X12_01;
-    let v12_0 = v12_t1 - v12_t2;
-    let v12_t3 = v11_0 * X12_01 + v11_t1 * X12_00;
+    let v12_0 = v11_0 * X12_00 - v11_t1 * X12_01;
+    let v12_t1 = v11_0 * X12_01 + v11_t1 * X12_00;
+    let v12_1 = -v12_t1;
     let v12_3 = v11_3 * X12_00 + v11_4 * X12_01;
-    let v12_t4 = v11_3 * X12_01;
-    let v12_t5 = v11_4 * X12_00;
-    let v12_4 = v12_t5 - v12_t4;
+    let v12_4 = v11_4 * X12_00 - v11_3 * X12_01;
     store(&a[490], qdr12);
     store(&a[491], qddr12);
-    store(&a[1420], wd11_t1);
-    store(&a[1506], X12_01);
-    store(&a[1507], X12_00);
-    store(&a[1508], v12_2);
-    store(&a[1509], v12_t1);
-    store(&a[1510], v12_t2);
-    store(&a[1511], v12_0);
-    store(&a[1512], v12_t3);
-    store(&a[1513], v12_3);
-    store(&a[1514], v12_t4);
-    store(&a[1515], v12_t5);
-    store(&a[1516], v12_4);
+    store(&a[1434], wd11_t1);
+    store(&a[1522], X12_01);
+    store(&a[1523], X12_00);
+    store(&a[1524], v12_2);
+    store(&a[1525], v12_0);
+    store(&a[1526], v12_t1);
+    store(&a[1527], v12_1);
+    store(&a[1528], v12_3);
+    store(&a[1529], v12_4);
 }
-/// Task 91 `up_11.3`: 26 operations (estimate).
-pub fn task_91(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 76 `up_11.3`: 25 operations (estimate).
+pub fn task_76(a: &[AtomicU64; ARENA_LEN]) {
     let qdr11 = load(&a[487]);
-    let v9_5 = load(&a[1198]);
-    let wd9_5 = load(&a[1225]);
-    let v10_1 = load(&a[1300]);
-    let v10_3 = load(&a[1307]);
-    let wd10_1 = load(&a[1322]);
-    let wd10_0 = load(&a[1325]);
-    let wd10_3 = load(&a[1327]);
-    let f10_1_t1 = load(&a[1336]);
-    let v11_4 = load(&a[1337]);
-    let w11_4 = load(&a[1339]);
-    let X11_01 = load(&a[1400]);
-    let X11_00 = load(&a[1401]);
-    let v11_t1 = load(&a[1402]);
-    let v11_0 = load(&a[1403]);
-    let v11_2 = load(&a[1406]);
-    let v11_3 = load(&a[1407]);
-    let v11_5 = load(&a[1410]);
-    let w11_t1 = load(&a[1411]);
-    let w11_0 = load(&a[1412]);
-    let w11_2 = load(&a[1415]);
-    let w11_3 = load(&a[1416]);
-    let w11_5 = load(&a[1419]);
-    let wd11_t2 = wd10_0 + qdr11 * v10_1;
-    let wd11_t3 = wd10_1 + qdr11 * f10_1_t1;
+    let v9_5 = load(&a[1212]);
+    let wd9_5 = load(&a[1238]);
+    let v10_3 = load(&a[1317]);
+    let wd10_1 = load(&a[1332]);
+    let wd10_0 = load(&a[1335]);
+    let wd10_3 = load(&a[1337]);
+    let w11_4 = load(&a[1348]);
+    let X11_01 = load(&a[1412]);
+    let X11_00 = load(&a[1413]);
+    let v11_t1 = load(&a[1414]);
+    let v11_0 = load(&a[1417]);
+    let v11_2 = load(&a[1419]);
+    let v11_3 = load(&a[1420]);
+    let v11_4 = load(&a[1421]);
+    let v11_5 = load(&a[1422]);
+    let w11_t1 = load(&a[1423]);
+    let w11_0 = load(&a[1424]);
+    let w11_2 = load(&a[1427]);
+    let w11_3 = load(&a[1428]);
+    let w11_5 = load(&a[1431]);
+    let n4568 = load(&a[1432]);
+    let n4571 = load(&a[1433]);
+    let wd11_t2 = wd10_0 + n4571;
+    let wd11_t3 = wd10_1 + qdr11 * n4568;
     let wd11_t4 = wd10_3 + qdr11 * v9_5;
     let wd11_t5 = wd9_5 - qdr11 * v10_3;
     let wd11_0 = X11_00 * wd11_t2 + X11_01 * wd11_t3;
@@ -4458,440 +4171,378 @@ pub fn task_91(a: &[AtomicU64; ARENA_LEN]) {
     let e11_3 = v11_3 - w11_3;
     let e11_4 = v11_4 - w11_4;
     let e11_5 = v11_5 - w11_5;
-    store(&a[1421], wd11_0);
-    store(&a[1422], wd11_t6);
-    store(&a[1423], wd11_t7);
-    store(&a[1424], wd11_2);
-    store(&a[1425], wd11_3);
-    store(&a[1426], wd11_t8);
-    store(&a[1427], wd11_t9);
-    store(&a[1428], wd11_5);
-    store(&a[1429], e11_0);
-    store(&a[1430], e11_1);
-    store(&a[1431], e11_2);
-    store(&a[1432], e11_3);
-    store(&a[1433], e11_4);
-    store(&a[1434], e11_5);
+    store(&a[1435], wd11_0);
+    store(&a[1436], wd11_t6);
+    store(&a[1437], wd11_t7);
+    store(&a[1438], wd11_2);
+    store(&a[1439], wd11_3);
+    store(&a[1440], wd11_t8);
+    store(&a[1441], wd11_t9);
+    store(&a[1442], wd11_5);
+    store(&a[1443], e11_0);
+    store(&a[1444], e11_1);
+    store(&a[1445], e11_2);
+    store(&a[1446], e11_3);
+    store(&a[1447], e11_4);
+    store(&a[1448], e11_5);
 }
-/// Task 92 `fshared_11`: 53 operations (estimate).
-pub fn task_92(a: &[AtomicU64; ARENA_LEN]) {
-    let w10_5 = load(&a[1319]);
-    let v11_4 = load(&a[1337]);
-    let w11_4 = load(&a[1339]);
-    let v11_t1 = load(&a[1402]);
-    let v11_0 = load(&a[1403]);
-    let v11_t2 = load(&a[1404]);
-    let v11_t3 = load(&a[1405]);
-    let v11_2 = load(&a[1406]);
-    let v11_3 = load(&a[1407]);
-    let v11_t4 = load(&a[1408]);
-    let v11_t5 = load(&a[1409]);
-    let v11_5 = load(&a[1410]);
-    let w11_t1 = load(&a[1411]);
-    let w11_0 = load(&a[1412]);
-    let w11_t2 = load(&a[1413]);
-    let w11_t3 = load(&a[1414]);
-    let w11_2 = load(&a[1415]);
-    let w11_t4 = load(&a[1417]);
-    let w11_t5 = load(&a[1418]);
-    let w11_5 = load(&a[1419]);
-    let wd11_2 = load(&a[1424]);
-    let wd11_5 = load(&a[1428]);
-    let e11_1 = load(&a[1430]);
-    let e11_2 = load(&a[1431]);
-    let f11_1_t1 = v11_t2 - v11_t3;
-    let f11_1_t2 = v11_t4 - v11_t5;
-    let f11_1_t3 = w11_t2 - w11_t3;
-    let f11_1_t4 = w11_t4 - w11_t5;
-    let f11_1_t5 = v11_t1 * f11_1_t3;
-    let f11_1_t6 = v11_2 * w11_t1;
-    let f11_1_t7 = v11_0 * w11_2;
-    let f11_1_t8 = v11_2 * w11_0;
-    let f11_1_t9 = f11_1_t7 - f11_1_t8;
-    let f11_1_t10 = v11_0 * w11_t1;
-    let f11_1_t11 = v11_t1 * w11_0;
-    let f11_1_t12 = v11_t1 * f11_1_t4;
-    let f11_1_t13 = w11_4 * v11_2;
-    let f11_1_t14 = f11_1_t13 - f11_1_t12;
-    let f11_1_t15 = v11_4 * f11_1_t3;
-    let f11_1_t16 = v11_0 * w11_5;
-    let f11_1_t17 = v11_3 * w11_2;
-    let f11_1_t18 = v11_5 * w11_0;
-    let f11_1_t19 = f11_1_t7 + f11_1_t8;
-    let f11_1_t20 = f11_1_t10 + f11_1_t11;
-    let adot11_1_t1 = 0.5 * (e11_1 * f11_1_t19);
-    let adot11_1_t2 = 0.5 * (e11_2 * f11_1_t20);
-    let f11_2_t1 = w11_t1 * f11_1_t1;
-    let f11_3_t1 = v11_t1 * w11_2;
-    let f11_4_t1 = v11_t1 * w11_t1;
-    let f11_4_t2 = w11_0 * f11_1_t1 + v11_0 * f11_1_t3;
-    let f11_4_t3 = 2.0 * f11_4_t1;
-    let f11_4_t4 = 2.0 * (v11_0 * w11_0);
-    let f11_5_0 = wd11_2 - f11_1_t11;
-    let f11_6_t1 = w11_2 * f11_1_t1;
-    let f11_6_t2 = v11_2 * f11_1_t3;
-    let f11_7_t1 = v11_0 * f11_1_t4;
-    let f11_7_t2 = w11_0 * f11_1_t2;
-    let f11_7_t5 = 2.0 * f11_1_t17;
-    let f11_7_t7 = 0.5
-        * (w11_4 * v11_0
-            + (w10_5 * v11_0 + 2.0 * (v11_3 * w11_t1) + 2.0 * (v11_4 * w11_0)));
-    let f11_8_t1 = v11_t1 * w11_5;
-    let f11_8_t4 = 2.0 * (v11_5 * w11_t1);
-    let f11_8_0 = wd11_5 + f11_7_t7;
-    store(&a[1435], f11_1_t1);
-    store(&a[1436], f11_1_t2);
-    store(&a[1437], f11_1_t3);
-    store(&a[1438], f11_1_t4);
-    store(&a[1439], f11_1_t5);
-    store(&a[1440], f11_1_t6);
-    store(&a[1441], f11_1_t7);
-    store(&a[1442], f11_1_t8);
-    store(&a[1443], f11_1_t9);
-    store(&a[1444], f11_1_t10);
-    store(&a[1445], f11_1_t11);
-    store(&a[1446], f11_1_t12);
-    store(&a[1447], f11_1_t13);
-    store(&a[1448], f11_1_t14);
-    store(&a[1449], f11_1_t15);
-    store(&a[1450], f11_1_t16);
-    store(&a[1451], f11_1_t17);
-    store(&a[1452], f11_1_t18);
-    store(&a[1453], f11_1_t19);
-    store(&a[1454], f11_1_t20);
-    store(&a[1456], adot11_1_t1);
-    store(&a[1457], adot11_1_t2);
-    store(&a[1458], f11_2_t1);
-    store(&a[1461], f11_3_t1);
-    store(&a[1464], f11_4_t1);
-    store(&a[1465], f11_4_t2);
-    store(&a[1466], f11_4_t3);
-    store(&a[1467], f11_4_t4);
-    store(&a[1472], f11_5_0);
-    store(&a[1474], f11_6_t1);
-    store(&a[1475], f11_6_t2);
-    store(&a[1479], f11_7_t1);
-    store(&a[1480], f11_7_t2);
-    store(&a[1483], f11_7_t5);
-    store(&a[1485], f11_7_t7);
-    store(&a[1489], f11_8_t1);
-    store(&a[1492], f11_8_t4);
-    store(&a[1493], f11_8_0);
+/// Task 77 `fshared_11`: 57 operations (estimate).
+pub fn task_77(a: &[AtomicU64; ARENA_LEN]) {
+    let w10_5 = load(&a[1329]);
+    let w11_4 = load(&a[1348]);
+    let v11_0 = load(&a[1417]);
+    let v11_1 = load(&a[1418]);
+    let v11_2 = load(&a[1419]);
+    let v11_3 = load(&a[1420]);
+    let v11_4 = load(&a[1421]);
+    let v11_5 = load(&a[1422]);
+    let w11_t1 = load(&a[1423]);
+    let w11_0 = load(&a[1424]);
+    let w11_t2 = load(&a[1425]);
+    let w11_t3 = load(&a[1426]);
+    let w11_2 = load(&a[1427]);
+    let w11_t4 = load(&a[1429]);
+    let w11_t5 = load(&a[1430]);
+    let w11_5 = load(&a[1431]);
+    let wd11_2 = load(&a[1438]);
+    let wd11_5 = load(&a[1442]);
+    let e11_1 = load(&a[1444]);
+    let f11_1_t1 = 0.5 * v11_0;
+    let f11_1_t2 = 0.5 * v11_1;
+    let f11_1_t3 = 0.5 * v11_2;
+    let f11_1_t4 = 0.5 * v11_3;
+    let f11_1_t5 = 0.5 * v11_4;
+    let f11_1_t6 = 0.5 * v11_5;
+    let f11_1_t7 = w11_t2 - w11_t3;
+    let f11_1_t8 = w11_t4 - w11_t5;
+    let f11_1_t9 = f11_1_t2 * f11_1_t7;
+    let f11_1_t10 = w11_t1 * f11_1_t3;
+    let f11_1_t11 = w11_2 * f11_1_t1;
+    let f11_1_t12 = w11_0 * f11_1_t3;
+    let f11_1_t13 = w11_t1 * f11_1_t1;
+    let f11_1_t14 = w11_0 * f11_1_t2;
+    let f11_1_t15 = f11_1_t2 * f11_1_t8;
+    let f11_1_t16 = f11_1_t15 + w11_4 * f11_1_t3;
+    let f11_1_t17 = f11_1_t5 * f11_1_t7;
+    let f11_1_t18 = w11_5 * f11_1_t1;
+    let f11_1_t19 = w11_2 * f11_1_t4;
+    let f11_1_1 = f11_1_t11 + f11_1_t12;
+    let adot11_1_t1 = e11_1 * f11_1_1;
+    let f11_3_t1 = w11_2 * f11_1_t2;
+    let f11_4_t1 = w11_t1 * f11_1_t2;
+    let f11_4_t2 = w11_0 * f11_1_t1;
+    let f11_4_t3 = f11_1_t1 * f11_1_t7;
+    let f11_4_t4 = 2.0 * f11_4_t1;
+    let f11_4_t5 = 2.0 * f11_4_t2;
+    let f11_4_t6 = 2.0 * f11_1_t12;
+    let f11_4_t7 = 2.0 * f11_1_t10;
+    let f11_5_t1 = w11_2 * f11_1_t3;
+    let f11_5_0 = wd11_2 + 2.0 * f11_1_t14;
+    let f11_6_t1 = f11_1_t3 * f11_1_t7;
+    let f11_6_t2 = 2.0 * f11_1_t13;
+    let f11_7_t1 = f11_1_t1 * f11_1_t8;
+    let f11_8_1 = w11_2 * f11_1_t6 + f11_1_t6 * f11_1_t7;
+    let f11_7_t2 = w11_4 * f11_1_t1
+        + (w10_5 * f11_1_t1 + 2.0 * (w11_t1 * f11_1_t4) + 2.0 * (w11_0 * f11_1_t5));
+    let f11_7_t3 = 2.0 * f11_1_t19;
+    let f11_7_t4 = 2.0 * (w11_0 * f11_1_t6);
+    let f11_8_t1 = w11_5 * f11_1_t2;
+    let f11_8_t2 = w10_5 * f11_1_t3;
+    let f11_8_t3 = 2.0 * f11_1_t17;
+    let f11_8_t4 = 2.0 * (w11_t1 * f11_1_t6);
+    let f11_8_0 = wd11_5 + f11_7_t2;
+    store(&a[1449], f11_1_t4);
+    store(&a[1450], f11_1_t5);
+    store(&a[1451], f11_1_t6);
+    store(&a[1452], f11_1_t7);
+    store(&a[1453], f11_1_t8);
+    store(&a[1454], f11_1_t9);
+    store(&a[1455], f11_1_t10);
+    store(&a[1456], f11_1_t11);
+    store(&a[1457], f11_1_t12);
+    store(&a[1458], f11_1_t13);
+    store(&a[1459], f11_1_t14);
+    store(&a[1460], f11_1_t15);
+    store(&a[1461], f11_1_t16);
+    store(&a[1462], f11_1_t17);
+    store(&a[1463], f11_1_t18);
+    store(&a[1464], f11_1_t19);
+    store(&a[1465], f11_1_1);
+    store(&a[1468], adot11_1_t1);
+    store(&a[1472], f11_3_t1);
+    store(&a[1475], f11_4_t1);
+    store(&a[1476], f11_4_t2);
+    store(&a[1477], f11_4_t3);
+    store(&a[1478], f11_4_t4);
+    store(&a[1479], f11_4_t5);
+    store(&a[1481], f11_4_t6);
+    store(&a[1482], f11_4_t7);
+    store(&a[1485], f11_5_t1);
+    store(&a[1487], f11_5_0);
+    store(&a[1489], f11_6_t1);
+    store(&a[1491], f11_6_t2);
+    store(&a[1494], f11_7_t1);
+    store(&a[1495], f11_8_1);
+    store(&a[1497], f11_7_t2);
+    store(&a[1498], f11_7_t3);
+    store(&a[1499], f11_7_t4);
+    store(&a[1504], f11_8_t1);
+    store(&a[1505], f11_8_t2);
+    store(&a[1507], f11_8_t3);
+    store(&a[1508], f11_8_t4);
+    store(&a[1509], f11_8_0);
 }
-/// Task 93 `f_11^1..4`: 46 operations (estimate).
-pub fn task_93(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 78 `f_11^1..4`: 43 operations (estimate).
+pub fn task_78(a: &[AtomicU64; ARENA_LEN]) {
     let p11_1 = load(&a[184]);
     let p11_2 = load(&a[185]);
     let p11_3 = load(&a[186]);
     let p11_4 = load(&a[187]);
-    let wd11_t1 = load(&a[1420]);
-    let wd11_0 = load(&a[1421]);
-    let wd11_2 = load(&a[1424]);
-    let e11_0 = load(&a[1429]);
-    let e11_1 = load(&a[1430]);
-    let e11_2 = load(&a[1431]);
-    let f11_1_t5 = load(&a[1439]);
-    let f11_1_t6 = load(&a[1440]);
-    let f11_1_t9 = load(&a[1443]);
-    let f11_1_t10 = load(&a[1444]);
-    let f11_1_t11 = load(&a[1445]);
-    let adot11_1_t1 = load(&a[1456]);
-    let adot11_1_t2 = load(&a[1457]);
-    let f11_2_t1 = load(&a[1458]);
-    let f11_3_t1 = load(&a[1461]);
-    let f11_4_t2 = load(&a[1465]);
-    let f11_4_t3 = load(&a[1466]);
-    let f11_4_t4 = load(&a[1467]);
-    let f11_1_0 = wd11_0 - 0.5 * (f11_1_t5 + f11_1_t6);
-    let adot11_1 = -(p11_1 * (e11_0 * f11_1_0 + adot11_1_t1 + adot11_1_t2));
-    let f11_2_t2 = f11_1_t5 + f11_2_t1;
-    let f11_2_1 = 0.5 * f11_1_t9 - wd11_t1;
-    let adot11_2 = -(p11_2 * (e11_1 * f11_2_1 - 0.5 * (e11_0 * f11_2_t2) - adot11_1_t2));
-    let f11_3_t2 = f11_1_t6 + f11_3_t1;
-    let f11_3_2 = wd11_2 + 0.5 * (f11_1_t10 - f11_1_t11);
-    let adot11_3 = -(p11_3
-        * (-0.5 * (e11_0 * f11_3_t2) - adot11_1_t1 + e11_2 * f11_3_2));
-    let f11_4_t5 = f11_4_t4 - f11_4_t3;
-    let f11_4_0 = 0.5 * (f11_1_t9 + f11_4_t2) - wd11_t1;
-    let f11_4_1 = wd11_0 - 0.5 * (f11_3_t1 + (f11_1_t5 + 2.0 * f11_1_t6));
-    let adot11_4 = -(p11_4
-        * (e11_0 * f11_4_0 + e11_1 * f11_4_1 + 0.5 * (e11_2 * f11_4_t5)));
-    store(&a[1455], f11_1_0);
-    store(&a[1459], f11_2_t2);
-    store(&a[1460], f11_2_1);
-    store(&a[1462], f11_3_t2);
-    store(&a[1463], f11_3_2);
-    store(&a[1468], f11_4_t5);
-    store(&a[1469], f11_4_0);
-    store(&a[1470], f11_4_1);
+    let wd11_t1 = load(&a[1434]);
+    let wd11_0 = load(&a[1435]);
+    let wd11_2 = load(&a[1438]);
+    let e11_0 = load(&a[1443]);
+    let e11_1 = load(&a[1444]);
+    let e11_2 = load(&a[1445]);
+    let f11_1_t9 = load(&a[1454]);
+    let f11_1_t10 = load(&a[1455]);
+    let f11_1_t11 = load(&a[1456]);
+    let f11_1_t12 = load(&a[1457]);
+    let f11_1_t13 = load(&a[1458]);
+    let f11_1_t14 = load(&a[1459]);
+    let adot11_1_t1 = load(&a[1468]);
+    let f11_3_t1 = load(&a[1472]);
+    let f11_4_t3 = load(&a[1477]);
+    let f11_4_t4 = load(&a[1478]);
+    let f11_4_t5 = load(&a[1479]);
+    let f11_4_t6 = load(&a[1481]);
+    let f11_4_t7 = load(&a[1482]);
+    let f11_1_2 = f11_1_t13 - f11_1_t14;
+    let f11_1_0 = wd11_0 + (f11_1_t9 - f11_1_t10);
+    let adot11_1 = -(p11_1 * (e11_0 * f11_1_0 + adot11_1_t1 + e11_2 * f11_1_2));
+    let f11_2_0 = f11_1_t9 + f11_1_t10;
+    let f11_2_2 = f11_1_t14 - f11_1_t13;
+    let f11_2_1 = f11_1_t11 - f11_1_t12 - wd11_t1;
+    let adot11_2 = -(p11_2 * (e11_0 * f11_2_0 + e11_1 * f11_2_1 + e11_2 * f11_2_2));
+    let f11_3_0 = f11_3_t1 - f11_1_t10;
+    let f11_3_2 = wd11_2 + (f11_1_t13 + f11_1_t14);
+    let adot11_3 = -(p11_3 * (e11_0 * f11_3_0 - adot11_1_t1 + e11_2 * f11_3_2));
+    let f11_4_2 = f11_4_t4 + f11_4_t5;
+    let f11_4_0 = f11_4_t3 + (f11_1_t11 - f11_4_t6) - wd11_t1;
+    let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t9 - f11_4_t7));
+    let adot11_4 = -(p11_4 * (e11_0 * f11_4_0 + e11_1 * f11_4_1 + e11_2 * f11_4_2));
+    store(&a[1466], f11_1_2);
+    store(&a[1467], f11_1_0);
+    store(&a[1469], f11_2_0);
+    store(&a[1470], f11_2_2);
+    store(&a[1471], f11_2_1);
+    store(&a[1473], f11_3_0);
+    store(&a[1474], f11_3_2);
+    store(&a[1480], f11_4_2);
+    store(&a[1483], f11_4_0);
+    store(&a[1484], f11_4_1);
     store(&a[436], adot11_1);
     store(&a[437], adot11_2);
     store(&a[438], adot11_3);
     store(&a[439], adot11_4);
 }
-/// Task 94 `f_11^9`: 41 operations (estimate).
-pub fn task_94(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 79 `f_11^8..9`: 53 operations (estimate).
+pub fn task_79(a: &[AtomicU64; ARENA_LEN]) {
+    let p11_8 = load(&a[191]);
     let p11_9 = load(&a[192]);
-    let v10_5 = load(&a[1310]);
-    let w10_5 = load(&a[1319]);
-    let wd10_5 = load(&a[1330]);
-    let v11_2 = load(&a[1406]);
-    let v11_3 = load(&a[1407]);
-    let w11_2 = load(&a[1415]);
-    let w11_3 = load(&a[1416]);
-    let wd11_t1 = load(&a[1420]);
-    let wd11_0 = load(&a[1421]);
-    let wd11_3 = load(&a[1425]);
-    let e11_0 = load(&a[1429]);
-    let e11_1 = load(&a[1430]);
-    let e11_3 = load(&a[1432]);
-    let e11_4 = load(&a[1433]);
-    let e11_5 = load(&a[1434]);
-    let f11_1_t1 = load(&a[1435]);
-    let f11_1_t3 = load(&a[1437]);
-    let f11_1_t5 = load(&a[1439]);
-    let f11_1_t9 = load(&a[1443]);
-    let f11_1_t14 = load(&a[1448]);
-    let f11_1_t15 = load(&a[1449]);
-    let f11_1_t16 = load(&a[1450]);
-    let f11_1_t17 = load(&a[1451]);
-    let f11_1_t18 = load(&a[1452]);
-    let f11_3_t1 = load(&a[1461]);
-    let f11_4_t1 = load(&a[1464]);
-    let f11_4_t2 = load(&a[1465]);
-    let f11_4_t4 = load(&a[1467]);
-    let f11_7_t1 = load(&a[1479]);
-    let f11_7_t2 = load(&a[1480]);
-    let f11_8_t1 = load(&a[1489]);
-    let f11_8_t4 = load(&a[1492]);
-    let f11_9_t1 = -2.0 * f11_4_t1 - f11_4_t4;
+    let wd10_5 = load(&a[1340]);
+    let w11_2 = load(&a[1427]);
+    let wd11_t1 = load(&a[1434]);
+    let wd11_0 = load(&a[1435]);
+    let wd11_t6 = load(&a[1436]);
+    let wd11_t7 = load(&a[1437]);
+    let wd11_3 = load(&a[1439]);
+    let e11_0 = load(&a[1443]);
+    let e11_1 = load(&a[1444]);
+    let e11_2 = load(&a[1445]);
+    let e11_3 = load(&a[1446]);
+    let e11_4 = load(&a[1447]);
+    let e11_5 = load(&a[1448]);
+    let f11_1_t4 = load(&a[1449]);
+    let f11_1_t5 = load(&a[1450]);
+    let f11_1_t7 = load(&a[1452]);
+    let f11_1_t9 = load(&a[1454]);
+    let f11_1_t11 = load(&a[1456]);
+    let f11_1_t16 = load(&a[1461]);
+    let f11_1_t17 = load(&a[1462]);
+    let f11_1_t18 = load(&a[1463]);
+    let f11_1_t19 = load(&a[1464]);
+    let f11_3_t1 = load(&a[1472]);
+    let f11_4_t2 = load(&a[1476]);
+    let f11_4_t3 = load(&a[1477]);
+    let f11_4_t4 = load(&a[1478]);
+    let f11_4_t5 = load(&a[1479]);
+    let f11_4_t7 = load(&a[1482]);
+    let f11_5_t1 = load(&a[1485]);
+    let f11_6_t1 = load(&a[1489]);
+    let f11_6_t2 = load(&a[1491]);
+    let f11_7_t1 = load(&a[1494]);
+    let f11_8_1 = load(&a[1495]);
+    let f11_7_t4 = load(&a[1499]);
+    let f11_8_t1 = load(&a[1504]);
+    let f11_8_t2 = load(&a[1505]);
+    let f11_8_t3 = load(&a[1507]);
+    let f11_8_t4 = load(&a[1508]);
+    let f11_8_0 = load(&a[1509]);
+    let f11_8_4 = f11_6_t1 + (-2.0 * f11_4_t2 - f11_5_t1);
+    let f11_8_2 = f11_8_t4 - (f11_1_t16 + f11_8_t3) - f11_8_t1 - f11_8_t2 - wd11_3;
+    let f11_8_3 = wd11_t6 - wd11_t7 - f11_6_t2;
+    let f11_8_5 = wd11_0 - f11_4_t7;
+    let adot11_8 = -(p11_8
+        * (e11_0 * f11_8_0 + e11_1 * f11_8_1 + e11_2 * f11_8_2 + e11_3 * f11_8_3
+            + e11_4 * f11_8_4 + e11_5 * f11_8_5));
+    let f11_9_5 = f11_4_t4 - f11_4_t5;
     let f11_9_0 = wd10_5
-        + 0.5
-            * (w11_3 * f11_1_t1 - f11_7_t2 + (v11_3 * f11_1_t3 - f11_7_t1)
-                + (f11_1_t18 - (f11_1_t16 - v11_2 * w11_3 + f11_1_t17)));
+        + (f11_1_t4 * f11_1_t7 + (f11_7_t4 - (f11_1_t18 + f11_1_t19) - f11_7_t1));
     let f11_9_1 = wd11_3
-        + 0.5
-            * (v10_5 * w11_2
-                + (w10_5 * v11_2 + (f11_1_t14 + f11_1_t15 - f11_8_t4 - f11_8_t1)));
-    let f11_9_3 = 0.5 * (f11_1_t9 - f11_4_t2) - wd11_t1;
-    let f11_9_4 = 0.5 * (f11_1_t5 - f11_3_t1) - wd11_0;
+        + (f11_8_t2 + (f11_8_t1 + (f11_1_t16 + f11_1_t17 - f11_8_t4))
+            - w11_2 * f11_1_t5);
+    let f11_9_3 = f11_1_t11 - f11_4_t3 - wd11_t1;
+    let f11_9_4 = f11_3_t1 - f11_1_t9 - wd11_0;
     let adot11_9 = -(p11_9
         * (e11_0 * f11_9_0 + e11_1 * f11_9_1 + e11_3 * f11_9_3 + e11_4 * f11_9_4
-            + 0.5 * (e11_5 * f11_9_t1)));
-    store(&a[1497], f11_9_t1);
-    store(&a[1498], f11_9_0);
-    store(&a[1499], f11_9_1);
-    store(&a[1500], f11_9_3);
-    store(&a[1501], f11_9_4);
+            + e11_5 * f11_9_5));
+    store(&a[1506], f11_8_4);
+    store(&a[1510], f11_8_2);
+    store(&a[1511], f11_8_3);
+    store(&a[1512], f11_8_5);
+    store(&a[1513], f11_9_5);
+    store(&a[1514], f11_9_0);
+    store(&a[1515], f11_9_1);
+    store(&a[1516], f11_9_3);
+    store(&a[1517], f11_9_4);
+    store(&a[443], adot11_8);
     store(&a[444], adot11_9);
 }
-/// Task 95 `f_11^5..6`: 26 operations (estimate).
-pub fn task_95(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 80 `f_11^5..7`: 46 operations (estimate).
+pub fn task_80(a: &[AtomicU64; ARENA_LEN]) {
     let p11_5 = load(&a[188]);
     let p11_6 = load(&a[189]);
-    let v11_2 = load(&a[1406]);
-    let w11_2 = load(&a[1415]);
-    let wd11_t1 = load(&a[1420]);
-    let wd11_0 = load(&a[1421]);
-    let wd11_2 = load(&a[1424]);
-    let e11_0 = load(&a[1429]);
-    let e11_1 = load(&a[1430]);
-    let e11_2 = load(&a[1431]);
-    let f11_1_t5 = load(&a[1439]);
-    let f11_1_t7 = load(&a[1441]);
-    let f11_1_t10 = load(&a[1444]);
-    let f11_3_t1 = load(&a[1461]);
-    let f11_4_t3 = load(&a[1466]);
-    let f11_4_t4 = load(&a[1467]);
-    let f11_5_0 = load(&a[1472]);
-    let f11_6_t1 = load(&a[1474]);
-    let f11_6_t2 = load(&a[1475]);
-    let f11_5_t1 = 2.0 * (v11_2 * w11_2) - f11_4_t4;
-    let f11_5_2 = wd11_0 + 0.5 * (f11_3_t1 - f11_1_t5);
-    let adot11_5 = -(p11_5
-        * (e11_0 * f11_5_0 + 0.5 * (e11_1 * f11_5_t1) + e11_2 * f11_5_2));
-    let f11_6_t3 = f11_6_t2 + (f11_4_t3 + f11_6_t1);
-    let f11_6_1 = wd11_2 + f11_1_t10;
-    let f11_6_2 = f11_1_t7 - wd11_t1;
-    let adot11_6 = -(p11_6
-        * (0.5 * (e11_0 * f11_6_t3) + e11_1 * f11_6_1 + e11_2 * f11_6_2));
-    store(&a[1471], f11_5_t1);
-    store(&a[1473], f11_5_2);
-    store(&a[1476], f11_6_t3);
-    store(&a[1477], f11_6_1);
-    store(&a[1478], f11_6_2);
+    let p11_7 = load(&a[190]);
+    let wd11_4 = load(&a[1391]);
+    let wd11_t1 = load(&a[1434]);
+    let wd11_0 = load(&a[1435]);
+    let wd11_2 = load(&a[1438]);
+    let wd11_t8 = load(&a[1440]);
+    let wd11_t9 = load(&a[1441]);
+    let e11_0 = load(&a[1443]);
+    let e11_1 = load(&a[1444]);
+    let e11_2 = load(&a[1445]);
+    let e11_3 = load(&a[1446]);
+    let e11_4 = load(&a[1447]);
+    let e11_5 = load(&a[1448]);
+    let f11_1_t9 = load(&a[1454]);
+    let f11_1_t11 = load(&a[1456]);
+    let f11_1_t18 = load(&a[1463]);
+    let f11_3_t1 = load(&a[1472]);
+    let f11_4_t1 = load(&a[1475]);
+    let f11_4_t4 = load(&a[1478]);
+    let f11_4_t5 = load(&a[1479]);
+    let f11_4_t6 = load(&a[1481]);
+    let f11_5_t1 = load(&a[1485]);
+    let f11_5_0 = load(&a[1487]);
+    let f11_6_t1 = load(&a[1489]);
+    let f11_6_t2 = load(&a[1491]);
+    let f11_7_t1 = load(&a[1494]);
+    let f11_8_1 = load(&a[1495]);
+    let f11_7_t2 = load(&a[1497]);
+    let f11_7_t3 = load(&a[1498]);
+    let f11_7_t4 = load(&a[1499]);
+    let f11_5_1 = 2.0 * f11_5_t1 - f11_4_t5;
+    let f11_5_2 = wd11_0 + (f11_1_t9 - f11_3_t1);
+    let adot11_5 = -(p11_5 * (e11_0 * f11_5_0 + e11_1 * f11_5_1 + e11_2 * f11_5_2));
+    let f11_6_0 = f11_6_t1 + (-2.0 * f11_4_t1 - f11_5_t1);
+    let f11_6_1 = wd11_2 + f11_6_t2;
+    let f11_6_2 = 2.0 * f11_1_t11 - wd11_t1;
+    let adot11_6 = -(p11_6 * (e11_0 * f11_6_0 + e11_1 * f11_6_1 + e11_2 * f11_6_2));
+    let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
+    let f11_7_t5 = wd11_t8 - wd11_t9;
+    let f11_7_1 = f11_7_t5 - f11_7_t2;
+    let f11_7_2 = wd11_4 + (f11_7_t1 + (f11_1_t18 + f11_7_t3 - f11_7_t4));
+    let f11_7_5 = wd11_t1 + f11_4_t6;
+    let adot11_7 = -(p11_7
+        * (e11_1 * f11_7_1 - e11_0 * f11_8_1 + e11_2 * f11_7_2 + e11_3 * f11_7_3
+            + e11_4 * f11_5_0 + e11_5 * f11_7_5));
+    store(&a[1486], f11_5_1);
+    store(&a[1488], f11_5_2);
+    store(&a[1490], f11_6_0);
+    store(&a[1492], f11_6_1);
+    store(&a[1493], f11_6_2);
+    store(&a[1496], f11_7_3);
+    store(&a[1500], f11_7_t5);
+    store(&a[1501], f11_7_1);
+    store(&a[1502], f11_7_2);
+    store(&a[1503], f11_7_5);
     store(&a[440], adot11_5);
     store(&a[441], adot11_6);
-}
-/// Task 96 `f_11^7`: 33 operations (estimate).
-pub fn task_96(a: &[AtomicU64; ARENA_LEN]) {
-    let p11_7 = load(&a[190]);
-    let wd11_4 = load(&a[1380]);
-    let v11_2 = load(&a[1406]);
-    let w11_2 = load(&a[1415]);
-    let wd11_t1 = load(&a[1420]);
-    let wd11_t8 = load(&a[1426]);
-    let wd11_t9 = load(&a[1427]);
-    let e11_0 = load(&a[1429]);
-    let e11_1 = load(&a[1430]);
-    let e11_2 = load(&a[1431]);
-    let e11_3 = load(&a[1432]);
-    let e11_4 = load(&a[1433]);
-    let e11_5 = load(&a[1434]);
-    let f11_1_t1 = load(&a[1435]);
-    let f11_1_t2 = load(&a[1436]);
-    let f11_1_t3 = load(&a[1437]);
-    let f11_1_t4 = load(&a[1438]);
-    let f11_1_t8 = load(&a[1442]);
-    let f11_1_t16 = load(&a[1450]);
-    let f11_1_t18 = load(&a[1452]);
-    let f11_4_t3 = load(&a[1466]);
-    let f11_5_0 = load(&a[1472]);
-    let f11_6_t1 = load(&a[1474]);
-    let f11_6_t2 = load(&a[1475]);
-    let f11_7_t1 = load(&a[1479]);
-    let f11_7_t2 = load(&a[1480]);
-    let f11_7_t5 = load(&a[1483]);
-    let f11_7_t7 = load(&a[1485]);
-    let f11_7_t3 = v11_2 * f11_1_t4
-        + (f11_1_t2 * f11_1_t3 + (f11_1_t1 * f11_1_t4 + w11_2 * f11_1_t2));
-    let f11_7_t4 = f11_6_t2 + (f11_6_t1 - f11_4_t3);
-    let f11_7_t6 = wd11_t8 - wd11_t9;
-    let f11_7_1 = f11_7_t6 - f11_7_t7;
-    let f11_7_2 = wd11_4
-        + 0.5 * (f11_7_t2 + (f11_7_t1 + (f11_1_t16 + f11_7_t5 - f11_1_t18)));
-    let f11_7_5 = wd11_t1 + f11_1_t8;
-    let adot11_7 = -(p11_7
-        * (0.5 * (e11_0 * f11_7_t3) + e11_1 * f11_7_1 + e11_2 * f11_7_2
-            + 0.5 * (e11_3 * f11_7_t4) + e11_4 * f11_5_0 + e11_5 * f11_7_5));
-    store(&a[1481], f11_7_t3);
-    store(&a[1482], f11_7_t4);
-    store(&a[1484], f11_7_t6);
-    store(&a[1486], f11_7_1);
-    store(&a[1487], f11_7_2);
-    store(&a[1488], f11_7_5);
     store(&a[442], adot11_7);
 }
-/// Task 97 `f_11^8`: 39 operations (estimate).
-pub fn task_97(a: &[AtomicU64; ARENA_LEN]) {
-    let p11_8 = load(&a[191]);
-    let v10_5 = load(&a[1310]);
-    let w10_5 = load(&a[1319]);
-    let v11_2 = load(&a[1406]);
-    let v11_5 = load(&a[1410]);
-    let w11_2 = load(&a[1415]);
-    let w11_5 = load(&a[1419]);
-    let wd11_0 = load(&a[1421]);
-    let wd11_t6 = load(&a[1422]);
-    let wd11_t7 = load(&a[1423]);
-    let wd11_3 = load(&a[1425]);
-    let e11_0 = load(&a[1429]);
-    let e11_1 = load(&a[1430]);
-    let e11_2 = load(&a[1431]);
-    let e11_3 = load(&a[1432]);
-    let e11_4 = load(&a[1433]);
-    let e11_5 = load(&a[1434]);
-    let f11_1_t1 = load(&a[1435]);
-    let f11_1_t3 = load(&a[1437]);
-    let f11_1_t6 = load(&a[1440]);
-    let f11_1_t10 = load(&a[1444]);
-    let f11_1_t12 = load(&a[1446]);
-    let f11_1_t13 = load(&a[1447]);
-    let f11_1_t15 = load(&a[1449]);
-    let f11_2_t1 = load(&a[1458]);
-    let f11_4_t4 = load(&a[1467]);
-    let f11_6_t1 = load(&a[1474]);
-    let f11_6_t2 = load(&a[1475]);
-    let f11_8_t1 = load(&a[1489]);
-    let f11_8_t4 = load(&a[1492]);
-    let f11_8_0 = load(&a[1493]);
-    let f11_8_t2 = w11_5 * f11_1_t1
-        + (v11_5 * w11_2 + (v11_2 * w11_5 + v11_5 * f11_1_t3));
-    let f11_8_t3 = f11_6_t2 + (f11_6_t1 - f11_4_t4);
-    let f11_8_2 = 0.5
-        * (w10_5 * f11_1_t1
-            + (v10_5 * f11_1_t3
-                + (f11_8_t1 + (f11_1_t12 - f11_1_t13 - f11_1_t15 + f11_8_t4)))) - wd11_3;
-    let f11_8_3 = wd11_t6 - wd11_t7 - f11_1_t10;
-    let f11_8_5 = wd11_0 + 0.5 * (f11_2_t1 - f11_1_t6);
-    let adot11_8 = -(p11_8
-        * (e11_0 * f11_8_0 + 0.5 * (e11_1 * f11_8_t2) + e11_2 * f11_8_2 + e11_3 * f11_8_3
-            + 0.5 * (e11_4 * f11_8_t3) + e11_5 * f11_8_5));
-    store(&a[1490], f11_8_t2);
-    store(&a[1491], f11_8_t3);
-    store(&a[1494], f11_8_2);
-    store(&a[1495], f11_8_3);
-    store(&a[1496], f11_8_5);
-    store(&a[443], adot11_8);
-}
-/// Task 98 `f_11^10`: 39 operations (estimate).
-pub fn task_98(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 81 `f_11^10`: 23 operations (estimate).
+pub fn task_81(a: &[AtomicU64; ARENA_LEN]) {
     let p11_10 = load(&a[193]);
-    let v10_5 = load(&a[1310]);
-    let w10_5 = load(&a[1319]);
-    let v11_4 = load(&a[1337]);
-    let w11_4 = load(&a[1339]);
-    let wd11_4 = load(&a[1380]);
-    let v11_3 = load(&a[1407]);
-    let v11_5 = load(&a[1410]);
-    let w11_3 = load(&a[1416]);
-    let w11_5 = load(&a[1419]);
-    let wd11_3 = load(&a[1425]);
-    let e11_0 = load(&a[1429]);
-    let e11_2 = load(&a[1431]);
-    let e11_3 = load(&a[1432]);
-    let e11_4 = load(&a[1433]);
-    let e11_5 = load(&a[1434]);
-    let f11_1_t1 = load(&a[1435]);
-    let f11_1_t2 = load(&a[1436]);
-    let f11_1_t4 = load(&a[1438]);
-    let f11_1_t14 = load(&a[1448]);
-    let f11_1_t15 = load(&a[1449]);
-    let f11_1_t18 = load(&a[1452]);
-    let f11_7_t5 = load(&a[1483]);
-    let f11_8_t1 = load(&a[1489]);
-    let f11_8_t4 = load(&a[1492]);
-    let f11_8_0 = load(&a[1493]);
-    let f11_10_t1 = w11_4 * f11_1_t2 + v11_4 * w11_5
-        + (v11_4 * f11_1_t4 + w11_4 * v11_5);
-    let f11_10_t2 = v10_5 * w11_3 + w11_4 * v11_3 + (w10_5 * v11_3 + v11_4 * w11_3);
-    let f11_10_3 = wd11_3
-        + 0.5 * (w11_4 * f11_1_t1 + (f11_1_t14 + 2.0 * f11_1_t15 - f11_8_t4 - f11_8_t1));
-    let f11_10_4 = wd11_4 + 0.5 * (f11_7_t5 - 2.0 * f11_1_t18);
+    let w10_5 = load(&a[1329]);
+    let w11_4 = load(&a[1348]);
+    let wd11_4 = load(&a[1391]);
+    let w11_5 = load(&a[1431]);
+    let wd11_3 = load(&a[1439]);
+    let e11_0 = load(&a[1443]);
+    let e11_2 = load(&a[1445]);
+    let e11_3 = load(&a[1446]);
+    let e11_4 = load(&a[1447]);
+    let e11_5 = load(&a[1448]);
+    let f11_1_t4 = load(&a[1449]);
+    let f11_1_t5 = load(&a[1450]);
+    let f11_1_t8 = load(&a[1453]);
+    let f11_1_t15 = load(&a[1460]);
+    let f11_7_t3 = load(&a[1498]);
+    let f11_7_t4 = load(&a[1499]);
+    let f11_8_t1 = load(&a[1504]);
+    let f11_8_t3 = load(&a[1507]);
+    let f11_8_t4 = load(&a[1508]);
+    let f11_8_0 = load(&a[1509]);
+    let f11_10_0 = w11_5 * f11_1_t5 + f11_1_t5 * f11_1_t8;
+    let f11_10_2 = w11_4 * f11_1_t4 + w10_5 * f11_1_t4;
+    let f11_10_3 = wd11_3 + (f11_8_t1 + (f11_1_t15 + f11_8_t3 - f11_8_t4));
+    let f11_10_4 = wd11_4 + (f11_7_t3 - f11_7_t4);
     let adot11_10 = -(p11_10
-        * (0.5 * (e11_0 * f11_10_t1) + 0.5 * (e11_2 * f11_10_t2) + e11_3 * f11_10_3
-            + e11_4 * f11_10_4 + e11_5 * f11_8_0));
-    store(&a[1502], f11_10_t1);
-    store(&a[1503], f11_10_t2);
-    store(&a[1504], f11_10_3);
-    store(&a[1505], f11_10_4);
+        * (e11_0 * f11_10_0 + e11_2 * f11_10_2 + e11_3 * f11_10_3 + e11_4 * f11_10_4
+            + e11_5 * f11_8_0));
+    store(&a[1518], f11_10_0);
+    store(&a[1519], f11_10_2);
+    store(&a[1520], f11_10_3);
+    store(&a[1521], f11_10_4);
     store(&a[445], adot11_10);
 }
-/// Task 99 `up_12.2`: 36 operations (estimate).
-pub fn task_99(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 82 `up_12.2`: 36 operations (estimate).
+pub fn task_82(a: &[AtomicU64; ARENA_LEN]) {
     let qdr12 = load(&a[490]);
     let qddr12 = load(&a[491]);
-    let v11_4 = load(&a[1337]);
-    let w11_4 = load(&a[1339]);
-    let wd11_4 = load(&a[1380]);
-    let v11_t1 = load(&a[1402]);
-    let v11_0 = load(&a[1403]);
-    let v11_3 = load(&a[1407]);
-    let w11_t1 = load(&a[1411]);
-    let w11_0 = load(&a[1412]);
-    let w11_2 = load(&a[1415]);
-    let w11_3 = load(&a[1416]);
-    let wd11_t1 = load(&a[1420]);
-    let wd11_0 = load(&a[1421]);
-    let wd11_2 = load(&a[1424]);
-    let wd11_3 = load(&a[1425]);
-    let X12_01 = load(&a[1506]);
-    let X12_00 = load(&a[1507]);
-    let v12_2 = load(&a[1508]);
-    let v12_0 = load(&a[1511]);
-    let v12_t3 = load(&a[1512]);
-    let v12_3 = load(&a[1513]);
-    let v12_4 = load(&a[1516]);
+    let w11_4 = load(&a[1348]);
+    let wd11_4 = load(&a[1391]);
+    let v11_t1 = load(&a[1414]);
+    let v11_0 = load(&a[1417]);
+    let v11_3 = load(&a[1420]);
+    let v11_4 = load(&a[1421]);
+    let w11_t1 = load(&a[1423]);
+    let w11_0 = load(&a[1424]);
+    let w11_2 = load(&a[1427]);
+    let w11_3 = load(&a[1428]);
+    let wd11_t1 = load(&a[1434]);
+    let wd11_0 = load(&a[1435]);
+    let wd11_2 = load(&a[1438]);
+    let wd11_3 = load(&a[1439]);
+    let X12_01 = load(&a[1522]);
+    let X12_00 = load(&a[1523]);
+    let v12_2 = load(&a[1524]);
+    let v12_0 = load(&a[1525]);
+    let v12_t1 = load(&a[1526]);
+    let v12_3 = load(&a[1528]);
+    let v12_4 = load(&a[1529]);
     let w12_2 = qdr12 + w11_2;
     let w12_t1 = w11_0 * X12_00;
     let w12_t2 = w11_t1 * X12_01;
@@ -4914,371 +4565,273 @@ pub fn task_99(a: &[AtomicU64; ARENA_LEN]) {
     let wd12_t9 = X12_00 * wd12_t4;
     let wd12_4 = wd12_t9 - wd12_t8;
     let e12_0 = v12_0 - w12_0;
-    let e12_1 = w12_t3 - v12_t3;
+    let e12_1 = w12_t3 - v12_t1;
     let e12_2 = v12_2 - w12_2;
     let e12_3 = v12_3 - w12_3;
     let e12_4 = v12_4 - w12_4;
-    store(&a[1517], w12_2);
-    store(&a[1518], w12_t1);
-    store(&a[1519], w12_t2);
-    store(&a[1520], w12_0);
-    store(&a[1521], w12_t3);
-    store(&a[1522], w12_3);
-    store(&a[1523], w12_t4);
-    store(&a[1524], w12_t5);
-    store(&a[1525], w12_4);
-    store(&a[1526], wd12_2);
-    store(&a[1527], wd12_t1);
-    store(&a[1528], wd12_t2);
-    store(&a[1529], wd12_t5);
-    store(&a[1530], wd12_t6);
-    store(&a[1531], wd12_0);
-    store(&a[1533], wd12_3);
-    store(&a[1534], wd12_t8);
-    store(&a[1535], wd12_t9);
-    store(&a[1536], wd12_4);
-    store(&a[1537], e12_0);
-    store(&a[1538], e12_1);
-    store(&a[1539], e12_2);
-    store(&a[1540], e12_3);
-    store(&a[1541], e12_4);
+    store(&a[1530], w12_2);
+    store(&a[1531], w12_t1);
+    store(&a[1532], w12_t2);
+    store(&a[1533], w12_0);
+    store(&a[1534], w12_t3);
+    store(&a[1535], w12_t4);
+    store(&a[1536], w12_t5);
+    store(&a[1537], w12_4);
+    store(&a[1538], wd12_2);
+    store(&a[1539], wd12_t1);
+    store(&a[1540], wd12_t2);
+    store(&a[1541], wd12_t5);
+    store(&a[1542], wd12_t6);
+    store(&a[1543], wd12_0);
+    store(&a[1545], wd12_3);
+    store(&a[1546], wd12_t8);
+    store(&a[1547], wd12_t9);
+    store(&a[1548], wd12_4);
+    store(&a[1549], e12_0);
+    store(&a[1550], e12_1);
+    store(&a[1551], e12_2);
+    store(&a[1552], e12_3);
+    store(&a[1553], e12_4);
 }
-/// Task 100 `fshared_12.1`: 32 operations (estimate).
-pub fn task_100(a: &[AtomicU64; ARENA_LEN]) {
-    let v11_5 = load(&a[1410]);
-    let w11_5 = load(&a[1419]);
-    let f11_1_t4 = load(&a[1438]);
-    let X12_01 = load(&a[1506]);
-    let X12_00 = load(&a[1507]);
-    let v12_2 = load(&a[1508]);
-    let v12_t1 = load(&a[1509]);
-    let v12_t2 = load(&a[1510]);
-    let v12_0 = load(&a[1511]);
-    let v12_t3 = load(&a[1512]);
-    let v12_3 = load(&a[1513]);
-    let v12_t4 = load(&a[1514]);
-    let v12_t5 = load(&a[1515]);
-    let v12_4 = load(&a[1516]);
-    let w12_2 = load(&a[1517]);
-    let w12_t1 = load(&a[1518]);
-    let w12_t2 = load(&a[1519]);
-    let w12_0 = load(&a[1520]);
-    let w12_t3 = load(&a[1521]);
-    let w12_t4 = load(&a[1523]);
-    let w12_t5 = load(&a[1524]);
-    let w12_4 = load(&a[1525]);
-    let wd12_t1 = load(&a[1527]);
-    let wd12_t2 = load(&a[1528]);
-    let e12_0 = load(&a[1537]);
-    let e12_2 = load(&a[1539]);
+/// Task 83 `fshared_12.1`: 29 operations (estimate).
+pub fn task_83(a: &[AtomicU64; ARENA_LEN]) {
+    let w11_5 = load(&a[1431]);
+    let f11_1_t6 = load(&a[1451]);
+    let f11_1_t8 = load(&a[1453]);
+    let X12_01 = load(&a[1522]);
+    let X12_00 = load(&a[1523]);
+    let v12_2 = load(&a[1524]);
+    let v12_0 = load(&a[1525]);
+    let v12_1 = load(&a[1527]);
+    let v12_3 = load(&a[1528]);
+    let v12_4 = load(&a[1529]);
+    let w12_2 = load(&a[1530]);
+    let w12_t1 = load(&a[1531]);
+    let w12_t2 = load(&a[1532]);
+    let w12_0 = load(&a[1533]);
+    let w12_t3 = load(&a[1534]);
+    let w12_t4 = load(&a[1535]);
+    let w12_t5 = load(&a[1536]);
+    let w12_4 = load(&a[1537]);
+    let wd12_t1 = load(&a[1539]);
+    let wd12_t2 = load(&a[1540]);
     let wd12_t7 = X12_01 * wd12_t1 + X12_00 * wd12_t2;
-    let f12_1_t1 = v12_t2 - v12_t1;
-    let f12_1_t2 = v12_t4 - v12_t5;
-    let f12_1_t3 = w12_t2 - w12_t1;
-    let f12_1_t4 = w12_t4 - w12_t5;
-    let f12_1_t5 = v12_t3 * w12_2;
-    let f12_1_t6 = v12_2 * w12_t3;
-    let f12_1_t7 = v12_0 * w12_2;
-    let f12_1_t8 = v12_2 * f12_1_t3;
-    let f12_1_t9 = v12_0 * w12_t3;
-    let f12_1_t10 = v12_t3 * w12_0;
-    let f12_1_t11 = f12_1_t9 - f12_1_t10;
-    let f12_1_t12 = f11_1_t4 * v12_t3;
-    let f12_1_t13 = v12_2 * w12_4;
-    let f12_1_t14 = v12_4 * w12_2;
-    let n5556 = v11_5 * w12_t3;
-    let n5559 = w11_5 * v12_0;
-    let n5563 = v12_3 * w12_2;
-    let f12_1_t15 = v11_5 * f12_1_t3;
-    let n5567 = v12_0 * f12_1_t4;
-    let n5571 = v12_3 * w12_t3;
-    let f12_1_t16 = v12_4 * w12_0;
-    let f12_1_t17 = v12_2 * w12_0;
-    let f12_1_t19 = f12_1_t9 + f12_1_t10;
-    let adot12_1_t1 = 0.5 * (e12_2 * f12_1_t19);
-    let f12_2_t1 = f12_1_t5 + f12_1_t6;
-    let adot12_2_t1 = 0.5 * (e12_0 * f12_2_t1);
-    let f12_3_t1 = w12_2 * f12_1_t1;
-    store(&a[1532], wd12_t7);
-    store(&a[1542], f12_1_t1);
-    store(&a[1543], f12_1_t2);
-    store(&a[1544], f12_1_t3);
-    store(&a[1545], f12_1_t4);
-    store(&a[1546], f12_1_t5);
-    store(&a[1547], f12_1_t6);
-    store(&a[1548], f12_1_t7);
-    store(&a[1549], f12_1_t8);
-    store(&a[1550], f12_1_t9);
-    store(&a[1551], f12_1_t10);
-    store(&a[1552], f12_1_t11);
-    store(&a[1553], f12_1_t12);
-    store(&a[1554], f12_1_t13);
-    store(&a[1555], f12_1_t14);
-    store(&a[1556], n5556);
-    store(&a[1557], n5559);
-    store(&a[1558], n5563);
-    store(&a[1559], f12_1_t15);
-    store(&a[1560], n5567);
-    store(&a[1561], n5571);
-    store(&a[1562], f12_1_t16);
-    store(&a[1563], f12_1_t17);
-    store(&a[1565], f12_1_t19);
-    store(&a[1567], adot12_1_t1);
-    store(&a[1568], f12_2_t1);
-    store(&a[1570], adot12_2_t1);
-    store(&a[1571], f12_3_t1);
+    let f12_1_t1 = 0.5 * v12_0;
+    let f12_1_t2 = 0.5 * v12_1;
+    let f12_1_t3 = 0.5 * v12_2;
+    let f12_1_t4 = 0.5 * v12_3;
+    let f12_1_t5 = 0.5 * v12_4;
+    let f12_1_t6 = w12_t2 - w12_t1;
+    let f12_1_t7 = w12_t4 - w12_t5;
+    let f12_1_t8 = w12_2 * f12_1_t2;
+    let f12_1_t9 = w12_t3 * f12_1_t3;
+    let f12_1_t10 = w12_2 * f12_1_t1;
+    let f12_1_t11 = f12_1_t3 * f12_1_t6;
+    let f12_1_t12 = w12_t3 * f12_1_t1;
+    let f12_1_t13 = w12_0 * f12_1_t2;
+    let f12_1_t14 = f11_1_t8 * f12_1_t2;
+    let f12_1_t15 = f12_1_t14 + w12_4 * f12_1_t3;
+    let n5087 = w12_2 * f12_1_t5;
+    let n5090 = f11_1_t6 * w12_t3;
+    let n5093 = w11_5 * f12_1_t1;
+    let n5097 = w12_2 * f12_1_t4;
+    let f12_1_t16 = f11_1_t6 * f12_1_t6;
+    let n5101 = f12_1_t1 * f12_1_t7;
+    let n5104 = w12_t3 * f12_1_t4;
+    let f12_1_t17 = w12_0 * f12_1_t5;
+    let f12_1_t18 = w12_0 * f12_1_t3;
+    let f12_4_t1 = w12_t3 * f12_1_t2;
+    store(&a[1544], wd12_t7);
+    store(&a[1554], f12_1_t1);
+    store(&a[1555], f12_1_t2);
+    store(&a[1556], f12_1_t3);
+    store(&a[1557], f12_1_t4);
+    store(&a[1558], f12_1_t5);
+    store(&a[1559], f12_1_t6);
+    store(&a[1560], f12_1_t7);
+    store(&a[1561], f12_1_t8);
+    store(&a[1562], f12_1_t9);
+    store(&a[1563], f12_1_t10);
+    store(&a[1564], f12_1_t11);
+    store(&a[1565], f12_1_t12);
+    store(&a[1566], f12_1_t13);
+    store(&a[1567], f12_1_t14);
+    store(&a[1568], f12_1_t15);
+    store(&a[1569], n5087);
+    store(&a[1570], n5090);
+    store(&a[1571], n5093);
+    store(&a[1572], n5097);
+    store(&a[1573], f12_1_t16);
+    store(&a[1574], n5101);
+    store(&a[1575], n5104);
+    store(&a[1576], f12_1_t17);
+    store(&a[1577], f12_1_t18);
+    store(&a[1587], f12_4_t1);
 }
-/// Task 101 `fshared_12.2`: 32 operations (estimate).
-pub fn task_101(a: &[AtomicU64; ARENA_LEN]) {
-    let w11_5 = load(&a[1419]);
-    let wd11_5 = load(&a[1428]);
-    let v12_2 = load(&a[1508]);
-    let v12_0 = load(&a[1511]);
-    let v12_t3 = load(&a[1512]);
-    let v12_3 = load(&a[1513]);
-    let w12_2 = load(&a[1517]);
-    let w12_0 = load(&a[1520]);
-    let w12_t3 = load(&a[1521]);
-    let w12_3 = load(&a[1522]);
-    let w12_4 = load(&a[1525]);
-    let wd12_0 = load(&a[1531]);
-    let f12_1_t1 = load(&a[1542]);
-    let f12_1_t2 = load(&a[1543]);
-    let f12_1_t3 = load(&a[1544]);
-    let f12_1_t4 = load(&a[1545]);
-    let f12_1_t6 = load(&a[1547]);
-    let n5556 = load(&a[1556]);
-    let n5559 = load(&a[1557]);
-    let n5563 = load(&a[1558]);
-    let f12_1_t15 = load(&a[1559]);
-    let n5567 = load(&a[1560]);
-    let n5571 = load(&a[1561]);
-    let f12_1_t16 = load(&a[1562]);
-    let f12_4_t1 = v12_t3 * w12_t3;
-    let f12_4_t2 = 2.0 * f12_4_t1;
-    let f12_4_1 = wd12_0 - f12_1_t6;
-    let f12_5_t1 = w12_0 * f12_1_t1;
-    let f12_5_t2 = v12_0 * f12_1_t3;
-    let f12_5_t3 = 2.0 * (v12_2 * w12_2);
-    let f12_6_t2 = w12_t3 * f12_1_t1 + v12_t3 * f12_1_t3;
-    let f12_7_t2 = n5567 + 2.0 * n5571;
-    let f12_7_t3 = n5559 + 2.0 * n5563;
-    let f12_7_t4 = f12_1_t15 + f12_7_t3;
-    let f12_8_t1 = w11_5 * v12_t3;
-    let f12_8_t2 = w12_2 * f12_1_t2;
-    let f12_8_t3 = v12_2 * f12_1_t4;
-    let f12_8_t4 = v12_0 * w12_3
-        + (v12_3 * f12_1_t3 + (w12_3 * f12_1_t1 + v12_3 * w12_0));
-    let f12_8_t6 = 2.0 * n5556;
-    let f12_8_0 = wd11_5 + 0.5 * (v12_0 * w12_4 + (f12_7_t2 + 2.0 * f12_1_t16));
-    store(&a[1574], f12_4_t1);
-    store(&a[1575], f12_4_t2);
-    store(&a[1578], f12_4_1);
-    store(&a[1579], f12_5_t1);
-    store(&a[1580], f12_5_t2);
-    store(&a[1581], f12_5_t3);
-    store(&a[1586], f12_6_t2);
-    store(&a[1590], f12_7_t2);
-    store(&a[1591], f12_7_t3);
-    store(&a[1592], f12_7_t4);
-    store(&a[1597], f12_8_t1);
-    store(&a[1598], f12_8_t2);
-    store(&a[1599], f12_8_t3);
-    store(&a[1600], f12_8_t4);
-    store(&a[1602], f12_8_t6);
-    store(&a[1603], f12_8_0);
+/// Task 84 `fshared_12.2`: 29 operations (estimate).
+pub fn task_84(a: &[AtomicU64; ARENA_LEN]) {
+    let w11_5 = load(&a[1431]);
+    let wd11_5 = load(&a[1442]);
+    let f11_1_t8 = load(&a[1453]);
+    let w12_2 = load(&a[1530]);
+    let w12_0 = load(&a[1533]);
+    let w12_4 = load(&a[1537]);
+    let wd12_0 = load(&a[1543]);
+    let f12_1_t1 = load(&a[1554]);
+    let f12_1_t2 = load(&a[1555]);
+    let f12_1_t3 = load(&a[1556]);
+    let f12_1_t4 = load(&a[1557]);
+    let f12_1_t6 = load(&a[1559]);
+    let f12_1_t7 = load(&a[1560]);
+    let f12_1_t8 = load(&a[1561]);
+    let f12_1_t9 = load(&a[1562]);
+    let f12_1_t10 = load(&a[1563]);
+    let f12_1_t12 = load(&a[1565]);
+    let n5087 = load(&a[1569]);
+    let n5090 = load(&a[1570]);
+    let n5093 = load(&a[1571]);
+    let n5097 = load(&a[1572]);
+    let f12_1_t16 = load(&a[1573]);
+    let n5101 = load(&a[1574]);
+    let n5104 = load(&a[1575]);
+    let f12_1_t17 = load(&a[1576]);
+    let f12_4_t1 = load(&a[1587]);
+    let f12_4_t2 = w12_0 * f12_1_t1;
+    let f12_4_t3 = 2.0 * f12_4_t1;
+    let f12_4_1 = wd12_0 - 2.0 * f12_1_t9;
+    let f12_5_t1 = f12_1_t1 * f12_1_t6;
+    let f12_5_t2 = 2.0 * (w12_2 * f12_1_t3);
+    let f12_5_t3 = 2.0 * f12_1_t8;
+    let f12_6_t1 = f12_1_t2 * f12_1_t6;
+    let f12_6_t2 = 2.0 * f12_1_t12;
+    let f12_6_t3 = 2.0 * f12_1_t10;
+    let f12_7_t1 = w12_4 * f12_1_t1;
+    let f12_7_t2 = f11_1_t8 * f12_1_t1;
+    let f12_7_t3 = n5101 + 2.0 * n5104;
+    let f12_7_t4 = 2.0 * n5097;
+    let f12_7_t5 = n5093 + f12_7_t4;
+    let f12_8_t1 = w11_5 * f12_1_t2;
+    let f12_8_t2 = f12_1_t3 * f12_1_t7;
+    let f12_9_2 = w12_0 * f12_1_t4 + f12_1_t4 * f12_1_t6;
+    let f12_8_t3 = 2.0 * n5087;
+    let f12_8_t4 = 2.0 * n5090;
+    let f12_8_0 = wd11_5 + (f12_7_t1 + (f12_7_t3 + 2.0 * f12_1_t17));
+    let f12_9_t1 = 2.0 * f12_1_t16;
+    store(&a[1588], f12_4_t2);
+    store(&a[1589], f12_4_t3);
+    store(&a[1592], f12_4_1);
+    store(&a[1593], f12_5_t1);
+    store(&a[1594], f12_5_t2);
+    store(&a[1596], f12_5_t3);
+    store(&a[1599], f12_6_t1);
+    store(&a[1601], f12_6_t2);
+    store(&a[1602], f12_6_t3);
+    store(&a[1605], f12_7_t1);
+    store(&a[1606], f12_7_t2);
+    store(&a[1608], f12_7_t3);
+    store(&a[1609], f12_7_t4);
+    store(&a[1610], f12_7_t5);
+    store(&a[1615], f12_8_t1);
+    store(&a[1616], f12_8_t2);
+    store(&a[1617], f12_9_2);
+    store(&a[1619], f12_8_t3);
+    store(&a[1620], f12_8_t4);
+    store(&a[1621], f12_8_0);
+    store(&a[1625], f12_9_t1);
 }
-/// Task 102 `f_12^1..4`: 43 operations (estimate).
-pub fn task_102(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 85 `f_12^1..4`: 44 operations (estimate).
+pub fn task_85(a: &[AtomicU64; ARENA_LEN]) {
     let p12_1 = load(&a[194]);
     let p12_2 = load(&a[195]);
     let p12_3 = load(&a[196]);
     let p12_4 = load(&a[197]);
-    let v12_0 = load(&a[1511]);
-    let w12_0 = load(&a[1520]);
-    let wd12_2 = load(&a[1526]);
-    let wd12_0 = load(&a[1531]);
-    let wd12_t7 = load(&a[1532]);
-    let e12_0 = load(&a[1537]);
-    let e12_1 = load(&a[1538]);
-    let e12_2 = load(&a[1539]);
-    let f12_1_t5 = load(&a[1546]);
-    let f12_1_t6 = load(&a[1547]);
-    let f12_1_t7 = load(&a[1548]);
-    let f12_1_t8 = load(&a[1549]);
-    let f12_1_t11 = load(&a[1552]);
-    let f12_1_t17 = load(&a[1563]);
-    let adot12_1_t1 = load(&a[1567]);
-    let adot12_2_t1 = load(&a[1570]);
-    let f12_3_t1 = load(&a[1571]);
-    let f12_4_t2 = load(&a[1575]);
-    let f12_4_1 = load(&a[1578]);
-    let f12_1_t18 = f12_1_t7 + f12_1_t17;
-    let f12_1_0 = wd12_0 + 0.5 * (f12_1_t5 - f12_1_t6);
-    let adot12_1 = -(p12_1
-        * (e12_0 * f12_1_0 + 0.5 * (e12_1 * f12_1_t18) + adot12_1_t1));
-    let f12_2_1 = 0.5 * (f12_1_t7 + f12_1_t8) - wd12_t7;
-    let adot12_2 = -(p12_2 * (adot12_2_t1 + e12_1 * f12_2_1 - adot12_1_t1));
-    let f12_3_t2 = f12_1_t8 + f12_3_t1;
-    let f12_3_2 = wd12_2 + 0.5 * f12_1_t11;
-    let adot12_3 = -(p12_3 * (0.5 * (e12_1 * f12_3_t2) - adot12_2_t1 + e12_2 * f12_3_2));
-    let f12_4_t3 = 2.0 * (v12_0 * w12_0) - f12_4_t2;
-    let f12_4_0 = 0.5 * (f12_1_t8 - f12_1_t17) - wd12_t7;
-    let adot12_4 = -(p12_4
-        * (e12_0 * f12_4_0 + e12_1 * f12_4_1 + 0.5 * (e12_2 * f12_4_t3)));
-    store(&a[1564], f12_1_t18);
-    store(&a[1566], f12_1_0);
-    store(&a[1569], f12_2_1);
-    store(&a[1572], f12_3_t2);
-    store(&a[1573], f12_3_2);
-    store(&a[1576], f12_4_t3);
-    store(&a[1577], f12_4_0);
+    let wd12_2 = load(&a[1538]);
+    let wd12_0 = load(&a[1543]);
+    let wd12_t7 = load(&a[1544]);
+    let e12_0 = load(&a[1549]);
+    let e12_1 = load(&a[1550]);
+    let e12_2 = load(&a[1551]);
+    let f12_1_t8 = load(&a[1561]);
+    let f12_1_t9 = load(&a[1562]);
+    let f12_1_t10 = load(&a[1563]);
+    let f12_1_t11 = load(&a[1564]);
+    let f12_1_t12 = load(&a[1565]);
+    let f12_1_t13 = load(&a[1566]);
+    let f12_1_t18 = load(&a[1577]);
+    let f12_4_t2 = load(&a[1588]);
+    let f12_4_t3 = load(&a[1589]);
+    let f12_4_1 = load(&a[1592]);
+    let f12_1_1 = f12_1_t10 + f12_1_t18;
+    let f12_1_2 = f12_1_t12 - f12_1_t13;
+    let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
+    let adot12_1 = -(p12_1 * (e12_0 * f12_1_0 + e12_1 * f12_1_1 + e12_2 * f12_1_2));
+    let f12_2_0 = f12_1_t9 - f12_1_t8;
+    let f12_2_2 = f12_1_t13 - f12_1_t12;
+    let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
+    let adot12_2 = -(p12_2 * (e12_0 * f12_2_0 + e12_1 * f12_2_1 + e12_2 * f12_2_2));
+    let f12_3_0 = f12_1_t8 - f12_1_t9;
+    let f12_3_1 = f12_1_t11 - f12_1_t10;
+    let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
+    let adot12_3 = -(p12_3 * (e12_0 * f12_3_0 + e12_1 * f12_3_1 + e12_2 * f12_3_2));
+    let f12_4_2 = f12_4_t3 + 2.0 * f12_4_t2;
+    let f12_4_0 = f12_1_t11 - f12_1_t18 - wd12_t7;
+    let adot12_4 = -(p12_4 * (e12_0 * f12_4_0 + e12_1 * f12_4_1 + e12_2 * f12_4_2));
+    store(&a[1578], f12_1_1);
+    store(&a[1579], f12_1_2);
+    store(&a[1580], f12_1_0);
+    store(&a[1581], f12_2_0);
+    store(&a[1582], f12_2_2);
+    store(&a[1583], f12_2_1);
+    store(&a[1584], f12_3_0);
+    store(&a[1585], f12_3_1);
+    store(&a[1586], f12_3_2);
+    store(&a[1590], f12_4_2);
+    store(&a[1591], f12_4_0);
     store(&a[446], adot12_1);
     store(&a[447], adot12_2);
     store(&a[448], adot12_3);
     store(&a[449], adot12_4);
 }
-/// Task 103 `f_12^9`: 37 operations (estimate).
-pub fn task_103(a: &[AtomicU64; ARENA_LEN]) {
-    let p12_9 = load(&a[202]);
-    let e11_5 = load(&a[1434]);
-    let f11_1_t2 = load(&a[1436]);
-    let f11_1_t4 = load(&a[1438]);
-    let wd12_t5 = load(&a[1529]);
-    let wd12_t6 = load(&a[1530]);
-    let wd12_t7 = load(&a[1532]);
-    let wd12_3 = load(&a[1533]);
-    let wd12_t8 = load(&a[1534]);
-    let wd12_t9 = load(&a[1535]);
-    let e12_0 = load(&a[1537]);
-    let e12_1 = load(&a[1538]);
-    let e12_2 = load(&a[1539]);
-    let e12_3 = load(&a[1540]);
-    let e12_4 = load(&a[1541]);
-    let f12_1_t1 = load(&a[1542]);
-    let f12_1_t3 = load(&a[1544]);
-    let f12_1_t5 = load(&a[1546]);
-    let f12_1_t7 = load(&a[1548]);
-    let f12_1_t12 = load(&a[1553]);
-    let f12_1_t13 = load(&a[1554]);
-    let f12_1_t14 = load(&a[1555]);
-    let f12_3_t1 = load(&a[1571]);
-    let f12_4_t2 = load(&a[1575]);
-    let f12_5_t1 = load(&a[1579]);
-    let f12_5_t2 = load(&a[1580]);
-    let f12_7_t4 = load(&a[1592]);
-    let f12_8_t1 = load(&a[1597]);
-    let f12_8_t2 = load(&a[1598]);
-    let f12_8_t3 = load(&a[1599]);
-    let f12_8_t4 = load(&a[1600]);
-    let f12_8_t6 = load(&a[1602]);
-    let f12_9_t1 = f12_5_t2 + (f12_5_t1 - f12_4_t2);
-    let f12_9_0 = wd12_t8 - wd12_t9
-        + 0.5 * (f11_1_t4 * f12_1_t1 + (f11_1_t2 * f12_1_t3 - f12_7_t4));
-    let f12_9_1 = wd12_3
-        + 0.5
-            * (f12_8_t3
-                + (f12_8_t2
-                    + (f12_1_t13 - f12_1_t12 - f12_1_t14 - f12_8_t6 - f12_8_t1)));
-    let f12_9_3 = 0.5 * (f12_1_t7 - f12_3_t1) - wd12_t7;
-    let f12_9_4 = wd12_t6 - wd12_t5 - f12_1_t5;
-    let adot12_9 = -(p12_9
-        * (e12_0 * f12_9_0 + e12_1 * f12_9_1 + 0.5 * (e12_2 * f12_8_t4) + e12_3 * f12_9_3
-            + e12_4 * f12_9_4 + 0.5 * (e11_5 * f12_9_t1)));
-    store(&a[1606], f12_9_t1);
-    store(&a[1607], f12_9_0);
-    store(&a[1608], f12_9_1);
-    store(&a[1609], f12_9_3);
-    store(&a[1610], f12_9_4);
-    store(&a[454], adot12_9);
-}
-/// Task 104 `f_12^7`: 33 operations (estimate).
-pub fn task_104(a: &[AtomicU64; ARENA_LEN]) {
-    let p12_7 = load(&a[200]);
-    let e11_5 = load(&a[1434]);
-    let f11_1_t2 = load(&a[1436]);
-    let f11_1_t4 = load(&a[1438]);
-    let f11_7_t6 = load(&a[1484]);
-    let v12_0 = load(&a[1511]);
-    let v12_4 = load(&a[1516]);
-    let w12_0 = load(&a[1520]);
-    let w12_4 = load(&a[1525]);
-    let wd12_2 = load(&a[1526]);
-    let wd12_t7 = load(&a[1532]);
-    let wd12_4 = load(&a[1536]);
-    let e12_1 = load(&a[1538]);
-    let e12_2 = load(&a[1539]);
-    let e12_3 = load(&a[1540]);
-    let e12_4 = load(&a[1541]);
-    let f12_1_t1 = load(&a[1542]);
-    let f12_1_t3 = load(&a[1544]);
-    let f12_1_t8 = load(&a[1549]);
-    let f12_1_t11 = load(&a[1552]);
-    let f12_1_t16 = load(&a[1562]);
-    let f12_1_t17 = load(&a[1563]);
-    let f12_4_t1 = load(&a[1574]);
-    let f12_5_t3 = load(&a[1581]);
-    let f12_6_t2 = load(&a[1586]);
-    let f12_7_t2 = load(&a[1590]);
-    let f12_7_t4 = load(&a[1592]);
-    let f12_7_t1 = -2.0 * f12_4_t1 - f12_5_t3;
-    let f12_7_1 = f11_7_t6
-        + 0.5 * (v12_4 * f12_1_t3 + (w12_4 * f12_1_t1 - (f12_1_t16 + f12_7_t2)));
-    let f12_7_2 = wd12_4 + 0.5 * (f11_1_t2 * w12_0 + (f11_1_t4 * v12_0 + f12_7_t4));
-    let f12_7_4 = wd12_2 + 0.5 * (f12_1_t11 + f12_6_t2);
-    let f12_7_5 = wd12_t7 + 0.5 * (f12_1_t17 - f12_1_t8);
-    let adot12_7 = -(p12_7
-        * (e12_1 * f12_7_1 + e12_2 * f12_7_2 + 0.5 * (e12_3 * f12_7_t1) + e12_4 * f12_7_4
-            + e11_5 * f12_7_5));
-    store(&a[1589], f12_7_t1);
-    store(&a[1593], f12_7_1);
-    store(&a[1594], f12_7_2);
-    store(&a[1595], f12_7_4);
-    store(&a[1596], f12_7_5);
-    store(&a[452], adot12_7);
-}
-/// Task 105 `f_12^5..6`: 29 operations (estimate).
-pub fn task_105(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 86 `f_12^5..6`: 27 operations (estimate).
+pub fn task_86(a: &[AtomicU64; ARENA_LEN]) {
     let p12_5 = load(&a[198]);
     let p12_6 = load(&a[199]);
-    let wd12_2 = load(&a[1526]);
-    let wd12_0 = load(&a[1531]);
-    let wd12_t7 = load(&a[1532]);
-    let e12_0 = load(&a[1537]);
-    let e12_1 = load(&a[1538]);
-    let e12_2 = load(&a[1539]);
-    let f12_1_t5 = load(&a[1546]);
-    let f12_1_t7 = load(&a[1548]);
-    let f12_1_t8 = load(&a[1549]);
-    let f12_1_t10 = load(&a[1551]);
-    let f12_1_t11 = load(&a[1552]);
-    let f12_1_t17 = load(&a[1563]);
-    let f12_4_t2 = load(&a[1575]);
-    let f12_5_t1 = load(&a[1579]);
-    let f12_5_t2 = load(&a[1580]);
-    let f12_5_t3 = load(&a[1581]);
-    let f12_6_t2 = load(&a[1586]);
-    let f12_5_t4 = f12_5_t2 + (f12_5_t1 + f12_5_t3);
-    let f12_5_0 = wd12_2 - f12_1_t10;
-    let f12_5_2 = wd12_0 + f12_1_t5;
-    let adot12_5 = -(p12_5
-        * (e12_0 * f12_5_0 + 0.5 * (e12_1 * f12_5_t4) + e12_2 * f12_5_2));
-    let f12_6_t1 = f12_4_t2 - f12_5_t3;
-    let f12_6_1 = wd12_2 + 0.5 * (f12_1_t11 - f12_6_t2);
-    let f12_6_2 = 0.5 * (f12_1_t17 + (f12_1_t8 + 2.0 * f12_1_t7)) - wd12_t7;
-    let adot12_6 = -(p12_6
-        * (0.5 * (e12_0 * f12_6_t1) + e12_1 * f12_6_1 + e12_2 * f12_6_2));
-    store(&a[1582], f12_5_t4);
-    store(&a[1583], f12_5_0);
-    store(&a[1584], f12_5_2);
-    store(&a[1585], f12_6_t1);
-    store(&a[1587], f12_6_1);
-    store(&a[1588], f12_6_2);
+    let wd12_2 = load(&a[1538]);
+    let wd12_0 = load(&a[1543]);
+    let wd12_t7 = load(&a[1544]);
+    let e12_0 = load(&a[1549]);
+    let e12_1 = load(&a[1550]);
+    let e12_2 = load(&a[1551]);
+    let f12_1_t11 = load(&a[1564]);
+    let f12_1_t13 = load(&a[1566]);
+    let f12_1_t18 = load(&a[1577]);
+    let f12_4_t1 = load(&a[1587]);
+    let f12_4_t2 = load(&a[1588]);
+    let f12_5_t1 = load(&a[1593]);
+    let f12_5_t2 = load(&a[1594]);
+    let f12_5_t3 = load(&a[1596]);
+    let f12_6_t1 = load(&a[1599]);
+    let f12_6_t2 = load(&a[1601]);
+    let f12_6_t3 = load(&a[1602]);
+    let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
+    let f12_5_0 = wd12_2 + 2.0 * f12_1_t13;
+    let f12_5_2 = wd12_0 - f12_5_t3;
+    let adot12_5 = -(p12_5 * (e12_0 * f12_5_0 + e12_1 * f12_5_1 + e12_2 * f12_5_2));
+    let f12_6_0 = -2.0 * f12_4_t1 - f12_5_t2;
+    let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
+    let f12_6_2 = f12_1_t18 + (f12_1_t11 + f12_6_t3) - wd12_t7;
+    let adot12_6 = -(p12_6 * (e12_0 * f12_6_0 + e12_1 * f12_6_1 + e12_2 * f12_6_2));
+    store(&a[1595], f12_5_1);
+    store(&a[1597], f12_5_0);
+    store(&a[1598], f12_5_2);
+    store(&a[1600], f12_6_0);
+    store(&a[1603], f12_6_1);
+    store(&a[1604], f12_6_2);
     store(&a[450], adot12_5);
     store(&a[451], adot12_6);
 }
-/// Task 106 `down_12.1`: 31 operations (estimate).
-pub fn task_106(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 87 `down_12.1`: 26 operations (estimate).
+pub fn task_87(a: &[AtomicU64; ARENA_LEN]) {
     let qd12 = load(&a[23]);
     let a12_1 = load(&a[314]);
     let a12_2 = load(&a[315]);
@@ -5286,1668 +4839,1601 @@ pub fn task_106(a: &[AtomicU64; ARENA_LEN]) {
     let a12_4 = load(&a[317]);
     let a12_5 = load(&a[318]);
     let qdr12 = load(&a[490]);
-    let f12_1_t18 = load(&a[1564]);
-    let f12_1_t19 = load(&a[1565]);
-    let f12_1_0 = load(&a[1566]);
-    let f12_2_t1 = load(&a[1568]);
-    let f12_2_1 = load(&a[1569]);
-    let f12_3_t2 = load(&a[1572]);
-    let f12_3_2 = load(&a[1573]);
-    let f12_4_t3 = load(&a[1576]);
-    let f12_4_0 = load(&a[1577]);
-    let f12_4_1 = load(&a[1578]);
-    let f12_5_t4 = load(&a[1582]);
-    let f12_5_0 = load(&a[1583]);
+    let f12_1_1 = load(&a[1578]);
+    let f12_1_2 = load(&a[1579]);
+    let f12_1_0 = load(&a[1580]);
+    let f12_2_0 = load(&a[1581]);
+    let f12_2_2 = load(&a[1582]);
+    let f12_2_1 = load(&a[1583]);
+    let f12_3_0 = load(&a[1584]);
+    let f12_3_1 = load(&a[1585]);
+    let f12_3_2 = load(&a[1586]);
+    let f12_4_2 = load(&a[1590]);
+    let f12_4_0 = load(&a[1591]);
+    let f12_4_1 = load(&a[1592]);
+    let f12_5_1 = load(&a[1595]);
+    let f12_5_0 = load(&a[1597]);
+    let f12_5_2 = load(&a[1598]);
     let s12 = qd12 - qdr12;
-    let n6003 = a12_1 * f12_1_0 + 0.5 * (a12_2 * f12_2_t1) - 0.5 * (a12_3 * f12_2_t1)
-        + a12_4 * f12_4_0;
-    let n6004 = 0.5 * (a12_1 * f12_1_t18) + a12_2 * f12_2_1 + 0.5 * (a12_3 * f12_3_t2)
-        + a12_4 * f12_4_1;
-    let n6005 = 0.5 * (a12_1 * f12_1_t19) - 0.5 * (a12_2 * f12_1_t19) + a12_3 * f12_3_2
-        + 0.5 * (a12_4 * f12_4_t3);
-    let n6006 = a12_5 * f12_5_0;
-    let n6007 = a12_5 * f12_5_t4;
+    let n5460 = a12_1 * f12_1_1 + a12_2 * f12_2_1 + a12_3 * f12_3_1 + a12_4 * f12_4_1;
+    let n5461 = a12_1 * f12_1_2 + a12_2 * f12_2_2 + a12_3 * f12_3_2 + a12_4 * f12_4_2;
+    let n5463 = a12_5 * f12_5_1;
+    let n5464 = a12_5 * f12_5_2;
+    let n5465 = a12_1 * f12_1_0 + a12_2 * f12_2_0 + a12_3 * f12_3_0 + a12_4 * f12_4_0
+        + a12_5 * f12_5_0;
     store(&a[492], s12);
-    store(&a[1615], n6003);
-    store(&a[1616], n6004);
-    store(&a[1617], n6005);
-    store(&a[1618], n6006);
-    store(&a[1619], n6007);
+    store(&a[1634], n5460);
+    store(&a[1635], n5461);
+    store(&a[1636], n5463);
+    store(&a[1637], n5464);
+    store(&a[1638], n5465);
 }
-/// Task 107 `f_12^8`: 26 operations (estimate).
-pub fn task_107(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 88 `f_12^7..8`: 47 operations (estimate).
+pub fn task_88(a: &[AtomicU64; ARENA_LEN]) {
+    let p12_7 = load(&a[200]);
     let p12_8 = load(&a[201]);
-    let e11_5 = load(&a[1434]);
-    let wd12_2 = load(&a[1526]);
-    let wd12_3 = load(&a[1533]);
-    let e12_0 = load(&a[1537]);
-    let e12_1 = load(&a[1538]);
-    let e12_2 = load(&a[1539]);
-    let e12_3 = load(&a[1540]);
-    let e12_4 = load(&a[1541]);
-    let f12_1_t9 = load(&a[1550]);
-    let f12_1_t12 = load(&a[1553]);
-    let f12_1_t13 = load(&a[1554]);
-    let f12_1_t14 = load(&a[1555]);
-    let f12_4_1 = load(&a[1578]);
-    let f12_5_t1 = load(&a[1579]);
-    let f12_5_t2 = load(&a[1580]);
-    let f12_5_t3 = load(&a[1581]);
-    let f12_8_t1 = load(&a[1597]);
-    let f12_8_t2 = load(&a[1598]);
-    let f12_8_t3 = load(&a[1599]);
-    let f12_8_t4 = load(&a[1600]);
-    let f12_8_t6 = load(&a[1602]);
-    let f12_8_0 = load(&a[1603]);
-    let f12_8_t5 = f12_5_t2 + (f12_5_t1 - f12_5_t3);
-    let f12_8_2 = 0.5
-        * (f12_8_t1 + (f12_1_t14 + (f12_1_t12 - f12_1_t13) + f12_8_t6) - f12_8_t2
-            - f12_8_t3) - wd12_3;
-    let f12_8_t7 = wd12_2 + f12_1_t9;
+    let e11_5 = load(&a[1448]);
+    let f11_1_t6 = load(&a[1451]);
+    let f11_7_t5 = load(&a[1500]);
+    let w12_0 = load(&a[1533]);
+    let wd12_2 = load(&a[1538]);
+    let wd12_t7 = load(&a[1544]);
+    let wd12_3 = load(&a[1545]);
+    let wd12_4 = load(&a[1548]);
+    let e12_0 = load(&a[1549]);
+    let e12_1 = load(&a[1550]);
+    let e12_2 = load(&a[1551]);
+    let e12_3 = load(&a[1552]);
+    let e12_4 = load(&a[1553]);
+    let f12_1_t5 = load(&a[1558]);
+    let f12_1_t6 = load(&a[1559]);
+    let f12_1_t11 = load(&a[1564]);
+    let f12_1_t13 = load(&a[1566]);
+    let f12_1_t15 = load(&a[1568]);
+    let f12_1_t16 = load(&a[1573]);
+    let f12_1_t17 = load(&a[1576]);
+    let f12_1_t18 = load(&a[1577]);
+    let f12_4_t2 = load(&a[1588]);
+    let f12_4_t3 = load(&a[1589]);
+    let f12_4_1 = load(&a[1592]);
+    let f12_5_t1 = load(&a[1593]);
+    let f12_5_t2 = load(&a[1594]);
+    let f12_6_t1 = load(&a[1599]);
+    let f12_6_t2 = load(&a[1601]);
+    let f12_7_t1 = load(&a[1605]);
+    let f12_7_t2 = load(&a[1606]);
+    let f12_7_t3 = load(&a[1608]);
+    let f12_7_t5 = load(&a[1610]);
+    let f12_8_t1 = load(&a[1615]);
+    let f12_8_t2 = load(&a[1616]);
+    let f12_9_2 = load(&a[1617]);
+    let f12_8_t3 = load(&a[1619]);
+    let f12_8_t4 = load(&a[1620]);
+    let f12_8_0 = load(&a[1621]);
+    let f12_7_3 = f12_4_t3 - f12_5_t2;
+    let f12_7_1 = f11_7_t5 + (f12_1_t5 * f12_1_t6 - (f12_7_t1 + (f12_1_t17 + f12_7_t3)));
+    let f12_7_2 = wd12_4 + (f12_7_t2 + (f12_1_t16 + f12_7_t5) - f11_1_t6 * w12_0);
+    let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
+    let f12_7_5 = wd12_t7 + (f12_1_t18 - f12_1_t11);
+    let adot12_7 = -(p12_7
+        * (e12_1 * f12_7_1 + e12_2 * f12_7_2 + e12_3 * f12_7_3 + e12_4 * f12_7_4
+            + e11_5 * f12_7_5));
+    let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
+    let f12_8_2 = f12_8_t3 - f12_1_t15 + f12_8_t4 - f12_8_t1 - f12_8_t2 - wd12_3;
+    let f12_8_t5 = wd12_2 + f12_6_t2;
     let adot12_8 = -(p12_8
-        * (e12_0 * f12_8_0 - 0.5 * (e12_1 * f12_8_t4) + e12_2 * f12_8_2
-            - e12_3 * f12_8_t7 + 0.5 * (e12_4 * f12_8_t5) + e11_5 * f12_4_1));
-    store(&a[1601], f12_8_t5);
-    store(&a[1604], f12_8_2);
-    store(&a[1605], f12_8_t7);
+        * (e12_0 * f12_8_0 - e12_1 * f12_9_2 + e12_2 * f12_8_2 - e12_3 * f12_8_t5
+            + e12_4 * f12_8_4 + e11_5 * f12_4_1));
+    store(&a[1607], f12_7_3);
+    store(&a[1611], f12_7_1);
+    store(&a[1612], f12_7_2);
+    store(&a[1613], f12_7_4);
+    store(&a[1614], f12_7_5);
+    store(&a[1618], f12_8_4);
+    store(&a[1622], f12_8_2);
+    store(&a[1623], f12_8_t5);
+    store(&a[452], adot12_7);
     store(&a[453], adot12_8);
 }
-/// Task 108 `f_12^10`: 39 operations (estimate).
-pub fn task_108(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 89 `f_12^9..10`: 50 operations (estimate).
+pub fn task_89(a: &[AtomicU64; ARENA_LEN]) {
+    let p12_9 = load(&a[202]);
     let p12_10 = load(&a[203]);
-    let v11_5 = load(&a[1410]);
-    let w11_5 = load(&a[1419]);
-    let e11_5 = load(&a[1434]);
-    let f11_1_t2 = load(&a[1436]);
-    let f11_1_t4 = load(&a[1438]);
-    let v12_3 = load(&a[1513]);
-    let v12_4 = load(&a[1516]);
-    let w12_3 = load(&a[1522]);
-    let w12_4 = load(&a[1525]);
-    let wd12_3 = load(&a[1533]);
-    let wd12_4 = load(&a[1536]);
-    let e12_0 = load(&a[1537]);
-    let e12_2 = load(&a[1539]);
-    let e12_3 = load(&a[1540]);
-    let e12_4 = load(&a[1541]);
-    let f12_1_t1 = load(&a[1542]);
-    let f12_1_t2 = load(&a[1543]);
-    let f12_1_t4 = load(&a[1545]);
-    let f12_1_t12 = load(&a[1553]);
-    let f12_1_t14 = load(&a[1555]);
-    let f12_1_t15 = load(&a[1559]);
-    let f12_7_t3 = load(&a[1591]);
-    let f12_8_t1 = load(&a[1597]);
-    let f12_8_t6 = load(&a[1602]);
-    let f12_8_0 = load(&a[1603]);
-    let f12_10_t1 = f11_1_t2 * w12_4 + w11_5 * v12_4
-        + (f11_1_t4 * v12_4 + v11_5 * w12_4);
-    let f12_10_t2 = w12_3 * f12_1_t2 + v12_3 * w12_4
-        + (v12_3 * f12_1_t4 + v12_4 * w12_3);
-    let f12_10_3 = wd12_3
-        - 0.5 * (f12_8_t1 + (f12_8_t6 + (f12_1_t12 + 2.0 * f12_1_t14)));
-    let f12_10_4 = wd12_4 + 0.5 * (w11_5 * f12_1_t1 + (f12_7_t3 + 2.0 * f12_1_t15));
+    let w11_5 = load(&a[1431]);
+    let e11_5 = load(&a[1448]);
+    let f11_1_t8 = load(&a[1453]);
+    let w12_4 = load(&a[1537]);
+    let wd12_t5 = load(&a[1541]);
+    let wd12_t6 = load(&a[1542]);
+    let wd12_t7 = load(&a[1544]);
+    let wd12_3 = load(&a[1545]);
+    let wd12_t8 = load(&a[1546]);
+    let wd12_t9 = load(&a[1547]);
+    let wd12_4 = load(&a[1548]);
+    let e12_0 = load(&a[1549]);
+    let e12_1 = load(&a[1550]);
+    let e12_2 = load(&a[1551]);
+    let e12_3 = load(&a[1552]);
+    let e12_4 = load(&a[1553]);
+    let f12_1_t4 = load(&a[1557]);
+    let f12_1_t5 = load(&a[1558]);
+    let f12_1_t7 = load(&a[1560]);
+    let f12_1_t14 = load(&a[1567]);
+    let f12_1_t15 = load(&a[1568]);
+    let f12_4_t2 = load(&a[1588]);
+    let f12_4_t3 = load(&a[1589]);
+    let f12_5_t1 = load(&a[1593]);
+    let f12_5_t3 = load(&a[1596]);
+    let f12_6_t3 = load(&a[1602]);
+    let f12_7_t2 = load(&a[1606]);
+    let f12_7_t4 = load(&a[1609]);
+    let f12_7_t5 = load(&a[1610]);
+    let f12_8_t1 = load(&a[1615]);
+    let f12_8_t2 = load(&a[1616]);
+    let f12_9_2 = load(&a[1617]);
+    let f12_8_t3 = load(&a[1619]);
+    let f12_8_t4 = load(&a[1620]);
+    let f12_8_0 = load(&a[1621]);
+    let f12_9_t1 = load(&a[1625]);
+    let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
+    let f12_9_0 = wd12_t8 - wd12_t9 - (f12_7_t2 + (f12_7_t5 + f12_9_t1));
+    let f12_9_1 = wd12_3 + (f12_8_t2 + (f12_8_t1 + (f12_1_t15 - f12_8_t3 - f12_8_t4)));
+    let f12_9_3 = f12_6_t3 - wd12_t7;
+    let f12_9_4 = f12_5_t3 + (wd12_t6 - wd12_t5);
+    let adot12_9 = -(p12_9
+        * (e12_0 * f12_9_0 + e12_1 * f12_9_1 + e12_2 * f12_9_2 + e12_3 * f12_9_3
+            + e12_4 * f12_9_4 + e11_5 * f12_9_5));
+    let f12_10_0 = w11_5 * f12_1_t5 + f11_1_t8 * f12_1_t5;
+    let f12_10_2 = w12_4 * f12_1_t4 + f12_1_t4 * f12_1_t7;
+    let f12_10_3 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t3 - f12_8_t4));
+    let f12_10_4 = wd12_4 + (f12_7_t4 + f12_9_t1);
     let adot12_10 = -(p12_10
-        * (0.5 * (e12_0 * f12_10_t1) + 0.5 * (e12_2 * f12_10_t2) + e12_3 * f12_10_3
-            + e12_4 * f12_10_4 + e11_5 * f12_8_0));
-    store(&a[1611], f12_10_t1);
-    store(&a[1612], f12_10_t2);
-    store(&a[1613], f12_10_3);
-    store(&a[1614], f12_10_4);
+        * (e12_0 * f12_10_0 + e12_2 * f12_10_2 + e12_3 * f12_10_3 + e12_4 * f12_10_4
+            + e11_5 * f12_8_0));
+    store(&a[1624], f12_9_5);
+    store(&a[1626], f12_9_0);
+    store(&a[1627], f12_9_1);
+    store(&a[1628], f12_9_3);
+    store(&a[1629], f12_9_4);
+    store(&a[1630], f12_10_0);
+    store(&a[1631], f12_10_2);
+    store(&a[1632], f12_10_3);
+    store(&a[1633], f12_10_4);
+    store(&a[454], adot12_9);
     store(&a[455], adot12_10);
 }
-/// Task 109 `down_12.2`: 31 operations (estimate).
-pub fn task_109(a: &[AtomicU64; ARENA_LEN]) {
-    let a12_5 = load(&a[318]);
+/// Task 90 `down_12.2`: 26 operations (estimate).
+pub fn task_90(a: &[AtomicU64; ARENA_LEN]) {
     let a12_6 = load(&a[319]);
     let a12_7 = load(&a[320]);
     let a12_8 = load(&a[321]);
-    let f12_4_1 = load(&a[1578]);
-    let f12_5_2 = load(&a[1584]);
-    let f12_6_t1 = load(&a[1585]);
-    let f12_6_1 = load(&a[1587]);
-    let f12_6_2 = load(&a[1588]);
-    let f12_7_t1 = load(&a[1589]);
-    let f12_7_1 = load(&a[1593]);
-    let f12_7_2 = load(&a[1594]);
-    let f12_7_4 = load(&a[1595]);
-    let f12_7_5 = load(&a[1596]);
-    let f12_8_t4 = load(&a[1600]);
-    let f12_8_t5 = load(&a[1601]);
-    let f12_8_0 = load(&a[1603]);
-    let f12_8_2 = load(&a[1604]);
-    let f12_8_t7 = load(&a[1605]);
-    let n6003 = load(&a[1615]);
-    let n6004 = load(&a[1616]);
-    let n6005 = load(&a[1617]);
-    let n6006 = load(&a[1618]);
-    let n6007 = load(&a[1619]);
-    let n6023 = 0.5 * (a12_7 * f12_7_t1);
-    let n6024 = a12_7 * f12_7_4;
-    let n6025 = a12_7 * f12_7_5;
-    let n6032 = a12_8 * f12_8_t7;
-    let n6035 = 0.5 * (a12_8 * f12_8_t5);
-    let n6036 = a12_8 * f12_4_1;
-    let n6037 = n6003 + n6006 + 0.5 * (a12_6 * f12_6_t1) + a12_8 * f12_8_0;
-    let n6039 = n6004 + 0.5 * n6007 + a12_6 * f12_6_1 + a12_7 * f12_7_1
-        - 0.5 * (a12_8 * f12_8_t4);
-    let n6040 = n6005 + a12_5 * f12_5_2 + a12_6 * f12_6_2 + a12_7 * f12_7_2
-        + a12_8 * f12_8_2;
-    store(&a[1620], n6023);
-    store(&a[1621], n6024);
-    store(&a[1622], n6025);
-    store(&a[1623], n6032);
-    store(&a[1624], n6035);
-    store(&a[1625], n6036);
-    store(&a[1626], n6037);
-    store(&a[1627], n6039);
-    store(&a[1628], n6040);
+    let f12_4_1 = load(&a[1592]);
+    let f12_6_0 = load(&a[1600]);
+    let f12_6_1 = load(&a[1603]);
+    let f12_6_2 = load(&a[1604]);
+    let f12_7_3 = load(&a[1607]);
+    let f12_7_1 = load(&a[1611]);
+    let f12_7_2 = load(&a[1612]);
+    let f12_7_4 = load(&a[1613]);
+    let f12_7_5 = load(&a[1614]);
+    let f12_9_2 = load(&a[1617]);
+    let f12_8_4 = load(&a[1618]);
+    let f12_8_0 = load(&a[1621]);
+    let f12_8_2 = load(&a[1622]);
+    let f12_8_t5 = load(&a[1623]);
+    let n5460 = load(&a[1634]);
+    let n5461 = load(&a[1635]);
+    let n5463 = load(&a[1636]);
+    let n5464 = load(&a[1637]);
+    let n5465 = load(&a[1638]);
+    let n5478 = a12_7 * f12_7_5;
+    let n5488 = a12_8 * f12_4_1;
+    let n5489 = n5465 + a12_6 * f12_6_0 + a12_8 * f12_8_0;
+    let n5490 = n5460 + n5463 + a12_6 * f12_6_1 + a12_7 * f12_7_1 - a12_8 * f12_9_2;
+    let n5491 = n5461 + n5464 + a12_6 * f12_6_2 + a12_7 * f12_7_2 + a12_8 * f12_8_2;
+    let n5492 = a12_7 * f12_7_3 - a12_8 * f12_8_t5;
+    let n5493 = a12_7 * f12_7_4 + a12_8 * f12_8_4;
+    store(&a[1639], n5478);
+    store(&a[1640], n5488);
+    store(&a[1641], n5489);
+    store(&a[1642], n5490);
+    store(&a[1643], n5491);
+    store(&a[1644], n5492);
+    store(&a[1645], n5493);
 }
-/// Task 110 `down_12.3`: 31 operations (estimate).
-pub fn task_110(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 91 `down_12.3`: 25 operations (estimate).
+pub fn task_91(a: &[AtomicU64; ARENA_LEN]) {
     let kd12 = load(&a[83]);
     let a12_9 = load(&a[322]);
     let a12_10 = load(&a[323]);
     let s12 = load(&a[492]);
-    let f12_8_t4 = load(&a[1600]);
-    let f12_8_0 = load(&a[1603]);
-    let f12_9_t1 = load(&a[1606]);
-    let f12_9_0 = load(&a[1607]);
-    let f12_9_1 = load(&a[1608]);
-    let f12_9_3 = load(&a[1609]);
-    let f12_9_4 = load(&a[1610]);
-    let f12_10_t1 = load(&a[1611]);
-    let f12_10_t2 = load(&a[1612]);
-    let f12_10_3 = load(&a[1613]);
-    let f12_10_4 = load(&a[1614]);
-    let n6023 = load(&a[1620]);
-    let n6024 = load(&a[1621]);
-    let n6025 = load(&a[1622]);
-    let n6032 = load(&a[1623]);
-    let n6035 = load(&a[1624]);
-    let n6036 = load(&a[1625]);
-    let n6037 = load(&a[1626]);
-    let n6039 = load(&a[1627]);
-    let n6040 = load(&a[1628]);
-    let F12_1 = n6039 + a12_9 * f12_9_1;
-    let F12_0 = n6037 + a12_9 * f12_9_0 + 0.5 * (a12_10 * f12_10_t1);
-    let F12_2 = n6040 + 0.5 * (a12_9 * f12_8_t4) + 0.5 * (a12_10 * f12_10_t2);
-    let F12_3 = n6023 - n6032 + a12_9 * f12_9_3 + a12_10 * f12_10_3;
-    let F12_4 = n6024 + n6035 + a12_9 * f12_9_4 + a12_10 * f12_10_4;
-    let F12_5 = n6025 + n6036 + 0.5 * (a12_9 * f12_9_t1) + a12_10 * f12_8_0;
+    let f12_9_2 = load(&a[1617]);
+    let f12_8_0 = load(&a[1621]);
+    let f12_9_5 = load(&a[1624]);
+    let f12_9_0 = load(&a[1626]);
+    let f12_9_1 = load(&a[1627]);
+    let f12_9_3 = load(&a[1628]);
+    let f12_9_4 = load(&a[1629]);
+    let f12_10_0 = load(&a[1630]);
+    let f12_10_2 = load(&a[1631]);
+    let f12_10_3 = load(&a[1632]);
+    let f12_10_4 = load(&a[1633]);
+    let n5478 = load(&a[1639]);
+    let n5488 = load(&a[1640]);
+    let n5489 = load(&a[1641]);
+    let n5490 = load(&a[1642]);
+    let n5491 = load(&a[1643]);
+    let n5492 = load(&a[1644]);
+    let n5493 = load(&a[1645]);
+    let F12_1 = n5490 + a12_9 * f12_9_1;
+    let F12_0 = n5489 + a12_9 * f12_9_0 + a12_10 * f12_10_0;
+    let F12_2 = n5491 + a12_9 * f12_9_2 + a12_10 * f12_10_2;
+    let F12_3 = n5492 + a12_9 * f12_9_3 + a12_10 * f12_10_3;
+    let F12_4 = n5493 + a12_9 * f12_9_4 + a12_10 * f12_10_4;
+    let F12_5 = n5478 + n5488 + a12_9 * f12_9_5 + a12_10 * f12_8_0;
     let tau12 = F12_2 - kd12 * s12;
-    store(&a[1629], F12_1);
-    store(&a[1630], F12_0);
-    store(&a[1631], F12_2);
-    store(&a[1632], F12_3);
-    store(&a[1633], F12_4);
-    store(&a[1634], F12_5);
+    store(&a[1646], F12_1);
+    store(&a[1647], F12_0);
+    store(&a[1648], F12_2);
+    store(&a[1649], F12_3);
+    store(&a[1650], F12_4);
+    store(&a[1651], F12_5);
     store(&a[335], tau12);
 }
-/// Task 111 `down_11.1`: 38 operations (estimate).
-pub fn task_111(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 92 `down_11.1`: 32 operations (estimate).
+pub fn task_92(a: &[AtomicU64; ARENA_LEN]) {
     let qd11 = load(&a[22]);
     let a11_1 = load(&a[304]);
     let a11_2 = load(&a[305]);
     let a11_3 = load(&a[306]);
     let a11_4 = load(&a[307]);
     let qdr11 = load(&a[487]);
-    let f11_1_t19 = load(&a[1453]);
-    let f11_1_t20 = load(&a[1454]);
-    let f11_1_0 = load(&a[1455]);
-    let f11_2_t2 = load(&a[1459]);
-    let f11_2_1 = load(&a[1460]);
-    let f11_3_t2 = load(&a[1462]);
-    let f11_3_2 = load(&a[1463]);
-    let f11_4_0 = load(&a[1469]);
-    let X12_01 = load(&a[1506]);
-    let X12_00 = load(&a[1507]);
-    let F12_1 = load(&a[1629]);
-    let F12_0 = load(&a[1630]);
-    let F12_2 = load(&a[1631]);
-    let F12_3 = load(&a[1632]);
-    let F12_4 = load(&a[1633]);
+    let f11_1_1 = load(&a[1465]);
+    let f11_1_2 = load(&a[1466]);
+    let f11_1_0 = load(&a[1467]);
+    let f11_2_0 = load(&a[1469]);
+    let f11_2_2 = load(&a[1470]);
+    let f11_2_1 = load(&a[1471]);
+    let f11_3_0 = load(&a[1473]);
+    let f11_3_2 = load(&a[1474]);
+    let f11_4_0 = load(&a[1483]);
+    let X12_01 = load(&a[1522]);
+    let X12_00 = load(&a[1523]);
+    let F12_1 = load(&a[1646]);
+    let F12_0 = load(&a[1647]);
+    let F12_2 = load(&a[1648]);
+    let F12_3 = load(&a[1649]);
+    let F12_4 = load(&a[1650]);
     let s11 = qd11 - qdr11;
-    let n6080 = X12_00 * F12_3 - X12_01 * F12_4;
-    let n6083 = X12_01 * F12_3 + X12_00 * F12_4;
-    let n6110 = X12_00 * F12_0 - X12_01 * F12_1 + a11_1 * f11_1_0
-        - 0.5 * (a11_2 * f11_2_t2) - 0.5 * (a11_3 * f11_3_t2);
-    let n6112 = X12_01 * F12_0 + X12_00 * F12_1 + 0.5 * (a11_1 * f11_1_t19)
-        + a11_2 * f11_2_1 - 0.5 * (a11_3 * f11_1_t19);
-    let n6113 = F12_2 + 0.5 * (a11_1 * f11_1_t20) - 0.5 * (a11_2 * f11_1_t20)
-        + a11_3 * f11_3_2;
-    let n6114 = a11_4 * f11_4_0;
+    let n5527 = X12_00 * F12_3 - X12_01 * F12_4;
+    let n5530 = X12_01 * F12_3 + X12_00 * F12_4;
+    let n5549 = X12_00 * F12_0 - X12_01 * F12_1 + a11_1 * f11_1_0 + a11_2 * f11_2_0
+        + a11_3 * f11_3_0;
+    let n5550 = X12_01 * F12_0 + X12_00 * F12_1 + a11_1 * f11_1_1 + a11_2 * f11_2_1
+        - a11_3 * f11_1_1;
+    let n5551 = F12_2 + a11_1 * f11_1_2 + a11_2 * f11_2_2 + a11_3 * f11_3_2;
+    let n5552 = a11_4 * f11_4_0;
     store(&a[489], s11);
-    store(&a[1635], n6080);
-    store(&a[1636], n6083);
-    store(&a[1637], n6110);
-    store(&a[1638], n6112);
-    store(&a[1639], n6113);
-    store(&a[1640], n6114);
+    store(&a[1652], n5527);
+    store(&a[1653], n5530);
+    store(&a[1654], n5549);
+    store(&a[1655], n5550);
+    store(&a[1656], n5551);
+    store(&a[1657], n5552);
 }
-/// Task 112 `down_11.2`: 38 operations (estimate).
-pub fn task_112(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 93 `down_11.2`: 32 operations (estimate).
+pub fn task_93(a: &[AtomicU64; ARENA_LEN]) {
     let a11_4 = load(&a[307]);
     let a11_5 = load(&a[308]);
     let a11_6 = load(&a[309]);
     let a11_7 = load(&a[310]);
     let a11_8 = load(&a[311]);
-    let f11_4_t5 = load(&a[1468]);
-    let f11_4_1 = load(&a[1470]);
-    let f11_5_t1 = load(&a[1471]);
-    let f11_5_0 = load(&a[1472]);
-    let f11_5_2 = load(&a[1473]);
-    let f11_6_t3 = load(&a[1476]);
-    let f11_6_1 = load(&a[1477]);
-    let f11_6_2 = load(&a[1478]);
-    let f11_7_t3 = load(&a[1481]);
-    let f11_7_t4 = load(&a[1482]);
-    let f11_7_1 = load(&a[1486]);
-    let f11_7_2 = load(&a[1487]);
-    let f11_7_5 = load(&a[1488]);
-    let f11_8_t2 = load(&a[1490]);
-    let f11_8_0 = load(&a[1493]);
-    let f11_8_2 = load(&a[1494]);
-    let F12_5 = load(&a[1634]);
-    let n6080 = load(&a[1635]);
-    let n6083 = load(&a[1636]);
-    let n6110 = load(&a[1637]);
-    let n6112 = load(&a[1638]);
-    let n6113 = load(&a[1639]);
-    let n6114 = load(&a[1640]);
-    let n6143 = n6110 + n6114 + a11_5 * f11_5_0 + 0.5 * (a11_6 * f11_6_t3)
-        + 0.5 * (a11_7 * f11_7_t3);
-    let n6144 = n6112 + a11_4 * f11_4_1 + 0.5 * (a11_5 * f11_5_t1) + a11_6 * f11_6_1
+    let f11_4_2 = load(&a[1480]);
+    let f11_4_1 = load(&a[1484]);
+    let f11_5_1 = load(&a[1486]);
+    let f11_5_0 = load(&a[1487]);
+    let f11_5_2 = load(&a[1488]);
+    let f11_6_0 = load(&a[1490]);
+    let f11_6_1 = load(&a[1492]);
+    let f11_6_2 = load(&a[1493]);
+    let f11_8_1 = load(&a[1495]);
+    let f11_7_3 = load(&a[1496]);
+    let f11_7_1 = load(&a[1501]);
+    let f11_7_2 = load(&a[1502]);
+    let f11_7_5 = load(&a[1503]);
+    let f11_8_0 = load(&a[1509]);
+    let f11_8_2 = load(&a[1510]);
+    let F12_5 = load(&a[1651]);
+    let n5527 = load(&a[1652]);
+    let n5530 = load(&a[1653]);
+    let n5549 = load(&a[1654]);
+    let n5550 = load(&a[1655]);
+    let n5551 = load(&a[1656]);
+    let n5552 = load(&a[1657]);
+    let n5577 = n5549 + n5552 + a11_5 * f11_5_0 + a11_6 * f11_6_0 - a11_7 * f11_8_1;
+    let n5578 = n5550 + a11_4 * f11_4_1 + a11_5 * f11_5_1 + a11_6 * f11_6_1
         + a11_7 * f11_7_1;
-    let n6145 = n6113 + 0.5 * (a11_4 * f11_4_t5) + a11_5 * f11_5_2 + a11_6 * f11_6_2
+    let n5579 = n5551 + a11_4 * f11_4_2 + a11_5 * f11_5_2 + a11_6 * f11_6_2
         + a11_7 * f11_7_2;
-    let n6146 = n6080 + 0.5 * (a11_7 * f11_7_t4);
-    let n6147 = n6083 + a11_7 * f11_5_0;
-    let n6148 = F12_5 + a11_7 * f11_7_5;
-    let n6149 = a11_8 * f11_8_0;
-    let n6151 = 0.5 * (a11_8 * f11_8_t2);
-    let n6152 = a11_8 * f11_8_2;
-    store(&a[1641], n6143);
-    store(&a[1642], n6144);
-    store(&a[1643], n6145);
-    store(&a[1644], n6146);
-    store(&a[1645], n6147);
-    store(&a[1646], n6148);
-    store(&a[1647], n6149);
-    store(&a[1648], n6151);
-    store(&a[1649], n6152);
+    let n5580 = n5527 + a11_7 * f11_7_3;
+    let n5581 = n5530 + a11_7 * f11_5_0;
+    let n5582 = F12_5 + a11_7 * f11_7_5;
+    let n5583 = a11_8 * f11_8_0;
+    let n5584 = a11_8 * f11_8_1;
+    let n5585 = a11_8 * f11_8_2;
+    store(&a[1658], n5577);
+    store(&a[1659], n5578);
+    store(&a[1660], n5579);
+    store(&a[1661], n5580);
+    store(&a[1662], n5581);
+    store(&a[1663], n5582);
+    store(&a[1664], n5583);
+    store(&a[1665], n5584);
+    store(&a[1666], n5585);
 }
-/// Task 113 `down_11.3`: 36 operations (estimate).
-pub fn task_113(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 94 `down_11.3`: 32 operations (estimate).
+pub fn task_94(a: &[AtomicU64; ARENA_LEN]) {
     let kd11 = load(&a[82]);
     let a11_8 = load(&a[311]);
     let a11_9 = load(&a[312]);
     let a11_10 = load(&a[313]);
     let s11 = load(&a[489]);
-    let f11_8_t3 = load(&a[1491]);
-    let f11_8_0 = load(&a[1493]);
-    let f11_8_3 = load(&a[1495]);
-    let f11_8_5 = load(&a[1496]);
-    let f11_9_t1 = load(&a[1497]);
-    let f11_9_0 = load(&a[1498]);
-    let f11_9_1 = load(&a[1499]);
-    let f11_9_3 = load(&a[1500]);
-    let f11_9_4 = load(&a[1501]);
-    let f11_10_t1 = load(&a[1502]);
-    let f11_10_t2 = load(&a[1503]);
-    let f11_10_3 = load(&a[1504]);
-    let f11_10_4 = load(&a[1505]);
-    let n6143 = load(&a[1641]);
-    let n6144 = load(&a[1642]);
-    let n6145 = load(&a[1643]);
-    let n6146 = load(&a[1644]);
-    let n6147 = load(&a[1645]);
-    let n6148 = load(&a[1646]);
-    let n6149 = load(&a[1647]);
-    let n6151 = load(&a[1648]);
-    let n6152 = load(&a[1649]);
-    let F11_1 = n6144 + n6151 + a11_9 * f11_9_1;
-    let F11_0 = n6143 + n6149 + a11_9 * f11_9_0 + 0.5 * (a11_10 * f11_10_t1);
-    let F11_2 = n6145 + n6152 + 0.5 * (a11_10 * f11_10_t2);
-    let F11_3 = n6146 + a11_8 * f11_8_3 + a11_9 * f11_9_3 + a11_10 * f11_10_3;
-    let F11_4 = n6147 + 0.5 * (a11_8 * f11_8_t3) + a11_9 * f11_9_4 + a11_10 * f11_10_4;
-    let F11_5 = n6148 + a11_8 * f11_8_5 + 0.5 * (a11_9 * f11_9_t1) + a11_10 * f11_8_0;
+    let f11_8_4 = load(&a[1506]);
+    let f11_8_0 = load(&a[1509]);
+    let f11_8_3 = load(&a[1511]);
+    let f11_8_5 = load(&a[1512]);
+    let f11_9_5 = load(&a[1513]);
+    let f11_9_0 = load(&a[1514]);
+    let f11_9_1 = load(&a[1515]);
+    let f11_9_3 = load(&a[1516]);
+    let f11_9_4 = load(&a[1517]);
+    let f11_10_0 = load(&a[1518]);
+    let f11_10_2 = load(&a[1519]);
+    let f11_10_3 = load(&a[1520]);
+    let f11_10_4 = load(&a[1521]);
+    let n5577 = load(&a[1658]);
+    let n5578 = load(&a[1659]);
+    let n5579 = load(&a[1660]);
+    let n5580 = load(&a[1661]);
+    let n5581 = load(&a[1662]);
+    let n5582 = load(&a[1663]);
+    let n5583 = load(&a[1664]);
+    let n5584 = load(&a[1665]);
+    let n5585 = load(&a[1666]);
+    let F11_1 = n5578 + n5584 + a11_9 * f11_9_1;
+    let F11_0 = n5577 + n5583 + a11_9 * f11_9_0 + a11_10 * f11_10_0;
+    let F11_2 = n5579 + n5585 + a11_10 * f11_10_2;
+    let F11_3 = n5580 + a11_8 * f11_8_3 + a11_9 * f11_9_3 + a11_10 * f11_10_3;
+    let F11_4 = n5581 + a11_8 * f11_8_4 + a11_9 * f11_9_4 + a11_10 * f11_10_4;
+    let F11_5 = n5582 + a11_8 * f11_8_5 + a11_9 * f11_9_5 + a11_10 * f11_8_0;
     let tau11 = -(F11_1 + kd11 * s11);
-    store(&a[1650], F11_1);
-    store(&a[1651], F11_0);
-    store(&a[1652], F11_2);
-    store(&a[1653], F11_3);
-    store(&a[1654], F11_4);
-    store(&a[1655], F11_5);
+    store(&a[1667], F11_1);
+    store(&a[1668], F11_0);
+    store(&a[1669], F11_2);
+    store(&a[1670], F11_3);
+    store(&a[1671], F11_4);
+    store(&a[1672], F11_5);
     store(&a[334], tau11);
 }
-/// Task 114 `down_10.1`: 36 operations (estimate).
-pub fn task_114(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 95 `down_10.1`: 31 operations (estimate).
+pub fn task_95(a: &[AtomicU64; ARENA_LEN]) {
     let qd10 = load(&a[21]);
     let a10_1 = load(&a[294]);
     let a10_2 = load(&a[295]);
     let a10_3 = load(&a[296]);
     let qdr10 = load(&a[484]);
-    let f10_1_t14 = load(&a[1351]);
-    let f10_1_t15 = load(&a[1352]);
-    let f10_1_0 = load(&a[1353]);
-    let f10_2_t1 = load(&a[1355]);
-    let f10_2_1 = load(&a[1356]);
-    let f10_3_t2 = load(&a[1359]);
-    let f10_3_2 = load(&a[1360]);
-    let X11_01 = load(&a[1400]);
-    let X11_00 = load(&a[1401]);
-    let F11_1 = load(&a[1650]);
-    let F11_0 = load(&a[1651]);
-    let F11_2 = load(&a[1652]);
-    let F11_3 = load(&a[1653]);
-    let F11_5 = load(&a[1655]);
+    let f10_1_1 = load(&a[1359]);
+    let f10_2_2 = load(&a[1360]);
+    let f10_1_0 = load(&a[1361]);
+    let f10_3_0 = load(&a[1363]);
+    let f10_2_1 = load(&a[1364]);
+    let f10_3_1 = load(&a[1366]);
+    let f10_3_2 = load(&a[1367]);
+    let X11_01 = load(&a[1412]);
+    let X11_00 = load(&a[1413]);
+    let F11_1 = load(&a[1667]);
+    let F11_0 = load(&a[1668]);
+    let F11_2 = load(&a[1669]);
+    let F11_3 = load(&a[1670]);
+    let F11_5 = load(&a[1672]);
     let s10 = qd10 - qdr10;
-    let n6197 = X11_00 * F11_3 - X11_01 * F11_5;
-    let n6200 = X11_01 * F11_3 + X11_00 * F11_5;
-    let n6223 = 0.5 * (a10_2 * f10_1_t15) - (F11_1 + 0.5 * (a10_1 * f10_1_t15));
-    let n6228 = a10_3 * f10_3_2;
-    let n6229 = X11_00 * F11_0 - X11_01 * F11_2 + a10_1 * f10_1_0
-        - 0.5 * (a10_2 * f10_2_t1) + 0.5 * (a10_3 * f10_2_t1);
-    let n6230 = X11_01 * F11_0 + X11_00 * F11_2 + 0.5 * (a10_1 * f10_1_t14)
-        + a10_2 * f10_2_1 + 0.5 * (a10_3 * f10_3_t2);
+    let n5626 = X11_00 * F11_3 - X11_01 * F11_5;
+    let n5629 = X11_01 * F11_3 + X11_00 * F11_5;
+    let n5652 = X11_00 * F11_0 - X11_01 * F11_2 + a10_1 * f10_1_0 - a10_2 * f10_3_0
+        + a10_3 * f10_3_0;
+    let n5653 = X11_01 * F11_0 + X11_00 * F11_2 + a10_1 * f10_1_1 + a10_2 * f10_2_1
+        + a10_3 * f10_3_1;
+    let n5654 = a10_2 * f10_2_2 - (F11_1 + a10_1 * f10_2_2) + a10_3 * f10_3_2;
     store(&a[486], s10);
-    store(&a[1656], n6197);
-    store(&a[1657], n6200);
-    store(&a[1658], n6223);
-    store(&a[1659], n6228);
-    store(&a[1660], n6229);
-    store(&a[1661], n6230);
+    store(&a[1673], n5626);
+    store(&a[1674], n5629);
+    store(&a[1675], n5652);
+    store(&a[1676], n5653);
+    store(&a[1677], n5654);
 }
-/// Task 115 `down_10.2`: 36 operations (estimate).
-pub fn task_115(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 96 `down_10.2`: 31 operations (estimate).
+pub fn task_96(a: &[AtomicU64; ARENA_LEN]) {
     let a10_4 = load(&a[297]);
     let a10_5 = load(&a[298]);
     let a10_6 = load(&a[299]);
     let a10_7 = load(&a[300]);
     let a10_8 = load(&a[301]);
-    let f10_4_t3 = load(&a[1363]);
-    let f10_4_0 = load(&a[1364]);
-    let f10_4_1 = load(&a[1365]);
-    let f10_5_t4 = load(&a[1369]);
-    let f10_5_0 = load(&a[1370]);
-    let f10_5_2 = load(&a[1371]);
-    let f10_6_t1 = load(&a[1372]);
-    let f10_6_1 = load(&a[1374]);
-    let f10_6_2 = load(&a[1375]);
-    let f10_7_t1 = load(&a[1376]);
-    let f10_7_1 = load(&a[1381]);
-    let f10_7_2 = load(&a[1382]);
-    let f10_7_4 = load(&a[1383]);
-    let f10_7_5 = load(&a[1384]);
-    let f10_8_t2 = load(&a[1386]);
-    let f10_8_0 = load(&a[1390]);
-    let f10_8_2 = load(&a[1391]);
-    let F11_4 = load(&a[1654]);
-    let n6197 = load(&a[1656]);
-    let n6200 = load(&a[1657]);
-    let n6223 = load(&a[1658]);
-    let n6228 = load(&a[1659]);
-    let n6229 = load(&a[1660]);
-    let n6230 = load(&a[1661]);
-    let n6250 = n6229 + a10_4 * f10_4_0 + a10_5 * f10_5_0 + 0.5 * (a10_6 * f10_6_t1);
-    let n6259 = n6230 + a10_4 * f10_4_1 + 0.5 * (a10_5 * f10_5_t4) + a10_6 * f10_6_1
+    let f10_4_2 = load(&a[1371]);
+    let f10_4_0 = load(&a[1372]);
+    let f10_4_1 = load(&a[1373]);
+    let f10_5_1 = load(&a[1376]);
+    let f10_5_0 = load(&a[1378]);
+    let f10_5_2 = load(&a[1379]);
+    let f10_6_0 = load(&a[1381]);
+    let f10_6_1 = load(&a[1384]);
+    let f10_6_2 = load(&a[1385]);
+    let f10_7_3 = load(&a[1387]);
+    let f10_7_1 = load(&a[1392]);
+    let f10_7_2 = load(&a[1393]);
+    let f10_7_4 = load(&a[1394]);
+    let f10_7_5 = load(&a[1395]);
+    let f10_9_2 = load(&a[1397]);
+    let f10_8_0 = load(&a[1401]);
+    let f10_8_2 = load(&a[1402]);
+    let F11_4 = load(&a[1671]);
+    let n5626 = load(&a[1673]);
+    let n5629 = load(&a[1674]);
+    let n5652 = load(&a[1675]);
+    let n5653 = load(&a[1676]);
+    let n5654 = load(&a[1677]);
+    let n5670 = n5652 + a10_4 * f10_4_0 + a10_5 * f10_5_0 + a10_6 * f10_6_0;
+    let n5678 = n5653 + a10_4 * f10_4_1 + a10_5 * f10_5_1 + a10_6 * f10_6_1
         + a10_7 * f10_7_1;
-    let n6260 = n6223 + n6228 + 0.5 * (a10_4 * f10_4_t3) + a10_5 * f10_5_2
-        + a10_6 * f10_6_2 + a10_7 * f10_7_2;
-    let n6261 = n6197 + 0.5 * (a10_7 * f10_7_t1);
-    let n6262 = n6200 + a10_7 * f10_7_4;
-    let n6263 = a10_7 * f10_7_5 - F11_4;
-    let n6264 = a10_8 * f10_8_0;
-    let n6265 = a10_8 * f10_8_t2;
-    let n6267 = a10_8 * f10_8_2;
-    store(&a[1662], n6250);
-    store(&a[1663], n6259);
-    store(&a[1664], n6260);
-    store(&a[1665], n6261);
-    store(&a[1666], n6262);
-    store(&a[1667], n6263);
-    store(&a[1668], n6264);
-    store(&a[1669], n6265);
-    store(&a[1670], n6267);
+    let n5679 = n5654 + a10_4 * f10_4_2 + a10_5 * f10_5_2 + a10_6 * f10_6_2
+        + a10_7 * f10_7_2;
+    let n5680 = n5626 + a10_7 * f10_7_3;
+    let n5681 = n5629 + a10_7 * f10_7_4;
+    let n5682 = a10_7 * f10_7_5 - F11_4;
+    let n5683 = a10_8 * f10_8_0;
+    let n5684 = a10_8 * f10_9_2;
+    let n5686 = a10_8 * f10_8_2;
+    store(&a[1678], n5670);
+    store(&a[1679], n5678);
+    store(&a[1680], n5679);
+    store(&a[1681], n5680);
+    store(&a[1682], n5681);
+    store(&a[1683], n5682);
+    store(&a[1684], n5683);
+    store(&a[1685], n5684);
+    store(&a[1686], n5686);
 }
-/// Task 116 `down_10.3`: 36 operations (estimate).
-pub fn task_116(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 97 `down_10.3`: 31 operations (estimate).
+pub fn task_97(a: &[AtomicU64; ARENA_LEN]) {
     let kd10 = load(&a[81]);
     let a10_8 = load(&a[301]);
     let a10_9 = load(&a[302]);
     let a10_10 = load(&a[303]);
     let s10 = load(&a[486]);
-    let f10_4_1 = load(&a[1365]);
-    let f10_8_t2 = load(&a[1386]);
-    let f10_8_t3 = load(&a[1387]);
-    let f10_8_0 = load(&a[1390]);
-    let f10_8_3 = load(&a[1392]);
-    let f10_9_t1 = load(&a[1393]);
-    let f10_9_0 = load(&a[1394]);
-    let f10_9_1 = load(&a[1395]);
-    let f10_9_3 = load(&a[1396]);
-    let f10_9_4 = load(&a[1397]);
-    let f10_10_t1 = load(&a[1398]);
-    let f10_10_4 = load(&a[1399]);
-    let n6250 = load(&a[1662]);
-    let n6259 = load(&a[1663]);
-    let n6260 = load(&a[1664]);
-    let n6261 = load(&a[1665]);
-    let n6262 = load(&a[1666]);
-    let n6263 = load(&a[1667]);
-    let n6264 = load(&a[1668]);
-    let n6265 = load(&a[1669]);
-    let n6267 = load(&a[1670]);
-    let F10_1 = n6259 - 0.5 * n6265 + a10_9 * f10_9_1;
-    let F10_2 = n6260 + n6267 + 0.5 * (a10_9 * f10_8_t2);
-    let F10_0 = n6250 + n6264 + a10_9 * f10_9_0 + 0.5 * (a10_10 * f10_10_t1);
-    let F10_3 = n6261 + a10_8 * f10_8_3 + a10_9 * f10_9_3 + a10_10 * f10_9_1;
-    let F10_4 = n6262 + 0.5 * (a10_8 * f10_8_t3) + a10_9 * f10_9_4 + a10_10 * f10_10_4;
-    let F10_5 = n6263 + a10_8 * f10_4_1 + 0.5 * (a10_9 * f10_9_t1) + a10_10 * f10_8_0;
+    let f10_4_1 = load(&a[1373]);
+    let f10_9_2 = load(&a[1397]);
+    let f10_8_4 = load(&a[1398]);
+    let f10_8_0 = load(&a[1401]);
+    let f10_8_3 = load(&a[1403]);
+    let f10_9_5 = load(&a[1404]);
+    let f10_9_t2 = load(&a[1406]);
+    let f10_9_1 = load(&a[1407]);
+    let f10_9_3 = load(&a[1408]);
+    let f10_9_4 = load(&a[1409]);
+    let f10_10_0 = load(&a[1410]);
+    let f10_10_4 = load(&a[1411]);
+    let n5670 = load(&a[1678]);
+    let n5678 = load(&a[1679]);
+    let n5679 = load(&a[1680]);
+    let n5680 = load(&a[1681]);
+    let n5681 = load(&a[1682]);
+    let n5682 = load(&a[1683]);
+    let n5683 = load(&a[1684]);
+    let n5684 = load(&a[1685]);
+    let n5686 = load(&a[1686]);
+    let F10_1 = n5678 - n5684 + a10_9 * f10_9_1;
+    let F10_2 = n5679 + n5686 + a10_9 * f10_9_2;
+    let F10_0 = n5670 + n5683 - a10_9 * f10_9_t2 + a10_10 * f10_10_0;
+    let F10_3 = n5680 + a10_8 * f10_8_3 + a10_9 * f10_9_3 + a10_10 * f10_9_1;
+    let F10_4 = n5681 + a10_8 * f10_8_4 + a10_9 * f10_9_4 + a10_10 * f10_10_4;
+    let F10_5 = n5682 + a10_8 * f10_4_1 + a10_9 * f10_9_5 + a10_10 * f10_8_0;
     let tau10 = F10_1 - kd10 * s10;
-    store(&a[1671], F10_1);
-    store(&a[1672], F10_2);
-    store(&a[1673], F10_0);
-    store(&a[1674], F10_3);
-    store(&a[1675], F10_4);
-    store(&a[1676], F10_5);
+    store(&a[1687], F10_1);
+    store(&a[1688], F10_2);
+    store(&a[1689], F10_0);
+    store(&a[1690], F10_3);
+    store(&a[1691], F10_4);
+    store(&a[1692], F10_5);
     store(&a[333], tau10);
 }
-/// Task 117 `down_9.1`: 30 operations (estimate).
-pub fn task_117(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 98 `down_9.1`: 35 operations (estimate).
+pub fn task_98(a: &[AtomicU64; ARENA_LEN]) {
     let qd9 = load(&a[20]);
     let a9_1 = load(&a[284]);
     let a9_2 = load(&a[285]);
+    let a9_3 = load(&a[286]);
     let qdr9 = load(&a[481]);
-    let f9_1_t15 = load(&a[1251]);
-    let f9_1_t16 = load(&a[1252]);
-    let f9_1_0 = load(&a[1253]);
-    let f9_2_t2 = load(&a[1257]);
-    let X10_01 = load(&a[1298]);
-    let X10_00 = load(&a[1299]);
-    let F10_1 = load(&a[1671]);
-    let F10_2 = load(&a[1672]);
-    let F10_0 = load(&a[1673]);
-    let F10_3 = load(&a[1674]);
-    let F10_5 = load(&a[1676]);
+    let f9_1_1 = load(&a[1259]);
+    let f9_1_2 = load(&a[1260]);
+    let f9_1_0 = load(&a[1261]);
+    let f9_2_0 = load(&a[1263]);
+    let f9_2_2 = load(&a[1264]);
+    let f9_2_1 = load(&a[1265]);
+    let f9_3_0 = load(&a[1267]);
+    let X10_01 = load(&a[1308]);
+    let X10_00 = load(&a[1309]);
+    let F10_1 = load(&a[1687]);
+    let F10_2 = load(&a[1688]);
+    let F10_0 = load(&a[1689]);
+    let F10_3 = load(&a[1690]);
+    let F10_5 = load(&a[1692]);
     let s9 = qd9 - qdr9;
     let tau10_t1 = X10_01 * F10_3;
     let tau10_t2 = X10_00 * F10_5;
     let tau10_t3 = X10_00 * F10_3;
     let tau10_t4 = X10_01 * F10_5;
-    let n6322 = tau10_t3 + tau10_t4;
-    let n6324 = tau10_t1 - tau10_t2;
-    let n6332 = X10_00 * F10_0 + X10_01 * F10_2 - 0.4318 * tau10_t1 + 0.4318 * tau10_t2
-        + a9_1 * f9_1_0;
-    let n6333 = X10_01 * F10_0 - X10_00 * F10_2 + 0.4318 * tau10_t3 + 0.4318 * tau10_t4
-        + 0.5 * (a9_1 * f9_1_t15);
-    let n6334 = F10_1 + 0.5 * (a9_1 * f9_1_t16);
-    let n6335 = a9_2 * f9_2_t2;
+    let n5737 = tau10_t3 + tau10_t4;
+    let n5739 = tau10_t1 - tau10_t2;
+    let n5751 = X10_00 * F10_0 + X10_01 * F10_2 - 0.4318 * tau10_t1 + 0.4318 * tau10_t2
+        + a9_1 * f9_1_0 + a9_2 * f9_2_0;
+    let n5752 = X10_01 * F10_0 - X10_00 * F10_2 + 0.4318 * tau10_t3 + 0.4318 * tau10_t4
+        + a9_1 * f9_1_1 + a9_2 * f9_2_1;
+    let n5753 = F10_1 + a9_1 * f9_1_2 + a9_2 * f9_2_2;
+    let n5754 = a9_3 * f9_3_0;
+    let n5755 = a9_3 * f9_1_1;
     store(&a[483], s9);
-    store(&a[1677], n6322);
-    store(&a[1678], n6324);
-    store(&a[1679], n6332);
-    store(&a[1680], n6333);
-    store(&a[1681], n6334);
-    store(&a[1682], n6335);
+    store(&a[1693], n5737);
+    store(&a[1694], n5739);
+    store(&a[1695], n5751);
+    store(&a[1696], n5752);
+    store(&a[1697], n5753);
+    store(&a[1698], n5754);
+    store(&a[1699], n5755);
 }
-/// Task 118 `down_9.2`: 30 operations (estimate).
-pub fn task_118(a: &[AtomicU64; ARENA_LEN]) {
-    let a9_2 = load(&a[285]);
+/// Task 99 `down_9.2`: 35 operations (estimate).
+pub fn task_99(a: &[AtomicU64; ARENA_LEN]) {
     let a9_3 = load(&a[286]);
     let a9_4 = load(&a[287]);
     let a9_5 = load(&a[288]);
     let a9_6 = load(&a[289]);
-    let f9_1_t15 = load(&a[1251]);
-    let f9_1_t16 = load(&a[1252]);
-    let f9_2_1 = load(&a[1258]);
-    let f9_3_t2 = load(&a[1260]);
-    let f9_3_2 = load(&a[1261]);
-    let f9_4_t5 = load(&a[1268]);
-    let f9_4_0 = load(&a[1269]);
-    let f9_4_1 = load(&a[1270]);
-    let f9_5_t1 = load(&a[1271]);
-    let f9_5_0 = load(&a[1272]);
-    let f9_5_2 = load(&a[1273]);
-    let f9_6_t3 = load(&a[1276]);
-    let n6332 = load(&a[1679]);
-    let n6333 = load(&a[1680]);
-    let n6334 = load(&a[1681]);
-    let n6335 = load(&a[1682]);
-    let n6366 = n6332 - 0.5 * n6335 - 0.5 * (a9_3 * f9_3_t2) + a9_4 * f9_4_0
-        + a9_5 * f9_5_0;
-    let n6367 = n6333 + a9_2 * f9_2_1 - 0.5 * (a9_3 * f9_1_t15) + a9_4 * f9_4_1
-        + 0.5 * (a9_5 * f9_5_t1);
-    let n6368 = n6334 - 0.5 * (a9_2 * f9_1_t16) + a9_3 * f9_3_2 + 0.5 * (a9_4 * f9_4_t5)
-        + a9_5 * f9_5_2;
-    let n6369 = a9_6 * f9_6_t3;
-    store(&a[1683], n6366);
-    store(&a[1684], n6367);
-    store(&a[1685], n6368);
-    store(&a[1686], n6369);
-}
-/// Task 119 `down_9.3`: 30 operations (estimate).
-pub fn task_119(a: &[AtomicU64; ARENA_LEN]) {
-    let a9_6 = load(&a[289]);
     let a9_7 = load(&a[290]);
     let a9_8 = load(&a[291]);
-    let f9_5_0 = load(&a[1272]);
-    let f9_6_1 = load(&a[1277]);
-    let f9_6_2 = load(&a[1278]);
-    let f9_7_t1 = load(&a[1279]);
-    let f9_7_t2 = load(&a[1280]);
-    let f9_8_0 = load(&a[1282]);
-    let f9_7_2 = load(&a[1283]);
-    let f9_7_5 = load(&a[1284]);
-    let f9_8_t1 = load(&a[1285]);
-    let f9_8_2 = load(&a[1288]);
-    let f9_8_3 = load(&a[1289]);
-    let f9_8_5 = load(&a[1290]);
-    let F10_4 = load(&a[1675]);
-    let n6322 = load(&a[1677]);
-    let n6324 = load(&a[1678]);
-    let n6366 = load(&a[1683]);
-    let n6367 = load(&a[1684]);
-    let n6368 = load(&a[1685]);
-    let n6369 = load(&a[1686]);
-    let n6388 = n6368 + a9_6 * f9_6_2 + a9_7 * f9_7_2;
-    let n6389 = n6322 + 0.5 * (a9_7 * f9_7_t2);
-    let n6390 = n6324 + a9_7 * f9_5_0;
-    let n6391 = F10_4 + a9_7 * f9_7_5;
-    let n6395 = a9_8 * f9_8_2;
-    let n6396 = a9_8 * f9_8_3;
-    let n6398 = 0.5 * (a9_8 * f9_8_t1);
-    let n6399 = a9_8 * f9_8_5;
-    let n6400 = n6366 + 0.5 * n6369 - 0.5 * (a9_7 * f9_7_t1) + a9_8 * f9_8_0;
-    let n6401 = n6367 + a9_6 * f9_6_1 - a9_7 * f9_8_0 + 0.5 * (a9_8 * f9_7_t1);
-    store(&a[1687], n6388);
-    store(&a[1688], n6389);
-    store(&a[1689], n6390);
-    store(&a[1690], n6391);
-    store(&a[1691], n6395);
-    store(&a[1692], n6396);
-    store(&a[1693], n6398);
-    store(&a[1694], n6399);
-    store(&a[1695], n6400);
-    store(&a[1696], n6401);
+    let f9_3_2 = load(&a[1268]);
+    let f9_4_2 = load(&a[1274]);
+    let f9_4_0 = load(&a[1277]);
+    let f9_4_1 = load(&a[1278]);
+    let f9_5_1 = load(&a[1280]);
+    let f9_5_0 = load(&a[1281]);
+    let f9_5_2 = load(&a[1282]);
+    let f9_6_0 = load(&a[1284]);
+    let f9_6_1 = load(&a[1286]);
+    let f9_6_2 = load(&a[1287]);
+    let f9_8_1 = load(&a[1288]);
+    let f9_7_3 = load(&a[1289]);
+    let f9_8_0 = load(&a[1291]);
+    let f9_7_2 = load(&a[1292]);
+    let f9_7_5 = load(&a[1293]);
+    let F10_4 = load(&a[1691]);
+    let n5737 = load(&a[1693]);
+    let n5739 = load(&a[1694]);
+    let n5751 = load(&a[1695]);
+    let n5752 = load(&a[1696]);
+    let n5753 = load(&a[1697]);
+    let n5754 = load(&a[1698]);
+    let n5755 = load(&a[1699]);
+    let n5787 = n5751 + n5754 + a9_4 * f9_4_0 + a9_5 * f9_5_0 + a9_6 * f9_6_0
+        - a9_7 * f9_8_1;
+    let n5788 = n5752 - n5755 + a9_4 * f9_4_1 + a9_5 * f9_5_1 + a9_6 * f9_6_1
+        - a9_7 * f9_8_0;
+    let n5789 = n5753 + a9_3 * f9_3_2 + a9_4 * f9_4_2 + a9_5 * f9_5_2 + a9_6 * f9_6_2
+        + a9_7 * f9_7_2;
+    let n5790 = n5737 + a9_7 * f9_7_3;
+    let n5791 = n5739 + a9_7 * f9_5_0;
+    let n5792 = F10_4 + a9_7 * f9_7_5;
+    let n5793 = a9_8 * f9_8_0;
+    store(&a[1700], n5787);
+    store(&a[1701], n5788);
+    store(&a[1702], n5789);
+    store(&a[1703], n5790);
+    store(&a[1704], n5791);
+    store(&a[1705], n5792);
+    store(&a[1706], n5793);
 }
-/// Task 120 `down_9.4`: 28 operations (estimate).
-pub fn task_120(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 100 `down_9.3`: 33 operations (estimate).
+pub fn task_100(a: &[AtomicU64; ARENA_LEN]) {
     let kd9 = load(&a[80]);
+    let a9_8 = load(&a[291]);
     let a9_9 = load(&a[292]);
     let a9_10 = load(&a[293]);
     let s9 = load(&a[483]);
-    let X9_52 = load(&a[1187]);
-    let f9_8_0 = load(&a[1282]);
-    let f9_7_2 = load(&a[1283]);
-    let f9_9_t1 = load(&a[1291]);
-    let f9_9_0 = load(&a[1292]);
-    let f9_9_1 = load(&a[1293]);
-    let f9_9_3 = load(&a[1294]);
-    let f9_9_4 = load(&a[1295]);
-    let f9_10_t1 = load(&a[1296]);
-    let f9_10_3 = load(&a[1297]);
-    let n6388 = load(&a[1687]);
-    let n6389 = load(&a[1688]);
-    let n6390 = load(&a[1689]);
-    let n6391 = load(&a[1690]);
-    let n6395 = load(&a[1691]);
-    let n6396 = load(&a[1692]);
-    let n6398 = load(&a[1693]);
-    let n6399 = load(&a[1694]);
-    let n6400 = load(&a[1695]);
-    let n6401 = load(&a[1696]);
-    let F9_0 = n6400 + a9_9 * f9_9_0;
-    let F9_1 = n6401 + a9_9 * f9_9_1;
-    let F9_2 = n6388 + n6395 + 0.5 * (a9_10 * f9_10_t1);
-    let F9_3 = n6389 + n6396 + a9_9 * f9_9_3 + a9_10 * f9_10_3;
-    let F9_4 = n6390 + n6398 + a9_9 * f9_9_4 + a9_10 * f9_7_2;
-    let F9_5 = n6391 + n6399 + 0.5 * (a9_9 * f9_9_t1) + a9_10 * f9_8_0;
+    let X9_52 = load(&a[1203]);
+    let f9_8_1 = load(&a[1288]);
+    let f9_8_0 = load(&a[1291]);
+    let f9_7_2 = load(&a[1292]);
+    let f9_8_4 = load(&a[1295]);
+    let f9_8_2 = load(&a[1298]);
+    let f9_8_3 = load(&a[1299]);
+    let f9_8_5 = load(&a[1300]);
+    let f9_9_5 = load(&a[1301]);
+    let f9_9_0 = load(&a[1302]);
+    let f9_9_1 = load(&a[1303]);
+    let f9_9_3 = load(&a[1304]);
+    let f9_9_4 = load(&a[1305]);
+    let f9_10_2 = load(&a[1306]);
+    let f9_10_3 = load(&a[1307]);
+    let n5787 = load(&a[1700]);
+    let n5788 = load(&a[1701]);
+    let n5789 = load(&a[1702]);
+    let n5790 = load(&a[1703]);
+    let n5791 = load(&a[1704]);
+    let n5792 = load(&a[1705]);
+    let n5793 = load(&a[1706]);
+    let F9_0 = n5787 + n5793 + a9_9 * f9_9_0;
+    let F9_1 = n5788 + a9_8 * f9_8_1 + a9_9 * f9_9_1;
+    let F9_2 = n5789 + a9_8 * f9_8_2 + a9_10 * f9_10_2;
+    let F9_3 = n5790 + a9_8 * f9_8_3 + a9_9 * f9_9_3 + a9_10 * f9_10_3;
+    let F9_4 = n5791 + a9_8 * f9_8_4 + a9_9 * f9_9_4 + a9_10 * f9_7_2;
+    let F9_5 = n5792 + a9_8 * f9_8_5 + a9_9 * f9_9_5 + a9_10 * f9_8_0;
     let tau9_t5 = X9_52 * F9_5 - F9_1;
     let tau9 = tau9_t5 - kd9 * s9;
-    store(&a[1697], F9_0);
-    store(&a[1698], F9_2);
-    store(&a[1699], F9_3);
-    store(&a[1700], F9_4);
-    store(&a[1701], F9_5);
-    store(&a[1704], tau9_t5);
+    store(&a[1707], F9_0);
+    store(&a[1708], F9_2);
+    store(&a[1709], F9_3);
+    store(&a[1710], F9_4);
+    store(&a[1711], F9_5);
+    store(&a[1712], tau9_t5);
     store(&a[332], tau9);
 }
-/// Task 121 `down_8.1`: 31 operations (estimate).
-pub fn task_121(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 101 `down_8.1`: 36 operations (estimate).
+pub fn task_101(a: &[AtomicU64; ARENA_LEN]) {
     let qd8 = load(&a[19]);
     let a8_1 = load(&a[274]);
+    let a8_2 = load(&a[275]);
     let qdr8 = load(&a[478]);
-    let f8_1_t13 = load(&a[1139]);
-    let f8_1_t14 = load(&a[1140]);
-    let f8_1_0 = load(&a[1141]);
-    let X9_01 = load(&a[1185]);
-    let X9_00 = load(&a[1186]);
-    let F9_0 = load(&a[1697]);
-    let F9_2 = load(&a[1698]);
-    let F9_3 = load(&a[1699]);
-    let F9_4 = load(&a[1700]);
-    let F9_5 = load(&a[1701]);
+    let f8_1_1 = load(&a[1153]);
+    let f8_1_2 = load(&a[1154]);
+    let f8_1_0 = load(&a[1155]);
+    let f8_3_0 = load(&a[1158]);
+    let f8_2_2 = load(&a[1159]);
+    let f8_2_1 = load(&a[1160]);
+    let X9_01 = load(&a[1201]);
+    let X9_00 = load(&a[1202]);
+    let F9_0 = load(&a[1707]);
+    let F9_2 = load(&a[1708]);
+    let F9_3 = load(&a[1709]);
+    let F9_4 = load(&a[1710]);
+    let F9_5 = load(&a[1711]);
+    let tau9_t5 = load(&a[1712]);
     let s8 = qd8 - qdr8;
     let tau9_t1 = X9_01 * F9_3;
     let tau9_t2 = X9_00 * F9_5;
-    let n6441 = X9_00 * F9_0 - X9_01 * F9_2 - 0.15005 * tau9_t1 - 0.0203 * (X9_01 * F9_4)
-        - 0.15005 * tau9_t2;
     let tau9_t3 = X9_00 * F9_3;
     let tau9_t4 = X9_01 * F9_5;
-    let n6454 = X9_01 * F9_0 + X9_00 * F9_2 + 0.15005 * tau9_t3 + 0.0203 * (X9_00 * F9_4)
-        - 0.15005 * tau9_t4;
-    let n6459 = tau9_t3 - tau9_t4;
-    let n6460 = tau9_t1 + tau9_t2;
-    let n6464 = a8_1 * f8_1_0;
-    let n6466 = 0.5 * (a8_1 * f8_1_t13);
-    let n6467 = a8_1 * f8_1_t14;
+    let n5856 = tau9_t3 - tau9_t4;
+    let n5857 = tau9_t1 + tau9_t2;
+    let n5864 = X9_00 * F9_0 - X9_01 * F9_2 - 0.15005 * tau9_t1 - 0.0203 * (X9_01 * F9_4)
+        - 0.15005 * tau9_t2 + a8_1 * f8_1_0;
+    let n5865 = X9_01 * F9_0 + X9_00 * F9_2 + 0.15005 * tau9_t3 + 0.0203 * (X9_00 * F9_4)
+        - 0.15005 * tau9_t4 + a8_1 * f8_1_1;
+    let n5866 = tau9_t5 + a8_1 * f8_1_2;
+    let n5867 = a8_2 * f8_3_0;
+    let n5869 = a8_2 * f8_2_1;
+    let n5870 = a8_2 * f8_2_2;
     store(&a[480], s8);
-    store(&a[1702], n6441);
-    store(&a[1703], n6454);
-    store(&a[1705], n6459);
-    store(&a[1706], n6460);
-    store(&a[1707], n6464);
-    store(&a[1708], n6466);
-    store(&a[1709], n6467);
+    store(&a[1713], n5856);
+    store(&a[1714], n5857);
+    store(&a[1715], n5864);
+    store(&a[1716], n5865);
+    store(&a[1717], n5866);
+    store(&a[1718], n5867);
+    store(&a[1719], n5869);
+    store(&a[1720], n5870);
 }
-/// Task 122 `down_8.2`: 31 operations (estimate).
-pub fn task_122(a: &[AtomicU64; ARENA_LEN]) {
-    let a8_2 = load(&a[275]);
+/// Task 102 `down_8.2`: 36 operations (estimate).
+pub fn task_102(a: &[AtomicU64; ARENA_LEN]) {
     let a8_3 = load(&a[276]);
     let a8_4 = load(&a[277]);
     let a8_5 = load(&a[278]);
-    let f8_1_t13 = load(&a[1139]);
-    let f8_2_t2 = load(&a[1144]);
-    let f8_2_t3 = load(&a[1145]);
-    let f8_2_1 = load(&a[1146]);
-    let f8_3_2 = load(&a[1148]);
-    let f8_4_t5 = load(&a[1153]);
-    let f8_4_0 = load(&a[1154]);
-    let f8_4_1 = load(&a[1155]);
-    let f8_5_t2 = load(&a[1159]);
-    let f8_5_0 = load(&a[1161]);
-    let f8_5_2 = load(&a[1162]);
-    let n6441 = load(&a[1702]);
-    let n6454 = load(&a[1703]);
-    let tau9_t5 = load(&a[1704]);
-    let n6464 = load(&a[1707]);
-    let n6466 = load(&a[1708]);
-    let n6467 = load(&a[1709]);
-    let n6494 = n6441 + n6464 - 0.5 * (a8_2 * f8_2_t2) + 0.5 * (a8_3 * f8_2_t2)
-        + a8_4 * f8_4_0;
-    let n6495 = n6454 + n6466 + a8_2 * f8_2_1 - 0.5 * (a8_3 * f8_1_t13) + a8_4 * f8_4_1;
-    let n6496 = tau9_t5 + 0.5 * n6467 + 0.5 * (a8_2 * f8_2_t3) + a8_3 * f8_3_2
-        + 0.5 * (a8_4 * f8_4_t5);
-    let n6497 = a8_5 * f8_5_0;
-    let n6499 = 0.5 * (a8_5 * f8_5_t2);
-    let n6500 = a8_5 * f8_5_2;
-    store(&a[1710], n6494);
-    store(&a[1711], n6495);
-    store(&a[1712], n6496);
-    store(&a[1713], n6497);
-    store(&a[1714], n6499);
-    store(&a[1715], n6500);
-}
-/// Task 123 `down_8.3`: 31 operations (estimate).
-pub fn task_123(a: &[AtomicU64; ARENA_LEN]) {
     let a8_6 = load(&a[279]);
     let a8_7 = load(&a[280]);
-    let a8_8 = load(&a[281]);
-    let f8_6_t1 = load(&a[1163]);
-    let f8_6_1 = load(&a[1164]);
-    let f8_6_2 = load(&a[1165]);
-    let f8_7_t1 = load(&a[1166]);
-    let f8_7_t2 = load(&a[1167]);
-    let f8_10_5 = load(&a[1171]);
-    let f8_7_2 = load(&a[1172]);
-    let f8_7_4 = load(&a[1173]);
-    let f8_7_5 = load(&a[1174]);
-    let f8_8_t1 = load(&a[1175]);
-    let f8_8_0 = load(&a[1177]);
-    let f8_8_2 = load(&a[1178]);
-    let f8_8_3 = load(&a[1179]);
-    let f8_8_5 = load(&a[1180]);
-    let F9_4 = load(&a[1700]);
-    let n6459 = load(&a[1705]);
-    let n6460 = load(&a[1706]);
-    let n6494 = load(&a[1710]);
-    let n6495 = load(&a[1711]);
-    let n6496 = load(&a[1712]);
-    let n6497 = load(&a[1713]);
-    let n6499 = load(&a[1714]);
-    let n6500 = load(&a[1715]);
-    let n6521 = n6495 + n6499 + a8_6 * f8_6_1 - a8_7 * f8_10_5;
-    let n6522 = n6496 + n6500 + a8_6 * f8_6_2 + a8_7 * f8_7_2;
-    let n6523 = n6459 + 0.5 * (a8_7 * f8_7_t2);
-    let n6524 = n6460 + a8_7 * f8_7_4;
-    let n6525 = a8_7 * f8_7_5 - F9_4;
-    let n6527 = a8_8 * f8_8_2;
-    let n6528 = a8_8 * f8_8_3;
-    let n6530 = 0.5 * (a8_8 * f8_8_t1);
-    let n6531 = a8_8 * f8_8_5;
-    let n6532 = n6494 + n6497 + 0.5 * (a8_6 * f8_6_t1) + 0.5 * (a8_7 * f8_7_t1)
-        + a8_8 * f8_8_0;
-    store(&a[1716], n6521);
-    store(&a[1717], n6522);
-    store(&a[1718], n6523);
-    store(&a[1719], n6524);
-    store(&a[1720], n6525);
-    store(&a[1721], n6527);
-    store(&a[1722], n6528);
-    store(&a[1723], n6530);
-    store(&a[1724], n6531);
-    store(&a[1725], n6532);
+    let f8_1_1 = load(&a[1153]);
+    let f8_3_0 = load(&a[1158]);
+    let f8_3_2 = load(&a[1162]);
+    let f8_4_2 = load(&a[1167]);
+    let f8_4_0 = load(&a[1169]);
+    let f8_4_1 = load(&a[1170]);
+    let f8_5_1 = load(&a[1173]);
+    let f8_5_0 = load(&a[1176]);
+    let f8_5_2 = load(&a[1177]);
+    let f8_6_0 = load(&a[1178]);
+    let f8_6_1 = load(&a[1179]);
+    let f8_6_2 = load(&a[1180]);
+    let f8_7_0 = load(&a[1181]);
+    let f8_7_3 = load(&a[1182]);
+    let f8_7_1 = load(&a[1186]);
+    let f8_7_2 = load(&a[1187]);
+    let f8_7_4 = load(&a[1188]);
+    let f8_7_5 = load(&a[1189]);
+    let n5864 = load(&a[1715]);
+    let n5865 = load(&a[1716]);
+    let n5866 = load(&a[1717]);
+    let n5867 = load(&a[1718]);
+    let n5869 = load(&a[1719]);
+    let n5870 = load(&a[1720]);
+    let n5902 = a8_7 * f8_7_3;
+    let n5903 = a8_7 * f8_7_4;
+    let n5904 = a8_7 * f8_7_5;
+    let n5905 = n5864 - n5867 + a8_3 * f8_3_0 + a8_4 * f8_4_0 + a8_5 * f8_5_0
+        + a8_6 * f8_6_0 + a8_7 * f8_7_0;
+    let n5906 = n5865 + n5869 - a8_3 * f8_1_1 + a8_4 * f8_4_1 + a8_5 * f8_5_1
+        + a8_6 * f8_6_1 + a8_7 * f8_7_1;
+    let n5907 = n5866 + n5870 + a8_3 * f8_3_2 + a8_4 * f8_4_2 + a8_5 * f8_5_2
+        + a8_6 * f8_6_2 + a8_7 * f8_7_2;
+    store(&a[1721], n5902);
+    store(&a[1722], n5903);
+    store(&a[1723], n5904);
+    store(&a[1724], n5905);
+    store(&a[1725], n5906);
+    store(&a[1726], n5907);
 }
-/// Task 124 `down_8.4`: 28 operations (estimate).
-pub fn task_124(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 103 `down_8.3`: 35 operations (estimate).
+pub fn task_103(a: &[AtomicU64; ARENA_LEN]) {
     let kd8 = load(&a[79]);
+    let a8_8 = load(&a[281]);
     let a8_9 = load(&a[282]);
     let a8_10 = load(&a[283]);
     let s8 = load(&a[480]);
-    let X8_42 = load(&a[1091]);
-    let f8_6_2 = load(&a[1165]);
-    let f8_7_t1 = load(&a[1166]);
-    let f8_10_5 = load(&a[1171]);
-    let f8_7_2 = load(&a[1172]);
-    let f8_9_t1 = load(&a[1181]);
-    let f8_9_0 = load(&a[1182]);
-    let f8_9_1 = load(&a[1183]);
-    let f8_9_4 = load(&a[1184]);
-    let n6521 = load(&a[1716]);
-    let n6522 = load(&a[1717]);
-    let n6523 = load(&a[1718]);
-    let n6524 = load(&a[1719]);
-    let n6525 = load(&a[1720]);
-    let n6527 = load(&a[1721]);
-    let n6528 = load(&a[1722]);
-    let n6530 = load(&a[1723]);
-    let n6531 = load(&a[1724]);
-    let n6532 = load(&a[1725]);
-    let F8_0 = n6532 + a8_9 * f8_9_0;
-    let F8_1 = n6521 + a8_9 * f8_9_1;
-    let F8_2 = n6522 + n6527 - 0.5 * (a8_9 * f8_7_t1);
-    let F8_3 = n6523 + n6528 + a8_9 * f8_6_2 + a8_10 * f8_9_1;
-    let F8_4 = n6524 + n6530 + a8_9 * f8_9_4 + a8_10 * f8_7_2;
-    let F8_5 = n6525 + n6531 + 0.5 * (a8_9 * f8_9_t1) + a8_10 * f8_10_5;
+    let X8_42 = load(&a[1110]);
+    let f8_6_2 = load(&a[1180]);
+    let f8_7_0 = load(&a[1181]);
+    let f8_7_2 = load(&a[1187]);
+    let f8_8_4 = load(&a[1190]);
+    let f8_8_0 = load(&a[1192]);
+    let f8_8_2 = load(&a[1193]);
+    let f8_8_3 = load(&a[1194]);
+    let f8_8_5 = load(&a[1195]);
+    let f8_9_5 = load(&a[1196]);
+    let f8_9_0 = load(&a[1197]);
+    let f8_9_1 = load(&a[1198]);
+    let f8_9_4 = load(&a[1199]);
+    let f8_10_5 = load(&a[1200]);
+    let F9_4 = load(&a[1710]);
+    let n5856 = load(&a[1713]);
+    let n5857 = load(&a[1714]);
+    let n5902 = load(&a[1721]);
+    let n5903 = load(&a[1722]);
+    let n5904 = load(&a[1723]);
+    let n5905 = load(&a[1724]);
+    let n5906 = load(&a[1725]);
+    let n5907 = load(&a[1726]);
+    let F8_0 = n5905 + a8_8 * f8_8_0 + a8_9 * f8_9_0;
+    let F8_1 = n5906 + a8_9 * f8_9_1;
+    let F8_2 = n5907 + a8_8 * f8_8_2 - a8_9 * f8_7_0;
+    let F8_3 = n5856 + n5902 + a8_8 * f8_8_3 + a8_9 * f8_6_2 + a8_10 * f8_9_1;
+    let F8_4 = n5857 + n5903 + a8_8 * f8_8_4 + a8_9 * f8_9_4 + a8_10 * f8_7_2;
+    let F8_5 = n5904 - F9_4 + a8_8 * f8_8_5 + a8_9 * f8_9_5 + a8_10 * f8_10_5;
     let tau8_t1 = F8_2 + X8_42 * F8_4;
     let tau8 = tau8_t1 - kd8 * s8;
-    store(&a[1726], F8_0);
-    store(&a[1727], F8_1);
-    store(&a[1728], F8_3);
-    store(&a[1729], F8_4);
-    store(&a[1730], F8_5);
-    store(&a[1731], tau8_t1);
+    store(&a[1727], F8_0);
+    store(&a[1728], F8_1);
+    store(&a[1729], F8_3);
+    store(&a[1730], F8_4);
+    store(&a[1731], F8_5);
+    store(&a[1732], tau8_t1);
     store(&a[331], tau8);
 }
-/// Task 125 `down_7.1`: 30 operations (estimate).
-pub fn task_125(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 104 `down_7.1`: 34 operations (estimate).
+pub fn task_104(a: &[AtomicU64; ARENA_LEN]) {
     let qd7 = load(&a[18]);
     let a7_1 = load(&a[264]);
     let a7_2 = load(&a[265]);
-    let qdr7 = load(&a[475]);
-    let f7_1_t19 = load(&a[1038]);
-    let f7_1_t20 = load(&a[1039]);
-    let f7_1_0 = load(&a[1040]);
-    let f7_2_t1 = load(&a[1042]);
-    let f7_2_1 = load(&a[1043]);
-    let X8_01 = load(&a[1089]);
-    let X8_00 = load(&a[1090]);
-    let F8_0 = load(&a[1726]);
-    let F8_1 = load(&a[1727]);
-    let F8_3 = load(&a[1728]);
-    let F8_4 = load(&a[1729]);
-    let F8_5 = load(&a[1730]);
-    let tau8_t1 = load(&a[1731]);
-    let s7 = qd7 - qdr7;
-    let n6577 = X8_00 * F8_3 - X8_01 * F8_4;
-    let n6580 = X8_01 * F8_3 + X8_00 * F8_4;
-    let n6588 = X8_00 * F8_0 - X8_01 * F8_1 + 0.4318 * (X8_01 * F8_5) + a7_1 * f7_1_0;
-    let n6589 = X8_01 * F8_0 + X8_00 * F8_1 - 0.4318 * (X8_00 * F8_5)
-        + 0.5 * (a7_1 * f7_1_t19);
-    let n6591 = tau8_t1 - 0.5 * (a7_1 * f7_1_t20);
-    let n6592 = a7_2 * f7_2_t1;
-    let n6594 = a7_2 * f7_2_1;
-    let n6595 = a7_2 * f7_1_t20;
-    store(&a[477], s7);
-    store(&a[1732], n6577);
-    store(&a[1733], n6580);
-    store(&a[1734], n6588);
-    store(&a[1735], n6589);
-    store(&a[1736], n6591);
-    store(&a[1737], n6592);
-    store(&a[1738], n6594);
-    store(&a[1739], n6595);
-}
-/// Task 126 `down_7.2`: 30 operations (estimate).
-pub fn task_126(a: &[AtomicU64; ARENA_LEN]) {
     let a7_3 = load(&a[266]);
+    let qdr7 = load(&a[475]);
+    let f7_1_1 = load(&a[1051]);
+    let f7_2_2 = load(&a[1052]);
+    let f7_1_0 = load(&a[1053]);
+    let f7_3_0 = load(&a[1055]);
+    let f7_2_1 = load(&a[1056]);
+    let f7_3_1 = load(&a[1058]);
+    let f7_3_2 = load(&a[1059]);
+    let X8_01 = load(&a[1108]);
+    let X8_00 = load(&a[1109]);
+    let F8_0 = load(&a[1727]);
+    let F8_1 = load(&a[1728]);
+    let F8_3 = load(&a[1729]);
+    let F8_4 = load(&a[1730]);
+    let F8_5 = load(&a[1731]);
+    let tau8_t1 = load(&a[1732]);
+    let s7 = qd7 - qdr7;
+    let n5959 = X8_00 * F8_3 - X8_01 * F8_4;
+    let n5962 = X8_01 * F8_3 + X8_00 * F8_4;
+    let n5976 = X8_00 * F8_0 - X8_01 * F8_1 + 0.4318 * (X8_01 * F8_5) + a7_1 * f7_1_0
+        - a7_2 * f7_3_0;
+    let n5977 = X8_01 * F8_0 + X8_00 * F8_1 - 0.4318 * (X8_00 * F8_5) + a7_1 * f7_1_1
+        + a7_2 * f7_2_1;
+    let n5978 = tau8_t1 - a7_1 * f7_2_2 + a7_2 * f7_2_2;
+    let n5979 = a7_3 * f7_3_0;
+    let n5980 = a7_3 * f7_3_1;
+    let n5981 = a7_3 * f7_3_2;
+    store(&a[477], s7);
+    store(&a[1733], n5959);
+    store(&a[1734], n5962);
+    store(&a[1735], n5976);
+    store(&a[1736], n5977);
+    store(&a[1737], n5978);
+    store(&a[1738], n5979);
+    store(&a[1739], n5980);
+    store(&a[1740], n5981);
+}
+/// Task 105 `down_7.2`: 34 operations (estimate).
+pub fn task_105(a: &[AtomicU64; ARENA_LEN]) {
     let a7_4 = load(&a[267]);
     let a7_5 = load(&a[268]);
     let a7_6 = load(&a[269]);
-    let f7_2_t1 = load(&a[1042]);
-    let f7_3_t2 = load(&a[1046]);
-    let f7_3_2 = load(&a[1047]);
-    let f7_4_t3 = load(&a[1050]);
-    let f7_4_0 = load(&a[1051]);
-    let f7_4_1 = load(&a[1052]);
-    let f7_5_t4 = load(&a[1056]);
-    let f7_5_0 = load(&a[1057]);
-    let f7_5_2 = load(&a[1058]);
-    let f7_6_t1 = load(&a[1059]);
-    let f7_6_1 = load(&a[1061]);
-    let n6588 = load(&a[1734]);
-    let n6589 = load(&a[1735]);
-    let n6591 = load(&a[1736]);
-    let n6592 = load(&a[1737]);
-    let n6594 = load(&a[1738]);
-    let n6595 = load(&a[1739]);
-    let n6620 = n6588 - 0.5 * n6592 + 0.5 * (a7_3 * f7_2_t1) + a7_4 * f7_4_0
-        + a7_5 * f7_5_0;
-    let n6621 = n6589 + n6594 + 0.5 * (a7_3 * f7_3_t2) + a7_4 * f7_4_1
-        + 0.5 * (a7_5 * f7_5_t4);
-    let n6622 = n6591 + 0.5 * n6595 + a7_3 * f7_3_2 + 0.5 * (a7_4 * f7_4_t3)
-        + a7_5 * f7_5_2;
-    let n6624 = 0.5 * (a7_6 * f7_6_t1);
-    let n6625 = a7_6 * f7_6_1;
-    store(&a[1740], n6620);
-    store(&a[1741], n6621);
-    store(&a[1742], n6622);
-    store(&a[1743], n6624);
-    store(&a[1744], n6625);
-}
-/// Task 127 `down_7.3`: 30 operations (estimate).
-pub fn task_127(a: &[AtomicU64; ARENA_LEN]) {
-    let a7_6 = load(&a[269]);
     let a7_7 = load(&a[270]);
     let a7_8 = load(&a[271]);
-    let a7_9 = load(&a[272]);
-    let f7_4_1 = load(&a[1052]);
-    let f7_6_2 = load(&a[1062]);
-    let f7_7_t1 = load(&a[1063]);
-    let f7_7_1 = load(&a[1067]);
-    let f7_7_2 = load(&a[1068]);
-    let f7_7_4 = load(&a[1069]);
-    let f7_7_5 = load(&a[1070]);
-    let f7_8_t4 = load(&a[1074]);
-    let f7_8_t5 = load(&a[1075]);
-    let f7_8_0 = load(&a[1077]);
-    let f7_8_2 = load(&a[1078]);
-    let f7_8_3 = load(&a[1079]);
-    let f7_9_0 = load(&a[1081]);
-    let F8_5 = load(&a[1730]);
-    let n6577 = load(&a[1732]);
-    let n6580 = load(&a[1733]);
-    let n6620 = load(&a[1740]);
-    let n6621 = load(&a[1741]);
-    let n6622 = load(&a[1742]);
-    let n6624 = load(&a[1743]);
-    let n6625 = load(&a[1744]);
-    let n6649 = n6620 + n6624 + a7_8 * f7_8_0;
-    let n6651 = n6621 + n6625 + a7_7 * f7_7_1 - 0.5 * (a7_8 * f7_8_t4);
-    let n6652 = n6622 + a7_6 * f7_6_2 + a7_7 * f7_7_2 + a7_8 * f7_8_2;
-    let n6653 = n6577 + 0.5 * (a7_7 * f7_7_t1) + a7_8 * f7_8_3;
-    let n6654 = n6580 + a7_7 * f7_7_4 + 0.5 * (a7_8 * f7_8_t5);
-    let n6655 = F8_5 + a7_7 * f7_7_5 + a7_8 * f7_4_1;
-    let n6656 = a7_9 * f7_9_0;
-    store(&a[1745], n6649);
-    store(&a[1746], n6651);
-    store(&a[1747], n6652);
-    store(&a[1748], n6653);
-    store(&a[1749], n6654);
-    store(&a[1750], n6655);
-    store(&a[1751], n6656);
+    let f7_4_2 = load(&a[1064]);
+    let f7_4_0 = load(&a[1065]);
+    let f7_4_1 = load(&a[1066]);
+    let f7_5_1 = load(&a[1069]);
+    let f7_5_0 = load(&a[1071]);
+    let f7_5_2 = load(&a[1072]);
+    let f7_6_0 = load(&a[1074]);
+    let f7_6_1 = load(&a[1077]);
+    let f7_6_2 = load(&a[1078]);
+    let f7_7_3 = load(&a[1081]);
+    let f7_7_1 = load(&a[1085]);
+    let f7_7_2 = load(&a[1086]);
+    let f7_7_4 = load(&a[1087]);
+    let f7_7_5 = load(&a[1088]);
+    let f7_9_2 = load(&a[1091]);
+    let f7_8_0 = load(&a[1095]);
+    let f7_8_2 = load(&a[1096]);
+    let F8_5 = load(&a[1731]);
+    let n5959 = load(&a[1733]);
+    let n5962 = load(&a[1734]);
+    let n5976 = load(&a[1735]);
+    let n5977 = load(&a[1736]);
+    let n5978 = load(&a[1737]);
+    let n5979 = load(&a[1738]);
+    let n5980 = load(&a[1739]);
+    let n5981 = load(&a[1740]);
+    let n6000 = n5976 + n5979 + a7_4 * f7_4_0 + a7_5 * f7_5_0 + a7_6 * f7_6_0;
+    let n6008 = n5977 + n5980 + a7_4 * f7_4_1 + a7_5 * f7_5_1 + a7_6 * f7_6_1
+        + a7_7 * f7_7_1;
+    let n6009 = n5978 + n5981 + a7_4 * f7_4_2 + a7_5 * f7_5_2 + a7_6 * f7_6_2
+        + a7_7 * f7_7_2;
+    let n6010 = n5959 + a7_7 * f7_7_3;
+    let n6011 = n5962 + a7_7 * f7_7_4;
+    let n6012 = F8_5 + a7_7 * f7_7_5;
+    let n6013 = a7_8 * f7_8_0;
+    let n6014 = a7_8 * f7_9_2;
+    let n6016 = a7_8 * f7_8_2;
+    store(&a[1741], n6000);
+    store(&a[1742], n6008);
+    store(&a[1743], n6009);
+    store(&a[1744], n6010);
+    store(&a[1745], n6011);
+    store(&a[1746], n6012);
+    store(&a[1747], n6013);
+    store(&a[1748], n6014);
+    store(&a[1749], n6016);
 }
-/// Task 128 `down_7.4`: 27 operations (estimate).
-pub fn task_128(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 106 `down_7.3`: 33 operations (estimate).
+pub fn task_106(a: &[AtomicU64; ARENA_LEN]) {
     let kd7 = load(&a[78]);
+    let a7_8 = load(&a[271]);
     let a7_9 = load(&a[272]);
     let a7_10 = load(&a[273]);
     let s7 = load(&a[477]);
-    let f7_8_t4 = load(&a[1074]);
-    let f7_8_0 = load(&a[1077]);
-    let f7_9_t1 = load(&a[1080]);
-    let f7_9_1 = load(&a[1082]);
-    let f7_9_3 = load(&a[1083]);
-    let f7_9_4 = load(&a[1084]);
-    let f7_10_t1 = load(&a[1085]);
-    let f7_10_t2 = load(&a[1086]);
-    let f7_10_3 = load(&a[1087]);
-    let f7_10_4 = load(&a[1088]);
-    let n6649 = load(&a[1745]);
-    let n6651 = load(&a[1746]);
-    let n6652 = load(&a[1747]);
-    let n6653 = load(&a[1748]);
-    let n6654 = load(&a[1749]);
-    let n6655 = load(&a[1750]);
-    let n6656 = load(&a[1751]);
-    let F7_1 = n6651 + a7_9 * f7_9_1;
-    let F7_0 = n6649 + n6656 + 0.5 * (a7_10 * f7_10_t1);
-    let F7_2 = n6652 + 0.5 * (a7_9 * f7_8_t4) + 0.5 * (a7_10 * f7_10_t2);
-    let F7_3 = n6653 + a7_9 * f7_9_3 + a7_10 * f7_10_3;
-    let F7_4 = n6654 + a7_9 * f7_9_4 + a7_10 * f7_10_4;
-    let F7_5 = n6655 + 0.5 * (a7_9 * f7_9_t1) + a7_10 * f7_8_0;
+    let f7_4_1 = load(&a[1066]);
+    let f7_9_2 = load(&a[1091]);
+    let f7_8_4 = load(&a[1092]);
+    let f7_8_0 = load(&a[1095]);
+    let f7_8_3 = load(&a[1097]);
+    let f7_9_5 = load(&a[1098]);
+    let f7_9_0 = load(&a[1100]);
+    let f7_9_1 = load(&a[1101]);
+    let f7_9_3 = load(&a[1102]);
+    let f7_9_4 = load(&a[1103]);
+    let f7_10_0 = load(&a[1104]);
+    let f7_10_2 = load(&a[1105]);
+    let f7_10_3 = load(&a[1106]);
+    let f7_10_4 = load(&a[1107]);
+    let n6000 = load(&a[1741]);
+    let n6008 = load(&a[1742]);
+    let n6009 = load(&a[1743]);
+    let n6010 = load(&a[1744]);
+    let n6011 = load(&a[1745]);
+    let n6012 = load(&a[1746]);
+    let n6013 = load(&a[1747]);
+    let n6014 = load(&a[1748]);
+    let n6016 = load(&a[1749]);
+    let F7_1 = n6008 - n6014 + a7_9 * f7_9_1;
+    let F7_0 = n6000 + n6013 + a7_9 * f7_9_0 + a7_10 * f7_10_0;
+    let F7_2 = n6009 + n6016 + a7_9 * f7_9_2 + a7_10 * f7_10_2;
+    let F7_3 = n6010 + a7_8 * f7_8_3 + a7_9 * f7_9_3 + a7_10 * f7_10_3;
+    let F7_4 = n6011 + a7_8 * f7_8_4 + a7_9 * f7_9_4 + a7_10 * f7_10_4;
+    let F7_5 = n6012 + a7_8 * f7_4_1 + a7_9 * f7_9_5 + a7_10 * f7_8_0;
     let tau7 = F7_1 - kd7 * s7;
-    store(&a[1752], F7_1);
-    store(&a[1753], F7_0);
-    store(&a[1754], F7_2);
-    store(&a[1755], F7_3);
-    store(&a[1756], F7_4);
-    store(&a[1757], F7_5);
+    store(&a[1750], F7_1);
+    store(&a[1751], F7_0);
+    store(&a[1752], F7_2);
+    store(&a[1753], F7_3);
+    store(&a[1754], F7_4);
+    store(&a[1755], F7_5);
     store(&a[330], tau7);
 }
-/// Task 129 `down_6.1`: 30 operations (estimate).
-pub fn task_129(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 107 `down_6.1`: 35 operations (estimate).
+pub fn task_107(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[17]);
     let a6_1 = load(&a[254]);
     let a6_2 = load(&a[255]);
+    let a6_3 = load(&a[256]);
     let qdr6 = load(&a[472]);
-    let f6_1_t18 = load(&a[929]);
-    let f6_1_t19 = load(&a[930]);
-    let f6_1_0 = load(&a[931]);
-    let f6_2_t1 = load(&a[933]);
-    let X7_01 = load(&a[980]);
-    let X7_00 = load(&a[981]);
-    let F7_1 = load(&a[1752]);
-    let F7_0 = load(&a[1753]);
-    let F7_2 = load(&a[1754]);
-    let F7_3 = load(&a[1755]);
-    let F7_5 = load(&a[1757]);
+    let f6_1_1 = load(&a[936]);
+    let f6_1_2 = load(&a[937]);
+    let f6_1_0 = load(&a[938]);
+    let f6_2_0 = load(&a[939]);
+    let f6_2_2 = load(&a[940]);
+    let f6_2_1 = load(&a[941]);
+    let f6_3_0 = load(&a[942]);
+    let f6_3_1 = load(&a[943]);
+    let X7_01 = load(&a[992]);
+    let X7_00 = load(&a[993]);
+    let F7_1 = load(&a[1750]);
+    let F7_0 = load(&a[1751]);
+    let F7_2 = load(&a[1752]);
+    let F7_3 = load(&a[1753]);
+    let F7_5 = load(&a[1755]);
     let s6 = qd6 - qdr6;
     let tau7_t1 = X7_01 * F7_3;
     let tau7_t2 = X7_00 * F7_5;
     let tau7_t3 = X7_00 * F7_3;
     let tau7_t4 = X7_01 * F7_5;
-    let n6702 = tau7_t3 + tau7_t4;
-    let n6704 = tau7_t1 - tau7_t2;
-    let n6712 = X7_00 * F7_0 + X7_01 * F7_2 - 0.2 * tau7_t1 + 0.2 * tau7_t2
-        + a6_1 * f6_1_0;
-    let n6713 = X7_01 * F7_0 - X7_00 * F7_2 + 0.2 * tau7_t3 + 0.2 * tau7_t4
-        + 0.5 * (a6_1 * f6_1_t18);
-    let n6714 = F7_1 + 0.5 * (a6_1 * f6_1_t19);
-    let n6715 = a6_2 * f6_2_t1;
+    let n6068 = tau7_t3 + tau7_t4;
+    let n6070 = tau7_t1 - tau7_t2;
+    let n6082 = X7_00 * F7_0 + X7_01 * F7_2 - 0.2 * tau7_t1 + 0.2 * tau7_t2
+        + a6_1 * f6_1_0 + a6_2 * f6_2_0;
+    let n6083 = X7_01 * F7_0 - X7_00 * F7_2 + 0.2 * tau7_t3 + 0.2 * tau7_t4
+        + a6_1 * f6_1_1 + a6_2 * f6_2_1;
+    let n6084 = F7_1 + a6_1 * f6_1_2 + a6_2 * f6_2_2;
+    let n6085 = a6_3 * f6_3_0;
+    let n6086 = a6_3 * f6_3_1;
     store(&a[474], s6);
-    store(&a[1758], n6702);
-    store(&a[1759], n6704);
-    store(&a[1760], n6712);
-    store(&a[1761], n6713);
-    store(&a[1762], n6714);
-    store(&a[1763], n6715);
+    store(&a[1756], n6068);
+    store(&a[1757], n6070);
+    store(&a[1758], n6082);
+    store(&a[1759], n6083);
+    store(&a[1760], n6084);
+    store(&a[1761], n6085);
+    store(&a[1762], n6086);
 }
-/// Task 130 `down_6.2`: 30 operations (estimate).
-pub fn task_130(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_2 = load(&a[255]);
+/// Task 108 `down_6.2`: 35 operations (estimate).
+pub fn task_108(a: &[AtomicU64; ARENA_LEN]) {
     let a6_3 = load(&a[256]);
     let a6_4 = load(&a[257]);
     let a6_5 = load(&a[258]);
     let a6_6 = load(&a[259]);
-    let f6_1_t19 = load(&a[930]);
-    let f6_2_t1 = load(&a[933]);
-    let f6_2_1 = load(&a[934]);
-    let f6_3_t2 = load(&a[937]);
-    let f6_3_2 = load(&a[938]);
-    let f6_4_t3 = load(&a[941]);
-    let f6_4_0 = load(&a[942]);
-    let f6_4_1 = load(&a[943]);
-    let f6_5_t4 = load(&a[947]);
-    let f6_5_0 = load(&a[948]);
-    let f6_5_2 = load(&a[949]);
-    let f6_6_t1 = load(&a[950]);
-    let n6712 = load(&a[1760]);
-    let n6713 = load(&a[1761]);
-    let n6714 = load(&a[1762]);
-    let n6715 = load(&a[1763]);
-    let n6744 = n6712 + 0.5 * n6715 - 0.5 * (a6_3 * f6_2_t1) + a6_4 * f6_4_0
-        + a6_5 * f6_5_0;
-    let n6745 = n6713 + a6_2 * f6_2_1 + 0.5 * (a6_3 * f6_3_t2) + a6_4 * f6_4_1
-        + 0.5 * (a6_5 * f6_5_t4);
-    let n6746 = n6714 - 0.5 * (a6_2 * f6_1_t19) + a6_3 * f6_3_2 + 0.5 * (a6_4 * f6_4_t3)
-        + a6_5 * f6_5_2;
-    let n6747 = a6_6 * f6_6_t1;
-    store(&a[1764], n6744);
-    store(&a[1765], n6745);
-    store(&a[1766], n6746);
-    store(&a[1767], n6747);
-}
-/// Task 131 `down_6.3`: 30 operations (estimate).
-pub fn task_131(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_6 = load(&a[259]);
     let a6_7 = load(&a[260]);
     let a6_8 = load(&a[261]);
-    let f6_4_1 = load(&a[943]);
-    let f6_6_1 = load(&a[952]);
-    let f6_6_2 = load(&a[953]);
-    let f6_7_t1 = load(&a[954]);
-    let f6_7_1 = load(&a[958]);
-    let f6_7_2 = load(&a[959]);
-    let f6_7_4 = load(&a[960]);
-    let f6_7_5 = load(&a[961]);
-    let f6_8_t4 = load(&a[965]);
-    let f6_8_t5 = load(&a[966]);
-    let f6_8_0 = load(&a[968]);
-    let f6_8_2 = load(&a[969]);
-    let f6_8_t7 = load(&a[970]);
-    let F7_4 = load(&a[1756]);
-    let n6702 = load(&a[1758]);
-    let n6704 = load(&a[1759]);
-    let n6744 = load(&a[1764]);
-    let n6745 = load(&a[1765]);
-    let n6746 = load(&a[1766]);
-    let n6747 = load(&a[1767]);
-    let n6764 = F7_4 + a6_7 * f6_7_5;
-    let n6773 = a6_8 * f6_4_1;
-    let n6774 = n6744 + 0.5 * n6747 + a6_8 * f6_8_0;
-    let n6776 = n6745 + a6_6 * f6_6_1 + a6_7 * f6_7_1 - 0.5 * (a6_8 * f6_8_t4);
-    let n6777 = n6746 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2;
-    let n6778 = n6702 + 0.5 * (a6_7 * f6_7_t1) - a6_8 * f6_8_t7;
-    let n6779 = n6704 + a6_7 * f6_7_4 + 0.5 * (a6_8 * f6_8_t5);
-    store(&a[1768], n6764);
-    store(&a[1769], n6773);
-    store(&a[1770], n6774);
-    store(&a[1771], n6776);
-    store(&a[1772], n6777);
-    store(&a[1773], n6778);
-    store(&a[1774], n6779);
+    let f6_3_2 = load(&a[944]);
+    let f6_4_2 = load(&a[948]);
+    let f6_4_0 = load(&a[949]);
+    let f6_4_1 = load(&a[950]);
+    let f6_5_1 = load(&a[953]);
+    let f6_5_0 = load(&a[955]);
+    let f6_5_2 = load(&a[956]);
+    let f6_6_0 = load(&a[958]);
+    let f6_6_1 = load(&a[961]);
+    let f6_6_2 = load(&a[962]);
+    let f6_7_3 = load(&a[965]);
+    let f6_7_1 = load(&a[969]);
+    let f6_7_2 = load(&a[970]);
+    let f6_7_4 = load(&a[971]);
+    let f6_7_5 = load(&a[972]);
+    let f6_9_2 = load(&a[975]);
+    let f6_8_0 = load(&a[979]);
+    let f6_8_2 = load(&a[980]);
+    let F7_4 = load(&a[1754]);
+    let n6068 = load(&a[1756]);
+    let n6070 = load(&a[1757]);
+    let n6082 = load(&a[1758]);
+    let n6083 = load(&a[1759]);
+    let n6084 = load(&a[1760]);
+    let n6085 = load(&a[1761]);
+    let n6086 = load(&a[1762]);
+    let n6106 = n6082 + n6085 + a6_4 * f6_4_0 + a6_5 * f6_5_0 + a6_6 * f6_6_0;
+    let n6114 = n6083 + n6086 + a6_4 * f6_4_1 + a6_5 * f6_5_1 + a6_6 * f6_6_1
+        + a6_7 * f6_7_1;
+    let n6115 = n6084 + a6_3 * f6_3_2 + a6_4 * f6_4_2 + a6_5 * f6_5_2 + a6_6 * f6_6_2
+        + a6_7 * f6_7_2;
+    let n6116 = n6068 + a6_7 * f6_7_3;
+    let n6117 = n6070 + a6_7 * f6_7_4;
+    let n6118 = F7_4 + a6_7 * f6_7_5;
+    let n6119 = a6_8 * f6_8_0;
+    let n6120 = a6_8 * f6_9_2;
+    let n6122 = a6_8 * f6_8_2;
+    store(&a[1763], n6106);
+    store(&a[1764], n6114);
+    store(&a[1765], n6115);
+    store(&a[1766], n6116);
+    store(&a[1767], n6117);
+    store(&a[1768], n6118);
+    store(&a[1769], n6119);
+    store(&a[1770], n6120);
+    store(&a[1771], n6122);
 }
-/// Task 132 `down_6.4`: 29 operations (estimate).
-pub fn task_132(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 109 `down_6.3`: 33 operations (estimate).
+pub fn task_109(a: &[AtomicU64; ARENA_LEN]) {
     let kd6 = load(&a[77]);
+    let a6_8 = load(&a[261]);
     let a6_9 = load(&a[262]);
     let a6_10 = load(&a[263]);
     let s6 = load(&a[474]);
-    let f6_8_t4 = load(&a[965]);
-    let f6_8_0 = load(&a[968]);
-    let f6_9_t1 = load(&a[971]);
-    let f6_9_0 = load(&a[972]);
-    let f6_9_1 = load(&a[973]);
-    let f6_9_3 = load(&a[974]);
-    let f6_9_4 = load(&a[975]);
-    let f6_10_t1 = load(&a[976]);
-    let f6_10_t2 = load(&a[977]);
-    let f6_10_3 = load(&a[978]);
-    let f6_10_4 = load(&a[979]);
-    let n6764 = load(&a[1768]);
-    let n6773 = load(&a[1769]);
-    let n6774 = load(&a[1770]);
-    let n6776 = load(&a[1771]);
-    let n6777 = load(&a[1772]);
-    let n6778 = load(&a[1773]);
-    let n6779 = load(&a[1774]);
-    let F6_1 = n6776 + a6_9 * f6_9_1;
-    let F6_0 = n6774 + a6_9 * f6_9_0 + 0.5 * (a6_10 * f6_10_t1);
-    let F6_2 = n6777 + 0.5 * (a6_9 * f6_8_t4) + 0.5 * (a6_10 * f6_10_t2);
-    let F6_3 = n6778 + a6_9 * f6_9_3 + a6_10 * f6_10_3;
-    let F6_4 = n6779 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
-    let F6_5 = n6764 + n6773 + 0.5 * (a6_9 * f6_9_t1) + a6_10 * f6_8_0;
+    let f6_4_1 = load(&a[950]);
+    let f6_9_2 = load(&a[975]);
+    let f6_8_4 = load(&a[976]);
+    let f6_8_0 = load(&a[979]);
+    let f6_8_t5 = load(&a[981]);
+    let f6_9_5 = load(&a[982]);
+    let f6_9_0 = load(&a[984]);
+    let f6_9_1 = load(&a[985]);
+    let f6_9_3 = load(&a[986]);
+    let f6_9_4 = load(&a[987]);
+    let f6_10_0 = load(&a[988]);
+    let f6_10_2 = load(&a[989]);
+    let f6_10_3 = load(&a[990]);
+    let f6_10_4 = load(&a[991]);
+    let n6106 = load(&a[1763]);
+    let n6114 = load(&a[1764]);
+    let n6115 = load(&a[1765]);
+    let n6116 = load(&a[1766]);
+    let n6117 = load(&a[1767]);
+    let n6118 = load(&a[1768]);
+    let n6119 = load(&a[1769]);
+    let n6120 = load(&a[1770]);
+    let n6122 = load(&a[1771]);
+    let F6_1 = n6114 - n6120 + a6_9 * f6_9_1;
+    let F6_0 = n6106 + n6119 + a6_9 * f6_9_0 + a6_10 * f6_10_0;
+    let F6_2 = n6115 + n6122 + a6_9 * f6_9_2 + a6_10 * f6_10_2;
+    let F6_3 = n6116 - a6_8 * f6_8_t5 + a6_9 * f6_9_3 + a6_10 * f6_10_3;
+    let F6_4 = n6117 + a6_8 * f6_8_4 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
+    let F6_5 = n6118 + a6_8 * f6_4_1 + a6_9 * f6_9_5 + a6_10 * f6_8_0;
     let tau6 = F6_2 - kd6 * s6;
-    store(&a[1775], F6_1);
-    store(&a[1776], F6_0);
-    store(&a[1777], F6_2);
-    store(&a[1778], F6_3);
-    store(&a[1779], F6_4);
-    store(&a[1780], F6_5);
+    store(&a[1772], F6_1);
+    store(&a[1773], F6_0);
+    store(&a[1774], F6_2);
+    store(&a[1775], F6_3);
+    store(&a[1776], F6_4);
+    store(&a[1777], F6_5);
     store(&a[329], tau6);
 }
-/// Task 133 `down_5.1`: 38 operations (estimate).
-pub fn task_133(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 110 `down_5.1`: 32 operations (estimate).
+pub fn task_110(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[16]);
     let a5_1 = load(&a[244]);
     let a5_2 = load(&a[245]);
     let a5_3 = load(&a[246]);
     let a5_4 = load(&a[247]);
     let qdr5 = load(&a[469]);
-    let f5_1_t19 = load(&a[818]);
-    let f5_1_t20 = load(&a[819]);
-    let f5_1_0 = load(&a[820]);
-    let f5_2_t2 = load(&a[824]);
-    let f5_2_1 = load(&a[825]);
-    let f5_3_t2 = load(&a[827]);
-    let f5_3_2 = load(&a[828]);
-    let f5_4_0 = load(&a[834]);
-    let X6_01 = load(&a[871]);
-    let X6_00 = load(&a[872]);
-    let F6_1 = load(&a[1775]);
-    let F6_0 = load(&a[1776]);
-    let F6_2 = load(&a[1777]);
-    let F6_3 = load(&a[1778]);
-    let F6_4 = load(&a[1779]);
+    let f5_1_1 = load(&a[829]);
+    let f5_1_2 = load(&a[830]);
+    let f5_1_0 = load(&a[831]);
+    let f5_2_0 = load(&a[833]);
+    let f5_2_2 = load(&a[834]);
+    let f5_2_1 = load(&a[835]);
+    let f5_3_0 = load(&a[837]);
+    let f5_3_2 = load(&a[838]);
+    let f5_4_0 = load(&a[847]);
+    let X6_01 = load(&a[886]);
+    let X6_00 = load(&a[887]);
+    let F6_1 = load(&a[1772]);
+    let F6_0 = load(&a[1773]);
+    let F6_2 = load(&a[1774]);
+    let F6_3 = load(&a[1775]);
+    let F6_4 = load(&a[1776]);
     let s5 = qd5 - qdr5;
-    let n6817 = X6_00 * F6_3 - X6_01 * F6_4;
-    let n6820 = X6_01 * F6_3 + X6_00 * F6_4;
-    let n6847 = X6_00 * F6_0 - X6_01 * F6_1 + a5_1 * f5_1_0 - 0.5 * (a5_2 * f5_2_t2)
-        - 0.5 * (a5_3 * f5_3_t2);
-    let n6849 = X6_01 * F6_0 + X6_00 * F6_1 + 0.5 * (a5_1 * f5_1_t19) + a5_2 * f5_2_1
-        - 0.5 * (a5_3 * f5_1_t19);
-    let n6850 = F6_2 + 0.5 * (a5_1 * f5_1_t20) - 0.5 * (a5_2 * f5_1_t20) + a5_3 * f5_3_2;
-    let n6851 = a5_4 * f5_4_0;
+    let n6165 = X6_00 * F6_3 - X6_01 * F6_4;
+    let n6168 = X6_01 * F6_3 + X6_00 * F6_4;
+    let n6187 = X6_00 * F6_0 - X6_01 * F6_1 + a5_1 * f5_1_0 + a5_2 * f5_2_0
+        + a5_3 * f5_3_0;
+    let n6188 = X6_01 * F6_0 + X6_00 * F6_1 + a5_1 * f5_1_1 + a5_2 * f5_2_1
+        - a5_3 * f5_1_1;
+    let n6189 = F6_2 + a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2;
+    let n6190 = a5_4 * f5_4_0;
     store(&a[471], s5);
-    store(&a[1781], n6817);
-    store(&a[1782], n6820);
-    store(&a[1783], n6847);
-    store(&a[1784], n6849);
-    store(&a[1785], n6850);
-    store(&a[1786], n6851);
+    store(&a[1778], n6165);
+    store(&a[1779], n6168);
+    store(&a[1780], n6187);
+    store(&a[1781], n6188);
+    store(&a[1782], n6189);
+    store(&a[1783], n6190);
 }
-/// Task 134 `down_5.2`: 38 operations (estimate).
-pub fn task_134(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 111 `down_5.2`: 32 operations (estimate).
+pub fn task_111(a: &[AtomicU64; ARENA_LEN]) {
     let a5_4 = load(&a[247]);
     let a5_5 = load(&a[248]);
     let a5_6 = load(&a[249]);
     let a5_7 = load(&a[250]);
     let a5_8 = load(&a[251]);
-    let f5_4_t5 = load(&a[833]);
-    let f5_4_1 = load(&a[835]);
-    let f5_5_t1 = load(&a[836]);
-    let f5_5_0 = load(&a[837]);
-    let f5_5_2 = load(&a[838]);
-    let f5_6_t3 = load(&a[841]);
-    let f5_6_1 = load(&a[842]);
-    let f5_6_2 = load(&a[843]);
-    let f5_7_t3 = load(&a[846]);
-    let f5_7_t4 = load(&a[847]);
-    let f5_7_1 = load(&a[851]);
-    let f5_7_2 = load(&a[852]);
-    let f5_7_5 = load(&a[853]);
-    let f5_8_t2 = load(&a[855]);
-    let f5_8_0 = load(&a[858]);
-    let f5_8_2 = load(&a[859]);
-    let F6_5 = load(&a[1780]);
-    let n6817 = load(&a[1781]);
-    let n6820 = load(&a[1782]);
-    let n6847 = load(&a[1783]);
-    let n6849 = load(&a[1784]);
-    let n6850 = load(&a[1785]);
-    let n6851 = load(&a[1786]);
-    let n6880 = n6847 + n6851 + a5_5 * f5_5_0 + 0.5 * (a5_6 * f5_6_t3)
-        + 0.5 * (a5_7 * f5_7_t3);
-    let n6881 = n6849 + a5_4 * f5_4_1 + 0.5 * (a5_5 * f5_5_t1) + a5_6 * f5_6_1
-        + a5_7 * f5_7_1;
-    let n6882 = n6850 + 0.5 * (a5_4 * f5_4_t5) + a5_5 * f5_5_2 + a5_6 * f5_6_2
-        + a5_7 * f5_7_2;
-    let n6883 = n6817 + 0.5 * (a5_7 * f5_7_t4);
-    let n6884 = n6820 + a5_7 * f5_5_0;
-    let n6885 = F6_5 + a5_7 * f5_7_5;
-    let n6886 = a5_8 * f5_8_0;
-    let n6888 = 0.5 * (a5_8 * f5_8_t2);
-    let n6889 = a5_8 * f5_8_2;
-    store(&a[1787], n6880);
-    store(&a[1788], n6881);
-    store(&a[1789], n6882);
-    store(&a[1790], n6883);
-    store(&a[1791], n6884);
-    store(&a[1792], n6885);
-    store(&a[1793], n6886);
-    store(&a[1794], n6888);
-    store(&a[1795], n6889);
+    let f5_4_2 = load(&a[844]);
+    let f5_4_1 = load(&a[848]);
+    let f5_5_1 = load(&a[850]);
+    let f5_5_0 = load(&a[851]);
+    let f5_5_2 = load(&a[852]);
+    let f5_6_0 = load(&a[854]);
+    let f5_6_1 = load(&a[856]);
+    let f5_6_2 = load(&a[857]);
+    let f5_8_1 = load(&a[859]);
+    let f5_7_3 = load(&a[860]);
+    let f5_7_1 = load(&a[865]);
+    let f5_7_2 = load(&a[866]);
+    let f5_7_5 = load(&a[867]);
+    let f5_8_0 = load(&a[873]);
+    let f5_8_2 = load(&a[874]);
+    let F6_5 = load(&a[1777]);
+    let n6165 = load(&a[1778]);
+    let n6168 = load(&a[1779]);
+    let n6187 = load(&a[1780]);
+    let n6188 = load(&a[1781]);
+    let n6189 = load(&a[1782]);
+    let n6190 = load(&a[1783]);
+    let n6215 = n6187 + n6190 + a5_5 * f5_5_0 + a5_6 * f5_6_0 - a5_7 * f5_8_1;
+    let n6216 = n6188 + a5_4 * f5_4_1 + a5_5 * f5_5_1 + a5_6 * f5_6_1 + a5_7 * f5_7_1;
+    let n6217 = n6189 + a5_4 * f5_4_2 + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2;
+    let n6218 = n6165 + a5_7 * f5_7_3;
+    let n6219 = n6168 + a5_7 * f5_5_0;
+    let n6220 = F6_5 + a5_7 * f5_7_5;
+    let n6221 = a5_8 * f5_8_0;
+    let n6222 = a5_8 * f5_8_1;
+    let n6223 = a5_8 * f5_8_2;
+    store(&a[1784], n6215);
+    store(&a[1785], n6216);
+    store(&a[1786], n6217);
+    store(&a[1787], n6218);
+    store(&a[1788], n6219);
+    store(&a[1789], n6220);
+    store(&a[1790], n6221);
+    store(&a[1791], n6222);
+    store(&a[1792], n6223);
 }
-/// Task 135 `down_5.3`: 36 operations (estimate).
-pub fn task_135(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 112 `down_5.3`: 32 operations (estimate).
+pub fn task_112(a: &[AtomicU64; ARENA_LEN]) {
     let kd5 = load(&a[76]);
     let a5_8 = load(&a[251]);
     let a5_9 = load(&a[252]);
     let a5_10 = load(&a[253]);
     let s5 = load(&a[471]);
-    let f5_8_t3 = load(&a[856]);
-    let f5_8_0 = load(&a[858]);
-    let f5_8_3 = load(&a[860]);
-    let f5_8_5 = load(&a[861]);
-    let f5_9_t1 = load(&a[862]);
-    let f5_9_0 = load(&a[863]);
-    let f5_9_1 = load(&a[864]);
-    let f5_9_3 = load(&a[865]);
-    let f5_9_4 = load(&a[866]);
-    let f5_10_t1 = load(&a[867]);
-    let f5_10_t2 = load(&a[868]);
-    let f5_10_3 = load(&a[869]);
-    let f5_10_4 = load(&a[870]);
-    let n6880 = load(&a[1787]);
-    let n6881 = load(&a[1788]);
-    let n6882 = load(&a[1789]);
-    let n6883 = load(&a[1790]);
-    let n6884 = load(&a[1791]);
-    let n6885 = load(&a[1792]);
-    let n6886 = load(&a[1793]);
-    let n6888 = load(&a[1794]);
-    let n6889 = load(&a[1795]);
-    let F5_1 = n6881 + n6888 + a5_9 * f5_9_1;
-    let F5_0 = n6880 + n6886 + a5_9 * f5_9_0 + 0.5 * (a5_10 * f5_10_t1);
-    let F5_2 = n6882 + n6889 + 0.5 * (a5_10 * f5_10_t2);
-    let F5_3 = n6883 + a5_8 * f5_8_3 + a5_9 * f5_9_3 + a5_10 * f5_10_3;
-    let F5_4 = n6884 + 0.5 * (a5_8 * f5_8_t3) + a5_9 * f5_9_4 + a5_10 * f5_10_4;
-    let F5_5 = n6885 + a5_8 * f5_8_5 + 0.5 * (a5_9 * f5_9_t1) + a5_10 * f5_8_0;
+    let f5_8_4 = load(&a[870]);
+    let f5_8_0 = load(&a[873]);
+    let f5_8_3 = load(&a[875]);
+    let f5_8_5 = load(&a[876]);
+    let f5_9_5 = load(&a[877]);
+    let f5_9_0 = load(&a[878]);
+    let f5_9_1 = load(&a[879]);
+    let f5_9_3 = load(&a[880]);
+    let f5_9_4 = load(&a[881]);
+    let f5_10_0 = load(&a[882]);
+    let f5_10_2 = load(&a[883]);
+    let f5_10_3 = load(&a[884]);
+    let f5_10_4 = load(&a[885]);
+    let n6215 = load(&a[1784]);
+    let n6216 = load(&a[1785]);
+    let n6217 = load(&a[1786]);
+    let n6218 = load(&a[1787]);
+    let n6219 = load(&a[1788]);
+    let n6220 = load(&a[1789]);
+    let n6221 = load(&a[1790]);
+    let n6222 = load(&a[1791]);
+    let n6223 = load(&a[1792]);
+    let F5_1 = n6216 + n6222 + a5_9 * f5_9_1;
+    let F5_0 = n6215 + n6221 + a5_9 * f5_9_0 + a5_10 * f5_10_0;
+    let F5_2 = n6217 + n6223 + a5_10 * f5_10_2;
+    let F5_3 = n6218 + a5_8 * f5_8_3 + a5_9 * f5_9_3 + a5_10 * f5_10_3;
+    let F5_4 = n6219 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_10_4;
+    let F5_5 = n6220 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_8_0;
     let tau5 = -(F5_1 + kd5 * s5);
-    store(&a[1796], F5_1);
-    store(&a[1797], F5_0);
-    store(&a[1798], F5_2);
-    store(&a[1799], F5_3);
-    store(&a[1800], F5_4);
-    store(&a[1801], F5_5);
+    store(&a[1793], F5_1);
+    store(&a[1794], F5_0);
+    store(&a[1795], F5_2);
+    store(&a[1796], F5_3);
+    store(&a[1797], F5_4);
+    store(&a[1798], F5_5);
     store(&a[328], tau5);
 }
-/// Task 136 `down_4.1`: 36 operations (estimate).
-pub fn task_136(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 113 `down_4.1`: 31 operations (estimate).
+pub fn task_113(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[15]);
     let a4_1 = load(&a[234]);
     let a4_2 = load(&a[235]);
     let a4_3 = load(&a[236]);
     let qdr4 = load(&a[466]);
-    let f4_1_t14 = load(&a[716]);
-    let f4_1_t15 = load(&a[717]);
-    let f4_1_0 = load(&a[718]);
-    let f4_2_t1 = load(&a[720]);
-    let f4_2_1 = load(&a[721]);
-    let f4_3_t2 = load(&a[724]);
-    let f4_3_2 = load(&a[725]);
-    let X5_01 = load(&a[765]);
-    let X5_00 = load(&a[766]);
-    let F5_1 = load(&a[1796]);
-    let F5_0 = load(&a[1797]);
-    let F5_2 = load(&a[1798]);
-    let F5_3 = load(&a[1799]);
-    let F5_5 = load(&a[1801]);
+    let f4_1_1 = load(&a[723]);
+    let f4_2_2 = load(&a[724]);
+    let f4_1_0 = load(&a[725]);
+    let f4_3_0 = load(&a[727]);
+    let f4_2_1 = load(&a[728]);
+    let f4_3_1 = load(&a[730]);
+    let f4_3_2 = load(&a[731]);
+    let X5_01 = load(&a[776]);
+    let X5_00 = load(&a[777]);
+    let F5_1 = load(&a[1793]);
+    let F5_0 = load(&a[1794]);
+    let F5_2 = load(&a[1795]);
+    let F5_3 = load(&a[1796]);
+    let F5_5 = load(&a[1798]);
     let s4 = qd4 - qdr4;
-    let n6934 = X5_00 * F5_3 - X5_01 * F5_5;
-    let n6937 = X5_01 * F5_3 + X5_00 * F5_5;
-    let n6960 = 0.5 * (a4_2 * f4_1_t15) - (F5_1 + 0.5 * (a4_1 * f4_1_t15));
-    let n6965 = a4_3 * f4_3_2;
-    let n6966 = X5_00 * F5_0 - X5_01 * F5_2 + a4_1 * f4_1_0 - 0.5 * (a4_2 * f4_2_t1)
-        + 0.5 * (a4_3 * f4_2_t1);
-    let n6967 = X5_01 * F5_0 + X5_00 * F5_2 + 0.5 * (a4_1 * f4_1_t14) + a4_2 * f4_2_1
-        + 0.5 * (a4_3 * f4_3_t2);
+    let n6264 = X5_00 * F5_3 - X5_01 * F5_5;
+    let n6267 = X5_01 * F5_3 + X5_00 * F5_5;
+    let n6290 = X5_00 * F5_0 - X5_01 * F5_2 + a4_1 * f4_1_0 - a4_2 * f4_3_0
+        + a4_3 * f4_3_0;
+    let n6291 = X5_01 * F5_0 + X5_00 * F5_2 + a4_1 * f4_1_1 + a4_2 * f4_2_1
+        + a4_3 * f4_3_1;
+    let n6292 = a4_2 * f4_2_2 - (F5_1 + a4_1 * f4_2_2) + a4_3 * f4_3_2;
     store(&a[468], s4);
-    store(&a[1802], n6934);
-    store(&a[1803], n6937);
-    store(&a[1804], n6960);
-    store(&a[1805], n6965);
-    store(&a[1806], n6966);
-    store(&a[1807], n6967);
+    store(&a[1799], n6264);
+    store(&a[1800], n6267);
+    store(&a[1801], n6290);
+    store(&a[1802], n6291);
+    store(&a[1803], n6292);
 }
-/// Task 137 `down_4.2`: 36 operations (estimate).
-pub fn task_137(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 114 `down_4.2`: 31 operations (estimate).
+pub fn task_114(a: &[AtomicU64; ARENA_LEN]) {
     let a4_4 = load(&a[237]);
     let a4_5 = load(&a[238]);
     let a4_6 = load(&a[239]);
     let a4_7 = load(&a[240]);
     let a4_8 = load(&a[241]);
-    let f4_4_t3 = load(&a[728]);
-    let f4_4_0 = load(&a[729]);
-    let f4_4_1 = load(&a[730]);
-    let f4_5_t4 = load(&a[734]);
-    let f4_5_0 = load(&a[735]);
-    let f4_5_2 = load(&a[736]);
-    let f4_6_t1 = load(&a[737]);
-    let f4_6_1 = load(&a[739]);
-    let f4_6_2 = load(&a[740]);
-    let f4_7_t1 = load(&a[741]);
-    let f4_7_1 = load(&a[746]);
-    let f4_7_2 = load(&a[747]);
-    let f4_7_4 = load(&a[748]);
-    let f4_7_5 = load(&a[749]);
-    let f4_8_t2 = load(&a[751]);
-    let f4_8_0 = load(&a[755]);
-    let f4_8_2 = load(&a[756]);
-    let F5_4 = load(&a[1800]);
-    let n6934 = load(&a[1802]);
-    let n6937 = load(&a[1803]);
-    let n6960 = load(&a[1804]);
-    let n6965 = load(&a[1805]);
-    let n6966 = load(&a[1806]);
-    let n6967 = load(&a[1807]);
-    let n6987 = n6966 + a4_4 * f4_4_0 + a4_5 * f4_5_0 + 0.5 * (a4_6 * f4_6_t1);
-    let n6996 = n6967 + a4_4 * f4_4_1 + 0.5 * (a4_5 * f4_5_t4) + a4_6 * f4_6_1
-        + a4_7 * f4_7_1;
-    let n6997 = n6960 + n6965 + 0.5 * (a4_4 * f4_4_t3) + a4_5 * f4_5_2 + a4_6 * f4_6_2
-        + a4_7 * f4_7_2;
-    let n6998 = n6934 + 0.5 * (a4_7 * f4_7_t1);
-    let n6999 = n6937 + a4_7 * f4_7_4;
-    let n7000 = a4_7 * f4_7_5 - F5_4;
-    let n7001 = a4_8 * f4_8_0;
-    let n7002 = a4_8 * f4_8_t2;
-    let n7004 = a4_8 * f4_8_2;
-    store(&a[1808], n6987);
-    store(&a[1809], n6996);
-    store(&a[1810], n6997);
-    store(&a[1811], n6998);
-    store(&a[1812], n6999);
-    store(&a[1813], n7000);
-    store(&a[1814], n7001);
-    store(&a[1815], n7002);
-    store(&a[1816], n7004);
+    let f4_4_2 = load(&a[735]);
+    let f4_4_0 = load(&a[736]);
+    let f4_4_1 = load(&a[737]);
+    let f4_5_1 = load(&a[740]);
+    let f4_5_0 = load(&a[742]);
+    let f4_5_2 = load(&a[743]);
+    let f4_6_0 = load(&a[745]);
+    let f4_6_1 = load(&a[748]);
+    let f4_6_2 = load(&a[749]);
+    let f4_7_3 = load(&a[751]);
+    let f4_7_1 = load(&a[756]);
+    let f4_7_2 = load(&a[757]);
+    let f4_7_4 = load(&a[758]);
+    let f4_7_5 = load(&a[759]);
+    let f4_9_2 = load(&a[761]);
+    let f4_8_0 = load(&a[765]);
+    let f4_8_2 = load(&a[766]);
+    let F5_4 = load(&a[1797]);
+    let n6264 = load(&a[1799]);
+    let n6267 = load(&a[1800]);
+    let n6290 = load(&a[1801]);
+    let n6291 = load(&a[1802]);
+    let n6292 = load(&a[1803]);
+    let n6308 = n6290 + a4_4 * f4_4_0 + a4_5 * f4_5_0 + a4_6 * f4_6_0;
+    let n6316 = n6291 + a4_4 * f4_4_1 + a4_5 * f4_5_1 + a4_6 * f4_6_1 + a4_7 * f4_7_1;
+    let n6317 = n6292 + a4_4 * f4_4_2 + a4_5 * f4_5_2 + a4_6 * f4_6_2 + a4_7 * f4_7_2;
+    let n6318 = n6264 + a4_7 * f4_7_3;
+    let n6319 = n6267 + a4_7 * f4_7_4;
+    let n6320 = a4_7 * f4_7_5 - F5_4;
+    let n6321 = a4_8 * f4_8_0;
+    let n6322 = a4_8 * f4_9_2;
+    let n6324 = a4_8 * f4_8_2;
+    store(&a[1804], n6308);
+    store(&a[1805], n6316);
+    store(&a[1806], n6317);
+    store(&a[1807], n6318);
+    store(&a[1808], n6319);
+    store(&a[1809], n6320);
+    store(&a[1810], n6321);
+    store(&a[1811], n6322);
+    store(&a[1812], n6324);
 }
-/// Task 138 `down_4.3`: 36 operations (estimate).
-pub fn task_138(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 115 `down_4.3`: 31 operations (estimate).
+pub fn task_115(a: &[AtomicU64; ARENA_LEN]) {
     let kd4 = load(&a[75]);
     let a4_8 = load(&a[241]);
     let a4_9 = load(&a[242]);
     let a4_10 = load(&a[243]);
     let s4 = load(&a[468]);
-    let f4_4_1 = load(&a[730]);
-    let f4_8_t2 = load(&a[751]);
-    let f4_8_t3 = load(&a[752]);
-    let f4_8_0 = load(&a[755]);
-    let f4_8_3 = load(&a[757]);
-    let f4_9_t1 = load(&a[758]);
-    let f4_9_0 = load(&a[759]);
-    let f4_9_1 = load(&a[760]);
-    let f4_9_3 = load(&a[761]);
-    let f4_9_4 = load(&a[762]);
-    let f4_10_t1 = load(&a[763]);
-    let f4_10_4 = load(&a[764]);
-    let n6987 = load(&a[1808]);
-    let n6996 = load(&a[1809]);
-    let n6997 = load(&a[1810]);
-    let n6998 = load(&a[1811]);
-    let n6999 = load(&a[1812]);
-    let n7000 = load(&a[1813]);
-    let n7001 = load(&a[1814]);
-    let n7002 = load(&a[1815]);
-    let n7004 = load(&a[1816]);
-    let F4_1 = n6996 - 0.5 * n7002 + a4_9 * f4_9_1;
-    let F4_2 = n6997 + n7004 + 0.5 * (a4_9 * f4_8_t2);
-    let F4_0 = n6987 + n7001 + a4_9 * f4_9_0 + 0.5 * (a4_10 * f4_10_t1);
-    let F4_3 = n6998 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_9_1;
-    let F4_4 = n6999 + 0.5 * (a4_8 * f4_8_t3) + a4_9 * f4_9_4 + a4_10 * f4_10_4;
-    let F4_5 = n7000 + a4_8 * f4_4_1 + 0.5 * (a4_9 * f4_9_t1) + a4_10 * f4_8_0;
+    let f4_4_1 = load(&a[737]);
+    let f4_9_2 = load(&a[761]);
+    let f4_8_4 = load(&a[762]);
+    let f4_8_0 = load(&a[765]);
+    let f4_8_3 = load(&a[767]);
+    let f4_9_5 = load(&a[768]);
+    let f4_9_t2 = load(&a[770]);
+    let f4_9_1 = load(&a[771]);
+    let f4_9_3 = load(&a[772]);
+    let f4_9_4 = load(&a[773]);
+    let f4_10_0 = load(&a[774]);
+    let f4_10_4 = load(&a[775]);
+    let n6308 = load(&a[1804]);
+    let n6316 = load(&a[1805]);
+    let n6317 = load(&a[1806]);
+    let n6318 = load(&a[1807]);
+    let n6319 = load(&a[1808]);
+    let n6320 = load(&a[1809]);
+    let n6321 = load(&a[1810]);
+    let n6322 = load(&a[1811]);
+    let n6324 = load(&a[1812]);
+    let F4_1 = n6316 - n6322 + a4_9 * f4_9_1;
+    let F4_2 = n6317 + n6324 + a4_9 * f4_9_2;
+    let F4_0 = n6308 + n6321 - a4_9 * f4_9_t2 + a4_10 * f4_10_0;
+    let F4_3 = n6318 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_9_1;
+    let F4_4 = n6319 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
+    let F4_5 = n6320 + a4_8 * f4_4_1 + a4_9 * f4_9_5 + a4_10 * f4_8_0;
     let tau4 = F4_1 - kd4 * s4;
-    store(&a[1817], F4_1);
-    store(&a[1818], F4_2);
-    store(&a[1819], F4_0);
-    store(&a[1820], F4_3);
-    store(&a[1821], F4_4);
-    store(&a[1822], F4_5);
+    store(&a[1813], F4_1);
+    store(&a[1814], F4_2);
+    store(&a[1815], F4_0);
+    store(&a[1816], F4_3);
+    store(&a[1817], F4_4);
+    store(&a[1818], F4_5);
     store(&a[327], tau4);
 }
-/// Task 139 `down_3.1`: 29 operations (estimate).
-pub fn task_139(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 116 `down_3.1`: 34 operations (estimate).
+pub fn task_116(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[14]);
     let a3_1 = load(&a[224]);
+    let a3_2 = load(&a[225]);
+    let a3_3 = load(&a[226]);
     let qdr3 = load(&a[463]);
-    let f3_1_t13 = load(&a[616]);
-    let f3_1_t14 = load(&a[617]);
-    let f3_1_0 = load(&a[618]);
-    let X4_01 = load(&a[663]);
-    let X4_00 = load(&a[664]);
-    let F4_1 = load(&a[1817]);
-    let F4_2 = load(&a[1818]);
-    let F4_0 = load(&a[1819]);
-    let F4_3 = load(&a[1820]);
-    let F4_5 = load(&a[1822]);
+    let f3_1_1 = load(&a[623]);
+    let f3_1_2 = load(&a[624]);
+    let f3_1_0 = load(&a[625]);
+    let f3_2_0 = load(&a[627]);
+    let f3_2_2 = load(&a[628]);
+    let f3_2_1 = load(&a[629]);
+    let f3_3_0 = load(&a[631]);
+    let X4_01 = load(&a[672]);
+    let X4_00 = load(&a[673]);
+    let F4_1 = load(&a[1813]);
+    let F4_2 = load(&a[1814]);
+    let F4_0 = load(&a[1815]);
+    let F4_3 = load(&a[1816]);
+    let F4_5 = load(&a[1818]);
     let s3 = qd3 - qdr3;
     let tau4_t1 = X4_01 * F4_3;
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
-    let n7059 = tau4_t3 + tau4_t4;
-    let n7061 = tau4_t1 - tau4_t2;
-    let n7069 = X4_00 * F4_0 + X4_01 * F4_2 - 0.4318 * tau4_t1 + 0.4318 * tau4_t2
-        + a3_1 * f3_1_0;
-    let n7070 = X4_01 * F4_0 - X4_00 * F4_2 + 0.4318 * tau4_t3 + 0.4318 * tau4_t4
-        + 0.5 * (a3_1 * f3_1_t13);
-    let n7071 = F4_1 + 0.5 * (a3_1 * f3_1_t14);
+    let n6375 = tau4_t3 + tau4_t4;
+    let n6377 = tau4_t1 - tau4_t2;
+    let n6389 = X4_00 * F4_0 + X4_01 * F4_2 - 0.4318 * tau4_t1 + 0.4318 * tau4_t2
+        + a3_1 * f3_1_0 + a3_2 * f3_2_0;
+    let n6390 = X4_01 * F4_0 - X4_00 * F4_2 + 0.4318 * tau4_t3 + 0.4318 * tau4_t4
+        + a3_1 * f3_1_1 + a3_2 * f3_2_1;
+    let n6391 = F4_1 + a3_1 * f3_1_2 + a3_2 * f3_2_2;
+    let n6392 = a3_3 * f3_3_0;
     store(&a[465], s3);
-    store(&a[1823], n7059);
-    store(&a[1824], n7061);
-    store(&a[1825], n7069);
-    store(&a[1826], n7070);
-    store(&a[1827], n7071);
+    store(&a[1819], n6375);
+    store(&a[1820], n6377);
+    store(&a[1821], n6389);
+    store(&a[1822], n6390);
+    store(&a[1823], n6391);
+    store(&a[1824], n6392);
 }
-/// Task 140 `down_3.2`: 29 operations (estimate).
-pub fn task_140(a: &[AtomicU64; ARENA_LEN]) {
-    let a3_2 = load(&a[225]);
+/// Task 117 `down_3.2`: 34 operations (estimate).
+pub fn task_117(a: &[AtomicU64; ARENA_LEN]) {
     let a3_3 = load(&a[226]);
     let a3_4 = load(&a[227]);
     let a3_5 = load(&a[228]);
-    let f3_1_t13 = load(&a[616]);
-    let f3_1_t14 = load(&a[617]);
-    let f3_2_t2 = load(&a[622]);
-    let f3_2_1 = load(&a[623]);
-    let f3_3_t2 = load(&a[625]);
-    let f3_3_2 = load(&a[626]);
-    let f3_4_t5 = load(&a[631]);
-    let f3_4_0 = load(&a[632]);
-    let f3_4_1 = load(&a[633]);
-    let f3_5_t1 = load(&a[634]);
-    let f3_5_0 = load(&a[635]);
-    let f3_5_2 = load(&a[636]);
-    let n7069 = load(&a[1825]);
-    let n7070 = load(&a[1826]);
-    let n7071 = load(&a[1827]);
-    let n7098 = n7071 - 0.5 * (a3_2 * f3_1_t14) + a3_3 * f3_3_2 + 0.5 * (a3_4 * f3_4_t5);
-    let n7102 = a3_5 * f3_5_2;
-    let n7103 = n7069 - 0.5 * (a3_2 * f3_2_t2) - 0.5 * (a3_3 * f3_3_t2) + a3_4 * f3_4_0
-        + a3_5 * f3_5_0;
-    let n7104 = n7070 + a3_2 * f3_2_1 - 0.5 * (a3_3 * f3_1_t13) + a3_4 * f3_4_1
-        + 0.5 * (a3_5 * f3_5_t1);
-    store(&a[1828], n7098);
-    store(&a[1829], n7102);
-    store(&a[1830], n7103);
-    store(&a[1831], n7104);
-}
-/// Task 141 `down_3.3`: 29 operations (estimate).
-pub fn task_141(a: &[AtomicU64; ARENA_LEN]) {
     let a3_6 = load(&a[229]);
     let a3_7 = load(&a[230]);
-    let a3_8 = load(&a[231]);
-    let f3_5_0 = load(&a[635]);
-    let f3_6_t3 = load(&a[639]);
-    let f3_6_1 = load(&a[640]);
-    let f3_6_2 = load(&a[641]);
-    let f3_7_t1 = load(&a[642]);
-    let f3_7_t2 = load(&a[643]);
-    let f3_7_1 = load(&a[646]);
-    let f3_7_2 = load(&a[647]);
-    let f3_7_5 = load(&a[648]);
-    let f3_8_t2 = load(&a[650]);
-    let f3_8_0 = load(&a[653]);
-    let f3_8_2 = load(&a[654]);
-    let f3_8_3 = load(&a[655]);
-    let F4_4 = load(&a[1821]);
-    let n7059 = load(&a[1823]);
-    let n7061 = load(&a[1824]);
-    let n7098 = load(&a[1828]);
-    let n7102 = load(&a[1829]);
-    let n7103 = load(&a[1830]);
-    let n7104 = load(&a[1831]);
-    let n7122 = n7103 + 0.5 * (a3_6 * f3_6_t3) - 0.5 * (a3_7 * f3_7_t1);
-    let n7123 = n7104 + a3_6 * f3_6_1 + a3_7 * f3_7_1;
-    let n7124 = n7098 + n7102 + a3_6 * f3_6_2 + a3_7 * f3_7_2;
-    let n7125 = n7059 + 0.5 * (a3_7 * f3_7_t2);
-    let n7126 = n7061 + a3_7 * f3_5_0;
-    let n7127 = F4_4 + a3_7 * f3_7_5;
-    let n7128 = a3_8 * f3_8_0;
-    let n7130 = 0.5 * (a3_8 * f3_7_t1);
-    let n7131 = a3_8 * f3_8_2;
-    let n7132 = a3_8 * f3_8_3;
-    let n7134 = 0.5 * (a3_8 * f3_8_t2);
-    store(&a[1832], n7122);
-    store(&a[1833], n7123);
-    store(&a[1834], n7124);
-    store(&a[1835], n7125);
-    store(&a[1836], n7126);
-    store(&a[1837], n7127);
-    store(&a[1838], n7128);
-    store(&a[1839], n7130);
-    store(&a[1840], n7131);
-    store(&a[1841], n7132);
-    store(&a[1842], n7134);
+    let f3_1_1 = load(&a[623]);
+    let f3_3_2 = load(&a[632]);
+    let f3_4_2 = load(&a[638]);
+    let f3_4_0 = load(&a[641]);
+    let f3_4_1 = load(&a[642]);
+    let f3_5_1 = load(&a[644]);
+    let f3_5_0 = load(&a[645]);
+    let f3_5_2 = load(&a[646]);
+    let f3_6_0 = load(&a[648]);
+    let f3_6_1 = load(&a[650]);
+    let f3_6_2 = load(&a[651]);
+    let f3_8_1 = load(&a[652]);
+    let f3_7_3 = load(&a[653]);
+    let f3_7_1 = load(&a[656]);
+    let f3_7_2 = load(&a[657]);
+    let f3_7_5 = load(&a[658]);
+    let n6375 = load(&a[1819]);
+    let n6377 = load(&a[1820]);
+    let n6389 = load(&a[1821]);
+    let n6390 = load(&a[1822]);
+    let n6391 = load(&a[1823]);
+    let n6392 = load(&a[1824]);
+    let n6423 = a3_7 * f3_7_5;
+    let n6424 = n6389 + n6392 + a3_4 * f3_4_0 + a3_5 * f3_5_0 + a3_6 * f3_6_0
+        - a3_7 * f3_8_1;
+    let n6425 = n6390 - a3_3 * f3_1_1 + a3_4 * f3_4_1 + a3_5 * f3_5_1 + a3_6 * f3_6_1
+        + a3_7 * f3_7_1;
+    let n6426 = n6391 + a3_3 * f3_3_2 + a3_4 * f3_4_2 + a3_5 * f3_5_2 + a3_6 * f3_6_2
+        + a3_7 * f3_7_2;
+    let n6427 = n6375 + a3_7 * f3_7_3;
+    let n6428 = n6377 + a3_7 * f3_5_0;
+    store(&a[1825], n6423);
+    store(&a[1826], n6424);
+    store(&a[1827], n6425);
+    store(&a[1828], n6426);
+    store(&a[1829], n6427);
+    store(&a[1830], n6428);
 }
-/// Task 142 `down_3.4`: 28 operations (estimate).
-pub fn task_142(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 118 `down_3.3`: 33 operations (estimate).
+pub fn task_118(a: &[AtomicU64; ARENA_LEN]) {
     let kd3 = load(&a[74]);
     let a3_8 = load(&a[231]);
     let a3_9 = load(&a[232]);
     let a3_10 = load(&a[233]);
     let s3 = load(&a[465]);
-    let X3_52 = load(&a[568]);
-    let f3_7_2 = load(&a[647]);
-    let f3_8_0 = load(&a[653]);
-    let f3_8_5 = load(&a[656]);
-    let f3_9_t1 = load(&a[657]);
-    let f3_9_0 = load(&a[658]);
-    let f3_9_1 = load(&a[659]);
-    let f3_9_3 = load(&a[660]);
-    let f3_9_4 = load(&a[661]);
-    let f3_10_3 = load(&a[662]);
-    let n7122 = load(&a[1832]);
-    let n7123 = load(&a[1833]);
-    let n7124 = load(&a[1834]);
-    let n7125 = load(&a[1835]);
-    let n7126 = load(&a[1836]);
-    let n7127 = load(&a[1837]);
-    let n7128 = load(&a[1838]);
-    let n7130 = load(&a[1839]);
-    let n7131 = load(&a[1840]);
-    let n7132 = load(&a[1841]);
-    let n7134 = load(&a[1842]);
-    let F3_2 = n7124 + n7131;
-    let F3_0 = n7122 + n7128 + a3_9 * f3_9_0;
-    let F3_1 = n7123 + n7130 + a3_9 * f3_9_1;
-    let F3_3 = n7125 + n7132 + a3_9 * f3_9_3 + a3_10 * f3_10_3;
-    let F3_4 = n7126 + n7134 + a3_9 * f3_9_4 + a3_10 * f3_7_2;
-    let F3_5 = n7127 + a3_8 * f3_8_5 + 0.5 * (a3_9 * f3_9_t1) + a3_10 * f3_8_0;
+    let X3_52 = load(&a[573]);
+    let f3_8_1 = load(&a[652]);
+    let f3_7_2 = load(&a[657]);
+    let f3_8_4 = load(&a[659]);
+    let f3_8_0 = load(&a[662]);
+    let f3_8_2 = load(&a[663]);
+    let f3_8_3 = load(&a[664]);
+    let f3_8_5 = load(&a[665]);
+    let f3_9_5 = load(&a[666]);
+    let f3_9_0 = load(&a[667]);
+    let f3_9_1 = load(&a[668]);
+    let f3_9_3 = load(&a[669]);
+    let f3_9_4 = load(&a[670]);
+    let f3_10_3 = load(&a[671]);
+    let F4_4 = load(&a[1817]);
+    let n6423 = load(&a[1825]);
+    let n6424 = load(&a[1826]);
+    let n6425 = load(&a[1827]);
+    let n6426 = load(&a[1828]);
+    let n6427 = load(&a[1829]);
+    let n6428 = load(&a[1830]);
+    let F3_2 = n6426 + a3_8 * f3_8_2;
+    let F3_0 = n6424 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
+    let F3_1 = n6425 + a3_8 * f3_8_1 + a3_9 * f3_9_1;
+    let F3_3 = n6427 + a3_8 * f3_8_3 + a3_9 * f3_9_3 + a3_10 * f3_10_3;
+    let F3_4 = n6428 + a3_8 * f3_8_4 + a3_9 * f3_9_4 + a3_10 * f3_7_2;
+    let F3_5 = F4_4 + n6423 + a3_8 * f3_8_5 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
     let tau3_t3 = X3_52 * F3_5 - F3_1;
     let tau3 = tau3_t3 - kd3 * s3;
-    store(&a[1843], F3_2);
-    store(&a[1844], F3_0);
-    store(&a[1845], F3_3);
-    store(&a[1846], F3_4);
-    store(&a[1847], F3_5);
-    store(&a[1848], tau3_t3);
+    store(&a[1831], F3_2);
+    store(&a[1832], F3_0);
+    store(&a[1833], F3_3);
+    store(&a[1834], F3_4);
+    store(&a[1835], F3_5);
+    store(&a[1836], tau3_t3);
     store(&a[326], tau3);
 }
-/// Task 143 `down_2.1`: 37 operations (estimate).
-pub fn task_143(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 119 `down_2.1`: 33 operations (estimate).
+pub fn task_119(a: &[AtomicU64; ARENA_LEN]) {
     let a2_1 = load(&a[214]);
     let a2_2 = load(&a[215]);
-    let f2_1_t11 = load(&a[527]);
-    let f2_1_t12 = load(&a[528]);
-    let f2_1_0 = load(&a[529]);
-    let f2_2_t1 = load(&a[532]);
-    let f2_2_1 = load(&a[533]);
-    let X3_01 = load(&a[566]);
-    let X3_00 = load(&a[567]);
-    let F3_2 = load(&a[1843]);
-    let F3_0 = load(&a[1844]);
-    let F3_3 = load(&a[1845]);
-    let F3_4 = load(&a[1846]);
-    let F3_5 = load(&a[1847]);
-    let tau3_t3 = load(&a[1848]);
+    let f2_1_1 = load(&a[529]);
+    let f2_2_2 = load(&a[530]);
+    let f2_1_0 = load(&a[531]);
+    let f2_2_0 = load(&a[534]);
+    let f2_2_1 = load(&a[535]);
+    let X3_01 = load(&a[571]);
+    let X3_00 = load(&a[572]);
+    let F3_2 = load(&a[1831]);
+    let F3_0 = load(&a[1832]);
+    let F3_3 = load(&a[1833]);
+    let F3_4 = load(&a[1834]);
+    let F3_5 = load(&a[1835]);
+    let tau3_t3 = load(&a[1836]);
     let tau3_t1 = X3_01 * F3_3;
     let tau3_t2 = X3_00 * F3_5;
-    let n7193 = tau3_t1 + tau3_t2;
-    let n7202 = X3_00 * F3_0 - X3_01 * F3_2 - 0.15005 * tau3_t1 - 0.0203 * (X3_01 * F3_4)
+    let n6492 = tau3_t1 + tau3_t2;
+    let n6500 = X3_00 * F3_0 - X3_01 * F3_2 - 0.15005 * tau3_t1 - 0.0203 * (X3_01 * F3_4)
         - 0.15005 * tau3_t2 + a2_1 * f2_1_0;
-    let n7203 = X3_01 * F3_0 + X3_00 * F3_2 + 0.15005 * (X3_00 * F3_3)
-        + 0.0203 * (X3_00 * F3_4) - 0.15005 * (X3_01 * F3_5) + 0.5 * (a2_1 * f2_1_t11);
-    let n7205 = tau3_t3 - 0.5 * (a2_1 * f2_1_t12);
-    let n7207 = 0.5 * (a2_2 * f2_2_t1);
-    let n7208 = a2_2 * f2_2_1;
-    let n7209 = a2_2 * f2_1_t12;
-    store(&a[1849], n7193);
-    store(&a[1850], n7202);
-    store(&a[1851], n7203);
-    store(&a[1852], n7205);
-    store(&a[1853], n7207);
-    store(&a[1854], n7208);
-    store(&a[1855], n7209);
+    let n6501 = X3_01 * F3_0 + X3_00 * F3_2 + 0.15005 * (X3_00 * F3_3)
+        + 0.0203 * (X3_00 * F3_4) - 0.15005 * (X3_01 * F3_5) + a2_1 * f2_1_1;
+    let n6502 = tau3_t3 - a2_1 * f2_2_2;
+    let n6503 = a2_2 * f2_2_0;
+    let n6504 = a2_2 * f2_2_1;
+    store(&a[1837], n6492);
+    store(&a[1838], n6500);
+    store(&a[1839], n6501);
+    store(&a[1840], n6502);
+    store(&a[1841], n6503);
+    store(&a[1842], n6504);
 }
-/// Task 144 `down_2.2`: 37 operations (estimate).
-pub fn task_144(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 120 `down_2.2`: 33 operations (estimate).
+pub fn task_120(a: &[AtomicU64; ARENA_LEN]) {
+    let a2_2 = load(&a[215]);
     let a2_3 = load(&a[216]);
     let a2_4 = load(&a[217]);
     let a2_5 = load(&a[218]);
     let a2_6 = load(&a[219]);
     let a2_7 = load(&a[220]);
-    let f2_1_t11 = load(&a[527]);
-    let f2_3_t2 = load(&a[535]);
-    let f2_3_2 = load(&a[536]);
-    let f2_4_t4 = load(&a[540]);
-    let f2_4_0 = load(&a[541]);
-    let f2_4_1 = load(&a[542]);
-    let f2_5_t2 = load(&a[544]);
-    let f2_5_0 = load(&a[545]);
-    let f2_5_2 = load(&a[546]);
-    let f2_6_t2 = load(&a[548]);
-    let f2_6_1 = load(&a[549]);
-    let f2_6_2 = load(&a[550]);
-    let f2_7_t2 = load(&a[552]);
-    let f2_7_1 = load(&a[554]);
-    let f2_7_2 = load(&a[555]);
-    let n7202 = load(&a[1850]);
-    let n7203 = load(&a[1851]);
-    let n7205 = load(&a[1852]);
-    let n7207 = load(&a[1853]);
-    let n7208 = load(&a[1854]);
-    let n7209 = load(&a[1855]);
-    let n7241 = n7202 + n7207 + 0.5 * (a2_3 * f2_3_t2) + a2_4 * f2_4_0 + a2_5 * f2_5_0
-        + 0.5 * (a2_6 * f2_6_t2);
-    let n7242 = n7203 + n7208 - 0.5 * (a2_3 * f2_1_t11) + a2_4 * f2_4_1
-        + 0.5 * (a2_5 * f2_5_t2) + a2_6 * f2_6_1;
-    let n7243 = n7205 + 0.5 * n7209 + a2_3 * f2_3_2 + 0.5 * (a2_4 * f2_4_t4)
-        + a2_5 * f2_5_2 + a2_6 * f2_6_2;
-    let n7245 = 0.5 * (a2_7 * f2_7_t2);
-    let n7246 = a2_7 * f2_7_1;
-    let n7247 = a2_7 * f2_7_2;
-    store(&a[1856], n7241);
-    store(&a[1857], n7242);
-    store(&a[1858], n7243);
-    store(&a[1859], n7245);
-    store(&a[1860], n7246);
-    store(&a[1861], n7247);
+    let f2_1_1 = load(&a[529]);
+    let f2_2_2 = load(&a[530]);
+    let f2_3_0 = load(&a[537]);
+    let f2_3_2 = load(&a[538]);
+    let f2_4_2 = load(&a[542]);
+    let f2_4_0 = load(&a[545]);
+    let f2_4_1 = load(&a[546]);
+    let f2_5_1 = load(&a[548]);
+    let f2_5_0 = load(&a[549]);
+    let f2_5_2 = load(&a[550]);
+    let f2_6_0 = load(&a[552]);
+    let f2_6_1 = load(&a[553]);
+    let f2_6_2 = load(&a[554]);
+    let f2_8_1 = load(&a[555]);
+    let f2_7_1 = load(&a[559]);
+    let f2_7_2 = load(&a[560]);
+    let f2_7_5 = load(&a[561]);
+    let n6500 = load(&a[1838]);
+    let n6501 = load(&a[1839]);
+    let n6502 = load(&a[1840]);
+    let n6503 = load(&a[1841]);
+    let n6504 = load(&a[1842]);
+    let n6531 = n6500 + n6503 + a2_3 * f2_3_0 + a2_4 * f2_4_0 + a2_5 * f2_5_0
+        + a2_6 * f2_6_0;
+    let n6532 = n6501 + n6504 - a2_3 * f2_1_1 + a2_4 * f2_4_1 + a2_5 * f2_5_1
+        + a2_6 * f2_6_1;
+    let n6533 = n6502 + a2_2 * f2_2_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2 + a2_5 * f2_5_2
+        + a2_6 * f2_6_2;
+    let n6534 = a2_7 * f2_8_1;
+    let n6536 = a2_7 * f2_7_1;
+    let n6537 = a2_7 * f2_7_2;
+    let n6539 = a2_7 * f2_5_0;
+    let n6540 = a2_7 * f2_7_5;
+    store(&a[1843], n6531);
+    store(&a[1844], n6532);
+    store(&a[1845], n6533);
+    store(&a[1846], n6534);
+    store(&a[1847], n6536);
+    store(&a[1848], n6537);
+    store(&a[1849], n6539);
+    store(&a[1850], n6540);
 }
-/// Task 145 `down_2.3`: 36 operations (estimate).
-pub fn task_145(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 121 `down_2.3`: 31 operations (estimate).
+pub fn task_121(a: &[AtomicU64; ARENA_LEN]) {
     let kd2 = load(&a[73]);
-    let a2_7 = load(&a[220]);
     let a2_8 = load(&a[221]);
     let a2_9 = load(&a[222]);
     let a2_10 = load(&a[223]);
     let s2 = load(&a[462]);
     let X2_42 = load(&a[495]);
-    let f2_5_0 = load(&a[545]);
-    let f2_7_2 = load(&a[555]);
-    let f2_7_5 = load(&a[556]);
-    let f2_8_t1 = load(&a[557]);
-    let f2_8_t3 = load(&a[559]);
-    let f2_8_0 = load(&a[560]);
-    let f2_8_2 = load(&a[561]);
-    let f2_8_5 = load(&a[562]);
-    let f2_9_t1 = load(&a[563]);
-    let f2_9_1 = load(&a[564]);
-    let f2_9_4 = load(&a[565]);
-    let F3_4 = load(&a[1846]);
-    let n7193 = load(&a[1849]);
-    let n7241 = load(&a[1856]);
-    let n7242 = load(&a[1857]);
-    let n7243 = load(&a[1858]);
-    let n7245 = load(&a[1859]);
-    let n7246 = load(&a[1860]);
-    let n7247 = load(&a[1861]);
-    let F2_2 = n7243 + n7247 + a2_8 * f2_8_2;
-    let F2_0 = n7241 + n7245 + a2_8 * f2_8_0 - a2_9 * f2_7_2;
-    let F2_1 = n7242 + n7246 + 0.5 * (a2_8 * f2_8_t1) + a2_9 * f2_9_1;
-    let F2_4 = n7193 + a2_7 * f2_5_0 + 0.5 * (a2_8 * f2_8_t3) + a2_9 * f2_9_4
-        + a2_10 * f2_7_2;
-    let F2_5 = a2_7 * f2_7_5 - F3_4 + a2_8 * f2_8_5 + 0.5 * (a2_9 * f2_9_t1)
-        + a2_10 * f2_8_0;
+    let f2_8_1 = load(&a[555]);
+    let f2_7_2 = load(&a[560]);
+    let f2_8_4 = load(&a[562]);
+    let f2_8_0 = load(&a[564]);
+    let f2_8_2 = load(&a[565]);
+    let f2_8_5 = load(&a[566]);
+    let f2_9_5 = load(&a[567]);
+    let f2_9_0 = load(&a[568]);
+    let f2_9_1 = load(&a[569]);
+    let f2_9_4 = load(&a[570]);
+    let F3_4 = load(&a[1834]);
+    let n6492 = load(&a[1837]);
+    let n6531 = load(&a[1843]);
+    let n6532 = load(&a[1844]);
+    let n6533 = load(&a[1845]);
+    let n6534 = load(&a[1846]);
+    let n6536 = load(&a[1847]);
+    let n6537 = load(&a[1848]);
+    let n6539 = load(&a[1849]);
+    let n6540 = load(&a[1850]);
+    let F2_2 = n6533 + n6537 + a2_8 * f2_8_2;
+    let F2_0 = n6531 - n6534 + a2_8 * f2_8_0 + a2_9 * f2_9_0;
+    let F2_1 = n6532 + n6536 + a2_8 * f2_8_1 + a2_9 * f2_9_1;
+    let F2_4 = n6492 + n6539 + a2_8 * f2_8_4 + a2_9 * f2_9_4 + a2_10 * f2_7_2;
+    let F2_5 = n6540 - F3_4 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_8_0;
     let tau2 = F2_2 + X2_42 * F2_4 - kd2 * s2;
-    store(&a[1862], F2_0);
-    store(&a[1863], F2_1);
-    store(&a[1864], F2_5);
+    store(&a[1851], F2_0);
+    store(&a[1852], F2_1);
+    store(&a[1853], F2_5);
     store(&a[325], tau2);
 }
-/// Task 146 `down_1`: 10 operations (estimate).
-pub fn task_146(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 122 `down_1`: 10 operations (estimate).
+pub fn task_122(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[72]);
     let a1_2 = load(&a[205]);
     let qddr1 = load(&a[457]);
     let s1 = load(&a[458]);
     let X2_01 = load(&a[493]);
     let X2_00 = load(&a[494]);
-    let F2_0 = load(&a[1862]);
-    let F2_1 = load(&a[1863]);
-    let F2_5 = load(&a[1864]);
+    let F2_0 = load(&a[1851]);
+    let F2_1 = load(&a[1852]);
+    let F2_5 = load(&a[1853]);
     let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - 0.4318 * (X2_00 * F2_5) + a1_2 * qddr1;
     let tau1 = F1_1 - kd1 * s1;
     store(&a[324], tau1);
@@ -6969,7 +6455,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "up_2",
-            cost: 54,
+            cost: 55,
             preds: &[(0, 2)],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
@@ -6987,915 +6473,717 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "fshared_2",
-            cost: 28,
-            preds: &[(1, 12)],
+            cost: 39,
+            preds: &[(1, 13)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..3",
-            cost: 30,
-            preds: &[(1, 6), (4, 9)],
+            name: "f_2^1..4",
+            cost: 40,
+            preds: &[(1, 6), (4, 15)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^4..5",
-            cost: 33,
-            preds: &[(1, 6), (4, 10)],
+            name: "f_2^8..10",
+            cost: 41,
+            preds: &[(1, 9), (4, 15)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^8..9",
-            cost: 43,
-            preds: &[(1, 9), (4, 13)],
+            name: "f_2^5..7",
+            cost: 38,
+            preds: &[(1, 10), (2, 1), (4, 13)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_2^6..7",
-            cost: 29,
-            preds: &[(1, 9), (2, 1), (4, 11)],
-            run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_2^10",
-            cost: 5,
-            preds: &[(1, 2), (4, 2)],
-            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_3.2",
             cost: 38,
-            preds: &[(1, 9), (2, 10)],
-            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 8), (2, 11)],
+            run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_4.1",
             cost: 33,
-            preds: &[(2, 3), (10, 1)],
-            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 3), (8, 1)],
+            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_3.3",
-            cost: 37,
-            preds: &[(1, 6), (2, 9), (10, 11)],
-            run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
+            cost: 38,
+            preds: &[(1, 7), (2, 9), (8, 10)],
+            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_3",
-            cost: 55,
-            preds: &[(2, 5), (10, 10), (12, 5)],
-            run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
+            cost: 47,
+            preds: &[(2, 3), (8, 8), (10, 4)],
+            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_3^1..4",
-            cost: 46,
-            preds: &[(12, 6), (13, 12)],
-            run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
+            cost: 43,
+            preds: &[(10, 6), (11, 13)],
+            run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^9",
-            cost: 34,
-            preds: &[(2, 1), (10, 4), (12, 9), (13, 12)],
-            run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_3^8..9",
+            cost: 45,
+            preds: &[(8, 1), (10, 12), (11, 21)],
+            run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_3^5..7",
-            cost: 48,
-            preds: &[(2, 1), (10, 1), (12, 10), (13, 14)],
-            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_3^8",
-            cost: 26,
-            preds: &[(12, 10), (13, 11)],
-            run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
+            cost: 43,
+            preds: &[(10, 10), (11, 15)],
+            run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_3^10",
-            cost: 11,
-            preds: &[(12, 4), (13, 5)],
-            run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
+            cost: 9,
+            preds: &[(10, 4), (11, 4)],
+            run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_4.2",
             cost: 33,
-            preds: &[(2, 2), (10, 7), (11, 7)],
-            run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 2), (8, 7), (9, 7)],
+            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_4.3",
             cost: 32,
-            preds: &[(10, 2), (11, 7), (12, 5), (19, 9)],
-            run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(8, 2), (9, 7), (10, 5), (16, 9)],
+            run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_5.1",
-            cost: 26,
-            preds: &[(11, 2), (19, 4), (20, 2)],
-            run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
+            cost: 27,
+            preds: &[(9, 3), (16, 2), (17, 2)],
+            run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_4",
-            cost: 57,
-            preds: &[(10, 1), (11, 3), (19, 9), (20, 5), (21, 2)],
-            run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
+            cost: 56,
+            preds: &[(9, 3), (11, 1), (16, 8), (17, 5), (18, 1)],
+            run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^1..4",
-            cost: 43,
-            preds: &[(11, 1), (19, 1), (20, 6), (22, 11)],
-            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
+            cost: 36,
+            preds: &[(17, 6), (19, 12)],
+            run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^7",
-            cost: 35,
-            preds: &[(10, 2), (11, 1), (12, 2), (19, 1), (20, 6), (21, 4), (22, 10)],
-            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_4^5..6",
-            cost: 29,
-            preds: &[(20, 6), (22, 11)],
-            run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_4^5..7",
+            cost: 51,
+            preds: &[(10, 2), (11, 1), (16, 1), (17, 8), (18, 1), (19, 19)],
+            run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^8..9",
-            cost: 51,
-            preds: &[(12, 2), (20, 10), (21, 3), (22, 18)],
-            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
+            cost: 41,
+            preds: &[(10, 2), (17, 10), (19, 18)],
+            run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^10",
-            cost: 23,
-            preds: &[(10, 2), (12, 2), (19, 2), (20, 3), (21, 3), (22, 4)],
-            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
+            cost: 14,
+            preds: &[(10, 2), (11, 1), (16, 1), (17, 3), (18, 1), (19, 4)],
+            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_5.2",
-            cost: 26,
-            preds: &[(10, 2), (11, 3), (19, 5), (21, 3)],
-            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
+            cost: 27,
+            preds: &[(8, 2), (9, 4), (16, 7), (18, 6)],
+            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_6.1",
-            cost: 36,
-            preds: &[(20, 1), (21, 2), (28, 4)],
-            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
+            cost: 37,
+            preds: &[(17, 1), (18, 2), (24, 4)],
+            run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_5.3",
-            cost: 26,
-            preds: &[(10, 1), (11, 1), (12, 1), (19, 1), (20, 3), (21, 6), (28, 10)],
-            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
+            cost: 25,
+            preds: &[(8, 1), (10, 1), (16, 1), (17, 3), (18, 5), (24, 12)],
+            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_5",
-            cost: 53,
-            preds: &[(19, 1), (21, 2), (28, 17), (30, 4)],
-            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
+            cost: 57,
+            preds: &[(16, 1), (18, 1), (24, 14), (26, 3)],
+            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^1..4",
+            cost: 43,
+            preds: &[(25, 1), (26, 5), (27, 13)],
+            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_5^8..9",
+            cost: 53,
+            preds: &[(17, 1), (24, 1), (25, 1), (26, 10), (27, 26)],
+            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_5^5..7",
             cost: 46,
-            preds: &[(29, 1), (30, 5), (31, 12)],
-            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_5^9",
-            cost: 41,
-            preds: &[(19, 2), (20, 1), (28, 4), (29, 1), (30, 7), (31, 17)],
-            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_5^5..6",
-            cost: 26,
-            preds: &[(28, 2), (29, 1), (30, 5), (31, 9)],
-            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_5^7",
-            cost: 33,
-            preds: &[(21, 1), (28, 2), (29, 1), (30, 8), (31, 15)],
-            run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_5^8",
-            cost: 39,
-            preds: &[(19, 2), (28, 4), (30, 10), (31, 14)],
-            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(18, 1), (25, 1), (26, 10), (27, 17)],
+            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^10",
-            cost: 39,
-            preds: &[(19, 2), (21, 3), (28, 4), (30, 6), (31, 10)],
-            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
+            cost: 23,
+            preds: &[(16, 1), (18, 2), (24, 1), (26, 6), (27, 10)],
+            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_6.2",
             cost: 36,
-            preds: &[(21, 3), (28, 7), (29, 10), (30, 3)],
-            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(18, 3), (24, 7), (25, 10), (26, 3)],
+            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_7.1",
             cost: 34,
-            preds: &[(29, 7), (38, 2)],
-            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(25, 5), (32, 2)],
+            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_8.1",
             cost: 33,
-            preds: &[(39, 5)],
-            run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(33, 3)],
+            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_6.1",
-            cost: 30,
-            preds: &[(28, 2), (29, 7), (31, 1), (38, 10), (39, 1)],
-            run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "fshared_6.2",
-            cost: 30,
-            preds: &[(28, 1), (29, 4), (30, 1), (38, 6), (39, 1), (41, 11)],
-            run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
+            name: "fshared_6",
+            cost: 55,
+            preds: &[(24, 1), (25, 5), (26, 1), (27, 2), (32, 9)],
+            run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^1..4",
-            cost: 43,
-            preds: &[(29, 1), (38, 6), (39, 1), (41, 10), (42, 1)],
-            run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_6^9",
-            cost: 37,
-            preds: &[(30, 1), (31, 2), (38, 10), (39, 2), (41, 8), (42, 8)],
-            run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_6^7",
-            cost: 33,
-            preds: &[
-                (29, 2),
-                (30, 1),
-                (31, 2),
-                (35, 1),
-                (38, 8),
-                (39, 2),
-                (41, 6),
-                (42, 4),
-            ],
-            run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
+            cost: 44,
+            preds: &[(32, 5), (33, 1), (35, 10)],
+            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^5..6",
-            cost: 29,
-            preds: &[(38, 5), (39, 1), (41, 7), (42, 4)],
-            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
+            cost: 27,
+            preds: &[(32, 5), (33, 1), (35, 11)],
+            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^8",
-            cost: 26,
-            preds: &[(30, 1), (38, 7), (41, 4), (42, 10)],
-            run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_6^7..8",
+            cost: 47,
+            preds: &[(26, 1), (27, 1), (30, 1), (32, 9), (33, 1), (35, 25)],
+            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^10",
-            cost: 39,
-            preds: &[
-                (28, 2),
-                (29, 2),
-                (30, 1),
-                (31, 2),
-                (38, 8),
-                (39, 1),
-                (41, 5),
-                (42, 4),
-            ],
-            run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_6^9..10",
+            cost: 50,
+            preds: &[(24, 1), (26, 1), (27, 1), (32, 12), (33, 1), (35, 20)],
+            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_7.2",
             cost: 34,
-            preds: &[(29, 2), (38, 5), (39, 7)],
-            run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(25, 4), (32, 5), (33, 7)],
+            run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_7.3",
             cost: 34,
-            preds: &[(29, 3), (38, 4), (39, 9), (49, 7)],
-            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(25, 3), (32, 4), (33, 8), (40, 8)],
+            run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_7.1",
-            cost: 31,
-            preds: &[(28, 2), (31, 1), (39, 3), (40, 1), (49, 12), (50, 2)],
-            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
+            cost: 30,
+            preds: &[(24, 1), (27, 2), (33, 3), (40, 10), (41, 2)],
+            run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_7.2",
             cost: 30,
-            preds: &[(28, 1), (31, 2), (39, 3), (40, 1), (49, 6), (50, 2), (51, 9)],
-            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(24, 1), (27, 1), (40, 3), (41, 2), (42, 19)],
+            run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_7^1..4",
-            cost: 43,
-            preds: &[(39, 1), (49, 1), (50, 6), (51, 10), (52, 1)],
-            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_7^9",
-            cost: 34,
-            preds: &[(30, 1), (35, 1), (40, 1), (50, 8), (51, 9), (52, 8)],
-            run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_7^7",
-            cost: 35,
-            preds: &[
-                (28, 2),
-                (30, 2),
-                (39, 1),
-                (40, 1),
-                (49, 1),
-                (50, 8),
-                (51, 9),
-                (52, 4),
-            ],
-            run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
+            cost: 36,
+            preds: &[(41, 6), (42, 9), (43, 3)],
+            run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_7^5..6",
-            cost: 29,
-            preds: &[(50, 6), (51, 7), (52, 4)],
-            run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
+            cost: 26,
+            preds: &[(41, 6), (42, 3), (43, 8)],
+            run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^8",
-            cost: 26,
-            preds: &[(30, 1), (50, 8), (51, 3), (52, 10)],
-            run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_7^7",
+            cost: 28,
+            preds: &[(26, 2), (27, 1), (40, 1), (41, 8), (42, 8), (43, 7)],
+            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_7^8..9",
+            cost: 47,
+            preds: &[(26, 1), (30, 1), (41, 10), (42, 1), (43, 17)],
+            run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_7^10",
-            cost: 39,
-            preds: &[
-                (28, 2),
-                (30, 2),
-                (31, 2),
-                (40, 1),
-                (49, 4),
-                (50, 5),
-                (51, 5),
-                (52, 4),
-            ],
-            run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
+            cost: 23,
+            preds: &[(24, 1), (26, 2), (27, 2), (40, 1), (41, 5), (42, 3), (43, 6)],
+            run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_8.2",
             cost: 33,
-            preds: &[(28, 2), (39, 1), (40, 6), (49, 7)],
-            run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(24, 2), (33, 2), (34, 7), (40, 7)],
+            run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_9.1",
             cost: 31,
-            preds: &[(40, 2), (59, 1)],
-            run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(34, 2), (49, 1)],
+            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_8.3",
             cost: 33,
-            preds: &[(28, 1), (30, 1), (39, 1), (40, 8), (49, 1), (50, 5), (59, 10)],
-            run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(24, 1), (26, 1), (33, 1), (34, 7), (40, 1), (41, 5), (49, 11)],
+            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_8.1",
-            cost: 30,
-            preds: &[(40, 3), (59, 11), (61, 2)],
-            run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
+            name: "fshared_8",
+            cost: 48,
+            preds: &[(34, 2), (49, 9), (51, 5)],
+            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_8^1..4",
-            cost: 41,
-            preds: &[(61, 6), (62, 13)],
-            run: |a| task_63(a.try_into().expect("arena sized by GRAPH")),
+            cost: 37,
+            preds: &[(51, 6), (52, 13)],
+            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_8.2",
-            cost: 29,
-            preds: &[(40, 1), (59, 5), (61, 4), (62, 12)],
-            run: |a| task_64(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_8^8..9",
+            cost: 43,
+            preds: &[(49, 1), (51, 11), (52, 22)],
+            run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_8^8",
-            cost: 34,
-            preds: &[(59, 5), (61, 9), (62, 8), (64, 4)],
-            run: |a| task_65(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_8^5..7",
+            cost: 46,
+            preds: &[(51, 11), (52, 16)],
+            run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_8^5..6",
-            cost: 31,
-            preds: &[(59, 2), (61, 5), (62, 5), (64, 3)],
-            run: |a| task_66(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_8^7",
-            cost: 22,
-            preds: &[(61, 9), (62, 5), (64, 4)],
-            run: |a| task_67(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_8^9..10",
-            cost: 28,
-            preds: &[(61, 8), (62, 4), (64, 7)],
-            run: |a| task_68(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_8^10",
+            cost: 10,
+            preds: &[(51, 4), (52, 4)],
+            run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_9.2",
             cost: 31,
-            preds: &[(40, 1), (59, 7), (60, 7)],
-            run: |a| task_69(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(34, 1), (49, 7), (50, 7)],
+            run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_10.1",
             cost: 33,
-            preds: &[(60, 2), (69, 2)],
-            run: |a| task_70(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(50, 2), (57, 2)],
+            run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_9.3",
             cost: 31,
-            preds: &[(40, 1), (59, 6), (60, 5), (61, 5), (69, 6)],
-            run: |a| task_71(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(34, 1), (49, 6), (50, 5), (51, 5), (57, 5)],
+            run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_9.4",
-            cost: 29,
-            preds: &[(60, 5), (61, 1), (69, 7), (71, 10)],
-            run: |a| task_72(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "fshared_9.1",
             cost: 30,
-            preds: &[(59, 2), (60, 2), (69, 12), (71, 2), (72, 2)],
-            run: |a| task_73(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(50, 5), (51, 1), (57, 7), (59, 10)],
+            run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_9.2",
-            cost: 29,
-            preds: &[(60, 1), (69, 3), (71, 2), (72, 3), (73, 14)],
-            run: |a| task_74(a.try_into().expect("arena sized by GRAPH")),
+            name: "fshared_9",
+            cost: 54,
+            preds: &[(49, 1), (50, 1), (57, 10), (59, 2), (60, 4)],
+            run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_9^1..4",
-            cost: 46,
-            preds: &[(71, 2), (72, 4), (73, 9), (74, 3)],
-            run: |a| task_75(a.try_into().expect("arena sized by GRAPH")),
+            cost: 43,
+            preds: &[(59, 1), (60, 5), (61, 13)],
+            run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_9^9",
-            cost: 37,
-            preds: &[(61, 1), (69, 3), (71, 3), (72, 7), (73, 9), (74, 5)],
-            run: |a| task_76(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_9^8..9",
+            cost: 50,
+            preds: &[(51, 1), (57, 1), (59, 1), (60, 11), (61, 23)],
+            run: |a| task_63(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_9^5..7",
-            cost: 44,
-            preds: &[(69, 2), (71, 2), (72, 7), (73, 5), (74, 8)],
-            run: |a| task_77(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_9^8",
-            cost: 29,
-            preds: &[(71, 1), (72, 9), (73, 7), (74, 7)],
-            run: |a| task_78(a.try_into().expect("arena sized by GRAPH")),
+            cost: 40,
+            preds: &[(59, 1), (60, 8), (61, 14)],
+            run: |a| task_64(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_9^10",
-            cost: 24,
-            preds: &[(69, 2), (71, 2), (72, 5), (73, 5), (74, 3)],
-            run: |a| task_79(a.try_into().expect("arena sized by GRAPH")),
+            cost: 14,
+            preds: &[(59, 1), (60, 5), (61, 6)],
+            run: |a| task_65(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_10.2",
             cost: 33,
-            preds: &[(60, 2), (69, 5), (70, 7), (71, 2)],
-            run: |a| task_80(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(50, 2), (57, 5), (58, 7), (59, 2)],
+            run: |a| task_66(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_10.3",
             cost: 32,
-            preds: &[(69, 2), (70, 7), (71, 2), (72, 3), (80, 9)],
-            run: |a| task_81(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(57, 2), (58, 7), (59, 1), (60, 4), (66, 9)],
+            run: |a| task_67(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_11.1",
-            cost: 26,
-            preds: &[(70, 2), (80, 4), (81, 2)],
-            run: |a| task_82(a.try_into().expect("arena sized by GRAPH")),
+            cost: 27,
+            preds: &[(58, 3), (66, 2), (67, 2)],
+            run: |a| task_68(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_10",
-            cost: 57,
-            preds: &[(69, 1), (70, 3), (80, 9), (81, 5), (82, 2)],
-            run: |a| task_83(a.try_into().expect("arena sized by GRAPH")),
+            cost: 56,
+            preds: &[(58, 3), (61, 1), (66, 8), (67, 5), (68, 1)],
+            run: |a| task_69(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_10^1..4",
-            cost: 43,
-            preds: &[(70, 1), (80, 1), (81, 6), (83, 11)],
-            run: |a| task_84(a.try_into().expect("arena sized by GRAPH")),
+            cost: 36,
+            preds: &[(67, 6), (69, 12)],
+            run: |a| task_70(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_10^7",
-            cost: 35,
-            preds: &[
-                (69, 1),
-                (70, 1),
-                (71, 1),
-                (72, 2),
-                (80, 1),
-                (81, 6),
-                (82, 4),
-                (83, 10),
-            ],
-            run: |a| task_85(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_10^5..6",
-            cost: 29,
-            preds: &[(81, 6), (83, 11)],
-            run: |a| task_86(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_10^5..7",
+            cost: 51,
+            preds: &[(60, 2), (61, 1), (66, 1), (67, 8), (68, 1), (69, 19)],
+            run: |a| task_71(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_10^8..9",
-            cost: 51,
-            preds: &[(72, 2), (81, 10), (82, 3), (83, 18)],
-            run: |a| task_87(a.try_into().expect("arena sized by GRAPH")),
+            cost: 41,
+            preds: &[(60, 2), (67, 10), (69, 18)],
+            run: |a| task_72(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_10^10",
-            cost: 23,
-            preds: &[(69, 1), (71, 1), (72, 2), (80, 2), (81, 3), (82, 3), (83, 4)],
-            run: |a| task_88(a.try_into().expect("arena sized by GRAPH")),
+            cost: 14,
+            preds: &[(60, 2), (61, 1), (66, 1), (67, 3), (68, 1), (69, 4)],
+            run: |a| task_73(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_11.2",
-            cost: 26,
-            preds: &[(69, 1), (70, 3), (71, 1), (80, 5), (82, 3)],
-            run: |a| task_89(a.try_into().expect("arena sized by GRAPH")),
+            cost: 27,
+            preds: &[(57, 1), (58, 4), (59, 1), (66, 7), (68, 6)],
+            run: |a| task_74(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_12.1",
-            cost: 36,
-            preds: &[(81, 1), (82, 2), (89, 4)],
-            run: |a| task_90(a.try_into().expect("arena sized by GRAPH")),
+            cost: 37,
+            preds: &[(67, 1), (68, 2), (74, 4)],
+            run: |a| task_75(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_11.3",
-            cost: 26,
-            preds: &[(69, 1), (70, 1), (72, 1), (80, 1), (81, 3), (82, 6), (89, 10)],
-            run: |a| task_91(a.try_into().expect("arena sized by GRAPH")),
+            cost: 25,
+            preds: &[(57, 1), (60, 1), (66, 1), (67, 3), (68, 5), (74, 12)],
+            run: |a| task_76(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_11",
-            cost: 53,
-            preds: &[(80, 1), (82, 2), (89, 17), (91, 4)],
-            run: |a| task_92(a.try_into().expect("arena sized by GRAPH")),
+            cost: 57,
+            preds: &[(66, 1), (68, 1), (74, 14), (76, 3)],
+            run: |a| task_77(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_11^1..4",
+            cost: 43,
+            preds: &[(75, 1), (76, 5), (77, 13)],
+            run: |a| task_78(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_11^8..9",
+            cost: 53,
+            preds: &[(67, 1), (74, 1), (75, 1), (76, 10), (77, 26)],
+            run: |a| task_79(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_11^5..7",
             cost: 46,
-            preds: &[(90, 1), (91, 5), (92, 12)],
-            run: |a| task_93(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_11^9",
-            cost: 41,
-            preds: &[(80, 2), (81, 1), (89, 4), (90, 1), (91, 7), (92, 17)],
-            run: |a| task_94(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_11^5..6",
-            cost: 26,
-            preds: &[(89, 2), (90, 1), (91, 5), (92, 9)],
-            run: |a| task_95(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_11^7",
-            cost: 33,
-            preds: &[(82, 1), (89, 2), (90, 1), (91, 8), (92, 15)],
-            run: |a| task_96(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_11^8",
-            cost: 39,
-            preds: &[(80, 2), (89, 4), (91, 10), (92, 14)],
-            run: |a| task_97(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(68, 1), (75, 1), (76, 10), (77, 17)],
+            run: |a| task_80(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_11^10",
-            cost: 39,
-            preds: &[(80, 2), (82, 3), (89, 4), (91, 6), (92, 10)],
-            run: |a| task_98(a.try_into().expect("arena sized by GRAPH")),
+            cost: 23,
+            preds: &[(66, 1), (68, 2), (74, 1), (76, 6), (77, 10)],
+            run: |a| task_81(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_12.2",
             cost: 36,
-            preds: &[(82, 3), (89, 7), (90, 10), (91, 3)],
-            run: |a| task_99(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(68, 3), (74, 7), (75, 10), (76, 3)],
+            run: |a| task_82(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_12.1",
-            cost: 32,
-            preds: &[(89, 2), (90, 11), (92, 1), (99, 12)],
-            run: |a| task_100(a.try_into().expect("arena sized by GRAPH")),
+            cost: 29,
+            preds: &[(74, 1), (75, 7), (77, 2), (82, 10)],
+            run: |a| task_83(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_12.2",
-            cost: 32,
-            preds: &[(89, 1), (90, 4), (91, 1), (99, 6), (100, 12)],
-            run: |a| task_101(a.try_into().expect("arena sized by GRAPH")),
+            cost: 29,
+            preds: &[(74, 1), (76, 1), (77, 1), (82, 4), (83, 19)],
+            run: |a| task_84(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_12^1..4",
-            cost: 43,
-            preds: &[(90, 1), (99, 6), (100, 10), (101, 2)],
-            run: |a| task_102(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_12^9",
-            cost: 37,
-            preds: &[(91, 1), (92, 2), (99, 10), (100, 9), (101, 9)],
-            run: |a| task_103(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_12^7",
-            cost: 33,
-            preds: &[(90, 2), (91, 1), (92, 2), (96, 1), (99, 8), (100, 7), (101, 5)],
-            run: |a| task_104(a.try_into().expect("arena sized by GRAPH")),
+            cost: 44,
+            preds: &[(82, 5), (83, 8), (84, 3)],
+            run: |a| task_85(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_12^5..6",
-            cost: 29,
-            preds: &[(99, 5), (100, 7), (101, 5)],
-            run: |a| task_105(a.try_into().expect("arena sized by GRAPH")),
+            cost: 27,
+            preds: &[(82, 5), (83, 5), (84, 7)],
+            run: |a| task_86(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_12.1",
-            cost: 31,
-            preds: &[(90, 1), (100, 2), (101, 1), (102, 7), (105, 2)],
-            run: |a| task_106(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_12^8",
             cost: 26,
-            preds: &[(91, 1), (99, 7), (100, 4), (101, 10)],
-            run: |a| task_107(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(75, 1), (84, 1), (85, 11), (86, 3)],
+            run: |a| task_87(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_12^10",
-            cost: 39,
-            preds: &[(89, 2), (90, 2), (91, 1), (92, 2), (99, 8), (100, 6), (101, 4)],
-            run: |a| task_108(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_12^7..8",
+            cost: 47,
+            preds: &[(76, 1), (77, 1), (80, 1), (82, 9), (83, 9), (84, 17)],
+            run: |a| task_88(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_12^9..10",
+            cost: 50,
+            preds: &[(74, 1), (76, 1), (77, 1), (82, 12), (83, 6), (84, 15)],
+            run: |a| task_89(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_12.2",
-            cost: 31,
-            preds: &[(101, 3), (104, 5), (105, 4), (106, 5), (107, 3)],
-            run: |a| task_109(a.try_into().expect("arena sized by GRAPH")),
+            cost: 26,
+            preds: &[(84, 3), (86, 3), (87, 5), (88, 8)],
+            run: |a| task_90(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_12.3",
-            cost: 31,
-            preds: &[(101, 2), (103, 5), (106, 1), (108, 4), (109, 9)],
-            run: |a| task_110(a.try_into().expect("arena sized by GRAPH")),
+            cost: 25,
+            preds: &[(84, 2), (87, 1), (89, 9), (90, 7)],
+            run: |a| task_91(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_11.1",
-            cost: 38,
-            preds: &[(82, 1), (90, 2), (92, 2), (93, 6), (110, 5)],
-            run: |a| task_111(a.try_into().expect("arena sized by GRAPH")),
+            cost: 32,
+            preds: &[(68, 1), (75, 2), (77, 1), (78, 8), (91, 5)],
+            run: |a| task_92(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_11.2",
-            cost: 38,
-            preds: &[(92, 2), (93, 2), (95, 5), (96, 5), (97, 2), (110, 1), (111, 6)],
-            run: |a| task_112(a.try_into().expect("arena sized by GRAPH")),
+            cost: 32,
+            preds: &[(77, 3), (78, 2), (79, 1), (80, 9), (91, 1), (92, 6)],
+            run: |a| task_93(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_11.3",
-            cost: 36,
-            preds: &[(92, 1), (94, 5), (97, 3), (98, 4), (111, 1), (112, 9)],
-            run: |a| task_113(a.try_into().expect("arena sized by GRAPH")),
+            cost: 32,
+            preds: &[(77, 1), (79, 8), (81, 4), (92, 1), (93, 9)],
+            run: |a| task_94(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_10.1",
-            cost: 36,
-            preds: &[(70, 1), (82, 2), (83, 2), (84, 5), (113, 5)],
-            run: |a| task_114(a.try_into().expect("arena sized by GRAPH")),
+            cost: 31,
+            preds: &[(58, 1), (68, 2), (69, 2), (70, 5), (94, 5)],
+            run: |a| task_95(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_10.2",
-            cost: 36,
-            preds: &[(83, 3), (84, 2), (85, 5), (86, 6), (87, 1), (113, 1), (114, 6)],
-            run: |a| task_115(a.try_into().expect("arena sized by GRAPH")),
+            cost: 31,
+            preds: &[(69, 3), (70, 2), (71, 11), (72, 1), (94, 1), (95, 5)],
+            run: |a| task_96(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_10.3",
-            cost: 36,
-            preds: &[(83, 4), (87, 6), (88, 2), (114, 1), (115, 9)],
-            run: |a| task_116(a.try_into().expect("arena sized by GRAPH")),
+            cost: 31,
+            preds: &[(69, 4), (72, 6), (73, 2), (95, 1), (96, 9)],
+            run: |a| task_97(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_9.1",
-            cost: 30,
-            preds: &[(60, 1), (70, 2), (73, 2), (75, 2), (116, 5)],
-            run: |a| task_117(a.try_into().expect("arena sized by GRAPH")),
+            cost: 35,
+            preds: &[(50, 1), (58, 2), (61, 1), (62, 6), (97, 5)],
+            run: |a| task_98(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_9.2",
-            cost: 30,
-            preds: &[(73, 2), (74, 1), (75, 6), (77, 3), (117, 4)],
-            run: |a| task_118(a.try_into().expect("arena sized by GRAPH")),
+            cost: 35,
+            preds: &[(61, 4), (62, 4), (64, 7), (97, 1), (98, 7)],
+            run: |a| task_99(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_9.3",
-            cost: 30,
-            preds: &[(74, 4), (77, 4), (78, 4), (116, 1), (117, 2), (118, 4)],
-            run: |a| task_119(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_9.4",
-            cost: 28,
-            preds: &[(60, 1), (74, 2), (76, 5), (79, 2), (117, 1), (119, 10)],
-            run: |a| task_120(a.try_into().expect("arena sized by GRAPH")),
+            cost: 33,
+            preds: &[(50, 1), (61, 3), (63, 9), (65, 2), (98, 1), (99, 7)],
+            run: |a| task_100(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_8.1",
-            cost: 31,
-            preds: &[(40, 1), (60, 2), (62, 1), (63, 2), (120, 5)],
-            run: |a| task_121(a.try_into().expect("arena sized by GRAPH")),
+            cost: 36,
+            preds: &[(34, 1), (50, 2), (52, 2), (53, 4), (100, 6)],
+            run: |a| task_101(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_8.2",
-            cost: 31,
-            preds: &[(62, 2), (63, 6), (66, 3), (120, 1), (121, 5)],
-            run: |a| task_122(a.try_into().expect("arena sized by GRAPH")),
+            cost: 36,
+            preds: &[(52, 5), (53, 4), (55, 9), (101, 6)],
+            run: |a| task_102(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_8.3",
-            cost: 31,
-            preds: &[(64, 4), (65, 5), (66, 2), (67, 3), (120, 1), (121, 2), (122, 6)],
-            run: |a| task_123(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_8.4",
-            cost: 28,
-            preds: &[(40, 1), (64, 5), (68, 3), (121, 1), (123, 10)],
-            run: |a| task_124(a.try_into().expect("arena sized by GRAPH")),
+            cost: 35,
+            preds: &[(34, 1), (52, 4), (54, 8), (56, 1), (100, 1), (101, 3), (102, 6)],
+            run: |a| task_103(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_7.1",
-            cost: 30,
-            preds: &[(39, 1), (40, 2), (51, 2), (53, 3), (124, 6)],
-            run: |a| task_125(a.try_into().expect("arena sized by GRAPH")),
+            cost: 34,
+            preds: &[(33, 1), (34, 2), (42, 2), (44, 5), (103, 6)],
+            run: |a| task_104(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_7.2",
-            cost: 30,
-            preds: &[(51, 1), (52, 1), (53, 4), (56, 5), (125, 6)],
-            run: |a| task_126(a.try_into().expect("arena sized by GRAPH")),
+            cost: 34,
+            preds: &[(43, 3), (44, 2), (45, 6), (46, 5), (47, 1), (103, 1), (104, 8)],
+            run: |a| task_105(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_7.3",
-            cost: 30,
-            preds: &[
-                (52, 3),
-                (54, 1),
-                (55, 5),
-                (56, 1),
-                (57, 3),
-                (124, 1),
-                (125, 2),
-                (126, 5),
-            ],
-            run: |a| task_127(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_7.4",
-            cost: 27,
-            preds: &[(52, 2), (54, 4), (58, 4), (125, 1), (127, 7)],
-            run: |a| task_128(a.try_into().expect("arena sized by GRAPH")),
+            cost: 33,
+            preds: &[(43, 3), (47, 7), (48, 4), (104, 1), (105, 9)],
+            run: |a| task_106(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.1",
-            cost: 30,
-            preds: &[(29, 1), (39, 2), (41, 2), (43, 2), (128, 5)],
-            run: |a| task_129(a.try_into().expect("arena sized by GRAPH")),
+            cost: 35,
+            preds: &[(25, 1), (33, 2), (36, 8), (106, 5)],
+            run: |a| task_107(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.2",
-            cost: 30,
-            preds: &[(41, 2), (42, 1), (43, 5), (46, 4), (129, 4)],
-            run: |a| task_130(a.try_into().expect("arena sized by GRAPH")),
+            cost: 35,
+            preds: &[(35, 3), (36, 3), (37, 6), (38, 6), (106, 1), (107, 7)],
+            run: |a| task_108(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.3",
-            cost: 30,
-            preds: &[(42, 3), (45, 5), (46, 2), (47, 3), (128, 1), (129, 2), (130, 4)],
-            run: |a| task_131(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_6.4",
-            cost: 29,
-            preds: &[(42, 2), (44, 5), (48, 4), (129, 1), (131, 7)],
-            run: |a| task_132(a.try_into().expect("arena sized by GRAPH")),
+            cost: 33,
+            preds: &[(35, 3), (38, 2), (39, 9), (107, 1), (108, 9)],
+            run: |a| task_109(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.1",
-            cost: 38,
-            preds: &[(21, 1), (29, 2), (31, 2), (32, 6), (132, 5)],
-            run: |a| task_133(a.try_into().expect("arena sized by GRAPH")),
+            cost: 32,
+            preds: &[(18, 1), (25, 2), (27, 1), (28, 8), (109, 5)],
+            run: |a| task_110(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.2",
-            cost: 38,
-            preds: &[(31, 2), (32, 2), (34, 5), (35, 5), (36, 2), (132, 1), (133, 6)],
-            run: |a| task_134(a.try_into().expect("arena sized by GRAPH")),
+            cost: 32,
+            preds: &[(27, 3), (28, 2), (29, 1), (30, 9), (109, 1), (110, 6)],
+            run: |a| task_111(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.3",
-            cost: 36,
-            preds: &[(31, 1), (33, 5), (36, 3), (37, 4), (133, 1), (134, 9)],
-            run: |a| task_135(a.try_into().expect("arena sized by GRAPH")),
+            cost: 32,
+            preds: &[(27, 1), (29, 8), (31, 4), (110, 1), (111, 9)],
+            run: |a| task_112(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_4.1",
-            cost: 36,
-            preds: &[(11, 1), (21, 2), (22, 2), (23, 5), (135, 5)],
-            run: |a| task_136(a.try_into().expect("arena sized by GRAPH")),
+            cost: 31,
+            preds: &[(9, 1), (18, 2), (19, 2), (20, 5), (112, 5)],
+            run: |a| task_113(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_4.2",
-            cost: 36,
-            preds: &[(22, 3), (23, 2), (24, 5), (25, 6), (26, 1), (135, 1), (136, 6)],
-            run: |a| task_137(a.try_into().expect("arena sized by GRAPH")),
+            cost: 31,
+            preds: &[(19, 3), (20, 2), (21, 11), (22, 1), (112, 1), (113, 5)],
+            run: |a| task_114(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_4.3",
-            cost: 36,
-            preds: &[(22, 4), (26, 6), (27, 2), (136, 1), (137, 9)],
-            run: |a| task_138(a.try_into().expect("arena sized by GRAPH")),
+            cost: 31,
+            preds: &[(19, 4), (22, 6), (23, 2), (113, 1), (114, 9)],
+            run: |a| task_115(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.1",
-            cost: 29,
-            preds: &[(2, 1), (11, 2), (13, 2), (14, 1), (138, 5)],
-            run: |a| task_139(a.try_into().expect("arena sized by GRAPH")),
+            cost: 34,
+            preds: &[(2, 1), (9, 2), (11, 1), (12, 6), (115, 5)],
+            run: |a| task_116(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.2",
-            cost: 29,
-            preds: &[(13, 3), (14, 7), (16, 2), (139, 3)],
-            run: |a| task_140(a.try_into().expect("arena sized by GRAPH")),
+            cost: 34,
+            preds: &[(11, 4), (12, 4), (14, 8), (116, 6)],
+            run: |a| task_117(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.3",
-            cost: 29,
-            preds: &[(13, 4), (16, 6), (17, 3), (138, 1), (139, 2), (140, 4)],
-            run: |a| task_141(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_3.4",
-            cost: 28,
-            preds: &[(2, 1), (13, 2), (15, 5), (17, 1), (18, 1), (139, 1), (141, 11)],
-            run: |a| task_142(a.try_into().expect("arena sized by GRAPH")),
+            cost: 33,
+            preds: &[(2, 1), (11, 3), (13, 9), (15, 1), (115, 1), (116, 1), (117, 6)],
+            run: |a| task_118(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.1",
-            cost: 37,
-            preds: &[(2, 2), (4, 2), (5, 3), (142, 6)],
-            run: |a| task_143(a.try_into().expect("arena sized by GRAPH")),
+            cost: 33,
+            preds: &[(2, 2), (4, 2), (5, 3), (118, 6)],
+            run: |a| task_119(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.2",
-            cost: 37,
-            preds: &[(4, 3), (5, 2), (6, 5), (8, 5), (143, 6)],
-            run: |a| task_144(a.try_into().expect("arena sized by GRAPH")),
+            cost: 33,
+            preds: &[(4, 5), (5, 5), (7, 7), (119, 5)],
+            run: |a| task_120(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.3",
-            cost: 36,
-            preds: &[(1, 2), (4, 3), (7, 7), (8, 1), (142, 1), (143, 1), (144, 6)],
-            run: |a| task_145(a.try_into().expect("arena sized by GRAPH")),
+            cost: 31,
+            preds: &[(1, 2), (4, 3), (6, 7), (118, 1), (119, 1), (120, 8)],
+            run: |a| task_121(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_1",
             cost: 10,
-            preds: &[(0, 2), (1, 2), (145, 3)],
-            run: |a| task_146(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 2), (1, 2), (121, 3)],
+            run: |a| task_122(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[

@@ -8,9 +8,9 @@ pub const INPUT_LEN: usize = 54;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 22;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [79, 56, 8, 4];
+pub const OPS: [u64; 4] = [90, 56, 8, 4];
 /// Operations of the naive dense 6×6 formulation of the same law.
-pub const NAIVE_OPS: [u64; 4] = [5346, 4726, 240, 4];
+pub const NAIVE_OPS: [u64; 4] = [5238, 4726, 240, 4];
 /// One cycle of the Slotine–Li adaptive law specialised to `planar2`: reads the flat input (layout `arcgen_controller::law::Layout { n: 2 }`) and writes `τ` then `ȧ`.
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let q1 = input[0];
@@ -52,25 +52,27 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
     let s2 = qd2 - qdr2;
     // link 1, upward pass
-    let X1_01 = q1.sin();
-    let X1_00 = q1.cos();
+    let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
+    let X1_01 = sincos_q1.0;
+    let X1_00 = sincos_q1.1;
     let X1_42 = X1_01 * X1_01 + X1_00 * X1_00;
     let v1_4 = qd1 * X1_42;
     let w1_4 = qdr1 * X1_42;
     let wd1_3 = 9.81 * X1_01;
     let wd1_4 = qddr1 * X1_42 + 9.81 * X1_00;
     let e1_4 = v1_4 - w1_4;
-    let f1_1_t1 = qdr1_t1 - qd_d1;
+    let f1_1_t1 = 0.5 * qd1;
+    let f1_1_t2 = qdr1_t1 - qd_d1;
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    let f1_5_1 = qd1 * qdr1;
-    let f1_6_t1 = qd1 * f1_1_t1 - f1_5_1;
+    let f1_6_0 = f1_1_t1 * f1_1_t2 - qdr1 * f1_1_t1;
     let adot1_7 = -(p1_7 * (s1 * wd1_4 + qddr1 * e1_4));
-    let f1_10_3 = wd1_3 + v1_4 * f1_1_t1;
-    let adot1_8 = -(p1_8 * (0.5 * (e1_4 * f1_6_t1) - s1 * f1_10_3));
+    let f1_8_2 = -9.81 * X1_01 - 2.0 * (0.5 * v1_4 * f1_1_t2);
+    let adot1_8 = -(p1_8 * (s1 * f1_8_2 + e1_4 * f1_6_0));
     let adot1_10 = -(p1_10 * (wd1_4 * e1_4));
     // link 2, upward pass
-    let X2_01 = q2.sin();
-    let X2_00 = q2.cos();
+    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
+    let X2_01 = sincos_q2.0;
+    let X2_00 = sincos_q2.1;
     let X2_42 = 0.8 * (X2_01 * X2_01) + 0.8 * (X2_00 * X2_00);
     let v2_2 = qd1 + qd2;
     let v2_3 = v1_4 * X2_01;
@@ -85,24 +87,24 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e2_2 = v2_2 - w2_2;
     let e2_3 = v2_3 - w2_3;
     let e2_4 = v2_4 - w2_4;
-    let f2_1_t1 = v2_4 * w2_2;
     let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
-    let f2_5_1 = v2_2 * w2_2;
-    let f2_7_2 = wd2_4 + v2_3 * w2_2;
-    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - e2_3 * f2_5_1 + wd2_2 * e2_4));
-    let f2_8_2 = f2_1_t1 - wd2_3;
-    let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - wd2_2 * e2_3 - e2_4 * f2_5_1));
-    let f2_9_1 = wd2_3 - f2_1_t1;
+    let f2_5_t1 = w2_2 * 0.5 * v2_2;
+    let f2_7_2 = wd2_4 + 2.0 * (w2_2 * 0.5 * v2_3);
+    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - 2.0 * (e2_3 * f2_5_t1) + wd2_2 * e2_4));
+    let f2_8_t1 = 2.0 * (w2_2 * 0.5 * v2_4);
+    let f2_8_2 = f2_8_t1 - wd2_3;
+    let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - wd2_2 * e2_3 - 2.0 * (e2_4 * f2_5_t1)));
+    let f2_9_1 = wd2_3 - f2_8_t1;
     let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_4 * f2_7_2));
     // link 2, downward pass
     let F2_2 = a2_3 * wd2_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
-    let F2_3 = a2_10 * f2_9_1 - (a2_7 * f2_5_1 + a2_8 * wd2_2);
-    let F2_4 = a2_7 * wd2_2 - a2_8 * f2_5_1 + a2_10 * f2_7_2;
+    let F2_3 = a2_10 * f2_9_1 - (a2_8 * wd2_2 + 2.0 * (a2_7 * f2_5_t1));
+    let F2_4 = a2_7 * wd2_2 - 2.0 * (a2_8 * f2_5_t1) + a2_10 * f2_7_2;
     let tau2_t1 = F2_2 + X2_42 * F2_4;
     let tau2 = tau2_t1 - kd2 * s2;
     // link 1, downward pass
-    let F1_2 = tau2_t1 + a1_3 * qddr1 + a1_7 * wd1_4 - a1_8 * f1_10_3;
-    let F1_4 = X2_01 * F2_3 + X2_00 * F2_4 + a1_7 * qddr1 + 0.5 * (a1_8 * f1_6_t1)
+    let F1_2 = tau2_t1 + a1_3 * qddr1 + a1_7 * wd1_4 + a1_8 * f1_8_2;
+    let F1_4 = X2_01 * F2_3 + X2_00 * F2_4 + a1_7 * qddr1 + a1_8 * f1_6_0
         + a1_10 * wd1_4;
     let tau1 = F1_2 + X1_42 * F1_4 - kd1 * s1;
     out[0] = tau1;

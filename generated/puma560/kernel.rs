@@ -8,9 +8,9 @@ pub const INPUT_LEN: usize = 162;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 66;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [1116, 899, 52, 10];
+pub const OPS: [u64; 4] = [905, 854, 55, 10];
 /// Operations of the naive dense 6×6 formulation of the same law.
-pub const NAIVE_OPS: [u64; 4] = [16110, 14238, 720, 12];
+pub const NAIVE_OPS: [u64; 4] = [15786, 14238, 720, 12];
 /// One cycle of the Slotine–Li adaptive law specialised to `puma560`: reads the flat input (layout `arcgen_controller::law::Layout { n: 6 }`) and writes `τ` then `ȧ`.
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let q1 = input[0];
@@ -180,12 +180,14 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     // link 1, upward pass
     let adot1_2 = -(p1_2 * (qddr1 * s1));
     // link 2, upward pass
-    let X2_01 = q2.sin();
-    let X2_00 = q2.cos();
+    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
+    let X2_01 = sincos_q2.0;
+    let X2_00 = sincos_q2.1;
     let X2_42 = 0.4318 * (X2_01 * X2_01) + 0.4318 * (X2_00 * X2_00);
     let v2_0 = qd1 * X2_01;
     let v2_1 = qd1 * X2_00;
     let v2_4 = qd2 * X2_42;
+    let v2_5 = -0.4318 * v2_1;
     let w2_0 = qdr1 * X2_01;
     let w2_1 = qdr1 * X2_00;
     let w2_4 = qdr2 * X2_42;
@@ -205,78 +207,85 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e2_t1 = 0.4318 * w2_1;
     let e2_t2 = 0.4318 * v2_1;
     let e2_5 = e2_t1 - e2_t2;
-    let f2_1_t1 = qdr2_t1 - qd_d2;
-    let f2_1_t2 = v2_1 * f2_1_t1;
-    let f2_1_t3 = qd2 * w2_1;
-    let f2_1_t4 = qdr2 * v2_0;
-    let f2_1_t5 = qd2 * w2_0;
-    let f2_1_t6 = v2_0 * w2_1;
-    let f2_1_t7 = v2_1 * w2_0;
-    let f2_1_t8 = v2_1 * w2_1;
-    let f2_1_t9 = v2_4 * f2_1_t1;
-    let f2_1_t10 = v2_4 * w2_0;
-    let f2_1_t11 = f2_1_t4 + f2_1_t5;
-    let f2_1_t12 = f2_1_t6 + f2_1_t7;
-    let f2_1_0 = wd2_0 + 0.5 * (f2_1_t2 + f2_1_t3);
-    let adot2_1_t1 = 0.5 * (e2_1 * f2_1_t11);
-    let adot2_1_t2 = 0.5 * (s2 * f2_1_t12);
+    let f2_1_t1 = 0.5 * v2_0;
+    let f2_1_t2 = 0.5 * v2_1;
+    let f2_1_t3 = 0.5 * qd2;
+    let f2_1_t4 = 0.5 * v2_4;
+    let f2_1_t5 = 0.5 * v2_5;
+    let f2_1_t6 = qdr2_t1 - qd_d2;
+    let f2_1_t7 = f2_1_t2 * f2_1_t6;
+    let f2_1_t8 = w2_1 * f2_1_t3;
+    let f2_1_t9 = qdr2 * f2_1_t1;
+    let f2_1_t10 = w2_0 * f2_1_t3;
+    let f2_1_t11 = w2_1 * f2_1_t1;
+    let f2_1_t12 = w2_0 * f2_1_t2;
+    let f2_1_t13 = w2_1 * f2_1_t2;
+    let f2_1_t14 = f2_1_t4 * f2_1_t6;
+    let f2_1_1 = f2_1_t9 + f2_1_t10;
+    let f2_2_2 = f2_1_t11 + f2_1_t12;
+    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
+    let adot2_1_t1 = e2_1 * f2_1_1;
+    let adot2_1_t2 = s2 * f2_2_2;
     let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + adot2_1_t1 - adot2_1_t2));
-    let f2_2_t1 = f2_1_t2 - f2_1_t3;
-    let f2_2_1 = wd2_1 + 0.5 * (f2_1_t4 - f2_1_t5);
-    let adot2_2 = -(p2_2 * (adot2_1_t2 + (0.5 * (e2_0 * f2_2_t1) + e2_1 * f2_2_1)));
-    let f2_3_t1 = qdr2 * v2_1;
-    let f2_3_t2 = f2_1_t3 + f2_3_t1;
-    let f2_3_2 = qddr2 + 0.5 * (f2_1_t7 - f2_1_t6);
-    let adot2_3 = -(p2_3 * (0.5 * (e2_0 * f2_3_t2) - adot2_1_t1 + s2 * f2_3_2));
-    let f2_4_t1 = v2_0 * w2_0;
-    let f2_4_t2 = 2.0 * f2_1_t8;
+    let f2_2_0 = f2_1_t7 - f2_1_t8;
+    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
+    let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_0 * f2_2_0 + e2_1 * f2_2_1)));
+    let f2_3_t1 = qdr2 * f2_1_t2;
+    let f2_3_0 = f2_1_t8 + f2_3_t1;
+    let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
+    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 - adot2_1_t1 + s2 * f2_3_2));
+    let f2_4_t1 = w2_0 * f2_1_t1;
+    let f2_4_t2 = 2.0 * f2_1_t13;
     let f2_4_t3 = 2.0 * f2_4_t1;
-    let f2_4_t4 = f2_4_t3 - f2_4_t2;
-    let f2_4_0 = wd2_1 + 0.5 * (v2_0 * f2_1_t1 + (f2_1_t4 - 2.0 * f2_1_t5));
-    let f2_4_1 = wd2_0 + 0.5 * (f2_3_t1 + (f2_1_t2 + 2.0 * f2_1_t3));
-    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + 0.5 * (s2 * f2_4_t4)));
-    let f2_5_t1 = qd2 * qdr2;
-    let f2_5_t2 = 2.0 * f2_5_t1 - f2_4_t3;
-    let f2_5_0 = qddr2 + f2_1_t7;
-    let f2_5_2 = wd2_0 + 0.5 * (f2_1_t2 - f2_3_t1);
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + 0.5 * (e2_1 * f2_5_t2) + s2 * f2_5_2));
-    let f2_6_t1 = qd2 * f2_1_t1;
-    let f2_6_t2 = f2_6_t1 + (f2_4_t2 - f2_5_t1);
-    let f2_6_1 = qddr2 - f2_1_t6;
-    let f2_6_2 = wd2_1 + f2_1_t4;
-    let adot2_6 = -(p2_6 * (0.5 * (e2_0 * f2_6_t2) + e2_1 * f2_6_1 + s2 * f2_6_2));
-    let f2_7_t1 = 0.4318 * f2_3_t1;
-    let f2_7_t2 = f2_7_t1 + 0.4318 * f2_1_t2;
+    let f2_4_2 = f2_4_t3 - f2_4_t2;
+    let f2_4_t4 = 2.0 * f2_1_t10;
+    let f2_4_t5 = 2.0 * f2_1_t8;
+    let f2_4_0 = wd2_1 + (f2_1_t1 * f2_1_t6 + (f2_1_t9 - f2_4_t4));
+    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t5));
+    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + s2 * f2_4_2));
+    let f2_5_t1 = qdr2 * f2_1_t3;
+    let f2_5_1 = 2.0 * f2_5_t1 - f2_4_t3;
+    let f2_5_0 = qddr2 + 2.0 * f2_1_t12;
+    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
+    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + s2 * f2_5_2));
+    let f2_6_t1 = f2_1_t3 * f2_1_t6;
+    let f2_6_0 = f2_6_t1 + (f2_4_t2 - f2_5_t1);
+    let f2_6_1 = qddr2 - 2.0 * f2_1_t11;
+    let f2_6_2 = wd2_1 + 2.0 * f2_1_t9;
+    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
+    let f2_8_1 = qdr2 * f2_1_t5 + f2_1_t5 * f2_1_t6;
+    let f2_7_t1 = 2.0 * (w2_0 * f2_1_t4);
+    let f2_7_t2 = 2.0 * (w2_0 * f2_1_t5);
     let f2_7_t3 = wd2_t5 - wd2_t4;
-    let f2_7_1 = f2_7_t3 - f2_1_t10;
-    let f2_7_2 = wd2_4 + 0.4318 * f2_1_t7;
-    let f2_7_5 = f2_1_t5 + (wd2_t2 - wd2_t3);
+    let f2_7_1 = f2_7_t3 - f2_7_t1;
+    let f2_7_2 = wd2_4 - f2_7_t2;
+    let f2_7_5 = f2_4_t4 + (wd2_t2 - wd2_t3);
     let adot2_7 = -(p2_7
-        * (0.5 * (e2_0 * f2_7_t2) + e2_1 * f2_7_1 + s2 * f2_7_2 + e2_4 * f2_5_0
-            + e2_5 * f2_7_5));
-    let f2_8_t1 = -0.4318 * f2_1_t2 - f2_7_t1;
-    let f2_8_t2 = 0.8636 * f2_1_t8;
-    let f2_8_t3 = f2_6_t1 + (-2.0 * f2_4_t1 - f2_5_t1);
-    let f2_8_0 = wd2_5 + f2_1_t10;
-    let f2_8_2 = 0.5 * (f2_8_t2 - 2.0 * f2_1_t9) - wd2_3;
-    let f2_8_5 = wd2_0 + f2_1_t3;
+        * (e2_1 * f2_7_1 - e2_0 * f2_8_1 + s2 * f2_7_2 + e2_4 * f2_5_0 + e2_5 * f2_7_5));
+    let f2_8_4 = f2_6_t1 + (-2.0 * f2_4_t1 - f2_5_t1);
+    let f2_8_t1 = 2.0 * (w2_1 * f2_1_t5);
+    let f2_8_0 = wd2_5 + f2_7_t1;
+    let f2_8_2 = -2.0 * f2_1_t14 - f2_8_t1 - wd2_3;
+    let f2_8_5 = wd2_0 + f2_4_t5;
     let adot2_8 = -(p2_8
-        * (e2_0 * f2_8_0 + 0.5 * (e2_1 * f2_8_t1) + s2 * f2_8_2 + 0.5 * (e2_4 * f2_8_t3)
-            + e2_5 * f2_8_5));
-    let f2_9_t1 = -2.0 * f2_1_t8 - f2_4_t3;
-    let f2_9_1 = wd2_3 + 0.5 * (f2_1_t9 - f2_8_t2 - qdr2 * v2_4);
-    let f2_9_4 = 0.5 * (f2_3_t1 - f2_1_t2) - wd2_0;
+        * (e2_0 * f2_8_0 + e2_1 * f2_8_1 + s2 * f2_8_2 + e2_4 * f2_8_4 + e2_5 * f2_8_5));
+    let f2_9_5 = -2.0 * f2_1_t13 - f2_4_t3;
+    let f2_9_0 = f2_7_t2 - wd2_4;
+    let f2_9_1 = wd2_3 + (f2_1_t14 + f2_8_t1 - qdr2 * f2_1_t4);
+    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
     let adot2_9 = -(p2_9
-        * (e2_1 * f2_9_1 - e2_0 * f2_7_2 + e2_4 * f2_9_4 + 0.5 * (e2_5 * f2_9_t1)));
+        * (e2_0 * f2_9_0 + e2_1 * f2_9_1 + e2_4 * f2_9_4 + e2_5 * f2_9_5));
     let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
     // link 3, upward pass
-    let X3_01 = q3.sin();
-    let X3_00 = q3.cos();
+    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
+    let X3_01 = sincos_q3.0;
+    let X3_00 = sincos_q3.1;
     let X3_52 = 0.0203 * (X3_01 * X3_01) + 0.0203 * (X3_00 * X3_00);
     let v3_t1 = qd2 + qd3;
     let v3_t2 = v2_0 * X3_00;
     let v3_t3 = v2_1 * X3_01;
     let v3_0 = v3_t2 + v3_t3;
+    let v3_1 = -v3_t1;
     let v3_t4 = v2_0 * X3_01;
     let v3_t5 = v2_1 * X3_00;
     let v3_2 = v3_t5 - v3_t4;
@@ -313,86 +322,91 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e3_3 = v3_3 - w3_3;
     let e3_4 = v3_4 - w3_4;
     let e3_5 = v3_5 - w3_5;
-    let f3_1_t1 = v3_t4 - v3_t5;
-    let f3_1_t2 = w3_t4 - w3_t5;
-    let f3_1_t3 = v3_t1 * f3_1_t2;
-    let f3_1_t4 = v3_2 * w3_t1;
-    let f3_1_t5 = v3_0 * w3_2;
-    let f3_1_t6 = v3_2 * w3_0;
-    let f3_1_t7 = f3_1_t5 - f3_1_t6;
-    let f3_1_t8 = v3_0 * w3_t1;
-    let f3_1_t9 = v3_t1 * w3_0;
-    let f3_1_t10 = v3_4 * f3_1_t2;
-    let f3_1_t11 = v3_3 * w3_2;
-    let f3_1_t12 = v3_3 * w3_t1;
-    let f3_1_t13 = f3_1_t5 + f3_1_t6;
-    let f3_1_t14 = f3_1_t8 + f3_1_t9;
-    let f3_1_0 = wd3_0 - 0.5 * (f3_1_t3 + f3_1_t4);
-    let adot3_1_t1 = 0.5 * (e3_1 * f3_1_t13);
-    let adot3_1_t2 = 0.5 * (e3_2 * f3_1_t14);
-    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + adot3_1_t2));
-    let f3_2_t1 = w3_t1 * f3_1_t1;
-    let f3_2_t2 = f3_1_t3 + f3_2_t1;
-    let f3_2_1 = 0.5 * f3_1_t7 - wd3_t1;
-    let adot3_2 = -(p3_2 * (e3_1 * f3_2_1 - 0.5 * (e3_0 * f3_2_t2) - adot3_1_t2));
-    let f3_3_t1 = v3_t1 * w3_2;
-    let f3_3_t2 = f3_1_t4 + f3_3_t1;
-    let f3_3_2 = wd3_2 + 0.5 * (f3_1_t8 - f3_1_t9);
-    let adot3_3 = -(p3_3 * (-0.5 * (e3_0 * f3_3_t2) - adot3_1_t1 + e3_2 * f3_3_2));
-    let f3_4_t1 = v3_t1 * w3_t1;
-    let f3_4_t2 = w3_0 * f3_1_t1 + v3_0 * f3_1_t2;
-    let f3_4_t3 = 2.0 * f3_4_t1;
-    let f3_4_t4 = 2.0 * (v3_0 * w3_0);
-    let f3_4_t5 = f3_4_t4 - f3_4_t3;
-    let f3_4_0 = 0.5 * (f3_1_t7 + f3_4_t2) - wd3_t1;
-    let f3_4_1 = wd3_0 - 0.5 * (f3_3_t1 + (f3_1_t3 + 2.0 * f3_1_t4));
-    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + 0.5 * (e3_2 * f3_4_t5)));
-    let f3_5_t1 = 2.0 * (v3_2 * w3_2) - f3_4_t4;
-    let f3_5_0 = wd3_2 - f3_1_t9;
-    let f3_5_2 = wd3_0 + 0.5 * (f3_3_t1 - f3_1_t3);
-    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + 0.5 * (e3_1 * f3_5_t1) + e3_2 * f3_5_2));
-    let f3_6_t1 = w3_2 * f3_1_t1;
-    let f3_6_t2 = v3_2 * f3_1_t2;
-    let f3_6_t3 = f3_6_t2 + (f3_4_t3 + f3_6_t1);
-    let f3_6_1 = wd3_2 + f3_1_t8;
-    let f3_6_2 = f3_1_t5 - wd3_t1;
-    let adot3_6 = -(p3_6 * (0.5 * (e3_0 * f3_6_t3) + e3_1 * f3_6_1 + e3_2 * f3_6_2));
-    let f3_7_t1 = v3_2 * w3_5 + (v3_5 * f3_1_t2 + (w3_5 * f3_1_t1 + v3_5 * w3_2));
-    let f3_7_t2 = f3_6_t2 + (f3_6_t1 - f3_4_t3);
-    let f3_7_t3 = 2.0 * (v3_4 * w3_0);
-    let f3_7_t4 = 2.0 * (v3_5 * w3_0);
-    let f3_7_1 = 0.5 * (-2.0 * f3_1_t12 - f3_7_t3) - wd3_5;
-    let f3_7_2 = wd3_4 + 0.5 * (2.0 * f3_1_t11 - f3_7_t4);
-    let f3_7_5 = wd3_t1 + f3_1_t6;
+    let f3_1_t1 = 0.5 * v3_0;
+    let f3_1_t2 = 0.5 * v3_1;
+    let f3_1_t3 = 0.5 * v3_2;
+    let f3_1_t4 = 0.5 * v3_3;
+    let f3_1_t5 = 0.5 * v3_4;
+    let f3_1_t6 = 0.5 * v3_5;
+    let f3_1_t7 = w3_t4 - w3_t5;
+    let f3_1_t8 = f3_1_t2 * f3_1_t7;
+    let f3_1_t9 = w3_t1 * f3_1_t3;
+    let f3_1_t10 = w3_2 * f3_1_t1;
+    let f3_1_t11 = w3_0 * f3_1_t3;
+    let f3_1_t12 = w3_t1 * f3_1_t1;
+    let f3_1_t13 = w3_0 * f3_1_t2;
+    let f3_1_t14 = f3_1_t5 * f3_1_t7;
+    let f3_1_t15 = w3_2 * f3_1_t4;
+    let f3_1_t16 = w3_t1 * f3_1_t4;
+    let f3_1_1 = f3_1_t10 + f3_1_t11;
+    let f3_1_2 = f3_1_t12 - f3_1_t13;
+    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
+    let adot3_1_t1 = e3_1 * f3_1_1;
+    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + e3_2 * f3_1_2));
+    let f3_2_0 = f3_1_t8 + f3_1_t9;
+    let f3_2_2 = f3_1_t13 - f3_1_t12;
+    let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
+    let adot3_2 = -(p3_2 * (e3_0 * f3_2_0 + e3_1 * f3_2_1 + e3_2 * f3_2_2));
+    let f3_3_t1 = w3_2 * f3_1_t2;
+    let f3_3_0 = f3_3_t1 - f3_1_t9;
+    let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
+    let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 - adot3_1_t1 + e3_2 * f3_3_2));
+    let f3_4_t1 = w3_t1 * f3_1_t2;
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_t3 = f3_1_t1 * f3_1_t7;
+    let f3_4_t4 = 2.0 * f3_4_t1;
+    let f3_4_t5 = 2.0 * f3_4_t2;
+    let f3_4_2 = f3_4_t4 + f3_4_t5;
+    let f3_4_t6 = 2.0 * f3_1_t11;
+    let f3_4_t7 = 2.0 * f3_1_t9;
+    let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
+    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
+    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    let f3_5_1 = 2.0 * f3_5_t1 - f3_4_t5;
+    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
+    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
+    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
+    let f3_6_t1 = f3_1_t3 * f3_1_t7;
+    let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
+    let f3_6_t2 = 2.0 * f3_1_t12;
+    let f3_6_1 = wd3_2 + f3_6_t2;
+    let f3_6_2 = 2.0 * f3_1_t10 - wd3_t1;
+    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
+    let f3_8_1 = w3_2 * f3_1_t6 + f3_1_t6 * f3_1_t7;
+    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
+    let f3_7_t1 = 2.0 * (w3_0 * f3_1_t5);
+    let f3_7_t2 = 2.0 * (w3_0 * f3_1_t6);
+    let f3_7_1 = -2.0 * f3_1_t16 - f3_7_t1 - wd3_5;
+    let f3_7_2 = wd3_4 + (2.0 * f3_1_t15 - f3_7_t2);
+    let f3_7_5 = wd3_t1 + f3_4_t6;
     let adot3_7 = -(p3_7
-        * (e3_1 * f3_7_1 - 0.5 * (e3_0 * f3_7_t1) + e3_2 * f3_7_2
-            + 0.5 * (e3_3 * f3_7_t2) + e3_4 * f3_5_0 + e3_5 * f3_7_5));
-    let f3_8_t1 = w3_4 * f3_1_t1;
-    let f3_8_t2 = f3_6_t2 + (f3_6_t1 - f3_4_t4);
-    let f3_8_t3 = v3_2 * w3_4 + 2.0 * f3_1_t10;
-    let f3_8_t4 = 2.0 * (v3_5 * w3_t1);
-    let f3_8_0 = wd3_5 + 0.5 * (2.0 * f3_1_t12 + f3_7_t3);
-    let f3_8_2 = 0.5 * (f3_8_t4 - f3_8_t3 - f3_8_t1) - wd3_3;
-    let f3_8_3 = wd3_t7 - wd3_t8 - f3_1_t8;
-    let f3_8_5 = wd3_0 + 0.5 * (f3_2_t1 - f3_1_t4);
+        * (e3_1 * f3_7_1 - e3_0 * f3_8_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_5_0
+            + e3_5 * f3_7_5));
+    let f3_8_4 = f3_6_t1 + (-2.0 * f3_4_t2 - f3_5_t1);
+    let f3_8_t1 = 2.0 * f3_1_t14;
+    let f3_8_t2 = 2.0 * (w3_t1 * f3_1_t6);
+    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 + f3_7_t1);
+    let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
+    let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
+    let f3_8_5 = wd3_0 - f3_4_t7;
     let adot3_8 = -(p3_8
-        * (e3_0 * f3_8_0 + 0.5 * (e3_1 * f3_7_t1) + e3_2 * f3_8_2 + e3_3 * f3_8_3
-            + 0.5 * (e3_4 * f3_8_t2) + e3_5 * f3_8_5));
-    let f3_9_t1 = -2.0 * f3_4_t1 - f3_4_t4;
-    let f3_9_0 = 0.5
-        * (v3_3 * f3_1_t2 + (w3_3 * f3_1_t1 + (f3_7_t4 + (v3_2 * w3_3 - f3_1_t11))))
-        - wd3_4;
-    let f3_9_1 = wd3_3 + 0.5 * (f3_1_t10 - f3_8_t4 - v3_4 * w3_2);
-    let f3_9_3 = 0.5 * (f3_1_t7 - f3_4_t2) - wd3_t1;
-    let f3_9_4 = 0.5 * (f3_1_t3 - f3_3_t1) - wd3_0;
+        * (e3_0 * f3_8_0 + e3_1 * f3_8_1 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4
+            + e3_5 * f3_8_5));
+    let f3_9_5 = f3_4_t4 - f3_4_t5;
+    let f3_9_0 = f3_1_t4 * f3_1_t7 + (f3_7_t2 - f3_1_t15) - wd3_4;
+    let f3_9_1 = wd3_3 + (f3_1_t14 - f3_8_t2 - w3_2 * f3_1_t5);
+    let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
+    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
     let adot3_9 = -(p3_9
         * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_9_3 + e3_4 * f3_9_4
-            + 0.5 * (e3_5 * f3_9_t1)));
-    let f3_10_3 = wd3_3 + 0.5 * (f3_8_t1 + (f3_8_t3 - f3_8_t4));
+            + e3_5 * f3_9_5));
+    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
     let adot3_10 = -(p3_10 * (e3_3 * f3_10_3 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
     // link 4, upward pass
-    let X4_01 = q4.sin();
-    let X4_00 = q4.cos();
+    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let X4_01 = sincos_q4.0;
+    let X4_00 = sincos_q4.1;
     let v4_1 = qd4 + v3_2;
     let v4_t1 = v3_0 * X4_00;
     let v4_t2 = v3_t1 * X4_01;
@@ -435,100 +449,105 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e4_2 = v4_2 - w4_2;
     let e4_3 = v4_3 - w4_3;
     let e4_5 = v4_5 - w4_5;
-    let f4_1_t1 = v4_t2 - v4_t1;
-    let v5_4 = v4_t6 - v4_t5;
-    let f4_1_t2 = w4_t2 - w4_t1;
+    let f4_1_t1 = 0.5 * v4_0;
+    let f4_1_t2 = 0.5 * v4_1;
+    let f4_1_t3 = 0.5 * v4_2;
+    let f4_1_t4 = 0.5 * v4_3;
+    let f4_1_t5 = 0.5 * v4_5;
+    let f4_1_t6 = w4_t2 - w4_t1;
     let w5_4 = w4_t6 - w4_t5;
-    let f4_1_t3 = v4_1 * w4_2;
-    let f4_1_t4 = v4_2 * w4_1;
-    let f4_1_t5 = v4_0 * w4_2;
-    let f4_1_t6 = v4_2 * f4_1_t2;
-    let f4_1_t7 = v4_0 * w4_1;
-    let f4_1_t8 = v4_1 * w4_0;
-    let f4_1_t9 = f4_1_t8 - f4_1_t7;
-    let f4_1_t10 = v4_1 * w5_4;
-    let f4_1_t11 = v4_5 * f4_1_t2;
-    let f4_1_t12 = v3_5 * w4_0;
-    let f4_1_t13 = v4_2 * w4_0;
-    let f4_1_t14 = f4_1_t5 + f4_1_t13;
-    let f4_1_t15 = f4_1_t7 + f4_1_t8;
-    let f4_1_0 = wd4_0 + 0.5 * (f4_1_t4 - f4_1_t3);
-    let adot4_1_t1 = 0.5 * (e4_2 * f4_1_t15);
-    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + 0.5 * (e4_1 * f4_1_t14) - adot4_1_t1));
-    let f4_2_t1 = f4_1_t3 + f4_1_t4;
-    let f4_2_1 = wd4_1 + 0.5 * (f4_1_t5 + f4_1_t6);
-    let adot4_2_t1 = 0.5 * (e4_0 * f4_2_t1);
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    let f4_1_t10 = f4_1_t3 * f4_1_t6;
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    let f4_1_t13 = f4_1_t2 * w5_4;
+    let f4_1_t14 = f4_1_t5 * f4_1_t6;
+    let f4_1_t15 = f3_1_t6 * w4_0;
+    let f4_1_t16 = w4_0 * f4_1_t3;
+    let f4_1_1 = f4_1_t9 + f4_1_t16;
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
+    let adot4_1_t1 = e4_2 * f4_2_2;
+    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + e4_1 * f4_1_1 - adot4_1_t1));
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
+    let adot4_2_t1 = e4_0 * f4_3_0;
     let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1 * f4_2_1 - adot4_2_t1)));
-    let f4_3_t1 = w4_2 * f4_1_t1;
-    let f4_3_t2 = f4_1_t6 + f4_3_t1;
-    let f4_3_2 = wd4_2 + 0.5 * f4_1_t9;
-    let adot4_3 = -(p4_3 * (adot4_2_t1 + 0.5 * (e4_1 * f4_3_t2) + e4_2 * f4_3_2));
-    let f4_4_t1 = v4_1 * w4_1;
-    let f4_4_t2 = 2.0 * f4_4_t1;
-    let f4_4_t3 = 2.0 * (v4_0 * w4_0) - f4_4_t2;
-    let f4_4_0 = wd4_1 + 0.5 * (f4_1_t6 - f4_1_t13);
-    let f4_4_1 = wd4_0 + f4_1_t4;
-    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + 0.5 * (e4_2 * f4_4_t3)));
-    let f4_5_t1 = w4_0 * f4_1_t1;
-    let f4_5_t2 = v4_0 * f4_1_t2;
-    let f4_5_t3 = 2.0 * (v4_2 * w4_2);
-    let f4_5_t4 = f4_5_t2 + (f4_5_t1 + f4_5_t3);
-    let f4_5_0 = wd4_2 + f4_1_t8;
-    let f4_5_2 = wd4_0 - f4_1_t3;
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + 0.5 * (e4_1 * f4_5_t4) + e4_2 * f4_5_2));
-    let f4_6_t1 = f4_4_t2 - f4_5_t3;
-    let f4_6_t2 = w4_1 * f4_1_t1 + v4_1 * f4_1_t2;
-    let f4_6_1 = wd4_2 + 0.5 * (f4_1_t9 + f4_6_t2);
-    let f4_6_2 = wd4_1 + 0.5 * (f4_1_t13 + (f4_1_t6 + 2.0 * f4_1_t5));
-    let adot4_6 = -(p4_6 * (0.5 * (e4_0 * f4_6_t1) + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    let f4_7_t1 = -2.0 * f4_4_t1 - f4_5_t3;
-    let f4_7_t2 = 2.0 * (v4_3 * w4_1);
-    let f4_7_t3 = v4_0 * w4_5 + 2.0 * (v4_3 * w4_2);
-    let f4_7_t4 = f4_1_t11 + f4_7_t3;
+    let f4_3_1 = f4_1_t10 - f4_1_t9;
+    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
+    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + e4_2 * f4_3_2));
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t3 = 2.0 * f4_4_t1;
+    let f4_4_t4 = -2.0 * f4_4_t1;
+    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
+    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
+    let f4_4_1 = wd4_0 + 2.0 * f4_1_t8;
+    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
+    let f4_5_t1 = f4_1_t1 * f4_1_t6;
+    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
+    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
+    let f4_5_t3 = 2.0 * f4_1_t7;
+    let f4_5_0 = wd4_2 + 2.0 * f4_1_t12;
+    let f4_5_2 = wd4_0 - f4_5_t3;
+    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
+    let f4_6_t1 = f4_1_t2 * f4_1_t6;
+    let f4_6_0 = f4_4_t3 - f4_5_t2;
+    let f4_6_t2 = 2.0 * f4_1_t11;
+    let f4_6_t3 = 2.0 * f4_1_t9;
+    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
+    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
+    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
+    let f4_7_t1 = f4_1_t1 * w5_4;
+    let f4_7_3 = f4_4_t4 - f4_5_t2;
+    let f4_7_t2 = 2.0 * (w4_1 * f4_1_t4);
+    let f4_7_t3 = 2.0 * (w4_2 * f4_1_t4);
+    let f4_7_t4 = w4_5 * f4_1_t1 + f4_7_t3;
     let wd5_4 = wd4_t10 - wd4_t9;
-    let f4_7_1 = wd5_4
-        + 0.5 * (v3_5 * f4_1_t2 + (w3_5 * f4_1_t1 + (w3_5 * v4_0 + f4_7_t2 - f4_1_t12)));
-    let f4_7_2 = wd3_5 + 0.5 * (w4_0 * v5_4 + (v4_0 * w5_4 + f4_7_t4));
-    let f4_7_4 = wd4_2 + 0.5 * (f4_1_t9 - f4_6_t2);
-    let f4_7_5 = 0.5 * (f4_1_t13 - f4_1_t6) - wd4_1;
+    let f4_7_1 = f3_1_t6 * f4_1_t6 + (f4_7_t2 - f4_1_t15) + wd5_4;
+    let f4_7_2 = wd3_5 + (f4_7_t1 + (f4_1_t14 + f4_7_t4) - w4_0 * f4_1_t5);
+    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
+    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
     let adot4_7 = -(p4_7
-        * (e4_1 * f4_7_1 + e4_2 * f4_7_2 + 0.5 * (e4_3 * f4_7_t1) + e3_5 * f4_7_4
+        * (e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e3_5 * f4_7_4
             + e4_5 * f4_7_5));
-    let f4_8_t1 = v4_1 * w4_5;
-    let f4_8_t2 = v4_0 * w4_3 + (v4_3 * f4_1_t2 + (w4_3 * f4_1_t1 + v4_3 * w4_0));
-    let f4_8_t3 = f4_5_t2 + (f4_5_t1 - f4_5_t3);
-    let f4_8_t4 = 2.0 * (v3_5 * w4_2);
-    let f4_8_t5 = 2.0 * (v4_5 * w4_1);
-    let f4_8_0 = wd4_5 + 0.5 * (2.0 * f4_1_t12 - f4_7_t2);
-    let f4_8_2 = 0.5 * (f4_8_t4 - f4_1_t10 - f4_8_t5 - f4_8_t1) - wd4_3;
-    let f4_8_3 = f4_1_t7 - wd4_2;
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t6;
+    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
+    let f4_8_t2 = 2.0 * (f3_1_t6 * w4_2);
+    let f4_8_t3 = 2.0 * (w4_1 * f4_1_t5);
+    let f4_8_0 = wd4_5 + (2.0 * f4_1_t15 - f4_7_t2);
+    let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
+    let f4_8_3 = f4_6_t2 - wd4_2;
     let adot4_8 = -(p4_8
-        * (e4_0 * f4_8_0 - 0.5 * (e4_1 * f4_8_t2) + e4_2 * f4_8_2 + e4_3 * f4_8_3
-            + 0.5 * (e3_5 * f4_8_t3) + e4_5 * f4_4_1));
-    let f4_9_t1 = f4_5_t2 + (f4_5_t1 - f4_4_t2);
-    let f4_9_0 = 0.5 * (f4_1_t1 * w5_4 + (v5_4 * f4_1_t2 - f4_7_t4)) - wd3_5;
-    let f4_9_1 = wd4_3 + 0.5 * (f4_8_t1 + (f4_8_t5 + (f4_1_t10 - f4_8_t4)));
-    let f4_9_3 = wd4_1 + 0.5 * (f4_1_t5 - f4_3_t1);
-    let f4_9_4 = f4_1_t3 + (wd4_t6 - wd4_t5);
+        * (e4_0 * f4_8_0 - e4_1 * f4_9_2 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + e3_5 * f4_8_4
+            + e4_5 * f4_4_1));
+    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
+    let f4_9_t1 = 2.0 * f4_1_t14;
+    let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
+    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
+    let f4_9_3 = wd4_1 + f4_6_t3;
+    let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
     let adot4_9 = -(p4_9
-        * (e4_0 * f4_9_0 + e4_1 * f4_9_1 + 0.5 * (e4_2 * f4_8_t2) + e4_3 * f4_9_3
-            + e3_5 * f4_9_4 + 0.5 * (e4_5 * f4_9_t1)));
-    let f4_10_t1 = w3_5 * v5_4 + v3_5 * w4_5 + (v3_5 * w5_4 + w3_5 * v4_5);
-    let f4_10_4 = wd3_5 + 0.5 * (w4_5 * f4_1_t1 + (f4_7_t3 + 2.0 * f4_1_t11));
+        * (e4_1 * f4_9_1 - e4_0 * f4_9_t2 + e4_2 * f4_9_2 + e4_3 * f4_9_3 + e3_5 * f4_9_4
+            + e4_5 * f4_9_5));
+    let f4_10_0 = f3_1_t6 * w4_5 + f3_1_t6 * w5_4;
+    let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
     let adot4_10 = -(p4_10
-        * (0.5 * (e4_0 * f4_10_t1) + e4_3 * f4_9_1 + e3_5 * f4_10_4 + e4_5 * f4_8_0));
+        * (e4_0 * f4_10_0 + e4_3 * f4_9_1 + e3_5 * f4_10_4 + e4_5 * f4_8_0));
     // link 5, upward pass
-    let X5_01 = q5.sin();
-    let X5_00 = q5.cos();
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_01 = sincos_q5.0;
+    let X5_00 = sincos_q5.1;
     let v5_t1 = qd5 + v4_2;
     let v5_0 = v4_0 * X5_00 + v4_1 * X5_01;
-    let v5_t2 = v4_0 * X5_01;
-    let v5_t3 = v4_1 * X5_00;
-    let v5_2 = v5_t3 - v5_t2;
+    let v5_1 = -v5_t1;
+    let v5_2 = v4_1 * X5_00 - v4_0 * X5_01;
     let v5_3 = v4_3 * X5_00 + v3_5 * X5_01;
-    let v5_t4 = v4_3 * X5_01;
-    let v5_t5 = v3_5 * X5_00;
-    let v5_5 = v5_t5 - v5_t4;
+    let v5_4 = v4_t6 - v4_t5;
+    let v5_5 = v3_5 * X5_00 - v4_3 * X5_01;
     let w5_t1 = qdr5 + w4_2;
     let w5_0 = w4_0 * X5_00 + w4_1 * X5_01;
     let w5_t2 = w4_0 * X5_01;
@@ -540,7 +559,7 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let w5_5 = w5_t5 - w5_t4;
     let wd5_t1 = qddr5 + wd4_2;
     let wd5_t2 = wd4_0 + qdr5 * v4_1;
-    let wd5_t3 = wd4_1 + qdr5 * f4_1_t1;
+    let wd5_t3 = wd4_1 + qdr5 * (v4_t2 - v4_t1);
     let wd5_t4 = wd4_3 + qdr5 * v3_5;
     let wd5_t5 = wd3_5 - qdr5 * v4_3;
     let wd5_0 = X5_00 * wd5_t2 + X5_01 * wd5_t3;
@@ -557,118 +576,113 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e5_3 = v5_3 - w5_3;
     let e5_4 = v5_4 - w5_4;
     let e5_5 = v5_5 - w5_5;
-    let f5_1_t1 = v5_t2 - v5_t3;
-    let f5_1_t2 = v5_t4 - v5_t5;
-    let f5_1_t3 = w5_t2 - w5_t3;
-    let f5_1_t4 = w5_t4 - w5_t5;
-    let f5_1_t5 = v5_t1 * f5_1_t3;
-    let f5_1_t6 = v5_2 * w5_t1;
-    let f5_1_t7 = v5_0 * w5_2;
-    let f5_1_t8 = v5_2 * w5_0;
-    let f5_1_t9 = f5_1_t7 - f5_1_t8;
-    let f5_1_t10 = v5_0 * w5_t1;
-    let f5_1_t11 = v5_t1 * w5_0;
-    let f5_1_t12 = v5_t1 * f5_1_t4;
-    let f5_1_t13 = w5_4 * v5_2;
-    let f5_1_t14 = f5_1_t13 - f5_1_t12;
-    let f5_1_t15 = v5_4 * f5_1_t3;
-    let f5_1_t16 = v5_0 * w5_5;
-    let f5_1_t17 = v5_3 * w5_2;
-    let f5_1_t18 = v5_5 * w5_0;
-    let f5_1_t19 = f5_1_t7 + f5_1_t8;
-    let f5_1_t20 = f5_1_t10 + f5_1_t11;
-    let f5_1_0 = wd5_0 - 0.5 * (f5_1_t5 + f5_1_t6);
-    let adot5_1_t1 = 0.5 * (e5_1 * f5_1_t19);
-    let adot5_1_t2 = 0.5 * (e5_2 * f5_1_t20);
-    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + adot5_1_t2));
-    let f5_2_t1 = w5_t1 * f5_1_t1;
-    let f5_2_t2 = f5_1_t5 + f5_2_t1;
-    let f5_2_1 = 0.5 * f5_1_t9 - wd5_t1;
-    let adot5_2 = -(p5_2 * (e5_1 * f5_2_1 - 0.5 * (e5_0 * f5_2_t2) - adot5_1_t2));
-    let f5_3_t1 = v5_t1 * w5_2;
-    let f5_3_t2 = f5_1_t6 + f5_3_t1;
-    let f5_3_2 = wd5_2 + 0.5 * (f5_1_t10 - f5_1_t11);
-    let adot5_3 = -(p5_3 * (-0.5 * (e5_0 * f5_3_t2) - adot5_1_t1 + e5_2 * f5_3_2));
-    let f5_4_t1 = v5_t1 * w5_t1;
-    let f5_4_t2 = w5_0 * f5_1_t1 + v5_0 * f5_1_t3;
-    let f5_4_t3 = 2.0 * f5_4_t1;
-    let f5_4_t4 = 2.0 * (v5_0 * w5_0);
-    let f5_4_t5 = f5_4_t4 - f5_4_t3;
-    let f5_4_0 = 0.5 * (f5_1_t9 + f5_4_t2) - wd5_t1;
-    let f5_4_1 = wd5_0 - 0.5 * (f5_3_t1 + (f5_1_t5 + 2.0 * f5_1_t6));
-    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + 0.5 * (e5_2 * f5_4_t5)));
-    let f5_5_t1 = 2.0 * (v5_2 * w5_2) - f5_4_t4;
-    let f5_5_0 = wd5_2 - f5_1_t11;
-    let f5_5_2 = wd5_0 + 0.5 * (f5_3_t1 - f5_1_t5);
-    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + 0.5 * (e5_1 * f5_5_t1) + e5_2 * f5_5_2));
-    let f5_6_t1 = w5_2 * f5_1_t1;
-    let f5_6_t2 = v5_2 * f5_1_t3;
-    let f5_6_t3 = f5_6_t2 + (f5_4_t3 + f5_6_t1);
-    let f5_6_1 = wd5_2 + f5_1_t10;
-    let f5_6_2 = f5_1_t7 - wd5_t1;
-    let adot5_6 = -(p5_6 * (0.5 * (e5_0 * f5_6_t3) + e5_1 * f5_6_1 + e5_2 * f5_6_2));
-    let f5_7_t1 = v5_0 * f5_1_t4;
-    let f5_7_t2 = w5_0 * f5_1_t2;
-    let f5_7_t3 = v5_2 * f5_1_t4
-        + (f5_1_t2 * f5_1_t3 + (f5_1_t1 * f5_1_t4 + w5_2 * f5_1_t2));
-    let f5_7_t4 = f5_6_t2 + (f5_6_t1 - f5_4_t3);
-    let f5_7_t5 = 2.0 * f5_1_t17;
-    let f5_7_t6 = wd5_t8 - wd5_t9;
-    let f5_7_t7 = 0.5
-        * (w5_4 * v5_0 + (w4_5 * v5_0 + 2.0 * (v5_3 * w5_t1) + 2.0 * (v5_4 * w5_0)));
-    let f5_7_1 = f5_7_t6 - f5_7_t7;
-    let f5_7_2 = wd5_4 + 0.5 * (f5_7_t2 + (f5_7_t1 + (f5_1_t16 + f5_7_t5 - f5_1_t18)));
-    let f5_7_5 = wd5_t1 + f5_1_t8;
+    let f5_1_t1 = 0.5 * v5_0;
+    let f5_1_t2 = 0.5 * v5_1;
+    let f5_1_t3 = 0.5 * v5_2;
+    let f5_1_t4 = 0.5 * v5_3;
+    let f5_1_t5 = 0.5 * v5_4;
+    let f5_1_t6 = 0.5 * v5_5;
+    let f5_1_t7 = w5_t2 - w5_t3;
+    let f5_1_t8 = w5_t4 - w5_t5;
+    let f5_1_t9 = f5_1_t2 * f5_1_t7;
+    let f5_1_t10 = w5_t1 * f5_1_t3;
+    let f5_1_t11 = w5_2 * f5_1_t1;
+    let f5_1_t12 = w5_0 * f5_1_t3;
+    let f5_1_t13 = w5_t1 * f5_1_t1;
+    let f5_1_t14 = w5_0 * f5_1_t2;
+    let f5_1_t15 = f5_1_t2 * f5_1_t8;
+    let f5_1_t16 = f5_1_t15 + w5_4 * f5_1_t3;
+    let f5_1_t17 = f5_1_t5 * f5_1_t7;
+    let f5_1_t18 = w5_5 * f5_1_t1;
+    let f5_1_t19 = w5_2 * f5_1_t4;
+    let f5_1_1 = f5_1_t11 + f5_1_t12;
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
+    let adot5_1_t1 = e5_1 * f5_1_1;
+    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
+    let f5_2_0 = f5_1_t9 + f5_1_t10;
+    let f5_2_2 = f5_1_t14 - f5_1_t13;
+    let f5_2_1 = f5_1_t11 - f5_1_t12 - wd5_t1;
+    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
+    let f5_3_t1 = w5_2 * f5_1_t2;
+    let f5_3_0 = f5_3_t1 - f5_1_t10;
+    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 - adot5_1_t1 + e5_2 * f5_3_2));
+    let f5_4_t1 = w5_t1 * f5_1_t2;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_t3 = f5_1_t1 * f5_1_t7;
+    let f5_4_t4 = 2.0 * f5_4_t1;
+    let f5_4_t5 = 2.0 * f5_4_t2;
+    let f5_4_2 = f5_4_t4 + f5_4_t5;
+    let f5_4_t6 = 2.0 * f5_1_t12;
+    let f5_4_t7 = 2.0 * f5_1_t10;
+    let f5_4_0 = f5_4_t3 + (f5_1_t11 - f5_4_t6) - wd5_t1;
+    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t9 - f5_4_t7));
+    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t5;
+    let f5_5_0 = wd5_2 + 2.0 * f5_1_t14;
+    let f5_5_2 = wd5_0 + (f5_1_t9 - f5_3_t1);
+    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
+    let f5_6_t1 = f5_1_t3 * f5_1_t7;
+    let f5_6_0 = f5_6_t1 + (-2.0 * f5_4_t1 - f5_5_t1);
+    let f5_6_t2 = 2.0 * f5_1_t13;
+    let f5_6_1 = wd5_2 + f5_6_t2;
+    let f5_6_2 = 2.0 * f5_1_t11 - wd5_t1;
+    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
+    let f5_7_t1 = f5_1_t1 * f5_1_t8;
+    let f5_8_1 = w5_2 * f5_1_t6 + f5_1_t6 * f5_1_t7;
+    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
+    let f5_7_t2 = w5_4 * f5_1_t1
+        + (w4_5 * f5_1_t1 + 2.0 * (w5_t1 * f5_1_t4) + 2.0 * (w5_0 * f5_1_t5));
+    let f5_7_t3 = 2.0 * f5_1_t19;
+    let f5_7_t4 = 2.0 * (w5_0 * f5_1_t6);
+    let f5_7_t5 = wd5_t8 - wd5_t9;
+    let f5_7_1 = f5_7_t5 - f5_7_t2;
+    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_1_t18 + f5_7_t3 - f5_7_t4));
+    let f5_7_5 = wd5_t1 + f5_4_t6;
     let adot5_7 = -(p5_7
-        * (0.5 * (e5_0 * f5_7_t3) + e5_1 * f5_7_1 + e5_2 * f5_7_2
-            + 0.5 * (e5_3 * f5_7_t4) + e5_4 * f5_5_0 + e5_5 * f5_7_5));
-    let f5_8_t1 = v5_t1 * w5_5;
-    let f5_8_t2 = w5_5 * f5_1_t1 + (v5_5 * w5_2 + (v5_2 * w5_5 + v5_5 * f5_1_t3));
-    let f5_8_t3 = f5_6_t2 + (f5_6_t1 - f5_4_t4);
-    let f5_8_t4 = 2.0 * (v5_5 * w5_t1);
-    let f5_8_0 = wd5_5 + f5_7_t7;
-    let f5_8_2 = 0.5
-        * (w4_5 * f5_1_t1
-            + (v4_5 * f5_1_t3 + (f5_8_t1 + (f5_1_t12 - f5_1_t13 - f5_1_t15 + f5_8_t4))))
-        - wd5_3;
-    let f5_8_3 = wd5_t6 - wd5_t7 - f5_1_t10;
-    let f5_8_5 = wd5_0 + 0.5 * (f5_2_t1 - f5_1_t6);
+        * (e5_1 * f5_7_1 - e5_0 * f5_8_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_5_0
+            + e5_5 * f5_7_5));
+    let f5_8_t1 = w5_5 * f5_1_t2;
+    let f5_8_t2 = w4_5 * f5_1_t3;
+    let f5_8_4 = f5_6_t1 + (-2.0 * f5_4_t2 - f5_5_t1);
+    let f5_8_t3 = 2.0 * f5_1_t17;
+    let f5_8_t4 = 2.0 * (w5_t1 * f5_1_t6);
+    let f5_8_0 = wd5_5 + f5_7_t2;
+    let f5_8_2 = f5_8_t4 - (f5_1_t16 + f5_8_t3) - f5_8_t1 - f5_8_t2 - wd5_3;
+    let f5_8_3 = wd5_t6 - wd5_t7 - f5_6_t2;
+    let f5_8_5 = wd5_0 - f5_4_t7;
     let adot5_8 = -(p5_8
-        * (e5_0 * f5_8_0 + 0.5 * (e5_1 * f5_8_t2) + e5_2 * f5_8_2 + e5_3 * f5_8_3
-            + 0.5 * (e5_4 * f5_8_t3) + e5_5 * f5_8_5));
-    let f5_9_t1 = -2.0 * f5_4_t1 - f5_4_t4;
+        * (e5_0 * f5_8_0 + e5_1 * f5_8_1 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
+            + e5_5 * f5_8_5));
+    let f5_9_5 = f5_4_t4 - f5_4_t5;
     let f5_9_0 = wd4_5
-        + 0.5
-            * (w5_3 * f5_1_t1 - f5_7_t2 + (v5_3 * f5_1_t3 - f5_7_t1)
-                + (f5_1_t18 - (f5_1_t16 - v5_2 * w5_3 + f5_1_t17)));
+        + (f5_1_t4 * f5_1_t7 + (f5_7_t4 - (f5_1_t18 + f5_1_t19) - f5_7_t1));
     let f5_9_1 = wd5_3
-        + 0.5
-            * (v4_5 * w5_2 + (w4_5 * v5_2 + (f5_1_t14 + f5_1_t15 - f5_8_t4 - f5_8_t1)));
-    let f5_9_3 = 0.5 * (f5_1_t9 - f5_4_t2) - wd5_t1;
-    let f5_9_4 = 0.5 * (f5_1_t5 - f5_3_t1) - wd5_0;
+        + (f5_8_t2 + (f5_8_t1 + (f5_1_t16 + f5_1_t17 - f5_8_t4)) - w5_2 * f5_1_t5);
+    let f5_9_3 = f5_1_t11 - f5_4_t3 - wd5_t1;
+    let f5_9_4 = f5_3_t1 - f5_1_t9 - wd5_0;
     let adot5_9 = -(p5_9
         * (e5_0 * f5_9_0 + e5_1 * f5_9_1 + e5_3 * f5_9_3 + e5_4 * f5_9_4
-            + 0.5 * (e5_5 * f5_9_t1)));
-    let f5_10_t1 = w5_4 * f5_1_t2 + v5_4 * w5_5 + (v5_4 * f5_1_t4 + w5_4 * v5_5);
-    let f5_10_t2 = v4_5 * w5_3 + w5_4 * v5_3 + (w4_5 * v5_3 + v5_4 * w5_3);
-    let f5_10_3 = wd5_3
-        + 0.5 * (w5_4 * f5_1_t1 + (f5_1_t14 + 2.0 * f5_1_t15 - f5_8_t4 - f5_8_t1));
-    let f5_10_4 = wd5_4 + 0.5 * (f5_7_t5 - 2.0 * f5_1_t18);
+            + e5_5 * f5_9_5));
+    let f5_10_0 = w5_5 * f5_1_t5 + f5_1_t5 * f5_1_t8;
+    let f5_10_2 = w5_4 * f5_1_t4 + w4_5 * f5_1_t4;
+    let f5_10_3 = wd5_3 + (f5_8_t1 + (f5_1_t15 + f5_8_t3 - f5_8_t4));
+    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t4);
     let adot5_10 = -(p5_10
-        * (0.5 * (e5_0 * f5_10_t1) + 0.5 * (e5_2 * f5_10_t2) + e5_3 * f5_10_3
-            + e5_4 * f5_10_4 + e5_5 * f5_8_0));
+        * (e5_0 * f5_10_0 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_10_4
+            + e5_5 * f5_8_0));
     // link 6, upward pass
-    let X6_01 = q6.sin();
-    let X6_00 = q6.cos();
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_01 = sincos_q6.0;
+    let X6_00 = sincos_q6.1;
     let v6_2 = qd6 + v5_2;
-    let v6_t1 = v5_0 * X6_00;
-    let v6_t2 = v5_t1 * X6_01;
-    let v6_0 = v6_t1 - v6_t2;
-    let v6_t3 = v5_0 * X6_01 + v5_t1 * X6_00;
+    let v6_0 = v5_0 * X6_00 - v5_t1 * X6_01;
+    let v6_t1 = v5_0 * X6_01 + v5_t1 * X6_00;
+    let v6_1 = -v6_t1;
     let v6_3 = v5_3 * X6_00 + v5_4 * X6_01;
-    let v6_t4 = v5_3 * X6_01;
-    let v6_t5 = v5_4 * X6_00;
-    let v6_4 = v6_t5 - v6_t4;
+    let v6_4 = v5_4 * X6_00 - v5_3 * X6_01;
     let w6_2 = qdr6 + w5_2;
     let w6_t1 = w5_0 * X6_00;
     let w6_t2 = w5_t1 * X6_01;
@@ -692,195 +706,182 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let wd6_t9 = X6_00 * wd6_t4;
     let wd6_4 = wd6_t9 - wd6_t8;
     let e6_0 = v6_0 - w6_0;
-    let e6_1 = w6_t3 - v6_t3;
+    let e6_1 = w6_t3 - v6_t1;
     let e6_2 = v6_2 - w6_2;
     let e6_3 = v6_3 - w6_3;
     let e6_4 = v6_4 - w6_4;
-    let f6_1_t1 = v6_t2 - v6_t1;
-    let f6_1_t2 = v6_t4 - v6_t5;
-    let f6_1_t3 = w6_t2 - w6_t1;
-    let f6_1_t4 = w6_t4 - w6_t5;
-    let f6_1_t5 = v6_t3 * w6_2;
-    let f6_1_t6 = v6_2 * w6_t3;
-    let f6_1_t7 = v6_0 * w6_2;
-    let f6_1_t8 = v6_2 * f6_1_t3;
-    let f6_1_t9 = v6_0 * w6_t3;
-    let f6_1_t10 = v6_t3 * w6_0;
-    let f6_1_t11 = f6_1_t9 - f6_1_t10;
-    let f6_1_t12 = f5_1_t4 * v6_t3;
-    let f6_1_t13 = v6_2 * w6_4;
-    let f6_1_t14 = v6_4 * w6_2;
-    let f6_1_t15 = v5_5 * f6_1_t3;
-    let f6_1_t16 = v6_4 * w6_0;
-    let f6_1_t17 = v6_2 * w6_0;
-    let f6_1_t18 = f6_1_t7 + f6_1_t17;
-    let f6_1_t19 = f6_1_t9 + f6_1_t10;
-    let f6_1_0 = wd6_0 + 0.5 * (f6_1_t5 - f6_1_t6);
-    let adot6_1_t1 = 0.5 * (e6_2 * f6_1_t19);
-    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + 0.5 * (e6_1 * f6_1_t18) + adot6_1_t1));
-    let f6_2_t1 = f6_1_t5 + f6_1_t6;
-    let f6_2_1 = 0.5 * (f6_1_t7 + f6_1_t8) - wd6_t7;
-    let adot6_2_t1 = 0.5 * (e6_0 * f6_2_t1);
-    let adot6_2 = -(p6_2 * (adot6_2_t1 + e6_1 * f6_2_1 - adot6_1_t1));
-    let f6_3_t1 = w6_2 * f6_1_t1;
-    let f6_3_t2 = f6_1_t8 + f6_3_t1;
-    let f6_3_2 = wd6_2 + 0.5 * f6_1_t11;
-    let adot6_3 = -(p6_3 * (0.5 * (e6_1 * f6_3_t2) - adot6_2_t1 + e6_2 * f6_3_2));
-    let f6_4_t1 = v6_t3 * w6_t3;
-    let f6_4_t2 = 2.0 * f6_4_t1;
-    let f6_4_t3 = 2.0 * (v6_0 * w6_0) - f6_4_t2;
-    let f6_4_0 = 0.5 * (f6_1_t8 - f6_1_t17) - wd6_t7;
-    let f6_4_1 = wd6_0 - f6_1_t6;
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + 0.5 * (e6_2 * f6_4_t3)));
-    let f6_5_t1 = w6_0 * f6_1_t1;
-    let f6_5_t2 = v6_0 * f6_1_t3;
-    let f6_5_t3 = 2.0 * (v6_2 * w6_2);
-    let f6_5_t4 = f6_5_t2 + (f6_5_t1 + f6_5_t3);
-    let f6_5_0 = wd6_2 - f6_1_t10;
-    let f6_5_2 = wd6_0 + f6_1_t5;
-    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + 0.5 * (e6_1 * f6_5_t4) + e6_2 * f6_5_2));
-    let f6_6_t1 = f6_4_t2 - f6_5_t3;
-    let f6_6_t2 = w6_t3 * f6_1_t1 + v6_t3 * f6_1_t3;
-    let f6_6_1 = wd6_2 + 0.5 * (f6_1_t11 - f6_6_t2);
-    let f6_6_2 = 0.5 * (f6_1_t17 + (f6_1_t8 + 2.0 * f6_1_t7)) - wd6_t7;
-    let adot6_6 = -(p6_6 * (0.5 * (e6_0 * f6_6_t1) + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    let f6_7_t1 = -2.0 * f6_4_t1 - f6_5_t3;
-    let f6_7_t2 = v6_0 * f6_1_t4 + 2.0 * (v6_3 * w6_t3);
-    let f6_7_t3 = w5_5 * v6_0 + 2.0 * (v6_3 * w6_2);
-    let f6_7_t4 = f6_1_t15 + f6_7_t3;
-    let f6_7_1 = f5_7_t6
-        + 0.5 * (v6_4 * f6_1_t3 + (w6_4 * f6_1_t1 - (f6_1_t16 + f6_7_t2)));
-    let f6_7_2 = wd6_4 + 0.5 * (f5_1_t2 * w6_0 + (f5_1_t4 * v6_0 + f6_7_t4));
-    let f6_7_4 = wd6_2 + 0.5 * (f6_1_t11 + f6_6_t2);
-    let f6_7_5 = wd6_t7 + 0.5 * (f6_1_t17 - f6_1_t8);
+    let f6_1_t1 = 0.5 * v6_0;
+    let f6_1_t2 = 0.5 * v6_1;
+    let f6_1_t3 = 0.5 * v6_2;
+    let f6_1_t4 = 0.5 * v6_3;
+    let f6_1_t5 = 0.5 * v6_4;
+    let f6_1_t6 = w6_t2 - w6_t1;
+    let f6_1_t7 = w6_t4 - w6_t5;
+    let f6_1_t8 = w6_2 * f6_1_t2;
+    let f6_1_t9 = w6_t3 * f6_1_t3;
+    let f6_1_t10 = w6_2 * f6_1_t1;
+    let f6_1_t11 = f6_1_t3 * f6_1_t6;
+    let f6_1_t12 = w6_t3 * f6_1_t1;
+    let f6_1_t13 = w6_0 * f6_1_t2;
+    let f6_1_t14 = f5_1_t8 * f6_1_t2;
+    let f6_1_t15 = f6_1_t14 + w6_4 * f6_1_t3;
+    let f6_1_t16 = f5_1_t6 * f6_1_t6;
+    let f6_1_t17 = w6_0 * f6_1_t5;
+    let f6_1_t18 = w6_0 * f6_1_t3;
+    let f6_1_1 = f6_1_t10 + f6_1_t18;
+    let f6_1_2 = f6_1_t12 - f6_1_t13;
+    let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
+    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + e6_1 * f6_1_1 + e6_2 * f6_1_2));
+    let f6_2_0 = f6_1_t9 - f6_1_t8;
+    let f6_2_2 = f6_1_t13 - f6_1_t12;
+    let f6_2_1 = f6_1_t10 + f6_1_t11 - wd6_t7;
+    let adot6_2 = -(p6_2 * (e6_0 * f6_2_0 + e6_1 * f6_2_1 + e6_2 * f6_2_2));
+    let f6_3_0 = f6_1_t8 - f6_1_t9;
+    let f6_3_1 = f6_1_t11 - f6_1_t10;
+    let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
+    let adot6_3 = -(p6_3 * (e6_0 * f6_3_0 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
+    let f6_4_t1 = w6_t3 * f6_1_t2;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t3 = 2.0 * f6_4_t1;
+    let f6_4_2 = f6_4_t3 + 2.0 * f6_4_t2;
+    let f6_4_0 = f6_1_t11 - f6_1_t18 - wd6_t7;
+    let f6_4_1 = wd6_0 - 2.0 * f6_1_t9;
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    let f6_5_t1 = f6_1_t1 * f6_1_t6;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
+    let f6_5_t3 = 2.0 * f6_1_t8;
+    let f6_5_0 = wd6_2 + 2.0 * f6_1_t13;
+    let f6_5_2 = wd6_0 - f6_5_t3;
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
+    let f6_6_t1 = f6_1_t2 * f6_1_t6;
+    let f6_6_0 = -2.0 * f6_4_t1 - f6_5_t2;
+    let f6_6_t2 = 2.0 * f6_1_t12;
+    let f6_6_t3 = 2.0 * f6_1_t10;
+    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
+    let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
+    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    let f6_7_t2 = f5_1_t8 * f6_1_t1;
+    let f6_7_3 = f6_4_t3 - f6_5_t2;
+    let f6_7_t3 = f6_1_t1 * f6_1_t7 + 2.0 * (w6_t3 * f6_1_t4);
+    let f6_7_t4 = 2.0 * (w6_2 * f6_1_t4);
+    let f6_7_t5 = w5_5 * f6_1_t1 + f6_7_t4;
+    let f6_7_1 = f5_7_t5 + (f6_1_t5 * f6_1_t6 - (f6_7_t1 + (f6_1_t17 + f6_7_t3)));
+    let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_1_t16 + f6_7_t5) - f5_1_t6 * w6_0);
+    let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
+    let f6_7_5 = wd6_t7 + (f6_1_t18 - f6_1_t11);
     let adot6_7 = -(p6_7
-        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + 0.5 * (e6_3 * f6_7_t1) + e6_4 * f6_7_4
+        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
             + e5_5 * f6_7_5));
-    let f6_8_t1 = w5_5 * v6_t3;
-    let f6_8_t2 = w6_2 * f6_1_t2;
-    let f6_8_t3 = v6_2 * f6_1_t4;
-    let f6_8_t4 = v6_0 * w6_3 + (v6_3 * f6_1_t3 + (w6_3 * f6_1_t1 + v6_3 * w6_0));
-    let f6_8_t5 = f6_5_t2 + (f6_5_t1 - f6_5_t3);
-    let f6_8_t6 = 2.0 * (v5_5 * w6_t3);
-    let f6_8_0 = wd5_5 + 0.5 * (v6_0 * w6_4 + (f6_7_t2 + 2.0 * f6_1_t16));
-    let f6_8_2 = 0.5
-        * (f6_8_t1 + (f6_1_t14 + (f6_1_t12 - f6_1_t13) + f6_8_t6) - f6_8_t2 - f6_8_t3)
-        - wd6_3;
-    let f6_8_t7 = wd6_2 + f6_1_t9;
+    let f6_8_t1 = w5_5 * f6_1_t2;
+    let f6_8_t2 = f6_1_t3 * f6_1_t7;
+    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t6;
+    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
+    let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
+    let f6_8_t4 = 2.0 * (f5_1_t6 * w6_t3);
+    let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t3 + 2.0 * f6_1_t17));
+    let f6_8_2 = f6_8_t3 - f6_1_t15 + f6_8_t4 - f6_8_t1 - f6_8_t2 - wd6_3;
+    let f6_8_t5 = wd6_2 + f6_6_t2;
     let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 - 0.5 * (e6_1 * f6_8_t4) + e6_2 * f6_8_2 - e6_3 * f6_8_t7
-            + 0.5 * (e6_4 * f6_8_t5) + e5_5 * f6_4_1));
-    let f6_9_t1 = f6_5_t2 + (f6_5_t1 - f6_4_t2);
-    let f6_9_0 = wd6_t8 - wd6_t9
-        + 0.5 * (f5_1_t4 * f6_1_t1 + (f5_1_t2 * f6_1_t3 - f6_7_t4));
-    let f6_9_1 = wd6_3
-        + 0.5
-            * (f6_8_t3
-                + (f6_8_t2 + (f6_1_t13 - f6_1_t12 - f6_1_t14 - f6_8_t6 - f6_8_t1)));
-    let f6_9_3 = 0.5 * (f6_1_t7 - f6_3_t1) - wd6_t7;
-    let f6_9_4 = wd6_t6 - wd6_t5 - f6_1_t5;
+        * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 - e6_3 * f6_8_t5 + e6_4 * f6_8_4
+            + e5_5 * f6_4_1));
+    let f6_9_5 = f6_5_t1 + (f6_4_t3 - f6_4_t2);
+    let f6_9_t1 = 2.0 * f6_1_t16;
+    let f6_9_0 = wd6_t8 - wd6_t9 - (f6_7_t2 + (f6_7_t5 + f6_9_t1));
+    let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_8_t1 + (f6_1_t15 - f6_8_t3 - f6_8_t4)));
+    let f6_9_3 = f6_6_t3 - wd6_t7;
+    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
     let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + 0.5 * (e6_2 * f6_8_t4) + e6_3 * f6_9_3
-            + e6_4 * f6_9_4 + 0.5 * (e5_5 * f6_9_t1)));
-    let f6_10_t1 = f5_1_t2 * w6_4 + w5_5 * v6_4 + (f5_1_t4 * v6_4 + v5_5 * w6_4);
-    let f6_10_t2 = w6_3 * f6_1_t2 + v6_3 * w6_4 + (v6_3 * f6_1_t4 + v6_4 * w6_3);
-    let f6_10_3 = wd6_3 - 0.5 * (f6_8_t1 + (f6_8_t6 + (f6_1_t12 + 2.0 * f6_1_t14)));
-    let f6_10_4 = wd6_4 + 0.5 * (w5_5 * f6_1_t1 + (f6_7_t3 + 2.0 * f6_1_t15));
+        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e6_4 * f6_9_4
+            + e5_5 * f6_9_5));
+    let f6_10_0 = w5_5 * f6_1_t5 + f5_1_t8 * f6_1_t5;
+    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t7;
+    let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t3 - f6_8_t4));
+    let f6_10_4 = wd6_4 + (f6_7_t4 + f6_9_t1);
     let adot6_10 = -(p6_10
-        * (0.5 * (e6_0 * f6_10_t1) + 0.5 * (e6_2 * f6_10_t2) + e6_3 * f6_10_3
-            + e6_4 * f6_10_4 + e5_5 * f6_8_0));
+        * (e6_0 * f6_10_0 + e6_2 * f6_10_2 + e6_3 * f6_10_3 + e6_4 * f6_10_4
+            + e5_5 * f6_8_0));
     // link 6, downward pass
-    let F6_1 = 0.5 * (a6_1 * f6_1_t18) + a6_2 * f6_2_1 + 0.5 * (a6_3 * f6_3_t2)
-        + a6_4 * f6_4_1 + 0.5 * (a6_5 * f6_5_t4) + a6_6 * f6_6_1 + a6_7 * f6_7_1
-        - 0.5 * (a6_8 * f6_8_t4) + a6_9 * f6_9_1;
-    let F6_0 = a6_1 * f6_1_0 + 0.5 * (a6_2 * f6_2_t1) - 0.5 * (a6_3 * f6_2_t1)
-        + a6_4 * f6_4_0 + a6_5 * f6_5_0 + 0.5 * (a6_6 * f6_6_t1) + a6_8 * f6_8_0
-        + a6_9 * f6_9_0 + 0.5 * (a6_10 * f6_10_t1);
-    let F6_2 = 0.5 * (a6_1 * f6_1_t19) - 0.5 * (a6_2 * f6_1_t19) + a6_3 * f6_3_2
-        + 0.5 * (a6_4 * f6_4_t3) + a6_5 * f6_5_2 + a6_6 * f6_6_2 + a6_7 * f6_7_2
-        + a6_8 * f6_8_2 + 0.5 * (a6_9 * f6_8_t4) + 0.5 * (a6_10 * f6_10_t2);
-    let F6_3 = 0.5 * (a6_7 * f6_7_t1) - a6_8 * f6_8_t7 + a6_9 * f6_9_3 + a6_10 * f6_10_3;
-    let F6_4 = a6_7 * f6_7_4 + 0.5 * (a6_8 * f6_8_t5) + a6_9 * f6_9_4 + a6_10 * f6_10_4;
-    let F6_5 = a6_7 * f6_7_5 + a6_8 * f6_4_1 + 0.5 * (a6_9 * f6_9_t1) + a6_10 * f6_8_0;
+    let F6_1 = a6_1 * f6_1_1 + a6_2 * f6_2_1 + a6_3 * f6_3_1 + a6_4 * f6_4_1
+        + a6_5 * f6_5_1 + a6_6 * f6_6_1 + a6_7 * f6_7_1 - a6_8 * f6_9_2 + a6_9 * f6_9_1;
+    let F6_0 = a6_1 * f6_1_0 + a6_2 * f6_2_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0
+        + a6_5 * f6_5_0 + a6_6 * f6_6_0 + a6_8 * f6_8_0 + a6_9 * f6_9_0
+        + a6_10 * f6_10_0;
+    let F6_2 = a6_1 * f6_1_2 + a6_2 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2
+        + a6_5 * f6_5_2 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2 + a6_9 * f6_9_2
+        + a6_10 * f6_10_2;
+    let F6_3 = a6_7 * f6_7_3 - a6_8 * f6_8_t5 + a6_9 * f6_9_3 + a6_10 * f6_10_3;
+    let F6_4 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
+    let F6_5 = a6_7 * f6_7_5 + a6_8 * f6_4_1 + a6_9 * f6_9_5 + a6_10 * f6_8_0;
     let tau6 = F6_2 - kd6 * s6;
     // link 5, downward pass
-    let F5_1 = X6_01 * F6_0 + X6_00 * F6_1 + 0.5 * (a5_1 * f5_1_t19) + a5_2 * f5_2_1
-        - 0.5 * (a5_3 * f5_1_t19) + a5_4 * f5_4_1 + 0.5 * (a5_5 * f5_5_t1)
-        + a5_6 * f5_6_1 + a5_7 * f5_7_1 + 0.5 * (a5_8 * f5_8_t2) + a5_9 * f5_9_1;
-    let F5_0 = X6_00 * F6_0 - X6_01 * F6_1 + a5_1 * f5_1_0 - 0.5 * (a5_2 * f5_2_t2)
-        - 0.5 * (a5_3 * f5_3_t2) + a5_4 * f5_4_0 + a5_5 * f5_5_0 + 0.5 * (a5_6 * f5_6_t3)
-        + 0.5 * (a5_7 * f5_7_t3) + a5_8 * f5_8_0 + a5_9 * f5_9_0
-        + 0.5 * (a5_10 * f5_10_t1);
-    let F5_2 = F6_2 + 0.5 * (a5_1 * f5_1_t20) - 0.5 * (a5_2 * f5_1_t20) + a5_3 * f5_3_2
-        + 0.5 * (a5_4 * f5_4_t5) + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2
-        + a5_8 * f5_8_2 + 0.5 * (a5_10 * f5_10_t2);
-    let F5_3 = X6_00 * F6_3 - X6_01 * F6_4 + 0.5 * (a5_7 * f5_7_t4) + a5_8 * f5_8_3
+    let F5_1 = X6_01 * F6_0 + X6_00 * F6_1 + a5_1 * f5_1_1 + a5_2 * f5_2_1
+        - a5_3 * f5_1_1 + a5_4 * f5_4_1 + a5_5 * f5_5_1 + a5_6 * f5_6_1 + a5_7 * f5_7_1
+        + a5_8 * f5_8_1 + a5_9 * f5_9_1;
+    let F5_0 = X6_00 * F6_0 - X6_01 * F6_1 + a5_1 * f5_1_0 + a5_2 * f5_2_0
+        + a5_3 * f5_3_0 + a5_4 * f5_4_0 + a5_5 * f5_5_0 + a5_6 * f5_6_0 - a5_7 * f5_8_1
+        + a5_8 * f5_8_0 + a5_9 * f5_9_0 + a5_10 * f5_10_0;
+    let F5_2 = F6_2 + a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2
+        + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2 + a5_8 * f5_8_2
+        + a5_10 * f5_10_2;
+    let F5_3 = X6_00 * F6_3 - X6_01 * F6_4 + a5_7 * f5_7_3 + a5_8 * f5_8_3
         + a5_9 * f5_9_3 + a5_10 * f5_10_3;
-    let F5_4 = X6_01 * F6_3 + X6_00 * F6_4 + a5_7 * f5_5_0 + 0.5 * (a5_8 * f5_8_t3)
+    let F5_4 = X6_01 * F6_3 + X6_00 * F6_4 + a5_7 * f5_5_0 + a5_8 * f5_8_4
         + a5_9 * f5_9_4 + a5_10 * f5_10_4;
-    let F5_5 = F6_5 + a5_7 * f5_7_5 + a5_8 * f5_8_5 + 0.5 * (a5_9 * f5_9_t1)
-        + a5_10 * f5_8_0;
+    let F5_5 = F6_5 + a5_7 * f5_7_5 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_8_0;
     let tau5 = -(F5_1 + kd5 * s5);
     // link 4, downward pass
-    let F4_1 = X5_01 * F5_0 + X5_00 * F5_2 + 0.5 * (a4_1 * f4_1_t14) + a4_2 * f4_2_1
-        + 0.5 * (a4_3 * f4_3_t2) + a4_4 * f4_4_1 + 0.5 * (a4_5 * f4_5_t4) + a4_6 * f4_6_1
-        + a4_7 * f4_7_1 - 0.5 * (a4_8 * f4_8_t2) + a4_9 * f4_9_1;
-    let F4_2 = 0.5 * (a4_2 * f4_1_t15) - (F5_1 + 0.5 * (a4_1 * f4_1_t15)) + a4_3 * f4_3_2
-        + 0.5 * (a4_4 * f4_4_t3) + a4_5 * f4_5_2 + a4_6 * f4_6_2 + a4_7 * f4_7_2
-        + a4_8 * f4_8_2 + 0.5 * (a4_9 * f4_8_t2);
-    let F4_0 = X5_00 * F5_0 - X5_01 * F5_2 + a4_1 * f4_1_0 - 0.5 * (a4_2 * f4_2_t1)
-        + 0.5 * (a4_3 * f4_2_t1) + a4_4 * f4_4_0 + a4_5 * f4_5_0 + 0.5 * (a4_6 * f4_6_t1)
-        + a4_8 * f4_8_0 + a4_9 * f4_9_0 + 0.5 * (a4_10 * f4_10_t1);
-    let F4_3 = X5_00 * F5_3 - X5_01 * F5_5 + 0.5 * (a4_7 * f4_7_t1) + a4_8 * f4_8_3
+    let F4_1 = X5_01 * F5_0 + X5_00 * F5_2 + a4_1 * f4_1_1 + a4_2 * f4_2_1
+        + a4_3 * f4_3_1 + a4_4 * f4_4_1 + a4_5 * f4_5_1 + a4_6 * f4_6_1 + a4_7 * f4_7_1
+        - a4_8 * f4_9_2 + a4_9 * f4_9_1;
+    let F4_2 = a4_2 * f4_2_2 - (F5_1 + a4_1 * f4_2_2) + a4_3 * f4_3_2 + a4_4 * f4_4_2
+        + a4_5 * f4_5_2 + a4_6 * f4_6_2 + a4_7 * f4_7_2 + a4_8 * f4_8_2 + a4_9 * f4_9_2;
+    let F4_0 = X5_00 * F5_0 - X5_01 * F5_2 + a4_1 * f4_1_0 - a4_2 * f4_3_0
+        + a4_3 * f4_3_0 + a4_4 * f4_4_0 + a4_5 * f4_5_0 + a4_6 * f4_6_0 + a4_8 * f4_8_0
+        - a4_9 * f4_9_t2 + a4_10 * f4_10_0;
+    let F4_3 = X5_00 * F5_3 - X5_01 * F5_5 + a4_7 * f4_7_3 + a4_8 * f4_8_3
         + a4_9 * f4_9_3 + a4_10 * f4_9_1;
-    let F4_4 = X5_01 * F5_3 + X5_00 * F5_5 + a4_7 * f4_7_4 + 0.5 * (a4_8 * f4_8_t3)
+    let F4_4 = X5_01 * F5_3 + X5_00 * F5_5 + a4_7 * f4_7_4 + a4_8 * f4_8_4
         + a4_9 * f4_9_4 + a4_10 * f4_10_4;
-    let F4_5 = a4_7 * f4_7_5 - F5_4 + a4_8 * f4_4_1 + 0.5 * (a4_9 * f4_9_t1)
-        + a4_10 * f4_8_0;
+    let F4_5 = a4_7 * f4_7_5 - F5_4 + a4_8 * f4_4_1 + a4_9 * f4_9_5 + a4_10 * f4_8_0;
     let tau4_t1 = X4_01 * F4_3;
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
     let tau4 = F4_1 - kd4 * s4;
     // link 3, downward pass
-    let F3_2 = F4_1 + 0.5 * (a3_1 * f3_1_t14) - 0.5 * (a3_2 * f3_1_t14) + a3_3 * f3_3_2
-        + 0.5 * (a3_4 * f3_4_t5) + a3_5 * f3_5_2 + a3_6 * f3_6_2 + a3_7 * f3_7_2
-        + a3_8 * f3_8_2;
+    let F3_2 = F4_1 + a3_1 * f3_1_2 + a3_2 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2
+        + a3_5 * f3_5_2 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2;
     let F3_0 = X4_00 * F4_0 + X4_01 * F4_2 - 0.4318 * tau4_t1 + 0.4318 * tau4_t2
-        + a3_1 * f3_1_0 - 0.5 * (a3_2 * f3_2_t2) - 0.5 * (a3_3 * f3_3_t2) + a3_4 * f3_4_0
-        + a3_5 * f3_5_0 + 0.5 * (a3_6 * f3_6_t3) - 0.5 * (a3_7 * f3_7_t1) + a3_8 * f3_8_0
-        + a3_9 * f3_9_0;
+        + a3_1 * f3_1_0 + a3_2 * f3_2_0 + a3_3 * f3_3_0 + a3_4 * f3_4_0 + a3_5 * f3_5_0
+        + a3_6 * f3_6_0 - a3_7 * f3_8_1 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
     let F3_1 = X4_01 * F4_0 - X4_00 * F4_2 + 0.4318 * tau4_t3 + 0.4318 * tau4_t4
-        + 0.5 * (a3_1 * f3_1_t13) + a3_2 * f3_2_1 - 0.5 * (a3_3 * f3_1_t13)
-        + a3_4 * f3_4_1 + 0.5 * (a3_5 * f3_5_t1) + a3_6 * f3_6_1 + a3_7 * f3_7_1
-        + 0.5 * (a3_8 * f3_7_t1) + a3_9 * f3_9_1;
-    let F3_3 = tau4_t3 + tau4_t4 + 0.5 * (a3_7 * f3_7_t2) + a3_8 * f3_8_3 + a3_9 * f3_9_3
+        + a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1 + a3_4 * f3_4_1 + a3_5 * f3_5_1
+        + a3_6 * f3_6_1 + a3_7 * f3_7_1 + a3_8 * f3_8_1 + a3_9 * f3_9_1;
+    let F3_3 = tau4_t3 + tau4_t4 + a3_7 * f3_7_3 + a3_8 * f3_8_3 + a3_9 * f3_9_3
         + a3_10 * f3_10_3;
-    let F3_4 = tau4_t1 - tau4_t2 + a3_7 * f3_5_0 + 0.5 * (a3_8 * f3_8_t2) + a3_9 * f3_9_4
+    let F3_4 = tau4_t1 - tau4_t2 + a3_7 * f3_5_0 + a3_8 * f3_8_4 + a3_9 * f3_9_4
         + a3_10 * f3_7_2;
-    let F3_5 = F4_4 + a3_7 * f3_7_5 + a3_8 * f3_8_5 + 0.5 * (a3_9 * f3_9_t1)
-        + a3_10 * f3_8_0;
+    let F3_5 = F4_4 + a3_7 * f3_7_5 + a3_8 * f3_8_5 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
     let tau3_t1 = X3_01 * F3_3;
     let tau3_t2 = X3_00 * F3_5;
     let tau3_t3 = X3_52 * F3_5 - F3_1;
     let tau3 = tau3_t3 - kd3 * s3;
     // link 2, downward pass
-    let F2_2 = tau3_t3 - 0.5 * (a2_1 * f2_1_t12) + 0.5 * (a2_2 * f2_1_t12)
-        + a2_3 * f2_3_2 + 0.5 * (a2_4 * f2_4_t4) + a2_5 * f2_5_2 + a2_6 * f2_6_2
-        + a2_7 * f2_7_2 + a2_8 * f2_8_2;
+    let F2_2 = tau3_t3 - a2_1 * f2_2_2 + a2_2 * f2_2_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2
+        + a2_5 * f2_5_2 + a2_6 * f2_6_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
     let F2_0 = X3_00 * F3_0 - X3_01 * F3_2 - 0.15005 * tau3_t1 - 0.0203 * (X3_01 * F3_4)
-        - 0.15005 * tau3_t2 + a2_1 * f2_1_0 + 0.5 * (a2_2 * f2_2_t1)
-        + 0.5 * (a2_3 * f2_3_t2) + a2_4 * f2_4_0 + a2_5 * f2_5_0 + 0.5 * (a2_6 * f2_6_t2)
-        + 0.5 * (a2_7 * f2_7_t2) + a2_8 * f2_8_0 - a2_9 * f2_7_2;
+        - 0.15005 * tau3_t2 + a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0
+        + a2_4 * f2_4_0 + a2_5 * f2_5_0 + a2_6 * f2_6_0 - a2_7 * f2_8_1 + a2_8 * f2_8_0
+        + a2_9 * f2_9_0;
     let F2_1 = X3_01 * F3_0 + X3_00 * F3_2 + 0.15005 * (X3_00 * F3_3)
-        + 0.0203 * (X3_00 * F3_4) - 0.15005 * (X3_01 * F3_5) + 0.5 * (a2_1 * f2_1_t11)
-        + a2_2 * f2_2_1 - 0.5 * (a2_3 * f2_1_t11) + a2_4 * f2_4_1
-        + 0.5 * (a2_5 * f2_5_t2) + a2_6 * f2_6_1 + a2_7 * f2_7_1 + 0.5 * (a2_8 * f2_8_t1)
-        + a2_9 * f2_9_1;
-    let F2_4 = tau3_t1 + tau3_t2 + a2_7 * f2_5_0 + 0.5 * (a2_8 * f2_8_t3) + a2_9 * f2_9_4
+        + 0.0203 * (X3_00 * F3_4) - 0.15005 * (X3_01 * F3_5) + a2_1 * f2_1_1
+        + a2_2 * f2_2_1 - a2_3 * f2_1_1 + a2_4 * f2_4_1 + a2_5 * f2_5_1 + a2_6 * f2_6_1
+        + a2_7 * f2_7_1 + a2_8 * f2_8_1 + a2_9 * f2_9_1;
+    let F2_4 = tau3_t1 + tau3_t2 + a2_7 * f2_5_0 + a2_8 * f2_8_4 + a2_9 * f2_9_4
         + a2_10 * f2_7_2;
-    let F2_5 = a2_7 * f2_7_5 - F3_4 + a2_8 * f2_8_5 + 0.5 * (a2_9 * f2_9_t1)
-        + a2_10 * f2_8_0;
+    let F2_5 = a2_7 * f2_7_5 - F3_4 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_8_0;
     let tau2 = F2_2 + X2_42 * F2_4 - kd2 * s2;
     // link 1, downward pass
     let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - 0.4318 * (X2_00 * F2_5) + a1_2 * qddr1;

@@ -4,7 +4,7 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 821;
+pub const ARENA_LEN: usize = 799;
 /// Task 0 `up_1`: 7 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
@@ -21,7 +21,7 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[245], w1_1);
     store(&a[246], wd1_1);
 }
-/// Task 1 `up_2`: 50 operations (estimate).
+/// Task 1 `up_2`: 51 operations (estimate).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let qd1 = load(&a[6]);
@@ -37,9 +37,11 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let qddr2_t1 = lambda2 * (qd2 - qd_d2);
     let qddr2 = qdd_d2 - qddr2_t1;
     let s2 = qd2 - qdr2;
-    let X2_01 = q2.sin();
-    let X2_00 = q2.cos();
+    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
+    let X2_01 = sincos_q2.0;
+    let X2_00 = sincos_q2.1;
     let v2_t1 = qd1 * X2_01;
+    let v2_0 = -v2_t1;
     let v2_2 = qd1 * X2_00;
     let v2_3 = -0.154 * v2_2;
     let v2_5 = -0.154 * v2_t1;
@@ -69,24 +71,27 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[247], X2_01);
     store(&a[248], X2_00);
     store(&a[249], v2_t1);
-    store(&a[250], v2_2);
-    store(&a[251], w2_0);
-    store(&a[252], w2_t1);
-    store(&a[253], wd2_t2);
-    store(&a[254], wd2_t3);
-    store(&a[255], wd2_0);
-    store(&a[256], wd2_t4);
-    store(&a[257], wd2_t5);
-    store(&a[259], wd2_t7);
-    store(&a[260], wd2_t8);
-    store(&a[261], wd2_3);
-    store(&a[262], wd2_t9);
-    store(&a[263], wd2_5);
-    store(&a[265], e2_2);
-    store(&a[266], e2_3);
-    store(&a[267], e2_5);
+    store(&a[250], v2_0);
+    store(&a[251], v2_2);
+    store(&a[252], v2_3);
+    store(&a[253], v2_5);
+    store(&a[254], w2_0);
+    store(&a[255], w2_t1);
+    store(&a[256], wd2_t2);
+    store(&a[257], wd2_t3);
+    store(&a[258], wd2_0);
+    store(&a[259], wd2_t4);
+    store(&a[260], wd2_t5);
+    store(&a[262], wd2_t7);
+    store(&a[263], wd2_t8);
+    store(&a[264], wd2_3);
+    store(&a[265], wd2_t9);
+    store(&a[266], wd2_5);
+    store(&a[268], e2_2);
+    store(&a[269], e2_3);
+    store(&a[270], e2_5);
 }
-/// Task 2 `up_3`: 37 operations (estimate).
+/// Task 2 `up_3`: 40 operations (estimate).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd2 = load(&a[7]);
@@ -102,25 +107,26 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let qddr2_t1 = load(&a[231]);
     let qddr2 = load(&a[232]);
     let v2_t1 = load(&a[249]);
-    let v2_2 = load(&a[250]);
-    let w2_0 = load(&a[251]);
-    let w2_t1 = load(&a[252]);
-    let wd2_t2 = load(&a[253]);
-    let wd2_t3 = load(&a[254]);
-    let wd2_0 = load(&a[255]);
-    let wd2_t4 = load(&a[256]);
-    let wd2_t5 = load(&a[257]);
-    let wd2_t8 = load(&a[260]);
-    let wd2_t9 = load(&a[262]);
+    let v2_2 = load(&a[251]);
+    let w2_0 = load(&a[254]);
+    let w2_t1 = load(&a[255]);
+    let wd2_t2 = load(&a[256]);
+    let wd2_t3 = load(&a[257]);
+    let wd2_0 = load(&a[258]);
+    let wd2_t4 = load(&a[259]);
+    let wd2_t5 = load(&a[260]);
+    let wd2_t8 = load(&a[263]);
+    let wd2_t9 = load(&a[265]);
     let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
     let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
     let w3_0 = qdr2_t1 - qd_d2;
     let wd3_0 = qddr2_t1 - qdd_d2;
-    let v3_t2 = q3 * qd2;
-    let v3_t3 = 0.13369999999999999 * v2_2;
-    let v3_4 = v3_t2 - v3_t3;
-    let v3_t4 = 0.13369999999999999 * v2_t1;
-    let v3_5 = qd3 - v3_t4;
+    let v3_0 = -qd2;
+    let v3_t1 = q3 * v2_t1;
+    let v3_3 = -v3_t1;
+    let v3_4 = q3 * qd2 - 0.13369999999999999 * v2_2;
+    let v3_t2 = 0.13369999999999999 * v2_t1;
+    let v3_5 = qd3 - v3_t2;
     let w3_3 = q3 * w2_0;
     let w3_4 = q3 * qdr2 + 0.13369999999999999 * w2_t1;
     let w3_5 = qdr3 + 0.13369999999999999 * w2_0;
@@ -135,74 +141,55 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let e3_4 = v3_4 - w3_4;
     let e3_5 = v3_5 - w3_5;
     store(&a[234], qdr3);
-    store(&a[268], w3_0);
-    store(&a[313], wd3_0);
-    store(&a[326], v3_t2);
-    store(&a[327], v3_t3);
-    store(&a[328], v3_4);
-    store(&a[329], v3_t4);
-    store(&a[330], v3_5);
-    store(&a[331], w3_3);
-    store(&a[332], w3_4);
-    store(&a[333], w3_5);
-    store(&a[334], wd3_t1);
-    store(&a[335], wd3_t2);
-    store(&a[336], wd3_3);
-    store(&a[337], wd3_4);
-    store(&a[338], wd3_5);
-    store(&a[341], e3_4);
-    store(&a[342], e3_5);
+    store(&a[273], w3_0);
+    store(&a[315], wd3_0);
+    store(&a[326], v3_0);
+    store(&a[327], v3_t1);
+    store(&a[328], v3_3);
+    store(&a[329], v3_4);
+    store(&a[330], v3_t2);
+    store(&a[331], v3_5);
+    store(&a[332], w3_3);
+    store(&a[333], w3_4);
+    store(&a[334], w3_5);
+    store(&a[335], wd3_t1);
+    store(&a[336], wd3_t2);
+    store(&a[337], wd3_3);
+    store(&a[338], wd3_4);
+    store(&a[339], wd3_5);
+    store(&a[342], e3_4);
+    store(&a[343], e3_5);
 }
-/// Task 3 `up_4.1`: 36 operations (estimate).
+/// Task 3 `up_4.1`: 26 operations (estimate).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
     let q4 = load(&a[3]);
     let qd2 = load(&a[7]);
-    let qd3 = load(&a[8]);
     let qd4 = load(&a[9]);
     let q_d4 = load(&a[15]);
     let qd_d4 = load(&a[21]);
     let qdd_d4 = load(&a[27]);
     let lambda4 = load(&a[33]);
     let v2_t1 = load(&a[249]);
-    let w2_0 = load(&a[251]);
-    let wd2_t4 = load(&a[256]);
-    let wd2_t5 = load(&a[257]);
-    let w3_0 = load(&a[268]);
-    let v3_4 = load(&a[328]);
-    let v3_t4 = load(&a[329]);
+    let v2_2 = load(&a[251]);
+    let wd2_t4 = load(&a[259]);
+    let wd2_t5 = load(&a[260]);
     let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
     let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
     let wd2_t6 = wd2_t4 + wd2_t5;
-    let v3_t1 = q3 * v2_t1;
-    let v4_4 = v3_t4 - qd3;
-    let X4_01 = q4.sin();
-    let X4_00 = q4.cos();
-    let v4_t3 = qd2 * X4_01;
-    let v4_t4 = v2_t1 * X4_00;
-    let v4_2 = v4_t3 - v4_t4;
-    let v4_t5 = v3_t1 * X4_00;
-    let v4_t6 = v3_4 * X4_01;
-    let v4_3 = v4_t6 - v4_t5;
-    let v4_5 = v3_t1 * X4_01 + v3_4 * X4_00;
-    let n982 = w3_0 * X4_00;
-    let n983 = w2_0 * X4_01;
+    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let X4_01 = sincos_q4.0;
+    let X4_00 = sincos_q4.1;
+    let v4_t1 = qd4 + v2_2;
+    let n960 = qd2 * X4_00;
+    let n962 = v2_t1 * X4_01;
     store(&a[236], qdr4);
     store(&a[237], qddr4);
-    store(&a[258], wd2_t6);
-    store(&a[325], v3_t1);
-    store(&a[343], v4_4);
-    store(&a[375], X4_01);
-    store(&a[376], X4_00);
-    store(&a[379], v4_t3);
-    store(&a[380], v4_t4);
-    store(&a[381], v4_2);
-    store(&a[382], v4_t5);
-    store(&a[383], v4_t6);
-    store(&a[384], v4_3);
-    store(&a[385], v4_5);
-    store(&a[387], n982);
-    store(&a[388], n983);
+    store(&a[261], wd2_t6);
+    store(&a[386], X4_01);
+    store(&a[387], X4_00);
+    store(&a[388], v4_t1);
+    store(&a[389], n960);
+    store(&a[390], n962);
 }
 /// Task 4 `fshared_1+f_1^1..10`: 3 operations (estimate).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -213,499 +200,524 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let adot1_2 = p1_2 * (wd1_1 * (qd1 + w1_1));
     store(&a[169], adot1_2);
 }
-/// Task 5 `fshared_2`: 23 operations (estimate).
+/// Task 5 `fshared_2`: 35 operations (estimate).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qdr2 = load(&a[230]);
     let qddr2 = load(&a[232]);
-    let s2 = load(&a[233]);
     let v2_t1 = load(&a[249]);
-    let v2_2 = load(&a[250]);
-    let w2_0 = load(&a[251]);
-    let w2_t1 = load(&a[252]);
-    let wd2_3 = load(&a[261]);
-    let w3_0 = load(&a[268]);
+    let v2_0 = load(&a[250]);
+    let v2_2 = load(&a[251]);
+    let v2_3 = load(&a[252]);
+    let v2_5 = load(&a[253]);
+    let w2_0 = load(&a[254]);
+    let w2_t1 = load(&a[255]);
+    let wd2_3 = load(&a[264]);
+    let wd2_5 = load(&a[266]);
+    let w3_0 = load(&a[273]);
     let e2_t1 = v2_t1 + w2_0;
-    let f2_1_t1 = qd2 * w2_t1;
-    let f2_1_t2 = qdr2 * v2_2;
-    let f2_1_t3 = v2_t1 * w2_t1;
-    let f2_1_t4 = v2_2 * w2_0;
-    let f2_1_t5 = v2_t1 * w3_0;
-    let f2_1_t6 = qd2 * w2_0;
-    let f2_1_t7 = qdr2 * v2_t1;
-    let f2_1_t8 = 0.154 * f2_1_t7;
-    let f2_1_t9 = v2_t1 * w2_0;
-    let f2_1_t10 = v2_2 * w2_t1;
-    let f2_1_t11 = v2_2 * w3_0;
-    let f2_1_t12 = 0.154 * f2_1_t11;
-    let f2_1_t13 = f2_1_t3 + f2_1_t4;
-    let adot2_1_t2 = 0.5 * (s2 * f2_1_t13);
-    let f2_4_t1 = qd2 * qdr2;
-    let f2_4_t2 = qd2 * w3_0;
-    let f2_4_t3 = 2.0 * f2_1_t9;
-    let f2_5_t1 = 2.0 * f2_1_t10;
-    let f2_6_2 = qddr2 + f2_1_t3;
-    let f2_7_t1 = 0.308 * f2_1_t10;
-    let f2_9_1 = wd2_3 - f2_1_t8;
-    store(&a[264], e2_t1);
-    store(&a[269], f2_1_t1);
-    store(&a[270], f2_1_t2);
-    store(&a[271], f2_1_t3);
-    store(&a[272], f2_1_t4);
-    store(&a[273], f2_1_t5);
+    let f2_1_t1 = 0.5 * v2_0;
+    let f2_1_t2 = 0.5 * qd2;
+    let f2_1_t3 = 0.5 * v2_2;
+    let f2_1_t4 = 0.5 * v2_3;
+    let f2_1_t5 = 0.5 * v2_5;
+    let f2_1_t6 = w2_t1 * f2_1_t2;
+    let f2_1_t7 = qdr2 * f2_1_t3;
+    let f2_1_t8 = w2_t1 * f2_1_t1;
+    let f2_1_t9 = w2_0 * f2_1_t3;
+    let f2_1_t11 = f2_1_t1 * w3_0;
+    let f2_1_t12 = w2_0 * f2_1_t2;
+    let f2_1_t13 = qdr2 * f2_1_t5;
+    let f2_1_t14 = w2_0 * f2_1_t1;
+    let f2_1_t15 = w2_t1 * f2_1_t3;
+    let f2_1_t16 = w2_t1 * f2_1_t4;
+    let f2_1_t17 = f2_1_t4 * w3_0;
+    let f2_2_t1 = qdr2 * f2_1_t1;
+    let f2_4_t1 = qdr2 * f2_1_t2;
+    let f2_4_t2 = f2_1_t2 * w3_0;
+    let f2_4_t3 = 2.0 * f2_1_t14;
+    let f2_4_t4 = 2.0 * f2_1_t9;
+    let f2_5_t1 = f2_1_t3 * w3_0;
+    let f2_5_t2 = -2.0 * f2_1_t14;
+    let f2_5_t3 = 2.0 * f2_1_t15;
+    let f2_6_t1 = 2.0 * f2_1_t8;
+    let f2_6_2 = qddr2 - f2_6_t1;
+    let f2_7_t1 = 2.0 * (w2_0 * f2_1_t5);
+    let f2_7_2 = -2.0 * f2_1_t16 - f2_7_t1;
+    let f2_10_5 = wd2_5 + 2.0 * f2_1_t17;
+    let f2_9_1 = wd2_3 + 2.0 * f2_1_t13;
+    store(&a[267], e2_t1);
+    store(&a[271], f2_1_t4);
+    store(&a[272], f2_1_t5);
     store(&a[274], f2_1_t6);
     store(&a[275], f2_1_t7);
     store(&a[276], f2_1_t8);
     store(&a[277], f2_1_t9);
-    store(&a[278], f2_1_t10);
     store(&a[279], f2_1_t11);
     store(&a[280], f2_1_t12);
     store(&a[281], f2_1_t13);
-    store(&a[285], adot2_1_t2);
-    store(&a[294], f2_4_t1);
-    store(&a[295], f2_4_t2);
-    store(&a[296], f2_4_t3);
-    store(&a[300], f2_5_t1);
-    store(&a[309], f2_6_2);
-    store(&a[310], f2_7_t1);
-    store(&a[323], f2_9_1);
+    store(&a[282], f2_1_t15);
+    store(&a[283], f2_1_t16);
+    store(&a[284], f2_1_t17);
+    store(&a[288], f2_2_t1);
+    store(&a[295], f2_4_t1);
+    store(&a[296], f2_4_t2);
+    store(&a[297], f2_4_t3);
+    store(&a[299], f2_4_t4);
+    store(&a[302], f2_5_t1);
+    store(&a[303], f2_5_t2);
+    store(&a[304], f2_5_t3);
+    store(&a[309], f2_6_t1);
+    store(&a[311], f2_6_2);
+    store(&a[313], f2_7_t1);
+    store(&a[314], f2_7_2);
+    store(&a[316], f2_10_5);
+    store(&a[325], f2_9_1);
 }
-/// Task 6 `f_2^1..3`: 36 operations (estimate).
+/// Task 6 `f_2^1..3`: 33 operations (estimate).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[52]);
     let p2_2 = load(&a[53]);
     let p2_3 = load(&a[54]);
     let qddr2 = load(&a[232]);
     let s2 = load(&a[233]);
-    let wd2_0 = load(&a[255]);
-    let wd2_t6 = load(&a[258]);
-    let e2_t1 = load(&a[264]);
-    let e2_2 = load(&a[265]);
-    let f2_1_t1 = load(&a[269]);
-    let f2_1_t2 = load(&a[270]);
-    let f2_1_t3 = load(&a[271]);
-    let f2_1_t4 = load(&a[272]);
-    let f2_1_t5 = load(&a[273]);
+    let wd2_0 = load(&a[258]);
+    let wd2_t6 = load(&a[261]);
+    let e2_t1 = load(&a[267]);
+    let e2_2 = load(&a[268]);
     let f2_1_t6 = load(&a[274]);
     let f2_1_t7 = load(&a[275]);
-    let adot2_1_t2 = load(&a[285]);
-    let f2_1_t14 = f2_1_t5 + f2_1_t6;
-    let f2_1_0 = wd2_0 + 0.5 * (f2_1_t1 + f2_1_t2);
-    let adot2_1_t1 = e2_t1 * f2_1_0;
-    let adot2_1_t3 = 0.5 * (e2_2 * f2_1_t14);
-    let adot2_1 = -(p2_1 * (adot2_1_t2 - adot2_1_t1 - adot2_1_t3));
-    let f2_2_t1 = f2_1_t1 - f2_1_t2;
-    let f2_2_t2 = f2_1_t6 - f2_1_t7;
-    let f2_2_1 = qddr2 + 0.5 * (f2_1_t3 - f2_1_t4);
-    let adot2_2 = -(p2_2
-        * (s2 * f2_2_1 - 0.5 * (e2_t1 * f2_2_t1) + 0.5 * (e2_2 * f2_2_t2)));
-    let f2_3_t1 = f2_1_t2 - f2_1_t1;
-    let f2_3_2 = 0.5 * (f2_1_t6 - f2_1_t5) - wd2_t6;
-    let adot2_3_t1 = e2_t1 * f2_3_t1;
-    let adot2_3_t2 = e2_2 * f2_3_2;
-    let adot2_3 = -(p2_3 * (-0.5 * adot2_3_t1 - adot2_1_t2 + adot2_3_t2));
-    store(&a[282], f2_1_t14);
-    store(&a[283], f2_1_0);
-    store(&a[284], adot2_1_t1);
-    store(&a[286], adot2_1_t3);
-    store(&a[287], f2_2_t1);
-    store(&a[288], f2_2_t2);
-    store(&a[289], f2_2_1);
-    store(&a[290], f2_3_t1);
-    store(&a[291], f2_3_2);
-    store(&a[292], adot2_3_t1);
-    store(&a[293], adot2_3_t2);
+    let f2_1_t8 = load(&a[276]);
+    let f2_1_t9 = load(&a[277]);
+    let f2_1_t11 = load(&a[279]);
+    let f2_1_t12 = load(&a[280]);
+    let f2_2_t1 = load(&a[288]);
+    let f2_1_t10 = f2_1_t8 + f2_1_t9;
+    let f2_1_1 = f2_1_t9 - f2_1_t8;
+    let f2_1_2 = f2_1_t11 - f2_1_t12;
+    let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
+    let adot2_1 = -(p2_1 * (s2 * f2_1_1 - e2_t1 * f2_1_0 + e2_2 * f2_1_2));
+    let f2_2_0 = f2_1_t6 - f2_1_t7;
+    let f2_2_2 = f2_1_t12 + f2_2_t1;
+    let f2_2_1 = qddr2 - f2_1_t10;
+    let adot2_2 = -(p2_2 * (s2 * f2_2_1 - e2_t1 * f2_2_0 + e2_2 * f2_2_2));
+    let f2_3_0 = f2_1_t7 - f2_1_t6;
+    let f2_3_1 = f2_1_t8 - f2_1_t9;
+    let f2_3_2 = f2_1_t11 + f2_1_t12 - wd2_t6;
+    let adot2_3 = -(p2_3 * (s2 * f2_3_1 - e2_t1 * f2_3_0 + e2_2 * f2_3_2));
+    store(&a[278], f2_1_t10);
+    store(&a[285], f2_1_1);
+    store(&a[286], f2_1_2);
+    store(&a[287], f2_1_0);
+    store(&a[289], f2_2_0);
+    store(&a[290], f2_2_2);
+    store(&a[291], f2_2_1);
+    store(&a[292], f2_3_0);
+    store(&a[293], f2_3_1);
+    store(&a[294], f2_3_2);
     store(&a[178], adot2_1);
     store(&a[179], adot2_2);
     store(&a[180], adot2_3);
 }
-/// Task 7 `f_2^4..6`: 45 operations (estimate).
+/// Task 7 `f_2^4..6`: 39 operations (estimate).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let p2_4 = load(&a[55]);
     let p2_5 = load(&a[56]);
     let p2_6 = load(&a[57]);
     let qddr2 = load(&a[232]);
     let s2 = load(&a[233]);
-    let wd2_0 = load(&a[255]);
-    let wd2_t6 = load(&a[258]);
-    let e2_t1 = load(&a[264]);
-    let e2_2 = load(&a[265]);
-    let f2_1_t1 = load(&a[269]);
-    let f2_1_t2 = load(&a[270]);
-    let f2_1_t4 = load(&a[272]);
-    let f2_1_t5 = load(&a[273]);
+    let wd2_0 = load(&a[258]);
+    let wd2_t6 = load(&a[261]);
+    let e2_t1 = load(&a[267]);
+    let e2_2 = load(&a[268]);
     let f2_1_t6 = load(&a[274]);
     let f2_1_t7 = load(&a[275]);
-    let f2_1_t9 = load(&a[277]);
     let f2_1_t11 = load(&a[279]);
-    let f2_4_t1 = load(&a[294]);
-    let f2_4_t2 = load(&a[295]);
-    let f2_4_t3 = load(&a[296]);
-    let f2_5_t1 = load(&a[300]);
-    let f2_6_2 = load(&a[309]);
-    let f2_4_t4 = f2_4_t2 + (-2.0 * f2_1_t9 - f2_4_t1);
-    let f2_4_0 = qddr2 - f2_1_t4;
-    let f2_4_1 = wd2_0 + f2_1_t2;
-    let adot2_4 = -(p2_4 * (s2 * f2_4_1 - e2_t1 * f2_4_0 + 0.5 * (e2_2 * f2_4_t4)));
-    let f2_5_t2 = f2_4_t3 - f2_5_t1;
-    let f2_5_0 = 0.5 * (2.0 * f2_1_t6 - f2_1_t5 - f2_1_t7) - wd2_t6;
-    let f2_5_2 = wd2_0 + 0.5 * (f2_1_t11 + (f2_1_t2 + 2.0 * f2_1_t1));
-    let adot2_5_t1 = e2_t1 * f2_5_0;
-    let adot2_5_t2 = e2_2 * f2_5_2;
-    let adot2_5 = -(p2_5 * (0.5 * (s2 * f2_5_t2) - adot2_5_t1 + adot2_5_t2));
-    let f2_6_t1 = f2_5_t1 + 2.0 * f2_4_t1;
-    let f2_6_1 = 0.5 * (f2_1_t7 - f2_1_t5) - wd2_t6;
-    let adot2_6 = -(p2_6 * (s2 * f2_6_1 - 0.5 * (e2_t1 * f2_6_t1) + e2_2 * f2_6_2));
-    store(&a[297], f2_4_t4);
-    store(&a[298], f2_4_0);
-    store(&a[299], f2_4_1);
-    store(&a[301], f2_5_t2);
-    store(&a[303], f2_5_0);
-    store(&a[304], f2_5_2);
-    store(&a[305], adot2_5_t1);
-    store(&a[306], adot2_5_t2);
-    store(&a[307], f2_6_t1);
-    store(&a[308], f2_6_1);
+    let f2_1_t12 = load(&a[280]);
+    let f2_2_t1 = load(&a[288]);
+    let f2_4_t1 = load(&a[295]);
+    let f2_4_t2 = load(&a[296]);
+    let f2_4_t3 = load(&a[297]);
+    let f2_4_t4 = load(&a[299]);
+    let f2_5_t1 = load(&a[302]);
+    let f2_5_t2 = load(&a[303]);
+    let f2_5_t3 = load(&a[304]);
+    let f2_6_2 = load(&a[311]);
+    let f2_4_2 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
+    let f2_4_0 = qddr2 - f2_4_t4;
+    let f2_4_1 = wd2_0 + 2.0 * f2_1_t7;
+    let adot2_4 = -(p2_4 * (s2 * f2_4_1 - e2_t1 * f2_4_0 + e2_2 * f2_4_2));
+    let f2_5_1 = f2_5_t2 - f2_5_t3;
+    let f2_5_0 = f2_2_t1 + (f2_1_t11 + 2.0 * f2_1_t12) - wd2_t6;
+    let f2_5_2 = wd2_0 + (f2_5_t1 + (f2_1_t7 + 2.0 * f2_1_t6));
+    let adot2_5 = -(p2_5 * (s2 * f2_5_1 - e2_t1 * f2_5_0 + e2_2 * f2_5_2));
+    let f2_6_0 = f2_5_t3 + 2.0 * f2_4_t1;
+    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t6;
+    let adot2_6 = -(p2_6 * (s2 * f2_6_1 - e2_t1 * f2_6_0 + e2_2 * f2_6_2));
+    store(&a[298], f2_4_2);
+    store(&a[300], f2_4_0);
+    store(&a[301], f2_4_1);
+    store(&a[305], f2_5_1);
+    store(&a[306], f2_5_0);
+    store(&a[307], f2_5_2);
+    store(&a[308], f2_6_0);
+    store(&a[310], f2_6_1);
     store(&a[181], adot2_4);
     store(&a[182], adot2_5);
     store(&a[183], adot2_6);
 }
-/// Task 8 `f_2^7..8`: 41 operations (estimate).
+/// Task 8 `f_2^7..8`: 33 operations (estimate).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let p2_7 = load(&a[58]);
     let p2_8 = load(&a[59]);
+    let qdr2 = load(&a[230]);
     let s2 = load(&a[233]);
-    let wd2_0 = load(&a[255]);
-    let wd2_t6 = load(&a[258]);
-    let wd2_t7 = load(&a[259]);
-    let wd2_t8 = load(&a[260]);
-    let wd2_5 = load(&a[263]);
-    let e2_t1 = load(&a[264]);
-    let e2_2 = load(&a[265]);
-    let e2_3 = load(&a[266]);
-    let e2_5 = load(&a[267]);
-    let f2_1_t2 = load(&a[270]);
-    let f2_1_t4 = load(&a[272]);
-    let f2_1_t5 = load(&a[273]);
+    let wd2_0 = load(&a[258]);
+    let wd2_t6 = load(&a[261]);
+    let wd2_t7 = load(&a[262]);
+    let wd2_t8 = load(&a[263]);
+    let wd2_5 = load(&a[266]);
+    let e2_t1 = load(&a[267]);
+    let e2_2 = load(&a[268]);
+    let e2_3 = load(&a[269]);
+    let e2_5 = load(&a[270]);
+    let f2_1_t4 = load(&a[271]);
+    let f2_1_t5 = load(&a[272]);
+    let w3_0 = load(&a[273]);
     let f2_1_t7 = load(&a[275]);
-    let f2_1_t8 = load(&a[276]);
-    let f2_1_t9 = load(&a[277]);
     let f2_1_t11 = load(&a[279]);
-    let f2_1_t12 = load(&a[280]);
-    let f2_4_t1 = load(&a[294]);
-    let f2_4_t2 = load(&a[295]);
-    let f2_5_t1 = load(&a[300]);
-    let f2_7_t1 = load(&a[310]);
-    let wd3_0 = load(&a[313]);
-    let f2_7_t2 = 0.308 * f2_1_t9 + f2_7_t1;
-    let f2_7_t3 = f2_4_t2 + (f2_5_t1 - f2_4_t1);
-    let f2_7_1 = f2_1_t12 - wd2_5;
-    let f2_7_5 = f2_1_t4 + wd3_0;
+    let f2_1_t13 = load(&a[281]);
+    let f2_1_t17 = load(&a[284]);
+    let f2_2_t1 = load(&a[288]);
+    let f2_4_t1 = load(&a[295]);
+    let f2_4_t2 = load(&a[296]);
+    let f2_4_t3 = load(&a[297]);
+    let f2_4_t4 = load(&a[299]);
+    let f2_5_t1 = load(&a[302]);
+    let f2_5_t3 = load(&a[304]);
+    let f2_7_2 = load(&a[314]);
+    let wd3_0 = load(&a[315]);
+    let f2_10_5 = load(&a[316]);
+    let f2_7_3 = f2_4_t2 + (f2_5_t3 - f2_4_t1);
+    let f2_7_5 = f2_4_t4 + wd3_0;
     let adot2_7 = -(p2_7
-        * (s2 * f2_7_1 + 0.5 * (e2_2 * f2_7_t2) + 0.5 * (e2_3 * f2_7_t3)
-            + e2_5 * f2_7_5));
-    let f2_8_0 = wd2_5 + 0.5 * (0.154 * f2_1_t2 - f2_1_t12);
-    let f2_8_2 = wd2_t8 - wd2_t7 + 0.5 * (f2_1_t8 - 0.154 * f2_1_t5);
-    let f2_8_3 = wd2_t6 + 0.5 * (f2_1_t5 - f2_1_t7);
-    let f2_8_5 = wd2_0 + 0.5 * (f2_1_t2 - f2_1_t11);
+        * (e2_2 * f2_7_2 - s2 * f2_10_5 + e2_3 * f2_7_3 + e2_5 * f2_7_5));
+    let f2_8_4 = f2_5_t3 - f2_4_t3;
+    let f2_8_0 = wd2_5 + (f2_1_t17 - qdr2 * f2_1_t4);
+    let f2_8_2 = f2_1_t5 * w3_0 - f2_1_t13 + (wd2_t8 - wd2_t7);
+    let f2_8_3 = wd2_t6 + (f2_2_t1 - f2_1_t11);
+    let f2_8_5 = wd2_0 + (f2_1_t7 - f2_5_t1);
     let adot2_8 = -(p2_8
         * (e2_2 * f2_8_2 - e2_t1 * f2_8_0 + e2_3 * f2_8_3 + e2_5 * f2_8_5));
-    store(&a[311], f2_7_t2);
-    store(&a[312], f2_7_t3);
-    store(&a[314], f2_7_1);
-    store(&a[315], f2_7_5);
-    store(&a[317], f2_8_0);
-    store(&a[318], f2_8_2);
-    store(&a[319], f2_8_3);
-    store(&a[320], f2_8_5);
+    store(&a[312], f2_7_3);
+    store(&a[317], f2_7_5);
+    store(&a[318], f2_8_4);
+    store(&a[319], f2_8_0);
+    store(&a[320], f2_8_2);
+    store(&a[321], f2_8_3);
+    store(&a[322], f2_8_5);
     store(&a[184], adot2_7);
     store(&a[185], adot2_8);
 }
-/// Task 9 `f_2^9..10`: 21 operations (estimate).
+/// Task 9 `f_2^9..10`: 18 operations (estimate).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let p2_9 = load(&a[60]);
     let p2_10 = load(&a[61]);
     let s2 = load(&a[233]);
-    let wd2_5 = load(&a[263]);
-    let e2_t1 = load(&a[264]);
-    let e2_3 = load(&a[266]);
-    let e2_5 = load(&a[267]);
-    let f2_1_t9 = load(&a[277]);
-    let f2_1_t12 = load(&a[280]);
-    let f2_4_t1 = load(&a[294]);
-    let f2_4_t2 = load(&a[295]);
-    let f2_4_t3 = load(&a[296]);
-    let f2_6_2 = load(&a[309]);
-    let f2_7_t1 = load(&a[310]);
-    let f2_9_1 = load(&a[323]);
-    let f2_9_t1 = -0.308 * f2_1_t9 - f2_7_t1;
-    let f2_9_t2 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
+    let e2_t1 = load(&a[267]);
+    let e2_3 = load(&a[269]);
+    let e2_5 = load(&a[270]);
+    let f2_1_t16 = load(&a[283]);
+    let f2_4_t1 = load(&a[295]);
+    let f2_4_t2 = load(&a[296]);
+    let f2_5_t2 = load(&a[303]);
+    let f2_6_2 = load(&a[311]);
+    let f2_7_t1 = load(&a[313]);
+    let f2_10_5 = load(&a[316]);
+    let f2_9_1 = load(&a[325]);
+    let f2_9_5 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
+    let f2_9_0 = 2.0 * f2_1_t16 + f2_7_t1;
     let adot2_9 = -(p2_9
-        * (s2 * f2_9_1 - 0.5 * (e2_t1 * f2_9_t1) + e2_3 * f2_6_2
-            + 0.5 * (e2_5 * f2_9_t2)));
-    let f2_10_5 = wd2_5 - f2_1_t12;
+        * (s2 * f2_9_1 - e2_t1 * f2_9_0 + e2_3 * f2_6_2 + e2_5 * f2_9_5));
     let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_5 * f2_10_5));
-    store(&a[321], f2_9_t1);
-    store(&a[322], f2_9_t2);
-    store(&a[324], f2_10_5);
+    store(&a[323], f2_9_5);
+    store(&a[324], f2_9_0);
     store(&a[186], adot2_9);
     store(&a[187], adot2_10);
 }
-/// Task 10 `fshared_3`: 22 operations (estimate).
+/// Task 10 `fshared_3`: 33 operations (estimate).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qdr2 = load(&a[230]);
-    let w2_0 = load(&a[251]);
-    let w2_t1 = load(&a[252]);
-    let w3_0 = load(&a[268]);
-    let f2_1_t13 = load(&a[281]);
-    let v3_t1 = load(&a[325]);
-    let v3_t2 = load(&a[326]);
-    let v3_t3 = load(&a[327]);
-    let v3_4 = load(&a[328]);
-    let v3_5 = load(&a[330]);
-    let w3_3 = load(&a[331]);
-    let wd3_5 = load(&a[338]);
+    let w2_0 = load(&a[254]);
+    let w2_t1 = load(&a[255]);
+    let e2_2 = load(&a[268]);
+    let w3_0 = load(&a[273]);
+    let f2_1_t11 = load(&a[279]);
+    let v3_0 = load(&a[326]);
+    let v3_t1 = load(&a[327]);
+    let v3_3 = load(&a[328]);
+    let v3_4 = load(&a[329]);
+    let v3_5 = load(&a[331]);
+    let w3_3 = load(&a[332]);
+    let wd3_3 = load(&a[337]);
+    let wd3_5 = load(&a[339]);
     let e3_t1 = qd2 + w3_0;
     let e3_t2 = v3_t1 + w3_3;
-    let f3_1_t1 = v3_t3 - v3_t2;
-    let f3_1_t2 = w2_t1 * v3_4;
-    let f3_1_t3 = w2_t1 * v3_t1;
-    let f3_1_t4 = qdr2 * v3_5;
-    let f3_1_t5 = w2_0 * v3_t1;
-    let f3_1_t6 = w3_0 * v3_4;
-    let adot3_2_t1 = f2_1_t13 * e3_t1;
-    let f3_7_t1 = 2.0 * f3_1_t3;
-    let f3_8_t1 = w2_t1 * f3_1_t1;
-    let f3_8_t2 = w3_0 * v3_t1 + qdr2 * v3_t1;
-    let f3_8_t3 = 2.0 * (w2_0 * v3_5);
-    let f3_8_t4 = f3_1_t2 + f3_8_t3;
-    let f3_8_0 = wd3_5 + 0.5 * (2.0 * f3_1_t5 + 2.0 * f3_1_t6);
-    store(&a[339], e3_t1);
-    store(&a[340], e3_t2);
-    store(&a[344], f3_1_t1);
-    store(&a[345], f3_1_t2);
-    store(&a[346], f3_1_t3);
-    store(&a[347], f3_1_t4);
-    store(&a[348], f3_1_t5);
-    store(&a[349], f3_1_t6);
-    store(&a[351], adot3_2_t1);
-    store(&a[357], f3_7_t1);
-    store(&a[361], f3_8_t1);
-    store(&a[362], f3_8_t2);
-    store(&a[363], f3_8_t3);
-    store(&a[364], f3_8_t4);
-    store(&a[365], f3_8_0);
+    let f3_1_t1 = 0.5 * v3_0;
+    let f3_1_t2 = 0.5 * v3_3;
+    let f3_1_t3 = 0.5 * v3_4;
+    let f3_1_t4 = 0.5 * v3_5;
+    let f3_1_t5 = w2_t1 * f3_1_t1;
+    let f3_1_t6 = w2_0 * f3_1_t1;
+    let f3_1_t7 = w2_t1 * f3_1_t3;
+    let f3_1_t8 = qdr2 * f3_1_t4;
+    let f3_1_t9 = w3_0 * f3_1_t3;
+    let f3_2_2 = f2_1_t11 + f3_1_t6;
+    let adot3_1_t1 = e2_2 * f3_2_2;
+    let f3_4_t1 = w3_0 * f3_1_t1;
+    let f3_5_t1 = qdr2 * f3_1_t1;
+    let f3_6_t1 = 2.0 * f3_1_t6;
+    let f3_6_t2 = 2.0 * f3_1_t5;
+    let f3_7_t1 = 2.0 * (w2_0 * f3_1_t2);
+    let f3_7_t2 = 2.0 * (w2_t1 * f3_1_t2);
+    let f3_9_2 = w3_0 * f3_1_t2 + qdr2 * f3_1_t2;
+    let f3_8_t1 = 2.0 * (w2_0 * f3_1_t4);
+    let f3_8_0 = wd3_5 + (2.0 * f3_1_t9 - f3_7_t1);
+    let f3_9_t1 = 2.0 * f3_1_t8;
+    let f3_9_1 = wd3_3 + (2.0 * f3_1_t7 + f3_8_t1);
+    store(&a[340], e3_t1);
+    store(&a[341], e3_t2);
+    store(&a[344], f3_1_t3);
+    store(&a[345], f3_1_t4);
+    store(&a[346], f3_1_t5);
+    store(&a[347], f3_1_t6);
+    store(&a[348], f3_1_t7);
+    store(&a[349], f3_1_t8);
+    store(&a[350], f3_1_t9);
+    store(&a[352], f3_2_2);
+    store(&a[354], adot3_1_t1);
+    store(&a[358], f3_4_t1);
+    store(&a[360], f3_5_t1);
+    store(&a[365], f3_6_t1);
+    store(&a[366], f3_6_t2);
+    store(&a[369], f3_7_t1);
+    store(&a[370], f3_7_t2);
+    store(&a[374], f3_9_2);
+    store(&a[376], f3_8_t1);
+    store(&a[377], f3_8_0);
+    store(&a[381], f3_9_t1);
+    store(&a[383], f3_9_1);
 }
-/// Task 11 `f_3^1..5`: 45 operations (estimate).
+/// Task 11 `f_3^1..4`: 34 operations (estimate).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[62]);
     let p3_2 = load(&a[63]);
     let p3_3 = load(&a[64]);
     let p3_4 = load(&a[65]);
-    let p3_5 = load(&a[66]);
-    let wd2_t6 = load(&a[258]);
-    let e2_t1 = load(&a[264]);
-    let e2_2 = load(&a[265]);
-    let f2_1_t1 = load(&a[269]);
-    let f2_1_t3 = load(&a[271]);
-    let f2_1_t4 = load(&a[272]);
-    let f2_1_t5 = load(&a[273]);
+    let wd2_0 = load(&a[258]);
+    let wd2_t6 = load(&a[261]);
+    let e2_t1 = load(&a[267]);
+    let e2_2 = load(&a[268]);
+    let f2_1_t7 = load(&a[275]);
     let f2_1_t10 = load(&a[278]);
     let f2_1_t11 = load(&a[279]);
-    let adot2_1_t1 = load(&a[284]);
-    let adot2_1_t3 = load(&a[286]);
-    let adot2_3_t1 = load(&a[292]);
-    let adot2_3_t2 = load(&a[293]);
-    let f2_4_t1 = load(&a[294]);
-    let f2_4_t2 = load(&a[295]);
-    let f2_4_t3 = load(&a[296]);
-    let wd3_0 = load(&a[313]);
-    let f2_7_5 = load(&a[315]);
-    let f2_8_5 = load(&a[320]);
-    let e3_t1 = load(&a[339]);
-    let adot3_2_t1 = load(&a[351]);
-    let f2_5_t3 = f2_1_t1 + f2_1_t11;
-    let f3_1_0 = wd3_0 + 0.5 * (f2_1_t4 - f2_1_t3);
-    let adot3_1 = -(p3_1 * (adot2_1_t3 - (e3_t1 * f3_1_0 + 0.5 * (e2_t1 * f2_5_t3))));
-    let adot3_2 = -(p3_2 * (0.5 * adot3_2_t1 - adot2_1_t1 - adot2_1_t3));
-    let adot3_3 = -(p3_3 * (adot2_3_t2 + (-0.5 * adot3_2_t1 - 0.5 * adot2_3_t1)));
-    let f3_4_t1 = f2_4_t3 - 2.0 * f2_4_t2;
-    let adot3_4 = -(p3_4 * (0.5 * (e2_2 * f3_4_t1) - (f2_8_5 * e3_t1 + e2_t1 * f2_7_5)));
-    let f3_5_t1 = f2_4_t2 + (-2.0 * f2_1_t10 - f2_4_t1);
-    let f3_5_t2 = wd2_t6 + f2_1_t5;
-    let f3_5_2 = wd3_0 - f2_1_t3;
-    let adot3_5 = -(p3_5 * (e3_t1 * f3_5_t2 - 0.5 * (e2_t1 * f3_5_t1) + e2_2 * f3_5_2));
-    store(&a[302], f2_5_t3);
-    store(&a[350], f3_1_0);
-    store(&a[352], f3_4_t1);
-    store(&a[353], f3_5_t1);
-    store(&a[354], f3_5_t2);
-    store(&a[355], f3_5_2);
+    let f2_1_1 = load(&a[285]);
+    let f2_3_1 = load(&a[293]);
+    let f2_4_t3 = load(&a[297]);
+    let f2_5_t1 = load(&a[302]);
+    let wd3_0 = load(&a[315]);
+    let f2_7_5 = load(&a[317]);
+    let f2_8_5 = load(&a[322]);
+    let e3_t1 = load(&a[340]);
+    let f3_1_t5 = load(&a[346]);
+    let f3_1_t6 = load(&a[347]);
+    let adot3_1_t1 = load(&a[354]);
+    let f3_4_t1 = load(&a[358]);
+    let f3_1_1 = f2_5_t1 - f3_1_t5;
+    let f3_1_0 = f2_1_t10 + wd3_0;
+    let adot3_1 = p3_1 * (e3_t1 * f3_1_0 + e2_t1 * f3_1_1 + adot3_1_t1);
+    let f3_2_1 = wd2_0 + (f2_1_t7 - f3_1_t5);
+    let adot3_2 = -(p3_2 * (adot3_1_t1 - (f2_3_1 * e3_t1 + e2_t1 * f3_2_1)));
+    let f3_3_1 = f2_1_t7 + f3_1_t5;
+    let f3_3_2 = f2_1_t11 - f3_1_t6 - wd2_t6;
+    let adot3_3 = -(p3_3 * (e2_2 * f3_3_2 - (f2_1_1 * e3_t1 + e2_t1 * f3_3_1)));
+    let f3_4_2 = 2.0 * f3_4_t1 - f2_4_t3;
+    let adot3_4 = -(p3_4 * (e2_2 * f3_4_2 - (f2_8_5 * e3_t1 + e2_t1 * f2_7_5)));
+    store(&a[351], f3_1_1);
+    store(&a[353], f3_1_0);
+    store(&a[355], f3_2_1);
+    store(&a[356], f3_3_1);
+    store(&a[357], f3_3_2);
+    store(&a[359], f3_4_2);
     store(&a[188], adot3_1);
     store(&a[189], adot3_2);
     store(&a[190], adot3_3);
     store(&a[191], adot3_4);
-    store(&a[192], adot3_5);
 }
-/// Task 12 `f_3^6..7`: 35 operations (estimate).
+/// Task 12 `f_3^5..7`: 49 operations (estimate).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_5 = load(&a[66]);
     let p3_6 = load(&a[67]);
     let p3_7 = load(&a[68]);
     let qdr2 = load(&a[230]);
-    let wd2_t2 = load(&a[253]);
-    let wd2_t3 = load(&a[254]);
-    let e2_t1 = load(&a[264]);
-    let e2_2 = load(&a[265]);
-    let w3_0 = load(&a[268]);
-    let f2_1_t2 = load(&a[270]);
+    let wd2_t2 = load(&a[256]);
+    let wd2_t3 = load(&a[257]);
+    let wd2_0 = load(&a[258]);
+    let wd2_t6 = load(&a[261]);
+    let e2_t1 = load(&a[267]);
+    let e2_2 = load(&a[268]);
+    let w3_0 = load(&a[273]);
+    let f2_1_t7 = load(&a[275]);
     let f2_1_t11 = load(&a[279]);
-    let f2_4_t3 = load(&a[296]);
-    let f2_5_t1 = load(&a[300]);
-    let adot2_5_t1 = load(&a[305]);
-    let adot2_5_t2 = load(&a[306]);
-    let f2_6_1 = load(&a[308]);
-    let v3_4 = load(&a[328]);
-    let wd3_4 = load(&a[337]);
-    let wd3_5 = load(&a[338]);
-    let e3_t1 = load(&a[339]);
-    let e3_t2 = load(&a[340]);
-    let e3_4 = load(&a[341]);
-    let e3_5 = load(&a[342]);
-    let v4_4 = load(&a[343]);
-    let f3_1_t4 = load(&a[347]);
-    let f3_1_t5 = load(&a[348]);
-    let f3_1_t6 = load(&a[349]);
-    let f3_7_t1 = load(&a[357]);
-    let f2_8_t1 = f2_4_t3 + f2_5_t1;
-    let f3_6_t1 = f2_5_t1 - f2_4_t3;
-    let adot3_6 = -(p3_6 * (adot2_5_t2 - (adot2_5_t1 + 0.5 * (e3_t1 * f3_6_t1))));
-    let f3_7_1 = 0.5 * (qdr2 * v3_4 + (-2.0 * f3_1_t5 - f3_1_t6)) - wd3_5;
-    let f3_7_2 = wd3_4 + 0.5 * (w3_0 * v4_4 + (f3_1_t4 + f3_7_t1));
-    let f3_7_5 = wd2_t2 - wd2_t3 + 0.5 * (f2_1_t11 - f2_1_t2);
+    let f2_1_t15 = load(&a[282]);
+    let f2_2_t1 = load(&a[288]);
+    let f2_4_t3 = load(&a[297]);
+    let f2_5_t1 = load(&a[302]);
+    let f2_5_t3 = load(&a[304]);
+    let f2_6_t1 = load(&a[309]);
+    let f2_6_1 = load(&a[310]);
+    let wd3_0 = load(&a[315]);
+    let f2_8_4 = load(&a[318]);
+    let wd3_4 = load(&a[338]);
+    let wd3_5 = load(&a[339]);
+    let e3_t1 = load(&a[340]);
+    let e3_t2 = load(&a[341]);
+    let e3_4 = load(&a[342]);
+    let e3_5 = load(&a[343]);
+    let f3_1_t3 = load(&a[344]);
+    let f3_1_t4 = load(&a[345]);
+    let f3_1_t8 = load(&a[349]);
+    let f3_1_t9 = load(&a[350]);
+    let f3_4_t1 = load(&a[358]);
+    let f3_5_t1 = load(&a[360]);
+    let f3_6_t1 = load(&a[365]);
+    let f3_6_t2 = load(&a[366]);
+    let f3_7_t1 = load(&a[369]);
+    let f3_7_t2 = load(&a[370]);
+    let f3_5_1 = f3_5_t1 + (-2.0 * f2_1_t15 - f3_4_t1);
+    let f3_5_0 = 2.0 * f2_1_t11 - wd2_t6;
+    let f3_5_2 = f2_6_t1 + wd3_0;
+    let adot3_5 = -(p3_5 * (e2_2 * f3_5_2 - (e3_t1 * f3_5_0 + e2_t1 * f3_5_1)));
+    let f3_6_0 = f2_4_t3 + f2_5_t3;
+    let f3_6_1 = f2_1_t11 + f2_2_t1 - f3_6_t1 - wd2_t6;
+    let f3_6_2 = wd2_0 + (f2_1_t7 + f2_5_t1 - f3_6_t2);
+    let adot3_6 = -(p3_6 * (e2_2 * f3_6_2 - (e3_t1 * f3_6_0 + e2_t1 * f3_6_1)));
+    let f3_7_1 = qdr2 * f3_1_t3 + (f3_7_t1 - f3_1_t9) - wd3_5;
+    let f3_7_2 = wd3_4 + (f3_1_t8 - f3_7_t2 - w3_0 * f3_1_t4);
+    let f3_7_5 = wd2_t2 - wd2_t3 + (f2_5_t1 - f2_1_t7);
     let adot3_7 = -(p3_7
-        * (e2_2 * f3_7_2 - e2_t1 * f3_7_1 - 0.5 * (f2_8_t1 * e3_t2) + f2_6_1 * e3_4
+        * (e2_2 * f3_7_2 - e2_t1 * f3_7_1 - f2_8_4 * e3_t2 + f2_6_1 * e3_4
             + e3_5 * f3_7_5));
-    store(&a[316], f2_8_t1);
-    store(&a[356], f3_6_t1);
-    store(&a[358], f3_7_1);
-    store(&a[359], f3_7_2);
-    store(&a[360], f3_7_5);
+    store(&a[361], f3_5_1);
+    store(&a[362], f3_5_0);
+    store(&a[363], f3_5_2);
+    store(&a[364], f3_6_0);
+    store(&a[367], f3_6_1);
+    store(&a[368], f3_6_2);
+    store(&a[371], f3_7_1);
+    store(&a[372], f3_7_2);
+    store(&a[373], f3_7_5);
+    store(&a[192], adot3_5);
     store(&a[193], adot3_6);
     store(&a[194], adot3_7);
 }
-/// Task 13 `f_3^8..9`: 45 operations (estimate).
+/// Task 13 `f_3^8..9`: 38 operations (estimate).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let p3_8 = load(&a[69]);
     let p3_9 = load(&a[70]);
-    let qdr2 = load(&a[230]);
-    let wd2_0 = load(&a[255]);
-    let wd2_t6 = load(&a[258]);
-    let e2_t1 = load(&a[264]);
-    let e2_2 = load(&a[265]);
-    let f2_1_t1 = load(&a[269]);
-    let f2_1_t6 = load(&a[274]);
-    let f2_6_2 = load(&a[309]);
-    let f2_7_t3 = load(&a[312]);
-    let f2_7_5 = load(&a[315]);
-    let f2_9_t2 = load(&a[322]);
-    let wd3_t1 = load(&a[334]);
-    let wd3_t2 = load(&a[335]);
-    let wd3_3 = load(&a[336]);
-    let wd3_4 = load(&a[337]);
-    let e3_t1 = load(&a[339]);
-    let e3_t2 = load(&a[340]);
-    let e3_4 = load(&a[341]);
-    let e3_5 = load(&a[342]);
-    let v4_4 = load(&a[343]);
-    let f3_1_t3 = load(&a[346]);
-    let f3_1_t4 = load(&a[347]);
-    let f3_8_t1 = load(&a[361]);
-    let f3_8_t2 = load(&a[362]);
-    let f3_8_t4 = load(&a[364]);
-    let f3_8_0 = load(&a[365]);
-    let f3_8_2 = wd3_t1 - wd3_t2 + 0.5 * (f3_8_t1 - f3_8_t4);
-    let f3_8_3 = wd2_t6 - f2_1_t6;
+    let wd2_0 = load(&a[258]);
+    let wd2_t6 = load(&a[261]);
+    let e2_t1 = load(&a[267]);
+    let e2_2 = load(&a[268]);
+    let f2_5_t2 = load(&a[303]);
+    let f2_5_t3 = load(&a[304]);
+    let f2_6_2 = load(&a[311]);
+    let f2_7_5 = load(&a[317]);
+    let wd3_t1 = load(&a[335]);
+    let wd3_t2 = load(&a[336]);
+    let wd3_4 = load(&a[338]);
+    let e3_t1 = load(&a[340]);
+    let e3_t2 = load(&a[341]);
+    let e3_4 = load(&a[342]);
+    let e3_5 = load(&a[343]);
+    let f3_1_t7 = load(&a[348]);
+    let f3_4_t1 = load(&a[358]);
+    let f3_5_t1 = load(&a[360]);
+    let f3_6_t1 = load(&a[365]);
+    let f3_6_t2 = load(&a[366]);
+    let f3_7_t2 = load(&a[370]);
+    let f3_9_2 = load(&a[374]);
+    let f3_8_t1 = load(&a[376]);
+    let f3_8_0 = load(&a[377]);
+    let f3_9_t1 = load(&a[381]);
+    let f3_9_1 = load(&a[383]);
+    let f3_8_4 = f3_5_t1 + (f2_5_t3 - f3_4_t1);
+    let f3_8_2 = -2.0 * f3_1_t7 - f3_8_t1 + (wd3_t1 - wd3_t2);
+    let f3_8_3 = wd2_t6 + f3_6_t1;
     let adot3_8 = -(p3_8
-        * (e2_2 * f3_8_2 - (e3_t1 * f3_8_0 + 0.5 * (e2_t1 * f3_8_t2)) - e3_t2 * f3_8_3
-            + 0.5 * (f2_7_t3 * e3_4) + f2_7_5 * e3_5));
-    let f3_9_0 = 0.5 * (qdr2 * v4_4 + (-2.0 * f3_1_t3 - f3_1_t4)) - wd3_4;
-    let f3_9_1 = wd3_3 + 0.5 * (f3_8_t4 - f3_8_t1);
-    let f3_9_3 = wd2_0 + f2_1_t1;
+        * (e2_t1 * f3_9_2 - e3_t1 * f3_8_0 + e2_2 * f3_8_2 - e3_t2 * f3_8_3
+            + e3_4 * f3_8_4 + f2_7_5 * e3_5));
+    let f3_9_5 = f3_5_t1 + (f2_5_t2 - f3_4_t1);
+    let f3_9_0 = f3_7_t2 - f3_9_t1 - wd3_4;
+    let f3_9_3 = wd2_0 - f3_6_t2;
     let adot3_9 = -(p3_9
-        * (f2_6_2 * e3_4
-            - (e3_t1 * f3_9_0 + e2_t1 * f3_9_1 + 0.5 * (e2_2 * f3_8_t2) + e3_t2 * f3_9_3)
-            + 0.5 * (f2_9_t2 * e3_5)));
-    store(&a[366], f3_8_2);
-    store(&a[367], f3_8_3);
-    store(&a[368], f3_9_0);
-    store(&a[369], f3_9_1);
-    store(&a[370], f3_9_3);
+        * (e2_2 * f3_9_2 - (e3_t1 * f3_9_0 + e2_t1 * f3_9_1) - e3_t2 * f3_9_3
+            + f2_6_2 * e3_4 + e3_5 * f3_9_5));
+    store(&a[375], f3_8_4);
+    store(&a[378], f3_8_2);
+    store(&a[379], f3_8_3);
+    store(&a[380], f3_9_5);
+    store(&a[382], f3_9_0);
+    store(&a[384], f3_9_3);
     store(&a[195], adot3_8);
     store(&a[196], adot3_9);
 }
-/// Task 14 `f_3^10`: 27 operations (estimate).
+/// Task 14 `f_3^10`: 9 operations (estimate).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let p3_10 = load(&a[71]);
-    let e2_2 = load(&a[265]);
-    let v3_4 = load(&a[328]);
-    let v3_5 = load(&a[330]);
-    let w3_3 = load(&a[331]);
-    let w3_4 = load(&a[332]);
-    let wd3_3 = load(&a[336]);
-    let wd3_4 = load(&a[337]);
-    let e3_t1 = load(&a[339]);
-    let e3_t2 = load(&a[340]);
-    let e3_4 = load(&a[341]);
-    let e3_5 = load(&a[342]);
-    let v4_4 = load(&a[343]);
-    let f3_1_t1 = load(&a[344]);
-    let f3_1_t2 = load(&a[345]);
-    let f3_1_t4 = load(&a[347]);
-    let f3_7_t1 = load(&a[357]);
-    let f3_8_t3 = load(&a[363]);
-    let f3_8_0 = load(&a[365]);
-    let f3_10_t1 = w3_4 * v4_4 + v3_5 * w3_4;
-    let f3_10_t2 = w3_3 * f3_1_t1 + v3_4 * w3_3;
-    let f3_10_3 = wd3_3 + 0.5 * (f3_8_t3 + 2.0 * f3_1_t2);
-    let f3_10_4 = wd3_4 + 0.5 * (f3_7_t1 + 2.0 * f3_1_t4);
-    let adot3_10 = -(p3_10
-        * (0.5 * (e2_2 * f3_10_t2) - 0.5 * (e3_t1 * f3_10_t1) - e3_t2 * f3_10_3
-            + e3_4 * f3_10_4 + e3_5 * f3_8_0));
-    store(&a[371], f3_10_t1);
-    store(&a[372], f3_10_t2);
-    store(&a[373], f3_10_3);
-    store(&a[374], f3_10_4);
+    let wd3_4 = load(&a[338]);
+    let e3_t2 = load(&a[341]);
+    let e3_4 = load(&a[342]);
+    let e3_5 = load(&a[343]);
+    let f3_7_t2 = load(&a[370]);
+    let f3_8_0 = load(&a[377]);
+    let f3_9_t1 = load(&a[381]);
+    let f3_9_1 = load(&a[383]);
+    let f3_10_4 = wd3_4 + (f3_9_t1 - f3_7_t2);
+    let adot3_10 = -(p3_10 * (e3_4 * f3_10_4 - e3_t2 * f3_9_1 + e3_5 * f3_8_0));
+    store(&a[385], f3_10_4);
     store(&a[197], adot3_10);
 }
-/// Task 15 `up_4.2`: 36 operations (estimate).
+/// Task 15 `up_4.2`: 26 operations (estimate).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
+    let qd3 = load(&a[8]);
     let qdr4 = load(&a[236]);
-    let qddr4 = load(&a[237]);
     let v2_t1 = load(&a[249]);
-    let w2_0 = load(&a[251]);
-    let w2_t1 = load(&a[252]);
-    let wd2_0 = load(&a[255]);
-    let wd2_t6 = load(&a[258]);
-    let w3_0 = load(&a[268]);
-    let wd3_0 = load(&a[313]);
-    let v3_t1 = load(&a[325]);
-    let v3_4 = load(&a[328]);
-    let w3_3 = load(&a[331]);
-    let w3_4 = load(&a[332]);
-    let w3_5 = load(&a[333]);
-    let wd3_3 = load(&a[336]);
-    let wd3_4 = load(&a[337]);
-    let v4_4 = load(&a[343]);
-    let X4_01 = load(&a[375]);
-    let X4_00 = load(&a[376]);
-    let v4_2 = load(&a[381]);
-    let v4_3 = load(&a[384]);
-    let v4_5 = load(&a[385]);
-    let n982 = load(&a[387]);
-    let n983 = load(&a[388]);
-    let w4_0 = n982 + n983;
+    let w2_0 = load(&a[254]);
+    let w2_t1 = load(&a[255]);
+    let w3_0 = load(&a[273]);
+    let v3_t1 = load(&a[327]);
+    let v3_4 = load(&a[329]);
+    let v3_t2 = load(&a[330]);
+    let w3_3 = load(&a[332]);
+    let w3_4 = load(&a[333]);
+    let X4_01 = load(&a[386]);
+    let X4_00 = load(&a[387]);
+    let v4_t1 = load(&a[388]);
+    let n960 = load(&a[389]);
+    let n962 = load(&a[390]);
+    let v4_t2 = n960 + n962;
+    let v4_0 = -v4_t2;
+    let v4_1 = -v4_t1;
+    let v4_2 = qd2 * X4_01 - v2_t1 * X4_00;
+    let v4_t3 = v3_t1 * X4_00;
+    let v4_t4 = v3_4 * X4_01;
+    let v4_3 = v4_t4 - v4_t3;
+    let v4_4 = v3_t2 - qd3;
+    let v4_5 = v3_t1 * X4_01 + v3_4 * X4_00;
+    let w4_0 = w3_0 * X4_00 + w2_0 * X4_01;
     let w4_1 = w2_t1 - qdr4;
     let w4_t2 = w3_0 * X4_01;
     let w4_t3 = w2_0 * X4_00;
@@ -714,6 +726,205 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let w4_t4 = w3_3 * X4_01;
     let w4_t5 = w3_4 * X4_00;
     let w4_5 = w4_t5 - w4_t4;
+    store(&a[391], v4_t2);
+    store(&a[392], v4_0);
+    store(&a[393], v4_1);
+    store(&a[394], v4_2);
+    store(&a[395], v4_t3);
+    store(&a[396], v4_t4);
+    store(&a[397], v4_3);
+    store(&a[398], v4_4);
+    store(&a[399], v4_5);
+    store(&a[401], w4_0);
+    store(&a[402], w4_1);
+    store(&a[403], w4_t2);
+    store(&a[404], w4_t3);
+    store(&a[405], w4_2);
+    store(&a[406], w4_3);
+    store(&a[407], w4_t4);
+    store(&a[408], w4_t5);
+    store(&a[409], w4_5);
+}
+/// Task 16 `up_5.1`: 38 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let qd5 = load(&a[10]);
+    let q_d5 = load(&a[16]);
+    let qd_d5 = load(&a[22]);
+    let qdd_d5 = load(&a[28]);
+    let lambda5 = load(&a[34]);
+    let v4_t1 = load(&a[388]);
+    let v4_t2 = load(&a[391]);
+    let v4_2 = load(&a[394]);
+    let v4_3 = load(&a[397]);
+    let v4_4 = load(&a[398]);
+    let w4_0 = load(&a[401]);
+    let w4_2 = load(&a[405]);
+    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
+    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_01 = sincos_q5.0;
+    let X5_00 = sincos_q5.1;
+    let v5_1 = qd5 + v4_2;
+    let v5_t1 = v4_t2 * X5_00 + v4_t1 * X5_01;
+    let v5_0 = -v5_t1;
+    let v5_2 = v4_t1 * X5_00 - v4_t2 * X5_01;
+    let v5_3 = v4_3 * X5_00 + v4_4 * X5_01;
+    let v5_5 = v4_3 * X5_01 - v4_4 * X5_00;
+    let w5_1 = qdr5 + w4_2;
+    let n1473 = w4_0 * X5_00;
+    store(&a[239], qdr5);
+    store(&a[240], qddr5);
+    store(&a[507], X5_01);
+    store(&a[508], X5_00);
+    store(&a[509], v5_1);
+    store(&a[510], v5_t1);
+    store(&a[511], v5_0);
+    store(&a[512], v5_2);
+    store(&a[513], v5_3);
+    store(&a[514], v5_5);
+    store(&a[515], w5_1);
+    store(&a[516], n1473);
+}
+/// Task 17 `fshared_4`: 52 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr4 = load(&a[236]);
+    let w2_t1 = load(&a[255]);
+    let v4_t1 = load(&a[388]);
+    let v4_t2 = load(&a[391]);
+    let v4_0 = load(&a[392]);
+    let v4_1 = load(&a[393]);
+    let v4_2 = load(&a[394]);
+    let v4_3 = load(&a[397]);
+    let v4_4 = load(&a[398]);
+    let v4_5 = load(&a[399]);
+    let w4_0 = load(&a[401]);
+    let w4_1 = load(&a[402]);
+    let w4_t2 = load(&a[403]);
+    let w4_t3 = load(&a[404]);
+    let w4_2 = load(&a[405]);
+    let w4_t4 = load(&a[407]);
+    let w4_t5 = load(&a[408]);
+    let w4_5 = load(&a[409]);
+    let w4_t1 = qdr4 - w2_t1;
+    let e4_t1 = v4_t2 + w4_0;
+    let e4_t2 = v4_t1 + w4_1;
+    let f4_1_t1 = 0.5 * v4_0;
+    let f4_1_t2 = 0.5 * v4_1;
+    let f4_1_t3 = 0.5 * v4_2;
+    let f4_1_t4 = 0.5 * v4_3;
+    let f4_1_t5 = 0.5 * v4_4;
+    let f4_1_t6 = 0.5 * v4_5;
+    let f4_1_t7 = w4_t2 - w4_t3;
+    let f4_1_t8 = w4_t4 - w4_t5;
+    let f4_1_t9 = f4_1_t2 * f4_1_t7;
+    let f4_1_t10 = w4_1 * f4_1_t3;
+    let f4_1_t11 = f4_1_t9 + f4_1_t10;
+    let f4_1_t12 = w4_2 * f4_1_t1;
+    let f4_1_t13 = w4_0 * f4_1_t3;
+    let f4_1_t14 = w4_t1 * f4_1_t1;
+    let f4_1_t15 = w4_0 * f4_1_t2;
+    let f4_1_t16 = f4_1_t2 * f4_1_t8;
+    let f4_1_t17 = f4_1_t5 * f4_1_t7;
+    let f4_1_t18 = w4_1 * f4_1_t6;
+    let f4_1_t19 = w4_5 * f4_1_t1;
+    let f4_1_t20 = w4_2 * f4_1_t4;
+    let f4_1_t21 = w4_t1 * f4_1_t4;
+    let f4_1_1 = f4_1_t12 + f4_1_t13;
+    let adot4_1_t1 = e4_t2 * f4_1_1;
+    let f4_2_t1 = w4_1 * f4_1_t1;
+    let f4_3_t1 = w4_2 * f4_1_t2;
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t3 = f4_1_t1 * f4_1_t7;
+    let f4_4_t4 = w4_t1 * f4_1_t2;
+    let f4_4_t5 = 2.0 * f4_4_t2;
+    let f4_4_t6 = 2.0 * f4_1_t13;
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    let f4_5_t2 = w4_t1 * f4_1_t3;
+    let f4_5_t3 = 2.0 * f4_1_t15;
+    let f4_6_t1 = f4_1_t3 * f4_1_t7;
+    let f4_7_t1 = w4_2 * f4_1_t6;
+    let f4_7_t2 = w4_t1 * f4_1_t5;
+    let f4_7_t3 = f4_1_t1 * f4_1_t8;
+    let f4_7_t4 = f4_1_t6 * f4_1_t7;
+    let f4_7_t5 = w4_1 * f4_1_t5;
+    let f4_7_t6 = 2.0 * (w4_0 * f4_1_t5);
+    let f4_7_t7 = 2.0 * f4_1_t20;
+    let f4_7_t8 = 2.0 * (w4_0 * f4_1_t6);
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_8_t2 = f4_1_t16 + 2.0 * f4_1_t17;
+    let f4_9_t2 = 2.0 * f4_1_t18;
+    store(&a[400], w4_t1);
+    store(&a[419], e4_t1);
+    store(&a[420], e4_t2);
+    store(&a[425], f4_1_t4);
+    store(&a[426], f4_1_t5);
+    store(&a[427], f4_1_t6);
+    store(&a[428], f4_1_t7);
+    store(&a[429], f4_1_t8);
+    store(&a[430], f4_1_t9);
+    store(&a[431], f4_1_t10);
+    store(&a[432], f4_1_t11);
+    store(&a[433], f4_1_t12);
+    store(&a[434], f4_1_t13);
+    store(&a[435], f4_1_t14);
+    store(&a[436], f4_1_t15);
+    store(&a[437], f4_1_t16);
+    store(&a[438], f4_1_t17);
+    store(&a[439], f4_1_t18);
+    store(&a[440], f4_1_t19);
+    store(&a[441], f4_1_t20);
+    store(&a[442], f4_1_t21);
+    store(&a[443], f4_1_1);
+    store(&a[446], adot4_1_t1);
+    store(&a[447], f4_2_t1);
+    store(&a[451], f4_3_t1);
+    store(&a[454], f4_4_t1);
+    store(&a[455], f4_4_t2);
+    store(&a[456], f4_4_t3);
+    store(&a[457], f4_4_t4);
+    store(&a[458], f4_4_t5);
+    store(&a[460], f4_4_t6);
+    store(&a[463], f4_5_t1);
+    store(&a[464], f4_5_t2);
+    store(&a[466], f4_5_t3);
+    store(&a[469], f4_6_t1);
+    store(&a[473], f4_7_t1);
+    store(&a[474], f4_7_t2);
+    store(&a[475], f4_7_t3);
+    store(&a[476], f4_7_t4);
+    store(&a[477], f4_7_t5);
+    store(&a[480], f4_7_t6);
+    store(&a[481], f4_7_t7);
+    store(&a[482], f4_7_t8);
+    store(&a[488], f4_8_t1);
+    store(&a[491], f4_8_t2);
+    store(&a[498], f4_9_t2);
+}
+/// Task 18 `up_4.3`: 25 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[7]);
+    let qdr4 = load(&a[236]);
+    let qddr4 = load(&a[237]);
+    let v2_t1 = load(&a[249]);
+    let wd2_0 = load(&a[258]);
+    let wd2_t6 = load(&a[261]);
+    let wd3_0 = load(&a[315]);
+    let v3_t1 = load(&a[327]);
+    let v3_4 = load(&a[329]);
+    let w3_5 = load(&a[334]);
+    let wd3_3 = load(&a[337]);
+    let wd3_4 = load(&a[338]);
+    let X4_01 = load(&a[386]);
+    let X4_00 = load(&a[387]);
+    let v4_2 = load(&a[394]);
+    let v4_3 = load(&a[397]);
+    let v4_4 = load(&a[398]);
+    let v4_5 = load(&a[399]);
+    let w4_2 = load(&a[405]);
+    let w4_3 = load(&a[406]);
+    let w4_5 = load(&a[409]);
     let wd4_t1 = wd3_0 - qdr4 * v2_t1;
     let wd4_t2 = wd2_0 + qd2 * qdr4;
     let wd4_t3 = wd3_3 + qdr4 * v3_4;
@@ -731,558 +942,324 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let e4_3 = v4_3 - w4_3;
     let e4_4 = w3_5 + v4_4;
     let e4_5 = v4_5 - w4_5;
-    store(&a[389], w4_0);
-    store(&a[390], w4_1);
-    store(&a[391], w4_t2);
-    store(&a[392], w4_t3);
-    store(&a[393], w4_2);
-    store(&a[394], w4_3);
-    store(&a[395], w4_t4);
-    store(&a[396], w4_t5);
-    store(&a[397], w4_5);
-    store(&a[398], wd4_0);
-    store(&a[399], wd4_1);
-    store(&a[400], wd4_t5);
-    store(&a[401], wd4_t6);
-    store(&a[402], wd4_2);
-    store(&a[403], wd4_3);
-    store(&a[404], wd4_t7);
-    store(&a[405], wd4_t8);
-    store(&a[406], wd4_5);
-    store(&a[409], e4_2);
-    store(&a[410], e4_3);
-    store(&a[411], e4_4);
-    store(&a[412], e4_5);
+    store(&a[410], wd4_0);
+    store(&a[411], wd4_1);
+    store(&a[412], wd4_t5);
+    store(&a[413], wd4_t6);
+    store(&a[414], wd4_2);
+    store(&a[415], wd4_3);
+    store(&a[416], wd4_t7);
+    store(&a[417], wd4_t8);
+    store(&a[418], wd4_5);
+    store(&a[421], e4_2);
+    store(&a[422], e4_3);
+    store(&a[423], e4_4);
+    store(&a[424], e4_5);
 }
-/// Task 16 `up_5.1`: 38 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let qd2 = load(&a[7]);
-    let qd4 = load(&a[9]);
-    let qd5 = load(&a[10]);
-    let q_d5 = load(&a[16]);
-    let qd_d5 = load(&a[22]);
-    let qdd_d5 = load(&a[28]);
-    let lambda5 = load(&a[34]);
-    let v2_t1 = load(&a[249]);
-    let v2_2 = load(&a[250]);
-    let v4_4 = load(&a[343]);
-    let X4_01 = load(&a[375]);
-    let X4_00 = load(&a[376]);
-    let v4_2 = load(&a[381]);
-    let v4_t5 = load(&a[382]);
-    let v4_t6 = load(&a[383]);
-    let v4_3 = load(&a[384]);
-    let w4_2 = load(&a[393]);
-    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
-    let v4_t1 = qd4 + v2_2;
-    let v4_t2 = qd2 * X4_00 + v2_t1 * X4_01;
-    let f4_1_t2 = v4_t5 - v4_t6;
-    let X5_01 = q5.sin();
-    let X5_00 = q5.cos();
-    let v5_1 = qd5 + v4_2;
-    let v5_t2 = v4_t2 * X5_01;
-    let v5_t3 = v4_t1 * X5_00;
-    let v5_2 = v5_t3 - v5_t2;
-    let v5_3 = v4_3 * X5_00 + v4_4 * X5_01;
-    let v5_t4 = v4_3 * X5_01;
-    let v5_t5 = v4_4 * X5_00;
-    let v5_5 = v5_t4 - v5_t5;
-    let w5_1 = qdr5 + w4_2;
-    store(&a[239], qdr5);
-    store(&a[240], qddr5);
-    store(&a[377], v4_t1);
-    store(&a[378], v4_t2);
-    store(&a[414], f4_1_t2);
-    store(&a[494], X5_01);
-    store(&a[495], X5_00);
-    store(&a[496], v5_1);
-    store(&a[498], v5_t2);
-    store(&a[499], v5_t3);
-    store(&a[500], v5_2);
-    store(&a[501], v5_3);
-    store(&a[502], v5_t4);
-    store(&a[503], v5_t5);
-    store(&a[504], v5_5);
-    store(&a[505], w5_1);
-}
-/// Task 17 `up_6.1`: 26 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let qd6 = load(&a[11]);
-    let q_d6 = load(&a[17]);
-    let qd_d6 = load(&a[23]);
-    let qdd_d6 = load(&a[29]);
-    let lambda6 = load(&a[35]);
-    let v4_t1 = load(&a[377]);
-    let v4_t2 = load(&a[378]);
-    let X5_01 = load(&a[494]);
-    let X5_00 = load(&a[495]);
-    let v5_2 = load(&a[500]);
-    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let v5_t1 = v4_t2 * X5_00 + v4_t1 * X5_01;
-    let X6_01 = q6.sin();
-    let X6_00 = q6.cos();
-    let v6_2 = qd6 + v5_2;
-    store(&a[242], qdr6);
-    store(&a[243], qddr6);
-    store(&a[497], v5_t1);
-    store(&a[607], X6_01);
-    store(&a[608], X6_00);
-    store(&a[609], v6_2);
-}
-/// Task 18 `fshared_4`: 44 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = load(&a[236]);
-    let w2_t1 = load(&a[252]);
-    let w3_5 = load(&a[333]);
-    let v4_4 = load(&a[343]);
-    let v4_t1 = load(&a[377]);
-    let v4_t2 = load(&a[378]);
-    let v4_t3 = load(&a[379]);
-    let v4_t4 = load(&a[380]);
-    let v4_2 = load(&a[381]);
-    let v4_3 = load(&a[384]);
-    let v4_5 = load(&a[385]);
-    let w4_0 = load(&a[389]);
-    let w4_1 = load(&a[390]);
-    let w4_t2 = load(&a[391]);
-    let w4_t3 = load(&a[392]);
-    let w4_2 = load(&a[393]);
-    let w4_t4 = load(&a[395]);
-    let w4_t5 = load(&a[396]);
-    let w4_5 = load(&a[397]);
-    let w4_t1 = qdr4 - w2_t1;
-    let e4_t1 = v4_t2 + w4_0;
-    let e4_t2 = v4_t1 + w4_1;
-    let f4_1_t1 = v4_t4 - v4_t3;
-    let f4_1_t3 = w4_t2 - w4_t3;
-    let f4_1_t4 = w4_t4 - w4_t5;
-    let f4_1_t5 = v4_t1 * f4_1_t3;
-    let f4_1_t6 = v4_2 * w4_1;
-    let f4_1_t7 = f4_1_t6 - f4_1_t5;
-    let f4_1_t8 = v4_t2 * w4_2;
-    let f4_1_t9 = v4_2 * w4_0;
-    let f4_1_t10 = f4_1_t8 + f4_1_t9;
-    let f4_1_t11 = v4_t2 * w4_t1;
-    let f4_1_t12 = v4_t1 * w4_0;
-    let f4_1_t13 = v4_t1 * f4_1_t4;
-    let f4_1_t14 = f4_1_t13 + w3_5 * v4_2;
-    let f4_1_t15 = v4_4 * f4_1_t3;
-    let f4_1_t16 = v4_5 * w4_1;
-    let f4_1_t17 = v4_t2 * w4_5;
-    let f4_1_t18 = v4_3 * w4_2;
-    let f4_1_t19 = v4_3 * w4_t1;
-    let f4_2_t1 = v4_t2 * w4_1;
-    let f4_3_t1 = v4_t1 * w4_2;
-    let f4_4_t1 = w4_0 * f4_1_t1;
-    let f4_4_t2 = v4_t1 * w4_1;
-    let f4_4_t3 = v4_t2 * f4_1_t3;
-    let f4_4_t4 = v4_t1 * w4_t1;
-    let f4_4_t5 = 2.0 * (v4_t2 * w4_0);
-    let f4_6_t1 = w4_2 * f4_1_t1;
-    let f4_6_t2 = v4_2 * f4_1_t3;
-    let f4_7_t1 = v4_5 * w4_2;
-    let f4_7_t2 = v4_t2 * f4_1_t4;
-    let f4_7_t3 = v4_5 * f4_1_t3;
-    let f4_7_t6 = 2.0 * (v4_4 * w4_0);
-    let f4_7_t7 = f4_1_t19 + f4_7_t6;
-    let f4_7_t8 = 2.0 * f4_1_t18;
-    let f4_7_t9 = 2.0 * (v4_5 * w4_0);
-    let f4_8_t1 = v4_t1 * w4_5;
-    let f4_8_t2 = w3_5 * f4_1_t1;
-    let f4_9_t3 = 2.0 * f4_1_t16;
-    store(&a[386], w4_t1);
-    store(&a[407], e4_t1);
-    store(&a[408], e4_t2);
-    store(&a[413], f4_1_t1);
-    store(&a[415], f4_1_t3);
-    store(&a[416], f4_1_t4);
-    store(&a[417], f4_1_t5);
-    store(&a[418], f4_1_t6);
-    store(&a[419], f4_1_t7);
-    store(&a[420], f4_1_t8);
-    store(&a[421], f4_1_t9);
-    store(&a[422], f4_1_t10);
-    store(&a[423], f4_1_t11);
-    store(&a[424], f4_1_t12);
-    store(&a[425], f4_1_t13);
-    store(&a[426], f4_1_t14);
-    store(&a[427], f4_1_t15);
-    store(&a[428], f4_1_t16);
-    store(&a[429], f4_1_t17);
-    store(&a[430], f4_1_t18);
-    store(&a[431], f4_1_t19);
-    store(&a[435], f4_2_t1);
-    store(&a[439], f4_3_t1);
-    store(&a[443], f4_4_t1);
-    store(&a[444], f4_4_t2);
-    store(&a[445], f4_4_t3);
-    store(&a[446], f4_4_t4);
-    store(&a[447], f4_4_t5);
-    store(&a[454], f4_6_t1);
-    store(&a[455], f4_6_t2);
-    store(&a[459], f4_7_t1);
-    store(&a[460], f4_7_t2);
-    store(&a[461], f4_7_t3);
-    store(&a[464], f4_7_t6);
-    store(&a[465], f4_7_t7);
-    store(&a[466], f4_7_t8);
-    store(&a[467], f4_7_t9);
-    store(&a[473], f4_8_t1);
-    store(&a[474], f4_8_t2);
-    store(&a[483], f4_9_t3);
-}
-/// Task 19 `f_4^8`: 44 operations (estimate).
+/// Task 19 `f_4^7`: 30 operations (estimate).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_8 = load(&a[79]);
-    let v3_5 = load(&a[330]);
-    let v4_2 = load(&a[381]);
-    let v4_5 = load(&a[385]);
-    let w4_t1 = load(&a[386]);
-    let w4_1 = load(&a[390]);
-    let w4_5 = load(&a[397]);
-    let wd4_0 = load(&a[398]);
-    let wd4_t5 = load(&a[400]);
-    let wd4_t6 = load(&a[401]);
-    let wd4_3 = load(&a[403]);
-    let wd4_5 = load(&a[406]);
-    let e4_t1 = load(&a[407]);
-    let e4_t2 = load(&a[408]);
-    let e4_2 = load(&a[409]);
-    let e4_3 = load(&a[410]);
-    let e4_4 = load(&a[411]);
-    let e4_5 = load(&a[412]);
-    let f4_1_t1 = load(&a[413]);
-    let f4_1_t2 = load(&a[414]);
-    let f4_1_t3 = load(&a[415]);
-    let f4_1_t6 = load(&a[418]);
-    let f4_1_t11 = load(&a[423]);
-    let f4_1_t14 = load(&a[426]);
-    let f4_1_t15 = load(&a[427]);
-    let f4_1_t16 = load(&a[428]);
-    let f4_2_t1 = load(&a[435]);
-    let f4_4_t5 = load(&a[447]);
-    let f4_6_t1 = load(&a[454]);
-    let f4_6_t2 = load(&a[455]);
-    let f4_7_t1 = load(&a[459]);
-    let f4_7_t3 = load(&a[461]);
-    let f4_7_t7 = load(&a[465]);
-    let f4_8_t1 = load(&a[473]);
-    let f4_8_t2 = load(&a[474]);
-    let f4_8_t3 = w4_5 * f4_1_t1 + (v4_2 * w4_5 + (f4_7_t1 + f4_7_t3));
-    let f4_8_t4 = f4_6_t2 + (f4_4_t5 + f4_6_t1);
-    let f4_8_0 = wd4_5 + 0.5 * (f4_7_t7 + w4_1 * f4_1_t2);
-    let f4_8_2 = 0.5
-        * (f4_8_t1 + v3_5 * f4_1_t3 + (v4_5 * w4_t1 + f4_8_t2)
-            - (f4_1_t15 - f4_1_t14 + f4_1_t16)) - wd4_3;
-    let f4_8_3 = wd4_t5 - wd4_t6 + 0.5 * (f4_1_t11 - f4_2_t1);
-    let f4_8_5 = wd4_0 + 0.5 * (f4_1_t6 + w4_t1 * f4_1_t1);
-    let adot4_8 = -(p4_8
-        * (e4_2 * f4_8_2 - (e4_t1 * f4_8_0 + 0.5 * (e4_t2 * f4_8_t3)) + e4_3 * f4_8_3
-            + 0.5 * (e4_4 * f4_8_t4) + e4_5 * f4_8_5));
-    store(&a[475], f4_8_t3);
-    store(&a[476], f4_8_t4);
-    store(&a[477], f4_8_0);
-    store(&a[478], f4_8_2);
-    store(&a[479], f4_8_3);
-    store(&a[480], f4_8_5);
-    store(&a[205], adot4_8);
+    let p4_7 = load(&a[78]);
+    let qddr4 = load(&a[237]);
+    let wd2_t6 = load(&a[261]);
+    let wd3_5 = load(&a[339]);
+    let wd4_2 = load(&a[414]);
+    let wd4_t7 = load(&a[416]);
+    let wd4_t8 = load(&a[417]);
+    let e4_t1 = load(&a[419]);
+    let e4_t2 = load(&a[420]);
+    let e4_2 = load(&a[421]);
+    let e4_3 = load(&a[422]);
+    let e4_4 = load(&a[423]);
+    let e4_5 = load(&a[424]);
+    let f4_1_t19 = load(&a[440]);
+    let f4_1_t21 = load(&a[442]);
+    let f4_4_t1 = load(&a[454]);
+    let f4_4_t4 = load(&a[457]);
+    let f4_4_t6 = load(&a[460]);
+    let f4_5_t1 = load(&a[463]);
+    let f4_5_t3 = load(&a[466]);
+    let f4_6_t1 = load(&a[469]);
+    let f4_7_t1 = load(&a[473]);
+    let f4_7_t2 = load(&a[474]);
+    let f4_7_t3 = load(&a[475]);
+    let f4_7_t4 = load(&a[476]);
+    let f4_7_t5 = load(&a[477]);
+    let f4_7_t6 = load(&a[480]);
+    let f4_7_t7 = load(&a[481]);
+    let f4_7_t8 = load(&a[482]);
+    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
+    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
+    let f4_7_t9 = wd4_t7 - wd4_t8;
+    let f4_7_1 = -2.0 * f4_1_t21 - f4_7_t6 + f4_7_t9;
+    let f4_7_2 = f4_7_t3 + (f4_1_t19 + f4_7_t7 - f4_7_t8) - wd3_5;
+    let f4_7_4 = wd4_2 + f4_5_t3;
+    let f4_7_5 = qddr4 - wd2_t6 + f4_4_t6;
+    let adot4_7 = -(p4_7
+        * (e4_2 * f4_7_2 - (e4_t1 * f4_7_0 + e4_t2 * f4_7_1) + e4_3 * f4_7_3
+            + e4_4 * f4_7_4 + e4_5 * f4_7_5));
+    store(&a[478], f4_7_0);
+    store(&a[479], f4_7_3);
+    store(&a[483], f4_7_t9);
+    store(&a[484], f4_7_1);
+    store(&a[485], f4_7_2);
+    store(&a[486], f4_7_4);
+    store(&a[487], f4_7_5);
+    store(&a[204], adot4_7);
 }
-/// Task 20 `f_4^9`: 45 operations (estimate).
+/// Task 20 `f_4^1..4`: 44 operations (estimate).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_9 = load(&a[80]);
-    let v3_5 = load(&a[330]);
-    let wd3_5 = load(&a[338]);
-    let v4_2 = load(&a[381]);
-    let v4_3 = load(&a[384]);
-    let w4_t1 = load(&a[386]);
-    let w4_1 = load(&a[390]);
-    let w4_2 = load(&a[393]);
-    let w4_3 = load(&a[394]);
-    let wd4_0 = load(&a[398]);
-    let wd4_1 = load(&a[399]);
-    let wd4_3 = load(&a[403]);
-    let e4_t1 = load(&a[407]);
-    let e4_t2 = load(&a[408]);
-    let e4_2 = load(&a[409]);
-    let e4_3 = load(&a[410]);
-    let e4_4 = load(&a[411]);
-    let e4_5 = load(&a[412]);
-    let f4_1_t1 = load(&a[413]);
-    let f4_1_t3 = load(&a[415]);
-    let f4_1_t5 = load(&a[417]);
-    let f4_1_t10 = load(&a[422]);
-    let f4_1_t13 = load(&a[425]);
-    let f4_1_t15 = load(&a[427]);
-    let f4_1_t17 = load(&a[429]);
-    let f4_1_t18 = load(&a[430]);
-    let f4_3_t1 = load(&a[439]);
-    let f4_4_t1 = load(&a[443]);
-    let f4_4_t2 = load(&a[444]);
-    let f4_4_t3 = load(&a[445]);
-    let f4_4_t4 = load(&a[446]);
-    let f4_4_t5 = load(&a[447]);
-    let f4_7_t2 = load(&a[460]);
-    let f4_7_t9 = load(&a[467]);
-    let f4_8_t1 = load(&a[473]);
-    let f4_9_t3 = load(&a[483]);
-    let f4_9_t1 = v3_5 * w4_1 + v3_5 * w4_t1;
-    let f4_9_t2 = f4_4_t2 + f4_4_t5 - f4_4_t4;
-    let f4_9_0 = wd3_5
-        + 0.5
-            * (v4_3 * f4_1_t3
-                + (w4_3 * f4_1_t1
-                    + (f4_7_t2 + (f4_7_t9 + (f4_1_t17 + v4_2 * w4_3 - f4_1_t18)))));
-    let f4_9_1 = wd4_3 + 0.5 * (v3_5 * w4_2 + (f4_1_t15 - f4_1_t13 + f4_9_t3 - f4_8_t1));
-    let f4_9_3 = wd4_1 + 0.5 * (f4_4_t3 - f4_4_t1 - f4_1_t10);
-    let f4_9_4 = 0.5 * (f4_1_t5 - f4_3_t1) - wd4_0;
-    let adot4_9 = -(p4_9
-        * (0.5 * (e4_2 * f4_9_t1) - (e4_t1 * f4_9_0 + e4_t2 * f4_9_1) + e4_3 * f4_9_3
-            + e4_4 * f4_9_4 + 0.5 * (e4_5 * f4_9_t2)));
-    store(&a[481], f4_9_t1);
-    store(&a[482], f4_9_t2);
-    store(&a[484], f4_9_0);
-    store(&a[485], f4_9_1);
-    store(&a[486], f4_9_3);
-    store(&a[487], f4_9_4);
-    store(&a[206], adot4_9);
-}
-/// Task 21 `f_4^1..3`: 40 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[72]);
     let p4_2 = load(&a[73]);
     let p4_3 = load(&a[74]);
-    let w4_1 = load(&a[390]);
-    let wd4_0 = load(&a[398]);
-    let wd4_1 = load(&a[399]);
-    let wd4_2 = load(&a[402]);
-    let e4_t1 = load(&a[407]);
-    let e4_t2 = load(&a[408]);
-    let e4_2 = load(&a[409]);
-    let f4_1_t1 = load(&a[413]);
-    let f4_1_t5 = load(&a[417]);
-    let f4_1_t6 = load(&a[418]);
-    let f4_1_t7 = load(&a[419]);
-    let f4_1_t8 = load(&a[420]);
-    let f4_1_t9 = load(&a[421]);
-    let f4_1_t10 = load(&a[422]);
-    let f4_1_t11 = load(&a[423]);
-    let f4_1_t12 = load(&a[424]);
-    let f4_2_t1 = load(&a[435]);
-    let f4_3_t1 = load(&a[439]);
-    let f4_1_t20 = f4_1_t9 - f4_1_t8;
-    let f4_1_t21 = f4_1_t12 - f4_1_t11;
-    let f4_1_0 = wd4_0 + 0.5 * f4_1_t7;
-    let adot4_1 = -(p4_1
-        * (0.5 * (e4_2 * f4_1_t21) - (e4_t1 * f4_1_0 + 0.5 * (e4_t2 * f4_1_t20))));
-    let f4_2_t2 = w4_1 * f4_1_t1 - f4_1_t5;
-    let f4_2_t3 = f4_1_t12 + f4_2_t1;
-    let f4_2_1 = wd4_1 - 0.5 * f4_1_t10;
-    let adot4_2 = p4_2
-        * (0.5 * (e4_t1 * f4_2_t2) + e4_t2 * f4_2_1 + 0.5 * (e4_2 * f4_2_t3));
-    let f4_3_t2 = f4_1_t6 - f4_3_t1;
-    let f4_3_t3 = f4_1_t8 - f4_1_t9;
-    let f4_3_2 = wd4_2 - 0.5 * (f4_1_t11 + f4_1_t12);
-    let adot4_3 = -(p4_3
-        * (-0.5 * (e4_t1 * f4_3_t2) - 0.5 * (e4_t2 * f4_3_t3) + e4_2 * f4_3_2));
-    store(&a[432], f4_1_t20);
-    store(&a[433], f4_1_t21);
-    store(&a[434], f4_1_0);
-    store(&a[436], f4_2_t2);
-    store(&a[437], f4_2_t3);
-    store(&a[438], f4_2_1);
-    store(&a[440], f4_3_t2);
-    store(&a[441], f4_3_t3);
-    store(&a[442], f4_3_2);
+    let p4_4 = load(&a[75]);
+    let wd4_0 = load(&a[410]);
+    let wd4_1 = load(&a[411]);
+    let wd4_2 = load(&a[414]);
+    let e4_t1 = load(&a[419]);
+    let e4_t2 = load(&a[420]);
+    let e4_2 = load(&a[421]);
+    let f4_1_t9 = load(&a[430]);
+    let f4_1_t10 = load(&a[431]);
+    let f4_1_t11 = load(&a[432]);
+    let f4_1_t12 = load(&a[433]);
+    let f4_1_t13 = load(&a[434]);
+    let f4_1_t14 = load(&a[435]);
+    let f4_1_t15 = load(&a[436]);
+    let adot4_1_t1 = load(&a[446]);
+    let f4_2_t1 = load(&a[447]);
+    let f4_3_t1 = load(&a[451]);
+    let f4_4_t1 = load(&a[454]);
+    let f4_4_t3 = load(&a[456]);
+    let f4_4_t4 = load(&a[457]);
+    let f4_4_t5 = load(&a[458]);
+    let f4_4_t6 = load(&a[460]);
+    let f4_1_2 = f4_1_t14 - f4_1_t15;
+    let f4_1_0 = wd4_0 + f4_1_t11;
+    let adot4_1 = -(p4_1 * (e4_2 * f4_1_2 - (e4_t1 * f4_1_0 + adot4_1_t1)));
+    let f4_2_0 = f4_1_t9 - f4_1_t10;
+    let f4_2_2 = f4_1_t15 + f4_2_t1;
+    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
+    let adot4_2 = -(p4_2 * (e4_2 * f4_2_2 - (e4_t1 * f4_2_0 + e4_t2 * f4_2_1)));
+    let f4_3_0 = f4_1_t10 + f4_3_t1;
+    let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
+    let adot4_3 = -(p4_3 * (adot4_1_t1 - e4_t1 * f4_3_0 + e4_2 * f4_3_2));
+    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
+    let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t12 - f4_4_t6));
+    let f4_4_1 = wd4_0 + (f4_3_t1 + (f4_1_t9 + 2.0 * f4_1_t10));
+    let adot4_4 = -(p4_4 * (e4_2 * f4_4_2 - (e4_t1 * f4_4_0 + e4_t2 * f4_4_1)));
+    store(&a[444], f4_1_2);
+    store(&a[445], f4_1_0);
+    store(&a[448], f4_2_0);
+    store(&a[449], f4_2_2);
+    store(&a[450], f4_2_1);
+    store(&a[452], f4_3_0);
+    store(&a[453], f4_3_2);
+    store(&a[459], f4_4_2);
+    store(&a[461], f4_4_0);
+    store(&a[462], f4_4_1);
     store(&a[198], adot4_1);
     store(&a[199], adot4_2);
     store(&a[200], adot4_3);
-}
-/// Task 22 `f_4^4..5`: 40 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_4 = load(&a[75]);
-    let p4_5 = load(&a[76]);
-    let v4_2 = load(&a[381]);
-    let w4_t1 = load(&a[386]);
-    let w4_2 = load(&a[393]);
-    let wd4_0 = load(&a[398]);
-    let wd4_1 = load(&a[399]);
-    let wd4_2 = load(&a[402]);
-    let e4_t1 = load(&a[407]);
-    let e4_t2 = load(&a[408]);
-    let e4_2 = load(&a[409]);
-    let f4_1_t5 = load(&a[417]);
-    let f4_1_t6 = load(&a[418]);
-    let f4_1_t7 = load(&a[419]);
-    let f4_1_t10 = load(&a[422]);
-    let f4_1_t11 = load(&a[423]);
-    let f4_1_t12 = load(&a[424]);
-    let f4_2_t1 = load(&a[435]);
-    let f4_3_t1 = load(&a[439]);
-    let f4_4_t1 = load(&a[443]);
-    let f4_4_t2 = load(&a[444]);
-    let f4_4_t3 = load(&a[445]);
-    let f4_4_t4 = load(&a[446]);
-    let f4_4_t5 = load(&a[447]);
-    let f4_4_t6 = f4_4_t2 - f4_4_t5 - f4_4_t4;
-    let f4_4_0 = wd4_1 + 0.5 * (f4_4_t1 - f4_4_t3 - f4_1_t10);
-    let f4_4_1 = wd4_0 + 0.5 * (2.0 * f4_1_t6 - f4_1_t5 - f4_3_t1);
-    let adot4_4 = -(p4_4 * (0.5 * (e4_2 * f4_4_t6) - (e4_t1 * f4_4_0 + e4_t2 * f4_4_1)));
-    let f4_5_t1 = f4_4_t5 + 2.0 * (v4_2 * w4_2);
-    let f4_5_0 = wd4_2 - 0.5 * (f4_2_t1 + (f4_1_t11 + 2.0 * f4_1_t12));
-    let f4_5_2 = wd4_0 + 0.5 * (f4_1_t7 + (f4_3_t1 + v4_2 * w4_t1));
-    let adot4_5 = -(p4_5 * (e4_2 * f4_5_2 - (e4_t1 * f4_5_0 + 0.5 * (e4_t2 * f4_5_t1))));
-    store(&a[448], f4_4_t6);
-    store(&a[449], f4_4_0);
-    store(&a[450], f4_4_1);
-    store(&a[451], f4_5_t1);
-    store(&a[452], f4_5_0);
-    store(&a[453], f4_5_2);
     store(&a[201], adot4_4);
-    store(&a[202], adot4_5);
 }
-/// Task 23 `f_4^6..7`: 55 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 21 `f_4^8`: 31 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_8 = load(&a[79]);
+    let w4_t1 = load(&a[400]);
+    let w4_1 = load(&a[402]);
+    let wd4_0 = load(&a[410]);
+    let wd4_t5 = load(&a[412]);
+    let wd4_t6 = load(&a[413]);
+    let wd4_3 = load(&a[415]);
+    let wd4_5 = load(&a[418]);
+    let e4_t1 = load(&a[419]);
+    let e4_t2 = load(&a[420]);
+    let e4_2 = load(&a[421]);
+    let e4_3 = load(&a[422]);
+    let e4_4 = load(&a[423]);
+    let e4_5 = load(&a[424]);
+    let f4_1_t4 = load(&a[425]);
+    let f4_1_t6 = load(&a[427]);
+    let f4_1_t10 = load(&a[431]);
+    let f4_1_t14 = load(&a[435]);
+    let f4_1_t18 = load(&a[439]);
+    let f4_1_t21 = load(&a[442]);
+    let f4_2_t1 = load(&a[447]);
+    let f4_4_t2 = load(&a[455]);
+    let f4_5_t1 = load(&a[463]);
+    let f4_5_t2 = load(&a[464]);
+    let f4_6_t1 = load(&a[469]);
+    let f4_7_t1 = load(&a[473]);
+    let f4_7_t4 = load(&a[476]);
+    let f4_7_t6 = load(&a[480]);
+    let f4_8_t1 = load(&a[488]);
+    let f4_8_t2 = load(&a[491]);
+    let f4_8_1 = f4_7_t1 + f4_7_t4;
+    let f4_8_4 = f4_6_t1 + (-2.0 * f4_4_t2 - f4_5_t1);
+    let f4_8_0 = wd4_5 + (f4_1_t21 + f4_7_t6 - w4_1 * f4_1_t4);
+    let f4_8_2 = w4_t1 * f4_1_t6 - (f4_8_t1 + (f4_1_t18 + f4_8_t2)) - wd4_3;
+    let f4_8_3 = f4_2_t1 - f4_1_t14 + (wd4_t5 - wd4_t6);
+    let f4_8_5 = wd4_0 + (f4_1_t10 - f4_5_t2);
+    let adot4_8 = -(p4_8
+        * (e4_2 * f4_8_2 - (e4_t1 * f4_8_0 + e4_t2 * f4_8_1) + e4_3 * f4_8_3
+            + e4_4 * f4_8_4 + e4_5 * f4_8_5));
+    store(&a[489], f4_8_1);
+    store(&a[490], f4_8_4);
+    store(&a[492], f4_8_0);
+    store(&a[493], f4_8_2);
+    store(&a[494], f4_8_3);
+    store(&a[495], f4_8_5);
+    store(&a[205], adot4_8);
+}
+/// Task 22 `f_4^5..6`: 29 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_5 = load(&a[76]);
     let p4_6 = load(&a[77]);
-    let p4_7 = load(&a[78]);
-    let qddr4 = load(&a[237]);
-    let wd2_t6 = load(&a[258]);
-    let wd3_5 = load(&a[338]);
-    let v4_4 = load(&a[343]);
-    let v4_2 = load(&a[381]);
-    let w4_t1 = load(&a[386]);
-    let w4_1 = load(&a[390]);
-    let wd4_1 = load(&a[399]);
-    let wd4_2 = load(&a[402]);
-    let wd4_t7 = load(&a[404]);
-    let wd4_t8 = load(&a[405]);
-    let e4_t1 = load(&a[407]);
-    let e4_t2 = load(&a[408]);
-    let e4_2 = load(&a[409]);
-    let e4_3 = load(&a[410]);
-    let e4_4 = load(&a[411]);
-    let e4_5 = load(&a[412]);
-    let f4_1_t1 = load(&a[413]);
-    let f4_1_t2 = load(&a[414]);
-    let f4_1_t4 = load(&a[416]);
-    let f4_1_t8 = load(&a[420]);
-    let f4_1_t9 = load(&a[421]);
-    let f4_1_t11 = load(&a[423]);
-    let f4_1_t12 = load(&a[424]);
-    let f4_1_t17 = load(&a[429]);
-    let f4_2_t1 = load(&a[435]);
-    let f4_4_t2 = load(&a[444]);
-    let f4_4_t4 = load(&a[446]);
-    let f4_6_t1 = load(&a[454]);
-    let f4_6_t2 = load(&a[455]);
-    let f4_7_t1 = load(&a[459]);
-    let f4_7_t2 = load(&a[460]);
-    let f4_7_t3 = load(&a[461]);
-    let f4_7_t7 = load(&a[465]);
-    let f4_7_t8 = load(&a[466]);
-    let f4_7_t9 = load(&a[467]);
-    let f4_6_t3 = f4_6_t2 + (f4_6_t1 - 2.0 * f4_4_t2);
-    let f4_6_1 = wd4_2 + 0.5 * (f4_2_t1 - f4_1_t11);
-    let f4_6_2 = wd4_1 - f4_1_t8;
-    let adot4_6 = -(p4_6 * (e4_2 * f4_6_2 - (0.5 * (e4_t1 * f4_6_t3) + e4_t2 * f4_6_1)));
-    let f4_7_t4 = v4_2 * f4_1_t4
-        + (v4_4 * w4_1 + (v4_4 * w4_t1 + (f4_1_t1 * f4_1_t4 - f4_7_t1) - f4_7_t3));
-    let f4_7_t5 = f4_6_t1 - f4_4_t4 + (f4_4_t2 + f4_6_t2);
-    let f4_7_t10 = wd4_t7 - wd4_t8;
-    let f4_7_1 = f4_7_t10 + 0.5 * (w4_t1 * f4_1_t2 - f4_7_t7);
-    let f4_7_2 = 0.5 * (f4_7_t8 - f4_1_t17 - f4_7_t9 - f4_7_t2) - wd3_5;
-    let f4_7_4 = wd4_2 - f4_1_t12;
-    let f4_7_5 = qddr4 - wd2_t6 + f4_1_t9;
-    let adot4_7 = -(p4_7
-        * (e4_2 * f4_7_2 - (0.5 * (e4_t1 * f4_7_t4) + e4_t2 * f4_7_1)
-            + 0.5 * (e4_3 * f4_7_t5) + e4_4 * f4_7_4 + e4_5 * f4_7_5));
-    store(&a[456], f4_6_t3);
-    store(&a[457], f4_6_1);
-    store(&a[458], f4_6_2);
-    store(&a[462], f4_7_t4);
-    store(&a[463], f4_7_t5);
-    store(&a[468], f4_7_t10);
-    store(&a[469], f4_7_1);
-    store(&a[470], f4_7_2);
-    store(&a[471], f4_7_4);
-    store(&a[472], f4_7_5);
+    let wd4_0 = load(&a[410]);
+    let wd4_1 = load(&a[411]);
+    let wd4_2 = load(&a[414]);
+    let e4_t1 = load(&a[419]);
+    let e4_t2 = load(&a[420]);
+    let e4_2 = load(&a[421]);
+    let f4_1_t11 = load(&a[432]);
+    let f4_1_t12 = load(&a[433]);
+    let f4_1_t14 = load(&a[435]);
+    let f4_2_t1 = load(&a[447]);
+    let f4_3_t1 = load(&a[451]);
+    let f4_4_t1 = load(&a[454]);
+    let f4_4_t5 = load(&a[458]);
+    let f4_5_t1 = load(&a[463]);
+    let f4_5_t2 = load(&a[464]);
+    let f4_5_t3 = load(&a[466]);
+    let f4_6_t1 = load(&a[469]);
+    let f4_5_1 = 2.0 * f4_5_t1 - f4_4_t5;
+    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
+    let f4_5_2 = wd4_0 + (f4_1_t11 + (f4_5_t2 - f4_3_t1));
+    let adot4_5 = -(p4_5 * (e4_2 * f4_5_2 - (e4_t1 * f4_5_0 + e4_t2 * f4_5_1)));
+    let f4_6_0 = f4_6_t1 + (2.0 * f4_4_t1 - f4_5_t1);
+    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
+    let f4_6_2 = wd4_1 + 2.0 * f4_1_t12;
+    let adot4_6 = -(p4_6 * (e4_2 * f4_6_2 - (e4_t1 * f4_6_0 + e4_t2 * f4_6_1)));
+    store(&a[465], f4_5_1);
+    store(&a[467], f4_5_0);
+    store(&a[468], f4_5_2);
+    store(&a[470], f4_6_0);
+    store(&a[471], f4_6_1);
+    store(&a[472], f4_6_2);
+    store(&a[202], adot4_5);
     store(&a[203], adot4_6);
-    store(&a[204], adot4_7);
 }
-/// Task 24 `f_4^10`: 39 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 23 `f_4^10`: 20 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     let p4_10 = load(&a[81]);
-    let v3_5 = load(&a[330]);
-    let wd3_5 = load(&a[338]);
-    let v4_4 = load(&a[343]);
-    let v4_3 = load(&a[384]);
-    let w4_3 = load(&a[394]);
-    let w4_5 = load(&a[397]);
-    let wd4_3 = load(&a[403]);
-    let wd4_5 = load(&a[406]);
-    let e4_t1 = load(&a[407]);
-    let e4_t2 = load(&a[408]);
-    let e4_2 = load(&a[409]);
-    let e4_3 = load(&a[410]);
-    let e4_4 = load(&a[411]);
-    let e4_5 = load(&a[412]);
-    let f4_1_t2 = load(&a[414]);
-    let f4_1_t4 = load(&a[416]);
-    let f4_1_t14 = load(&a[426]);
-    let f4_1_t15 = load(&a[427]);
-    let f4_1_t19 = load(&a[431]);
-    let f4_7_t6 = load(&a[464]);
-    let f4_7_t8 = load(&a[466]);
-    let f4_7_t9 = load(&a[467]);
-    let f4_8_t1 = load(&a[473]);
-    let f4_8_t2 = load(&a[474]);
-    let f4_9_t3 = load(&a[483]);
-    let f4_10_t1 = v4_4 * w4_5 + v4_4 * f4_1_t4;
-    let f4_10_t2 = w4_5 * f4_1_t2 + v4_3 * w4_5;
-    let f4_10_t3 = v3_5 * w4_3 + v4_4 * w4_3;
-    let f4_10_3 = wd4_3
-        + 0.5 * (f4_9_t3 + (2.0 * f4_1_t15 - f4_1_t14) - f4_8_t1 - f4_8_t2);
-    let f4_10_4 = 0.5 * (f4_7_t8 - f4_7_t9) - wd3_5;
-    let f4_10_5 = wd4_5 + 0.5 * (f4_7_t6 + 2.0 * f4_1_t19);
+    let wd3_5 = load(&a[339]);
+    let w4_5 = load(&a[409]);
+    let wd4_3 = load(&a[415]);
+    let wd4_5 = load(&a[418]);
+    let e4_t1 = load(&a[419]);
+    let e4_3 = load(&a[422]);
+    let e4_4 = load(&a[423]);
+    let e4_5 = load(&a[424]);
+    let f4_1_t5 = load(&a[426]);
+    let f4_1_t8 = load(&a[429]);
+    let f4_1_t21 = load(&a[442]);
+    let f4_7_t6 = load(&a[480]);
+    let f4_7_t7 = load(&a[481]);
+    let f4_7_t8 = load(&a[482]);
+    let f4_8_t1 = load(&a[488]);
+    let f4_8_t2 = load(&a[491]);
+    let f4_9_t2 = load(&a[498]);
+    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t8;
+    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
+    let f4_10_4 = f4_7_t7 - f4_7_t8 - wd3_5;
+    let f4_10_5 = wd4_5 + (2.0 * f4_1_t21 + f4_7_t6);
     let adot4_10 = -(p4_10
-        * (-0.5 * (e4_t1 * f4_10_t1) - 0.5 * (e4_t2 * f4_10_t2) + 0.5 * (e4_2 * f4_10_t3)
-            + e4_3 * f4_10_3 + e4_4 * f4_10_4 + e4_5 * f4_10_5));
-    store(&a[488], f4_10_t1);
-    store(&a[489], f4_10_t2);
-    store(&a[490], f4_10_t3);
-    store(&a[491], f4_10_3);
-    store(&a[492], f4_10_4);
-    store(&a[493], f4_10_5);
+        * (e4_3 * f4_10_3 - e4_t1 * f4_10_0 + e4_4 * f4_10_4 + e4_5 * f4_10_5));
+    store(&a[503], f4_10_0);
+    store(&a[504], f4_10_3);
+    store(&a[505], f4_10_4);
+    store(&a[506], f4_10_5);
     store(&a[207], adot4_10);
+}
+/// Task 24 `f_4^9`: 32 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_9 = load(&a[80]);
+    let wd3_5 = load(&a[339]);
+    let w4_2 = load(&a[405]);
+    let wd4_0 = load(&a[410]);
+    let wd4_1 = load(&a[411]);
+    let wd4_3 = load(&a[415]);
+    let e4_t1 = load(&a[419]);
+    let e4_t2 = load(&a[420]);
+    let e4_2 = load(&a[421]);
+    let e4_3 = load(&a[422]);
+    let e4_4 = load(&a[423]);
+    let e4_5 = load(&a[424]);
+    let f4_1_t4 = load(&a[425]);
+    let f4_1_t5 = load(&a[426]);
+    let f4_1_t7 = load(&a[428]);
+    let f4_1_t9 = load(&a[430]);
+    let f4_1_t12 = load(&a[433]);
+    let f4_1_t16 = load(&a[437]);
+    let f4_1_t17 = load(&a[438]);
+    let f4_1_t19 = load(&a[440]);
+    let f4_1_t20 = load(&a[441]);
+    let f4_3_t1 = load(&a[451]);
+    let f4_4_t1 = load(&a[454]);
+    let f4_4_t3 = load(&a[456]);
+    let f4_4_t4 = load(&a[457]);
+    let f4_4_t5 = load(&a[458]);
+    let f4_7_t2 = load(&a[474]);
+    let f4_7_t3 = load(&a[475]);
+    let f4_7_t5 = load(&a[477]);
+    let f4_7_t8 = load(&a[482]);
+    let f4_8_t1 = load(&a[488]);
+    let f4_9_t2 = load(&a[498]);
+    let f4_9_t1 = f4_7_t2 + f4_7_t5;
+    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
+    let f4_9_0 = wd3_5
+        + (f4_1_t4 * f4_1_t7 + (f4_7_t8 - (f4_1_t19 + f4_1_t20) - f4_7_t3));
+    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 + f4_1_t17 + f4_9_t2) - w4_2 * f4_1_t5);
+    let f4_9_3 = wd4_1 + (f4_1_t12 - f4_4_t3);
+    let f4_9_4 = f4_3_t1 - f4_1_t9 - wd4_0;
+    let adot4_9 = -(p4_9
+        * (e4_3 * f4_9_3 - (e4_t1 * f4_9_0 + e4_t2 * f4_9_1 + e4_2 * f4_9_t1)
+            + e4_4 * f4_9_4 + e4_5 * f4_9_5));
+    store(&a[496], f4_9_t1);
+    store(&a[497], f4_9_5);
+    store(&a[499], f4_9_0);
+    store(&a[500], f4_9_1);
+    store(&a[501], f4_9_3);
+    store(&a[502], f4_9_4);
+    store(&a[206], adot4_9);
 }
 /// Task 25 `up_5.2`: 37 operations (estimate).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let qdr5 = load(&a[239]);
     let qddr5 = load(&a[240]);
-    let w3_5 = load(&a[333]);
-    let wd3_5 = load(&a[338]);
-    let v4_4 = load(&a[343]);
-    let v4_t1 = load(&a[377]);
-    let v4_t2 = load(&a[378]);
-    let w4_0 = load(&a[389]);
-    let w4_1 = load(&a[390]);
-    let w4_3 = load(&a[394]);
-    let wd4_0 = load(&a[398]);
-    let wd4_1 = load(&a[399]);
-    let wd4_2 = load(&a[402]);
-    let wd4_3 = load(&a[403]);
-    let f4_1_t2 = load(&a[414]);
-    let X5_01 = load(&a[494]);
-    let X5_00 = load(&a[495]);
-    let v5_1 = load(&a[496]);
-    let v5_2 = load(&a[500]);
-    let v5_3 = load(&a[501]);
-    let v5_5 = load(&a[504]);
-    let w5_1 = load(&a[505]);
-    let w5_0 = w4_0 * X5_00 + w4_1 * X5_01;
+    let w3_5 = load(&a[334]);
+    let wd3_5 = load(&a[339]);
+    let v4_t1 = load(&a[388]);
+    let v4_t2 = load(&a[391]);
+    let v4_t3 = load(&a[395]);
+    let v4_t4 = load(&a[396]);
+    let v4_4 = load(&a[398]);
+    let w4_0 = load(&a[401]);
+    let w4_1 = load(&a[402]);
+    let w4_3 = load(&a[406]);
+    let wd4_0 = load(&a[410]);
+    let wd4_1 = load(&a[411]);
+    let wd4_2 = load(&a[414]);
+    let wd4_3 = load(&a[415]);
+    let X5_01 = load(&a[507]);
+    let X5_00 = load(&a[508]);
+    let v5_1 = load(&a[509]);
+    let v5_2 = load(&a[512]);
+    let v5_3 = load(&a[513]);
+    let v5_5 = load(&a[514]);
+    let w5_1 = load(&a[515]);
+    let n1473 = load(&a[516]);
+    let w5_0 = n1473 + w4_1 * X5_01;
     let w5_t1 = w4_0 * X5_01;
     let w5_t2 = w4_1 * X5_00;
     let w5_2 = w5_t1 - w5_t2;
@@ -1294,7 +1271,7 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let wd5_t1 = wd4_0 - qdr5 * v4_t1;
     let wd5_t2 = wd4_1 + qdr5 * v4_t2;
     let wd5_t3 = wd4_3 + qdr5 * v4_4;
-    let wd5_t4 = qdr5 * f4_1_t2 - wd3_5;
+    let wd5_t4 = qdr5 * (v4_t3 - v4_t4) - wd3_5;
     let wd5_0 = X5_00 * wd5_t1 + X5_01 * wd5_t2;
     let wd5_t5 = X5_01 * wd5_t1;
     let wd5_t6 = X5_00 * wd5_t2;
@@ -1307,453 +1284,484 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let e5_2 = v5_2 - w5_2;
     let e5_3 = v5_3 - w5_3;
     let e5_5 = v5_5 - w5_5;
-    store(&a[506], w5_0);
-    store(&a[507], w5_t1);
-    store(&a[508], w5_t2);
-    store(&a[509], w5_2);
-    store(&a[510], w5_t3);
-    store(&a[511], w5_t4);
-    store(&a[512], w5_3);
-    store(&a[513], w5_5);
-    store(&a[514], wd5_1);
-    store(&a[515], wd5_0);
-    store(&a[516], wd5_t5);
-    store(&a[517], wd5_t6);
-    store(&a[518], wd5_2);
-    store(&a[519], wd5_3);
-    store(&a[520], wd5_t7);
-    store(&a[521], wd5_t8);
-    store(&a[522], wd5_5);
-    store(&a[524], e5_1);
-    store(&a[525], e5_2);
-    store(&a[526], e5_3);
-    store(&a[527], e5_5);
+    store(&a[517], w5_0);
+    store(&a[518], w5_t1);
+    store(&a[519], w5_t2);
+    store(&a[520], w5_2);
+    store(&a[521], w5_t3);
+    store(&a[522], w5_t4);
+    store(&a[523], w5_3);
+    store(&a[524], wd5_1);
+    store(&a[525], wd5_0);
+    store(&a[526], wd5_t5);
+    store(&a[527], wd5_t6);
+    store(&a[528], wd5_2);
+    store(&a[529], wd5_3);
+    store(&a[530], wd5_t7);
+    store(&a[531], wd5_t8);
+    store(&a[532], wd5_5);
+    store(&a[534], e5_1);
+    store(&a[535], e5_2);
+    store(&a[536], e5_3);
+    store(&a[537], e5_5);
 }
-/// Task 26 `fshared_5`: 47 operations (estimate).
+/// Task 26 `up_6.1`: 37 operations (estimate).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    let v4_5 = load(&a[385]);
-    let w4_5 = load(&a[397]);
-    let f4_1_t4 = load(&a[416]);
-    let v5_1 = load(&a[496]);
-    let v5_t1 = load(&a[497]);
-    let v5_t2 = load(&a[498]);
-    let v5_t3 = load(&a[499]);
-    let v5_2 = load(&a[500]);
-    let v5_3 = load(&a[501]);
-    let v5_t4 = load(&a[502]);
-    let v5_t5 = load(&a[503]);
-    let v5_5 = load(&a[504]);
-    let w5_1 = load(&a[505]);
-    let w5_0 = load(&a[506]);
-    let w5_t1 = load(&a[507]);
-    let w5_t2 = load(&a[508]);
-    let w5_2 = load(&a[509]);
-    let w5_t3 = load(&a[510]);
-    let w5_t4 = load(&a[511]);
-    let w5_3 = load(&a[512]);
-    let w5_5 = load(&a[513]);
-    let wd5_2 = load(&a[518]);
-    let e5_t1 = v5_t1 + w5_0;
-    let f5_1_t1 = v5_t2 - v5_t3;
-    let f5_1_t2 = v5_t5 - v5_t4;
-    let f5_1_t3 = w5_t2 - w5_t1;
-    let f5_1_t4 = w5_t4 - w5_t3;
-    let f5_1_t5 = v5_1 * f5_1_t3;
-    let f5_1_t6 = v5_2 * w5_1;
-    let f5_1_t7 = v5_t1 * w5_2;
-    let f5_1_t8 = v5_2 * w5_0;
-    let f5_1_t9 = f5_1_t7 + f5_1_t8;
-    let f5_1_t10 = v5_t1 * w5_1;
-    let f5_1_t11 = v5_1 * w5_0;
-    let f5_1_t12 = w4_5 * v5_2;
-    let f5_1_t13 = v4_5 * f5_1_t3;
-    let f5_1_t14 = v5_2 * f5_1_t4;
-    let f5_1_t15 = v5_3 * w5_2;
-    let f5_1_t16 = v5_5 * w5_0;
-    let f5_1_t17 = f4_1_t4 * v5_t1;
-    let f5_1_t18 = v5_1 * w5_3;
-    let f5_2_t1 = w5_1 * f5_1_t1;
-    let f5_3_t1 = v5_1 * w5_2;
-    let f5_4_t1 = w5_0 * f5_1_t1;
-    let f5_4_t2 = v5_1 * w5_1;
-    let f5_4_t3 = v5_t1 * f5_1_t3;
-    let f5_4_t4 = 2.0 * f5_4_t2;
-    let f5_4_t5 = 2.0 * (v5_t1 * w5_0);
-    let f5_5_0 = wd5_2 + f5_1_t11;
-    let f5_6_t1 = w5_2 * f5_1_t1;
-    let f5_6_t2 = v5_2 * f5_1_t3;
-    let f5_7_t1 = w5_5 * f5_1_t1;
-    let f5_7_t2 = w4_5 * v5_t1;
-    let f5_7_t3 = v5_2 * w5_5;
-    let f5_7_t4 = v5_1 * f5_1_t4;
-    let f5_7_t5 = w5_0 * f5_1_t2;
-    let f5_7_t6 = v5_2 * w5_3;
-    let f5_7_t9 = 2.0 * (v5_3 * w5_1);
-    let f5_7_t10 = 2.0 * (v4_5 * w5_0);
-    let f5_7_t11 = f5_1_t14 + 2.0 * f5_1_t15;
-    let f5_8_t3 = 2.0 * (v5_5 * w5_1);
-    let f5_8_t4 = f5_1_t12 + 2.0 * f5_1_t13 + f5_8_t3;
-    store(&a[523], e5_t1);
-    store(&a[528], f5_1_t1);
-    store(&a[529], f5_1_t2);
-    store(&a[530], f5_1_t3);
-    store(&a[531], f5_1_t4);
-    store(&a[532], f5_1_t5);
-    store(&a[533], f5_1_t6);
-    store(&a[534], f5_1_t7);
-    store(&a[535], f5_1_t8);
-    store(&a[536], f5_1_t9);
-    store(&a[537], f5_1_t10);
-    store(&a[538], f5_1_t11);
-    store(&a[539], f5_1_t12);
-    store(&a[540], f5_1_t13);
-    store(&a[541], f5_1_t14);
-    store(&a[542], f5_1_t15);
-    store(&a[543], f5_1_t16);
-    store(&a[544], f5_1_t17);
-    store(&a[545], f5_1_t18);
-    store(&a[549], f5_2_t1);
-    store(&a[553], f5_3_t1);
-    store(&a[557], f5_4_t1);
-    store(&a[558], f5_4_t2);
-    store(&a[559], f5_4_t3);
-    store(&a[560], f5_4_t4);
-    store(&a[561], f5_4_t5);
-    store(&a[566], f5_5_0);
-    store(&a[568], f5_6_t1);
-    store(&a[569], f5_6_t2);
-    store(&a[573], f5_7_t1);
-    store(&a[574], f5_7_t2);
-    store(&a[575], f5_7_t3);
-    store(&a[576], f5_7_t4);
-    store(&a[577], f5_7_t5);
-    store(&a[578], f5_7_t6);
-    store(&a[581], f5_7_t9);
-    store(&a[582], f5_7_t10);
-    store(&a[583], f5_7_t11);
-    store(&a[590], f5_8_t3);
-    store(&a[591], f5_8_t4);
+    let q6 = load(&a[5]);
+    let qd6 = load(&a[11]);
+    let q_d6 = load(&a[17]);
+    let qd_d6 = load(&a[23]);
+    let qdd_d6 = load(&a[29]);
+    let lambda6 = load(&a[35]);
+    let v4_5 = load(&a[399]);
+    let v5_1 = load(&a[509]);
+    let v5_t1 = load(&a[510]);
+    let v5_2 = load(&a[512]);
+    let v5_3 = load(&a[513]);
+    let w5_0 = load(&a[517]);
+    let w5_2 = load(&a[520]);
+    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
+    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_01 = sincos_q6.0;
+    let X6_00 = sincos_q6.1;
+    let v6_2 = qd6 + v5_2;
+    let v6_0 = v5_1 * X6_01 - v5_t1 * X6_00;
+    let v6_1 = v5_t1 * X6_01 + v5_1 * X6_00;
+    let v6_3 = v5_3 * X6_00 + v4_5 * X6_01;
+    let v6_4 = v4_5 * X6_00 - v5_3 * X6_01;
+    let w6_2 = qdr6 + w5_2;
+    let n1930 = w5_0 * X6_00;
+    store(&a[242], qdr6);
+    store(&a[243], qddr6);
+    store(&a[619], X6_01);
+    store(&a[620], X6_00);
+    store(&a[621], v6_2);
+    store(&a[622], v6_0);
+    store(&a[623], v6_1);
+    store(&a[624], v6_3);
+    store(&a[625], v6_4);
+    store(&a[626], w6_2);
+    store(&a[627], n1930);
 }
-/// Task 27 `f_5^1..3`: 41 operations (estimate).
+/// Task 27 `fshared_5.1`: 30 operations (estimate).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let w4_5 = load(&a[409]);
+    let f4_1_t6 = load(&a[427]);
+    let f4_1_t8 = load(&a[429]);
+    let v5_1 = load(&a[509]);
+    let v5_t1 = load(&a[510]);
+    let v5_0 = load(&a[511]);
+    let v5_2 = load(&a[512]);
+    let v5_3 = load(&a[513]);
+    let v5_5 = load(&a[514]);
+    let w5_1 = load(&a[515]);
+    let w5_0 = load(&a[517]);
+    let w5_t1 = load(&a[518]);
+    let w5_t2 = load(&a[519]);
+    let w5_2 = load(&a[520]);
+    let w5_t3 = load(&a[521]);
+    let w5_t4 = load(&a[522]);
+    let w5_3 = load(&a[523]);
+    let e5_1 = load(&a[534]);
+    let e5_2 = load(&a[535]);
+    let e5_t1 = v5_t1 + w5_0;
+    let f5_1_t1 = 0.5 * v5_0;
+    let f5_1_t2 = 0.5 * v5_1;
+    let f5_1_t3 = 0.5 * v5_2;
+    let f5_1_t4 = 0.5 * v5_3;
+    let f5_1_t5 = 0.5 * v5_5;
+    let f5_1_t6 = w5_t2 - w5_t1;
+    let f5_1_t7 = w5_t4 - w5_t3;
+    let f5_1_t8 = f5_1_t2 * f5_1_t6;
+    let f5_1_t9 = w5_1 * f5_1_t3;
+    let f5_1_t10 = w5_2 * f5_1_t1;
+    let f5_1_t11 = w5_0 * f5_1_t3;
+    let f5_1_t12 = w5_1 * f5_1_t1;
+    let f5_1_t13 = w5_0 * f5_1_t2;
+    let f5_1_t14 = w4_5 * f5_1_t3;
+    let f5_1_t15 = f4_1_t6 * f5_1_t6;
+    let n1552 = w5_1 * f5_1_t5;
+    let f5_1_t16 = f5_1_t3 * f5_1_t7;
+    let f5_1_t17 = w5_2 * f5_1_t4;
+    let n1559 = w5_0 * f5_1_t5;
+    let f5_1_t18 = f4_1_t8 * f5_1_t1;
+    let f5_1_t19 = f5_1_t18 + w5_3 * f5_1_t2;
+    let n1565 = w5_1 * f5_1_t4;
+    let n1568 = f4_1_t6 * w5_0;
+    let f5_1_1 = f5_1_t10 + f5_1_t11;
+    let f5_2_2 = f5_1_t12 + f5_1_t13;
+    let adot5_1_t1 = e5_1 * f5_1_1;
+    let adot5_1_t2 = e5_2 * f5_2_2;
+    let f5_3_t1 = w5_2 * f5_1_t2;
+    store(&a[533], e5_t1);
+    store(&a[538], f5_1_t1);
+    store(&a[539], f5_1_t2);
+    store(&a[540], f5_1_t3);
+    store(&a[541], f5_1_t4);
+    store(&a[542], f5_1_t5);
+    store(&a[543], f5_1_t6);
+    store(&a[544], f5_1_t7);
+    store(&a[545], f5_1_t8);
+    store(&a[546], f5_1_t9);
+    store(&a[547], f5_1_t10);
+    store(&a[548], f5_1_t11);
+    store(&a[549], f5_1_t12);
+    store(&a[550], f5_1_t13);
+    store(&a[551], f5_1_t14);
+    store(&a[552], f5_1_t15);
+    store(&a[553], n1552);
+    store(&a[554], f5_1_t16);
+    store(&a[555], f5_1_t17);
+    store(&a[556], n1559);
+    store(&a[557], f5_1_t18);
+    store(&a[558], f5_1_t19);
+    store(&a[559], n1565);
+    store(&a[560], n1568);
+    store(&a[561], f5_1_1);
+    store(&a[562], f5_2_2);
+    store(&a[564], adot5_1_t1);
+    store(&a[565], adot5_1_t2);
+    store(&a[568], f5_3_t1);
+}
+/// Task 28 `fshared_5.2`: 30 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let w4_5 = load(&a[409]);
+    let wd4_5 = load(&a[418]);
+    let f4_1_t8 = load(&a[429]);
+    let w5_1 = load(&a[515]);
+    let w5_0 = load(&a[517]);
+    let w5_2 = load(&a[520]);
+    let w5_3 = load(&a[523]);
+    let wd5_2 = load(&a[528]);
+    let f5_1_t1 = load(&a[538]);
+    let f5_1_t2 = load(&a[539]);
+    let f5_1_t3 = load(&a[540]);
+    let f5_1_t5 = load(&a[542]);
+    let f5_1_t6 = load(&a[543]);
+    let f5_1_t7 = load(&a[544]);
+    let f5_1_t9 = load(&a[546]);
+    let f5_1_t11 = load(&a[548]);
+    let f5_1_t12 = load(&a[549]);
+    let f5_1_t13 = load(&a[550]);
+    let f5_1_t15 = load(&a[552]);
+    let n1552 = load(&a[553]);
+    let f5_1_t16 = load(&a[554]);
+    let f5_1_t17 = load(&a[555]);
+    let n1559 = load(&a[556]);
+    let n1565 = load(&a[559]);
+    let n1568 = load(&a[560]);
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_t3 = f5_1_t1 * f5_1_t6;
+    let f5_4_t4 = 2.0 * f5_4_t1;
+    let f5_4_t5 = -2.0 * f5_4_t1;
+    let f5_4_t6 = 2.0 * f5_4_t2;
+    let f5_4_t7 = 2.0 * f5_1_t11;
+    let f5_4_t8 = 2.0 * f5_1_t9;
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_5_0 = wd5_2 + 2.0 * f5_1_t13;
+    let f5_6_t1 = f5_1_t3 * f5_1_t6;
+    let f5_6_t2 = 2.0 * f5_1_t12;
+    let f5_7_t1 = w4_5 * f5_1_t1;
+    let f5_7_t2 = f5_1_t2 * f5_1_t7;
+    let f5_7_t3 = w5_3 * f5_1_t3;
+    let f5_8_1 = w5_2 * f5_1_t5 + f5_1_t5 * f5_1_t6;
+    let f5_7_t4 = 2.0 * n1565;
+    let f5_7_t5 = 2.0 * n1568;
+    let f5_7_t6 = 2.0 * n1559;
+    let f5_7_2 = wd4_5 + (f5_7_t3 + (f5_1_t16 + 2.0 * f5_1_t17 - f5_7_t6));
+    let f5_8_t1 = f4_1_t8 * f5_1_t3;
+    let f5_8_t2 = 2.0 * f5_1_t15;
+    let f5_8_t3 = 2.0 * n1552;
+    store(&a[571], f5_4_t2);
+    store(&a[572], f5_4_t3);
+    store(&a[573], f5_4_t4);
+    store(&a[574], f5_4_t5);
+    store(&a[575], f5_4_t6);
+    store(&a[577], f5_4_t7);
+    store(&a[578], f5_4_t8);
+    store(&a[581], f5_5_t1);
+    store(&a[583], f5_5_0);
+    store(&a[585], f5_6_t1);
+    store(&a[587], f5_6_t2);
+    store(&a[590], f5_7_t1);
+    store(&a[591], f5_7_t2);
+    store(&a[592], f5_7_t3);
+    store(&a[593], f5_8_1);
+    store(&a[595], f5_7_t4);
+    store(&a[596], f5_7_t5);
+    store(&a[597], f5_7_t6);
+    store(&a[600], f5_7_2);
+    store(&a[602], f5_8_t1);
+    store(&a[604], f5_8_t2);
+    store(&a[605], f5_8_t3);
+}
+/// Task 29 `f_5^1..4`: 39 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[82]);
     let p5_2 = load(&a[83]);
     let p5_3 = load(&a[84]);
-    let wd5_1 = load(&a[514]);
-    let wd5_0 = load(&a[515]);
-    let wd5_2 = load(&a[518]);
-    let e5_t1 = load(&a[523]);
-    let e5_1 = load(&a[524]);
-    let e5_2 = load(&a[525]);
-    let f5_1_t5 = load(&a[532]);
-    let f5_1_t6 = load(&a[533]);
-    let f5_1_t7 = load(&a[534]);
-    let f5_1_t8 = load(&a[535]);
-    let f5_1_t9 = load(&a[536]);
-    let f5_1_t10 = load(&a[537]);
-    let f5_1_t11 = load(&a[538]);
-    let f5_2_t1 = load(&a[549]);
-    let f5_3_t1 = load(&a[553]);
-    let f5_1_t19 = f5_1_t8 - f5_1_t7;
-    let f5_1_t20 = f5_1_t10 - f5_1_t11;
-    let f5_1_0 = wd5_0 + 0.5 * (f5_1_t5 + f5_1_t6);
-    let adot5_1 = -(p5_1
-        * (0.5 * (e5_1 * f5_1_t19) - e5_t1 * f5_1_0 + 0.5 * (e5_2 * f5_1_t20)));
-    let f5_2_t2 = f5_1_t5 + f5_2_t1;
-    let f5_2_t3 = f5_1_t11 - f5_1_t10;
-    let f5_2_1 = wd5_1 - 0.5 * f5_1_t9;
-    let adot5_2 = -(p5_2
-        * (e5_1 * f5_2_1 - 0.5 * (e5_t1 * f5_2_t2) + 0.5 * (e5_2 * f5_2_t3)));
-    let f5_3_t2 = f5_1_t6 + f5_3_t1;
-    let f5_3_t3 = f5_1_t7 - f5_1_t8;
-    let f5_3_2 = wd5_2 + 0.5 * (f5_1_t10 + f5_1_t11);
-    let adot5_3 = -(p5_3
-        * (0.5 * (e5_1 * f5_3_t3) - 0.5 * (e5_t1 * f5_3_t2) + e5_2 * f5_3_2));
-    store(&a[546], f5_1_t19);
-    store(&a[547], f5_1_t20);
-    store(&a[548], f5_1_0);
-    store(&a[550], f5_2_t2);
-    store(&a[551], f5_2_t3);
-    store(&a[552], f5_2_1);
-    store(&a[554], f5_3_t2);
-    store(&a[555], f5_3_t3);
-    store(&a[556], f5_3_2);
+    let p5_4 = load(&a[85]);
+    let wd5_1 = load(&a[524]);
+    let wd5_0 = load(&a[525]);
+    let wd5_2 = load(&a[528]);
+    let e5_t1 = load(&a[533]);
+    let e5_1 = load(&a[534]);
+    let e5_2 = load(&a[535]);
+    let f5_1_t8 = load(&a[545]);
+    let f5_1_t9 = load(&a[546]);
+    let f5_1_t10 = load(&a[547]);
+    let f5_1_t11 = load(&a[548]);
+    let f5_1_t12 = load(&a[549]);
+    let f5_1_t13 = load(&a[550]);
+    let adot5_1_t1 = load(&a[564]);
+    let adot5_1_t2 = load(&a[565]);
+    let f5_3_t1 = load(&a[568]);
+    let f5_4_t3 = load(&a[572]);
+    let f5_4_t4 = load(&a[573]);
+    let f5_4_t6 = load(&a[575]);
+    let f5_4_t7 = load(&a[577]);
+    let f5_4_t8 = load(&a[578]);
+    let f5_1_0 = wd5_0 + (f5_1_t8 + f5_1_t9);
+    let adot5_1 = -(p5_1 * (adot5_1_t1 - e5_t1 * f5_1_0 - adot5_1_t2));
+    let f5_2_0 = f5_1_t8 - f5_1_t9;
+    let f5_2_1 = wd5_1 + (f5_1_t10 - f5_1_t11);
+    let adot5_2 = -(p5_2 * (adot5_1_t2 + (e5_1 * f5_2_1 - e5_t1 * f5_2_0)));
+    let f5_3_0 = f5_1_t9 + f5_3_t1;
+    let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
+    let adot5_3 = -(p5_3 * (e5_2 * f5_3_2 - (adot5_1_t1 + e5_t1 * f5_3_0)));
+    let f5_4_2 = f5_4_t6 - f5_4_t4;
+    let f5_4_0 = wd5_1 + (f5_4_t3 + (f5_1_t10 - f5_4_t7));
+    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 + f5_4_t8));
+    let adot5_4 = -(p5_4 * (e5_1 * f5_4_1 - e5_t1 * f5_4_0 + e5_2 * f5_4_2));
+    store(&a[563], f5_1_0);
+    store(&a[566], f5_2_0);
+    store(&a[567], f5_2_1);
+    store(&a[569], f5_3_0);
+    store(&a[570], f5_3_2);
+    store(&a[576], f5_4_2);
+    store(&a[579], f5_4_0);
+    store(&a[580], f5_4_1);
     store(&a[208], adot5_1);
     store(&a[209], adot5_2);
     store(&a[210], adot5_3);
+    store(&a[211], adot5_4);
 }
-/// Task 28 `f_5^8`: 38 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 30 `f_5^8`: 28 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let p5_8 = load(&a[89]);
-    let e4_5 = load(&a[412]);
-    let f4_1_t4 = load(&a[416]);
-    let v5_5 = load(&a[504]);
-    let w5_2 = load(&a[509]);
-    let wd5_0 = load(&a[515]);
-    let wd5_t5 = load(&a[516]);
-    let wd5_t6 = load(&a[517]);
-    let wd5_3 = load(&a[519]);
-    let wd5_5 = load(&a[522]);
-    let e5_t1 = load(&a[523]);
-    let e5_1 = load(&a[524]);
-    let e5_2 = load(&a[525]);
-    let e5_3 = load(&a[526]);
-    let e5_5 = load(&a[527]);
-    let f5_1_t1 = load(&a[528]);
-    let f5_1_t3 = load(&a[530]);
-    let f5_1_t6 = load(&a[533]);
-    let f5_1_t10 = load(&a[537]);
-    let f5_1_t17 = load(&a[544]);
-    let f5_1_t18 = load(&a[545]);
-    let f5_2_t1 = load(&a[549]);
-    let f5_4_t5 = load(&a[561]);
-    let f5_6_t1 = load(&a[568]);
-    let f5_6_t2 = load(&a[569]);
-    let f5_7_t1 = load(&a[573]);
-    let f5_7_t2 = load(&a[574]);
-    let f5_7_t3 = load(&a[575]);
-    let f5_7_t4 = load(&a[576]);
-    let f5_7_t9 = load(&a[581]);
-    let f5_7_t10 = load(&a[582]);
-    let f5_8_t4 = load(&a[591]);
-    let f5_8_t1 = v5_5 * w5_2 + (v5_5 * f5_1_t3 + (f5_7_t1 + f5_7_t3));
-    let f5_8_t2 = f5_6_t2 + (f5_4_t5 + f5_6_t1);
-    let f5_8_0 = wd5_5
-        + 0.5 * (f5_7_t4 + (f5_7_t10 + (f5_1_t18 - f5_1_t17 - f5_7_t9) - f5_7_t2));
-    let f5_8_2 = 0.5 * (f4_1_t4 * f5_1_t1 - f5_8_t4) - wd5_3;
-    let f5_8_3 = wd5_t6 - wd5_t5 - f5_1_t10;
-    let f5_8_5 = wd5_0 + 0.5 * (f5_1_t6 - f5_2_t1);
+    let e4_5 = load(&a[424]);
+    let wd5_0 = load(&a[525]);
+    let wd5_t5 = load(&a[526]);
+    let wd5_t6 = load(&a[527]);
+    let wd5_3 = load(&a[529]);
+    let wd5_5 = load(&a[532]);
+    let e5_t1 = load(&a[533]);
+    let e5_1 = load(&a[534]);
+    let e5_2 = load(&a[535]);
+    let e5_3 = load(&a[536]);
+    let e5_5 = load(&a[537]);
+    let f5_1_t14 = load(&a[551]);
+    let f5_1_t19 = load(&a[558]);
+    let f5_4_t2 = load(&a[571]);
+    let f5_4_t8 = load(&a[578]);
+    let f5_5_t1 = load(&a[581]);
+    let f5_6_t1 = load(&a[585]);
+    let f5_6_t2 = load(&a[587]);
+    let f5_7_t1 = load(&a[590]);
+    let f5_7_t2 = load(&a[591]);
+    let f5_8_1 = load(&a[593]);
+    let f5_7_t4 = load(&a[595]);
+    let f5_7_t5 = load(&a[596]);
+    let f5_8_t1 = load(&a[602]);
+    let f5_8_t2 = load(&a[604]);
+    let f5_8_t3 = load(&a[605]);
+    let f5_8_4 = f5_6_t1 + (-2.0 * f5_4_t2 - f5_5_t1);
+    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + (f5_1_t19 - f5_7_t4))));
+    let f5_8_t4 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_8_t2 + f5_8_t3));
+    let f5_8_3 = f5_6_t2 + (wd5_t6 - wd5_t5);
+    let f5_8_5 = wd5_0 + f5_4_t8;
     let adot5_8 = -(p5_8
-        * (0.5 * (e5_1 * f5_8_t1) - e5_t1 * f5_8_0 + e5_2 * f5_8_2 + e5_3 * f5_8_3
-            + 0.5 * (e4_5 * f5_8_t2) + e5_5 * f5_8_5));
-    store(&a[588], f5_8_t1);
-    store(&a[589], f5_8_t2);
-    store(&a[592], f5_8_0);
-    store(&a[593], f5_8_2);
-    store(&a[594], f5_8_3);
-    store(&a[595], f5_8_5);
+        * (e5_1 * f5_8_1 - e5_t1 * f5_8_0 - e5_2 * f5_8_t4 + e5_3 * f5_8_3
+            + e4_5 * f5_8_4 + e5_5 * f5_8_5));
+    store(&a[603], f5_8_4);
+    store(&a[606], f5_8_0);
+    store(&a[607], f5_8_t4);
+    store(&a[608], f5_8_3);
+    store(&a[609], f5_8_5);
     store(&a[215], adot5_8);
 }
-/// Task 29 `f_5^4..5`: 33 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_4 = load(&a[85]);
+/// Task 31 `f_5^5..7`: 45 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let p5_5 = load(&a[86]);
-    let v5_2 = load(&a[500]);
-    let w5_2 = load(&a[509]);
-    let wd5_1 = load(&a[514]);
-    let wd5_0 = load(&a[515]);
-    let e5_t1 = load(&a[523]);
-    let e5_1 = load(&a[524]);
-    let e5_2 = load(&a[525]);
-    let f5_1_t5 = load(&a[532]);
-    let f5_1_t6 = load(&a[533]);
-    let f5_1_t9 = load(&a[536]);
-    let f5_3_t1 = load(&a[553]);
-    let f5_4_t1 = load(&a[557]);
-    let f5_4_t2 = load(&a[558]);
-    let f5_4_t3 = load(&a[559]);
-    let f5_4_t5 = load(&a[561]);
-    let f5_5_0 = load(&a[566]);
-    let f5_4_t6 = -2.0 * f5_4_t2 - f5_4_t5;
-    let f5_4_0 = wd5_1 + 0.5 * (f5_4_t1 - f5_4_t3 - f5_1_t9);
-    let f5_4_1 = wd5_0 + 0.5 * (f5_3_t1 + (f5_1_t5 + 2.0 * f5_1_t6));
-    let adot5_4 = -(p5_4 * (e5_1 * f5_4_1 - e5_t1 * f5_4_0 + 0.5 * (e5_2 * f5_4_t6)));
-    let f5_5_t1 = f5_4_t5 + 2.0 * (v5_2 * w5_2);
-    let f5_5_2 = wd5_0 + 0.5 * (f5_1_t5 - f5_3_t1);
-    let adot5_5 = -(p5_5 * (0.5 * (e5_1 * f5_5_t1) - e5_t1 * f5_5_0 + e5_2 * f5_5_2));
-    store(&a[562], f5_4_t6);
-    store(&a[563], f5_4_0);
-    store(&a[564], f5_4_1);
-    store(&a[565], f5_5_t1);
-    store(&a[567], f5_5_2);
-    store(&a[211], adot5_4);
-    store(&a[212], adot5_5);
-}
-/// Task 30 `f_5^6..7`: 48 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let p5_6 = load(&a[87]);
     let p5_7 = load(&a[88]);
-    let wd4_5 = load(&a[406]);
-    let e4_5 = load(&a[412]);
-    let w5_2 = load(&a[509]);
-    let wd5_1 = load(&a[514]);
-    let wd5_2 = load(&a[518]);
-    let wd5_t7 = load(&a[520]);
-    let wd5_t8 = load(&a[521]);
-    let e5_t1 = load(&a[523]);
-    let e5_1 = load(&a[524]);
-    let e5_2 = load(&a[525]);
-    let e5_3 = load(&a[526]);
-    let e5_5 = load(&a[527]);
-    let f5_1_t2 = load(&a[529]);
-    let f5_1_t3 = load(&a[530]);
-    let f5_1_t7 = load(&a[534]);
-    let f5_1_t8 = load(&a[535]);
-    let f5_1_t10 = load(&a[537]);
-    let f5_1_t16 = load(&a[543]);
-    let f5_1_t17 = load(&a[544]);
-    let f5_1_t18 = load(&a[545]);
-    let f5_4_t4 = load(&a[560]);
-    let f5_5_0 = load(&a[566]);
-    let f5_6_t1 = load(&a[568]);
-    let f5_6_t2 = load(&a[569]);
-    let f5_7_t1 = load(&a[573]);
-    let f5_7_t2 = load(&a[574]);
-    let f5_7_t3 = load(&a[575]);
-    let f5_7_t4 = load(&a[576]);
-    let f5_7_t5 = load(&a[577]);
-    let f5_7_t6 = load(&a[578]);
-    let f5_7_t9 = load(&a[581]);
-    let f5_7_t10 = load(&a[582]);
-    let f5_7_t11 = load(&a[583]);
-    let f5_6_t3 = f5_6_t2 + (f5_4_t4 + f5_6_t1);
-    let f5_6_1 = wd5_2 + f5_1_t10;
-    let f5_6_2 = wd5_1 - f5_1_t7;
-    let adot5_6 = -(p5_6 * (e5_1 * f5_6_1 - 0.5 * (e5_t1 * f5_6_t3) + e5_2 * f5_6_2));
-    let f5_7_t7 = f5_1_t2 * f5_1_t3 + (w5_2 * f5_1_t2 - f5_7_t1) - f5_7_t3;
-    let f5_7_t8 = f5_6_t2 + (f5_6_t1 - f5_4_t4);
-    let f5_7_t12 = wd5_t8 - wd5_t7;
-    let f5_7_1 = f5_7_t12
-        + 0.5 * (f5_7_t2 + (f5_1_t17 - f5_1_t18 + f5_7_t9 - f5_7_t10) - f5_7_t4);
-    let f5_7_2 = wd4_5 + 0.5 * (f5_7_t6 + (f5_7_t5 + (f5_7_t11 - f5_1_t16)));
-    let f5_7_5 = f5_1_t8 - wd5_1;
+    let e4_5 = load(&a[424]);
+    let wd5_1 = load(&a[524]);
+    let wd5_0 = load(&a[525]);
+    let wd5_2 = load(&a[528]);
+    let wd5_t7 = load(&a[530]);
+    let wd5_t8 = load(&a[531]);
+    let e5_t1 = load(&a[533]);
+    let e5_1 = load(&a[534]);
+    let e5_2 = load(&a[535]);
+    let e5_3 = load(&a[536]);
+    let e5_5 = load(&a[537]);
+    let f5_1_t8 = load(&a[545]);
+    let f5_1_t10 = load(&a[547]);
+    let f5_1_t19 = load(&a[558]);
+    let f5_3_t1 = load(&a[568]);
+    let f5_4_t4 = load(&a[573]);
+    let f5_4_t5 = load(&a[574]);
+    let f5_4_t6 = load(&a[575]);
+    let f5_4_t7 = load(&a[577]);
+    let f5_5_t1 = load(&a[581]);
+    let f5_5_0 = load(&a[583]);
+    let f5_6_t1 = load(&a[585]);
+    let f5_6_t2 = load(&a[587]);
+    let f5_7_t1 = load(&a[590]);
+    let f5_7_t2 = load(&a[591]);
+    let f5_8_1 = load(&a[593]);
+    let f5_7_t4 = load(&a[595]);
+    let f5_7_t5 = load(&a[596]);
+    let f5_7_2 = load(&a[600]);
+    let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t6;
+    let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
+    let adot5_5 = -(p5_5 * (e5_1 * f5_5_1 - e5_t1 * f5_5_0 + e5_2 * f5_5_2));
+    let f5_6_0 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
+    let f5_6_1 = wd5_2 - f5_6_t2;
+    let f5_6_2 = wd5_1 + 2.0 * f5_1_t10;
+    let adot5_6 = -(p5_6 * (e5_1 * f5_6_1 - e5_t1 * f5_6_0 + e5_2 * f5_6_2));
+    let f5_7_3 = f5_6_t1 + (f5_4_t5 - f5_5_t1);
+    let f5_7_t7 = wd5_t8 - wd5_t7;
+    let f5_7_1 = f5_7_t4 - f5_1_t19 - f5_7_t5 - f5_7_t1 - f5_7_t2 + f5_7_t7;
+    let f5_7_5 = f5_4_t7 - wd5_1;
     let adot5_7 = -(p5_7
-        * (e5_1 * f5_7_1 - 0.5 * (e5_t1 * f5_7_t7) + e5_2 * f5_7_2
-            + 0.5 * (e5_3 * f5_7_t8) + e4_5 * f5_5_0 + e5_5 * f5_7_5));
-    store(&a[570], f5_6_t3);
-    store(&a[571], f5_6_1);
-    store(&a[572], f5_6_2);
-    store(&a[579], f5_7_t7);
-    store(&a[580], f5_7_t8);
-    store(&a[584], f5_7_t12);
-    store(&a[585], f5_7_1);
-    store(&a[586], f5_7_2);
-    store(&a[587], f5_7_5);
+        * (e5_t1 * f5_8_1 + e5_1 * f5_7_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e4_5 * f5_5_0
+            + e5_5 * f5_7_5));
+    store(&a[582], f5_5_1);
+    store(&a[584], f5_5_2);
+    store(&a[586], f5_6_0);
+    store(&a[588], f5_6_1);
+    store(&a[589], f5_6_2);
+    store(&a[594], f5_7_3);
+    store(&a[598], f5_7_t7);
+    store(&a[599], f5_7_1);
+    store(&a[601], f5_7_5);
+    store(&a[212], adot5_5);
     store(&a[213], adot5_6);
     store(&a[214], adot5_7);
 }
-/// Task 31 `f_5^9`: 37 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 32 `f_5^9`: 28 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let p5_9 = load(&a[90]);
-    let v4_5 = load(&a[385]);
-    let e4_5 = load(&a[412]);
-    let f4_1_t4 = load(&a[416]);
-    let f4_7_t10 = load(&a[468]);
-    let v5_2 = load(&a[500]);
-    let v5_3 = load(&a[501]);
-    let w5_2 = load(&a[509]);
-    let w5_3 = load(&a[512]);
-    let wd5_1 = load(&a[514]);
-    let wd5_0 = load(&a[515]);
-    let wd5_3 = load(&a[519]);
-    let e5_t1 = load(&a[523]);
-    let e5_1 = load(&a[524]);
-    let e5_3 = load(&a[526]);
-    let e5_5 = load(&a[527]);
-    let f5_1_t1 = load(&a[528]);
-    let f5_1_t3 = load(&a[530]);
-    let f5_1_t5 = load(&a[532]);
-    let f5_1_t9 = load(&a[536]);
-    let f5_1_t12 = load(&a[539]);
-    let f5_1_t13 = load(&a[540]);
-    let f5_1_t14 = load(&a[541]);
-    let f5_1_t15 = load(&a[542]);
-    let f5_1_t16 = load(&a[543]);
-    let f5_3_t1 = load(&a[553]);
-    let f5_4_t1 = load(&a[557]);
-    let f5_4_t3 = load(&a[559]);
-    let f5_4_t4 = load(&a[560]);
-    let f5_4_t5 = load(&a[561]);
-    let f5_7_t5 = load(&a[577]);
-    let f5_8_t3 = load(&a[590]);
-    let f5_9_t1 = f5_4_t5 - f5_4_t4;
-    let f5_9_0 = f4_7_t10
-        + 0.5
-            * (v5_3 * f5_1_t3
-                + (w5_3 * f5_1_t1 + (f5_1_t16 - (f5_1_t14 + f5_1_t15) - f5_7_t5)));
-    let f5_9_1 = wd5_3
-        + 0.5 * (f4_1_t4 * v5_2 + (f5_8_t3 + (f5_1_t12 + f5_1_t13)) - v4_5 * w5_2);
-    let f5_9_3 = wd5_1 + 0.5 * (f5_4_t3 - f5_4_t1 - f5_1_t9);
-    let f5_9_4 = 0.5 * (f5_3_t1 - f5_1_t5) - wd5_0;
+    let e4_5 = load(&a[424]);
+    let f4_1_t6 = load(&a[427]);
+    let f4_7_t9 = load(&a[483]);
+    let w5_2 = load(&a[520]);
+    let wd5_1 = load(&a[524]);
+    let wd5_0 = load(&a[525]);
+    let wd5_3 = load(&a[529]);
+    let e5_t1 = load(&a[533]);
+    let e5_1 = load(&a[534]);
+    let e5_3 = load(&a[536]);
+    let e5_5 = load(&a[537]);
+    let f5_1_t4 = load(&a[541]);
+    let f5_1_t6 = load(&a[543]);
+    let f5_1_t8 = load(&a[545]);
+    let f5_1_t10 = load(&a[547]);
+    let f5_1_t14 = load(&a[551]);
+    let f5_1_t15 = load(&a[552]);
+    let f5_1_t16 = load(&a[554]);
+    let f5_1_t17 = load(&a[555]);
+    let f5_3_t1 = load(&a[568]);
+    let f5_4_t3 = load(&a[572]);
+    let f5_4_t5 = load(&a[574]);
+    let f5_4_t6 = load(&a[575]);
+    let f5_7_t3 = load(&a[592]);
+    let f5_7_t6 = load(&a[597]);
+    let f5_8_t1 = load(&a[602]);
+    let f5_8_t3 = load(&a[605]);
+    let f5_9_5 = f5_4_t5 - f5_4_t6;
+    let f5_9_0 = f4_7_t9
+        + (f5_1_t4 * f5_1_t6 + (f5_7_t6 - (f5_1_t16 + f5_1_t17) - f5_7_t3));
+    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_8_t3 + (f5_1_t14 + f5_1_t15)) - f4_1_t6 * w5_2);
+    let f5_9_3 = wd5_1 + (f5_1_t10 - f5_4_t3);
+    let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
     let adot5_9 = -(p5_9
         * (e5_1 * f5_9_1 - e5_t1 * f5_9_0 + e5_3 * f5_9_3 + e4_5 * f5_9_4
-            + 0.5 * (e5_5 * f5_9_t1)));
-    store(&a[596], f5_9_t1);
-    store(&a[597], f5_9_0);
-    store(&a[598], f5_9_1);
-    store(&a[599], f5_9_3);
-    store(&a[600], f5_9_4);
+            + e5_5 * f5_9_5));
+    store(&a[610], f5_9_5);
+    store(&a[611], f5_9_0);
+    store(&a[612], f5_9_1);
+    store(&a[613], f5_9_3);
+    store(&a[614], f5_9_4);
     store(&a[216], adot5_9);
 }
-/// Task 32 `f_5^10`: 39 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 33 `f_5^10`: 23 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let p5_10 = load(&a[91]);
-    let w4_5 = load(&a[397]);
-    let wd4_5 = load(&a[406]);
-    let e4_5 = load(&a[412]);
-    let f4_1_t4 = load(&a[416]);
-    let v5_3 = load(&a[501]);
-    let v5_5 = load(&a[504]);
-    let w5_3 = load(&a[512]);
-    let wd5_3 = load(&a[519]);
-    let wd5_5 = load(&a[522]);
-    let e5_t1 = load(&a[523]);
-    let e5_1 = load(&a[524]);
-    let e5_2 = load(&a[525]);
-    let e5_3 = load(&a[526]);
-    let e5_5 = load(&a[527]);
-    let f5_1_t1 = load(&a[528]);
-    let f5_1_t2 = load(&a[529]);
-    let f5_1_t4 = load(&a[531]);
-    let f5_1_t16 = load(&a[543]);
-    let f5_1_t17 = load(&a[544]);
-    let f5_7_t2 = load(&a[574]);
-    let f5_7_t6 = load(&a[578]);
-    let f5_7_t9 = load(&a[581]);
-    let f5_7_t10 = load(&a[582]);
-    let f5_7_t11 = load(&a[583]);
-    let f5_8_t4 = load(&a[591]);
-    let f5_10_t1 = w4_5 * f5_1_t2 + w4_5 * v5_5;
-    let f5_10_t2 = v5_5 * w5_3 + v5_5 * f5_1_t4;
-    let f5_10_t3 = w4_5 * v5_3 + f4_1_t4 * v5_3;
-    let f5_10_3 = wd5_3 + 0.5 * (f5_8_t4 + w4_5 * f5_1_t1);
-    let f5_10_4 = wd4_5 + 0.5 * (f5_7_t6 + (f5_7_t11 - 2.0 * f5_1_t16));
-    let f5_10_5 = wd5_5 + 0.5 * (f5_7_t10 - (f5_1_t17 + f5_7_t9) - f5_7_t2);
+    let w4_5 = load(&a[409]);
+    let e4_5 = load(&a[424]);
+    let f4_1_t8 = load(&a[429]);
+    let w5_3 = load(&a[523]);
+    let wd5_3 = load(&a[529]);
+    let wd5_5 = load(&a[532]);
+    let e5_1 = load(&a[534]);
+    let e5_2 = load(&a[535]);
+    let e5_3 = load(&a[536]);
+    let e5_5 = load(&a[537]);
+    let f5_1_t4 = load(&a[541]);
+    let f5_1_t5 = load(&a[542]);
+    let f5_1_t7 = load(&a[544]);
+    let f5_1_t18 = load(&a[557]);
+    let f5_7_t1 = load(&a[590]);
+    let f5_7_t4 = load(&a[595]);
+    let f5_7_t5 = load(&a[596]);
+    let f5_7_2 = load(&a[600]);
+    let f5_8_t2 = load(&a[604]);
+    let f5_8_t3 = load(&a[605]);
+    let f5_10_1 = w5_3 * f5_1_t5 + f5_1_t5 * f5_1_t7;
+    let f5_10_2 = w4_5 * f5_1_t4 + f4_1_t8 * f5_1_t4;
+    let f5_10_3 = wd5_3 + (f5_8_t2 + f5_8_t3);
+    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_7_t5 + (f5_1_t18 - f5_7_t4)));
     let adot5_10 = -(p5_10
-        * (0.5 * (e5_1 * f5_10_t2) - 0.5 * (e5_t1 * f5_10_t1) + 0.5 * (e5_2 * f5_10_t3)
-            + e5_3 * f5_10_3 + e4_5 * f5_10_4 + e5_5 * f5_10_5));
-    store(&a[601], f5_10_t1);
-    store(&a[602], f5_10_t2);
-    store(&a[603], f5_10_t3);
-    store(&a[604], f5_10_3);
-    store(&a[605], f5_10_4);
-    store(&a[606], f5_10_5);
+        * (e5_1 * f5_10_1 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e4_5 * f5_7_2
+            + e5_5 * f5_10_5));
+    store(&a[615], f5_10_1);
+    store(&a[616], f5_10_2);
+    store(&a[617], f5_10_3);
+    store(&a[618], f5_10_5);
     store(&a[217], adot5_10);
 }
-/// Task 33 `up_6.2`: 26 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 34 `up_6.2`: 37 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let qdr6 = load(&a[242]);
-    let v4_5 = load(&a[385]);
-    let w4_5 = load(&a[397]);
-    let v5_1 = load(&a[496]);
-    let v5_t1 = load(&a[497]);
-    let v5_3 = load(&a[501]);
-    let w5_1 = load(&a[505]);
-    let w5_0 = load(&a[506]);
-    let w5_2 = load(&a[509]);
-    let w5_3 = load(&a[512]);
-    let X6_01 = load(&a[607]);
-    let X6_00 = load(&a[608]);
-    let v6_t1 = v5_t1 * X6_00;
-    let v6_t2 = v5_1 * X6_01;
-    let v6_0 = v6_t2 - v6_t1;
-    let v6_1 = v5_t1 * X6_01 + v5_1 * X6_00;
-    let v6_3 = v5_3 * X6_00 + v4_5 * X6_01;
-    let v6_t3 = v5_3 * X6_01;
-    let v6_t4 = v4_5 * X6_00;
-    let v6_4 = v6_t4 - v6_t3;
-    let w6_2 = qdr6 + w5_2;
-    let w6_0 = w5_0 * X6_00 + w5_1 * X6_01;
+    let qddr6 = load(&a[243]);
+    let v4_5 = load(&a[399]);
+    let w4_5 = load(&a[409]);
+    let wd4_5 = load(&a[418]);
+    let v5_1 = load(&a[509]);
+    let v5_t1 = load(&a[510]);
+    let v5_3 = load(&a[513]);
+    let w5_1 = load(&a[515]);
+    let w5_0 = load(&a[517]);
+    let w5_3 = load(&a[523]);
+    let wd5_1 = load(&a[524]);
+    let wd5_0 = load(&a[525]);
+    let wd5_2 = load(&a[528]);
+    let wd5_3 = load(&a[529]);
+    let X6_01 = load(&a[619]);
+    let X6_00 = load(&a[620]);
+    let v6_2 = load(&a[621]);
+    let v6_0 = load(&a[622]);
+    let v6_1 = load(&a[623]);
+    let v6_3 = load(&a[624]);
+    let v6_4 = load(&a[625]);
+    let w6_2 = load(&a[626]);
+    let n1930 = load(&a[627]);
+    let w6_0 = n1930 + w5_1 * X6_01;
     let w6_t1 = w5_0 * X6_01;
     let w6_t2 = w5_1 * X6_00;
     let w6_1 = w6_t2 - w6_t1;
@@ -1761,53 +1769,8 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let w6_t3 = w5_3 * X6_01;
     let w6_t4 = w4_5 * X6_00;
     let w6_4 = w6_t4 - w6_t3;
-    let n2075 = qdr6 * v5_1;
-    store(&a[610], v6_t1);
-    store(&a[611], v6_t2);
-    store(&a[612], v6_0);
-    store(&a[613], v6_1);
-    store(&a[614], v6_3);
-    store(&a[615], v6_t3);
-    store(&a[616], v6_t4);
-    store(&a[617], v6_4);
-    store(&a[618], w6_2);
-    store(&a[619], w6_0);
-    store(&a[620], w6_t1);
-    store(&a[621], w6_t2);
-    store(&a[622], w6_1);
-    store(&a[623], w6_3);
-    store(&a[624], w6_t3);
-    store(&a[625], w6_t4);
-    store(&a[626], w6_4);
-    store(&a[627], n2075);
-}
-/// Task 34 `up_6.3`: 25 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr6 = load(&a[242]);
-    let qddr6 = load(&a[243]);
-    let v4_5 = load(&a[385]);
-    let wd4_5 = load(&a[406]);
-    let v5_t1 = load(&a[497]);
-    let v5_3 = load(&a[501]);
-    let wd5_1 = load(&a[514]);
-    let wd5_0 = load(&a[515]);
-    let wd5_2 = load(&a[518]);
-    let wd5_3 = load(&a[519]);
-    let X6_01 = load(&a[607]);
-    let X6_00 = load(&a[608]);
-    let v6_2 = load(&a[609]);
-    let v6_0 = load(&a[612]);
-    let v6_1 = load(&a[613]);
-    let v6_3 = load(&a[614]);
-    let v6_4 = load(&a[617]);
-    let w6_2 = load(&a[618]);
-    let w6_0 = load(&a[619]);
-    let w6_1 = load(&a[622]);
-    let w6_3 = load(&a[623]);
-    let w6_4 = load(&a[626]);
-    let n2075 = load(&a[627]);
     let wd6_2 = qddr6 + wd5_2;
-    let wd6_t1 = wd5_0 + n2075;
+    let wd6_t1 = wd5_0 + qdr6 * v5_1;
     let wd6_t2 = wd5_1 + qdr6 * v5_t1;
     let wd6_t3 = wd5_3 + qdr6 * v4_5;
     let wd6_t4 = wd4_5 - qdr6 * v5_3;
@@ -1824,1072 +1787,913 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let e6_2 = v6_2 - w6_2;
     let e6_3 = v6_3 - w6_3;
     let e6_4 = v6_4 - w6_4;
-    store(&a[628], wd6_2);
-    store(&a[629], wd6_0);
-    store(&a[630], wd6_t5);
-    store(&a[631], wd6_t6);
-    store(&a[632], wd6_1);
-    store(&a[633], wd6_3);
-    store(&a[634], wd6_t7);
-    store(&a[635], wd6_t8);
-    store(&a[636], wd6_4);
-    store(&a[637], e6_0);
-    store(&a[638], e6_1);
-    store(&a[639], e6_2);
-    store(&a[640], e6_3);
-    store(&a[641], e6_4);
+    store(&a[628], w6_0);
+    store(&a[629], w6_t1);
+    store(&a[630], w6_t2);
+    store(&a[631], w6_1);
+    store(&a[632], w6_t3);
+    store(&a[633], w6_t4);
+    store(&a[634], w6_4);
+    store(&a[635], wd6_2);
+    store(&a[636], wd6_0);
+    store(&a[637], wd6_t5);
+    store(&a[638], wd6_t6);
+    store(&a[639], wd6_1);
+    store(&a[640], wd6_3);
+    store(&a[641], wd6_t7);
+    store(&a[642], wd6_t8);
+    store(&a[643], wd6_4);
+    store(&a[644], e6_0);
+    store(&a[645], e6_1);
+    store(&a[646], e6_2);
+    store(&a[647], e6_3);
+    store(&a[648], e6_4);
 }
-/// Task 35 `fshared_6`: 48 operations (estimate).
+/// Task 35 `fshared_6`: 54 operations (estimate).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let v5_5 = load(&a[504]);
-    let w5_5 = load(&a[513]);
-    let f5_1_t2 = load(&a[529]);
-    let v6_2 = load(&a[609]);
-    let v6_t1 = load(&a[610]);
-    let v6_t2 = load(&a[611]);
-    let v6_0 = load(&a[612]);
-    let v6_1 = load(&a[613]);
-    let v6_3 = load(&a[614]);
-    let v6_t3 = load(&a[615]);
-    let v6_t4 = load(&a[616]);
-    let v6_4 = load(&a[617]);
-    let w6_2 = load(&a[618]);
-    let w6_0 = load(&a[619]);
-    let w6_t1 = load(&a[620]);
-    let w6_t2 = load(&a[621]);
-    let w6_1 = load(&a[622]);
-    let w6_3 = load(&a[623]);
-    let w6_t3 = load(&a[624]);
-    let w6_t4 = load(&a[625]);
-    let w6_4 = load(&a[626]);
-    let e6_0 = load(&a[637]);
-    let f6_1_t1 = v6_t1 - v6_t2;
-    let f6_1_t2 = v6_t3 - v6_t4;
-    let f6_1_t3 = w6_t1 - w6_t2;
-    let f6_1_t4 = w6_t3 - w6_t4;
-    let f6_1_t5 = v6_1 * w6_2;
-    let f6_1_t6 = v6_2 * w6_1;
-    let f6_1_t7 = v6_0 * w6_2;
-    let f6_1_t8 = v6_2 * w6_0;
-    let f6_1_t9 = v6_0 * f6_1_t3;
-    let f6_1_t10 = v6_1 * w6_0;
-    let f6_1_t11 = v6_2 * w6_4;
-    let f6_1_t12 = v6_4 * w6_2;
-    let f6_1_t13 = v5_5 * w6_1;
-    let f6_1_t14 = v5_5 * w6_0;
-    let f6_1_t15 = v6_0 * f6_1_t4;
-    let f6_1_t16 = v6_3 * f6_1_t3;
-    let f6_2_t1 = v6_0 * w6_1;
-    let f6_2_t2 = f6_1_t5 + f6_1_t6;
-    let adot6_2_t1 = 0.5 * (e6_0 * f6_2_t2);
-    let f6_3_t1 = w6_2 * f6_1_t1;
-    let f6_4_t1 = v6_1 * w6_1;
-    let f6_4_t2 = v6_0 * w6_0;
-    let f6_4_t3 = v6_1 * f6_1_t3;
-    let f6_5_t1 = w6_0 * f6_1_t1;
-    let f6_5_t2 = v6_2 * f6_1_t3;
-    let f6_5_t3 = 2.0 * (v6_2 * w6_2);
-    let f6_5_t5 = f6_1_t9 + 2.0 * f6_1_t10;
-    let f6_7_t1 = f5_1_t2 * w6_0;
-    let f6_7_t4 = 2.0 * (v6_4 * w6_0);
-    let f6_7_t5 = f6_1_t15 + 2.0 * f6_1_t16 + f6_7_t4;
-    let f6_7_t6 = 2.0 * (v6_3 * w6_2);
-    let f6_8_t1 = w6_2 * f6_1_t2;
-    let f6_8_t2 = v6_0 * w6_4;
-    let f6_8_t3 = v6_2 * f6_1_t4;
-    let f6_8_t4 = w6_3 * f6_1_t1 + v6_0 * w6_3;
-    let f6_9_t1 = w5_5 * f6_1_t1;
-    let f6_9_t4 = w5_5 * v6_0 + f6_7_t6;
-    let f6_9_t5 = 2.0 * f6_1_t13;
-    store(&a[642], f6_1_t1);
-    store(&a[643], f6_1_t2);
-    store(&a[644], f6_1_t3);
-    store(&a[645], f6_1_t4);
-    store(&a[646], f6_1_t5);
-    store(&a[647], f6_1_t6);
-    store(&a[648], f6_1_t7);
-    store(&a[649], f6_1_t8);
-    store(&a[650], f6_1_t9);
-    store(&a[651], f6_1_t10);
-    store(&a[652], f6_1_t11);
-    store(&a[653], f6_1_t12);
-    store(&a[654], f6_1_t13);
-    store(&a[655], f6_1_t14);
-    store(&a[656], f6_1_t15);
-    store(&a[657], f6_1_t16);
-    store(&a[661], f6_2_t1);
-    store(&a[662], f6_2_t2);
-    store(&a[665], adot6_2_t1);
-    store(&a[666], f6_3_t1);
-    store(&a[669], f6_4_t1);
-    store(&a[670], f6_4_t2);
-    store(&a[671], f6_4_t3);
-    store(&a[675], f6_5_t1);
-    store(&a[676], f6_5_t2);
-    store(&a[677], f6_5_t3);
-    store(&a[679], f6_5_t5);
-    store(&a[685], f6_7_t1);
-    store(&a[688], f6_7_t4);
-    store(&a[689], f6_7_t5);
-    store(&a[690], f6_7_t6);
-    store(&a[695], f6_8_t1);
-    store(&a[696], f6_8_t2);
-    store(&a[697], f6_8_t3);
-    store(&a[698], f6_8_t4);
-    store(&a[704], f6_9_t1);
-    store(&a[707], f6_9_t4);
-    store(&a[708], f6_9_t5);
+    let f5_1_t5 = load(&a[542]);
+    let v6_2 = load(&a[621]);
+    let v6_0 = load(&a[622]);
+    let v6_1 = load(&a[623]);
+    let v6_3 = load(&a[624]);
+    let v6_4 = load(&a[625]);
+    let w6_2 = load(&a[626]);
+    let w6_0 = load(&a[628]);
+    let w6_t1 = load(&a[629]);
+    let w6_t2 = load(&a[630]);
+    let w6_1 = load(&a[631]);
+    let w6_t3 = load(&a[632]);
+    let w6_t4 = load(&a[633]);
+    let w6_4 = load(&a[634]);
+    let wd6_1 = load(&a[639]);
+    let wd6_4 = load(&a[643]);
+    let e6_0 = load(&a[644]);
+    let e6_1 = load(&a[645]);
+    let f6_1_t1 = 0.5 * v6_0;
+    let f6_1_t2 = 0.5 * v6_1;
+    let f6_1_t3 = 0.5 * v6_2;
+    let f6_1_t4 = 0.5 * v6_3;
+    let f6_1_t5 = 0.5 * v6_4;
+    let f6_1_t6 = w6_t1 - w6_t2;
+    let f6_1_t7 = w6_t3 - w6_t4;
+    let f6_1_t8 = w6_2 * f6_1_t2;
+    let f6_1_t9 = w6_1 * f6_1_t3;
+    let f6_1_t10 = w6_2 * f6_1_t1;
+    let f6_1_t11 = w6_0 * f6_1_t3;
+    let f6_1_t12 = f6_1_t1 * f6_1_t6;
+    let f6_1_t13 = w6_0 * f6_1_t2;
+    let f6_1_t14 = w6_4 * f6_1_t3;
+    let f6_1_t15 = f5_1_t5 * w6_1;
+    let f6_1_t16 = f6_1_t1 * f6_1_t7;
+    let f6_1_t17 = f6_1_t4 * f6_1_t6;
+    let f6_1_1 = f6_1_t10 + f6_1_t11;
+    let adot6_1_t1 = e6_1 * f6_1_1;
+    let f6_2_t1 = w6_1 * f6_1_t1;
+    let f6_3_0 = f6_1_t8 + f6_1_t9;
+    let adot6_2_t1 = e6_0 * f6_3_0;
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t3 = f6_1_t2 * f6_1_t6;
+    let f6_4_t4 = 2.0 * f6_4_t2;
+    let f6_4_t5 = 2.0 * f6_1_t11;
+    let f6_5_t1 = f6_1_t3 * f6_1_t6;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let f6_5_t3 = 2.0 * f6_1_t13;
+    let f6_5_t4 = 2.0 * f6_1_t8;
+    let f6_6_2 = wd6_1 + 2.0 * f6_1_t10;
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    let f6_7_0 = f6_1_t5 * f6_1_t6 + w6_1 * f6_1_t5;
+    let f6_7_t2 = 2.0 * (w6_0 * f6_1_t5);
+    let f6_7_t3 = f6_7_t1 + (f6_1_t16 + 2.0 * f6_1_t17 + f6_7_t2);
+    let f6_7_t4 = 2.0 * (w6_2 * f6_1_t4);
+    let f6_7_t5 = 2.0 * (f5_1_t5 * w6_0);
+    let f6_7_2 = wd6_4 + (f6_7_t4 - f6_7_t5);
+    let f6_8_t1 = f6_1_t3 * f6_1_t7;
+    let f6_8_t2 = 2.0 * (w6_2 * f6_1_t5);
+    let f6_9_t1 = 2.0 * f6_1_t15;
+    store(&a[649], f6_1_t4);
+    store(&a[650], f6_1_t6);
+    store(&a[651], f6_1_t7);
+    store(&a[652], f6_1_t8);
+    store(&a[653], f6_1_t9);
+    store(&a[654], f6_1_t10);
+    store(&a[655], f6_1_t11);
+    store(&a[656], f6_1_t12);
+    store(&a[657], f6_1_t13);
+    store(&a[658], f6_1_t14);
+    store(&a[659], f6_1_t15);
+    store(&a[660], f6_1_t16);
+    store(&a[661], f6_1_t17);
+    store(&a[662], f6_1_1);
+    store(&a[665], adot6_1_t1);
+    store(&a[666], f6_2_t1);
+    store(&a[667], f6_3_0);
+    store(&a[670], adot6_2_t1);
+    store(&a[672], f6_4_t1);
+    store(&a[673], f6_4_t2);
+    store(&a[674], f6_4_t3);
+    store(&a[675], f6_4_t4);
+    store(&a[677], f6_4_t5);
+    store(&a[680], f6_5_t1);
+    store(&a[681], f6_5_t2);
+    store(&a[683], f6_5_t3);
+    store(&a[684], f6_5_t4);
+    store(&a[689], f6_6_2);
+    store(&a[690], f6_7_t1);
+    store(&a[691], f6_7_0);
+    store(&a[693], f6_7_t2);
+    store(&a[694], f6_7_t3);
+    store(&a[695], f6_7_t4);
+    store(&a[696], f6_7_t5);
+    store(&a[698], f6_7_2);
+    store(&a[701], f6_8_t1);
+    store(&a[703], f6_8_t2);
+    store(&a[709], f6_9_t1);
 }
-/// Task 36 `f_6^1..3`: 36 operations (estimate).
+/// Task 36 `f_6^1..4`: 37 operations (estimate).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
     let p6_3 = load(&a[94]);
-    let wd6_2 = load(&a[628]);
-    let wd6_0 = load(&a[629]);
-    let wd6_1 = load(&a[632]);
-    let e6_0 = load(&a[637]);
-    let e6_1 = load(&a[638]);
-    let e6_2 = load(&a[639]);
-    let f6_1_t5 = load(&a[646]);
-    let f6_1_t6 = load(&a[647]);
-    let f6_1_t7 = load(&a[648]);
-    let f6_1_t8 = load(&a[649]);
-    let f6_1_t9 = load(&a[650]);
-    let f6_1_t10 = load(&a[651]);
-    let f6_2_t1 = load(&a[661]);
-    let adot6_2_t1 = load(&a[665]);
-    let f6_3_t1 = load(&a[666]);
-    let f6_1_t17 = f6_1_t7 + f6_1_t8;
-    let f6_1_t18 = f6_1_t9 - f6_1_t10;
-    let f6_1_0 = wd6_0 + 0.5 * (f6_1_t6 - f6_1_t5);
-    let adot6_1 = -(p6_1
-        * (e6_0 * f6_1_0 + 0.5 * (e6_1 * f6_1_t17) + 0.5 * (e6_2 * f6_1_t18)));
-    let f6_2_t3 = f6_1_t10 + f6_2_t1;
-    let f6_2_1 = wd6_1 + 0.5 * (f6_1_t7 - f6_1_t8);
-    let adot6_2 = -(p6_2 * (e6_1 * f6_2_1 - adot6_2_t1 + 0.5 * (e6_2 * f6_2_t3)));
-    let f6_3_t2 = f6_3_t1 - f6_1_t8;
-    let f6_3_2 = wd6_2 + 0.5 * (f6_1_t9 + f6_1_t10);
-    let adot6_3 = -(p6_3 * (adot6_2_t1 + 0.5 * (e6_1 * f6_3_t2) + e6_2 * f6_3_2));
-    store(&a[658], f6_1_t17);
-    store(&a[659], f6_1_t18);
-    store(&a[660], f6_1_0);
-    store(&a[663], f6_2_t3);
-    store(&a[664], f6_2_1);
-    store(&a[667], f6_3_t2);
-    store(&a[668], f6_3_2);
+    let p6_4 = load(&a[95]);
+    let wd6_2 = load(&a[635]);
+    let wd6_0 = load(&a[636]);
+    let wd6_1 = load(&a[639]);
+    let e6_0 = load(&a[644]);
+    let e6_1 = load(&a[645]);
+    let e6_2 = load(&a[646]);
+    let f6_1_t8 = load(&a[652]);
+    let f6_1_t9 = load(&a[653]);
+    let f6_1_t10 = load(&a[654]);
+    let f6_1_t11 = load(&a[655]);
+    let f6_1_t12 = load(&a[656]);
+    let f6_1_t13 = load(&a[657]);
+    let adot6_1_t1 = load(&a[665]);
+    let f6_2_t1 = load(&a[666]);
+    let adot6_2_t1 = load(&a[670]);
+    let f6_4_t1 = load(&a[672]);
+    let f6_4_t3 = load(&a[674]);
+    let f6_4_t4 = load(&a[675]);
+    let f6_4_t5 = load(&a[677]);
+    let f6_1_2 = f6_1_t12 - f6_1_t13;
+    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
+    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + adot6_1_t1 + e6_2 * f6_1_2));
+    let f6_2_2 = f6_1_t13 + f6_2_t1;
+    let f6_2_1 = wd6_1 + (f6_1_t10 - f6_1_t11);
+    let adot6_2 = -(p6_2 * (e6_1 * f6_2_1 - adot6_2_t1 + e6_2 * f6_2_2));
+    let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
+    let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + e6_2 * f6_3_2));
+    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
+    let f6_4_0 = wd6_1 - f6_4_t5;
+    let f6_4_1 = wd6_0 + 2.0 * f6_1_t9;
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    store(&a[663], f6_1_2);
+    store(&a[664], f6_1_0);
+    store(&a[668], f6_2_2);
+    store(&a[669], f6_2_1);
+    store(&a[671], f6_3_2);
+    store(&a[676], f6_4_2);
+    store(&a[678], f6_4_0);
+    store(&a[679], f6_4_1);
     store(&a[218], adot6_1);
     store(&a[219], adot6_2);
     store(&a[220], adot6_3);
+    store(&a[221], adot6_4);
 }
-/// Task 37 `f_6^4..6`: 46 operations (estimate).
+/// Task 37 `f_6^8`: 29 operations (estimate).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_4 = load(&a[95]);
+    let p6_8 = load(&a[99]);
+    let wd5_5 = load(&a[532]);
+    let e5_5 = load(&a[537]);
+    let f5_1_t5 = load(&a[542]);
+    let w6_1 = load(&a[631]);
+    let wd6_2 = load(&a[635]);
+    let wd6_0 = load(&a[636]);
+    let wd6_3 = load(&a[640]);
+    let e6_0 = load(&a[644]);
+    let e6_2 = load(&a[646]);
+    let e6_3 = load(&a[647]);
+    let e6_4 = load(&a[648]);
+    let f6_1_t4 = load(&a[649]);
+    let f6_1_t6 = load(&a[650]);
+    let f6_1_t9 = load(&a[653]);
+    let f6_1_t12 = load(&a[656]);
+    let f6_1_t14 = load(&a[658]);
+    let f6_1_t15 = load(&a[659]);
+    let f6_1_t16 = load(&a[660]);
+    let f6_1_t17 = load(&a[661]);
+    let f6_2_t1 = load(&a[666]);
+    let f6_4_t2 = load(&a[673]);
+    let f6_5_t1 = load(&a[680]);
+    let f6_5_t2 = load(&a[681]);
+    let f6_7_t1 = load(&a[690]);
+    let f6_7_t2 = load(&a[693]);
+    let f6_8_t1 = load(&a[701]);
+    let f6_8_t2 = load(&a[703]);
+    let f6_8_4 = -2.0 * f6_4_t2 - f6_5_t2;
+    let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t2 + (f6_1_t16 + f6_1_t17)) - w6_1 * f6_1_t4);
+    let f6_8_2 = f5_1_t5 * f6_1_t6 + (f6_8_t2 - f6_1_t14 - f6_1_t15) - f6_8_t1 - wd6_3;
+    let f6_8_3 = f6_2_t1 - f6_1_t12 - wd6_2;
+    let f6_8_5 = wd6_0 + (f6_1_t9 - f6_5_t1);
+    let adot6_8 = -(p6_8
+        * (e6_0 * f6_8_0 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
+            + e5_5 * f6_8_5));
+    store(&a[702], f6_8_4);
+    store(&a[704], f6_8_0);
+    store(&a[705], f6_8_2);
+    store(&a[706], f6_8_3);
+    store(&a[707], f6_8_5);
+    store(&a[225], adot6_8);
+}
+/// Task 38 `f_6^5..7`: 44 operations (estimate).
+pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let p6_5 = load(&a[96]);
     let p6_6 = load(&a[97]);
-    let w6_1 = load(&a[622]);
-    let wd6_2 = load(&a[628]);
-    let wd6_0 = load(&a[629]);
-    let wd6_1 = load(&a[632]);
-    let e6_0 = load(&a[637]);
-    let e6_1 = load(&a[638]);
-    let e6_2 = load(&a[639]);
-    let f6_1_t1 = load(&a[642]);
-    let f6_1_t5 = load(&a[646]);
-    let f6_1_t6 = load(&a[647]);
-    let f6_1_t7 = load(&a[648]);
-    let f6_1_t8 = load(&a[649]);
-    let f6_1_t9 = load(&a[650]);
-    let f6_2_t1 = load(&a[661]);
-    let f6_4_t1 = load(&a[669]);
-    let f6_4_t2 = load(&a[670]);
-    let f6_4_t3 = load(&a[671]);
-    let f6_5_t1 = load(&a[675]);
-    let f6_5_t2 = load(&a[676]);
-    let f6_5_t3 = load(&a[677]);
-    let f6_5_t5 = load(&a[679]);
-    let f6_4_t4 = f6_4_t3 + (2.0 * f6_4_t2 - f6_4_t1);
-    let f6_4_0 = wd6_1 - f6_1_t8;
-    let f6_4_1 = wd6_0 + f6_1_t6;
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + 0.5 * (e6_2 * f6_4_t4)));
-    let f6_5_t4 = f6_5_t1 + (f6_5_t3 - f6_4_t2);
-    let f6_5_0 = wd6_2 + 0.5 * (f6_2_t1 + f6_5_t5);
-    let f6_5_2 = wd6_0 + 0.5 * (f6_5_t2 + (f6_1_t6 - 2.0 * f6_1_t5));
-    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + 0.5 * (e6_1 * f6_5_t4) + e6_2 * f6_5_2));
-    let f6_6_t1 = 2.0 * f6_4_t1 - f6_5_t3;
-    let f6_6_1 = wd6_2 + 0.5 * (f6_1_t9 + w6_1 * f6_1_t1);
-    let f6_6_2 = wd6_1 + f6_1_t7;
-    let adot6_6 = -(p6_6 * (0.5 * (e6_0 * f6_6_t1) + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    store(&a[672], f6_4_t4);
-    store(&a[673], f6_4_0);
-    store(&a[674], f6_4_1);
-    store(&a[678], f6_5_t4);
-    store(&a[680], f6_5_0);
-    store(&a[681], f6_5_2);
-    store(&a[682], f6_6_t1);
-    store(&a[683], f6_6_1);
-    store(&a[684], f6_6_2);
-    store(&a[221], adot6_4);
+    let p6_7 = load(&a[98]);
+    let e5_5 = load(&a[537]);
+    let f5_7_t7 = load(&a[598]);
+    let wd6_2 = load(&a[635]);
+    let wd6_0 = load(&a[636]);
+    let wd6_t5 = load(&a[637]);
+    let wd6_t6 = load(&a[638]);
+    let e6_0 = load(&a[644]);
+    let e6_1 = load(&a[645]);
+    let e6_2 = load(&a[646]);
+    let e6_3 = load(&a[647]);
+    let e6_4 = load(&a[648]);
+    let f6_1_t9 = load(&a[653]);
+    let f6_1_t12 = load(&a[656]);
+    let f6_2_t1 = load(&a[666]);
+    let f6_4_t1 = load(&a[672]);
+    let f6_4_t3 = load(&a[674]);
+    let f6_4_t4 = load(&a[675]);
+    let f6_4_t5 = load(&a[677]);
+    let f6_5_t1 = load(&a[680]);
+    let f6_5_t2 = load(&a[681]);
+    let f6_5_t3 = load(&a[683]);
+    let f6_5_t4 = load(&a[684]);
+    let f6_6_2 = load(&a[689]);
+    let f6_7_0 = load(&a[691]);
+    let f6_7_t3 = load(&a[694]);
+    let f6_7_2 = load(&a[698]);
+    let f6_5_1 = f6_5_t2 - f6_4_t4;
+    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t12 + f6_5_t3));
+    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t9 - f6_5_t4));
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
+    let f6_6_0 = 2.0 * f6_4_t1 - f6_5_t2;
+    let f6_6_1 = wd6_2 + (f6_1_t12 - f6_2_t1);
+    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
+    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
+    let f6_7_1 = f5_7_t7 - f6_7_t3;
+    let f6_7_4 = wd6_2 + f6_5_t3;
+    let f6_7_5 = f6_4_t5 + (wd6_t5 - wd6_t6);
+    let adot6_7 = -(p6_7
+        * (e6_0 * f6_7_0 + e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
+            + e5_5 * f6_7_5));
+    store(&a[682], f6_5_1);
+    store(&a[685], f6_5_0);
+    store(&a[686], f6_5_2);
+    store(&a[687], f6_6_0);
+    store(&a[688], f6_6_1);
+    store(&a[692], f6_7_3);
+    store(&a[697], f6_7_1);
+    store(&a[699], f6_7_4);
+    store(&a[700], f6_7_5);
     store(&a[222], adot6_5);
     store(&a[223], adot6_6);
+    store(&a[224], adot6_7);
 }
-/// Task 38 `down_6.1`: 32 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 39 `down_6.1`: 38 operations (estimate).
+pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[11]);
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
     let a6_3 = load(&a[154]);
     let a6_4 = load(&a[155]);
     let a6_5 = load(&a[156]);
-    let qdr6 = load(&a[242]);
-    let f6_1_t17 = load(&a[658]);
-    let f6_1_t18 = load(&a[659]);
-    let f6_1_0 = load(&a[660]);
-    let f6_2_t2 = load(&a[662]);
-    let f6_2_t3 = load(&a[663]);
-    let f6_2_1 = load(&a[664]);
-    let f6_3_t2 = load(&a[667]);
-    let f6_3_2 = load(&a[668]);
-    let f6_4_t4 = load(&a[672]);
-    let f6_4_0 = load(&a[673]);
-    let f6_4_1 = load(&a[674]);
-    let f6_5_t4 = load(&a[678]);
-    let f6_5_0 = load(&a[680]);
-    let s6 = qd6 - qdr6;
-    let n2580 = a6_1 * f6_1_0 - 0.5 * (a6_2 * f6_2_t2) + 0.5 * (a6_3 * f6_2_t2)
-        + a6_4 * f6_4_0;
-    let n2581 = 0.5 * (a6_1 * f6_1_t17) + a6_2 * f6_2_1 + 0.5 * (a6_3 * f6_3_t2)
-        + a6_4 * f6_4_1;
-    let n2582 = 0.5 * (a6_1 * f6_1_t18) + 0.5 * (a6_2 * f6_2_t3) + a6_3 * f6_3_2
-        + 0.5 * (a6_4 * f6_4_t4);
-    let n2583 = a6_5 * f6_5_0;
-    let n2585 = 0.5 * (a6_5 * f6_5_t4);
-    store(&a[244], s6);
-    store(&a[718], n2580);
-    store(&a[719], n2581);
-    store(&a[720], n2582);
-    store(&a[721], n2583);
-    store(&a[722], n2585);
-}
-/// Task 39 `f_6^7`: 34 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_7 = load(&a[98]);
-    let e5_5 = load(&a[527]);
-    let f5_7_t12 = load(&a[584]);
-    let v6_4 = load(&a[617]);
-    let w6_1 = load(&a[622]);
-    let w6_4 = load(&a[626]);
-    let wd6_2 = load(&a[628]);
-    let wd6_t5 = load(&a[630]);
-    let wd6_t6 = load(&a[631]);
-    let wd6_4 = load(&a[636]);
-    let e6_0 = load(&a[637]);
-    let e6_1 = load(&a[638]);
-    let e6_2 = load(&a[639]);
-    let e6_3 = load(&a[640]);
-    let e6_4 = load(&a[641]);
-    let f6_1_t1 = load(&a[642]);
-    let f6_1_t3 = load(&a[644]);
-    let f6_1_t8 = load(&a[649]);
-    let f6_1_t14 = load(&a[655]);
-    let f6_4_t1 = load(&a[669]);
-    let f6_4_t3 = load(&a[671]);
-    let f6_5_t3 = load(&a[677]);
-    let f6_5_t5 = load(&a[679]);
-    let f6_7_t1 = load(&a[685]);
-    let f6_7_t5 = load(&a[689]);
-    let f6_7_t6 = load(&a[690]);
-    let f6_7_t2 = v6_4 * f6_1_t3 + v6_4 * w6_1;
-    let f6_7_t3 = f6_4_t3 - f6_4_t1 - f6_5_t3;
-    let f6_7_1 = f5_7_t12 + 0.5 * (w6_4 * f6_1_t1 - f6_7_t5);
-    let f6_7_2 = wd6_4 + 0.5 * (f6_7_t1 + (f6_7_t6 - f6_1_t14));
-    let f6_7_4 = wd6_2 + 0.5 * (f6_5_t5 + f6_1_t1 * f6_1_t3);
-    let f6_7_5 = f6_1_t8 + (wd6_t5 - wd6_t6);
-    let adot6_7 = -(p6_7
-        * (0.5 * (e6_0 * f6_7_t2) + e6_1 * f6_7_1 + e6_2 * f6_7_2
-            + 0.5 * (e6_3 * f6_7_t3) + e6_4 * f6_7_4 + e5_5 * f6_7_5));
-    store(&a[686], f6_7_t2);
-    store(&a[687], f6_7_t3);
-    store(&a[691], f6_7_1);
-    store(&a[692], f6_7_2);
-    store(&a[693], f6_7_4);
-    store(&a[694], f6_7_5);
-    store(&a[224], adot6_7);
-}
-/// Task 40 `f_6^8`: 38 operations (estimate).
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_8 = load(&a[99]);
-    let v5_5 = load(&a[504]);
-    let wd5_5 = load(&a[522]);
-    let e5_5 = load(&a[527]);
-    let v6_3 = load(&a[614]);
-    let w6_1 = load(&a[622]);
-    let wd6_2 = load(&a[628]);
-    let wd6_0 = load(&a[629]);
-    let wd6_3 = load(&a[633]);
-    let e6_0 = load(&a[637]);
-    let e6_1 = load(&a[638]);
-    let e6_2 = load(&a[639]);
-    let e6_3 = load(&a[640]);
-    let e6_4 = load(&a[641]);
-    let f6_1_t3 = load(&a[644]);
-    let f6_1_t6 = load(&a[647]);
-    let f6_1_t9 = load(&a[650]);
-    let f6_1_t11 = load(&a[652]);
-    let f6_1_t12 = load(&a[653]);
-    let f6_1_t13 = load(&a[654]);
-    let f6_1_t15 = load(&a[656]);
-    let f6_1_t16 = load(&a[657]);
-    let f6_2_t1 = load(&a[661]);
-    let f6_4_t2 = load(&a[670]);
-    let f6_5_t1 = load(&a[675]);
-    let f6_5_t2 = load(&a[676]);
-    let f6_5_t3 = load(&a[677]);
-    let f6_7_t4 = load(&a[688]);
-    let f6_8_t1 = load(&a[695]);
-    let f6_8_t2 = load(&a[696]);
-    let f6_8_t3 = load(&a[697]);
-    let f6_8_t4 = load(&a[698]);
-    let f6_8_t5 = f6_5_t1 - (f6_4_t2 + f6_5_t3);
-    let f6_8_0 = wd5_5
-        + 0.5 * (f6_8_t2 + (f6_7_t4 + (f6_1_t15 + f6_1_t16) - v6_3 * w6_1));
-    let f6_8_2 = 0.5
-        * (v5_5 * f6_1_t3 + (f6_1_t12 - f6_1_t11 - f6_1_t13 - f6_8_t1) - f6_8_t3)
-        - wd6_3;
-    let f6_8_3 = 0.5 * (f6_2_t1 - f6_1_t9) - wd6_2;
-    let f6_8_5 = wd6_0 + 0.5 * (f6_1_t6 - f6_5_t2);
-    let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 - 0.5 * (e6_1 * f6_8_t4) + e6_2 * f6_8_2 + e6_3 * f6_8_3
-            + 0.5 * (e6_4 * f6_8_t5) + e5_5 * f6_8_5));
-    store(&a[699], f6_8_t5);
-    store(&a[700], f6_8_0);
-    store(&a[701], f6_8_2);
-    store(&a[702], f6_8_3);
-    store(&a[703], f6_8_5);
-    store(&a[225], adot6_8);
-}
-/// Task 41 `f_6^9`: 38 operations (estimate).
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_9 = load(&a[100]);
-    let e5_5 = load(&a[527]);
-    let w6_1 = load(&a[622]);
-    let wd6_0 = load(&a[629]);
-    let wd6_1 = load(&a[632]);
-    let wd6_3 = load(&a[633]);
-    let wd6_t7 = load(&a[634]);
-    let wd6_t8 = load(&a[635]);
-    let e6_0 = load(&a[637]);
-    let e6_1 = load(&a[638]);
-    let e6_2 = load(&a[639]);
-    let e6_3 = load(&a[640]);
-    let e6_4 = load(&a[641]);
-    let f6_1_t2 = load(&a[643]);
-    let f6_1_t3 = load(&a[644]);
-    let f6_1_t5 = load(&a[646]);
-    let f6_1_t7 = load(&a[648]);
-    let f6_1_t11 = load(&a[652]);
-    let f6_1_t12 = load(&a[653]);
-    let f6_1_t14 = load(&a[655]);
-    let f6_3_t1 = load(&a[666]);
-    let f6_4_t1 = load(&a[669]);
-    let f6_4_t2 = load(&a[670]);
-    let f6_4_t3 = load(&a[671]);
-    let f6_5_t1 = load(&a[675]);
-    let f6_7_t1 = load(&a[685]);
-    let f6_8_t1 = load(&a[695]);
-    let f6_8_t3 = load(&a[697]);
-    let f6_8_t4 = load(&a[698]);
-    let f6_9_t1 = load(&a[704]);
-    let f6_9_t4 = load(&a[707]);
-    let f6_9_t5 = load(&a[708]);
-    let f6_9_t2 = f6_1_t2 * f6_1_t3 + (f6_8_t4 + w6_1 * f6_1_t2);
-    let f6_9_t3 = f6_4_t3 + f6_5_t1 - (f6_4_t1 + f6_4_t2);
-    let f6_9_0 = wd6_t7 - wd6_t8 + 0.5 * (f6_1_t14 - f6_9_t4 - f6_7_t1 - f6_9_t1);
-    let f6_9_1 = wd6_3 + 0.5 * (f6_8_t3 + (f6_8_t1 + (f6_1_t11 - f6_1_t12 + f6_9_t5)));
-    let f6_9_3 = wd6_1 + 0.5 * (f6_1_t7 - f6_3_t1);
-    let f6_9_4 = f6_1_t5 - wd6_0;
-    let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + 0.5 * (e6_2 * f6_9_t2) + e6_3 * f6_9_3
-            + e6_4 * f6_9_4 + 0.5 * (e5_5 * f6_9_t3)));
-    store(&a[705], f6_9_t2);
-    store(&a[706], f6_9_t3);
-    store(&a[709], f6_9_0);
-    store(&a[710], f6_9_1);
-    store(&a[711], f6_9_3);
-    store(&a[712], f6_9_4);
-    store(&a[226], adot6_9);
-}
-/// Task 42 `f_6^10`: 35 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_10 = load(&a[101]);
-    let v5_5 = load(&a[504]);
-    let wd5_5 = load(&a[522]);
-    let e5_5 = load(&a[527]);
-    let f5_1_t2 = load(&a[529]);
-    let v6_3 = load(&a[614]);
-    let v6_4 = load(&a[617]);
-    let w6_3 = load(&a[623]);
-    let w6_4 = load(&a[626]);
-    let wd6_3 = load(&a[633]);
-    let wd6_4 = load(&a[636]);
-    let e6_0 = load(&a[637]);
-    let e6_2 = load(&a[639]);
-    let e6_3 = load(&a[640]);
-    let e6_4 = load(&a[641]);
-    let f6_1_t2 = load(&a[643]);
-    let f6_1_t4 = load(&a[645]);
-    let f6_1_t12 = load(&a[653]);
-    let f6_1_t14 = load(&a[655]);
-    let f6_7_t5 = load(&a[689]);
-    let f6_8_t2 = load(&a[696]);
-    let f6_9_t1 = load(&a[704]);
-    let f6_9_t4 = load(&a[707]);
-    let f6_9_t5 = load(&a[708]);
-    let f6_10_t1 = f5_1_t2 * w6_4 + v5_5 * w6_4;
-    let f6_10_t2 = w6_3 * f6_1_t2 + v6_3 * w6_4 + (v6_3 * f6_1_t4 + v6_4 * w6_3);
-    let f6_10_3 = wd6_3 + 0.5 * (f6_9_t5 - 2.0 * f6_1_t12);
-    let f6_10_4 = wd6_4 + 0.5 * (f6_9_t1 + (f6_9_t4 - 2.0 * f6_1_t14));
-    let f6_10_5 = wd5_5 + 0.5 * (f6_7_t5 + f6_8_t2);
-    let adot6_10 = -(p6_10
-        * (0.5 * (e6_0 * f6_10_t1) + 0.5 * (e6_2 * f6_10_t2) + e6_3 * f6_10_3
-            + e6_4 * f6_10_4 + e5_5 * f6_10_5));
-    store(&a[713], f6_10_t1);
-    store(&a[714], f6_10_t2);
-    store(&a[715], f6_10_3);
-    store(&a[716], f6_10_4);
-    store(&a[717], f6_10_5);
-    store(&a[227], adot6_10);
-}
-/// Task 43 `down_6.2`: 32 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_5 = load(&a[156]);
     let a6_6 = load(&a[157]);
     let a6_7 = load(&a[158]);
-    let a6_8 = load(&a[159]);
-    let f6_5_2 = load(&a[681]);
-    let f6_6_t1 = load(&a[682]);
-    let f6_6_1 = load(&a[683]);
-    let f6_6_2 = load(&a[684]);
-    let f6_7_t2 = load(&a[686]);
-    let f6_7_t3 = load(&a[687]);
-    let f6_7_1 = load(&a[691]);
-    let f6_7_2 = load(&a[692]);
-    let f6_7_4 = load(&a[693]);
-    let f6_7_5 = load(&a[694]);
-    let f6_8_t4 = load(&a[698]);
-    let f6_8_t5 = load(&a[699]);
-    let f6_8_0 = load(&a[700]);
-    let f6_8_2 = load(&a[701]);
-    let f6_8_3 = load(&a[702]);
-    let f6_8_5 = load(&a[703]);
-    let n2580 = load(&a[718]);
-    let n2581 = load(&a[719]);
-    let n2582 = load(&a[720]);
-    let n2583 = load(&a[721]);
-    let n2585 = load(&a[722]);
-    let n2602 = 0.5 * (a6_7 * f6_7_t3);
-    let n2603 = a6_7 * f6_7_4;
-    let n2604 = a6_7 * f6_7_5;
-    let n2607 = n2582 + a6_5 * f6_5_2 + a6_6 * f6_6_2 + a6_7 * f6_7_2;
-    let n2611 = a6_8 * f6_8_2;
-    let n2612 = a6_8 * f6_8_3;
-    let n2614 = 0.5 * (a6_8 * f6_8_t5);
-    let n2615 = a6_8 * f6_8_5;
-    let n2616 = n2580 + n2583 + 0.5 * (a6_6 * f6_6_t1) + 0.5 * (a6_7 * f6_7_t2)
-        + a6_8 * f6_8_0;
-    let n2618 = n2581 + n2585 + a6_6 * f6_6_1 + a6_7 * f6_7_1 - 0.5 * (a6_8 * f6_8_t4);
-    store(&a[723], n2602);
-    store(&a[724], n2603);
-    store(&a[725], n2604);
-    store(&a[726], n2607);
-    store(&a[727], n2611);
-    store(&a[728], n2612);
-    store(&a[729], n2614);
-    store(&a[730], n2615);
-    store(&a[731], n2616);
-    store(&a[732], n2618);
+    let qdr6 = load(&a[242]);
+    let f6_1_1 = load(&a[662]);
+    let f6_1_2 = load(&a[663]);
+    let f6_1_0 = load(&a[664]);
+    let f6_3_0 = load(&a[667]);
+    let f6_2_2 = load(&a[668]);
+    let f6_2_1 = load(&a[669]);
+    let f6_3_2 = load(&a[671]);
+    let f6_4_2 = load(&a[676]);
+    let f6_4_0 = load(&a[678]);
+    let f6_4_1 = load(&a[679]);
+    let f6_5_1 = load(&a[682]);
+    let f6_5_0 = load(&a[685]);
+    let f6_5_2 = load(&a[686]);
+    let f6_6_0 = load(&a[687]);
+    let f6_6_1 = load(&a[688]);
+    let f6_6_2 = load(&a[689]);
+    let f6_7_0 = load(&a[691]);
+    let f6_7_3 = load(&a[692]);
+    let f6_7_1 = load(&a[697]);
+    let f6_7_2 = load(&a[698]);
+    let s6 = qd6 - qdr6;
+    let n2372 = a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0
+        + a6_5 * f6_5_0 + a6_6 * f6_6_0;
+    let n2373 = a6_1 * f6_1_1 + a6_2 * f6_2_1 - a6_3 * f6_1_1 + a6_4 * f6_4_1
+        + a6_5 * f6_5_1 + a6_6 * f6_6_1;
+    let n2374 = a6_1 * f6_1_2 + a6_2 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2
+        + a6_5 * f6_5_2 + a6_6 * f6_6_2;
+    let n2375 = a6_7 * f6_7_0;
+    let n2376 = a6_7 * f6_7_1;
+    let n2377 = a6_7 * f6_7_2;
+    let n2378 = a6_7 * f6_7_3;
+    store(&a[244], s6);
+    store(&a[716], n2372);
+    store(&a[717], n2373);
+    store(&a[718], n2374);
+    store(&a[719], n2375);
+    store(&a[720], n2376);
+    store(&a[721], n2377);
+    store(&a[722], n2378);
 }
-/// Task 44 `down_6.3`: 32 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 40 `f_6^9..10`: 38 operations (estimate).
+pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_9 = load(&a[100]);
+    let p6_10 = load(&a[101]);
+    let wd5_5 = load(&a[532]);
+    let e5_5 = load(&a[537]);
+    let w6_4 = load(&a[634]);
+    let wd6_0 = load(&a[636]);
+    let wd6_3 = load(&a[640]);
+    let wd6_t7 = load(&a[641]);
+    let wd6_t8 = load(&a[642]);
+    let e6_0 = load(&a[644]);
+    let e6_1 = load(&a[645]);
+    let e6_2 = load(&a[646]);
+    let e6_3 = load(&a[647]);
+    let e6_4 = load(&a[648]);
+    let f6_1_t4 = load(&a[649]);
+    let f6_1_t7 = load(&a[651]);
+    let f6_1_t14 = load(&a[658]);
+    let f6_4_t1 = load(&a[672]);
+    let f6_4_t3 = load(&a[674]);
+    let f6_4_t4 = load(&a[675]);
+    let f6_5_t4 = load(&a[684]);
+    let f6_6_2 = load(&a[689]);
+    let f6_7_0 = load(&a[691]);
+    let f6_7_t3 = load(&a[694]);
+    let f6_7_t4 = load(&a[695]);
+    let f6_7_t5 = load(&a[696]);
+    let f6_7_2 = load(&a[698]);
+    let f6_8_t1 = load(&a[701]);
+    let f6_8_t2 = load(&a[703]);
+    let f6_9_t1 = load(&a[709]);
+    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
+    let f6_9_0 = f6_7_t5 - f6_7_t4 + (wd6_t7 - wd6_t8);
+    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t2 + f6_9_t1));
+    let f6_9_4 = f6_5_t4 - wd6_0;
+    let adot6_9 = -(p6_9
+        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + e6_3 * f6_6_2 + e6_4 * f6_9_4
+            + e5_5 * f6_9_5));
+    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t7;
+    let f6_10_3 = wd6_3 + (f6_9_t1 - f6_8_t2);
+    let f6_10_5 = wd5_5 + f6_7_t3;
+    let adot6_10 = -(p6_10
+        * (e6_2 * f6_10_2 + e6_3 * f6_10_3 + e6_4 * f6_7_2 + e5_5 * f6_10_5));
+    store(&a[708], f6_9_5);
+    store(&a[710], f6_9_0);
+    store(&a[711], f6_9_1);
+    store(&a[712], f6_9_4);
+    store(&a[713], f6_10_2);
+    store(&a[714], f6_10_3);
+    store(&a[715], f6_10_5);
+    store(&a[226], adot6_9);
+    store(&a[227], adot6_10);
+}
+/// Task 41 `down_6.2`: 37 operations (estimate).
+pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     let kd6 = load(&a[41]);
+    let a6_7 = load(&a[158]);
+    let a6_8 = load(&a[159]);
     let a6_9 = load(&a[160]);
     let a6_10 = load(&a[161]);
     let s6 = load(&a[244]);
-    let f6_9_t2 = load(&a[705]);
-    let f6_9_t3 = load(&a[706]);
-    let f6_9_0 = load(&a[709]);
-    let f6_9_1 = load(&a[710]);
-    let f6_9_3 = load(&a[711]);
+    let f6_6_2 = load(&a[689]);
+    let f6_7_0 = load(&a[691]);
+    let f6_7_2 = load(&a[698]);
+    let f6_7_4 = load(&a[699]);
+    let f6_7_5 = load(&a[700]);
+    let f6_8_4 = load(&a[702]);
+    let f6_8_0 = load(&a[704]);
+    let f6_8_2 = load(&a[705]);
+    let f6_8_3 = load(&a[706]);
+    let f6_8_5 = load(&a[707]);
+    let f6_9_5 = load(&a[708]);
+    let f6_9_0 = load(&a[710]);
+    let f6_9_1 = load(&a[711]);
     let f6_9_4 = load(&a[712]);
-    let f6_10_t1 = load(&a[713]);
-    let f6_10_t2 = load(&a[714]);
-    let f6_10_3 = load(&a[715]);
-    let f6_10_4 = load(&a[716]);
-    let f6_10_5 = load(&a[717]);
-    let n2602 = load(&a[723]);
-    let n2603 = load(&a[724]);
-    let n2604 = load(&a[725]);
-    let n2607 = load(&a[726]);
-    let n2611 = load(&a[727]);
-    let n2612 = load(&a[728]);
-    let n2614 = load(&a[729]);
-    let n2615 = load(&a[730]);
-    let n2616 = load(&a[731]);
-    let n2618 = load(&a[732]);
-    let F6_1 = n2618 + a6_9 * f6_9_1;
-    let F6_0 = n2616 + a6_9 * f6_9_0 + 0.5 * (a6_10 * f6_10_t1);
-    let F6_2 = n2607 + n2611 + 0.5 * (a6_9 * f6_9_t2) + 0.5 * (a6_10 * f6_10_t2);
-    let F6_3 = n2602 + n2612 + a6_9 * f6_9_3 + a6_10 * f6_10_3;
-    let F6_4 = n2603 + n2614 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
-    let F6_5 = n2604 + n2615 + 0.5 * (a6_9 * f6_9_t3) + a6_10 * f6_10_5;
+    let f6_10_2 = load(&a[713]);
+    let f6_10_3 = load(&a[714]);
+    let f6_10_5 = load(&a[715]);
+    let n2372 = load(&a[716]);
+    let n2373 = load(&a[717]);
+    let n2374 = load(&a[718]);
+    let n2375 = load(&a[719]);
+    let n2376 = load(&a[720]);
+    let n2377 = load(&a[721]);
+    let n2378 = load(&a[722]);
+    let F6_0 = n2372 + n2375 + a6_8 * f6_8_0 + a6_9 * f6_9_0;
+    let F6_1 = n2373 + n2376 + a6_9 * f6_9_1;
+    let F6_2 = n2374 + n2377 + a6_8 * f6_8_2 - a6_9 * f6_7_0 + a6_10 * f6_10_2;
+    let F6_3 = n2378 + a6_8 * f6_8_3 + a6_9 * f6_6_2 + a6_10 * f6_10_3;
+    let F6_4 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + a6_9 * f6_9_4 + a6_10 * f6_7_2;
+    let F6_5 = a6_7 * f6_7_5 + a6_8 * f6_8_5 + a6_9 * f6_9_5 + a6_10 * f6_10_5;
     let tau6 = F6_2 - kd6 * s6;
-    store(&a[733], F6_1);
-    store(&a[734], F6_0);
-    store(&a[735], F6_2);
-    store(&a[736], F6_3);
-    store(&a[737], F6_4);
-    store(&a[738], F6_5);
+    store(&a[723], F6_0);
+    store(&a[724], F6_1);
+    store(&a[725], F6_2);
+    store(&a[726], F6_3);
+    store(&a[727], F6_4);
+    store(&a[728], F6_5);
     store(&a[167], tau6);
 }
-/// Task 45 `down_5.1`: 38 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 42 `down_5.1`: 32 operations (estimate).
+pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
     let a5_3 = load(&a[144]);
     let a5_4 = load(&a[145]);
     let qdr5 = load(&a[239]);
-    let f5_1_t19 = load(&a[546]);
-    let f5_1_t20 = load(&a[547]);
-    let f5_1_0 = load(&a[548]);
-    let f5_2_t2 = load(&a[550]);
-    let f5_2_t3 = load(&a[551]);
-    let f5_2_1 = load(&a[552]);
-    let f5_3_t2 = load(&a[554]);
-    let f5_3_t3 = load(&a[555]);
-    let f5_3_2 = load(&a[556]);
-    let f5_4_0 = load(&a[563]);
-    let X6_01 = load(&a[607]);
-    let X6_00 = load(&a[608]);
-    let F6_1 = load(&a[733]);
-    let F6_0 = load(&a[734]);
-    let F6_2 = load(&a[735]);
-    let F6_3 = load(&a[736]);
-    let F6_4 = load(&a[737]);
+    let f5_1_1 = load(&a[561]);
+    let f5_2_2 = load(&a[562]);
+    let f5_1_0 = load(&a[563]);
+    let f5_2_0 = load(&a[566]);
+    let f5_2_1 = load(&a[567]);
+    let f5_3_0 = load(&a[569]);
+    let f5_3_2 = load(&a[570]);
+    let f5_4_0 = load(&a[579]);
+    let X6_01 = load(&a[619]);
+    let X6_00 = load(&a[620]);
+    let F6_0 = load(&a[723]);
+    let F6_1 = load(&a[724]);
+    let F6_2 = load(&a[725]);
+    let F6_3 = load(&a[726]);
+    let F6_4 = load(&a[727]);
     let s5 = qd5 - qdr5;
-    let n2659 = X6_00 * F6_3 - X6_01 * F6_4;
-    let n2662 = X6_01 * F6_3 + X6_00 * F6_4;
-    let n2686 = X6_00 * F6_0 - X6_01 * F6_1 + a5_1 * f5_1_0 + 0.5 * (a5_2 * f5_2_t2)
-        + 0.5 * (a5_3 * f5_3_t2);
-    let n2687 = X6_01 * F6_0 + X6_00 * F6_1 + 0.5 * (a5_1 * f5_1_t19) + a5_2 * f5_2_1
-        + 0.5 * (a5_3 * f5_3_t3);
-    let n2688 = F6_2 + 0.5 * (a5_1 * f5_1_t20) + 0.5 * (a5_2 * f5_2_t3) + a5_3 * f5_3_2;
-    let n2689 = a5_4 * f5_4_0;
+    let n2425 = X6_00 * F6_3 - X6_01 * F6_4;
+    let n2428 = X6_01 * F6_3 + X6_00 * F6_4;
+    let n2448 = X6_00 * F6_0 - X6_01 * F6_1 + a5_1 * f5_1_0 + a5_2 * f5_2_0
+        + a5_3 * f5_3_0;
+    let n2449 = X6_01 * F6_0 + X6_00 * F6_1 + a5_1 * f5_1_1 + a5_2 * f5_2_1
+        - a5_3 * f5_1_1;
+    let n2450 = F6_2 - a5_1 * f5_2_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2;
+    let n2451 = a5_4 * f5_4_0;
     store(&a[241], s5);
-    store(&a[739], n2659);
-    store(&a[740], n2662);
-    store(&a[741], n2686);
-    store(&a[742], n2687);
-    store(&a[743], n2688);
-    store(&a[744], n2689);
+    store(&a[729], n2425);
+    store(&a[730], n2428);
+    store(&a[731], n2448);
+    store(&a[732], n2449);
+    store(&a[733], n2450);
+    store(&a[734], n2451);
 }
-/// Task 46 `down_5.2`: 38 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 43 `down_5.2`: 32 operations (estimate).
+pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     let a5_4 = load(&a[145]);
     let a5_5 = load(&a[146]);
     let a5_6 = load(&a[147]);
     let a5_7 = load(&a[148]);
     let a5_8 = load(&a[149]);
-    let f5_4_t6 = load(&a[562]);
-    let f5_4_1 = load(&a[564]);
-    let f5_5_t1 = load(&a[565]);
-    let f5_5_0 = load(&a[566]);
-    let f5_5_2 = load(&a[567]);
-    let f5_6_t3 = load(&a[570]);
-    let f5_6_1 = load(&a[571]);
-    let f5_6_2 = load(&a[572]);
-    let f5_7_t7 = load(&a[579]);
-    let f5_7_t8 = load(&a[580]);
-    let f5_7_1 = load(&a[585]);
-    let f5_7_2 = load(&a[586]);
-    let f5_7_5 = load(&a[587]);
-    let f5_8_t1 = load(&a[588]);
-    let f5_8_0 = load(&a[592]);
-    let f5_8_2 = load(&a[593]);
-    let F6_5 = load(&a[738]);
-    let n2659 = load(&a[739]);
-    let n2662 = load(&a[740]);
-    let n2686 = load(&a[741]);
-    let n2687 = load(&a[742]);
-    let n2688 = load(&a[743]);
-    let n2689 = load(&a[744]);
-    let n2718 = n2686 + n2689 + a5_5 * f5_5_0 + 0.5 * (a5_6 * f5_6_t3)
-        + 0.5 * (a5_7 * f5_7_t7);
-    let n2719 = n2687 + a5_4 * f5_4_1 + 0.5 * (a5_5 * f5_5_t1) + a5_6 * f5_6_1
-        + a5_7 * f5_7_1;
-    let n2720 = n2688 + 0.5 * (a5_4 * f5_4_t6) + a5_5 * f5_5_2 + a5_6 * f5_6_2
-        + a5_7 * f5_7_2;
-    let n2721 = n2659 + 0.5 * (a5_7 * f5_7_t8);
-    let n2722 = n2662 + a5_7 * f5_5_0;
-    let n2723 = F6_5 + a5_7 * f5_7_5;
-    let n2724 = a5_8 * f5_8_0;
-    let n2726 = 0.5 * (a5_8 * f5_8_t1);
-    let n2727 = a5_8 * f5_8_2;
-    store(&a[745], n2718);
-    store(&a[746], n2719);
-    store(&a[747], n2720);
-    store(&a[748], n2721);
-    store(&a[749], n2722);
-    store(&a[750], n2723);
-    store(&a[751], n2724);
-    store(&a[752], n2726);
-    store(&a[753], n2727);
+    let f5_4_2 = load(&a[576]);
+    let f5_4_1 = load(&a[580]);
+    let f5_5_1 = load(&a[582]);
+    let f5_5_0 = load(&a[583]);
+    let f5_5_2 = load(&a[584]);
+    let f5_6_0 = load(&a[586]);
+    let f5_6_1 = load(&a[588]);
+    let f5_6_2 = load(&a[589]);
+    let f5_8_1 = load(&a[593]);
+    let f5_7_3 = load(&a[594]);
+    let f5_7_1 = load(&a[599]);
+    let f5_7_2 = load(&a[600]);
+    let f5_7_5 = load(&a[601]);
+    let f5_8_0 = load(&a[606]);
+    let f5_8_t4 = load(&a[607]);
+    let F6_5 = load(&a[728]);
+    let n2425 = load(&a[729]);
+    let n2428 = load(&a[730]);
+    let n2448 = load(&a[731]);
+    let n2449 = load(&a[732]);
+    let n2450 = load(&a[733]);
+    let n2451 = load(&a[734]);
+    let n2476 = n2448 + n2451 + a5_5 * f5_5_0 + a5_6 * f5_6_0 - a5_7 * f5_8_1;
+    let n2477 = n2449 + a5_4 * f5_4_1 + a5_5 * f5_5_1 + a5_6 * f5_6_1 + a5_7 * f5_7_1;
+    let n2478 = n2450 + a5_4 * f5_4_2 + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2;
+    let n2479 = n2425 + a5_7 * f5_7_3;
+    let n2480 = n2428 + a5_7 * f5_5_0;
+    let n2481 = F6_5 + a5_7 * f5_7_5;
+    let n2482 = a5_8 * f5_8_0;
+    let n2483 = a5_8 * f5_8_1;
+    let n2484 = a5_8 * f5_8_t4;
+    store(&a[735], n2476);
+    store(&a[736], n2477);
+    store(&a[737], n2478);
+    store(&a[738], n2479);
+    store(&a[739], n2480);
+    store(&a[740], n2481);
+    store(&a[741], n2482);
+    store(&a[742], n2483);
+    store(&a[743], n2484);
 }
-/// Task 47 `down_5.3`: 38 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 44 `down_5.3`: 31 operations (estimate).
+pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     let kd5 = load(&a[40]);
     let a5_8 = load(&a[149]);
     let a5_9 = load(&a[150]);
     let a5_10 = load(&a[151]);
     let s5 = load(&a[241]);
-    let f5_8_t2 = load(&a[589]);
-    let f5_8_3 = load(&a[594]);
-    let f5_8_5 = load(&a[595]);
-    let f5_9_t1 = load(&a[596]);
-    let f5_9_0 = load(&a[597]);
-    let f5_9_1 = load(&a[598]);
-    let f5_9_3 = load(&a[599]);
-    let f5_9_4 = load(&a[600]);
-    let f5_10_t1 = load(&a[601]);
-    let f5_10_t2 = load(&a[602]);
-    let f5_10_t3 = load(&a[603]);
-    let f5_10_3 = load(&a[604]);
-    let f5_10_4 = load(&a[605]);
-    let f5_10_5 = load(&a[606]);
-    let n2718 = load(&a[745]);
-    let n2719 = load(&a[746]);
-    let n2720 = load(&a[747]);
-    let n2721 = load(&a[748]);
-    let n2722 = load(&a[749]);
-    let n2723 = load(&a[750]);
-    let n2724 = load(&a[751]);
-    let n2726 = load(&a[752]);
-    let n2727 = load(&a[753]);
-    let F5_0 = n2718 + n2724 + a5_9 * f5_9_0 + 0.5 * (a5_10 * f5_10_t1);
-    let F5_1 = n2719 + n2726 + a5_9 * f5_9_1 + 0.5 * (a5_10 * f5_10_t2);
-    let F5_2 = n2720 + n2727 + 0.5 * (a5_10 * f5_10_t3);
-    let F5_3 = n2721 + a5_8 * f5_8_3 + a5_9 * f5_9_3 + a5_10 * f5_10_3;
-    let F5_4 = n2722 + 0.5 * (a5_8 * f5_8_t2) + a5_9 * f5_9_4 + a5_10 * f5_10_4;
-    let F5_5 = n2723 + a5_8 * f5_8_5 + 0.5 * (a5_9 * f5_9_t1) + a5_10 * f5_10_5;
+    let f5_7_2 = load(&a[600]);
+    let f5_8_4 = load(&a[603]);
+    let f5_8_3 = load(&a[608]);
+    let f5_8_5 = load(&a[609]);
+    let f5_9_5 = load(&a[610]);
+    let f5_9_0 = load(&a[611]);
+    let f5_9_1 = load(&a[612]);
+    let f5_9_3 = load(&a[613]);
+    let f5_9_4 = load(&a[614]);
+    let f5_10_1 = load(&a[615]);
+    let f5_10_2 = load(&a[616]);
+    let f5_10_3 = load(&a[617]);
+    let f5_10_5 = load(&a[618]);
+    let n2476 = load(&a[735]);
+    let n2477 = load(&a[736]);
+    let n2478 = load(&a[737]);
+    let n2479 = load(&a[738]);
+    let n2480 = load(&a[739]);
+    let n2481 = load(&a[740]);
+    let n2482 = load(&a[741]);
+    let n2483 = load(&a[742]);
+    let n2484 = load(&a[743]);
+    let F5_0 = n2476 + n2482 + a5_9 * f5_9_0;
+    let F5_1 = n2477 + n2483 + a5_9 * f5_9_1 + a5_10 * f5_10_1;
+    let F5_2 = n2478 - n2484 + a5_10 * f5_10_2;
+    let F5_3 = n2479 + a5_8 * f5_8_3 + a5_9 * f5_9_3 + a5_10 * f5_10_3;
+    let F5_4 = n2480 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_7_2;
+    let F5_5 = n2481 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_10_5;
     let tau5 = F5_1 - kd5 * s5;
-    store(&a[754], F5_0);
-    store(&a[755], F5_1);
-    store(&a[756], F5_2);
-    store(&a[757], F5_3);
-    store(&a[758], F5_4);
-    store(&a[759], F5_5);
+    store(&a[744], F5_0);
+    store(&a[745], F5_1);
+    store(&a[746], F5_2);
+    store(&a[747], F5_3);
+    store(&a[748], F5_4);
+    store(&a[749], F5_5);
     store(&a[166], tau5);
 }
-/// Task 48 `down_4.1`: 30 operations (estimate).
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 45 `down_4.1`: 32 operations (estimate).
+pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[9]);
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_3 = load(&a[134]);
+    let a4_4 = load(&a[135]);
     let qdr4 = load(&a[236]);
-    let f4_1_t20 = load(&a[432]);
-    let f4_1_t21 = load(&a[433]);
-    let f4_1_0 = load(&a[434]);
-    let f4_2_t2 = load(&a[436]);
-    let f4_2_t3 = load(&a[437]);
-    let f4_2_1 = load(&a[438]);
-    let f4_3_t2 = load(&a[440]);
-    let X5_01 = load(&a[494]);
-    let X5_00 = load(&a[495]);
-    let F5_0 = load(&a[754]);
-    let F5_1 = load(&a[755]);
-    let F5_2 = load(&a[756]);
-    let F5_3 = load(&a[757]);
-    let F5_5 = load(&a[759]);
+    let f4_1_1 = load(&a[443]);
+    let f4_1_2 = load(&a[444]);
+    let f4_1_0 = load(&a[445]);
+    let f4_2_0 = load(&a[448]);
+    let f4_2_2 = load(&a[449]);
+    let f4_2_1 = load(&a[450]);
+    let f4_3_0 = load(&a[452]);
+    let f4_3_2 = load(&a[453]);
+    let f4_4_0 = load(&a[461]);
+    let X5_01 = load(&a[507]);
+    let X5_00 = load(&a[508]);
+    let F5_0 = load(&a[744]);
+    let F5_1 = load(&a[745]);
+    let F5_2 = load(&a[746]);
+    let F5_3 = load(&a[747]);
+    let F5_5 = load(&a[749]);
     let s4 = qd4 - qdr4;
-    let n2773 = X5_00 * F5_3 + X5_01 * F5_5;
-    let n2777 = X5_01 * F5_3 - X5_00 * F5_5;
-    let n2793 = X5_00 * F5_0 + X5_01 * F5_2 + a4_1 * f4_1_0 + 0.5 * (a4_2 * f4_2_t2);
-    let n2794 = X5_01 * F5_0 - X5_00 * F5_2 + 0.5 * (a4_1 * f4_1_t20) + a4_2 * f4_2_1;
-    let n2796 = F5_1 + 0.5 * (a4_1 * f4_1_t21) - 0.5 * (a4_2 * f4_2_t3);
-    let n2797 = a4_3 * f4_3_t2;
+    let n2524 = X5_00 * F5_3 + X5_01 * F5_5;
+    let n2528 = X5_01 * F5_3 - X5_00 * F5_5;
+    let n2547 = X5_00 * F5_0 + X5_01 * F5_2 + a4_1 * f4_1_0 + a4_2 * f4_2_0
+        + a4_3 * f4_3_0;
+    let n2548 = X5_01 * F5_0 - X5_00 * F5_2 + a4_1 * f4_1_1 + a4_2 * f4_2_1
+        - a4_3 * f4_1_1;
+    let n2549 = F5_1 + a4_1 * f4_1_2 + a4_2 * f4_2_2 + a4_3 * f4_3_2;
+    let n2550 = a4_4 * f4_4_0;
     store(&a[238], s4);
-    store(&a[760], n2773);
-    store(&a[761], n2777);
-    store(&a[762], n2793);
-    store(&a[763], n2794);
-    store(&a[764], n2796);
-    store(&a[765], n2797);
+    store(&a[750], n2524);
+    store(&a[751], n2528);
+    store(&a[752], n2547);
+    store(&a[753], n2548);
+    store(&a[754], n2549);
+    store(&a[755], n2550);
 }
-/// Task 49 `down_4.2`: 30 operations (estimate).
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_3 = load(&a[134]);
+/// Task 46 `down_4.2`: 32 operations (estimate).
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     let a4_4 = load(&a[135]);
     let a4_5 = load(&a[136]);
     let a4_6 = load(&a[137]);
     let a4_7 = load(&a[138]);
-    let f4_3_t3 = load(&a[441]);
-    let f4_3_2 = load(&a[442]);
-    let f4_4_t6 = load(&a[448]);
-    let f4_4_0 = load(&a[449]);
-    let f4_4_1 = load(&a[450]);
-    let f4_5_t1 = load(&a[451]);
-    let f4_5_0 = load(&a[452]);
-    let f4_5_2 = load(&a[453]);
-    let f4_6_t3 = load(&a[456]);
-    let f4_6_1 = load(&a[457]);
-    let f4_6_2 = load(&a[458]);
-    let f4_7_t4 = load(&a[462]);
-    let n2793 = load(&a[762]);
-    let n2794 = load(&a[763]);
-    let n2796 = load(&a[764]);
-    let n2797 = load(&a[765]);
-    let n2823 = n2793 + 0.5 * n2797 + a4_4 * f4_4_0 + a4_5 * f4_5_0
-        + 0.5 * (a4_6 * f4_6_t3);
-    let n2824 = n2794 + 0.5 * (a4_3 * f4_3_t3) + a4_4 * f4_4_1 + 0.5 * (a4_5 * f4_5_t1)
-        + a4_6 * f4_6_1;
-    let n2825 = n2796 + a4_3 * f4_3_2 + 0.5 * (a4_4 * f4_4_t6) + a4_5 * f4_5_2
-        + a4_6 * f4_6_2;
-    let n2827 = 0.5 * (a4_7 * f4_7_t4);
-    store(&a[766], n2823);
-    store(&a[767], n2824);
-    store(&a[768], n2825);
-    store(&a[769], n2827);
-}
-/// Task 50 `down_4.3`: 30 operations (estimate).
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
-    let f4_7_t5 = load(&a[463]);
-    let f4_7_1 = load(&a[469]);
-    let f4_7_2 = load(&a[470]);
-    let f4_7_4 = load(&a[471]);
-    let f4_7_5 = load(&a[472]);
-    let f4_8_t3 = load(&a[475]);
-    let f4_8_t4 = load(&a[476]);
-    let f4_8_0 = load(&a[477]);
-    let f4_8_2 = load(&a[478]);
-    let f4_8_3 = load(&a[479]);
-    let f4_8_5 = load(&a[480]);
-    let f4_9_t1 = load(&a[481]);
-    let f4_9_0 = load(&a[484]);
-    let f4_9_1 = load(&a[485]);
-    let F5_4 = load(&a[758]);
-    let n2773 = load(&a[760]);
-    let n2777 = load(&a[761]);
-    let n2823 = load(&a[766]);
-    let n2824 = load(&a[767]);
-    let n2825 = load(&a[768]);
-    let n2827 = load(&a[769]);
-    let n2848 = n2823 + n2827 + a4_8 * f4_8_0;
-    let n2849 = n2824 + a4_7 * f4_7_1 + 0.5 * (a4_8 * f4_8_t3);
-    let n2850 = n2825 + a4_7 * f4_7_2 + a4_8 * f4_8_2;
-    let n2851 = n2773 + 0.5 * (a4_7 * f4_7_t5) + a4_8 * f4_8_3;
-    let n2852 = n2777 + a4_7 * f4_7_4 + 0.5 * (a4_8 * f4_8_t4);
-    let n2853 = F5_4 + a4_7 * f4_7_5 + a4_8 * f4_8_5;
-    let n2854 = a4_9 * f4_9_0;
-    let n2855 = a4_9 * f4_9_1;
-    let n2857 = 0.5 * (a4_9 * f4_9_t1);
-    store(&a[770], n2848);
-    store(&a[771], n2849);
-    store(&a[772], n2850);
-    store(&a[773], n2851);
-    store(&a[774], n2852);
-    store(&a[775], n2853);
-    store(&a[776], n2854);
-    store(&a[777], n2855);
-    store(&a[778], n2857);
+    let f4_4_2 = load(&a[459]);
+    let f4_4_1 = load(&a[462]);
+    let f4_5_1 = load(&a[465]);
+    let f4_5_0 = load(&a[467]);
+    let f4_5_2 = load(&a[468]);
+    let f4_6_0 = load(&a[470]);
+    let f4_6_1 = load(&a[471]);
+    let f4_6_2 = load(&a[472]);
+    let f4_7_0 = load(&a[478]);
+    let f4_7_3 = load(&a[479]);
+    let f4_7_1 = load(&a[484]);
+    let f4_7_2 = load(&a[485]);
+    let f4_7_4 = load(&a[486]);
+    let f4_7_5 = load(&a[487]);
+    let f4_8_1 = load(&a[489]);
+    let f4_8_0 = load(&a[492]);
+    let f4_8_2 = load(&a[493]);
+    let F5_4 = load(&a[748]);
+    let n2524 = load(&a[750]);
+    let n2528 = load(&a[751]);
+    let n2547 = load(&a[752]);
+    let n2548 = load(&a[753]);
+    let n2549 = load(&a[754]);
+    let n2550 = load(&a[755]);
+    let n2574 = n2547 + n2550 + a4_5 * f4_5_0 + a4_6 * f4_6_0 + a4_7 * f4_7_0;
+    let n2575 = n2548 + a4_4 * f4_4_1 + a4_5 * f4_5_1 + a4_6 * f4_6_1 + a4_7 * f4_7_1;
+    let n2576 = n2549 + a4_4 * f4_4_2 + a4_5 * f4_5_2 + a4_6 * f4_6_2 + a4_7 * f4_7_2;
+    let n2577 = n2524 + a4_7 * f4_7_3;
+    let n2578 = n2528 + a4_7 * f4_7_4;
+    let n2579 = F5_4 + a4_7 * f4_7_5;
+    let n2580 = a4_8 * f4_8_0;
+    let n2581 = a4_8 * f4_8_1;
+    let n2582 = a4_8 * f4_8_2;
+    store(&a[756], n2574);
+    store(&a[757], n2575);
+    store(&a[758], n2576);
+    store(&a[759], n2577);
+    store(&a[760], n2578);
+    store(&a[761], n2579);
+    store(&a[762], n2580);
+    store(&a[763], n2581);
+    store(&a[764], n2582);
 }
-/// Task 51 `down_4.4`: 28 operations (estimate).
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 47 `down_4.3`: 32 operations (estimate).
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     let kd4 = load(&a[39]);
+    let a4_8 = load(&a[139]);
     let a4_9 = load(&a[140]);
     let a4_10 = load(&a[141]);
     let s4 = load(&a[238]);
-    let f4_9_t2 = load(&a[482]);
-    let f4_9_3 = load(&a[486]);
-    let f4_9_4 = load(&a[487]);
-    let f4_10_t1 = load(&a[488]);
-    let f4_10_t2 = load(&a[489]);
-    let f4_10_t3 = load(&a[490]);
-    let f4_10_3 = load(&a[491]);
-    let f4_10_4 = load(&a[492]);
-    let f4_10_5 = load(&a[493]);
-    let n2848 = load(&a[770]);
-    let n2849 = load(&a[771]);
-    let n2850 = load(&a[772]);
-    let n2851 = load(&a[773]);
-    let n2852 = load(&a[774]);
-    let n2853 = load(&a[775]);
-    let n2854 = load(&a[776]);
-    let n2855 = load(&a[777]);
-    let n2857 = load(&a[778]);
-    let F4_0 = n2848 + n2854 + 0.5 * (a4_10 * f4_10_t1);
-    let F4_1 = n2849 + n2855 + 0.5 * (a4_10 * f4_10_t2);
-    let F4_2 = n2850 + n2857 + 0.5 * (a4_10 * f4_10_t3);
-    let F4_3 = n2851 + a4_9 * f4_9_3 + a4_10 * f4_10_3;
-    let F4_4 = n2852 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
-    let F4_5 = n2853 + 0.5 * (a4_9 * f4_9_t2) + a4_10 * f4_10_5;
+    let f4_8_4 = load(&a[490]);
+    let f4_8_3 = load(&a[494]);
+    let f4_8_5 = load(&a[495]);
+    let f4_9_t1 = load(&a[496]);
+    let f4_9_5 = load(&a[497]);
+    let f4_9_0 = load(&a[499]);
+    let f4_9_1 = load(&a[500]);
+    let f4_9_3 = load(&a[501]);
+    let f4_9_4 = load(&a[502]);
+    let f4_10_0 = load(&a[503]);
+    let f4_10_3 = load(&a[504]);
+    let f4_10_4 = load(&a[505]);
+    let f4_10_5 = load(&a[506]);
+    let n2574 = load(&a[756]);
+    let n2575 = load(&a[757]);
+    let n2576 = load(&a[758]);
+    let n2577 = load(&a[759]);
+    let n2578 = load(&a[760]);
+    let n2579 = load(&a[761]);
+    let n2580 = load(&a[762]);
+    let n2581 = load(&a[763]);
+    let n2582 = load(&a[764]);
+    let F4_1 = n2575 + n2581 + a4_9 * f4_9_1;
+    let F4_2 = n2576 + n2582 - a4_9 * f4_9_t1;
+    let F4_0 = n2574 + n2580 + a4_9 * f4_9_0 + a4_10 * f4_10_0;
+    let F4_3 = n2577 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_10_3;
+    let F4_4 = n2578 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
+    let F4_5 = n2579 + a4_8 * f4_8_5 + a4_9 * f4_9_5 + a4_10 * f4_10_5;
     let tau4 = -(F4_1 + kd4 * s4);
-    store(&a[779], F4_0);
-    store(&a[780], F4_1);
-    store(&a[781], F4_2);
-    store(&a[782], F4_3);
-    store(&a[783], F4_4);
-    store(&a[784], F4_5);
+    store(&a[765], F4_1);
+    store(&a[766], F4_2);
+    store(&a[767], F4_0);
+    store(&a[768], F4_3);
+    store(&a[769], F4_4);
+    store(&a[770], F4_5);
     store(&a[165], tau4);
 }
-/// Task 52 `down_3.1`: 37 operations (estimate).
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 48 `down_3.1`: 31 operations (estimate).
+pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[8]);
     let a3_1 = load(&a[122]);
     let a3_2 = load(&a[123]);
     let a3_3 = load(&a[124]);
     let qdr3 = load(&a[234]);
-    let f2_1_t13 = load(&a[281]);
-    let f2_1_t14 = load(&a[282]);
-    let f2_1_0 = load(&a[283]);
-    let f2_3_t1 = load(&a[290]);
-    let f2_3_2 = load(&a[291]);
-    let f2_5_t3 = load(&a[302]);
-    let f3_1_0 = load(&a[350]);
-    let X4_01 = load(&a[375]);
-    let X4_00 = load(&a[376]);
-    let F4_0 = load(&a[779]);
-    let F4_1 = load(&a[780]);
-    let F4_2 = load(&a[781]);
-    let F4_3 = load(&a[782]);
-    let F4_5 = load(&a[784]);
+    let f2_1_1 = load(&a[285]);
+    let f2_3_1 = load(&a[293]);
+    let f3_1_1 = load(&a[351]);
+    let f3_2_2 = load(&a[352]);
+    let f3_1_0 = load(&a[353]);
+    let f3_2_1 = load(&a[355]);
+    let f3_3_1 = load(&a[356]);
+    let f3_3_2 = load(&a[357]);
+    let X4_01 = load(&a[386]);
+    let X4_00 = load(&a[387]);
+    let F4_1 = load(&a[765]);
+    let F4_2 = load(&a[766]);
+    let F4_0 = load(&a[767]);
+    let F4_3 = load(&a[768]);
+    let F4_5 = load(&a[770]);
     let s3 = qd3 - qdr3;
-    let n2894 = X4_00 * F4_3 - X4_01 * F4_5;
-    let n2897 = X4_01 * F4_3 + X4_00 * F4_5;
-    let n2925 = X4_00 * F4_0 - X4_01 * F4_2 + a3_1 * f3_1_0 - 0.5 * (a3_2 * f2_1_t13)
-        + 0.5 * (a3_3 * f2_1_t13);
-    let n2926 = X4_01 * F4_0 + X4_00 * F4_2 + 0.5 * (a3_1 * f2_5_t3) + a3_2 * f2_1_0
-        + 0.5 * (a3_3 * f2_3_t1);
-    let n2927 = 0.5 * (a3_1 * f2_1_t14) - F4_1 - 0.5 * (a3_2 * f2_1_t14) + a3_3 * f2_3_2;
+    let n2624 = X4_00 * F4_3 - X4_01 * F4_5;
+    let n2627 = X4_01 * F4_3 + X4_00 * F4_5;
+    let n2649 = X4_00 * F4_0 - X4_01 * F4_2 + a3_1 * f3_1_0 + a3_2 * f2_3_1
+        + a3_3 * f2_1_1;
+    let n2650 = X4_01 * F4_0 + X4_00 * F4_2 + a3_1 * f3_1_1 + a3_2 * f3_2_1
+        + a3_3 * f3_3_1;
+    let n2651 = a3_2 * f3_2_2 - (F4_1 + a3_1 * f3_2_2) + a3_3 * f3_3_2;
     store(&a[235], s3);
-    store(&a[785], n2894);
-    store(&a[786], n2897);
-    store(&a[787], n2925);
-    store(&a[788], n2926);
-    store(&a[789], n2927);
+    store(&a[771], n2624);
+    store(&a[772], n2627);
+    store(&a[773], n2649);
+    store(&a[774], n2650);
+    store(&a[775], n2651);
 }
-/// Task 53 `down_3.2`: 37 operations (estimate).
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 49 `down_3.2`: 31 operations (estimate).
+pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     let a3_4 = load(&a[125]);
     let a3_5 = load(&a[126]);
     let a3_6 = load(&a[127]);
     let a3_7 = load(&a[128]);
     let a3_8 = load(&a[129]);
-    let f2_5_0 = load(&a[303]);
-    let f2_5_2 = load(&a[304]);
-    let f2_6_1 = load(&a[308]);
-    let f2_7_5 = load(&a[315]);
-    let f2_8_t1 = load(&a[316]);
-    let f2_8_5 = load(&a[320]);
-    let f3_4_t1 = load(&a[352]);
-    let f3_5_t1 = load(&a[353]);
-    let f3_5_t2 = load(&a[354]);
-    let f3_5_2 = load(&a[355]);
-    let f3_6_t1 = load(&a[356]);
-    let f3_7_1 = load(&a[358]);
-    let f3_7_2 = load(&a[359]);
-    let f3_7_5 = load(&a[360]);
-    let f3_8_t2 = load(&a[362]);
-    let f3_8_0 = load(&a[365]);
-    let f3_8_2 = load(&a[366]);
-    let f3_8_3 = load(&a[367]);
-    let F4_4 = load(&a[783]);
-    let n2894 = load(&a[785]);
-    let n2897 = load(&a[786]);
-    let n2925 = load(&a[787]);
-    let n2926 = load(&a[788]);
-    let n2927 = load(&a[789]);
-    let n2947 = n2925 + a3_4 * f2_8_5 - a3_5 * f3_5_t2 + 0.5 * (a3_6 * f3_6_t1);
-    let n2956 = n2926 + a3_4 * f2_7_5 + 0.5 * (a3_5 * f3_5_t1) + a3_6 * f2_5_0
-        + a3_7 * f3_7_1;
-    let n2957 = n2927 + 0.5 * (a3_4 * f3_4_t1) + a3_5 * f3_5_2 + a3_6 * f2_5_2
-        + a3_7 * f3_7_2;
-    let n2958 = n2894 + 0.5 * (a3_7 * f2_8_t1);
-    let n2959 = n2897 + a3_7 * f2_6_1;
-    let n2960 = a3_7 * f3_7_5 - F4_4;
-    let n2961 = a3_8 * f3_8_0;
-    let n2963 = 0.5 * (a3_8 * f3_8_t2);
-    let n2964 = a3_8 * f3_8_2;
-    let n2965 = a3_8 * f3_8_3;
-    store(&a[790], n2947);
-    store(&a[791], n2956);
-    store(&a[792], n2957);
-    store(&a[793], n2958);
-    store(&a[794], n2959);
-    store(&a[795], n2960);
-    store(&a[796], n2961);
-    store(&a[797], n2963);
-    store(&a[798], n2964);
-    store(&a[799], n2965);
+    let f2_6_1 = load(&a[310]);
+    let f2_7_5 = load(&a[317]);
+    let f2_8_4 = load(&a[318]);
+    let f2_8_5 = load(&a[322]);
+    let f3_4_2 = load(&a[359]);
+    let f3_5_1 = load(&a[361]);
+    let f3_5_0 = load(&a[362]);
+    let f3_5_2 = load(&a[363]);
+    let f3_6_0 = load(&a[364]);
+    let f3_6_1 = load(&a[367]);
+    let f3_6_2 = load(&a[368]);
+    let f3_7_1 = load(&a[371]);
+    let f3_7_2 = load(&a[372]);
+    let f3_7_5 = load(&a[373]);
+    let f3_9_2 = load(&a[374]);
+    let f3_8_0 = load(&a[377]);
+    let f3_8_2 = load(&a[378]);
+    let F4_4 = load(&a[769]);
+    let n2624 = load(&a[771]);
+    let n2627 = load(&a[772]);
+    let n2649 = load(&a[773]);
+    let n2650 = load(&a[774]);
+    let n2651 = load(&a[775]);
+    let n2667 = n2649 + a3_4 * f2_8_5 + a3_5 * f3_5_0 + a3_6 * f3_6_0;
+    let n2675 = n2650 + a3_4 * f2_7_5 + a3_5 * f3_5_1 + a3_6 * f3_6_1 + a3_7 * f3_7_1;
+    let n2676 = n2651 + a3_4 * f3_4_2 + a3_5 * f3_5_2 + a3_6 * f3_6_2 + a3_7 * f3_7_2;
+    let n2677 = n2624 + a3_7 * f2_8_4;
+    let n2678 = n2627 + a3_7 * f2_6_1;
+    let n2679 = a3_7 * f3_7_5 - F4_4;
+    let n2680 = a3_8 * f3_8_0;
+    let n2681 = a3_8 * f3_9_2;
+    let n2683 = a3_8 * f3_8_2;
+    store(&a[776], n2667);
+    store(&a[777], n2675);
+    store(&a[778], n2676);
+    store(&a[779], n2677);
+    store(&a[780], n2678);
+    store(&a[781], n2679);
+    store(&a[782], n2680);
+    store(&a[783], n2681);
+    store(&a[784], n2683);
 }
-/// Task 54 `down_3.3`: 37 operations (estimate).
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 50 `down_3.3`: 29 operations (estimate).
+pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     let kd3 = load(&a[38]);
     let a3_8 = load(&a[129]);
     let a3_9 = load(&a[130]);
     let a3_10 = load(&a[131]);
     let s3 = load(&a[235]);
-    let f2_6_2 = load(&a[309]);
-    let f2_7_t3 = load(&a[312]);
-    let f2_7_5 = load(&a[315]);
-    let f2_9_t2 = load(&a[322]);
-    let f3_8_t2 = load(&a[362]);
-    let f3_8_0 = load(&a[365]);
-    let f3_9_0 = load(&a[368]);
-    let f3_9_1 = load(&a[369]);
-    let f3_9_3 = load(&a[370]);
-    let f3_10_t1 = load(&a[371]);
-    let f3_10_t2 = load(&a[372]);
-    let f3_10_3 = load(&a[373]);
-    let f3_10_4 = load(&a[374]);
-    let n2947 = load(&a[790]);
-    let n2956 = load(&a[791]);
-    let n2957 = load(&a[792]);
-    let n2958 = load(&a[793]);
-    let n2959 = load(&a[794]);
-    let n2960 = load(&a[795]);
-    let n2961 = load(&a[796]);
-    let n2963 = load(&a[797]);
-    let n2964 = load(&a[798]);
-    let n2965 = load(&a[799]);
-    let F3_1 = n2956 + n2963 + a3_9 * f3_9_1;
-    let F3_0 = n2947 + n2961 + a3_9 * f3_9_0 + 0.5 * (a3_10 * f3_10_t1);
-    let F3_2 = n2957 + n2964 - 0.5 * (a3_9 * f3_8_t2) + 0.5 * (a3_10 * f3_10_t2);
-    let F3_3 = n2958 + n2965 + a3_9 * f3_9_3 + a3_10 * f3_10_3;
-    let F3_4 = n2959 + 0.5 * (a3_8 * f2_7_t3) + a3_9 * f2_6_2 + a3_10 * f3_10_4;
-    let F3_5 = n2960 + a3_8 * f2_7_5 + 0.5 * (a3_9 * f2_9_t2) + a3_10 * f3_8_0;
+    let f2_6_2 = load(&a[311]);
+    let f2_7_5 = load(&a[317]);
+    let f3_9_2 = load(&a[374]);
+    let f3_8_4 = load(&a[375]);
+    let f3_8_0 = load(&a[377]);
+    let f3_8_3 = load(&a[379]);
+    let f3_9_5 = load(&a[380]);
+    let f3_9_0 = load(&a[382]);
+    let f3_9_1 = load(&a[383]);
+    let f3_9_3 = load(&a[384]);
+    let f3_10_4 = load(&a[385]);
+    let n2667 = load(&a[776]);
+    let n2675 = load(&a[777]);
+    let n2676 = load(&a[778]);
+    let n2677 = load(&a[779]);
+    let n2678 = load(&a[780]);
+    let n2679 = load(&a[781]);
+    let n2680 = load(&a[782]);
+    let n2681 = load(&a[783]);
+    let n2683 = load(&a[784]);
+    let F3_0 = n2667 + n2680 + a3_9 * f3_9_0;
+    let F3_1 = n2675 - n2681 + a3_9 * f3_9_1;
+    let F3_2 = n2676 + n2683 + a3_9 * f3_9_2;
+    let F3_3 = n2677 + a3_8 * f3_8_3 + a3_9 * f3_9_3 + a3_10 * f3_9_1;
+    let F3_4 = n2678 + a3_8 * f3_8_4 + a3_9 * f2_6_2 + a3_10 * f3_10_4;
+    let F3_5 = n2679 + a3_8 * f2_7_5 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
     let tau3 = F3_5 - kd3 * s3;
-    store(&a[800], F3_1);
-    store(&a[801], F3_0);
-    store(&a[802], F3_2);
-    store(&a[803], F3_3);
-    store(&a[804], F3_4);
-    store(&a[805], F3_5);
+    store(&a[785], F3_0);
+    store(&a[786], F3_1);
+    store(&a[787], F3_2);
+    store(&a[788], F3_3);
+    store(&a[789], F3_4);
+    store(&a[790], F3_5);
     store(&a[164], tau3);
 }
-/// Task 55 `down_2.1`: 29 operations (estimate).
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 51 `down_2.1`: 37 operations (estimate).
+pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let a2_1 = load(&a[112]);
     let a2_2 = load(&a[113]);
     let a2_3 = load(&a[114]);
-    let f2_1_t13 = load(&a[281]);
-    let f2_1_t14 = load(&a[282]);
-    let f2_1_0 = load(&a[283]);
-    let f2_2_t1 = load(&a[287]);
-    let f2_2_t2 = load(&a[288]);
-    let f2_2_1 = load(&a[289]);
-    let f2_3_t1 = load(&a[290]);
-    let f2_3_2 = load(&a[291]);
-    let F3_1 = load(&a[800]);
-    let F3_0 = load(&a[801]);
-    let F3_2 = load(&a[802]);
-    let F3_3 = load(&a[803]);
-    let F3_4 = load(&a[804]);
-    let F3_5 = load(&a[805]);
-    let n3030 = q3 * F3_4 - F3_0 + 0.5 * (a2_1 * f2_1_t13) + a2_2 * f2_2_1;
-    let n3031 = F3_2 + 0.0203 * F3_4 - 0.5 * (a2_1 * f2_1_t14) + 0.5 * (a2_2 * f2_2_t2);
-    let n3034 = a2_3 * f2_1_t13;
-    let n3036 = a2_3 * f2_3_2;
-    let n3037 = F3_1 + q3 * F3_3 - 0.0203 * F3_5 + a2_1 * f2_1_0 + 0.5 * (a2_2 * f2_2_t1)
-        + 0.5 * (a2_3 * f2_3_t1);
-    store(&a[806], n3030);
-    store(&a[807], n3031);
-    store(&a[808], n3034);
-    store(&a[809], n3036);
-    store(&a[810], n3037);
-}
-/// Task 56 `down_2.2`: 29 operations (estimate).
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     let a2_4 = load(&a[115]);
     let a2_5 = load(&a[116]);
-    let a2_6 = load(&a[117]);
-    let a2_7 = load(&a[118]);
-    let f2_4_t4 = load(&a[297]);
-    let f2_4_0 = load(&a[298]);
-    let f2_4_1 = load(&a[299]);
-    let f2_5_t2 = load(&a[301]);
-    let f2_5_0 = load(&a[303]);
-    let f2_5_2 = load(&a[304]);
-    let f2_6_t1 = load(&a[307]);
-    let f2_6_1 = load(&a[308]);
-    let f2_6_2 = load(&a[309]);
-    let f2_7_t2 = load(&a[311]);
-    let f2_7_t3 = load(&a[312]);
-    let f2_7_1 = load(&a[314]);
-    let n3030 = load(&a[806]);
-    let n3031 = load(&a[807]);
-    let n3034 = load(&a[808]);
-    let n3036 = load(&a[809]);
-    let n3037 = load(&a[810]);
-    let n3059 = n3037 + a2_4 * f2_4_0 + a2_5 * f2_5_0 + 0.5 * (a2_6 * f2_6_t1);
-    let n3060 = n3030 - 0.5 * n3034 + a2_4 * f2_4_1 + 0.5 * (a2_5 * f2_5_t2)
-        + a2_6 * f2_6_1;
-    let n3061 = n3031 + n3036 + 0.5 * (a2_4 * f2_4_t4) + a2_5 * f2_5_2 + a2_6 * f2_6_2;
-    let n3062 = a2_7 * f2_7_1;
-    let n3064 = 0.5 * (a2_7 * f2_7_t2);
-    let n3066 = 0.5 * (a2_7 * f2_7_t3);
-    store(&a[811], n3059);
-    store(&a[812], n3060);
-    store(&a[813], n3061);
-    store(&a[814], n3062);
-    store(&a[815], n3064);
-    store(&a[816], n3066);
+    let f2_1_1 = load(&a[285]);
+    let f2_1_2 = load(&a[286]);
+    let f2_1_0 = load(&a[287]);
+    let f2_2_0 = load(&a[289]);
+    let f2_2_2 = load(&a[290]);
+    let f2_2_1 = load(&a[291]);
+    let f2_3_0 = load(&a[292]);
+    let f2_3_1 = load(&a[293]);
+    let f2_3_2 = load(&a[294]);
+    let f2_4_2 = load(&a[298]);
+    let f2_4_0 = load(&a[300]);
+    let f2_4_1 = load(&a[301]);
+    let f2_5_1 = load(&a[305]);
+    let f2_5_0 = load(&a[306]);
+    let f2_5_2 = load(&a[307]);
+    let F3_0 = load(&a[785]);
+    let F3_1 = load(&a[786]);
+    let F3_2 = load(&a[787]);
+    let F3_3 = load(&a[788]);
+    let F3_4 = load(&a[789]);
+    let F3_5 = load(&a[790]);
+    let n2747 = F3_2 + 0.0203 * F3_4 + a2_1 * f2_1_2 + a2_2 * f2_2_2 + a2_3 * f2_3_2
+        + a2_4 * f2_4_2;
+    let n2750 = a2_5 * f2_5_2;
+    let n2751 = F3_1 + q3 * F3_3 - 0.0203 * F3_5 + a2_1 * f2_1_0 + a2_2 * f2_2_0
+        + a2_3 * f2_3_0 + a2_4 * f2_4_0 + a2_5 * f2_5_0;
+    let n2752 = q3 * F3_4 - F3_0 + a2_1 * f2_1_1 + a2_2 * f2_2_1 + a2_3 * f2_3_1
+        + a2_4 * f2_4_1 + a2_5 * f2_5_1;
+    store(&a[791], n2747);
+    store(&a[792], n2750);
+    store(&a[793], n2751);
+    store(&a[794], n2752);
 }
-/// Task 57 `down_2.3`: 29 operations (estimate).
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 52 `down_2.2`: 37 operations (estimate).
+pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     let kd2 = load(&a[37]);
+    let a2_6 = load(&a[117]);
     let a2_7 = load(&a[118]);
     let a2_8 = load(&a[119]);
     let a2_9 = load(&a[120]);
     let a2_10 = load(&a[121]);
     let s2 = load(&a[233]);
-    let f2_6_2 = load(&a[309]);
-    let f2_7_5 = load(&a[315]);
-    let f2_8_0 = load(&a[317]);
-    let f2_8_2 = load(&a[318]);
-    let f2_8_3 = load(&a[319]);
-    let f2_8_5 = load(&a[320]);
-    let f2_9_t1 = load(&a[321]);
-    let f2_9_t2 = load(&a[322]);
-    let f2_9_1 = load(&a[323]);
-    let f2_10_5 = load(&a[324]);
-    let F3_4 = load(&a[804]);
-    let F3_5 = load(&a[805]);
-    let n3059 = load(&a[811]);
-    let n3060 = load(&a[812]);
-    let n3061 = load(&a[813]);
-    let n3062 = load(&a[814]);
-    let n3064 = load(&a[815]);
-    let n3066 = load(&a[816]);
-    let F2_2 = n3061 + n3064 + a2_8 * f2_8_2;
-    let F2_0 = n3059 + a2_8 * f2_8_0 + 0.5 * (a2_9 * f2_9_t1);
-    let F2_1 = n3060 + n3062 + a2_9 * f2_9_1;
-    let F2_3 = F3_4 + n3066 + a2_8 * f2_8_3 + a2_9 * f2_6_2 + a2_10 * f2_9_1;
-    let F2_5 = F3_5 + a2_7 * f2_7_5 + a2_8 * f2_8_5 + 0.5 * (a2_9 * f2_9_t2)
-        + a2_10 * f2_10_5;
+    let f2_6_0 = load(&a[308]);
+    let f2_6_1 = load(&a[310]);
+    let f2_6_2 = load(&a[311]);
+    let f2_7_3 = load(&a[312]);
+    let f2_7_2 = load(&a[314]);
+    let f2_10_5 = load(&a[316]);
+    let f2_7_5 = load(&a[317]);
+    let f2_8_0 = load(&a[319]);
+    let f2_8_2 = load(&a[320]);
+    let f2_8_3 = load(&a[321]);
+    let f2_8_5 = load(&a[322]);
+    let f2_9_5 = load(&a[323]);
+    let f2_9_0 = load(&a[324]);
+    let f2_9_1 = load(&a[325]);
+    let F3_4 = load(&a[789]);
+    let F3_5 = load(&a[790]);
+    let n2747 = load(&a[791]);
+    let n2750 = load(&a[792]);
+    let n2751 = load(&a[793]);
+    let n2752 = load(&a[794]);
+    let F2_2 = n2747 + n2750 + a2_6 * f2_6_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
+    let F2_0 = n2751 + a2_6 * f2_6_0 + a2_8 * f2_8_0 + a2_9 * f2_9_0;
+    let F2_1 = n2752 + a2_6 * f2_6_1 - a2_7 * f2_10_5 + a2_9 * f2_9_1;
+    let F2_3 = F3_4 + a2_7 * f2_7_3 + a2_8 * f2_8_3 + a2_9 * f2_6_2 + a2_10 * f2_9_1;
+    let F2_5 = F3_5 + a2_7 * f2_7_5 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_10_5;
     let tau2 = F2_1 - kd2 * s2;
-    store(&a[817], F2_2);
-    store(&a[818], F2_0);
-    store(&a[819], F2_3);
-    store(&a[820], F2_5);
+    store(&a[795], F2_2);
+    store(&a[796], F2_0);
+    store(&a[797], F2_3);
+    store(&a[798], F2_5);
     store(&a[163], tau2);
 }
-/// Task 58 `down_1`: 15 operations (estimate).
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 53 `down_1`: 15 operations (estimate).
+pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[6]);
     let kd1 = load(&a[36]);
     let a1_2 = load(&a[103]);
@@ -2897,10 +2701,10 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     let wd1_1 = load(&a[246]);
     let X2_01 = load(&a[247]);
     let X2_00 = load(&a[248]);
-    let F2_2 = load(&a[817]);
-    let F2_0 = load(&a[818]);
-    let F2_3 = load(&a[819]);
-    let F2_5 = load(&a[820]);
+    let F2_2 = load(&a[795]);
+    let F2_0 = load(&a[796]);
+    let F2_3 = load(&a[797]);
+    let F2_5 = load(&a[798]);
     let s1 = qd1 - qdr1;
     let F1_1 = X2_01 * F2_0 - X2_00 * F2_2 + 0.154 * (X2_00 * F2_3)
         + 0.154 * (X2_01 * F2_5) + a1_2 * wd1_1;
@@ -2924,20 +2728,20 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "up_2",
-            cost: 50,
+            cost: 51,
             preds: &[(0, 2)],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_3",
-            cost: 37,
+            cost: 40,
             preds: &[(1, 15)],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_4.1",
-            cost: 36,
-            preds: &[(1, 4), (2, 3)],
+            cost: 26,
+            preds: &[(1, 4)],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
@@ -2948,345 +2752,306 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "fshared_2",
-            cost: 23,
-            preds: &[(1, 8), (2, 1)],
+            cost: 35,
+            preds: &[(1, 11), (2, 1)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_2^1..3",
-            cost: 36,
-            preds: &[(1, 4), (3, 1), (5, 9)],
+            cost: 33,
+            preds: &[(1, 4), (3, 1), (5, 8)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_2^4..6",
-            cost: 45,
+            cost: 39,
             preds: &[(1, 4), (3, 1), (5, 14)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_2^7..8",
-            cost: 41,
-            preds: &[(1, 8), (2, 1), (3, 1), (5, 13)],
+            cost: 33,
+            preds: &[(1, 9), (2, 2), (3, 1), (5, 16)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_2^9..10",
-            cost: 21,
-            preds: &[(1, 4), (5, 9)],
+            cost: 18,
+            preds: &[(1, 3), (5, 9)],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_3",
-            cost: 22,
-            preds: &[(1, 3), (2, 7), (3, 1), (5, 1)],
+            cost: 33,
+            preds: &[(1, 4), (2, 9), (5, 1)],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..5",
-            cost: 45,
-            preds: &[(1, 1), (2, 1), (3, 1), (5, 10), (6, 4), (8, 2), (10, 2)],
+            name: "f_3^1..4",
+            cost: 34,
+            preds: &[(1, 2), (2, 1), (3, 1), (5, 5), (6, 3), (8, 2), (10, 5)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^6..7",
-            cost: 35,
-            preds: &[(1, 4), (2, 6), (3, 1), (5, 5), (7, 3), (10, 6)],
+            name: "f_3^5..7",
+            cost: 49,
+            preds: &[(1, 5), (2, 6), (3, 1), (5, 9), (7, 1), (8, 1), (10, 12)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_3^8..9",
-            cost: 45,
-            preds: &[(1, 3), (2, 6), (3, 2), (5, 4), (8, 2), (9, 1), (10, 8)],
+            cost: 38,
+            preds: &[(1, 2), (2, 5), (3, 1), (5, 4), (8, 1), (10, 13)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_3^10",
-            cost: 27,
-            preds: &[(1, 1), (2, 8), (3, 1), (10, 8)],
+            cost: 9,
+            preds: &[(2, 3), (10, 5)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_4.2",
-            cost: 36,
-            preds: &[(1, 4), (2, 8), (3, 12)],
+            cost: 26,
+            preds: &[(1, 3), (2, 6), (3, 6)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_5.1",
             cost: 38,
-            preds: &[(1, 2), (3, 7), (15, 1)],
+            preds: &[(3, 1), (15, 6)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_6.1",
-            cost: 26,
-            preds: &[(16, 5)],
+            name: "fshared_4",
+            cost: 52,
+            preds: &[(1, 1), (3, 2), (15, 15)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_4",
-            cost: 44,
-            preds: &[(1, 1), (2, 1), (3, 7), (15, 8), (16, 2)],
+            name: "up_4.3",
+            cost: 25,
+            preds: &[(1, 2), (2, 6), (3, 5), (15, 7)],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^8",
-            cost: 44,
-            preds: &[(2, 1), (3, 2), (15, 11), (16, 1), (18, 19)],
+            name: "f_4^7",
+            cost: 30,
+            preds: &[(2, 1), (3, 2), (17, 18), (18, 7)],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^9",
-            cost: 45,
-            preds: &[(2, 2), (3, 2), (15, 10), (18, 21)],
+            name: "f_4^1..4",
+            cost: 44,
+            preds: &[(17, 17), (18, 4)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..3",
-            cost: 40,
-            preds: &[(15, 5), (18, 13)],
+            name: "f_4^8",
+            cost: 31,
+            preds: &[(15, 1), (17, 19), (18, 9)],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^4..5",
-            cost: 40,
-            preds: &[(3, 1), (15, 5), (18, 16)],
+            name: "f_4^5..6",
+            cost: 29,
+            preds: &[(17, 13), (18, 4)],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^6..7",
-            cost: 55,
-            preds: &[(2, 1), (3, 4), (15, 9), (16, 1), (18, 21)],
+            name: "f_4^10",
+            cost: 20,
+            preds: &[(2, 1), (15, 1), (17, 10), (18, 5)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^10",
-            cost: 39,
-            preds: &[(2, 2), (3, 2), (15, 8), (16, 1), (18, 12)],
+            name: "f_4^9",
+            cost: 32,
+            preds: &[(2, 1), (15, 1), (17, 22), (18, 7)],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_5.2",
             cost: 37,
-            preds: &[(2, 2), (3, 1), (15, 7), (16, 12)],
+            preds: &[(2, 2), (3, 1), (15, 7), (16, 10), (18, 4)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_5",
-            cost: 47,
-            preds: &[(3, 1), (15, 1), (16, 9), (17, 1), (18, 1), (25, 9)],
+            name: "up_6.1",
+            cost: 37,
+            preds: &[(15, 1), (16, 4), (25, 2)],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..3",
-            cost: 41,
-            preds: &[(25, 5), (26, 10)],
+            name: "fshared_5.1",
+            cost: 30,
+            preds: &[(15, 1), (16, 7), (17, 2), (25, 9)],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^8",
-            cost: 38,
-            preds: &[(15, 1), (16, 1), (18, 1), (25, 10), (26, 18)],
+            name: "fshared_5.2",
+            cost: 30,
+            preds: &[(15, 1), (16, 1), (17, 1), (18, 1), (25, 4), (27, 17)],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^4..5",
-            cost: 33,
-            preds: &[(16, 1), (25, 5), (26, 10)],
+            name: "f_5^1..4",
+            cost: 39,
+            preds: &[(25, 5), (27, 10), (28, 5)],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^6..7",
-            cost: 48,
-            preds: &[(15, 2), (25, 9), (26, 22)],
+            name: "f_5^8",
+            cost: 28,
+            preds: &[(18, 1), (25, 9), (27, 3), (28, 13)],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^9",
-            cost: 37,
-            preds: &[(3, 1), (15, 1), (16, 2), (18, 1), (23, 1), (25, 8), (26, 17)],
+            name: "f_5^5..7",
+            cost: 45,
+            preds: &[(18, 1), (25, 9), (27, 5), (28, 14)],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^10",
-            cost: 39,
-            preds: &[(15, 3), (16, 2), (18, 1), (25, 7), (26, 12)],
+            name: "f_5^9",
+            cost: 28,
+            preds: &[(17, 1), (18, 1), (19, 1), (25, 7), (27, 10), (28, 7)],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_6.2",
-            cost: 26,
-            preds: &[(3, 1), (15, 1), (16, 3), (17, 4), (25, 3)],
+            name: "f_5^10",
+            cost: 23,
+            preds: &[(15, 1), (17, 1), (18, 1), (25, 7), (27, 4), (28, 6)],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_6.3",
-            cost: 25,
-            preds: &[(3, 1), (15, 1), (16, 1), (17, 6), (25, 4), (33, 10)],
+            name: "up_6.2",
+            cost: 37,
+            preds: &[(15, 2), (16, 4), (18, 1), (25, 6), (26, 11)],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_6",
-            cost: 48,
-            preds: &[(16, 1), (17, 1), (25, 1), (26, 1), (33, 17), (34, 1)],
+            cost: 54,
+            preds: &[(26, 6), (27, 1), (34, 11)],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..3",
-            cost: 36,
-            preds: &[(34, 6), (35, 9)],
+            name: "f_6^1..4",
+            cost: 37,
+            preds: &[(34, 6), (35, 13)],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^4..6",
-            cost: 46,
-            preds: &[(33, 1), (34, 6), (35, 14)],
+            name: "f_6^8",
+            cost: 29,
+            preds: &[(25, 2), (27, 1), (34, 8), (35, 16)],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_6.1",
-            cost: 32,
-            preds: &[(17, 1), (35, 1), (36, 7), (37, 5)],
+            name: "f_6^5..7",
+            cost: 44,
+            preds: &[(25, 1), (31, 1), (34, 9), (35, 15)],
             run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^7",
-            cost: 34,
-            preds: &[(25, 1), (30, 1), (33, 3), (34, 9), (35, 11)],
+            name: "down_6.1",
+            cost: 38,
+            preds: &[(26, 1), (35, 5), (36, 8), (38, 7)],
             run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^8",
+            name: "f_6^9..10",
             cost: 38,
-            preds: &[(16, 1), (25, 2), (33, 2), (34, 8), (35, 18)],
+            preds: &[(25, 2), (34, 10), (35, 16)],
             run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^9",
-            cost: 38,
-            preds: &[(25, 1), (33, 1), (34, 10), (35, 19)],
+            name: "down_6.2",
+            cost: 37,
+            preds: &[(35, 3), (37, 5), (38, 2), (39, 8), (40, 7)],
             run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^10",
-            cost: 35,
-            preds: &[(16, 1), (25, 2), (26, 1), (33, 4), (34, 6), (35, 9)],
+            name: "down_5.1",
+            cost: 32,
+            preds: &[(16, 1), (26, 2), (27, 2), (29, 6), (41, 5)],
             run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_6.2",
+            name: "down_5.2",
             cost: 32,
-            preds: &[(35, 1), (37, 4), (38, 5), (39, 6), (40, 5)],
+            preds: &[(28, 3), (29, 2), (30, 2), (31, 8), (41, 1), (42, 6)],
             run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_6.3",
-            cost: 32,
-            preds: &[(38, 1), (41, 6), (42, 5), (43, 10)],
+            name: "down_5.3",
+            cost: 31,
+            preds: &[(28, 1), (30, 3), (32, 5), (33, 4), (42, 1), (43, 9)],
             run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_5.1",
-            cost: 38,
-            preds: &[(16, 1), (17, 2), (27, 9), (29, 1), (44, 5)],
+            name: "down_4.1",
+            cost: 32,
+            preds: &[(3, 1), (16, 2), (17, 1), (20, 8), (44, 5)],
             run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_5.2",
-            cost: 38,
-            preds: &[(26, 1), (28, 3), (29, 4), (30, 8), (44, 1), (45, 6)],
+            name: "down_4.2",
+            cost: 32,
+            preds: &[(19, 6), (20, 2), (21, 3), (22, 6), (44, 1), (45, 6)],
             run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_5.3",
-            cost: 38,
-            preds: &[(28, 3), (31, 5), (32, 6), (45, 1), (46, 9)],
+            name: "down_4.3",
+            cost: 32,
+            preds: &[(21, 3), (23, 4), (24, 6), (45, 1), (46, 9)],
             run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_4.1",
-            cost: 30,
-            preds: &[(3, 1), (16, 2), (21, 7), (47, 5)],
+            name: "down_3.1",
+            cost: 31,
+            preds: &[(2, 1), (3, 2), (6, 2), (10, 1), (11, 5), (47, 5)],
             run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_4.2",
-            cost: 30,
-            preds: &[(21, 2), (22, 6), (23, 4), (48, 4)],
+            name: "down_3.2",
+            cost: 31,
+            preds: &[
+                (7, 1),
+                (8, 3),
+                (10, 2),
+                (11, 1),
+                (12, 9),
+                (13, 1),
+                (47, 1),
+                (48, 5),
+            ],
             run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_4.3",
-            cost: 30,
-            preds: &[(19, 6), (20, 3), (23, 5), (47, 1), (48, 2), (49, 4)],
+            name: "down_3.3",
+            cost: 29,
+            preds: &[(5, 1), (8, 1), (10, 3), (13, 5), (14, 1), (48, 1), (49, 9)],
             run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_4.4",
-            cost: 28,
-            preds: &[(20, 3), (24, 6), (48, 1), (50, 9)],
+            name: "down_2.1",
+            cost: 37,
+            preds: &[(6, 9), (7, 6), (50, 6)],
             run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_3.1",
-            cost: 37,
-            preds: &[(2, 1), (3, 2), (5, 1), (6, 4), (11, 2), (51, 5)],
-            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_3.2",
-            cost: 37,
-            preds: &[
-                (7, 3),
-                (8, 2),
-                (10, 2),
-                (11, 4),
-                (12, 5),
-                (13, 2),
-                (51, 1),
-                (52, 5),
-            ],
-            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_3.3",
-            cost: 37,
-            preds: &[
-                (5, 1),
-                (8, 2),
-                (9, 1),
-                (10, 2),
-                (13, 3),
-                (14, 4),
-                (52, 1),
-                (53, 10),
-            ],
-            run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_2.1",
-            cost: 29,
-            preds: &[(5, 1), (6, 7), (54, 6)],
-            run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
             name: "down_2.2",
-            cost: 29,
-            preds: &[(5, 1), (7, 8), (8, 3), (55, 5)],
-            run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_2.3",
-            cost: 29,
-            preds: &[(1, 1), (5, 2), (8, 5), (9, 3), (54, 2), (56, 6)],
-            run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
+            cost: 37,
+            preds: &[(1, 1), (5, 4), (7, 2), (8, 6), (9, 2), (50, 2), (51, 4)],
+            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_1",
             cost: 15,
-            preds: &[(0, 2), (1, 2), (57, 4)],
-            run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 2), (1, 2), (52, 4)],
+            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[

@@ -72,27 +72,33 @@ pub struct Args {
     budget: u64,
 }
 
-/// Median nanoseconds per call of `f`, over 31 samples of about 2 ms each.
-pub fn median_ns(mut f: impl FnMut()) -> f64 {
-    let start = Instant::now();
-    let mut calls = 0u64;
-    while start.elapsed().as_micros() < 20_000 || calls < 10 {
-        f();
-        calls += 1;
+/// Median nanoseconds per call of `f` and of `g`, over 31 rounds that time each for about
+/// 2 ms in turn after 100 ms of warm-up each: interleaving gives both the same clock
+/// frequency and background load, where timing one after the other once favoured the second.
+fn median_ns_pair(mut f: impl FnMut(), mut g: impl FnMut()) -> (f64, f64) {
+    fn iters_for_2ms(f: &mut impl FnMut()) -> u64 {
+        let start = Instant::now();
+        let mut calls = 0u64;
+        while start.elapsed().as_millis() < 100 || calls < 10 {
+            f();
+            calls += 1;
+        }
+        ((2e-3 / (start.elapsed().as_secs_f64() / calls as f64)) as u64).max(1)
     }
-    let per_call = start.elapsed().as_secs_f64() / calls as f64;
-    let iters = ((2e-3 / per_call) as u64).max(1);
-    let mut samples: Vec<f64> = (0..31)
-        .map(|_| {
-            let t = Instant::now();
-            for _ in 0..iters {
-                f();
-            }
-            t.elapsed().as_secs_f64() * 1e9 / iters as f64
-        })
-        .collect();
-    samples.sort_by(f64::total_cmp);
-    samples[samples.len() / 2]
+    fn sample(f: &mut impl FnMut(), iters: u64) -> f64 {
+        let t = Instant::now();
+        for _ in 0..iters {
+            f();
+        }
+        t.elapsed().as_secs_f64() * 1e9 / iters as f64
+    }
+    let (fi, gi) = (iters_for_2ms(&mut f), iters_for_2ms(&mut g));
+    let (mut fs, mut gs): (Vec<f64>, Vec<f64>) = (0..31).map(|_| (sample(&mut f, fi), sample(&mut g, gi))).unzip();
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    (median(&mut fs), median(&mut gs))
 }
 
 /// One configuration to measure: a schedule of a preset on some workers.
@@ -413,16 +419,18 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     // Every figure below is taken on the core of the executors' worker 0.
     pin_current_thread(0);
     let mut out = LawOutput::zeros(robot.dof());
-    let mut i = 0;
-    let generated_ns = median_ns(|| {
-        i = (i + 1) % inputs.len();
-        built.step(black_box(&inputs[i]), &mut out).expect("buffers sized for the robot");
-        black_box(&out);
-    });
-    let reference_ns = median_ns(|| {
-        i = (i + 1) % inputs.len();
-        black_box(slotine_li(&robot, black_box(&inputs[i])));
-    });
+    let (mut i, mut j) = (0, 0);
+    let (generated_ns, reference_ns) = median_ns_pair(
+        || {
+            i = (i + 1) % inputs.len();
+            built.step(black_box(&inputs[i]), &mut out).expect("buffers sized for the robot");
+            black_box(&out);
+        },
+        || {
+            j = (j + 1) % inputs.len();
+            black_box(slotine_li(&robot, black_box(&inputs[j])));
+        },
+    );
     let ops_generated = built.ops[0] + built.ops[1];
     let ops_naive = built.naive_ops[0] + built.naive_ops[1];
     let ratio = reference_ns / generated_ns;

@@ -291,10 +291,7 @@ impl Calibration {
         let io = |source| CalibrationError::Io { path: path.display().to_string(), action: "writing", source };
         let mut text = serde_json::to_string_pretty(self).expect("a calibration serialises");
         text.push('\n');
-        let mut tmp = path.as_os_str().to_owned();
-        tmp.push(".tmp");
-        std::fs::write(&tmp, text).map_err(io)?;
-        std::fs::rename(&tmp, path).map_err(io)
+        crate::atomic_file::write_atomically(path, text).map_err(io)
     }
 
     /// The measured times of `graph`'s preset, checked against the graph's task names.

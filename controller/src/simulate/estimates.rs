@@ -9,11 +9,11 @@
 //! unit in the last place.
 
 use std::fs;
-use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::atomic_file::write_atomically;
 use crate::inertia::PARAMS_PER_LINK;
 use crate::model::Robot;
 
@@ -74,25 +74,7 @@ pub fn save(path: &Path, robot: &Robot, params: &[f64]) -> Result<(), EstimatesE
         EstimatesFile { format: FORMAT.into(), robot: robot.name.clone(), dof: robot.dof(), params: params.to_vec() };
     let mut text = serde_json::to_string_pretty(&contents).map_err(|e| invalid(e.to_string()))?;
     text.push('\n');
-    let tmp = temp_path(path);
-    let io = |action: &'static str| {
-        let file = file.clone();
-        move |source| EstimatesError::Io { file, action, source }
-    };
-    let written = (|| {
-        let mut f = fs::File::create(&tmp)?;
-        f.write_all(text.as_bytes())?;
-        f.sync_all()
-    })();
-    if let Err(e) = written.map_err(io("cannot write temporary file")) {
-        let _ = fs::remove_file(&tmp);
-        return Err(e);
-    }
-    if let Err(e) = fs::rename(&tmp, path).map_err(io("cannot replace the file")) {
-        let _ = fs::remove_file(&tmp);
-        return Err(e);
-    }
-    Ok(())
+    write_atomically(path, text).map_err(|source| EstimatesError::Io { file, action: "cannot write estimates", source })
 }
 
 /// Reads and validates estimates for `robot` from `path`.
@@ -138,11 +120,4 @@ fn check(robot: &Robot, params: &[f64]) -> Result<(), String> {
         Some(i) => Err(format!("`params[{i}]` is {}, not a finite number", params[i])),
         None => Ok(()),
     }
-}
-
-/// The temporary file next to `path`: `.NAME.tmp.PID` in the same folder (so the rename
-/// stays on one file system).
-fn temp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map_or_else(|| "estimates".into(), |n| n.to_string_lossy().into_owned());
-    path.with_file_name(format!(".{name}.tmp.{}", std::process::id()))
 }
