@@ -9,7 +9,7 @@ use std::process::Command;
 use arcgen::robots::{BUILT, BuiltRobot};
 use arcgen_controller::executor::{Calibration, Config, Executor, Pin, Wait};
 use arcgen_controller::law::{LawInput, LawOutput};
-use arcgen_controller::sample::{Rng, law_input, rng};
+use arcgen_controller::sample::{Rng, control_stream, law_input, rng};
 use arcgen_controller::schedule::{Budget, CommModel, Schedule, Slot, cp_misf, df_ihs};
 use arcgen_controller::taskgraph::GeneratedGraph;
 use rand::RngExt;
@@ -59,11 +59,18 @@ fn schedules(graph: &GeneratedGraph, max_m: usize, r: &mut Rng) -> Vec<(String, 
 }
 
 /// Runs every schedule of every preset of `built` for `cycles` cycles and compares each
-/// cycle's output bits with the fused kernel's.
+/// cycle's output bits with the fused kernel's. Runs of 50 cycles alternate between inputs
+/// that change everywhere and a control stream whose gains hold still (the arena then keeps
+/// those slots from earlier cycles).
 fn bit_for_bit(built: &BuiltRobot, cycles: usize, max_m: usize, wait: Wait) {
     let robot = built.robot().unwrap();
     let mut r = rng(11);
-    let inputs: Vec<LawInput> = (0..cycles).map(|_| law_input(&mut r, &robot)).collect();
+    let stream = control_stream(&mut r, &robot, cycles);
+    let inputs: Vec<LawInput> = stream
+        .into_iter()
+        .enumerate()
+        .map(|(c, s)| if c / 50 % 2 == 0 { law_input(&mut r, &robot) } else { s })
+        .collect();
     let fused: Vec<LawOutput> = inputs
         .iter()
         .map(|i| {

@@ -40,6 +40,23 @@ pub fn law_input(rng: &mut Rng, robot: &Robot) -> LawInput {
     input
 }
 
+/// `len` inputs as a control loop feeds them: the gains `Λ, K_d` and adaptation rates `P` of
+/// one [`law_input`] held fixed, while the state, the desired trajectory and the estimates
+/// change every cycle (drawn afresh, as [`law_input`] draws them).
+pub fn control_stream(rng: &mut Rng, robot: &Robot, len: usize) -> Vec<LawInput> {
+    use InputBlock::*;
+    let fixed = law_input(rng, robot);
+    (0..len)
+        .map(|_| {
+            let mut input = law_input(rng, robot);
+            for b in [Lambda, Kd, P] {
+                input.get_mut(b).copy_from_slice(fixed.get(b));
+            }
+            input
+        })
+        .collect()
+}
+
 /// Largest `|a − b|` over a vector, relative to `max(1, max |b|)`: the tolerance measure of
 /// every oracle comparison (relative for large values, absolute for values below 1).
 pub fn rel_err(a: &[f64], b: &[f64]) -> f64 {

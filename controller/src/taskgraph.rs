@@ -24,6 +24,16 @@ pub fn store(slot: &AtomicU64, value: f64) {
     slot.store(value.to_bits(), Ordering::Relaxed);
 }
 
+/// Writes a slot only if its bits change. A cache line that another core read keeps its
+/// shared copy there when nothing in it is written, so inputs that hold still from cycle to
+/// cycle (gains, adaptation rates) cost no cross-core transfer; the check reads this core's
+/// own copy.
+fn store_if_changed(slot: &AtomicU64, value: f64) {
+    if slot.load(Ordering::Relaxed) != value.to_bits() {
+        store(slot, value);
+    }
+}
+
 /// One generated task.
 #[derive(Clone, Copy, Debug)]
 pub struct TaskSpec {
@@ -67,13 +77,14 @@ impl GeneratedGraph {
         (0..self.arena_len).map(|_| AtomicU64::new(0)).collect()
     }
 
-    /// Copies the input into the arena (and the constant outputs).
+    /// Copies the input into the arena (and the constant outputs), writing only the slots that
+    /// change.
     pub fn scatter(&self, input: &LawInput, arena: &[AtomicU64]) {
         for (slot, &v) in arena.iter().zip(input.as_slice()) {
-            store(slot, v);
+            store_if_changed(slot, v);
         }
         for &(slot, v) in self.constant_outputs {
-            store(&arena[slot as usize], v);
+            store_if_changed(&arena[slot as usize], v);
         }
     }
 

@@ -18,7 +18,7 @@ use arcgen_controller::executor::{
     predicted_cycle, task_io,
 };
 use arcgen_controller::law::{LawInput, LawOutput, slotine_li};
-use arcgen_controller::sample::{law_input, rng};
+use arcgen_controller::sample::{control_stream, rng};
 use arcgen_controller::schedule::{Budget, CommModel, Schedule, cp_misf, df_ihs};
 use arcgen_controller::taskgraph::GeneratedGraph;
 use serde::Serialize;
@@ -242,10 +242,11 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
 }
 
 /// 64 random inputs of the robot, cycled through.
+/// What every configuration is timed on: 64 inputs of a control stream (gains and
+/// adaptation rates fixed, state, trajectory and estimates changing every cycle).
 fn inputs(built: &BuiltRobot) -> Result<Vec<LawInput>, Box<dyn Error>> {
     let robot = built.robot()?;
-    let mut r = rng(1);
-    Ok((0..64).map(|_| law_input(&mut r, &robot)).collect())
+    Ok(control_stream(&mut rng(1), &robot, 64))
 }
 
 /// The figures of `--auto`.
@@ -336,7 +337,37 @@ struct ScalePoint {
     speedup: f64,
     predicted_ns: f64,
     predicted_speedup: f64,
+    /// The most any M = 2 schedule can gain here, `2T / (T + 2L)` ([`sync_bound`]).
+    bound: f64,
+    /// One-way hand-off latency `L` the bound uses, ns.
+    handoff_ns: f64,
+    /// Measured cost per scalar handed over, ns.
+    per_scalar_ns: f64,
+    /// The most a helper that computes whole links can gain even with free synchronisation,
+    /// `1 + c / (c + 26·s)` ([`data_bound`]).
+    data_bound: f64,
     configs: Vec<Measured>,
+}
+
+/// Scalars a link's law takes in that change every cycle (state, trajectory, estimates: 15)
+/// plus those it gives out (`τ_k`, `ȧ_k`: 11).
+const LINK_TRAFFIC: f64 = 26.0;
+
+/// Estimate of the M = 2 speed-up when the helper computes whole links, with free
+/// synchronisation: a link costs the caller `c` (the kernel's time per link) and the helper
+/// `c + 26·s` (its changing inputs in, its outputs back, `s` ns per scalar), so the helper
+/// keeps pace on a share `c / (c + 26·s)` of the caller's.
+pub fn data_bound(link_ns: f64, per_scalar_ns: f64) -> f64 {
+    1.0 + link_ns / (link_ns + LINK_TRAFFIC * per_scalar_ns)
+}
+
+/// Upper bound on the M = 2 speed-up over a kernel of `t_ns` with one-way hand-off latency
+/// `l_ns`, whatever the schedule: the helper can start only one hand-off after the caller
+/// has written the input, and its last result reaches the caller one hand-off after it is
+/// written, so with work `W_c + W_h ≥ T` a cycle lasts at least `max(W_c, L + W_h + L)`, which
+/// is smallest, `T/2 + L`, when the two are equal. Reaching 1.6× needs `T ≥ 8L`.
+pub fn sync_bound(t_ns: f64, l_ns: f64) -> f64 {
+    2.0 * t_ns / (t_ns + 2.0 * l_ns)
 }
 
 /// M = 2 against the fused kernel for every built-in robot, by joints.
@@ -367,6 +398,10 @@ fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error
             speedup: k / best.latency.median_ns,
             predicted_ns,
             predicted_speedup: k / predicted_ns,
+            bound: sync_bound(k, cal.handoff.latency_ns),
+            data_bound: data_bound(k / built.dof as f64, cal.handoff.per_scalar_ns),
+            handoff_ns: cal.handoff.latency_ns,
+            per_scalar_ns: cal.handoff.per_scalar_ns,
             configs,
         });
     }
@@ -515,12 +550,22 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
         println!();
         println!("scale-up, M = 2 against the fused kernel ({} cycles each):", args.cycles);
         println!(
-            "  {:<10} {:>3} {:>10} {:<22} {:>3} {:>10} {:>8} {:>10} {:>9}",
-            "robot", "N", "kernel ns", "best M=2", "thr", "median ns", "speed-up", "predicted", "pred. s-u"
+            "  {:<10} {:>3} {:>10} {:<22} {:>3} {:>10} {:>8} {:>10} {:>9} {:>7} {:>7}",
+            "robot",
+            "N",
+            "kernel ns",
+            "best M=2",
+            "thr",
+            "median ns",
+            "speed-up",
+            "predicted",
+            "pred. s-u",
+            "bound",
+            "data"
         );
         for p in points {
             println!(
-                "  {:<10} {:>3} {:>10.0} {:<22} {:>3} {:>10.0} {:>7.2}x {:>10.0} {:>8.2}x",
+                "  {:<10} {:>3} {:>10.0} {:<22} {:>3} {:>10.0} {:>7.2}x {:>10.0} {:>8.2}x {:>6.2}x {:>6.2}x",
                 p.robot,
                 p.dof,
                 p.kernel_ns,
@@ -529,9 +574,38 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
                 p.best_ns,
                 p.speedup,
                 p.predicted_ns,
-                p.predicted_speedup
+                p.predicted_speedup,
+                p.bound,
+                p.data_bound
+            );
+        }
+        if let Some((l, s)) = points.last().map(|p| (p.handoff_ns, p.per_scalar_ns)) {
+            println!(
+                "  data: 1 + c/(c + 26s), the most a helper computing whole links gains even with free \
+                 synchronisation: c is the kernel's time per link, s = {s:.2} ns per scalar moved, and a link \
+                 moves 26 (15 changing inputs, 11 outputs)"
+            );
+            println!(
+                "  bound: 2T/(T + 2L), the most an M = 2 schedule that uses the helper can gain with a one-way hand-off of L = {l:.0} ns \
+                 (the helper starts one hand-off after the input, its last result arrives one later); \
+                 1.6x needs a kernel of T >= 8L = {:.1} us, before any data is moved",
+                8.0 * l / 1000.0
             );
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{data_bound, sync_bound};
+
+    #[test]
+    fn bounds_have_their_limits() {
+        assert_eq!(sync_bound(1000.0, 0.0), 2.0, "free hand-offs: the two cores' full gain");
+        assert!((sync_bound(8.0 * 300.0, 300.0) - 1.6).abs() < 1e-12, "1.6x at T = 8L");
+        assert!(sync_bound(500.0, 300.0) < 1.0, "a short kernel loses on two cores");
+        assert_eq!(data_bound(100.0, 0.0), 2.0, "free traffic: the helper keeps pace");
+        assert!((data_bound(26.0, 1.0) - 1.5).abs() < 1e-12, "traffic as long as the work: 1.5x");
+    }
 }
