@@ -170,7 +170,10 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
     let naive = ops_array(law.total_naive());
     let step_doc = format!(
         " One cycle of the Slotine–Li adaptive law specialised to `{name}`: reads the flat input \
-         (layout `arcgen_controller::law::Layout {{ n: {n} }}`) and writes `τ` then `ȧ`."
+         (layout `arcgen_controller::law::Layout {{ n: {n} }}`) and writes `τ` then `ȧ`. Compiled \
+         twice on x86-64, for the baseline and for AVX2 (three-operand instructions, a third fewer of \
+         them), and dispatched at run time; the two give the same bits, as Rust never fuses a \
+         multiply and an add."
     );
     let tokens = quote! {
         /// Number of joints.
@@ -184,6 +187,7 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
         /// Operations of the naive dense 6×6 formulation of the same law.
         pub const NAIVE_OPS: [u64; 4] = #naive;
         #[doc = #step_doc]
+        #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
         pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
             #body
         }

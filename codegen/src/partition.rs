@@ -32,7 +32,7 @@ pub struct Grain {
 }
 
 /// The generated presets: about 38 and 65 tasks for the PUMA 560, like the original work.
-pub const PRESETS: [Grain; 2] = [Grain { name: "coarse", ops: 66 }, Grain { name: "fine", ops: 38 }];
+pub const PRESETS: [Grain; 2] = [Grain { name: "coarse", ops: 57 }, Grain { name: "fine", ops: 34 }];
 
 /// One task: which DAG nodes it computes.
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -4,24 +4,33 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 1665;
-/// Task 0 `up_1+up_2`: 62 operations (estimate).
+pub const ARENA_LEN: usize = 1711;
+/// Task 0 `up_1`: 7 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
-    let q2 = load(&a[1]);
     let qd1 = load(&a[12]);
-    let qd2 = load(&a[13]);
     let q_d1 = load(&a[24]);
-    let q_d2 = load(&a[25]);
     let qd_d1 = load(&a[36]);
-    let qd_d2 = load(&a[37]);
     let qdd_d1 = load(&a[48]);
-    let qdd_d2 = load(&a[49]);
     let lambda1 = load(&a[60]);
-    let lambda2 = load(&a[61]);
     let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
     let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
     let s1 = qd1 - qdr1;
+    store(&a[456], qdr1);
+    store(&a[457], qddr1);
+    store(&a[458], s1);
+}
+/// Task 1 `up_2`: 55 operations (estimate).
+pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let qd1 = load(&a[12]);
+    let qd2 = load(&a[13]);
+    let q_d2 = load(&a[25]);
+    let qd_d2 = load(&a[37]);
+    let qdd_d2 = load(&a[49]);
+    let lambda2 = load(&a[61]);
+    let qdr1 = load(&a[456]);
+    let qddr1 = load(&a[457]);
     let qdr2_t1 = lambda2 * (q2 - q_d2);
     let qdr2 = qd_d2 - qdr2_t1;
     let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
@@ -53,40 +62,38 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let e2_t1 = 0.4318 * w2_1;
     let e2_t2 = 0.4318 * v2_1;
     let e2_5 = e2_t1 - e2_t2;
-    store(&a[456], qddr1);
-    store(&a[457], s1);
-    store(&a[458], qdr2_t1);
-    store(&a[459], qdr2);
-    store(&a[460], qddr2);
-    store(&a[461], s2);
-    store(&a[482], X2_01);
-    store(&a[483], X2_00);
-    store(&a[484], X2_42);
-    store(&a[485], v2_0);
-    store(&a[486], v2_1);
-    store(&a[487], v2_4);
-    store(&a[488], v2_5);
-    store(&a[489], w2_0);
-    store(&a[490], w2_1);
-    store(&a[491], w2_4);
-    store(&a[492], wd2_0);
-    store(&a[493], wd2_t2);
-    store(&a[494], wd2_t3);
-    store(&a[495], wd2_1);
-    store(&a[496], wd2_3);
-    store(&a[497], wd2_4);
-    store(&a[498], wd2_t4);
-    store(&a[499], wd2_t5);
-    store(&a[500], wd2_5);
-    store(&a[501], e2_0);
-    store(&a[502], e2_1);
-    store(&a[503], e2_4);
-    store(&a[504], e2_t1);
-    store(&a[505], e2_t2);
-    store(&a[506], e2_5);
+    store(&a[459], qdr2_t1);
+    store(&a[460], qdr2);
+    store(&a[461], qddr2);
+    store(&a[462], s2);
+    store(&a[490], X2_01);
+    store(&a[491], X2_00);
+    store(&a[492], X2_42);
+    store(&a[493], v2_0);
+    store(&a[494], v2_1);
+    store(&a[495], v2_4);
+    store(&a[496], v2_5);
+    store(&a[497], w2_0);
+    store(&a[498], w2_1);
+    store(&a[499], w2_4);
+    store(&a[500], wd2_0);
+    store(&a[501], wd2_t2);
+    store(&a[502], wd2_t3);
+    store(&a[503], wd2_1);
+    store(&a[504], wd2_3);
+    store(&a[505], wd2_4);
+    store(&a[506], wd2_t4);
+    store(&a[507], wd2_t5);
+    store(&a[508], wd2_5);
+    store(&a[509], e2_0);
+    store(&a[510], e2_1);
+    store(&a[511], e2_4);
+    store(&a[512], e2_t1);
+    store(&a[513], e2_t2);
+    store(&a[514], e2_5);
 }
-/// Task 1 `up_3.1`: 57 operations (estimate).
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 2 `up_3.1`: 57 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd2 = load(&a[13]);
     let qd3 = load(&a[14]);
@@ -94,15 +101,15 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let qd_d3 = load(&a[38]);
     let qdd_d3 = load(&a[50]);
     let lambda3 = load(&a[62]);
-    let qdr2 = load(&a[459]);
-    let v2_0 = load(&a[485]);
-    let v2_1 = load(&a[486]);
-    let v2_4 = load(&a[487]);
-    let w2_0 = load(&a[489]);
-    let w2_1 = load(&a[490]);
-    let wd2_t4 = load(&a[498]);
-    let wd2_t5 = load(&a[499]);
-    let e2_t2 = load(&a[505]);
+    let qdr2 = load(&a[460]);
+    let v2_0 = load(&a[493]);
+    let v2_1 = load(&a[494]);
+    let v2_4 = load(&a[495]);
+    let w2_0 = load(&a[497]);
+    let w2_1 = load(&a[498]);
+    let wd2_t4 = load(&a[506]);
+    let wd2_t5 = load(&a[507]);
+    let e2_t2 = load(&a[513]);
     let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
     let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
     let f2_7_t3 = wd2_t5 - wd2_t4;
@@ -126,50 +133,50 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let w3_t3 = w2_1 * X3_01;
     let w3_0 = w3_t2 + w3_t3;
     let w3_t4 = w2_0 * X3_01;
-    store(&a[462], qdr3);
-    store(&a[463], qddr3);
-    store(&a[547], f2_7_t3);
-    store(&a[560], X3_01);
-    store(&a[561], X3_00);
-    store(&a[562], X3_52);
-    store(&a[563], v3_t1);
-    store(&a[564], v3_0);
-    store(&a[565], v3_1);
-    store(&a[566], v3_2);
-    store(&a[567], v3_3);
-    store(&a[568], v3_4);
-    store(&a[569], v3_5);
-    store(&a[570], w3_t1);
-    store(&a[571], w3_t2);
-    store(&a[572], w3_t3);
-    store(&a[573], w3_0);
-    store(&a[574], w3_t4);
+    store(&a[463], qdr3);
+    store(&a[464], qddr3);
+    store(&a[555], f2_7_t3);
+    store(&a[568], X3_01);
+    store(&a[569], X3_00);
+    store(&a[570], X3_52);
+    store(&a[571], v3_t1);
+    store(&a[572], v3_0);
+    store(&a[573], v3_1);
+    store(&a[574], v3_2);
+    store(&a[575], v3_3);
+    store(&a[576], v3_4);
+    store(&a[577], v3_5);
+    store(&a[578], w3_t1);
+    store(&a[579], w3_t2);
+    store(&a[580], w3_t3);
+    store(&a[581], w3_0);
+    store(&a[582], w3_t4);
 }
-/// Task 2 `fshared_1+f_1^1..10`: 3 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 3 `fshared_1+f_1^1..10`: 3 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let p1_2 = load(&a[85]);
-    let qddr1 = load(&a[456]);
-    let s1 = load(&a[457]);
+    let qddr1 = load(&a[457]);
+    let s1 = load(&a[458]);
     let adot1_2 = -(p1_2 * (qddr1 * s1));
     store(&a[337], adot1_2);
 }
-/// Task 3 `fshared_2`: 39 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 4 `fshared_2`: 39 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[13]);
     let qd_d2 = load(&a[37]);
-    let qdr2_t1 = load(&a[458]);
-    let qdr2 = load(&a[459]);
-    let qddr2 = load(&a[460]);
-    let s2 = load(&a[461]);
-    let v2_0 = load(&a[485]);
-    let v2_1 = load(&a[486]);
-    let v2_4 = load(&a[487]);
-    let v2_5 = load(&a[488]);
-    let w2_0 = load(&a[489]);
-    let w2_1 = load(&a[490]);
-    let wd2_4 = load(&a[497]);
-    let wd2_5 = load(&a[500]);
-    let e2_1 = load(&a[502]);
+    let qdr2_t1 = load(&a[459]);
+    let qdr2 = load(&a[460]);
+    let qddr2 = load(&a[461]);
+    let s2 = load(&a[462]);
+    let v2_0 = load(&a[493]);
+    let v2_1 = load(&a[494]);
+    let v2_4 = load(&a[495]);
+    let v2_5 = load(&a[496]);
+    let w2_0 = load(&a[497]);
+    let w2_1 = load(&a[498]);
+    let wd2_4 = load(&a[505]);
+    let wd2_5 = load(&a[508]);
+    let e2_1 = load(&a[510]);
     let f2_1_t1 = 0.5 * v2_0;
     let f2_1_t2 = 0.5 * v2_1;
     let f2_1_t3 = 0.5 * qd2;
@@ -203,69 +210,69 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let f2_7_2 = wd2_4 - f2_7_t2;
     let f2_8_t1 = 2.0 * (w2_1 * f2_1_t5);
     let f2_8_0 = wd2_5 + f2_7_t1;
-    store(&a[507], f2_1_t1);
-    store(&a[508], f2_1_t4);
-    store(&a[509], f2_1_t6);
-    store(&a[510], f2_1_t7);
-    store(&a[511], f2_1_t8);
-    store(&a[512], f2_1_t9);
-    store(&a[513], f2_1_t10);
-    store(&a[514], f2_1_t11);
-    store(&a[515], f2_1_t12);
-    store(&a[516], f2_1_t13);
-    store(&a[517], f2_1_t14);
-    store(&a[518], f2_1_1);
-    store(&a[519], f2_2_2);
-    store(&a[521], adot2_1_t1);
-    store(&a[522], adot2_1_t2);
-    store(&a[525], f2_3_t1);
-    store(&a[528], f2_4_t1);
-    store(&a[529], f2_4_t2);
-    store(&a[530], f2_4_t3);
-    store(&a[532], f2_4_t4);
-    store(&a[533], f2_4_t5);
-    store(&a[536], f2_5_t1);
-    store(&a[538], f2_5_0);
-    store(&a[540], f2_6_t1);
-    store(&a[544], f2_8_1);
-    store(&a[545], f2_7_t1);
-    store(&a[546], f2_7_t2);
-    store(&a[549], f2_7_2);
-    store(&a[552], f2_8_t1);
-    store(&a[553], f2_8_0);
+    store(&a[515], f2_1_t1);
+    store(&a[516], f2_1_t4);
+    store(&a[517], f2_1_t6);
+    store(&a[518], f2_1_t7);
+    store(&a[519], f2_1_t8);
+    store(&a[520], f2_1_t9);
+    store(&a[521], f2_1_t10);
+    store(&a[522], f2_1_t11);
+    store(&a[523], f2_1_t12);
+    store(&a[524], f2_1_t13);
+    store(&a[525], f2_1_t14);
+    store(&a[526], f2_1_1);
+    store(&a[527], f2_2_2);
+    store(&a[529], adot2_1_t1);
+    store(&a[530], adot2_1_t2);
+    store(&a[533], f2_3_t1);
+    store(&a[536], f2_4_t1);
+    store(&a[537], f2_4_t2);
+    store(&a[538], f2_4_t3);
+    store(&a[540], f2_4_t4);
+    store(&a[541], f2_4_t5);
+    store(&a[544], f2_5_t1);
+    store(&a[546], f2_5_0);
+    store(&a[548], f2_6_t1);
+    store(&a[552], f2_8_1);
+    store(&a[553], f2_7_t1);
+    store(&a[554], f2_7_t2);
+    store(&a[557], f2_7_2);
+    store(&a[560], f2_8_t1);
+    store(&a[561], f2_8_0);
 }
-/// Task 4 `f_2^1..6`: 64 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 5 `f_2^1..6`: 64 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[94]);
     let p2_2 = load(&a[95]);
     let p2_3 = load(&a[96]);
     let p2_4 = load(&a[97]);
     let p2_5 = load(&a[98]);
     let p2_6 = load(&a[99]);
-    let qddr2 = load(&a[460]);
-    let s2 = load(&a[461]);
-    let wd2_0 = load(&a[492]);
-    let wd2_1 = load(&a[495]);
-    let e2_0 = load(&a[501]);
-    let e2_1 = load(&a[502]);
-    let f2_1_t1 = load(&a[507]);
-    let f2_1_t6 = load(&a[509]);
-    let f2_1_t7 = load(&a[510]);
-    let f2_1_t8 = load(&a[511]);
-    let f2_1_t9 = load(&a[512]);
-    let f2_1_t10 = load(&a[513]);
-    let f2_1_t11 = load(&a[514]);
-    let f2_1_t12 = load(&a[515]);
-    let adot2_1_t1 = load(&a[521]);
-    let adot2_1_t2 = load(&a[522]);
-    let f2_3_t1 = load(&a[525]);
-    let f2_4_t2 = load(&a[529]);
-    let f2_4_t3 = load(&a[530]);
-    let f2_4_t4 = load(&a[532]);
-    let f2_4_t5 = load(&a[533]);
-    let f2_5_t1 = load(&a[536]);
-    let f2_5_0 = load(&a[538]);
-    let f2_6_t1 = load(&a[540]);
+    let qddr2 = load(&a[461]);
+    let s2 = load(&a[462]);
+    let wd2_0 = load(&a[500]);
+    let wd2_1 = load(&a[503]);
+    let e2_0 = load(&a[509]);
+    let e2_1 = load(&a[510]);
+    let f2_1_t1 = load(&a[515]);
+    let f2_1_t6 = load(&a[517]);
+    let f2_1_t7 = load(&a[518]);
+    let f2_1_t8 = load(&a[519]);
+    let f2_1_t9 = load(&a[520]);
+    let f2_1_t10 = load(&a[521]);
+    let f2_1_t11 = load(&a[522]);
+    let f2_1_t12 = load(&a[523]);
+    let adot2_1_t1 = load(&a[529]);
+    let adot2_1_t2 = load(&a[530]);
+    let f2_3_t1 = load(&a[533]);
+    let f2_4_t2 = load(&a[537]);
+    let f2_4_t3 = load(&a[538]);
+    let f2_4_t4 = load(&a[540]);
+    let f2_4_t5 = load(&a[541]);
+    let f2_5_t1 = load(&a[544]);
+    let f2_5_0 = load(&a[546]);
+    let f2_6_t1 = load(&a[548]);
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
     let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + adot2_1_t1 - adot2_1_t2));
     let f2_2_0 = f2_1_t7 - f2_1_t8;
@@ -285,19 +292,19 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let f2_6_1 = qddr2 - 2.0 * f2_1_t11;
     let f2_6_2 = wd2_1 + 2.0 * f2_1_t9;
     let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
-    store(&a[520], f2_1_0);
-    store(&a[523], f2_2_0);
-    store(&a[524], f2_2_1);
-    store(&a[526], f2_3_0);
-    store(&a[527], f2_3_2);
-    store(&a[531], f2_4_2);
-    store(&a[534], f2_4_0);
-    store(&a[535], f2_4_1);
-    store(&a[537], f2_5_1);
-    store(&a[539], f2_5_2);
-    store(&a[541], f2_6_0);
-    store(&a[542], f2_6_1);
-    store(&a[543], f2_6_2);
+    store(&a[528], f2_1_0);
+    store(&a[531], f2_2_0);
+    store(&a[532], f2_2_1);
+    store(&a[534], f2_3_0);
+    store(&a[535], f2_3_2);
+    store(&a[539], f2_4_2);
+    store(&a[542], f2_4_0);
+    store(&a[543], f2_4_1);
+    store(&a[545], f2_5_1);
+    store(&a[547], f2_5_2);
+    store(&a[549], f2_6_0);
+    store(&a[550], f2_6_1);
+    store(&a[551], f2_6_2);
     store(&a[346], adot2_1);
     store(&a[347], adot2_2);
     store(&a[348], adot2_3);
@@ -305,42 +312,42 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[350], adot2_5);
     store(&a[351], adot2_6);
 }
-/// Task 5 `f_2^7..10`: 55 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 6 `f_2^7..10`: 55 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let p2_7 = load(&a[100]);
     let p2_8 = load(&a[101]);
     let p2_9 = load(&a[102]);
     let p2_10 = load(&a[103]);
-    let qdr2 = load(&a[459]);
-    let s2 = load(&a[461]);
-    let wd2_0 = load(&a[492]);
-    let wd2_t2 = load(&a[493]);
-    let wd2_t3 = load(&a[494]);
-    let wd2_3 = load(&a[496]);
-    let wd2_4 = load(&a[497]);
-    let e2_0 = load(&a[501]);
-    let e2_1 = load(&a[502]);
-    let e2_4 = load(&a[503]);
-    let e2_5 = load(&a[506]);
-    let f2_1_t4 = load(&a[508]);
-    let f2_1_t7 = load(&a[510]);
-    let f2_1_t13 = load(&a[516]);
-    let f2_1_t14 = load(&a[517]);
-    let f2_3_t1 = load(&a[525]);
-    let f2_4_t1 = load(&a[528]);
-    let f2_4_t3 = load(&a[530]);
-    let f2_4_t4 = load(&a[532]);
-    let f2_4_t5 = load(&a[533]);
-    let f2_5_t1 = load(&a[536]);
-    let f2_5_0 = load(&a[538]);
-    let f2_6_t1 = load(&a[540]);
-    let f2_8_1 = load(&a[544]);
-    let f2_7_t1 = load(&a[545]);
-    let f2_7_t2 = load(&a[546]);
-    let f2_7_t3 = load(&a[547]);
-    let f2_7_2 = load(&a[549]);
-    let f2_8_t1 = load(&a[552]);
-    let f2_8_0 = load(&a[553]);
+    let qdr2 = load(&a[460]);
+    let s2 = load(&a[462]);
+    let wd2_0 = load(&a[500]);
+    let wd2_t2 = load(&a[501]);
+    let wd2_t3 = load(&a[502]);
+    let wd2_3 = load(&a[504]);
+    let wd2_4 = load(&a[505]);
+    let e2_0 = load(&a[509]);
+    let e2_1 = load(&a[510]);
+    let e2_4 = load(&a[511]);
+    let e2_5 = load(&a[514]);
+    let f2_1_t4 = load(&a[516]);
+    let f2_1_t7 = load(&a[518]);
+    let f2_1_t13 = load(&a[524]);
+    let f2_1_t14 = load(&a[525]);
+    let f2_3_t1 = load(&a[533]);
+    let f2_4_t1 = load(&a[536]);
+    let f2_4_t3 = load(&a[538]);
+    let f2_4_t4 = load(&a[540]);
+    let f2_4_t5 = load(&a[541]);
+    let f2_5_t1 = load(&a[544]);
+    let f2_5_0 = load(&a[546]);
+    let f2_6_t1 = load(&a[548]);
+    let f2_8_1 = load(&a[552]);
+    let f2_7_t1 = load(&a[553]);
+    let f2_7_t2 = load(&a[554]);
+    let f2_7_t3 = load(&a[555]);
+    let f2_7_2 = load(&a[557]);
+    let f2_8_t1 = load(&a[560]);
+    let f2_8_0 = load(&a[561]);
     let f2_7_1 = f2_7_t3 - f2_7_t1;
     let f2_7_5 = f2_4_t4 + (wd2_t2 - wd2_t3);
     let adot2_7 = -(p2_7
@@ -357,50 +364,50 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let adot2_9 = -(p2_9
         * (e2_0 * f2_9_0 + e2_1 * f2_9_1 + e2_4 * f2_9_4 + e2_5 * f2_9_5));
     let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
-    store(&a[548], f2_7_1);
-    store(&a[550], f2_7_5);
-    store(&a[551], f2_8_4);
-    store(&a[554], f2_8_2);
-    store(&a[555], f2_8_5);
-    store(&a[556], f2_9_5);
-    store(&a[557], f2_9_0);
-    store(&a[558], f2_9_1);
-    store(&a[559], f2_9_4);
+    store(&a[556], f2_7_1);
+    store(&a[558], f2_7_5);
+    store(&a[559], f2_8_4);
+    store(&a[562], f2_8_2);
+    store(&a[563], f2_8_5);
+    store(&a[564], f2_9_5);
+    store(&a[565], f2_9_0);
+    store(&a[566], f2_9_1);
+    store(&a[567], f2_9_4);
     store(&a[352], adot2_7);
     store(&a[353], adot2_8);
     store(&a[354], adot2_9);
     store(&a[355], adot2_10);
 }
-/// Task 6 `up_3.2`: 57 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    let qddr2 = load(&a[460]);
-    let qdr3 = load(&a[462]);
-    let qddr3 = load(&a[463]);
-    let v2_0 = load(&a[485]);
-    let v2_1 = load(&a[486]);
-    let v2_4 = load(&a[487]);
-    let w2_1 = load(&a[490]);
-    let w2_4 = load(&a[491]);
-    let wd2_0 = load(&a[492]);
-    let wd2_1 = load(&a[495]);
-    let wd2_3 = load(&a[496]);
-    let wd2_4 = load(&a[497]);
-    let e2_t1 = load(&a[504]);
-    let f2_7_t3 = load(&a[547]);
-    let X3_01 = load(&a[560]);
-    let X3_00 = load(&a[561]);
-    let X3_52 = load(&a[562]);
-    let v3_t1 = load(&a[563]);
-    let v3_0 = load(&a[564]);
-    let v3_2 = load(&a[566]);
-    let v3_3 = load(&a[567]);
-    let v3_4 = load(&a[568]);
-    let v3_5 = load(&a[569]);
-    let w3_t1 = load(&a[570]);
-    let w3_t2 = load(&a[571]);
-    let w3_t3 = load(&a[572]);
-    let w3_0 = load(&a[573]);
-    let w3_t4 = load(&a[574]);
+/// Task 7 `up_3.2`: 57 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let qddr2 = load(&a[461]);
+    let qdr3 = load(&a[463]);
+    let qddr3 = load(&a[464]);
+    let v2_0 = load(&a[493]);
+    let v2_1 = load(&a[494]);
+    let v2_4 = load(&a[495]);
+    let w2_1 = load(&a[498]);
+    let w2_4 = load(&a[499]);
+    let wd2_0 = load(&a[500]);
+    let wd2_1 = load(&a[503]);
+    let wd2_3 = load(&a[504]);
+    let wd2_4 = load(&a[505]);
+    let e2_t1 = load(&a[512]);
+    let f2_7_t3 = load(&a[555]);
+    let X3_01 = load(&a[568]);
+    let X3_00 = load(&a[569]);
+    let X3_52 = load(&a[570]);
+    let v3_t1 = load(&a[571]);
+    let v3_0 = load(&a[572]);
+    let v3_2 = load(&a[574]);
+    let v3_3 = load(&a[575]);
+    let v3_4 = load(&a[576]);
+    let v3_5 = load(&a[577]);
+    let w3_t1 = load(&a[578]);
+    let w3_t2 = load(&a[579]);
+    let w3_t3 = load(&a[580]);
+    let w3_0 = load(&a[581]);
+    let w3_t4 = load(&a[582]);
     let w3_t5 = w2_1 * X3_00;
     let w3_2 = w3_t5 - w3_t4;
     let w3_3 = 0.15005 * w3_t5 - 0.15005 * w3_t4 + w2_4 * X3_01;
@@ -426,49 +433,42 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let e3_3 = v3_3 - w3_3;
     let e3_4 = v3_4 - w3_4;
     let e3_5 = v3_5 - w3_5;
-    store(&a[575], w3_t5);
-    store(&a[576], w3_2);
-    store(&a[577], w3_3);
-    store(&a[578], w3_4);
-    store(&a[579], w3_5);
-    store(&a[580], wd3_t1);
-    store(&a[581], wd3_0);
-    store(&a[582], wd3_t7);
-    store(&a[583], wd3_t8);
-    store(&a[584], wd3_2);
-    store(&a[585], wd3_3);
-    store(&a[586], wd3_4);
-    store(&a[587], wd3_5);
-    store(&a[588], e3_0);
-    store(&a[589], e3_1);
-    store(&a[590], e3_2);
-    store(&a[591], e3_3);
-    store(&a[592], e3_4);
-    store(&a[593], e3_5);
+    store(&a[583], w3_t5);
+    store(&a[584], w3_2);
+    store(&a[585], w3_3);
+    store(&a[586], w3_4);
+    store(&a[587], w3_5);
+    store(&a[588], wd3_t1);
+    store(&a[589], wd3_0);
+    store(&a[590], wd3_t7);
+    store(&a[591], wd3_t8);
+    store(&a[592], wd3_2);
+    store(&a[593], wd3_3);
+    store(&a[594], wd3_4);
+    store(&a[595], wd3_5);
+    store(&a[596], e3_0);
+    store(&a[597], e3_1);
+    store(&a[598], e3_2);
+    store(&a[599], e3_3);
+    store(&a[600], e3_4);
+    store(&a[601], e3_5);
 }
-/// Task 7 `up_4`: 98 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 8 `up_4.1`: 49 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let qd4 = load(&a[15]);
     let q_d4 = load(&a[27]);
     let qd_d4 = load(&a[39]);
     let qdd_d4 = load(&a[51]);
     let lambda4 = load(&a[63]);
-    let v3_t1 = load(&a[563]);
-    let v3_0 = load(&a[564]);
-    let v3_2 = load(&a[566]);
-    let v3_3 = load(&a[567]);
-    let v3_4 = load(&a[568]);
-    let w3_t1 = load(&a[570]);
-    let w3_0 = load(&a[573]);
-    let w3_2 = load(&a[576]);
-    let w3_3 = load(&a[577]);
-    let w3_4 = load(&a[578]);
-    let wd3_t1 = load(&a[580]);
-    let wd3_0 = load(&a[581]);
-    let wd3_2 = load(&a[584]);
-    let wd3_3 = load(&a[585]);
-    let wd3_4 = load(&a[586]);
+    let v3_t1 = load(&a[571]);
+    let v3_0 = load(&a[572]);
+    let v3_2 = load(&a[574]);
+    let v3_3 = load(&a[575]);
+    let v3_4 = load(&a[576]);
+    let w3_t1 = load(&a[578]);
+    let w3_0 = load(&a[581]);
+    let w3_2 = load(&a[584]);
     let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
     let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
@@ -491,6 +491,321 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let w4_0 = w4_t1 - w4_t2;
     let w4_t3 = w3_0 * X4_01;
     let w4_t4 = w3_t1 * X4_00;
+    store(&a[466], qdr4);
+    store(&a[467], qddr4);
+    store(&a[664], X4_01);
+    store(&a[665], X4_00);
+    store(&a[666], v4_1);
+    store(&a[667], v4_t1);
+    store(&a[668], v4_t2);
+    store(&a[669], v4_0);
+    store(&a[670], v4_2);
+    store(&a[671], v4_3);
+    store(&a[672], v4_t5);
+    store(&a[673], v4_t6);
+    store(&a[674], v4_5);
+    store(&a[675], w4_1);
+    store(&a[676], w4_t1);
+    store(&a[677], w4_t2);
+    store(&a[678], w4_0);
+    store(&a[679], w4_t3);
+    store(&a[680], w4_t4);
+}
+/// Task 9 `fshared_3`: 47 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    let v3_0 = load(&a[572]);
+    let v3_1 = load(&a[573]);
+    let v3_2 = load(&a[574]);
+    let v3_3 = load(&a[575]);
+    let v3_4 = load(&a[576]);
+    let v3_5 = load(&a[577]);
+    let w3_t1 = load(&a[578]);
+    let w3_0 = load(&a[581]);
+    let w3_t4 = load(&a[582]);
+    let w3_t5 = load(&a[583]);
+    let w3_2 = load(&a[584]);
+    let wd3_2 = load(&a[592]);
+    let wd3_4 = load(&a[594]);
+    let wd3_5 = load(&a[595]);
+    let e3_1 = load(&a[597]);
+    let f3_1_t1 = 0.5 * v3_0;
+    let f3_1_t2 = 0.5 * v3_1;
+    let f3_1_t3 = 0.5 * v3_2;
+    let f3_1_t4 = 0.5 * v3_3;
+    let f3_1_t5 = 0.5 * v3_4;
+    let f3_1_t6 = 0.5 * v3_5;
+    let f3_1_t7 = w3_t4 - w3_t5;
+    let f3_1_t8 = f3_1_t2 * f3_1_t7;
+    let f3_1_t9 = w3_t1 * f3_1_t3;
+    let f3_1_t10 = w3_2 * f3_1_t1;
+    let f3_1_t11 = w3_0 * f3_1_t3;
+    let f3_1_t12 = w3_t1 * f3_1_t1;
+    let f3_1_t13 = w3_0 * f3_1_t2;
+    let f3_1_t14 = f3_1_t5 * f3_1_t7;
+    let f3_1_t15 = w3_2 * f3_1_t4;
+    let f3_1_t16 = w3_t1 * f3_1_t4;
+    let f3_1_1 = f3_1_t10 + f3_1_t11;
+    let adot3_1_t1 = e3_1 * f3_1_1;
+    let f3_3_t1 = w3_2 * f3_1_t2;
+    let f3_4_t1 = w3_t1 * f3_1_t2;
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_t3 = f3_1_t1 * f3_1_t7;
+    let f3_4_t4 = 2.0 * f3_4_t1;
+    let f3_4_t5 = 2.0 * f3_4_t2;
+    let f3_4_t6 = 2.0 * f3_1_t11;
+    let f3_4_t7 = 2.0 * f3_1_t9;
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
+    let f3_6_t1 = f3_1_t3 * f3_1_t7;
+    let f3_6_t2 = 2.0 * f3_1_t12;
+    let f3_8_1 = w3_2 * f3_1_t6 + f3_1_t6 * f3_1_t7;
+    let f3_7_t1 = 2.0 * (w3_0 * f3_1_t5);
+    let f3_7_t2 = 2.0 * (w3_0 * f3_1_t6);
+    let f3_7_2 = wd3_4 + (2.0 * f3_1_t15 - f3_7_t2);
+    let f3_8_t1 = 2.0 * f3_1_t14;
+    let f3_8_t2 = 2.0 * (w3_t1 * f3_1_t6);
+    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 + f3_7_t1);
+    store(&a[602], f3_1_t4);
+    store(&a[603], f3_1_t5);
+    store(&a[604], f3_1_t6);
+    store(&a[605], f3_1_t7);
+    store(&a[606], f3_1_t8);
+    store(&a[607], f3_1_t9);
+    store(&a[608], f3_1_t10);
+    store(&a[609], f3_1_t11);
+    store(&a[610], f3_1_t12);
+    store(&a[611], f3_1_t13);
+    store(&a[612], f3_1_t14);
+    store(&a[613], f3_1_t15);
+    store(&a[614], f3_1_t16);
+    store(&a[615], f3_1_1);
+    store(&a[618], adot3_1_t1);
+    store(&a[622], f3_3_t1);
+    store(&a[625], f3_4_t1);
+    store(&a[626], f3_4_t2);
+    store(&a[627], f3_4_t3);
+    store(&a[628], f3_4_t4);
+    store(&a[629], f3_4_t5);
+    store(&a[631], f3_4_t6);
+    store(&a[632], f3_4_t7);
+    store(&a[635], f3_5_t1);
+    store(&a[637], f3_5_0);
+    store(&a[639], f3_6_t1);
+    store(&a[641], f3_6_t2);
+    store(&a[644], f3_8_1);
+    store(&a[646], f3_7_t1);
+    store(&a[647], f3_7_t2);
+    store(&a[649], f3_7_2);
+    store(&a[652], f3_8_t1);
+    store(&a[653], f3_8_t2);
+    store(&a[654], f3_8_0);
+}
+/// Task 10 `f_3^1..5`: 54 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_1 = load(&a[104]);
+    let p3_2 = load(&a[105]);
+    let p3_3 = load(&a[106]);
+    let p3_4 = load(&a[107]);
+    let p3_5 = load(&a[108]);
+    let wd3_t1 = load(&a[588]);
+    let wd3_0 = load(&a[589]);
+    let wd3_2 = load(&a[592]);
+    let e3_0 = load(&a[596]);
+    let e3_1 = load(&a[597]);
+    let e3_2 = load(&a[598]);
+    let f3_1_t8 = load(&a[606]);
+    let f3_1_t9 = load(&a[607]);
+    let f3_1_t10 = load(&a[608]);
+    let f3_1_t11 = load(&a[609]);
+    let f3_1_t12 = load(&a[610]);
+    let f3_1_t13 = load(&a[611]);
+    let adot3_1_t1 = load(&a[618]);
+    let f3_3_t1 = load(&a[622]);
+    let f3_4_t3 = load(&a[627]);
+    let f3_4_t4 = load(&a[628]);
+    let f3_4_t5 = load(&a[629]);
+    let f3_4_t6 = load(&a[631]);
+    let f3_4_t7 = load(&a[632]);
+    let f3_5_t1 = load(&a[635]);
+    let f3_5_0 = load(&a[637]);
+    let f3_1_2 = f3_1_t12 - f3_1_t13;
+    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
+    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + e3_2 * f3_1_2));
+    let f3_2_0 = f3_1_t8 + f3_1_t9;
+    let f3_2_2 = f3_1_t13 - f3_1_t12;
+    let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
+    let adot3_2 = -(p3_2 * (e3_0 * f3_2_0 + e3_1 * f3_2_1 + e3_2 * f3_2_2));
+    let f3_3_0 = f3_3_t1 - f3_1_t9;
+    let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
+    let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 - adot3_1_t1 + e3_2 * f3_3_2));
+    let f3_4_2 = f3_4_t4 + f3_4_t5;
+    let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
+    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
+    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
+    let f3_5_1 = 2.0 * f3_5_t1 - f3_4_t5;
+    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
+    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
+    store(&a[616], f3_1_2);
+    store(&a[617], f3_1_0);
+    store(&a[619], f3_2_0);
+    store(&a[620], f3_2_2);
+    store(&a[621], f3_2_1);
+    store(&a[623], f3_3_0);
+    store(&a[624], f3_3_2);
+    store(&a[630], f3_4_2);
+    store(&a[633], f3_4_0);
+    store(&a[634], f3_4_1);
+    store(&a[636], f3_5_1);
+    store(&a[638], f3_5_2);
+    store(&a[356], adot3_1);
+    store(&a[357], adot3_2);
+    store(&a[358], adot3_3);
+    store(&a[359], adot3_4);
+    store(&a[360], adot3_5);
+}
+/// Task 11 `f_3^6..8`: 53 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_6 = load(&a[109]);
+    let p3_7 = load(&a[110]);
+    let p3_8 = load(&a[111]);
+    let wd3_t1 = load(&a[588]);
+    let wd3_0 = load(&a[589]);
+    let wd3_t7 = load(&a[590]);
+    let wd3_t8 = load(&a[591]);
+    let wd3_2 = load(&a[592]);
+    let wd3_3 = load(&a[593]);
+    let wd3_5 = load(&a[595]);
+    let e3_0 = load(&a[596]);
+    let e3_1 = load(&a[597]);
+    let e3_2 = load(&a[598]);
+    let e3_3 = load(&a[599]);
+    let e3_4 = load(&a[600]);
+    let e3_5 = load(&a[601]);
+    let f3_1_t10 = load(&a[608]);
+    let f3_1_t16 = load(&a[614]);
+    let f3_4_t1 = load(&a[625]);
+    let f3_4_t2 = load(&a[626]);
+    let f3_4_t4 = load(&a[628]);
+    let f3_4_t6 = load(&a[631]);
+    let f3_4_t7 = load(&a[632]);
+    let f3_5_t1 = load(&a[635]);
+    let f3_5_0 = load(&a[637]);
+    let f3_6_t1 = load(&a[639]);
+    let f3_6_t2 = load(&a[641]);
+    let f3_8_1 = load(&a[644]);
+    let f3_7_t1 = load(&a[646]);
+    let f3_7_2 = load(&a[649]);
+    let f3_8_t1 = load(&a[652]);
+    let f3_8_t2 = load(&a[653]);
+    let f3_8_0 = load(&a[654]);
+    let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
+    let f3_6_1 = wd3_2 + f3_6_t2;
+    let f3_6_2 = 2.0 * f3_1_t10 - wd3_t1;
+    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
+    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
+    let f3_7_1 = -2.0 * f3_1_t16 - f3_7_t1 - wd3_5;
+    let f3_7_5 = wd3_t1 + f3_4_t6;
+    let adot3_7 = -(p3_7
+        * (e3_1 * f3_7_1 - e3_0 * f3_8_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_5_0
+            + e3_5 * f3_7_5));
+    let f3_8_4 = f3_6_t1 + (-2.0 * f3_4_t2 - f3_5_t1);
+    let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
+    let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
+    let f3_8_5 = wd3_0 - f3_4_t7;
+    let adot3_8 = -(p3_8
+        * (e3_0 * f3_8_0 + e3_1 * f3_8_1 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4
+            + e3_5 * f3_8_5));
+    store(&a[640], f3_6_0);
+    store(&a[642], f3_6_1);
+    store(&a[643], f3_6_2);
+    store(&a[645], f3_7_3);
+    store(&a[648], f3_7_1);
+    store(&a[650], f3_7_5);
+    store(&a[651], f3_8_4);
+    store(&a[655], f3_8_2);
+    store(&a[656], f3_8_3);
+    store(&a[657], f3_8_5);
+    store(&a[361], adot3_6);
+    store(&a[362], adot3_7);
+    store(&a[363], adot3_8);
+}
+/// Task 12 `f_3^9..10`: 33 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_9 = load(&a[112]);
+    let p3_10 = load(&a[113]);
+    let w3_2 = load(&a[584]);
+    let wd3_t1 = load(&a[588]);
+    let wd3_0 = load(&a[589]);
+    let wd3_3 = load(&a[593]);
+    let wd3_4 = load(&a[594]);
+    let e3_0 = load(&a[596]);
+    let e3_1 = load(&a[597]);
+    let e3_3 = load(&a[599]);
+    let e3_4 = load(&a[600]);
+    let e3_5 = load(&a[601]);
+    let f3_1_t4 = load(&a[602]);
+    let f3_1_t5 = load(&a[603]);
+    let f3_1_t7 = load(&a[605]);
+    let f3_1_t8 = load(&a[606]);
+    let f3_1_t10 = load(&a[608]);
+    let f3_1_t14 = load(&a[612]);
+    let f3_1_t15 = load(&a[613]);
+    let f3_3_t1 = load(&a[622]);
+    let f3_4_t3 = load(&a[627]);
+    let f3_4_t4 = load(&a[628]);
+    let f3_4_t5 = load(&a[629]);
+    let f3_7_t2 = load(&a[647]);
+    let f3_7_2 = load(&a[649]);
+    let f3_8_t1 = load(&a[652]);
+    let f3_8_t2 = load(&a[653]);
+    let f3_8_0 = load(&a[654]);
+    let f3_9_5 = f3_4_t4 - f3_4_t5;
+    let f3_9_0 = f3_1_t4 * f3_1_t7 + (f3_7_t2 - f3_1_t15) - wd3_4;
+    let f3_9_1 = wd3_3 + (f3_1_t14 - f3_8_t2 - w3_2 * f3_1_t5);
+    let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
+    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
+    let adot3_9 = -(p3_9
+        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_9_3 + e3_4 * f3_9_4
+            + e3_5 * f3_9_5));
+    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
+    let adot3_10 = -(p3_10 * (e3_3 * f3_10_3 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
+    store(&a[658], f3_9_5);
+    store(&a[659], f3_9_0);
+    store(&a[660], f3_9_1);
+    store(&a[661], f3_9_3);
+    store(&a[662], f3_9_4);
+    store(&a[663], f3_10_3);
+    store(&a[364], adot3_9);
+    store(&a[365], adot3_10);
+}
+/// Task 13 `up_4.2`: 49 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr4 = load(&a[466]);
+    let qddr4 = load(&a[467]);
+    let v3_t1 = load(&a[571]);
+    let v3_0 = load(&a[572]);
+    let v3_3 = load(&a[575]);
+    let v3_4 = load(&a[576]);
+    let w3_3 = load(&a[585]);
+    let w3_4 = load(&a[586]);
+    let wd3_t1 = load(&a[588]);
+    let wd3_0 = load(&a[589]);
+    let wd3_2 = load(&a[592]);
+    let wd3_3 = load(&a[593]);
+    let wd3_4 = load(&a[594]);
+    let X4_01 = load(&a[664]);
+    let X4_00 = load(&a[665]);
+    let v4_1 = load(&a[666]);
+    let v4_0 = load(&a[669]);
+    let v4_2 = load(&a[670]);
+    let v4_3 = load(&a[671]);
+    let v4_5 = load(&a[674]);
+    let w4_1 = load(&a[675]);
+    let w4_t1 = load(&a[676]);
+    let w4_t2 = load(&a[677]);
+    let w4_0 = load(&a[678]);
+    let w4_t3 = load(&a[679]);
+    let w4_t4 = load(&a[680]);
     let w4_2 = w4_t3 + w4_t4;
     let w4_3 = -0.4318 * w4_t3 - 0.4318 * w4_t4 + w3_3 * X4_00 + w3_4 * X4_01;
     let w4_t5 = 0.4318 * w4_t1 - 0.4318 * w4_t2 + w3_3 * X4_01;
@@ -516,72 +831,56 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let e4_2 = v4_2 - w4_2;
     let e4_3 = v4_3 - w4_3;
     let e4_5 = v4_5 - w4_5;
-    store(&a[465], qdr4);
-    store(&a[656], X4_01);
-    store(&a[657], X4_00);
-    store(&a[658], v4_1);
-    store(&a[659], v4_t1);
-    store(&a[660], v4_t2);
-    store(&a[661], v4_0);
-    store(&a[662], v4_2);
-    store(&a[663], v4_3);
-    store(&a[664], v4_t5);
-    store(&a[665], v4_t6);
-    store(&a[666], v4_5);
-    store(&a[667], w4_1);
-    store(&a[668], w4_t1);
-    store(&a[669], w4_t2);
-    store(&a[670], w4_0);
-    store(&a[671], w4_2);
-    store(&a[672], w4_3);
-    store(&a[673], w4_t5);
-    store(&a[674], w4_t6);
-    store(&a[675], w4_5);
-    store(&a[676], wd4_1);
-    store(&a[677], wd4_t5);
-    store(&a[678], wd4_t6);
-    store(&a[679], wd4_0);
-    store(&a[680], wd4_2);
-    store(&a[681], wd4_3);
-    store(&a[682], wd4_t9);
-    store(&a[683], wd4_t10);
-    store(&a[684], wd4_5);
-    store(&a[685], e4_0);
-    store(&a[686], e4_1);
-    store(&a[687], e4_2);
-    store(&a[688], e4_3);
-    store(&a[689], e4_5);
+    store(&a[681], w4_2);
+    store(&a[682], w4_3);
+    store(&a[683], w4_t5);
+    store(&a[684], w4_t6);
+    store(&a[685], w4_5);
+    store(&a[686], wd4_1);
+    store(&a[687], wd4_t5);
+    store(&a[688], wd4_t6);
+    store(&a[689], wd4_0);
+    store(&a[690], wd4_2);
+    store(&a[691], wd4_3);
+    store(&a[692], wd4_t9);
+    store(&a[693], wd4_t10);
+    store(&a[694], wd4_5);
+    store(&a[695], e4_0);
+    store(&a[696], e4_1);
+    store(&a[697], e4_2);
+    store(&a[698], e4_3);
+    store(&a[699], e4_5);
 }
-/// Task 8 `up_5`: 79 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 14 `up_5`: 79 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let qd5 = load(&a[16]);
     let q_d5 = load(&a[28]);
     let qd_d5 = load(&a[40]);
     let qdd_d5 = load(&a[52]);
     let lambda5 = load(&a[64]);
-    let v3_5 = load(&a[569]);
-    let w3_5 = load(&a[579]);
-    let wd3_5 = load(&a[587]);
-    let v4_1 = load(&a[658]);
-    let v4_t1 = load(&a[659]);
-    let v4_t2 = load(&a[660]);
-    let v4_0 = load(&a[661]);
-    let v4_2 = load(&a[662]);
-    let v4_3 = load(&a[663]);
-    let v4_t5 = load(&a[664]);
-    let v4_t6 = load(&a[665]);
-    let w4_1 = load(&a[667]);
-    let w4_0 = load(&a[670]);
-    let w4_2 = load(&a[671]);
-    let w4_3 = load(&a[672]);
-    let w4_t5 = load(&a[673]);
-    let w4_t6 = load(&a[674]);
-    let wd4_1 = load(&a[676]);
-    let wd4_0 = load(&a[679]);
-    let wd4_3 = load(&a[681]);
-    let wd4_t9 = load(&a[682]);
-    let wd4_t10 = load(&a[683]);
+    let v3_5 = load(&a[577]);
+    let w3_5 = load(&a[587]);
+    let wd3_5 = load(&a[595]);
+    let v4_1 = load(&a[666]);
+    let v4_t1 = load(&a[667]);
+    let v4_t2 = load(&a[668]);
+    let v4_0 = load(&a[669]);
+    let v4_2 = load(&a[670]);
+    let v4_3 = load(&a[671]);
+    let v4_t5 = load(&a[672]);
+    let v4_t6 = load(&a[673]);
+    let w4_1 = load(&a[675]);
+    let w4_0 = load(&a[678]);
+    let w4_2 = load(&a[681]);
+    let w4_3 = load(&a[682]);
+    let w4_t5 = load(&a[683]);
+    let w4_t6 = load(&a[684]);
+    let wd4_1 = load(&a[686]);
+    let wd4_0 = load(&a[689]);
+    let wd4_3 = load(&a[691]);
+    let wd4_t9 = load(&a[692]);
+    let wd4_t10 = load(&a[693]);
     let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
     let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
     let w5_4 = w4_t6 - w4_t5;
@@ -623,67 +922,67 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let e5_3 = v5_3 - w5_3;
     let e5_4 = v5_4 - w5_4;
     let e5_5 = v5_5 - w5_5;
-    store(&a[466], qdr5);
-    store(&a[467], qddr5);
-    store(&a[692], w5_4);
-    store(&a[735], wd5_4);
-    store(&a[756], X5_01);
-    store(&a[757], X5_00);
-    store(&a[758], v5_t1);
-    store(&a[759], v5_0);
-    store(&a[760], v5_1);
-    store(&a[761], v5_2);
-    store(&a[762], v5_3);
-    store(&a[763], v5_4);
-    store(&a[764], v5_5);
-    store(&a[765], w5_t1);
-    store(&a[766], w5_0);
-    store(&a[767], w5_t2);
-    store(&a[768], w5_t3);
-    store(&a[769], w5_2);
-    store(&a[770], w5_3);
-    store(&a[771], w5_t4);
-    store(&a[772], w5_t5);
-    store(&a[773], w5_5);
-    store(&a[775], wd5_0);
-    store(&a[776], wd5_t6);
-    store(&a[777], wd5_t7);
-    store(&a[778], wd5_2);
-    store(&a[779], wd5_3);
-    store(&a[780], wd5_t8);
-    store(&a[781], wd5_t9);
-    store(&a[782], wd5_5);
-    store(&a[783], e5_0);
-    store(&a[784], e5_1);
-    store(&a[785], e5_2);
-    store(&a[786], e5_3);
-    store(&a[787], e5_4);
-    store(&a[788], e5_5);
+    store(&a[469], qdr5);
+    store(&a[470], qddr5);
+    store(&a[702], w5_4);
+    store(&a[745], wd5_4);
+    store(&a[766], X5_01);
+    store(&a[767], X5_00);
+    store(&a[768], v5_t1);
+    store(&a[769], v5_0);
+    store(&a[770], v5_1);
+    store(&a[771], v5_2);
+    store(&a[772], v5_3);
+    store(&a[773], v5_4);
+    store(&a[774], v5_5);
+    store(&a[775], w5_t1);
+    store(&a[776], w5_0);
+    store(&a[777], w5_t2);
+    store(&a[778], w5_t3);
+    store(&a[779], w5_2);
+    store(&a[780], w5_3);
+    store(&a[781], w5_t4);
+    store(&a[782], w5_t5);
+    store(&a[783], w5_5);
+    store(&a[785], wd5_0);
+    store(&a[786], wd5_t6);
+    store(&a[787], wd5_t7);
+    store(&a[788], wd5_2);
+    store(&a[789], wd5_3);
+    store(&a[790], wd5_t8);
+    store(&a[791], wd5_t9);
+    store(&a[792], wd5_5);
+    store(&a[793], e5_0);
+    store(&a[794], e5_1);
+    store(&a[795], e5_2);
+    store(&a[796], e5_3);
+    store(&a[797], e5_4);
+    store(&a[798], e5_5);
 }
-/// Task 9 `up_6`: 73 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 15 `up_6`: 73 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let qd6 = load(&a[17]);
     let q_d6 = load(&a[29]);
     let qd_d6 = load(&a[41]);
     let qdd_d6 = load(&a[53]);
     let lambda6 = load(&a[65]);
-    let qddr5 = load(&a[467]);
-    let wd4_2 = load(&a[680]);
-    let w5_4 = load(&a[692]);
-    let wd5_4 = load(&a[735]);
-    let v5_t1 = load(&a[758]);
-    let v5_0 = load(&a[759]);
-    let v5_2 = load(&a[761]);
-    let v5_3 = load(&a[762]);
-    let v5_4 = load(&a[763]);
-    let w5_t1 = load(&a[765]);
-    let w5_0 = load(&a[766]);
-    let w5_2 = load(&a[769]);
-    let w5_3 = load(&a[770]);
-    let wd5_0 = load(&a[775]);
-    let wd5_2 = load(&a[778]);
-    let wd5_3 = load(&a[779]);
+    let qddr5 = load(&a[470]);
+    let wd4_2 = load(&a[690]);
+    let w5_4 = load(&a[702]);
+    let wd5_4 = load(&a[745]);
+    let v5_t1 = load(&a[768]);
+    let v5_0 = load(&a[769]);
+    let v5_2 = load(&a[771]);
+    let v5_3 = load(&a[772]);
+    let v5_4 = load(&a[773]);
+    let w5_t1 = load(&a[775]);
+    let w5_0 = load(&a[776]);
+    let w5_2 = load(&a[779]);
+    let w5_3 = load(&a[780]);
+    let wd5_0 = load(&a[785]);
+    let wd5_2 = load(&a[788]);
+    let wd5_3 = load(&a[789]);
     let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
     let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
     let wd5_t1 = qddr5 + wd4_2;
@@ -724,63 +1023,63 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let e6_2 = v6_2 - w6_2;
     let e6_3 = v6_3 - w6_3;
     let e6_4 = v6_4 - w6_4;
-    store(&a[468], qdr6);
-    store(&a[774], wd5_t1);
-    store(&a[862], X6_01);
-    store(&a[863], X6_00);
-    store(&a[864], v6_2);
-    store(&a[865], v6_t1);
-    store(&a[866], v6_t2);
-    store(&a[867], v6_0);
-    store(&a[868], v6_t3);
-    store(&a[869], v6_1);
-    store(&a[870], v6_3);
-    store(&a[871], v6_4);
-    store(&a[872], w6_2);
-    store(&a[873], w6_t1);
-    store(&a[874], w6_t2);
-    store(&a[875], w6_0);
-    store(&a[876], w6_t3);
-    store(&a[877], w6_3);
-    store(&a[878], w6_t4);
-    store(&a[879], w6_t5);
-    store(&a[880], w6_4);
-    store(&a[881], wd6_2);
-    store(&a[882], wd6_t1);
-    store(&a[883], wd6_t2);
-    store(&a[884], wd6_t5);
-    store(&a[885], wd6_t6);
-    store(&a[886], wd6_0);
-    store(&a[888], wd6_3);
-    store(&a[889], wd6_t8);
-    store(&a[890], wd6_t9);
-    store(&a[891], wd6_4);
-    store(&a[892], e6_0);
-    store(&a[893], e6_1);
-    store(&a[894], e6_2);
-    store(&a[895], e6_3);
-    store(&a[896], e6_4);
+    store(&a[472], qdr6);
+    store(&a[784], wd5_t1);
+    store(&a[872], X6_01);
+    store(&a[873], X6_00);
+    store(&a[874], v6_2);
+    store(&a[875], v6_t1);
+    store(&a[876], v6_t2);
+    store(&a[877], v6_0);
+    store(&a[878], v6_t3);
+    store(&a[879], v6_1);
+    store(&a[880], v6_3);
+    store(&a[881], v6_4);
+    store(&a[882], w6_2);
+    store(&a[883], w6_t1);
+    store(&a[884], w6_t2);
+    store(&a[885], w6_0);
+    store(&a[886], w6_t3);
+    store(&a[887], w6_3);
+    store(&a[888], w6_t4);
+    store(&a[889], w6_t5);
+    store(&a[890], w6_4);
+    store(&a[891], wd6_2);
+    store(&a[892], wd6_t1);
+    store(&a[893], wd6_t2);
+    store(&a[894], wd6_t5);
+    store(&a[895], wd6_t6);
+    store(&a[896], wd6_0);
+    store(&a[898], wd6_3);
+    store(&a[899], wd6_t8);
+    store(&a[900], wd6_t9);
+    store(&a[901], wd6_4);
+    store(&a[902], e6_0);
+    store(&a[903], e6_1);
+    store(&a[904], e6_2);
+    store(&a[905], e6_3);
+    store(&a[906], e6_4);
 }
-/// Task 10 `up_7.1`: 51 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 16 `up_7.1`: 51 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let q7 = load(&a[6]);
     let qd7 = load(&a[18]);
     let q_d7 = load(&a[30]);
     let qd_d7 = load(&a[42]);
     let qdd_d7 = load(&a[54]);
     let lambda7 = load(&a[66]);
-    let X6_01 = load(&a[862]);
-    let X6_00 = load(&a[863]);
-    let v6_2 = load(&a[864]);
-    let v6_0 = load(&a[867]);
-    let v6_t3 = load(&a[868]);
-    let v6_3 = load(&a[870]);
-    let v6_4 = load(&a[871]);
-    let w6_2 = load(&a[872]);
-    let w6_0 = load(&a[875]);
-    let w6_t3 = load(&a[876]);
-    let wd6_t1 = load(&a[882]);
-    let wd6_t2 = load(&a[883]);
+    let X6_01 = load(&a[872]);
+    let X6_00 = load(&a[873]);
+    let v6_2 = load(&a[874]);
+    let v6_0 = load(&a[877]);
+    let v6_t3 = load(&a[878]);
+    let v6_3 = load(&a[880]);
+    let v6_4 = load(&a[881]);
+    let w6_2 = load(&a[882]);
+    let w6_0 = load(&a[885]);
+    let w6_t3 = load(&a[886]);
+    let wd6_t1 = load(&a[892]);
+    let wd6_t2 = load(&a[893]);
     let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
     let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
     let wd6_t7 = X6_01 * wd6_t1 + X6_00 * wd6_t2;
@@ -801,306 +1100,44 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let w7_t2 = w6_t3 * X7_01;
     let w7_0 = w7_t1 - w7_t2;
     let w7_t3 = w6_0 * X7_01;
-    store(&a[470], qdr7);
-    store(&a[471], qddr7);
-    store(&a[887], wd6_t7);
-    store(&a[968], X7_01);
-    store(&a[969], X7_00);
-    store(&a[970], v7_1);
-    store(&a[971], v7_t1);
-    store(&a[972], v7_t2);
-    store(&a[973], v7_0);
-    store(&a[974], v7_2);
-    store(&a[975], v7_3);
-    store(&a[976], v7_5);
-    store(&a[977], w7_1);
-    store(&a[978], w7_t1);
-    store(&a[979], w7_t2);
-    store(&a[980], w7_0);
-    store(&a[981], w7_t3);
+    store(&a[474], qdr7);
+    store(&a[475], qddr7);
+    store(&a[897], wd6_t7);
+    store(&a[978], X7_01);
+    store(&a[979], X7_00);
+    store(&a[980], v7_1);
+    store(&a[981], v7_t1);
+    store(&a[982], v7_t2);
+    store(&a[983], v7_0);
+    store(&a[984], v7_2);
+    store(&a[985], v7_3);
+    store(&a[986], v7_5);
+    store(&a[987], w7_1);
+    store(&a[988], w7_t1);
+    store(&a[989], w7_t2);
+    store(&a[990], w7_0);
+    store(&a[991], w7_t3);
 }
-/// Task 11 `fshared_3`: 47 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    let v3_0 = load(&a[564]);
-    let v3_1 = load(&a[565]);
-    let v3_2 = load(&a[566]);
-    let v3_3 = load(&a[567]);
-    let v3_4 = load(&a[568]);
-    let v3_5 = load(&a[569]);
-    let w3_t1 = load(&a[570]);
-    let w3_0 = load(&a[573]);
-    let w3_t4 = load(&a[574]);
-    let w3_t5 = load(&a[575]);
-    let w3_2 = load(&a[576]);
-    let wd3_2 = load(&a[584]);
-    let wd3_4 = load(&a[586]);
-    let wd3_5 = load(&a[587]);
-    let e3_1 = load(&a[589]);
-    let f3_1_t1 = 0.5 * v3_0;
-    let f3_1_t2 = 0.5 * v3_1;
-    let f3_1_t3 = 0.5 * v3_2;
-    let f3_1_t4 = 0.5 * v3_3;
-    let f3_1_t5 = 0.5 * v3_4;
-    let f3_1_t6 = 0.5 * v3_5;
-    let f3_1_t7 = w3_t4 - w3_t5;
-    let f3_1_t8 = f3_1_t2 * f3_1_t7;
-    let f3_1_t9 = w3_t1 * f3_1_t3;
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    let f3_1_t11 = w3_0 * f3_1_t3;
-    let f3_1_t12 = w3_t1 * f3_1_t1;
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t14 = f3_1_t5 * f3_1_t7;
-    let f3_1_t15 = w3_2 * f3_1_t4;
-    let f3_1_t16 = w3_t1 * f3_1_t4;
-    let f3_1_1 = f3_1_t10 + f3_1_t11;
-    let adot3_1_t1 = e3_1 * f3_1_1;
-    let f3_3_t1 = w3_2 * f3_1_t2;
-    let f3_4_t1 = w3_t1 * f3_1_t2;
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = f3_1_t1 * f3_1_t7;
-    let f3_4_t4 = 2.0 * f3_4_t1;
-    let f3_4_t5 = 2.0 * f3_4_t2;
-    let f3_4_t6 = 2.0 * f3_1_t11;
-    let f3_4_t7 = 2.0 * f3_1_t9;
-    let f3_5_t1 = w3_2 * f3_1_t3;
-    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
-    let f3_6_t1 = f3_1_t3 * f3_1_t7;
-    let f3_6_t2 = 2.0 * f3_1_t12;
-    let f3_8_1 = w3_2 * f3_1_t6 + f3_1_t6 * f3_1_t7;
-    let f3_7_t1 = 2.0 * (w3_0 * f3_1_t5);
-    let f3_7_t2 = 2.0 * (w3_0 * f3_1_t6);
-    let f3_7_2 = wd3_4 + (2.0 * f3_1_t15 - f3_7_t2);
-    let f3_8_t1 = 2.0 * f3_1_t14;
-    let f3_8_t2 = 2.0 * (w3_t1 * f3_1_t6);
-    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 + f3_7_t1);
-    store(&a[594], f3_1_t4);
-    store(&a[595], f3_1_t5);
-    store(&a[596], f3_1_t6);
-    store(&a[597], f3_1_t7);
-    store(&a[598], f3_1_t8);
-    store(&a[599], f3_1_t9);
-    store(&a[600], f3_1_t10);
-    store(&a[601], f3_1_t11);
-    store(&a[602], f3_1_t12);
-    store(&a[603], f3_1_t13);
-    store(&a[604], f3_1_t14);
-    store(&a[605], f3_1_t15);
-    store(&a[606], f3_1_t16);
-    store(&a[607], f3_1_1);
-    store(&a[610], adot3_1_t1);
-    store(&a[614], f3_3_t1);
-    store(&a[617], f3_4_t1);
-    store(&a[618], f3_4_t2);
-    store(&a[619], f3_4_t3);
-    store(&a[620], f3_4_t4);
-    store(&a[621], f3_4_t5);
-    store(&a[623], f3_4_t6);
-    store(&a[624], f3_4_t7);
-    store(&a[627], f3_5_t1);
-    store(&a[629], f3_5_0);
-    store(&a[631], f3_6_t1);
-    store(&a[633], f3_6_t2);
-    store(&a[636], f3_8_1);
-    store(&a[638], f3_7_t1);
-    store(&a[639], f3_7_t2);
-    store(&a[641], f3_7_2);
-    store(&a[644], f3_8_t1);
-    store(&a[645], f3_8_t2);
-    store(&a[646], f3_8_0);
-}
-/// Task 12 `f_3^1..6`: 67 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_1 = load(&a[104]);
-    let p3_2 = load(&a[105]);
-    let p3_3 = load(&a[106]);
-    let p3_4 = load(&a[107]);
-    let p3_5 = load(&a[108]);
-    let p3_6 = load(&a[109]);
-    let wd3_t1 = load(&a[580]);
-    let wd3_0 = load(&a[581]);
-    let wd3_2 = load(&a[584]);
-    let e3_0 = load(&a[588]);
-    let e3_1 = load(&a[589]);
-    let e3_2 = load(&a[590]);
-    let f3_1_t8 = load(&a[598]);
-    let f3_1_t9 = load(&a[599]);
-    let f3_1_t10 = load(&a[600]);
-    let f3_1_t11 = load(&a[601]);
-    let f3_1_t12 = load(&a[602]);
-    let f3_1_t13 = load(&a[603]);
-    let adot3_1_t1 = load(&a[610]);
-    let f3_3_t1 = load(&a[614]);
-    let f3_4_t1 = load(&a[617]);
-    let f3_4_t3 = load(&a[619]);
-    let f3_4_t4 = load(&a[620]);
-    let f3_4_t5 = load(&a[621]);
-    let f3_4_t6 = load(&a[623]);
-    let f3_4_t7 = load(&a[624]);
-    let f3_5_t1 = load(&a[627]);
-    let f3_5_0 = load(&a[629]);
-    let f3_6_t1 = load(&a[631]);
-    let f3_6_t2 = load(&a[633]);
-    let f3_1_2 = f3_1_t12 - f3_1_t13;
-    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
-    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + e3_2 * f3_1_2));
-    let f3_2_0 = f3_1_t8 + f3_1_t9;
-    let f3_2_2 = f3_1_t13 - f3_1_t12;
-    let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
-    let adot3_2 = -(p3_2 * (e3_0 * f3_2_0 + e3_1 * f3_2_1 + e3_2 * f3_2_2));
-    let f3_3_0 = f3_3_t1 - f3_1_t9;
-    let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
-    let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 - adot3_1_t1 + e3_2 * f3_3_2));
-    let f3_4_2 = f3_4_t4 + f3_4_t5;
-    let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
-    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
-    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
-    let f3_5_1 = 2.0 * f3_5_t1 - f3_4_t5;
-    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
-    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
-    let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
-    let f3_6_1 = wd3_2 + f3_6_t2;
-    let f3_6_2 = 2.0 * f3_1_t10 - wd3_t1;
-    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
-    store(&a[608], f3_1_2);
-    store(&a[609], f3_1_0);
-    store(&a[611], f3_2_0);
-    store(&a[612], f3_2_2);
-    store(&a[613], f3_2_1);
-    store(&a[615], f3_3_0);
-    store(&a[616], f3_3_2);
-    store(&a[622], f3_4_2);
-    store(&a[625], f3_4_0);
-    store(&a[626], f3_4_1);
-    store(&a[628], f3_5_1);
-    store(&a[630], f3_5_2);
-    store(&a[632], f3_6_0);
-    store(&a[634], f3_6_1);
-    store(&a[635], f3_6_2);
-    store(&a[356], adot3_1);
-    store(&a[357], adot3_2);
-    store(&a[358], adot3_3);
-    store(&a[359], adot3_4);
-    store(&a[360], adot3_5);
-    store(&a[361], adot3_6);
-}
-/// Task 13 `f_3^7..9`: 64 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_7 = load(&a[110]);
-    let p3_8 = load(&a[111]);
-    let p3_9 = load(&a[112]);
-    let w3_2 = load(&a[576]);
-    let wd3_t1 = load(&a[580]);
-    let wd3_0 = load(&a[581]);
-    let wd3_t7 = load(&a[582]);
-    let wd3_t8 = load(&a[583]);
-    let wd3_3 = load(&a[585]);
-    let wd3_4 = load(&a[586]);
-    let wd3_5 = load(&a[587]);
-    let e3_0 = load(&a[588]);
-    let e3_1 = load(&a[589]);
-    let e3_2 = load(&a[590]);
-    let e3_3 = load(&a[591]);
-    let e3_4 = load(&a[592]);
-    let e3_5 = load(&a[593]);
-    let f3_1_t4 = load(&a[594]);
-    let f3_1_t5 = load(&a[595]);
-    let f3_1_t7 = load(&a[597]);
-    let f3_1_t8 = load(&a[598]);
-    let f3_1_t10 = load(&a[600]);
-    let f3_1_t14 = load(&a[604]);
-    let f3_1_t15 = load(&a[605]);
-    let f3_1_t16 = load(&a[606]);
-    let f3_3_t1 = load(&a[614]);
-    let f3_4_t2 = load(&a[618]);
-    let f3_4_t3 = load(&a[619]);
-    let f3_4_t4 = load(&a[620]);
-    let f3_4_t5 = load(&a[621]);
-    let f3_4_t6 = load(&a[623]);
-    let f3_4_t7 = load(&a[624]);
-    let f3_5_t1 = load(&a[627]);
-    let f3_5_0 = load(&a[629]);
-    let f3_6_t1 = load(&a[631]);
-    let f3_6_t2 = load(&a[633]);
-    let f3_8_1 = load(&a[636]);
-    let f3_7_t1 = load(&a[638]);
-    let f3_7_t2 = load(&a[639]);
-    let f3_7_2 = load(&a[641]);
-    let f3_8_t1 = load(&a[644]);
-    let f3_8_t2 = load(&a[645]);
-    let f3_8_0 = load(&a[646]);
-    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
-    let f3_7_1 = -2.0 * f3_1_t16 - f3_7_t1 - wd3_5;
-    let f3_7_5 = wd3_t1 + f3_4_t6;
-    let adot3_7 = -(p3_7
-        * (e3_1 * f3_7_1 - e3_0 * f3_8_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_5_0
-            + e3_5 * f3_7_5));
-    let f3_8_4 = f3_6_t1 + (-2.0 * f3_4_t2 - f3_5_t1);
-    let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
-    let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
-    let f3_8_5 = wd3_0 - f3_4_t7;
-    let adot3_8 = -(p3_8
-        * (e3_0 * f3_8_0 + e3_1 * f3_8_1 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4
-            + e3_5 * f3_8_5));
-    let f3_9_5 = f3_4_t4 - f3_4_t5;
-    let f3_9_0 = f3_1_t4 * f3_1_t7 + (f3_7_t2 - f3_1_t15) - wd3_4;
-    let f3_9_1 = wd3_3 + (f3_1_t14 - f3_8_t2 - w3_2 * f3_1_t5);
-    let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
-    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
-    let adot3_9 = -(p3_9
-        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_9_3 + e3_4 * f3_9_4
-            + e3_5 * f3_9_5));
-    store(&a[637], f3_7_3);
-    store(&a[640], f3_7_1);
-    store(&a[642], f3_7_5);
-    store(&a[643], f3_8_4);
-    store(&a[647], f3_8_2);
-    store(&a[648], f3_8_3);
-    store(&a[649], f3_8_5);
-    store(&a[650], f3_9_5);
-    store(&a[651], f3_9_0);
-    store(&a[652], f3_9_1);
-    store(&a[653], f3_9_3);
-    store(&a[654], f3_9_4);
-    store(&a[362], adot3_7);
-    store(&a[363], adot3_8);
-    store(&a[364], adot3_9);
-}
-/// Task 14 `f_3^10`: 9 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_10 = load(&a[113]);
-    let wd3_3 = load(&a[585]);
-    let e3_3 = load(&a[591]);
-    let e3_4 = load(&a[592]);
-    let e3_5 = load(&a[593]);
-    let f3_7_2 = load(&a[641]);
-    let f3_8_t1 = load(&a[644]);
-    let f3_8_t2 = load(&a[645]);
-    let f3_8_0 = load(&a[646]);
-    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
-    let adot3_10 = -(p3_10 * (e3_3 * f3_10_3 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
-    store(&a[655], f3_10_3);
-    store(&a[365], adot3_10);
-}
-/// Task 15 `fshared_4`: 56 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let f3_1_t6 = load(&a[596]);
-    let v4_1 = load(&a[658]);
-    let v4_0 = load(&a[661]);
-    let v4_2 = load(&a[662]);
-    let v4_3 = load(&a[663]);
-    let v4_5 = load(&a[666]);
-    let w4_1 = load(&a[667]);
-    let w4_t1 = load(&a[668]);
-    let w4_t2 = load(&a[669]);
-    let w4_0 = load(&a[670]);
-    let w4_2 = load(&a[671]);
-    let w4_5 = load(&a[675]);
-    let wd4_0 = load(&a[679]);
-    let wd4_3 = load(&a[681]);
-    let wd4_5 = load(&a[684]);
-    let e4_0 = load(&a[685]);
-    let e4_2 = load(&a[687]);
-    let w5_4 = load(&a[692]);
+/// Task 17 `fshared_4`: 56 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let f3_1_t6 = load(&a[604]);
+    let v4_1 = load(&a[666]);
+    let v4_0 = load(&a[669]);
+    let v4_2 = load(&a[670]);
+    let v4_3 = load(&a[671]);
+    let v4_5 = load(&a[674]);
+    let w4_1 = load(&a[675]);
+    let w4_t1 = load(&a[676]);
+    let w4_t2 = load(&a[677]);
+    let w4_0 = load(&a[678]);
+    let w4_2 = load(&a[681]);
+    let w4_5 = load(&a[685]);
+    let wd4_0 = load(&a[689]);
+    let wd4_3 = load(&a[691]);
+    let wd4_5 = load(&a[694]);
+    let e4_0 = load(&a[695]);
+    let e4_2 = load(&a[697]);
+    let w5_4 = load(&a[702]);
     let f4_1_t1 = 0.5 * v4_0;
     let f4_1_t2 = 0.5 * v4_1;
     let f4_1_t3 = 0.5 * v4_2;
@@ -1143,76 +1180,76 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let f4_8_0 = wd4_5 + (2.0 * f4_1_t15 - f4_7_t2);
     let f4_9_t1 = 2.0 * f4_1_t14;
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
-    store(&a[690], f4_1_t5);
-    store(&a[691], f4_1_t6);
-    store(&a[693], f4_1_t7);
-    store(&a[694], f4_1_t8);
-    store(&a[695], f4_1_t9);
-    store(&a[696], f4_1_t10);
-    store(&a[697], f4_1_t11);
-    store(&a[698], f4_1_t12);
-    store(&a[699], f4_1_t13);
-    store(&a[700], f4_1_t14);
-    store(&a[701], f4_1_t15);
-    store(&a[702], f4_1_t16);
-    store(&a[704], f4_2_2);
-    store(&a[706], adot4_1_t1);
-    store(&a[707], f4_3_0);
-    store(&a[709], adot4_2_t1);
-    store(&a[712], f4_4_t2);
-    store(&a[713], f4_4_t3);
-    store(&a[714], f4_4_t4);
-    store(&a[717], f4_4_1);
-    store(&a[718], f4_5_t1);
-    store(&a[719], f4_5_t2);
-    store(&a[721], f4_5_t3);
-    store(&a[724], f4_6_t1);
-    store(&a[726], f4_6_t2);
-    store(&a[727], f4_6_t3);
-    store(&a[730], f4_7_t1);
-    store(&a[732], f4_7_t2);
-    store(&a[733], f4_7_t3);
-    store(&a[734], f4_7_t4);
-    store(&a[740], f4_8_t1);
-    store(&a[741], f4_9_2);
-    store(&a[743], f4_8_t2);
-    store(&a[744], f4_8_t3);
-    store(&a[745], f4_8_0);
-    store(&a[749], f4_9_t1);
-    store(&a[751], f4_9_1);
+    store(&a[700], f4_1_t5);
+    store(&a[701], f4_1_t6);
+    store(&a[703], f4_1_t7);
+    store(&a[704], f4_1_t8);
+    store(&a[705], f4_1_t9);
+    store(&a[706], f4_1_t10);
+    store(&a[707], f4_1_t11);
+    store(&a[708], f4_1_t12);
+    store(&a[709], f4_1_t13);
+    store(&a[710], f4_1_t14);
+    store(&a[711], f4_1_t15);
+    store(&a[712], f4_1_t16);
+    store(&a[714], f4_2_2);
+    store(&a[716], adot4_1_t1);
+    store(&a[717], f4_3_0);
+    store(&a[719], adot4_2_t1);
+    store(&a[722], f4_4_t2);
+    store(&a[723], f4_4_t3);
+    store(&a[724], f4_4_t4);
+    store(&a[727], f4_4_1);
+    store(&a[728], f4_5_t1);
+    store(&a[729], f4_5_t2);
+    store(&a[731], f4_5_t3);
+    store(&a[734], f4_6_t1);
+    store(&a[736], f4_6_t2);
+    store(&a[737], f4_6_t3);
+    store(&a[740], f4_7_t1);
+    store(&a[742], f4_7_t2);
+    store(&a[743], f4_7_t3);
+    store(&a[744], f4_7_t4);
+    store(&a[750], f4_8_t1);
+    store(&a[751], f4_9_2);
+    store(&a[753], f4_8_t2);
+    store(&a[754], f4_8_t3);
+    store(&a[755], f4_8_0);
+    store(&a[759], f4_9_t1);
+    store(&a[761], f4_9_1);
 }
-/// Task 16 `f_4^1..6`: 62 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 18 `f_4^1..6`: 62 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[114]);
     let p4_2 = load(&a[115]);
     let p4_3 = load(&a[116]);
     let p4_4 = load(&a[117]);
     let p4_5 = load(&a[118]);
     let p4_6 = load(&a[119]);
-    let wd4_1 = load(&a[676]);
-    let wd4_0 = load(&a[679]);
-    let wd4_2 = load(&a[680]);
-    let e4_0 = load(&a[685]);
-    let e4_1 = load(&a[686]);
-    let e4_2 = load(&a[687]);
-    let f4_1_t7 = load(&a[693]);
-    let f4_1_t8 = load(&a[694]);
-    let f4_1_t9 = load(&a[695]);
-    let f4_1_t10 = load(&a[696]);
-    let f4_1_t11 = load(&a[697]);
-    let f4_1_t12 = load(&a[698]);
-    let f4_1_t16 = load(&a[702]);
-    let adot4_1_t1 = load(&a[706]);
-    let adot4_2_t1 = load(&a[709]);
-    let f4_4_t2 = load(&a[712]);
-    let f4_4_t3 = load(&a[713]);
-    let f4_4_1 = load(&a[717]);
-    let f4_5_t1 = load(&a[718]);
-    let f4_5_t2 = load(&a[719]);
-    let f4_5_t3 = load(&a[721]);
-    let f4_6_t1 = load(&a[724]);
-    let f4_6_t2 = load(&a[726]);
-    let f4_6_t3 = load(&a[727]);
+    let wd4_1 = load(&a[686]);
+    let wd4_0 = load(&a[689]);
+    let wd4_2 = load(&a[690]);
+    let e4_0 = load(&a[695]);
+    let e4_1 = load(&a[696]);
+    let e4_2 = load(&a[697]);
+    let f4_1_t7 = load(&a[703]);
+    let f4_1_t8 = load(&a[704]);
+    let f4_1_t9 = load(&a[705]);
+    let f4_1_t10 = load(&a[706]);
+    let f4_1_t11 = load(&a[707]);
+    let f4_1_t12 = load(&a[708]);
+    let f4_1_t16 = load(&a[712]);
+    let adot4_1_t1 = load(&a[716]);
+    let adot4_2_t1 = load(&a[719]);
+    let f4_4_t2 = load(&a[722]);
+    let f4_4_t3 = load(&a[723]);
+    let f4_4_1 = load(&a[727]);
+    let f4_5_t1 = load(&a[728]);
+    let f4_5_t2 = load(&a[729]);
+    let f4_5_t3 = load(&a[731]);
+    let f4_6_t1 = load(&a[734]);
+    let f4_6_t2 = load(&a[736]);
+    let f4_6_t3 = load(&a[737]);
     let f4_1_1 = f4_1_t9 + f4_1_t16;
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
     let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + e4_1 * f4_1_1 - adot4_1_t1));
@@ -1232,19 +1269,19 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
     let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
     let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    store(&a[703], f4_1_1);
-    store(&a[705], f4_1_0);
-    store(&a[708], f4_2_1);
-    store(&a[710], f4_3_1);
-    store(&a[711], f4_3_2);
-    store(&a[715], f4_4_2);
-    store(&a[716], f4_4_0);
-    store(&a[720], f4_5_1);
-    store(&a[722], f4_5_0);
-    store(&a[723], f4_5_2);
-    store(&a[725], f4_6_0);
-    store(&a[728], f4_6_1);
-    store(&a[729], f4_6_2);
+    store(&a[713], f4_1_1);
+    store(&a[715], f4_1_0);
+    store(&a[718], f4_2_1);
+    store(&a[720], f4_3_1);
+    store(&a[721], f4_3_2);
+    store(&a[725], f4_4_2);
+    store(&a[726], f4_4_0);
+    store(&a[730], f4_5_1);
+    store(&a[732], f4_5_0);
+    store(&a[733], f4_5_2);
+    store(&a[735], f4_6_0);
+    store(&a[738], f4_6_1);
+    store(&a[739], f4_6_2);
     store(&a[366], adot4_1);
     store(&a[367], adot4_2);
     store(&a[368], adot4_3);
@@ -1252,53 +1289,53 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[370], adot4_5);
     store(&a[371], adot4_6);
 }
-/// Task 17 `f_4^7..9`: 66 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 19 `f_4^7..9`: 66 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let p4_7 = load(&a[120]);
     let p4_8 = load(&a[121]);
     let p4_9 = load(&a[122]);
-    let wd3_5 = load(&a[587]);
-    let e3_5 = load(&a[593]);
-    let f3_1_t6 = load(&a[596]);
-    let w4_0 = load(&a[670]);
-    let wd4_1 = load(&a[676]);
-    let wd4_t5 = load(&a[677]);
-    let wd4_t6 = load(&a[678]);
-    let wd4_2 = load(&a[680]);
-    let wd4_3 = load(&a[681]);
-    let e4_0 = load(&a[685]);
-    let e4_1 = load(&a[686]);
-    let e4_2 = load(&a[687]);
-    let e4_3 = load(&a[688]);
-    let e4_5 = load(&a[689]);
-    let f4_1_t5 = load(&a[690]);
-    let f4_1_t6 = load(&a[691]);
-    let f4_1_t10 = load(&a[696]);
-    let f4_1_t12 = load(&a[698]);
-    let f4_1_t13 = load(&a[699]);
-    let f4_1_t14 = load(&a[700]);
-    let f4_1_t15 = load(&a[701]);
-    let f4_1_t16 = load(&a[702]);
-    let f4_4_t2 = load(&a[712]);
-    let f4_4_t4 = load(&a[714]);
-    let f4_4_1 = load(&a[717]);
-    let f4_5_t1 = load(&a[718]);
-    let f4_5_t2 = load(&a[719]);
-    let f4_5_t3 = load(&a[721]);
-    let f4_6_t1 = load(&a[724]);
-    let f4_6_t2 = load(&a[726]);
-    let f4_6_t3 = load(&a[727]);
-    let f4_7_t1 = load(&a[730]);
-    let f4_7_t2 = load(&a[732]);
-    let f4_7_t4 = load(&a[734]);
-    let wd5_4 = load(&a[735]);
-    let f4_8_t1 = load(&a[740]);
-    let f4_9_2 = load(&a[741]);
-    let f4_8_t2 = load(&a[743]);
-    let f4_8_t3 = load(&a[744]);
-    let f4_8_0 = load(&a[745]);
-    let f4_9_t1 = load(&a[749]);
-    let f4_9_1 = load(&a[751]);
+    let wd3_5 = load(&a[595]);
+    let e3_5 = load(&a[601]);
+    let f3_1_t6 = load(&a[604]);
+    let w4_0 = load(&a[678]);
+    let wd4_1 = load(&a[686]);
+    let wd4_t5 = load(&a[687]);
+    let wd4_t6 = load(&a[688]);
+    let wd4_2 = load(&a[690]);
+    let wd4_3 = load(&a[691]);
+    let e4_0 = load(&a[695]);
+    let e4_1 = load(&a[696]);
+    let e4_2 = load(&a[697]);
+    let e4_3 = load(&a[698]);
+    let e4_5 = load(&a[699]);
+    let f4_1_t5 = load(&a[700]);
+    let f4_1_t6 = load(&a[701]);
+    let f4_1_t10 = load(&a[706]);
+    let f4_1_t12 = load(&a[708]);
+    let f4_1_t13 = load(&a[709]);
+    let f4_1_t14 = load(&a[710]);
+    let f4_1_t15 = load(&a[711]);
+    let f4_1_t16 = load(&a[712]);
+    let f4_4_t2 = load(&a[722]);
+    let f4_4_t4 = load(&a[724]);
+    let f4_4_1 = load(&a[727]);
+    let f4_5_t1 = load(&a[728]);
+    let f4_5_t2 = load(&a[729]);
+    let f4_5_t3 = load(&a[731]);
+    let f4_6_t1 = load(&a[734]);
+    let f4_6_t2 = load(&a[736]);
+    let f4_6_t3 = load(&a[737]);
+    let f4_7_t1 = load(&a[740]);
+    let f4_7_t2 = load(&a[742]);
+    let f4_7_t4 = load(&a[744]);
+    let wd5_4 = load(&a[745]);
+    let f4_8_t1 = load(&a[750]);
+    let f4_9_2 = load(&a[751]);
+    let f4_8_t2 = load(&a[753]);
+    let f4_8_t3 = load(&a[754]);
+    let f4_8_0 = load(&a[755]);
+    let f4_9_t1 = load(&a[759]);
+    let f4_9_1 = load(&a[761]);
     let f4_7_3 = f4_4_t4 - f4_5_t2;
     let f4_7_1 = f3_1_t6 * f4_1_t6 + (f4_7_t2 - f4_1_t15) + wd5_4;
     let f4_7_2 = wd3_5 + (f4_7_t1 + (f4_1_t14 + f4_7_t4) - w4_0 * f4_1_t5);
@@ -1320,66 +1357,66 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let adot4_9 = -(p4_9
         * (e4_1 * f4_9_1 - e4_0 * f4_9_t2 + e4_2 * f4_9_2 + e4_3 * f4_9_3 + e3_5 * f4_9_4
             + e4_5 * f4_9_5));
-    store(&a[731], f4_7_3);
-    store(&a[736], f4_7_1);
-    store(&a[737], f4_7_2);
-    store(&a[738], f4_7_4);
-    store(&a[739], f4_7_5);
-    store(&a[742], f4_8_4);
-    store(&a[746], f4_8_2);
-    store(&a[747], f4_8_3);
-    store(&a[748], f4_9_5);
-    store(&a[750], f4_9_t2);
-    store(&a[752], f4_9_3);
-    store(&a[753], f4_9_4);
+    store(&a[741], f4_7_3);
+    store(&a[746], f4_7_1);
+    store(&a[747], f4_7_2);
+    store(&a[748], f4_7_4);
+    store(&a[749], f4_7_5);
+    store(&a[752], f4_8_4);
+    store(&a[756], f4_8_2);
+    store(&a[757], f4_8_3);
+    store(&a[758], f4_9_5);
+    store(&a[760], f4_9_t2);
+    store(&a[762], f4_9_3);
+    store(&a[763], f4_9_4);
     store(&a[372], adot4_7);
     store(&a[373], adot4_8);
     store(&a[374], adot4_9);
 }
-/// Task 18 `f_4^10`: 14 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 20 `f_4^10`: 14 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let p4_10 = load(&a[123]);
-    let wd3_5 = load(&a[587]);
-    let e3_5 = load(&a[593]);
-    let f3_1_t6 = load(&a[596]);
-    let w4_5 = load(&a[675]);
-    let e4_0 = load(&a[685]);
-    let e4_3 = load(&a[688]);
-    let e4_5 = load(&a[689]);
-    let w5_4 = load(&a[692]);
-    let f4_7_t3 = load(&a[733]);
-    let f4_8_0 = load(&a[745]);
-    let f4_9_t1 = load(&a[749]);
-    let f4_9_1 = load(&a[751]);
+    let wd3_5 = load(&a[595]);
+    let e3_5 = load(&a[601]);
+    let f3_1_t6 = load(&a[604]);
+    let w4_5 = load(&a[685]);
+    let e4_0 = load(&a[695]);
+    let e4_3 = load(&a[698]);
+    let e4_5 = load(&a[699]);
+    let w5_4 = load(&a[702]);
+    let f4_7_t3 = load(&a[743]);
+    let f4_8_0 = load(&a[755]);
+    let f4_9_t1 = load(&a[759]);
+    let f4_9_1 = load(&a[761]);
     let f4_10_0 = f3_1_t6 * w4_5 + f3_1_t6 * w5_4;
     let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
     let adot4_10 = -(p4_10
         * (e4_0 * f4_10_0 + e4_3 * f4_9_1 + e3_5 * f4_10_4 + e4_5 * f4_8_0));
-    store(&a[754], f4_10_0);
-    store(&a[755], f4_10_4);
+    store(&a[764], f4_10_0);
+    store(&a[765], f4_10_4);
     store(&a[375], adot4_10);
 }
-/// Task 19 `fshared_5`: 57 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = load(&a[675]);
-    let w5_4 = load(&a[692]);
-    let v5_0 = load(&a[759]);
-    let v5_1 = load(&a[760]);
-    let v5_2 = load(&a[761]);
-    let v5_3 = load(&a[762]);
-    let v5_4 = load(&a[763]);
-    let v5_5 = load(&a[764]);
-    let w5_t1 = load(&a[765]);
-    let w5_0 = load(&a[766]);
-    let w5_t2 = load(&a[767]);
-    let w5_t3 = load(&a[768]);
-    let w5_2 = load(&a[769]);
-    let w5_t4 = load(&a[771]);
-    let w5_t5 = load(&a[772]);
-    let w5_5 = load(&a[773]);
-    let wd5_2 = load(&a[778]);
-    let wd5_5 = load(&a[782]);
-    let e5_1 = load(&a[784]);
+/// Task 21 `fshared_5`: 57 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let w4_5 = load(&a[685]);
+    let w5_4 = load(&a[702]);
+    let v5_0 = load(&a[769]);
+    let v5_1 = load(&a[770]);
+    let v5_2 = load(&a[771]);
+    let v5_3 = load(&a[772]);
+    let v5_4 = load(&a[773]);
+    let v5_5 = load(&a[774]);
+    let w5_t1 = load(&a[775]);
+    let w5_0 = load(&a[776]);
+    let w5_t2 = load(&a[777]);
+    let w5_t3 = load(&a[778]);
+    let w5_2 = load(&a[779]);
+    let w5_t4 = load(&a[781]);
+    let w5_t5 = load(&a[782]);
+    let w5_5 = load(&a[783]);
+    let wd5_2 = load(&a[788]);
+    let wd5_5 = load(&a[792]);
+    let e5_1 = load(&a[794]);
     let f5_1_t1 = 0.5 * v5_0;
     let f5_1_t2 = 0.5 * v5_1;
     let f5_1_t3 = 0.5 * v5_2;
@@ -1424,79 +1461,75 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let f5_8_t3 = 2.0 * f5_1_t17;
     let f5_8_t4 = 2.0 * (w5_t1 * f5_1_t6);
     let f5_8_0 = wd5_5 + f5_7_t2;
-    store(&a[789], f5_1_t4);
-    store(&a[790], f5_1_t5);
-    store(&a[791], f5_1_t6);
-    store(&a[792], f5_1_t7);
-    store(&a[793], f5_1_t8);
-    store(&a[794], f5_1_t9);
-    store(&a[795], f5_1_t10);
-    store(&a[796], f5_1_t11);
-    store(&a[797], f5_1_t12);
-    store(&a[798], f5_1_t13);
-    store(&a[799], f5_1_t14);
-    store(&a[800], f5_1_t15);
-    store(&a[801], f5_1_t16);
-    store(&a[802], f5_1_t17);
-    store(&a[803], f5_1_t18);
-    store(&a[804], f5_1_t19);
-    store(&a[805], f5_1_1);
-    store(&a[808], adot5_1_t1);
-    store(&a[812], f5_3_t1);
-    store(&a[815], f5_4_t1);
-    store(&a[816], f5_4_t2);
-    store(&a[817], f5_4_t3);
-    store(&a[818], f5_4_t4);
-    store(&a[819], f5_4_t5);
-    store(&a[821], f5_4_t6);
-    store(&a[822], f5_4_t7);
-    store(&a[825], f5_5_t1);
-    store(&a[827], f5_5_0);
-    store(&a[829], f5_6_t1);
-    store(&a[831], f5_6_t2);
-    store(&a[834], f5_7_t1);
-    store(&a[835], f5_8_1);
-    store(&a[837], f5_7_t2);
-    store(&a[838], f5_7_t3);
-    store(&a[839], f5_7_t4);
-    store(&a[844], f5_8_t1);
-    store(&a[845], f5_8_t2);
-    store(&a[847], f5_8_t3);
-    store(&a[848], f5_8_t4);
-    store(&a[849], f5_8_0);
+    store(&a[799], f5_1_t4);
+    store(&a[800], f5_1_t5);
+    store(&a[801], f5_1_t6);
+    store(&a[802], f5_1_t7);
+    store(&a[803], f5_1_t8);
+    store(&a[804], f5_1_t9);
+    store(&a[805], f5_1_t10);
+    store(&a[806], f5_1_t11);
+    store(&a[807], f5_1_t12);
+    store(&a[808], f5_1_t13);
+    store(&a[809], f5_1_t14);
+    store(&a[810], f5_1_t15);
+    store(&a[811], f5_1_t16);
+    store(&a[812], f5_1_t17);
+    store(&a[813], f5_1_t18);
+    store(&a[814], f5_1_t19);
+    store(&a[815], f5_1_1);
+    store(&a[818], adot5_1_t1);
+    store(&a[822], f5_3_t1);
+    store(&a[825], f5_4_t1);
+    store(&a[826], f5_4_t2);
+    store(&a[827], f5_4_t3);
+    store(&a[828], f5_4_t4);
+    store(&a[829], f5_4_t5);
+    store(&a[831], f5_4_t6);
+    store(&a[832], f5_4_t7);
+    store(&a[835], f5_5_t1);
+    store(&a[837], f5_5_0);
+    store(&a[839], f5_6_t1);
+    store(&a[841], f5_6_t2);
+    store(&a[844], f5_7_t1);
+    store(&a[845], f5_8_1);
+    store(&a[847], f5_7_t2);
+    store(&a[848], f5_7_t3);
+    store(&a[849], f5_7_t4);
+    store(&a[854], f5_8_t1);
+    store(&a[855], f5_8_t2);
+    store(&a[857], f5_8_t3);
+    store(&a[858], f5_8_t4);
+    store(&a[859], f5_8_0);
 }
-/// Task 20 `f_5^1..6`: 67 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 22 `f_5^1..5`: 54 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[124]);
     let p5_2 = load(&a[125]);
     let p5_3 = load(&a[126]);
     let p5_4 = load(&a[127]);
     let p5_5 = load(&a[128]);
-    let p5_6 = load(&a[129]);
-    let wd5_t1 = load(&a[774]);
-    let wd5_0 = load(&a[775]);
-    let wd5_2 = load(&a[778]);
-    let e5_0 = load(&a[783]);
-    let e5_1 = load(&a[784]);
-    let e5_2 = load(&a[785]);
-    let f5_1_t9 = load(&a[794]);
-    let f5_1_t10 = load(&a[795]);
-    let f5_1_t11 = load(&a[796]);
-    let f5_1_t12 = load(&a[797]);
-    let f5_1_t13 = load(&a[798]);
-    let f5_1_t14 = load(&a[799]);
-    let adot5_1_t1 = load(&a[808]);
-    let f5_3_t1 = load(&a[812]);
-    let f5_4_t1 = load(&a[815]);
-    let f5_4_t3 = load(&a[817]);
-    let f5_4_t4 = load(&a[818]);
-    let f5_4_t5 = load(&a[819]);
-    let f5_4_t6 = load(&a[821]);
-    let f5_4_t7 = load(&a[822]);
-    let f5_5_t1 = load(&a[825]);
-    let f5_5_0 = load(&a[827]);
-    let f5_6_t1 = load(&a[829]);
-    let f5_6_t2 = load(&a[831]);
+    let wd5_t1 = load(&a[784]);
+    let wd5_0 = load(&a[785]);
+    let wd5_2 = load(&a[788]);
+    let e5_0 = load(&a[793]);
+    let e5_1 = load(&a[794]);
+    let e5_2 = load(&a[795]);
+    let f5_1_t9 = load(&a[804]);
+    let f5_1_t10 = load(&a[805]);
+    let f5_1_t11 = load(&a[806]);
+    let f5_1_t12 = load(&a[807]);
+    let f5_1_t13 = load(&a[808]);
+    let f5_1_t14 = load(&a[809]);
+    let adot5_1_t1 = load(&a[818]);
+    let f5_3_t1 = load(&a[822]);
+    let f5_4_t3 = load(&a[827]);
+    let f5_4_t4 = load(&a[828]);
+    let f5_4_t5 = load(&a[829]);
+    let f5_4_t6 = load(&a[831]);
+    let f5_4_t7 = load(&a[832]);
+    let f5_5_t1 = load(&a[835]);
+    let f5_5_0 = load(&a[837]);
     let f5_1_2 = f5_1_t13 - f5_1_t14;
     let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
     let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
@@ -1514,83 +1547,141 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t5;
     let f5_5_2 = wd5_0 + (f5_1_t9 - f5_3_t1);
     let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
-    let f5_6_0 = f5_6_t1 + (-2.0 * f5_4_t1 - f5_5_t1);
-    let f5_6_1 = wd5_2 + f5_6_t2;
-    let f5_6_2 = 2.0 * f5_1_t11 - wd5_t1;
-    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
-    store(&a[806], f5_1_2);
-    store(&a[807], f5_1_0);
-    store(&a[809], f5_2_0);
-    store(&a[810], f5_2_2);
-    store(&a[811], f5_2_1);
-    store(&a[813], f5_3_0);
-    store(&a[814], f5_3_2);
-    store(&a[820], f5_4_2);
-    store(&a[823], f5_4_0);
-    store(&a[824], f5_4_1);
-    store(&a[826], f5_5_1);
-    store(&a[828], f5_5_2);
-    store(&a[830], f5_6_0);
-    store(&a[832], f5_6_1);
-    store(&a[833], f5_6_2);
+    store(&a[816], f5_1_2);
+    store(&a[817], f5_1_0);
+    store(&a[819], f5_2_0);
+    store(&a[820], f5_2_2);
+    store(&a[821], f5_2_1);
+    store(&a[823], f5_3_0);
+    store(&a[824], f5_3_2);
+    store(&a[830], f5_4_2);
+    store(&a[833], f5_4_0);
+    store(&a[834], f5_4_1);
+    store(&a[836], f5_5_1);
+    store(&a[838], f5_5_2);
     store(&a[376], adot5_1);
     store(&a[377], adot5_2);
     store(&a[378], adot5_3);
     store(&a[379], adot5_4);
     store(&a[380], adot5_5);
-    store(&a[381], adot5_6);
 }
-/// Task 21 `f_5^7..9`: 75 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 23 `f_5^9..10`: 52 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_9 = load(&a[132]);
+    let p5_10 = load(&a[133]);
+    let w4_5 = load(&a[685]);
+    let wd4_5 = load(&a[694]);
+    let w5_4 = load(&a[702]);
+    let wd5_4 = load(&a[745]);
+    let w5_2 = load(&a[779]);
+    let w5_5 = load(&a[783]);
+    let wd5_t1 = load(&a[784]);
+    let wd5_0 = load(&a[785]);
+    let wd5_3 = load(&a[789]);
+    let e5_0 = load(&a[793]);
+    let e5_1 = load(&a[794]);
+    let e5_2 = load(&a[795]);
+    let e5_3 = load(&a[796]);
+    let e5_4 = load(&a[797]);
+    let e5_5 = load(&a[798]);
+    let f5_1_t4 = load(&a[799]);
+    let f5_1_t5 = load(&a[800]);
+    let f5_1_t7 = load(&a[802]);
+    let f5_1_t8 = load(&a[803]);
+    let f5_1_t9 = load(&a[804]);
+    let f5_1_t11 = load(&a[806]);
+    let f5_1_t15 = load(&a[810]);
+    let f5_1_t16 = load(&a[811]);
+    let f5_1_t17 = load(&a[812]);
+    let f5_1_t18 = load(&a[813]);
+    let f5_1_t19 = load(&a[814]);
+    let f5_3_t1 = load(&a[822]);
+    let f5_4_t3 = load(&a[827]);
+    let f5_4_t4 = load(&a[828]);
+    let f5_4_t5 = load(&a[829]);
+    let f5_7_t1 = load(&a[844]);
+    let f5_7_t3 = load(&a[848]);
+    let f5_7_t4 = load(&a[849]);
+    let f5_8_t1 = load(&a[854]);
+    let f5_8_t2 = load(&a[855]);
+    let f5_8_t3 = load(&a[857]);
+    let f5_8_t4 = load(&a[858]);
+    let f5_8_0 = load(&a[859]);
+    let f5_9_5 = f5_4_t4 - f5_4_t5;
+    let f5_9_0 = wd4_5
+        + (f5_1_t4 * f5_1_t7 + (f5_7_t4 - (f5_1_t18 + f5_1_t19) - f5_7_t1));
+    let f5_9_1 = wd5_3
+        + (f5_8_t2 + (f5_8_t1 + (f5_1_t16 + f5_1_t17 - f5_8_t4)) - w5_2 * f5_1_t5);
+    let f5_9_3 = f5_1_t11 - f5_4_t3 - wd5_t1;
+    let f5_9_4 = f5_3_t1 - f5_1_t9 - wd5_0;
+    let adot5_9 = -(p5_9
+        * (e5_0 * f5_9_0 + e5_1 * f5_9_1 + e5_3 * f5_9_3 + e5_4 * f5_9_4
+            + e5_5 * f5_9_5));
+    let f5_10_0 = w5_5 * f5_1_t5 + f5_1_t5 * f5_1_t8;
+    let f5_10_2 = w5_4 * f5_1_t4 + w4_5 * f5_1_t4;
+    let f5_10_3 = wd5_3 + (f5_8_t1 + (f5_1_t15 + f5_8_t3 - f5_8_t4));
+    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t4);
+    let adot5_10 = -(p5_10
+        * (e5_0 * f5_10_0 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_10_4
+            + e5_5 * f5_8_0));
+    store(&a[863], f5_9_5);
+    store(&a[864], f5_9_0);
+    store(&a[865], f5_9_1);
+    store(&a[866], f5_9_3);
+    store(&a[867], f5_9_4);
+    store(&a[868], f5_10_0);
+    store(&a[869], f5_10_2);
+    store(&a[870], f5_10_3);
+    store(&a[871], f5_10_4);
+    store(&a[384], adot5_9);
+    store(&a[385], adot5_10);
+}
+/// Task 24 `f_5^6..8`: 59 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_6 = load(&a[129]);
     let p5_7 = load(&a[130]);
     let p5_8 = load(&a[131]);
-    let p5_9 = load(&a[132]);
-    let wd4_5 = load(&a[684]);
-    let wd5_4 = load(&a[735]);
-    let w5_2 = load(&a[769]);
-    let wd5_t1 = load(&a[774]);
-    let wd5_0 = load(&a[775]);
-    let wd5_t6 = load(&a[776]);
-    let wd5_t7 = load(&a[777]);
-    let wd5_3 = load(&a[779]);
-    let wd5_t8 = load(&a[780]);
-    let wd5_t9 = load(&a[781]);
-    let e5_0 = load(&a[783]);
-    let e5_1 = load(&a[784]);
-    let e5_2 = load(&a[785]);
-    let e5_3 = load(&a[786]);
-    let e5_4 = load(&a[787]);
-    let e5_5 = load(&a[788]);
-    let f5_1_t4 = load(&a[789]);
-    let f5_1_t5 = load(&a[790]);
-    let f5_1_t7 = load(&a[792]);
-    let f5_1_t9 = load(&a[794]);
-    let f5_1_t11 = load(&a[796]);
-    let f5_1_t16 = load(&a[801]);
-    let f5_1_t17 = load(&a[802]);
-    let f5_1_t18 = load(&a[803]);
-    let f5_1_t19 = load(&a[804]);
-    let f5_3_t1 = load(&a[812]);
-    let f5_4_t2 = load(&a[816]);
-    let f5_4_t3 = load(&a[817]);
-    let f5_4_t4 = load(&a[818]);
-    let f5_4_t5 = load(&a[819]);
-    let f5_4_t6 = load(&a[821]);
-    let f5_4_t7 = load(&a[822]);
-    let f5_5_t1 = load(&a[825]);
-    let f5_5_0 = load(&a[827]);
-    let f5_6_t1 = load(&a[829]);
-    let f5_6_t2 = load(&a[831]);
-    let f5_7_t1 = load(&a[834]);
-    let f5_8_1 = load(&a[835]);
-    let f5_7_t2 = load(&a[837]);
-    let f5_7_t3 = load(&a[838]);
-    let f5_7_t4 = load(&a[839]);
-    let f5_8_t1 = load(&a[844]);
-    let f5_8_t2 = load(&a[845]);
-    let f5_8_t3 = load(&a[847]);
-    let f5_8_t4 = load(&a[848]);
-    let f5_8_0 = load(&a[849]);
+    let wd5_4 = load(&a[745]);
+    let wd5_t1 = load(&a[784]);
+    let wd5_0 = load(&a[785]);
+    let wd5_t6 = load(&a[786]);
+    let wd5_t7 = load(&a[787]);
+    let wd5_2 = load(&a[788]);
+    let wd5_3 = load(&a[789]);
+    let wd5_t8 = load(&a[790]);
+    let wd5_t9 = load(&a[791]);
+    let e5_0 = load(&a[793]);
+    let e5_1 = load(&a[794]);
+    let e5_2 = load(&a[795]);
+    let e5_3 = load(&a[796]);
+    let e5_4 = load(&a[797]);
+    let e5_5 = load(&a[798]);
+    let f5_1_t11 = load(&a[806]);
+    let f5_1_t16 = load(&a[811]);
+    let f5_1_t18 = load(&a[813]);
+    let f5_4_t1 = load(&a[825]);
+    let f5_4_t2 = load(&a[826]);
+    let f5_4_t4 = load(&a[828]);
+    let f5_4_t6 = load(&a[831]);
+    let f5_4_t7 = load(&a[832]);
+    let f5_5_t1 = load(&a[835]);
+    let f5_5_0 = load(&a[837]);
+    let f5_6_t1 = load(&a[839]);
+    let f5_6_t2 = load(&a[841]);
+    let f5_7_t1 = load(&a[844]);
+    let f5_8_1 = load(&a[845]);
+    let f5_7_t2 = load(&a[847]);
+    let f5_7_t3 = load(&a[848]);
+    let f5_7_t4 = load(&a[849]);
+    let f5_8_t1 = load(&a[854]);
+    let f5_8_t2 = load(&a[855]);
+    let f5_8_t3 = load(&a[857]);
+    let f5_8_t4 = load(&a[858]);
+    let f5_8_0 = load(&a[859]);
+    let f5_6_0 = f5_6_t1 + (-2.0 * f5_4_t1 - f5_5_t1);
+    let f5_6_1 = wd5_2 + f5_6_t2;
+    let f5_6_2 = 2.0 * f5_1_t11 - wd5_t1;
+    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
     let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
     let f5_7_t5 = wd5_t8 - wd5_t9;
     let f5_7_1 = f5_7_t5 - f5_7_t2;
@@ -1606,90 +1697,42 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let adot5_8 = -(p5_8
         * (e5_0 * f5_8_0 + e5_1 * f5_8_1 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
             + e5_5 * f5_8_5));
-    let f5_9_5 = f5_4_t4 - f5_4_t5;
-    let f5_9_0 = wd4_5
-        + (f5_1_t4 * f5_1_t7 + (f5_7_t4 - (f5_1_t18 + f5_1_t19) - f5_7_t1));
-    let f5_9_1 = wd5_3
-        + (f5_8_t2 + (f5_8_t1 + (f5_1_t16 + f5_1_t17 - f5_8_t4)) - w5_2 * f5_1_t5);
-    let f5_9_3 = f5_1_t11 - f5_4_t3 - wd5_t1;
-    let f5_9_4 = f5_3_t1 - f5_1_t9 - wd5_0;
-    let adot5_9 = -(p5_9
-        * (e5_0 * f5_9_0 + e5_1 * f5_9_1 + e5_3 * f5_9_3 + e5_4 * f5_9_4
-            + e5_5 * f5_9_5));
-    store(&a[836], f5_7_3);
-    store(&a[840], f5_7_t5);
-    store(&a[841], f5_7_1);
-    store(&a[842], f5_7_2);
-    store(&a[843], f5_7_5);
-    store(&a[846], f5_8_4);
-    store(&a[850], f5_8_2);
-    store(&a[851], f5_8_3);
-    store(&a[852], f5_8_5);
-    store(&a[853], f5_9_5);
-    store(&a[854], f5_9_0);
-    store(&a[855], f5_9_1);
-    store(&a[856], f5_9_3);
-    store(&a[857], f5_9_4);
+    store(&a[840], f5_6_0);
+    store(&a[842], f5_6_1);
+    store(&a[843], f5_6_2);
+    store(&a[846], f5_7_3);
+    store(&a[850], f5_7_t5);
+    store(&a[851], f5_7_1);
+    store(&a[852], f5_7_2);
+    store(&a[853], f5_7_5);
+    store(&a[856], f5_8_4);
+    store(&a[860], f5_8_2);
+    store(&a[861], f5_8_3);
+    store(&a[862], f5_8_5);
+    store(&a[381], adot5_6);
     store(&a[382], adot5_7);
     store(&a[383], adot5_8);
-    store(&a[384], adot5_9);
 }
-/// Task 22 `f_5^10`: 23 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_10 = load(&a[133]);
-    let w4_5 = load(&a[675]);
-    let w5_4 = load(&a[692]);
-    let wd5_4 = load(&a[735]);
-    let w5_5 = load(&a[773]);
-    let wd5_3 = load(&a[779]);
-    let e5_0 = load(&a[783]);
-    let e5_2 = load(&a[785]);
-    let e5_3 = load(&a[786]);
-    let e5_4 = load(&a[787]);
-    let e5_5 = load(&a[788]);
-    let f5_1_t4 = load(&a[789]);
-    let f5_1_t5 = load(&a[790]);
-    let f5_1_t8 = load(&a[793]);
-    let f5_1_t15 = load(&a[800]);
-    let f5_7_t3 = load(&a[838]);
-    let f5_7_t4 = load(&a[839]);
-    let f5_8_t1 = load(&a[844]);
-    let f5_8_t3 = load(&a[847]);
-    let f5_8_t4 = load(&a[848]);
-    let f5_8_0 = load(&a[849]);
-    let f5_10_0 = w5_5 * f5_1_t5 + f5_1_t5 * f5_1_t8;
-    let f5_10_2 = w5_4 * f5_1_t4 + w4_5 * f5_1_t4;
-    let f5_10_3 = wd5_3 + (f5_8_t1 + (f5_1_t15 + f5_8_t3 - f5_8_t4));
-    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t4);
-    let adot5_10 = -(p5_10
-        * (e5_0 * f5_10_0 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_10_4
-            + e5_5 * f5_8_0));
-    store(&a[858], f5_10_0);
-    store(&a[859], f5_10_2);
-    store(&a[860], f5_10_3);
-    store(&a[861], f5_10_4);
-    store(&a[385], adot5_10);
-}
-/// Task 23 `fshared_6`: 55 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let w5_5 = load(&a[773]);
-    let wd5_5 = load(&a[782]);
-    let f5_1_t6 = load(&a[791]);
-    let f5_1_t8 = load(&a[793]);
-    let v6_2 = load(&a[864]);
-    let v6_0 = load(&a[867]);
-    let v6_1 = load(&a[869]);
-    let v6_3 = load(&a[870]);
-    let v6_4 = load(&a[871]);
-    let w6_2 = load(&a[872]);
-    let w6_t1 = load(&a[873]);
-    let w6_t2 = load(&a[874]);
-    let w6_0 = load(&a[875]);
-    let w6_t3 = load(&a[876]);
-    let w6_t4 = load(&a[878]);
-    let w6_t5 = load(&a[879]);
-    let w6_4 = load(&a[880]);
-    let wd6_0 = load(&a[886]);
+/// Task 25 `fshared_6`: 55 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    let w5_5 = load(&a[783]);
+    let wd5_5 = load(&a[792]);
+    let f5_1_t6 = load(&a[801]);
+    let f5_1_t8 = load(&a[803]);
+    let v6_2 = load(&a[874]);
+    let v6_0 = load(&a[877]);
+    let v6_1 = load(&a[879]);
+    let v6_3 = load(&a[880]);
+    let v6_4 = load(&a[881]);
+    let w6_2 = load(&a[882]);
+    let w6_t1 = load(&a[883]);
+    let w6_t2 = load(&a[884]);
+    let w6_0 = load(&a[885]);
+    let w6_t3 = load(&a[886]);
+    let w6_t4 = load(&a[888]);
+    let w6_t5 = load(&a[889]);
+    let w6_4 = load(&a[890]);
+    let wd6_0 = load(&a[896]);
     let f6_1_t1 = 0.5 * v6_0;
     let f6_1_t2 = 0.5 * v6_1;
     let f6_1_t3 = 0.5 * v6_2;
@@ -1730,75 +1773,70 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     let f6_8_t4 = 2.0 * (f5_1_t6 * w6_t3);
     let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t3 + 2.0 * f6_1_t17));
     let f6_9_t1 = 2.0 * f6_1_t16;
-    store(&a[897], f6_1_t4);
-    store(&a[898], f6_1_t5);
-    store(&a[899], f6_1_t6);
-    store(&a[900], f6_1_t7);
-    store(&a[901], f6_1_t8);
-    store(&a[902], f6_1_t9);
-    store(&a[903], f6_1_t10);
-    store(&a[904], f6_1_t11);
-    store(&a[905], f6_1_t12);
-    store(&a[906], f6_1_t13);
-    store(&a[907], f6_1_t14);
-    store(&a[908], f6_1_t15);
-    store(&a[909], f6_1_t16);
-    store(&a[910], f6_1_t17);
-    store(&a[911], f6_1_t18);
-    store(&a[921], f6_4_t1);
-    store(&a[922], f6_4_t2);
-    store(&a[923], f6_4_t3);
-    store(&a[926], f6_4_1);
-    store(&a[927], f6_5_t1);
-    store(&a[928], f6_5_t2);
-    store(&a[930], f6_5_t3);
-    store(&a[933], f6_6_t1);
-    store(&a[935], f6_6_t2);
-    store(&a[936], f6_6_t3);
-    store(&a[939], f6_7_t1);
-    store(&a[940], f6_7_t2);
-    store(&a[942], f6_7_t3);
-    store(&a[943], f6_7_t4);
-    store(&a[944], f6_7_t5);
-    store(&a[949], f6_8_t1);
-    store(&a[950], f6_8_t2);
-    store(&a[951], f6_9_2);
-    store(&a[953], f6_8_t3);
-    store(&a[954], f6_8_t4);
-    store(&a[955], f6_8_0);
-    store(&a[959], f6_9_t1);
+    store(&a[907], f6_1_t4);
+    store(&a[908], f6_1_t5);
+    store(&a[909], f6_1_t6);
+    store(&a[910], f6_1_t7);
+    store(&a[911], f6_1_t8);
+    store(&a[912], f6_1_t9);
+    store(&a[913], f6_1_t10);
+    store(&a[914], f6_1_t11);
+    store(&a[915], f6_1_t12);
+    store(&a[916], f6_1_t13);
+    store(&a[917], f6_1_t14);
+    store(&a[918], f6_1_t15);
+    store(&a[919], f6_1_t16);
+    store(&a[920], f6_1_t17);
+    store(&a[921], f6_1_t18);
+    store(&a[931], f6_4_t1);
+    store(&a[932], f6_4_t2);
+    store(&a[933], f6_4_t3);
+    store(&a[936], f6_4_1);
+    store(&a[937], f6_5_t1);
+    store(&a[938], f6_5_t2);
+    store(&a[940], f6_5_t3);
+    store(&a[943], f6_6_t1);
+    store(&a[945], f6_6_t2);
+    store(&a[946], f6_6_t3);
+    store(&a[949], f6_7_t1);
+    store(&a[950], f6_7_t2);
+    store(&a[952], f6_7_t3);
+    store(&a[953], f6_7_t4);
+    store(&a[954], f6_7_t5);
+    store(&a[959], f6_8_t1);
+    store(&a[960], f6_8_t2);
+    store(&a[961], f6_9_2);
+    store(&a[963], f6_8_t3);
+    store(&a[964], f6_8_t4);
+    store(&a[965], f6_8_0);
+    store(&a[969], f6_9_t1);
 }
-/// Task 24 `f_6^1..6`: 71 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 26 `f_6^1..5`: 56 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[134]);
     let p6_2 = load(&a[135]);
     let p6_3 = load(&a[136]);
     let p6_4 = load(&a[137]);
     let p6_5 = load(&a[138]);
-    let p6_6 = load(&a[139]);
-    let wd6_2 = load(&a[881]);
-    let wd6_0 = load(&a[886]);
-    let wd6_t7 = load(&a[887]);
-    let e6_0 = load(&a[892]);
-    let e6_1 = load(&a[893]);
-    let e6_2 = load(&a[894]);
-    let f6_1_t8 = load(&a[901]);
-    let f6_1_t9 = load(&a[902]);
-    let f6_1_t10 = load(&a[903]);
-    let f6_1_t11 = load(&a[904]);
-    let f6_1_t12 = load(&a[905]);
-    let f6_1_t13 = load(&a[906]);
-    let f6_1_t18 = load(&a[911]);
-    let f6_4_t1 = load(&a[921]);
-    let f6_4_t2 = load(&a[922]);
-    let f6_4_t3 = load(&a[923]);
-    let f6_4_1 = load(&a[926]);
-    let f6_5_t1 = load(&a[927]);
-    let f6_5_t2 = load(&a[928]);
-    let f6_5_t3 = load(&a[930]);
-    let f6_6_t1 = load(&a[933]);
-    let f6_6_t2 = load(&a[935]);
-    let f6_6_t3 = load(&a[936]);
+    let wd6_2 = load(&a[891]);
+    let wd6_0 = load(&a[896]);
+    let wd6_t7 = load(&a[897]);
+    let e6_0 = load(&a[902]);
+    let e6_1 = load(&a[903]);
+    let e6_2 = load(&a[904]);
+    let f6_1_t8 = load(&a[911]);
+    let f6_1_t9 = load(&a[912]);
+    let f6_1_t10 = load(&a[913]);
+    let f6_1_t11 = load(&a[914]);
+    let f6_1_t12 = load(&a[915]);
+    let f6_1_t13 = load(&a[916]);
+    let f6_1_t18 = load(&a[921]);
+    let f6_4_t2 = load(&a[932]);
+    let f6_4_t3 = load(&a[933]);
+    let f6_4_1 = load(&a[936]);
+    let f6_5_t1 = load(&a[937]);
+    let f6_5_t2 = load(&a[938]);
+    let f6_5_t3 = load(&a[940]);
     let f6_1_1 = f6_1_t10 + f6_1_t18;
     let f6_1_2 = f6_1_t12 - f6_1_t13;
     let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
@@ -1818,84 +1856,75 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let f6_5_0 = wd6_2 + 2.0 * f6_1_t13;
     let f6_5_2 = wd6_0 - f6_5_t3;
     let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
-    let f6_6_0 = -2.0 * f6_4_t1 - f6_5_t2;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
-    let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
-    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    store(&a[912], f6_1_1);
-    store(&a[913], f6_1_2);
-    store(&a[914], f6_1_0);
-    store(&a[915], f6_2_0);
-    store(&a[916], f6_2_2);
-    store(&a[917], f6_2_1);
-    store(&a[918], f6_3_0);
-    store(&a[919], f6_3_1);
-    store(&a[920], f6_3_2);
-    store(&a[924], f6_4_2);
-    store(&a[925], f6_4_0);
-    store(&a[929], f6_5_1);
-    store(&a[931], f6_5_0);
-    store(&a[932], f6_5_2);
-    store(&a[934], f6_6_0);
-    store(&a[937], f6_6_1);
-    store(&a[938], f6_6_2);
+    store(&a[922], f6_1_1);
+    store(&a[923], f6_1_2);
+    store(&a[924], f6_1_0);
+    store(&a[925], f6_2_0);
+    store(&a[926], f6_2_2);
+    store(&a[927], f6_2_1);
+    store(&a[928], f6_3_0);
+    store(&a[929], f6_3_1);
+    store(&a[930], f6_3_2);
+    store(&a[934], f6_4_2);
+    store(&a[935], f6_4_0);
+    store(&a[939], f6_5_1);
+    store(&a[941], f6_5_0);
+    store(&a[942], f6_5_2);
     store(&a[386], adot6_1);
     store(&a[387], adot6_2);
     store(&a[388], adot6_3);
     store(&a[389], adot6_4);
     store(&a[390], adot6_5);
-    store(&a[391], adot6_6);
 }
-/// Task 25 `f_6^7..9`: 74 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 27 `f_6^6..8`: 62 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_6 = load(&a[139]);
     let p6_7 = load(&a[140]);
     let p6_8 = load(&a[141]);
-    let p6_9 = load(&a[142]);
-    let e5_5 = load(&a[788]);
-    let f5_1_t6 = load(&a[791]);
-    let f5_7_t5 = load(&a[840]);
-    let w6_0 = load(&a[875]);
-    let wd6_2 = load(&a[881]);
-    let wd6_t5 = load(&a[884]);
-    let wd6_t6 = load(&a[885]);
-    let wd6_t7 = load(&a[887]);
-    let wd6_3 = load(&a[888]);
-    let wd6_t8 = load(&a[889]);
-    let wd6_t9 = load(&a[890]);
-    let wd6_4 = load(&a[891]);
-    let e6_0 = load(&a[892]);
-    let e6_1 = load(&a[893]);
-    let e6_2 = load(&a[894]);
-    let e6_3 = load(&a[895]);
-    let e6_4 = load(&a[896]);
-    let f6_1_t5 = load(&a[898]);
-    let f6_1_t6 = load(&a[899]);
-    let f6_1_t11 = load(&a[904]);
-    let f6_1_t13 = load(&a[906]);
-    let f6_1_t15 = load(&a[908]);
-    let f6_1_t16 = load(&a[909]);
-    let f6_1_t17 = load(&a[910]);
-    let f6_1_t18 = load(&a[911]);
-    let f6_4_t2 = load(&a[922]);
-    let f6_4_t3 = load(&a[923]);
-    let f6_4_1 = load(&a[926]);
-    let f6_5_t1 = load(&a[927]);
-    let f6_5_t2 = load(&a[928]);
-    let f6_5_t3 = load(&a[930]);
-    let f6_6_t1 = load(&a[933]);
-    let f6_6_t2 = load(&a[935]);
-    let f6_6_t3 = load(&a[936]);
-    let f6_7_t1 = load(&a[939]);
-    let f6_7_t2 = load(&a[940]);
-    let f6_7_t3 = load(&a[942]);
-    let f6_7_t5 = load(&a[944]);
-    let f6_8_t1 = load(&a[949]);
-    let f6_8_t2 = load(&a[950]);
-    let f6_9_2 = load(&a[951]);
-    let f6_8_t3 = load(&a[953]);
-    let f6_8_t4 = load(&a[954]);
-    let f6_8_0 = load(&a[955]);
-    let f6_9_t1 = load(&a[959]);
+    let e5_5 = load(&a[798]);
+    let f5_1_t6 = load(&a[801]);
+    let f5_7_t5 = load(&a[850]);
+    let w6_0 = load(&a[885]);
+    let wd6_2 = load(&a[891]);
+    let wd6_t7 = load(&a[897]);
+    let wd6_3 = load(&a[898]);
+    let wd6_4 = load(&a[901]);
+    let e6_0 = load(&a[902]);
+    let e6_1 = load(&a[903]);
+    let e6_2 = load(&a[904]);
+    let e6_3 = load(&a[905]);
+    let e6_4 = load(&a[906]);
+    let f6_1_t5 = load(&a[908]);
+    let f6_1_t6 = load(&a[909]);
+    let f6_1_t11 = load(&a[914]);
+    let f6_1_t13 = load(&a[916]);
+    let f6_1_t15 = load(&a[918]);
+    let f6_1_t16 = load(&a[919]);
+    let f6_1_t17 = load(&a[920]);
+    let f6_1_t18 = load(&a[921]);
+    let f6_4_t1 = load(&a[931]);
+    let f6_4_t2 = load(&a[932]);
+    let f6_4_t3 = load(&a[933]);
+    let f6_4_1 = load(&a[936]);
+    let f6_5_t1 = load(&a[937]);
+    let f6_5_t2 = load(&a[938]);
+    let f6_6_t1 = load(&a[943]);
+    let f6_6_t2 = load(&a[945]);
+    let f6_6_t3 = load(&a[946]);
+    let f6_7_t1 = load(&a[949]);
+    let f6_7_t2 = load(&a[950]);
+    let f6_7_t3 = load(&a[952]);
+    let f6_7_t5 = load(&a[954]);
+    let f6_8_t1 = load(&a[959]);
+    let f6_8_t2 = load(&a[960]);
+    let f6_9_2 = load(&a[961]);
+    let f6_8_t3 = load(&a[963]);
+    let f6_8_t4 = load(&a[964]);
+    let f6_8_0 = load(&a[965]);
+    let f6_6_0 = -2.0 * f6_4_t1 - f6_5_t2;
+    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
+    let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
+    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
     let f6_7_3 = f6_4_t3 - f6_5_t2;
     let f6_7_1 = f5_7_t5 + (f6_1_t5 * f6_1_t6 - (f6_7_t1 + (f6_1_t17 + f6_7_t3)));
     let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_1_t16 + f6_7_t5) - f5_1_t6 * w6_0);
@@ -1910,6 +1939,61 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_8 = -(p6_8
         * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 - e6_3 * f6_8_t5 + e6_4 * f6_8_4
             + e5_5 * f6_4_1));
+    store(&a[944], f6_6_0);
+    store(&a[947], f6_6_1);
+    store(&a[948], f6_6_2);
+    store(&a[951], f6_7_3);
+    store(&a[955], f6_7_1);
+    store(&a[956], f6_7_2);
+    store(&a[957], f6_7_4);
+    store(&a[958], f6_7_5);
+    store(&a[962], f6_8_4);
+    store(&a[966], f6_8_2);
+    store(&a[967], f6_8_t5);
+    store(&a[391], adot6_6);
+    store(&a[392], adot6_7);
+    store(&a[393], adot6_8);
+}
+/// Task 28 `f_6^9..10`: 50 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_9 = load(&a[142]);
+    let p6_10 = load(&a[143]);
+    let w5_5 = load(&a[783]);
+    let e5_5 = load(&a[798]);
+    let f5_1_t8 = load(&a[803]);
+    let w6_4 = load(&a[890]);
+    let wd6_t5 = load(&a[894]);
+    let wd6_t6 = load(&a[895]);
+    let wd6_t7 = load(&a[897]);
+    let wd6_3 = load(&a[898]);
+    let wd6_t8 = load(&a[899]);
+    let wd6_t9 = load(&a[900]);
+    let wd6_4 = load(&a[901]);
+    let e6_0 = load(&a[902]);
+    let e6_1 = load(&a[903]);
+    let e6_2 = load(&a[904]);
+    let e6_3 = load(&a[905]);
+    let e6_4 = load(&a[906]);
+    let f6_1_t4 = load(&a[907]);
+    let f6_1_t5 = load(&a[908]);
+    let f6_1_t7 = load(&a[910]);
+    let f6_1_t14 = load(&a[917]);
+    let f6_1_t15 = load(&a[918]);
+    let f6_4_t2 = load(&a[932]);
+    let f6_4_t3 = load(&a[933]);
+    let f6_5_t1 = load(&a[937]);
+    let f6_5_t3 = load(&a[940]);
+    let f6_6_t3 = load(&a[946]);
+    let f6_7_t2 = load(&a[950]);
+    let f6_7_t4 = load(&a[953]);
+    let f6_7_t5 = load(&a[954]);
+    let f6_8_t1 = load(&a[959]);
+    let f6_8_t2 = load(&a[960]);
+    let f6_9_2 = load(&a[961]);
+    let f6_8_t3 = load(&a[963]);
+    let f6_8_t4 = load(&a[964]);
+    let f6_8_0 = load(&a[965]);
+    let f6_9_t1 = load(&a[969]);
     let f6_9_5 = f6_5_t1 + (f6_4_t3 - f6_4_t2);
     let f6_9_0 = wd6_t8 - wd6_t9 - (f6_7_t2 + (f6_7_t5 + f6_9_t1));
     let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_8_t1 + (f6_1_t15 - f6_8_t3 - f6_8_t4)));
@@ -1918,46 +2002,6 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_9 = -(p6_9
         * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e6_4 * f6_9_4
             + e5_5 * f6_9_5));
-    store(&a[941], f6_7_3);
-    store(&a[945], f6_7_1);
-    store(&a[946], f6_7_2);
-    store(&a[947], f6_7_4);
-    store(&a[948], f6_7_5);
-    store(&a[952], f6_8_4);
-    store(&a[956], f6_8_2);
-    store(&a[957], f6_8_t5);
-    store(&a[958], f6_9_5);
-    store(&a[960], f6_9_0);
-    store(&a[961], f6_9_1);
-    store(&a[962], f6_9_3);
-    store(&a[963], f6_9_4);
-    store(&a[392], adot6_7);
-    store(&a[393], adot6_8);
-    store(&a[394], adot6_9);
-}
-/// Task 26 `f_6^10`: 23 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_10 = load(&a[143]);
-    let w5_5 = load(&a[773]);
-    let e5_5 = load(&a[788]);
-    let f5_1_t8 = load(&a[793]);
-    let w6_4 = load(&a[880]);
-    let wd6_3 = load(&a[888]);
-    let wd6_4 = load(&a[891]);
-    let e6_0 = load(&a[892]);
-    let e6_2 = load(&a[894]);
-    let e6_3 = load(&a[895]);
-    let e6_4 = load(&a[896]);
-    let f6_1_t4 = load(&a[897]);
-    let f6_1_t5 = load(&a[898]);
-    let f6_1_t7 = load(&a[900]);
-    let f6_1_t14 = load(&a[907]);
-    let f6_7_t4 = load(&a[943]);
-    let f6_8_t1 = load(&a[949]);
-    let f6_8_t3 = load(&a[953]);
-    let f6_8_t4 = load(&a[954]);
-    let f6_8_0 = load(&a[955]);
-    let f6_9_t1 = load(&a[959]);
     let f6_10_0 = w5_5 * f6_1_t5 + f5_1_t8 * f6_1_t5;
     let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t7;
     let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t3 - f6_8_t4));
@@ -1965,41 +2009,47 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_10 = -(p6_10
         * (e6_0 * f6_10_0 + e6_2 * f6_10_2 + e6_3 * f6_10_3 + e6_4 * f6_10_4
             + e5_5 * f6_8_0));
-    store(&a[964], f6_10_0);
-    store(&a[965], f6_10_2);
-    store(&a[966], f6_10_3);
-    store(&a[967], f6_10_4);
+    store(&a[968], f6_9_5);
+    store(&a[970], f6_9_0);
+    store(&a[971], f6_9_1);
+    store(&a[972], f6_9_3);
+    store(&a[973], f6_9_4);
+    store(&a[974], f6_10_0);
+    store(&a[975], f6_10_2);
+    store(&a[976], f6_10_3);
+    store(&a[977], f6_10_4);
+    store(&a[394], adot6_9);
     store(&a[395], adot6_10);
 }
-/// Task 27 `up_7.2`: 51 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr7 = load(&a[470]);
-    let qddr7 = load(&a[471]);
-    let v6_t1 = load(&a[865]);
-    let v6_t2 = load(&a[866]);
-    let v6_t3 = load(&a[868]);
-    let v6_3 = load(&a[870]);
-    let v6_4 = load(&a[871]);
-    let w6_t3 = load(&a[876]);
-    let w6_3 = load(&a[877]);
-    let w6_4 = load(&a[880]);
-    let wd6_2 = load(&a[881]);
-    let wd6_0 = load(&a[886]);
-    let wd6_t7 = load(&a[887]);
-    let wd6_3 = load(&a[888]);
-    let wd6_4 = load(&a[891]);
-    let X7_01 = load(&a[968]);
-    let X7_00 = load(&a[969]);
-    let v7_1 = load(&a[970]);
-    let v7_0 = load(&a[973]);
-    let v7_2 = load(&a[974]);
-    let v7_3 = load(&a[975]);
-    let v7_5 = load(&a[976]);
-    let w7_1 = load(&a[977]);
-    let w7_t1 = load(&a[978]);
-    let w7_t2 = load(&a[979]);
-    let w7_0 = load(&a[980]);
-    let w7_t3 = load(&a[981]);
+/// Task 29 `up_7.2`: 51 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr7 = load(&a[474]);
+    let qddr7 = load(&a[475]);
+    let v6_t1 = load(&a[875]);
+    let v6_t2 = load(&a[876]);
+    let v6_t3 = load(&a[878]);
+    let v6_3 = load(&a[880]);
+    let v6_4 = load(&a[881]);
+    let w6_t3 = load(&a[886]);
+    let w6_3 = load(&a[887]);
+    let w6_4 = load(&a[890]);
+    let wd6_2 = load(&a[891]);
+    let wd6_0 = load(&a[896]);
+    let wd6_t7 = load(&a[897]);
+    let wd6_3 = load(&a[898]);
+    let wd6_4 = load(&a[901]);
+    let X7_01 = load(&a[978]);
+    let X7_00 = load(&a[979]);
+    let v7_1 = load(&a[980]);
+    let v7_0 = load(&a[983]);
+    let v7_2 = load(&a[984]);
+    let v7_3 = load(&a[985]);
+    let v7_5 = load(&a[986]);
+    let w7_1 = load(&a[987]);
+    let w7_t1 = load(&a[988]);
+    let w7_t2 = load(&a[989]);
+    let w7_0 = load(&a[990]);
+    let w7_t3 = load(&a[991]);
     let w7_t4 = w6_t3 * X7_00;
     let w7_2 = w7_t3 + w7_t4;
     let w7_3 = -0.2 * w7_t3 - 0.2 * w7_t4 + w6_3 * X7_00 + w6_4 * X7_01;
@@ -2026,54 +2076,43 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     let e7_2 = v7_2 - w7_2;
     let e7_3 = v7_3 - w7_3;
     let e7_5 = v7_5 - w7_5;
-    store(&a[982], w7_2);
-    store(&a[983], w7_3);
-    store(&a[984], w7_t5);
-    store(&a[985], w7_t6);
-    store(&a[986], w7_5);
-    store(&a[987], wd7_1);
-    store(&a[988], wd7_0);
-    store(&a[989], wd7_t7);
-    store(&a[990], wd7_t8);
-    store(&a[991], wd7_2);
-    store(&a[992], wd7_3);
-    store(&a[993], wd7_t9);
-    store(&a[994], wd7_t10);
-    store(&a[995], wd7_5);
-    store(&a[996], e7_0);
-    store(&a[997], e7_1);
-    store(&a[998], e7_2);
-    store(&a[999], e7_3);
-    store(&a[1000], e7_5);
+    store(&a[992], w7_2);
+    store(&a[993], w7_3);
+    store(&a[994], w7_t5);
+    store(&a[995], w7_t6);
+    store(&a[996], w7_5);
+    store(&a[997], wd7_1);
+    store(&a[998], wd7_0);
+    store(&a[999], wd7_t7);
+    store(&a[1000], wd7_t8);
+    store(&a[1001], wd7_2);
+    store(&a[1002], wd7_3);
+    store(&a[1003], wd7_t9);
+    store(&a[1004], wd7_t10);
+    store(&a[1005], wd7_5);
+    store(&a[1006], e7_0);
+    store(&a[1007], e7_1);
+    store(&a[1008], e7_2);
+    store(&a[1009], e7_3);
+    store(&a[1010], e7_5);
 }
-/// Task 28 `up_8`: 99 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 30 `up_8.1`: 50 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let q8 = load(&a[7]);
     let qd8 = load(&a[19]);
     let q_d8 = load(&a[31]);
     let qd_d8 = load(&a[43]);
     let qdd_d8 = load(&a[55]);
     let lambda8 = load(&a[67]);
-    let v5_5 = load(&a[764]);
-    let w5_5 = load(&a[773]);
-    let wd5_5 = load(&a[782]);
-    let v7_1 = load(&a[970]);
-    let v7_t1 = load(&a[971]);
-    let v7_t2 = load(&a[972]);
-    let v7_0 = load(&a[973]);
-    let v7_2 = load(&a[974]);
-    let v7_3 = load(&a[975]);
-    let v7_5 = load(&a[976]);
-    let w7_1 = load(&a[977]);
-    let w7_0 = load(&a[980]);
-    let w7_2 = load(&a[982]);
-    let w7_3 = load(&a[983]);
-    let w7_5 = load(&a[986]);
-    let wd7_1 = load(&a[987]);
-    let wd7_0 = load(&a[988]);
-    let wd7_2 = load(&a[991]);
-    let wd7_3 = load(&a[992]);
-    let wd7_5 = load(&a[995]);
+    let v5_5 = load(&a[774]);
+    let v7_1 = load(&a[980]);
+    let v7_0 = load(&a[983]);
+    let v7_2 = load(&a[984]);
+    let v7_3 = load(&a[985]);
+    let v7_5 = load(&a[986]);
+    let w7_1 = load(&a[987]);
+    let w7_0 = load(&a[990]);
+    let w7_2 = load(&a[992]);
     let qdr8 = qd_d8 - lambda8 * (q8 - q_d8);
     let qddr8 = qdd_d8 - lambda8 * (qd8 - qd_d8);
     let sincos_q8 = arcgen_controller::spatial::sin_cos(q8);
@@ -2090,80 +2129,33 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let v8_5 = v7_5 + (0.4318 * v8_t1 - 0.4318 * v8_t2);
     let w8_2 = qdr8 + w7_2;
     let w8_0 = w7_0 * X8_00 + w7_1 * X8_01;
-    let w8_t1 = w7_0 * X8_01;
-    let w8_t2 = w7_1 * X8_00;
-    let w8_1 = w8_t2 - w8_t1;
-    let w8_3 = w7_3 * X8_00 + w5_5 * X8_01;
-    let w8_4 = X8_42 * w8_2 - w7_3 * X8_01 + w5_5 * X8_00;
-    let w8_5 = w7_5 + (0.4318 * w8_t1 - 0.4318 * w8_t2);
-    let wd8_2 = qddr8 + wd7_2;
-    let wd8_t1 = wd7_0 + qdr8 * v7_1;
-    let wd8_t2 = wd7_1 + qdr8 * (v7_t2 - v7_t1);
-    let wd8_t3 = wd7_3 + qdr8 * v5_5;
-    let wd8_t4 = wd5_5 - qdr8 * v7_3;
-    let wd8_0 = X8_00 * wd8_t1 + X8_01 * wd8_t2;
-    let wd8_t5 = X8_01 * wd8_t1;
-    let wd8_t6 = X8_00 * wd8_t2;
-    let wd8_1 = wd8_t6 - wd8_t5;
-    let wd8_3 = X8_00 * wd8_t3 + X8_01 * wd8_t4;
-    let wd8_4 = X8_42 * wd8_2 - X8_01 * wd8_t3 + X8_00 * wd8_t4;
-    let wd8_5 = wd7_5 + (0.4318 * wd8_t5 - 0.4318 * wd8_t6);
-    let e8_0 = v8_0 - w8_0;
-    let e8_1 = v8_1 - w8_1;
-    let e8_2 = v8_2 - w8_2;
-    let e8_3 = v8_3 - w8_3;
-    let e8_4 = v8_4 - w8_4;
-    let e8_5 = v8_5 - w8_5;
-    store(&a[473], qdr8);
-    store(&a[1073], X8_01);
-    store(&a[1074], X8_00);
-    store(&a[1075], X8_42);
-    store(&a[1076], v8_2);
-    store(&a[1077], v8_0);
-    store(&a[1078], v8_1);
-    store(&a[1079], v8_3);
-    store(&a[1080], v8_4);
-    store(&a[1081], v8_5);
-    store(&a[1082], w8_2);
-    store(&a[1083], w8_0);
-    store(&a[1084], w8_t1);
-    store(&a[1085], w8_t2);
-    store(&a[1086], w8_1);
-    store(&a[1087], w8_3);
-    store(&a[1088], w8_4);
-    store(&a[1089], w8_5);
-    store(&a[1090], wd8_2);
-    store(&a[1091], wd8_0);
-    store(&a[1092], wd8_t5);
-    store(&a[1093], wd8_t6);
-    store(&a[1094], wd8_1);
-    store(&a[1095], wd8_3);
-    store(&a[1096], wd8_4);
-    store(&a[1097], wd8_5);
-    store(&a[1098], e8_0);
-    store(&a[1099], e8_1);
-    store(&a[1100], e8_2);
-    store(&a[1101], e8_3);
-    store(&a[1102], e8_4);
-    store(&a[1103], e8_5);
+    store(&a[477], qdr8);
+    store(&a[478], qddr8);
+    store(&a[1083], X8_01);
+    store(&a[1084], X8_00);
+    store(&a[1085], X8_42);
+    store(&a[1086], v8_2);
+    store(&a[1087], v8_0);
+    store(&a[1088], v8_1);
+    store(&a[1089], v8_3);
+    store(&a[1090], v8_4);
+    store(&a[1091], v8_5);
+    store(&a[1092], w8_2);
+    store(&a[1093], w8_0);
 }
-/// Task 29 `up_9.1`: 62 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 31 `up_9.1`: 41 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let q9 = load(&a[8]);
     let qd9 = load(&a[20]);
     let q_d9 = load(&a[32]);
     let qd_d9 = load(&a[44]);
     let qdd_d9 = load(&a[56]);
     let lambda9 = load(&a[68]);
-    let v8_2 = load(&a[1076]);
-    let v8_0 = load(&a[1077]);
-    let v8_1 = load(&a[1078]);
-    let v8_3 = load(&a[1079]);
-    let v8_4 = load(&a[1080]);
-    let v8_5 = load(&a[1081]);
-    let w8_2 = load(&a[1082]);
-    let w8_0 = load(&a[1083]);
-    let w8_1 = load(&a[1086]);
+    let v8_2 = load(&a[1086]);
+    let v8_0 = load(&a[1087]);
+    let v8_1 = load(&a[1088]);
+    let v8_3 = load(&a[1089]);
+    let v8_4 = load(&a[1090]);
     let qdr9 = qd_d9 - lambda9 * (q9 - q_d9);
     let qddr9 = qdd_d9 - lambda9 * (qd9 - qd_d9);
     let sincos_q9 = arcgen_controller::spatial::sin_cos(q9);
@@ -2178,59 +2170,46 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let v9_t4 = v8_0 * X9_01;
     let v9_t5 = v8_1 * X9_00;
     let v9_2 = v9_t5 - v9_t4;
-    let v9_3 = 0.15005 * v9_t5 - 0.15005 * v9_t4 + v8_3 * X9_00 + v8_4 * X9_01;
-    let v9_4 = 0.0203 * v9_t5 - 0.0203 * v9_t4 - v8_5;
-    let v9_5 = -0.15005 * v9_t2 - 0.15005 * v9_t3 + X9_52 * v9_t1 - v8_3 * X9_01
-        + v8_4 * X9_00;
-    let w9_t1 = qdr9 + w8_2;
-    let w9_t2 = w8_0 * X9_00;
-    let w9_t3 = w8_1 * X9_01;
-    let w9_0 = w9_t2 + w9_t3;
-    let w9_t4 = w8_0 * X9_01;
-    let w9_t5 = w8_1 * X9_00;
-    let w9_2 = w9_t5 - w9_t4;
-    store(&a[475], qdr9);
-    store(&a[476], qddr9);
-    store(&a[1163], X9_01);
-    store(&a[1164], X9_00);
-    store(&a[1165], X9_52);
-    store(&a[1166], v9_t1);
-    store(&a[1167], v9_0);
-    store(&a[1168], v9_1);
-    store(&a[1169], v9_2);
-    store(&a[1170], v9_3);
-    store(&a[1171], v9_4);
-    store(&a[1172], v9_5);
-    store(&a[1173], w9_t1);
-    store(&a[1174], w9_t2);
-    store(&a[1175], w9_t3);
-    store(&a[1176], w9_0);
-    store(&a[1177], w9_t4);
-    store(&a[1178], w9_t5);
-    store(&a[1179], w9_2);
+    let n3591 = 0.15005 * v9_t5 - 0.15005 * v9_t4 + v8_3 * X9_00;
+    let n3592 = v8_4 * X9_01;
+    store(&a[480], qdr9);
+    store(&a[481], qddr9);
+    store(&a[1173], X9_01);
+    store(&a[1174], X9_00);
+    store(&a[1175], X9_52);
+    store(&a[1176], v9_t1);
+    store(&a[1177], v9_t2);
+    store(&a[1178], v9_t3);
+    store(&a[1179], v9_0);
+    store(&a[1180], v9_1);
+    store(&a[1181], v9_t4);
+    store(&a[1182], v9_t5);
+    store(&a[1183], v9_2);
+    store(&a[1184], n3591);
+    store(&a[1185], n3592);
 }
-/// Task 30 `fshared_7`: 60 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let w5_5 = load(&a[773]);
-    let f5_1_t6 = load(&a[791]);
-    let f5_1_t8 = load(&a[793]);
-    let v7_1 = load(&a[970]);
-    let v7_0 = load(&a[973]);
-    let v7_2 = load(&a[974]);
-    let v7_3 = load(&a[975]);
-    let v7_5 = load(&a[976]);
-    let w7_1 = load(&a[977]);
-    let w7_t1 = load(&a[978]);
-    let w7_t2 = load(&a[979]);
-    let w7_0 = load(&a[980]);
-    let w7_2 = load(&a[982]);
-    let w7_t5 = load(&a[984]);
-    let w7_t6 = load(&a[985]);
-    let w7_5 = load(&a[986]);
-    let wd7_0 = load(&a[988]);
-    let wd7_5 = load(&a[995]);
-    let e7_0 = load(&a[996]);
-    let e7_2 = load(&a[998]);
+/// Task 32 `fshared_7`: 60 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let w5_5 = load(&a[783]);
+    let f5_1_t6 = load(&a[801]);
+    let f5_1_t8 = load(&a[803]);
+    let v7_1 = load(&a[980]);
+    let v7_0 = load(&a[983]);
+    let v7_2 = load(&a[984]);
+    let v7_3 = load(&a[985]);
+    let v7_5 = load(&a[986]);
+    let w7_1 = load(&a[987]);
+    let w7_t1 = load(&a[988]);
+    let w7_t2 = load(&a[989]);
+    let w7_0 = load(&a[990]);
+    let w7_2 = load(&a[992]);
+    let w7_t5 = load(&a[994]);
+    let w7_t6 = load(&a[995]);
+    let w7_5 = load(&a[996]);
+    let wd7_0 = load(&a[998]);
+    let wd7_5 = load(&a[1005]);
+    let e7_0 = load(&a[1006]);
+    let e7_2 = load(&a[1008]);
     let f7_1_t1 = 0.5 * v7_0;
     let f7_1_t2 = 0.5 * v7_1;
     let f7_1_t3 = 0.5 * v7_2;
@@ -2277,81 +2256,81 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let f7_8_t4 = 2.0 * (w7_1 * f7_1_t5);
     let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_1_t17 - f7_7_t3 + 2.0 * f7_1_t18));
     let f7_9_t1 = 2.0 * f7_1_t16;
-    store(&a[1001], f7_1_t4);
-    store(&a[1002], f7_1_t5);
-    store(&a[1003], f7_1_t6);
-    store(&a[1004], f7_1_t7);
-    store(&a[1005], f7_1_t8);
-    store(&a[1006], f7_1_t9);
-    store(&a[1007], f7_1_t10);
-    store(&a[1008], f7_1_t11);
-    store(&a[1009], f7_1_t12);
-    store(&a[1010], f7_1_t13);
-    store(&a[1011], f7_1_t14);
-    store(&a[1012], f7_1_t15);
-    store(&a[1013], f7_1_t16);
-    store(&a[1014], f7_1_t17);
-    store(&a[1015], f7_1_t18);
-    store(&a[1016], f7_1_t19);
-    store(&a[1018], f7_2_2);
-    store(&a[1020], adot7_1_t1);
-    store(&a[1021], f7_3_0);
-    store(&a[1023], adot7_2_t1);
-    store(&a[1026], f7_4_t2);
-    store(&a[1027], f7_4_t3);
-    store(&a[1028], f7_4_t4);
-    store(&a[1031], f7_4_1);
-    store(&a[1032], f7_5_t1);
-    store(&a[1033], f7_5_t2);
-    store(&a[1035], f7_5_t3);
-    store(&a[1038], f7_6_t1);
-    store(&a[1040], f7_6_t2);
-    store(&a[1041], f7_6_t3);
-    store(&a[1044], f7_7_t1);
-    store(&a[1045], f7_7_t2);
-    store(&a[1047], f7_7_t3);
-    store(&a[1048], f7_7_t4);
-    store(&a[1049], f7_7_t5);
-    store(&a[1054], f7_8_t1);
-    store(&a[1055], f7_8_t2);
-    store(&a[1056], f7_9_2);
-    store(&a[1058], f7_8_t3);
-    store(&a[1059], f7_8_t4);
-    store(&a[1060], f7_8_0);
-    store(&a[1064], f7_9_t1);
+    store(&a[1011], f7_1_t4);
+    store(&a[1012], f7_1_t5);
+    store(&a[1013], f7_1_t6);
+    store(&a[1014], f7_1_t7);
+    store(&a[1015], f7_1_t8);
+    store(&a[1016], f7_1_t9);
+    store(&a[1017], f7_1_t10);
+    store(&a[1018], f7_1_t11);
+    store(&a[1019], f7_1_t12);
+    store(&a[1020], f7_1_t13);
+    store(&a[1021], f7_1_t14);
+    store(&a[1022], f7_1_t15);
+    store(&a[1023], f7_1_t16);
+    store(&a[1024], f7_1_t17);
+    store(&a[1025], f7_1_t18);
+    store(&a[1026], f7_1_t19);
+    store(&a[1028], f7_2_2);
+    store(&a[1030], adot7_1_t1);
+    store(&a[1031], f7_3_0);
+    store(&a[1033], adot7_2_t1);
+    store(&a[1036], f7_4_t2);
+    store(&a[1037], f7_4_t3);
+    store(&a[1038], f7_4_t4);
+    store(&a[1041], f7_4_1);
+    store(&a[1042], f7_5_t1);
+    store(&a[1043], f7_5_t2);
+    store(&a[1045], f7_5_t3);
+    store(&a[1048], f7_6_t1);
+    store(&a[1050], f7_6_t2);
+    store(&a[1051], f7_6_t3);
+    store(&a[1054], f7_7_t1);
+    store(&a[1055], f7_7_t2);
+    store(&a[1057], f7_7_t3);
+    store(&a[1058], f7_7_t4);
+    store(&a[1059], f7_7_t5);
+    store(&a[1064], f7_8_t1);
+    store(&a[1065], f7_8_t2);
+    store(&a[1066], f7_9_2);
+    store(&a[1068], f7_8_t3);
+    store(&a[1069], f7_8_t4);
+    store(&a[1070], f7_8_0);
+    store(&a[1074], f7_9_t1);
 }
-/// Task 31 `f_7^1..6`: 62 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 33 `f_7^1..6`: 62 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let p7_1 = load(&a[144]);
     let p7_2 = load(&a[145]);
     let p7_3 = load(&a[146]);
     let p7_4 = load(&a[147]);
     let p7_5 = load(&a[148]);
     let p7_6 = load(&a[149]);
-    let wd7_1 = load(&a[987]);
-    let wd7_0 = load(&a[988]);
-    let wd7_2 = load(&a[991]);
-    let e7_0 = load(&a[996]);
-    let e7_1 = load(&a[997]);
-    let e7_2 = load(&a[998]);
-    let f7_1_t8 = load(&a[1005]);
-    let f7_1_t9 = load(&a[1006]);
-    let f7_1_t10 = load(&a[1007]);
-    let f7_1_t11 = load(&a[1008]);
-    let f7_1_t12 = load(&a[1009]);
-    let f7_1_t13 = load(&a[1010]);
-    let f7_1_t19 = load(&a[1016]);
-    let adot7_1_t1 = load(&a[1020]);
-    let adot7_2_t1 = load(&a[1023]);
-    let f7_4_t2 = load(&a[1026]);
-    let f7_4_t3 = load(&a[1027]);
-    let f7_4_1 = load(&a[1031]);
-    let f7_5_t1 = load(&a[1032]);
-    let f7_5_t2 = load(&a[1033]);
-    let f7_5_t3 = load(&a[1035]);
-    let f7_6_t1 = load(&a[1038]);
-    let f7_6_t2 = load(&a[1040]);
-    let f7_6_t3 = load(&a[1041]);
+    let wd7_1 = load(&a[997]);
+    let wd7_0 = load(&a[998]);
+    let wd7_2 = load(&a[1001]);
+    let e7_0 = load(&a[1006]);
+    let e7_1 = load(&a[1007]);
+    let e7_2 = load(&a[1008]);
+    let f7_1_t8 = load(&a[1015]);
+    let f7_1_t9 = load(&a[1016]);
+    let f7_1_t10 = load(&a[1017]);
+    let f7_1_t11 = load(&a[1018]);
+    let f7_1_t12 = load(&a[1019]);
+    let f7_1_t13 = load(&a[1020]);
+    let f7_1_t19 = load(&a[1026]);
+    let adot7_1_t1 = load(&a[1030]);
+    let adot7_2_t1 = load(&a[1033]);
+    let f7_4_t2 = load(&a[1036]);
+    let f7_4_t3 = load(&a[1037]);
+    let f7_4_1 = load(&a[1041]);
+    let f7_5_t1 = load(&a[1042]);
+    let f7_5_t2 = load(&a[1043]);
+    let f7_5_t3 = load(&a[1045]);
+    let f7_6_t1 = load(&a[1048]);
+    let f7_6_t2 = load(&a[1050]);
+    let f7_6_t3 = load(&a[1051]);
     let f7_1_1 = f7_1_t10 + f7_1_t19;
     let f7_1_0 = wd7_0 + (f7_1_t9 - f7_1_t8);
     let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + e7_1 * f7_1_1 - adot7_1_t1));
@@ -2371,19 +2350,19 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t13 - f7_6_t2));
     let f7_6_2 = wd7_1 + (f7_1_t19 + (f7_1_t11 + f7_6_t3));
     let adot7_6 = -(p7_6 * (e7_0 * f7_6_0 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
-    store(&a[1017], f7_1_1);
-    store(&a[1019], f7_1_0);
-    store(&a[1022], f7_2_1);
-    store(&a[1024], f7_3_1);
-    store(&a[1025], f7_3_2);
-    store(&a[1029], f7_4_2);
-    store(&a[1030], f7_4_0);
-    store(&a[1034], f7_5_1);
-    store(&a[1036], f7_5_0);
-    store(&a[1037], f7_5_2);
-    store(&a[1039], f7_6_0);
-    store(&a[1042], f7_6_1);
-    store(&a[1043], f7_6_2);
+    store(&a[1027], f7_1_1);
+    store(&a[1029], f7_1_0);
+    store(&a[1032], f7_2_1);
+    store(&a[1034], f7_3_1);
+    store(&a[1035], f7_3_2);
+    store(&a[1039], f7_4_2);
+    store(&a[1040], f7_4_0);
+    store(&a[1044], f7_5_1);
+    store(&a[1046], f7_5_0);
+    store(&a[1047], f7_5_2);
+    store(&a[1049], f7_6_0);
+    store(&a[1052], f7_6_1);
+    store(&a[1053], f7_6_2);
     store(&a[396], adot7_1);
     store(&a[397], adot7_2);
     store(&a[398], adot7_3);
@@ -2391,58 +2370,52 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[400], adot7_5);
     store(&a[401], adot7_6);
 }
-/// Task 32 `f_7^7..9`: 75 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 34 `f_7^7..8`: 50 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let p7_7 = load(&a[150]);
     let p7_8 = load(&a[151]);
-    let p7_9 = load(&a[152]);
-    let wd5_5 = load(&a[782]);
-    let e5_5 = load(&a[788]);
-    let f5_1_t6 = load(&a[791]);
-    let f5_7_t5 = load(&a[840]);
-    let w7_0 = load(&a[980]);
-    let wd7_1 = load(&a[987]);
-    let wd7_0 = load(&a[988]);
-    let wd7_t7 = load(&a[989]);
-    let wd7_t8 = load(&a[990]);
-    let wd7_2 = load(&a[991]);
-    let wd7_3 = load(&a[992]);
-    let wd7_t9 = load(&a[993]);
-    let wd7_t10 = load(&a[994]);
-    let e7_0 = load(&a[996]);
-    let e7_1 = load(&a[997]);
-    let e7_2 = load(&a[998]);
-    let e7_3 = load(&a[999]);
-    let e7_5 = load(&a[1000]);
-    let f7_1_t5 = load(&a[1002]);
-    let f7_1_t6 = load(&a[1003]);
-    let f7_1_t11 = load(&a[1008]);
-    let f7_1_t13 = load(&a[1010]);
-    let f7_1_t15 = load(&a[1012]);
-    let f7_1_t16 = load(&a[1013]);
-    let f7_1_t17 = load(&a[1014]);
-    let f7_1_t18 = load(&a[1015]);
-    let f7_1_t19 = load(&a[1016]);
-    let f7_4_t2 = load(&a[1026]);
-    let f7_4_t4 = load(&a[1028]);
-    let f7_4_1 = load(&a[1031]);
-    let f7_5_t1 = load(&a[1032]);
-    let f7_5_t2 = load(&a[1033]);
-    let f7_5_t3 = load(&a[1035]);
-    let f7_6_t1 = load(&a[1038]);
-    let f7_6_t2 = load(&a[1040]);
-    let f7_6_t3 = load(&a[1041]);
-    let f7_7_t1 = load(&a[1044]);
-    let f7_7_t2 = load(&a[1045]);
-    let f7_7_t3 = load(&a[1047]);
-    let f7_7_t5 = load(&a[1049]);
-    let f7_8_t1 = load(&a[1054]);
-    let f7_8_t2 = load(&a[1055]);
-    let f7_9_2 = load(&a[1056]);
-    let f7_8_t3 = load(&a[1058]);
-    let f7_8_t4 = load(&a[1059]);
-    let f7_8_0 = load(&a[1060]);
-    let f7_9_t1 = load(&a[1064]);
+    let wd5_5 = load(&a[792]);
+    let e5_5 = load(&a[798]);
+    let f5_1_t6 = load(&a[801]);
+    let w7_0 = load(&a[990]);
+    let wd7_1 = load(&a[997]);
+    let wd7_t7 = load(&a[999]);
+    let wd7_t8 = load(&a[1000]);
+    let wd7_2 = load(&a[1001]);
+    let wd7_3 = load(&a[1002]);
+    let wd7_t9 = load(&a[1003]);
+    let wd7_t10 = load(&a[1004]);
+    let e7_0 = load(&a[1006]);
+    let e7_1 = load(&a[1007]);
+    let e7_2 = load(&a[1008]);
+    let e7_3 = load(&a[1009]);
+    let e7_5 = load(&a[1010]);
+    let f7_1_t5 = load(&a[1012]);
+    let f7_1_t6 = load(&a[1013]);
+    let f7_1_t11 = load(&a[1018]);
+    let f7_1_t13 = load(&a[1020]);
+    let f7_1_t15 = load(&a[1022]);
+    let f7_1_t16 = load(&a[1023]);
+    let f7_1_t17 = load(&a[1024]);
+    let f7_1_t18 = load(&a[1025]);
+    let f7_1_t19 = load(&a[1026]);
+    let f7_4_t2 = load(&a[1036]);
+    let f7_4_t4 = load(&a[1038]);
+    let f7_4_1 = load(&a[1041]);
+    let f7_5_t1 = load(&a[1042]);
+    let f7_5_t2 = load(&a[1043]);
+    let f7_6_t1 = load(&a[1048]);
+    let f7_6_t2 = load(&a[1050]);
+    let f7_7_t1 = load(&a[1054]);
+    let f7_7_t2 = load(&a[1055]);
+    let f7_7_t3 = load(&a[1057]);
+    let f7_7_t5 = load(&a[1059]);
+    let f7_8_t1 = load(&a[1064]);
+    let f7_8_t2 = load(&a[1065]);
+    let f7_9_2 = load(&a[1066]);
+    let f7_8_t3 = load(&a[1068]);
+    let f7_8_t4 = load(&a[1069]);
+    let f7_8_0 = load(&a[1070]);
     let f7_7_3 = f7_4_t4 - f7_5_t2;
     let f7_7_1 = f5_1_t6 * f7_1_t6 + (f7_7_t3 - f7_1_t17 - f7_1_t18 - f7_7_t1)
         + (wd7_t10 - wd7_t9);
@@ -2458,6 +2431,55 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let adot7_8 = -(p7_8
         * (e7_0 * f7_8_0 - e7_1 * f7_9_2 + e7_2 * f7_8_2 + e7_3 * f7_8_3 + e5_5 * f7_8_4
             + e7_5 * f7_4_1));
+    store(&a[1056], f7_7_3);
+    store(&a[1060], f7_7_1);
+    store(&a[1061], f7_7_2);
+    store(&a[1062], f7_7_4);
+    store(&a[1063], f7_7_5);
+    store(&a[1067], f7_8_4);
+    store(&a[1071], f7_8_2);
+    store(&a[1072], f7_8_3);
+    store(&a[402], adot7_7);
+    store(&a[403], adot7_8);
+}
+/// Task 35 `f_7^9..10`: 48 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    let p7_9 = load(&a[152]);
+    let p7_10 = load(&a[153]);
+    let w5_5 = load(&a[783]);
+    let wd5_5 = load(&a[792]);
+    let e5_5 = load(&a[798]);
+    let f5_1_t6 = load(&a[801]);
+    let f5_1_t8 = load(&a[803]);
+    let f5_7_t5 = load(&a[850]);
+    let w7_5 = load(&a[996]);
+    let wd7_1 = load(&a[997]);
+    let wd7_0 = load(&a[998]);
+    let wd7_3 = load(&a[1002]);
+    let e7_0 = load(&a[1006]);
+    let e7_1 = load(&a[1007]);
+    let e7_2 = load(&a[1008]);
+    let e7_3 = load(&a[1009]);
+    let e7_5 = load(&a[1010]);
+    let f7_1_t4 = load(&a[1011]);
+    let f7_1_t7 = load(&a[1014]);
+    let f7_1_t14 = load(&a[1021]);
+    let f7_1_t15 = load(&a[1022]);
+    let f7_4_t2 = load(&a[1036]);
+    let f7_4_t4 = load(&a[1038]);
+    let f7_5_t1 = load(&a[1042]);
+    let f7_5_t3 = load(&a[1045]);
+    let f7_6_t3 = load(&a[1051]);
+    let f7_7_t2 = load(&a[1055]);
+    let f7_7_t4 = load(&a[1058]);
+    let f7_7_t5 = load(&a[1059]);
+    let f7_8_t1 = load(&a[1064]);
+    let f7_8_t2 = load(&a[1065]);
+    let f7_9_2 = load(&a[1066]);
+    let f7_8_t3 = load(&a[1068]);
+    let f7_8_t4 = load(&a[1069]);
+    let f7_8_0 = load(&a[1070]);
+    let f7_9_t1 = load(&a[1074]);
     let f7_9_5 = f7_5_t1 + (f7_4_t4 - f7_4_t2);
     let f7_9_0 = f5_7_t5 - (f7_7_t2 + (f7_7_t5 + f7_9_t1));
     let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_8_t4 + (f7_1_t15 - f7_8_t3))));
@@ -2466,46 +2488,6 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let adot7_9 = -(p7_9
         * (e7_0 * f7_9_0 + e7_1 * f7_9_1 + e7_2 * f7_9_2 + e7_3 * f7_9_3 + e5_5 * f7_9_4
             + e7_5 * f7_9_5));
-    store(&a[1046], f7_7_3);
-    store(&a[1050], f7_7_1);
-    store(&a[1051], f7_7_2);
-    store(&a[1052], f7_7_4);
-    store(&a[1053], f7_7_5);
-    store(&a[1057], f7_8_4);
-    store(&a[1061], f7_8_2);
-    store(&a[1062], f7_8_3);
-    store(&a[1063], f7_9_5);
-    store(&a[1065], f7_9_0);
-    store(&a[1066], f7_9_1);
-    store(&a[1067], f7_9_3);
-    store(&a[1068], f7_9_4);
-    store(&a[402], adot7_7);
-    store(&a[403], adot7_8);
-    store(&a[404], adot7_9);
-}
-/// Task 33 `f_7^10`: 23 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_10 = load(&a[153]);
-    let w5_5 = load(&a[773]);
-    let wd5_5 = load(&a[782]);
-    let e5_5 = load(&a[788]);
-    let f5_1_t6 = load(&a[791]);
-    let f5_1_t8 = load(&a[793]);
-    let w7_5 = load(&a[986]);
-    let wd7_3 = load(&a[992]);
-    let e7_0 = load(&a[996]);
-    let e7_2 = load(&a[998]);
-    let e7_3 = load(&a[999]);
-    let e7_5 = load(&a[1000]);
-    let f7_1_t4 = load(&a[1001]);
-    let f7_1_t7 = load(&a[1004]);
-    let f7_1_t14 = load(&a[1011]);
-    let f7_7_t4 = load(&a[1048]);
-    let f7_8_t1 = load(&a[1054]);
-    let f7_8_t3 = load(&a[1058]);
-    let f7_8_t4 = load(&a[1059]);
-    let f7_8_0 = load(&a[1060]);
-    let f7_9_t1 = load(&a[1064]);
     let f7_10_0 = f5_1_t6 * w7_5 + f5_1_t6 * f7_1_t7;
     let f7_10_2 = w5_5 * f7_1_t4 + f5_1_t8 * f7_1_t4;
     let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 - f7_8_t3)));
@@ -2513,30 +2495,112 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let adot7_10 = -(p7_10
         * (e7_0 * f7_10_0 + e7_2 * f7_10_2 + e7_3 * f7_10_3 + e5_5 * f7_10_4
             + e7_5 * f7_8_0));
-    store(&a[1069], f7_10_0);
-    store(&a[1070], f7_10_2);
-    store(&a[1071], f7_10_3);
-    store(&a[1072], f7_10_4);
+    store(&a[1073], f7_9_5);
+    store(&a[1075], f7_9_0);
+    store(&a[1076], f7_9_1);
+    store(&a[1077], f7_9_3);
+    store(&a[1078], f7_9_4);
+    store(&a[1079], f7_10_0);
+    store(&a[1080], f7_10_2);
+    store(&a[1081], f7_10_3);
+    store(&a[1082], f7_10_4);
+    store(&a[404], adot7_9);
     store(&a[405], adot7_10);
 }
-/// Task 34 `fshared_8`: 48 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let v8_2 = load(&a[1076]);
-    let v8_0 = load(&a[1077]);
-    let v8_1 = load(&a[1078]);
-    let v8_3 = load(&a[1079]);
-    let v8_4 = load(&a[1080]);
-    let v8_5 = load(&a[1081]);
-    let w8_2 = load(&a[1082]);
-    let w8_0 = load(&a[1083]);
-    let w8_t1 = load(&a[1084]);
-    let w8_t2 = load(&a[1085]);
-    let w8_1 = load(&a[1086]);
-    let wd8_1 = load(&a[1094]);
-    let wd8_3 = load(&a[1095]);
-    let wd8_4 = load(&a[1096]);
-    let e8_0 = load(&a[1098]);
-    let e8_1 = load(&a[1099]);
+/// Task 36 `up_8.2`: 49 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr8 = load(&a[477]);
+    let qddr8 = load(&a[478]);
+    let v5_5 = load(&a[774]);
+    let w5_5 = load(&a[783]);
+    let wd5_5 = load(&a[792]);
+    let v7_1 = load(&a[980]);
+    let v7_t1 = load(&a[981]);
+    let v7_t2 = load(&a[982]);
+    let v7_3 = load(&a[985]);
+    let w7_1 = load(&a[987]);
+    let w7_0 = load(&a[990]);
+    let w7_3 = load(&a[993]);
+    let w7_5 = load(&a[996]);
+    let wd7_1 = load(&a[997]);
+    let wd7_0 = load(&a[998]);
+    let wd7_2 = load(&a[1001]);
+    let wd7_3 = load(&a[1002]);
+    let wd7_5 = load(&a[1005]);
+    let X8_01 = load(&a[1083]);
+    let X8_00 = load(&a[1084]);
+    let X8_42 = load(&a[1085]);
+    let v8_2 = load(&a[1086]);
+    let v8_0 = load(&a[1087]);
+    let v8_1 = load(&a[1088]);
+    let v8_3 = load(&a[1089]);
+    let v8_4 = load(&a[1090]);
+    let v8_5 = load(&a[1091]);
+    let w8_2 = load(&a[1092]);
+    let w8_0 = load(&a[1093]);
+    let w8_t1 = w7_0 * X8_01;
+    let w8_t2 = w7_1 * X8_00;
+    let w8_1 = w8_t2 - w8_t1;
+    let w8_3 = w7_3 * X8_00 + w5_5 * X8_01;
+    let w8_4 = X8_42 * w8_2 - w7_3 * X8_01 + w5_5 * X8_00;
+    let w8_5 = w7_5 + (0.4318 * w8_t1 - 0.4318 * w8_t2);
+    let wd8_2 = qddr8 + wd7_2;
+    let wd8_t1 = wd7_0 + qdr8 * v7_1;
+    let wd8_t2 = wd7_1 + qdr8 * (v7_t2 - v7_t1);
+    let wd8_t3 = wd7_3 + qdr8 * v5_5;
+    let wd8_t4 = wd5_5 - qdr8 * v7_3;
+    let wd8_0 = X8_00 * wd8_t1 + X8_01 * wd8_t2;
+    let wd8_t5 = X8_01 * wd8_t1;
+    let wd8_t6 = X8_00 * wd8_t2;
+    let wd8_1 = wd8_t6 - wd8_t5;
+    let wd8_3 = X8_00 * wd8_t3 + X8_01 * wd8_t4;
+    let wd8_4 = X8_42 * wd8_2 - X8_01 * wd8_t3 + X8_00 * wd8_t4;
+    let wd8_5 = wd7_5 + (0.4318 * wd8_t5 - 0.4318 * wd8_t6);
+    let e8_0 = v8_0 - w8_0;
+    let e8_1 = v8_1 - w8_1;
+    let e8_2 = v8_2 - w8_2;
+    let e8_3 = v8_3 - w8_3;
+    let e8_4 = v8_4 - w8_4;
+    let e8_5 = v8_5 - w8_5;
+    store(&a[1094], w8_t1);
+    store(&a[1095], w8_t2);
+    store(&a[1096], w8_1);
+    store(&a[1097], w8_3);
+    store(&a[1098], w8_4);
+    store(&a[1099], w8_5);
+    store(&a[1100], wd8_2);
+    store(&a[1101], wd8_0);
+    store(&a[1102], wd8_t5);
+    store(&a[1103], wd8_t6);
+    store(&a[1104], wd8_1);
+    store(&a[1105], wd8_3);
+    store(&a[1106], wd8_4);
+    store(&a[1107], wd8_5);
+    store(&a[1108], e8_0);
+    store(&a[1109], e8_1);
+    store(&a[1110], e8_2);
+    store(&a[1111], e8_3);
+    store(&a[1112], e8_4);
+    store(&a[1113], e8_5);
+}
+/// Task 37 `fshared_8`: 48 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    let v8_2 = load(&a[1086]);
+    let v8_0 = load(&a[1087]);
+    let v8_1 = load(&a[1088]);
+    let v8_3 = load(&a[1089]);
+    let v8_4 = load(&a[1090]);
+    let v8_5 = load(&a[1091]);
+    let w8_2 = load(&a[1092]);
+    let w8_0 = load(&a[1093]);
+    let w8_t1 = load(&a[1094]);
+    let w8_t2 = load(&a[1095]);
+    let w8_1 = load(&a[1096]);
+    let wd8_1 = load(&a[1104]);
+    let wd8_3 = load(&a[1105]);
+    let wd8_4 = load(&a[1106]);
+    let e8_0 = load(&a[1108]);
+    let e8_1 = load(&a[1109]);
     let f8_1_t1 = 0.5 * v8_0;
     let f8_1_t2 = 0.5 * v8_1;
     let f8_1_t3 = 0.5 * v8_2;
@@ -2574,72 +2638,72 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
     let f8_8_t1 = 2.0 * (w8_2 * f8_1_t5);
     let f8_9_1 = wd8_3 + (2.0 * f8_1_t14 - f8_8_t1);
-    store(&a[1104], f8_1_t4);
-    store(&a[1105], f8_1_t6);
-    store(&a[1106], f8_1_t7);
-    store(&a[1107], f8_1_t8);
-    store(&a[1108], f8_1_t9);
-    store(&a[1109], f8_1_t10);
-    store(&a[1110], f8_1_t11);
-    store(&a[1111], f8_1_t12);
-    store(&a[1112], f8_1_t13);
-    store(&a[1113], f8_1_t14);
-    store(&a[1114], f8_1_t15);
-    store(&a[1115], f8_1_1);
-    store(&a[1118], adot8_1_t1);
-    store(&a[1119], f8_2_t1);
-    store(&a[1120], f8_3_0);
-    store(&a[1123], adot8_2_t1);
-    store(&a[1125], f8_4_t1);
-    store(&a[1126], f8_4_t2);
-    store(&a[1127], f8_4_t3);
-    store(&a[1128], f8_4_t4);
-    store(&a[1130], f8_4_t5);
-    store(&a[1133], f8_5_t1);
-    store(&a[1134], f8_5_t2);
-    store(&a[1136], f8_5_t3);
-    store(&a[1137], f8_5_t4);
-    store(&a[1142], f8_6_2);
-    store(&a[1143], f8_7_0);
-    store(&a[1145], f8_7_t1);
-    store(&a[1146], f8_7_t2);
-    store(&a[1147], f8_7_t3);
-    store(&a[1149], f8_7_2);
-    store(&a[1153], f8_8_t1);
-    store(&a[1160], f8_9_1);
+    store(&a[1114], f8_1_t4);
+    store(&a[1115], f8_1_t6);
+    store(&a[1116], f8_1_t7);
+    store(&a[1117], f8_1_t8);
+    store(&a[1118], f8_1_t9);
+    store(&a[1119], f8_1_t10);
+    store(&a[1120], f8_1_t11);
+    store(&a[1121], f8_1_t12);
+    store(&a[1122], f8_1_t13);
+    store(&a[1123], f8_1_t14);
+    store(&a[1124], f8_1_t15);
+    store(&a[1125], f8_1_1);
+    store(&a[1128], adot8_1_t1);
+    store(&a[1129], f8_2_t1);
+    store(&a[1130], f8_3_0);
+    store(&a[1133], adot8_2_t1);
+    store(&a[1135], f8_4_t1);
+    store(&a[1136], f8_4_t2);
+    store(&a[1137], f8_4_t3);
+    store(&a[1138], f8_4_t4);
+    store(&a[1140], f8_4_t5);
+    store(&a[1143], f8_5_t1);
+    store(&a[1144], f8_5_t2);
+    store(&a[1146], f8_5_t3);
+    store(&a[1147], f8_5_t4);
+    store(&a[1152], f8_6_2);
+    store(&a[1153], f8_7_0);
+    store(&a[1155], f8_7_t1);
+    store(&a[1156], f8_7_t2);
+    store(&a[1157], f8_7_t3);
+    store(&a[1159], f8_7_2);
+    store(&a[1163], f8_8_t1);
+    store(&a[1170], f8_9_1);
 }
-/// Task 35 `f_8^1..6`: 62 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 38 `f_8^1..6`: 62 operations (estimate).
+pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let p8_1 = load(&a[154]);
     let p8_2 = load(&a[155]);
     let p8_3 = load(&a[156]);
     let p8_4 = load(&a[157]);
     let p8_5 = load(&a[158]);
     let p8_6 = load(&a[159]);
-    let wd8_2 = load(&a[1090]);
-    let wd8_0 = load(&a[1091]);
-    let wd8_1 = load(&a[1094]);
-    let e8_0 = load(&a[1098]);
-    let e8_1 = load(&a[1099]);
-    let e8_2 = load(&a[1100]);
-    let f8_1_t8 = load(&a[1107]);
-    let f8_1_t9 = load(&a[1108]);
-    let f8_1_t10 = load(&a[1109]);
-    let f8_1_t11 = load(&a[1110]);
-    let f8_1_t12 = load(&a[1111]);
-    let f8_1_t13 = load(&a[1112]);
-    let adot8_1_t1 = load(&a[1118]);
-    let f8_2_t1 = load(&a[1119]);
-    let adot8_2_t1 = load(&a[1123]);
-    let f8_4_t1 = load(&a[1125]);
-    let f8_4_t3 = load(&a[1127]);
-    let f8_4_t4 = load(&a[1128]);
-    let f8_4_t5 = load(&a[1130]);
-    let f8_5_t1 = load(&a[1133]);
-    let f8_5_t2 = load(&a[1134]);
-    let f8_5_t3 = load(&a[1136]);
-    let f8_5_t4 = load(&a[1137]);
-    let f8_6_2 = load(&a[1142]);
+    let wd8_2 = load(&a[1100]);
+    let wd8_0 = load(&a[1101]);
+    let wd8_1 = load(&a[1104]);
+    let e8_0 = load(&a[1108]);
+    let e8_1 = load(&a[1109]);
+    let e8_2 = load(&a[1110]);
+    let f8_1_t8 = load(&a[1117]);
+    let f8_1_t9 = load(&a[1118]);
+    let f8_1_t10 = load(&a[1119]);
+    let f8_1_t11 = load(&a[1120]);
+    let f8_1_t12 = load(&a[1121]);
+    let f8_1_t13 = load(&a[1122]);
+    let adot8_1_t1 = load(&a[1128]);
+    let f8_2_t1 = load(&a[1129]);
+    let adot8_2_t1 = load(&a[1133]);
+    let f8_4_t1 = load(&a[1135]);
+    let f8_4_t3 = load(&a[1137]);
+    let f8_4_t4 = load(&a[1138]);
+    let f8_4_t5 = load(&a[1140]);
+    let f8_5_t1 = load(&a[1143]);
+    let f8_5_t2 = load(&a[1144]);
+    let f8_5_t3 = load(&a[1146]);
+    let f8_5_t4 = load(&a[1147]);
+    let f8_6_2 = load(&a[1152]);
     let f8_1_2 = f8_1_t12 - f8_1_t13;
     let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
     let adot8_1 = -(p8_1 * (e8_0 * f8_1_0 + adot8_1_t1 + e8_2 * f8_1_2));
@@ -2659,19 +2723,19 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let f8_6_0 = 2.0 * f8_4_t1 - f8_5_t2;
     let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
     let adot8_6 = -(p8_6 * (e8_0 * f8_6_0 + e8_1 * f8_6_1 + e8_2 * f8_6_2));
-    store(&a[1116], f8_1_2);
-    store(&a[1117], f8_1_0);
-    store(&a[1121], f8_2_2);
-    store(&a[1122], f8_2_1);
-    store(&a[1124], f8_3_2);
-    store(&a[1129], f8_4_2);
-    store(&a[1131], f8_4_0);
-    store(&a[1132], f8_4_1);
-    store(&a[1135], f8_5_1);
-    store(&a[1138], f8_5_0);
-    store(&a[1139], f8_5_2);
-    store(&a[1140], f8_6_0);
-    store(&a[1141], f8_6_1);
+    store(&a[1126], f8_1_2);
+    store(&a[1127], f8_1_0);
+    store(&a[1131], f8_2_2);
+    store(&a[1132], f8_2_1);
+    store(&a[1134], f8_3_2);
+    store(&a[1139], f8_4_2);
+    store(&a[1141], f8_4_0);
+    store(&a[1142], f8_4_1);
+    store(&a[1145], f8_5_1);
+    store(&a[1148], f8_5_0);
+    store(&a[1149], f8_5_2);
+    store(&a[1150], f8_6_0);
+    store(&a[1151], f8_6_1);
     store(&a[406], adot8_1);
     store(&a[407], adot8_2);
     store(&a[408], adot8_3);
@@ -2679,50 +2743,50 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[410], adot8_5);
     store(&a[411], adot8_6);
 }
-/// Task 36 `f_8^7..9`: 64 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 39 `f_8^7..9`: 64 operations (estimate).
+pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let p8_7 = load(&a[160]);
     let p8_8 = load(&a[161]);
     let p8_9 = load(&a[162]);
-    let w8_1 = load(&a[1086]);
-    let wd8_2 = load(&a[1090]);
-    let wd8_0 = load(&a[1091]);
-    let wd8_t5 = load(&a[1092]);
-    let wd8_t6 = load(&a[1093]);
-    let wd8_3 = load(&a[1095]);
-    let wd8_4 = load(&a[1096]);
-    let wd8_5 = load(&a[1097]);
-    let e8_0 = load(&a[1098]);
-    let e8_1 = load(&a[1099]);
-    let e8_2 = load(&a[1100]);
-    let e8_3 = load(&a[1101]);
-    let e8_4 = load(&a[1102]);
-    let e8_5 = load(&a[1103]);
-    let f8_1_t4 = load(&a[1104]);
-    let f8_1_t6 = load(&a[1105]);
-    let f8_1_t7 = load(&a[1106]);
-    let f8_1_t9 = load(&a[1108]);
-    let f8_1_t12 = load(&a[1111]);
-    let f8_1_t14 = load(&a[1113]);
-    let f8_1_t15 = load(&a[1114]);
-    let f8_2_t1 = load(&a[1119]);
-    let f8_4_t1 = load(&a[1125]);
-    let f8_4_t2 = load(&a[1126]);
-    let f8_4_t3 = load(&a[1127]);
-    let f8_4_t4 = load(&a[1128]);
-    let f8_4_t5 = load(&a[1130]);
-    let f8_5_t1 = load(&a[1133]);
-    let f8_5_t2 = load(&a[1134]);
-    let f8_5_t3 = load(&a[1136]);
-    let f8_5_t4 = load(&a[1137]);
-    let f8_6_2 = load(&a[1142]);
-    let f8_7_0 = load(&a[1143]);
-    let f8_7_t1 = load(&a[1145]);
-    let f8_7_t2 = load(&a[1146]);
-    let f8_7_t3 = load(&a[1147]);
-    let f8_7_2 = load(&a[1149]);
-    let f8_8_t1 = load(&a[1153]);
-    let f8_9_1 = load(&a[1160]);
+    let w8_1 = load(&a[1096]);
+    let wd8_2 = load(&a[1100]);
+    let wd8_0 = load(&a[1101]);
+    let wd8_t5 = load(&a[1102]);
+    let wd8_t6 = load(&a[1103]);
+    let wd8_3 = load(&a[1105]);
+    let wd8_4 = load(&a[1106]);
+    let wd8_5 = load(&a[1107]);
+    let e8_0 = load(&a[1108]);
+    let e8_1 = load(&a[1109]);
+    let e8_2 = load(&a[1110]);
+    let e8_3 = load(&a[1111]);
+    let e8_4 = load(&a[1112]);
+    let e8_5 = load(&a[1113]);
+    let f8_1_t4 = load(&a[1114]);
+    let f8_1_t6 = load(&a[1115]);
+    let f8_1_t7 = load(&a[1116]);
+    let f8_1_t9 = load(&a[1118]);
+    let f8_1_t12 = load(&a[1121]);
+    let f8_1_t14 = load(&a[1123]);
+    let f8_1_t15 = load(&a[1124]);
+    let f8_2_t1 = load(&a[1129]);
+    let f8_4_t1 = load(&a[1135]);
+    let f8_4_t2 = load(&a[1136]);
+    let f8_4_t3 = load(&a[1137]);
+    let f8_4_t4 = load(&a[1138]);
+    let f8_4_t5 = load(&a[1140]);
+    let f8_5_t1 = load(&a[1143]);
+    let f8_5_t2 = load(&a[1144]);
+    let f8_5_t3 = load(&a[1146]);
+    let f8_5_t4 = load(&a[1147]);
+    let f8_6_2 = load(&a[1152]);
+    let f8_7_0 = load(&a[1153]);
+    let f8_7_t1 = load(&a[1155]);
+    let f8_7_t2 = load(&a[1156]);
+    let f8_7_t3 = load(&a[1157]);
+    let f8_7_2 = load(&a[1159]);
+    let f8_8_t1 = load(&a[1163]);
+    let f8_9_1 = load(&a[1170]);
     let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
     let f8_7_1 = -2.0 * f8_1_t15 - f8_7_t1 - wd8_5;
     let f8_7_4 = wd8_2 + f8_5_t3;
@@ -2744,141 +2808,105 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let adot8_9 = -(p8_9
         * (e8_0 * f8_9_0 + e8_1 * f8_9_1 - e8_2 * f8_7_0 + e8_3 * f8_6_2 + e8_4 * f8_9_4
             + e8_5 * f8_9_5));
-    store(&a[1144], f8_7_3);
-    store(&a[1148], f8_7_1);
-    store(&a[1150], f8_7_4);
-    store(&a[1151], f8_7_5);
-    store(&a[1152], f8_8_4);
-    store(&a[1154], f8_8_0);
-    store(&a[1155], f8_8_2);
-    store(&a[1156], f8_8_3);
-    store(&a[1157], f8_8_5);
-    store(&a[1158], f8_9_5);
-    store(&a[1159], f8_9_0);
-    store(&a[1161], f8_9_4);
+    store(&a[1154], f8_7_3);
+    store(&a[1158], f8_7_1);
+    store(&a[1160], f8_7_4);
+    store(&a[1161], f8_7_5);
+    store(&a[1162], f8_8_4);
+    store(&a[1164], f8_8_0);
+    store(&a[1165], f8_8_2);
+    store(&a[1166], f8_8_3);
+    store(&a[1167], f8_8_5);
+    store(&a[1168], f8_9_5);
+    store(&a[1169], f8_9_0);
+    store(&a[1171], f8_9_4);
     store(&a[412], adot8_7);
     store(&a[413], adot8_8);
     store(&a[414], adot8_9);
 }
-/// Task 37 `f_8^10`: 10 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 40 `f_8^10`: 10 operations (estimate).
+pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     let p8_10 = load(&a[163]);
-    let wd8_5 = load(&a[1097]);
-    let e8_3 = load(&a[1101]);
-    let e8_4 = load(&a[1102]);
-    let e8_5 = load(&a[1103]);
-    let f8_1_t15 = load(&a[1114]);
-    let f8_7_t1 = load(&a[1145]);
-    let f8_7_2 = load(&a[1149]);
-    let f8_9_1 = load(&a[1160]);
+    let wd8_5 = load(&a[1107]);
+    let e8_3 = load(&a[1111]);
+    let e8_4 = load(&a[1112]);
+    let e8_5 = load(&a[1113]);
+    let f8_1_t15 = load(&a[1124]);
+    let f8_7_t1 = load(&a[1155]);
+    let f8_7_2 = load(&a[1159]);
+    let f8_9_1 = load(&a[1170]);
     let f8_10_5 = wd8_5 + (2.0 * f8_1_t15 + f8_7_t1);
     let adot8_10 = -(p8_10 * (e8_3 * f8_9_1 + e8_4 * f8_7_2 + e8_5 * f8_10_5));
-    store(&a[1162], f8_10_5);
+    store(&a[1172], f8_10_5);
     store(&a[415], adot8_10);
 }
-/// Task 38 `up_9.2`: 61 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr9 = load(&a[475]);
-    let qddr9 = load(&a[476]);
-    let v8_0 = load(&a[1077]);
-    let v8_1 = load(&a[1078]);
-    let v8_3 = load(&a[1079]);
-    let v8_4 = load(&a[1080]);
-    let w8_3 = load(&a[1087]);
-    let w8_4 = load(&a[1088]);
-    let w8_5 = load(&a[1089]);
-    let wd8_2 = load(&a[1090]);
-    let wd8_0 = load(&a[1091]);
-    let wd8_1 = load(&a[1094]);
-    let wd8_3 = load(&a[1095]);
-    let wd8_4 = load(&a[1096]);
-    let wd8_5 = load(&a[1097]);
-    let X9_01 = load(&a[1163]);
-    let X9_00 = load(&a[1164]);
-    let X9_52 = load(&a[1165]);
-    let v9_t1 = load(&a[1166]);
-    let v9_0 = load(&a[1167]);
-    let v9_2 = load(&a[1169]);
-    let v9_3 = load(&a[1170]);
-    let v9_4 = load(&a[1171]);
-    let v9_5 = load(&a[1172]);
-    let w9_t1 = load(&a[1173]);
-    let w9_t2 = load(&a[1174]);
-    let w9_t3 = load(&a[1175]);
-    let w9_0 = load(&a[1176]);
-    let w9_t4 = load(&a[1177]);
-    let w9_t5 = load(&a[1178]);
-    let w9_2 = load(&a[1179]);
+/// Task 41 `up_9.2`: 41 operations (estimate).
+pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr9 = load(&a[480]);
+    let v8_3 = load(&a[1089]);
+    let v8_4 = load(&a[1090]);
+    let v8_5 = load(&a[1091]);
+    let w8_2 = load(&a[1092]);
+    let w8_0 = load(&a[1093]);
+    let w8_1 = load(&a[1096]);
+    let w8_3 = load(&a[1097]);
+    let w8_4 = load(&a[1098]);
+    let w8_5 = load(&a[1099]);
+    let X9_01 = load(&a[1173]);
+    let X9_00 = load(&a[1174]);
+    let X9_52 = load(&a[1175]);
+    let v9_t1 = load(&a[1176]);
+    let v9_t2 = load(&a[1177]);
+    let v9_t3 = load(&a[1178]);
+    let v9_t4 = load(&a[1181]);
+    let v9_t5 = load(&a[1182]);
+    let n3591 = load(&a[1184]);
+    let n3592 = load(&a[1185]);
+    let v9_3 = n3591 + n3592;
+    let v9_4 = 0.0203 * v9_t5 - 0.0203 * v9_t4 - v8_5;
+    let v9_5 = -0.15005 * v9_t2 - 0.15005 * v9_t3 + X9_52 * v9_t1 - v8_3 * X9_01
+        + v8_4 * X9_00;
+    let w9_t1 = qdr9 + w8_2;
+    let w9_t2 = w8_0 * X9_00;
+    let w9_t3 = w8_1 * X9_01;
+    let w9_0 = w9_t2 + w9_t3;
+    let w9_t4 = w8_0 * X9_01;
+    let w9_t5 = w8_1 * X9_00;
+    let w9_2 = w9_t5 - w9_t4;
     let w9_3 = 0.15005 * w9_t5 - 0.15005 * w9_t4 + w8_3 * X9_00 + w8_4 * X9_01;
     let w9_t6 = 0.0203 * w9_t5 - 0.0203 * w9_t4;
     let w9_4 = w9_t6 - w8_5;
     let w9_5 = -0.15005 * w9_t2 - 0.15005 * w9_t3 + X9_52 * w9_t1 - w8_3 * X9_01
         + w8_4 * X9_00;
-    let wd9_t1 = qddr9 + wd8_2;
-    let wd9_t2 = wd8_0 + qdr9 * v8_1;
-    let wd9_t3 = wd8_1 - qdr9 * v8_0;
-    let wd9_t4 = wd8_3 + qdr9 * v8_4;
-    let wd9_t5 = wd8_4 - qdr9 * v8_3;
-    let wd9_t6 = X9_00 * wd9_t2;
-    let wd9_t7 = X9_01 * wd9_t3;
-    let wd9_0 = wd9_t6 + wd9_t7;
-    let wd9_t8 = X9_01 * wd9_t2;
-    let wd9_t9 = X9_00 * wd9_t3;
-    let wd9_2 = wd9_t9 - wd9_t8;
-    let wd9_3 = 0.15005 * wd9_t9 - 0.15005 * wd9_t8 + X9_00 * wd9_t4 + X9_01 * wd9_t5;
-    let wd9_t10 = 0.0203 * wd9_t9 - 0.0203 * wd9_t8;
-    let wd9_4 = wd9_t10 - wd8_5;
-    let wd9_5 = -0.15005 * wd9_t6 - 0.15005 * wd9_t7 + X9_52 * wd9_t1 - X9_01 * wd9_t4
-        + X9_00 * wd9_t5;
-    let e9_0 = v9_0 - w9_0;
-    let e9_1 = w9_t1 - v9_t1;
-    let e9_2 = v9_2 - w9_2;
-    let e9_3 = v9_3 - w9_3;
-    let e9_4 = v9_4 - w9_4;
-    let e9_5 = v9_5 - w9_5;
-    store(&a[1180], w9_3);
-    store(&a[1181], w9_t6);
-    store(&a[1182], w9_4);
-    store(&a[1183], w9_5);
-    store(&a[1184], wd9_t1);
-    store(&a[1185], wd9_0);
-    store(&a[1186], wd9_t8);
-    store(&a[1187], wd9_t9);
-    store(&a[1188], wd9_2);
-    store(&a[1189], wd9_3);
-    store(&a[1190], wd9_t10);
-    store(&a[1191], wd9_4);
-    store(&a[1192], wd9_5);
-    store(&a[1193], e9_0);
-    store(&a[1194], e9_1);
-    store(&a[1195], e9_2);
-    store(&a[1196], e9_3);
-    store(&a[1197], e9_4);
-    store(&a[1198], e9_5);
+    store(&a[1186], v9_3);
+    store(&a[1187], v9_4);
+    store(&a[1188], v9_5);
+    store(&a[1189], w9_t1);
+    store(&a[1190], w9_0);
+    store(&a[1191], w9_t4);
+    store(&a[1192], w9_t5);
+    store(&a[1193], w9_2);
+    store(&a[1194], w9_3);
+    store(&a[1195], w9_t6);
+    store(&a[1196], w9_4);
+    store(&a[1197], w9_5);
 }
-/// Task 39 `up_10`: 98 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 42 `up_10.1`: 49 operations (estimate).
+pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     let q10 = load(&a[9]);
     let qd10 = load(&a[21]);
     let q_d10 = load(&a[33]);
     let qd_d10 = load(&a[45]);
     let qdd_d10 = load(&a[57]);
     let lambda10 = load(&a[69]);
-    let v9_t1 = load(&a[1166]);
-    let v9_0 = load(&a[1167]);
-    let v9_2 = load(&a[1169]);
-    let v9_3 = load(&a[1170]);
-    let v9_4 = load(&a[1171]);
-    let w9_t1 = load(&a[1173]);
-    let w9_0 = load(&a[1176]);
-    let w9_2 = load(&a[1179]);
-    let w9_3 = load(&a[1180]);
-    let w9_4 = load(&a[1182]);
-    let wd9_t1 = load(&a[1184]);
-    let wd9_0 = load(&a[1185]);
-    let wd9_2 = load(&a[1188]);
-    let wd9_3 = load(&a[1189]);
-    let wd9_4 = load(&a[1191]);
+    let v9_t1 = load(&a[1176]);
+    let v9_0 = load(&a[1179]);
+    let v9_2 = load(&a[1183]);
+    let v9_3 = load(&a[1186]);
+    let v9_4 = load(&a[1187]);
+    let w9_t1 = load(&a[1189]);
+    let w9_0 = load(&a[1190]);
+    let w9_2 = load(&a[1193]);
     let qdr10 = qd_d10 - lambda10 * (q10 - q_d10);
     let qddr10 = qdd_d10 - lambda10 * (qd10 - qd_d10);
     let sincos_q10 = arcgen_controller::spatial::sin_cos(q10);
@@ -2901,6 +2929,401 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let w10_0 = w10_t1 - w10_t2;
     let w10_t3 = w9_0 * X10_01;
     let w10_t4 = w9_t1 * X10_00;
+    store(&a[483], qdr10);
+    store(&a[484], qddr10);
+    store(&a[1276], X10_01);
+    store(&a[1277], X10_00);
+    store(&a[1278], v10_1);
+    store(&a[1279], v10_t1);
+    store(&a[1280], v10_t2);
+    store(&a[1281], v10_0);
+    store(&a[1282], v10_2);
+    store(&a[1283], v10_3);
+    store(&a[1284], v10_t5);
+    store(&a[1285], v10_t6);
+    store(&a[1286], v10_5);
+    store(&a[1287], w10_1);
+    store(&a[1288], w10_t1);
+    store(&a[1289], w10_t2);
+    store(&a[1290], w10_0);
+    store(&a[1291], w10_t3);
+    store(&a[1292], w10_t4);
+}
+/// Task 43 `up_9.3`: 41 operations (estimate).
+pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr9 = load(&a[480]);
+    let qddr9 = load(&a[481]);
+    let v8_0 = load(&a[1087]);
+    let v8_1 = load(&a[1088]);
+    let v8_3 = load(&a[1089]);
+    let v8_4 = load(&a[1090]);
+    let wd8_2 = load(&a[1100]);
+    let wd8_0 = load(&a[1101]);
+    let wd8_1 = load(&a[1104]);
+    let wd8_3 = load(&a[1105]);
+    let wd8_4 = load(&a[1106]);
+    let wd8_5 = load(&a[1107]);
+    let X9_01 = load(&a[1173]);
+    let X9_00 = load(&a[1174]);
+    let X9_52 = load(&a[1175]);
+    let v9_t1 = load(&a[1176]);
+    let v9_0 = load(&a[1179]);
+    let v9_2 = load(&a[1183]);
+    let v9_3 = load(&a[1186]);
+    let v9_4 = load(&a[1187]);
+    let v9_5 = load(&a[1188]);
+    let w9_t1 = load(&a[1189]);
+    let w9_0 = load(&a[1190]);
+    let w9_2 = load(&a[1193]);
+    let w9_3 = load(&a[1194]);
+    let w9_4 = load(&a[1196]);
+    let w9_5 = load(&a[1197]);
+    let wd9_t1 = qddr9 + wd8_2;
+    let wd9_t2 = wd8_0 + qdr9 * v8_1;
+    let wd9_t3 = wd8_1 - qdr9 * v8_0;
+    let wd9_t4 = wd8_3 + qdr9 * v8_4;
+    let wd9_t5 = wd8_4 - qdr9 * v8_3;
+    let wd9_t6 = X9_00 * wd9_t2;
+    let wd9_t7 = X9_01 * wd9_t3;
+    let wd9_0 = wd9_t6 + wd9_t7;
+    let wd9_t8 = X9_01 * wd9_t2;
+    let wd9_t9 = X9_00 * wd9_t3;
+    let wd9_2 = wd9_t9 - wd9_t8;
+    let wd9_3 = 0.15005 * wd9_t9 - 0.15005 * wd9_t8 + X9_00 * wd9_t4 + X9_01 * wd9_t5;
+    let wd9_t10 = 0.0203 * wd9_t9 - 0.0203 * wd9_t8;
+    let wd9_4 = wd9_t10 - wd8_5;
+    let wd9_5 = -0.15005 * wd9_t6 - 0.15005 * wd9_t7 + X9_52 * wd9_t1 - X9_01 * wd9_t4
+        + X9_00 * wd9_t5;
+    let e9_0 = v9_0 - w9_0;
+    let e9_1 = w9_t1 - v9_t1;
+    let e9_2 = v9_2 - w9_2;
+    let e9_3 = v9_3 - w9_3;
+    let e9_4 = v9_4 - w9_4;
+    let e9_5 = v9_5 - w9_5;
+    store(&a[1198], wd9_t1);
+    store(&a[1199], wd9_0);
+    store(&a[1200], wd9_t8);
+    store(&a[1201], wd9_t9);
+    store(&a[1202], wd9_2);
+    store(&a[1203], wd9_3);
+    store(&a[1204], wd9_t10);
+    store(&a[1205], wd9_4);
+    store(&a[1206], wd9_5);
+    store(&a[1207], e9_0);
+    store(&a[1208], e9_1);
+    store(&a[1209], e9_2);
+    store(&a[1210], e9_3);
+    store(&a[1211], e9_4);
+    store(&a[1212], e9_5);
+}
+/// Task 44 `fshared_9`: 54 operations (estimate).
+pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+    let w8_5 = load(&a[1099]);
+    let v9_0 = load(&a[1179]);
+    let v9_1 = load(&a[1180]);
+    let v9_2 = load(&a[1183]);
+    let v9_3 = load(&a[1186]);
+    let v9_4 = load(&a[1187]);
+    let v9_5 = load(&a[1188]);
+    let w9_t1 = load(&a[1189]);
+    let w9_0 = load(&a[1190]);
+    let w9_t4 = load(&a[1191]);
+    let w9_t5 = load(&a[1192]);
+    let w9_2 = load(&a[1193]);
+    let w9_t6 = load(&a[1195]);
+    let w9_4 = load(&a[1196]);
+    let wd9_2 = load(&a[1202]);
+    let wd9_4 = load(&a[1205]);
+    let wd9_5 = load(&a[1206]);
+    let e9_1 = load(&a[1208]);
+    let f9_1_t1 = 0.5 * v9_0;
+    let f9_1_t2 = 0.5 * v9_1;
+    let f9_1_t3 = 0.5 * v9_2;
+    let f9_1_t4 = 0.5 * v9_3;
+    let f9_1_t5 = 0.5 * v9_4;
+    let f9_1_t6 = 0.5 * v9_5;
+    let f9_1_t7 = w9_t4 - w9_t5;
+    let f9_1_t8 = w8_5 - w9_t6;
+    let f9_1_t9 = f9_1_t2 * f9_1_t7;
+    let f9_1_t10 = w9_t1 * f9_1_t3;
+    let f9_1_t11 = w9_2 * f9_1_t1;
+    let f9_1_t12 = w9_0 * f9_1_t3;
+    let f9_1_t13 = w9_t1 * f9_1_t1;
+    let f9_1_t14 = w9_0 * f9_1_t2;
+    let f9_1_t15 = w9_4 * f9_1_t3;
+    let f9_1_t16 = f9_1_t5 * f9_1_t7;
+    let f9_1_t17 = w9_2 * f9_1_t4;
+    let f9_1_1 = f9_1_t11 + f9_1_t12;
+    let adot9_1_t1 = e9_1 * f9_1_1;
+    let f9_3_t1 = w9_2 * f9_1_t2;
+    let f9_4_t1 = w9_t1 * f9_1_t2;
+    let f9_4_t2 = w9_0 * f9_1_t1;
+    let f9_4_t3 = f9_1_t1 * f9_1_t7;
+    let f9_4_t4 = 2.0 * f9_4_t1;
+    let f9_4_t5 = 2.0 * f9_4_t2;
+    let f9_4_t6 = 2.0 * f9_1_t12;
+    let f9_4_t7 = 2.0 * f9_1_t10;
+    let f9_5_t1 = w9_2 * f9_1_t3;
+    let f9_5_0 = wd9_2 + 2.0 * f9_1_t14;
+    let f9_6_t1 = f9_1_t3 * f9_1_t7;
+    let f9_6_t2 = 2.0 * f9_1_t13;
+    let f9_8_1 = w9_2 * f9_1_t6 + f9_1_t6 * f9_1_t7;
+    let f9_7_t1 = 2.0 * (w9_0 * f9_1_t6);
+    let f9_8_0 = wd9_5
+        + (w9_4 * f9_1_t1
+            + (f9_1_t1 * f9_1_t8 + 2.0 * (w9_t1 * f9_1_t4) + 2.0 * (w9_0 * f9_1_t5)));
+    let f9_7_2 = wd9_4 + (2.0 * f9_1_t17 - f9_7_t1);
+    let f9_8_t1 = f9_1_t3 * f9_1_t8;
+    let f9_8_t2 = 2.0 * f9_1_t16;
+    let f9_8_t3 = 2.0 * (w9_t1 * f9_1_t6);
+    store(&a[1213], f9_1_t4);
+    store(&a[1214], f9_1_t5);
+    store(&a[1215], f9_1_t6);
+    store(&a[1216], f9_1_t7);
+    store(&a[1217], f9_1_t8);
+    store(&a[1218], f9_1_t9);
+    store(&a[1219], f9_1_t10);
+    store(&a[1220], f9_1_t11);
+    store(&a[1221], f9_1_t12);
+    store(&a[1222], f9_1_t13);
+    store(&a[1223], f9_1_t14);
+    store(&a[1224], f9_1_t15);
+    store(&a[1225], f9_1_t16);
+    store(&a[1226], f9_1_t17);
+    store(&a[1227], f9_1_1);
+    store(&a[1230], adot9_1_t1);
+    store(&a[1234], f9_3_t1);
+    store(&a[1237], f9_4_t1);
+    store(&a[1238], f9_4_t2);
+    store(&a[1239], f9_4_t3);
+    store(&a[1240], f9_4_t4);
+    store(&a[1241], f9_4_t5);
+    store(&a[1243], f9_4_t6);
+    store(&a[1244], f9_4_t7);
+    store(&a[1247], f9_5_t1);
+    store(&a[1249], f9_5_0);
+    store(&a[1251], f9_6_t1);
+    store(&a[1253], f9_6_t2);
+    store(&a[1256], f9_8_1);
+    store(&a[1258], f9_7_t1);
+    store(&a[1259], f9_8_0);
+    store(&a[1260], f9_7_2);
+    store(&a[1262], f9_8_t1);
+    store(&a[1264], f9_8_t2);
+    store(&a[1265], f9_8_t3);
+}
+/// Task 45 `f_9^1..5`: 54 operations (estimate).
+pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    let p9_1 = load(&a[164]);
+    let p9_2 = load(&a[165]);
+    let p9_3 = load(&a[166]);
+    let p9_4 = load(&a[167]);
+    let p9_5 = load(&a[168]);
+    let wd9_t1 = load(&a[1198]);
+    let wd9_0 = load(&a[1199]);
+    let wd9_2 = load(&a[1202]);
+    let e9_0 = load(&a[1207]);
+    let e9_1 = load(&a[1208]);
+    let e9_2 = load(&a[1209]);
+    let f9_1_t9 = load(&a[1218]);
+    let f9_1_t10 = load(&a[1219]);
+    let f9_1_t11 = load(&a[1220]);
+    let f9_1_t12 = load(&a[1221]);
+    let f9_1_t13 = load(&a[1222]);
+    let f9_1_t14 = load(&a[1223]);
+    let adot9_1_t1 = load(&a[1230]);
+    let f9_3_t1 = load(&a[1234]);
+    let f9_4_t3 = load(&a[1239]);
+    let f9_4_t4 = load(&a[1240]);
+    let f9_4_t5 = load(&a[1241]);
+    let f9_4_t6 = load(&a[1243]);
+    let f9_4_t7 = load(&a[1244]);
+    let f9_5_t1 = load(&a[1247]);
+    let f9_5_0 = load(&a[1249]);
+    let f9_1_2 = f9_1_t13 - f9_1_t14;
+    let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
+    let adot9_1 = -(p9_1 * (e9_0 * f9_1_0 + adot9_1_t1 + e9_2 * f9_1_2));
+    let f9_2_0 = f9_1_t9 + f9_1_t10;
+    let f9_2_2 = f9_1_t14 - f9_1_t13;
+    let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
+    let adot9_2 = -(p9_2 * (e9_0 * f9_2_0 + e9_1 * f9_2_1 + e9_2 * f9_2_2));
+    let f9_3_0 = f9_3_t1 - f9_1_t10;
+    let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
+    let adot9_3 = -(p9_3 * (e9_0 * f9_3_0 - adot9_1_t1 + e9_2 * f9_3_2));
+    let f9_4_2 = f9_4_t4 + f9_4_t5;
+    let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
+    let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
+    let adot9_4 = -(p9_4 * (e9_0 * f9_4_0 + e9_1 * f9_4_1 + e9_2 * f9_4_2));
+    let f9_5_1 = 2.0 * f9_5_t1 - f9_4_t5;
+    let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
+    let adot9_5 = -(p9_5 * (e9_0 * f9_5_0 + e9_1 * f9_5_1 + e9_2 * f9_5_2));
+    store(&a[1228], f9_1_2);
+    store(&a[1229], f9_1_0);
+    store(&a[1231], f9_2_0);
+    store(&a[1232], f9_2_2);
+    store(&a[1233], f9_2_1);
+    store(&a[1235], f9_3_0);
+    store(&a[1236], f9_3_2);
+    store(&a[1242], f9_4_2);
+    store(&a[1245], f9_4_0);
+    store(&a[1246], f9_4_1);
+    store(&a[1248], f9_5_1);
+    store(&a[1250], f9_5_2);
+    store(&a[416], adot9_1);
+    store(&a[417], adot9_2);
+    store(&a[418], adot9_3);
+    store(&a[419], adot9_4);
+    store(&a[420], adot9_5);
+}
+/// Task 46 `f_9^6..8`: 52 operations (estimate).
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    let p9_6 = load(&a[169]);
+    let p9_7 = load(&a[170]);
+    let p9_8 = load(&a[171]);
+    let wd9_t1 = load(&a[1198]);
+    let wd9_0 = load(&a[1199]);
+    let wd9_t8 = load(&a[1200]);
+    let wd9_t9 = load(&a[1201]);
+    let wd9_2 = load(&a[1202]);
+    let wd9_3 = load(&a[1203]);
+    let e9_0 = load(&a[1207]);
+    let e9_1 = load(&a[1208]);
+    let e9_2 = load(&a[1209]);
+    let e9_3 = load(&a[1210]);
+    let e9_4 = load(&a[1211]);
+    let e9_5 = load(&a[1212]);
+    let f9_1_t11 = load(&a[1220]);
+    let f9_1_t15 = load(&a[1224]);
+    let f9_4_t1 = load(&a[1237]);
+    let f9_4_t2 = load(&a[1238]);
+    let f9_4_t4 = load(&a[1240]);
+    let f9_4_t6 = load(&a[1243]);
+    let f9_4_t7 = load(&a[1244]);
+    let f9_5_t1 = load(&a[1247]);
+    let f9_5_0 = load(&a[1249]);
+    let f9_6_t1 = load(&a[1251]);
+    let f9_6_t2 = load(&a[1253]);
+    let f9_8_1 = load(&a[1256]);
+    let f9_8_0 = load(&a[1259]);
+    let f9_7_2 = load(&a[1260]);
+    let f9_8_t1 = load(&a[1262]);
+    let f9_8_t2 = load(&a[1264]);
+    let f9_8_t3 = load(&a[1265]);
+    let f9_6_0 = f9_6_t1 + (-2.0 * f9_4_t1 - f9_5_t1);
+    let f9_6_1 = wd9_2 + f9_6_t2;
+    let f9_6_2 = 2.0 * f9_1_t11 - wd9_t1;
+    let adot9_6 = -(p9_6 * (e9_0 * f9_6_0 + e9_1 * f9_6_1 + e9_2 * f9_6_2));
+    let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
+    let f9_7_5 = wd9_t1 + f9_4_t6;
+    let adot9_7 = -(p9_7
+        * (e9_2 * f9_7_2 - (e9_0 * f9_8_1 + e9_1 * f9_8_0) + e9_3 * f9_7_3
+            + e9_4 * f9_5_0 + e9_5 * f9_7_5));
+    let f9_8_4 = f9_6_t1 + (-2.0 * f9_4_t2 - f9_5_t1);
+    let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
+    let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
+    let f9_8_5 = wd9_0 - f9_4_t7;
+    let adot9_8 = -(p9_8
+        * (e9_0 * f9_8_0 + e9_1 * f9_8_1 + e9_2 * f9_8_2 + e9_3 * f9_8_3 + e9_4 * f9_8_4
+            + e9_5 * f9_8_5));
+    store(&a[1252], f9_6_0);
+    store(&a[1254], f9_6_1);
+    store(&a[1255], f9_6_2);
+    store(&a[1257], f9_7_3);
+    store(&a[1261], f9_7_5);
+    store(&a[1263], f9_8_4);
+    store(&a[1266], f9_8_2);
+    store(&a[1267], f9_8_3);
+    store(&a[1268], f9_8_5);
+    store(&a[421], adot9_6);
+    store(&a[422], adot9_7);
+    store(&a[423], adot9_8);
+}
+/// Task 47 `f_9^9..10`: 41 operations (estimate).
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    let p9_9 = load(&a[172]);
+    let p9_10 = load(&a[173]);
+    let wd8_5 = load(&a[1107]);
+    let w9_2 = load(&a[1193]);
+    let w9_4 = load(&a[1196]);
+    let wd9_t1 = load(&a[1198]);
+    let wd9_0 = load(&a[1199]);
+    let wd9_3 = load(&a[1203]);
+    let wd9_t10 = load(&a[1204]);
+    let e9_0 = load(&a[1207]);
+    let e9_1 = load(&a[1208]);
+    let e9_2 = load(&a[1209]);
+    let e9_3 = load(&a[1210]);
+    let e9_4 = load(&a[1211]);
+    let e9_5 = load(&a[1212]);
+    let f9_1_t4 = load(&a[1213]);
+    let f9_1_t5 = load(&a[1214]);
+    let f9_1_t7 = load(&a[1216]);
+    let f9_1_t8 = load(&a[1217]);
+    let f9_1_t9 = load(&a[1218]);
+    let f9_1_t11 = load(&a[1220]);
+    let f9_1_t15 = load(&a[1224]);
+    let f9_1_t16 = load(&a[1225]);
+    let f9_1_t17 = load(&a[1226]);
+    let f9_3_t1 = load(&a[1234]);
+    let f9_4_t3 = load(&a[1239]);
+    let f9_4_t4 = load(&a[1240]);
+    let f9_4_t5 = load(&a[1241]);
+    let f9_7_t1 = load(&a[1258]);
+    let f9_8_0 = load(&a[1259]);
+    let f9_7_2 = load(&a[1260]);
+    let f9_8_t1 = load(&a[1262]);
+    let f9_8_t2 = load(&a[1264]);
+    let f9_8_t3 = load(&a[1265]);
+    let f9_9_5 = f9_4_t4 - f9_4_t5;
+    let f9_9_0 = f9_1_t4 * f9_1_t7 + (f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
+    let f9_9_1 = wd9_3 + (f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3) - w9_2 * f9_1_t5);
+    let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
+    let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
+    let adot9_9 = -(p9_9
+        * (e9_0 * f9_9_0 + e9_1 * f9_9_1 + e9_3 * f9_9_3 + e9_4 * f9_9_4
+            + e9_5 * f9_9_5));
+    let f9_10_2 = w9_4 * f9_1_t4 + f9_1_t4 * f9_1_t8;
+    let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
+    let adot9_10 = -(p9_10
+        * (e9_2 * f9_10_2 + e9_3 * f9_10_3 + e9_4 * f9_7_2 + e9_5 * f9_8_0));
+    store(&a[1269], f9_9_5);
+    store(&a[1270], f9_9_0);
+    store(&a[1271], f9_9_1);
+    store(&a[1272], f9_9_3);
+    store(&a[1273], f9_9_4);
+    store(&a[1274], f9_10_2);
+    store(&a[1275], f9_10_3);
+    store(&a[424], adot9_9);
+    store(&a[425], adot9_10);
+}
+/// Task 48 `up_10.2`: 49 operations (estimate).
+pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr10 = load(&a[483]);
+    let qddr10 = load(&a[484]);
+    let v9_t1 = load(&a[1176]);
+    let v9_0 = load(&a[1179]);
+    let v9_3 = load(&a[1186]);
+    let v9_4 = load(&a[1187]);
+    let w9_3 = load(&a[1194]);
+    let w9_4 = load(&a[1196]);
+    let wd9_t1 = load(&a[1198]);
+    let wd9_0 = load(&a[1199]);
+    let wd9_2 = load(&a[1202]);
+    let wd9_3 = load(&a[1203]);
+    let wd9_4 = load(&a[1205]);
+    let X10_01 = load(&a[1276]);
+    let X10_00 = load(&a[1277]);
+    let v10_1 = load(&a[1278]);
+    let v10_0 = load(&a[1281]);
+    let v10_2 = load(&a[1282]);
+    let v10_3 = load(&a[1283]);
+    let v10_5 = load(&a[1286]);
+    let w10_1 = load(&a[1287]);
+    let w10_t1 = load(&a[1288]);
+    let w10_t2 = load(&a[1289]);
+    let w10_0 = load(&a[1290]);
+    let w10_t3 = load(&a[1291]);
+    let w10_t4 = load(&a[1292]);
     let w10_2 = w10_t3 + w10_t4;
     let w10_3 = -0.4318 * w10_t3 - 0.4318 * w10_t4 + w9_3 * X10_00 + w9_4 * X10_01;
     let w10_t5 = 0.4318 * w10_t1 - 0.4318 * w10_t2 + w9_3 * X10_01;
@@ -2927,72 +3350,56 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let e10_2 = v10_2 - w10_2;
     let e10_3 = v10_3 - w10_3;
     let e10_5 = v10_5 - w10_5;
-    store(&a[478], qdr10);
-    store(&a[1262], X10_01);
-    store(&a[1263], X10_00);
-    store(&a[1264], v10_1);
-    store(&a[1265], v10_t1);
-    store(&a[1266], v10_t2);
-    store(&a[1267], v10_0);
-    store(&a[1268], v10_2);
-    store(&a[1269], v10_3);
-    store(&a[1270], v10_t5);
-    store(&a[1271], v10_t6);
-    store(&a[1272], v10_5);
-    store(&a[1273], w10_1);
-    store(&a[1274], w10_t1);
-    store(&a[1275], w10_t2);
-    store(&a[1276], w10_0);
-    store(&a[1277], w10_2);
-    store(&a[1278], w10_3);
-    store(&a[1279], w10_t5);
-    store(&a[1280], w10_t6);
-    store(&a[1281], w10_5);
-    store(&a[1282], wd10_1);
-    store(&a[1283], wd10_t5);
-    store(&a[1284], wd10_t6);
-    store(&a[1285], wd10_0);
-    store(&a[1286], wd10_2);
-    store(&a[1287], wd10_3);
-    store(&a[1288], wd10_t9);
-    store(&a[1289], wd10_t10);
-    store(&a[1290], wd10_5);
-    store(&a[1291], e10_0);
-    store(&a[1292], e10_1);
-    store(&a[1293], e10_2);
-    store(&a[1294], e10_3);
-    store(&a[1295], e10_5);
+    store(&a[1293], w10_2);
+    store(&a[1294], w10_3);
+    store(&a[1295], w10_t5);
+    store(&a[1296], w10_t6);
+    store(&a[1297], w10_5);
+    store(&a[1298], wd10_1);
+    store(&a[1299], wd10_t5);
+    store(&a[1300], wd10_t6);
+    store(&a[1301], wd10_0);
+    store(&a[1302], wd10_2);
+    store(&a[1303], wd10_3);
+    store(&a[1304], wd10_t9);
+    store(&a[1305], wd10_t10);
+    store(&a[1306], wd10_5);
+    store(&a[1307], e10_0);
+    store(&a[1308], e10_1);
+    store(&a[1309], e10_2);
+    store(&a[1310], e10_3);
+    store(&a[1311], e10_5);
 }
-/// Task 40 `up_11`: 79 operations (estimate).
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 49 `up_11`: 79 operations (estimate).
+pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     let q11 = load(&a[10]);
     let qd11 = load(&a[22]);
     let q_d11 = load(&a[34]);
     let qd_d11 = load(&a[46]);
     let qdd_d11 = load(&a[58]);
     let lambda11 = load(&a[70]);
-    let v9_5 = load(&a[1172]);
-    let w9_5 = load(&a[1183]);
-    let wd9_5 = load(&a[1192]);
-    let v10_1 = load(&a[1264]);
-    let v10_t1 = load(&a[1265]);
-    let v10_t2 = load(&a[1266]);
-    let v10_0 = load(&a[1267]);
-    let v10_2 = load(&a[1268]);
-    let v10_3 = load(&a[1269]);
-    let v10_t5 = load(&a[1270]);
-    let v10_t6 = load(&a[1271]);
-    let w10_1 = load(&a[1273]);
-    let w10_0 = load(&a[1276]);
-    let w10_2 = load(&a[1277]);
-    let w10_3 = load(&a[1278]);
-    let w10_t5 = load(&a[1279]);
-    let w10_t6 = load(&a[1280]);
-    let wd10_1 = load(&a[1282]);
-    let wd10_0 = load(&a[1285]);
-    let wd10_3 = load(&a[1287]);
-    let wd10_t9 = load(&a[1288]);
-    let wd10_t10 = load(&a[1289]);
+    let v9_5 = load(&a[1188]);
+    let w9_5 = load(&a[1197]);
+    let wd9_5 = load(&a[1206]);
+    let v10_1 = load(&a[1278]);
+    let v10_t1 = load(&a[1279]);
+    let v10_t2 = load(&a[1280]);
+    let v10_0 = load(&a[1281]);
+    let v10_2 = load(&a[1282]);
+    let v10_3 = load(&a[1283]);
+    let v10_t5 = load(&a[1284]);
+    let v10_t6 = load(&a[1285]);
+    let w10_1 = load(&a[1287]);
+    let w10_0 = load(&a[1290]);
+    let w10_2 = load(&a[1293]);
+    let w10_3 = load(&a[1294]);
+    let w10_t5 = load(&a[1295]);
+    let w10_t6 = load(&a[1296]);
+    let wd10_1 = load(&a[1298]);
+    let wd10_0 = load(&a[1301]);
+    let wd10_3 = load(&a[1303]);
+    let wd10_t9 = load(&a[1304]);
+    let wd10_t10 = load(&a[1305]);
     let qdr11 = qd_d11 - lambda11 * (q11 - q_d11);
     let qddr11 = qdd_d11 - lambda11 * (qd11 - qd_d11);
     let w11_4 = w10_t6 - w10_t5;
@@ -3034,67 +3441,67 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     let e11_3 = v11_3 - w11_3;
     let e11_4 = v11_4 - w11_4;
     let e11_5 = v11_5 - w11_5;
-    store(&a[479], qdr11);
-    store(&a[480], qddr11);
-    store(&a[1298], w11_4);
-    store(&a[1341], wd11_4);
-    store(&a[1362], X11_01);
-    store(&a[1363], X11_00);
-    store(&a[1364], v11_t1);
-    store(&a[1365], v11_0);
-    store(&a[1366], v11_1);
-    store(&a[1367], v11_2);
-    store(&a[1368], v11_3);
-    store(&a[1369], v11_4);
-    store(&a[1370], v11_5);
-    store(&a[1371], w11_t1);
-    store(&a[1372], w11_0);
-    store(&a[1373], w11_t2);
-    store(&a[1374], w11_t3);
-    store(&a[1375], w11_2);
-    store(&a[1376], w11_3);
-    store(&a[1377], w11_t4);
-    store(&a[1378], w11_t5);
-    store(&a[1379], w11_5);
-    store(&a[1381], wd11_0);
-    store(&a[1382], wd11_t6);
-    store(&a[1383], wd11_t7);
-    store(&a[1384], wd11_2);
-    store(&a[1385], wd11_3);
-    store(&a[1386], wd11_t8);
-    store(&a[1387], wd11_t9);
-    store(&a[1388], wd11_5);
-    store(&a[1389], e11_0);
-    store(&a[1390], e11_1);
-    store(&a[1391], e11_2);
-    store(&a[1392], e11_3);
-    store(&a[1393], e11_4);
-    store(&a[1394], e11_5);
+    store(&a[486], qdr11);
+    store(&a[487], qddr11);
+    store(&a[1314], w11_4);
+    store(&a[1357], wd11_4);
+    store(&a[1378], X11_01);
+    store(&a[1379], X11_00);
+    store(&a[1380], v11_t1);
+    store(&a[1381], v11_0);
+    store(&a[1382], v11_1);
+    store(&a[1383], v11_2);
+    store(&a[1384], v11_3);
+    store(&a[1385], v11_4);
+    store(&a[1386], v11_5);
+    store(&a[1387], w11_t1);
+    store(&a[1388], w11_0);
+    store(&a[1389], w11_t2);
+    store(&a[1390], w11_t3);
+    store(&a[1391], w11_2);
+    store(&a[1392], w11_3);
+    store(&a[1393], w11_t4);
+    store(&a[1394], w11_t5);
+    store(&a[1395], w11_5);
+    store(&a[1397], wd11_0);
+    store(&a[1398], wd11_t6);
+    store(&a[1399], wd11_t7);
+    store(&a[1400], wd11_2);
+    store(&a[1401], wd11_3);
+    store(&a[1402], wd11_t8);
+    store(&a[1403], wd11_t9);
+    store(&a[1404], wd11_5);
+    store(&a[1405], e11_0);
+    store(&a[1406], e11_1);
+    store(&a[1407], e11_2);
+    store(&a[1408], e11_3);
+    store(&a[1409], e11_4);
+    store(&a[1410], e11_5);
 }
-/// Task 41 `up_12`: 73 operations (estimate).
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 50 `up_12`: 73 operations (estimate).
+pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     let q12 = load(&a[11]);
     let qd12 = load(&a[23]);
     let q_d12 = load(&a[35]);
     let qd_d12 = load(&a[47]);
     let qdd_d12 = load(&a[59]);
     let lambda12 = load(&a[71]);
-    let qddr11 = load(&a[480]);
-    let wd10_2 = load(&a[1286]);
-    let w11_4 = load(&a[1298]);
-    let wd11_4 = load(&a[1341]);
-    let v11_t1 = load(&a[1364]);
-    let v11_0 = load(&a[1365]);
-    let v11_2 = load(&a[1367]);
-    let v11_3 = load(&a[1368]);
-    let v11_4 = load(&a[1369]);
-    let w11_t1 = load(&a[1371]);
-    let w11_0 = load(&a[1372]);
-    let w11_2 = load(&a[1375]);
-    let w11_3 = load(&a[1376]);
-    let wd11_0 = load(&a[1381]);
-    let wd11_2 = load(&a[1384]);
-    let wd11_3 = load(&a[1385]);
+    let qddr11 = load(&a[487]);
+    let wd10_2 = load(&a[1302]);
+    let w11_4 = load(&a[1314]);
+    let wd11_4 = load(&a[1357]);
+    let v11_t1 = load(&a[1380]);
+    let v11_0 = load(&a[1381]);
+    let v11_2 = load(&a[1383]);
+    let v11_3 = load(&a[1384]);
+    let v11_4 = load(&a[1385]);
+    let w11_t1 = load(&a[1387]);
+    let w11_0 = load(&a[1388]);
+    let w11_2 = load(&a[1391]);
+    let w11_3 = load(&a[1392]);
+    let wd11_0 = load(&a[1397]);
+    let wd11_2 = load(&a[1400]);
+    let wd11_3 = load(&a[1401]);
     let qdr12 = qd_d12 - lambda12 * (q12 - q_d12);
     let qddr12 = qdd_d12 - lambda12 * (qd12 - qd_d12);
     let wd11_t1 = qddr11 + wd10_2;
@@ -3133,333 +3540,59 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     let e12_2 = v12_2 - w12_2;
     let e12_3 = v12_3 - w12_3;
     let e12_4 = v12_4 - w12_4;
-    store(&a[481], qdr12);
-    store(&a[1380], wd11_t1);
-    store(&a[1468], X12_01);
-    store(&a[1469], X12_00);
-    store(&a[1470], v12_2);
-    store(&a[1471], v12_0);
-    store(&a[1472], v12_1);
-    store(&a[1473], v12_3);
-    store(&a[1474], v12_4);
-    store(&a[1475], w12_2);
-    store(&a[1476], w12_t1);
-    store(&a[1477], w12_t2);
-    store(&a[1478], w12_0);
-    store(&a[1479], w12_t3);
-    store(&a[1480], w12_t4);
-    store(&a[1481], w12_t5);
-    store(&a[1482], w12_4);
-    store(&a[1483], wd12_2);
-    store(&a[1484], wd12_t1);
-    store(&a[1485], wd12_t2);
-    store(&a[1486], wd12_t5);
-    store(&a[1487], wd12_t6);
-    store(&a[1488], wd12_0);
-    store(&a[1490], wd12_3);
-    store(&a[1491], wd12_t8);
-    store(&a[1492], wd12_t9);
-    store(&a[1493], wd12_4);
-    store(&a[1494], e12_0);
-    store(&a[1495], e12_1);
-    store(&a[1496], e12_2);
-    store(&a[1497], e12_3);
-    store(&a[1498], e12_4);
+    store(&a[489], qdr12);
+    store(&a[1396], wd11_t1);
+    store(&a[1484], X12_01);
+    store(&a[1485], X12_00);
+    store(&a[1486], v12_2);
+    store(&a[1487], v12_0);
+    store(&a[1488], v12_1);
+    store(&a[1489], v12_3);
+    store(&a[1490], v12_4);
+    store(&a[1491], w12_2);
+    store(&a[1492], w12_t1);
+    store(&a[1493], w12_t2);
+    store(&a[1494], w12_0);
+    store(&a[1495], w12_t3);
+    store(&a[1496], w12_t4);
+    store(&a[1497], w12_t5);
+    store(&a[1498], w12_4);
+    store(&a[1499], wd12_2);
+    store(&a[1500], wd12_t1);
+    store(&a[1501], wd12_t2);
+    store(&a[1502], wd12_t5);
+    store(&a[1503], wd12_t6);
+    store(&a[1504], wd12_0);
+    store(&a[1506], wd12_3);
+    store(&a[1507], wd12_t8);
+    store(&a[1508], wd12_t9);
+    store(&a[1509], wd12_4);
+    store(&a[1510], e12_0);
+    store(&a[1511], e12_1);
+    store(&a[1512], e12_2);
+    store(&a[1513], e12_3);
+    store(&a[1514], e12_4);
 }
-/// Task 42 `fshared_9`: 54 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
-    let w8_5 = load(&a[1089]);
-    let v9_0 = load(&a[1167]);
-    let v9_1 = load(&a[1168]);
-    let v9_2 = load(&a[1169]);
-    let v9_3 = load(&a[1170]);
-    let v9_4 = load(&a[1171]);
-    let v9_5 = load(&a[1172]);
-    let w9_t1 = load(&a[1173]);
-    let w9_0 = load(&a[1176]);
-    let w9_t4 = load(&a[1177]);
-    let w9_t5 = load(&a[1178]);
-    let w9_2 = load(&a[1179]);
-    let w9_t6 = load(&a[1181]);
-    let w9_4 = load(&a[1182]);
-    let wd9_2 = load(&a[1188]);
-    let wd9_4 = load(&a[1191]);
-    let wd9_5 = load(&a[1192]);
-    let e9_1 = load(&a[1194]);
-    let f9_1_t1 = 0.5 * v9_0;
-    let f9_1_t2 = 0.5 * v9_1;
-    let f9_1_t3 = 0.5 * v9_2;
-    let f9_1_t4 = 0.5 * v9_3;
-    let f9_1_t5 = 0.5 * v9_4;
-    let f9_1_t6 = 0.5 * v9_5;
-    let f9_1_t7 = w9_t4 - w9_t5;
-    let f9_1_t8 = w8_5 - w9_t6;
-    let f9_1_t9 = f9_1_t2 * f9_1_t7;
-    let f9_1_t10 = w9_t1 * f9_1_t3;
-    let f9_1_t11 = w9_2 * f9_1_t1;
-    let f9_1_t12 = w9_0 * f9_1_t3;
-    let f9_1_t13 = w9_t1 * f9_1_t1;
-    let f9_1_t14 = w9_0 * f9_1_t2;
-    let f9_1_t15 = w9_4 * f9_1_t3;
-    let f9_1_t16 = f9_1_t5 * f9_1_t7;
-    let f9_1_t17 = w9_2 * f9_1_t4;
-    let f9_1_1 = f9_1_t11 + f9_1_t12;
-    let adot9_1_t1 = e9_1 * f9_1_1;
-    let f9_3_t1 = w9_2 * f9_1_t2;
-    let f9_4_t1 = w9_t1 * f9_1_t2;
-    let f9_4_t2 = w9_0 * f9_1_t1;
-    let f9_4_t3 = f9_1_t1 * f9_1_t7;
-    let f9_4_t4 = 2.0 * f9_4_t1;
-    let f9_4_t5 = 2.0 * f9_4_t2;
-    let f9_4_t6 = 2.0 * f9_1_t12;
-    let f9_4_t7 = 2.0 * f9_1_t10;
-    let f9_5_t1 = w9_2 * f9_1_t3;
-    let f9_5_0 = wd9_2 + 2.0 * f9_1_t14;
-    let f9_6_t1 = f9_1_t3 * f9_1_t7;
-    let f9_6_t2 = 2.0 * f9_1_t13;
-    let f9_8_1 = w9_2 * f9_1_t6 + f9_1_t6 * f9_1_t7;
-    let f9_7_t1 = 2.0 * (w9_0 * f9_1_t6);
-    let f9_8_0 = wd9_5
-        + (w9_4 * f9_1_t1
-            + (f9_1_t1 * f9_1_t8 + 2.0 * (w9_t1 * f9_1_t4) + 2.0 * (w9_0 * f9_1_t5)));
-    let f9_7_2 = wd9_4 + (2.0 * f9_1_t17 - f9_7_t1);
-    let f9_8_t1 = f9_1_t3 * f9_1_t8;
-    let f9_8_t2 = 2.0 * f9_1_t16;
-    let f9_8_t3 = 2.0 * (w9_t1 * f9_1_t6);
-    store(&a[1199], f9_1_t4);
-    store(&a[1200], f9_1_t5);
-    store(&a[1201], f9_1_t6);
-    store(&a[1202], f9_1_t7);
-    store(&a[1203], f9_1_t8);
-    store(&a[1204], f9_1_t9);
-    store(&a[1205], f9_1_t10);
-    store(&a[1206], f9_1_t11);
-    store(&a[1207], f9_1_t12);
-    store(&a[1208], f9_1_t13);
-    store(&a[1209], f9_1_t14);
-    store(&a[1210], f9_1_t15);
-    store(&a[1211], f9_1_t16);
-    store(&a[1212], f9_1_t17);
-    store(&a[1213], f9_1_1);
-    store(&a[1216], adot9_1_t1);
-    store(&a[1220], f9_3_t1);
-    store(&a[1223], f9_4_t1);
-    store(&a[1224], f9_4_t2);
-    store(&a[1225], f9_4_t3);
-    store(&a[1226], f9_4_t4);
-    store(&a[1227], f9_4_t5);
-    store(&a[1229], f9_4_t6);
-    store(&a[1230], f9_4_t7);
-    store(&a[1233], f9_5_t1);
-    store(&a[1235], f9_5_0);
-    store(&a[1237], f9_6_t1);
-    store(&a[1239], f9_6_t2);
-    store(&a[1242], f9_8_1);
-    store(&a[1244], f9_7_t1);
-    store(&a[1245], f9_8_0);
-    store(&a[1246], f9_7_2);
-    store(&a[1248], f9_8_t1);
-    store(&a[1250], f9_8_t2);
-    store(&a[1251], f9_8_t3);
-}
-/// Task 43 `f_9^1..6`: 67 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
-    let p9_1 = load(&a[164]);
-    let p9_2 = load(&a[165]);
-    let p9_3 = load(&a[166]);
-    let p9_4 = load(&a[167]);
-    let p9_5 = load(&a[168]);
-    let p9_6 = load(&a[169]);
-    let wd9_t1 = load(&a[1184]);
-    let wd9_0 = load(&a[1185]);
-    let wd9_2 = load(&a[1188]);
-    let e9_0 = load(&a[1193]);
-    let e9_1 = load(&a[1194]);
-    let e9_2 = load(&a[1195]);
-    let f9_1_t9 = load(&a[1204]);
-    let f9_1_t10 = load(&a[1205]);
-    let f9_1_t11 = load(&a[1206]);
-    let f9_1_t12 = load(&a[1207]);
-    let f9_1_t13 = load(&a[1208]);
-    let f9_1_t14 = load(&a[1209]);
-    let adot9_1_t1 = load(&a[1216]);
-    let f9_3_t1 = load(&a[1220]);
-    let f9_4_t1 = load(&a[1223]);
-    let f9_4_t3 = load(&a[1225]);
-    let f9_4_t4 = load(&a[1226]);
-    let f9_4_t5 = load(&a[1227]);
-    let f9_4_t6 = load(&a[1229]);
-    let f9_4_t7 = load(&a[1230]);
-    let f9_5_t1 = load(&a[1233]);
-    let f9_5_0 = load(&a[1235]);
-    let f9_6_t1 = load(&a[1237]);
-    let f9_6_t2 = load(&a[1239]);
-    let f9_1_2 = f9_1_t13 - f9_1_t14;
-    let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
-    let adot9_1 = -(p9_1 * (e9_0 * f9_1_0 + adot9_1_t1 + e9_2 * f9_1_2));
-    let f9_2_0 = f9_1_t9 + f9_1_t10;
-    let f9_2_2 = f9_1_t14 - f9_1_t13;
-    let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
-    let adot9_2 = -(p9_2 * (e9_0 * f9_2_0 + e9_1 * f9_2_1 + e9_2 * f9_2_2));
-    let f9_3_0 = f9_3_t1 - f9_1_t10;
-    let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
-    let adot9_3 = -(p9_3 * (e9_0 * f9_3_0 - adot9_1_t1 + e9_2 * f9_3_2));
-    let f9_4_2 = f9_4_t4 + f9_4_t5;
-    let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
-    let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
-    let adot9_4 = -(p9_4 * (e9_0 * f9_4_0 + e9_1 * f9_4_1 + e9_2 * f9_4_2));
-    let f9_5_1 = 2.0 * f9_5_t1 - f9_4_t5;
-    let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
-    let adot9_5 = -(p9_5 * (e9_0 * f9_5_0 + e9_1 * f9_5_1 + e9_2 * f9_5_2));
-    let f9_6_0 = f9_6_t1 + (-2.0 * f9_4_t1 - f9_5_t1);
-    let f9_6_1 = wd9_2 + f9_6_t2;
-    let f9_6_2 = 2.0 * f9_1_t11 - wd9_t1;
-    let adot9_6 = -(p9_6 * (e9_0 * f9_6_0 + e9_1 * f9_6_1 + e9_2 * f9_6_2));
-    store(&a[1214], f9_1_2);
-    store(&a[1215], f9_1_0);
-    store(&a[1217], f9_2_0);
-    store(&a[1218], f9_2_2);
-    store(&a[1219], f9_2_1);
-    store(&a[1221], f9_3_0);
-    store(&a[1222], f9_3_2);
-    store(&a[1228], f9_4_2);
-    store(&a[1231], f9_4_0);
-    store(&a[1232], f9_4_1);
-    store(&a[1234], f9_5_1);
-    store(&a[1236], f9_5_2);
-    store(&a[1238], f9_6_0);
-    store(&a[1240], f9_6_1);
-    store(&a[1241], f9_6_2);
-    store(&a[416], adot9_1);
-    store(&a[417], adot9_2);
-    store(&a[418], adot9_3);
-    store(&a[419], adot9_4);
-    store(&a[420], adot9_5);
-    store(&a[421], adot9_6);
-}
-/// Task 44 `f_9^7..9`: 66 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
-    let p9_7 = load(&a[170]);
-    let p9_8 = load(&a[171]);
-    let p9_9 = load(&a[172]);
-    let wd8_5 = load(&a[1097]);
-    let w9_2 = load(&a[1179]);
-    let wd9_t1 = load(&a[1184]);
-    let wd9_0 = load(&a[1185]);
-    let wd9_t8 = load(&a[1186]);
-    let wd9_t9 = load(&a[1187]);
-    let wd9_3 = load(&a[1189]);
-    let wd9_t10 = load(&a[1190]);
-    let e9_0 = load(&a[1193]);
-    let e9_1 = load(&a[1194]);
-    let e9_2 = load(&a[1195]);
-    let e9_3 = load(&a[1196]);
-    let e9_4 = load(&a[1197]);
-    let e9_5 = load(&a[1198]);
-    let f9_1_t4 = load(&a[1199]);
-    let f9_1_t5 = load(&a[1200]);
-    let f9_1_t7 = load(&a[1202]);
-    let f9_1_t9 = load(&a[1204]);
-    let f9_1_t11 = load(&a[1206]);
-    let f9_1_t15 = load(&a[1210]);
-    let f9_1_t16 = load(&a[1211]);
-    let f9_1_t17 = load(&a[1212]);
-    let f9_3_t1 = load(&a[1220]);
-    let f9_4_t2 = load(&a[1224]);
-    let f9_4_t3 = load(&a[1225]);
-    let f9_4_t4 = load(&a[1226]);
-    let f9_4_t5 = load(&a[1227]);
-    let f9_4_t6 = load(&a[1229]);
-    let f9_4_t7 = load(&a[1230]);
-    let f9_5_t1 = load(&a[1233]);
-    let f9_5_0 = load(&a[1235]);
-    let f9_6_t1 = load(&a[1237]);
-    let f9_6_t2 = load(&a[1239]);
-    let f9_8_1 = load(&a[1242]);
-    let f9_7_t1 = load(&a[1244]);
-    let f9_8_0 = load(&a[1245]);
-    let f9_7_2 = load(&a[1246]);
-    let f9_8_t1 = load(&a[1248]);
-    let f9_8_t2 = load(&a[1250]);
-    let f9_8_t3 = load(&a[1251]);
-    let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
-    let f9_7_5 = wd9_t1 + f9_4_t6;
-    let adot9_7 = -(p9_7
-        * (e9_2 * f9_7_2 - (e9_0 * f9_8_1 + e9_1 * f9_8_0) + e9_3 * f9_7_3
-            + e9_4 * f9_5_0 + e9_5 * f9_7_5));
-    let f9_8_4 = f9_6_t1 + (-2.0 * f9_4_t2 - f9_5_t1);
-    let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
-    let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
-    let f9_8_5 = wd9_0 - f9_4_t7;
-    let adot9_8 = -(p9_8
-        * (e9_0 * f9_8_0 + e9_1 * f9_8_1 + e9_2 * f9_8_2 + e9_3 * f9_8_3 + e9_4 * f9_8_4
-            + e9_5 * f9_8_5));
-    let f9_9_5 = f9_4_t4 - f9_4_t5;
-    let f9_9_0 = f9_1_t4 * f9_1_t7 + (f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
-    let f9_9_1 = wd9_3 + (f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3) - w9_2 * f9_1_t5);
-    let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
-    let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
-    let adot9_9 = -(p9_9
-        * (e9_0 * f9_9_0 + e9_1 * f9_9_1 + e9_3 * f9_9_3 + e9_4 * f9_9_4
-            + e9_5 * f9_9_5));
-    store(&a[1243], f9_7_3);
-    store(&a[1247], f9_7_5);
-    store(&a[1249], f9_8_4);
-    store(&a[1252], f9_8_2);
-    store(&a[1253], f9_8_3);
-    store(&a[1254], f9_8_5);
-    store(&a[1255], f9_9_5);
-    store(&a[1256], f9_9_0);
-    store(&a[1257], f9_9_1);
-    store(&a[1258], f9_9_3);
-    store(&a[1259], f9_9_4);
-    store(&a[422], adot9_7);
-    store(&a[423], adot9_8);
-    store(&a[424], adot9_9);
-}
-/// Task 45 `f_9^10`: 14 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
-    let p9_10 = load(&a[173]);
-    let w9_4 = load(&a[1182]);
-    let wd9_3 = load(&a[1189]);
-    let e9_2 = load(&a[1195]);
-    let e9_3 = load(&a[1196]);
-    let e9_4 = load(&a[1197]);
-    let e9_5 = load(&a[1198]);
-    let f9_1_t4 = load(&a[1199]);
-    let f9_1_t8 = load(&a[1203]);
-    let f9_8_0 = load(&a[1245]);
-    let f9_7_2 = load(&a[1246]);
-    let f9_8_t2 = load(&a[1250]);
-    let f9_8_t3 = load(&a[1251]);
-    let f9_10_2 = w9_4 * f9_1_t4 + f9_1_t4 * f9_1_t8;
-    let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
-    let adot9_10 = -(p9_10
-        * (e9_2 * f9_10_2 + e9_3 * f9_10_3 + e9_4 * f9_7_2 + e9_5 * f9_8_0));
-    store(&a[1260], f9_10_2);
-    store(&a[1261], f9_10_3);
-    store(&a[425], adot9_10);
-}
-/// Task 46 `fshared_10`: 56 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
-    let f9_1_t6 = load(&a[1201]);
-    let v10_1 = load(&a[1264]);
-    let v10_0 = load(&a[1267]);
-    let v10_2 = load(&a[1268]);
-    let v10_3 = load(&a[1269]);
-    let v10_5 = load(&a[1272]);
-    let w10_1 = load(&a[1273]);
-    let w10_t1 = load(&a[1274]);
-    let w10_t2 = load(&a[1275]);
-    let w10_0 = load(&a[1276]);
-    let w10_2 = load(&a[1277]);
-    let w10_5 = load(&a[1281]);
-    let wd10_0 = load(&a[1285]);
-    let wd10_3 = load(&a[1287]);
-    let wd10_5 = load(&a[1290]);
-    let e10_0 = load(&a[1291]);
-    let e10_2 = load(&a[1293]);
-    let w11_4 = load(&a[1298]);
+/// Task 51 `fshared_10`: 56 operations (estimate).
+pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+    let f9_1_t6 = load(&a[1215]);
+    let v10_1 = load(&a[1278]);
+    let v10_0 = load(&a[1281]);
+    let v10_2 = load(&a[1282]);
+    let v10_3 = load(&a[1283]);
+    let v10_5 = load(&a[1286]);
+    let w10_1 = load(&a[1287]);
+    let w10_t1 = load(&a[1288]);
+    let w10_t2 = load(&a[1289]);
+    let w10_0 = load(&a[1290]);
+    let w10_2 = load(&a[1293]);
+    let w10_5 = load(&a[1297]);
+    let wd10_0 = load(&a[1301]);
+    let wd10_3 = load(&a[1303]);
+    let wd10_5 = load(&a[1306]);
+    let e10_0 = load(&a[1307]);
+    let e10_2 = load(&a[1309]);
+    let w11_4 = load(&a[1314]);
     let f10_1_t1 = 0.5 * v10_0;
     let f10_1_t2 = 0.5 * v10_1;
     let f10_1_t3 = 0.5 * v10_2;
@@ -3502,76 +3635,76 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     let f10_8_0 = wd10_5 + (2.0 * f10_1_t15 - f10_7_t2);
     let f10_9_t1 = 2.0 * f10_1_t14;
     let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
-    store(&a[1296], f10_1_t5);
-    store(&a[1297], f10_1_t6);
-    store(&a[1299], f10_1_t7);
-    store(&a[1300], f10_1_t8);
-    store(&a[1301], f10_1_t9);
-    store(&a[1302], f10_1_t10);
-    store(&a[1303], f10_1_t11);
-    store(&a[1304], f10_1_t12);
-    store(&a[1305], f10_1_t13);
-    store(&a[1306], f10_1_t14);
-    store(&a[1307], f10_1_t15);
-    store(&a[1308], f10_1_t16);
-    store(&a[1310], f10_2_2);
-    store(&a[1312], adot10_1_t1);
-    store(&a[1313], f10_3_0);
-    store(&a[1315], adot10_2_t1);
-    store(&a[1318], f10_4_t2);
-    store(&a[1319], f10_4_t3);
-    store(&a[1320], f10_4_t4);
-    store(&a[1323], f10_4_1);
-    store(&a[1324], f10_5_t1);
-    store(&a[1325], f10_5_t2);
-    store(&a[1327], f10_5_t3);
-    store(&a[1330], f10_6_t1);
-    store(&a[1332], f10_6_t2);
-    store(&a[1333], f10_6_t3);
-    store(&a[1336], f10_7_t1);
-    store(&a[1338], f10_7_t2);
-    store(&a[1339], f10_7_t3);
-    store(&a[1340], f10_7_t4);
-    store(&a[1346], f10_8_t1);
-    store(&a[1347], f10_9_2);
-    store(&a[1349], f10_8_t2);
-    store(&a[1350], f10_8_t3);
-    store(&a[1351], f10_8_0);
-    store(&a[1355], f10_9_t1);
-    store(&a[1357], f10_9_1);
+    store(&a[1312], f10_1_t5);
+    store(&a[1313], f10_1_t6);
+    store(&a[1315], f10_1_t7);
+    store(&a[1316], f10_1_t8);
+    store(&a[1317], f10_1_t9);
+    store(&a[1318], f10_1_t10);
+    store(&a[1319], f10_1_t11);
+    store(&a[1320], f10_1_t12);
+    store(&a[1321], f10_1_t13);
+    store(&a[1322], f10_1_t14);
+    store(&a[1323], f10_1_t15);
+    store(&a[1324], f10_1_t16);
+    store(&a[1326], f10_2_2);
+    store(&a[1328], adot10_1_t1);
+    store(&a[1329], f10_3_0);
+    store(&a[1331], adot10_2_t1);
+    store(&a[1334], f10_4_t2);
+    store(&a[1335], f10_4_t3);
+    store(&a[1336], f10_4_t4);
+    store(&a[1339], f10_4_1);
+    store(&a[1340], f10_5_t1);
+    store(&a[1341], f10_5_t2);
+    store(&a[1343], f10_5_t3);
+    store(&a[1346], f10_6_t1);
+    store(&a[1348], f10_6_t2);
+    store(&a[1349], f10_6_t3);
+    store(&a[1352], f10_7_t1);
+    store(&a[1354], f10_7_t2);
+    store(&a[1355], f10_7_t3);
+    store(&a[1356], f10_7_t4);
+    store(&a[1362], f10_8_t1);
+    store(&a[1363], f10_9_2);
+    store(&a[1365], f10_8_t2);
+    store(&a[1366], f10_8_t3);
+    store(&a[1367], f10_8_0);
+    store(&a[1371], f10_9_t1);
+    store(&a[1373], f10_9_1);
 }
-/// Task 47 `f_10^1..6`: 62 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 52 `f_10^1..6`: 62 operations (estimate).
+pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     let p10_1 = load(&a[174]);
     let p10_2 = load(&a[175]);
     let p10_3 = load(&a[176]);
     let p10_4 = load(&a[177]);
     let p10_5 = load(&a[178]);
     let p10_6 = load(&a[179]);
-    let wd10_1 = load(&a[1282]);
-    let wd10_0 = load(&a[1285]);
-    let wd10_2 = load(&a[1286]);
-    let e10_0 = load(&a[1291]);
-    let e10_1 = load(&a[1292]);
-    let e10_2 = load(&a[1293]);
-    let f10_1_t7 = load(&a[1299]);
-    let f10_1_t8 = load(&a[1300]);
-    let f10_1_t9 = load(&a[1301]);
-    let f10_1_t10 = load(&a[1302]);
-    let f10_1_t11 = load(&a[1303]);
-    let f10_1_t12 = load(&a[1304]);
-    let f10_1_t16 = load(&a[1308]);
-    let adot10_1_t1 = load(&a[1312]);
-    let adot10_2_t1 = load(&a[1315]);
-    let f10_4_t2 = load(&a[1318]);
-    let f10_4_t3 = load(&a[1319]);
-    let f10_4_1 = load(&a[1323]);
-    let f10_5_t1 = load(&a[1324]);
-    let f10_5_t2 = load(&a[1325]);
-    let f10_5_t3 = load(&a[1327]);
-    let f10_6_t1 = load(&a[1330]);
-    let f10_6_t2 = load(&a[1332]);
-    let f10_6_t3 = load(&a[1333]);
+    let wd10_1 = load(&a[1298]);
+    let wd10_0 = load(&a[1301]);
+    let wd10_2 = load(&a[1302]);
+    let e10_0 = load(&a[1307]);
+    let e10_1 = load(&a[1308]);
+    let e10_2 = load(&a[1309]);
+    let f10_1_t7 = load(&a[1315]);
+    let f10_1_t8 = load(&a[1316]);
+    let f10_1_t9 = load(&a[1317]);
+    let f10_1_t10 = load(&a[1318]);
+    let f10_1_t11 = load(&a[1319]);
+    let f10_1_t12 = load(&a[1320]);
+    let f10_1_t16 = load(&a[1324]);
+    let adot10_1_t1 = load(&a[1328]);
+    let adot10_2_t1 = load(&a[1331]);
+    let f10_4_t2 = load(&a[1334]);
+    let f10_4_t3 = load(&a[1335]);
+    let f10_4_1 = load(&a[1339]);
+    let f10_5_t1 = load(&a[1340]);
+    let f10_5_t2 = load(&a[1341]);
+    let f10_5_t3 = load(&a[1343]);
+    let f10_6_t1 = load(&a[1346]);
+    let f10_6_t2 = load(&a[1348]);
+    let f10_6_t3 = load(&a[1349]);
     let f10_1_1 = f10_1_t9 + f10_1_t16;
     let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
     let adot10_1 = -(p10_1 * (e10_0 * f10_1_0 + e10_1 * f10_1_1 - adot10_1_t1));
@@ -3591,19 +3724,19 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
     let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
     let adot10_6 = -(p10_6 * (e10_0 * f10_6_0 + e10_1 * f10_6_1 + e10_2 * f10_6_2));
-    store(&a[1309], f10_1_1);
-    store(&a[1311], f10_1_0);
-    store(&a[1314], f10_2_1);
-    store(&a[1316], f10_3_1);
-    store(&a[1317], f10_3_2);
-    store(&a[1321], f10_4_2);
-    store(&a[1322], f10_4_0);
-    store(&a[1326], f10_5_1);
-    store(&a[1328], f10_5_0);
-    store(&a[1329], f10_5_2);
-    store(&a[1331], f10_6_0);
-    store(&a[1334], f10_6_1);
-    store(&a[1335], f10_6_2);
+    store(&a[1325], f10_1_1);
+    store(&a[1327], f10_1_0);
+    store(&a[1330], f10_2_1);
+    store(&a[1332], f10_3_1);
+    store(&a[1333], f10_3_2);
+    store(&a[1337], f10_4_2);
+    store(&a[1338], f10_4_0);
+    store(&a[1342], f10_5_1);
+    store(&a[1344], f10_5_0);
+    store(&a[1345], f10_5_2);
+    store(&a[1347], f10_6_0);
+    store(&a[1350], f10_6_1);
+    store(&a[1351], f10_6_2);
     store(&a[426], adot10_1);
     store(&a[427], adot10_2);
     store(&a[428], adot10_3);
@@ -3611,53 +3744,53 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[430], adot10_5);
     store(&a[431], adot10_6);
 }
-/// Task 48 `f_10^7..9`: 66 operations (estimate).
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 53 `f_10^7..9`: 66 operations (estimate).
+pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     let p10_7 = load(&a[180]);
     let p10_8 = load(&a[181]);
     let p10_9 = load(&a[182]);
-    let wd9_5 = load(&a[1192]);
-    let e9_5 = load(&a[1198]);
-    let f9_1_t6 = load(&a[1201]);
-    let w10_0 = load(&a[1276]);
-    let wd10_1 = load(&a[1282]);
-    let wd10_t5 = load(&a[1283]);
-    let wd10_t6 = load(&a[1284]);
-    let wd10_2 = load(&a[1286]);
-    let wd10_3 = load(&a[1287]);
-    let e10_0 = load(&a[1291]);
-    let e10_1 = load(&a[1292]);
-    let e10_2 = load(&a[1293]);
-    let e10_3 = load(&a[1294]);
-    let e10_5 = load(&a[1295]);
-    let f10_1_t5 = load(&a[1296]);
-    let f10_1_t6 = load(&a[1297]);
-    let f10_1_t10 = load(&a[1302]);
-    let f10_1_t12 = load(&a[1304]);
-    let f10_1_t13 = load(&a[1305]);
-    let f10_1_t14 = load(&a[1306]);
-    let f10_1_t15 = load(&a[1307]);
-    let f10_1_t16 = load(&a[1308]);
-    let f10_4_t2 = load(&a[1318]);
-    let f10_4_t4 = load(&a[1320]);
-    let f10_4_1 = load(&a[1323]);
-    let f10_5_t1 = load(&a[1324]);
-    let f10_5_t2 = load(&a[1325]);
-    let f10_5_t3 = load(&a[1327]);
-    let f10_6_t1 = load(&a[1330]);
-    let f10_6_t2 = load(&a[1332]);
-    let f10_6_t3 = load(&a[1333]);
-    let f10_7_t1 = load(&a[1336]);
-    let f10_7_t2 = load(&a[1338]);
-    let f10_7_t4 = load(&a[1340]);
-    let wd11_4 = load(&a[1341]);
-    let f10_8_t1 = load(&a[1346]);
-    let f10_9_2 = load(&a[1347]);
-    let f10_8_t2 = load(&a[1349]);
-    let f10_8_t3 = load(&a[1350]);
-    let f10_8_0 = load(&a[1351]);
-    let f10_9_t1 = load(&a[1355]);
-    let f10_9_1 = load(&a[1357]);
+    let wd9_5 = load(&a[1206]);
+    let e9_5 = load(&a[1212]);
+    let f9_1_t6 = load(&a[1215]);
+    let w10_0 = load(&a[1290]);
+    let wd10_1 = load(&a[1298]);
+    let wd10_t5 = load(&a[1299]);
+    let wd10_t6 = load(&a[1300]);
+    let wd10_2 = load(&a[1302]);
+    let wd10_3 = load(&a[1303]);
+    let e10_0 = load(&a[1307]);
+    let e10_1 = load(&a[1308]);
+    let e10_2 = load(&a[1309]);
+    let e10_3 = load(&a[1310]);
+    let e10_5 = load(&a[1311]);
+    let f10_1_t5 = load(&a[1312]);
+    let f10_1_t6 = load(&a[1313]);
+    let f10_1_t10 = load(&a[1318]);
+    let f10_1_t12 = load(&a[1320]);
+    let f10_1_t13 = load(&a[1321]);
+    let f10_1_t14 = load(&a[1322]);
+    let f10_1_t15 = load(&a[1323]);
+    let f10_1_t16 = load(&a[1324]);
+    let f10_4_t2 = load(&a[1334]);
+    let f10_4_t4 = load(&a[1336]);
+    let f10_4_1 = load(&a[1339]);
+    let f10_5_t1 = load(&a[1340]);
+    let f10_5_t2 = load(&a[1341]);
+    let f10_5_t3 = load(&a[1343]);
+    let f10_6_t1 = load(&a[1346]);
+    let f10_6_t2 = load(&a[1348]);
+    let f10_6_t3 = load(&a[1349]);
+    let f10_7_t1 = load(&a[1352]);
+    let f10_7_t2 = load(&a[1354]);
+    let f10_7_t4 = load(&a[1356]);
+    let wd11_4 = load(&a[1357]);
+    let f10_8_t1 = load(&a[1362]);
+    let f10_9_2 = load(&a[1363]);
+    let f10_8_t2 = load(&a[1365]);
+    let f10_8_t3 = load(&a[1366]);
+    let f10_8_0 = load(&a[1367]);
+    let f10_9_t1 = load(&a[1371]);
+    let f10_9_1 = load(&a[1373]);
     let f10_7_3 = f10_4_t4 - f10_5_t2;
     let f10_7_1 = f9_1_t6 * f10_1_t6 + (f10_7_t2 - f10_1_t15) + wd11_4;
     let f10_7_2 = wd9_5 + (f10_7_t1 + (f10_1_t14 + f10_7_t4) - w10_0 * f10_1_t5);
@@ -3679,66 +3812,66 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     let adot10_9 = -(p10_9
         * (e10_1 * f10_9_1 - e10_0 * f10_9_t2 + e10_2 * f10_9_2 + e10_3 * f10_9_3
             + e9_5 * f10_9_4 + e10_5 * f10_9_5));
-    store(&a[1337], f10_7_3);
-    store(&a[1342], f10_7_1);
-    store(&a[1343], f10_7_2);
-    store(&a[1344], f10_7_4);
-    store(&a[1345], f10_7_5);
-    store(&a[1348], f10_8_4);
-    store(&a[1352], f10_8_2);
-    store(&a[1353], f10_8_3);
-    store(&a[1354], f10_9_5);
-    store(&a[1356], f10_9_t2);
-    store(&a[1358], f10_9_3);
-    store(&a[1359], f10_9_4);
+    store(&a[1353], f10_7_3);
+    store(&a[1358], f10_7_1);
+    store(&a[1359], f10_7_2);
+    store(&a[1360], f10_7_4);
+    store(&a[1361], f10_7_5);
+    store(&a[1364], f10_8_4);
+    store(&a[1368], f10_8_2);
+    store(&a[1369], f10_8_3);
+    store(&a[1370], f10_9_5);
+    store(&a[1372], f10_9_t2);
+    store(&a[1374], f10_9_3);
+    store(&a[1375], f10_9_4);
     store(&a[432], adot10_7);
     store(&a[433], adot10_8);
     store(&a[434], adot10_9);
 }
-/// Task 49 `f_10^10`: 14 operations (estimate).
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 54 `f_10^10`: 14 operations (estimate).
+pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     let p10_10 = load(&a[183]);
-    let wd9_5 = load(&a[1192]);
-    let e9_5 = load(&a[1198]);
-    let f9_1_t6 = load(&a[1201]);
-    let w10_5 = load(&a[1281]);
-    let e10_0 = load(&a[1291]);
-    let e10_3 = load(&a[1294]);
-    let e10_5 = load(&a[1295]);
-    let w11_4 = load(&a[1298]);
-    let f10_7_t3 = load(&a[1339]);
-    let f10_8_0 = load(&a[1351]);
-    let f10_9_t1 = load(&a[1355]);
-    let f10_9_1 = load(&a[1357]);
+    let wd9_5 = load(&a[1206]);
+    let e9_5 = load(&a[1212]);
+    let f9_1_t6 = load(&a[1215]);
+    let w10_5 = load(&a[1297]);
+    let e10_0 = load(&a[1307]);
+    let e10_3 = load(&a[1310]);
+    let e10_5 = load(&a[1311]);
+    let w11_4 = load(&a[1314]);
+    let f10_7_t3 = load(&a[1355]);
+    let f10_8_0 = load(&a[1367]);
+    let f10_9_t1 = load(&a[1371]);
+    let f10_9_1 = load(&a[1373]);
     let f10_10_0 = f9_1_t6 * w10_5 + f9_1_t6 * w11_4;
     let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
     let adot10_10 = -(p10_10
         * (e10_0 * f10_10_0 + e10_3 * f10_9_1 + e9_5 * f10_10_4 + e10_5 * f10_8_0));
-    store(&a[1360], f10_10_0);
-    store(&a[1361], f10_10_4);
+    store(&a[1376], f10_10_0);
+    store(&a[1377], f10_10_4);
     store(&a[435], adot10_10);
 }
-/// Task 50 `fshared_11`: 57 operations (estimate).
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
-    let w10_5 = load(&a[1281]);
-    let w11_4 = load(&a[1298]);
-    let v11_0 = load(&a[1365]);
-    let v11_1 = load(&a[1366]);
-    let v11_2 = load(&a[1367]);
-    let v11_3 = load(&a[1368]);
-    let v11_4 = load(&a[1369]);
-    let v11_5 = load(&a[1370]);
-    let w11_t1 = load(&a[1371]);
-    let w11_0 = load(&a[1372]);
-    let w11_t2 = load(&a[1373]);
-    let w11_t3 = load(&a[1374]);
-    let w11_2 = load(&a[1375]);
-    let w11_t4 = load(&a[1377]);
-    let w11_t5 = load(&a[1378]);
-    let w11_5 = load(&a[1379]);
-    let wd11_2 = load(&a[1384]);
-    let wd11_5 = load(&a[1388]);
-    let e11_1 = load(&a[1390]);
+/// Task 55 `fshared_11`: 57 operations (estimate).
+pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+    let w10_5 = load(&a[1297]);
+    let w11_4 = load(&a[1314]);
+    let v11_0 = load(&a[1381]);
+    let v11_1 = load(&a[1382]);
+    let v11_2 = load(&a[1383]);
+    let v11_3 = load(&a[1384]);
+    let v11_4 = load(&a[1385]);
+    let v11_5 = load(&a[1386]);
+    let w11_t1 = load(&a[1387]);
+    let w11_0 = load(&a[1388]);
+    let w11_t2 = load(&a[1389]);
+    let w11_t3 = load(&a[1390]);
+    let w11_2 = load(&a[1391]);
+    let w11_t4 = load(&a[1393]);
+    let w11_t5 = load(&a[1394]);
+    let w11_5 = load(&a[1395]);
+    let wd11_2 = load(&a[1400]);
+    let wd11_5 = load(&a[1404]);
+    let e11_1 = load(&a[1406]);
     let f11_1_t1 = 0.5 * v11_0;
     let f11_1_t2 = 0.5 * v11_1;
     let f11_1_t3 = 0.5 * v11_2;
@@ -3783,79 +3916,75 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     let f11_8_t3 = 2.0 * f11_1_t17;
     let f11_8_t4 = 2.0 * (w11_t1 * f11_1_t6);
     let f11_8_0 = wd11_5 + f11_7_t2;
-    store(&a[1395], f11_1_t4);
-    store(&a[1396], f11_1_t5);
-    store(&a[1397], f11_1_t6);
-    store(&a[1398], f11_1_t7);
-    store(&a[1399], f11_1_t8);
-    store(&a[1400], f11_1_t9);
-    store(&a[1401], f11_1_t10);
-    store(&a[1402], f11_1_t11);
-    store(&a[1403], f11_1_t12);
-    store(&a[1404], f11_1_t13);
-    store(&a[1405], f11_1_t14);
-    store(&a[1406], f11_1_t15);
-    store(&a[1407], f11_1_t16);
-    store(&a[1408], f11_1_t17);
-    store(&a[1409], f11_1_t18);
-    store(&a[1410], f11_1_t19);
-    store(&a[1411], f11_1_1);
-    store(&a[1414], adot11_1_t1);
-    store(&a[1418], f11_3_t1);
-    store(&a[1421], f11_4_t1);
-    store(&a[1422], f11_4_t2);
-    store(&a[1423], f11_4_t3);
-    store(&a[1424], f11_4_t4);
-    store(&a[1425], f11_4_t5);
-    store(&a[1427], f11_4_t6);
-    store(&a[1428], f11_4_t7);
-    store(&a[1431], f11_5_t1);
-    store(&a[1433], f11_5_0);
-    store(&a[1435], f11_6_t1);
-    store(&a[1437], f11_6_t2);
-    store(&a[1440], f11_7_t1);
-    store(&a[1441], f11_8_1);
-    store(&a[1443], f11_7_t2);
-    store(&a[1444], f11_7_t3);
-    store(&a[1445], f11_7_t4);
-    store(&a[1450], f11_8_t1);
-    store(&a[1451], f11_8_t2);
-    store(&a[1453], f11_8_t3);
-    store(&a[1454], f11_8_t4);
-    store(&a[1455], f11_8_0);
+    store(&a[1411], f11_1_t4);
+    store(&a[1412], f11_1_t5);
+    store(&a[1413], f11_1_t6);
+    store(&a[1414], f11_1_t7);
+    store(&a[1415], f11_1_t8);
+    store(&a[1416], f11_1_t9);
+    store(&a[1417], f11_1_t10);
+    store(&a[1418], f11_1_t11);
+    store(&a[1419], f11_1_t12);
+    store(&a[1420], f11_1_t13);
+    store(&a[1421], f11_1_t14);
+    store(&a[1422], f11_1_t15);
+    store(&a[1423], f11_1_t16);
+    store(&a[1424], f11_1_t17);
+    store(&a[1425], f11_1_t18);
+    store(&a[1426], f11_1_t19);
+    store(&a[1427], f11_1_1);
+    store(&a[1430], adot11_1_t1);
+    store(&a[1434], f11_3_t1);
+    store(&a[1437], f11_4_t1);
+    store(&a[1438], f11_4_t2);
+    store(&a[1439], f11_4_t3);
+    store(&a[1440], f11_4_t4);
+    store(&a[1441], f11_4_t5);
+    store(&a[1443], f11_4_t6);
+    store(&a[1444], f11_4_t7);
+    store(&a[1447], f11_5_t1);
+    store(&a[1449], f11_5_0);
+    store(&a[1451], f11_6_t1);
+    store(&a[1453], f11_6_t2);
+    store(&a[1456], f11_7_t1);
+    store(&a[1457], f11_8_1);
+    store(&a[1459], f11_7_t2);
+    store(&a[1460], f11_7_t3);
+    store(&a[1461], f11_7_t4);
+    store(&a[1466], f11_8_t1);
+    store(&a[1467], f11_8_t2);
+    store(&a[1469], f11_8_t3);
+    store(&a[1470], f11_8_t4);
+    store(&a[1471], f11_8_0);
 }
-/// Task 51 `f_11^1..6`: 67 operations (estimate).
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 56 `f_11^1..5`: 54 operations (estimate).
+pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     let p11_1 = load(&a[184]);
     let p11_2 = load(&a[185]);
     let p11_3 = load(&a[186]);
     let p11_4 = load(&a[187]);
     let p11_5 = load(&a[188]);
-    let p11_6 = load(&a[189]);
-    let wd11_t1 = load(&a[1380]);
-    let wd11_0 = load(&a[1381]);
-    let wd11_2 = load(&a[1384]);
-    let e11_0 = load(&a[1389]);
-    let e11_1 = load(&a[1390]);
-    let e11_2 = load(&a[1391]);
-    let f11_1_t9 = load(&a[1400]);
-    let f11_1_t10 = load(&a[1401]);
-    let f11_1_t11 = load(&a[1402]);
-    let f11_1_t12 = load(&a[1403]);
-    let f11_1_t13 = load(&a[1404]);
-    let f11_1_t14 = load(&a[1405]);
-    let adot11_1_t1 = load(&a[1414]);
-    let f11_3_t1 = load(&a[1418]);
-    let f11_4_t1 = load(&a[1421]);
-    let f11_4_t3 = load(&a[1423]);
-    let f11_4_t4 = load(&a[1424]);
-    let f11_4_t5 = load(&a[1425]);
-    let f11_4_t6 = load(&a[1427]);
-    let f11_4_t7 = load(&a[1428]);
-    let f11_5_t1 = load(&a[1431]);
-    let f11_5_0 = load(&a[1433]);
-    let f11_6_t1 = load(&a[1435]);
-    let f11_6_t2 = load(&a[1437]);
+    let wd11_t1 = load(&a[1396]);
+    let wd11_0 = load(&a[1397]);
+    let wd11_2 = load(&a[1400]);
+    let e11_0 = load(&a[1405]);
+    let e11_1 = load(&a[1406]);
+    let e11_2 = load(&a[1407]);
+    let f11_1_t9 = load(&a[1416]);
+    let f11_1_t10 = load(&a[1417]);
+    let f11_1_t11 = load(&a[1418]);
+    let f11_1_t12 = load(&a[1419]);
+    let f11_1_t13 = load(&a[1420]);
+    let f11_1_t14 = load(&a[1421]);
+    let adot11_1_t1 = load(&a[1430]);
+    let f11_3_t1 = load(&a[1434]);
+    let f11_4_t3 = load(&a[1439]);
+    let f11_4_t4 = load(&a[1440]);
+    let f11_4_t5 = load(&a[1441]);
+    let f11_4_t6 = load(&a[1443]);
+    let f11_4_t7 = load(&a[1444]);
+    let f11_5_t1 = load(&a[1447]);
+    let f11_5_0 = load(&a[1449]);
     let f11_1_2 = f11_1_t13 - f11_1_t14;
     let f11_1_0 = wd11_0 + (f11_1_t9 - f11_1_t10);
     let adot11_1 = -(p11_1 * (e11_0 * f11_1_0 + adot11_1_t1 + e11_2 * f11_1_2));
@@ -3873,83 +4002,142 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     let f11_5_1 = 2.0 * f11_5_t1 - f11_4_t5;
     let f11_5_2 = wd11_0 + (f11_1_t9 - f11_3_t1);
     let adot11_5 = -(p11_5 * (e11_0 * f11_5_0 + e11_1 * f11_5_1 + e11_2 * f11_5_2));
-    let f11_6_0 = f11_6_t1 + (-2.0 * f11_4_t1 - f11_5_t1);
-    let f11_6_1 = wd11_2 + f11_6_t2;
-    let f11_6_2 = 2.0 * f11_1_t11 - wd11_t1;
-    let adot11_6 = -(p11_6 * (e11_0 * f11_6_0 + e11_1 * f11_6_1 + e11_2 * f11_6_2));
-    store(&a[1412], f11_1_2);
-    store(&a[1413], f11_1_0);
-    store(&a[1415], f11_2_0);
-    store(&a[1416], f11_2_2);
-    store(&a[1417], f11_2_1);
-    store(&a[1419], f11_3_0);
-    store(&a[1420], f11_3_2);
-    store(&a[1426], f11_4_2);
-    store(&a[1429], f11_4_0);
-    store(&a[1430], f11_4_1);
-    store(&a[1432], f11_5_1);
-    store(&a[1434], f11_5_2);
-    store(&a[1436], f11_6_0);
-    store(&a[1438], f11_6_1);
-    store(&a[1439], f11_6_2);
+    store(&a[1428], f11_1_2);
+    store(&a[1429], f11_1_0);
+    store(&a[1431], f11_2_0);
+    store(&a[1432], f11_2_2);
+    store(&a[1433], f11_2_1);
+    store(&a[1435], f11_3_0);
+    store(&a[1436], f11_3_2);
+    store(&a[1442], f11_4_2);
+    store(&a[1445], f11_4_0);
+    store(&a[1446], f11_4_1);
+    store(&a[1448], f11_5_1);
+    store(&a[1450], f11_5_2);
     store(&a[436], adot11_1);
     store(&a[437], adot11_2);
     store(&a[438], adot11_3);
     store(&a[439], adot11_4);
     store(&a[440], adot11_5);
-    store(&a[441], adot11_6);
 }
-/// Task 52 `f_11^7..9`: 75 operations (estimate).
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 57 `f_11^9..10`: 52 operations (estimate).
+pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    let p11_9 = load(&a[192]);
+    let p11_10 = load(&a[193]);
+    let w10_5 = load(&a[1297]);
+    let wd10_5 = load(&a[1306]);
+    let w11_4 = load(&a[1314]);
+    let wd11_4 = load(&a[1357]);
+    let w11_2 = load(&a[1391]);
+    let w11_5 = load(&a[1395]);
+    let wd11_t1 = load(&a[1396]);
+    let wd11_0 = load(&a[1397]);
+    let wd11_3 = load(&a[1401]);
+    let e11_0 = load(&a[1405]);
+    let e11_1 = load(&a[1406]);
+    let e11_2 = load(&a[1407]);
+    let e11_3 = load(&a[1408]);
+    let e11_4 = load(&a[1409]);
+    let e11_5 = load(&a[1410]);
+    let f11_1_t4 = load(&a[1411]);
+    let f11_1_t5 = load(&a[1412]);
+    let f11_1_t7 = load(&a[1414]);
+    let f11_1_t8 = load(&a[1415]);
+    let f11_1_t9 = load(&a[1416]);
+    let f11_1_t11 = load(&a[1418]);
+    let f11_1_t15 = load(&a[1422]);
+    let f11_1_t16 = load(&a[1423]);
+    let f11_1_t17 = load(&a[1424]);
+    let f11_1_t18 = load(&a[1425]);
+    let f11_1_t19 = load(&a[1426]);
+    let f11_3_t1 = load(&a[1434]);
+    let f11_4_t3 = load(&a[1439]);
+    let f11_4_t4 = load(&a[1440]);
+    let f11_4_t5 = load(&a[1441]);
+    let f11_7_t1 = load(&a[1456]);
+    let f11_7_t3 = load(&a[1460]);
+    let f11_7_t4 = load(&a[1461]);
+    let f11_8_t1 = load(&a[1466]);
+    let f11_8_t2 = load(&a[1467]);
+    let f11_8_t3 = load(&a[1469]);
+    let f11_8_t4 = load(&a[1470]);
+    let f11_8_0 = load(&a[1471]);
+    let f11_9_5 = f11_4_t4 - f11_4_t5;
+    let f11_9_0 = wd10_5
+        + (f11_1_t4 * f11_1_t7 + (f11_7_t4 - (f11_1_t18 + f11_1_t19) - f11_7_t1));
+    let f11_9_1 = wd11_3
+        + (f11_8_t2 + (f11_8_t1 + (f11_1_t16 + f11_1_t17 - f11_8_t4))
+            - w11_2 * f11_1_t5);
+    let f11_9_3 = f11_1_t11 - f11_4_t3 - wd11_t1;
+    let f11_9_4 = f11_3_t1 - f11_1_t9 - wd11_0;
+    let adot11_9 = -(p11_9
+        * (e11_0 * f11_9_0 + e11_1 * f11_9_1 + e11_3 * f11_9_3 + e11_4 * f11_9_4
+            + e11_5 * f11_9_5));
+    let f11_10_0 = w11_5 * f11_1_t5 + f11_1_t5 * f11_1_t8;
+    let f11_10_2 = w11_4 * f11_1_t4 + w10_5 * f11_1_t4;
+    let f11_10_3 = wd11_3 + (f11_8_t1 + (f11_1_t15 + f11_8_t3 - f11_8_t4));
+    let f11_10_4 = wd11_4 + (f11_7_t3 - f11_7_t4);
+    let adot11_10 = -(p11_10
+        * (e11_0 * f11_10_0 + e11_2 * f11_10_2 + e11_3 * f11_10_3 + e11_4 * f11_10_4
+            + e11_5 * f11_8_0));
+    store(&a[1475], f11_9_5);
+    store(&a[1476], f11_9_0);
+    store(&a[1477], f11_9_1);
+    store(&a[1478], f11_9_3);
+    store(&a[1479], f11_9_4);
+    store(&a[1480], f11_10_0);
+    store(&a[1481], f11_10_2);
+    store(&a[1482], f11_10_3);
+    store(&a[1483], f11_10_4);
+    store(&a[444], adot11_9);
+    store(&a[445], adot11_10);
+}
+/// Task 58 `f_11^6..8`: 59 operations (estimate).
+pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    let p11_6 = load(&a[189]);
     let p11_7 = load(&a[190]);
     let p11_8 = load(&a[191]);
-    let p11_9 = load(&a[192]);
-    let wd10_5 = load(&a[1290]);
-    let wd11_4 = load(&a[1341]);
-    let w11_2 = load(&a[1375]);
-    let wd11_t1 = load(&a[1380]);
-    let wd11_0 = load(&a[1381]);
-    let wd11_t6 = load(&a[1382]);
-    let wd11_t7 = load(&a[1383]);
-    let wd11_3 = load(&a[1385]);
-    let wd11_t8 = load(&a[1386]);
-    let wd11_t9 = load(&a[1387]);
-    let e11_0 = load(&a[1389]);
-    let e11_1 = load(&a[1390]);
-    let e11_2 = load(&a[1391]);
-    let e11_3 = load(&a[1392]);
-    let e11_4 = load(&a[1393]);
-    let e11_5 = load(&a[1394]);
-    let f11_1_t4 = load(&a[1395]);
-    let f11_1_t5 = load(&a[1396]);
-    let f11_1_t7 = load(&a[1398]);
-    let f11_1_t9 = load(&a[1400]);
-    let f11_1_t11 = load(&a[1402]);
-    let f11_1_t16 = load(&a[1407]);
-    let f11_1_t17 = load(&a[1408]);
-    let f11_1_t18 = load(&a[1409]);
-    let f11_1_t19 = load(&a[1410]);
-    let f11_3_t1 = load(&a[1418]);
-    let f11_4_t2 = load(&a[1422]);
-    let f11_4_t3 = load(&a[1423]);
-    let f11_4_t4 = load(&a[1424]);
-    let f11_4_t5 = load(&a[1425]);
-    let f11_4_t6 = load(&a[1427]);
-    let f11_4_t7 = load(&a[1428]);
-    let f11_5_t1 = load(&a[1431]);
-    let f11_5_0 = load(&a[1433]);
-    let f11_6_t1 = load(&a[1435]);
-    let f11_6_t2 = load(&a[1437]);
-    let f11_7_t1 = load(&a[1440]);
-    let f11_8_1 = load(&a[1441]);
-    let f11_7_t2 = load(&a[1443]);
-    let f11_7_t3 = load(&a[1444]);
-    let f11_7_t4 = load(&a[1445]);
-    let f11_8_t1 = load(&a[1450]);
-    let f11_8_t2 = load(&a[1451]);
-    let f11_8_t3 = load(&a[1453]);
-    let f11_8_t4 = load(&a[1454]);
-    let f11_8_0 = load(&a[1455]);
+    let wd11_4 = load(&a[1357]);
+    let wd11_t1 = load(&a[1396]);
+    let wd11_0 = load(&a[1397]);
+    let wd11_t6 = load(&a[1398]);
+    let wd11_t7 = load(&a[1399]);
+    let wd11_2 = load(&a[1400]);
+    let wd11_3 = load(&a[1401]);
+    let wd11_t8 = load(&a[1402]);
+    let wd11_t9 = load(&a[1403]);
+    let e11_0 = load(&a[1405]);
+    let e11_1 = load(&a[1406]);
+    let e11_2 = load(&a[1407]);
+    let e11_3 = load(&a[1408]);
+    let e11_4 = load(&a[1409]);
+    let e11_5 = load(&a[1410]);
+    let f11_1_t11 = load(&a[1418]);
+    let f11_1_t16 = load(&a[1423]);
+    let f11_1_t18 = load(&a[1425]);
+    let f11_4_t1 = load(&a[1437]);
+    let f11_4_t2 = load(&a[1438]);
+    let f11_4_t4 = load(&a[1440]);
+    let f11_4_t6 = load(&a[1443]);
+    let f11_4_t7 = load(&a[1444]);
+    let f11_5_t1 = load(&a[1447]);
+    let f11_5_0 = load(&a[1449]);
+    let f11_6_t1 = load(&a[1451]);
+    let f11_6_t2 = load(&a[1453]);
+    let f11_7_t1 = load(&a[1456]);
+    let f11_8_1 = load(&a[1457]);
+    let f11_7_t2 = load(&a[1459]);
+    let f11_7_t3 = load(&a[1460]);
+    let f11_7_t4 = load(&a[1461]);
+    let f11_8_t1 = load(&a[1466]);
+    let f11_8_t2 = load(&a[1467]);
+    let f11_8_t3 = load(&a[1469]);
+    let f11_8_t4 = load(&a[1470]);
+    let f11_8_0 = load(&a[1471]);
+    let f11_6_0 = f11_6_t1 + (-2.0 * f11_4_t1 - f11_5_t1);
+    let f11_6_1 = wd11_2 + f11_6_t2;
+    let f11_6_2 = 2.0 * f11_1_t11 - wd11_t1;
+    let adot11_6 = -(p11_6 * (e11_0 * f11_6_0 + e11_1 * f11_6_1 + e11_2 * f11_6_2));
     let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
     let f11_7_t5 = wd11_t8 - wd11_t9;
     let f11_7_1 = f11_7_t5 - f11_7_t2;
@@ -3965,95 +4153,46 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     let adot11_8 = -(p11_8
         * (e11_0 * f11_8_0 + e11_1 * f11_8_1 + e11_2 * f11_8_2 + e11_3 * f11_8_3
             + e11_4 * f11_8_4 + e11_5 * f11_8_5));
-    let f11_9_5 = f11_4_t4 - f11_4_t5;
-    let f11_9_0 = wd10_5
-        + (f11_1_t4 * f11_1_t7 + (f11_7_t4 - (f11_1_t18 + f11_1_t19) - f11_7_t1));
-    let f11_9_1 = wd11_3
-        + (f11_8_t2 + (f11_8_t1 + (f11_1_t16 + f11_1_t17 - f11_8_t4))
-            - w11_2 * f11_1_t5);
-    let f11_9_3 = f11_1_t11 - f11_4_t3 - wd11_t1;
-    let f11_9_4 = f11_3_t1 - f11_1_t9 - wd11_0;
-    let adot11_9 = -(p11_9
-        * (e11_0 * f11_9_0 + e11_1 * f11_9_1 + e11_3 * f11_9_3 + e11_4 * f11_9_4
-            + e11_5 * f11_9_5));
-    store(&a[1442], f11_7_3);
-    store(&a[1446], f11_7_t5);
-    store(&a[1447], f11_7_1);
-    store(&a[1448], f11_7_2);
-    store(&a[1449], f11_7_5);
-    store(&a[1452], f11_8_4);
-    store(&a[1456], f11_8_2);
-    store(&a[1457], f11_8_3);
-    store(&a[1458], f11_8_5);
-    store(&a[1459], f11_9_5);
-    store(&a[1460], f11_9_0);
-    store(&a[1461], f11_9_1);
-    store(&a[1462], f11_9_3);
-    store(&a[1463], f11_9_4);
+    store(&a[1452], f11_6_0);
+    store(&a[1454], f11_6_1);
+    store(&a[1455], f11_6_2);
+    store(&a[1458], f11_7_3);
+    store(&a[1462], f11_7_t5);
+    store(&a[1463], f11_7_1);
+    store(&a[1464], f11_7_2);
+    store(&a[1465], f11_7_5);
+    store(&a[1468], f11_8_4);
+    store(&a[1472], f11_8_2);
+    store(&a[1473], f11_8_3);
+    store(&a[1474], f11_8_5);
+    store(&a[441], adot11_6);
     store(&a[442], adot11_7);
     store(&a[443], adot11_8);
-    store(&a[444], adot11_9);
 }
-/// Task 53 `f_11^10`: 23 operations (estimate).
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
-    let p11_10 = load(&a[193]);
-    let w10_5 = load(&a[1281]);
-    let w11_4 = load(&a[1298]);
-    let wd11_4 = load(&a[1341]);
-    let w11_5 = load(&a[1379]);
-    let wd11_3 = load(&a[1385]);
-    let e11_0 = load(&a[1389]);
-    let e11_2 = load(&a[1391]);
-    let e11_3 = load(&a[1392]);
-    let e11_4 = load(&a[1393]);
-    let e11_5 = load(&a[1394]);
-    let f11_1_t4 = load(&a[1395]);
-    let f11_1_t5 = load(&a[1396]);
-    let f11_1_t8 = load(&a[1399]);
-    let f11_1_t15 = load(&a[1406]);
-    let f11_7_t3 = load(&a[1444]);
-    let f11_7_t4 = load(&a[1445]);
-    let f11_8_t1 = load(&a[1450]);
-    let f11_8_t3 = load(&a[1453]);
-    let f11_8_t4 = load(&a[1454]);
-    let f11_8_0 = load(&a[1455]);
-    let f11_10_0 = w11_5 * f11_1_t5 + f11_1_t5 * f11_1_t8;
-    let f11_10_2 = w11_4 * f11_1_t4 + w10_5 * f11_1_t4;
-    let f11_10_3 = wd11_3 + (f11_8_t1 + (f11_1_t15 + f11_8_t3 - f11_8_t4));
-    let f11_10_4 = wd11_4 + (f11_7_t3 - f11_7_t4);
-    let adot11_10 = -(p11_10
-        * (e11_0 * f11_10_0 + e11_2 * f11_10_2 + e11_3 * f11_10_3 + e11_4 * f11_10_4
-            + e11_5 * f11_8_0));
-    store(&a[1464], f11_10_0);
-    store(&a[1465], f11_10_2);
-    store(&a[1466], f11_10_3);
-    store(&a[1467], f11_10_4);
-    store(&a[445], adot11_10);
-}
-/// Task 54 `fshared_12`: 58 operations (estimate).
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
-    let w11_5 = load(&a[1379]);
-    let wd11_5 = load(&a[1388]);
-    let f11_1_t6 = load(&a[1397]);
-    let f11_1_t8 = load(&a[1399]);
-    let X12_01 = load(&a[1468]);
-    let X12_00 = load(&a[1469]);
-    let v12_2 = load(&a[1470]);
-    let v12_0 = load(&a[1471]);
-    let v12_1 = load(&a[1472]);
-    let v12_3 = load(&a[1473]);
-    let v12_4 = load(&a[1474]);
-    let w12_2 = load(&a[1475]);
-    let w12_t1 = load(&a[1476]);
-    let w12_t2 = load(&a[1477]);
-    let w12_0 = load(&a[1478]);
-    let w12_t3 = load(&a[1479]);
-    let w12_t4 = load(&a[1480]);
-    let w12_t5 = load(&a[1481]);
-    let w12_4 = load(&a[1482]);
-    let wd12_t1 = load(&a[1484]);
-    let wd12_t2 = load(&a[1485]);
-    let wd12_0 = load(&a[1488]);
+/// Task 59 `fshared_12`: 58 operations (estimate).
+pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+    let w11_5 = load(&a[1395]);
+    let wd11_5 = load(&a[1404]);
+    let f11_1_t6 = load(&a[1413]);
+    let f11_1_t8 = load(&a[1415]);
+    let X12_01 = load(&a[1484]);
+    let X12_00 = load(&a[1485]);
+    let v12_2 = load(&a[1486]);
+    let v12_0 = load(&a[1487]);
+    let v12_1 = load(&a[1488]);
+    let v12_3 = load(&a[1489]);
+    let v12_4 = load(&a[1490]);
+    let w12_2 = load(&a[1491]);
+    let w12_t1 = load(&a[1492]);
+    let w12_t2 = load(&a[1493]);
+    let w12_0 = load(&a[1494]);
+    let w12_t3 = load(&a[1495]);
+    let w12_t4 = load(&a[1496]);
+    let w12_t5 = load(&a[1497]);
+    let w12_4 = load(&a[1498]);
+    let wd12_t1 = load(&a[1500]);
+    let wd12_t2 = load(&a[1501]);
+    let wd12_0 = load(&a[1504]);
     let wd12_t7 = X12_01 * wd12_t1 + X12_00 * wd12_t2;
     let f12_1_t1 = 0.5 * v12_0;
     let f12_1_t2 = 0.5 * v12_1;
@@ -4095,76 +4234,71 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     let f12_8_t4 = 2.0 * (f11_1_t6 * w12_t3);
     let f12_8_0 = wd11_5 + (f12_7_t1 + (f12_7_t3 + 2.0 * f12_1_t17));
     let f12_9_t1 = 2.0 * f12_1_t16;
-    store(&a[1489], wd12_t7);
-    store(&a[1499], f12_1_t4);
-    store(&a[1500], f12_1_t5);
-    store(&a[1501], f12_1_t6);
-    store(&a[1502], f12_1_t7);
-    store(&a[1503], f12_1_t8);
-    store(&a[1504], f12_1_t9);
-    store(&a[1505], f12_1_t10);
-    store(&a[1506], f12_1_t11);
-    store(&a[1507], f12_1_t12);
-    store(&a[1508], f12_1_t13);
-    store(&a[1509], f12_1_t14);
-    store(&a[1510], f12_1_t15);
-    store(&a[1511], f12_1_t16);
-    store(&a[1512], f12_1_t17);
-    store(&a[1513], f12_1_t18);
-    store(&a[1523], f12_4_t1);
-    store(&a[1524], f12_4_t2);
-    store(&a[1525], f12_4_t3);
-    store(&a[1528], f12_4_1);
-    store(&a[1529], f12_5_t1);
-    store(&a[1530], f12_5_t2);
-    store(&a[1532], f12_5_t3);
-    store(&a[1535], f12_6_t1);
-    store(&a[1537], f12_6_t2);
-    store(&a[1538], f12_6_t3);
-    store(&a[1541], f12_7_t1);
-    store(&a[1542], f12_7_t2);
-    store(&a[1544], f12_7_t3);
-    store(&a[1545], f12_7_t4);
-    store(&a[1546], f12_7_t5);
-    store(&a[1551], f12_8_t1);
-    store(&a[1552], f12_8_t2);
-    store(&a[1553], f12_9_2);
-    store(&a[1555], f12_8_t3);
-    store(&a[1556], f12_8_t4);
-    store(&a[1557], f12_8_0);
-    store(&a[1561], f12_9_t1);
+    store(&a[1505], wd12_t7);
+    store(&a[1515], f12_1_t4);
+    store(&a[1516], f12_1_t5);
+    store(&a[1517], f12_1_t6);
+    store(&a[1518], f12_1_t7);
+    store(&a[1519], f12_1_t8);
+    store(&a[1520], f12_1_t9);
+    store(&a[1521], f12_1_t10);
+    store(&a[1522], f12_1_t11);
+    store(&a[1523], f12_1_t12);
+    store(&a[1524], f12_1_t13);
+    store(&a[1525], f12_1_t14);
+    store(&a[1526], f12_1_t15);
+    store(&a[1527], f12_1_t16);
+    store(&a[1528], f12_1_t17);
+    store(&a[1529], f12_1_t18);
+    store(&a[1539], f12_4_t1);
+    store(&a[1540], f12_4_t2);
+    store(&a[1541], f12_4_t3);
+    store(&a[1544], f12_4_1);
+    store(&a[1545], f12_5_t1);
+    store(&a[1546], f12_5_t2);
+    store(&a[1548], f12_5_t3);
+    store(&a[1551], f12_6_t1);
+    store(&a[1553], f12_6_t2);
+    store(&a[1554], f12_6_t3);
+    store(&a[1557], f12_7_t1);
+    store(&a[1558], f12_7_t2);
+    store(&a[1560], f12_7_t3);
+    store(&a[1561], f12_7_t4);
+    store(&a[1562], f12_7_t5);
+    store(&a[1567], f12_8_t1);
+    store(&a[1568], f12_8_t2);
+    store(&a[1569], f12_9_2);
+    store(&a[1571], f12_8_t3);
+    store(&a[1572], f12_8_t4);
+    store(&a[1573], f12_8_0);
+    store(&a[1577], f12_9_t1);
 }
-/// Task 55 `f_12^1..6`: 71 operations (estimate).
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 60 `f_12^1..5`: 56 operations (estimate).
+pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     let p12_1 = load(&a[194]);
     let p12_2 = load(&a[195]);
     let p12_3 = load(&a[196]);
     let p12_4 = load(&a[197]);
     let p12_5 = load(&a[198]);
-    let p12_6 = load(&a[199]);
-    let wd12_2 = load(&a[1483]);
-    let wd12_0 = load(&a[1488]);
-    let wd12_t7 = load(&a[1489]);
-    let e12_0 = load(&a[1494]);
-    let e12_1 = load(&a[1495]);
-    let e12_2 = load(&a[1496]);
-    let f12_1_t8 = load(&a[1503]);
-    let f12_1_t9 = load(&a[1504]);
-    let f12_1_t10 = load(&a[1505]);
-    let f12_1_t11 = load(&a[1506]);
-    let f12_1_t12 = load(&a[1507]);
-    let f12_1_t13 = load(&a[1508]);
-    let f12_1_t18 = load(&a[1513]);
-    let f12_4_t1 = load(&a[1523]);
-    let f12_4_t2 = load(&a[1524]);
-    let f12_4_t3 = load(&a[1525]);
-    let f12_4_1 = load(&a[1528]);
-    let f12_5_t1 = load(&a[1529]);
-    let f12_5_t2 = load(&a[1530]);
-    let f12_5_t3 = load(&a[1532]);
-    let f12_6_t1 = load(&a[1535]);
-    let f12_6_t2 = load(&a[1537]);
-    let f12_6_t3 = load(&a[1538]);
+    let wd12_2 = load(&a[1499]);
+    let wd12_0 = load(&a[1504]);
+    let wd12_t7 = load(&a[1505]);
+    let e12_0 = load(&a[1510]);
+    let e12_1 = load(&a[1511]);
+    let e12_2 = load(&a[1512]);
+    let f12_1_t8 = load(&a[1519]);
+    let f12_1_t9 = load(&a[1520]);
+    let f12_1_t10 = load(&a[1521]);
+    let f12_1_t11 = load(&a[1522]);
+    let f12_1_t12 = load(&a[1523]);
+    let f12_1_t13 = load(&a[1524]);
+    let f12_1_t18 = load(&a[1529]);
+    let f12_4_t2 = load(&a[1540]);
+    let f12_4_t3 = load(&a[1541]);
+    let f12_4_1 = load(&a[1544]);
+    let f12_5_t1 = load(&a[1545]);
+    let f12_5_t2 = load(&a[1546]);
+    let f12_5_t3 = load(&a[1548]);
     let f12_1_1 = f12_1_t10 + f12_1_t18;
     let f12_1_2 = f12_1_t12 - f12_1_t13;
     let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
@@ -4184,84 +4318,75 @@ pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     let f12_5_0 = wd12_2 + 2.0 * f12_1_t13;
     let f12_5_2 = wd12_0 - f12_5_t3;
     let adot12_5 = -(p12_5 * (e12_0 * f12_5_0 + e12_1 * f12_5_1 + e12_2 * f12_5_2));
-    let f12_6_0 = -2.0 * f12_4_t1 - f12_5_t2;
-    let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
-    let f12_6_2 = f12_1_t18 + (f12_1_t11 + f12_6_t3) - wd12_t7;
-    let adot12_6 = -(p12_6 * (e12_0 * f12_6_0 + e12_1 * f12_6_1 + e12_2 * f12_6_2));
-    store(&a[1514], f12_1_1);
-    store(&a[1515], f12_1_2);
-    store(&a[1516], f12_1_0);
-    store(&a[1517], f12_2_0);
-    store(&a[1518], f12_2_2);
-    store(&a[1519], f12_2_1);
-    store(&a[1520], f12_3_0);
-    store(&a[1521], f12_3_1);
-    store(&a[1522], f12_3_2);
-    store(&a[1526], f12_4_2);
-    store(&a[1527], f12_4_0);
-    store(&a[1531], f12_5_1);
-    store(&a[1533], f12_5_0);
-    store(&a[1534], f12_5_2);
-    store(&a[1536], f12_6_0);
-    store(&a[1539], f12_6_1);
-    store(&a[1540], f12_6_2);
+    store(&a[1530], f12_1_1);
+    store(&a[1531], f12_1_2);
+    store(&a[1532], f12_1_0);
+    store(&a[1533], f12_2_0);
+    store(&a[1534], f12_2_2);
+    store(&a[1535], f12_2_1);
+    store(&a[1536], f12_3_0);
+    store(&a[1537], f12_3_1);
+    store(&a[1538], f12_3_2);
+    store(&a[1542], f12_4_2);
+    store(&a[1543], f12_4_0);
+    store(&a[1547], f12_5_1);
+    store(&a[1549], f12_5_0);
+    store(&a[1550], f12_5_2);
     store(&a[446], adot12_1);
     store(&a[447], adot12_2);
     store(&a[448], adot12_3);
     store(&a[449], adot12_4);
     store(&a[450], adot12_5);
-    store(&a[451], adot12_6);
 }
-/// Task 56 `f_12^7..9`: 74 operations (estimate).
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 61 `f_12^6..8`: 62 operations (estimate).
+pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+    let p12_6 = load(&a[199]);
     let p12_7 = load(&a[200]);
     let p12_8 = load(&a[201]);
-    let p12_9 = load(&a[202]);
-    let e11_5 = load(&a[1394]);
-    let f11_1_t6 = load(&a[1397]);
-    let f11_7_t5 = load(&a[1446]);
-    let w12_0 = load(&a[1478]);
-    let wd12_2 = load(&a[1483]);
-    let wd12_t5 = load(&a[1486]);
-    let wd12_t6 = load(&a[1487]);
-    let wd12_t7 = load(&a[1489]);
-    let wd12_3 = load(&a[1490]);
-    let wd12_t8 = load(&a[1491]);
-    let wd12_t9 = load(&a[1492]);
-    let wd12_4 = load(&a[1493]);
-    let e12_0 = load(&a[1494]);
-    let e12_1 = load(&a[1495]);
-    let e12_2 = load(&a[1496]);
-    let e12_3 = load(&a[1497]);
-    let e12_4 = load(&a[1498]);
-    let f12_1_t5 = load(&a[1500]);
-    let f12_1_t6 = load(&a[1501]);
-    let f12_1_t11 = load(&a[1506]);
-    let f12_1_t13 = load(&a[1508]);
-    let f12_1_t15 = load(&a[1510]);
-    let f12_1_t16 = load(&a[1511]);
-    let f12_1_t17 = load(&a[1512]);
-    let f12_1_t18 = load(&a[1513]);
-    let f12_4_t2 = load(&a[1524]);
-    let f12_4_t3 = load(&a[1525]);
-    let f12_4_1 = load(&a[1528]);
-    let f12_5_t1 = load(&a[1529]);
-    let f12_5_t2 = load(&a[1530]);
-    let f12_5_t3 = load(&a[1532]);
-    let f12_6_t1 = load(&a[1535]);
-    let f12_6_t2 = load(&a[1537]);
-    let f12_6_t3 = load(&a[1538]);
-    let f12_7_t1 = load(&a[1541]);
-    let f12_7_t2 = load(&a[1542]);
-    let f12_7_t3 = load(&a[1544]);
-    let f12_7_t5 = load(&a[1546]);
-    let f12_8_t1 = load(&a[1551]);
-    let f12_8_t2 = load(&a[1552]);
-    let f12_9_2 = load(&a[1553]);
-    let f12_8_t3 = load(&a[1555]);
-    let f12_8_t4 = load(&a[1556]);
-    let f12_8_0 = load(&a[1557]);
-    let f12_9_t1 = load(&a[1561]);
+    let e11_5 = load(&a[1410]);
+    let f11_1_t6 = load(&a[1413]);
+    let f11_7_t5 = load(&a[1462]);
+    let w12_0 = load(&a[1494]);
+    let wd12_2 = load(&a[1499]);
+    let wd12_t7 = load(&a[1505]);
+    let wd12_3 = load(&a[1506]);
+    let wd12_4 = load(&a[1509]);
+    let e12_0 = load(&a[1510]);
+    let e12_1 = load(&a[1511]);
+    let e12_2 = load(&a[1512]);
+    let e12_3 = load(&a[1513]);
+    let e12_4 = load(&a[1514]);
+    let f12_1_t5 = load(&a[1516]);
+    let f12_1_t6 = load(&a[1517]);
+    let f12_1_t11 = load(&a[1522]);
+    let f12_1_t13 = load(&a[1524]);
+    let f12_1_t15 = load(&a[1526]);
+    let f12_1_t16 = load(&a[1527]);
+    let f12_1_t17 = load(&a[1528]);
+    let f12_1_t18 = load(&a[1529]);
+    let f12_4_t1 = load(&a[1539]);
+    let f12_4_t2 = load(&a[1540]);
+    let f12_4_t3 = load(&a[1541]);
+    let f12_4_1 = load(&a[1544]);
+    let f12_5_t1 = load(&a[1545]);
+    let f12_5_t2 = load(&a[1546]);
+    let f12_6_t1 = load(&a[1551]);
+    let f12_6_t2 = load(&a[1553]);
+    let f12_6_t3 = load(&a[1554]);
+    let f12_7_t1 = load(&a[1557]);
+    let f12_7_t2 = load(&a[1558]);
+    let f12_7_t3 = load(&a[1560]);
+    let f12_7_t5 = load(&a[1562]);
+    let f12_8_t1 = load(&a[1567]);
+    let f12_8_t2 = load(&a[1568]);
+    let f12_9_2 = load(&a[1569]);
+    let f12_8_t3 = load(&a[1571]);
+    let f12_8_t4 = load(&a[1572]);
+    let f12_8_0 = load(&a[1573]);
+    let f12_6_0 = -2.0 * f12_4_t1 - f12_5_t2;
+    let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
+    let f12_6_2 = f12_1_t18 + (f12_1_t11 + f12_6_t3) - wd12_t7;
+    let adot12_6 = -(p12_6 * (e12_0 * f12_6_0 + e12_1 * f12_6_1 + e12_2 * f12_6_2));
     let f12_7_3 = f12_4_t3 - f12_5_t2;
     let f12_7_1 = f11_7_t5 + (f12_1_t5 * f12_1_t6 - (f12_7_t1 + (f12_1_t17 + f12_7_t3)));
     let f12_7_2 = wd12_4 + (f12_7_t2 + (f12_1_t16 + f12_7_t5) - f11_1_t6 * w12_0);
@@ -4276,6 +4401,61 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     let adot12_8 = -(p12_8
         * (e12_0 * f12_8_0 - e12_1 * f12_9_2 + e12_2 * f12_8_2 - e12_3 * f12_8_t5
             + e12_4 * f12_8_4 + e11_5 * f12_4_1));
+    store(&a[1552], f12_6_0);
+    store(&a[1555], f12_6_1);
+    store(&a[1556], f12_6_2);
+    store(&a[1559], f12_7_3);
+    store(&a[1563], f12_7_1);
+    store(&a[1564], f12_7_2);
+    store(&a[1565], f12_7_4);
+    store(&a[1566], f12_7_5);
+    store(&a[1570], f12_8_4);
+    store(&a[1574], f12_8_2);
+    store(&a[1575], f12_8_t5);
+    store(&a[451], adot12_6);
+    store(&a[452], adot12_7);
+    store(&a[453], adot12_8);
+}
+/// Task 62 `f_12^9..10`: 50 operations (estimate).
+pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+    let p12_9 = load(&a[202]);
+    let p12_10 = load(&a[203]);
+    let w11_5 = load(&a[1395]);
+    let e11_5 = load(&a[1410]);
+    let f11_1_t8 = load(&a[1415]);
+    let w12_4 = load(&a[1498]);
+    let wd12_t5 = load(&a[1502]);
+    let wd12_t6 = load(&a[1503]);
+    let wd12_t7 = load(&a[1505]);
+    let wd12_3 = load(&a[1506]);
+    let wd12_t8 = load(&a[1507]);
+    let wd12_t9 = load(&a[1508]);
+    let wd12_4 = load(&a[1509]);
+    let e12_0 = load(&a[1510]);
+    let e12_1 = load(&a[1511]);
+    let e12_2 = load(&a[1512]);
+    let e12_3 = load(&a[1513]);
+    let e12_4 = load(&a[1514]);
+    let f12_1_t4 = load(&a[1515]);
+    let f12_1_t5 = load(&a[1516]);
+    let f12_1_t7 = load(&a[1518]);
+    let f12_1_t14 = load(&a[1525]);
+    let f12_1_t15 = load(&a[1526]);
+    let f12_4_t2 = load(&a[1540]);
+    let f12_4_t3 = load(&a[1541]);
+    let f12_5_t1 = load(&a[1545]);
+    let f12_5_t3 = load(&a[1548]);
+    let f12_6_t3 = load(&a[1554]);
+    let f12_7_t2 = load(&a[1558]);
+    let f12_7_t4 = load(&a[1561]);
+    let f12_7_t5 = load(&a[1562]);
+    let f12_8_t1 = load(&a[1567]);
+    let f12_8_t2 = load(&a[1568]);
+    let f12_9_2 = load(&a[1569]);
+    let f12_8_t3 = load(&a[1571]);
+    let f12_8_t4 = load(&a[1572]);
+    let f12_8_0 = load(&a[1573]);
+    let f12_9_t1 = load(&a[1577]);
     let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
     let f12_9_0 = wd12_t8 - wd12_t9 - (f12_7_t2 + (f12_7_t5 + f12_9_t1));
     let f12_9_1 = wd12_3 + (f12_8_t2 + (f12_8_t1 + (f12_1_t15 - f12_8_t3 - f12_8_t4)));
@@ -4284,46 +4464,6 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     let adot12_9 = -(p12_9
         * (e12_0 * f12_9_0 + e12_1 * f12_9_1 + e12_2 * f12_9_2 + e12_3 * f12_9_3
             + e12_4 * f12_9_4 + e11_5 * f12_9_5));
-    store(&a[1543], f12_7_3);
-    store(&a[1547], f12_7_1);
-    store(&a[1548], f12_7_2);
-    store(&a[1549], f12_7_4);
-    store(&a[1550], f12_7_5);
-    store(&a[1554], f12_8_4);
-    store(&a[1558], f12_8_2);
-    store(&a[1559], f12_8_t5);
-    store(&a[1560], f12_9_5);
-    store(&a[1562], f12_9_0);
-    store(&a[1563], f12_9_1);
-    store(&a[1564], f12_9_3);
-    store(&a[1565], f12_9_4);
-    store(&a[452], adot12_7);
-    store(&a[453], adot12_8);
-    store(&a[454], adot12_9);
-}
-/// Task 57 `f_12^10`: 23 operations (estimate).
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
-    let p12_10 = load(&a[203]);
-    let w11_5 = load(&a[1379]);
-    let e11_5 = load(&a[1394]);
-    let f11_1_t8 = load(&a[1399]);
-    let w12_4 = load(&a[1482]);
-    let wd12_3 = load(&a[1490]);
-    let wd12_4 = load(&a[1493]);
-    let e12_0 = load(&a[1494]);
-    let e12_2 = load(&a[1496]);
-    let e12_3 = load(&a[1497]);
-    let e12_4 = load(&a[1498]);
-    let f12_1_t4 = load(&a[1499]);
-    let f12_1_t5 = load(&a[1500]);
-    let f12_1_t7 = load(&a[1502]);
-    let f12_1_t14 = load(&a[1509]);
-    let f12_7_t4 = load(&a[1545]);
-    let f12_8_t1 = load(&a[1551]);
-    let f12_8_t3 = load(&a[1555]);
-    let f12_8_t4 = load(&a[1556]);
-    let f12_8_0 = load(&a[1557]);
-    let f12_9_t1 = load(&a[1561]);
     let f12_10_0 = w11_5 * f12_1_t5 + f11_1_t8 * f12_1_t5;
     let f12_10_2 = w12_4 * f12_1_t4 + f12_1_t4 * f12_1_t7;
     let f12_10_3 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t3 - f12_8_t4));
@@ -4331,14 +4471,20 @@ pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     let adot12_10 = -(p12_10
         * (e12_0 * f12_10_0 + e12_2 * f12_10_2 + e12_3 * f12_10_3 + e12_4 * f12_10_4
             + e11_5 * f12_8_0));
-    store(&a[1566], f12_10_0);
-    store(&a[1567], f12_10_2);
-    store(&a[1568], f12_10_3);
-    store(&a[1569], f12_10_4);
+    store(&a[1576], f12_9_5);
+    store(&a[1578], f12_9_0);
+    store(&a[1579], f12_9_1);
+    store(&a[1580], f12_9_3);
+    store(&a[1581], f12_9_4);
+    store(&a[1582], f12_10_0);
+    store(&a[1583], f12_10_2);
+    store(&a[1584], f12_10_3);
+    store(&a[1585], f12_10_4);
+    store(&a[454], adot12_9);
     store(&a[455], adot12_10);
 }
-/// Task 58 `down_12`: 77 operations (estimate).
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 63 `down_12`: 77 operations (estimate).
+pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     let qd12 = load(&a[23]);
     let kd12 = load(&a[83]);
     let a12_1 = load(&a[314]);
@@ -4351,44 +4497,44 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     let a12_8 = load(&a[321]);
     let a12_9 = load(&a[322]);
     let a12_10 = load(&a[323]);
-    let qdr12 = load(&a[481]);
-    let f12_1_1 = load(&a[1514]);
-    let f12_1_2 = load(&a[1515]);
-    let f12_1_0 = load(&a[1516]);
-    let f12_2_0 = load(&a[1517]);
-    let f12_2_2 = load(&a[1518]);
-    let f12_2_1 = load(&a[1519]);
-    let f12_3_0 = load(&a[1520]);
-    let f12_3_1 = load(&a[1521]);
-    let f12_3_2 = load(&a[1522]);
-    let f12_4_2 = load(&a[1526]);
-    let f12_4_0 = load(&a[1527]);
-    let f12_4_1 = load(&a[1528]);
-    let f12_5_1 = load(&a[1531]);
-    let f12_5_0 = load(&a[1533]);
-    let f12_5_2 = load(&a[1534]);
-    let f12_6_0 = load(&a[1536]);
-    let f12_6_1 = load(&a[1539]);
-    let f12_6_2 = load(&a[1540]);
-    let f12_7_3 = load(&a[1543]);
-    let f12_7_1 = load(&a[1547]);
-    let f12_7_2 = load(&a[1548]);
-    let f12_7_4 = load(&a[1549]);
-    let f12_7_5 = load(&a[1550]);
-    let f12_9_2 = load(&a[1553]);
-    let f12_8_4 = load(&a[1554]);
-    let f12_8_0 = load(&a[1557]);
-    let f12_8_2 = load(&a[1558]);
-    let f12_8_t5 = load(&a[1559]);
-    let f12_9_5 = load(&a[1560]);
-    let f12_9_0 = load(&a[1562]);
-    let f12_9_1 = load(&a[1563]);
-    let f12_9_3 = load(&a[1564]);
-    let f12_9_4 = load(&a[1565]);
-    let f12_10_0 = load(&a[1566]);
-    let f12_10_2 = load(&a[1567]);
-    let f12_10_3 = load(&a[1568]);
-    let f12_10_4 = load(&a[1569]);
+    let qdr12 = load(&a[489]);
+    let f12_1_1 = load(&a[1530]);
+    let f12_1_2 = load(&a[1531]);
+    let f12_1_0 = load(&a[1532]);
+    let f12_2_0 = load(&a[1533]);
+    let f12_2_2 = load(&a[1534]);
+    let f12_2_1 = load(&a[1535]);
+    let f12_3_0 = load(&a[1536]);
+    let f12_3_1 = load(&a[1537]);
+    let f12_3_2 = load(&a[1538]);
+    let f12_4_2 = load(&a[1542]);
+    let f12_4_0 = load(&a[1543]);
+    let f12_4_1 = load(&a[1544]);
+    let f12_5_1 = load(&a[1547]);
+    let f12_5_0 = load(&a[1549]);
+    let f12_5_2 = load(&a[1550]);
+    let f12_6_0 = load(&a[1552]);
+    let f12_6_1 = load(&a[1555]);
+    let f12_6_2 = load(&a[1556]);
+    let f12_7_3 = load(&a[1559]);
+    let f12_7_1 = load(&a[1563]);
+    let f12_7_2 = load(&a[1564]);
+    let f12_7_4 = load(&a[1565]);
+    let f12_7_5 = load(&a[1566]);
+    let f12_9_2 = load(&a[1569]);
+    let f12_8_4 = load(&a[1570]);
+    let f12_8_0 = load(&a[1573]);
+    let f12_8_2 = load(&a[1574]);
+    let f12_8_t5 = load(&a[1575]);
+    let f12_9_5 = load(&a[1576]);
+    let f12_9_0 = load(&a[1578]);
+    let f12_9_1 = load(&a[1579]);
+    let f12_9_3 = load(&a[1580]);
+    let f12_9_4 = load(&a[1581]);
+    let f12_10_0 = load(&a[1582]);
+    let f12_10_2 = load(&a[1583]);
+    let f12_10_3 = load(&a[1584]);
+    let f12_10_4 = load(&a[1585]);
     let s12 = qd12 - qdr12;
     let F12_1 = a12_1 * f12_1_1 + a12_2 * f12_2_1 + a12_3 * f12_3_1 + a12_4 * f12_4_1
         + a12_5 * f12_5_1 + a12_6 * f12_6_1 + a12_7 * f12_7_1 - a12_8 * f12_9_2
@@ -4403,181 +4549,227 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     let F12_4 = a12_7 * f12_7_4 + a12_8 * f12_8_4 + a12_9 * f12_9_4 + a12_10 * f12_10_4;
     let F12_5 = a12_7 * f12_7_5 + a12_8 * f12_4_1 + a12_9 * f12_9_5 + a12_10 * f12_8_0;
     let tau12 = F12_2 - kd12 * s12;
-    store(&a[1570], F12_1);
-    store(&a[1571], F12_0);
-    store(&a[1572], F12_2);
-    store(&a[1573], F12_3);
-    store(&a[1574], F12_4);
-    store(&a[1575], F12_5);
+    store(&a[1586], F12_1);
+    store(&a[1587], F12_0);
+    store(&a[1588], F12_2);
+    store(&a[1589], F12_3);
+    store(&a[1590], F12_4);
+    store(&a[1591], F12_5);
     store(&a[335], tau12);
 }
-/// Task 59 `down_11`: 96 operations (estimate).
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 64 `down_11.1`: 48 operations (estimate).
+pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     let qd11 = load(&a[22]);
-    let kd11 = load(&a[82]);
     let a11_1 = load(&a[304]);
     let a11_2 = load(&a[305]);
     let a11_3 = load(&a[306]);
     let a11_4 = load(&a[307]);
     let a11_5 = load(&a[308]);
     let a11_6 = load(&a[309]);
+    let qdr11 = load(&a[486]);
+    let f11_1_1 = load(&a[1427]);
+    let f11_1_2 = load(&a[1428]);
+    let f11_1_0 = load(&a[1429]);
+    let f11_2_0 = load(&a[1431]);
+    let f11_2_2 = load(&a[1432]);
+    let f11_2_1 = load(&a[1433]);
+    let f11_3_0 = load(&a[1435]);
+    let f11_3_2 = load(&a[1436]);
+    let f11_4_2 = load(&a[1442]);
+    let f11_4_0 = load(&a[1445]);
+    let f11_4_1 = load(&a[1446]);
+    let f11_5_1 = load(&a[1448]);
+    let f11_5_0 = load(&a[1449]);
+    let f11_5_2 = load(&a[1450]);
+    let f11_6_0 = load(&a[1452]);
+    let f11_6_1 = load(&a[1454]);
+    let f11_6_2 = load(&a[1455]);
+    let X12_01 = load(&a[1484]);
+    let X12_00 = load(&a[1485]);
+    let F12_1 = load(&a[1586]);
+    let F12_0 = load(&a[1587]);
+    let F12_2 = load(&a[1588]);
+    let F12_3 = load(&a[1589]);
+    let F12_4 = load(&a[1590]);
+    let s11 = qd11 - qdr11;
+    let n5527 = X12_00 * F12_3 - X12_01 * F12_4;
+    let n5530 = X12_01 * F12_3 + X12_00 * F12_4;
+    let n5563 = F12_2 + a11_1 * f11_1_2 + a11_2 * f11_2_2 + a11_3 * f11_3_2
+        + a11_4 * f11_4_2 + a11_5 * f11_5_2;
+    let n5566 = a11_6 * f11_6_2;
+    let n5567 = X12_00 * F12_0 - X12_01 * F12_1 + a11_1 * f11_1_0 + a11_2 * f11_2_0
+        + a11_3 * f11_3_0 + a11_4 * f11_4_0 + a11_5 * f11_5_0 + a11_6 * f11_6_0;
+    let n5568 = X12_01 * F12_0 + X12_00 * F12_1 + a11_1 * f11_1_1 + a11_2 * f11_2_1
+        - a11_3 * f11_1_1 + a11_4 * f11_4_1 + a11_5 * f11_5_1 + a11_6 * f11_6_1;
+    store(&a[488], s11);
+    store(&a[1592], n5527);
+    store(&a[1593], n5530);
+    store(&a[1594], n5563);
+    store(&a[1595], n5566);
+    store(&a[1596], n5567);
+    store(&a[1597], n5568);
+}
+/// Task 65 `down_11.2`: 48 operations (estimate).
+pub fn task_65(a: &[AtomicU64; ARENA_LEN]) {
+    let kd11 = load(&a[82]);
     let a11_7 = load(&a[310]);
     let a11_8 = load(&a[311]);
     let a11_9 = load(&a[312]);
     let a11_10 = load(&a[313]);
-    let qdr11 = load(&a[479]);
-    let f11_1_1 = load(&a[1411]);
-    let f11_1_2 = load(&a[1412]);
-    let f11_1_0 = load(&a[1413]);
-    let f11_2_0 = load(&a[1415]);
-    let f11_2_2 = load(&a[1416]);
-    let f11_2_1 = load(&a[1417]);
-    let f11_3_0 = load(&a[1419]);
-    let f11_3_2 = load(&a[1420]);
-    let f11_4_2 = load(&a[1426]);
-    let f11_4_0 = load(&a[1429]);
-    let f11_4_1 = load(&a[1430]);
-    let f11_5_1 = load(&a[1432]);
-    let f11_5_0 = load(&a[1433]);
-    let f11_5_2 = load(&a[1434]);
-    let f11_6_0 = load(&a[1436]);
-    let f11_6_1 = load(&a[1438]);
-    let f11_6_2 = load(&a[1439]);
-    let f11_8_1 = load(&a[1441]);
-    let f11_7_3 = load(&a[1442]);
-    let f11_7_1 = load(&a[1447]);
-    let f11_7_2 = load(&a[1448]);
-    let f11_7_5 = load(&a[1449]);
-    let f11_8_4 = load(&a[1452]);
-    let f11_8_0 = load(&a[1455]);
-    let f11_8_2 = load(&a[1456]);
-    let f11_8_3 = load(&a[1457]);
-    let f11_8_5 = load(&a[1458]);
-    let f11_9_5 = load(&a[1459]);
-    let f11_9_0 = load(&a[1460]);
-    let f11_9_1 = load(&a[1461]);
-    let f11_9_3 = load(&a[1462]);
-    let f11_9_4 = load(&a[1463]);
-    let f11_10_0 = load(&a[1464]);
-    let f11_10_2 = load(&a[1465]);
-    let f11_10_3 = load(&a[1466]);
-    let f11_10_4 = load(&a[1467]);
-    let X12_01 = load(&a[1468]);
-    let X12_00 = load(&a[1469]);
-    let F12_1 = load(&a[1570]);
-    let F12_0 = load(&a[1571]);
-    let F12_2 = load(&a[1572]);
-    let F12_3 = load(&a[1573]);
-    let F12_4 = load(&a[1574]);
-    let F12_5 = load(&a[1575]);
-    let s11 = qd11 - qdr11;
-    let F11_1 = X12_01 * F12_0 + X12_00 * F12_1 + a11_1 * f11_1_1 + a11_2 * f11_2_1
-        - a11_3 * f11_1_1 + a11_4 * f11_4_1 + a11_5 * f11_5_1 + a11_6 * f11_6_1
-        + a11_7 * f11_7_1 + a11_8 * f11_8_1 + a11_9 * f11_9_1;
-    let F11_0 = X12_00 * F12_0 - X12_01 * F12_1 + a11_1 * f11_1_0 + a11_2 * f11_2_0
-        + a11_3 * f11_3_0 + a11_4 * f11_4_0 + a11_5 * f11_5_0 + a11_6 * f11_6_0
-        - a11_7 * f11_8_1 + a11_8 * f11_8_0 + a11_9 * f11_9_0 + a11_10 * f11_10_0;
-    let F11_2 = F12_2 + a11_1 * f11_1_2 + a11_2 * f11_2_2 + a11_3 * f11_3_2
-        + a11_4 * f11_4_2 + a11_5 * f11_5_2 + a11_6 * f11_6_2 + a11_7 * f11_7_2
-        + a11_8 * f11_8_2 + a11_10 * f11_10_2;
-    let F11_3 = X12_00 * F12_3 - X12_01 * F12_4 + a11_7 * f11_7_3 + a11_8 * f11_8_3
-        + a11_9 * f11_9_3 + a11_10 * f11_10_3;
-    let F11_4 = X12_01 * F12_3 + X12_00 * F12_4 + a11_7 * f11_5_0 + a11_8 * f11_8_4
-        + a11_9 * f11_9_4 + a11_10 * f11_10_4;
+    let s11 = load(&a[488]);
+    let f11_5_0 = load(&a[1449]);
+    let f11_8_1 = load(&a[1457]);
+    let f11_7_3 = load(&a[1458]);
+    let f11_7_1 = load(&a[1463]);
+    let f11_7_2 = load(&a[1464]);
+    let f11_7_5 = load(&a[1465]);
+    let f11_8_4 = load(&a[1468]);
+    let f11_8_0 = load(&a[1471]);
+    let f11_8_2 = load(&a[1472]);
+    let f11_8_3 = load(&a[1473]);
+    let f11_8_5 = load(&a[1474]);
+    let f11_9_5 = load(&a[1475]);
+    let f11_9_0 = load(&a[1476]);
+    let f11_9_1 = load(&a[1477]);
+    let f11_9_3 = load(&a[1478]);
+    let f11_9_4 = load(&a[1479]);
+    let f11_10_0 = load(&a[1480]);
+    let f11_10_2 = load(&a[1481]);
+    let f11_10_3 = load(&a[1482]);
+    let f11_10_4 = load(&a[1483]);
+    let F12_5 = load(&a[1591]);
+    let n5527 = load(&a[1592]);
+    let n5530 = load(&a[1593]);
+    let n5563 = load(&a[1594]);
+    let n5566 = load(&a[1595]);
+    let n5567 = load(&a[1596]);
+    let n5568 = load(&a[1597]);
+    let F11_1 = n5568 + a11_7 * f11_7_1 + a11_8 * f11_8_1 + a11_9 * f11_9_1;
+    let F11_0 = n5567 - a11_7 * f11_8_1 + a11_8 * f11_8_0 + a11_9 * f11_9_0
+        + a11_10 * f11_10_0;
+    let F11_2 = n5563 + n5566 + a11_7 * f11_7_2 + a11_8 * f11_8_2 + a11_10 * f11_10_2;
+    let F11_3 = n5527 + a11_7 * f11_7_3 + a11_8 * f11_8_3 + a11_9 * f11_9_3
+        + a11_10 * f11_10_3;
+    let F11_4 = n5530 + a11_7 * f11_5_0 + a11_8 * f11_8_4 + a11_9 * f11_9_4
+        + a11_10 * f11_10_4;
     let F11_5 = F12_5 + a11_7 * f11_7_5 + a11_8 * f11_8_5 + a11_9 * f11_9_5
         + a11_10 * f11_8_0;
     let tau11 = -(F11_1 + kd11 * s11);
-    store(&a[1576], F11_1);
-    store(&a[1577], F11_0);
-    store(&a[1578], F11_2);
-    store(&a[1579], F11_3);
-    store(&a[1580], F11_4);
-    store(&a[1581], F11_5);
+    store(&a[1598], F11_1);
+    store(&a[1599], F11_0);
+    store(&a[1600], F11_2);
+    store(&a[1601], F11_3);
+    store(&a[1602], F11_4);
+    store(&a[1603], F11_5);
     store(&a[334], tau11);
 }
-/// Task 60 `down_10`: 93 operations (estimate).
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 66 `down_10.1`: 47 operations (estimate).
+pub fn task_66(a: &[AtomicU64; ARENA_LEN]) {
     let qd10 = load(&a[21]);
-    let kd10 = load(&a[81]);
     let a10_1 = load(&a[294]);
     let a10_2 = load(&a[295]);
     let a10_3 = load(&a[296]);
     let a10_4 = load(&a[297]);
     let a10_5 = load(&a[298]);
     let a10_6 = load(&a[299]);
+    let qdr10 = load(&a[483]);
+    let f10_1_1 = load(&a[1325]);
+    let f10_2_2 = load(&a[1326]);
+    let f10_1_0 = load(&a[1327]);
+    let f10_3_0 = load(&a[1329]);
+    let f10_2_1 = load(&a[1330]);
+    let f10_3_1 = load(&a[1332]);
+    let f10_3_2 = load(&a[1333]);
+    let f10_4_2 = load(&a[1337]);
+    let f10_4_0 = load(&a[1338]);
+    let f10_4_1 = load(&a[1339]);
+    let f10_5_1 = load(&a[1342]);
+    let f10_5_0 = load(&a[1344]);
+    let f10_5_2 = load(&a[1345]);
+    let f10_6_0 = load(&a[1347]);
+    let f10_6_1 = load(&a[1350]);
+    let f10_6_2 = load(&a[1351]);
+    let X11_01 = load(&a[1378]);
+    let X11_00 = load(&a[1379]);
+    let F11_1 = load(&a[1598]);
+    let F11_0 = load(&a[1599]);
+    let F11_2 = load(&a[1600]);
+    let F11_3 = load(&a[1601]);
+    let F11_5 = load(&a[1603]);
+    let s10 = qd10 - qdr10;
+    let n5626 = X11_00 * F11_3 - X11_01 * F11_5;
+    let n5629 = X11_01 * F11_3 + X11_00 * F11_5;
+    let n5665 = X11_01 * F11_0 + X11_00 * F11_2 + a10_1 * f10_1_1 + a10_2 * f10_2_1
+        + a10_3 * f10_3_1 + a10_4 * f10_4_1 + a10_5 * f10_5_1;
+    let n5666 = a10_2 * f10_2_2 - (F11_1 + a10_1 * f10_2_2) + a10_3 * f10_3_2
+        + a10_4 * f10_4_2 + a10_5 * f10_5_2;
+    let n5668 = a10_6 * f10_6_1;
+    let n5669 = a10_6 * f10_6_2;
+    let n5670 = X11_00 * F11_0 - X11_01 * F11_2 + a10_1 * f10_1_0 - a10_2 * f10_3_0
+        + a10_3 * f10_3_0 + a10_4 * f10_4_0 + a10_5 * f10_5_0 + a10_6 * f10_6_0;
+    store(&a[485], s10);
+    store(&a[1604], n5626);
+    store(&a[1605], n5629);
+    store(&a[1606], n5665);
+    store(&a[1607], n5666);
+    store(&a[1608], n5668);
+    store(&a[1609], n5669);
+    store(&a[1610], n5670);
+}
+/// Task 67 `down_10.2`: 46 operations (estimate).
+pub fn task_67(a: &[AtomicU64; ARENA_LEN]) {
+    let kd10 = load(&a[81]);
     let a10_7 = load(&a[300]);
     let a10_8 = load(&a[301]);
     let a10_9 = load(&a[302]);
     let a10_10 = load(&a[303]);
-    let qdr10 = load(&a[478]);
-    let f10_1_1 = load(&a[1309]);
-    let f10_2_2 = load(&a[1310]);
-    let f10_1_0 = load(&a[1311]);
-    let f10_3_0 = load(&a[1313]);
-    let f10_2_1 = load(&a[1314]);
-    let f10_3_1 = load(&a[1316]);
-    let f10_3_2 = load(&a[1317]);
-    let f10_4_2 = load(&a[1321]);
-    let f10_4_0 = load(&a[1322]);
-    let f10_4_1 = load(&a[1323]);
-    let f10_5_1 = load(&a[1326]);
-    let f10_5_0 = load(&a[1328]);
-    let f10_5_2 = load(&a[1329]);
-    let f10_6_0 = load(&a[1331]);
-    let f10_6_1 = load(&a[1334]);
-    let f10_6_2 = load(&a[1335]);
-    let f10_7_3 = load(&a[1337]);
-    let f10_7_1 = load(&a[1342]);
-    let f10_7_2 = load(&a[1343]);
-    let f10_7_4 = load(&a[1344]);
-    let f10_7_5 = load(&a[1345]);
-    let f10_9_2 = load(&a[1347]);
-    let f10_8_4 = load(&a[1348]);
-    let f10_8_0 = load(&a[1351]);
-    let f10_8_2 = load(&a[1352]);
-    let f10_8_3 = load(&a[1353]);
-    let f10_9_5 = load(&a[1354]);
-    let f10_9_t2 = load(&a[1356]);
-    let f10_9_1 = load(&a[1357]);
-    let f10_9_3 = load(&a[1358]);
-    let f10_9_4 = load(&a[1359]);
-    let f10_10_0 = load(&a[1360]);
-    let f10_10_4 = load(&a[1361]);
-    let X11_01 = load(&a[1362]);
-    let X11_00 = load(&a[1363]);
-    let F11_1 = load(&a[1576]);
-    let F11_0 = load(&a[1577]);
-    let F11_2 = load(&a[1578]);
-    let F11_3 = load(&a[1579]);
-    let F11_4 = load(&a[1580]);
-    let F11_5 = load(&a[1581]);
-    let s10 = qd10 - qdr10;
-    let F10_1 = X11_01 * F11_0 + X11_00 * F11_2 + a10_1 * f10_1_1 + a10_2 * f10_2_1
-        + a10_3 * f10_3_1 + a10_4 * f10_4_1 + a10_5 * f10_5_1 + a10_6 * f10_6_1
-        + a10_7 * f10_7_1 - a10_8 * f10_9_2 + a10_9 * f10_9_1;
-    let F10_2 = a10_2 * f10_2_2 - (F11_1 + a10_1 * f10_2_2) + a10_3 * f10_3_2
-        + a10_4 * f10_4_2 + a10_5 * f10_5_2 + a10_6 * f10_6_2 + a10_7 * f10_7_2
-        + a10_8 * f10_8_2 + a10_9 * f10_9_2;
-    let F10_0 = X11_00 * F11_0 - X11_01 * F11_2 + a10_1 * f10_1_0 - a10_2 * f10_3_0
-        + a10_3 * f10_3_0 + a10_4 * f10_4_0 + a10_5 * f10_5_0 + a10_6 * f10_6_0
-        + a10_8 * f10_8_0 - a10_9 * f10_9_t2 + a10_10 * f10_10_0;
-    let F10_3 = X11_00 * F11_3 - X11_01 * F11_5 + a10_7 * f10_7_3 + a10_8 * f10_8_3
-        + a10_9 * f10_9_3 + a10_10 * f10_9_1;
-    let F10_4 = X11_01 * F11_3 + X11_00 * F11_5 + a10_7 * f10_7_4 + a10_8 * f10_8_4
-        + a10_9 * f10_9_4 + a10_10 * f10_10_4;
+    let s10 = load(&a[485]);
+    let f10_4_1 = load(&a[1339]);
+    let f10_7_3 = load(&a[1353]);
+    let f10_7_1 = load(&a[1358]);
+    let f10_7_2 = load(&a[1359]);
+    let f10_7_4 = load(&a[1360]);
+    let f10_7_5 = load(&a[1361]);
+    let f10_9_2 = load(&a[1363]);
+    let f10_8_4 = load(&a[1364]);
+    let f10_8_0 = load(&a[1367]);
+    let f10_8_2 = load(&a[1368]);
+    let f10_8_3 = load(&a[1369]);
+    let f10_9_5 = load(&a[1370]);
+    let f10_9_t2 = load(&a[1372]);
+    let f10_9_1 = load(&a[1373]);
+    let f10_9_3 = load(&a[1374]);
+    let f10_9_4 = load(&a[1375]);
+    let f10_10_0 = load(&a[1376]);
+    let f10_10_4 = load(&a[1377]);
+    let F11_4 = load(&a[1602]);
+    let n5626 = load(&a[1604]);
+    let n5629 = load(&a[1605]);
+    let n5665 = load(&a[1606]);
+    let n5666 = load(&a[1607]);
+    let n5668 = load(&a[1608]);
+    let n5669 = load(&a[1609]);
+    let n5670 = load(&a[1610]);
+    let F10_1 = n5665 + n5668 + a10_7 * f10_7_1 - a10_8 * f10_9_2 + a10_9 * f10_9_1;
+    let F10_2 = n5666 + n5669 + a10_7 * f10_7_2 + a10_8 * f10_8_2 + a10_9 * f10_9_2;
+    let F10_0 = n5670 + a10_8 * f10_8_0 - a10_9 * f10_9_t2 + a10_10 * f10_10_0;
+    let F10_3 = n5626 + a10_7 * f10_7_3 + a10_8 * f10_8_3 + a10_9 * f10_9_3
+        + a10_10 * f10_9_1;
+    let F10_4 = n5629 + a10_7 * f10_7_4 + a10_8 * f10_8_4 + a10_9 * f10_9_4
+        + a10_10 * f10_10_4;
     let F10_5 = a10_7 * f10_7_5 - F11_4 + a10_8 * f10_4_1 + a10_9 * f10_9_5
         + a10_10 * f10_8_0;
     let tau10 = F10_1 - kd10 * s10;
-    store(&a[1582], F10_1);
-    store(&a[1583], F10_2);
-    store(&a[1584], F10_0);
-    store(&a[1585], F10_3);
-    store(&a[1586], F10_4);
-    store(&a[1587], F10_5);
+    store(&a[1611], F10_1);
+    store(&a[1612], F10_2);
+    store(&a[1613], F10_0);
+    store(&a[1614], F10_3);
+    store(&a[1615], F10_4);
+    store(&a[1616], F10_5);
     store(&a[333], tau10);
 }
-/// Task 61 `down_9.1`: 52 operations (estimate).
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 68 `down_9.1`: 52 operations (estimate).
+pub fn task_68(a: &[AtomicU64; ARENA_LEN]) {
     let qd9 = load(&a[20]);
     let a9_1 = load(&a[284]);
     let a9_2 = load(&a[285]);
@@ -4585,29 +4777,29 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     let a9_4 = load(&a[287]);
     let a9_5 = load(&a[288]);
     let a9_6 = load(&a[289]);
-    let qdr9 = load(&a[475]);
-    let f9_1_1 = load(&a[1213]);
-    let f9_1_2 = load(&a[1214]);
-    let f9_1_0 = load(&a[1215]);
-    let f9_2_0 = load(&a[1217]);
-    let f9_2_2 = load(&a[1218]);
-    let f9_2_1 = load(&a[1219]);
-    let f9_3_0 = load(&a[1221]);
-    let f9_3_2 = load(&a[1222]);
-    let f9_4_2 = load(&a[1228]);
-    let f9_4_0 = load(&a[1231]);
-    let f9_4_1 = load(&a[1232]);
-    let f9_5_1 = load(&a[1234]);
-    let f9_5_0 = load(&a[1235]);
-    let f9_5_2 = load(&a[1236]);
-    let f9_6_0 = load(&a[1238]);
-    let X10_01 = load(&a[1262]);
-    let X10_00 = load(&a[1263]);
-    let F10_1 = load(&a[1582]);
-    let F10_2 = load(&a[1583]);
-    let F10_0 = load(&a[1584]);
-    let F10_3 = load(&a[1585]);
-    let F10_5 = load(&a[1587]);
+    let qdr9 = load(&a[480]);
+    let f9_1_1 = load(&a[1227]);
+    let f9_1_2 = load(&a[1228]);
+    let f9_1_0 = load(&a[1229]);
+    let f9_2_0 = load(&a[1231]);
+    let f9_2_2 = load(&a[1232]);
+    let f9_2_1 = load(&a[1233]);
+    let f9_3_0 = load(&a[1235]);
+    let f9_3_2 = load(&a[1236]);
+    let f9_4_2 = load(&a[1242]);
+    let f9_4_0 = load(&a[1245]);
+    let f9_4_1 = load(&a[1246]);
+    let f9_5_1 = load(&a[1248]);
+    let f9_5_0 = load(&a[1249]);
+    let f9_5_2 = load(&a[1250]);
+    let f9_6_0 = load(&a[1252]);
+    let X10_01 = load(&a[1276]);
+    let X10_00 = load(&a[1277]);
+    let F10_1 = load(&a[1611]);
+    let F10_2 = load(&a[1612]);
+    let F10_0 = load(&a[1613]);
+    let F10_3 = load(&a[1614]);
+    let F10_5 = load(&a[1616]);
     let s9 = qd9 - qdr9;
     let tau10_t1 = X10_01 * F10_3;
     let tau10_t2 = X10_00 * F10_5;
@@ -4622,50 +4814,50 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     let n5772 = F10_1 + a9_1 * f9_1_2 + a9_2 * f9_2_2 + a9_3 * f9_3_2 + a9_4 * f9_4_2
         + a9_5 * f9_5_2;
     let n5773 = a9_6 * f9_6_0;
-    store(&a[477], s9);
-    store(&a[1588], n5737);
-    store(&a[1589], n5739);
-    store(&a[1590], n5770);
-    store(&a[1591], n5771);
-    store(&a[1592], n5772);
-    store(&a[1593], n5773);
+    store(&a[482], s9);
+    store(&a[1617], n5737);
+    store(&a[1618], n5739);
+    store(&a[1619], n5770);
+    store(&a[1620], n5771);
+    store(&a[1621], n5772);
+    store(&a[1622], n5773);
 }
-/// Task 62 `down_9.2`: 51 operations (estimate).
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 69 `down_9.2`: 51 operations (estimate).
+pub fn task_69(a: &[AtomicU64; ARENA_LEN]) {
     let kd9 = load(&a[80]);
     let a9_6 = load(&a[289]);
     let a9_7 = load(&a[290]);
     let a9_8 = load(&a[291]);
     let a9_9 = load(&a[292]);
     let a9_10 = load(&a[293]);
-    let s9 = load(&a[477]);
-    let X9_52 = load(&a[1165]);
-    let f9_5_0 = load(&a[1235]);
-    let f9_6_1 = load(&a[1240]);
-    let f9_6_2 = load(&a[1241]);
-    let f9_8_1 = load(&a[1242]);
-    let f9_7_3 = load(&a[1243]);
-    let f9_8_0 = load(&a[1245]);
-    let f9_7_2 = load(&a[1246]);
-    let f9_7_5 = load(&a[1247]);
-    let f9_8_4 = load(&a[1249]);
-    let f9_8_2 = load(&a[1252]);
-    let f9_8_3 = load(&a[1253]);
-    let f9_8_5 = load(&a[1254]);
-    let f9_9_5 = load(&a[1255]);
-    let f9_9_0 = load(&a[1256]);
-    let f9_9_1 = load(&a[1257]);
-    let f9_9_3 = load(&a[1258]);
-    let f9_9_4 = load(&a[1259]);
-    let f9_10_2 = load(&a[1260]);
-    let f9_10_3 = load(&a[1261]);
-    let F10_4 = load(&a[1586]);
-    let n5737 = load(&a[1588]);
-    let n5739 = load(&a[1589]);
-    let n5770 = load(&a[1590]);
-    let n5771 = load(&a[1591]);
-    let n5772 = load(&a[1592]);
-    let n5773 = load(&a[1593]);
+    let s9 = load(&a[482]);
+    let X9_52 = load(&a[1175]);
+    let f9_5_0 = load(&a[1249]);
+    let f9_6_1 = load(&a[1254]);
+    let f9_6_2 = load(&a[1255]);
+    let f9_8_1 = load(&a[1256]);
+    let f9_7_3 = load(&a[1257]);
+    let f9_8_0 = load(&a[1259]);
+    let f9_7_2 = load(&a[1260]);
+    let f9_7_5 = load(&a[1261]);
+    let f9_8_4 = load(&a[1263]);
+    let f9_8_2 = load(&a[1266]);
+    let f9_8_3 = load(&a[1267]);
+    let f9_8_5 = load(&a[1268]);
+    let f9_9_5 = load(&a[1269]);
+    let f9_9_0 = load(&a[1270]);
+    let f9_9_1 = load(&a[1271]);
+    let f9_9_3 = load(&a[1272]);
+    let f9_9_4 = load(&a[1273]);
+    let f9_10_2 = load(&a[1274]);
+    let f9_10_3 = load(&a[1275]);
+    let F10_4 = load(&a[1615]);
+    let n5737 = load(&a[1617]);
+    let n5739 = load(&a[1618]);
+    let n5770 = load(&a[1619]);
+    let n5771 = load(&a[1620]);
+    let n5772 = load(&a[1621]);
+    let n5773 = load(&a[1622]);
     let F9_0 = n5770 + n5773 - a9_7 * f9_8_1 + a9_8 * f9_8_0 + a9_9 * f9_9_0;
     let F9_1 = n5771 + a9_6 * f9_6_1 - a9_7 * f9_8_0 + a9_8 * f9_8_1 + a9_9 * f9_9_1;
     let F9_2 = n5772 + a9_6 * f9_6_2 + a9_7 * f9_7_2 + a9_8 * f9_8_2 + a9_10 * f9_10_2;
@@ -4674,44 +4866,44 @@ pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     let F9_5 = F10_4 + a9_7 * f9_7_5 + a9_8 * f9_8_5 + a9_9 * f9_9_5 + a9_10 * f9_8_0;
     let tau9_t5 = X9_52 * F9_5 - F9_1;
     let tau9 = tau9_t5 - kd9 * s9;
-    store(&a[1594], F9_0);
-    store(&a[1595], F9_2);
-    store(&a[1596], F9_3);
-    store(&a[1597], F9_4);
-    store(&a[1598], F9_5);
-    store(&a[1599], tau9_t5);
+    store(&a[1623], F9_0);
+    store(&a[1624], F9_2);
+    store(&a[1625], F9_3);
+    store(&a[1626], F9_4);
+    store(&a[1627], F9_5);
+    store(&a[1628], tau9_t5);
     store(&a[332], tau9);
 }
-/// Task 63 `down_8.1`: 54 operations (estimate).
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 70 `down_8.1`: 54 operations (estimate).
+pub fn task_70(a: &[AtomicU64; ARENA_LEN]) {
     let qd8 = load(&a[19]);
     let a8_1 = load(&a[274]);
     let a8_2 = load(&a[275]);
     let a8_3 = load(&a[276]);
     let a8_4 = load(&a[277]);
     let a8_5 = load(&a[278]);
-    let qdr8 = load(&a[473]);
-    let f8_1_1 = load(&a[1115]);
-    let f8_1_2 = load(&a[1116]);
-    let f8_1_0 = load(&a[1117]);
-    let f8_3_0 = load(&a[1120]);
-    let f8_2_2 = load(&a[1121]);
-    let f8_2_1 = load(&a[1122]);
-    let f8_3_2 = load(&a[1124]);
-    let f8_4_2 = load(&a[1129]);
-    let f8_4_0 = load(&a[1131]);
-    let f8_4_1 = load(&a[1132]);
-    let f8_5_1 = load(&a[1135]);
-    let f8_5_0 = load(&a[1138]);
-    let f8_5_2 = load(&a[1139]);
-    let X9_01 = load(&a[1163]);
-    let X9_00 = load(&a[1164]);
-    let F9_0 = load(&a[1594]);
-    let F9_2 = load(&a[1595]);
-    let F9_3 = load(&a[1596]);
-    let F9_4 = load(&a[1597]);
-    let F9_5 = load(&a[1598]);
-    let tau9_t5 = load(&a[1599]);
+    let qdr8 = load(&a[477]);
+    let f8_1_1 = load(&a[1125]);
+    let f8_1_2 = load(&a[1126]);
+    let f8_1_0 = load(&a[1127]);
+    let f8_3_0 = load(&a[1130]);
+    let f8_2_2 = load(&a[1131]);
+    let f8_2_1 = load(&a[1132]);
+    let f8_3_2 = load(&a[1134]);
+    let f8_4_2 = load(&a[1139]);
+    let f8_4_0 = load(&a[1141]);
+    let f8_4_1 = load(&a[1142]);
+    let f8_5_1 = load(&a[1145]);
+    let f8_5_0 = load(&a[1148]);
+    let f8_5_2 = load(&a[1149]);
+    let X9_01 = load(&a[1173]);
+    let X9_00 = load(&a[1174]);
+    let F9_0 = load(&a[1623]);
+    let F9_2 = load(&a[1624]);
+    let F9_3 = load(&a[1625]);
+    let F9_4 = load(&a[1626]);
+    let F9_5 = load(&a[1627]);
+    let tau9_t5 = load(&a[1628]);
     let s8 = qd8 - qdr8;
     let tau9_t1 = X9_01 * F9_3;
     let tau9_t2 = X9_00 * F9_5;
@@ -4729,54 +4921,54 @@ pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     let n5887 = a8_5 * f8_5_0;
     let n5888 = a8_5 * f8_5_1;
     let n5889 = a8_5 * f8_5_2;
-    store(&a[474], s8);
-    store(&a[1600], n5856);
-    store(&a[1601], n5857);
-    store(&a[1602], n5884);
-    store(&a[1603], n5885);
-    store(&a[1604], n5886);
-    store(&a[1605], n5887);
-    store(&a[1606], n5888);
-    store(&a[1607], n5889);
+    store(&a[479], s8);
+    store(&a[1629], n5856);
+    store(&a[1630], n5857);
+    store(&a[1631], n5884);
+    store(&a[1632], n5885);
+    store(&a[1633], n5886);
+    store(&a[1634], n5887);
+    store(&a[1635], n5888);
+    store(&a[1636], n5889);
 }
-/// Task 64 `down_8.2`: 53 operations (estimate).
-pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 71 `down_8.2`: 53 operations (estimate).
+pub fn task_71(a: &[AtomicU64; ARENA_LEN]) {
     let kd8 = load(&a[79]);
     let a8_6 = load(&a[279]);
     let a8_7 = load(&a[280]);
     let a8_8 = load(&a[281]);
     let a8_9 = load(&a[282]);
     let a8_10 = load(&a[283]);
-    let s8 = load(&a[474]);
-    let X8_42 = load(&a[1075]);
-    let f8_6_0 = load(&a[1140]);
-    let f8_6_1 = load(&a[1141]);
-    let f8_6_2 = load(&a[1142]);
-    let f8_7_0 = load(&a[1143]);
-    let f8_7_3 = load(&a[1144]);
-    let f8_7_1 = load(&a[1148]);
-    let f8_7_2 = load(&a[1149]);
-    let f8_7_4 = load(&a[1150]);
-    let f8_7_5 = load(&a[1151]);
-    let f8_8_4 = load(&a[1152]);
-    let f8_8_0 = load(&a[1154]);
-    let f8_8_2 = load(&a[1155]);
-    let f8_8_3 = load(&a[1156]);
-    let f8_8_5 = load(&a[1157]);
-    let f8_9_5 = load(&a[1158]);
-    let f8_9_0 = load(&a[1159]);
-    let f8_9_1 = load(&a[1160]);
-    let f8_9_4 = load(&a[1161]);
-    let f8_10_5 = load(&a[1162]);
-    let F9_4 = load(&a[1597]);
-    let n5856 = load(&a[1600]);
-    let n5857 = load(&a[1601]);
-    let n5884 = load(&a[1602]);
-    let n5885 = load(&a[1603]);
-    let n5886 = load(&a[1604]);
-    let n5887 = load(&a[1605]);
-    let n5888 = load(&a[1606]);
-    let n5889 = load(&a[1607]);
+    let s8 = load(&a[479]);
+    let X8_42 = load(&a[1085]);
+    let f8_6_0 = load(&a[1150]);
+    let f8_6_1 = load(&a[1151]);
+    let f8_6_2 = load(&a[1152]);
+    let f8_7_0 = load(&a[1153]);
+    let f8_7_3 = load(&a[1154]);
+    let f8_7_1 = load(&a[1158]);
+    let f8_7_2 = load(&a[1159]);
+    let f8_7_4 = load(&a[1160]);
+    let f8_7_5 = load(&a[1161]);
+    let f8_8_4 = load(&a[1162]);
+    let f8_8_0 = load(&a[1164]);
+    let f8_8_2 = load(&a[1165]);
+    let f8_8_3 = load(&a[1166]);
+    let f8_8_5 = load(&a[1167]);
+    let f8_9_5 = load(&a[1168]);
+    let f8_9_0 = load(&a[1169]);
+    let f8_9_1 = load(&a[1170]);
+    let f8_9_4 = load(&a[1171]);
+    let f8_10_5 = load(&a[1172]);
+    let F9_4 = load(&a[1626]);
+    let n5856 = load(&a[1629]);
+    let n5857 = load(&a[1630]);
+    let n5884 = load(&a[1631]);
+    let n5885 = load(&a[1632]);
+    let n5886 = load(&a[1633]);
+    let n5887 = load(&a[1634]);
+    let n5888 = load(&a[1635]);
+    let n5889 = load(&a[1636]);
     let F8_0 = n5884 + n5887 + a8_6 * f8_6_0 + a8_7 * f8_7_0 + a8_8 * f8_8_0
         + a8_9 * f8_9_0;
     let F8_1 = n5885 + n5888 + a8_6 * f8_6_1 + a8_7 * f8_7_1 + a8_9 * f8_9_1;
@@ -4787,16 +4979,16 @@ pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     let F8_5 = a8_7 * f8_7_5 - F9_4 + a8_8 * f8_8_5 + a8_9 * f8_9_5 + a8_10 * f8_10_5;
     let tau8_t1 = F8_2 + X8_42 * F8_4;
     let tau8 = tau8_t1 - kd8 * s8;
-    store(&a[1608], F8_0);
-    store(&a[1609], F8_1);
-    store(&a[1610], F8_3);
-    store(&a[1611], F8_4);
-    store(&a[1612], F8_5);
-    store(&a[1613], tau8_t1);
+    store(&a[1637], F8_0);
+    store(&a[1638], F8_1);
+    store(&a[1639], F8_3);
+    store(&a[1640], F8_4);
+    store(&a[1641], F8_5);
+    store(&a[1642], tau8_t1);
     store(&a[331], tau8);
 }
-/// Task 65 `down_7.1`: 51 operations (estimate).
-pub fn task_65(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 72 `down_7.1`: 51 operations (estimate).
+pub fn task_72(a: &[AtomicU64; ARENA_LEN]) {
     let qd7 = load(&a[18]);
     let a7_1 = load(&a[264]);
     let a7_2 = load(&a[265]);
@@ -4804,30 +4996,30 @@ pub fn task_65(a: &[AtomicU64; ARENA_LEN]) {
     let a7_4 = load(&a[267]);
     let a7_5 = load(&a[268]);
     let a7_6 = load(&a[269]);
-    let qdr7 = load(&a[470]);
-    let f7_1_1 = load(&a[1017]);
-    let f7_2_2 = load(&a[1018]);
-    let f7_1_0 = load(&a[1019]);
-    let f7_3_0 = load(&a[1021]);
-    let f7_2_1 = load(&a[1022]);
-    let f7_3_1 = load(&a[1024]);
-    let f7_3_2 = load(&a[1025]);
-    let f7_4_2 = load(&a[1029]);
-    let f7_4_0 = load(&a[1030]);
-    let f7_4_1 = load(&a[1031]);
-    let f7_5_1 = load(&a[1034]);
-    let f7_5_0 = load(&a[1036]);
-    let f7_5_2 = load(&a[1037]);
-    let f7_6_0 = load(&a[1039]);
-    let f7_6_1 = load(&a[1042]);
-    let X8_01 = load(&a[1073]);
-    let X8_00 = load(&a[1074]);
-    let F8_0 = load(&a[1608]);
-    let F8_1 = load(&a[1609]);
-    let F8_3 = load(&a[1610]);
-    let F8_4 = load(&a[1611]);
-    let F8_5 = load(&a[1612]);
-    let tau8_t1 = load(&a[1613]);
+    let qdr7 = load(&a[474]);
+    let f7_1_1 = load(&a[1027]);
+    let f7_2_2 = load(&a[1028]);
+    let f7_1_0 = load(&a[1029]);
+    let f7_3_0 = load(&a[1031]);
+    let f7_2_1 = load(&a[1032]);
+    let f7_3_1 = load(&a[1034]);
+    let f7_3_2 = load(&a[1035]);
+    let f7_4_2 = load(&a[1039]);
+    let f7_4_0 = load(&a[1040]);
+    let f7_4_1 = load(&a[1041]);
+    let f7_5_1 = load(&a[1044]);
+    let f7_5_0 = load(&a[1046]);
+    let f7_5_2 = load(&a[1047]);
+    let f7_6_0 = load(&a[1049]);
+    let f7_6_1 = load(&a[1052]);
+    let X8_01 = load(&a[1083]);
+    let X8_00 = load(&a[1084]);
+    let F8_0 = load(&a[1637]);
+    let F8_1 = load(&a[1638]);
+    let F8_3 = load(&a[1639]);
+    let F8_4 = load(&a[1640]);
+    let F8_5 = load(&a[1641]);
+    let tau8_t1 = load(&a[1642]);
     let s7 = qd7 - qdr7;
     let n5959 = X8_00 * F8_3 - X8_01 * F8_4;
     let n5962 = X8_01 * F8_3 + X8_00 * F8_4;
@@ -4839,53 +5031,53 @@ pub fn task_65(a: &[AtomicU64; ARENA_LEN]) {
         + a7_5 * f7_5_2;
     let n5997 = a7_6 * f7_6_0;
     let n5998 = a7_6 * f7_6_1;
-    store(&a[472], s7);
-    store(&a[1614], n5959);
-    store(&a[1615], n5962);
-    store(&a[1616], n5994);
-    store(&a[1617], n5995);
-    store(&a[1618], n5996);
-    store(&a[1619], n5997);
-    store(&a[1620], n5998);
+    store(&a[476], s7);
+    store(&a[1643], n5959);
+    store(&a[1644], n5962);
+    store(&a[1645], n5994);
+    store(&a[1646], n5995);
+    store(&a[1647], n5996);
+    store(&a[1648], n5997);
+    store(&a[1649], n5998);
 }
-/// Task 66 `down_7.2`: 50 operations (estimate).
-pub fn task_66(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 73 `down_7.2`: 50 operations (estimate).
+pub fn task_73(a: &[AtomicU64; ARENA_LEN]) {
     let kd7 = load(&a[78]);
     let a7_6 = load(&a[269]);
     let a7_7 = load(&a[270]);
     let a7_8 = load(&a[271]);
     let a7_9 = load(&a[272]);
     let a7_10 = load(&a[273]);
-    let s7 = load(&a[472]);
-    let f7_4_1 = load(&a[1031]);
-    let f7_6_2 = load(&a[1043]);
-    let f7_7_3 = load(&a[1046]);
-    let f7_7_1 = load(&a[1050]);
-    let f7_7_2 = load(&a[1051]);
-    let f7_7_4 = load(&a[1052]);
-    let f7_7_5 = load(&a[1053]);
-    let f7_9_2 = load(&a[1056]);
-    let f7_8_4 = load(&a[1057]);
-    let f7_8_0 = load(&a[1060]);
-    let f7_8_2 = load(&a[1061]);
-    let f7_8_3 = load(&a[1062]);
-    let f7_9_5 = load(&a[1063]);
-    let f7_9_0 = load(&a[1065]);
-    let f7_9_1 = load(&a[1066]);
-    let f7_9_3 = load(&a[1067]);
-    let f7_9_4 = load(&a[1068]);
-    let f7_10_0 = load(&a[1069]);
-    let f7_10_2 = load(&a[1070]);
-    let f7_10_3 = load(&a[1071]);
-    let f7_10_4 = load(&a[1072]);
-    let F8_5 = load(&a[1612]);
-    let n5959 = load(&a[1614]);
-    let n5962 = load(&a[1615]);
-    let n5994 = load(&a[1616]);
-    let n5995 = load(&a[1617]);
-    let n5996 = load(&a[1618]);
-    let n5997 = load(&a[1619]);
-    let n5998 = load(&a[1620]);
+    let s7 = load(&a[476]);
+    let f7_4_1 = load(&a[1041]);
+    let f7_6_2 = load(&a[1053]);
+    let f7_7_3 = load(&a[1056]);
+    let f7_7_1 = load(&a[1060]);
+    let f7_7_2 = load(&a[1061]);
+    let f7_7_4 = load(&a[1062]);
+    let f7_7_5 = load(&a[1063]);
+    let f7_9_2 = load(&a[1066]);
+    let f7_8_4 = load(&a[1067]);
+    let f7_8_0 = load(&a[1070]);
+    let f7_8_2 = load(&a[1071]);
+    let f7_8_3 = load(&a[1072]);
+    let f7_9_5 = load(&a[1073]);
+    let f7_9_0 = load(&a[1075]);
+    let f7_9_1 = load(&a[1076]);
+    let f7_9_3 = load(&a[1077]);
+    let f7_9_4 = load(&a[1078]);
+    let f7_10_0 = load(&a[1079]);
+    let f7_10_2 = load(&a[1080]);
+    let f7_10_3 = load(&a[1081]);
+    let f7_10_4 = load(&a[1082]);
+    let F8_5 = load(&a[1641]);
+    let n5959 = load(&a[1643]);
+    let n5962 = load(&a[1644]);
+    let n5994 = load(&a[1645]);
+    let n5995 = load(&a[1646]);
+    let n5996 = load(&a[1647]);
+    let n5997 = load(&a[1648]);
+    let n5998 = load(&a[1649]);
     let F7_1 = n5995 + n5998 + a7_7 * f7_7_1 - a7_8 * f7_9_2 + a7_9 * f7_9_1;
     let F7_0 = n5994 + n5997 + a7_8 * f7_8_0 + a7_9 * f7_9_0 + a7_10 * f7_10_0;
     let F7_2 = n5996 + a7_6 * f7_6_2 + a7_7 * f7_7_2 + a7_8 * f7_8_2 + a7_9 * f7_9_2
@@ -4894,16 +5086,16 @@ pub fn task_66(a: &[AtomicU64; ARENA_LEN]) {
     let F7_4 = n5962 + a7_7 * f7_7_4 + a7_8 * f7_8_4 + a7_9 * f7_9_4 + a7_10 * f7_10_4;
     let F7_5 = F8_5 + a7_7 * f7_7_5 + a7_8 * f7_4_1 + a7_9 * f7_9_5 + a7_10 * f7_8_0;
     let tau7 = F7_1 - kd7 * s7;
-    store(&a[1621], F7_1);
-    store(&a[1622], F7_0);
-    store(&a[1623], F7_2);
-    store(&a[1624], F7_3);
-    store(&a[1625], F7_4);
-    store(&a[1626], F7_5);
+    store(&a[1650], F7_1);
+    store(&a[1651], F7_0);
+    store(&a[1652], F7_2);
+    store(&a[1653], F7_3);
+    store(&a[1654], F7_4);
+    store(&a[1655], F7_5);
     store(&a[330], tau7);
 }
-/// Task 67 `down_6.1`: 52 operations (estimate).
-pub fn task_67(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 74 `down_6.1`: 52 operations (estimate).
+pub fn task_74(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[17]);
     let a6_1 = load(&a[254]);
     let a6_2 = load(&a[255]);
@@ -4911,30 +5103,30 @@ pub fn task_67(a: &[AtomicU64; ARENA_LEN]) {
     let a6_4 = load(&a[257]);
     let a6_5 = load(&a[258]);
     let a6_6 = load(&a[259]);
-    let qdr6 = load(&a[468]);
-    let f6_1_1 = load(&a[912]);
-    let f6_1_2 = load(&a[913]);
-    let f6_1_0 = load(&a[914]);
-    let f6_2_0 = load(&a[915]);
-    let f6_2_2 = load(&a[916]);
-    let f6_2_1 = load(&a[917]);
-    let f6_3_0 = load(&a[918]);
-    let f6_3_1 = load(&a[919]);
-    let f6_3_2 = load(&a[920]);
-    let f6_4_2 = load(&a[924]);
-    let f6_4_0 = load(&a[925]);
-    let f6_4_1 = load(&a[926]);
-    let f6_5_1 = load(&a[929]);
-    let f6_5_0 = load(&a[931]);
-    let f6_5_2 = load(&a[932]);
-    let f6_6_0 = load(&a[934]);
-    let X7_01 = load(&a[968]);
-    let X7_00 = load(&a[969]);
-    let F7_1 = load(&a[1621]);
-    let F7_0 = load(&a[1622]);
-    let F7_2 = load(&a[1623]);
-    let F7_3 = load(&a[1624]);
-    let F7_5 = load(&a[1626]);
+    let qdr6 = load(&a[472]);
+    let f6_1_1 = load(&a[922]);
+    let f6_1_2 = load(&a[923]);
+    let f6_1_0 = load(&a[924]);
+    let f6_2_0 = load(&a[925]);
+    let f6_2_2 = load(&a[926]);
+    let f6_2_1 = load(&a[927]);
+    let f6_3_0 = load(&a[928]);
+    let f6_3_1 = load(&a[929]);
+    let f6_3_2 = load(&a[930]);
+    let f6_4_2 = load(&a[934]);
+    let f6_4_0 = load(&a[935]);
+    let f6_4_1 = load(&a[936]);
+    let f6_5_1 = load(&a[939]);
+    let f6_5_0 = load(&a[941]);
+    let f6_5_2 = load(&a[942]);
+    let f6_6_0 = load(&a[944]);
+    let X7_01 = load(&a[978]);
+    let X7_00 = load(&a[979]);
+    let F7_1 = load(&a[1650]);
+    let F7_0 = load(&a[1651]);
+    let F7_2 = load(&a[1652]);
+    let F7_3 = load(&a[1653]);
+    let F7_5 = load(&a[1655]);
     let s6 = qd6 - qdr6;
     let tau7_t1 = X7_01 * F7_3;
     let tau7_t2 = X7_00 * F7_5;
@@ -4949,52 +5141,52 @@ pub fn task_67(a: &[AtomicU64; ARENA_LEN]) {
     let n6102 = F7_1 + a6_1 * f6_1_2 + a6_2 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2
         + a6_5 * f6_5_2;
     let n6103 = a6_6 * f6_6_0;
-    store(&a[469], s6);
-    store(&a[1627], n6068);
-    store(&a[1628], n6070);
-    store(&a[1629], n6100);
-    store(&a[1630], n6101);
-    store(&a[1631], n6102);
-    store(&a[1632], n6103);
+    store(&a[473], s6);
+    store(&a[1656], n6068);
+    store(&a[1657], n6070);
+    store(&a[1658], n6100);
+    store(&a[1659], n6101);
+    store(&a[1660], n6102);
+    store(&a[1661], n6103);
 }
-/// Task 68 `down_6.2`: 51 operations (estimate).
-pub fn task_68(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 75 `down_6.2`: 51 operations (estimate).
+pub fn task_75(a: &[AtomicU64; ARENA_LEN]) {
     let kd6 = load(&a[77]);
     let a6_6 = load(&a[259]);
     let a6_7 = load(&a[260]);
     let a6_8 = load(&a[261]);
     let a6_9 = load(&a[262]);
     let a6_10 = load(&a[263]);
-    let s6 = load(&a[469]);
-    let f6_4_1 = load(&a[926]);
-    let f6_6_1 = load(&a[937]);
-    let f6_6_2 = load(&a[938]);
-    let f6_7_3 = load(&a[941]);
-    let f6_7_1 = load(&a[945]);
-    let f6_7_2 = load(&a[946]);
-    let f6_7_4 = load(&a[947]);
-    let f6_7_5 = load(&a[948]);
-    let f6_9_2 = load(&a[951]);
-    let f6_8_4 = load(&a[952]);
-    let f6_8_0 = load(&a[955]);
-    let f6_8_2 = load(&a[956]);
-    let f6_8_t5 = load(&a[957]);
-    let f6_9_5 = load(&a[958]);
-    let f6_9_0 = load(&a[960]);
-    let f6_9_1 = load(&a[961]);
-    let f6_9_3 = load(&a[962]);
-    let f6_9_4 = load(&a[963]);
-    let f6_10_0 = load(&a[964]);
-    let f6_10_2 = load(&a[965]);
-    let f6_10_3 = load(&a[966]);
-    let f6_10_4 = load(&a[967]);
-    let F7_4 = load(&a[1625]);
-    let n6068 = load(&a[1627]);
-    let n6070 = load(&a[1628]);
-    let n6100 = load(&a[1629]);
-    let n6101 = load(&a[1630]);
-    let n6102 = load(&a[1631]);
-    let n6103 = load(&a[1632]);
+    let s6 = load(&a[473]);
+    let f6_4_1 = load(&a[936]);
+    let f6_6_1 = load(&a[947]);
+    let f6_6_2 = load(&a[948]);
+    let f6_7_3 = load(&a[951]);
+    let f6_7_1 = load(&a[955]);
+    let f6_7_2 = load(&a[956]);
+    let f6_7_4 = load(&a[957]);
+    let f6_7_5 = load(&a[958]);
+    let f6_9_2 = load(&a[961]);
+    let f6_8_4 = load(&a[962]);
+    let f6_8_0 = load(&a[965]);
+    let f6_8_2 = load(&a[966]);
+    let f6_8_t5 = load(&a[967]);
+    let f6_9_5 = load(&a[968]);
+    let f6_9_0 = load(&a[970]);
+    let f6_9_1 = load(&a[971]);
+    let f6_9_3 = load(&a[972]);
+    let f6_9_4 = load(&a[973]);
+    let f6_10_0 = load(&a[974]);
+    let f6_10_2 = load(&a[975]);
+    let f6_10_3 = load(&a[976]);
+    let f6_10_4 = load(&a[977]);
+    let F7_4 = load(&a[1654]);
+    let n6068 = load(&a[1656]);
+    let n6070 = load(&a[1657]);
+    let n6100 = load(&a[1658]);
+    let n6101 = load(&a[1659]);
+    let n6102 = load(&a[1660]);
+    let n6103 = load(&a[1661]);
     let F6_1 = n6101 + a6_6 * f6_6_1 + a6_7 * f6_7_1 - a6_8 * f6_9_2 + a6_9 * f6_9_1;
     let F6_0 = n6100 + n6103 + a6_8 * f6_8_0 + a6_9 * f6_9_0 + a6_10 * f6_10_0;
     let F6_2 = n6102 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2 + a6_9 * f6_9_2
@@ -5003,206 +5195,248 @@ pub fn task_68(a: &[AtomicU64; ARENA_LEN]) {
     let F6_4 = n6070 + a6_7 * f6_7_4 + a6_8 * f6_8_4 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
     let F6_5 = F7_4 + a6_7 * f6_7_5 + a6_8 * f6_4_1 + a6_9 * f6_9_5 + a6_10 * f6_8_0;
     let tau6 = F6_2 - kd6 * s6;
-    store(&a[1633], F6_1);
-    store(&a[1634], F6_0);
-    store(&a[1635], F6_2);
-    store(&a[1636], F6_3);
-    store(&a[1637], F6_4);
-    store(&a[1638], F6_5);
+    store(&a[1662], F6_1);
+    store(&a[1663], F6_0);
+    store(&a[1664], F6_2);
+    store(&a[1665], F6_3);
+    store(&a[1666], F6_4);
+    store(&a[1667], F6_5);
     store(&a[329], tau6);
 }
-/// Task 69 `down_5`: 96 operations (estimate).
-pub fn task_69(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 76 `down_5.1`: 48 operations (estimate).
+pub fn task_76(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[16]);
-    let kd5 = load(&a[76]);
     let a5_1 = load(&a[244]);
     let a5_2 = load(&a[245]);
     let a5_3 = load(&a[246]);
     let a5_4 = load(&a[247]);
     let a5_5 = load(&a[248]);
     let a5_6 = load(&a[249]);
+    let qdr5 = load(&a[469]);
+    let f5_1_1 = load(&a[815]);
+    let f5_1_2 = load(&a[816]);
+    let f5_1_0 = load(&a[817]);
+    let f5_2_0 = load(&a[819]);
+    let f5_2_2 = load(&a[820]);
+    let f5_2_1 = load(&a[821]);
+    let f5_3_0 = load(&a[823]);
+    let f5_3_2 = load(&a[824]);
+    let f5_4_2 = load(&a[830]);
+    let f5_4_0 = load(&a[833]);
+    let f5_4_1 = load(&a[834]);
+    let f5_5_1 = load(&a[836]);
+    let f5_5_0 = load(&a[837]);
+    let f5_5_2 = load(&a[838]);
+    let f5_6_0 = load(&a[840]);
+    let f5_6_1 = load(&a[842]);
+    let f5_6_2 = load(&a[843]);
+    let X6_01 = load(&a[872]);
+    let X6_00 = load(&a[873]);
+    let F6_1 = load(&a[1662]);
+    let F6_0 = load(&a[1663]);
+    let F6_2 = load(&a[1664]);
+    let F6_3 = load(&a[1665]);
+    let F6_4 = load(&a[1666]);
+    let s5 = qd5 - qdr5;
+    let n6165 = X6_00 * F6_3 - X6_01 * F6_4;
+    let n6168 = X6_01 * F6_3 + X6_00 * F6_4;
+    let n6201 = F6_2 + a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2
+        + a5_5 * f5_5_2;
+    let n6204 = a5_6 * f5_6_2;
+    let n6205 = X6_00 * F6_0 - X6_01 * F6_1 + a5_1 * f5_1_0 + a5_2 * f5_2_0
+        + a5_3 * f5_3_0 + a5_4 * f5_4_0 + a5_5 * f5_5_0 + a5_6 * f5_6_0;
+    let n6206 = X6_01 * F6_0 + X6_00 * F6_1 + a5_1 * f5_1_1 + a5_2 * f5_2_1
+        - a5_3 * f5_1_1 + a5_4 * f5_4_1 + a5_5 * f5_5_1 + a5_6 * f5_6_1;
+    store(&a[471], s5);
+    store(&a[1668], n6165);
+    store(&a[1669], n6168);
+    store(&a[1670], n6201);
+    store(&a[1671], n6204);
+    store(&a[1672], n6205);
+    store(&a[1673], n6206);
+}
+/// Task 77 `down_5.2`: 48 operations (estimate).
+pub fn task_77(a: &[AtomicU64; ARENA_LEN]) {
+    let kd5 = load(&a[76]);
     let a5_7 = load(&a[250]);
     let a5_8 = load(&a[251]);
     let a5_9 = load(&a[252]);
     let a5_10 = load(&a[253]);
-    let qdr5 = load(&a[466]);
-    let f5_1_1 = load(&a[805]);
-    let f5_1_2 = load(&a[806]);
-    let f5_1_0 = load(&a[807]);
-    let f5_2_0 = load(&a[809]);
-    let f5_2_2 = load(&a[810]);
-    let f5_2_1 = load(&a[811]);
-    let f5_3_0 = load(&a[813]);
-    let f5_3_2 = load(&a[814]);
-    let f5_4_2 = load(&a[820]);
-    let f5_4_0 = load(&a[823]);
-    let f5_4_1 = load(&a[824]);
-    let f5_5_1 = load(&a[826]);
-    let f5_5_0 = load(&a[827]);
-    let f5_5_2 = load(&a[828]);
-    let f5_6_0 = load(&a[830]);
-    let f5_6_1 = load(&a[832]);
-    let f5_6_2 = load(&a[833]);
-    let f5_8_1 = load(&a[835]);
-    let f5_7_3 = load(&a[836]);
-    let f5_7_1 = load(&a[841]);
-    let f5_7_2 = load(&a[842]);
-    let f5_7_5 = load(&a[843]);
-    let f5_8_4 = load(&a[846]);
-    let f5_8_0 = load(&a[849]);
-    let f5_8_2 = load(&a[850]);
-    let f5_8_3 = load(&a[851]);
-    let f5_8_5 = load(&a[852]);
-    let f5_9_5 = load(&a[853]);
-    let f5_9_0 = load(&a[854]);
-    let f5_9_1 = load(&a[855]);
-    let f5_9_3 = load(&a[856]);
-    let f5_9_4 = load(&a[857]);
-    let f5_10_0 = load(&a[858]);
-    let f5_10_2 = load(&a[859]);
-    let f5_10_3 = load(&a[860]);
-    let f5_10_4 = load(&a[861]);
-    let X6_01 = load(&a[862]);
-    let X6_00 = load(&a[863]);
-    let F6_1 = load(&a[1633]);
-    let F6_0 = load(&a[1634]);
-    let F6_2 = load(&a[1635]);
-    let F6_3 = load(&a[1636]);
-    let F6_4 = load(&a[1637]);
-    let F6_5 = load(&a[1638]);
-    let s5 = qd5 - qdr5;
-    let F5_1 = X6_01 * F6_0 + X6_00 * F6_1 + a5_1 * f5_1_1 + a5_2 * f5_2_1
-        - a5_3 * f5_1_1 + a5_4 * f5_4_1 + a5_5 * f5_5_1 + a5_6 * f5_6_1 + a5_7 * f5_7_1
-        + a5_8 * f5_8_1 + a5_9 * f5_9_1;
-    let F5_0 = X6_00 * F6_0 - X6_01 * F6_1 + a5_1 * f5_1_0 + a5_2 * f5_2_0
-        + a5_3 * f5_3_0 + a5_4 * f5_4_0 + a5_5 * f5_5_0 + a5_6 * f5_6_0 - a5_7 * f5_8_1
-        + a5_8 * f5_8_0 + a5_9 * f5_9_0 + a5_10 * f5_10_0;
-    let F5_2 = F6_2 + a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2
-        + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2 + a5_8 * f5_8_2
-        + a5_10 * f5_10_2;
-    let F5_3 = X6_00 * F6_3 - X6_01 * F6_4 + a5_7 * f5_7_3 + a5_8 * f5_8_3
-        + a5_9 * f5_9_3 + a5_10 * f5_10_3;
-    let F5_4 = X6_01 * F6_3 + X6_00 * F6_4 + a5_7 * f5_5_0 + a5_8 * f5_8_4
-        + a5_9 * f5_9_4 + a5_10 * f5_10_4;
+    let s5 = load(&a[471]);
+    let f5_5_0 = load(&a[837]);
+    let f5_8_1 = load(&a[845]);
+    let f5_7_3 = load(&a[846]);
+    let f5_7_1 = load(&a[851]);
+    let f5_7_2 = load(&a[852]);
+    let f5_7_5 = load(&a[853]);
+    let f5_8_4 = load(&a[856]);
+    let f5_8_0 = load(&a[859]);
+    let f5_8_2 = load(&a[860]);
+    let f5_8_3 = load(&a[861]);
+    let f5_8_5 = load(&a[862]);
+    let f5_9_5 = load(&a[863]);
+    let f5_9_0 = load(&a[864]);
+    let f5_9_1 = load(&a[865]);
+    let f5_9_3 = load(&a[866]);
+    let f5_9_4 = load(&a[867]);
+    let f5_10_0 = load(&a[868]);
+    let f5_10_2 = load(&a[869]);
+    let f5_10_3 = load(&a[870]);
+    let f5_10_4 = load(&a[871]);
+    let F6_5 = load(&a[1667]);
+    let n6165 = load(&a[1668]);
+    let n6168 = load(&a[1669]);
+    let n6201 = load(&a[1670]);
+    let n6204 = load(&a[1671]);
+    let n6205 = load(&a[1672]);
+    let n6206 = load(&a[1673]);
+    let F5_1 = n6206 + a5_7 * f5_7_1 + a5_8 * f5_8_1 + a5_9 * f5_9_1;
+    let F5_0 = n6205 - a5_7 * f5_8_1 + a5_8 * f5_8_0 + a5_9 * f5_9_0 + a5_10 * f5_10_0;
+    let F5_2 = n6201 + n6204 + a5_7 * f5_7_2 + a5_8 * f5_8_2 + a5_10 * f5_10_2;
+    let F5_3 = n6165 + a5_7 * f5_7_3 + a5_8 * f5_8_3 + a5_9 * f5_9_3 + a5_10 * f5_10_3;
+    let F5_4 = n6168 + a5_7 * f5_5_0 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_10_4;
     let F5_5 = F6_5 + a5_7 * f5_7_5 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_8_0;
     let tau5 = -(F5_1 + kd5 * s5);
-    store(&a[1639], F5_1);
-    store(&a[1640], F5_0);
-    store(&a[1641], F5_2);
-    store(&a[1642], F5_3);
-    store(&a[1643], F5_4);
-    store(&a[1644], F5_5);
+    store(&a[1674], F5_1);
+    store(&a[1675], F5_0);
+    store(&a[1676], F5_2);
+    store(&a[1677], F5_3);
+    store(&a[1678], F5_4);
+    store(&a[1679], F5_5);
     store(&a[328], tau5);
 }
-/// Task 70 `down_4`: 93 operations (estimate).
-pub fn task_70(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 78 `down_4.1`: 47 operations (estimate).
+pub fn task_78(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[15]);
-    let kd4 = load(&a[75]);
     let a4_1 = load(&a[234]);
     let a4_2 = load(&a[235]);
     let a4_3 = load(&a[236]);
     let a4_4 = load(&a[237]);
     let a4_5 = load(&a[238]);
     let a4_6 = load(&a[239]);
+    let qdr4 = load(&a[466]);
+    let f4_1_1 = load(&a[713]);
+    let f4_2_2 = load(&a[714]);
+    let f4_1_0 = load(&a[715]);
+    let f4_3_0 = load(&a[717]);
+    let f4_2_1 = load(&a[718]);
+    let f4_3_1 = load(&a[720]);
+    let f4_3_2 = load(&a[721]);
+    let f4_4_2 = load(&a[725]);
+    let f4_4_0 = load(&a[726]);
+    let f4_4_1 = load(&a[727]);
+    let f4_5_1 = load(&a[730]);
+    let f4_5_0 = load(&a[732]);
+    let f4_5_2 = load(&a[733]);
+    let f4_6_0 = load(&a[735]);
+    let f4_6_1 = load(&a[738]);
+    let f4_6_2 = load(&a[739]);
+    let X5_01 = load(&a[766]);
+    let X5_00 = load(&a[767]);
+    let F5_1 = load(&a[1674]);
+    let F5_0 = load(&a[1675]);
+    let F5_2 = load(&a[1676]);
+    let F5_3 = load(&a[1677]);
+    let F5_5 = load(&a[1679]);
+    let s4 = qd4 - qdr4;
+    let n6264 = X5_00 * F5_3 - X5_01 * F5_5;
+    let n6267 = X5_01 * F5_3 + X5_00 * F5_5;
+    let n6303 = X5_01 * F5_0 + X5_00 * F5_2 + a4_1 * f4_1_1 + a4_2 * f4_2_1
+        + a4_3 * f4_3_1 + a4_4 * f4_4_1 + a4_5 * f4_5_1;
+    let n6304 = a4_2 * f4_2_2 - (F5_1 + a4_1 * f4_2_2) + a4_3 * f4_3_2 + a4_4 * f4_4_2
+        + a4_5 * f4_5_2;
+    let n6306 = a4_6 * f4_6_1;
+    let n6307 = a4_6 * f4_6_2;
+    let n6308 = X5_00 * F5_0 - X5_01 * F5_2 + a4_1 * f4_1_0 - a4_2 * f4_3_0
+        + a4_3 * f4_3_0 + a4_4 * f4_4_0 + a4_5 * f4_5_0 + a4_6 * f4_6_0;
+    store(&a[468], s4);
+    store(&a[1680], n6264);
+    store(&a[1681], n6267);
+    store(&a[1682], n6303);
+    store(&a[1683], n6304);
+    store(&a[1684], n6306);
+    store(&a[1685], n6307);
+    store(&a[1686], n6308);
+}
+/// Task 79 `down_4.2`: 46 operations (estimate).
+pub fn task_79(a: &[AtomicU64; ARENA_LEN]) {
+    let kd4 = load(&a[75]);
     let a4_7 = load(&a[240]);
     let a4_8 = load(&a[241]);
     let a4_9 = load(&a[242]);
     let a4_10 = load(&a[243]);
-    let qdr4 = load(&a[465]);
-    let f4_1_1 = load(&a[703]);
-    let f4_2_2 = load(&a[704]);
-    let f4_1_0 = load(&a[705]);
-    let f4_3_0 = load(&a[707]);
-    let f4_2_1 = load(&a[708]);
-    let f4_3_1 = load(&a[710]);
-    let f4_3_2 = load(&a[711]);
-    let f4_4_2 = load(&a[715]);
-    let f4_4_0 = load(&a[716]);
-    let f4_4_1 = load(&a[717]);
-    let f4_5_1 = load(&a[720]);
-    let f4_5_0 = load(&a[722]);
-    let f4_5_2 = load(&a[723]);
-    let f4_6_0 = load(&a[725]);
-    let f4_6_1 = load(&a[728]);
-    let f4_6_2 = load(&a[729]);
-    let f4_7_3 = load(&a[731]);
-    let f4_7_1 = load(&a[736]);
-    let f4_7_2 = load(&a[737]);
-    let f4_7_4 = load(&a[738]);
-    let f4_7_5 = load(&a[739]);
-    let f4_9_2 = load(&a[741]);
-    let f4_8_4 = load(&a[742]);
-    let f4_8_0 = load(&a[745]);
-    let f4_8_2 = load(&a[746]);
-    let f4_8_3 = load(&a[747]);
-    let f4_9_5 = load(&a[748]);
-    let f4_9_t2 = load(&a[750]);
-    let f4_9_1 = load(&a[751]);
-    let f4_9_3 = load(&a[752]);
-    let f4_9_4 = load(&a[753]);
-    let f4_10_0 = load(&a[754]);
-    let f4_10_4 = load(&a[755]);
-    let X5_01 = load(&a[756]);
-    let X5_00 = load(&a[757]);
-    let F5_1 = load(&a[1639]);
-    let F5_0 = load(&a[1640]);
-    let F5_2 = load(&a[1641]);
-    let F5_3 = load(&a[1642]);
-    let F5_4 = load(&a[1643]);
-    let F5_5 = load(&a[1644]);
-    let s4 = qd4 - qdr4;
-    let F4_1 = X5_01 * F5_0 + X5_00 * F5_2 + a4_1 * f4_1_1 + a4_2 * f4_2_1
-        + a4_3 * f4_3_1 + a4_4 * f4_4_1 + a4_5 * f4_5_1 + a4_6 * f4_6_1 + a4_7 * f4_7_1
-        - a4_8 * f4_9_2 + a4_9 * f4_9_1;
-    let F4_2 = a4_2 * f4_2_2 - (F5_1 + a4_1 * f4_2_2) + a4_3 * f4_3_2 + a4_4 * f4_4_2
-        + a4_5 * f4_5_2 + a4_6 * f4_6_2 + a4_7 * f4_7_2 + a4_8 * f4_8_2 + a4_9 * f4_9_2;
-    let F4_0 = X5_00 * F5_0 - X5_01 * F5_2 + a4_1 * f4_1_0 - a4_2 * f4_3_0
-        + a4_3 * f4_3_0 + a4_4 * f4_4_0 + a4_5 * f4_5_0 + a4_6 * f4_6_0 + a4_8 * f4_8_0
-        - a4_9 * f4_9_t2 + a4_10 * f4_10_0;
-    let F4_3 = X5_00 * F5_3 - X5_01 * F5_5 + a4_7 * f4_7_3 + a4_8 * f4_8_3
-        + a4_9 * f4_9_3 + a4_10 * f4_9_1;
-    let F4_4 = X5_01 * F5_3 + X5_00 * F5_5 + a4_7 * f4_7_4 + a4_8 * f4_8_4
-        + a4_9 * f4_9_4 + a4_10 * f4_10_4;
+    let s4 = load(&a[468]);
+    let f4_4_1 = load(&a[727]);
+    let f4_7_3 = load(&a[741]);
+    let f4_7_1 = load(&a[746]);
+    let f4_7_2 = load(&a[747]);
+    let f4_7_4 = load(&a[748]);
+    let f4_7_5 = load(&a[749]);
+    let f4_9_2 = load(&a[751]);
+    let f4_8_4 = load(&a[752]);
+    let f4_8_0 = load(&a[755]);
+    let f4_8_2 = load(&a[756]);
+    let f4_8_3 = load(&a[757]);
+    let f4_9_5 = load(&a[758]);
+    let f4_9_t2 = load(&a[760]);
+    let f4_9_1 = load(&a[761]);
+    let f4_9_3 = load(&a[762]);
+    let f4_9_4 = load(&a[763]);
+    let f4_10_0 = load(&a[764]);
+    let f4_10_4 = load(&a[765]);
+    let F5_4 = load(&a[1678]);
+    let n6264 = load(&a[1680]);
+    let n6267 = load(&a[1681]);
+    let n6303 = load(&a[1682]);
+    let n6304 = load(&a[1683]);
+    let n6306 = load(&a[1684]);
+    let n6307 = load(&a[1685]);
+    let n6308 = load(&a[1686]);
+    let F4_1 = n6303 + n6306 + a4_7 * f4_7_1 - a4_8 * f4_9_2 + a4_9 * f4_9_1;
+    let F4_2 = n6304 + n6307 + a4_7 * f4_7_2 + a4_8 * f4_8_2 + a4_9 * f4_9_2;
+    let F4_0 = n6308 + a4_8 * f4_8_0 - a4_9 * f4_9_t2 + a4_10 * f4_10_0;
+    let F4_3 = n6264 + a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_9_1;
+    let F4_4 = n6267 + a4_7 * f4_7_4 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
     let F4_5 = a4_7 * f4_7_5 - F5_4 + a4_8 * f4_4_1 + a4_9 * f4_9_5 + a4_10 * f4_8_0;
     let tau4 = F4_1 - kd4 * s4;
-    store(&a[1645], F4_1);
-    store(&a[1646], F4_2);
-    store(&a[1647], F4_0);
-    store(&a[1648], F4_3);
-    store(&a[1649], F4_4);
-    store(&a[1650], F4_5);
+    store(&a[1687], F4_1);
+    store(&a[1688], F4_2);
+    store(&a[1689], F4_0);
+    store(&a[1690], F4_3);
+    store(&a[1691], F4_4);
+    store(&a[1692], F4_5);
     store(&a[327], tau4);
 }
-/// Task 71 `down_3.1`: 51 operations (estimate).
-pub fn task_71(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 80 `down_3.1`: 51 operations (estimate).
+pub fn task_80(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[14]);
     let a3_1 = load(&a[224]);
     let a3_2 = load(&a[225]);
     let a3_3 = load(&a[226]);
     let a3_4 = load(&a[227]);
     let a3_5 = load(&a[228]);
-    let qdr3 = load(&a[462]);
-    let f3_1_1 = load(&a[607]);
-    let f3_1_2 = load(&a[608]);
-    let f3_1_0 = load(&a[609]);
-    let f3_2_0 = load(&a[611]);
-    let f3_2_2 = load(&a[612]);
-    let f3_2_1 = load(&a[613]);
-    let f3_3_0 = load(&a[615]);
-    let f3_3_2 = load(&a[616]);
-    let f3_4_2 = load(&a[622]);
-    let f3_4_0 = load(&a[625]);
-    let f3_4_1 = load(&a[626]);
-    let f3_5_1 = load(&a[628]);
-    let f3_5_0 = load(&a[629]);
-    let f3_5_2 = load(&a[630]);
-    let X4_01 = load(&a[656]);
-    let X4_00 = load(&a[657]);
-    let F4_1 = load(&a[1645]);
-    let F4_2 = load(&a[1646]);
-    let F4_0 = load(&a[1647]);
-    let F4_3 = load(&a[1648]);
-    let F4_5 = load(&a[1650]);
+    let qdr3 = load(&a[463]);
+    let f3_1_1 = load(&a[615]);
+    let f3_1_2 = load(&a[616]);
+    let f3_1_0 = load(&a[617]);
+    let f3_2_0 = load(&a[619]);
+    let f3_2_2 = load(&a[620]);
+    let f3_2_1 = load(&a[621]);
+    let f3_3_0 = load(&a[623]);
+    let f3_3_2 = load(&a[624]);
+    let f3_4_2 = load(&a[630]);
+    let f3_4_0 = load(&a[633]);
+    let f3_4_1 = load(&a[634]);
+    let f3_5_1 = load(&a[636]);
+    let f3_5_0 = load(&a[637]);
+    let f3_5_2 = load(&a[638]);
+    let X4_01 = load(&a[664]);
+    let X4_00 = load(&a[665]);
+    let F4_1 = load(&a[1687]);
+    let F4_2 = load(&a[1688]);
+    let F4_0 = load(&a[1689]);
+    let F4_3 = load(&a[1690]);
+    let F4_5 = load(&a[1692]);
     let s3 = qd3 - qdr3;
     let tau4_t1 = X4_01 * F4_3;
     let tau4_t2 = X4_00 * F4_5;
@@ -5216,49 +5450,49 @@ pub fn task_71(a: &[AtomicU64; ARENA_LEN]) {
         + a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1 + a3_4 * f3_4_1 + a3_5 * f3_5_1;
     let n6410 = F4_1 + a3_1 * f3_1_2 + a3_2 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2
         + a3_5 * f3_5_2;
-    store(&a[464], s3);
-    store(&a[1651], n6375);
-    store(&a[1652], n6377);
-    store(&a[1653], n6408);
-    store(&a[1654], n6409);
-    store(&a[1655], n6410);
+    store(&a[465], s3);
+    store(&a[1693], n6375);
+    store(&a[1694], n6377);
+    store(&a[1695], n6408);
+    store(&a[1696], n6409);
+    store(&a[1697], n6410);
 }
-/// Task 72 `down_3.2`: 50 operations (estimate).
-pub fn task_72(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 81 `down_3.2`: 50 operations (estimate).
+pub fn task_81(a: &[AtomicU64; ARENA_LEN]) {
     let kd3 = load(&a[74]);
     let a3_6 = load(&a[229]);
     let a3_7 = load(&a[230]);
     let a3_8 = load(&a[231]);
     let a3_9 = load(&a[232]);
     let a3_10 = load(&a[233]);
-    let s3 = load(&a[464]);
-    let X3_52 = load(&a[562]);
-    let f3_5_0 = load(&a[629]);
-    let f3_6_0 = load(&a[632]);
-    let f3_6_1 = load(&a[634]);
-    let f3_6_2 = load(&a[635]);
-    let f3_8_1 = load(&a[636]);
-    let f3_7_3 = load(&a[637]);
-    let f3_7_1 = load(&a[640]);
-    let f3_7_2 = load(&a[641]);
-    let f3_7_5 = load(&a[642]);
-    let f3_8_4 = load(&a[643]);
-    let f3_8_0 = load(&a[646]);
-    let f3_8_2 = load(&a[647]);
-    let f3_8_3 = load(&a[648]);
-    let f3_8_5 = load(&a[649]);
-    let f3_9_5 = load(&a[650]);
-    let f3_9_0 = load(&a[651]);
-    let f3_9_1 = load(&a[652]);
-    let f3_9_3 = load(&a[653]);
-    let f3_9_4 = load(&a[654]);
-    let f3_10_3 = load(&a[655]);
-    let F4_4 = load(&a[1649]);
-    let n6375 = load(&a[1651]);
-    let n6377 = load(&a[1652]);
-    let n6408 = load(&a[1653]);
-    let n6409 = load(&a[1654]);
-    let n6410 = load(&a[1655]);
+    let s3 = load(&a[465]);
+    let X3_52 = load(&a[570]);
+    let f3_5_0 = load(&a[637]);
+    let f3_6_0 = load(&a[640]);
+    let f3_6_1 = load(&a[642]);
+    let f3_6_2 = load(&a[643]);
+    let f3_8_1 = load(&a[644]);
+    let f3_7_3 = load(&a[645]);
+    let f3_7_1 = load(&a[648]);
+    let f3_7_2 = load(&a[649]);
+    let f3_7_5 = load(&a[650]);
+    let f3_8_4 = load(&a[651]);
+    let f3_8_0 = load(&a[654]);
+    let f3_8_2 = load(&a[655]);
+    let f3_8_3 = load(&a[656]);
+    let f3_8_5 = load(&a[657]);
+    let f3_9_5 = load(&a[658]);
+    let f3_9_0 = load(&a[659]);
+    let f3_9_1 = load(&a[660]);
+    let f3_9_3 = load(&a[661]);
+    let f3_9_4 = load(&a[662]);
+    let f3_10_3 = load(&a[663]);
+    let F4_4 = load(&a[1691]);
+    let n6375 = load(&a[1693]);
+    let n6377 = load(&a[1694]);
+    let n6408 = load(&a[1695]);
+    let n6409 = load(&a[1696]);
+    let n6410 = load(&a[1697]);
     let F3_2 = n6410 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2;
     let F3_0 = n6408 + a3_6 * f3_6_0 - a3_7 * f3_8_1 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
     let F3_1 = n6409 + a3_6 * f3_6_1 + a3_7 * f3_7_1 + a3_8 * f3_8_1 + a3_9 * f3_9_1;
@@ -5267,97 +5501,111 @@ pub fn task_72(a: &[AtomicU64; ARENA_LEN]) {
     let F3_5 = F4_4 + a3_7 * f3_7_5 + a3_8 * f3_8_5 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
     let tau3_t3 = X3_52 * F3_5 - F3_1;
     let tau3 = tau3_t3 - kd3 * s3;
-    store(&a[1656], F3_2);
-    store(&a[1657], F3_0);
-    store(&a[1658], F3_3);
-    store(&a[1659], F3_4);
-    store(&a[1660], F3_5);
-    store(&a[1661], tau3_t3);
+    store(&a[1698], F3_2);
+    store(&a[1699], F3_0);
+    store(&a[1700], F3_3);
+    store(&a[1701], F3_4);
+    store(&a[1702], F3_5);
+    store(&a[1703], tau3_t3);
     store(&a[326], tau3);
 }
-/// Task 73 `down_2`: 97 operations (estimate).
-pub fn task_73(a: &[AtomicU64; ARENA_LEN]) {
-    let kd2 = load(&a[73]);
+/// Task 82 `down_2.1`: 49 operations (estimate).
+pub fn task_82(a: &[AtomicU64; ARENA_LEN]) {
     let a2_1 = load(&a[214]);
     let a2_2 = load(&a[215]);
     let a2_3 = load(&a[216]);
     let a2_4 = load(&a[217]);
+    let f2_1_1 = load(&a[526]);
+    let f2_2_2 = load(&a[527]);
+    let f2_1_0 = load(&a[528]);
+    let f2_2_0 = load(&a[531]);
+    let f2_2_1 = load(&a[532]);
+    let f2_3_0 = load(&a[534]);
+    let f2_3_2 = load(&a[535]);
+    let f2_4_2 = load(&a[539]);
+    let f2_4_0 = load(&a[542]);
+    let f2_4_1 = load(&a[543]);
+    let X3_01 = load(&a[568]);
+    let X3_00 = load(&a[569]);
+    let F3_2 = load(&a[1698]);
+    let F3_0 = load(&a[1699]);
+    let F3_3 = load(&a[1700]);
+    let F3_4 = load(&a[1701]);
+    let F3_5 = load(&a[1702]);
+    let tau3_t3 = load(&a[1703]);
+    let tau3_t1 = X3_01 * F3_3;
+    let tau3_t2 = X3_00 * F3_5;
+    let n6492 = tau3_t1 + tau3_t2;
+    let n6519 = X3_00 * F3_0 - X3_01 * F3_2 - 0.15005 * tau3_t1 - 0.0203 * (X3_01 * F3_4)
+        - 0.15005 * tau3_t2 + a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0
+        + a2_4 * f2_4_0;
+    let n6520 = X3_01 * F3_0 + X3_00 * F3_2 + 0.15005 * (X3_00 * F3_3)
+        + 0.0203 * (X3_00 * F3_4) - 0.15005 * (X3_01 * F3_5) + a2_1 * f2_1_1
+        + a2_2 * f2_2_1 - a2_3 * f2_1_1 + a2_4 * f2_4_1;
+    let n6521 = tau3_t3 - a2_1 * f2_2_2 + a2_2 * f2_2_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2;
+    store(&a[1704], n6492);
+    store(&a[1705], n6519);
+    store(&a[1706], n6520);
+    store(&a[1707], n6521);
+}
+/// Task 83 `down_2.2`: 48 operations (estimate).
+pub fn task_83(a: &[AtomicU64; ARENA_LEN]) {
+    let kd2 = load(&a[73]);
     let a2_5 = load(&a[218]);
     let a2_6 = load(&a[219]);
     let a2_7 = load(&a[220]);
     let a2_8 = load(&a[221]);
     let a2_9 = load(&a[222]);
     let a2_10 = load(&a[223]);
-    let s2 = load(&a[461]);
-    let X2_42 = load(&a[484]);
-    let f2_1_1 = load(&a[518]);
-    let f2_2_2 = load(&a[519]);
-    let f2_1_0 = load(&a[520]);
-    let f2_2_0 = load(&a[523]);
-    let f2_2_1 = load(&a[524]);
-    let f2_3_0 = load(&a[526]);
-    let f2_3_2 = load(&a[527]);
-    let f2_4_2 = load(&a[531]);
-    let f2_4_0 = load(&a[534]);
-    let f2_4_1 = load(&a[535]);
-    let f2_5_1 = load(&a[537]);
-    let f2_5_0 = load(&a[538]);
-    let f2_5_2 = load(&a[539]);
-    let f2_6_0 = load(&a[541]);
-    let f2_6_1 = load(&a[542]);
-    let f2_6_2 = load(&a[543]);
-    let f2_8_1 = load(&a[544]);
-    let f2_7_1 = load(&a[548]);
-    let f2_7_2 = load(&a[549]);
-    let f2_7_5 = load(&a[550]);
-    let f2_8_4 = load(&a[551]);
-    let f2_8_0 = load(&a[553]);
-    let f2_8_2 = load(&a[554]);
-    let f2_8_5 = load(&a[555]);
-    let f2_9_5 = load(&a[556]);
-    let f2_9_0 = load(&a[557]);
-    let f2_9_1 = load(&a[558]);
-    let f2_9_4 = load(&a[559]);
-    let X3_01 = load(&a[560]);
-    let X3_00 = load(&a[561]);
-    let F3_2 = load(&a[1656]);
-    let F3_0 = load(&a[1657]);
-    let F3_3 = load(&a[1658]);
-    let F3_4 = load(&a[1659]);
-    let F3_5 = load(&a[1660]);
-    let tau3_t3 = load(&a[1661]);
-    let tau3_t1 = X3_01 * F3_3;
-    let tau3_t2 = X3_00 * F3_5;
-    let F2_2 = tau3_t3 - a2_1 * f2_2_2 + a2_2 * f2_2_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2
-        + a2_5 * f2_5_2 + a2_6 * f2_6_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
-    let F2_0 = X3_00 * F3_0 - X3_01 * F3_2 - 0.15005 * tau3_t1 - 0.0203 * (X3_01 * F3_4)
-        - 0.15005 * tau3_t2 + a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0
-        + a2_4 * f2_4_0 + a2_5 * f2_5_0 + a2_6 * f2_6_0 - a2_7 * f2_8_1 + a2_8 * f2_8_0
+    let s2 = load(&a[462]);
+    let X2_42 = load(&a[492]);
+    let f2_5_1 = load(&a[545]);
+    let f2_5_0 = load(&a[546]);
+    let f2_5_2 = load(&a[547]);
+    let f2_6_0 = load(&a[549]);
+    let f2_6_1 = load(&a[550]);
+    let f2_6_2 = load(&a[551]);
+    let f2_8_1 = load(&a[552]);
+    let f2_7_1 = load(&a[556]);
+    let f2_7_2 = load(&a[557]);
+    let f2_7_5 = load(&a[558]);
+    let f2_8_4 = load(&a[559]);
+    let f2_8_0 = load(&a[561]);
+    let f2_8_2 = load(&a[562]);
+    let f2_8_5 = load(&a[563]);
+    let f2_9_5 = load(&a[564]);
+    let f2_9_0 = load(&a[565]);
+    let f2_9_1 = load(&a[566]);
+    let f2_9_4 = load(&a[567]);
+    let F3_4 = load(&a[1701]);
+    let n6492 = load(&a[1704]);
+    let n6519 = load(&a[1705]);
+    let n6520 = load(&a[1706]);
+    let n6521 = load(&a[1707]);
+    let F2_2 = n6521 + a2_5 * f2_5_2 + a2_6 * f2_6_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
+    let F2_0 = n6519 + a2_5 * f2_5_0 + a2_6 * f2_6_0 - a2_7 * f2_8_1 + a2_8 * f2_8_0
         + a2_9 * f2_9_0;
-    let F2_1 = X3_01 * F3_0 + X3_00 * F3_2 + 0.15005 * (X3_00 * F3_3)
-        + 0.0203 * (X3_00 * F3_4) - 0.15005 * (X3_01 * F3_5) + a2_1 * f2_1_1
-        + a2_2 * f2_2_1 - a2_3 * f2_1_1 + a2_4 * f2_4_1 + a2_5 * f2_5_1 + a2_6 * f2_6_1
-        + a2_7 * f2_7_1 + a2_8 * f2_8_1 + a2_9 * f2_9_1;
-    let F2_4 = tau3_t1 + tau3_t2 + a2_7 * f2_5_0 + a2_8 * f2_8_4 + a2_9 * f2_9_4
-        + a2_10 * f2_7_2;
+    let F2_1 = n6520 + a2_5 * f2_5_1 + a2_6 * f2_6_1 + a2_7 * f2_7_1 + a2_8 * f2_8_1
+        + a2_9 * f2_9_1;
+    let F2_4 = n6492 + a2_7 * f2_5_0 + a2_8 * f2_8_4 + a2_9 * f2_9_4 + a2_10 * f2_7_2;
     let F2_5 = a2_7 * f2_7_5 - F3_4 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_8_0;
     let tau2 = F2_2 + X2_42 * F2_4 - kd2 * s2;
-    store(&a[1662], F2_0);
-    store(&a[1663], F2_1);
-    store(&a[1664], F2_5);
+    store(&a[1708], F2_0);
+    store(&a[1709], F2_1);
+    store(&a[1710], F2_5);
     store(&a[325], tau2);
 }
-/// Task 74 `down_1`: 10 operations (estimate).
-pub fn task_74(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 84 `down_1`: 10 operations (estimate).
+pub fn task_84(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[72]);
     let a1_2 = load(&a[205]);
-    let qddr1 = load(&a[456]);
-    let s1 = load(&a[457]);
-    let X2_01 = load(&a[482]);
-    let X2_00 = load(&a[483]);
-    let F2_0 = load(&a[1662]);
-    let F2_1 = load(&a[1663]);
-    let F2_5 = load(&a[1664]);
+    let qddr1 = load(&a[457]);
+    let s1 = load(&a[458]);
+    let X2_01 = load(&a[490]);
+    let X2_00 = load(&a[491]);
+    let F2_0 = load(&a[1708]);
+    let F2_1 = load(&a[1709]);
+    let F2_5 = load(&a[1710]);
     let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - 0.4318 * (X2_00 * F2_5) + a1_2 * qddr1;
     let tau1 = F1_1 - kd1 * s1;
     store(&a[324], tau1);
@@ -5367,459 +5615,519 @@ pub fn task_74(a: &[AtomicU64; ARENA_LEN]) {
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "arm12",
     preset: "coarse",
-    grain_ops: 66,
+    grain_ops: 57,
     dof: 12,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "up_1+up_2",
-            cost: 62,
+            name: "up_1",
+            cost: 7,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
+            name: "up_2",
+            cost: 55,
+            preds: &[(0, 2)],
+            run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
             name: "up_3.1",
             cost: 57,
-            preds: &[(0, 9)],
-            run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 9)],
+            run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_1+f_1^1..10",
             cost: 3,
             preds: &[(0, 2)],
-            run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_2",
             cost: 39,
-            preds: &[(0, 13)],
-            run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 13)],
+            run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_2^1..6",
             cost: 64,
-            preds: &[(0, 6), (3, 18)],
-            run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 6), (4, 18)],
+            run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_2^7..10",
             cost: 55,
-            preds: &[(0, 11), (1, 1), (3, 18)],
-            run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 11), (2, 1), (4, 18)],
+            run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_3.2",
             cost: 57,
-            preds: &[(0, 11), (1, 17)],
-            run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_4",
-            cost: 98,
-            preds: &[(1, 7), (6, 8)],
+            preds: &[(1, 11), (2, 17)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_5",
-            cost: 79,
-            preds: &[(1, 1), (6, 2), (7, 19)],
+            name: "up_4.1",
+            cost: 49,
+            preds: &[(2, 7), (7, 1)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_6",
-            cost: 73,
-            preds: &[(7, 1), (8, 15)],
-            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_7.1",
-            cost: 51,
-            preds: &[(9, 12)],
-            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_3",
             cost: 47,
-            preds: &[(1, 9), (6, 6)],
+            preds: &[(2, 9), (7, 6)],
+            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_3^1..5",
+            cost: 54,
+            preds: &[(7, 6), (9, 15)],
+            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_3^6..8",
+            cost: 53,
+            preds: &[(7, 13), (9, 17)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..6",
-            cost: 67,
-            preds: &[(6, 6), (11, 18)],
+            name: "f_3^9..10",
+            cost: 33,
+            preds: &[(7, 10), (9, 16)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^7..9",
-            cost: 64,
-            preds: &[(6, 14), (11, 26)],
+            name: "up_4.2",
+            cost: 49,
+            preds: &[(2, 4), (7, 7), (8, 15)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^10",
-            cost: 9,
-            preds: &[(6, 4), (11, 4)],
+            name: "up_5",
+            cost: 79,
+            preds: &[(2, 1), (7, 2), (8, 10), (13, 9)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_6",
+            cost: 73,
+            preds: &[(13, 1), (14, 15)],
+            run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_7.1",
+            cost: 51,
+            preds: &[(15, 12)],
+            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_4",
             cost: 56,
-            preds: &[(7, 16), (8, 1), (11, 1)],
-            run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(8, 9), (9, 1), (13, 7), (14, 1)],
+            run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^1..6",
             cost: 62,
-            preds: &[(7, 6), (15, 18)],
-            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(13, 6), (17, 18)],
+            run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^7..9",
             cost: 66,
-            preds: &[(6, 2), (7, 11), (8, 1), (11, 1), (15, 27)],
-            run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(7, 2), (8, 1), (9, 1), (13, 10), (14, 1), (17, 27)],
+            run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^10",
             cost: 14,
-            preds: &[(6, 2), (7, 4), (8, 1), (11, 1), (15, 4)],
-            run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(7, 2), (9, 1), (13, 4), (14, 1), (17, 4)],
+            run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_5",
             cost: 57,
-            preds: &[(7, 1), (8, 18)],
-            run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_5^1..6",
-            cost: 67,
-            preds: &[(8, 5), (9, 1), (19, 18)],
-            run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_5^7..9",
-            cost: 75,
-            preds: &[(7, 1), (8, 14), (9, 1), (19, 30)],
+            preds: &[(13, 1), (14, 18)],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^10",
-            cost: 23,
-            preds: &[(7, 1), (8, 9), (19, 10)],
+            name: "f_5^1..5",
+            cost: 54,
+            preds: &[(14, 5), (15, 1), (21, 15)],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_5^9..10",
+            cost: 52,
+            preds: &[(13, 2), (14, 12), (15, 1), (21, 23)],
+            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_5^6..8",
+            cost: 59,
+            preds: &[(14, 14), (15, 1), (21, 22)],
+            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_6",
             cost: 55,
-            preds: &[(8, 2), (9, 14), (19, 2)],
-            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_6^1..6",
-            cost: 71,
-            preds: &[(9, 5), (10, 1), (23, 17)],
-            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_6^7..9",
-            cost: 74,
-            preds: &[(8, 1), (9, 13), (10, 1), (19, 1), (21, 1), (23, 28)],
+            preds: &[(14, 2), (15, 14), (21, 2)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^10",
-            cost: 23,
-            preds: &[(8, 2), (9, 7), (19, 1), (23, 10)],
+            name: "f_6^1..5",
+            cost: 56,
+            preds: &[(15, 5), (16, 1), (25, 13)],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_6^6..8",
+            cost: 62,
+            preds: &[(14, 1), (15, 9), (16, 1), (21, 1), (24, 1), (25, 27)],
+            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_6^9..10",
+            cost: 50,
+            preds: &[(14, 2), (15, 12), (16, 1), (21, 1), (25, 20)],
+            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_7.2",
             cost: 51,
-            preds: &[(9, 12), (10, 15)],
-            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(15, 12), (16, 15)],
+            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_8",
-            cost: 99,
-            preds: &[(8, 3), (10, 9), (27, 8)],
-            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
+            name: "up_8.1",
+            cost: 50,
+            preds: &[(14, 1), (16, 7), (29, 1)],
+            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_9.1",
-            cost: 62,
-            preds: &[(28, 9)],
-            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
+            cost: 41,
+            preds: &[(30, 5)],
+            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_7",
             cost: 60,
-            preds: &[(8, 1), (10, 9), (19, 2), (27, 8)],
-            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(14, 1), (16, 9), (21, 2), (29, 8)],
+            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_7^1..6",
             cost: 62,
-            preds: &[(27, 6), (30, 18)],
-            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_7^7..9",
-            cost: 75,
-            preds: &[(8, 2), (10, 1), (19, 1), (21, 1), (27, 13), (30, 29)],
-            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_7^10",
-            cost: 23,
-            preds: &[(8, 3), (19, 2), (27, 6), (30, 9)],
+            preds: &[(29, 6), (32, 18)],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_7^7..8",
+            cost: 50,
+            preds: &[(14, 2), (16, 1), (21, 1), (29, 12), (32, 26)],
+            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_7^9..10",
+            cost: 48,
+            preds: &[(14, 3), (21, 2), (24, 1), (29, 9), (32, 19)],
+            run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_8.2",
+            cost: 49,
+            preds: &[(14, 3), (16, 6), (29, 7), (30, 13)],
+            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_8",
             cost: 48,
-            preds: &[(28, 16)],
-            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(30, 8), (36, 8)],
+            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_8^1..6",
             cost: 62,
-            preds: &[(28, 6), (34, 18)],
-            run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(36, 6), (37, 18)],
+            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_8^7..9",
             cost: 64,
-            preds: &[(28, 14), (34, 25)],
-            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(36, 14), (37, 25)],
+            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_8^10",
             cost: 10,
-            preds: &[(28, 4), (34, 4)],
-            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_9.2",
-            cost: 61,
-            preds: &[(28, 13), (29, 18)],
-            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_10",
-            cost: 98,
-            preds: &[(29, 8), (38, 7)],
-            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_11",
-            cost: 79,
-            preds: &[(29, 1), (38, 2), (39, 19)],
+            preds: &[(36, 4), (37, 4)],
             run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_12",
-            cost: 73,
-            preds: &[(39, 1), (40, 15)],
+            name: "up_9.2",
+            cost: 41,
+            preds: &[(30, 5), (31, 11), (36, 4)],
             run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_10.1",
+            cost: 49,
+            preds: &[(31, 3), (41, 5)],
+            run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_9.3",
+            cost: 41,
+            preds: &[(30, 4), (31, 8), (36, 6), (41, 9)],
+            run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_9",
             cost: 54,
-            preds: &[(28, 1), (29, 11), (38, 6)],
-            run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_9^1..6",
-            cost: 67,
-            preds: &[(38, 6), (42, 18)],
-            run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_9^7..9",
-            cost: 66,
-            preds: &[(28, 1), (29, 1), (38, 12), (42, 26)],
+            preds: &[(31, 3), (36, 1), (41, 10), (43, 4)],
             run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_9^10",
-            cost: 14,
-            preds: &[(38, 6), (42, 6)],
+            name: "f_9^1..5",
+            cost: 54,
+            preds: &[(43, 6), (44, 15)],
             run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_9^6..8",
+            cost: 52,
+            preds: &[(43, 12), (44, 17)],
+            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_9^9..10",
+            cost: 41,
+            preds: &[(36, 1), (41, 2), (43, 10), (44, 19)],
+            run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_10.2",
+            cost: 49,
+            preds: &[(31, 2), (41, 4), (42, 15), (43, 5)],
+            run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_11",
+            cost: 79,
+            preds: &[(41, 2), (42, 10), (43, 1), (48, 9)],
+            run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_12",
+            cost: 73,
+            preds: &[(48, 1), (49, 15)],
+            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_10",
             cost: 56,
-            preds: &[(39, 16), (40, 1), (42, 1)],
-            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(42, 9), (44, 1), (48, 7), (49, 1)],
+            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_10^1..6",
             cost: 62,
-            preds: &[(39, 6), (46, 18)],
-            run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(48, 6), (51, 18)],
+            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_10^7..9",
             cost: 66,
-            preds: &[(38, 2), (39, 11), (40, 1), (42, 1), (46, 27)],
-            run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(42, 1), (43, 2), (44, 1), (48, 10), (49, 1), (51, 27)],
+            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_10^10",
             cost: 14,
-            preds: &[(38, 2), (39, 4), (40, 1), (42, 1), (46, 4)],
-            run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(43, 2), (44, 1), (48, 4), (49, 1), (51, 4)],
+            run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_11",
             cost: 57,
-            preds: &[(39, 1), (40, 18)],
-            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(48, 1), (49, 18)],
+            run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_11^1..6",
-            cost: 67,
-            preds: &[(40, 5), (41, 1), (50, 18)],
-            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_11^1..5",
+            cost: 54,
+            preds: &[(49, 5), (50, 1), (55, 15)],
+            run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_11^7..9",
-            cost: 75,
-            preds: &[(39, 1), (40, 14), (41, 1), (50, 30)],
-            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_11^9..10",
+            cost: 52,
+            preds: &[(48, 2), (49, 12), (50, 1), (55, 23)],
+            run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_11^10",
-            cost: 23,
-            preds: &[(39, 1), (40, 9), (50, 10)],
-            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_11^6..8",
+            cost: 59,
+            preds: &[(49, 14), (50, 1), (55, 22)],
+            run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_12",
             cost: 58,
-            preds: &[(40, 2), (41, 18), (50, 2)],
-            run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(49, 2), (50, 18), (55, 2)],
+            run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_12^1..6",
-            cost: 71,
-            preds: &[(41, 5), (54, 18)],
-            run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_12^1..5",
+            cost: 56,
+            preds: &[(50, 5), (59, 14)],
+            run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_12^7..9",
-            cost: 74,
-            preds: &[(40, 1), (41, 13), (50, 1), (52, 1), (54, 29)],
-            run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_12^6..8",
+            cost: 62,
+            preds: &[(49, 1), (50, 9), (55, 1), (58, 1), (59, 28)],
+            run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_12^10",
-            cost: 23,
-            preds: &[(40, 2), (41, 7), (50, 1), (54, 10)],
-            run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_12^9..10",
+            cost: 50,
+            preds: &[(49, 2), (50, 12), (55, 1), (59, 21)],
+            run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_12",
             cost: 77,
-            preds: &[(41, 1), (54, 3), (55, 17), (56, 13), (57, 4)],
-            run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(50, 1), (59, 3), (60, 14), (61, 11), (62, 9)],
+            run: |a| task_63(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_11",
-            cost: 96,
-            preds: &[(40, 1), (41, 2), (50, 4), (51, 15), (52, 13), (53, 4), (58, 6)],
-            run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
+            name: "down_11.1",
+            cost: 48,
+            preds: &[(49, 1), (50, 2), (55, 2), (56, 12), (58, 3), (63, 5)],
+            run: |a| task_64(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_10",
-            cost: 93,
-            preds: &[(39, 1), (40, 2), (46, 6), (47, 13), (48, 12), (49, 2), (59, 6)],
-            run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
+            name: "down_11.2",
+            cost: 48,
+            preds: &[(55, 3), (57, 9), (58, 8), (63, 1), (64, 7)],
+            run: |a| task_65(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_10.1",
+            cost: 47,
+            preds: &[(42, 1), (49, 2), (51, 3), (52, 13), (65, 5)],
+            run: |a| task_66(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_10.2",
+            cost: 46,
+            preds: &[(51, 4), (53, 12), (54, 2), (65, 1), (66, 8)],
+            run: |a| task_67(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_9.1",
             cost: 52,
-            preds: &[(29, 1), (39, 2), (42, 2), (43, 13), (60, 5)],
-            run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(31, 1), (42, 2), (44, 2), (45, 12), (46, 1), (67, 5)],
+            run: |a| task_68(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_9.2",
             cost: 51,
-            preds: &[(29, 1), (42, 4), (43, 2), (44, 11), (45, 2), (60, 1), (61, 7)],
-            run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(31, 1), (44, 4), (46, 8), (47, 7), (67, 1), (68, 7)],
+            run: |a| task_69(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_8.1",
             cost: 54,
-            preds: &[(28, 1), (29, 2), (34, 2), (35, 11), (62, 6)],
-            run: |a| task_63(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(30, 1), (31, 2), (37, 2), (38, 11), (69, 6)],
+            run: |a| task_70(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_8.2",
             cost: 53,
-            preds: &[(28, 1), (34, 4), (35, 2), (36, 12), (37, 1), (62, 1), (63, 9)],
-            run: |a| task_64(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(30, 1), (37, 4), (38, 2), (39, 12), (40, 1), (69, 1), (70, 9)],
+            run: |a| task_71(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_7.1",
             cost: 51,
-            preds: &[(10, 1), (28, 2), (30, 3), (31, 12), (64, 6)],
-            run: |a| task_65(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(16, 1), (30, 2), (32, 3), (33, 12), (71, 6)],
+            run: |a| task_72(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_7.2",
             cost: 50,
-            preds: &[(30, 3), (31, 1), (32, 13), (33, 4), (64, 1), (65, 8)],
-            run: |a| task_66(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(32, 3), (33, 1), (34, 8), (35, 9), (71, 1), (72, 8)],
+            run: |a| task_73(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.1",
             cost: 52,
-            preds: &[(9, 1), (10, 2), (23, 1), (24, 15), (66, 5)],
-            run: |a| task_67(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(15, 1), (16, 2), (25, 1), (26, 14), (27, 1), (73, 5)],
+            run: |a| task_74(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.2",
             cost: 51,
-            preds: &[(23, 3), (24, 2), (25, 13), (26, 4), (66, 1), (67, 7)],
-            run: |a| task_68(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(25, 3), (27, 10), (28, 9), (73, 1), (74, 7)],
+            run: |a| task_75(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_5",
-            cost: 96,
-            preds: &[(8, 1), (9, 2), (19, 4), (20, 15), (21, 13), (22, 4), (68, 6)],
-            run: |a| task_69(a.try_into().expect("arena sized by GRAPH")),
+            name: "down_5.1",
+            cost: 48,
+            preds: &[(14, 1), (15, 2), (21, 2), (22, 12), (24, 3), (75, 5)],
+            run: |a| task_76(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_4",
-            cost: 93,
-            preds: &[(7, 1), (8, 2), (15, 6), (16, 13), (17, 12), (18, 2), (69, 6)],
-            run: |a| task_70(a.try_into().expect("arena sized by GRAPH")),
+            name: "down_5.2",
+            cost: 48,
+            preds: &[(21, 3), (23, 9), (24, 8), (75, 1), (76, 7)],
+            run: |a| task_77(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_4.1",
+            cost: 47,
+            preds: &[(8, 1), (14, 2), (17, 3), (18, 13), (77, 5)],
+            run: |a| task_78(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_4.2",
+            cost: 46,
+            preds: &[(17, 4), (19, 12), (20, 2), (77, 1), (78, 8)],
+            run: |a| task_79(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.1",
             cost: 51,
-            preds: &[(1, 1), (7, 2), (11, 2), (12, 12), (70, 5)],
-            run: |a| task_71(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 1), (8, 2), (9, 2), (10, 12), (79, 5)],
+            run: |a| task_80(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.2",
             cost: 50,
-            preds: &[(1, 1), (11, 4), (12, 3), (13, 12), (14, 1), (70, 1), (71, 6)],
-            run: |a| task_72(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 1), (9, 4), (11, 10), (12, 6), (79, 1), (80, 6)],
+            run: |a| task_81(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_2",
-            cost: 97,
-            preds: &[(0, 2), (1, 2), (3, 6), (4, 13), (5, 9), (72, 6)],
-            run: |a| task_73(a.try_into().expect("arena sized by GRAPH")),
+            name: "down_2.1",
+            cost: 49,
+            preds: &[(2, 2), (4, 2), (5, 8), (81, 6)],
+            run: |a| task_82(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_2.2",
+            cost: 48,
+            preds: &[(1, 2), (4, 4), (5, 5), (6, 9), (81, 1), (82, 4)],
+            run: |a| task_83(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_1",
             cost: 10,
-            preds: &[(0, 4), (73, 3)],
-            run: |a| task_74(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 2), (1, 2), (83, 3)],
+            run: |a| task_84(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[

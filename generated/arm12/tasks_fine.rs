@@ -4,7 +4,7 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 1854;
+pub const ARENA_LEN: usize = 1916;
 /// Task 0 `up_1`: 7 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
@@ -20,17 +20,14 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[457], qddr1);
     store(&a[458], s1);
 }
-/// Task 1 `up_2`: 55 operations (estimate).
+/// Task 1 `up_2.1`: 28 operations (estimate).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
-    let qd1 = load(&a[12]);
     let qd2 = load(&a[13]);
     let q_d2 = load(&a[25]);
     let qd_d2 = load(&a[37]);
     let qdd_d2 = load(&a[49]);
     let lambda2 = load(&a[61]);
-    let qdr1 = load(&a[456]);
-    let qddr1 = load(&a[457]);
     let qdr2_t1 = lambda2 * (q2 - q_d2);
     let qdr2 = qd_d2 - qdr2_t1;
     let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
@@ -39,6 +36,33 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
     let X2_42 = 0.4318 * (X2_01 * X2_01) + 0.4318 * (X2_00 * X2_00);
+    store(&a[459], qdr2_t1);
+    store(&a[460], qdr2);
+    store(&a[461], qddr2);
+    store(&a[462], s2);
+    store(&a[493], X2_01);
+    store(&a[494], X2_00);
+    store(&a[495], X2_42);
+}
+/// Task 2 `fshared_1+f_1^1..10`: 3 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    let p1_2 = load(&a[85]);
+    let qddr1 = load(&a[457]);
+    let s1 = load(&a[458]);
+    let adot1_2 = -(p1_2 * (qddr1 * s1));
+    store(&a[337], adot1_2);
+}
+/// Task 3 `up_2.2`: 27 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    let qd1 = load(&a[12]);
+    let qd2 = load(&a[13]);
+    let qdr1 = load(&a[456]);
+    let qddr1 = load(&a[457]);
+    let qdr2 = load(&a[460]);
+    let qddr2 = load(&a[461]);
+    let X2_01 = load(&a[493]);
+    let X2_00 = load(&a[494]);
+    let X2_42 = load(&a[495]);
     let v2_0 = qd1 * X2_01;
     let v2_1 = qd1 * X2_00;
     let v2_4 = qd2 * X2_42;
@@ -62,13 +86,6 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let e2_t1 = 0.4318 * w2_1;
     let e2_t2 = 0.4318 * v2_1;
     let e2_5 = e2_t1 - e2_t2;
-    store(&a[459], qdr2_t1);
-    store(&a[460], qdr2);
-    store(&a[461], qddr2);
-    store(&a[462], s2);
-    store(&a[493], X2_01);
-    store(&a[494], X2_00);
-    store(&a[495], X2_42);
     store(&a[496], v2_0);
     store(&a[497], v2_1);
     store(&a[498], v2_4);
@@ -92,8 +109,8 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[516], e2_t2);
     store(&a[517], e2_5);
 }
-/// Task 2 `up_3.1`: 38 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 4 `up_3.1`: 29 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd2 = load(&a[13]);
     let qd3 = load(&a[14]);
@@ -101,8 +118,6 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let qd_d3 = load(&a[38]);
     let qdd_d3 = load(&a[50]);
     let lambda3 = load(&a[62]);
-    let v2_0 = load(&a[496]);
-    let v2_1 = load(&a[497]);
     let wd2_t4 = load(&a[509]);
     let wd2_t5 = load(&a[510]);
     let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
@@ -113,15 +128,6 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let X3_00 = sincos_q3.1;
     let X3_52 = 0.0203 * (X3_01 * X3_01) + 0.0203 * (X3_00 * X3_00);
     let v3_t1 = qd2 + qd3;
-    let v3_t2 = v2_0 * X3_00;
-    let v3_t3 = v2_1 * X3_01;
-    let v3_0 = v3_t2 + v3_t3;
-    let v3_1 = -v3_t1;
-    let v3_t4 = v2_0 * X3_01;
-    let v3_t5 = v2_1 * X3_00;
-    let v3_2 = v3_t5 - v3_t4;
-    let n802 = 0.15005 * v3_t5;
-    let n803 = 0.15005 * v3_t4;
     store(&a[463], qdr3);
     store(&a[464], qddr3);
     store(&a[558], f2_7_t3);
@@ -129,26 +135,9 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[572], X3_00);
     store(&a[573], X3_52);
     store(&a[574], v3_t1);
-    store(&a[575], v3_t2);
-    store(&a[576], v3_t3);
-    store(&a[577], v3_0);
-    store(&a[578], v3_1);
-    store(&a[579], v3_t4);
-    store(&a[580], v3_t5);
-    store(&a[581], v3_2);
-    store(&a[582], n802);
-    store(&a[583], n803);
 }
-/// Task 3 `fshared_1+f_1^1..10`: 3 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let p1_2 = load(&a[85]);
-    let qddr1 = load(&a[457]);
-    let s1 = load(&a[458]);
-    let adot1_2 = -(p1_2 * (qddr1 * s1));
-    store(&a[337], adot1_2);
-}
-/// Task 4 `fshared_2`: 39 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 5 `fshared_2`: 39 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[13]);
     let qd_d2 = load(&a[37]);
     let qdr2_t1 = load(&a[459]);
@@ -228,8 +217,8 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[563], f2_8_t1);
     store(&a[564], f2_8_0);
 }
-/// Task 5 `f_2^1..4`: 40 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 6 `f_2^1..4`: 40 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[94]);
     let p2_2 = load(&a[95]);
     let p2_3 = load(&a[96]);
@@ -280,11 +269,10 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[348], adot2_3);
     store(&a[349], adot2_4);
 }
-/// Task 6 `f_2^8..10`: 41 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 7 `f_2^8..9`: 36 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let p2_8 = load(&a[101]);
     let p2_9 = load(&a[102]);
-    let p2_10 = load(&a[103]);
     let qdr2 = load(&a[460]);
     let s2 = load(&a[462]);
     let wd2_0 = load(&a[503]);
@@ -306,7 +294,6 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let f2_6_t1 = load(&a[551]);
     let f2_8_1 = load(&a[555]);
     let f2_7_t2 = load(&a[557]);
-    let f2_7_2 = load(&a[560]);
     let f2_8_t1 = load(&a[563]);
     let f2_8_0 = load(&a[564]);
     let f2_8_4 = f2_6_t1 + (-2.0 * f2_4_t1 - f2_5_t1);
@@ -320,7 +307,6 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
     let adot2_9 = -(p2_9
         * (e2_0 * f2_9_0 + e2_1 * f2_9_1 + e2_4 * f2_9_4 + e2_5 * f2_9_5));
-    let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
     store(&a[562], f2_8_4);
     store(&a[565], f2_8_2);
     store(&a[566], f2_8_5);
@@ -330,10 +316,9 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[570], f2_9_4);
     store(&a[353], adot2_8);
     store(&a[354], adot2_9);
-    store(&a[355], adot2_10);
 }
-/// Task 7 `f_2^5..7`: 38 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 8 `f_2^5..7`: 38 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let p2_5 = load(&a[98]);
     let p2_6 = load(&a[99]);
     let p2_7 = load(&a[100]);
@@ -383,28 +368,38 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[351], adot2_6);
     store(&a[352], adot2_7);
 }
-/// Task 8 `up_3.2`: 38 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 9 `f_2^10`: 5 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_10 = load(&a[103]);
+    let e2_4 = load(&a[514]);
+    let e2_5 = load(&a[517]);
+    let f2_7_2 = load(&a[560]);
+    let f2_8_0 = load(&a[564]);
+    let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
+    store(&a[355], adot2_10);
+}
+/// Task 10 `up_3.2`: 29 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let qdr2 = load(&a[460]);
     let qdr3 = load(&a[463]);
+    let v2_0 = load(&a[496]);
     let v2_1 = load(&a[497]);
     let v2_4 = load(&a[498]);
     let w2_0 = load(&a[500]);
     let w2_1 = load(&a[501]);
-    let w2_4 = load(&a[502]);
-    let e2_t1 = load(&a[515]);
     let e2_t2 = load(&a[516]);
     let X3_01 = load(&a[571]);
     let X3_00 = load(&a[572]);
     let X3_52 = load(&a[573]);
     let v3_t1 = load(&a[574]);
-    let v3_t2 = load(&a[575]);
-    let v3_t3 = load(&a[576]);
-    let v3_t4 = load(&a[579]);
-    let v3_t5 = load(&a[580]);
-    let n802 = load(&a[582]);
-    let n803 = load(&a[583]);
-    let v3_3 = n802 - n803 + v2_4 * X3_01;
+    let v3_t2 = v2_0 * X3_00;
+    let v3_t3 = v2_1 * X3_01;
+    let v3_0 = v3_t2 + v3_t3;
+    let v3_1 = -v3_t1;
+    let v3_t4 = v2_0 * X3_01;
+    let v3_t5 = v2_1 * X3_00;
+    let v3_2 = v3_t5 - v3_t4;
+    let v3_3 = 0.15005 * v3_t5 - 0.15005 * v3_t4 + v2_4 * X3_01;
     let v3_4 = e2_t2 + (0.0203 * v3_t5 - 0.0203 * v3_t4);
     let v3_5 = -0.15005 * v3_t2 - 0.15005 * v3_t3 + X3_52 * v3_t1 + v2_4 * X3_00;
     let w3_t1 = qdr2 + qdr3;
@@ -413,26 +408,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let w3_0 = w3_t2 + w3_t3;
     let w3_t4 = w2_0 * X3_01;
     let w3_t5 = w2_1 * X3_00;
-    let w3_2 = w3_t5 - w3_t4;
-    let w3_3 = 0.15005 * w3_t5 - 0.15005 * w3_t4 + w2_4 * X3_01;
-    let w3_4 = e2_t1 + (0.0203 * w3_t5 - 0.0203 * w3_t4);
-    let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + X3_52 * w3_t1 + w2_4 * X3_00;
-    let n852 = qdr3 * v2_1;
-    store(&a[584], v3_3);
-    store(&a[585], v3_4);
-    store(&a[586], v3_5);
-    store(&a[587], w3_t1);
-    store(&a[588], w3_0);
-    store(&a[589], w3_t4);
-    store(&a[590], w3_t5);
-    store(&a[591], w3_2);
-    store(&a[592], w3_3);
-    store(&a[593], w3_4);
-    store(&a[594], w3_5);
-    store(&a[595], n852);
+    store(&a[575], v3_0);
+    store(&a[576], v3_1);
+    store(&a[577], v3_2);
+    store(&a[578], v3_3);
+    store(&a[579], v3_4);
+    store(&a[580], v3_5);
+    store(&a[581], w3_t1);
+    store(&a[582], w3_t2);
+    store(&a[583], w3_t3);
+    store(&a[584], w3_0);
+    store(&a[585], w3_t4);
+    store(&a[586], w3_t5);
 }
-/// Task 9 `up_4.1`: 33 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 11 `up_4.1`: 33 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let qd4 = load(&a[15]);
     let q_d4 = load(&a[27]);
@@ -440,9 +430,9 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let qdd_d4 = load(&a[51]);
     let lambda4 = load(&a[63]);
     let v3_t1 = load(&a[574]);
-    let v3_0 = load(&a[577]);
-    let v3_2 = load(&a[581]);
-    let v3_3 = load(&a[584]);
+    let v3_0 = load(&a[575]);
+    let v3_2 = load(&a[577]);
+    let v3_3 = load(&a[578]);
     let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
     let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
@@ -459,46 +449,43 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let n1265 = v3_3 * X4_00;
     store(&a[466], qdr4);
     store(&a[467], qddr4);
-    store(&a[672], X4_01);
-    store(&a[673], X4_00);
-    store(&a[674], v4_1);
-    store(&a[675], v4_t1);
-    store(&a[676], v4_t2);
-    store(&a[677], v4_0);
-    store(&a[678], v4_2);
-    store(&a[679], n1264);
-    store(&a[680], n1265);
+    store(&a[670], X4_01);
+    store(&a[671], X4_00);
+    store(&a[672], v4_1);
+    store(&a[673], v4_t1);
+    store(&a[674], v4_t2);
+    store(&a[675], v4_0);
+    store(&a[676], v4_2);
+    store(&a[677], n1264);
+    store(&a[678], n1265);
 }
-/// Task 10 `up_3.3`: 38 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 12 `up_3.3`: 29 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let qddr2 = load(&a[461]);
     let qdr3 = load(&a[463]);
     let qddr3 = load(&a[464]);
     let v2_0 = load(&a[496]);
+    let v2_1 = load(&a[497]);
     let v2_4 = load(&a[498]);
+    let w2_4 = load(&a[502]);
     let wd2_0 = load(&a[503]);
     let wd2_1 = load(&a[506]);
     let wd2_3 = load(&a[507]);
-    let wd2_4 = load(&a[508]);
-    let f2_7_t3 = load(&a[558]);
+    let e2_t1 = load(&a[515]);
     let X3_01 = load(&a[571]);
     let X3_00 = load(&a[572]);
     let X3_52 = load(&a[573]);
-    let v3_t1 = load(&a[574]);
-    let v3_0 = load(&a[577]);
-    let v3_2 = load(&a[581]);
-    let v3_3 = load(&a[584]);
-    let v3_4 = load(&a[585]);
-    let v3_5 = load(&a[586]);
-    let w3_t1 = load(&a[587]);
-    let w3_0 = load(&a[588]);
-    let w3_2 = load(&a[591]);
-    let w3_3 = load(&a[592]);
-    let w3_4 = load(&a[593]);
-    let w3_5 = load(&a[594]);
-    let n852 = load(&a[595]);
+    let w3_t1 = load(&a[581]);
+    let w3_t2 = load(&a[582]);
+    let w3_t3 = load(&a[583]);
+    let w3_t4 = load(&a[585]);
+    let w3_t5 = load(&a[586]);
+    let w3_2 = w3_t5 - w3_t4;
+    let w3_3 = 0.15005 * w3_t5 - 0.15005 * w3_t4 + w2_4 * X3_01;
+    let w3_4 = e2_t1 + (0.0203 * w3_t5 - 0.0203 * w3_t4);
+    let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + X3_52 * w3_t1 + w2_4 * X3_00;
     let wd3_t1 = qddr2 + qddr3;
-    let wd3_t2 = wd2_0 + n852;
+    let wd3_t2 = wd2_0 + qdr3 * v2_1;
     let wd3_t3 = wd2_1 - qdr3 * v2_0;
     let wd3_t4 = wd2_3 + qdr3 * v2_4;
     let wd3_t5 = X3_00 * wd3_t2;
@@ -506,6 +493,43 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let wd3_0 = wd3_t5 + wd3_t6;
     let wd3_t7 = X3_01 * wd3_t2;
     let wd3_t8 = X3_00 * wd3_t3;
+    store(&a[587], w3_2);
+    store(&a[588], w3_3);
+    store(&a[589], w3_4);
+    store(&a[590], w3_5);
+    store(&a[591], wd3_t1);
+    store(&a[592], wd3_t4);
+    store(&a[593], wd3_t5);
+    store(&a[594], wd3_t6);
+    store(&a[595], wd3_0);
+    store(&a[596], wd3_t7);
+    store(&a[597], wd3_t8);
+}
+/// Task 13 `up_3.4`: 27 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    let wd2_4 = load(&a[508]);
+    let f2_7_t3 = load(&a[558]);
+    let X3_01 = load(&a[571]);
+    let X3_00 = load(&a[572]);
+    let X3_52 = load(&a[573]);
+    let v3_t1 = load(&a[574]);
+    let v3_0 = load(&a[575]);
+    let v3_2 = load(&a[577]);
+    let v3_3 = load(&a[578]);
+    let v3_4 = load(&a[579]);
+    let v3_5 = load(&a[580]);
+    let w3_t1 = load(&a[581]);
+    let w3_0 = load(&a[584]);
+    let w3_2 = load(&a[587]);
+    let w3_3 = load(&a[588]);
+    let w3_4 = load(&a[589]);
+    let w3_5 = load(&a[590]);
+    let wd3_t1 = load(&a[591]);
+    let wd3_t4 = load(&a[592]);
+    let wd3_t5 = load(&a[593]);
+    let wd3_t6 = load(&a[594]);
+    let wd3_t7 = load(&a[596]);
+    let wd3_t8 = load(&a[597]);
     let wd3_2 = wd3_t8 - wd3_t7;
     let wd3_3 = 0.15005 * wd3_t8 - 0.15005 * wd3_t7 + X3_00 * wd3_t4 + wd2_4 * X3_01;
     let wd3_4 = f2_7_t3 + (0.0203 * wd3_t8 - 0.0203 * wd3_t7);
@@ -517,38 +541,34 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let e3_3 = v3_3 - w3_3;
     let e3_4 = v3_4 - w3_4;
     let e3_5 = v3_5 - w3_5;
-    store(&a[596], wd3_t1);
-    store(&a[597], wd3_0);
-    store(&a[598], wd3_t7);
-    store(&a[599], wd3_t8);
-    store(&a[600], wd3_2);
-    store(&a[601], wd3_3);
-    store(&a[602], wd3_4);
-    store(&a[603], wd3_5);
-    store(&a[604], e3_0);
-    store(&a[605], e3_1);
-    store(&a[606], e3_2);
-    store(&a[607], e3_3);
-    store(&a[608], e3_4);
-    store(&a[609], e3_5);
+    store(&a[598], wd3_2);
+    store(&a[599], wd3_3);
+    store(&a[600], wd3_4);
+    store(&a[601], wd3_5);
+    store(&a[602], e3_0);
+    store(&a[603], e3_1);
+    store(&a[604], e3_2);
+    store(&a[605], e3_3);
+    store(&a[606], e3_4);
+    store(&a[607], e3_5);
 }
-/// Task 11 `fshared_3`: 47 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    let v3_0 = load(&a[577]);
-    let v3_1 = load(&a[578]);
-    let v3_2 = load(&a[581]);
-    let v3_3 = load(&a[584]);
-    let v3_4 = load(&a[585]);
-    let v3_5 = load(&a[586]);
-    let w3_t1 = load(&a[587]);
-    let w3_0 = load(&a[588]);
-    let w3_t4 = load(&a[589]);
-    let w3_t5 = load(&a[590]);
-    let w3_2 = load(&a[591]);
-    let wd3_2 = load(&a[600]);
-    let wd3_4 = load(&a[602]);
-    let wd3_5 = load(&a[603]);
-    let e3_1 = load(&a[605]);
+/// Task 14 `fshared_3`: 47 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    let v3_0 = load(&a[575]);
+    let v3_1 = load(&a[576]);
+    let v3_2 = load(&a[577]);
+    let v3_3 = load(&a[578]);
+    let v3_4 = load(&a[579]);
+    let v3_5 = load(&a[580]);
+    let w3_t1 = load(&a[581]);
+    let w3_0 = load(&a[584]);
+    let w3_t4 = load(&a[585]);
+    let w3_t5 = load(&a[586]);
+    let w3_2 = load(&a[587]);
+    let wd3_2 = load(&a[598]);
+    let wd3_4 = load(&a[600]);
+    let wd3_5 = load(&a[601]);
+    let e3_1 = load(&a[603]);
     let f3_1_t1 = 0.5 * v3_0;
     let f3_1_t2 = 0.5 * v3_1;
     let f3_1_t3 = 0.5 * v3_2;
@@ -586,66 +606,60 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let f3_8_t1 = 2.0 * f3_1_t14;
     let f3_8_t2 = 2.0 * (w3_t1 * f3_1_t6);
     let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 + f3_7_t1);
-    store(&a[610], f3_1_t4);
-    store(&a[611], f3_1_t5);
-    store(&a[612], f3_1_t6);
-    store(&a[613], f3_1_t7);
-    store(&a[614], f3_1_t8);
-    store(&a[615], f3_1_t9);
-    store(&a[616], f3_1_t10);
-    store(&a[617], f3_1_t11);
-    store(&a[618], f3_1_t12);
-    store(&a[619], f3_1_t13);
-    store(&a[620], f3_1_t14);
-    store(&a[621], f3_1_t15);
-    store(&a[622], f3_1_t16);
-    store(&a[623], f3_1_1);
-    store(&a[626], adot3_1_t1);
-    store(&a[630], f3_3_t1);
-    store(&a[633], f3_4_t1);
-    store(&a[634], f3_4_t2);
-    store(&a[635], f3_4_t3);
-    store(&a[636], f3_4_t4);
-    store(&a[637], f3_4_t5);
-    store(&a[639], f3_4_t6);
-    store(&a[640], f3_4_t7);
-    store(&a[643], f3_5_t1);
-    store(&a[645], f3_5_0);
-    store(&a[647], f3_6_t1);
-    store(&a[649], f3_6_t2);
-    store(&a[652], f3_8_1);
-    store(&a[654], f3_7_t1);
-    store(&a[655], f3_7_t2);
-    store(&a[657], f3_7_2);
-    store(&a[660], f3_8_t1);
-    store(&a[661], f3_8_t2);
-    store(&a[662], f3_8_0);
+    store(&a[608], f3_1_t4);
+    store(&a[609], f3_1_t5);
+    store(&a[610], f3_1_t6);
+    store(&a[611], f3_1_t7);
+    store(&a[612], f3_1_t8);
+    store(&a[613], f3_1_t9);
+    store(&a[614], f3_1_t10);
+    store(&a[615], f3_1_t11);
+    store(&a[616], f3_1_t12);
+    store(&a[617], f3_1_t13);
+    store(&a[618], f3_1_t14);
+    store(&a[619], f3_1_t15);
+    store(&a[620], f3_1_t16);
+    store(&a[621], f3_1_1);
+    store(&a[624], adot3_1_t1);
+    store(&a[628], f3_3_t1);
+    store(&a[631], f3_4_t1);
+    store(&a[632], f3_4_t2);
+    store(&a[633], f3_4_t3);
+    store(&a[634], f3_4_t4);
+    store(&a[635], f3_4_t5);
+    store(&a[637], f3_4_t6);
+    store(&a[638], f3_4_t7);
+    store(&a[641], f3_5_t1);
+    store(&a[643], f3_5_0);
+    store(&a[645], f3_6_t1);
+    store(&a[647], f3_6_t2);
+    store(&a[650], f3_8_1);
+    store(&a[652], f3_7_t1);
+    store(&a[653], f3_7_t2);
+    store(&a[655], f3_7_2);
+    store(&a[658], f3_8_t1);
+    store(&a[659], f3_8_t2);
+    store(&a[660], f3_8_0);
 }
-/// Task 12 `f_3^1..4`: 43 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 15 `f_3^1..3`: 29 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[104]);
     let p3_2 = load(&a[105]);
     let p3_3 = load(&a[106]);
-    let p3_4 = load(&a[107]);
-    let wd3_t1 = load(&a[596]);
-    let wd3_0 = load(&a[597]);
-    let wd3_2 = load(&a[600]);
-    let e3_0 = load(&a[604]);
-    let e3_1 = load(&a[605]);
-    let e3_2 = load(&a[606]);
-    let f3_1_t8 = load(&a[614]);
-    let f3_1_t9 = load(&a[615]);
-    let f3_1_t10 = load(&a[616]);
-    let f3_1_t11 = load(&a[617]);
-    let f3_1_t12 = load(&a[618]);
-    let f3_1_t13 = load(&a[619]);
-    let adot3_1_t1 = load(&a[626]);
-    let f3_3_t1 = load(&a[630]);
-    let f3_4_t3 = load(&a[635]);
-    let f3_4_t4 = load(&a[636]);
-    let f3_4_t5 = load(&a[637]);
-    let f3_4_t6 = load(&a[639]);
-    let f3_4_t7 = load(&a[640]);
+    let wd3_t1 = load(&a[591]);
+    let wd3_0 = load(&a[595]);
+    let wd3_2 = load(&a[598]);
+    let e3_0 = load(&a[602]);
+    let e3_1 = load(&a[603]);
+    let e3_2 = load(&a[604]);
+    let f3_1_t8 = load(&a[612]);
+    let f3_1_t9 = load(&a[613]);
+    let f3_1_t10 = load(&a[614]);
+    let f3_1_t11 = load(&a[615]);
+    let f3_1_t12 = load(&a[616]);
+    let f3_1_t13 = load(&a[617]);
+    let adot3_1_t1 = load(&a[624]);
+    let f3_3_t1 = load(&a[628]);
     let f3_1_2 = f3_1_t12 - f3_1_t13;
     let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
     let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + e3_2 * f3_1_2));
@@ -656,63 +670,101 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let f3_3_0 = f3_3_t1 - f3_1_t9;
     let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
     let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 - adot3_1_t1 + e3_2 * f3_3_2));
+    store(&a[622], f3_1_2);
+    store(&a[623], f3_1_0);
+    store(&a[625], f3_2_0);
+    store(&a[626], f3_2_2);
+    store(&a[627], f3_2_1);
+    store(&a[629], f3_3_0);
+    store(&a[630], f3_3_2);
+    store(&a[356], adot3_1);
+    store(&a[357], adot3_2);
+    store(&a[358], adot3_3);
+}
+/// Task 16 `f_3^4..6`: 38 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_4 = load(&a[107]);
+    let p3_5 = load(&a[108]);
+    let p3_6 = load(&a[109]);
+    let wd3_t1 = load(&a[591]);
+    let wd3_0 = load(&a[595]);
+    let wd3_2 = load(&a[598]);
+    let e3_0 = load(&a[602]);
+    let e3_1 = load(&a[603]);
+    let e3_2 = load(&a[604]);
+    let f3_1_t8 = load(&a[612]);
+    let f3_1_t10 = load(&a[614]);
+    let f3_3_t1 = load(&a[628]);
+    let f3_4_t1 = load(&a[631]);
+    let f3_4_t3 = load(&a[633]);
+    let f3_4_t4 = load(&a[634]);
+    let f3_4_t5 = load(&a[635]);
+    let f3_4_t6 = load(&a[637]);
+    let f3_4_t7 = load(&a[638]);
+    let f3_5_t1 = load(&a[641]);
+    let f3_5_0 = load(&a[643]);
+    let f3_6_t1 = load(&a[645]);
+    let f3_6_t2 = load(&a[647]);
     let f3_4_2 = f3_4_t4 + f3_4_t5;
     let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
     let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
     let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
-    store(&a[624], f3_1_2);
-    store(&a[625], f3_1_0);
-    store(&a[627], f3_2_0);
-    store(&a[628], f3_2_2);
-    store(&a[629], f3_2_1);
-    store(&a[631], f3_3_0);
-    store(&a[632], f3_3_2);
-    store(&a[638], f3_4_2);
-    store(&a[641], f3_4_0);
-    store(&a[642], f3_4_1);
-    store(&a[356], adot3_1);
-    store(&a[357], adot3_2);
-    store(&a[358], adot3_3);
+    let f3_5_1 = 2.0 * f3_5_t1 - f3_4_t5;
+    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
+    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
+    let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
+    let f3_6_1 = wd3_2 + f3_6_t2;
+    let f3_6_2 = 2.0 * f3_1_t10 - wd3_t1;
+    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
+    store(&a[636], f3_4_2);
+    store(&a[639], f3_4_0);
+    store(&a[640], f3_4_1);
+    store(&a[642], f3_5_1);
+    store(&a[644], f3_5_2);
+    store(&a[646], f3_6_0);
+    store(&a[648], f3_6_1);
+    store(&a[649], f3_6_2);
     store(&a[359], adot3_4);
+    store(&a[360], adot3_5);
+    store(&a[361], adot3_6);
 }
-/// Task 13 `f_3^8..9`: 45 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 17 `f_3^7..8`: 40 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_7 = load(&a[110]);
     let p3_8 = load(&a[111]);
-    let p3_9 = load(&a[112]);
-    let w3_2 = load(&a[591]);
-    let wd3_t1 = load(&a[596]);
-    let wd3_0 = load(&a[597]);
-    let wd3_t7 = load(&a[598]);
-    let wd3_t8 = load(&a[599]);
-    let wd3_3 = load(&a[601]);
-    let wd3_4 = load(&a[602]);
-    let e3_0 = load(&a[604]);
-    let e3_1 = load(&a[605]);
-    let e3_2 = load(&a[606]);
-    let e3_3 = load(&a[607]);
-    let e3_4 = load(&a[608]);
-    let e3_5 = load(&a[609]);
-    let f3_1_t4 = load(&a[610]);
-    let f3_1_t5 = load(&a[611]);
-    let f3_1_t7 = load(&a[613]);
-    let f3_1_t8 = load(&a[614]);
-    let f3_1_t10 = load(&a[616]);
-    let f3_1_t14 = load(&a[620]);
-    let f3_1_t15 = load(&a[621]);
-    let f3_3_t1 = load(&a[630]);
-    let f3_4_t2 = load(&a[634]);
-    let f3_4_t3 = load(&a[635]);
-    let f3_4_t4 = load(&a[636]);
-    let f3_4_t5 = load(&a[637]);
-    let f3_4_t7 = load(&a[640]);
-    let f3_5_t1 = load(&a[643]);
-    let f3_6_t1 = load(&a[647]);
-    let f3_6_t2 = load(&a[649]);
-    let f3_8_1 = load(&a[652]);
-    let f3_7_t2 = load(&a[655]);
-    let f3_8_t1 = load(&a[660]);
-    let f3_8_t2 = load(&a[661]);
-    let f3_8_0 = load(&a[662]);
+    let wd3_t1 = load(&a[591]);
+    let wd3_0 = load(&a[595]);
+    let wd3_t7 = load(&a[596]);
+    let wd3_t8 = load(&a[597]);
+    let wd3_3 = load(&a[599]);
+    let wd3_5 = load(&a[601]);
+    let e3_0 = load(&a[602]);
+    let e3_1 = load(&a[603]);
+    let e3_2 = load(&a[604]);
+    let e3_3 = load(&a[605]);
+    let e3_4 = load(&a[606]);
+    let e3_5 = load(&a[607]);
+    let f3_1_t16 = load(&a[620]);
+    let f3_4_t2 = load(&a[632]);
+    let f3_4_t4 = load(&a[634]);
+    let f3_4_t6 = load(&a[637]);
+    let f3_4_t7 = load(&a[638]);
+    let f3_5_t1 = load(&a[641]);
+    let f3_5_0 = load(&a[643]);
+    let f3_6_t1 = load(&a[645]);
+    let f3_6_t2 = load(&a[647]);
+    let f3_8_1 = load(&a[650]);
+    let f3_7_t1 = load(&a[652]);
+    let f3_7_2 = load(&a[655]);
+    let f3_8_t1 = load(&a[658]);
+    let f3_8_t2 = load(&a[659]);
+    let f3_8_0 = load(&a[660]);
+    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
+    let f3_7_1 = -2.0 * f3_1_t16 - f3_7_t1 - wd3_5;
+    let f3_7_5 = wd3_t1 + f3_4_t6;
+    let adot3_7 = -(p3_7
+        * (e3_1 * f3_7_1 - e3_0 * f3_8_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_5_0
+            + e3_5 * f3_7_5));
     let f3_8_4 = f3_6_t1 + (-2.0 * f3_4_t2 - f3_5_t1);
     let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
     let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
@@ -720,6 +772,46 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let adot3_8 = -(p3_8
         * (e3_0 * f3_8_0 + e3_1 * f3_8_1 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4
             + e3_5 * f3_8_5));
+    store(&a[651], f3_7_3);
+    store(&a[654], f3_7_1);
+    store(&a[656], f3_7_5);
+    store(&a[657], f3_8_4);
+    store(&a[661], f3_8_2);
+    store(&a[662], f3_8_3);
+    store(&a[663], f3_8_5);
+    store(&a[362], adot3_7);
+    store(&a[363], adot3_8);
+}
+/// Task 18 `f_3^9..10`: 33 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_9 = load(&a[112]);
+    let p3_10 = load(&a[113]);
+    let w3_2 = load(&a[587]);
+    let wd3_t1 = load(&a[591]);
+    let wd3_0 = load(&a[595]);
+    let wd3_3 = load(&a[599]);
+    let wd3_4 = load(&a[600]);
+    let e3_0 = load(&a[602]);
+    let e3_1 = load(&a[603]);
+    let e3_3 = load(&a[605]);
+    let e3_4 = load(&a[606]);
+    let e3_5 = load(&a[607]);
+    let f3_1_t4 = load(&a[608]);
+    let f3_1_t5 = load(&a[609]);
+    let f3_1_t7 = load(&a[611]);
+    let f3_1_t8 = load(&a[612]);
+    let f3_1_t10 = load(&a[614]);
+    let f3_1_t14 = load(&a[618]);
+    let f3_1_t15 = load(&a[619]);
+    let f3_3_t1 = load(&a[628]);
+    let f3_4_t3 = load(&a[633]);
+    let f3_4_t4 = load(&a[634]);
+    let f3_4_t5 = load(&a[635]);
+    let f3_7_t2 = load(&a[653]);
+    let f3_7_2 = load(&a[655]);
+    let f3_8_t1 = load(&a[658]);
+    let f3_8_t2 = load(&a[659]);
+    let f3_8_0 = load(&a[660]);
     let f3_9_5 = f3_4_t4 - f3_4_t5;
     let f3_9_0 = f3_1_t4 * f3_1_t7 + (f3_7_t2 - f3_1_t15) - wd3_4;
     let f3_9_1 = wd3_3 + (f3_1_t14 - f3_8_t2 - w3_2 * f3_1_t5);
@@ -728,107 +820,35 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let adot3_9 = -(p3_9
         * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_9_3 + e3_4 * f3_9_4
             + e3_5 * f3_9_5));
-    store(&a[659], f3_8_4);
-    store(&a[663], f3_8_2);
-    store(&a[664], f3_8_3);
-    store(&a[665], f3_8_5);
-    store(&a[666], f3_9_5);
-    store(&a[667], f3_9_0);
-    store(&a[668], f3_9_1);
-    store(&a[669], f3_9_3);
-    store(&a[670], f3_9_4);
-    store(&a[363], adot3_8);
-    store(&a[364], adot3_9);
-}
-/// Task 14 `f_3^5..7`: 43 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_5 = load(&a[108]);
-    let p3_6 = load(&a[109]);
-    let p3_7 = load(&a[110]);
-    let wd3_t1 = load(&a[596]);
-    let wd3_0 = load(&a[597]);
-    let wd3_2 = load(&a[600]);
-    let wd3_5 = load(&a[603]);
-    let e3_0 = load(&a[604]);
-    let e3_1 = load(&a[605]);
-    let e3_2 = load(&a[606]);
-    let e3_3 = load(&a[607]);
-    let e3_4 = load(&a[608]);
-    let e3_5 = load(&a[609]);
-    let f3_1_t8 = load(&a[614]);
-    let f3_1_t10 = load(&a[616]);
-    let f3_1_t16 = load(&a[622]);
-    let f3_3_t1 = load(&a[630]);
-    let f3_4_t1 = load(&a[633]);
-    let f3_4_t4 = load(&a[636]);
-    let f3_4_t5 = load(&a[637]);
-    let f3_4_t6 = load(&a[639]);
-    let f3_5_t1 = load(&a[643]);
-    let f3_5_0 = load(&a[645]);
-    let f3_6_t1 = load(&a[647]);
-    let f3_6_t2 = load(&a[649]);
-    let f3_8_1 = load(&a[652]);
-    let f3_7_t1 = load(&a[654]);
-    let f3_7_2 = load(&a[657]);
-    let f3_5_1 = 2.0 * f3_5_t1 - f3_4_t5;
-    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
-    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
-    let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
-    let f3_6_1 = wd3_2 + f3_6_t2;
-    let f3_6_2 = 2.0 * f3_1_t10 - wd3_t1;
-    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
-    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
-    let f3_7_1 = -2.0 * f3_1_t16 - f3_7_t1 - wd3_5;
-    let f3_7_5 = wd3_t1 + f3_4_t6;
-    let adot3_7 = -(p3_7
-        * (e3_1 * f3_7_1 - e3_0 * f3_8_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_5_0
-            + e3_5 * f3_7_5));
-    store(&a[644], f3_5_1);
-    store(&a[646], f3_5_2);
-    store(&a[648], f3_6_0);
-    store(&a[650], f3_6_1);
-    store(&a[651], f3_6_2);
-    store(&a[653], f3_7_3);
-    store(&a[656], f3_7_1);
-    store(&a[658], f3_7_5);
-    store(&a[360], adot3_5);
-    store(&a[361], adot3_6);
-    store(&a[362], adot3_7);
-}
-/// Task 15 `f_3^10`: 9 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_10 = load(&a[113]);
-    let wd3_3 = load(&a[601]);
-    let e3_3 = load(&a[607]);
-    let e3_4 = load(&a[608]);
-    let e3_5 = load(&a[609]);
-    let f3_7_2 = load(&a[657]);
-    let f3_8_t1 = load(&a[660]);
-    let f3_8_t2 = load(&a[661]);
-    let f3_8_0 = load(&a[662]);
     let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
     let adot3_10 = -(p3_10 * (e3_3 * f3_10_3 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
-    store(&a[671], f3_10_3);
+    store(&a[664], f3_9_5);
+    store(&a[665], f3_9_0);
+    store(&a[666], f3_9_1);
+    store(&a[667], f3_9_3);
+    store(&a[668], f3_9_4);
+    store(&a[669], f3_10_3);
+    store(&a[364], adot3_9);
     store(&a[365], adot3_10);
 }
-/// Task 16 `up_4.2`: 33 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 19 `up_4.2`: 33 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let qdr4 = load(&a[466]);
     let v3_t1 = load(&a[574]);
-    let v3_0 = load(&a[577]);
-    let v3_3 = load(&a[584]);
-    let v3_4 = load(&a[585]);
-    let w3_t1 = load(&a[587]);
-    let w3_0 = load(&a[588]);
-    let w3_2 = load(&a[591]);
-    let w3_3 = load(&a[592]);
-    let w3_4 = load(&a[593]);
-    let X4_01 = load(&a[672]);
-    let X4_00 = load(&a[673]);
-    let v4_t1 = load(&a[675]);
-    let v4_t2 = load(&a[676]);
-    let n1264 = load(&a[679]);
-    let n1265 = load(&a[680]);
+    let v3_0 = load(&a[575]);
+    let v3_3 = load(&a[578]);
+    let v3_4 = load(&a[579]);
+    let w3_t1 = load(&a[581]);
+    let w3_0 = load(&a[584]);
+    let w3_2 = load(&a[587]);
+    let w3_3 = load(&a[588]);
+    let w3_4 = load(&a[589]);
+    let X4_01 = load(&a[670]);
+    let X4_00 = load(&a[671]);
+    let v4_t1 = load(&a[673]);
+    let v4_t2 = load(&a[674]);
+    let n1264 = load(&a[677]);
+    let n1265 = load(&a[678]);
     let v4_3 = n1264 + n1265 + v3_4 * X4_01;
     let v4_t5 = 0.4318 * v4_t1 - 0.4318 * v4_t2 + v3_3 * X4_01;
     let v4_t6 = v3_4 * X4_00;
@@ -846,47 +866,47 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let w4_5 = w4_t5 - w4_t6;
     let n1308 = qdr4 * v3_t1;
     let n1310 = qdr4 * v3_0;
-    store(&a[681], v4_3);
-    store(&a[682], v4_t5);
-    store(&a[683], v4_t6);
-    store(&a[684], v4_5);
-    store(&a[685], w4_1);
-    store(&a[686], w4_t1);
-    store(&a[687], w4_t2);
-    store(&a[688], w4_0);
-    store(&a[689], w4_2);
-    store(&a[690], w4_3);
-    store(&a[691], w4_t5);
-    store(&a[692], w4_t6);
-    store(&a[693], w4_5);
-    store(&a[694], n1308);
-    store(&a[695], n1310);
+    store(&a[679], v4_3);
+    store(&a[680], v4_t5);
+    store(&a[681], v4_t6);
+    store(&a[682], v4_5);
+    store(&a[683], w4_1);
+    store(&a[684], w4_t1);
+    store(&a[685], w4_t2);
+    store(&a[686], w4_0);
+    store(&a[687], w4_2);
+    store(&a[688], w4_3);
+    store(&a[689], w4_t5);
+    store(&a[690], w4_t6);
+    store(&a[691], w4_5);
+    store(&a[692], n1308);
+    store(&a[693], n1310);
 }
-/// Task 17 `up_4.3`: 32 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 20 `up_4.3`: 32 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let qdr4 = load(&a[466]);
     let qddr4 = load(&a[467]);
-    let v3_3 = load(&a[584]);
-    let v3_4 = load(&a[585]);
-    let wd3_t1 = load(&a[596]);
-    let wd3_0 = load(&a[597]);
-    let wd3_2 = load(&a[600]);
-    let wd3_3 = load(&a[601]);
-    let wd3_4 = load(&a[602]);
-    let X4_01 = load(&a[672]);
-    let X4_00 = load(&a[673]);
-    let v4_1 = load(&a[674]);
-    let v4_0 = load(&a[677]);
-    let v4_2 = load(&a[678]);
-    let v4_3 = load(&a[681]);
-    let v4_5 = load(&a[684]);
-    let w4_1 = load(&a[685]);
-    let w4_0 = load(&a[688]);
-    let w4_2 = load(&a[689]);
-    let w4_3 = load(&a[690]);
-    let w4_5 = load(&a[693]);
-    let n1308 = load(&a[694]);
-    let n1310 = load(&a[695]);
+    let v3_3 = load(&a[578]);
+    let v3_4 = load(&a[579]);
+    let wd3_t1 = load(&a[591]);
+    let wd3_0 = load(&a[595]);
+    let wd3_2 = load(&a[598]);
+    let wd3_3 = load(&a[599]);
+    let wd3_4 = load(&a[600]);
+    let X4_01 = load(&a[670]);
+    let X4_00 = load(&a[671]);
+    let v4_1 = load(&a[672]);
+    let v4_0 = load(&a[675]);
+    let v4_2 = load(&a[676]);
+    let v4_3 = load(&a[679]);
+    let v4_5 = load(&a[682]);
+    let w4_1 = load(&a[683]);
+    let w4_0 = load(&a[686]);
+    let w4_2 = load(&a[687]);
+    let w4_3 = load(&a[688]);
+    let w4_5 = load(&a[691]);
+    let n1308 = load(&a[692]);
+    let n1310 = load(&a[693]);
     let wd4_1 = qddr4 + wd3_2;
     let wd4_t1 = wd3_0 - n1308;
     let wd4_t2 = wd3_t1 + n1310;
@@ -907,36 +927,36 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let e4_2 = v4_2 - w4_2;
     let e4_3 = v4_3 - w4_3;
     let e4_5 = v4_5 - w4_5;
-    store(&a[696], wd4_1);
-    store(&a[697], wd4_t5);
-    store(&a[698], wd4_t6);
-    store(&a[699], wd4_0);
-    store(&a[700], wd4_2);
-    store(&a[701], wd4_3);
-    store(&a[702], wd4_t9);
-    store(&a[703], wd4_t10);
-    store(&a[704], wd4_5);
-    store(&a[705], e4_0);
-    store(&a[706], e4_1);
-    store(&a[707], e4_2);
-    store(&a[708], e4_3);
-    store(&a[709], e4_5);
+    store(&a[694], wd4_1);
+    store(&a[695], wd4_t5);
+    store(&a[696], wd4_t6);
+    store(&a[697], wd4_0);
+    store(&a[698], wd4_2);
+    store(&a[699], wd4_3);
+    store(&a[700], wd4_t9);
+    store(&a[701], wd4_t10);
+    store(&a[702], wd4_5);
+    store(&a[703], e4_0);
+    store(&a[704], e4_1);
+    store(&a[705], e4_2);
+    store(&a[706], e4_3);
+    store(&a[707], e4_5);
 }
-/// Task 18 `up_5.1`: 27 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 21 `up_5.1`: 27 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let qd5 = load(&a[16]);
     let q_d5 = load(&a[28]);
     let qd_d5 = load(&a[40]);
     let qdd_d5 = load(&a[52]);
     let lambda5 = load(&a[64]);
-    let v4_1 = load(&a[674]);
-    let v4_0 = load(&a[677]);
-    let v4_2 = load(&a[678]);
-    let w4_t5 = load(&a[691]);
-    let w4_t6 = load(&a[692]);
-    let wd4_t9 = load(&a[702]);
-    let wd4_t10 = load(&a[703]);
+    let v4_1 = load(&a[672]);
+    let v4_0 = load(&a[675]);
+    let v4_2 = load(&a[676]);
+    let w4_t5 = load(&a[689]);
+    let w4_t6 = load(&a[690]);
+    let wd4_t9 = load(&a[700]);
+    let wd4_t10 = load(&a[701]);
     let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
     let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
     let w5_4 = w4_t6 - w4_t5;
@@ -949,34 +969,31 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     let n1718 = v4_1 * X5_01;
     store(&a[469], qdr5);
     store(&a[470], qddr5);
-    store(&a[712], w5_4);
-    store(&a[755], wd5_4);
-    store(&a[776], X5_01);
-    store(&a[777], X5_00);
-    store(&a[778], v5_t1);
-    store(&a[779], n1717);
-    store(&a[780], n1718);
+    store(&a[714], w5_4);
+    store(&a[763], wd5_4);
+    store(&a[784], X5_01);
+    store(&a[785], X5_00);
+    store(&a[786], v5_t1);
+    store(&a[787], n1717);
+    store(&a[788], n1718);
 }
-/// Task 19 `fshared_4`: 56 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let f3_1_t6 = load(&a[612]);
-    let v4_1 = load(&a[674]);
-    let v4_0 = load(&a[677]);
-    let v4_2 = load(&a[678]);
-    let v4_3 = load(&a[681]);
-    let v4_5 = load(&a[684]);
-    let w4_1 = load(&a[685]);
-    let w4_t1 = load(&a[686]);
-    let w4_t2 = load(&a[687]);
-    let w4_0 = load(&a[688]);
-    let w4_2 = load(&a[689]);
-    let w4_5 = load(&a[693]);
-    let wd4_0 = load(&a[699]);
-    let wd4_3 = load(&a[701]);
-    let wd4_5 = load(&a[704]);
-    let e4_0 = load(&a[705]);
-    let e4_2 = load(&a[707]);
-    let w5_4 = load(&a[712]);
+/// Task 22 `fshared_4.1`: 28 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let f3_1_t6 = load(&a[610]);
+    let v4_1 = load(&a[672]);
+    let v4_0 = load(&a[675]);
+    let v4_2 = load(&a[676]);
+    let v4_3 = load(&a[679]);
+    let v4_5 = load(&a[682]);
+    let w4_1 = load(&a[683]);
+    let w4_t1 = load(&a[684]);
+    let w4_t2 = load(&a[685]);
+    let w4_0 = load(&a[686]);
+    let w4_2 = load(&a[687]);
+    let w4_5 = load(&a[691]);
+    let e4_0 = load(&a[703]);
+    let e4_2 = load(&a[705]);
+    let w5_4 = load(&a[714]);
     let f4_1_t1 = 0.5 * v4_0;
     let f4_1_t2 = 0.5 * v4_1;
     let f4_1_t3 = 0.5 * v4_2;
@@ -990,7 +1007,12 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let f4_1_t11 = w4_1 * f4_1_t1;
     let f4_1_t12 = w4_0 * f4_1_t2;
     let f4_1_t13 = f4_1_t2 * w5_4;
+    let n1379 = f3_1_t6 * w4_2;
+    let n1382 = w4_1 * f4_1_t5;
+    let n1384 = w4_5 * f4_1_t1;
+    let n1388 = w4_2 * f4_1_t4;
     let f4_1_t14 = f4_1_t5 * f4_1_t6;
+    let n1396 = w4_1 * f4_1_t4;
     let f4_1_t15 = f3_1_t6 * w4_0;
     let f4_1_t16 = w4_0 * f4_1_t3;
     let f4_2_2 = f4_1_t11 + f4_1_t12;
@@ -1000,6 +1022,62 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = 2.0 * f4_4_t1;
+    store(&a[708], f4_1_t1);
+    store(&a[709], f4_1_t2);
+    store(&a[710], f4_1_t3);
+    store(&a[711], f4_1_t4);
+    store(&a[712], f4_1_t5);
+    store(&a[713], f4_1_t6);
+    store(&a[715], f4_1_t7);
+    store(&a[716], f4_1_t8);
+    store(&a[717], f4_1_t9);
+    store(&a[718], f4_1_t10);
+    store(&a[719], f4_1_t11);
+    store(&a[720], f4_1_t12);
+    store(&a[721], f4_1_t13);
+    store(&a[722], n1379);
+    store(&a[723], n1382);
+    store(&a[724], n1384);
+    store(&a[725], n1388);
+    store(&a[726], f4_1_t14);
+    store(&a[727], n1396);
+    store(&a[728], f4_1_t15);
+    store(&a[729], f4_1_t16);
+    store(&a[731], f4_2_2);
+    store(&a[733], adot4_1_t1);
+    store(&a[734], f4_3_0);
+    store(&a[736], adot4_2_t1);
+    store(&a[739], f4_4_t1);
+    store(&a[740], f4_4_t2);
+    store(&a[741], f4_4_t3);
+}
+/// Task 23 `fshared_4.2`: 28 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let w4_0 = load(&a[686]);
+    let w4_2 = load(&a[687]);
+    let w4_5 = load(&a[691]);
+    let wd4_0 = load(&a[697]);
+    let wd4_3 = load(&a[699]);
+    let wd4_5 = load(&a[702]);
+    let f4_1_t1 = load(&a[708]);
+    let f4_1_t2 = load(&a[709]);
+    let f4_1_t3 = load(&a[710]);
+    let f4_1_t4 = load(&a[711]);
+    let f4_1_t6 = load(&a[713]);
+    let w5_4 = load(&a[714]);
+    let f4_1_t7 = load(&a[715]);
+    let f4_1_t8 = load(&a[716]);
+    let f4_1_t9 = load(&a[717]);
+    let f4_1_t11 = load(&a[719]);
+    let f4_1_t13 = load(&a[721]);
+    let n1379 = load(&a[722]);
+    let n1382 = load(&a[723]);
+    let n1384 = load(&a[724]);
+    let n1388 = load(&a[725]);
+    let f4_1_t14 = load(&a[726]);
+    let n1396 = load(&a[727]);
+    let f4_1_t15 = load(&a[728]);
+    let f4_4_t1 = load(&a[739]);
     let f4_4_t4 = -2.0 * f4_4_t1;
     let f4_4_1 = wd4_0 + 2.0 * f4_1_t8;
     let f4_5_t1 = f4_1_t1 * f4_1_t6;
@@ -1009,78 +1087,60 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let f4_6_t2 = 2.0 * f4_1_t11;
     let f4_6_t3 = 2.0 * f4_1_t9;
     let f4_7_t1 = f4_1_t1 * w5_4;
-    let f4_7_t2 = 2.0 * (w4_1 * f4_1_t4);
-    let f4_7_t3 = 2.0 * (w4_2 * f4_1_t4);
-    let f4_7_t4 = w4_5 * f4_1_t1 + f4_7_t3;
+    let f4_7_t2 = 2.0 * n1396;
+    let f4_7_t3 = 2.0 * n1388;
+    let f4_7_t4 = n1384 + f4_7_t3;
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t6;
-    let f4_8_t2 = 2.0 * (f3_1_t6 * w4_2);
-    let f4_8_t3 = 2.0 * (w4_1 * f4_1_t5);
+    let f4_8_t2 = 2.0 * n1379;
+    let f4_8_t3 = 2.0 * n1382;
     let f4_8_0 = wd4_5 + (2.0 * f4_1_t15 - f4_7_t2);
     let f4_9_t1 = 2.0 * f4_1_t14;
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
-    store(&a[710], f4_1_t5);
-    store(&a[711], f4_1_t6);
-    store(&a[713], f4_1_t7);
-    store(&a[714], f4_1_t8);
-    store(&a[715], f4_1_t9);
-    store(&a[716], f4_1_t10);
-    store(&a[717], f4_1_t11);
-    store(&a[718], f4_1_t12);
-    store(&a[719], f4_1_t13);
-    store(&a[720], f4_1_t14);
-    store(&a[721], f4_1_t15);
-    store(&a[722], f4_1_t16);
-    store(&a[724], f4_2_2);
-    store(&a[726], adot4_1_t1);
-    store(&a[727], f4_3_0);
-    store(&a[729], adot4_2_t1);
-    store(&a[732], f4_4_t2);
-    store(&a[733], f4_4_t3);
-    store(&a[734], f4_4_t4);
-    store(&a[737], f4_4_1);
-    store(&a[738], f4_5_t1);
-    store(&a[739], f4_5_t2);
-    store(&a[741], f4_5_t3);
-    store(&a[744], f4_6_t1);
-    store(&a[746], f4_6_t2);
-    store(&a[747], f4_6_t3);
-    store(&a[750], f4_7_t1);
-    store(&a[752], f4_7_t2);
-    store(&a[753], f4_7_t3);
-    store(&a[754], f4_7_t4);
-    store(&a[760], f4_8_t1);
-    store(&a[761], f4_9_2);
-    store(&a[763], f4_8_t2);
-    store(&a[764], f4_8_t3);
-    store(&a[765], f4_8_0);
-    store(&a[769], f4_9_t1);
-    store(&a[771], f4_9_1);
+    store(&a[742], f4_4_t4);
+    store(&a[745], f4_4_1);
+    store(&a[746], f4_5_t1);
+    store(&a[747], f4_5_t2);
+    store(&a[749], f4_5_t3);
+    store(&a[752], f4_6_t1);
+    store(&a[754], f4_6_t2);
+    store(&a[755], f4_6_t3);
+    store(&a[758], f4_7_t1);
+    store(&a[760], f4_7_t2);
+    store(&a[761], f4_7_t3);
+    store(&a[762], f4_7_t4);
+    store(&a[768], f4_8_t1);
+    store(&a[769], f4_9_2);
+    store(&a[771], f4_8_t2);
+    store(&a[772], f4_8_t3);
+    store(&a[773], f4_8_0);
+    store(&a[777], f4_9_t1);
+    store(&a[779], f4_9_1);
 }
-/// Task 20 `f_4^1..4`: 36 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 24 `f_4^1..4`: 36 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[114]);
     let p4_2 = load(&a[115]);
     let p4_3 = load(&a[116]);
     let p4_4 = load(&a[117]);
-    let wd4_1 = load(&a[696]);
-    let wd4_0 = load(&a[699]);
-    let wd4_2 = load(&a[700]);
-    let e4_0 = load(&a[705]);
-    let e4_1 = load(&a[706]);
-    let e4_2 = load(&a[707]);
-    let f4_1_t7 = load(&a[713]);
-    let f4_1_t8 = load(&a[714]);
-    let f4_1_t9 = load(&a[715]);
-    let f4_1_t10 = load(&a[716]);
-    let f4_1_t11 = load(&a[717]);
-    let f4_1_t12 = load(&a[718]);
-    let f4_1_t16 = load(&a[722]);
-    let adot4_1_t1 = load(&a[726]);
-    let adot4_2_t1 = load(&a[729]);
-    let f4_4_t2 = load(&a[732]);
-    let f4_4_t3 = load(&a[733]);
-    let f4_4_1 = load(&a[737]);
+    let wd4_1 = load(&a[694]);
+    let wd4_0 = load(&a[697]);
+    let wd4_2 = load(&a[698]);
+    let e4_0 = load(&a[703]);
+    let e4_1 = load(&a[704]);
+    let e4_2 = load(&a[705]);
+    let f4_1_t7 = load(&a[715]);
+    let f4_1_t8 = load(&a[716]);
+    let f4_1_t9 = load(&a[717]);
+    let f4_1_t10 = load(&a[718]);
+    let f4_1_t11 = load(&a[719]);
+    let f4_1_t12 = load(&a[720]);
+    let f4_1_t16 = load(&a[729]);
+    let adot4_1_t1 = load(&a[733]);
+    let adot4_2_t1 = load(&a[736]);
+    let f4_4_t2 = load(&a[740]);
+    let f4_4_t3 = load(&a[741]);
+    let f4_4_1 = load(&a[745]);
     let f4_1_1 = f4_1_t9 + f4_1_t16;
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
     let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + e4_1 * f4_1_1 - adot4_1_t1));
@@ -1092,55 +1152,39 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
     let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
     let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
-    store(&a[723], f4_1_1);
-    store(&a[725], f4_1_0);
-    store(&a[728], f4_2_1);
-    store(&a[730], f4_3_1);
-    store(&a[731], f4_3_2);
-    store(&a[735], f4_4_2);
-    store(&a[736], f4_4_0);
+    store(&a[730], f4_1_1);
+    store(&a[732], f4_1_0);
+    store(&a[735], f4_2_1);
+    store(&a[737], f4_3_1);
+    store(&a[738], f4_3_2);
+    store(&a[743], f4_4_2);
+    store(&a[744], f4_4_0);
     store(&a[366], adot4_1);
     store(&a[367], adot4_2);
     store(&a[368], adot4_3);
     store(&a[369], adot4_4);
 }
-/// Task 21 `f_4^5..7`: 51 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 25 `f_4^5..6`: 26 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let p4_5 = load(&a[118]);
     let p4_6 = load(&a[119]);
-    let p4_7 = load(&a[120]);
-    let wd3_5 = load(&a[603]);
-    let e3_5 = load(&a[609]);
-    let f3_1_t6 = load(&a[612]);
-    let w4_0 = load(&a[688]);
-    let wd4_1 = load(&a[696]);
-    let wd4_0 = load(&a[699]);
-    let wd4_2 = load(&a[700]);
-    let e4_0 = load(&a[705]);
-    let e4_1 = load(&a[706]);
-    let e4_2 = load(&a[707]);
-    let e4_3 = load(&a[708]);
-    let e4_5 = load(&a[709]);
-    let f4_1_t5 = load(&a[710]);
-    let f4_1_t6 = load(&a[711]);
-    let f4_1_t10 = load(&a[716]);
-    let f4_1_t12 = load(&a[718]);
-    let f4_1_t14 = load(&a[720]);
-    let f4_1_t15 = load(&a[721]);
-    let f4_1_t16 = load(&a[722]);
-    let f4_4_t2 = load(&a[732]);
-    let f4_4_t3 = load(&a[733]);
-    let f4_4_t4 = load(&a[734]);
-    let f4_5_t1 = load(&a[738]);
-    let f4_5_t2 = load(&a[739]);
-    let f4_5_t3 = load(&a[741]);
-    let f4_6_t1 = load(&a[744]);
-    let f4_6_t2 = load(&a[746]);
-    let f4_6_t3 = load(&a[747]);
-    let f4_7_t1 = load(&a[750]);
-    let f4_7_t2 = load(&a[752]);
-    let f4_7_t4 = load(&a[754]);
-    let wd5_4 = load(&a[755]);
+    let wd4_1 = load(&a[694]);
+    let wd4_0 = load(&a[697]);
+    let wd4_2 = load(&a[698]);
+    let e4_0 = load(&a[703]);
+    let e4_1 = load(&a[704]);
+    let e4_2 = load(&a[705]);
+    let f4_1_t10 = load(&a[718]);
+    let f4_1_t12 = load(&a[720]);
+    let f4_1_t16 = load(&a[729]);
+    let f4_4_t2 = load(&a[740]);
+    let f4_4_t3 = load(&a[741]);
+    let f4_5_t1 = load(&a[746]);
+    let f4_5_t2 = load(&a[747]);
+    let f4_5_t3 = load(&a[749]);
+    let f4_6_t1 = load(&a[752]);
+    let f4_6_t2 = load(&a[754]);
+    let f4_6_t3 = load(&a[755]);
     let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
     let f4_5_0 = wd4_2 + 2.0 * f4_1_t12;
     let f4_5_2 = wd4_0 - f4_5_t3;
@@ -1149,6 +1193,42 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
     let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
     let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
+    store(&a[748], f4_5_1);
+    store(&a[750], f4_5_0);
+    store(&a[751], f4_5_2);
+    store(&a[753], f4_6_0);
+    store(&a[756], f4_6_1);
+    store(&a[757], f4_6_2);
+    store(&a[370], adot4_5);
+    store(&a[371], adot4_6);
+}
+/// Task 26 `f_4^7`: 25 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_7 = load(&a[120]);
+    let wd3_5 = load(&a[601]);
+    let e3_5 = load(&a[607]);
+    let f3_1_t6 = load(&a[610]);
+    let w4_0 = load(&a[686]);
+    let wd4_1 = load(&a[694]);
+    let wd4_2 = load(&a[698]);
+    let e4_1 = load(&a[704]);
+    let e4_2 = load(&a[705]);
+    let e4_3 = load(&a[706]);
+    let e4_5 = load(&a[707]);
+    let f4_1_t5 = load(&a[712]);
+    let f4_1_t6 = load(&a[713]);
+    let f4_1_t10 = load(&a[718]);
+    let f4_1_t12 = load(&a[720]);
+    let f4_1_t14 = load(&a[726]);
+    let f4_1_t15 = load(&a[728]);
+    let f4_1_t16 = load(&a[729]);
+    let f4_4_t4 = load(&a[742]);
+    let f4_5_t2 = load(&a[747]);
+    let f4_6_t1 = load(&a[752]);
+    let f4_7_t1 = load(&a[758]);
+    let f4_7_t2 = load(&a[760]);
+    let f4_7_t4 = load(&a[762]);
+    let wd5_4 = load(&a[763]);
     let f4_7_3 = f4_4_t4 - f4_5_t2;
     let f4_7_1 = f3_1_t6 * f4_1_t6 + (f4_7_t2 - f4_1_t15) + wd5_4;
     let f4_7_2 = wd3_5 + (f4_7_t1 + (f4_1_t14 + f4_7_t4) - w4_0 * f4_1_t5);
@@ -1157,55 +1237,47 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let adot4_7 = -(p4_7
         * (e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e3_5 * f4_7_4
             + e4_5 * f4_7_5));
-    store(&a[740], f4_5_1);
-    store(&a[742], f4_5_0);
-    store(&a[743], f4_5_2);
-    store(&a[745], f4_6_0);
-    store(&a[748], f4_6_1);
-    store(&a[749], f4_6_2);
-    store(&a[751], f4_7_3);
-    store(&a[756], f4_7_1);
-    store(&a[757], f4_7_2);
-    store(&a[758], f4_7_4);
-    store(&a[759], f4_7_5);
-    store(&a[370], adot4_5);
-    store(&a[371], adot4_6);
+    store(&a[759], f4_7_3);
+    store(&a[764], f4_7_1);
+    store(&a[765], f4_7_2);
+    store(&a[766], f4_7_4);
+    store(&a[767], f4_7_5);
     store(&a[372], adot4_7);
 }
-/// Task 22 `f_4^8..9`: 41 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 27 `f_4^8..9`: 41 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     let p4_8 = load(&a[121]);
     let p4_9 = load(&a[122]);
-    let wd3_5 = load(&a[603]);
-    let e3_5 = load(&a[609]);
-    let wd4_1 = load(&a[696]);
-    let wd4_t5 = load(&a[697]);
-    let wd4_t6 = load(&a[698]);
-    let wd4_2 = load(&a[700]);
-    let wd4_3 = load(&a[701]);
-    let e4_0 = load(&a[705]);
-    let e4_1 = load(&a[706]);
-    let e4_2 = load(&a[707]);
-    let e4_3 = load(&a[708]);
-    let e4_5 = load(&a[709]);
-    let f4_1_t13 = load(&a[719]);
-    let f4_4_t2 = load(&a[732]);
-    let f4_4_t4 = load(&a[734]);
-    let f4_4_1 = load(&a[737]);
-    let f4_5_t1 = load(&a[738]);
-    let f4_5_t2 = load(&a[739]);
-    let f4_5_t3 = load(&a[741]);
-    let f4_6_t2 = load(&a[746]);
-    let f4_6_t3 = load(&a[747]);
-    let f4_7_t1 = load(&a[750]);
-    let f4_7_t4 = load(&a[754]);
-    let f4_8_t1 = load(&a[760]);
-    let f4_9_2 = load(&a[761]);
-    let f4_8_t2 = load(&a[763]);
-    let f4_8_t3 = load(&a[764]);
-    let f4_8_0 = load(&a[765]);
-    let f4_9_t1 = load(&a[769]);
-    let f4_9_1 = load(&a[771]);
+    let wd3_5 = load(&a[601]);
+    let e3_5 = load(&a[607]);
+    let wd4_1 = load(&a[694]);
+    let wd4_t5 = load(&a[695]);
+    let wd4_t6 = load(&a[696]);
+    let wd4_2 = load(&a[698]);
+    let wd4_3 = load(&a[699]);
+    let e4_0 = load(&a[703]);
+    let e4_1 = load(&a[704]);
+    let e4_2 = load(&a[705]);
+    let e4_3 = load(&a[706]);
+    let e4_5 = load(&a[707]);
+    let f4_1_t13 = load(&a[721]);
+    let f4_4_t2 = load(&a[740]);
+    let f4_4_t4 = load(&a[742]);
+    let f4_4_1 = load(&a[745]);
+    let f4_5_t1 = load(&a[746]);
+    let f4_5_t2 = load(&a[747]);
+    let f4_5_t3 = load(&a[749]);
+    let f4_6_t2 = load(&a[754]);
+    let f4_6_t3 = load(&a[755]);
+    let f4_7_t1 = load(&a[758]);
+    let f4_7_t4 = load(&a[762]);
+    let f4_8_t1 = load(&a[768]);
+    let f4_9_2 = load(&a[769]);
+    let f4_8_t2 = load(&a[771]);
+    let f4_8_t3 = load(&a[772]);
+    let f4_8_0 = load(&a[773]);
+    let f4_9_t1 = load(&a[777]);
+    let f4_9_1 = load(&a[779]);
     let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
     let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
     let f4_8_3 = f4_6_t2 - wd4_2;
@@ -1219,60 +1291,60 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let adot4_9 = -(p4_9
         * (e4_1 * f4_9_1 - e4_0 * f4_9_t2 + e4_2 * f4_9_2 + e4_3 * f4_9_3 + e3_5 * f4_9_4
             + e4_5 * f4_9_5));
-    store(&a[762], f4_8_4);
-    store(&a[766], f4_8_2);
-    store(&a[767], f4_8_3);
-    store(&a[768], f4_9_5);
-    store(&a[770], f4_9_t2);
-    store(&a[772], f4_9_3);
-    store(&a[773], f4_9_4);
+    store(&a[770], f4_8_4);
+    store(&a[774], f4_8_2);
+    store(&a[775], f4_8_3);
+    store(&a[776], f4_9_5);
+    store(&a[778], f4_9_t2);
+    store(&a[780], f4_9_3);
+    store(&a[781], f4_9_4);
     store(&a[373], adot4_8);
     store(&a[374], adot4_9);
 }
-/// Task 23 `f_4^10`: 14 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 28 `f_4^10`: 14 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let p4_10 = load(&a[123]);
-    let wd3_5 = load(&a[603]);
-    let e3_5 = load(&a[609]);
-    let f3_1_t6 = load(&a[612]);
-    let w4_5 = load(&a[693]);
-    let e4_0 = load(&a[705]);
-    let e4_3 = load(&a[708]);
-    let e4_5 = load(&a[709]);
-    let w5_4 = load(&a[712]);
-    let f4_7_t3 = load(&a[753]);
-    let f4_8_0 = load(&a[765]);
-    let f4_9_t1 = load(&a[769]);
-    let f4_9_1 = load(&a[771]);
+    let wd3_5 = load(&a[601]);
+    let e3_5 = load(&a[607]);
+    let f3_1_t6 = load(&a[610]);
+    let w4_5 = load(&a[691]);
+    let e4_0 = load(&a[703]);
+    let e4_3 = load(&a[706]);
+    let e4_5 = load(&a[707]);
+    let w5_4 = load(&a[714]);
+    let f4_7_t3 = load(&a[761]);
+    let f4_8_0 = load(&a[773]);
+    let f4_9_t1 = load(&a[777]);
+    let f4_9_1 = load(&a[779]);
     let f4_10_0 = f3_1_t6 * w4_5 + f3_1_t6 * w5_4;
     let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
     let adot4_10 = -(p4_10
         * (e4_0 * f4_10_0 + e4_3 * f4_9_1 + e3_5 * f4_10_4 + e4_5 * f4_8_0));
-    store(&a[774], f4_10_0);
-    store(&a[775], f4_10_4);
+    store(&a[782], f4_10_0);
+    store(&a[783], f4_10_4);
     store(&a[375], adot4_10);
 }
-/// Task 24 `up_5.2`: 27 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 29 `up_5.2`: 27 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let qdr5 = load(&a[469]);
-    let v3_5 = load(&a[586]);
-    let w3_5 = load(&a[594]);
-    let v4_1 = load(&a[674]);
-    let v4_t1 = load(&a[675]);
-    let v4_t2 = load(&a[676]);
-    let v4_0 = load(&a[677]);
-    let v4_3 = load(&a[681]);
-    let v4_t5 = load(&a[682]);
-    let v4_t6 = load(&a[683]);
-    let w4_1 = load(&a[685]);
-    let w4_0 = load(&a[688]);
-    let w4_2 = load(&a[689]);
-    let w4_3 = load(&a[690]);
-    let X5_01 = load(&a[776]);
-    let X5_00 = load(&a[777]);
-    let v5_t1 = load(&a[778]);
-    let n1717 = load(&a[779]);
-    let n1718 = load(&a[780]);
+    let v3_5 = load(&a[580]);
+    let w3_5 = load(&a[590]);
+    let v4_1 = load(&a[672]);
+    let v4_t1 = load(&a[673]);
+    let v4_t2 = load(&a[674]);
+    let v4_0 = load(&a[675]);
+    let v4_3 = load(&a[679]);
+    let v4_t5 = load(&a[680]);
+    let v4_t6 = load(&a[681]);
+    let w4_1 = load(&a[683]);
+    let w4_0 = load(&a[686]);
+    let w4_2 = load(&a[687]);
+    let w4_3 = load(&a[688]);
+    let X5_01 = load(&a[784]);
+    let X5_00 = load(&a[785]);
+    let v5_t1 = load(&a[786]);
+    let n1717 = load(&a[787]);
+    let n1718 = load(&a[788]);
     let v5_0 = n1717 + n1718;
     let v5_1 = -v5_t1;
     let v5_2 = v4_1 * X5_00 - v4_0 * X5_01;
@@ -1290,26 +1362,26 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let w5_5 = w5_t5 - w5_t4;
     let n1750 = v4_t2 - v4_t1;
     let n1753 = qdr5 * v4_1;
-    store(&a[781], v5_0);
-    store(&a[782], v5_1);
-    store(&a[783], v5_2);
-    store(&a[784], v5_3);
-    store(&a[785], v5_4);
-    store(&a[786], v5_5);
-    store(&a[787], w5_t1);
-    store(&a[788], w5_0);
-    store(&a[789], w5_t2);
-    store(&a[790], w5_t3);
-    store(&a[791], w5_2);
-    store(&a[792], w5_3);
-    store(&a[793], w5_t4);
-    store(&a[794], w5_t5);
-    store(&a[795], w5_5);
-    store(&a[796], n1750);
-    store(&a[797], n1753);
+    store(&a[789], v5_0);
+    store(&a[790], v5_1);
+    store(&a[791], v5_2);
+    store(&a[792], v5_3);
+    store(&a[793], v5_4);
+    store(&a[794], v5_5);
+    store(&a[795], w5_t1);
+    store(&a[796], w5_0);
+    store(&a[797], w5_t2);
+    store(&a[798], w5_t3);
+    store(&a[799], w5_2);
+    store(&a[800], w5_3);
+    store(&a[801], w5_t4);
+    store(&a[802], w5_t5);
+    store(&a[803], w5_5);
+    store(&a[804], n1750);
+    store(&a[805], n1753);
 }
-/// Task 25 `up_6.1`: 37 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 30 `up_6.1`: 25 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let qd6 = load(&a[17]);
     let q_d6 = load(&a[29]);
@@ -1317,12 +1389,9 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let qdd_d6 = load(&a[53]);
     let lambda6 = load(&a[65]);
     let qddr5 = load(&a[470]);
-    let wd4_2 = load(&a[700]);
-    let v5_t1 = load(&a[778]);
-    let v5_0 = load(&a[781]);
-    let v5_2 = load(&a[783]);
-    let v5_3 = load(&a[784]);
-    let v5_4 = load(&a[785]);
+    let wd4_2 = load(&a[698]);
+    let v5_0 = load(&a[789]);
+    let v5_2 = load(&a[791]);
     let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
     let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
     let wd5_t1 = qddr5 + wd4_2;
@@ -1331,51 +1400,39 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let X6_00 = sincos_q6.1;
     let v6_2 = qd6 + v5_2;
     let v6_t1 = v5_0 * X6_00;
-    let v6_t2 = v5_t1 * X6_01;
-    let v6_0 = v6_t1 - v6_t2;
-    let v6_t3 = v5_0 * X6_01 + v5_t1 * X6_00;
-    let v6_1 = -v6_t3;
-    let v6_3 = v5_3 * X6_00 + v5_4 * X6_01;
-    let v6_4 = v5_4 * X6_00 - v5_3 * X6_01;
     store(&a[472], qdr6);
     store(&a[473], qddr6);
-    store(&a[798], wd5_t1);
-    store(&a[886], X6_01);
-    store(&a[887], X6_00);
-    store(&a[888], v6_2);
-    store(&a[889], v6_t1);
-    store(&a[890], v6_t2);
-    store(&a[891], v6_0);
-    store(&a[892], v6_t3);
-    store(&a[893], v6_1);
-    store(&a[894], v6_3);
-    store(&a[895], v6_4);
+    store(&a[806], wd5_t1);
+    store(&a[902], X6_01);
+    store(&a[903], X6_00);
+    store(&a[904], v6_2);
+    store(&a[905], v6_t1);
 }
-/// Task 26 `up_5.3`: 25 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 31 `up_5.3`: 25 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let qdr5 = load(&a[469]);
-    let v3_5 = load(&a[586]);
-    let wd3_5 = load(&a[603]);
-    let v4_3 = load(&a[681]);
-    let wd4_1 = load(&a[696]);
-    let wd4_0 = load(&a[699]);
-    let wd4_3 = load(&a[701]);
-    let w5_4 = load(&a[712]);
-    let X5_01 = load(&a[776]);
-    let X5_00 = load(&a[777]);
-    let v5_t1 = load(&a[778]);
-    let v5_0 = load(&a[781]);
-    let v5_2 = load(&a[783]);
-    let v5_3 = load(&a[784]);
-    let v5_4 = load(&a[785]);
-    let v5_5 = load(&a[786]);
-    let w5_t1 = load(&a[787]);
-    let w5_0 = load(&a[788]);
-    let w5_2 = load(&a[791]);
-    let w5_3 = load(&a[792]);
-    let w5_5 = load(&a[795]);
-    let n1750 = load(&a[796]);
-    let n1753 = load(&a[797]);
+    let v3_5 = load(&a[580]);
+    let wd3_5 = load(&a[601]);
+    let v4_3 = load(&a[679]);
+    let wd4_1 = load(&a[694]);
+    let wd4_0 = load(&a[697]);
+    let wd4_3 = load(&a[699]);
+    let w5_4 = load(&a[714]);
+    let X5_01 = load(&a[784]);
+    let X5_00 = load(&a[785]);
+    let v5_t1 = load(&a[786]);
+    let v5_0 = load(&a[789]);
+    let v5_2 = load(&a[791]);
+    let v5_3 = load(&a[792]);
+    let v5_4 = load(&a[793]);
+    let v5_5 = load(&a[794]);
+    let w5_t1 = load(&a[795]);
+    let w5_0 = load(&a[796]);
+    let w5_2 = load(&a[799]);
+    let w5_3 = load(&a[800]);
+    let w5_5 = load(&a[803]);
+    let n1750 = load(&a[804]);
+    let n1753 = load(&a[805]);
     let wd5_t2 = wd4_0 + n1753;
     let wd5_t3 = wd4_1 + qdr5 * n1750;
     let wd5_t4 = wd4_3 + qdr5 * v3_5;
@@ -1394,42 +1451,40 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let e5_3 = v5_3 - w5_3;
     let e5_4 = v5_4 - w5_4;
     let e5_5 = v5_5 - w5_5;
-    store(&a[799], wd5_0);
-    store(&a[800], wd5_t6);
-    store(&a[801], wd5_t7);
-    store(&a[802], wd5_2);
-    store(&a[803], wd5_3);
-    store(&a[804], wd5_t8);
-    store(&a[805], wd5_t9);
-    store(&a[806], wd5_5);
-    store(&a[807], e5_0);
-    store(&a[808], e5_1);
-    store(&a[809], e5_2);
-    store(&a[810], e5_3);
-    store(&a[811], e5_4);
-    store(&a[812], e5_5);
+    store(&a[807], wd5_0);
+    store(&a[808], wd5_t6);
+    store(&a[809], wd5_t7);
+    store(&a[810], wd5_2);
+    store(&a[811], wd5_3);
+    store(&a[812], wd5_t8);
+    store(&a[813], wd5_t9);
+    store(&a[814], wd5_5);
+    store(&a[815], e5_0);
+    store(&a[816], e5_1);
+    store(&a[817], e5_2);
+    store(&a[818], e5_3);
+    store(&a[819], e5_4);
+    store(&a[820], e5_5);
 }
-/// Task 27 `fshared_5`: 57 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = load(&a[693]);
-    let w5_4 = load(&a[712]);
-    let v5_0 = load(&a[781]);
-    let v5_1 = load(&a[782]);
-    let v5_2 = load(&a[783]);
-    let v5_3 = load(&a[784]);
-    let v5_4 = load(&a[785]);
-    let v5_5 = load(&a[786]);
-    let w5_t1 = load(&a[787]);
-    let w5_0 = load(&a[788]);
-    let w5_t2 = load(&a[789]);
-    let w5_t3 = load(&a[790]);
-    let w5_2 = load(&a[791]);
-    let w5_t4 = load(&a[793]);
-    let w5_t5 = load(&a[794]);
-    let w5_5 = load(&a[795]);
-    let wd5_2 = load(&a[802]);
-    let wd5_5 = load(&a[806]);
-    let e5_1 = load(&a[808]);
+/// Task 32 `fshared_5.1`: 29 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let w4_5 = load(&a[691]);
+    let w5_4 = load(&a[714]);
+    let v5_0 = load(&a[789]);
+    let v5_1 = load(&a[790]);
+    let v5_2 = load(&a[791]);
+    let v5_3 = load(&a[792]);
+    let v5_4 = load(&a[793]);
+    let v5_5 = load(&a[794]);
+    let w5_t1 = load(&a[795]);
+    let w5_0 = load(&a[796]);
+    let w5_t2 = load(&a[797]);
+    let w5_t3 = load(&a[798]);
+    let w5_2 = load(&a[799]);
+    let w5_t4 = load(&a[801]);
+    let w5_t5 = load(&a[802]);
+    let w5_5 = load(&a[803]);
+    let e5_1 = load(&a[816]);
     let f5_1_t1 = 0.5 * v5_0;
     let f5_1_t2 = 0.5 * v5_1;
     let f5_1_t3 = 0.5 * v5_2;
@@ -1447,12 +1502,113 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     let f5_1_t15 = f5_1_t2 * f5_1_t8;
     let f5_1_t16 = f5_1_t15 + w5_4 * f5_1_t3;
     let f5_1_t17 = f5_1_t5 * f5_1_t7;
+    let n1816 = w5_t1 * f5_1_t6;
     let f5_1_t18 = w5_5 * f5_1_t1;
     let f5_1_t19 = w5_2 * f5_1_t4;
+    let n1825 = w5_0 * f5_1_t6;
+    let n1828 = w4_5 * f5_1_t1;
+    let n1831 = w5_t1 * f5_1_t4;
+    let n1833 = w5_0 * f5_1_t5;
     let f5_1_1 = f5_1_t11 + f5_1_t12;
     let adot5_1_t1 = e5_1 * f5_1_1;
     let f5_3_t1 = w5_2 * f5_1_t2;
     let f5_4_t1 = w5_t1 * f5_1_t2;
+    store(&a[821], f5_1_t1);
+    store(&a[822], f5_1_t2);
+    store(&a[823], f5_1_t3);
+    store(&a[824], f5_1_t4);
+    store(&a[825], f5_1_t5);
+    store(&a[826], f5_1_t6);
+    store(&a[827], f5_1_t7);
+    store(&a[828], f5_1_t8);
+    store(&a[829], f5_1_t9);
+    store(&a[830], f5_1_t10);
+    store(&a[831], f5_1_t11);
+    store(&a[832], f5_1_t12);
+    store(&a[833], f5_1_t13);
+    store(&a[834], f5_1_t14);
+    store(&a[835], f5_1_t15);
+    store(&a[836], f5_1_t16);
+    store(&a[837], f5_1_t17);
+    store(&a[838], n1816);
+    store(&a[839], f5_1_t18);
+    store(&a[840], f5_1_t19);
+    store(&a[841], n1825);
+    store(&a[842], n1828);
+    store(&a[843], n1831);
+    store(&a[844], n1833);
+    store(&a[845], f5_1_1);
+    store(&a[848], adot5_1_t1);
+    store(&a[852], f5_3_t1);
+    store(&a[855], f5_4_t1);
+}
+/// Task 33 `f_5^1..3`: 29 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_1 = load(&a[124]);
+    let p5_2 = load(&a[125]);
+    let p5_3 = load(&a[126]);
+    let wd5_t1 = load(&a[806]);
+    let wd5_0 = load(&a[807]);
+    let wd5_2 = load(&a[810]);
+    let e5_0 = load(&a[815]);
+    let e5_1 = load(&a[816]);
+    let e5_2 = load(&a[817]);
+    let f5_1_t9 = load(&a[829]);
+    let f5_1_t10 = load(&a[830]);
+    let f5_1_t11 = load(&a[831]);
+    let f5_1_t12 = load(&a[832]);
+    let f5_1_t13 = load(&a[833]);
+    let f5_1_t14 = load(&a[834]);
+    let adot5_1_t1 = load(&a[848]);
+    let f5_3_t1 = load(&a[852]);
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
+    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
+    let f5_2_0 = f5_1_t9 + f5_1_t10;
+    let f5_2_2 = f5_1_t14 - f5_1_t13;
+    let f5_2_1 = f5_1_t11 - f5_1_t12 - wd5_t1;
+    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
+    let f5_3_0 = f5_3_t1 - f5_1_t10;
+    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 - adot5_1_t1 + e5_2 * f5_3_2));
+    store(&a[846], f5_1_2);
+    store(&a[847], f5_1_0);
+    store(&a[849], f5_2_0);
+    store(&a[850], f5_2_2);
+    store(&a[851], f5_2_1);
+    store(&a[853], f5_3_0);
+    store(&a[854], f5_3_2);
+    store(&a[376], adot5_1);
+    store(&a[377], adot5_2);
+    store(&a[378], adot5_3);
+}
+/// Task 34 `fshared_5.2`: 28 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    let w4_5 = load(&a[691]);
+    let w5_4 = load(&a[714]);
+    let w5_0 = load(&a[796]);
+    let w5_2 = load(&a[799]);
+    let w5_5 = load(&a[803]);
+    let wd5_2 = load(&a[810]);
+    let wd5_5 = load(&a[814]);
+    let f5_1_t1 = load(&a[821]);
+    let f5_1_t2 = load(&a[822]);
+    let f5_1_t3 = load(&a[823]);
+    let f5_1_t6 = load(&a[826]);
+    let f5_1_t7 = load(&a[827]);
+    let f5_1_t8 = load(&a[828]);
+    let f5_1_t10 = load(&a[830]);
+    let f5_1_t12 = load(&a[832]);
+    let f5_1_t13 = load(&a[833]);
+    let f5_1_t14 = load(&a[834]);
+    let f5_1_t17 = load(&a[837]);
+    let n1816 = load(&a[838]);
+    let f5_1_t19 = load(&a[840]);
+    let n1825 = load(&a[841]);
+    let n1828 = load(&a[842]);
+    let n1831 = load(&a[843]);
+    let n1833 = load(&a[844]);
+    let f5_4_t1 = load(&a[855]);
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_t3 = f5_1_t1 * f5_1_t7;
     let f5_4_t4 = 2.0 * f5_4_t1;
@@ -1465,160 +1621,66 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     let f5_6_t2 = 2.0 * f5_1_t13;
     let f5_7_t1 = f5_1_t1 * f5_1_t8;
     let f5_8_1 = w5_2 * f5_1_t6 + f5_1_t6 * f5_1_t7;
-    let f5_7_t2 = w5_4 * f5_1_t1
-        + (w4_5 * f5_1_t1 + 2.0 * (w5_t1 * f5_1_t4) + 2.0 * (w5_0 * f5_1_t5));
+    let f5_7_t2 = w5_4 * f5_1_t1 + (n1828 + 2.0 * n1831 + 2.0 * n1833);
     let f5_7_t3 = 2.0 * f5_1_t19;
-    let f5_7_t4 = 2.0 * (w5_0 * f5_1_t6);
+    let f5_7_t4 = 2.0 * n1825;
     let f5_8_t1 = w5_5 * f5_1_t2;
     let f5_8_t2 = w4_5 * f5_1_t3;
     let f5_8_t3 = 2.0 * f5_1_t17;
-    let f5_8_t4 = 2.0 * (w5_t1 * f5_1_t6);
+    let f5_8_t4 = 2.0 * n1816;
     let f5_8_0 = wd5_5 + f5_7_t2;
-    store(&a[813], f5_1_t4);
-    store(&a[814], f5_1_t5);
-    store(&a[815], f5_1_t6);
-    store(&a[816], f5_1_t7);
-    store(&a[817], f5_1_t8);
-    store(&a[818], f5_1_t9);
-    store(&a[819], f5_1_t10);
-    store(&a[820], f5_1_t11);
-    store(&a[821], f5_1_t12);
-    store(&a[822], f5_1_t13);
-    store(&a[823], f5_1_t14);
-    store(&a[824], f5_1_t15);
-    store(&a[825], f5_1_t16);
-    store(&a[826], f5_1_t17);
-    store(&a[827], f5_1_t18);
-    store(&a[828], f5_1_t19);
-    store(&a[829], f5_1_1);
-    store(&a[832], adot5_1_t1);
-    store(&a[836], f5_3_t1);
-    store(&a[839], f5_4_t1);
-    store(&a[840], f5_4_t2);
-    store(&a[841], f5_4_t3);
-    store(&a[842], f5_4_t4);
-    store(&a[843], f5_4_t5);
-    store(&a[845], f5_4_t6);
-    store(&a[846], f5_4_t7);
-    store(&a[849], f5_5_t1);
-    store(&a[851], f5_5_0);
-    store(&a[853], f5_6_t1);
-    store(&a[855], f5_6_t2);
-    store(&a[858], f5_7_t1);
-    store(&a[859], f5_8_1);
-    store(&a[861], f5_7_t2);
-    store(&a[862], f5_7_t3);
-    store(&a[863], f5_7_t4);
-    store(&a[868], f5_8_t1);
-    store(&a[869], f5_8_t2);
-    store(&a[871], f5_8_t3);
-    store(&a[872], f5_8_t4);
-    store(&a[873], f5_8_0);
+    store(&a[856], f5_4_t2);
+    store(&a[857], f5_4_t3);
+    store(&a[858], f5_4_t4);
+    store(&a[859], f5_4_t5);
+    store(&a[861], f5_4_t6);
+    store(&a[862], f5_4_t7);
+    store(&a[865], f5_5_t1);
+    store(&a[867], f5_5_0);
+    store(&a[869], f5_6_t1);
+    store(&a[871], f5_6_t2);
+    store(&a[874], f5_7_t1);
+    store(&a[875], f5_8_1);
+    store(&a[877], f5_7_t2);
+    store(&a[878], f5_7_t3);
+    store(&a[879], f5_7_t4);
+    store(&a[884], f5_8_t1);
+    store(&a[885], f5_8_t2);
+    store(&a[887], f5_8_t3);
+    store(&a[888], f5_8_t4);
+    store(&a[889], f5_8_0);
 }
-/// Task 28 `f_5^1..4`: 43 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_1 = load(&a[124]);
-    let p5_2 = load(&a[125]);
-    let p5_3 = load(&a[126]);
-    let p5_4 = load(&a[127]);
-    let wd5_t1 = load(&a[798]);
-    let wd5_0 = load(&a[799]);
-    let wd5_2 = load(&a[802]);
-    let e5_0 = load(&a[807]);
-    let e5_1 = load(&a[808]);
-    let e5_2 = load(&a[809]);
-    let f5_1_t9 = load(&a[818]);
-    let f5_1_t10 = load(&a[819]);
-    let f5_1_t11 = load(&a[820]);
-    let f5_1_t12 = load(&a[821]);
-    let f5_1_t13 = load(&a[822]);
-    let f5_1_t14 = load(&a[823]);
-    let adot5_1_t1 = load(&a[832]);
-    let f5_3_t1 = load(&a[836]);
-    let f5_4_t3 = load(&a[841]);
-    let f5_4_t4 = load(&a[842]);
-    let f5_4_t5 = load(&a[843]);
-    let f5_4_t6 = load(&a[845]);
-    let f5_4_t7 = load(&a[846]);
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
-    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
-    let f5_2_0 = f5_1_t9 + f5_1_t10;
-    let f5_2_2 = f5_1_t14 - f5_1_t13;
-    let f5_2_1 = f5_1_t11 - f5_1_t12 - wd5_t1;
-    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
-    let f5_3_0 = f5_3_t1 - f5_1_t10;
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 - adot5_1_t1 + e5_2 * f5_3_2));
-    let f5_4_2 = f5_4_t4 + f5_4_t5;
-    let f5_4_0 = f5_4_t3 + (f5_1_t11 - f5_4_t6) - wd5_t1;
-    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t9 - f5_4_t7));
-    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
-    store(&a[830], f5_1_2);
-    store(&a[831], f5_1_0);
-    store(&a[833], f5_2_0);
-    store(&a[834], f5_2_2);
-    store(&a[835], f5_2_1);
-    store(&a[837], f5_3_0);
-    store(&a[838], f5_3_2);
-    store(&a[844], f5_4_2);
-    store(&a[847], f5_4_0);
-    store(&a[848], f5_4_1);
-    store(&a[376], adot5_1);
-    store(&a[377], adot5_2);
-    store(&a[378], adot5_3);
-    store(&a[379], adot5_4);
-}
-/// Task 29 `f_5^8..9`: 53 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_8 = load(&a[131]);
+/// Task 35 `f_5^9`: 29 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let p5_9 = load(&a[132]);
-    let wd4_5 = load(&a[704]);
-    let w5_2 = load(&a[791]);
-    let wd5_t1 = load(&a[798]);
-    let wd5_0 = load(&a[799]);
-    let wd5_t6 = load(&a[800]);
-    let wd5_t7 = load(&a[801]);
-    let wd5_3 = load(&a[803]);
-    let e5_0 = load(&a[807]);
-    let e5_1 = load(&a[808]);
-    let e5_2 = load(&a[809]);
-    let e5_3 = load(&a[810]);
-    let e5_4 = load(&a[811]);
-    let e5_5 = load(&a[812]);
-    let f5_1_t4 = load(&a[813]);
-    let f5_1_t5 = load(&a[814]);
-    let f5_1_t7 = load(&a[816]);
-    let f5_1_t9 = load(&a[818]);
-    let f5_1_t11 = load(&a[820]);
-    let f5_1_t16 = load(&a[825]);
-    let f5_1_t17 = load(&a[826]);
-    let f5_1_t18 = load(&a[827]);
-    let f5_1_t19 = load(&a[828]);
-    let f5_3_t1 = load(&a[836]);
-    let f5_4_t2 = load(&a[840]);
-    let f5_4_t3 = load(&a[841]);
-    let f5_4_t4 = load(&a[842]);
-    let f5_4_t5 = load(&a[843]);
-    let f5_4_t7 = load(&a[846]);
-    let f5_5_t1 = load(&a[849]);
-    let f5_6_t1 = load(&a[853]);
-    let f5_6_t2 = load(&a[855]);
-    let f5_7_t1 = load(&a[858]);
-    let f5_8_1 = load(&a[859]);
-    let f5_7_t4 = load(&a[863]);
-    let f5_8_t1 = load(&a[868]);
-    let f5_8_t2 = load(&a[869]);
-    let f5_8_t3 = load(&a[871]);
-    let f5_8_t4 = load(&a[872]);
-    let f5_8_0 = load(&a[873]);
-    let f5_8_4 = f5_6_t1 + (-2.0 * f5_4_t2 - f5_5_t1);
-    let f5_8_2 = f5_8_t4 - (f5_1_t16 + f5_8_t3) - f5_8_t1 - f5_8_t2 - wd5_3;
-    let f5_8_3 = wd5_t6 - wd5_t7 - f5_6_t2;
-    let f5_8_5 = wd5_0 - f5_4_t7;
-    let adot5_8 = -(p5_8
-        * (e5_0 * f5_8_0 + e5_1 * f5_8_1 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
-            + e5_5 * f5_8_5));
+    let wd4_5 = load(&a[702]);
+    let w5_2 = load(&a[799]);
+    let wd5_t1 = load(&a[806]);
+    let wd5_0 = load(&a[807]);
+    let wd5_3 = load(&a[811]);
+    let e5_0 = load(&a[815]);
+    let e5_1 = load(&a[816]);
+    let e5_3 = load(&a[818]);
+    let e5_4 = load(&a[819]);
+    let e5_5 = load(&a[820]);
+    let f5_1_t4 = load(&a[824]);
+    let f5_1_t5 = load(&a[825]);
+    let f5_1_t7 = load(&a[827]);
+    let f5_1_t9 = load(&a[829]);
+    let f5_1_t11 = load(&a[831]);
+    let f5_1_t16 = load(&a[836]);
+    let f5_1_t17 = load(&a[837]);
+    let f5_1_t18 = load(&a[839]);
+    let f5_1_t19 = load(&a[840]);
+    let f5_3_t1 = load(&a[852]);
+    let f5_4_t3 = load(&a[857]);
+    let f5_4_t4 = load(&a[858]);
+    let f5_4_t5 = load(&a[859]);
+    let f5_7_t1 = load(&a[874]);
+    let f5_7_t4 = load(&a[879]);
+    let f5_8_t1 = load(&a[884]);
+    let f5_8_t2 = load(&a[885]);
+    let f5_8_t4 = load(&a[888]);
     let f5_9_5 = f5_4_t4 - f5_4_t5;
     let f5_9_0 = wd4_5
         + (f5_1_t4 * f5_1_t7 + (f5_7_t4 - (f5_1_t18 + f5_1_t19) - f5_7_t1));
@@ -1629,52 +1691,41 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let adot5_9 = -(p5_9
         * (e5_0 * f5_9_0 + e5_1 * f5_9_1 + e5_3 * f5_9_3 + e5_4 * f5_9_4
             + e5_5 * f5_9_5));
-    store(&a[870], f5_8_4);
-    store(&a[874], f5_8_2);
-    store(&a[875], f5_8_3);
-    store(&a[876], f5_8_5);
-    store(&a[877], f5_9_5);
-    store(&a[878], f5_9_0);
-    store(&a[879], f5_9_1);
-    store(&a[880], f5_9_3);
-    store(&a[881], f5_9_4);
-    store(&a[383], adot5_8);
+    store(&a[893], f5_9_5);
+    store(&a[894], f5_9_0);
+    store(&a[895], f5_9_1);
+    store(&a[896], f5_9_3);
+    store(&a[897], f5_9_4);
     store(&a[384], adot5_9);
 }
-/// Task 30 `f_5^5..7`: 46 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 36 `f_5^4..6`: 38 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_4 = load(&a[127]);
     let p5_5 = load(&a[128]);
     let p5_6 = load(&a[129]);
-    let p5_7 = load(&a[130]);
-    let wd5_4 = load(&a[755]);
-    let wd5_t1 = load(&a[798]);
-    let wd5_0 = load(&a[799]);
-    let wd5_2 = load(&a[802]);
-    let wd5_t8 = load(&a[804]);
-    let wd5_t9 = load(&a[805]);
-    let e5_0 = load(&a[807]);
-    let e5_1 = load(&a[808]);
-    let e5_2 = load(&a[809]);
-    let e5_3 = load(&a[810]);
-    let e5_4 = load(&a[811]);
-    let e5_5 = load(&a[812]);
-    let f5_1_t9 = load(&a[818]);
-    let f5_1_t11 = load(&a[820]);
-    let f5_1_t18 = load(&a[827]);
-    let f5_3_t1 = load(&a[836]);
-    let f5_4_t1 = load(&a[839]);
-    let f5_4_t4 = load(&a[842]);
-    let f5_4_t5 = load(&a[843]);
-    let f5_4_t6 = load(&a[845]);
-    let f5_5_t1 = load(&a[849]);
-    let f5_5_0 = load(&a[851]);
-    let f5_6_t1 = load(&a[853]);
-    let f5_6_t2 = load(&a[855]);
-    let f5_7_t1 = load(&a[858]);
-    let f5_8_1 = load(&a[859]);
-    let f5_7_t2 = load(&a[861]);
-    let f5_7_t3 = load(&a[862]);
-    let f5_7_t4 = load(&a[863]);
+    let wd5_t1 = load(&a[806]);
+    let wd5_0 = load(&a[807]);
+    let wd5_2 = load(&a[810]);
+    let e5_0 = load(&a[815]);
+    let e5_1 = load(&a[816]);
+    let e5_2 = load(&a[817]);
+    let f5_1_t9 = load(&a[829]);
+    let f5_1_t11 = load(&a[831]);
+    let f5_3_t1 = load(&a[852]);
+    let f5_4_t1 = load(&a[855]);
+    let f5_4_t3 = load(&a[857]);
+    let f5_4_t4 = load(&a[858]);
+    let f5_4_t5 = load(&a[859]);
+    let f5_4_t6 = load(&a[861]);
+    let f5_4_t7 = load(&a[862]);
+    let f5_5_t1 = load(&a[865]);
+    let f5_5_0 = load(&a[867]);
+    let f5_6_t1 = load(&a[869]);
+    let f5_6_t2 = load(&a[871]);
+    let f5_4_2 = f5_4_t4 + f5_4_t5;
+    let f5_4_0 = f5_4_t3 + (f5_1_t11 - f5_4_t6) - wd5_t1;
+    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t9 - f5_4_t7));
+    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
     let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t5;
     let f5_5_2 = wd5_0 + (f5_1_t9 - f5_3_t1);
     let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
@@ -1682,6 +1733,56 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let f5_6_1 = wd5_2 + f5_6_t2;
     let f5_6_2 = 2.0 * f5_1_t11 - wd5_t1;
     let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
+    store(&a[860], f5_4_2);
+    store(&a[863], f5_4_0);
+    store(&a[864], f5_4_1);
+    store(&a[866], f5_5_1);
+    store(&a[868], f5_5_2);
+    store(&a[870], f5_6_0);
+    store(&a[872], f5_6_1);
+    store(&a[873], f5_6_2);
+    store(&a[379], adot5_4);
+    store(&a[380], adot5_5);
+    store(&a[381], adot5_6);
+}
+/// Task 37 `f_5^7..8`: 46 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_7 = load(&a[130]);
+    let p5_8 = load(&a[131]);
+    let wd5_4 = load(&a[763]);
+    let wd5_t1 = load(&a[806]);
+    let wd5_0 = load(&a[807]);
+    let wd5_t6 = load(&a[808]);
+    let wd5_t7 = load(&a[809]);
+    let wd5_3 = load(&a[811]);
+    let wd5_t8 = load(&a[812]);
+    let wd5_t9 = load(&a[813]);
+    let e5_0 = load(&a[815]);
+    let e5_1 = load(&a[816]);
+    let e5_2 = load(&a[817]);
+    let e5_3 = load(&a[818]);
+    let e5_4 = load(&a[819]);
+    let e5_5 = load(&a[820]);
+    let f5_1_t16 = load(&a[836]);
+    let f5_1_t18 = load(&a[839]);
+    let f5_4_t2 = load(&a[856]);
+    let f5_4_t4 = load(&a[858]);
+    let f5_4_t6 = load(&a[861]);
+    let f5_4_t7 = load(&a[862]);
+    let f5_5_t1 = load(&a[865]);
+    let f5_5_0 = load(&a[867]);
+    let f5_6_t1 = load(&a[869]);
+    let f5_6_t2 = load(&a[871]);
+    let f5_7_t1 = load(&a[874]);
+    let f5_8_1 = load(&a[875]);
+    let f5_7_t2 = load(&a[877]);
+    let f5_7_t3 = load(&a[878]);
+    let f5_7_t4 = load(&a[879]);
+    let f5_8_t1 = load(&a[884]);
+    let f5_8_t2 = load(&a[885]);
+    let f5_8_t3 = load(&a[887]);
+    let f5_8_t4 = load(&a[888]);
+    let f5_8_0 = load(&a[889]);
     let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
     let f5_7_t5 = wd5_t8 - wd5_t9;
     let f5_7_1 = f5_7_t5 - f5_7_t2;
@@ -1690,43 +1791,48 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let adot5_7 = -(p5_7
         * (e5_1 * f5_7_1 - e5_0 * f5_8_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_5_0
             + e5_5 * f5_7_5));
-    store(&a[850], f5_5_1);
-    store(&a[852], f5_5_2);
-    store(&a[854], f5_6_0);
-    store(&a[856], f5_6_1);
-    store(&a[857], f5_6_2);
-    store(&a[860], f5_7_3);
-    store(&a[864], f5_7_t5);
-    store(&a[865], f5_7_1);
-    store(&a[866], f5_7_2);
-    store(&a[867], f5_7_5);
-    store(&a[380], adot5_5);
-    store(&a[381], adot5_6);
+    let f5_8_4 = f5_6_t1 + (-2.0 * f5_4_t2 - f5_5_t1);
+    let f5_8_2 = f5_8_t4 - (f5_1_t16 + f5_8_t3) - f5_8_t1 - f5_8_t2 - wd5_3;
+    let f5_8_3 = wd5_t6 - wd5_t7 - f5_6_t2;
+    let f5_8_5 = wd5_0 - f5_4_t7;
+    let adot5_8 = -(p5_8
+        * (e5_0 * f5_8_0 + e5_1 * f5_8_1 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
+            + e5_5 * f5_8_5));
+    store(&a[876], f5_7_3);
+    store(&a[880], f5_7_t5);
+    store(&a[881], f5_7_1);
+    store(&a[882], f5_7_2);
+    store(&a[883], f5_7_5);
+    store(&a[886], f5_8_4);
+    store(&a[890], f5_8_2);
+    store(&a[891], f5_8_3);
+    store(&a[892], f5_8_5);
     store(&a[382], adot5_7);
+    store(&a[383], adot5_8);
 }
-/// Task 31 `f_5^10`: 23 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 38 `f_5^10`: 23 operations (estimate).
+pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let p5_10 = load(&a[133]);
-    let w4_5 = load(&a[693]);
-    let w5_4 = load(&a[712]);
-    let wd5_4 = load(&a[755]);
-    let w5_5 = load(&a[795]);
-    let wd5_3 = load(&a[803]);
-    let e5_0 = load(&a[807]);
-    let e5_2 = load(&a[809]);
-    let e5_3 = load(&a[810]);
-    let e5_4 = load(&a[811]);
-    let e5_5 = load(&a[812]);
-    let f5_1_t4 = load(&a[813]);
-    let f5_1_t5 = load(&a[814]);
-    let f5_1_t8 = load(&a[817]);
-    let f5_1_t15 = load(&a[824]);
-    let f5_7_t3 = load(&a[862]);
-    let f5_7_t4 = load(&a[863]);
-    let f5_8_t1 = load(&a[868]);
-    let f5_8_t3 = load(&a[871]);
-    let f5_8_t4 = load(&a[872]);
-    let f5_8_0 = load(&a[873]);
+    let w4_5 = load(&a[691]);
+    let w5_4 = load(&a[714]);
+    let wd5_4 = load(&a[763]);
+    let w5_5 = load(&a[803]);
+    let wd5_3 = load(&a[811]);
+    let e5_0 = load(&a[815]);
+    let e5_2 = load(&a[817]);
+    let e5_3 = load(&a[818]);
+    let e5_4 = load(&a[819]);
+    let e5_5 = load(&a[820]);
+    let f5_1_t4 = load(&a[824]);
+    let f5_1_t5 = load(&a[825]);
+    let f5_1_t8 = load(&a[828]);
+    let f5_1_t15 = load(&a[835]);
+    let f5_7_t3 = load(&a[878]);
+    let f5_7_t4 = load(&a[879]);
+    let f5_8_t1 = load(&a[884]);
+    let f5_8_t3 = load(&a[887]);
+    let f5_8_t4 = load(&a[888]);
+    let f5_8_0 = load(&a[889]);
     let f5_10_0 = w5_5 * f5_1_t5 + f5_1_t5 * f5_1_t8;
     let f5_10_2 = w5_4 * f5_1_t4 + w4_5 * f5_1_t4;
     let f5_10_3 = wd5_3 + (f5_8_t1 + (f5_1_t15 + f5_8_t3 - f5_8_t4));
@@ -1734,37 +1840,33 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let adot5_10 = -(p5_10
         * (e5_0 * f5_10_0 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_10_4
             + e5_5 * f5_8_0));
-    store(&a[882], f5_10_0);
-    store(&a[883], f5_10_2);
-    store(&a[884], f5_10_3);
-    store(&a[885], f5_10_4);
+    store(&a[898], f5_10_0);
+    store(&a[899], f5_10_2);
+    store(&a[900], f5_10_3);
+    store(&a[901], f5_10_4);
     store(&a[385], adot5_10);
 }
-/// Task 32 `up_6.2`: 36 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 39 `up_6.2`: 25 operations (estimate).
+pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let qdr6 = load(&a[472]);
-    let qddr6 = load(&a[473]);
-    let w5_4 = load(&a[712]);
-    let wd5_4 = load(&a[755]);
-    let v5_t1 = load(&a[778]);
-    let v5_0 = load(&a[781]);
-    let v5_3 = load(&a[784]);
-    let v5_4 = load(&a[785]);
-    let w5_t1 = load(&a[787]);
-    let w5_0 = load(&a[788]);
-    let w5_2 = load(&a[791]);
-    let w5_3 = load(&a[792]);
-    let wd5_t1 = load(&a[798]);
-    let wd5_0 = load(&a[799]);
-    let wd5_2 = load(&a[802]);
-    let wd5_3 = load(&a[803]);
-    let X6_01 = load(&a[886]);
-    let X6_00 = load(&a[887]);
-    let v6_2 = load(&a[888]);
-    let v6_0 = load(&a[891]);
-    let v6_t3 = load(&a[892]);
-    let v6_3 = load(&a[894]);
-    let v6_4 = load(&a[895]);
+    let w5_4 = load(&a[714]);
+    let v5_t1 = load(&a[786]);
+    let v5_0 = load(&a[789]);
+    let v5_3 = load(&a[792]);
+    let v5_4 = load(&a[793]);
+    let w5_t1 = load(&a[795]);
+    let w5_0 = load(&a[796]);
+    let w5_2 = load(&a[799]);
+    let w5_3 = load(&a[800]);
+    let X6_01 = load(&a[902]);
+    let X6_00 = load(&a[903]);
+    let v6_t1 = load(&a[905]);
+    let v6_t2 = v5_t1 * X6_01;
+    let v6_0 = v6_t1 - v6_t2;
+    let v6_t3 = v5_0 * X6_01 + v5_t1 * X6_00;
+    let v6_1 = -v6_t3;
+    let v6_3 = v5_3 * X6_00 + v5_4 * X6_01;
+    let v6_4 = v5_4 * X6_00 - v5_3 * X6_01;
     let w6_2 = qdr6 + w5_2;
     let w6_t1 = w5_0 * X6_00;
     let w6_t2 = w5_t1 * X6_01;
@@ -1774,6 +1876,47 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let w6_t4 = w5_3 * X6_01;
     let w6_t5 = w5_4 * X6_00;
     let w6_4 = w6_t5 - w6_t4;
+    store(&a[906], v6_t2);
+    store(&a[907], v6_0);
+    store(&a[908], v6_t3);
+    store(&a[909], v6_1);
+    store(&a[910], v6_3);
+    store(&a[911], v6_4);
+    store(&a[912], w6_2);
+    store(&a[913], w6_t1);
+    store(&a[914], w6_t2);
+    store(&a[915], w6_0);
+    store(&a[916], w6_t3);
+    store(&a[917], w6_3);
+    store(&a[918], w6_t4);
+    store(&a[919], w6_t5);
+    store(&a[920], w6_4);
+}
+/// Task 40 `up_6.3`: 23 operations (estimate).
+pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr6 = load(&a[472]);
+    let qddr6 = load(&a[473]);
+    let wd5_4 = load(&a[763]);
+    let v5_t1 = load(&a[786]);
+    let v5_0 = load(&a[789]);
+    let v5_3 = load(&a[792]);
+    let v5_4 = load(&a[793]);
+    let wd5_t1 = load(&a[806]);
+    let wd5_0 = load(&a[807]);
+    let wd5_2 = load(&a[810]);
+    let wd5_3 = load(&a[811]);
+    let X6_01 = load(&a[902]);
+    let X6_00 = load(&a[903]);
+    let v6_2 = load(&a[904]);
+    let v6_0 = load(&a[907]);
+    let v6_t3 = load(&a[908]);
+    let v6_3 = load(&a[910]);
+    let v6_4 = load(&a[911]);
+    let w6_2 = load(&a[912]);
+    let w6_0 = load(&a[915]);
+    let w6_t3 = load(&a[916]);
+    let w6_3 = load(&a[917]);
+    let w6_4 = load(&a[920]);
     let wd6_2 = qddr6 + wd5_2;
     let wd6_t1 = wd5_0 - qdr6 * v5_t1;
     let wd6_t2 = wd5_t1 + qdr6 * v5_0;
@@ -1791,46 +1934,37 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let e6_2 = v6_2 - w6_2;
     let e6_3 = v6_3 - w6_3;
     let e6_4 = v6_4 - w6_4;
-    store(&a[896], w6_2);
-    store(&a[897], w6_t1);
-    store(&a[898], w6_t2);
-    store(&a[899], w6_0);
-    store(&a[900], w6_t3);
-    store(&a[901], w6_3);
-    store(&a[902], w6_t4);
-    store(&a[903], w6_t5);
-    store(&a[904], w6_4);
-    store(&a[905], wd6_2);
-    store(&a[906], wd6_t1);
-    store(&a[907], wd6_t2);
-    store(&a[908], wd6_t5);
-    store(&a[909], wd6_t6);
-    store(&a[910], wd6_0);
-    store(&a[912], wd6_3);
-    store(&a[913], wd6_t8);
-    store(&a[914], wd6_t9);
-    store(&a[915], wd6_4);
-    store(&a[916], e6_0);
-    store(&a[917], e6_1);
-    store(&a[918], e6_2);
-    store(&a[919], e6_3);
-    store(&a[920], e6_4);
+    store(&a[921], wd6_2);
+    store(&a[922], wd6_t1);
+    store(&a[923], wd6_t2);
+    store(&a[924], wd6_t5);
+    store(&a[925], wd6_t6);
+    store(&a[926], wd6_0);
+    store(&a[928], wd6_3);
+    store(&a[929], wd6_t8);
+    store(&a[930], wd6_t9);
+    store(&a[931], wd6_4);
+    store(&a[932], e6_0);
+    store(&a[933], e6_1);
+    store(&a[934], e6_2);
+    store(&a[935], e6_3);
+    store(&a[936], e6_4);
 }
-/// Task 33 `up_7.1`: 34 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 41 `up_7.1`: 34 operations (estimate).
+pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     let q7 = load(&a[6]);
     let qd7 = load(&a[18]);
     let q_d7 = load(&a[30]);
     let qd_d7 = load(&a[42]);
     let qdd_d7 = load(&a[54]);
     let lambda7 = load(&a[66]);
-    let X6_01 = load(&a[886]);
-    let X6_00 = load(&a[887]);
-    let v6_2 = load(&a[888]);
-    let v6_0 = load(&a[891]);
-    let v6_t3 = load(&a[892]);
-    let wd6_t1 = load(&a[906]);
-    let wd6_t2 = load(&a[907]);
+    let X6_01 = load(&a[902]);
+    let X6_00 = load(&a[903]);
+    let v6_2 = load(&a[904]);
+    let v6_0 = load(&a[907]);
+    let v6_t3 = load(&a[908]);
+    let wd6_t1 = load(&a[922]);
+    let wd6_t2 = load(&a[923]);
     let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
     let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
     let wd6_t7 = X6_01 * wd6_t1 + X6_00 * wd6_t2;
@@ -1848,28 +1982,28 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let n2640 = 0.2 * v7_t4;
     store(&a[475], qdr7);
     store(&a[476], qddr7);
-    store(&a[911], wd6_t7);
-    store(&a[992], X7_01);
-    store(&a[993], X7_00);
-    store(&a[994], v7_1);
-    store(&a[995], v7_t1);
-    store(&a[996], v7_t2);
-    store(&a[997], v7_0);
-    store(&a[998], v7_2);
-    store(&a[999], n2639);
-    store(&a[1000], n2640);
+    store(&a[927], wd6_t7);
+    store(&a[1017], X7_01);
+    store(&a[1018], X7_00);
+    store(&a[1019], v7_1);
+    store(&a[1020], v7_t1);
+    store(&a[1021], v7_t2);
+    store(&a[1022], v7_0);
+    store(&a[1023], v7_2);
+    store(&a[1024], n2639);
+    store(&a[1025], n2640);
 }
-/// Task 34 `up_8.1`: 33 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 42 `up_8.1`: 33 operations (estimate).
+pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     let q8 = load(&a[7]);
     let qd8 = load(&a[19]);
     let q_d8 = load(&a[31]);
     let qd_d8 = load(&a[43]);
     let qdd_d8 = load(&a[55]);
     let lambda8 = load(&a[67]);
-    let v7_1 = load(&a[994]);
-    let v7_0 = load(&a[997]);
-    let v7_2 = load(&a[998]);
+    let v7_1 = load(&a[1019]);
+    let v7_0 = load(&a[1022]);
+    let v7_2 = load(&a[1023]);
     let qdr8 = qd_d8 - lambda8 * (q8 - q_d8);
     let qddr8 = qdd_d8 - lambda8 * (qd8 - qd_d8);
     let sincos_q8 = arcgen_controller::spatial::sin_cos(q8);
@@ -1882,34 +2016,32 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let v8_t2 = v7_1 * X8_00;
     store(&a[478], qdr8);
     store(&a[479], qddr8);
-    store(&a[1108], X8_01);
-    store(&a[1109], X8_00);
-    store(&a[1110], X8_42);
-    store(&a[1111], v8_2);
-    store(&a[1112], v8_0);
-    store(&a[1113], v8_t1);
-    store(&a[1114], v8_t2);
+    store(&a[1133], X8_01);
+    store(&a[1134], X8_00);
+    store(&a[1135], X8_42);
+    store(&a[1136], v8_2);
+    store(&a[1137], v8_0);
+    store(&a[1138], v8_t1);
+    store(&a[1139], v8_t2);
 }
-/// Task 35 `fshared_6`: 55 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let w5_5 = load(&a[795]);
-    let wd5_5 = load(&a[806]);
-    let f5_1_t6 = load(&a[815]);
-    let f5_1_t8 = load(&a[817]);
-    let v6_2 = load(&a[888]);
-    let v6_0 = load(&a[891]);
-    let v6_1 = load(&a[893]);
-    let v6_3 = load(&a[894]);
-    let v6_4 = load(&a[895]);
-    let w6_2 = load(&a[896]);
-    let w6_t1 = load(&a[897]);
-    let w6_t2 = load(&a[898]);
-    let w6_0 = load(&a[899]);
-    let w6_t3 = load(&a[900]);
-    let w6_t4 = load(&a[902]);
-    let w6_t5 = load(&a[903]);
-    let w6_4 = load(&a[904]);
-    let wd6_0 = load(&a[910]);
+/// Task 43 `fshared_6.1`: 28 operations (estimate).
+pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    let w5_5 = load(&a[803]);
+    let f5_1_t6 = load(&a[826]);
+    let f5_1_t8 = load(&a[828]);
+    let v6_2 = load(&a[904]);
+    let v6_0 = load(&a[907]);
+    let v6_1 = load(&a[909]);
+    let v6_3 = load(&a[910]);
+    let v6_4 = load(&a[911]);
+    let w6_2 = load(&a[912]);
+    let w6_t1 = load(&a[913]);
+    let w6_t2 = load(&a[914]);
+    let w6_0 = load(&a[915]);
+    let w6_t3 = load(&a[916]);
+    let w6_t4 = load(&a[918]);
+    let w6_t5 = load(&a[919]);
+    let w6_4 = load(&a[920]);
     let f6_1_t1 = 0.5 * v6_0;
     let f6_1_t2 = 0.5 * v6_1;
     let f6_1_t3 = 0.5 * v6_2;
@@ -1925,91 +2057,64 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let f6_1_t13 = w6_0 * f6_1_t2;
     let f6_1_t14 = f5_1_t8 * f6_1_t2;
     let f6_1_t15 = f6_1_t14 + w6_4 * f6_1_t3;
+    let n2269 = w6_2 * f6_1_t5;
+    let n2272 = f5_1_t6 * w6_t3;
+    let n2275 = w5_5 * f6_1_t1;
+    let n2279 = w6_2 * f6_1_t4;
     let f6_1_t16 = f5_1_t6 * f6_1_t6;
+    let n2283 = f6_1_t1 * f6_1_t7;
+    let n2286 = w6_t3 * f6_1_t4;
     let f6_1_t17 = w6_0 * f6_1_t5;
     let f6_1_t18 = w6_0 * f6_1_t3;
     let f6_4_t1 = w6_t3 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_t3 = 2.0 * f6_4_t1;
-    let f6_4_1 = wd6_0 - 2.0 * f6_1_t9;
-    let f6_5_t1 = f6_1_t1 * f6_1_t6;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
-    let f6_5_t3 = 2.0 * f6_1_t8;
-    let f6_6_t1 = f6_1_t2 * f6_1_t6;
-    let f6_6_t2 = 2.0 * f6_1_t12;
-    let f6_6_t3 = 2.0 * f6_1_t10;
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t2 = f5_1_t8 * f6_1_t1;
-    let f6_7_t3 = f6_1_t1 * f6_1_t7 + 2.0 * (w6_t3 * f6_1_t4);
-    let f6_7_t4 = 2.0 * (w6_2 * f6_1_t4);
-    let f6_7_t5 = w5_5 * f6_1_t1 + f6_7_t4;
-    let f6_8_t1 = w5_5 * f6_1_t2;
-    let f6_8_t2 = f6_1_t3 * f6_1_t7;
-    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t6;
-    let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
-    let f6_8_t4 = 2.0 * (f5_1_t6 * w6_t3);
-    let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t3 + 2.0 * f6_1_t17));
-    let f6_9_t1 = 2.0 * f6_1_t16;
-    store(&a[921], f6_1_t4);
-    store(&a[922], f6_1_t5);
-    store(&a[923], f6_1_t6);
-    store(&a[924], f6_1_t7);
-    store(&a[925], f6_1_t8);
-    store(&a[926], f6_1_t9);
-    store(&a[927], f6_1_t10);
-    store(&a[928], f6_1_t11);
-    store(&a[929], f6_1_t12);
-    store(&a[930], f6_1_t13);
-    store(&a[931], f6_1_t14);
-    store(&a[932], f6_1_t15);
-    store(&a[933], f6_1_t16);
-    store(&a[934], f6_1_t17);
-    store(&a[935], f6_1_t18);
-    store(&a[945], f6_4_t1);
-    store(&a[946], f6_4_t2);
-    store(&a[947], f6_4_t3);
-    store(&a[950], f6_4_1);
-    store(&a[951], f6_5_t1);
-    store(&a[952], f6_5_t2);
-    store(&a[954], f6_5_t3);
-    store(&a[957], f6_6_t1);
-    store(&a[959], f6_6_t2);
-    store(&a[960], f6_6_t3);
-    store(&a[963], f6_7_t1);
-    store(&a[964], f6_7_t2);
-    store(&a[966], f6_7_t3);
-    store(&a[967], f6_7_t4);
-    store(&a[968], f6_7_t5);
-    store(&a[973], f6_8_t1);
-    store(&a[974], f6_8_t2);
-    store(&a[975], f6_9_2);
-    store(&a[977], f6_8_t3);
-    store(&a[978], f6_8_t4);
-    store(&a[979], f6_8_0);
-    store(&a[983], f6_9_t1);
+    store(&a[937], f6_1_t1);
+    store(&a[938], f6_1_t2);
+    store(&a[939], f6_1_t3);
+    store(&a[940], f6_1_t4);
+    store(&a[941], f6_1_t5);
+    store(&a[942], f6_1_t6);
+    store(&a[943], f6_1_t7);
+    store(&a[944], f6_1_t8);
+    store(&a[945], f6_1_t9);
+    store(&a[946], f6_1_t10);
+    store(&a[947], f6_1_t11);
+    store(&a[948], f6_1_t12);
+    store(&a[949], f6_1_t13);
+    store(&a[950], f6_1_t14);
+    store(&a[951], f6_1_t15);
+    store(&a[952], n2269);
+    store(&a[953], n2272);
+    store(&a[954], n2275);
+    store(&a[955], n2279);
+    store(&a[956], f6_1_t16);
+    store(&a[957], n2283);
+    store(&a[958], n2286);
+    store(&a[959], f6_1_t17);
+    store(&a[960], f6_1_t18);
+    store(&a[970], f6_4_t1);
+    store(&a[971], f6_4_t2);
+    store(&a[972], f6_4_t3);
 }
-/// Task 36 `f_6^1..4`: 44 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 44 `f_6^1..3`: 33 operations (estimate).
+pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[134]);
     let p6_2 = load(&a[135]);
     let p6_3 = load(&a[136]);
-    let p6_4 = load(&a[137]);
-    let wd6_2 = load(&a[905]);
-    let wd6_0 = load(&a[910]);
-    let wd6_t7 = load(&a[911]);
-    let e6_0 = load(&a[916]);
-    let e6_1 = load(&a[917]);
-    let e6_2 = load(&a[918]);
-    let f6_1_t8 = load(&a[925]);
-    let f6_1_t9 = load(&a[926]);
-    let f6_1_t10 = load(&a[927]);
-    let f6_1_t11 = load(&a[928]);
-    let f6_1_t12 = load(&a[929]);
-    let f6_1_t13 = load(&a[930]);
-    let f6_1_t18 = load(&a[935]);
-    let f6_4_t2 = load(&a[946]);
-    let f6_4_t3 = load(&a[947]);
-    let f6_4_1 = load(&a[950]);
+    let wd6_2 = load(&a[921]);
+    let wd6_0 = load(&a[926]);
+    let wd6_t7 = load(&a[927]);
+    let e6_0 = load(&a[932]);
+    let e6_1 = load(&a[933]);
+    let e6_2 = load(&a[934]);
+    let f6_1_t8 = load(&a[944]);
+    let f6_1_t9 = load(&a[945]);
+    let f6_1_t10 = load(&a[946]);
+    let f6_1_t11 = load(&a[947]);
+    let f6_1_t12 = load(&a[948]);
+    let f6_1_t13 = load(&a[949]);
+    let f6_1_t18 = load(&a[960]);
     let f6_1_1 = f6_1_t10 + f6_1_t18;
     let f6_1_2 = f6_1_t12 - f6_1_t13;
     let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
@@ -2022,46 +2127,112 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let f6_3_1 = f6_1_t11 - f6_1_t10;
     let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
     let adot6_3 = -(p6_3 * (e6_0 * f6_3_0 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
-    let f6_4_2 = f6_4_t3 + 2.0 * f6_4_t2;
-    let f6_4_0 = f6_1_t11 - f6_1_t18 - wd6_t7;
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
-    store(&a[936], f6_1_1);
-    store(&a[937], f6_1_2);
-    store(&a[938], f6_1_0);
-    store(&a[939], f6_2_0);
-    store(&a[940], f6_2_2);
-    store(&a[941], f6_2_1);
-    store(&a[942], f6_3_0);
-    store(&a[943], f6_3_1);
-    store(&a[944], f6_3_2);
-    store(&a[948], f6_4_2);
-    store(&a[949], f6_4_0);
+    store(&a[961], f6_1_1);
+    store(&a[962], f6_1_2);
+    store(&a[963], f6_1_0);
+    store(&a[964], f6_2_0);
+    store(&a[965], f6_2_2);
+    store(&a[966], f6_2_1);
+    store(&a[967], f6_3_0);
+    store(&a[968], f6_3_1);
+    store(&a[969], f6_3_2);
     store(&a[386], adot6_1);
     store(&a[387], adot6_2);
     store(&a[388], adot6_3);
-    store(&a[389], adot6_4);
 }
-/// Task 37 `f_6^5..6`: 27 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 45 `fshared_6.2`: 27 operations (estimate).
+pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    let w5_5 = load(&a[803]);
+    let wd5_5 = load(&a[814]);
+    let f5_1_t8 = load(&a[828]);
+    let w6_2 = load(&a[912]);
+    let w6_0 = load(&a[915]);
+    let w6_4 = load(&a[920]);
+    let wd6_0 = load(&a[926]);
+    let f6_1_t1 = load(&a[937]);
+    let f6_1_t2 = load(&a[938]);
+    let f6_1_t3 = load(&a[939]);
+    let f6_1_t4 = load(&a[940]);
+    let f6_1_t6 = load(&a[942]);
+    let f6_1_t7 = load(&a[943]);
+    let f6_1_t8 = load(&a[944]);
+    let f6_1_t9 = load(&a[945]);
+    let f6_1_t10 = load(&a[946]);
+    let f6_1_t12 = load(&a[948]);
+    let n2269 = load(&a[952]);
+    let n2272 = load(&a[953]);
+    let n2275 = load(&a[954]);
+    let n2279 = load(&a[955]);
+    let f6_1_t16 = load(&a[956]);
+    let n2283 = load(&a[957]);
+    let n2286 = load(&a[958]);
+    let f6_1_t17 = load(&a[959]);
+    let f6_4_1 = wd6_0 - 2.0 * f6_1_t9;
+    let f6_5_t1 = f6_1_t1 * f6_1_t6;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let f6_5_t3 = 2.0 * f6_1_t8;
+    let f6_6_t1 = f6_1_t2 * f6_1_t6;
+    let f6_6_t2 = 2.0 * f6_1_t12;
+    let f6_6_t3 = 2.0 * f6_1_t10;
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    let f6_7_t2 = f5_1_t8 * f6_1_t1;
+    let f6_7_t3 = n2283 + 2.0 * n2286;
+    let f6_7_t4 = 2.0 * n2279;
+    let f6_7_t5 = n2275 + f6_7_t4;
+    let f6_8_t1 = w5_5 * f6_1_t2;
+    let f6_8_t2 = f6_1_t3 * f6_1_t7;
+    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t6;
+    let f6_8_t3 = 2.0 * n2269;
+    let f6_8_t4 = 2.0 * n2272;
+    let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t3 + 2.0 * f6_1_t17));
+    let f6_9_t1 = 2.0 * f6_1_t16;
+    store(&a[975], f6_4_1);
+    store(&a[976], f6_5_t1);
+    store(&a[977], f6_5_t2);
+    store(&a[979], f6_5_t3);
+    store(&a[982], f6_6_t1);
+    store(&a[984], f6_6_t2);
+    store(&a[985], f6_6_t3);
+    store(&a[988], f6_7_t1);
+    store(&a[989], f6_7_t2);
+    store(&a[991], f6_7_t3);
+    store(&a[992], f6_7_t4);
+    store(&a[993], f6_7_t5);
+    store(&a[998], f6_8_t1);
+    store(&a[999], f6_8_t2);
+    store(&a[1000], f6_9_2);
+    store(&a[1002], f6_8_t3);
+    store(&a[1003], f6_8_t4);
+    store(&a[1004], f6_8_0);
+    store(&a[1008], f6_9_t1);
+}
+/// Task 46 `f_6^4..6`: 38 operations (estimate).
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_4 = load(&a[137]);
     let p6_5 = load(&a[138]);
     let p6_6 = load(&a[139]);
-    let wd6_2 = load(&a[905]);
-    let wd6_0 = load(&a[910]);
-    let wd6_t7 = load(&a[911]);
-    let e6_0 = load(&a[916]);
-    let e6_1 = load(&a[917]);
-    let e6_2 = load(&a[918]);
-    let f6_1_t11 = load(&a[928]);
-    let f6_1_t13 = load(&a[930]);
-    let f6_1_t18 = load(&a[935]);
-    let f6_4_t1 = load(&a[945]);
-    let f6_4_t2 = load(&a[946]);
-    let f6_5_t1 = load(&a[951]);
-    let f6_5_t2 = load(&a[952]);
-    let f6_5_t3 = load(&a[954]);
-    let f6_6_t1 = load(&a[957]);
-    let f6_6_t2 = load(&a[959]);
-    let f6_6_t3 = load(&a[960]);
+    let wd6_2 = load(&a[921]);
+    let wd6_0 = load(&a[926]);
+    let wd6_t7 = load(&a[927]);
+    let e6_0 = load(&a[932]);
+    let e6_1 = load(&a[933]);
+    let e6_2 = load(&a[934]);
+    let f6_1_t11 = load(&a[947]);
+    let f6_1_t13 = load(&a[949]);
+    let f6_1_t18 = load(&a[960]);
+    let f6_4_t1 = load(&a[970]);
+    let f6_4_t2 = load(&a[971]);
+    let f6_4_t3 = load(&a[972]);
+    let f6_4_1 = load(&a[975]);
+    let f6_5_t1 = load(&a[976]);
+    let f6_5_t2 = load(&a[977]);
+    let f6_5_t3 = load(&a[979]);
+    let f6_6_t1 = load(&a[982]);
+    let f6_6_t2 = load(&a[984]);
+    let f6_6_t3 = load(&a[985]);
+    let f6_4_2 = f6_4_t3 + 2.0 * f6_4_t2;
+    let f6_4_0 = f6_1_t11 - f6_1_t18 - wd6_t7;
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
     let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
     let f6_5_0 = wd6_2 + 2.0 * f6_1_t13;
     let f6_5_2 = wd6_0 - f6_5_t3;
@@ -2070,57 +2241,46 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
     let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
     let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    store(&a[953], f6_5_1);
-    store(&a[955], f6_5_0);
-    store(&a[956], f6_5_2);
-    store(&a[958], f6_6_0);
-    store(&a[961], f6_6_1);
-    store(&a[962], f6_6_2);
+    store(&a[973], f6_4_2);
+    store(&a[974], f6_4_0);
+    store(&a[978], f6_5_1);
+    store(&a[980], f6_5_0);
+    store(&a[981], f6_5_2);
+    store(&a[983], f6_6_0);
+    store(&a[986], f6_6_1);
+    store(&a[987], f6_6_2);
+    store(&a[389], adot6_4);
     store(&a[390], adot6_5);
     store(&a[391], adot6_6);
 }
-/// Task 38 `f_6^7..8`: 47 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 47 `f_6^7`: 26 operations (estimate).
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     let p6_7 = load(&a[140]);
-    let p6_8 = load(&a[141]);
-    let e5_5 = load(&a[812]);
-    let f5_1_t6 = load(&a[815]);
-    let f5_7_t5 = load(&a[864]);
-    let w6_0 = load(&a[899]);
-    let wd6_2 = load(&a[905]);
-    let wd6_t7 = load(&a[911]);
-    let wd6_3 = load(&a[912]);
-    let wd6_4 = load(&a[915]);
-    let e6_0 = load(&a[916]);
-    let e6_1 = load(&a[917]);
-    let e6_2 = load(&a[918]);
-    let e6_3 = load(&a[919]);
-    let e6_4 = load(&a[920]);
-    let f6_1_t5 = load(&a[922]);
-    let f6_1_t6 = load(&a[923]);
-    let f6_1_t11 = load(&a[928]);
-    let f6_1_t13 = load(&a[930]);
-    let f6_1_t15 = load(&a[932]);
-    let f6_1_t16 = load(&a[933]);
-    let f6_1_t17 = load(&a[934]);
-    let f6_1_t18 = load(&a[935]);
-    let f6_4_t2 = load(&a[946]);
-    let f6_4_t3 = load(&a[947]);
-    let f6_4_1 = load(&a[950]);
-    let f6_5_t1 = load(&a[951]);
-    let f6_5_t2 = load(&a[952]);
-    let f6_6_t1 = load(&a[957]);
-    let f6_6_t2 = load(&a[959]);
-    let f6_7_t1 = load(&a[963]);
-    let f6_7_t2 = load(&a[964]);
-    let f6_7_t3 = load(&a[966]);
-    let f6_7_t5 = load(&a[968]);
-    let f6_8_t1 = load(&a[973]);
-    let f6_8_t2 = load(&a[974]);
-    let f6_9_2 = load(&a[975]);
-    let f6_8_t3 = load(&a[977]);
-    let f6_8_t4 = load(&a[978]);
-    let f6_8_0 = load(&a[979]);
+    let e5_5 = load(&a[820]);
+    let f5_1_t6 = load(&a[826]);
+    let f5_7_t5 = load(&a[880]);
+    let w6_0 = load(&a[915]);
+    let wd6_2 = load(&a[921]);
+    let wd6_t7 = load(&a[927]);
+    let wd6_4 = load(&a[931]);
+    let e6_1 = load(&a[933]);
+    let e6_2 = load(&a[934]);
+    let e6_3 = load(&a[935]);
+    let e6_4 = load(&a[936]);
+    let f6_1_t5 = load(&a[941]);
+    let f6_1_t6 = load(&a[942]);
+    let f6_1_t11 = load(&a[947]);
+    let f6_1_t13 = load(&a[949]);
+    let f6_1_t16 = load(&a[956]);
+    let f6_1_t17 = load(&a[959]);
+    let f6_1_t18 = load(&a[960]);
+    let f6_4_t3 = load(&a[972]);
+    let f6_5_t2 = load(&a[977]);
+    let f6_6_t1 = load(&a[982]);
+    let f6_7_t1 = load(&a[988]);
+    let f6_7_t2 = load(&a[989]);
+    let f6_7_t3 = load(&a[991]);
+    let f6_7_t5 = load(&a[993]);
     let f6_7_3 = f6_4_t3 - f6_5_t2;
     let f6_7_1 = f5_7_t5 + (f6_1_t5 * f6_1_t6 - (f6_7_t1 + (f6_1_t17 + f6_7_t3)));
     let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_1_t16 + f6_7_t5) - f5_1_t6 * w6_0);
@@ -2129,63 +2289,54 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_7 = -(p6_7
         * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
             + e5_5 * f6_7_5));
+    store(&a[990], f6_7_3);
+    store(&a[994], f6_7_1);
+    store(&a[995], f6_7_2);
+    store(&a[996], f6_7_4);
+    store(&a[997], f6_7_5);
+    store(&a[392], adot6_7);
+}
+/// Task 48 `f_6^8..9`: 48 operations (estimate).
+pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_8 = load(&a[141]);
+    let p6_9 = load(&a[142]);
+    let e5_5 = load(&a[820]);
+    let wd6_2 = load(&a[921]);
+    let wd6_t5 = load(&a[924]);
+    let wd6_t6 = load(&a[925]);
+    let wd6_t7 = load(&a[927]);
+    let wd6_3 = load(&a[928]);
+    let wd6_t8 = load(&a[929]);
+    let wd6_t9 = load(&a[930]);
+    let e6_0 = load(&a[932]);
+    let e6_1 = load(&a[933]);
+    let e6_2 = load(&a[934]);
+    let e6_3 = load(&a[935]);
+    let e6_4 = load(&a[936]);
+    let f6_1_t15 = load(&a[951]);
+    let f6_4_t2 = load(&a[971]);
+    let f6_4_t3 = load(&a[972]);
+    let f6_4_1 = load(&a[975]);
+    let f6_5_t1 = load(&a[976]);
+    let f6_5_t2 = load(&a[977]);
+    let f6_5_t3 = load(&a[979]);
+    let f6_6_t2 = load(&a[984]);
+    let f6_6_t3 = load(&a[985]);
+    let f6_7_t2 = load(&a[989]);
+    let f6_7_t5 = load(&a[993]);
+    let f6_8_t1 = load(&a[998]);
+    let f6_8_t2 = load(&a[999]);
+    let f6_9_2 = load(&a[1000]);
+    let f6_8_t3 = load(&a[1002]);
+    let f6_8_t4 = load(&a[1003]);
+    let f6_8_0 = load(&a[1004]);
+    let f6_9_t1 = load(&a[1008]);
     let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
     let f6_8_2 = f6_8_t3 - f6_1_t15 + f6_8_t4 - f6_8_t1 - f6_8_t2 - wd6_3;
     let f6_8_t5 = wd6_2 + f6_6_t2;
     let adot6_8 = -(p6_8
         * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 - e6_3 * f6_8_t5 + e6_4 * f6_8_4
             + e5_5 * f6_4_1));
-    store(&a[965], f6_7_3);
-    store(&a[969], f6_7_1);
-    store(&a[970], f6_7_2);
-    store(&a[971], f6_7_4);
-    store(&a[972], f6_7_5);
-    store(&a[976], f6_8_4);
-    store(&a[980], f6_8_2);
-    store(&a[981], f6_8_t5);
-    store(&a[392], adot6_7);
-    store(&a[393], adot6_8);
-}
-/// Task 39 `f_6^9..10`: 50 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_9 = load(&a[142]);
-    let p6_10 = load(&a[143]);
-    let w5_5 = load(&a[795]);
-    let e5_5 = load(&a[812]);
-    let f5_1_t8 = load(&a[817]);
-    let w6_4 = load(&a[904]);
-    let wd6_t5 = load(&a[908]);
-    let wd6_t6 = load(&a[909]);
-    let wd6_t7 = load(&a[911]);
-    let wd6_3 = load(&a[912]);
-    let wd6_t8 = load(&a[913]);
-    let wd6_t9 = load(&a[914]);
-    let wd6_4 = load(&a[915]);
-    let e6_0 = load(&a[916]);
-    let e6_1 = load(&a[917]);
-    let e6_2 = load(&a[918]);
-    let e6_3 = load(&a[919]);
-    let e6_4 = load(&a[920]);
-    let f6_1_t4 = load(&a[921]);
-    let f6_1_t5 = load(&a[922]);
-    let f6_1_t7 = load(&a[924]);
-    let f6_1_t14 = load(&a[931]);
-    let f6_1_t15 = load(&a[932]);
-    let f6_4_t2 = load(&a[946]);
-    let f6_4_t3 = load(&a[947]);
-    let f6_5_t1 = load(&a[951]);
-    let f6_5_t3 = load(&a[954]);
-    let f6_6_t3 = load(&a[960]);
-    let f6_7_t2 = load(&a[964]);
-    let f6_7_t4 = load(&a[967]);
-    let f6_7_t5 = load(&a[968]);
-    let f6_8_t1 = load(&a[973]);
-    let f6_8_t2 = load(&a[974]);
-    let f6_9_2 = load(&a[975]);
-    let f6_8_t3 = load(&a[977]);
-    let f6_8_t4 = load(&a[978]);
-    let f6_8_0 = load(&a[979]);
-    let f6_9_t1 = load(&a[983]);
     let f6_9_5 = f6_5_t1 + (f6_4_t3 - f6_4_t2);
     let f6_9_0 = wd6_t8 - wd6_t9 - (f6_7_t2 + (f6_7_t5 + f6_9_t1));
     let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_8_t1 + (f6_1_t15 - f6_8_t3 - f6_8_t4)));
@@ -2194,6 +2345,40 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_9 = -(p6_9
         * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e6_4 * f6_9_4
             + e5_5 * f6_9_5));
+    store(&a[1001], f6_8_4);
+    store(&a[1005], f6_8_2);
+    store(&a[1006], f6_8_t5);
+    store(&a[1007], f6_9_5);
+    store(&a[1009], f6_9_0);
+    store(&a[1010], f6_9_1);
+    store(&a[1011], f6_9_3);
+    store(&a[1012], f6_9_4);
+    store(&a[393], adot6_8);
+    store(&a[394], adot6_9);
+}
+/// Task 49 `f_6^10`: 23 operations (estimate).
+pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_10 = load(&a[143]);
+    let w5_5 = load(&a[803]);
+    let e5_5 = load(&a[820]);
+    let f5_1_t8 = load(&a[828]);
+    let w6_4 = load(&a[920]);
+    let wd6_3 = load(&a[928]);
+    let wd6_4 = load(&a[931]);
+    let e6_0 = load(&a[932]);
+    let e6_2 = load(&a[934]);
+    let e6_3 = load(&a[935]);
+    let e6_4 = load(&a[936]);
+    let f6_1_t4 = load(&a[940]);
+    let f6_1_t5 = load(&a[941]);
+    let f6_1_t7 = load(&a[943]);
+    let f6_1_t14 = load(&a[950]);
+    let f6_7_t4 = load(&a[992]);
+    let f6_8_t1 = load(&a[998]);
+    let f6_8_t3 = load(&a[1002]);
+    let f6_8_t4 = load(&a[1003]);
+    let f6_8_0 = load(&a[1004]);
+    let f6_9_t1 = load(&a[1008]);
     let f6_10_0 = w5_5 * f6_1_t5 + f5_1_t8 * f6_1_t5;
     let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t7;
     let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t3 - f6_8_t4));
@@ -2201,36 +2386,30 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_10 = -(p6_10
         * (e6_0 * f6_10_0 + e6_2 * f6_10_2 + e6_3 * f6_10_3 + e6_4 * f6_10_4
             + e5_5 * f6_8_0));
-    store(&a[982], f6_9_5);
-    store(&a[984], f6_9_0);
-    store(&a[985], f6_9_1);
-    store(&a[986], f6_9_3);
-    store(&a[987], f6_9_4);
-    store(&a[988], f6_10_0);
-    store(&a[989], f6_10_2);
-    store(&a[990], f6_10_3);
-    store(&a[991], f6_10_4);
-    store(&a[394], adot6_9);
+    store(&a[1013], f6_10_0);
+    store(&a[1014], f6_10_2);
+    store(&a[1015], f6_10_3);
+    store(&a[1016], f6_10_4);
     store(&a[395], adot6_10);
 }
-/// Task 40 `up_7.2`: 34 operations (estimate).
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 50 `up_7.2`: 34 operations (estimate).
+pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     let qdr7 = load(&a[475]);
-    let v6_t1 = load(&a[889]);
-    let v6_t2 = load(&a[890]);
-    let v6_3 = load(&a[894]);
-    let v6_4 = load(&a[895]);
-    let w6_2 = load(&a[896]);
-    let w6_0 = load(&a[899]);
-    let w6_t3 = load(&a[900]);
-    let w6_3 = load(&a[901]);
-    let w6_4 = load(&a[904]);
-    let X7_01 = load(&a[992]);
-    let X7_00 = load(&a[993]);
-    let v7_t1 = load(&a[995]);
-    let v7_t2 = load(&a[996]);
-    let n2639 = load(&a[999]);
-    let n2640 = load(&a[1000]);
+    let v6_t1 = load(&a[905]);
+    let v6_t2 = load(&a[906]);
+    let v6_3 = load(&a[910]);
+    let v6_4 = load(&a[911]);
+    let w6_2 = load(&a[912]);
+    let w6_0 = load(&a[915]);
+    let w6_t3 = load(&a[916]);
+    let w6_3 = load(&a[917]);
+    let w6_4 = load(&a[920]);
+    let X7_01 = load(&a[1017]);
+    let X7_00 = load(&a[1018]);
+    let v7_t1 = load(&a[1020]);
+    let v7_t2 = load(&a[1021]);
+    let n2639 = load(&a[1024]);
+    let n2640 = load(&a[1025]);
     let v7_3 = n2639 - n2640 + v6_3 * X7_00 + v6_4 * X7_01;
     let v7_5 = 0.2 * v7_t1 - 0.2 * v7_t2 + v6_3 * X7_01 - v6_4 * X7_00;
     let w7_1 = qdr7 + w6_2;
@@ -2245,44 +2424,44 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     let w7_t6 = w6_4 * X7_00;
     let w7_5 = w7_t5 - w7_t6;
     let n2682 = v6_t2 - v6_t1;
-    store(&a[1001], v7_3);
-    store(&a[1002], v7_5);
-    store(&a[1003], w7_1);
-    store(&a[1004], w7_t1);
-    store(&a[1005], w7_t2);
-    store(&a[1006], w7_0);
-    store(&a[1007], w7_2);
-    store(&a[1008], w7_3);
-    store(&a[1009], w7_t5);
-    store(&a[1010], w7_t6);
-    store(&a[1011], w7_5);
-    store(&a[1012], n2682);
+    store(&a[1026], v7_3);
+    store(&a[1027], v7_5);
+    store(&a[1028], w7_1);
+    store(&a[1029], w7_t1);
+    store(&a[1030], w7_t2);
+    store(&a[1031], w7_0);
+    store(&a[1032], w7_2);
+    store(&a[1033], w7_3);
+    store(&a[1034], w7_t5);
+    store(&a[1035], w7_t6);
+    store(&a[1036], w7_5);
+    store(&a[1037], n2682);
 }
-/// Task 41 `up_7.3`: 34 operations (estimate).
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 51 `up_7.3`: 34 operations (estimate).
+pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     let qdr7 = load(&a[475]);
     let qddr7 = load(&a[476]);
-    let v6_t3 = load(&a[892]);
-    let v6_3 = load(&a[894]);
-    let v6_4 = load(&a[895]);
-    let wd6_2 = load(&a[905]);
-    let wd6_0 = load(&a[910]);
-    let wd6_t7 = load(&a[911]);
-    let wd6_3 = load(&a[912]);
-    let wd6_4 = load(&a[915]);
-    let X7_01 = load(&a[992]);
-    let X7_00 = load(&a[993]);
-    let v7_1 = load(&a[994]);
-    let v7_0 = load(&a[997]);
-    let v7_2 = load(&a[998]);
-    let v7_3 = load(&a[1001]);
-    let v7_5 = load(&a[1002]);
-    let w7_1 = load(&a[1003]);
-    let w7_0 = load(&a[1006]);
-    let w7_2 = load(&a[1007]);
-    let w7_3 = load(&a[1008]);
-    let w7_5 = load(&a[1011]);
-    let n2682 = load(&a[1012]);
+    let v6_t3 = load(&a[908]);
+    let v6_3 = load(&a[910]);
+    let v6_4 = load(&a[911]);
+    let wd6_2 = load(&a[921]);
+    let wd6_0 = load(&a[926]);
+    let wd6_t7 = load(&a[927]);
+    let wd6_3 = load(&a[928]);
+    let wd6_4 = load(&a[931]);
+    let X7_01 = load(&a[1017]);
+    let X7_00 = load(&a[1018]);
+    let v7_1 = load(&a[1019]);
+    let v7_0 = load(&a[1022]);
+    let v7_2 = load(&a[1023]);
+    let v7_3 = load(&a[1026]);
+    let v7_5 = load(&a[1027]);
+    let w7_1 = load(&a[1028]);
+    let w7_0 = load(&a[1031]);
+    let w7_2 = load(&a[1032]);
+    let w7_3 = load(&a[1033]);
+    let w7_5 = load(&a[1036]);
+    let n2682 = load(&a[1037]);
     let wd7_1 = qddr7 + wd6_2;
     let wd7_t1 = wd6_0 - qdr7 * v6_t3;
     let wd7_t2 = qdr7 * n2682 - wd6_t7;
@@ -2303,41 +2482,41 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     let e7_2 = v7_2 - w7_2;
     let e7_3 = v7_3 - w7_3;
     let e7_5 = v7_5 - w7_5;
-    store(&a[1013], wd7_1);
-    store(&a[1014], wd7_0);
-    store(&a[1015], wd7_t7);
-    store(&a[1016], wd7_t8);
-    store(&a[1017], wd7_2);
-    store(&a[1018], wd7_3);
-    store(&a[1019], wd7_t9);
-    store(&a[1020], wd7_t10);
-    store(&a[1021], wd7_5);
-    store(&a[1022], e7_0);
-    store(&a[1023], e7_1);
-    store(&a[1024], e7_2);
-    store(&a[1025], e7_3);
-    store(&a[1026], e7_5);
+    store(&a[1038], wd7_1);
+    store(&a[1039], wd7_0);
+    store(&a[1040], wd7_t7);
+    store(&a[1041], wd7_t8);
+    store(&a[1042], wd7_2);
+    store(&a[1043], wd7_3);
+    store(&a[1044], wd7_t9);
+    store(&a[1045], wd7_t10);
+    store(&a[1046], wd7_5);
+    store(&a[1047], e7_0);
+    store(&a[1048], e7_1);
+    store(&a[1049], e7_2);
+    store(&a[1050], e7_3);
+    store(&a[1051], e7_5);
 }
-/// Task 42 `fshared_7.1`: 30 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
-    let w5_5 = load(&a[795]);
-    let f5_1_t6 = load(&a[815]);
-    let f5_1_t8 = load(&a[817]);
-    let v7_1 = load(&a[994]);
-    let v7_0 = load(&a[997]);
-    let v7_2 = load(&a[998]);
-    let v7_3 = load(&a[1001]);
-    let v7_5 = load(&a[1002]);
-    let w7_1 = load(&a[1003]);
-    let w7_t1 = load(&a[1004]);
-    let w7_t2 = load(&a[1005]);
-    let w7_0 = load(&a[1006]);
-    let w7_2 = load(&a[1007]);
-    let w7_t5 = load(&a[1009]);
-    let w7_t6 = load(&a[1010]);
-    let w7_5 = load(&a[1011]);
-    let e7_0 = load(&a[1022]);
-    let e7_2 = load(&a[1024]);
+/// Task 52 `fshared_7.1`: 30 operations (estimate).
+pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+    let w5_5 = load(&a[803]);
+    let f5_1_t6 = load(&a[826]);
+    let f5_1_t8 = load(&a[828]);
+    let v7_1 = load(&a[1019]);
+    let v7_0 = load(&a[1022]);
+    let v7_2 = load(&a[1023]);
+    let v7_3 = load(&a[1026]);
+    let v7_5 = load(&a[1027]);
+    let w7_1 = load(&a[1028]);
+    let w7_t1 = load(&a[1029]);
+    let w7_t2 = load(&a[1030]);
+    let w7_0 = load(&a[1031]);
+    let w7_2 = load(&a[1032]);
+    let w7_t5 = load(&a[1034]);
+    let w7_t6 = load(&a[1035]);
+    let w7_5 = load(&a[1036]);
+    let e7_0 = load(&a[1047]);
+    let e7_2 = load(&a[1049]);
     let f7_1_t1 = 0.5 * v7_0;
     let f7_1_t2 = 0.5 * v7_1;
     let f7_1_t3 = 0.5 * v7_2;
@@ -2367,64 +2546,64 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     let f7_3_0 = f7_1_t8 + f7_1_t9;
     let adot7_2_t1 = e7_0 * f7_3_0;
     let f7_4_t1 = w7_1 * f7_1_t2;
-    store(&a[1027], f7_1_t1);
-    store(&a[1028], f7_1_t2);
-    store(&a[1029], f7_1_t3);
-    store(&a[1030], f7_1_t4);
-    store(&a[1031], f7_1_t5);
-    store(&a[1032], f7_1_t6);
-    store(&a[1033], f7_1_t7);
-    store(&a[1034], f7_1_t8);
-    store(&a[1035], f7_1_t9);
-    store(&a[1036], f7_1_t10);
-    store(&a[1037], f7_1_t11);
-    store(&a[1038], f7_1_t12);
-    store(&a[1039], f7_1_t13);
-    store(&a[1040], f7_1_t14);
-    store(&a[1041], f7_1_t15);
-    store(&a[1042], n2753);
-    store(&a[1043], n2756);
-    store(&a[1044], n2758);
-    store(&a[1045], n2762);
-    store(&a[1046], f7_1_t16);
-    store(&a[1047], f7_1_t17);
-    store(&a[1048], n2769);
-    store(&a[1049], f7_1_t18);
-    store(&a[1050], f7_1_t19);
-    store(&a[1052], f7_2_2);
-    store(&a[1054], adot7_1_t1);
-    store(&a[1055], f7_3_0);
-    store(&a[1057], adot7_2_t1);
-    store(&a[1060], f7_4_t1);
+    store(&a[1052], f7_1_t1);
+    store(&a[1053], f7_1_t2);
+    store(&a[1054], f7_1_t3);
+    store(&a[1055], f7_1_t4);
+    store(&a[1056], f7_1_t5);
+    store(&a[1057], f7_1_t6);
+    store(&a[1058], f7_1_t7);
+    store(&a[1059], f7_1_t8);
+    store(&a[1060], f7_1_t9);
+    store(&a[1061], f7_1_t10);
+    store(&a[1062], f7_1_t11);
+    store(&a[1063], f7_1_t12);
+    store(&a[1064], f7_1_t13);
+    store(&a[1065], f7_1_t14);
+    store(&a[1066], f7_1_t15);
+    store(&a[1067], n2753);
+    store(&a[1068], n2756);
+    store(&a[1069], n2758);
+    store(&a[1070], n2762);
+    store(&a[1071], f7_1_t16);
+    store(&a[1072], f7_1_t17);
+    store(&a[1073], n2769);
+    store(&a[1074], f7_1_t18);
+    store(&a[1075], f7_1_t19);
+    store(&a[1077], f7_2_2);
+    store(&a[1079], adot7_1_t1);
+    store(&a[1080], f7_3_0);
+    store(&a[1082], adot7_2_t1);
+    store(&a[1085], f7_4_t1);
 }
-/// Task 43 `fshared_7.2`: 30 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
-    let w5_5 = load(&a[795]);
-    let f5_1_t8 = load(&a[817]);
-    let w7_0 = load(&a[1006]);
-    let w7_2 = load(&a[1007]);
-    let w7_5 = load(&a[1011]);
-    let wd7_0 = load(&a[1014]);
-    let wd7_5 = load(&a[1021]);
-    let f7_1_t1 = load(&a[1027]);
-    let f7_1_t2 = load(&a[1028]);
-    let f7_1_t3 = load(&a[1029]);
-    let f7_1_t4 = load(&a[1030]);
-    let f7_1_t6 = load(&a[1032]);
-    let f7_1_t7 = load(&a[1033]);
-    let f7_1_t8 = load(&a[1034]);
-    let f7_1_t9 = load(&a[1035]);
-    let f7_1_t10 = load(&a[1036]);
-    let f7_1_t12 = load(&a[1038]);
-    let n2753 = load(&a[1042]);
-    let n2756 = load(&a[1043]);
-    let n2758 = load(&a[1044]);
-    let n2762 = load(&a[1045]);
-    let f7_1_t16 = load(&a[1046]);
-    let f7_1_t17 = load(&a[1047]);
-    let n2769 = load(&a[1048]);
-    let f7_1_t18 = load(&a[1049]);
-    let f7_4_t1 = load(&a[1060]);
+/// Task 53 `fshared_7.2`: 30 operations (estimate).
+pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+    let w5_5 = load(&a[803]);
+    let f5_1_t8 = load(&a[828]);
+    let w7_0 = load(&a[1031]);
+    let w7_2 = load(&a[1032]);
+    let w7_5 = load(&a[1036]);
+    let wd7_0 = load(&a[1039]);
+    let wd7_5 = load(&a[1046]);
+    let f7_1_t1 = load(&a[1052]);
+    let f7_1_t2 = load(&a[1053]);
+    let f7_1_t3 = load(&a[1054]);
+    let f7_1_t4 = load(&a[1055]);
+    let f7_1_t6 = load(&a[1057]);
+    let f7_1_t7 = load(&a[1058]);
+    let f7_1_t8 = load(&a[1059]);
+    let f7_1_t9 = load(&a[1060]);
+    let f7_1_t10 = load(&a[1061]);
+    let f7_1_t12 = load(&a[1063]);
+    let n2753 = load(&a[1067]);
+    let n2756 = load(&a[1068]);
+    let n2758 = load(&a[1069]);
+    let n2762 = load(&a[1070]);
+    let f7_1_t16 = load(&a[1071]);
+    let f7_1_t17 = load(&a[1072]);
+    let n2769 = load(&a[1073]);
+    let f7_1_t18 = load(&a[1074]);
+    let f7_4_t1 = load(&a[1085]);
     let f7_4_t2 = w7_0 * f7_1_t1;
     let f7_4_t3 = 2.0 * f7_4_t1;
     let f7_4_t4 = -2.0 * f7_4_t1;
@@ -2447,53 +2626,53 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     let f7_8_t4 = 2.0 * n2756;
     let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_1_t17 - f7_7_t3 + 2.0 * f7_1_t18));
     let f7_9_t1 = 2.0 * f7_1_t16;
-    store(&a[1061], f7_4_t2);
-    store(&a[1062], f7_4_t3);
-    store(&a[1063], f7_4_t4);
-    store(&a[1066], f7_4_1);
-    store(&a[1067], f7_5_t1);
-    store(&a[1068], f7_5_t2);
-    store(&a[1070], f7_5_t3);
-    store(&a[1073], f7_6_t1);
-    store(&a[1075], f7_6_t2);
-    store(&a[1076], f7_6_t3);
-    store(&a[1079], f7_7_t1);
-    store(&a[1080], f7_7_t2);
-    store(&a[1082], f7_7_t3);
-    store(&a[1083], f7_7_t4);
-    store(&a[1084], f7_7_t5);
-    store(&a[1089], f7_8_t1);
-    store(&a[1090], f7_8_t2);
-    store(&a[1091], f7_9_2);
-    store(&a[1093], f7_8_t3);
-    store(&a[1094], f7_8_t4);
-    store(&a[1095], f7_8_0);
-    store(&a[1099], f7_9_t1);
+    store(&a[1086], f7_4_t2);
+    store(&a[1087], f7_4_t3);
+    store(&a[1088], f7_4_t4);
+    store(&a[1091], f7_4_1);
+    store(&a[1092], f7_5_t1);
+    store(&a[1093], f7_5_t2);
+    store(&a[1095], f7_5_t3);
+    store(&a[1098], f7_6_t1);
+    store(&a[1100], f7_6_t2);
+    store(&a[1101], f7_6_t3);
+    store(&a[1104], f7_7_t1);
+    store(&a[1105], f7_7_t2);
+    store(&a[1107], f7_7_t3);
+    store(&a[1108], f7_7_t4);
+    store(&a[1109], f7_7_t5);
+    store(&a[1114], f7_8_t1);
+    store(&a[1115], f7_8_t2);
+    store(&a[1116], f7_9_2);
+    store(&a[1118], f7_8_t3);
+    store(&a[1119], f7_8_t4);
+    store(&a[1120], f7_8_0);
+    store(&a[1124], f7_9_t1);
 }
-/// Task 44 `f_7^1..4`: 36 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 54 `f_7^1..4`: 36 operations (estimate).
+pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     let p7_1 = load(&a[144]);
     let p7_2 = load(&a[145]);
     let p7_3 = load(&a[146]);
     let p7_4 = load(&a[147]);
-    let wd7_1 = load(&a[1013]);
-    let wd7_0 = load(&a[1014]);
-    let wd7_2 = load(&a[1017]);
-    let e7_0 = load(&a[1022]);
-    let e7_1 = load(&a[1023]);
-    let e7_2 = load(&a[1024]);
-    let f7_1_t8 = load(&a[1034]);
-    let f7_1_t9 = load(&a[1035]);
-    let f7_1_t10 = load(&a[1036]);
-    let f7_1_t11 = load(&a[1037]);
-    let f7_1_t12 = load(&a[1038]);
-    let f7_1_t13 = load(&a[1039]);
-    let f7_1_t19 = load(&a[1050]);
-    let adot7_1_t1 = load(&a[1054]);
-    let adot7_2_t1 = load(&a[1057]);
-    let f7_4_t2 = load(&a[1061]);
-    let f7_4_t3 = load(&a[1062]);
-    let f7_4_1 = load(&a[1066]);
+    let wd7_1 = load(&a[1038]);
+    let wd7_0 = load(&a[1039]);
+    let wd7_2 = load(&a[1042]);
+    let e7_0 = load(&a[1047]);
+    let e7_1 = load(&a[1048]);
+    let e7_2 = load(&a[1049]);
+    let f7_1_t8 = load(&a[1059]);
+    let f7_1_t9 = load(&a[1060]);
+    let f7_1_t10 = load(&a[1061]);
+    let f7_1_t11 = load(&a[1062]);
+    let f7_1_t12 = load(&a[1063]);
+    let f7_1_t13 = load(&a[1064]);
+    let f7_1_t19 = load(&a[1075]);
+    let adot7_1_t1 = load(&a[1079]);
+    let adot7_2_t1 = load(&a[1082]);
+    let f7_4_t2 = load(&a[1086]);
+    let f7_4_t3 = load(&a[1087]);
+    let f7_4_1 = load(&a[1091]);
     let f7_1_1 = f7_1_t10 + f7_1_t19;
     let f7_1_0 = wd7_0 + (f7_1_t9 - f7_1_t8);
     let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + e7_1 * f7_1_1 - adot7_1_t1));
@@ -2505,39 +2684,39 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     let f7_4_2 = 2.0 * f7_4_t2 - f7_4_t3;
     let f7_4_0 = wd7_1 + (f7_1_t11 - f7_1_t19);
     let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + e7_2 * f7_4_2));
-    store(&a[1051], f7_1_1);
-    store(&a[1053], f7_1_0);
-    store(&a[1056], f7_2_1);
-    store(&a[1058], f7_3_1);
-    store(&a[1059], f7_3_2);
-    store(&a[1064], f7_4_2);
-    store(&a[1065], f7_4_0);
+    store(&a[1076], f7_1_1);
+    store(&a[1078], f7_1_0);
+    store(&a[1081], f7_2_1);
+    store(&a[1083], f7_3_1);
+    store(&a[1084], f7_3_2);
+    store(&a[1089], f7_4_2);
+    store(&a[1090], f7_4_0);
     store(&a[396], adot7_1);
     store(&a[397], adot7_2);
     store(&a[398], adot7_3);
     store(&a[399], adot7_4);
 }
-/// Task 45 `f_7^5..6`: 26 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 55 `f_7^5..6`: 26 operations (estimate).
+pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     let p7_5 = load(&a[148]);
     let p7_6 = load(&a[149]);
-    let wd7_1 = load(&a[1013]);
-    let wd7_0 = load(&a[1014]);
-    let wd7_2 = load(&a[1017]);
-    let e7_0 = load(&a[1022]);
-    let e7_1 = load(&a[1023]);
-    let e7_2 = load(&a[1024]);
-    let f7_1_t11 = load(&a[1037]);
-    let f7_1_t13 = load(&a[1039]);
-    let f7_1_t19 = load(&a[1050]);
-    let f7_4_t2 = load(&a[1061]);
-    let f7_4_t3 = load(&a[1062]);
-    let f7_5_t1 = load(&a[1067]);
-    let f7_5_t2 = load(&a[1068]);
-    let f7_5_t3 = load(&a[1070]);
-    let f7_6_t1 = load(&a[1073]);
-    let f7_6_t2 = load(&a[1075]);
-    let f7_6_t3 = load(&a[1076]);
+    let wd7_1 = load(&a[1038]);
+    let wd7_0 = load(&a[1039]);
+    let wd7_2 = load(&a[1042]);
+    let e7_0 = load(&a[1047]);
+    let e7_1 = load(&a[1048]);
+    let e7_2 = load(&a[1049]);
+    let f7_1_t11 = load(&a[1062]);
+    let f7_1_t13 = load(&a[1064]);
+    let f7_1_t19 = load(&a[1075]);
+    let f7_4_t2 = load(&a[1086]);
+    let f7_4_t3 = load(&a[1087]);
+    let f7_5_t1 = load(&a[1092]);
+    let f7_5_t2 = load(&a[1093]);
+    let f7_5_t3 = load(&a[1095]);
+    let f7_6_t1 = load(&a[1098]);
+    let f7_6_t2 = load(&a[1100]);
+    let f7_6_t3 = load(&a[1101]);
     let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
     let f7_5_0 = wd7_2 + 2.0 * f7_1_t13;
     let f7_5_2 = wd7_0 - f7_5_t3;
@@ -2546,45 +2725,45 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t13 - f7_6_t2));
     let f7_6_2 = wd7_1 + (f7_1_t19 + (f7_1_t11 + f7_6_t3));
     let adot7_6 = -(p7_6 * (e7_0 * f7_6_0 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
-    store(&a[1069], f7_5_1);
-    store(&a[1071], f7_5_0);
-    store(&a[1072], f7_5_2);
-    store(&a[1074], f7_6_0);
-    store(&a[1077], f7_6_1);
-    store(&a[1078], f7_6_2);
+    store(&a[1094], f7_5_1);
+    store(&a[1096], f7_5_0);
+    store(&a[1097], f7_5_2);
+    store(&a[1099], f7_6_0);
+    store(&a[1102], f7_6_1);
+    store(&a[1103], f7_6_2);
     store(&a[400], adot7_5);
     store(&a[401], adot7_6);
 }
-/// Task 46 `f_7^7`: 28 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 56 `f_7^7`: 28 operations (estimate).
+pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     let p7_7 = load(&a[150]);
-    let wd5_5 = load(&a[806]);
-    let e5_5 = load(&a[812]);
-    let f5_1_t6 = load(&a[815]);
-    let w7_0 = load(&a[1006]);
-    let wd7_1 = load(&a[1013]);
-    let wd7_2 = load(&a[1017]);
-    let wd7_t9 = load(&a[1019]);
-    let wd7_t10 = load(&a[1020]);
-    let e7_1 = load(&a[1023]);
-    let e7_2 = load(&a[1024]);
-    let e7_3 = load(&a[1025]);
-    let e7_5 = load(&a[1026]);
-    let f7_1_t5 = load(&a[1031]);
-    let f7_1_t6 = load(&a[1032]);
-    let f7_1_t11 = load(&a[1037]);
-    let f7_1_t13 = load(&a[1039]);
-    let f7_1_t16 = load(&a[1046]);
-    let f7_1_t17 = load(&a[1047]);
-    let f7_1_t18 = load(&a[1049]);
-    let f7_1_t19 = load(&a[1050]);
-    let f7_4_t4 = load(&a[1063]);
-    let f7_5_t2 = load(&a[1068]);
-    let f7_6_t1 = load(&a[1073]);
-    let f7_7_t1 = load(&a[1079]);
-    let f7_7_t2 = load(&a[1080]);
-    let f7_7_t3 = load(&a[1082]);
-    let f7_7_t5 = load(&a[1084]);
+    let wd5_5 = load(&a[814]);
+    let e5_5 = load(&a[820]);
+    let f5_1_t6 = load(&a[826]);
+    let w7_0 = load(&a[1031]);
+    let wd7_1 = load(&a[1038]);
+    let wd7_2 = load(&a[1042]);
+    let wd7_t9 = load(&a[1044]);
+    let wd7_t10 = load(&a[1045]);
+    let e7_1 = load(&a[1048]);
+    let e7_2 = load(&a[1049]);
+    let e7_3 = load(&a[1050]);
+    let e7_5 = load(&a[1051]);
+    let f7_1_t5 = load(&a[1056]);
+    let f7_1_t6 = load(&a[1057]);
+    let f7_1_t11 = load(&a[1062]);
+    let f7_1_t13 = load(&a[1064]);
+    let f7_1_t16 = load(&a[1071]);
+    let f7_1_t17 = load(&a[1072]);
+    let f7_1_t18 = load(&a[1074]);
+    let f7_1_t19 = load(&a[1075]);
+    let f7_4_t4 = load(&a[1088]);
+    let f7_5_t2 = load(&a[1093]);
+    let f7_6_t1 = load(&a[1098]);
+    let f7_7_t1 = load(&a[1104]);
+    let f7_7_t2 = load(&a[1105]);
+    let f7_7_t3 = load(&a[1107]);
+    let f7_7_t5 = load(&a[1109]);
     let f7_7_3 = f7_4_t4 - f7_5_t2;
     let f7_7_1 = f5_1_t6 * f7_1_t6 + (f7_7_t3 - f7_1_t17 - f7_1_t18 - f7_7_t1)
         + (wd7_t10 - wd7_t9);
@@ -2594,47 +2773,47 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     let adot7_7 = -(p7_7
         * (e7_1 * f7_7_1 + e7_2 * f7_7_2 + e7_3 * f7_7_3 + e5_5 * f7_7_4
             + e7_5 * f7_7_5));
-    store(&a[1081], f7_7_3);
-    store(&a[1085], f7_7_1);
-    store(&a[1086], f7_7_2);
-    store(&a[1087], f7_7_4);
-    store(&a[1088], f7_7_5);
+    store(&a[1106], f7_7_3);
+    store(&a[1110], f7_7_1);
+    store(&a[1111], f7_7_2);
+    store(&a[1112], f7_7_4);
+    store(&a[1113], f7_7_5);
     store(&a[402], adot7_7);
 }
-/// Task 47 `f_7^8..9`: 47 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 57 `f_7^8..9`: 47 operations (estimate).
+pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     let p7_8 = load(&a[151]);
     let p7_9 = load(&a[152]);
-    let e5_5 = load(&a[812]);
-    let f5_7_t5 = load(&a[864]);
-    let wd7_1 = load(&a[1013]);
-    let wd7_0 = load(&a[1014]);
-    let wd7_t7 = load(&a[1015]);
-    let wd7_t8 = load(&a[1016]);
-    let wd7_3 = load(&a[1018]);
-    let e7_0 = load(&a[1022]);
-    let e7_1 = load(&a[1023]);
-    let e7_2 = load(&a[1024]);
-    let e7_3 = load(&a[1025]);
-    let e7_5 = load(&a[1026]);
-    let f7_1_t15 = load(&a[1041]);
-    let f7_4_t2 = load(&a[1061]);
-    let f7_4_t4 = load(&a[1063]);
-    let f7_4_1 = load(&a[1066]);
-    let f7_5_t1 = load(&a[1067]);
-    let f7_5_t2 = load(&a[1068]);
-    let f7_5_t3 = load(&a[1070]);
-    let f7_6_t2 = load(&a[1075]);
-    let f7_6_t3 = load(&a[1076]);
-    let f7_7_t2 = load(&a[1080]);
-    let f7_7_t5 = load(&a[1084]);
-    let f7_8_t1 = load(&a[1089]);
-    let f7_8_t2 = load(&a[1090]);
-    let f7_9_2 = load(&a[1091]);
-    let f7_8_t3 = load(&a[1093]);
-    let f7_8_t4 = load(&a[1094]);
-    let f7_8_0 = load(&a[1095]);
-    let f7_9_t1 = load(&a[1099]);
+    let e5_5 = load(&a[820]);
+    let f5_7_t5 = load(&a[880]);
+    let wd7_1 = load(&a[1038]);
+    let wd7_0 = load(&a[1039]);
+    let wd7_t7 = load(&a[1040]);
+    let wd7_t8 = load(&a[1041]);
+    let wd7_3 = load(&a[1043]);
+    let e7_0 = load(&a[1047]);
+    let e7_1 = load(&a[1048]);
+    let e7_2 = load(&a[1049]);
+    let e7_3 = load(&a[1050]);
+    let e7_5 = load(&a[1051]);
+    let f7_1_t15 = load(&a[1066]);
+    let f7_4_t2 = load(&a[1086]);
+    let f7_4_t4 = load(&a[1088]);
+    let f7_4_1 = load(&a[1091]);
+    let f7_5_t1 = load(&a[1092]);
+    let f7_5_t2 = load(&a[1093]);
+    let f7_5_t3 = load(&a[1095]);
+    let f7_6_t2 = load(&a[1100]);
+    let f7_6_t3 = load(&a[1101]);
+    let f7_7_t2 = load(&a[1105]);
+    let f7_7_t5 = load(&a[1109]);
+    let f7_8_t1 = load(&a[1114]);
+    let f7_8_t2 = load(&a[1115]);
+    let f7_9_2 = load(&a[1116]);
+    let f7_8_t3 = load(&a[1118]);
+    let f7_8_t4 = load(&a[1119]);
+    let f7_8_0 = load(&a[1120]);
+    let f7_9_t1 = load(&a[1124]);
     let f7_8_4 = f7_5_t1 - (f7_4_t2 + f7_5_t2);
     let f7_8_2 = f7_8_t3 - f7_1_t15 - f7_8_t4 - f7_8_t1 - f7_8_t2 - wd7_3;
     let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
@@ -2649,40 +2828,40 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     let adot7_9 = -(p7_9
         * (e7_0 * f7_9_0 + e7_1 * f7_9_1 + e7_2 * f7_9_2 + e7_3 * f7_9_3 + e5_5 * f7_9_4
             + e7_5 * f7_9_5));
-    store(&a[1092], f7_8_4);
-    store(&a[1096], f7_8_2);
-    store(&a[1097], f7_8_3);
-    store(&a[1098], f7_9_5);
-    store(&a[1100], f7_9_0);
-    store(&a[1101], f7_9_1);
-    store(&a[1102], f7_9_3);
-    store(&a[1103], f7_9_4);
+    store(&a[1117], f7_8_4);
+    store(&a[1121], f7_8_2);
+    store(&a[1122], f7_8_3);
+    store(&a[1123], f7_9_5);
+    store(&a[1125], f7_9_0);
+    store(&a[1126], f7_9_1);
+    store(&a[1127], f7_9_3);
+    store(&a[1128], f7_9_4);
     store(&a[403], adot7_8);
     store(&a[404], adot7_9);
 }
-/// Task 48 `f_7^10`: 23 operations (estimate).
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 58 `f_7^10`: 23 operations (estimate).
+pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     let p7_10 = load(&a[153]);
-    let w5_5 = load(&a[795]);
-    let wd5_5 = load(&a[806]);
-    let e5_5 = load(&a[812]);
-    let f5_1_t6 = load(&a[815]);
-    let f5_1_t8 = load(&a[817]);
-    let w7_5 = load(&a[1011]);
-    let wd7_3 = load(&a[1018]);
-    let e7_0 = load(&a[1022]);
-    let e7_2 = load(&a[1024]);
-    let e7_3 = load(&a[1025]);
-    let e7_5 = load(&a[1026]);
-    let f7_1_t4 = load(&a[1030]);
-    let f7_1_t7 = load(&a[1033]);
-    let f7_1_t14 = load(&a[1040]);
-    let f7_7_t4 = load(&a[1083]);
-    let f7_8_t1 = load(&a[1089]);
-    let f7_8_t3 = load(&a[1093]);
-    let f7_8_t4 = load(&a[1094]);
-    let f7_8_0 = load(&a[1095]);
-    let f7_9_t1 = load(&a[1099]);
+    let w5_5 = load(&a[803]);
+    let wd5_5 = load(&a[814]);
+    let e5_5 = load(&a[820]);
+    let f5_1_t6 = load(&a[826]);
+    let f5_1_t8 = load(&a[828]);
+    let w7_5 = load(&a[1036]);
+    let wd7_3 = load(&a[1043]);
+    let e7_0 = load(&a[1047]);
+    let e7_2 = load(&a[1049]);
+    let e7_3 = load(&a[1050]);
+    let e7_5 = load(&a[1051]);
+    let f7_1_t4 = load(&a[1055]);
+    let f7_1_t7 = load(&a[1058]);
+    let f7_1_t14 = load(&a[1065]);
+    let f7_7_t4 = load(&a[1108]);
+    let f7_8_t1 = load(&a[1114]);
+    let f7_8_t3 = load(&a[1118]);
+    let f7_8_t4 = load(&a[1119]);
+    let f7_8_0 = load(&a[1120]);
+    let f7_9_t1 = load(&a[1124]);
     let f7_10_0 = f5_1_t6 * w7_5 + f5_1_t6 * f7_1_t7;
     let f7_10_2 = w5_5 * f7_1_t4 + f5_1_t8 * f7_1_t4;
     let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 - f7_8_t3)));
@@ -2690,32 +2869,32 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     let adot7_10 = -(p7_10
         * (e7_0 * f7_10_0 + e7_2 * f7_10_2 + e7_3 * f7_10_3 + e5_5 * f7_10_4
             + e7_5 * f7_8_0));
-    store(&a[1104], f7_10_0);
-    store(&a[1105], f7_10_2);
-    store(&a[1106], f7_10_3);
-    store(&a[1107], f7_10_4);
+    store(&a[1129], f7_10_0);
+    store(&a[1130], f7_10_2);
+    store(&a[1131], f7_10_3);
+    store(&a[1132], f7_10_4);
     store(&a[405], adot7_10);
 }
-/// Task 49 `up_8.2`: 33 operations (estimate).
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 59 `up_8.2`: 33 operations (estimate).
+pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     let qdr8 = load(&a[478]);
-    let v5_5 = load(&a[786]);
-    let w5_5 = load(&a[795]);
-    let v7_t1 = load(&a[995]);
-    let v7_t2 = load(&a[996]);
-    let v7_3 = load(&a[1001]);
-    let v7_5 = load(&a[1002]);
-    let w7_1 = load(&a[1003]);
-    let w7_0 = load(&a[1006]);
-    let w7_2 = load(&a[1007]);
-    let w7_3 = load(&a[1008]);
-    let w7_5 = load(&a[1011]);
-    let X8_01 = load(&a[1108]);
-    let X8_00 = load(&a[1109]);
-    let X8_42 = load(&a[1110]);
-    let v8_2 = load(&a[1111]);
-    let v8_t1 = load(&a[1113]);
-    let v8_t2 = load(&a[1114]);
+    let v5_5 = load(&a[794]);
+    let w5_5 = load(&a[803]);
+    let v7_t1 = load(&a[1020]);
+    let v7_t2 = load(&a[1021]);
+    let v7_3 = load(&a[1026]);
+    let v7_5 = load(&a[1027]);
+    let w7_1 = load(&a[1028]);
+    let w7_0 = load(&a[1031]);
+    let w7_2 = load(&a[1032]);
+    let w7_3 = load(&a[1033]);
+    let w7_5 = load(&a[1036]);
+    let X8_01 = load(&a[1133]);
+    let X8_00 = load(&a[1134]);
+    let X8_42 = load(&a[1135]);
+    let v8_2 = load(&a[1136]);
+    let v8_t1 = load(&a[1138]);
+    let v8_t2 = load(&a[1139]);
     let v8_1 = v8_t2 - v8_t1;
     let v8_3 = v7_3 * X8_00 + v5_5 * X8_01;
     let v8_4 = X8_42 * v8_2 - v7_3 * X8_01 + v5_5 * X8_00;
@@ -2729,31 +2908,31 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     let w8_4 = X8_42 * w8_2 - w7_3 * X8_01 + w5_5 * X8_00;
     let w8_5 = w7_5 + (0.4318 * w8_t1 - 0.4318 * w8_t2);
     let n3167 = v7_t2 - v7_t1;
-    store(&a[1115], v8_1);
-    store(&a[1116], v8_3);
-    store(&a[1117], v8_4);
-    store(&a[1118], v8_5);
-    store(&a[1119], w8_2);
-    store(&a[1120], w8_0);
-    store(&a[1121], w8_t1);
-    store(&a[1122], w8_t2);
-    store(&a[1123], w8_1);
-    store(&a[1124], w8_3);
-    store(&a[1125], w8_4);
-    store(&a[1126], w8_5);
-    store(&a[1127], n3167);
+    store(&a[1140], v8_1);
+    store(&a[1141], v8_3);
+    store(&a[1142], v8_4);
+    store(&a[1143], v8_5);
+    store(&a[1144], w8_2);
+    store(&a[1145], w8_0);
+    store(&a[1146], w8_t1);
+    store(&a[1147], w8_t2);
+    store(&a[1148], w8_1);
+    store(&a[1149], w8_3);
+    store(&a[1150], w8_4);
+    store(&a[1151], w8_5);
+    store(&a[1152], n3167);
 }
-/// Task 50 `up_9.1`: 31 operations (estimate).
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 60 `up_9.1`: 31 operations (estimate).
+pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     let q9 = load(&a[8]);
     let qd9 = load(&a[20]);
     let q_d9 = load(&a[32]);
     let qd_d9 = load(&a[44]);
     let qdd_d9 = load(&a[56]);
     let lambda9 = load(&a[68]);
-    let v8_2 = load(&a[1111]);
-    let v8_0 = load(&a[1112]);
-    let v8_1 = load(&a[1115]);
+    let v8_2 = load(&a[1136]);
+    let v8_0 = load(&a[1137]);
+    let v8_1 = load(&a[1140]);
     let qdr9 = qd_d9 - lambda9 * (q9 - q_d9);
     let qddr9 = qdd_d9 - lambda9 * (qd9 - qd_d9);
     let sincos_q9 = arcgen_controller::spatial::sin_cos(q9);
@@ -2766,43 +2945,43 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     let v9_0 = v9_t2 + v9_t3;
     store(&a[481], qdr9);
     store(&a[482], qddr9);
-    store(&a[1201], X9_01);
-    store(&a[1202], X9_00);
-    store(&a[1203], X9_52);
-    store(&a[1204], v9_t1);
-    store(&a[1205], v9_t2);
-    store(&a[1206], v9_t3);
-    store(&a[1207], v9_0);
+    store(&a[1226], X9_01);
+    store(&a[1227], X9_00);
+    store(&a[1228], X9_52);
+    store(&a[1229], v9_t1);
+    store(&a[1230], v9_t2);
+    store(&a[1231], v9_t3);
+    store(&a[1232], v9_0);
 }
-/// Task 51 `up_8.3`: 33 operations (estimate).
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 61 `up_8.3`: 33 operations (estimate).
+pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     let qdr8 = load(&a[478]);
     let qddr8 = load(&a[479]);
-    let v5_5 = load(&a[786]);
-    let wd5_5 = load(&a[806]);
-    let v7_1 = load(&a[994]);
-    let v7_3 = load(&a[1001]);
-    let wd7_1 = load(&a[1013]);
-    let wd7_0 = load(&a[1014]);
-    let wd7_2 = load(&a[1017]);
-    let wd7_3 = load(&a[1018]);
-    let wd7_5 = load(&a[1021]);
-    let X8_01 = load(&a[1108]);
-    let X8_00 = load(&a[1109]);
-    let X8_42 = load(&a[1110]);
-    let v8_2 = load(&a[1111]);
-    let v8_0 = load(&a[1112]);
-    let v8_1 = load(&a[1115]);
-    let v8_3 = load(&a[1116]);
-    let v8_4 = load(&a[1117]);
-    let v8_5 = load(&a[1118]);
-    let w8_2 = load(&a[1119]);
-    let w8_0 = load(&a[1120]);
-    let w8_1 = load(&a[1123]);
-    let w8_3 = load(&a[1124]);
-    let w8_4 = load(&a[1125]);
-    let w8_5 = load(&a[1126]);
-    let n3167 = load(&a[1127]);
+    let v5_5 = load(&a[794]);
+    let wd5_5 = load(&a[814]);
+    let v7_1 = load(&a[1019]);
+    let v7_3 = load(&a[1026]);
+    let wd7_1 = load(&a[1038]);
+    let wd7_0 = load(&a[1039]);
+    let wd7_2 = load(&a[1042]);
+    let wd7_3 = load(&a[1043]);
+    let wd7_5 = load(&a[1046]);
+    let X8_01 = load(&a[1133]);
+    let X8_00 = load(&a[1134]);
+    let X8_42 = load(&a[1135]);
+    let v8_2 = load(&a[1136]);
+    let v8_0 = load(&a[1137]);
+    let v8_1 = load(&a[1140]);
+    let v8_3 = load(&a[1141]);
+    let v8_4 = load(&a[1142]);
+    let v8_5 = load(&a[1143]);
+    let w8_2 = load(&a[1144]);
+    let w8_0 = load(&a[1145]);
+    let w8_1 = load(&a[1148]);
+    let w8_3 = load(&a[1149]);
+    let w8_4 = load(&a[1150]);
+    let w8_5 = load(&a[1151]);
+    let n3167 = load(&a[1152]);
     let wd8_2 = qddr8 + wd7_2;
     let wd8_t1 = wd7_0 + qdr8 * v7_1;
     let wd8_t2 = wd7_1 + qdr8 * n3167;
@@ -2821,39 +3000,39 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     let e8_3 = v8_3 - w8_3;
     let e8_4 = v8_4 - w8_4;
     let e8_5 = v8_5 - w8_5;
-    store(&a[1128], wd8_2);
-    store(&a[1129], wd8_0);
-    store(&a[1130], wd8_t5);
-    store(&a[1131], wd8_t6);
-    store(&a[1132], wd8_1);
-    store(&a[1133], wd8_3);
-    store(&a[1134], wd8_4);
-    store(&a[1135], wd8_5);
-    store(&a[1136], e8_0);
-    store(&a[1137], e8_1);
-    store(&a[1138], e8_2);
-    store(&a[1139], e8_3);
-    store(&a[1140], e8_4);
-    store(&a[1141], e8_5);
+    store(&a[1153], wd8_2);
+    store(&a[1154], wd8_0);
+    store(&a[1155], wd8_t5);
+    store(&a[1156], wd8_t6);
+    store(&a[1157], wd8_1);
+    store(&a[1158], wd8_3);
+    store(&a[1159], wd8_4);
+    store(&a[1160], wd8_5);
+    store(&a[1161], e8_0);
+    store(&a[1162], e8_1);
+    store(&a[1163], e8_2);
+    store(&a[1164], e8_3);
+    store(&a[1165], e8_4);
+    store(&a[1166], e8_5);
 }
-/// Task 52 `fshared_8`: 48 operations (estimate).
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
-    let v8_2 = load(&a[1111]);
-    let v8_0 = load(&a[1112]);
-    let v8_1 = load(&a[1115]);
-    let v8_3 = load(&a[1116]);
-    let v8_4 = load(&a[1117]);
-    let v8_5 = load(&a[1118]);
-    let w8_2 = load(&a[1119]);
-    let w8_0 = load(&a[1120]);
-    let w8_t1 = load(&a[1121]);
-    let w8_t2 = load(&a[1122]);
-    let w8_1 = load(&a[1123]);
-    let wd8_1 = load(&a[1132]);
-    let wd8_3 = load(&a[1133]);
-    let wd8_4 = load(&a[1134]);
-    let e8_0 = load(&a[1136]);
-    let e8_1 = load(&a[1137]);
+/// Task 62 `fshared_8`: 48 operations (estimate).
+pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+    let v8_2 = load(&a[1136]);
+    let v8_0 = load(&a[1137]);
+    let v8_1 = load(&a[1140]);
+    let v8_3 = load(&a[1141]);
+    let v8_4 = load(&a[1142]);
+    let v8_5 = load(&a[1143]);
+    let w8_2 = load(&a[1144]);
+    let w8_0 = load(&a[1145]);
+    let w8_t1 = load(&a[1146]);
+    let w8_t2 = load(&a[1147]);
+    let w8_1 = load(&a[1148]);
+    let wd8_1 = load(&a[1157]);
+    let wd8_3 = load(&a[1158]);
+    let wd8_4 = load(&a[1159]);
+    let e8_0 = load(&a[1161]);
+    let e8_1 = load(&a[1162]);
     let f8_1_t1 = 0.5 * v8_0;
     let f8_1_t2 = 0.5 * v8_1;
     let f8_1_t3 = 0.5 * v8_2;
@@ -2891,65 +3070,65 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
     let f8_8_t1 = 2.0 * (w8_2 * f8_1_t5);
     let f8_9_1 = wd8_3 + (2.0 * f8_1_t14 - f8_8_t1);
-    store(&a[1142], f8_1_t4);
-    store(&a[1143], f8_1_t6);
-    store(&a[1144], f8_1_t7);
-    store(&a[1145], f8_1_t8);
-    store(&a[1146], f8_1_t9);
-    store(&a[1147], f8_1_t10);
-    store(&a[1148], f8_1_t11);
-    store(&a[1149], f8_1_t12);
-    store(&a[1150], f8_1_t13);
-    store(&a[1151], f8_1_t14);
-    store(&a[1152], f8_1_t15);
-    store(&a[1153], f8_1_1);
-    store(&a[1156], adot8_1_t1);
-    store(&a[1157], f8_2_t1);
-    store(&a[1158], f8_3_0);
-    store(&a[1161], adot8_2_t1);
-    store(&a[1163], f8_4_t1);
-    store(&a[1164], f8_4_t2);
-    store(&a[1165], f8_4_t3);
-    store(&a[1166], f8_4_t4);
-    store(&a[1168], f8_4_t5);
-    store(&a[1171], f8_5_t1);
-    store(&a[1172], f8_5_t2);
-    store(&a[1174], f8_5_t3);
-    store(&a[1175], f8_5_t4);
-    store(&a[1180], f8_6_2);
-    store(&a[1181], f8_7_0);
-    store(&a[1183], f8_7_t1);
-    store(&a[1184], f8_7_t2);
-    store(&a[1185], f8_7_t3);
-    store(&a[1187], f8_7_2);
-    store(&a[1191], f8_8_t1);
-    store(&a[1198], f8_9_1);
+    store(&a[1167], f8_1_t4);
+    store(&a[1168], f8_1_t6);
+    store(&a[1169], f8_1_t7);
+    store(&a[1170], f8_1_t8);
+    store(&a[1171], f8_1_t9);
+    store(&a[1172], f8_1_t10);
+    store(&a[1173], f8_1_t11);
+    store(&a[1174], f8_1_t12);
+    store(&a[1175], f8_1_t13);
+    store(&a[1176], f8_1_t14);
+    store(&a[1177], f8_1_t15);
+    store(&a[1178], f8_1_1);
+    store(&a[1181], adot8_1_t1);
+    store(&a[1182], f8_2_t1);
+    store(&a[1183], f8_3_0);
+    store(&a[1186], adot8_2_t1);
+    store(&a[1188], f8_4_t1);
+    store(&a[1189], f8_4_t2);
+    store(&a[1190], f8_4_t3);
+    store(&a[1191], f8_4_t4);
+    store(&a[1193], f8_4_t5);
+    store(&a[1196], f8_5_t1);
+    store(&a[1197], f8_5_t2);
+    store(&a[1199], f8_5_t3);
+    store(&a[1200], f8_5_t4);
+    store(&a[1205], f8_6_2);
+    store(&a[1206], f8_7_0);
+    store(&a[1208], f8_7_t1);
+    store(&a[1209], f8_7_t2);
+    store(&a[1210], f8_7_t3);
+    store(&a[1212], f8_7_2);
+    store(&a[1216], f8_8_t1);
+    store(&a[1223], f8_9_1);
 }
-/// Task 53 `f_8^1..4`: 37 operations (estimate).
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 63 `f_8^1..4`: 37 operations (estimate).
+pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     let p8_1 = load(&a[154]);
     let p8_2 = load(&a[155]);
     let p8_3 = load(&a[156]);
     let p8_4 = load(&a[157]);
-    let wd8_2 = load(&a[1128]);
-    let wd8_0 = load(&a[1129]);
-    let wd8_1 = load(&a[1132]);
-    let e8_0 = load(&a[1136]);
-    let e8_1 = load(&a[1137]);
-    let e8_2 = load(&a[1138]);
-    let f8_1_t8 = load(&a[1145]);
-    let f8_1_t9 = load(&a[1146]);
-    let f8_1_t10 = load(&a[1147]);
-    let f8_1_t11 = load(&a[1148]);
-    let f8_1_t12 = load(&a[1149]);
-    let f8_1_t13 = load(&a[1150]);
-    let adot8_1_t1 = load(&a[1156]);
-    let f8_2_t1 = load(&a[1157]);
-    let adot8_2_t1 = load(&a[1161]);
-    let f8_4_t1 = load(&a[1163]);
-    let f8_4_t3 = load(&a[1165]);
-    let f8_4_t4 = load(&a[1166]);
-    let f8_4_t5 = load(&a[1168]);
+    let wd8_2 = load(&a[1153]);
+    let wd8_0 = load(&a[1154]);
+    let wd8_1 = load(&a[1157]);
+    let e8_0 = load(&a[1161]);
+    let e8_1 = load(&a[1162]);
+    let e8_2 = load(&a[1163]);
+    let f8_1_t8 = load(&a[1170]);
+    let f8_1_t9 = load(&a[1171]);
+    let f8_1_t10 = load(&a[1172]);
+    let f8_1_t11 = load(&a[1173]);
+    let f8_1_t12 = load(&a[1174]);
+    let f8_1_t13 = load(&a[1175]);
+    let adot8_1_t1 = load(&a[1181]);
+    let f8_2_t1 = load(&a[1182]);
+    let adot8_2_t1 = load(&a[1186]);
+    let f8_4_t1 = load(&a[1188]);
+    let f8_4_t3 = load(&a[1190]);
+    let f8_4_t4 = load(&a[1191]);
+    let f8_4_t5 = load(&a[1193]);
     let f8_1_2 = f8_1_t12 - f8_1_t13;
     let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
     let adot8_1 = -(p8_1 * (e8_0 * f8_1_0 + adot8_1_t1 + e8_2 * f8_1_2));
@@ -2962,57 +3141,96 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     let f8_4_0 = wd8_1 - f8_4_t5;
     let f8_4_1 = wd8_0 + 2.0 * f8_1_t9;
     let adot8_4 = -(p8_4 * (e8_0 * f8_4_0 + e8_1 * f8_4_1 + e8_2 * f8_4_2));
-    store(&a[1154], f8_1_2);
-    store(&a[1155], f8_1_0);
-    store(&a[1159], f8_2_2);
-    store(&a[1160], f8_2_1);
-    store(&a[1162], f8_3_2);
-    store(&a[1167], f8_4_2);
-    store(&a[1169], f8_4_0);
-    store(&a[1170], f8_4_1);
+    store(&a[1179], f8_1_2);
+    store(&a[1180], f8_1_0);
+    store(&a[1184], f8_2_2);
+    store(&a[1185], f8_2_1);
+    store(&a[1187], f8_3_2);
+    store(&a[1192], f8_4_2);
+    store(&a[1194], f8_4_0);
+    store(&a[1195], f8_4_1);
     store(&a[406], adot8_1);
     store(&a[407], adot8_2);
     store(&a[408], adot8_3);
     store(&a[409], adot8_4);
 }
-/// Task 54 `f_8^8..9`: 43 operations (estimate).
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 64 `f_8^5..6`: 25 operations (estimate).
+pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+    let p8_5 = load(&a[158]);
+    let p8_6 = load(&a[159]);
+    let wd8_2 = load(&a[1153]);
+    let wd8_0 = load(&a[1154]);
+    let e8_0 = load(&a[1161]);
+    let e8_1 = load(&a[1162]);
+    let e8_2 = load(&a[1163]);
+    let f8_1_t9 = load(&a[1171]);
+    let f8_1_t12 = load(&a[1174]);
+    let f8_2_t1 = load(&a[1182]);
+    let f8_4_t1 = load(&a[1188]);
+    let f8_4_t4 = load(&a[1191]);
+    let f8_5_t1 = load(&a[1196]);
+    let f8_5_t2 = load(&a[1197]);
+    let f8_5_t3 = load(&a[1199]);
+    let f8_5_t4 = load(&a[1200]);
+    let f8_6_2 = load(&a[1205]);
+    let f8_5_1 = f8_5_t2 - f8_4_t4;
+    let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
+    let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
+    let adot8_5 = -(p8_5 * (e8_0 * f8_5_0 + e8_1 * f8_5_1 + e8_2 * f8_5_2));
+    let f8_6_0 = 2.0 * f8_4_t1 - f8_5_t2;
+    let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
+    let adot8_6 = -(p8_6 * (e8_0 * f8_6_0 + e8_1 * f8_6_1 + e8_2 * f8_6_2));
+    store(&a[1198], f8_5_1);
+    store(&a[1201], f8_5_0);
+    store(&a[1202], f8_5_2);
+    store(&a[1203], f8_6_0);
+    store(&a[1204], f8_6_1);
+    store(&a[410], adot8_5);
+    store(&a[411], adot8_6);
+}
+/// Task 65 `f_8^7..8`: 46 operations (estimate).
+pub fn task_65(a: &[AtomicU64; ARENA_LEN]) {
+    let p8_7 = load(&a[160]);
     let p8_8 = load(&a[161]);
-    let p8_9 = load(&a[162]);
-    let w8_1 = load(&a[1123]);
-    let wd8_2 = load(&a[1128]);
-    let wd8_0 = load(&a[1129]);
-    let wd8_3 = load(&a[1133]);
-    let wd8_4 = load(&a[1134]);
-    let wd8_5 = load(&a[1135]);
-    let e8_0 = load(&a[1136]);
-    let e8_1 = load(&a[1137]);
-    let e8_2 = load(&a[1138]);
-    let e8_3 = load(&a[1139]);
-    let e8_4 = load(&a[1140]);
-    let e8_5 = load(&a[1141]);
-    let f8_1_t4 = load(&a[1142]);
-    let f8_1_t6 = load(&a[1143]);
-    let f8_1_t7 = load(&a[1144]);
-    let f8_1_t9 = load(&a[1146]);
-    let f8_1_t12 = load(&a[1149]);
-    let f8_1_t14 = load(&a[1151]);
-    let f8_1_t15 = load(&a[1152]);
-    let f8_2_t1 = load(&a[1157]);
-    let f8_4_t1 = load(&a[1163]);
-    let f8_4_t2 = load(&a[1164]);
-    let f8_4_t3 = load(&a[1165]);
-    let f8_4_t4 = load(&a[1166]);
-    let f8_5_t1 = load(&a[1171]);
-    let f8_5_t2 = load(&a[1172]);
-    let f8_5_t4 = load(&a[1175]);
-    let f8_6_2 = load(&a[1180]);
-    let f8_7_0 = load(&a[1181]);
-    let f8_7_t1 = load(&a[1183]);
-    let f8_7_t2 = load(&a[1184]);
-    let f8_7_t3 = load(&a[1185]);
-    let f8_8_t1 = load(&a[1191]);
-    let f8_9_1 = load(&a[1198]);
+    let w8_1 = load(&a[1148]);
+    let wd8_2 = load(&a[1153]);
+    let wd8_0 = load(&a[1154]);
+    let wd8_t5 = load(&a[1155]);
+    let wd8_t6 = load(&a[1156]);
+    let wd8_3 = load(&a[1158]);
+    let wd8_5 = load(&a[1160]);
+    let e8_0 = load(&a[1161]);
+    let e8_1 = load(&a[1162]);
+    let e8_2 = load(&a[1163]);
+    let e8_3 = load(&a[1164]);
+    let e8_4 = load(&a[1165]);
+    let e8_5 = load(&a[1166]);
+    let f8_1_t4 = load(&a[1167]);
+    let f8_1_t6 = load(&a[1168]);
+    let f8_1_t7 = load(&a[1169]);
+    let f8_1_t9 = load(&a[1171]);
+    let f8_1_t12 = load(&a[1174]);
+    let f8_1_t14 = load(&a[1176]);
+    let f8_1_t15 = load(&a[1177]);
+    let f8_2_t1 = load(&a[1182]);
+    let f8_4_t1 = load(&a[1188]);
+    let f8_4_t2 = load(&a[1189]);
+    let f8_4_t3 = load(&a[1190]);
+    let f8_4_t5 = load(&a[1193]);
+    let f8_5_t1 = load(&a[1196]);
+    let f8_5_t2 = load(&a[1197]);
+    let f8_5_t3 = load(&a[1199]);
+    let f8_7_0 = load(&a[1206]);
+    let f8_7_t1 = load(&a[1208]);
+    let f8_7_2 = load(&a[1212]);
+    let f8_8_t1 = load(&a[1216]);
+    let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
+    let f8_7_1 = -2.0 * f8_1_t15 - f8_7_t1 - wd8_5;
+    let f8_7_4 = wd8_2 + f8_5_t3;
+    let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
+    let adot8_7 = -(p8_7
+        * (e8_0 * f8_7_0 + e8_1 * f8_7_1 + e8_2 * f8_7_2 + e8_3 * f8_7_3 + e8_4 * f8_7_4
+            + e8_5 * f8_7_5));
     let f8_8_4 = -2.0 * f8_4_t2 - f8_5_t2;
     let f8_8_0 = wd8_5 + (f8_1_t15 + f8_7_t1 - w8_1 * f8_1_t4);
     let f8_8_2 = f8_1_t6 * f8_1_t7 + (f8_8_t1 - f8_1_t14) - wd8_3;
@@ -3021,115 +3239,75 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     let adot8_8 = -(p8_8
         * (e8_0 * f8_8_0 + e8_2 * f8_8_2 + e8_3 * f8_8_3 + e8_4 * f8_8_4
             + e8_5 * f8_8_5));
+    store(&a[1207], f8_7_3);
+    store(&a[1211], f8_7_1);
+    store(&a[1213], f8_7_4);
+    store(&a[1214], f8_7_5);
+    store(&a[1215], f8_8_4);
+    store(&a[1217], f8_8_0);
+    store(&a[1218], f8_8_2);
+    store(&a[1219], f8_8_3);
+    store(&a[1220], f8_8_5);
+    store(&a[412], adot8_7);
+    store(&a[413], adot8_8);
+}
+/// Task 66 `f_8^9..10`: 28 operations (estimate).
+pub fn task_66(a: &[AtomicU64; ARENA_LEN]) {
+    let p8_9 = load(&a[162]);
+    let p8_10 = load(&a[163]);
+    let wd8_0 = load(&a[1154]);
+    let wd8_4 = load(&a[1159]);
+    let wd8_5 = load(&a[1160]);
+    let e8_0 = load(&a[1161]);
+    let e8_1 = load(&a[1162]);
+    let e8_2 = load(&a[1163]);
+    let e8_3 = load(&a[1164]);
+    let e8_4 = load(&a[1165]);
+    let e8_5 = load(&a[1166]);
+    let f8_1_t15 = load(&a[1177]);
+    let f8_4_t1 = load(&a[1188]);
+    let f8_4_t3 = load(&a[1190]);
+    let f8_4_t4 = load(&a[1191]);
+    let f8_5_t4 = load(&a[1200]);
+    let f8_6_2 = load(&a[1205]);
+    let f8_7_0 = load(&a[1206]);
+    let f8_7_t1 = load(&a[1208]);
+    let f8_7_t2 = load(&a[1209]);
+    let f8_7_t3 = load(&a[1210]);
+    let f8_7_2 = load(&a[1212]);
+    let f8_9_1 = load(&a[1223]);
     let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
     let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
     let f8_9_4 = f8_5_t4 - wd8_0;
     let adot8_9 = -(p8_9
         * (e8_0 * f8_9_0 + e8_1 * f8_9_1 - e8_2 * f8_7_0 + e8_3 * f8_6_2 + e8_4 * f8_9_4
             + e8_5 * f8_9_5));
-    store(&a[1190], f8_8_4);
-    store(&a[1192], f8_8_0);
-    store(&a[1193], f8_8_2);
-    store(&a[1194], f8_8_3);
-    store(&a[1195], f8_8_5);
-    store(&a[1196], f8_9_5);
-    store(&a[1197], f8_9_0);
-    store(&a[1199], f8_9_4);
-    store(&a[413], adot8_8);
-    store(&a[414], adot8_9);
-}
-/// Task 55 `f_8^5..7`: 46 operations (estimate).
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
-    let p8_5 = load(&a[158]);
-    let p8_6 = load(&a[159]);
-    let p8_7 = load(&a[160]);
-    let wd8_2 = load(&a[1128]);
-    let wd8_0 = load(&a[1129]);
-    let wd8_t5 = load(&a[1130]);
-    let wd8_t6 = load(&a[1131]);
-    let wd8_5 = load(&a[1135]);
-    let e8_0 = load(&a[1136]);
-    let e8_1 = load(&a[1137]);
-    let e8_2 = load(&a[1138]);
-    let e8_3 = load(&a[1139]);
-    let e8_4 = load(&a[1140]);
-    let e8_5 = load(&a[1141]);
-    let f8_1_t9 = load(&a[1146]);
-    let f8_1_t12 = load(&a[1149]);
-    let f8_1_t15 = load(&a[1152]);
-    let f8_2_t1 = load(&a[1157]);
-    let f8_4_t1 = load(&a[1163]);
-    let f8_4_t3 = load(&a[1165]);
-    let f8_4_t4 = load(&a[1166]);
-    let f8_4_t5 = load(&a[1168]);
-    let f8_5_t1 = load(&a[1171]);
-    let f8_5_t2 = load(&a[1172]);
-    let f8_5_t3 = load(&a[1174]);
-    let f8_5_t4 = load(&a[1175]);
-    let f8_6_2 = load(&a[1180]);
-    let f8_7_0 = load(&a[1181]);
-    let f8_7_t1 = load(&a[1183]);
-    let f8_7_2 = load(&a[1187]);
-    let f8_5_1 = f8_5_t2 - f8_4_t4;
-    let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
-    let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
-    let adot8_5 = -(p8_5 * (e8_0 * f8_5_0 + e8_1 * f8_5_1 + e8_2 * f8_5_2));
-    let f8_6_0 = 2.0 * f8_4_t1 - f8_5_t2;
-    let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
-    let adot8_6 = -(p8_6 * (e8_0 * f8_6_0 + e8_1 * f8_6_1 + e8_2 * f8_6_2));
-    let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
-    let f8_7_1 = -2.0 * f8_1_t15 - f8_7_t1 - wd8_5;
-    let f8_7_4 = wd8_2 + f8_5_t3;
-    let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
-    let adot8_7 = -(p8_7
-        * (e8_0 * f8_7_0 + e8_1 * f8_7_1 + e8_2 * f8_7_2 + e8_3 * f8_7_3 + e8_4 * f8_7_4
-            + e8_5 * f8_7_5));
-    store(&a[1173], f8_5_1);
-    store(&a[1176], f8_5_0);
-    store(&a[1177], f8_5_2);
-    store(&a[1178], f8_6_0);
-    store(&a[1179], f8_6_1);
-    store(&a[1182], f8_7_3);
-    store(&a[1186], f8_7_1);
-    store(&a[1188], f8_7_4);
-    store(&a[1189], f8_7_5);
-    store(&a[410], adot8_5);
-    store(&a[411], adot8_6);
-    store(&a[412], adot8_7);
-}
-/// Task 56 `f_8^10`: 10 operations (estimate).
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
-    let p8_10 = load(&a[163]);
-    let wd8_5 = load(&a[1135]);
-    let e8_3 = load(&a[1139]);
-    let e8_4 = load(&a[1140]);
-    let e8_5 = load(&a[1141]);
-    let f8_1_t15 = load(&a[1152]);
-    let f8_7_t1 = load(&a[1183]);
-    let f8_7_2 = load(&a[1187]);
-    let f8_9_1 = load(&a[1198]);
     let f8_10_5 = wd8_5 + (2.0 * f8_1_t15 + f8_7_t1);
     let adot8_10 = -(p8_10 * (e8_3 * f8_9_1 + e8_4 * f8_7_2 + e8_5 * f8_10_5));
-    store(&a[1200], f8_10_5);
+    store(&a[1221], f8_9_5);
+    store(&a[1222], f8_9_0);
+    store(&a[1224], f8_9_4);
+    store(&a[1225], f8_10_5);
+    store(&a[414], adot8_9);
     store(&a[415], adot8_10);
 }
-/// Task 57 `up_9.2`: 31 operations (estimate).
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 67 `up_9.2`: 31 operations (estimate).
+pub fn task_67(a: &[AtomicU64; ARENA_LEN]) {
     let qdr9 = load(&a[481]);
-    let v8_0 = load(&a[1112]);
-    let v8_1 = load(&a[1115]);
-    let v8_3 = load(&a[1116]);
-    let v8_4 = load(&a[1117]);
-    let v8_5 = load(&a[1118]);
-    let w8_2 = load(&a[1119]);
-    let w8_0 = load(&a[1120]);
-    let w8_1 = load(&a[1123]);
-    let X9_01 = load(&a[1201]);
-    let X9_00 = load(&a[1202]);
-    let X9_52 = load(&a[1203]);
-    let v9_t1 = load(&a[1204]);
-    let v9_t2 = load(&a[1205]);
-    let v9_t3 = load(&a[1206]);
+    let v8_0 = load(&a[1137]);
+    let v8_1 = load(&a[1140]);
+    let v8_3 = load(&a[1141]);
+    let v8_4 = load(&a[1142]);
+    let v8_5 = load(&a[1143]);
+    let w8_2 = load(&a[1144]);
+    let w8_0 = load(&a[1145]);
+    let w8_1 = load(&a[1148]);
+    let X9_01 = load(&a[1226]);
+    let X9_00 = load(&a[1227]);
+    let X9_52 = load(&a[1228]);
+    let v9_t1 = load(&a[1229]);
+    let v9_t2 = load(&a[1230]);
+    let v9_t3 = load(&a[1231]);
     let v9_1 = -v9_t1;
     let v9_t4 = v8_0 * X9_01;
     let v9_t5 = v8_1 * X9_00;
@@ -3145,31 +3323,31 @@ pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     let w9_t4 = w8_0 * X9_01;
     let w9_t5 = w8_1 * X9_00;
     let w9_2 = w9_t5 - w9_t4;
-    store(&a[1208], v9_1);
-    store(&a[1209], v9_2);
-    store(&a[1210], v9_3);
-    store(&a[1211], v9_4);
-    store(&a[1212], v9_5);
-    store(&a[1213], w9_t1);
-    store(&a[1214], w9_t2);
-    store(&a[1215], w9_t3);
-    store(&a[1216], w9_0);
-    store(&a[1217], w9_t4);
-    store(&a[1218], w9_t5);
-    store(&a[1219], w9_2);
+    store(&a[1233], v9_1);
+    store(&a[1234], v9_2);
+    store(&a[1235], v9_3);
+    store(&a[1236], v9_4);
+    store(&a[1237], v9_5);
+    store(&a[1238], w9_t1);
+    store(&a[1239], w9_t2);
+    store(&a[1240], w9_t3);
+    store(&a[1241], w9_0);
+    store(&a[1242], w9_t4);
+    store(&a[1243], w9_t5);
+    store(&a[1244], w9_2);
 }
-/// Task 58 `up_10.1`: 33 operations (estimate).
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 68 `up_10.1`: 33 operations (estimate).
+pub fn task_68(a: &[AtomicU64; ARENA_LEN]) {
     let q10 = load(&a[9]);
     let qd10 = load(&a[21]);
     let q_d10 = load(&a[33]);
     let qd_d10 = load(&a[45]);
     let qdd_d10 = load(&a[57]);
     let lambda10 = load(&a[69]);
-    let v9_t1 = load(&a[1204]);
-    let v9_0 = load(&a[1207]);
-    let v9_2 = load(&a[1209]);
-    let v9_3 = load(&a[1210]);
+    let v9_t1 = load(&a[1229]);
+    let v9_0 = load(&a[1232]);
+    let v9_2 = load(&a[1234]);
+    let v9_3 = load(&a[1235]);
     let qdr10 = qd_d10 - lambda10 * (q10 - q_d10);
     let qddr10 = qdd_d10 - lambda10 * (qd10 - qd_d10);
     let sincos_q10 = arcgen_controller::spatial::sin_cos(q10);
@@ -3186,40 +3364,40 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     let n4083 = v9_3 * X10_00;
     store(&a[484], qdr10);
     store(&a[485], qddr10);
-    store(&a[1308], X10_01);
-    store(&a[1309], X10_00);
-    store(&a[1310], v10_1);
-    store(&a[1311], v10_t1);
-    store(&a[1312], v10_t2);
-    store(&a[1313], v10_0);
-    store(&a[1314], v10_2);
-    store(&a[1315], n4082);
-    store(&a[1316], n4083);
+    store(&a[1340], X10_01);
+    store(&a[1341], X10_00);
+    store(&a[1342], v10_1);
+    store(&a[1343], v10_t1);
+    store(&a[1344], v10_t2);
+    store(&a[1345], v10_0);
+    store(&a[1346], v10_2);
+    store(&a[1347], n4082);
+    store(&a[1348], n4083);
 }
-/// Task 59 `up_9.3`: 31 operations (estimate).
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 69 `up_9.3`: 31 operations (estimate).
+pub fn task_69(a: &[AtomicU64; ARENA_LEN]) {
     let qdr9 = load(&a[481]);
     let qddr9 = load(&a[482]);
-    let v8_0 = load(&a[1112]);
-    let v8_1 = load(&a[1115]);
-    let v8_3 = load(&a[1116]);
-    let v8_4 = load(&a[1117]);
-    let w8_3 = load(&a[1124]);
-    let w8_4 = load(&a[1125]);
-    let w8_5 = load(&a[1126]);
-    let wd8_2 = load(&a[1128]);
-    let wd8_0 = load(&a[1129]);
-    let wd8_1 = load(&a[1132]);
-    let wd8_3 = load(&a[1133]);
-    let wd8_4 = load(&a[1134]);
-    let X9_01 = load(&a[1201]);
-    let X9_00 = load(&a[1202]);
-    let X9_52 = load(&a[1203]);
-    let w9_t1 = load(&a[1213]);
-    let w9_t2 = load(&a[1214]);
-    let w9_t3 = load(&a[1215]);
-    let w9_t4 = load(&a[1217]);
-    let w9_t5 = load(&a[1218]);
+    let v8_0 = load(&a[1137]);
+    let v8_1 = load(&a[1140]);
+    let v8_3 = load(&a[1141]);
+    let v8_4 = load(&a[1142]);
+    let w8_3 = load(&a[1149]);
+    let w8_4 = load(&a[1150]);
+    let w8_5 = load(&a[1151]);
+    let wd8_2 = load(&a[1153]);
+    let wd8_0 = load(&a[1154]);
+    let wd8_1 = load(&a[1157]);
+    let wd8_3 = load(&a[1158]);
+    let wd8_4 = load(&a[1159]);
+    let X9_01 = load(&a[1226]);
+    let X9_00 = load(&a[1227]);
+    let X9_52 = load(&a[1228]);
+    let w9_t1 = load(&a[1238]);
+    let w9_t2 = load(&a[1239]);
+    let w9_t3 = load(&a[1240]);
+    let w9_t4 = load(&a[1242]);
+    let w9_t5 = load(&a[1243]);
     let w9_3 = 0.15005 * w9_t5 - 0.15005 * w9_t4 + w8_3 * X9_00 + w8_4 * X9_01;
     let w9_t6 = 0.0203 * w9_t5 - 0.0203 * w9_t4;
     let w9_4 = w9_t6 - w8_5;
@@ -3232,43 +3410,43 @@ pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     let wd9_t5 = wd8_4 - qdr9 * v8_3;
     let wd9_t6 = X9_00 * wd9_t2;
     let wd9_t7 = X9_01 * wd9_t3;
-    store(&a[1220], w9_3);
-    store(&a[1221], w9_t6);
-    store(&a[1222], w9_4);
-    store(&a[1223], w9_5);
-    store(&a[1224], wd9_t1);
-    store(&a[1225], wd9_t2);
-    store(&a[1226], wd9_t3);
-    store(&a[1227], wd9_t4);
-    store(&a[1228], wd9_t5);
-    store(&a[1229], wd9_t6);
-    store(&a[1230], wd9_t7);
+    store(&a[1245], w9_3);
+    store(&a[1246], w9_t6);
+    store(&a[1247], w9_4);
+    store(&a[1248], w9_5);
+    store(&a[1249], wd9_t1);
+    store(&a[1250], wd9_t2);
+    store(&a[1251], wd9_t3);
+    store(&a[1252], wd9_t4);
+    store(&a[1253], wd9_t5);
+    store(&a[1254], wd9_t6);
+    store(&a[1255], wd9_t7);
 }
-/// Task 60 `up_9.4`: 30 operations (estimate).
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
-    let wd8_5 = load(&a[1135]);
-    let X9_01 = load(&a[1201]);
-    let X9_00 = load(&a[1202]);
-    let X9_52 = load(&a[1203]);
-    let v9_t1 = load(&a[1204]);
-    let v9_0 = load(&a[1207]);
-    let v9_2 = load(&a[1209]);
-    let v9_3 = load(&a[1210]);
-    let v9_4 = load(&a[1211]);
-    let v9_5 = load(&a[1212]);
-    let w9_t1 = load(&a[1213]);
-    let w9_0 = load(&a[1216]);
-    let w9_2 = load(&a[1219]);
-    let w9_3 = load(&a[1220]);
-    let w9_4 = load(&a[1222]);
-    let w9_5 = load(&a[1223]);
-    let wd9_t1 = load(&a[1224]);
-    let wd9_t2 = load(&a[1225]);
-    let wd9_t3 = load(&a[1226]);
-    let wd9_t4 = load(&a[1227]);
-    let wd9_t5 = load(&a[1228]);
-    let wd9_t6 = load(&a[1229]);
-    let wd9_t7 = load(&a[1230]);
+/// Task 70 `up_9.4`: 30 operations (estimate).
+pub fn task_70(a: &[AtomicU64; ARENA_LEN]) {
+    let wd8_5 = load(&a[1160]);
+    let X9_01 = load(&a[1226]);
+    let X9_00 = load(&a[1227]);
+    let X9_52 = load(&a[1228]);
+    let v9_t1 = load(&a[1229]);
+    let v9_0 = load(&a[1232]);
+    let v9_2 = load(&a[1234]);
+    let v9_3 = load(&a[1235]);
+    let v9_4 = load(&a[1236]);
+    let v9_5 = load(&a[1237]);
+    let w9_t1 = load(&a[1238]);
+    let w9_0 = load(&a[1241]);
+    let w9_2 = load(&a[1244]);
+    let w9_3 = load(&a[1245]);
+    let w9_4 = load(&a[1247]);
+    let w9_5 = load(&a[1248]);
+    let wd9_t1 = load(&a[1249]);
+    let wd9_t2 = load(&a[1250]);
+    let wd9_t3 = load(&a[1251]);
+    let wd9_t4 = load(&a[1252]);
+    let wd9_t5 = load(&a[1253]);
+    let wd9_t6 = load(&a[1254]);
+    let wd9_t7 = load(&a[1255]);
     let wd9_0 = wd9_t6 + wd9_t7;
     let wd9_t8 = X9_01 * wd9_t2;
     let wd9_t9 = X9_00 * wd9_t3;
@@ -3284,41 +3462,38 @@ pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     let e9_3 = v9_3 - w9_3;
     let e9_4 = v9_4 - w9_4;
     let e9_5 = v9_5 - w9_5;
-    store(&a[1231], wd9_0);
-    store(&a[1232], wd9_t8);
-    store(&a[1233], wd9_t9);
-    store(&a[1234], wd9_2);
-    store(&a[1235], wd9_3);
-    store(&a[1236], wd9_t10);
-    store(&a[1237], wd9_4);
-    store(&a[1238], wd9_5);
-    store(&a[1239], e9_0);
-    store(&a[1240], e9_1);
-    store(&a[1241], e9_2);
-    store(&a[1242], e9_3);
-    store(&a[1243], e9_4);
-    store(&a[1244], e9_5);
+    store(&a[1256], wd9_0);
+    store(&a[1257], wd9_t8);
+    store(&a[1258], wd9_t9);
+    store(&a[1259], wd9_2);
+    store(&a[1260], wd9_3);
+    store(&a[1261], wd9_t10);
+    store(&a[1262], wd9_4);
+    store(&a[1263], wd9_5);
+    store(&a[1264], e9_0);
+    store(&a[1265], e9_1);
+    store(&a[1266], e9_2);
+    store(&a[1267], e9_3);
+    store(&a[1268], e9_4);
+    store(&a[1269], e9_5);
 }
-/// Task 61 `fshared_9`: 54 operations (estimate).
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
-    let w8_5 = load(&a[1126]);
-    let v9_0 = load(&a[1207]);
-    let v9_1 = load(&a[1208]);
-    let v9_2 = load(&a[1209]);
-    let v9_3 = load(&a[1210]);
-    let v9_4 = load(&a[1211]);
-    let v9_5 = load(&a[1212]);
-    let w9_t1 = load(&a[1213]);
-    let w9_0 = load(&a[1216]);
-    let w9_t4 = load(&a[1217]);
-    let w9_t5 = load(&a[1218]);
-    let w9_2 = load(&a[1219]);
-    let w9_t6 = load(&a[1221]);
-    let w9_4 = load(&a[1222]);
-    let wd9_2 = load(&a[1234]);
-    let wd9_4 = load(&a[1237]);
-    let wd9_5 = load(&a[1238]);
-    let e9_1 = load(&a[1240]);
+/// Task 71 `fshared_9.1`: 27 operations (estimate).
+pub fn task_71(a: &[AtomicU64; ARENA_LEN]) {
+    let w8_5 = load(&a[1151]);
+    let v9_0 = load(&a[1232]);
+    let v9_1 = load(&a[1233]);
+    let v9_2 = load(&a[1234]);
+    let v9_3 = load(&a[1235]);
+    let v9_4 = load(&a[1236]);
+    let v9_5 = load(&a[1237]);
+    let w9_t1 = load(&a[1238]);
+    let w9_0 = load(&a[1241]);
+    let w9_t4 = load(&a[1242]);
+    let w9_t5 = load(&a[1243]);
+    let w9_2 = load(&a[1244]);
+    let w9_t6 = load(&a[1246]);
+    let w9_4 = load(&a[1247]);
+    let e9_1 = load(&a[1265]);
     let f9_1_t1 = 0.5 * v9_0;
     let f9_1_t2 = 0.5 * v9_1;
     let f9_1_t3 = 0.5 * v9_2;
@@ -3335,91 +3510,63 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     let f9_1_t14 = w9_0 * f9_1_t2;
     let f9_1_t15 = w9_4 * f9_1_t3;
     let f9_1_t16 = f9_1_t5 * f9_1_t7;
+    let n3732 = w9_t1 * f9_1_t6;
     let f9_1_t17 = w9_2 * f9_1_t4;
+    let n3741 = w9_0 * f9_1_t6;
+    let n3744 = f9_1_t1 * f9_1_t8;
+    let n3747 = w9_t1 * f9_1_t4;
+    let n3749 = w9_0 * f9_1_t5;
     let f9_1_1 = f9_1_t11 + f9_1_t12;
     let adot9_1_t1 = e9_1 * f9_1_1;
     let f9_3_t1 = w9_2 * f9_1_t2;
     let f9_4_t1 = w9_t1 * f9_1_t2;
     let f9_4_t2 = w9_0 * f9_1_t1;
-    let f9_4_t3 = f9_1_t1 * f9_1_t7;
-    let f9_4_t4 = 2.0 * f9_4_t1;
-    let f9_4_t5 = 2.0 * f9_4_t2;
-    let f9_4_t6 = 2.0 * f9_1_t12;
-    let f9_4_t7 = 2.0 * f9_1_t10;
-    let f9_5_t1 = w9_2 * f9_1_t3;
-    let f9_5_0 = wd9_2 + 2.0 * f9_1_t14;
-    let f9_6_t1 = f9_1_t3 * f9_1_t7;
-    let f9_6_t2 = 2.0 * f9_1_t13;
-    let f9_8_1 = w9_2 * f9_1_t6 + f9_1_t6 * f9_1_t7;
-    let f9_7_t1 = 2.0 * (w9_0 * f9_1_t6);
-    let f9_8_0 = wd9_5
-        + (w9_4 * f9_1_t1
-            + (f9_1_t1 * f9_1_t8 + 2.0 * (w9_t1 * f9_1_t4) + 2.0 * (w9_0 * f9_1_t5)));
-    let f9_7_2 = wd9_4 + (2.0 * f9_1_t17 - f9_7_t1);
-    let f9_8_t1 = f9_1_t3 * f9_1_t8;
-    let f9_8_t2 = 2.0 * f9_1_t16;
-    let f9_8_t3 = 2.0 * (w9_t1 * f9_1_t6);
-    store(&a[1245], f9_1_t4);
-    store(&a[1246], f9_1_t5);
-    store(&a[1247], f9_1_t6);
-    store(&a[1248], f9_1_t7);
-    store(&a[1249], f9_1_t8);
-    store(&a[1250], f9_1_t9);
-    store(&a[1251], f9_1_t10);
-    store(&a[1252], f9_1_t11);
-    store(&a[1253], f9_1_t12);
-    store(&a[1254], f9_1_t13);
-    store(&a[1255], f9_1_t14);
-    store(&a[1256], f9_1_t15);
-    store(&a[1257], f9_1_t16);
-    store(&a[1258], f9_1_t17);
-    store(&a[1259], f9_1_1);
-    store(&a[1262], adot9_1_t1);
-    store(&a[1266], f9_3_t1);
-    store(&a[1269], f9_4_t1);
-    store(&a[1270], f9_4_t2);
-    store(&a[1271], f9_4_t3);
-    store(&a[1272], f9_4_t4);
-    store(&a[1273], f9_4_t5);
-    store(&a[1275], f9_4_t6);
-    store(&a[1276], f9_4_t7);
-    store(&a[1279], f9_5_t1);
-    store(&a[1281], f9_5_0);
-    store(&a[1283], f9_6_t1);
-    store(&a[1285], f9_6_t2);
-    store(&a[1288], f9_8_1);
-    store(&a[1290], f9_7_t1);
-    store(&a[1291], f9_8_0);
-    store(&a[1292], f9_7_2);
-    store(&a[1294], f9_8_t1);
-    store(&a[1296], f9_8_t2);
-    store(&a[1297], f9_8_t3);
+    store(&a[1270], f9_1_t1);
+    store(&a[1271], f9_1_t3);
+    store(&a[1272], f9_1_t4);
+    store(&a[1273], f9_1_t5);
+    store(&a[1274], f9_1_t6);
+    store(&a[1275], f9_1_t7);
+    store(&a[1276], f9_1_t8);
+    store(&a[1277], f9_1_t9);
+    store(&a[1278], f9_1_t10);
+    store(&a[1279], f9_1_t11);
+    store(&a[1280], f9_1_t12);
+    store(&a[1281], f9_1_t13);
+    store(&a[1282], f9_1_t14);
+    store(&a[1283], f9_1_t15);
+    store(&a[1284], f9_1_t16);
+    store(&a[1285], n3732);
+    store(&a[1286], f9_1_t17);
+    store(&a[1287], n3741);
+    store(&a[1288], n3744);
+    store(&a[1289], n3747);
+    store(&a[1290], n3749);
+    store(&a[1291], f9_1_1);
+    store(&a[1294], adot9_1_t1);
+    store(&a[1298], f9_3_t1);
+    store(&a[1301], f9_4_t1);
+    store(&a[1302], f9_4_t2);
 }
-/// Task 62 `f_9^1..4`: 43 operations (estimate).
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 72 `f_9^1..3`: 29 operations (estimate).
+pub fn task_72(a: &[AtomicU64; ARENA_LEN]) {
     let p9_1 = load(&a[164]);
     let p9_2 = load(&a[165]);
     let p9_3 = load(&a[166]);
-    let p9_4 = load(&a[167]);
-    let wd9_t1 = load(&a[1224]);
-    let wd9_0 = load(&a[1231]);
-    let wd9_2 = load(&a[1234]);
-    let e9_0 = load(&a[1239]);
-    let e9_1 = load(&a[1240]);
-    let e9_2 = load(&a[1241]);
-    let f9_1_t9 = load(&a[1250]);
-    let f9_1_t10 = load(&a[1251]);
-    let f9_1_t11 = load(&a[1252]);
-    let f9_1_t12 = load(&a[1253]);
-    let f9_1_t13 = load(&a[1254]);
-    let f9_1_t14 = load(&a[1255]);
-    let adot9_1_t1 = load(&a[1262]);
-    let f9_3_t1 = load(&a[1266]);
-    let f9_4_t3 = load(&a[1271]);
-    let f9_4_t4 = load(&a[1272]);
-    let f9_4_t5 = load(&a[1273]);
-    let f9_4_t6 = load(&a[1275]);
-    let f9_4_t7 = load(&a[1276]);
+    let wd9_t1 = load(&a[1249]);
+    let wd9_0 = load(&a[1256]);
+    let wd9_2 = load(&a[1259]);
+    let e9_0 = load(&a[1264]);
+    let e9_1 = load(&a[1265]);
+    let e9_2 = load(&a[1266]);
+    let f9_1_t9 = load(&a[1277]);
+    let f9_1_t10 = load(&a[1278]);
+    let f9_1_t11 = load(&a[1279]);
+    let f9_1_t12 = load(&a[1280]);
+    let f9_1_t13 = load(&a[1281]);
+    let f9_1_t14 = load(&a[1282]);
+    let adot9_1_t1 = load(&a[1294]);
+    let f9_3_t1 = load(&a[1298]);
     let f9_1_2 = f9_1_t13 - f9_1_t14;
     let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
     let adot9_1 = -(p9_1 * (e9_0 * f9_1_0 + adot9_1_t1 + e9_2 * f9_1_2));
@@ -3430,66 +3577,157 @@ pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     let f9_3_0 = f9_3_t1 - f9_1_t10;
     let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
     let adot9_3 = -(p9_3 * (e9_0 * f9_3_0 - adot9_1_t1 + e9_2 * f9_3_2));
+    store(&a[1292], f9_1_2);
+    store(&a[1293], f9_1_0);
+    store(&a[1295], f9_2_0);
+    store(&a[1296], f9_2_2);
+    store(&a[1297], f9_2_1);
+    store(&a[1299], f9_3_0);
+    store(&a[1300], f9_3_2);
+    store(&a[416], adot9_1);
+    store(&a[417], adot9_2);
+    store(&a[418], adot9_3);
+}
+/// Task 73 `fshared_9.2`: 27 operations (estimate).
+pub fn task_73(a: &[AtomicU64; ARENA_LEN]) {
+    let w9_2 = load(&a[1244]);
+    let w9_4 = load(&a[1247]);
+    let wd9_2 = load(&a[1259]);
+    let wd9_4 = load(&a[1262]);
+    let wd9_5 = load(&a[1263]);
+    let f9_1_t1 = load(&a[1270]);
+    let f9_1_t3 = load(&a[1271]);
+    let f9_1_t6 = load(&a[1274]);
+    let f9_1_t7 = load(&a[1275]);
+    let f9_1_t8 = load(&a[1276]);
+    let f9_1_t10 = load(&a[1278]);
+    let f9_1_t12 = load(&a[1280]);
+    let f9_1_t13 = load(&a[1281]);
+    let f9_1_t14 = load(&a[1282]);
+    let f9_1_t16 = load(&a[1284]);
+    let n3732 = load(&a[1285]);
+    let f9_1_t17 = load(&a[1286]);
+    let n3741 = load(&a[1287]);
+    let n3744 = load(&a[1288]);
+    let n3747 = load(&a[1289]);
+    let n3749 = load(&a[1290]);
+    let f9_4_t1 = load(&a[1301]);
+    let f9_4_t2 = load(&a[1302]);
+    let f9_4_t3 = f9_1_t1 * f9_1_t7;
+    let f9_4_t4 = 2.0 * f9_4_t1;
+    let f9_4_t5 = 2.0 * f9_4_t2;
+    let f9_4_t6 = 2.0 * f9_1_t12;
+    let f9_4_t7 = 2.0 * f9_1_t10;
+    let f9_5_t1 = w9_2 * f9_1_t3;
+    let f9_5_0 = wd9_2 + 2.0 * f9_1_t14;
+    let f9_6_t1 = f9_1_t3 * f9_1_t7;
+    let f9_6_t2 = 2.0 * f9_1_t13;
+    let f9_8_1 = w9_2 * f9_1_t6 + f9_1_t6 * f9_1_t7;
+    let f9_7_t1 = 2.0 * n3741;
+    let f9_8_0 = wd9_5 + (w9_4 * f9_1_t1 + (n3744 + 2.0 * n3747 + 2.0 * n3749));
+    let f9_7_2 = wd9_4 + (2.0 * f9_1_t17 - f9_7_t1);
+    let f9_8_t1 = f9_1_t3 * f9_1_t8;
+    let f9_8_t2 = 2.0 * f9_1_t16;
+    let f9_8_t3 = 2.0 * n3732;
+    store(&a[1303], f9_4_t3);
+    store(&a[1304], f9_4_t4);
+    store(&a[1305], f9_4_t5);
+    store(&a[1307], f9_4_t6);
+    store(&a[1308], f9_4_t7);
+    store(&a[1311], f9_5_t1);
+    store(&a[1313], f9_5_0);
+    store(&a[1315], f9_6_t1);
+    store(&a[1317], f9_6_t2);
+    store(&a[1320], f9_8_1);
+    store(&a[1322], f9_7_t1);
+    store(&a[1323], f9_8_0);
+    store(&a[1324], f9_7_2);
+    store(&a[1326], f9_8_t1);
+    store(&a[1328], f9_8_t2);
+    store(&a[1329], f9_8_t3);
+}
+/// Task 74 `f_9^4..6`: 38 operations (estimate).
+pub fn task_74(a: &[AtomicU64; ARENA_LEN]) {
+    let p9_4 = load(&a[167]);
+    let p9_5 = load(&a[168]);
+    let p9_6 = load(&a[169]);
+    let wd9_t1 = load(&a[1249]);
+    let wd9_0 = load(&a[1256]);
+    let wd9_2 = load(&a[1259]);
+    let e9_0 = load(&a[1264]);
+    let e9_1 = load(&a[1265]);
+    let e9_2 = load(&a[1266]);
+    let f9_1_t9 = load(&a[1277]);
+    let f9_1_t11 = load(&a[1279]);
+    let f9_3_t1 = load(&a[1298]);
+    let f9_4_t1 = load(&a[1301]);
+    let f9_4_t3 = load(&a[1303]);
+    let f9_4_t4 = load(&a[1304]);
+    let f9_4_t5 = load(&a[1305]);
+    let f9_4_t6 = load(&a[1307]);
+    let f9_4_t7 = load(&a[1308]);
+    let f9_5_t1 = load(&a[1311]);
+    let f9_5_0 = load(&a[1313]);
+    let f9_6_t1 = load(&a[1315]);
+    let f9_6_t2 = load(&a[1317]);
     let f9_4_2 = f9_4_t4 + f9_4_t5;
     let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
     let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
     let adot9_4 = -(p9_4 * (e9_0 * f9_4_0 + e9_1 * f9_4_1 + e9_2 * f9_4_2));
-    store(&a[1260], f9_1_2);
-    store(&a[1261], f9_1_0);
-    store(&a[1263], f9_2_0);
-    store(&a[1264], f9_2_2);
-    store(&a[1265], f9_2_1);
-    store(&a[1267], f9_3_0);
-    store(&a[1268], f9_3_2);
-    store(&a[1274], f9_4_2);
-    store(&a[1277], f9_4_0);
-    store(&a[1278], f9_4_1);
-    store(&a[416], adot9_1);
-    store(&a[417], adot9_2);
-    store(&a[418], adot9_3);
+    let f9_5_1 = 2.0 * f9_5_t1 - f9_4_t5;
+    let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
+    let adot9_5 = -(p9_5 * (e9_0 * f9_5_0 + e9_1 * f9_5_1 + e9_2 * f9_5_2));
+    let f9_6_0 = f9_6_t1 + (-2.0 * f9_4_t1 - f9_5_t1);
+    let f9_6_1 = wd9_2 + f9_6_t2;
+    let f9_6_2 = 2.0 * f9_1_t11 - wd9_t1;
+    let adot9_6 = -(p9_6 * (e9_0 * f9_6_0 + e9_1 * f9_6_1 + e9_2 * f9_6_2));
+    store(&a[1306], f9_4_2);
+    store(&a[1309], f9_4_0);
+    store(&a[1310], f9_4_1);
+    store(&a[1312], f9_5_1);
+    store(&a[1314], f9_5_2);
+    store(&a[1316], f9_6_0);
+    store(&a[1318], f9_6_1);
+    store(&a[1319], f9_6_2);
     store(&a[419], adot9_4);
+    store(&a[420], adot9_5);
+    store(&a[421], adot9_6);
 }
-/// Task 63 `f_9^8..9`: 50 operations (estimate).
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 75 `f_9^7..8`: 39 operations (estimate).
+pub fn task_75(a: &[AtomicU64; ARENA_LEN]) {
+    let p9_7 = load(&a[170]);
     let p9_8 = load(&a[171]);
-    let p9_9 = load(&a[172]);
-    let wd8_5 = load(&a[1135]);
-    let w9_2 = load(&a[1219]);
-    let wd9_t1 = load(&a[1224]);
-    let wd9_0 = load(&a[1231]);
-    let wd9_t8 = load(&a[1232]);
-    let wd9_t9 = load(&a[1233]);
-    let wd9_3 = load(&a[1235]);
-    let wd9_t10 = load(&a[1236]);
-    let e9_0 = load(&a[1239]);
-    let e9_1 = load(&a[1240]);
-    let e9_2 = load(&a[1241]);
-    let e9_3 = load(&a[1242]);
-    let e9_4 = load(&a[1243]);
-    let e9_5 = load(&a[1244]);
-    let f9_1_t4 = load(&a[1245]);
-    let f9_1_t5 = load(&a[1246]);
-    let f9_1_t7 = load(&a[1248]);
-    let f9_1_t9 = load(&a[1250]);
-    let f9_1_t11 = load(&a[1252]);
-    let f9_1_t15 = load(&a[1256]);
-    let f9_1_t16 = load(&a[1257]);
-    let f9_1_t17 = load(&a[1258]);
-    let f9_3_t1 = load(&a[1266]);
-    let f9_4_t2 = load(&a[1270]);
-    let f9_4_t3 = load(&a[1271]);
-    let f9_4_t4 = load(&a[1272]);
-    let f9_4_t5 = load(&a[1273]);
-    let f9_4_t7 = load(&a[1276]);
-    let f9_5_t1 = load(&a[1279]);
-    let f9_6_t1 = load(&a[1283]);
-    let f9_6_t2 = load(&a[1285]);
-    let f9_8_1 = load(&a[1288]);
-    let f9_7_t1 = load(&a[1290]);
-    let f9_8_0 = load(&a[1291]);
-    let f9_8_t1 = load(&a[1294]);
-    let f9_8_t2 = load(&a[1296]);
-    let f9_8_t3 = load(&a[1297]);
+    let wd9_t1 = load(&a[1249]);
+    let wd9_0 = load(&a[1256]);
+    let wd9_t8 = load(&a[1257]);
+    let wd9_t9 = load(&a[1258]);
+    let wd9_3 = load(&a[1260]);
+    let e9_0 = load(&a[1264]);
+    let e9_1 = load(&a[1265]);
+    let e9_2 = load(&a[1266]);
+    let e9_3 = load(&a[1267]);
+    let e9_4 = load(&a[1268]);
+    let e9_5 = load(&a[1269]);
+    let f9_1_t15 = load(&a[1283]);
+    let f9_4_t2 = load(&a[1302]);
+    let f9_4_t4 = load(&a[1304]);
+    let f9_4_t6 = load(&a[1307]);
+    let f9_4_t7 = load(&a[1308]);
+    let f9_5_t1 = load(&a[1311]);
+    let f9_5_0 = load(&a[1313]);
+    let f9_6_t1 = load(&a[1315]);
+    let f9_6_t2 = load(&a[1317]);
+    let f9_8_1 = load(&a[1320]);
+    let f9_8_0 = load(&a[1323]);
+    let f9_7_2 = load(&a[1324]);
+    let f9_8_t1 = load(&a[1326]);
+    let f9_8_t2 = load(&a[1328]);
+    let f9_8_t3 = load(&a[1329]);
+    let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
+    let f9_7_5 = wd9_t1 + f9_4_t6;
+    let adot9_7 = -(p9_7
+        * (e9_2 * f9_7_2 - (e9_0 * f9_8_1 + e9_1 * f9_8_0) + e9_3 * f9_7_3
+            + e9_4 * f9_5_0 + e9_5 * f9_7_5));
     let f9_8_4 = f9_6_t1 + (-2.0 * f9_4_t2 - f9_5_t1);
     let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
     let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
@@ -3497,6 +3735,51 @@ pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     let adot9_8 = -(p9_8
         * (e9_0 * f9_8_0 + e9_1 * f9_8_1 + e9_2 * f9_8_2 + e9_3 * f9_8_3 + e9_4 * f9_8_4
             + e9_5 * f9_8_5));
+    store(&a[1321], f9_7_3);
+    store(&a[1325], f9_7_5);
+    store(&a[1327], f9_8_4);
+    store(&a[1330], f9_8_2);
+    store(&a[1331], f9_8_3);
+    store(&a[1332], f9_8_5);
+    store(&a[422], adot9_7);
+    store(&a[423], adot9_8);
+}
+/// Task 76 `f_9^9..10`: 41 operations (estimate).
+pub fn task_76(a: &[AtomicU64; ARENA_LEN]) {
+    let p9_9 = load(&a[172]);
+    let p9_10 = load(&a[173]);
+    let wd8_5 = load(&a[1160]);
+    let w9_2 = load(&a[1244]);
+    let w9_4 = load(&a[1247]);
+    let wd9_t1 = load(&a[1249]);
+    let wd9_0 = load(&a[1256]);
+    let wd9_3 = load(&a[1260]);
+    let wd9_t10 = load(&a[1261]);
+    let e9_0 = load(&a[1264]);
+    let e9_1 = load(&a[1265]);
+    let e9_2 = load(&a[1266]);
+    let e9_3 = load(&a[1267]);
+    let e9_4 = load(&a[1268]);
+    let e9_5 = load(&a[1269]);
+    let f9_1_t4 = load(&a[1272]);
+    let f9_1_t5 = load(&a[1273]);
+    let f9_1_t7 = load(&a[1275]);
+    let f9_1_t8 = load(&a[1276]);
+    let f9_1_t9 = load(&a[1277]);
+    let f9_1_t11 = load(&a[1279]);
+    let f9_1_t15 = load(&a[1283]);
+    let f9_1_t16 = load(&a[1284]);
+    let f9_1_t17 = load(&a[1286]);
+    let f9_3_t1 = load(&a[1298]);
+    let f9_4_t3 = load(&a[1303]);
+    let f9_4_t4 = load(&a[1304]);
+    let f9_4_t5 = load(&a[1305]);
+    let f9_7_t1 = load(&a[1322]);
+    let f9_8_0 = load(&a[1323]);
+    let f9_7_2 = load(&a[1324]);
+    let f9_8_t1 = load(&a[1326]);
+    let f9_8_t2 = load(&a[1328]);
+    let f9_8_t3 = load(&a[1329]);
     let f9_9_5 = f9_4_t4 - f9_4_t5;
     let f9_9_0 = f9_1_t4 * f9_1_t7 + (f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
     let f9_9_1 = wd9_3 + (f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3) - w9_2 * f9_1_t5);
@@ -3505,110 +3788,38 @@ pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     let adot9_9 = -(p9_9
         * (e9_0 * f9_9_0 + e9_1 * f9_9_1 + e9_3 * f9_9_3 + e9_4 * f9_9_4
             + e9_5 * f9_9_5));
-    store(&a[1295], f9_8_4);
-    store(&a[1298], f9_8_2);
-    store(&a[1299], f9_8_3);
-    store(&a[1300], f9_8_5);
-    store(&a[1301], f9_9_5);
-    store(&a[1302], f9_9_0);
-    store(&a[1303], f9_9_1);
-    store(&a[1304], f9_9_3);
-    store(&a[1305], f9_9_4);
-    store(&a[423], adot9_8);
-    store(&a[424], adot9_9);
-}
-/// Task 64 `f_9^5..7`: 40 operations (estimate).
-pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
-    let p9_5 = load(&a[168]);
-    let p9_6 = load(&a[169]);
-    let p9_7 = load(&a[170]);
-    let wd9_t1 = load(&a[1224]);
-    let wd9_0 = load(&a[1231]);
-    let wd9_2 = load(&a[1234]);
-    let e9_0 = load(&a[1239]);
-    let e9_1 = load(&a[1240]);
-    let e9_2 = load(&a[1241]);
-    let e9_3 = load(&a[1242]);
-    let e9_4 = load(&a[1243]);
-    let e9_5 = load(&a[1244]);
-    let f9_1_t9 = load(&a[1250]);
-    let f9_1_t11 = load(&a[1252]);
-    let f9_3_t1 = load(&a[1266]);
-    let f9_4_t1 = load(&a[1269]);
-    let f9_4_t4 = load(&a[1272]);
-    let f9_4_t5 = load(&a[1273]);
-    let f9_4_t6 = load(&a[1275]);
-    let f9_5_t1 = load(&a[1279]);
-    let f9_5_0 = load(&a[1281]);
-    let f9_6_t1 = load(&a[1283]);
-    let f9_6_t2 = load(&a[1285]);
-    let f9_8_1 = load(&a[1288]);
-    let f9_8_0 = load(&a[1291]);
-    let f9_7_2 = load(&a[1292]);
-    let f9_5_1 = 2.0 * f9_5_t1 - f9_4_t5;
-    let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
-    let adot9_5 = -(p9_5 * (e9_0 * f9_5_0 + e9_1 * f9_5_1 + e9_2 * f9_5_2));
-    let f9_6_0 = f9_6_t1 + (-2.0 * f9_4_t1 - f9_5_t1);
-    let f9_6_1 = wd9_2 + f9_6_t2;
-    let f9_6_2 = 2.0 * f9_1_t11 - wd9_t1;
-    let adot9_6 = -(p9_6 * (e9_0 * f9_6_0 + e9_1 * f9_6_1 + e9_2 * f9_6_2));
-    let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
-    let f9_7_5 = wd9_t1 + f9_4_t6;
-    let adot9_7 = -(p9_7
-        * (e9_2 * f9_7_2 - (e9_0 * f9_8_1 + e9_1 * f9_8_0) + e9_3 * f9_7_3
-            + e9_4 * f9_5_0 + e9_5 * f9_7_5));
-    store(&a[1280], f9_5_1);
-    store(&a[1282], f9_5_2);
-    store(&a[1284], f9_6_0);
-    store(&a[1286], f9_6_1);
-    store(&a[1287], f9_6_2);
-    store(&a[1289], f9_7_3);
-    store(&a[1293], f9_7_5);
-    store(&a[420], adot9_5);
-    store(&a[421], adot9_6);
-    store(&a[422], adot9_7);
-}
-/// Task 65 `f_9^10`: 14 operations (estimate).
-pub fn task_65(a: &[AtomicU64; ARENA_LEN]) {
-    let p9_10 = load(&a[173]);
-    let w9_4 = load(&a[1222]);
-    let wd9_3 = load(&a[1235]);
-    let e9_2 = load(&a[1241]);
-    let e9_3 = load(&a[1242]);
-    let e9_4 = load(&a[1243]);
-    let e9_5 = load(&a[1244]);
-    let f9_1_t4 = load(&a[1245]);
-    let f9_1_t8 = load(&a[1249]);
-    let f9_8_0 = load(&a[1291]);
-    let f9_7_2 = load(&a[1292]);
-    let f9_8_t2 = load(&a[1296]);
-    let f9_8_t3 = load(&a[1297]);
     let f9_10_2 = w9_4 * f9_1_t4 + f9_1_t4 * f9_1_t8;
     let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
     let adot9_10 = -(p9_10
         * (e9_2 * f9_10_2 + e9_3 * f9_10_3 + e9_4 * f9_7_2 + e9_5 * f9_8_0));
-    store(&a[1306], f9_10_2);
-    store(&a[1307], f9_10_3);
+    store(&a[1333], f9_9_5);
+    store(&a[1334], f9_9_0);
+    store(&a[1335], f9_9_1);
+    store(&a[1336], f9_9_3);
+    store(&a[1337], f9_9_4);
+    store(&a[1338], f9_10_2);
+    store(&a[1339], f9_10_3);
+    store(&a[424], adot9_9);
     store(&a[425], adot9_10);
 }
-/// Task 66 `up_10.2`: 33 operations (estimate).
-pub fn task_66(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 77 `up_10.2`: 33 operations (estimate).
+pub fn task_77(a: &[AtomicU64; ARENA_LEN]) {
     let qdr10 = load(&a[484]);
-    let v9_t1 = load(&a[1204]);
-    let v9_0 = load(&a[1207]);
-    let v9_3 = load(&a[1210]);
-    let v9_4 = load(&a[1211]);
-    let w9_t1 = load(&a[1213]);
-    let w9_0 = load(&a[1216]);
-    let w9_2 = load(&a[1219]);
-    let w9_3 = load(&a[1220]);
-    let w9_4 = load(&a[1222]);
-    let X10_01 = load(&a[1308]);
-    let X10_00 = load(&a[1309]);
-    let v10_t1 = load(&a[1311]);
-    let v10_t2 = load(&a[1312]);
-    let n4082 = load(&a[1315]);
-    let n4083 = load(&a[1316]);
+    let v9_t1 = load(&a[1229]);
+    let v9_0 = load(&a[1232]);
+    let v9_3 = load(&a[1235]);
+    let v9_4 = load(&a[1236]);
+    let w9_t1 = load(&a[1238]);
+    let w9_0 = load(&a[1241]);
+    let w9_2 = load(&a[1244]);
+    let w9_3 = load(&a[1245]);
+    let w9_4 = load(&a[1247]);
+    let X10_01 = load(&a[1340]);
+    let X10_00 = load(&a[1341]);
+    let v10_t1 = load(&a[1343]);
+    let v10_t2 = load(&a[1344]);
+    let n4082 = load(&a[1347]);
+    let n4083 = load(&a[1348]);
     let v10_3 = n4082 + n4083 + v9_4 * X10_01;
     let v10_t5 = 0.4318 * v10_t1 - 0.4318 * v10_t2 + v9_3 * X10_01;
     let v10_t6 = v9_4 * X10_00;
@@ -3626,47 +3837,47 @@ pub fn task_66(a: &[AtomicU64; ARENA_LEN]) {
     let w10_5 = w10_t5 - w10_t6;
     let n4126 = qdr10 * v9_t1;
     let n4128 = qdr10 * v9_0;
-    store(&a[1317], v10_3);
-    store(&a[1318], v10_t5);
-    store(&a[1319], v10_t6);
-    store(&a[1320], v10_5);
-    store(&a[1321], w10_1);
-    store(&a[1322], w10_t1);
-    store(&a[1323], w10_t2);
-    store(&a[1324], w10_0);
-    store(&a[1325], w10_2);
-    store(&a[1326], w10_3);
-    store(&a[1327], w10_t5);
-    store(&a[1328], w10_t6);
-    store(&a[1329], w10_5);
-    store(&a[1330], n4126);
-    store(&a[1331], n4128);
+    store(&a[1349], v10_3);
+    store(&a[1350], v10_t5);
+    store(&a[1351], v10_t6);
+    store(&a[1352], v10_5);
+    store(&a[1353], w10_1);
+    store(&a[1354], w10_t1);
+    store(&a[1355], w10_t2);
+    store(&a[1356], w10_0);
+    store(&a[1357], w10_2);
+    store(&a[1358], w10_3);
+    store(&a[1359], w10_t5);
+    store(&a[1360], w10_t6);
+    store(&a[1361], w10_5);
+    store(&a[1362], n4126);
+    store(&a[1363], n4128);
 }
-/// Task 67 `up_10.3`: 32 operations (estimate).
-pub fn task_67(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 78 `up_10.3`: 32 operations (estimate).
+pub fn task_78(a: &[AtomicU64; ARENA_LEN]) {
     let qdr10 = load(&a[484]);
     let qddr10 = load(&a[485]);
-    let v9_3 = load(&a[1210]);
-    let v9_4 = load(&a[1211]);
-    let wd9_t1 = load(&a[1224]);
-    let wd9_0 = load(&a[1231]);
-    let wd9_2 = load(&a[1234]);
-    let wd9_3 = load(&a[1235]);
-    let wd9_4 = load(&a[1237]);
-    let X10_01 = load(&a[1308]);
-    let X10_00 = load(&a[1309]);
-    let v10_1 = load(&a[1310]);
-    let v10_0 = load(&a[1313]);
-    let v10_2 = load(&a[1314]);
-    let v10_3 = load(&a[1317]);
-    let v10_5 = load(&a[1320]);
-    let w10_1 = load(&a[1321]);
-    let w10_0 = load(&a[1324]);
-    let w10_2 = load(&a[1325]);
-    let w10_3 = load(&a[1326]);
-    let w10_5 = load(&a[1329]);
-    let n4126 = load(&a[1330]);
-    let n4128 = load(&a[1331]);
+    let v9_3 = load(&a[1235]);
+    let v9_4 = load(&a[1236]);
+    let wd9_t1 = load(&a[1249]);
+    let wd9_0 = load(&a[1256]);
+    let wd9_2 = load(&a[1259]);
+    let wd9_3 = load(&a[1260]);
+    let wd9_4 = load(&a[1262]);
+    let X10_01 = load(&a[1340]);
+    let X10_00 = load(&a[1341]);
+    let v10_1 = load(&a[1342]);
+    let v10_0 = load(&a[1345]);
+    let v10_2 = load(&a[1346]);
+    let v10_3 = load(&a[1349]);
+    let v10_5 = load(&a[1352]);
+    let w10_1 = load(&a[1353]);
+    let w10_0 = load(&a[1356]);
+    let w10_2 = load(&a[1357]);
+    let w10_3 = load(&a[1358]);
+    let w10_5 = load(&a[1361]);
+    let n4126 = load(&a[1362]);
+    let n4128 = load(&a[1363]);
     let wd10_1 = qddr10 + wd9_2;
     let wd10_t1 = wd9_0 - n4126;
     let wd10_t2 = wd9_t1 + n4128;
@@ -3688,36 +3899,36 @@ pub fn task_67(a: &[AtomicU64; ARENA_LEN]) {
     let e10_2 = v10_2 - w10_2;
     let e10_3 = v10_3 - w10_3;
     let e10_5 = v10_5 - w10_5;
-    store(&a[1332], wd10_1);
-    store(&a[1333], wd10_t5);
-    store(&a[1334], wd10_t6);
-    store(&a[1335], wd10_0);
-    store(&a[1336], wd10_2);
-    store(&a[1337], wd10_3);
-    store(&a[1338], wd10_t9);
-    store(&a[1339], wd10_t10);
-    store(&a[1340], wd10_5);
-    store(&a[1341], e10_0);
-    store(&a[1342], e10_1);
-    store(&a[1343], e10_2);
-    store(&a[1344], e10_3);
-    store(&a[1345], e10_5);
+    store(&a[1364], wd10_1);
+    store(&a[1365], wd10_t5);
+    store(&a[1366], wd10_t6);
+    store(&a[1367], wd10_0);
+    store(&a[1368], wd10_2);
+    store(&a[1369], wd10_3);
+    store(&a[1370], wd10_t9);
+    store(&a[1371], wd10_t10);
+    store(&a[1372], wd10_5);
+    store(&a[1373], e10_0);
+    store(&a[1374], e10_1);
+    store(&a[1375], e10_2);
+    store(&a[1376], e10_3);
+    store(&a[1377], e10_5);
 }
-/// Task 68 `up_11.1`: 27 operations (estimate).
-pub fn task_68(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 79 `up_11.1`: 27 operations (estimate).
+pub fn task_79(a: &[AtomicU64; ARENA_LEN]) {
     let q11 = load(&a[10]);
     let qd11 = load(&a[22]);
     let q_d11 = load(&a[34]);
     let qd_d11 = load(&a[46]);
     let qdd_d11 = load(&a[58]);
     let lambda11 = load(&a[70]);
-    let v10_1 = load(&a[1310]);
-    let v10_0 = load(&a[1313]);
-    let v10_2 = load(&a[1314]);
-    let w10_t5 = load(&a[1327]);
-    let w10_t6 = load(&a[1328]);
-    let wd10_t9 = load(&a[1338]);
-    let wd10_t10 = load(&a[1339]);
+    let v10_1 = load(&a[1342]);
+    let v10_0 = load(&a[1345]);
+    let v10_2 = load(&a[1346]);
+    let w10_t5 = load(&a[1359]);
+    let w10_t6 = load(&a[1360]);
+    let wd10_t9 = load(&a[1370]);
+    let wd10_t10 = load(&a[1371]);
     let qdr11 = qd_d11 - lambda11 * (q11 - q_d11);
     let qddr11 = qdd_d11 - lambda11 * (qd11 - qd_d11);
     let w11_4 = w10_t6 - w10_t5;
@@ -3730,34 +3941,31 @@ pub fn task_68(a: &[AtomicU64; ARENA_LEN]) {
     let n4536 = v10_1 * X11_01;
     store(&a[487], qdr11);
     store(&a[488], qddr11);
-    store(&a[1348], w11_4);
-    store(&a[1391], wd11_4);
-    store(&a[1412], X11_01);
-    store(&a[1413], X11_00);
-    store(&a[1414], v11_t1);
-    store(&a[1415], n4535);
-    store(&a[1416], n4536);
+    store(&a[1384], w11_4);
+    store(&a[1433], wd11_4);
+    store(&a[1454], X11_01);
+    store(&a[1455], X11_00);
+    store(&a[1456], v11_t1);
+    store(&a[1457], n4535);
+    store(&a[1458], n4536);
 }
-/// Task 69 `fshared_10`: 56 operations (estimate).
-pub fn task_69(a: &[AtomicU64; ARENA_LEN]) {
-    let f9_1_t6 = load(&a[1247]);
-    let v10_1 = load(&a[1310]);
-    let v10_0 = load(&a[1313]);
-    let v10_2 = load(&a[1314]);
-    let v10_3 = load(&a[1317]);
-    let v10_5 = load(&a[1320]);
-    let w10_1 = load(&a[1321]);
-    let w10_t1 = load(&a[1322]);
-    let w10_t2 = load(&a[1323]);
-    let w10_0 = load(&a[1324]);
-    let w10_2 = load(&a[1325]);
-    let w10_5 = load(&a[1329]);
-    let wd10_0 = load(&a[1335]);
-    let wd10_3 = load(&a[1337]);
-    let wd10_5 = load(&a[1340]);
-    let e10_0 = load(&a[1341]);
-    let e10_2 = load(&a[1343]);
-    let w11_4 = load(&a[1348]);
+/// Task 80 `fshared_10.1`: 28 operations (estimate).
+pub fn task_80(a: &[AtomicU64; ARENA_LEN]) {
+    let f9_1_t6 = load(&a[1274]);
+    let v10_1 = load(&a[1342]);
+    let v10_0 = load(&a[1345]);
+    let v10_2 = load(&a[1346]);
+    let v10_3 = load(&a[1349]);
+    let v10_5 = load(&a[1352]);
+    let w10_1 = load(&a[1353]);
+    let w10_t1 = load(&a[1354]);
+    let w10_t2 = load(&a[1355]);
+    let w10_0 = load(&a[1356]);
+    let w10_2 = load(&a[1357]);
+    let w10_5 = load(&a[1361]);
+    let e10_0 = load(&a[1373]);
+    let e10_2 = load(&a[1375]);
+    let w11_4 = load(&a[1384]);
     let f10_1_t1 = 0.5 * v10_0;
     let f10_1_t2 = 0.5 * v10_1;
     let f10_1_t3 = 0.5 * v10_2;
@@ -3771,7 +3979,12 @@ pub fn task_69(a: &[AtomicU64; ARENA_LEN]) {
     let f10_1_t11 = w10_1 * f10_1_t1;
     let f10_1_t12 = w10_0 * f10_1_t2;
     let f10_1_t13 = f10_1_t2 * w11_4;
+    let n4197 = f9_1_t6 * w10_2;
+    let n4200 = w10_1 * f10_1_t5;
+    let n4202 = w10_5 * f10_1_t1;
+    let n4206 = w10_2 * f10_1_t4;
     let f10_1_t14 = f10_1_t5 * f10_1_t6;
+    let n4214 = w10_1 * f10_1_t4;
     let f10_1_t15 = f9_1_t6 * w10_0;
     let f10_1_t16 = w10_0 * f10_1_t3;
     let f10_2_2 = f10_1_t11 + f10_1_t12;
@@ -3781,6 +3994,62 @@ pub fn task_69(a: &[AtomicU64; ARENA_LEN]) {
     let f10_4_t1 = w10_1 * f10_1_t2;
     let f10_4_t2 = w10_0 * f10_1_t1;
     let f10_4_t3 = 2.0 * f10_4_t1;
+    store(&a[1378], f10_1_t1);
+    store(&a[1379], f10_1_t2);
+    store(&a[1380], f10_1_t3);
+    store(&a[1381], f10_1_t4);
+    store(&a[1382], f10_1_t5);
+    store(&a[1383], f10_1_t6);
+    store(&a[1385], f10_1_t7);
+    store(&a[1386], f10_1_t8);
+    store(&a[1387], f10_1_t9);
+    store(&a[1388], f10_1_t10);
+    store(&a[1389], f10_1_t11);
+    store(&a[1390], f10_1_t12);
+    store(&a[1391], f10_1_t13);
+    store(&a[1392], n4197);
+    store(&a[1393], n4200);
+    store(&a[1394], n4202);
+    store(&a[1395], n4206);
+    store(&a[1396], f10_1_t14);
+    store(&a[1397], n4214);
+    store(&a[1398], f10_1_t15);
+    store(&a[1399], f10_1_t16);
+    store(&a[1401], f10_2_2);
+    store(&a[1403], adot10_1_t1);
+    store(&a[1404], f10_3_0);
+    store(&a[1406], adot10_2_t1);
+    store(&a[1409], f10_4_t1);
+    store(&a[1410], f10_4_t2);
+    store(&a[1411], f10_4_t3);
+}
+/// Task 81 `fshared_10.2`: 28 operations (estimate).
+pub fn task_81(a: &[AtomicU64; ARENA_LEN]) {
+    let w10_0 = load(&a[1356]);
+    let w10_2 = load(&a[1357]);
+    let w10_5 = load(&a[1361]);
+    let wd10_0 = load(&a[1367]);
+    let wd10_3 = load(&a[1369]);
+    let wd10_5 = load(&a[1372]);
+    let f10_1_t1 = load(&a[1378]);
+    let f10_1_t2 = load(&a[1379]);
+    let f10_1_t3 = load(&a[1380]);
+    let f10_1_t4 = load(&a[1381]);
+    let f10_1_t6 = load(&a[1383]);
+    let w11_4 = load(&a[1384]);
+    let f10_1_t7 = load(&a[1385]);
+    let f10_1_t8 = load(&a[1386]);
+    let f10_1_t9 = load(&a[1387]);
+    let f10_1_t11 = load(&a[1389]);
+    let f10_1_t13 = load(&a[1391]);
+    let n4197 = load(&a[1392]);
+    let n4200 = load(&a[1393]);
+    let n4202 = load(&a[1394]);
+    let n4206 = load(&a[1395]);
+    let f10_1_t14 = load(&a[1396]);
+    let n4214 = load(&a[1397]);
+    let f10_1_t15 = load(&a[1398]);
+    let f10_4_t1 = load(&a[1409]);
     let f10_4_t4 = -2.0 * f10_4_t1;
     let f10_4_1 = wd10_0 + 2.0 * f10_1_t8;
     let f10_5_t1 = f10_1_t1 * f10_1_t6;
@@ -3790,78 +4059,60 @@ pub fn task_69(a: &[AtomicU64; ARENA_LEN]) {
     let f10_6_t2 = 2.0 * f10_1_t11;
     let f10_6_t3 = 2.0 * f10_1_t9;
     let f10_7_t1 = f10_1_t1 * w11_4;
-    let f10_7_t2 = 2.0 * (w10_1 * f10_1_t4);
-    let f10_7_t3 = 2.0 * (w10_2 * f10_1_t4);
-    let f10_7_t4 = w10_5 * f10_1_t1 + f10_7_t3;
+    let f10_7_t2 = 2.0 * n4214;
+    let f10_7_t3 = 2.0 * n4206;
+    let f10_7_t4 = n4202 + f10_7_t3;
     let f10_8_t1 = w10_5 * f10_1_t2;
     let f10_9_2 = w10_0 * f10_1_t4 + f10_1_t4 * f10_1_t6;
-    let f10_8_t2 = 2.0 * (f9_1_t6 * w10_2);
-    let f10_8_t3 = 2.0 * (w10_1 * f10_1_t5);
+    let f10_8_t2 = 2.0 * n4197;
+    let f10_8_t3 = 2.0 * n4200;
     let f10_8_0 = wd10_5 + (2.0 * f10_1_t15 - f10_7_t2);
     let f10_9_t1 = 2.0 * f10_1_t14;
     let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
-    store(&a[1346], f10_1_t5);
-    store(&a[1347], f10_1_t6);
-    store(&a[1349], f10_1_t7);
-    store(&a[1350], f10_1_t8);
-    store(&a[1351], f10_1_t9);
-    store(&a[1352], f10_1_t10);
-    store(&a[1353], f10_1_t11);
-    store(&a[1354], f10_1_t12);
-    store(&a[1355], f10_1_t13);
-    store(&a[1356], f10_1_t14);
-    store(&a[1357], f10_1_t15);
-    store(&a[1358], f10_1_t16);
-    store(&a[1360], f10_2_2);
-    store(&a[1362], adot10_1_t1);
-    store(&a[1363], f10_3_0);
-    store(&a[1365], adot10_2_t1);
-    store(&a[1368], f10_4_t2);
-    store(&a[1369], f10_4_t3);
-    store(&a[1370], f10_4_t4);
-    store(&a[1373], f10_4_1);
-    store(&a[1374], f10_5_t1);
-    store(&a[1375], f10_5_t2);
-    store(&a[1377], f10_5_t3);
-    store(&a[1380], f10_6_t1);
-    store(&a[1382], f10_6_t2);
-    store(&a[1383], f10_6_t3);
-    store(&a[1386], f10_7_t1);
-    store(&a[1388], f10_7_t2);
-    store(&a[1389], f10_7_t3);
-    store(&a[1390], f10_7_t4);
-    store(&a[1396], f10_8_t1);
-    store(&a[1397], f10_9_2);
-    store(&a[1399], f10_8_t2);
-    store(&a[1400], f10_8_t3);
-    store(&a[1401], f10_8_0);
-    store(&a[1405], f10_9_t1);
-    store(&a[1407], f10_9_1);
+    store(&a[1412], f10_4_t4);
+    store(&a[1415], f10_4_1);
+    store(&a[1416], f10_5_t1);
+    store(&a[1417], f10_5_t2);
+    store(&a[1419], f10_5_t3);
+    store(&a[1422], f10_6_t1);
+    store(&a[1424], f10_6_t2);
+    store(&a[1425], f10_6_t3);
+    store(&a[1428], f10_7_t1);
+    store(&a[1430], f10_7_t2);
+    store(&a[1431], f10_7_t3);
+    store(&a[1432], f10_7_t4);
+    store(&a[1438], f10_8_t1);
+    store(&a[1439], f10_9_2);
+    store(&a[1441], f10_8_t2);
+    store(&a[1442], f10_8_t3);
+    store(&a[1443], f10_8_0);
+    store(&a[1447], f10_9_t1);
+    store(&a[1449], f10_9_1);
 }
-/// Task 70 `f_10^1..4`: 36 operations (estimate).
-pub fn task_70(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 82 `f_10^1..4`: 36 operations (estimate).
+pub fn task_82(a: &[AtomicU64; ARENA_LEN]) {
     let p10_1 = load(&a[174]);
     let p10_2 = load(&a[175]);
     let p10_3 = load(&a[176]);
     let p10_4 = load(&a[177]);
-    let wd10_1 = load(&a[1332]);
-    let wd10_0 = load(&a[1335]);
-    let wd10_2 = load(&a[1336]);
-    let e10_0 = load(&a[1341]);
-    let e10_1 = load(&a[1342]);
-    let e10_2 = load(&a[1343]);
-    let f10_1_t7 = load(&a[1349]);
-    let f10_1_t8 = load(&a[1350]);
-    let f10_1_t9 = load(&a[1351]);
-    let f10_1_t10 = load(&a[1352]);
-    let f10_1_t11 = load(&a[1353]);
-    let f10_1_t12 = load(&a[1354]);
-    let f10_1_t16 = load(&a[1358]);
-    let adot10_1_t1 = load(&a[1362]);
-    let adot10_2_t1 = load(&a[1365]);
-    let f10_4_t2 = load(&a[1368]);
-    let f10_4_t3 = load(&a[1369]);
-    let f10_4_1 = load(&a[1373]);
+    let wd10_1 = load(&a[1364]);
+    let wd10_0 = load(&a[1367]);
+    let wd10_2 = load(&a[1368]);
+    let e10_0 = load(&a[1373]);
+    let e10_1 = load(&a[1374]);
+    let e10_2 = load(&a[1375]);
+    let f10_1_t7 = load(&a[1385]);
+    let f10_1_t8 = load(&a[1386]);
+    let f10_1_t9 = load(&a[1387]);
+    let f10_1_t10 = load(&a[1388]);
+    let f10_1_t11 = load(&a[1389]);
+    let f10_1_t12 = load(&a[1390]);
+    let f10_1_t16 = load(&a[1399]);
+    let adot10_1_t1 = load(&a[1403]);
+    let adot10_2_t1 = load(&a[1406]);
+    let f10_4_t2 = load(&a[1410]);
+    let f10_4_t3 = load(&a[1411]);
+    let f10_4_1 = load(&a[1415]);
     let f10_1_1 = f10_1_t9 + f10_1_t16;
     let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
     let adot10_1 = -(p10_1 * (e10_0 * f10_1_0 + e10_1 * f10_1_1 - adot10_1_t1));
@@ -3873,55 +4124,39 @@ pub fn task_70(a: &[AtomicU64; ARENA_LEN]) {
     let f10_4_2 = 2.0 * f10_4_t2 - f10_4_t3;
     let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
     let adot10_4 = -(p10_4 * (e10_0 * f10_4_0 + e10_1 * f10_4_1 + e10_2 * f10_4_2));
-    store(&a[1359], f10_1_1);
-    store(&a[1361], f10_1_0);
-    store(&a[1364], f10_2_1);
-    store(&a[1366], f10_3_1);
-    store(&a[1367], f10_3_2);
-    store(&a[1371], f10_4_2);
-    store(&a[1372], f10_4_0);
+    store(&a[1400], f10_1_1);
+    store(&a[1402], f10_1_0);
+    store(&a[1405], f10_2_1);
+    store(&a[1407], f10_3_1);
+    store(&a[1408], f10_3_2);
+    store(&a[1413], f10_4_2);
+    store(&a[1414], f10_4_0);
     store(&a[426], adot10_1);
     store(&a[427], adot10_2);
     store(&a[428], adot10_3);
     store(&a[429], adot10_4);
 }
-/// Task 71 `f_10^5..7`: 51 operations (estimate).
-pub fn task_71(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 83 `f_10^5..6`: 26 operations (estimate).
+pub fn task_83(a: &[AtomicU64; ARENA_LEN]) {
     let p10_5 = load(&a[178]);
     let p10_6 = load(&a[179]);
-    let p10_7 = load(&a[180]);
-    let wd9_5 = load(&a[1238]);
-    let e9_5 = load(&a[1244]);
-    let f9_1_t6 = load(&a[1247]);
-    let w10_0 = load(&a[1324]);
-    let wd10_1 = load(&a[1332]);
-    let wd10_0 = load(&a[1335]);
-    let wd10_2 = load(&a[1336]);
-    let e10_0 = load(&a[1341]);
-    let e10_1 = load(&a[1342]);
-    let e10_2 = load(&a[1343]);
-    let e10_3 = load(&a[1344]);
-    let e10_5 = load(&a[1345]);
-    let f10_1_t5 = load(&a[1346]);
-    let f10_1_t6 = load(&a[1347]);
-    let f10_1_t10 = load(&a[1352]);
-    let f10_1_t12 = load(&a[1354]);
-    let f10_1_t14 = load(&a[1356]);
-    let f10_1_t15 = load(&a[1357]);
-    let f10_1_t16 = load(&a[1358]);
-    let f10_4_t2 = load(&a[1368]);
-    let f10_4_t3 = load(&a[1369]);
-    let f10_4_t4 = load(&a[1370]);
-    let f10_5_t1 = load(&a[1374]);
-    let f10_5_t2 = load(&a[1375]);
-    let f10_5_t3 = load(&a[1377]);
-    let f10_6_t1 = load(&a[1380]);
-    let f10_6_t2 = load(&a[1382]);
-    let f10_6_t3 = load(&a[1383]);
-    let f10_7_t1 = load(&a[1386]);
-    let f10_7_t2 = load(&a[1388]);
-    let f10_7_t4 = load(&a[1390]);
-    let wd11_4 = load(&a[1391]);
+    let wd10_1 = load(&a[1364]);
+    let wd10_0 = load(&a[1367]);
+    let wd10_2 = load(&a[1368]);
+    let e10_0 = load(&a[1373]);
+    let e10_1 = load(&a[1374]);
+    let e10_2 = load(&a[1375]);
+    let f10_1_t10 = load(&a[1388]);
+    let f10_1_t12 = load(&a[1390]);
+    let f10_1_t16 = load(&a[1399]);
+    let f10_4_t2 = load(&a[1410]);
+    let f10_4_t3 = load(&a[1411]);
+    let f10_5_t1 = load(&a[1416]);
+    let f10_5_t2 = load(&a[1417]);
+    let f10_5_t3 = load(&a[1419]);
+    let f10_6_t1 = load(&a[1422]);
+    let f10_6_t2 = load(&a[1424]);
+    let f10_6_t3 = load(&a[1425]);
     let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
     let f10_5_0 = wd10_2 + 2.0 * f10_1_t12;
     let f10_5_2 = wd10_0 - f10_5_t3;
@@ -3930,6 +4165,42 @@ pub fn task_71(a: &[AtomicU64; ARENA_LEN]) {
     let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
     let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
     let adot10_6 = -(p10_6 * (e10_0 * f10_6_0 + e10_1 * f10_6_1 + e10_2 * f10_6_2));
+    store(&a[1418], f10_5_1);
+    store(&a[1420], f10_5_0);
+    store(&a[1421], f10_5_2);
+    store(&a[1423], f10_6_0);
+    store(&a[1426], f10_6_1);
+    store(&a[1427], f10_6_2);
+    store(&a[430], adot10_5);
+    store(&a[431], adot10_6);
+}
+/// Task 84 `f_10^7`: 25 operations (estimate).
+pub fn task_84(a: &[AtomicU64; ARENA_LEN]) {
+    let p10_7 = load(&a[180]);
+    let wd9_5 = load(&a[1263]);
+    let e9_5 = load(&a[1269]);
+    let f9_1_t6 = load(&a[1274]);
+    let w10_0 = load(&a[1356]);
+    let wd10_1 = load(&a[1364]);
+    let wd10_2 = load(&a[1368]);
+    let e10_1 = load(&a[1374]);
+    let e10_2 = load(&a[1375]);
+    let e10_3 = load(&a[1376]);
+    let e10_5 = load(&a[1377]);
+    let f10_1_t5 = load(&a[1382]);
+    let f10_1_t6 = load(&a[1383]);
+    let f10_1_t10 = load(&a[1388]);
+    let f10_1_t12 = load(&a[1390]);
+    let f10_1_t14 = load(&a[1396]);
+    let f10_1_t15 = load(&a[1398]);
+    let f10_1_t16 = load(&a[1399]);
+    let f10_4_t4 = load(&a[1412]);
+    let f10_5_t2 = load(&a[1417]);
+    let f10_6_t1 = load(&a[1422]);
+    let f10_7_t1 = load(&a[1428]);
+    let f10_7_t2 = load(&a[1430]);
+    let f10_7_t4 = load(&a[1432]);
+    let wd11_4 = load(&a[1433]);
     let f10_7_3 = f10_4_t4 - f10_5_t2;
     let f10_7_1 = f9_1_t6 * f10_1_t6 + (f10_7_t2 - f10_1_t15) + wd11_4;
     let f10_7_2 = wd9_5 + (f10_7_t1 + (f10_1_t14 + f10_7_t4) - w10_0 * f10_1_t5);
@@ -3938,55 +4209,47 @@ pub fn task_71(a: &[AtomicU64; ARENA_LEN]) {
     let adot10_7 = -(p10_7
         * (e10_1 * f10_7_1 + e10_2 * f10_7_2 + e10_3 * f10_7_3 + e9_5 * f10_7_4
             + e10_5 * f10_7_5));
-    store(&a[1376], f10_5_1);
-    store(&a[1378], f10_5_0);
-    store(&a[1379], f10_5_2);
-    store(&a[1381], f10_6_0);
-    store(&a[1384], f10_6_1);
-    store(&a[1385], f10_6_2);
-    store(&a[1387], f10_7_3);
-    store(&a[1392], f10_7_1);
-    store(&a[1393], f10_7_2);
-    store(&a[1394], f10_7_4);
-    store(&a[1395], f10_7_5);
-    store(&a[430], adot10_5);
-    store(&a[431], adot10_6);
+    store(&a[1429], f10_7_3);
+    store(&a[1434], f10_7_1);
+    store(&a[1435], f10_7_2);
+    store(&a[1436], f10_7_4);
+    store(&a[1437], f10_7_5);
     store(&a[432], adot10_7);
 }
-/// Task 72 `f_10^8..9`: 41 operations (estimate).
-pub fn task_72(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 85 `f_10^8..9`: 41 operations (estimate).
+pub fn task_85(a: &[AtomicU64; ARENA_LEN]) {
     let p10_8 = load(&a[181]);
     let p10_9 = load(&a[182]);
-    let wd9_5 = load(&a[1238]);
-    let e9_5 = load(&a[1244]);
-    let wd10_1 = load(&a[1332]);
-    let wd10_t5 = load(&a[1333]);
-    let wd10_t6 = load(&a[1334]);
-    let wd10_2 = load(&a[1336]);
-    let wd10_3 = load(&a[1337]);
-    let e10_0 = load(&a[1341]);
-    let e10_1 = load(&a[1342]);
-    let e10_2 = load(&a[1343]);
-    let e10_3 = load(&a[1344]);
-    let e10_5 = load(&a[1345]);
-    let f10_1_t13 = load(&a[1355]);
-    let f10_4_t2 = load(&a[1368]);
-    let f10_4_t4 = load(&a[1370]);
-    let f10_4_1 = load(&a[1373]);
-    let f10_5_t1 = load(&a[1374]);
-    let f10_5_t2 = load(&a[1375]);
-    let f10_5_t3 = load(&a[1377]);
-    let f10_6_t2 = load(&a[1382]);
-    let f10_6_t3 = load(&a[1383]);
-    let f10_7_t1 = load(&a[1386]);
-    let f10_7_t4 = load(&a[1390]);
-    let f10_8_t1 = load(&a[1396]);
-    let f10_9_2 = load(&a[1397]);
-    let f10_8_t2 = load(&a[1399]);
-    let f10_8_t3 = load(&a[1400]);
-    let f10_8_0 = load(&a[1401]);
-    let f10_9_t1 = load(&a[1405]);
-    let f10_9_1 = load(&a[1407]);
+    let wd9_5 = load(&a[1263]);
+    let e9_5 = load(&a[1269]);
+    let wd10_1 = load(&a[1364]);
+    let wd10_t5 = load(&a[1365]);
+    let wd10_t6 = load(&a[1366]);
+    let wd10_2 = load(&a[1368]);
+    let wd10_3 = load(&a[1369]);
+    let e10_0 = load(&a[1373]);
+    let e10_1 = load(&a[1374]);
+    let e10_2 = load(&a[1375]);
+    let e10_3 = load(&a[1376]);
+    let e10_5 = load(&a[1377]);
+    let f10_1_t13 = load(&a[1391]);
+    let f10_4_t2 = load(&a[1410]);
+    let f10_4_t4 = load(&a[1412]);
+    let f10_4_1 = load(&a[1415]);
+    let f10_5_t1 = load(&a[1416]);
+    let f10_5_t2 = load(&a[1417]);
+    let f10_5_t3 = load(&a[1419]);
+    let f10_6_t2 = load(&a[1424]);
+    let f10_6_t3 = load(&a[1425]);
+    let f10_7_t1 = load(&a[1428]);
+    let f10_7_t4 = load(&a[1432]);
+    let f10_8_t1 = load(&a[1438]);
+    let f10_9_2 = load(&a[1439]);
+    let f10_8_t2 = load(&a[1441]);
+    let f10_8_t3 = load(&a[1442]);
+    let f10_8_0 = load(&a[1443]);
+    let f10_9_t1 = load(&a[1447]);
+    let f10_9_1 = load(&a[1449]);
     let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
     let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
     let f10_8_3 = f10_6_t2 - wd10_2;
@@ -4000,60 +4263,60 @@ pub fn task_72(a: &[AtomicU64; ARENA_LEN]) {
     let adot10_9 = -(p10_9
         * (e10_1 * f10_9_1 - e10_0 * f10_9_t2 + e10_2 * f10_9_2 + e10_3 * f10_9_3
             + e9_5 * f10_9_4 + e10_5 * f10_9_5));
-    store(&a[1398], f10_8_4);
-    store(&a[1402], f10_8_2);
-    store(&a[1403], f10_8_3);
-    store(&a[1404], f10_9_5);
-    store(&a[1406], f10_9_t2);
-    store(&a[1408], f10_9_3);
-    store(&a[1409], f10_9_4);
+    store(&a[1440], f10_8_4);
+    store(&a[1444], f10_8_2);
+    store(&a[1445], f10_8_3);
+    store(&a[1446], f10_9_5);
+    store(&a[1448], f10_9_t2);
+    store(&a[1450], f10_9_3);
+    store(&a[1451], f10_9_4);
     store(&a[433], adot10_8);
     store(&a[434], adot10_9);
 }
-/// Task 73 `f_10^10`: 14 operations (estimate).
-pub fn task_73(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 86 `f_10^10`: 14 operations (estimate).
+pub fn task_86(a: &[AtomicU64; ARENA_LEN]) {
     let p10_10 = load(&a[183]);
-    let wd9_5 = load(&a[1238]);
-    let e9_5 = load(&a[1244]);
-    let f9_1_t6 = load(&a[1247]);
-    let w10_5 = load(&a[1329]);
-    let e10_0 = load(&a[1341]);
-    let e10_3 = load(&a[1344]);
-    let e10_5 = load(&a[1345]);
-    let w11_4 = load(&a[1348]);
-    let f10_7_t3 = load(&a[1389]);
-    let f10_8_0 = load(&a[1401]);
-    let f10_9_t1 = load(&a[1405]);
-    let f10_9_1 = load(&a[1407]);
+    let wd9_5 = load(&a[1263]);
+    let e9_5 = load(&a[1269]);
+    let f9_1_t6 = load(&a[1274]);
+    let w10_5 = load(&a[1361]);
+    let e10_0 = load(&a[1373]);
+    let e10_3 = load(&a[1376]);
+    let e10_5 = load(&a[1377]);
+    let w11_4 = load(&a[1384]);
+    let f10_7_t3 = load(&a[1431]);
+    let f10_8_0 = load(&a[1443]);
+    let f10_9_t1 = load(&a[1447]);
+    let f10_9_1 = load(&a[1449]);
     let f10_10_0 = f9_1_t6 * w10_5 + f9_1_t6 * w11_4;
     let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
     let adot10_10 = -(p10_10
         * (e10_0 * f10_10_0 + e10_3 * f10_9_1 + e9_5 * f10_10_4 + e10_5 * f10_8_0));
-    store(&a[1410], f10_10_0);
-    store(&a[1411], f10_10_4);
+    store(&a[1452], f10_10_0);
+    store(&a[1453], f10_10_4);
     store(&a[435], adot10_10);
 }
-/// Task 74 `up_11.2`: 27 operations (estimate).
-pub fn task_74(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 87 `up_11.2`: 27 operations (estimate).
+pub fn task_87(a: &[AtomicU64; ARENA_LEN]) {
     let qdr11 = load(&a[487]);
-    let v9_5 = load(&a[1212]);
-    let w9_5 = load(&a[1223]);
-    let v10_1 = load(&a[1310]);
-    let v10_t1 = load(&a[1311]);
-    let v10_t2 = load(&a[1312]);
-    let v10_0 = load(&a[1313]);
-    let v10_3 = load(&a[1317]);
-    let v10_t5 = load(&a[1318]);
-    let v10_t6 = load(&a[1319]);
-    let w10_1 = load(&a[1321]);
-    let w10_0 = load(&a[1324]);
-    let w10_2 = load(&a[1325]);
-    let w10_3 = load(&a[1326]);
-    let X11_01 = load(&a[1412]);
-    let X11_00 = load(&a[1413]);
-    let v11_t1 = load(&a[1414]);
-    let n4535 = load(&a[1415]);
-    let n4536 = load(&a[1416]);
+    let v9_5 = load(&a[1237]);
+    let w9_5 = load(&a[1248]);
+    let v10_1 = load(&a[1342]);
+    let v10_t1 = load(&a[1343]);
+    let v10_t2 = load(&a[1344]);
+    let v10_0 = load(&a[1345]);
+    let v10_3 = load(&a[1349]);
+    let v10_t5 = load(&a[1350]);
+    let v10_t6 = load(&a[1351]);
+    let w10_1 = load(&a[1353]);
+    let w10_0 = load(&a[1356]);
+    let w10_2 = load(&a[1357]);
+    let w10_3 = load(&a[1358]);
+    let X11_01 = load(&a[1454]);
+    let X11_00 = load(&a[1455]);
+    let v11_t1 = load(&a[1456]);
+    let n4535 = load(&a[1457]);
+    let n4536 = load(&a[1458]);
     let v11_0 = n4535 + n4536;
     let v11_1 = -v11_t1;
     let v11_2 = v10_1 * X11_00 - v10_0 * X11_01;
@@ -4071,26 +4334,26 @@ pub fn task_74(a: &[AtomicU64; ARENA_LEN]) {
     let w11_5 = w11_t5 - w11_t4;
     let n4568 = v10_t2 - v10_t1;
     let n4571 = qdr11 * v10_1;
-    store(&a[1417], v11_0);
-    store(&a[1418], v11_1);
-    store(&a[1419], v11_2);
-    store(&a[1420], v11_3);
-    store(&a[1421], v11_4);
-    store(&a[1422], v11_5);
-    store(&a[1423], w11_t1);
-    store(&a[1424], w11_0);
-    store(&a[1425], w11_t2);
-    store(&a[1426], w11_t3);
-    store(&a[1427], w11_2);
-    store(&a[1428], w11_3);
-    store(&a[1429], w11_t4);
-    store(&a[1430], w11_t5);
-    store(&a[1431], w11_5);
-    store(&a[1432], n4568);
-    store(&a[1433], n4571);
+    store(&a[1459], v11_0);
+    store(&a[1460], v11_1);
+    store(&a[1461], v11_2);
+    store(&a[1462], v11_3);
+    store(&a[1463], v11_4);
+    store(&a[1464], v11_5);
+    store(&a[1465], w11_t1);
+    store(&a[1466], w11_0);
+    store(&a[1467], w11_t2);
+    store(&a[1468], w11_t3);
+    store(&a[1469], w11_2);
+    store(&a[1470], w11_3);
+    store(&a[1471], w11_t4);
+    store(&a[1472], w11_t5);
+    store(&a[1473], w11_5);
+    store(&a[1474], n4568);
+    store(&a[1475], n4571);
 }
-/// Task 75 `up_12.1`: 37 operations (estimate).
-pub fn task_75(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 88 `up_12.1`: 25 operations (estimate).
+pub fn task_88(a: &[AtomicU64; ARENA_LEN]) {
     let q12 = load(&a[11]);
     let qd12 = load(&a[23]);
     let q_d12 = load(&a[35]);
@@ -4098,12 +4361,9 @@ pub fn task_75(a: &[AtomicU64; ARENA_LEN]) {
     let qdd_d12 = load(&a[59]);
     let lambda12 = load(&a[71]);
     let qddr11 = load(&a[488]);
-    let wd10_2 = load(&a[1336]);
-    let v11_t1 = load(&a[1414]);
-    let v11_0 = load(&a[1417]);
-    let v11_2 = load(&a[1419]);
-    let v11_3 = load(&a[1420]);
-    let v11_4 = load(&a[1421]);
+    let wd10_2 = load(&a[1368]);
+    let v11_0 = load(&a[1459]);
+    let v11_2 = load(&a[1461]);
     let qdr12 = qd_d12 - lambda12 * (q12 - q_d12);
     let qddr12 = qdd_d12 - lambda12 * (qd12 - qd_d12);
     let wd11_t1 = qddr11 + wd10_2;
@@ -4111,48 +4371,40 @@ pub fn task_75(a: &[AtomicU64; ARENA_LEN]) {
     let X12_01 = sincos_q12.0;
     let X12_00 = sincos_q12.1;
     let v12_2 = qd12 + v11_2;
-    let v12_0 = v11_0 * X12_00 - v11_t1 * X12_01;
-    let v12_t1 = v11_0 * X12_01 + v11_t1 * X12_00;
-    let v12_1 = -v12_t1;
-    let v12_3 = v11_3 * X12_00 + v11_4 * X12_01;
-    let v12_4 = v11_4 * X12_00 - v11_3 * X12_01;
+    let n4984 = v11_0 * X12_00;
     store(&a[490], qdr12);
     store(&a[491], qddr12);
-    store(&a[1434], wd11_t1);
-    store(&a[1522], X12_01);
-    store(&a[1523], X12_00);
-    store(&a[1524], v12_2);
-    store(&a[1525], v12_0);
-    store(&a[1526], v12_t1);
-    store(&a[1527], v12_1);
-    store(&a[1528], v12_3);
-    store(&a[1529], v12_4);
+    store(&a[1476], wd11_t1);
+    store(&a[1572], X12_01);
+    store(&a[1573], X12_00);
+    store(&a[1574], v12_2);
+    store(&a[1575], n4984);
 }
-/// Task 76 `up_11.3`: 25 operations (estimate).
-pub fn task_76(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 89 `up_11.3`: 25 operations (estimate).
+pub fn task_89(a: &[AtomicU64; ARENA_LEN]) {
     let qdr11 = load(&a[487]);
-    let v9_5 = load(&a[1212]);
-    let wd9_5 = load(&a[1238]);
-    let v10_3 = load(&a[1317]);
-    let wd10_1 = load(&a[1332]);
-    let wd10_0 = load(&a[1335]);
-    let wd10_3 = load(&a[1337]);
-    let w11_4 = load(&a[1348]);
-    let X11_01 = load(&a[1412]);
-    let X11_00 = load(&a[1413]);
-    let v11_t1 = load(&a[1414]);
-    let v11_0 = load(&a[1417]);
-    let v11_2 = load(&a[1419]);
-    let v11_3 = load(&a[1420]);
-    let v11_4 = load(&a[1421]);
-    let v11_5 = load(&a[1422]);
-    let w11_t1 = load(&a[1423]);
-    let w11_0 = load(&a[1424]);
-    let w11_2 = load(&a[1427]);
-    let w11_3 = load(&a[1428]);
-    let w11_5 = load(&a[1431]);
-    let n4568 = load(&a[1432]);
-    let n4571 = load(&a[1433]);
+    let v9_5 = load(&a[1237]);
+    let wd9_5 = load(&a[1263]);
+    let v10_3 = load(&a[1349]);
+    let wd10_1 = load(&a[1364]);
+    let wd10_0 = load(&a[1367]);
+    let wd10_3 = load(&a[1369]);
+    let w11_4 = load(&a[1384]);
+    let X11_01 = load(&a[1454]);
+    let X11_00 = load(&a[1455]);
+    let v11_t1 = load(&a[1456]);
+    let v11_0 = load(&a[1459]);
+    let v11_2 = load(&a[1461]);
+    let v11_3 = load(&a[1462]);
+    let v11_4 = load(&a[1463]);
+    let v11_5 = load(&a[1464]);
+    let w11_t1 = load(&a[1465]);
+    let w11_0 = load(&a[1466]);
+    let w11_2 = load(&a[1469]);
+    let w11_3 = load(&a[1470]);
+    let w11_5 = load(&a[1473]);
+    let n4568 = load(&a[1474]);
+    let n4571 = load(&a[1475]);
     let wd11_t2 = wd10_0 + n4571;
     let wd11_t3 = wd10_1 + qdr11 * n4568;
     let wd11_t4 = wd10_3 + qdr11 * v9_5;
@@ -4171,42 +4423,40 @@ pub fn task_76(a: &[AtomicU64; ARENA_LEN]) {
     let e11_3 = v11_3 - w11_3;
     let e11_4 = v11_4 - w11_4;
     let e11_5 = v11_5 - w11_5;
-    store(&a[1435], wd11_0);
-    store(&a[1436], wd11_t6);
-    store(&a[1437], wd11_t7);
-    store(&a[1438], wd11_2);
-    store(&a[1439], wd11_3);
-    store(&a[1440], wd11_t8);
-    store(&a[1441], wd11_t9);
-    store(&a[1442], wd11_5);
-    store(&a[1443], e11_0);
-    store(&a[1444], e11_1);
-    store(&a[1445], e11_2);
-    store(&a[1446], e11_3);
-    store(&a[1447], e11_4);
-    store(&a[1448], e11_5);
+    store(&a[1477], wd11_0);
+    store(&a[1478], wd11_t6);
+    store(&a[1479], wd11_t7);
+    store(&a[1480], wd11_2);
+    store(&a[1481], wd11_3);
+    store(&a[1482], wd11_t8);
+    store(&a[1483], wd11_t9);
+    store(&a[1484], wd11_5);
+    store(&a[1485], e11_0);
+    store(&a[1486], e11_1);
+    store(&a[1487], e11_2);
+    store(&a[1488], e11_3);
+    store(&a[1489], e11_4);
+    store(&a[1490], e11_5);
 }
-/// Task 77 `fshared_11`: 57 operations (estimate).
-pub fn task_77(a: &[AtomicU64; ARENA_LEN]) {
-    let w10_5 = load(&a[1329]);
-    let w11_4 = load(&a[1348]);
-    let v11_0 = load(&a[1417]);
-    let v11_1 = load(&a[1418]);
-    let v11_2 = load(&a[1419]);
-    let v11_3 = load(&a[1420]);
-    let v11_4 = load(&a[1421]);
-    let v11_5 = load(&a[1422]);
-    let w11_t1 = load(&a[1423]);
-    let w11_0 = load(&a[1424]);
-    let w11_t2 = load(&a[1425]);
-    let w11_t3 = load(&a[1426]);
-    let w11_2 = load(&a[1427]);
-    let w11_t4 = load(&a[1429]);
-    let w11_t5 = load(&a[1430]);
-    let w11_5 = load(&a[1431]);
-    let wd11_2 = load(&a[1438]);
-    let wd11_5 = load(&a[1442]);
-    let e11_1 = load(&a[1444]);
+/// Task 90 `fshared_11.1`: 29 operations (estimate).
+pub fn task_90(a: &[AtomicU64; ARENA_LEN]) {
+    let w10_5 = load(&a[1361]);
+    let w11_4 = load(&a[1384]);
+    let v11_0 = load(&a[1459]);
+    let v11_1 = load(&a[1460]);
+    let v11_2 = load(&a[1461]);
+    let v11_3 = load(&a[1462]);
+    let v11_4 = load(&a[1463]);
+    let v11_5 = load(&a[1464]);
+    let w11_t1 = load(&a[1465]);
+    let w11_0 = load(&a[1466]);
+    let w11_t2 = load(&a[1467]);
+    let w11_t3 = load(&a[1468]);
+    let w11_2 = load(&a[1469]);
+    let w11_t4 = load(&a[1471]);
+    let w11_t5 = load(&a[1472]);
+    let w11_5 = load(&a[1473]);
+    let e11_1 = load(&a[1486]);
     let f11_1_t1 = 0.5 * v11_0;
     let f11_1_t2 = 0.5 * v11_1;
     let f11_1_t3 = 0.5 * v11_2;
@@ -4224,12 +4474,113 @@ pub fn task_77(a: &[AtomicU64; ARENA_LEN]) {
     let f11_1_t15 = f11_1_t2 * f11_1_t8;
     let f11_1_t16 = f11_1_t15 + w11_4 * f11_1_t3;
     let f11_1_t17 = f11_1_t5 * f11_1_t7;
+    let n4634 = w11_t1 * f11_1_t6;
     let f11_1_t18 = w11_5 * f11_1_t1;
     let f11_1_t19 = w11_2 * f11_1_t4;
+    let n4643 = w11_0 * f11_1_t6;
+    let n4646 = w10_5 * f11_1_t1;
+    let n4649 = w11_t1 * f11_1_t4;
+    let n4651 = w11_0 * f11_1_t5;
     let f11_1_1 = f11_1_t11 + f11_1_t12;
     let adot11_1_t1 = e11_1 * f11_1_1;
     let f11_3_t1 = w11_2 * f11_1_t2;
     let f11_4_t1 = w11_t1 * f11_1_t2;
+    store(&a[1491], f11_1_t1);
+    store(&a[1492], f11_1_t2);
+    store(&a[1493], f11_1_t3);
+    store(&a[1494], f11_1_t4);
+    store(&a[1495], f11_1_t5);
+    store(&a[1496], f11_1_t6);
+    store(&a[1497], f11_1_t7);
+    store(&a[1498], f11_1_t8);
+    store(&a[1499], f11_1_t9);
+    store(&a[1500], f11_1_t10);
+    store(&a[1501], f11_1_t11);
+    store(&a[1502], f11_1_t12);
+    store(&a[1503], f11_1_t13);
+    store(&a[1504], f11_1_t14);
+    store(&a[1505], f11_1_t15);
+    store(&a[1506], f11_1_t16);
+    store(&a[1507], f11_1_t17);
+    store(&a[1508], n4634);
+    store(&a[1509], f11_1_t18);
+    store(&a[1510], f11_1_t19);
+    store(&a[1511], n4643);
+    store(&a[1512], n4646);
+    store(&a[1513], n4649);
+    store(&a[1514], n4651);
+    store(&a[1515], f11_1_1);
+    store(&a[1518], adot11_1_t1);
+    store(&a[1522], f11_3_t1);
+    store(&a[1525], f11_4_t1);
+}
+/// Task 91 `f_11^1..3`: 29 operations (estimate).
+pub fn task_91(a: &[AtomicU64; ARENA_LEN]) {
+    let p11_1 = load(&a[184]);
+    let p11_2 = load(&a[185]);
+    let p11_3 = load(&a[186]);
+    let wd11_t1 = load(&a[1476]);
+    let wd11_0 = load(&a[1477]);
+    let wd11_2 = load(&a[1480]);
+    let e11_0 = load(&a[1485]);
+    let e11_1 = load(&a[1486]);
+    let e11_2 = load(&a[1487]);
+    let f11_1_t9 = load(&a[1499]);
+    let f11_1_t10 = load(&a[1500]);
+    let f11_1_t11 = load(&a[1501]);
+    let f11_1_t12 = load(&a[1502]);
+    let f11_1_t13 = load(&a[1503]);
+    let f11_1_t14 = load(&a[1504]);
+    let adot11_1_t1 = load(&a[1518]);
+    let f11_3_t1 = load(&a[1522]);
+    let f11_1_2 = f11_1_t13 - f11_1_t14;
+    let f11_1_0 = wd11_0 + (f11_1_t9 - f11_1_t10);
+    let adot11_1 = -(p11_1 * (e11_0 * f11_1_0 + adot11_1_t1 + e11_2 * f11_1_2));
+    let f11_2_0 = f11_1_t9 + f11_1_t10;
+    let f11_2_2 = f11_1_t14 - f11_1_t13;
+    let f11_2_1 = f11_1_t11 - f11_1_t12 - wd11_t1;
+    let adot11_2 = -(p11_2 * (e11_0 * f11_2_0 + e11_1 * f11_2_1 + e11_2 * f11_2_2));
+    let f11_3_0 = f11_3_t1 - f11_1_t10;
+    let f11_3_2 = wd11_2 + (f11_1_t13 + f11_1_t14);
+    let adot11_3 = -(p11_3 * (e11_0 * f11_3_0 - adot11_1_t1 + e11_2 * f11_3_2));
+    store(&a[1516], f11_1_2);
+    store(&a[1517], f11_1_0);
+    store(&a[1519], f11_2_0);
+    store(&a[1520], f11_2_2);
+    store(&a[1521], f11_2_1);
+    store(&a[1523], f11_3_0);
+    store(&a[1524], f11_3_2);
+    store(&a[436], adot11_1);
+    store(&a[437], adot11_2);
+    store(&a[438], adot11_3);
+}
+/// Task 92 `fshared_11.2`: 28 operations (estimate).
+pub fn task_92(a: &[AtomicU64; ARENA_LEN]) {
+    let w10_5 = load(&a[1361]);
+    let w11_4 = load(&a[1384]);
+    let w11_0 = load(&a[1466]);
+    let w11_2 = load(&a[1469]);
+    let w11_5 = load(&a[1473]);
+    let wd11_2 = load(&a[1480]);
+    let wd11_5 = load(&a[1484]);
+    let f11_1_t1 = load(&a[1491]);
+    let f11_1_t2 = load(&a[1492]);
+    let f11_1_t3 = load(&a[1493]);
+    let f11_1_t6 = load(&a[1496]);
+    let f11_1_t7 = load(&a[1497]);
+    let f11_1_t8 = load(&a[1498]);
+    let f11_1_t10 = load(&a[1500]);
+    let f11_1_t12 = load(&a[1502]);
+    let f11_1_t13 = load(&a[1503]);
+    let f11_1_t14 = load(&a[1504]);
+    let f11_1_t17 = load(&a[1507]);
+    let n4634 = load(&a[1508]);
+    let f11_1_t19 = load(&a[1510]);
+    let n4643 = load(&a[1511]);
+    let n4646 = load(&a[1512]);
+    let n4649 = load(&a[1513]);
+    let n4651 = load(&a[1514]);
+    let f11_4_t1 = load(&a[1525]);
     let f11_4_t2 = w11_0 * f11_1_t1;
     let f11_4_t3 = f11_1_t1 * f11_1_t7;
     let f11_4_t4 = 2.0 * f11_4_t1;
@@ -4242,160 +4593,66 @@ pub fn task_77(a: &[AtomicU64; ARENA_LEN]) {
     let f11_6_t2 = 2.0 * f11_1_t13;
     let f11_7_t1 = f11_1_t1 * f11_1_t8;
     let f11_8_1 = w11_2 * f11_1_t6 + f11_1_t6 * f11_1_t7;
-    let f11_7_t2 = w11_4 * f11_1_t1
-        + (w10_5 * f11_1_t1 + 2.0 * (w11_t1 * f11_1_t4) + 2.0 * (w11_0 * f11_1_t5));
+    let f11_7_t2 = w11_4 * f11_1_t1 + (n4646 + 2.0 * n4649 + 2.0 * n4651);
     let f11_7_t3 = 2.0 * f11_1_t19;
-    let f11_7_t4 = 2.0 * (w11_0 * f11_1_t6);
+    let f11_7_t4 = 2.0 * n4643;
     let f11_8_t1 = w11_5 * f11_1_t2;
     let f11_8_t2 = w10_5 * f11_1_t3;
     let f11_8_t3 = 2.0 * f11_1_t17;
-    let f11_8_t4 = 2.0 * (w11_t1 * f11_1_t6);
+    let f11_8_t4 = 2.0 * n4634;
     let f11_8_0 = wd11_5 + f11_7_t2;
-    store(&a[1449], f11_1_t4);
-    store(&a[1450], f11_1_t5);
-    store(&a[1451], f11_1_t6);
-    store(&a[1452], f11_1_t7);
-    store(&a[1453], f11_1_t8);
-    store(&a[1454], f11_1_t9);
-    store(&a[1455], f11_1_t10);
-    store(&a[1456], f11_1_t11);
-    store(&a[1457], f11_1_t12);
-    store(&a[1458], f11_1_t13);
-    store(&a[1459], f11_1_t14);
-    store(&a[1460], f11_1_t15);
-    store(&a[1461], f11_1_t16);
-    store(&a[1462], f11_1_t17);
-    store(&a[1463], f11_1_t18);
-    store(&a[1464], f11_1_t19);
-    store(&a[1465], f11_1_1);
-    store(&a[1468], adot11_1_t1);
-    store(&a[1472], f11_3_t1);
-    store(&a[1475], f11_4_t1);
-    store(&a[1476], f11_4_t2);
-    store(&a[1477], f11_4_t3);
-    store(&a[1478], f11_4_t4);
-    store(&a[1479], f11_4_t5);
-    store(&a[1481], f11_4_t6);
-    store(&a[1482], f11_4_t7);
-    store(&a[1485], f11_5_t1);
-    store(&a[1487], f11_5_0);
-    store(&a[1489], f11_6_t1);
-    store(&a[1491], f11_6_t2);
-    store(&a[1494], f11_7_t1);
-    store(&a[1495], f11_8_1);
-    store(&a[1497], f11_7_t2);
-    store(&a[1498], f11_7_t3);
-    store(&a[1499], f11_7_t4);
-    store(&a[1504], f11_8_t1);
-    store(&a[1505], f11_8_t2);
-    store(&a[1507], f11_8_t3);
-    store(&a[1508], f11_8_t4);
-    store(&a[1509], f11_8_0);
+    store(&a[1526], f11_4_t2);
+    store(&a[1527], f11_4_t3);
+    store(&a[1528], f11_4_t4);
+    store(&a[1529], f11_4_t5);
+    store(&a[1531], f11_4_t6);
+    store(&a[1532], f11_4_t7);
+    store(&a[1535], f11_5_t1);
+    store(&a[1537], f11_5_0);
+    store(&a[1539], f11_6_t1);
+    store(&a[1541], f11_6_t2);
+    store(&a[1544], f11_7_t1);
+    store(&a[1545], f11_8_1);
+    store(&a[1547], f11_7_t2);
+    store(&a[1548], f11_7_t3);
+    store(&a[1549], f11_7_t4);
+    store(&a[1554], f11_8_t1);
+    store(&a[1555], f11_8_t2);
+    store(&a[1557], f11_8_t3);
+    store(&a[1558], f11_8_t4);
+    store(&a[1559], f11_8_0);
 }
-/// Task 78 `f_11^1..4`: 43 operations (estimate).
-pub fn task_78(a: &[AtomicU64; ARENA_LEN]) {
-    let p11_1 = load(&a[184]);
-    let p11_2 = load(&a[185]);
-    let p11_3 = load(&a[186]);
-    let p11_4 = load(&a[187]);
-    let wd11_t1 = load(&a[1434]);
-    let wd11_0 = load(&a[1435]);
-    let wd11_2 = load(&a[1438]);
-    let e11_0 = load(&a[1443]);
-    let e11_1 = load(&a[1444]);
-    let e11_2 = load(&a[1445]);
-    let f11_1_t9 = load(&a[1454]);
-    let f11_1_t10 = load(&a[1455]);
-    let f11_1_t11 = load(&a[1456]);
-    let f11_1_t12 = load(&a[1457]);
-    let f11_1_t13 = load(&a[1458]);
-    let f11_1_t14 = load(&a[1459]);
-    let adot11_1_t1 = load(&a[1468]);
-    let f11_3_t1 = load(&a[1472]);
-    let f11_4_t3 = load(&a[1477]);
-    let f11_4_t4 = load(&a[1478]);
-    let f11_4_t5 = load(&a[1479]);
-    let f11_4_t6 = load(&a[1481]);
-    let f11_4_t7 = load(&a[1482]);
-    let f11_1_2 = f11_1_t13 - f11_1_t14;
-    let f11_1_0 = wd11_0 + (f11_1_t9 - f11_1_t10);
-    let adot11_1 = -(p11_1 * (e11_0 * f11_1_0 + adot11_1_t1 + e11_2 * f11_1_2));
-    let f11_2_0 = f11_1_t9 + f11_1_t10;
-    let f11_2_2 = f11_1_t14 - f11_1_t13;
-    let f11_2_1 = f11_1_t11 - f11_1_t12 - wd11_t1;
-    let adot11_2 = -(p11_2 * (e11_0 * f11_2_0 + e11_1 * f11_2_1 + e11_2 * f11_2_2));
-    let f11_3_0 = f11_3_t1 - f11_1_t10;
-    let f11_3_2 = wd11_2 + (f11_1_t13 + f11_1_t14);
-    let adot11_3 = -(p11_3 * (e11_0 * f11_3_0 - adot11_1_t1 + e11_2 * f11_3_2));
-    let f11_4_2 = f11_4_t4 + f11_4_t5;
-    let f11_4_0 = f11_4_t3 + (f11_1_t11 - f11_4_t6) - wd11_t1;
-    let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t9 - f11_4_t7));
-    let adot11_4 = -(p11_4 * (e11_0 * f11_4_0 + e11_1 * f11_4_1 + e11_2 * f11_4_2));
-    store(&a[1466], f11_1_2);
-    store(&a[1467], f11_1_0);
-    store(&a[1469], f11_2_0);
-    store(&a[1470], f11_2_2);
-    store(&a[1471], f11_2_1);
-    store(&a[1473], f11_3_0);
-    store(&a[1474], f11_3_2);
-    store(&a[1480], f11_4_2);
-    store(&a[1483], f11_4_0);
-    store(&a[1484], f11_4_1);
-    store(&a[436], adot11_1);
-    store(&a[437], adot11_2);
-    store(&a[438], adot11_3);
-    store(&a[439], adot11_4);
-}
-/// Task 79 `f_11^8..9`: 53 operations (estimate).
-pub fn task_79(a: &[AtomicU64; ARENA_LEN]) {
-    let p11_8 = load(&a[191]);
+/// Task 93 `f_11^9`: 29 operations (estimate).
+pub fn task_93(a: &[AtomicU64; ARENA_LEN]) {
     let p11_9 = load(&a[192]);
-    let wd10_5 = load(&a[1340]);
-    let w11_2 = load(&a[1427]);
-    let wd11_t1 = load(&a[1434]);
-    let wd11_0 = load(&a[1435]);
-    let wd11_t6 = load(&a[1436]);
-    let wd11_t7 = load(&a[1437]);
-    let wd11_3 = load(&a[1439]);
-    let e11_0 = load(&a[1443]);
-    let e11_1 = load(&a[1444]);
-    let e11_2 = load(&a[1445]);
-    let e11_3 = load(&a[1446]);
-    let e11_4 = load(&a[1447]);
-    let e11_5 = load(&a[1448]);
-    let f11_1_t4 = load(&a[1449]);
-    let f11_1_t5 = load(&a[1450]);
-    let f11_1_t7 = load(&a[1452]);
-    let f11_1_t9 = load(&a[1454]);
-    let f11_1_t11 = load(&a[1456]);
-    let f11_1_t16 = load(&a[1461]);
-    let f11_1_t17 = load(&a[1462]);
-    let f11_1_t18 = load(&a[1463]);
-    let f11_1_t19 = load(&a[1464]);
-    let f11_3_t1 = load(&a[1472]);
-    let f11_4_t2 = load(&a[1476]);
-    let f11_4_t3 = load(&a[1477]);
-    let f11_4_t4 = load(&a[1478]);
-    let f11_4_t5 = load(&a[1479]);
-    let f11_4_t7 = load(&a[1482]);
-    let f11_5_t1 = load(&a[1485]);
-    let f11_6_t1 = load(&a[1489]);
-    let f11_6_t2 = load(&a[1491]);
-    let f11_7_t1 = load(&a[1494]);
-    let f11_8_1 = load(&a[1495]);
-    let f11_7_t4 = load(&a[1499]);
-    let f11_8_t1 = load(&a[1504]);
-    let f11_8_t2 = load(&a[1505]);
-    let f11_8_t3 = load(&a[1507]);
-    let f11_8_t4 = load(&a[1508]);
-    let f11_8_0 = load(&a[1509]);
-    let f11_8_4 = f11_6_t1 + (-2.0 * f11_4_t2 - f11_5_t1);
-    let f11_8_2 = f11_8_t4 - (f11_1_t16 + f11_8_t3) - f11_8_t1 - f11_8_t2 - wd11_3;
-    let f11_8_3 = wd11_t6 - wd11_t7 - f11_6_t2;
-    let f11_8_5 = wd11_0 - f11_4_t7;
-    let adot11_8 = -(p11_8
-        * (e11_0 * f11_8_0 + e11_1 * f11_8_1 + e11_2 * f11_8_2 + e11_3 * f11_8_3
-            + e11_4 * f11_8_4 + e11_5 * f11_8_5));
+    let wd10_5 = load(&a[1372]);
+    let w11_2 = load(&a[1469]);
+    let wd11_t1 = load(&a[1476]);
+    let wd11_0 = load(&a[1477]);
+    let wd11_3 = load(&a[1481]);
+    let e11_0 = load(&a[1485]);
+    let e11_1 = load(&a[1486]);
+    let e11_3 = load(&a[1488]);
+    let e11_4 = load(&a[1489]);
+    let e11_5 = load(&a[1490]);
+    let f11_1_t4 = load(&a[1494]);
+    let f11_1_t5 = load(&a[1495]);
+    let f11_1_t7 = load(&a[1497]);
+    let f11_1_t9 = load(&a[1499]);
+    let f11_1_t11 = load(&a[1501]);
+    let f11_1_t16 = load(&a[1506]);
+    let f11_1_t17 = load(&a[1507]);
+    let f11_1_t18 = load(&a[1509]);
+    let f11_1_t19 = load(&a[1510]);
+    let f11_3_t1 = load(&a[1522]);
+    let f11_4_t3 = load(&a[1527]);
+    let f11_4_t4 = load(&a[1528]);
+    let f11_4_t5 = load(&a[1529]);
+    let f11_7_t1 = load(&a[1544]);
+    let f11_7_t4 = load(&a[1549]);
+    let f11_8_t1 = load(&a[1554]);
+    let f11_8_t2 = load(&a[1555]);
+    let f11_8_t4 = load(&a[1558]);
     let f11_9_5 = f11_4_t4 - f11_4_t5;
     let f11_9_0 = wd10_5
         + (f11_1_t4 * f11_1_t7 + (f11_7_t4 - (f11_1_t18 + f11_1_t19) - f11_7_t1));
@@ -4407,52 +4664,41 @@ pub fn task_79(a: &[AtomicU64; ARENA_LEN]) {
     let adot11_9 = -(p11_9
         * (e11_0 * f11_9_0 + e11_1 * f11_9_1 + e11_3 * f11_9_3 + e11_4 * f11_9_4
             + e11_5 * f11_9_5));
-    store(&a[1506], f11_8_4);
-    store(&a[1510], f11_8_2);
-    store(&a[1511], f11_8_3);
-    store(&a[1512], f11_8_5);
-    store(&a[1513], f11_9_5);
-    store(&a[1514], f11_9_0);
-    store(&a[1515], f11_9_1);
-    store(&a[1516], f11_9_3);
-    store(&a[1517], f11_9_4);
-    store(&a[443], adot11_8);
+    store(&a[1563], f11_9_5);
+    store(&a[1564], f11_9_0);
+    store(&a[1565], f11_9_1);
+    store(&a[1566], f11_9_3);
+    store(&a[1567], f11_9_4);
     store(&a[444], adot11_9);
 }
-/// Task 80 `f_11^5..7`: 46 operations (estimate).
-pub fn task_80(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 94 `f_11^4..6`: 38 operations (estimate).
+pub fn task_94(a: &[AtomicU64; ARENA_LEN]) {
+    let p11_4 = load(&a[187]);
     let p11_5 = load(&a[188]);
     let p11_6 = load(&a[189]);
-    let p11_7 = load(&a[190]);
-    let wd11_4 = load(&a[1391]);
-    let wd11_t1 = load(&a[1434]);
-    let wd11_0 = load(&a[1435]);
-    let wd11_2 = load(&a[1438]);
-    let wd11_t8 = load(&a[1440]);
-    let wd11_t9 = load(&a[1441]);
-    let e11_0 = load(&a[1443]);
-    let e11_1 = load(&a[1444]);
-    let e11_2 = load(&a[1445]);
-    let e11_3 = load(&a[1446]);
-    let e11_4 = load(&a[1447]);
-    let e11_5 = load(&a[1448]);
-    let f11_1_t9 = load(&a[1454]);
-    let f11_1_t11 = load(&a[1456]);
-    let f11_1_t18 = load(&a[1463]);
-    let f11_3_t1 = load(&a[1472]);
-    let f11_4_t1 = load(&a[1475]);
-    let f11_4_t4 = load(&a[1478]);
-    let f11_4_t5 = load(&a[1479]);
-    let f11_4_t6 = load(&a[1481]);
-    let f11_5_t1 = load(&a[1485]);
-    let f11_5_0 = load(&a[1487]);
-    let f11_6_t1 = load(&a[1489]);
-    let f11_6_t2 = load(&a[1491]);
-    let f11_7_t1 = load(&a[1494]);
-    let f11_8_1 = load(&a[1495]);
-    let f11_7_t2 = load(&a[1497]);
-    let f11_7_t3 = load(&a[1498]);
-    let f11_7_t4 = load(&a[1499]);
+    let wd11_t1 = load(&a[1476]);
+    let wd11_0 = load(&a[1477]);
+    let wd11_2 = load(&a[1480]);
+    let e11_0 = load(&a[1485]);
+    let e11_1 = load(&a[1486]);
+    let e11_2 = load(&a[1487]);
+    let f11_1_t9 = load(&a[1499]);
+    let f11_1_t11 = load(&a[1501]);
+    let f11_3_t1 = load(&a[1522]);
+    let f11_4_t1 = load(&a[1525]);
+    let f11_4_t3 = load(&a[1527]);
+    let f11_4_t4 = load(&a[1528]);
+    let f11_4_t5 = load(&a[1529]);
+    let f11_4_t6 = load(&a[1531]);
+    let f11_4_t7 = load(&a[1532]);
+    let f11_5_t1 = load(&a[1535]);
+    let f11_5_0 = load(&a[1537]);
+    let f11_6_t1 = load(&a[1539]);
+    let f11_6_t2 = load(&a[1541]);
+    let f11_4_2 = f11_4_t4 + f11_4_t5;
+    let f11_4_0 = f11_4_t3 + (f11_1_t11 - f11_4_t6) - wd11_t1;
+    let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t9 - f11_4_t7));
+    let adot11_4 = -(p11_4 * (e11_0 * f11_4_0 + e11_1 * f11_4_1 + e11_2 * f11_4_2));
     let f11_5_1 = 2.0 * f11_5_t1 - f11_4_t5;
     let f11_5_2 = wd11_0 + (f11_1_t9 - f11_3_t1);
     let adot11_5 = -(p11_5 * (e11_0 * f11_5_0 + e11_1 * f11_5_1 + e11_2 * f11_5_2));
@@ -4460,6 +4706,56 @@ pub fn task_80(a: &[AtomicU64; ARENA_LEN]) {
     let f11_6_1 = wd11_2 + f11_6_t2;
     let f11_6_2 = 2.0 * f11_1_t11 - wd11_t1;
     let adot11_6 = -(p11_6 * (e11_0 * f11_6_0 + e11_1 * f11_6_1 + e11_2 * f11_6_2));
+    store(&a[1530], f11_4_2);
+    store(&a[1533], f11_4_0);
+    store(&a[1534], f11_4_1);
+    store(&a[1536], f11_5_1);
+    store(&a[1538], f11_5_2);
+    store(&a[1540], f11_6_0);
+    store(&a[1542], f11_6_1);
+    store(&a[1543], f11_6_2);
+    store(&a[439], adot11_4);
+    store(&a[440], adot11_5);
+    store(&a[441], adot11_6);
+}
+/// Task 95 `f_11^7..8`: 46 operations (estimate).
+pub fn task_95(a: &[AtomicU64; ARENA_LEN]) {
+    let p11_7 = load(&a[190]);
+    let p11_8 = load(&a[191]);
+    let wd11_4 = load(&a[1433]);
+    let wd11_t1 = load(&a[1476]);
+    let wd11_0 = load(&a[1477]);
+    let wd11_t6 = load(&a[1478]);
+    let wd11_t7 = load(&a[1479]);
+    let wd11_3 = load(&a[1481]);
+    let wd11_t8 = load(&a[1482]);
+    let wd11_t9 = load(&a[1483]);
+    let e11_0 = load(&a[1485]);
+    let e11_1 = load(&a[1486]);
+    let e11_2 = load(&a[1487]);
+    let e11_3 = load(&a[1488]);
+    let e11_4 = load(&a[1489]);
+    let e11_5 = load(&a[1490]);
+    let f11_1_t16 = load(&a[1506]);
+    let f11_1_t18 = load(&a[1509]);
+    let f11_4_t2 = load(&a[1526]);
+    let f11_4_t4 = load(&a[1528]);
+    let f11_4_t6 = load(&a[1531]);
+    let f11_4_t7 = load(&a[1532]);
+    let f11_5_t1 = load(&a[1535]);
+    let f11_5_0 = load(&a[1537]);
+    let f11_6_t1 = load(&a[1539]);
+    let f11_6_t2 = load(&a[1541]);
+    let f11_7_t1 = load(&a[1544]);
+    let f11_8_1 = load(&a[1545]);
+    let f11_7_t2 = load(&a[1547]);
+    let f11_7_t3 = load(&a[1548]);
+    let f11_7_t4 = load(&a[1549]);
+    let f11_8_t1 = load(&a[1554]);
+    let f11_8_t2 = load(&a[1555]);
+    let f11_8_t3 = load(&a[1557]);
+    let f11_8_t4 = load(&a[1558]);
+    let f11_8_0 = load(&a[1559]);
     let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
     let f11_7_t5 = wd11_t8 - wd11_t9;
     let f11_7_1 = f11_7_t5 - f11_7_t2;
@@ -4468,43 +4764,48 @@ pub fn task_80(a: &[AtomicU64; ARENA_LEN]) {
     let adot11_7 = -(p11_7
         * (e11_1 * f11_7_1 - e11_0 * f11_8_1 + e11_2 * f11_7_2 + e11_3 * f11_7_3
             + e11_4 * f11_5_0 + e11_5 * f11_7_5));
-    store(&a[1486], f11_5_1);
-    store(&a[1488], f11_5_2);
-    store(&a[1490], f11_6_0);
-    store(&a[1492], f11_6_1);
-    store(&a[1493], f11_6_2);
-    store(&a[1496], f11_7_3);
-    store(&a[1500], f11_7_t5);
-    store(&a[1501], f11_7_1);
-    store(&a[1502], f11_7_2);
-    store(&a[1503], f11_7_5);
-    store(&a[440], adot11_5);
-    store(&a[441], adot11_6);
+    let f11_8_4 = f11_6_t1 + (-2.0 * f11_4_t2 - f11_5_t1);
+    let f11_8_2 = f11_8_t4 - (f11_1_t16 + f11_8_t3) - f11_8_t1 - f11_8_t2 - wd11_3;
+    let f11_8_3 = wd11_t6 - wd11_t7 - f11_6_t2;
+    let f11_8_5 = wd11_0 - f11_4_t7;
+    let adot11_8 = -(p11_8
+        * (e11_0 * f11_8_0 + e11_1 * f11_8_1 + e11_2 * f11_8_2 + e11_3 * f11_8_3
+            + e11_4 * f11_8_4 + e11_5 * f11_8_5));
+    store(&a[1546], f11_7_3);
+    store(&a[1550], f11_7_t5);
+    store(&a[1551], f11_7_1);
+    store(&a[1552], f11_7_2);
+    store(&a[1553], f11_7_5);
+    store(&a[1556], f11_8_4);
+    store(&a[1560], f11_8_2);
+    store(&a[1561], f11_8_3);
+    store(&a[1562], f11_8_5);
     store(&a[442], adot11_7);
+    store(&a[443], adot11_8);
 }
-/// Task 81 `f_11^10`: 23 operations (estimate).
-pub fn task_81(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 96 `f_11^10`: 23 operations (estimate).
+pub fn task_96(a: &[AtomicU64; ARENA_LEN]) {
     let p11_10 = load(&a[193]);
-    let w10_5 = load(&a[1329]);
-    let w11_4 = load(&a[1348]);
-    let wd11_4 = load(&a[1391]);
-    let w11_5 = load(&a[1431]);
-    let wd11_3 = load(&a[1439]);
-    let e11_0 = load(&a[1443]);
-    let e11_2 = load(&a[1445]);
-    let e11_3 = load(&a[1446]);
-    let e11_4 = load(&a[1447]);
-    let e11_5 = load(&a[1448]);
-    let f11_1_t4 = load(&a[1449]);
-    let f11_1_t5 = load(&a[1450]);
-    let f11_1_t8 = load(&a[1453]);
-    let f11_1_t15 = load(&a[1460]);
-    let f11_7_t3 = load(&a[1498]);
-    let f11_7_t4 = load(&a[1499]);
-    let f11_8_t1 = load(&a[1504]);
-    let f11_8_t3 = load(&a[1507]);
-    let f11_8_t4 = load(&a[1508]);
-    let f11_8_0 = load(&a[1509]);
+    let w10_5 = load(&a[1361]);
+    let w11_4 = load(&a[1384]);
+    let wd11_4 = load(&a[1433]);
+    let w11_5 = load(&a[1473]);
+    let wd11_3 = load(&a[1481]);
+    let e11_0 = load(&a[1485]);
+    let e11_2 = load(&a[1487]);
+    let e11_3 = load(&a[1488]);
+    let e11_4 = load(&a[1489]);
+    let e11_5 = load(&a[1490]);
+    let f11_1_t4 = load(&a[1494]);
+    let f11_1_t5 = load(&a[1495]);
+    let f11_1_t8 = load(&a[1498]);
+    let f11_1_t15 = load(&a[1505]);
+    let f11_7_t3 = load(&a[1548]);
+    let f11_7_t4 = load(&a[1549]);
+    let f11_8_t1 = load(&a[1554]);
+    let f11_8_t3 = load(&a[1557]);
+    let f11_8_t4 = load(&a[1558]);
+    let f11_8_0 = load(&a[1559]);
     let f11_10_0 = w11_5 * f11_1_t5 + f11_1_t5 * f11_1_t8;
     let f11_10_2 = w11_4 * f11_1_t4 + w10_5 * f11_1_t4;
     let f11_10_3 = wd11_3 + (f11_8_t1 + (f11_1_t15 + f11_8_t3 - f11_8_t4));
@@ -4512,37 +4813,32 @@ pub fn task_81(a: &[AtomicU64; ARENA_LEN]) {
     let adot11_10 = -(p11_10
         * (e11_0 * f11_10_0 + e11_2 * f11_10_2 + e11_3 * f11_10_3 + e11_4 * f11_10_4
             + e11_5 * f11_8_0));
-    store(&a[1518], f11_10_0);
-    store(&a[1519], f11_10_2);
-    store(&a[1520], f11_10_3);
-    store(&a[1521], f11_10_4);
+    store(&a[1568], f11_10_0);
+    store(&a[1569], f11_10_2);
+    store(&a[1570], f11_10_3);
+    store(&a[1571], f11_10_4);
     store(&a[445], adot11_10);
 }
-/// Task 82 `up_12.2`: 36 operations (estimate).
-pub fn task_82(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 97 `up_12.2`: 25 operations (estimate).
+pub fn task_97(a: &[AtomicU64; ARENA_LEN]) {
     let qdr12 = load(&a[490]);
-    let qddr12 = load(&a[491]);
-    let w11_4 = load(&a[1348]);
-    let wd11_4 = load(&a[1391]);
-    let v11_t1 = load(&a[1414]);
-    let v11_0 = load(&a[1417]);
-    let v11_3 = load(&a[1420]);
-    let v11_4 = load(&a[1421]);
-    let w11_t1 = load(&a[1423]);
-    let w11_0 = load(&a[1424]);
-    let w11_2 = load(&a[1427]);
-    let w11_3 = load(&a[1428]);
-    let wd11_t1 = load(&a[1434]);
-    let wd11_0 = load(&a[1435]);
-    let wd11_2 = load(&a[1438]);
-    let wd11_3 = load(&a[1439]);
-    let X12_01 = load(&a[1522]);
-    let X12_00 = load(&a[1523]);
-    let v12_2 = load(&a[1524]);
-    let v12_0 = load(&a[1525]);
-    let v12_t1 = load(&a[1526]);
-    let v12_3 = load(&a[1528]);
-    let v12_4 = load(&a[1529]);
+    let w11_4 = load(&a[1384]);
+    let v11_t1 = load(&a[1456]);
+    let v11_0 = load(&a[1459]);
+    let v11_3 = load(&a[1462]);
+    let v11_4 = load(&a[1463]);
+    let w11_t1 = load(&a[1465]);
+    let w11_0 = load(&a[1466]);
+    let w11_2 = load(&a[1469]);
+    let w11_3 = load(&a[1470]);
+    let X12_01 = load(&a[1572]);
+    let X12_00 = load(&a[1573]);
+    let n4984 = load(&a[1575]);
+    let v12_0 = n4984 - v11_t1 * X12_01;
+    let v12_t1 = v11_0 * X12_01 + v11_t1 * X12_00;
+    let v12_1 = -v12_t1;
+    let v12_3 = v11_3 * X12_00 + v11_4 * X12_01;
+    let v12_4 = v11_4 * X12_00 - v11_3 * X12_01;
     let w12_2 = qdr12 + w11_2;
     let w12_t1 = w11_0 * X12_00;
     let w12_t2 = w11_t1 * X12_01;
@@ -4552,6 +4848,46 @@ pub fn task_82(a: &[AtomicU64; ARENA_LEN]) {
     let w12_t4 = w11_3 * X12_01;
     let w12_t5 = w11_4 * X12_00;
     let w12_4 = w12_t5 - w12_t4;
+    store(&a[1576], v12_0);
+    store(&a[1577], v12_t1);
+    store(&a[1578], v12_1);
+    store(&a[1579], v12_3);
+    store(&a[1580], v12_4);
+    store(&a[1581], w12_2);
+    store(&a[1582], w12_t1);
+    store(&a[1583], w12_t2);
+    store(&a[1584], w12_0);
+    store(&a[1585], w12_t3);
+    store(&a[1586], w12_3);
+    store(&a[1587], w12_t4);
+    store(&a[1588], w12_t5);
+    store(&a[1589], w12_4);
+}
+/// Task 98 `up_12.3`: 23 operations (estimate).
+pub fn task_98(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr12 = load(&a[490]);
+    let qddr12 = load(&a[491]);
+    let wd11_4 = load(&a[1433]);
+    let v11_t1 = load(&a[1456]);
+    let v11_0 = load(&a[1459]);
+    let v11_3 = load(&a[1462]);
+    let v11_4 = load(&a[1463]);
+    let wd11_t1 = load(&a[1476]);
+    let wd11_0 = load(&a[1477]);
+    let wd11_2 = load(&a[1480]);
+    let wd11_3 = load(&a[1481]);
+    let X12_01 = load(&a[1572]);
+    let X12_00 = load(&a[1573]);
+    let v12_2 = load(&a[1574]);
+    let v12_0 = load(&a[1576]);
+    let v12_t1 = load(&a[1577]);
+    let v12_3 = load(&a[1579]);
+    let v12_4 = load(&a[1580]);
+    let w12_2 = load(&a[1581]);
+    let w12_0 = load(&a[1584]);
+    let w12_t3 = load(&a[1585]);
+    let w12_3 = load(&a[1586]);
+    let w12_4 = load(&a[1589]);
     let wd12_2 = qddr12 + wd11_2;
     let wd12_t1 = wd11_0 - qdr12 * v11_t1;
     let wd12_t2 = wd11_t1 + qdr12 * v11_0;
@@ -4569,52 +4905,44 @@ pub fn task_82(a: &[AtomicU64; ARENA_LEN]) {
     let e12_2 = v12_2 - w12_2;
     let e12_3 = v12_3 - w12_3;
     let e12_4 = v12_4 - w12_4;
-    store(&a[1530], w12_2);
-    store(&a[1531], w12_t1);
-    store(&a[1532], w12_t2);
-    store(&a[1533], w12_0);
-    store(&a[1534], w12_t3);
-    store(&a[1535], w12_t4);
-    store(&a[1536], w12_t5);
-    store(&a[1537], w12_4);
-    store(&a[1538], wd12_2);
-    store(&a[1539], wd12_t1);
-    store(&a[1540], wd12_t2);
-    store(&a[1541], wd12_t5);
-    store(&a[1542], wd12_t6);
-    store(&a[1543], wd12_0);
-    store(&a[1545], wd12_3);
-    store(&a[1546], wd12_t8);
-    store(&a[1547], wd12_t9);
-    store(&a[1548], wd12_4);
-    store(&a[1549], e12_0);
-    store(&a[1550], e12_1);
-    store(&a[1551], e12_2);
-    store(&a[1552], e12_3);
-    store(&a[1553], e12_4);
+    store(&a[1590], wd12_2);
+    store(&a[1591], wd12_t1);
+    store(&a[1592], wd12_t2);
+    store(&a[1593], wd12_t5);
+    store(&a[1594], wd12_t6);
+    store(&a[1595], wd12_0);
+    store(&a[1597], wd12_3);
+    store(&a[1598], wd12_t8);
+    store(&a[1599], wd12_t9);
+    store(&a[1600], wd12_4);
+    store(&a[1601], e12_0);
+    store(&a[1602], e12_1);
+    store(&a[1603], e12_2);
+    store(&a[1604], e12_3);
+    store(&a[1605], e12_4);
 }
-/// Task 83 `fshared_12.1`: 29 operations (estimate).
-pub fn task_83(a: &[AtomicU64; ARENA_LEN]) {
-    let w11_5 = load(&a[1431]);
-    let f11_1_t6 = load(&a[1451]);
-    let f11_1_t8 = load(&a[1453]);
-    let X12_01 = load(&a[1522]);
-    let X12_00 = load(&a[1523]);
-    let v12_2 = load(&a[1524]);
-    let v12_0 = load(&a[1525]);
-    let v12_1 = load(&a[1527]);
-    let v12_3 = load(&a[1528]);
-    let v12_4 = load(&a[1529]);
-    let w12_2 = load(&a[1530]);
-    let w12_t1 = load(&a[1531]);
-    let w12_t2 = load(&a[1532]);
-    let w12_0 = load(&a[1533]);
-    let w12_t3 = load(&a[1534]);
-    let w12_t4 = load(&a[1535]);
-    let w12_t5 = load(&a[1536]);
-    let w12_4 = load(&a[1537]);
-    let wd12_t1 = load(&a[1539]);
-    let wd12_t2 = load(&a[1540]);
+/// Task 99 `fshared_12.1`: 29 operations (estimate).
+pub fn task_99(a: &[AtomicU64; ARENA_LEN]) {
+    let w11_5 = load(&a[1473]);
+    let f11_1_t6 = load(&a[1496]);
+    let f11_1_t8 = load(&a[1498]);
+    let X12_01 = load(&a[1572]);
+    let X12_00 = load(&a[1573]);
+    let v12_2 = load(&a[1574]);
+    let v12_0 = load(&a[1576]);
+    let v12_1 = load(&a[1578]);
+    let v12_3 = load(&a[1579]);
+    let v12_4 = load(&a[1580]);
+    let w12_2 = load(&a[1581]);
+    let w12_t1 = load(&a[1582]);
+    let w12_t2 = load(&a[1583]);
+    let w12_0 = load(&a[1584]);
+    let w12_t3 = load(&a[1585]);
+    let w12_t4 = load(&a[1587]);
+    let w12_t5 = load(&a[1588]);
+    let w12_4 = load(&a[1589]);
+    let wd12_t1 = load(&a[1591]);
+    let wd12_t2 = load(&a[1592]);
     let wd12_t7 = X12_01 * wd12_t1 + X12_00 * wd12_t2;
     let f12_1_t1 = 0.5 * v12_0;
     let f12_1_t2 = 0.5 * v12_1;
@@ -4641,61 +4969,104 @@ pub fn task_83(a: &[AtomicU64; ARENA_LEN]) {
     let f12_1_t17 = w12_0 * f12_1_t5;
     let f12_1_t18 = w12_0 * f12_1_t3;
     let f12_4_t1 = w12_t3 * f12_1_t2;
-    store(&a[1544], wd12_t7);
-    store(&a[1554], f12_1_t1);
-    store(&a[1555], f12_1_t2);
-    store(&a[1556], f12_1_t3);
-    store(&a[1557], f12_1_t4);
-    store(&a[1558], f12_1_t5);
-    store(&a[1559], f12_1_t6);
-    store(&a[1560], f12_1_t7);
-    store(&a[1561], f12_1_t8);
-    store(&a[1562], f12_1_t9);
-    store(&a[1563], f12_1_t10);
-    store(&a[1564], f12_1_t11);
-    store(&a[1565], f12_1_t12);
-    store(&a[1566], f12_1_t13);
-    store(&a[1567], f12_1_t14);
-    store(&a[1568], f12_1_t15);
-    store(&a[1569], n5087);
-    store(&a[1570], n5090);
-    store(&a[1571], n5093);
-    store(&a[1572], n5097);
-    store(&a[1573], f12_1_t16);
-    store(&a[1574], n5101);
-    store(&a[1575], n5104);
-    store(&a[1576], f12_1_t17);
-    store(&a[1577], f12_1_t18);
-    store(&a[1587], f12_4_t1);
+    store(&a[1596], wd12_t7);
+    store(&a[1606], f12_1_t1);
+    store(&a[1607], f12_1_t2);
+    store(&a[1608], f12_1_t3);
+    store(&a[1609], f12_1_t4);
+    store(&a[1610], f12_1_t5);
+    store(&a[1611], f12_1_t6);
+    store(&a[1612], f12_1_t7);
+    store(&a[1613], f12_1_t8);
+    store(&a[1614], f12_1_t9);
+    store(&a[1615], f12_1_t10);
+    store(&a[1616], f12_1_t11);
+    store(&a[1617], f12_1_t12);
+    store(&a[1618], f12_1_t13);
+    store(&a[1619], f12_1_t14);
+    store(&a[1620], f12_1_t15);
+    store(&a[1621], n5087);
+    store(&a[1622], n5090);
+    store(&a[1623], n5093);
+    store(&a[1624], n5097);
+    store(&a[1625], f12_1_t16);
+    store(&a[1626], n5101);
+    store(&a[1627], n5104);
+    store(&a[1628], f12_1_t17);
+    store(&a[1629], f12_1_t18);
+    store(&a[1639], f12_4_t1);
 }
-/// Task 84 `fshared_12.2`: 29 operations (estimate).
-pub fn task_84(a: &[AtomicU64; ARENA_LEN]) {
-    let w11_5 = load(&a[1431]);
-    let wd11_5 = load(&a[1442]);
-    let f11_1_t8 = load(&a[1453]);
-    let w12_2 = load(&a[1530]);
-    let w12_0 = load(&a[1533]);
-    let w12_4 = load(&a[1537]);
-    let wd12_0 = load(&a[1543]);
-    let f12_1_t1 = load(&a[1554]);
-    let f12_1_t2 = load(&a[1555]);
-    let f12_1_t3 = load(&a[1556]);
-    let f12_1_t4 = load(&a[1557]);
-    let f12_1_t6 = load(&a[1559]);
-    let f12_1_t7 = load(&a[1560]);
-    let f12_1_t8 = load(&a[1561]);
-    let f12_1_t9 = load(&a[1562]);
-    let f12_1_t10 = load(&a[1563]);
-    let f12_1_t12 = load(&a[1565]);
-    let n5087 = load(&a[1569]);
-    let n5090 = load(&a[1570]);
-    let n5093 = load(&a[1571]);
-    let n5097 = load(&a[1572]);
-    let f12_1_t16 = load(&a[1573]);
-    let n5101 = load(&a[1574]);
-    let n5104 = load(&a[1575]);
-    let f12_1_t17 = load(&a[1576]);
-    let f12_4_t1 = load(&a[1587]);
+/// Task 100 `f_12^1..3`: 33 operations (estimate).
+pub fn task_100(a: &[AtomicU64; ARENA_LEN]) {
+    let p12_1 = load(&a[194]);
+    let p12_2 = load(&a[195]);
+    let p12_3 = load(&a[196]);
+    let wd12_2 = load(&a[1590]);
+    let wd12_0 = load(&a[1595]);
+    let wd12_t7 = load(&a[1596]);
+    let e12_0 = load(&a[1601]);
+    let e12_1 = load(&a[1602]);
+    let e12_2 = load(&a[1603]);
+    let f12_1_t8 = load(&a[1613]);
+    let f12_1_t9 = load(&a[1614]);
+    let f12_1_t10 = load(&a[1615]);
+    let f12_1_t11 = load(&a[1616]);
+    let f12_1_t12 = load(&a[1617]);
+    let f12_1_t13 = load(&a[1618]);
+    let f12_1_t18 = load(&a[1629]);
+    let f12_1_1 = f12_1_t10 + f12_1_t18;
+    let f12_1_2 = f12_1_t12 - f12_1_t13;
+    let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
+    let adot12_1 = -(p12_1 * (e12_0 * f12_1_0 + e12_1 * f12_1_1 + e12_2 * f12_1_2));
+    let f12_2_0 = f12_1_t9 - f12_1_t8;
+    let f12_2_2 = f12_1_t13 - f12_1_t12;
+    let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
+    let adot12_2 = -(p12_2 * (e12_0 * f12_2_0 + e12_1 * f12_2_1 + e12_2 * f12_2_2));
+    let f12_3_0 = f12_1_t8 - f12_1_t9;
+    let f12_3_1 = f12_1_t11 - f12_1_t10;
+    let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
+    let adot12_3 = -(p12_3 * (e12_0 * f12_3_0 + e12_1 * f12_3_1 + e12_2 * f12_3_2));
+    store(&a[1630], f12_1_1);
+    store(&a[1631], f12_1_2);
+    store(&a[1632], f12_1_0);
+    store(&a[1633], f12_2_0);
+    store(&a[1634], f12_2_2);
+    store(&a[1635], f12_2_1);
+    store(&a[1636], f12_3_0);
+    store(&a[1637], f12_3_1);
+    store(&a[1638], f12_3_2);
+    store(&a[446], adot12_1);
+    store(&a[447], adot12_2);
+    store(&a[448], adot12_3);
+}
+/// Task 101 `fshared_12.2`: 29 operations (estimate).
+pub fn task_101(a: &[AtomicU64; ARENA_LEN]) {
+    let w11_5 = load(&a[1473]);
+    let wd11_5 = load(&a[1484]);
+    let f11_1_t8 = load(&a[1498]);
+    let w12_2 = load(&a[1581]);
+    let w12_0 = load(&a[1584]);
+    let w12_4 = load(&a[1589]);
+    let wd12_0 = load(&a[1595]);
+    let f12_1_t1 = load(&a[1606]);
+    let f12_1_t2 = load(&a[1607]);
+    let f12_1_t3 = load(&a[1608]);
+    let f12_1_t4 = load(&a[1609]);
+    let f12_1_t6 = load(&a[1611]);
+    let f12_1_t7 = load(&a[1612]);
+    let f12_1_t8 = load(&a[1613]);
+    let f12_1_t9 = load(&a[1614]);
+    let f12_1_t10 = load(&a[1615]);
+    let f12_1_t12 = load(&a[1617]);
+    let n5087 = load(&a[1621]);
+    let n5090 = load(&a[1622]);
+    let n5093 = load(&a[1623]);
+    let n5097 = load(&a[1624]);
+    let f12_1_t16 = load(&a[1625]);
+    let n5101 = load(&a[1626]);
+    let n5104 = load(&a[1627]);
+    let f12_1_t17 = load(&a[1628]);
+    let f12_4_t1 = load(&a[1639]);
     let f12_4_t2 = w12_0 * f12_1_t1;
     let f12_4_t3 = 2.0 * f12_4_t1;
     let f12_4_1 = wd12_0 - 2.0 * f12_1_t9;
@@ -4717,102 +5088,55 @@ pub fn task_84(a: &[AtomicU64; ARENA_LEN]) {
     let f12_8_t4 = 2.0 * n5090;
     let f12_8_0 = wd11_5 + (f12_7_t1 + (f12_7_t3 + 2.0 * f12_1_t17));
     let f12_9_t1 = 2.0 * f12_1_t16;
-    store(&a[1588], f12_4_t2);
-    store(&a[1589], f12_4_t3);
-    store(&a[1592], f12_4_1);
-    store(&a[1593], f12_5_t1);
-    store(&a[1594], f12_5_t2);
-    store(&a[1596], f12_5_t3);
-    store(&a[1599], f12_6_t1);
-    store(&a[1601], f12_6_t2);
-    store(&a[1602], f12_6_t3);
-    store(&a[1605], f12_7_t1);
-    store(&a[1606], f12_7_t2);
-    store(&a[1608], f12_7_t3);
-    store(&a[1609], f12_7_t4);
-    store(&a[1610], f12_7_t5);
-    store(&a[1615], f12_8_t1);
-    store(&a[1616], f12_8_t2);
-    store(&a[1617], f12_9_2);
-    store(&a[1619], f12_8_t3);
-    store(&a[1620], f12_8_t4);
-    store(&a[1621], f12_8_0);
-    store(&a[1625], f12_9_t1);
+    store(&a[1640], f12_4_t2);
+    store(&a[1641], f12_4_t3);
+    store(&a[1644], f12_4_1);
+    store(&a[1645], f12_5_t1);
+    store(&a[1646], f12_5_t2);
+    store(&a[1648], f12_5_t3);
+    store(&a[1651], f12_6_t1);
+    store(&a[1653], f12_6_t2);
+    store(&a[1654], f12_6_t3);
+    store(&a[1657], f12_7_t1);
+    store(&a[1658], f12_7_t2);
+    store(&a[1660], f12_7_t3);
+    store(&a[1661], f12_7_t4);
+    store(&a[1662], f12_7_t5);
+    store(&a[1667], f12_8_t1);
+    store(&a[1668], f12_8_t2);
+    store(&a[1669], f12_9_2);
+    store(&a[1671], f12_8_t3);
+    store(&a[1672], f12_8_t4);
+    store(&a[1673], f12_8_0);
+    store(&a[1677], f12_9_t1);
 }
-/// Task 85 `f_12^1..4`: 44 operations (estimate).
-pub fn task_85(a: &[AtomicU64; ARENA_LEN]) {
-    let p12_1 = load(&a[194]);
-    let p12_2 = load(&a[195]);
-    let p12_3 = load(&a[196]);
+/// Task 102 `f_12^4..6`: 38 operations (estimate).
+pub fn task_102(a: &[AtomicU64; ARENA_LEN]) {
     let p12_4 = load(&a[197]);
-    let wd12_2 = load(&a[1538]);
-    let wd12_0 = load(&a[1543]);
-    let wd12_t7 = load(&a[1544]);
-    let e12_0 = load(&a[1549]);
-    let e12_1 = load(&a[1550]);
-    let e12_2 = load(&a[1551]);
-    let f12_1_t8 = load(&a[1561]);
-    let f12_1_t9 = load(&a[1562]);
-    let f12_1_t10 = load(&a[1563]);
-    let f12_1_t11 = load(&a[1564]);
-    let f12_1_t12 = load(&a[1565]);
-    let f12_1_t13 = load(&a[1566]);
-    let f12_1_t18 = load(&a[1577]);
-    let f12_4_t2 = load(&a[1588]);
-    let f12_4_t3 = load(&a[1589]);
-    let f12_4_1 = load(&a[1592]);
-    let f12_1_1 = f12_1_t10 + f12_1_t18;
-    let f12_1_2 = f12_1_t12 - f12_1_t13;
-    let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
-    let adot12_1 = -(p12_1 * (e12_0 * f12_1_0 + e12_1 * f12_1_1 + e12_2 * f12_1_2));
-    let f12_2_0 = f12_1_t9 - f12_1_t8;
-    let f12_2_2 = f12_1_t13 - f12_1_t12;
-    let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
-    let adot12_2 = -(p12_2 * (e12_0 * f12_2_0 + e12_1 * f12_2_1 + e12_2 * f12_2_2));
-    let f12_3_0 = f12_1_t8 - f12_1_t9;
-    let f12_3_1 = f12_1_t11 - f12_1_t10;
-    let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
-    let adot12_3 = -(p12_3 * (e12_0 * f12_3_0 + e12_1 * f12_3_1 + e12_2 * f12_3_2));
+    let p12_5 = load(&a[198]);
+    let p12_6 = load(&a[199]);
+    let wd12_2 = load(&a[1590]);
+    let wd12_0 = load(&a[1595]);
+    let wd12_t7 = load(&a[1596]);
+    let e12_0 = load(&a[1601]);
+    let e12_1 = load(&a[1602]);
+    let e12_2 = load(&a[1603]);
+    let f12_1_t11 = load(&a[1616]);
+    let f12_1_t13 = load(&a[1618]);
+    let f12_1_t18 = load(&a[1629]);
+    let f12_4_t1 = load(&a[1639]);
+    let f12_4_t2 = load(&a[1640]);
+    let f12_4_t3 = load(&a[1641]);
+    let f12_4_1 = load(&a[1644]);
+    let f12_5_t1 = load(&a[1645]);
+    let f12_5_t2 = load(&a[1646]);
+    let f12_5_t3 = load(&a[1648]);
+    let f12_6_t1 = load(&a[1651]);
+    let f12_6_t2 = load(&a[1653]);
+    let f12_6_t3 = load(&a[1654]);
     let f12_4_2 = f12_4_t3 + 2.0 * f12_4_t2;
     let f12_4_0 = f12_1_t11 - f12_1_t18 - wd12_t7;
     let adot12_4 = -(p12_4 * (e12_0 * f12_4_0 + e12_1 * f12_4_1 + e12_2 * f12_4_2));
-    store(&a[1578], f12_1_1);
-    store(&a[1579], f12_1_2);
-    store(&a[1580], f12_1_0);
-    store(&a[1581], f12_2_0);
-    store(&a[1582], f12_2_2);
-    store(&a[1583], f12_2_1);
-    store(&a[1584], f12_3_0);
-    store(&a[1585], f12_3_1);
-    store(&a[1586], f12_3_2);
-    store(&a[1590], f12_4_2);
-    store(&a[1591], f12_4_0);
-    store(&a[446], adot12_1);
-    store(&a[447], adot12_2);
-    store(&a[448], adot12_3);
-    store(&a[449], adot12_4);
-}
-/// Task 86 `f_12^5..6`: 27 operations (estimate).
-pub fn task_86(a: &[AtomicU64; ARENA_LEN]) {
-    let p12_5 = load(&a[198]);
-    let p12_6 = load(&a[199]);
-    let wd12_2 = load(&a[1538]);
-    let wd12_0 = load(&a[1543]);
-    let wd12_t7 = load(&a[1544]);
-    let e12_0 = load(&a[1549]);
-    let e12_1 = load(&a[1550]);
-    let e12_2 = load(&a[1551]);
-    let f12_1_t11 = load(&a[1564]);
-    let f12_1_t13 = load(&a[1566]);
-    let f12_1_t18 = load(&a[1577]);
-    let f12_4_t1 = load(&a[1587]);
-    let f12_4_t2 = load(&a[1588]);
-    let f12_5_t1 = load(&a[1593]);
-    let f12_5_t2 = load(&a[1594]);
-    let f12_5_t3 = load(&a[1596]);
-    let f12_6_t1 = load(&a[1599]);
-    let f12_6_t2 = load(&a[1601]);
-    let f12_6_t3 = load(&a[1602]);
     let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
     let f12_5_0 = wd12_2 + 2.0 * f12_1_t13;
     let f12_5_2 = wd12_0 - f12_5_t3;
@@ -4821,17 +5145,20 @@ pub fn task_86(a: &[AtomicU64; ARENA_LEN]) {
     let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
     let f12_6_2 = f12_1_t18 + (f12_1_t11 + f12_6_t3) - wd12_t7;
     let adot12_6 = -(p12_6 * (e12_0 * f12_6_0 + e12_1 * f12_6_1 + e12_2 * f12_6_2));
-    store(&a[1595], f12_5_1);
-    store(&a[1597], f12_5_0);
-    store(&a[1598], f12_5_2);
-    store(&a[1600], f12_6_0);
-    store(&a[1603], f12_6_1);
-    store(&a[1604], f12_6_2);
+    store(&a[1642], f12_4_2);
+    store(&a[1643], f12_4_0);
+    store(&a[1647], f12_5_1);
+    store(&a[1649], f12_5_0);
+    store(&a[1650], f12_5_2);
+    store(&a[1652], f12_6_0);
+    store(&a[1655], f12_6_1);
+    store(&a[1656], f12_6_2);
+    store(&a[449], adot12_4);
     store(&a[450], adot12_5);
     store(&a[451], adot12_6);
 }
-/// Task 87 `down_12.1`: 26 operations (estimate).
-pub fn task_87(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 103 `down_12.1`: 26 operations (estimate).
+pub fn task_103(a: &[AtomicU64; ARENA_LEN]) {
     let qd12 = load(&a[23]);
     let a12_1 = load(&a[314]);
     let a12_2 = load(&a[315]);
@@ -4839,21 +5166,21 @@ pub fn task_87(a: &[AtomicU64; ARENA_LEN]) {
     let a12_4 = load(&a[317]);
     let a12_5 = load(&a[318]);
     let qdr12 = load(&a[490]);
-    let f12_1_1 = load(&a[1578]);
-    let f12_1_2 = load(&a[1579]);
-    let f12_1_0 = load(&a[1580]);
-    let f12_2_0 = load(&a[1581]);
-    let f12_2_2 = load(&a[1582]);
-    let f12_2_1 = load(&a[1583]);
-    let f12_3_0 = load(&a[1584]);
-    let f12_3_1 = load(&a[1585]);
-    let f12_3_2 = load(&a[1586]);
-    let f12_4_2 = load(&a[1590]);
-    let f12_4_0 = load(&a[1591]);
-    let f12_4_1 = load(&a[1592]);
-    let f12_5_1 = load(&a[1595]);
-    let f12_5_0 = load(&a[1597]);
-    let f12_5_2 = load(&a[1598]);
+    let f12_1_1 = load(&a[1630]);
+    let f12_1_2 = load(&a[1631]);
+    let f12_1_0 = load(&a[1632]);
+    let f12_2_0 = load(&a[1633]);
+    let f12_2_2 = load(&a[1634]);
+    let f12_2_1 = load(&a[1635]);
+    let f12_3_0 = load(&a[1636]);
+    let f12_3_1 = load(&a[1637]);
+    let f12_3_2 = load(&a[1638]);
+    let f12_4_2 = load(&a[1642]);
+    let f12_4_0 = load(&a[1643]);
+    let f12_4_1 = load(&a[1644]);
+    let f12_5_1 = load(&a[1647]);
+    let f12_5_0 = load(&a[1649]);
+    let f12_5_2 = load(&a[1650]);
     let s12 = qd12 - qdr12;
     let n5460 = a12_1 * f12_1_1 + a12_2 * f12_2_1 + a12_3 * f12_3_1 + a12_4 * f12_4_1;
     let n5461 = a12_1 * f12_1_2 + a12_2 * f12_2_2 + a12_3 * f12_3_2 + a12_4 * f12_4_2;
@@ -4862,54 +5189,40 @@ pub fn task_87(a: &[AtomicU64; ARENA_LEN]) {
     let n5465 = a12_1 * f12_1_0 + a12_2 * f12_2_0 + a12_3 * f12_3_0 + a12_4 * f12_4_0
         + a12_5 * f12_5_0;
     store(&a[492], s12);
-    store(&a[1634], n5460);
-    store(&a[1635], n5461);
-    store(&a[1636], n5463);
-    store(&a[1637], n5464);
-    store(&a[1638], n5465);
+    store(&a[1686], n5460);
+    store(&a[1687], n5461);
+    store(&a[1688], n5463);
+    store(&a[1689], n5464);
+    store(&a[1690], n5465);
 }
-/// Task 88 `f_12^7..8`: 47 operations (estimate).
-pub fn task_88(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 104 `f_12^7`: 26 operations (estimate).
+pub fn task_104(a: &[AtomicU64; ARENA_LEN]) {
     let p12_7 = load(&a[200]);
-    let p12_8 = load(&a[201]);
-    let e11_5 = load(&a[1448]);
-    let f11_1_t6 = load(&a[1451]);
-    let f11_7_t5 = load(&a[1500]);
-    let w12_0 = load(&a[1533]);
-    let wd12_2 = load(&a[1538]);
-    let wd12_t7 = load(&a[1544]);
-    let wd12_3 = load(&a[1545]);
-    let wd12_4 = load(&a[1548]);
-    let e12_0 = load(&a[1549]);
-    let e12_1 = load(&a[1550]);
-    let e12_2 = load(&a[1551]);
-    let e12_3 = load(&a[1552]);
-    let e12_4 = load(&a[1553]);
-    let f12_1_t5 = load(&a[1558]);
-    let f12_1_t6 = load(&a[1559]);
-    let f12_1_t11 = load(&a[1564]);
-    let f12_1_t13 = load(&a[1566]);
-    let f12_1_t15 = load(&a[1568]);
-    let f12_1_t16 = load(&a[1573]);
-    let f12_1_t17 = load(&a[1576]);
-    let f12_1_t18 = load(&a[1577]);
-    let f12_4_t2 = load(&a[1588]);
-    let f12_4_t3 = load(&a[1589]);
-    let f12_4_1 = load(&a[1592]);
-    let f12_5_t1 = load(&a[1593]);
-    let f12_5_t2 = load(&a[1594]);
-    let f12_6_t1 = load(&a[1599]);
-    let f12_6_t2 = load(&a[1601]);
-    let f12_7_t1 = load(&a[1605]);
-    let f12_7_t2 = load(&a[1606]);
-    let f12_7_t3 = load(&a[1608]);
-    let f12_7_t5 = load(&a[1610]);
-    let f12_8_t1 = load(&a[1615]);
-    let f12_8_t2 = load(&a[1616]);
-    let f12_9_2 = load(&a[1617]);
-    let f12_8_t3 = load(&a[1619]);
-    let f12_8_t4 = load(&a[1620]);
-    let f12_8_0 = load(&a[1621]);
+    let e11_5 = load(&a[1490]);
+    let f11_1_t6 = load(&a[1496]);
+    let f11_7_t5 = load(&a[1550]);
+    let w12_0 = load(&a[1584]);
+    let wd12_2 = load(&a[1590]);
+    let wd12_t7 = load(&a[1596]);
+    let wd12_4 = load(&a[1600]);
+    let e12_1 = load(&a[1602]);
+    let e12_2 = load(&a[1603]);
+    let e12_3 = load(&a[1604]);
+    let e12_4 = load(&a[1605]);
+    let f12_1_t5 = load(&a[1610]);
+    let f12_1_t6 = load(&a[1611]);
+    let f12_1_t11 = load(&a[1616]);
+    let f12_1_t13 = load(&a[1618]);
+    let f12_1_t16 = load(&a[1625]);
+    let f12_1_t17 = load(&a[1628]);
+    let f12_1_t18 = load(&a[1629]);
+    let f12_4_t3 = load(&a[1641]);
+    let f12_5_t2 = load(&a[1646]);
+    let f12_6_t1 = load(&a[1651]);
+    let f12_7_t1 = load(&a[1657]);
+    let f12_7_t2 = load(&a[1658]);
+    let f12_7_t3 = load(&a[1660]);
+    let f12_7_t5 = load(&a[1662]);
     let f12_7_3 = f12_4_t3 - f12_5_t2;
     let f12_7_1 = f11_7_t5 + (f12_1_t5 * f12_1_t6 - (f12_7_t1 + (f12_1_t17 + f12_7_t3)));
     let f12_7_2 = wd12_4 + (f12_7_t2 + (f12_1_t16 + f12_7_t5) - f11_1_t6 * w12_0);
@@ -4918,63 +5231,54 @@ pub fn task_88(a: &[AtomicU64; ARENA_LEN]) {
     let adot12_7 = -(p12_7
         * (e12_1 * f12_7_1 + e12_2 * f12_7_2 + e12_3 * f12_7_3 + e12_4 * f12_7_4
             + e11_5 * f12_7_5));
+    store(&a[1659], f12_7_3);
+    store(&a[1663], f12_7_1);
+    store(&a[1664], f12_7_2);
+    store(&a[1665], f12_7_4);
+    store(&a[1666], f12_7_5);
+    store(&a[452], adot12_7);
+}
+/// Task 105 `f_12^8..9`: 48 operations (estimate).
+pub fn task_105(a: &[AtomicU64; ARENA_LEN]) {
+    let p12_8 = load(&a[201]);
+    let p12_9 = load(&a[202]);
+    let e11_5 = load(&a[1490]);
+    let wd12_2 = load(&a[1590]);
+    let wd12_t5 = load(&a[1593]);
+    let wd12_t6 = load(&a[1594]);
+    let wd12_t7 = load(&a[1596]);
+    let wd12_3 = load(&a[1597]);
+    let wd12_t8 = load(&a[1598]);
+    let wd12_t9 = load(&a[1599]);
+    let e12_0 = load(&a[1601]);
+    let e12_1 = load(&a[1602]);
+    let e12_2 = load(&a[1603]);
+    let e12_3 = load(&a[1604]);
+    let e12_4 = load(&a[1605]);
+    let f12_1_t15 = load(&a[1620]);
+    let f12_4_t2 = load(&a[1640]);
+    let f12_4_t3 = load(&a[1641]);
+    let f12_4_1 = load(&a[1644]);
+    let f12_5_t1 = load(&a[1645]);
+    let f12_5_t2 = load(&a[1646]);
+    let f12_5_t3 = load(&a[1648]);
+    let f12_6_t2 = load(&a[1653]);
+    let f12_6_t3 = load(&a[1654]);
+    let f12_7_t2 = load(&a[1658]);
+    let f12_7_t5 = load(&a[1662]);
+    let f12_8_t1 = load(&a[1667]);
+    let f12_8_t2 = load(&a[1668]);
+    let f12_9_2 = load(&a[1669]);
+    let f12_8_t3 = load(&a[1671]);
+    let f12_8_t4 = load(&a[1672]);
+    let f12_8_0 = load(&a[1673]);
+    let f12_9_t1 = load(&a[1677]);
     let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
     let f12_8_2 = f12_8_t3 - f12_1_t15 + f12_8_t4 - f12_8_t1 - f12_8_t2 - wd12_3;
     let f12_8_t5 = wd12_2 + f12_6_t2;
     let adot12_8 = -(p12_8
         * (e12_0 * f12_8_0 - e12_1 * f12_9_2 + e12_2 * f12_8_2 - e12_3 * f12_8_t5
             + e12_4 * f12_8_4 + e11_5 * f12_4_1));
-    store(&a[1607], f12_7_3);
-    store(&a[1611], f12_7_1);
-    store(&a[1612], f12_7_2);
-    store(&a[1613], f12_7_4);
-    store(&a[1614], f12_7_5);
-    store(&a[1618], f12_8_4);
-    store(&a[1622], f12_8_2);
-    store(&a[1623], f12_8_t5);
-    store(&a[452], adot12_7);
-    store(&a[453], adot12_8);
-}
-/// Task 89 `f_12^9..10`: 50 operations (estimate).
-pub fn task_89(a: &[AtomicU64; ARENA_LEN]) {
-    let p12_9 = load(&a[202]);
-    let p12_10 = load(&a[203]);
-    let w11_5 = load(&a[1431]);
-    let e11_5 = load(&a[1448]);
-    let f11_1_t8 = load(&a[1453]);
-    let w12_4 = load(&a[1537]);
-    let wd12_t5 = load(&a[1541]);
-    let wd12_t6 = load(&a[1542]);
-    let wd12_t7 = load(&a[1544]);
-    let wd12_3 = load(&a[1545]);
-    let wd12_t8 = load(&a[1546]);
-    let wd12_t9 = load(&a[1547]);
-    let wd12_4 = load(&a[1548]);
-    let e12_0 = load(&a[1549]);
-    let e12_1 = load(&a[1550]);
-    let e12_2 = load(&a[1551]);
-    let e12_3 = load(&a[1552]);
-    let e12_4 = load(&a[1553]);
-    let f12_1_t4 = load(&a[1557]);
-    let f12_1_t5 = load(&a[1558]);
-    let f12_1_t7 = load(&a[1560]);
-    let f12_1_t14 = load(&a[1567]);
-    let f12_1_t15 = load(&a[1568]);
-    let f12_4_t2 = load(&a[1588]);
-    let f12_4_t3 = load(&a[1589]);
-    let f12_5_t1 = load(&a[1593]);
-    let f12_5_t3 = load(&a[1596]);
-    let f12_6_t3 = load(&a[1602]);
-    let f12_7_t2 = load(&a[1606]);
-    let f12_7_t4 = load(&a[1609]);
-    let f12_7_t5 = load(&a[1610]);
-    let f12_8_t1 = load(&a[1615]);
-    let f12_8_t2 = load(&a[1616]);
-    let f12_9_2 = load(&a[1617]);
-    let f12_8_t3 = load(&a[1619]);
-    let f12_8_t4 = load(&a[1620]);
-    let f12_8_0 = load(&a[1621]);
-    let f12_9_t1 = load(&a[1625]);
     let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
     let f12_9_0 = wd12_t8 - wd12_t9 - (f12_7_t2 + (f12_7_t5 + f12_9_t1));
     let f12_9_1 = wd12_3 + (f12_8_t2 + (f12_8_t1 + (f12_1_t15 - f12_8_t3 - f12_8_t4)));
@@ -4983,6 +5287,40 @@ pub fn task_89(a: &[AtomicU64; ARENA_LEN]) {
     let adot12_9 = -(p12_9
         * (e12_0 * f12_9_0 + e12_1 * f12_9_1 + e12_2 * f12_9_2 + e12_3 * f12_9_3
             + e12_4 * f12_9_4 + e11_5 * f12_9_5));
+    store(&a[1670], f12_8_4);
+    store(&a[1674], f12_8_2);
+    store(&a[1675], f12_8_t5);
+    store(&a[1676], f12_9_5);
+    store(&a[1678], f12_9_0);
+    store(&a[1679], f12_9_1);
+    store(&a[1680], f12_9_3);
+    store(&a[1681], f12_9_4);
+    store(&a[453], adot12_8);
+    store(&a[454], adot12_9);
+}
+/// Task 106 `f_12^10`: 23 operations (estimate).
+pub fn task_106(a: &[AtomicU64; ARENA_LEN]) {
+    let p12_10 = load(&a[203]);
+    let w11_5 = load(&a[1473]);
+    let e11_5 = load(&a[1490]);
+    let f11_1_t8 = load(&a[1498]);
+    let w12_4 = load(&a[1589]);
+    let wd12_3 = load(&a[1597]);
+    let wd12_4 = load(&a[1600]);
+    let e12_0 = load(&a[1601]);
+    let e12_2 = load(&a[1603]);
+    let e12_3 = load(&a[1604]);
+    let e12_4 = load(&a[1605]);
+    let f12_1_t4 = load(&a[1609]);
+    let f12_1_t5 = load(&a[1610]);
+    let f12_1_t7 = load(&a[1612]);
+    let f12_1_t14 = load(&a[1619]);
+    let f12_7_t4 = load(&a[1661]);
+    let f12_8_t1 = load(&a[1667]);
+    let f12_8_t3 = load(&a[1671]);
+    let f12_8_t4 = load(&a[1672]);
+    let f12_8_0 = load(&a[1673]);
+    let f12_9_t1 = load(&a[1677]);
     let f12_10_0 = w11_5 * f12_1_t5 + f11_1_t8 * f12_1_t5;
     let f12_10_2 = w12_4 * f12_1_t4 + f12_1_t4 * f12_1_t7;
     let f12_10_3 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t3 - f12_8_t4));
@@ -4990,42 +5328,36 @@ pub fn task_89(a: &[AtomicU64; ARENA_LEN]) {
     let adot12_10 = -(p12_10
         * (e12_0 * f12_10_0 + e12_2 * f12_10_2 + e12_3 * f12_10_3 + e12_4 * f12_10_4
             + e11_5 * f12_8_0));
-    store(&a[1624], f12_9_5);
-    store(&a[1626], f12_9_0);
-    store(&a[1627], f12_9_1);
-    store(&a[1628], f12_9_3);
-    store(&a[1629], f12_9_4);
-    store(&a[1630], f12_10_0);
-    store(&a[1631], f12_10_2);
-    store(&a[1632], f12_10_3);
-    store(&a[1633], f12_10_4);
-    store(&a[454], adot12_9);
+    store(&a[1682], f12_10_0);
+    store(&a[1683], f12_10_2);
+    store(&a[1684], f12_10_3);
+    store(&a[1685], f12_10_4);
     store(&a[455], adot12_10);
 }
-/// Task 90 `down_12.2`: 26 operations (estimate).
-pub fn task_90(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 107 `down_12.2`: 26 operations (estimate).
+pub fn task_107(a: &[AtomicU64; ARENA_LEN]) {
     let a12_6 = load(&a[319]);
     let a12_7 = load(&a[320]);
     let a12_8 = load(&a[321]);
-    let f12_4_1 = load(&a[1592]);
-    let f12_6_0 = load(&a[1600]);
-    let f12_6_1 = load(&a[1603]);
-    let f12_6_2 = load(&a[1604]);
-    let f12_7_3 = load(&a[1607]);
-    let f12_7_1 = load(&a[1611]);
-    let f12_7_2 = load(&a[1612]);
-    let f12_7_4 = load(&a[1613]);
-    let f12_7_5 = load(&a[1614]);
-    let f12_9_2 = load(&a[1617]);
-    let f12_8_4 = load(&a[1618]);
-    let f12_8_0 = load(&a[1621]);
-    let f12_8_2 = load(&a[1622]);
-    let f12_8_t5 = load(&a[1623]);
-    let n5460 = load(&a[1634]);
-    let n5461 = load(&a[1635]);
-    let n5463 = load(&a[1636]);
-    let n5464 = load(&a[1637]);
-    let n5465 = load(&a[1638]);
+    let f12_4_1 = load(&a[1644]);
+    let f12_6_0 = load(&a[1652]);
+    let f12_6_1 = load(&a[1655]);
+    let f12_6_2 = load(&a[1656]);
+    let f12_7_3 = load(&a[1659]);
+    let f12_7_1 = load(&a[1663]);
+    let f12_7_2 = load(&a[1664]);
+    let f12_7_4 = load(&a[1665]);
+    let f12_7_5 = load(&a[1666]);
+    let f12_9_2 = load(&a[1669]);
+    let f12_8_4 = load(&a[1670]);
+    let f12_8_0 = load(&a[1673]);
+    let f12_8_2 = load(&a[1674]);
+    let f12_8_t5 = load(&a[1675]);
+    let n5460 = load(&a[1686]);
+    let n5461 = load(&a[1687]);
+    let n5463 = load(&a[1688]);
+    let n5464 = load(&a[1689]);
+    let n5465 = load(&a[1690]);
     let n5478 = a12_7 * f12_7_5;
     let n5488 = a12_8 * f12_4_1;
     let n5489 = n5465 + a12_6 * f12_6_0 + a12_8 * f12_8_0;
@@ -5033,38 +5365,38 @@ pub fn task_90(a: &[AtomicU64; ARENA_LEN]) {
     let n5491 = n5461 + n5464 + a12_6 * f12_6_2 + a12_7 * f12_7_2 + a12_8 * f12_8_2;
     let n5492 = a12_7 * f12_7_3 - a12_8 * f12_8_t5;
     let n5493 = a12_7 * f12_7_4 + a12_8 * f12_8_4;
-    store(&a[1639], n5478);
-    store(&a[1640], n5488);
-    store(&a[1641], n5489);
-    store(&a[1642], n5490);
-    store(&a[1643], n5491);
-    store(&a[1644], n5492);
-    store(&a[1645], n5493);
+    store(&a[1691], n5478);
+    store(&a[1692], n5488);
+    store(&a[1693], n5489);
+    store(&a[1694], n5490);
+    store(&a[1695], n5491);
+    store(&a[1696], n5492);
+    store(&a[1697], n5493);
 }
-/// Task 91 `down_12.3`: 25 operations (estimate).
-pub fn task_91(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 108 `down_12.3`: 25 operations (estimate).
+pub fn task_108(a: &[AtomicU64; ARENA_LEN]) {
     let kd12 = load(&a[83]);
     let a12_9 = load(&a[322]);
     let a12_10 = load(&a[323]);
     let s12 = load(&a[492]);
-    let f12_9_2 = load(&a[1617]);
-    let f12_8_0 = load(&a[1621]);
-    let f12_9_5 = load(&a[1624]);
-    let f12_9_0 = load(&a[1626]);
-    let f12_9_1 = load(&a[1627]);
-    let f12_9_3 = load(&a[1628]);
-    let f12_9_4 = load(&a[1629]);
-    let f12_10_0 = load(&a[1630]);
-    let f12_10_2 = load(&a[1631]);
-    let f12_10_3 = load(&a[1632]);
-    let f12_10_4 = load(&a[1633]);
-    let n5478 = load(&a[1639]);
-    let n5488 = load(&a[1640]);
-    let n5489 = load(&a[1641]);
-    let n5490 = load(&a[1642]);
-    let n5491 = load(&a[1643]);
-    let n5492 = load(&a[1644]);
-    let n5493 = load(&a[1645]);
+    let f12_9_2 = load(&a[1669]);
+    let f12_8_0 = load(&a[1673]);
+    let f12_9_5 = load(&a[1676]);
+    let f12_9_0 = load(&a[1678]);
+    let f12_9_1 = load(&a[1679]);
+    let f12_9_3 = load(&a[1680]);
+    let f12_9_4 = load(&a[1681]);
+    let f12_10_0 = load(&a[1682]);
+    let f12_10_2 = load(&a[1683]);
+    let f12_10_3 = load(&a[1684]);
+    let f12_10_4 = load(&a[1685]);
+    let n5478 = load(&a[1691]);
+    let n5488 = load(&a[1692]);
+    let n5489 = load(&a[1693]);
+    let n5490 = load(&a[1694]);
+    let n5491 = load(&a[1695]);
+    let n5492 = load(&a[1696]);
+    let n5493 = load(&a[1697]);
     let F12_1 = n5490 + a12_9 * f12_9_1;
     let F12_0 = n5489 + a12_9 * f12_9_0 + a12_10 * f12_10_0;
     let F12_2 = n5491 + a12_9 * f12_9_2 + a12_10 * f12_10_2;
@@ -5072,38 +5404,38 @@ pub fn task_91(a: &[AtomicU64; ARENA_LEN]) {
     let F12_4 = n5493 + a12_9 * f12_9_4 + a12_10 * f12_10_4;
     let F12_5 = n5478 + n5488 + a12_9 * f12_9_5 + a12_10 * f12_8_0;
     let tau12 = F12_2 - kd12 * s12;
-    store(&a[1646], F12_1);
-    store(&a[1647], F12_0);
-    store(&a[1648], F12_2);
-    store(&a[1649], F12_3);
-    store(&a[1650], F12_4);
-    store(&a[1651], F12_5);
+    store(&a[1698], F12_1);
+    store(&a[1699], F12_0);
+    store(&a[1700], F12_2);
+    store(&a[1701], F12_3);
+    store(&a[1702], F12_4);
+    store(&a[1703], F12_5);
     store(&a[335], tau12);
 }
-/// Task 92 `down_11.1`: 32 operations (estimate).
-pub fn task_92(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 109 `down_11.1`: 32 operations (estimate).
+pub fn task_109(a: &[AtomicU64; ARENA_LEN]) {
     let qd11 = load(&a[22]);
     let a11_1 = load(&a[304]);
     let a11_2 = load(&a[305]);
     let a11_3 = load(&a[306]);
     let a11_4 = load(&a[307]);
     let qdr11 = load(&a[487]);
-    let f11_1_1 = load(&a[1465]);
-    let f11_1_2 = load(&a[1466]);
-    let f11_1_0 = load(&a[1467]);
-    let f11_2_0 = load(&a[1469]);
-    let f11_2_2 = load(&a[1470]);
-    let f11_2_1 = load(&a[1471]);
-    let f11_3_0 = load(&a[1473]);
-    let f11_3_2 = load(&a[1474]);
-    let f11_4_0 = load(&a[1483]);
-    let X12_01 = load(&a[1522]);
-    let X12_00 = load(&a[1523]);
-    let F12_1 = load(&a[1646]);
-    let F12_0 = load(&a[1647]);
-    let F12_2 = load(&a[1648]);
-    let F12_3 = load(&a[1649]);
-    let F12_4 = load(&a[1650]);
+    let f11_1_1 = load(&a[1515]);
+    let f11_1_2 = load(&a[1516]);
+    let f11_1_0 = load(&a[1517]);
+    let f11_2_0 = load(&a[1519]);
+    let f11_2_2 = load(&a[1520]);
+    let f11_2_1 = load(&a[1521]);
+    let f11_3_0 = load(&a[1523]);
+    let f11_3_2 = load(&a[1524]);
+    let f11_4_0 = load(&a[1533]);
+    let X12_01 = load(&a[1572]);
+    let X12_00 = load(&a[1573]);
+    let F12_1 = load(&a[1698]);
+    let F12_0 = load(&a[1699]);
+    let F12_2 = load(&a[1700]);
+    let F12_3 = load(&a[1701]);
+    let F12_4 = load(&a[1702]);
     let s11 = qd11 - qdr11;
     let n5527 = X12_00 * F12_3 - X12_01 * F12_4;
     let n5530 = X12_01 * F12_3 + X12_00 * F12_4;
@@ -5114,42 +5446,42 @@ pub fn task_92(a: &[AtomicU64; ARENA_LEN]) {
     let n5551 = F12_2 + a11_1 * f11_1_2 + a11_2 * f11_2_2 + a11_3 * f11_3_2;
     let n5552 = a11_4 * f11_4_0;
     store(&a[489], s11);
-    store(&a[1652], n5527);
-    store(&a[1653], n5530);
-    store(&a[1654], n5549);
-    store(&a[1655], n5550);
-    store(&a[1656], n5551);
-    store(&a[1657], n5552);
+    store(&a[1704], n5527);
+    store(&a[1705], n5530);
+    store(&a[1706], n5549);
+    store(&a[1707], n5550);
+    store(&a[1708], n5551);
+    store(&a[1709], n5552);
 }
-/// Task 93 `down_11.2`: 32 operations (estimate).
-pub fn task_93(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 110 `down_11.2`: 32 operations (estimate).
+pub fn task_110(a: &[AtomicU64; ARENA_LEN]) {
     let a11_4 = load(&a[307]);
     let a11_5 = load(&a[308]);
     let a11_6 = load(&a[309]);
     let a11_7 = load(&a[310]);
     let a11_8 = load(&a[311]);
-    let f11_4_2 = load(&a[1480]);
-    let f11_4_1 = load(&a[1484]);
-    let f11_5_1 = load(&a[1486]);
-    let f11_5_0 = load(&a[1487]);
-    let f11_5_2 = load(&a[1488]);
-    let f11_6_0 = load(&a[1490]);
-    let f11_6_1 = load(&a[1492]);
-    let f11_6_2 = load(&a[1493]);
-    let f11_8_1 = load(&a[1495]);
-    let f11_7_3 = load(&a[1496]);
-    let f11_7_1 = load(&a[1501]);
-    let f11_7_2 = load(&a[1502]);
-    let f11_7_5 = load(&a[1503]);
-    let f11_8_0 = load(&a[1509]);
-    let f11_8_2 = load(&a[1510]);
-    let F12_5 = load(&a[1651]);
-    let n5527 = load(&a[1652]);
-    let n5530 = load(&a[1653]);
-    let n5549 = load(&a[1654]);
-    let n5550 = load(&a[1655]);
-    let n5551 = load(&a[1656]);
-    let n5552 = load(&a[1657]);
+    let f11_4_2 = load(&a[1530]);
+    let f11_4_1 = load(&a[1534]);
+    let f11_5_1 = load(&a[1536]);
+    let f11_5_0 = load(&a[1537]);
+    let f11_5_2 = load(&a[1538]);
+    let f11_6_0 = load(&a[1540]);
+    let f11_6_1 = load(&a[1542]);
+    let f11_6_2 = load(&a[1543]);
+    let f11_8_1 = load(&a[1545]);
+    let f11_7_3 = load(&a[1546]);
+    let f11_7_1 = load(&a[1551]);
+    let f11_7_2 = load(&a[1552]);
+    let f11_7_5 = load(&a[1553]);
+    let f11_8_0 = load(&a[1559]);
+    let f11_8_2 = load(&a[1560]);
+    let F12_5 = load(&a[1703]);
+    let n5527 = load(&a[1704]);
+    let n5530 = load(&a[1705]);
+    let n5549 = load(&a[1706]);
+    let n5550 = load(&a[1707]);
+    let n5551 = load(&a[1708]);
+    let n5552 = load(&a[1709]);
     let n5577 = n5549 + n5552 + a11_5 * f11_5_0 + a11_6 * f11_6_0 - a11_7 * f11_8_1;
     let n5578 = n5550 + a11_4 * f11_4_1 + a11_5 * f11_5_1 + a11_6 * f11_6_1
         + a11_7 * f11_7_1;
@@ -5161,45 +5493,45 @@ pub fn task_93(a: &[AtomicU64; ARENA_LEN]) {
     let n5583 = a11_8 * f11_8_0;
     let n5584 = a11_8 * f11_8_1;
     let n5585 = a11_8 * f11_8_2;
-    store(&a[1658], n5577);
-    store(&a[1659], n5578);
-    store(&a[1660], n5579);
-    store(&a[1661], n5580);
-    store(&a[1662], n5581);
-    store(&a[1663], n5582);
-    store(&a[1664], n5583);
-    store(&a[1665], n5584);
-    store(&a[1666], n5585);
+    store(&a[1710], n5577);
+    store(&a[1711], n5578);
+    store(&a[1712], n5579);
+    store(&a[1713], n5580);
+    store(&a[1714], n5581);
+    store(&a[1715], n5582);
+    store(&a[1716], n5583);
+    store(&a[1717], n5584);
+    store(&a[1718], n5585);
 }
-/// Task 94 `down_11.3`: 32 operations (estimate).
-pub fn task_94(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 111 `down_11.3`: 32 operations (estimate).
+pub fn task_111(a: &[AtomicU64; ARENA_LEN]) {
     let kd11 = load(&a[82]);
     let a11_8 = load(&a[311]);
     let a11_9 = load(&a[312]);
     let a11_10 = load(&a[313]);
     let s11 = load(&a[489]);
-    let f11_8_4 = load(&a[1506]);
-    let f11_8_0 = load(&a[1509]);
-    let f11_8_3 = load(&a[1511]);
-    let f11_8_5 = load(&a[1512]);
-    let f11_9_5 = load(&a[1513]);
-    let f11_9_0 = load(&a[1514]);
-    let f11_9_1 = load(&a[1515]);
-    let f11_9_3 = load(&a[1516]);
-    let f11_9_4 = load(&a[1517]);
-    let f11_10_0 = load(&a[1518]);
-    let f11_10_2 = load(&a[1519]);
-    let f11_10_3 = load(&a[1520]);
-    let f11_10_4 = load(&a[1521]);
-    let n5577 = load(&a[1658]);
-    let n5578 = load(&a[1659]);
-    let n5579 = load(&a[1660]);
-    let n5580 = load(&a[1661]);
-    let n5581 = load(&a[1662]);
-    let n5582 = load(&a[1663]);
-    let n5583 = load(&a[1664]);
-    let n5584 = load(&a[1665]);
-    let n5585 = load(&a[1666]);
+    let f11_8_4 = load(&a[1556]);
+    let f11_8_0 = load(&a[1559]);
+    let f11_8_3 = load(&a[1561]);
+    let f11_8_5 = load(&a[1562]);
+    let f11_9_5 = load(&a[1563]);
+    let f11_9_0 = load(&a[1564]);
+    let f11_9_1 = load(&a[1565]);
+    let f11_9_3 = load(&a[1566]);
+    let f11_9_4 = load(&a[1567]);
+    let f11_10_0 = load(&a[1568]);
+    let f11_10_2 = load(&a[1569]);
+    let f11_10_3 = load(&a[1570]);
+    let f11_10_4 = load(&a[1571]);
+    let n5577 = load(&a[1710]);
+    let n5578 = load(&a[1711]);
+    let n5579 = load(&a[1712]);
+    let n5580 = load(&a[1713]);
+    let n5581 = load(&a[1714]);
+    let n5582 = load(&a[1715]);
+    let n5583 = load(&a[1716]);
+    let n5584 = load(&a[1717]);
+    let n5585 = load(&a[1718]);
     let F11_1 = n5578 + n5584 + a11_9 * f11_9_1;
     let F11_0 = n5577 + n5583 + a11_9 * f11_9_0 + a11_10 * f11_10_0;
     let F11_2 = n5579 + n5585 + a11_10 * f11_10_2;
@@ -5207,35 +5539,35 @@ pub fn task_94(a: &[AtomicU64; ARENA_LEN]) {
     let F11_4 = n5581 + a11_8 * f11_8_4 + a11_9 * f11_9_4 + a11_10 * f11_10_4;
     let F11_5 = n5582 + a11_8 * f11_8_5 + a11_9 * f11_9_5 + a11_10 * f11_8_0;
     let tau11 = -(F11_1 + kd11 * s11);
-    store(&a[1667], F11_1);
-    store(&a[1668], F11_0);
-    store(&a[1669], F11_2);
-    store(&a[1670], F11_3);
-    store(&a[1671], F11_4);
-    store(&a[1672], F11_5);
+    store(&a[1719], F11_1);
+    store(&a[1720], F11_0);
+    store(&a[1721], F11_2);
+    store(&a[1722], F11_3);
+    store(&a[1723], F11_4);
+    store(&a[1724], F11_5);
     store(&a[334], tau11);
 }
-/// Task 95 `down_10.1`: 31 operations (estimate).
-pub fn task_95(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 112 `down_10.1`: 31 operations (estimate).
+pub fn task_112(a: &[AtomicU64; ARENA_LEN]) {
     let qd10 = load(&a[21]);
     let a10_1 = load(&a[294]);
     let a10_2 = load(&a[295]);
     let a10_3 = load(&a[296]);
     let qdr10 = load(&a[484]);
-    let f10_1_1 = load(&a[1359]);
-    let f10_2_2 = load(&a[1360]);
-    let f10_1_0 = load(&a[1361]);
-    let f10_3_0 = load(&a[1363]);
-    let f10_2_1 = load(&a[1364]);
-    let f10_3_1 = load(&a[1366]);
-    let f10_3_2 = load(&a[1367]);
-    let X11_01 = load(&a[1412]);
-    let X11_00 = load(&a[1413]);
-    let F11_1 = load(&a[1667]);
-    let F11_0 = load(&a[1668]);
-    let F11_2 = load(&a[1669]);
-    let F11_3 = load(&a[1670]);
-    let F11_5 = load(&a[1672]);
+    let f10_1_1 = load(&a[1400]);
+    let f10_2_2 = load(&a[1401]);
+    let f10_1_0 = load(&a[1402]);
+    let f10_3_0 = load(&a[1404]);
+    let f10_2_1 = load(&a[1405]);
+    let f10_3_1 = load(&a[1407]);
+    let f10_3_2 = load(&a[1408]);
+    let X11_01 = load(&a[1454]);
+    let X11_00 = load(&a[1455]);
+    let F11_1 = load(&a[1719]);
+    let F11_0 = load(&a[1720]);
+    let F11_2 = load(&a[1721]);
+    let F11_3 = load(&a[1722]);
+    let F11_5 = load(&a[1724]);
     let s10 = qd10 - qdr10;
     let n5626 = X11_00 * F11_3 - X11_01 * F11_5;
     let n5629 = X11_01 * F11_3 + X11_00 * F11_5;
@@ -5245,42 +5577,42 @@ pub fn task_95(a: &[AtomicU64; ARENA_LEN]) {
         + a10_3 * f10_3_1;
     let n5654 = a10_2 * f10_2_2 - (F11_1 + a10_1 * f10_2_2) + a10_3 * f10_3_2;
     store(&a[486], s10);
-    store(&a[1673], n5626);
-    store(&a[1674], n5629);
-    store(&a[1675], n5652);
-    store(&a[1676], n5653);
-    store(&a[1677], n5654);
+    store(&a[1725], n5626);
+    store(&a[1726], n5629);
+    store(&a[1727], n5652);
+    store(&a[1728], n5653);
+    store(&a[1729], n5654);
 }
-/// Task 96 `down_10.2`: 31 operations (estimate).
-pub fn task_96(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 113 `down_10.2`: 31 operations (estimate).
+pub fn task_113(a: &[AtomicU64; ARENA_LEN]) {
     let a10_4 = load(&a[297]);
     let a10_5 = load(&a[298]);
     let a10_6 = load(&a[299]);
     let a10_7 = load(&a[300]);
     let a10_8 = load(&a[301]);
-    let f10_4_2 = load(&a[1371]);
-    let f10_4_0 = load(&a[1372]);
-    let f10_4_1 = load(&a[1373]);
-    let f10_5_1 = load(&a[1376]);
-    let f10_5_0 = load(&a[1378]);
-    let f10_5_2 = load(&a[1379]);
-    let f10_6_0 = load(&a[1381]);
-    let f10_6_1 = load(&a[1384]);
-    let f10_6_2 = load(&a[1385]);
-    let f10_7_3 = load(&a[1387]);
-    let f10_7_1 = load(&a[1392]);
-    let f10_7_2 = load(&a[1393]);
-    let f10_7_4 = load(&a[1394]);
-    let f10_7_5 = load(&a[1395]);
-    let f10_9_2 = load(&a[1397]);
-    let f10_8_0 = load(&a[1401]);
-    let f10_8_2 = load(&a[1402]);
-    let F11_4 = load(&a[1671]);
-    let n5626 = load(&a[1673]);
-    let n5629 = load(&a[1674]);
-    let n5652 = load(&a[1675]);
-    let n5653 = load(&a[1676]);
-    let n5654 = load(&a[1677]);
+    let f10_4_2 = load(&a[1413]);
+    let f10_4_0 = load(&a[1414]);
+    let f10_4_1 = load(&a[1415]);
+    let f10_5_1 = load(&a[1418]);
+    let f10_5_0 = load(&a[1420]);
+    let f10_5_2 = load(&a[1421]);
+    let f10_6_0 = load(&a[1423]);
+    let f10_6_1 = load(&a[1426]);
+    let f10_6_2 = load(&a[1427]);
+    let f10_7_3 = load(&a[1429]);
+    let f10_7_1 = load(&a[1434]);
+    let f10_7_2 = load(&a[1435]);
+    let f10_7_4 = load(&a[1436]);
+    let f10_7_5 = load(&a[1437]);
+    let f10_9_2 = load(&a[1439]);
+    let f10_8_0 = load(&a[1443]);
+    let f10_8_2 = load(&a[1444]);
+    let F11_4 = load(&a[1723]);
+    let n5626 = load(&a[1725]);
+    let n5629 = load(&a[1726]);
+    let n5652 = load(&a[1727]);
+    let n5653 = load(&a[1728]);
+    let n5654 = load(&a[1729]);
     let n5670 = n5652 + a10_4 * f10_4_0 + a10_5 * f10_5_0 + a10_6 * f10_6_0;
     let n5678 = n5653 + a10_4 * f10_4_1 + a10_5 * f10_5_1 + a10_6 * f10_6_1
         + a10_7 * f10_7_1;
@@ -5292,44 +5624,44 @@ pub fn task_96(a: &[AtomicU64; ARENA_LEN]) {
     let n5683 = a10_8 * f10_8_0;
     let n5684 = a10_8 * f10_9_2;
     let n5686 = a10_8 * f10_8_2;
-    store(&a[1678], n5670);
-    store(&a[1679], n5678);
-    store(&a[1680], n5679);
-    store(&a[1681], n5680);
-    store(&a[1682], n5681);
-    store(&a[1683], n5682);
-    store(&a[1684], n5683);
-    store(&a[1685], n5684);
-    store(&a[1686], n5686);
+    store(&a[1730], n5670);
+    store(&a[1731], n5678);
+    store(&a[1732], n5679);
+    store(&a[1733], n5680);
+    store(&a[1734], n5681);
+    store(&a[1735], n5682);
+    store(&a[1736], n5683);
+    store(&a[1737], n5684);
+    store(&a[1738], n5686);
 }
-/// Task 97 `down_10.3`: 31 operations (estimate).
-pub fn task_97(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 114 `down_10.3`: 31 operations (estimate).
+pub fn task_114(a: &[AtomicU64; ARENA_LEN]) {
     let kd10 = load(&a[81]);
     let a10_8 = load(&a[301]);
     let a10_9 = load(&a[302]);
     let a10_10 = load(&a[303]);
     let s10 = load(&a[486]);
-    let f10_4_1 = load(&a[1373]);
-    let f10_9_2 = load(&a[1397]);
-    let f10_8_4 = load(&a[1398]);
-    let f10_8_0 = load(&a[1401]);
-    let f10_8_3 = load(&a[1403]);
-    let f10_9_5 = load(&a[1404]);
-    let f10_9_t2 = load(&a[1406]);
-    let f10_9_1 = load(&a[1407]);
-    let f10_9_3 = load(&a[1408]);
-    let f10_9_4 = load(&a[1409]);
-    let f10_10_0 = load(&a[1410]);
-    let f10_10_4 = load(&a[1411]);
-    let n5670 = load(&a[1678]);
-    let n5678 = load(&a[1679]);
-    let n5679 = load(&a[1680]);
-    let n5680 = load(&a[1681]);
-    let n5681 = load(&a[1682]);
-    let n5682 = load(&a[1683]);
-    let n5683 = load(&a[1684]);
-    let n5684 = load(&a[1685]);
-    let n5686 = load(&a[1686]);
+    let f10_4_1 = load(&a[1415]);
+    let f10_9_2 = load(&a[1439]);
+    let f10_8_4 = load(&a[1440]);
+    let f10_8_0 = load(&a[1443]);
+    let f10_8_3 = load(&a[1445]);
+    let f10_9_5 = load(&a[1446]);
+    let f10_9_t2 = load(&a[1448]);
+    let f10_9_1 = load(&a[1449]);
+    let f10_9_3 = load(&a[1450]);
+    let f10_9_4 = load(&a[1451]);
+    let f10_10_0 = load(&a[1452]);
+    let f10_10_4 = load(&a[1453]);
+    let n5670 = load(&a[1730]);
+    let n5678 = load(&a[1731]);
+    let n5679 = load(&a[1732]);
+    let n5680 = load(&a[1733]);
+    let n5681 = load(&a[1734]);
+    let n5682 = load(&a[1735]);
+    let n5683 = load(&a[1736]);
+    let n5684 = load(&a[1737]);
+    let n5686 = load(&a[1738]);
     let F10_1 = n5678 - n5684 + a10_9 * f10_9_1;
     let F10_2 = n5679 + n5686 + a10_9 * f10_9_2;
     let F10_0 = n5670 + n5683 - a10_9 * f10_9_t2 + a10_10 * f10_10_0;
@@ -5337,35 +5669,28 @@ pub fn task_97(a: &[AtomicU64; ARENA_LEN]) {
     let F10_4 = n5681 + a10_8 * f10_8_4 + a10_9 * f10_9_4 + a10_10 * f10_10_4;
     let F10_5 = n5682 + a10_8 * f10_4_1 + a10_9 * f10_9_5 + a10_10 * f10_8_0;
     let tau10 = F10_1 - kd10 * s10;
-    store(&a[1687], F10_1);
-    store(&a[1688], F10_2);
-    store(&a[1689], F10_0);
-    store(&a[1690], F10_3);
-    store(&a[1691], F10_4);
-    store(&a[1692], F10_5);
+    store(&a[1739], F10_1);
+    store(&a[1740], F10_2);
+    store(&a[1741], F10_0);
+    store(&a[1742], F10_3);
+    store(&a[1743], F10_4);
+    store(&a[1744], F10_5);
     store(&a[333], tau10);
 }
-/// Task 98 `down_9.1`: 35 operations (estimate).
-pub fn task_98(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 115 `down_9.1`: 26 operations (estimate).
+pub fn task_115(a: &[AtomicU64; ARENA_LEN]) {
     let qd9 = load(&a[20]);
     let a9_1 = load(&a[284]);
-    let a9_2 = load(&a[285]);
-    let a9_3 = load(&a[286]);
     let qdr9 = load(&a[481]);
-    let f9_1_1 = load(&a[1259]);
-    let f9_1_2 = load(&a[1260]);
-    let f9_1_0 = load(&a[1261]);
-    let f9_2_0 = load(&a[1263]);
-    let f9_2_2 = load(&a[1264]);
-    let f9_2_1 = load(&a[1265]);
-    let f9_3_0 = load(&a[1267]);
-    let X10_01 = load(&a[1308]);
-    let X10_00 = load(&a[1309]);
-    let F10_1 = load(&a[1687]);
-    let F10_2 = load(&a[1688]);
-    let F10_0 = load(&a[1689]);
-    let F10_3 = load(&a[1690]);
-    let F10_5 = load(&a[1692]);
+    let f9_1_1 = load(&a[1291]);
+    let f9_1_2 = load(&a[1292]);
+    let f9_1_0 = load(&a[1293]);
+    let X10_01 = load(&a[1340]);
+    let X10_00 = load(&a[1341]);
+    let F10_2 = load(&a[1740]);
+    let F10_0 = load(&a[1741]);
+    let F10_3 = load(&a[1742]);
+    let F10_5 = load(&a[1744]);
     let s9 = qd9 - qdr9;
     let tau10_t1 = X10_01 * F10_3;
     let tau10_t2 = X10_00 * F10_5;
@@ -5373,276 +5698,312 @@ pub fn task_98(a: &[AtomicU64; ARENA_LEN]) {
     let tau10_t4 = X10_01 * F10_5;
     let n5737 = tau10_t3 + tau10_t4;
     let n5739 = tau10_t1 - tau10_t2;
-    let n5751 = X10_00 * F10_0 + X10_01 * F10_2 - 0.4318 * tau10_t1 + 0.4318 * tau10_t2
-        + a9_1 * f9_1_0 + a9_2 * f9_2_0;
-    let n5752 = X10_01 * F10_0 - X10_00 * F10_2 + 0.4318 * tau10_t3 + 0.4318 * tau10_t4
-        + a9_1 * f9_1_1 + a9_2 * f9_2_1;
-    let n5753 = F10_1 + a9_1 * f9_1_2 + a9_2 * f9_2_2;
-    let n5754 = a9_3 * f9_3_0;
-    let n5755 = a9_3 * f9_1_1;
+    let n5744 = a9_1 * f9_1_2;
+    let n5745 = X10_00 * F10_0 + X10_01 * F10_2 - 0.4318 * tau10_t1 + 0.4318 * tau10_t2
+        + a9_1 * f9_1_0;
+    let n5746 = X10_01 * F10_0 - X10_00 * F10_2 + 0.4318 * tau10_t3 + 0.4318 * tau10_t4
+        + a9_1 * f9_1_1;
     store(&a[483], s9);
-    store(&a[1693], n5737);
-    store(&a[1694], n5739);
-    store(&a[1695], n5751);
-    store(&a[1696], n5752);
-    store(&a[1697], n5753);
-    store(&a[1698], n5754);
-    store(&a[1699], n5755);
+    store(&a[1745], n5737);
+    store(&a[1746], n5739);
+    store(&a[1747], n5744);
+    store(&a[1748], n5745);
+    store(&a[1749], n5746);
 }
-/// Task 99 `down_9.2`: 35 operations (estimate).
-pub fn task_99(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 116 `down_9.2`: 26 operations (estimate).
+pub fn task_116(a: &[AtomicU64; ARENA_LEN]) {
+    let a9_2 = load(&a[285]);
     let a9_3 = load(&a[286]);
     let a9_4 = load(&a[287]);
     let a9_5 = load(&a[288]);
     let a9_6 = load(&a[289]);
+    let f9_1_1 = load(&a[1291]);
+    let f9_2_0 = load(&a[1295]);
+    let f9_2_2 = load(&a[1296]);
+    let f9_2_1 = load(&a[1297]);
+    let f9_3_0 = load(&a[1299]);
+    let f9_3_2 = load(&a[1300]);
+    let f9_4_2 = load(&a[1306]);
+    let f9_4_0 = load(&a[1309]);
+    let f9_4_1 = load(&a[1310]);
+    let f9_5_1 = load(&a[1312]);
+    let f9_5_0 = load(&a[1313]);
+    let f9_5_2 = load(&a[1314]);
+    let f9_6_0 = load(&a[1316]);
+    let F10_1 = load(&a[1739]);
+    let n5744 = load(&a[1747]);
+    let n5745 = load(&a[1748]);
+    let n5746 = load(&a[1749]);
+    let n5770 = n5745 + a9_2 * f9_2_0 + a9_3 * f9_3_0 + a9_4 * f9_4_0 + a9_5 * f9_5_0;
+    let n5771 = n5746 + a9_2 * f9_2_1 - a9_3 * f9_1_1 + a9_4 * f9_4_1 + a9_5 * f9_5_1;
+    let n5772 = F10_1 + n5744 + a9_2 * f9_2_2 + a9_3 * f9_3_2 + a9_4 * f9_4_2
+        + a9_5 * f9_5_2;
+    let n5773 = a9_6 * f9_6_0;
+    store(&a[1750], n5770);
+    store(&a[1751], n5771);
+    store(&a[1752], n5772);
+    store(&a[1753], n5773);
+}
+/// Task 117 `down_9.3`: 26 operations (estimate).
+pub fn task_117(a: &[AtomicU64; ARENA_LEN]) {
+    let a9_6 = load(&a[289]);
     let a9_7 = load(&a[290]);
     let a9_8 = load(&a[291]);
-    let f9_3_2 = load(&a[1268]);
-    let f9_4_2 = load(&a[1274]);
-    let f9_4_0 = load(&a[1277]);
-    let f9_4_1 = load(&a[1278]);
-    let f9_5_1 = load(&a[1280]);
-    let f9_5_0 = load(&a[1281]);
-    let f9_5_2 = load(&a[1282]);
-    let f9_6_0 = load(&a[1284]);
-    let f9_6_1 = load(&a[1286]);
-    let f9_6_2 = load(&a[1287]);
-    let f9_8_1 = load(&a[1288]);
-    let f9_7_3 = load(&a[1289]);
-    let f9_8_0 = load(&a[1291]);
-    let f9_7_2 = load(&a[1292]);
-    let f9_7_5 = load(&a[1293]);
-    let F10_4 = load(&a[1691]);
-    let n5737 = load(&a[1693]);
-    let n5739 = load(&a[1694]);
-    let n5751 = load(&a[1695]);
-    let n5752 = load(&a[1696]);
-    let n5753 = load(&a[1697]);
-    let n5754 = load(&a[1698]);
-    let n5755 = load(&a[1699]);
-    let n5787 = n5751 + n5754 + a9_4 * f9_4_0 + a9_5 * f9_5_0 + a9_6 * f9_6_0
-        - a9_7 * f9_8_1;
-    let n5788 = n5752 - n5755 + a9_4 * f9_4_1 + a9_5 * f9_5_1 + a9_6 * f9_6_1
-        - a9_7 * f9_8_0;
-    let n5789 = n5753 + a9_3 * f9_3_2 + a9_4 * f9_4_2 + a9_5 * f9_5_2 + a9_6 * f9_6_2
-        + a9_7 * f9_7_2;
+    let f9_5_0 = load(&a[1313]);
+    let f9_6_1 = load(&a[1318]);
+    let f9_6_2 = load(&a[1319]);
+    let f9_8_1 = load(&a[1320]);
+    let f9_7_3 = load(&a[1321]);
+    let f9_8_0 = load(&a[1323]);
+    let f9_7_2 = load(&a[1324]);
+    let f9_7_5 = load(&a[1325]);
+    let f9_8_4 = load(&a[1327]);
+    let f9_8_2 = load(&a[1330]);
+    let f9_8_3 = load(&a[1331]);
+    let f9_8_5 = load(&a[1332]);
+    let F10_4 = load(&a[1743]);
+    let n5737 = load(&a[1745]);
+    let n5739 = load(&a[1746]);
+    let n5770 = load(&a[1750]);
+    let n5771 = load(&a[1751]);
+    let n5772 = load(&a[1752]);
+    let n5773 = load(&a[1753]);
     let n5790 = n5737 + a9_7 * f9_7_3;
     let n5791 = n5739 + a9_7 * f9_5_0;
     let n5792 = F10_4 + a9_7 * f9_7_5;
-    let n5793 = a9_8 * f9_8_0;
-    store(&a[1700], n5787);
-    store(&a[1701], n5788);
-    store(&a[1702], n5789);
-    store(&a[1703], n5790);
-    store(&a[1704], n5791);
-    store(&a[1705], n5792);
-    store(&a[1706], n5793);
+    let n5796 = a9_8 * f9_8_3;
+    let n5797 = a9_8 * f9_8_4;
+    let n5798 = a9_8 * f9_8_5;
+    let n5799 = n5770 + n5773 - a9_7 * f9_8_1 + a9_8 * f9_8_0;
+    let n5800 = n5771 + a9_6 * f9_6_1 - a9_7 * f9_8_0 + a9_8 * f9_8_1;
+    let n5801 = n5772 + a9_6 * f9_6_2 + a9_7 * f9_7_2 + a9_8 * f9_8_2;
+    store(&a[1754], n5790);
+    store(&a[1755], n5791);
+    store(&a[1756], n5792);
+    store(&a[1757], n5796);
+    store(&a[1758], n5797);
+    store(&a[1759], n5798);
+    store(&a[1760], n5799);
+    store(&a[1761], n5800);
+    store(&a[1762], n5801);
 }
-/// Task 100 `down_9.3`: 33 operations (estimate).
-pub fn task_100(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 118 `down_9.4`: 25 operations (estimate).
+pub fn task_118(a: &[AtomicU64; ARENA_LEN]) {
     let kd9 = load(&a[80]);
-    let a9_8 = load(&a[291]);
     let a9_9 = load(&a[292]);
     let a9_10 = load(&a[293]);
     let s9 = load(&a[483]);
-    let X9_52 = load(&a[1203]);
-    let f9_8_1 = load(&a[1288]);
-    let f9_8_0 = load(&a[1291]);
-    let f9_7_2 = load(&a[1292]);
-    let f9_8_4 = load(&a[1295]);
-    let f9_8_2 = load(&a[1298]);
-    let f9_8_3 = load(&a[1299]);
-    let f9_8_5 = load(&a[1300]);
-    let f9_9_5 = load(&a[1301]);
-    let f9_9_0 = load(&a[1302]);
-    let f9_9_1 = load(&a[1303]);
-    let f9_9_3 = load(&a[1304]);
-    let f9_9_4 = load(&a[1305]);
-    let f9_10_2 = load(&a[1306]);
-    let f9_10_3 = load(&a[1307]);
-    let n5787 = load(&a[1700]);
-    let n5788 = load(&a[1701]);
-    let n5789 = load(&a[1702]);
-    let n5790 = load(&a[1703]);
-    let n5791 = load(&a[1704]);
-    let n5792 = load(&a[1705]);
-    let n5793 = load(&a[1706]);
-    let F9_0 = n5787 + n5793 + a9_9 * f9_9_0;
-    let F9_1 = n5788 + a9_8 * f9_8_1 + a9_9 * f9_9_1;
-    let F9_2 = n5789 + a9_8 * f9_8_2 + a9_10 * f9_10_2;
-    let F9_3 = n5790 + a9_8 * f9_8_3 + a9_9 * f9_9_3 + a9_10 * f9_10_3;
-    let F9_4 = n5791 + a9_8 * f9_8_4 + a9_9 * f9_9_4 + a9_10 * f9_7_2;
-    let F9_5 = n5792 + a9_8 * f9_8_5 + a9_9 * f9_9_5 + a9_10 * f9_8_0;
+    let X9_52 = load(&a[1228]);
+    let f9_8_0 = load(&a[1323]);
+    let f9_7_2 = load(&a[1324]);
+    let f9_9_5 = load(&a[1333]);
+    let f9_9_0 = load(&a[1334]);
+    let f9_9_1 = load(&a[1335]);
+    let f9_9_3 = load(&a[1336]);
+    let f9_9_4 = load(&a[1337]);
+    let f9_10_2 = load(&a[1338]);
+    let f9_10_3 = load(&a[1339]);
+    let n5790 = load(&a[1754]);
+    let n5791 = load(&a[1755]);
+    let n5792 = load(&a[1756]);
+    let n5796 = load(&a[1757]);
+    let n5797 = load(&a[1758]);
+    let n5798 = load(&a[1759]);
+    let n5799 = load(&a[1760]);
+    let n5800 = load(&a[1761]);
+    let n5801 = load(&a[1762]);
+    let F9_0 = n5799 + a9_9 * f9_9_0;
+    let F9_1 = n5800 + a9_9 * f9_9_1;
+    let F9_2 = n5801 + a9_10 * f9_10_2;
+    let F9_3 = n5790 + n5796 + a9_9 * f9_9_3 + a9_10 * f9_10_3;
+    let F9_4 = n5791 + n5797 + a9_9 * f9_9_4 + a9_10 * f9_7_2;
+    let F9_5 = n5792 + n5798 + a9_9 * f9_9_5 + a9_10 * f9_8_0;
     let tau9_t5 = X9_52 * F9_5 - F9_1;
     let tau9 = tau9_t5 - kd9 * s9;
-    store(&a[1707], F9_0);
-    store(&a[1708], F9_2);
-    store(&a[1709], F9_3);
-    store(&a[1710], F9_4);
-    store(&a[1711], F9_5);
-    store(&a[1712], tau9_t5);
+    store(&a[1763], F9_0);
+    store(&a[1764], F9_2);
+    store(&a[1765], F9_3);
+    store(&a[1766], F9_4);
+    store(&a[1767], F9_5);
+    store(&a[1770], tau9_t5);
     store(&a[332], tau9);
 }
-/// Task 101 `down_8.1`: 36 operations (estimate).
-pub fn task_101(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 119 `down_8.1`: 27 operations (estimate).
+pub fn task_119(a: &[AtomicU64; ARENA_LEN]) {
     let qd8 = load(&a[19]);
-    let a8_1 = load(&a[274]);
-    let a8_2 = load(&a[275]);
     let qdr8 = load(&a[478]);
-    let f8_1_1 = load(&a[1153]);
-    let f8_1_2 = load(&a[1154]);
-    let f8_1_0 = load(&a[1155]);
-    let f8_3_0 = load(&a[1158]);
-    let f8_2_2 = load(&a[1159]);
-    let f8_2_1 = load(&a[1160]);
-    let X9_01 = load(&a[1201]);
-    let X9_00 = load(&a[1202]);
-    let F9_0 = load(&a[1707]);
-    let F9_2 = load(&a[1708]);
-    let F9_3 = load(&a[1709]);
-    let F9_4 = load(&a[1710]);
-    let F9_5 = load(&a[1711]);
-    let tau9_t5 = load(&a[1712]);
+    let X9_01 = load(&a[1226]);
+    let X9_00 = load(&a[1227]);
+    let F9_0 = load(&a[1763]);
+    let F9_2 = load(&a[1764]);
+    let F9_3 = load(&a[1765]);
+    let F9_4 = load(&a[1766]);
+    let F9_5 = load(&a[1767]);
     let s8 = qd8 - qdr8;
     let tau9_t1 = X9_01 * F9_3;
     let tau9_t2 = X9_00 * F9_5;
+    let n5838 = X9_00 * F9_0 - X9_01 * F9_2 - 0.15005 * tau9_t1 - 0.0203 * (X9_01 * F9_4)
+        - 0.15005 * tau9_t2;
     let tau9_t3 = X9_00 * F9_3;
     let tau9_t4 = X9_01 * F9_5;
+    let n5851 = X9_01 * F9_0 + X9_00 * F9_2 + 0.15005 * tau9_t3 + 0.0203 * (X9_00 * F9_4)
+        - 0.15005 * tau9_t4;
     let n5856 = tau9_t3 - tau9_t4;
     let n5857 = tau9_t1 + tau9_t2;
-    let n5864 = X9_00 * F9_0 - X9_01 * F9_2 - 0.15005 * tau9_t1 - 0.0203 * (X9_01 * F9_4)
-        - 0.15005 * tau9_t2 + a8_1 * f8_1_0;
-    let n5865 = X9_01 * F9_0 + X9_00 * F9_2 + 0.15005 * tau9_t3 + 0.0203 * (X9_00 * F9_4)
-        - 0.15005 * tau9_t4 + a8_1 * f8_1_1;
-    let n5866 = tau9_t5 + a8_1 * f8_1_2;
-    let n5867 = a8_2 * f8_3_0;
-    let n5869 = a8_2 * f8_2_1;
-    let n5870 = a8_2 * f8_2_2;
     store(&a[480], s8);
-    store(&a[1713], n5856);
-    store(&a[1714], n5857);
-    store(&a[1715], n5864);
-    store(&a[1716], n5865);
-    store(&a[1717], n5866);
-    store(&a[1718], n5867);
-    store(&a[1719], n5869);
-    store(&a[1720], n5870);
+    store(&a[1768], n5838);
+    store(&a[1769], n5851);
+    store(&a[1771], n5856);
+    store(&a[1772], n5857);
 }
-/// Task 102 `down_8.2`: 36 operations (estimate).
-pub fn task_102(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 120 `down_8.2`: 27 operations (estimate).
+pub fn task_120(a: &[AtomicU64; ARENA_LEN]) {
+    let a8_1 = load(&a[274]);
+    let a8_2 = load(&a[275]);
     let a8_3 = load(&a[276]);
     let a8_4 = load(&a[277]);
     let a8_5 = load(&a[278]);
+    let f8_1_1 = load(&a[1178]);
+    let f8_1_2 = load(&a[1179]);
+    let f8_1_0 = load(&a[1180]);
+    let f8_3_0 = load(&a[1183]);
+    let f8_2_2 = load(&a[1184]);
+    let f8_2_1 = load(&a[1185]);
+    let f8_3_2 = load(&a[1187]);
+    let f8_4_2 = load(&a[1192]);
+    let f8_4_0 = load(&a[1194]);
+    let f8_4_1 = load(&a[1195]);
+    let f8_5_1 = load(&a[1198]);
+    let f8_5_0 = load(&a[1201]);
+    let f8_5_2 = load(&a[1202]);
+    let n5838 = load(&a[1768]);
+    let n5851 = load(&a[1769]);
+    let tau9_t5 = load(&a[1770]);
+    let n5884 = n5838 + a8_1 * f8_1_0 - a8_2 * f8_3_0 + a8_3 * f8_3_0 + a8_4 * f8_4_0;
+    let n5885 = n5851 + a8_1 * f8_1_1 + a8_2 * f8_2_1 - a8_3 * f8_1_1 + a8_4 * f8_4_1;
+    let n5886 = tau9_t5 + a8_1 * f8_1_2 + a8_2 * f8_2_2 + a8_3 * f8_3_2 + a8_4 * f8_4_2;
+    let n5887 = a8_5 * f8_5_0;
+    let n5888 = a8_5 * f8_5_1;
+    let n5889 = a8_5 * f8_5_2;
+    store(&a[1773], n5884);
+    store(&a[1774], n5885);
+    store(&a[1775], n5886);
+    store(&a[1776], n5887);
+    store(&a[1777], n5888);
+    store(&a[1778], n5889);
+}
+/// Task 121 `down_8.3`: 27 operations (estimate).
+pub fn task_121(a: &[AtomicU64; ARENA_LEN]) {
     let a8_6 = load(&a[279]);
     let a8_7 = load(&a[280]);
-    let f8_1_1 = load(&a[1153]);
-    let f8_3_0 = load(&a[1158]);
-    let f8_3_2 = load(&a[1162]);
-    let f8_4_2 = load(&a[1167]);
-    let f8_4_0 = load(&a[1169]);
-    let f8_4_1 = load(&a[1170]);
-    let f8_5_1 = load(&a[1173]);
-    let f8_5_0 = load(&a[1176]);
-    let f8_5_2 = load(&a[1177]);
-    let f8_6_0 = load(&a[1178]);
-    let f8_6_1 = load(&a[1179]);
-    let f8_6_2 = load(&a[1180]);
-    let f8_7_0 = load(&a[1181]);
-    let f8_7_3 = load(&a[1182]);
-    let f8_7_1 = load(&a[1186]);
-    let f8_7_2 = load(&a[1187]);
-    let f8_7_4 = load(&a[1188]);
-    let f8_7_5 = load(&a[1189]);
-    let n5864 = load(&a[1715]);
-    let n5865 = load(&a[1716]);
-    let n5866 = load(&a[1717]);
-    let n5867 = load(&a[1718]);
-    let n5869 = load(&a[1719]);
-    let n5870 = load(&a[1720]);
-    let n5902 = a8_7 * f8_7_3;
-    let n5903 = a8_7 * f8_7_4;
-    let n5904 = a8_7 * f8_7_5;
-    let n5905 = n5864 - n5867 + a8_3 * f8_3_0 + a8_4 * f8_4_0 + a8_5 * f8_5_0
-        + a8_6 * f8_6_0 + a8_7 * f8_7_0;
-    let n5906 = n5865 + n5869 - a8_3 * f8_1_1 + a8_4 * f8_4_1 + a8_5 * f8_5_1
-        + a8_6 * f8_6_1 + a8_7 * f8_7_1;
-    let n5907 = n5866 + n5870 + a8_3 * f8_3_2 + a8_4 * f8_4_2 + a8_5 * f8_5_2
-        + a8_6 * f8_6_2 + a8_7 * f8_7_2;
-    store(&a[1721], n5902);
-    store(&a[1722], n5903);
-    store(&a[1723], n5904);
-    store(&a[1724], n5905);
-    store(&a[1725], n5906);
-    store(&a[1726], n5907);
-}
-/// Task 103 `down_8.3`: 35 operations (estimate).
-pub fn task_103(a: &[AtomicU64; ARENA_LEN]) {
-    let kd8 = load(&a[79]);
     let a8_8 = load(&a[281]);
+    let f8_6_0 = load(&a[1203]);
+    let f8_6_1 = load(&a[1204]);
+    let f8_6_2 = load(&a[1205]);
+    let f8_7_0 = load(&a[1206]);
+    let f8_7_3 = load(&a[1207]);
+    let f8_7_1 = load(&a[1211]);
+    let f8_7_2 = load(&a[1212]);
+    let f8_7_4 = load(&a[1213]);
+    let f8_7_5 = load(&a[1214]);
+    let f8_8_4 = load(&a[1215]);
+    let f8_8_0 = load(&a[1217]);
+    let f8_8_2 = load(&a[1218]);
+    let f8_8_3 = load(&a[1219]);
+    let f8_8_5 = load(&a[1220]);
+    let F9_4 = load(&a[1766]);
+    let n5856 = load(&a[1771]);
+    let n5857 = load(&a[1772]);
+    let n5884 = load(&a[1773]);
+    let n5885 = load(&a[1774]);
+    let n5886 = load(&a[1775]);
+    let n5887 = load(&a[1776]);
+    let n5888 = load(&a[1777]);
+    let n5889 = load(&a[1778]);
+    let n5906 = n5885 + n5888 + a8_6 * f8_6_1 + a8_7 * f8_7_1;
+    let n5907 = n5886 + n5889 + a8_6 * f8_6_2 + a8_7 * f8_7_2;
+    let n5908 = n5856 + a8_7 * f8_7_3;
+    let n5909 = n5857 + a8_7 * f8_7_4;
+    let n5910 = a8_7 * f8_7_5 - F9_4;
+    let n5912 = a8_8 * f8_8_2;
+    let n5913 = a8_8 * f8_8_3;
+    let n5914 = a8_8 * f8_8_4;
+    let n5915 = a8_8 * f8_8_5;
+    let n5916 = n5884 + n5887 + a8_6 * f8_6_0 + a8_7 * f8_7_0 + a8_8 * f8_8_0;
+    store(&a[1779], n5906);
+    store(&a[1780], n5907);
+    store(&a[1781], n5908);
+    store(&a[1782], n5909);
+    store(&a[1783], n5910);
+    store(&a[1784], n5912);
+    store(&a[1785], n5913);
+    store(&a[1786], n5914);
+    store(&a[1787], n5915);
+    store(&a[1788], n5916);
+}
+/// Task 122 `down_8.4`: 26 operations (estimate).
+pub fn task_122(a: &[AtomicU64; ARENA_LEN]) {
+    let kd8 = load(&a[79]);
     let a8_9 = load(&a[282]);
     let a8_10 = load(&a[283]);
     let s8 = load(&a[480]);
-    let X8_42 = load(&a[1110]);
-    let f8_6_2 = load(&a[1180]);
-    let f8_7_0 = load(&a[1181]);
-    let f8_7_2 = load(&a[1187]);
-    let f8_8_4 = load(&a[1190]);
-    let f8_8_0 = load(&a[1192]);
-    let f8_8_2 = load(&a[1193]);
-    let f8_8_3 = load(&a[1194]);
-    let f8_8_5 = load(&a[1195]);
-    let f8_9_5 = load(&a[1196]);
-    let f8_9_0 = load(&a[1197]);
-    let f8_9_1 = load(&a[1198]);
-    let f8_9_4 = load(&a[1199]);
-    let f8_10_5 = load(&a[1200]);
-    let F9_4 = load(&a[1710]);
-    let n5856 = load(&a[1713]);
-    let n5857 = load(&a[1714]);
-    let n5902 = load(&a[1721]);
-    let n5903 = load(&a[1722]);
-    let n5904 = load(&a[1723]);
-    let n5905 = load(&a[1724]);
-    let n5906 = load(&a[1725]);
-    let n5907 = load(&a[1726]);
-    let F8_0 = n5905 + a8_8 * f8_8_0 + a8_9 * f8_9_0;
+    let X8_42 = load(&a[1135]);
+    let f8_6_2 = load(&a[1205]);
+    let f8_7_0 = load(&a[1206]);
+    let f8_7_2 = load(&a[1212]);
+    let f8_9_5 = load(&a[1221]);
+    let f8_9_0 = load(&a[1222]);
+    let f8_9_1 = load(&a[1223]);
+    let f8_9_4 = load(&a[1224]);
+    let f8_10_5 = load(&a[1225]);
+    let n5906 = load(&a[1779]);
+    let n5907 = load(&a[1780]);
+    let n5908 = load(&a[1781]);
+    let n5909 = load(&a[1782]);
+    let n5910 = load(&a[1783]);
+    let n5912 = load(&a[1784]);
+    let n5913 = load(&a[1785]);
+    let n5914 = load(&a[1786]);
+    let n5915 = load(&a[1787]);
+    let n5916 = load(&a[1788]);
+    let F8_0 = n5916 + a8_9 * f8_9_0;
     let F8_1 = n5906 + a8_9 * f8_9_1;
-    let F8_2 = n5907 + a8_8 * f8_8_2 - a8_9 * f8_7_0;
-    let F8_3 = n5856 + n5902 + a8_8 * f8_8_3 + a8_9 * f8_6_2 + a8_10 * f8_9_1;
-    let F8_4 = n5857 + n5903 + a8_8 * f8_8_4 + a8_9 * f8_9_4 + a8_10 * f8_7_2;
-    let F8_5 = n5904 - F9_4 + a8_8 * f8_8_5 + a8_9 * f8_9_5 + a8_10 * f8_10_5;
+    let F8_2 = n5907 + n5912 - a8_9 * f8_7_0;
+    let F8_3 = n5908 + n5913 + a8_9 * f8_6_2 + a8_10 * f8_9_1;
+    let F8_4 = n5909 + n5914 + a8_9 * f8_9_4 + a8_10 * f8_7_2;
+    let F8_5 = n5910 + n5915 + a8_9 * f8_9_5 + a8_10 * f8_10_5;
     let tau8_t1 = F8_2 + X8_42 * F8_4;
     let tau8 = tau8_t1 - kd8 * s8;
-    store(&a[1727], F8_0);
-    store(&a[1728], F8_1);
-    store(&a[1729], F8_3);
-    store(&a[1730], F8_4);
-    store(&a[1731], F8_5);
-    store(&a[1732], tau8_t1);
+    store(&a[1789], F8_0);
+    store(&a[1790], F8_1);
+    store(&a[1791], F8_3);
+    store(&a[1792], F8_4);
+    store(&a[1793], F8_5);
+    store(&a[1794], tau8_t1);
     store(&a[331], tau8);
 }
-/// Task 104 `down_7.1`: 34 operations (estimate).
-pub fn task_104(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 123 `down_7.1`: 34 operations (estimate).
+pub fn task_123(a: &[AtomicU64; ARENA_LEN]) {
     let qd7 = load(&a[18]);
     let a7_1 = load(&a[264]);
     let a7_2 = load(&a[265]);
     let a7_3 = load(&a[266]);
     let qdr7 = load(&a[475]);
-    let f7_1_1 = load(&a[1051]);
-    let f7_2_2 = load(&a[1052]);
-    let f7_1_0 = load(&a[1053]);
-    let f7_3_0 = load(&a[1055]);
-    let f7_2_1 = load(&a[1056]);
-    let f7_3_1 = load(&a[1058]);
-    let f7_3_2 = load(&a[1059]);
-    let X8_01 = load(&a[1108]);
-    let X8_00 = load(&a[1109]);
-    let F8_0 = load(&a[1727]);
-    let F8_1 = load(&a[1728]);
-    let F8_3 = load(&a[1729]);
-    let F8_4 = load(&a[1730]);
-    let F8_5 = load(&a[1731]);
-    let tau8_t1 = load(&a[1732]);
+    let f7_1_1 = load(&a[1076]);
+    let f7_2_2 = load(&a[1077]);
+    let f7_1_0 = load(&a[1078]);
+    let f7_3_0 = load(&a[1080]);
+    let f7_2_1 = load(&a[1081]);
+    let f7_3_1 = load(&a[1083]);
+    let f7_3_2 = load(&a[1084]);
+    let X8_01 = load(&a[1133]);
+    let X8_00 = load(&a[1134]);
+    let F8_0 = load(&a[1789]);
+    let F8_1 = load(&a[1790]);
+    let F8_3 = load(&a[1791]);
+    let F8_4 = load(&a[1792]);
+    let F8_5 = load(&a[1793]);
+    let tau8_t1 = load(&a[1794]);
     let s7 = qd7 - qdr7;
     let n5959 = X8_00 * F8_3 - X8_01 * F8_4;
     let n5962 = X8_01 * F8_3 + X8_00 * F8_4;
@@ -5655,48 +6016,48 @@ pub fn task_104(a: &[AtomicU64; ARENA_LEN]) {
     let n5980 = a7_3 * f7_3_1;
     let n5981 = a7_3 * f7_3_2;
     store(&a[477], s7);
-    store(&a[1733], n5959);
-    store(&a[1734], n5962);
-    store(&a[1735], n5976);
-    store(&a[1736], n5977);
-    store(&a[1737], n5978);
-    store(&a[1738], n5979);
-    store(&a[1739], n5980);
-    store(&a[1740], n5981);
+    store(&a[1795], n5959);
+    store(&a[1796], n5962);
+    store(&a[1797], n5976);
+    store(&a[1798], n5977);
+    store(&a[1799], n5978);
+    store(&a[1800], n5979);
+    store(&a[1801], n5980);
+    store(&a[1802], n5981);
 }
-/// Task 105 `down_7.2`: 34 operations (estimate).
-pub fn task_105(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 124 `down_7.2`: 34 operations (estimate).
+pub fn task_124(a: &[AtomicU64; ARENA_LEN]) {
     let a7_4 = load(&a[267]);
     let a7_5 = load(&a[268]);
     let a7_6 = load(&a[269]);
     let a7_7 = load(&a[270]);
     let a7_8 = load(&a[271]);
-    let f7_4_2 = load(&a[1064]);
-    let f7_4_0 = load(&a[1065]);
-    let f7_4_1 = load(&a[1066]);
-    let f7_5_1 = load(&a[1069]);
-    let f7_5_0 = load(&a[1071]);
-    let f7_5_2 = load(&a[1072]);
-    let f7_6_0 = load(&a[1074]);
-    let f7_6_1 = load(&a[1077]);
-    let f7_6_2 = load(&a[1078]);
-    let f7_7_3 = load(&a[1081]);
-    let f7_7_1 = load(&a[1085]);
-    let f7_7_2 = load(&a[1086]);
-    let f7_7_4 = load(&a[1087]);
-    let f7_7_5 = load(&a[1088]);
-    let f7_9_2 = load(&a[1091]);
-    let f7_8_0 = load(&a[1095]);
-    let f7_8_2 = load(&a[1096]);
-    let F8_5 = load(&a[1731]);
-    let n5959 = load(&a[1733]);
-    let n5962 = load(&a[1734]);
-    let n5976 = load(&a[1735]);
-    let n5977 = load(&a[1736]);
-    let n5978 = load(&a[1737]);
-    let n5979 = load(&a[1738]);
-    let n5980 = load(&a[1739]);
-    let n5981 = load(&a[1740]);
+    let f7_4_2 = load(&a[1089]);
+    let f7_4_0 = load(&a[1090]);
+    let f7_4_1 = load(&a[1091]);
+    let f7_5_1 = load(&a[1094]);
+    let f7_5_0 = load(&a[1096]);
+    let f7_5_2 = load(&a[1097]);
+    let f7_6_0 = load(&a[1099]);
+    let f7_6_1 = load(&a[1102]);
+    let f7_6_2 = load(&a[1103]);
+    let f7_7_3 = load(&a[1106]);
+    let f7_7_1 = load(&a[1110]);
+    let f7_7_2 = load(&a[1111]);
+    let f7_7_4 = load(&a[1112]);
+    let f7_7_5 = load(&a[1113]);
+    let f7_9_2 = load(&a[1116]);
+    let f7_8_0 = load(&a[1120]);
+    let f7_8_2 = load(&a[1121]);
+    let F8_5 = load(&a[1793]);
+    let n5959 = load(&a[1795]);
+    let n5962 = load(&a[1796]);
+    let n5976 = load(&a[1797]);
+    let n5977 = load(&a[1798]);
+    let n5978 = load(&a[1799]);
+    let n5979 = load(&a[1800]);
+    let n5980 = load(&a[1801]);
+    let n5981 = load(&a[1802]);
     let n6000 = n5976 + n5979 + a7_4 * f7_4_0 + a7_5 * f7_5_0 + a7_6 * f7_6_0;
     let n6008 = n5977 + n5980 + a7_4 * f7_4_1 + a7_5 * f7_5_1 + a7_6 * f7_6_1
         + a7_7 * f7_7_1;
@@ -5708,46 +6069,46 @@ pub fn task_105(a: &[AtomicU64; ARENA_LEN]) {
     let n6013 = a7_8 * f7_8_0;
     let n6014 = a7_8 * f7_9_2;
     let n6016 = a7_8 * f7_8_2;
-    store(&a[1741], n6000);
-    store(&a[1742], n6008);
-    store(&a[1743], n6009);
-    store(&a[1744], n6010);
-    store(&a[1745], n6011);
-    store(&a[1746], n6012);
-    store(&a[1747], n6013);
-    store(&a[1748], n6014);
-    store(&a[1749], n6016);
+    store(&a[1803], n6000);
+    store(&a[1804], n6008);
+    store(&a[1805], n6009);
+    store(&a[1806], n6010);
+    store(&a[1807], n6011);
+    store(&a[1808], n6012);
+    store(&a[1809], n6013);
+    store(&a[1810], n6014);
+    store(&a[1811], n6016);
 }
-/// Task 106 `down_7.3`: 33 operations (estimate).
-pub fn task_106(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 125 `down_7.3`: 33 operations (estimate).
+pub fn task_125(a: &[AtomicU64; ARENA_LEN]) {
     let kd7 = load(&a[78]);
     let a7_8 = load(&a[271]);
     let a7_9 = load(&a[272]);
     let a7_10 = load(&a[273]);
     let s7 = load(&a[477]);
-    let f7_4_1 = load(&a[1066]);
-    let f7_9_2 = load(&a[1091]);
-    let f7_8_4 = load(&a[1092]);
-    let f7_8_0 = load(&a[1095]);
-    let f7_8_3 = load(&a[1097]);
-    let f7_9_5 = load(&a[1098]);
-    let f7_9_0 = load(&a[1100]);
-    let f7_9_1 = load(&a[1101]);
-    let f7_9_3 = load(&a[1102]);
-    let f7_9_4 = load(&a[1103]);
-    let f7_10_0 = load(&a[1104]);
-    let f7_10_2 = load(&a[1105]);
-    let f7_10_3 = load(&a[1106]);
-    let f7_10_4 = load(&a[1107]);
-    let n6000 = load(&a[1741]);
-    let n6008 = load(&a[1742]);
-    let n6009 = load(&a[1743]);
-    let n6010 = load(&a[1744]);
-    let n6011 = load(&a[1745]);
-    let n6012 = load(&a[1746]);
-    let n6013 = load(&a[1747]);
-    let n6014 = load(&a[1748]);
-    let n6016 = load(&a[1749]);
+    let f7_4_1 = load(&a[1091]);
+    let f7_9_2 = load(&a[1116]);
+    let f7_8_4 = load(&a[1117]);
+    let f7_8_0 = load(&a[1120]);
+    let f7_8_3 = load(&a[1122]);
+    let f7_9_5 = load(&a[1123]);
+    let f7_9_0 = load(&a[1125]);
+    let f7_9_1 = load(&a[1126]);
+    let f7_9_3 = load(&a[1127]);
+    let f7_9_4 = load(&a[1128]);
+    let f7_10_0 = load(&a[1129]);
+    let f7_10_2 = load(&a[1130]);
+    let f7_10_3 = load(&a[1131]);
+    let f7_10_4 = load(&a[1132]);
+    let n6000 = load(&a[1803]);
+    let n6008 = load(&a[1804]);
+    let n6009 = load(&a[1805]);
+    let n6010 = load(&a[1806]);
+    let n6011 = load(&a[1807]);
+    let n6012 = load(&a[1808]);
+    let n6013 = load(&a[1809]);
+    let n6014 = load(&a[1810]);
+    let n6016 = load(&a[1811]);
     let F7_1 = n6008 - n6014 + a7_9 * f7_9_1;
     let F7_0 = n6000 + n6013 + a7_9 * f7_9_0 + a7_10 * f7_10_0;
     let F7_2 = n6009 + n6016 + a7_9 * f7_9_2 + a7_10 * f7_10_2;
@@ -5755,36 +6116,28 @@ pub fn task_106(a: &[AtomicU64; ARENA_LEN]) {
     let F7_4 = n6011 + a7_8 * f7_8_4 + a7_9 * f7_9_4 + a7_10 * f7_10_4;
     let F7_5 = n6012 + a7_8 * f7_4_1 + a7_9 * f7_9_5 + a7_10 * f7_8_0;
     let tau7 = F7_1 - kd7 * s7;
-    store(&a[1750], F7_1);
-    store(&a[1751], F7_0);
-    store(&a[1752], F7_2);
-    store(&a[1753], F7_3);
-    store(&a[1754], F7_4);
-    store(&a[1755], F7_5);
+    store(&a[1812], F7_1);
+    store(&a[1813], F7_0);
+    store(&a[1814], F7_2);
+    store(&a[1815], F7_3);
+    store(&a[1816], F7_4);
+    store(&a[1817], F7_5);
     store(&a[330], tau7);
 }
-/// Task 107 `down_6.1`: 35 operations (estimate).
-pub fn task_107(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 126 `down_6.1`: 26 operations (estimate).
+pub fn task_126(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[17]);
     let a6_1 = load(&a[254]);
-    let a6_2 = load(&a[255]);
-    let a6_3 = load(&a[256]);
     let qdr6 = load(&a[472]);
-    let f6_1_1 = load(&a[936]);
-    let f6_1_2 = load(&a[937]);
-    let f6_1_0 = load(&a[938]);
-    let f6_2_0 = load(&a[939]);
-    let f6_2_2 = load(&a[940]);
-    let f6_2_1 = load(&a[941]);
-    let f6_3_0 = load(&a[942]);
-    let f6_3_1 = load(&a[943]);
-    let X7_01 = load(&a[992]);
-    let X7_00 = load(&a[993]);
-    let F7_1 = load(&a[1750]);
-    let F7_0 = load(&a[1751]);
-    let F7_2 = load(&a[1752]);
-    let F7_3 = load(&a[1753]);
-    let F7_5 = load(&a[1755]);
+    let f6_1_1 = load(&a[961]);
+    let f6_1_2 = load(&a[962]);
+    let f6_1_0 = load(&a[963]);
+    let X7_01 = load(&a[1017]);
+    let X7_00 = load(&a[1018]);
+    let F7_0 = load(&a[1813]);
+    let F7_2 = load(&a[1814]);
+    let F7_3 = load(&a[1815]);
+    let F7_5 = load(&a[1817]);
     let s6 = qd6 - qdr6;
     let tau7_t1 = X7_01 * F7_3;
     let tau7_t2 = X7_00 * F7_5;
@@ -5792,146 +6145,155 @@ pub fn task_107(a: &[AtomicU64; ARENA_LEN]) {
     let tau7_t4 = X7_01 * F7_5;
     let n6068 = tau7_t3 + tau7_t4;
     let n6070 = tau7_t1 - tau7_t2;
-    let n6082 = X7_00 * F7_0 + X7_01 * F7_2 - 0.2 * tau7_t1 + 0.2 * tau7_t2
-        + a6_1 * f6_1_0 + a6_2 * f6_2_0;
-    let n6083 = X7_01 * F7_0 - X7_00 * F7_2 + 0.2 * tau7_t3 + 0.2 * tau7_t4
-        + a6_1 * f6_1_1 + a6_2 * f6_2_1;
-    let n6084 = F7_1 + a6_1 * f6_1_2 + a6_2 * f6_2_2;
-    let n6085 = a6_3 * f6_3_0;
-    let n6086 = a6_3 * f6_3_1;
+    let n6075 = a6_1 * f6_1_2;
+    let n6076 = X7_00 * F7_0 + X7_01 * F7_2 - 0.2 * tau7_t1 + 0.2 * tau7_t2
+        + a6_1 * f6_1_0;
+    let n6077 = X7_01 * F7_0 - X7_00 * F7_2 + 0.2 * tau7_t3 + 0.2 * tau7_t4
+        + a6_1 * f6_1_1;
     store(&a[474], s6);
-    store(&a[1756], n6068);
-    store(&a[1757], n6070);
-    store(&a[1758], n6082);
-    store(&a[1759], n6083);
-    store(&a[1760], n6084);
-    store(&a[1761], n6085);
-    store(&a[1762], n6086);
+    store(&a[1818], n6068);
+    store(&a[1819], n6070);
+    store(&a[1820], n6075);
+    store(&a[1821], n6076);
+    store(&a[1822], n6077);
 }
-/// Task 108 `down_6.2`: 35 operations (estimate).
-pub fn task_108(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 127 `down_6.2`: 26 operations (estimate).
+pub fn task_127(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_2 = load(&a[255]);
     let a6_3 = load(&a[256]);
     let a6_4 = load(&a[257]);
     let a6_5 = load(&a[258]);
     let a6_6 = load(&a[259]);
+    let f6_2_0 = load(&a[964]);
+    let f6_2_2 = load(&a[965]);
+    let f6_2_1 = load(&a[966]);
+    let f6_3_0 = load(&a[967]);
+    let f6_3_1 = load(&a[968]);
+    let f6_3_2 = load(&a[969]);
+    let f6_4_2 = load(&a[973]);
+    let f6_4_0 = load(&a[974]);
+    let f6_4_1 = load(&a[975]);
+    let f6_5_1 = load(&a[978]);
+    let f6_5_0 = load(&a[980]);
+    let f6_5_2 = load(&a[981]);
+    let f6_6_0 = load(&a[983]);
+    let F7_1 = load(&a[1812]);
+    let n6075 = load(&a[1820]);
+    let n6076 = load(&a[1821]);
+    let n6077 = load(&a[1822]);
+    let n6100 = n6076 + a6_2 * f6_2_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0 + a6_5 * f6_5_0;
+    let n6101 = n6077 + a6_2 * f6_2_1 + a6_3 * f6_3_1 + a6_4 * f6_4_1 + a6_5 * f6_5_1;
+    let n6102 = F7_1 + n6075 + a6_2 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2
+        + a6_5 * f6_5_2;
+    let n6103 = a6_6 * f6_6_0;
+    store(&a[1823], n6100);
+    store(&a[1824], n6101);
+    store(&a[1825], n6102);
+    store(&a[1826], n6103);
+}
+/// Task 128 `down_6.3`: 26 operations (estimate).
+pub fn task_128(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_6 = load(&a[259]);
     let a6_7 = load(&a[260]);
     let a6_8 = load(&a[261]);
-    let f6_3_2 = load(&a[944]);
-    let f6_4_2 = load(&a[948]);
-    let f6_4_0 = load(&a[949]);
-    let f6_4_1 = load(&a[950]);
-    let f6_5_1 = load(&a[953]);
-    let f6_5_0 = load(&a[955]);
-    let f6_5_2 = load(&a[956]);
-    let f6_6_0 = load(&a[958]);
-    let f6_6_1 = load(&a[961]);
-    let f6_6_2 = load(&a[962]);
-    let f6_7_3 = load(&a[965]);
-    let f6_7_1 = load(&a[969]);
-    let f6_7_2 = load(&a[970]);
-    let f6_7_4 = load(&a[971]);
-    let f6_7_5 = load(&a[972]);
-    let f6_9_2 = load(&a[975]);
-    let f6_8_0 = load(&a[979]);
-    let f6_8_2 = load(&a[980]);
-    let F7_4 = load(&a[1754]);
-    let n6068 = load(&a[1756]);
-    let n6070 = load(&a[1757]);
-    let n6082 = load(&a[1758]);
-    let n6083 = load(&a[1759]);
-    let n6084 = load(&a[1760]);
-    let n6085 = load(&a[1761]);
-    let n6086 = load(&a[1762]);
-    let n6106 = n6082 + n6085 + a6_4 * f6_4_0 + a6_5 * f6_5_0 + a6_6 * f6_6_0;
-    let n6114 = n6083 + n6086 + a6_4 * f6_4_1 + a6_5 * f6_5_1 + a6_6 * f6_6_1
-        + a6_7 * f6_7_1;
-    let n6115 = n6084 + a6_3 * f6_3_2 + a6_4 * f6_4_2 + a6_5 * f6_5_2 + a6_6 * f6_6_2
-        + a6_7 * f6_7_2;
-    let n6116 = n6068 + a6_7 * f6_7_3;
-    let n6117 = n6070 + a6_7 * f6_7_4;
+    let f6_4_1 = load(&a[975]);
+    let f6_6_1 = load(&a[986]);
+    let f6_6_2 = load(&a[987]);
+    let f6_7_3 = load(&a[990]);
+    let f6_7_1 = load(&a[994]);
+    let f6_7_2 = load(&a[995]);
+    let f6_7_4 = load(&a[996]);
+    let f6_7_5 = load(&a[997]);
+    let f6_9_2 = load(&a[1000]);
+    let f6_8_4 = load(&a[1001]);
+    let f6_8_0 = load(&a[1004]);
+    let f6_8_2 = load(&a[1005]);
+    let f6_8_t5 = load(&a[1006]);
+    let F7_4 = load(&a[1816]);
+    let n6068 = load(&a[1818]);
+    let n6070 = load(&a[1819]);
+    let n6100 = load(&a[1823]);
+    let n6101 = load(&a[1824]);
+    let n6102 = load(&a[1825]);
+    let n6103 = load(&a[1826]);
     let n6118 = F7_4 + a6_7 * f6_7_5;
-    let n6119 = a6_8 * f6_8_0;
-    let n6120 = a6_8 * f6_9_2;
-    let n6122 = a6_8 * f6_8_2;
-    store(&a[1763], n6106);
-    store(&a[1764], n6114);
-    store(&a[1765], n6115);
-    store(&a[1766], n6116);
-    store(&a[1767], n6117);
-    store(&a[1768], n6118);
-    store(&a[1769], n6119);
-    store(&a[1770], n6120);
-    store(&a[1771], n6122);
+    let n6126 = a6_8 * f6_4_1;
+    let n6127 = n6100 + n6103 + a6_8 * f6_8_0;
+    let n6128 = n6101 + a6_6 * f6_6_1 + a6_7 * f6_7_1 - a6_8 * f6_9_2;
+    let n6129 = n6102 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2;
+    let n6130 = n6068 + a6_7 * f6_7_3 - a6_8 * f6_8_t5;
+    let n6131 = n6070 + a6_7 * f6_7_4 + a6_8 * f6_8_4;
+    store(&a[1827], n6118);
+    store(&a[1828], n6126);
+    store(&a[1829], n6127);
+    store(&a[1830], n6128);
+    store(&a[1831], n6129);
+    store(&a[1832], n6130);
+    store(&a[1833], n6131);
 }
-/// Task 109 `down_6.3`: 33 operations (estimate).
-pub fn task_109(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 129 `down_6.4`: 25 operations (estimate).
+pub fn task_129(a: &[AtomicU64; ARENA_LEN]) {
     let kd6 = load(&a[77]);
-    let a6_8 = load(&a[261]);
     let a6_9 = load(&a[262]);
     let a6_10 = load(&a[263]);
     let s6 = load(&a[474]);
-    let f6_4_1 = load(&a[950]);
-    let f6_9_2 = load(&a[975]);
-    let f6_8_4 = load(&a[976]);
-    let f6_8_0 = load(&a[979]);
-    let f6_8_t5 = load(&a[981]);
-    let f6_9_5 = load(&a[982]);
-    let f6_9_0 = load(&a[984]);
-    let f6_9_1 = load(&a[985]);
-    let f6_9_3 = load(&a[986]);
-    let f6_9_4 = load(&a[987]);
-    let f6_10_0 = load(&a[988]);
-    let f6_10_2 = load(&a[989]);
-    let f6_10_3 = load(&a[990]);
-    let f6_10_4 = load(&a[991]);
-    let n6106 = load(&a[1763]);
-    let n6114 = load(&a[1764]);
-    let n6115 = load(&a[1765]);
-    let n6116 = load(&a[1766]);
-    let n6117 = load(&a[1767]);
-    let n6118 = load(&a[1768]);
-    let n6119 = load(&a[1769]);
-    let n6120 = load(&a[1770]);
-    let n6122 = load(&a[1771]);
-    let F6_1 = n6114 - n6120 + a6_9 * f6_9_1;
-    let F6_0 = n6106 + n6119 + a6_9 * f6_9_0 + a6_10 * f6_10_0;
-    let F6_2 = n6115 + n6122 + a6_9 * f6_9_2 + a6_10 * f6_10_2;
-    let F6_3 = n6116 - a6_8 * f6_8_t5 + a6_9 * f6_9_3 + a6_10 * f6_10_3;
-    let F6_4 = n6117 + a6_8 * f6_8_4 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
-    let F6_5 = n6118 + a6_8 * f6_4_1 + a6_9 * f6_9_5 + a6_10 * f6_8_0;
+    let f6_9_2 = load(&a[1000]);
+    let f6_8_0 = load(&a[1004]);
+    let f6_9_5 = load(&a[1007]);
+    let f6_9_0 = load(&a[1009]);
+    let f6_9_1 = load(&a[1010]);
+    let f6_9_3 = load(&a[1011]);
+    let f6_9_4 = load(&a[1012]);
+    let f6_10_0 = load(&a[1013]);
+    let f6_10_2 = load(&a[1014]);
+    let f6_10_3 = load(&a[1015]);
+    let f6_10_4 = load(&a[1016]);
+    let n6118 = load(&a[1827]);
+    let n6126 = load(&a[1828]);
+    let n6127 = load(&a[1829]);
+    let n6128 = load(&a[1830]);
+    let n6129 = load(&a[1831]);
+    let n6130 = load(&a[1832]);
+    let n6131 = load(&a[1833]);
+    let F6_1 = n6128 + a6_9 * f6_9_1;
+    let F6_0 = n6127 + a6_9 * f6_9_0 + a6_10 * f6_10_0;
+    let F6_2 = n6129 + a6_9 * f6_9_2 + a6_10 * f6_10_2;
+    let F6_3 = n6130 + a6_9 * f6_9_3 + a6_10 * f6_10_3;
+    let F6_4 = n6131 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
+    let F6_5 = n6118 + n6126 + a6_9 * f6_9_5 + a6_10 * f6_8_0;
     let tau6 = F6_2 - kd6 * s6;
-    store(&a[1772], F6_1);
-    store(&a[1773], F6_0);
-    store(&a[1774], F6_2);
-    store(&a[1775], F6_3);
-    store(&a[1776], F6_4);
-    store(&a[1777], F6_5);
+    store(&a[1834], F6_1);
+    store(&a[1835], F6_0);
+    store(&a[1836], F6_2);
+    store(&a[1837], F6_3);
+    store(&a[1838], F6_4);
+    store(&a[1839], F6_5);
     store(&a[329], tau6);
 }
-/// Task 110 `down_5.1`: 32 operations (estimate).
-pub fn task_110(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 130 `down_5.1`: 32 operations (estimate).
+pub fn task_130(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[16]);
     let a5_1 = load(&a[244]);
     let a5_2 = load(&a[245]);
     let a5_3 = load(&a[246]);
     let a5_4 = load(&a[247]);
     let qdr5 = load(&a[469]);
-    let f5_1_1 = load(&a[829]);
-    let f5_1_2 = load(&a[830]);
-    let f5_1_0 = load(&a[831]);
-    let f5_2_0 = load(&a[833]);
-    let f5_2_2 = load(&a[834]);
-    let f5_2_1 = load(&a[835]);
-    let f5_3_0 = load(&a[837]);
-    let f5_3_2 = load(&a[838]);
-    let f5_4_0 = load(&a[847]);
-    let X6_01 = load(&a[886]);
-    let X6_00 = load(&a[887]);
-    let F6_1 = load(&a[1772]);
-    let F6_0 = load(&a[1773]);
-    let F6_2 = load(&a[1774]);
-    let F6_3 = load(&a[1775]);
-    let F6_4 = load(&a[1776]);
+    let f5_1_1 = load(&a[845]);
+    let f5_1_2 = load(&a[846]);
+    let f5_1_0 = load(&a[847]);
+    let f5_2_0 = load(&a[849]);
+    let f5_2_2 = load(&a[850]);
+    let f5_2_1 = load(&a[851]);
+    let f5_3_0 = load(&a[853]);
+    let f5_3_2 = load(&a[854]);
+    let f5_4_0 = load(&a[863]);
+    let X6_01 = load(&a[902]);
+    let X6_00 = load(&a[903]);
+    let F6_1 = load(&a[1834]);
+    let F6_0 = load(&a[1835]);
+    let F6_2 = load(&a[1836]);
+    let F6_3 = load(&a[1837]);
+    let F6_4 = load(&a[1838]);
     let s5 = qd5 - qdr5;
     let n6165 = X6_00 * F6_3 - X6_01 * F6_4;
     let n6168 = X6_01 * F6_3 + X6_00 * F6_4;
@@ -5942,42 +6304,42 @@ pub fn task_110(a: &[AtomicU64; ARENA_LEN]) {
     let n6189 = F6_2 + a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2;
     let n6190 = a5_4 * f5_4_0;
     store(&a[471], s5);
-    store(&a[1778], n6165);
-    store(&a[1779], n6168);
-    store(&a[1780], n6187);
-    store(&a[1781], n6188);
-    store(&a[1782], n6189);
-    store(&a[1783], n6190);
+    store(&a[1840], n6165);
+    store(&a[1841], n6168);
+    store(&a[1842], n6187);
+    store(&a[1843], n6188);
+    store(&a[1844], n6189);
+    store(&a[1845], n6190);
 }
-/// Task 111 `down_5.2`: 32 operations (estimate).
-pub fn task_111(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 131 `down_5.2`: 32 operations (estimate).
+pub fn task_131(a: &[AtomicU64; ARENA_LEN]) {
     let a5_4 = load(&a[247]);
     let a5_5 = load(&a[248]);
     let a5_6 = load(&a[249]);
     let a5_7 = load(&a[250]);
     let a5_8 = load(&a[251]);
-    let f5_4_2 = load(&a[844]);
-    let f5_4_1 = load(&a[848]);
-    let f5_5_1 = load(&a[850]);
-    let f5_5_0 = load(&a[851]);
-    let f5_5_2 = load(&a[852]);
-    let f5_6_0 = load(&a[854]);
-    let f5_6_1 = load(&a[856]);
-    let f5_6_2 = load(&a[857]);
-    let f5_8_1 = load(&a[859]);
-    let f5_7_3 = load(&a[860]);
-    let f5_7_1 = load(&a[865]);
-    let f5_7_2 = load(&a[866]);
-    let f5_7_5 = load(&a[867]);
-    let f5_8_0 = load(&a[873]);
-    let f5_8_2 = load(&a[874]);
-    let F6_5 = load(&a[1777]);
-    let n6165 = load(&a[1778]);
-    let n6168 = load(&a[1779]);
-    let n6187 = load(&a[1780]);
-    let n6188 = load(&a[1781]);
-    let n6189 = load(&a[1782]);
-    let n6190 = load(&a[1783]);
+    let f5_4_2 = load(&a[860]);
+    let f5_4_1 = load(&a[864]);
+    let f5_5_1 = load(&a[866]);
+    let f5_5_0 = load(&a[867]);
+    let f5_5_2 = load(&a[868]);
+    let f5_6_0 = load(&a[870]);
+    let f5_6_1 = load(&a[872]);
+    let f5_6_2 = load(&a[873]);
+    let f5_8_1 = load(&a[875]);
+    let f5_7_3 = load(&a[876]);
+    let f5_7_1 = load(&a[881]);
+    let f5_7_2 = load(&a[882]);
+    let f5_7_5 = load(&a[883]);
+    let f5_8_0 = load(&a[889]);
+    let f5_8_2 = load(&a[890]);
+    let F6_5 = load(&a[1839]);
+    let n6165 = load(&a[1840]);
+    let n6168 = load(&a[1841]);
+    let n6187 = load(&a[1842]);
+    let n6188 = load(&a[1843]);
+    let n6189 = load(&a[1844]);
+    let n6190 = load(&a[1845]);
     let n6215 = n6187 + n6190 + a5_5 * f5_5_0 + a5_6 * f5_6_0 - a5_7 * f5_8_1;
     let n6216 = n6188 + a5_4 * f5_4_1 + a5_5 * f5_5_1 + a5_6 * f5_6_1 + a5_7 * f5_7_1;
     let n6217 = n6189 + a5_4 * f5_4_2 + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2;
@@ -5987,45 +6349,45 @@ pub fn task_111(a: &[AtomicU64; ARENA_LEN]) {
     let n6221 = a5_8 * f5_8_0;
     let n6222 = a5_8 * f5_8_1;
     let n6223 = a5_8 * f5_8_2;
-    store(&a[1784], n6215);
-    store(&a[1785], n6216);
-    store(&a[1786], n6217);
-    store(&a[1787], n6218);
-    store(&a[1788], n6219);
-    store(&a[1789], n6220);
-    store(&a[1790], n6221);
-    store(&a[1791], n6222);
-    store(&a[1792], n6223);
+    store(&a[1846], n6215);
+    store(&a[1847], n6216);
+    store(&a[1848], n6217);
+    store(&a[1849], n6218);
+    store(&a[1850], n6219);
+    store(&a[1851], n6220);
+    store(&a[1852], n6221);
+    store(&a[1853], n6222);
+    store(&a[1854], n6223);
 }
-/// Task 112 `down_5.3`: 32 operations (estimate).
-pub fn task_112(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 132 `down_5.3`: 32 operations (estimate).
+pub fn task_132(a: &[AtomicU64; ARENA_LEN]) {
     let kd5 = load(&a[76]);
     let a5_8 = load(&a[251]);
     let a5_9 = load(&a[252]);
     let a5_10 = load(&a[253]);
     let s5 = load(&a[471]);
-    let f5_8_4 = load(&a[870]);
-    let f5_8_0 = load(&a[873]);
-    let f5_8_3 = load(&a[875]);
-    let f5_8_5 = load(&a[876]);
-    let f5_9_5 = load(&a[877]);
-    let f5_9_0 = load(&a[878]);
-    let f5_9_1 = load(&a[879]);
-    let f5_9_3 = load(&a[880]);
-    let f5_9_4 = load(&a[881]);
-    let f5_10_0 = load(&a[882]);
-    let f5_10_2 = load(&a[883]);
-    let f5_10_3 = load(&a[884]);
-    let f5_10_4 = load(&a[885]);
-    let n6215 = load(&a[1784]);
-    let n6216 = load(&a[1785]);
-    let n6217 = load(&a[1786]);
-    let n6218 = load(&a[1787]);
-    let n6219 = load(&a[1788]);
-    let n6220 = load(&a[1789]);
-    let n6221 = load(&a[1790]);
-    let n6222 = load(&a[1791]);
-    let n6223 = load(&a[1792]);
+    let f5_8_4 = load(&a[886]);
+    let f5_8_0 = load(&a[889]);
+    let f5_8_3 = load(&a[891]);
+    let f5_8_5 = load(&a[892]);
+    let f5_9_5 = load(&a[893]);
+    let f5_9_0 = load(&a[894]);
+    let f5_9_1 = load(&a[895]);
+    let f5_9_3 = load(&a[896]);
+    let f5_9_4 = load(&a[897]);
+    let f5_10_0 = load(&a[898]);
+    let f5_10_2 = load(&a[899]);
+    let f5_10_3 = load(&a[900]);
+    let f5_10_4 = load(&a[901]);
+    let n6215 = load(&a[1846]);
+    let n6216 = load(&a[1847]);
+    let n6217 = load(&a[1848]);
+    let n6218 = load(&a[1849]);
+    let n6219 = load(&a[1850]);
+    let n6220 = load(&a[1851]);
+    let n6221 = load(&a[1852]);
+    let n6222 = load(&a[1853]);
+    let n6223 = load(&a[1854]);
     let F5_1 = n6216 + n6222 + a5_9 * f5_9_1;
     let F5_0 = n6215 + n6221 + a5_9 * f5_9_0 + a5_10 * f5_10_0;
     let F5_2 = n6217 + n6223 + a5_10 * f5_10_2;
@@ -6033,35 +6395,35 @@ pub fn task_112(a: &[AtomicU64; ARENA_LEN]) {
     let F5_4 = n6219 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_10_4;
     let F5_5 = n6220 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_8_0;
     let tau5 = -(F5_1 + kd5 * s5);
-    store(&a[1793], F5_1);
-    store(&a[1794], F5_0);
-    store(&a[1795], F5_2);
-    store(&a[1796], F5_3);
-    store(&a[1797], F5_4);
-    store(&a[1798], F5_5);
+    store(&a[1855], F5_1);
+    store(&a[1856], F5_0);
+    store(&a[1857], F5_2);
+    store(&a[1858], F5_3);
+    store(&a[1859], F5_4);
+    store(&a[1860], F5_5);
     store(&a[328], tau5);
 }
-/// Task 113 `down_4.1`: 31 operations (estimate).
-pub fn task_113(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 133 `down_4.1`: 31 operations (estimate).
+pub fn task_133(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[15]);
     let a4_1 = load(&a[234]);
     let a4_2 = load(&a[235]);
     let a4_3 = load(&a[236]);
     let qdr4 = load(&a[466]);
-    let f4_1_1 = load(&a[723]);
-    let f4_2_2 = load(&a[724]);
-    let f4_1_0 = load(&a[725]);
-    let f4_3_0 = load(&a[727]);
-    let f4_2_1 = load(&a[728]);
-    let f4_3_1 = load(&a[730]);
-    let f4_3_2 = load(&a[731]);
-    let X5_01 = load(&a[776]);
-    let X5_00 = load(&a[777]);
-    let F5_1 = load(&a[1793]);
-    let F5_0 = load(&a[1794]);
-    let F5_2 = load(&a[1795]);
-    let F5_3 = load(&a[1796]);
-    let F5_5 = load(&a[1798]);
+    let f4_1_1 = load(&a[730]);
+    let f4_2_2 = load(&a[731]);
+    let f4_1_0 = load(&a[732]);
+    let f4_3_0 = load(&a[734]);
+    let f4_2_1 = load(&a[735]);
+    let f4_3_1 = load(&a[737]);
+    let f4_3_2 = load(&a[738]);
+    let X5_01 = load(&a[784]);
+    let X5_00 = load(&a[785]);
+    let F5_1 = load(&a[1855]);
+    let F5_0 = load(&a[1856]);
+    let F5_2 = load(&a[1857]);
+    let F5_3 = load(&a[1858]);
+    let F5_5 = load(&a[1860]);
     let s4 = qd4 - qdr4;
     let n6264 = X5_00 * F5_3 - X5_01 * F5_5;
     let n6267 = X5_01 * F5_3 + X5_00 * F5_5;
@@ -6071,42 +6433,42 @@ pub fn task_113(a: &[AtomicU64; ARENA_LEN]) {
         + a4_3 * f4_3_1;
     let n6292 = a4_2 * f4_2_2 - (F5_1 + a4_1 * f4_2_2) + a4_3 * f4_3_2;
     store(&a[468], s4);
-    store(&a[1799], n6264);
-    store(&a[1800], n6267);
-    store(&a[1801], n6290);
-    store(&a[1802], n6291);
-    store(&a[1803], n6292);
+    store(&a[1861], n6264);
+    store(&a[1862], n6267);
+    store(&a[1863], n6290);
+    store(&a[1864], n6291);
+    store(&a[1865], n6292);
 }
-/// Task 114 `down_4.2`: 31 operations (estimate).
-pub fn task_114(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 134 `down_4.2`: 31 operations (estimate).
+pub fn task_134(a: &[AtomicU64; ARENA_LEN]) {
     let a4_4 = load(&a[237]);
     let a4_5 = load(&a[238]);
     let a4_6 = load(&a[239]);
     let a4_7 = load(&a[240]);
     let a4_8 = load(&a[241]);
-    let f4_4_2 = load(&a[735]);
-    let f4_4_0 = load(&a[736]);
-    let f4_4_1 = load(&a[737]);
-    let f4_5_1 = load(&a[740]);
-    let f4_5_0 = load(&a[742]);
-    let f4_5_2 = load(&a[743]);
-    let f4_6_0 = load(&a[745]);
-    let f4_6_1 = load(&a[748]);
-    let f4_6_2 = load(&a[749]);
-    let f4_7_3 = load(&a[751]);
-    let f4_7_1 = load(&a[756]);
-    let f4_7_2 = load(&a[757]);
-    let f4_7_4 = load(&a[758]);
-    let f4_7_5 = load(&a[759]);
-    let f4_9_2 = load(&a[761]);
-    let f4_8_0 = load(&a[765]);
-    let f4_8_2 = load(&a[766]);
-    let F5_4 = load(&a[1797]);
-    let n6264 = load(&a[1799]);
-    let n6267 = load(&a[1800]);
-    let n6290 = load(&a[1801]);
-    let n6291 = load(&a[1802]);
-    let n6292 = load(&a[1803]);
+    let f4_4_2 = load(&a[743]);
+    let f4_4_0 = load(&a[744]);
+    let f4_4_1 = load(&a[745]);
+    let f4_5_1 = load(&a[748]);
+    let f4_5_0 = load(&a[750]);
+    let f4_5_2 = load(&a[751]);
+    let f4_6_0 = load(&a[753]);
+    let f4_6_1 = load(&a[756]);
+    let f4_6_2 = load(&a[757]);
+    let f4_7_3 = load(&a[759]);
+    let f4_7_1 = load(&a[764]);
+    let f4_7_2 = load(&a[765]);
+    let f4_7_4 = load(&a[766]);
+    let f4_7_5 = load(&a[767]);
+    let f4_9_2 = load(&a[769]);
+    let f4_8_0 = load(&a[773]);
+    let f4_8_2 = load(&a[774]);
+    let F5_4 = load(&a[1859]);
+    let n6264 = load(&a[1861]);
+    let n6267 = load(&a[1862]);
+    let n6290 = load(&a[1863]);
+    let n6291 = load(&a[1864]);
+    let n6292 = load(&a[1865]);
     let n6308 = n6290 + a4_4 * f4_4_0 + a4_5 * f4_5_0 + a4_6 * f4_6_0;
     let n6316 = n6291 + a4_4 * f4_4_1 + a4_5 * f4_5_1 + a4_6 * f4_6_1 + a4_7 * f4_7_1;
     let n6317 = n6292 + a4_4 * f4_4_2 + a4_5 * f4_5_2 + a4_6 * f4_6_2 + a4_7 * f4_7_2;
@@ -6116,44 +6478,44 @@ pub fn task_114(a: &[AtomicU64; ARENA_LEN]) {
     let n6321 = a4_8 * f4_8_0;
     let n6322 = a4_8 * f4_9_2;
     let n6324 = a4_8 * f4_8_2;
-    store(&a[1804], n6308);
-    store(&a[1805], n6316);
-    store(&a[1806], n6317);
-    store(&a[1807], n6318);
-    store(&a[1808], n6319);
-    store(&a[1809], n6320);
-    store(&a[1810], n6321);
-    store(&a[1811], n6322);
-    store(&a[1812], n6324);
+    store(&a[1866], n6308);
+    store(&a[1867], n6316);
+    store(&a[1868], n6317);
+    store(&a[1869], n6318);
+    store(&a[1870], n6319);
+    store(&a[1871], n6320);
+    store(&a[1872], n6321);
+    store(&a[1873], n6322);
+    store(&a[1874], n6324);
 }
-/// Task 115 `down_4.3`: 31 operations (estimate).
-pub fn task_115(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 135 `down_4.3`: 31 operations (estimate).
+pub fn task_135(a: &[AtomicU64; ARENA_LEN]) {
     let kd4 = load(&a[75]);
     let a4_8 = load(&a[241]);
     let a4_9 = load(&a[242]);
     let a4_10 = load(&a[243]);
     let s4 = load(&a[468]);
-    let f4_4_1 = load(&a[737]);
-    let f4_9_2 = load(&a[761]);
-    let f4_8_4 = load(&a[762]);
-    let f4_8_0 = load(&a[765]);
-    let f4_8_3 = load(&a[767]);
-    let f4_9_5 = load(&a[768]);
-    let f4_9_t2 = load(&a[770]);
-    let f4_9_1 = load(&a[771]);
-    let f4_9_3 = load(&a[772]);
-    let f4_9_4 = load(&a[773]);
-    let f4_10_0 = load(&a[774]);
-    let f4_10_4 = load(&a[775]);
-    let n6308 = load(&a[1804]);
-    let n6316 = load(&a[1805]);
-    let n6317 = load(&a[1806]);
-    let n6318 = load(&a[1807]);
-    let n6319 = load(&a[1808]);
-    let n6320 = load(&a[1809]);
-    let n6321 = load(&a[1810]);
-    let n6322 = load(&a[1811]);
-    let n6324 = load(&a[1812]);
+    let f4_4_1 = load(&a[745]);
+    let f4_9_2 = load(&a[769]);
+    let f4_8_4 = load(&a[770]);
+    let f4_8_0 = load(&a[773]);
+    let f4_8_3 = load(&a[775]);
+    let f4_9_5 = load(&a[776]);
+    let f4_9_t2 = load(&a[778]);
+    let f4_9_1 = load(&a[779]);
+    let f4_9_3 = load(&a[780]);
+    let f4_9_4 = load(&a[781]);
+    let f4_10_0 = load(&a[782]);
+    let f4_10_4 = load(&a[783]);
+    let n6308 = load(&a[1866]);
+    let n6316 = load(&a[1867]);
+    let n6317 = load(&a[1868]);
+    let n6318 = load(&a[1869]);
+    let n6319 = load(&a[1870]);
+    let n6320 = load(&a[1871]);
+    let n6321 = load(&a[1872]);
+    let n6322 = load(&a[1873]);
+    let n6324 = load(&a[1874]);
     let F4_1 = n6316 - n6322 + a4_9 * f4_9_1;
     let F4_2 = n6317 + n6324 + a4_9 * f4_9_2;
     let F4_0 = n6308 + n6321 - a4_9 * f4_9_t2 + a4_10 * f4_10_0;
@@ -6161,35 +6523,35 @@ pub fn task_115(a: &[AtomicU64; ARENA_LEN]) {
     let F4_4 = n6319 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
     let F4_5 = n6320 + a4_8 * f4_4_1 + a4_9 * f4_9_5 + a4_10 * f4_8_0;
     let tau4 = F4_1 - kd4 * s4;
-    store(&a[1813], F4_1);
-    store(&a[1814], F4_2);
-    store(&a[1815], F4_0);
-    store(&a[1816], F4_3);
-    store(&a[1817], F4_4);
-    store(&a[1818], F4_5);
+    store(&a[1875], F4_1);
+    store(&a[1876], F4_2);
+    store(&a[1877], F4_0);
+    store(&a[1878], F4_3);
+    store(&a[1879], F4_4);
+    store(&a[1880], F4_5);
     store(&a[327], tau4);
 }
-/// Task 116 `down_3.1`: 34 operations (estimate).
-pub fn task_116(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 136 `down_3.1`: 34 operations (estimate).
+pub fn task_136(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[14]);
     let a3_1 = load(&a[224]);
     let a3_2 = load(&a[225]);
     let a3_3 = load(&a[226]);
     let qdr3 = load(&a[463]);
-    let f3_1_1 = load(&a[623]);
-    let f3_1_2 = load(&a[624]);
-    let f3_1_0 = load(&a[625]);
-    let f3_2_0 = load(&a[627]);
-    let f3_2_2 = load(&a[628]);
-    let f3_2_1 = load(&a[629]);
-    let f3_3_0 = load(&a[631]);
-    let X4_01 = load(&a[672]);
-    let X4_00 = load(&a[673]);
-    let F4_1 = load(&a[1813]);
-    let F4_2 = load(&a[1814]);
-    let F4_0 = load(&a[1815]);
-    let F4_3 = load(&a[1816]);
-    let F4_5 = load(&a[1818]);
+    let f3_1_1 = load(&a[621]);
+    let f3_1_2 = load(&a[622]);
+    let f3_1_0 = load(&a[623]);
+    let f3_2_0 = load(&a[625]);
+    let f3_2_2 = load(&a[626]);
+    let f3_2_1 = load(&a[627]);
+    let f3_3_0 = load(&a[629]);
+    let X4_01 = load(&a[670]);
+    let X4_00 = load(&a[671]);
+    let F4_1 = load(&a[1875]);
+    let F4_2 = load(&a[1876]);
+    let F4_0 = load(&a[1877]);
+    let F4_3 = load(&a[1878]);
+    let F4_5 = load(&a[1880]);
     let s3 = qd3 - qdr3;
     let tau4_t1 = X4_01 * F4_3;
     let tau4_t2 = X4_00 * F4_5;
@@ -6204,42 +6566,42 @@ pub fn task_116(a: &[AtomicU64; ARENA_LEN]) {
     let n6391 = F4_1 + a3_1 * f3_1_2 + a3_2 * f3_2_2;
     let n6392 = a3_3 * f3_3_0;
     store(&a[465], s3);
-    store(&a[1819], n6375);
-    store(&a[1820], n6377);
-    store(&a[1821], n6389);
-    store(&a[1822], n6390);
-    store(&a[1823], n6391);
-    store(&a[1824], n6392);
+    store(&a[1881], n6375);
+    store(&a[1882], n6377);
+    store(&a[1883], n6389);
+    store(&a[1884], n6390);
+    store(&a[1885], n6391);
+    store(&a[1886], n6392);
 }
-/// Task 117 `down_3.2`: 34 operations (estimate).
-pub fn task_117(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 137 `down_3.2`: 34 operations (estimate).
+pub fn task_137(a: &[AtomicU64; ARENA_LEN]) {
     let a3_3 = load(&a[226]);
     let a3_4 = load(&a[227]);
     let a3_5 = load(&a[228]);
     let a3_6 = load(&a[229]);
     let a3_7 = load(&a[230]);
-    let f3_1_1 = load(&a[623]);
-    let f3_3_2 = load(&a[632]);
-    let f3_4_2 = load(&a[638]);
-    let f3_4_0 = load(&a[641]);
-    let f3_4_1 = load(&a[642]);
-    let f3_5_1 = load(&a[644]);
-    let f3_5_0 = load(&a[645]);
-    let f3_5_2 = load(&a[646]);
-    let f3_6_0 = load(&a[648]);
-    let f3_6_1 = load(&a[650]);
-    let f3_6_2 = load(&a[651]);
-    let f3_8_1 = load(&a[652]);
-    let f3_7_3 = load(&a[653]);
-    let f3_7_1 = load(&a[656]);
-    let f3_7_2 = load(&a[657]);
-    let f3_7_5 = load(&a[658]);
-    let n6375 = load(&a[1819]);
-    let n6377 = load(&a[1820]);
-    let n6389 = load(&a[1821]);
-    let n6390 = load(&a[1822]);
-    let n6391 = load(&a[1823]);
-    let n6392 = load(&a[1824]);
+    let f3_1_1 = load(&a[621]);
+    let f3_3_2 = load(&a[630]);
+    let f3_4_2 = load(&a[636]);
+    let f3_4_0 = load(&a[639]);
+    let f3_4_1 = load(&a[640]);
+    let f3_5_1 = load(&a[642]);
+    let f3_5_0 = load(&a[643]);
+    let f3_5_2 = load(&a[644]);
+    let f3_6_0 = load(&a[646]);
+    let f3_6_1 = load(&a[648]);
+    let f3_6_2 = load(&a[649]);
+    let f3_8_1 = load(&a[650]);
+    let f3_7_3 = load(&a[651]);
+    let f3_7_1 = load(&a[654]);
+    let f3_7_2 = load(&a[655]);
+    let f3_7_5 = load(&a[656]);
+    let n6375 = load(&a[1881]);
+    let n6377 = load(&a[1882]);
+    let n6389 = load(&a[1883]);
+    let n6390 = load(&a[1884]);
+    let n6391 = load(&a[1885]);
+    let n6392 = load(&a[1886]);
     let n6423 = a3_7 * f3_7_5;
     let n6424 = n6389 + n6392 + a3_4 * f3_4_0 + a3_5 * f3_5_0 + a3_6 * f3_6_0
         - a3_7 * f3_8_1;
@@ -6249,41 +6611,41 @@ pub fn task_117(a: &[AtomicU64; ARENA_LEN]) {
         + a3_7 * f3_7_2;
     let n6427 = n6375 + a3_7 * f3_7_3;
     let n6428 = n6377 + a3_7 * f3_5_0;
-    store(&a[1825], n6423);
-    store(&a[1826], n6424);
-    store(&a[1827], n6425);
-    store(&a[1828], n6426);
-    store(&a[1829], n6427);
-    store(&a[1830], n6428);
+    store(&a[1887], n6423);
+    store(&a[1888], n6424);
+    store(&a[1889], n6425);
+    store(&a[1890], n6426);
+    store(&a[1891], n6427);
+    store(&a[1892], n6428);
 }
-/// Task 118 `down_3.3`: 33 operations (estimate).
-pub fn task_118(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 138 `down_3.3`: 33 operations (estimate).
+pub fn task_138(a: &[AtomicU64; ARENA_LEN]) {
     let kd3 = load(&a[74]);
     let a3_8 = load(&a[231]);
     let a3_9 = load(&a[232]);
     let a3_10 = load(&a[233]);
     let s3 = load(&a[465]);
     let X3_52 = load(&a[573]);
-    let f3_8_1 = load(&a[652]);
-    let f3_7_2 = load(&a[657]);
-    let f3_8_4 = load(&a[659]);
-    let f3_8_0 = load(&a[662]);
-    let f3_8_2 = load(&a[663]);
-    let f3_8_3 = load(&a[664]);
-    let f3_8_5 = load(&a[665]);
-    let f3_9_5 = load(&a[666]);
-    let f3_9_0 = load(&a[667]);
-    let f3_9_1 = load(&a[668]);
-    let f3_9_3 = load(&a[669]);
-    let f3_9_4 = load(&a[670]);
-    let f3_10_3 = load(&a[671]);
-    let F4_4 = load(&a[1817]);
-    let n6423 = load(&a[1825]);
-    let n6424 = load(&a[1826]);
-    let n6425 = load(&a[1827]);
-    let n6426 = load(&a[1828]);
-    let n6427 = load(&a[1829]);
-    let n6428 = load(&a[1830]);
+    let f3_8_1 = load(&a[650]);
+    let f3_7_2 = load(&a[655]);
+    let f3_8_4 = load(&a[657]);
+    let f3_8_0 = load(&a[660]);
+    let f3_8_2 = load(&a[661]);
+    let f3_8_3 = load(&a[662]);
+    let f3_8_5 = load(&a[663]);
+    let f3_9_5 = load(&a[664]);
+    let f3_9_0 = load(&a[665]);
+    let f3_9_1 = load(&a[666]);
+    let f3_9_3 = load(&a[667]);
+    let f3_9_4 = load(&a[668]);
+    let f3_10_3 = load(&a[669]);
+    let F4_4 = load(&a[1879]);
+    let n6423 = load(&a[1887]);
+    let n6424 = load(&a[1888]);
+    let n6425 = load(&a[1889]);
+    let n6426 = load(&a[1890]);
+    let n6427 = load(&a[1891]);
+    let n6428 = load(&a[1892]);
     let F3_2 = n6426 + a3_8 * f3_8_2;
     let F3_0 = n6424 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
     let F3_1 = n6425 + a3_8 * f3_8_1 + a3_9 * f3_9_1;
@@ -6292,16 +6654,16 @@ pub fn task_118(a: &[AtomicU64; ARENA_LEN]) {
     let F3_5 = F4_4 + n6423 + a3_8 * f3_8_5 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
     let tau3_t3 = X3_52 * F3_5 - F3_1;
     let tau3 = tau3_t3 - kd3 * s3;
-    store(&a[1831], F3_2);
-    store(&a[1832], F3_0);
-    store(&a[1833], F3_3);
-    store(&a[1834], F3_4);
-    store(&a[1835], F3_5);
-    store(&a[1836], tau3_t3);
+    store(&a[1893], F3_2);
+    store(&a[1894], F3_0);
+    store(&a[1895], F3_3);
+    store(&a[1896], F3_4);
+    store(&a[1897], F3_5);
+    store(&a[1898], tau3_t3);
     store(&a[326], tau3);
 }
-/// Task 119 `down_2.1`: 33 operations (estimate).
-pub fn task_119(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 139 `down_2.1`: 33 operations (estimate).
+pub fn task_139(a: &[AtomicU64; ARENA_LEN]) {
     let a2_1 = load(&a[214]);
     let a2_2 = load(&a[215]);
     let f2_1_1 = load(&a[529]);
@@ -6311,12 +6673,12 @@ pub fn task_119(a: &[AtomicU64; ARENA_LEN]) {
     let f2_2_1 = load(&a[535]);
     let X3_01 = load(&a[571]);
     let X3_00 = load(&a[572]);
-    let F3_2 = load(&a[1831]);
-    let F3_0 = load(&a[1832]);
-    let F3_3 = load(&a[1833]);
-    let F3_4 = load(&a[1834]);
-    let F3_5 = load(&a[1835]);
-    let tau3_t3 = load(&a[1836]);
+    let F3_2 = load(&a[1893]);
+    let F3_0 = load(&a[1894]);
+    let F3_3 = load(&a[1895]);
+    let F3_4 = load(&a[1896]);
+    let F3_5 = load(&a[1897]);
+    let tau3_t3 = load(&a[1898]);
     let tau3_t1 = X3_01 * F3_3;
     let tau3_t2 = X3_00 * F3_5;
     let n6492 = tau3_t1 + tau3_t2;
@@ -6327,15 +6689,15 @@ pub fn task_119(a: &[AtomicU64; ARENA_LEN]) {
     let n6502 = tau3_t3 - a2_1 * f2_2_2;
     let n6503 = a2_2 * f2_2_0;
     let n6504 = a2_2 * f2_2_1;
-    store(&a[1837], n6492);
-    store(&a[1838], n6500);
-    store(&a[1839], n6501);
-    store(&a[1840], n6502);
-    store(&a[1841], n6503);
-    store(&a[1842], n6504);
+    store(&a[1899], n6492);
+    store(&a[1900], n6500);
+    store(&a[1901], n6501);
+    store(&a[1902], n6502);
+    store(&a[1903], n6503);
+    store(&a[1904], n6504);
 }
-/// Task 120 `down_2.2`: 33 operations (estimate).
-pub fn task_120(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 140 `down_2.2`: 33 operations (estimate).
+pub fn task_140(a: &[AtomicU64; ARENA_LEN]) {
     let a2_2 = load(&a[215]);
     let a2_3 = load(&a[216]);
     let a2_4 = load(&a[217]);
@@ -6359,11 +6721,11 @@ pub fn task_120(a: &[AtomicU64; ARENA_LEN]) {
     let f2_7_1 = load(&a[559]);
     let f2_7_2 = load(&a[560]);
     let f2_7_5 = load(&a[561]);
-    let n6500 = load(&a[1838]);
-    let n6501 = load(&a[1839]);
-    let n6502 = load(&a[1840]);
-    let n6503 = load(&a[1841]);
-    let n6504 = load(&a[1842]);
+    let n6500 = load(&a[1900]);
+    let n6501 = load(&a[1901]);
+    let n6502 = load(&a[1902]);
+    let n6503 = load(&a[1903]);
+    let n6504 = load(&a[1904]);
     let n6531 = n6500 + n6503 + a2_3 * f2_3_0 + a2_4 * f2_4_0 + a2_5 * f2_5_0
         + a2_6 * f2_6_0;
     let n6532 = n6501 + n6504 - a2_3 * f2_1_1 + a2_4 * f2_4_1 + a2_5 * f2_5_1
@@ -6375,17 +6737,17 @@ pub fn task_120(a: &[AtomicU64; ARENA_LEN]) {
     let n6537 = a2_7 * f2_7_2;
     let n6539 = a2_7 * f2_5_0;
     let n6540 = a2_7 * f2_7_5;
-    store(&a[1843], n6531);
-    store(&a[1844], n6532);
-    store(&a[1845], n6533);
-    store(&a[1846], n6534);
-    store(&a[1847], n6536);
-    store(&a[1848], n6537);
-    store(&a[1849], n6539);
-    store(&a[1850], n6540);
+    store(&a[1905], n6531);
+    store(&a[1906], n6532);
+    store(&a[1907], n6533);
+    store(&a[1908], n6534);
+    store(&a[1909], n6536);
+    store(&a[1910], n6537);
+    store(&a[1911], n6539);
+    store(&a[1912], n6540);
 }
-/// Task 121 `down_2.3`: 31 operations (estimate).
-pub fn task_121(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 141 `down_2.3`: 31 operations (estimate).
+pub fn task_141(a: &[AtomicU64; ARENA_LEN]) {
     let kd2 = load(&a[73]);
     let a2_8 = load(&a[221]);
     let a2_9 = load(&a[222]);
@@ -6402,38 +6764,38 @@ pub fn task_121(a: &[AtomicU64; ARENA_LEN]) {
     let f2_9_0 = load(&a[568]);
     let f2_9_1 = load(&a[569]);
     let f2_9_4 = load(&a[570]);
-    let F3_4 = load(&a[1834]);
-    let n6492 = load(&a[1837]);
-    let n6531 = load(&a[1843]);
-    let n6532 = load(&a[1844]);
-    let n6533 = load(&a[1845]);
-    let n6534 = load(&a[1846]);
-    let n6536 = load(&a[1847]);
-    let n6537 = load(&a[1848]);
-    let n6539 = load(&a[1849]);
-    let n6540 = load(&a[1850]);
+    let F3_4 = load(&a[1896]);
+    let n6492 = load(&a[1899]);
+    let n6531 = load(&a[1905]);
+    let n6532 = load(&a[1906]);
+    let n6533 = load(&a[1907]);
+    let n6534 = load(&a[1908]);
+    let n6536 = load(&a[1909]);
+    let n6537 = load(&a[1910]);
+    let n6539 = load(&a[1911]);
+    let n6540 = load(&a[1912]);
     let F2_2 = n6533 + n6537 + a2_8 * f2_8_2;
     let F2_0 = n6531 - n6534 + a2_8 * f2_8_0 + a2_9 * f2_9_0;
     let F2_1 = n6532 + n6536 + a2_8 * f2_8_1 + a2_9 * f2_9_1;
     let F2_4 = n6492 + n6539 + a2_8 * f2_8_4 + a2_9 * f2_9_4 + a2_10 * f2_7_2;
     let F2_5 = n6540 - F3_4 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_8_0;
     let tau2 = F2_2 + X2_42 * F2_4 - kd2 * s2;
-    store(&a[1851], F2_0);
-    store(&a[1852], F2_1);
-    store(&a[1853], F2_5);
+    store(&a[1913], F2_0);
+    store(&a[1914], F2_1);
+    store(&a[1915], F2_5);
     store(&a[325], tau2);
 }
-/// Task 122 `down_1`: 10 operations (estimate).
-pub fn task_122(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 142 `down_1`: 10 operations (estimate).
+pub fn task_142(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[72]);
     let a1_2 = load(&a[205]);
     let qddr1 = load(&a[457]);
     let s1 = load(&a[458]);
     let X2_01 = load(&a[493]);
     let X2_00 = load(&a[494]);
-    let F2_0 = load(&a[1851]);
-    let F2_1 = load(&a[1852]);
-    let F2_5 = load(&a[1853]);
+    let F2_0 = load(&a[1913]);
+    let F2_1 = load(&a[1914]);
+    let F2_5 = load(&a[1915]);
     let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - 0.4318 * (X2_00 * F2_5) + a1_2 * qddr1;
     let tau1 = F1_1 - kd1 * s1;
     store(&a[324], tau1);
@@ -6443,7 +6805,7 @@ pub fn task_122(a: &[AtomicU64; ARENA_LEN]) {
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "arm12",
     preset: "fine",
-    grain_ops: 38,
+    grain_ops: 34,
     dof: 12,
     arena_len: ARENA_LEN,
     tasks: &[
@@ -6454,736 +6816,865 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_2",
-            cost: 55,
-            preds: &[(0, 2)],
+            name: "up_2.1",
+            cost: 28,
+            preds: &[],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_3.1",
-            cost: 38,
-            preds: &[(1, 4)],
-            run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_1+f_1^1..10",
             cost: 3,
             preds: &[(0, 2)],
+            run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_2.2",
+            cost: 27,
+            preds: &[(0, 2), (1, 5)],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_3.1",
+            cost: 29,
+            preds: &[(3, 2)],
+            run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_2",
             cost: 39,
-            preds: &[(1, 13)],
-            run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 4), (3, 9)],
+            run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_2^1..4",
             cost: 40,
-            preds: &[(1, 6), (4, 15)],
-            run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 2), (3, 4), (5, 15)],
+            run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^8..10",
-            cost: 41,
-            preds: &[(1, 9), (4, 15)],
-            run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_2^8..9",
+            cost: 36,
+            preds: &[(1, 2), (3, 7), (5, 14)],
+            run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_2^5..7",
             cost: 38,
-            preds: &[(1, 10), (2, 1), (4, 13)],
-            run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 2), (3, 8), (4, 1), (5, 13)],
+            run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_2^10",
+            cost: 5,
+            preds: &[(3, 2), (5, 2)],
+            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_3.2",
-            cost: 38,
-            preds: &[(1, 8), (2, 11)],
-            run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
+            cost: 29,
+            preds: &[(1, 1), (3, 6), (4, 5)],
+            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_4.1",
             cost: 33,
-            preds: &[(2, 3), (8, 1)],
-            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(4, 1), (10, 3)],
+            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_3.3",
-            cost: 38,
-            preds: &[(1, 7), (2, 9), (8, 10)],
-            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
+            cost: 29,
+            preds: &[(1, 1), (3, 8), (4, 5), (10, 5)],
+            run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_3.4",
+            cost: 27,
+            preds: &[(3, 1), (4, 5), (10, 7), (12, 10)],
+            run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_3",
             cost: 47,
-            preds: &[(2, 3), (8, 8), (10, 4)],
-            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_3^1..4",
-            cost: 43,
-            preds: &[(10, 6), (11, 13)],
-            run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_3^8..9",
-            cost: 45,
-            preds: &[(8, 1), (10, 12), (11, 21)],
-            run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_3^5..7",
-            cost: 43,
-            preds: &[(10, 10), (11, 15)],
+            preds: &[(10, 10), (12, 1), (13, 4)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^10",
-            cost: 9,
-            preds: &[(10, 4), (11, 4)],
+            name: "f_3^1..3",
+            cost: 29,
+            preds: &[(12, 2), (13, 4), (14, 8)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_3^4..6",
+            cost: 38,
+            preds: &[(12, 2), (13, 4), (14, 13)],
+            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_3^7..8",
+            cost: 40,
+            preds: &[(12, 4), (13, 8), (14, 15)],
+            run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_3^9..10",
+            cost: 33,
+            preds: &[(12, 3), (13, 7), (14, 16)],
+            run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_4.2",
             cost: 33,
-            preds: &[(2, 2), (8, 7), (9, 7)],
-            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(4, 1), (10, 5), (11, 7), (12, 3)],
+            run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_4.3",
             cost: 32,
-            preds: &[(8, 2), (9, 7), (10, 5), (16, 9)],
-            run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(10, 2), (11, 7), (12, 2), (13, 3), (19, 9)],
+            run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_5.1",
             cost: 27,
-            preds: &[(9, 3), (16, 2), (17, 2)],
-            run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(11, 3), (19, 2), (20, 2)],
+            run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_4",
-            cost: 56,
-            preds: &[(9, 3), (11, 1), (16, 8), (17, 5), (18, 1)],
-            run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
+            name: "fshared_4.1",
+            cost: 28,
+            preds: &[(11, 3), (14, 1), (19, 8), (20, 2), (21, 1)],
+            run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "fshared_4.2",
+            cost: 28,
+            preds: &[(19, 3), (20, 3), (21, 1), (22, 18)],
+            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^1..4",
             cost: 36,
-            preds: &[(17, 6), (19, 12)],
-            run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(20, 6), (22, 11), (23, 1)],
+            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^5..7",
-            cost: 51,
-            preds: &[(10, 2), (11, 1), (16, 1), (17, 8), (18, 1), (19, 19)],
-            run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_4^5..6",
+            cost: 26,
+            preds: &[(20, 6), (22, 5), (23, 6)],
+            run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_4^7",
+            cost: 25,
+            preds: &[(13, 2), (14, 1), (19, 1), (20, 6), (21, 1), (22, 7), (23, 6)],
+            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^8..9",
             cost: 41,
-            preds: &[(10, 2), (17, 10), (19, 18)],
-            run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(13, 2), (20, 10), (22, 2), (23, 16)],
+            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^10",
             cost: 14,
-            preds: &[(10, 2), (11, 1), (16, 1), (17, 3), (18, 1), (19, 4)],
-            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(13, 2), (14, 1), (19, 1), (20, 3), (21, 1), (23, 4)],
+            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_5.2",
             cost: 27,
-            preds: &[(8, 2), (9, 4), (16, 7), (18, 6)],
-            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(10, 1), (11, 4), (12, 1), (19, 7), (21, 6)],
+            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_6.1",
-            cost: 37,
-            preds: &[(17, 1), (18, 2), (24, 4)],
-            run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
+            cost: 25,
+            preds: &[(20, 1), (21, 1), (29, 2)],
+            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_5.3",
             cost: 25,
-            preds: &[(8, 1), (10, 1), (16, 1), (17, 3), (18, 5), (24, 12)],
-            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(10, 1), (13, 1), (19, 1), (20, 3), (21, 5), (29, 12)],
+            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_5",
-            cost: 57,
-            preds: &[(16, 1), (18, 1), (24, 14), (26, 3)],
-            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
+            name: "fshared_5.1",
+            cost: 29,
+            preds: &[(19, 1), (21, 1), (29, 14), (31, 1)],
+            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..4",
-            cost: 43,
-            preds: &[(25, 1), (26, 5), (27, 13)],
-            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_5^1..3",
+            cost: 29,
+            preds: &[(30, 1), (31, 5), (32, 8)],
+            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^8..9",
-            cost: 53,
-            preds: &[(17, 1), (24, 1), (25, 1), (26, 10), (27, 26)],
-            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
+            name: "fshared_5.2",
+            cost: 28,
+            preds: &[(19, 1), (21, 1), (29, 3), (31, 2), (32, 18)],
+            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^5..7",
+            name: "f_5^9",
+            cost: 29,
+            preds: &[(20, 1), (29, 1), (30, 1), (31, 7), (32, 10), (34, 8)],
+            run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_5^4..6",
+            cost: 38,
+            preds: &[(30, 1), (31, 5), (32, 4), (34, 9)],
+            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_5^7..8",
             cost: 46,
-            preds: &[(18, 1), (25, 1), (26, 10), (27, 17)],
-            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(21, 1), (30, 1), (31, 12), (32, 2), (34, 18)],
+            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^10",
             cost: 23,
-            preds: &[(16, 1), (18, 2), (24, 1), (26, 6), (27, 10)],
-            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(19, 1), (21, 2), (29, 1), (31, 6), (32, 4), (34, 6)],
+            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_6.2",
-            cost: 36,
-            preds: &[(18, 3), (24, 7), (25, 10), (26, 3)],
-            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
+            cost: 25,
+            preds: &[(21, 2), (29, 7), (30, 4)],
+            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_6.3",
+            cost: 23,
+            preds: &[(21, 2), (29, 3), (30, 6), (31, 3), (39, 9)],
+            run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_7.1",
             cost: 34,
-            preds: &[(25, 5), (32, 2)],
-            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(30, 3), (39, 2), (40, 2)],
+            run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_8.1",
             cost: 33,
-            preds: &[(33, 3)],
-            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(41, 3)],
+            run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_6",
-            cost: 55,
-            preds: &[(24, 1), (25, 5), (26, 1), (27, 2), (32, 9)],
-            run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
+            name: "fshared_6.1",
+            cost: 28,
+            preds: &[(29, 1), (30, 1), (32, 2), (39, 12)],
+            run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..4",
-            cost: 44,
-            preds: &[(32, 5), (33, 1), (35, 10)],
-            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_6^1..3",
+            cost: 33,
+            preds: &[(40, 5), (41, 1), (43, 7)],
+            run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^5..6",
+            name: "fshared_6.2",
             cost: 27,
-            preds: &[(32, 5), (33, 1), (35, 11)],
-            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(29, 1), (31, 1), (32, 1), (39, 3), (40, 1), (43, 18)],
+            run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^7..8",
-            cost: 47,
-            preds: &[(26, 1), (27, 1), (30, 1), (32, 9), (33, 1), (35, 25)],
-            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_6^4..6",
+            cost: 38,
+            preds: &[(40, 5), (41, 1), (43, 6), (45, 7)],
+            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^9..10",
-            cost: 50,
-            preds: &[(24, 1), (26, 1), (27, 1), (32, 12), (33, 1), (35, 20)],
-            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_6^7",
+            cost: 26,
+            preds: &[
+                (31, 1),
+                (32, 1),
+                (37, 1),
+                (39, 1),
+                (40, 6),
+                (41, 1),
+                (43, 8),
+                (45, 6),
+            ],
+            run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_6^8..9",
+            cost: 48,
+            preds: &[(31, 1), (40, 11), (41, 1), (43, 3), (45, 15)],
+            run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_6^10",
+            cost: 23,
+            preds: &[(29, 1), (31, 1), (32, 1), (39, 1), (40, 6), (43, 4), (45, 6)],
+            run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_7.2",
             cost: 34,
-            preds: &[(25, 4), (32, 5), (33, 7)],
-            run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(30, 1), (39, 8), (41, 7)],
+            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_7.3",
             cost: 34,
-            preds: &[(25, 3), (32, 4), (33, 8), (40, 8)],
-            run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(39, 3), (40, 4), (41, 8), (50, 8)],
+            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_7.1",
             cost: 30,
-            preds: &[(24, 1), (27, 2), (33, 3), (40, 10), (41, 2)],
-            run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(29, 1), (32, 2), (41, 3), (50, 10), (51, 2)],
+            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_7.2",
             cost: 30,
-            preds: &[(24, 1), (27, 1), (40, 3), (41, 2), (42, 19)],
-            run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(29, 1), (32, 1), (50, 3), (51, 2), (52, 19)],
+            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_7^1..4",
             cost: 36,
-            preds: &[(41, 6), (42, 9), (43, 3)],
-            run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(51, 6), (52, 9), (53, 3)],
+            run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_7^5..6",
             cost: 26,
-            preds: &[(41, 6), (42, 3), (43, 8)],
-            run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(51, 6), (52, 3), (53, 8)],
+            run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_7^7",
             cost: 28,
-            preds: &[(26, 2), (27, 1), (40, 1), (41, 8), (42, 8), (43, 7)],
-            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(31, 2), (32, 1), (50, 1), (51, 8), (52, 8), (53, 7)],
+            run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_7^8..9",
             cost: 47,
-            preds: &[(26, 1), (30, 1), (41, 10), (42, 1), (43, 17)],
-            run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(31, 1), (37, 1), (51, 10), (52, 1), (53, 17)],
+            run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_7^10",
             cost: 23,
-            preds: &[(24, 1), (26, 2), (27, 2), (40, 1), (41, 5), (42, 3), (43, 6)],
-            run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(29, 1), (31, 2), (32, 2), (50, 1), (51, 5), (52, 3), (53, 6)],
+            run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_8.2",
             cost: 33,
-            preds: &[(24, 2), (33, 2), (34, 7), (40, 7)],
-            run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(29, 2), (41, 2), (42, 7), (50, 7)],
+            run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_9.1",
             cost: 31,
-            preds: &[(34, 2), (49, 1)],
-            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(42, 2), (59, 1)],
+            run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_8.3",
             cost: 33,
-            preds: &[(24, 1), (26, 1), (33, 1), (34, 7), (40, 1), (41, 5), (49, 11)],
-            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(29, 1), (31, 1), (41, 1), (42, 7), (50, 1), (51, 5), (59, 11)],
+            run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_8",
             cost: 48,
-            preds: &[(34, 2), (49, 9), (51, 5)],
-            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(42, 2), (59, 9), (61, 5)],
+            run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_8^1..4",
             cost: 37,
-            preds: &[(51, 6), (52, 13)],
-            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(61, 6), (62, 13)],
+            run: |a| task_63(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_8^8..9",
-            cost: 43,
-            preds: &[(49, 1), (51, 11), (52, 22)],
-            run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_8^5..6",
+            cost: 25,
+            preds: &[(61, 5), (62, 10)],
+            run: |a| task_64(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_8^5..7",
+            name: "f_8^7..8",
             cost: 46,
-            preds: &[(51, 11), (52, 16)],
-            run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(59, 1), (61, 12), (62, 19)],
+            run: |a| task_65(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_8^10",
-            cost: 10,
-            preds: &[(51, 4), (52, 4)],
-            run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_8^9..10",
+            cost: 28,
+            preds: &[(61, 9), (62, 12)],
+            run: |a| task_66(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_9.2",
             cost: 31,
-            preds: &[(34, 1), (49, 7), (50, 7)],
-            run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(42, 1), (59, 7), (60, 7)],
+            run: |a| task_67(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_10.1",
             cost: 33,
-            preds: &[(50, 2), (57, 2)],
-            run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(60, 2), (67, 2)],
+            run: |a| task_68(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_9.3",
             cost: 31,
-            preds: &[(34, 1), (49, 6), (50, 5), (51, 5), (57, 5)],
-            run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(42, 1), (59, 6), (60, 5), (61, 5), (67, 5)],
+            run: |a| task_69(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_9.4",
             cost: 30,
-            preds: &[(50, 5), (51, 1), (57, 7), (59, 10)],
-            run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(60, 5), (61, 1), (67, 7), (69, 10)],
+            run: |a| task_70(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_9",
-            cost: 54,
-            preds: &[(49, 1), (50, 1), (57, 10), (59, 2), (60, 4)],
-            run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
+            name: "fshared_9.1",
+            cost: 27,
+            preds: &[(59, 1), (60, 1), (67, 10), (69, 2), (70, 1)],
+            run: |a| task_71(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_9^1..4",
-            cost: 43,
-            preds: &[(59, 1), (60, 5), (61, 13)],
-            run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_9^1..3",
+            cost: 29,
+            preds: &[(69, 1), (70, 5), (71, 8)],
+            run: |a| task_72(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_9^8..9",
-            cost: 50,
-            preds: &[(51, 1), (57, 1), (59, 1), (60, 11), (61, 23)],
-            run: |a| task_63(a.try_into().expect("arena sized by GRAPH")),
+            name: "fshared_9.2",
+            cost: 27,
+            preds: &[(67, 1), (69, 1), (70, 3), (71, 18)],
+            run: |a| task_73(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_9^5..7",
-            cost: 40,
-            preds: &[(59, 1), (60, 8), (61, 14)],
-            run: |a| task_64(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_9^4..6",
+            cost: 38,
+            preds: &[(69, 1), (70, 5), (71, 4), (73, 9)],
+            run: |a| task_74(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_9^10",
-            cost: 14,
-            preds: &[(59, 1), (60, 5), (61, 6)],
-            run: |a| task_65(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_9^7..8",
+            cost: 39,
+            preds: &[(69, 1), (70, 10), (71, 2), (73, 13)],
+            run: |a| task_75(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_9^9..10",
+            cost: 41,
+            preds: &[(61, 1), (67, 1), (69, 2), (70, 9), (71, 10), (73, 9)],
+            run: |a| task_76(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_10.2",
             cost: 33,
-            preds: &[(50, 2), (57, 5), (58, 7), (59, 2)],
-            run: |a| task_66(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(60, 2), (67, 5), (68, 7), (69, 2)],
+            run: |a| task_77(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_10.3",
             cost: 32,
-            preds: &[(57, 2), (58, 7), (59, 1), (60, 4), (66, 9)],
-            run: |a| task_67(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(67, 2), (68, 7), (69, 1), (70, 4), (77, 9)],
+            run: |a| task_78(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_11.1",
             cost: 27,
-            preds: &[(58, 3), (66, 2), (67, 2)],
-            run: |a| task_68(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(68, 3), (77, 2), (78, 2)],
+            run: |a| task_79(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_10",
-            cost: 56,
-            preds: &[(58, 3), (61, 1), (66, 8), (67, 5), (68, 1)],
-            run: |a| task_69(a.try_into().expect("arena sized by GRAPH")),
+            name: "fshared_10.1",
+            cost: 28,
+            preds: &[(68, 3), (71, 1), (77, 8), (78, 2), (79, 1)],
+            run: |a| task_80(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "fshared_10.2",
+            cost: 28,
+            preds: &[(77, 3), (78, 3), (79, 1), (80, 18)],
+            run: |a| task_81(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_10^1..4",
             cost: 36,
-            preds: &[(67, 6), (69, 12)],
-            run: |a| task_70(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(78, 6), (80, 11), (81, 1)],
+            run: |a| task_82(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_10^5..7",
-            cost: 51,
-            preds: &[(60, 2), (61, 1), (66, 1), (67, 8), (68, 1), (69, 19)],
-            run: |a| task_71(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_10^5..6",
+            cost: 26,
+            preds: &[(78, 6), (80, 5), (81, 6)],
+            run: |a| task_83(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_10^7",
+            cost: 25,
+            preds: &[(70, 2), (71, 1), (77, 1), (78, 6), (79, 1), (80, 7), (81, 6)],
+            run: |a| task_84(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_10^8..9",
             cost: 41,
-            preds: &[(60, 2), (67, 10), (69, 18)],
-            run: |a| task_72(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(70, 2), (78, 10), (80, 2), (81, 16)],
+            run: |a| task_85(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_10^10",
             cost: 14,
-            preds: &[(60, 2), (61, 1), (66, 1), (67, 3), (68, 1), (69, 4)],
-            run: |a| task_73(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(70, 2), (71, 1), (77, 1), (78, 3), (79, 1), (81, 4)],
+            run: |a| task_86(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_11.2",
             cost: 27,
-            preds: &[(57, 1), (58, 4), (59, 1), (66, 7), (68, 6)],
-            run: |a| task_74(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(67, 1), (68, 4), (69, 1), (77, 7), (79, 6)],
+            run: |a| task_87(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_12.1",
-            cost: 37,
-            preds: &[(67, 1), (68, 2), (74, 4)],
-            run: |a| task_75(a.try_into().expect("arena sized by GRAPH")),
+            cost: 25,
+            preds: &[(78, 1), (79, 1), (87, 2)],
+            run: |a| task_88(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_11.3",
             cost: 25,
-            preds: &[(57, 1), (60, 1), (66, 1), (67, 3), (68, 5), (74, 12)],
-            run: |a| task_76(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(67, 1), (70, 1), (77, 1), (78, 3), (79, 5), (87, 12)],
+            run: |a| task_89(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_11",
-            cost: 57,
-            preds: &[(66, 1), (68, 1), (74, 14), (76, 3)],
-            run: |a| task_77(a.try_into().expect("arena sized by GRAPH")),
+            name: "fshared_11.1",
+            cost: 29,
+            preds: &[(77, 1), (79, 1), (87, 14), (89, 1)],
+            run: |a| task_90(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_11^1..4",
-            cost: 43,
-            preds: &[(75, 1), (76, 5), (77, 13)],
-            run: |a| task_78(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_11^1..3",
+            cost: 29,
+            preds: &[(88, 1), (89, 5), (90, 8)],
+            run: |a| task_91(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_11^8..9",
-            cost: 53,
-            preds: &[(67, 1), (74, 1), (75, 1), (76, 10), (77, 26)],
-            run: |a| task_79(a.try_into().expect("arena sized by GRAPH")),
+            name: "fshared_11.2",
+            cost: 28,
+            preds: &[(77, 1), (79, 1), (87, 3), (89, 2), (90, 18)],
+            run: |a| task_92(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_11^5..7",
+            name: "f_11^9",
+            cost: 29,
+            preds: &[(78, 1), (87, 1), (88, 1), (89, 7), (90, 10), (92, 8)],
+            run: |a| task_93(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_11^4..6",
+            cost: 38,
+            preds: &[(88, 1), (89, 5), (90, 4), (92, 9)],
+            run: |a| task_94(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_11^7..8",
             cost: 46,
-            preds: &[(68, 1), (75, 1), (76, 10), (77, 17)],
-            run: |a| task_80(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(79, 1), (88, 1), (89, 12), (90, 2), (92, 18)],
+            run: |a| task_95(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_11^10",
             cost: 23,
-            preds: &[(66, 1), (68, 2), (74, 1), (76, 6), (77, 10)],
-            run: |a| task_81(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(77, 1), (79, 2), (87, 1), (89, 6), (90, 4), (92, 6)],
+            run: |a| task_96(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_12.2",
-            cost: 36,
-            preds: &[(68, 3), (74, 7), (75, 10), (76, 3)],
-            run: |a| task_82(a.try_into().expect("arena sized by GRAPH")),
+            cost: 25,
+            preds: &[(79, 2), (87, 7), (88, 4)],
+            run: |a| task_97(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_12.3",
+            cost: 23,
+            preds: &[(79, 2), (87, 3), (88, 6), (89, 3), (97, 9)],
+            run: |a| task_98(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_12.1",
             cost: 29,
-            preds: &[(74, 1), (75, 7), (77, 2), (82, 10)],
-            run: |a| task_83(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(87, 1), (88, 3), (90, 2), (97, 12), (98, 2)],
+            run: |a| task_99(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_12^1..3",
+            cost: 33,
+            preds: &[(98, 5), (99, 8)],
+            run: |a| task_100(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_12.2",
             cost: 29,
-            preds: &[(74, 1), (76, 1), (77, 1), (82, 4), (83, 19)],
-            run: |a| task_84(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(87, 1), (89, 1), (90, 1), (97, 3), (98, 1), (99, 19)],
+            run: |a| task_101(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_12^1..4",
-            cost: 44,
-            preds: &[(82, 5), (83, 8), (84, 3)],
-            run: |a| task_85(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_12^5..6",
-            cost: 27,
-            preds: &[(82, 5), (83, 5), (84, 7)],
-            run: |a| task_86(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_12^4..6",
+            cost: 38,
+            preds: &[(98, 5), (99, 5), (101, 9)],
+            run: |a| task_102(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_12.1",
             cost: 26,
-            preds: &[(75, 1), (84, 1), (85, 11), (86, 3)],
-            run: |a| task_87(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(88, 1), (100, 9), (101, 1), (102, 5)],
+            run: |a| task_103(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_12^7..8",
-            cost: 47,
-            preds: &[(76, 1), (77, 1), (80, 1), (82, 9), (83, 9), (84, 17)],
-            run: |a| task_88(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_12^7",
+            cost: 26,
+            preds: &[(89, 1), (90, 1), (95, 1), (97, 1), (98, 6), (99, 8), (101, 7)],
+            run: |a| task_104(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_12^9..10",
-            cost: 50,
-            preds: &[(74, 1), (76, 1), (77, 1), (82, 12), (83, 6), (84, 15)],
-            run: |a| task_89(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_12^8..9",
+            cost: 48,
+            preds: &[(89, 1), (98, 11), (99, 2), (101, 17)],
+            run: |a| task_105(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_12^10",
+            cost: 23,
+            preds: &[(87, 1), (89, 1), (90, 1), (97, 1), (98, 6), (99, 4), (101, 6)],
+            run: |a| task_106(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_12.2",
             cost: 26,
-            preds: &[(84, 3), (86, 3), (87, 5), (88, 8)],
-            run: |a| task_90(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(101, 3), (102, 3), (103, 5), (104, 5), (105, 3)],
+            run: |a| task_107(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_12.3",
             cost: 25,
-            preds: &[(84, 2), (87, 1), (89, 9), (90, 7)],
-            run: |a| task_91(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(101, 2), (103, 1), (105, 5), (106, 4), (107, 7)],
+            run: |a| task_108(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_11.1",
             cost: 32,
-            preds: &[(68, 1), (75, 2), (77, 1), (78, 8), (91, 5)],
-            run: |a| task_92(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(79, 1), (88, 2), (90, 1), (91, 7), (94, 1), (108, 5)],
+            run: |a| task_109(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_11.2",
             cost: 32,
-            preds: &[(77, 3), (78, 2), (79, 1), (80, 9), (91, 1), (92, 6)],
-            run: |a| task_93(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(92, 3), (94, 7), (95, 5), (108, 1), (109, 6)],
+            run: |a| task_110(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_11.3",
             cost: 32,
-            preds: &[(77, 1), (79, 8), (81, 4), (92, 1), (93, 9)],
-            run: |a| task_94(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(92, 1), (93, 5), (95, 3), (96, 4), (109, 1), (110, 9)],
+            run: |a| task_111(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_10.1",
             cost: 31,
-            preds: &[(58, 1), (68, 2), (69, 2), (70, 5), (94, 5)],
-            run: |a| task_95(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(68, 1), (79, 2), (80, 2), (82, 5), (111, 5)],
+            run: |a| task_112(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_10.2",
             cost: 31,
-            preds: &[(69, 3), (70, 2), (71, 11), (72, 1), (94, 1), (95, 5)],
-            run: |a| task_96(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(81, 3), (82, 2), (83, 6), (84, 5), (85, 1), (111, 1), (112, 5)],
+            run: |a| task_113(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_10.3",
             cost: 31,
-            preds: &[(69, 4), (72, 6), (73, 2), (95, 1), (96, 9)],
-            run: |a| task_97(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(81, 4), (85, 6), (86, 2), (112, 1), (113, 9)],
+            run: |a| task_114(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_9.1",
-            cost: 35,
-            preds: &[(50, 1), (58, 2), (61, 1), (62, 6), (97, 5)],
-            run: |a| task_98(a.try_into().expect("arena sized by GRAPH")),
+            cost: 26,
+            preds: &[(60, 1), (68, 2), (71, 1), (72, 2), (114, 4)],
+            run: |a| task_115(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_9.2",
-            cost: 35,
-            preds: &[(61, 4), (62, 4), (64, 7), (97, 1), (98, 7)],
-            run: |a| task_99(a.try_into().expect("arena sized by GRAPH")),
+            cost: 26,
+            preds: &[(71, 1), (72, 5), (73, 1), (74, 6), (114, 1), (115, 3)],
+            run: |a| task_116(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_9.3",
-            cost: 33,
-            preds: &[(50, 1), (61, 3), (63, 9), (65, 2), (98, 1), (99, 7)],
-            run: |a| task_100(a.try_into().expect("arena sized by GRAPH")),
+            cost: 26,
+            preds: &[(73, 4), (74, 2), (75, 6), (114, 1), (115, 2), (116, 4)],
+            run: |a| task_117(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_9.4",
+            cost: 25,
+            preds: &[(60, 1), (73, 2), (76, 7), (115, 1), (117, 9)],
+            run: |a| task_118(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_8.1",
-            cost: 36,
-            preds: &[(34, 1), (50, 2), (52, 2), (53, 4), (100, 6)],
-            run: |a| task_101(a.try_into().expect("arena sized by GRAPH")),
+            cost: 27,
+            preds: &[(42, 1), (60, 2), (118, 5)],
+            run: |a| task_119(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_8.2",
-            cost: 36,
-            preds: &[(52, 5), (53, 4), (55, 9), (101, 6)],
-            run: |a| task_102(a.try_into().expect("arena sized by GRAPH")),
+            cost: 27,
+            preds: &[(62, 2), (63, 8), (64, 3), (118, 1), (119, 2)],
+            run: |a| task_120(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_8.3",
-            cost: 35,
-            preds: &[(34, 1), (52, 4), (54, 8), (56, 1), (100, 1), (101, 3), (102, 6)],
-            run: |a| task_103(a.try_into().expect("arena sized by GRAPH")),
+            cost: 27,
+            preds: &[(62, 3), (64, 2), (65, 9), (118, 1), (119, 2), (120, 6)],
+            run: |a| task_121(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_8.4",
+            cost: 26,
+            preds: &[(42, 1), (62, 4), (66, 4), (119, 1), (121, 10)],
+            run: |a| task_122(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_7.1",
             cost: 34,
-            preds: &[(33, 1), (34, 2), (42, 2), (44, 5), (103, 6)],
-            run: |a| task_104(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(41, 1), (42, 2), (52, 2), (54, 5), (122, 6)],
+            run: |a| task_123(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_7.2",
             cost: 34,
-            preds: &[(43, 3), (44, 2), (45, 6), (46, 5), (47, 1), (103, 1), (104, 8)],
-            run: |a| task_105(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(53, 3), (54, 2), (55, 6), (56, 5), (57, 1), (122, 1), (123, 8)],
+            run: |a| task_124(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_7.3",
             cost: 33,
-            preds: &[(43, 3), (47, 7), (48, 4), (104, 1), (105, 9)],
-            run: |a| task_106(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(53, 3), (57, 7), (58, 4), (123, 1), (124, 9)],
+            run: |a| task_125(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.1",
-            cost: 35,
-            preds: &[(25, 1), (33, 2), (36, 8), (106, 5)],
-            run: |a| task_107(a.try_into().expect("arena sized by GRAPH")),
+            cost: 26,
+            preds: &[(30, 1), (41, 2), (44, 3), (125, 4)],
+            run: |a| task_126(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.2",
-            cost: 35,
-            preds: &[(35, 3), (36, 3), (37, 6), (38, 6), (106, 1), (107, 7)],
-            run: |a| task_108(a.try_into().expect("arena sized by GRAPH")),
+            cost: 26,
+            preds: &[(44, 6), (45, 1), (46, 6), (125, 1), (126, 3)],
+            run: |a| task_127(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.3",
-            cost: 33,
-            preds: &[(35, 3), (38, 2), (39, 9), (107, 1), (108, 9)],
-            run: |a| task_109(a.try_into().expect("arena sized by GRAPH")),
+            cost: 26,
+            preds: &[(45, 3), (46, 2), (47, 5), (48, 3), (125, 1), (126, 2), (127, 4)],
+            run: |a| task_128(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_6.4",
+            cost: 25,
+            preds: &[(45, 2), (48, 5), (49, 4), (126, 1), (128, 7)],
+            run: |a| task_129(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.1",
             cost: 32,
-            preds: &[(18, 1), (25, 2), (27, 1), (28, 8), (109, 5)],
-            run: |a| task_110(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(21, 1), (30, 2), (32, 1), (33, 7), (36, 1), (129, 5)],
+            run: |a| task_130(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.2",
             cost: 32,
-            preds: &[(27, 3), (28, 2), (29, 1), (30, 9), (109, 1), (110, 6)],
-            run: |a| task_111(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(34, 3), (36, 7), (37, 5), (129, 1), (130, 6)],
+            run: |a| task_131(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.3",
             cost: 32,
-            preds: &[(27, 1), (29, 8), (31, 4), (110, 1), (111, 9)],
-            run: |a| task_112(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(34, 1), (35, 5), (37, 3), (38, 4), (130, 1), (131, 9)],
+            run: |a| task_132(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_4.1",
             cost: 31,
-            preds: &[(9, 1), (18, 2), (19, 2), (20, 5), (112, 5)],
-            run: |a| task_113(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(11, 1), (21, 2), (22, 2), (24, 5), (132, 5)],
+            run: |a| task_133(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_4.2",
             cost: 31,
-            preds: &[(19, 3), (20, 2), (21, 11), (22, 1), (112, 1), (113, 5)],
-            run: |a| task_114(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(23, 3), (24, 2), (25, 6), (26, 5), (27, 1), (132, 1), (133, 5)],
+            run: |a| task_134(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_4.3",
             cost: 31,
-            preds: &[(19, 4), (22, 6), (23, 2), (113, 1), (114, 9)],
-            run: |a| task_115(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(23, 4), (27, 6), (28, 2), (133, 1), (134, 9)],
+            run: |a| task_135(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.1",
             cost: 34,
-            preds: &[(2, 1), (9, 2), (11, 1), (12, 6), (115, 5)],
-            run: |a| task_116(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(4, 1), (11, 2), (14, 1), (15, 6), (135, 5)],
+            run: |a| task_136(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.2",
             cost: 34,
-            preds: &[(11, 4), (12, 4), (14, 8), (116, 6)],
-            run: |a| task_117(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(14, 4), (15, 1), (16, 8), (17, 3), (136, 6)],
+            run: |a| task_137(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.3",
             cost: 33,
-            preds: &[(2, 1), (11, 3), (13, 9), (15, 1), (115, 1), (116, 1), (117, 6)],
-            run: |a| task_118(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(4, 1), (14, 3), (17, 4), (18, 6), (135, 1), (136, 1), (137, 6)],
+            run: |a| task_138(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.1",
             cost: 33,
-            preds: &[(2, 2), (4, 2), (5, 3), (118, 6)],
-            run: |a| task_119(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(4, 2), (5, 2), (6, 3), (138, 6)],
+            run: |a| task_139(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.2",
             cost: 33,
-            preds: &[(4, 5), (5, 5), (7, 7), (119, 5)],
-            run: |a| task_120(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(5, 5), (6, 5), (8, 7), (139, 5)],
+            run: |a| task_140(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.3",
             cost: 31,
-            preds: &[(1, 2), (4, 3), (6, 7), (118, 1), (119, 1), (120, 8)],
-            run: |a| task_121(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 2), (5, 3), (7, 7), (138, 1), (139, 1), (140, 8)],
+            run: |a| task_141(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_1",
             cost: 10,
-            preds: &[(0, 2), (1, 2), (121, 3)],
-            run: |a| task_122(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 2), (1, 2), (141, 3)],
+            run: |a| task_142(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[

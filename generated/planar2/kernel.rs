@@ -11,7 +11,8 @@ pub const OUTPUT_LEN: usize = 22;
 pub const OPS: [u64; 4] = [90, 56, 8, 4];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [5238, 4726, 240, 4];
-/// One cycle of the Slotine–Li adaptive law specialised to `planar2`: reads the flat input (layout `arcgen_controller::law::Layout { n: 2 }`) and writes `τ` then `ȧ`.
+/// One cycle of the Slotine–Li adaptive law specialised to `planar2`: reads the flat input (layout `arcgen_controller::law::Layout { n: 2 }`) and writes `τ` then `ȧ`. Compiled twice on x86-64, for the baseline and for AVX2 (three-operand instructions, a third fewer of them), and dispatched at run time; the two give the same bits, as Rust never fuses a multiply and an add.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let q1 = input[0];
     let q2 = input[1];

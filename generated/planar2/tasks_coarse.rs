@@ -198,7 +198,7 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "planar2",
     preset: "coarse",
-    grain_ops: 66,
+    grain_ops: 57,
     dof: 2,
     arena_len: ARENA_LEN,
     tasks: &[

@@ -4,7 +4,7 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 110;
+pub const ARENA_LEN: usize = 111;
 /// Task 0 `up_1`: 33 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
@@ -118,42 +118,51 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[63], adot1_8);
     store(&a[65], adot1_10);
 }
-/// Task 3 `fshared_2+f_2^1..10`: 35 operations (estimate).
+/// Task 3 `fshared_2`: 10 operations (estimate).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_3 = load(&a[26]);
-    let p2_7 = load(&a[30]);
-    let p2_8 = load(&a[31]);
-    let p2_10 = load(&a[33]);
     let v2_2 = load(&a[93]);
     let v2_3 = load(&a[94]);
     let v2_4 = load(&a[95]);
     let w2_2 = load(&a[96]);
-    let wd2_2 = load(&a[97]);
     let wd2_3 = load(&a[98]);
     let wd2_4 = load(&a[99]);
+    let f2_5_t1 = w2_2 * 0.5 * v2_2;
+    let f2_7_2 = wd2_4 + 2.0 * (w2_2 * 0.5 * v2_3);
+    let f2_8_t1 = 2.0 * (w2_2 * 0.5 * v2_4);
+    let f2_9_1 = wd2_3 - f2_8_t1;
+    store(&a[103], f2_5_t1);
+    store(&a[104], f2_7_2);
+    store(&a[105], f2_8_t1);
+    store(&a[107], f2_9_1);
+}
+/// Task 4 `f_2^1..10`: 25 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_3 = load(&a[26]);
+    let p2_7 = load(&a[30]);
+    let p2_8 = load(&a[31]);
+    let p2_10 = load(&a[33]);
+    let wd2_2 = load(&a[97]);
+    let wd2_3 = load(&a[98]);
     let e2_2 = load(&a[100]);
     let e2_3 = load(&a[101]);
     let e2_4 = load(&a[102]);
+    let f2_5_t1 = load(&a[103]);
+    let f2_7_2 = load(&a[104]);
+    let f2_8_t1 = load(&a[105]);
+    let f2_9_1 = load(&a[107]);
     let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
-    let f2_5_t1 = w2_2 * 0.5 * v2_2;
-    let f2_7_2 = wd2_4 + 2.0 * (w2_2 * 0.5 * v2_3);
     let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - 2.0 * (e2_3 * f2_5_t1) + wd2_2 * e2_4));
-    let f2_8_t1 = 2.0 * (w2_2 * 0.5 * v2_4);
     let f2_8_2 = f2_8_t1 - wd2_3;
     let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - wd2_2 * e2_3 - 2.0 * (e2_4 * f2_5_t1)));
-    let f2_9_1 = wd2_3 - f2_8_t1;
     let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_4 * f2_7_2));
-    store(&a[103], f2_5_t1);
-    store(&a[104], f2_7_2);
-    store(&a[105], f2_8_2);
-    store(&a[106], f2_9_1);
+    store(&a[106], f2_8_2);
     store(&a[68], adot2_3);
     store(&a[72], adot2_7);
     store(&a[73], adot2_8);
     store(&a[75], adot2_10);
 }
-/// Task 4 `down_2`: 22 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 5 `down_2`: 22 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[3]);
     let kd2 = load(&a[13]);
     let a2_3 = load(&a[46]);
@@ -165,21 +174,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let wd2_2 = load(&a[97]);
     let f2_5_t1 = load(&a[103]);
     let f2_7_2 = load(&a[104]);
-    let f2_8_2 = load(&a[105]);
-    let f2_9_1 = load(&a[106]);
+    let f2_8_2 = load(&a[106]);
+    let f2_9_1 = load(&a[107]);
     let s2 = qd2 - qdr2;
     let F2_2 = a2_3 * wd2_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
     let F2_3 = a2_10 * f2_9_1 - (a2_8 * wd2_2 + 2.0 * (a2_7 * f2_5_t1));
     let F2_4 = a2_7 * wd2_2 - 2.0 * (a2_8 * f2_5_t1) + a2_10 * f2_7_2;
     let tau2_t1 = F2_2 + X2_42 * F2_4;
     let tau2 = tau2_t1 - kd2 * s2;
-    store(&a[107], F2_3);
-    store(&a[108], F2_4);
-    store(&a[109], tau2_t1);
+    store(&a[108], F2_3);
+    store(&a[109], F2_4);
+    store(&a[110], tau2_t1);
     store(&a[55], tau2);
 }
-/// Task 5 `down_1`: 19 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 6 `down_1`: 19 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[12]);
     let a1_3 = load(&a[36]);
     let a1_7 = load(&a[40]);
@@ -193,9 +202,9 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let f1_8_2 = load(&a[89]);
     let X2_01 = load(&a[90]);
     let X2_00 = load(&a[91]);
-    let F2_3 = load(&a[107]);
-    let F2_4 = load(&a[108]);
-    let tau2_t1 = load(&a[109]);
+    let F2_3 = load(&a[108]);
+    let F2_4 = load(&a[109]);
+    let tau2_t1 = load(&a[110]);
     let F1_2 = tau2_t1 + a1_3 * qddr1 + a1_7 * wd1_4 + a1_8 * f1_8_2;
     let F1_4 = X2_01 * F2_3 + X2_00 * F2_4 + a1_7 * qddr1 + a1_8 * f1_6_0
         + a1_10 * wd1_4;
@@ -207,7 +216,7 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "planar2",
     preset: "fine",
-    grain_ops: 38,
+    grain_ops: 34,
     dof: 2,
     arena_len: ARENA_LEN,
     tasks: &[
@@ -230,22 +239,28 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_2+f_2^1..10",
-            cost: 35,
-            preds: &[(1, 10)],
+            name: "fshared_2",
+            cost: 10,
+            preds: &[(1, 6)],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_2^1..10",
+            cost: 25,
+            preds: &[(1, 5), (3, 4)],
+            run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2",
             cost: 22,
-            preds: &[(1, 3), (3, 4)],
-            run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 3), (3, 3), (4, 1)],
+            run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_1",
             cost: 19,
-            preds: &[(0, 4), (1, 2), (2, 2), (4, 3)],
-            run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 4), (1, 2), (2, 2), (5, 3)],
+            run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[

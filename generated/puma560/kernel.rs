@@ -11,7 +11,8 @@ pub const OUTPUT_LEN: usize = 66;
 pub const OPS: [u64; 4] = [905, 854, 55, 10];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [15786, 14238, 720, 12];
-/// One cycle of the Slotine–Li adaptive law specialised to `puma560`: reads the flat input (layout `arcgen_controller::law::Layout { n: 6 }`) and writes `τ` then `ȧ`.
+/// One cycle of the Slotine–Li adaptive law specialised to `puma560`: reads the flat input (layout `arcgen_controller::law::Layout { n: 6 }`) and writes `τ` then `ȧ`. Compiled twice on x86-64, for the baseline and for AVX2 (three-operand instructions, a third fewer of them), and dispatched at run time; the two give the same bits, as Rust never fuses a multiply and an add.
+#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let q1 = input[0];
     let q2 = input[1];

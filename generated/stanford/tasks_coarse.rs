@@ -4,30 +4,39 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 727;
-/// Task 0 `up_1+up_2`: 58 operations (estimate).
+pub const ARENA_LEN: usize = 750;
+/// Task 0 `up_1`: 7 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
+    let qd1 = load(&a[6]);
+    let q_d1 = load(&a[12]);
+    let qd_d1 = load(&a[18]);
+    let qdd_d1 = load(&a[24]);
+    let lambda1 = load(&a[30]);
+    let qdr1_t1 = lambda1 * (q1 - q_d1);
+    let qdr1 = qd_d1 - qdr1_t1;
+    let w1_1 = qdr1_t1 - qd_d1;
+    let wd1_1 = lambda1 * (qd1 - qd_d1) - qdd_d1;
+    store(&a[228], qdr1);
+    store(&a[242], w1_1);
+    store(&a[243], wd1_1);
+}
+/// Task 1 `up_2`: 51 operations (estimate).
+pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let qd1 = load(&a[6]);
     let qd2 = load(&a[7]);
-    let q_d1 = load(&a[12]);
     let q_d2 = load(&a[13]);
-    let qd_d1 = load(&a[18]);
     let qd_d2 = load(&a[19]);
-    let qdd_d1 = load(&a[24]);
     let qdd_d2 = load(&a[25]);
-    let lambda1 = load(&a[30]);
     let lambda2 = load(&a[31]);
-    let qdr1_t1 = lambda1 * (q1 - q_d1);
-    let qdr1 = qd_d1 - qdr1_t1;
+    let w1_1 = load(&a[242]);
+    let wd1_1 = load(&a[243]);
     let qdr2_t1 = lambda2 * (q2 - q_d2);
     let qdr2 = qd_d2 - qdr2_t1;
     let qddr2_t1 = lambda2 * (qd2 - qd_d2);
     let qddr2 = qdd_d2 - qddr2_t1;
     let s2 = qd2 - qdr2;
-    let w1_1 = qdr1_t1 - qd_d1;
-    let wd1_1 = lambda1 * (qd1 - qd_d1) - qdd_d1;
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
@@ -54,39 +63,36 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let e2_2 = v2_2 + w2_t1;
     let e2_3 = v2_3 - w2_3;
     let e2_5 = v2_5 - w2_5;
-    store(&a[228], qdr1);
     store(&a[229], qdr2_t1);
     store(&a[230], qdr2);
     store(&a[231], qddr2_t1);
     store(&a[232], qddr2);
     store(&a[233], s2);
-    store(&a[239], w1_1);
-    store(&a[240], wd1_1);
-    store(&a[241], X2_01);
-    store(&a[242], X2_00);
-    store(&a[243], v2_t1);
-    store(&a[244], v2_0);
-    store(&a[245], v2_2);
-    store(&a[246], v2_3);
-    store(&a[247], v2_5);
-    store(&a[248], w2_0);
-    store(&a[249], w2_t1);
-    store(&a[250], wd2_t2);
-    store(&a[251], wd2_t3);
-    store(&a[252], wd2_0);
-    store(&a[253], wd2_t4);
-    store(&a[254], wd2_t5);
-    store(&a[256], wd2_t7);
-    store(&a[257], wd2_t8);
-    store(&a[258], wd2_3);
-    store(&a[259], wd2_t9);
-    store(&a[260], wd2_5);
-    store(&a[262], e2_2);
-    store(&a[263], e2_3);
-    store(&a[264], e2_5);
+    store(&a[244], X2_01);
+    store(&a[245], X2_00);
+    store(&a[246], v2_t1);
+    store(&a[247], v2_0);
+    store(&a[248], v2_2);
+    store(&a[249], v2_3);
+    store(&a[250], v2_5);
+    store(&a[251], w2_0);
+    store(&a[252], w2_t1);
+    store(&a[253], wd2_t2);
+    store(&a[254], wd2_t3);
+    store(&a[255], wd2_0);
+    store(&a[256], wd2_t4);
+    store(&a[257], wd2_t5);
+    store(&a[259], wd2_t7);
+    store(&a[260], wd2_t8);
+    store(&a[261], wd2_3);
+    store(&a[262], wd2_t9);
+    store(&a[263], wd2_5);
+    store(&a[265], e2_2);
+    store(&a[266], e2_3);
+    store(&a[267], e2_5);
 }
-/// Task 1 `up_3`: 40 operations (estimate).
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 2 `up_3`: 40 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd2 = load(&a[7]);
     let qd3 = load(&a[8]);
@@ -100,17 +106,17 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let qdr2 = load(&a[230]);
     let qddr2_t1 = load(&a[231]);
     let qddr2 = load(&a[232]);
-    let v2_t1 = load(&a[243]);
-    let v2_2 = load(&a[245]);
-    let w2_0 = load(&a[248]);
-    let w2_t1 = load(&a[249]);
-    let wd2_t2 = load(&a[250]);
-    let wd2_t3 = load(&a[251]);
-    let wd2_0 = load(&a[252]);
-    let wd2_t4 = load(&a[253]);
-    let wd2_t5 = load(&a[254]);
-    let wd2_t8 = load(&a[257]);
-    let wd2_t9 = load(&a[259]);
+    let v2_t1 = load(&a[246]);
+    let v2_2 = load(&a[248]);
+    let w2_0 = load(&a[251]);
+    let w2_t1 = load(&a[252]);
+    let wd2_t2 = load(&a[253]);
+    let wd2_t3 = load(&a[254]);
+    let wd2_0 = load(&a[255]);
+    let wd2_t4 = load(&a[256]);
+    let wd2_t5 = load(&a[257]);
+    let wd2_t8 = load(&a[260]);
+    let wd2_t9 = load(&a[262]);
     let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
     let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
     let w3_0 = qdr2_t1 - qd_d2;
@@ -135,27 +141,27 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let e3_4 = v3_4 - w3_4;
     let e3_5 = v3_5 - w3_5;
     store(&a[234], qdr3);
-    store(&a[267], w3_0);
-    store(&a[309], wd3_0);
-    store(&a[320], v3_0);
-    store(&a[321], v3_t1);
-    store(&a[322], v3_3);
-    store(&a[323], v3_4);
-    store(&a[324], v3_t2);
-    store(&a[325], v3_5);
-    store(&a[326], w3_3);
-    store(&a[327], w3_4);
-    store(&a[328], w3_5);
-    store(&a[329], wd3_t1);
-    store(&a[330], wd3_t2);
-    store(&a[331], wd3_3);
-    store(&a[332], wd3_4);
-    store(&a[333], wd3_5);
-    store(&a[336], e3_4);
-    store(&a[337], e3_5);
+    store(&a[270], w3_0);
+    store(&a[312], wd3_0);
+    store(&a[323], v3_0);
+    store(&a[324], v3_t1);
+    store(&a[325], v3_3);
+    store(&a[326], v3_4);
+    store(&a[327], v3_t2);
+    store(&a[328], v3_5);
+    store(&a[329], w3_3);
+    store(&a[330], w3_4);
+    store(&a[331], w3_5);
+    store(&a[332], wd3_t1);
+    store(&a[333], wd3_t2);
+    store(&a[334], wd3_3);
+    store(&a[335], wd3_4);
+    store(&a[336], wd3_5);
+    store(&a[339], e3_4);
+    store(&a[340], e3_5);
 }
-/// Task 2 `up_4`: 77 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 3 `up_4`: 77 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let qd2 = load(&a[7]);
     let qd3 = load(&a[8]);
@@ -164,23 +170,23 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let qd_d4 = load(&a[21]);
     let qdd_d4 = load(&a[27]);
     let lambda4 = load(&a[33]);
-    let v2_t1 = load(&a[243]);
-    let v2_2 = load(&a[245]);
-    let w2_0 = load(&a[248]);
-    let w2_t1 = load(&a[249]);
-    let wd2_0 = load(&a[252]);
-    let wd2_t4 = load(&a[253]);
-    let wd2_t5 = load(&a[254]);
-    let w3_0 = load(&a[267]);
-    let wd3_0 = load(&a[309]);
-    let v3_t1 = load(&a[321]);
-    let v3_4 = load(&a[323]);
-    let v3_t2 = load(&a[324]);
-    let w3_3 = load(&a[326]);
-    let w3_4 = load(&a[327]);
-    let w3_5 = load(&a[328]);
-    let wd3_3 = load(&a[331]);
-    let wd3_4 = load(&a[332]);
+    let v2_t1 = load(&a[246]);
+    let v2_2 = load(&a[248]);
+    let w2_0 = load(&a[251]);
+    let w2_t1 = load(&a[252]);
+    let wd2_0 = load(&a[255]);
+    let wd2_t4 = load(&a[256]);
+    let wd2_t5 = load(&a[257]);
+    let w3_0 = load(&a[270]);
+    let wd3_0 = load(&a[312]);
+    let v3_t1 = load(&a[324]);
+    let v3_4 = load(&a[326]);
+    let v3_t2 = load(&a[327]);
+    let w3_3 = load(&a[329]);
+    let w3_4 = load(&a[330]);
+    let w3_5 = load(&a[331]);
+    let wd3_3 = load(&a[334]);
+    let wd3_4 = load(&a[335]);
     let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
     let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
     let wd2_t6 = wd2_t4 + wd2_t5;
@@ -223,69 +229,69 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let e4_3 = v4_3 - w4_3;
     let e4_4 = w3_5 + v4_4;
     let e4_5 = v4_5 - w4_5;
-    store(&a[235], qdr4);
-    store(&a[236], qddr4);
-    store(&a[255], wd2_t6);
-    store(&a[380], X4_01);
-    store(&a[381], X4_00);
-    store(&a[382], v4_t1);
-    store(&a[383], v4_t2);
-    store(&a[384], v4_0);
-    store(&a[385], v4_1);
-    store(&a[386], v4_2);
-    store(&a[387], v4_t3);
-    store(&a[388], v4_t4);
-    store(&a[389], v4_3);
-    store(&a[390], v4_4);
-    store(&a[391], v4_5);
-    store(&a[393], w4_0);
-    store(&a[394], w4_1);
-    store(&a[395], w4_t2);
-    store(&a[396], w4_t3);
-    store(&a[397], w4_2);
-    store(&a[398], w4_3);
-    store(&a[399], w4_t4);
-    store(&a[400], w4_t5);
-    store(&a[401], w4_5);
-    store(&a[402], wd4_0);
-    store(&a[403], wd4_1);
-    store(&a[404], wd4_t5);
-    store(&a[405], wd4_t6);
-    store(&a[406], wd4_2);
-    store(&a[407], wd4_3);
-    store(&a[408], wd4_t7);
-    store(&a[409], wd4_t8);
-    store(&a[410], wd4_5);
-    store(&a[413], e4_2);
-    store(&a[414], e4_3);
-    store(&a[415], e4_4);
-    store(&a[416], e4_5);
+    store(&a[236], qdr4);
+    store(&a[237], qddr4);
+    store(&a[258], wd2_t6);
+    store(&a[383], X4_01);
+    store(&a[384], X4_00);
+    store(&a[385], v4_t1);
+    store(&a[386], v4_t2);
+    store(&a[387], v4_0);
+    store(&a[388], v4_1);
+    store(&a[389], v4_2);
+    store(&a[390], v4_t3);
+    store(&a[391], v4_t4);
+    store(&a[392], v4_3);
+    store(&a[393], v4_4);
+    store(&a[394], v4_5);
+    store(&a[396], w4_0);
+    store(&a[397], w4_1);
+    store(&a[398], w4_t2);
+    store(&a[399], w4_t3);
+    store(&a[400], w4_2);
+    store(&a[401], w4_3);
+    store(&a[402], w4_t4);
+    store(&a[403], w4_t5);
+    store(&a[404], w4_5);
+    store(&a[405], wd4_0);
+    store(&a[406], wd4_1);
+    store(&a[407], wd4_t5);
+    store(&a[408], wd4_t6);
+    store(&a[409], wd4_2);
+    store(&a[410], wd4_3);
+    store(&a[411], wd4_t7);
+    store(&a[412], wd4_t8);
+    store(&a[413], wd4_5);
+    store(&a[416], e4_2);
+    store(&a[417], e4_3);
+    store(&a[418], e4_4);
+    store(&a[419], e4_5);
 }
-/// Task 3 `up_5`: 75 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 4 `up_5`: 75 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let qd5 = load(&a[10]);
     let q_d5 = load(&a[16]);
     let qd_d5 = load(&a[22]);
     let qdd_d5 = load(&a[28]);
     let lambda5 = load(&a[34]);
-    let w3_5 = load(&a[328]);
-    let wd3_5 = load(&a[333]);
-    let v4_t1 = load(&a[382]);
-    let v4_t2 = load(&a[383]);
-    let v4_2 = load(&a[386]);
-    let v4_t3 = load(&a[387]);
-    let v4_t4 = load(&a[388]);
-    let v4_3 = load(&a[389]);
-    let v4_4 = load(&a[390]);
-    let w4_0 = load(&a[393]);
-    let w4_1 = load(&a[394]);
-    let w4_2 = load(&a[397]);
-    let w4_3 = load(&a[398]);
-    let wd4_0 = load(&a[402]);
-    let wd4_1 = load(&a[403]);
-    let wd4_2 = load(&a[406]);
-    let wd4_3 = load(&a[407]);
+    let w3_5 = load(&a[331]);
+    let wd3_5 = load(&a[336]);
+    let v4_t1 = load(&a[385]);
+    let v4_t2 = load(&a[386]);
+    let v4_2 = load(&a[389]);
+    let v4_t3 = load(&a[390]);
+    let v4_t4 = load(&a[391]);
+    let v4_3 = load(&a[392]);
+    let v4_4 = load(&a[393]);
+    let w4_0 = load(&a[396]);
+    let w4_1 = load(&a[397]);
+    let w4_2 = load(&a[400]);
+    let w4_3 = load(&a[401]);
+    let wd4_0 = load(&a[405]);
+    let wd4_1 = load(&a[406]);
+    let wd4_2 = load(&a[409]);
+    let wd4_3 = load(&a[410]);
     let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
     let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
     let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
@@ -323,60 +329,60 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let e5_2 = v5_2 - w5_2;
     let e5_3 = v5_3 - w5_3;
     let e5_5 = v5_5 - w5_5;
-    store(&a[237], qdr5);
-    store(&a[499], X5_01);
-    store(&a[500], X5_00);
-    store(&a[501], v5_1);
-    store(&a[502], v5_t1);
-    store(&a[503], v5_0);
-    store(&a[504], v5_2);
-    store(&a[505], v5_3);
-    store(&a[506], v5_5);
-    store(&a[507], w5_1);
-    store(&a[508], w5_0);
-    store(&a[509], w5_t1);
-    store(&a[510], w5_t2);
-    store(&a[511], w5_2);
-    store(&a[512], w5_t3);
-    store(&a[513], w5_t4);
-    store(&a[514], w5_3);
-    store(&a[515], wd5_1);
-    store(&a[516], wd5_0);
-    store(&a[517], wd5_t5);
-    store(&a[518], wd5_t6);
-    store(&a[519], wd5_2);
-    store(&a[520], wd5_3);
-    store(&a[521], wd5_t7);
-    store(&a[522], wd5_t8);
-    store(&a[523], wd5_5);
-    store(&a[525], e5_1);
-    store(&a[526], e5_2);
-    store(&a[527], e5_3);
-    store(&a[528], e5_5);
+    store(&a[239], qdr5);
+    store(&a[502], X5_01);
+    store(&a[503], X5_00);
+    store(&a[504], v5_1);
+    store(&a[505], v5_t1);
+    store(&a[506], v5_0);
+    store(&a[507], v5_2);
+    store(&a[508], v5_3);
+    store(&a[509], v5_5);
+    store(&a[510], w5_1);
+    store(&a[511], w5_0);
+    store(&a[512], w5_t1);
+    store(&a[513], w5_t2);
+    store(&a[514], w5_2);
+    store(&a[515], w5_t3);
+    store(&a[516], w5_t4);
+    store(&a[517], w5_3);
+    store(&a[518], wd5_1);
+    store(&a[519], wd5_0);
+    store(&a[520], wd5_t5);
+    store(&a[521], wd5_t6);
+    store(&a[522], wd5_2);
+    store(&a[523], wd5_3);
+    store(&a[524], wd5_t7);
+    store(&a[525], wd5_t8);
+    store(&a[526], wd5_5);
+    store(&a[528], e5_1);
+    store(&a[529], e5_2);
+    store(&a[530], e5_3);
+    store(&a[531], e5_5);
 }
-/// Task 4 `up_6`: 74 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 5 `up_6`: 74 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let qd6 = load(&a[11]);
     let q_d6 = load(&a[17]);
     let qd_d6 = load(&a[23]);
     let qdd_d6 = load(&a[29]);
     let lambda6 = load(&a[35]);
-    let v4_5 = load(&a[391]);
-    let w4_5 = load(&a[401]);
-    let wd4_5 = load(&a[410]);
-    let v5_1 = load(&a[501]);
-    let v5_t1 = load(&a[502]);
-    let v5_2 = load(&a[504]);
-    let v5_3 = load(&a[505]);
-    let w5_1 = load(&a[507]);
-    let w5_0 = load(&a[508]);
-    let w5_2 = load(&a[511]);
-    let w5_3 = load(&a[514]);
-    let wd5_1 = load(&a[515]);
-    let wd5_0 = load(&a[516]);
-    let wd5_2 = load(&a[519]);
-    let wd5_3 = load(&a[520]);
+    let v4_5 = load(&a[394]);
+    let w4_5 = load(&a[404]);
+    let wd4_5 = load(&a[413]);
+    let v5_1 = load(&a[504]);
+    let v5_t1 = load(&a[505]);
+    let v5_2 = load(&a[507]);
+    let v5_3 = load(&a[508]);
+    let w5_1 = load(&a[510]);
+    let w5_0 = load(&a[511]);
+    let w5_2 = load(&a[514]);
+    let w5_3 = load(&a[517]);
+    let wd5_1 = load(&a[518]);
+    let wd5_0 = load(&a[519]);
+    let wd5_2 = load(&a[522]);
+    let wd5_3 = load(&a[523]);
     let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
     let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
     let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
@@ -414,61 +420,61 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let e6_2 = v6_2 - w6_2;
     let e6_3 = v6_3 - w6_3;
     let e6_4 = v6_4 - w6_4;
-    store(&a[238], qdr6);
-    store(&a[603], X6_01);
-    store(&a[604], X6_00);
-    store(&a[605], v6_2);
-    store(&a[606], v6_0);
-    store(&a[607], v6_1);
-    store(&a[608], v6_3);
-    store(&a[609], v6_4);
-    store(&a[610], w6_2);
-    store(&a[611], w6_0);
-    store(&a[612], w6_t1);
-    store(&a[613], w6_t2);
-    store(&a[614], w6_1);
-    store(&a[615], w6_t3);
-    store(&a[616], w6_t4);
-    store(&a[617], w6_4);
-    store(&a[618], wd6_2);
-    store(&a[619], wd6_0);
-    store(&a[620], wd6_t5);
-    store(&a[621], wd6_t6);
-    store(&a[622], wd6_1);
-    store(&a[623], wd6_3);
-    store(&a[624], wd6_t7);
-    store(&a[625], wd6_t8);
-    store(&a[626], wd6_4);
-    store(&a[627], e6_0);
-    store(&a[628], e6_1);
-    store(&a[629], e6_2);
-    store(&a[630], e6_3);
-    store(&a[631], e6_4);
+    store(&a[241], qdr6);
+    store(&a[606], X6_01);
+    store(&a[607], X6_00);
+    store(&a[608], v6_2);
+    store(&a[609], v6_0);
+    store(&a[610], v6_1);
+    store(&a[611], v6_3);
+    store(&a[612], v6_4);
+    store(&a[613], w6_2);
+    store(&a[614], w6_0);
+    store(&a[615], w6_t1);
+    store(&a[616], w6_t2);
+    store(&a[617], w6_1);
+    store(&a[618], w6_t3);
+    store(&a[619], w6_t4);
+    store(&a[620], w6_4);
+    store(&a[621], wd6_2);
+    store(&a[622], wd6_0);
+    store(&a[623], wd6_t5);
+    store(&a[624], wd6_t6);
+    store(&a[625], wd6_1);
+    store(&a[626], wd6_3);
+    store(&a[627], wd6_t7);
+    store(&a[628], wd6_t8);
+    store(&a[629], wd6_4);
+    store(&a[630], e6_0);
+    store(&a[631], e6_1);
+    store(&a[632], e6_2);
+    store(&a[633], e6_3);
+    store(&a[634], e6_4);
 }
-/// Task 5 `fshared_1+f_1^1..10`: 3 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 6 `fshared_1+f_1^1..10`: 3 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[6]);
     let p1_2 = load(&a[43]);
-    let w1_1 = load(&a[239]);
-    let wd1_1 = load(&a[240]);
+    let w1_1 = load(&a[242]);
+    let wd1_1 = load(&a[243]);
     let adot1_2 = p1_2 * (wd1_1 * (qd1 + w1_1));
     store(&a[169], adot1_2);
 }
-/// Task 6 `fshared_2`: 35 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 7 `fshared_2`: 35 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qdr2 = load(&a[230]);
     let qddr2 = load(&a[232]);
-    let v2_t1 = load(&a[243]);
-    let v2_0 = load(&a[244]);
-    let v2_2 = load(&a[245]);
-    let v2_3 = load(&a[246]);
-    let v2_5 = load(&a[247]);
-    let w2_0 = load(&a[248]);
-    let w2_t1 = load(&a[249]);
-    let wd2_3 = load(&a[258]);
-    let wd2_5 = load(&a[260]);
-    let w3_0 = load(&a[267]);
+    let v2_t1 = load(&a[246]);
+    let v2_0 = load(&a[247]);
+    let v2_2 = load(&a[248]);
+    let v2_3 = load(&a[249]);
+    let v2_5 = load(&a[250]);
+    let w2_0 = load(&a[251]);
+    let w2_t1 = load(&a[252]);
+    let wd2_3 = load(&a[261]);
+    let wd2_5 = load(&a[263]);
+    let w3_0 = load(&a[270]);
     let e2_t1 = v2_t1 + w2_0;
     let f2_1_t1 = 0.5 * v2_0;
     let f2_1_t2 = 0.5 * qd2;
@@ -500,63 +506,61 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let f2_7_2 = -2.0 * f2_1_t16 - f2_7_t1;
     let f2_10_5 = wd2_5 + 2.0 * f2_1_t17;
     let f2_9_1 = wd2_3 + 2.0 * f2_1_t13;
-    store(&a[261], e2_t1);
-    store(&a[265], f2_1_t4);
-    store(&a[266], f2_1_t5);
-    store(&a[268], f2_1_t6);
-    store(&a[269], f2_1_t7);
-    store(&a[270], f2_1_t8);
-    store(&a[271], f2_1_t9);
-    store(&a[273], f2_1_t11);
-    store(&a[274], f2_1_t12);
-    store(&a[275], f2_1_t13);
-    store(&a[276], f2_1_t15);
-    store(&a[277], f2_1_t16);
-    store(&a[278], f2_1_t17);
-    store(&a[282], f2_2_t1);
-    store(&a[289], f2_4_t1);
-    store(&a[290], f2_4_t2);
-    store(&a[291], f2_4_t3);
-    store(&a[293], f2_4_t4);
-    store(&a[296], f2_5_t1);
-    store(&a[297], f2_5_t2);
-    store(&a[298], f2_5_t3);
-    store(&a[303], f2_6_t1);
-    store(&a[305], f2_6_2);
-    store(&a[307], f2_7_t1);
-    store(&a[308], f2_7_2);
-    store(&a[310], f2_10_5);
-    store(&a[319], f2_9_1);
+    store(&a[264], e2_t1);
+    store(&a[268], f2_1_t4);
+    store(&a[269], f2_1_t5);
+    store(&a[271], f2_1_t6);
+    store(&a[272], f2_1_t7);
+    store(&a[273], f2_1_t8);
+    store(&a[274], f2_1_t9);
+    store(&a[276], f2_1_t11);
+    store(&a[277], f2_1_t12);
+    store(&a[278], f2_1_t13);
+    store(&a[279], f2_1_t15);
+    store(&a[280], f2_1_t16);
+    store(&a[281], f2_1_t17);
+    store(&a[285], f2_2_t1);
+    store(&a[292], f2_4_t1);
+    store(&a[293], f2_4_t2);
+    store(&a[294], f2_4_t3);
+    store(&a[296], f2_4_t4);
+    store(&a[299], f2_5_t1);
+    store(&a[300], f2_5_t2);
+    store(&a[301], f2_5_t3);
+    store(&a[306], f2_6_t1);
+    store(&a[308], f2_6_2);
+    store(&a[310], f2_7_t1);
+    store(&a[311], f2_7_2);
+    store(&a[313], f2_10_5);
+    store(&a[322], f2_9_1);
 }
-/// Task 7 `f_2^1..6`: 72 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 8 `f_2^1..5`: 61 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[52]);
     let p2_2 = load(&a[53]);
     let p2_3 = load(&a[54]);
     let p2_4 = load(&a[55]);
     let p2_5 = load(&a[56]);
-    let p2_6 = load(&a[57]);
     let qddr2 = load(&a[232]);
     let s2 = load(&a[233]);
-    let wd2_0 = load(&a[252]);
-    let wd2_t6 = load(&a[255]);
-    let e2_t1 = load(&a[261]);
-    let e2_2 = load(&a[262]);
-    let f2_1_t6 = load(&a[268]);
-    let f2_1_t7 = load(&a[269]);
-    let f2_1_t8 = load(&a[270]);
-    let f2_1_t9 = load(&a[271]);
-    let f2_1_t11 = load(&a[273]);
-    let f2_1_t12 = load(&a[274]);
-    let f2_2_t1 = load(&a[282]);
-    let f2_4_t1 = load(&a[289]);
-    let f2_4_t2 = load(&a[290]);
-    let f2_4_t3 = load(&a[291]);
-    let f2_4_t4 = load(&a[293]);
-    let f2_5_t1 = load(&a[296]);
-    let f2_5_t2 = load(&a[297]);
-    let f2_5_t3 = load(&a[298]);
-    let f2_6_2 = load(&a[305]);
+    let wd2_0 = load(&a[255]);
+    let wd2_t6 = load(&a[258]);
+    let e2_t1 = load(&a[264]);
+    let e2_2 = load(&a[265]);
+    let f2_1_t6 = load(&a[271]);
+    let f2_1_t7 = load(&a[272]);
+    let f2_1_t8 = load(&a[273]);
+    let f2_1_t9 = load(&a[274]);
+    let f2_1_t11 = load(&a[276]);
+    let f2_1_t12 = load(&a[277]);
+    let f2_2_t1 = load(&a[285]);
+    let f2_4_t1 = load(&a[292]);
+    let f2_4_t2 = load(&a[293]);
+    let f2_4_t3 = load(&a[294]);
+    let f2_4_t4 = load(&a[296]);
+    let f2_5_t1 = load(&a[299]);
+    let f2_5_t2 = load(&a[300]);
+    let f2_5_t3 = load(&a[301]);
     let f2_1_t10 = f2_1_t8 + f2_1_t9;
     let f2_1_1 = f2_1_t9 - f2_1_t8;
     let f2_1_2 = f2_1_t11 - f2_1_t12;
@@ -578,73 +582,70 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let f2_5_0 = f2_2_t1 + (f2_1_t11 + 2.0 * f2_1_t12) - wd2_t6;
     let f2_5_2 = wd2_0 + (f2_5_t1 + (f2_1_t7 + 2.0 * f2_1_t6));
     let adot2_5 = -(p2_5 * (s2 * f2_5_1 - e2_t1 * f2_5_0 + e2_2 * f2_5_2));
-    let f2_6_0 = f2_5_t3 + 2.0 * f2_4_t1;
-    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t6;
-    let adot2_6 = -(p2_6 * (s2 * f2_6_1 - e2_t1 * f2_6_0 + e2_2 * f2_6_2));
-    store(&a[272], f2_1_t10);
-    store(&a[279], f2_1_1);
-    store(&a[280], f2_1_2);
-    store(&a[281], f2_1_0);
-    store(&a[283], f2_2_0);
-    store(&a[284], f2_2_2);
-    store(&a[285], f2_2_1);
-    store(&a[286], f2_3_0);
-    store(&a[287], f2_3_1);
-    store(&a[288], f2_3_2);
-    store(&a[292], f2_4_2);
-    store(&a[294], f2_4_0);
-    store(&a[295], f2_4_1);
-    store(&a[299], f2_5_1);
-    store(&a[300], f2_5_0);
-    store(&a[301], f2_5_2);
-    store(&a[302], f2_6_0);
-    store(&a[304], f2_6_1);
+    store(&a[275], f2_1_t10);
+    store(&a[282], f2_1_1);
+    store(&a[283], f2_1_2);
+    store(&a[284], f2_1_0);
+    store(&a[286], f2_2_0);
+    store(&a[287], f2_2_2);
+    store(&a[288], f2_2_1);
+    store(&a[289], f2_3_0);
+    store(&a[290], f2_3_1);
+    store(&a[291], f2_3_2);
+    store(&a[295], f2_4_2);
+    store(&a[297], f2_4_0);
+    store(&a[298], f2_4_1);
+    store(&a[302], f2_5_1);
+    store(&a[303], f2_5_0);
+    store(&a[304], f2_5_2);
     store(&a[178], adot2_1);
     store(&a[179], adot2_2);
     store(&a[180], adot2_3);
     store(&a[181], adot2_4);
     store(&a[182], adot2_5);
-    store(&a[183], adot2_6);
 }
-/// Task 8 `f_2^7..10`: 51 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 9 `f_2^6..9`: 57 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_6 = load(&a[57]);
     let p2_7 = load(&a[58]);
     let p2_8 = load(&a[59]);
     let p2_9 = load(&a[60]);
-    let p2_10 = load(&a[61]);
     let qdr2 = load(&a[230]);
     let s2 = load(&a[233]);
-    let wd2_0 = load(&a[252]);
-    let wd2_t6 = load(&a[255]);
-    let wd2_t7 = load(&a[256]);
-    let wd2_t8 = load(&a[257]);
-    let wd2_5 = load(&a[260]);
-    let e2_t1 = load(&a[261]);
-    let e2_2 = load(&a[262]);
-    let e2_3 = load(&a[263]);
-    let e2_5 = load(&a[264]);
-    let f2_1_t4 = load(&a[265]);
-    let f2_1_t5 = load(&a[266]);
-    let w3_0 = load(&a[267]);
-    let f2_1_t7 = load(&a[269]);
-    let f2_1_t11 = load(&a[273]);
-    let f2_1_t13 = load(&a[275]);
-    let f2_1_t16 = load(&a[277]);
-    let f2_1_t17 = load(&a[278]);
-    let f2_2_t1 = load(&a[282]);
-    let f2_4_t1 = load(&a[289]);
-    let f2_4_t2 = load(&a[290]);
-    let f2_4_t3 = load(&a[291]);
-    let f2_4_t4 = load(&a[293]);
-    let f2_5_t1 = load(&a[296]);
-    let f2_5_t2 = load(&a[297]);
-    let f2_5_t3 = load(&a[298]);
-    let f2_6_2 = load(&a[305]);
-    let f2_7_t1 = load(&a[307]);
-    let f2_7_2 = load(&a[308]);
-    let wd3_0 = load(&a[309]);
-    let f2_10_5 = load(&a[310]);
-    let f2_9_1 = load(&a[319]);
+    let wd2_0 = load(&a[255]);
+    let wd2_t6 = load(&a[258]);
+    let wd2_t7 = load(&a[259]);
+    let wd2_t8 = load(&a[260]);
+    let wd2_5 = load(&a[263]);
+    let e2_t1 = load(&a[264]);
+    let e2_2 = load(&a[265]);
+    let e2_3 = load(&a[266]);
+    let e2_5 = load(&a[267]);
+    let f2_1_t4 = load(&a[268]);
+    let f2_1_t5 = load(&a[269]);
+    let w3_0 = load(&a[270]);
+    let f2_1_t7 = load(&a[272]);
+    let f2_1_t11 = load(&a[276]);
+    let f2_1_t13 = load(&a[278]);
+    let f2_1_t16 = load(&a[280]);
+    let f2_1_t17 = load(&a[281]);
+    let f2_2_t1 = load(&a[285]);
+    let f2_4_t1 = load(&a[292]);
+    let f2_4_t2 = load(&a[293]);
+    let f2_4_t3 = load(&a[294]);
+    let f2_4_t4 = load(&a[296]);
+    let f2_5_t1 = load(&a[299]);
+    let f2_5_t2 = load(&a[300]);
+    let f2_5_t3 = load(&a[301]);
+    let f2_6_2 = load(&a[308]);
+    let f2_7_t1 = load(&a[310]);
+    let f2_7_2 = load(&a[311]);
+    let wd3_0 = load(&a[312]);
+    let f2_10_5 = load(&a[313]);
+    let f2_9_1 = load(&a[322]);
+    let f2_6_0 = f2_5_t3 + 2.0 * f2_4_t1;
+    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t6;
+    let adot2_6 = -(p2_6 * (s2 * f2_6_1 - e2_t1 * f2_6_0 + e2_2 * f2_6_2));
     let f2_7_3 = f2_4_t2 + (f2_5_t3 - f2_4_t1);
     let f2_7_5 = f2_4_t4 + wd3_0;
     let adot2_7 = -(p2_7
@@ -660,38 +661,49 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let f2_9_0 = 2.0 * f2_1_t16 + f2_7_t1;
     let adot2_9 = -(p2_9
         * (s2 * f2_9_1 - e2_t1 * f2_9_0 + e2_3 * f2_6_2 + e2_5 * f2_9_5));
-    let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_5 * f2_10_5));
-    store(&a[306], f2_7_3);
-    store(&a[311], f2_7_5);
-    store(&a[312], f2_8_4);
-    store(&a[313], f2_8_0);
-    store(&a[314], f2_8_2);
-    store(&a[315], f2_8_3);
-    store(&a[316], f2_8_5);
-    store(&a[317], f2_9_5);
-    store(&a[318], f2_9_0);
+    store(&a[305], f2_6_0);
+    store(&a[307], f2_6_1);
+    store(&a[309], f2_7_3);
+    store(&a[314], f2_7_5);
+    store(&a[315], f2_8_4);
+    store(&a[316], f2_8_0);
+    store(&a[317], f2_8_2);
+    store(&a[318], f2_8_3);
+    store(&a[319], f2_8_5);
+    store(&a[320], f2_9_5);
+    store(&a[321], f2_9_0);
+    store(&a[183], adot2_6);
     store(&a[184], adot2_7);
     store(&a[185], adot2_8);
     store(&a[186], adot2_9);
+}
+/// Task 10 `f_2^10`: 5 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_10 = load(&a[61]);
+    let e2_3 = load(&a[266]);
+    let e2_5 = load(&a[267]);
+    let f2_10_5 = load(&a[313]);
+    let f2_9_1 = load(&a[322]);
+    let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_5 * f2_10_5));
     store(&a[187], adot2_10);
 }
-/// Task 9 `fshared_3`: 33 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 11 `fshared_3`: 33 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qdr2 = load(&a[230]);
-    let w2_0 = load(&a[248]);
-    let w2_t1 = load(&a[249]);
-    let e2_2 = load(&a[262]);
-    let w3_0 = load(&a[267]);
-    let f2_1_t11 = load(&a[273]);
-    let v3_0 = load(&a[320]);
-    let v3_t1 = load(&a[321]);
-    let v3_3 = load(&a[322]);
-    let v3_4 = load(&a[323]);
-    let v3_5 = load(&a[325]);
-    let w3_3 = load(&a[326]);
-    let wd3_3 = load(&a[331]);
-    let wd3_5 = load(&a[333]);
+    let w2_0 = load(&a[251]);
+    let w2_t1 = load(&a[252]);
+    let e2_2 = load(&a[265]);
+    let w3_0 = load(&a[270]);
+    let f2_1_t11 = load(&a[276]);
+    let v3_0 = load(&a[323]);
+    let v3_t1 = load(&a[324]);
+    let v3_3 = load(&a[325]);
+    let v3_4 = load(&a[326]);
+    let v3_5 = load(&a[328]);
+    let w3_3 = load(&a[329]);
+    let wd3_3 = load(&a[334]);
+    let wd3_5 = load(&a[336]);
     let e3_t1 = qd2 + w3_0;
     let e3_t2 = v3_t1 + w3_3;
     let f3_1_t1 = 0.5 * v3_0;
@@ -716,75 +728,74 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let f3_8_0 = wd3_5 + (2.0 * f3_1_t9 - f3_7_t1);
     let f3_9_t1 = 2.0 * f3_1_t8;
     let f3_9_1 = wd3_3 + (2.0 * f3_1_t7 + f3_8_t1);
-    store(&a[334], e3_t1);
-    store(&a[335], e3_t2);
-    store(&a[338], f3_1_t3);
-    store(&a[339], f3_1_t4);
-    store(&a[340], f3_1_t5);
-    store(&a[341], f3_1_t6);
-    store(&a[342], f3_1_t7);
-    store(&a[343], f3_1_t8);
-    store(&a[344], f3_1_t9);
-    store(&a[346], f3_2_2);
-    store(&a[348], adot3_1_t1);
-    store(&a[352], f3_4_t1);
-    store(&a[354], f3_5_t1);
-    store(&a[359], f3_6_t1);
-    store(&a[360], f3_6_t2);
-    store(&a[363], f3_7_t1);
-    store(&a[364], f3_7_t2);
-    store(&a[368], f3_9_2);
-    store(&a[370], f3_8_t1);
-    store(&a[371], f3_8_0);
-    store(&a[375], f3_9_t1);
-    store(&a[377], f3_9_1);
+    store(&a[337], e3_t1);
+    store(&a[338], e3_t2);
+    store(&a[341], f3_1_t3);
+    store(&a[342], f3_1_t4);
+    store(&a[343], f3_1_t5);
+    store(&a[344], f3_1_t6);
+    store(&a[345], f3_1_t7);
+    store(&a[346], f3_1_t8);
+    store(&a[347], f3_1_t9);
+    store(&a[349], f3_2_2);
+    store(&a[351], adot3_1_t1);
+    store(&a[355], f3_4_t1);
+    store(&a[357], f3_5_t1);
+    store(&a[362], f3_6_t1);
+    store(&a[363], f3_6_t2);
+    store(&a[366], f3_7_t1);
+    store(&a[367], f3_7_t2);
+    store(&a[371], f3_9_2);
+    store(&a[373], f3_8_t1);
+    store(&a[374], f3_8_0);
+    store(&a[378], f3_9_t1);
+    store(&a[380], f3_9_1);
 }
-/// Task 10 `f_3^7..10`: 69 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 12 `f_3^7..9`: 60 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let p3_7 = load(&a[68]);
     let p3_8 = load(&a[69]);
     let p3_9 = load(&a[70]);
-    let p3_10 = load(&a[71]);
     let qdr2 = load(&a[230]);
-    let wd2_t2 = load(&a[250]);
-    let wd2_t3 = load(&a[251]);
-    let wd2_0 = load(&a[252]);
-    let wd2_t6 = load(&a[255]);
-    let e2_t1 = load(&a[261]);
-    let e2_2 = load(&a[262]);
-    let w3_0 = load(&a[267]);
-    let f2_1_t7 = load(&a[269]);
-    let f2_5_t1 = load(&a[296]);
-    let f2_5_t2 = load(&a[297]);
-    let f2_5_t3 = load(&a[298]);
-    let f2_6_1 = load(&a[304]);
-    let f2_6_2 = load(&a[305]);
-    let f2_7_5 = load(&a[311]);
-    let f2_8_4 = load(&a[312]);
-    let wd3_t1 = load(&a[329]);
-    let wd3_t2 = load(&a[330]);
-    let wd3_4 = load(&a[332]);
-    let wd3_5 = load(&a[333]);
-    let e3_t1 = load(&a[334]);
-    let e3_t2 = load(&a[335]);
-    let e3_4 = load(&a[336]);
-    let e3_5 = load(&a[337]);
-    let f3_1_t3 = load(&a[338]);
-    let f3_1_t4 = load(&a[339]);
-    let f3_1_t7 = load(&a[342]);
-    let f3_1_t8 = load(&a[343]);
-    let f3_1_t9 = load(&a[344]);
-    let f3_4_t1 = load(&a[352]);
-    let f3_5_t1 = load(&a[354]);
-    let f3_6_t1 = load(&a[359]);
-    let f3_6_t2 = load(&a[360]);
-    let f3_7_t1 = load(&a[363]);
-    let f3_7_t2 = load(&a[364]);
-    let f3_9_2 = load(&a[368]);
-    let f3_8_t1 = load(&a[370]);
-    let f3_8_0 = load(&a[371]);
-    let f3_9_t1 = load(&a[375]);
-    let f3_9_1 = load(&a[377]);
+    let wd2_t2 = load(&a[253]);
+    let wd2_t3 = load(&a[254]);
+    let wd2_0 = load(&a[255]);
+    let wd2_t6 = load(&a[258]);
+    let e2_t1 = load(&a[264]);
+    let e2_2 = load(&a[265]);
+    let w3_0 = load(&a[270]);
+    let f2_1_t7 = load(&a[272]);
+    let f2_5_t1 = load(&a[299]);
+    let f2_5_t2 = load(&a[300]);
+    let f2_5_t3 = load(&a[301]);
+    let f2_6_1 = load(&a[307]);
+    let f2_6_2 = load(&a[308]);
+    let f2_7_5 = load(&a[314]);
+    let f2_8_4 = load(&a[315]);
+    let wd3_t1 = load(&a[332]);
+    let wd3_t2 = load(&a[333]);
+    let wd3_4 = load(&a[335]);
+    let wd3_5 = load(&a[336]);
+    let e3_t1 = load(&a[337]);
+    let e3_t2 = load(&a[338]);
+    let e3_4 = load(&a[339]);
+    let e3_5 = load(&a[340]);
+    let f3_1_t3 = load(&a[341]);
+    let f3_1_t4 = load(&a[342]);
+    let f3_1_t7 = load(&a[345]);
+    let f3_1_t8 = load(&a[346]);
+    let f3_1_t9 = load(&a[347]);
+    let f3_4_t1 = load(&a[355]);
+    let f3_5_t1 = load(&a[357]);
+    let f3_6_t1 = load(&a[362]);
+    let f3_6_t2 = load(&a[363]);
+    let f3_7_t1 = load(&a[366]);
+    let f3_7_t2 = load(&a[367]);
+    let f3_9_2 = load(&a[371]);
+    let f3_8_t1 = load(&a[373]);
+    let f3_8_0 = load(&a[374]);
+    let f3_9_t1 = load(&a[378]);
+    let f3_9_1 = load(&a[380]);
     let f3_7_1 = qdr2 * f3_1_t3 + (f3_7_t1 - f3_1_t9) - wd3_5;
     let f3_7_2 = wd3_4 + (f3_1_t8 - f3_7_t2 - w3_0 * f3_1_t4);
     let f3_7_5 = wd2_t2 - wd2_t3 + (f2_5_t1 - f2_1_t7);
@@ -803,57 +814,53 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let adot3_9 = -(p3_9
         * (e2_2 * f3_9_2 - (e3_t1 * f3_9_0 + e2_t1 * f3_9_1) - e3_t2 * f3_9_3
             + f2_6_2 * e3_4 + e3_5 * f3_9_5));
-    let f3_10_4 = wd3_4 + (f3_9_t1 - f3_7_t2);
-    let adot3_10 = -(p3_10 * (e3_4 * f3_10_4 - e3_t2 * f3_9_1 + e3_5 * f3_8_0));
-    store(&a[365], f3_7_1);
-    store(&a[366], f3_7_2);
-    store(&a[367], f3_7_5);
-    store(&a[369], f3_8_4);
-    store(&a[372], f3_8_2);
-    store(&a[373], f3_8_3);
-    store(&a[374], f3_9_5);
-    store(&a[376], f3_9_0);
-    store(&a[378], f3_9_3);
-    store(&a[379], f3_10_4);
+    store(&a[368], f3_7_1);
+    store(&a[369], f3_7_2);
+    store(&a[370], f3_7_5);
+    store(&a[372], f3_8_4);
+    store(&a[375], f3_8_2);
+    store(&a[376], f3_8_3);
+    store(&a[377], f3_9_5);
+    store(&a[379], f3_9_0);
+    store(&a[381], f3_9_3);
     store(&a[194], adot3_7);
     store(&a[195], adot3_8);
     store(&a[196], adot3_9);
-    store(&a[197], adot3_10);
 }
-/// Task 11 `f_3^1..6`: 61 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 13 `f_3^1..6`: 61 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[62]);
     let p3_2 = load(&a[63]);
     let p3_3 = load(&a[64]);
     let p3_4 = load(&a[65]);
     let p3_5 = load(&a[66]);
     let p3_6 = load(&a[67]);
-    let wd2_0 = load(&a[252]);
-    let wd2_t6 = load(&a[255]);
-    let e2_t1 = load(&a[261]);
-    let e2_2 = load(&a[262]);
-    let f2_1_t7 = load(&a[269]);
-    let f2_1_t10 = load(&a[272]);
-    let f2_1_t11 = load(&a[273]);
-    let f2_1_t15 = load(&a[276]);
-    let f2_1_1 = load(&a[279]);
-    let f2_2_t1 = load(&a[282]);
-    let f2_3_1 = load(&a[287]);
-    let f2_4_t3 = load(&a[291]);
-    let f2_5_t1 = load(&a[296]);
-    let f2_5_t3 = load(&a[298]);
-    let f2_6_t1 = load(&a[303]);
-    let wd3_0 = load(&a[309]);
-    let f2_7_5 = load(&a[311]);
-    let f2_8_5 = load(&a[316]);
-    let e3_t1 = load(&a[334]);
-    let f3_1_t5 = load(&a[340]);
-    let f3_1_t6 = load(&a[341]);
-    let adot3_1_t1 = load(&a[348]);
-    let f3_4_t1 = load(&a[352]);
-    let f3_5_t1 = load(&a[354]);
-    let f3_6_t1 = load(&a[359]);
-    let f3_6_t2 = load(&a[360]);
+    let wd2_0 = load(&a[255]);
+    let wd2_t6 = load(&a[258]);
+    let e2_t1 = load(&a[264]);
+    let e2_2 = load(&a[265]);
+    let f2_1_t7 = load(&a[272]);
+    let f2_1_t10 = load(&a[275]);
+    let f2_1_t11 = load(&a[276]);
+    let f2_1_t15 = load(&a[279]);
+    let f2_1_1 = load(&a[282]);
+    let f2_2_t1 = load(&a[285]);
+    let f2_3_1 = load(&a[290]);
+    let f2_4_t3 = load(&a[294]);
+    let f2_5_t1 = load(&a[299]);
+    let f2_5_t3 = load(&a[301]);
+    let f2_6_t1 = load(&a[306]);
+    let wd3_0 = load(&a[312]);
+    let f2_7_5 = load(&a[314]);
+    let f2_8_5 = load(&a[319]);
+    let e3_t1 = load(&a[337]);
+    let f3_1_t5 = load(&a[343]);
+    let f3_1_t6 = load(&a[344]);
+    let adot3_1_t1 = load(&a[351]);
+    let f3_4_t1 = load(&a[355]);
+    let f3_5_t1 = load(&a[357]);
+    let f3_6_t1 = load(&a[362]);
+    let f3_6_t2 = load(&a[363]);
     let f3_1_1 = f2_5_t1 - f3_1_t5;
     let f3_1_0 = f2_1_t10 + wd3_0;
     let adot3_1 = p3_1 * (e3_t1 * f3_1_0 + e2_t1 * f3_1_1 + adot3_1_t1);
@@ -872,18 +879,18 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let f3_6_1 = f2_1_t11 + f2_2_t1 - f3_6_t1 - wd2_t6;
     let f3_6_2 = wd2_0 + (f2_1_t7 + f2_5_t1 - f3_6_t2);
     let adot3_6 = -(p3_6 * (e2_2 * f3_6_2 - (e3_t1 * f3_6_0 + e2_t1 * f3_6_1)));
-    store(&a[345], f3_1_1);
-    store(&a[347], f3_1_0);
-    store(&a[349], f3_2_1);
-    store(&a[350], f3_3_1);
-    store(&a[351], f3_3_2);
-    store(&a[353], f3_4_2);
-    store(&a[355], f3_5_1);
-    store(&a[356], f3_5_0);
-    store(&a[357], f3_5_2);
-    store(&a[358], f3_6_0);
-    store(&a[361], f3_6_1);
-    store(&a[362], f3_6_2);
+    store(&a[348], f3_1_1);
+    store(&a[350], f3_1_0);
+    store(&a[352], f3_2_1);
+    store(&a[353], f3_3_1);
+    store(&a[354], f3_3_2);
+    store(&a[356], f3_4_2);
+    store(&a[358], f3_5_1);
+    store(&a[359], f3_5_0);
+    store(&a[360], f3_5_2);
+    store(&a[361], f3_6_0);
+    store(&a[364], f3_6_1);
+    store(&a[365], f3_6_2);
     store(&a[188], adot3_1);
     store(&a[189], adot3_2);
     store(&a[190], adot3_3);
@@ -891,26 +898,42 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[192], adot3_5);
     store(&a[193], adot3_6);
 }
-/// Task 12 `fshared_4`: 52 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = load(&a[235]);
-    let w2_t1 = load(&a[249]);
-    let v4_t1 = load(&a[382]);
-    let v4_t2 = load(&a[383]);
-    let v4_0 = load(&a[384]);
-    let v4_1 = load(&a[385]);
-    let v4_2 = load(&a[386]);
-    let v4_3 = load(&a[389]);
-    let v4_4 = load(&a[390]);
-    let v4_5 = load(&a[391]);
-    let w4_0 = load(&a[393]);
-    let w4_1 = load(&a[394]);
-    let w4_t2 = load(&a[395]);
-    let w4_t3 = load(&a[396]);
-    let w4_2 = load(&a[397]);
-    let w4_t4 = load(&a[399]);
-    let w4_t5 = load(&a[400]);
-    let w4_5 = load(&a[401]);
+/// Task 14 `f_3^10`: 9 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_10 = load(&a[71]);
+    let wd3_4 = load(&a[335]);
+    let e3_t2 = load(&a[338]);
+    let e3_4 = load(&a[339]);
+    let e3_5 = load(&a[340]);
+    let f3_7_t2 = load(&a[367]);
+    let f3_8_0 = load(&a[374]);
+    let f3_9_t1 = load(&a[378]);
+    let f3_9_1 = load(&a[380]);
+    let f3_10_4 = wd3_4 + (f3_9_t1 - f3_7_t2);
+    let adot3_10 = -(p3_10 * (e3_4 * f3_10_4 - e3_t2 * f3_9_1 + e3_5 * f3_8_0));
+    store(&a[382], f3_10_4);
+    store(&a[197], adot3_10);
+}
+/// Task 15 `fshared_4`: 52 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr4 = load(&a[236]);
+    let w2_t1 = load(&a[252]);
+    let v4_t1 = load(&a[385]);
+    let v4_t2 = load(&a[386]);
+    let v4_0 = load(&a[387]);
+    let v4_1 = load(&a[388]);
+    let v4_2 = load(&a[389]);
+    let v4_3 = load(&a[392]);
+    let v4_4 = load(&a[393]);
+    let v4_5 = load(&a[394]);
+    let w4_0 = load(&a[396]);
+    let w4_1 = load(&a[397]);
+    let w4_t2 = load(&a[398]);
+    let w4_t3 = load(&a[399]);
+    let w4_2 = load(&a[400]);
+    let w4_t4 = load(&a[402]);
+    let w4_t5 = load(&a[403]);
+    let w4_5 = load(&a[404]);
     let w4_t1 = qdr4 - w2_t1;
     let e4_t1 = v4_t2 + w4_0;
     let e4_t2 = v4_t1 + w4_1;
@@ -960,170 +983,84 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_8_t2 = f4_1_t16 + 2.0 * f4_1_t17;
     let f4_9_t2 = 2.0 * f4_1_t18;
-    store(&a[392], w4_t1);
-    store(&a[411], e4_t1);
-    store(&a[412], e4_t2);
-    store(&a[417], f4_1_t4);
-    store(&a[418], f4_1_t5);
-    store(&a[419], f4_1_t6);
-    store(&a[420], f4_1_t7);
-    store(&a[421], f4_1_t8);
-    store(&a[422], f4_1_t9);
-    store(&a[423], f4_1_t10);
-    store(&a[424], f4_1_t11);
-    store(&a[425], f4_1_t12);
-    store(&a[426], f4_1_t13);
-    store(&a[427], f4_1_t14);
-    store(&a[428], f4_1_t15);
-    store(&a[429], f4_1_t16);
-    store(&a[430], f4_1_t17);
-    store(&a[431], f4_1_t18);
-    store(&a[432], f4_1_t19);
-    store(&a[433], f4_1_t20);
-    store(&a[434], f4_1_t21);
-    store(&a[435], f4_1_1);
-    store(&a[438], adot4_1_t1);
-    store(&a[439], f4_2_t1);
-    store(&a[443], f4_3_t1);
-    store(&a[446], f4_4_t1);
-    store(&a[447], f4_4_t2);
-    store(&a[448], f4_4_t3);
-    store(&a[449], f4_4_t4);
-    store(&a[450], f4_4_t5);
-    store(&a[452], f4_4_t6);
-    store(&a[455], f4_5_t1);
-    store(&a[456], f4_5_t2);
-    store(&a[458], f4_5_t3);
-    store(&a[461], f4_6_t1);
-    store(&a[465], f4_7_t1);
-    store(&a[466], f4_7_t2);
-    store(&a[467], f4_7_t3);
-    store(&a[468], f4_7_t4);
-    store(&a[469], f4_7_t5);
-    store(&a[472], f4_7_t6);
-    store(&a[473], f4_7_t7);
-    store(&a[474], f4_7_t8);
-    store(&a[480], f4_8_t1);
-    store(&a[483], f4_8_t2);
-    store(&a[490], f4_9_t2);
+    store(&a[395], w4_t1);
+    store(&a[414], e4_t1);
+    store(&a[415], e4_t2);
+    store(&a[420], f4_1_t4);
+    store(&a[421], f4_1_t5);
+    store(&a[422], f4_1_t6);
+    store(&a[423], f4_1_t7);
+    store(&a[424], f4_1_t8);
+    store(&a[425], f4_1_t9);
+    store(&a[426], f4_1_t10);
+    store(&a[427], f4_1_t11);
+    store(&a[428], f4_1_t12);
+    store(&a[429], f4_1_t13);
+    store(&a[430], f4_1_t14);
+    store(&a[431], f4_1_t15);
+    store(&a[432], f4_1_t16);
+    store(&a[433], f4_1_t17);
+    store(&a[434], f4_1_t18);
+    store(&a[435], f4_1_t19);
+    store(&a[436], f4_1_t20);
+    store(&a[437], f4_1_t21);
+    store(&a[438], f4_1_1);
+    store(&a[441], adot4_1_t1);
+    store(&a[442], f4_2_t1);
+    store(&a[446], f4_3_t1);
+    store(&a[449], f4_4_t1);
+    store(&a[450], f4_4_t2);
+    store(&a[451], f4_4_t3);
+    store(&a[452], f4_4_t4);
+    store(&a[453], f4_4_t5);
+    store(&a[455], f4_4_t6);
+    store(&a[458], f4_5_t1);
+    store(&a[459], f4_5_t2);
+    store(&a[461], f4_5_t3);
+    store(&a[464], f4_6_t1);
+    store(&a[468], f4_7_t1);
+    store(&a[469], f4_7_t2);
+    store(&a[470], f4_7_t3);
+    store(&a[471], f4_7_t4);
+    store(&a[472], f4_7_t5);
+    store(&a[475], f4_7_t6);
+    store(&a[476], f4_7_t7);
+    store(&a[477], f4_7_t8);
+    store(&a[483], f4_8_t1);
+    store(&a[486], f4_8_t2);
+    store(&a[493], f4_9_t2);
 }
-/// Task 13 `f_4^7..8`: 61 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_7 = load(&a[78]);
-    let p4_8 = load(&a[79]);
-    let qddr4 = load(&a[236]);
-    let wd2_t6 = load(&a[255]);
-    let wd3_5 = load(&a[333]);
-    let w4_t1 = load(&a[392]);
-    let w4_1 = load(&a[394]);
-    let wd4_0 = load(&a[402]);
-    let wd4_t5 = load(&a[404]);
-    let wd4_t6 = load(&a[405]);
-    let wd4_2 = load(&a[406]);
-    let wd4_3 = load(&a[407]);
-    let wd4_t7 = load(&a[408]);
-    let wd4_t8 = load(&a[409]);
-    let wd4_5 = load(&a[410]);
-    let e4_t1 = load(&a[411]);
-    let e4_t2 = load(&a[412]);
-    let e4_2 = load(&a[413]);
-    let e4_3 = load(&a[414]);
-    let e4_4 = load(&a[415]);
-    let e4_5 = load(&a[416]);
-    let f4_1_t4 = load(&a[417]);
-    let f4_1_t6 = load(&a[419]);
-    let f4_1_t10 = load(&a[423]);
-    let f4_1_t14 = load(&a[427]);
-    let f4_1_t18 = load(&a[431]);
-    let f4_1_t19 = load(&a[432]);
-    let f4_1_t21 = load(&a[434]);
-    let f4_2_t1 = load(&a[439]);
-    let f4_4_t1 = load(&a[446]);
-    let f4_4_t2 = load(&a[447]);
-    let f4_4_t4 = load(&a[449]);
-    let f4_4_t6 = load(&a[452]);
-    let f4_5_t1 = load(&a[455]);
-    let f4_5_t2 = load(&a[456]);
-    let f4_5_t3 = load(&a[458]);
-    let f4_6_t1 = load(&a[461]);
-    let f4_7_t1 = load(&a[465]);
-    let f4_7_t2 = load(&a[466]);
-    let f4_7_t3 = load(&a[467]);
-    let f4_7_t4 = load(&a[468]);
-    let f4_7_t5 = load(&a[469]);
-    let f4_7_t6 = load(&a[472]);
-    let f4_7_t7 = load(&a[473]);
-    let f4_7_t8 = load(&a[474]);
-    let f4_8_t1 = load(&a[480]);
-    let f4_8_t2 = load(&a[483]);
-    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
-    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
-    let f4_7_t9 = wd4_t7 - wd4_t8;
-    let f4_7_1 = -2.0 * f4_1_t21 - f4_7_t6 + f4_7_t9;
-    let f4_7_2 = f4_7_t3 + (f4_1_t19 + f4_7_t7 - f4_7_t8) - wd3_5;
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    let f4_7_5 = qddr4 - wd2_t6 + f4_4_t6;
-    let adot4_7 = -(p4_7
-        * (e4_2 * f4_7_2 - (e4_t1 * f4_7_0 + e4_t2 * f4_7_1) + e4_3 * f4_7_3
-            + e4_4 * f4_7_4 + e4_5 * f4_7_5));
-    let f4_8_1 = f4_7_t1 + f4_7_t4;
-    let f4_8_4 = f4_6_t1 + (-2.0 * f4_4_t2 - f4_5_t1);
-    let f4_8_0 = wd4_5 + (f4_1_t21 + f4_7_t6 - w4_1 * f4_1_t4);
-    let f4_8_2 = w4_t1 * f4_1_t6 - (f4_8_t1 + (f4_1_t18 + f4_8_t2)) - wd4_3;
-    let f4_8_3 = f4_2_t1 - f4_1_t14 + (wd4_t5 - wd4_t6);
-    let f4_8_5 = wd4_0 + (f4_1_t10 - f4_5_t2);
-    let adot4_8 = -(p4_8
-        * (e4_2 * f4_8_2 - (e4_t1 * f4_8_0 + e4_t2 * f4_8_1) + e4_3 * f4_8_3
-            + e4_4 * f4_8_4 + e4_5 * f4_8_5));
-    store(&a[470], f4_7_0);
-    store(&a[471], f4_7_3);
-    store(&a[475], f4_7_t9);
-    store(&a[476], f4_7_1);
-    store(&a[477], f4_7_2);
-    store(&a[478], f4_7_4);
-    store(&a[479], f4_7_5);
-    store(&a[481], f4_8_1);
-    store(&a[482], f4_8_4);
-    store(&a[484], f4_8_0);
-    store(&a[485], f4_8_2);
-    store(&a[486], f4_8_3);
-    store(&a[487], f4_8_5);
-    store(&a[204], adot4_7);
-    store(&a[205], adot4_8);
-}
-/// Task 14 `f_4^1..6`: 73 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 16 `f_4^1..5`: 59 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[72]);
     let p4_2 = load(&a[73]);
     let p4_3 = load(&a[74]);
     let p4_4 = load(&a[75]);
     let p4_5 = load(&a[76]);
-    let p4_6 = load(&a[77]);
-    let wd4_0 = load(&a[402]);
-    let wd4_1 = load(&a[403]);
-    let wd4_2 = load(&a[406]);
-    let e4_t1 = load(&a[411]);
-    let e4_t2 = load(&a[412]);
-    let e4_2 = load(&a[413]);
-    let f4_1_t9 = load(&a[422]);
-    let f4_1_t10 = load(&a[423]);
-    let f4_1_t11 = load(&a[424]);
-    let f4_1_t12 = load(&a[425]);
-    let f4_1_t13 = load(&a[426]);
-    let f4_1_t14 = load(&a[427]);
-    let f4_1_t15 = load(&a[428]);
-    let adot4_1_t1 = load(&a[438]);
-    let f4_2_t1 = load(&a[439]);
-    let f4_3_t1 = load(&a[443]);
-    let f4_4_t1 = load(&a[446]);
-    let f4_4_t3 = load(&a[448]);
-    let f4_4_t4 = load(&a[449]);
-    let f4_4_t5 = load(&a[450]);
-    let f4_4_t6 = load(&a[452]);
-    let f4_5_t1 = load(&a[455]);
-    let f4_5_t2 = load(&a[456]);
-    let f4_5_t3 = load(&a[458]);
-    let f4_6_t1 = load(&a[461]);
+    let wd4_0 = load(&a[405]);
+    let wd4_1 = load(&a[406]);
+    let wd4_2 = load(&a[409]);
+    let e4_t1 = load(&a[414]);
+    let e4_t2 = load(&a[415]);
+    let e4_2 = load(&a[416]);
+    let f4_1_t9 = load(&a[425]);
+    let f4_1_t10 = load(&a[426]);
+    let f4_1_t11 = load(&a[427]);
+    let f4_1_t12 = load(&a[428]);
+    let f4_1_t13 = load(&a[429]);
+    let f4_1_t14 = load(&a[430]);
+    let f4_1_t15 = load(&a[431]);
+    let adot4_1_t1 = load(&a[441]);
+    let f4_2_t1 = load(&a[442]);
+    let f4_3_t1 = load(&a[446]);
+    let f4_4_t1 = load(&a[449]);
+    let f4_4_t3 = load(&a[451]);
+    let f4_4_t4 = load(&a[452]);
+    let f4_4_t5 = load(&a[453]);
+    let f4_4_t6 = load(&a[455]);
+    let f4_5_t1 = load(&a[458]);
+    let f4_5_t2 = load(&a[459]);
+    let f4_5_t3 = load(&a[461]);
     let f4_1_2 = f4_1_t14 - f4_1_t15;
     let f4_1_0 = wd4_0 + f4_1_t11;
     let adot4_1 = -(p4_1 * (e4_2 * f4_1_2 - (e4_t1 * f4_1_0 + adot4_1_t1)));
@@ -1142,75 +1079,88 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
     let f4_5_2 = wd4_0 + (f4_1_t11 + (f4_5_t2 - f4_3_t1));
     let adot4_5 = -(p4_5 * (e4_2 * f4_5_2 - (e4_t1 * f4_5_0 + e4_t2 * f4_5_1)));
-    let f4_6_0 = f4_6_t1 + (2.0 * f4_4_t1 - f4_5_t1);
-    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    let f4_6_2 = wd4_1 + 2.0 * f4_1_t12;
-    let adot4_6 = -(p4_6 * (e4_2 * f4_6_2 - (e4_t1 * f4_6_0 + e4_t2 * f4_6_1)));
-    store(&a[436], f4_1_2);
-    store(&a[437], f4_1_0);
-    store(&a[440], f4_2_0);
-    store(&a[441], f4_2_2);
-    store(&a[442], f4_2_1);
-    store(&a[444], f4_3_0);
-    store(&a[445], f4_3_2);
-    store(&a[451], f4_4_2);
-    store(&a[453], f4_4_0);
-    store(&a[454], f4_4_1);
-    store(&a[457], f4_5_1);
-    store(&a[459], f4_5_0);
-    store(&a[460], f4_5_2);
-    store(&a[462], f4_6_0);
-    store(&a[463], f4_6_1);
-    store(&a[464], f4_6_2);
+    store(&a[439], f4_1_2);
+    store(&a[440], f4_1_0);
+    store(&a[443], f4_2_0);
+    store(&a[444], f4_2_2);
+    store(&a[445], f4_2_1);
+    store(&a[447], f4_3_0);
+    store(&a[448], f4_3_2);
+    store(&a[454], f4_4_2);
+    store(&a[456], f4_4_0);
+    store(&a[457], f4_4_1);
+    store(&a[460], f4_5_1);
+    store(&a[462], f4_5_0);
+    store(&a[463], f4_5_2);
     store(&a[198], adot4_1);
     store(&a[199], adot4_2);
     store(&a[200], adot4_3);
     store(&a[201], adot4_4);
     store(&a[202], adot4_5);
-    store(&a[203], adot4_6);
 }
-/// Task 15 `f_4^9..10`: 52 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 17 `f_4^8..9`: 63 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_8 = load(&a[79]);
     let p4_9 = load(&a[80]);
-    let p4_10 = load(&a[81]);
-    let wd3_5 = load(&a[333]);
-    let w4_2 = load(&a[397]);
-    let w4_5 = load(&a[401]);
-    let wd4_0 = load(&a[402]);
-    let wd4_1 = load(&a[403]);
-    let wd4_3 = load(&a[407]);
-    let wd4_5 = load(&a[410]);
-    let e4_t1 = load(&a[411]);
-    let e4_t2 = load(&a[412]);
-    let e4_2 = load(&a[413]);
-    let e4_3 = load(&a[414]);
-    let e4_4 = load(&a[415]);
-    let e4_5 = load(&a[416]);
-    let f4_1_t4 = load(&a[417]);
-    let f4_1_t5 = load(&a[418]);
-    let f4_1_t7 = load(&a[420]);
-    let f4_1_t8 = load(&a[421]);
-    let f4_1_t9 = load(&a[422]);
-    let f4_1_t12 = load(&a[425]);
-    let f4_1_t16 = load(&a[429]);
-    let f4_1_t17 = load(&a[430]);
-    let f4_1_t19 = load(&a[432]);
-    let f4_1_t20 = load(&a[433]);
-    let f4_1_t21 = load(&a[434]);
-    let f4_3_t1 = load(&a[443]);
-    let f4_4_t1 = load(&a[446]);
-    let f4_4_t3 = load(&a[448]);
-    let f4_4_t4 = load(&a[449]);
-    let f4_4_t5 = load(&a[450]);
-    let f4_7_t2 = load(&a[466]);
-    let f4_7_t3 = load(&a[467]);
-    let f4_7_t5 = load(&a[469]);
-    let f4_7_t6 = load(&a[472]);
-    let f4_7_t7 = load(&a[473]);
-    let f4_7_t8 = load(&a[474]);
-    let f4_8_t1 = load(&a[480]);
-    let f4_8_t2 = load(&a[483]);
-    let f4_9_t2 = load(&a[490]);
+    let wd3_5 = load(&a[336]);
+    let w4_t1 = load(&a[395]);
+    let w4_1 = load(&a[397]);
+    let w4_2 = load(&a[400]);
+    let wd4_0 = load(&a[405]);
+    let wd4_1 = load(&a[406]);
+    let wd4_t5 = load(&a[407]);
+    let wd4_t6 = load(&a[408]);
+    let wd4_3 = load(&a[410]);
+    let wd4_5 = load(&a[413]);
+    let e4_t1 = load(&a[414]);
+    let e4_t2 = load(&a[415]);
+    let e4_2 = load(&a[416]);
+    let e4_3 = load(&a[417]);
+    let e4_4 = load(&a[418]);
+    let e4_5 = load(&a[419]);
+    let f4_1_t4 = load(&a[420]);
+    let f4_1_t5 = load(&a[421]);
+    let f4_1_t6 = load(&a[422]);
+    let f4_1_t7 = load(&a[423]);
+    let f4_1_t9 = load(&a[425]);
+    let f4_1_t10 = load(&a[426]);
+    let f4_1_t12 = load(&a[428]);
+    let f4_1_t14 = load(&a[430]);
+    let f4_1_t16 = load(&a[432]);
+    let f4_1_t17 = load(&a[433]);
+    let f4_1_t18 = load(&a[434]);
+    let f4_1_t19 = load(&a[435]);
+    let f4_1_t20 = load(&a[436]);
+    let f4_1_t21 = load(&a[437]);
+    let f4_2_t1 = load(&a[442]);
+    let f4_3_t1 = load(&a[446]);
+    let f4_4_t1 = load(&a[449]);
+    let f4_4_t2 = load(&a[450]);
+    let f4_4_t3 = load(&a[451]);
+    let f4_4_t4 = load(&a[452]);
+    let f4_4_t5 = load(&a[453]);
+    let f4_5_t1 = load(&a[458]);
+    let f4_5_t2 = load(&a[459]);
+    let f4_6_t1 = load(&a[464]);
+    let f4_7_t1 = load(&a[468]);
+    let f4_7_t2 = load(&a[469]);
+    let f4_7_t3 = load(&a[470]);
+    let f4_7_t4 = load(&a[471]);
+    let f4_7_t5 = load(&a[472]);
+    let f4_7_t6 = load(&a[475]);
+    let f4_7_t8 = load(&a[477]);
+    let f4_8_t1 = load(&a[483]);
+    let f4_8_t2 = load(&a[486]);
+    let f4_9_t2 = load(&a[493]);
+    let f4_8_1 = f4_7_t1 + f4_7_t4;
+    let f4_8_4 = f4_6_t1 + (-2.0 * f4_4_t2 - f4_5_t1);
+    let f4_8_0 = wd4_5 + (f4_1_t21 + f4_7_t6 - w4_1 * f4_1_t4);
+    let f4_8_2 = w4_t1 * f4_1_t6 - (f4_8_t1 + (f4_1_t18 + f4_8_t2)) - wd4_3;
+    let f4_8_3 = f4_2_t1 - f4_1_t14 + (wd4_t5 - wd4_t6);
+    let f4_8_5 = wd4_0 + (f4_1_t10 - f4_5_t2);
+    let adot4_8 = -(p4_8
+        * (e4_2 * f4_8_2 - (e4_t1 * f4_8_0 + e4_t2 * f4_8_1) + e4_3 * f4_8_3
+            + e4_4 * f4_8_4 + e4_5 * f4_8_5));
     let f4_9_t1 = f4_7_t2 + f4_7_t5;
     let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
     let f4_9_0 = wd3_5
@@ -1221,48 +1171,139 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let adot4_9 = -(p4_9
         * (e4_3 * f4_9_3 - (e4_t1 * f4_9_0 + e4_t2 * f4_9_1 + e4_2 * f4_9_t1)
             + e4_4 * f4_9_4 + e4_5 * f4_9_5));
+    store(&a[484], f4_8_1);
+    store(&a[485], f4_8_4);
+    store(&a[487], f4_8_0);
+    store(&a[488], f4_8_2);
+    store(&a[489], f4_8_3);
+    store(&a[490], f4_8_5);
+    store(&a[491], f4_9_t1);
+    store(&a[492], f4_9_5);
+    store(&a[494], f4_9_0);
+    store(&a[495], f4_9_1);
+    store(&a[496], f4_9_3);
+    store(&a[497], f4_9_4);
+    store(&a[205], adot4_8);
+    store(&a[206], adot4_9);
+}
+/// Task 18 `f_4^6..7`: 44 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_6 = load(&a[77]);
+    let p4_7 = load(&a[78]);
+    let qddr4 = load(&a[237]);
+    let wd2_t6 = load(&a[258]);
+    let wd3_5 = load(&a[336]);
+    let wd4_1 = load(&a[406]);
+    let wd4_2 = load(&a[409]);
+    let wd4_t7 = load(&a[411]);
+    let wd4_t8 = load(&a[412]);
+    let e4_t1 = load(&a[414]);
+    let e4_t2 = load(&a[415]);
+    let e4_2 = load(&a[416]);
+    let e4_3 = load(&a[417]);
+    let e4_4 = load(&a[418]);
+    let e4_5 = load(&a[419]);
+    let f4_1_t12 = load(&a[428]);
+    let f4_1_t14 = load(&a[430]);
+    let f4_1_t19 = load(&a[435]);
+    let f4_1_t21 = load(&a[437]);
+    let f4_2_t1 = load(&a[442]);
+    let f4_4_t1 = load(&a[449]);
+    let f4_4_t4 = load(&a[452]);
+    let f4_4_t6 = load(&a[455]);
+    let f4_5_t1 = load(&a[458]);
+    let f4_5_t3 = load(&a[461]);
+    let f4_6_t1 = load(&a[464]);
+    let f4_7_t1 = load(&a[468]);
+    let f4_7_t2 = load(&a[469]);
+    let f4_7_t3 = load(&a[470]);
+    let f4_7_t4 = load(&a[471]);
+    let f4_7_t5 = load(&a[472]);
+    let f4_7_t6 = load(&a[475]);
+    let f4_7_t7 = load(&a[476]);
+    let f4_7_t8 = load(&a[477]);
+    let f4_6_0 = f4_6_t1 + (2.0 * f4_4_t1 - f4_5_t1);
+    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
+    let f4_6_2 = wd4_1 + 2.0 * f4_1_t12;
+    let adot4_6 = -(p4_6 * (e4_2 * f4_6_2 - (e4_t1 * f4_6_0 + e4_t2 * f4_6_1)));
+    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
+    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
+    let f4_7_t9 = wd4_t7 - wd4_t8;
+    let f4_7_1 = -2.0 * f4_1_t21 - f4_7_t6 + f4_7_t9;
+    let f4_7_2 = f4_7_t3 + (f4_1_t19 + f4_7_t7 - f4_7_t8) - wd3_5;
+    let f4_7_4 = wd4_2 + f4_5_t3;
+    let f4_7_5 = qddr4 - wd2_t6 + f4_4_t6;
+    let adot4_7 = -(p4_7
+        * (e4_2 * f4_7_2 - (e4_t1 * f4_7_0 + e4_t2 * f4_7_1) + e4_3 * f4_7_3
+            + e4_4 * f4_7_4 + e4_5 * f4_7_5));
+    store(&a[465], f4_6_0);
+    store(&a[466], f4_6_1);
+    store(&a[467], f4_6_2);
+    store(&a[473], f4_7_0);
+    store(&a[474], f4_7_3);
+    store(&a[478], f4_7_t9);
+    store(&a[479], f4_7_1);
+    store(&a[480], f4_7_2);
+    store(&a[481], f4_7_4);
+    store(&a[482], f4_7_5);
+    store(&a[203], adot4_6);
+    store(&a[204], adot4_7);
+}
+/// Task 19 `f_4^10`: 20 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_10 = load(&a[81]);
+    let wd3_5 = load(&a[336]);
+    let w4_5 = load(&a[404]);
+    let wd4_3 = load(&a[410]);
+    let wd4_5 = load(&a[413]);
+    let e4_t1 = load(&a[414]);
+    let e4_3 = load(&a[417]);
+    let e4_4 = load(&a[418]);
+    let e4_5 = load(&a[419]);
+    let f4_1_t5 = load(&a[421]);
+    let f4_1_t8 = load(&a[424]);
+    let f4_1_t21 = load(&a[437]);
+    let f4_7_t6 = load(&a[475]);
+    let f4_7_t7 = load(&a[476]);
+    let f4_7_t8 = load(&a[477]);
+    let f4_8_t1 = load(&a[483]);
+    let f4_8_t2 = load(&a[486]);
+    let f4_9_t2 = load(&a[493]);
     let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t8;
     let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
     let f4_10_4 = f4_7_t7 - f4_7_t8 - wd3_5;
     let f4_10_5 = wd4_5 + (2.0 * f4_1_t21 + f4_7_t6);
     let adot4_10 = -(p4_10
         * (e4_3 * f4_10_3 - e4_t1 * f4_10_0 + e4_4 * f4_10_4 + e4_5 * f4_10_5));
-    store(&a[488], f4_9_t1);
-    store(&a[489], f4_9_5);
-    store(&a[491], f4_9_0);
-    store(&a[492], f4_9_1);
-    store(&a[493], f4_9_3);
-    store(&a[494], f4_9_4);
-    store(&a[495], f4_10_0);
-    store(&a[496], f4_10_3);
-    store(&a[497], f4_10_4);
-    store(&a[498], f4_10_5);
-    store(&a[206], adot4_9);
+    store(&a[498], f4_10_0);
+    store(&a[499], f4_10_3);
+    store(&a[500], f4_10_4);
+    store(&a[501], f4_10_5);
     store(&a[207], adot4_10);
 }
-/// Task 16 `fshared_5`: 60 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = load(&a[401]);
-    let wd4_5 = load(&a[410]);
-    let f4_1_t6 = load(&a[419]);
-    let f4_1_t8 = load(&a[421]);
-    let v5_1 = load(&a[501]);
-    let v5_t1 = load(&a[502]);
-    let v5_0 = load(&a[503]);
-    let v5_2 = load(&a[504]);
-    let v5_3 = load(&a[505]);
-    let v5_5 = load(&a[506]);
-    let w5_1 = load(&a[507]);
-    let w5_0 = load(&a[508]);
-    let w5_t1 = load(&a[509]);
-    let w5_t2 = load(&a[510]);
-    let w5_2 = load(&a[511]);
-    let w5_t3 = load(&a[512]);
-    let w5_t4 = load(&a[513]);
-    let w5_3 = load(&a[514]);
-    let wd5_2 = load(&a[519]);
-    let e5_1 = load(&a[525]);
-    let e5_2 = load(&a[526]);
+/// Task 20 `fshared_5`: 60 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    let w4_5 = load(&a[404]);
+    let wd4_5 = load(&a[413]);
+    let f4_1_t6 = load(&a[422]);
+    let f4_1_t8 = load(&a[424]);
+    let v5_1 = load(&a[504]);
+    let v5_t1 = load(&a[505]);
+    let v5_0 = load(&a[506]);
+    let v5_2 = load(&a[507]);
+    let v5_3 = load(&a[508]);
+    let v5_5 = load(&a[509]);
+    let w5_1 = load(&a[510]);
+    let w5_0 = load(&a[511]);
+    let w5_t1 = load(&a[512]);
+    let w5_t2 = load(&a[513]);
+    let w5_2 = load(&a[514]);
+    let w5_t3 = load(&a[515]);
+    let w5_t4 = load(&a[516]);
+    let w5_3 = load(&a[517]);
+    let wd5_2 = load(&a[522]);
+    let e5_1 = load(&a[528]);
+    let e5_2 = load(&a[529]);
     let e5_t1 = v5_t1 + w5_0;
     let f5_1_t1 = 0.5 * v5_0;
     let f5_1_t2 = 0.5 * v5_1;
@@ -1311,83 +1352,83 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let f5_8_t1 = f4_1_t8 * f5_1_t3;
     let f5_8_t2 = 2.0 * f5_1_t15;
     let f5_8_t3 = 2.0 * (w5_1 * f5_1_t5);
-    store(&a[524], e5_t1);
-    store(&a[529], f5_1_t4);
-    store(&a[530], f5_1_t5);
-    store(&a[531], f5_1_t6);
-    store(&a[532], f5_1_t7);
-    store(&a[533], f5_1_t8);
-    store(&a[534], f5_1_t9);
-    store(&a[535], f5_1_t10);
-    store(&a[536], f5_1_t11);
-    store(&a[537], f5_1_t12);
-    store(&a[538], f5_1_t13);
-    store(&a[539], f5_1_t14);
-    store(&a[540], f5_1_t15);
-    store(&a[541], f5_1_t16);
-    store(&a[542], f5_1_t17);
-    store(&a[543], f5_1_t18);
-    store(&a[544], f5_1_t19);
-    store(&a[545], f5_1_1);
-    store(&a[546], f5_2_2);
-    store(&a[548], adot5_1_t1);
-    store(&a[549], adot5_1_t2);
-    store(&a[552], f5_3_t1);
-    store(&a[555], f5_4_t2);
-    store(&a[556], f5_4_t3);
-    store(&a[557], f5_4_t4);
-    store(&a[558], f5_4_t5);
-    store(&a[559], f5_4_t6);
-    store(&a[561], f5_4_t7);
-    store(&a[562], f5_4_t8);
-    store(&a[565], f5_5_t1);
-    store(&a[567], f5_5_0);
-    store(&a[569], f5_6_t1);
-    store(&a[571], f5_6_t2);
-    store(&a[574], f5_7_t1);
-    store(&a[575], f5_7_t2);
-    store(&a[576], f5_7_t3);
-    store(&a[577], f5_8_1);
-    store(&a[579], f5_7_t4);
-    store(&a[580], f5_7_t5);
-    store(&a[581], f5_7_t6);
-    store(&a[584], f5_7_2);
-    store(&a[586], f5_8_t1);
-    store(&a[588], f5_8_t2);
-    store(&a[589], f5_8_t3);
+    store(&a[527], e5_t1);
+    store(&a[532], f5_1_t4);
+    store(&a[533], f5_1_t5);
+    store(&a[534], f5_1_t6);
+    store(&a[535], f5_1_t7);
+    store(&a[536], f5_1_t8);
+    store(&a[537], f5_1_t9);
+    store(&a[538], f5_1_t10);
+    store(&a[539], f5_1_t11);
+    store(&a[540], f5_1_t12);
+    store(&a[541], f5_1_t13);
+    store(&a[542], f5_1_t14);
+    store(&a[543], f5_1_t15);
+    store(&a[544], f5_1_t16);
+    store(&a[545], f5_1_t17);
+    store(&a[546], f5_1_t18);
+    store(&a[547], f5_1_t19);
+    store(&a[548], f5_1_1);
+    store(&a[549], f5_2_2);
+    store(&a[551], adot5_1_t1);
+    store(&a[552], adot5_1_t2);
+    store(&a[555], f5_3_t1);
+    store(&a[558], f5_4_t2);
+    store(&a[559], f5_4_t3);
+    store(&a[560], f5_4_t4);
+    store(&a[561], f5_4_t5);
+    store(&a[562], f5_4_t6);
+    store(&a[564], f5_4_t7);
+    store(&a[565], f5_4_t8);
+    store(&a[568], f5_5_t1);
+    store(&a[570], f5_5_0);
+    store(&a[572], f5_6_t1);
+    store(&a[574], f5_6_t2);
+    store(&a[577], f5_7_t1);
+    store(&a[578], f5_7_t2);
+    store(&a[579], f5_7_t3);
+    store(&a[580], f5_8_1);
+    store(&a[582], f5_7_t4);
+    store(&a[583], f5_7_t5);
+    store(&a[584], f5_7_t6);
+    store(&a[587], f5_7_2);
+    store(&a[589], f5_8_t1);
+    store(&a[591], f5_8_t2);
+    store(&a[592], f5_8_t3);
 }
-/// Task 17 `f_5^1..6`: 62 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 21 `f_5^1..6`: 62 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[82]);
     let p5_2 = load(&a[83]);
     let p5_3 = load(&a[84]);
     let p5_4 = load(&a[85]);
     let p5_5 = load(&a[86]);
     let p5_6 = load(&a[87]);
-    let wd5_1 = load(&a[515]);
-    let wd5_0 = load(&a[516]);
-    let wd5_2 = load(&a[519]);
-    let e5_t1 = load(&a[524]);
-    let e5_1 = load(&a[525]);
-    let e5_2 = load(&a[526]);
-    let f5_1_t8 = load(&a[533]);
-    let f5_1_t9 = load(&a[534]);
-    let f5_1_t10 = load(&a[535]);
-    let f5_1_t11 = load(&a[536]);
-    let f5_1_t12 = load(&a[537]);
-    let f5_1_t13 = load(&a[538]);
-    let adot5_1_t1 = load(&a[548]);
-    let adot5_1_t2 = load(&a[549]);
-    let f5_3_t1 = load(&a[552]);
-    let f5_4_t3 = load(&a[556]);
-    let f5_4_t4 = load(&a[557]);
-    let f5_4_t6 = load(&a[559]);
-    let f5_4_t7 = load(&a[561]);
-    let f5_4_t8 = load(&a[562]);
-    let f5_5_t1 = load(&a[565]);
-    let f5_5_0 = load(&a[567]);
-    let f5_6_t1 = load(&a[569]);
-    let f5_6_t2 = load(&a[571]);
+    let wd5_1 = load(&a[518]);
+    let wd5_0 = load(&a[519]);
+    let wd5_2 = load(&a[522]);
+    let e5_t1 = load(&a[527]);
+    let e5_1 = load(&a[528]);
+    let e5_2 = load(&a[529]);
+    let f5_1_t8 = load(&a[536]);
+    let f5_1_t9 = load(&a[537]);
+    let f5_1_t10 = load(&a[538]);
+    let f5_1_t11 = load(&a[539]);
+    let f5_1_t12 = load(&a[540]);
+    let f5_1_t13 = load(&a[541]);
+    let adot5_1_t1 = load(&a[551]);
+    let adot5_1_t2 = load(&a[552]);
+    let f5_3_t1 = load(&a[555]);
+    let f5_4_t3 = load(&a[559]);
+    let f5_4_t4 = load(&a[560]);
+    let f5_4_t6 = load(&a[562]);
+    let f5_4_t7 = load(&a[564]);
+    let f5_4_t8 = load(&a[565]);
+    let f5_5_t1 = load(&a[568]);
+    let f5_5_0 = load(&a[570]);
+    let f5_6_t1 = load(&a[572]);
+    let f5_6_t2 = load(&a[574]);
     let f5_1_0 = wd5_0 + (f5_1_t8 + f5_1_t9);
     let adot5_1 = -(p5_1 * (adot5_1_t1 - e5_t1 * f5_1_0 - adot5_1_t2));
     let f5_2_0 = f5_1_t8 - f5_1_t9;
@@ -1407,19 +1448,19 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let f5_6_1 = wd5_2 - f5_6_t2;
     let f5_6_2 = wd5_1 + 2.0 * f5_1_t10;
     let adot5_6 = -(p5_6 * (e5_1 * f5_6_1 - e5_t1 * f5_6_0 + e5_2 * f5_6_2));
-    store(&a[547], f5_1_0);
-    store(&a[550], f5_2_0);
-    store(&a[551], f5_2_1);
-    store(&a[553], f5_3_0);
-    store(&a[554], f5_3_2);
-    store(&a[560], f5_4_2);
-    store(&a[563], f5_4_0);
-    store(&a[564], f5_4_1);
-    store(&a[566], f5_5_1);
-    store(&a[568], f5_5_2);
-    store(&a[570], f5_6_0);
-    store(&a[572], f5_6_1);
-    store(&a[573], f5_6_2);
+    store(&a[550], f5_1_0);
+    store(&a[553], f5_2_0);
+    store(&a[554], f5_2_1);
+    store(&a[556], f5_3_0);
+    store(&a[557], f5_3_2);
+    store(&a[563], f5_4_2);
+    store(&a[566], f5_4_0);
+    store(&a[567], f5_4_1);
+    store(&a[569], f5_5_1);
+    store(&a[571], f5_5_2);
+    store(&a[573], f5_6_0);
+    store(&a[575], f5_6_1);
+    store(&a[576], f5_6_2);
     store(&a[208], adot5_1);
     store(&a[209], adot5_2);
     store(&a[210], adot5_3);
@@ -1427,59 +1468,43 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[212], adot5_5);
     store(&a[213], adot5_6);
 }
-/// Task 18 `f_5^7..9`: 78 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 22 `f_5^7..8`: 50 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let p5_7 = load(&a[88]);
     let p5_8 = load(&a[89]);
-    let p5_9 = load(&a[90]);
-    let e4_5 = load(&a[416]);
-    let f4_1_t6 = load(&a[419]);
-    let f4_7_t9 = load(&a[475]);
-    let w5_2 = load(&a[511]);
-    let wd5_1 = load(&a[515]);
-    let wd5_0 = load(&a[516]);
-    let wd5_t5 = load(&a[517]);
-    let wd5_t6 = load(&a[518]);
-    let wd5_3 = load(&a[520]);
-    let wd5_t7 = load(&a[521]);
-    let wd5_t8 = load(&a[522]);
-    let wd5_5 = load(&a[523]);
-    let e5_t1 = load(&a[524]);
-    let e5_1 = load(&a[525]);
-    let e5_2 = load(&a[526]);
-    let e5_3 = load(&a[527]);
-    let e5_5 = load(&a[528]);
-    let f5_1_t4 = load(&a[529]);
-    let f5_1_t6 = load(&a[531]);
-    let f5_1_t8 = load(&a[533]);
-    let f5_1_t10 = load(&a[535]);
-    let f5_1_t14 = load(&a[539]);
-    let f5_1_t15 = load(&a[540]);
-    let f5_1_t16 = load(&a[541]);
-    let f5_1_t17 = load(&a[542]);
-    let f5_1_t19 = load(&a[544]);
-    let f5_3_t1 = load(&a[552]);
-    let f5_4_t2 = load(&a[555]);
-    let f5_4_t3 = load(&a[556]);
-    let f5_4_t5 = load(&a[558]);
-    let f5_4_t6 = load(&a[559]);
-    let f5_4_t7 = load(&a[561]);
-    let f5_4_t8 = load(&a[562]);
-    let f5_5_t1 = load(&a[565]);
-    let f5_5_0 = load(&a[567]);
-    let f5_6_t1 = load(&a[569]);
-    let f5_6_t2 = load(&a[571]);
-    let f5_7_t1 = load(&a[574]);
-    let f5_7_t2 = load(&a[575]);
-    let f5_7_t3 = load(&a[576]);
-    let f5_8_1 = load(&a[577]);
-    let f5_7_t4 = load(&a[579]);
-    let f5_7_t5 = load(&a[580]);
-    let f5_7_t6 = load(&a[581]);
-    let f5_7_2 = load(&a[584]);
-    let f5_8_t1 = load(&a[586]);
-    let f5_8_t2 = load(&a[588]);
-    let f5_8_t3 = load(&a[589]);
+    let e4_5 = load(&a[419]);
+    let wd5_1 = load(&a[518]);
+    let wd5_0 = load(&a[519]);
+    let wd5_t5 = load(&a[520]);
+    let wd5_t6 = load(&a[521]);
+    let wd5_3 = load(&a[523]);
+    let wd5_t7 = load(&a[524]);
+    let wd5_t8 = load(&a[525]);
+    let wd5_5 = load(&a[526]);
+    let e5_t1 = load(&a[527]);
+    let e5_1 = load(&a[528]);
+    let e5_2 = load(&a[529]);
+    let e5_3 = load(&a[530]);
+    let e5_5 = load(&a[531]);
+    let f5_1_t14 = load(&a[542]);
+    let f5_1_t19 = load(&a[547]);
+    let f5_4_t2 = load(&a[558]);
+    let f5_4_t5 = load(&a[561]);
+    let f5_4_t7 = load(&a[564]);
+    let f5_4_t8 = load(&a[565]);
+    let f5_5_t1 = load(&a[568]);
+    let f5_5_0 = load(&a[570]);
+    let f5_6_t1 = load(&a[572]);
+    let f5_6_t2 = load(&a[574]);
+    let f5_7_t1 = load(&a[577]);
+    let f5_7_t2 = load(&a[578]);
+    let f5_8_1 = load(&a[580]);
+    let f5_7_t4 = load(&a[582]);
+    let f5_7_t5 = load(&a[583]);
+    let f5_7_2 = load(&a[587]);
+    let f5_8_t1 = load(&a[589]);
+    let f5_8_t2 = load(&a[591]);
+    let f5_8_t3 = load(&a[592]);
     let f5_7_3 = f5_6_t1 + (f5_4_t5 - f5_5_t1);
     let f5_7_t7 = wd5_t8 - wd5_t7;
     let f5_7_1 = f5_7_t4 - f5_1_t19 - f5_7_t5 - f5_7_t1 - f5_7_t2 + f5_7_t7;
@@ -1495,6 +1520,62 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     let adot5_8 = -(p5_8
         * (e5_1 * f5_8_1 - e5_t1 * f5_8_0 - e5_2 * f5_8_t4 + e5_3 * f5_8_3
             + e4_5 * f5_8_4 + e5_5 * f5_8_5));
+    store(&a[581], f5_7_3);
+    store(&a[585], f5_7_t7);
+    store(&a[586], f5_7_1);
+    store(&a[588], f5_7_5);
+    store(&a[590], f5_8_4);
+    store(&a[593], f5_8_0);
+    store(&a[594], f5_8_t4);
+    store(&a[595], f5_8_3);
+    store(&a[596], f5_8_5);
+    store(&a[214], adot5_7);
+    store(&a[215], adot5_8);
+}
+/// Task 23 `f_5^9..10`: 51 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_9 = load(&a[90]);
+    let p5_10 = load(&a[91]);
+    let w4_5 = load(&a[404]);
+    let e4_5 = load(&a[419]);
+    let f4_1_t6 = load(&a[422]);
+    let f4_1_t8 = load(&a[424]);
+    let f4_7_t9 = load(&a[478]);
+    let w5_2 = load(&a[514]);
+    let w5_3 = load(&a[517]);
+    let wd5_1 = load(&a[518]);
+    let wd5_0 = load(&a[519]);
+    let wd5_3 = load(&a[523]);
+    let wd5_5 = load(&a[526]);
+    let e5_t1 = load(&a[527]);
+    let e5_1 = load(&a[528]);
+    let e5_2 = load(&a[529]);
+    let e5_3 = load(&a[530]);
+    let e5_5 = load(&a[531]);
+    let f5_1_t4 = load(&a[532]);
+    let f5_1_t5 = load(&a[533]);
+    let f5_1_t6 = load(&a[534]);
+    let f5_1_t7 = load(&a[535]);
+    let f5_1_t8 = load(&a[536]);
+    let f5_1_t10 = load(&a[538]);
+    let f5_1_t14 = load(&a[542]);
+    let f5_1_t15 = load(&a[543]);
+    let f5_1_t16 = load(&a[544]);
+    let f5_1_t17 = load(&a[545]);
+    let f5_1_t18 = load(&a[546]);
+    let f5_3_t1 = load(&a[555]);
+    let f5_4_t3 = load(&a[559]);
+    let f5_4_t5 = load(&a[561]);
+    let f5_4_t6 = load(&a[562]);
+    let f5_7_t1 = load(&a[577]);
+    let f5_7_t3 = load(&a[579]);
+    let f5_7_t4 = load(&a[582]);
+    let f5_7_t5 = load(&a[583]);
+    let f5_7_t6 = load(&a[584]);
+    let f5_7_2 = load(&a[587]);
+    let f5_8_t1 = load(&a[589]);
+    let f5_8_t2 = load(&a[591]);
+    let f5_8_t3 = load(&a[592]);
     let f5_9_5 = f5_4_t5 - f5_4_t6;
     let f5_9_0 = f4_7_t9
         + (f5_1_t4 * f5_1_t6 + (f5_7_t6 - (f5_1_t16 + f5_1_t17) - f5_7_t3));
@@ -1504,47 +1585,6 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     let adot5_9 = -(p5_9
         * (e5_1 * f5_9_1 - e5_t1 * f5_9_0 + e5_3 * f5_9_3 + e4_5 * f5_9_4
             + e5_5 * f5_9_5));
-    store(&a[578], f5_7_3);
-    store(&a[582], f5_7_t7);
-    store(&a[583], f5_7_1);
-    store(&a[585], f5_7_5);
-    store(&a[587], f5_8_4);
-    store(&a[590], f5_8_0);
-    store(&a[591], f5_8_t4);
-    store(&a[592], f5_8_3);
-    store(&a[593], f5_8_5);
-    store(&a[594], f5_9_5);
-    store(&a[595], f5_9_0);
-    store(&a[596], f5_9_1);
-    store(&a[597], f5_9_3);
-    store(&a[598], f5_9_4);
-    store(&a[214], adot5_7);
-    store(&a[215], adot5_8);
-    store(&a[216], adot5_9);
-}
-/// Task 19 `f_5^10`: 23 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_10 = load(&a[91]);
-    let w4_5 = load(&a[401]);
-    let e4_5 = load(&a[416]);
-    let f4_1_t8 = load(&a[421]);
-    let w5_3 = load(&a[514]);
-    let wd5_3 = load(&a[520]);
-    let wd5_5 = load(&a[523]);
-    let e5_1 = load(&a[525]);
-    let e5_2 = load(&a[526]);
-    let e5_3 = load(&a[527]);
-    let e5_5 = load(&a[528]);
-    let f5_1_t4 = load(&a[529]);
-    let f5_1_t5 = load(&a[530]);
-    let f5_1_t7 = load(&a[532]);
-    let f5_1_t18 = load(&a[543]);
-    let f5_7_t1 = load(&a[574]);
-    let f5_7_t4 = load(&a[579]);
-    let f5_7_t5 = load(&a[580]);
-    let f5_7_2 = load(&a[584]);
-    let f5_8_t2 = load(&a[588]);
-    let f5_8_t3 = load(&a[589]);
     let f5_10_1 = w5_3 * f5_1_t5 + f5_1_t5 * f5_1_t7;
     let f5_10_2 = w4_5 * f5_1_t4 + f4_1_t8 * f5_1_t4;
     let f5_10_3 = wd5_3 + (f5_8_t2 + f5_8_t3);
@@ -1552,32 +1592,38 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let adot5_10 = -(p5_10
         * (e5_1 * f5_10_1 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e4_5 * f5_7_2
             + e5_5 * f5_10_5));
-    store(&a[599], f5_10_1);
-    store(&a[600], f5_10_2);
-    store(&a[601], f5_10_3);
-    store(&a[602], f5_10_5);
+    store(&a[597], f5_9_5);
+    store(&a[598], f5_9_0);
+    store(&a[599], f5_9_1);
+    store(&a[600], f5_9_3);
+    store(&a[601], f5_9_4);
+    store(&a[602], f5_10_1);
+    store(&a[603], f5_10_2);
+    store(&a[604], f5_10_3);
+    store(&a[605], f5_10_5);
+    store(&a[216], adot5_9);
     store(&a[217], adot5_10);
 }
-/// Task 20 `fshared_6`: 54 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t5 = load(&a[530]);
-    let v6_2 = load(&a[605]);
-    let v6_0 = load(&a[606]);
-    let v6_1 = load(&a[607]);
-    let v6_3 = load(&a[608]);
-    let v6_4 = load(&a[609]);
-    let w6_2 = load(&a[610]);
-    let w6_0 = load(&a[611]);
-    let w6_t1 = load(&a[612]);
-    let w6_t2 = load(&a[613]);
-    let w6_1 = load(&a[614]);
-    let w6_t3 = load(&a[615]);
-    let w6_t4 = load(&a[616]);
-    let w6_4 = load(&a[617]);
-    let wd6_1 = load(&a[622]);
-    let wd6_4 = load(&a[626]);
-    let e6_0 = load(&a[627]);
-    let e6_1 = load(&a[628]);
+/// Task 24 `fshared_6`: 54 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    let f5_1_t5 = load(&a[533]);
+    let v6_2 = load(&a[608]);
+    let v6_0 = load(&a[609]);
+    let v6_1 = load(&a[610]);
+    let v6_3 = load(&a[611]);
+    let v6_4 = load(&a[612]);
+    let w6_2 = load(&a[613]);
+    let w6_0 = load(&a[614]);
+    let w6_t1 = load(&a[615]);
+    let w6_t2 = load(&a[616]);
+    let w6_1 = load(&a[617]);
+    let w6_t3 = load(&a[618]);
+    let w6_t4 = load(&a[619]);
+    let w6_4 = load(&a[620]);
+    let wd6_1 = load(&a[625]);
+    let wd6_4 = load(&a[629]);
+    let e6_0 = load(&a[630]);
+    let e6_1 = load(&a[631]);
     let f6_1_t1 = 0.5 * v6_0;
     let f6_1_t2 = 0.5 * v6_1;
     let f6_1_t3 = 0.5 * v6_2;
@@ -1620,77 +1666,77 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let f6_8_t1 = f6_1_t3 * f6_1_t7;
     let f6_8_t2 = 2.0 * (w6_2 * f6_1_t5);
     let f6_9_t1 = 2.0 * f6_1_t15;
-    store(&a[632], f6_1_t4);
-    store(&a[633], f6_1_t6);
-    store(&a[634], f6_1_t7);
-    store(&a[635], f6_1_t8);
-    store(&a[636], f6_1_t9);
-    store(&a[637], f6_1_t10);
-    store(&a[638], f6_1_t11);
-    store(&a[639], f6_1_t12);
-    store(&a[640], f6_1_t13);
-    store(&a[641], f6_1_t14);
-    store(&a[642], f6_1_t15);
-    store(&a[643], f6_1_t16);
-    store(&a[644], f6_1_t17);
-    store(&a[645], f6_1_1);
-    store(&a[648], adot6_1_t1);
-    store(&a[649], f6_2_t1);
-    store(&a[650], f6_3_0);
-    store(&a[653], adot6_2_t1);
-    store(&a[655], f6_4_t1);
-    store(&a[656], f6_4_t2);
-    store(&a[657], f6_4_t3);
-    store(&a[658], f6_4_t4);
-    store(&a[660], f6_4_t5);
-    store(&a[663], f6_5_t1);
-    store(&a[664], f6_5_t2);
-    store(&a[666], f6_5_t3);
-    store(&a[667], f6_5_t4);
-    store(&a[672], f6_6_2);
-    store(&a[673], f6_7_t1);
-    store(&a[674], f6_7_0);
-    store(&a[676], f6_7_t2);
-    store(&a[677], f6_7_t3);
-    store(&a[678], f6_7_t4);
-    store(&a[679], f6_7_t5);
-    store(&a[681], f6_7_2);
-    store(&a[684], f6_8_t1);
-    store(&a[686], f6_8_t2);
-    store(&a[692], f6_9_t1);
+    store(&a[635], f6_1_t4);
+    store(&a[636], f6_1_t6);
+    store(&a[637], f6_1_t7);
+    store(&a[638], f6_1_t8);
+    store(&a[639], f6_1_t9);
+    store(&a[640], f6_1_t10);
+    store(&a[641], f6_1_t11);
+    store(&a[642], f6_1_t12);
+    store(&a[643], f6_1_t13);
+    store(&a[644], f6_1_t14);
+    store(&a[645], f6_1_t15);
+    store(&a[646], f6_1_t16);
+    store(&a[647], f6_1_t17);
+    store(&a[648], f6_1_1);
+    store(&a[651], adot6_1_t1);
+    store(&a[652], f6_2_t1);
+    store(&a[653], f6_3_0);
+    store(&a[656], adot6_2_t1);
+    store(&a[658], f6_4_t1);
+    store(&a[659], f6_4_t2);
+    store(&a[660], f6_4_t3);
+    store(&a[661], f6_4_t4);
+    store(&a[663], f6_4_t5);
+    store(&a[666], f6_5_t1);
+    store(&a[667], f6_5_t2);
+    store(&a[669], f6_5_t3);
+    store(&a[670], f6_5_t4);
+    store(&a[675], f6_6_2);
+    store(&a[676], f6_7_t1);
+    store(&a[677], f6_7_0);
+    store(&a[679], f6_7_t2);
+    store(&a[680], f6_7_t3);
+    store(&a[681], f6_7_t4);
+    store(&a[682], f6_7_t5);
+    store(&a[684], f6_7_2);
+    store(&a[687], f6_8_t1);
+    store(&a[689], f6_8_t2);
+    store(&a[695], f6_9_t1);
 }
-/// Task 21 `f_6^1..6`: 62 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 25 `f_6^1..6`: 62 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
     let p6_3 = load(&a[94]);
     let p6_4 = load(&a[95]);
     let p6_5 = load(&a[96]);
     let p6_6 = load(&a[97]);
-    let wd6_2 = load(&a[618]);
-    let wd6_0 = load(&a[619]);
-    let wd6_1 = load(&a[622]);
-    let e6_0 = load(&a[627]);
-    let e6_1 = load(&a[628]);
-    let e6_2 = load(&a[629]);
-    let f6_1_t8 = load(&a[635]);
-    let f6_1_t9 = load(&a[636]);
-    let f6_1_t10 = load(&a[637]);
-    let f6_1_t11 = load(&a[638]);
-    let f6_1_t12 = load(&a[639]);
-    let f6_1_t13 = load(&a[640]);
-    let adot6_1_t1 = load(&a[648]);
-    let f6_2_t1 = load(&a[649]);
-    let adot6_2_t1 = load(&a[653]);
-    let f6_4_t1 = load(&a[655]);
-    let f6_4_t3 = load(&a[657]);
-    let f6_4_t4 = load(&a[658]);
-    let f6_4_t5 = load(&a[660]);
-    let f6_5_t1 = load(&a[663]);
-    let f6_5_t2 = load(&a[664]);
-    let f6_5_t3 = load(&a[666]);
-    let f6_5_t4 = load(&a[667]);
-    let f6_6_2 = load(&a[672]);
+    let wd6_2 = load(&a[621]);
+    let wd6_0 = load(&a[622]);
+    let wd6_1 = load(&a[625]);
+    let e6_0 = load(&a[630]);
+    let e6_1 = load(&a[631]);
+    let e6_2 = load(&a[632]);
+    let f6_1_t8 = load(&a[638]);
+    let f6_1_t9 = load(&a[639]);
+    let f6_1_t10 = load(&a[640]);
+    let f6_1_t11 = load(&a[641]);
+    let f6_1_t12 = load(&a[642]);
+    let f6_1_t13 = load(&a[643]);
+    let adot6_1_t1 = load(&a[651]);
+    let f6_2_t1 = load(&a[652]);
+    let adot6_2_t1 = load(&a[656]);
+    let f6_4_t1 = load(&a[658]);
+    let f6_4_t3 = load(&a[660]);
+    let f6_4_t4 = load(&a[661]);
+    let f6_4_t5 = load(&a[663]);
+    let f6_5_t1 = load(&a[666]);
+    let f6_5_t2 = load(&a[667]);
+    let f6_5_t3 = load(&a[669]);
+    let f6_5_t4 = load(&a[670]);
+    let f6_6_2 = load(&a[675]);
     let f6_1_2 = f6_1_t12 - f6_1_t13;
     let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
     let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + adot6_1_t1 + e6_2 * f6_1_2));
@@ -1710,19 +1756,19 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let f6_6_0 = 2.0 * f6_4_t1 - f6_5_t2;
     let f6_6_1 = wd6_2 + (f6_1_t12 - f6_2_t1);
     let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    store(&a[646], f6_1_2);
-    store(&a[647], f6_1_0);
-    store(&a[651], f6_2_2);
-    store(&a[652], f6_2_1);
-    store(&a[654], f6_3_2);
-    store(&a[659], f6_4_2);
-    store(&a[661], f6_4_0);
-    store(&a[662], f6_4_1);
-    store(&a[665], f6_5_1);
-    store(&a[668], f6_5_0);
-    store(&a[669], f6_5_2);
-    store(&a[670], f6_6_0);
-    store(&a[671], f6_6_1);
+    store(&a[649], f6_1_2);
+    store(&a[650], f6_1_0);
+    store(&a[654], f6_2_2);
+    store(&a[655], f6_2_1);
+    store(&a[657], f6_3_2);
+    store(&a[662], f6_4_2);
+    store(&a[664], f6_4_0);
+    store(&a[665], f6_4_1);
+    store(&a[668], f6_5_1);
+    store(&a[671], f6_5_0);
+    store(&a[672], f6_5_2);
+    store(&a[673], f6_6_0);
+    store(&a[674], f6_6_1);
     store(&a[218], adot6_1);
     store(&a[219], adot6_2);
     store(&a[220], adot6_3);
@@ -1730,57 +1776,48 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[222], adot6_5);
     store(&a[223], adot6_6);
 }
-/// Task 22 `f_6^7..9`: 71 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 26 `f_6^7..8`: 48 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let p6_7 = load(&a[98]);
     let p6_8 = load(&a[99]);
-    let p6_9 = load(&a[100]);
-    let wd5_5 = load(&a[523]);
-    let e5_5 = load(&a[528]);
-    let f5_1_t5 = load(&a[530]);
-    let f5_7_t7 = load(&a[582]);
-    let w6_1 = load(&a[614]);
-    let wd6_2 = load(&a[618]);
-    let wd6_0 = load(&a[619]);
-    let wd6_t5 = load(&a[620]);
-    let wd6_t6 = load(&a[621]);
-    let wd6_3 = load(&a[623]);
-    let wd6_t7 = load(&a[624]);
-    let wd6_t8 = load(&a[625]);
-    let e6_0 = load(&a[627]);
-    let e6_1 = load(&a[628]);
-    let e6_2 = load(&a[629]);
-    let e6_3 = load(&a[630]);
-    let e6_4 = load(&a[631]);
-    let f6_1_t4 = load(&a[632]);
-    let f6_1_t6 = load(&a[633]);
-    let f6_1_t9 = load(&a[636]);
-    let f6_1_t12 = load(&a[639]);
-    let f6_1_t14 = load(&a[641]);
-    let f6_1_t15 = load(&a[642]);
-    let f6_1_t16 = load(&a[643]);
-    let f6_1_t17 = load(&a[644]);
-    let f6_2_t1 = load(&a[649]);
-    let f6_4_t1 = load(&a[655]);
-    let f6_4_t2 = load(&a[656]);
-    let f6_4_t3 = load(&a[657]);
-    let f6_4_t4 = load(&a[658]);
-    let f6_4_t5 = load(&a[660]);
-    let f6_5_t1 = load(&a[663]);
-    let f6_5_t2 = load(&a[664]);
-    let f6_5_t3 = load(&a[666]);
-    let f6_5_t4 = load(&a[667]);
-    let f6_6_2 = load(&a[672]);
-    let f6_7_t1 = load(&a[673]);
-    let f6_7_0 = load(&a[674]);
-    let f6_7_t2 = load(&a[676]);
-    let f6_7_t3 = load(&a[677]);
-    let f6_7_t4 = load(&a[678]);
-    let f6_7_t5 = load(&a[679]);
-    let f6_7_2 = load(&a[681]);
-    let f6_8_t1 = load(&a[684]);
-    let f6_8_t2 = load(&a[686]);
-    let f6_9_t1 = load(&a[692]);
+    let wd5_5 = load(&a[526]);
+    let e5_5 = load(&a[531]);
+    let f5_1_t5 = load(&a[533]);
+    let f5_7_t7 = load(&a[585]);
+    let w6_1 = load(&a[617]);
+    let wd6_2 = load(&a[621]);
+    let wd6_0 = load(&a[622]);
+    let wd6_t5 = load(&a[623]);
+    let wd6_t6 = load(&a[624]);
+    let wd6_3 = load(&a[626]);
+    let e6_0 = load(&a[630]);
+    let e6_1 = load(&a[631]);
+    let e6_2 = load(&a[632]);
+    let e6_3 = load(&a[633]);
+    let e6_4 = load(&a[634]);
+    let f6_1_t4 = load(&a[635]);
+    let f6_1_t6 = load(&a[636]);
+    let f6_1_t9 = load(&a[639]);
+    let f6_1_t12 = load(&a[642]);
+    let f6_1_t14 = load(&a[644]);
+    let f6_1_t15 = load(&a[645]);
+    let f6_1_t16 = load(&a[646]);
+    let f6_1_t17 = load(&a[647]);
+    let f6_2_t1 = load(&a[652]);
+    let f6_4_t1 = load(&a[658]);
+    let f6_4_t2 = load(&a[659]);
+    let f6_4_t3 = load(&a[660]);
+    let f6_4_t5 = load(&a[663]);
+    let f6_5_t1 = load(&a[666]);
+    let f6_5_t2 = load(&a[667]);
+    let f6_5_t3 = load(&a[669]);
+    let f6_7_t1 = load(&a[676]);
+    let f6_7_0 = load(&a[677]);
+    let f6_7_t2 = load(&a[679]);
+    let f6_7_t3 = load(&a[680]);
+    let f6_7_2 = load(&a[684]);
+    let f6_8_t1 = load(&a[687]);
+    let f6_8_t2 = load(&a[689]);
     let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
     let f6_7_1 = f5_7_t7 - f6_7_t3;
     let f6_7_4 = wd6_2 + f6_5_t3;
@@ -1796,6 +1833,50 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_8 = -(p6_8
         * (e6_0 * f6_8_0 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
             + e5_5 * f6_8_5));
+    store(&a[678], f6_7_3);
+    store(&a[683], f6_7_1);
+    store(&a[685], f6_7_4);
+    store(&a[686], f6_7_5);
+    store(&a[688], f6_8_4);
+    store(&a[690], f6_8_0);
+    store(&a[691], f6_8_2);
+    store(&a[692], f6_8_3);
+    store(&a[693], f6_8_5);
+    store(&a[224], adot6_7);
+    store(&a[225], adot6_8);
+}
+/// Task 27 `f_6^9..10`: 38 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_9 = load(&a[100]);
+    let p6_10 = load(&a[101]);
+    let wd5_5 = load(&a[526]);
+    let e5_5 = load(&a[531]);
+    let w6_4 = load(&a[620]);
+    let wd6_0 = load(&a[622]);
+    let wd6_3 = load(&a[626]);
+    let wd6_t7 = load(&a[627]);
+    let wd6_t8 = load(&a[628]);
+    let e6_0 = load(&a[630]);
+    let e6_1 = load(&a[631]);
+    let e6_2 = load(&a[632]);
+    let e6_3 = load(&a[633]);
+    let e6_4 = load(&a[634]);
+    let f6_1_t4 = load(&a[635]);
+    let f6_1_t7 = load(&a[637]);
+    let f6_1_t14 = load(&a[644]);
+    let f6_4_t1 = load(&a[658]);
+    let f6_4_t3 = load(&a[660]);
+    let f6_4_t4 = load(&a[661]);
+    let f6_5_t4 = load(&a[670]);
+    let f6_6_2 = load(&a[675]);
+    let f6_7_0 = load(&a[677]);
+    let f6_7_t3 = load(&a[680]);
+    let f6_7_t4 = load(&a[681]);
+    let f6_7_t5 = load(&a[682]);
+    let f6_7_2 = load(&a[684]);
+    let f6_8_t1 = load(&a[687]);
+    let f6_8_t2 = load(&a[689]);
+    let f6_9_t1 = load(&a[695]);
     let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
     let f6_9_0 = f6_7_t5 - f6_7_t4 + (wd6_t7 - wd6_t8);
     let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t2 + f6_9_t1));
@@ -1803,51 +1884,23 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_9 = -(p6_9
         * (e6_0 * f6_9_0 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + e6_3 * f6_6_2 + e6_4 * f6_9_4
             + e5_5 * f6_9_5));
-    store(&a[675], f6_7_3);
-    store(&a[680], f6_7_1);
-    store(&a[682], f6_7_4);
-    store(&a[683], f6_7_5);
-    store(&a[685], f6_8_4);
-    store(&a[687], f6_8_0);
-    store(&a[688], f6_8_2);
-    store(&a[689], f6_8_3);
-    store(&a[690], f6_8_5);
-    store(&a[691], f6_9_5);
-    store(&a[693], f6_9_0);
-    store(&a[694], f6_9_1);
-    store(&a[695], f6_9_4);
-    store(&a[224], adot6_7);
-    store(&a[225], adot6_8);
-    store(&a[226], adot6_9);
-}
-/// Task 23 `f_6^10`: 15 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_10 = load(&a[101]);
-    let wd5_5 = load(&a[523]);
-    let e5_5 = load(&a[528]);
-    let w6_4 = load(&a[617]);
-    let wd6_3 = load(&a[623]);
-    let e6_2 = load(&a[629]);
-    let e6_3 = load(&a[630]);
-    let e6_4 = load(&a[631]);
-    let f6_1_t4 = load(&a[632]);
-    let f6_1_t7 = load(&a[634]);
-    let f6_7_t3 = load(&a[677]);
-    let f6_7_2 = load(&a[681]);
-    let f6_8_t2 = load(&a[686]);
-    let f6_9_t1 = load(&a[692]);
     let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t7;
     let f6_10_3 = wd6_3 + (f6_9_t1 - f6_8_t2);
     let f6_10_5 = wd5_5 + f6_7_t3;
     let adot6_10 = -(p6_10
         * (e6_2 * f6_10_2 + e6_3 * f6_10_3 + e6_4 * f6_7_2 + e5_5 * f6_10_5));
-    store(&a[696], f6_10_2);
-    store(&a[697], f6_10_3);
-    store(&a[698], f6_10_5);
+    store(&a[694], f6_9_5);
+    store(&a[696], f6_9_0);
+    store(&a[697], f6_9_1);
+    store(&a[698], f6_9_4);
+    store(&a[699], f6_10_2);
+    store(&a[700], f6_10_3);
+    store(&a[701], f6_10_5);
+    store(&a[226], adot6_9);
     store(&a[227], adot6_10);
 }
-/// Task 24 `down_6`: 75 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 28 `down_6`: 75 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[11]);
     let kd6 = load(&a[41]);
     let a6_1 = load(&a[152]);
@@ -1860,41 +1913,41 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let a6_8 = load(&a[159]);
     let a6_9 = load(&a[160]);
     let a6_10 = load(&a[161]);
-    let qdr6 = load(&a[238]);
-    let f6_1_1 = load(&a[645]);
-    let f6_1_2 = load(&a[646]);
-    let f6_1_0 = load(&a[647]);
-    let f6_3_0 = load(&a[650]);
-    let f6_2_2 = load(&a[651]);
-    let f6_2_1 = load(&a[652]);
-    let f6_3_2 = load(&a[654]);
-    let f6_4_2 = load(&a[659]);
-    let f6_4_0 = load(&a[661]);
-    let f6_4_1 = load(&a[662]);
-    let f6_5_1 = load(&a[665]);
-    let f6_5_0 = load(&a[668]);
-    let f6_5_2 = load(&a[669]);
-    let f6_6_0 = load(&a[670]);
-    let f6_6_1 = load(&a[671]);
-    let f6_6_2 = load(&a[672]);
-    let f6_7_0 = load(&a[674]);
-    let f6_7_3 = load(&a[675]);
-    let f6_7_1 = load(&a[680]);
-    let f6_7_2 = load(&a[681]);
-    let f6_7_4 = load(&a[682]);
-    let f6_7_5 = load(&a[683]);
-    let f6_8_4 = load(&a[685]);
-    let f6_8_0 = load(&a[687]);
-    let f6_8_2 = load(&a[688]);
-    let f6_8_3 = load(&a[689]);
-    let f6_8_5 = load(&a[690]);
-    let f6_9_5 = load(&a[691]);
-    let f6_9_0 = load(&a[693]);
-    let f6_9_1 = load(&a[694]);
-    let f6_9_4 = load(&a[695]);
-    let f6_10_2 = load(&a[696]);
-    let f6_10_3 = load(&a[697]);
-    let f6_10_5 = load(&a[698]);
+    let qdr6 = load(&a[241]);
+    let f6_1_1 = load(&a[648]);
+    let f6_1_2 = load(&a[649]);
+    let f6_1_0 = load(&a[650]);
+    let f6_3_0 = load(&a[653]);
+    let f6_2_2 = load(&a[654]);
+    let f6_2_1 = load(&a[655]);
+    let f6_3_2 = load(&a[657]);
+    let f6_4_2 = load(&a[662]);
+    let f6_4_0 = load(&a[664]);
+    let f6_4_1 = load(&a[665]);
+    let f6_5_1 = load(&a[668]);
+    let f6_5_0 = load(&a[671]);
+    let f6_5_2 = load(&a[672]);
+    let f6_6_0 = load(&a[673]);
+    let f6_6_1 = load(&a[674]);
+    let f6_6_2 = load(&a[675]);
+    let f6_7_0 = load(&a[677]);
+    let f6_7_3 = load(&a[678]);
+    let f6_7_1 = load(&a[683]);
+    let f6_7_2 = load(&a[684]);
+    let f6_7_4 = load(&a[685]);
+    let f6_7_5 = load(&a[686]);
+    let f6_8_4 = load(&a[688]);
+    let f6_8_0 = load(&a[690]);
+    let f6_8_2 = load(&a[691]);
+    let f6_8_3 = load(&a[692]);
+    let f6_8_5 = load(&a[693]);
+    let f6_9_5 = load(&a[694]);
+    let f6_9_0 = load(&a[696]);
+    let f6_9_1 = load(&a[697]);
+    let f6_9_4 = load(&a[698]);
+    let f6_10_2 = load(&a[699]);
+    let f6_10_3 = load(&a[700]);
+    let f6_10_5 = load(&a[701]);
     let s6 = qd6 - qdr6;
     let F6_0 = a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0
         + a6_5 * f6_5_0 + a6_6 * f6_6_0 + a6_7 * f6_7_0 + a6_8 * f6_8_0 + a6_9 * f6_9_0;
@@ -1907,262 +1960,326 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let F6_4 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + a6_9 * f6_9_4 + a6_10 * f6_7_2;
     let F6_5 = a6_7 * f6_7_5 + a6_8 * f6_8_5 + a6_9 * f6_9_5 + a6_10 * f6_10_5;
     let tau6 = F6_2 - kd6 * s6;
-    store(&a[699], F6_0);
-    store(&a[700], F6_1);
-    store(&a[701], F6_2);
-    store(&a[702], F6_3);
-    store(&a[703], F6_4);
-    store(&a[704], F6_5);
+    store(&a[702], F6_0);
+    store(&a[703], F6_1);
+    store(&a[704], F6_2);
+    store(&a[705], F6_3);
+    store(&a[706], F6_4);
+    store(&a[707], F6_5);
     store(&a[167], tau6);
 }
-/// Task 25 `down_5`: 95 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 29 `down_5.1`: 48 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
-    let kd5 = load(&a[40]);
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
     let a5_3 = load(&a[144]);
     let a5_4 = load(&a[145]);
     let a5_5 = load(&a[146]);
     let a5_6 = load(&a[147]);
+    let qdr5 = load(&a[239]);
+    let f5_1_1 = load(&a[548]);
+    let f5_2_2 = load(&a[549]);
+    let f5_1_0 = load(&a[550]);
+    let f5_2_0 = load(&a[553]);
+    let f5_2_1 = load(&a[554]);
+    let f5_3_0 = load(&a[556]);
+    let f5_3_2 = load(&a[557]);
+    let f5_4_2 = load(&a[563]);
+    let f5_4_0 = load(&a[566]);
+    let f5_4_1 = load(&a[567]);
+    let f5_5_1 = load(&a[569]);
+    let f5_5_0 = load(&a[570]);
+    let f5_5_2 = load(&a[571]);
+    let f5_6_0 = load(&a[573]);
+    let f5_6_1 = load(&a[575]);
+    let f5_6_2 = load(&a[576]);
+    let X6_01 = load(&a[606]);
+    let X6_00 = load(&a[607]);
+    let F6_0 = load(&a[702]);
+    let F6_1 = load(&a[703]);
+    let F6_2 = load(&a[704]);
+    let F6_3 = load(&a[705]);
+    let F6_4 = load(&a[706]);
+    let s5 = qd5 - qdr5;
+    let n2425 = X6_00 * F6_3 - X6_01 * F6_4;
+    let n2428 = X6_01 * F6_3 + X6_00 * F6_4;
+    let n2462 = F6_2 - a5_1 * f5_2_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2
+        + a5_5 * f5_5_2;
+    let n2465 = a5_6 * f5_6_2;
+    let n2466 = X6_00 * F6_0 - X6_01 * F6_1 + a5_1 * f5_1_0 + a5_2 * f5_2_0
+        + a5_3 * f5_3_0 + a5_4 * f5_4_0 + a5_5 * f5_5_0 + a5_6 * f5_6_0;
+    let n2467 = X6_01 * F6_0 + X6_00 * F6_1 + a5_1 * f5_1_1 + a5_2 * f5_2_1
+        - a5_3 * f5_1_1 + a5_4 * f5_4_1 + a5_5 * f5_5_1 + a5_6 * f5_6_1;
+    store(&a[240], s5);
+    store(&a[708], n2425);
+    store(&a[709], n2428);
+    store(&a[710], n2462);
+    store(&a[711], n2465);
+    store(&a[712], n2466);
+    store(&a[713], n2467);
+}
+/// Task 30 `down_5.2`: 47 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let kd5 = load(&a[40]);
     let a5_7 = load(&a[148]);
     let a5_8 = load(&a[149]);
     let a5_9 = load(&a[150]);
     let a5_10 = load(&a[151]);
-    let qdr5 = load(&a[237]);
-    let f5_1_1 = load(&a[545]);
-    let f5_2_2 = load(&a[546]);
-    let f5_1_0 = load(&a[547]);
-    let f5_2_0 = load(&a[550]);
-    let f5_2_1 = load(&a[551]);
-    let f5_3_0 = load(&a[553]);
-    let f5_3_2 = load(&a[554]);
-    let f5_4_2 = load(&a[560]);
-    let f5_4_0 = load(&a[563]);
-    let f5_4_1 = load(&a[564]);
-    let f5_5_1 = load(&a[566]);
-    let f5_5_0 = load(&a[567]);
-    let f5_5_2 = load(&a[568]);
-    let f5_6_0 = load(&a[570]);
-    let f5_6_1 = load(&a[572]);
-    let f5_6_2 = load(&a[573]);
-    let f5_8_1 = load(&a[577]);
-    let f5_7_3 = load(&a[578]);
-    let f5_7_1 = load(&a[583]);
-    let f5_7_2 = load(&a[584]);
-    let f5_7_5 = load(&a[585]);
-    let f5_8_4 = load(&a[587]);
-    let f5_8_0 = load(&a[590]);
-    let f5_8_t4 = load(&a[591]);
-    let f5_8_3 = load(&a[592]);
-    let f5_8_5 = load(&a[593]);
-    let f5_9_5 = load(&a[594]);
-    let f5_9_0 = load(&a[595]);
-    let f5_9_1 = load(&a[596]);
-    let f5_9_3 = load(&a[597]);
-    let f5_9_4 = load(&a[598]);
-    let f5_10_1 = load(&a[599]);
-    let f5_10_2 = load(&a[600]);
-    let f5_10_3 = load(&a[601]);
-    let f5_10_5 = load(&a[602]);
-    let X6_01 = load(&a[603]);
-    let X6_00 = load(&a[604]);
-    let F6_0 = load(&a[699]);
-    let F6_1 = load(&a[700]);
-    let F6_2 = load(&a[701]);
-    let F6_3 = load(&a[702]);
-    let F6_4 = load(&a[703]);
-    let F6_5 = load(&a[704]);
-    let s5 = qd5 - qdr5;
-    let F5_0 = X6_00 * F6_0 - X6_01 * F6_1 + a5_1 * f5_1_0 + a5_2 * f5_2_0
-        + a5_3 * f5_3_0 + a5_4 * f5_4_0 + a5_5 * f5_5_0 + a5_6 * f5_6_0 - a5_7 * f5_8_1
-        + a5_8 * f5_8_0 + a5_9 * f5_9_0;
-    let F5_1 = X6_01 * F6_0 + X6_00 * F6_1 + a5_1 * f5_1_1 + a5_2 * f5_2_1
-        - a5_3 * f5_1_1 + a5_4 * f5_4_1 + a5_5 * f5_5_1 + a5_6 * f5_6_1 + a5_7 * f5_7_1
-        + a5_8 * f5_8_1 + a5_9 * f5_9_1 + a5_10 * f5_10_1;
-    let F5_2 = F6_2 - a5_1 * f5_2_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2
-        + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2 - a5_8 * f5_8_t4
-        + a5_10 * f5_10_2;
-    let F5_3 = X6_00 * F6_3 - X6_01 * F6_4 + a5_7 * f5_7_3 + a5_8 * f5_8_3
-        + a5_9 * f5_9_3 + a5_10 * f5_10_3;
-    let F5_4 = X6_01 * F6_3 + X6_00 * F6_4 + a5_7 * f5_5_0 + a5_8 * f5_8_4
-        + a5_9 * f5_9_4 + a5_10 * f5_7_2;
+    let s5 = load(&a[240]);
+    let f5_5_0 = load(&a[570]);
+    let f5_8_1 = load(&a[580]);
+    let f5_7_3 = load(&a[581]);
+    let f5_7_1 = load(&a[586]);
+    let f5_7_2 = load(&a[587]);
+    let f5_7_5 = load(&a[588]);
+    let f5_8_4 = load(&a[590]);
+    let f5_8_0 = load(&a[593]);
+    let f5_8_t4 = load(&a[594]);
+    let f5_8_3 = load(&a[595]);
+    let f5_8_5 = load(&a[596]);
+    let f5_9_5 = load(&a[597]);
+    let f5_9_0 = load(&a[598]);
+    let f5_9_1 = load(&a[599]);
+    let f5_9_3 = load(&a[600]);
+    let f5_9_4 = load(&a[601]);
+    let f5_10_1 = load(&a[602]);
+    let f5_10_2 = load(&a[603]);
+    let f5_10_3 = load(&a[604]);
+    let f5_10_5 = load(&a[605]);
+    let F6_5 = load(&a[707]);
+    let n2425 = load(&a[708]);
+    let n2428 = load(&a[709]);
+    let n2462 = load(&a[710]);
+    let n2465 = load(&a[711]);
+    let n2466 = load(&a[712]);
+    let n2467 = load(&a[713]);
+    let F5_0 = n2466 - a5_7 * f5_8_1 + a5_8 * f5_8_0 + a5_9 * f5_9_0;
+    let F5_1 = n2467 + a5_7 * f5_7_1 + a5_8 * f5_8_1 + a5_9 * f5_9_1 + a5_10 * f5_10_1;
+    let F5_2 = n2462 + n2465 + a5_7 * f5_7_2 - a5_8 * f5_8_t4 + a5_10 * f5_10_2;
+    let F5_3 = n2425 + a5_7 * f5_7_3 + a5_8 * f5_8_3 + a5_9 * f5_9_3 + a5_10 * f5_10_3;
+    let F5_4 = n2428 + a5_7 * f5_5_0 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_7_2;
     let F5_5 = F6_5 + a5_7 * f5_7_5 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_10_5;
     let tau5 = F5_1 - kd5 * s5;
-    store(&a[705], F5_0);
-    store(&a[706], F5_1);
-    store(&a[707], F5_2);
-    store(&a[708], F5_3);
-    store(&a[709], F5_4);
-    store(&a[710], F5_5);
+    store(&a[714], F5_0);
+    store(&a[715], F5_1);
+    store(&a[716], F5_2);
+    store(&a[717], F5_3);
+    store(&a[718], F5_4);
+    store(&a[719], F5_5);
     store(&a[166], tau5);
 }
-/// Task 26 `down_4`: 96 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 31 `down_4.1`: 48 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[9]);
-    let kd4 = load(&a[39]);
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_3 = load(&a[134]);
     let a4_4 = load(&a[135]);
     let a4_5 = load(&a[136]);
     let a4_6 = load(&a[137]);
+    let qdr4 = load(&a[236]);
+    let f4_1_1 = load(&a[438]);
+    let f4_1_2 = load(&a[439]);
+    let f4_1_0 = load(&a[440]);
+    let f4_2_0 = load(&a[443]);
+    let f4_2_2 = load(&a[444]);
+    let f4_2_1 = load(&a[445]);
+    let f4_3_0 = load(&a[447]);
+    let f4_3_2 = load(&a[448]);
+    let f4_4_2 = load(&a[454]);
+    let f4_4_0 = load(&a[456]);
+    let f4_4_1 = load(&a[457]);
+    let f4_5_1 = load(&a[460]);
+    let f4_5_0 = load(&a[462]);
+    let f4_5_2 = load(&a[463]);
+    let f4_6_0 = load(&a[465]);
+    let f4_6_1 = load(&a[466]);
+    let f4_6_2 = load(&a[467]);
+    let X5_01 = load(&a[502]);
+    let X5_00 = load(&a[503]);
+    let F5_0 = load(&a[714]);
+    let F5_1 = load(&a[715]);
+    let F5_2 = load(&a[716]);
+    let F5_3 = load(&a[717]);
+    let F5_5 = load(&a[719]);
+    let s4 = qd4 - qdr4;
+    let n2524 = X5_00 * F5_3 + X5_01 * F5_5;
+    let n2528 = X5_01 * F5_3 - X5_00 * F5_5;
+    let n2561 = F5_1 + a4_1 * f4_1_2 + a4_2 * f4_2_2 + a4_3 * f4_3_2 + a4_4 * f4_4_2
+        + a4_5 * f4_5_2;
+    let n2564 = a4_6 * f4_6_2;
+    let n2565 = X5_00 * F5_0 + X5_01 * F5_2 + a4_1 * f4_1_0 + a4_2 * f4_2_0
+        + a4_3 * f4_3_0 + a4_4 * f4_4_0 + a4_5 * f4_5_0 + a4_6 * f4_6_0;
+    let n2566 = X5_01 * F5_0 - X5_00 * F5_2 + a4_1 * f4_1_1 + a4_2 * f4_2_1
+        - a4_3 * f4_1_1 + a4_4 * f4_4_1 + a4_5 * f4_5_1 + a4_6 * f4_6_1;
+    store(&a[238], s4);
+    store(&a[720], n2524);
+    store(&a[721], n2528);
+    store(&a[722], n2561);
+    store(&a[723], n2564);
+    store(&a[724], n2565);
+    store(&a[725], n2566);
+}
+/// Task 32 `down_4.2`: 48 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let kd4 = load(&a[39]);
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
     let a4_9 = load(&a[140]);
     let a4_10 = load(&a[141]);
-    let qdr4 = load(&a[235]);
-    let f4_1_1 = load(&a[435]);
-    let f4_1_2 = load(&a[436]);
-    let f4_1_0 = load(&a[437]);
-    let f4_2_0 = load(&a[440]);
-    let f4_2_2 = load(&a[441]);
-    let f4_2_1 = load(&a[442]);
-    let f4_3_0 = load(&a[444]);
-    let f4_3_2 = load(&a[445]);
-    let f4_4_2 = load(&a[451]);
-    let f4_4_0 = load(&a[453]);
-    let f4_4_1 = load(&a[454]);
-    let f4_5_1 = load(&a[457]);
-    let f4_5_0 = load(&a[459]);
-    let f4_5_2 = load(&a[460]);
-    let f4_6_0 = load(&a[462]);
-    let f4_6_1 = load(&a[463]);
-    let f4_6_2 = load(&a[464]);
-    let f4_7_0 = load(&a[470]);
-    let f4_7_3 = load(&a[471]);
-    let f4_7_1 = load(&a[476]);
-    let f4_7_2 = load(&a[477]);
-    let f4_7_4 = load(&a[478]);
-    let f4_7_5 = load(&a[479]);
-    let f4_8_1 = load(&a[481]);
-    let f4_8_4 = load(&a[482]);
-    let f4_8_0 = load(&a[484]);
-    let f4_8_2 = load(&a[485]);
-    let f4_8_3 = load(&a[486]);
-    let f4_8_5 = load(&a[487]);
-    let f4_9_t1 = load(&a[488]);
-    let f4_9_5 = load(&a[489]);
-    let f4_9_0 = load(&a[491]);
-    let f4_9_1 = load(&a[492]);
-    let f4_9_3 = load(&a[493]);
-    let f4_9_4 = load(&a[494]);
-    let f4_10_0 = load(&a[495]);
-    let f4_10_3 = load(&a[496]);
-    let f4_10_4 = load(&a[497]);
-    let f4_10_5 = load(&a[498]);
-    let X5_01 = load(&a[499]);
-    let X5_00 = load(&a[500]);
-    let F5_0 = load(&a[705]);
-    let F5_1 = load(&a[706]);
-    let F5_2 = load(&a[707]);
-    let F5_3 = load(&a[708]);
-    let F5_4 = load(&a[709]);
-    let F5_5 = load(&a[710]);
-    let s4 = qd4 - qdr4;
-    let F4_1 = X5_01 * F5_0 - X5_00 * F5_2 + a4_1 * f4_1_1 + a4_2 * f4_2_1
-        - a4_3 * f4_1_1 + a4_4 * f4_4_1 + a4_5 * f4_5_1 + a4_6 * f4_6_1 + a4_7 * f4_7_1
-        + a4_8 * f4_8_1 + a4_9 * f4_9_1;
-    let F4_2 = F5_1 + a4_1 * f4_1_2 + a4_2 * f4_2_2 + a4_3 * f4_3_2 + a4_4 * f4_4_2
-        + a4_5 * f4_5_2 + a4_6 * f4_6_2 + a4_7 * f4_7_2 + a4_8 * f4_8_2 - a4_9 * f4_9_t1;
-    let F4_0 = X5_00 * F5_0 + X5_01 * F5_2 + a4_1 * f4_1_0 + a4_2 * f4_2_0
-        + a4_3 * f4_3_0 + a4_4 * f4_4_0 + a4_5 * f4_5_0 + a4_6 * f4_6_0 + a4_7 * f4_7_0
-        + a4_8 * f4_8_0 + a4_9 * f4_9_0 + a4_10 * f4_10_0;
-    let F4_3 = X5_00 * F5_3 + X5_01 * F5_5 + a4_7 * f4_7_3 + a4_8 * f4_8_3
-        + a4_9 * f4_9_3 + a4_10 * f4_10_3;
-    let F4_4 = X5_01 * F5_3 - X5_00 * F5_5 + a4_7 * f4_7_4 + a4_8 * f4_8_4
-        + a4_9 * f4_9_4 + a4_10 * f4_10_4;
+    let s4 = load(&a[238]);
+    let f4_7_0 = load(&a[473]);
+    let f4_7_3 = load(&a[474]);
+    let f4_7_1 = load(&a[479]);
+    let f4_7_2 = load(&a[480]);
+    let f4_7_4 = load(&a[481]);
+    let f4_7_5 = load(&a[482]);
+    let f4_8_1 = load(&a[484]);
+    let f4_8_4 = load(&a[485]);
+    let f4_8_0 = load(&a[487]);
+    let f4_8_2 = load(&a[488]);
+    let f4_8_3 = load(&a[489]);
+    let f4_8_5 = load(&a[490]);
+    let f4_9_t1 = load(&a[491]);
+    let f4_9_5 = load(&a[492]);
+    let f4_9_0 = load(&a[494]);
+    let f4_9_1 = load(&a[495]);
+    let f4_9_3 = load(&a[496]);
+    let f4_9_4 = load(&a[497]);
+    let f4_10_0 = load(&a[498]);
+    let f4_10_3 = load(&a[499]);
+    let f4_10_4 = load(&a[500]);
+    let f4_10_5 = load(&a[501]);
+    let F5_4 = load(&a[718]);
+    let n2524 = load(&a[720]);
+    let n2528 = load(&a[721]);
+    let n2561 = load(&a[722]);
+    let n2564 = load(&a[723]);
+    let n2565 = load(&a[724]);
+    let n2566 = load(&a[725]);
+    let F4_1 = n2566 + a4_7 * f4_7_1 + a4_8 * f4_8_1 + a4_9 * f4_9_1;
+    let F4_2 = n2561 + n2564 + a4_7 * f4_7_2 + a4_8 * f4_8_2 - a4_9 * f4_9_t1;
+    let F4_0 = n2565 + a4_7 * f4_7_0 + a4_8 * f4_8_0 + a4_9 * f4_9_0 + a4_10 * f4_10_0;
+    let F4_3 = n2524 + a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_10_3;
+    let F4_4 = n2528 + a4_7 * f4_7_4 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
     let F4_5 = F5_4 + a4_7 * f4_7_5 + a4_8 * f4_8_5 + a4_9 * f4_9_5 + a4_10 * f4_10_5;
     let tau4 = -(F4_1 + kd4 * s4);
-    store(&a[711], F4_1);
-    store(&a[712], F4_2);
-    store(&a[713], F4_0);
-    store(&a[714], F4_3);
-    store(&a[715], F4_4);
-    store(&a[716], F4_5);
+    store(&a[726], F4_1);
+    store(&a[727], F4_2);
+    store(&a[728], F4_0);
+    store(&a[729], F4_3);
+    store(&a[730], F4_4);
+    store(&a[731], F4_5);
     store(&a[165], tau4);
 }
-/// Task 27 `down_3`: 91 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 33 `down_3.1`: 46 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[8]);
-    let kd3 = load(&a[38]);
     let a3_1 = load(&a[122]);
     let a3_2 = load(&a[123]);
     let a3_3 = load(&a[124]);
     let a3_4 = load(&a[125]);
     let a3_5 = load(&a[126]);
     let a3_6 = load(&a[127]);
+    let qdr3 = load(&a[234]);
+    let f2_1_1 = load(&a[282]);
+    let f2_3_1 = load(&a[290]);
+    let f2_7_5 = load(&a[314]);
+    let f2_8_5 = load(&a[319]);
+    let f3_1_1 = load(&a[348]);
+    let f3_2_2 = load(&a[349]);
+    let f3_1_0 = load(&a[350]);
+    let f3_2_1 = load(&a[352]);
+    let f3_3_1 = load(&a[353]);
+    let f3_3_2 = load(&a[354]);
+    let f3_4_2 = load(&a[356]);
+    let f3_5_1 = load(&a[358]);
+    let f3_5_0 = load(&a[359]);
+    let f3_5_2 = load(&a[360]);
+    let f3_6_0 = load(&a[361]);
+    let f3_6_1 = load(&a[364]);
+    let f3_6_2 = load(&a[365]);
+    let X4_01 = load(&a[383]);
+    let X4_00 = load(&a[384]);
+    let F4_1 = load(&a[726]);
+    let F4_2 = load(&a[727]);
+    let F4_0 = load(&a[728]);
+    let F4_3 = load(&a[729]);
+    let F4_5 = load(&a[731]);
+    let s3 = qd3 - qdr3;
+    let n2624 = X4_00 * F4_3 - X4_01 * F4_5;
+    let n2627 = X4_01 * F4_3 + X4_00 * F4_5;
+    let n2661 = X4_00 * F4_0 - X4_01 * F4_2 + a3_1 * f3_1_0 + a3_2 * f2_3_1
+        + a3_3 * f2_1_1 + a3_4 * f2_8_5 + a3_5 * f3_5_0;
+    let n2662 = X4_01 * F4_0 + X4_00 * F4_2 + a3_1 * f3_1_1 + a3_2 * f3_2_1
+        + a3_3 * f3_3_1 + a3_4 * f2_7_5 + a3_5 * f3_5_1;
+    let n2663 = a3_2 * f3_2_2 - (F4_1 + a3_1 * f3_2_2) + a3_3 * f3_3_2 + a3_4 * f3_4_2
+        + a3_5 * f3_5_2;
+    let n2664 = a3_6 * f3_6_0;
+    let n2665 = a3_6 * f3_6_1;
+    let n2666 = a3_6 * f3_6_2;
+    store(&a[235], s3);
+    store(&a[732], n2624);
+    store(&a[733], n2627);
+    store(&a[734], n2661);
+    store(&a[735], n2662);
+    store(&a[736], n2663);
+    store(&a[737], n2664);
+    store(&a[738], n2665);
+    store(&a[739], n2666);
+}
+/// Task 34 `down_3.2`: 45 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    let kd3 = load(&a[38]);
     let a3_7 = load(&a[128]);
     let a3_8 = load(&a[129]);
     let a3_9 = load(&a[130]);
     let a3_10 = load(&a[131]);
-    let qdr3 = load(&a[234]);
-    let f2_1_1 = load(&a[279]);
-    let f2_3_1 = load(&a[287]);
-    let f2_6_1 = load(&a[304]);
-    let f2_6_2 = load(&a[305]);
-    let f2_7_5 = load(&a[311]);
-    let f2_8_4 = load(&a[312]);
-    let f2_8_5 = load(&a[316]);
-    let f3_1_1 = load(&a[345]);
-    let f3_2_2 = load(&a[346]);
-    let f3_1_0 = load(&a[347]);
-    let f3_2_1 = load(&a[349]);
-    let f3_3_1 = load(&a[350]);
-    let f3_3_2 = load(&a[351]);
-    let f3_4_2 = load(&a[353]);
-    let f3_5_1 = load(&a[355]);
-    let f3_5_0 = load(&a[356]);
-    let f3_5_2 = load(&a[357]);
-    let f3_6_0 = load(&a[358]);
-    let f3_6_1 = load(&a[361]);
-    let f3_6_2 = load(&a[362]);
-    let f3_7_1 = load(&a[365]);
-    let f3_7_2 = load(&a[366]);
-    let f3_7_5 = load(&a[367]);
-    let f3_9_2 = load(&a[368]);
-    let f3_8_4 = load(&a[369]);
-    let f3_8_0 = load(&a[371]);
-    let f3_8_2 = load(&a[372]);
-    let f3_8_3 = load(&a[373]);
-    let f3_9_5 = load(&a[374]);
-    let f3_9_0 = load(&a[376]);
-    let f3_9_1 = load(&a[377]);
-    let f3_9_3 = load(&a[378]);
-    let f3_10_4 = load(&a[379]);
-    let X4_01 = load(&a[380]);
-    let X4_00 = load(&a[381]);
-    let F4_1 = load(&a[711]);
-    let F4_2 = load(&a[712]);
-    let F4_0 = load(&a[713]);
-    let F4_3 = load(&a[714]);
-    let F4_4 = load(&a[715]);
-    let F4_5 = load(&a[716]);
-    let s3 = qd3 - qdr3;
-    let F3_0 = X4_00 * F4_0 - X4_01 * F4_2 + a3_1 * f3_1_0 + a3_2 * f2_3_1
-        + a3_3 * f2_1_1 + a3_4 * f2_8_5 + a3_5 * f3_5_0 + a3_6 * f3_6_0 + a3_8 * f3_8_0
-        + a3_9 * f3_9_0;
-    let F3_1 = X4_01 * F4_0 + X4_00 * F4_2 + a3_1 * f3_1_1 + a3_2 * f3_2_1
-        + a3_3 * f3_3_1 + a3_4 * f2_7_5 + a3_5 * f3_5_1 + a3_6 * f3_6_1 + a3_7 * f3_7_1
-        - a3_8 * f3_9_2 + a3_9 * f3_9_1;
-    let F3_2 = a3_2 * f3_2_2 - (F4_1 + a3_1 * f3_2_2) + a3_3 * f3_3_2 + a3_4 * f3_4_2
-        + a3_5 * f3_5_2 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2 + a3_9 * f3_9_2;
-    let F3_3 = X4_00 * F4_3 - X4_01 * F4_5 + a3_7 * f2_8_4 + a3_8 * f3_8_3
-        + a3_9 * f3_9_3 + a3_10 * f3_9_1;
-    let F3_4 = X4_01 * F4_3 + X4_00 * F4_5 + a3_7 * f2_6_1 + a3_8 * f3_8_4
-        + a3_9 * f2_6_2 + a3_10 * f3_10_4;
+    let s3 = load(&a[235]);
+    let f2_6_1 = load(&a[307]);
+    let f2_6_2 = load(&a[308]);
+    let f2_7_5 = load(&a[314]);
+    let f2_8_4 = load(&a[315]);
+    let f3_7_1 = load(&a[368]);
+    let f3_7_2 = load(&a[369]);
+    let f3_7_5 = load(&a[370]);
+    let f3_9_2 = load(&a[371]);
+    let f3_8_4 = load(&a[372]);
+    let f3_8_0 = load(&a[374]);
+    let f3_8_2 = load(&a[375]);
+    let f3_8_3 = load(&a[376]);
+    let f3_9_5 = load(&a[377]);
+    let f3_9_0 = load(&a[379]);
+    let f3_9_1 = load(&a[380]);
+    let f3_9_3 = load(&a[381]);
+    let f3_10_4 = load(&a[382]);
+    let F4_4 = load(&a[730]);
+    let n2624 = load(&a[732]);
+    let n2627 = load(&a[733]);
+    let n2661 = load(&a[734]);
+    let n2662 = load(&a[735]);
+    let n2663 = load(&a[736]);
+    let n2664 = load(&a[737]);
+    let n2665 = load(&a[738]);
+    let n2666 = load(&a[739]);
+    let F3_0 = n2661 + n2664 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
+    let F3_1 = n2662 + n2665 + a3_7 * f3_7_1 - a3_8 * f3_9_2 + a3_9 * f3_9_1;
+    let F3_2 = n2663 + n2666 + a3_7 * f3_7_2 + a3_8 * f3_8_2 + a3_9 * f3_9_2;
+    let F3_3 = n2624 + a3_7 * f2_8_4 + a3_8 * f3_8_3 + a3_9 * f3_9_3 + a3_10 * f3_9_1;
+    let F3_4 = n2627 + a3_7 * f2_6_1 + a3_8 * f3_8_4 + a3_9 * f2_6_2 + a3_10 * f3_10_4;
     let F3_5 = a3_7 * f3_7_5 - F4_4 + a3_8 * f2_7_5 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
     let tau3 = F3_5 - kd3 * s3;
-    store(&a[717], F3_0);
-    store(&a[718], F3_1);
-    store(&a[719], F3_2);
-    store(&a[720], F3_3);
-    store(&a[721], F3_4);
-    store(&a[722], F3_5);
+    store(&a[740], F3_0);
+    store(&a[741], F3_1);
+    store(&a[742], F3_2);
+    store(&a[743], F3_3);
+    store(&a[744], F3_4);
+    store(&a[745], F3_5);
     store(&a[164], tau3);
 }
-/// Task 28 `down_2`: 74 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 35 `down_2`: 74 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let kd2 = load(&a[37]);
     let a2_1 = load(&a[112]);
@@ -2176,41 +2293,41 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let a2_9 = load(&a[120]);
     let a2_10 = load(&a[121]);
     let s2 = load(&a[233]);
-    let f2_1_1 = load(&a[279]);
-    let f2_1_2 = load(&a[280]);
-    let f2_1_0 = load(&a[281]);
-    let f2_2_0 = load(&a[283]);
-    let f2_2_2 = load(&a[284]);
-    let f2_2_1 = load(&a[285]);
-    let f2_3_0 = load(&a[286]);
-    let f2_3_1 = load(&a[287]);
-    let f2_3_2 = load(&a[288]);
-    let f2_4_2 = load(&a[292]);
-    let f2_4_0 = load(&a[294]);
-    let f2_4_1 = load(&a[295]);
-    let f2_5_1 = load(&a[299]);
-    let f2_5_0 = load(&a[300]);
-    let f2_5_2 = load(&a[301]);
-    let f2_6_0 = load(&a[302]);
-    let f2_6_1 = load(&a[304]);
-    let f2_6_2 = load(&a[305]);
-    let f2_7_3 = load(&a[306]);
-    let f2_7_2 = load(&a[308]);
-    let f2_10_5 = load(&a[310]);
-    let f2_7_5 = load(&a[311]);
-    let f2_8_0 = load(&a[313]);
-    let f2_8_2 = load(&a[314]);
-    let f2_8_3 = load(&a[315]);
-    let f2_8_5 = load(&a[316]);
-    let f2_9_5 = load(&a[317]);
-    let f2_9_0 = load(&a[318]);
-    let f2_9_1 = load(&a[319]);
-    let F3_0 = load(&a[717]);
-    let F3_1 = load(&a[718]);
-    let F3_2 = load(&a[719]);
-    let F3_3 = load(&a[720]);
-    let F3_4 = load(&a[721]);
-    let F3_5 = load(&a[722]);
+    let f2_1_1 = load(&a[282]);
+    let f2_1_2 = load(&a[283]);
+    let f2_1_0 = load(&a[284]);
+    let f2_2_0 = load(&a[286]);
+    let f2_2_2 = load(&a[287]);
+    let f2_2_1 = load(&a[288]);
+    let f2_3_0 = load(&a[289]);
+    let f2_3_1 = load(&a[290]);
+    let f2_3_2 = load(&a[291]);
+    let f2_4_2 = load(&a[295]);
+    let f2_4_0 = load(&a[297]);
+    let f2_4_1 = load(&a[298]);
+    let f2_5_1 = load(&a[302]);
+    let f2_5_0 = load(&a[303]);
+    let f2_5_2 = load(&a[304]);
+    let f2_6_0 = load(&a[305]);
+    let f2_6_1 = load(&a[307]);
+    let f2_6_2 = load(&a[308]);
+    let f2_7_3 = load(&a[309]);
+    let f2_7_2 = load(&a[311]);
+    let f2_10_5 = load(&a[313]);
+    let f2_7_5 = load(&a[314]);
+    let f2_8_0 = load(&a[316]);
+    let f2_8_2 = load(&a[317]);
+    let f2_8_3 = load(&a[318]);
+    let f2_8_5 = load(&a[319]);
+    let f2_9_5 = load(&a[320]);
+    let f2_9_0 = load(&a[321]);
+    let f2_9_1 = load(&a[322]);
+    let F3_0 = load(&a[740]);
+    let F3_1 = load(&a[741]);
+    let F3_2 = load(&a[742]);
+    let F3_3 = load(&a[743]);
+    let F3_4 = load(&a[744]);
+    let F3_5 = load(&a[745]);
     let F2_2 = F3_2 + 0.0203 * F3_4 + a2_1 * f2_1_2 + a2_2 * f2_2_2 + a2_3 * f2_3_2
         + a2_4 * f2_4_2 + a2_5 * f2_5_2 + a2_6 * f2_6_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
     let F2_0 = F3_1 + q3 * F3_3 - 0.0203 * F3_5 + a2_1 * f2_1_0 + a2_2 * f2_2_0
@@ -2221,25 +2338,25 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let F2_3 = F3_4 + a2_7 * f2_7_3 + a2_8 * f2_8_3 + a2_9 * f2_6_2 + a2_10 * f2_9_1;
     let F2_5 = F3_5 + a2_7 * f2_7_5 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_10_5;
     let tau2 = F2_1 - kd2 * s2;
-    store(&a[723], F2_2);
-    store(&a[724], F2_0);
-    store(&a[725], F2_3);
-    store(&a[726], F2_5);
+    store(&a[746], F2_2);
+    store(&a[747], F2_0);
+    store(&a[748], F2_3);
+    store(&a[749], F2_5);
     store(&a[163], tau2);
 }
-/// Task 29 `down_1`: 15 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 36 `down_1`: 15 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[6]);
     let kd1 = load(&a[36]);
     let a1_2 = load(&a[103]);
     let qdr1 = load(&a[228]);
-    let wd1_1 = load(&a[240]);
-    let X2_01 = load(&a[241]);
-    let X2_00 = load(&a[242]);
-    let F2_2 = load(&a[723]);
-    let F2_0 = load(&a[724]);
-    let F2_3 = load(&a[725]);
-    let F2_5 = load(&a[726]);
+    let wd1_1 = load(&a[243]);
+    let X2_01 = load(&a[244]);
+    let X2_00 = load(&a[245]);
+    let F2_2 = load(&a[746]);
+    let F2_0 = load(&a[747]);
+    let F2_3 = load(&a[748]);
+    let F2_5 = load(&a[749]);
     let s1 = qd1 - qdr1;
     let F1_1 = X2_01 * F2_0 - X2_00 * F2_2 + 0.154 * (X2_00 * F2_3)
         + 0.154 * (X2_01 * F2_5) + a1_2 * wd1_1;
@@ -2251,199 +2368,231 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "stanford",
     preset: "coarse",
-    grain_ops: 66,
+    grain_ops: 57,
     dof: 6,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "up_1+up_2",
-            cost: 58,
+            name: "up_1",
+            cost: 7,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
+            name: "up_2",
+            cost: 51,
+            preds: &[(0, 2)],
+            run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
             name: "up_3",
             cost: 40,
-            preds: &[(0, 15)],
-            run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 15)],
+            run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_4",
             cost: 77,
-            preds: &[(0, 7), (1, 10)],
-            run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 7), (2, 10)],
+            run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_5",
             cost: 75,
-            preds: &[(1, 2), (2, 15)],
-            run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 2), (3, 15)],
+            run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_6",
             cost: 74,
-            preds: &[(2, 3), (3, 12)],
-            run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(3, 3), (4, 12)],
+            run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_1+f_1^1..10",
             cost: 3,
             preds: &[(0, 2)],
-            run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_2",
             cost: 35,
-            preds: &[(0, 11), (1, 1)],
-            run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_2^1..6",
-            cost: 72,
-            preds: &[(0, 4), (2, 1), (6, 16)],
+            preds: &[(1, 11), (2, 1)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^7..10",
-            cost: 51,
-            preds: &[(0, 9), (1, 2), (2, 1), (6, 21)],
+            name: "f_2^1..5",
+            cost: 61,
+            preds: &[(1, 4), (3, 1), (7, 15)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_2^6..9",
+            cost: 57,
+            preds: &[(1, 9), (2, 2), (3, 1), (7, 21)],
+            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_2^10",
+            cost: 5,
+            preds: &[(1, 2), (7, 2)],
+            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_3",
             cost: 33,
-            preds: &[(0, 4), (1, 9), (6, 1)],
-            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 4), (2, 9), (7, 1)],
+            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^7..10",
-            cost: 69,
-            preds: &[(0, 5), (1, 7), (2, 1), (6, 6), (7, 1), (8, 2), (9, 18)],
-            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_3^7..9",
+            cost: 60,
+            preds: &[(1, 5), (2, 7), (3, 1), (7, 6), (9, 3), (11, 18)],
+            run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_3^1..6",
             cost: 61,
-            preds: &[(0, 2), (1, 1), (2, 1), (6, 9), (7, 3), (8, 2), (9, 8)],
-            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 2), (2, 1), (3, 1), (7, 9), (8, 3), (9, 2), (11, 8)],
+            run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_3^10",
+            cost: 9,
+            preds: &[(2, 3), (11, 5)],
+            run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_4",
             cost: 52,
-            preds: &[(0, 1), (2, 17)],
-            run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_4^7..8",
-            cost: 61,
-            preds: &[(1, 1), (2, 15), (12, 29)],
-            run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_4^1..6",
-            cost: 73,
-            preds: &[(2, 4), (12, 21)],
-            run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_4^9..10",
-            cost: 52,
-            preds: &[(1, 1), (2, 10), (12, 27)],
+            preds: &[(1, 1), (3, 17)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_4^1..5",
+            cost: 59,
+            preds: &[(3, 4), (15, 20)],
+            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_4^8..9",
+            cost: 63,
+            preds: &[(2, 1), (3, 12), (15, 37)],
+            run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_4^6..7",
+            cost: 44,
+            preds: &[(2, 1), (3, 10), (15, 21)],
+            run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_4^10",
+            cost: 20,
+            preds: &[(2, 1), (3, 6), (15, 10)],
+            run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_5",
             cost: 60,
-            preds: &[(2, 2), (3, 17), (12, 2)],
-            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(3, 2), (4, 17), (15, 2)],
+            run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^1..6",
             cost: 62,
-            preds: &[(3, 5), (16, 19)],
-            run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(4, 5), (20, 19)],
+            run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^7..9",
-            cost: 78,
-            preds: &[(2, 1), (3, 13), (12, 1), (13, 1), (16, 32)],
-            run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_5^7..8",
+            cost: 50,
+            preds: &[(3, 1), (4, 12), (20, 20)],
+            run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^10",
-            cost: 23,
-            preds: &[(2, 2), (3, 7), (12, 1), (16, 10)],
-            run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_5^9..10",
+            cost: 51,
+            preds: &[(3, 2), (4, 10), (15, 2), (18, 1), (20, 25)],
+            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_6",
             cost: 54,
-            preds: &[(4, 17), (16, 1)],
-            run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(5, 17), (20, 1)],
+            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^1..6",
             cost: 62,
-            preds: &[(4, 6), (20, 18)],
-            run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(5, 6), (24, 18)],
+            run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^7..9",
-            cost: 71,
-            preds: &[(3, 2), (4, 13), (16, 1), (18, 1), (20, 29)],
-            run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_6^7..8",
+            cost: 48,
+            preds: &[(4, 2), (5, 11), (20, 1), (22, 1), (24, 23)],
+            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^10",
-            cost: 15,
-            preds: &[(3, 2), (4, 5), (20, 6)],
-            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_6^9..10",
+            cost: 38,
+            preds: &[(4, 2), (5, 10), (24, 16)],
+            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6",
             cost: 75,
-            preds: &[(4, 1), (20, 5), (21, 13), (22, 13), (23, 3)],
-            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(5, 1), (24, 5), (25, 13), (26, 9), (27, 7)],
+            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_5",
-            cost: 95,
-            preds: &[(3, 1), (4, 2), (16, 5), (17, 13), (18, 13), (19, 4), (24, 6)],
-            run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
+            name: "down_5.1",
+            cost: 48,
+            preds: &[(4, 1), (5, 2), (20, 3), (21, 13), (28, 5)],
+            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_4",
-            cost: 96,
-            preds: &[(2, 1), (3, 2), (12, 1), (13, 12), (14, 16), (15, 10), (25, 6)],
-            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
+            name: "down_5.2",
+            cost: 47,
+            preds: &[(20, 3), (22, 8), (23, 9), (28, 1), (29, 7)],
+            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_3",
-            cost: 91,
-            preds: &[
-                (1, 1),
-                (2, 2),
-                (6, 1),
-                (7, 3),
-                (8, 3),
-                (9, 4),
-                (10, 10),
-                (11, 12),
-                (26, 6),
-            ],
-            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
+            name: "down_4.1",
+            cost: 48,
+            preds: &[(3, 1), (4, 2), (15, 1), (16, 13), (18, 3), (30, 5)],
+            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_4.2",
+            cost: 48,
+            preds: &[(17, 12), (18, 6), (19, 4), (30, 1), (31, 7)],
+            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_3.1",
+            cost: 46,
+            preds: &[(2, 1), (3, 2), (8, 2), (9, 2), (11, 1), (13, 12), (32, 5)],
+            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_3.2",
+            cost: 45,
+            preds: &[(7, 1), (9, 3), (11, 3), (12, 9), (14, 1), (32, 1), (33, 9)],
+            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2",
             cost: 74,
-            preds: &[(0, 1), (6, 4), (7, 17), (8, 8), (27, 6)],
-            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 1), (7, 4), (8, 15), (9, 10), (34, 6)],
+            run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_1",
             cost: 15,
-            preds: &[(0, 4), (28, 4)],
-            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 2), (1, 2), (35, 4)],
+            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[

@@ -4,7 +4,7 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 799;
+pub const ARENA_LEN: usize = 832;
 /// Task 0 `up_1`: 7 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
@@ -509,8 +509,67 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[381], f3_9_t1);
     store(&a[383], f3_9_1);
 }
-/// Task 11 `f_3^1..4`: 34 operations (estimate).
+/// Task 11 `f_3^7..8`: 42 operations (estimate).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_7 = load(&a[68]);
+    let p3_8 = load(&a[69]);
+    let qdr2 = load(&a[230]);
+    let wd2_t2 = load(&a[256]);
+    let wd2_t3 = load(&a[257]);
+    let wd2_t6 = load(&a[261]);
+    let e2_t1 = load(&a[267]);
+    let e2_2 = load(&a[268]);
+    let w3_0 = load(&a[273]);
+    let f2_1_t7 = load(&a[275]);
+    let f2_5_t1 = load(&a[302]);
+    let f2_5_t3 = load(&a[304]);
+    let f2_6_1 = load(&a[310]);
+    let f2_7_5 = load(&a[317]);
+    let f2_8_4 = load(&a[318]);
+    let wd3_t1 = load(&a[335]);
+    let wd3_t2 = load(&a[336]);
+    let wd3_4 = load(&a[338]);
+    let wd3_5 = load(&a[339]);
+    let e3_t1 = load(&a[340]);
+    let e3_t2 = load(&a[341]);
+    let e3_4 = load(&a[342]);
+    let e3_5 = load(&a[343]);
+    let f3_1_t3 = load(&a[344]);
+    let f3_1_t4 = load(&a[345]);
+    let f3_1_t7 = load(&a[348]);
+    let f3_1_t8 = load(&a[349]);
+    let f3_1_t9 = load(&a[350]);
+    let f3_4_t1 = load(&a[358]);
+    let f3_5_t1 = load(&a[360]);
+    let f3_6_t1 = load(&a[365]);
+    let f3_7_t1 = load(&a[369]);
+    let f3_7_t2 = load(&a[370]);
+    let f3_9_2 = load(&a[374]);
+    let f3_8_t1 = load(&a[376]);
+    let f3_8_0 = load(&a[377]);
+    let f3_7_1 = qdr2 * f3_1_t3 + (f3_7_t1 - f3_1_t9) - wd3_5;
+    let f3_7_2 = wd3_4 + (f3_1_t8 - f3_7_t2 - w3_0 * f3_1_t4);
+    let f3_7_5 = wd2_t2 - wd2_t3 + (f2_5_t1 - f2_1_t7);
+    let adot3_7 = -(p3_7
+        * (e2_2 * f3_7_2 - e2_t1 * f3_7_1 - f2_8_4 * e3_t2 + f2_6_1 * e3_4
+            + e3_5 * f3_7_5));
+    let f3_8_4 = f3_5_t1 + (f2_5_t3 - f3_4_t1);
+    let f3_8_2 = -2.0 * f3_1_t7 - f3_8_t1 + (wd3_t1 - wd3_t2);
+    let f3_8_3 = wd2_t6 + f3_6_t1;
+    let adot3_8 = -(p3_8
+        * (e2_t1 * f3_9_2 - e3_t1 * f3_8_0 + e2_2 * f3_8_2 - e3_t2 * f3_8_3
+            + e3_4 * f3_8_4 + f2_7_5 * e3_5));
+    store(&a[371], f3_7_1);
+    store(&a[372], f3_7_2);
+    store(&a[373], f3_7_5);
+    store(&a[375], f3_8_4);
+    store(&a[378], f3_8_2);
+    store(&a[379], f3_8_3);
+    store(&a[194], adot3_7);
+    store(&a[195], adot3_8);
+}
+/// Task 12 `f_3^1..4`: 34 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[62]);
     let p3_2 = load(&a[63]);
     let p3_3 = load(&a[64]);
@@ -555,19 +614,14 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[190], adot3_3);
     store(&a[191], adot3_4);
 }
-/// Task 12 `f_3^5..7`: 49 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 13 `f_3^5..6`: 27 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let p3_5 = load(&a[66]);
     let p3_6 = load(&a[67]);
-    let p3_7 = load(&a[68]);
-    let qdr2 = load(&a[230]);
-    let wd2_t2 = load(&a[256]);
-    let wd2_t3 = load(&a[257]);
     let wd2_0 = load(&a[258]);
     let wd2_t6 = load(&a[261]);
     let e2_t1 = load(&a[267]);
     let e2_2 = load(&a[268]);
-    let w3_0 = load(&a[273]);
     let f2_1_t7 = load(&a[275]);
     let f2_1_t11 = load(&a[279]);
     let f2_1_t15 = load(&a[282]);
@@ -576,25 +630,12 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let f2_5_t1 = load(&a[302]);
     let f2_5_t3 = load(&a[304]);
     let f2_6_t1 = load(&a[309]);
-    let f2_6_1 = load(&a[310]);
     let wd3_0 = load(&a[315]);
-    let f2_8_4 = load(&a[318]);
-    let wd3_4 = load(&a[338]);
-    let wd3_5 = load(&a[339]);
     let e3_t1 = load(&a[340]);
-    let e3_t2 = load(&a[341]);
-    let e3_4 = load(&a[342]);
-    let e3_5 = load(&a[343]);
-    let f3_1_t3 = load(&a[344]);
-    let f3_1_t4 = load(&a[345]);
-    let f3_1_t8 = load(&a[349]);
-    let f3_1_t9 = load(&a[350]);
     let f3_4_t1 = load(&a[358]);
     let f3_5_t1 = load(&a[360]);
     let f3_6_t1 = load(&a[365]);
     let f3_6_t2 = load(&a[366]);
-    let f3_7_t1 = load(&a[369]);
-    let f3_7_t2 = load(&a[370]);
     let f3_5_1 = f3_5_t1 + (-2.0 * f2_1_t15 - f3_4_t1);
     let f3_5_0 = 2.0 * f2_1_t11 - wd2_t6;
     let f3_5_2 = f2_6_t1 + wd3_0;
@@ -603,90 +644,50 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let f3_6_1 = f2_1_t11 + f2_2_t1 - f3_6_t1 - wd2_t6;
     let f3_6_2 = wd2_0 + (f2_1_t7 + f2_5_t1 - f3_6_t2);
     let adot3_6 = -(p3_6 * (e2_2 * f3_6_2 - (e3_t1 * f3_6_0 + e2_t1 * f3_6_1)));
-    let f3_7_1 = qdr2 * f3_1_t3 + (f3_7_t1 - f3_1_t9) - wd3_5;
-    let f3_7_2 = wd3_4 + (f3_1_t8 - f3_7_t2 - w3_0 * f3_1_t4);
-    let f3_7_5 = wd2_t2 - wd2_t3 + (f2_5_t1 - f2_1_t7);
-    let adot3_7 = -(p3_7
-        * (e2_2 * f3_7_2 - e2_t1 * f3_7_1 - f2_8_4 * e3_t2 + f2_6_1 * e3_4
-            + e3_5 * f3_7_5));
     store(&a[361], f3_5_1);
     store(&a[362], f3_5_0);
     store(&a[363], f3_5_2);
     store(&a[364], f3_6_0);
     store(&a[367], f3_6_1);
     store(&a[368], f3_6_2);
-    store(&a[371], f3_7_1);
-    store(&a[372], f3_7_2);
-    store(&a[373], f3_7_5);
     store(&a[192], adot3_5);
     store(&a[193], adot3_6);
-    store(&a[194], adot3_7);
 }
-/// Task 13 `f_3^8..9`: 38 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_8 = load(&a[69]);
+/// Task 14 `f_3^9..10`: 27 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let p3_9 = load(&a[70]);
+    let p3_10 = load(&a[71]);
     let wd2_0 = load(&a[258]);
-    let wd2_t6 = load(&a[261]);
     let e2_t1 = load(&a[267]);
     let e2_2 = load(&a[268]);
     let f2_5_t2 = load(&a[303]);
-    let f2_5_t3 = load(&a[304]);
     let f2_6_2 = load(&a[311]);
-    let f2_7_5 = load(&a[317]);
-    let wd3_t1 = load(&a[335]);
-    let wd3_t2 = load(&a[336]);
     let wd3_4 = load(&a[338]);
     let e3_t1 = load(&a[340]);
     let e3_t2 = load(&a[341]);
     let e3_4 = load(&a[342]);
     let e3_5 = load(&a[343]);
-    let f3_1_t7 = load(&a[348]);
     let f3_4_t1 = load(&a[358]);
     let f3_5_t1 = load(&a[360]);
-    let f3_6_t1 = load(&a[365]);
     let f3_6_t2 = load(&a[366]);
     let f3_7_t2 = load(&a[370]);
     let f3_9_2 = load(&a[374]);
-    let f3_8_t1 = load(&a[376]);
     let f3_8_0 = load(&a[377]);
     let f3_9_t1 = load(&a[381]);
     let f3_9_1 = load(&a[383]);
-    let f3_8_4 = f3_5_t1 + (f2_5_t3 - f3_4_t1);
-    let f3_8_2 = -2.0 * f3_1_t7 - f3_8_t1 + (wd3_t1 - wd3_t2);
-    let f3_8_3 = wd2_t6 + f3_6_t1;
-    let adot3_8 = -(p3_8
-        * (e2_t1 * f3_9_2 - e3_t1 * f3_8_0 + e2_2 * f3_8_2 - e3_t2 * f3_8_3
-            + e3_4 * f3_8_4 + f2_7_5 * e3_5));
     let f3_9_5 = f3_5_t1 + (f2_5_t2 - f3_4_t1);
     let f3_9_0 = f3_7_t2 - f3_9_t1 - wd3_4;
     let f3_9_3 = wd2_0 - f3_6_t2;
     let adot3_9 = -(p3_9
         * (e2_2 * f3_9_2 - (e3_t1 * f3_9_0 + e2_t1 * f3_9_1) - e3_t2 * f3_9_3
             + f2_6_2 * e3_4 + e3_5 * f3_9_5));
-    store(&a[375], f3_8_4);
-    store(&a[378], f3_8_2);
-    store(&a[379], f3_8_3);
+    let f3_10_4 = wd3_4 + (f3_9_t1 - f3_7_t2);
+    let adot3_10 = -(p3_10 * (e3_4 * f3_10_4 - e3_t2 * f3_9_1 + e3_5 * f3_8_0));
     store(&a[380], f3_9_5);
     store(&a[382], f3_9_0);
     store(&a[384], f3_9_3);
-    store(&a[195], adot3_8);
-    store(&a[196], adot3_9);
-}
-/// Task 14 `f_3^10`: 9 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_10 = load(&a[71]);
-    let wd3_4 = load(&a[338]);
-    let e3_t2 = load(&a[341]);
-    let e3_4 = load(&a[342]);
-    let e3_5 = load(&a[343]);
-    let f3_7_t2 = load(&a[370]);
-    let f3_8_0 = load(&a[377]);
-    let f3_9_t1 = load(&a[381]);
-    let f3_9_1 = load(&a[383]);
-    let f3_10_4 = wd3_4 + (f3_9_t1 - f3_7_t2);
-    let adot3_10 = -(p3_10 * (e3_4 * f3_10_4 - e3_t2 * f3_9_1 + e3_5 * f3_8_0));
     store(&a[385], f3_10_4);
+    store(&a[196], adot3_9);
     store(&a[197], adot3_10);
 }
 /// Task 15 `up_4.2`: 26 operations (estimate).
@@ -745,7 +746,7 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[408], w4_t5);
     store(&a[409], w4_5);
 }
-/// Task 16 `up_5.1`: 38 operations (estimate).
+/// Task 16 `up_5.1`: 25 operations (estimate).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let qd5 = load(&a[10]);
@@ -756,37 +757,23 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let v4_t1 = load(&a[388]);
     let v4_t2 = load(&a[391]);
     let v4_2 = load(&a[394]);
-    let v4_3 = load(&a[397]);
-    let v4_4 = load(&a[398]);
-    let w4_0 = load(&a[401]);
-    let w4_2 = load(&a[405]);
     let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
     let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
     let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
     let X5_01 = sincos_q5.0;
     let X5_00 = sincos_q5.1;
     let v5_1 = qd5 + v4_2;
-    let v5_t1 = v4_t2 * X5_00 + v4_t1 * X5_01;
-    let v5_0 = -v5_t1;
-    let v5_2 = v4_t1 * X5_00 - v4_t2 * X5_01;
-    let v5_3 = v4_3 * X5_00 + v4_4 * X5_01;
-    let v5_5 = v4_3 * X5_01 - v4_4 * X5_00;
-    let w5_1 = qdr5 + w4_2;
-    let n1473 = w4_0 * X5_00;
+    let n1455 = v4_t2 * X5_00;
+    let n1457 = v4_t1 * X5_01;
     store(&a[239], qdr5);
     store(&a[240], qddr5);
-    store(&a[507], X5_01);
-    store(&a[508], X5_00);
-    store(&a[509], v5_1);
-    store(&a[510], v5_t1);
-    store(&a[511], v5_0);
-    store(&a[512], v5_2);
-    store(&a[513], v5_3);
-    store(&a[514], v5_5);
-    store(&a[515], w5_1);
-    store(&a[516], n1473);
+    store(&a[512], X5_01);
+    store(&a[513], X5_00);
+    store(&a[514], v5_1);
+    store(&a[515], n1455);
+    store(&a[516], n1457);
 }
-/// Task 17 `fshared_4`: 52 operations (estimate).
+/// Task 17 `fshared_4.1`: 26 operations (estimate).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let qdr4 = load(&a[236]);
     let w2_t1 = load(&a[255]);
@@ -829,78 +816,35 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let f4_1_t18 = w4_1 * f4_1_t6;
     let f4_1_t19 = w4_5 * f4_1_t1;
     let f4_1_t20 = w4_2 * f4_1_t4;
+    let n1069 = w4_0 * f4_1_t6;
     let f4_1_t21 = w4_t1 * f4_1_t4;
-    let f4_1_1 = f4_1_t12 + f4_1_t13;
-    let adot4_1_t1 = e4_t2 * f4_1_1;
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_3_t1 = w4_2 * f4_1_t2;
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = f4_1_t1 * f4_1_t7;
-    let f4_4_t4 = w4_t1 * f4_1_t2;
-    let f4_4_t5 = 2.0 * f4_4_t2;
-    let f4_4_t6 = 2.0 * f4_1_t13;
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    let f4_5_t2 = w4_t1 * f4_1_t3;
-    let f4_5_t3 = 2.0 * f4_1_t15;
-    let f4_6_t1 = f4_1_t3 * f4_1_t7;
-    let f4_7_t1 = w4_2 * f4_1_t6;
-    let f4_7_t2 = w4_t1 * f4_1_t5;
-    let f4_7_t3 = f4_1_t1 * f4_1_t8;
-    let f4_7_t4 = f4_1_t6 * f4_1_t7;
-    let f4_7_t5 = w4_1 * f4_1_t5;
-    let f4_7_t6 = 2.0 * (w4_0 * f4_1_t5);
-    let f4_7_t7 = 2.0 * f4_1_t20;
-    let f4_7_t8 = 2.0 * (w4_0 * f4_1_t6);
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = f4_1_t16 + 2.0 * f4_1_t17;
-    let f4_9_t2 = 2.0 * f4_1_t18;
+    let n1077 = w4_0 * f4_1_t5;
     store(&a[400], w4_t1);
     store(&a[419], e4_t1);
     store(&a[420], e4_t2);
-    store(&a[425], f4_1_t4);
-    store(&a[426], f4_1_t5);
-    store(&a[427], f4_1_t6);
-    store(&a[428], f4_1_t7);
-    store(&a[429], f4_1_t8);
-    store(&a[430], f4_1_t9);
-    store(&a[431], f4_1_t10);
-    store(&a[432], f4_1_t11);
-    store(&a[433], f4_1_t12);
-    store(&a[434], f4_1_t13);
-    store(&a[435], f4_1_t14);
-    store(&a[436], f4_1_t15);
-    store(&a[437], f4_1_t16);
-    store(&a[438], f4_1_t17);
-    store(&a[439], f4_1_t18);
-    store(&a[440], f4_1_t19);
-    store(&a[441], f4_1_t20);
-    store(&a[442], f4_1_t21);
-    store(&a[443], f4_1_1);
-    store(&a[446], adot4_1_t1);
-    store(&a[447], f4_2_t1);
-    store(&a[451], f4_3_t1);
-    store(&a[454], f4_4_t1);
-    store(&a[455], f4_4_t2);
-    store(&a[456], f4_4_t3);
-    store(&a[457], f4_4_t4);
-    store(&a[458], f4_4_t5);
-    store(&a[460], f4_4_t6);
-    store(&a[463], f4_5_t1);
-    store(&a[464], f4_5_t2);
-    store(&a[466], f4_5_t3);
-    store(&a[469], f4_6_t1);
-    store(&a[473], f4_7_t1);
-    store(&a[474], f4_7_t2);
-    store(&a[475], f4_7_t3);
-    store(&a[476], f4_7_t4);
-    store(&a[477], f4_7_t5);
-    store(&a[480], f4_7_t6);
-    store(&a[481], f4_7_t7);
-    store(&a[482], f4_7_t8);
-    store(&a[488], f4_8_t1);
-    store(&a[491], f4_8_t2);
-    store(&a[498], f4_9_t2);
+    store(&a[425], f4_1_t1);
+    store(&a[426], f4_1_t2);
+    store(&a[427], f4_1_t3);
+    store(&a[428], f4_1_t4);
+    store(&a[429], f4_1_t5);
+    store(&a[430], f4_1_t6);
+    store(&a[431], f4_1_t7);
+    store(&a[432], f4_1_t8);
+    store(&a[433], f4_1_t9);
+    store(&a[434], f4_1_t10);
+    store(&a[435], f4_1_t11);
+    store(&a[436], f4_1_t12);
+    store(&a[437], f4_1_t13);
+    store(&a[438], f4_1_t14);
+    store(&a[439], f4_1_t15);
+    store(&a[440], f4_1_t16);
+    store(&a[441], f4_1_t17);
+    store(&a[442], f4_1_t18);
+    store(&a[443], f4_1_t19);
+    store(&a[444], f4_1_t20);
+    store(&a[445], n1069);
+    store(&a[446], f4_1_t21);
+    store(&a[447], n1077);
 }
 /// Task 18 `up_4.3`: 25 operations (estimate).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
@@ -956,83 +900,102 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[423], e4_4);
     store(&a[424], e4_5);
 }
-/// Task 19 `f_4^7`: 30 operations (estimate).
+/// Task 19 `fshared_4.2`: 26 operations (estimate).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_7 = load(&a[78]);
-    let qddr4 = load(&a[237]);
-    let wd2_t6 = load(&a[261]);
-    let wd3_5 = load(&a[339]);
-    let wd4_2 = load(&a[414]);
-    let wd4_t7 = load(&a[416]);
-    let wd4_t8 = load(&a[417]);
-    let e4_t1 = load(&a[419]);
+    let w4_t1 = load(&a[400]);
+    let w4_0 = load(&a[401]);
+    let w4_1 = load(&a[402]);
+    let w4_2 = load(&a[405]);
+    let w4_5 = load(&a[409]);
     let e4_t2 = load(&a[420]);
-    let e4_2 = load(&a[421]);
-    let e4_3 = load(&a[422]);
-    let e4_4 = load(&a[423]);
-    let e4_5 = load(&a[424]);
-    let f4_1_t19 = load(&a[440]);
-    let f4_1_t21 = load(&a[442]);
-    let f4_4_t1 = load(&a[454]);
-    let f4_4_t4 = load(&a[457]);
-    let f4_4_t6 = load(&a[460]);
-    let f4_5_t1 = load(&a[463]);
-    let f4_5_t3 = load(&a[466]);
-    let f4_6_t1 = load(&a[469]);
-    let f4_7_t1 = load(&a[473]);
-    let f4_7_t2 = load(&a[474]);
-    let f4_7_t3 = load(&a[475]);
-    let f4_7_t4 = load(&a[476]);
-    let f4_7_t5 = load(&a[477]);
-    let f4_7_t6 = load(&a[480]);
-    let f4_7_t7 = load(&a[481]);
-    let f4_7_t8 = load(&a[482]);
-    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
-    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
-    let f4_7_t9 = wd4_t7 - wd4_t8;
-    let f4_7_1 = -2.0 * f4_1_t21 - f4_7_t6 + f4_7_t9;
-    let f4_7_2 = f4_7_t3 + (f4_1_t19 + f4_7_t7 - f4_7_t8) - wd3_5;
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    let f4_7_5 = qddr4 - wd2_t6 + f4_4_t6;
-    let adot4_7 = -(p4_7
-        * (e4_2 * f4_7_2 - (e4_t1 * f4_7_0 + e4_t2 * f4_7_1) + e4_3 * f4_7_3
-            + e4_4 * f4_7_4 + e4_5 * f4_7_5));
-    store(&a[478], f4_7_0);
-    store(&a[479], f4_7_3);
-    store(&a[483], f4_7_t9);
-    store(&a[484], f4_7_1);
-    store(&a[485], f4_7_2);
-    store(&a[486], f4_7_4);
-    store(&a[487], f4_7_5);
-    store(&a[204], adot4_7);
+    let f4_1_t1 = load(&a[425]);
+    let f4_1_t2 = load(&a[426]);
+    let f4_1_t3 = load(&a[427]);
+    let f4_1_t5 = load(&a[429]);
+    let f4_1_t6 = load(&a[430]);
+    let f4_1_t7 = load(&a[431]);
+    let f4_1_t8 = load(&a[432]);
+    let f4_1_t12 = load(&a[436]);
+    let f4_1_t13 = load(&a[437]);
+    let f4_1_t15 = load(&a[439]);
+    let f4_1_t16 = load(&a[440]);
+    let f4_1_t17 = load(&a[441]);
+    let f4_1_t18 = load(&a[442]);
+    let f4_1_t20 = load(&a[444]);
+    let n1069 = load(&a[445]);
+    let n1077 = load(&a[447]);
+    let f4_1_1 = f4_1_t12 + f4_1_t13;
+    let adot4_1_t1 = e4_t2 * f4_1_1;
+    let f4_2_t1 = w4_1 * f4_1_t1;
+    let f4_3_t1 = w4_2 * f4_1_t2;
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t3 = f4_1_t1 * f4_1_t7;
+    let f4_4_t4 = w4_t1 * f4_1_t2;
+    let f4_4_t5 = 2.0 * f4_4_t2;
+    let f4_4_t6 = 2.0 * f4_1_t13;
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    let f4_5_t2 = w4_t1 * f4_1_t3;
+    let f4_5_t3 = 2.0 * f4_1_t15;
+    let f4_6_t1 = f4_1_t3 * f4_1_t7;
+    let f4_7_t1 = w4_2 * f4_1_t6;
+    let f4_7_t2 = w4_t1 * f4_1_t5;
+    let f4_7_t3 = f4_1_t1 * f4_1_t8;
+    let f4_7_t4 = f4_1_t6 * f4_1_t7;
+    let f4_7_t5 = w4_1 * f4_1_t5;
+    let f4_7_t6 = 2.0 * n1077;
+    let f4_7_t7 = 2.0 * f4_1_t20;
+    let f4_7_t8 = 2.0 * n1069;
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_8_t2 = f4_1_t16 + 2.0 * f4_1_t17;
+    let f4_9_t2 = 2.0 * f4_1_t18;
+    store(&a[448], f4_1_1);
+    store(&a[451], adot4_1_t1);
+    store(&a[452], f4_2_t1);
+    store(&a[456], f4_3_t1);
+    store(&a[459], f4_4_t1);
+    store(&a[460], f4_4_t2);
+    store(&a[461], f4_4_t3);
+    store(&a[462], f4_4_t4);
+    store(&a[463], f4_4_t5);
+    store(&a[465], f4_4_t6);
+    store(&a[468], f4_5_t1);
+    store(&a[469], f4_5_t2);
+    store(&a[471], f4_5_t3);
+    store(&a[474], f4_6_t1);
+    store(&a[478], f4_7_t1);
+    store(&a[479], f4_7_t2);
+    store(&a[480], f4_7_t3);
+    store(&a[481], f4_7_t4);
+    store(&a[482], f4_7_t5);
+    store(&a[485], f4_7_t6);
+    store(&a[486], f4_7_t7);
+    store(&a[487], f4_7_t8);
+    store(&a[493], f4_8_t1);
+    store(&a[496], f4_8_t2);
+    store(&a[503], f4_9_t2);
 }
-/// Task 20 `f_4^1..4`: 44 operations (estimate).
+/// Task 20 `f_4^1..3`: 28 operations (estimate).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[72]);
     let p4_2 = load(&a[73]);
     let p4_3 = load(&a[74]);
-    let p4_4 = load(&a[75]);
     let wd4_0 = load(&a[410]);
     let wd4_1 = load(&a[411]);
     let wd4_2 = load(&a[414]);
     let e4_t1 = load(&a[419]);
     let e4_t2 = load(&a[420]);
     let e4_2 = load(&a[421]);
-    let f4_1_t9 = load(&a[430]);
-    let f4_1_t10 = load(&a[431]);
-    let f4_1_t11 = load(&a[432]);
-    let f4_1_t12 = load(&a[433]);
-    let f4_1_t13 = load(&a[434]);
-    let f4_1_t14 = load(&a[435]);
-    let f4_1_t15 = load(&a[436]);
-    let adot4_1_t1 = load(&a[446]);
-    let f4_2_t1 = load(&a[447]);
-    let f4_3_t1 = load(&a[451]);
-    let f4_4_t1 = load(&a[454]);
-    let f4_4_t3 = load(&a[456]);
-    let f4_4_t4 = load(&a[457]);
-    let f4_4_t5 = load(&a[458]);
-    let f4_4_t6 = load(&a[460]);
+    let f4_1_t9 = load(&a[433]);
+    let f4_1_t10 = load(&a[434]);
+    let f4_1_t11 = load(&a[435]);
+    let f4_1_t12 = load(&a[436]);
+    let f4_1_t13 = load(&a[437]);
+    let f4_1_t14 = load(&a[438]);
+    let f4_1_t15 = load(&a[439]);
+    let adot4_1_t1 = load(&a[451]);
+    let f4_2_t1 = load(&a[452]);
+    let f4_3_t1 = load(&a[456]);
     let f4_1_2 = f4_1_t14 - f4_1_t15;
     let f4_1_0 = wd4_0 + f4_1_t11;
     let adot4_1 = -(p4_1 * (e4_2 * f4_1_2 - (e4_t1 * f4_1_0 + adot4_1_t1)));
@@ -1043,27 +1006,61 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let f4_3_0 = f4_1_t10 + f4_3_t1;
     let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
     let adot4_3 = -(p4_3 * (adot4_1_t1 - e4_t1 * f4_3_0 + e4_2 * f4_3_2));
+    store(&a[449], f4_1_2);
+    store(&a[450], f4_1_0);
+    store(&a[453], f4_2_0);
+    store(&a[454], f4_2_2);
+    store(&a[455], f4_2_1);
+    store(&a[457], f4_3_0);
+    store(&a[458], f4_3_2);
+    store(&a[198], adot4_1);
+    store(&a[199], adot4_2);
+    store(&a[200], adot4_3);
+}
+/// Task 21 `f_4^4..5`: 31 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_4 = load(&a[75]);
+    let p4_5 = load(&a[76]);
+    let wd4_0 = load(&a[410]);
+    let wd4_1 = load(&a[411]);
+    let wd4_2 = load(&a[414]);
+    let e4_t1 = load(&a[419]);
+    let e4_t2 = load(&a[420]);
+    let e4_2 = load(&a[421]);
+    let f4_1_t9 = load(&a[433]);
+    let f4_1_t10 = load(&a[434]);
+    let f4_1_t11 = load(&a[435]);
+    let f4_1_t12 = load(&a[436]);
+    let f4_1_t14 = load(&a[438]);
+    let f4_2_t1 = load(&a[452]);
+    let f4_3_t1 = load(&a[456]);
+    let f4_4_t1 = load(&a[459]);
+    let f4_4_t3 = load(&a[461]);
+    let f4_4_t4 = load(&a[462]);
+    let f4_4_t5 = load(&a[463]);
+    let f4_4_t6 = load(&a[465]);
+    let f4_5_t1 = load(&a[468]);
+    let f4_5_t2 = load(&a[469]);
+    let f4_5_t3 = load(&a[471]);
     let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
     let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t12 - f4_4_t6));
     let f4_4_1 = wd4_0 + (f4_3_t1 + (f4_1_t9 + 2.0 * f4_1_t10));
     let adot4_4 = -(p4_4 * (e4_2 * f4_4_2 - (e4_t1 * f4_4_0 + e4_t2 * f4_4_1)));
-    store(&a[444], f4_1_2);
-    store(&a[445], f4_1_0);
-    store(&a[448], f4_2_0);
-    store(&a[449], f4_2_2);
-    store(&a[450], f4_2_1);
-    store(&a[452], f4_3_0);
-    store(&a[453], f4_3_2);
-    store(&a[459], f4_4_2);
-    store(&a[461], f4_4_0);
-    store(&a[462], f4_4_1);
-    store(&a[198], adot4_1);
-    store(&a[199], adot4_2);
-    store(&a[200], adot4_3);
+    let f4_5_1 = 2.0 * f4_5_t1 - f4_4_t5;
+    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
+    let f4_5_2 = wd4_0 + (f4_1_t11 + (f4_5_t2 - f4_3_t1));
+    let adot4_5 = -(p4_5 * (e4_2 * f4_5_2 - (e4_t1 * f4_5_0 + e4_t2 * f4_5_1)));
+    store(&a[464], f4_4_2);
+    store(&a[466], f4_4_0);
+    store(&a[467], f4_4_1);
+    store(&a[470], f4_5_1);
+    store(&a[472], f4_5_0);
+    store(&a[473], f4_5_2);
     store(&a[201], adot4_4);
+    store(&a[202], adot4_5);
 }
-/// Task 21 `f_4^8`: 31 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 22 `f_4^8`: 31 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let p4_8 = load(&a[79]);
     let w4_t1 = load(&a[400]);
     let w4_1 = load(&a[402]);
@@ -1078,22 +1075,22 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let e4_3 = load(&a[422]);
     let e4_4 = load(&a[423]);
     let e4_5 = load(&a[424]);
-    let f4_1_t4 = load(&a[425]);
-    let f4_1_t6 = load(&a[427]);
-    let f4_1_t10 = load(&a[431]);
-    let f4_1_t14 = load(&a[435]);
-    let f4_1_t18 = load(&a[439]);
-    let f4_1_t21 = load(&a[442]);
-    let f4_2_t1 = load(&a[447]);
-    let f4_4_t2 = load(&a[455]);
-    let f4_5_t1 = load(&a[463]);
-    let f4_5_t2 = load(&a[464]);
-    let f4_6_t1 = load(&a[469]);
-    let f4_7_t1 = load(&a[473]);
-    let f4_7_t4 = load(&a[476]);
-    let f4_7_t6 = load(&a[480]);
-    let f4_8_t1 = load(&a[488]);
-    let f4_8_t2 = load(&a[491]);
+    let f4_1_t4 = load(&a[428]);
+    let f4_1_t6 = load(&a[430]);
+    let f4_1_t10 = load(&a[434]);
+    let f4_1_t14 = load(&a[438]);
+    let f4_1_t18 = load(&a[442]);
+    let f4_1_t21 = load(&a[446]);
+    let f4_2_t1 = load(&a[452]);
+    let f4_4_t2 = load(&a[460]);
+    let f4_5_t1 = load(&a[468]);
+    let f4_5_t2 = load(&a[469]);
+    let f4_6_t1 = load(&a[474]);
+    let f4_7_t1 = load(&a[478]);
+    let f4_7_t4 = load(&a[481]);
+    let f4_7_t6 = load(&a[485]);
+    let f4_8_t1 = load(&a[493]);
+    let f4_8_t2 = load(&a[496]);
     let f4_8_1 = f4_7_t1 + f4_7_t4;
     let f4_8_4 = f4_6_t1 + (-2.0 * f4_4_t2 - f4_5_t1);
     let f4_8_0 = wd4_5 + (f4_1_t21 + f4_7_t6 - w4_1 * f4_1_t4);
@@ -1103,54 +1100,79 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let adot4_8 = -(p4_8
         * (e4_2 * f4_8_2 - (e4_t1 * f4_8_0 + e4_t2 * f4_8_1) + e4_3 * f4_8_3
             + e4_4 * f4_8_4 + e4_5 * f4_8_5));
-    store(&a[489], f4_8_1);
-    store(&a[490], f4_8_4);
-    store(&a[492], f4_8_0);
-    store(&a[493], f4_8_2);
-    store(&a[494], f4_8_3);
-    store(&a[495], f4_8_5);
+    store(&a[494], f4_8_1);
+    store(&a[495], f4_8_4);
+    store(&a[497], f4_8_0);
+    store(&a[498], f4_8_2);
+    store(&a[499], f4_8_3);
+    store(&a[500], f4_8_5);
     store(&a[205], adot4_8);
 }
-/// Task 22 `f_4^5..6`: 29 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_5 = load(&a[76]);
+/// Task 23 `f_4^6..7`: 44 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     let p4_6 = load(&a[77]);
-    let wd4_0 = load(&a[410]);
+    let p4_7 = load(&a[78]);
+    let qddr4 = load(&a[237]);
+    let wd2_t6 = load(&a[261]);
+    let wd3_5 = load(&a[339]);
     let wd4_1 = load(&a[411]);
     let wd4_2 = load(&a[414]);
+    let wd4_t7 = load(&a[416]);
+    let wd4_t8 = load(&a[417]);
     let e4_t1 = load(&a[419]);
     let e4_t2 = load(&a[420]);
     let e4_2 = load(&a[421]);
-    let f4_1_t11 = load(&a[432]);
-    let f4_1_t12 = load(&a[433]);
-    let f4_1_t14 = load(&a[435]);
-    let f4_2_t1 = load(&a[447]);
-    let f4_3_t1 = load(&a[451]);
-    let f4_4_t1 = load(&a[454]);
-    let f4_4_t5 = load(&a[458]);
-    let f4_5_t1 = load(&a[463]);
-    let f4_5_t2 = load(&a[464]);
-    let f4_5_t3 = load(&a[466]);
-    let f4_6_t1 = load(&a[469]);
-    let f4_5_1 = 2.0 * f4_5_t1 - f4_4_t5;
-    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
-    let f4_5_2 = wd4_0 + (f4_1_t11 + (f4_5_t2 - f4_3_t1));
-    let adot4_5 = -(p4_5 * (e4_2 * f4_5_2 - (e4_t1 * f4_5_0 + e4_t2 * f4_5_1)));
+    let e4_3 = load(&a[422]);
+    let e4_4 = load(&a[423]);
+    let e4_5 = load(&a[424]);
+    let f4_1_t12 = load(&a[436]);
+    let f4_1_t14 = load(&a[438]);
+    let f4_1_t19 = load(&a[443]);
+    let f4_1_t21 = load(&a[446]);
+    let f4_2_t1 = load(&a[452]);
+    let f4_4_t1 = load(&a[459]);
+    let f4_4_t4 = load(&a[462]);
+    let f4_4_t6 = load(&a[465]);
+    let f4_5_t1 = load(&a[468]);
+    let f4_5_t3 = load(&a[471]);
+    let f4_6_t1 = load(&a[474]);
+    let f4_7_t1 = load(&a[478]);
+    let f4_7_t2 = load(&a[479]);
+    let f4_7_t3 = load(&a[480]);
+    let f4_7_t4 = load(&a[481]);
+    let f4_7_t5 = load(&a[482]);
+    let f4_7_t6 = load(&a[485]);
+    let f4_7_t7 = load(&a[486]);
+    let f4_7_t8 = load(&a[487]);
     let f4_6_0 = f4_6_t1 + (2.0 * f4_4_t1 - f4_5_t1);
     let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
     let f4_6_2 = wd4_1 + 2.0 * f4_1_t12;
     let adot4_6 = -(p4_6 * (e4_2 * f4_6_2 - (e4_t1 * f4_6_0 + e4_t2 * f4_6_1)));
-    store(&a[465], f4_5_1);
-    store(&a[467], f4_5_0);
-    store(&a[468], f4_5_2);
-    store(&a[470], f4_6_0);
-    store(&a[471], f4_6_1);
-    store(&a[472], f4_6_2);
-    store(&a[202], adot4_5);
+    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
+    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
+    let f4_7_t9 = wd4_t7 - wd4_t8;
+    let f4_7_1 = -2.0 * f4_1_t21 - f4_7_t6 + f4_7_t9;
+    let f4_7_2 = f4_7_t3 + (f4_1_t19 + f4_7_t7 - f4_7_t8) - wd3_5;
+    let f4_7_4 = wd4_2 + f4_5_t3;
+    let f4_7_5 = qddr4 - wd2_t6 + f4_4_t6;
+    let adot4_7 = -(p4_7
+        * (e4_2 * f4_7_2 - (e4_t1 * f4_7_0 + e4_t2 * f4_7_1) + e4_3 * f4_7_3
+            + e4_4 * f4_7_4 + e4_5 * f4_7_5));
+    store(&a[475], f4_6_0);
+    store(&a[476], f4_6_1);
+    store(&a[477], f4_6_2);
+    store(&a[483], f4_7_0);
+    store(&a[484], f4_7_3);
+    store(&a[488], f4_7_t9);
+    store(&a[489], f4_7_1);
+    store(&a[490], f4_7_2);
+    store(&a[491], f4_7_4);
+    store(&a[492], f4_7_5);
     store(&a[203], adot4_6);
+    store(&a[204], adot4_7);
 }
-/// Task 23 `f_4^10`: 20 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 24 `f_4^10`: 20 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let p4_10 = load(&a[81]);
     let wd3_5 = load(&a[339]);
     let w4_5 = load(&a[409]);
@@ -1160,29 +1182,29 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     let e4_3 = load(&a[422]);
     let e4_4 = load(&a[423]);
     let e4_5 = load(&a[424]);
-    let f4_1_t5 = load(&a[426]);
-    let f4_1_t8 = load(&a[429]);
-    let f4_1_t21 = load(&a[442]);
-    let f4_7_t6 = load(&a[480]);
-    let f4_7_t7 = load(&a[481]);
-    let f4_7_t8 = load(&a[482]);
-    let f4_8_t1 = load(&a[488]);
-    let f4_8_t2 = load(&a[491]);
-    let f4_9_t2 = load(&a[498]);
+    let f4_1_t5 = load(&a[429]);
+    let f4_1_t8 = load(&a[432]);
+    let f4_1_t21 = load(&a[446]);
+    let f4_7_t6 = load(&a[485]);
+    let f4_7_t7 = load(&a[486]);
+    let f4_7_t8 = load(&a[487]);
+    let f4_8_t1 = load(&a[493]);
+    let f4_8_t2 = load(&a[496]);
+    let f4_9_t2 = load(&a[503]);
     let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t8;
     let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
     let f4_10_4 = f4_7_t7 - f4_7_t8 - wd3_5;
     let f4_10_5 = wd4_5 + (2.0 * f4_1_t21 + f4_7_t6);
     let adot4_10 = -(p4_10
         * (e4_3 * f4_10_3 - e4_t1 * f4_10_0 + e4_4 * f4_10_4 + e4_5 * f4_10_5));
-    store(&a[503], f4_10_0);
-    store(&a[504], f4_10_3);
-    store(&a[505], f4_10_4);
-    store(&a[506], f4_10_5);
+    store(&a[508], f4_10_0);
+    store(&a[509], f4_10_3);
+    store(&a[510], f4_10_4);
+    store(&a[511], f4_10_5);
     store(&a[207], adot4_10);
 }
-/// Task 24 `f_4^9`: 32 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 25 `f_4^9`: 32 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let p4_9 = load(&a[80]);
     let wd3_5 = load(&a[339]);
     let w4_2 = load(&a[405]);
@@ -1195,26 +1217,26 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let e4_3 = load(&a[422]);
     let e4_4 = load(&a[423]);
     let e4_5 = load(&a[424]);
-    let f4_1_t4 = load(&a[425]);
-    let f4_1_t5 = load(&a[426]);
-    let f4_1_t7 = load(&a[428]);
-    let f4_1_t9 = load(&a[430]);
-    let f4_1_t12 = load(&a[433]);
-    let f4_1_t16 = load(&a[437]);
-    let f4_1_t17 = load(&a[438]);
-    let f4_1_t19 = load(&a[440]);
-    let f4_1_t20 = load(&a[441]);
-    let f4_3_t1 = load(&a[451]);
-    let f4_4_t1 = load(&a[454]);
-    let f4_4_t3 = load(&a[456]);
-    let f4_4_t4 = load(&a[457]);
-    let f4_4_t5 = load(&a[458]);
-    let f4_7_t2 = load(&a[474]);
-    let f4_7_t3 = load(&a[475]);
-    let f4_7_t5 = load(&a[477]);
-    let f4_7_t8 = load(&a[482]);
-    let f4_8_t1 = load(&a[488]);
-    let f4_9_t2 = load(&a[498]);
+    let f4_1_t4 = load(&a[428]);
+    let f4_1_t5 = load(&a[429]);
+    let f4_1_t7 = load(&a[431]);
+    let f4_1_t9 = load(&a[433]);
+    let f4_1_t12 = load(&a[436]);
+    let f4_1_t16 = load(&a[440]);
+    let f4_1_t17 = load(&a[441]);
+    let f4_1_t19 = load(&a[443]);
+    let f4_1_t20 = load(&a[444]);
+    let f4_3_t1 = load(&a[456]);
+    let f4_4_t1 = load(&a[459]);
+    let f4_4_t3 = load(&a[461]);
+    let f4_4_t4 = load(&a[462]);
+    let f4_4_t5 = load(&a[463]);
+    let f4_7_t2 = load(&a[479]);
+    let f4_7_t3 = load(&a[480]);
+    let f4_7_t5 = load(&a[482]);
+    let f4_7_t8 = load(&a[487]);
+    let f4_8_t1 = load(&a[493]);
+    let f4_9_t2 = load(&a[503]);
     let f4_9_t1 = f4_7_t2 + f4_7_t5;
     let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
     let f4_9_0 = wd3_5
@@ -1225,41 +1247,39 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let adot4_9 = -(p4_9
         * (e4_3 * f4_9_3 - (e4_t1 * f4_9_0 + e4_t2 * f4_9_1 + e4_2 * f4_9_t1)
             + e4_4 * f4_9_4 + e4_5 * f4_9_5));
-    store(&a[496], f4_9_t1);
-    store(&a[497], f4_9_5);
-    store(&a[499], f4_9_0);
-    store(&a[500], f4_9_1);
-    store(&a[501], f4_9_3);
-    store(&a[502], f4_9_4);
+    store(&a[501], f4_9_t1);
+    store(&a[502], f4_9_5);
+    store(&a[504], f4_9_0);
+    store(&a[505], f4_9_1);
+    store(&a[506], f4_9_3);
+    store(&a[507], f4_9_4);
     store(&a[206], adot4_9);
 }
-/// Task 25 `up_5.2`: 37 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 26 `up_5.2`: 25 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let qdr5 = load(&a[239]);
-    let qddr5 = load(&a[240]);
     let w3_5 = load(&a[334]);
-    let wd3_5 = load(&a[339]);
     let v4_t1 = load(&a[388]);
     let v4_t2 = load(&a[391]);
     let v4_t3 = load(&a[395]);
     let v4_t4 = load(&a[396]);
+    let v4_3 = load(&a[397]);
     let v4_4 = load(&a[398]);
     let w4_0 = load(&a[401]);
     let w4_1 = load(&a[402]);
+    let w4_2 = load(&a[405]);
     let w4_3 = load(&a[406]);
-    let wd4_0 = load(&a[410]);
-    let wd4_1 = load(&a[411]);
-    let wd4_2 = load(&a[414]);
-    let wd4_3 = load(&a[415]);
-    let X5_01 = load(&a[507]);
-    let X5_00 = load(&a[508]);
-    let v5_1 = load(&a[509]);
-    let v5_2 = load(&a[512]);
-    let v5_3 = load(&a[513]);
-    let v5_5 = load(&a[514]);
-    let w5_1 = load(&a[515]);
-    let n1473 = load(&a[516]);
-    let w5_0 = n1473 + w4_1 * X5_01;
+    let X5_01 = load(&a[512]);
+    let X5_00 = load(&a[513]);
+    let n1455 = load(&a[515]);
+    let n1457 = load(&a[516]);
+    let v5_t1 = n1455 + n1457;
+    let v5_0 = -v5_t1;
+    let v5_2 = v4_t1 * X5_00 - v4_t2 * X5_01;
+    let v5_3 = v4_3 * X5_00 + v4_4 * X5_01;
+    let v5_5 = v4_3 * X5_01 - v4_4 * X5_00;
+    let w5_1 = qdr5 + w4_2;
+    let w5_0 = w4_0 * X5_00 + w4_1 * X5_01;
     let w5_t1 = w4_0 * X5_01;
     let w5_t2 = w4_1 * X5_00;
     let w5_2 = w5_t1 - w5_t2;
@@ -1267,11 +1287,78 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let w5_t4 = w3_5 * X5_01;
     let w5_3 = w5_t3 - w5_t4;
     let w5_5 = w4_3 * X5_01 + w3_5 * X5_00;
+    let n1489 = v4_t3 - v4_t4;
+    store(&a[517], v5_t1);
+    store(&a[518], v5_0);
+    store(&a[519], v5_2);
+    store(&a[520], v5_3);
+    store(&a[521], v5_5);
+    store(&a[522], w5_1);
+    store(&a[523], w5_0);
+    store(&a[524], w5_t1);
+    store(&a[525], w5_t2);
+    store(&a[526], w5_2);
+    store(&a[527], w5_t3);
+    store(&a[528], w5_t4);
+    store(&a[529], w5_3);
+    store(&a[530], w5_5);
+    store(&a[531], n1489);
+}
+/// Task 27 `up_6.1`: 25 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
+    let qd6 = load(&a[11]);
+    let q_d6 = load(&a[17]);
+    let qd_d6 = load(&a[23]);
+    let qdd_d6 = load(&a[29]);
+    let lambda6 = load(&a[35]);
+    let v5_1 = load(&a[514]);
+    let v5_t1 = load(&a[517]);
+    let v5_2 = load(&a[519]);
+    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
+    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_01 = sincos_q6.0;
+    let X6_00 = sincos_q6.1;
+    let v6_2 = qd6 + v5_2;
+    let n1915 = v5_t1 * X6_00;
+    let n1917 = v5_1 * X6_01;
+    store(&a[242], qdr6);
+    store(&a[243], qddr6);
+    store(&a[627], X6_01);
+    store(&a[628], X6_00);
+    store(&a[629], v6_2);
+    store(&a[630], n1915);
+    store(&a[631], n1917);
+}
+/// Task 28 `up_5.3`: 25 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr5 = load(&a[239]);
+    let qddr5 = load(&a[240]);
+    let wd3_5 = load(&a[339]);
+    let v4_t1 = load(&a[388]);
+    let v4_t2 = load(&a[391]);
+    let v4_4 = load(&a[398]);
+    let wd4_0 = load(&a[410]);
+    let wd4_1 = load(&a[411]);
+    let wd4_2 = load(&a[414]);
+    let wd4_3 = load(&a[415]);
+    let X5_01 = load(&a[512]);
+    let X5_00 = load(&a[513]);
+    let v5_1 = load(&a[514]);
+    let v5_2 = load(&a[519]);
+    let v5_3 = load(&a[520]);
+    let v5_5 = load(&a[521]);
+    let w5_1 = load(&a[522]);
+    let w5_2 = load(&a[526]);
+    let w5_3 = load(&a[529]);
+    let w5_5 = load(&a[530]);
+    let n1489 = load(&a[531]);
     let wd5_1 = qddr5 + wd4_2;
     let wd5_t1 = wd4_0 - qdr5 * v4_t1;
     let wd5_t2 = wd4_1 + qdr5 * v4_t2;
     let wd5_t3 = wd4_3 + qdr5 * v4_4;
-    let wd5_t4 = qdr5 * (v4_t3 - v4_t4) - wd3_5;
+    let wd5_t4 = qdr5 * n1489 - wd3_5;
     let wd5_0 = X5_00 * wd5_t1 + X5_01 * wd5_t2;
     let wd5_t5 = X5_01 * wd5_t1;
     let wd5_t6 = X5_00 * wd5_t2;
@@ -1284,87 +1371,41 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let e5_2 = v5_2 - w5_2;
     let e5_3 = v5_3 - w5_3;
     let e5_5 = v5_5 - w5_5;
-    store(&a[517], w5_0);
-    store(&a[518], w5_t1);
-    store(&a[519], w5_t2);
-    store(&a[520], w5_2);
-    store(&a[521], w5_t3);
-    store(&a[522], w5_t4);
-    store(&a[523], w5_3);
-    store(&a[524], wd5_1);
-    store(&a[525], wd5_0);
-    store(&a[526], wd5_t5);
-    store(&a[527], wd5_t6);
-    store(&a[528], wd5_2);
-    store(&a[529], wd5_3);
-    store(&a[530], wd5_t7);
-    store(&a[531], wd5_t8);
-    store(&a[532], wd5_5);
-    store(&a[534], e5_1);
-    store(&a[535], e5_2);
-    store(&a[536], e5_3);
-    store(&a[537], e5_5);
+    store(&a[532], wd5_1);
+    store(&a[533], wd5_0);
+    store(&a[534], wd5_t5);
+    store(&a[535], wd5_t6);
+    store(&a[536], wd5_2);
+    store(&a[537], wd5_3);
+    store(&a[538], wd5_t7);
+    store(&a[539], wd5_t8);
+    store(&a[540], wd5_5);
+    store(&a[542], e5_1);
+    store(&a[543], e5_2);
+    store(&a[544], e5_3);
+    store(&a[545], e5_5);
 }
-/// Task 26 `up_6.1`: 37 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let qd6 = load(&a[11]);
-    let q_d6 = load(&a[17]);
-    let qd_d6 = load(&a[23]);
-    let qdd_d6 = load(&a[29]);
-    let lambda6 = load(&a[35]);
-    let v4_5 = load(&a[399]);
-    let v5_1 = load(&a[509]);
-    let v5_t1 = load(&a[510]);
-    let v5_2 = load(&a[512]);
-    let v5_3 = load(&a[513]);
-    let w5_0 = load(&a[517]);
-    let w5_2 = load(&a[520]);
-    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let X6_01 = sincos_q6.0;
-    let X6_00 = sincos_q6.1;
-    let v6_2 = qd6 + v5_2;
-    let v6_0 = v5_1 * X6_01 - v5_t1 * X6_00;
-    let v6_1 = v5_t1 * X6_01 + v5_1 * X6_00;
-    let v6_3 = v5_3 * X6_00 + v4_5 * X6_01;
-    let v6_4 = v4_5 * X6_00 - v5_3 * X6_01;
-    let w6_2 = qdr6 + w5_2;
-    let n1930 = w5_0 * X6_00;
-    store(&a[242], qdr6);
-    store(&a[243], qddr6);
-    store(&a[619], X6_01);
-    store(&a[620], X6_00);
-    store(&a[621], v6_2);
-    store(&a[622], v6_0);
-    store(&a[623], v6_1);
-    store(&a[624], v6_3);
-    store(&a[625], v6_4);
-    store(&a[626], w6_2);
-    store(&a[627], n1930);
-}
-/// Task 27 `fshared_5.1`: 30 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 29 `fshared_5.1`: 30 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let w4_5 = load(&a[409]);
-    let f4_1_t6 = load(&a[427]);
-    let f4_1_t8 = load(&a[429]);
-    let v5_1 = load(&a[509]);
-    let v5_t1 = load(&a[510]);
-    let v5_0 = load(&a[511]);
-    let v5_2 = load(&a[512]);
-    let v5_3 = load(&a[513]);
-    let v5_5 = load(&a[514]);
-    let w5_1 = load(&a[515]);
-    let w5_0 = load(&a[517]);
-    let w5_t1 = load(&a[518]);
-    let w5_t2 = load(&a[519]);
-    let w5_2 = load(&a[520]);
-    let w5_t3 = load(&a[521]);
-    let w5_t4 = load(&a[522]);
-    let w5_3 = load(&a[523]);
-    let e5_1 = load(&a[534]);
-    let e5_2 = load(&a[535]);
+    let f4_1_t6 = load(&a[430]);
+    let f4_1_t8 = load(&a[432]);
+    let v5_1 = load(&a[514]);
+    let v5_t1 = load(&a[517]);
+    let v5_0 = load(&a[518]);
+    let v5_2 = load(&a[519]);
+    let v5_3 = load(&a[520]);
+    let v5_5 = load(&a[521]);
+    let w5_1 = load(&a[522]);
+    let w5_0 = load(&a[523]);
+    let w5_t1 = load(&a[524]);
+    let w5_t2 = load(&a[525]);
+    let w5_2 = load(&a[526]);
+    let w5_t3 = load(&a[527]);
+    let w5_t4 = load(&a[528]);
+    let w5_3 = load(&a[529]);
+    let e5_1 = load(&a[542]);
+    let e5_2 = load(&a[543]);
     let e5_t1 = v5_t1 + w5_0;
     let f5_1_t1 = 0.5 * v5_0;
     let f5_1_t2 = 0.5 * v5_1;
@@ -1394,63 +1435,63 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     let adot5_1_t1 = e5_1 * f5_1_1;
     let adot5_1_t2 = e5_2 * f5_2_2;
     let f5_3_t1 = w5_2 * f5_1_t2;
-    store(&a[533], e5_t1);
-    store(&a[538], f5_1_t1);
-    store(&a[539], f5_1_t2);
-    store(&a[540], f5_1_t3);
-    store(&a[541], f5_1_t4);
-    store(&a[542], f5_1_t5);
-    store(&a[543], f5_1_t6);
-    store(&a[544], f5_1_t7);
-    store(&a[545], f5_1_t8);
-    store(&a[546], f5_1_t9);
-    store(&a[547], f5_1_t10);
-    store(&a[548], f5_1_t11);
-    store(&a[549], f5_1_t12);
-    store(&a[550], f5_1_t13);
-    store(&a[551], f5_1_t14);
-    store(&a[552], f5_1_t15);
-    store(&a[553], n1552);
-    store(&a[554], f5_1_t16);
-    store(&a[555], f5_1_t17);
-    store(&a[556], n1559);
-    store(&a[557], f5_1_t18);
-    store(&a[558], f5_1_t19);
-    store(&a[559], n1565);
-    store(&a[560], n1568);
-    store(&a[561], f5_1_1);
-    store(&a[562], f5_2_2);
-    store(&a[564], adot5_1_t1);
-    store(&a[565], adot5_1_t2);
-    store(&a[568], f5_3_t1);
+    store(&a[541], e5_t1);
+    store(&a[546], f5_1_t1);
+    store(&a[547], f5_1_t2);
+    store(&a[548], f5_1_t3);
+    store(&a[549], f5_1_t4);
+    store(&a[550], f5_1_t5);
+    store(&a[551], f5_1_t6);
+    store(&a[552], f5_1_t7);
+    store(&a[553], f5_1_t8);
+    store(&a[554], f5_1_t9);
+    store(&a[555], f5_1_t10);
+    store(&a[556], f5_1_t11);
+    store(&a[557], f5_1_t12);
+    store(&a[558], f5_1_t13);
+    store(&a[559], f5_1_t14);
+    store(&a[560], f5_1_t15);
+    store(&a[561], n1552);
+    store(&a[562], f5_1_t16);
+    store(&a[563], f5_1_t17);
+    store(&a[564], n1559);
+    store(&a[565], f5_1_t18);
+    store(&a[566], f5_1_t19);
+    store(&a[567], n1565);
+    store(&a[568], n1568);
+    store(&a[569], f5_1_1);
+    store(&a[570], f5_2_2);
+    store(&a[572], adot5_1_t1);
+    store(&a[573], adot5_1_t2);
+    store(&a[576], f5_3_t1);
 }
-/// Task 28 `fshared_5.2`: 30 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 30 `fshared_5.2`: 30 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let w4_5 = load(&a[409]);
     let wd4_5 = load(&a[418]);
-    let f4_1_t8 = load(&a[429]);
-    let w5_1 = load(&a[515]);
-    let w5_0 = load(&a[517]);
-    let w5_2 = load(&a[520]);
-    let w5_3 = load(&a[523]);
-    let wd5_2 = load(&a[528]);
-    let f5_1_t1 = load(&a[538]);
-    let f5_1_t2 = load(&a[539]);
-    let f5_1_t3 = load(&a[540]);
-    let f5_1_t5 = load(&a[542]);
-    let f5_1_t6 = load(&a[543]);
-    let f5_1_t7 = load(&a[544]);
-    let f5_1_t9 = load(&a[546]);
-    let f5_1_t11 = load(&a[548]);
-    let f5_1_t12 = load(&a[549]);
-    let f5_1_t13 = load(&a[550]);
-    let f5_1_t15 = load(&a[552]);
-    let n1552 = load(&a[553]);
-    let f5_1_t16 = load(&a[554]);
-    let f5_1_t17 = load(&a[555]);
-    let n1559 = load(&a[556]);
-    let n1565 = load(&a[559]);
-    let n1568 = load(&a[560]);
+    let f4_1_t8 = load(&a[432]);
+    let w5_1 = load(&a[522]);
+    let w5_0 = load(&a[523]);
+    let w5_2 = load(&a[526]);
+    let w5_3 = load(&a[529]);
+    let wd5_2 = load(&a[536]);
+    let f5_1_t1 = load(&a[546]);
+    let f5_1_t2 = load(&a[547]);
+    let f5_1_t3 = load(&a[548]);
+    let f5_1_t5 = load(&a[550]);
+    let f5_1_t6 = load(&a[551]);
+    let f5_1_t7 = load(&a[552]);
+    let f5_1_t9 = load(&a[554]);
+    let f5_1_t11 = load(&a[556]);
+    let f5_1_t12 = load(&a[557]);
+    let f5_1_t13 = load(&a[558]);
+    let f5_1_t15 = load(&a[560]);
+    let n1552 = load(&a[561]);
+    let f5_1_t16 = load(&a[562]);
+    let f5_1_t17 = load(&a[563]);
+    let n1559 = load(&a[564]);
+    let n1565 = load(&a[567]);
+    let n1568 = load(&a[568]);
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_t3 = f5_1_t1 * f5_1_t6;
@@ -1474,55 +1515,55 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let f5_8_t1 = f4_1_t8 * f5_1_t3;
     let f5_8_t2 = 2.0 * f5_1_t15;
     let f5_8_t3 = 2.0 * n1552;
-    store(&a[571], f5_4_t2);
-    store(&a[572], f5_4_t3);
-    store(&a[573], f5_4_t4);
-    store(&a[574], f5_4_t5);
-    store(&a[575], f5_4_t6);
-    store(&a[577], f5_4_t7);
-    store(&a[578], f5_4_t8);
-    store(&a[581], f5_5_t1);
-    store(&a[583], f5_5_0);
-    store(&a[585], f5_6_t1);
-    store(&a[587], f5_6_t2);
-    store(&a[590], f5_7_t1);
-    store(&a[591], f5_7_t2);
-    store(&a[592], f5_7_t3);
-    store(&a[593], f5_8_1);
-    store(&a[595], f5_7_t4);
-    store(&a[596], f5_7_t5);
-    store(&a[597], f5_7_t6);
-    store(&a[600], f5_7_2);
-    store(&a[602], f5_8_t1);
-    store(&a[604], f5_8_t2);
-    store(&a[605], f5_8_t3);
+    store(&a[579], f5_4_t2);
+    store(&a[580], f5_4_t3);
+    store(&a[581], f5_4_t4);
+    store(&a[582], f5_4_t5);
+    store(&a[583], f5_4_t6);
+    store(&a[585], f5_4_t7);
+    store(&a[586], f5_4_t8);
+    store(&a[589], f5_5_t1);
+    store(&a[591], f5_5_0);
+    store(&a[593], f5_6_t1);
+    store(&a[595], f5_6_t2);
+    store(&a[598], f5_7_t1);
+    store(&a[599], f5_7_t2);
+    store(&a[600], f5_7_t3);
+    store(&a[601], f5_8_1);
+    store(&a[603], f5_7_t4);
+    store(&a[604], f5_7_t5);
+    store(&a[605], f5_7_t6);
+    store(&a[608], f5_7_2);
+    store(&a[610], f5_8_t1);
+    store(&a[612], f5_8_t2);
+    store(&a[613], f5_8_t3);
 }
-/// Task 29 `f_5^1..4`: 39 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 31 `f_5^1..4`: 39 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[82]);
     let p5_2 = load(&a[83]);
     let p5_3 = load(&a[84]);
     let p5_4 = load(&a[85]);
-    let wd5_1 = load(&a[524]);
-    let wd5_0 = load(&a[525]);
-    let wd5_2 = load(&a[528]);
-    let e5_t1 = load(&a[533]);
-    let e5_1 = load(&a[534]);
-    let e5_2 = load(&a[535]);
-    let f5_1_t8 = load(&a[545]);
-    let f5_1_t9 = load(&a[546]);
-    let f5_1_t10 = load(&a[547]);
-    let f5_1_t11 = load(&a[548]);
-    let f5_1_t12 = load(&a[549]);
-    let f5_1_t13 = load(&a[550]);
-    let adot5_1_t1 = load(&a[564]);
-    let adot5_1_t2 = load(&a[565]);
-    let f5_3_t1 = load(&a[568]);
-    let f5_4_t3 = load(&a[572]);
-    let f5_4_t4 = load(&a[573]);
-    let f5_4_t6 = load(&a[575]);
-    let f5_4_t7 = load(&a[577]);
-    let f5_4_t8 = load(&a[578]);
+    let wd5_1 = load(&a[532]);
+    let wd5_0 = load(&a[533]);
+    let wd5_2 = load(&a[536]);
+    let e5_t1 = load(&a[541]);
+    let e5_1 = load(&a[542]);
+    let e5_2 = load(&a[543]);
+    let f5_1_t8 = load(&a[553]);
+    let f5_1_t9 = load(&a[554]);
+    let f5_1_t10 = load(&a[555]);
+    let f5_1_t11 = load(&a[556]);
+    let f5_1_t12 = load(&a[557]);
+    let f5_1_t13 = load(&a[558]);
+    let adot5_1_t1 = load(&a[572]);
+    let adot5_1_t2 = load(&a[573]);
+    let f5_3_t1 = load(&a[576]);
+    let f5_4_t3 = load(&a[580]);
+    let f5_4_t4 = load(&a[581]);
+    let f5_4_t6 = load(&a[583]);
+    let f5_4_t7 = load(&a[585]);
+    let f5_4_t8 = load(&a[586]);
     let f5_1_0 = wd5_0 + (f5_1_t8 + f5_1_t9);
     let adot5_1 = -(p5_1 * (adot5_1_t1 - e5_t1 * f5_1_0 - adot5_1_t2));
     let f5_2_0 = f5_1_t8 - f5_1_t9;
@@ -1535,48 +1576,48 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let f5_4_0 = wd5_1 + (f5_4_t3 + (f5_1_t10 - f5_4_t7));
     let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 + f5_4_t8));
     let adot5_4 = -(p5_4 * (e5_1 * f5_4_1 - e5_t1 * f5_4_0 + e5_2 * f5_4_2));
-    store(&a[563], f5_1_0);
-    store(&a[566], f5_2_0);
-    store(&a[567], f5_2_1);
-    store(&a[569], f5_3_0);
-    store(&a[570], f5_3_2);
-    store(&a[576], f5_4_2);
-    store(&a[579], f5_4_0);
-    store(&a[580], f5_4_1);
+    store(&a[571], f5_1_0);
+    store(&a[574], f5_2_0);
+    store(&a[575], f5_2_1);
+    store(&a[577], f5_3_0);
+    store(&a[578], f5_3_2);
+    store(&a[584], f5_4_2);
+    store(&a[587], f5_4_0);
+    store(&a[588], f5_4_1);
     store(&a[208], adot5_1);
     store(&a[209], adot5_2);
     store(&a[210], adot5_3);
     store(&a[211], adot5_4);
 }
-/// Task 30 `f_5^8`: 28 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 32 `f_5^8`: 28 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let p5_8 = load(&a[89]);
     let e4_5 = load(&a[424]);
-    let wd5_0 = load(&a[525]);
-    let wd5_t5 = load(&a[526]);
-    let wd5_t6 = load(&a[527]);
-    let wd5_3 = load(&a[529]);
-    let wd5_5 = load(&a[532]);
-    let e5_t1 = load(&a[533]);
-    let e5_1 = load(&a[534]);
-    let e5_2 = load(&a[535]);
-    let e5_3 = load(&a[536]);
-    let e5_5 = load(&a[537]);
-    let f5_1_t14 = load(&a[551]);
-    let f5_1_t19 = load(&a[558]);
-    let f5_4_t2 = load(&a[571]);
-    let f5_4_t8 = load(&a[578]);
-    let f5_5_t1 = load(&a[581]);
-    let f5_6_t1 = load(&a[585]);
-    let f5_6_t2 = load(&a[587]);
-    let f5_7_t1 = load(&a[590]);
-    let f5_7_t2 = load(&a[591]);
-    let f5_8_1 = load(&a[593]);
-    let f5_7_t4 = load(&a[595]);
-    let f5_7_t5 = load(&a[596]);
-    let f5_8_t1 = load(&a[602]);
-    let f5_8_t2 = load(&a[604]);
-    let f5_8_t3 = load(&a[605]);
+    let wd5_0 = load(&a[533]);
+    let wd5_t5 = load(&a[534]);
+    let wd5_t6 = load(&a[535]);
+    let wd5_3 = load(&a[537]);
+    let wd5_5 = load(&a[540]);
+    let e5_t1 = load(&a[541]);
+    let e5_1 = load(&a[542]);
+    let e5_2 = load(&a[543]);
+    let e5_3 = load(&a[544]);
+    let e5_5 = load(&a[545]);
+    let f5_1_t14 = load(&a[559]);
+    let f5_1_t19 = load(&a[566]);
+    let f5_4_t2 = load(&a[579]);
+    let f5_4_t8 = load(&a[586]);
+    let f5_5_t1 = load(&a[589]);
+    let f5_6_t1 = load(&a[593]);
+    let f5_6_t2 = load(&a[595]);
+    let f5_7_t1 = load(&a[598]);
+    let f5_7_t2 = load(&a[599]);
+    let f5_8_1 = load(&a[601]);
+    let f5_7_t4 = load(&a[603]);
+    let f5_7_t5 = load(&a[604]);
+    let f5_8_t1 = load(&a[610]);
+    let f5_8_t2 = load(&a[612]);
+    let f5_8_t3 = load(&a[613]);
     let f5_8_4 = f5_6_t1 + (-2.0 * f5_4_t2 - f5_5_t1);
     let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + (f5_1_t19 - f5_7_t4))));
     let f5_8_t4 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_8_t2 + f5_8_t3));
@@ -1585,47 +1626,47 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let adot5_8 = -(p5_8
         * (e5_1 * f5_8_1 - e5_t1 * f5_8_0 - e5_2 * f5_8_t4 + e5_3 * f5_8_3
             + e4_5 * f5_8_4 + e5_5 * f5_8_5));
-    store(&a[603], f5_8_4);
-    store(&a[606], f5_8_0);
-    store(&a[607], f5_8_t4);
-    store(&a[608], f5_8_3);
-    store(&a[609], f5_8_5);
+    store(&a[611], f5_8_4);
+    store(&a[614], f5_8_0);
+    store(&a[615], f5_8_t4);
+    store(&a[616], f5_8_3);
+    store(&a[617], f5_8_5);
     store(&a[215], adot5_8);
 }
-/// Task 31 `f_5^5..7`: 45 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 33 `f_5^5..7`: 45 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let p5_5 = load(&a[86]);
     let p5_6 = load(&a[87]);
     let p5_7 = load(&a[88]);
     let e4_5 = load(&a[424]);
-    let wd5_1 = load(&a[524]);
-    let wd5_0 = load(&a[525]);
-    let wd5_2 = load(&a[528]);
-    let wd5_t7 = load(&a[530]);
-    let wd5_t8 = load(&a[531]);
-    let e5_t1 = load(&a[533]);
-    let e5_1 = load(&a[534]);
-    let e5_2 = load(&a[535]);
-    let e5_3 = load(&a[536]);
-    let e5_5 = load(&a[537]);
-    let f5_1_t8 = load(&a[545]);
-    let f5_1_t10 = load(&a[547]);
-    let f5_1_t19 = load(&a[558]);
-    let f5_3_t1 = load(&a[568]);
-    let f5_4_t4 = load(&a[573]);
-    let f5_4_t5 = load(&a[574]);
-    let f5_4_t6 = load(&a[575]);
-    let f5_4_t7 = load(&a[577]);
-    let f5_5_t1 = load(&a[581]);
-    let f5_5_0 = load(&a[583]);
-    let f5_6_t1 = load(&a[585]);
-    let f5_6_t2 = load(&a[587]);
-    let f5_7_t1 = load(&a[590]);
-    let f5_7_t2 = load(&a[591]);
-    let f5_8_1 = load(&a[593]);
-    let f5_7_t4 = load(&a[595]);
-    let f5_7_t5 = load(&a[596]);
-    let f5_7_2 = load(&a[600]);
+    let wd5_1 = load(&a[532]);
+    let wd5_0 = load(&a[533]);
+    let wd5_2 = load(&a[536]);
+    let wd5_t7 = load(&a[538]);
+    let wd5_t8 = load(&a[539]);
+    let e5_t1 = load(&a[541]);
+    let e5_1 = load(&a[542]);
+    let e5_2 = load(&a[543]);
+    let e5_3 = load(&a[544]);
+    let e5_5 = load(&a[545]);
+    let f5_1_t8 = load(&a[553]);
+    let f5_1_t10 = load(&a[555]);
+    let f5_1_t19 = load(&a[566]);
+    let f5_3_t1 = load(&a[576]);
+    let f5_4_t4 = load(&a[581]);
+    let f5_4_t5 = load(&a[582]);
+    let f5_4_t6 = load(&a[583]);
+    let f5_4_t7 = load(&a[585]);
+    let f5_5_t1 = load(&a[589]);
+    let f5_5_0 = load(&a[591]);
+    let f5_6_t1 = load(&a[593]);
+    let f5_6_t2 = load(&a[595]);
+    let f5_7_t1 = load(&a[598]);
+    let f5_7_t2 = load(&a[599]);
+    let f5_8_1 = load(&a[601]);
+    let f5_7_t4 = load(&a[603]);
+    let f5_7_t5 = load(&a[604]);
+    let f5_7_2 = load(&a[608]);
     let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t6;
     let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
     let adot5_5 = -(p5_5 * (e5_1 * f5_5_1 - e5_t1 * f5_5_0 + e5_2 * f5_5_2));
@@ -1640,49 +1681,49 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let adot5_7 = -(p5_7
         * (e5_t1 * f5_8_1 + e5_1 * f5_7_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e4_5 * f5_5_0
             + e5_5 * f5_7_5));
-    store(&a[582], f5_5_1);
-    store(&a[584], f5_5_2);
-    store(&a[586], f5_6_0);
-    store(&a[588], f5_6_1);
-    store(&a[589], f5_6_2);
-    store(&a[594], f5_7_3);
-    store(&a[598], f5_7_t7);
-    store(&a[599], f5_7_1);
-    store(&a[601], f5_7_5);
+    store(&a[590], f5_5_1);
+    store(&a[592], f5_5_2);
+    store(&a[594], f5_6_0);
+    store(&a[596], f5_6_1);
+    store(&a[597], f5_6_2);
+    store(&a[602], f5_7_3);
+    store(&a[606], f5_7_t7);
+    store(&a[607], f5_7_1);
+    store(&a[609], f5_7_5);
     store(&a[212], adot5_5);
     store(&a[213], adot5_6);
     store(&a[214], adot5_7);
 }
-/// Task 32 `f_5^9`: 28 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 34 `f_5^9`: 28 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let p5_9 = load(&a[90]);
     let e4_5 = load(&a[424]);
-    let f4_1_t6 = load(&a[427]);
-    let f4_7_t9 = load(&a[483]);
-    let w5_2 = load(&a[520]);
-    let wd5_1 = load(&a[524]);
-    let wd5_0 = load(&a[525]);
-    let wd5_3 = load(&a[529]);
-    let e5_t1 = load(&a[533]);
-    let e5_1 = load(&a[534]);
-    let e5_3 = load(&a[536]);
-    let e5_5 = load(&a[537]);
-    let f5_1_t4 = load(&a[541]);
-    let f5_1_t6 = load(&a[543]);
-    let f5_1_t8 = load(&a[545]);
-    let f5_1_t10 = load(&a[547]);
-    let f5_1_t14 = load(&a[551]);
-    let f5_1_t15 = load(&a[552]);
-    let f5_1_t16 = load(&a[554]);
-    let f5_1_t17 = load(&a[555]);
-    let f5_3_t1 = load(&a[568]);
-    let f5_4_t3 = load(&a[572]);
-    let f5_4_t5 = load(&a[574]);
-    let f5_4_t6 = load(&a[575]);
-    let f5_7_t3 = load(&a[592]);
-    let f5_7_t6 = load(&a[597]);
-    let f5_8_t1 = load(&a[602]);
-    let f5_8_t3 = load(&a[605]);
+    let f4_1_t6 = load(&a[430]);
+    let f4_7_t9 = load(&a[488]);
+    let w5_2 = load(&a[526]);
+    let wd5_1 = load(&a[532]);
+    let wd5_0 = load(&a[533]);
+    let wd5_3 = load(&a[537]);
+    let e5_t1 = load(&a[541]);
+    let e5_1 = load(&a[542]);
+    let e5_3 = load(&a[544]);
+    let e5_5 = load(&a[545]);
+    let f5_1_t4 = load(&a[549]);
+    let f5_1_t6 = load(&a[551]);
+    let f5_1_t8 = load(&a[553]);
+    let f5_1_t10 = load(&a[555]);
+    let f5_1_t14 = load(&a[559]);
+    let f5_1_t15 = load(&a[560]);
+    let f5_1_t16 = load(&a[562]);
+    let f5_1_t17 = load(&a[563]);
+    let f5_3_t1 = load(&a[576]);
+    let f5_4_t3 = load(&a[580]);
+    let f5_4_t5 = load(&a[582]);
+    let f5_4_t6 = load(&a[583]);
+    let f5_7_t3 = load(&a[600]);
+    let f5_7_t6 = load(&a[605]);
+    let f5_8_t1 = load(&a[610]);
+    let f5_8_t3 = load(&a[613]);
     let f5_9_5 = f5_4_t5 - f5_4_t6;
     let f5_9_0 = f4_7_t9
         + (f5_1_t4 * f5_1_t6 + (f5_7_t6 - (f5_1_t16 + f5_1_t17) - f5_7_t3));
@@ -1692,36 +1733,36 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let adot5_9 = -(p5_9
         * (e5_1 * f5_9_1 - e5_t1 * f5_9_0 + e5_3 * f5_9_3 + e4_5 * f5_9_4
             + e5_5 * f5_9_5));
-    store(&a[610], f5_9_5);
-    store(&a[611], f5_9_0);
-    store(&a[612], f5_9_1);
-    store(&a[613], f5_9_3);
-    store(&a[614], f5_9_4);
+    store(&a[618], f5_9_5);
+    store(&a[619], f5_9_0);
+    store(&a[620], f5_9_1);
+    store(&a[621], f5_9_3);
+    store(&a[622], f5_9_4);
     store(&a[216], adot5_9);
 }
-/// Task 33 `f_5^10`: 23 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 35 `f_5^10`: 23 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let p5_10 = load(&a[91]);
     let w4_5 = load(&a[409]);
     let e4_5 = load(&a[424]);
-    let f4_1_t8 = load(&a[429]);
-    let w5_3 = load(&a[523]);
-    let wd5_3 = load(&a[529]);
-    let wd5_5 = load(&a[532]);
-    let e5_1 = load(&a[534]);
-    let e5_2 = load(&a[535]);
-    let e5_3 = load(&a[536]);
-    let e5_5 = load(&a[537]);
-    let f5_1_t4 = load(&a[541]);
-    let f5_1_t5 = load(&a[542]);
-    let f5_1_t7 = load(&a[544]);
-    let f5_1_t18 = load(&a[557]);
-    let f5_7_t1 = load(&a[590]);
-    let f5_7_t4 = load(&a[595]);
-    let f5_7_t5 = load(&a[596]);
-    let f5_7_2 = load(&a[600]);
-    let f5_8_t2 = load(&a[604]);
-    let f5_8_t3 = load(&a[605]);
+    let f4_1_t8 = load(&a[432]);
+    let w5_3 = load(&a[529]);
+    let wd5_3 = load(&a[537]);
+    let wd5_5 = load(&a[540]);
+    let e5_1 = load(&a[542]);
+    let e5_2 = load(&a[543]);
+    let e5_3 = load(&a[544]);
+    let e5_5 = load(&a[545]);
+    let f5_1_t4 = load(&a[549]);
+    let f5_1_t5 = load(&a[550]);
+    let f5_1_t7 = load(&a[552]);
+    let f5_1_t18 = load(&a[565]);
+    let f5_7_t1 = load(&a[598]);
+    let f5_7_t4 = load(&a[603]);
+    let f5_7_t5 = load(&a[604]);
+    let f5_7_2 = load(&a[608]);
+    let f5_8_t2 = load(&a[612]);
+    let f5_8_t3 = load(&a[613]);
     let f5_10_1 = w5_3 * f5_1_t5 + f5_1_t5 * f5_1_t7;
     let f5_10_2 = w4_5 * f5_1_t4 + f4_1_t8 * f5_1_t4;
     let f5_10_3 = wd5_3 + (f5_8_t2 + f5_8_t3);
@@ -1729,39 +1770,34 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let adot5_10 = -(p5_10
         * (e5_1 * f5_10_1 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e4_5 * f5_7_2
             + e5_5 * f5_10_5));
-    store(&a[615], f5_10_1);
-    store(&a[616], f5_10_2);
-    store(&a[617], f5_10_3);
-    store(&a[618], f5_10_5);
+    store(&a[623], f5_10_1);
+    store(&a[624], f5_10_2);
+    store(&a[625], f5_10_3);
+    store(&a[626], f5_10_5);
     store(&a[217], adot5_10);
 }
-/// Task 34 `up_6.2`: 37 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 36 `up_6.2`: 25 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let qdr6 = load(&a[242]);
-    let qddr6 = load(&a[243]);
     let v4_5 = load(&a[399]);
     let w4_5 = load(&a[409]);
-    let wd4_5 = load(&a[418]);
-    let v5_1 = load(&a[509]);
-    let v5_t1 = load(&a[510]);
-    let v5_3 = load(&a[513]);
-    let w5_1 = load(&a[515]);
-    let w5_0 = load(&a[517]);
-    let w5_3 = load(&a[523]);
-    let wd5_1 = load(&a[524]);
-    let wd5_0 = load(&a[525]);
-    let wd5_2 = load(&a[528]);
-    let wd5_3 = load(&a[529]);
-    let X6_01 = load(&a[619]);
-    let X6_00 = load(&a[620]);
-    let v6_2 = load(&a[621]);
-    let v6_0 = load(&a[622]);
-    let v6_1 = load(&a[623]);
-    let v6_3 = load(&a[624]);
-    let v6_4 = load(&a[625]);
-    let w6_2 = load(&a[626]);
-    let n1930 = load(&a[627]);
-    let w6_0 = n1930 + w5_1 * X6_01;
+    let v5_1 = load(&a[514]);
+    let v5_t1 = load(&a[517]);
+    let v5_3 = load(&a[520]);
+    let w5_1 = load(&a[522]);
+    let w5_0 = load(&a[523]);
+    let w5_2 = load(&a[526]);
+    let w5_3 = load(&a[529]);
+    let X6_01 = load(&a[627]);
+    let X6_00 = load(&a[628]);
+    let n1915 = load(&a[630]);
+    let n1917 = load(&a[631]);
+    let v6_0 = n1917 - n1915;
+    let v6_1 = v5_t1 * X6_01 + v5_1 * X6_00;
+    let v6_3 = v5_3 * X6_00 + v4_5 * X6_01;
+    let v6_4 = v4_5 * X6_00 - v5_3 * X6_01;
+    let w6_2 = qdr6 + w5_2;
+    let w6_0 = w5_0 * X6_00 + w5_1 * X6_01;
     let w6_t1 = w5_0 * X6_01;
     let w6_t2 = w5_1 * X6_00;
     let w6_1 = w6_t2 - w6_t1;
@@ -1769,9 +1805,52 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let w6_t3 = w5_3 * X6_01;
     let w6_t4 = w4_5 * X6_00;
     let w6_4 = w6_t4 - w6_t3;
+    let n1948 = qdr6 * v5_1;
+    let n1949 = qdr6 * v5_t1;
+    store(&a[632], v6_0);
+    store(&a[633], v6_1);
+    store(&a[634], v6_3);
+    store(&a[635], v6_4);
+    store(&a[636], w6_2);
+    store(&a[637], w6_0);
+    store(&a[638], w6_t1);
+    store(&a[639], w6_t2);
+    store(&a[640], w6_1);
+    store(&a[641], w6_3);
+    store(&a[642], w6_t3);
+    store(&a[643], w6_t4);
+    store(&a[644], w6_4);
+    store(&a[645], n1948);
+    store(&a[646], n1949);
+}
+/// Task 37 `up_6.3`: 24 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr6 = load(&a[242]);
+    let qddr6 = load(&a[243]);
+    let v4_5 = load(&a[399]);
+    let wd4_5 = load(&a[418]);
+    let v5_3 = load(&a[520]);
+    let wd5_1 = load(&a[532]);
+    let wd5_0 = load(&a[533]);
+    let wd5_2 = load(&a[536]);
+    let wd5_3 = load(&a[537]);
+    let X6_01 = load(&a[627]);
+    let X6_00 = load(&a[628]);
+    let v6_2 = load(&a[629]);
+    let v6_0 = load(&a[632]);
+    let v6_1 = load(&a[633]);
+    let v6_3 = load(&a[634]);
+    let v6_4 = load(&a[635]);
+    let w6_2 = load(&a[636]);
+    let w6_0 = load(&a[637]);
+    let w6_1 = load(&a[640]);
+    let w6_3 = load(&a[641]);
+    let w6_4 = load(&a[644]);
+    let n1948 = load(&a[645]);
+    let n1949 = load(&a[646]);
     let wd6_2 = qddr6 + wd5_2;
-    let wd6_t1 = wd5_0 + qdr6 * v5_1;
-    let wd6_t2 = wd5_1 + qdr6 * v5_t1;
+    let wd6_t1 = wd5_0 + n1948;
+    let wd6_t2 = wd5_1 + n1949;
     let wd6_t3 = wd5_3 + qdr6 * v4_5;
     let wd6_t4 = wd4_5 - qdr6 * v5_3;
     let wd6_0 = X6_00 * wd6_t1 + X6_01 * wd6_t2;
@@ -1787,48 +1866,39 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let e6_2 = v6_2 - w6_2;
     let e6_3 = v6_3 - w6_3;
     let e6_4 = v6_4 - w6_4;
-    store(&a[628], w6_0);
-    store(&a[629], w6_t1);
-    store(&a[630], w6_t2);
-    store(&a[631], w6_1);
-    store(&a[632], w6_t3);
-    store(&a[633], w6_t4);
-    store(&a[634], w6_4);
-    store(&a[635], wd6_2);
-    store(&a[636], wd6_0);
-    store(&a[637], wd6_t5);
-    store(&a[638], wd6_t6);
-    store(&a[639], wd6_1);
-    store(&a[640], wd6_3);
-    store(&a[641], wd6_t7);
-    store(&a[642], wd6_t8);
-    store(&a[643], wd6_4);
-    store(&a[644], e6_0);
-    store(&a[645], e6_1);
-    store(&a[646], e6_2);
-    store(&a[647], e6_3);
-    store(&a[648], e6_4);
+    store(&a[647], wd6_2);
+    store(&a[648], wd6_0);
+    store(&a[649], wd6_t5);
+    store(&a[650], wd6_t6);
+    store(&a[651], wd6_1);
+    store(&a[652], wd6_3);
+    store(&a[653], wd6_t7);
+    store(&a[654], wd6_t8);
+    store(&a[655], wd6_4);
+    store(&a[656], e6_0);
+    store(&a[657], e6_1);
+    store(&a[658], e6_2);
+    store(&a[659], e6_3);
+    store(&a[660], e6_4);
 }
-/// Task 35 `fshared_6`: 54 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t5 = load(&a[542]);
-    let v6_2 = load(&a[621]);
-    let v6_0 = load(&a[622]);
-    let v6_1 = load(&a[623]);
-    let v6_3 = load(&a[624]);
-    let v6_4 = load(&a[625]);
-    let w6_2 = load(&a[626]);
-    let w6_0 = load(&a[628]);
-    let w6_t1 = load(&a[629]);
-    let w6_t2 = load(&a[630]);
-    let w6_1 = load(&a[631]);
-    let w6_t3 = load(&a[632]);
-    let w6_t4 = load(&a[633]);
-    let w6_4 = load(&a[634]);
-    let wd6_1 = load(&a[639]);
-    let wd6_4 = load(&a[643]);
-    let e6_0 = load(&a[644]);
-    let e6_1 = load(&a[645]);
+/// Task 38 `fshared_6.1`: 27 operations (estimate).
+pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+    let f5_1_t5 = load(&a[550]);
+    let v6_2 = load(&a[629]);
+    let v6_0 = load(&a[632]);
+    let v6_1 = load(&a[633]);
+    let v6_3 = load(&a[634]);
+    let v6_4 = load(&a[635]);
+    let w6_2 = load(&a[636]);
+    let w6_0 = load(&a[637]);
+    let w6_t1 = load(&a[638]);
+    let w6_t2 = load(&a[639]);
+    let w6_1 = load(&a[640]);
+    let w6_t3 = load(&a[642]);
+    let w6_t4 = load(&a[643]);
+    let w6_4 = load(&a[644]);
+    let e6_0 = load(&a[656]);
+    let e6_1 = load(&a[657]);
     let f6_1_t1 = 0.5 * v6_0;
     let f6_1_t2 = 0.5 * v6_1;
     let f6_1_t3 = 0.5 * v6_2;
@@ -1843,15 +1913,72 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let f6_1_t12 = f6_1_t1 * f6_1_t6;
     let f6_1_t13 = w6_0 * f6_1_t2;
     let f6_1_t14 = w6_4 * f6_1_t3;
+    let n2007 = w6_2 * f6_1_t5;
     let f6_1_t15 = f5_1_t5 * w6_1;
+    let n2016 = w6_2 * f6_1_t4;
+    let n2018 = f5_1_t5 * w6_0;
     let f6_1_t16 = f6_1_t1 * f6_1_t7;
     let f6_1_t17 = f6_1_t4 * f6_1_t6;
+    let n2026 = w6_0 * f6_1_t5;
     let f6_1_1 = f6_1_t10 + f6_1_t11;
     let adot6_1_t1 = e6_1 * f6_1_1;
     let f6_2_t1 = w6_1 * f6_1_t1;
     let f6_3_0 = f6_1_t8 + f6_1_t9;
     let adot6_2_t1 = e6_0 * f6_3_0;
     let f6_4_t1 = w6_1 * f6_1_t2;
+    store(&a[661], f6_1_t1);
+    store(&a[662], f6_1_t2);
+    store(&a[663], f6_1_t3);
+    store(&a[664], f6_1_t4);
+    store(&a[665], f6_1_t5);
+    store(&a[666], f6_1_t6);
+    store(&a[667], f6_1_t7);
+    store(&a[668], f6_1_t8);
+    store(&a[669], f6_1_t9);
+    store(&a[670], f6_1_t10);
+    store(&a[671], f6_1_t11);
+    store(&a[672], f6_1_t12);
+    store(&a[673], f6_1_t13);
+    store(&a[674], f6_1_t14);
+    store(&a[675], n2007);
+    store(&a[676], f6_1_t15);
+    store(&a[677], n2016);
+    store(&a[678], n2018);
+    store(&a[679], f6_1_t16);
+    store(&a[680], f6_1_t17);
+    store(&a[681], n2026);
+    store(&a[682], f6_1_1);
+    store(&a[685], adot6_1_t1);
+    store(&a[686], f6_2_t1);
+    store(&a[687], f6_3_0);
+    store(&a[690], adot6_2_t1);
+    store(&a[692], f6_4_t1);
+}
+/// Task 39 `fshared_6.2`: 27 operations (estimate).
+pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+    let w6_2 = load(&a[636]);
+    let w6_0 = load(&a[637]);
+    let w6_1 = load(&a[640]);
+    let w6_4 = load(&a[644]);
+    let wd6_1 = load(&a[651]);
+    let wd6_4 = load(&a[655]);
+    let f6_1_t1 = load(&a[661]);
+    let f6_1_t2 = load(&a[662]);
+    let f6_1_t3 = load(&a[663]);
+    let f6_1_t5 = load(&a[665]);
+    let f6_1_t6 = load(&a[666]);
+    let f6_1_t7 = load(&a[667]);
+    let f6_1_t8 = load(&a[668]);
+    let f6_1_t10 = load(&a[670]);
+    let f6_1_t11 = load(&a[671]);
+    let f6_1_t13 = load(&a[673]);
+    let n2007 = load(&a[675]);
+    let f6_1_t15 = load(&a[676]);
+    let n2016 = load(&a[677]);
+    let n2018 = load(&a[678]);
+    let f6_1_t16 = load(&a[679]);
+    let f6_1_t17 = load(&a[680]);
+    let n2026 = load(&a[681]);
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_t3 = f6_1_t2 * f6_1_t6;
     let f6_4_t4 = 2.0 * f6_4_t2;
@@ -1863,78 +1990,59 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let f6_6_2 = wd6_1 + 2.0 * f6_1_t10;
     let f6_7_t1 = w6_4 * f6_1_t1;
     let f6_7_0 = f6_1_t5 * f6_1_t6 + w6_1 * f6_1_t5;
-    let f6_7_t2 = 2.0 * (w6_0 * f6_1_t5);
+    let f6_7_t2 = 2.0 * n2026;
     let f6_7_t3 = f6_7_t1 + (f6_1_t16 + 2.0 * f6_1_t17 + f6_7_t2);
-    let f6_7_t4 = 2.0 * (w6_2 * f6_1_t4);
-    let f6_7_t5 = 2.0 * (f5_1_t5 * w6_0);
+    let f6_7_t4 = 2.0 * n2016;
+    let f6_7_t5 = 2.0 * n2018;
     let f6_7_2 = wd6_4 + (f6_7_t4 - f6_7_t5);
     let f6_8_t1 = f6_1_t3 * f6_1_t7;
-    let f6_8_t2 = 2.0 * (w6_2 * f6_1_t5);
+    let f6_8_t2 = 2.0 * n2007;
     let f6_9_t1 = 2.0 * f6_1_t15;
-    store(&a[649], f6_1_t4);
-    store(&a[650], f6_1_t6);
-    store(&a[651], f6_1_t7);
-    store(&a[652], f6_1_t8);
-    store(&a[653], f6_1_t9);
-    store(&a[654], f6_1_t10);
-    store(&a[655], f6_1_t11);
-    store(&a[656], f6_1_t12);
-    store(&a[657], f6_1_t13);
-    store(&a[658], f6_1_t14);
-    store(&a[659], f6_1_t15);
-    store(&a[660], f6_1_t16);
-    store(&a[661], f6_1_t17);
-    store(&a[662], f6_1_1);
-    store(&a[665], adot6_1_t1);
-    store(&a[666], f6_2_t1);
-    store(&a[667], f6_3_0);
-    store(&a[670], adot6_2_t1);
-    store(&a[672], f6_4_t1);
-    store(&a[673], f6_4_t2);
-    store(&a[674], f6_4_t3);
-    store(&a[675], f6_4_t4);
-    store(&a[677], f6_4_t5);
-    store(&a[680], f6_5_t1);
-    store(&a[681], f6_5_t2);
-    store(&a[683], f6_5_t3);
-    store(&a[684], f6_5_t4);
-    store(&a[689], f6_6_2);
-    store(&a[690], f6_7_t1);
-    store(&a[691], f6_7_0);
-    store(&a[693], f6_7_t2);
-    store(&a[694], f6_7_t3);
-    store(&a[695], f6_7_t4);
-    store(&a[696], f6_7_t5);
-    store(&a[698], f6_7_2);
-    store(&a[701], f6_8_t1);
-    store(&a[703], f6_8_t2);
-    store(&a[709], f6_9_t1);
+    store(&a[693], f6_4_t2);
+    store(&a[694], f6_4_t3);
+    store(&a[695], f6_4_t4);
+    store(&a[697], f6_4_t5);
+    store(&a[700], f6_5_t1);
+    store(&a[701], f6_5_t2);
+    store(&a[703], f6_5_t3);
+    store(&a[704], f6_5_t4);
+    store(&a[709], f6_6_2);
+    store(&a[710], f6_7_t1);
+    store(&a[711], f6_7_0);
+    store(&a[713], f6_7_t2);
+    store(&a[714], f6_7_t3);
+    store(&a[715], f6_7_t4);
+    store(&a[716], f6_7_t5);
+    store(&a[718], f6_7_2);
+    store(&a[721], f6_8_t1);
+    store(&a[723], f6_8_t2);
+    store(&a[729], f6_9_t1);
 }
-/// Task 36 `f_6^1..4`: 37 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 40 `f_6^1..4`: 37 operations (estimate).
+pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
     let p6_3 = load(&a[94]);
     let p6_4 = load(&a[95]);
-    let wd6_2 = load(&a[635]);
-    let wd6_0 = load(&a[636]);
-    let wd6_1 = load(&a[639]);
-    let e6_0 = load(&a[644]);
-    let e6_1 = load(&a[645]);
-    let e6_2 = load(&a[646]);
-    let f6_1_t8 = load(&a[652]);
-    let f6_1_t9 = load(&a[653]);
-    let f6_1_t10 = load(&a[654]);
-    let f6_1_t11 = load(&a[655]);
-    let f6_1_t12 = load(&a[656]);
-    let f6_1_t13 = load(&a[657]);
-    let adot6_1_t1 = load(&a[665]);
-    let f6_2_t1 = load(&a[666]);
-    let adot6_2_t1 = load(&a[670]);
-    let f6_4_t1 = load(&a[672]);
-    let f6_4_t3 = load(&a[674]);
-    let f6_4_t4 = load(&a[675]);
-    let f6_4_t5 = load(&a[677]);
+    let wd6_2 = load(&a[647]);
+    let wd6_0 = load(&a[648]);
+    let wd6_1 = load(&a[651]);
+    let e6_0 = load(&a[656]);
+    let e6_1 = load(&a[657]);
+    let e6_2 = load(&a[658]);
+    let f6_1_t8 = load(&a[668]);
+    let f6_1_t9 = load(&a[669]);
+    let f6_1_t10 = load(&a[670]);
+    let f6_1_t11 = load(&a[671]);
+    let f6_1_t12 = load(&a[672]);
+    let f6_1_t13 = load(&a[673]);
+    let adot6_1_t1 = load(&a[685]);
+    let f6_2_t1 = load(&a[686]);
+    let adot6_2_t1 = load(&a[690]);
+    let f6_4_t1 = load(&a[692]);
+    let f6_4_t3 = load(&a[694]);
+    let f6_4_t4 = load(&a[695]);
+    let f6_4_t5 = load(&a[697]);
     let f6_1_2 = f6_1_t12 - f6_1_t13;
     let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
     let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + adot6_1_t1 + e6_2 * f6_1_2));
@@ -1947,49 +2055,49 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let f6_4_0 = wd6_1 - f6_4_t5;
     let f6_4_1 = wd6_0 + 2.0 * f6_1_t9;
     let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
-    store(&a[663], f6_1_2);
-    store(&a[664], f6_1_0);
-    store(&a[668], f6_2_2);
-    store(&a[669], f6_2_1);
-    store(&a[671], f6_3_2);
-    store(&a[676], f6_4_2);
-    store(&a[678], f6_4_0);
-    store(&a[679], f6_4_1);
+    store(&a[683], f6_1_2);
+    store(&a[684], f6_1_0);
+    store(&a[688], f6_2_2);
+    store(&a[689], f6_2_1);
+    store(&a[691], f6_3_2);
+    store(&a[696], f6_4_2);
+    store(&a[698], f6_4_0);
+    store(&a[699], f6_4_1);
     store(&a[218], adot6_1);
     store(&a[219], adot6_2);
     store(&a[220], adot6_3);
     store(&a[221], adot6_4);
 }
-/// Task 37 `f_6^8`: 29 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 41 `f_6^8`: 29 operations (estimate).
+pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     let p6_8 = load(&a[99]);
-    let wd5_5 = load(&a[532]);
-    let e5_5 = load(&a[537]);
-    let f5_1_t5 = load(&a[542]);
-    let w6_1 = load(&a[631]);
-    let wd6_2 = load(&a[635]);
-    let wd6_0 = load(&a[636]);
-    let wd6_3 = load(&a[640]);
-    let e6_0 = load(&a[644]);
-    let e6_2 = load(&a[646]);
-    let e6_3 = load(&a[647]);
-    let e6_4 = load(&a[648]);
-    let f6_1_t4 = load(&a[649]);
-    let f6_1_t6 = load(&a[650]);
-    let f6_1_t9 = load(&a[653]);
-    let f6_1_t12 = load(&a[656]);
-    let f6_1_t14 = load(&a[658]);
-    let f6_1_t15 = load(&a[659]);
-    let f6_1_t16 = load(&a[660]);
-    let f6_1_t17 = load(&a[661]);
-    let f6_2_t1 = load(&a[666]);
-    let f6_4_t2 = load(&a[673]);
-    let f6_5_t1 = load(&a[680]);
-    let f6_5_t2 = load(&a[681]);
-    let f6_7_t1 = load(&a[690]);
-    let f6_7_t2 = load(&a[693]);
-    let f6_8_t1 = load(&a[701]);
-    let f6_8_t2 = load(&a[703]);
+    let wd5_5 = load(&a[540]);
+    let e5_5 = load(&a[545]);
+    let f5_1_t5 = load(&a[550]);
+    let w6_1 = load(&a[640]);
+    let wd6_2 = load(&a[647]);
+    let wd6_0 = load(&a[648]);
+    let wd6_3 = load(&a[652]);
+    let e6_0 = load(&a[656]);
+    let e6_2 = load(&a[658]);
+    let e6_3 = load(&a[659]);
+    let e6_4 = load(&a[660]);
+    let f6_1_t4 = load(&a[664]);
+    let f6_1_t6 = load(&a[666]);
+    let f6_1_t9 = load(&a[669]);
+    let f6_1_t12 = load(&a[672]);
+    let f6_1_t14 = load(&a[674]);
+    let f6_1_t15 = load(&a[676]);
+    let f6_1_t16 = load(&a[679]);
+    let f6_1_t17 = load(&a[680]);
+    let f6_2_t1 = load(&a[686]);
+    let f6_4_t2 = load(&a[693]);
+    let f6_5_t1 = load(&a[700]);
+    let f6_5_t2 = load(&a[701]);
+    let f6_7_t1 = load(&a[710]);
+    let f6_7_t2 = load(&a[713]);
+    let f6_8_t1 = load(&a[721]);
+    let f6_8_t2 = load(&a[723]);
     let f6_8_4 = -2.0 * f6_4_t2 - f6_5_t2;
     let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t2 + (f6_1_t16 + f6_1_t17)) - w6_1 * f6_1_t4);
     let f6_8_2 = f5_1_t5 * f6_1_t6 + (f6_8_t2 - f6_1_t14 - f6_1_t15) - f6_8_t1 - wd6_3;
@@ -1998,44 +2106,44 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_8 = -(p6_8
         * (e6_0 * f6_8_0 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
             + e5_5 * f6_8_5));
-    store(&a[702], f6_8_4);
-    store(&a[704], f6_8_0);
-    store(&a[705], f6_8_2);
-    store(&a[706], f6_8_3);
-    store(&a[707], f6_8_5);
+    store(&a[722], f6_8_4);
+    store(&a[724], f6_8_0);
+    store(&a[725], f6_8_2);
+    store(&a[726], f6_8_3);
+    store(&a[727], f6_8_5);
     store(&a[225], adot6_8);
 }
-/// Task 38 `f_6^5..7`: 44 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 42 `f_6^5..7`: 44 operations (estimate).
+pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     let p6_5 = load(&a[96]);
     let p6_6 = load(&a[97]);
     let p6_7 = load(&a[98]);
-    let e5_5 = load(&a[537]);
-    let f5_7_t7 = load(&a[598]);
-    let wd6_2 = load(&a[635]);
-    let wd6_0 = load(&a[636]);
-    let wd6_t5 = load(&a[637]);
-    let wd6_t6 = load(&a[638]);
-    let e6_0 = load(&a[644]);
-    let e6_1 = load(&a[645]);
-    let e6_2 = load(&a[646]);
-    let e6_3 = load(&a[647]);
-    let e6_4 = load(&a[648]);
-    let f6_1_t9 = load(&a[653]);
-    let f6_1_t12 = load(&a[656]);
-    let f6_2_t1 = load(&a[666]);
-    let f6_4_t1 = load(&a[672]);
-    let f6_4_t3 = load(&a[674]);
-    let f6_4_t4 = load(&a[675]);
-    let f6_4_t5 = load(&a[677]);
-    let f6_5_t1 = load(&a[680]);
-    let f6_5_t2 = load(&a[681]);
-    let f6_5_t3 = load(&a[683]);
-    let f6_5_t4 = load(&a[684]);
-    let f6_6_2 = load(&a[689]);
-    let f6_7_0 = load(&a[691]);
-    let f6_7_t3 = load(&a[694]);
-    let f6_7_2 = load(&a[698]);
+    let e5_5 = load(&a[545]);
+    let f5_7_t7 = load(&a[606]);
+    let wd6_2 = load(&a[647]);
+    let wd6_0 = load(&a[648]);
+    let wd6_t5 = load(&a[649]);
+    let wd6_t6 = load(&a[650]);
+    let e6_0 = load(&a[656]);
+    let e6_1 = load(&a[657]);
+    let e6_2 = load(&a[658]);
+    let e6_3 = load(&a[659]);
+    let e6_4 = load(&a[660]);
+    let f6_1_t9 = load(&a[669]);
+    let f6_1_t12 = load(&a[672]);
+    let f6_2_t1 = load(&a[686]);
+    let f6_4_t1 = load(&a[692]);
+    let f6_4_t3 = load(&a[694]);
+    let f6_4_t4 = load(&a[695]);
+    let f6_4_t5 = load(&a[697]);
+    let f6_5_t1 = load(&a[700]);
+    let f6_5_t2 = load(&a[701]);
+    let f6_5_t3 = load(&a[703]);
+    let f6_5_t4 = load(&a[704]);
+    let f6_6_2 = load(&a[709]);
+    let f6_7_0 = load(&a[711]);
+    let f6_7_t3 = load(&a[714]);
+    let f6_7_2 = load(&a[718]);
     let f6_5_1 = f6_5_t2 - f6_4_t4;
     let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t12 + f6_5_t3));
     let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t9 - f6_5_t4));
@@ -2050,102 +2158,88 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_7 = -(p6_7
         * (e6_0 * f6_7_0 + e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
             + e5_5 * f6_7_5));
-    store(&a[682], f6_5_1);
-    store(&a[685], f6_5_0);
-    store(&a[686], f6_5_2);
-    store(&a[687], f6_6_0);
-    store(&a[688], f6_6_1);
-    store(&a[692], f6_7_3);
-    store(&a[697], f6_7_1);
-    store(&a[699], f6_7_4);
-    store(&a[700], f6_7_5);
+    store(&a[702], f6_5_1);
+    store(&a[705], f6_5_0);
+    store(&a[706], f6_5_2);
+    store(&a[707], f6_6_0);
+    store(&a[708], f6_6_1);
+    store(&a[712], f6_7_3);
+    store(&a[717], f6_7_1);
+    store(&a[719], f6_7_4);
+    store(&a[720], f6_7_5);
     store(&a[222], adot6_5);
     store(&a[223], adot6_6);
     store(&a[224], adot6_7);
 }
-/// Task 39 `down_6.1`: 38 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 43 `down_6.1`: 25 operations (estimate).
+pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[11]);
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
     let a6_3 = load(&a[154]);
     let a6_4 = load(&a[155]);
     let a6_5 = load(&a[156]);
-    let a6_6 = load(&a[157]);
-    let a6_7 = load(&a[158]);
     let qdr6 = load(&a[242]);
-    let f6_1_1 = load(&a[662]);
-    let f6_1_2 = load(&a[663]);
-    let f6_1_0 = load(&a[664]);
-    let f6_3_0 = load(&a[667]);
-    let f6_2_2 = load(&a[668]);
-    let f6_2_1 = load(&a[669]);
-    let f6_3_2 = load(&a[671]);
-    let f6_4_2 = load(&a[676]);
-    let f6_4_0 = load(&a[678]);
-    let f6_4_1 = load(&a[679]);
-    let f6_5_1 = load(&a[682]);
-    let f6_5_0 = load(&a[685]);
-    let f6_5_2 = load(&a[686]);
-    let f6_6_0 = load(&a[687]);
-    let f6_6_1 = load(&a[688]);
-    let f6_6_2 = load(&a[689]);
-    let f6_7_0 = load(&a[691]);
-    let f6_7_3 = load(&a[692]);
-    let f6_7_1 = load(&a[697]);
-    let f6_7_2 = load(&a[698]);
+    let f6_1_1 = load(&a[682]);
+    let f6_1_2 = load(&a[683]);
+    let f6_1_0 = load(&a[684]);
+    let f6_3_0 = load(&a[687]);
+    let f6_2_2 = load(&a[688]);
+    let f6_2_1 = load(&a[689]);
+    let f6_3_2 = load(&a[691]);
+    let f6_4_2 = load(&a[696]);
+    let f6_4_0 = load(&a[698]);
+    let f6_4_1 = load(&a[699]);
+    let f6_5_1 = load(&a[702]);
+    let f6_5_0 = load(&a[705]);
+    let f6_5_2 = load(&a[706]);
     let s6 = qd6 - qdr6;
-    let n2372 = a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0
-        + a6_5 * f6_5_0 + a6_6 * f6_6_0;
-    let n2373 = a6_1 * f6_1_1 + a6_2 * f6_2_1 - a6_3 * f6_1_1 + a6_4 * f6_4_1
-        + a6_5 * f6_5_1 + a6_6 * f6_6_1;
-    let n2374 = a6_1 * f6_1_2 + a6_2 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2
-        + a6_5 * f6_5_2 + a6_6 * f6_6_2;
-    let n2375 = a6_7 * f6_7_0;
-    let n2376 = a6_7 * f6_7_1;
-    let n2377 = a6_7 * f6_7_2;
-    let n2378 = a6_7 * f6_7_3;
+    let n2360 = a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0;
+    let n2361 = a6_1 * f6_1_1 + a6_2 * f6_2_1 - a6_3 * f6_1_1 + a6_4 * f6_4_1;
+    let n2362 = a6_1 * f6_1_2 + a6_2 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2;
+    let n2363 = a6_5 * f6_5_0;
+    let n2364 = a6_5 * f6_5_1;
+    let n2365 = a6_5 * f6_5_2;
     store(&a[244], s6);
-    store(&a[716], n2372);
-    store(&a[717], n2373);
-    store(&a[718], n2374);
-    store(&a[719], n2375);
-    store(&a[720], n2376);
-    store(&a[721], n2377);
-    store(&a[722], n2378);
+    store(&a[736], n2360);
+    store(&a[737], n2361);
+    store(&a[738], n2362);
+    store(&a[739], n2363);
+    store(&a[740], n2364);
+    store(&a[741], n2365);
 }
-/// Task 40 `f_6^9..10`: 38 operations (estimate).
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 44 `f_6^9..10`: 38 operations (estimate).
+pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     let p6_9 = load(&a[100]);
     let p6_10 = load(&a[101]);
-    let wd5_5 = load(&a[532]);
-    let e5_5 = load(&a[537]);
-    let w6_4 = load(&a[634]);
-    let wd6_0 = load(&a[636]);
-    let wd6_3 = load(&a[640]);
-    let wd6_t7 = load(&a[641]);
-    let wd6_t8 = load(&a[642]);
-    let e6_0 = load(&a[644]);
-    let e6_1 = load(&a[645]);
-    let e6_2 = load(&a[646]);
-    let e6_3 = load(&a[647]);
-    let e6_4 = load(&a[648]);
-    let f6_1_t4 = load(&a[649]);
-    let f6_1_t7 = load(&a[651]);
-    let f6_1_t14 = load(&a[658]);
-    let f6_4_t1 = load(&a[672]);
-    let f6_4_t3 = load(&a[674]);
-    let f6_4_t4 = load(&a[675]);
-    let f6_5_t4 = load(&a[684]);
-    let f6_6_2 = load(&a[689]);
-    let f6_7_0 = load(&a[691]);
-    let f6_7_t3 = load(&a[694]);
-    let f6_7_t4 = load(&a[695]);
-    let f6_7_t5 = load(&a[696]);
-    let f6_7_2 = load(&a[698]);
-    let f6_8_t1 = load(&a[701]);
-    let f6_8_t2 = load(&a[703]);
-    let f6_9_t1 = load(&a[709]);
+    let wd5_5 = load(&a[540]);
+    let e5_5 = load(&a[545]);
+    let w6_4 = load(&a[644]);
+    let wd6_0 = load(&a[648]);
+    let wd6_3 = load(&a[652]);
+    let wd6_t7 = load(&a[653]);
+    let wd6_t8 = load(&a[654]);
+    let e6_0 = load(&a[656]);
+    let e6_1 = load(&a[657]);
+    let e6_2 = load(&a[658]);
+    let e6_3 = load(&a[659]);
+    let e6_4 = load(&a[660]);
+    let f6_1_t4 = load(&a[664]);
+    let f6_1_t7 = load(&a[667]);
+    let f6_1_t14 = load(&a[674]);
+    let f6_4_t1 = load(&a[692]);
+    let f6_4_t3 = load(&a[694]);
+    let f6_4_t4 = load(&a[695]);
+    let f6_5_t4 = load(&a[704]);
+    let f6_6_2 = load(&a[709]);
+    let f6_7_0 = load(&a[711]);
+    let f6_7_t3 = load(&a[714]);
+    let f6_7_t4 = load(&a[715]);
+    let f6_7_t5 = load(&a[716]);
+    let f6_7_2 = load(&a[718]);
+    let f6_8_t1 = load(&a[721]);
+    let f6_8_t2 = load(&a[723]);
+    let f6_9_t1 = load(&a[729]);
     let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
     let f6_9_0 = f6_7_t5 - f6_7_t4 + (wd6_t7 - wd6_t8);
     let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t2 + f6_9_t1));
@@ -2158,86 +2252,123 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     let f6_10_5 = wd5_5 + f6_7_t3;
     let adot6_10 = -(p6_10
         * (e6_2 * f6_10_2 + e6_3 * f6_10_3 + e6_4 * f6_7_2 + e5_5 * f6_10_5));
-    store(&a[708], f6_9_5);
-    store(&a[710], f6_9_0);
-    store(&a[711], f6_9_1);
-    store(&a[712], f6_9_4);
-    store(&a[713], f6_10_2);
-    store(&a[714], f6_10_3);
-    store(&a[715], f6_10_5);
+    store(&a[728], f6_9_5);
+    store(&a[730], f6_9_0);
+    store(&a[731], f6_9_1);
+    store(&a[732], f6_9_4);
+    store(&a[733], f6_10_2);
+    store(&a[734], f6_10_3);
+    store(&a[735], f6_10_5);
     store(&a[226], adot6_9);
     store(&a[227], adot6_10);
 }
-/// Task 41 `down_6.2`: 37 operations (estimate).
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
-    let kd6 = load(&a[41]);
+/// Task 45 `down_6.2`: 25 operations (estimate).
+pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_6 = load(&a[157]);
     let a6_7 = load(&a[158]);
     let a6_8 = load(&a[159]);
+    let f6_6_0 = load(&a[707]);
+    let f6_6_1 = load(&a[708]);
+    let f6_6_2 = load(&a[709]);
+    let f6_7_0 = load(&a[711]);
+    let f6_7_3 = load(&a[712]);
+    let f6_7_1 = load(&a[717]);
+    let f6_7_2 = load(&a[718]);
+    let f6_7_4 = load(&a[719]);
+    let f6_7_5 = load(&a[720]);
+    let f6_8_4 = load(&a[722]);
+    let f6_8_0 = load(&a[724]);
+    let f6_8_2 = load(&a[725]);
+    let f6_8_3 = load(&a[726]);
+    let f6_8_5 = load(&a[727]);
+    let n2360 = load(&a[736]);
+    let n2361 = load(&a[737]);
+    let n2362 = load(&a[738]);
+    let n2363 = load(&a[739]);
+    let n2364 = load(&a[740]);
+    let n2365 = load(&a[741]);
+    let n2378 = a6_7 * f6_7_3;
+    let n2379 = a6_7 * f6_7_4;
+    let n2380 = a6_7 * f6_7_5;
+    let n2382 = n2361 + n2364 + a6_6 * f6_6_1 + a6_7 * f6_7_1;
+    let n2386 = a6_8 * f6_8_3;
+    let n2387 = a6_8 * f6_8_4;
+    let n2388 = a6_8 * f6_8_5;
+    let n2389 = n2360 + n2363 + a6_6 * f6_6_0 + a6_7 * f6_7_0 + a6_8 * f6_8_0;
+    let n2390 = n2362 + n2365 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2;
+    store(&a[742], n2378);
+    store(&a[743], n2379);
+    store(&a[744], n2380);
+    store(&a[745], n2382);
+    store(&a[746], n2386);
+    store(&a[747], n2387);
+    store(&a[748], n2388);
+    store(&a[749], n2389);
+    store(&a[750], n2390);
+}
+/// Task 46 `down_6.3`: 25 operations (estimate).
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    let kd6 = load(&a[41]);
     let a6_9 = load(&a[160]);
     let a6_10 = load(&a[161]);
     let s6 = load(&a[244]);
-    let f6_6_2 = load(&a[689]);
-    let f6_7_0 = load(&a[691]);
-    let f6_7_2 = load(&a[698]);
-    let f6_7_4 = load(&a[699]);
-    let f6_7_5 = load(&a[700]);
-    let f6_8_4 = load(&a[702]);
-    let f6_8_0 = load(&a[704]);
-    let f6_8_2 = load(&a[705]);
-    let f6_8_3 = load(&a[706]);
-    let f6_8_5 = load(&a[707]);
-    let f6_9_5 = load(&a[708]);
-    let f6_9_0 = load(&a[710]);
-    let f6_9_1 = load(&a[711]);
-    let f6_9_4 = load(&a[712]);
-    let f6_10_2 = load(&a[713]);
-    let f6_10_3 = load(&a[714]);
-    let f6_10_5 = load(&a[715]);
-    let n2372 = load(&a[716]);
-    let n2373 = load(&a[717]);
-    let n2374 = load(&a[718]);
-    let n2375 = load(&a[719]);
-    let n2376 = load(&a[720]);
-    let n2377 = load(&a[721]);
-    let n2378 = load(&a[722]);
-    let F6_0 = n2372 + n2375 + a6_8 * f6_8_0 + a6_9 * f6_9_0;
-    let F6_1 = n2373 + n2376 + a6_9 * f6_9_1;
-    let F6_2 = n2374 + n2377 + a6_8 * f6_8_2 - a6_9 * f6_7_0 + a6_10 * f6_10_2;
-    let F6_3 = n2378 + a6_8 * f6_8_3 + a6_9 * f6_6_2 + a6_10 * f6_10_3;
-    let F6_4 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + a6_9 * f6_9_4 + a6_10 * f6_7_2;
-    let F6_5 = a6_7 * f6_7_5 + a6_8 * f6_8_5 + a6_9 * f6_9_5 + a6_10 * f6_10_5;
+    let f6_6_2 = load(&a[709]);
+    let f6_7_0 = load(&a[711]);
+    let f6_7_2 = load(&a[718]);
+    let f6_9_5 = load(&a[728]);
+    let f6_9_0 = load(&a[730]);
+    let f6_9_1 = load(&a[731]);
+    let f6_9_4 = load(&a[732]);
+    let f6_10_2 = load(&a[733]);
+    let f6_10_3 = load(&a[734]);
+    let f6_10_5 = load(&a[735]);
+    let n2378 = load(&a[742]);
+    let n2379 = load(&a[743]);
+    let n2380 = load(&a[744]);
+    let n2382 = load(&a[745]);
+    let n2386 = load(&a[746]);
+    let n2387 = load(&a[747]);
+    let n2388 = load(&a[748]);
+    let n2389 = load(&a[749]);
+    let n2390 = load(&a[750]);
+    let F6_0 = n2389 + a6_9 * f6_9_0;
+    let F6_1 = n2382 + a6_9 * f6_9_1;
+    let F6_2 = n2390 - a6_9 * f6_7_0 + a6_10 * f6_10_2;
+    let F6_3 = n2378 + n2386 + a6_9 * f6_6_2 + a6_10 * f6_10_3;
+    let F6_4 = n2379 + n2387 + a6_9 * f6_9_4 + a6_10 * f6_7_2;
+    let F6_5 = n2380 + n2388 + a6_9 * f6_9_5 + a6_10 * f6_10_5;
     let tau6 = F6_2 - kd6 * s6;
-    store(&a[723], F6_0);
-    store(&a[724], F6_1);
-    store(&a[725], F6_2);
-    store(&a[726], F6_3);
-    store(&a[727], F6_4);
-    store(&a[728], F6_5);
+    store(&a[751], F6_0);
+    store(&a[752], F6_1);
+    store(&a[753], F6_2);
+    store(&a[754], F6_3);
+    store(&a[755], F6_4);
+    store(&a[756], F6_5);
     store(&a[167], tau6);
 }
-/// Task 42 `down_5.1`: 32 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 47 `down_5.1`: 32 operations (estimate).
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
     let a5_3 = load(&a[144]);
     let a5_4 = load(&a[145]);
     let qdr5 = load(&a[239]);
-    let f5_1_1 = load(&a[561]);
-    let f5_2_2 = load(&a[562]);
-    let f5_1_0 = load(&a[563]);
-    let f5_2_0 = load(&a[566]);
-    let f5_2_1 = load(&a[567]);
-    let f5_3_0 = load(&a[569]);
-    let f5_3_2 = load(&a[570]);
-    let f5_4_0 = load(&a[579]);
-    let X6_01 = load(&a[619]);
-    let X6_00 = load(&a[620]);
-    let F6_0 = load(&a[723]);
-    let F6_1 = load(&a[724]);
-    let F6_2 = load(&a[725]);
-    let F6_3 = load(&a[726]);
-    let F6_4 = load(&a[727]);
+    let f5_1_1 = load(&a[569]);
+    let f5_2_2 = load(&a[570]);
+    let f5_1_0 = load(&a[571]);
+    let f5_2_0 = load(&a[574]);
+    let f5_2_1 = load(&a[575]);
+    let f5_3_0 = load(&a[577]);
+    let f5_3_2 = load(&a[578]);
+    let f5_4_0 = load(&a[587]);
+    let X6_01 = load(&a[627]);
+    let X6_00 = load(&a[628]);
+    let F6_0 = load(&a[751]);
+    let F6_1 = load(&a[752]);
+    let F6_2 = load(&a[753]);
+    let F6_3 = load(&a[754]);
+    let F6_4 = load(&a[755]);
     let s5 = qd5 - qdr5;
     let n2425 = X6_00 * F6_3 - X6_01 * F6_4;
     let n2428 = X6_01 * F6_3 + X6_00 * F6_4;
@@ -2248,42 +2379,42 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     let n2450 = F6_2 - a5_1 * f5_2_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2;
     let n2451 = a5_4 * f5_4_0;
     store(&a[241], s5);
-    store(&a[729], n2425);
-    store(&a[730], n2428);
-    store(&a[731], n2448);
-    store(&a[732], n2449);
-    store(&a[733], n2450);
-    store(&a[734], n2451);
+    store(&a[757], n2425);
+    store(&a[758], n2428);
+    store(&a[759], n2448);
+    store(&a[760], n2449);
+    store(&a[761], n2450);
+    store(&a[762], n2451);
 }
-/// Task 43 `down_5.2`: 32 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 48 `down_5.2`: 32 operations (estimate).
+pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     let a5_4 = load(&a[145]);
     let a5_5 = load(&a[146]);
     let a5_6 = load(&a[147]);
     let a5_7 = load(&a[148]);
     let a5_8 = load(&a[149]);
-    let f5_4_2 = load(&a[576]);
-    let f5_4_1 = load(&a[580]);
-    let f5_5_1 = load(&a[582]);
-    let f5_5_0 = load(&a[583]);
-    let f5_5_2 = load(&a[584]);
-    let f5_6_0 = load(&a[586]);
-    let f5_6_1 = load(&a[588]);
-    let f5_6_2 = load(&a[589]);
-    let f5_8_1 = load(&a[593]);
-    let f5_7_3 = load(&a[594]);
-    let f5_7_1 = load(&a[599]);
-    let f5_7_2 = load(&a[600]);
-    let f5_7_5 = load(&a[601]);
-    let f5_8_0 = load(&a[606]);
-    let f5_8_t4 = load(&a[607]);
-    let F6_5 = load(&a[728]);
-    let n2425 = load(&a[729]);
-    let n2428 = load(&a[730]);
-    let n2448 = load(&a[731]);
-    let n2449 = load(&a[732]);
-    let n2450 = load(&a[733]);
-    let n2451 = load(&a[734]);
+    let f5_4_2 = load(&a[584]);
+    let f5_4_1 = load(&a[588]);
+    let f5_5_1 = load(&a[590]);
+    let f5_5_0 = load(&a[591]);
+    let f5_5_2 = load(&a[592]);
+    let f5_6_0 = load(&a[594]);
+    let f5_6_1 = load(&a[596]);
+    let f5_6_2 = load(&a[597]);
+    let f5_8_1 = load(&a[601]);
+    let f5_7_3 = load(&a[602]);
+    let f5_7_1 = load(&a[607]);
+    let f5_7_2 = load(&a[608]);
+    let f5_7_5 = load(&a[609]);
+    let f5_8_0 = load(&a[614]);
+    let f5_8_t4 = load(&a[615]);
+    let F6_5 = load(&a[756]);
+    let n2425 = load(&a[757]);
+    let n2428 = load(&a[758]);
+    let n2448 = load(&a[759]);
+    let n2449 = load(&a[760]);
+    let n2450 = load(&a[761]);
+    let n2451 = load(&a[762]);
     let n2476 = n2448 + n2451 + a5_5 * f5_5_0 + a5_6 * f5_6_0 - a5_7 * f5_8_1;
     let n2477 = n2449 + a5_4 * f5_4_1 + a5_5 * f5_5_1 + a5_6 * f5_6_1 + a5_7 * f5_7_1;
     let n2478 = n2450 + a5_4 * f5_4_2 + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2;
@@ -2293,45 +2424,45 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     let n2482 = a5_8 * f5_8_0;
     let n2483 = a5_8 * f5_8_1;
     let n2484 = a5_8 * f5_8_t4;
-    store(&a[735], n2476);
-    store(&a[736], n2477);
-    store(&a[737], n2478);
-    store(&a[738], n2479);
-    store(&a[739], n2480);
-    store(&a[740], n2481);
-    store(&a[741], n2482);
-    store(&a[742], n2483);
-    store(&a[743], n2484);
+    store(&a[763], n2476);
+    store(&a[764], n2477);
+    store(&a[765], n2478);
+    store(&a[766], n2479);
+    store(&a[767], n2480);
+    store(&a[768], n2481);
+    store(&a[769], n2482);
+    store(&a[770], n2483);
+    store(&a[771], n2484);
 }
-/// Task 44 `down_5.3`: 31 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 49 `down_5.3`: 31 operations (estimate).
+pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     let kd5 = load(&a[40]);
     let a5_8 = load(&a[149]);
     let a5_9 = load(&a[150]);
     let a5_10 = load(&a[151]);
     let s5 = load(&a[241]);
-    let f5_7_2 = load(&a[600]);
-    let f5_8_4 = load(&a[603]);
-    let f5_8_3 = load(&a[608]);
-    let f5_8_5 = load(&a[609]);
-    let f5_9_5 = load(&a[610]);
-    let f5_9_0 = load(&a[611]);
-    let f5_9_1 = load(&a[612]);
-    let f5_9_3 = load(&a[613]);
-    let f5_9_4 = load(&a[614]);
-    let f5_10_1 = load(&a[615]);
-    let f5_10_2 = load(&a[616]);
-    let f5_10_3 = load(&a[617]);
-    let f5_10_5 = load(&a[618]);
-    let n2476 = load(&a[735]);
-    let n2477 = load(&a[736]);
-    let n2478 = load(&a[737]);
-    let n2479 = load(&a[738]);
-    let n2480 = load(&a[739]);
-    let n2481 = load(&a[740]);
-    let n2482 = load(&a[741]);
-    let n2483 = load(&a[742]);
-    let n2484 = load(&a[743]);
+    let f5_7_2 = load(&a[608]);
+    let f5_8_4 = load(&a[611]);
+    let f5_8_3 = load(&a[616]);
+    let f5_8_5 = load(&a[617]);
+    let f5_9_5 = load(&a[618]);
+    let f5_9_0 = load(&a[619]);
+    let f5_9_1 = load(&a[620]);
+    let f5_9_3 = load(&a[621]);
+    let f5_9_4 = load(&a[622]);
+    let f5_10_1 = load(&a[623]);
+    let f5_10_2 = load(&a[624]);
+    let f5_10_3 = load(&a[625]);
+    let f5_10_5 = load(&a[626]);
+    let n2476 = load(&a[763]);
+    let n2477 = load(&a[764]);
+    let n2478 = load(&a[765]);
+    let n2479 = load(&a[766]);
+    let n2480 = load(&a[767]);
+    let n2481 = load(&a[768]);
+    let n2482 = load(&a[769]);
+    let n2483 = load(&a[770]);
+    let n2484 = load(&a[771]);
     let F5_0 = n2476 + n2482 + a5_9 * f5_9_0;
     let F5_1 = n2477 + n2483 + a5_9 * f5_9_1 + a5_10 * f5_10_1;
     let F5_2 = n2478 - n2484 + a5_10 * f5_10_2;
@@ -2339,38 +2470,38 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     let F5_4 = n2480 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_7_2;
     let F5_5 = n2481 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_10_5;
     let tau5 = F5_1 - kd5 * s5;
-    store(&a[744], F5_0);
-    store(&a[745], F5_1);
-    store(&a[746], F5_2);
-    store(&a[747], F5_3);
-    store(&a[748], F5_4);
-    store(&a[749], F5_5);
+    store(&a[772], F5_0);
+    store(&a[773], F5_1);
+    store(&a[774], F5_2);
+    store(&a[775], F5_3);
+    store(&a[776], F5_4);
+    store(&a[777], F5_5);
     store(&a[166], tau5);
 }
-/// Task 45 `down_4.1`: 32 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 50 `down_4.1`: 32 operations (estimate).
+pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[9]);
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_3 = load(&a[134]);
     let a4_4 = load(&a[135]);
     let qdr4 = load(&a[236]);
-    let f4_1_1 = load(&a[443]);
-    let f4_1_2 = load(&a[444]);
-    let f4_1_0 = load(&a[445]);
-    let f4_2_0 = load(&a[448]);
-    let f4_2_2 = load(&a[449]);
-    let f4_2_1 = load(&a[450]);
-    let f4_3_0 = load(&a[452]);
-    let f4_3_2 = load(&a[453]);
-    let f4_4_0 = load(&a[461]);
-    let X5_01 = load(&a[507]);
-    let X5_00 = load(&a[508]);
-    let F5_0 = load(&a[744]);
-    let F5_1 = load(&a[745]);
-    let F5_2 = load(&a[746]);
-    let F5_3 = load(&a[747]);
-    let F5_5 = load(&a[749]);
+    let f4_1_1 = load(&a[448]);
+    let f4_1_2 = load(&a[449]);
+    let f4_1_0 = load(&a[450]);
+    let f4_2_0 = load(&a[453]);
+    let f4_2_2 = load(&a[454]);
+    let f4_2_1 = load(&a[455]);
+    let f4_3_0 = load(&a[457]);
+    let f4_3_2 = load(&a[458]);
+    let f4_4_0 = load(&a[466]);
+    let X5_01 = load(&a[512]);
+    let X5_00 = load(&a[513]);
+    let F5_0 = load(&a[772]);
+    let F5_1 = load(&a[773]);
+    let F5_2 = load(&a[774]);
+    let F5_3 = load(&a[775]);
+    let F5_5 = load(&a[777]);
     let s4 = qd4 - qdr4;
     let n2524 = X5_00 * F5_3 + X5_01 * F5_5;
     let n2528 = X5_01 * F5_3 - X5_00 * F5_5;
@@ -2381,44 +2512,44 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     let n2549 = F5_1 + a4_1 * f4_1_2 + a4_2 * f4_2_2 + a4_3 * f4_3_2;
     let n2550 = a4_4 * f4_4_0;
     store(&a[238], s4);
-    store(&a[750], n2524);
-    store(&a[751], n2528);
-    store(&a[752], n2547);
-    store(&a[753], n2548);
-    store(&a[754], n2549);
-    store(&a[755], n2550);
+    store(&a[778], n2524);
+    store(&a[779], n2528);
+    store(&a[780], n2547);
+    store(&a[781], n2548);
+    store(&a[782], n2549);
+    store(&a[783], n2550);
 }
-/// Task 46 `down_4.2`: 32 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 51 `down_4.2`: 32 operations (estimate).
+pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     let a4_4 = load(&a[135]);
     let a4_5 = load(&a[136]);
     let a4_6 = load(&a[137]);
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
-    let f4_4_2 = load(&a[459]);
-    let f4_4_1 = load(&a[462]);
-    let f4_5_1 = load(&a[465]);
-    let f4_5_0 = load(&a[467]);
-    let f4_5_2 = load(&a[468]);
-    let f4_6_0 = load(&a[470]);
-    let f4_6_1 = load(&a[471]);
-    let f4_6_2 = load(&a[472]);
-    let f4_7_0 = load(&a[478]);
-    let f4_7_3 = load(&a[479]);
-    let f4_7_1 = load(&a[484]);
-    let f4_7_2 = load(&a[485]);
-    let f4_7_4 = load(&a[486]);
-    let f4_7_5 = load(&a[487]);
-    let f4_8_1 = load(&a[489]);
-    let f4_8_0 = load(&a[492]);
-    let f4_8_2 = load(&a[493]);
-    let F5_4 = load(&a[748]);
-    let n2524 = load(&a[750]);
-    let n2528 = load(&a[751]);
-    let n2547 = load(&a[752]);
-    let n2548 = load(&a[753]);
-    let n2549 = load(&a[754]);
-    let n2550 = load(&a[755]);
+    let f4_4_2 = load(&a[464]);
+    let f4_4_1 = load(&a[467]);
+    let f4_5_1 = load(&a[470]);
+    let f4_5_0 = load(&a[472]);
+    let f4_5_2 = load(&a[473]);
+    let f4_6_0 = load(&a[475]);
+    let f4_6_1 = load(&a[476]);
+    let f4_6_2 = load(&a[477]);
+    let f4_7_0 = load(&a[483]);
+    let f4_7_3 = load(&a[484]);
+    let f4_7_1 = load(&a[489]);
+    let f4_7_2 = load(&a[490]);
+    let f4_7_4 = load(&a[491]);
+    let f4_7_5 = load(&a[492]);
+    let f4_8_1 = load(&a[494]);
+    let f4_8_0 = load(&a[497]);
+    let f4_8_2 = load(&a[498]);
+    let F5_4 = load(&a[776]);
+    let n2524 = load(&a[778]);
+    let n2528 = load(&a[779]);
+    let n2547 = load(&a[780]);
+    let n2548 = load(&a[781]);
+    let n2549 = load(&a[782]);
+    let n2550 = load(&a[783]);
     let n2574 = n2547 + n2550 + a4_5 * f4_5_0 + a4_6 * f4_6_0 + a4_7 * f4_7_0;
     let n2575 = n2548 + a4_4 * f4_4_1 + a4_5 * f4_5_1 + a4_6 * f4_6_1 + a4_7 * f4_7_1;
     let n2576 = n2549 + a4_4 * f4_4_2 + a4_5 * f4_5_2 + a4_6 * f4_6_2 + a4_7 * f4_7_2;
@@ -2428,45 +2559,45 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     let n2580 = a4_8 * f4_8_0;
     let n2581 = a4_8 * f4_8_1;
     let n2582 = a4_8 * f4_8_2;
-    store(&a[756], n2574);
-    store(&a[757], n2575);
-    store(&a[758], n2576);
-    store(&a[759], n2577);
-    store(&a[760], n2578);
-    store(&a[761], n2579);
-    store(&a[762], n2580);
-    store(&a[763], n2581);
-    store(&a[764], n2582);
+    store(&a[784], n2574);
+    store(&a[785], n2575);
+    store(&a[786], n2576);
+    store(&a[787], n2577);
+    store(&a[788], n2578);
+    store(&a[789], n2579);
+    store(&a[790], n2580);
+    store(&a[791], n2581);
+    store(&a[792], n2582);
 }
-/// Task 47 `down_4.3`: 32 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 52 `down_4.3`: 32 operations (estimate).
+pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     let kd4 = load(&a[39]);
     let a4_8 = load(&a[139]);
     let a4_9 = load(&a[140]);
     let a4_10 = load(&a[141]);
     let s4 = load(&a[238]);
-    let f4_8_4 = load(&a[490]);
-    let f4_8_3 = load(&a[494]);
-    let f4_8_5 = load(&a[495]);
-    let f4_9_t1 = load(&a[496]);
-    let f4_9_5 = load(&a[497]);
-    let f4_9_0 = load(&a[499]);
-    let f4_9_1 = load(&a[500]);
-    let f4_9_3 = load(&a[501]);
-    let f4_9_4 = load(&a[502]);
-    let f4_10_0 = load(&a[503]);
-    let f4_10_3 = load(&a[504]);
-    let f4_10_4 = load(&a[505]);
-    let f4_10_5 = load(&a[506]);
-    let n2574 = load(&a[756]);
-    let n2575 = load(&a[757]);
-    let n2576 = load(&a[758]);
-    let n2577 = load(&a[759]);
-    let n2578 = load(&a[760]);
-    let n2579 = load(&a[761]);
-    let n2580 = load(&a[762]);
-    let n2581 = load(&a[763]);
-    let n2582 = load(&a[764]);
+    let f4_8_4 = load(&a[495]);
+    let f4_8_3 = load(&a[499]);
+    let f4_8_5 = load(&a[500]);
+    let f4_9_t1 = load(&a[501]);
+    let f4_9_5 = load(&a[502]);
+    let f4_9_0 = load(&a[504]);
+    let f4_9_1 = load(&a[505]);
+    let f4_9_3 = load(&a[506]);
+    let f4_9_4 = load(&a[507]);
+    let f4_10_0 = load(&a[508]);
+    let f4_10_3 = load(&a[509]);
+    let f4_10_4 = load(&a[510]);
+    let f4_10_5 = load(&a[511]);
+    let n2574 = load(&a[784]);
+    let n2575 = load(&a[785]);
+    let n2576 = load(&a[786]);
+    let n2577 = load(&a[787]);
+    let n2578 = load(&a[788]);
+    let n2579 = load(&a[789]);
+    let n2580 = load(&a[790]);
+    let n2581 = load(&a[791]);
+    let n2582 = load(&a[792]);
     let F4_1 = n2575 + n2581 + a4_9 * f4_9_1;
     let F4_2 = n2576 + n2582 - a4_9 * f4_9_t1;
     let F4_0 = n2574 + n2580 + a4_9 * f4_9_0 + a4_10 * f4_10_0;
@@ -2474,16 +2605,16 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     let F4_4 = n2578 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
     let F4_5 = n2579 + a4_8 * f4_8_5 + a4_9 * f4_9_5 + a4_10 * f4_10_5;
     let tau4 = -(F4_1 + kd4 * s4);
-    store(&a[765], F4_1);
-    store(&a[766], F4_2);
-    store(&a[767], F4_0);
-    store(&a[768], F4_3);
-    store(&a[769], F4_4);
-    store(&a[770], F4_5);
+    store(&a[793], F4_1);
+    store(&a[794], F4_2);
+    store(&a[795], F4_0);
+    store(&a[796], F4_3);
+    store(&a[797], F4_4);
+    store(&a[798], F4_5);
     store(&a[165], tau4);
 }
-/// Task 48 `down_3.1`: 31 operations (estimate).
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 53 `down_3.1`: 31 operations (estimate).
+pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[8]);
     let a3_1 = load(&a[122]);
     let a3_2 = load(&a[123]);
@@ -2499,11 +2630,11 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     let f3_3_2 = load(&a[357]);
     let X4_01 = load(&a[386]);
     let X4_00 = load(&a[387]);
-    let F4_1 = load(&a[765]);
-    let F4_2 = load(&a[766]);
-    let F4_0 = load(&a[767]);
-    let F4_3 = load(&a[768]);
-    let F4_5 = load(&a[770]);
+    let F4_1 = load(&a[793]);
+    let F4_2 = load(&a[794]);
+    let F4_0 = load(&a[795]);
+    let F4_3 = load(&a[796]);
+    let F4_5 = load(&a[798]);
     let s3 = qd3 - qdr3;
     let n2624 = X4_00 * F4_3 - X4_01 * F4_5;
     let n2627 = X4_01 * F4_3 + X4_00 * F4_5;
@@ -2513,14 +2644,14 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
         + a3_3 * f3_3_1;
     let n2651 = a3_2 * f3_2_2 - (F4_1 + a3_1 * f3_2_2) + a3_3 * f3_3_2;
     store(&a[235], s3);
-    store(&a[771], n2624);
-    store(&a[772], n2627);
-    store(&a[773], n2649);
-    store(&a[774], n2650);
-    store(&a[775], n2651);
+    store(&a[799], n2624);
+    store(&a[800], n2627);
+    store(&a[801], n2649);
+    store(&a[802], n2650);
+    store(&a[803], n2651);
 }
-/// Task 49 `down_3.2`: 31 operations (estimate).
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 54 `down_3.2`: 31 operations (estimate).
+pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     let a3_4 = load(&a[125]);
     let a3_5 = load(&a[126]);
     let a3_6 = load(&a[127]);
@@ -2543,12 +2674,12 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     let f3_9_2 = load(&a[374]);
     let f3_8_0 = load(&a[377]);
     let f3_8_2 = load(&a[378]);
-    let F4_4 = load(&a[769]);
-    let n2624 = load(&a[771]);
-    let n2627 = load(&a[772]);
-    let n2649 = load(&a[773]);
-    let n2650 = load(&a[774]);
-    let n2651 = load(&a[775]);
+    let F4_4 = load(&a[797]);
+    let n2624 = load(&a[799]);
+    let n2627 = load(&a[800]);
+    let n2649 = load(&a[801]);
+    let n2650 = load(&a[802]);
+    let n2651 = load(&a[803]);
     let n2667 = n2649 + a3_4 * f2_8_5 + a3_5 * f3_5_0 + a3_6 * f3_6_0;
     let n2675 = n2650 + a3_4 * f2_7_5 + a3_5 * f3_5_1 + a3_6 * f3_6_1 + a3_7 * f3_7_1;
     let n2676 = n2651 + a3_4 * f3_4_2 + a3_5 * f3_5_2 + a3_6 * f3_6_2 + a3_7 * f3_7_2;
@@ -2558,18 +2689,18 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     let n2680 = a3_8 * f3_8_0;
     let n2681 = a3_8 * f3_9_2;
     let n2683 = a3_8 * f3_8_2;
-    store(&a[776], n2667);
-    store(&a[777], n2675);
-    store(&a[778], n2676);
-    store(&a[779], n2677);
-    store(&a[780], n2678);
-    store(&a[781], n2679);
-    store(&a[782], n2680);
-    store(&a[783], n2681);
-    store(&a[784], n2683);
+    store(&a[804], n2667);
+    store(&a[805], n2675);
+    store(&a[806], n2676);
+    store(&a[807], n2677);
+    store(&a[808], n2678);
+    store(&a[809], n2679);
+    store(&a[810], n2680);
+    store(&a[811], n2681);
+    store(&a[812], n2683);
 }
-/// Task 50 `down_3.3`: 29 operations (estimate).
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 55 `down_3.3`: 29 operations (estimate).
+pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     let kd3 = load(&a[38]);
     let a3_8 = load(&a[129]);
     let a3_9 = load(&a[130]);
@@ -2586,15 +2717,15 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     let f3_9_1 = load(&a[383]);
     let f3_9_3 = load(&a[384]);
     let f3_10_4 = load(&a[385]);
-    let n2667 = load(&a[776]);
-    let n2675 = load(&a[777]);
-    let n2676 = load(&a[778]);
-    let n2677 = load(&a[779]);
-    let n2678 = load(&a[780]);
-    let n2679 = load(&a[781]);
-    let n2680 = load(&a[782]);
-    let n2681 = load(&a[783]);
-    let n2683 = load(&a[784]);
+    let n2667 = load(&a[804]);
+    let n2675 = load(&a[805]);
+    let n2676 = load(&a[806]);
+    let n2677 = load(&a[807]);
+    let n2678 = load(&a[808]);
+    let n2679 = load(&a[809]);
+    let n2680 = load(&a[810]);
+    let n2681 = load(&a[811]);
+    let n2683 = load(&a[812]);
     let F3_0 = n2667 + n2680 + a3_9 * f3_9_0;
     let F3_1 = n2675 - n2681 + a3_9 * f3_9_1;
     let F3_2 = n2676 + n2683 + a3_9 * f3_9_2;
@@ -2602,22 +2733,20 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     let F3_4 = n2678 + a3_8 * f3_8_4 + a3_9 * f2_6_2 + a3_10 * f3_10_4;
     let F3_5 = n2679 + a3_8 * f2_7_5 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
     let tau3 = F3_5 - kd3 * s3;
-    store(&a[785], F3_0);
-    store(&a[786], F3_1);
-    store(&a[787], F3_2);
-    store(&a[788], F3_3);
-    store(&a[789], F3_4);
-    store(&a[790], F3_5);
+    store(&a[813], F3_0);
+    store(&a[814], F3_1);
+    store(&a[815], F3_2);
+    store(&a[816], F3_3);
+    store(&a[817], F3_4);
+    store(&a[818], F3_5);
     store(&a[164], tau3);
 }
-/// Task 51 `down_2.1`: 37 operations (estimate).
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 56 `down_2.1`: 25 operations (estimate).
+pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let a2_1 = load(&a[112]);
     let a2_2 = load(&a[113]);
     let a2_3 = load(&a[114]);
-    let a2_4 = load(&a[115]);
-    let a2_5 = load(&a[116]);
     let f2_1_1 = load(&a[285]);
     let f2_1_2 = load(&a[286]);
     let f2_1_0 = load(&a[287]);
@@ -2627,39 +2756,34 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     let f2_3_0 = load(&a[292]);
     let f2_3_1 = load(&a[293]);
     let f2_3_2 = load(&a[294]);
+    let F3_0 = load(&a[813]);
+    let F3_1 = load(&a[814]);
+    let F3_2 = load(&a[815]);
+    let F3_3 = load(&a[816]);
+    let F3_4 = load(&a[817]);
+    let F3_5 = load(&a[818]);
+    let n2735 = F3_2 + 0.0203 * F3_4 + a2_1 * f2_1_2 + a2_2 * f2_2_2;
+    let n2738 = a2_3 * f2_3_2;
+    let n2739 = F3_1 + q3 * F3_3 - 0.0203 * F3_5 + a2_1 * f2_1_0 + a2_2 * f2_2_0
+        + a2_3 * f2_3_0;
+    let n2740 = q3 * F3_4 - F3_0 + a2_1 * f2_1_1 + a2_2 * f2_2_1 + a2_3 * f2_3_1;
+    store(&a[819], n2735);
+    store(&a[820], n2738);
+    store(&a[821], n2739);
+    store(&a[822], n2740);
+}
+/// Task 57 `down_2.2`: 25 operations (estimate).
+pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    let a2_4 = load(&a[115]);
+    let a2_5 = load(&a[116]);
+    let a2_6 = load(&a[117]);
+    let a2_7 = load(&a[118]);
     let f2_4_2 = load(&a[298]);
     let f2_4_0 = load(&a[300]);
     let f2_4_1 = load(&a[301]);
     let f2_5_1 = load(&a[305]);
     let f2_5_0 = load(&a[306]);
     let f2_5_2 = load(&a[307]);
-    let F3_0 = load(&a[785]);
-    let F3_1 = load(&a[786]);
-    let F3_2 = load(&a[787]);
-    let F3_3 = load(&a[788]);
-    let F3_4 = load(&a[789]);
-    let F3_5 = load(&a[790]);
-    let n2747 = F3_2 + 0.0203 * F3_4 + a2_1 * f2_1_2 + a2_2 * f2_2_2 + a2_3 * f2_3_2
-        + a2_4 * f2_4_2;
-    let n2750 = a2_5 * f2_5_2;
-    let n2751 = F3_1 + q3 * F3_3 - 0.0203 * F3_5 + a2_1 * f2_1_0 + a2_2 * f2_2_0
-        + a2_3 * f2_3_0 + a2_4 * f2_4_0 + a2_5 * f2_5_0;
-    let n2752 = q3 * F3_4 - F3_0 + a2_1 * f2_1_1 + a2_2 * f2_2_1 + a2_3 * f2_3_1
-        + a2_4 * f2_4_1 + a2_5 * f2_5_1;
-    store(&a[791], n2747);
-    store(&a[792], n2750);
-    store(&a[793], n2751);
-    store(&a[794], n2752);
-}
-/// Task 52 `down_2.2`: 37 operations (estimate).
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
-    let kd2 = load(&a[37]);
-    let a2_6 = load(&a[117]);
-    let a2_7 = load(&a[118]);
-    let a2_8 = load(&a[119]);
-    let a2_9 = load(&a[120]);
-    let a2_10 = load(&a[121]);
-    let s2 = load(&a[233]);
     let f2_6_0 = load(&a[308]);
     let f2_6_1 = load(&a[310]);
     let f2_6_2 = load(&a[311]);
@@ -2667,6 +2791,31 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     let f2_7_2 = load(&a[314]);
     let f2_10_5 = load(&a[316]);
     let f2_7_5 = load(&a[317]);
+    let n2735 = load(&a[819]);
+    let n2738 = load(&a[820]);
+    let n2739 = load(&a[821]);
+    let n2740 = load(&a[822]);
+    let n2757 = n2739 + a2_4 * f2_4_0 + a2_5 * f2_5_0 + a2_6 * f2_6_0;
+    let n2763 = a2_7 * f2_7_3;
+    let n2765 = a2_7 * f2_7_5;
+    let n2766 = n2740 + a2_4 * f2_4_1 + a2_5 * f2_5_1 + a2_6 * f2_6_1 - a2_7 * f2_10_5;
+    let n2767 = n2735 + n2738 + a2_4 * f2_4_2 + a2_5 * f2_5_2 + a2_6 * f2_6_2
+        + a2_7 * f2_7_2;
+    store(&a[823], n2757);
+    store(&a[824], n2763);
+    store(&a[825], n2765);
+    store(&a[826], n2766);
+    store(&a[827], n2767);
+}
+/// Task 58 `down_2.3`: 24 operations (estimate).
+pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    let kd2 = load(&a[37]);
+    let a2_8 = load(&a[119]);
+    let a2_9 = load(&a[120]);
+    let a2_10 = load(&a[121]);
+    let s2 = load(&a[233]);
+    let f2_6_2 = load(&a[311]);
+    let f2_10_5 = load(&a[316]);
     let f2_8_0 = load(&a[319]);
     let f2_8_2 = load(&a[320]);
     let f2_8_3 = load(&a[321]);
@@ -2674,26 +2823,27 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     let f2_9_5 = load(&a[323]);
     let f2_9_0 = load(&a[324]);
     let f2_9_1 = load(&a[325]);
-    let F3_4 = load(&a[789]);
-    let F3_5 = load(&a[790]);
-    let n2747 = load(&a[791]);
-    let n2750 = load(&a[792]);
-    let n2751 = load(&a[793]);
-    let n2752 = load(&a[794]);
-    let F2_2 = n2747 + n2750 + a2_6 * f2_6_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
-    let F2_0 = n2751 + a2_6 * f2_6_0 + a2_8 * f2_8_0 + a2_9 * f2_9_0;
-    let F2_1 = n2752 + a2_6 * f2_6_1 - a2_7 * f2_10_5 + a2_9 * f2_9_1;
-    let F2_3 = F3_4 + a2_7 * f2_7_3 + a2_8 * f2_8_3 + a2_9 * f2_6_2 + a2_10 * f2_9_1;
-    let F2_5 = F3_5 + a2_7 * f2_7_5 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_10_5;
+    let F3_4 = load(&a[817]);
+    let F3_5 = load(&a[818]);
+    let n2757 = load(&a[823]);
+    let n2763 = load(&a[824]);
+    let n2765 = load(&a[825]);
+    let n2766 = load(&a[826]);
+    let n2767 = load(&a[827]);
+    let F2_2 = n2767 + a2_8 * f2_8_2;
+    let F2_0 = n2757 + a2_8 * f2_8_0 + a2_9 * f2_9_0;
+    let F2_1 = n2766 + a2_9 * f2_9_1;
+    let F2_3 = F3_4 + n2763 + a2_8 * f2_8_3 + a2_9 * f2_6_2 + a2_10 * f2_9_1;
+    let F2_5 = F3_5 + n2765 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_10_5;
     let tau2 = F2_1 - kd2 * s2;
-    store(&a[795], F2_2);
-    store(&a[796], F2_0);
-    store(&a[797], F2_3);
-    store(&a[798], F2_5);
+    store(&a[828], F2_2);
+    store(&a[829], F2_0);
+    store(&a[830], F2_3);
+    store(&a[831], F2_5);
     store(&a[163], tau2);
 }
-/// Task 53 `down_1`: 15 operations (estimate).
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 59 `down_1`: 15 operations (estimate).
+pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[6]);
     let kd1 = load(&a[36]);
     let a1_2 = load(&a[103]);
@@ -2701,10 +2851,10 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     let wd1_1 = load(&a[246]);
     let X2_01 = load(&a[247]);
     let X2_00 = load(&a[248]);
-    let F2_2 = load(&a[795]);
-    let F2_0 = load(&a[796]);
-    let F2_3 = load(&a[797]);
-    let F2_5 = load(&a[798]);
+    let F2_2 = load(&a[828]);
+    let F2_0 = load(&a[829]);
+    let F2_3 = load(&a[830]);
+    let F2_5 = load(&a[831]);
     let s1 = qd1 - qdr1;
     let F1_1 = X2_01 * F2_0 - X2_00 * F2_2 + 0.154 * (X2_00 * F2_3)
         + 0.154 * (X2_01 * F2_5) + a1_2 * wd1_1;
@@ -2716,7 +2866,7 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "stanford",
     preset: "fine",
-    grain_ops: 38,
+    grain_ops: 34,
     dof: 6,
     arena_len: ARENA_LEN,
     tasks: &[
@@ -2787,27 +2937,27 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..4",
-            cost: 34,
-            preds: &[(1, 2), (2, 1), (3, 1), (5, 5), (6, 3), (8, 2), (10, 5)],
+            name: "f_3^7..8",
+            cost: 42,
+            preds: &[(1, 4), (2, 7), (3, 1), (5, 4), (7, 1), (8, 2), (10, 15)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^5..7",
-            cost: 49,
-            preds: &[(1, 5), (2, 6), (3, 1), (5, 9), (7, 1), (8, 1), (10, 12)],
+            name: "f_3^1..4",
+            cost: 34,
+            preds: &[(1, 2), (2, 1), (3, 1), (5, 5), (6, 3), (8, 2), (10, 5)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^8..9",
-            cost: 38,
-            preds: &[(1, 2), (2, 5), (3, 1), (5, 4), (8, 1), (10, 13)],
+            name: "f_3^5..6",
+            cost: 27,
+            preds: &[(1, 2), (2, 1), (3, 1), (5, 9), (10, 5)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^10",
-            cost: 9,
-            preds: &[(2, 3), (10, 5)],
+            name: "f_3^9..10",
+            cost: 27,
+            preds: &[(1, 2), (2, 3), (5, 3), (10, 10)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
@@ -2818,13 +2968,13 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "up_5.1",
-            cost: 38,
-            preds: &[(3, 1), (15, 6)],
+            cost: 25,
+            preds: &[(3, 1), (15, 2)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_4",
-            cost: 52,
+            name: "fshared_4.1",
+            cost: 26,
             preds: &[(1, 1), (3, 2), (15, 15)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
@@ -2835,184 +2985,214 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^7",
-            cost: 30,
-            preds: &[(2, 1), (3, 2), (17, 18), (18, 7)],
+            name: "fshared_4.2",
+            cost: 26,
+            preds: &[(15, 4), (17, 18)],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..4",
-            cost: 44,
-            preds: &[(17, 17), (18, 4)],
+            name: "f_4^1..3",
+            cost: 28,
+            preds: &[(17, 9), (18, 4), (19, 3)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_4^4..5",
+            cost: 31,
+            preds: &[(17, 7), (18, 4), (19, 10)],
+            run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^8",
             cost: 31,
-            preds: &[(15, 1), (17, 19), (18, 9)],
-            run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(15, 1), (17, 9), (18, 9), (19, 10)],
+            run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^5..6",
-            cost: 29,
-            preds: &[(17, 13), (18, 4)],
-            run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_4^6..7",
+            cost: 44,
+            preds: &[(2, 1), (3, 2), (17, 6), (18, 8), (19, 15)],
+            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^10",
             cost: 20,
-            preds: &[(2, 1), (15, 1), (17, 10), (18, 5)],
-            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 1), (15, 1), (17, 4), (18, 5), (19, 6)],
+            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^9",
             cost: 32,
-            preds: &[(2, 1), (15, 1), (17, 22), (18, 7)],
-            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_5.2",
-            cost: 37,
-            preds: &[(2, 2), (3, 1), (15, 7), (16, 10), (18, 4)],
+            preds: &[(2, 1), (15, 1), (17, 11), (18, 7), (19, 11)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_6.1",
-            cost: 37,
-            preds: &[(15, 1), (16, 4), (25, 2)],
+            name: "up_5.2",
+            cost: 25,
+            preds: &[(2, 1), (3, 1), (15, 9), (16, 5)],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_6.1",
+            cost: 25,
+            preds: &[(16, 1), (26, 2)],
+            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "up_5.3",
+            cost: 25,
+            preds: &[(2, 1), (3, 1), (15, 2), (16, 5), (18, 4), (26, 8)],
+            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_5.1",
             cost: 30,
-            preds: &[(15, 1), (16, 7), (17, 2), (25, 9)],
-            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(15, 1), (16, 1), (17, 2), (26, 13), (28, 2)],
+            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_5.2",
             cost: 30,
-            preds: &[(15, 1), (16, 1), (17, 1), (18, 1), (25, 4), (27, 17)],
-            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(15, 1), (17, 1), (18, 1), (26, 4), (28, 1), (29, 17)],
+            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^1..4",
             cost: 39,
-            preds: &[(25, 5), (27, 10), (28, 5)],
-            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(28, 5), (29, 10), (30, 5)],
+            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^8",
             cost: 28,
-            preds: &[(18, 1), (25, 9), (27, 3), (28, 13)],
-            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(18, 1), (28, 9), (29, 3), (30, 13)],
+            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^5..7",
             cost: 45,
-            preds: &[(18, 1), (25, 9), (27, 5), (28, 14)],
-            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(18, 1), (28, 9), (29, 5), (30, 14)],
+            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^9",
             cost: 28,
-            preds: &[(17, 1), (18, 1), (19, 1), (25, 7), (27, 10), (28, 7)],
-            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(17, 1), (18, 1), (23, 1), (26, 1), (28, 6), (29, 10), (30, 7)],
+            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^10",
             cost: 23,
-            preds: &[(15, 1), (17, 1), (18, 1), (25, 7), (27, 4), (28, 6)],
-            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(15, 1), (17, 1), (18, 1), (26, 1), (28, 6), (29, 4), (30, 6)],
+            run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_6.2",
-            cost: 37,
-            preds: &[(15, 2), (16, 4), (18, 1), (25, 6), (26, 11)],
-            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
+            cost: 25,
+            preds: &[(15, 2), (16, 1), (26, 6), (27, 5)],
+            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_6",
-            cost: 54,
-            preds: &[(26, 6), (27, 1), (34, 11)],
-            run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
+            name: "up_6.3",
+            cost: 24,
+            preds: &[(15, 1), (18, 1), (26, 1), (27, 5), (28, 4), (36, 11)],
+            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "fshared_6.1",
+            cost: 27,
+            preds: &[(27, 1), (29, 1), (36, 12), (37, 2)],
+            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "fshared_6.2",
+            cost: 27,
+            preds: &[(36, 4), (37, 2), (38, 17)],
+            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^1..4",
             cost: 37,
-            preds: &[(34, 6), (35, 13)],
-            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(37, 6), (38, 10), (39, 3)],
+            run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^8",
             cost: 29,
-            preds: &[(25, 2), (27, 1), (34, 8), (35, 16)],
-            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(28, 2), (29, 1), (36, 1), (37, 7), (38, 9), (39, 7)],
+            run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^5..7",
             cost: 44,
-            preds: &[(25, 1), (31, 1), (34, 9), (35, 15)],
-            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(28, 1), (33, 1), (37, 9), (38, 4), (39, 11)],
+            run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.1",
-            cost: 38,
-            preds: &[(26, 1), (35, 5), (36, 8), (38, 7)],
-            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
+            cost: 25,
+            preds: &[(27, 1), (38, 2), (40, 8), (42, 3)],
+            run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^9..10",
             cost: 38,
-            preds: &[(25, 2), (34, 10), (35, 16)],
-            run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(28, 2), (36, 1), (37, 9), (38, 4), (39, 12)],
+            run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6.2",
-            cost: 37,
-            preds: &[(35, 3), (37, 5), (38, 2), (39, 8), (40, 7)],
-            run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
+            cost: 25,
+            preds: &[(39, 3), (41, 5), (42, 6), (43, 6)],
+            run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_6.3",
+            cost: 25,
+            preds: &[(39, 3), (43, 1), (44, 7), (45, 9)],
+            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.1",
             cost: 32,
-            preds: &[(16, 1), (26, 2), (27, 2), (29, 6), (41, 5)],
-            run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(16, 1), (27, 2), (29, 2), (31, 6), (46, 5)],
+            run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.2",
             cost: 32,
-            preds: &[(28, 3), (29, 2), (30, 2), (31, 8), (41, 1), (42, 6)],
-            run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(30, 3), (31, 2), (32, 2), (33, 8), (46, 1), (47, 6)],
+            run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.3",
             cost: 31,
-            preds: &[(28, 1), (30, 3), (32, 5), (33, 4), (42, 1), (43, 9)],
-            run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(30, 1), (32, 3), (34, 5), (35, 4), (47, 1), (48, 9)],
+            run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_4.1",
             cost: 32,
-            preds: &[(3, 1), (16, 2), (17, 1), (20, 8), (44, 5)],
-            run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(3, 1), (16, 2), (19, 1), (20, 7), (21, 1), (49, 5)],
+            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_4.2",
             cost: 32,
-            preds: &[(19, 6), (20, 2), (21, 3), (22, 6), (44, 1), (45, 6)],
-            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(21, 5), (22, 3), (23, 9), (49, 1), (50, 6)],
+            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_4.3",
             cost: 32,
-            preds: &[(21, 3), (23, 4), (24, 6), (45, 1), (46, 9)],
-            run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(22, 3), (24, 4), (25, 6), (50, 1), (51, 9)],
+            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.1",
             cost: 31,
-            preds: &[(2, 1), (3, 2), (6, 2), (10, 1), (11, 5), (47, 5)],
-            run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 1), (3, 2), (6, 2), (10, 1), (12, 5), (52, 5)],
+            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.2",
@@ -3021,37 +3201,43 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (7, 1),
                 (8, 3),
                 (10, 2),
-                (11, 1),
-                (12, 9),
-                (13, 1),
-                (47, 1),
-                (48, 5),
+                (11, 4),
+                (12, 1),
+                (13, 6),
+                (52, 1),
+                (53, 5),
             ],
-            run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
+            run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.3",
             cost: 29,
-            preds: &[(5, 1), (8, 1), (10, 3), (13, 5), (14, 1), (48, 1), (49, 9)],
-            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(5, 1), (8, 1), (10, 3), (11, 2), (14, 4), (53, 1), (54, 9)],
+            run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.1",
-            cost: 37,
-            preds: &[(6, 9), (7, 6), (50, 6)],
-            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
+            cost: 25,
+            preds: &[(6, 9), (55, 6)],
+            run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.2",
-            cost: 37,
-            preds: &[(1, 1), (5, 4), (7, 2), (8, 6), (9, 2), (50, 2), (51, 4)],
-            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
+            cost: 25,
+            preds: &[(5, 3), (7, 8), (8, 2), (56, 4)],
+            run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "down_2.3",
+            cost: 24,
+            preds: &[(1, 1), (5, 3), (8, 4), (9, 2), (55, 2), (57, 5)],
+            run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_1",
             cost: 15,
-            preds: &[(0, 2), (1, 2), (52, 4)],
-            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 2), (1, 2), (58, 4)],
+            run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[
