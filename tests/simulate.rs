@@ -385,8 +385,18 @@ fn cli_json_csv_plots_and_errors() {
         for ext in ["png", "svg"] {
             let f = plots.join(format!("{name}.{ext}"));
             assert!(std::fs::metadata(&f).is_ok_and(|m| m.len() > 1000), "{} missing or empty", f.display());
+            let bytes = std::fs::read(&f).unwrap();
+            let whole =
+                if ext == "png" { bytes.starts_with(b"\x89PNG\r\n\x1a\n") } else { bytes.ends_with(b"</svg>\n") };
+            assert!(whole, "{} is not a whole {ext} file", f.display());
         }
     }
+    let stray: Vec<_> = std::fs::read_dir(&plots)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(stray.is_empty(), "temporary files left behind: {stray:?}");
     let loaded = Command::new(env!("CARGO_BIN_EXE_arcgen"))
         .args(["simulate", "--duration", "0.1", "--load-estimates"])
         .arg(&saved)
