@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use arcgen::RobotArg;
 use arcgen::robots::{BUILT, BuiltRobot};
 use arcgen_controller::executor::{
-    Calibration, Config, DeadlineMonitor, Executor, LatencyStats, Machine, Pin, Wait, pin_current_thread,
+    Calibration, Config, DeadlineMonitor, Executor, LatencyStats, Machine, Pin, Wait, median, pin_current_thread,
     predicted_cycle, task_io,
 };
 use arcgen_controller::law::{LawInput, LawOutput, slotine_li};
@@ -94,10 +94,6 @@ fn median_ns_pair(mut f: impl FnMut(), mut g: impl FnMut()) -> (f64, f64) {
     }
     let (fi, gi) = (iters_for_2ms(&mut f), iters_for_2ms(&mut g));
     let (mut fs, mut gs): (Vec<f64>, Vec<f64>) = (0..31).map(|_| (sample(&mut f, fi), sample(&mut g, gi))).unzip();
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
     (median(&mut fs), median(&mut gs))
 }
 
@@ -300,11 +296,7 @@ fn auto(bench: &Bench, setups: &[Setup], measured: &[Measured], handoff_ns: f64)
         cm.push(cr.latency.median_ns);
         cp.push(cr.latency.p99_ns);
     }
-    let mid = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    let (km, cm, kp, cp) = (mid(&mut km), mid(&mut cm), mid(&mut kp), mid(&mut cp));
+    let (km, cm, kp, cp) = (median(&mut km), median(&mut cm), median(&mut kp), median(&mut cp));
     if cm < 0.98 * km && cp <= kp {
         Ok(Auto {
             choice: best.name.clone(),

@@ -13,6 +13,7 @@ use std::time::Instant;
 use super::calibration::{Handoff, RoundTrip};
 use super::config;
 use super::runtime::Padded;
+use super::stats::median;
 use super::wait::{Backoff, Wait};
 use crate::law::{LawInput, LawOutput};
 use crate::taskgraph::GeneratedGraph;
@@ -41,8 +42,7 @@ fn median_ns(mut f: impl FnMut()) -> f64 {
             t.elapsed().as_nanos() as f64 / reps as f64
         })
         .collect();
-    samples.sort_by(f64::total_cmp);
-    samples[BATCHES / 2]
+    median(&mut samples)
 }
 
 /// Median time of each task in nanoseconds, in table order. Each task is repeated on an arena
@@ -152,8 +152,7 @@ pub fn measure_handoff(volumes: &[u32]) -> Handoff {
                         t.elapsed().as_nanos() as f64 / ROUNDS as f64
                     })
                     .collect();
-                samples.sort_by(f64::total_cmp);
-                trips.push(RoundTrip { scalars: v as u32, ns: samples[samples.len() / 2] });
+                trips.push(RoundTrip { scalars: v as u32, ns: median(&mut samples) });
             }
             (trips, pinned)
         });

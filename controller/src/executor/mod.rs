@@ -61,7 +61,7 @@ pub use deadline::{DeadlineMonitor, Miss};
 pub use error::ExecutorError;
 pub use measure::{io_time_ns, measure_handoff, serial_cycle_ns, task_times_ns};
 pub use predict::{TaskIo, predicted_cycle, task_io};
-pub use stats::LatencyStats;
+pub use stats::{LatencyStats, median};
 pub use wait::Wait;
 
 use crate::law::{LawInput, LawOutput};

@@ -9,6 +9,15 @@ use serde::{Deserialize, Serialize};
 
 use super::deadline::DeadlineMonitor;
 
+/// The median of timing samples (the upper one for an even count); sorts them in place.
+///
+/// # Panics
+/// `samples` is empty.
+pub fn median(samples: &mut [f64]) -> f64 {
+    samples.sort_by(f64::total_cmp);
+    samples[samples.len() / 2]
+}
+
 /// Summary of per-cycle latencies, in nanoseconds (nearest-rank percentiles).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LatencyStats {
