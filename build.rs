@@ -94,11 +94,20 @@ fn registry(root: &Path, dir: &Path, robots: &[arcgen_codegen::GeneratedRobot]) 
     for r in robots {
         let _ = writeln!(
             s,
-            "    BuiltRobot {{ name: {name:?}, source: {src:?}, toml: include_str!({toml:?}), equations: include_str!({eq:?}), dof: {0}::DOF, ops: {0}::OPS, naive_ops: {0}::NAIVE_OPS, graphs: &[{graphs}], kernel: |i, o| {0}::step(i.try_into().expect(\"input length checked\"), o.try_into().expect(\"output length checked\")) }},",
+            "    BuiltRobot {{ name: {name:?}, source: {src:?}, files: &[{files}], equations: include_str!({eq:?}), dof: {0}::DOF, ops: {0}::OPS, naive_ops: {0}::NAIVE_OPS, graphs: &[{graphs}], kernel: |i, o| {0}::step(i.try_into().expect(\"input length checked\"), o.try_into().expect(\"output length checked\")) }},",
             r.name,
             name = r.name,
             src = r.source.display().to_string(),
-            toml = root.join(&r.source).display().to_string(),
+            files = r
+                .sources
+                .iter()
+                .map(|f| format!(
+                    "({:?}, include_str!({:?}))",
+                    f.display().to_string(),
+                    root.join(f).display().to_string()
+                ))
+                .collect::<Vec<_>>()
+                .join(", "),
             eq = dir.join(&r.name).join("EQUATIONS.md").display().to_string(),
             graphs = r.presets.iter().map(|p| format!("&{}::tasks_{p}::GRAPH", r.name)).collect::<Vec<_>>().join(", "),
         );

@@ -26,17 +26,21 @@ pub enum RobotArgError {
     #[error(transparent)]
     Model(#[from] ModelError),
     /// No built-in robot has that name.
-    #[error("no built-in robot `{0}` (built-in: {1}); give a path to a robot file, or add robots/{0}.toml and rebuild")]
+    #[error(
+        "no built-in robot `{0}` (built-in: {1}); give a path to a robot file, or add robots/{0}.toml (with name = \"{0}\") or robots/{0}.urdf and rebuild"
+    )]
     Unknown(String, String),
     /// A generated kernel was asked for a robot that is not built in.
-    #[error("`{0}` is not a built-in robot, so it has no generated kernel; add it to robots/ and rebuild")]
+    #[error(
+        "`{0}` is not a built-in robot (or differs from the built-in robot of its name), so it has no generated kernel; copy it into robots/ as robots/<name>.toml with its `name` changed to match, and rebuild"
+    )]
     NotBuilt(String),
 }
 
 impl RobotArg {
     /// Whether the argument names a file rather than a built-in robot.
     fn is_path(&self) -> bool {
-        self.0.contains('/') || self.0.ends_with(".toml")
+        self.0.contains('/') || self.0.ends_with(".toml") || self.0.ends_with(".urdf")
     }
 
     /// Loads the robot model: a built-in robot's embedded file, or the file at the path.

@@ -1,4 +1,5 @@
-//! `arcgen`: the command-line front end (simulate, schedule, bench, inspect, dynamics).
+//! `arcgen`: the command-line front end (simulate, schedule, calibrate, bench, inspect, dynamics,
+//! export).
 
 mod cmd;
 mod plot;
@@ -29,6 +30,8 @@ enum Command {
     Inspect(cmd::inspect::Args),
     /// Inverse dynamics τ(q, q̇, q̈) for JSON lines on stdin: {"q":[..],"qd":[..],"qdd":[..]}.
     Dynamics(cmd::dynamics::Args),
+    /// Write a robot's model as URDF (DH frames as joint origins), for MuJoCo, Pinocchio or RViz.
+    Export(cmd::export::Args),
 }
 
 fn main() -> ExitCode {
@@ -40,6 +43,7 @@ fn main() -> ExitCode {
         Command::Calibrate(args) => cmd::calibrate::run(args),
         Command::Inspect(args) => cmd::inspect::run(args),
         Command::Dynamics(args) => cmd::dynamics::run(args),
+        Command::Export(args) => cmd::export::run(args),
     };
     match result {
         Ok(code) => code,

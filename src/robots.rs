@@ -3,6 +3,8 @@
 //! `build.rs` writes the table [`BUILT`] (and one module per robot, e.g. [`puma560`]);
 //! this module gives it a safe, by-name interface.
 
+use std::path::Path;
+
 use arcgen_controller::law::{LawInput, LawKernel, LawOutput};
 use arcgen_controller::model::{ModelError, Robot};
 use arcgen_controller::taskgraph::GeneratedGraph;
@@ -16,8 +18,9 @@ pub struct BuiltRobot {
     pub name: &'static str,
     /// Path of the robot file, relative to the workspace root.
     pub source: &'static str,
-    /// The robot file's text, as built.
-    pub toml: &'static str,
+    /// The files the robot was read from, as built: `(path, text)`, the robot file first, then
+    /// the URDF it names (if any).
+    pub files: &'static [(&'static str, &'static str)],
     /// The generated `EQUATIONS.md`.
     pub equations: &'static str,
     /// Degrees of freedom.
@@ -46,9 +49,19 @@ pub struct DofMismatch {
 }
 
 impl BuiltRobot {
-    /// The robot model, parsed from the embedded robot file.
+    /// The robot model, parsed from the embedded robot file (and URDF).
     pub fn robot(&self) -> Result<Robot, ModelError> {
-        Robot::from_toml(self.toml, self.source)
+        Robot::from_sources(Path::new(self.source), &mut |p: &Path| {
+            let wanted = p.display().to_string();
+            self.files.iter().find(|(path, _)| *path == wanted).map(|(_, text)| text.to_string()).ok_or_else(|| {
+                ModelError::Io { file: wanted, source: std::io::Error::from(std::io::ErrorKind::NotFound) }
+            })
+        })
+    }
+
+    /// The robot file's text, as built.
+    pub fn robot_file(&self) -> &'static str {
+        self.files[0].1
     }
 
     /// Runs the generated kernel: one control cycle of the adaptive law.

@@ -71,6 +71,34 @@ fn adaptive_beats_pd_and_computed_torque_in_two_seconds() {
     assert_eq!(r.cycles, 2000);
 }
 
+/// The same claim on every other arm, the URDF imports and the 12-joint arm included, each with
+/// the default gains from its own model (10 s runs with the default 2.5 kg payload).
+#[test]
+fn adaptive_beats_the_baselines_on_every_arm() {
+    for name in ["ur5", "panda", "xarm7", "stanford", "arm12"] {
+        let built = by_name(name).unwrap();
+        let robot = built.robot().unwrap();
+        let r = run(&robot, &short(10.0), &GeneratedKernel(built), &|_| {})
+            .unwrap_or_else(|e| panic!("{name}: {e}"))
+            .report;
+        let (a, pd, ct) = (&r.adaptive, &r.pd, &r.computed_torque);
+        assert!(
+            a.rms_last < pd.rms_last && a.rms_last < ct.rms_last,
+            "{name}: adaptive {} vs PD {} and CT {} rad",
+            a.rms_last,
+            pd.rms_last,
+            ct.rms_last
+        );
+        // It shrinks, or stays at the 1 mrad level it started at (Stanford's payload is light for it).
+        assert!(
+            a.rms_last < a.rms_first.max(2e-3),
+            "{name}: the adaptive error must shrink: {} → {}",
+            a.rms_first,
+            a.rms_last
+        );
+    }
+}
+
 /// `V = ½ sᵀHs + ½ ãᵀP⁻¹ã` never rises above its running minimum by more than integration
 /// error (here 0; 1.2·10⁻⁶ V(0) over the default 20 s run), for the plain law and for the
 /// default projection (whose box holds the true parameters).

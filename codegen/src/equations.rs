@@ -15,6 +15,7 @@ use crate::expr::{Node, NodeId};
 use crate::kernel::SymbolicLaw;
 use crate::law::Quantity;
 use crate::scalar::OpCount;
+use arcgen_controller::model::{Geometry, JointType, Robot, UrdfCut};
 
 /// Kind of a quantity, for the aggregated operation table.
 fn kind(q: &Quantity) -> &'static str {
@@ -62,6 +63,9 @@ pub fn equations_file(law: &SymbolicLaw, source: &str) -> String {
          Names ending in `_tN` are shared sub-expressions. `arcgen inspect --robot {name} QUANTITY` prints one \
          quantity down to the inputs.\n"
     );
+    if let Some(cut) = &law.robot.urdf {
+        model_section(&mut md, &law.robot, cut);
+    }
     let _ = writeln!(md, "## Operation counts\n");
     let _ = writeln!(md, "| quantity | mul | add | neg | sin/cos | naive mul | naive add |");
     let _ = writeln!(md, "|---|---:|---:|---:|---:|---:|---:|");
@@ -95,7 +99,7 @@ pub fn equations_file(law: &SymbolicLaw, source: &str) -> String {
             md,
             "### {}\n\n`{}` — {} mul, {} add, {} neg, {} sin/cos\n",
             q.quantity.key(),
-            q.quantity.equation(),
+            q.quantity.equation(&law.robot),
             o.mul,
             o.add,
             o.neg,
@@ -130,4 +134,59 @@ pub fn equations_file(law: &SymbolicLaw, source: &str) -> String {
         md.push('\n');
     }
     md
+}
+
+/// How a URDF arm was cut: its joints, what was merged or locked, which angles were folded.
+fn model_section(md: &mut String, robot: &Robot, cut: &UrdfCut) {
+    let _ = writeln!(md, "## Model\n");
+    let _ = writeln!(
+        md,
+        "Imported from `{}`: the chain from `{}` (fixed base) to `{}`. Link k's frame is the URDF frame of the \
+         child link of joint k; `X_k = X_J(q_k, axis_k) · X_origin,k`, with fixed joints inside the chain folded \
+         into the next origin. Gravity `[{}, {}, {}]` m/s² in the base frame.\n",
+        cut.file, cut.base, cut.tip, robot.gravity.x, robot.gravity.y, robot.gravity.z
+    );
+    let _ = writeln!(md, "| k | joint | type | axis | link | mass (merged) |");
+    let _ = writeln!(md, "|---:|---|---|---|---|---:|");
+    for (k, link) in robot.links.iter().enumerate() {
+        let axis = match &link.geometry {
+            Geometry::Joint { axis, .. } => format!("[{}, {}, {}]", axis.x, axis.y, axis.z),
+            _ => "z".into(),
+        };
+        let kind = match link.joint {
+            JointType::Revolute => "revolute",
+            JointType::Prismatic => "prismatic",
+        };
+        let _ = writeln!(
+            md,
+            "| {} | `{}` | {kind} | {axis} | `{}` | {} kg |",
+            k + 1,
+            link.joint_name,
+            link.name,
+            link.inertia.mass()
+        );
+    }
+    md.push('\n');
+    if !cut.merged.is_empty() {
+        let list: Vec<String> = cut.merged.iter().map(|(l, into)| format!("`{l}` → `{into}`")).collect();
+        let _ = writeln!(md, "Merged rigidly (at q = 0 for locked joints): {}.\n", list.join(", "));
+    }
+    if !cut.locked.is_empty() {
+        let list: Vec<String> = cut.locked.iter().map(|j| format!("`{j}`")).collect();
+        let _ = writeln!(md, "Held at 0 and treated as rigid: {}.\n", list.join(", "));
+    }
+    if cut.folded.is_empty() {
+        let _ =
+            writeln!(md, "No origin angle was within {:e} rad of a multiple of π/2: none folded.\n", cut.snap_angles);
+    } else {
+        let _ = writeln!(
+            md,
+            "Origin angles folded to exact multiples of π/2 (within {:e} rad; sines and cosines become 0 and ±1):\n",
+            cut.snap_angles
+        );
+        for a in &cut.folded {
+            let _ = writeln!(md, "- {}: {:?} → {}·π/2", a.place, a.value, a.quarter_turns);
+        }
+        md.push('\n');
+    }
 }

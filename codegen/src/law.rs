@@ -7,8 +7,7 @@
 
 use arcgen_controller::inertia::PARAMS_PER_LINK;
 use arcgen_controller::law::{InputBlock, Layout};
-use arcgen_controller::model::Robot;
-use arcgen_controller::spatial::axis_in_parent;
+use arcgen_controller::model::{Geometry, Robot};
 
 use crate::scalar::Scalar;
 use crate::spatial::{V6, add, basis, crf, crm, dot, joint_axis, link_transform, mat_t_vec, mat_vec, scale, sub};
@@ -110,16 +109,25 @@ impl Quantity {
         }
     }
 
-    /// The defining equation, in DEVELOPERS.md's notation.
-    pub fn equation(&self) -> String {
+    /// The defining equation, in DEVELOPERS.md's notation, for `robot`'s link.
+    pub fn equation(&self, robot: &Robot) -> String {
         let (k, km) = (self.link() + 1, self.link());
+        let axis_in_child = robot.links.get(self.link()).is_some_and(|l| !l.axis_in_parent());
+        let modified = robot.links.get(self.link()).is_some_and(|l| matches!(l.geometry, Geometry::ModifiedDh(_)));
         match *self {
             Quantity::Qdr(_) => format!("q̇_r,{k} = q̇_d,{k} − Λ_{k}(q_{k} − q_d,{k})"),
             Quantity::Qddr(_) => format!("q̈_r,{k} = q̈_d,{k} − Λ_{k}(q̇_{k} − q̇_d,{k})"),
             Quantity::S(_) => format!("s_{k} = q̇_{k} − q̇_r,{k}"),
+            Quantity::X(_) if modified => format!("X_{k} = X_{k}^{km}(q_{k}), the modified DH link transform"),
+            Quantity::X(_) if axis_in_child => {
+                format!("X_{k} = X_J(q_{k}, axis_{k}) · X_origin,{k}, the URDF joint transform")
+            }
             Quantity::X(_) => format!("X_{k} = X_{k}^{km}(q_{k}), the DH link transform"),
+            Quantity::V(_) if axis_in_child => format!("v_{k} = X_{k} v_{km} + d q̇_{k}"),
             Quantity::V(_) => format!("v_{k} = X_{k}(v_{km} + d q̇_{k})"),
+            Quantity::W(_) if axis_in_child => format!("w_{k} = X_{k} w_{km} + d q̇_r,{k}"),
             Quantity::W(_) => format!("w_{k} = X_{k}(w_{km} + d q̇_r,{k})"),
+            Quantity::Wd(_) if axis_in_child => format!("w'_{k} = X_{k} w'_{km} + d q̈_r,{k} + v_{k} × d q̇_r,{k}"),
             Quantity::Wd(_) => format!("w'_{k} = X_{k}(w'_{km} + d q̈_r,{k} + v_{km} × d q̇_r,{k})"),
             Quantity::E(_) => format!("e_{k} = v_{k} − w_{k}"),
             Quantity::F(_, i) => format!(
@@ -128,6 +136,7 @@ impl Quantity {
             ),
             Quantity::ADot(_, i) => format!("ȧ_{k}^{0} = −P_{k}^{0} e_{k}ᵀ f_{k}^{0}", i + 1),
             Quantity::BigF(_) => format!("F_{k} = X_{}ᵀ F_{} + Σ_i f_{k}^i â_{k}^i", k + 1, k + 1),
+            Quantity::Tau(_) if axis_in_child => format!("τ_{k} = dᵀ F_{k} − K_d,{k} s_{k}"),
             Quantity::Tau(_) => format!("τ_{k} = dᵀ(X_{k}ᵀ F_{k}) − K_d,{k} s_{k}"),
         }
     }
@@ -141,7 +150,6 @@ pub fn trace_law<S: Scalar>(robot: &Robot, input: &[S], observe: &mut dyn FnMut(
     let layout = Layout { n };
     assert_eq!(input.len(), layout.input_len(), "input length does not match the robot");
     let get = |b: InputBlock, k: usize| input[layout.block(b).start + k];
-    let in_parent = axis_in_parent(robot.convention);
 
     let mut qd_r = Vec::with_capacity(n);
     let mut qdd_r = Vec::with_capacity(n);
@@ -164,9 +172,10 @@ pub fn trace_law<S: Scalar>(robot: &Robot, input: &[S], observe: &mut dyn FnMut(
     let mut fs: Vec<[V6<S>; PARAMS_PER_LINK]> = Vec::with_capacity(n);
     for k in 0..n {
         let link = &robot.links[k];
-        let x = link_transform(robot.convention, link, get(Q, k));
+        let x = link_transform(link, get(Q, k));
         observe(Quantity::X(k), x.as_flattened());
-        let d = joint_axis::<S>(link.joint);
+        let d = joint_axis::<S>(link);
+        let in_parent = link.axis_in_parent();
         let v_prev = v;
         v = if in_parent {
             mat_vec(&x, &add(&v, &scale(&d, get(Qd, k))))
@@ -220,8 +229,9 @@ pub fn trace_law<S: Scalar>(robot: &Robot, input: &[S], observe: &mut dyn FnMut(
             big_f = add(&big_f, &scale(f, get(AHat, PARAMS_PER_LINK * k + i)));
         }
         observe(Quantity::BigF(k), &big_f);
-        let d = joint_axis::<S>(robot.links[k].joint);
-        let tau = if in_parent { dot(&d, &mat_t_vec(&xs[k], &big_f)) } else { dot(&d, &big_f) };
+        let link = &robot.links[k];
+        let d = joint_axis::<S>(link);
+        let tau = if link.axis_in_parent() { dot(&d, &mat_t_vec(&xs[k], &big_f)) } else { dot(&d, &big_f) };
         out[k] = tau - get(Kd, k) * s[k];
         observe(Quantity::Tau(k), &out[k..=k]);
     }

@@ -29,7 +29,7 @@ use std::path::{Path, PathBuf};
 
 use arcgen_controller::model::ModelError;
 #[cfg(feature = "emit")]
-use arcgen_controller::model::Robot;
+use arcgen_controller::model::{Robot, read_file};
 
 /// One generated file: its path relative to the output root, and its text.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -49,6 +49,8 @@ pub struct GeneratedRobot {
     pub dof: usize,
     /// Path of the robot file it came from.
     pub source: PathBuf,
+    /// Every file the robot was read from: the robot file, then the URDF it names (if any).
+    pub sources: Vec<PathBuf>,
     /// Task-graph presets generated (`coarse`, `fine`).
     pub presets: Vec<String>,
     /// The files.
@@ -69,6 +71,20 @@ pub enum CodegenError {
         /// The OS error.
         source: std::io::Error,
     },
+    /// A robot file's name differs from its file name.
+    #[error(
+        "{file}: name: the robot is called `{name}` but its file is `{stem}`; rename the file to `{name}.{ext}` or set name = \"{stem}\" (`--robot` finds built-in robots by file name)"
+    )]
+    NameMismatch {
+        /// The robot file.
+        file: String,
+        /// The name inside it.
+        name: String,
+        /// The file's stem.
+        stem: String,
+        /// The file's extension.
+        ext: String,
+    },
     /// Two robot files declare the same name.
     #[error("{second}: robot name `{name}` is already used by {first}; names must be unique")]
     DuplicateName {
@@ -81,13 +97,14 @@ pub enum CodegenError {
     },
 }
 
-/// The robot files in `dir`, sorted by path (generation order is deterministic).
+/// The robot files in `dir` (`*.toml` and bare `*.urdf`), sorted by path (generation order is
+/// deterministic).
 pub fn robot_files(dir: &Path) -> Result<Vec<PathBuf>, CodegenError> {
     let list_err = |source| CodegenError::ListRobots { dir: dir.display().to_string(), source };
     let mut files = Vec::new();
     for entry in std::fs::read_dir(dir).map_err(list_err)? {
         let path = entry.map_err(list_err)?.path();
-        if path.extension().is_some_and(|e| e == "toml") {
+        if path.extension().is_some_and(|e| e == "toml" || e == "urdf") {
             files.push(path);
         }
     }
@@ -121,13 +138,22 @@ pub fn generate_robot(robot: &Robot, source: &str) -> Vec<GeneratedFile> {
 pub fn generate_all(robots_dir: &Path, display_root: &Path) -> Result<Vec<GeneratedRobot>, CodegenError> {
     let mut out: Vec<GeneratedRobot> = Vec::new();
     for path in robot_files(robots_dir)? {
-        let shown = path.strip_prefix(display_root).unwrap_or(&path).display().to_string();
-        let robot = Robot::from_file(&path).map_err(|e| match e {
-            ModelError::Io { source, .. } => ModelError::Io { file: shown.clone(), source },
-            ModelError::Invalid { location, field, reason, .. } => {
-                ModelError::Invalid { file: shown.clone(), location, field, reason }
-            }
+        let relative = path.strip_prefix(display_root).unwrap_or(&path).to_path_buf();
+        let shown = relative.display().to_string();
+        let mut sources = Vec::new();
+        let robot = Robot::from_sources(&relative, &mut |p: &Path| {
+            sources.push(p.to_path_buf());
+            read_file(&display_root.join(p)).map_err(|e| e.in_file(&p.display().to_string()))
         })?;
+        let stem = path.file_stem().map(|s| s.to_string_lossy().replace('-', "_")).unwrap_or_default();
+        if stem != robot.name {
+            return Err(CodegenError::NameMismatch {
+                file: shown,
+                name: robot.name,
+                stem,
+                ext: path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default(),
+            });
+        }
         if let Some(first) = out.iter().find(|g| g.name == robot.name) {
             return Err(CodegenError::DuplicateName {
                 name: robot.name.clone(),
@@ -140,6 +166,7 @@ pub fn generate_all(robots_dir: &Path, display_root: &Path) -> Result<Vec<Genera
             name: robot.name.clone(),
             dof: robot.dof(),
             source: PathBuf::from(shown),
+            sources,
             presets: partition::PRESETS.iter().map(|g| g.name.to_string()).collect(),
             files,
         });

@@ -6,7 +6,7 @@
 //! code measures the naive dense formulation. Mirrors `arcgen_controller::spatial`.
 
 use arcgen_controller::inertia::basis as numeric_basis;
-use arcgen_controller::model::{Convention, JointType, Link};
+use arcgen_controller::model::{Geometry, JointType, Link, Placement};
 
 use crate::scalar::Scalar;
 
@@ -71,13 +71,10 @@ pub fn crf<S: Scalar>(v: &V6<S>) -> M6<S> {
     std::array::from_fn(|r| std::array::from_fn(|c| -m[c][r]))
 }
 
-/// The joint axis `d` as a constant spatial vector.
-pub fn joint_axis<S: Scalar>(joint: JointType) -> V6<S> {
-    let k = match joint {
-        JointType::Revolute => 2,
-        JointType::Prismatic => 5,
-    };
-    std::array::from_fn(|i| if i == k { S::one() } else { S::zero() })
+/// The joint axis `d` as a constant spatial vector (as `arcgen_controller::spatial::joint_axis`).
+pub fn joint_axis<S: Scalar>(link: &Link) -> V6<S> {
+    let d = arcgen_controller::spatial::joint_axis(link);
+    std::array::from_fn(|i| S::constant(d[i]))
 }
 
 /// `R_i` as a constant 6×6 matrix.
@@ -91,9 +88,33 @@ fn mat3<S: Scalar>(a: &M3<S>, b: &M3<S>) -> M3<S> {
 }
 
 /// The link transform `X_k^{k−1}(q)`, as in `arcgen_controller::spatial::link_transform`:
-/// `X = [E 0; −E p× E]` with `E = Rᵀ`, from the DH rotation `R` and origin `p`.
-pub fn link_transform<S: Scalar>(convention: Convention, link: &Link, q: S) -> M6<S> {
-    let dh = &link.dh;
+/// `X = [E 0; −E p× E]` with `E = Rᵀ`, from the rotation `R` and origin `p` of frame `k` in frame
+/// `k−1` (DH: the DH rotation and origin; URDF: `R = R_origin · R_J(q)`, `p = p_origin`, or
+/// `p = p_origin + R_origin a q` for a prismatic joint).
+pub fn link_transform<S: Scalar>(link: &Link, q: S) -> M6<S> {
+    let (r, p) = match &link.geometry {
+        Geometry::StandardDh(_) | Geometry::ModifiedDh(_) => dh_frame(link, q),
+        Geometry::Joint { origin, axis } => joint_frame(link.joint, origin, &[axis.x, axis.y, axis.z], q),
+    };
+    let e: M3<S> = std::array::from_fn(|i| std::array::from_fn(|j| r[j][i]));
+    let lower = mat3(&e, &skew(&p));
+    std::array::from_fn(|row| {
+        std::array::from_fn(|c| match (row < 3, c < 3) {
+            (true, true) => e[row][c],
+            (true, false) => S::zero(),
+            (false, true) => -lower[row - 3][c],
+            (false, false) => e[row - 3][c - 3],
+        })
+    })
+}
+
+/// Rotation and origin of a DH link's frame in the previous one.
+fn dh_frame<S: Scalar>(link: &Link, q: S) -> (M3<S>, [S; 3]) {
+    let (dh, standard) = match &link.geometry {
+        Geometry::StandardDh(dh) => (dh, true),
+        Geometry::ModifiedDh(dh) => (dh, false),
+        Geometry::Joint { .. } => unreachable!("dh_frame of a URDF joint"),
+    };
     let (st, ct, d) = match link.joint {
         JointType::Revolute => {
             let theta = q + S::constant(dh.theta);
@@ -108,18 +129,39 @@ pub fn link_transform<S: Scalar>(convention: Convention, link: &Link, q: S) -> M
     let (z, one, a) = (S::zero(), S::one(), S::constant(dh.a));
     let rz = [[ct, -st, z], [st, ct, z], [z, z, one]];
     let rx = [[one, z, z], [z, ca, -sa], [z, sa, ca]];
-    let (r, p) = match convention {
-        Convention::Standard => (mat3(&rz, &rx), [a * ct, a * st, d]),
-        Convention::Modified => (mat3(&rx, &rz), [a, -(sa * d), ca * d]),
-    };
-    let e: M3<S> = std::array::from_fn(|i| std::array::from_fn(|j| r[j][i]));
-    let lower = mat3(&e, &skew(&p));
-    std::array::from_fn(|row| {
-        std::array::from_fn(|c| match (row < 3, c < 3) {
-            (true, true) => e[row][c],
-            (true, false) => S::zero(),
-            (false, true) => -lower[row - 3][c],
-            (false, false) => e[row - 3][c - 3],
-        })
-    })
+    if standard { (mat3(&rz, &rx), [a * ct, a * st, d]) } else { (mat3(&rx, &rz), [a, -(sa * d), ca * d]) }
+}
+
+/// Rotation and origin of a URDF joint's child frame: the fixed origin, then the joint motion.
+fn joint_frame<S: Scalar>(joint: JointType, origin: &Placement, axis: &[f64; 3], q: S) -> (M3<S>, [S; 3]) {
+    let ro: M3<S> = std::array::from_fn(|i| std::array::from_fn(|j| S::constant(origin.rotation[(i, j)])));
+    let po: [S; 3] = std::array::from_fn(|i| S::constant(origin.xyz[i]));
+    match joint {
+        JointType::Revolute => {
+            let (s, c) = (q.sin(), q.cos());
+            // Rodrigues, written so that a coordinate axis folds to exact zeros and ones.
+            let rj: M3<S> = std::array::from_fn(|i| {
+                std::array::from_fn(|j| {
+                    let aa = axis[i] * axis[j];
+                    let delta = if i == j { 1.0 } else { 0.0 };
+                    let cross = match (i, j) {
+                        (0, 1) => -axis[2],
+                        (1, 0) => axis[2],
+                        (0, 2) => axis[1],
+                        (2, 0) => -axis[1],
+                        (1, 2) => -axis[0],
+                        (2, 1) => axis[0],
+                        _ => 0.0,
+                    };
+                    S::constant(aa) + S::constant(delta - aa) * c + S::constant(cross) * s
+                })
+            });
+            (mat3(&ro, &rj), po)
+        }
+        JointType::Prismatic => {
+            let moved: [S; 3] =
+                std::array::from_fn(|i| (0..3).fold(po[i], |acc, j| acc + ro[i][j] * S::constant(axis[j]) * q));
+            (ro, moved)
+        }
+    }
 }

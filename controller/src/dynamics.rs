@@ -2,12 +2,12 @@
 //!
 //! These are the oracle's textbook algorithms, written with full 6×6 products and per-link
 //! loops. The motion subspace of joint `k` in frame `k` is `S_k = X_k d` for standard DH
-//! (the axis `d` lives in frame `k−1`) and `S_k = d` for modified DH.
+//! (the axis `d` lives in frame `k−1`) and `S_k = d` for modified DH and URDF joints.
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use crate::model::Robot;
-use crate::spatial::{SMat, SVec, axis_in_parent, crf, crm, joint_axis, link_transform};
+use crate::spatial::{SMat, SVec, crf, crm, joint_axis, link_transform};
 
 /// Per-link kinematic constants at one configuration: `X_k` and `S_k` (in frame `k`).
 struct Chain {
@@ -22,9 +22,9 @@ impl Chain {
             .iter()
             .zip(q)
             .map(|(link, &qk)| {
-                let x = link_transform(robot.convention, link, qk);
-                let d = joint_axis(link.joint);
-                let s = if axis_in_parent(robot.convention) { x * d } else { d };
+                let x = link_transform(link, qk);
+                let d = joint_axis(link);
+                let s = if link.axis_in_parent() { x * d } else { d };
                 (x, s)
             })
             .unzip();

@@ -7,7 +7,7 @@
 
 use nalgebra::{Matrix3, Matrix6, Vector3};
 
-use crate::model::check_inertia_tensor;
+use crate::model::{MAX_INERTIA, check_bounds, check_inertia_tensor};
 use crate::spatial::skew;
 
 /// Number of inertial parameters per link.
@@ -52,15 +52,26 @@ impl InertialParams {
         })
     }
 
-    /// Checks physical consistency: `m ≥ 0`; for `m = 0`, `p = 0`; the tensor about the centre
-    /// of mass symmetric PSD and (when `physical`) obeying the triangle inequality.
+    /// Checks physical consistency: finite, `m ≥ 0`; for `m = 0`, `p = 0`; mass, centre of mass
+    /// and inertia within the model's bounds ([`crate::model::MAX_MASS`] and its siblings); the
+    /// tensor about the centre of mass symmetric PSD and (when `physical`) obeying the triangle
+    /// inequality.
     pub fn check(&self, physical: bool) -> Result<(), String> {
+        if let Some(i) = self.0.iter().position(|x| !x.is_finite()) {
+            return Err(format!("parameter {} ({}) is not a finite number", i + 1, PARAM_NAMES[i]));
+        }
         let m = self.mass();
         if m < 0.0 {
             return Err(format!("mass {m} is negative"));
         }
+        if let Some(x) = self.0[..6].iter().find(|x| x.abs() > MAX_INERTIA) {
+            return Err(format!("inertia entry {x:e} kg·m² exceeds {MAX_INERTIA:e} kg·m²"));
+        }
         match self.com_and_inertia() {
-            Some((_, ic)) => check_inertia_tensor(&ic, physical),
+            Some((c, ic)) => {
+                check_bounds(m, &c, &ic).map_err(|(_, reason)| reason)?;
+                check_inertia_tensor(&ic, physical)
+            }
             None if self.first_moment().amax() > 0.0 => {
                 Err("a massless link cannot have a first moment (px, py, pz must be 0 when m = 0)".into())
             }

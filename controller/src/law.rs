@@ -11,7 +11,7 @@
 //! - downward: `F_k = X_{k+1}ᵀ F_{k+1} + Σ_i f_k^i â_k^i`, `τ_k = dᵀ(X_kᵀ F_k) − K_d,k s_k`
 //! - adaptation: `ȧ_k^i = −P_k^i e_kᵀ f_k^i`
 //!
-//! For modified DH the axis `d` lives in frame `k`, and the same law reads
+//! For modified DH and URDF joints the axis `d` lives in frame `k`, and the same law reads
 //! `v_k = X_k v_{k−1} + d q̇_k`, `w'_k = X_k w'_{k−1} + d q̈_r,k + v_k × d q̇_r,k`, `τ_k = dᵀ F_k − K_d,k s_k`.
 
 use std::ops::Range;
@@ -21,7 +21,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::dynamics::base_acceleration;
 use crate::inertia::{PARAMS_PER_LINK, basis};
 use crate::model::Robot;
-use crate::spatial::{SMat, SVec, axis_in_parent, crf, crm, joint_axis, link_transform};
+use crate::spatial::{SMat, SVec, crf, crm, joint_axis, link_transform};
 
 /// Where each quantity sits in the flat input and output arrays of an `n`-joint law.
 ///
@@ -237,14 +237,13 @@ pub struct Regressor {
 /// The upward pass and regressor columns for state `(q, q̇)` and reference motion `(q̇_r, q̈_r)`.
 pub fn regressor(robot: &Robot, q: &[f64], qd: &[f64], qd_r: &[f64], qdd_r: &[f64]) -> Regressor {
     let n = robot.dof();
-    let in_parent = axis_in_parent(robot.convention);
     let mut r = Regressor { x: vec![], v: vec![], w: vec![], wd: vec![], e: vec![], f: vec![] };
     let (mut v, mut w, mut wd) = (SVec::zeros(), SVec::zeros(), base_acceleration(&robot.gravity));
     for k in 0..n {
         let link = &robot.links[k];
-        let x = link_transform(robot.convention, link, q[k]);
-        let d = joint_axis(link.joint);
-        if in_parent {
+        let x = link_transform(link, q[k]);
+        let d = joint_axis(link);
+        if link.axis_in_parent() {
             let coriolis = crm(&v) * d * qd_r[k];
             v = x * (v + d * qd[k]);
             w = x * (w + d * qd_r[k]);
@@ -272,13 +271,13 @@ impl Regressor {
     /// The joint torque that a force `f` on link `k` (in frame `k`) produces at every joint
     /// `j ≤ k`, by moving it down the chain.
     fn joint_torques(&self, robot: &Robot, k: usize, f: &SVec) -> DVector<f64> {
-        let in_parent = axis_in_parent(robot.convention);
         let mut tau = DVector::zeros(robot.dof());
         let mut f = *f;
         for j in (0..=k).rev() {
-            let d = joint_axis(robot.links[j].joint);
+            let link = &robot.links[j];
+            let d = joint_axis(link);
             let down = self.x[j].transpose() * f;
-            tau[j] = if in_parent { d.dot(&down) } else { d.dot(&f) };
+            tau[j] = if link.axis_in_parent() { d.dot(&down) } else { d.dot(&f) };
             f = down;
         }
         tau
@@ -306,7 +305,6 @@ pub fn slotine_li(robot: &Robot, input: &LawInput) -> LawOutput {
     let (qd_r, qdd_r, s) = reference_motion(input);
     let r = regressor(robot, input.get(Q), input.get(Qd), &qd_r, &qdd_r);
     let (a_hat, p, kd) = (input.get(AHat), input.get(P), input.get(Kd));
-    let in_parent = axis_in_parent(robot.convention);
     let mut out = LawOutput::zeros(n);
     let mut big_f = SVec::zeros();
     for k in (0..n).rev() {
@@ -316,8 +314,9 @@ pub fn slotine_li(robot: &Robot, input: &LawInput) -> LawOutput {
         for i in 0..PARAMS_PER_LINK {
             big_f += r.f[k][i] * a_hat[PARAMS_PER_LINK * k + i];
         }
-        let d = joint_axis(robot.links[k].joint);
-        let tau_k = if in_parent { d.dot(&(r.x[k].transpose() * big_f)) } else { d.dot(&big_f) };
+        let link = &robot.links[k];
+        let d = joint_axis(link);
+        let tau_k = if link.axis_in_parent() { d.dot(&(r.x[k].transpose() * big_f)) } else { d.dot(&big_f) };
         out.data[k] = tau_k - kd[k] * s[k];
         for i in 0..PARAMS_PER_LINK {
             let j = PARAMS_PER_LINK * k + i;

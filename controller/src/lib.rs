@@ -1,9 +1,9 @@
-//! arcgen runtime: the robot model, the numeric reference (the oracle), scheduling and,
-//! later, the executor and the plant simulator.
+//! arcgen runtime: the robot model, the numeric reference (the oracle), scheduling, the
+//! executor, the adaptive controller and the plant simulator.
 //!
-//! - [`model`]: robot files (`robots/*.toml`), parsed and validated into a [`model::Robot`].
+//! - [`model`]: robot files (`robots/*.toml`, URDF), parsed and validated into a [`model::Robot`].
 //! - [`inertia`]: the ten inertial parameters per link and their spatial basis `R_i`.
-//! - [`spatial`]: Featherstone spatial algebra and DH link transforms.
+//! - [`spatial`]: Featherstone spatial algebra and link transforms (DH and URDF joints).
 //! - [`dynamics`]: RNEA, CRBA, ABA and gravity torque.
 //! - [`law`]: the recursive Slotine–Li adaptive law, and the flat [`law::Layout`] kernels share.
 //! - [`sample`]: reproducible random states for tests and benchmarks.
@@ -11,12 +11,14 @@
 //! - [`executor`]: runs a scheduled task graph on pinned worker threads every cycle.
 //! - [`taskgraph`]: generated task graphs at run time (slot arena, task table).
 //! - [`atomic_file`]: files written whole or not at all (temporary file, then rename).
+//! - [`input_file`]: files read from users, whole and with a size cap.
 //! - [`simulate`]: the plant (true robot + payload, RK4) in closed loop with the controllers.
 
 pub mod atomic_file;
 pub mod dynamics;
 pub mod executor;
 pub mod inertia;
+pub mod input_file;
 pub mod law;
 pub mod model;
 pub mod sample;

@@ -109,8 +109,78 @@ fn non_finite_numbers() {
 fn zero_links() {
     let msg = error("name = \"bad\"\ngravity = [0.0, 0.0, -9.81]\nlinks = []\n", "links");
     assert!(msg.contains("at least one link"), "{msg}");
-    let msg = error("name = \"bad\"\ngravity = [0.0, 0.0, -9.81]\n", "(document)");
-    assert!(msg.contains("missing field `links`"), "{msg}");
+    let msg = error("name = \"bad\"\ngravity = [0.0, 0.0, -9.81]\n", "links");
+    assert!(msg.contains("give the DH table as `[[links]]` tables, or `urdf = "), "{msg}");
+}
+
+#[test]
+fn arrays_have_exact_lengths() {
+    // Extra elements used to be dropped silently; every fixed-size array now says what it needs.
+    let cases = [
+        (
+            file(GOOD_LINK).replace("[0.0, 0.0, -9.81]", "[0.0, 0.0, -9.81, 1.0]"),
+            "gravity",
+            "exactly 3 numbers, found 4",
+        ),
+        (file(&GOOD_LINK.replace("com = [0.0, 0.0, 0.0]", "com = [0.0, 0.0, 0.0, 0.0]")), "links[0].com", "exactly 3"),
+        (
+            file(&GOOD_LINK.replace("[0.0, 0.0, 0.1]]", "[0.0, 0.0, 0.1, 0.0]]")),
+            "links[0].inertia",
+            "3×3 table [[..3], [..3], [..3]], found rows of lengths [3, 3, 4]",
+        ),
+        (file(&GOOD_LINK.replace("[0.0, 0.1, 0.0], ", "")), "links[0].inertia", "found rows of lengths [3, 3]"),
+        (
+            file(&format!("{GOOD_LINK}limits = {{ q = [-1.0, 0.5, 99.0] }}\n")),
+            "links[0].limits.q",
+            "exactly 2 numbers, found 3",
+        ),
+        (
+            file("[[links]]\nd = 0.0\na = 1.0\nparams = [0.1, 0.1, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 5.0]\n"),
+            "links[0].params",
+            "exactly 10 numbers, found 11",
+        ),
+    ];
+    for (text, field, what) in cases {
+        let msg = error(&text, field);
+        assert!(msg.contains(what), "{msg}");
+        assert!(
+            msg.starts_with("robots/bad.toml:") && msg.split(':').nth(1).unwrap().parse::<usize>().is_ok(),
+            "{msg}"
+        );
+    }
+}
+
+#[test]
+fn absurd_values_are_refused_before_they_overflow() {
+    let cases = [
+        (GOOD_LINK.replace("mass = 1.0", "mass = 1e308"), "links[0].mass", "mass 1e308 exceeds 1e6 kg"),
+        (GOOD_LINK.replace("com = [0.0, 0.0, 0.0]", "com = [1e200, 0.0, 0.0]"), "links[0].com", "exceeds 1e3 m"),
+        (
+            GOOD_LINK.replace("mass = 1.0", "mass = 1e300").replace("com = [0.0, 0.0, 0.0]", "com = [1e10, 0.0, 0.0]"),
+            "links[0].mass",
+            "exceeds 1e6 kg",
+        ),
+        (GOOD_LINK.replace("[[0.1, 0.0", "[[1e300, 0.0"), "links[0].inertia", "exceeds 1e9 kg·m²"),
+        (GOOD_LINK.replace("a = 0.2", "a = 1e5"), "links[0].a", "length 100000 m exceeds 1e3 m"),
+        (
+            "[[links]]\nd = 0.0\na = 1.0\nparams = [0.1, 0.1, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1e300]\n".into(),
+            "links[0].params",
+            "exceeds 1e6 kg",
+        ),
+    ];
+    for (link, field, what) in cases {
+        let msg = error(&file(&link), field);
+        assert!(msg.contains(what), "{msg}");
+    }
+    let msg = error(&file(GOOD_LINK).replace("-9.81", "-1e5"), "gravity");
+    assert!(msg.contains("exceeds 1e3 m/s²"), "{msg}");
+}
+
+#[test]
+fn a_missing_inertial_field_points_at_its_link() {
+    let text = file(&format!("{GOOD_LINK}{}", GOOD_LINK.replace("com = [0.0, 0.0, 0.0]\n", "")));
+    let msg = error(&text, "links[1]");
+    assert!(msg.starts_with("robots/bad.toml:10:1: links[1]: missing com"), "{msg}");
 }
 
 #[test]

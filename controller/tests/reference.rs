@@ -161,7 +161,7 @@ fn potential_energy(r: &Robot, q: &[f64]) -> f64 {
     let mut x = nalgebra::Matrix6::<f64>::identity();
     let mut u = 0.0;
     for (k, link) in r.links.iter().enumerate() {
-        x = link_transform(r.convention, link, q[k]) * x;
+        x = link_transform(link, q[k]) * x;
         let e = x.fixed_view::<3, 3>(0, 0).into_owned();
         let b = x.fixed_view::<3, 3>(3, 0).into_owned(); // −E p×
         let px = -e.transpose() * b;

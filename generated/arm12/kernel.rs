@@ -8,7 +8,7 @@ pub const INPUT_LEN: usize = 324;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 132;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [2053, 1971, 119, 22];
+pub const OPS: [u64; 4] = [2070, 1959, 118, 22];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [31608, 28506, 1440, 24];
 /// One cycle of the Slotine–Li adaptive law specialised to `arm12`: reads the flat input (layout `arcgen_controller::law::Layout { n: 12 }`) and writes `τ` then `ȧ`. Compiled twice on x86-64, for the baseline and for AVX2 (three-operand instructions, a third fewer of them), and dispatched at run time; the two give the same bits, as Rust never fuses a multiply and an add.
@@ -723,34 +723,38 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let X5_01 = sincos_q5.0;
     let X5_00 = sincos_q5.1;
     let v5_t1 = qd5 + v4_2;
-    let v5_0 = v4_0 * X5_00 + v4_1 * X5_01;
+    let v5_t2 = v4_0 * X5_00;
+    let v5_t3 = v4_1 * X5_01;
+    let v5_0 = v5_t2 + v5_t3;
     let v5_1 = -v5_t1;
-    let v5_2 = v4_1 * X5_00 - v4_0 * X5_01;
-    let v5_3 = v4_3 * X5_00 + v3_5 * X5_01;
+    let v5_t4 = v4_0 * X5_01;
+    let v5_t5 = v4_1 * X5_00;
+    let v5_2 = v5_t5 - v5_t4;
+    let v5_3 = 0.1 * v5_t5 - 0.1 * v5_t4 + v4_3 * X5_00 + v3_5 * X5_01;
     let v5_4 = v4_t6 - v4_t5;
-    let v5_5 = v3_5 * X5_00 - v4_3 * X5_01;
+    let v5_5 = -0.1 * v5_t2 - 0.1 * v5_t3 - v4_3 * X5_01 + v3_5 * X5_00;
     let w5_t1 = qdr5 + w4_2;
-    let w5_0 = w4_0 * X5_00 + w4_1 * X5_01;
-    let w5_t2 = w4_0 * X5_01;
-    let w5_t3 = w4_1 * X5_00;
-    let w5_2 = w5_t3 - w5_t2;
-    let w5_3 = w4_3 * X5_00 + w3_5 * X5_01;
-    let w5_t4 = w4_3 * X5_01;
-    let w5_t5 = w3_5 * X5_00;
-    let w5_5 = w5_t5 - w5_t4;
+    let w5_t2 = w4_0 * X5_00;
+    let w5_t3 = w4_1 * X5_01;
+    let w5_0 = w5_t2 + w5_t3;
+    let w5_t4 = w4_0 * X5_01;
+    let w5_t5 = w4_1 * X5_00;
+    let w5_2 = w5_t5 - w5_t4;
+    let w5_3 = 0.1 * w5_t5 - 0.1 * w5_t4 + w4_3 * X5_00 + w3_5 * X5_01;
+    let w5_5 = -0.1 * w5_t2 - 0.1 * w5_t3 - w4_3 * X5_01 + w3_5 * X5_00;
     let wd5_t1 = qddr5 + wd4_2;
     let wd5_t2 = wd4_0 + qdr5 * v4_1;
     let wd5_t3 = wd4_1 + qdr5 * (v4_t2 - v4_t1);
     let wd5_t4 = wd4_3 + qdr5 * v3_5;
     let wd5_t5 = wd3_5 - qdr5 * v4_3;
-    let wd5_0 = X5_00 * wd5_t2 + X5_01 * wd5_t3;
-    let wd5_t6 = X5_01 * wd5_t2;
-    let wd5_t7 = X5_00 * wd5_t3;
-    let wd5_2 = wd5_t7 - wd5_t6;
-    let wd5_3 = X5_00 * wd5_t4 + X5_01 * wd5_t5;
-    let wd5_t8 = X5_01 * wd5_t4;
-    let wd5_t9 = X5_00 * wd5_t5;
-    let wd5_5 = wd5_t9 - wd5_t8;
+    let wd5_t6 = X5_00 * wd5_t2;
+    let wd5_t7 = X5_01 * wd5_t3;
+    let wd5_0 = wd5_t6 + wd5_t7;
+    let wd5_t8 = X5_01 * wd5_t2;
+    let wd5_t9 = X5_00 * wd5_t3;
+    let wd5_2 = wd5_t9 - wd5_t8;
+    let wd5_3 = 0.1 * wd5_t9 - 0.1 * wd5_t8 + X5_00 * wd5_t4 + X5_01 * wd5_t5;
+    let wd5_5 = -0.1 * wd5_t6 - 0.1 * wd5_t7 - X5_01 * wd5_t4 + X5_00 * wd5_t5;
     let e5_0 = v5_0 - w5_0;
     let e5_1 = w5_t1 - v5_t1;
     let e5_2 = v5_2 - w5_2;
@@ -763,31 +767,28 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f5_1_t4 = 0.5 * v5_3;
     let f5_1_t5 = 0.5 * v5_4;
     let f5_1_t6 = 0.5 * v5_5;
-    let f5_1_t7 = w5_t2 - w5_t3;
-    let f5_1_t8 = w5_t4 - w5_t5;
-    let f5_1_t9 = f5_1_t2 * f5_1_t7;
-    let f5_1_t10 = w5_t1 * f5_1_t3;
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_1_t13 = w5_t1 * f5_1_t1;
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let f5_1_t15 = f5_1_t2 * f5_1_t8;
-    let f5_1_t16 = f5_1_t15 + w5_4 * f5_1_t3;
-    let f5_1_t17 = f5_1_t5 * f5_1_t7;
-    let f5_1_t18 = w5_5 * f5_1_t1;
-    let f5_1_t19 = w5_2 * f5_1_t4;
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
+    let f5_1_t7 = w5_t4 - w5_t5;
+    let f5_1_t8 = f5_1_t2 * f5_1_t7;
+    let f5_1_t9 = w5_t1 * f5_1_t3;
+    let f5_1_t10 = w5_2 * f5_1_t1;
+    let f5_1_t11 = w5_0 * f5_1_t3;
+    let f5_1_t12 = w5_t1 * f5_1_t1;
+    let f5_1_t13 = w5_0 * f5_1_t2;
+    let f5_1_t14 = w5_4 * f5_1_t3;
+    let f5_1_t15 = f5_1_t5 * f5_1_t7;
+    let f5_1_t16 = w5_2 * f5_1_t4;
+    let f5_1_1 = f5_1_t10 + f5_1_t11;
+    let f5_1_2 = f5_1_t12 - f5_1_t13;
+    let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t9);
     let adot5_1_t1 = e5_1 * f5_1_1;
     let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
-    let f5_2_0 = f5_1_t9 + f5_1_t10;
-    let f5_2_2 = f5_1_t14 - f5_1_t13;
-    let f5_2_1 = f5_1_t11 - f5_1_t12 - wd5_t1;
+    let f5_2_0 = f5_1_t8 + f5_1_t9;
+    let f5_2_2 = f5_1_t13 - f5_1_t12;
+    let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
     let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
     let f5_3_t1 = w5_2 * f5_1_t2;
-    let f5_3_0 = f5_3_t1 - f5_1_t10;
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let f5_3_0 = f5_3_t1 - f5_1_t9;
+    let f5_3_2 = wd5_2 + (f5_1_t12 + f5_1_t13);
     let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 - adot5_1_t1 + e5_2 * f5_3_2));
     let f5_4_t1 = w5_t1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
@@ -795,87 +796,80 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f5_4_t4 = 2.0 * f5_4_t1;
     let f5_4_t5 = 2.0 * f5_4_t2;
     let f5_4_2 = f5_4_t4 + f5_4_t5;
-    let f5_4_t6 = 2.0 * f5_1_t12;
-    let f5_4_t7 = 2.0 * f5_1_t10;
-    let f5_4_0 = f5_4_t3 + (f5_1_t11 - f5_4_t6) - wd5_t1;
-    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t9 - f5_4_t7));
+    let f5_4_t6 = 2.0 * f5_1_t11;
+    let f5_4_t7 = 2.0 * f5_1_t9;
+    let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
+    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
     let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t5;
-    let f5_5_0 = wd5_2 + 2.0 * f5_1_t14;
-    let f5_5_2 = wd5_0 + (f5_1_t9 - f5_3_t1);
+    let f5_5_0 = wd5_2 + 2.0 * f5_1_t13;
+    let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
     let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
     let f5_6_t1 = f5_1_t3 * f5_1_t7;
     let f5_6_0 = f5_6_t1 + (-2.0 * f5_4_t1 - f5_5_t1);
-    let f5_6_t2 = 2.0 * f5_1_t13;
+    let f5_6_t2 = 2.0 * f5_1_t12;
     let f5_6_1 = wd5_2 + f5_6_t2;
-    let f5_6_2 = 2.0 * f5_1_t11 - wd5_t1;
+    let f5_6_2 = 2.0 * f5_1_t10 - wd5_t1;
     let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
-    let f5_7_t1 = f5_1_t1 * f5_1_t8;
     let f5_8_1 = w5_2 * f5_1_t6 + f5_1_t6 * f5_1_t7;
     let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    let f5_7_t2 = w5_4 * f5_1_t1
-        + (w4_5 * f5_1_t1 + 2.0 * (w5_t1 * f5_1_t4) + 2.0 * (w5_0 * f5_1_t5));
-    let f5_7_t3 = 2.0 * f5_1_t19;
-    let f5_7_t4 = 2.0 * (w5_0 * f5_1_t6);
-    let f5_7_t5 = wd5_t8 - wd5_t9;
-    let f5_7_1 = f5_7_t5 - f5_7_t2;
-    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_1_t18 + f5_7_t3 - f5_7_t4));
+    let f5_7_t1 = 2.0 * (w5_0 * f5_1_t6);
+    let f5_8_0 = wd5_5
+        + (w5_4 * f5_1_t1
+            + (w4_5 * f5_1_t1 + 2.0 * (w5_t1 * f5_1_t4) + 2.0 * (w5_0 * f5_1_t5)));
+    let f5_7_2 = wd5_4 + (2.0 * f5_1_t16 - f5_7_t1);
     let f5_7_5 = wd5_t1 + f5_4_t6;
     let adot5_7 = -(p5_7
-        * (e5_1 * f5_7_1 - e5_0 * f5_8_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_5_0
-            + e5_5 * f5_7_5));
-    let f5_8_t1 = w5_5 * f5_1_t2;
-    let f5_8_t2 = w4_5 * f5_1_t3;
+        * (e5_2 * f5_7_2 - (e5_0 * f5_8_1 + e5_1 * f5_8_0) + e5_3 * f5_7_3
+            + e5_4 * f5_5_0 + e5_5 * f5_7_5));
+    let f5_8_t1 = w4_5 * f5_1_t3;
     let f5_8_4 = f5_6_t1 + (-2.0 * f5_4_t2 - f5_5_t1);
-    let f5_8_t3 = 2.0 * f5_1_t17;
-    let f5_8_t4 = 2.0 * (w5_t1 * f5_1_t6);
-    let f5_8_0 = wd5_5 + f5_7_t2;
-    let f5_8_2 = f5_8_t4 - (f5_1_t16 + f5_8_t3) - f5_8_t1 - f5_8_t2 - wd5_3;
-    let f5_8_3 = wd5_t6 - wd5_t7 - f5_6_t2;
+    let f5_8_t2 = 2.0 * f5_1_t15;
+    let f5_8_t3 = 2.0 * (w5_t1 * f5_1_t6);
+    let f5_8_2 = f5_8_t3 - (f5_1_t14 + f5_8_t2) - f5_8_t1 - wd5_3;
+    let f5_8_3 = wd5_t8 - wd5_t9 - f5_6_t2;
     let f5_8_5 = wd5_0 - f5_4_t7;
     let adot5_8 = -(p5_8
         * (e5_0 * f5_8_0 + e5_1 * f5_8_1 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
             + e5_5 * f5_8_5));
     let f5_9_5 = f5_4_t4 - f5_4_t5;
-    let f5_9_0 = wd4_5
-        + (f5_1_t4 * f5_1_t7 + (f5_7_t4 - (f5_1_t18 + f5_1_t19) - f5_7_t1));
-    let f5_9_1 = wd5_3
-        + (f5_8_t2 + (f5_8_t1 + (f5_1_t16 + f5_1_t17 - f5_8_t4)) - w5_2 * f5_1_t5);
-    let f5_9_3 = f5_1_t11 - f5_4_t3 - wd5_t1;
-    let f5_9_4 = f5_3_t1 - f5_1_t9 - wd5_0;
+    let f5_9_0 = wd4_5 + (f5_1_t4 * f5_1_t7 + (f5_7_t1 - f5_1_t16));
+    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_1_t15 - f5_8_t3) - w5_2 * f5_1_t5);
+    let f5_9_3 = f5_1_t10 - f5_4_t3 - wd5_t1;
+    let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
     let adot5_9 = -(p5_9
         * (e5_0 * f5_9_0 + e5_1 * f5_9_1 + e5_3 * f5_9_3 + e5_4 * f5_9_4
             + e5_5 * f5_9_5));
-    let f5_10_0 = w5_5 * f5_1_t5 + f5_1_t5 * f5_1_t8;
     let f5_10_2 = w5_4 * f5_1_t4 + w4_5 * f5_1_t4;
-    let f5_10_3 = wd5_3 + (f5_8_t1 + (f5_1_t15 + f5_8_t3 - f5_8_t4));
-    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t4);
+    let f5_10_3 = wd5_3 + (f5_8_t2 - f5_8_t3);
     let adot5_10 = -(p5_10
-        * (e5_0 * f5_10_0 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_10_4
-            + e5_5 * f5_8_0));
+        * (e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_7_2 + e5_5 * f5_8_0));
     // link 6, upward pass
     let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
     let X6_01 = sincos_q6.0;
     let X6_00 = sincos_q6.1;
-    let v6_2 = qd6 + v5_2;
+    let v6_1 = qd6 + v5_2;
     let v6_t1 = v5_0 * X6_00;
     let v6_t2 = v5_t1 * X6_01;
     let v6_0 = v6_t1 - v6_t2;
-    let v6_t3 = v5_0 * X6_01 + v5_t1 * X6_00;
-    let v6_1 = -v6_t3;
-    let v6_3 = v5_3 * X6_00 + v5_4 * X6_01;
-    let v6_4 = v5_4 * X6_00 - v5_3 * X6_01;
-    let w6_2 = qdr6 + w5_2;
+    let v6_t3 = v5_0 * X6_01;
+    let v6_t4 = v5_t1 * X6_00;
+    let v6_2 = v6_t3 + v6_t4;
+    let v6_3 = -0.1 * v6_t3 - 0.1 * v6_t4 + v5_3 * X6_00 + v5_4 * X6_01;
+    let v6_5 = 0.1 * v6_t1 - 0.1 * v6_t2 + v5_3 * X6_01 - v5_4 * X6_00;
+    let w6_1 = qdr6 + w5_2;
     let w6_t1 = w5_0 * X6_00;
     let w6_t2 = w5_t1 * X6_01;
     let w6_0 = w6_t1 - w6_t2;
-    let w6_t3 = w5_0 * X6_01 + w5_t1 * X6_00;
-    let w6_3 = w5_3 * X6_00 + w5_4 * X6_01;
-    let w6_t4 = w5_3 * X6_01;
-    let w6_t5 = w5_4 * X6_00;
-    let w6_4 = w6_t5 - w6_t4;
-    let wd6_2 = qddr6 + wd5_2;
+    let w6_t3 = w5_0 * X6_01;
+    let w6_t4 = w5_t1 * X6_00;
+    let w6_2 = w6_t3 + w6_t4;
+    let w6_3 = -0.1 * w6_t3 - 0.1 * w6_t4 + w5_3 * X6_00 + w5_4 * X6_01;
+    let w6_t5 = 0.1 * w6_t1 - 0.1 * w6_t2 + w5_3 * X6_01;
+    let w6_t6 = w5_4 * X6_00;
+    let w6_5 = w6_t5 - w6_t6;
+    let wd6_1 = qddr6 + wd5_2;
     let wd6_t1 = wd5_0 - qdr6 * v5_t1;
     let wd6_t2 = wd5_t1 + qdr6 * v5_0;
     let wd6_t3 = wd5_3 + qdr6 * v5_4;
@@ -883,52 +877,54 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let wd6_t5 = X6_00 * wd6_t1;
     let wd6_t6 = X6_01 * wd6_t2;
     let wd6_0 = wd6_t5 - wd6_t6;
-    let wd6_t7 = X6_01 * wd6_t1 + X6_00 * wd6_t2;
-    let wd6_3 = X6_00 * wd6_t3 + X6_01 * wd6_t4;
-    let wd6_t8 = X6_01 * wd6_t3;
-    let wd6_t9 = X6_00 * wd6_t4;
-    let wd6_4 = wd6_t9 - wd6_t8;
+    let wd6_t7 = X6_01 * wd6_t1;
+    let wd6_t8 = X6_00 * wd6_t2;
+    let wd6_2 = wd6_t7 + wd6_t8;
+    let wd6_3 = -0.1 * wd6_t7 - 0.1 * wd6_t8 + X6_00 * wd6_t3 + X6_01 * wd6_t4;
+    let wd6_t9 = 0.1 * wd6_t5 - 0.1 * wd6_t6 + X6_01 * wd6_t3;
+    let wd6_t10 = X6_00 * wd6_t4;
+    let wd6_5 = wd6_t9 - wd6_t10;
     let e6_0 = v6_0 - w6_0;
-    let e6_1 = w6_t3 - v6_t3;
+    let e6_1 = v6_1 - w6_1;
     let e6_2 = v6_2 - w6_2;
     let e6_3 = v6_3 - w6_3;
-    let e6_4 = v6_4 - w6_4;
+    let e6_5 = v6_5 - w6_5;
     let f6_1_t1 = 0.5 * v6_0;
     let f6_1_t2 = 0.5 * v6_1;
     let f6_1_t3 = 0.5 * v6_2;
     let f6_1_t4 = 0.5 * v6_3;
-    let f6_1_t5 = 0.5 * v6_4;
+    let f6_1_t5 = 0.5 * v6_5;
     let f6_1_t6 = w6_t2 - w6_t1;
-    let f6_1_t7 = w6_t4 - w6_t5;
+    let f6_1_t7 = w6_t6 - w6_t5;
     let f6_1_t8 = w6_2 * f6_1_t2;
-    let f6_1_t9 = w6_t3 * f6_1_t3;
+    let f6_1_t9 = w6_1 * f6_1_t3;
     let f6_1_t10 = w6_2 * f6_1_t1;
     let f6_1_t11 = f6_1_t3 * f6_1_t6;
-    let f6_1_t12 = w6_t3 * f6_1_t1;
+    let f6_1_t12 = w6_1 * f6_1_t1;
     let f6_1_t13 = w6_0 * f6_1_t2;
-    let f6_1_t14 = f5_1_t8 * f6_1_t2;
-    let f6_1_t15 = f6_1_t14 + w6_4 * f6_1_t3;
-    let f6_1_t16 = f5_1_t6 * f6_1_t6;
-    let f6_1_t17 = w6_0 * f6_1_t5;
-    let f6_1_t18 = w6_0 * f6_1_t3;
-    let f6_1_1 = f6_1_t10 + f6_1_t18;
-    let f6_1_2 = f6_1_t12 - f6_1_t13;
-    let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
-    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + e6_1 * f6_1_1 + e6_2 * f6_1_2));
-    let f6_2_0 = f6_1_t9 - f6_1_t8;
-    let f6_2_2 = f6_1_t13 - f6_1_t12;
-    let f6_2_1 = f6_1_t10 + f6_1_t11 - wd6_t7;
-    let adot6_2 = -(p6_2 * (e6_0 * f6_2_0 + e6_1 * f6_2_1 + e6_2 * f6_2_2));
-    let f6_3_0 = f6_1_t8 - f6_1_t9;
+    let f6_1_t14 = f6_1_t2 * f6_1_t7;
+    let f6_1_t15 = f6_1_t5 * f6_1_t6;
+    let f6_1_t16 = f5_1_t6 * w6_0;
+    let f6_1_t17 = w6_0 * f6_1_t3;
+    let f6_1_1 = f6_1_t10 + f6_1_t17;
+    let f6_2_2 = f6_1_t12 + f6_1_t13;
+    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
+    let adot6_1_t1 = e6_2 * f6_2_2;
+    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + e6_1 * f6_1_1 - adot6_1_t1));
+    let f6_3_0 = f6_1_t8 + f6_1_t9;
+    let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
+    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1 * f6_2_1 - adot6_2_t1)));
     let f6_3_1 = f6_1_t11 - f6_1_t10;
-    let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
-    let adot6_3 = -(p6_3 * (e6_0 * f6_3_0 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
-    let f6_4_t1 = w6_t3 * f6_1_t2;
+    let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
+    let adot6_3 = -(p6_3 * (adot6_2_t1 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
+    let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_t3 = 2.0 * f6_4_t1;
-    let f6_4_2 = f6_4_t3 + 2.0 * f6_4_t2;
-    let f6_4_0 = f6_1_t11 - f6_1_t18 - wd6_t7;
-    let f6_4_1 = wd6_0 - 2.0 * f6_1_t9;
+    let f6_4_t4 = -2.0 * f6_4_t1;
+    let f6_4_2 = 2.0 * f6_4_t2 - f6_4_t3;
+    let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
+    let f6_4_1 = wd6_0 + 2.0 * f6_1_t9;
     let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
     let f6_5_t1 = f6_1_t1 * f6_1_t6;
     let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
@@ -938,82 +934,78 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f6_5_2 = wd6_0 - f6_5_t3;
     let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
     let f6_6_t1 = f6_1_t2 * f6_1_t6;
-    let f6_6_0 = -2.0 * f6_4_t1 - f6_5_t2;
+    let f6_6_0 = f6_4_t3 - f6_5_t2;
     let f6_6_t2 = 2.0 * f6_1_t12;
     let f6_6_t3 = 2.0 * f6_1_t10;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
-    let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
+    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 - f6_6_t2));
+    let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
     let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t2 = f5_1_t8 * f6_1_t1;
-    let f6_7_3 = f6_4_t3 - f6_5_t2;
-    let f6_7_t3 = f6_1_t1 * f6_1_t7 + 2.0 * (w6_t3 * f6_1_t4);
-    let f6_7_t4 = 2.0 * (w6_2 * f6_1_t4);
-    let f6_7_t5 = w5_5 * f6_1_t1 + f6_7_t4;
-    let f6_7_1 = f5_7_t5 + (f6_1_t5 * f6_1_t6 - (f6_7_t1 + (f6_1_t17 + f6_7_t3)));
-    let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_1_t16 + f6_7_t5) - f5_1_t6 * w6_0);
+    let f6_7_t1 = f6_1_t1 * f6_1_t7;
+    let f6_7_3 = f6_4_t4 - f6_5_t2;
+    let f6_7_t2 = 2.0 * (w6_1 * f6_1_t4);
+    let f6_7_t3 = 2.0 * (w6_2 * f6_1_t4);
+    let f6_7_t4 = w6_5 * f6_1_t1 + f6_7_t3;
+    let f6_7_t5 = wd6_t10 - wd6_t9;
+    let f6_7_1 = f5_1_t6 * f6_1_t6 + (f6_7_t2 - f6_1_t16) + f6_7_t5;
+    let f6_7_2 = wd5_5 + (f6_7_t1 + (f6_1_t15 + f6_7_t4) - w6_0 * f6_1_t5);
     let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
-    let f6_7_5 = wd6_t7 + (f6_1_t18 - f6_1_t11);
+    let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
     let adot6_7 = -(p6_7
-        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
-            + e5_5 * f6_7_5));
-    let f6_8_t1 = w5_5 * f6_1_t2;
-    let f6_8_t2 = f6_1_t3 * f6_1_t7;
+        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e5_5 * f6_7_4
+            + e6_5 * f6_7_5));
+    let f6_8_t1 = w6_5 * f6_1_t2;
     let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t6;
     let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
-    let f6_8_t4 = 2.0 * (f5_1_t6 * w6_t3);
-    let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t3 + 2.0 * f6_1_t17));
-    let f6_8_2 = f6_8_t3 - f6_1_t15 + f6_8_t4 - f6_8_t1 - f6_8_t2 - wd6_3;
-    let f6_8_t5 = wd6_2 + f6_6_t2;
+    let f6_8_t2 = 2.0 * (f5_1_t6 * w6_2);
+    let f6_8_t3 = 2.0 * (w6_1 * f6_1_t5);
+    let f6_8_0 = wd6_5 + (2.0 * f6_1_t16 - f6_7_t2);
+    let f6_8_2 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1 - wd6_3;
+    let f6_8_3 = f6_6_t2 - wd6_2;
     let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 - e6_3 * f6_8_t5 + e6_4 * f6_8_4
-            + e5_5 * f6_4_1));
-    let f6_9_5 = f6_5_t1 + (f6_4_t3 - f6_4_t2);
-    let f6_9_t1 = 2.0 * f6_1_t16;
-    let f6_9_0 = wd6_t8 - wd6_t9 - (f6_7_t2 + (f6_7_t5 + f6_9_t1));
-    let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_8_t1 + (f6_1_t15 - f6_8_t3 - f6_8_t4)));
-    let f6_9_3 = f6_6_t3 - wd6_t7;
+        * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e5_5 * f6_8_4
+            + e6_5 * f6_4_1));
+    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
+    let f6_9_t1 = 2.0 * f6_1_t15;
+    let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
+    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t3 + (f6_1_t14 - f6_8_t2)));
+    let f6_9_3 = wd6_1 + f6_6_t3;
     let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
     let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e6_4 * f6_9_4
-            + e5_5 * f6_9_5));
-    let f6_10_0 = w5_5 * f6_1_t5 + f5_1_t8 * f6_1_t5;
-    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t7;
-    let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t3 - f6_8_t4));
-    let f6_10_4 = wd6_4 + (f6_7_t4 + f6_9_t1);
+        * (e6_1 * f6_9_1 - e6_0 * f6_9_t2 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e5_5 * f6_9_4
+            + e6_5 * f6_9_5));
+    let f6_10_0 = f5_1_t6 * w6_5 + f5_1_t6 * f6_1_t7;
+    let f6_10_4 = wd5_5 + (f6_7_t3 + f6_9_t1);
     let adot6_10 = -(p6_10
-        * (e6_0 * f6_10_0 + e6_2 * f6_10_2 + e6_3 * f6_10_3 + e6_4 * f6_10_4
-            + e5_5 * f6_8_0));
+        * (e6_0 * f6_10_0 + e6_3 * f6_9_1 + e5_5 * f6_10_4 + e6_5 * f6_8_0));
     // link 7, upward pass
     let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
     let X7_01 = sincos_q7.0;
     let X7_00 = sincos_q7.1;
     let v7_1 = qd7 + v6_2;
     let v7_t1 = v6_0 * X7_00;
-    let v7_t2 = v6_t3 * X7_01;
-    let v7_0 = v7_t1 - v7_t2;
+    let v7_t2 = v6_1 * X7_01;
+    let v7_0 = v7_t1 + v7_t2;
     let v7_t3 = v6_0 * X7_01;
-    let v7_t4 = v6_t3 * X7_00;
-    let v7_2 = v7_t3 + v7_t4;
-    let v7_3 = -0.2 * v7_t3 - 0.2 * v7_t4 + v6_3 * X7_00 + v6_4 * X7_01;
-    let v7_5 = 0.2 * v7_t1 - 0.2 * v7_t2 + v6_3 * X7_01 - v6_4 * X7_00;
+    let v7_t4 = v6_1 * X7_00;
+    let v7_2 = v7_t3 - v7_t4;
+    let v7_3 = 0.2 * v7_t4 - 0.2 * v7_t3 + v6_3 * X7_00 + v5_5 * X7_01;
+    let v7_5 = 0.2 * v7_t1 + 0.2 * v7_t2 + v6_3 * X7_01 - v5_5 * X7_00;
     let w7_1 = qdr7 + w6_2;
     let w7_t1 = w6_0 * X7_00;
-    let w7_t2 = w6_t3 * X7_01;
-    let w7_0 = w7_t1 - w7_t2;
+    let w7_t2 = w6_1 * X7_01;
+    let w7_0 = w7_t1 + w7_t2;
     let w7_t3 = w6_0 * X7_01;
-    let w7_t4 = w6_t3 * X7_00;
-    let w7_2 = w7_t3 + w7_t4;
-    let w7_3 = -0.2 * w7_t3 - 0.2 * w7_t4 + w6_3 * X7_00 + w6_4 * X7_01;
-    let w7_t5 = 0.2 * w7_t1 - 0.2 * w7_t2 + w6_3 * X7_01;
-    let w7_t6 = w6_4 * X7_00;
+    let w7_t4 = w6_1 * X7_00;
+    let w7_2 = w7_t3 - w7_t4;
+    let w7_3 = 0.2 * w7_t4 - 0.2 * w7_t3 + w6_3 * X7_00 + w5_5 * X7_01;
+    let w7_t5 = 0.2 * w7_t1 + 0.2 * w7_t2 + w6_3 * X7_01;
+    let w7_t6 = w5_5 * X7_00;
     let w7_5 = w7_t5 - w7_t6;
     let wd7_1 = qddr7 + wd6_2;
-    let wd7_t1 = wd6_0 - qdr7 * v6_t3;
-    let wd7_t2 = qdr7 * (v6_t2 - v6_t1) - wd6_t7;
-    let wd7_t3 = wd6_3 + qdr7 * v6_4;
-    let wd7_t4 = wd6_4 - qdr7 * v6_3;
+    let wd7_t1 = wd6_0 + qdr7 * v6_1;
+    let wd7_t2 = wd6_1 + qdr7 * (v6_t2 - v6_t1);
+    let wd7_t3 = wd6_3 + qdr7 * v5_5;
+    let wd7_t4 = wd5_5 - qdr7 * v6_3;
     let wd7_t5 = X7_00 * wd7_t1;
     let wd7_t6 = X7_01 * wd7_t2;
     let wd7_0 = wd7_t5 + wd7_t6;
@@ -1034,95 +1026,98 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f7_1_t3 = 0.5 * v7_2;
     let f7_1_t4 = 0.5 * v7_3;
     let f7_1_t5 = 0.5 * v7_5;
-    let f7_1_t6 = w7_t2 - w7_t1;
+    let f7_1_t6 = w7_t4 - w7_t3;
     let f7_1_t7 = w7_t6 - w7_t5;
-    let f7_1_t8 = w7_2 * f7_1_t2;
+    let f7_1_t8 = f7_1_t2 * f7_1_t6;
     let f7_1_t9 = w7_1 * f7_1_t3;
     let f7_1_t10 = w7_2 * f7_1_t1;
-    let f7_1_t11 = f7_1_t3 * f7_1_t6;
+    let f7_1_t11 = w7_0 * f7_1_t3;
     let f7_1_t12 = w7_1 * f7_1_t1;
     let f7_1_t13 = w7_0 * f7_1_t2;
     let f7_1_t14 = f7_1_t2 * f7_1_t7;
-    let f7_1_t15 = f7_1_t14 + w5_5 * f7_1_t3;
-    let f7_1_t16 = f7_1_t5 * f7_1_t6;
-    let f7_1_t17 = f5_1_t8 * f7_1_t1;
-    let f7_1_t18 = f5_1_t6 * w7_0;
-    let f7_1_t19 = w7_0 * f7_1_t3;
-    let f7_1_1 = f7_1_t10 + f7_1_t19;
+    let f7_1_t15 = f7_1_t14 + w6_5 * f7_1_t3;
+    let f7_1_t16 = f6_1_t5 * f7_1_t6;
+    let f7_1_t17 = w7_5 * f7_1_t1;
+    let f7_1_t18 = w7_2 * f7_1_t4;
+    let f7_1_t19 = f6_1_t7 * f7_1_t1;
+    let f7_1_1 = f7_1_t10 + f7_1_t11;
     let f7_2_2 = f7_1_t12 + f7_1_t13;
-    let f7_1_0 = wd7_0 + (f7_1_t9 - f7_1_t8);
-    let adot7_1_t1 = e7_2 * f7_2_2;
-    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + e7_1 * f7_1_1 - adot7_1_t1));
-    let f7_3_0 = f7_1_t8 + f7_1_t9;
-    let f7_2_1 = wd7_1 + (f7_1_t10 + f7_1_t11);
-    let adot7_2_t1 = e7_0 * f7_3_0;
-    let adot7_2 = -(p7_2 * (adot7_1_t1 + (e7_1 * f7_2_1 - adot7_2_t1)));
-    let f7_3_1 = f7_1_t11 - f7_1_t10;
+    let f7_1_0 = wd7_0 + (f7_1_t8 + f7_1_t9);
+    let adot7_1_t1 = e7_1 * f7_1_1;
+    let adot7_1_t2 = e7_2 * f7_2_2;
+    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + adot7_1_t1 - adot7_1_t2));
+    let f7_2_0 = f7_1_t8 - f7_1_t9;
+    let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
+    let adot7_2 = -(p7_2 * (adot7_1_t2 + (e7_0 * f7_2_0 + e7_1 * f7_2_1)));
+    let f7_3_t1 = w7_2 * f7_1_t2;
+    let f7_3_0 = f7_1_t9 + f7_3_t1;
     let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
-    let adot7_3 = -(p7_3 * (adot7_2_t1 + e7_1 * f7_3_1 + e7_2 * f7_3_2));
+    let adot7_3 = -(p7_3 * (e7_0 * f7_3_0 - adot7_1_t1 + e7_2 * f7_3_2));
     let f7_4_t1 = w7_1 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t3 = 2.0 * f7_4_t1;
-    let f7_4_t4 = -2.0 * f7_4_t1;
-    let f7_4_2 = 2.0 * f7_4_t2 - f7_4_t3;
-    let f7_4_0 = wd7_1 + (f7_1_t11 - f7_1_t19);
-    let f7_4_1 = wd7_0 + 2.0 * f7_1_t9;
+    let f7_4_t3 = f7_1_t1 * f7_1_t6;
+    let f7_4_t4 = 2.0 * f7_4_t1;
+    let f7_4_t5 = -2.0 * f7_4_t1;
+    let f7_4_t6 = 2.0 * f7_4_t2;
+    let f7_4_2 = f7_4_t6 - f7_4_t4;
+    let f7_4_t7 = 2.0 * f7_1_t11;
+    let f7_4_t8 = 2.0 * f7_1_t9;
+    let f7_4_0 = wd7_1 + (f7_4_t3 + (f7_1_t10 - f7_4_t7));
+    let f7_4_1 = wd7_0 + (f7_3_t1 + (f7_1_t8 + f7_4_t8));
     let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + e7_2 * f7_4_2));
-    let f7_5_t1 = f7_1_t1 * f7_1_t6;
-    let f7_5_t2 = 2.0 * (w7_2 * f7_1_t3);
-    let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
-    let f7_5_t3 = 2.0 * f7_1_t8;
+    let f7_5_t1 = w7_2 * f7_1_t3;
+    let f7_5_1 = 2.0 * f7_5_t1 - f7_4_t6;
     let f7_5_0 = wd7_2 + 2.0 * f7_1_t13;
-    let f7_5_2 = wd7_0 - f7_5_t3;
+    let f7_5_2 = wd7_0 + (f7_1_t8 - f7_3_t1);
     let adot7_5 = -(p7_5 * (e7_0 * f7_5_0 + e7_1 * f7_5_1 + e7_2 * f7_5_2));
-    let f7_6_t1 = f7_1_t2 * f7_1_t6;
-    let f7_6_0 = f7_4_t3 - f7_5_t2;
+    let f7_6_t1 = f7_1_t3 * f7_1_t6;
+    let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
     let f7_6_t2 = 2.0 * f7_1_t12;
-    let f7_6_t3 = 2.0 * f7_1_t10;
-    let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t13 - f7_6_t2));
-    let f7_6_2 = wd7_1 + (f7_1_t19 + (f7_1_t11 + f7_6_t3));
+    let f7_6_1 = wd7_2 - f7_6_t2;
+    let f7_6_2 = wd7_1 + 2.0 * f7_1_t10;
     let adot7_6 = -(p7_6 * (e7_0 * f7_6_0 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
-    let f7_7_t1 = w5_5 * f7_1_t1;
+    let f7_7_t1 = w6_5 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t7;
-    let f7_7_3 = f7_4_t4 - f7_5_t2;
+    let f7_8_1 = w7_2 * f7_1_t5 + f7_1_t5 * f7_1_t6;
+    let f7_7_3 = f7_6_t1 + (f7_4_t5 - f7_5_t1);
     let f7_7_t3 = 2.0 * (w7_1 * f7_1_t4);
-    let f7_7_t4 = 2.0 * (w7_2 * f7_1_t4);
-    let f7_7_t5 = w7_5 * f7_1_t1 + f7_7_t4;
-    let f7_7_1 = f5_1_t6 * f7_1_t6 + (f7_7_t3 - f7_1_t17 - f7_1_t18 - f7_7_t1)
-        + (wd7_t10 - wd7_t9);
-    let f7_7_2 = wd5_5 + (f7_7_t2 + (f7_1_t16 + f7_7_t5) - w7_0 * f7_1_t5);
-    let f7_7_4 = wd7_2 + (f7_1_t13 - f7_6_t1);
-    let f7_7_5 = f7_1_t19 - f7_1_t11 - wd7_1;
+    let f7_7_t4 = 2.0 * (f6_1_t5 * w7_0);
+    let f7_7_t5 = 2.0 * f7_1_t18;
+    let f7_7_t6 = 2.0 * (w7_0 * f7_1_t5);
+    let f7_7_1 = f7_7_t3 - f7_1_t19 - f7_7_t4 - f7_7_t1 + (wd7_t10 - wd7_t9);
+    let f7_7_2 = wd6_5 + (f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6));
+    let f7_7_5 = f7_4_t7 - wd7_1;
     let adot7_7 = -(p7_7
-        * (e7_1 * f7_7_1 + e7_2 * f7_7_2 + e7_3 * f7_7_3 + e5_5 * f7_7_4
+        * (e7_1 * f7_7_1 - e7_0 * f7_8_1 + e7_2 * f7_7_2 + e7_3 * f7_7_3 + e6_5 * f7_5_0
             + e7_5 * f7_7_5));
     let f7_8_t1 = w7_5 * f7_1_t2;
-    let f7_8_t2 = f5_1_t8 * f7_1_t3;
-    let f7_9_2 = w7_0 * f7_1_t4 + f7_1_t4 * f7_1_t6;
-    let f7_8_4 = f7_5_t1 - (f7_4_t2 + f7_5_t2);
-    let f7_8_t3 = 2.0 * (f5_1_t6 * w7_2);
+    let f7_8_t2 = f6_1_t7 * f7_1_t3;
+    let f7_8_4 = f7_6_t1 + (-2.0 * f7_4_t2 - f7_5_t1);
+    let f7_8_t3 = 2.0 * f7_1_t16;
     let f7_8_t4 = 2.0 * (w7_1 * f7_1_t5);
-    let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_1_t17 - f7_7_t3 + 2.0 * f7_1_t18));
-    let f7_8_2 = f7_8_t3 - f7_1_t15 - f7_8_t4 - f7_8_t1 - f7_8_t2 - wd7_3;
+    let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_7_t4 + (f7_1_t19 - f7_7_t3)));
+    let f7_8_t5 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_8_t3 + f7_8_t4)));
     let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
+    let f7_8_5 = wd7_0 + f7_4_t8;
     let adot7_8 = -(p7_8
-        * (e7_0 * f7_8_0 - e7_1 * f7_9_2 + e7_2 * f7_8_2 + e7_3 * f7_8_3 + e5_5 * f7_8_4
-            + e7_5 * f7_4_1));
-    let f7_9_5 = f7_5_t1 + (f7_4_t4 - f7_4_t2);
-    let f7_9_t1 = 2.0 * f7_1_t16;
-    let f7_9_0 = f5_7_t5 - (f7_7_t2 + (f7_7_t5 + f7_9_t1));
-    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_8_t4 + (f7_1_t15 - f7_8_t3))));
-    let f7_9_3 = wd7_1 + f7_6_t3;
-    let f7_9_4 = f7_5_t3 - wd7_0;
+        * (e7_0 * f7_8_0 + e7_1 * f7_8_1 - e7_2 * f7_8_t5 + e7_3 * f7_8_3 + e6_5 * f7_8_4
+            + e7_5 * f7_8_5));
+    let f7_9_5 = f7_4_t5 - f7_4_t6;
+    let f7_9_0 = f6_7_t5
+        + (f7_1_t4 * f7_1_t6 + (f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2));
+    let f7_9_1 = wd7_3
+        + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_1_t16 + f7_8_t4)) - f6_1_t5 * w7_2);
+    let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
+    let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
     let adot7_9 = -(p7_9
-        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 + e7_2 * f7_9_2 + e7_3 * f7_9_3 + e5_5 * f7_9_4
+        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 + e7_3 * f7_9_3 + e6_5 * f7_9_4
             + e7_5 * f7_9_5));
-    let f7_10_0 = f5_1_t6 * w7_5 + f5_1_t6 * f7_1_t7;
-    let f7_10_2 = w5_5 * f7_1_t4 + f5_1_t8 * f7_1_t4;
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 - f7_8_t3)));
-    let f7_10_4 = wd5_5 + (f7_7_t4 + f7_9_t1);
+    let f7_10_0 = f6_1_t5 * w7_5 + f6_1_t5 * f7_1_t7;
+    let f7_10_2 = w6_5 * f7_1_t4 + f6_1_t7 * f7_1_t4;
+    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 + f7_8_t3)));
+    let f7_10_4 = wd6_5 + (f7_7_t5 - f7_7_t6);
     let adot7_10 = -(p7_10
-        * (e7_0 * f7_10_0 + e7_2 * f7_10_2 + e7_3 * f7_10_3 + e5_5 * f7_10_4
+        * (e7_0 * f7_10_0 + e7_2 * f7_10_2 + e7_3 * f7_10_3 + e6_5 * f7_10_4
             + e7_5 * f7_8_0));
     // link 8, upward pass
     let sincos_q8 = arcgen_controller::spatial::sin_cos(q8);
@@ -1134,22 +1129,22 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let v8_t1 = v7_0 * X8_01;
     let v8_t2 = v7_1 * X8_00;
     let v8_1 = v8_t2 - v8_t1;
-    let v8_3 = v7_3 * X8_00 + v5_5 * X8_01;
-    let v8_4 = X8_42 * v8_2 - v7_3 * X8_01 + v5_5 * X8_00;
+    let v8_3 = v7_3 * X8_00 + v6_5 * X8_01;
+    let v8_4 = X8_42 * v8_2 - v7_3 * X8_01 + v6_5 * X8_00;
     let v8_5 = v7_5 + (0.4318 * v8_t1 - 0.4318 * v8_t2);
     let w8_2 = qdr8 + w7_2;
     let w8_0 = w7_0 * X8_00 + w7_1 * X8_01;
     let w8_t1 = w7_0 * X8_01;
     let w8_t2 = w7_1 * X8_00;
     let w8_1 = w8_t2 - w8_t1;
-    let w8_3 = w7_3 * X8_00 + w5_5 * X8_01;
-    let w8_4 = X8_42 * w8_2 - w7_3 * X8_01 + w5_5 * X8_00;
+    let w8_3 = w7_3 * X8_00 + w6_5 * X8_01;
+    let w8_4 = X8_42 * w8_2 - w7_3 * X8_01 + w6_5 * X8_00;
     let w8_5 = w7_5 + (0.4318 * w8_t1 - 0.4318 * w8_t2);
     let wd8_2 = qddr8 + wd7_2;
     let wd8_t1 = wd7_0 + qdr8 * v7_1;
-    let wd8_t2 = wd7_1 + qdr8 * (v7_t2 - v7_t1);
-    let wd8_t3 = wd7_3 + qdr8 * v5_5;
-    let wd8_t4 = wd5_5 - qdr8 * v7_3;
+    let wd8_t2 = wd7_1 - qdr8 * v7_0;
+    let wd8_t3 = wd7_3 + qdr8 * v6_5;
+    let wd8_t4 = wd6_5 - qdr8 * v7_3;
     let wd8_0 = X8_00 * wd8_t1 + X8_01 * wd8_t2;
     let wd8_t5 = X8_01 * wd8_t1;
     let wd8_t6 = X8_00 * wd8_t2;
@@ -1518,34 +1513,38 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let X11_01 = sincos_q11.0;
     let X11_00 = sincos_q11.1;
     let v11_t1 = qd11 + v10_2;
-    let v11_0 = v10_0 * X11_00 + v10_1 * X11_01;
+    let v11_t2 = v10_0 * X11_00;
+    let v11_t3 = v10_1 * X11_01;
+    let v11_0 = v11_t2 + v11_t3;
     let v11_1 = -v11_t1;
-    let v11_2 = v10_1 * X11_00 - v10_0 * X11_01;
-    let v11_3 = v10_3 * X11_00 + v9_5 * X11_01;
+    let v11_t4 = v10_0 * X11_01;
+    let v11_t5 = v10_1 * X11_00;
+    let v11_2 = v11_t5 - v11_t4;
+    let v11_3 = 0.1 * v11_t5 - 0.1 * v11_t4 + v10_3 * X11_00 + v9_5 * X11_01;
     let v11_4 = v10_t6 - v10_t5;
-    let v11_5 = v9_5 * X11_00 - v10_3 * X11_01;
+    let v11_5 = -0.1 * v11_t2 - 0.1 * v11_t3 - v10_3 * X11_01 + v9_5 * X11_00;
     let w11_t1 = qdr11 + w10_2;
-    let w11_0 = w10_0 * X11_00 + w10_1 * X11_01;
-    let w11_t2 = w10_0 * X11_01;
-    let w11_t3 = w10_1 * X11_00;
-    let w11_2 = w11_t3 - w11_t2;
-    let w11_3 = w10_3 * X11_00 + w9_5 * X11_01;
-    let w11_t4 = w10_3 * X11_01;
-    let w11_t5 = w9_5 * X11_00;
-    let w11_5 = w11_t5 - w11_t4;
+    let w11_t2 = w10_0 * X11_00;
+    let w11_t3 = w10_1 * X11_01;
+    let w11_0 = w11_t2 + w11_t3;
+    let w11_t4 = w10_0 * X11_01;
+    let w11_t5 = w10_1 * X11_00;
+    let w11_2 = w11_t5 - w11_t4;
+    let w11_3 = 0.1 * w11_t5 - 0.1 * w11_t4 + w10_3 * X11_00 + w9_5 * X11_01;
+    let w11_5 = -0.1 * w11_t2 - 0.1 * w11_t3 - w10_3 * X11_01 + w9_5 * X11_00;
     let wd11_t1 = qddr11 + wd10_2;
     let wd11_t2 = wd10_0 + qdr11 * v10_1;
     let wd11_t3 = wd10_1 + qdr11 * (v10_t2 - v10_t1);
     let wd11_t4 = wd10_3 + qdr11 * v9_5;
     let wd11_t5 = wd9_5 - qdr11 * v10_3;
-    let wd11_0 = X11_00 * wd11_t2 + X11_01 * wd11_t3;
-    let wd11_t6 = X11_01 * wd11_t2;
-    let wd11_t7 = X11_00 * wd11_t3;
-    let wd11_2 = wd11_t7 - wd11_t6;
-    let wd11_3 = X11_00 * wd11_t4 + X11_01 * wd11_t5;
-    let wd11_t8 = X11_01 * wd11_t4;
-    let wd11_t9 = X11_00 * wd11_t5;
-    let wd11_5 = wd11_t9 - wd11_t8;
+    let wd11_t6 = X11_00 * wd11_t2;
+    let wd11_t7 = X11_01 * wd11_t3;
+    let wd11_0 = wd11_t6 + wd11_t7;
+    let wd11_t8 = X11_01 * wd11_t2;
+    let wd11_t9 = X11_00 * wd11_t3;
+    let wd11_2 = wd11_t9 - wd11_t8;
+    let wd11_3 = 0.1 * wd11_t9 - 0.1 * wd11_t8 + X11_00 * wd11_t4 + X11_01 * wd11_t5;
+    let wd11_5 = -0.1 * wd11_t6 - 0.1 * wd11_t7 - X11_01 * wd11_t4 + X11_00 * wd11_t5;
     let e11_0 = v11_0 - w11_0;
     let e11_1 = w11_t1 - v11_t1;
     let e11_2 = v11_2 - w11_2;
@@ -1558,31 +1557,28 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f11_1_t4 = 0.5 * v11_3;
     let f11_1_t5 = 0.5 * v11_4;
     let f11_1_t6 = 0.5 * v11_5;
-    let f11_1_t7 = w11_t2 - w11_t3;
-    let f11_1_t8 = w11_t4 - w11_t5;
-    let f11_1_t9 = f11_1_t2 * f11_1_t7;
-    let f11_1_t10 = w11_t1 * f11_1_t3;
-    let f11_1_t11 = w11_2 * f11_1_t1;
-    let f11_1_t12 = w11_0 * f11_1_t3;
-    let f11_1_t13 = w11_t1 * f11_1_t1;
-    let f11_1_t14 = w11_0 * f11_1_t2;
-    let f11_1_t15 = f11_1_t2 * f11_1_t8;
-    let f11_1_t16 = f11_1_t15 + w11_4 * f11_1_t3;
-    let f11_1_t17 = f11_1_t5 * f11_1_t7;
-    let f11_1_t18 = w11_5 * f11_1_t1;
-    let f11_1_t19 = w11_2 * f11_1_t4;
-    let f11_1_1 = f11_1_t11 + f11_1_t12;
-    let f11_1_2 = f11_1_t13 - f11_1_t14;
-    let f11_1_0 = wd11_0 + (f11_1_t9 - f11_1_t10);
+    let f11_1_t7 = w11_t4 - w11_t5;
+    let f11_1_t8 = f11_1_t2 * f11_1_t7;
+    let f11_1_t9 = w11_t1 * f11_1_t3;
+    let f11_1_t10 = w11_2 * f11_1_t1;
+    let f11_1_t11 = w11_0 * f11_1_t3;
+    let f11_1_t12 = w11_t1 * f11_1_t1;
+    let f11_1_t13 = w11_0 * f11_1_t2;
+    let f11_1_t14 = w11_4 * f11_1_t3;
+    let f11_1_t15 = f11_1_t5 * f11_1_t7;
+    let f11_1_t16 = w11_2 * f11_1_t4;
+    let f11_1_1 = f11_1_t10 + f11_1_t11;
+    let f11_1_2 = f11_1_t12 - f11_1_t13;
+    let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
     let adot11_1_t1 = e11_1 * f11_1_1;
     let adot11_1 = -(p11_1 * (e11_0 * f11_1_0 + adot11_1_t1 + e11_2 * f11_1_2));
-    let f11_2_0 = f11_1_t9 + f11_1_t10;
-    let f11_2_2 = f11_1_t14 - f11_1_t13;
-    let f11_2_1 = f11_1_t11 - f11_1_t12 - wd11_t1;
+    let f11_2_0 = f11_1_t8 + f11_1_t9;
+    let f11_2_2 = f11_1_t13 - f11_1_t12;
+    let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
     let adot11_2 = -(p11_2 * (e11_0 * f11_2_0 + e11_1 * f11_2_1 + e11_2 * f11_2_2));
     let f11_3_t1 = w11_2 * f11_1_t2;
-    let f11_3_0 = f11_3_t1 - f11_1_t10;
-    let f11_3_2 = wd11_2 + (f11_1_t13 + f11_1_t14);
+    let f11_3_0 = f11_3_t1 - f11_1_t9;
+    let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
     let adot11_3 = -(p11_3 * (e11_0 * f11_3_0 - adot11_1_t1 + e11_2 * f11_3_2));
     let f11_4_t1 = w11_t1 * f11_1_t2;
     let f11_4_t2 = w11_0 * f11_1_t1;
@@ -1590,66 +1586,56 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f11_4_t4 = 2.0 * f11_4_t1;
     let f11_4_t5 = 2.0 * f11_4_t2;
     let f11_4_2 = f11_4_t4 + f11_4_t5;
-    let f11_4_t6 = 2.0 * f11_1_t12;
-    let f11_4_t7 = 2.0 * f11_1_t10;
-    let f11_4_0 = f11_4_t3 + (f11_1_t11 - f11_4_t6) - wd11_t1;
-    let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t9 - f11_4_t7));
+    let f11_4_t6 = 2.0 * f11_1_t11;
+    let f11_4_t7 = 2.0 * f11_1_t9;
+    let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
+    let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
     let adot11_4 = -(p11_4 * (e11_0 * f11_4_0 + e11_1 * f11_4_1 + e11_2 * f11_4_2));
     let f11_5_t1 = w11_2 * f11_1_t3;
     let f11_5_1 = 2.0 * f11_5_t1 - f11_4_t5;
-    let f11_5_0 = wd11_2 + 2.0 * f11_1_t14;
-    let f11_5_2 = wd11_0 + (f11_1_t9 - f11_3_t1);
+    let f11_5_0 = wd11_2 + 2.0 * f11_1_t13;
+    let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
     let adot11_5 = -(p11_5 * (e11_0 * f11_5_0 + e11_1 * f11_5_1 + e11_2 * f11_5_2));
     let f11_6_t1 = f11_1_t3 * f11_1_t7;
     let f11_6_0 = f11_6_t1 + (-2.0 * f11_4_t1 - f11_5_t1);
-    let f11_6_t2 = 2.0 * f11_1_t13;
+    let f11_6_t2 = 2.0 * f11_1_t12;
     let f11_6_1 = wd11_2 + f11_6_t2;
-    let f11_6_2 = 2.0 * f11_1_t11 - wd11_t1;
+    let f11_6_2 = 2.0 * f11_1_t10 - wd11_t1;
     let adot11_6 = -(p11_6 * (e11_0 * f11_6_0 + e11_1 * f11_6_1 + e11_2 * f11_6_2));
-    let f11_7_t1 = f11_1_t1 * f11_1_t8;
     let f11_8_1 = w11_2 * f11_1_t6 + f11_1_t6 * f11_1_t7;
     let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
-    let f11_7_t2 = w11_4 * f11_1_t1
-        + (w10_5 * f11_1_t1 + 2.0 * (w11_t1 * f11_1_t4) + 2.0 * (w11_0 * f11_1_t5));
-    let f11_7_t3 = 2.0 * f11_1_t19;
-    let f11_7_t4 = 2.0 * (w11_0 * f11_1_t6);
-    let f11_7_t5 = wd11_t8 - wd11_t9;
-    let f11_7_1 = f11_7_t5 - f11_7_t2;
-    let f11_7_2 = wd11_4 + (f11_7_t1 + (f11_1_t18 + f11_7_t3 - f11_7_t4));
+    let f11_7_t1 = 2.0 * (w11_0 * f11_1_t6);
+    let f11_8_0 = wd11_5
+        + (w11_4 * f11_1_t1
+            + (w10_5 * f11_1_t1 + 2.0 * (w11_t1 * f11_1_t4) + 2.0 * (w11_0 * f11_1_t5)));
+    let f11_7_2 = wd11_4 + (2.0 * f11_1_t16 - f11_7_t1);
     let f11_7_5 = wd11_t1 + f11_4_t6;
     let adot11_7 = -(p11_7
-        * (e11_1 * f11_7_1 - e11_0 * f11_8_1 + e11_2 * f11_7_2 + e11_3 * f11_7_3
+        * (e11_2 * f11_7_2 - (e11_0 * f11_8_1 + e11_1 * f11_8_0) + e11_3 * f11_7_3
             + e11_4 * f11_5_0 + e11_5 * f11_7_5));
-    let f11_8_t1 = w11_5 * f11_1_t2;
-    let f11_8_t2 = w10_5 * f11_1_t3;
+    let f11_8_t1 = w10_5 * f11_1_t3;
     let f11_8_4 = f11_6_t1 + (-2.0 * f11_4_t2 - f11_5_t1);
-    let f11_8_t3 = 2.0 * f11_1_t17;
-    let f11_8_t4 = 2.0 * (w11_t1 * f11_1_t6);
-    let f11_8_0 = wd11_5 + f11_7_t2;
-    let f11_8_2 = f11_8_t4 - (f11_1_t16 + f11_8_t3) - f11_8_t1 - f11_8_t2 - wd11_3;
-    let f11_8_3 = wd11_t6 - wd11_t7 - f11_6_t2;
+    let f11_8_t2 = 2.0 * f11_1_t15;
+    let f11_8_t3 = 2.0 * (w11_t1 * f11_1_t6);
+    let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
+    let f11_8_3 = wd11_t8 - wd11_t9 - f11_6_t2;
     let f11_8_5 = wd11_0 - f11_4_t7;
     let adot11_8 = -(p11_8
         * (e11_0 * f11_8_0 + e11_1 * f11_8_1 + e11_2 * f11_8_2 + e11_3 * f11_8_3
             + e11_4 * f11_8_4 + e11_5 * f11_8_5));
     let f11_9_5 = f11_4_t4 - f11_4_t5;
-    let f11_9_0 = wd10_5
-        + (f11_1_t4 * f11_1_t7 + (f11_7_t4 - (f11_1_t18 + f11_1_t19) - f11_7_t1));
+    let f11_9_0 = wd10_5 + (f11_1_t4 * f11_1_t7 + (f11_7_t1 - f11_1_t16));
     let f11_9_1 = wd11_3
-        + (f11_8_t2 + (f11_8_t1 + (f11_1_t16 + f11_1_t17 - f11_8_t4))
-            - w11_2 * f11_1_t5);
-    let f11_9_3 = f11_1_t11 - f11_4_t3 - wd11_t1;
-    let f11_9_4 = f11_3_t1 - f11_1_t9 - wd11_0;
+        + (f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3) - w11_2 * f11_1_t5);
+    let f11_9_3 = f11_1_t10 - f11_4_t3 - wd11_t1;
+    let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
     let adot11_9 = -(p11_9
         * (e11_0 * f11_9_0 + e11_1 * f11_9_1 + e11_3 * f11_9_3 + e11_4 * f11_9_4
             + e11_5 * f11_9_5));
-    let f11_10_0 = w11_5 * f11_1_t5 + f11_1_t5 * f11_1_t8;
     let f11_10_2 = w11_4 * f11_1_t4 + w10_5 * f11_1_t4;
-    let f11_10_3 = wd11_3 + (f11_8_t1 + (f11_1_t15 + f11_8_t3 - f11_8_t4));
-    let f11_10_4 = wd11_4 + (f11_7_t3 - f11_7_t4);
+    let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
     let adot11_10 = -(p11_10
-        * (e11_0 * f11_10_0 + e11_2 * f11_10_2 + e11_3 * f11_10_3 + e11_4 * f11_10_4
-            + e11_5 * f11_8_0));
+        * (e11_2 * f11_10_2 + e11_3 * f11_10_3 + e11_4 * f11_7_2 + e11_5 * f11_8_0));
     // link 12, upward pass
     let sincos_q12 = arcgen_controller::spatial::sin_cos(q12);
     let X12_01 = sincos_q12.0;
@@ -1700,12 +1686,13 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f12_1_t11 = f12_1_t3 * f12_1_t6;
     let f12_1_t12 = w12_t3 * f12_1_t1;
     let f12_1_t13 = w12_0 * f12_1_t2;
-    let f12_1_t14 = f11_1_t8 * f12_1_t2;
-    let f12_1_t15 = f12_1_t14 + w12_4 * f12_1_t3;
-    let f12_1_t16 = f11_1_t6 * f12_1_t6;
-    let f12_1_t17 = w12_0 * f12_1_t5;
-    let f12_1_t18 = w12_0 * f12_1_t3;
-    let f12_1_1 = f12_1_t10 + f12_1_t18;
+    let f12_1_t14 = w12_4 * f12_1_t3;
+    let f12_1_t15 = w12_2 * f12_1_t5;
+    let f12_1_t16 = w12_2 * f12_1_t4;
+    let f12_1_t17 = f11_1_t6 * f12_1_t6;
+    let f12_1_t18 = w12_0 * f12_1_t5;
+    let f12_1_t19 = w12_0 * f12_1_t3;
+    let f12_1_1 = f12_1_t10 + f12_1_t19;
     let f12_1_2 = f12_1_t12 - f12_1_t13;
     let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
     let adot12_1 = -(p12_1 * (e12_0 * f12_1_0 + e12_1 * f12_1_1 + e12_2 * f12_1_2));
@@ -1721,7 +1708,7 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f12_4_t2 = w12_0 * f12_1_t1;
     let f12_4_t3 = 2.0 * f12_4_t1;
     let f12_4_2 = f12_4_t3 + 2.0 * f12_4_t2;
-    let f12_4_0 = f12_1_t11 - f12_1_t18 - wd12_t7;
+    let f12_4_0 = f12_1_t11 - f12_1_t19 - wd12_t7;
     let f12_4_1 = wd12_0 - 2.0 * f12_1_t9;
     let adot12_4 = -(p12_4 * (e12_0 * f12_4_0 + e12_1 * f12_4_1 + e12_2 * f12_4_2));
     let f12_5_t1 = f12_1_t1 * f12_1_t6;
@@ -1736,94 +1723,94 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f12_6_t2 = 2.0 * f12_1_t12;
     let f12_6_t3 = 2.0 * f12_1_t10;
     let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
-    let f12_6_2 = f12_1_t18 + (f12_1_t11 + f12_6_t3) - wd12_t7;
+    let f12_6_2 = f12_1_t19 + (f12_1_t11 + f12_6_t3) - wd12_t7;
     let adot12_6 = -(p12_6 * (e12_0 * f12_6_0 + e12_1 * f12_6_1 + e12_2 * f12_6_2));
     let f12_7_t1 = w12_4 * f12_1_t1;
-    let f12_7_t2 = f11_1_t8 * f12_1_t1;
     let f12_7_3 = f12_4_t3 - f12_5_t2;
-    let f12_7_t3 = f12_1_t1 * f12_1_t7 + 2.0 * (w12_t3 * f12_1_t4);
-    let f12_7_t4 = 2.0 * (w12_2 * f12_1_t4);
-    let f12_7_t5 = w11_5 * f12_1_t1 + f12_7_t4;
-    let f12_7_1 = f11_7_t5 + (f12_1_t5 * f12_1_t6 - (f12_7_t1 + (f12_1_t17 + f12_7_t3)));
-    let f12_7_2 = wd12_4 + (f12_7_t2 + (f12_1_t16 + f12_7_t5) - f11_1_t6 * w12_0);
+    let f12_7_t2 = f12_1_t1 * f12_1_t7 + 2.0 * (w12_t3 * f12_1_t4);
+    let f12_7_t3 = 2.0 * f12_1_t16;
+    let f12_7_1 = f12_1_t5 * f12_1_t6 - (f12_7_t1 + (f12_1_t18 + f12_7_t2)) - wd11_5;
+    let f12_7_2 = wd12_4 + (f12_1_t17 + f12_7_t3 - f11_1_t6 * w12_0);
     let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
-    let f12_7_5 = wd12_t7 + (f12_1_t18 - f12_1_t11);
+    let f12_7_5 = wd12_t7 + (f12_1_t19 - f12_1_t11);
     let adot12_7 = -(p12_7
         * (e12_1 * f12_7_1 + e12_2 * f12_7_2 + e12_3 * f12_7_3 + e12_4 * f12_7_4
             + e11_5 * f12_7_5));
-    let f12_8_t1 = w11_5 * f12_1_t2;
-    let f12_8_t2 = f12_1_t3 * f12_1_t7;
+    let f12_8_t1 = f12_1_t3 * f12_1_t7;
     let f12_9_2 = w12_0 * f12_1_t4 + f12_1_t4 * f12_1_t6;
     let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
-    let f12_8_t3 = 2.0 * (w12_2 * f12_1_t5);
-    let f12_8_t4 = 2.0 * (f11_1_t6 * w12_t3);
-    let f12_8_0 = wd11_5 + (f12_7_t1 + (f12_7_t3 + 2.0 * f12_1_t17));
-    let f12_8_2 = f12_8_t3 - f12_1_t15 + f12_8_t4 - f12_8_t1 - f12_8_t2 - wd12_3;
-    let f12_8_t5 = wd12_2 + f12_6_t2;
+    let f12_8_t2 = 2.0 * f12_1_t15;
+    let f12_8_t3 = 2.0 * (f11_1_t6 * w12_t3);
+    let f12_8_0 = wd11_5 + (f12_7_t1 + (f12_7_t2 + 2.0 * f12_1_t18));
+    let f12_8_2 = f12_8_t2 - f12_1_t14 + f12_8_t3 - f12_8_t1 - wd12_3;
+    let f12_8_t4 = wd12_2 + f12_6_t2;
     let adot12_8 = -(p12_8
-        * (e12_0 * f12_8_0 - e12_1 * f12_9_2 + e12_2 * f12_8_2 - e12_3 * f12_8_t5
+        * (e12_0 * f12_8_0 - e12_1 * f12_9_2 + e12_2 * f12_8_2 - e12_3 * f12_8_t4
             + e12_4 * f12_8_4 + e11_5 * f12_4_1));
     let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
-    let f12_9_t1 = 2.0 * f12_1_t16;
-    let f12_9_0 = wd12_t8 - wd12_t9 - (f12_7_t2 + (f12_7_t5 + f12_9_t1));
-    let f12_9_1 = wd12_3 + (f12_8_t2 + (f12_8_t1 + (f12_1_t15 - f12_8_t3 - f12_8_t4)));
+    let f12_9_t1 = 2.0 * f12_1_t17;
+    let f12_9_0 = -2.0 * f12_1_t16 - f12_9_t1 + (wd12_t8 - wd12_t9);
+    let f12_9_1 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t2 - f12_8_t3));
     let f12_9_3 = f12_6_t3 - wd12_t7;
     let f12_9_4 = f12_5_t3 + (wd12_t6 - wd12_t5);
     let adot12_9 = -(p12_9
         * (e12_0 * f12_9_0 + e12_1 * f12_9_1 + e12_2 * f12_9_2 + e12_3 * f12_9_3
             + e12_4 * f12_9_4 + e11_5 * f12_9_5));
-    let f12_10_0 = w11_5 * f12_1_t5 + f11_1_t8 * f12_1_t5;
     let f12_10_2 = w12_4 * f12_1_t4 + f12_1_t4 * f12_1_t7;
-    let f12_10_3 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t3 - f12_8_t4));
-    let f12_10_4 = wd12_4 + (f12_7_t4 + f12_9_t1);
+    let f12_10_3 = wd12_3 + (-2.0 * f12_1_t15 - f12_8_t3);
+    let f12_10_4 = wd12_4 + (f12_7_t3 + f12_9_t1);
     let adot12_10 = -(p12_10
-        * (e12_0 * f12_10_0 + e12_2 * f12_10_2 + e12_3 * f12_10_3 + e12_4 * f12_10_4
-            + e11_5 * f12_8_0));
+        * (e12_2 * f12_10_2 + e12_3 * f12_10_3 + e12_4 * f12_10_4 + e11_5 * f12_8_0));
     // link 12, downward pass
+    let F12_0 = a12_1 * f12_1_0 + a12_2 * f12_2_0 + a12_3 * f12_3_0 + a12_4 * f12_4_0
+        + a12_5 * f12_5_0 + a12_6 * f12_6_0 + a12_8 * f12_8_0 + a12_9 * f12_9_0;
     let F12_1 = a12_1 * f12_1_1 + a12_2 * f12_2_1 + a12_3 * f12_3_1 + a12_4 * f12_4_1
         + a12_5 * f12_5_1 + a12_6 * f12_6_1 + a12_7 * f12_7_1 - a12_8 * f12_9_2
         + a12_9 * f12_9_1;
-    let F12_0 = a12_1 * f12_1_0 + a12_2 * f12_2_0 + a12_3 * f12_3_0 + a12_4 * f12_4_0
-        + a12_5 * f12_5_0 + a12_6 * f12_6_0 + a12_8 * f12_8_0 + a12_9 * f12_9_0
-        + a12_10 * f12_10_0;
     let F12_2 = a12_1 * f12_1_2 + a12_2 * f12_2_2 + a12_3 * f12_3_2 + a12_4 * f12_4_2
         + a12_5 * f12_5_2 + a12_6 * f12_6_2 + a12_7 * f12_7_2 + a12_8 * f12_8_2
         + a12_9 * f12_9_2 + a12_10 * f12_10_2;
-    let F12_3 = a12_7 * f12_7_3 - a12_8 * f12_8_t5 + a12_9 * f12_9_3 + a12_10 * f12_10_3;
+    let F12_3 = a12_7 * f12_7_3 - a12_8 * f12_8_t4 + a12_9 * f12_9_3 + a12_10 * f12_10_3;
     let F12_4 = a12_7 * f12_7_4 + a12_8 * f12_8_4 + a12_9 * f12_9_4 + a12_10 * f12_10_4;
     let F12_5 = a12_7 * f12_7_5 + a12_8 * f12_4_1 + a12_9 * f12_9_5 + a12_10 * f12_8_0;
     let tau12 = F12_2 - kd12 * s12;
     // link 11, downward pass
-    let F11_1 = X12_01 * F12_0 + X12_00 * F12_1 + a11_1 * f11_1_1 + a11_2 * f11_2_1
-        - a11_3 * f11_1_1 + a11_4 * f11_4_1 + a11_5 * f11_5_1 + a11_6 * f11_6_1
-        + a11_7 * f11_7_1 + a11_8 * f11_8_1 + a11_9 * f11_9_1;
     let F11_0 = X12_00 * F12_0 - X12_01 * F12_1 + a11_1 * f11_1_0 + a11_2 * f11_2_0
         + a11_3 * f11_3_0 + a11_4 * f11_4_0 + a11_5 * f11_5_0 + a11_6 * f11_6_0
-        - a11_7 * f11_8_1 + a11_8 * f11_8_0 + a11_9 * f11_9_0 + a11_10 * f11_10_0;
+        - a11_7 * f11_8_1 + a11_8 * f11_8_0 + a11_9 * f11_9_0;
+    let F11_1 = X12_01 * F12_0 + X12_00 * F12_1 + a11_1 * f11_1_1 + a11_2 * f11_2_1
+        - a11_3 * f11_1_1 + a11_4 * f11_4_1 + a11_5 * f11_5_1 + a11_6 * f11_6_1
+        - a11_7 * f11_8_0 + a11_8 * f11_8_1 + a11_9 * f11_9_1;
     let F11_2 = F12_2 + a11_1 * f11_1_2 + a11_2 * f11_2_2 + a11_3 * f11_3_2
         + a11_4 * f11_4_2 + a11_5 * f11_5_2 + a11_6 * f11_6_2 + a11_7 * f11_7_2
         + a11_8 * f11_8_2 + a11_10 * f11_10_2;
     let F11_3 = X12_00 * F12_3 - X12_01 * F12_4 + a11_7 * f11_7_3 + a11_8 * f11_8_3
         + a11_9 * f11_9_3 + a11_10 * f11_10_3;
     let F11_4 = X12_01 * F12_3 + X12_00 * F12_4 + a11_7 * f11_5_0 + a11_8 * f11_8_4
-        + a11_9 * f11_9_4 + a11_10 * f11_10_4;
+        + a11_9 * f11_9_4 + a11_10 * f11_7_2;
     let F11_5 = F12_5 + a11_7 * f11_7_5 + a11_8 * f11_8_5 + a11_9 * f11_9_5
         + a11_10 * f11_8_0;
+    let tau11_t1 = X11_01 * F11_3;
+    let tau11_t2 = X11_00 * F11_5;
+    let tau11_t3 = X11_00 * F11_3;
+    let tau11_t4 = X11_01 * F11_5;
     let tau11 = -(F11_1 + kd11 * s11);
     // link 10, downward pass
-    let F10_1 = X11_01 * F11_0 + X11_00 * F11_2 + a10_1 * f10_1_1 + a10_2 * f10_2_1
-        + a10_3 * f10_3_1 + a10_4 * f10_4_1 + a10_5 * f10_5_1 + a10_6 * f10_6_1
-        + a10_7 * f10_7_1 - a10_8 * f10_9_2 + a10_9 * f10_9_1;
+    let F10_1 = X11_01 * F11_0 + X11_00 * F11_2 + 0.1 * tau11_t3 - 0.1 * tau11_t4
+        + a10_1 * f10_1_1 + a10_2 * f10_2_1 + a10_3 * f10_3_1 + a10_4 * f10_4_1
+        + a10_5 * f10_5_1 + a10_6 * f10_6_1 + a10_7 * f10_7_1 - a10_8 * f10_9_2
+        + a10_9 * f10_9_1;
     let F10_2 = a10_2 * f10_2_2 - (F11_1 + a10_1 * f10_2_2) + a10_3 * f10_3_2
         + a10_4 * f10_4_2 + a10_5 * f10_5_2 + a10_6 * f10_6_2 + a10_7 * f10_7_2
         + a10_8 * f10_8_2 + a10_9 * f10_9_2;
-    let F10_0 = X11_00 * F11_0 - X11_01 * F11_2 + a10_1 * f10_1_0 - a10_2 * f10_3_0
-        + a10_3 * f10_3_0 + a10_4 * f10_4_0 + a10_5 * f10_5_0 + a10_6 * f10_6_0
-        + a10_8 * f10_8_0 - a10_9 * f10_9_t2 + a10_10 * f10_10_0;
-    let F10_3 = X11_00 * F11_3 - X11_01 * F11_5 + a10_7 * f10_7_3 + a10_8 * f10_8_3
-        + a10_9 * f10_9_3 + a10_10 * f10_9_1;
-    let F10_4 = X11_01 * F11_3 + X11_00 * F11_5 + a10_7 * f10_7_4 + a10_8 * f10_8_4
-        + a10_9 * f10_9_4 + a10_10 * f10_10_4;
+    let F10_0 = X11_00 * F11_0 - X11_01 * F11_2 - 0.1 * tau11_t1 - 0.1 * tau11_t2
+        + a10_1 * f10_1_0 - a10_2 * f10_3_0 + a10_3 * f10_3_0 + a10_4 * f10_4_0
+        + a10_5 * f10_5_0 + a10_6 * f10_6_0 + a10_8 * f10_8_0 - a10_9 * f10_9_t2
+        + a10_10 * f10_10_0;
+    let F10_3 = tau11_t3 - tau11_t4 + a10_7 * f10_7_3 + a10_8 * f10_8_3 + a10_9 * f10_9_3
+        + a10_10 * f10_9_1;
+    let F10_4 = tau11_t1 + tau11_t2 + a10_7 * f10_7_4 + a10_8 * f10_8_4 + a10_9 * f10_9_4
+        + a10_10 * f10_10_4;
     let F10_5 = a10_7 * f10_7_5 - F11_4 + a10_8 * f10_4_1 + a10_9 * f10_9_5
         + a10_10 * f10_8_0;
     let tau10_t1 = X10_01 * F10_3;
@@ -1871,19 +1858,19 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let tau8 = tau8_t1 - kd8 * s8;
     // link 7, downward pass
     let F7_1 = X8_01 * F8_0 + X8_00 * F8_1 - 0.4318 * (X8_00 * F8_5) + a7_1 * f7_1_1
-        + a7_2 * f7_2_1 + a7_3 * f7_3_1 + a7_4 * f7_4_1 + a7_5 * f7_5_1 + a7_6 * f7_6_1
-        + a7_7 * f7_7_1 - a7_8 * f7_9_2 + a7_9 * f7_9_1;
+        + a7_2 * f7_2_1 - a7_3 * f7_1_1 + a7_4 * f7_4_1 + a7_5 * f7_5_1 + a7_6 * f7_6_1
+        + a7_7 * f7_7_1 + a7_8 * f7_8_1 + a7_9 * f7_9_1;
     let F7_0 = X8_00 * F8_0 - X8_01 * F8_1 + 0.4318 * (X8_01 * F8_5) + a7_1 * f7_1_0
-        - a7_2 * f7_3_0 + a7_3 * f7_3_0 + a7_4 * f7_4_0 + a7_5 * f7_5_0 + a7_6 * f7_6_0
-        + a7_8 * f7_8_0 + a7_9 * f7_9_0 + a7_10 * f7_10_0;
+        + a7_2 * f7_2_0 + a7_3 * f7_3_0 + a7_4 * f7_4_0 + a7_5 * f7_5_0 + a7_6 * f7_6_0
+        - a7_7 * f7_8_1 + a7_8 * f7_8_0 + a7_9 * f7_9_0 + a7_10 * f7_10_0;
     let F7_2 = tau8_t1 - a7_1 * f7_2_2 + a7_2 * f7_2_2 + a7_3 * f7_3_2 + a7_4 * f7_4_2
-        + a7_5 * f7_5_2 + a7_6 * f7_6_2 + a7_7 * f7_7_2 + a7_8 * f7_8_2 + a7_9 * f7_9_2
+        + a7_5 * f7_5_2 + a7_6 * f7_6_2 + a7_7 * f7_7_2 - a7_8 * f7_8_t5
         + a7_10 * f7_10_2;
     let F7_3 = X8_00 * F8_3 - X8_01 * F8_4 + a7_7 * f7_7_3 + a7_8 * f7_8_3
         + a7_9 * f7_9_3 + a7_10 * f7_10_3;
-    let F7_4 = X8_01 * F8_3 + X8_00 * F8_4 + a7_7 * f7_7_4 + a7_8 * f7_8_4
+    let F7_4 = X8_01 * F8_3 + X8_00 * F8_4 + a7_7 * f7_5_0 + a7_8 * f7_8_4
         + a7_9 * f7_9_4 + a7_10 * f7_10_4;
-    let F7_5 = F8_5 + a7_7 * f7_7_5 + a7_8 * f7_4_1 + a7_9 * f7_9_5 + a7_10 * f7_8_0;
+    let F7_5 = F8_5 + a7_7 * f7_7_5 + a7_8 * f7_8_5 + a7_9 * f7_9_5 + a7_10 * f7_8_0;
     let tau7_t1 = X7_01 * F7_3;
     let tau7_t2 = X7_00 * F7_5;
     let tau7_t3 = X7_00 * F7_3;
@@ -1893,47 +1880,54 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let F6_1 = X7_01 * F7_0 - X7_00 * F7_2 + 0.2 * tau7_t3 + 0.2 * tau7_t4
         + a6_1 * f6_1_1 + a6_2 * f6_2_1 + a6_3 * f6_3_1 + a6_4 * f6_4_1 + a6_5 * f6_5_1
         + a6_6 * f6_6_1 + a6_7 * f6_7_1 - a6_8 * f6_9_2 + a6_9 * f6_9_1;
+    let F6_2 = F7_1 - a6_1 * f6_2_2 + a6_2 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2
+        + a6_5 * f6_5_2 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2 + a6_9 * f6_9_2;
     let F6_0 = X7_00 * F7_0 + X7_01 * F7_2 - 0.2 * tau7_t1 + 0.2 * tau7_t2
-        + a6_1 * f6_1_0 + a6_2 * f6_2_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0 + a6_5 * f6_5_0
-        + a6_6 * f6_6_0 + a6_8 * f6_8_0 + a6_9 * f6_9_0 + a6_10 * f6_10_0;
-    let F6_2 = F7_1 + a6_1 * f6_1_2 + a6_2 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2
-        + a6_5 * f6_5_2 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2 + a6_9 * f6_9_2
-        + a6_10 * f6_10_2;
-    let F6_3 = tau7_t3 + tau7_t4 + a6_7 * f6_7_3 - a6_8 * f6_8_t5 + a6_9 * f6_9_3
-        + a6_10 * f6_10_3;
+        + a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0 + a6_5 * f6_5_0
+        + a6_6 * f6_6_0 + a6_8 * f6_8_0 - a6_9 * f6_9_t2 + a6_10 * f6_10_0;
+    let F6_3 = tau7_t3 + tau7_t4 + a6_7 * f6_7_3 + a6_8 * f6_8_3 + a6_9 * f6_9_3
+        + a6_10 * f6_9_1;
     let F6_4 = tau7_t1 - tau7_t2 + a6_7 * f6_7_4 + a6_8 * f6_8_4 + a6_9 * f6_9_4
         + a6_10 * f6_10_4;
     let F6_5 = F7_4 + a6_7 * f6_7_5 + a6_8 * f6_4_1 + a6_9 * f6_9_5 + a6_10 * f6_8_0;
-    let tau6 = F6_2 - kd6 * s6;
+    let tau6_t1 = X6_01 * F6_3;
+    let tau6_t2 = X6_00 * F6_5;
+    let tau6_t3 = X6_00 * F6_3;
+    let tau6_t4 = X6_01 * F6_5;
+    let tau6 = F6_1 - kd6 * s6;
     // link 5, downward pass
-    let F5_1 = X6_01 * F6_0 + X6_00 * F6_1 + a5_1 * f5_1_1 + a5_2 * f5_2_1
-        - a5_3 * f5_1_1 + a5_4 * f5_4_1 + a5_5 * f5_5_1 + a5_6 * f5_6_1 + a5_7 * f5_7_1
-        + a5_8 * f5_8_1 + a5_9 * f5_9_1;
-    let F5_0 = X6_00 * F6_0 - X6_01 * F6_1 + a5_1 * f5_1_0 + a5_2 * f5_2_0
-        + a5_3 * f5_3_0 + a5_4 * f5_4_0 + a5_5 * f5_5_0 + a5_6 * f5_6_0 - a5_7 * f5_8_1
-        + a5_8 * f5_8_0 + a5_9 * f5_9_0 + a5_10 * f5_10_0;
-    let F5_2 = F6_2 + a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2
+    let F5_0 = X6_00 * F6_0 + X6_01 * F6_2 - 0.1 * tau6_t1 + 0.1 * tau6_t2
+        + a5_1 * f5_1_0 + a5_2 * f5_2_0 + a5_3 * f5_3_0 + a5_4 * f5_4_0 + a5_5 * f5_5_0
+        + a5_6 * f5_6_0 - a5_7 * f5_8_1 + a5_8 * f5_8_0 + a5_9 * f5_9_0;
+    let F5_1 = X6_01 * F6_0 - X6_00 * F6_2 + 0.1 * tau6_t3 + 0.1 * tau6_t4
+        + a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1 + a5_4 * f5_4_1 + a5_5 * f5_5_1
+        + a5_6 * f5_6_1 - a5_7 * f5_8_0 + a5_8 * f5_8_1 + a5_9 * f5_9_1;
+    let F5_2 = F6_1 + a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2
         + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2 + a5_8 * f5_8_2
         + a5_10 * f5_10_2;
-    let F5_3 = X6_00 * F6_3 - X6_01 * F6_4 + a5_7 * f5_7_3 + a5_8 * f5_8_3
-        + a5_9 * f5_9_3 + a5_10 * f5_10_3;
-    let F5_4 = X6_01 * F6_3 + X6_00 * F6_4 + a5_7 * f5_5_0 + a5_8 * f5_8_4
-        + a5_9 * f5_9_4 + a5_10 * f5_10_4;
-    let F5_5 = F6_5 + a5_7 * f5_7_5 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_8_0;
+    let F5_3 = tau6_t3 + tau6_t4 + a5_7 * f5_7_3 + a5_8 * f5_8_3 + a5_9 * f5_9_3
+        + a5_10 * f5_10_3;
+    let F5_4 = tau6_t1 - tau6_t2 + a5_7 * f5_5_0 + a5_8 * f5_8_4 + a5_9 * f5_9_4
+        + a5_10 * f5_7_2;
+    let F5_5 = F6_4 + a5_7 * f5_7_5 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_8_0;
+    let tau5_t1 = X5_01 * F5_3;
+    let tau5_t2 = X5_00 * F5_5;
+    let tau5_t3 = X5_00 * F5_3;
+    let tau5_t4 = X5_01 * F5_5;
     let tau5 = -(F5_1 + kd5 * s5);
     // link 4, downward pass
-    let F4_1 = X5_01 * F5_0 + X5_00 * F5_2 + a4_1 * f4_1_1 + a4_2 * f4_2_1
-        + a4_3 * f4_3_1 + a4_4 * f4_4_1 + a4_5 * f4_5_1 + a4_6 * f4_6_1 + a4_7 * f4_7_1
-        - a4_8 * f4_9_2 + a4_9 * f4_9_1;
+    let F4_1 = X5_01 * F5_0 + X5_00 * F5_2 + 0.1 * tau5_t3 - 0.1 * tau5_t4
+        + a4_1 * f4_1_1 + a4_2 * f4_2_1 + a4_3 * f4_3_1 + a4_4 * f4_4_1 + a4_5 * f4_5_1
+        + a4_6 * f4_6_1 + a4_7 * f4_7_1 - a4_8 * f4_9_2 + a4_9 * f4_9_1;
     let F4_2 = a4_2 * f4_2_2 - (F5_1 + a4_1 * f4_2_2) + a4_3 * f4_3_2 + a4_4 * f4_4_2
         + a4_5 * f4_5_2 + a4_6 * f4_6_2 + a4_7 * f4_7_2 + a4_8 * f4_8_2 + a4_9 * f4_9_2;
-    let F4_0 = X5_00 * F5_0 - X5_01 * F5_2 + a4_1 * f4_1_0 - a4_2 * f4_3_0
-        + a4_3 * f4_3_0 + a4_4 * f4_4_0 + a4_5 * f4_5_0 + a4_6 * f4_6_0 + a4_8 * f4_8_0
-        - a4_9 * f4_9_t2 + a4_10 * f4_10_0;
-    let F4_3 = X5_00 * F5_3 - X5_01 * F5_5 + a4_7 * f4_7_3 + a4_8 * f4_8_3
-        + a4_9 * f4_9_3 + a4_10 * f4_9_1;
-    let F4_4 = X5_01 * F5_3 + X5_00 * F5_5 + a4_7 * f4_7_4 + a4_8 * f4_8_4
-        + a4_9 * f4_9_4 + a4_10 * f4_10_4;
+    let F4_0 = X5_00 * F5_0 - X5_01 * F5_2 - 0.1 * tau5_t1 - 0.1 * tau5_t2
+        + a4_1 * f4_1_0 - a4_2 * f4_3_0 + a4_3 * f4_3_0 + a4_4 * f4_4_0 + a4_5 * f4_5_0
+        + a4_6 * f4_6_0 + a4_8 * f4_8_0 - a4_9 * f4_9_t2 + a4_10 * f4_10_0;
+    let F4_3 = tau5_t3 - tau5_t4 + a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_9_3
+        + a4_10 * f4_9_1;
+    let F4_4 = tau5_t1 + tau5_t2 + a4_7 * f4_7_4 + a4_8 * f4_8_4 + a4_9 * f4_9_4
+        + a4_10 * f4_10_4;
     let F4_5 = a4_7 * f4_7_5 - F5_4 + a4_8 * f4_4_1 + a4_9 * f4_9_5 + a4_10 * f4_8_0;
     let tau4_t1 = X4_01 * F4_3;
     let tau4_t2 = X4_00 * F4_5;

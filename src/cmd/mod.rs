@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod calibrate;
 pub mod dynamics;
+pub mod export;
 pub mod inspect;
 pub mod schedule;
 pub mod simulate;

@@ -2,6 +2,8 @@
 //! per-parameter scales the projection bounds are built from, all derived from the nominal model
 //! and the desired trajectory, so that one set of tuning numbers fits any robot file.
 
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+
 use crate::dynamics::crba;
 use crate::inertia::PARAMS_PER_LINK;
 use crate::law::regressor;
@@ -68,7 +70,9 @@ impl Gains {
     /// - `Λ_i = λ`;
     /// - `K_d,i = min(bandwidth · max(H_ii, 1 % of max H_ii), 0.25 H_ii / T)` at the trajectory's
     ///   centre: a light wrist gets a gain that can carry a payload, as far as the sampling
-    ///   allows (a payload only adds inertia, so the bound holds for the true robot too);
+    ///   allows (a payload only adds inertia, so the bound holds for the true robot too); then
+    ///   lowered where the joints' coupling needs it, until `T λ_max(H⁻¹ K_d) ≤ 0.25` along the
+    ///   trajectory (see `limit_coupled_gains`);
     /// - `P_j = r / w_j` with `w_j = mean Y_jᵀ K_d⁻¹ Y_j` over the desired trajectory (`Y_j` the
     ///   regressor column of parameter `j` at `q = q_d, q̇ = q̇_r = q̇_d, q̈_r = q̈_d`). While `s`
     ///   settles faster than the estimates (`s ≈ K_d⁻¹ Y ã`), `ã̇_j = −P_j Y_jᵀ K_d⁻¹ Y_j ã_j`:
@@ -77,7 +81,7 @@ impl Gains {
     ///   the trajectory hardly excites get the gain of `w_j = 10⁻⁶ max w`.
     ///
     /// `param_scale_j = max(|a_j|, floor)` with floors `m̄ = 10 %` of the total mass for masses,
-    /// `m̄ ℓ` for first moments and `m̄ ℓ²` for inertias, `ℓ` the mean DH length per link.
+    /// `m̄ ℓ` for first moments and `m̄ ℓ²` for inertias, `ℓ` the mean link length ([`crate::model::Link::length`]).
     ///
     /// `safe_change_j = min_i H_ii / (2 T Λ_i |∂H_ii/∂a_j|)` over the trajectory. The law's
     /// feed-forward `Ĥ q̈_r` with `q̈_r = q̈_d − Λ(q̇ − q̇_d)` feeds the measured velocity back
@@ -92,20 +96,20 @@ impl Gains {
         let n = robot.dof();
         let h = crba(robot, &trajectory.centre());
         let h_max = (0..n).map(|i| h[(i, i)]).fold(0.0_f64, f64::max);
-        let kd: Vec<f64> = (0..n)
+        let mut kd: Vec<f64> = (0..n)
             .map(|i| {
                 let hii = h[(i, i)];
                 (tuning.bandwidth * hii.max(INERTIA_FLOOR * h_max)).min(DISCRETE_GAIN_LIMIT * hii / period)
             })
             .collect();
         let horizon = duration.min(SAMPLE_HORIZON);
+        limit_coupled_gains(robot, trajectory, horizon, period, &mut kd);
         let weights = regressor_weights(robot, trajectory, horizon, &kd);
         let w_max = weights.iter().copied().fold(0.0_f64, f64::max);
         let w_floor = (WEIGHT_FLOOR * w_max).max(f64::MIN_POSITIVE);
         let p: Vec<f64> = weights.iter().map(|&w| tuning.adaptation / w.max(w_floor)).collect();
         let total_mass: f64 = robot.links.iter().map(|l| l.inertia.mass()).sum();
-        let length =
-            (robot.links.iter().map(|l| l.dh.a.abs() + l.dh.d.abs()).sum::<f64>() / n as f64).max(LENGTH_FLOOR);
+        let length = (robot.links.iter().map(|l| l.length()).sum::<f64>() / n as f64).max(LENGTH_FLOOR);
         let mass = (MASS_FLOOR * total_mass).max(f64::MIN_POSITIVE);
         let param_scale: Vec<f64> = robot
             .params()
@@ -124,6 +128,52 @@ impl Gains {
         Gains { lambda: vec![tuning.lambda; n], kd, p, param_scale, safe_change }
     }
 }
+
+/// Lowers `kd` until the sampled velocity loop is well damped with the joints coupled, at every
+/// sampled configuration of the trajectory: `T λ_max(H⁻¹ K_d) ≤ 0.25`.
+///
+/// The per-joint rule `K_d,i ≤ 0.25 H_ii / T` only bounds the diagonal: with `Ĥ = H` the error
+/// obeys `H ṡ ≈ −K_d s` between samples, so `s_{k+1} ≈ (1 − T H⁻¹K_d) s_k`, and on a strongly
+/// coupled arm (a long chain, or a light wrist riding on a heavy forearm) `H⁻¹` has eigenvalues
+/// far above `1/H_ii`: arm12 diverged within five control periods with the diagonal rule alone.
+/// The largest eigenvalue is that of `K^{½} H⁻¹ K^{½}`; each round lowers every joint's gain by
+/// the excess, weighted by its share of the dominant eigenvector, until the bound holds.
+fn limit_coupled_gains(robot: &Robot, trajectory: &Trajectory, horizon: f64, period: f64, kd: &mut [f64]) {
+    let n = robot.dof();
+    let mut d = Desired::zeros(n);
+    let inverses: Vec<DMatrix<f64>> = (0..GAIN_SAMPLES)
+        .filter_map(|k| {
+            trajectory.eval(horizon * k as f64 / GAIN_SAMPLES as f64, &mut d);
+            crba(robot, &d.q).cholesky().map(|c| c.inverse())
+        })
+        .collect();
+    for _ in 0..400 {
+        let mut worst: Option<(f64, DVector<f64>)> = None;
+        for h_inv in &inverses {
+            let m = DMatrix::from_fn(n, n, |i, j| kd[i].sqrt() * h_inv[(i, j)] * kd[j].sqrt());
+            let eig = SymmetricEigen::new(m);
+            let (i, &lambda) =
+                eig.eigenvalues.iter().enumerate().fold((0, &f64::MIN), |a, b| if b.1 > a.1 { b } else { a });
+            if worst.as_ref().is_none_or(|(w, _)| lambda > *w) {
+                worst = Some((lambda, eig.eigenvectors.column(i).into_owned()));
+            }
+        }
+        let Some((lambda, v)) = worst else { return };
+        let excess = period * lambda / DISCRETE_GAIN_LIMIT;
+        if excess <= 1.0 + 1e-9 {
+            return;
+        }
+        // Small steps, so that a joint loses gain only while it takes part in the worst mode.
+        let share = v.amax().powi(2);
+        for (k, x) in kd.iter_mut().zip(v.iter()) {
+            *k /= excess.powf(0.5 * x * x / share);
+        }
+    }
+}
+
+/// Configurations along the trajectory where the coupled gain bound is enforced (every 0.1 s of
+/// the default 20 s horizon: the bound changes fast near wrist singularities).
+const GAIN_SAMPLES: usize = 200;
 
 /// Configurations along the trajectory where the safe changes are evaluated.
 const SAFETY_SAMPLES: usize = 20;
