@@ -3,8 +3,6 @@
 //! `build.rs` writes the table [`BUILT`] (and one module per robot, e.g. [`puma560`]);
 //! this module gives it a safe, by-name interface.
 
-use std::path::Path;
-
 use arcgen_controller::law::{LawInput, LawKernel, LawOutput};
 use arcgen_controller::model::{ModelError, Robot};
 use arcgen_controller::taskgraph::GeneratedGraph;
@@ -51,12 +49,7 @@ pub struct DofMismatch {
 impl BuiltRobot {
     /// The robot model, parsed from the embedded robot file (and URDF).
     pub fn robot(&self) -> Result<Robot, ModelError> {
-        Robot::from_sources(Path::new(self.source), &mut |p: &Path| {
-            let wanted = p.display().to_string();
-            self.files.iter().find(|(path, _)| *path == wanted).map(|(_, text)| text.to_string()).ok_or_else(|| {
-                ModelError::Io { file: wanted, source: std::io::Error::from(std::io::ErrorKind::NotFound) }
-            })
-        })
+        Robot::from_embedded(self.files)
     }
 
     /// The robot file's text, as built.

@@ -99,6 +99,29 @@ fn adaptive_beats_the_baselines_on_every_arm() {
     }
 }
 
+/// The controller type a user's loop calls (`AdaptiveController::with_defaults`, what the C and
+/// Python bindings build) is the controller `arcgen simulate` runs: driven by hand on the same
+/// plant, it ends with the very estimates the simulation reports, bit for bit (the default 20 s
+/// run: the default gains are sized for it).
+#[test]
+fn the_user_facing_controller_is_simulate_s_controller() {
+    let (built, robot) = puma();
+    let config = Config::default();
+    let outcome = simulate(&config);
+    let mut ctl = AdaptiveController::with_defaults(GeneratedKernel(built), &robot, config.period()).unwrap();
+    let trajectory = Trajectory::multisine(&robot);
+    let mut desired = Desired::zeros(6);
+    trajectory.eval(0.0, &mut desired);
+    let truth = arcgen_controller::simulate::plant::with_payload(&robot, &config.payload);
+    let mut plant = arcgen_controller::simulate::Plant::new(truth, &desired.q, &desired.qd);
+    for k in 0..config.cycles() {
+        trajectory.eval(k as f64 * config.period(), &mut desired);
+        let tau = ctl.step(plant.q(), plant.qd(), &desired, config.period()).unwrap().to_vec();
+        plant.advance(&tau, config.period(), config.substeps);
+    }
+    assert_eq!(bits(ctl.estimates()), bits(&outcome.estimates));
+}
+
 /// `V = ½ sᵀHs + ½ ãᵀP⁻¹ã` never rises above its running minimum by more than integration
 /// error (here 0; 1.2·10⁻⁶ V(0) over the default 20 s run), for the plain law and for the
 /// default projection (whose box holds the true parameters).
@@ -153,12 +176,12 @@ fn non_finite_input_gives_gravity_hold_and_keeps_estimates() {
     let (built, robot) = puma();
     let trajectory = Trajectory::multisine(&robot);
     let gains = Gains::for_robot(&robot, &trajectory, 2.0, 1e-3, &Tuning::default());
-    let mut ctl = AdaptiveController::new(GeneratedKernel(built), &gains, &robot.params(), 1e-3, Remedy::None).unwrap();
+    let mut ctl = AdaptiveController::new(GeneratedKernel(built), &gains, &robot.params(), Remedy::None).unwrap();
     let mut desired = Desired::zeros(6);
     trajectory.eval(0.0, &mut desired);
 
     // Nothing accepted yet: zero torque.
-    let err = ctl.step(&[f64::NAN; 6], &desired.qd, &desired).unwrap_err();
+    let err = ctl.step(&[f64::NAN; 6], &desired.qd, &desired, 1e-3).unwrap_err();
     assert!(matches!(err, StepError::NonFinite { what: "q", joint: 0, value } if value.is_nan()), "{err}");
     assert_eq!(ctl.tau(), &[0.0; 6]);
     assert_eq!(bits(ctl.estimates()), bits(&robot.params()));
@@ -168,7 +191,7 @@ fn non_finite_input_gives_gravity_hold_and_keeps_estimates() {
     for k in 0..50 {
         trajectory.eval(k as f64 * 1e-3, &mut desired);
         q.iter_mut().zip(&desired.q).for_each(|(q, d)| *q = d + 0.02);
-        ctl.step(&q, &desired.qd, &desired).unwrap();
+        ctl.step(&q, &desired.qd, &desired, 1e-3).unwrap();
     }
     assert_ne!(bits(ctl.estimates()), bits(&robot.params()), "the estimates should have adapted");
 
@@ -183,7 +206,7 @@ fn non_finite_input_gives_gravity_hold_and_keeps_estimates() {
         (&q[..5], &desired.qd, "input `q` has 5 entries, the robot has 6 joints"),
     ];
     for (q_in, qd_in, message) in cases {
-        let err = ctl.step(q_in, qd_in, &desired).unwrap_err();
+        let err = ctl.step(q_in, qd_in, &desired, 1e-3).unwrap_err();
         assert_eq!(err.to_string(), message);
         assert_eq!(bits(ctl.estimates()), before, "estimates changed on {err}");
         assert_gravity_hold(ctl.tau(), &robot, ctl.estimates(), &q);
@@ -194,14 +217,21 @@ fn non_finite_input_gives_gravity_hold_and_keeps_estimates() {
     let mut pd = PdGravity::new(GeneratedKernel(built), &gains, &model).unwrap();
     let mut ct = ComputedTorque::new(GeneratedKernel(built), &gains, &model).unwrap();
     for ctl in [&mut pd as &mut dyn Controller, &mut ct] {
-        ctl.step(&q, &desired.qd, &desired).unwrap();
-        assert!(ctl.step(&bad_q, &desired.qd, &desired).is_err());
+        ctl.step(&q, &desired.qd, &desired, 1e-3).unwrap();
+        assert!(ctl.step(&bad_q, &desired.qd, &desired, 1e-3).is_err());
         assert_gravity_hold(ctl.tau(), &robot, &model, &q);
     }
 
+    // A time step that is not positive and finite is rejected the same way.
+    for dt in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
+        let err = ctl.step(&q, &desired.qd, &desired, dt).unwrap_err();
+        assert_eq!(err, StepError::TimeStep(dt));
+        assert_eq!(bits(ctl.estimates()), before, "estimates changed on {err}");
+    }
+
     // After the faults, valid input is accepted again.
-    ctl.step(&q, &desired.qd, &desired).unwrap();
-    ctl.step(&q, &desired.qd, &desired).unwrap();
+    ctl.step(&q, &desired.qd, &desired, 1e-3).unwrap();
+    ctl.step(&q, &desired.qd, &desired, 1e-3).unwrap();
     assert_ne!(bits(ctl.estimates()), before);
 }
 
@@ -356,7 +386,7 @@ fn a_control_cycle_allocates_nothing() {
     let model = robot.params();
     let mut controllers: Vec<Box<dyn Controller>> = remedies
         .into_iter()
-        .map(|r| Box::new(AdaptiveController::new(GeneratedKernel(built), &gains, &model, 1e-3, r).unwrap()) as _)
+        .map(|r| Box::new(AdaptiveController::new(GeneratedKernel(built), &gains, &model, r).unwrap()) as _)
         .collect();
     controllers.push(Box::new(PdGravity::new(GeneratedKernel(built), &gains, &model).unwrap()));
     controllers.push(Box::new(ComputedTorque::new(GeneratedKernel(built), &gains, &model).unwrap()));
@@ -371,8 +401,8 @@ fn a_control_cycle_allocates_nothing() {
             trajectory.eval(k as f64 * 1e-3, &mut desired);
             q.iter_mut().zip(&desired.q).for_each(|(q, d)| *q = d + 0.01);
             let before = allocations();
-            let ok = ctl.step(&q, &desired.qd, &desired).is_ok();
-            let rejected = ctl.step(&bad, &desired.qd, &desired).is_err();
+            let ok = ctl.step(&q, &desired.qd, &desired, 1e-3).is_ok();
+            let rejected = ctl.step(&bad, &desired.qd, &desired, 1e-3).is_err();
             assert_eq!(allocations(), before, "a control cycle allocated");
             assert!(ok && rejected);
         }

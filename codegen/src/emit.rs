@@ -11,7 +11,9 @@ use quote::quote;
 
 use crate::expr::{Graph, Node, NodeId};
 use crate::kernel::SymbolicLaw;
+use crate::partition::Grain;
 use crate::scalar::OpCount;
+use arcgen_controller::model::Robot;
 
 /// Prints DAG nodes as Rust expressions, referring to named nodes by name.
 pub struct RustExpr<'a> {
@@ -172,8 +174,12 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
         " One cycle of the Slotine–Li adaptive law specialised to `{name}`: reads the flat input \
          (layout `arcgen_controller::law::Layout {{ n: {n} }}`) and writes `τ` then `ȧ`. Compiled \
          twice on x86-64, for the baseline and for AVX2 (three-operand instructions, a third fewer of \
-         them), and dispatched at run time; the two give the same bits, as Rust never fuses a \
-         multiply and an add."
+         them), and dispatched at run time by CPU feature detection; the two give the same bits, as \
+         Rust never fuses a multiply and an add."
+    );
+    let law_doc = format!(
+        " `{name}`'s generated law as an `arcgen_controller::law::LawKernel`: what \
+         `arcgen_controller::control::AdaptiveController` and the executor run."
     );
     let tokens = quote! {
         /// Number of joints.
@@ -187,13 +193,75 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
         /// Operations of the naive dense 6×6 formulation of the same law.
         pub const NAIVE_OPS: [u64; 4] = #naive;
         #[doc = #step_doc]
-        #[multiversion::multiversion(targets("x86_64+avx2+fma"))]
         pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU has the features `step_avx2` is compiled for (just detected).
+                return unsafe { step_avx2(input, out) };
+            }
+            step_body(input, out)
+        }
+        /// `step` compiled for AVX2 (and FMA, which Rust never uses unasked).
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        fn step_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
+            step_body(input, out)
+        }
+        /// The law itself, inlined into each build of `step`.
+        #[inline(always)]
+        fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
             #body
+        }
+        #[doc = #law_doc]
+        #[derive(Clone, Copy, Debug, Default)]
+        pub struct Law;
+        impl arcgen_controller::law::LawKernel for Law {
+            fn dof(&self) -> usize {
+                DOF
+            }
+            fn run(&mut self, input: &arcgen_controller::law::LawInput, out: &mut arcgen_controller::law::LawOutput) {
+                let input = input.as_slice().try_into().expect("the law input is laid out for DOF joints");
+                step(input, out.as_mut_slice().try_into().expect("the law output is laid out for DOF joints"));
+            }
         }
     };
     let text = format_file(&header(source), tokens);
     strip_link_markers(&text)
+}
+
+/// `mod.rs` of a robot's folder: includes the kernel and the task files, lists the task graphs,
+/// and embeds the robot's files (`embedded`: the path as named, and the path `include_str!`
+/// reads from the robot's folder) and the listing.
+pub fn module_file(robot: &Robot, source: &str, grains: &[Grain], embedded: &[(String, String)]) -> String {
+    let name = &robot.name;
+    let mut s = header(source);
+    s.push_str(&format!(
+        "// The generated module of `{name}`: `arcgen_controller::include_robot!(\"{name}\")` includes it.\n\n"
+    ));
+    s.push_str("include!(\"kernel.rs\");\n");
+    for g in grains {
+        s.push_str(&format!(
+            "\n/// Task functions and graph at the `{0}` grain.\npub mod tasks_{0} {{\n    include!(\"tasks_{0}.rs\");\n}}\n",
+            g.name
+        ));
+    }
+    let graphs: Vec<String> = grains.iter().map(|g| format!("&tasks_{}::GRAPH", g.name)).collect();
+    s.push_str(&format!(
+        "\n/// The task graphs, one per grain.\npub static GRAPHS: &[&arcgen_controller::taskgraph::GeneratedGraph] = &[{}];\n",
+        graphs.join(", ")
+    ));
+    s.push_str("\n/// The files the robot was read from, `(path, text)`: the robot file first, then the URDF it names.\npub static SOURCES: &[(&str, &str)] = &[\n");
+    for (shown, include) in embedded {
+        s.push_str(&format!("    ({shown:?}, include_str!({include:?})),\n"));
+    }
+    s.push_str("];\n");
+    s.push_str(
+        "\n/// The equations listing (`EQUATIONS.md`).\npub static EQUATIONS: &str = include_str!(\"EQUATIONS.md\");\n",
+    );
+    s.push_str(&format!(
+        "\n/// `{name}`'s model, read from the embedded files (the same model the code was generated from).\npub fn robot() -> Result<arcgen_controller::model::Robot, arcgen_controller::model::ModelError> {{\n    arcgen_controller::model::Robot::from_embedded(SOURCES)\n}}\n"
+    ));
+    s
 }
 
 /// The header line every generated Rust file starts with.

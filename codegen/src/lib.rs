@@ -1,8 +1,16 @@
 //! arcgen-codegen: the build-time generator (what MAPLE did in the original work).
 //!
-//! `build.rs` calls [`generate_all`]: for every `robots/*.toml` it traces the adaptive law over
-//! the symbolic scalar ([`expr`]), with the robot's constants folded in, and emits the fused
-//! kernel and the equations listing into `generated/<robot>/`.
+//! A build script calls [`Builder`] (arcgen's own `build.rs` does, and so can a user's crate,
+//! as with prost-build): for every robot file it traces the adaptive law over the symbolic
+//! scalar ([`expr`]), with the robot's constants folded in, and emits the fused kernel, the
+//! task functions and graphs, the equations listing and a `mod.rs` that ties them together,
+//! into `<out_dir>/<robot>/` (`$OUT_DIR/arcgen` by default; arcgen commits its own in
+//! `generated/`). `arcgen_controller::include_robot!("<robot>")` includes the module.
+//!
+//! ```no_run
+//! // build.rs of a user's crate
+//! arcgen_codegen::Builder::new().robot("robots/my_arm.toml").grains(&["coarse"]).compile().unwrap();
+//! ```
 //!
 //! - [`expr`]: hash-consed expression DAG with folding (the symbolic engine).
 //! - [`scalar`]: the `Scalar` trait over `f64`, symbols and operation counters.
@@ -11,7 +19,10 @@
 //! - [`kernel`]: one robot's traced, named DAG with operation counts.
 //! - [`partition`]: the law cut into grain-sized tasks.
 //! - [`emit`], [`emit_tasks`], [`equations`]: the kernel, the task functions and graphs, the listing.
+//! - [`builder`]: which robots and grains, where the files go, writing them, freshness against git.
 
+#[cfg(feature = "emit")]
+pub mod builder;
 #[cfg(feature = "emit")]
 pub mod emit;
 #[cfg(feature = "emit")]
@@ -28,8 +39,9 @@ pub mod spatial;
 use std::path::{Path, PathBuf};
 
 use arcgen_controller::model::ModelError;
+
 #[cfg(feature = "emit")]
-use arcgen_controller::model::{Robot, read_file};
+pub use builder::{Builder, stale_files};
 
 /// One generated file: its path relative to the output root, and its text.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -53,7 +65,7 @@ pub struct GeneratedRobot {
     pub sources: Vec<PathBuf>,
     /// Task-graph presets generated (`coarse`, `fine`).
     pub presets: Vec<String>,
-    /// The files.
+    /// The files, with paths relative to the output folder (`<robot>/kernel.rs`, …).
     pub files: Vec<GeneratedFile>,
 }
 
@@ -95,6 +107,20 @@ pub enum CodegenError {
         /// The second.
         second: String,
     },
+    /// A grain name is not one of the presets.
+    #[error("unknown grain `{0}`; the presets are {1}")]
+    UnknownGrain(String, String),
+    /// No output folder was given and `OUT_DIR` is not set (not running in a build script).
+    #[error("no output folder: call `Builder::out_dir`, or run from a build script (which sets OUT_DIR)")]
+    NoOutDir,
+    /// A generated file could not be written.
+    #[error("{file}: cannot write generated code: {source}")]
+    Write {
+        /// The file.
+        file: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
 }
 
 /// The robot files in `dir` (`*.toml` and bare `*.urdf`), sorted by path (generation order is
@@ -113,63 +139,8 @@ pub fn robot_files(dir: &Path) -> Result<Vec<PathBuf>, CodegenError> {
 }
 
 #[cfg(feature = "emit")]
-/// Generates the files of one robot; `source` is the path shown in headers.
-pub fn generate_robot(robot: &Robot, source: &str) -> Vec<GeneratedFile> {
-    let law = kernel::SymbolicLaw::trace(robot);
-    let dir = PathBuf::from(&robot.name);
-    let mut files = vec![
-        GeneratedFile { path: dir.join("kernel.rs"), contents: emit::kernel_file(&law, source) },
-        GeneratedFile { path: dir.join("EQUATIONS.md"), contents: equations::equations_file(&law, source) },
-    ];
-    for grain in partition::PRESETS {
-        let part = partition::Partition::new(&law, grain);
-        let file =
-            |ext: &str| dir.join(format!("{}_{}.{ext}", if ext == "rs" { "tasks" } else { "taskgraph" }, grain.name));
-        files.push(GeneratedFile { path: file("rs"), contents: emit_tasks::tasks_file(&law, &part, source) });
-        files.push(GeneratedFile { path: file("json"), contents: emit_tasks::taskgraph_json(&law, &part) });
-        files.push(GeneratedFile { path: file("dot"), contents: emit_tasks::taskgraph_dot(&law, &part, source) });
-    }
-    files
-}
-
-#[cfg(feature = "emit")]
-/// Reads every robot file of `robots_dir` and generates its files. `display_root` is the
-/// folder paths are shown relative to in headers (the workspace root).
-pub fn generate_all(robots_dir: &Path, display_root: &Path) -> Result<Vec<GeneratedRobot>, CodegenError> {
-    let mut out: Vec<GeneratedRobot> = Vec::new();
-    for path in robot_files(robots_dir)? {
-        let relative = path.strip_prefix(display_root).unwrap_or(&path).to_path_buf();
-        let shown = relative.display().to_string();
-        let mut sources = Vec::new();
-        let robot = Robot::from_sources(&relative, &mut |p: &Path| {
-            sources.push(p.to_path_buf());
-            read_file(&display_root.join(p)).map_err(|e| e.in_file(&p.display().to_string()))
-        })?;
-        let stem = path.file_stem().map(|s| s.to_string_lossy().replace('-', "_")).unwrap_or_default();
-        if stem != robot.name {
-            return Err(CodegenError::NameMismatch {
-                file: shown,
-                name: robot.name,
-                stem,
-                ext: path.extension().map(|e| e.to_string_lossy().into_owned()).unwrap_or_default(),
-            });
-        }
-        if let Some(first) = out.iter().find(|g| g.name == robot.name) {
-            return Err(CodegenError::DuplicateName {
-                name: robot.name.clone(),
-                first: first.source.display().to_string(),
-                second: shown,
-            });
-        }
-        let files = generate_robot(&robot, &shown);
-        out.push(GeneratedRobot {
-            name: robot.name.clone(),
-            dof: robot.dof(),
-            source: PathBuf::from(shown),
-            sources,
-            presets: partition::PRESETS.iter().map(|g| g.name.to_string()).collect(),
-            files,
-        });
-    }
-    Ok(out)
+/// Reads every robot file of `robots_dir` and generates its files for the output folder
+/// `root/generated` (arcgen's own layout), with paths shown relative to `root`.
+pub fn generate_all(robots_dir: &Path, root: &Path) -> Result<Vec<GeneratedRobot>, CodegenError> {
+    Builder::new().robots_in(robots_dir).root(root).out_dir(root.join("generated")).generate()
 }

@@ -12,9 +12,11 @@
 //! - [`taskgraph`]: generated task graphs at run time (slot arena, task table).
 //! - [`atomic_file`]: files written whole or not at all (temporary file, then rename).
 //! - [`input_file`]: files read from users, whole and with a size cap.
+//! - [`control`]: the adaptive controller a control loop calls each cycle, and the baselines.
 //! - [`simulate`]: the plant (true robot + payload, RK4) in closed loop with the controllers.
 
 pub mod atomic_file;
+pub mod control;
 pub mod dynamics;
 pub mod executor;
 pub mod inertia;
@@ -26,3 +28,20 @@ pub mod schedule;
 pub mod simulate;
 pub mod spatial;
 pub mod taskgraph;
+
+/// Includes the module `arcgen_codegen::Builder` generated for robot `$name` in this crate's
+/// build script (`$OUT_DIR/arcgen/$name/mod.rs`): `step`, `Law`, `tasks_<grain>`, `GRAPHS`,
+/// `SOURCES`, `EQUATIONS`, `robot()`.
+///
+/// ```ignore
+/// mod my_arm {
+///     arcgen_controller::include_robot!("my_arm");
+/// }
+/// let law = my_arm::Law; // an arcgen_controller::law::LawKernel
+/// ```
+#[macro_export]
+macro_rules! include_robot {
+    ($name:literal) => {
+        include!(concat!(env!("OUT_DIR"), "/arcgen/", $name, "/mod.rs"));
+    };
+}

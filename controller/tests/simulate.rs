@@ -203,23 +203,27 @@ fn controller_setup_errors_name_the_problem() {
     let gains = Gains::for_robot(&robot, &trajectory, 2.0, 1e-3, &Tuning::default());
     let a = robot.params();
     let kernel = || ReferenceLaw(robot.clone());
-    let new = |estimates: &[f64], period, remedy| AdaptiveController::new(kernel(), &gains, estimates, period, remedy);
+    let new = |estimates: &[f64], remedy| AdaptiveController::new(kernel(), &gains, estimates, remedy);
     let err = |r: Result<_, SetupError>| r.map(|_| ()).unwrap_err().to_string();
-    assert_eq!(err(new(&a, 0.0, Remedy::None)), "control period 0 s must be positive and finite");
+    let negative = Gains { p: vec![-1.0; 20], ..gains.clone() };
     assert_eq!(
-        err(new(&a[..19], 1e-3, Remedy::None)),
+        err(AdaptiveController::new(kernel(), &negative, &a, Remedy::None)),
+        "`p[0]` is -1; gains must not be negative"
+    );
+    assert_eq!(
+        err(new(&a[..19], Remedy::None)),
         "the law kernel is for 2 joints, so `estimates` needs 20 entries, not 19"
     );
     let mut nan = a.clone();
     nan[3] = f64::NAN;
-    assert_eq!(err(new(&nan, 1e-3, Remedy::None)), "`estimates[3]` is NaN, not a finite number");
+    assert_eq!(err(new(&nan, Remedy::None)), "`estimates[3]` is NaN, not a finite number");
     let empty = Remedy::Projection { lower: vec![1.0; 20], upper: vec![0.0; 20] };
-    assert!(err(new(&a, 1e-3, empty)).contains("projection bounds [1, 0] of parameter 0 are empty"));
+    assert!(err(new(&a, empty)).contains("projection bounds [1, 0] of parameter 0 are empty"));
     let short = Remedy::Sigma { rate: 0.5, anchor: vec![0.0; 3] };
-    assert!(err(new(&a, 1e-3, short)).contains("`anchor` needs 20 entries, not 3"));
-    assert!(err(new(&a, 1e-3, Remedy::Sigma { rate: -1.0, anchor: a.clone() })).contains("σ = -1"));
-    assert!(err(new(&a, 1e-3, Remedy::DeadZone { width: f64::INFINITY })).contains("dead-zone width inf"));
-    assert!(new(&a, 1e-3, Remedy::DeadZone { width: 0.1 }).is_ok());
+    assert!(err(new(&a, short)).contains("`anchor` needs 20 entries, not 3"));
+    assert!(err(new(&a, Remedy::Sigma { rate: -1.0, anchor: a.clone() })).contains("σ = -1"));
+    assert!(err(new(&a, Remedy::DeadZone { width: f64::INFINITY })).contains("dead-zone width inf"));
+    assert!(new(&a, Remedy::DeadZone { width: 0.1 }).is_ok());
 }
 
 #[test]

@@ -11,9 +11,25 @@ pub const OUTPUT_LEN: usize = 77;
 pub const OPS: [u64; 4] = [1080, 1049, 64, 12];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [18283, 16525, 826, 14];
-/// One cycle of the Slotine–Li adaptive law specialised to `panda`: reads the flat input (layout `arcgen_controller::law::Layout { n: 7 }`) and writes `τ` then `ȧ`. Compiled twice on x86-64, for the baseline and for AVX2 (three-operand instructions, a third fewer of them), and dispatched at run time; the two give the same bits, as Rust never fuses a multiply and an add.
-#[multiversion::multiversion(targets("x86_64+avx2+fma"))]
+/// One cycle of the Slotine–Li adaptive law specialised to `panda`: reads the flat input (layout `arcgen_controller::law::Layout { n: 7 }`) and writes `τ` then `ȧ`. Compiled twice on x86-64, for the baseline and for AVX2 (three-operand instructions, a third fewer of them), and dispatched at run time by CPU feature detection; the two give the same bits, as Rust never fuses a multiply and an add.
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("fma")
+    {
+        return unsafe { step_avx2(input, out) };
+    }
+    step_body(input, out)
+}
+/// `step` compiled for AVX2 (and FMA, which Rust never uses unasked).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn step_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
+    step_body(input, out)
+}
+/// The law itself, inlined into each build of `step`.
+#[inline(always)]
+fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let q1 = input[0];
     let q2 = input[1];
     let q3 = input[2];
@@ -1144,4 +1160,29 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     out[74] = adot7_8;
     out[75] = adot7_9;
     out[76] = adot7_10;
+}
+/// `panda`'s generated law as an `arcgen_controller::law::LawKernel`: what `arcgen_controller::control::AdaptiveController` and the executor run.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Law;
+impl arcgen_controller::law::LawKernel for Law {
+    fn dof(&self) -> usize {
+        DOF
+    }
+    fn run(
+        &mut self,
+        input: &arcgen_controller::law::LawInput,
+        out: &mut arcgen_controller::law::LawOutput,
+    ) {
+        let input = input
+            .as_slice()
+            .try_into()
+            .expect("the law input is laid out for DOF joints");
+        step(
+            input,
+            out
+                .as_mut_slice()
+                .try_into()
+                .expect("the law output is laid out for DOF joints"),
+        );
+    }
 }

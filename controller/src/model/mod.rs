@@ -271,6 +271,25 @@ impl Robot {
         RobotFile::parse(&text, &file)?.build(read)
     }
 
+    /// The robot from embedded files `(path, text)`, the robot file first (a generated
+    /// module's `SOURCES`).
+    pub fn from_embedded(files: &[(&str, &str)]) -> Result<Robot, ModelError> {
+        let Some((main, _)) = files.first() else {
+            return Err(ModelError::Invalid {
+                file: "(embedded)".into(),
+                location: None,
+                field: "(document)".into(),
+                reason: "no robot file embedded".into(),
+            });
+        };
+        Robot::from_sources(Path::new(main), &mut |p: &Path| {
+            let wanted = p.display().to_string();
+            files.iter().find(|(path, _)| *path == wanted).map(|(_, text)| text.to_string()).ok_or_else(|| {
+                ModelError::Io { file: wanted, source: std::io::Error::from(std::io::ErrorKind::NotFound) }
+            })
+        })
+    }
+
     /// Parses and validates TOML robot-file text; `file` is the name used in error messages and
     /// the folder a `urdf = "..."` path is relative to.
     pub fn from_toml(text: &str, file: &str) -> Result<Robot, ModelError> {

@@ -9,7 +9,8 @@ use crate::inertia::PARAMS_PER_LINK;
 use crate::law::regressor;
 use crate::model::Robot;
 
-use super::trajectory::{Desired, Trajectory};
+use super::trajectory::Trajectory;
+use crate::control::Desired;
 
 /// The few numbers the gains are derived from.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -30,7 +31,7 @@ impl Default for Tuning {
 }
 
 /// Gains of all three controllers (the baselines use `Λ` and `K_d` only).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Gains {
     /// Diagonal of `Λ` (1/s).
     pub lambda: Vec<f64>,

@@ -10,19 +10,14 @@
 //!
 //! - [`plant`]: the true robot (nominal + payload), RK4 on ABA, zero-order hold.
 //! - [`trajectory`]: multi-sine and quintic desired motion with exact derivatives.
-//! - [`control`]: the [`Controller`] interface, input validation, safe torque.
-//! - [`adaptive`]: the adaptive controller and its robustness remedies.
-//! - [`baselines`]: PD with gravity compensation; computed torque with the nominal model.
+//! - the controllers themselves live in [`crate::control`] (re-exported here).
 //! - [`gains`]: `Λ`, `K_d`, `P` from the nominal model.
 //! - [`noise`]: seeded Gaussian sensor noise.
 //! - [`lyapunov`]: `V = ½ sᵀHs + ½ ãᵀP⁻¹ã` along the run.
 //! - [`report`], [`trace`]: statistics, the JSON summary, the time series and CSV.
 //! - [`config`]: the settings and their defaults; [`estimates`]: saving and loading `â`.
 
-pub mod adaptive;
-pub mod baselines;
 pub mod config;
-pub mod control;
 pub mod estimates;
 pub mod gains;
 pub mod lyapunov;
@@ -34,13 +29,13 @@ pub mod trajectory;
 
 mod run;
 
-pub use adaptive::{AdaptiveController, Remedy};
-pub use baselines::{ComputedTorque, PdGravity};
+pub use crate::control::{
+    AdaptiveController, ComputedTorque, Controller, Desired, PdGravity, Remedy, SetupError, StepError,
+};
 pub use config::{Config, Robust};
-pub use control::{Controller, SetupError, StepError};
 pub use gains::{Gains, Tuning};
 pub use plant::{Payload, Plant};
 pub use report::Report;
 pub use run::{Outcome, SimError, run};
 pub use trace::Trace;
-pub use trajectory::{Desired, Trajectory, TrajectoryKind};
+pub use trajectory::{Trajectory, TrajectoryKind};

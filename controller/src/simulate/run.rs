@@ -7,17 +7,15 @@ use crate::inertia::PARAMS_PER_LINK;
 use crate::law::{InputBlock, LawInput, LawKernel, LawOutput};
 use crate::model::Robot;
 
-use super::adaptive::{AdaptiveController, Remedy};
-use super::baselines::{ComputedTorque, PdGravity};
 use super::config::{Config, Robust};
-use super::control::{Controller, SetupError};
 use super::gains::Gains;
 use super::lyapunov::Lyapunov;
 use super::noise::SensorNoise;
 use super::plant::{Plant, with_payload};
 use super::report::{AdaptationReport, LyapunovReport, Report, TrackingStats, WindowStats, Windows};
 use super::trace::{AdaptationSeries, Series, Trace};
-use super::trajectory::{Desired, Trajectory};
+use super::trajectory::Trajectory;
+use crate::control::{AdaptiveController, ComputedTorque, Controller, Desired, PdGravity, Remedy, SetupError};
 
 /// Why a simulation could not be run or did not finish.
 #[derive(Debug, thiserror::Error)]
@@ -125,12 +123,11 @@ fn closed_loop<C: Controller>(
         let record = setup.recorded(k);
         setup.trajectory.eval(t, &mut desired);
         noise.measure(plant.q(), plant.qd(), &mut q_meas, &mut qd_meas);
-        ctl.step(&q_meas, &qd_meas, &desired).map_err(|e| SimError::Diverged {
+        let tau = ctl.step(&q_meas, &qd_meas, &desired, period).map_err(|e| SimError::Diverged {
             controller: name,
             t,
             cause: e.to_string(),
         })?;
-        let tau = ctl.tau();
         let mut saturated = false;
         for i in 0..n {
             error[i] = plant.q()[i] - desired.q[i];
@@ -263,6 +260,25 @@ fn remedy(robust: Robust, a0: &[f64], gains: &Gains, truth: &[f64]) -> (Remedy, 
     }
 }
 
+impl<K: LawKernel> AdaptiveController<K> {
+    /// The adaptive controller `arcgen simulate` runs for `robot` at control period `period` (s)
+    /// with its default settings: gains from the nominal model along the default multi-sine
+    /// ([`Gains::for_robot`] with [`super::Tuning::default`]), estimates starting at the robot
+    /// file's parameters, and the default projection remedy about them. What the C API's
+    /// `arcgen_controller_new` and Python's `arcgen.Controller(robot)` build.
+    pub fn with_defaults(kernel: K, robot: &Robot, period: f64) -> Result<AdaptiveController<K>, SetupError> {
+        if !(period.is_finite() && period > 0.0) {
+            return Err(SetupError::Period(period));
+        }
+        let config = Config::default();
+        let trajectory = Trajectory::new(config.trajectory, robot, config.duration, config.seed);
+        let gains = Gains::for_robot(robot, &trajectory, config.duration, period, &config.tuning);
+        let a0 = robot.params();
+        let (remedy, _) = remedy(config.robust, &a0, &gains, &a0);
+        AdaptiveController::new(kernel, &gains, &a0, remedy)
+    }
+}
+
 /// Joins a scoped thread, passing a panic on.
 fn join<T>(handle: std::thread::ScopedJoinHandle<'_, T>) -> T {
     handle.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic))
@@ -310,7 +326,7 @@ pub fn run<K: LawKernel + Clone + Send>(
         windows: Windows::new(config.cycles()),
         progress,
     };
-    let mut adaptive = AdaptiveController::new(kernel.clone(), &gains, &initial, config.period(), remedy)?;
+    let mut adaptive = AdaptiveController::new(kernel.clone(), &gains, &initial, remedy)?;
     let mut pd = PdGravity::new(kernel.clone(), &gains, &model)?;
     let mut ct = ComputedTorque::new(kernel.clone(), &gains, &model)?;
     let mut learning = Learning::new(kernel.clone(), &gains, &initial, &truth, setup.windows);

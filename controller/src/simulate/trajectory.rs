@@ -8,6 +8,7 @@ use std::f64::consts::PI;
 
 use rand::RngExt;
 
+use crate::control::Desired;
 use crate::model::{JointType, Robot};
 use crate::sample;
 
@@ -28,24 +29,6 @@ impl TrajectoryKind {
             TrajectoryKind::MultiSine => "multisine",
             TrajectoryKind::Quintic => "quintic",
         }
-    }
-}
-
-/// Desired position, velocity and acceleration at one instant (one entry per joint).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Desired {
-    /// `q_d`.
-    pub q: Vec<f64>,
-    /// `q̇_d`.
-    pub qd: Vec<f64>,
-    /// `q̈_d`.
-    pub qdd: Vec<f64>,
-}
-
-impl Desired {
-    /// All-zero desired motion for `n` joints.
-    pub fn zeros(n: usize) -> Desired {
-        Desired { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n] }
     }
 }
 

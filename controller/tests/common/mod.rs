@@ -1,5 +1,5 @@
 //! Helpers shared by the controller's integration tests.
-#![allow(dead_code)] // each test binary uses a different subset
+#![allow(dead_code, unused_imports)] // each test binary uses a different subset
 
 use arcgen_controller::model::Robot;
 pub use arcgen_controller::sample::{law_input, rel_err, rng, uniform as vec};

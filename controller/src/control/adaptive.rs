@@ -1,10 +1,12 @@
-//! The adaptive controller: the Slotine–Li law run by any [`LawKernel`] (the generated kernel in
-//! the CLI), owning its estimates `â`, integrating `ȧ = −P Yᵀ s` at the control rate, and
-//! applying one of the standard robustness remedies against parameter drift.
+//! The adaptive controller: the Slotine–Li law run by any [`LawKernel`] (a generated module's
+//! `Law`, or the reference law), owning its estimates `â`, integrating `ȧ = −P Yᵀ s` over the
+//! time between cycles, and applying one of the standard robustness remedies against parameter
+//! drift. This is the one controller type the CLI, the C API and the Python module all run.
 //!
 //! The integrator is the trapezoidal (Tustin) rule: at tick `k` the kernel gives `ȧ_k` from the
-//! new measurement (`ȧ` does not depend on `â`), then `â_k = â_{k−1} + T/2 (ȧ_{k−1} + ȧ_k)` and
-//! the torque uses `â_k` (a second kernel run). Explicit Euler, `â_k = â_{k−1} + T ȧ_{k−1}`,
+//! new measurement (`ȧ` does not depend on `â`), then `â_k = â_{k−1} + T/2 (ȧ_{k−1} + ȧ_k)` with
+//! `T` the cycle's `dt`, and the torque uses `â_k` (a second kernel run). The first cycle (and
+//! the first after a rejected input or new estimates) only records `ȧ`. Explicit Euler, `â_k = â_{k−1} + T ȧ_{k−1}`,
 //! lags the velocity it integrates by half a period; the energy this leaks into the Lyapunov
 //! function is first order in `T` (with a payload, `V` visibly rises at the start of a run),
 //! while the trapezoid's is second order.
@@ -24,10 +26,9 @@
 //!   adaptive control", IEEE TAC 1982): the noise floor of `s` no longer feeds the estimates.
 
 use crate::law::{InputBlock, LawInput, LawKernel};
+use crate::simulate::Gains;
 
-use super::control::{Controller, LawCycle, SetupError, StepError, check_len};
-use super::gains::Gains;
-use super::trajectory::Desired;
+use super::{Controller, Desired, LawCycle, SetupError, StepError, check_len};
 
 /// The robustness modification of the adaptation law.
 #[derive(Clone, Debug, PartialEq)]
@@ -56,11 +57,25 @@ pub enum Remedy {
 }
 
 /// The Slotine–Li adaptive controller `τ = Y â − K_d s`, `ȧ = −P Yᵀ s` (plus a [`Remedy`]).
+///
+/// ```
+/// use arcgen_controller::control::{AdaptiveController, Controller, Desired, Remedy};
+/// use arcgen_controller::law::ReferenceLaw;
+/// use arcgen_controller::model::Robot;
+/// use arcgen_controller::simulate::Gains;
+///
+/// let robot = Robot::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/../robots/planar2.toml")).unwrap();
+/// let gains = Gains { lambda: vec![10.0; 2], kd: vec![20.0; 2], p: vec![0.1; 20], ..Gains::default() };
+/// let mut c = AdaptiveController::new(ReferenceLaw(robot.clone()), &gains, &robot.params(), Remedy::None).unwrap();
+/// let desired = Desired { q: vec![0.1, 0.2], qd: vec![0.0; 2], qdd: vec![0.0; 2] };
+/// let tau = c.step(&[0.0, 0.0], &[0.0, 0.0], &desired, 1e-3).unwrap();
+/// assert_eq!(tau.len(), 2);
+/// assert!(c.step(&[f64::NAN, 0.0], &[0.0; 2], &desired, 1e-3).is_err()); // safe torque, â unchanged
+/// ```
 #[derive(Clone, Debug)]
 pub struct AdaptiveController<K> {
     cycle: LawCycle<K>,
     tau: Vec<f64>,
-    period: f64,
     remedy: Remedy,
     /// The (remedy-gated) `ȧ` of the last accepted cycle, valid when `has_rate`.
     rate: Vec<f64>,
@@ -68,18 +83,14 @@ pub struct AdaptiveController<K> {
 }
 
 impl<K: LawKernel> AdaptiveController<K> {
-    /// A controller running `kernel` every `period` seconds with `gains`, initial estimates
-    /// `estimates` (ten per link) and `remedy`.
+    /// A controller running `kernel` with `gains` (`Λ`, `K_d`, `P`), initial estimates
+    /// `estimates` (ten per link, [`crate::inertia::PARAM_NAMES`] order) and `remedy`.
     pub fn new(
         kernel: K,
         gains: &Gains,
         estimates: &[f64],
-        period: f64,
         remedy: Remedy,
     ) -> Result<AdaptiveController<K>, SetupError> {
-        if !(period.is_finite() && period > 0.0) {
-            return Err(SetupError::Period(period));
-        }
         let cycle = LawCycle::new(kernel, gains, &gains.p, estimates)?;
         let (n, m) = (cycle.dof(), estimates.len());
         match &remedy {
@@ -104,12 +115,39 @@ impl<K: LawKernel> AdaptiveController<K> {
                 }
             }
         }
-        Ok(AdaptiveController { cycle, tau: vec![0.0; n], period, remedy, rate: vec![0.0; m], has_rate: false })
+        Ok(AdaptiveController { cycle, tau: vec![0.0; n], remedy, rate: vec![0.0; m], has_rate: false })
+    }
+
+    /// Joints.
+    pub fn dof(&self) -> usize {
+        self.cycle.dof()
     }
 
     /// The current estimates `â`.
     pub fn estimates(&self) -> &[f64] {
         self.cycle.input().get(InputBlock::AHat)
+    }
+
+    /// Replaces the estimates (ten per link); the integration restarts at the next cycle.
+    pub fn set_estimates(&mut self, estimates: &[f64]) -> Result<(), SetupError> {
+        let n = self.dof();
+        check_len(n, "estimates", estimates, 10 * n)?;
+        self.cycle.estimates_and_rate().0.copy_from_slice(estimates);
+        self.has_rate = false;
+        Ok(())
+    }
+
+    /// Replaces `Λ` and `K_d` (one per joint) and the adaptation gains `P` (one per parameter).
+    pub fn set_gains(&mut self, lambda: &[f64], kd: &[f64], p: &[f64]) -> Result<(), SetupError> {
+        let n = self.dof();
+        check_len(n, "lambda", lambda, n)?;
+        check_len(n, "kd", kd, n)?;
+        check_len(n, "p", p, 10 * n)?;
+        if let Some(j) = p.iter().position(|x| *x < 0.0) {
+            return Err(SetupError::Negative { what: "p", index: j, value: p[j] });
+        }
+        self.cycle.set_gains(lambda, kd, p);
+        Ok(())
     }
 
     /// The law input of the last cycle: state, desired motion, gains, and the estimates `â_k`
@@ -125,11 +163,12 @@ impl<K: LawKernel> AdaptiveController<K> {
 }
 
 impl<K: LawKernel> Controller for AdaptiveController<K> {
-    /// `ȧ_k` from the measurement, `â_k = â_{k−1} + T/2 (ȧ_{k−1} + ȧ_k)` (with the remedy), then
-    /// `τ = Y(q, q̇, q̇_r, q̈_r) â_k − K_d s`. On invalid input: gravity hold with the current `â`,
-    /// which is left bit-for-bit unchanged (the next accepted cycle restarts the integration).
-    fn step(&mut self, q: &[f64], qd: &[f64], desired: &Desired) -> Result<(), StepError> {
-        if let Err(e) = self.cycle.load(q, qd, desired) {
+    /// `ȧ_k` from the measurement, `â_k = â_{k−1} + dt/2 (ȧ_{k−1} + ȧ_k)` (with the remedy), then
+    /// `τ = Y(q, q̇, q̇_r, q̈_r) â_k − K_d s`. On invalid input (a wrong length, NaN or ±inf, a
+    /// `dt` that is not positive and finite): gravity hold with the current `â`, which is left
+    /// bit-for-bit unchanged (the next accepted cycle restarts the integration).
+    fn step(&mut self, q: &[f64], qd: &[f64], desired: &Desired, dt: f64) -> Result<&[f64], StepError> {
+        if let Err(e) = self.cycle.load(q, qd, desired, dt) {
             self.has_rate = false;
             self.cycle.safe_torque(&mut self.tau);
             return Err(e);
@@ -139,7 +178,7 @@ impl<K: LawKernel> Controller for AdaptiveController<K> {
             Remedy::DeadZone { width } => self.s_norm() > *width,
             _ => true,
         };
-        let (period, had_rate) = (self.period, self.has_rate);
+        let (period, had_rate) = (dt, self.has_rate);
         let half = 0.5 * period;
         let (a, a_dot) = self.cycle.estimates_and_rate();
         for (j, a) in a.iter_mut().enumerate() {
@@ -162,7 +201,7 @@ impl<K: LawKernel> Controller for AdaptiveController<K> {
             self.cycle.run();
         }
         self.tau.copy_from_slice(self.cycle.output().tau());
-        Ok(())
+        Ok(&self.tau)
     }
 
     fn tau(&self) -> &[f64] {

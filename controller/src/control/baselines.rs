@@ -12,9 +12,8 @@
 
 use crate::law::LawKernel;
 
-use super::control::{Controller, LawCycle, SetupError, StepError};
-use super::gains::Gains;
-use super::trajectory::Desired;
+use super::{Controller, Desired, LawCycle, SetupError, StepError};
+use crate::simulate::Gains;
 
 /// PD with gravity compensation from a fixed model: `τ = ĝ(q) − K_d s`.
 #[derive(Clone, Debug)]
@@ -35,8 +34,8 @@ impl<K: LawKernel> PdGravity<K> {
 }
 
 impl<K: LawKernel> Controller for PdGravity<K> {
-    fn step(&mut self, q: &[f64], qd: &[f64], desired: &Desired) -> Result<(), StepError> {
-        if let Err(e) = self.cycle.load(q, qd, desired) {
+    fn step(&mut self, q: &[f64], qd: &[f64], desired: &Desired, dt: f64) -> Result<&[f64], StepError> {
+        if let Err(e) = self.cycle.load(q, qd, desired, dt) {
             self.cycle.safe_torque(&mut self.tau);
             return Err(e);
         }
@@ -47,7 +46,7 @@ impl<K: LawKernel> Controller for PdGravity<K> {
         for (k, g) in self.cycle.output().tau().iter().enumerate() {
             self.tau[k] = g - self.kd[k] * self.s[k];
         }
-        Ok(())
+        Ok(&self.tau)
     }
 
     fn tau(&self) -> &[f64] {
@@ -72,14 +71,14 @@ impl<K: LawKernel> ComputedTorque<K> {
 }
 
 impl<K: LawKernel> Controller for ComputedTorque<K> {
-    fn step(&mut self, q: &[f64], qd: &[f64], desired: &Desired) -> Result<(), StepError> {
-        if let Err(e) = self.cycle.load(q, qd, desired) {
+    fn step(&mut self, q: &[f64], qd: &[f64], desired: &Desired, dt: f64) -> Result<&[f64], StepError> {
+        if let Err(e) = self.cycle.load(q, qd, desired, dt) {
             self.cycle.safe_torque(&mut self.tau);
             return Err(e);
         }
         self.cycle.run();
         self.tau.copy_from_slice(self.cycle.output().tau());
-        Ok(())
+        Ok(&self.tau)
     }
 
     fn tau(&self) -> &[f64] {

@@ -1,17 +1,50 @@
-//! What every simulated controller shares: the [`Controller`] interface, input validation with
-//! its error type, and `LawCycle`, a law kernel with its preallocated input and output (the
-//! Model/Data split: the kernel and gains are fixed, the buffers are reused every cycle, and a
-//! control cycle allocates nothing).
+//! The controllers a user's control loop calls once per cycle: [`AdaptiveController`] (the
+//! Slotine–Li law with its estimates, what the C and Python bindings wrap), and the fixed-model
+//! baselines [`PdGravity`] and [`ComputedTorque`]; their [`Controller`] interface, input
+//! validation with its error types, and `LawCycle`, a law kernel with its preallocated input and
+//! output (the Model/Data split: the kernel and gains are fixed, the buffers are reused every
+//! cycle, and a control cycle allocates nothing). Any [`LawKernel`] runs them: a generated
+//! module's `Law`, or [`crate::law::ReferenceLaw`] for a robot that is not generated.
 //!
 //! Safe torque: when a cycle's input is rejected, the controller commands *gravity hold*, the
 //! torque `ĝ(q) = Y(q, 0, 0, 0) â` that holds the arm still at the last accepted position
 //! with the controller's current model, or zero torque if no input has been accepted yet.
 //! The parameter estimates are left exactly as they were.
 
-use crate::law::{InputBlock, LawInput, LawKernel, LawOutput};
+pub mod adaptive;
+pub mod baselines;
 
-use super::gains::Gains;
-use super::trajectory::Desired;
+pub use adaptive::{AdaptiveController, Remedy};
+pub use baselines::{ComputedTorque, PdGravity};
+
+use crate::law::{InputBlock, LawInput, LawKernel, LawOutput};
+use crate::simulate::Gains;
+
+/// The desired motion of one cycle: `q_d`, `q̇_d`, `q̈_d`, one entry per joint.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Desired {
+    /// `q_d`.
+    pub q: Vec<f64>,
+    /// `q̇_d`.
+    pub qd: Vec<f64>,
+    /// `q̈_d`.
+    pub qdd: Vec<f64>,
+}
+
+impl Desired {
+    /// All-zero desired motion for `n` joints.
+    pub fn zeros(n: usize) -> Desired {
+        Desired { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n] }
+    }
+
+    /// Copies the three vectors in (without allocating when the lengths match).
+    pub fn set(&mut self, q: &[f64], qd: &[f64], qdd: &[f64]) {
+        for (dst, src) in [(&mut self.q, q), (&mut self.qd, qd), (&mut self.qdd, qdd)] {
+            dst.clear();
+            dst.extend_from_slice(src);
+        }
+    }
+}
 
 /// Why a control cycle rejected its input (the controller then commands its safe torque).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -36,16 +69,20 @@ pub enum StepError {
         /// The offending value.
         value: f64,
     },
+    /// The time step is not a positive, finite number of seconds.
+    #[error("time step dt = {0} s must be positive and finite")]
+    TimeStep(f64),
 }
 
-/// A joint-torque controller run once per control period.
+/// A joint-torque controller run once per control cycle.
 pub trait Controller {
-    /// One control cycle from the measured state `(q, q̇)` and the desired motion. On `Err` the
-    /// input is rejected, [`Controller::tau`] holds the safe torque (gravity hold, see the
-    /// module documentation) and any learned state is unchanged.
-    fn step(&mut self, q: &[f64], qd: &[f64], desired: &Desired) -> Result<(), StepError>;
+    /// One control cycle from the measured state `(q, q̇)`, the desired motion and the time `dt`
+    /// since the previous cycle (s); returns the torque to apply until the next cycle. On `Err`
+    /// the input is rejected, [`Controller::tau`] holds the safe torque (gravity hold, see the
+    /// module documentation) and any learned state is bit-for-bit unchanged.
+    fn step(&mut self, q: &[f64], qd: &[f64], desired: &Desired, dt: f64) -> Result<&[f64], StepError>;
 
-    /// The torque to apply until the next cycle.
+    /// The torque of the last cycle (the safe torque after a rejected one).
     fn tau(&self) -> &[f64];
 }
 
@@ -77,6 +114,16 @@ pub enum SetupError {
     /// The control period is not a positive, finite number of seconds.
     #[error("control period {0} s must be positive and finite")]
     Period(f64),
+    /// A gain that must not be negative is.
+    #[error("`{what}[{index}]` is {value}; gains must not be negative")]
+    Negative {
+        /// Name of the vector.
+        what: &'static str,
+        /// Index of the entry.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
     /// A robustness remedy's settings are unusable.
     #[error("robustness remedy: {0}")]
     Remedy(String),
@@ -122,6 +169,9 @@ impl<K: LawKernel> LawCycle<K> {
         check_len(n, "kd", &gains.kd, n)?;
         check_len(n, "p", p, 10 * n)?;
         check_len(n, "estimates", a, 10 * n)?;
+        if let Some(index) = p.iter().position(|x| *x < 0.0) {
+            return Err(SetupError::Negative { what: "p", index, value: p[index] });
+        }
         let mut input = LawInput::zeros(n);
         input.get_mut(InputBlock::Lambda).copy_from_slice(&gains.lambda);
         input.get_mut(InputBlock::Kd).copy_from_slice(&gains.kd);
@@ -151,8 +201,11 @@ impl<K: LawKernel> LawCycle<K> {
     }
 
     /// Validates a cycle's input and, only if all of it is valid, loads it.
-    pub(crate) fn load(&mut self, q: &[f64], qd: &[f64], desired: &Desired) -> Result<(), StepError> {
+    pub(crate) fn load(&mut self, q: &[f64], qd: &[f64], desired: &Desired, dt: f64) -> Result<(), StepError> {
         use InputBlock::*;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(StepError::TimeStep(dt));
+        }
         let n = self.dof();
         let blocks = [(Q, "q", q), (Qd, "qd", qd), (QDes, "q_d", &desired.q[..])];
         let more = [(QdDes, "qd_d", &desired.qd[..]), (QddDes, "qdd_d", &desired.qdd[..])];
@@ -164,6 +217,13 @@ impl<K: LawKernel> LawCycle<K> {
         }
         self.accepted = true;
         Ok(())
+    }
+
+    /// Replaces `Λ`, `K_d` and `P` (lengths and finiteness checked by the caller).
+    pub(crate) fn set_gains(&mut self, lambda: &[f64], kd: &[f64], p: &[f64]) {
+        self.input.get_mut(InputBlock::Lambda).copy_from_slice(lambda);
+        self.input.get_mut(InputBlock::Kd).copy_from_slice(kd);
+        self.input.get_mut(InputBlock::P).copy_from_slice(p);
     }
 
     /// Runs the kernel on the loaded input.
