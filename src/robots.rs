@@ -3,6 +3,8 @@
 //! `build.rs` writes the table [`BUILT`] (and one module per robot, e.g. [`puma560`]);
 //! this module gives it a safe, by-name interface.
 
+use std::sync::OnceLock;
+
 use arcgen_controller::law::{LawInput, LawKernel, LawOutput};
 use arcgen_controller::model::{ModelError, Robot};
 use arcgen_controller::taskgraph::GeneratedGraph;
@@ -32,7 +34,7 @@ pub struct BuiltRobot {
     kernel: fn(&[f64], &mut [f64]),
 }
 
-/// A law input or output whose joint count does not match the kernel.
+/// A vector, law input or output whose joint count does not match the kernel.
 #[derive(Debug, thiserror::Error)]
 #[error("robot `{robot}` has {dof} joints, but the {what} is laid out for {got}")]
 pub struct DofMismatch {
@@ -40,7 +42,7 @@ pub struct DofMismatch {
     pub robot: &'static str,
     /// Its joints.
     pub dof: usize,
-    /// `input` or `output`.
+    /// `input`, `output`, or the vector (`q`, `qd`, `qdd`, `tau`).
     pub what: &'static str,
     /// The joint count of the buffer.
     pub got: usize,
@@ -72,6 +74,43 @@ impl BuiltRobot {
 }
 
 impl BuiltRobot {
+    /// The robot model, parsed once from the embedded files and kept (the files were validated
+    /// when the robot was generated, so this cannot fail for a robot in [`BUILT`]).
+    pub fn model(&'static self) -> &'static Robot {
+        static MODELS: OnceLock<Vec<OnceLock<Robot>>> = OnceLock::new();
+        let models = MODELS.get_or_init(|| BUILT.iter().map(|_| OnceLock::new()).collect());
+        let index = BUILT.iter().position(|b| std::ptr::eq(b, self)).expect("a BuiltRobot comes from BUILT");
+        models[index].get_or_init(|| self.robot().unwrap_or_else(|e| panic!("built-in robot `{}`: {e}", self.name)))
+    }
+
+    /// Inverse dynamics `τ(q, q̇, q̈)` through the generated kernel: with `Λ = 0`, the desired
+    /// motion equal to the state (`q̇_r = q̇`, `q̈_r = q̈`, `s = 0`) and `â` the robot file's
+    /// parameters, the law's torque is `Y a`, the rigid-body inverse dynamics. What
+    /// `arcgen dynamics --engine generated`, the C API and Python compute.
+    pub fn inverse_dynamics(
+        &'static self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        tau: &mut [f64],
+    ) -> Result<(), DofMismatch> {
+        use arcgen_controller::law::InputBlock::*;
+        for (what, v) in [("q", q), ("qd", qd), ("qdd", qdd), ("tau", &*tau)] {
+            if v.len() != self.dof {
+                return Err(DofMismatch { robot: self.name, dof: self.dof, what, got: v.len() });
+            }
+        }
+        let mut input = LawInput::zeros(self.dof);
+        for (b, v) in [(Q, q), (QDes, q), (Qd, qd), (QdDes, qd), (QddDes, qdd)] {
+            input.get_mut(b).copy_from_slice(v);
+        }
+        input.get_mut(AHat).copy_from_slice(&self.model().params());
+        let mut out = LawOutput::zeros(self.dof);
+        self.step(&input, &mut out)?;
+        tau.copy_from_slice(out.tau());
+        Ok(())
+    }
+
     /// The task graph of a preset.
     pub fn graph(&self, preset: &str) -> Option<&'static GeneratedGraph> {
         self.graphs.iter().copied().find(|g| g.preset == preset)

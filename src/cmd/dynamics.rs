@@ -4,10 +4,7 @@ use std::io::{BufRead, Write};
 use std::process::ExitCode;
 
 use arcgen::RobotArg;
-use arcgen::robots::BuiltRobot;
 use arcgen_controller::dynamics::rnea;
-use arcgen_controller::law::{InputBlock, LawInput, LawOutput};
-use arcgen_controller::model::Robot;
 use serde::Deserialize;
 
 /// Options of `arcgen dynamics`.
@@ -28,20 +25,6 @@ enum Engine {
     Reference,
     /// The generated adaptive kernel with `q̇_r = q̇`, `q̈_r = q̈`, `â` = the robot's parameters, so `τ = Y a`.
     Generated,
-}
-
-/// `τ = Y(q, q̇, q̇, q̈) a` through a generated kernel: Λ = 0 and a desired trajectory equal to
-/// the state make the reference motion the motion itself and `s = 0`.
-fn generated_tau(built: &BuiltRobot, robot: &Robot, q: &[f64], qd: &[f64], qdd: &[f64]) -> Vec<f64> {
-    use InputBlock::*;
-    let mut input = LawInput::zeros(robot.dof());
-    for (b, v) in [(Q, q), (QDes, q), (Qd, qd), (QdDes, qd), (QddDes, qdd)] {
-        input.get_mut(b).copy_from_slice(v);
-    }
-    input.get_mut(AHat).copy_from_slice(&robot.params());
-    let mut out = LawOutput::zeros(robot.dof());
-    built.step(&input, &mut out).expect("input built for the robot's joint count");
-    out.tau().to_vec()
 }
 
 #[derive(Deserialize)]
@@ -77,7 +60,11 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
             }
             Ok(match built {
                 None => rnea(&robot, &query.q, &query.qd, &query.qdd).as_slice().to_vec(),
-                Some(b) => generated_tau(b, &robot, &query.q, &query.qd, &query.qdd),
+                Some(b) => {
+                    let mut tau = vec![0.0; n];
+                    b.inverse_dynamics(&query.q, &query.qd, &query.qdd, &mut tau).map_err(|e| e.to_string())?;
+                    tau
+                }
             })
         });
         match answer {
