@@ -5,7 +5,7 @@
 //! Each robot gets a folder `<out_dir>/<robot>/` with `kernel.rs` (the fused `step`, `Law`),
 //! `tasks_<grain>.rs` with their task graphs (`.json`, `.dot`), `EQUATIONS.md`, and `mod.rs`,
 //! which includes them and embeds the robot's files, so that
-//! `mod my_arm { arcgen_controller::include_robot!("my_arm"); }` gives a module with `step`,
+//! `arcgen_controller::include_robot!(my_arm);` declares a module with `step`,
 //! `Law`, `tasks_<grain>::GRAPH`, `GRAPHS`, `SOURCES`, `EQUATIONS` and `robot()`.
 
 use std::path::{Component, Path, PathBuf};

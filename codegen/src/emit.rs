@@ -236,7 +236,7 @@ pub fn module_file(robot: &Robot, source: &str, grains: &[Grain], embedded: &[(S
     let name = &robot.name;
     let mut s = header(source);
     s.push_str(&format!(
-        "// The generated module of `{name}`: `arcgen_controller::include_robot!(\"{name}\")` includes it.\n\n"
+        "// The generated module of `{name}`: `arcgen_controller::include_robot!({name});` declares it.\n\n"
     ));
     s.push_str("include!(\"kernel.rs\");\n");
     for g in grains {

@@ -5,7 +5,7 @@
 //! scalar ([`expr`]), with the robot's constants folded in, and emits the fused kernel, the
 //! task functions and graphs, the equations listing and a `mod.rs` that ties them together,
 //! into `<out_dir>/<robot>/` (`$OUT_DIR/arcgen` by default; arcgen commits its own in
-//! `generated/`). `arcgen_controller::include_robot!("<robot>")` includes the module.
+//! `generated/`). `arcgen_controller::include_robot!(<robot>);` declares the module.
 //!
 //! ```no_run
 //! // build.rs of a user's crate

@@ -29,19 +29,20 @@ pub mod simulate;
 pub mod spatial;
 pub mod taskgraph;
 
-/// Includes the module `arcgen_codegen::Builder` generated for robot `$name` in this crate's
-/// build script (`$OUT_DIR/arcgen/$name/mod.rs`): `step`, `Law`, `tasks_<grain>`, `GRAPHS`,
-/// `SOURCES`, `EQUATIONS`, `robot()`.
+/// Declares the module `arcgen_codegen::Builder` generated for robot `name` in this crate's
+/// build script (`$OUT_DIR/arcgen/<name>/mod.rs`): `step`, `Law`, `tasks_<grain>`, `GRAPHS`,
+/// `SOURCES`, `EQUATIONS`, `robot()`. `include_robot!(pub name)` makes it public.
 ///
 /// ```ignore
-/// mod my_arm {
-///     arcgen_controller::include_robot!("my_arm");
-/// }
+/// arcgen_controller::include_robot!(my_arm);
 /// let law = my_arm::Law; // an arcgen_controller::law::LawKernel
 /// ```
 #[macro_export]
 macro_rules! include_robot {
-    ($name:literal) => {
-        include!(concat!(env!("OUT_DIR"), "/arcgen/", $name, "/mod.rs"));
+    ($vis:vis $name:ident) => {
+        #[allow(dead_code, non_snake_case, clippy::excessive_precision, clippy::approx_constant, clippy::unreadable_literal)]
+        $vis mod $name {
+            include!(concat!(env!("OUT_DIR"), "/arcgen/", stringify!($name), "/mod.rs"));
+        }
     };
 }

@@ -128,6 +128,21 @@ impl<K: LawKernel> AdaptiveController<K> {
         self.cycle.input().get(InputBlock::AHat)
     }
 
+    /// `Λ`, one per joint.
+    pub fn lambda(&self) -> &[f64] {
+        self.cycle.input().get(InputBlock::Lambda)
+    }
+
+    /// `K_d`, one per joint.
+    pub fn kd(&self) -> &[f64] {
+        self.cycle.input().get(InputBlock::Kd)
+    }
+
+    /// The adaptation gains `P`, one per parameter.
+    pub fn p(&self) -> &[f64] {
+        self.cycle.input().get(InputBlock::P)
+    }
+
     /// Replaces the estimates (ten per link); the integration restarts at the next cycle.
     pub fn set_estimates(&mut self, estimates: &[f64]) -> Result<(), SetupError> {
         let n = self.dof();
