@@ -378,10 +378,23 @@ fn calibrations_round_trip_and_are_checked_against_the_graph() {
     let e = cal.task_costs_ps(&GOOD).unwrap_err().to_string();
     assert!(e.contains("the calibration is for robot `puma560`, not `toy`"), "{e}");
 
+    let good = cal.clone();
     cal.presets[0].io_ns = -1.0;
     cal.write(&path).unwrap();
     let e = Calibration::read(&path).unwrap_err().to_string();
-    assert!(e.contains("test: io_ns is -1, not a finite non-negative time"), "{e}");
+    assert!(e.contains("test: io_ns is -1 ns, not a measured time (positive, finite, at most 1 s)"), "{e}");
+    // Impossible times: a task of 10³⁰⁰ ns, or tasks that take no time at all.
+    let mut huge = good.clone();
+    huge.presets[0].tasks[1].median_ns = 1e300;
+    huge.write(&path).unwrap();
+    let e = Calibration::read(&path).unwrap_err().to_string();
+    assert!(e.contains(&format!("test: task `{}` is 1e300 ns", good.presets[0].tasks[1].name)), "{e}");
+    let mut zero = good.clone();
+    zero.presets[0].tasks.iter_mut().for_each(|t| t.median_ns = 0.0);
+    zero.write(&path).unwrap();
+    let e = Calibration::read(&path).unwrap_err().to_string();
+    assert!(e.contains("is 0 ns, not a measured time"), "{e}");
+    let cal = good;
     std::fs::write(&path, r#"{"format": "arcgen-calibration/0"}"#).unwrap();
     let e = Calibration::read(&path).unwrap_err().to_string();
     assert!(e.contains("not a calibration file"), "{e}");

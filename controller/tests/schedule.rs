@@ -2,10 +2,12 @@
 //! exhaustive reference on small random DAGs, lower bounds, communication,
 //! the STG format and schedule validation.
 
+use std::time::Duration;
+
 use arcgen_controller::schedule::{
     Budget, CommModel, Edge, Schedule, ScheduleError, SearchOptions, Slot, StopReason, Task, TaskGraph, cp_misf,
-    critical_path, density_lower_bound, df_ihs, df_ihs_with, earliest_starts, levels, parse_stg, read_stg,
-    simple_lower_bound, write_stg,
+    cp_misf_until, critical_path, density_lower_bound, df_ihs, df_ihs_with, earliest_starts, levels, parse_stg,
+    read_stg, simple_lower_bound, write_stg,
 };
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -793,4 +795,55 @@ fn density_bound_beats_the_simple_bound_where_work_is_forced_early() {
     assert_eq!(simple, 25);
     assert!(density > simple, "density {density} should exceed {simple}");
     assert!(density <= opt);
+}
+
+/// A chain of `n` unit tasks, as an STG file would give it.
+fn chain(n: usize) -> TaskGraph {
+    let edges: Vec<(usize, usize)> = (1..n).map(|i| (i - 1, i)).collect();
+    graph(&vec![1; n], &edges)
+}
+
+/// Everything after parsing respects the budget: CP/MISF (quadratic in the task count) and the
+/// bounds used to run before the timed search, and a 100 000-task chain ran for minutes. The
+/// margin is wide on purpose (a loaded machine); the failure it guards against is 100× over.
+#[test]
+fn the_time_budget_bounds_the_whole_search() {
+    let g = chain(60_000);
+    let budget = Duration::from_millis(200);
+    let started = std::time::Instant::now();
+    let result = df_ihs(&g, 4, &CommModel { latency: 3, per_scalar: 1 }, Budget::time(budget));
+    assert!(started.elapsed() < 15 * budget, "took {:?} with a {budget:?} budget", started.elapsed());
+    result.schedule.validate(&g, &CommModel { latency: 3, per_scalar: 1 }).expect("valid");
+    assert_eq!(result.schedule.length, 60_000, "one processor runs the chain without communication");
+    assert!(cp_misf_until(&g, 4, &CommModel::none(), Some(std::time::Instant::now())).is_none());
+}
+
+/// A search on `m` processors never returns a schedule longer than all tasks on one processor
+/// (a legal schedule), whatever the communication costs and the budget; processors beyond the
+/// task count change nothing.
+#[test]
+fn more_processors_never_make_a_schedule_longer_than_one() {
+    let mut rng = ChaCha8Rng::seed_from_u64(44);
+    for round in 0..60 {
+        let g = random_dag(&mut rng, 12, 0.3, round % 2 == 0);
+        let comm = CommModel { latency: 1 + round as u64 % 7 * 5, per_scalar: round as u64 % 3 };
+        let one = df_ihs(&g, 1, &comm, Budget::UNLIMITED);
+        assert!(one.optimal);
+        assert_eq!(one.schedule.length, g.total_work());
+        for m in [2, 3] {
+            for budget in [Budget::nodes(1), Budget::nodes(200), Budget::UNLIMITED] {
+                let r = df_ihs(&g, m, &comm, budget);
+                r.schedule.validate(&g, &comm).expect("valid");
+                assert!(
+                    r.schedule.length <= one.schedule.length,
+                    "m = {m}: {} > {}",
+                    r.schedule.length,
+                    one.schedule.length
+                );
+            }
+        }
+        let wide = df_ihs(&g, 1000, &comm, Budget::UNLIMITED);
+        assert_eq!(wide.schedule.length, df_ihs(&g, g.len(), &comm, Budget::UNLIMITED).schedule.length);
+        assert_eq!(wide.schedule.procs, g.len());
+    }
 }

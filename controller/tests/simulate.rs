@@ -235,7 +235,12 @@ fn invalid_settings_are_rejected_before_running() {
         (Config { rate: f64::NAN, ..Config::default() }, "rate must be positive and finite, not NaN"),
         (Config { duration: 1e-4, ..Config::default() }, "less than one control cycle"),
         (Config { duration: 1e9, ..Config::default() }, "control cycles is more than"),
-        (Config { substeps: 0, ..Config::default() }, "substeps must be at least 1"),
+        (Config { substeps: 0, ..Config::default() }, "substeps must be between 1 and 1000, not 0"),
+        (Config { substeps: 5000, ..Config::default() }, "substeps must be between 1 and 1000, not 5000"),
+        (Config { duration: 1e6, substeps: 2, ..Config::default() }, "control cycles is more than 1e8"),
+        (Config { duration: 1e4, substeps: 1000, ..Config::default() }, "plant steps is more than 1e9"),
+        (Config { payload: Payload { mass: 1e300, offset: [0.0; 3] }, ..Config::default() }, "more than 1e6 kg"),
+        (Config { payload: Payload { mass: 1.0, offset: [1e5, 0.0, 0.0] }, ..Config::default() }, "within 1e3 m"),
         (Config { record_every: 0, ..Config::default() }, "record interval"),
         (Config { payload: Payload { mass: -1.0, offset: [0.0; 3] }, ..Config::default() }, "payload mass"),
         (Config { payload: Payload { mass: 1.0, offset: [0.0, f64::INFINITY, 0.0] }, ..Config::default() }, "offset"),
@@ -250,6 +255,16 @@ fn invalid_settings_are_rejected_before_running() {
     }
     let err = run(&robot, &Config::default(), &ReferenceLaw(load("puma560")), &|_| {}).unwrap_err();
     assert!(matches!(err, SimError::Kernel { kernel: 6, dof: 2, .. }), "{err}");
+}
+
+/// A long run records at most `MAX_RECORDED` samples: memory stays bounded whatever the duration.
+#[test]
+fn long_runs_record_less_often() {
+    use arcgen_controller::simulate::config::MAX_RECORDED;
+    let long = Config { duration: 10_000.0, record_every: 1, ..Config::default() };
+    assert_eq!(long.record_interval(), 50, "10⁷ cycles recorded every 50th");
+    assert!(long.cycles().div_ceil(long.record_interval()) <= MAX_RECORDED);
+    assert_eq!(Config::default().record_interval(), 10, "short runs keep --record-every");
 }
 
 /// A short closed loop on the planar arm with the reference law as the kernel: the adaptive

@@ -44,9 +44,12 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
             .collect::<Result<_, _>>()?
     };
     let robot = built.robot()?;
+    let out = args.out.unwrap_or_else(|| PathBuf::from(format!("calibration-{}.json", built.name)));
+    // A bad output path fails now, not after the measurements.
+    arcgen_controller::atomic_file::prepare(&out)
+        .map_err(|e| format!("{}: cannot write the calibration: {e}", out.display()))?;
     let input = law_input(&mut rng(1), &robot);
     let cal = Calibration::measure(&graphs, &input);
-    let out = args.out.unwrap_or_else(|| PathBuf::from(format!("calibration-{}.json", built.name)));
     cal.write(&out)?;
 
     let m = &cal.machine;

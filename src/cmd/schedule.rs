@@ -8,11 +8,15 @@ use std::time::{Duration, Instant};
 use arcgen::RobotArg;
 use arcgen_codegen::kernel::SymbolicLaw;
 use arcgen_codegen::partition::{Grain, Partition};
+use arcgen_controller::atomic_file;
 use arcgen_controller::executor::Calibration;
 use arcgen_controller::schedule::{
-    Budget, CommModel, Edge, Schedule, Task, TaskGraph, cp_misf, critical_path, density_lower_bound, df_ihs, read_stg,
-    simple_lower_bound,
+    Budget, CommModel, Edge, Schedule, Task, TaskGraph, cp_misf_until, critical_path, density_lower_bound_until,
+    df_ihs, read_stg, serial, simple_lower_bound,
 };
+
+/// Most processors `--procs` accepts.
+pub const MAX_PROCS: usize = 65_536;
 
 /// Options of `arcgen schedule`.
 #[derive(clap::Args)]
@@ -24,7 +28,7 @@ pub struct Args {
     /// is the same option).
     #[arg(long, alias = "grain-ops", default_value = "coarse")]
     grain: String,
-    /// Number of processors.
+    /// Number of processors (1 to 65 536; those beyond the task count stay idle and cost nothing).
     #[arg(long, default_value_t = 2)]
     procs: usize,
     /// Algorithm.
@@ -37,7 +41,8 @@ pub struct Args {
     /// processors delays its successor by `latency + volume × per_scalar`.
     #[arg(long, value_parser = parse_comm)]
     comm: Option<CommModel>,
-    /// DF/IHS time budget in milliseconds.
+    /// Time budget in milliseconds for everything after reading the graph: CP/MISF, the lower
+    /// bounds and the DF/IHS search (the best schedule found is returned when it runs out).
     #[arg(long, default_value_t = 1000)]
     budget_ms: u64,
     /// Calibration file from `arcgen calibrate`: task weights become measured times and the
@@ -115,39 +120,56 @@ fn graph(args: &Args) -> Result<(TaskGraph, String, Option<CommModel>), Box<dyn 
 
 /// Schedules and reports.
 pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
-    if args.procs == 0 {
-        return Err("--procs must be at least 1".into());
+    if !(1..=MAX_PROCS).contains(&args.procs) {
+        return Err(format!("--procs must be between 1 and {MAX_PROCS}, not {}", args.procs).into());
+    }
+    if let Some(path) = &args.gantt {
+        atomic_file::prepare(path).map_err(|e| format!("{}: cannot write the Gantt chart: {e}", path.display()))?;
     }
     let (graph, source, measured_comm) = graph(&args)?;
     let comm = args.comm.or(measured_comm).unwrap_or_else(CommModel::none);
-    let m = args.procs;
+    // Processors beyond the task count stay idle: they change nothing and cost nothing.
+    let m = args.procs.min(graph.len().max(1));
     let (cp, total) = (critical_path(&graph), graph.total_work());
     let simple = simple_lower_bound(&graph, m);
     let started = Instant::now();
-    let list = cp_misf(&graph, m, &comm);
-    let (schedule, lower_bound, optimal, nodes, stop): (Schedule, u64, bool, u64, String) = match args.algo {
-        Algo::Cpmisf => {
-            let lb = density_lower_bound(&graph, m).max(simple);
-            let optimal = list.length == lb;
-            (list.clone(), lb, optimal, 0, if optimal { "reached the lower bound" } else { "heuristic" }.into())
-        }
-        Algo::Dfihs => {
-            let r = df_ihs(&graph, m, &comm, Budget::time(Duration::from_millis(args.budget_ms)));
-            (r.schedule, r.lower_bound, r.optimal, r.nodes, format!("{:?}", r.stop))
-        }
-    };
+    // The budget bounds everything after parsing, CP/MISF and the bounds included.
+    let deadline = started + Duration::from_millis(args.budget_ms);
+    let (schedule, lower_bound, optimal, nodes, stop, list_length): (Schedule, u64, bool, u64, String, Option<u64>) =
+        match args.algo {
+            Algo::Cpmisf => {
+                let list = cp_misf_until(&graph, m, &comm, Some(deadline));
+                let lb = density_lower_bound_until(&graph, m, Some(deadline)).max(simple);
+                match list {
+                    Some(list) => {
+                        let optimal = list.length == lb;
+                        let stop = if optimal { "reached the lower bound" } else { "heuristic" };
+                        let length = Some(list.length);
+                        (list, lb, optimal, 0, stop.into(), length)
+                    }
+                    None => {
+                        let stop = "time budget (CP/MISF unfinished: all tasks on one processor)";
+                        (serial(&graph, m), lb, false, 0, stop.into(), None)
+                    }
+                }
+            }
+            Algo::Dfihs => {
+                let r = df_ihs(&graph, m, &comm, Budget::time(Duration::from_millis(args.budget_ms)));
+                (r.schedule, r.lower_bound, r.optimal, r.nodes, format!("{:?}", r.stop), r.cpmisf_length)
+            }
+        };
     let millis = started.elapsed().as_secs_f64() * 1e3;
     schedule.validate(&graph, &comm)?;
     if let Some(path) = &args.gantt {
         let title = format!("{source}: {m} processors, length {} ({:?})", schedule.length, args.algo);
-        arcgen_controller::atomic_file::write_atomically(path, &arcgen::gantt::svg(&graph, &schedule, &title)?)
+        atomic_file::write_atomically(path, &arcgen::gantt::svg(&graph, &schedule, &title)?)
             .map_err(|e| format!("{}: cannot write the Gantt chart: {e}", path.display()))?;
     }
     let assignment = schedule.assignment();
     if args.json {
         let v = serde_json::json!({
             "source": source,
-            "procs": m,
+            "procs": args.procs,
             "algo": format!("{:?}", args.algo).to_lowercase(),
             "comm": {"latency": comm.latency, "per_scalar": comm.per_scalar},
             "tasks": graph.len(),
@@ -156,7 +178,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
             "simple_lower_bound": simple,
             "lower_bound": lower_bound,
             "length": schedule.length,
-            "cpmisf_length": list.length,
+            "cpmisf_length": list_length,
             "optimal": optimal,
             "stop": stop,
             "nodes": nodes,
@@ -170,8 +192,14 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
     if !comm.is_free() {
         println!("communication: latency {} + {} per scalar", comm.latency, comm.per_scalar);
     }
+    if m < args.procs {
+        println!("processors {}: {} beyond the task count stay idle", args.procs, args.procs - m);
+    }
     println!("processors {m}: lower bound {lower_bound} (max(CP, ⌈work/m⌉) = {simple})");
-    println!("CP/MISF length {}", list.length);
+    match list_length {
+        Some(length) => println!("CP/MISF length {length}"),
+        None => println!("CP/MISF did not finish within the budget"),
+    }
     let verdict = if optimal { "optimal (proved)" } else { "best found, not proved optimal" };
     println!(
         "{:?} length {} — {verdict}; gap to the bound {}; {stop}; {nodes} nodes, {millis:.1} ms",

@@ -10,6 +10,7 @@ use std::process::ExitCode;
 
 use arcgen::robots::GeneratedKernel;
 use arcgen::{RobotArg, RobotArgError};
+use arcgen_controller::atomic_file;
 use arcgen_controller::law::{LawKernel, ReferenceLaw};
 use arcgen_controller::model::Robot;
 use arcgen_controller::simulate::{
@@ -65,7 +66,7 @@ struct Options {
     /// Control rate (Hz).
     #[arg(long, default_value_t = 1000.0)]
     rate: f64,
-    /// RK4 steps of the plant per control period.
+    /// RK4 steps of the plant per control period (1 to 1000).
     #[arg(long, default_value_t = 2)]
     substeps: usize,
     /// Payload mass (kg), unknown to the controllers.
@@ -117,7 +118,8 @@ struct Options {
     /// Write PNG and SVG plots into this folder.
     #[arg(long, value_name = "DIR")]
     plot: Option<PathBuf>,
-    /// Record every this many control cycles in the CSV and plots.
+    /// Record every this many control cycles in the CSV and plots (more on runs that would record
+    /// over 200 000 samples, so memory stays bounded).
     #[arg(long, default_value_t = 10)]
     record_every: usize,
     /// Save the final estimates to this file (atomically).
@@ -214,28 +216,12 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
     if let Some(path) = &args.load_estimates {
         config.initial_estimates = Some(estimates::load(path, &robot)?);
     }
+    check_outputs(&args)?;
     let outcome = match built {
         Some(b) => simulate_with(&robot, &config, &GeneratedKernel(b))?,
         None => simulate_with(&robot, &config, &ReferenceLaw(robot.clone()))?,
     };
-    let mut notes = Vec::new();
-    if let Some(path) = &args.csv {
-        let file =
-            std::fs::File::create(path).map_err(|e| format!("{}: cannot create CSV file: {e}", path.display()))?;
-        outcome
-            .trace
-            .write_csv(std::io::BufWriter::new(file))
-            .map_err(|e| format!("{}: cannot write CSV file: {e}", path.display()))?;
-        notes.push(format!("time series: {}", path.display()));
-    }
-    if let Some(dir) = &args.plot {
-        let files = crate::plot::write_all(dir, &outcome.trace, &robot.name)?;
-        notes.push(format!("plots: {} files in {}", files.len(), dir.display()));
-    }
-    if let Some(path) = &args.save_estimates {
-        estimates::save(path, &robot, &outcome.estimates)?;
-        notes.push(format!("estimates: {}", path.display()));
-    }
+    let (notes, failures) = write_outputs(&args, &outcome, &robot);
     if args.json {
         println!("{}", serde_json::to_string(&outcome.report)?);
     } else {
@@ -244,7 +230,56 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
             println!("wrote {note}");
         }
     }
-    Ok(ExitCode::SUCCESS)
+    for failure in &failures {
+        eprintln!("error: {failure}");
+    }
+    Ok(if failures.is_empty() { ExitCode::SUCCESS } else { ExitCode::FAILURE })
+}
+
+/// Checks every output path before the run (parent folders created, the file or folder
+/// writable, nothing that is not a regular file replaced), so a bad path fails in a second,
+/// not after the whole simulation, and reports every bad path at once.
+fn check_outputs(args: &Options) -> Result<(), Box<dyn std::error::Error>> {
+    let mut bad = Vec::new();
+    for (path, what) in [(&args.csv, "CSV file"), (&args.save_estimates, "estimates file")] {
+        if let Some(path) = path
+            && let Err(e) = atomic_file::prepare(path)
+        {
+            bad.push(format!("{}: cannot write the {what}: {e}", path.display()));
+        }
+    }
+    if let Some(dir) = &args.plot {
+        let probe = std::fs::create_dir_all(dir).and_then(|()| atomic_file::prepare(&dir.join("plot")));
+        if let Err(e) = probe {
+            bad.push(format!("{}: cannot write plots there: {e}", dir.display()));
+        }
+    }
+    if bad.is_empty() { Ok(()) } else { Err(bad.join("\nerror: ").into()) }
+}
+
+/// Writes every requested output (each atomically), returning what was written and what failed:
+/// one failure does not cost the others.
+fn write_outputs(args: &Options, outcome: &Outcome, robot: &Robot) -> (Vec<String>, Vec<String>) {
+    let (mut notes, mut failures) = (Vec::new(), Vec::new());
+    if let Some(path) = &args.csv {
+        match atomic_file::write_with(path, |w| outcome.trace.write_csv(w)) {
+            Ok(()) => notes.push(format!("time series: {}", path.display())),
+            Err(e) => failures.push(format!("{}: cannot write the CSV file: {e}", path.display())),
+        }
+    }
+    if let Some(dir) = &args.plot {
+        match crate::plot::write_all(dir, &outcome.trace, &robot.name) {
+            Ok(files) => notes.push(format!("plots: {} files in {}", files.len(), dir.display())),
+            Err(e) => failures.push(e.to_string()),
+        }
+    }
+    if let Some(path) = &args.save_estimates {
+        match estimates::save(path, robot, &outcome.estimates) {
+            Ok(()) => notes.push(format!("estimates: {}", path.display())),
+            Err(e) => failures.push(e.to_string()),
+        }
+    }
+    (notes, failures)
 }
 
 /// The remedy as the table names it.

@@ -177,8 +177,8 @@ pub enum CalibrationError {
         /// Its `format` field.
         found: String,
     },
-    /// A measured time is negative or not finite.
-    #[error("{path}: {what} is {value}, not a finite non-negative time; run `arcgen calibrate` again")]
+    /// A measured time is negative, zero where nothing takes no time, not finite, or over 1 s.
+    #[error("{path}: {what} is {} ns, not a measured time (positive, finite, at most 1 s); run `arcgen calibrate` again", crate::model::num(*value))]
     BadTime {
         /// The file.
         path: String,
@@ -221,6 +221,11 @@ pub enum CalibrationError {
     },
 }
 
+/// Largest calibration file read (16 MiB).
+pub const MAX_CALIBRATION_BYTES: u64 = 16 << 20;
+/// Largest time a calibration may hold (1 s, in ns): a task or a hand-off of a 1 kHz law.
+pub const MAX_TIME_NS: f64 = 1e9;
+
 impl Calibration {
     /// Measures `graphs` (one robot's presets) on this machine: task times on `input`, the
     /// serial cycle, scatter/gather, and the hand-off between two pinned threads.
@@ -249,7 +254,9 @@ impl Calibration {
         }
     }
 
-    /// Reads and checks a calibration file.
+    /// Reads and checks a calibration file (at most [`MAX_CALIBRATION_BYTES`]; every time
+    /// finite, non-negative and at most [`MAX_TIME_NS`], task, cycle and hand-off times
+    /// positive).
     ///
     /// # Errors
     /// The file cannot be read, is not calibration JSON, has another format version, or
@@ -257,11 +264,8 @@ impl Calibration {
     pub fn read(path: impl AsRef<Path>) -> Result<Calibration, CalibrationError> {
         let path = path.as_ref();
         let shown = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| CalibrationError::Io {
-            path: shown.clone(),
-            action: "reading",
-            source,
-        })?;
+        let text = crate::input_file::read_capped(path, MAX_CALIBRATION_BYTES)
+            .map_err(|source| CalibrationError::Io { path: shown.clone(), action: "reading", source })?;
         let c: Calibration =
             serde_json::from_str(&text).map_err(|source| CalibrationError::Parse { path: shown.clone(), source })?;
         if c.format != CALIBRATION_FORMAT {
@@ -276,8 +280,14 @@ impl Calibration {
             times.push((format!("{}: io_ns", p.preset), p.io_ns));
             times.extend(p.tasks.iter().map(|t| (format!("{}: task `{}`", p.preset, t.name), t.median_ns)));
         }
-        if let Some((what, value)) = times.into_iter().find(|(_, v)| !v.is_finite() || *v < 0.0) {
-            return Err(CalibrationError::BadTime { path: shown, what, value });
+        if let Some((what, value)) = times.iter().find(|(_, v)| !v.is_finite() || *v < 0.0 || *v > MAX_TIME_NS) {
+            return Err(CalibrationError::BadTime { path: shown, what: what.clone(), value: *value });
+        }
+        // A measured median is never zero: a task, a cycle or a hand-off takes some time.
+        let zero =
+            times.iter().find(|(what, v)| *v == 0.0 && !what.ends_with("per_scalar_ns") && !what.ends_with("io_ns"));
+        if let Some((what, value)) = zero {
+            return Err(CalibrationError::BadTime { path: shown, what: what.clone(), value: *value });
         }
         Ok(c)
     }

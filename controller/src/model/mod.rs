@@ -347,8 +347,8 @@ pub fn check_inertia_tensor(i: &Matrix3<f64>, physical: bool) -> Result<(), Stri
     Ok(())
 }
 
-/// A number for a message: plain when moderate, in exponent form when very large or small.
-pub(crate) fn num(x: f64) -> String {
+/// A number for an error message: plain when moderate, in exponent form when very large or small.
+pub fn num(x: f64) -> String {
     if x != 0.0 && (x.abs() >= 1e6 || x.abs() < 1e-4) { format!("{x:e}") } else { format!("{x}") }
 }
 

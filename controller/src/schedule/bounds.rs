@@ -4,6 +4,8 @@
 //! task, so a bound on the communication-free problem is a bound for every
 //! [`CommModel`](super::CommModel).
 
+use std::time::Instant;
+
 use super::graph::TaskGraph;
 
 /// Level of each task: the longest path (sum of costs) from the task to an
@@ -59,6 +61,12 @@ pub fn simple_lower_bound(graph: &TaskGraph, m: usize) -> u64 {
 /// `simple_lower_bound - 1`) and bisects: if the test fails at `mid`, then
 /// `mid < T*` and `lo = mid`. The result `lo + 1` is thus `<= T*`.
 pub fn density_lower_bound(graph: &TaskGraph, m: usize) -> u64 {
+    density_lower_bound_until(graph, m, None)
+}
+
+/// [`density_lower_bound`] that stops bisecting once `deadline` has passed and returns the
+/// bound proven so far (never below [`simple_lower_bound`]).
+pub fn density_lower_bound_until(graph: &TaskGraph, m: usize, deadline: Option<Instant>) -> u64 {
     let base = simple_lower_bound(graph, m);
     if base == 0 {
         return 0;
@@ -68,6 +76,9 @@ pub fn density_lower_bound(graph: &TaskGraph, m: usize) -> u64 {
     let mut lo = base - 1;
     let mut hi = graph.total_work().max(base);
     while hi - lo > 1 {
+        if deadline.is_some_and(|d| Instant::now() >= d) {
+            break;
+        }
         let mid = lo + (hi - lo) / 2;
         if windows.overloaded(mid, m) {
             lo = mid;

@@ -56,11 +56,11 @@
 
 use std::time::{Duration, Instant};
 
-use super::bounds::{density_lower_bound, levels};
+use super::bounds::{density_lower_bound_until, levels};
 use super::comm::{CommModel, max_delays};
 use super::gantt::Schedule;
 use super::graph::TaskGraph;
-use super::list::{cp_misf, priority_order};
+use super::list::{cp_misf_until, priority_order, serial};
 use super::memo::{DominanceMemo, PlacedSet};
 use super::state::ListState;
 
@@ -104,7 +104,7 @@ pub enum StopReason {
 /// Outcome of [`df_ihs`].
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SearchResult {
-    /// The best schedule found (never longer than CP/MISF's).
+    /// The best schedule found (never longer than CP/MISF's, nor than all tasks on one processor).
     pub schedule: Schedule,
     /// The best proven lower bound on the optimal length (equal to the
     /// schedule's length when `optimal`).
@@ -117,8 +117,11 @@ pub struct SearchResult {
     pub nodes: u64,
     /// Wall-clock time spent, CP/MISF and bounds included.
     pub elapsed: Duration,
-    /// Length of the CP/MISF schedule (the initial incumbent).
+    /// Length of the initial incumbent: CP/MISF's, or the one-processor schedule's if that is
+    /// shorter or CP/MISF did not finish within the budget.
     pub initial_length: u64,
+    /// Length of the CP/MISF schedule, if it finished within the budget.
+    pub cpmisf_length: Option<u64>,
 }
 
 /// Tuning of [`df_ihs_with`].
@@ -142,8 +145,9 @@ pub fn df_ihs(graph: &TaskGraph, m: usize, comm: &CommModel, budget: Budget) -> 
     df_ihs_with(graph, m, comm, budget, &SearchOptions::default())
 }
 
-/// DF/IHS on `m` processors (`m == 0` counts as 1) under `comm`, within
-/// `budget`, tuned by `options`.
+/// DF/IHS on `m` processors (`m == 0` counts as 1, more than the task count as the task count)
+/// under `comm`, within `budget` (which bounds everything: CP/MISF and the bounds too), tuned by
+/// `options`.
 pub fn df_ihs_with(
     graph: &TaskGraph,
     m: usize,
@@ -152,10 +156,20 @@ pub fn df_ihs_with(
     options: &SearchOptions,
 ) -> SearchResult {
     let started = Instant::now();
-    let m = m.max(1);
-    let initial = cp_misf(graph, m, comm);
+    let deadline = budget.max_time.map(|d| started + d);
+    // More processors than tasks change nothing; they would only cost memory and time.
+    let m = m.clamp(1, graph.len().max(1));
+    // The incumbent starts as the better of CP/MISF (if it finishes within the budget) and
+    // everything on one processor: the search never returns worse than one processor's optimum.
+    let serial = serial(graph, m);
+    let list = cp_misf_until(graph, m, comm, deadline);
+    let cpmisf_length = list.as_ref().map(|l| l.length);
+    let initial = match list {
+        Some(list) if list.length <= serial.length => list,
+        _ => serial,
+    };
     let initial_length = initial.length;
-    let lower_bound = density_lower_bound(graph, m);
+    let lower_bound = density_lower_bound_until(graph, m, deadline);
     let mut search = Search {
         graph,
         state: ListState::new(graph, m, *comm),
@@ -179,6 +193,8 @@ pub fn df_ihs_with(
     };
     if search.incumbent <= lower_bound {
         search.stop = Some(StopReason::ProvedLowerBound);
+    } else if deadline.is_some_and(|d| Instant::now() >= d) {
+        search.stop = Some(StopReason::TimeBudget);
     } else {
         search.run();
     }
@@ -192,6 +208,7 @@ pub fn df_ihs_with(
         nodes: search.nodes,
         elapsed: started.elapsed(),
         initial_length,
+        cpmisf_length,
     }
 }
 

@@ -2,9 +2,11 @@
 //! Kasahara & Narita 1984): the priority list and the greedy time-driven
 //! scheduler that is also DF/IHS's implicit heuristic.
 
+use std::time::Instant;
+
 use super::bounds::levels;
 use super::comm::CommModel;
-use super::gantt::Schedule;
+use super::gantt::{Schedule, Slot};
 use super::graph::TaskGraph;
 use super::state::ListState;
 
@@ -28,9 +30,20 @@ pub(crate) fn priority_order(graph: &TaskGraph) -> Vec<usize> {
 /// nothing to start stays idle until the next event (a processor becoming
 /// free or data arriving). Without communication this is the classic CP/MISF.
 pub fn cp_misf(graph: &TaskGraph, m: usize, comm: &CommModel) -> Schedule {
+    cp_misf_until(graph, m, comm, None).expect("no deadline")
+}
+
+/// [`cp_misf`] that gives up (`None`) once `deadline` has passed: on a large graph its
+/// priority scans are quadratic.
+pub fn cp_misf_until(graph: &TaskGraph, m: usize, comm: &CommModel, deadline: Option<Instant>) -> Option<Schedule> {
     let order = priority_order(graph);
-    let mut state = ListState::new(graph, m.max(1), *comm);
+    let mut state = ListState::new(graph, m.clamp(1, graph.len().max(1)), *comm);
+    let mut decisions = 0u32;
     while let Some((p, t)) = state.decision() {
+        decisions = decisions.wrapping_add(1);
+        if decisions.is_multiple_of(64) && deadline.is_some_and(|d| Instant::now() >= d) {
+            return None;
+        }
         match order.iter().find(|&&i| state.can_start(i, p, t)) {
             Some(&i) => state.place(i, p),
             // Some data is always still to arrive when nothing can start.
@@ -38,5 +51,20 @@ pub fn cp_misf(graph: &TaskGraph, m: usize, comm: &CommModel) -> Schedule {
             None => break,
         }
     }
-    state.to_schedule()
+    Some(state.to_schedule())
+}
+
+/// Every task on processor 0, in topological order: no data crosses processors, so the length
+/// is the total work under any communication model. Always feasible, and never worse than the
+/// one-processor optimum, so a search on `m` processors that starts from it never returns a
+/// schedule longer than one processor's.
+pub fn serial(graph: &TaskGraph, m: usize) -> Schedule {
+    let mut slots = vec![Slot { task: 0, proc: 0, start: 0, finish: 0 }; graph.len()];
+    let mut time = 0;
+    for &i in graph.topological_order() {
+        let cost = graph.tasks()[i].cost;
+        slots[i] = Slot { task: i, proc: 0, start: time, finish: time + cost };
+        time += cost;
+    }
+    Schedule { procs: m.clamp(1, graph.len().max(1)), slots, length: time }
 }

@@ -26,11 +26,13 @@ mod memo;
 mod state;
 mod stg;
 
-pub use bounds::{critical_path, density_lower_bound, earliest_starts, levels, simple_lower_bound};
+pub use bounds::{
+    critical_path, density_lower_bound, density_lower_bound_until, earliest_starts, levels, simple_lower_bound,
+};
 pub use comm::CommModel;
 pub use dfihs::{Budget, SearchOptions, SearchResult, StopReason, df_ihs, df_ihs_with};
 pub use error::ScheduleError;
 pub use gantt::{Schedule, Slot};
 pub use graph::{Edge, Task, TaskGraph};
-pub use list::cp_misf;
+pub use list::{cp_misf, cp_misf_until, serial};
 pub use stg::{parse_stg, read_stg, write_stg};

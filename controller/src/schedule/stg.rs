@@ -68,13 +68,18 @@ pub fn parse_stg(text: &str, file: &str) -> Result<TaskGraph, ScheduleError> {
     })
 }
 
+/// Largest STG file read (64 MiB, some 2 million tasks).
+pub const MAX_STG_BYTES: u64 = 64 << 20;
+
 /// Reads and parses an STG file.
 ///
 /// # Errors
-/// [`ScheduleError::Io`] if the file cannot be read, otherwise as [`parse_stg`].
+/// [`ScheduleError::Io`] if the file cannot be read or holds more than [`MAX_STG_BYTES`],
+/// otherwise as [`parse_stg`].
 pub fn read_stg(path: &Path) -> Result<TaskGraph, ScheduleError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| ScheduleError::Io { file: file.clone(), source })?;
+    let text = crate::input_file::read_capped(path, MAX_STG_BYTES)
+        .map_err(|source| ScheduleError::Io { file: file.clone(), source })?;
     parse_stg(&text, &file)
 }
 

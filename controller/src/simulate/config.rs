@@ -104,13 +104,27 @@ fn given<S: serde::Serializer>(v: &Option<Vec<f64>>, s: S) -> Result<S::Ok, S::E
     s.serialize_bool(v.is_some())
 }
 
-/// Largest number of control cycles a run may have (guards against `--duration 1e12`).
-pub const MAX_CYCLES: f64 = 1e9;
+/// Largest number of control cycles a run may have: 10⁸, some 28 hours of simulated time at
+/// 1 kHz and about an hour and a half of computing for the three runs on a 2-core machine.
+pub const MAX_CYCLES: f64 = 1e8;
+/// Largest number of RK4 steps of the plant per control cycle.
+pub const MAX_SUBSTEPS: usize = 1000;
+/// Largest number of plant steps a run may take in all (cycles × substeps).
+pub const MAX_PLANT_STEPS: f64 = 1e9;
+/// Most samples a run records (per controller) for the CSV and the plots: a longer run records
+/// less often (see [`Config::record_interval`]), so memory stays bounded (about 100 MB).
+pub const MAX_RECORDED: usize = 200_000;
 
 impl Config {
     /// Number of control cycles.
     pub fn cycles(&self) -> usize {
         (self.duration * self.rate).round() as usize
+    }
+
+    /// The control cycles between recorded samples: `record_every`, or more when the run would
+    /// record over [`MAX_RECORDED`] samples.
+    pub fn record_interval(&self) -> usize {
+        self.record_every.max(self.cycles().div_ceil(MAX_RECORDED))
     }
 
     /// The control period (s).
@@ -155,15 +169,24 @@ impl Config {
                 self.duration * self.rate
             ));
         }
-        if self.substeps == 0 {
-            return Err("substeps must be at least 1".into());
+        if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
+            return Err(format!("substeps must be between 1 and {MAX_SUBSTEPS}, not {}", self.substeps));
+        }
+        if self.duration * self.rate * self.substeps as f64 > MAX_PLANT_STEPS {
+            return Err(format!(
+                "duration × rate × substeps = {:e} plant steps is more than {MAX_PLANT_STEPS:e}",
+                self.duration * self.rate * self.substeps as f64
+            ));
         }
         if self.record_every == 0 {
             return Err("record interval must be at least 1 control cycle".into());
         }
         non_negative("payload mass", self.payload.mass)?;
-        if let Some(x) = self.payload.offset.iter().find(|x| !x.is_finite()) {
-            return Err(format!("payload offset must be finite, not {x}"));
+        if self.payload.mass > crate::model::MAX_MASS {
+            return Err(format!("payload mass {} kg is more than {:e} kg", self.payload.mass, crate::model::MAX_MASS));
+        }
+        if let Some(x) = self.payload.offset.iter().find(|x| !x.is_finite() || x.abs() > crate::model::MAX_LENGTH) {
+            return Err(format!("payload offset {x} m must be finite and within {:e} m", crate::model::MAX_LENGTH));
         }
         non_negative("estimate scale", self.estimate_scale)?;
         non_negative("position noise", self.noise_q)?;

@@ -8,7 +8,6 @@
 //! Numbers are written in shortest round-trip form; serde_json reads them back to within one
 //! unit in the last place.
 
-use std::fs;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -77,10 +76,13 @@ pub fn save(path: &Path, robot: &Robot, params: &[f64]) -> Result<(), EstimatesE
     write_atomically(path, text).map_err(|source| EstimatesError::Io { file, action: "cannot write estimates", source })
 }
 
-/// Reads and validates estimates for `robot` from `path`.
+/// Largest estimates file read (1 MiB: ten numbers per link).
+pub const MAX_ESTIMATES_BYTES: u64 = 1 << 20;
+
+/// Reads and validates estimates for `robot` from `path` (at most [`MAX_ESTIMATES_BYTES`]).
 pub fn load(path: &Path, robot: &Robot) -> Result<Vec<f64>, EstimatesError> {
     let file = path.display().to_string();
-    let text = fs::read_to_string(path).map_err(|source| EstimatesError::Io {
+    let text = crate::input_file::read_capped(path, MAX_ESTIMATES_BYTES).map_err(|source| EstimatesError::Io {
         file: file.clone(),
         action: "cannot read estimates",
         source,

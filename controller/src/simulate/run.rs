@@ -74,9 +74,10 @@ struct Setup<'a> {
 }
 
 impl Setup<'_> {
-    /// Whether tick `k` is sampled into the trace (every `record_every`-th, and the last).
+    /// Whether tick `k` is sampled into the trace (every [`Config::record_interval`]-th, and
+    /// the last).
     fn recorded(&self, k: usize) -> bool {
-        k.is_multiple_of(self.config.record_every) || k + 1 == self.windows.cycles
+        k.is_multiple_of(self.config.record_interval()) || k + 1 == self.windows.cycles
     }
 }
 
