@@ -154,7 +154,8 @@ impl Graph {
         }
         let (la, lb) = (self.linear(a)?, self.linear(b)?);
         let before = la.len() + lb.len();
-        let merged = combine(Some(la), Some(lb), sign)?;
+        let mut merged = combine(Some(la), Some(lb), sign)?;
+        while self.pythagoras(&mut merged) {}
         if merged.len() >= before {
             return None;
         }
@@ -172,6 +173,40 @@ impl Graph {
         }
         self.rebuilding = false;
         Some(acc.unwrap_or_else(|| self.constant(0.0)))
+    }
+
+    /// Replaces one pair `k·sin²x + k·cos²x` of a linear form by the constant `k` (the
+    /// Pythagorean identity); whether it found one. `X_kᵀ X_k` products of a joint's rotation
+    /// leave such pairs, e.g. `0.4318 (sin² q2 + cos² q2)` in the PUMA 560's law.
+    fn pythagoras(&mut self, form: &mut Vec<(NodeId, f64)>) -> bool {
+        let square_of = |g: &Graph, id: NodeId| match g.node(id) {
+            Node::Mul(x, y) if x == y => match g.node(x) {
+                Node::Sin(a) => Some((a, true)),
+                Node::Cos(a) => Some((a, false)),
+                _ => None,
+            },
+            _ => None,
+        };
+        for i in 0..form.len() {
+            let Some((angle, sine)) = square_of(self, form[i].0) else { continue };
+            let partner = (0..form.len())
+                .find(|&j| j != i && form[j].1 == form[i].1 && square_of(self, form[j].0) == Some((angle, !sine)));
+            if let Some(j) = partner {
+                let (k, pair) = (form[i].1, [form[i].0, form[j].0]);
+                let one = self.constant(1.0);
+                form.retain(|(atom, _)| !pair.contains(atom));
+                match form.iter_mut().find(|(atom, _)| *atom == one) {
+                    Some(term) => term.1 += k,
+                    None => {
+                        let at = form.partition_point(|&(atom, _)| atom < one);
+                        form.insert(at, (one, k));
+                    }
+                }
+                form.retain(|&(_, c)| c != 0.0);
+                return true;
+            }
+        }
+        false
     }
 
     /// `a + b`.
@@ -558,6 +593,35 @@ mod tests {
         let sum = g.add(hx, hx2);
         let v = g.eval(&[3.0, 0.0, 0.0]);
         assert_eq!(v[sum as usize], 3.0, "½x + ½x = x");
+    }
+
+    #[test]
+    fn sine_squared_plus_cosine_squared_is_one() {
+        use crate::scalar::Scalar;
+        let (graph, (plain, scaled, mixed, other)) = trace(|| {
+            let (x, y) = (Sym::input(0), Sym::input(1));
+            let theta = x + Sym::constant(0.3);
+            let (s, c) = (theta.sin(), theta.cos());
+            let k = Sym::constant(0.4318);
+            let plain = s * s + c * c;
+            let scaled = k * (s * s) + (k * c) * c;
+            let mixed = (y - c * c * k) + (s * s * k + y * y) + Sym::constant(2.0) * (k * c * c);
+            // Different angles or different weights are not the identity.
+            let (s2, c2) = (x.sin(), y.cos());
+            let other = s2 * s2 + c2 * c2 + (s * s + Sym::constant(2.0) * (c * c));
+            (plain, scaled, mixed, other)
+        });
+        assert_eq!(graph.constant_value(plain.0), Some(1.0));
+        assert_eq!(graph.constant_value(scaled.0), Some(0.4318));
+        for (x, y) in [(0.7, -1.3), (-2.9, 0.25), (10.0, 3.5)] {
+            let v = graph.eval(&[x, y]);
+            let (s, c) = (x + 0.3_f64).sin_cos();
+            let want_mixed = y - c * c * 0.4318 + s * s * 0.4318 + y * y + 2.0 * 0.4318 * c * c;
+            assert!((v[mixed.0 as usize] - want_mixed).abs() < 1e-12, "{} vs {want_mixed}", v[mixed.0 as usize]);
+            let want_other = x.sin().powi(2) + y.cos().powi(2) + s * s + 2.0 * c * c;
+            assert!((v[other.0 as usize] - want_other).abs() < 1e-12);
+        }
+        assert!(graph.constant_value(other.0).is_none());
     }
 
     #[test]

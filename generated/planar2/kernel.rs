@@ -8,7 +8,7 @@ pub const INPUT_LEN: usize = 54;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 22;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [90, 56, 8, 4];
+pub const OPS: [u64; 4] = [75, 54, 8, 4];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [5238, 4726, 240, 4];
 /// One cycle of the Slotine–Li adaptive law specialised to `planar2`: reads the flat input (layout `arcgen_controller::law::Layout { n: 2 }`) and writes `τ` then `ȧ`. Compiled twice on x86-64, for the baseline and for AVX2 (three-operand instructions, a third fewer of them), and dispatched at run time by CPU feature detection; the two give the same bits, as Rust never fuses a multiply and an add.
@@ -72,35 +72,33 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
     let X1_01 = sincos_q1.0;
     let X1_00 = sincos_q1.1;
-    let X1_42 = X1_01 * X1_01 + X1_00 * X1_00;
-    let v1_4 = qd1 * X1_42;
-    let w1_4 = qdr1 * X1_42;
     let wd1_3 = 9.81 * X1_01;
-    let wd1_4 = qddr1 * X1_42 + 9.81 * X1_00;
-    let e1_4 = v1_4 - w1_4;
+    let wd1_4 = qddr1 + 9.81 * X1_00;
     let f1_1_t1 = 0.5 * qd1;
-    let f1_1_t2 = qdr1_t1 - qd_d1;
-    let adot1_3 = -(p1_3 * (qddr1 * s1));
-    let f1_6_0 = f1_1_t1 * f1_1_t2 - qdr1 * f1_1_t1;
-    let adot1_7 = -(p1_7 * (s1 * wd1_4 + qddr1 * e1_4));
-    let f1_8_2 = -9.81 * X1_01 - 2.0 * (0.5 * v1_4 * f1_1_t2);
-    let adot1_8 = -(p1_8 * (s1 * f1_8_2 + e1_4 * f1_6_0));
-    let adot1_10 = -(p1_10 * (wd1_4 * e1_4));
+    let f1_1_t2 = qdr1 * f1_1_t1;
+    let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
+    let adot1_3_t1 = qddr1 * s1;
+    let adot1_3 = -(p1_3 * adot1_3_t1);
+    let f1_6_0 = f1_1_t3 - f1_1_t2;
+    let adot1_7_t1 = s1 * wd1_4;
+    let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
+    let f1_8_t1 = wd1_3 + (f1_1_t2 + 3.0 * f1_1_t3);
+    let adot1_8 = -(p1_8 * (s1 * f1_6_0 - s1 * f1_8_t1));
+    let adot1_10 = -(p1_10 * adot1_7_t1);
     // link 2, upward pass
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
-    let X2_42 = 0.8 * (X2_01 * X2_01) + 0.8 * (X2_00 * X2_00);
     let v2_2 = qd1 + qd2;
-    let v2_3 = v1_4 * X2_01;
-    let v2_4 = X2_42 * v2_2 + v1_4 * X2_00;
+    let v2_3 = qd1 * X2_01;
+    let v2_4 = 0.8 * v2_2 + qd1 * X2_00;
     let w2_2 = qdr1 + qdr2;
-    let w2_3 = w1_4 * X2_01;
-    let w2_4 = X2_42 * w2_2 + w1_4 * X2_00;
+    let w2_3 = qdr1 * X2_01;
+    let w2_4 = 0.8 * w2_2 + qdr1 * X2_00;
     let wd2_2 = qddr1 + qddr2;
-    let wd2_t1 = wd1_3 + qdr2 * v1_4;
+    let wd2_t1 = wd1_3 + qd1 * qdr2;
     let wd2_3 = X2_00 * wd2_t1 + wd1_4 * X2_01;
-    let wd2_4 = X2_42 * wd2_2 - X2_01 * wd2_t1 + wd1_4 * X2_00;
+    let wd2_4 = 0.8 * wd2_2 - X2_01 * wd2_t1 + wd1_4 * X2_00;
     let e2_2 = v2_2 - w2_2;
     let e2_3 = v2_3 - w2_3;
     let e2_4 = v2_4 - w2_4;
@@ -117,13 +115,13 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let F2_2 = a2_3 * wd2_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
     let F2_3 = a2_10 * f2_9_1 - (a2_8 * wd2_2 + 2.0 * (a2_7 * f2_5_t1));
     let F2_4 = a2_7 * wd2_2 - 2.0 * (a2_8 * f2_5_t1) + a2_10 * f2_7_2;
-    let tau2_t1 = F2_2 + X2_42 * F2_4;
+    let tau2_t1 = F2_2 + 0.8 * F2_4;
     let tau2 = tau2_t1 - kd2 * s2;
     // link 1, downward pass
-    let F1_2 = tau2_t1 + a1_3 * qddr1 + a1_7 * wd1_4 + a1_8 * f1_8_2;
+    let F1_2 = tau2_t1 + a1_3 * qddr1 + a1_7 * wd1_4 - a1_8 * f1_8_t1;
     let F1_4 = X2_01 * F2_3 + X2_00 * F2_4 + a1_7 * qddr1 + a1_8 * f1_6_0
         + a1_10 * wd1_4;
-    let tau1 = F1_2 + X1_42 * F1_4 - kd1 * s1;
+    let tau1 = F1_2 + F1_4 - kd1 * s1;
     out[0] = tau1;
     out[1] = tau2;
     out[2] = 0.0;

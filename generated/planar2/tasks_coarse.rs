@@ -4,8 +4,8 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 107;
-/// Task 0 `up_1`: 33 operations (estimate).
+pub const ARENA_LEN: usize = 101;
+/// Task 0 `up_1`: 26 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let qd1 = load(&a[2]);
@@ -20,25 +20,16 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
     let X1_01 = sincos_q1.0;
     let X1_00 = sincos_q1.1;
-    let X1_42 = X1_01 * X1_01 + X1_00 * X1_00;
-    let v1_4 = qd1 * X1_42;
-    let w1_4 = qdr1 * X1_42;
     let wd1_3 = 9.81 * X1_01;
-    let wd1_4 = qddr1 * X1_42 + 9.81 * X1_00;
-    let e1_4 = v1_4 - w1_4;
+    let wd1_4 = qddr1 + 9.81 * X1_00;
     store(&a[76], qdr1_t1);
     store(&a[77], qdr1);
     store(&a[78], qddr1);
     store(&a[79], s1);
-    store(&a[81], X1_01);
-    store(&a[82], X1_42);
-    store(&a[83], v1_4);
-    store(&a[84], w1_4);
-    store(&a[85], wd1_3);
-    store(&a[86], wd1_4);
-    store(&a[87], e1_4);
+    store(&a[81], wd1_3);
+    store(&a[82], wd1_4);
 }
-/// Task 1 `up_2`: 51 operations (estimate).
+/// Task 1 `up_2`: 46 operations (estimate).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let qd1 = load(&a[2]);
@@ -49,45 +40,41 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let lambda2 = load(&a[11]);
     let qdr1 = load(&a[77]);
     let qddr1 = load(&a[78]);
-    let v1_4 = load(&a[83]);
-    let w1_4 = load(&a[84]);
-    let wd1_3 = load(&a[85]);
-    let wd1_4 = load(&a[86]);
+    let wd1_3 = load(&a[81]);
+    let wd1_4 = load(&a[82]);
     let qdr2 = qd_d2 - lambda2 * (q2 - q_d2);
     let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
-    let X2_42 = 0.8 * (X2_01 * X2_01) + 0.8 * (X2_00 * X2_00);
     let v2_2 = qd1 + qd2;
-    let v2_3 = v1_4 * X2_01;
-    let v2_4 = X2_42 * v2_2 + v1_4 * X2_00;
+    let v2_3 = qd1 * X2_01;
+    let v2_4 = 0.8 * v2_2 + qd1 * X2_00;
     let w2_2 = qdr1 + qdr2;
-    let w2_3 = w1_4 * X2_01;
-    let w2_4 = X2_42 * w2_2 + w1_4 * X2_00;
+    let w2_3 = qdr1 * X2_01;
+    let w2_4 = 0.8 * w2_2 + qdr1 * X2_00;
     let wd2_2 = qddr1 + qddr2;
-    let wd2_t1 = wd1_3 + qdr2 * v1_4;
+    let wd2_t1 = wd1_3 + qd1 * qdr2;
     let wd2_3 = X2_00 * wd2_t1 + wd1_4 * X2_01;
-    let wd2_4 = X2_42 * wd2_2 - X2_01 * wd2_t1 + wd1_4 * X2_00;
+    let wd2_4 = 0.8 * wd2_2 - X2_01 * wd2_t1 + wd1_4 * X2_00;
     let e2_2 = v2_2 - w2_2;
     let e2_3 = v2_3 - w2_3;
     let e2_4 = v2_4 - w2_4;
     store(&a[80], qdr2);
-    store(&a[90], X2_01);
-    store(&a[91], X2_00);
-    store(&a[92], X2_42);
-    store(&a[93], v2_2);
-    store(&a[94], v2_3);
-    store(&a[95], v2_4);
-    store(&a[96], w2_2);
-    store(&a[97], wd2_2);
-    store(&a[98], wd2_3);
-    store(&a[99], wd2_4);
-    store(&a[100], e2_2);
-    store(&a[101], e2_3);
-    store(&a[102], e2_4);
+    store(&a[85], X2_01);
+    store(&a[86], X2_00);
+    store(&a[87], v2_2);
+    store(&a[88], v2_3);
+    store(&a[89], v2_4);
+    store(&a[90], w2_2);
+    store(&a[91], wd2_2);
+    store(&a[92], wd2_3);
+    store(&a[93], wd2_4);
+    store(&a[94], e2_2);
+    store(&a[95], e2_3);
+    store(&a[96], e2_4);
 }
-/// Task 2 `fshared_1+f_1^1..10`: 26 operations (estimate).
+/// Task 2 `fshared_1+f_1^1..10`: 22 operations (estimate).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd_d1 = load(&a[6]);
@@ -99,20 +86,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[77]);
     let qddr1 = load(&a[78]);
     let s1 = load(&a[79]);
-    let X1_01 = load(&a[81]);
-    let v1_4 = load(&a[83]);
-    let wd1_4 = load(&a[86]);
-    let e1_4 = load(&a[87]);
+    let wd1_3 = load(&a[81]);
+    let wd1_4 = load(&a[82]);
     let f1_1_t1 = 0.5 * qd1;
-    let f1_1_t2 = qdr1_t1 - qd_d1;
-    let adot1_3 = -(p1_3 * (qddr1 * s1));
-    let f1_6_0 = f1_1_t1 * f1_1_t2 - qdr1 * f1_1_t1;
-    let adot1_7 = -(p1_7 * (s1 * wd1_4 + qddr1 * e1_4));
-    let f1_8_2 = -9.81 * X1_01 - 2.0 * (0.5 * v1_4 * f1_1_t2);
-    let adot1_8 = -(p1_8 * (s1 * f1_8_2 + e1_4 * f1_6_0));
-    let adot1_10 = -(p1_10 * (wd1_4 * e1_4));
-    store(&a[88], f1_6_0);
-    store(&a[89], f1_8_2);
+    let f1_1_t2 = qdr1 * f1_1_t1;
+    let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
+    let adot1_3_t1 = qddr1 * s1;
+    let adot1_3 = -(p1_3 * adot1_3_t1);
+    let f1_6_0 = f1_1_t3 - f1_1_t2;
+    let adot1_7_t1 = s1 * wd1_4;
+    let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
+    let f1_8_t1 = wd1_3 + (f1_1_t2 + 3.0 * f1_1_t3);
+    let adot1_8 = -(p1_8 * (s1 * f1_6_0 - s1 * f1_8_t1));
+    let adot1_10 = -(p1_10 * adot1_7_t1);
+    store(&a[83], f1_6_0);
+    store(&a[84], f1_8_t1);
     store(&a[58], adot1_3);
     store(&a[62], adot1_7);
     store(&a[63], adot1_8);
@@ -124,16 +112,16 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let p2_7 = load(&a[30]);
     let p2_8 = load(&a[31]);
     let p2_10 = load(&a[33]);
-    let v2_2 = load(&a[93]);
-    let v2_3 = load(&a[94]);
-    let v2_4 = load(&a[95]);
-    let w2_2 = load(&a[96]);
-    let wd2_2 = load(&a[97]);
-    let wd2_3 = load(&a[98]);
-    let wd2_4 = load(&a[99]);
-    let e2_2 = load(&a[100]);
-    let e2_3 = load(&a[101]);
-    let e2_4 = load(&a[102]);
+    let v2_2 = load(&a[87]);
+    let v2_3 = load(&a[88]);
+    let v2_4 = load(&a[89]);
+    let w2_2 = load(&a[90]);
+    let wd2_2 = load(&a[91]);
+    let wd2_3 = load(&a[92]);
+    let wd2_4 = load(&a[93]);
+    let e2_2 = load(&a[94]);
+    let e2_3 = load(&a[95]);
+    let e2_4 = load(&a[96]);
     let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
     let f2_5_t1 = w2_2 * 0.5 * v2_2;
     let f2_7_2 = wd2_4 + 2.0 * (w2_2 * 0.5 * v2_3);
@@ -143,16 +131,16 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - wd2_2 * e2_3 - 2.0 * (e2_4 * f2_5_t1)));
     let f2_9_1 = wd2_3 - f2_8_t1;
     let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_4 * f2_7_2));
-    store(&a[103], f2_5_t1);
-    store(&a[104], f2_7_2);
-    store(&a[105], f2_8_2);
-    store(&a[106], f2_9_1);
+    store(&a[97], f2_5_t1);
+    store(&a[98], f2_7_2);
+    store(&a[99], f2_8_2);
+    store(&a[100], f2_9_1);
     store(&a[68], adot2_3);
     store(&a[72], adot2_7);
     store(&a[73], adot2_8);
     store(&a[75], adot2_10);
 }
-/// Task 4 `down_2+down_1`: 41 operations (estimate).
+/// Task 4 `down_2+down_1`: 40 operations (estimate).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[3]);
     let kd1 = load(&a[12]);
@@ -168,28 +156,26 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = load(&a[78]);
     let s1 = load(&a[79]);
     let qdr2 = load(&a[80]);
-    let X1_42 = load(&a[82]);
-    let wd1_4 = load(&a[86]);
-    let f1_6_0 = load(&a[88]);
-    let f1_8_2 = load(&a[89]);
-    let X2_01 = load(&a[90]);
-    let X2_00 = load(&a[91]);
-    let X2_42 = load(&a[92]);
-    let wd2_2 = load(&a[97]);
-    let f2_5_t1 = load(&a[103]);
-    let f2_7_2 = load(&a[104]);
-    let f2_8_2 = load(&a[105]);
-    let f2_9_1 = load(&a[106]);
+    let wd1_4 = load(&a[82]);
+    let f1_6_0 = load(&a[83]);
+    let f1_8_t1 = load(&a[84]);
+    let X2_01 = load(&a[85]);
+    let X2_00 = load(&a[86]);
+    let wd2_2 = load(&a[91]);
+    let f2_5_t1 = load(&a[97]);
+    let f2_7_2 = load(&a[98]);
+    let f2_8_2 = load(&a[99]);
+    let f2_9_1 = load(&a[100]);
     let s2 = qd2 - qdr2;
     let F2_2 = a2_3 * wd2_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
     let F2_3 = a2_10 * f2_9_1 - (a2_8 * wd2_2 + 2.0 * (a2_7 * f2_5_t1));
     let F2_4 = a2_7 * wd2_2 - 2.0 * (a2_8 * f2_5_t1) + a2_10 * f2_7_2;
-    let tau2_t1 = F2_2 + X2_42 * F2_4;
+    let tau2_t1 = F2_2 + 0.8 * F2_4;
     let tau2 = tau2_t1 - kd2 * s2;
-    let F1_2 = tau2_t1 + a1_3 * qddr1 + a1_7 * wd1_4 + a1_8 * f1_8_2;
+    let F1_2 = tau2_t1 + a1_3 * qddr1 + a1_7 * wd1_4 - a1_8 * f1_8_t1;
     let F1_4 = X2_01 * F2_3 + X2_00 * F2_4 + a1_7 * qddr1 + a1_8 * f1_6_0
         + a1_10 * wd1_4;
-    let tau1 = F1_2 + X1_42 * F1_4 - kd1 * s1;
+    let tau1 = F1_2 + F1_4 - kd1 * s1;
     store(&a[54], tau1);
     store(&a[55], tau2);
 }
@@ -204,20 +190,20 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     tasks: &[
         TaskSpec {
             name: "up_1",
-            cost: 33,
+            cost: 26,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_2",
-            cost: 51,
-            preds: &[(0, 6)],
+            cost: 46,
+            preds: &[(0, 4)],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_1+f_1^1..10",
-            cost: 26,
-            preds: &[(0, 8)],
+            cost: 22,
+            preds: &[(0, 6)],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
@@ -228,8 +214,8 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         },
         TaskSpec {
             name: "down_2+down_1",
-            cost: 41,
-            preds: &[(0, 4), (1, 5), (2, 2), (3, 4)],
+            cost: 40,
+            preds: &[(0, 3), (1, 4), (2, 2), (3, 4)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
     ],

@@ -8,7 +8,7 @@ pub const INPUT_LEN: usize = 162;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 66;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [905, 854, 55, 10];
+pub const OPS: [u64; 4] = [901, 852, 55, 10];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [15786, 14238, 720, 12];
 /// One cycle of the Slotine–Li adaptive law specialised to `puma560`: reads the flat input (layout `arcgen_controller::law::Layout { n: 6 }`) and writes `τ` then `ȧ`. Compiled twice on x86-64, for the baseline and for AVX2 (three-operand instructions, a third fewer of them), and dispatched at run time by CPU feature detection; the two give the same bits, as Rust never fuses a multiply and an add.
@@ -200,21 +200,20 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
-    let X2_42 = 0.4318 * (X2_01 * X2_01) + 0.4318 * (X2_00 * X2_00);
     let v2_0 = qd1 * X2_01;
     let v2_1 = qd1 * X2_00;
-    let v2_4 = qd2 * X2_42;
+    let v2_4 = 0.4318 * qd2;
     let v2_5 = -0.4318 * v2_1;
     let w2_0 = qdr1 * X2_01;
     let w2_1 = qdr1 * X2_00;
-    let w2_4 = qdr2 * X2_42;
+    let w2_4 = 0.4318 * qdr2;
     let wd2_t1 = qd1 * qdr2;
     let wd2_0 = X2_00 * wd2_t1 + qddr1 * X2_01;
     let wd2_t2 = X2_01 * wd2_t1;
     let wd2_t3 = qddr1 * X2_00;
     let wd2_1 = wd2_t3 - wd2_t2;
     let wd2_3 = 9.81 * X2_01;
-    let wd2_4 = qddr2 * X2_42 + 9.81 * X2_00;
+    let wd2_4 = 0.4318 * qddr2 + 9.81 * X2_00;
     let wd2_t4 = 0.4318 * wd2_t2;
     let wd2_t5 = 0.4318 * wd2_t3;
     let wd2_5 = wd2_t4 - wd2_t5;
@@ -237,7 +236,8 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f2_1_t11 = w2_1 * f2_1_t1;
     let f2_1_t12 = w2_0 * f2_1_t2;
     let f2_1_t13 = w2_1 * f2_1_t2;
-    let f2_1_t14 = f2_1_t4 * f2_1_t6;
+    let f2_1_t14 = qdr2 * f2_1_t3;
+    let f2_1_t15 = f2_1_t4 * f2_1_t6;
     let f2_1_1 = f2_1_t9 + f2_1_t10;
     let f2_2_2 = f2_1_t11 + f2_1_t12;
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
@@ -251,22 +251,20 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f2_3_0 = f2_1_t8 + f2_3_t1;
     let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
     let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 - adot2_1_t1 + s2 * f2_3_2));
-    let f2_4_t1 = w2_0 * f2_1_t1;
-    let f2_4_t2 = 2.0 * f2_1_t13;
-    let f2_4_t3 = 2.0 * f2_4_t1;
-    let f2_4_2 = f2_4_t3 - f2_4_t2;
-    let f2_4_t4 = 2.0 * f2_1_t10;
-    let f2_4_t5 = 2.0 * f2_1_t8;
-    let f2_4_0 = wd2_1 + (f2_1_t1 * f2_1_t6 + (f2_1_t9 - f2_4_t4));
-    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t5));
+    let f2_4_t1 = 2.0 * f2_1_t13;
+    let f2_4_t2 = 2.0 * (w2_0 * f2_1_t1);
+    let f2_4_2 = f2_4_t2 - f2_4_t1;
+    let f2_4_t3 = 2.0 * f2_1_t10;
+    let f2_4_t4 = 2.0 * f2_1_t8;
+    let f2_4_0 = wd2_1 + (f2_1_t1 * f2_1_t6 + (f2_1_t9 - f2_4_t3));
+    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
     let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + s2 * f2_4_2));
-    let f2_5_t1 = qdr2 * f2_1_t3;
-    let f2_5_1 = 2.0 * f2_5_t1 - f2_4_t3;
+    let f2_5_1 = 2.0 * f2_1_t14 - f2_4_t2;
     let f2_5_0 = qddr2 + 2.0 * f2_1_t12;
     let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
     let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + s2 * f2_5_2));
     let f2_6_t1 = f2_1_t3 * f2_1_t6;
-    let f2_6_0 = f2_6_t1 + (f2_4_t2 - f2_5_t1);
+    let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
     let f2_6_1 = qddr2 - 2.0 * f2_1_t11;
     let f2_6_2 = wd2_1 + 2.0 * f2_1_t9;
     let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
@@ -276,19 +274,19 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f2_7_t3 = wd2_t5 - wd2_t4;
     let f2_7_1 = f2_7_t3 - f2_7_t1;
     let f2_7_2 = wd2_4 - f2_7_t2;
-    let f2_7_5 = f2_4_t4 + (wd2_t2 - wd2_t3);
+    let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
     let adot2_7 = -(p2_7
         * (e2_1 * f2_7_1 - e2_0 * f2_8_1 + s2 * f2_7_2 + e2_4 * f2_5_0 + e2_5 * f2_7_5));
-    let f2_8_4 = f2_6_t1 + (-2.0 * f2_4_t1 - f2_5_t1);
+    let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
     let f2_8_t1 = 2.0 * (w2_1 * f2_1_t5);
     let f2_8_0 = wd2_5 + f2_7_t1;
-    let f2_8_2 = -2.0 * f2_1_t14 - f2_8_t1 - wd2_3;
-    let f2_8_5 = wd2_0 + f2_4_t5;
+    let f2_8_2 = -2.0 * f2_1_t15 - f2_8_t1 - wd2_3;
+    let f2_8_5 = wd2_0 + f2_4_t4;
     let adot2_8 = -(p2_8
         * (e2_0 * f2_8_0 + e2_1 * f2_8_1 + s2 * f2_8_2 + e2_4 * f2_8_4 + e2_5 * f2_8_5));
-    let f2_9_5 = -2.0 * f2_1_t13 - f2_4_t3;
+    let f2_9_5 = -2.0 * f2_1_t13 - f2_4_t2;
     let f2_9_0 = f2_7_t2 - wd2_4;
-    let f2_9_1 = wd2_3 + (f2_1_t14 + f2_8_t1 - qdr2 * f2_1_t4);
+    let f2_9_1 = wd2_3 + (f2_1_t15 + f2_8_t1 - qdr2 * f2_1_t4);
     let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
     let adot2_9 = -(p2_9
         * (e2_0 * f2_9_0 + e2_1 * f2_9_1 + e2_4 * f2_9_4 + e2_5 * f2_9_5));
@@ -297,7 +295,6 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
     let X3_01 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
-    let X3_52 = 0.0203 * (X3_01 * X3_01) + 0.0203 * (X3_00 * X3_00);
     let v3_t1 = qd2 + qd3;
     let v3_t2 = v2_0 * X3_00;
     let v3_t3 = v2_1 * X3_01;
@@ -306,9 +303,10 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let v3_t4 = v2_0 * X3_01;
     let v3_t5 = v2_1 * X3_00;
     let v3_2 = v3_t5 - v3_t4;
-    let v3_3 = 0.15005 * v3_t5 - 0.15005 * v3_t4 + v2_4 * X3_01;
+    let v3_3 = 0.15005 * v3_t5 - 0.15005 * v3_t4 + 0.4318 * (qd2 * X3_01);
     let v3_4 = e2_t2 + (0.0203 * v3_t5 - 0.0203 * v3_t4);
-    let v3_5 = -0.15005 * v3_t2 - 0.15005 * v3_t3 + X3_52 * v3_t1 + v2_4 * X3_00;
+    let v3_5 = -0.15005 * v3_t2 - 0.15005 * v3_t3 + 0.0203 * v3_t1
+        + 0.4318 * (qd2 * X3_00);
     let w3_t1 = qdr2 + qdr3;
     let w3_t2 = w2_0 * X3_00;
     let w3_t3 = w2_1 * X3_01;
@@ -316,13 +314,14 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let w3_t4 = w2_0 * X3_01;
     let w3_t5 = w2_1 * X3_00;
     let w3_2 = w3_t5 - w3_t4;
-    let w3_3 = 0.15005 * w3_t5 - 0.15005 * w3_t4 + w2_4 * X3_01;
+    let w3_3 = 0.15005 * w3_t5 - 0.15005 * w3_t4 + 0.4318 * (qdr2 * X3_01);
     let w3_4 = e2_t1 + (0.0203 * w3_t5 - 0.0203 * w3_t4);
-    let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + X3_52 * w3_t1 + w2_4 * X3_00;
+    let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + 0.0203 * w3_t1
+        + 0.4318 * (qdr2 * X3_00);
     let wd3_t1 = qddr2 + qddr3;
     let wd3_t2 = wd2_0 + qdr3 * v2_1;
     let wd3_t3 = wd2_1 - qdr3 * v2_0;
-    let wd3_t4 = wd2_3 + qdr3 * v2_4;
+    let wd3_t4 = wd2_3 + 0.4318 * (qd2 * qdr3);
     let wd3_t5 = X3_00 * wd3_t2;
     let wd3_t6 = X3_01 * wd3_t3;
     let wd3_0 = wd3_t5 + wd3_t6;
@@ -331,7 +330,7 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let wd3_2 = wd3_t8 - wd3_t7;
     let wd3_3 = 0.15005 * wd3_t8 - 0.15005 * wd3_t7 + X3_00 * wd3_t4 + wd2_4 * X3_01;
     let wd3_4 = f2_7_t3 + (0.0203 * wd3_t8 - 0.0203 * wd3_t7);
-    let wd3_5 = -0.15005 * wd3_t5 - 0.15005 * wd3_t6 + X3_52 * wd3_t1 - X3_01 * wd3_t4
+    let wd3_5 = -0.15005 * wd3_t5 - 0.15005 * wd3_t6 + 0.0203 * wd3_t1 - X3_01 * wd3_t4
         + wd2_4 * X3_00;
     let e3_0 = v3_0 - w3_0;
     let e3_1 = w3_t1 - v3_t1;
@@ -883,7 +882,7 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let F3_5 = F4_4 + a3_7 * f3_7_5 + a3_8 * f3_8_5 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
     let tau3_t1 = X3_01 * F3_3;
     let tau3_t2 = X3_00 * F3_5;
-    let tau3_t3 = X3_52 * F3_5 - F3_1;
+    let tau3_t3 = 0.0203 * F3_5 - F3_1;
     let tau3 = tau3_t3 - kd3 * s3;
     // link 2, downward pass
     let F2_2 = tau3_t3 - a2_1 * f2_2_2 + a2_2 * f2_2_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2
@@ -899,7 +898,7 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let F2_4 = tau3_t1 + tau3_t2 + a2_7 * f2_5_0 + a2_8 * f2_8_4 + a2_9 * f2_9_4
         + a2_10 * f2_7_2;
     let F2_5 = a2_7 * f2_7_5 - F3_4 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_8_0;
-    let tau2 = F2_2 + X2_42 * F2_4 - kd2 * s2;
+    let tau2 = F2_2 + 0.4318 * F2_4 - kd2 * s2;
     // link 1, downward pass
     let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - 0.4318 * (X2_00 * F2_5) + a1_2 * qddr1;
     let tau1 = F1_1 - kd1 * s1;

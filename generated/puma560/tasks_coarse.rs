@@ -4,33 +4,24 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 778;
-/// Task 0 `up_1`: 7 operations (estimate).
+pub const ARENA_LEN: usize = 774;
+/// Task 0 `up_1+up_2`: 57 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
-    let qd1 = load(&a[6]);
-    let q_d1 = load(&a[12]);
-    let qd_d1 = load(&a[18]);
-    let qdd_d1 = load(&a[24]);
-    let lambda1 = load(&a[30]);
-    let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
-    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
-    let s1 = qd1 - qdr1;
-    store(&a[228], qdr1);
-    store(&a[229], qddr1);
-    store(&a[230], s1);
-}
-/// Task 1 `up_2`: 55 operations (estimate).
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let qd1 = load(&a[6]);
     let qd2 = load(&a[7]);
+    let q_d1 = load(&a[12]);
     let q_d2 = load(&a[13]);
+    let qd_d1 = load(&a[18]);
     let qd_d2 = load(&a[19]);
+    let qdd_d1 = load(&a[24]);
     let qdd_d2 = load(&a[25]);
+    let lambda1 = load(&a[30]);
     let lambda2 = load(&a[31]);
-    let qdr1 = load(&a[228]);
-    let qddr1 = load(&a[229]);
+    let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
+    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
+    let s1 = qd1 - qdr1;
     let qdr2_t1 = lambda2 * (q2 - q_d2);
     let qdr2 = qd_d2 - qdr2_t1;
     let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
@@ -38,21 +29,20 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
-    let X2_42 = 0.4318 * (X2_01 * X2_01) + 0.4318 * (X2_00 * X2_00);
     let v2_0 = qd1 * X2_01;
     let v2_1 = qd1 * X2_00;
-    let v2_4 = qd2 * X2_42;
+    let v2_4 = 0.4318 * qd2;
     let v2_5 = -0.4318 * v2_1;
     let w2_0 = qdr1 * X2_01;
     let w2_1 = qdr1 * X2_00;
-    let w2_4 = qdr2 * X2_42;
+    let w2_4 = 0.4318 * qdr2;
     let wd2_t1 = qd1 * qdr2;
     let wd2_0 = X2_00 * wd2_t1 + qddr1 * X2_01;
     let wd2_t2 = X2_01 * wd2_t1;
     let wd2_t3 = qddr1 * X2_00;
     let wd2_1 = wd2_t3 - wd2_t2;
     let wd2_3 = 9.81 * X2_01;
-    let wd2_4 = qddr2 * X2_42 + 9.81 * X2_00;
+    let wd2_4 = 0.4318 * qddr2 + 9.81 * X2_00;
     let wd2_t4 = 0.4318 * wd2_t2;
     let wd2_t5 = 0.4318 * wd2_t3;
     let wd2_5 = wd2_t4 - wd2_t5;
@@ -62,38 +52,38 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let e2_t1 = 0.4318 * w2_1;
     let e2_t2 = 0.4318 * v2_1;
     let e2_5 = e2_t1 - e2_t2;
-    store(&a[231], qdr2_t1);
-    store(&a[232], qdr2);
-    store(&a[233], qddr2);
-    store(&a[234], s2);
-    store(&a[245], X2_01);
-    store(&a[246], X2_00);
-    store(&a[247], X2_42);
-    store(&a[248], v2_0);
-    store(&a[249], v2_1);
-    store(&a[250], v2_4);
-    store(&a[251], v2_5);
-    store(&a[252], w2_0);
-    store(&a[253], w2_1);
-    store(&a[254], w2_4);
-    store(&a[255], wd2_0);
-    store(&a[256], wd2_t2);
-    store(&a[257], wd2_t3);
-    store(&a[258], wd2_1);
-    store(&a[259], wd2_3);
-    store(&a[260], wd2_4);
-    store(&a[261], wd2_t4);
-    store(&a[262], wd2_t5);
-    store(&a[263], wd2_5);
-    store(&a[264], e2_0);
-    store(&a[265], e2_1);
-    store(&a[266], e2_4);
-    store(&a[267], e2_t1);
-    store(&a[268], e2_t2);
-    store(&a[269], e2_5);
+    store(&a[228], qddr1);
+    store(&a[229], s1);
+    store(&a[230], qdr2_t1);
+    store(&a[231], qdr2);
+    store(&a[232], qddr2);
+    store(&a[233], s2);
+    store(&a[244], X2_01);
+    store(&a[245], X2_00);
+    store(&a[246], v2_0);
+    store(&a[247], v2_1);
+    store(&a[248], v2_4);
+    store(&a[249], v2_5);
+    store(&a[250], w2_0);
+    store(&a[251], w2_1);
+    store(&a[252], wd2_0);
+    store(&a[253], wd2_t2);
+    store(&a[254], wd2_t3);
+    store(&a[255], wd2_1);
+    store(&a[256], wd2_3);
+    store(&a[257], wd2_4);
+    store(&a[258], wd2_t4);
+    store(&a[259], wd2_t5);
+    store(&a[260], wd2_5);
+    store(&a[261], e2_0);
+    store(&a[262], e2_1);
+    store(&a[263], e2_4);
+    store(&a[264], e2_t1);
+    store(&a[265], e2_t2);
+    store(&a[266], e2_5);
 }
-/// Task 2 `up_3.1`: 57 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 1 `up_3.1`: 57 operations (estimate).
+pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd2 = load(&a[7]);
     let qd3 = load(&a[8]);
@@ -101,22 +91,20 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let qd_d3 = load(&a[20]);
     let qdd_d3 = load(&a[26]);
     let lambda3 = load(&a[32]);
-    let qdr2 = load(&a[232]);
-    let v2_0 = load(&a[248]);
-    let v2_1 = load(&a[249]);
-    let v2_4 = load(&a[250]);
-    let w2_0 = load(&a[252]);
-    let w2_1 = load(&a[253]);
-    let wd2_t4 = load(&a[261]);
-    let wd2_t5 = load(&a[262]);
-    let e2_t2 = load(&a[268]);
+    let qdr2 = load(&a[231]);
+    let v2_0 = load(&a[246]);
+    let v2_1 = load(&a[247]);
+    let w2_0 = load(&a[250]);
+    let w2_1 = load(&a[251]);
+    let wd2_t4 = load(&a[258]);
+    let wd2_t5 = load(&a[259]);
+    let e2_t2 = load(&a[265]);
     let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
     let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
     let f2_7_t3 = wd2_t5 - wd2_t4;
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
     let X3_01 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
-    let X3_52 = 0.0203 * (X3_01 * X3_01) + 0.0203 * (X3_00 * X3_00);
     let v3_t1 = qd2 + qd3;
     let v3_t2 = v2_0 * X3_00;
     let v3_t3 = v2_1 * X3_01;
@@ -125,350 +113,55 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let v3_t4 = v2_0 * X3_01;
     let v3_t5 = v2_1 * X3_00;
     let v3_2 = v3_t5 - v3_t4;
-    let v3_3 = 0.15005 * v3_t5 - 0.15005 * v3_t4 + v2_4 * X3_01;
+    let v3_3 = 0.15005 * v3_t5 - 0.15005 * v3_t4 + 0.4318 * (qd2 * X3_01);
     let v3_4 = e2_t2 + (0.0203 * v3_t5 - 0.0203 * v3_t4);
-    let v3_5 = -0.15005 * v3_t2 - 0.15005 * v3_t3 + X3_52 * v3_t1 + v2_4 * X3_00;
+    let v3_5 = -0.15005 * v3_t2 - 0.15005 * v3_t3 + 0.0203 * v3_t1
+        + 0.4318 * (qd2 * X3_00);
     let w3_t1 = qdr2 + qdr3;
     let w3_t2 = w2_0 * X3_00;
     let w3_t3 = w2_1 * X3_01;
     let w3_0 = w3_t2 + w3_t3;
     let w3_t4 = w2_0 * X3_01;
-    store(&a[235], qdr3);
-    store(&a[236], qddr3);
-    store(&a[310], f2_7_t3);
-    store(&a[323], X3_01);
-    store(&a[324], X3_00);
-    store(&a[325], X3_52);
-    store(&a[326], v3_t1);
-    store(&a[327], v3_0);
-    store(&a[328], v3_1);
-    store(&a[329], v3_2);
-    store(&a[330], v3_3);
-    store(&a[331], v3_4);
-    store(&a[332], v3_5);
-    store(&a[333], w3_t1);
-    store(&a[334], w3_t2);
-    store(&a[335], w3_t3);
-    store(&a[336], w3_0);
-    store(&a[337], w3_t4);
-}
-/// Task 3 `fshared_1+f_1^1..10`: 3 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let p1_2 = load(&a[43]);
-    let qddr1 = load(&a[229]);
-    let s1 = load(&a[230]);
-    let adot1_2 = -(p1_2 * (qddr1 * s1));
-    store(&a[169], adot1_2);
-}
-/// Task 4 `fshared_2`: 39 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[7]);
-    let qd_d2 = load(&a[19]);
-    let qdr2_t1 = load(&a[231]);
-    let qdr2 = load(&a[232]);
-    let qddr2 = load(&a[233]);
-    let s2 = load(&a[234]);
-    let v2_0 = load(&a[248]);
-    let v2_1 = load(&a[249]);
-    let v2_4 = load(&a[250]);
-    let v2_5 = load(&a[251]);
-    let w2_0 = load(&a[252]);
-    let w2_1 = load(&a[253]);
-    let wd2_4 = load(&a[260]);
-    let wd2_5 = load(&a[263]);
-    let e2_1 = load(&a[265]);
-    let f2_1_t1 = 0.5 * v2_0;
-    let f2_1_t2 = 0.5 * v2_1;
-    let f2_1_t3 = 0.5 * qd2;
-    let f2_1_t4 = 0.5 * v2_4;
-    let f2_1_t5 = 0.5 * v2_5;
-    let f2_1_t6 = qdr2_t1 - qd_d2;
-    let f2_1_t7 = f2_1_t2 * f2_1_t6;
-    let f2_1_t8 = w2_1 * f2_1_t3;
-    let f2_1_t9 = qdr2 * f2_1_t1;
-    let f2_1_t10 = w2_0 * f2_1_t3;
-    let f2_1_t11 = w2_1 * f2_1_t1;
-    let f2_1_t12 = w2_0 * f2_1_t2;
-    let f2_1_t13 = w2_1 * f2_1_t2;
-    let f2_1_t14 = f2_1_t4 * f2_1_t6;
-    let f2_1_1 = f2_1_t9 + f2_1_t10;
-    let f2_2_2 = f2_1_t11 + f2_1_t12;
-    let adot2_1_t1 = e2_1 * f2_1_1;
-    let adot2_1_t2 = s2 * f2_2_2;
-    let f2_3_t1 = qdr2 * f2_1_t2;
-    let f2_4_t1 = w2_0 * f2_1_t1;
-    let f2_4_t2 = 2.0 * f2_1_t13;
-    let f2_4_t3 = 2.0 * f2_4_t1;
-    let f2_4_t4 = 2.0 * f2_1_t10;
-    let f2_4_t5 = 2.0 * f2_1_t8;
-    let f2_5_t1 = qdr2 * f2_1_t3;
-    let f2_5_0 = qddr2 + 2.0 * f2_1_t12;
-    let f2_6_t1 = f2_1_t3 * f2_1_t6;
-    let f2_8_1 = qdr2 * f2_1_t5 + f2_1_t5 * f2_1_t6;
-    let f2_7_t1 = 2.0 * (w2_0 * f2_1_t4);
-    let f2_7_t2 = 2.0 * (w2_0 * f2_1_t5);
-    let f2_7_2 = wd2_4 - f2_7_t2;
-    let f2_8_t1 = 2.0 * (w2_1 * f2_1_t5);
-    let f2_8_0 = wd2_5 + f2_7_t1;
-    store(&a[270], f2_1_t1);
-    store(&a[271], f2_1_t4);
-    store(&a[272], f2_1_t6);
-    store(&a[273], f2_1_t7);
-    store(&a[274], f2_1_t8);
-    store(&a[275], f2_1_t9);
-    store(&a[276], f2_1_t10);
-    store(&a[277], f2_1_t11);
-    store(&a[278], f2_1_t12);
-    store(&a[279], f2_1_t13);
-    store(&a[280], f2_1_t14);
-    store(&a[281], f2_1_1);
-    store(&a[282], f2_2_2);
-    store(&a[284], adot2_1_t1);
-    store(&a[285], adot2_1_t2);
-    store(&a[288], f2_3_t1);
-    store(&a[291], f2_4_t1);
-    store(&a[292], f2_4_t2);
-    store(&a[293], f2_4_t3);
-    store(&a[295], f2_4_t4);
-    store(&a[296], f2_4_t5);
-    store(&a[299], f2_5_t1);
-    store(&a[301], f2_5_0);
-    store(&a[303], f2_6_t1);
-    store(&a[307], f2_8_1);
-    store(&a[308], f2_7_t1);
-    store(&a[309], f2_7_t2);
-    store(&a[312], f2_7_2);
-    store(&a[315], f2_8_t1);
-    store(&a[316], f2_8_0);
-}
-/// Task 5 `f_2^1..6`: 64 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_1 = load(&a[52]);
-    let p2_2 = load(&a[53]);
-    let p2_3 = load(&a[54]);
-    let p2_4 = load(&a[55]);
-    let p2_5 = load(&a[56]);
-    let p2_6 = load(&a[57]);
-    let qddr2 = load(&a[233]);
-    let s2 = load(&a[234]);
-    let wd2_0 = load(&a[255]);
-    let wd2_1 = load(&a[258]);
-    let e2_0 = load(&a[264]);
-    let e2_1 = load(&a[265]);
-    let f2_1_t1 = load(&a[270]);
-    let f2_1_t6 = load(&a[272]);
-    let f2_1_t7 = load(&a[273]);
-    let f2_1_t8 = load(&a[274]);
-    let f2_1_t9 = load(&a[275]);
-    let f2_1_t10 = load(&a[276]);
-    let f2_1_t11 = load(&a[277]);
-    let f2_1_t12 = load(&a[278]);
-    let adot2_1_t1 = load(&a[284]);
-    let adot2_1_t2 = load(&a[285]);
-    let f2_3_t1 = load(&a[288]);
-    let f2_4_t2 = load(&a[292]);
-    let f2_4_t3 = load(&a[293]);
-    let f2_4_t4 = load(&a[295]);
-    let f2_4_t5 = load(&a[296]);
-    let f2_5_t1 = load(&a[299]);
-    let f2_5_0 = load(&a[301]);
-    let f2_6_t1 = load(&a[303]);
-    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + adot2_1_t1 - adot2_1_t2));
-    let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
-    let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_0 * f2_2_0 + e2_1 * f2_2_1)));
-    let f2_3_0 = f2_1_t8 + f2_3_t1;
-    let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
-    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 - adot2_1_t1 + s2 * f2_3_2));
-    let f2_4_2 = f2_4_t3 - f2_4_t2;
-    let f2_4_0 = wd2_1 + (f2_1_t1 * f2_1_t6 + (f2_1_t9 - f2_4_t4));
-    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t5));
-    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + s2 * f2_4_2));
-    let f2_5_1 = 2.0 * f2_5_t1 - f2_4_t3;
-    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + s2 * f2_5_2));
-    let f2_6_0 = f2_6_t1 + (f2_4_t2 - f2_5_t1);
-    let f2_6_1 = qddr2 - 2.0 * f2_1_t11;
-    let f2_6_2 = wd2_1 + 2.0 * f2_1_t9;
-    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
-    store(&a[283], f2_1_0);
-    store(&a[286], f2_2_0);
-    store(&a[287], f2_2_1);
-    store(&a[289], f2_3_0);
-    store(&a[290], f2_3_2);
-    store(&a[294], f2_4_2);
-    store(&a[297], f2_4_0);
-    store(&a[298], f2_4_1);
-    store(&a[300], f2_5_1);
-    store(&a[302], f2_5_2);
-    store(&a[304], f2_6_0);
-    store(&a[305], f2_6_1);
-    store(&a[306], f2_6_2);
-    store(&a[178], adot2_1);
-    store(&a[179], adot2_2);
-    store(&a[180], adot2_3);
-    store(&a[181], adot2_4);
-    store(&a[182], adot2_5);
-    store(&a[183], adot2_6);
-}
-/// Task 6 `f_2^7..10`: 55 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_7 = load(&a[58]);
-    let p2_8 = load(&a[59]);
-    let p2_9 = load(&a[60]);
-    let p2_10 = load(&a[61]);
-    let qdr2 = load(&a[232]);
-    let s2 = load(&a[234]);
-    let wd2_0 = load(&a[255]);
-    let wd2_t2 = load(&a[256]);
-    let wd2_t3 = load(&a[257]);
-    let wd2_3 = load(&a[259]);
-    let wd2_4 = load(&a[260]);
-    let e2_0 = load(&a[264]);
-    let e2_1 = load(&a[265]);
-    let e2_4 = load(&a[266]);
-    let e2_5 = load(&a[269]);
-    let f2_1_t4 = load(&a[271]);
-    let f2_1_t7 = load(&a[273]);
-    let f2_1_t13 = load(&a[279]);
-    let f2_1_t14 = load(&a[280]);
-    let f2_3_t1 = load(&a[288]);
-    let f2_4_t1 = load(&a[291]);
-    let f2_4_t3 = load(&a[293]);
-    let f2_4_t4 = load(&a[295]);
-    let f2_4_t5 = load(&a[296]);
-    let f2_5_t1 = load(&a[299]);
-    let f2_5_0 = load(&a[301]);
-    let f2_6_t1 = load(&a[303]);
-    let f2_8_1 = load(&a[307]);
-    let f2_7_t1 = load(&a[308]);
-    let f2_7_t2 = load(&a[309]);
-    let f2_7_t3 = load(&a[310]);
-    let f2_7_2 = load(&a[312]);
-    let f2_8_t1 = load(&a[315]);
-    let f2_8_0 = load(&a[316]);
-    let f2_7_1 = f2_7_t3 - f2_7_t1;
-    let f2_7_5 = f2_4_t4 + (wd2_t2 - wd2_t3);
-    let adot2_7 = -(p2_7
-        * (e2_1 * f2_7_1 - e2_0 * f2_8_1 + s2 * f2_7_2 + e2_4 * f2_5_0 + e2_5 * f2_7_5));
-    let f2_8_4 = f2_6_t1 + (-2.0 * f2_4_t1 - f2_5_t1);
-    let f2_8_2 = -2.0 * f2_1_t14 - f2_8_t1 - wd2_3;
-    let f2_8_5 = wd2_0 + f2_4_t5;
-    let adot2_8 = -(p2_8
-        * (e2_0 * f2_8_0 + e2_1 * f2_8_1 + s2 * f2_8_2 + e2_4 * f2_8_4 + e2_5 * f2_8_5));
-    let f2_9_5 = -2.0 * f2_1_t13 - f2_4_t3;
-    let f2_9_0 = f2_7_t2 - wd2_4;
-    let f2_9_1 = wd2_3 + (f2_1_t14 + f2_8_t1 - qdr2 * f2_1_t4);
-    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
-    let adot2_9 = -(p2_9
-        * (e2_0 * f2_9_0 + e2_1 * f2_9_1 + e2_4 * f2_9_4 + e2_5 * f2_9_5));
-    let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
-    store(&a[311], f2_7_1);
-    store(&a[313], f2_7_5);
-    store(&a[314], f2_8_4);
-    store(&a[317], f2_8_2);
-    store(&a[318], f2_8_5);
-    store(&a[319], f2_9_5);
-    store(&a[320], f2_9_0);
-    store(&a[321], f2_9_1);
-    store(&a[322], f2_9_4);
-    store(&a[184], adot2_7);
-    store(&a[185], adot2_8);
-    store(&a[186], adot2_9);
-    store(&a[187], adot2_10);
-}
-/// Task 7 `up_3.2`: 57 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let qddr2 = load(&a[233]);
-    let qdr3 = load(&a[235]);
-    let qddr3 = load(&a[236]);
-    let v2_0 = load(&a[248]);
-    let v2_1 = load(&a[249]);
-    let v2_4 = load(&a[250]);
-    let w2_1 = load(&a[253]);
-    let w2_4 = load(&a[254]);
-    let wd2_0 = load(&a[255]);
-    let wd2_1 = load(&a[258]);
-    let wd2_3 = load(&a[259]);
-    let wd2_4 = load(&a[260]);
-    let e2_t1 = load(&a[267]);
-    let f2_7_t3 = load(&a[310]);
-    let X3_01 = load(&a[323]);
-    let X3_00 = load(&a[324]);
-    let X3_52 = load(&a[325]);
-    let v3_t1 = load(&a[326]);
-    let v3_0 = load(&a[327]);
-    let v3_2 = load(&a[329]);
-    let v3_3 = load(&a[330]);
-    let v3_4 = load(&a[331]);
-    let v3_5 = load(&a[332]);
-    let w3_t1 = load(&a[333]);
-    let w3_t2 = load(&a[334]);
-    let w3_t3 = load(&a[335]);
-    let w3_0 = load(&a[336]);
-    let w3_t4 = load(&a[337]);
     let w3_t5 = w2_1 * X3_00;
     let w3_2 = w3_t5 - w3_t4;
-    let w3_3 = 0.15005 * w3_t5 - 0.15005 * w3_t4 + w2_4 * X3_01;
-    let w3_4 = e2_t1 + (0.0203 * w3_t5 - 0.0203 * w3_t4);
-    let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + X3_52 * w3_t1 + w2_4 * X3_00;
-    let wd3_t1 = qddr2 + qddr3;
-    let wd3_t2 = wd2_0 + qdr3 * v2_1;
-    let wd3_t3 = wd2_1 - qdr3 * v2_0;
-    let wd3_t4 = wd2_3 + qdr3 * v2_4;
-    let wd3_t5 = X3_00 * wd3_t2;
-    let wd3_t6 = X3_01 * wd3_t3;
-    let wd3_0 = wd3_t5 + wd3_t6;
-    let wd3_t7 = X3_01 * wd3_t2;
-    let wd3_t8 = X3_00 * wd3_t3;
-    let wd3_2 = wd3_t8 - wd3_t7;
-    let wd3_3 = 0.15005 * wd3_t8 - 0.15005 * wd3_t7 + X3_00 * wd3_t4 + wd2_4 * X3_01;
-    let wd3_4 = f2_7_t3 + (0.0203 * wd3_t8 - 0.0203 * wd3_t7);
-    let wd3_5 = -0.15005 * wd3_t5 - 0.15005 * wd3_t6 + X3_52 * wd3_t1 - X3_01 * wd3_t4
-        + wd2_4 * X3_00;
-    let e3_0 = v3_0 - w3_0;
-    let e3_1 = w3_t1 - v3_t1;
-    let e3_2 = v3_2 - w3_2;
-    let e3_3 = v3_3 - w3_3;
-    let e3_4 = v3_4 - w3_4;
-    let e3_5 = v3_5 - w3_5;
-    store(&a[338], w3_t5);
-    store(&a[339], w3_2);
-    store(&a[340], w3_3);
-    store(&a[341], w3_4);
-    store(&a[342], w3_5);
-    store(&a[343], wd3_t1);
-    store(&a[344], wd3_0);
-    store(&a[345], wd3_t7);
-    store(&a[346], wd3_t8);
-    store(&a[347], wd3_2);
-    store(&a[348], wd3_3);
-    store(&a[349], wd3_4);
-    store(&a[350], wd3_5);
-    store(&a[351], e3_0);
-    store(&a[352], e3_1);
-    store(&a[353], e3_2);
-    store(&a[354], e3_3);
-    store(&a[355], e3_4);
-    store(&a[356], e3_5);
+    let n622 = 0.15005 * w3_t5;
+    store(&a[234], qdr3);
+    store(&a[235], qddr3);
+    store(&a[306], f2_7_t3);
+    store(&a[319], X3_01);
+    store(&a[320], X3_00);
+    store(&a[321], v3_t1);
+    store(&a[322], v3_0);
+    store(&a[323], v3_1);
+    store(&a[324], v3_2);
+    store(&a[325], v3_3);
+    store(&a[326], v3_4);
+    store(&a[327], v3_5);
+    store(&a[328], w3_t1);
+    store(&a[329], w3_t2);
+    store(&a[330], w3_t3);
+    store(&a[331], w3_0);
+    store(&a[332], w3_t4);
+    store(&a[333], w3_t5);
+    store(&a[334], w3_2);
+    store(&a[335], n622);
 }
-/// Task 8 `up_4.1`: 49 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 2 `up_4.1`: 49 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let qd4 = load(&a[9]);
     let q_d4 = load(&a[15]);
     let qd_d4 = load(&a[21]);
     let qdd_d4 = load(&a[27]);
     let lambda4 = load(&a[33]);
-    let v3_t1 = load(&a[326]);
-    let v3_0 = load(&a[327]);
-    let v3_2 = load(&a[329]);
-    let v3_3 = load(&a[330]);
-    let v3_4 = load(&a[331]);
-    let w3_t1 = load(&a[333]);
-    let w3_0 = load(&a[336]);
-    let w3_2 = load(&a[339]);
+    let v3_t1 = load(&a[321]);
+    let v3_0 = load(&a[322]);
+    let v3_2 = load(&a[324]);
+    let v3_3 = load(&a[325]);
+    let v3_4 = load(&a[326]);
+    let w3_t1 = load(&a[328]);
+    let w3_0 = load(&a[331]);
+    let w3_2 = load(&a[334]);
     let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
     let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
@@ -491,43 +184,339 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let w4_0 = w4_t1 - w4_t2;
     let w4_t3 = w3_0 * X4_01;
     let w4_t4 = w3_t1 * X4_00;
-    store(&a[238], qdr4);
-    store(&a[239], qddr4);
-    store(&a[419], X4_01);
-    store(&a[420], X4_00);
-    store(&a[421], v4_1);
-    store(&a[422], v4_t1);
-    store(&a[423], v4_t2);
-    store(&a[424], v4_0);
-    store(&a[425], v4_2);
-    store(&a[426], v4_3);
-    store(&a[427], v4_t5);
-    store(&a[428], v4_t6);
-    store(&a[429], v4_5);
-    store(&a[430], w4_1);
-    store(&a[431], w4_t1);
-    store(&a[432], w4_t2);
-    store(&a[433], w4_0);
-    store(&a[434], w4_t3);
-    store(&a[435], w4_t4);
+    store(&a[237], qdr4);
+    store(&a[238], qddr4);
+    store(&a[415], X4_01);
+    store(&a[416], X4_00);
+    store(&a[417], v4_1);
+    store(&a[418], v4_t1);
+    store(&a[419], v4_t2);
+    store(&a[420], v4_0);
+    store(&a[421], v4_2);
+    store(&a[422], v4_3);
+    store(&a[423], v4_t5);
+    store(&a[424], v4_t6);
+    store(&a[425], v4_5);
+    store(&a[426], w4_1);
+    store(&a[427], w4_t1);
+    store(&a[428], w4_t2);
+    store(&a[429], w4_0);
+    store(&a[430], w4_t3);
+    store(&a[431], w4_t4);
 }
-/// Task 9 `fshared_3`: 47 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    let v3_0 = load(&a[327]);
-    let v3_1 = load(&a[328]);
-    let v3_2 = load(&a[329]);
-    let v3_3 = load(&a[330]);
-    let v3_4 = load(&a[331]);
-    let v3_5 = load(&a[332]);
-    let w3_t1 = load(&a[333]);
-    let w3_0 = load(&a[336]);
-    let w3_t4 = load(&a[337]);
-    let w3_t5 = load(&a[338]);
-    let w3_2 = load(&a[339]);
-    let wd3_2 = load(&a[347]);
-    let wd3_4 = load(&a[349]);
-    let wd3_5 = load(&a[350]);
-    let e3_1 = load(&a[352]);
+/// Task 3 `fshared_1+f_1^1..10`: 3 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    let p1_2 = load(&a[43]);
+    let qddr1 = load(&a[228]);
+    let s1 = load(&a[229]);
+    let adot1_2 = -(p1_2 * (qddr1 * s1));
+    store(&a[169], adot1_2);
+}
+/// Task 4 `fshared_2`: 39 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[7]);
+    let qd_d2 = load(&a[19]);
+    let qdr2_t1 = load(&a[230]);
+    let qdr2 = load(&a[231]);
+    let qddr2 = load(&a[232]);
+    let s2 = load(&a[233]);
+    let v2_0 = load(&a[246]);
+    let v2_1 = load(&a[247]);
+    let v2_4 = load(&a[248]);
+    let v2_5 = load(&a[249]);
+    let w2_0 = load(&a[250]);
+    let w2_1 = load(&a[251]);
+    let wd2_4 = load(&a[257]);
+    let wd2_5 = load(&a[260]);
+    let e2_1 = load(&a[262]);
+    let f2_1_t1 = 0.5 * v2_0;
+    let f2_1_t2 = 0.5 * v2_1;
+    let f2_1_t3 = 0.5 * qd2;
+    let f2_1_t4 = 0.5 * v2_4;
+    let f2_1_t5 = 0.5 * v2_5;
+    let f2_1_t6 = qdr2_t1 - qd_d2;
+    let f2_1_t7 = f2_1_t2 * f2_1_t6;
+    let f2_1_t8 = w2_1 * f2_1_t3;
+    let f2_1_t9 = qdr2 * f2_1_t1;
+    let f2_1_t10 = w2_0 * f2_1_t3;
+    let f2_1_t11 = w2_1 * f2_1_t1;
+    let f2_1_t12 = w2_0 * f2_1_t2;
+    let f2_1_t13 = w2_1 * f2_1_t2;
+    let f2_1_t14 = qdr2 * f2_1_t3;
+    let f2_1_t15 = f2_1_t4 * f2_1_t6;
+    let f2_1_1 = f2_1_t9 + f2_1_t10;
+    let f2_2_2 = f2_1_t11 + f2_1_t12;
+    let adot2_1_t1 = e2_1 * f2_1_1;
+    let adot2_1_t2 = s2 * f2_2_2;
+    let f2_3_t1 = qdr2 * f2_1_t2;
+    let f2_4_t1 = 2.0 * f2_1_t13;
+    let f2_4_t2 = 2.0 * (w2_0 * f2_1_t1);
+    let f2_4_t3 = 2.0 * f2_1_t10;
+    let f2_4_t4 = 2.0 * f2_1_t8;
+    let f2_5_0 = qddr2 + 2.0 * f2_1_t12;
+    let f2_6_t1 = f2_1_t3 * f2_1_t6;
+    let f2_8_1 = qdr2 * f2_1_t5 + f2_1_t5 * f2_1_t6;
+    let f2_7_t1 = 2.0 * (w2_0 * f2_1_t4);
+    let f2_7_t2 = 2.0 * (w2_0 * f2_1_t5);
+    let f2_7_2 = wd2_4 - f2_7_t2;
+    let f2_8_t1 = 2.0 * (w2_1 * f2_1_t5);
+    let f2_8_0 = wd2_5 + f2_7_t1;
+    store(&a[267], f2_1_t1);
+    store(&a[268], f2_1_t4);
+    store(&a[269], f2_1_t6);
+    store(&a[270], f2_1_t7);
+    store(&a[271], f2_1_t8);
+    store(&a[272], f2_1_t9);
+    store(&a[273], f2_1_t10);
+    store(&a[274], f2_1_t11);
+    store(&a[275], f2_1_t12);
+    store(&a[276], f2_1_t13);
+    store(&a[277], f2_1_t14);
+    store(&a[278], f2_1_t15);
+    store(&a[279], f2_1_1);
+    store(&a[280], f2_2_2);
+    store(&a[282], adot2_1_t1);
+    store(&a[283], adot2_1_t2);
+    store(&a[286], f2_3_t1);
+    store(&a[289], f2_4_t1);
+    store(&a[290], f2_4_t2);
+    store(&a[292], f2_4_t3);
+    store(&a[293], f2_4_t4);
+    store(&a[297], f2_5_0);
+    store(&a[299], f2_6_t1);
+    store(&a[303], f2_8_1);
+    store(&a[304], f2_7_t1);
+    store(&a[305], f2_7_t2);
+    store(&a[308], f2_7_2);
+    store(&a[311], f2_8_t1);
+    store(&a[312], f2_8_0);
+}
+/// Task 5 `f_2^1..6`: 64 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_1 = load(&a[52]);
+    let p2_2 = load(&a[53]);
+    let p2_3 = load(&a[54]);
+    let p2_4 = load(&a[55]);
+    let p2_5 = load(&a[56]);
+    let p2_6 = load(&a[57]);
+    let qddr2 = load(&a[232]);
+    let s2 = load(&a[233]);
+    let wd2_0 = load(&a[252]);
+    let wd2_1 = load(&a[255]);
+    let e2_0 = load(&a[261]);
+    let e2_1 = load(&a[262]);
+    let f2_1_t1 = load(&a[267]);
+    let f2_1_t6 = load(&a[269]);
+    let f2_1_t7 = load(&a[270]);
+    let f2_1_t8 = load(&a[271]);
+    let f2_1_t9 = load(&a[272]);
+    let f2_1_t10 = load(&a[273]);
+    let f2_1_t11 = load(&a[274]);
+    let f2_1_t12 = load(&a[275]);
+    let f2_1_t14 = load(&a[277]);
+    let adot2_1_t1 = load(&a[282]);
+    let adot2_1_t2 = load(&a[283]);
+    let f2_3_t1 = load(&a[286]);
+    let f2_4_t1 = load(&a[289]);
+    let f2_4_t2 = load(&a[290]);
+    let f2_4_t3 = load(&a[292]);
+    let f2_4_t4 = load(&a[293]);
+    let f2_5_0 = load(&a[297]);
+    let f2_6_t1 = load(&a[299]);
+    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
+    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + adot2_1_t1 - adot2_1_t2));
+    let f2_2_0 = f2_1_t7 - f2_1_t8;
+    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
+    let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_0 * f2_2_0 + e2_1 * f2_2_1)));
+    let f2_3_0 = f2_1_t8 + f2_3_t1;
+    let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
+    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 - adot2_1_t1 + s2 * f2_3_2));
+    let f2_4_2 = f2_4_t2 - f2_4_t1;
+    let f2_4_0 = wd2_1 + (f2_1_t1 * f2_1_t6 + (f2_1_t9 - f2_4_t3));
+    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
+    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + s2 * f2_4_2));
+    let f2_5_1 = 2.0 * f2_1_t14 - f2_4_t2;
+    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
+    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + s2 * f2_5_2));
+    let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
+    let f2_6_1 = qddr2 - 2.0 * f2_1_t11;
+    let f2_6_2 = wd2_1 + 2.0 * f2_1_t9;
+    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
+    store(&a[281], f2_1_0);
+    store(&a[284], f2_2_0);
+    store(&a[285], f2_2_1);
+    store(&a[287], f2_3_0);
+    store(&a[288], f2_3_2);
+    store(&a[291], f2_4_2);
+    store(&a[294], f2_4_0);
+    store(&a[295], f2_4_1);
+    store(&a[296], f2_5_1);
+    store(&a[298], f2_5_2);
+    store(&a[300], f2_6_0);
+    store(&a[301], f2_6_1);
+    store(&a[302], f2_6_2);
+    store(&a[178], adot2_1);
+    store(&a[179], adot2_2);
+    store(&a[180], adot2_3);
+    store(&a[181], adot2_4);
+    store(&a[182], adot2_5);
+    store(&a[183], adot2_6);
+}
+/// Task 6 `f_2^7..10`: 54 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_7 = load(&a[58]);
+    let p2_8 = load(&a[59]);
+    let p2_9 = load(&a[60]);
+    let p2_10 = load(&a[61]);
+    let qdr2 = load(&a[231]);
+    let s2 = load(&a[233]);
+    let wd2_0 = load(&a[252]);
+    let wd2_t2 = load(&a[253]);
+    let wd2_t3 = load(&a[254]);
+    let wd2_3 = load(&a[256]);
+    let wd2_4 = load(&a[257]);
+    let e2_0 = load(&a[261]);
+    let e2_1 = load(&a[262]);
+    let e2_4 = load(&a[263]);
+    let e2_5 = load(&a[266]);
+    let f2_1_t4 = load(&a[268]);
+    let f2_1_t7 = load(&a[270]);
+    let f2_1_t13 = load(&a[276]);
+    let f2_1_t14 = load(&a[277]);
+    let f2_1_t15 = load(&a[278]);
+    let f2_3_t1 = load(&a[286]);
+    let f2_4_t2 = load(&a[290]);
+    let f2_4_t3 = load(&a[292]);
+    let f2_4_t4 = load(&a[293]);
+    let f2_5_0 = load(&a[297]);
+    let f2_6_t1 = load(&a[299]);
+    let f2_8_1 = load(&a[303]);
+    let f2_7_t1 = load(&a[304]);
+    let f2_7_t2 = load(&a[305]);
+    let f2_7_t3 = load(&a[306]);
+    let f2_7_2 = load(&a[308]);
+    let f2_8_t1 = load(&a[311]);
+    let f2_8_0 = load(&a[312]);
+    let f2_7_1 = f2_7_t3 - f2_7_t1;
+    let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
+    let adot2_7 = -(p2_7
+        * (e2_1 * f2_7_1 - e2_0 * f2_8_1 + s2 * f2_7_2 + e2_4 * f2_5_0 + e2_5 * f2_7_5));
+    let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
+    let f2_8_2 = -2.0 * f2_1_t15 - f2_8_t1 - wd2_3;
+    let f2_8_5 = wd2_0 + f2_4_t4;
+    let adot2_8 = -(p2_8
+        * (e2_0 * f2_8_0 + e2_1 * f2_8_1 + s2 * f2_8_2 + e2_4 * f2_8_4 + e2_5 * f2_8_5));
+    let f2_9_5 = -2.0 * f2_1_t13 - f2_4_t2;
+    let f2_9_0 = f2_7_t2 - wd2_4;
+    let f2_9_1 = wd2_3 + (f2_1_t15 + f2_8_t1 - qdr2 * f2_1_t4);
+    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
+    let adot2_9 = -(p2_9
+        * (e2_0 * f2_9_0 + e2_1 * f2_9_1 + e2_4 * f2_9_4 + e2_5 * f2_9_5));
+    let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
+    store(&a[307], f2_7_1);
+    store(&a[309], f2_7_5);
+    store(&a[310], f2_8_4);
+    store(&a[313], f2_8_2);
+    store(&a[314], f2_8_5);
+    store(&a[315], f2_9_5);
+    store(&a[316], f2_9_0);
+    store(&a[317], f2_9_1);
+    store(&a[318], f2_9_4);
+    store(&a[184], adot2_7);
+    store(&a[185], adot2_8);
+    store(&a[186], adot2_9);
+    store(&a[187], adot2_10);
+}
+/// Task 7 `up_3.2`: 57 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[7]);
+    let qdr2 = load(&a[231]);
+    let qddr2 = load(&a[232]);
+    let qdr3 = load(&a[234]);
+    let qddr3 = load(&a[235]);
+    let v2_0 = load(&a[246]);
+    let v2_1 = load(&a[247]);
+    let wd2_0 = load(&a[252]);
+    let wd2_1 = load(&a[255]);
+    let wd2_3 = load(&a[256]);
+    let wd2_4 = load(&a[257]);
+    let e2_t1 = load(&a[264]);
+    let f2_7_t3 = load(&a[306]);
+    let X3_01 = load(&a[319]);
+    let X3_00 = load(&a[320]);
+    let v3_t1 = load(&a[321]);
+    let v3_0 = load(&a[322]);
+    let v3_2 = load(&a[324]);
+    let v3_3 = load(&a[325]);
+    let v3_4 = load(&a[326]);
+    let v3_5 = load(&a[327]);
+    let w3_t1 = load(&a[328]);
+    let w3_t2 = load(&a[329]);
+    let w3_t3 = load(&a[330]);
+    let w3_0 = load(&a[331]);
+    let w3_t4 = load(&a[332]);
+    let w3_t5 = load(&a[333]);
+    let w3_2 = load(&a[334]);
+    let n622 = load(&a[335]);
+    let w3_3 = n622 - 0.15005 * w3_t4 + 0.4318 * (qdr2 * X3_01);
+    let w3_4 = e2_t1 + (0.0203 * w3_t5 - 0.0203 * w3_t4);
+    let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + 0.0203 * w3_t1
+        + 0.4318 * (qdr2 * X3_00);
+    let wd3_t1 = qddr2 + qddr3;
+    let wd3_t2 = wd2_0 + qdr3 * v2_1;
+    let wd3_t3 = wd2_1 - qdr3 * v2_0;
+    let wd3_t4 = wd2_3 + 0.4318 * (qd2 * qdr3);
+    let wd3_t5 = X3_00 * wd3_t2;
+    let wd3_t6 = X3_01 * wd3_t3;
+    let wd3_0 = wd3_t5 + wd3_t6;
+    let wd3_t7 = X3_01 * wd3_t2;
+    let wd3_t8 = X3_00 * wd3_t3;
+    let wd3_2 = wd3_t8 - wd3_t7;
+    let wd3_3 = 0.15005 * wd3_t8 - 0.15005 * wd3_t7 + X3_00 * wd3_t4 + wd2_4 * X3_01;
+    let wd3_4 = f2_7_t3 + (0.0203 * wd3_t8 - 0.0203 * wd3_t7);
+    let wd3_5 = -0.15005 * wd3_t5 - 0.15005 * wd3_t6 + 0.0203 * wd3_t1 - X3_01 * wd3_t4
+        + wd2_4 * X3_00;
+    let e3_0 = v3_0 - w3_0;
+    let e3_1 = w3_t1 - v3_t1;
+    let e3_2 = v3_2 - w3_2;
+    let e3_3 = v3_3 - w3_3;
+    let e3_4 = v3_4 - w3_4;
+    let e3_5 = v3_5 - w3_5;
+    store(&a[336], w3_3);
+    store(&a[337], w3_4);
+    store(&a[338], w3_5);
+    store(&a[339], wd3_t1);
+    store(&a[340], wd3_0);
+    store(&a[341], wd3_t7);
+    store(&a[342], wd3_t8);
+    store(&a[343], wd3_2);
+    store(&a[344], wd3_3);
+    store(&a[345], wd3_4);
+    store(&a[346], wd3_5);
+    store(&a[347], e3_0);
+    store(&a[348], e3_1);
+    store(&a[349], e3_2);
+    store(&a[350], e3_3);
+    store(&a[351], e3_4);
+    store(&a[352], e3_5);
+}
+/// Task 8 `fshared_3`: 47 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    let v3_0 = load(&a[322]);
+    let v3_1 = load(&a[323]);
+    let v3_2 = load(&a[324]);
+    let v3_3 = load(&a[325]);
+    let v3_4 = load(&a[326]);
+    let v3_5 = load(&a[327]);
+    let w3_t1 = load(&a[328]);
+    let w3_0 = load(&a[331]);
+    let w3_t4 = load(&a[332]);
+    let w3_t5 = load(&a[333]);
+    let w3_2 = load(&a[334]);
+    let wd3_2 = load(&a[343]);
+    let wd3_4 = load(&a[345]);
+    let wd3_5 = load(&a[346]);
+    let e3_1 = load(&a[348]);
     let f3_1_t1 = 0.5 * v3_0;
     let f3_1_t2 = 0.5 * v3_1;
     let f3_1_t3 = 0.5 * v3_2;
@@ -565,69 +554,69 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let f3_8_t1 = 2.0 * f3_1_t14;
     let f3_8_t2 = 2.0 * (w3_t1 * f3_1_t6);
     let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 + f3_7_t1);
-    store(&a[357], f3_1_t4);
-    store(&a[358], f3_1_t5);
-    store(&a[359], f3_1_t6);
-    store(&a[360], f3_1_t7);
-    store(&a[361], f3_1_t8);
-    store(&a[362], f3_1_t9);
-    store(&a[363], f3_1_t10);
-    store(&a[364], f3_1_t11);
-    store(&a[365], f3_1_t12);
-    store(&a[366], f3_1_t13);
-    store(&a[367], f3_1_t14);
-    store(&a[368], f3_1_t15);
-    store(&a[369], f3_1_t16);
-    store(&a[370], f3_1_1);
-    store(&a[373], adot3_1_t1);
-    store(&a[377], f3_3_t1);
-    store(&a[380], f3_4_t1);
-    store(&a[381], f3_4_t2);
-    store(&a[382], f3_4_t3);
-    store(&a[383], f3_4_t4);
-    store(&a[384], f3_4_t5);
-    store(&a[386], f3_4_t6);
-    store(&a[387], f3_4_t7);
-    store(&a[390], f3_5_t1);
-    store(&a[392], f3_5_0);
-    store(&a[394], f3_6_t1);
-    store(&a[396], f3_6_t2);
-    store(&a[399], f3_8_1);
-    store(&a[401], f3_7_t1);
-    store(&a[402], f3_7_t2);
-    store(&a[404], f3_7_2);
-    store(&a[407], f3_8_t1);
-    store(&a[408], f3_8_t2);
-    store(&a[409], f3_8_0);
+    store(&a[353], f3_1_t4);
+    store(&a[354], f3_1_t5);
+    store(&a[355], f3_1_t6);
+    store(&a[356], f3_1_t7);
+    store(&a[357], f3_1_t8);
+    store(&a[358], f3_1_t9);
+    store(&a[359], f3_1_t10);
+    store(&a[360], f3_1_t11);
+    store(&a[361], f3_1_t12);
+    store(&a[362], f3_1_t13);
+    store(&a[363], f3_1_t14);
+    store(&a[364], f3_1_t15);
+    store(&a[365], f3_1_t16);
+    store(&a[366], f3_1_1);
+    store(&a[369], adot3_1_t1);
+    store(&a[373], f3_3_t1);
+    store(&a[376], f3_4_t1);
+    store(&a[377], f3_4_t2);
+    store(&a[378], f3_4_t3);
+    store(&a[379], f3_4_t4);
+    store(&a[380], f3_4_t5);
+    store(&a[382], f3_4_t6);
+    store(&a[383], f3_4_t7);
+    store(&a[386], f3_5_t1);
+    store(&a[388], f3_5_0);
+    store(&a[390], f3_6_t1);
+    store(&a[392], f3_6_t2);
+    store(&a[395], f3_8_1);
+    store(&a[397], f3_7_t1);
+    store(&a[398], f3_7_t2);
+    store(&a[400], f3_7_2);
+    store(&a[403], f3_8_t1);
+    store(&a[404], f3_8_t2);
+    store(&a[405], f3_8_0);
 }
-/// Task 10 `f_3^1..5`: 54 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 9 `f_3^1..5`: 54 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[62]);
     let p3_2 = load(&a[63]);
     let p3_3 = load(&a[64]);
     let p3_4 = load(&a[65]);
     let p3_5 = load(&a[66]);
-    let wd3_t1 = load(&a[343]);
-    let wd3_0 = load(&a[344]);
-    let wd3_2 = load(&a[347]);
-    let e3_0 = load(&a[351]);
-    let e3_1 = load(&a[352]);
-    let e3_2 = load(&a[353]);
-    let f3_1_t8 = load(&a[361]);
-    let f3_1_t9 = load(&a[362]);
-    let f3_1_t10 = load(&a[363]);
-    let f3_1_t11 = load(&a[364]);
-    let f3_1_t12 = load(&a[365]);
-    let f3_1_t13 = load(&a[366]);
-    let adot3_1_t1 = load(&a[373]);
-    let f3_3_t1 = load(&a[377]);
-    let f3_4_t3 = load(&a[382]);
-    let f3_4_t4 = load(&a[383]);
-    let f3_4_t5 = load(&a[384]);
-    let f3_4_t6 = load(&a[386]);
-    let f3_4_t7 = load(&a[387]);
-    let f3_5_t1 = load(&a[390]);
-    let f3_5_0 = load(&a[392]);
+    let wd3_t1 = load(&a[339]);
+    let wd3_0 = load(&a[340]);
+    let wd3_2 = load(&a[343]);
+    let e3_0 = load(&a[347]);
+    let e3_1 = load(&a[348]);
+    let e3_2 = load(&a[349]);
+    let f3_1_t8 = load(&a[357]);
+    let f3_1_t9 = load(&a[358]);
+    let f3_1_t10 = load(&a[359]);
+    let f3_1_t11 = load(&a[360]);
+    let f3_1_t12 = load(&a[361]);
+    let f3_1_t13 = load(&a[362]);
+    let adot3_1_t1 = load(&a[369]);
+    let f3_3_t1 = load(&a[373]);
+    let f3_4_t3 = load(&a[378]);
+    let f3_4_t4 = load(&a[379]);
+    let f3_4_t5 = load(&a[380]);
+    let f3_4_t6 = load(&a[382]);
+    let f3_4_t7 = load(&a[383]);
+    let f3_5_t1 = load(&a[386]);
+    let f3_5_0 = load(&a[388]);
     let f3_1_2 = f3_1_t12 - f3_1_t13;
     let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
     let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + e3_2 * f3_1_2));
@@ -645,59 +634,59 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let f3_5_1 = 2.0 * f3_5_t1 - f3_4_t5;
     let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
     let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
-    store(&a[371], f3_1_2);
-    store(&a[372], f3_1_0);
-    store(&a[374], f3_2_0);
-    store(&a[375], f3_2_2);
-    store(&a[376], f3_2_1);
-    store(&a[378], f3_3_0);
-    store(&a[379], f3_3_2);
-    store(&a[385], f3_4_2);
-    store(&a[388], f3_4_0);
-    store(&a[389], f3_4_1);
-    store(&a[391], f3_5_1);
-    store(&a[393], f3_5_2);
+    store(&a[367], f3_1_2);
+    store(&a[368], f3_1_0);
+    store(&a[370], f3_2_0);
+    store(&a[371], f3_2_2);
+    store(&a[372], f3_2_1);
+    store(&a[374], f3_3_0);
+    store(&a[375], f3_3_2);
+    store(&a[381], f3_4_2);
+    store(&a[384], f3_4_0);
+    store(&a[385], f3_4_1);
+    store(&a[387], f3_5_1);
+    store(&a[389], f3_5_2);
     store(&a[188], adot3_1);
     store(&a[189], adot3_2);
     store(&a[190], adot3_3);
     store(&a[191], adot3_4);
     store(&a[192], adot3_5);
 }
-/// Task 11 `f_3^6..8`: 53 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 10 `f_3^6..8`: 53 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let p3_6 = load(&a[67]);
     let p3_7 = load(&a[68]);
     let p3_8 = load(&a[69]);
-    let wd3_t1 = load(&a[343]);
-    let wd3_0 = load(&a[344]);
-    let wd3_t7 = load(&a[345]);
-    let wd3_t8 = load(&a[346]);
-    let wd3_2 = load(&a[347]);
-    let wd3_3 = load(&a[348]);
-    let wd3_5 = load(&a[350]);
-    let e3_0 = load(&a[351]);
-    let e3_1 = load(&a[352]);
-    let e3_2 = load(&a[353]);
-    let e3_3 = load(&a[354]);
-    let e3_4 = load(&a[355]);
-    let e3_5 = load(&a[356]);
-    let f3_1_t10 = load(&a[363]);
-    let f3_1_t16 = load(&a[369]);
-    let f3_4_t1 = load(&a[380]);
-    let f3_4_t2 = load(&a[381]);
-    let f3_4_t4 = load(&a[383]);
-    let f3_4_t6 = load(&a[386]);
-    let f3_4_t7 = load(&a[387]);
-    let f3_5_t1 = load(&a[390]);
-    let f3_5_0 = load(&a[392]);
-    let f3_6_t1 = load(&a[394]);
-    let f3_6_t2 = load(&a[396]);
-    let f3_8_1 = load(&a[399]);
-    let f3_7_t1 = load(&a[401]);
-    let f3_7_2 = load(&a[404]);
-    let f3_8_t1 = load(&a[407]);
-    let f3_8_t2 = load(&a[408]);
-    let f3_8_0 = load(&a[409]);
+    let wd3_t1 = load(&a[339]);
+    let wd3_0 = load(&a[340]);
+    let wd3_t7 = load(&a[341]);
+    let wd3_t8 = load(&a[342]);
+    let wd3_2 = load(&a[343]);
+    let wd3_3 = load(&a[344]);
+    let wd3_5 = load(&a[346]);
+    let e3_0 = load(&a[347]);
+    let e3_1 = load(&a[348]);
+    let e3_2 = load(&a[349]);
+    let e3_3 = load(&a[350]);
+    let e3_4 = load(&a[351]);
+    let e3_5 = load(&a[352]);
+    let f3_1_t10 = load(&a[359]);
+    let f3_1_t16 = load(&a[365]);
+    let f3_4_t1 = load(&a[376]);
+    let f3_4_t2 = load(&a[377]);
+    let f3_4_t4 = load(&a[379]);
+    let f3_4_t6 = load(&a[382]);
+    let f3_4_t7 = load(&a[383]);
+    let f3_5_t1 = load(&a[386]);
+    let f3_5_0 = load(&a[388]);
+    let f3_6_t1 = load(&a[390]);
+    let f3_6_t2 = load(&a[392]);
+    let f3_8_1 = load(&a[395]);
+    let f3_7_t1 = load(&a[397]);
+    let f3_7_2 = load(&a[400]);
+    let f3_8_t1 = load(&a[403]);
+    let f3_8_t2 = load(&a[404]);
+    let f3_8_0 = load(&a[405]);
     let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
     let f3_6_1 = wd3_2 + f3_6_t2;
     let f3_6_2 = 2.0 * f3_1_t10 - wd3_t1;
@@ -715,50 +704,50 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let adot3_8 = -(p3_8
         * (e3_0 * f3_8_0 + e3_1 * f3_8_1 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4
             + e3_5 * f3_8_5));
-    store(&a[395], f3_6_0);
-    store(&a[397], f3_6_1);
-    store(&a[398], f3_6_2);
-    store(&a[400], f3_7_3);
-    store(&a[403], f3_7_1);
-    store(&a[405], f3_7_5);
-    store(&a[406], f3_8_4);
-    store(&a[410], f3_8_2);
-    store(&a[411], f3_8_3);
-    store(&a[412], f3_8_5);
+    store(&a[391], f3_6_0);
+    store(&a[393], f3_6_1);
+    store(&a[394], f3_6_2);
+    store(&a[396], f3_7_3);
+    store(&a[399], f3_7_1);
+    store(&a[401], f3_7_5);
+    store(&a[402], f3_8_4);
+    store(&a[406], f3_8_2);
+    store(&a[407], f3_8_3);
+    store(&a[408], f3_8_5);
     store(&a[193], adot3_6);
     store(&a[194], adot3_7);
     store(&a[195], adot3_8);
 }
-/// Task 12 `f_3^9..10`: 33 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 11 `f_3^9..10`: 33 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let p3_9 = load(&a[70]);
     let p3_10 = load(&a[71]);
-    let w3_2 = load(&a[339]);
-    let wd3_t1 = load(&a[343]);
-    let wd3_0 = load(&a[344]);
-    let wd3_3 = load(&a[348]);
-    let wd3_4 = load(&a[349]);
-    let e3_0 = load(&a[351]);
-    let e3_1 = load(&a[352]);
-    let e3_3 = load(&a[354]);
-    let e3_4 = load(&a[355]);
-    let e3_5 = load(&a[356]);
-    let f3_1_t4 = load(&a[357]);
-    let f3_1_t5 = load(&a[358]);
-    let f3_1_t7 = load(&a[360]);
-    let f3_1_t8 = load(&a[361]);
-    let f3_1_t10 = load(&a[363]);
-    let f3_1_t14 = load(&a[367]);
-    let f3_1_t15 = load(&a[368]);
-    let f3_3_t1 = load(&a[377]);
-    let f3_4_t3 = load(&a[382]);
-    let f3_4_t4 = load(&a[383]);
-    let f3_4_t5 = load(&a[384]);
-    let f3_7_t2 = load(&a[402]);
-    let f3_7_2 = load(&a[404]);
-    let f3_8_t1 = load(&a[407]);
-    let f3_8_t2 = load(&a[408]);
-    let f3_8_0 = load(&a[409]);
+    let w3_2 = load(&a[334]);
+    let wd3_t1 = load(&a[339]);
+    let wd3_0 = load(&a[340]);
+    let wd3_3 = load(&a[344]);
+    let wd3_4 = load(&a[345]);
+    let e3_0 = load(&a[347]);
+    let e3_1 = load(&a[348]);
+    let e3_3 = load(&a[350]);
+    let e3_4 = load(&a[351]);
+    let e3_5 = load(&a[352]);
+    let f3_1_t4 = load(&a[353]);
+    let f3_1_t5 = load(&a[354]);
+    let f3_1_t7 = load(&a[356]);
+    let f3_1_t8 = load(&a[357]);
+    let f3_1_t10 = load(&a[359]);
+    let f3_1_t14 = load(&a[363]);
+    let f3_1_t15 = load(&a[364]);
+    let f3_3_t1 = load(&a[373]);
+    let f3_4_t3 = load(&a[378]);
+    let f3_4_t4 = load(&a[379]);
+    let f3_4_t5 = load(&a[380]);
+    let f3_7_t2 = load(&a[398]);
+    let f3_7_2 = load(&a[400]);
+    let f3_8_t1 = load(&a[403]);
+    let f3_8_t2 = load(&a[404]);
+    let f3_8_0 = load(&a[405]);
     let f3_9_5 = f3_4_t4 - f3_4_t5;
     let f3_9_0 = f3_1_t4 * f3_1_t7 + (f3_7_t2 - f3_1_t15) - wd3_4;
     let f3_9_1 = wd3_3 + (f3_1_t14 - f3_8_t2 - w3_2 * f3_1_t5);
@@ -769,43 +758,43 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
             + e3_5 * f3_9_5));
     let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
     let adot3_10 = -(p3_10 * (e3_3 * f3_10_3 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
-    store(&a[413], f3_9_5);
-    store(&a[414], f3_9_0);
-    store(&a[415], f3_9_1);
-    store(&a[416], f3_9_3);
-    store(&a[417], f3_9_4);
-    store(&a[418], f3_10_3);
+    store(&a[409], f3_9_5);
+    store(&a[410], f3_9_0);
+    store(&a[411], f3_9_1);
+    store(&a[412], f3_9_3);
+    store(&a[413], f3_9_4);
+    store(&a[414], f3_10_3);
     store(&a[196], adot3_9);
     store(&a[197], adot3_10);
 }
-/// Task 13 `up_4.2`: 49 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = load(&a[238]);
-    let qddr4 = load(&a[239]);
-    let v3_t1 = load(&a[326]);
-    let v3_0 = load(&a[327]);
-    let v3_3 = load(&a[330]);
-    let v3_4 = load(&a[331]);
-    let w3_3 = load(&a[340]);
-    let w3_4 = load(&a[341]);
-    let wd3_t1 = load(&a[343]);
-    let wd3_0 = load(&a[344]);
-    let wd3_2 = load(&a[347]);
-    let wd3_3 = load(&a[348]);
-    let wd3_4 = load(&a[349]);
-    let X4_01 = load(&a[419]);
-    let X4_00 = load(&a[420]);
-    let v4_1 = load(&a[421]);
-    let v4_0 = load(&a[424]);
-    let v4_2 = load(&a[425]);
-    let v4_3 = load(&a[426]);
-    let v4_5 = load(&a[429]);
-    let w4_1 = load(&a[430]);
-    let w4_t1 = load(&a[431]);
-    let w4_t2 = load(&a[432]);
-    let w4_0 = load(&a[433]);
-    let w4_t3 = load(&a[434]);
-    let w4_t4 = load(&a[435]);
+/// Task 12 `up_4.2`: 49 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr4 = load(&a[237]);
+    let qddr4 = load(&a[238]);
+    let v3_t1 = load(&a[321]);
+    let v3_0 = load(&a[322]);
+    let v3_3 = load(&a[325]);
+    let v3_4 = load(&a[326]);
+    let w3_3 = load(&a[336]);
+    let w3_4 = load(&a[337]);
+    let wd3_t1 = load(&a[339]);
+    let wd3_0 = load(&a[340]);
+    let wd3_2 = load(&a[343]);
+    let wd3_3 = load(&a[344]);
+    let wd3_4 = load(&a[345]);
+    let X4_01 = load(&a[415]);
+    let X4_00 = load(&a[416]);
+    let v4_1 = load(&a[417]);
+    let v4_0 = load(&a[420]);
+    let v4_2 = load(&a[421]);
+    let v4_3 = load(&a[422]);
+    let v4_5 = load(&a[425]);
+    let w4_1 = load(&a[426]);
+    let w4_t1 = load(&a[427]);
+    let w4_t2 = load(&a[428]);
+    let w4_0 = load(&a[429]);
+    let w4_t3 = load(&a[430]);
+    let w4_t4 = load(&a[431]);
     let w4_2 = w4_t3 + w4_t4;
     let w4_3 = -0.4318 * w4_t3 - 0.4318 * w4_t4 + w3_3 * X4_00 + w3_4 * X4_01;
     let w4_t5 = 0.4318 * w4_t1 - 0.4318 * w4_t2 + w3_3 * X4_01;
@@ -831,56 +820,56 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let e4_2 = v4_2 - w4_2;
     let e4_3 = v4_3 - w4_3;
     let e4_5 = v4_5 - w4_5;
-    store(&a[436], w4_2);
-    store(&a[437], w4_3);
-    store(&a[438], w4_t5);
-    store(&a[439], w4_t6);
-    store(&a[440], w4_5);
-    store(&a[441], wd4_1);
-    store(&a[442], wd4_t5);
-    store(&a[443], wd4_t6);
-    store(&a[444], wd4_0);
-    store(&a[445], wd4_2);
-    store(&a[446], wd4_3);
-    store(&a[447], wd4_t9);
-    store(&a[448], wd4_t10);
-    store(&a[449], wd4_5);
-    store(&a[450], e4_0);
-    store(&a[451], e4_1);
-    store(&a[452], e4_2);
-    store(&a[453], e4_3);
-    store(&a[454], e4_5);
+    store(&a[432], w4_2);
+    store(&a[433], w4_3);
+    store(&a[434], w4_t5);
+    store(&a[435], w4_t6);
+    store(&a[436], w4_5);
+    store(&a[437], wd4_1);
+    store(&a[438], wd4_t5);
+    store(&a[439], wd4_t6);
+    store(&a[440], wd4_0);
+    store(&a[441], wd4_2);
+    store(&a[442], wd4_3);
+    store(&a[443], wd4_t9);
+    store(&a[444], wd4_t10);
+    store(&a[445], wd4_5);
+    store(&a[446], e4_0);
+    store(&a[447], e4_1);
+    store(&a[448], e4_2);
+    store(&a[449], e4_3);
+    store(&a[450], e4_5);
 }
-/// Task 14 `up_5`: 79 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 13 `up_5`: 79 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let qd5 = load(&a[10]);
     let q_d5 = load(&a[16]);
     let qd_d5 = load(&a[22]);
     let qdd_d5 = load(&a[28]);
     let lambda5 = load(&a[34]);
-    let v3_5 = load(&a[332]);
-    let w3_5 = load(&a[342]);
-    let wd3_5 = load(&a[350]);
-    let v4_1 = load(&a[421]);
-    let v4_t1 = load(&a[422]);
-    let v4_t2 = load(&a[423]);
-    let v4_0 = load(&a[424]);
-    let v4_2 = load(&a[425]);
-    let v4_3 = load(&a[426]);
-    let v4_t5 = load(&a[427]);
-    let v4_t6 = load(&a[428]);
-    let w4_1 = load(&a[430]);
-    let w4_0 = load(&a[433]);
-    let w4_2 = load(&a[436]);
-    let w4_3 = load(&a[437]);
-    let w4_t5 = load(&a[438]);
-    let w4_t6 = load(&a[439]);
-    let wd4_1 = load(&a[441]);
-    let wd4_0 = load(&a[444]);
-    let wd4_3 = load(&a[446]);
-    let wd4_t9 = load(&a[447]);
-    let wd4_t10 = load(&a[448]);
+    let v3_5 = load(&a[327]);
+    let w3_5 = load(&a[338]);
+    let wd3_5 = load(&a[346]);
+    let v4_1 = load(&a[417]);
+    let v4_t1 = load(&a[418]);
+    let v4_t2 = load(&a[419]);
+    let v4_0 = load(&a[420]);
+    let v4_2 = load(&a[421]);
+    let v4_3 = load(&a[422]);
+    let v4_t5 = load(&a[423]);
+    let v4_t6 = load(&a[424]);
+    let w4_1 = load(&a[426]);
+    let w4_0 = load(&a[429]);
+    let w4_2 = load(&a[432]);
+    let w4_3 = load(&a[433]);
+    let w4_t5 = load(&a[434]);
+    let w4_t6 = load(&a[435]);
+    let wd4_1 = load(&a[437]);
+    let wd4_0 = load(&a[440]);
+    let wd4_3 = load(&a[442]);
+    let wd4_t9 = load(&a[443]);
+    let wd4_t10 = load(&a[444]);
     let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
     let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
     let w5_4 = w4_t6 - w4_t5;
@@ -922,67 +911,67 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let e5_3 = v5_3 - w5_3;
     let e5_4 = v5_4 - w5_4;
     let e5_5 = v5_5 - w5_5;
-    store(&a[241], qdr5);
-    store(&a[242], qddr5);
-    store(&a[457], w5_4);
-    store(&a[500], wd5_4);
-    store(&a[521], X5_01);
-    store(&a[522], X5_00);
-    store(&a[523], v5_t1);
-    store(&a[524], v5_0);
-    store(&a[525], v5_1);
-    store(&a[526], v5_2);
-    store(&a[527], v5_3);
-    store(&a[528], v5_4);
-    store(&a[529], v5_5);
-    store(&a[530], w5_t1);
-    store(&a[531], w5_0);
-    store(&a[532], w5_t2);
-    store(&a[533], w5_t3);
-    store(&a[534], w5_2);
-    store(&a[535], w5_3);
-    store(&a[536], w5_t4);
-    store(&a[537], w5_t5);
-    store(&a[538], w5_5);
-    store(&a[540], wd5_0);
-    store(&a[541], wd5_t6);
-    store(&a[542], wd5_t7);
-    store(&a[543], wd5_2);
-    store(&a[544], wd5_3);
-    store(&a[545], wd5_t8);
-    store(&a[546], wd5_t9);
-    store(&a[547], wd5_5);
-    store(&a[548], e5_0);
-    store(&a[549], e5_1);
-    store(&a[550], e5_2);
-    store(&a[551], e5_3);
-    store(&a[552], e5_4);
-    store(&a[553], e5_5);
+    store(&a[240], qdr5);
+    store(&a[241], qddr5);
+    store(&a[453], w5_4);
+    store(&a[496], wd5_4);
+    store(&a[517], X5_01);
+    store(&a[518], X5_00);
+    store(&a[519], v5_t1);
+    store(&a[520], v5_0);
+    store(&a[521], v5_1);
+    store(&a[522], v5_2);
+    store(&a[523], v5_3);
+    store(&a[524], v5_4);
+    store(&a[525], v5_5);
+    store(&a[526], w5_t1);
+    store(&a[527], w5_0);
+    store(&a[528], w5_t2);
+    store(&a[529], w5_t3);
+    store(&a[530], w5_2);
+    store(&a[531], w5_3);
+    store(&a[532], w5_t4);
+    store(&a[533], w5_t5);
+    store(&a[534], w5_5);
+    store(&a[536], wd5_0);
+    store(&a[537], wd5_t6);
+    store(&a[538], wd5_t7);
+    store(&a[539], wd5_2);
+    store(&a[540], wd5_3);
+    store(&a[541], wd5_t8);
+    store(&a[542], wd5_t9);
+    store(&a[543], wd5_5);
+    store(&a[544], e5_0);
+    store(&a[545], e5_1);
+    store(&a[546], e5_2);
+    store(&a[547], e5_3);
+    store(&a[548], e5_4);
+    store(&a[549], e5_5);
 }
-/// Task 15 `up_6`: 73 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 14 `up_6`: 73 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let qd6 = load(&a[11]);
     let q_d6 = load(&a[17]);
     let qd_d6 = load(&a[23]);
     let qdd_d6 = load(&a[29]);
     let lambda6 = load(&a[35]);
-    let qddr5 = load(&a[242]);
-    let wd4_2 = load(&a[445]);
-    let w5_4 = load(&a[457]);
-    let wd5_4 = load(&a[500]);
-    let v5_t1 = load(&a[523]);
-    let v5_0 = load(&a[524]);
-    let v5_2 = load(&a[526]);
-    let v5_3 = load(&a[527]);
-    let v5_4 = load(&a[528]);
-    let w5_t1 = load(&a[530]);
-    let w5_0 = load(&a[531]);
-    let w5_2 = load(&a[534]);
-    let w5_3 = load(&a[535]);
-    let wd5_0 = load(&a[540]);
-    let wd5_2 = load(&a[543]);
-    let wd5_3 = load(&a[544]);
+    let qddr5 = load(&a[241]);
+    let wd4_2 = load(&a[441]);
+    let w5_4 = load(&a[453]);
+    let wd5_4 = load(&a[496]);
+    let v5_t1 = load(&a[519]);
+    let v5_0 = load(&a[520]);
+    let v5_2 = load(&a[522]);
+    let v5_3 = load(&a[523]);
+    let v5_4 = load(&a[524]);
+    let w5_t1 = load(&a[526]);
+    let w5_0 = load(&a[527]);
+    let w5_2 = load(&a[530]);
+    let w5_3 = load(&a[531]);
+    let wd5_0 = load(&a[536]);
+    let wd5_2 = load(&a[539]);
+    let wd5_3 = load(&a[540]);
     let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
     let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
     let wd5_t1 = qddr5 + wd4_2;
@@ -1021,59 +1010,59 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let e6_2 = v6_2 - w6_2;
     let e6_3 = v6_3 - w6_3;
     let e6_4 = v6_4 - w6_4;
-    store(&a[244], qdr6);
-    store(&a[539], wd5_t1);
-    store(&a[627], X6_01);
-    store(&a[628], X6_00);
-    store(&a[629], v6_2);
-    store(&a[630], v6_0);
-    store(&a[631], v6_1);
-    store(&a[632], v6_3);
-    store(&a[633], v6_4);
-    store(&a[634], w6_2);
-    store(&a[635], w6_t1);
-    store(&a[636], w6_t2);
-    store(&a[637], w6_0);
-    store(&a[638], w6_t3);
-    store(&a[639], w6_t4);
-    store(&a[640], w6_t5);
-    store(&a[641], w6_4);
-    store(&a[642], wd6_2);
-    store(&a[643], wd6_t1);
-    store(&a[644], wd6_t2);
-    store(&a[645], wd6_t5);
-    store(&a[646], wd6_t6);
-    store(&a[647], wd6_0);
-    store(&a[649], wd6_3);
-    store(&a[650], wd6_t8);
-    store(&a[651], wd6_t9);
-    store(&a[652], wd6_4);
-    store(&a[653], e6_0);
-    store(&a[654], e6_1);
-    store(&a[655], e6_2);
-    store(&a[656], e6_3);
-    store(&a[657], e6_4);
+    store(&a[243], qdr6);
+    store(&a[535], wd5_t1);
+    store(&a[623], X6_01);
+    store(&a[624], X6_00);
+    store(&a[625], v6_2);
+    store(&a[626], v6_0);
+    store(&a[627], v6_1);
+    store(&a[628], v6_3);
+    store(&a[629], v6_4);
+    store(&a[630], w6_2);
+    store(&a[631], w6_t1);
+    store(&a[632], w6_t2);
+    store(&a[633], w6_0);
+    store(&a[634], w6_t3);
+    store(&a[635], w6_t4);
+    store(&a[636], w6_t5);
+    store(&a[637], w6_4);
+    store(&a[638], wd6_2);
+    store(&a[639], wd6_t1);
+    store(&a[640], wd6_t2);
+    store(&a[641], wd6_t5);
+    store(&a[642], wd6_t6);
+    store(&a[643], wd6_0);
+    store(&a[645], wd6_3);
+    store(&a[646], wd6_t8);
+    store(&a[647], wd6_t9);
+    store(&a[648], wd6_4);
+    store(&a[649], e6_0);
+    store(&a[650], e6_1);
+    store(&a[651], e6_2);
+    store(&a[652], e6_3);
+    store(&a[653], e6_4);
 }
-/// Task 16 `fshared_4`: 56 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let f3_1_t6 = load(&a[359]);
-    let v4_1 = load(&a[421]);
-    let v4_0 = load(&a[424]);
-    let v4_2 = load(&a[425]);
-    let v4_3 = load(&a[426]);
-    let v4_5 = load(&a[429]);
-    let w4_1 = load(&a[430]);
-    let w4_t1 = load(&a[431]);
-    let w4_t2 = load(&a[432]);
-    let w4_0 = load(&a[433]);
-    let w4_2 = load(&a[436]);
-    let w4_5 = load(&a[440]);
-    let wd4_0 = load(&a[444]);
-    let wd4_3 = load(&a[446]);
-    let wd4_5 = load(&a[449]);
-    let e4_0 = load(&a[450]);
-    let e4_2 = load(&a[452]);
-    let w5_4 = load(&a[457]);
+/// Task 15 `fshared_4`: 56 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    let f3_1_t6 = load(&a[355]);
+    let v4_1 = load(&a[417]);
+    let v4_0 = load(&a[420]);
+    let v4_2 = load(&a[421]);
+    let v4_3 = load(&a[422]);
+    let v4_5 = load(&a[425]);
+    let w4_1 = load(&a[426]);
+    let w4_t1 = load(&a[427]);
+    let w4_t2 = load(&a[428]);
+    let w4_0 = load(&a[429]);
+    let w4_2 = load(&a[432]);
+    let w4_5 = load(&a[436]);
+    let wd4_0 = load(&a[440]);
+    let wd4_3 = load(&a[442]);
+    let wd4_5 = load(&a[445]);
+    let e4_0 = load(&a[446]);
+    let e4_2 = load(&a[448]);
+    let w5_4 = load(&a[453]);
     let f4_1_t1 = 0.5 * v4_0;
     let f4_1_t2 = 0.5 * v4_1;
     let f4_1_t3 = 0.5 * v4_2;
@@ -1116,76 +1105,76 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let f4_8_0 = wd4_5 + (2.0 * f4_1_t15 - f4_7_t2);
     let f4_9_t1 = 2.0 * f4_1_t14;
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
-    store(&a[455], f4_1_t5);
-    store(&a[456], f4_1_t6);
-    store(&a[458], f4_1_t7);
-    store(&a[459], f4_1_t8);
-    store(&a[460], f4_1_t9);
-    store(&a[461], f4_1_t10);
-    store(&a[462], f4_1_t11);
-    store(&a[463], f4_1_t12);
-    store(&a[464], f4_1_t13);
-    store(&a[465], f4_1_t14);
-    store(&a[466], f4_1_t15);
-    store(&a[467], f4_1_t16);
-    store(&a[469], f4_2_2);
-    store(&a[471], adot4_1_t1);
-    store(&a[472], f4_3_0);
-    store(&a[474], adot4_2_t1);
-    store(&a[477], f4_4_t2);
-    store(&a[478], f4_4_t3);
-    store(&a[479], f4_4_t4);
-    store(&a[482], f4_4_1);
-    store(&a[483], f4_5_t1);
-    store(&a[484], f4_5_t2);
-    store(&a[486], f4_5_t3);
-    store(&a[489], f4_6_t1);
-    store(&a[491], f4_6_t2);
-    store(&a[492], f4_6_t3);
-    store(&a[495], f4_7_t1);
-    store(&a[497], f4_7_t2);
-    store(&a[498], f4_7_t3);
-    store(&a[499], f4_7_t4);
-    store(&a[505], f4_8_t1);
-    store(&a[506], f4_9_2);
-    store(&a[508], f4_8_t2);
-    store(&a[509], f4_8_t3);
-    store(&a[510], f4_8_0);
-    store(&a[514], f4_9_t1);
-    store(&a[516], f4_9_1);
+    store(&a[451], f4_1_t5);
+    store(&a[452], f4_1_t6);
+    store(&a[454], f4_1_t7);
+    store(&a[455], f4_1_t8);
+    store(&a[456], f4_1_t9);
+    store(&a[457], f4_1_t10);
+    store(&a[458], f4_1_t11);
+    store(&a[459], f4_1_t12);
+    store(&a[460], f4_1_t13);
+    store(&a[461], f4_1_t14);
+    store(&a[462], f4_1_t15);
+    store(&a[463], f4_1_t16);
+    store(&a[465], f4_2_2);
+    store(&a[467], adot4_1_t1);
+    store(&a[468], f4_3_0);
+    store(&a[470], adot4_2_t1);
+    store(&a[473], f4_4_t2);
+    store(&a[474], f4_4_t3);
+    store(&a[475], f4_4_t4);
+    store(&a[478], f4_4_1);
+    store(&a[479], f4_5_t1);
+    store(&a[480], f4_5_t2);
+    store(&a[482], f4_5_t3);
+    store(&a[485], f4_6_t1);
+    store(&a[487], f4_6_t2);
+    store(&a[488], f4_6_t3);
+    store(&a[491], f4_7_t1);
+    store(&a[493], f4_7_t2);
+    store(&a[494], f4_7_t3);
+    store(&a[495], f4_7_t4);
+    store(&a[501], f4_8_t1);
+    store(&a[502], f4_9_2);
+    store(&a[504], f4_8_t2);
+    store(&a[505], f4_8_t3);
+    store(&a[506], f4_8_0);
+    store(&a[510], f4_9_t1);
+    store(&a[512], f4_9_1);
 }
-/// Task 17 `f_4^1..6`: 62 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 16 `f_4^1..6`: 62 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[72]);
     let p4_2 = load(&a[73]);
     let p4_3 = load(&a[74]);
     let p4_4 = load(&a[75]);
     let p4_5 = load(&a[76]);
     let p4_6 = load(&a[77]);
-    let wd4_1 = load(&a[441]);
-    let wd4_0 = load(&a[444]);
-    let wd4_2 = load(&a[445]);
-    let e4_0 = load(&a[450]);
-    let e4_1 = load(&a[451]);
-    let e4_2 = load(&a[452]);
-    let f4_1_t7 = load(&a[458]);
-    let f4_1_t8 = load(&a[459]);
-    let f4_1_t9 = load(&a[460]);
-    let f4_1_t10 = load(&a[461]);
-    let f4_1_t11 = load(&a[462]);
-    let f4_1_t12 = load(&a[463]);
-    let f4_1_t16 = load(&a[467]);
-    let adot4_1_t1 = load(&a[471]);
-    let adot4_2_t1 = load(&a[474]);
-    let f4_4_t2 = load(&a[477]);
-    let f4_4_t3 = load(&a[478]);
-    let f4_4_1 = load(&a[482]);
-    let f4_5_t1 = load(&a[483]);
-    let f4_5_t2 = load(&a[484]);
-    let f4_5_t3 = load(&a[486]);
-    let f4_6_t1 = load(&a[489]);
-    let f4_6_t2 = load(&a[491]);
-    let f4_6_t3 = load(&a[492]);
+    let wd4_1 = load(&a[437]);
+    let wd4_0 = load(&a[440]);
+    let wd4_2 = load(&a[441]);
+    let e4_0 = load(&a[446]);
+    let e4_1 = load(&a[447]);
+    let e4_2 = load(&a[448]);
+    let f4_1_t7 = load(&a[454]);
+    let f4_1_t8 = load(&a[455]);
+    let f4_1_t9 = load(&a[456]);
+    let f4_1_t10 = load(&a[457]);
+    let f4_1_t11 = load(&a[458]);
+    let f4_1_t12 = load(&a[459]);
+    let f4_1_t16 = load(&a[463]);
+    let adot4_1_t1 = load(&a[467]);
+    let adot4_2_t1 = load(&a[470]);
+    let f4_4_t2 = load(&a[473]);
+    let f4_4_t3 = load(&a[474]);
+    let f4_4_1 = load(&a[478]);
+    let f4_5_t1 = load(&a[479]);
+    let f4_5_t2 = load(&a[480]);
+    let f4_5_t3 = load(&a[482]);
+    let f4_6_t1 = load(&a[485]);
+    let f4_6_t2 = load(&a[487]);
+    let f4_6_t3 = load(&a[488]);
     let f4_1_1 = f4_1_t9 + f4_1_t16;
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
     let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + e4_1 * f4_1_1 - adot4_1_t1));
@@ -1205,19 +1194,19 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
     let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
     let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    store(&a[468], f4_1_1);
-    store(&a[470], f4_1_0);
-    store(&a[473], f4_2_1);
-    store(&a[475], f4_3_1);
-    store(&a[476], f4_3_2);
-    store(&a[480], f4_4_2);
-    store(&a[481], f4_4_0);
-    store(&a[485], f4_5_1);
-    store(&a[487], f4_5_0);
-    store(&a[488], f4_5_2);
-    store(&a[490], f4_6_0);
-    store(&a[493], f4_6_1);
-    store(&a[494], f4_6_2);
+    store(&a[464], f4_1_1);
+    store(&a[466], f4_1_0);
+    store(&a[469], f4_2_1);
+    store(&a[471], f4_3_1);
+    store(&a[472], f4_3_2);
+    store(&a[476], f4_4_2);
+    store(&a[477], f4_4_0);
+    store(&a[481], f4_5_1);
+    store(&a[483], f4_5_0);
+    store(&a[484], f4_5_2);
+    store(&a[486], f4_6_0);
+    store(&a[489], f4_6_1);
+    store(&a[490], f4_6_2);
     store(&a[198], adot4_1);
     store(&a[199], adot4_2);
     store(&a[200], adot4_3);
@@ -1225,53 +1214,53 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[202], adot4_5);
     store(&a[203], adot4_6);
 }
-/// Task 18 `f_4^7..9`: 66 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 17 `f_4^7..9`: 66 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let p4_7 = load(&a[78]);
     let p4_8 = load(&a[79]);
     let p4_9 = load(&a[80]);
-    let wd3_5 = load(&a[350]);
-    let e3_5 = load(&a[356]);
-    let f3_1_t6 = load(&a[359]);
-    let w4_0 = load(&a[433]);
-    let wd4_1 = load(&a[441]);
-    let wd4_t5 = load(&a[442]);
-    let wd4_t6 = load(&a[443]);
-    let wd4_2 = load(&a[445]);
-    let wd4_3 = load(&a[446]);
-    let e4_0 = load(&a[450]);
-    let e4_1 = load(&a[451]);
-    let e4_2 = load(&a[452]);
-    let e4_3 = load(&a[453]);
-    let e4_5 = load(&a[454]);
-    let f4_1_t5 = load(&a[455]);
-    let f4_1_t6 = load(&a[456]);
-    let f4_1_t10 = load(&a[461]);
-    let f4_1_t12 = load(&a[463]);
-    let f4_1_t13 = load(&a[464]);
-    let f4_1_t14 = load(&a[465]);
-    let f4_1_t15 = load(&a[466]);
-    let f4_1_t16 = load(&a[467]);
-    let f4_4_t2 = load(&a[477]);
-    let f4_4_t4 = load(&a[479]);
-    let f4_4_1 = load(&a[482]);
-    let f4_5_t1 = load(&a[483]);
-    let f4_5_t2 = load(&a[484]);
-    let f4_5_t3 = load(&a[486]);
-    let f4_6_t1 = load(&a[489]);
-    let f4_6_t2 = load(&a[491]);
-    let f4_6_t3 = load(&a[492]);
-    let f4_7_t1 = load(&a[495]);
-    let f4_7_t2 = load(&a[497]);
-    let f4_7_t4 = load(&a[499]);
-    let wd5_4 = load(&a[500]);
-    let f4_8_t1 = load(&a[505]);
-    let f4_9_2 = load(&a[506]);
-    let f4_8_t2 = load(&a[508]);
-    let f4_8_t3 = load(&a[509]);
-    let f4_8_0 = load(&a[510]);
-    let f4_9_t1 = load(&a[514]);
-    let f4_9_1 = load(&a[516]);
+    let wd3_5 = load(&a[346]);
+    let e3_5 = load(&a[352]);
+    let f3_1_t6 = load(&a[355]);
+    let w4_0 = load(&a[429]);
+    let wd4_1 = load(&a[437]);
+    let wd4_t5 = load(&a[438]);
+    let wd4_t6 = load(&a[439]);
+    let wd4_2 = load(&a[441]);
+    let wd4_3 = load(&a[442]);
+    let e4_0 = load(&a[446]);
+    let e4_1 = load(&a[447]);
+    let e4_2 = load(&a[448]);
+    let e4_3 = load(&a[449]);
+    let e4_5 = load(&a[450]);
+    let f4_1_t5 = load(&a[451]);
+    let f4_1_t6 = load(&a[452]);
+    let f4_1_t10 = load(&a[457]);
+    let f4_1_t12 = load(&a[459]);
+    let f4_1_t13 = load(&a[460]);
+    let f4_1_t14 = load(&a[461]);
+    let f4_1_t15 = load(&a[462]);
+    let f4_1_t16 = load(&a[463]);
+    let f4_4_t2 = load(&a[473]);
+    let f4_4_t4 = load(&a[475]);
+    let f4_4_1 = load(&a[478]);
+    let f4_5_t1 = load(&a[479]);
+    let f4_5_t2 = load(&a[480]);
+    let f4_5_t3 = load(&a[482]);
+    let f4_6_t1 = load(&a[485]);
+    let f4_6_t2 = load(&a[487]);
+    let f4_6_t3 = load(&a[488]);
+    let f4_7_t1 = load(&a[491]);
+    let f4_7_t2 = load(&a[493]);
+    let f4_7_t4 = load(&a[495]);
+    let wd5_4 = load(&a[496]);
+    let f4_8_t1 = load(&a[501]);
+    let f4_9_2 = load(&a[502]);
+    let f4_8_t2 = load(&a[504]);
+    let f4_8_t3 = load(&a[505]);
+    let f4_8_0 = load(&a[506]);
+    let f4_9_t1 = load(&a[510]);
+    let f4_9_1 = load(&a[512]);
     let f4_7_3 = f4_4_t4 - f4_5_t2;
     let f4_7_1 = f3_1_t6 * f4_1_t6 + (f4_7_t2 - f4_1_t15) + wd5_4;
     let f4_7_2 = wd3_5 + (f4_7_t1 + (f4_1_t14 + f4_7_t4) - w4_0 * f4_1_t5);
@@ -1293,66 +1282,66 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     let adot4_9 = -(p4_9
         * (e4_1 * f4_9_1 - e4_0 * f4_9_t2 + e4_2 * f4_9_2 + e4_3 * f4_9_3 + e3_5 * f4_9_4
             + e4_5 * f4_9_5));
-    store(&a[496], f4_7_3);
-    store(&a[501], f4_7_1);
-    store(&a[502], f4_7_2);
-    store(&a[503], f4_7_4);
-    store(&a[504], f4_7_5);
-    store(&a[507], f4_8_4);
-    store(&a[511], f4_8_2);
-    store(&a[512], f4_8_3);
-    store(&a[513], f4_9_5);
-    store(&a[515], f4_9_t2);
-    store(&a[517], f4_9_3);
-    store(&a[518], f4_9_4);
+    store(&a[492], f4_7_3);
+    store(&a[497], f4_7_1);
+    store(&a[498], f4_7_2);
+    store(&a[499], f4_7_4);
+    store(&a[500], f4_7_5);
+    store(&a[503], f4_8_4);
+    store(&a[507], f4_8_2);
+    store(&a[508], f4_8_3);
+    store(&a[509], f4_9_5);
+    store(&a[511], f4_9_t2);
+    store(&a[513], f4_9_3);
+    store(&a[514], f4_9_4);
     store(&a[204], adot4_7);
     store(&a[205], adot4_8);
     store(&a[206], adot4_9);
 }
-/// Task 19 `f_4^10`: 14 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 18 `f_4^10`: 14 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     let p4_10 = load(&a[81]);
-    let wd3_5 = load(&a[350]);
-    let e3_5 = load(&a[356]);
-    let f3_1_t6 = load(&a[359]);
-    let w4_5 = load(&a[440]);
-    let e4_0 = load(&a[450]);
-    let e4_3 = load(&a[453]);
-    let e4_5 = load(&a[454]);
-    let w5_4 = load(&a[457]);
-    let f4_7_t3 = load(&a[498]);
-    let f4_8_0 = load(&a[510]);
-    let f4_9_t1 = load(&a[514]);
-    let f4_9_1 = load(&a[516]);
+    let wd3_5 = load(&a[346]);
+    let e3_5 = load(&a[352]);
+    let f3_1_t6 = load(&a[355]);
+    let w4_5 = load(&a[436]);
+    let e4_0 = load(&a[446]);
+    let e4_3 = load(&a[449]);
+    let e4_5 = load(&a[450]);
+    let w5_4 = load(&a[453]);
+    let f4_7_t3 = load(&a[494]);
+    let f4_8_0 = load(&a[506]);
+    let f4_9_t1 = load(&a[510]);
+    let f4_9_1 = load(&a[512]);
     let f4_10_0 = f3_1_t6 * w4_5 + f3_1_t6 * w5_4;
     let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
     let adot4_10 = -(p4_10
         * (e4_0 * f4_10_0 + e4_3 * f4_9_1 + e3_5 * f4_10_4 + e4_5 * f4_8_0));
-    store(&a[519], f4_10_0);
-    store(&a[520], f4_10_4);
+    store(&a[515], f4_10_0);
+    store(&a[516], f4_10_4);
     store(&a[207], adot4_10);
 }
-/// Task 20 `fshared_5`: 57 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = load(&a[440]);
-    let w5_4 = load(&a[457]);
-    let v5_0 = load(&a[524]);
-    let v5_1 = load(&a[525]);
-    let v5_2 = load(&a[526]);
-    let v5_3 = load(&a[527]);
-    let v5_4 = load(&a[528]);
-    let v5_5 = load(&a[529]);
-    let w5_t1 = load(&a[530]);
-    let w5_0 = load(&a[531]);
-    let w5_t2 = load(&a[532]);
-    let w5_t3 = load(&a[533]);
-    let w5_2 = load(&a[534]);
-    let w5_t4 = load(&a[536]);
-    let w5_t5 = load(&a[537]);
-    let w5_5 = load(&a[538]);
-    let wd5_2 = load(&a[543]);
-    let wd5_5 = load(&a[547]);
-    let e5_1 = load(&a[549]);
+/// Task 19 `fshared_5`: 57 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let w4_5 = load(&a[436]);
+    let w5_4 = load(&a[453]);
+    let v5_0 = load(&a[520]);
+    let v5_1 = load(&a[521]);
+    let v5_2 = load(&a[522]);
+    let v5_3 = load(&a[523]);
+    let v5_4 = load(&a[524]);
+    let v5_5 = load(&a[525]);
+    let w5_t1 = load(&a[526]);
+    let w5_0 = load(&a[527]);
+    let w5_t2 = load(&a[528]);
+    let w5_t3 = load(&a[529]);
+    let w5_2 = load(&a[530]);
+    let w5_t4 = load(&a[532]);
+    let w5_t5 = load(&a[533]);
+    let w5_5 = load(&a[534]);
+    let wd5_2 = load(&a[539]);
+    let wd5_5 = load(&a[543]);
+    let e5_1 = load(&a[545]);
     let f5_1_t1 = 0.5 * v5_0;
     let f5_1_t2 = 0.5 * v5_1;
     let f5_1_t3 = 0.5 * v5_2;
@@ -1397,75 +1386,75 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let f5_8_t3 = 2.0 * f5_1_t17;
     let f5_8_t4 = 2.0 * (w5_t1 * f5_1_t6);
     let f5_8_0 = wd5_5 + f5_7_t2;
-    store(&a[554], f5_1_t4);
-    store(&a[555], f5_1_t5);
-    store(&a[556], f5_1_t6);
-    store(&a[557], f5_1_t7);
-    store(&a[558], f5_1_t8);
-    store(&a[559], f5_1_t9);
-    store(&a[560], f5_1_t10);
-    store(&a[561], f5_1_t11);
-    store(&a[562], f5_1_t12);
-    store(&a[563], f5_1_t13);
-    store(&a[564], f5_1_t14);
-    store(&a[565], f5_1_t15);
-    store(&a[566], f5_1_t16);
-    store(&a[567], f5_1_t17);
-    store(&a[568], f5_1_t18);
-    store(&a[569], f5_1_t19);
-    store(&a[570], f5_1_1);
-    store(&a[573], adot5_1_t1);
-    store(&a[577], f5_3_t1);
-    store(&a[580], f5_4_t1);
-    store(&a[581], f5_4_t2);
-    store(&a[582], f5_4_t3);
-    store(&a[583], f5_4_t4);
-    store(&a[584], f5_4_t5);
-    store(&a[586], f5_4_t6);
-    store(&a[587], f5_4_t7);
-    store(&a[590], f5_5_t1);
-    store(&a[592], f5_5_0);
-    store(&a[594], f5_6_t1);
-    store(&a[596], f5_6_t2);
-    store(&a[599], f5_7_t1);
-    store(&a[600], f5_8_1);
-    store(&a[602], f5_7_t2);
-    store(&a[603], f5_7_t3);
-    store(&a[604], f5_7_t4);
-    store(&a[609], f5_8_t1);
-    store(&a[610], f5_8_t2);
-    store(&a[612], f5_8_t3);
-    store(&a[613], f5_8_t4);
-    store(&a[614], f5_8_0);
+    store(&a[550], f5_1_t4);
+    store(&a[551], f5_1_t5);
+    store(&a[552], f5_1_t6);
+    store(&a[553], f5_1_t7);
+    store(&a[554], f5_1_t8);
+    store(&a[555], f5_1_t9);
+    store(&a[556], f5_1_t10);
+    store(&a[557], f5_1_t11);
+    store(&a[558], f5_1_t12);
+    store(&a[559], f5_1_t13);
+    store(&a[560], f5_1_t14);
+    store(&a[561], f5_1_t15);
+    store(&a[562], f5_1_t16);
+    store(&a[563], f5_1_t17);
+    store(&a[564], f5_1_t18);
+    store(&a[565], f5_1_t19);
+    store(&a[566], f5_1_1);
+    store(&a[569], adot5_1_t1);
+    store(&a[573], f5_3_t1);
+    store(&a[576], f5_4_t1);
+    store(&a[577], f5_4_t2);
+    store(&a[578], f5_4_t3);
+    store(&a[579], f5_4_t4);
+    store(&a[580], f5_4_t5);
+    store(&a[582], f5_4_t6);
+    store(&a[583], f5_4_t7);
+    store(&a[586], f5_5_t1);
+    store(&a[588], f5_5_0);
+    store(&a[590], f5_6_t1);
+    store(&a[592], f5_6_t2);
+    store(&a[595], f5_7_t1);
+    store(&a[596], f5_8_1);
+    store(&a[598], f5_7_t2);
+    store(&a[599], f5_7_t3);
+    store(&a[600], f5_7_t4);
+    store(&a[605], f5_8_t1);
+    store(&a[606], f5_8_t2);
+    store(&a[608], f5_8_t3);
+    store(&a[609], f5_8_t4);
+    store(&a[610], f5_8_0);
 }
-/// Task 21 `f_5^1..5`: 54 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 20 `f_5^1..5`: 54 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[82]);
     let p5_2 = load(&a[83]);
     let p5_3 = load(&a[84]);
     let p5_4 = load(&a[85]);
     let p5_5 = load(&a[86]);
-    let wd5_t1 = load(&a[539]);
-    let wd5_0 = load(&a[540]);
-    let wd5_2 = load(&a[543]);
-    let e5_0 = load(&a[548]);
-    let e5_1 = load(&a[549]);
-    let e5_2 = load(&a[550]);
-    let f5_1_t9 = load(&a[559]);
-    let f5_1_t10 = load(&a[560]);
-    let f5_1_t11 = load(&a[561]);
-    let f5_1_t12 = load(&a[562]);
-    let f5_1_t13 = load(&a[563]);
-    let f5_1_t14 = load(&a[564]);
-    let adot5_1_t1 = load(&a[573]);
-    let f5_3_t1 = load(&a[577]);
-    let f5_4_t3 = load(&a[582]);
-    let f5_4_t4 = load(&a[583]);
-    let f5_4_t5 = load(&a[584]);
-    let f5_4_t6 = load(&a[586]);
-    let f5_4_t7 = load(&a[587]);
-    let f5_5_t1 = load(&a[590]);
-    let f5_5_0 = load(&a[592]);
+    let wd5_t1 = load(&a[535]);
+    let wd5_0 = load(&a[536]);
+    let wd5_2 = load(&a[539]);
+    let e5_0 = load(&a[544]);
+    let e5_1 = load(&a[545]);
+    let e5_2 = load(&a[546]);
+    let f5_1_t9 = load(&a[555]);
+    let f5_1_t10 = load(&a[556]);
+    let f5_1_t11 = load(&a[557]);
+    let f5_1_t12 = load(&a[558]);
+    let f5_1_t13 = load(&a[559]);
+    let f5_1_t14 = load(&a[560]);
+    let adot5_1_t1 = load(&a[569]);
+    let f5_3_t1 = load(&a[573]);
+    let f5_4_t3 = load(&a[578]);
+    let f5_4_t4 = load(&a[579]);
+    let f5_4_t5 = load(&a[580]);
+    let f5_4_t6 = load(&a[582]);
+    let f5_4_t7 = load(&a[583]);
+    let f5_5_t1 = load(&a[586]);
+    let f5_5_0 = load(&a[588]);
     let f5_1_2 = f5_1_t13 - f5_1_t14;
     let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
     let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
@@ -1483,66 +1472,66 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t5;
     let f5_5_2 = wd5_0 + (f5_1_t9 - f5_3_t1);
     let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
-    store(&a[571], f5_1_2);
-    store(&a[572], f5_1_0);
-    store(&a[574], f5_2_0);
-    store(&a[575], f5_2_2);
-    store(&a[576], f5_2_1);
-    store(&a[578], f5_3_0);
-    store(&a[579], f5_3_2);
-    store(&a[585], f5_4_2);
-    store(&a[588], f5_4_0);
-    store(&a[589], f5_4_1);
-    store(&a[591], f5_5_1);
-    store(&a[593], f5_5_2);
+    store(&a[567], f5_1_2);
+    store(&a[568], f5_1_0);
+    store(&a[570], f5_2_0);
+    store(&a[571], f5_2_2);
+    store(&a[572], f5_2_1);
+    store(&a[574], f5_3_0);
+    store(&a[575], f5_3_2);
+    store(&a[581], f5_4_2);
+    store(&a[584], f5_4_0);
+    store(&a[585], f5_4_1);
+    store(&a[587], f5_5_1);
+    store(&a[589], f5_5_2);
     store(&a[208], adot5_1);
     store(&a[209], adot5_2);
     store(&a[210], adot5_3);
     store(&a[211], adot5_4);
     store(&a[212], adot5_5);
 }
-/// Task 22 `f_5^9..10`: 52 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 21 `f_5^9..10`: 52 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let p5_9 = load(&a[90]);
     let p5_10 = load(&a[91]);
-    let w4_5 = load(&a[440]);
-    let wd4_5 = load(&a[449]);
-    let w5_4 = load(&a[457]);
-    let wd5_4 = load(&a[500]);
-    let w5_2 = load(&a[534]);
-    let w5_5 = load(&a[538]);
-    let wd5_t1 = load(&a[539]);
-    let wd5_0 = load(&a[540]);
-    let wd5_3 = load(&a[544]);
-    let e5_0 = load(&a[548]);
-    let e5_1 = load(&a[549]);
-    let e5_2 = load(&a[550]);
-    let e5_3 = load(&a[551]);
-    let e5_4 = load(&a[552]);
-    let e5_5 = load(&a[553]);
-    let f5_1_t4 = load(&a[554]);
-    let f5_1_t5 = load(&a[555]);
-    let f5_1_t7 = load(&a[557]);
-    let f5_1_t8 = load(&a[558]);
-    let f5_1_t9 = load(&a[559]);
-    let f5_1_t11 = load(&a[561]);
-    let f5_1_t15 = load(&a[565]);
-    let f5_1_t16 = load(&a[566]);
-    let f5_1_t17 = load(&a[567]);
-    let f5_1_t18 = load(&a[568]);
-    let f5_1_t19 = load(&a[569]);
-    let f5_3_t1 = load(&a[577]);
-    let f5_4_t3 = load(&a[582]);
-    let f5_4_t4 = load(&a[583]);
-    let f5_4_t5 = load(&a[584]);
-    let f5_7_t1 = load(&a[599]);
-    let f5_7_t3 = load(&a[603]);
-    let f5_7_t4 = load(&a[604]);
-    let f5_8_t1 = load(&a[609]);
-    let f5_8_t2 = load(&a[610]);
-    let f5_8_t3 = load(&a[612]);
-    let f5_8_t4 = load(&a[613]);
-    let f5_8_0 = load(&a[614]);
+    let w4_5 = load(&a[436]);
+    let wd4_5 = load(&a[445]);
+    let w5_4 = load(&a[453]);
+    let wd5_4 = load(&a[496]);
+    let w5_2 = load(&a[530]);
+    let w5_5 = load(&a[534]);
+    let wd5_t1 = load(&a[535]);
+    let wd5_0 = load(&a[536]);
+    let wd5_3 = load(&a[540]);
+    let e5_0 = load(&a[544]);
+    let e5_1 = load(&a[545]);
+    let e5_2 = load(&a[546]);
+    let e5_3 = load(&a[547]);
+    let e5_4 = load(&a[548]);
+    let e5_5 = load(&a[549]);
+    let f5_1_t4 = load(&a[550]);
+    let f5_1_t5 = load(&a[551]);
+    let f5_1_t7 = load(&a[553]);
+    let f5_1_t8 = load(&a[554]);
+    let f5_1_t9 = load(&a[555]);
+    let f5_1_t11 = load(&a[557]);
+    let f5_1_t15 = load(&a[561]);
+    let f5_1_t16 = load(&a[562]);
+    let f5_1_t17 = load(&a[563]);
+    let f5_1_t18 = load(&a[564]);
+    let f5_1_t19 = load(&a[565]);
+    let f5_3_t1 = load(&a[573]);
+    let f5_4_t3 = load(&a[578]);
+    let f5_4_t4 = load(&a[579]);
+    let f5_4_t5 = load(&a[580]);
+    let f5_7_t1 = load(&a[595]);
+    let f5_7_t3 = load(&a[599]);
+    let f5_7_t4 = load(&a[600]);
+    let f5_8_t1 = load(&a[605]);
+    let f5_8_t2 = load(&a[606]);
+    let f5_8_t3 = load(&a[608]);
+    let f5_8_t4 = load(&a[609]);
+    let f5_8_0 = load(&a[610]);
     let f5_9_5 = f5_4_t4 - f5_4_t5;
     let f5_9_0 = wd4_5
         + (f5_1_t4 * f5_1_t7 + (f5_7_t4 - (f5_1_t18 + f5_1_t19) - f5_7_t1));
@@ -1560,60 +1549,60 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let adot5_10 = -(p5_10
         * (e5_0 * f5_10_0 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_10_4
             + e5_5 * f5_8_0));
-    store(&a[618], f5_9_5);
-    store(&a[619], f5_9_0);
-    store(&a[620], f5_9_1);
-    store(&a[621], f5_9_3);
-    store(&a[622], f5_9_4);
-    store(&a[623], f5_10_0);
-    store(&a[624], f5_10_2);
-    store(&a[625], f5_10_3);
-    store(&a[626], f5_10_4);
+    store(&a[614], f5_9_5);
+    store(&a[615], f5_9_0);
+    store(&a[616], f5_9_1);
+    store(&a[617], f5_9_3);
+    store(&a[618], f5_9_4);
+    store(&a[619], f5_10_0);
+    store(&a[620], f5_10_2);
+    store(&a[621], f5_10_3);
+    store(&a[622], f5_10_4);
     store(&a[216], adot5_9);
     store(&a[217], adot5_10);
 }
-/// Task 23 `f_5^6..8`: 59 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 22 `f_5^6..8`: 59 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let p5_6 = load(&a[87]);
     let p5_7 = load(&a[88]);
     let p5_8 = load(&a[89]);
-    let wd5_4 = load(&a[500]);
-    let wd5_t1 = load(&a[539]);
-    let wd5_0 = load(&a[540]);
-    let wd5_t6 = load(&a[541]);
-    let wd5_t7 = load(&a[542]);
-    let wd5_2 = load(&a[543]);
-    let wd5_3 = load(&a[544]);
-    let wd5_t8 = load(&a[545]);
-    let wd5_t9 = load(&a[546]);
-    let e5_0 = load(&a[548]);
-    let e5_1 = load(&a[549]);
-    let e5_2 = load(&a[550]);
-    let e5_3 = load(&a[551]);
-    let e5_4 = load(&a[552]);
-    let e5_5 = load(&a[553]);
-    let f5_1_t11 = load(&a[561]);
-    let f5_1_t16 = load(&a[566]);
-    let f5_1_t18 = load(&a[568]);
-    let f5_4_t1 = load(&a[580]);
-    let f5_4_t2 = load(&a[581]);
-    let f5_4_t4 = load(&a[583]);
-    let f5_4_t6 = load(&a[586]);
-    let f5_4_t7 = load(&a[587]);
-    let f5_5_t1 = load(&a[590]);
-    let f5_5_0 = load(&a[592]);
-    let f5_6_t1 = load(&a[594]);
-    let f5_6_t2 = load(&a[596]);
-    let f5_7_t1 = load(&a[599]);
-    let f5_8_1 = load(&a[600]);
-    let f5_7_t2 = load(&a[602]);
-    let f5_7_t3 = load(&a[603]);
-    let f5_7_t4 = load(&a[604]);
-    let f5_8_t1 = load(&a[609]);
-    let f5_8_t2 = load(&a[610]);
-    let f5_8_t3 = load(&a[612]);
-    let f5_8_t4 = load(&a[613]);
-    let f5_8_0 = load(&a[614]);
+    let wd5_4 = load(&a[496]);
+    let wd5_t1 = load(&a[535]);
+    let wd5_0 = load(&a[536]);
+    let wd5_t6 = load(&a[537]);
+    let wd5_t7 = load(&a[538]);
+    let wd5_2 = load(&a[539]);
+    let wd5_3 = load(&a[540]);
+    let wd5_t8 = load(&a[541]);
+    let wd5_t9 = load(&a[542]);
+    let e5_0 = load(&a[544]);
+    let e5_1 = load(&a[545]);
+    let e5_2 = load(&a[546]);
+    let e5_3 = load(&a[547]);
+    let e5_4 = load(&a[548]);
+    let e5_5 = load(&a[549]);
+    let f5_1_t11 = load(&a[557]);
+    let f5_1_t16 = load(&a[562]);
+    let f5_1_t18 = load(&a[564]);
+    let f5_4_t1 = load(&a[576]);
+    let f5_4_t2 = load(&a[577]);
+    let f5_4_t4 = load(&a[579]);
+    let f5_4_t6 = load(&a[582]);
+    let f5_4_t7 = load(&a[583]);
+    let f5_5_t1 = load(&a[586]);
+    let f5_5_0 = load(&a[588]);
+    let f5_6_t1 = load(&a[590]);
+    let f5_6_t2 = load(&a[592]);
+    let f5_7_t1 = load(&a[595]);
+    let f5_8_1 = load(&a[596]);
+    let f5_7_t2 = load(&a[598]);
+    let f5_7_t3 = load(&a[599]);
+    let f5_7_t4 = load(&a[600]);
+    let f5_8_t1 = load(&a[605]);
+    let f5_8_t2 = load(&a[606]);
+    let f5_8_t3 = load(&a[608]);
+    let f5_8_t4 = load(&a[609]);
+    let f5_8_0 = load(&a[610]);
     let f5_6_0 = f5_6_t1 + (-2.0 * f5_4_t1 - f5_5_t1);
     let f5_6_1 = wd5_2 + f5_6_t2;
     let f5_6_2 = 2.0 * f5_1_t11 - wd5_t1;
@@ -1633,46 +1622,46 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     let adot5_8 = -(p5_8
         * (e5_0 * f5_8_0 + e5_1 * f5_8_1 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
             + e5_5 * f5_8_5));
-    store(&a[595], f5_6_0);
-    store(&a[597], f5_6_1);
-    store(&a[598], f5_6_2);
-    store(&a[601], f5_7_3);
-    store(&a[605], f5_7_t5);
-    store(&a[606], f5_7_1);
-    store(&a[607], f5_7_2);
-    store(&a[608], f5_7_5);
-    store(&a[611], f5_8_4);
-    store(&a[615], f5_8_2);
-    store(&a[616], f5_8_3);
-    store(&a[617], f5_8_5);
+    store(&a[591], f5_6_0);
+    store(&a[593], f5_6_1);
+    store(&a[594], f5_6_2);
+    store(&a[597], f5_7_3);
+    store(&a[601], f5_7_t5);
+    store(&a[602], f5_7_1);
+    store(&a[603], f5_7_2);
+    store(&a[604], f5_7_5);
+    store(&a[607], f5_8_4);
+    store(&a[611], f5_8_2);
+    store(&a[612], f5_8_3);
+    store(&a[613], f5_8_5);
     store(&a[213], adot5_6);
     store(&a[214], adot5_7);
     store(&a[215], adot5_8);
 }
-/// Task 24 `fshared_6`: 58 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let w5_5 = load(&a[538]);
-    let wd5_5 = load(&a[547]);
-    let f5_1_t6 = load(&a[556]);
-    let f5_1_t8 = load(&a[558]);
-    let X6_01 = load(&a[627]);
-    let X6_00 = load(&a[628]);
-    let v6_2 = load(&a[629]);
-    let v6_0 = load(&a[630]);
-    let v6_1 = load(&a[631]);
-    let v6_3 = load(&a[632]);
-    let v6_4 = load(&a[633]);
-    let w6_2 = load(&a[634]);
-    let w6_t1 = load(&a[635]);
-    let w6_t2 = load(&a[636]);
-    let w6_0 = load(&a[637]);
-    let w6_t3 = load(&a[638]);
-    let w6_t4 = load(&a[639]);
-    let w6_t5 = load(&a[640]);
-    let w6_4 = load(&a[641]);
-    let wd6_t1 = load(&a[643]);
-    let wd6_t2 = load(&a[644]);
-    let wd6_0 = load(&a[647]);
+/// Task 23 `fshared_6`: 58 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let w5_5 = load(&a[534]);
+    let wd5_5 = load(&a[543]);
+    let f5_1_t6 = load(&a[552]);
+    let f5_1_t8 = load(&a[554]);
+    let X6_01 = load(&a[623]);
+    let X6_00 = load(&a[624]);
+    let v6_2 = load(&a[625]);
+    let v6_0 = load(&a[626]);
+    let v6_1 = load(&a[627]);
+    let v6_3 = load(&a[628]);
+    let v6_4 = load(&a[629]);
+    let w6_2 = load(&a[630]);
+    let w6_t1 = load(&a[631]);
+    let w6_t2 = load(&a[632]);
+    let w6_0 = load(&a[633]);
+    let w6_t3 = load(&a[634]);
+    let w6_t4 = load(&a[635]);
+    let w6_t5 = load(&a[636]);
+    let w6_4 = load(&a[637]);
+    let wd6_t1 = load(&a[639]);
+    let wd6_t2 = load(&a[640]);
+    let wd6_0 = load(&a[643]);
     let wd6_t7 = X6_01 * wd6_t1 + X6_00 * wd6_t2;
     let f6_1_t1 = 0.5 * v6_0;
     let f6_1_t2 = 0.5 * v6_1;
@@ -1714,71 +1703,71 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let f6_8_t4 = 2.0 * (f5_1_t6 * w6_t3);
     let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t3 + 2.0 * f6_1_t17));
     let f6_9_t1 = 2.0 * f6_1_t16;
-    store(&a[648], wd6_t7);
-    store(&a[658], f6_1_t4);
-    store(&a[659], f6_1_t5);
-    store(&a[660], f6_1_t6);
-    store(&a[661], f6_1_t7);
-    store(&a[662], f6_1_t8);
-    store(&a[663], f6_1_t9);
-    store(&a[664], f6_1_t10);
-    store(&a[665], f6_1_t11);
-    store(&a[666], f6_1_t12);
-    store(&a[667], f6_1_t13);
-    store(&a[668], f6_1_t14);
-    store(&a[669], f6_1_t15);
-    store(&a[670], f6_1_t16);
-    store(&a[671], f6_1_t17);
-    store(&a[672], f6_1_t18);
-    store(&a[682], f6_4_t1);
-    store(&a[683], f6_4_t2);
-    store(&a[684], f6_4_t3);
-    store(&a[687], f6_4_1);
-    store(&a[688], f6_5_t1);
-    store(&a[689], f6_5_t2);
-    store(&a[691], f6_5_t3);
-    store(&a[694], f6_6_t1);
-    store(&a[696], f6_6_t2);
-    store(&a[697], f6_6_t3);
-    store(&a[700], f6_7_t1);
-    store(&a[701], f6_7_t2);
-    store(&a[703], f6_7_t3);
-    store(&a[704], f6_7_t4);
-    store(&a[705], f6_7_t5);
-    store(&a[710], f6_8_t1);
-    store(&a[711], f6_8_t2);
-    store(&a[712], f6_9_2);
-    store(&a[714], f6_8_t3);
-    store(&a[715], f6_8_t4);
-    store(&a[716], f6_8_0);
-    store(&a[720], f6_9_t1);
+    store(&a[644], wd6_t7);
+    store(&a[654], f6_1_t4);
+    store(&a[655], f6_1_t5);
+    store(&a[656], f6_1_t6);
+    store(&a[657], f6_1_t7);
+    store(&a[658], f6_1_t8);
+    store(&a[659], f6_1_t9);
+    store(&a[660], f6_1_t10);
+    store(&a[661], f6_1_t11);
+    store(&a[662], f6_1_t12);
+    store(&a[663], f6_1_t13);
+    store(&a[664], f6_1_t14);
+    store(&a[665], f6_1_t15);
+    store(&a[666], f6_1_t16);
+    store(&a[667], f6_1_t17);
+    store(&a[668], f6_1_t18);
+    store(&a[678], f6_4_t1);
+    store(&a[679], f6_4_t2);
+    store(&a[680], f6_4_t3);
+    store(&a[683], f6_4_1);
+    store(&a[684], f6_5_t1);
+    store(&a[685], f6_5_t2);
+    store(&a[687], f6_5_t3);
+    store(&a[690], f6_6_t1);
+    store(&a[692], f6_6_t2);
+    store(&a[693], f6_6_t3);
+    store(&a[696], f6_7_t1);
+    store(&a[697], f6_7_t2);
+    store(&a[699], f6_7_t3);
+    store(&a[700], f6_7_t4);
+    store(&a[701], f6_7_t5);
+    store(&a[706], f6_8_t1);
+    store(&a[707], f6_8_t2);
+    store(&a[708], f6_9_2);
+    store(&a[710], f6_8_t3);
+    store(&a[711], f6_8_t4);
+    store(&a[712], f6_8_0);
+    store(&a[716], f6_9_t1);
 }
-/// Task 25 `f_6^1..5`: 56 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 24 `f_6^1..5`: 56 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
     let p6_3 = load(&a[94]);
     let p6_4 = load(&a[95]);
     let p6_5 = load(&a[96]);
-    let wd6_2 = load(&a[642]);
-    let wd6_0 = load(&a[647]);
-    let wd6_t7 = load(&a[648]);
-    let e6_0 = load(&a[653]);
-    let e6_1 = load(&a[654]);
-    let e6_2 = load(&a[655]);
-    let f6_1_t8 = load(&a[662]);
-    let f6_1_t9 = load(&a[663]);
-    let f6_1_t10 = load(&a[664]);
-    let f6_1_t11 = load(&a[665]);
-    let f6_1_t12 = load(&a[666]);
-    let f6_1_t13 = load(&a[667]);
-    let f6_1_t18 = load(&a[672]);
-    let f6_4_t2 = load(&a[683]);
-    let f6_4_t3 = load(&a[684]);
-    let f6_4_1 = load(&a[687]);
-    let f6_5_t1 = load(&a[688]);
-    let f6_5_t2 = load(&a[689]);
-    let f6_5_t3 = load(&a[691]);
+    let wd6_2 = load(&a[638]);
+    let wd6_0 = load(&a[643]);
+    let wd6_t7 = load(&a[644]);
+    let e6_0 = load(&a[649]);
+    let e6_1 = load(&a[650]);
+    let e6_2 = load(&a[651]);
+    let f6_1_t8 = load(&a[658]);
+    let f6_1_t9 = load(&a[659]);
+    let f6_1_t10 = load(&a[660]);
+    let f6_1_t11 = load(&a[661]);
+    let f6_1_t12 = load(&a[662]);
+    let f6_1_t13 = load(&a[663]);
+    let f6_1_t18 = load(&a[668]);
+    let f6_4_t2 = load(&a[679]);
+    let f6_4_t3 = load(&a[680]);
+    let f6_4_1 = load(&a[683]);
+    let f6_5_t1 = load(&a[684]);
+    let f6_5_t2 = load(&a[685]);
+    let f6_5_t3 = load(&a[687]);
     let f6_1_1 = f6_1_t10 + f6_1_t18;
     let f6_1_2 = f6_1_t12 - f6_1_t13;
     let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
@@ -1798,71 +1787,71 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let f6_5_0 = wd6_2 + 2.0 * f6_1_t13;
     let f6_5_2 = wd6_0 - f6_5_t3;
     let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
-    store(&a[673], f6_1_1);
-    store(&a[674], f6_1_2);
-    store(&a[675], f6_1_0);
-    store(&a[676], f6_2_0);
-    store(&a[677], f6_2_2);
-    store(&a[678], f6_2_1);
-    store(&a[679], f6_3_0);
-    store(&a[680], f6_3_1);
-    store(&a[681], f6_3_2);
-    store(&a[685], f6_4_2);
-    store(&a[686], f6_4_0);
-    store(&a[690], f6_5_1);
-    store(&a[692], f6_5_0);
-    store(&a[693], f6_5_2);
+    store(&a[669], f6_1_1);
+    store(&a[670], f6_1_2);
+    store(&a[671], f6_1_0);
+    store(&a[672], f6_2_0);
+    store(&a[673], f6_2_2);
+    store(&a[674], f6_2_1);
+    store(&a[675], f6_3_0);
+    store(&a[676], f6_3_1);
+    store(&a[677], f6_3_2);
+    store(&a[681], f6_4_2);
+    store(&a[682], f6_4_0);
+    store(&a[686], f6_5_1);
+    store(&a[688], f6_5_0);
+    store(&a[689], f6_5_2);
     store(&a[218], adot6_1);
     store(&a[219], adot6_2);
     store(&a[220], adot6_3);
     store(&a[221], adot6_4);
     store(&a[222], adot6_5);
 }
-/// Task 26 `f_6^6..8`: 62 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 25 `f_6^6..8`: 62 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let p6_6 = load(&a[97]);
     let p6_7 = load(&a[98]);
     let p6_8 = load(&a[99]);
-    let e5_5 = load(&a[553]);
-    let f5_1_t6 = load(&a[556]);
-    let f5_7_t5 = load(&a[605]);
-    let w6_0 = load(&a[637]);
-    let wd6_2 = load(&a[642]);
-    let wd6_t7 = load(&a[648]);
-    let wd6_3 = load(&a[649]);
-    let wd6_4 = load(&a[652]);
-    let e6_0 = load(&a[653]);
-    let e6_1 = load(&a[654]);
-    let e6_2 = load(&a[655]);
-    let e6_3 = load(&a[656]);
-    let e6_4 = load(&a[657]);
-    let f6_1_t5 = load(&a[659]);
-    let f6_1_t6 = load(&a[660]);
-    let f6_1_t11 = load(&a[665]);
-    let f6_1_t13 = load(&a[667]);
-    let f6_1_t15 = load(&a[669]);
-    let f6_1_t16 = load(&a[670]);
-    let f6_1_t17 = load(&a[671]);
-    let f6_1_t18 = load(&a[672]);
-    let f6_4_t1 = load(&a[682]);
-    let f6_4_t2 = load(&a[683]);
-    let f6_4_t3 = load(&a[684]);
-    let f6_4_1 = load(&a[687]);
-    let f6_5_t1 = load(&a[688]);
-    let f6_5_t2 = load(&a[689]);
-    let f6_6_t1 = load(&a[694]);
-    let f6_6_t2 = load(&a[696]);
-    let f6_6_t3 = load(&a[697]);
-    let f6_7_t1 = load(&a[700]);
-    let f6_7_t2 = load(&a[701]);
-    let f6_7_t3 = load(&a[703]);
-    let f6_7_t5 = load(&a[705]);
-    let f6_8_t1 = load(&a[710]);
-    let f6_8_t2 = load(&a[711]);
-    let f6_9_2 = load(&a[712]);
-    let f6_8_t3 = load(&a[714]);
-    let f6_8_t4 = load(&a[715]);
-    let f6_8_0 = load(&a[716]);
+    let e5_5 = load(&a[549]);
+    let f5_1_t6 = load(&a[552]);
+    let f5_7_t5 = load(&a[601]);
+    let w6_0 = load(&a[633]);
+    let wd6_2 = load(&a[638]);
+    let wd6_t7 = load(&a[644]);
+    let wd6_3 = load(&a[645]);
+    let wd6_4 = load(&a[648]);
+    let e6_0 = load(&a[649]);
+    let e6_1 = load(&a[650]);
+    let e6_2 = load(&a[651]);
+    let e6_3 = load(&a[652]);
+    let e6_4 = load(&a[653]);
+    let f6_1_t5 = load(&a[655]);
+    let f6_1_t6 = load(&a[656]);
+    let f6_1_t11 = load(&a[661]);
+    let f6_1_t13 = load(&a[663]);
+    let f6_1_t15 = load(&a[665]);
+    let f6_1_t16 = load(&a[666]);
+    let f6_1_t17 = load(&a[667]);
+    let f6_1_t18 = load(&a[668]);
+    let f6_4_t1 = load(&a[678]);
+    let f6_4_t2 = load(&a[679]);
+    let f6_4_t3 = load(&a[680]);
+    let f6_4_1 = load(&a[683]);
+    let f6_5_t1 = load(&a[684]);
+    let f6_5_t2 = load(&a[685]);
+    let f6_6_t1 = load(&a[690]);
+    let f6_6_t2 = load(&a[692]);
+    let f6_6_t3 = load(&a[693]);
+    let f6_7_t1 = load(&a[696]);
+    let f6_7_t2 = load(&a[697]);
+    let f6_7_t3 = load(&a[699]);
+    let f6_7_t5 = load(&a[701]);
+    let f6_8_t1 = load(&a[706]);
+    let f6_8_t2 = load(&a[707]);
+    let f6_9_2 = load(&a[708]);
+    let f6_8_t3 = load(&a[710]);
+    let f6_8_t4 = load(&a[711]);
+    let f6_8_0 = load(&a[712]);
     let f6_6_0 = -2.0 * f6_4_t1 - f6_5_t2;
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
     let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
@@ -1881,61 +1870,61 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_8 = -(p6_8
         * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 - e6_3 * f6_8_t5 + e6_4 * f6_8_4
             + e5_5 * f6_4_1));
-    store(&a[695], f6_6_0);
-    store(&a[698], f6_6_1);
-    store(&a[699], f6_6_2);
-    store(&a[702], f6_7_3);
-    store(&a[706], f6_7_1);
-    store(&a[707], f6_7_2);
-    store(&a[708], f6_7_4);
-    store(&a[709], f6_7_5);
-    store(&a[713], f6_8_4);
-    store(&a[717], f6_8_2);
-    store(&a[718], f6_8_t5);
+    store(&a[691], f6_6_0);
+    store(&a[694], f6_6_1);
+    store(&a[695], f6_6_2);
+    store(&a[698], f6_7_3);
+    store(&a[702], f6_7_1);
+    store(&a[703], f6_7_2);
+    store(&a[704], f6_7_4);
+    store(&a[705], f6_7_5);
+    store(&a[709], f6_8_4);
+    store(&a[713], f6_8_2);
+    store(&a[714], f6_8_t5);
     store(&a[223], adot6_6);
     store(&a[224], adot6_7);
     store(&a[225], adot6_8);
 }
-/// Task 27 `f_6^9..10`: 50 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 26 `f_6^9..10`: 50 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let p6_9 = load(&a[100]);
     let p6_10 = load(&a[101]);
-    let w5_5 = load(&a[538]);
-    let e5_5 = load(&a[553]);
-    let f5_1_t8 = load(&a[558]);
-    let w6_4 = load(&a[641]);
-    let wd6_t5 = load(&a[645]);
-    let wd6_t6 = load(&a[646]);
-    let wd6_t7 = load(&a[648]);
-    let wd6_3 = load(&a[649]);
-    let wd6_t8 = load(&a[650]);
-    let wd6_t9 = load(&a[651]);
-    let wd6_4 = load(&a[652]);
-    let e6_0 = load(&a[653]);
-    let e6_1 = load(&a[654]);
-    let e6_2 = load(&a[655]);
-    let e6_3 = load(&a[656]);
-    let e6_4 = load(&a[657]);
-    let f6_1_t4 = load(&a[658]);
-    let f6_1_t5 = load(&a[659]);
-    let f6_1_t7 = load(&a[661]);
-    let f6_1_t14 = load(&a[668]);
-    let f6_1_t15 = load(&a[669]);
-    let f6_4_t2 = load(&a[683]);
-    let f6_4_t3 = load(&a[684]);
-    let f6_5_t1 = load(&a[688]);
-    let f6_5_t3 = load(&a[691]);
-    let f6_6_t3 = load(&a[697]);
-    let f6_7_t2 = load(&a[701]);
-    let f6_7_t4 = load(&a[704]);
-    let f6_7_t5 = load(&a[705]);
-    let f6_8_t1 = load(&a[710]);
-    let f6_8_t2 = load(&a[711]);
-    let f6_9_2 = load(&a[712]);
-    let f6_8_t3 = load(&a[714]);
-    let f6_8_t4 = load(&a[715]);
-    let f6_8_0 = load(&a[716]);
-    let f6_9_t1 = load(&a[720]);
+    let w5_5 = load(&a[534]);
+    let e5_5 = load(&a[549]);
+    let f5_1_t8 = load(&a[554]);
+    let w6_4 = load(&a[637]);
+    let wd6_t5 = load(&a[641]);
+    let wd6_t6 = load(&a[642]);
+    let wd6_t7 = load(&a[644]);
+    let wd6_3 = load(&a[645]);
+    let wd6_t8 = load(&a[646]);
+    let wd6_t9 = load(&a[647]);
+    let wd6_4 = load(&a[648]);
+    let e6_0 = load(&a[649]);
+    let e6_1 = load(&a[650]);
+    let e6_2 = load(&a[651]);
+    let e6_3 = load(&a[652]);
+    let e6_4 = load(&a[653]);
+    let f6_1_t4 = load(&a[654]);
+    let f6_1_t5 = load(&a[655]);
+    let f6_1_t7 = load(&a[657]);
+    let f6_1_t14 = load(&a[664]);
+    let f6_1_t15 = load(&a[665]);
+    let f6_4_t2 = load(&a[679]);
+    let f6_4_t3 = load(&a[680]);
+    let f6_5_t1 = load(&a[684]);
+    let f6_5_t3 = load(&a[687]);
+    let f6_6_t3 = load(&a[693]);
+    let f6_7_t2 = load(&a[697]);
+    let f6_7_t4 = load(&a[700]);
+    let f6_7_t5 = load(&a[701]);
+    let f6_8_t1 = load(&a[706]);
+    let f6_8_t2 = load(&a[707]);
+    let f6_9_2 = load(&a[708]);
+    let f6_8_t3 = load(&a[710]);
+    let f6_8_t4 = load(&a[711]);
+    let f6_8_0 = load(&a[712]);
+    let f6_9_t1 = load(&a[716]);
     let f6_9_5 = f6_5_t1 + (f6_4_t3 - f6_4_t2);
     let f6_9_0 = wd6_t8 - wd6_t9 - (f6_7_t2 + (f6_7_t5 + f6_9_t1));
     let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_8_t1 + (f6_1_t15 - f6_8_t3 - f6_8_t4)));
@@ -1951,20 +1940,20 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     let adot6_10 = -(p6_10
         * (e6_0 * f6_10_0 + e6_2 * f6_10_2 + e6_3 * f6_10_3 + e6_4 * f6_10_4
             + e5_5 * f6_8_0));
-    store(&a[719], f6_9_5);
-    store(&a[721], f6_9_0);
-    store(&a[722], f6_9_1);
-    store(&a[723], f6_9_3);
-    store(&a[724], f6_9_4);
-    store(&a[725], f6_10_0);
-    store(&a[726], f6_10_2);
-    store(&a[727], f6_10_3);
-    store(&a[728], f6_10_4);
+    store(&a[715], f6_9_5);
+    store(&a[717], f6_9_0);
+    store(&a[718], f6_9_1);
+    store(&a[719], f6_9_3);
+    store(&a[720], f6_9_4);
+    store(&a[721], f6_10_0);
+    store(&a[722], f6_10_2);
+    store(&a[723], f6_10_3);
+    store(&a[724], f6_10_4);
     store(&a[226], adot6_9);
     store(&a[227], adot6_10);
 }
-/// Task 28 `down_6`: 77 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 27 `down_6`: 77 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[11]);
     let kd6 = load(&a[41]);
     let a6_1 = load(&a[152]);
@@ -1977,44 +1966,44 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let a6_8 = load(&a[159]);
     let a6_9 = load(&a[160]);
     let a6_10 = load(&a[161]);
-    let qdr6 = load(&a[244]);
-    let f6_1_1 = load(&a[673]);
-    let f6_1_2 = load(&a[674]);
-    let f6_1_0 = load(&a[675]);
-    let f6_2_0 = load(&a[676]);
-    let f6_2_2 = load(&a[677]);
-    let f6_2_1 = load(&a[678]);
-    let f6_3_0 = load(&a[679]);
-    let f6_3_1 = load(&a[680]);
-    let f6_3_2 = load(&a[681]);
-    let f6_4_2 = load(&a[685]);
-    let f6_4_0 = load(&a[686]);
-    let f6_4_1 = load(&a[687]);
-    let f6_5_1 = load(&a[690]);
-    let f6_5_0 = load(&a[692]);
-    let f6_5_2 = load(&a[693]);
-    let f6_6_0 = load(&a[695]);
-    let f6_6_1 = load(&a[698]);
-    let f6_6_2 = load(&a[699]);
-    let f6_7_3 = load(&a[702]);
-    let f6_7_1 = load(&a[706]);
-    let f6_7_2 = load(&a[707]);
-    let f6_7_4 = load(&a[708]);
-    let f6_7_5 = load(&a[709]);
-    let f6_9_2 = load(&a[712]);
-    let f6_8_4 = load(&a[713]);
-    let f6_8_0 = load(&a[716]);
-    let f6_8_2 = load(&a[717]);
-    let f6_8_t5 = load(&a[718]);
-    let f6_9_5 = load(&a[719]);
-    let f6_9_0 = load(&a[721]);
-    let f6_9_1 = load(&a[722]);
-    let f6_9_3 = load(&a[723]);
-    let f6_9_4 = load(&a[724]);
-    let f6_10_0 = load(&a[725]);
-    let f6_10_2 = load(&a[726]);
-    let f6_10_3 = load(&a[727]);
-    let f6_10_4 = load(&a[728]);
+    let qdr6 = load(&a[243]);
+    let f6_1_1 = load(&a[669]);
+    let f6_1_2 = load(&a[670]);
+    let f6_1_0 = load(&a[671]);
+    let f6_2_0 = load(&a[672]);
+    let f6_2_2 = load(&a[673]);
+    let f6_2_1 = load(&a[674]);
+    let f6_3_0 = load(&a[675]);
+    let f6_3_1 = load(&a[676]);
+    let f6_3_2 = load(&a[677]);
+    let f6_4_2 = load(&a[681]);
+    let f6_4_0 = load(&a[682]);
+    let f6_4_1 = load(&a[683]);
+    let f6_5_1 = load(&a[686]);
+    let f6_5_0 = load(&a[688]);
+    let f6_5_2 = load(&a[689]);
+    let f6_6_0 = load(&a[691]);
+    let f6_6_1 = load(&a[694]);
+    let f6_6_2 = load(&a[695]);
+    let f6_7_3 = load(&a[698]);
+    let f6_7_1 = load(&a[702]);
+    let f6_7_2 = load(&a[703]);
+    let f6_7_4 = load(&a[704]);
+    let f6_7_5 = load(&a[705]);
+    let f6_9_2 = load(&a[708]);
+    let f6_8_4 = load(&a[709]);
+    let f6_8_0 = load(&a[712]);
+    let f6_8_2 = load(&a[713]);
+    let f6_8_t5 = load(&a[714]);
+    let f6_9_5 = load(&a[715]);
+    let f6_9_0 = load(&a[717]);
+    let f6_9_1 = load(&a[718]);
+    let f6_9_3 = load(&a[719]);
+    let f6_9_4 = load(&a[720]);
+    let f6_10_0 = load(&a[721]);
+    let f6_10_2 = load(&a[722]);
+    let f6_10_3 = load(&a[723]);
+    let f6_10_4 = load(&a[724]);
     let s6 = qd6 - qdr6;
     let F6_1 = a6_1 * f6_1_1 + a6_2 * f6_2_1 + a6_3 * f6_3_1 + a6_4 * f6_4_1
         + a6_5 * f6_5_1 + a6_6 * f6_6_1 + a6_7 * f6_7_1 - a6_8 * f6_9_2 + a6_9 * f6_9_1;
@@ -2028,16 +2017,16 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let F6_4 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
     let F6_5 = a6_7 * f6_7_5 + a6_8 * f6_4_1 + a6_9 * f6_9_5 + a6_10 * f6_8_0;
     let tau6 = F6_2 - kd6 * s6;
-    store(&a[729], F6_1);
-    store(&a[730], F6_0);
-    store(&a[731], F6_2);
-    store(&a[732], F6_3);
-    store(&a[733], F6_4);
-    store(&a[734], F6_5);
+    store(&a[725], F6_1);
+    store(&a[726], F6_0);
+    store(&a[727], F6_2);
+    store(&a[728], F6_3);
+    store(&a[729], F6_4);
+    store(&a[730], F6_5);
     store(&a[167], tau6);
 }
-/// Task 29 `down_5.1`: 48 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 28 `down_5.1`: 48 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
@@ -2045,101 +2034,101 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let a5_4 = load(&a[145]);
     let a5_5 = load(&a[146]);
     let a5_6 = load(&a[147]);
-    let qdr5 = load(&a[241]);
-    let f5_1_1 = load(&a[570]);
-    let f5_1_2 = load(&a[571]);
-    let f5_1_0 = load(&a[572]);
-    let f5_2_0 = load(&a[574]);
-    let f5_2_2 = load(&a[575]);
-    let f5_2_1 = load(&a[576]);
-    let f5_3_0 = load(&a[578]);
-    let f5_3_2 = load(&a[579]);
-    let f5_4_2 = load(&a[585]);
-    let f5_4_0 = load(&a[588]);
-    let f5_4_1 = load(&a[589]);
-    let f5_5_1 = load(&a[591]);
-    let f5_5_0 = load(&a[592]);
-    let f5_5_2 = load(&a[593]);
-    let f5_6_0 = load(&a[595]);
-    let f5_6_1 = load(&a[597]);
-    let f5_6_2 = load(&a[598]);
-    let X6_01 = load(&a[627]);
-    let X6_00 = load(&a[628]);
-    let F6_1 = load(&a[729]);
-    let F6_0 = load(&a[730]);
-    let F6_2 = load(&a[731]);
-    let F6_3 = load(&a[732]);
-    let F6_4 = load(&a[733]);
+    let qdr5 = load(&a[240]);
+    let f5_1_1 = load(&a[566]);
+    let f5_1_2 = load(&a[567]);
+    let f5_1_0 = load(&a[568]);
+    let f5_2_0 = load(&a[570]);
+    let f5_2_2 = load(&a[571]);
+    let f5_2_1 = load(&a[572]);
+    let f5_3_0 = load(&a[574]);
+    let f5_3_2 = load(&a[575]);
+    let f5_4_2 = load(&a[581]);
+    let f5_4_0 = load(&a[584]);
+    let f5_4_1 = load(&a[585]);
+    let f5_5_1 = load(&a[587]);
+    let f5_5_0 = load(&a[588]);
+    let f5_5_2 = load(&a[589]);
+    let f5_6_0 = load(&a[591]);
+    let f5_6_1 = load(&a[593]);
+    let f5_6_2 = load(&a[594]);
+    let X6_01 = load(&a[623]);
+    let X6_00 = load(&a[624]);
+    let F6_1 = load(&a[725]);
+    let F6_0 = load(&a[726]);
+    let F6_2 = load(&a[727]);
+    let F6_3 = load(&a[728]);
+    let F6_4 = load(&a[729]);
     let s5 = qd5 - qdr5;
-    let n2505 = X6_00 * F6_3 - X6_01 * F6_4;
-    let n2508 = X6_01 * F6_3 + X6_00 * F6_4;
-    let n2541 = F6_2 + a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2
+    let n2504 = X6_00 * F6_3 - X6_01 * F6_4;
+    let n2507 = X6_01 * F6_3 + X6_00 * F6_4;
+    let n2540 = F6_2 + a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2
         + a5_5 * f5_5_2;
-    let n2544 = a5_6 * f5_6_2;
-    let n2545 = X6_00 * F6_0 - X6_01 * F6_1 + a5_1 * f5_1_0 + a5_2 * f5_2_0
+    let n2543 = a5_6 * f5_6_2;
+    let n2544 = X6_00 * F6_0 - X6_01 * F6_1 + a5_1 * f5_1_0 + a5_2 * f5_2_0
         + a5_3 * f5_3_0 + a5_4 * f5_4_0 + a5_5 * f5_5_0 + a5_6 * f5_6_0;
-    let n2546 = X6_01 * F6_0 + X6_00 * F6_1 + a5_1 * f5_1_1 + a5_2 * f5_2_1
+    let n2545 = X6_01 * F6_0 + X6_00 * F6_1 + a5_1 * f5_1_1 + a5_2 * f5_2_1
         - a5_3 * f5_1_1 + a5_4 * f5_4_1 + a5_5 * f5_5_1 + a5_6 * f5_6_1;
-    store(&a[243], s5);
-    store(&a[735], n2505);
-    store(&a[736], n2508);
-    store(&a[737], n2541);
-    store(&a[738], n2544);
-    store(&a[739], n2545);
-    store(&a[740], n2546);
+    store(&a[242], s5);
+    store(&a[731], n2504);
+    store(&a[732], n2507);
+    store(&a[733], n2540);
+    store(&a[734], n2543);
+    store(&a[735], n2544);
+    store(&a[736], n2545);
 }
-/// Task 30 `down_5.2`: 48 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 29 `down_5.2`: 48 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let kd5 = load(&a[40]);
     let a5_7 = load(&a[148]);
     let a5_8 = load(&a[149]);
     let a5_9 = load(&a[150]);
     let a5_10 = load(&a[151]);
-    let s5 = load(&a[243]);
-    let f5_5_0 = load(&a[592]);
-    let f5_8_1 = load(&a[600]);
-    let f5_7_3 = load(&a[601]);
-    let f5_7_1 = load(&a[606]);
-    let f5_7_2 = load(&a[607]);
-    let f5_7_5 = load(&a[608]);
-    let f5_8_4 = load(&a[611]);
-    let f5_8_0 = load(&a[614]);
-    let f5_8_2 = load(&a[615]);
-    let f5_8_3 = load(&a[616]);
-    let f5_8_5 = load(&a[617]);
-    let f5_9_5 = load(&a[618]);
-    let f5_9_0 = load(&a[619]);
-    let f5_9_1 = load(&a[620]);
-    let f5_9_3 = load(&a[621]);
-    let f5_9_4 = load(&a[622]);
-    let f5_10_0 = load(&a[623]);
-    let f5_10_2 = load(&a[624]);
-    let f5_10_3 = load(&a[625]);
-    let f5_10_4 = load(&a[626]);
-    let F6_5 = load(&a[734]);
-    let n2505 = load(&a[735]);
-    let n2508 = load(&a[736]);
-    let n2541 = load(&a[737]);
-    let n2544 = load(&a[738]);
-    let n2545 = load(&a[739]);
-    let n2546 = load(&a[740]);
-    let F5_1 = n2546 + a5_7 * f5_7_1 + a5_8 * f5_8_1 + a5_9 * f5_9_1;
-    let F5_0 = n2545 - a5_7 * f5_8_1 + a5_8 * f5_8_0 + a5_9 * f5_9_0 + a5_10 * f5_10_0;
-    let F5_2 = n2541 + n2544 + a5_7 * f5_7_2 + a5_8 * f5_8_2 + a5_10 * f5_10_2;
-    let F5_3 = n2505 + a5_7 * f5_7_3 + a5_8 * f5_8_3 + a5_9 * f5_9_3 + a5_10 * f5_10_3;
-    let F5_4 = n2508 + a5_7 * f5_5_0 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_10_4;
+    let s5 = load(&a[242]);
+    let f5_5_0 = load(&a[588]);
+    let f5_8_1 = load(&a[596]);
+    let f5_7_3 = load(&a[597]);
+    let f5_7_1 = load(&a[602]);
+    let f5_7_2 = load(&a[603]);
+    let f5_7_5 = load(&a[604]);
+    let f5_8_4 = load(&a[607]);
+    let f5_8_0 = load(&a[610]);
+    let f5_8_2 = load(&a[611]);
+    let f5_8_3 = load(&a[612]);
+    let f5_8_5 = load(&a[613]);
+    let f5_9_5 = load(&a[614]);
+    let f5_9_0 = load(&a[615]);
+    let f5_9_1 = load(&a[616]);
+    let f5_9_3 = load(&a[617]);
+    let f5_9_4 = load(&a[618]);
+    let f5_10_0 = load(&a[619]);
+    let f5_10_2 = load(&a[620]);
+    let f5_10_3 = load(&a[621]);
+    let f5_10_4 = load(&a[622]);
+    let F6_5 = load(&a[730]);
+    let n2504 = load(&a[731]);
+    let n2507 = load(&a[732]);
+    let n2540 = load(&a[733]);
+    let n2543 = load(&a[734]);
+    let n2544 = load(&a[735]);
+    let n2545 = load(&a[736]);
+    let F5_1 = n2545 + a5_7 * f5_7_1 + a5_8 * f5_8_1 + a5_9 * f5_9_1;
+    let F5_0 = n2544 - a5_7 * f5_8_1 + a5_8 * f5_8_0 + a5_9 * f5_9_0 + a5_10 * f5_10_0;
+    let F5_2 = n2540 + n2543 + a5_7 * f5_7_2 + a5_8 * f5_8_2 + a5_10 * f5_10_2;
+    let F5_3 = n2504 + a5_7 * f5_7_3 + a5_8 * f5_8_3 + a5_9 * f5_9_3 + a5_10 * f5_10_3;
+    let F5_4 = n2507 + a5_7 * f5_5_0 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_10_4;
     let F5_5 = F6_5 + a5_7 * f5_7_5 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_8_0;
     let tau5 = -(F5_1 + kd5 * s5);
-    store(&a[741], F5_1);
-    store(&a[742], F5_0);
-    store(&a[743], F5_2);
-    store(&a[744], F5_3);
-    store(&a[745], F5_4);
-    store(&a[746], F5_5);
+    store(&a[737], F5_1);
+    store(&a[738], F5_0);
+    store(&a[739], F5_2);
+    store(&a[740], F5_3);
+    store(&a[741], F5_4);
+    store(&a[742], F5_5);
     store(&a[166], tau5);
 }
-/// Task 31 `down_4.1`: 47 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 30 `down_4.1`: 47 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[9]);
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
@@ -2147,242 +2136,241 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let a4_4 = load(&a[135]);
     let a4_5 = load(&a[136]);
     let a4_6 = load(&a[137]);
-    let qdr4 = load(&a[238]);
-    let f4_1_1 = load(&a[468]);
-    let f4_2_2 = load(&a[469]);
-    let f4_1_0 = load(&a[470]);
-    let f4_3_0 = load(&a[472]);
-    let f4_2_1 = load(&a[473]);
-    let f4_3_1 = load(&a[475]);
-    let f4_3_2 = load(&a[476]);
-    let f4_4_2 = load(&a[480]);
-    let f4_4_0 = load(&a[481]);
-    let f4_4_1 = load(&a[482]);
-    let f4_5_1 = load(&a[485]);
-    let f4_5_0 = load(&a[487]);
-    let f4_5_2 = load(&a[488]);
-    let f4_6_0 = load(&a[490]);
-    let f4_6_1 = load(&a[493]);
-    let f4_6_2 = load(&a[494]);
-    let X5_01 = load(&a[521]);
-    let X5_00 = load(&a[522]);
-    let F5_1 = load(&a[741]);
-    let F5_0 = load(&a[742]);
-    let F5_2 = load(&a[743]);
-    let F5_3 = load(&a[744]);
-    let F5_5 = load(&a[746]);
+    let qdr4 = load(&a[237]);
+    let f4_1_1 = load(&a[464]);
+    let f4_2_2 = load(&a[465]);
+    let f4_1_0 = load(&a[466]);
+    let f4_3_0 = load(&a[468]);
+    let f4_2_1 = load(&a[469]);
+    let f4_3_1 = load(&a[471]);
+    let f4_3_2 = load(&a[472]);
+    let f4_4_2 = load(&a[476]);
+    let f4_4_0 = load(&a[477]);
+    let f4_4_1 = load(&a[478]);
+    let f4_5_1 = load(&a[481]);
+    let f4_5_0 = load(&a[483]);
+    let f4_5_2 = load(&a[484]);
+    let f4_6_0 = load(&a[486]);
+    let f4_6_1 = load(&a[489]);
+    let f4_6_2 = load(&a[490]);
+    let X5_01 = load(&a[517]);
+    let X5_00 = load(&a[518]);
+    let F5_1 = load(&a[737]);
+    let F5_0 = load(&a[738]);
+    let F5_2 = load(&a[739]);
+    let F5_3 = load(&a[740]);
+    let F5_5 = load(&a[742]);
     let s4 = qd4 - qdr4;
-    let n2604 = X5_00 * F5_3 - X5_01 * F5_5;
-    let n2607 = X5_01 * F5_3 + X5_00 * F5_5;
-    let n2643 = X5_01 * F5_0 + X5_00 * F5_2 + a4_1 * f4_1_1 + a4_2 * f4_2_1
+    let n2603 = X5_00 * F5_3 - X5_01 * F5_5;
+    let n2606 = X5_01 * F5_3 + X5_00 * F5_5;
+    let n2642 = X5_01 * F5_0 + X5_00 * F5_2 + a4_1 * f4_1_1 + a4_2 * f4_2_1
         + a4_3 * f4_3_1 + a4_4 * f4_4_1 + a4_5 * f4_5_1;
-    let n2644 = a4_2 * f4_2_2 - (F5_1 + a4_1 * f4_2_2) + a4_3 * f4_3_2 + a4_4 * f4_4_2
+    let n2643 = a4_2 * f4_2_2 - (F5_1 + a4_1 * f4_2_2) + a4_3 * f4_3_2 + a4_4 * f4_4_2
         + a4_5 * f4_5_2;
-    let n2646 = a4_6 * f4_6_1;
-    let n2647 = a4_6 * f4_6_2;
-    let n2648 = X5_00 * F5_0 - X5_01 * F5_2 + a4_1 * f4_1_0 - a4_2 * f4_3_0
+    let n2645 = a4_6 * f4_6_1;
+    let n2646 = a4_6 * f4_6_2;
+    let n2647 = X5_00 * F5_0 - X5_01 * F5_2 + a4_1 * f4_1_0 - a4_2 * f4_3_0
         + a4_3 * f4_3_0 + a4_4 * f4_4_0 + a4_5 * f4_5_0 + a4_6 * f4_6_0;
-    store(&a[240], s4);
-    store(&a[747], n2604);
-    store(&a[748], n2607);
-    store(&a[749], n2643);
-    store(&a[750], n2644);
-    store(&a[751], n2646);
-    store(&a[752], n2647);
-    store(&a[753], n2648);
+    store(&a[239], s4);
+    store(&a[743], n2603);
+    store(&a[744], n2606);
+    store(&a[745], n2642);
+    store(&a[746], n2643);
+    store(&a[747], n2645);
+    store(&a[748], n2646);
+    store(&a[749], n2647);
 }
-/// Task 32 `down_4.2`: 46 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 31 `down_4.2`: 46 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let kd4 = load(&a[39]);
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
     let a4_9 = load(&a[140]);
     let a4_10 = load(&a[141]);
-    let s4 = load(&a[240]);
-    let f4_4_1 = load(&a[482]);
-    let f4_7_3 = load(&a[496]);
-    let f4_7_1 = load(&a[501]);
-    let f4_7_2 = load(&a[502]);
-    let f4_7_4 = load(&a[503]);
-    let f4_7_5 = load(&a[504]);
-    let f4_9_2 = load(&a[506]);
-    let f4_8_4 = load(&a[507]);
-    let f4_8_0 = load(&a[510]);
-    let f4_8_2 = load(&a[511]);
-    let f4_8_3 = load(&a[512]);
-    let f4_9_5 = load(&a[513]);
-    let f4_9_t2 = load(&a[515]);
-    let f4_9_1 = load(&a[516]);
-    let f4_9_3 = load(&a[517]);
-    let f4_9_4 = load(&a[518]);
-    let f4_10_0 = load(&a[519]);
-    let f4_10_4 = load(&a[520]);
-    let F5_4 = load(&a[745]);
-    let n2604 = load(&a[747]);
-    let n2607 = load(&a[748]);
-    let n2643 = load(&a[749]);
-    let n2644 = load(&a[750]);
-    let n2646 = load(&a[751]);
-    let n2647 = load(&a[752]);
-    let n2648 = load(&a[753]);
-    let F4_1 = n2643 + n2646 + a4_7 * f4_7_1 - a4_8 * f4_9_2 + a4_9 * f4_9_1;
-    let F4_2 = n2644 + n2647 + a4_7 * f4_7_2 + a4_8 * f4_8_2 + a4_9 * f4_9_2;
-    let F4_0 = n2648 + a4_8 * f4_8_0 - a4_9 * f4_9_t2 + a4_10 * f4_10_0;
-    let F4_3 = n2604 + a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_9_1;
-    let F4_4 = n2607 + a4_7 * f4_7_4 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
+    let s4 = load(&a[239]);
+    let f4_4_1 = load(&a[478]);
+    let f4_7_3 = load(&a[492]);
+    let f4_7_1 = load(&a[497]);
+    let f4_7_2 = load(&a[498]);
+    let f4_7_4 = load(&a[499]);
+    let f4_7_5 = load(&a[500]);
+    let f4_9_2 = load(&a[502]);
+    let f4_8_4 = load(&a[503]);
+    let f4_8_0 = load(&a[506]);
+    let f4_8_2 = load(&a[507]);
+    let f4_8_3 = load(&a[508]);
+    let f4_9_5 = load(&a[509]);
+    let f4_9_t2 = load(&a[511]);
+    let f4_9_1 = load(&a[512]);
+    let f4_9_3 = load(&a[513]);
+    let f4_9_4 = load(&a[514]);
+    let f4_10_0 = load(&a[515]);
+    let f4_10_4 = load(&a[516]);
+    let F5_4 = load(&a[741]);
+    let n2603 = load(&a[743]);
+    let n2606 = load(&a[744]);
+    let n2642 = load(&a[745]);
+    let n2643 = load(&a[746]);
+    let n2645 = load(&a[747]);
+    let n2646 = load(&a[748]);
+    let n2647 = load(&a[749]);
+    let F4_1 = n2642 + n2645 + a4_7 * f4_7_1 - a4_8 * f4_9_2 + a4_9 * f4_9_1;
+    let F4_2 = n2643 + n2646 + a4_7 * f4_7_2 + a4_8 * f4_8_2 + a4_9 * f4_9_2;
+    let F4_0 = n2647 + a4_8 * f4_8_0 - a4_9 * f4_9_t2 + a4_10 * f4_10_0;
+    let F4_3 = n2603 + a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_9_1;
+    let F4_4 = n2606 + a4_7 * f4_7_4 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
     let F4_5 = a4_7 * f4_7_5 - F5_4 + a4_8 * f4_4_1 + a4_9 * f4_9_5 + a4_10 * f4_8_0;
     let tau4 = F4_1 - kd4 * s4;
-    store(&a[754], F4_1);
-    store(&a[755], F4_2);
-    store(&a[756], F4_0);
-    store(&a[757], F4_3);
-    store(&a[758], F4_4);
-    store(&a[759], F4_5);
+    store(&a[750], F4_1);
+    store(&a[751], F4_2);
+    store(&a[752], F4_0);
+    store(&a[753], F4_3);
+    store(&a[754], F4_4);
+    store(&a[755], F4_5);
     store(&a[165], tau4);
 }
-/// Task 33 `down_3.1`: 51 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 32 `down_3.1`: 51 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[8]);
     let a3_1 = load(&a[122]);
     let a3_2 = load(&a[123]);
     let a3_3 = load(&a[124]);
     let a3_4 = load(&a[125]);
     let a3_5 = load(&a[126]);
-    let qdr3 = load(&a[235]);
-    let f3_1_1 = load(&a[370]);
-    let f3_1_2 = load(&a[371]);
-    let f3_1_0 = load(&a[372]);
-    let f3_2_0 = load(&a[374]);
-    let f3_2_2 = load(&a[375]);
-    let f3_2_1 = load(&a[376]);
-    let f3_3_0 = load(&a[378]);
-    let f3_3_2 = load(&a[379]);
-    let f3_4_2 = load(&a[385]);
-    let f3_4_0 = load(&a[388]);
-    let f3_4_1 = load(&a[389]);
-    let f3_5_1 = load(&a[391]);
-    let f3_5_0 = load(&a[392]);
-    let f3_5_2 = load(&a[393]);
-    let X4_01 = load(&a[419]);
-    let X4_00 = load(&a[420]);
-    let F4_1 = load(&a[754]);
-    let F4_2 = load(&a[755]);
-    let F4_0 = load(&a[756]);
-    let F4_3 = load(&a[757]);
-    let F4_5 = load(&a[759]);
+    let qdr3 = load(&a[234]);
+    let f3_1_1 = load(&a[366]);
+    let f3_1_2 = load(&a[367]);
+    let f3_1_0 = load(&a[368]);
+    let f3_2_0 = load(&a[370]);
+    let f3_2_2 = load(&a[371]);
+    let f3_2_1 = load(&a[372]);
+    let f3_3_0 = load(&a[374]);
+    let f3_3_2 = load(&a[375]);
+    let f3_4_2 = load(&a[381]);
+    let f3_4_0 = load(&a[384]);
+    let f3_4_1 = load(&a[385]);
+    let f3_5_1 = load(&a[387]);
+    let f3_5_0 = load(&a[388]);
+    let f3_5_2 = load(&a[389]);
+    let X4_01 = load(&a[415]);
+    let X4_00 = load(&a[416]);
+    let F4_1 = load(&a[750]);
+    let F4_2 = load(&a[751]);
+    let F4_0 = load(&a[752]);
+    let F4_3 = load(&a[753]);
+    let F4_5 = load(&a[755]);
     let s3 = qd3 - qdr3;
     let tau4_t1 = X4_01 * F4_3;
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
-    let n2715 = tau4_t3 + tau4_t4;
-    let n2717 = tau4_t1 - tau4_t2;
-    let n2748 = X4_00 * F4_0 + X4_01 * F4_2 - 0.4318 * tau4_t1 + 0.4318 * tau4_t2
+    let n2714 = tau4_t3 + tau4_t4;
+    let n2716 = tau4_t1 - tau4_t2;
+    let n2747 = X4_00 * F4_0 + X4_01 * F4_2 - 0.4318 * tau4_t1 + 0.4318 * tau4_t2
         + a3_1 * f3_1_0 + a3_2 * f3_2_0 + a3_3 * f3_3_0 + a3_4 * f3_4_0 + a3_5 * f3_5_0;
-    let n2749 = X4_01 * F4_0 - X4_00 * F4_2 + 0.4318 * tau4_t3 + 0.4318 * tau4_t4
+    let n2748 = X4_01 * F4_0 - X4_00 * F4_2 + 0.4318 * tau4_t3 + 0.4318 * tau4_t4
         + a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1 + a3_4 * f3_4_1 + a3_5 * f3_5_1;
-    let n2750 = F4_1 + a3_1 * f3_1_2 + a3_2 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2
+    let n2749 = F4_1 + a3_1 * f3_1_2 + a3_2 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2
         + a3_5 * f3_5_2;
-    store(&a[237], s3);
-    store(&a[760], n2715);
-    store(&a[761], n2717);
-    store(&a[762], n2748);
-    store(&a[763], n2749);
-    store(&a[764], n2750);
+    store(&a[236], s3);
+    store(&a[756], n2714);
+    store(&a[757], n2716);
+    store(&a[758], n2747);
+    store(&a[759], n2748);
+    store(&a[760], n2749);
 }
-/// Task 34 `down_3.2`: 50 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 33 `down_3.2`: 50 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let kd3 = load(&a[38]);
     let a3_6 = load(&a[127]);
     let a3_7 = load(&a[128]);
     let a3_8 = load(&a[129]);
     let a3_9 = load(&a[130]);
     let a3_10 = load(&a[131]);
-    let s3 = load(&a[237]);
-    let X3_52 = load(&a[325]);
-    let f3_5_0 = load(&a[392]);
-    let f3_6_0 = load(&a[395]);
-    let f3_6_1 = load(&a[397]);
-    let f3_6_2 = load(&a[398]);
-    let f3_8_1 = load(&a[399]);
-    let f3_7_3 = load(&a[400]);
-    let f3_7_1 = load(&a[403]);
-    let f3_7_2 = load(&a[404]);
-    let f3_7_5 = load(&a[405]);
-    let f3_8_4 = load(&a[406]);
-    let f3_8_0 = load(&a[409]);
-    let f3_8_2 = load(&a[410]);
-    let f3_8_3 = load(&a[411]);
-    let f3_8_5 = load(&a[412]);
-    let f3_9_5 = load(&a[413]);
-    let f3_9_0 = load(&a[414]);
-    let f3_9_1 = load(&a[415]);
-    let f3_9_3 = load(&a[416]);
-    let f3_9_4 = load(&a[417]);
-    let f3_10_3 = load(&a[418]);
-    let F4_4 = load(&a[758]);
-    let n2715 = load(&a[760]);
-    let n2717 = load(&a[761]);
-    let n2748 = load(&a[762]);
-    let n2749 = load(&a[763]);
-    let n2750 = load(&a[764]);
-    let F3_2 = n2750 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2;
-    let F3_0 = n2748 + a3_6 * f3_6_0 - a3_7 * f3_8_1 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
-    let F3_1 = n2749 + a3_6 * f3_6_1 + a3_7 * f3_7_1 + a3_8 * f3_8_1 + a3_9 * f3_9_1;
-    let F3_3 = n2715 + a3_7 * f3_7_3 + a3_8 * f3_8_3 + a3_9 * f3_9_3 + a3_10 * f3_10_3;
-    let F3_4 = n2717 + a3_7 * f3_5_0 + a3_8 * f3_8_4 + a3_9 * f3_9_4 + a3_10 * f3_7_2;
+    let s3 = load(&a[236]);
+    let f3_5_0 = load(&a[388]);
+    let f3_6_0 = load(&a[391]);
+    let f3_6_1 = load(&a[393]);
+    let f3_6_2 = load(&a[394]);
+    let f3_8_1 = load(&a[395]);
+    let f3_7_3 = load(&a[396]);
+    let f3_7_1 = load(&a[399]);
+    let f3_7_2 = load(&a[400]);
+    let f3_7_5 = load(&a[401]);
+    let f3_8_4 = load(&a[402]);
+    let f3_8_0 = load(&a[405]);
+    let f3_8_2 = load(&a[406]);
+    let f3_8_3 = load(&a[407]);
+    let f3_8_5 = load(&a[408]);
+    let f3_9_5 = load(&a[409]);
+    let f3_9_0 = load(&a[410]);
+    let f3_9_1 = load(&a[411]);
+    let f3_9_3 = load(&a[412]);
+    let f3_9_4 = load(&a[413]);
+    let f3_10_3 = load(&a[414]);
+    let F4_4 = load(&a[754]);
+    let n2714 = load(&a[756]);
+    let n2716 = load(&a[757]);
+    let n2747 = load(&a[758]);
+    let n2748 = load(&a[759]);
+    let n2749 = load(&a[760]);
+    let F3_2 = n2749 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2;
+    let F3_0 = n2747 + a3_6 * f3_6_0 - a3_7 * f3_8_1 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
+    let F3_1 = n2748 + a3_6 * f3_6_1 + a3_7 * f3_7_1 + a3_8 * f3_8_1 + a3_9 * f3_9_1;
+    let F3_3 = n2714 + a3_7 * f3_7_3 + a3_8 * f3_8_3 + a3_9 * f3_9_3 + a3_10 * f3_10_3;
+    let F3_4 = n2716 + a3_7 * f3_5_0 + a3_8 * f3_8_4 + a3_9 * f3_9_4 + a3_10 * f3_7_2;
     let F3_5 = F4_4 + a3_7 * f3_7_5 + a3_8 * f3_8_5 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
-    let tau3_t3 = X3_52 * F3_5 - F3_1;
+    let tau3_t3 = 0.0203 * F3_5 - F3_1;
     let tau3 = tau3_t3 - kd3 * s3;
-    store(&a[765], F3_2);
-    store(&a[766], F3_0);
-    store(&a[767], F3_3);
-    store(&a[768], F3_4);
-    store(&a[769], F3_5);
-    store(&a[770], tau3_t3);
+    store(&a[761], F3_2);
+    store(&a[762], F3_0);
+    store(&a[763], F3_3);
+    store(&a[764], F3_4);
+    store(&a[765], F3_5);
+    store(&a[766], tau3_t3);
     store(&a[164], tau3);
 }
-/// Task 35 `down_2.1`: 49 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 34 `down_2.1`: 49 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let a2_1 = load(&a[112]);
     let a2_2 = load(&a[113]);
     let a2_3 = load(&a[114]);
     let a2_4 = load(&a[115]);
-    let f2_1_1 = load(&a[281]);
-    let f2_2_2 = load(&a[282]);
-    let f2_1_0 = load(&a[283]);
-    let f2_2_0 = load(&a[286]);
-    let f2_2_1 = load(&a[287]);
-    let f2_3_0 = load(&a[289]);
-    let f2_3_2 = load(&a[290]);
-    let f2_4_2 = load(&a[294]);
-    let f2_4_0 = load(&a[297]);
-    let f2_4_1 = load(&a[298]);
-    let X3_01 = load(&a[323]);
-    let X3_00 = load(&a[324]);
-    let F3_2 = load(&a[765]);
-    let F3_0 = load(&a[766]);
-    let F3_3 = load(&a[767]);
-    let F3_4 = load(&a[768]);
-    let F3_5 = load(&a[769]);
-    let tau3_t3 = load(&a[770]);
+    let f2_1_1 = load(&a[279]);
+    let f2_2_2 = load(&a[280]);
+    let f2_1_0 = load(&a[281]);
+    let f2_2_0 = load(&a[284]);
+    let f2_2_1 = load(&a[285]);
+    let f2_3_0 = load(&a[287]);
+    let f2_3_2 = load(&a[288]);
+    let f2_4_2 = load(&a[291]);
+    let f2_4_0 = load(&a[294]);
+    let f2_4_1 = load(&a[295]);
+    let X3_01 = load(&a[319]);
+    let X3_00 = load(&a[320]);
+    let F3_2 = load(&a[761]);
+    let F3_0 = load(&a[762]);
+    let F3_3 = load(&a[763]);
+    let F3_4 = load(&a[764]);
+    let F3_5 = load(&a[765]);
+    let tau3_t3 = load(&a[766]);
     let tau3_t1 = X3_01 * F3_3;
     let tau3_t2 = X3_00 * F3_5;
-    let n2832 = tau3_t1 + tau3_t2;
-    let n2859 = X3_00 * F3_0 - X3_01 * F3_2 - 0.15005 * tau3_t1 - 0.0203 * (X3_01 * F3_4)
+    let n2831 = tau3_t1 + tau3_t2;
+    let n2858 = X3_00 * F3_0 - X3_01 * F3_2 - 0.15005 * tau3_t1 - 0.0203 * (X3_01 * F3_4)
         - 0.15005 * tau3_t2 + a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0
         + a2_4 * f2_4_0;
-    let n2860 = X3_01 * F3_0 + X3_00 * F3_2 + 0.15005 * (X3_00 * F3_3)
+    let n2859 = X3_01 * F3_0 + X3_00 * F3_2 + 0.15005 * (X3_00 * F3_3)
         + 0.0203 * (X3_00 * F3_4) - 0.15005 * (X3_01 * F3_5) + a2_1 * f2_1_1
         + a2_2 * f2_2_1 - a2_3 * f2_1_1 + a2_4 * f2_4_1;
-    let n2861 = tau3_t3 - a2_1 * f2_2_2 + a2_2 * f2_2_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2;
-    store(&a[771], n2832);
-    store(&a[772], n2859);
-    store(&a[773], n2860);
-    store(&a[774], n2861);
+    let n2860 = tau3_t3 - a2_1 * f2_2_2 + a2_2 * f2_2_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2;
+    store(&a[767], n2831);
+    store(&a[768], n2858);
+    store(&a[769], n2859);
+    store(&a[770], n2860);
 }
-/// Task 36 `down_2.2`: 48 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 35 `down_2.2`: 48 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let kd2 = load(&a[37]);
     let a2_5 = load(&a[116]);
     let a2_6 = load(&a[117]);
@@ -2390,55 +2378,54 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let a2_8 = load(&a[119]);
     let a2_9 = load(&a[120]);
     let a2_10 = load(&a[121]);
-    let s2 = load(&a[234]);
-    let X2_42 = load(&a[247]);
-    let f2_5_1 = load(&a[300]);
-    let f2_5_0 = load(&a[301]);
-    let f2_5_2 = load(&a[302]);
-    let f2_6_0 = load(&a[304]);
-    let f2_6_1 = load(&a[305]);
-    let f2_6_2 = load(&a[306]);
-    let f2_8_1 = load(&a[307]);
-    let f2_7_1 = load(&a[311]);
-    let f2_7_2 = load(&a[312]);
-    let f2_7_5 = load(&a[313]);
-    let f2_8_4 = load(&a[314]);
-    let f2_8_0 = load(&a[316]);
-    let f2_8_2 = load(&a[317]);
-    let f2_8_5 = load(&a[318]);
-    let f2_9_5 = load(&a[319]);
-    let f2_9_0 = load(&a[320]);
-    let f2_9_1 = load(&a[321]);
-    let f2_9_4 = load(&a[322]);
-    let F3_4 = load(&a[768]);
-    let n2832 = load(&a[771]);
-    let n2859 = load(&a[772]);
-    let n2860 = load(&a[773]);
-    let n2861 = load(&a[774]);
-    let F2_2 = n2861 + a2_5 * f2_5_2 + a2_6 * f2_6_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
-    let F2_0 = n2859 + a2_5 * f2_5_0 + a2_6 * f2_6_0 - a2_7 * f2_8_1 + a2_8 * f2_8_0
+    let s2 = load(&a[233]);
+    let f2_5_1 = load(&a[296]);
+    let f2_5_0 = load(&a[297]);
+    let f2_5_2 = load(&a[298]);
+    let f2_6_0 = load(&a[300]);
+    let f2_6_1 = load(&a[301]);
+    let f2_6_2 = load(&a[302]);
+    let f2_8_1 = load(&a[303]);
+    let f2_7_1 = load(&a[307]);
+    let f2_7_2 = load(&a[308]);
+    let f2_7_5 = load(&a[309]);
+    let f2_8_4 = load(&a[310]);
+    let f2_8_0 = load(&a[312]);
+    let f2_8_2 = load(&a[313]);
+    let f2_8_5 = load(&a[314]);
+    let f2_9_5 = load(&a[315]);
+    let f2_9_0 = load(&a[316]);
+    let f2_9_1 = load(&a[317]);
+    let f2_9_4 = load(&a[318]);
+    let F3_4 = load(&a[764]);
+    let n2831 = load(&a[767]);
+    let n2858 = load(&a[768]);
+    let n2859 = load(&a[769]);
+    let n2860 = load(&a[770]);
+    let F2_2 = n2860 + a2_5 * f2_5_2 + a2_6 * f2_6_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
+    let F2_0 = n2858 + a2_5 * f2_5_0 + a2_6 * f2_6_0 - a2_7 * f2_8_1 + a2_8 * f2_8_0
         + a2_9 * f2_9_0;
-    let F2_1 = n2860 + a2_5 * f2_5_1 + a2_6 * f2_6_1 + a2_7 * f2_7_1 + a2_8 * f2_8_1
+    let F2_1 = n2859 + a2_5 * f2_5_1 + a2_6 * f2_6_1 + a2_7 * f2_7_1 + a2_8 * f2_8_1
         + a2_9 * f2_9_1;
-    let F2_4 = n2832 + a2_7 * f2_5_0 + a2_8 * f2_8_4 + a2_9 * f2_9_4 + a2_10 * f2_7_2;
+    let F2_4 = n2831 + a2_7 * f2_5_0 + a2_8 * f2_8_4 + a2_9 * f2_9_4 + a2_10 * f2_7_2;
     let F2_5 = a2_7 * f2_7_5 - F3_4 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_8_0;
-    let tau2 = F2_2 + X2_42 * F2_4 - kd2 * s2;
-    store(&a[775], F2_0);
-    store(&a[776], F2_1);
-    store(&a[777], F2_5);
+    let tau2 = F2_2 + 0.4318 * F2_4 - kd2 * s2;
+    store(&a[771], F2_0);
+    store(&a[772], F2_1);
+    store(&a[773], F2_5);
     store(&a[163], tau2);
 }
-/// Task 37 `down_1`: 10 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 36 `down_1`: 10 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[36]);
     let a1_2 = load(&a[103]);
-    let qddr1 = load(&a[229]);
-    let s1 = load(&a[230]);
-    let X2_01 = load(&a[245]);
-    let X2_00 = load(&a[246]);
-    let F2_0 = load(&a[775]);
-    let F2_1 = load(&a[776]);
-    let F2_5 = load(&a[777]);
+    let qddr1 = load(&a[228]);
+    let s1 = load(&a[229]);
+    let X2_01 = load(&a[244]);
+    let X2_00 = load(&a[245]);
+    let F2_0 = load(&a[771]);
+    let F2_1 = load(&a[772]);
+    let F2_5 = load(&a[773]);
     let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - 0.4318 * (X2_00 * F2_5) + a1_2 * qddr1;
     let tau1 = F1_1 - kd1 * s1;
     store(&a[162], tau1);
@@ -2453,21 +2440,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "up_1",
-            cost: 7,
+            name: "up_1+up_2",
+            cost: 57,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_2",
-            cost: 55,
-            preds: &[(0, 2)],
+            name: "up_3.1",
+            cost: 57,
+            preds: &[(0, 8)],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_3.1",
-            cost: 57,
-            preds: &[(1, 9)],
+            name: "up_4.1",
+            cost: 49,
+            preds: &[(1, 8)],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
@@ -2479,206 +2466,200 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         TaskSpec {
             name: "fshared_2",
             cost: 39,
-            preds: &[(1, 13)],
+            preds: &[(0, 13)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_2^1..6",
             cost: 64,
-            preds: &[(1, 6), (4, 18)],
+            preds: &[(0, 6), (4, 18)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_2^7..10",
-            cost: 55,
-            preds: &[(1, 11), (2, 1), (4, 18)],
+            cost: 54,
+            preds: &[(0, 11), (1, 1), (4, 17)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_3.2",
             cost: 57,
-            preds: &[(1, 11), (2, 17)],
+            preds: &[(0, 9), (1, 19)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_4.1",
-            cost: 49,
-            preds: &[(2, 7), (7, 1)],
-            run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_3",
             cost: 47,
-            preds: &[(2, 9), (7, 6)],
-            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 11), (7, 4)],
+            run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_3^1..5",
             cost: 54,
-            preds: &[(7, 6), (9, 15)],
-            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(7, 6), (8, 15)],
+            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_3^6..8",
             cost: 53,
-            preds: &[(7, 13), (9, 17)],
-            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(7, 13), (8, 17)],
+            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_3^9..10",
             cost: 33,
-            preds: &[(7, 10), (9, 16)],
-            run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 1), (7, 9), (8, 16)],
+            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_4.2",
             cost: 49,
-            preds: &[(2, 4), (7, 7), (8, 15)],
-            run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 4), (2, 15), (7, 7)],
+            run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_5",
             cost: 79,
-            preds: &[(2, 1), (7, 2), (8, 10), (13, 9)],
-            run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 1), (2, 10), (7, 2), (12, 9)],
+            run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "up_6",
             cost: 73,
-            preds: &[(13, 1), (14, 15)],
-            run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(12, 1), (13, 15)],
+            run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_4",
             cost: 56,
-            preds: &[(8, 9), (9, 1), (13, 7), (14, 1)],
-            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 9), (8, 1), (12, 7), (13, 1)],
+            run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^1..6",
             cost: 62,
-            preds: &[(13, 6), (16, 18)],
-            run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(12, 6), (15, 18)],
+            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^7..9",
             cost: 66,
-            preds: &[(7, 2), (8, 1), (9, 1), (13, 10), (14, 1), (16, 27)],
-            run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 1), (7, 2), (8, 1), (12, 10), (13, 1), (15, 27)],
+            run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^10",
             cost: 14,
-            preds: &[(7, 2), (9, 1), (13, 4), (14, 1), (16, 4)],
-            run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(7, 2), (8, 1), (12, 4), (13, 1), (15, 4)],
+            run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_5",
             cost: 57,
-            preds: &[(13, 1), (14, 18)],
-            run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(12, 1), (13, 18)],
+            run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^1..5",
             cost: 54,
-            preds: &[(14, 5), (15, 1), (20, 15)],
-            run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(13, 5), (14, 1), (19, 15)],
+            run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^9..10",
             cost: 52,
-            preds: &[(13, 2), (14, 12), (15, 1), (20, 23)],
-            run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(12, 2), (13, 12), (14, 1), (19, 23)],
+            run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_5^6..8",
             cost: 59,
-            preds: &[(14, 14), (15, 1), (20, 22)],
-            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(13, 14), (14, 1), (19, 22)],
+            run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "fshared_6",
             cost: 58,
-            preds: &[(14, 2), (15, 18), (20, 2)],
-            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(13, 2), (14, 18), (19, 2)],
+            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^1..5",
             cost: 56,
-            preds: &[(15, 5), (24, 14)],
-            run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(14, 5), (23, 14)],
+            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^6..8",
             cost: 62,
-            preds: &[(14, 1), (15, 9), (20, 1), (23, 1), (24, 28)],
-            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(13, 1), (14, 9), (19, 1), (22, 1), (23, 28)],
+            run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_6^9..10",
             cost: 50,
-            preds: &[(14, 2), (15, 12), (20, 1), (24, 21)],
-            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(13, 2), (14, 12), (19, 1), (23, 21)],
+            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_6",
             cost: 77,
-            preds: &[(15, 1), (24, 3), (25, 14), (26, 11), (27, 9)],
-            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(14, 1), (23, 3), (24, 14), (25, 11), (26, 9)],
+            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.1",
             cost: 48,
-            preds: &[(14, 1), (15, 2), (20, 2), (21, 12), (23, 3), (28, 5)],
-            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(13, 1), (14, 2), (19, 2), (20, 12), (22, 3), (27, 5)],
+            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_5.2",
             cost: 48,
-            preds: &[(20, 3), (22, 9), (23, 8), (28, 1), (29, 7)],
-            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(19, 3), (21, 9), (22, 8), (27, 1), (28, 7)],
+            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_4.1",
             cost: 47,
-            preds: &[(8, 1), (14, 2), (16, 3), (17, 13), (30, 5)],
-            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 1), (13, 2), (15, 3), (16, 13), (29, 5)],
+            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_4.2",
             cost: 46,
-            preds: &[(16, 4), (18, 12), (19, 2), (30, 1), (31, 8)],
-            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(15, 4), (17, 12), (18, 2), (29, 1), (30, 8)],
+            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.1",
             cost: 51,
-            preds: &[(2, 1), (8, 2), (9, 2), (10, 12), (32, 5)],
-            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 1), (2, 2), (8, 2), (9, 12), (31, 5)],
+            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_3.2",
             cost: 50,
-            preds: &[(2, 1), (9, 4), (11, 10), (12, 6), (32, 1), (33, 6)],
-            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(8, 4), (10, 10), (11, 6), (31, 1), (32, 6)],
+            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.1",
             cost: 49,
-            preds: &[(2, 2), (4, 2), (5, 8), (34, 6)],
-            run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(1, 2), (4, 2), (5, 8), (33, 6)],
+            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_2.2",
             cost: 48,
-            preds: &[(1, 2), (4, 4), (5, 5), (6, 9), (34, 1), (35, 4)],
-            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 1), (4, 4), (5, 5), (6, 9), (33, 1), (34, 4)],
+            run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "down_1",
             cost: 10,
-            preds: &[(0, 2), (1, 2), (36, 3)],
-            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(0, 4), (35, 3)],
+            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[
