@@ -32,6 +32,8 @@ pub struct BuiltRobot {
     /// Generated task graphs, one per preset (`coarse`, `fine`).
     pub graphs: &'static [&'static GeneratedGraph],
     kernel: fn(&[f64], &mut [f64]),
+    plain: fn(&[f64], &mut [f64]),
+    batch: fn(&[[f64; 4]], &mut [[f64; 4]]),
 }
 
 /// A vector, law input or output whose joint count does not match the kernel.
@@ -59,8 +61,37 @@ impl BuiltRobot {
         self.files[0].1
     }
 
-    /// Runs the generated kernel: one control cycle of the adaptive law.
+    /// Runs the generated kernel: one control cycle of the adaptive law (fused multiply-adds
+    /// where the CPU has FMA).
     pub fn step(&self, input: &LawInput, out: &mut LawOutput) -> Result<(), DofMismatch> {
+        self.check(input, out)?;
+        (self.kernel)(input.as_slice(), out.as_mut_slice());
+        Ok(())
+    }
+
+    /// The kernel in plain arithmetic: the bits the task functions and the executor compute.
+    pub fn step_plain(&self, input: &LawInput, out: &mut LawOutput) -> Result<(), DofMismatch> {
+        self.check(input, out)?;
+        (self.plain)(input.as_slice(), out.as_mut_slice());
+        Ok(())
+    }
+
+    /// Four cycles at once, one per SIMD lane: `input[i][j]` is input scalar `i` of state `j`
+    /// (`27·dof` rows), likewise `out` (`11·dof` rows).
+    pub fn step4(&self, input: &[[f64; 4]], out: &mut [[f64; 4]]) -> Result<(), DofMismatch> {
+        let layout = arcgen_controller::law::Layout { n: self.dof };
+        let mismatch = |what, got| DofMismatch { robot: self.name, dof: self.dof, what, got };
+        if input.len() != layout.input_len() {
+            return Err(mismatch("batched input", input.len() / 27));
+        }
+        if out.len() != layout.output_len() {
+            return Err(mismatch("batched output", out.len() / 11));
+        }
+        (self.batch)(input, out);
+        Ok(())
+    }
+
+    fn check(&self, input: &LawInput, out: &LawOutput) -> Result<(), DofMismatch> {
         let mismatch = |what, got| DofMismatch { robot: self.name, dof: self.dof, what, got };
         if input.layout().n != self.dof {
             return Err(mismatch("input", input.layout().n));
@@ -68,7 +99,6 @@ impl BuiltRobot {
         if out.layout().n != self.dof {
             return Err(mismatch("output", out.layout().n));
         }
-        (self.kernel)(input.as_slice(), out.as_mut_slice());
         Ok(())
     }
 }

@@ -34,6 +34,36 @@ fn generated_kernel_equals_reference_law() {
     }
 }
 
+/// The fused build (FMA on this CPU, if it has one), the plain one and every lane of the batched
+/// kernel differ only in rounding; each equals the reference law to 1e-12.
+#[test]
+fn kernel_variants_agree() {
+    for built in BUILT {
+        let robot = built.robot().unwrap();
+        let layout = arcgen_controller::law::Layout { n: robot.dof() };
+        let mut rng = rng(12);
+        let (mut fused, mut plain) = (LawOutput::zeros(robot.dof()), LawOutput::zeros(robot.dof()));
+        let mut worst = 0.0_f64;
+        for _ in 0..250 {
+            let inputs: Vec<LawInput> = (0..4).map(|_| law_input(&mut rng, &robot)).collect();
+            let batch: Vec<[f64; 4]> =
+                (0..layout.input_len()).map(|i| std::array::from_fn(|j| inputs[j].as_slice()[i])).collect();
+            let mut out4 = vec![[0.0; 4]; layout.output_len()];
+            built.step4(&batch, &mut out4).unwrap();
+            for (j, input) in inputs.iter().enumerate() {
+                built.step(input, &mut fused).unwrap();
+                built.step_plain(input, &mut plain).unwrap();
+                let lane: Vec<f64> = out4.iter().map(|o| o[j]).collect();
+                let oracle = slotine_li(&robot, input);
+                let e = rel_err(&lane[..robot.dof()], oracle.tau()).max(rel_err(&lane[robot.dof()..], oracle.a_dot()));
+                assert!(e < 1e-12, "{}: lane {j} of step4 differs from the reference by {e:e}", built.name);
+                worst = worst.max(rel_err(fused.as_slice(), plain.as_slice())).max(rel_err(&lane, fused.as_slice()));
+            }
+        }
+        assert!(worst <= 1e-14, "{}: the variants differ by {worst:e}", built.name);
+    }
+}
+
 #[test]
 fn generated_kernel_rejects_wrong_joint_count() {
     let puma = by_name("puma560").unwrap();

@@ -21,6 +21,10 @@ pub struct RustExpr<'a> {
     pub graph: &'a Graph,
     /// Nodes bound to a local (printed by name, never inlined).
     pub names: &'a HashMap<NodeId, String>,
+    /// Print for a body generic over `L: arcgen_controller::lane::Lane`: constants as `L::c(..)`,
+    /// `sin_cos` as a method, and every sum with an inlined product as `x.madd(y, z)` (`x·y + z`,
+    /// which the fused lane types round once). Otherwise plain `f64` code.
+    pub lanes: bool,
 }
 
 /// An identifier token.
@@ -58,7 +62,21 @@ impl RustExpr<'_> {
     fn is_atom(&self, id: NodeId) -> bool {
         self.names.contains_key(&id)
             || matches!(self.graph.node(id), Node::Input(_) | Node::Sin(_) | Node::Cos(_))
-            || self.graph.constant_value(id).is_some_and(|c| c >= 0.0)
+            || self.graph.constant_value(id).is_some_and(|c| c >= 0.0 || self.lanes)
+    }
+
+    /// The factors of an inlined product (a multiply-add candidate), in lane mode.
+    fn inline_product(&self, id: NodeId) -> Option<(NodeId, NodeId)> {
+        match self.graph.node(id) {
+            Node::Mul(x, y) if self.lanes && !self.names.contains_key(&id) => Some((x, y)),
+            _ => None,
+        }
+    }
+
+    /// `x.madd(y, z)`, the receiver parenthesised unless it is an atom, `neg_x` negating it.
+    fn madd(&self, x: NodeId, y: NodeId, z: TokenStream, neg_x: bool) -> TokenStream {
+        let (xt, yt) = (self.wrapped(x, !self.is_atom(x)), self.operand(y));
+        if neg_x { quote!((-#xt).madd(#yt, #z)) } else { quote!(#xt.madd(#yt, #z)) }
     }
 
     fn wrapped(&self, id: NodeId, paren: bool) -> TokenStream {
@@ -72,7 +90,11 @@ impl RustExpr<'_> {
         match self.graph.node(id) {
             Node::Sin(x) | Node::Cos(x) if self.names.contains_key(&x) && paired.insert(x) => {
                 let (pair, angle) = (sin_cos_name(&self.names[&x]), ident(&self.names[&x]));
-                quote!(let #pair = arcgen_controller::spatial::sin_cos(#angle);)
+                if self.lanes {
+                    quote!(let #pair = #angle.sin_cos();)
+                } else {
+                    quote!(let #pair = arcgen_controller::spatial::sin_cos(#angle);)
+                }
             }
             _ => TokenStream::new(),
         }
@@ -81,11 +103,23 @@ impl RustExpr<'_> {
     /// The expression that computes node `id` from its operands.
     pub fn definition(&self, id: NodeId) -> TokenStream {
         match self.graph.node(id) {
+            Node::Const(bits) if self.lanes => {
+                let c = float(f64::from_bits(bits));
+                quote!(L::c(#c))
+            }
             Node::Const(bits) => float(f64::from_bits(bits)),
             Node::Input(_) => unreachable!("inputs are always named"),
             Node::Sin(x) | Node::Cos(x) if self.names.contains_key(&x) => {
                 let pair = sin_cos_name(&self.names[&x]);
                 if matches!(self.graph.node(id), Node::Sin(_)) { quote!(#pair.0) } else { quote!(#pair.1) }
+            }
+            Node::Sin(x) if self.lanes => {
+                let t = self.wrapped(x, !self.is_atom(x));
+                quote!(#t.sin_cos().0)
+            }
+            Node::Cos(x) if self.lanes => {
+                let t = self.wrapped(x, !self.is_atom(x));
+                quote!(#t.sin_cos().1)
             }
             Node::Sin(x) => {
                 let t = self.wrapped(x, !self.is_atom(x));
@@ -94,6 +128,25 @@ impl RustExpr<'_> {
             Node::Cos(x) => {
                 let t = self.wrapped(x, !self.is_atom(x));
                 quote!(#t.cos())
+            }
+            // a + x·y and x·y + b: one multiply-add (commuting an addition changes no bit).
+            Node::Add(a, b) if self.inline_product(b).is_some() => {
+                let (x, y) = self.inline_product(b).expect("checked");
+                self.madd(x, y, self.operand(a), false)
+            }
+            Node::Add(a, b) if self.inline_product(a).is_some() => {
+                let (x, y) = self.inline_product(a).expect("checked");
+                self.madd(x, y, self.operand(b), false)
+            }
+            // a − x·y = (−x)·y + a and x·y − b = x·y + (−b), exactly (negation is exact).
+            Node::Sub(a, b) if self.inline_product(b).is_some() => {
+                let (x, y) = self.inline_product(b).expect("checked");
+                self.madd(x, y, self.operand(a), true)
+            }
+            Node::Sub(a, b) if self.inline_product(a).is_some() => {
+                let (x, y) = self.inline_product(a).expect("checked");
+                let b = self.wrapped(b, !self.is_atom(b));
+                self.madd(x, y, quote!(-#b), false)
             }
             Node::Add(a, b) => {
                 let (a, b) = (self.operand(a), self.wrapped(b, self.is_sum(b)));
@@ -136,14 +189,39 @@ fn ops_array(c: OpCount) -> TokenStream {
 pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
     let layout = law.layout();
     let [n, nin, nout] = [layout.n, layout.input_len(), layout.output_len()].map(Literal::usize_unsuffixed);
-    let printer = RustExpr { graph: &law.graph, names: &law.names };
+    let printer = RustExpr { graph: &law.graph, names: &law.names, lanes: true };
     let mut body = TokenStream::new();
     let mut last_section = None;
     let mut ids: Vec<NodeId> = law.names.keys().copied().filter(|&id| law.live[id as usize]).collect();
     ids.sort_unstable();
     let owner = owners(law);
     let mut paired = HashSet::new();
-    for id in ids {
+    // Every joint angle's sine and cosine at once, right after the inputs: the one-state kernels
+    // compute them four at a time in SIMD lanes (the same bits as one at a time).
+    let angles = hoistable_angles(law);
+    let first_computed = ids.iter().position(|&id| !matches!(law.graph.node(id), Node::Input(_))).unwrap_or(ids.len());
+    let mut hoisted = TokenStream::new();
+    if !angles.is_empty() {
+        let (mut values, mut pairs) = (Vec::new(), Vec::new());
+        for &a in &angles {
+            let name = ident(&law.names[&a]);
+            if !matches!(law.graph.node(a), Node::Input(_)) {
+                let value = printer.definition(a);
+                hoisted.extend(quote!(let #name = #value;));
+            }
+            values.push(quote!(#name));
+            pairs.push(sin_cos_name(&law.names[&a]));
+            paired.insert(a);
+        }
+        hoisted.extend(quote!(let [#(#pairs),*] = L::sin_cos_all([#(#values),*]);));
+    }
+    for (position, id) in ids.into_iter().enumerate() {
+        if position == first_computed {
+            body.extend(std::mem::take(&mut hoisted));
+        }
+        if angles.contains(&id) && !matches!(law.graph.node(id), Node::Input(_)) {
+            continue;
+        }
         let name = ident(&law.names[&id]);
         if let Some(section) = owner.get(&id)
             && last_section != Some(section)
@@ -156,7 +234,7 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
         let value = match law.graph.node(id) {
             Node::Input(i) => {
                 let i = Literal::usize_unsuffixed(i as usize);
-                quote!(input[#i])
+                quote!(L::load(input[#i]))
             }
             _ => printer.definition(id),
         };
@@ -165,21 +243,28 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
     for (i, &o) in law.outputs.iter().enumerate() {
         let value = printer.operand(o);
         let i = Literal::usize_unsuffixed(i);
-        body.extend(quote!(out[#i] = #value;));
+        body.extend(quote!(out[#i] = L::store(#value);));
     }
     let name = &law.robot.name;
     let ops = ops_array(law.total_ops());
     let naive = ops_array(law.total_naive());
     let step_doc = format!(
         " One cycle of the Slotine–Li adaptive law specialised to `{name}`: reads the flat input \
-         (layout `arcgen_controller::law::Layout {{ n: {n} }}`) and writes `τ` then `ȧ`. Compiled \
-         twice on x86-64, for the baseline and for AVX2 (three-operand instructions, a third fewer of \
-         them), and dispatched at run time by CPU feature detection; the two give the same bits, as \
-         Rust never fuses a multiply and an add."
+         (layout `arcgen_controller::law::Layout {{ n: {n} }}`) and writes `τ` then `ȧ`. On x86-64 \
+         with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add \
+         (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`]."
+    );
+    let plain_doc = " The same law in plain arithmetic (`a·b + c` rounded twice), compiled for AVX2 where the \
+         CPU has it (same bits either way: Rust never fuses what it is not asked to): the bits the task \
+         functions and the executor compute.";
+    let step4_doc = format!(
+        " Four cycles of the law at once, one per SIMD lane: element `i` of the input holds input \
+         scalar `i` of the four states (`input[i][j]`, state `j`), likewise the output. Fused on \
+         x86-64 with AVX2 and FMA, like [`step`]: each lane gives `step`'s bits for its state."
     );
     let law_doc = format!(
-        " `{name}`'s generated law as an `arcgen_controller::law::LawKernel`: what \
-         `arcgen_controller::control::AdaptiveController` and the executor run."
+        " `{name}`'s generated law as an `arcgen_controller::law::LawKernel` (running [`step`]): what \
+         `arcgen_controller::control::AdaptiveController` runs."
     );
     let tokens = quote! {
         /// Number of joints.
@@ -195,21 +280,51 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
         #[doc = #step_doc]
         pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
             #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-                // SAFETY: the CPU has the features `step_avx2` is compiled for (just detected).
-                return unsafe { step_avx2(input, out) };
+            if arcgen_controller::lane::has_fma() {
+                // SAFETY: the CPU has the features `step_fma` is compiled for (just detected).
+                return unsafe { step_fma(input, out) };
             }
-            step_body(input, out)
+            law::<f64>(input, out)
         }
-        /// `step` compiled for AVX2 (and FMA, which Rust never uses unasked).
+        #[doc = #plain_doc]
+        pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (just detected).
+                return unsafe { step_plain_avx2(input, out) };
+            }
+            law::<f64>(input, out)
+        }
+        #[doc = #step4_doc]
+        pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
+            #[cfg(target_arch = "x86_64")]
+            if arcgen_controller::lane::has_fma() {
+                // SAFETY: the CPU has the features `step4_fma` is compiled for (just detected).
+                return unsafe { step4_fma(input, out) };
+            }
+            law::<arcgen_controller::lane::X4>(input, out)
+        }
+        /// `step` with fused multiply-adds.
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2,fma")]
-        fn step_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-            step_body(input, out)
+        fn step_fma(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
+            law::<arcgen_controller::lane::Fused>(input, out)
         }
-        /// The law itself, inlined into each build of `step`.
+        /// `step_plain` compiled for AVX2.
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        fn step_plain_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
+            law::<f64>(input, out)
+        }
+        /// `step4` with fused multiply-adds.
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        fn step4_fma(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
+            law::<arcgen_controller::lane::X4Fused>(input, out)
+        }
+        /// The law itself, over any lane type, inlined into each build.
         #[inline(always)]
-        fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
+        fn law<L: arcgen_controller::lane::Lane>(input: &[L::Elem; INPUT_LEN], out: &mut [L::Elem; OUTPUT_LEN]) {
             #body
         }
         #[doc = #law_doc]
@@ -227,6 +342,33 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
     };
     let text = format_file(&header(source), tokens);
     strip_link_markers(&text)
+}
+
+/// The named angles whose sine or cosine the law takes and that depend on inputs and constants
+/// only (so they can be computed first), ascending.
+fn hoistable_angles(law: &SymbolicLaw) -> Vec<NodeId> {
+    let g = &law.graph;
+    let from_inputs = |root: NodeId| {
+        let mut stack = vec![root];
+        while let Some(id) = stack.pop() {
+            match g.node(id) {
+                Node::Input(_) | Node::Const(_) => {}
+                _ if id != root && law.names.contains_key(&id) => return false,
+                _ => stack.extend(g.children(id)),
+            }
+        }
+        true
+    };
+    let mut angles: Vec<NodeId> = (0..g.len() as NodeId)
+        .filter(|&id| law.live[id as usize])
+        .filter_map(|id| match g.node(id) {
+            Node::Sin(x) | Node::Cos(x) if law.names.contains_key(&x) && from_inputs(x) => Some(x),
+            _ => None,
+        })
+        .collect();
+    angles.sort_unstable();
+    angles.dedup();
+    angles
 }
 
 /// `mod.rs` of a robot's folder: includes the kernel and the task files, lists the task graphs,

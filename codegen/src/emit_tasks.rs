@@ -58,7 +58,7 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
         }
         assert!(!matches!(law.graph.node(o), Node::Input(_)), "an output equal to an input is not supported");
     }
-    let printer = RustExpr { graph: &law.graph, names: &names };
+    let printer = RustExpr { graph: &law.graph, names: &names, lanes: false };
     let mut functions = TokenStream::new();
     let mut specs = TokenStream::new();
     for (t, task) in part.tasks.iter().enumerate() {

@@ -92,7 +92,7 @@ pub fn equations_file(law: &SymbolicLaw, source: &str) -> String {
         naive.arithmetic() as f64 / total.arithmetic().max(1) as f64
     );
     let _ = writeln!(md, "## Equations\n");
-    let printer = RustExpr { graph: &law.graph, names: &law.names };
+    let printer = RustExpr { graph: &law.graph, names: &law.names, lanes: false };
     for q in &law.quantities {
         let o = &q.ops;
         let _ = writeln!(

@@ -6,6 +6,8 @@
 //! - [`spatial`]: Featherstone spatial algebra and link transforms (DH and URDF joints).
 //! - [`dynamics`]: RNEA, CRBA, ABA and gravity torque.
 //! - [`law`]: the recursive Slotine–Li adaptive law, and the flat [`law::Layout`] kernels share.
+//! - [`lane`]: the number types a generated kernel runs on (plain, fused, four lanes).
+//! - [`trig`]: `sin`/`cos` of joint angles, one or four at once, the same bits.
 //! - [`sample`]: reproducible random states for tests and benchmarks.
 //! - [`schedule`]: task graphs, critical path, CP/MISF and DF/IHS scheduling.
 //! - [`executor`]: runs a scheduled task graph on pinned worker threads every cycle.
@@ -21,6 +23,7 @@ pub mod dynamics;
 pub mod executor;
 pub mod inertia;
 pub mod input_file;
+pub mod lane;
 pub mod law;
 pub mod model;
 pub mod sample;
@@ -28,6 +31,7 @@ pub mod schedule;
 pub mod simulate;
 pub mod spatial;
 pub mod taskgraph;
+pub mod trig;
 
 /// Declares the module `arcgen_codegen::Builder` generated for robot `name` in this crate's
 /// build script (`$OUT_DIR/arcgen/<name>/mod.rs`): `step`, `Law`, `tasks_<grain>`, `GRAPHS`,

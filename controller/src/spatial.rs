@@ -47,7 +47,7 @@ pub fn plucker(r: &Matrix3<f64>, p: &Vector3<f64>) -> SMat {
 }
 
 /// `(sin x, cos x)` of a joint angle with one shared range reduction (libm's `sincos`, under
-/// 1 ulp): what the generated kernels and tasks call, about half the cost of `sin` then `cos`.
+/// 1 ulp): what the one-state kernels and the tasks call, about half the cost of `sin` then `cos`.
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
     libm::sincos(x)

@@ -11,403 +11,445 @@ pub const OUTPUT_LEN: usize = 132;
 pub const OPS: [u64; 4] = [2058, 1955, 118, 22];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [31608, 28506, 1440, 24];
-/// One cycle of the Slotine–Li adaptive law specialised to `arm12`: reads the flat input (layout `arcgen_controller::law::Layout { n: 12 }`) and writes `τ` then `ȧ`. Compiled twice on x86-64, for the baseline and for AVX2 (three-operand instructions, a third fewer of them), and dispatched at run time by CPU feature detection; the two give the same bits, as Rust never fuses a multiply and an add.
+/// One cycle of the Slotine–Li adaptive law specialised to `arm12`: reads the flat input (layout `arcgen_controller::law::Layout { n: 12 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2")
-        && std::arch::is_x86_feature_detected!("fma")
-    {
-        return unsafe { step_avx2(input, out) };
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { step_fma(input, out) };
     }
-    step_body(input, out)
+    law::<f64>(input, out)
 }
-/// `step` compiled for AVX2 (and FMA, which Rust never uses unasked).
+/// The same law in plain arithmetic (`a·b + c` rounded twice), compiled for AVX2 where the CPU has it (same bits either way: Rust never fuses what it is not asked to): the bits the task functions and the executor compute.
+pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { step_plain_avx2(input, out) };
+    }
+    law::<f64>(input, out)
+}
+/// Four cycles of the law at once, one per SIMD lane: element `i` of the input holds input scalar `i` of the four states (`input[i][j]`, state `j`), likewise the output. Fused on x86-64 with AVX2 and FMA, like [`step`]: each lane gives `step`'s bits for its state.
+pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { step4_fma(input, out) };
+    }
+    law::<arcgen_controller::lane::X4>(input, out)
+}
+/// `step` with fused multiply-adds.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn step_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    step_body(input, out)
+fn step_fma(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
+    law::<arcgen_controller::lane::Fused>(input, out)
 }
-/// The law itself, inlined into each build of `step`.
+/// `step_plain` compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn step_plain_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
+    law::<f64>(input, out)
+}
+/// `step4` with fused multiply-adds.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn step4_fma(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
+    law::<arcgen_controller::lane::X4Fused>(input, out)
+}
+/// The law itself, over any lane type, inlined into each build.
 #[inline(always)]
-fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    let q1 = input[0];
-    let q2 = input[1];
-    let q3 = input[2];
-    let q4 = input[3];
-    let q5 = input[4];
-    let q6 = input[5];
-    let q7 = input[6];
-    let q8 = input[7];
-    let q9 = input[8];
-    let q10 = input[9];
-    let q11 = input[10];
-    let q12 = input[11];
-    let qd1 = input[12];
-    let qd2 = input[13];
-    let qd3 = input[14];
-    let qd4 = input[15];
-    let qd5 = input[16];
-    let qd6 = input[17];
-    let qd7 = input[18];
-    let qd8 = input[19];
-    let qd9 = input[20];
-    let qd10 = input[21];
-    let qd11 = input[22];
-    let qd12 = input[23];
-    let q_d1 = input[24];
-    let q_d2 = input[25];
-    let q_d3 = input[26];
-    let q_d4 = input[27];
-    let q_d5 = input[28];
-    let q_d6 = input[29];
-    let q_d7 = input[30];
-    let q_d8 = input[31];
-    let q_d9 = input[32];
-    let q_d10 = input[33];
-    let q_d11 = input[34];
-    let q_d12 = input[35];
-    let qd_d1 = input[36];
-    let qd_d2 = input[37];
-    let qd_d3 = input[38];
-    let qd_d4 = input[39];
-    let qd_d5 = input[40];
-    let qd_d6 = input[41];
-    let qd_d7 = input[42];
-    let qd_d8 = input[43];
-    let qd_d9 = input[44];
-    let qd_d10 = input[45];
-    let qd_d11 = input[46];
-    let qd_d12 = input[47];
-    let qdd_d1 = input[48];
-    let qdd_d2 = input[49];
-    let qdd_d3 = input[50];
-    let qdd_d4 = input[51];
-    let qdd_d5 = input[52];
-    let qdd_d6 = input[53];
-    let qdd_d7 = input[54];
-    let qdd_d8 = input[55];
-    let qdd_d9 = input[56];
-    let qdd_d10 = input[57];
-    let qdd_d11 = input[58];
-    let qdd_d12 = input[59];
-    let lambda1 = input[60];
-    let lambda2 = input[61];
-    let lambda3 = input[62];
-    let lambda4 = input[63];
-    let lambda5 = input[64];
-    let lambda6 = input[65];
-    let lambda7 = input[66];
-    let lambda8 = input[67];
-    let lambda9 = input[68];
-    let lambda10 = input[69];
-    let lambda11 = input[70];
-    let lambda12 = input[71];
-    let kd1 = input[72];
-    let kd2 = input[73];
-    let kd3 = input[74];
-    let kd4 = input[75];
-    let kd5 = input[76];
-    let kd6 = input[77];
-    let kd7 = input[78];
-    let kd8 = input[79];
-    let kd9 = input[80];
-    let kd10 = input[81];
-    let kd11 = input[82];
-    let kd12 = input[83];
-    let p1_2 = input[85];
-    let p2_1 = input[94];
-    let p2_2 = input[95];
-    let p2_3 = input[96];
-    let p2_4 = input[97];
-    let p2_5 = input[98];
-    let p2_6 = input[99];
-    let p2_7 = input[100];
-    let p2_8 = input[101];
-    let p2_9 = input[102];
-    let p2_10 = input[103];
-    let p3_1 = input[104];
-    let p3_2 = input[105];
-    let p3_3 = input[106];
-    let p3_4 = input[107];
-    let p3_5 = input[108];
-    let p3_6 = input[109];
-    let p3_7 = input[110];
-    let p3_8 = input[111];
-    let p3_9 = input[112];
-    let p3_10 = input[113];
-    let p4_1 = input[114];
-    let p4_2 = input[115];
-    let p4_3 = input[116];
-    let p4_4 = input[117];
-    let p4_5 = input[118];
-    let p4_6 = input[119];
-    let p4_7 = input[120];
-    let p4_8 = input[121];
-    let p4_9 = input[122];
-    let p4_10 = input[123];
-    let p5_1 = input[124];
-    let p5_2 = input[125];
-    let p5_3 = input[126];
-    let p5_4 = input[127];
-    let p5_5 = input[128];
-    let p5_6 = input[129];
-    let p5_7 = input[130];
-    let p5_8 = input[131];
-    let p5_9 = input[132];
-    let p5_10 = input[133];
-    let p6_1 = input[134];
-    let p6_2 = input[135];
-    let p6_3 = input[136];
-    let p6_4 = input[137];
-    let p6_5 = input[138];
-    let p6_6 = input[139];
-    let p6_7 = input[140];
-    let p6_8 = input[141];
-    let p6_9 = input[142];
-    let p6_10 = input[143];
-    let p7_1 = input[144];
-    let p7_2 = input[145];
-    let p7_3 = input[146];
-    let p7_4 = input[147];
-    let p7_5 = input[148];
-    let p7_6 = input[149];
-    let p7_7 = input[150];
-    let p7_8 = input[151];
-    let p7_9 = input[152];
-    let p7_10 = input[153];
-    let p8_1 = input[154];
-    let p8_2 = input[155];
-    let p8_3 = input[156];
-    let p8_4 = input[157];
-    let p8_5 = input[158];
-    let p8_6 = input[159];
-    let p8_7 = input[160];
-    let p8_8 = input[161];
-    let p8_9 = input[162];
-    let p8_10 = input[163];
-    let p9_1 = input[164];
-    let p9_2 = input[165];
-    let p9_3 = input[166];
-    let p9_4 = input[167];
-    let p9_5 = input[168];
-    let p9_6 = input[169];
-    let p9_7 = input[170];
-    let p9_8 = input[171];
-    let p9_9 = input[172];
-    let p9_10 = input[173];
-    let p10_1 = input[174];
-    let p10_2 = input[175];
-    let p10_3 = input[176];
-    let p10_4 = input[177];
-    let p10_5 = input[178];
-    let p10_6 = input[179];
-    let p10_7 = input[180];
-    let p10_8 = input[181];
-    let p10_9 = input[182];
-    let p10_10 = input[183];
-    let p11_1 = input[184];
-    let p11_2 = input[185];
-    let p11_3 = input[186];
-    let p11_4 = input[187];
-    let p11_5 = input[188];
-    let p11_6 = input[189];
-    let p11_7 = input[190];
-    let p11_8 = input[191];
-    let p11_9 = input[192];
-    let p11_10 = input[193];
-    let p12_1 = input[194];
-    let p12_2 = input[195];
-    let p12_3 = input[196];
-    let p12_4 = input[197];
-    let p12_5 = input[198];
-    let p12_6 = input[199];
-    let p12_7 = input[200];
-    let p12_8 = input[201];
-    let p12_9 = input[202];
-    let p12_10 = input[203];
-    let a1_2 = input[205];
-    let a2_1 = input[214];
-    let a2_2 = input[215];
-    let a2_3 = input[216];
-    let a2_4 = input[217];
-    let a2_5 = input[218];
-    let a2_6 = input[219];
-    let a2_7 = input[220];
-    let a2_8 = input[221];
-    let a2_9 = input[222];
-    let a2_10 = input[223];
-    let a3_1 = input[224];
-    let a3_2 = input[225];
-    let a3_3 = input[226];
-    let a3_4 = input[227];
-    let a3_5 = input[228];
-    let a3_6 = input[229];
-    let a3_7 = input[230];
-    let a3_8 = input[231];
-    let a3_9 = input[232];
-    let a3_10 = input[233];
-    let a4_1 = input[234];
-    let a4_2 = input[235];
-    let a4_3 = input[236];
-    let a4_4 = input[237];
-    let a4_5 = input[238];
-    let a4_6 = input[239];
-    let a4_7 = input[240];
-    let a4_8 = input[241];
-    let a4_9 = input[242];
-    let a4_10 = input[243];
-    let a5_1 = input[244];
-    let a5_2 = input[245];
-    let a5_3 = input[246];
-    let a5_4 = input[247];
-    let a5_5 = input[248];
-    let a5_6 = input[249];
-    let a5_7 = input[250];
-    let a5_8 = input[251];
-    let a5_9 = input[252];
-    let a5_10 = input[253];
-    let a6_1 = input[254];
-    let a6_2 = input[255];
-    let a6_3 = input[256];
-    let a6_4 = input[257];
-    let a6_5 = input[258];
-    let a6_6 = input[259];
-    let a6_7 = input[260];
-    let a6_8 = input[261];
-    let a6_9 = input[262];
-    let a6_10 = input[263];
-    let a7_1 = input[264];
-    let a7_2 = input[265];
-    let a7_3 = input[266];
-    let a7_4 = input[267];
-    let a7_5 = input[268];
-    let a7_6 = input[269];
-    let a7_7 = input[270];
-    let a7_8 = input[271];
-    let a7_9 = input[272];
-    let a7_10 = input[273];
-    let a8_1 = input[274];
-    let a8_2 = input[275];
-    let a8_3 = input[276];
-    let a8_4 = input[277];
-    let a8_5 = input[278];
-    let a8_6 = input[279];
-    let a8_7 = input[280];
-    let a8_8 = input[281];
-    let a8_9 = input[282];
-    let a8_10 = input[283];
-    let a9_1 = input[284];
-    let a9_2 = input[285];
-    let a9_3 = input[286];
-    let a9_4 = input[287];
-    let a9_5 = input[288];
-    let a9_6 = input[289];
-    let a9_7 = input[290];
-    let a9_8 = input[291];
-    let a9_9 = input[292];
-    let a9_10 = input[293];
-    let a10_1 = input[294];
-    let a10_2 = input[295];
-    let a10_3 = input[296];
-    let a10_4 = input[297];
-    let a10_5 = input[298];
-    let a10_6 = input[299];
-    let a10_7 = input[300];
-    let a10_8 = input[301];
-    let a10_9 = input[302];
-    let a10_10 = input[303];
-    let a11_1 = input[304];
-    let a11_2 = input[305];
-    let a11_3 = input[306];
-    let a11_4 = input[307];
-    let a11_5 = input[308];
-    let a11_6 = input[309];
-    let a11_7 = input[310];
-    let a11_8 = input[311];
-    let a11_9 = input[312];
-    let a11_10 = input[313];
-    let a12_1 = input[314];
-    let a12_2 = input[315];
-    let a12_3 = input[316];
-    let a12_4 = input[317];
-    let a12_5 = input[318];
-    let a12_6 = input[319];
-    let a12_7 = input[320];
-    let a12_8 = input[321];
-    let a12_9 = input[322];
-    let a12_10 = input[323];
+fn law<L: arcgen_controller::lane::Lane>(
+    input: &[L::Elem; INPUT_LEN],
+    out: &mut [L::Elem; OUTPUT_LEN],
+) {
+    let q1 = L::load(input[0]);
+    let q2 = L::load(input[1]);
+    let q3 = L::load(input[2]);
+    let q4 = L::load(input[3]);
+    let q5 = L::load(input[4]);
+    let q6 = L::load(input[5]);
+    let q7 = L::load(input[6]);
+    let q8 = L::load(input[7]);
+    let q9 = L::load(input[8]);
+    let q10 = L::load(input[9]);
+    let q11 = L::load(input[10]);
+    let q12 = L::load(input[11]);
+    let qd1 = L::load(input[12]);
+    let qd2 = L::load(input[13]);
+    let qd3 = L::load(input[14]);
+    let qd4 = L::load(input[15]);
+    let qd5 = L::load(input[16]);
+    let qd6 = L::load(input[17]);
+    let qd7 = L::load(input[18]);
+    let qd8 = L::load(input[19]);
+    let qd9 = L::load(input[20]);
+    let qd10 = L::load(input[21]);
+    let qd11 = L::load(input[22]);
+    let qd12 = L::load(input[23]);
+    let q_d1 = L::load(input[24]);
+    let q_d2 = L::load(input[25]);
+    let q_d3 = L::load(input[26]);
+    let q_d4 = L::load(input[27]);
+    let q_d5 = L::load(input[28]);
+    let q_d6 = L::load(input[29]);
+    let q_d7 = L::load(input[30]);
+    let q_d8 = L::load(input[31]);
+    let q_d9 = L::load(input[32]);
+    let q_d10 = L::load(input[33]);
+    let q_d11 = L::load(input[34]);
+    let q_d12 = L::load(input[35]);
+    let qd_d1 = L::load(input[36]);
+    let qd_d2 = L::load(input[37]);
+    let qd_d3 = L::load(input[38]);
+    let qd_d4 = L::load(input[39]);
+    let qd_d5 = L::load(input[40]);
+    let qd_d6 = L::load(input[41]);
+    let qd_d7 = L::load(input[42]);
+    let qd_d8 = L::load(input[43]);
+    let qd_d9 = L::load(input[44]);
+    let qd_d10 = L::load(input[45]);
+    let qd_d11 = L::load(input[46]);
+    let qd_d12 = L::load(input[47]);
+    let qdd_d1 = L::load(input[48]);
+    let qdd_d2 = L::load(input[49]);
+    let qdd_d3 = L::load(input[50]);
+    let qdd_d4 = L::load(input[51]);
+    let qdd_d5 = L::load(input[52]);
+    let qdd_d6 = L::load(input[53]);
+    let qdd_d7 = L::load(input[54]);
+    let qdd_d8 = L::load(input[55]);
+    let qdd_d9 = L::load(input[56]);
+    let qdd_d10 = L::load(input[57]);
+    let qdd_d11 = L::load(input[58]);
+    let qdd_d12 = L::load(input[59]);
+    let lambda1 = L::load(input[60]);
+    let lambda2 = L::load(input[61]);
+    let lambda3 = L::load(input[62]);
+    let lambda4 = L::load(input[63]);
+    let lambda5 = L::load(input[64]);
+    let lambda6 = L::load(input[65]);
+    let lambda7 = L::load(input[66]);
+    let lambda8 = L::load(input[67]);
+    let lambda9 = L::load(input[68]);
+    let lambda10 = L::load(input[69]);
+    let lambda11 = L::load(input[70]);
+    let lambda12 = L::load(input[71]);
+    let kd1 = L::load(input[72]);
+    let kd2 = L::load(input[73]);
+    let kd3 = L::load(input[74]);
+    let kd4 = L::load(input[75]);
+    let kd5 = L::load(input[76]);
+    let kd6 = L::load(input[77]);
+    let kd7 = L::load(input[78]);
+    let kd8 = L::load(input[79]);
+    let kd9 = L::load(input[80]);
+    let kd10 = L::load(input[81]);
+    let kd11 = L::load(input[82]);
+    let kd12 = L::load(input[83]);
+    let p1_2 = L::load(input[85]);
+    let p2_1 = L::load(input[94]);
+    let p2_2 = L::load(input[95]);
+    let p2_3 = L::load(input[96]);
+    let p2_4 = L::load(input[97]);
+    let p2_5 = L::load(input[98]);
+    let p2_6 = L::load(input[99]);
+    let p2_7 = L::load(input[100]);
+    let p2_8 = L::load(input[101]);
+    let p2_9 = L::load(input[102]);
+    let p2_10 = L::load(input[103]);
+    let p3_1 = L::load(input[104]);
+    let p3_2 = L::load(input[105]);
+    let p3_3 = L::load(input[106]);
+    let p3_4 = L::load(input[107]);
+    let p3_5 = L::load(input[108]);
+    let p3_6 = L::load(input[109]);
+    let p3_7 = L::load(input[110]);
+    let p3_8 = L::load(input[111]);
+    let p3_9 = L::load(input[112]);
+    let p3_10 = L::load(input[113]);
+    let p4_1 = L::load(input[114]);
+    let p4_2 = L::load(input[115]);
+    let p4_3 = L::load(input[116]);
+    let p4_4 = L::load(input[117]);
+    let p4_5 = L::load(input[118]);
+    let p4_6 = L::load(input[119]);
+    let p4_7 = L::load(input[120]);
+    let p4_8 = L::load(input[121]);
+    let p4_9 = L::load(input[122]);
+    let p4_10 = L::load(input[123]);
+    let p5_1 = L::load(input[124]);
+    let p5_2 = L::load(input[125]);
+    let p5_3 = L::load(input[126]);
+    let p5_4 = L::load(input[127]);
+    let p5_5 = L::load(input[128]);
+    let p5_6 = L::load(input[129]);
+    let p5_7 = L::load(input[130]);
+    let p5_8 = L::load(input[131]);
+    let p5_9 = L::load(input[132]);
+    let p5_10 = L::load(input[133]);
+    let p6_1 = L::load(input[134]);
+    let p6_2 = L::load(input[135]);
+    let p6_3 = L::load(input[136]);
+    let p6_4 = L::load(input[137]);
+    let p6_5 = L::load(input[138]);
+    let p6_6 = L::load(input[139]);
+    let p6_7 = L::load(input[140]);
+    let p6_8 = L::load(input[141]);
+    let p6_9 = L::load(input[142]);
+    let p6_10 = L::load(input[143]);
+    let p7_1 = L::load(input[144]);
+    let p7_2 = L::load(input[145]);
+    let p7_3 = L::load(input[146]);
+    let p7_4 = L::load(input[147]);
+    let p7_5 = L::load(input[148]);
+    let p7_6 = L::load(input[149]);
+    let p7_7 = L::load(input[150]);
+    let p7_8 = L::load(input[151]);
+    let p7_9 = L::load(input[152]);
+    let p7_10 = L::load(input[153]);
+    let p8_1 = L::load(input[154]);
+    let p8_2 = L::load(input[155]);
+    let p8_3 = L::load(input[156]);
+    let p8_4 = L::load(input[157]);
+    let p8_5 = L::load(input[158]);
+    let p8_6 = L::load(input[159]);
+    let p8_7 = L::load(input[160]);
+    let p8_8 = L::load(input[161]);
+    let p8_9 = L::load(input[162]);
+    let p8_10 = L::load(input[163]);
+    let p9_1 = L::load(input[164]);
+    let p9_2 = L::load(input[165]);
+    let p9_3 = L::load(input[166]);
+    let p9_4 = L::load(input[167]);
+    let p9_5 = L::load(input[168]);
+    let p9_6 = L::load(input[169]);
+    let p9_7 = L::load(input[170]);
+    let p9_8 = L::load(input[171]);
+    let p9_9 = L::load(input[172]);
+    let p9_10 = L::load(input[173]);
+    let p10_1 = L::load(input[174]);
+    let p10_2 = L::load(input[175]);
+    let p10_3 = L::load(input[176]);
+    let p10_4 = L::load(input[177]);
+    let p10_5 = L::load(input[178]);
+    let p10_6 = L::load(input[179]);
+    let p10_7 = L::load(input[180]);
+    let p10_8 = L::load(input[181]);
+    let p10_9 = L::load(input[182]);
+    let p10_10 = L::load(input[183]);
+    let p11_1 = L::load(input[184]);
+    let p11_2 = L::load(input[185]);
+    let p11_3 = L::load(input[186]);
+    let p11_4 = L::load(input[187]);
+    let p11_5 = L::load(input[188]);
+    let p11_6 = L::load(input[189]);
+    let p11_7 = L::load(input[190]);
+    let p11_8 = L::load(input[191]);
+    let p11_9 = L::load(input[192]);
+    let p11_10 = L::load(input[193]);
+    let p12_1 = L::load(input[194]);
+    let p12_2 = L::load(input[195]);
+    let p12_3 = L::load(input[196]);
+    let p12_4 = L::load(input[197]);
+    let p12_5 = L::load(input[198]);
+    let p12_6 = L::load(input[199]);
+    let p12_7 = L::load(input[200]);
+    let p12_8 = L::load(input[201]);
+    let p12_9 = L::load(input[202]);
+    let p12_10 = L::load(input[203]);
+    let a1_2 = L::load(input[205]);
+    let a2_1 = L::load(input[214]);
+    let a2_2 = L::load(input[215]);
+    let a2_3 = L::load(input[216]);
+    let a2_4 = L::load(input[217]);
+    let a2_5 = L::load(input[218]);
+    let a2_6 = L::load(input[219]);
+    let a2_7 = L::load(input[220]);
+    let a2_8 = L::load(input[221]);
+    let a2_9 = L::load(input[222]);
+    let a2_10 = L::load(input[223]);
+    let a3_1 = L::load(input[224]);
+    let a3_2 = L::load(input[225]);
+    let a3_3 = L::load(input[226]);
+    let a3_4 = L::load(input[227]);
+    let a3_5 = L::load(input[228]);
+    let a3_6 = L::load(input[229]);
+    let a3_7 = L::load(input[230]);
+    let a3_8 = L::load(input[231]);
+    let a3_9 = L::load(input[232]);
+    let a3_10 = L::load(input[233]);
+    let a4_1 = L::load(input[234]);
+    let a4_2 = L::load(input[235]);
+    let a4_3 = L::load(input[236]);
+    let a4_4 = L::load(input[237]);
+    let a4_5 = L::load(input[238]);
+    let a4_6 = L::load(input[239]);
+    let a4_7 = L::load(input[240]);
+    let a4_8 = L::load(input[241]);
+    let a4_9 = L::load(input[242]);
+    let a4_10 = L::load(input[243]);
+    let a5_1 = L::load(input[244]);
+    let a5_2 = L::load(input[245]);
+    let a5_3 = L::load(input[246]);
+    let a5_4 = L::load(input[247]);
+    let a5_5 = L::load(input[248]);
+    let a5_6 = L::load(input[249]);
+    let a5_7 = L::load(input[250]);
+    let a5_8 = L::load(input[251]);
+    let a5_9 = L::load(input[252]);
+    let a5_10 = L::load(input[253]);
+    let a6_1 = L::load(input[254]);
+    let a6_2 = L::load(input[255]);
+    let a6_3 = L::load(input[256]);
+    let a6_4 = L::load(input[257]);
+    let a6_5 = L::load(input[258]);
+    let a6_6 = L::load(input[259]);
+    let a6_7 = L::load(input[260]);
+    let a6_8 = L::load(input[261]);
+    let a6_9 = L::load(input[262]);
+    let a6_10 = L::load(input[263]);
+    let a7_1 = L::load(input[264]);
+    let a7_2 = L::load(input[265]);
+    let a7_3 = L::load(input[266]);
+    let a7_4 = L::load(input[267]);
+    let a7_5 = L::load(input[268]);
+    let a7_6 = L::load(input[269]);
+    let a7_7 = L::load(input[270]);
+    let a7_8 = L::load(input[271]);
+    let a7_9 = L::load(input[272]);
+    let a7_10 = L::load(input[273]);
+    let a8_1 = L::load(input[274]);
+    let a8_2 = L::load(input[275]);
+    let a8_3 = L::load(input[276]);
+    let a8_4 = L::load(input[277]);
+    let a8_5 = L::load(input[278]);
+    let a8_6 = L::load(input[279]);
+    let a8_7 = L::load(input[280]);
+    let a8_8 = L::load(input[281]);
+    let a8_9 = L::load(input[282]);
+    let a8_10 = L::load(input[283]);
+    let a9_1 = L::load(input[284]);
+    let a9_2 = L::load(input[285]);
+    let a9_3 = L::load(input[286]);
+    let a9_4 = L::load(input[287]);
+    let a9_5 = L::load(input[288]);
+    let a9_6 = L::load(input[289]);
+    let a9_7 = L::load(input[290]);
+    let a9_8 = L::load(input[291]);
+    let a9_9 = L::load(input[292]);
+    let a9_10 = L::load(input[293]);
+    let a10_1 = L::load(input[294]);
+    let a10_2 = L::load(input[295]);
+    let a10_3 = L::load(input[296]);
+    let a10_4 = L::load(input[297]);
+    let a10_5 = L::load(input[298]);
+    let a10_6 = L::load(input[299]);
+    let a10_7 = L::load(input[300]);
+    let a10_8 = L::load(input[301]);
+    let a10_9 = L::load(input[302]);
+    let a10_10 = L::load(input[303]);
+    let a11_1 = L::load(input[304]);
+    let a11_2 = L::load(input[305]);
+    let a11_3 = L::load(input[306]);
+    let a11_4 = L::load(input[307]);
+    let a11_5 = L::load(input[308]);
+    let a11_6 = L::load(input[309]);
+    let a11_7 = L::load(input[310]);
+    let a11_8 = L::load(input[311]);
+    let a11_9 = L::load(input[312]);
+    let a11_10 = L::load(input[313]);
+    let a12_1 = L::load(input[314]);
+    let a12_2 = L::load(input[315]);
+    let a12_3 = L::load(input[316]);
+    let a12_4 = L::load(input[317]);
+    let a12_5 = L::load(input[318]);
+    let a12_6 = L::load(input[319]);
+    let a12_7 = L::load(input[320]);
+    let a12_8 = L::load(input[321]);
+    let a12_9 = L::load(input[322]);
+    let a12_10 = L::load(input[323]);
+    let [sincos_q2, sincos_q3, sincos_q4, sincos_q5, sincos_q6, sincos_q7, sincos_q8,
+    sincos_q9, sincos_q10, sincos_q11, sincos_q12] = L::sin_cos_all([
+        q2,
+        q3,
+        q4,
+        q5,
+        q6,
+        q7,
+        q8,
+        q9,
+        q10,
+        q11,
+        q12,
+    ]);
     // reference motion
-    let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
-    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
+    let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
+    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
     let s1 = qd1 - qdr1;
     let qdr2_t1 = lambda2 * (q2 - q_d2);
     let qdr2 = qd_d2 - qdr2_t1;
-    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
     let s2 = qd2 - qdr2;
-    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
-    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
-    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
-    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
+    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let s4 = qd4 - qdr4;
-    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
-    let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
-    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
+    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
+    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
     let s7 = qd7 - qdr7;
-    let qdr8 = qd_d8 - lambda8 * (q8 - q_d8);
-    let qddr8 = qdd_d8 - lambda8 * (qd8 - qd_d8);
+    let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
+    let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
     let s8 = qd8 - qdr8;
-    let qdr9 = qd_d9 - lambda9 * (q9 - q_d9);
-    let qddr9 = qdd_d9 - lambda9 * (qd9 - qd_d9);
+    let qdr9 = (-lambda9).madd(q9 - q_d9, qd_d9);
+    let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
     let s9 = qd9 - qdr9;
-    let qdr10 = qd_d10 - lambda10 * (q10 - q_d10);
-    let qddr10 = qdd_d10 - lambda10 * (qd10 - qd_d10);
+    let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
+    let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
     let s10 = qd10 - qdr10;
-    let qdr11 = qd_d11 - lambda11 * (q11 - q_d11);
-    let qddr11 = qdd_d11 - lambda11 * (qd11 - qd_d11);
+    let qdr11 = (-lambda11).madd(q11 - q_d11, qd_d11);
+    let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
     let s11 = qd11 - qdr11;
-    let qdr12 = qd_d12 - lambda12 * (q12 - q_d12);
-    let qddr12 = qdd_d12 - lambda12 * (qd12 - qd_d12);
+    let qdr12 = (-lambda12).madd(q12 - q_d12, qd_d12);
+    let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
     let s12 = qd12 - qdr12;
     // link 1, upward pass
     let adot1_2 = -(p1_2 * (qddr1 * s1));
     // link 2, upward pass
-    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
     let v2_0 = qd1 * X2_01;
     let v2_1 = qd1 * X2_00;
-    let v2_4 = 0.4318 * qd2;
-    let v2_5 = -0.4318 * v2_1;
+    let v2_4 = L::c(0.4318) * qd2;
+    let v2_5 = L::c(-0.4318) * v2_1;
     let w2_0 = qdr1 * X2_01;
     let w2_1 = qdr1 * X2_00;
-    let w2_4 = 0.4318 * qdr2;
+    let w2_4 = L::c(0.4318) * qdr2;
     let wd2_t1 = qd1 * qdr2;
-    let wd2_0 = X2_00 * wd2_t1 + qddr1 * X2_01;
+    let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
     let wd2_t2 = X2_01 * wd2_t1;
     let wd2_t3 = qddr1 * X2_00;
     let wd2_1 = wd2_t3 - wd2_t2;
-    let wd2_3 = 9.81 * X2_01;
-    let wd2_4 = 0.4318 * qddr2 + 9.81 * X2_00;
-    let wd2_t4 = 0.4318 * wd2_t2;
-    let wd2_t5 = 0.4318 * wd2_t3;
+    let wd2_3 = L::c(9.81) * X2_01;
+    let wd2_4 = L::c(9.81).madd(X2_00, L::c(0.4318) * qddr2);
+    let wd2_t4 = L::c(0.4318) * wd2_t2;
+    let wd2_t5 = L::c(0.4318) * wd2_t3;
     let wd2_5 = wd2_t4 - wd2_t5;
     let e2_0 = v2_0 - w2_0;
     let e2_1 = v2_1 - w2_1;
     let e2_4 = v2_4 - w2_4;
-    let e2_t1 = 0.4318 * w2_1;
-    let e2_t2 = 0.4318 * v2_1;
+    let e2_t1 = L::c(0.4318) * w2_1;
+    let e2_t2 = L::c(0.4318) * v2_1;
     let e2_5 = e2_t1 - e2_t2;
-    let f2_1_t1 = 0.5 * v2_0;
-    let f2_1_t2 = 0.5 * v2_1;
-    let f2_1_t3 = 0.5 * qd2;
-    let f2_1_t4 = 0.5 * v2_4;
-    let f2_1_t5 = 0.5 * v2_5;
+    let f2_1_t1 = L::c(0.5) * v2_0;
+    let f2_1_t2 = L::c(0.5) * v2_1;
+    let f2_1_t3 = L::c(0.5) * qd2;
+    let f2_1_t4 = L::c(0.5) * v2_4;
+    let f2_1_t5 = L::c(0.5) * v2_5;
     let f2_1_t6 = qdr2_t1 - qd_d2;
     let f2_1_t7 = f2_1_t2 * f2_1_t6;
     let f2_1_t8 = w2_1 * f2_1_t3;
@@ -423,56 +465,63 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
     let adot2_1_t1 = e2_1 * f2_1_1;
     let adot2_1_t2 = s2 * f2_2_2;
-    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + adot2_1_t1 - adot2_1_t2));
+    let adot2_1 = -(p2_1 * (e2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2));
     let f2_2_0 = f2_1_t7 - f2_1_t8;
     let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
-    let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_0 * f2_2_0 + e2_1 * f2_2_1)));
+    let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
     let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_1_t8 + f2_3_t1;
     let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
-    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 - adot2_1_t1 + s2 * f2_3_2));
-    let f2_4_t1 = 2.0 * f2_1_t13;
-    let f2_4_t2 = 2.0 * (w2_0 * f2_1_t1);
+    let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, e2_0.madd(f2_3_0, -adot2_1_t1))));
+    let f2_4_t1 = L::c(2.0) * f2_1_t13;
+    let f2_4_t2 = L::c(2.0) * (w2_0 * f2_1_t1);
     let f2_4_2 = f2_4_t2 - f2_4_t1;
-    let f2_4_t3 = 2.0 * f2_1_t10;
-    let f2_4_t4 = 2.0 * f2_1_t8;
-    let f2_4_0 = wd2_1 + (f2_1_t1 * f2_1_t6 + (f2_1_t9 - f2_4_t3));
+    let f2_4_t3 = L::c(2.0) * f2_1_t10;
+    let f2_4_t4 = L::c(2.0) * f2_1_t8;
+    let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
     let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
-    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + s2 * f2_4_2));
-    let f2_5_1 = 2.0 * f2_1_t14 - f2_4_t2;
-    let f2_5_0 = qddr2 + 2.0 * f2_1_t12;
+    let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
+    let f2_5_1 = L::c(2.0).madd(f2_1_t14, -f2_4_t2);
+    let f2_5_0 = L::c(2.0).madd(f2_1_t12, qddr2);
     let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + s2 * f2_5_2));
+    let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
     let f2_6_t1 = f2_1_t3 * f2_1_t6;
     let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
-    let f2_6_1 = qddr2 - 2.0 * f2_1_t11;
-    let f2_6_2 = wd2_1 + 2.0 * f2_1_t9;
-    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
-    let f2_8_1 = qdr2 * f2_1_t5 + f2_1_t5 * f2_1_t6;
-    let f2_7_t1 = 2.0 * (w2_0 * f2_1_t4);
-    let f2_7_t2 = 2.0 * (w2_0 * f2_1_t5);
+    let f2_6_1 = (-L::c(2.0)).madd(f2_1_t11, qddr2);
+    let f2_6_2 = L::c(2.0).madd(f2_1_t9, wd2_1);
+    let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
+    let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
+    let f2_7_t1 = L::c(2.0) * (w2_0 * f2_1_t4);
+    let f2_7_t2 = L::c(2.0) * (w2_0 * f2_1_t5);
     let f2_7_t3 = wd2_t5 - wd2_t4;
     let f2_7_1 = f2_7_t3 - f2_7_t1;
     let f2_7_2 = wd2_4 - f2_7_t2;
     let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
     let adot2_7 = -(p2_7
-        * (e2_1 * f2_7_1 - e2_0 * f2_8_1 + s2 * f2_7_2 + e2_4 * f2_5_0 + e2_5 * f2_7_5));
+        * (e2_5
+            .madd(
+                f2_7_5,
+                e2_4.madd(f2_5_0, s2.madd(f2_7_2, (-e2_0).madd(f2_8_1, e2_1 * f2_7_1))),
+            )));
     let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
-    let f2_8_t1 = 2.0 * (w2_1 * f2_1_t5);
+    let f2_8_t1 = L::c(2.0) * (w2_1 * f2_1_t5);
     let f2_8_0 = wd2_5 + f2_7_t1;
-    let f2_8_2 = -2.0 * f2_1_t15 - f2_8_t1 - wd2_3;
+    let f2_8_2 = L::c(-2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
     let f2_8_5 = wd2_0 + f2_4_t4;
     let adot2_8 = -(p2_8
-        * (e2_0 * f2_8_0 + e2_1 * f2_8_1 + s2 * f2_8_2 + e2_4 * f2_8_4 + e2_5 * f2_8_5));
-    let f2_9_5 = -2.0 * f2_1_t13 - f2_4_t2;
+        * (e2_5
+            .madd(
+                f2_8_5,
+                e2_4.madd(f2_8_4, s2.madd(f2_8_2, e2_1.madd(f2_8_1, e2_0 * f2_8_0))),
+            )));
+    let f2_9_5 = L::c(-2.0).madd(f2_1_t13, -f2_4_t2);
     let f2_9_0 = f2_7_t2 - wd2_4;
-    let f2_9_1 = wd2_3 + (f2_1_t15 + f2_8_t1 - qdr2 * f2_1_t4);
+    let f2_9_1 = wd2_3 + ((-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1));
     let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
     let adot2_9 = -(p2_9
-        * (e2_0 * f2_9_0 + e2_1 * f2_9_1 + e2_4 * f2_9_4 + e2_5 * f2_9_5));
-    let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
+        * (e2_5.madd(f2_9_5, e2_4.madd(f2_9_4, e2_1.madd(f2_9_1, e2_0 * f2_9_0)))));
+    let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, e2_4 * f2_7_2)));
     // link 3, upward pass
-    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
     let X3_01 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
     let v3_t1 = qd2 + qd3;
@@ -483,10 +532,15 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let v3_t4 = v2_0 * X3_01;
     let v3_t5 = v2_1 * X3_00;
     let v3_2 = v3_t5 - v3_t4;
-    let v3_3 = 0.15005 * v3_t5 - 0.15005 * v3_t4 + 0.4318 * (qd2 * X3_01);
-    let v3_4 = e2_t2 + (0.0203 * v3_t5 - 0.0203 * v3_t4);
-    let v3_5 = -0.15005 * v3_t2 - 0.15005 * v3_t3 + 0.0203 * v3_t1
-        + 0.4318 * (qd2 * X3_00);
+    let v3_3 = L::c(0.4318)
+        .madd(qd2 * X3_01, (-L::c(0.15005)).madd(v3_t4, L::c(0.15005) * v3_t5));
+    let v3_4 = e2_t2 + ((-L::c(0.0203)).madd(v3_t4, L::c(0.0203) * v3_t5));
+    let v3_5 = L::c(0.4318)
+        .madd(
+            qd2 * X3_00,
+            L::c(0.0203)
+                .madd(v3_t1, (-L::c(0.15005)).madd(v3_t3, L::c(-0.15005) * v3_t2)),
+        );
     let w3_t1 = qdr2 + qdr3;
     let w3_t2 = w2_0 * X3_00;
     let w3_t3 = w2_1 * X3_01;
@@ -494,36 +548,56 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let w3_t4 = w2_0 * X3_01;
     let w3_t5 = w2_1 * X3_00;
     let w3_2 = w3_t5 - w3_t4;
-    let w3_3 = 0.15005 * w3_t5 - 0.15005 * w3_t4 + 0.4318 * (qdr2 * X3_01);
-    let w3_4 = e2_t1 + (0.0203 * w3_t5 - 0.0203 * w3_t4);
-    let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + 0.0203 * w3_t1
-        + 0.4318 * (qdr2 * X3_00);
+    let w3_3 = L::c(0.4318)
+        .madd(qdr2 * X3_01, (-L::c(0.15005)).madd(w3_t4, L::c(0.15005) * w3_t5));
+    let w3_4 = e2_t1 + ((-L::c(0.0203)).madd(w3_t4, L::c(0.0203) * w3_t5));
+    let w3_5 = L::c(0.4318)
+        .madd(
+            qdr2 * X3_00,
+            L::c(0.0203)
+                .madd(w3_t1, (-L::c(0.15005)).madd(w3_t3, L::c(-0.15005) * w3_t2)),
+        );
     let wd3_t1 = qddr2 + qddr3;
-    let wd3_t2 = wd2_0 + qdr3 * v2_1;
-    let wd3_t3 = wd2_1 - qdr3 * v2_0;
-    let wd3_t4 = wd2_3 + 0.4318 * (qd2 * qdr3);
+    let wd3_t2 = qdr3.madd(v2_1, wd2_0);
+    let wd3_t3 = (-qdr3).madd(v2_0, wd2_1);
+    let wd3_t4 = L::c(0.4318).madd(qd2 * qdr3, wd2_3);
     let wd3_t5 = X3_00 * wd3_t2;
     let wd3_t6 = X3_01 * wd3_t3;
     let wd3_0 = wd3_t5 + wd3_t6;
     let wd3_t7 = X3_01 * wd3_t2;
     let wd3_t8 = X3_00 * wd3_t3;
     let wd3_2 = wd3_t8 - wd3_t7;
-    let wd3_3 = 0.15005 * wd3_t8 - 0.15005 * wd3_t7 + X3_00 * wd3_t4 + wd2_4 * X3_01;
-    let wd3_4 = f2_7_t3 + (0.0203 * wd3_t8 - 0.0203 * wd3_t7);
-    let wd3_5 = -0.15005 * wd3_t5 - 0.15005 * wd3_t6 + 0.0203 * wd3_t1 - X3_01 * wd3_t4
-        + wd2_4 * X3_00;
+    let wd3_3 = wd2_4
+        .madd(
+            X3_01,
+            X3_00.madd(wd3_t4, (-L::c(0.15005)).madd(wd3_t7, L::c(0.15005) * wd3_t8)),
+        );
+    let wd3_4 = f2_7_t3 + ((-L::c(0.0203)).madd(wd3_t7, L::c(0.0203) * wd3_t8));
+    let wd3_5 = wd2_4
+        .madd(
+            X3_00,
+            (-X3_01)
+                .madd(
+                    wd3_t4,
+                    L::c(0.0203)
+                        .madd(
+                            wd3_t1,
+                            (-L::c(0.15005)).madd(wd3_t6, L::c(-0.15005) * wd3_t5),
+                        ),
+                ),
+        );
     let e3_0 = v3_0 - w3_0;
     let e3_1 = w3_t1 - v3_t1;
     let e3_2 = v3_2 - w3_2;
     let e3_3 = v3_3 - w3_3;
     let e3_4 = v3_4 - w3_4;
     let e3_5 = v3_5 - w3_5;
-    let f3_1_t1 = 0.5 * v3_0;
-    let f3_1_t2 = 0.5 * v3_1;
-    let f3_1_t3 = 0.5 * v3_2;
-    let f3_1_t4 = 0.5 * v3_3;
-    let f3_1_t5 = 0.5 * v3_4;
-    let f3_1_t6 = 0.5 * v3_5;
+    let f3_1_t1 = L::c(0.5) * v3_0;
+    let f3_1_t2 = L::c(0.5) * v3_1;
+    let f3_1_t3 = L::c(0.5) * v3_2;
+    let f3_1_t4 = L::c(0.5) * v3_3;
+    let f3_1_t5 = L::c(0.5) * v3_4;
+    let f3_1_t6 = L::c(0.5) * v3_5;
     let f3_1_t7 = w3_t4 - w3_t5;
     let f3_1_t8 = f3_1_t2 * f3_1_t7;
     let f3_1_t9 = w3_t1 * f3_1_t3;
@@ -538,69 +612,93 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f3_1_2 = f3_1_t12 - f3_1_t13;
     let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
     let adot3_1_t1 = e3_1 * f3_1_1;
-    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + e3_2 * f3_1_2));
+    let adot3_1 = -(p3_1 * (e3_2.madd(f3_1_2, e3_0.madd(f3_1_0, adot3_1_t1))));
     let f3_2_0 = f3_1_t8 + f3_1_t9;
     let f3_2_2 = f3_1_t13 - f3_1_t12;
     let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
-    let adot3_2 = -(p3_2 * (e3_0 * f3_2_0 + e3_1 * f3_2_1 + e3_2 * f3_2_2));
+    let adot3_2 = -(p3_2 * (e3_2.madd(f3_2_2, e3_1.madd(f3_2_1, e3_0 * f3_2_0))));
     let f3_3_t1 = w3_2 * f3_1_t2;
     let f3_3_0 = f3_3_t1 - f3_1_t9;
     let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
-    let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 - adot3_1_t1 + e3_2 * f3_3_2));
+    let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_0.madd(f3_3_0, -adot3_1_t1))));
     let f3_4_t1 = w3_t1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = f3_1_t1 * f3_1_t7;
-    let f3_4_t4 = 2.0 * f3_4_t1;
-    let f3_4_t5 = 2.0 * f3_4_t2;
+    let f3_4_t4 = L::c(2.0) * f3_4_t1;
+    let f3_4_t5 = L::c(2.0) * f3_4_t2;
     let f3_4_2 = f3_4_t4 + f3_4_t5;
-    let f3_4_t6 = 2.0 * f3_1_t11;
-    let f3_4_t7 = 2.0 * f3_1_t9;
+    let f3_4_t6 = L::c(2.0) * f3_1_t11;
+    let f3_4_t7 = L::c(2.0) * f3_1_t9;
     let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
     let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
-    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
+    let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
     let f3_5_t1 = w3_2 * f3_1_t3;
-    let f3_5_1 = 2.0 * f3_5_t1 - f3_4_t5;
-    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
+    let f3_5_1 = L::c(2.0).madd(f3_5_t1, -f3_4_t5);
+    let f3_5_0 = L::c(2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
-    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
+    let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
     let f3_6_t1 = f3_1_t3 * f3_1_t7;
-    let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
-    let f3_6_t2 = 2.0 * f3_1_t12;
+    let f3_6_0 = f3_6_t1 + (L::c(-2.0).madd(f3_4_t1, -f3_5_t1));
+    let f3_6_t2 = L::c(2.0) * f3_1_t12;
     let f3_6_1 = wd3_2 + f3_6_t2;
-    let f3_6_2 = 2.0 * f3_1_t10 - wd3_t1;
-    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
-    let f3_8_1 = w3_2 * f3_1_t6 + f3_1_t6 * f3_1_t7;
+    let f3_6_2 = L::c(2.0).madd(f3_1_t10, -wd3_t1);
+    let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
+    let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
     let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
-    let f3_7_t1 = 2.0 * (w3_0 * f3_1_t5);
-    let f3_7_t2 = 2.0 * (w3_0 * f3_1_t6);
-    let f3_7_1 = -2.0 * f3_1_t16 - f3_7_t1 - wd3_5;
-    let f3_7_2 = wd3_4 + (2.0 * f3_1_t15 - f3_7_t2);
+    let f3_7_t1 = L::c(2.0) * (w3_0 * f3_1_t5);
+    let f3_7_t2 = L::c(2.0) * (w3_0 * f3_1_t6);
+    let f3_7_1 = L::c(-2.0).madd(f3_1_t16, -f3_7_t1) - wd3_5;
+    let f3_7_2 = wd3_4 + (L::c(2.0).madd(f3_1_t15, -f3_7_t2));
     let f3_7_5 = wd3_t1 + f3_4_t6;
     let adot3_7 = -(p3_7
-        * (e3_1 * f3_7_1 - e3_0 * f3_8_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_5_0
-            + e3_5 * f3_7_5));
-    let f3_8_4 = f3_6_t1 + (-2.0 * f3_4_t2 - f3_5_t1);
-    let f3_8_t1 = 2.0 * f3_1_t14;
-    let f3_8_t2 = 2.0 * (w3_t1 * f3_1_t6);
-    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 + f3_7_t1);
+        * (e3_5
+            .madd(
+                f3_7_5,
+                e3_4
+                    .madd(
+                        f3_5_0,
+                        e3_3
+                            .madd(
+                                f3_7_3,
+                                e3_2.madd(f3_7_2, (-e3_0).madd(f3_8_1, e3_1 * f3_7_1)),
+                            ),
+                    ),
+            )));
+    let f3_8_4 = f3_6_t1 + (L::c(-2.0).madd(f3_4_t2, -f3_5_t1));
+    let f3_8_t1 = L::c(2.0) * f3_1_t14;
+    let f3_8_t2 = L::c(2.0) * (w3_t1 * f3_1_t6);
+    let f3_8_0 = wd3_5 + (L::c(2.0).madd(f3_1_t16, f3_7_t1));
     let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
     let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
     let f3_8_5 = wd3_0 - f3_4_t7;
     let adot3_8 = -(p3_8
-        * (e3_0 * f3_8_0 + e3_1 * f3_8_1 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4
-            + e3_5 * f3_8_5));
+        * (e3_5
+            .madd(
+                f3_8_5,
+                e3_4
+                    .madd(
+                        f3_8_4,
+                        e3_3
+                            .madd(
+                                f3_8_3,
+                                e3_2.madd(f3_8_2, e3_1.madd(f3_8_1, e3_0 * f3_8_0)),
+                            ),
+                    ),
+            )));
     let f3_9_5 = f3_4_t4 - f3_4_t5;
-    let f3_9_0 = f3_1_t4 * f3_1_t7 + (f3_7_t2 - f3_1_t15) - wd3_4;
-    let f3_9_1 = wd3_3 + (f3_1_t14 - f3_8_t2 - w3_2 * f3_1_t5);
+    let f3_9_0 = f3_1_t4.madd(f3_1_t7, f3_7_t2 - f3_1_t15) - wd3_4;
+    let f3_9_1 = wd3_3 + ((-w3_2).madd(f3_1_t5, f3_1_t14 - f3_8_t2));
     let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
     let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
     let adot3_9 = -(p3_9
-        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_9_3 + e3_4 * f3_9_4
-            + e3_5 * f3_9_5));
+        * (e3_5
+            .madd(
+                f3_9_5,
+                e3_4.madd(f3_9_4, e3_3.madd(f3_9_3, e3_1.madd(f3_9_1, e3_0 * f3_9_0))),
+            )));
     let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
-    let adot3_10 = -(p3_10 * (e3_3 * f3_10_3 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
+    let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3 * f3_10_3))));
     // link 4, upward pass
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
     let X4_01 = sincos_q4.0;
     let X4_00 = sincos_q4.1;
     let v4_1 = qd4 + v3_2;
@@ -610,8 +708,12 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let v4_t3 = v3_0 * X4_01;
     let v4_t4 = v3_t1 * X4_00;
     let v4_2 = v4_t3 + v4_t4;
-    let v4_3 = -0.4318 * v4_t3 - 0.4318 * v4_t4 + v3_3 * X4_00 + v3_4 * X4_01;
-    let v4_t5 = 0.4318 * v4_t1 - 0.4318 * v4_t2 + v3_3 * X4_01;
+    let v4_3 = v3_4
+        .madd(
+            X4_01,
+            v3_3.madd(X4_00, (-L::c(0.4318)).madd(v4_t4, L::c(-0.4318) * v4_t3)),
+        );
+    let v4_t5 = v3_3.madd(X4_01, (-L::c(0.4318)).madd(v4_t2, L::c(0.4318) * v4_t1));
     let v4_t6 = v3_4 * X4_00;
     let v4_5 = v4_t5 - v4_t6;
     let w4_1 = qdr4 + w3_2;
@@ -621,23 +723,31 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let w4_t3 = w3_0 * X4_01;
     let w4_t4 = w3_t1 * X4_00;
     let w4_2 = w4_t3 + w4_t4;
-    let w4_3 = -0.4318 * w4_t3 - 0.4318 * w4_t4 + w3_3 * X4_00 + w3_4 * X4_01;
-    let w4_t5 = 0.4318 * w4_t1 - 0.4318 * w4_t2 + w3_3 * X4_01;
+    let w4_3 = w3_4
+        .madd(
+            X4_01,
+            w3_3.madd(X4_00, (-L::c(0.4318)).madd(w4_t4, L::c(-0.4318) * w4_t3)),
+        );
+    let w4_t5 = w3_3.madd(X4_01, (-L::c(0.4318)).madd(w4_t2, L::c(0.4318) * w4_t1));
     let w4_t6 = w3_4 * X4_00;
     let w4_5 = w4_t5 - w4_t6;
     let wd4_1 = qddr4 + wd3_2;
-    let wd4_t1 = wd3_0 - qdr4 * v3_t1;
-    let wd4_t2 = wd3_t1 + qdr4 * v3_0;
-    let wd4_t3 = wd3_3 + qdr4 * v3_4;
-    let wd4_t4 = wd3_4 - qdr4 * v3_3;
+    let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
+    let wd4_t2 = qdr4.madd(v3_0, wd3_t1);
+    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
+    let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
     let wd4_t5 = X4_00 * wd4_t1;
     let wd4_t6 = X4_01 * wd4_t2;
     let wd4_0 = wd4_t5 - wd4_t6;
     let wd4_t7 = X4_01 * wd4_t1;
     let wd4_t8 = X4_00 * wd4_t2;
     let wd4_2 = wd4_t7 + wd4_t8;
-    let wd4_3 = -0.4318 * wd4_t7 - 0.4318 * wd4_t8 + X4_00 * wd4_t3 + X4_01 * wd4_t4;
-    let wd4_t9 = 0.4318 * wd4_t5 - 0.4318 * wd4_t6 + X4_01 * wd4_t3;
+    let wd4_3 = X4_01
+        .madd(
+            wd4_t4,
+            X4_00.madd(wd4_t3, (-L::c(0.4318)).madd(wd4_t8, L::c(-0.4318) * wd4_t7)),
+        );
+    let wd4_t9 = X4_01.madd(wd4_t3, (-L::c(0.4318)).madd(wd4_t6, L::c(0.4318) * wd4_t5));
     let wd4_t10 = X4_00 * wd4_t4;
     let wd4_5 = wd4_t9 - wd4_t10;
     let e4_0 = v4_0 - w4_0;
@@ -645,11 +755,11 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e4_2 = v4_2 - w4_2;
     let e4_3 = v4_3 - w4_3;
     let e4_5 = v4_5 - w4_5;
-    let f4_1_t1 = 0.5 * v4_0;
-    let f4_1_t2 = 0.5 * v4_1;
-    let f4_1_t3 = 0.5 * v4_2;
-    let f4_1_t4 = 0.5 * v4_3;
-    let f4_1_t5 = 0.5 * v4_5;
+    let f4_1_t1 = L::c(0.5) * v4_0;
+    let f4_1_t2 = L::c(0.5) * v4_1;
+    let f4_1_t3 = L::c(0.5) * v4_2;
+    let f4_1_t4 = L::c(0.5) * v4_3;
+    let f4_1_t5 = L::c(0.5) * v4_5;
     let f4_1_t6 = w4_t2 - w4_t1;
     let w5_4 = w4_t6 - w4_t5;
     let f4_1_t7 = w4_2 * f4_1_t2;
@@ -666,75 +776,99 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f4_2_2 = f4_1_t11 + f4_1_t12;
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
     let adot4_1_t1 = e4_2 * f4_2_2;
-    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + e4_1 * f4_1_1 - adot4_1_t1));
+    let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, e4_0 * f4_1_0) - adot4_1_t1));
     let f4_3_0 = f4_1_t7 + f4_1_t8;
     let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
     let adot4_2_t1 = e4_0 * f4_3_0;
-    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1 * f4_2_1 - adot4_2_t1)));
+    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
     let f4_3_1 = f4_1_t10 - f4_1_t9;
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + e4_2 * f4_3_2));
+    let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = 2.0 * f4_4_t1;
-    let f4_4_t4 = -2.0 * f4_4_t1;
-    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
+    let f4_4_t3 = L::c(2.0) * f4_4_t1;
+    let f4_4_t4 = L::c(-2.0) * f4_4_t1;
+    let f4_4_2 = L::c(2.0).madd(f4_4_t2, -f4_4_t3);
     let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
-    let f4_4_1 = wd4_0 + 2.0 * f4_1_t8;
-    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
+    let f4_4_1 = L::c(2.0).madd(f4_1_t8, wd4_0);
+    let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
     let f4_5_t1 = f4_1_t1 * f4_1_t6;
-    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
+    let f4_5_t2 = L::c(2.0) * (w4_2 * f4_1_t3);
     let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    let f4_5_t3 = 2.0 * f4_1_t7;
-    let f4_5_0 = wd4_2 + 2.0 * f4_1_t12;
+    let f4_5_t3 = L::c(2.0) * f4_1_t7;
+    let f4_5_0 = L::c(2.0).madd(f4_1_t12, wd4_2);
     let f4_5_2 = wd4_0 - f4_5_t3;
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
+    let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
     let f4_6_t1 = f4_1_t2 * f4_1_t6;
     let f4_6_0 = f4_4_t3 - f4_5_t2;
-    let f4_6_t2 = 2.0 * f4_1_t11;
-    let f4_6_t3 = 2.0 * f4_1_t9;
+    let f4_6_t2 = L::c(2.0) * f4_1_t11;
+    let f4_6_t3 = L::c(2.0) * f4_1_t9;
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
     let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
-    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
+    let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
     let f4_7_t1 = f4_1_t1 * w5_4;
     let f4_7_3 = f4_4_t4 - f4_5_t2;
-    let f4_7_t2 = 2.0 * (w4_1 * f4_1_t4);
-    let f4_7_t3 = 2.0 * (w4_2 * f4_1_t4);
-    let f4_7_t4 = w4_5 * f4_1_t1 + f4_7_t3;
+    let f4_7_t2 = L::c(2.0) * (w4_1 * f4_1_t4);
+    let f4_7_t3 = L::c(2.0) * (w4_2 * f4_1_t4);
+    let f4_7_t4 = w4_5.madd(f4_1_t1, f4_7_t3);
     let wd5_4 = wd4_t10 - wd4_t9;
-    let f4_7_1 = f3_1_t6 * f4_1_t6 + (f4_7_t2 - f4_1_t15) + wd5_4;
-    let f4_7_2 = wd3_5 + (f4_7_t1 + (f4_1_t14 + f4_7_t4) - w4_0 * f4_1_t5);
+    let f4_7_1 = f3_1_t6.madd(f4_1_t6, f4_7_t2 - f4_1_t15) + wd5_4;
+    let f4_7_2 = wd3_5 + ((-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4)));
     let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
     let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
     let adot4_7 = -(p4_7
-        * (e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e3_5 * f4_7_4
-            + e4_5 * f4_7_5));
+        * (e4_5
+            .madd(
+                f4_7_5,
+                e3_5.madd(f4_7_4, e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, e4_1 * f4_7_1))),
+            )));
     let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t6;
+    let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
     let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    let f4_8_t2 = 2.0 * (f3_1_t6 * w4_2);
-    let f4_8_t3 = 2.0 * (w4_1 * f4_1_t5);
-    let f4_8_0 = wd4_5 + (2.0 * f4_1_t15 - f4_7_t2);
+    let f4_8_t2 = L::c(2.0) * (f3_1_t6 * w4_2);
+    let f4_8_t3 = L::c(2.0) * (w4_1 * f4_1_t5);
+    let f4_8_0 = wd4_5 + (L::c(2.0).madd(f4_1_t15, -f4_7_t2));
     let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
     let f4_8_3 = f4_6_t2 - wd4_2;
     let adot4_8 = -(p4_8
-        * (e4_0 * f4_8_0 - e4_1 * f4_9_2 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + e3_5 * f4_8_4
-            + e4_5 * f4_4_1));
+        * (e4_5
+            .madd(
+                f4_4_1,
+                e3_5
+                    .madd(
+                        f4_8_4,
+                        e4_3
+                            .madd(
+                                f4_8_3,
+                                e4_2.madd(f4_8_2, (-e4_1).madd(f4_9_2, e4_0 * f4_8_0)),
+                            ),
+                    ),
+            )));
     let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    let f4_9_t1 = 2.0 * f4_1_t14;
+    let f4_9_t1 = L::c(2.0) * f4_1_t14;
     let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
     let f4_9_3 = wd4_1 + f4_6_t3;
     let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
     let adot4_9 = -(p4_9
-        * (e4_1 * f4_9_1 - e4_0 * f4_9_t2 + e4_2 * f4_9_2 + e4_3 * f4_9_3 + e3_5 * f4_9_4
-            + e4_5 * f4_9_5));
-    let f4_10_0 = f3_1_t6 * w4_5 + f3_1_t6 * w5_4;
+        * (e4_5
+            .madd(
+                f4_9_5,
+                e3_5
+                    .madd(
+                        f4_9_4,
+                        e4_3
+                            .madd(
+                                f4_9_3,
+                                e4_2.madd(f4_9_2, (-e4_0).madd(f4_9_t2, e4_1 * f4_9_1)),
+                            ),
+                    ),
+            )));
+    let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
     let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
     let adot4_10 = -(p4_10
-        * (e4_0 * f4_10_0 + e4_3 * f4_9_1 + e3_5 * f4_10_4 + e4_5 * f4_8_0));
+        * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, e4_3.madd(f4_9_1, e4_0 * f4_10_0)))));
     // link 5, upward pass
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
     let X5_01 = sincos_q5.0;
     let X5_00 = sincos_q5.1;
     let v5_t1 = qd5 + v4_2;
@@ -745,9 +879,11 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let v5_t4 = v4_0 * X5_01;
     let v5_t5 = v4_1 * X5_00;
     let v5_2 = v5_t5 - v5_t4;
-    let v5_3 = 0.1 * v5_t5 - 0.1 * v5_t4 + v4_3 * X5_00 + v3_5 * X5_01;
+    let v5_3 = v3_5
+        .madd(X5_01, v4_3.madd(X5_00, (-L::c(0.1)).madd(v5_t4, L::c(0.1) * v5_t5)));
     let v5_4 = v4_t6 - v4_t5;
-    let v5_5 = -0.1 * v5_t2 - 0.1 * v5_t3 - v4_3 * X5_01 + v3_5 * X5_00;
+    let v5_5 = v3_5
+        .madd(X5_00, (-v4_3).madd(X5_01, (-L::c(0.1)).madd(v5_t3, L::c(-0.1) * v5_t2)));
     let w5_t1 = qdr5 + w4_2;
     let w5_t2 = w4_0 * X5_00;
     let w5_t3 = w4_1 * X5_01;
@@ -755,33 +891,40 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let w5_t4 = w4_0 * X5_01;
     let w5_t5 = w4_1 * X5_00;
     let w5_2 = w5_t5 - w5_t4;
-    let w5_3 = 0.1 * w5_t5 - 0.1 * w5_t4 + w4_3 * X5_00 + w3_5 * X5_01;
-    let w5_5 = -0.1 * w5_t2 - 0.1 * w5_t3 - w4_3 * X5_01 + w3_5 * X5_00;
+    let w5_3 = w3_5
+        .madd(X5_01, w4_3.madd(X5_00, (-L::c(0.1)).madd(w5_t4, L::c(0.1) * w5_t5)));
+    let w5_5 = w3_5
+        .madd(X5_00, (-w4_3).madd(X5_01, (-L::c(0.1)).madd(w5_t3, L::c(-0.1) * w5_t2)));
     let wd5_t1 = qddr5 + wd4_2;
-    let wd5_t2 = wd4_0 + qdr5 * v4_1;
-    let wd5_t3 = wd4_1 + qdr5 * (v4_t2 - v4_t1);
-    let wd5_t4 = wd4_3 + qdr5 * v3_5;
-    let wd5_t5 = wd3_5 - qdr5 * v4_3;
+    let wd5_t2 = qdr5.madd(v4_1, wd4_0);
+    let wd5_t3 = qdr5.madd(v4_t2 - v4_t1, wd4_1);
+    let wd5_t4 = qdr5.madd(v3_5, wd4_3);
+    let wd5_t5 = (-qdr5).madd(v4_3, wd3_5);
     let wd5_t6 = X5_00 * wd5_t2;
     let wd5_t7 = X5_01 * wd5_t3;
     let wd5_0 = wd5_t6 + wd5_t7;
     let wd5_t8 = X5_01 * wd5_t2;
     let wd5_t9 = X5_00 * wd5_t3;
     let wd5_2 = wd5_t9 - wd5_t8;
-    let wd5_3 = 0.1 * wd5_t9 - 0.1 * wd5_t8 + X5_00 * wd5_t4 + X5_01 * wd5_t5;
-    let wd5_5 = -0.1 * wd5_t6 - 0.1 * wd5_t7 - X5_01 * wd5_t4 + X5_00 * wd5_t5;
+    let wd5_3 = X5_01
+        .madd(wd5_t5, X5_00.madd(wd5_t4, (-L::c(0.1)).madd(wd5_t8, L::c(0.1) * wd5_t9)));
+    let wd5_5 = X5_00
+        .madd(
+            wd5_t5,
+            (-X5_01).madd(wd5_t4, (-L::c(0.1)).madd(wd5_t7, L::c(-0.1) * wd5_t6)),
+        );
     let e5_0 = v5_0 - w5_0;
     let e5_1 = w5_t1 - v5_t1;
     let e5_2 = v5_2 - w5_2;
     let e5_3 = v5_3 - w5_3;
     let e5_4 = v5_4 - w5_4;
     let e5_5 = v5_5 - w5_5;
-    let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t2 = 0.5 * v5_1;
-    let f5_1_t3 = 0.5 * v5_2;
-    let f5_1_t4 = 0.5 * v5_3;
-    let f5_1_t5 = 0.5 * v5_4;
-    let f5_1_t6 = 0.5 * v5_5;
+    let f5_1_t1 = L::c(0.5) * v5_0;
+    let f5_1_t2 = L::c(0.5) * v5_1;
+    let f5_1_t3 = L::c(0.5) * v5_2;
+    let f5_1_t4 = L::c(0.5) * v5_3;
+    let f5_1_t5 = L::c(0.5) * v5_4;
+    let f5_1_t6 = L::c(0.5) * v5_5;
     let f5_1_t7 = w5_t4 - w5_t5;
     let f5_1_t8 = f5_1_t2 * f5_1_t7;
     let f5_1_t9 = w5_t1 * f5_1_t3;
@@ -796,72 +939,104 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f5_1_2 = f5_1_t12 - f5_1_t13;
     let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t9);
     let adot5_1_t1 = e5_1 * f5_1_1;
-    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
+    let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
     let f5_2_0 = f5_1_t8 + f5_1_t9;
     let f5_2_2 = f5_1_t13 - f5_1_t12;
     let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
-    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
+    let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, e5_0 * f5_2_0))));
     let f5_3_t1 = w5_2 * f5_1_t2;
     let f5_3_0 = f5_3_t1 - f5_1_t9;
     let f5_3_2 = wd5_2 + (f5_1_t12 + f5_1_t13);
-    let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 - adot5_1_t1 + e5_2 * f5_3_2));
+    let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_0.madd(f5_3_0, -adot5_1_t1))));
     let f5_4_t1 = w5_t1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_t3 = f5_1_t1 * f5_1_t7;
-    let f5_4_t4 = 2.0 * f5_4_t1;
-    let f5_4_t5 = 2.0 * f5_4_t2;
+    let f5_4_t4 = L::c(2.0) * f5_4_t1;
+    let f5_4_t5 = L::c(2.0) * f5_4_t2;
     let f5_4_2 = f5_4_t4 + f5_4_t5;
-    let f5_4_t6 = 2.0 * f5_1_t11;
-    let f5_4_t7 = 2.0 * f5_1_t9;
+    let f5_4_t6 = L::c(2.0) * f5_1_t11;
+    let f5_4_t7 = L::c(2.0) * f5_1_t9;
     let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
     let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
-    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
+    let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
     let f5_5_t1 = w5_2 * f5_1_t3;
-    let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t5;
-    let f5_5_0 = wd5_2 + 2.0 * f5_1_t13;
+    let f5_5_1 = L::c(2.0).madd(f5_5_t1, -f5_4_t5);
+    let f5_5_0 = L::c(2.0).madd(f5_1_t13, wd5_2);
     let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
-    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
+    let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
     let f5_6_t1 = f5_1_t3 * f5_1_t7;
-    let f5_6_0 = f5_6_t1 + (-2.0 * f5_4_t1 - f5_5_t1);
-    let f5_6_t2 = 2.0 * f5_1_t12;
+    let f5_6_0 = f5_6_t1 + (L::c(-2.0).madd(f5_4_t1, -f5_5_t1));
+    let f5_6_t2 = L::c(2.0) * f5_1_t12;
     let f5_6_1 = wd5_2 + f5_6_t2;
-    let f5_6_2 = 2.0 * f5_1_t10 - wd5_t1;
-    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
-    let f5_8_1 = w5_2 * f5_1_t6 + f5_1_t6 * f5_1_t7;
+    let f5_6_2 = L::c(2.0).madd(f5_1_t10, -wd5_t1);
+    let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
+    let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
     let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    let f5_7_t1 = 2.0 * (w5_0 * f5_1_t6);
+    let f5_7_t1 = L::c(2.0) * (w5_0 * f5_1_t6);
     let f5_8_0 = wd5_5
-        + (w5_4 * f5_1_t1
-            + (w4_5 * f5_1_t1 + 2.0 * (w5_t1 * f5_1_t4) + 2.0 * (w5_0 * f5_1_t5)));
-    let f5_7_2 = wd5_4 + (2.0 * f5_1_t16 - f5_7_t1);
+        + (w5_4
+            .madd(
+                f5_1_t1,
+                L::c(2.0)
+                    .madd(
+                        w5_0 * f5_1_t5,
+                        L::c(2.0).madd(w5_t1 * f5_1_t4, w4_5 * f5_1_t1),
+                    ),
+            ));
+    let f5_7_2 = wd5_4 + (L::c(2.0).madd(f5_1_t16, -f5_7_t1));
     let f5_7_5 = wd5_t1 + f5_4_t6;
     let adot5_7 = -(p5_7
-        * (e5_2 * f5_7_2 - (e5_0 * f5_8_1 + e5_1 * f5_8_0) + e5_3 * f5_7_3
-            + e5_4 * f5_5_0 + e5_5 * f5_7_5));
+        * (e5_5
+            .madd(
+                f5_7_5,
+                e5_4
+                    .madd(
+                        f5_5_0,
+                        e5_3
+                            .madd(
+                                f5_7_3,
+                                e5_2.madd(f5_7_2, -(e5_1.madd(f5_8_0, e5_0 * f5_8_1))),
+                            ),
+                    ),
+            )));
     let f5_8_t1 = w4_5 * f5_1_t3;
-    let f5_8_4 = f5_6_t1 + (-2.0 * f5_4_t2 - f5_5_t1);
-    let f5_8_t2 = 2.0 * f5_1_t15;
-    let f5_8_t3 = 2.0 * (w5_t1 * f5_1_t6);
+    let f5_8_4 = f5_6_t1 + (L::c(-2.0).madd(f5_4_t2, -f5_5_t1));
+    let f5_8_t2 = L::c(2.0) * f5_1_t15;
+    let f5_8_t3 = L::c(2.0) * (w5_t1 * f5_1_t6);
     let f5_8_2 = f5_8_t3 - (f5_1_t14 + f5_8_t2) - f5_8_t1 - wd5_3;
     let f5_8_3 = wd5_t8 - wd5_t9 - f5_6_t2;
     let f5_8_5 = wd5_0 - f5_4_t7;
     let adot5_8 = -(p5_8
-        * (e5_0 * f5_8_0 + e5_1 * f5_8_1 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
-            + e5_5 * f5_8_5));
+        * (e5_5
+            .madd(
+                f5_8_5,
+                e5_4
+                    .madd(
+                        f5_8_4,
+                        e5_3
+                            .madd(
+                                f5_8_3,
+                                e5_2.madd(f5_8_2, e5_1.madd(f5_8_1, e5_0 * f5_8_0)),
+                            ),
+                    ),
+            )));
     let f5_9_5 = f5_4_t4 - f5_4_t5;
-    let f5_9_0 = wd4_5 + (f5_1_t4 * f5_1_t7 + (f5_7_t1 - f5_1_t16));
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_1_t15 - f5_8_t3) - w5_2 * f5_1_t5);
+    let f5_9_0 = wd4_5 + (f5_1_t4.madd(f5_1_t7, f5_7_t1 - f5_1_t16));
+    let f5_9_1 = wd5_3
+        + ((-w5_2).madd(f5_1_t5, f5_8_t1 + (f5_1_t14 + f5_1_t15 - f5_8_t3)));
     let f5_9_3 = f5_1_t10 - f5_4_t3 - wd5_t1;
     let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
     let adot5_9 = -(p5_9
-        * (e5_0 * f5_9_0 + e5_1 * f5_9_1 + e5_3 * f5_9_3 + e5_4 * f5_9_4
-            + e5_5 * f5_9_5));
-    let f5_10_2 = w5_4 * f5_1_t4 + w4_5 * f5_1_t4;
+        * (e5_5
+            .madd(
+                f5_9_5,
+                e5_4.madd(f5_9_4, e5_3.madd(f5_9_3, e5_1.madd(f5_9_1, e5_0 * f5_9_0))),
+            )));
+    let f5_10_2 = w4_5.madd(f5_1_t4, w5_4 * f5_1_t4);
     let f5_10_3 = wd5_3 + (f5_8_t2 - f5_8_t3);
     let adot5_10 = -(p5_10
-        * (e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_7_2 + e5_5 * f5_8_0));
+        * (e5_5.madd(f5_8_0, e5_4.madd(f5_7_2, e5_3.madd(f5_10_3, e5_2 * f5_10_2)))));
     // link 6, upward pass
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
     let X6_01 = sincos_q6.0;
     let X6_00 = sincos_q6.1;
     let v6_1 = qd6 + v5_2;
@@ -871,8 +1046,10 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let v6_t3 = v5_0 * X6_01;
     let v6_t4 = v5_t1 * X6_00;
     let v6_2 = v6_t3 + v6_t4;
-    let v6_3 = -0.1 * v6_t3 - 0.1 * v6_t4 + v5_3 * X6_00 + v5_4 * X6_01;
-    let v6_5 = 0.1 * v6_t1 - 0.1 * v6_t2 + v5_3 * X6_01 - v5_4 * X6_00;
+    let v6_3 = v5_4
+        .madd(X6_01, v5_3.madd(X6_00, (-L::c(0.1)).madd(v6_t4, L::c(-0.1) * v6_t3)));
+    let v6_5 = (-v5_4)
+        .madd(X6_00, v5_3.madd(X6_01, (-L::c(0.1)).madd(v6_t2, L::c(0.1) * v6_t1)));
     let w6_1 = qdr6 + w5_2;
     let w6_t1 = w5_0 * X6_00;
     let w6_t2 = w5_t1 * X6_01;
@@ -880,23 +1057,28 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let w6_t3 = w5_0 * X6_01;
     let w6_t4 = w5_t1 * X6_00;
     let w6_2 = w6_t3 + w6_t4;
-    let w6_3 = -0.1 * w6_t3 - 0.1 * w6_t4 + w5_3 * X6_00 + w5_4 * X6_01;
-    let w6_t5 = 0.1 * w6_t1 - 0.1 * w6_t2 + w5_3 * X6_01;
+    let w6_3 = w5_4
+        .madd(X6_01, w5_3.madd(X6_00, (-L::c(0.1)).madd(w6_t4, L::c(-0.1) * w6_t3)));
+    let w6_t5 = w5_3.madd(X6_01, (-L::c(0.1)).madd(w6_t2, L::c(0.1) * w6_t1));
     let w6_t6 = w5_4 * X6_00;
     let w6_5 = w6_t5 - w6_t6;
     let wd6_1 = qddr6 + wd5_2;
-    let wd6_t1 = wd5_0 - qdr6 * v5_t1;
-    let wd6_t2 = wd5_t1 + qdr6 * v5_0;
-    let wd6_t3 = wd5_3 + qdr6 * v5_4;
-    let wd6_t4 = wd5_4 - qdr6 * v5_3;
+    let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
+    let wd6_t2 = qdr6.madd(v5_0, wd5_t1);
+    let wd6_t3 = qdr6.madd(v5_4, wd5_3);
+    let wd6_t4 = (-qdr6).madd(v5_3, wd5_4);
     let wd6_t5 = X6_00 * wd6_t1;
     let wd6_t6 = X6_01 * wd6_t2;
     let wd6_0 = wd6_t5 - wd6_t6;
     let wd6_t7 = X6_01 * wd6_t1;
     let wd6_t8 = X6_00 * wd6_t2;
     let wd6_2 = wd6_t7 + wd6_t8;
-    let wd6_3 = -0.1 * wd6_t7 - 0.1 * wd6_t8 + X6_00 * wd6_t3 + X6_01 * wd6_t4;
-    let wd6_t9 = 0.1 * wd6_t5 - 0.1 * wd6_t6 + X6_01 * wd6_t3;
+    let wd6_3 = X6_01
+        .madd(
+            wd6_t4,
+            X6_00.madd(wd6_t3, (-L::c(0.1)).madd(wd6_t8, L::c(-0.1) * wd6_t7)),
+        );
+    let wd6_t9 = X6_01.madd(wd6_t3, (-L::c(0.1)).madd(wd6_t6, L::c(0.1) * wd6_t5));
     let wd6_t10 = X6_00 * wd6_t4;
     let wd6_5 = wd6_t9 - wd6_t10;
     let e6_0 = v6_0 - w6_0;
@@ -904,11 +1086,11 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e6_2 = v6_2 - w6_2;
     let e6_3 = v6_3 - w6_3;
     let e6_5 = v6_5 - w6_5;
-    let f6_1_t1 = 0.5 * v6_0;
-    let f6_1_t2 = 0.5 * v6_1;
-    let f6_1_t3 = 0.5 * v6_2;
-    let f6_1_t4 = 0.5 * v6_3;
-    let f6_1_t5 = 0.5 * v6_5;
+    let f6_1_t1 = L::c(0.5) * v6_0;
+    let f6_1_t2 = L::c(0.5) * v6_1;
+    let f6_1_t3 = L::c(0.5) * v6_2;
+    let f6_1_t4 = L::c(0.5) * v6_3;
+    let f6_1_t5 = L::c(0.5) * v6_5;
     let f6_1_t6 = w6_t2 - w6_t1;
     let f6_1_t7 = w6_t6 - w6_t5;
     let f6_1_t8 = w6_2 * f6_1_t2;
@@ -925,75 +1107,99 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f6_2_2 = f6_1_t12 + f6_1_t13;
     let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
     let adot6_1_t1 = e6_2 * f6_2_2;
-    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + e6_1 * f6_1_1 - adot6_1_t1));
+    let adot6_1 = -(p6_1 * (e6_1.madd(f6_1_1, e6_0 * f6_1_0) - adot6_1_t1));
     let f6_3_0 = f6_1_t8 + f6_1_t9;
     let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
     let adot6_2_t1 = e6_0 * f6_3_0;
-    let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1 * f6_2_1 - adot6_2_t1)));
+    let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1.madd(f6_2_1, -adot6_2_t1))));
     let f6_3_1 = f6_1_t11 - f6_1_t10;
     let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
-    let adot6_3 = -(p6_3 * (adot6_2_t1 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
+    let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, adot6_2_t1))));
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = 2.0 * f6_4_t1;
-    let f6_4_t4 = -2.0 * f6_4_t1;
-    let f6_4_2 = 2.0 * f6_4_t2 - f6_4_t3;
+    let f6_4_t3 = L::c(2.0) * f6_4_t1;
+    let f6_4_t4 = L::c(-2.0) * f6_4_t1;
+    let f6_4_2 = L::c(2.0).madd(f6_4_t2, -f6_4_t3);
     let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
-    let f6_4_1 = wd6_0 + 2.0 * f6_1_t9;
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    let f6_4_1 = L::c(2.0).madd(f6_1_t9, wd6_0);
+    let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
     let f6_5_t1 = f6_1_t1 * f6_1_t6;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let f6_5_t2 = L::c(2.0) * (w6_2 * f6_1_t3);
     let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    let f6_5_t3 = 2.0 * f6_1_t8;
-    let f6_5_0 = wd6_2 + 2.0 * f6_1_t13;
+    let f6_5_t3 = L::c(2.0) * f6_1_t8;
+    let f6_5_0 = L::c(2.0).madd(f6_1_t13, wd6_2);
     let f6_5_2 = wd6_0 - f6_5_t3;
-    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
+    let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
     let f6_6_t1 = f6_1_t2 * f6_1_t6;
     let f6_6_0 = f6_4_t3 - f6_5_t2;
-    let f6_6_t2 = 2.0 * f6_1_t12;
-    let f6_6_t3 = 2.0 * f6_1_t10;
+    let f6_6_t2 = L::c(2.0) * f6_1_t12;
+    let f6_6_t3 = L::c(2.0) * f6_1_t10;
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 - f6_6_t2));
     let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
-    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
+    let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
     let f6_7_t1 = f6_1_t1 * f6_1_t7;
     let f6_7_3 = f6_4_t4 - f6_5_t2;
-    let f6_7_t2 = 2.0 * (w6_1 * f6_1_t4);
-    let f6_7_t3 = 2.0 * (w6_2 * f6_1_t4);
-    let f6_7_t4 = w6_5 * f6_1_t1 + f6_7_t3;
+    let f6_7_t2 = L::c(2.0) * (w6_1 * f6_1_t4);
+    let f6_7_t3 = L::c(2.0) * (w6_2 * f6_1_t4);
+    let f6_7_t4 = w6_5.madd(f6_1_t1, f6_7_t3);
     let f6_7_t5 = wd6_t10 - wd6_t9;
-    let f6_7_1 = f5_1_t6 * f6_1_t6 + (f6_7_t2 - f6_1_t16) + f6_7_t5;
-    let f6_7_2 = wd5_5 + (f6_7_t1 + (f6_1_t15 + f6_7_t4) - w6_0 * f6_1_t5);
+    let f6_7_1 = f5_1_t6.madd(f6_1_t6, f6_7_t2 - f6_1_t16) + f6_7_t5;
+    let f6_7_2 = wd5_5 + ((-w6_0).madd(f6_1_t5, f6_7_t1 + (f6_1_t15 + f6_7_t4)));
     let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
     let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
     let adot6_7 = -(p6_7
-        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e5_5 * f6_7_4
-            + e6_5 * f6_7_5));
+        * (e6_5
+            .madd(
+                f6_7_5,
+                e5_5.madd(f6_7_4, e6_3.madd(f6_7_3, e6_2.madd(f6_7_2, e6_1 * f6_7_1))),
+            )));
     let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t6;
+    let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
     let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let f6_8_t2 = 2.0 * (f5_1_t6 * w6_2);
-    let f6_8_t3 = 2.0 * (w6_1 * f6_1_t5);
-    let f6_8_0 = wd6_5 + (2.0 * f6_1_t16 - f6_7_t2);
+    let f6_8_t2 = L::c(2.0) * (f5_1_t6 * w6_2);
+    let f6_8_t3 = L::c(2.0) * (w6_1 * f6_1_t5);
+    let f6_8_0 = wd6_5 + (L::c(2.0).madd(f6_1_t16, -f6_7_t2));
     let f6_8_2 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1 - wd6_3;
     let f6_8_3 = f6_6_t2 - wd6_2;
     let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e5_5 * f6_8_4
-            + e6_5 * f6_4_1));
+        * (e6_5
+            .madd(
+                f6_4_1,
+                e5_5
+                    .madd(
+                        f6_8_4,
+                        e6_3
+                            .madd(
+                                f6_8_3,
+                                e6_2.madd(f6_8_2, (-e6_1).madd(f6_9_2, e6_0 * f6_8_0)),
+                            ),
+                    ),
+            )));
     let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    let f6_9_t1 = 2.0 * f6_1_t15;
+    let f6_9_t1 = L::c(2.0) * f6_1_t15;
     let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
     let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t3 + (f6_1_t14 - f6_8_t2)));
     let f6_9_3 = wd6_1 + f6_6_t3;
     let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
     let adot6_9 = -(p6_9
-        * (e6_1 * f6_9_1 - e6_0 * f6_9_t2 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e5_5 * f6_9_4
-            + e6_5 * f6_9_5));
-    let f6_10_0 = f5_1_t6 * w6_5 + f5_1_t6 * f6_1_t7;
+        * (e6_5
+            .madd(
+                f6_9_5,
+                e5_5
+                    .madd(
+                        f6_9_4,
+                        e6_3
+                            .madd(
+                                f6_9_3,
+                                e6_2.madd(f6_9_2, (-e6_0).madd(f6_9_t2, e6_1 * f6_9_1)),
+                            ),
+                    ),
+            )));
+    let f6_10_0 = f5_1_t6.madd(f6_1_t7, f5_1_t6 * w6_5);
     let f6_10_4 = wd5_5 + (f6_7_t3 + f6_9_t1);
     let adot6_10 = -(p6_10
-        * (e6_0 * f6_10_0 + e6_3 * f6_9_1 + e5_5 * f6_10_4 + e6_5 * f6_8_0));
+        * (e6_5.madd(f6_8_0, e5_5.madd(f6_10_4, e6_3.madd(f6_9_1, e6_0 * f6_10_0)))));
     // link 7, upward pass
-    let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
     let X7_01 = sincos_q7.0;
     let X7_00 = sincos_q7.1;
     let v7_1 = qd7 + v6_2;
@@ -1003,8 +1209,10 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let v7_t3 = v6_0 * X7_01;
     let v7_t4 = v6_1 * X7_00;
     let v7_2 = v7_t3 - v7_t4;
-    let v7_3 = 0.2 * v7_t4 - 0.2 * v7_t3 + v6_3 * X7_00 + v5_5 * X7_01;
-    let v7_5 = 0.2 * v7_t1 + 0.2 * v7_t2 + v6_3 * X7_01 - v5_5 * X7_00;
+    let v7_3 = v5_5
+        .madd(X7_01, v6_3.madd(X7_00, (-L::c(0.2)).madd(v7_t3, L::c(0.2) * v7_t4)));
+    let v7_5 = (-v5_5)
+        .madd(X7_00, v6_3.madd(X7_01, L::c(0.2).madd(v7_t2, L::c(0.2) * v7_t1)));
     let w7_1 = qdr7 + w6_2;
     let w7_t1 = w6_0 * X7_00;
     let w7_t2 = w6_1 * X7_01;
@@ -1012,23 +1220,25 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let w7_t3 = w6_0 * X7_01;
     let w7_t4 = w6_1 * X7_00;
     let w7_2 = w7_t3 - w7_t4;
-    let w7_3 = 0.2 * w7_t4 - 0.2 * w7_t3 + w6_3 * X7_00 + w5_5 * X7_01;
-    let w7_t5 = 0.2 * w7_t1 + 0.2 * w7_t2 + w6_3 * X7_01;
+    let w7_3 = w5_5
+        .madd(X7_01, w6_3.madd(X7_00, (-L::c(0.2)).madd(w7_t3, L::c(0.2) * w7_t4)));
+    let w7_t5 = w6_3.madd(X7_01, L::c(0.2).madd(w7_t2, L::c(0.2) * w7_t1));
     let w7_t6 = w5_5 * X7_00;
     let w7_5 = w7_t5 - w7_t6;
     let wd7_1 = qddr7 + wd6_2;
-    let wd7_t1 = wd6_0 + qdr7 * v6_1;
-    let wd7_t2 = wd6_1 + qdr7 * (v6_t2 - v6_t1);
-    let wd7_t3 = wd6_3 + qdr7 * v5_5;
-    let wd7_t4 = wd5_5 - qdr7 * v6_3;
+    let wd7_t1 = qdr7.madd(v6_1, wd6_0);
+    let wd7_t2 = qdr7.madd(v6_t2 - v6_t1, wd6_1);
+    let wd7_t3 = qdr7.madd(v5_5, wd6_3);
+    let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
     let wd7_t5 = X7_00 * wd7_t1;
     let wd7_t6 = X7_01 * wd7_t2;
     let wd7_0 = wd7_t5 + wd7_t6;
     let wd7_t7 = X7_01 * wd7_t1;
     let wd7_t8 = X7_00 * wd7_t2;
     let wd7_2 = wd7_t7 - wd7_t8;
-    let wd7_3 = 0.2 * wd7_t8 - 0.2 * wd7_t7 + X7_00 * wd7_t3 + X7_01 * wd7_t4;
-    let wd7_t9 = 0.2 * wd7_t5 + 0.2 * wd7_t6 + X7_01 * wd7_t3;
+    let wd7_3 = X7_01
+        .madd(wd7_t4, X7_00.madd(wd7_t3, (-L::c(0.2)).madd(wd7_t7, L::c(0.2) * wd7_t8)));
+    let wd7_t9 = X7_01.madd(wd7_t3, L::c(0.2).madd(wd7_t6, L::c(0.2) * wd7_t5));
     let wd7_t10 = X7_00 * wd7_t4;
     let wd7_5 = wd7_t9 - wd7_t10;
     let e7_0 = v7_0 - w7_0;
@@ -1036,11 +1246,11 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e7_2 = v7_2 - w7_2;
     let e7_3 = v7_3 - w7_3;
     let e7_5 = v7_5 - w7_5;
-    let f7_1_t1 = 0.5 * v7_0;
-    let f7_1_t2 = 0.5 * v7_1;
-    let f7_1_t3 = 0.5 * v7_2;
-    let f7_1_t4 = 0.5 * v7_3;
-    let f7_1_t5 = 0.5 * v7_5;
+    let f7_1_t1 = L::c(0.5) * v7_0;
+    let f7_1_t2 = L::c(0.5) * v7_1;
+    let f7_1_t3 = L::c(0.5) * v7_2;
+    let f7_1_t4 = L::c(0.5) * v7_3;
+    let f7_1_t5 = L::c(0.5) * v7_5;
     let f7_1_t6 = w7_t4 - w7_t3;
     let f7_1_t7 = w7_t6 - w7_t5;
     let f7_1_t8 = f7_1_t2 * f7_1_t6;
@@ -1050,7 +1260,7 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f7_1_t12 = w7_1 * f7_1_t1;
     let f7_1_t13 = w7_0 * f7_1_t2;
     let f7_1_t14 = f7_1_t2 * f7_1_t7;
-    let f7_1_t15 = f7_1_t14 + w6_5 * f7_1_t3;
+    let f7_1_t15 = w6_5.madd(f7_1_t3, f7_1_t14);
     let f7_1_t16 = f6_1_t5 * f7_1_t6;
     let f7_1_t17 = w7_5 * f7_1_t1;
     let f7_1_t18 = w7_2 * f7_1_t4;
@@ -1060,124 +1270,155 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f7_1_0 = wd7_0 + (f7_1_t8 + f7_1_t9);
     let adot7_1_t1 = e7_1 * f7_1_1;
     let adot7_1_t2 = e7_2 * f7_2_2;
-    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + adot7_1_t1 - adot7_1_t2));
+    let adot7_1 = -(p7_1 * (e7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2));
     let f7_2_0 = f7_1_t8 - f7_1_t9;
     let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
-    let adot7_2 = -(p7_2 * (adot7_1_t2 + (e7_0 * f7_2_0 + e7_1 * f7_2_1)));
+    let adot7_2 = -(p7_2 * (adot7_1_t2 + (e7_1.madd(f7_2_1, e7_0 * f7_2_0))));
     let f7_3_t1 = w7_2 * f7_1_t2;
     let f7_3_0 = f7_1_t9 + f7_3_t1;
     let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
-    let adot7_3 = -(p7_3 * (e7_0 * f7_3_0 - adot7_1_t1 + e7_2 * f7_3_2));
+    let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, e7_0.madd(f7_3_0, -adot7_1_t1))));
     let f7_4_t1 = w7_1 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
     let f7_4_t3 = f7_1_t1 * f7_1_t6;
-    let f7_4_t4 = 2.0 * f7_4_t1;
-    let f7_4_t5 = -2.0 * f7_4_t1;
-    let f7_4_t6 = 2.0 * f7_4_t2;
+    let f7_4_t4 = L::c(2.0) * f7_4_t1;
+    let f7_4_t5 = L::c(-2.0) * f7_4_t1;
+    let f7_4_t6 = L::c(2.0) * f7_4_t2;
     let f7_4_2 = f7_4_t6 - f7_4_t4;
-    let f7_4_t7 = 2.0 * f7_1_t11;
-    let f7_4_t8 = 2.0 * f7_1_t9;
+    let f7_4_t7 = L::c(2.0) * f7_1_t11;
+    let f7_4_t8 = L::c(2.0) * f7_1_t9;
     let f7_4_0 = wd7_1 + (f7_4_t3 + (f7_1_t10 - f7_4_t7));
     let f7_4_1 = wd7_0 + (f7_3_t1 + (f7_1_t8 + f7_4_t8));
-    let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + e7_2 * f7_4_2));
+    let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
     let f7_5_t1 = w7_2 * f7_1_t3;
-    let f7_5_1 = 2.0 * f7_5_t1 - f7_4_t6;
-    let f7_5_0 = wd7_2 + 2.0 * f7_1_t13;
+    let f7_5_1 = L::c(2.0).madd(f7_5_t1, -f7_4_t6);
+    let f7_5_0 = L::c(2.0).madd(f7_1_t13, wd7_2);
     let f7_5_2 = wd7_0 + (f7_1_t8 - f7_3_t1);
-    let adot7_5 = -(p7_5 * (e7_0 * f7_5_0 + e7_1 * f7_5_1 + e7_2 * f7_5_2));
+    let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
     let f7_6_t1 = f7_1_t3 * f7_1_t6;
     let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
-    let f7_6_t2 = 2.0 * f7_1_t12;
+    let f7_6_t2 = L::c(2.0) * f7_1_t12;
     let f7_6_1 = wd7_2 - f7_6_t2;
-    let f7_6_2 = wd7_1 + 2.0 * f7_1_t10;
-    let adot7_6 = -(p7_6 * (e7_0 * f7_6_0 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
+    let f7_6_2 = L::c(2.0).madd(f7_1_t10, wd7_1);
+    let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
     let f7_7_t1 = w6_5 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t7;
-    let f7_8_1 = w7_2 * f7_1_t5 + f7_1_t5 * f7_1_t6;
+    let f7_8_1 = f7_1_t5.madd(f7_1_t6, w7_2 * f7_1_t5);
     let f7_7_3 = f7_6_t1 + (f7_4_t5 - f7_5_t1);
-    let f7_7_t3 = 2.0 * (w7_1 * f7_1_t4);
-    let f7_7_t4 = 2.0 * (f6_1_t5 * w7_0);
-    let f7_7_t5 = 2.0 * f7_1_t18;
-    let f7_7_t6 = 2.0 * (w7_0 * f7_1_t5);
+    let f7_7_t3 = L::c(2.0) * (w7_1 * f7_1_t4);
+    let f7_7_t4 = L::c(2.0) * (f6_1_t5 * w7_0);
+    let f7_7_t5 = L::c(2.0) * f7_1_t18;
+    let f7_7_t6 = L::c(2.0) * (w7_0 * f7_1_t5);
     let f7_7_1 = f7_7_t3 - f7_1_t19 - f7_7_t4 - f7_7_t1 + (wd7_t10 - wd7_t9);
     let f7_7_2 = wd6_5 + (f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6));
     let f7_7_5 = f7_4_t7 - wd7_1;
     let adot7_7 = -(p7_7
-        * (e7_1 * f7_7_1 - e7_0 * f7_8_1 + e7_2 * f7_7_2 + e7_3 * f7_7_3 + e6_5 * f7_5_0
-            + e7_5 * f7_7_5));
+        * (e7_5
+            .madd(
+                f7_7_5,
+                e6_5
+                    .madd(
+                        f7_5_0,
+                        e7_3
+                            .madd(
+                                f7_7_3,
+                                e7_2.madd(f7_7_2, (-e7_0).madd(f7_8_1, e7_1 * f7_7_1)),
+                            ),
+                    ),
+            )));
     let f7_8_t1 = w7_5 * f7_1_t2;
     let f7_8_t2 = f6_1_t7 * f7_1_t3;
-    let f7_8_4 = f7_6_t1 + (-2.0 * f7_4_t2 - f7_5_t1);
-    let f7_8_t3 = 2.0 * f7_1_t16;
-    let f7_8_t4 = 2.0 * (w7_1 * f7_1_t5);
+    let f7_8_4 = f7_6_t1 + (L::c(-2.0).madd(f7_4_t2, -f7_5_t1));
+    let f7_8_t3 = L::c(2.0) * f7_1_t16;
+    let f7_8_t4 = L::c(2.0) * (w7_1 * f7_1_t5);
     let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_7_t4 + (f7_1_t19 - f7_7_t3)));
     let f7_8_t5 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_8_t3 + f7_8_t4)));
     let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
     let f7_8_5 = wd7_0 + f7_4_t8;
     let adot7_8 = -(p7_8
-        * (e7_0 * f7_8_0 + e7_1 * f7_8_1 - e7_2 * f7_8_t5 + e7_3 * f7_8_3 + e6_5 * f7_8_4
-            + e7_5 * f7_8_5));
+        * (e7_5
+            .madd(
+                f7_8_5,
+                e6_5
+                    .madd(
+                        f7_8_4,
+                        e7_3
+                            .madd(
+                                f7_8_3,
+                                (-e7_2).madd(f7_8_t5, e7_1.madd(f7_8_1, e7_0 * f7_8_0)),
+                            ),
+                    ),
+            )));
     let f7_9_5 = f7_4_t5 - f7_4_t6;
     let f7_9_0 = f6_7_t5
-        + (f7_1_t4 * f7_1_t6 + (f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2));
+        + (f7_1_t4.madd(f7_1_t6, f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2));
     let f7_9_1 = wd7_3
-        + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_1_t16 + f7_8_t4)) - f6_1_t5 * w7_2);
+        + ((-f6_1_t5).madd(w7_2, f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_1_t16 + f7_8_t4))));
     let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
     let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
     let adot7_9 = -(p7_9
-        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 + e7_3 * f7_9_3 + e6_5 * f7_9_4
-            + e7_5 * f7_9_5));
-    let f7_10_0 = f6_1_t5 * w7_5 + f6_1_t5 * f7_1_t7;
-    let f7_10_2 = w6_5 * f7_1_t4 + f6_1_t7 * f7_1_t4;
+        * (e7_5
+            .madd(
+                f7_9_5,
+                e6_5.madd(f7_9_4, e7_3.madd(f7_9_3, e7_1.madd(f7_9_1, e7_0 * f7_9_0))),
+            )));
+    let f7_10_0 = f6_1_t5.madd(f7_1_t7, f6_1_t5 * w7_5);
+    let f7_10_2 = f6_1_t7.madd(f7_1_t4, w6_5 * f7_1_t4);
     let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 + f7_8_t3)));
     let f7_10_4 = wd6_5 + (f7_7_t5 - f7_7_t6);
     let adot7_10 = -(p7_10
-        * (e7_0 * f7_10_0 + e7_2 * f7_10_2 + e7_3 * f7_10_3 + e6_5 * f7_10_4
-            + e7_5 * f7_8_0));
+        * (e7_5
+            .madd(
+                f7_8_0,
+                e6_5
+                    .madd(
+                        f7_10_4,
+                        e7_3.madd(f7_10_3, e7_2.madd(f7_10_2, e7_0 * f7_10_0)),
+                    ),
+            )));
     // link 8, upward pass
-    let sincos_q8 = arcgen_controller::spatial::sin_cos(q8);
     let X8_01 = sincos_q8.0;
     let X8_00 = sincos_q8.1;
     let v8_2 = qd8 + v7_2;
-    let v8_0 = v7_0 * X8_00 + v7_1 * X8_01;
+    let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
     let v8_t1 = v7_0 * X8_01;
     let v8_t2 = v7_1 * X8_00;
     let v8_1 = v8_t2 - v8_t1;
-    let v8_3 = v7_3 * X8_00 + v6_5 * X8_01;
-    let v8_4 = 0.4318 * v8_2 - v7_3 * X8_01 + v6_5 * X8_00;
-    let v8_5 = v7_5 + (0.4318 * v8_t1 - 0.4318 * v8_t2);
+    let v8_3 = v6_5.madd(X8_01, v7_3 * X8_00);
+    let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, L::c(0.4318) * v8_2));
+    let v8_5 = v7_5 + ((-L::c(0.4318)).madd(v8_t2, L::c(0.4318) * v8_t1));
     let w8_2 = qdr8 + w7_2;
-    let w8_0 = w7_0 * X8_00 + w7_1 * X8_01;
+    let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
     let w8_t1 = w7_0 * X8_01;
     let w8_t2 = w7_1 * X8_00;
     let w8_1 = w8_t2 - w8_t1;
-    let w8_3 = w7_3 * X8_00 + w6_5 * X8_01;
-    let w8_4 = 0.4318 * w8_2 - w7_3 * X8_01 + w6_5 * X8_00;
-    let w8_5 = w7_5 + (0.4318 * w8_t1 - 0.4318 * w8_t2);
+    let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
+    let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, L::c(0.4318) * w8_2));
+    let w8_5 = w7_5 + ((-L::c(0.4318)).madd(w8_t2, L::c(0.4318) * w8_t1));
     let wd8_2 = qddr8 + wd7_2;
-    let wd8_t1 = wd7_0 + qdr8 * v7_1;
-    let wd8_t2 = wd7_1 - qdr8 * v7_0;
-    let wd8_t3 = wd7_3 + qdr8 * v6_5;
-    let wd8_t4 = wd6_5 - qdr8 * v7_3;
-    let wd8_0 = X8_00 * wd8_t1 + X8_01 * wd8_t2;
+    let wd8_t1 = qdr8.madd(v7_1, wd7_0);
+    let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
+    let wd8_t3 = qdr8.madd(v6_5, wd7_3);
+    let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
+    let wd8_0 = X8_01.madd(wd8_t2, X8_00 * wd8_t1);
     let wd8_t5 = X8_01 * wd8_t1;
     let wd8_t6 = X8_00 * wd8_t2;
     let wd8_1 = wd8_t6 - wd8_t5;
-    let wd8_3 = X8_00 * wd8_t3 + X8_01 * wd8_t4;
-    let wd8_4 = 0.4318 * wd8_2 - X8_01 * wd8_t3 + X8_00 * wd8_t4;
-    let wd8_5 = wd7_5 + (0.4318 * wd8_t5 - 0.4318 * wd8_t6);
+    let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
+    let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, L::c(0.4318) * wd8_2));
+    let wd8_5 = wd7_5 + ((-L::c(0.4318)).madd(wd8_t6, L::c(0.4318) * wd8_t5));
     let e8_0 = v8_0 - w8_0;
     let e8_1 = v8_1 - w8_1;
     let e8_2 = v8_2 - w8_2;
     let e8_3 = v8_3 - w8_3;
     let e8_4 = v8_4 - w8_4;
     let e8_5 = v8_5 - w8_5;
-    let f8_1_t1 = 0.5 * v8_0;
-    let f8_1_t2 = 0.5 * v8_1;
-    let f8_1_t3 = 0.5 * v8_2;
-    let f8_1_t4 = 0.5 * v8_3;
-    let f8_1_t5 = 0.5 * v8_4;
-    let f8_1_t6 = 0.5 * v8_5;
+    let f8_1_t1 = L::c(0.5) * v8_0;
+    let f8_1_t2 = L::c(0.5) * v8_1;
+    let f8_1_t3 = L::c(0.5) * v8_2;
+    let f8_1_t4 = L::c(0.5) * v8_3;
+    let f8_1_t5 = L::c(0.5) * v8_4;
+    let f8_1_t6 = L::c(0.5) * v8_5;
     let f8_1_t7 = w8_t1 - w8_t2;
     let f8_1_t8 = w8_2 * f8_1_t2;
     let f8_1_t9 = w8_1 * f8_1_t3;
@@ -1191,68 +1432,92 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f8_1_2 = f8_1_t12 - f8_1_t13;
     let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
     let adot8_1_t1 = e8_1 * f8_1_1;
-    let adot8_1 = -(p8_1 * (e8_0 * f8_1_0 + adot8_1_t1 + e8_2 * f8_1_2));
+    let adot8_1 = -(p8_1 * (e8_2.madd(f8_1_2, e8_0.madd(f8_1_0, adot8_1_t1))));
     let f8_2_t1 = w8_1 * f8_1_t1;
     let f8_3_0 = f8_1_t8 + f8_1_t9;
     let f8_2_2 = f8_1_t13 + f8_2_t1;
     let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
     let adot8_2_t1 = e8_0 * f8_3_0;
-    let adot8_2 = -(p8_2 * (e8_1 * f8_2_1 - adot8_2_t1 + e8_2 * f8_2_2));
+    let adot8_2 = -(p8_2 * (e8_2.madd(f8_2_2, e8_1.madd(f8_2_1, -adot8_2_t1))));
     let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
-    let adot8_3 = -(p8_3 * (adot8_2_t1 - adot8_1_t1 + e8_2 * f8_3_2));
+    let adot8_3 = -(p8_3 * (e8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1)));
     let f8_4_t1 = w8_1 * f8_1_t2;
     let f8_4_t2 = w8_0 * f8_1_t1;
     let f8_4_t3 = f8_1_t2 * f8_1_t7;
-    let f8_4_t4 = 2.0 * f8_4_t2;
+    let f8_4_t4 = L::c(2.0) * f8_4_t2;
     let f8_4_2 = f8_4_t3 + (f8_4_t4 - f8_4_t1);
-    let f8_4_t5 = 2.0 * f8_1_t11;
+    let f8_4_t5 = L::c(2.0) * f8_1_t11;
     let f8_4_0 = wd8_1 - f8_4_t5;
-    let f8_4_1 = wd8_0 + 2.0 * f8_1_t9;
-    let adot8_4 = -(p8_4 * (e8_0 * f8_4_0 + e8_1 * f8_4_1 + e8_2 * f8_4_2));
+    let f8_4_1 = L::c(2.0).madd(f8_1_t9, wd8_0);
+    let adot8_4 = -(p8_4 * (e8_2.madd(f8_4_2, e8_1.madd(f8_4_1, e8_0 * f8_4_0))));
     let f8_5_t1 = f8_1_t3 * f8_1_t7;
-    let f8_5_t2 = 2.0 * (w8_2 * f8_1_t3);
+    let f8_5_t2 = L::c(2.0) * (w8_2 * f8_1_t3);
     let f8_5_1 = f8_5_t2 - f8_4_t4;
-    let f8_5_t3 = 2.0 * f8_1_t13;
-    let f8_5_t4 = 2.0 * f8_1_t8;
+    let f8_5_t3 = L::c(2.0) * f8_1_t13;
+    let f8_5_t4 = L::c(2.0) * f8_1_t8;
     let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
     let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
-    let adot8_5 = -(p8_5 * (e8_0 * f8_5_0 + e8_1 * f8_5_1 + e8_2 * f8_5_2));
-    let f8_6_0 = 2.0 * f8_4_t1 - f8_5_t2;
+    let adot8_5 = -(p8_5 * (e8_2.madd(f8_5_2, e8_1.madd(f8_5_1, e8_0 * f8_5_0))));
+    let f8_6_0 = L::c(2.0).madd(f8_4_t1, -f8_5_t2);
     let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
-    let f8_6_2 = wd8_1 + 2.0 * f8_1_t10;
-    let adot8_6 = -(p8_6 * (e8_0 * f8_6_0 + e8_1 * f8_6_1 + e8_2 * f8_6_2));
-    let f8_7_0 = f8_1_t5 * f8_1_t7 + w8_1 * f8_1_t5;
+    let f8_6_2 = L::c(2.0).madd(f8_1_t10, wd8_1);
+    let adot8_6 = -(p8_6 * (e8_2.madd(f8_6_2, e8_1.madd(f8_6_1, e8_0 * f8_6_0))));
+    let f8_7_0 = w8_1.madd(f8_1_t5, f8_1_t5 * f8_1_t7);
     let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
-    let f8_7_t1 = 2.0 * (w8_0 * f8_1_t5);
-    let f8_7_t2 = 2.0 * (w8_2 * f8_1_t4);
-    let f8_7_t3 = 2.0 * (w8_0 * f8_1_t6);
-    let f8_7_1 = -2.0 * f8_1_t15 - f8_7_t1 - wd8_5;
+    let f8_7_t1 = L::c(2.0) * (w8_0 * f8_1_t5);
+    let f8_7_t2 = L::c(2.0) * (w8_2 * f8_1_t4);
+    let f8_7_t3 = L::c(2.0) * (w8_0 * f8_1_t6);
+    let f8_7_1 = L::c(-2.0).madd(f8_1_t15, -f8_7_t1) - wd8_5;
     let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
     let f8_7_4 = wd8_2 + f8_5_t3;
     let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
     let adot8_7 = -(p8_7
-        * (e8_0 * f8_7_0 + e8_1 * f8_7_1 + e8_2 * f8_7_2 + e8_3 * f8_7_3 + e8_4 * f8_7_4
-            + e8_5 * f8_7_5));
-    let f8_8_4 = -2.0 * f8_4_t2 - f8_5_t2;
-    let f8_8_t1 = 2.0 * (w8_2 * f8_1_t5);
-    let f8_8_0 = wd8_5 + (f8_1_t15 + f8_7_t1 - w8_1 * f8_1_t4);
-    let f8_8_2 = f8_1_t6 * f8_1_t7 + (f8_8_t1 - f8_1_t14) - wd8_3;
+        * (e8_5
+            .madd(
+                f8_7_5,
+                e8_4
+                    .madd(
+                        f8_7_4,
+                        e8_3
+                            .madd(
+                                f8_7_3,
+                                e8_2.madd(f8_7_2, e8_1.madd(f8_7_1, e8_0 * f8_7_0)),
+                            ),
+                    ),
+            )));
+    let f8_8_4 = L::c(-2.0).madd(f8_4_t2, -f8_5_t2);
+    let f8_8_t1 = L::c(2.0) * (w8_2 * f8_1_t5);
+    let f8_8_0 = wd8_5 + ((-w8_1).madd(f8_1_t4, f8_1_t15 + f8_7_t1));
+    let f8_8_2 = f8_1_t6.madd(f8_1_t7, f8_8_t1 - f8_1_t14) - wd8_3;
     let f8_8_3 = f8_2_t1 - f8_1_t12 - wd8_2;
     let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
     let adot8_8 = -(p8_8
-        * (e8_0 * f8_8_0 + e8_2 * f8_8_2 + e8_3 * f8_8_3 + e8_4 * f8_8_4
-            + e8_5 * f8_8_5));
+        * (e8_5
+            .madd(
+                f8_8_5,
+                e8_4.madd(f8_8_4, e8_3.madd(f8_8_3, e8_2.madd(f8_8_2, e8_0 * f8_8_0))),
+            )));
     let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
     let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
-    let f8_9_1 = wd8_3 + (2.0 * f8_1_t14 - f8_8_t1);
+    let f8_9_1 = wd8_3 + (L::c(2.0).madd(f8_1_t14, -f8_8_t1));
     let f8_9_4 = f8_5_t4 - wd8_0;
     let adot8_9 = -(p8_9
-        * (e8_0 * f8_9_0 + e8_1 * f8_9_1 - e8_2 * f8_7_0 + e8_3 * f8_6_2 + e8_4 * f8_9_4
-            + e8_5 * f8_9_5));
-    let f8_10_5 = wd8_5 + (2.0 * f8_1_t15 + f8_7_t1);
-    let adot8_10 = -(p8_10 * (e8_3 * f8_9_1 + e8_4 * f8_7_2 + e8_5 * f8_10_5));
+        * (e8_5
+            .madd(
+                f8_9_5,
+                e8_4
+                    .madd(
+                        f8_9_4,
+                        e8_3
+                            .madd(
+                                f8_6_2,
+                                (-e8_2).madd(f8_7_0, e8_1.madd(f8_9_1, e8_0 * f8_9_0)),
+                            ),
+                    ),
+            )));
+    let f8_10_5 = wd8_5 + (L::c(2.0).madd(f8_1_t15, f8_7_t1));
+    let adot8_10 = -(p8_10 * (e8_5.madd(f8_10_5, e8_4.madd(f8_7_2, e8_3 * f8_9_1))));
     // link 9, upward pass
-    let sincos_q9 = arcgen_controller::spatial::sin_cos(q9);
     let X9_01 = sincos_q9.0;
     let X9_00 = sincos_q9.1;
     let v9_t1 = qd9 + v8_2;
@@ -1263,10 +1528,25 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let v9_t4 = v8_0 * X9_01;
     let v9_t5 = v8_1 * X9_00;
     let v9_2 = v9_t5 - v9_t4;
-    let v9_3 = 0.15005 * v9_t5 - 0.15005 * v9_t4 + v8_3 * X9_00 + v8_4 * X9_01;
-    let v9_4 = 0.0203 * v9_t5 - 0.0203 * v9_t4 - v8_5;
-    let v9_5 = -0.15005 * v9_t2 - 0.15005 * v9_t3 + 0.0203 * v9_t1 - v8_3 * X9_01
-        + v8_4 * X9_00;
+    let v9_3 = v8_4
+        .madd(
+            X9_01,
+            v8_3.madd(X9_00, (-L::c(0.15005)).madd(v9_t4, L::c(0.15005) * v9_t5)),
+        );
+    let v9_4 = (-L::c(0.0203)).madd(v9_t4, L::c(0.0203) * v9_t5) - v8_5;
+    let v9_5 = v8_4
+        .madd(
+            X9_00,
+            (-v8_3)
+                .madd(
+                    X9_01,
+                    L::c(0.0203)
+                        .madd(
+                            v9_t1,
+                            (-L::c(0.15005)).madd(v9_t3, L::c(-0.15005) * v9_t2),
+                        ),
+                ),
+        );
     let w9_t1 = qdr9 + w8_2;
     let w9_t2 = w8_0 * X9_00;
     let w9_t3 = w8_1 * X9_01;
@@ -1274,39 +1554,69 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let w9_t4 = w8_0 * X9_01;
     let w9_t5 = w8_1 * X9_00;
     let w9_2 = w9_t5 - w9_t4;
-    let w9_3 = 0.15005 * w9_t5 - 0.15005 * w9_t4 + w8_3 * X9_00 + w8_4 * X9_01;
-    let w9_t6 = 0.0203 * w9_t5 - 0.0203 * w9_t4;
+    let w9_3 = w8_4
+        .madd(
+            X9_01,
+            w8_3.madd(X9_00, (-L::c(0.15005)).madd(w9_t4, L::c(0.15005) * w9_t5)),
+        );
+    let w9_t6 = (-L::c(0.0203)).madd(w9_t4, L::c(0.0203) * w9_t5);
     let w9_4 = w9_t6 - w8_5;
-    let w9_5 = -0.15005 * w9_t2 - 0.15005 * w9_t3 + 0.0203 * w9_t1 - w8_3 * X9_01
-        + w8_4 * X9_00;
+    let w9_5 = w8_4
+        .madd(
+            X9_00,
+            (-w8_3)
+                .madd(
+                    X9_01,
+                    L::c(0.0203)
+                        .madd(
+                            w9_t1,
+                            (-L::c(0.15005)).madd(w9_t3, L::c(-0.15005) * w9_t2),
+                        ),
+                ),
+        );
     let wd9_t1 = qddr9 + wd8_2;
-    let wd9_t2 = wd8_0 + qdr9 * v8_1;
-    let wd9_t3 = wd8_1 - qdr9 * v8_0;
-    let wd9_t4 = wd8_3 + qdr9 * v8_4;
-    let wd9_t5 = wd8_4 - qdr9 * v8_3;
+    let wd9_t2 = qdr9.madd(v8_1, wd8_0);
+    let wd9_t3 = (-qdr9).madd(v8_0, wd8_1);
+    let wd9_t4 = qdr9.madd(v8_4, wd8_3);
+    let wd9_t5 = (-qdr9).madd(v8_3, wd8_4);
     let wd9_t6 = X9_00 * wd9_t2;
     let wd9_t7 = X9_01 * wd9_t3;
     let wd9_0 = wd9_t6 + wd9_t7;
     let wd9_t8 = X9_01 * wd9_t2;
     let wd9_t9 = X9_00 * wd9_t3;
     let wd9_2 = wd9_t9 - wd9_t8;
-    let wd9_3 = 0.15005 * wd9_t9 - 0.15005 * wd9_t8 + X9_00 * wd9_t4 + X9_01 * wd9_t5;
-    let wd9_t10 = 0.0203 * wd9_t9 - 0.0203 * wd9_t8;
+    let wd9_3 = X9_01
+        .madd(
+            wd9_t5,
+            X9_00.madd(wd9_t4, (-L::c(0.15005)).madd(wd9_t8, L::c(0.15005) * wd9_t9)),
+        );
+    let wd9_t10 = (-L::c(0.0203)).madd(wd9_t8, L::c(0.0203) * wd9_t9);
     let wd9_4 = wd9_t10 - wd8_5;
-    let wd9_5 = -0.15005 * wd9_t6 - 0.15005 * wd9_t7 + 0.0203 * wd9_t1 - X9_01 * wd9_t4
-        + X9_00 * wd9_t5;
+    let wd9_5 = X9_00
+        .madd(
+            wd9_t5,
+            (-X9_01)
+                .madd(
+                    wd9_t4,
+                    L::c(0.0203)
+                        .madd(
+                            wd9_t1,
+                            (-L::c(0.15005)).madd(wd9_t7, L::c(-0.15005) * wd9_t6),
+                        ),
+                ),
+        );
     let e9_0 = v9_0 - w9_0;
     let e9_1 = w9_t1 - v9_t1;
     let e9_2 = v9_2 - w9_2;
     let e9_3 = v9_3 - w9_3;
     let e9_4 = v9_4 - w9_4;
     let e9_5 = v9_5 - w9_5;
-    let f9_1_t1 = 0.5 * v9_0;
-    let f9_1_t2 = 0.5 * v9_1;
-    let f9_1_t3 = 0.5 * v9_2;
-    let f9_1_t4 = 0.5 * v9_3;
-    let f9_1_t5 = 0.5 * v9_4;
-    let f9_1_t6 = 0.5 * v9_5;
+    let f9_1_t1 = L::c(0.5) * v9_0;
+    let f9_1_t2 = L::c(0.5) * v9_1;
+    let f9_1_t3 = L::c(0.5) * v9_2;
+    let f9_1_t4 = L::c(0.5) * v9_3;
+    let f9_1_t5 = L::c(0.5) * v9_4;
+    let f9_1_t6 = L::c(0.5) * v9_5;
     let f9_1_t7 = w9_t4 - w9_t5;
     let f9_1_t8 = w8_5 - w9_t6;
     let f9_1_t9 = f9_1_t2 * f9_1_t7;
@@ -1322,72 +1632,104 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f9_1_2 = f9_1_t13 - f9_1_t14;
     let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
     let adot9_1_t1 = e9_1 * f9_1_1;
-    let adot9_1 = -(p9_1 * (e9_0 * f9_1_0 + adot9_1_t1 + e9_2 * f9_1_2));
+    let adot9_1 = -(p9_1 * (e9_2.madd(f9_1_2, e9_0.madd(f9_1_0, adot9_1_t1))));
     let f9_2_0 = f9_1_t9 + f9_1_t10;
     let f9_2_2 = f9_1_t14 - f9_1_t13;
     let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
-    let adot9_2 = -(p9_2 * (e9_0 * f9_2_0 + e9_1 * f9_2_1 + e9_2 * f9_2_2));
+    let adot9_2 = -(p9_2 * (e9_2.madd(f9_2_2, e9_1.madd(f9_2_1, e9_0 * f9_2_0))));
     let f9_3_t1 = w9_2 * f9_1_t2;
     let f9_3_0 = f9_3_t1 - f9_1_t10;
     let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
-    let adot9_3 = -(p9_3 * (e9_0 * f9_3_0 - adot9_1_t1 + e9_2 * f9_3_2));
+    let adot9_3 = -(p9_3 * (e9_2.madd(f9_3_2, e9_0.madd(f9_3_0, -adot9_1_t1))));
     let f9_4_t1 = w9_t1 * f9_1_t2;
     let f9_4_t2 = w9_0 * f9_1_t1;
     let f9_4_t3 = f9_1_t1 * f9_1_t7;
-    let f9_4_t4 = 2.0 * f9_4_t1;
-    let f9_4_t5 = 2.0 * f9_4_t2;
+    let f9_4_t4 = L::c(2.0) * f9_4_t1;
+    let f9_4_t5 = L::c(2.0) * f9_4_t2;
     let f9_4_2 = f9_4_t4 + f9_4_t5;
-    let f9_4_t6 = 2.0 * f9_1_t12;
-    let f9_4_t7 = 2.0 * f9_1_t10;
+    let f9_4_t6 = L::c(2.0) * f9_1_t12;
+    let f9_4_t7 = L::c(2.0) * f9_1_t10;
     let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
     let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
-    let adot9_4 = -(p9_4 * (e9_0 * f9_4_0 + e9_1 * f9_4_1 + e9_2 * f9_4_2));
+    let adot9_4 = -(p9_4 * (e9_2.madd(f9_4_2, e9_1.madd(f9_4_1, e9_0 * f9_4_0))));
     let f9_5_t1 = w9_2 * f9_1_t3;
-    let f9_5_1 = 2.0 * f9_5_t1 - f9_4_t5;
-    let f9_5_0 = wd9_2 + 2.0 * f9_1_t14;
+    let f9_5_1 = L::c(2.0).madd(f9_5_t1, -f9_4_t5);
+    let f9_5_0 = L::c(2.0).madd(f9_1_t14, wd9_2);
     let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
-    let adot9_5 = -(p9_5 * (e9_0 * f9_5_0 + e9_1 * f9_5_1 + e9_2 * f9_5_2));
+    let adot9_5 = -(p9_5 * (e9_2.madd(f9_5_2, e9_1.madd(f9_5_1, e9_0 * f9_5_0))));
     let f9_6_t1 = f9_1_t3 * f9_1_t7;
-    let f9_6_0 = f9_6_t1 + (-2.0 * f9_4_t1 - f9_5_t1);
-    let f9_6_t2 = 2.0 * f9_1_t13;
+    let f9_6_0 = f9_6_t1 + (L::c(-2.0).madd(f9_4_t1, -f9_5_t1));
+    let f9_6_t2 = L::c(2.0) * f9_1_t13;
     let f9_6_1 = wd9_2 + f9_6_t2;
-    let f9_6_2 = 2.0 * f9_1_t11 - wd9_t1;
-    let adot9_6 = -(p9_6 * (e9_0 * f9_6_0 + e9_1 * f9_6_1 + e9_2 * f9_6_2));
-    let f9_8_1 = w9_2 * f9_1_t6 + f9_1_t6 * f9_1_t7;
+    let f9_6_2 = L::c(2.0).madd(f9_1_t11, -wd9_t1);
+    let adot9_6 = -(p9_6 * (e9_2.madd(f9_6_2, e9_1.madd(f9_6_1, e9_0 * f9_6_0))));
+    let f9_8_1 = f9_1_t6.madd(f9_1_t7, w9_2 * f9_1_t6);
     let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
-    let f9_7_t1 = 2.0 * (w9_0 * f9_1_t6);
+    let f9_7_t1 = L::c(2.0) * (w9_0 * f9_1_t6);
     let f9_8_0 = wd9_5
-        + (w9_4 * f9_1_t1
-            + (f9_1_t1 * f9_1_t8 + 2.0 * (w9_t1 * f9_1_t4) + 2.0 * (w9_0 * f9_1_t5)));
-    let f9_7_2 = wd9_4 + (2.0 * f9_1_t17 - f9_7_t1);
+        + (w9_4
+            .madd(
+                f9_1_t1,
+                L::c(2.0)
+                    .madd(
+                        w9_0 * f9_1_t5,
+                        L::c(2.0).madd(w9_t1 * f9_1_t4, f9_1_t1 * f9_1_t8),
+                    ),
+            ));
+    let f9_7_2 = wd9_4 + (L::c(2.0).madd(f9_1_t17, -f9_7_t1));
     let f9_7_5 = wd9_t1 + f9_4_t6;
     let adot9_7 = -(p9_7
-        * (e9_2 * f9_7_2 - (e9_0 * f9_8_1 + e9_1 * f9_8_0) + e9_3 * f9_7_3
-            + e9_4 * f9_5_0 + e9_5 * f9_7_5));
+        * (e9_5
+            .madd(
+                f9_7_5,
+                e9_4
+                    .madd(
+                        f9_5_0,
+                        e9_3
+                            .madd(
+                                f9_7_3,
+                                e9_2.madd(f9_7_2, -(e9_1.madd(f9_8_0, e9_0 * f9_8_1))),
+                            ),
+                    ),
+            )));
     let f9_8_t1 = f9_1_t3 * f9_1_t8;
-    let f9_8_4 = f9_6_t1 + (-2.0 * f9_4_t2 - f9_5_t1);
-    let f9_8_t2 = 2.0 * f9_1_t16;
-    let f9_8_t3 = 2.0 * (w9_t1 * f9_1_t6);
+    let f9_8_4 = f9_6_t1 + (L::c(-2.0).madd(f9_4_t2, -f9_5_t1));
+    let f9_8_t2 = L::c(2.0) * f9_1_t16;
+    let f9_8_t3 = L::c(2.0) * (w9_t1 * f9_1_t6);
     let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
     let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
     let f9_8_5 = wd9_0 - f9_4_t7;
     let adot9_8 = -(p9_8
-        * (e9_0 * f9_8_0 + e9_1 * f9_8_1 + e9_2 * f9_8_2 + e9_3 * f9_8_3 + e9_4 * f9_8_4
-            + e9_5 * f9_8_5));
+        * (e9_5
+            .madd(
+                f9_8_5,
+                e9_4
+                    .madd(
+                        f9_8_4,
+                        e9_3
+                            .madd(
+                                f9_8_3,
+                                e9_2.madd(f9_8_2, e9_1.madd(f9_8_1, e9_0 * f9_8_0)),
+                            ),
+                    ),
+            )));
     let f9_9_5 = f9_4_t4 - f9_4_t5;
-    let f9_9_0 = f9_1_t4 * f9_1_t7 + (f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
-    let f9_9_1 = wd9_3 + (f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3) - w9_2 * f9_1_t5);
+    let f9_9_0 = f9_1_t4.madd(f9_1_t7, f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
+    let f9_9_1 = wd9_3
+        + ((-w9_2).madd(f9_1_t5, f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3)));
     let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
     let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
     let adot9_9 = -(p9_9
-        * (e9_0 * f9_9_0 + e9_1 * f9_9_1 + e9_3 * f9_9_3 + e9_4 * f9_9_4
-            + e9_5 * f9_9_5));
-    let f9_10_2 = w9_4 * f9_1_t4 + f9_1_t4 * f9_1_t8;
+        * (e9_5
+            .madd(
+                f9_9_5,
+                e9_4.madd(f9_9_4, e9_3.madd(f9_9_3, e9_1.madd(f9_9_1, e9_0 * f9_9_0))),
+            )));
+    let f9_10_2 = f9_1_t4.madd(f9_1_t8, w9_4 * f9_1_t4);
     let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
     let adot9_10 = -(p9_10
-        * (e9_2 * f9_10_2 + e9_3 * f9_10_3 + e9_4 * f9_7_2 + e9_5 * f9_8_0));
+        * (e9_5.madd(f9_8_0, e9_4.madd(f9_7_2, e9_3.madd(f9_10_3, e9_2 * f9_10_2)))));
     // link 10, upward pass
-    let sincos_q10 = arcgen_controller::spatial::sin_cos(q10);
     let X10_01 = sincos_q10.0;
     let X10_00 = sincos_q10.1;
     let v10_1 = qd10 + v9_2;
@@ -1397,8 +1739,12 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let v10_t3 = v9_0 * X10_01;
     let v10_t4 = v9_t1 * X10_00;
     let v10_2 = v10_t3 + v10_t4;
-    let v10_3 = -0.4318 * v10_t3 - 0.4318 * v10_t4 + v9_3 * X10_00 + v9_4 * X10_01;
-    let v10_t5 = 0.4318 * v10_t1 - 0.4318 * v10_t2 + v9_3 * X10_01;
+    let v10_3 = v9_4
+        .madd(
+            X10_01,
+            v9_3.madd(X10_00, (-L::c(0.4318)).madd(v10_t4, L::c(-0.4318) * v10_t3)),
+        );
+    let v10_t5 = v9_3.madd(X10_01, (-L::c(0.4318)).madd(v10_t2, L::c(0.4318) * v10_t1));
     let v10_t6 = v9_4 * X10_00;
     let v10_5 = v10_t5 - v10_t6;
     let w10_1 = qdr10 + w9_2;
@@ -1408,24 +1754,32 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let w10_t3 = w9_0 * X10_01;
     let w10_t4 = w9_t1 * X10_00;
     let w10_2 = w10_t3 + w10_t4;
-    let w10_3 = -0.4318 * w10_t3 - 0.4318 * w10_t4 + w9_3 * X10_00 + w9_4 * X10_01;
-    let w10_t5 = 0.4318 * w10_t1 - 0.4318 * w10_t2 + w9_3 * X10_01;
+    let w10_3 = w9_4
+        .madd(
+            X10_01,
+            w9_3.madd(X10_00, (-L::c(0.4318)).madd(w10_t4, L::c(-0.4318) * w10_t3)),
+        );
+    let w10_t5 = w9_3.madd(X10_01, (-L::c(0.4318)).madd(w10_t2, L::c(0.4318) * w10_t1));
     let w10_t6 = w9_4 * X10_00;
     let w10_5 = w10_t5 - w10_t6;
     let wd10_1 = qddr10 + wd9_2;
-    let wd10_t1 = wd9_0 - qdr10 * v9_t1;
-    let wd10_t2 = wd9_t1 + qdr10 * v9_0;
-    let wd10_t3 = wd9_3 + qdr10 * v9_4;
-    let wd10_t4 = wd9_4 - qdr10 * v9_3;
+    let wd10_t1 = (-qdr10).madd(v9_t1, wd9_0);
+    let wd10_t2 = qdr10.madd(v9_0, wd9_t1);
+    let wd10_t3 = qdr10.madd(v9_4, wd9_3);
+    let wd10_t4 = (-qdr10).madd(v9_3, wd9_4);
     let wd10_t5 = X10_00 * wd10_t1;
     let wd10_t6 = X10_01 * wd10_t2;
     let wd10_0 = wd10_t5 - wd10_t6;
     let wd10_t7 = X10_01 * wd10_t1;
     let wd10_t8 = X10_00 * wd10_t2;
     let wd10_2 = wd10_t7 + wd10_t8;
-    let wd10_3 = -0.4318 * wd10_t7 - 0.4318 * wd10_t8 + X10_00 * wd10_t3
-        + X10_01 * wd10_t4;
-    let wd10_t9 = 0.4318 * wd10_t5 - 0.4318 * wd10_t6 + X10_01 * wd10_t3;
+    let wd10_3 = X10_01
+        .madd(
+            wd10_t4,
+            X10_00.madd(wd10_t3, (-L::c(0.4318)).madd(wd10_t8, L::c(-0.4318) * wd10_t7)),
+        );
+    let wd10_t9 = X10_01
+        .madd(wd10_t3, (-L::c(0.4318)).madd(wd10_t6, L::c(0.4318) * wd10_t5));
     let wd10_t10 = X10_00 * wd10_t4;
     let wd10_5 = wd10_t9 - wd10_t10;
     let e10_0 = v10_0 - w10_0;
@@ -1433,11 +1787,11 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e10_2 = v10_2 - w10_2;
     let e10_3 = v10_3 - w10_3;
     let e10_5 = v10_5 - w10_5;
-    let f10_1_t1 = 0.5 * v10_0;
-    let f10_1_t2 = 0.5 * v10_1;
-    let f10_1_t3 = 0.5 * v10_2;
-    let f10_1_t4 = 0.5 * v10_3;
-    let f10_1_t5 = 0.5 * v10_5;
+    let f10_1_t1 = L::c(0.5) * v10_0;
+    let f10_1_t2 = L::c(0.5) * v10_1;
+    let f10_1_t3 = L::c(0.5) * v10_2;
+    let f10_1_t4 = L::c(0.5) * v10_3;
+    let f10_1_t5 = L::c(0.5) * v10_5;
     let f10_1_t6 = w10_t2 - w10_t1;
     let w11_4 = w10_t6 - w10_t5;
     let f10_1_t7 = w10_2 * f10_1_t2;
@@ -1454,75 +1808,108 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f10_2_2 = f10_1_t11 + f10_1_t12;
     let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
     let adot10_1_t1 = e10_2 * f10_2_2;
-    let adot10_1 = -(p10_1 * (e10_0 * f10_1_0 + e10_1 * f10_1_1 - adot10_1_t1));
+    let adot10_1 = -(p10_1 * (e10_1.madd(f10_1_1, e10_0 * f10_1_0) - adot10_1_t1));
     let f10_3_0 = f10_1_t7 + f10_1_t8;
     let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
     let adot10_2_t1 = e10_0 * f10_3_0;
-    let adot10_2 = -(p10_2 * (adot10_1_t1 + (e10_1 * f10_2_1 - adot10_2_t1)));
+    let adot10_2 = -(p10_2 * (adot10_1_t1 + (e10_1.madd(f10_2_1, -adot10_2_t1))));
     let f10_3_1 = f10_1_t10 - f10_1_t9;
     let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
-    let adot10_3 = -(p10_3 * (adot10_2_t1 + e10_1 * f10_3_1 + e10_2 * f10_3_2));
+    let adot10_3 = -(p10_3 * (e10_2.madd(f10_3_2, e10_1.madd(f10_3_1, adot10_2_t1))));
     let f10_4_t1 = w10_1 * f10_1_t2;
     let f10_4_t2 = w10_0 * f10_1_t1;
-    let f10_4_t3 = 2.0 * f10_4_t1;
-    let f10_4_t4 = -2.0 * f10_4_t1;
-    let f10_4_2 = 2.0 * f10_4_t2 - f10_4_t3;
+    let f10_4_t3 = L::c(2.0) * f10_4_t1;
+    let f10_4_t4 = L::c(-2.0) * f10_4_t1;
+    let f10_4_2 = L::c(2.0).madd(f10_4_t2, -f10_4_t3);
     let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
-    let f10_4_1 = wd10_0 + 2.0 * f10_1_t8;
-    let adot10_4 = -(p10_4 * (e10_0 * f10_4_0 + e10_1 * f10_4_1 + e10_2 * f10_4_2));
+    let f10_4_1 = L::c(2.0).madd(f10_1_t8, wd10_0);
+    let adot10_4 = -(p10_4
+        * (e10_2.madd(f10_4_2, e10_1.madd(f10_4_1, e10_0 * f10_4_0))));
     let f10_5_t1 = f10_1_t1 * f10_1_t6;
-    let f10_5_t2 = 2.0 * (w10_2 * f10_1_t3);
+    let f10_5_t2 = L::c(2.0) * (w10_2 * f10_1_t3);
     let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
-    let f10_5_t3 = 2.0 * f10_1_t7;
-    let f10_5_0 = wd10_2 + 2.0 * f10_1_t12;
+    let f10_5_t3 = L::c(2.0) * f10_1_t7;
+    let f10_5_0 = L::c(2.0).madd(f10_1_t12, wd10_2);
     let f10_5_2 = wd10_0 - f10_5_t3;
-    let adot10_5 = -(p10_5 * (e10_0 * f10_5_0 + e10_1 * f10_5_1 + e10_2 * f10_5_2));
+    let adot10_5 = -(p10_5
+        * (e10_2.madd(f10_5_2, e10_1.madd(f10_5_1, e10_0 * f10_5_0))));
     let f10_6_t1 = f10_1_t2 * f10_1_t6;
     let f10_6_0 = f10_4_t3 - f10_5_t2;
-    let f10_6_t2 = 2.0 * f10_1_t11;
-    let f10_6_t3 = 2.0 * f10_1_t9;
+    let f10_6_t2 = L::c(2.0) * f10_1_t11;
+    let f10_6_t3 = L::c(2.0) * f10_1_t9;
     let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
     let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
-    let adot10_6 = -(p10_6 * (e10_0 * f10_6_0 + e10_1 * f10_6_1 + e10_2 * f10_6_2));
+    let adot10_6 = -(p10_6
+        * (e10_2.madd(f10_6_2, e10_1.madd(f10_6_1, e10_0 * f10_6_0))));
     let f10_7_t1 = f10_1_t1 * w11_4;
     let f10_7_3 = f10_4_t4 - f10_5_t2;
-    let f10_7_t2 = 2.0 * (w10_1 * f10_1_t4);
-    let f10_7_t3 = 2.0 * (w10_2 * f10_1_t4);
-    let f10_7_t4 = w10_5 * f10_1_t1 + f10_7_t3;
+    let f10_7_t2 = L::c(2.0) * (w10_1 * f10_1_t4);
+    let f10_7_t3 = L::c(2.0) * (w10_2 * f10_1_t4);
+    let f10_7_t4 = w10_5.madd(f10_1_t1, f10_7_t3);
     let wd11_4 = wd10_t10 - wd10_t9;
-    let f10_7_1 = f9_1_t6 * f10_1_t6 + (f10_7_t2 - f10_1_t15) + wd11_4;
-    let f10_7_2 = wd9_5 + (f10_7_t1 + (f10_1_t14 + f10_7_t4) - w10_0 * f10_1_t5);
+    let f10_7_1 = f9_1_t6.madd(f10_1_t6, f10_7_t2 - f10_1_t15) + wd11_4;
+    let f10_7_2 = wd9_5 + ((-w10_0).madd(f10_1_t5, f10_7_t1 + (f10_1_t14 + f10_7_t4)));
     let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
     let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
     let adot10_7 = -(p10_7
-        * (e10_1 * f10_7_1 + e10_2 * f10_7_2 + e10_3 * f10_7_3 + e9_5 * f10_7_4
-            + e10_5 * f10_7_5));
+        * (e10_5
+            .madd(
+                f10_7_5,
+                e9_5
+                    .madd(
+                        f10_7_4,
+                        e10_3.madd(f10_7_3, e10_2.madd(f10_7_2, e10_1 * f10_7_1)),
+                    ),
+            )));
     let f10_8_t1 = w10_5 * f10_1_t2;
-    let f10_9_2 = w10_0 * f10_1_t4 + f10_1_t4 * f10_1_t6;
+    let f10_9_2 = f10_1_t4.madd(f10_1_t6, w10_0 * f10_1_t4);
     let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
-    let f10_8_t2 = 2.0 * (f9_1_t6 * w10_2);
-    let f10_8_t3 = 2.0 * (w10_1 * f10_1_t5);
-    let f10_8_0 = wd10_5 + (2.0 * f10_1_t15 - f10_7_t2);
+    let f10_8_t2 = L::c(2.0) * (f9_1_t6 * w10_2);
+    let f10_8_t3 = L::c(2.0) * (w10_1 * f10_1_t5);
+    let f10_8_0 = wd10_5 + (L::c(2.0).madd(f10_1_t15, -f10_7_t2));
     let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
     let f10_8_3 = f10_6_t2 - wd10_2;
     let adot10_8 = -(p10_8
-        * (e10_0 * f10_8_0 - e10_1 * f10_9_2 + e10_2 * f10_8_2 + e10_3 * f10_8_3
-            + e9_5 * f10_8_4 + e10_5 * f10_4_1));
+        * (e10_5
+            .madd(
+                f10_4_1,
+                e9_5
+                    .madd(
+                        f10_8_4,
+                        e10_3
+                            .madd(
+                                f10_8_3,
+                                e10_2.madd(f10_8_2, (-e10_1).madd(f10_9_2, e10_0 * f10_8_0)),
+                            ),
+                    ),
+            )));
     let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
-    let f10_9_t1 = 2.0 * f10_1_t14;
+    let f10_9_t1 = L::c(2.0) * f10_1_t14;
     let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
     let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
     let f10_9_3 = wd10_1 + f10_6_t3;
     let f10_9_4 = f10_5_t3 + (wd10_t6 - wd10_t5);
     let adot10_9 = -(p10_9
-        * (e10_1 * f10_9_1 - e10_0 * f10_9_t2 + e10_2 * f10_9_2 + e10_3 * f10_9_3
-            + e9_5 * f10_9_4 + e10_5 * f10_9_5));
-    let f10_10_0 = f9_1_t6 * w10_5 + f9_1_t6 * w11_4;
+        * (e10_5
+            .madd(
+                f10_9_5,
+                e9_5
+                    .madd(
+                        f10_9_4,
+                        e10_3
+                            .madd(
+                                f10_9_3,
+                                e10_2
+                                    .madd(f10_9_2, (-e10_0).madd(f10_9_t2, e10_1 * f10_9_1)),
+                            ),
+                    ),
+            )));
+    let f10_10_0 = f9_1_t6.madd(w11_4, f9_1_t6 * w10_5);
     let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
     let adot10_10 = -(p10_10
-        * (e10_0 * f10_10_0 + e10_3 * f10_9_1 + e9_5 * f10_10_4 + e10_5 * f10_8_0));
+        * (e10_5
+            .madd(f10_8_0, e9_5.madd(f10_10_4, e10_3.madd(f10_9_1, e10_0 * f10_10_0)))));
     // link 11, upward pass
-    let sincos_q11 = arcgen_controller::spatial::sin_cos(q11);
     let X11_01 = sincos_q11.0;
     let X11_00 = sincos_q11.1;
     let v11_t1 = qd11 + v10_2;
@@ -1533,9 +1920,14 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let v11_t4 = v10_0 * X11_01;
     let v11_t5 = v10_1 * X11_00;
     let v11_2 = v11_t5 - v11_t4;
-    let v11_3 = 0.1 * v11_t5 - 0.1 * v11_t4 + v10_3 * X11_00 + v9_5 * X11_01;
+    let v11_3 = v9_5
+        .madd(X11_01, v10_3.madd(X11_00, (-L::c(0.1)).madd(v11_t4, L::c(0.1) * v11_t5)));
     let v11_4 = v10_t6 - v10_t5;
-    let v11_5 = -0.1 * v11_t2 - 0.1 * v11_t3 - v10_3 * X11_01 + v9_5 * X11_00;
+    let v11_5 = v9_5
+        .madd(
+            X11_00,
+            (-v10_3).madd(X11_01, (-L::c(0.1)).madd(v11_t3, L::c(-0.1) * v11_t2)),
+        );
     let w11_t1 = qdr11 + w10_2;
     let w11_t2 = w10_0 * X11_00;
     let w11_t3 = w10_1 * X11_01;
@@ -1543,33 +1935,46 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let w11_t4 = w10_0 * X11_01;
     let w11_t5 = w10_1 * X11_00;
     let w11_2 = w11_t5 - w11_t4;
-    let w11_3 = 0.1 * w11_t5 - 0.1 * w11_t4 + w10_3 * X11_00 + w9_5 * X11_01;
-    let w11_5 = -0.1 * w11_t2 - 0.1 * w11_t3 - w10_3 * X11_01 + w9_5 * X11_00;
+    let w11_3 = w9_5
+        .madd(X11_01, w10_3.madd(X11_00, (-L::c(0.1)).madd(w11_t4, L::c(0.1) * w11_t5)));
+    let w11_5 = w9_5
+        .madd(
+            X11_00,
+            (-w10_3).madd(X11_01, (-L::c(0.1)).madd(w11_t3, L::c(-0.1) * w11_t2)),
+        );
     let wd11_t1 = qddr11 + wd10_2;
-    let wd11_t2 = wd10_0 + qdr11 * v10_1;
-    let wd11_t3 = wd10_1 + qdr11 * (v10_t2 - v10_t1);
-    let wd11_t4 = wd10_3 + qdr11 * v9_5;
-    let wd11_t5 = wd9_5 - qdr11 * v10_3;
+    let wd11_t2 = qdr11.madd(v10_1, wd10_0);
+    let wd11_t3 = qdr11.madd(v10_t2 - v10_t1, wd10_1);
+    let wd11_t4 = qdr11.madd(v9_5, wd10_3);
+    let wd11_t5 = (-qdr11).madd(v10_3, wd9_5);
     let wd11_t6 = X11_00 * wd11_t2;
     let wd11_t7 = X11_01 * wd11_t3;
     let wd11_0 = wd11_t6 + wd11_t7;
     let wd11_t8 = X11_01 * wd11_t2;
     let wd11_t9 = X11_00 * wd11_t3;
     let wd11_2 = wd11_t9 - wd11_t8;
-    let wd11_3 = 0.1 * wd11_t9 - 0.1 * wd11_t8 + X11_00 * wd11_t4 + X11_01 * wd11_t5;
-    let wd11_5 = -0.1 * wd11_t6 - 0.1 * wd11_t7 - X11_01 * wd11_t4 + X11_00 * wd11_t5;
+    let wd11_3 = X11_01
+        .madd(
+            wd11_t5,
+            X11_00.madd(wd11_t4, (-L::c(0.1)).madd(wd11_t8, L::c(0.1) * wd11_t9)),
+        );
+    let wd11_5 = X11_00
+        .madd(
+            wd11_t5,
+            (-X11_01).madd(wd11_t4, (-L::c(0.1)).madd(wd11_t7, L::c(-0.1) * wd11_t6)),
+        );
     let e11_0 = v11_0 - w11_0;
     let e11_1 = w11_t1 - v11_t1;
     let e11_2 = v11_2 - w11_2;
     let e11_3 = v11_3 - w11_3;
     let e11_4 = v11_4 - w11_4;
     let e11_5 = v11_5 - w11_5;
-    let f11_1_t1 = 0.5 * v11_0;
-    let f11_1_t2 = 0.5 * v11_1;
-    let f11_1_t3 = 0.5 * v11_2;
-    let f11_1_t4 = 0.5 * v11_3;
-    let f11_1_t5 = 0.5 * v11_4;
-    let f11_1_t6 = 0.5 * v11_5;
+    let f11_1_t1 = L::c(0.5) * v11_0;
+    let f11_1_t2 = L::c(0.5) * v11_1;
+    let f11_1_t3 = L::c(0.5) * v11_2;
+    let f11_1_t4 = L::c(0.5) * v11_3;
+    let f11_1_t5 = L::c(0.5) * v11_4;
+    let f11_1_t6 = L::c(0.5) * v11_5;
     let f11_1_t7 = w11_t4 - w11_t5;
     let f11_1_t8 = f11_1_t2 * f11_1_t7;
     let f11_1_t9 = w11_t1 * f11_1_t3;
@@ -1584,100 +1989,143 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f11_1_2 = f11_1_t12 - f11_1_t13;
     let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
     let adot11_1_t1 = e11_1 * f11_1_1;
-    let adot11_1 = -(p11_1 * (e11_0 * f11_1_0 + adot11_1_t1 + e11_2 * f11_1_2));
+    let adot11_1 = -(p11_1 * (e11_2.madd(f11_1_2, e11_0.madd(f11_1_0, adot11_1_t1))));
     let f11_2_0 = f11_1_t8 + f11_1_t9;
     let f11_2_2 = f11_1_t13 - f11_1_t12;
     let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
-    let adot11_2 = -(p11_2 * (e11_0 * f11_2_0 + e11_1 * f11_2_1 + e11_2 * f11_2_2));
+    let adot11_2 = -(p11_2
+        * (e11_2.madd(f11_2_2, e11_1.madd(f11_2_1, e11_0 * f11_2_0))));
     let f11_3_t1 = w11_2 * f11_1_t2;
     let f11_3_0 = f11_3_t1 - f11_1_t9;
     let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
-    let adot11_3 = -(p11_3 * (e11_0 * f11_3_0 - adot11_1_t1 + e11_2 * f11_3_2));
+    let adot11_3 = -(p11_3 * (e11_2.madd(f11_3_2, e11_0.madd(f11_3_0, -adot11_1_t1))));
     let f11_4_t1 = w11_t1 * f11_1_t2;
     let f11_4_t2 = w11_0 * f11_1_t1;
     let f11_4_t3 = f11_1_t1 * f11_1_t7;
-    let f11_4_t4 = 2.0 * f11_4_t1;
-    let f11_4_t5 = 2.0 * f11_4_t2;
+    let f11_4_t4 = L::c(2.0) * f11_4_t1;
+    let f11_4_t5 = L::c(2.0) * f11_4_t2;
     let f11_4_2 = f11_4_t4 + f11_4_t5;
-    let f11_4_t6 = 2.0 * f11_1_t11;
-    let f11_4_t7 = 2.0 * f11_1_t9;
+    let f11_4_t6 = L::c(2.0) * f11_1_t11;
+    let f11_4_t7 = L::c(2.0) * f11_1_t9;
     let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
     let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
-    let adot11_4 = -(p11_4 * (e11_0 * f11_4_0 + e11_1 * f11_4_1 + e11_2 * f11_4_2));
+    let adot11_4 = -(p11_4
+        * (e11_2.madd(f11_4_2, e11_1.madd(f11_4_1, e11_0 * f11_4_0))));
     let f11_5_t1 = w11_2 * f11_1_t3;
-    let f11_5_1 = 2.0 * f11_5_t1 - f11_4_t5;
-    let f11_5_0 = wd11_2 + 2.0 * f11_1_t13;
+    let f11_5_1 = L::c(2.0).madd(f11_5_t1, -f11_4_t5);
+    let f11_5_0 = L::c(2.0).madd(f11_1_t13, wd11_2);
     let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
-    let adot11_5 = -(p11_5 * (e11_0 * f11_5_0 + e11_1 * f11_5_1 + e11_2 * f11_5_2));
+    let adot11_5 = -(p11_5
+        * (e11_2.madd(f11_5_2, e11_1.madd(f11_5_1, e11_0 * f11_5_0))));
     let f11_6_t1 = f11_1_t3 * f11_1_t7;
-    let f11_6_0 = f11_6_t1 + (-2.0 * f11_4_t1 - f11_5_t1);
-    let f11_6_t2 = 2.0 * f11_1_t12;
+    let f11_6_0 = f11_6_t1 + (L::c(-2.0).madd(f11_4_t1, -f11_5_t1));
+    let f11_6_t2 = L::c(2.0) * f11_1_t12;
     let f11_6_1 = wd11_2 + f11_6_t2;
-    let f11_6_2 = 2.0 * f11_1_t10 - wd11_t1;
-    let adot11_6 = -(p11_6 * (e11_0 * f11_6_0 + e11_1 * f11_6_1 + e11_2 * f11_6_2));
-    let f11_8_1 = w11_2 * f11_1_t6 + f11_1_t6 * f11_1_t7;
+    let f11_6_2 = L::c(2.0).madd(f11_1_t10, -wd11_t1);
+    let adot11_6 = -(p11_6
+        * (e11_2.madd(f11_6_2, e11_1.madd(f11_6_1, e11_0 * f11_6_0))));
+    let f11_8_1 = f11_1_t6.madd(f11_1_t7, w11_2 * f11_1_t6);
     let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
-    let f11_7_t1 = 2.0 * (w11_0 * f11_1_t6);
+    let f11_7_t1 = L::c(2.0) * (w11_0 * f11_1_t6);
     let f11_8_0 = wd11_5
-        + (w11_4 * f11_1_t1
-            + (w10_5 * f11_1_t1 + 2.0 * (w11_t1 * f11_1_t4) + 2.0 * (w11_0 * f11_1_t5)));
-    let f11_7_2 = wd11_4 + (2.0 * f11_1_t16 - f11_7_t1);
+        + (w11_4
+            .madd(
+                f11_1_t1,
+                L::c(2.0)
+                    .madd(
+                        w11_0 * f11_1_t5,
+                        L::c(2.0).madd(w11_t1 * f11_1_t4, w10_5 * f11_1_t1),
+                    ),
+            ));
+    let f11_7_2 = wd11_4 + (L::c(2.0).madd(f11_1_t16, -f11_7_t1));
     let f11_7_5 = wd11_t1 + f11_4_t6;
     let adot11_7 = -(p11_7
-        * (e11_2 * f11_7_2 - (e11_0 * f11_8_1 + e11_1 * f11_8_0) + e11_3 * f11_7_3
-            + e11_4 * f11_5_0 + e11_5 * f11_7_5));
+        * (e11_5
+            .madd(
+                f11_7_5,
+                e11_4
+                    .madd(
+                        f11_5_0,
+                        e11_3
+                            .madd(
+                                f11_7_3,
+                                e11_2.madd(f11_7_2, -(e11_1.madd(f11_8_0, e11_0 * f11_8_1))),
+                            ),
+                    ),
+            )));
     let f11_8_t1 = w10_5 * f11_1_t3;
-    let f11_8_4 = f11_6_t1 + (-2.0 * f11_4_t2 - f11_5_t1);
-    let f11_8_t2 = 2.0 * f11_1_t15;
-    let f11_8_t3 = 2.0 * (w11_t1 * f11_1_t6);
+    let f11_8_4 = f11_6_t1 + (L::c(-2.0).madd(f11_4_t2, -f11_5_t1));
+    let f11_8_t2 = L::c(2.0) * f11_1_t15;
+    let f11_8_t3 = L::c(2.0) * (w11_t1 * f11_1_t6);
     let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
     let f11_8_3 = wd11_t8 - wd11_t9 - f11_6_t2;
     let f11_8_5 = wd11_0 - f11_4_t7;
     let adot11_8 = -(p11_8
-        * (e11_0 * f11_8_0 + e11_1 * f11_8_1 + e11_2 * f11_8_2 + e11_3 * f11_8_3
-            + e11_4 * f11_8_4 + e11_5 * f11_8_5));
+        * (e11_5
+            .madd(
+                f11_8_5,
+                e11_4
+                    .madd(
+                        f11_8_4,
+                        e11_3
+                            .madd(
+                                f11_8_3,
+                                e11_2.madd(f11_8_2, e11_1.madd(f11_8_1, e11_0 * f11_8_0)),
+                            ),
+                    ),
+            )));
     let f11_9_5 = f11_4_t4 - f11_4_t5;
-    let f11_9_0 = wd10_5 + (f11_1_t4 * f11_1_t7 + (f11_7_t1 - f11_1_t16));
+    let f11_9_0 = wd10_5 + (f11_1_t4.madd(f11_1_t7, f11_7_t1 - f11_1_t16));
     let f11_9_1 = wd11_3
-        + (f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3) - w11_2 * f11_1_t5);
+        + ((-w11_2).madd(f11_1_t5, f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3)));
     let f11_9_3 = f11_1_t10 - f11_4_t3 - wd11_t1;
     let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
     let adot11_9 = -(p11_9
-        * (e11_0 * f11_9_0 + e11_1 * f11_9_1 + e11_3 * f11_9_3 + e11_4 * f11_9_4
-            + e11_5 * f11_9_5));
-    let f11_10_2 = w11_4 * f11_1_t4 + w10_5 * f11_1_t4;
+        * (e11_5
+            .madd(
+                f11_9_5,
+                e11_4
+                    .madd(
+                        f11_9_4,
+                        e11_3.madd(f11_9_3, e11_1.madd(f11_9_1, e11_0 * f11_9_0)),
+                    ),
+            )));
+    let f11_10_2 = w10_5.madd(f11_1_t4, w11_4 * f11_1_t4);
     let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
     let adot11_10 = -(p11_10
-        * (e11_2 * f11_10_2 + e11_3 * f11_10_3 + e11_4 * f11_7_2 + e11_5 * f11_8_0));
+        * (e11_5
+            .madd(
+                f11_8_0,
+                e11_4.madd(f11_7_2, e11_3.madd(f11_10_3, e11_2 * f11_10_2)),
+            )));
     // link 12, upward pass
-    let sincos_q12 = arcgen_controller::spatial::sin_cos(q12);
     let X12_01 = sincos_q12.0;
     let X12_00 = sincos_q12.1;
     let v12_2 = qd12 + v11_2;
-    let v12_0 = v11_0 * X12_00 - v11_t1 * X12_01;
-    let v12_t1 = v11_0 * X12_01 + v11_t1 * X12_00;
+    let v12_0 = (-v11_t1).madd(X12_01, v11_0 * X12_00);
+    let v12_t1 = v11_t1.madd(X12_00, v11_0 * X12_01);
     let v12_1 = -v12_t1;
-    let v12_3 = v11_3 * X12_00 + v11_4 * X12_01;
-    let v12_4 = v11_4 * X12_00 - v11_3 * X12_01;
+    let v12_3 = v11_4.madd(X12_01, v11_3 * X12_00);
+    let v12_4 = (-v11_3).madd(X12_01, v11_4 * X12_00);
     let w12_2 = qdr12 + w11_2;
     let w12_t1 = w11_0 * X12_00;
     let w12_t2 = w11_t1 * X12_01;
     let w12_0 = w12_t1 - w12_t2;
-    let w12_t3 = w11_0 * X12_01 + w11_t1 * X12_00;
-    let w12_3 = w11_3 * X12_00 + w11_4 * X12_01;
+    let w12_t3 = w11_t1.madd(X12_00, w11_0 * X12_01);
+    let w12_3 = w11_4.madd(X12_01, w11_3 * X12_00);
     let w12_t4 = w11_3 * X12_01;
     let w12_t5 = w11_4 * X12_00;
     let w12_4 = w12_t5 - w12_t4;
     let wd12_2 = qddr12 + wd11_2;
-    let wd12_t1 = wd11_0 - qdr12 * v11_t1;
-    let wd12_t2 = wd11_t1 + qdr12 * v11_0;
-    let wd12_t3 = wd11_3 + qdr12 * v11_4;
-    let wd12_t4 = wd11_4 - qdr12 * v11_3;
+    let wd12_t1 = (-qdr12).madd(v11_t1, wd11_0);
+    let wd12_t2 = qdr12.madd(v11_0, wd11_t1);
+    let wd12_t3 = qdr12.madd(v11_4, wd11_3);
+    let wd12_t4 = (-qdr12).madd(v11_3, wd11_4);
     let wd12_t5 = X12_00 * wd12_t1;
     let wd12_t6 = X12_01 * wd12_t2;
     let wd12_0 = wd12_t5 - wd12_t6;
-    let wd12_t7 = X12_01 * wd12_t1 + X12_00 * wd12_t2;
-    let wd12_3 = X12_00 * wd12_t3 + X12_01 * wd12_t4;
+    let wd12_t7 = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
+    let wd12_3 = X12_01.madd(wd12_t4, X12_00 * wd12_t3);
     let wd12_t8 = X12_01 * wd12_t3;
     let wd12_t9 = X12_00 * wd12_t4;
     let wd12_4 = wd12_t9 - wd12_t8;
@@ -1686,11 +2134,11 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let e12_2 = v12_2 - w12_2;
     let e12_3 = v12_3 - w12_3;
     let e12_4 = v12_4 - w12_4;
-    let f12_1_t1 = 0.5 * v12_0;
-    let f12_1_t2 = 0.5 * v12_1;
-    let f12_1_t3 = 0.5 * v12_2;
-    let f12_1_t4 = 0.5 * v12_3;
-    let f12_1_t5 = 0.5 * v12_4;
+    let f12_1_t1 = L::c(0.5) * v12_0;
+    let f12_1_t2 = L::c(0.5) * v12_1;
+    let f12_1_t3 = L::c(0.5) * v12_2;
+    let f12_1_t4 = L::c(0.5) * v12_3;
+    let f12_1_t5 = L::c(0.5) * v12_4;
     let f12_1_t6 = w12_t2 - w12_t1;
     let f12_1_t7 = w12_t4 - w12_t5;
     let f12_1_t8 = w12_2 * f12_1_t2;
@@ -1708,415 +2156,1629 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f12_1_1 = f12_1_t10 + f12_1_t19;
     let f12_1_2 = f12_1_t12 - f12_1_t13;
     let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
-    let adot12_1 = -(p12_1 * (e12_0 * f12_1_0 + e12_1 * f12_1_1 + e12_2 * f12_1_2));
+    let adot12_1 = -(p12_1
+        * (e12_2.madd(f12_1_2, e12_1.madd(f12_1_1, e12_0 * f12_1_0))));
     let f12_2_0 = f12_1_t9 - f12_1_t8;
     let f12_2_2 = f12_1_t13 - f12_1_t12;
     let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
-    let adot12_2 = -(p12_2 * (e12_0 * f12_2_0 + e12_1 * f12_2_1 + e12_2 * f12_2_2));
+    let adot12_2 = -(p12_2
+        * (e12_2.madd(f12_2_2, e12_1.madd(f12_2_1, e12_0 * f12_2_0))));
     let f12_3_0 = f12_1_t8 - f12_1_t9;
     let f12_3_1 = f12_1_t11 - f12_1_t10;
     let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
-    let adot12_3 = -(p12_3 * (e12_0 * f12_3_0 + e12_1 * f12_3_1 + e12_2 * f12_3_2));
+    let adot12_3 = -(p12_3
+        * (e12_2.madd(f12_3_2, e12_1.madd(f12_3_1, e12_0 * f12_3_0))));
     let f12_4_t1 = w12_t3 * f12_1_t2;
     let f12_4_t2 = w12_0 * f12_1_t1;
-    let f12_4_t3 = 2.0 * f12_4_t1;
-    let f12_4_2 = f12_4_t3 + 2.0 * f12_4_t2;
+    let f12_4_t3 = L::c(2.0) * f12_4_t1;
+    let f12_4_2 = L::c(2.0).madd(f12_4_t2, f12_4_t3);
     let f12_4_0 = f12_1_t11 - f12_1_t19 - wd12_t7;
-    let f12_4_1 = wd12_0 - 2.0 * f12_1_t9;
-    let adot12_4 = -(p12_4 * (e12_0 * f12_4_0 + e12_1 * f12_4_1 + e12_2 * f12_4_2));
+    let f12_4_1 = (-L::c(2.0)).madd(f12_1_t9, wd12_0);
+    let adot12_4 = -(p12_4
+        * (e12_2.madd(f12_4_2, e12_1.madd(f12_4_1, e12_0 * f12_4_0))));
     let f12_5_t1 = f12_1_t1 * f12_1_t6;
-    let f12_5_t2 = 2.0 * (w12_2 * f12_1_t3);
+    let f12_5_t2 = L::c(2.0) * (w12_2 * f12_1_t3);
     let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
-    let f12_5_t3 = 2.0 * f12_1_t8;
-    let f12_5_0 = wd12_2 + 2.0 * f12_1_t13;
+    let f12_5_t3 = L::c(2.0) * f12_1_t8;
+    let f12_5_0 = L::c(2.0).madd(f12_1_t13, wd12_2);
     let f12_5_2 = wd12_0 - f12_5_t3;
-    let adot12_5 = -(p12_5 * (e12_0 * f12_5_0 + e12_1 * f12_5_1 + e12_2 * f12_5_2));
+    let adot12_5 = -(p12_5
+        * (e12_2.madd(f12_5_2, e12_1.madd(f12_5_1, e12_0 * f12_5_0))));
     let f12_6_t1 = f12_1_t2 * f12_1_t6;
-    let f12_6_0 = -2.0 * f12_4_t1 - f12_5_t2;
-    let f12_6_t2 = 2.0 * f12_1_t12;
-    let f12_6_t3 = 2.0 * f12_1_t10;
+    let f12_6_0 = L::c(-2.0).madd(f12_4_t1, -f12_5_t2);
+    let f12_6_t2 = L::c(2.0) * f12_1_t12;
+    let f12_6_t3 = L::c(2.0) * f12_1_t10;
     let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
     let f12_6_2 = f12_1_t19 + (f12_1_t11 + f12_6_t3) - wd12_t7;
-    let adot12_6 = -(p12_6 * (e12_0 * f12_6_0 + e12_1 * f12_6_1 + e12_2 * f12_6_2));
+    let adot12_6 = -(p12_6
+        * (e12_2.madd(f12_6_2, e12_1.madd(f12_6_1, e12_0 * f12_6_0))));
     let f12_7_t1 = w12_4 * f12_1_t1;
     let f12_7_3 = f12_4_t3 - f12_5_t2;
-    let f12_7_t2 = f12_1_t1 * f12_1_t7 + 2.0 * (w12_t3 * f12_1_t4);
-    let f12_7_t3 = 2.0 * f12_1_t16;
-    let f12_7_1 = f12_1_t5 * f12_1_t6 - (f12_7_t1 + (f12_1_t18 + f12_7_t2)) - wd11_5;
-    let f12_7_2 = wd12_4 + (f12_1_t17 + f12_7_t3 - f11_1_t6 * w12_0);
+    let f12_7_t2 = L::c(2.0).madd(w12_t3 * f12_1_t4, f12_1_t1 * f12_1_t7);
+    let f12_7_t3 = L::c(2.0) * f12_1_t16;
+    let f12_7_1 = f12_1_t5.madd(f12_1_t6, -(f12_7_t1 + (f12_1_t18 + f12_7_t2))) - wd11_5;
+    let f12_7_2 = wd12_4 + ((-f11_1_t6).madd(w12_0, f12_1_t17 + f12_7_t3));
     let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
     let f12_7_5 = wd12_t7 + (f12_1_t19 - f12_1_t11);
     let adot12_7 = -(p12_7
-        * (e12_1 * f12_7_1 + e12_2 * f12_7_2 + e12_3 * f12_7_3 + e12_4 * f12_7_4
-            + e11_5 * f12_7_5));
+        * (e11_5
+            .madd(
+                f12_7_5,
+                e12_4
+                    .madd(
+                        f12_7_4,
+                        e12_3.madd(f12_7_3, e12_2.madd(f12_7_2, e12_1 * f12_7_1)),
+                    ),
+            )));
     let f12_8_t1 = f12_1_t3 * f12_1_t7;
-    let f12_9_2 = w12_0 * f12_1_t4 + f12_1_t4 * f12_1_t6;
+    let f12_9_2 = f12_1_t4.madd(f12_1_t6, w12_0 * f12_1_t4);
     let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
-    let f12_8_t2 = 2.0 * f12_1_t15;
-    let f12_8_t3 = 2.0 * (f11_1_t6 * w12_t3);
-    let f12_8_0 = wd11_5 + (f12_7_t1 + (f12_7_t2 + 2.0 * f12_1_t18));
+    let f12_8_t2 = L::c(2.0) * f12_1_t15;
+    let f12_8_t3 = L::c(2.0) * (f11_1_t6 * w12_t3);
+    let f12_8_0 = wd11_5 + (f12_7_t1 + (L::c(2.0).madd(f12_1_t18, f12_7_t2)));
     let f12_8_2 = f12_8_t2 - f12_1_t14 + f12_8_t3 - f12_8_t1 - wd12_3;
     let f12_8_t4 = wd12_2 + f12_6_t2;
     let adot12_8 = -(p12_8
-        * (e12_0 * f12_8_0 - e12_1 * f12_9_2 + e12_2 * f12_8_2 - e12_3 * f12_8_t4
-            + e12_4 * f12_8_4 + e11_5 * f12_4_1));
+        * (e11_5
+            .madd(
+                f12_4_1,
+                e12_4
+                    .madd(
+                        f12_8_4,
+                        (-e12_3)
+                            .madd(
+                                f12_8_t4,
+                                e12_2.madd(f12_8_2, (-e12_1).madd(f12_9_2, e12_0 * f12_8_0)),
+                            ),
+                    ),
+            )));
     let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
-    let f12_9_t1 = 2.0 * f12_1_t17;
-    let f12_9_0 = -2.0 * f12_1_t16 - f12_9_t1 + (wd12_t8 - wd12_t9);
+    let f12_9_t1 = L::c(2.0) * f12_1_t17;
+    let f12_9_0 = L::c(-2.0).madd(f12_1_t16, -f12_9_t1) + (wd12_t8 - wd12_t9);
     let f12_9_1 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t2 - f12_8_t3));
     let f12_9_3 = f12_6_t3 - wd12_t7;
     let f12_9_4 = f12_5_t3 + (wd12_t6 - wd12_t5);
     let adot12_9 = -(p12_9
-        * (e12_0 * f12_9_0 + e12_1 * f12_9_1 + e12_2 * f12_9_2 + e12_3 * f12_9_3
-            + e12_4 * f12_9_4 + e11_5 * f12_9_5));
-    let f12_10_2 = w12_4 * f12_1_t4 + f12_1_t4 * f12_1_t7;
-    let f12_10_3 = wd12_3 + (-2.0 * f12_1_t15 - f12_8_t3);
+        * (e11_5
+            .madd(
+                f12_9_5,
+                e12_4
+                    .madd(
+                        f12_9_4,
+                        e12_3
+                            .madd(
+                                f12_9_3,
+                                e12_2.madd(f12_9_2, e12_1.madd(f12_9_1, e12_0 * f12_9_0)),
+                            ),
+                    ),
+            )));
+    let f12_10_2 = f12_1_t4.madd(f12_1_t7, w12_4 * f12_1_t4);
+    let f12_10_3 = wd12_3 + (L::c(-2.0).madd(f12_1_t15, -f12_8_t3));
     let f12_10_4 = wd12_4 + (f12_7_t3 + f12_9_t1);
     let adot12_10 = -(p12_10
-        * (e12_2 * f12_10_2 + e12_3 * f12_10_3 + e12_4 * f12_10_4 + e11_5 * f12_8_0));
+        * (e11_5
+            .madd(
+                f12_8_0,
+                e12_4.madd(f12_10_4, e12_3.madd(f12_10_3, e12_2 * f12_10_2)),
+            )));
     // link 12, downward pass
-    let F12_0 = a12_1 * f12_1_0 + a12_2 * f12_2_0 + a12_3 * f12_3_0 + a12_4 * f12_4_0
-        + a12_5 * f12_5_0 + a12_6 * f12_6_0 + a12_8 * f12_8_0 + a12_9 * f12_9_0;
-    let F12_1 = a12_1 * f12_1_1 + a12_2 * f12_2_1 + a12_3 * f12_3_1 + a12_4 * f12_4_1
-        + a12_5 * f12_5_1 + a12_6 * f12_6_1 + a12_7 * f12_7_1 - a12_8 * f12_9_2
-        + a12_9 * f12_9_1;
-    let F12_2 = a12_1 * f12_1_2 + a12_2 * f12_2_2 + a12_3 * f12_3_2 + a12_4 * f12_4_2
-        + a12_5 * f12_5_2 + a12_6 * f12_6_2 + a12_7 * f12_7_2 + a12_8 * f12_8_2
-        + a12_9 * f12_9_2 + a12_10 * f12_10_2;
-    let F12_3 = a12_7 * f12_7_3 - a12_8 * f12_8_t4 + a12_9 * f12_9_3 + a12_10 * f12_10_3;
-    let F12_4 = a12_7 * f12_7_4 + a12_8 * f12_8_4 + a12_9 * f12_9_4 + a12_10 * f12_10_4;
-    let F12_5 = a12_7 * f12_7_5 + a12_8 * f12_4_1 + a12_9 * f12_9_5 + a12_10 * f12_8_0;
-    let tau12 = F12_2 - kd12 * s12;
+    let F12_0 = a12_9
+        .madd(
+            f12_9_0,
+            a12_8
+                .madd(
+                    f12_8_0,
+                    a12_6
+                        .madd(
+                            f12_6_0,
+                            a12_5
+                                .madd(
+                                    f12_5_0,
+                                    a12_4
+                                        .madd(
+                                            f12_4_0,
+                                            a12_3.madd(f12_3_0, a12_2.madd(f12_2_0, a12_1 * f12_1_0)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F12_1 = a12_9
+        .madd(
+            f12_9_1,
+            (-a12_8)
+                .madd(
+                    f12_9_2,
+                    a12_7
+                        .madd(
+                            f12_7_1,
+                            a12_6
+                                .madd(
+                                    f12_6_1,
+                                    a12_5
+                                        .madd(
+                                            f12_5_1,
+                                            a12_4
+                                                .madd(
+                                                    f12_4_1,
+                                                    a12_3.madd(f12_3_1, a12_2.madd(f12_2_1, a12_1 * f12_1_1)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F12_2 = a12_10
+        .madd(
+            f12_10_2,
+            a12_9
+                .madd(
+                    f12_9_2,
+                    a12_8
+                        .madd(
+                            f12_8_2,
+                            a12_7
+                                .madd(
+                                    f12_7_2,
+                                    a12_6
+                                        .madd(
+                                            f12_6_2,
+                                            a12_5
+                                                .madd(
+                                                    f12_5_2,
+                                                    a12_4
+                                                        .madd(
+                                                            f12_4_2,
+                                                            a12_3.madd(f12_3_2, a12_2.madd(f12_2_2, a12_1 * f12_1_2)),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F12_3 = a12_10
+        .madd(f12_10_3, a12_9.madd(f12_9_3, (-a12_8).madd(f12_8_t4, a12_7 * f12_7_3)));
+    let F12_4 = a12_10
+        .madd(f12_10_4, a12_9.madd(f12_9_4, a12_8.madd(f12_8_4, a12_7 * f12_7_4)));
+    let F12_5 = a12_10
+        .madd(f12_8_0, a12_9.madd(f12_9_5, a12_8.madd(f12_4_1, a12_7 * f12_7_5)));
+    let tau12 = (-kd12).madd(s12, F12_2);
     // link 11, downward pass
-    let F11_0 = X12_00 * F12_0 - X12_01 * F12_1 + a11_1 * f11_1_0 + a11_2 * f11_2_0
-        + a11_3 * f11_3_0 + a11_4 * f11_4_0 + a11_5 * f11_5_0 + a11_6 * f11_6_0
-        - a11_7 * f11_8_1 + a11_8 * f11_8_0 + a11_9 * f11_9_0;
-    let F11_1 = X12_01 * F12_0 + X12_00 * F12_1 + a11_1 * f11_1_1 + a11_2 * f11_2_1
-        - a11_3 * f11_1_1 + a11_4 * f11_4_1 + a11_5 * f11_5_1 + a11_6 * f11_6_1
-        - a11_7 * f11_8_0 + a11_8 * f11_8_1 + a11_9 * f11_9_1;
-    let F11_2 = F12_2 + a11_1 * f11_1_2 + a11_2 * f11_2_2 + a11_3 * f11_3_2
-        + a11_4 * f11_4_2 + a11_5 * f11_5_2 + a11_6 * f11_6_2 + a11_7 * f11_7_2
-        + a11_8 * f11_8_2 + a11_10 * f11_10_2;
-    let F11_3 = X12_00 * F12_3 - X12_01 * F12_4 + a11_7 * f11_7_3 + a11_8 * f11_8_3
-        + a11_9 * f11_9_3 + a11_10 * f11_10_3;
-    let F11_4 = X12_01 * F12_3 + X12_00 * F12_4 + a11_7 * f11_5_0 + a11_8 * f11_8_4
-        + a11_9 * f11_9_4 + a11_10 * f11_7_2;
-    let F11_5 = F12_5 + a11_7 * f11_7_5 + a11_8 * f11_8_5 + a11_9 * f11_9_5
-        + a11_10 * f11_8_0;
+    let F11_0 = a11_9
+        .madd(
+            f11_9_0,
+            a11_8
+                .madd(
+                    f11_8_0,
+                    (-a11_7)
+                        .madd(
+                            f11_8_1,
+                            a11_6
+                                .madd(
+                                    f11_6_0,
+                                    a11_5
+                                        .madd(
+                                            f11_5_0,
+                                            a11_4
+                                                .madd(
+                                                    f11_4_0,
+                                                    a11_3
+                                                        .madd(
+                                                            f11_3_0,
+                                                            a11_2
+                                                                .madd(
+                                                                    f11_2_0,
+                                                                    a11_1.madd(f11_1_0, (-X12_01).madd(F12_1, X12_00 * F12_0)),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F11_1 = a11_9
+        .madd(
+            f11_9_1,
+            a11_8
+                .madd(
+                    f11_8_1,
+                    (-a11_7)
+                        .madd(
+                            f11_8_0,
+                            a11_6
+                                .madd(
+                                    f11_6_1,
+                                    a11_5
+                                        .madd(
+                                            f11_5_1,
+                                            a11_4
+                                                .madd(
+                                                    f11_4_1,
+                                                    (-a11_3)
+                                                        .madd(
+                                                            f11_1_1,
+                                                            a11_2
+                                                                .madd(
+                                                                    f11_2_1,
+                                                                    a11_1.madd(f11_1_1, X12_00.madd(F12_1, X12_01 * F12_0)),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F11_2 = a11_10
+        .madd(
+            f11_10_2,
+            a11_8
+                .madd(
+                    f11_8_2,
+                    a11_7
+                        .madd(
+                            f11_7_2,
+                            a11_6
+                                .madd(
+                                    f11_6_2,
+                                    a11_5
+                                        .madd(
+                                            f11_5_2,
+                                            a11_4
+                                                .madd(
+                                                    f11_4_2,
+                                                    a11_3
+                                                        .madd(
+                                                            f11_3_2,
+                                                            a11_2.madd(f11_2_2, a11_1.madd(f11_1_2, F12_2)),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F11_3 = a11_10
+        .madd(
+            f11_10_3,
+            a11_9
+                .madd(
+                    f11_9_3,
+                    a11_8
+                        .madd(
+                            f11_8_3,
+                            a11_7.madd(f11_7_3, (-X12_01).madd(F12_4, X12_00 * F12_3)),
+                        ),
+                ),
+        );
+    let F11_4 = a11_10
+        .madd(
+            f11_7_2,
+            a11_9
+                .madd(
+                    f11_9_4,
+                    a11_8
+                        .madd(
+                            f11_8_4,
+                            a11_7.madd(f11_5_0, X12_00.madd(F12_4, X12_01 * F12_3)),
+                        ),
+                ),
+        );
+    let F11_5 = a11_10
+        .madd(
+            f11_8_0,
+            a11_9.madd(f11_9_5, a11_8.madd(f11_8_5, a11_7.madd(f11_7_5, F12_5))),
+        );
     let tau11_t1 = X11_01 * F11_3;
     let tau11_t2 = X11_00 * F11_5;
     let tau11_t3 = X11_00 * F11_3;
     let tau11_t4 = X11_01 * F11_5;
-    let tau11 = -(F11_1 + kd11 * s11);
+    let tau11 = -(kd11.madd(s11, F11_1));
     // link 10, downward pass
-    let F10_1 = X11_01 * F11_0 + X11_00 * F11_2 + 0.1 * tau11_t3 - 0.1 * tau11_t4
-        + a10_1 * f10_1_1 + a10_2 * f10_2_1 + a10_3 * f10_3_1 + a10_4 * f10_4_1
-        + a10_5 * f10_5_1 + a10_6 * f10_6_1 + a10_7 * f10_7_1 - a10_8 * f10_9_2
-        + a10_9 * f10_9_1;
-    let F10_2 = a10_2 * f10_2_2 - (F11_1 + a10_1 * f10_2_2) + a10_3 * f10_3_2
-        + a10_4 * f10_4_2 + a10_5 * f10_5_2 + a10_6 * f10_6_2 + a10_7 * f10_7_2
-        + a10_8 * f10_8_2 + a10_9 * f10_9_2;
-    let F10_0 = X11_00 * F11_0 - X11_01 * F11_2 - 0.1 * tau11_t1 - 0.1 * tau11_t2
-        + a10_1 * f10_1_0 - a10_2 * f10_3_0 + a10_3 * f10_3_0 + a10_4 * f10_4_0
-        + a10_5 * f10_5_0 + a10_6 * f10_6_0 + a10_8 * f10_8_0 - a10_9 * f10_9_t2
-        + a10_10 * f10_10_0;
-    let F10_3 = tau11_t3 - tau11_t4 + a10_7 * f10_7_3 + a10_8 * f10_8_3 + a10_9 * f10_9_3
-        + a10_10 * f10_9_1;
-    let F10_4 = tau11_t1 + tau11_t2 + a10_7 * f10_7_4 + a10_8 * f10_8_4 + a10_9 * f10_9_4
-        + a10_10 * f10_10_4;
-    let F10_5 = a10_7 * f10_7_5 - F11_4 + a10_8 * f10_4_1 + a10_9 * f10_9_5
-        + a10_10 * f10_8_0;
+    let F10_1 = a10_9
+        .madd(
+            f10_9_1,
+            (-a10_8)
+                .madd(
+                    f10_9_2,
+                    a10_7
+                        .madd(
+                            f10_7_1,
+                            a10_6
+                                .madd(
+                                    f10_6_1,
+                                    a10_5
+                                        .madd(
+                                            f10_5_1,
+                                            a10_4
+                                                .madd(
+                                                    f10_4_1,
+                                                    a10_3
+                                                        .madd(
+                                                            f10_3_1,
+                                                            a10_2
+                                                                .madd(
+                                                                    f10_2_1,
+                                                                    a10_1
+                                                                        .madd(
+                                                                            f10_1_1,
+                                                                            (-L::c(0.1))
+                                                                                .madd(
+                                                                                    tau11_t4,
+                                                                                    L::c(0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)),
+                                                                                ),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F10_2 = a10_9
+        .madd(
+            f10_9_2,
+            a10_8
+                .madd(
+                    f10_8_2,
+                    a10_7
+                        .madd(
+                            f10_7_2,
+                            a10_6
+                                .madd(
+                                    f10_6_2,
+                                    a10_5
+                                        .madd(
+                                            f10_5_2,
+                                            a10_4
+                                                .madd(
+                                                    f10_4_2,
+                                                    a10_3
+                                                        .madd(
+                                                            f10_3_2,
+                                                            a10_2.madd(f10_2_2, -(a10_1.madd(f10_2_2, F11_1))),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F10_0 = a10_10
+        .madd(
+            f10_10_0,
+            (-a10_9)
+                .madd(
+                    f10_9_t2,
+                    a10_8
+                        .madd(
+                            f10_8_0,
+                            a10_6
+                                .madd(
+                                    f10_6_0,
+                                    a10_5
+                                        .madd(
+                                            f10_5_0,
+                                            a10_4
+                                                .madd(
+                                                    f10_4_0,
+                                                    a10_3
+                                                        .madd(
+                                                            f10_3_0,
+                                                            (-a10_2)
+                                                                .madd(
+                                                                    f10_3_0,
+                                                                    a10_1
+                                                                        .madd(
+                                                                            f10_1_0,
+                                                                            (-L::c(0.1))
+                                                                                .madd(
+                                                                                    tau11_t2,
+                                                                                    (-L::c(0.1))
+                                                                                        .madd(tau11_t1, (-X11_01).madd(F11_2, X11_00 * F11_0)),
+                                                                                ),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F10_3 = a10_10
+        .madd(
+            f10_9_1,
+            a10_9
+                .madd(
+                    f10_9_3,
+                    a10_8.madd(f10_8_3, a10_7.madd(f10_7_3, tau11_t3 - tau11_t4)),
+                ),
+        );
+    let F10_4 = a10_10
+        .madd(
+            f10_10_4,
+            a10_9
+                .madd(
+                    f10_9_4,
+                    a10_8.madd(f10_8_4, a10_7.madd(f10_7_4, tau11_t1 + tau11_t2)),
+                ),
+        );
+    let F10_5 = a10_10
+        .madd(
+            f10_8_0,
+            a10_9.madd(f10_9_5, a10_8.madd(f10_4_1, a10_7.madd(f10_7_5, -F11_4))),
+        );
     let tau10_t1 = X10_01 * F10_3;
     let tau10_t2 = X10_00 * F10_5;
     let tau10_t3 = X10_00 * F10_3;
     let tau10_t4 = X10_01 * F10_5;
-    let tau10 = F10_1 - kd10 * s10;
+    let tau10 = (-kd10).madd(s10, F10_1);
     // link 9, downward pass
-    let F9_0 = X10_00 * F10_0 + X10_01 * F10_2 - 0.4318 * tau10_t1 + 0.4318 * tau10_t2
-        + a9_1 * f9_1_0 + a9_2 * f9_2_0 + a9_3 * f9_3_0 + a9_4 * f9_4_0 + a9_5 * f9_5_0
-        + a9_6 * f9_6_0 - a9_7 * f9_8_1 + a9_8 * f9_8_0 + a9_9 * f9_9_0;
-    let F9_1 = X10_01 * F10_0 - X10_00 * F10_2 + 0.4318 * tau10_t3 + 0.4318 * tau10_t4
-        + a9_1 * f9_1_1 + a9_2 * f9_2_1 - a9_3 * f9_1_1 + a9_4 * f9_4_1 + a9_5 * f9_5_1
-        + a9_6 * f9_6_1 - a9_7 * f9_8_0 + a9_8 * f9_8_1 + a9_9 * f9_9_1;
-    let F9_2 = F10_1 + a9_1 * f9_1_2 + a9_2 * f9_2_2 + a9_3 * f9_3_2 + a9_4 * f9_4_2
-        + a9_5 * f9_5_2 + a9_6 * f9_6_2 + a9_7 * f9_7_2 + a9_8 * f9_8_2
-        + a9_10 * f9_10_2;
-    let F9_3 = tau10_t3 + tau10_t4 + a9_7 * f9_7_3 + a9_8 * f9_8_3 + a9_9 * f9_9_3
-        + a9_10 * f9_10_3;
-    let F9_4 = tau10_t1 - tau10_t2 + a9_7 * f9_5_0 + a9_8 * f9_8_4 + a9_9 * f9_9_4
-        + a9_10 * f9_7_2;
-    let F9_5 = F10_4 + a9_7 * f9_7_5 + a9_8 * f9_8_5 + a9_9 * f9_9_5 + a9_10 * f9_8_0;
+    let F9_0 = a9_9
+        .madd(
+            f9_9_0,
+            a9_8
+                .madd(
+                    f9_8_0,
+                    (-a9_7)
+                        .madd(
+                            f9_8_1,
+                            a9_6
+                                .madd(
+                                    f9_6_0,
+                                    a9_5
+                                        .madd(
+                                            f9_5_0,
+                                            a9_4
+                                                .madd(
+                                                    f9_4_0,
+                                                    a9_3
+                                                        .madd(
+                                                            f9_3_0,
+                                                            a9_2
+                                                                .madd(
+                                                                    f9_2_0,
+                                                                    a9_1
+                                                                        .madd(
+                                                                            f9_1_0,
+                                                                            L::c(0.4318)
+                                                                                .madd(
+                                                                                    tau10_t2,
+                                                                                    (-L::c(0.4318))
+                                                                                        .madd(tau10_t1, X10_01.madd(F10_2, X10_00 * F10_0)),
+                                                                                ),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F9_1 = a9_9
+        .madd(
+            f9_9_1,
+            a9_8
+                .madd(
+                    f9_8_1,
+                    (-a9_7)
+                        .madd(
+                            f9_8_0,
+                            a9_6
+                                .madd(
+                                    f9_6_1,
+                                    a9_5
+                                        .madd(
+                                            f9_5_1,
+                                            a9_4
+                                                .madd(
+                                                    f9_4_1,
+                                                    (-a9_3)
+                                                        .madd(
+                                                            f9_1_1,
+                                                            a9_2
+                                                                .madd(
+                                                                    f9_2_1,
+                                                                    a9_1
+                                                                        .madd(
+                                                                            f9_1_1,
+                                                                            L::c(0.4318)
+                                                                                .madd(
+                                                                                    tau10_t4,
+                                                                                    L::c(0.4318)
+                                                                                        .madd(tau10_t3, (-X10_00).madd(F10_2, X10_01 * F10_0)),
+                                                                                ),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F9_2 = a9_10
+        .madd(
+            f9_10_2,
+            a9_8
+                .madd(
+                    f9_8_2,
+                    a9_7
+                        .madd(
+                            f9_7_2,
+                            a9_6
+                                .madd(
+                                    f9_6_2,
+                                    a9_5
+                                        .madd(
+                                            f9_5_2,
+                                            a9_4
+                                                .madd(
+                                                    f9_4_2,
+                                                    a9_3
+                                                        .madd(f9_3_2, a9_2.madd(f9_2_2, a9_1.madd(f9_1_2, F10_1))),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F9_3 = a9_10
+        .madd(
+            f9_10_3,
+            a9_9.madd(f9_9_3, a9_8.madd(f9_8_3, a9_7.madd(f9_7_3, tau10_t3 + tau10_t4))),
+        );
+    let F9_4 = a9_10
+        .madd(
+            f9_7_2,
+            a9_9.madd(f9_9_4, a9_8.madd(f9_8_4, a9_7.madd(f9_5_0, tau10_t1 - tau10_t2))),
+        );
+    let F9_5 = a9_10
+        .madd(f9_8_0, a9_9.madd(f9_9_5, a9_8.madd(f9_8_5, a9_7.madd(f9_7_5, F10_4))));
     let tau9_t1 = X9_01 * F9_3;
     let tau9_t2 = X9_00 * F9_5;
     let tau9_t3 = X9_00 * F9_3;
     let tau9_t4 = X9_01 * F9_5;
-    let tau9_t5 = 0.0203 * F9_5 - F9_1;
-    let tau9 = tau9_t5 - kd9 * s9;
+    let tau9_t5 = L::c(0.0203).madd(F9_5, -F9_1);
+    let tau9 = (-kd9).madd(s9, tau9_t5);
     // link 8, downward pass
-    let F8_0 = X9_00 * F9_0 - X9_01 * F9_2 - 0.15005 * tau9_t1 - 0.0203 * (X9_01 * F9_4)
-        - 0.15005 * tau9_t2 + a8_1 * f8_1_0 - a8_2 * f8_3_0 + a8_3 * f8_3_0
-        + a8_4 * f8_4_0 + a8_5 * f8_5_0 + a8_6 * f8_6_0 + a8_7 * f8_7_0 + a8_8 * f8_8_0
-        + a8_9 * f8_9_0;
-    let F8_1 = X9_01 * F9_0 + X9_00 * F9_2 + 0.15005 * tau9_t3 + 0.0203 * (X9_00 * F9_4)
-        - 0.15005 * tau9_t4 + a8_1 * f8_1_1 + a8_2 * f8_2_1 - a8_3 * f8_1_1
-        + a8_4 * f8_4_1 + a8_5 * f8_5_1 + a8_6 * f8_6_1 + a8_7 * f8_7_1 + a8_9 * f8_9_1;
-    let F8_2 = tau9_t5 + a8_1 * f8_1_2 + a8_2 * f8_2_2 + a8_3 * f8_3_2 + a8_4 * f8_4_2
-        + a8_5 * f8_5_2 + a8_6 * f8_6_2 + a8_7 * f8_7_2 + a8_8 * f8_8_2 - a8_9 * f8_7_0;
-    let F8_3 = tau9_t3 - tau9_t4 + a8_7 * f8_7_3 + a8_8 * f8_8_3 + a8_9 * f8_6_2
-        + a8_10 * f8_9_1;
-    let F8_4 = tau9_t1 + tau9_t2 + a8_7 * f8_7_4 + a8_8 * f8_8_4 + a8_9 * f8_9_4
-        + a8_10 * f8_7_2;
-    let F8_5 = a8_7 * f8_7_5 - F9_4 + a8_8 * f8_8_5 + a8_9 * f8_9_5 + a8_10 * f8_10_5;
-    let tau8_t1 = F8_2 + 0.4318 * F8_4;
-    let tau8 = tau8_t1 - kd8 * s8;
+    let F8_0 = a8_9
+        .madd(
+            f8_9_0,
+            a8_8
+                .madd(
+                    f8_8_0,
+                    a8_7
+                        .madd(
+                            f8_7_0,
+                            a8_6
+                                .madd(
+                                    f8_6_0,
+                                    a8_5
+                                        .madd(
+                                            f8_5_0,
+                                            a8_4
+                                                .madd(
+                                                    f8_4_0,
+                                                    a8_3
+                                                        .madd(
+                                                            f8_3_0,
+                                                            (-a8_2)
+                                                                .madd(
+                                                                    f8_3_0,
+                                                                    a8_1
+                                                                        .madd(
+                                                                            f8_1_0,
+                                                                            (-L::c(0.15005))
+                                                                                .madd(
+                                                                                    tau9_t2,
+                                                                                    (-L::c(0.0203))
+                                                                                        .madd(
+                                                                                            X9_01 * F9_4,
+                                                                                            (-L::c(0.15005))
+                                                                                                .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
+                                                                                        ),
+                                                                                ),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F8_1 = a8_9
+        .madd(
+            f8_9_1,
+            a8_7
+                .madd(
+                    f8_7_1,
+                    a8_6
+                        .madd(
+                            f8_6_1,
+                            a8_5
+                                .madd(
+                                    f8_5_1,
+                                    a8_4
+                                        .madd(
+                                            f8_4_1,
+                                            (-a8_3)
+                                                .madd(
+                                                    f8_1_1,
+                                                    a8_2
+                                                        .madd(
+                                                            f8_2_1,
+                                                            a8_1
+                                                                .madd(
+                                                                    f8_1_1,
+                                                                    (-L::c(0.15005))
+                                                                        .madd(
+                                                                            tau9_t4,
+                                                                            L::c(0.0203)
+                                                                                .madd(
+                                                                                    X9_00 * F9_4,
+                                                                                    L::c(0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
+                                                                                ),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F8_2 = (-a8_9)
+        .madd(
+            f8_7_0,
+            a8_8
+                .madd(
+                    f8_8_2,
+                    a8_7
+                        .madd(
+                            f8_7_2,
+                            a8_6
+                                .madd(
+                                    f8_6_2,
+                                    a8_5
+                                        .madd(
+                                            f8_5_2,
+                                            a8_4
+                                                .madd(
+                                                    f8_4_2,
+                                                    a8_3
+                                                        .madd(f8_3_2, a8_2.madd(f8_2_2, a8_1.madd(f8_1_2, tau9_t5))),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F8_3 = a8_10
+        .madd(
+            f8_9_1,
+            a8_9.madd(f8_6_2, a8_8.madd(f8_8_3, a8_7.madd(f8_7_3, tau9_t3 - tau9_t4))),
+        );
+    let F8_4 = a8_10
+        .madd(
+            f8_7_2,
+            a8_9.madd(f8_9_4, a8_8.madd(f8_8_4, a8_7.madd(f8_7_4, tau9_t1 + tau9_t2))),
+        );
+    let F8_5 = a8_10
+        .madd(f8_10_5, a8_9.madd(f8_9_5, a8_8.madd(f8_8_5, a8_7.madd(f8_7_5, -F9_4))));
+    let tau8_t1 = L::c(0.4318).madd(F8_4, F8_2);
+    let tau8 = (-kd8).madd(s8, tau8_t1);
     // link 7, downward pass
-    let F7_1 = X8_01 * F8_0 + X8_00 * F8_1 - 0.4318 * (X8_00 * F8_5) + a7_1 * f7_1_1
-        + a7_2 * f7_2_1 - a7_3 * f7_1_1 + a7_4 * f7_4_1 + a7_5 * f7_5_1 + a7_6 * f7_6_1
-        + a7_7 * f7_7_1 + a7_8 * f7_8_1 + a7_9 * f7_9_1;
-    let F7_0 = X8_00 * F8_0 - X8_01 * F8_1 + 0.4318 * (X8_01 * F8_5) + a7_1 * f7_1_0
-        + a7_2 * f7_2_0 + a7_3 * f7_3_0 + a7_4 * f7_4_0 + a7_5 * f7_5_0 + a7_6 * f7_6_0
-        - a7_7 * f7_8_1 + a7_8 * f7_8_0 + a7_9 * f7_9_0 + a7_10 * f7_10_0;
-    let F7_2 = tau8_t1 - a7_1 * f7_2_2 + a7_2 * f7_2_2 + a7_3 * f7_3_2 + a7_4 * f7_4_2
-        + a7_5 * f7_5_2 + a7_6 * f7_6_2 + a7_7 * f7_7_2 - a7_8 * f7_8_t5
-        + a7_10 * f7_10_2;
-    let F7_3 = X8_00 * F8_3 - X8_01 * F8_4 + a7_7 * f7_7_3 + a7_8 * f7_8_3
-        + a7_9 * f7_9_3 + a7_10 * f7_10_3;
-    let F7_4 = X8_01 * F8_3 + X8_00 * F8_4 + a7_7 * f7_5_0 + a7_8 * f7_8_4
-        + a7_9 * f7_9_4 + a7_10 * f7_10_4;
-    let F7_5 = F8_5 + a7_7 * f7_7_5 + a7_8 * f7_8_5 + a7_9 * f7_9_5 + a7_10 * f7_8_0;
+    let F7_1 = a7_9
+        .madd(
+            f7_9_1,
+            a7_8
+                .madd(
+                    f7_8_1,
+                    a7_7
+                        .madd(
+                            f7_7_1,
+                            a7_6
+                                .madd(
+                                    f7_6_1,
+                                    a7_5
+                                        .madd(
+                                            f7_5_1,
+                                            a7_4
+                                                .madd(
+                                                    f7_4_1,
+                                                    (-a7_3)
+                                                        .madd(
+                                                            f7_1_1,
+                                                            a7_2
+                                                                .madd(
+                                                                    f7_2_1,
+                                                                    a7_1
+                                                                        .madd(
+                                                                            f7_1_1,
+                                                                            (-L::c(0.4318))
+                                                                                .madd(X8_00 * F8_5, X8_00.madd(F8_1, X8_01 * F8_0)),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F7_0 = a7_10
+        .madd(
+            f7_10_0,
+            a7_9
+                .madd(
+                    f7_9_0,
+                    a7_8
+                        .madd(
+                            f7_8_0,
+                            (-a7_7)
+                                .madd(
+                                    f7_8_1,
+                                    a7_6
+                                        .madd(
+                                            f7_6_0,
+                                            a7_5
+                                                .madd(
+                                                    f7_5_0,
+                                                    a7_4
+                                                        .madd(
+                                                            f7_4_0,
+                                                            a7_3
+                                                                .madd(
+                                                                    f7_3_0,
+                                                                    a7_2
+                                                                        .madd(
+                                                                            f7_2_0,
+                                                                            a7_1
+                                                                                .madd(
+                                                                                    f7_1_0,
+                                                                                    L::c(0.4318)
+                                                                                        .madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0)),
+                                                                                ),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F7_2 = a7_10
+        .madd(
+            f7_10_2,
+            (-a7_8)
+                .madd(
+                    f7_8_t5,
+                    a7_7
+                        .madd(
+                            f7_7_2,
+                            a7_6
+                                .madd(
+                                    f7_6_2,
+                                    a7_5
+                                        .madd(
+                                            f7_5_2,
+                                            a7_4
+                                                .madd(
+                                                    f7_4_2,
+                                                    a7_3
+                                                        .madd(
+                                                            f7_3_2,
+                                                            a7_2.madd(f7_2_2, (-a7_1).madd(f7_2_2, tau8_t1)),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F7_3 = a7_10
+        .madd(
+            f7_10_3,
+            a7_9
+                .madd(
+                    f7_9_3,
+                    a7_8
+                        .madd(
+                            f7_8_3,
+                            a7_7.madd(f7_7_3, (-X8_01).madd(F8_4, X8_00 * F8_3)),
+                        ),
+                ),
+        );
+    let F7_4 = a7_10
+        .madd(
+            f7_10_4,
+            a7_9
+                .madd(
+                    f7_9_4,
+                    a7_8.madd(f7_8_4, a7_7.madd(f7_5_0, X8_00.madd(F8_4, X8_01 * F8_3))),
+                ),
+        );
+    let F7_5 = a7_10
+        .madd(f7_8_0, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7.madd(f7_7_5, F8_5))));
     let tau7_t1 = X7_01 * F7_3;
     let tau7_t2 = X7_00 * F7_5;
     let tau7_t3 = X7_00 * F7_3;
     let tau7_t4 = X7_01 * F7_5;
-    let tau7 = F7_1 - kd7 * s7;
+    let tau7 = (-kd7).madd(s7, F7_1);
     // link 6, downward pass
-    let F6_1 = X7_01 * F7_0 - X7_00 * F7_2 + 0.2 * tau7_t3 + 0.2 * tau7_t4
-        + a6_1 * f6_1_1 + a6_2 * f6_2_1 + a6_3 * f6_3_1 + a6_4 * f6_4_1 + a6_5 * f6_5_1
-        + a6_6 * f6_6_1 + a6_7 * f6_7_1 - a6_8 * f6_9_2 + a6_9 * f6_9_1;
-    let F6_2 = F7_1 - a6_1 * f6_2_2 + a6_2 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2
-        + a6_5 * f6_5_2 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2 + a6_9 * f6_9_2;
-    let F6_0 = X7_00 * F7_0 + X7_01 * F7_2 - 0.2 * tau7_t1 + 0.2 * tau7_t2
-        + a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0 + a6_5 * f6_5_0
-        + a6_6 * f6_6_0 + a6_8 * f6_8_0 - a6_9 * f6_9_t2 + a6_10 * f6_10_0;
-    let F6_3 = tau7_t3 + tau7_t4 + a6_7 * f6_7_3 + a6_8 * f6_8_3 + a6_9 * f6_9_3
-        + a6_10 * f6_9_1;
-    let F6_4 = tau7_t1 - tau7_t2 + a6_7 * f6_7_4 + a6_8 * f6_8_4 + a6_9 * f6_9_4
-        + a6_10 * f6_10_4;
-    let F6_5 = F7_4 + a6_7 * f6_7_5 + a6_8 * f6_4_1 + a6_9 * f6_9_5 + a6_10 * f6_8_0;
+    let F6_1 = a6_9
+        .madd(
+            f6_9_1,
+            (-a6_8)
+                .madd(
+                    f6_9_2,
+                    a6_7
+                        .madd(
+                            f6_7_1,
+                            a6_6
+                                .madd(
+                                    f6_6_1,
+                                    a6_5
+                                        .madd(
+                                            f6_5_1,
+                                            a6_4
+                                                .madd(
+                                                    f6_4_1,
+                                                    a6_3
+                                                        .madd(
+                                                            f6_3_1,
+                                                            a6_2
+                                                                .madd(
+                                                                    f6_2_1,
+                                                                    a6_1
+                                                                        .madd(
+                                                                            f6_1_1,
+                                                                            L::c(0.2)
+                                                                                .madd(
+                                                                                    tau7_t4,
+                                                                                    L::c(0.2).madd(tau7_t3, (-X7_00).madd(F7_2, X7_01 * F7_0)),
+                                                                                ),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F6_2 = a6_9
+        .madd(
+            f6_9_2,
+            a6_8
+                .madd(
+                    f6_8_2,
+                    a6_7
+                        .madd(
+                            f6_7_2,
+                            a6_6
+                                .madd(
+                                    f6_6_2,
+                                    a6_5
+                                        .madd(
+                                            f6_5_2,
+                                            a6_4
+                                                .madd(
+                                                    f6_4_2,
+                                                    a6_3
+                                                        .madd(f6_3_2, a6_2.madd(f6_2_2, (-a6_1).madd(f6_2_2, F7_1))),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F6_0 = a6_10
+        .madd(
+            f6_10_0,
+            (-a6_9)
+                .madd(
+                    f6_9_t2,
+                    a6_8
+                        .madd(
+                            f6_8_0,
+                            a6_6
+                                .madd(
+                                    f6_6_0,
+                                    a6_5
+                                        .madd(
+                                            f6_5_0,
+                                            a6_4
+                                                .madd(
+                                                    f6_4_0,
+                                                    a6_3
+                                                        .madd(
+                                                            f6_3_0,
+                                                            (-a6_2)
+                                                                .madd(
+                                                                    f6_3_0,
+                                                                    a6_1
+                                                                        .madd(
+                                                                            f6_1_0,
+                                                                            L::c(0.2)
+                                                                                .madd(
+                                                                                    tau7_t2,
+                                                                                    (-L::c(0.2)).madd(tau7_t1, X7_01.madd(F7_2, X7_00 * F7_0)),
+                                                                                ),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F6_3 = a6_10
+        .madd(
+            f6_9_1,
+            a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, a6_7.madd(f6_7_3, tau7_t3 + tau7_t4))),
+        );
+    let F6_4 = a6_10
+        .madd(
+            f6_10_4,
+            a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7.madd(f6_7_4, tau7_t1 - tau7_t2))),
+        );
+    let F6_5 = a6_10
+        .madd(f6_8_0, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7.madd(f6_7_5, F7_4))));
     let tau6_t1 = X6_01 * F6_3;
     let tau6_t2 = X6_00 * F6_5;
     let tau6_t3 = X6_00 * F6_3;
     let tau6_t4 = X6_01 * F6_5;
-    let tau6 = F6_1 - kd6 * s6;
+    let tau6 = (-kd6).madd(s6, F6_1);
     // link 5, downward pass
-    let F5_0 = X6_00 * F6_0 + X6_01 * F6_2 - 0.1 * tau6_t1 + 0.1 * tau6_t2
-        + a5_1 * f5_1_0 + a5_2 * f5_2_0 + a5_3 * f5_3_0 + a5_4 * f5_4_0 + a5_5 * f5_5_0
-        + a5_6 * f5_6_0 - a5_7 * f5_8_1 + a5_8 * f5_8_0 + a5_9 * f5_9_0;
-    let F5_1 = X6_01 * F6_0 - X6_00 * F6_2 + 0.1 * tau6_t3 + 0.1 * tau6_t4
-        + a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1 + a5_4 * f5_4_1 + a5_5 * f5_5_1
-        + a5_6 * f5_6_1 - a5_7 * f5_8_0 + a5_8 * f5_8_1 + a5_9 * f5_9_1;
-    let F5_2 = F6_1 + a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2
-        + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2 + a5_8 * f5_8_2
-        + a5_10 * f5_10_2;
-    let F5_3 = tau6_t3 + tau6_t4 + a5_7 * f5_7_3 + a5_8 * f5_8_3 + a5_9 * f5_9_3
-        + a5_10 * f5_10_3;
-    let F5_4 = tau6_t1 - tau6_t2 + a5_7 * f5_5_0 + a5_8 * f5_8_4 + a5_9 * f5_9_4
-        + a5_10 * f5_7_2;
-    let F5_5 = F6_4 + a5_7 * f5_7_5 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_8_0;
+    let F5_0 = a5_9
+        .madd(
+            f5_9_0,
+            a5_8
+                .madd(
+                    f5_8_0,
+                    (-a5_7)
+                        .madd(
+                            f5_8_1,
+                            a5_6
+                                .madd(
+                                    f5_6_0,
+                                    a5_5
+                                        .madd(
+                                            f5_5_0,
+                                            a5_4
+                                                .madd(
+                                                    f5_4_0,
+                                                    a5_3
+                                                        .madd(
+                                                            f5_3_0,
+                                                            a5_2
+                                                                .madd(
+                                                                    f5_2_0,
+                                                                    a5_1
+                                                                        .madd(
+                                                                            f5_1_0,
+                                                                            L::c(0.1)
+                                                                                .madd(
+                                                                                    tau6_t2,
+                                                                                    (-L::c(0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)),
+                                                                                ),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F5_1 = a5_9
+        .madd(
+            f5_9_1,
+            a5_8
+                .madd(
+                    f5_8_1,
+                    (-a5_7)
+                        .madd(
+                            f5_8_0,
+                            a5_6
+                                .madd(
+                                    f5_6_1,
+                                    a5_5
+                                        .madd(
+                                            f5_5_1,
+                                            a5_4
+                                                .madd(
+                                                    f5_4_1,
+                                                    (-a5_3)
+                                                        .madd(
+                                                            f5_1_1,
+                                                            a5_2
+                                                                .madd(
+                                                                    f5_2_1,
+                                                                    a5_1
+                                                                        .madd(
+                                                                            f5_1_1,
+                                                                            L::c(0.1)
+                                                                                .madd(
+                                                                                    tau6_t4,
+                                                                                    L::c(0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)),
+                                                                                ),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F5_2 = a5_10
+        .madd(
+            f5_10_2,
+            a5_8
+                .madd(
+                    f5_8_2,
+                    a5_7
+                        .madd(
+                            f5_7_2,
+                            a5_6
+                                .madd(
+                                    f5_6_2,
+                                    a5_5
+                                        .madd(
+                                            f5_5_2,
+                                            a5_4
+                                                .madd(
+                                                    f5_4_2,
+                                                    a5_3
+                                                        .madd(f5_3_2, a5_2.madd(f5_2_2, a5_1.madd(f5_1_2, F6_1))),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F5_3 = a5_10
+        .madd(
+            f5_10_3,
+            a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7.madd(f5_7_3, tau6_t3 + tau6_t4))),
+        );
+    let F5_4 = a5_10
+        .madd(
+            f5_7_2,
+            a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7.madd(f5_5_0, tau6_t1 - tau6_t2))),
+        );
+    let F5_5 = a5_10
+        .madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7.madd(f5_7_5, F6_4))));
     let tau5_t1 = X5_01 * F5_3;
     let tau5_t2 = X5_00 * F5_5;
     let tau5_t3 = X5_00 * F5_3;
     let tau5_t4 = X5_01 * F5_5;
-    let tau5 = -(F5_1 + kd5 * s5);
+    let tau5 = -(kd5.madd(s5, F5_1));
     // link 4, downward pass
-    let F4_1 = X5_01 * F5_0 + X5_00 * F5_2 + 0.1 * tau5_t3 - 0.1 * tau5_t4
-        + a4_1 * f4_1_1 + a4_2 * f4_2_1 + a4_3 * f4_3_1 + a4_4 * f4_4_1 + a4_5 * f4_5_1
-        + a4_6 * f4_6_1 + a4_7 * f4_7_1 - a4_8 * f4_9_2 + a4_9 * f4_9_1;
-    let F4_2 = a4_2 * f4_2_2 - (F5_1 + a4_1 * f4_2_2) + a4_3 * f4_3_2 + a4_4 * f4_4_2
-        + a4_5 * f4_5_2 + a4_6 * f4_6_2 + a4_7 * f4_7_2 + a4_8 * f4_8_2 + a4_9 * f4_9_2;
-    let F4_0 = X5_00 * F5_0 - X5_01 * F5_2 - 0.1 * tau5_t1 - 0.1 * tau5_t2
-        + a4_1 * f4_1_0 - a4_2 * f4_3_0 + a4_3 * f4_3_0 + a4_4 * f4_4_0 + a4_5 * f4_5_0
-        + a4_6 * f4_6_0 + a4_8 * f4_8_0 - a4_9 * f4_9_t2 + a4_10 * f4_10_0;
-    let F4_3 = tau5_t3 - tau5_t4 + a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_9_3
-        + a4_10 * f4_9_1;
-    let F4_4 = tau5_t1 + tau5_t2 + a4_7 * f4_7_4 + a4_8 * f4_8_4 + a4_9 * f4_9_4
-        + a4_10 * f4_10_4;
-    let F4_5 = a4_7 * f4_7_5 - F5_4 + a4_8 * f4_4_1 + a4_9 * f4_9_5 + a4_10 * f4_8_0;
+    let F4_1 = a4_9
+        .madd(
+            f4_9_1,
+            (-a4_8)
+                .madd(
+                    f4_9_2,
+                    a4_7
+                        .madd(
+                            f4_7_1,
+                            a4_6
+                                .madd(
+                                    f4_6_1,
+                                    a4_5
+                                        .madd(
+                                            f4_5_1,
+                                            a4_4
+                                                .madd(
+                                                    f4_4_1,
+                                                    a4_3
+                                                        .madd(
+                                                            f4_3_1,
+                                                            a4_2
+                                                                .madd(
+                                                                    f4_2_1,
+                                                                    a4_1
+                                                                        .madd(
+                                                                            f4_1_1,
+                                                                            (-L::c(0.1))
+                                                                                .madd(
+                                                                                    tau5_t4,
+                                                                                    L::c(0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)),
+                                                                                ),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F4_2 = a4_9
+        .madd(
+            f4_9_2,
+            a4_8
+                .madd(
+                    f4_8_2,
+                    a4_7
+                        .madd(
+                            f4_7_2,
+                            a4_6
+                                .madd(
+                                    f4_6_2,
+                                    a4_5
+                                        .madd(
+                                            f4_5_2,
+                                            a4_4
+                                                .madd(
+                                                    f4_4_2,
+                                                    a4_3
+                                                        .madd(f4_3_2, a4_2.madd(f4_2_2, -(a4_1.madd(f4_2_2, F5_1)))),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F4_0 = a4_10
+        .madd(
+            f4_10_0,
+            (-a4_9)
+                .madd(
+                    f4_9_t2,
+                    a4_8
+                        .madd(
+                            f4_8_0,
+                            a4_6
+                                .madd(
+                                    f4_6_0,
+                                    a4_5
+                                        .madd(
+                                            f4_5_0,
+                                            a4_4
+                                                .madd(
+                                                    f4_4_0,
+                                                    a4_3
+                                                        .madd(
+                                                            f4_3_0,
+                                                            (-a4_2)
+                                                                .madd(
+                                                                    f4_3_0,
+                                                                    a4_1
+                                                                        .madd(
+                                                                            f4_1_0,
+                                                                            (-L::c(0.1))
+                                                                                .madd(
+                                                                                    tau5_t2,
+                                                                                    (-L::c(0.1))
+                                                                                        .madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)),
+                                                                                ),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F4_3 = a4_10
+        .madd(
+            f4_9_1,
+            a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7.madd(f4_7_3, tau5_t3 - tau5_t4))),
+        );
+    let F4_4 = a4_10
+        .madd(
+            f4_10_4,
+            a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7.madd(f4_7_4, tau5_t1 + tau5_t2))),
+        );
+    let F4_5 = a4_10
+        .madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7.madd(f4_7_5, -F5_4))));
     let tau4_t1 = X4_01 * F4_3;
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
-    let tau4 = F4_1 - kd4 * s4;
+    let tau4 = (-kd4).madd(s4, F4_1);
     // link 3, downward pass
-    let F3_2 = F4_1 + a3_1 * f3_1_2 + a3_2 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2
-        + a3_5 * f3_5_2 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2;
-    let F3_0 = X4_00 * F4_0 + X4_01 * F4_2 - 0.4318 * tau4_t1 + 0.4318 * tau4_t2
-        + a3_1 * f3_1_0 + a3_2 * f3_2_0 + a3_3 * f3_3_0 + a3_4 * f3_4_0 + a3_5 * f3_5_0
-        + a3_6 * f3_6_0 - a3_7 * f3_8_1 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
-    let F3_1 = X4_01 * F4_0 - X4_00 * F4_2 + 0.4318 * tau4_t3 + 0.4318 * tau4_t4
-        + a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1 + a3_4 * f3_4_1 + a3_5 * f3_5_1
-        + a3_6 * f3_6_1 + a3_7 * f3_7_1 + a3_8 * f3_8_1 + a3_9 * f3_9_1;
-    let F3_3 = tau4_t3 + tau4_t4 + a3_7 * f3_7_3 + a3_8 * f3_8_3 + a3_9 * f3_9_3
-        + a3_10 * f3_10_3;
-    let F3_4 = tau4_t1 - tau4_t2 + a3_7 * f3_5_0 + a3_8 * f3_8_4 + a3_9 * f3_9_4
-        + a3_10 * f3_7_2;
-    let F3_5 = F4_4 + a3_7 * f3_7_5 + a3_8 * f3_8_5 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
+    let F3_2 = a3_8
+        .madd(
+            f3_8_2,
+            a3_7
+                .madd(
+                    f3_7_2,
+                    a3_6
+                        .madd(
+                            f3_6_2,
+                            a3_5
+                                .madd(
+                                    f3_5_2,
+                                    a3_4
+                                        .madd(
+                                            f3_4_2,
+                                            a3_3
+                                                .madd(f3_3_2, a3_2.madd(f3_2_2, a3_1.madd(f3_1_2, F4_1))),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F3_0 = a3_9
+        .madd(
+            f3_9_0,
+            a3_8
+                .madd(
+                    f3_8_0,
+                    (-a3_7)
+                        .madd(
+                            f3_8_1,
+                            a3_6
+                                .madd(
+                                    f3_6_0,
+                                    a3_5
+                                        .madd(
+                                            f3_5_0,
+                                            a3_4
+                                                .madd(
+                                                    f3_4_0,
+                                                    a3_3
+                                                        .madd(
+                                                            f3_3_0,
+                                                            a3_2
+                                                                .madd(
+                                                                    f3_2_0,
+                                                                    a3_1
+                                                                        .madd(
+                                                                            f3_1_0,
+                                                                            L::c(0.4318)
+                                                                                .madd(
+                                                                                    tau4_t2,
+                                                                                    (-L::c(0.4318))
+                                                                                        .madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
+                                                                                ),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F3_1 = a3_9
+        .madd(
+            f3_9_1,
+            a3_8
+                .madd(
+                    f3_8_1,
+                    a3_7
+                        .madd(
+                            f3_7_1,
+                            a3_6
+                                .madd(
+                                    f3_6_1,
+                                    a3_5
+                                        .madd(
+                                            f3_5_1,
+                                            a3_4
+                                                .madd(
+                                                    f3_4_1,
+                                                    (-a3_3)
+                                                        .madd(
+                                                            f3_1_1,
+                                                            a3_2
+                                                                .madd(
+                                                                    f3_2_1,
+                                                                    a3_1
+                                                                        .madd(
+                                                                            f3_1_1,
+                                                                            L::c(0.4318)
+                                                                                .madd(
+                                                                                    tau4_t4,
+                                                                                    L::c(0.4318)
+                                                                                        .madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
+                                                                                ),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F3_3 = a3_10
+        .madd(
+            f3_10_3,
+            a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7.madd(f3_7_3, tau4_t3 + tau4_t4))),
+        );
+    let F3_4 = a3_10
+        .madd(
+            f3_7_2,
+            a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7.madd(f3_5_0, tau4_t1 - tau4_t2))),
+        );
+    let F3_5 = a3_10
+        .madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7.madd(f3_7_5, F4_4))));
     let tau3_t1 = X3_01 * F3_3;
     let tau3_t2 = X3_00 * F3_5;
-    let tau3_t3 = 0.0203 * F3_5 - F3_1;
-    let tau3 = tau3_t3 - kd3 * s3;
+    let tau3_t3 = L::c(0.0203).madd(F3_5, -F3_1);
+    let tau3 = (-kd3).madd(s3, tau3_t3);
     // link 2, downward pass
-    let F2_2 = tau3_t3 - a2_1 * f2_2_2 + a2_2 * f2_2_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2
-        + a2_5 * f2_5_2 + a2_6 * f2_6_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
-    let F2_0 = X3_00 * F3_0 - X3_01 * F3_2 - 0.15005 * tau3_t1 - 0.0203 * (X3_01 * F3_4)
-        - 0.15005 * tau3_t2 + a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0
-        + a2_4 * f2_4_0 + a2_5 * f2_5_0 + a2_6 * f2_6_0 - a2_7 * f2_8_1 + a2_8 * f2_8_0
-        + a2_9 * f2_9_0;
-    let F2_1 = X3_01 * F3_0 + X3_00 * F3_2 + 0.15005 * (X3_00 * F3_3)
-        + 0.0203 * (X3_00 * F3_4) - 0.15005 * (X3_01 * F3_5) + a2_1 * f2_1_1
-        + a2_2 * f2_2_1 - a2_3 * f2_1_1 + a2_4 * f2_4_1 + a2_5 * f2_5_1 + a2_6 * f2_6_1
-        + a2_7 * f2_7_1 + a2_8 * f2_8_1 + a2_9 * f2_9_1;
-    let F2_4 = tau3_t1 + tau3_t2 + a2_7 * f2_5_0 + a2_8 * f2_8_4 + a2_9 * f2_9_4
-        + a2_10 * f2_7_2;
-    let F2_5 = a2_7 * f2_7_5 - F3_4 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_8_0;
-    let tau2 = F2_2 + 0.4318 * F2_4 - kd2 * s2;
+    let F2_2 = a2_8
+        .madd(
+            f2_8_2,
+            a2_7
+                .madd(
+                    f2_7_2,
+                    a2_6
+                        .madd(
+                            f2_6_2,
+                            a2_5
+                                .madd(
+                                    f2_5_2,
+                                    a2_4
+                                        .madd(
+                                            f2_4_2,
+                                            a2_3
+                                                .madd(
+                                                    f2_3_2,
+                                                    a2_2.madd(f2_2_2, (-a2_1).madd(f2_2_2, tau3_t3)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F2_0 = a2_9
+        .madd(
+            f2_9_0,
+            a2_8
+                .madd(
+                    f2_8_0,
+                    (-a2_7)
+                        .madd(
+                            f2_8_1,
+                            a2_6
+                                .madd(
+                                    f2_6_0,
+                                    a2_5
+                                        .madd(
+                                            f2_5_0,
+                                            a2_4
+                                                .madd(
+                                                    f2_4_0,
+                                                    a2_3
+                                                        .madd(
+                                                            f2_3_0,
+                                                            a2_2
+                                                                .madd(
+                                                                    f2_2_0,
+                                                                    a2_1
+                                                                        .madd(
+                                                                            f2_1_0,
+                                                                            (-L::c(0.15005))
+                                                                                .madd(
+                                                                                    tau3_t2,
+                                                                                    (-L::c(0.0203))
+                                                                                        .madd(
+                                                                                            X3_01 * F3_4,
+                                                                                            (-L::c(0.15005))
+                                                                                                .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
+                                                                                        ),
+                                                                                ),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F2_1 = a2_9
+        .madd(
+            f2_9_1,
+            a2_8
+                .madd(
+                    f2_8_1,
+                    a2_7
+                        .madd(
+                            f2_7_1,
+                            a2_6
+                                .madd(
+                                    f2_6_1,
+                                    a2_5
+                                        .madd(
+                                            f2_5_1,
+                                            a2_4
+                                                .madd(
+                                                    f2_4_1,
+                                                    (-a2_3)
+                                                        .madd(
+                                                            f2_1_1,
+                                                            a2_2
+                                                                .madd(
+                                                                    f2_2_1,
+                                                                    a2_1
+                                                                        .madd(
+                                                                            f2_1_1,
+                                                                            (-L::c(0.15005))
+                                                                                .madd(
+                                                                                    X3_01 * F3_5,
+                                                                                    L::c(0.0203)
+                                                                                        .madd(
+                                                                                            X3_00 * F3_4,
+                                                                                            L::c(0.15005)
+                                                                                                .madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
+                                                                                        ),
+                                                                                ),
+                                                                        ),
+                                                                ),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    let F2_4 = a2_10
+        .madd(
+            f2_7_2,
+            a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7.madd(f2_5_0, tau3_t1 + tau3_t2))),
+        );
+    let F2_5 = a2_10
+        .madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7.madd(f2_7_5, -F3_4))));
+    let tau2 = (-kd2).madd(s2, L::c(0.4318).madd(F2_4, F2_2));
     // link 1, downward pass
-    let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - 0.4318 * (X2_00 * F2_5) + a1_2 * qddr1;
-    let tau1 = F1_1 - kd1 * s1;
-    out[0] = tau1;
-    out[1] = tau2;
-    out[2] = tau3;
-    out[3] = tau4;
-    out[4] = tau5;
-    out[5] = tau6;
-    out[6] = tau7;
-    out[7] = tau8;
-    out[8] = tau9;
-    out[9] = tau10;
-    out[10] = tau11;
-    out[11] = tau12;
-    out[12] = 0.0;
-    out[13] = adot1_2;
-    out[14] = 0.0;
-    out[15] = 0.0;
-    out[16] = 0.0;
-    out[17] = 0.0;
-    out[18] = 0.0;
-    out[19] = 0.0;
-    out[20] = 0.0;
-    out[21] = 0.0;
-    out[22] = adot2_1;
-    out[23] = adot2_2;
-    out[24] = adot2_3;
-    out[25] = adot2_4;
-    out[26] = adot2_5;
-    out[27] = adot2_6;
-    out[28] = adot2_7;
-    out[29] = adot2_8;
-    out[30] = adot2_9;
-    out[31] = adot2_10;
-    out[32] = adot3_1;
-    out[33] = adot3_2;
-    out[34] = adot3_3;
-    out[35] = adot3_4;
-    out[36] = adot3_5;
-    out[37] = adot3_6;
-    out[38] = adot3_7;
-    out[39] = adot3_8;
-    out[40] = adot3_9;
-    out[41] = adot3_10;
-    out[42] = adot4_1;
-    out[43] = adot4_2;
-    out[44] = adot4_3;
-    out[45] = adot4_4;
-    out[46] = adot4_5;
-    out[47] = adot4_6;
-    out[48] = adot4_7;
-    out[49] = adot4_8;
-    out[50] = adot4_9;
-    out[51] = adot4_10;
-    out[52] = adot5_1;
-    out[53] = adot5_2;
-    out[54] = adot5_3;
-    out[55] = adot5_4;
-    out[56] = adot5_5;
-    out[57] = adot5_6;
-    out[58] = adot5_7;
-    out[59] = adot5_8;
-    out[60] = adot5_9;
-    out[61] = adot5_10;
-    out[62] = adot6_1;
-    out[63] = adot6_2;
-    out[64] = adot6_3;
-    out[65] = adot6_4;
-    out[66] = adot6_5;
-    out[67] = adot6_6;
-    out[68] = adot6_7;
-    out[69] = adot6_8;
-    out[70] = adot6_9;
-    out[71] = adot6_10;
-    out[72] = adot7_1;
-    out[73] = adot7_2;
-    out[74] = adot7_3;
-    out[75] = adot7_4;
-    out[76] = adot7_5;
-    out[77] = adot7_6;
-    out[78] = adot7_7;
-    out[79] = adot7_8;
-    out[80] = adot7_9;
-    out[81] = adot7_10;
-    out[82] = adot8_1;
-    out[83] = adot8_2;
-    out[84] = adot8_3;
-    out[85] = adot8_4;
-    out[86] = adot8_5;
-    out[87] = adot8_6;
-    out[88] = adot8_7;
-    out[89] = adot8_8;
-    out[90] = adot8_9;
-    out[91] = adot8_10;
-    out[92] = adot9_1;
-    out[93] = adot9_2;
-    out[94] = adot9_3;
-    out[95] = adot9_4;
-    out[96] = adot9_5;
-    out[97] = adot9_6;
-    out[98] = adot9_7;
-    out[99] = adot9_8;
-    out[100] = adot9_9;
-    out[101] = adot9_10;
-    out[102] = adot10_1;
-    out[103] = adot10_2;
-    out[104] = adot10_3;
-    out[105] = adot10_4;
-    out[106] = adot10_5;
-    out[107] = adot10_6;
-    out[108] = adot10_7;
-    out[109] = adot10_8;
-    out[110] = adot10_9;
-    out[111] = adot10_10;
-    out[112] = adot11_1;
-    out[113] = adot11_2;
-    out[114] = adot11_3;
-    out[115] = adot11_4;
-    out[116] = adot11_5;
-    out[117] = adot11_6;
-    out[118] = adot11_7;
-    out[119] = adot11_8;
-    out[120] = adot11_9;
-    out[121] = adot11_10;
-    out[122] = adot12_1;
-    out[123] = adot12_2;
-    out[124] = adot12_3;
-    out[125] = adot12_4;
-    out[126] = adot12_5;
-    out[127] = adot12_6;
-    out[128] = adot12_7;
-    out[129] = adot12_8;
-    out[130] = adot12_9;
-    out[131] = adot12_10;
+    let F1_1 = a1_2
+        .madd(qddr1, (-L::c(0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)));
+    let tau1 = (-kd1).madd(s1, F1_1);
+    out[0] = L::store(tau1);
+    out[1] = L::store(tau2);
+    out[2] = L::store(tau3);
+    out[3] = L::store(tau4);
+    out[4] = L::store(tau5);
+    out[5] = L::store(tau6);
+    out[6] = L::store(tau7);
+    out[7] = L::store(tau8);
+    out[8] = L::store(tau9);
+    out[9] = L::store(tau10);
+    out[10] = L::store(tau11);
+    out[11] = L::store(tau12);
+    out[12] = L::store(L::c(0.0));
+    out[13] = L::store(adot1_2);
+    out[14] = L::store(L::c(0.0));
+    out[15] = L::store(L::c(0.0));
+    out[16] = L::store(L::c(0.0));
+    out[17] = L::store(L::c(0.0));
+    out[18] = L::store(L::c(0.0));
+    out[19] = L::store(L::c(0.0));
+    out[20] = L::store(L::c(0.0));
+    out[21] = L::store(L::c(0.0));
+    out[22] = L::store(adot2_1);
+    out[23] = L::store(adot2_2);
+    out[24] = L::store(adot2_3);
+    out[25] = L::store(adot2_4);
+    out[26] = L::store(adot2_5);
+    out[27] = L::store(adot2_6);
+    out[28] = L::store(adot2_7);
+    out[29] = L::store(adot2_8);
+    out[30] = L::store(adot2_9);
+    out[31] = L::store(adot2_10);
+    out[32] = L::store(adot3_1);
+    out[33] = L::store(adot3_2);
+    out[34] = L::store(adot3_3);
+    out[35] = L::store(adot3_4);
+    out[36] = L::store(adot3_5);
+    out[37] = L::store(adot3_6);
+    out[38] = L::store(adot3_7);
+    out[39] = L::store(adot3_8);
+    out[40] = L::store(adot3_9);
+    out[41] = L::store(adot3_10);
+    out[42] = L::store(adot4_1);
+    out[43] = L::store(adot4_2);
+    out[44] = L::store(adot4_3);
+    out[45] = L::store(adot4_4);
+    out[46] = L::store(adot4_5);
+    out[47] = L::store(adot4_6);
+    out[48] = L::store(adot4_7);
+    out[49] = L::store(adot4_8);
+    out[50] = L::store(adot4_9);
+    out[51] = L::store(adot4_10);
+    out[52] = L::store(adot5_1);
+    out[53] = L::store(adot5_2);
+    out[54] = L::store(adot5_3);
+    out[55] = L::store(adot5_4);
+    out[56] = L::store(adot5_5);
+    out[57] = L::store(adot5_6);
+    out[58] = L::store(adot5_7);
+    out[59] = L::store(adot5_8);
+    out[60] = L::store(adot5_9);
+    out[61] = L::store(adot5_10);
+    out[62] = L::store(adot6_1);
+    out[63] = L::store(adot6_2);
+    out[64] = L::store(adot6_3);
+    out[65] = L::store(adot6_4);
+    out[66] = L::store(adot6_5);
+    out[67] = L::store(adot6_6);
+    out[68] = L::store(adot6_7);
+    out[69] = L::store(adot6_8);
+    out[70] = L::store(adot6_9);
+    out[71] = L::store(adot6_10);
+    out[72] = L::store(adot7_1);
+    out[73] = L::store(adot7_2);
+    out[74] = L::store(adot7_3);
+    out[75] = L::store(adot7_4);
+    out[76] = L::store(adot7_5);
+    out[77] = L::store(adot7_6);
+    out[78] = L::store(adot7_7);
+    out[79] = L::store(adot7_8);
+    out[80] = L::store(adot7_9);
+    out[81] = L::store(adot7_10);
+    out[82] = L::store(adot8_1);
+    out[83] = L::store(adot8_2);
+    out[84] = L::store(adot8_3);
+    out[85] = L::store(adot8_4);
+    out[86] = L::store(adot8_5);
+    out[87] = L::store(adot8_6);
+    out[88] = L::store(adot8_7);
+    out[89] = L::store(adot8_8);
+    out[90] = L::store(adot8_9);
+    out[91] = L::store(adot8_10);
+    out[92] = L::store(adot9_1);
+    out[93] = L::store(adot9_2);
+    out[94] = L::store(adot9_3);
+    out[95] = L::store(adot9_4);
+    out[96] = L::store(adot9_5);
+    out[97] = L::store(adot9_6);
+    out[98] = L::store(adot9_7);
+    out[99] = L::store(adot9_8);
+    out[100] = L::store(adot9_9);
+    out[101] = L::store(adot9_10);
+    out[102] = L::store(adot10_1);
+    out[103] = L::store(adot10_2);
+    out[104] = L::store(adot10_3);
+    out[105] = L::store(adot10_4);
+    out[106] = L::store(adot10_5);
+    out[107] = L::store(adot10_6);
+    out[108] = L::store(adot10_7);
+    out[109] = L::store(adot10_8);
+    out[110] = L::store(adot10_9);
+    out[111] = L::store(adot10_10);
+    out[112] = L::store(adot11_1);
+    out[113] = L::store(adot11_2);
+    out[114] = L::store(adot11_3);
+    out[115] = L::store(adot11_4);
+    out[116] = L::store(adot11_5);
+    out[117] = L::store(adot11_6);
+    out[118] = L::store(adot11_7);
+    out[119] = L::store(adot11_8);
+    out[120] = L::store(adot11_9);
+    out[121] = L::store(adot11_10);
+    out[122] = L::store(adot12_1);
+    out[123] = L::store(adot12_2);
+    out[124] = L::store(adot12_3);
+    out[125] = L::store(adot12_4);
+    out[126] = L::store(adot12_5);
+    out[127] = L::store(adot12_6);
+    out[128] = L::store(adot12_7);
+    out[129] = L::store(adot12_8);
+    out[130] = L::store(adot12_9);
+    out[131] = L::store(adot12_10);
 }
-/// `arm12`'s generated law as an `arcgen_controller::law::LawKernel`: what `arcgen_controller::control::AdaptiveController` and the executor run.
+/// `arm12`'s generated law as an `arcgen_controller::law::LawKernel` (running [`step`]): what `arcgen_controller::control::AdaptiveController` runs.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Law;
 impl arcgen_controller::law::LawKernel for Law {

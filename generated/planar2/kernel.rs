@@ -11,70 +11,99 @@ pub const OUTPUT_LEN: usize = 22;
 pub const OPS: [u64; 4] = [75, 54, 8, 4];
 /// Operations of the naive dense 6×6 formulation of the same law.
 pub const NAIVE_OPS: [u64; 4] = [5238, 4726, 240, 4];
-/// One cycle of the Slotine–Li adaptive law specialised to `planar2`: reads the flat input (layout `arcgen_controller::law::Layout { n: 2 }`) and writes `τ` then `ȧ`. Compiled twice on x86-64, for the baseline and for AVX2 (three-operand instructions, a third fewer of them), and dispatched at run time by CPU feature detection; the two give the same bits, as Rust never fuses a multiply and an add.
+/// One cycle of the Slotine–Li adaptive law specialised to `planar2`: reads the flat input (layout `arcgen_controller::law::Layout { n: 2 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2")
-        && std::arch::is_x86_feature_detected!("fma")
-    {
-        return unsafe { step_avx2(input, out) };
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { step_fma(input, out) };
     }
-    step_body(input, out)
+    law::<f64>(input, out)
 }
-/// `step` compiled for AVX2 (and FMA, which Rust never uses unasked).
+/// The same law in plain arithmetic (`a·b + c` rounded twice), compiled for AVX2 where the CPU has it (same bits either way: Rust never fuses what it is not asked to): the bits the task functions and the executor compute.
+pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { step_plain_avx2(input, out) };
+    }
+    law::<f64>(input, out)
+}
+/// Four cycles of the law at once, one per SIMD lane: element `i` of the input holds input scalar `i` of the four states (`input[i][j]`, state `j`), likewise the output. Fused on x86-64 with AVX2 and FMA, like [`step`]: each lane gives `step`'s bits for its state.
+pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { step4_fma(input, out) };
+    }
+    law::<arcgen_controller::lane::X4>(input, out)
+}
+/// `step` with fused multiply-adds.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn step_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    step_body(input, out)
+fn step_fma(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
+    law::<arcgen_controller::lane::Fused>(input, out)
 }
-/// The law itself, inlined into each build of `step`.
+/// `step_plain` compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn step_plain_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
+    law::<f64>(input, out)
+}
+/// `step4` with fused multiply-adds.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn step4_fma(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
+    law::<arcgen_controller::lane::X4Fused>(input, out)
+}
+/// The law itself, over any lane type, inlined into each build.
 #[inline(always)]
-fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    let q1 = input[0];
-    let q2 = input[1];
-    let qd1 = input[2];
-    let qd2 = input[3];
-    let q_d1 = input[4];
-    let q_d2 = input[5];
-    let qd_d1 = input[6];
-    let qd_d2 = input[7];
-    let qdd_d1 = input[8];
-    let qdd_d2 = input[9];
-    let lambda1 = input[10];
-    let lambda2 = input[11];
-    let kd1 = input[12];
-    let kd2 = input[13];
-    let p1_3 = input[16];
-    let p1_7 = input[20];
-    let p1_8 = input[21];
-    let p1_10 = input[23];
-    let p2_3 = input[26];
-    let p2_7 = input[30];
-    let p2_8 = input[31];
-    let p2_10 = input[33];
-    let a1_3 = input[36];
-    let a1_7 = input[40];
-    let a1_8 = input[41];
-    let a1_10 = input[43];
-    let a2_3 = input[46];
-    let a2_7 = input[50];
-    let a2_8 = input[51];
-    let a2_10 = input[53];
+fn law<L: arcgen_controller::lane::Lane>(
+    input: &[L::Elem; INPUT_LEN],
+    out: &mut [L::Elem; OUTPUT_LEN],
+) {
+    let q1 = L::load(input[0]);
+    let q2 = L::load(input[1]);
+    let qd1 = L::load(input[2]);
+    let qd2 = L::load(input[3]);
+    let q_d1 = L::load(input[4]);
+    let q_d2 = L::load(input[5]);
+    let qd_d1 = L::load(input[6]);
+    let qd_d2 = L::load(input[7]);
+    let qdd_d1 = L::load(input[8]);
+    let qdd_d2 = L::load(input[9]);
+    let lambda1 = L::load(input[10]);
+    let lambda2 = L::load(input[11]);
+    let kd1 = L::load(input[12]);
+    let kd2 = L::load(input[13]);
+    let p1_3 = L::load(input[16]);
+    let p1_7 = L::load(input[20]);
+    let p1_8 = L::load(input[21]);
+    let p1_10 = L::load(input[23]);
+    let p2_3 = L::load(input[26]);
+    let p2_7 = L::load(input[30]);
+    let p2_8 = L::load(input[31]);
+    let p2_10 = L::load(input[33]);
+    let a1_3 = L::load(input[36]);
+    let a1_7 = L::load(input[40]);
+    let a1_8 = L::load(input[41]);
+    let a1_10 = L::load(input[43]);
+    let a2_3 = L::load(input[46]);
+    let a2_7 = L::load(input[50]);
+    let a2_8 = L::load(input[51]);
+    let a2_10 = L::load(input[53]);
+    let [sincos_q1, sincos_q2] = L::sin_cos_all([q1, q2]);
     // reference motion
     let qdr1_t1 = lambda1 * (q1 - q_d1);
     let qdr1 = qd_d1 - qdr1_t1;
-    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
+    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
     let s1 = qd1 - qdr1;
-    let qdr2 = qd_d2 - lambda2 * (q2 - q_d2);
-    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
     let s2 = qd2 - qdr2;
     // link 1, upward pass
-    let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
     let X1_01 = sincos_q1.0;
     let X1_00 = sincos_q1.1;
-    let wd1_3 = 9.81 * X1_01;
-    let wd1_4 = qddr1 + 9.81 * X1_00;
-    let f1_1_t1 = 0.5 * qd1;
+    let wd1_3 = L::c(9.81) * X1_01;
+    let wd1_4 = L::c(9.81).madd(X1_00, qddr1);
+    let f1_1_t1 = L::c(0.5) * qd1;
     let f1_1_t2 = qdr1 * f1_1_t1;
     let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
     let adot1_3_t1 = qddr1 * s1;
@@ -82,70 +111,74 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f1_6_0 = f1_1_t3 - f1_1_t2;
     let adot1_7_t1 = s1 * wd1_4;
     let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
-    let f1_8_t1 = wd1_3 + (f1_1_t2 + 3.0 * f1_1_t3);
-    let adot1_8 = -(p1_8 * (s1 * f1_6_0 - s1 * f1_8_t1));
+    let f1_8_t1 = wd1_3 + (L::c(3.0).madd(f1_1_t3, f1_1_t2));
+    let adot1_8 = -(p1_8 * ((-s1).madd(f1_8_t1, s1 * f1_6_0)));
     let adot1_10 = -(p1_10 * adot1_7_t1);
     // link 2, upward pass
-    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
     let v2_2 = qd1 + qd2;
     let v2_3 = qd1 * X2_01;
-    let v2_4 = 0.8 * v2_2 + qd1 * X2_00;
+    let v2_4 = qd1.madd(X2_00, L::c(0.8) * v2_2);
     let w2_2 = qdr1 + qdr2;
     let w2_3 = qdr1 * X2_01;
-    let w2_4 = 0.8 * w2_2 + qdr1 * X2_00;
+    let w2_4 = qdr1.madd(X2_00, L::c(0.8) * w2_2);
     let wd2_2 = qddr1 + qddr2;
-    let wd2_t1 = wd1_3 + qd1 * qdr2;
-    let wd2_3 = X2_00 * wd2_t1 + wd1_4 * X2_01;
-    let wd2_4 = 0.8 * wd2_2 - X2_01 * wd2_t1 + wd1_4 * X2_00;
+    let wd2_t1 = qd1.madd(qdr2, wd1_3);
+    let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
+    let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, L::c(0.8) * wd2_2));
     let e2_2 = v2_2 - w2_2;
     let e2_3 = v2_3 - w2_3;
     let e2_4 = v2_4 - w2_4;
     let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
-    let f2_5_t1 = w2_2 * 0.5 * v2_2;
-    let f2_7_2 = wd2_4 + 2.0 * (w2_2 * 0.5 * v2_3);
-    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - 2.0 * (e2_3 * f2_5_t1) + wd2_2 * e2_4));
-    let f2_8_t1 = 2.0 * (w2_2 * 0.5 * v2_4);
+    let f2_5_t1 = w2_2 * L::c(0.5) * v2_2;
+    let f2_7_2 = L::c(2.0).madd(w2_2 * L::c(0.5) * v2_3, wd2_4);
+    let adot2_7 = -(p2_7
+        * (wd2_2.madd(e2_4, (-L::c(2.0)).madd(e2_3 * f2_5_t1, e2_2 * f2_7_2))));
+    let f2_8_t1 = L::c(2.0) * (w2_2 * L::c(0.5) * v2_4);
     let f2_8_2 = f2_8_t1 - wd2_3;
-    let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - wd2_2 * e2_3 - 2.0 * (e2_4 * f2_5_t1)));
+    let adot2_8 = -(p2_8
+        * ((-L::c(2.0)).madd(e2_4 * f2_5_t1, (-wd2_2).madd(e2_3, e2_2 * f2_8_2))));
     let f2_9_1 = wd2_3 - f2_8_t1;
-    let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_4 * f2_7_2));
+    let adot2_10 = -(p2_10 * (e2_4.madd(f2_7_2, e2_3 * f2_9_1)));
     // link 2, downward pass
-    let F2_2 = a2_3 * wd2_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
-    let F2_3 = a2_10 * f2_9_1 - (a2_8 * wd2_2 + 2.0 * (a2_7 * f2_5_t1));
-    let F2_4 = a2_7 * wd2_2 - 2.0 * (a2_8 * f2_5_t1) + a2_10 * f2_7_2;
-    let tau2_t1 = F2_2 + 0.8 * F2_4;
-    let tau2 = tau2_t1 - kd2 * s2;
+    let F2_2 = a2_8.madd(f2_8_2, a2_7.madd(f2_7_2, a2_3 * wd2_2));
+    let F2_3 = a2_10.madd(f2_9_1, -(L::c(2.0).madd(a2_7 * f2_5_t1, a2_8 * wd2_2)));
+    let F2_4 = a2_10.madd(f2_7_2, (-L::c(2.0)).madd(a2_8 * f2_5_t1, a2_7 * wd2_2));
+    let tau2_t1 = L::c(0.8).madd(F2_4, F2_2);
+    let tau2 = (-kd2).madd(s2, tau2_t1);
     // link 1, downward pass
-    let F1_2 = tau2_t1 + a1_3 * qddr1 + a1_7 * wd1_4 - a1_8 * f1_8_t1;
-    let F1_4 = X2_01 * F2_3 + X2_00 * F2_4 + a1_7 * qddr1 + a1_8 * f1_6_0
-        + a1_10 * wd1_4;
-    let tau1 = F1_2 + F1_4 - kd1 * s1;
-    out[0] = tau1;
-    out[1] = tau2;
-    out[2] = 0.0;
-    out[3] = 0.0;
-    out[4] = adot1_3;
-    out[5] = 0.0;
-    out[6] = 0.0;
-    out[7] = 0.0;
-    out[8] = adot1_7;
-    out[9] = adot1_8;
-    out[10] = 0.0;
-    out[11] = adot1_10;
-    out[12] = 0.0;
-    out[13] = 0.0;
-    out[14] = adot2_3;
-    out[15] = 0.0;
-    out[16] = 0.0;
-    out[17] = 0.0;
-    out[18] = adot2_7;
-    out[19] = adot2_8;
-    out[20] = 0.0;
-    out[21] = adot2_10;
+    let F1_2 = (-a1_8).madd(f1_8_t1, a1_7.madd(wd1_4, a1_3.madd(qddr1, tau2_t1)));
+    let F1_4 = a1_10
+        .madd(
+            wd1_4,
+            a1_8.madd(f1_6_0, a1_7.madd(qddr1, X2_00.madd(F2_4, X2_01 * F2_3))),
+        );
+    let tau1 = (-kd1).madd(s1, F1_2 + F1_4);
+    out[0] = L::store(tau1);
+    out[1] = L::store(tau2);
+    out[2] = L::store(L::c(0.0));
+    out[3] = L::store(L::c(0.0));
+    out[4] = L::store(adot1_3);
+    out[5] = L::store(L::c(0.0));
+    out[6] = L::store(L::c(0.0));
+    out[7] = L::store(L::c(0.0));
+    out[8] = L::store(adot1_7);
+    out[9] = L::store(adot1_8);
+    out[10] = L::store(L::c(0.0));
+    out[11] = L::store(adot1_10);
+    out[12] = L::store(L::c(0.0));
+    out[13] = L::store(L::c(0.0));
+    out[14] = L::store(adot2_3);
+    out[15] = L::store(L::c(0.0));
+    out[16] = L::store(L::c(0.0));
+    out[17] = L::store(L::c(0.0));
+    out[18] = L::store(adot2_7);
+    out[19] = L::store(adot2_8);
+    out[20] = L::store(L::c(0.0));
+    out[21] = L::store(adot2_10);
 }
-/// `planar2`'s generated law as an `arcgen_controller::law::LawKernel`: what `arcgen_controller::control::AdaptiveController` and the executor run.
+/// `planar2`'s generated law as an `arcgen_controller::law::LawKernel` (running [`step`]): what `arcgen_controller::control::AdaptiveController` runs.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Law;
 impl arcgen_controller::law::LawKernel for Law {

@@ -97,6 +97,55 @@ fn median_ns_pair(mut f: impl FnMut(), mut g: impl FnMut()) -> (f64, f64) {
     (median(&mut fs), median(&mut gs))
 }
 
+/// The kernel's builds, timed in interleaved pairs.
+#[derive(Serialize)]
+struct Variants {
+    /// Whether `step` runs the fused (AVX2 + FMA) build on this CPU.
+    fma: bool,
+    /// `step`, ns per cycle.
+    step_ns: f64,
+    /// `step_plain` (the executor's bits), ns per cycle.
+    plain_ns: f64,
+    /// `step4`, ns per state (a call computes four).
+    batch4_ns_per_state: f64,
+}
+
+/// Times `step` against `step_plain`, then against `step4` (per state).
+fn variants(built: &BuiltRobot, inputs: &[LawInput]) -> Variants {
+    let layout = arcgen_controller::law::Layout { n: built.dof };
+    let batches: Vec<Vec<[f64; 4]>> = inputs
+        .chunks_exact(4)
+        .map(|four| (0..layout.input_len()).map(|i| std::array::from_fn(|j| four[j].as_slice()[i])).collect())
+        .collect();
+    let mut out = LawOutput::zeros(built.dof);
+    let mut out4 = vec![[0.0; 4]; layout.output_len()];
+    let (mut i, mut j) = (0, 0);
+    let mut step = || {
+        i = (i + 1) % inputs.len();
+        built.step(black_box(&inputs[i]), &mut out).expect("buffers sized for the robot");
+        black_box(&out);
+    };
+    let mut plain_out = LawOutput::zeros(built.dof);
+    let (step_ns, plain_ns) = median_ns_pair(&mut step, || {
+        j = (j + 1) % inputs.len();
+        built.step_plain(black_box(&inputs[j]), &mut plain_out).expect("buffers sized for the robot");
+        black_box(&plain_out);
+    });
+    let mut k = 0;
+    let (_, batch_ns) = median_ns_pair(
+        || {
+            k = (k + 1) % inputs.len();
+            built.step(black_box(&inputs[k]), &mut plain_out).expect("buffers sized for the robot");
+        },
+        || {
+            j = (j + 1) % batches.len();
+            built.step4(black_box(&batches[j]), &mut out4).expect("buffers sized for the robot");
+            black_box(&out4);
+        },
+    );
+    Variants { fma: arcgen_controller::lane::has_fma(), step_ns, plain_ns, batch4_ns_per_state: batch_ns / 4.0 }
+}
+
 /// One configuration to measure: a schedule of a preset on some workers.
 struct Setup {
     name: String,
@@ -461,11 +510,19 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     let ops_generated = built.ops[0] + built.ops[1];
     let ops_naive = built.naive_ops[0] + built.naive_ops[1];
     let ratio = reference_ns / generated_ns;
+    let variants = variants(built, &inputs);
     if !args.json {
         println!("robot {}: one cycle of the adaptive law", built.name);
         println!("  generated kernel  {generated_ns:>10.1} ns   {ops_generated:>6} mul+add");
         println!("  reference (naive) {reference_ns:>10.1} ns   {ops_naive:>6} mul+add (dense 6×6 formulation)");
         println!("  speed-up {ratio:.1}×, {:.1}× fewer operations", ops_naive as f64 / ops_generated as f64);
+        println!(
+            "  kernel variants: {} {:.1} ns, plain {:.1} ns; batched, 4 states per call: {:.1} ns per state",
+            if variants.fma { "fused (FMA)" } else { "step (no FMA on this CPU: plain)" },
+            variants.step_ns,
+            variants.plain_ns,
+            variants.batch4_ns_per_state
+        );
     }
 
     let machine = Machine::current();
@@ -498,6 +555,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
             "generated_ns": generated_ns,
             "reference_ns": reference_ns,
             "ratio": ratio,
+            "variants": variants,
             "ops_generated": ops_generated,
             "ops_naive": ops_naive,
             "executor": {

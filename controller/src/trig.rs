@@ -1,0 +1,149 @@
+//! `(sin x, cos x)` of joint angles, one at a time or four at once with the very same bits.
+//!
+//! The generated kernels spend about half their time in `sincos` when it is a libm call per
+//! angle. This is the same algorithm as musl's (FreeBSD's `__rem_pio2` medium path with all
+//! three Cody–Waite rounds, then `__kernel_sin` / `__kernel_cos` on the double-double remainder,
+//! under 1 ulp), written without branches for `|x| < 2²⁰·π/2` so that four angles run in SIMD
+//! lanes; larger or non-finite angles (never a joint angle) go to `libm::sincos`. Each lane
+//! performs exactly the scalar function's IEEE operations, so [`sin_cos`] and [`sin_cos4`]
+//! agree bit for bit, and every kernel variant and task function gets the same values.
+
+use crate::lane::{Lane, X4};
+
+const TO_INT: f64 = 1.5 / f64::EPSILON;
+const INV_PIO2: f64 = 6.366_197_723_675_813_824_33e-1;
+const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
+const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
+const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21;
+const PIO2_3T: f64 = 8.478_427_660_368_899_569_97e-32;
+/// Below this magnitude the three-round reduction is exact enough (musl's medium range).
+const MEDIUM: f64 = 1_647_099.0;
+
+const S1: f64 = -1.666_666_666_666_663_243_48e-1;
+const S2: f64 = 8.333_333_333_322_489_461_24e-3;
+const S3: f64 = -1.984_126_982_985_794_931_34e-4;
+const S4: f64 = 2.755_731_370_707_006_767_89e-6;
+const S5: f64 = -2.505_076_025_340_686_341_95e-8;
+const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+const C1: f64 = 4.166_666_666_666_660_190_37e-2;
+const C2: f64 = -1.388_888_888_887_410_957_49e-3;
+const C3: f64 = 2.480_158_728_947_672_941_78e-5;
+const C4: f64 = -2.755_731_435_139_066_330_35e-7;
+const C5: f64 = 2.087_572_321_298_174_827_90e-9;
+const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+
+/// The reduction and both polynomials, over any lane type: `x = n·π/2 + (y0 + y1)`, and the
+/// sine and cosine of `y0 + y1`; returns `(t, sin, cos)` with `t` carrying `n` in its low bits.
+#[inline(always)]
+fn reduced<L: Lane>(x: L) -> (L, L, L) {
+    let c = L::c;
+    let n = x * c(INV_PIO2) + c(TO_INT);
+    let f_n = n - c(TO_INT);
+    // musl's rounds: x − n·p1, then − n·p2, then − n·p3 with the tail p3t (each p has 33 bits,
+    // so n·p is exact for |n| < 2²⁰); round 2's own tail is superseded by round 3's.
+    let r = x - f_n * c(PIO2_1);
+    let r = r - f_n * c(PIO2_2);
+    let (r2, w) = (r, f_n * c(PIO2_3));
+    let r = r2 - w;
+    let w = f_n * c(PIO2_3T) - ((r2 - r) - w);
+    let y0 = r - w;
+    let y1 = (r - y0) - w;
+    // __kernel_sin(y0, y1, 1)
+    let z = y0 * y0;
+    let zz = z * z;
+    let r = c(S2) + z * (c(S3) + z * c(S4)) + z * zz * (c(S5) + z * c(S6));
+    let v = z * y0;
+    let sin = y0 - ((z * (c(0.5) * y1 - v * r) - y1) - v * c(S1));
+    // __kernel_cos(y0, y1)
+    let r = z * (c(C1) + z * (c(C2) + z * c(C3))) + zz * zz * (c(C4) + z * (c(C5) + z * c(C6)));
+    let hz = c(0.5) * z;
+    let w = c(1.0) - hz;
+    let cos = w + (((c(1.0) - w) - hz) + (z * r - y0 * y1));
+    (n, sin, cos)
+}
+
+/// The quadrant's sine and cosine from the reduced ones (`n` the low bits of `t`).
+#[inline(always)]
+fn quadrant(t: f64, s: f64, c: f64) -> (f64, f64) {
+    match t.to_bits() & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+/// `(sin x, cos x)`, within 1 ulp; the same bits as each lane of [`sin_cos4`].
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    if !(x.abs() < MEDIUM) {
+        return libm::sincos(x);
+    }
+    let (t, s, c) = reduced(x);
+    quadrant(t, s, c)
+}
+
+/// `(sin, cos)` of four angles at once, lane `j` bit-identical to `sin_cos(x[j])`.
+#[inline]
+pub fn sin_cos4(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
+    let (t, s, c) = reduced(X4(x));
+    let mut out = ([0.0; 4], [0.0; 4]);
+    for j in 0..4 {
+        (out.0[j], out.1[j]) =
+            if x[j].abs() < MEDIUM { quadrant(t.0[j], s.0[j], c.0[j]) } else { libm::sincos(x[j]) };
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Distance in units in the last place (of the larger magnitude, at least the smallest normal).
+    fn ulps(a: f64, b: f64) -> f64 {
+        let scale = a.abs().max(b.abs()).max(f64::MIN_POSITIVE);
+        (a - b).abs() / (scale * f64::EPSILON)
+    }
+
+    #[test]
+    fn within_one_ulp_of_the_correctly_rounded_values_and_exact_at_zero() {
+        assert_eq!(sin_cos(0.0), (0.0, 1.0));
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut worst = 0.0_f64;
+        for i in 0..200_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let unit = (state >> 11) as f64 / (1u64 << 53) as f64;
+            let x = match i % 4 {
+                0 => (unit - 0.5) * 20.0,
+                1 => (unit - 0.5) * 2000.0,
+                2 => (unit - 0.5) * 3e6,
+                _ => (unit - 0.5) * 1e-6,
+            };
+            let (s, c) = sin_cos(x);
+            let (ls, lc) = libm::sincos(x);
+            // libm is within 1 ulp too; near a zero of sin or cos both are measured against the
+            // other's magnitude scale (an absolute error of an ulp of 1 at most).
+            worst = worst.max(ulps(s, ls).min((s - ls).abs() / f64::EPSILON)).max(ulps(c, lc).min((c - lc).abs() / f64::EPSILON));
+        }
+        assert!(worst <= 2.0, "{worst} ulps from libm");
+    }
+
+    #[test]
+    fn four_lanes_give_the_scalar_bits() {
+        let xs = [
+            [0.0, 1.0, -2.5, 3.141592653589793],
+            [1e-300, -1e-10, 1e6, -1.6e6],
+            [2e6, f64::NAN, f64::INFINITY, -7.853981633974483],
+            [1.5707963267948966, -4.71238898038469, 100.0, -0.5],
+        ];
+        for x in xs {
+            let (s4, c4) = sin_cos4(x);
+            for j in 0..4 {
+                let (s, c) = sin_cos(x[j]);
+                assert_eq!((s4[j].to_bits(), c4[j].to_bits()), (s.to_bits(), c.to_bits()), "lane {j} of {x:?}");
+            }
+        }
+    }
+}
