@@ -45,6 +45,7 @@ def arcgen_binary():
     if os.environ.get("CARGO_TARGET_DIR"):
         candidates.append(Path(os.environ["CARGO_TARGET_DIR"]) / "release" / "arcgen")
     candidates.append(REPO / "target" / "release" / "arcgen")
+    candidates = list(dict.fromkeys(candidates))
     for path in candidates:
         if path.is_file() and os.access(path, os.X_OK):
             return path
