@@ -1,7 +1,6 @@
 //! arcgen: the built-in robots with their generated kernels, and what the CLI shares.
 
 pub mod equations;
-pub mod gantt;
 pub mod robots;
 
 use std::str::FromStr;

@@ -2,6 +2,9 @@
 //! export).
 
 mod cmd;
+// Drawing (plotters, with its font stack) is the command line's alone: the library, which the C
+// API links whole into a static archive, stays free of it.
+mod gantt;
 mod plot;
 
 use std::process::ExitCode;

@@ -73,7 +73,39 @@ impl BuiltRobot {
     }
 }
 
+/// A flat law input or output (see [`arcgen_controller::law::Layout`]) of the wrong length.
+#[derive(Debug, thiserror::Error)]
+#[error("robot `{robot}` has {dof} joints, so the flat law {what} needs {expected} entries, not {got}")]
+pub struct FlatLengthMismatch {
+    /// The robot.
+    pub robot: &'static str,
+    /// Its joints.
+    pub dof: usize,
+    /// `input` or `output`.
+    pub what: &'static str,
+    /// Entries needed: `27·dof` for the input, `11·dof` for the output.
+    pub expected: usize,
+    /// Entries given.
+    pub got: usize,
+}
+
 impl BuiltRobot {
+    /// Runs the generated kernel on flat arrays laid out as [`arcgen_controller::law::Layout`]
+    /// says (input `27·dof`, output `11·dof`), with no copy: the same function, and so the same
+    /// bits, as [`BuiltRobot::step`]. What the C API's `arcgen_law` calls on the caller's arrays.
+    pub fn step_flat(&self, input: &[f64], out: &mut [f64]) -> Result<(), FlatLengthMismatch> {
+        let layout = arcgen_controller::law::Layout { n: self.dof };
+        for (what, expected, got) in
+            [("input", layout.input_len(), input.len()), ("output", layout.output_len(), out.len())]
+        {
+            if got != expected {
+                return Err(FlatLengthMismatch { robot: self.name, dof: self.dof, what, expected, got });
+            }
+        }
+        (self.kernel)(input, out);
+        Ok(())
+    }
+
     /// The robot model, parsed once from the embedded files and kept (the files were validated
     /// when the robot was generated, so this cannot fail for a robot in [`BUILT`]).
     pub fn model(&'static self) -> &'static Robot {

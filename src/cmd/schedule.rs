@@ -140,7 +140,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
     schedule.validate(&graph, &comm)?;
     if let Some(path) = &args.gantt {
         let title = format!("{source}: {m} processors, length {} ({:?})", schedule.length, args.algo);
-        arcgen_controller::atomic_file::write_atomically(path, &arcgen::gantt::svg(&graph, &schedule, &title)?)
+        arcgen_controller::atomic_file::write_atomically(path, &crate::gantt::svg(&graph, &schedule, &title)?)
             .map_err(|e| format!("{}: cannot write the Gantt chart: {e}", path.display()))?;
     }
     let assignment = schedule.assignment();
