@@ -212,7 +212,12 @@ impl Lane for X4Fused {
     #[inline(always)]
     fn madd(self, b: X4Fused, c: X4Fused) -> X4Fused {
         let (a, b, c) = (self.0, b.0, c.0);
-        X4Fused([a[0].mul_add(b[0], c[0]), a[1].mul_add(b[1], c[1]), a[2].mul_add(b[2], c[2]), a[3].mul_add(b[3], c[3])])
+        X4Fused([
+            a[0].mul_add(b[0], c[0]),
+            a[1].mul_add(b[1], c[1]),
+            a[2].mul_add(b[2], c[2]),
+            a[3].mul_add(b[3], c[3]),
+        ])
     }
 }
 
@@ -237,7 +242,10 @@ mod tests {
     #[test]
     fn lanes_compute_lane_by_lane_and_fused_rounds_once() {
         let (a, b, c) = (X4([1.5, -2.0, 3.25, 0.1]), X4([2.0, 0.5, -1.0, 0.3]), X4([0.25; 4]));
-        assert_eq!((a * b + c - a).0, [1.5 * 2.0 + 0.25 - 1.5, -2.0 * 0.5 + 0.25 + 2.0, 3.25 * -1.0 + 0.25 - 3.25, 0.1 * 0.3 + 0.25 - 0.1]);
+        assert_eq!(
+            (a * b + c - a).0,
+            [1.5 * 2.0 + 0.25 - 1.5, -2.0 * 0.5 + 0.25 + 2.0, 3.25 * -1.0 + 0.25 - 3.25, 0.1 * 0.3 + 0.25 - 0.1]
+        );
         assert_eq!((-a).0, [-1.5, 2.0, -3.25, -0.1]);
         // 0.1·0.3 − 0.03 is not 0 in one rounding: the fused product is exact before the add.
         let (x, y, z) = (0.1_f64, 0.3_f64, -0.03_f64);

@@ -89,8 +89,7 @@ pub fn sin_cos4(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
     let (t, s, c) = reduced(X4(x));
     let mut out = ([0.0; 4], [0.0; 4]);
     for j in 0..4 {
-        (out.0[j], out.1[j]) =
-            if x[j].abs() < MEDIUM { quadrant(t.0[j], s.0[j], c.0[j]) } else { libm::sincos(x[j]) };
+        (out.0[j], out.1[j]) = if x[j].abs() < MEDIUM { quadrant(t.0[j], s.0[j], c.0[j]) } else { libm::sincos(x[j]) };
     }
     out
 }
@@ -125,7 +124,9 @@ mod tests {
             let (ls, lc) = libm::sincos(x);
             // libm is within 1 ulp too; near a zero of sin or cos both are measured against the
             // other's magnitude scale (an absolute error of an ulp of 1 at most).
-            worst = worst.max(ulps(s, ls).min((s - ls).abs() / f64::EPSILON)).max(ulps(c, lc).min((c - lc).abs() / f64::EPSILON));
+            worst = worst
+                .max(ulps(s, ls).min((s - ls).abs() / f64::EPSILON))
+                .max(ulps(c, lc).min((c - lc).abs() / f64::EPSILON));
         }
         assert!(worst <= 2.0, "{worst} ulps from libm");
     }
