@@ -257,12 +257,10 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
     let plain_doc = " The same law in plain arithmetic (`a·b + c` rounded twice), compiled for AVX2 where the \
          CPU has it (same bits either way: Rust never fuses what it is not asked to): the bits the task \
          functions and the executor compute.";
-    let step4_doc = format!(
-        " Four cycles of the law at once, one per SIMD lane: element `i` of the input holds input \
+    let step4_doc = " Four cycles of the law at once, one per SIMD lane: element `i` of the input holds input \
          scalar `i` of the four states (`input[i][j]`, state `j`), likewise the output. Fused on \
          x86-64 with AVX2 and FMA, like [`step`], with vectorised sines and cosines \
-         ([`arcgen_controller::trig::sin_cos4`]): each lane is within 1e-14 of `step` for its state."
-    );
+         ([`arcgen_controller::trig::sin_cos4`]): each lane is within 1e-14 of `step` for its state.";
     let law_doc = format!(
         " `{name}`'s generated law as an `arcgen_controller::law::LawKernel` (running [`step`]): what \
          `arcgen_controller::control::AdaptiveController` runs."

@@ -10,27 +10,29 @@
 
 use crate::lane::{Lane, X4};
 
+// The constants are musl's, as bit patterns (they are the nearest doubles to their decimal
+// forms, which have more digits than a double holds).
 const TO_INT: f64 = 1.5 / f64::EPSILON;
-const INV_PIO2: f64 = 6.366_197_723_675_813_824_33e-1;
-const PIO2_1: f64 = 1.570_796_326_734_125_614_17;
-const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
-const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21;
-const PIO2_3T: f64 = 8.478_427_660_368_899_569_97e-32;
+const INV_PIO2: f64 = f64::from_bits(0x3FE45F30_6DC9C883);
+const PIO2_1: f64 = f64::from_bits(0x3FF921FB_54400000);
+const PIO2_2: f64 = f64::from_bits(0x3DD0B461_1A600000);
+const PIO2_3: f64 = f64::from_bits(0x3BA3198A_2E000000);
+const PIO2_3T: f64 = f64::from_bits(0x397B839A_252049C1);
 /// Below this magnitude the three-round reduction is exact enough (musl's medium range).
 const MEDIUM: f64 = 1_647_099.0;
 
-const S1: f64 = -1.666_666_666_666_663_243_48e-1;
-const S2: f64 = 8.333_333_333_322_489_461_24e-3;
-const S3: f64 = -1.984_126_982_985_794_931_34e-4;
-const S4: f64 = 2.755_731_370_707_006_767_89e-6;
-const S5: f64 = -2.505_076_025_340_686_341_95e-8;
-const S6: f64 = 1.589_690_995_211_550_102_21e-10;
-const C1: f64 = 4.166_666_666_666_660_190_37e-2;
-const C2: f64 = -1.388_888_888_887_410_957_49e-3;
-const C3: f64 = 2.480_158_728_947_672_941_78e-5;
-const C4: f64 = -2.755_731_435_139_066_330_35e-7;
-const C5: f64 = 2.087_572_321_298_174_827_90e-9;
-const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+const S1: f64 = f64::from_bits(0xBFC55555_55555549);
+const S2: f64 = f64::from_bits(0x3F811111_1110F8A6);
+const S3: f64 = f64::from_bits(0xBF2A01A0_19C161D5);
+const S4: f64 = f64::from_bits(0x3EC71DE3_57B1FE7D);
+const S5: f64 = f64::from_bits(0xBE5AE5E6_8A2B9CEB);
+const S6: f64 = f64::from_bits(0x3DE5D93A_5ACFD57C);
+const C1: f64 = f64::from_bits(0x3FA55555_5555554C);
+const C2: f64 = f64::from_bits(0xBF56C16C_16C15177);
+const C3: f64 = f64::from_bits(0x3EFA01A0_19CB1590);
+const C4: f64 = f64::from_bits(0xBE927E4F_809C52AD);
+const C5: f64 = f64::from_bits(0x3E21EE9E_BDB4B1C4);
+const C6: f64 = f64::from_bits(0xBDA8FAE9_BE8838D4);
 
 /// The reduction and both polynomials, over any lane type: `x = n·π/2 + (y0 + y1)`, and the
 /// sine and cosine of `y0 + y1`; returns `(t, sin, cos)` with `t` carrying `n` in its low bits.
@@ -76,7 +78,8 @@ fn quadrant(t: f64, s: f64, c: f64) -> (f64, f64) {
 /// `(sin x, cos x)`, within 1 ulp; the same bits as each lane of [`sin_cos4`].
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    if !(x.abs() < MEDIUM) {
+    // NaN compares false, so it goes to libm too (which returns NaN).
+    if x.abs() >= MEDIUM || x.is_nan() {
         return libm::sincos(x);
     }
     let (t, s, c) = reduced(x);
@@ -88,8 +91,8 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 pub fn sin_cos4(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
     let (t, s, c) = reduced(X4(x));
     let mut out = ([0.0; 4], [0.0; 4]);
-    for j in 0..4 {
-        (out.0[j], out.1[j]) = if x[j].abs() < MEDIUM { quadrant(t.0[j], s.0[j], c.0[j]) } else { libm::sincos(x[j]) };
+    for (j, &xj) in x.iter().enumerate() {
+        (out.0[j], out.1[j]) = if xj.abs() < MEDIUM { quadrant(t.0[j], s.0[j], c.0[j]) } else { libm::sincos(xj) };
     }
     out
 }
@@ -134,10 +137,10 @@ mod tests {
     #[test]
     fn four_lanes_give_the_scalar_bits() {
         let xs = [
-            [0.0, 1.0, -2.5, 3.141592653589793],
+            [0.0, 1.0, -2.5, std::f64::consts::PI],
             [1e-300, -1e-10, 1e6, -1.6e6],
             [2e6, f64::NAN, f64::INFINITY, -7.853981633974483],
-            [1.5707963267948966, -4.71238898038469, 100.0, -0.5],
+            [std::f64::consts::FRAC_PI_2, -4.71238898038469, 100.0, -0.5],
         ];
         for x in xs {
             let (s4, c4) = sin_cos4(x);
