@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The Python module's checks, runnable from anywhere and idempotent: a venv at
 # target/python-venv (made once) with pinned packages, the module built into it with
-# `maturin develop --release`, rustfmt and clippy on the binding crate, then pytest.
+# `maturin develop --release`, rustfmt and clippy on the binding crate, then pytest (the
+# MuJoCo closed loop of tests/test_mujoco.py included: MuJoCo is among the pinned packages).
 #
 # The build shares the repository's target/ (CARGO_TARGET_DIR): crates.io dependencies the root
 # build already compiled are reused. The arcgen crates themselves are compiled again, since

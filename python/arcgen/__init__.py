@@ -14,6 +14,9 @@ native module ``arcgen._native`` and re-exported here:
 Vectors go in as any sequence of real numbers (lists, tuples, numpy arrays of any real dtype) and
 come out as float64 numpy arrays. Bad arguments raise ``TypeError`` (not numbers) or
 ``ValueError`` (wrong length, NaN or ±inf, out of range, unknown robot), naming the argument.
+
+``arcgen.mujoco`` (imported on its own, it needs the ``mujoco`` package) loads the robots into
+MuJoCo and closes these controllers' loop on it.
 """
 
 from ._native import (
