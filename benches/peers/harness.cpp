@@ -13,9 +13,6 @@
 //                 is looked up and the arrays checked on every call); tau and adot.
 //   casadi_cse    CasADi's C of the same law, Function built with cse (R_law_cse); tau and adot.
 //   casadi_nocse  the same graph without cse (R_law_nocse).
-//   casadi_cse_nofma  R_law_cse's C compiled with -ffp-contract=off as well (run.sh renames it
-//                 R_law_cse_nofma): no fused multiply-adds, like arcgen's Rust, which never
-//                 contracts a*b + c (gcc contracts by default in GNU C mode under -march=native).
 //   casadi_id     CasADi's C of RNEA with the nominal parameters folded in (R_id): tau only.
 //   pin_rnea      pinocchio::rnea(model, data, q, qd, qdd_d): tau only, the model's parameters.
 //   pin_reglaw    the regressor law with Pinocchio: qd_r, qdd_r, s as the law defines them, then
@@ -72,18 +69,17 @@ typedef int (*casadi_work_fn)(casadi_int *sz_arg, casadi_int *sz_res, casadi_int
 #define PEER_FN(R, F)                                                                           \
   extern "C" int R##_##F(const double **arg, double **res, casadi_int *iw, double *w, int mem); \
   extern "C" int R##_##F##_work(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define PEER_ROBOT(R) PEER_FN(R, law_cse) PEER_FN(R, law_cse_nofma) PEER_FN(R, law_nocse) PEER_FN(R, id)
+#define PEER_ROBOT(R) PEER_FN(R, law_cse) PEER_FN(R, law_nocse) PEER_FN(R, id)
 #include "registry.h"
 #undef PEER_ROBOT
 
 struct CasadiRobot {
   const char *name;
-  casadi_fn law_cse, law_cse_nofma, law_nocse, id;
-  casadi_work_fn law_cse_work, law_cse_nofma_work, law_nocse_work, id_work;
+  casadi_fn law_cse, law_nocse, id;
+  casadi_work_fn law_cse_work, law_nocse_work, id_work;
 };
 static const CasadiRobot CASADI_ROBOTS[] = {
-#define PEER_ROBOT(R) \
-  {#R, R##_law_cse, R##_law_cse_nofma, R##_law_nocse, R##_id, R##_law_cse_work, R##_law_cse_nofma_work, R##_law_nocse_work, R##_id_work},
+#define PEER_ROBOT(R) {#R, R##_law_cse, R##_law_nocse, R##_id, R##_law_cse_work, R##_law_nocse_work, R##_id_work},
 #include "registry.h"
 #undef PEER_ROBOT
 };
@@ -271,8 +267,7 @@ int main(int argc, char **argv) {
   auto Y_ = [&](size_t i) { return out + i * N_OUT; };
 
   // ---------------------------------------------------------------- the contestants
-  CasadiCall cse(cr->law_cse, cr->law_cse_work), cse_nofma(cr->law_cse_nofma, cr->law_cse_nofma_work),
-      nocse(cr->law_nocse, cr->law_nocse_work), cid(cr->id, cr->id_work);
+  CasadiCall cse(cr->law_cse, cr->law_cse_work), nocse(cr->law_nocse, cr->law_nocse_work), cid(cr->id, cr->id_work);
   auto run_arcgen = [&](size_t i) {
     if (arcgen_law(robot.c_str(), X(i), Y_(i)) != ARCGEN_OK) fail(arcgen_last_error());
   };
@@ -338,9 +333,9 @@ int main(int argc, char **argv) {
   for (size_t i = 0; i < COUNT; i++) {
     const double *x = X(i);
     if (arcgen_law(robot.c_str(), x, ref.data()) != ARCGEN_OK) fail(arcgen_last_error());
-    for (auto *c : {&cse, &cse_nofma, &nocse}) {
+    for (auto *c : {&cse, &nocse}) {
       run_law(*c, i);
-      const std::string key = c == &cse ? "casadi_cse" : c == &nocse ? "casadi_nocse" : "casadi_cse_nofma";
+      const std::string key = c == &cse ? "casadi_cse" : "casadi_nocse";
       note(key + " tau", rel_err(Y_(i), ref.data(), n), 1e-12);
       note(key + " adot", rel_err(Y_(i) + n, ref.data() + n, 10 * n), 1e-12);
     }
@@ -388,7 +383,6 @@ int main(int argc, char **argv) {
   cs.push_back({"arcgen", timed(run_arcgen)});
   cs.push_back({"casadi_cse", timed([&](size_t i) { run_law(cse, i); })});
   cs.push_back({"casadi_nocse", timed([&](size_t i) { run_law(nocse, i); })});
-  cs.push_back({"casadi_cse_nofma", timed([&](size_t i) { run_law(cse_nofma, i); })});
   cs.push_back({"casadi_id", timed(run_cid)});
   cs.push_back({"pin_rnea", timed(run_rnea)});
   cs.push_back({"pin_reglaw", timed([&](size_t i) { run_reglaw(X(i), Y_(i), a_pin[i], p_pin[i]); })});
@@ -422,8 +416,6 @@ int main(int argc, char **argv) {
   const std::vector<Ratio> ratios = {
       {"arcgen/casadi_cse", "arcgen time / CasADi-cse time, full law", "arcgen", "casadi_cse", "<= 0.5"},
       {"arcgen/casadi_nocse", "arcgen time / CasADi no-cse time, full law", "arcgen", "casadi_nocse", ""},
-      {"arcgen/casadi_cse_nofma", "arcgen time / CasADi-cse time, C without FMA contraction", "arcgen", "casadi_cse_nofma",
-       ""},
       {"pin_rnea/arcgen", "Pinocchio RNEA time / arcgen law time", "pin_rnea", "arcgen", ">= 4"},
       {"pin_reglaw/arcgen", "Pinocchio regressor law time / arcgen law time", "pin_reglaw", "arcgen", ">= 10"},
       {"casadi_id/arcgen", "CasADi ID time / arcgen law time", "casadi_id", "arcgen", ""},

@@ -82,12 +82,6 @@ for robot in $ROBOTS; do
     "$CC" $CFLAGS -c "$OUT/$robot/${robot}_$stem.c" -o "$OUT/obj/${robot}_$stem.o"
     objs+=("$OUT/obj/${robot}_$stem.o")
   done
-  # For context: the cse law again without fused multiply-adds (arcgen's Rust never contracts;
-  # gcc does by default), its functions renamed R_law_cse_nofma*.
-  sed "s/${robot}_law_cse/${robot}_law_cse_nofma/g" "$OUT/$robot/${robot}_law_cse.c" >"$OUT/obj/${robot}_law_cse_nofma.c"
-  # shellcheck disable=SC2086
-  "$CC" $CFLAGS -ffp-contract=off -c "$OUT/obj/${robot}_law_cse_nofma.c" -o "$OUT/obj/${robot}_law_cse_nofma.o"
-  objs+=("$OUT/obj/${robot}_law_cse_nofma.o")
 done
 # Pinocchio's own interface definitions (lib/cmake/pinocchio/pinocchioTargets.cmake), header-only:
 # no PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION, so rnea and the regressor are compiled here.
