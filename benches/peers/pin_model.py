@@ -14,6 +14,8 @@ Pinocchio (the `pin` wheel) loads the URDF with pin.buildModelFromUrdf:
   locks removed by pin.buildReducedModel at q = 0 (Panda's two fingers); fixed joints are merged
   by the parser. That is the reduction arcgen's importer does (README, "URDF robots").
 
+Gravity is set from the robot file (a URDF carries none).
+
 The model is written to OUT/R/pin_model.txt as plain numbers (joint type, parent, placement,
 inertia per joint; gravity), which the harness rebuilds with Model::addJoint and
 appendBodyToJoint. The harness compiles Pinocchio's headers itself with the benchmark's flags
@@ -55,8 +57,17 @@ JOINT_TYPES = {
 
 
 def load(repo, name, arcgen_bin, out_dir):
+    """Pinocchio's model of robot `name`, where it came from, and whether its joint frames are
+    arcgen's link frames. Gravity is the robot file's (a URDF has none; Pinocchio's default is
+    (0, 0, -9.81), which is not every robot's)."""
     with open(os.path.join(repo, "robots", f"{name}.toml"), "rb") as f:
         spec = tomllib.load(f)
+    model, source, same_frames = load_urdf(repo, name, arcgen_bin, out_dir, spec)
+    model.gravity.linear = np.array([float(g) for g in spec.get("gravity", [0.0, 0.0, -9.81])])
+    return model, source, same_frames
+
+
+def load_urdf(repo, name, arcgen_bin, out_dir, spec):
     if "urdf" in spec:
         path = os.path.normpath(os.path.join(repo, "robots", spec["urdf"]))
         full = pin.buildModelFromUrdf(path)
@@ -87,6 +98,8 @@ def main():
     args = ap.parse_args()
     name = args.robot
     out_dir = os.path.join(args.out, name)
+    if not os.path.exists(os.path.join(out_dir, "inputs.txt")):
+        sys.exit(f"{name}: no {out_dir}/inputs.txt; run casadi_law.py for this robot first")
     arcgen = M.Arcgen(args.lib)
     n = arcgen.dof(name)
 
