@@ -85,3 +85,157 @@ fn inspect_prints_a_quantity_down_to_the_inputs() {
     let (_, err, ok) = arcgen(&["inspect", "tau_9"], "");
     assert!(!ok && err.contains("no quantity or scalar `tau_9`"), "{err}");
 }
+
+fn arcgen_bytes(args: &[&str], stdin: &[u8]) -> (String, String, bool) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_arcgen"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("arcgen runs");
+    child.stdin.take().unwrap().write_all(stdin).unwrap();
+    let out = child.wait_with_output().unwrap();
+    (String::from_utf8(out.stdout).unwrap(), String::from_utf8(out.stderr).unwrap(), out.status.success())
+}
+
+#[test]
+fn dynamics_reports_invalid_utf8_arrays_and_overflow_by_line_and_goes_on() {
+    let good = br#"{"q":[0,0],"qd":[0,0],"qdd":[0,0]}"#;
+    let mut input = Vec::new();
+    for line in [
+        &good[..],
+        b"{\"q\":[0,0],\"qd\":[0,0],\"qdd\":[0,\xc3]}",
+        b"[[0,0],[0,0],[0,0]]",
+        br#"{"q":[0,0],"qd":[1e200,1e200],"qdd":[0,0]}"#,
+        b"\"q\"",
+        &good[..],
+    ] {
+        input.extend_from_slice(line);
+        input.push(b'\n');
+    }
+    for engine in ["reference", "generated"] {
+        let (out, err, ok) = arcgen_bytes(&["dynamics", "--robot", "planar2", "--engine", engine], &input);
+        assert!(!ok, "{engine}: bad lines make the exit status non-zero");
+        assert_eq!(out.lines().count(), 2, "{engine}: the good lines before and after are answered: {out}");
+        assert!(!out.contains("null"), "{engine}: no non-finite torque is printed: {out}");
+        assert!(err.contains("stdin:2: not UTF-8 (byte 32 "), "{engine}: {err}");
+        assert!(
+            err.contains("stdin:3: expected an object {\"q\":[..],\"qd\":[..],\"qdd\":[..]}, found an array"),
+            "{err}"
+        );
+        assert!(err.contains("stdin:4: `tau[0]` (joint `joint1`) is "), "{engine}: {err}");
+        assert!(err.contains("τ is not finite for these inputs"), "{engine}: {err}");
+        assert!(err.contains("stdin:5: expected an object") && err.contains("found a string"), "{err}");
+        assert_eq!(err.lines().count(), 4, "{engine}: one message per bad line: {err}");
+    }
+}
+
+/// Runs `arcgen args` with its standard output a pipe that is closed after `read` bytes (0:
+/// before the command writes anything) and returns its exit status and standard error.
+fn with_early_closed_stdout(args: &[&str], stdin: &[u8], read: usize) -> (bool, String) {
+    use std::io::Read;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_arcgen"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("arcgen runs");
+    let mut stdout = child.stdout.take().unwrap();
+    let mut stdin_pipe = child.stdin.take().unwrap();
+    let input = stdin.to_vec();
+    // The command may stop reading once its output is gone: writing its input can then fail.
+    let feeder = std::thread::spawn(move || {
+        let _ = stdin_pipe.write_all(&input);
+    });
+    let mut buf = vec![0u8; read];
+    stdout.read_exact(&mut buf).unwrap();
+    drop(stdout);
+    let out = child.wait_with_output().unwrap();
+    feeder.join().unwrap();
+    (out.status.success(), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn every_printing_command_exits_quietly_when_the_reader_closes_the_pipe() {
+    let dir = std::env::temp_dir().join(format!("arcgen-pipe-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cal = dir.join("cal.json");
+    let line = "{\"q\":[0,0],\"qd\":[0,0],\"qdd\":[0,0]}\n".repeat(20_000);
+    let commands: [(&[&str], &[u8]); 7] = [
+        (&["bench", "--robot", "planar2", "--cycles", "200", "--max-workers", "2"], b""),
+        (&["schedule", "--grain", "coarse", "--procs", "2", "--budget-ms", "100"], b""),
+        (&["calibrate", "--robot", "planar2", "--grain", "coarse", "--out", cal.to_str().unwrap()], b""),
+        (&["simulate", "--robot", "planar2", "--duration", "0.05"], b""),
+        (&["inspect", "--robot", "puma560"], b""),
+        (&["dynamics", "--robot", "planar2"], line.as_bytes()),
+        (&["export", "--robot", "puma560"], b""),
+    ];
+    for (args, stdin) in commands {
+        // Closed before the first write, and after the first few bytes (the big outputs go on).
+        let reads: &[usize] = if args[0] == "bench" || args[0] == "calibrate" { &[0] } else { &[0, 8] };
+        for &read in reads {
+            let (ok, stderr) = with_early_closed_stdout(args, stdin, read);
+            assert!(!stderr.contains("panicked"), "{args:?} after {read} bytes: {stderr}");
+            assert!(ok && stderr.is_empty(), "{args:?} after {read} bytes must exit 0 quietly: {stderr}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn negative_and_zero_numbers_reach_the_real_validation() {
+    let runs: [(&[&str], &str); 9] = [
+        (&["simulate", "--payload-mass", "-1"], "payload mass must be finite and ≥ 0, not -1"),
+        (&["simulate", "--duration", "-1"], "duration must be positive and finite, not -1"),
+        (&["simulate", "--lambda", "-2.5"], "lambda must be positive and finite, not -2.5"),
+        (&["simulate", "--substeps", "-3"], "-3 is out of range: expected a whole number ≥ 1"),
+        (&["simulate", "--record-every", "5"], "--record-every sets the interval of the --csv and --plot"),
+        (&["bench", "--cycles", "-5"], "-5 is out of range: expected a whole number from 1 to"),
+        (&["bench", "--cycles", "0"], "'--cycles <CYCLES>': 0 is out of range"),
+        (&["bench", "--max-workers", "0"], "0 is out of range: expected a whole number from 1 to 16"),
+        (&["bench", "--wait", "spin", "--spins", "10"], "--spins applies to --wait yield and --wait park"),
+    ];
+    for (args, message) in runs {
+        let (_, err, ok) = arcgen(args, "");
+        assert!(!ok, "{args:?} must fail");
+        assert!(err.starts_with("error: ") && err.contains(message), "{args:?}: {err}");
+        assert!(!err.contains("unexpected argument"), "{args:?}: {err}");
+    }
+    let more: [(&[&str], &str); 4] = [
+        (&["bench", "--cycles", "20000000"], "at most 10000000 cycles are timed per configuration"),
+        (&["bench", "--period-us", "0"], "0 is out of range"),
+        (&["schedule", "--comm", "-1,2"], "latency `-1`: -1 is out of range"),
+        (&["calibrate", "--grain", "fine", "--grain", "fine"], "--grain `fine` is given twice"),
+    ];
+    for (args, message) in more {
+        let (_, err, ok) = arcgen(args, "");
+        assert!(!ok && err.contains(message), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn schedule_text_names_algorithms_bounds_and_tasks_in_words() {
+    let (out, err, ok) = arcgen(&["schedule", "--grain", "coarse", "--procs", "3"], "");
+    assert!(ok, "{err}");
+    assert!(out.contains("lower bound 1021, from the critical path"), "{out}");
+    assert!(
+        out.contains("DF/IHS length 1021: proved optimal: it reaches the lower bound (the critical path)"),
+        "{out}"
+    );
+    assert!(out.contains("P0 (busy 1021, 20 tasks): up_1 (0), up_2 (1), "), "task names in the lists: {out}");
+    let stg = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/robot.stg");
+    let (out, err, ok) = arcgen(&["schedule", "--stg", stg, "--procs", "3"], "");
+    assert!(ok, "{err}");
+    assert!(out.contains("lower bound 843, from the load-density bound"), "{out}");
+    assert!(out.contains("(the load-density bound)"), "{out}");
+    let (out, _, ok) = arcgen(&["schedule", "--grain", "coarse", "--procs", "3", "--algo", "cpmisf"], "");
+    assert!(ok && out.contains("CP/MISF length 1065: not proved optimal"), "{out}");
+    for debug in ["Dfihs", "Cpmisf", "ProvedLowerBound", "Exhausted", "TimeBudget", "NodeBudget"] {
+        assert!(!out.contains(debug), "Rust names in the text: {out}");
+    }
+    let (json, _, ok) = arcgen(&["schedule", "--grain", "coarse", "--procs", "3", "--json"], "");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert!(ok && v["stop"] == "ProvedLowerBound" && v["algo"] == "dfihs" && v["bound"] == "critical_path", "{v}");
+}

@@ -151,3 +151,42 @@ fn bench_reports_every_configuration_and_an_auto_choice_in_json() {
     let auto = &v["executor"]["auto"];
     assert!(auto["choice"].is_string() && auto["reason"].is_string(), "{v}");
 }
+
+#[test]
+fn bench_text_names_the_wait_policy_in_words() {
+    let (stdout, _) = arcgen(&["bench", "--robot", "planar2", "--cycles", "500", "--max-workers", "2"]);
+    assert!(stdout.contains("workers wait: spin 4096 then yield"), "{stdout}");
+    assert!(!stdout.contains("SpinThen"), "Rust names in the text: {stdout}");
+    let (stdout, _) = arcgen(&[
+        "bench",
+        "--robot",
+        "planar2",
+        "--cycles",
+        "300",
+        "--max-workers",
+        "2",
+        "--wait",
+        "park",
+        "--spins",
+        "8",
+    ]);
+    assert!(stdout.contains("workers wait: spin 8 then park"), "{stdout}");
+}
+
+#[test]
+fn bench_verify_runs_every_configuration_bit_for_bit() {
+    let (stdout, _) = arcgen(&["bench", "--robot", "planar2", "--verify", "--cycles", "400", "--max-workers", "2"]);
+    // Two presets: M = 1 once each; M = 2 oblivious and aware under three wait policies each.
+    assert!(stdout.contains("all 14 configurations are bit for bit the fused kernel: 5600 cycles checked"), "{stdout}");
+    for wait in ["spin ", "spin 4096 then yield", "spin 4096 then park"] {
+        assert!(stdout.contains(wait), "{wait} missing: {stdout}");
+    }
+    let (stdout, _) =
+        arcgen(&["bench", "--robot", "planar2", "--verify", "--cycles", "120", "--max-workers", "3", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(v["configurations"], 2 + 2 * 2 * 3 * 2, "{v}");
+    assert_eq!(v["mismatches"], 0, "{v}");
+    for c in v["configs"].as_array().unwrap() {
+        assert!(c["cycles"] == 120 && c["mismatches"] == 0 && c["first_mismatch"].is_null(), "{c}");
+    }
+}

@@ -279,7 +279,15 @@ fn estimates_round_trip_and_bad_files_are_rejected() {
     let short = write("short.json", &good.replacen(",\n    ", ",\n    1.0, ", 0).replace("\"dof\": 6", "\"dof\": 5"));
     let overflow = write("overflow.json", &good.replacen("0.0", "1e999", 1));
     let huge = write("huge.json", &good.replacen(&format!("{}", params[1]), "1e308", 1));
+    // serde takes a struct from an array of its fields in order; the format is an object.
+    let values: serde_json::Value = serde_json::from_str(&good).unwrap();
+    let as_array = serde_json::json!([values["format"], values["robot"], values["dof"], values["params"]]);
+    let array = write("array.json", &as_array.to_string());
     let cases = [
+        (
+            &array,
+            "expected a JSON object {\"format\": \"arcgen-estimates\", \"robot\", \"dof\", \"params\"}, found an array",
+        ),
         (&truncated, "not an estimates file"),
         (&other_robot, "estimates are for robot `stanford`, not `puma560`"),
         (&short, "estimates are for 5 joints, robot `puma560` has 6"),

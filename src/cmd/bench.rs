@@ -5,8 +5,11 @@
 //! Owns the benchmark's configurations, tables and JSON; the measuring primitives, the
 //! executor and the schedulers live in the controller and are only used here.
 
+mod verify;
+
 use std::error::Error;
 use std::hint::black_box;
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -43,14 +46,15 @@ pub struct Args {
     /// Print one JSON object instead of tables.
     #[arg(long)]
     json: bool,
-    /// Cycles timed per configuration.
-    #[arg(long, default_value_t = 100_000)]
-    cycles: usize,
+    /// Cycles per configuration: timed (at most 10 000 000: every sample is kept for the
+    /// percentiles), or checked bit for bit with `--verify` (at most 10^10).
+    #[arg(long, default_value_t = 100_000, value_parser = parse_cycles, allow_negative_numbers = true)]
+    cycles: u64,
     /// Calibration file from `arcgen calibrate` (task times and hand-off cost); measured now if absent.
     #[arg(long)]
     costs: Option<PathBuf>,
-    /// Largest number of workers tried (default: the machine's cores, at least 2, at most 4).
-    #[arg(long)]
+    /// Largest number of workers tried, 1 to 16 (default: the machine's cores, at least 2, at most 4).
+    #[arg(long, value_parser = parse_workers, allow_negative_numbers = true)]
     max_workers: Option<usize>,
     /// Pick the fastest configuration for this machine, and say why.
     #[arg(long)]
@@ -58,18 +62,53 @@ pub struct Args {
     /// Also measure the speed-up of M = 2 over the fused kernel for every built-in robot, by joints.
     #[arg(long)]
     scale: bool,
+    /// Instead of timing: run every configuration (each preset, schedule, worker count and
+    /// wait policy) for `--cycles` cycles of changing inputs and compare every output with the
+    /// fused kernel's, bit for bit; the exit status is non-zero if any differs.
+    #[arg(long, conflicts_with_all = ["auto", "scale"])]
+    verify: bool,
     /// How workers wait.
     #[arg(long, value_enum, default_value = "yield")]
     wait: WaitArg,
-    /// Spin rounds before yielding or parking.
-    #[arg(long, default_value_t = 4096)]
-    spins: u32,
-    /// Control period of the deadline count, microseconds.
-    #[arg(long, default_value_t = 1000)]
+    /// Spin rounds before yielding or parking (default 4096; not with `--wait spin`, which
+    /// never stops spinning).
+    #[arg(long, value_parser = parse_spins, allow_negative_numbers = true)]
+    spins: Option<u32>,
+    /// Control period of the deadline count, microseconds (1 to 60 000 000).
+    #[arg(long, default_value_t = 1000, value_parser = parse_period, allow_negative_numbers = true)]
     period_us: u64,
-    /// DF/IHS search budget per schedule, in nodes.
-    #[arg(long, default_value_t = 200_000)]
+    /// DF/IHS search budget per schedule, in nodes (0: the CP/MISF schedule, no search).
+    #[arg(long, default_value_t = 200_000, value_parser = parse_budget, allow_negative_numbers = true)]
     budget: u64,
+}
+
+/// The most cycles timed per configuration: each sample is kept (8 bytes) for the percentiles.
+const MAX_TIMED_CYCLES: u64 = 10_000_000;
+/// The most cycles checked per configuration by `--verify` (it keeps nothing per cycle).
+const MAX_VERIFIED_CYCLES: u64 = 10_000_000_000;
+/// The most workers `--max-workers` allows: the generated graphs have a few dozen tasks.
+const MAX_WORKERS: usize = 16;
+/// Spin rounds before yielding or parking when `--spins` is not given.
+const DEFAULT_SPINS: u32 = 4096;
+
+fn parse_cycles(s: &str) -> Result<u64, String> {
+    super::whole_in(s, 1, MAX_VERIFIED_CYCLES)
+}
+
+fn parse_workers(s: &str) -> Result<usize, String> {
+    super::whole_in(s, 1, MAX_WORKERS as u64).map(|m| m as usize)
+}
+
+fn parse_spins(s: &str) -> Result<u32, String> {
+    super::whole_in(s, 0, u64::from(u32::MAX)).map(|n| n as u32)
+}
+
+fn parse_period(s: &str) -> Result<u64, String> {
+    super::whole_in(s, 1, 60_000_000)
+}
+
+fn parse_budget(s: &str) -> Result<u64, String> {
+    super::whole_in(s, 0, u64::MAX)
 }
 
 /// Median nanoseconds per call of `f` and of `g`, over 31 rounds that time each for about
@@ -286,7 +325,7 @@ fn auto(bench: &Bench, setups: &[Setup], measured: &[Measured], handoff_ns: f64)
     }
     let setup = setups.iter().find(|s| s.name == best.name).ok_or("the best configuration has no setup")?;
     let rounds = 5;
-    let round_cycles = (bench.cycles / rounds).max(1000);
+    let round_cycles = (bench.cycles / rounds).max(1);
     let (mut km, mut cm, mut kp, mut cp) = (vec![], vec![], vec![], vec![]);
     for _ in 0..rounds {
         let kr = Bench { cycles: round_cycles, ..*bench }.kernel()?;
@@ -301,7 +340,7 @@ fn auto(bench: &Bench, setups: &[Setup], measured: &[Measured], handoff_ns: f64)
         Ok(Auto {
             choice: best.name.clone(),
             reason: format!(
-                "{} is {:.2}x faster than the fused kernel: {cm:.0} ns against {km:.0} ns median, p99 {cp:.0} against {kp:.0} ns, in {rounds} rounds interleaving the two",
+                "{} is {:.2}x faster than the fused kernel: {cm:.0} ns against {km:.0} ns median, p99 {cp:.0} against {kp:.0} ns, in {rounds} rounds of {round_cycles} cycles interleaving the two",
                 best.name,
                 km / cm
             ),
@@ -310,7 +349,7 @@ fn auto(bench: &Bench, setups: &[Setup], measured: &[Measured], handoff_ns: f64)
         Ok(Auto {
             choice: "kernel".into(),
             reason: format!(
-                "{} looked faster ({:.0} ns against {k:.0} ns median) but not when re-measured interleaved with the kernel ({cm:.0} against {km:.0} ns median, p99 {cp:.0} against {kp:.0} ns): the gain is within the noise, so the fused serial kernel",
+                "{} looked faster ({:.0} ns against {k:.0} ns median) but not when re-measured interleaved with the kernel in {rounds} rounds of {round_cycles} cycles ({cm:.0} against {km:.0} ns median, p99 {cp:.0} against {kp:.0} ns): the gain is within the noise, so the fused serial kernel",
                 best.name, best.latency.median_ns
             ),
         })
@@ -400,8 +439,9 @@ fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error
     Ok(points)
 }
 
-fn print_table(rows: &[Measured], period: Duration) {
-    println!(
+fn print_table(out: &mut impl Write, rows: &[Measured], period: Duration) -> std::io::Result<()> {
+    writeln!(
+        out,
         "  {:<24} {:>3} {:>5} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8} {:>6}",
         "configuration",
         "thr",
@@ -414,10 +454,11 @@ fn print_table(rows: &[Measured], period: Duration) {
         "max",
         "speed-up",
         format!(">{}", fmt_period(period))
-    );
+    )?;
     let opt = |x: Option<f64>| x.map_or_else(|| "-".to_string(), |v| format!("{v:.0}"));
     for r in rows {
-        println!(
+        writeln!(
+            out,
             "  {:<24} {:>3} {:>5} {:>9} {:>9} {:>9.0} {:>9.0} {:>9.0} {:>10.0} {:>7.2}x {:>6}",
             r.name,
             r.threads,
@@ -430,21 +471,49 @@ fn print_table(rows: &[Measured], period: Duration) {
             r.latency.max_ns,
             r.speedup,
             r.deadline_misses
-        );
+        )?;
     }
+    Ok(())
 }
 
 fn fmt_period(p: Duration) -> String {
     if p.as_micros().is_multiple_of(1000) { format!("{}ms", p.as_millis()) } else { format!("{}us", p.as_micros()) }
 }
 
-/// Runs the benchmark and prints tables or one JSON object.
+/// Runs the benchmark (or, with `--verify`, the bit-for-bit check) and prints tables or one
+/// JSON object.
 pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     let built = args.robot.built()?;
+    let spins = match (args.wait, args.spins) {
+        (WaitArg::Spin, Some(_)) => {
+            return Err("--spins applies to --wait yield and --wait park; --wait spin never stops spinning".into());
+        }
+        (_, spins) => spins.unwrap_or(DEFAULT_SPINS),
+    };
+    if !args.verify && args.cycles > MAX_TIMED_CYCLES {
+        return Err(format!(
+            "--cycles {}: at most {MAX_TIMED_CYCLES} cycles are timed per configuration (every sample is kept for the percentiles); --verify checks up to {MAX_VERIFIED_CYCLES}",
+            args.cycles
+        )
+        .into());
+    }
+    let cycles = usize::try_from(args.cycles).map_err(|_| "--cycles does not fit this machine's word")?;
     let robot = built.robot()?;
     let inputs = inputs(built)?;
+    let mut stdout = std::io::stdout().lock();
     // Every figure below is taken on the core of the executors' worker 0.
     pin_current_thread(0);
+    let machine = Machine::current();
+    let max_m = args.max_workers.unwrap_or(machine.cores.clamp(2, 4));
+    let workers: Vec<usize> = (1..=max_m).collect();
+    let (cal, source) = match &args.costs {
+        Some(path) => (Calibration::read(path)?, path.display().to_string()),
+        None => (Calibration::measure(built.graphs, &inputs[0]), "measured now".to_string()),
+    };
+    if args.verify {
+        let setups = setups(built, &cal, &workers, args.budget)?;
+        return verify::run(&mut stdout, built, &setups, args.cycles, spins, args.json);
+    }
     let mut out = LawOutput::zeros(robot.dof());
     let (mut i, mut j) = (0, 0);
     let (generated_ns, reference_ns) = median_ns_pair(
@@ -462,32 +531,28 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     let ops_naive = built.naive_ops[0] + built.naive_ops[1];
     let ratio = reference_ns / generated_ns;
     if !args.json {
-        println!("robot {}: one cycle of the adaptive law", built.name);
-        println!("  generated kernel  {generated_ns:>10.1} ns   {ops_generated:>6} mul+add");
-        println!("  reference (naive) {reference_ns:>10.1} ns   {ops_naive:>6} mul+add (dense 6×6 formulation)");
-        println!("  speed-up {ratio:.1}×, {:.1}× fewer operations", ops_naive as f64 / ops_generated as f64);
+        writeln!(stdout, "robot {}: one cycle of the adaptive law", built.name)?;
+        writeln!(stdout, "  generated kernel  {generated_ns:>10.1} ns   {ops_generated:>6} mul+add")?;
+        writeln!(
+            stdout,
+            "  reference (naive) {reference_ns:>10.1} ns   {ops_naive:>6} mul+add (dense 6×6 formulation)"
+        )?;
+        writeln!(stdout, "  speed-up {ratio:.1}×, {:.1}× fewer operations", ops_naive as f64 / ops_generated as f64)?;
     }
 
-    let machine = Machine::current();
-    let (cal, source) = match &args.costs {
-        Some(path) => (Calibration::read(path)?, path.display().to_string()),
-        None => (Calibration::measure(built.graphs, &inputs[0]), "measured now".to_string()),
-    };
     let wait = match args.wait {
         WaitArg::Spin => Wait::Spin,
-        WaitArg::Yield => Wait::SpinThenYield { spins: args.spins },
-        WaitArg::Park => Wait::SpinThenPark { spins: args.spins },
+        WaitArg::Yield => Wait::SpinThenYield { spins },
+        WaitArg::Park => Wait::SpinThenPark { spins },
     };
     let period = Duration::from_micros(args.period_us);
-    let bench = Bench { built, inputs: &inputs, cycles: args.cycles, wait, period };
+    let bench = Bench { built, inputs: &inputs, cycles, wait, period };
     let clock = LatencyStats::measure(1000, 10_000, None, |_| Ok::<(), std::convert::Infallible>(()))?;
-    let max_m = args.max_workers.unwrap_or(machine.cores.clamp(2, 4)).max(1);
-    let workers: Vec<usize> = (1..=max_m).collect();
     let setups = setups(built, &cal, &workers, args.budget)?;
     let mut measured = vec![bench.kernel()?];
     let k = measured[0].latency.median_ns;
     for s in &setups {
-        measured.push(bench.executor(s, args.cycles, k)?);
+        measured.push(bench.executor(s, cycles, k)?);
     }
     let chosen = if args.auto { Some(auto(&bench, &setups, &measured, cal.handoff.latency_ns)?) } else { None };
     let scale = if args.scale { Some(scale_up(&bench, args.budget)?) } else { None };
@@ -504,7 +569,8 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
                 "machine": machine,
                 "calibration": source,
                 "handoff": cal.handoff,
-                "cycles": args.cycles,
+                "cycles": cycles,
+                // The variant as Rust writes it (`SpinThenYield { spins: 4096 }`), kept as it was.
                 "wait": format!("{wait:?}"),
                 "period_us": args.period_us,
                 "clock_ns": clock.median_ns,
@@ -513,35 +579,39 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
                 "scale_up": scale,
             },
         });
-        println!("{v}");
+        writeln!(stdout, "{v}")?;
         return Ok(ExitCode::SUCCESS);
     }
     let load = machine.load_avg.map_or_else(|| "unknown".to_string(), |l| format!("{:.2}", l[0]));
-    println!();
-    println!(
-        "executor: {} cycles per configuration, {wait:?}, load average {load} on {} cores",
-        args.cycles, machine.cores
-    );
-    println!(
+    writeln!(stdout)?;
+    writeln!(
+        stdout,
+        "executor: {cycles} cycles per configuration, workers wait: {wait}, load average {load} on {} cores",
+        machine.cores
+    )?;
+    writeln!(
+        stdout,
         "  hand-off ({source}): {:.0} ns one way, {:.2} ns per scalar{}; each sample includes ~{:.0} ns of clock reads",
         cal.handoff.latency_ns,
         cal.handoff.per_scalar_ns,
         if cal.handoff.pinned { "" } else { " (threads not pinned)" },
         clock.median_ns
-    );
-    println!(
+    )?;
+    writeln!(
+        stdout,
         "  ns; schedule: the scheduler's length (measured task times; oblivious: free communication, aware: measured latency\n  and per-scalar cost as arrival delays); predicted: the executor's model (hand-offs pulled by the consumer,\n  helpers' inputs and outputs included, scatter/gather added); thr: threads; h-off: cross-worker waits per cycle"
-    );
-    print_table(&measured, period);
+    )?;
+    print_table(&mut stdout, &measured, period)?;
     if let Some(a) = &chosen {
-        println!();
-        println!("auto: {}", a.choice);
-        println!("  {}", a.reason);
+        writeln!(stdout)?;
+        writeln!(stdout, "auto: {}", a.choice)?;
+        writeln!(stdout, "  {}", a.reason)?;
     }
     if let Some(points) = &scale {
-        println!();
-        println!("scale-up, M = 2 against the fused kernel ({} cycles each):", args.cycles);
-        println!(
+        writeln!(stdout)?;
+        writeln!(stdout, "scale-up, M = 2 against the fused kernel ({cycles} cycles each):")?;
+        writeln!(
+            stdout,
             "  {:<10} {:>3} {:>10} {:<22} {:>3} {:>10} {:>8} {:>10} {:>9} {:>7} {:>7}",
             "robot",
             "N",
@@ -554,9 +624,10 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
             "pred. s-u",
             "bound",
             "data"
-        );
+        )?;
         for p in points {
-            println!(
+            writeln!(
+                stdout,
                 "  {:<10} {:>3} {:>10.0} {:<22} {:>3} {:>10.0} {:>7.2}x {:>10.0} {:>8.2}x {:>6.2}x {:>6.2}x",
                 p.robot,
                 p.dof,
@@ -569,20 +640,22 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
                 p.predicted_speedup,
                 p.bound,
                 p.data_bound
-            );
+            )?;
         }
         if let Some((l, s)) = points.last().map(|p| (p.handoff_ns, p.per_scalar_ns)) {
-            println!(
+            writeln!(
+                stdout,
                 "  data: 1 + c/(c + 26s), the most a helper computing whole links gains even with free \
                  synchronisation: c is the kernel's time per link, s = {s:.2} ns per scalar moved, and a link \
                  moves 26 (15 changing inputs, 11 outputs)"
-            );
-            println!(
+            )?;
+            writeln!(
+                stdout,
                 "  bound: 2T/(T + 2L), the most an M = 2 schedule that uses the helper can gain with a one-way hand-off of L = {l:.0} ns \
                  (the helper starts one hand-off after the input, its last result arrives one later); \
                  1.6x needs a kernel of T >= 8L = {:.1} us, before any data is moved",
                 8.0 * l / 1000.0
-            );
+            )?;
         }
     }
     Ok(ExitCode::SUCCESS)

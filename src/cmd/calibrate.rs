@@ -5,6 +5,7 @@
 //! the controller's (`arcgen_controller::executor::Calibration`).
 
 use std::error::Error;
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -30,6 +31,9 @@ pub struct Args {
 /// Measures, prints a summary and writes the calibration file.
 pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     let built = args.robot.built()?;
+    if let Some((k, g)) = args.grains.iter().enumerate().find(|(k, g)| args.grains[..*k].contains(g)) {
+        return Err(format!("--grain `{g}` is given twice (option {} repeats an earlier one)", k + 1).into());
+    }
     let graphs: Vec<&'static GeneratedGraph> = if args.grains.is_empty() {
         built.graphs.to_vec()
     } else {
@@ -50,37 +54,41 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     cal.write(&out)?;
 
     let m = &cal.machine;
+    let mut stdout = std::io::stdout().lock();
     let load = m.load_avg.map_or_else(|| "unknown".to_string(), |l| format!("{:.2} {:.2} {:.2}", l[0], l[1], l[2]));
-    println!(
+    writeln!(
+        stdout,
         "calibration of {} on {} ({} cores, load average {load})",
         cal.robot,
         m.cpu.as_deref().unwrap_or("an unknown CPU"),
         m.cores
-    );
+    )?;
     if m.load_avg.is_some_and(|l| l[0] > 0.5) {
-        println!("  the machine is busy: the figures are noisy; calibrate again when it is quiet");
+        writeln!(stdout, "  the machine is busy: the figures are noisy; calibrate again when it is quiet")?;
     }
     for p in &cal.presets {
         let sum: f64 = p.tasks.iter().map(|t| t.median_ns).sum();
-        println!(
+        writeln!(
+            stdout,
             "  {:<6} {:>3} tasks: {sum:>8.0} ns timed alone, serial cycle {:>8.0} ns (scatter + gather {:.0} ns); scheduler costs scaled by {:.2}",
             p.preset,
             p.tasks.len(),
             p.serial_cycle_ns,
             p.io_ns,
             p.context_factor()
-        );
+        )?;
     }
     let h = &cal.handoff;
     let points: Vec<String> = h.round_trips.iter().map(|r| format!("{}: {:.0}", r.scalars, r.ns)).collect();
-    println!(
-        "  hand-off between cores {:?}{}: {:.0} ns one way, {:.2} ns per extra scalar (round trips by scalars, ns: {})",
-        h.cores,
+    writeln!(
+        stdout,
+        "  hand-off between cores {}{}: {:.0} ns one way, {:.2} ns per extra scalar (round trips by scalars, ns: {})",
+        h.cores.iter().map(usize::to_string).collect::<Vec<_>>().join(" and "),
         if h.pinned { "" } else { " (not pinned)" },
         h.latency_ns,
         h.per_scalar_ns,
         points.join(", ")
-    );
-    println!("wrote {}", out.display());
+    )?;
+    writeln!(stdout, "wrote {}", out.display())?;
     Ok(ExitCode::SUCCESS)
 }

@@ -1,6 +1,8 @@
 //! `arcgen schedule`: critical path, lower bounds and an optimal (or best-found) schedule of
 //! a robot's task graph or of an STG file, with an optional Gantt chart.
 
+use std::fmt;
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -10,19 +12,20 @@ use arcgen_codegen::kernel::SymbolicLaw;
 use arcgen_codegen::partition::{Grain, Partition};
 use arcgen_controller::executor::Calibration;
 use arcgen_controller::schedule::{
-    Budget, CommModel, Edge, Schedule, Task, TaskGraph, cp_misf, critical_path, density_lower_bound, df_ihs, read_stg,
-    simple_lower_bound,
+    Budget, CommModel, Edge, Schedule, StopReason, Task, TaskGraph, cp_misf, critical_path, density_lower_bound,
+    df_ihs, read_stg, simple_lower_bound,
 };
+use clap::ValueEnum;
 
 /// Options of `arcgen schedule`.
 #[derive(clap::Args)]
 pub struct Args {
     /// Built-in robot whose task graph is scheduled.
-    #[arg(long, default_value = "puma560")]
+    #[arg(long, default_value = "puma560", conflicts_with = "stg")]
     robot: RobotArg,
     /// Grain: `coarse`, `fine`, or an average number of operations per task (`--grain-ops N`
     /// is the same option).
-    #[arg(long, alias = "grain-ops", default_value = "coarse")]
+    #[arg(long, alias = "grain-ops", default_value = "coarse", allow_hyphen_values = true, conflicts_with = "stg")]
     grain: String,
     /// Number of processors.
     #[arg(long, default_value_t = 2)]
@@ -35,7 +38,7 @@ pub struct Args {
     stg: Option<PathBuf>,
     /// Communication model `LATENCY,PER_SCALAR` (same unit as task costs): an edge between
     /// processors delays its successor by `latency + volume × per_scalar`.
-    #[arg(long, value_parser = parse_comm)]
+    #[arg(long, value_parser = parse_comm, allow_hyphen_values = true)]
     comm: Option<CommModel>,
     /// DF/IHS time budget in milliseconds.
     #[arg(long, default_value_t = 1000)]
@@ -61,12 +64,89 @@ enum Algo {
     Cpmisf,
 }
 
+impl fmt::Display for Algo {
+    /// The algorithm's name as the literature writes it.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Algo::Dfihs => "DF/IHS",
+            Algo::Cpmisf => "CP/MISF",
+        })
+    }
+}
+
+/// Which lower bound is the one in force: the largest, named.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Binding {
+    /// The critical path.
+    CriticalPath,
+    /// The work spread evenly, `⌈work/m⌉`.
+    Work,
+    /// The Fernandez–Bussell load-density bound, above both.
+    Density,
+    /// No bound: the exhausted search proved the length optimal.
+    Search,
+}
+
+impl Binding {
+    /// The bound that gives `bound`, checked in the order of the text (critical path, work,
+    /// density); a bound above all three can only come from an exhausted search.
+    fn of(bound: u64, cp: u64, work: u64, density: u64) -> Binding {
+        if bound == cp {
+            Binding::CriticalPath
+        } else if bound == work {
+            Binding::Work
+        } else if bound == density {
+            Binding::Density
+        } else {
+            Binding::Search
+        }
+    }
+
+    /// The name in `--json` (`bound`).
+    fn key(self) -> &'static str {
+        match self {
+            Binding::CriticalPath => "critical_path",
+            Binding::Work => "work",
+            Binding::Density => "density",
+            Binding::Search => "search",
+        }
+    }
+}
+
+impl fmt::Display for Binding {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Binding::CriticalPath => "the critical path",
+            Binding::Work => "the work per processor ⌈work/m⌉",
+            Binding::Density => "the load-density bound",
+            Binding::Search => "the exhausted search",
+        })
+    }
+}
+
+/// Why DF/IHS stopped, in words (the `--json` field `stop` keeps the variant's name).
+fn stop_words(stop: StopReason) -> &'static str {
+    match stop {
+        StopReason::ProvedLowerBound => "proved optimal: it reaches the lower bound",
+        StopReason::Exhausted => "proved optimal: the search tree was exhausted",
+        StopReason::NodeBudget => "not proved optimal: the node budget ran out",
+        StopReason::TimeBudget => "not proved optimal: the time budget ran out",
+    }
+}
+
+/// A task as the processor lists print it: its name, and its index when the name is not
+/// the index (STG tasks are named by their index).
+fn task_label(graph: &TaskGraph, t: usize) -> String {
+    let name = &graph.tasks()[t].name;
+    if *name == t.to_string() { name.clone() } else { format!("{name} ({t})") }
+}
+
 fn parse_comm(s: &str) -> Result<CommModel, String> {
     let parts: Vec<&str> = s.split(',').collect();
     let [l, p] = parts.as_slice() else {
         return Err(format!("expected LATENCY,PER_SCALAR (two integers), got `{s}`"));
     };
-    let num = |x: &str, what: &str| x.trim().parse::<u64>().map_err(|e| format!("{what} `{x}`: {e}"));
+    let num = |x: &str, what: &str| super::whole_in(x, 0, u64::MAX).map_err(|e| format!("{what} `{x}`: {e}"));
     Ok(CommModel { latency: num(l, "latency")?, per_scalar: num(p, "per-scalar cost")? })
 }
 
@@ -123,38 +203,49 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
     let m = args.procs;
     let (cp, total) = (critical_path(&graph), graph.total_work());
     let simple = simple_lower_bound(&graph, m);
+    let work_bound = total.div_ceil(m as u64);
+    let density = density_lower_bound(&graph, m);
     let started = Instant::now();
     let list = cp_misf(&graph, m, &comm);
-    let (schedule, lower_bound, optimal, nodes, stop): (Schedule, u64, bool, u64, String) = match args.algo {
+    let (schedule, lower_bound, optimal, nodes, stop, words): (Schedule, u64, bool, u64, String, &str) = match args.algo
+    {
         Algo::Cpmisf => {
-            let lb = density_lower_bound(&graph, m).max(simple);
-            let optimal = list.length == lb;
-            (list.clone(), lb, optimal, 0, if optimal { "reached the lower bound" } else { "heuristic" }.into())
+            let optimal = list.length == density;
+            let (stop, words) = if optimal {
+                ("reached the lower bound", "proved optimal: it reaches the lower bound")
+            } else {
+                ("heuristic", "not proved optimal: a heuristic, no search")
+            };
+            (list.clone(), density, optimal, 0, stop.into(), words)
         }
         Algo::Dfihs => {
             let r = df_ihs(&graph, m, &comm, Budget::time(Duration::from_millis(args.budget_ms)));
-            (r.schedule, r.lower_bound, r.optimal, r.nodes, format!("{:?}", r.stop))
+            (r.schedule, r.lower_bound, r.optimal, r.nodes, format!("{:?}", r.stop), stop_words(r.stop))
         }
     };
     let millis = started.elapsed().as_secs_f64() * 1e3;
     schedule.validate(&graph, &comm)?;
+    let binding = Binding::of(lower_bound, cp, work_bound, density);
     if let Some(path) = &args.gantt {
-        let title = format!("{source}: {m} processors, length {} ({:?})", schedule.length, args.algo);
+        let title = format!("{source}: {m} processors, {} length {}", args.algo, schedule.length);
         arcgen_controller::atomic_file::write_atomically(path, &arcgen::gantt::svg(&graph, &schedule, &title)?)
             .map_err(|e| format!("{}: cannot write the Gantt chart: {e}", path.display()))?;
     }
     let assignment = schedule.assignment();
+    let mut out = std::io::stdout().lock();
     if args.json {
+        let algo = args.algo.to_possible_value().map(|v| v.get_name().to_string()).unwrap_or_default();
         let v = serde_json::json!({
             "source": source,
             "procs": m,
-            "algo": format!("{:?}", args.algo).to_lowercase(),
+            "algo": algo,
             "comm": {"latency": comm.latency, "per_scalar": comm.per_scalar},
             "tasks": graph.len(),
             "total": total,
             "cp": cp,
             "simple_lower_bound": simple,
             "lower_bound": lower_bound,
+            "bound": binding.key(),
             "length": schedule.length,
             "cpmisf_length": list.length,
             "optimal": optimal,
@@ -163,26 +254,40 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
             "millis": millis,
             "assignment": assignment,
         });
-        println!("{v}");
+        writeln!(out, "{v}")?;
         return Ok(ExitCode::SUCCESS);
     }
-    println!("{source}: {} tasks, total work {total}, critical path {cp}", graph.len());
+    writeln!(out, "{source}: {} tasks, total work {total}, critical path {cp}", graph.len())?;
     if !comm.is_free() {
-        println!("communication: latency {} + {} per scalar", comm.latency, comm.per_scalar);
+        writeln!(out, "communication: latency {} + {} per scalar", comm.latency, comm.per_scalar)?;
     }
-    println!("processors {m}: lower bound {lower_bound} (max(CP, ⌈work/m⌉) = {simple})");
-    println!("CP/MISF length {}", list.length);
-    let verdict = if optimal { "optimal (proved)" } else { "best found, not proved optimal" };
-    println!(
-        "{:?} length {} — {verdict}; gap to the bound {}; {stop}; {nodes} nodes, {millis:.1} ms",
-        args.algo,
-        schedule.length,
-        schedule.length - lower_bound.min(schedule.length)
-    );
+    writeln!(
+        out,
+        "processors {m}: lower bound {lower_bound}, from {binding} (critical path {cp}, ⌈work/m⌉ {work_bound}, load density {density})"
+    )?;
+    writeln!(out, "CP/MISF length {}", list.length)?;
+    let gap = schedule.length - lower_bound.min(schedule.length);
+    let gap = if gap > 0 { format!(", gap {gap} to the lower bound") } else { String::new() };
+    let words = if optimal && binding != Binding::Search { format!("{words} ({binding})") } else { words.to_string() };
+    writeln!(out, "{} length {}: {words}{gap}; {nodes} nodes, {millis:.1} ms", args.algo, schedule.length)?;
     for (p, tasks) in assignment.iter().enumerate() {
         let busy: u64 = tasks.iter().map(|&t| graph.tasks()[t].cost).sum();
-        let list: Vec<String> = tasks.iter().map(usize::to_string).collect();
-        println!("  P{p} (busy {busy}): {}", list.join(" "));
+        let list: Vec<String> = tasks.iter().map(|&t| task_label(&graph, t)).collect();
+        writeln!(out, "  P{p} (busy {busy}, {} tasks): {}", tasks.len(), list.join(", "))?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Binding;
+
+    #[test]
+    fn the_binding_bound_is_named() {
+        assert_eq!(Binding::of(10, 10, 7, 10), Binding::CriticalPath);
+        assert_eq!(Binding::of(12, 10, 12, 12), Binding::Work);
+        assert_eq!(Binding::of(13, 10, 12, 13), Binding::Density);
+        assert_eq!(Binding::of(14, 10, 12, 13), Binding::Search);
+        assert_eq!(Binding::Density.to_string(), "the load-density bound");
+    }
 }

@@ -4,7 +4,7 @@
 //! plots and learned estimates.
 
 use std::fmt::Write as _;
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write as _};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -60,31 +60,31 @@ struct Options {
     #[arg(long, default_value = "puma560")]
     robot: RobotArg,
     /// Simulated time (s).
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
     duration: f64,
     /// Control rate (Hz).
-    #[arg(long, default_value_t = 1000.0)]
+    #[arg(long, default_value_t = 1000.0, allow_negative_numbers = true)]
     rate: f64,
     /// RK4 steps of the plant per control period.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = 2, value_parser = parse_count, allow_negative_numbers = true)]
     substeps: usize,
     /// Payload mass (kg), unknown to the controllers.
-    #[arg(long, default_value_t = 2.5)]
+    #[arg(long, default_value_t = 2.5, allow_negative_numbers = true)]
     payload_mass: f64,
     /// Payload position x,y,z in the last link's frame (m).
     #[arg(long, value_delimiter = ',', num_args = 1, allow_hyphen_values = true, default_value = "0,0,0.1")]
     payload_offset: Vec<f64>,
     /// Initial estimates (and the baselines' model) as a multiple of the nominal parameters.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     estimate_scale: f64,
     /// Desired trajectory.
     #[arg(long, value_enum, default_value_t = TrajectoryArg::Multisine)]
     trajectory: TrajectoryArg,
     /// Standard deviation of the position-sensor noise (rad).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     noise_q: f64,
     /// Standard deviation of the velocity-sensor noise (rad/s).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     noise_qd: f64,
     /// Clip commanded torques to the robot file's limits.
     #[arg(long)]
@@ -94,19 +94,19 @@ struct Options {
     robust: RobustArg,
     /// The remedy's number: projection box half-width (parameter scales, default 3), σ (1/s,
     /// default 0.5) or dead-zone width (rad/s, default 3× the noise's RMS ‖s‖, at least 0.05).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     robust_param: Option<f64>,
     /// Λ for every joint (1/s).
-    #[arg(long, default_value_t = Tuning::default().lambda)]
+    #[arg(long, default_value_t = Tuning::default().lambda, allow_negative_numbers = true)]
     lambda: f64,
     /// K_d,i / H_ii (1/s).
-    #[arg(long, default_value_t = Tuning::default().bandwidth)]
+    #[arg(long, default_value_t = Tuning::default().bandwidth, allow_negative_numbers = true)]
     bandwidth: f64,
     /// Adaptation rate r (1/s): P_j = r / mean(Y_jᵀ K_d⁻¹ Y_j) along the trajectory.
-    #[arg(long, default_value_t = Tuning::default().adaptation)]
+    #[arg(long, default_value_t = Tuning::default().adaptation, allow_negative_numbers = true)]
     adaptation: f64,
     /// Seed of the sensor noise and the quintic waypoints.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = parse_seed, allow_negative_numbers = true)]
     seed: u64,
     /// Print the summary as one JSON object instead of the table.
     #[arg(long)]
@@ -117,15 +117,27 @@ struct Options {
     /// Write PNG and SVG plots into this folder.
     #[arg(long, value_name = "DIR")]
     plot: Option<PathBuf>,
-    /// Record every this many control cycles in the CSV and plots.
-    #[arg(long, default_value_t = 10)]
-    record_every: usize,
+    /// Record every this many control cycles in the CSV and plots (default 10).
+    #[arg(long, value_parser = parse_count, allow_negative_numbers = true)]
+    record_every: Option<usize>,
     /// Save the final estimates to this file (atomically).
     #[arg(long, value_name = "FILE")]
     save_estimates: Option<PathBuf>,
     /// Start the adaptive controller from estimates saved by an earlier run.
     #[arg(long, value_name = "FILE")]
     load_estimates: Option<PathBuf>,
+}
+
+/// Cycles recorded in the trace when `--record-every` is not given.
+const DEFAULT_RECORD_EVERY: usize = 10;
+
+/// A count option (`--substeps`, `--record-every`): a whole number ≥ 1.
+fn parse_count(s: &str) -> Result<usize, String> {
+    super::whole_in(s, 1, usize::MAX as u64).map(|n| n as usize)
+}
+
+fn parse_seed(s: &str) -> Result<u64, String> {
+    super::whole_in(s, 0, u64::MAX)
 }
 
 impl Options {
@@ -163,7 +175,7 @@ impl Options {
             robust,
             tuning: Tuning { lambda: self.lambda, bandwidth: self.bandwidth, adaptation: self.adaptation },
             seed: self.seed,
-            record_every: self.record_every,
+            record_every: self.record_every.unwrap_or(DEFAULT_RECORD_EVERY),
         };
         if let (Robust::DeadZone { .. }, None) = (config.robust, self.robust_param) {
             config.robust = Robust::DeadZone { width: config.dead_zone_width(n) };
@@ -211,6 +223,18 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
     };
     let mut config = args.config(robot.dof())?;
     config.validate()?;
+    if let Some(every) = args.record_every {
+        if args.csv.is_none() && args.plot.is_none() {
+            return Err("--record-every sets the interval of the --csv and --plot time series; give one of them".into());
+        }
+        if every >= config.cycles() {
+            return Err(format!(
+                "--record-every {every} is not shorter than the run ({} control cycles): the time series would hold only the first and last cycle",
+                config.cycles()
+            )
+            .into());
+        }
+    }
     if let Some(path) = &args.load_estimates {
         config.initial_estimates = Some(estimates::load(path, &robot)?);
     }
@@ -236,12 +260,13 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
         estimates::save(path, &robot, &outcome.estimates)?;
         notes.push(format!("estimates: {}", path.display()));
     }
+    let mut stdout = std::io::stdout().lock();
     if args.json {
-        println!("{}", serde_json::to_string(&outcome.report)?);
+        writeln!(stdout, "{}", serde_json::to_string(&outcome.report)?)?;
     } else {
-        print!("{}", table(&outcome));
+        write!(stdout, "{}", table(&outcome))?;
         for note in notes {
-            println!("wrote {note}");
+            writeln!(stdout, "wrote {note}")?;
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -43,6 +43,18 @@ impl Default for Wait {
     }
 }
 
+impl std::fmt::Display for Wait {
+    /// The policy as the benchmark's text prints it: `spin`, `spin 4096 then yield`,
+    /// `spin 64 then park`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Wait::Spin => write!(f, "spin"),
+            Wait::SpinThenYield { spins } => write!(f, "spin {spins} then yield"),
+            Wait::SpinThenPark { spins } => write!(f, "spin {spins} then park"),
+        }
+    }
+}
+
 impl Wait {
     /// Whether helpers park between cycles.
     pub fn parks(self) -> bool {
@@ -79,5 +91,17 @@ impl Backoff {
             self.rounds += 1;
             spin_loop();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Wait;
+
+    #[test]
+    fn policies_read_as_words() {
+        assert_eq!(Wait::Spin.to_string(), "spin");
+        assert_eq!(Wait::default().to_string(), "spin 4096 then yield");
+        assert_eq!(Wait::SpinThenPark { spins: 64 }.to_string(), "spin 64 then park");
     }
 }

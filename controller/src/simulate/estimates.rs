@@ -85,8 +85,30 @@ pub fn load(path: &Path, robot: &Robot) -> Result<Vec<f64>, EstimatesError> {
         action: "cannot read estimates",
         source,
     })?;
-    let contents: EstimatesFile =
-        serde_json::from_str(&text).map_err(|e| EstimatesError::Parse { file: file.clone(), reason: e.to_string() })?;
+    parse(&text, robot, &file)
+}
+
+/// Parses and validates the text of an estimates file for `robot`; `file` names it in errors.
+///
+/// # Errors
+/// [`EstimatesError::Parse`] if the text is not one JSON object with the four fields (serde
+/// alone would also take an array of the four values in order, which the format is not),
+/// [`EstimatesError::Invalid`] if it does not fit the robot.
+pub fn parse(text: &str, robot: &Robot, file: &str) -> Result<Vec<f64>, EstimatesError> {
+    let file = file.to_string();
+    let parse_error = |reason: String| EstimatesError::Parse { file: file.clone(), reason };
+    let found = match text.trim_start().as_bytes().first() {
+        Some(b'{') => None,
+        Some(b'[') => Some("an array"),
+        None => Some("nothing"),
+        Some(_) => Some("something else"),
+    };
+    if let Some(found) = found {
+        return Err(parse_error(format!(
+            "expected a JSON object {{\"format\": \"{FORMAT}\", \"robot\", \"dof\", \"params\"}}, found {found}"
+        )));
+    }
+    let contents: EstimatesFile = serde_json::from_str(text).map_err(|e| parse_error(e.to_string()))?;
     let invalid = |reason: String| EstimatesError::Invalid { file: file.clone(), reason };
     if contents.format != FORMAT {
         return Err(invalid(format!("format is `{}`, expected `{FORMAT}`", contents.format)));
