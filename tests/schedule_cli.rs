@@ -44,6 +44,15 @@ fn gantt_chart_is_written() {
     assert!(ok, "{err}");
     let svg = std::fs::read_to_string(&path).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("P1"), "not a two-processor chart");
+    for text in [
+        "time (operations, estimated)",
+        "upward pass",
+        "regressor columns f and updates ȧ",
+        "downward pass",
+        "length 1077",
+    ] {
+        assert!(svg.contains(text), "the chart has no `{text}`: an axis unit, a legend entry, the makespan");
+    }
     std::fs::remove_file(path).unwrap();
 }
 

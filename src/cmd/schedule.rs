@@ -228,7 +228,12 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
     let binding = Binding::of(lower_bound, cp, work_bound, density);
     if let Some(path) = &args.gantt {
         let title = format!("{source}: {m} processors, {} length {}", args.algo, schedule.length);
-        arcgen_controller::atomic_file::write_atomically(path, &arcgen::gantt::svg(&graph, &schedule, &title)?)
+        let unit = match (&args.stg, &args.costs) {
+            (Some(_), _) => "the STG file's time units",
+            (None, Some(_)) => "ps, measured",
+            (None, None) => "operations, estimated",
+        };
+        arcgen_controller::atomic_file::write_atomically(path, &arcgen::gantt::svg(&graph, &schedule, &title, unit)?)
             .map_err(|e| format!("{}: cannot write the Gantt chart: {e}", path.display()))?;
     }
     let assignment = schedule.assignment();
