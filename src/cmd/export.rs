@@ -32,6 +32,13 @@ pub struct Args {
 /// Writes the robot's model in the chosen format.
 pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
     let robot = args.robot.load()?;
+    let g = robot.gravity;
+    if [g.x, g.y, g.z] != [0.0, 0.0, -9.81] {
+        eprintln!(
+            "note: URDF has no gravity: `{}` has gravity ({}, {}, {}) m/s², which a URDF reader replaces by its own (usually (0, 0, -9.81))",
+            robot.name, g.x, g.y, g.z
+        );
+    }
     let text = match args.format {
         Format::Urdf => to_urdf(&robot, &args.robot.0),
     };
