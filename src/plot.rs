@@ -115,7 +115,7 @@ impl Axis {
         if (hi / lo).log10() >= 1.0 {
             let every = ((b - a) as usize).div_ceil(8);
             let ticks = (a..=b)
-                .filter(|k| (k - a) as usize % every == 0)
+                .filter(|k| ((k - a) as usize).is_multiple_of(every))
                 .map(|k| (10f64.powi(k), tick_label(10f64.powi(k), k)))
                 .collect();
             let minor = if every == 1 { grid } else { (a..=b).map(|k| 10f64.powi(k)).collect() };
