@@ -158,11 +158,13 @@ pub fn svg(
         let top = rows - 0.5;
         chart.draw_series(std::iter::once(PathElement::new([(length, -0.5), (length, top)], BLACK.stroke_width(2))))?;
         let (lx, ly) = chart.backend_coord(&(length, top));
-        root.draw(&Text::new(
-            format!("length {}", schedule.length),
-            (lx + 6, ly + 2),
-            TextStyle::from(("sans-serif", 13).into_font()).color(&BLACK).pos(Pos::new(HPos::Left, VPos::Top)),
-        ))?;
+        let (right, _) = chart.backend_coord(&(end, top));
+        let mark = format!("length {}", schedule.length);
+        let style = TextStyle::from(("sans-serif", 13).into_font()).color(&BLACK);
+        let (w, _) = root.estimate_text_size(&mark, &style)?;
+        // Above the rows, starting at the line where it fits before the axis ends, else ending there.
+        let h = if lx + w as i32 <= right { HPos::Left } else { HPos::Right };
+        root.draw(&Text::new(mark, (lx, ly - 3), style.pos(Pos::new(h, VPos::Bottom))))?;
         // The legend: one swatch per quantity present.
         let mut x = 60;
         for q in present {
