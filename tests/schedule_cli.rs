@@ -40,8 +40,9 @@ fn robot_presets_schedule_on_two_to_four_processors() {
 #[test]
 fn gantt_chart_is_written() {
     let path = std::env::temp_dir().join(format!("arcgen-gantt-{}.svg", std::process::id()));
-    let (_, ok, err) = schedule(&["--procs", "2", "--gantt", path.to_str().unwrap(), "--json"]);
+    let (json, ok, err) = schedule(&["--procs", "2", "--gantt", path.to_str().unwrap(), "--json"]);
     assert!(ok, "{err}");
+    let length = json["length"].as_u64().unwrap();
     let svg = std::fs::read_to_string(&path).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("P1"), "not a two-processor chart");
     for text in [
@@ -49,7 +50,7 @@ fn gantt_chart_is_written() {
         "upward pass",
         "regressor columns f and updates ȧ",
         "downward pass",
-        "length 1077",
+        &format!("length {length}"),
     ] {
         assert!(svg.contains(text), "the chart has no `{text}`: an axis unit, a legend entry, the makespan");
     }

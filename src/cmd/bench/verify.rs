@@ -83,7 +83,7 @@ fn check(
     let (mut mismatches, mut first_mismatch) = (0, None);
     for c in 0..cycles {
         let input = stream.next_input();
-        built.step(&input, &mut want)?;
+        built.step_plain(&input, &mut want)?;
         ex.step(&input, &mut got)?;
         if got.as_slice().iter().zip(want.as_slice()).any(|(a, b)| a.to_bits() != b.to_bits()) {
             mismatches += 1;
