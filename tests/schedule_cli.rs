@@ -25,10 +25,19 @@ fn robot_stg_optimum_for_two_processors() {
 
 #[test]
 fn robot_presets_schedule_on_two_to_four_processors() {
-    for grain in ["coarse", "fine", "50"] {
+    for (grain, tasks, original) in [("coarse", 38, Some(2.65)), ("fine", 65, Some(4.34)), ("50", 50, None)] {
         for m in ["2", "3", "4"] {
             let (v, ok, err) = schedule(&["--grain", grain, "--procs", m, "--budget-ms", "200", "--json"]);
             assert!(ok, "{grain} m={m}: {err}");
+            assert_eq!(v["tasks"].as_u64(), Some(tasks), "{grain}: a task count");
+            let (total, cp, op_cp) =
+                (v["total"].as_u64().unwrap(), v["cp"].as_u64().unwrap(), v["op_cp"].as_u64().unwrap());
+            assert!(0 < op_cp && op_cp < cp, "{grain}: operation-level critical path {op_cp}, task graph's {cp}");
+            assert!((v["parallelism"].as_f64().unwrap() - total as f64 / cp as f64).abs() < 1e-9);
+            assert!(v["cut_scalars"].as_u64().unwrap() > 0, "{grain}: tasks hand scalars over");
+            let theirs = v["original_parallelism"].as_f64();
+            assert_eq!(theirs.is_some(), original.is_some(), "{grain}: the original's figure");
+            assert!(theirs.zip(original).is_none_or(|(a, b)| (a - b).abs() < 0.01), "{grain}: {theirs:?}");
             let (len, lb, cp) =
                 (v["length"].as_u64().unwrap(), v["lower_bound"].as_u64().unwrap(), v["cp"].as_u64().unwrap());
             assert!(cp <= lb && lb <= len, "{grain} m={m}: cp {cp}, bound {lb}, length {len}");
@@ -53,6 +62,8 @@ fn bad_arguments_are_explained() {
     assert!(!ok && err.contains("expected LATENCY,PER_SCALAR"), "{err}");
     let (_, ok, err) = schedule(&["--grain", "medium"]);
     assert!(!ok && err.contains("--grain `medium`"), "{err}");
+    let (_, ok, err) = schedule(&["--grain", "0"]);
+    assert!(!ok && err.contains("number of tasks must be between 1"), "{err}");
     let (_, ok, err) = schedule(&["--stg", "/nonexistent.stg"]);
     assert!(!ok && err.contains("/nonexistent.stg"), "{err}");
 }

@@ -59,14 +59,23 @@ fn tasks_in_any_topological_order_equal_the_fused_kernel_bit_for_bit() {
 }
 
 #[test]
-fn presets_have_about_the_original_task_counts_for_puma560() {
+fn presets_have_the_original_task_counts_for_every_robot() {
+    // Ziauddin & Zalzal cut the PUMA 560's law into 38 coarse and 65 fine tasks.
+    for built in BUILT {
+        let (coarse, fine) = (built.graph("coarse").unwrap(), built.graph("fine").unwrap());
+        assert_eq!((coarse.tasks.len(), coarse.grain_tasks), (38, 38), "{} coarse", built.name);
+        assert_eq!((fine.tasks.len(), fine.grain_tasks), (65, 65), "{} fine", built.name);
+        assert_eq!(coarse.total_cost(), fine.total_cost(), "{}: both presets cut the same work", built.name);
+        assert!(coarse.op_critical_path > 0 && coarse.op_critical_path == fine.op_critical_path, "{}", built.name);
+    }
+    // The original's parallelism (total / critical path) at those counts: 2.65 and 4.34.
     let puma = arcgen::robots::by_name("puma560").unwrap();
-    let (coarse, fine) = (puma.graph("coarse").unwrap(), puma.graph("fine").unwrap());
-    // Ziauddin & Zalzal cut the law into 38 coarse and 65 fine tasks.
-    assert!((30..=46).contains(&coarse.tasks.len()), "coarse: {} tasks", coarse.tasks.len());
-    assert!((55..=75).contains(&fine.tasks.len()), "fine: {} tasks", fine.tasks.len());
-    let total = |g: &arcgen_controller::taskgraph::GeneratedGraph| g.tasks.iter().map(|t| t.cost).sum::<u64>();
-    assert_eq!(total(coarse), total(fine), "both presets cut the same work");
+    for (preset, original) in [("coarse", 2.65), ("fine", 4.34)] {
+        let g = puma.graph(preset).unwrap();
+        let cp = arcgen_controller::schedule::critical_path(&g.task_graph());
+        let parallelism = g.total_cost() as f64 / cp as f64;
+        assert!(parallelism >= original, "{preset}: parallelism {parallelism:.2} below the original's {original}");
+    }
 }
 
 #[test]

@@ -15,7 +15,7 @@ use quote::quote;
 use crate::emit::{RustExpr, float, format_file, header, ident};
 use crate::expr::{Node, NodeId};
 use crate::kernel::SymbolicLaw;
-use crate::partition::Partition;
+use crate::partition::{Partition, law_dag};
 
 /// Where every value lives in the arena.
 struct Slots {
@@ -118,7 +118,8 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             quote!((#s, #c))
         })
     });
-    let (robot, preset, grain) = (&law.robot.name, part.grain.name, Literal::u64_unsuffixed(part.grain.ops));
+    let (robot, preset, grain) = (&law.robot.name, part.grain.name, Literal::usize_unsuffixed(part.grain.tasks));
+    let op_cp = Literal::u64_unsuffixed(law_dag(law).0.critical_path());
     let (arena_len, dof) = (Literal::usize_unsuffixed(slots.len), Literal::usize_unsuffixed(layout.n));
     let tokens = quote! {
         use std::sync::atomic::AtomicU64;
@@ -135,7 +136,8 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
         pub static GRAPH: GeneratedGraph = GeneratedGraph {
             robot: #robot,
             preset: #preset,
-            grain_ops: #grain,
+            grain_tasks: #grain,
+            op_critical_path: #op_cp,
             dof: #dof,
             arena_len: ARENA_LEN,
             tasks: &[#specs],
@@ -151,8 +153,11 @@ pub fn taskgraph_json(law: &SymbolicLaw, part: &Partition) -> String {
     let _ = writeln!(s, "{{");
     let _ = writeln!(s, "  \"robot\": \"{}\",", law.robot.name);
     let _ = writeln!(s, "  \"preset\": \"{}\",", part.grain.name);
-    let _ = writeln!(s, "  \"grain_ops\": {},", part.grain.ops);
+    let _ = writeln!(s, "  \"grain_tasks\": {},", part.grain.tasks);
     let _ = writeln!(s, "  \"total_cost\": {},", part.total_cost());
+    let _ = writeln!(s, "  \"critical_path\": {},", part.critical_path());
+    let _ = writeln!(s, "  \"op_critical_path\": {},", law_dag(law).0.critical_path());
+    let _ = writeln!(s, "  \"cut_scalars\": {},", part.cut_scalars());
     let _ = writeln!(s, "  \"tasks\": [");
     for (t, task) in part.tasks.iter().enumerate() {
         let preds: Vec<String> =

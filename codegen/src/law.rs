@@ -222,12 +222,10 @@ pub fn trace_law<S: Scalar>(robot: &Robot, input: &[S], observe: &mut dyn FnMut(
 
     let mut big_f: V6<S> = [S::zero(); 6];
     for k in (0..n).rev() {
-        if k + 1 < n {
-            big_f = mat_t_vec(&xs[k + 1], &big_f);
-        }
-        for (i, f) in fs[k].iter().enumerate() {
-            big_f = add(&big_f, &scale(f, get(AHat, PARAMS_PER_LINK * k + i)));
-        }
+        let terms: Vec<V6<S>> =
+            fs[k].iter().enumerate().map(|(i, f)| scale(f, get(AHat, PARAMS_PER_LINK * k + i))).collect();
+        let local = pairwise_sum(&terms);
+        big_f = if k + 1 < n { add(&mat_t_vec(&xs[k + 1], &big_f), &local) } else { local };
         observe(Quantity::BigF(k), &big_f);
         let link = &robot.links[k];
         let d = joint_axis::<S>(link);
@@ -236,4 +234,13 @@ pub fn trace_law<S: Scalar>(robot: &Robot, input: &[S], observe: &mut dyn FnMut(
         observe(Quantity::Tau(k), &out[k..=k]);
     }
     out
+}
+
+/// `Σ terms` as a balanced tree of additions: `(t1 + t2) + (t3 + t4)`, …
+fn pairwise_sum<S: Scalar>(terms: &[V6<S>]) -> V6<S> {
+    match terms.len() {
+        0 => [S::zero(); 6],
+        1 => terms[0],
+        n => add(&pairwise_sum(&terms[..n.div_ceil(2)]), &pairwise_sum(&terms[n.div_ceil(2)..])),
+    }
 }

@@ -17,7 +17,7 @@
 //! - [`spatial`]: dense spatial algebra over any scalar.
 //! - [`law`]: the law traced over any scalar, with named quantities.
 //! - [`kernel`]: one robot's traced, named DAG with operation counts.
-//! - [`partition`]: the law cut into grain-sized tasks.
+//! - [`partition`]: the law cut into tasks with a short critical path (and its generic [`partition::cluster`]).
 //! - [`emit`], [`emit_tasks`], [`equations`]: the kernel, the task functions and graphs, the listing.
 //! - [`builder`]: which robots and grains, where the files go, writing them, freshness against git.
 

@@ -37,7 +37,7 @@ fn store_if_changed(slot: &AtomicU64, value: f64) {
 /// One generated task.
 #[derive(Clone, Copy, Debug)]
 pub struct TaskSpec {
-    /// Name: the law quantities it computes, e.g. `up_3.2` or `f_2^4..6`.
+    /// Name: the law quantities it computes, e.g. `v_3+w_3` or `f_2^4..6`.
     pub name: &'static str,
     /// Estimated cost (operations; sin/cos weighted).
     pub cost: u64,
@@ -54,8 +54,11 @@ pub struct GeneratedGraph {
     pub robot: &'static str,
     /// Preset name (`coarse`, `fine`).
     pub preset: &'static str,
-    /// Average operations per task the preset aims at.
-    pub grain_ops: u64,
+    /// Tasks the preset asked for (`tasks.len()`, unless the law has fewer operations).
+    pub grain_tasks: usize,
+    /// Critical path of the law's operation DAG (the finest grain, same cost units): the bound
+    /// no task graph of the law can go below.
+    pub op_critical_path: u64,
     /// Joints.
     pub dof: usize,
     /// Slots of the arena: inputs, outputs, hand-over values.
@@ -118,6 +121,16 @@ impl GeneratedGraph {
             })
             .collect();
         TaskGraph::new(tasks)
+    }
+
+    /// Total estimated cost.
+    pub fn total_cost(&self) -> u64 {
+        self.tasks.iter().map(|t| t.cost).sum()
+    }
+
+    /// Scalars handed between tasks per cycle (the edges' volumes added up).
+    pub fn cut_scalars(&self) -> u64 {
+        self.tasks.iter().flat_map(|t| t.preds.iter().map(|&(_, v)| v as u64)).sum()
     }
 
     /// The graph for the scheduler with the generator's operation-count estimates.

@@ -53,7 +53,16 @@ const fn spec(name: &'static str, preds: &'static [(u32, u32)], run: fn(&[Atomic
 }
 
 const fn toy(tasks: &'static [TaskSpec], constant_outputs: &'static [(u32, f64)]) -> GeneratedGraph {
-    GeneratedGraph { robot: "toy", preset: "test", grain_ops: 10, dof: 1, arena_len: 40, tasks, constant_outputs }
+    GeneratedGraph {
+        robot: "toy",
+        preset: "test",
+        grain_tasks: 10,
+        op_critical_path: 0,
+        dof: 1,
+        arena_len: 40,
+        tasks,
+        constant_outputs,
+    }
 }
 
 static GOOD: GeneratedGraph = toy(
@@ -362,7 +371,8 @@ fn calibrations_round_trip_and_are_checked_against_the_graph() {
     static OTHER: GeneratedGraph = GeneratedGraph {
         robot: "toy",
         preset: "coarse",
-        grain_ops: 10,
+        grain_tasks: 10,
+        op_critical_path: 0,
         dof: 1,
         arena_len: 40,
         tasks: &[],

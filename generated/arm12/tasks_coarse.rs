@@ -4,38 +4,151 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 1665;
-/// Task 0 `up_1+up_2`: 57 operations (estimate).
+pub const ARENA_LEN: usize = 1364;
+/// Task 0 `qdr_1..3,5+X_2..4+v_2..4+w_2..3+…`: 102 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
+    let q3 = load(&a[2]);
+    let q4 = load(&a[3]);
+    let q5 = load(&a[4]);
     let qd1 = load(&a[12]);
     let qd2 = load(&a[13]);
+    let qd3 = load(&a[14]);
     let q_d1 = load(&a[24]);
     let q_d2 = load(&a[25]);
+    let q_d3 = load(&a[26]);
+    let q_d5 = load(&a[28]);
     let qd_d1 = load(&a[36]);
     let qd_d2 = load(&a[37]);
-    let qdd_d1 = load(&a[48]);
-    let qdd_d2 = load(&a[49]);
+    let qd_d3 = load(&a[38]);
+    let qd_d5 = load(&a[40]);
     let lambda1 = load(&a[60]);
     let lambda2 = load(&a[61]);
+    let lambda3 = load(&a[62]);
+    let lambda5 = load(&a[64]);
     let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
-    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
-    let s1 = qd1 - qdr1;
     let qdr2_t1 = lambda2 * (q2 - q_d2);
     let qdr2 = qd_d2 - qdr2_t1;
-    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
-    let s2 = qd2 - qdr2;
+    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
+    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
     let v2_0 = qd1 * X2_01;
     let v2_1 = qd1 * X2_00;
-    let v2_4 = 0.4318 * qd2;
-    let v2_5 = -0.4318 * v2_1;
     let w2_0 = qdr1 * X2_01;
     let w2_1 = qdr1 * X2_00;
-    let w2_4 = 0.4318 * qdr2;
+    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
+    let X3_01 = sincos_q3.0;
+    let X3_00 = sincos_q3.1;
+    let v3_t1 = qd2 + qd3;
+    let v3_t2 = v2_0 * X3_00;
+    let v3_t3 = v2_1 * X3_01;
+    let v3_0 = v3_t2 + v3_t3;
+    let v3_t4 = v2_0 * X3_01;
+    let v3_t5 = v2_1 * X3_00;
+    let v3_2 = v3_t5 - v3_t4;
+    let v3_5 = -0.15005 * v3_t2 - 0.15005 * v3_t3 + 0.0203 * v3_t1
+        + 0.4318 * (qd2 * X3_00);
+    let w3_t1 = qdr2 + qdr3;
+    let w3_t2 = w2_0 * X3_00;
+    let w3_t3 = w2_1 * X3_01;
+    let w3_t4 = w2_0 * X3_01;
+    let w3_t5 = w2_1 * X3_00;
+    let w3_2 = w3_t5 - w3_t4;
+    let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + 0.0203 * w3_t1
+        + 0.4318 * (qdr2 * X3_00);
+    let e3_1 = w3_t1 - v3_t1;
+    let e3_2 = v3_2 - w3_2;
+    let e3_5 = v3_5 - w3_5;
+    let f3_1_t6 = 0.5 * v3_5;
+    let f3_1_t7 = w3_t4 - w3_t5;
+    let f3_8_t2 = 2.0 * (w3_t1 * f3_1_t6);
+    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let X4_01 = sincos_q4.0;
+    let X4_00 = sincos_q4.1;
+    let v4_t3 = v3_0 * X4_01;
+    let v4_t4 = v3_t1 * X4_00;
+    store(&a[456], qdr1);
+    store(&a[457], qdr2_t1);
+    store(&a[458], qdr2);
+    store(&a[460], qdr3);
+    store(&a[462], qdr5);
+    store(&a[471], X2_01);
+    store(&a[472], X2_00);
+    store(&a[473], v2_0);
+    store(&a[474], v2_1);
+    store(&a[475], w2_0);
+    store(&a[476], w2_1);
+    store(&a[488], X3_01);
+    store(&a[489], X3_00);
+    store(&a[490], v3_t1);
+    store(&a[491], v3_0);
+    store(&a[492], v3_t4);
+    store(&a[493], v3_t5);
+    store(&a[494], v3_2);
+    store(&a[497], v3_5);
+    store(&a[498], w3_t1);
+    store(&a[499], w3_t2);
+    store(&a[500], w3_t3);
+    store(&a[502], w3_t4);
+    store(&a[503], w3_t5);
+    store(&a[504], w3_2);
+    store(&a[507], w3_5);
+    store(&a[514], e3_1);
+    store(&a[515], e3_2);
+    store(&a[518], e3_5);
+    store(&a[519], f3_1_t6);
+    store(&a[520], f3_1_t7);
+    store(&a[527], f3_8_t2);
+    store(&a[534], X4_01);
+    store(&a[535], X4_00);
+    store(&a[540], v4_t3);
+    store(&a[541], v4_t4);
+}
+/// Task 1 `v_2..4+wd_2..3,5+w_3+…`: 99 operations (estimate).
+pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    let qd1 = load(&a[12]);
+    let qd2 = load(&a[13]);
+    let qd3 = load(&a[14]);
+    let qd_d1 = load(&a[36]);
+    let qd_d2 = load(&a[37]);
+    let qd_d3 = load(&a[38]);
+    let qdd_d1 = load(&a[48]);
+    let qdd_d2 = load(&a[49]);
+    let qdd_d3 = load(&a[50]);
+    let lambda1 = load(&a[60]);
+    let lambda2 = load(&a[61]);
+    let lambda3 = load(&a[62]);
+    let kd1 = load(&a[72]);
+    let p1_2 = load(&a[85]);
+    let a1_2 = load(&a[205]);
+    let qdr1 = load(&a[456]);
+    let qdr2 = load(&a[458]);
+    let qdr3 = load(&a[460]);
+    let qdr5 = load(&a[462]);
+    let X2_01 = load(&a[471]);
+    let X2_00 = load(&a[472]);
+    let v2_0 = load(&a[473]);
+    let v2_1 = load(&a[474]);
+    let w2_1 = load(&a[476]);
+    let X3_01 = load(&a[488]);
+    let X3_00 = load(&a[489]);
+    let v3_t4 = load(&a[492]);
+    let v3_t5 = load(&a[493]);
+    let w3_t4 = load(&a[502]);
+    let w3_t5 = load(&a[503]);
+    let X4_01 = load(&a[534]);
+    let X4_00 = load(&a[535]);
+    let v4_t3 = load(&a[540]);
+    let v4_t4 = load(&a[541]);
+    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
+    let s1 = qd1 - qdr1;
+    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
+    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
+    let adot1_2 = -(p1_2 * (qddr1 * s1));
+    let v2_5 = -0.4318 * v2_1;
     let wd2_t1 = qd1 * qdr2;
     let wd2_0 = X2_00 * wd2_t1 + qddr1 * X2_01;
     let wd2_t2 = X2_01 * wd2_t1;
@@ -45,423 +158,15 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let wd2_4 = 0.4318 * qddr2 + 9.81 * X2_00;
     let wd2_t4 = 0.4318 * wd2_t2;
     let wd2_t5 = 0.4318 * wd2_t3;
-    let wd2_5 = wd2_t4 - wd2_t5;
-    let e2_0 = v2_0 - w2_0;
-    let e2_1 = v2_1 - w2_1;
-    let e2_4 = v2_4 - w2_4;
     let e2_t1 = 0.4318 * w2_1;
     let e2_t2 = 0.4318 * v2_1;
     let e2_5 = e2_t1 - e2_t2;
-    store(&a[456], qddr1);
-    store(&a[457], s1);
-    store(&a[458], qdr2_t1);
-    store(&a[459], qdr2);
-    store(&a[460], qddr2);
-    store(&a[461], s2);
-    store(&a[490], X2_01);
-    store(&a[491], X2_00);
-    store(&a[492], v2_0);
-    store(&a[493], v2_1);
-    store(&a[494], v2_4);
-    store(&a[495], v2_5);
-    store(&a[496], w2_0);
-    store(&a[497], w2_1);
-    store(&a[498], wd2_0);
-    store(&a[499], wd2_t2);
-    store(&a[500], wd2_t3);
-    store(&a[501], wd2_1);
-    store(&a[502], wd2_3);
-    store(&a[503], wd2_4);
-    store(&a[504], wd2_t4);
-    store(&a[505], wd2_t5);
-    store(&a[506], wd2_5);
-    store(&a[507], e2_0);
-    store(&a[508], e2_1);
-    store(&a[509], e2_4);
-    store(&a[510], e2_t1);
-    store(&a[511], e2_t2);
-    store(&a[512], e2_5);
-}
-/// Task 1 `up_3.1`: 57 operations (estimate).
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let qd2 = load(&a[13]);
-    let qd3 = load(&a[14]);
-    let q_d3 = load(&a[26]);
-    let qd_d3 = load(&a[38]);
-    let qdd_d3 = load(&a[50]);
-    let lambda3 = load(&a[62]);
-    let qdr2 = load(&a[459]);
-    let v2_0 = load(&a[492]);
-    let v2_1 = load(&a[493]);
-    let w2_0 = load(&a[496]);
-    let w2_1 = load(&a[497]);
-    let wd2_t4 = load(&a[504]);
-    let wd2_t5 = load(&a[505]);
-    let e2_t2 = load(&a[511]);
-    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
-    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
+    let f2_1_t5 = 0.5 * v2_5;
     let f2_7_t3 = wd2_t5 - wd2_t4;
-    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
-    let X3_01 = sincos_q3.0;
-    let X3_00 = sincos_q3.1;
-    let v3_t1 = qd2 + qd3;
-    let v3_t2 = v2_0 * X3_00;
-    let v3_t3 = v2_1 * X3_01;
-    let v3_0 = v3_t2 + v3_t3;
-    let v3_1 = -v3_t1;
-    let v3_t4 = v2_0 * X3_01;
-    let v3_t5 = v2_1 * X3_00;
-    let v3_2 = v3_t5 - v3_t4;
     let v3_3 = 0.15005 * v3_t5 - 0.15005 * v3_t4 + 0.4318 * (qd2 * X3_01);
     let v3_4 = e2_t2 + (0.0203 * v3_t5 - 0.0203 * v3_t4);
-    let v3_5 = -0.15005 * v3_t2 - 0.15005 * v3_t3 + 0.0203 * v3_t1
-        + 0.4318 * (qd2 * X3_00);
-    let w3_t1 = qdr2 + qdr3;
-    let w3_t2 = w2_0 * X3_00;
-    let w3_t3 = w2_1 * X3_01;
-    let w3_0 = w3_t2 + w3_t3;
-    let w3_t4 = w2_0 * X3_01;
-    let w3_t5 = w2_1 * X3_00;
-    let w3_2 = w3_t5 - w3_t4;
-    let n826 = 0.15005 * w3_t5;
-    store(&a[462], qdr3);
-    store(&a[463], qddr3);
-    store(&a[552], f2_7_t3);
-    store(&a[565], X3_01);
-    store(&a[566], X3_00);
-    store(&a[567], v3_t1);
-    store(&a[568], v3_0);
-    store(&a[569], v3_1);
-    store(&a[570], v3_2);
-    store(&a[571], v3_3);
-    store(&a[572], v3_4);
-    store(&a[573], v3_5);
-    store(&a[574], w3_t1);
-    store(&a[575], w3_t2);
-    store(&a[576], w3_t3);
-    store(&a[577], w3_0);
-    store(&a[578], w3_t4);
-    store(&a[579], w3_t5);
-    store(&a[580], w3_2);
-    store(&a[581], n826);
-}
-/// Task 2 `up_4.1`: 49 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let qd4 = load(&a[15]);
-    let q_d4 = load(&a[27]);
-    let qd_d4 = load(&a[39]);
-    let qdd_d4 = load(&a[51]);
-    let lambda4 = load(&a[63]);
-    let v3_t1 = load(&a[567]);
-    let v3_0 = load(&a[568]);
-    let v3_2 = load(&a[570]);
-    let v3_3 = load(&a[571]);
-    let v3_4 = load(&a[572]);
-    let w3_t1 = load(&a[574]);
-    let w3_0 = load(&a[577]);
-    let w3_2 = load(&a[580]);
-    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
-    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
-    let X4_01 = sincos_q4.0;
-    let X4_00 = sincos_q4.1;
-    let v4_1 = qd4 + v3_2;
-    let v4_t1 = v3_0 * X4_00;
-    let v4_t2 = v3_t1 * X4_01;
-    let v4_0 = v4_t1 - v4_t2;
-    let v4_t3 = v3_0 * X4_01;
-    let v4_t4 = v3_t1 * X4_00;
-    let v4_2 = v4_t3 + v4_t4;
-    let v4_3 = -0.4318 * v4_t3 - 0.4318 * v4_t4 + v3_3 * X4_00 + v3_4 * X4_01;
-    let v4_t5 = 0.4318 * v4_t1 - 0.4318 * v4_t2 + v3_3 * X4_01;
-    let v4_t6 = v3_4 * X4_00;
-    let v4_5 = v4_t5 - v4_t6;
-    let w4_1 = qdr4 + w3_2;
-    let w4_t1 = w3_0 * X4_00;
-    let w4_t2 = w3_t1 * X4_01;
-    let w4_0 = w4_t1 - w4_t2;
-    let w4_t3 = w3_0 * X4_01;
-    let w4_t4 = w3_t1 * X4_00;
-    store(&a[465], qdr4);
-    store(&a[466], qddr4);
-    store(&a[661], X4_01);
-    store(&a[662], X4_00);
-    store(&a[663], v4_1);
-    store(&a[664], v4_t1);
-    store(&a[665], v4_t2);
-    store(&a[666], v4_0);
-    store(&a[667], v4_2);
-    store(&a[668], v4_3);
-    store(&a[669], v4_t5);
-    store(&a[670], v4_t6);
-    store(&a[671], v4_5);
-    store(&a[672], w4_1);
-    store(&a[673], w4_t1);
-    store(&a[674], w4_t2);
-    store(&a[675], w4_0);
-    store(&a[676], w4_t3);
-    store(&a[677], w4_t4);
-}
-/// Task 3 `fshared_1+f_1^1..10`: 3 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let p1_2 = load(&a[85]);
-    let qddr1 = load(&a[456]);
-    let s1 = load(&a[457]);
-    let adot1_2 = -(p1_2 * (qddr1 * s1));
-    store(&a[337], adot1_2);
-}
-/// Task 4 `fshared_2`: 39 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[13]);
-    let qd_d2 = load(&a[37]);
-    let qdr2_t1 = load(&a[458]);
-    let qdr2 = load(&a[459]);
-    let qddr2 = load(&a[460]);
-    let s2 = load(&a[461]);
-    let v2_0 = load(&a[492]);
-    let v2_1 = load(&a[493]);
-    let v2_4 = load(&a[494]);
-    let v2_5 = load(&a[495]);
-    let w2_0 = load(&a[496]);
-    let w2_1 = load(&a[497]);
-    let wd2_4 = load(&a[503]);
-    let wd2_5 = load(&a[506]);
-    let e2_1 = load(&a[508]);
-    let f2_1_t1 = 0.5 * v2_0;
-    let f2_1_t2 = 0.5 * v2_1;
-    let f2_1_t3 = 0.5 * qd2;
-    let f2_1_t4 = 0.5 * v2_4;
-    let f2_1_t5 = 0.5 * v2_5;
-    let f2_1_t6 = qdr2_t1 - qd_d2;
-    let f2_1_t7 = f2_1_t2 * f2_1_t6;
-    let f2_1_t8 = w2_1 * f2_1_t3;
-    let f2_1_t9 = qdr2 * f2_1_t1;
-    let f2_1_t10 = w2_0 * f2_1_t3;
-    let f2_1_t11 = w2_1 * f2_1_t1;
-    let f2_1_t12 = w2_0 * f2_1_t2;
-    let f2_1_t13 = w2_1 * f2_1_t2;
-    let f2_1_t14 = qdr2 * f2_1_t3;
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    let f2_1_1 = f2_1_t9 + f2_1_t10;
-    let f2_2_2 = f2_1_t11 + f2_1_t12;
-    let adot2_1_t1 = e2_1 * f2_1_1;
-    let adot2_1_t2 = s2 * f2_2_2;
-    let f2_3_t1 = qdr2 * f2_1_t2;
-    let f2_4_t1 = 2.0 * f2_1_t13;
-    let f2_4_t2 = 2.0 * (w2_0 * f2_1_t1);
-    let f2_4_t3 = 2.0 * f2_1_t10;
-    let f2_4_t4 = 2.0 * f2_1_t8;
-    let f2_5_0 = qddr2 + 2.0 * f2_1_t12;
-    let f2_6_t1 = f2_1_t3 * f2_1_t6;
-    let f2_8_1 = qdr2 * f2_1_t5 + f2_1_t5 * f2_1_t6;
-    let f2_7_t1 = 2.0 * (w2_0 * f2_1_t4);
-    let f2_7_t2 = 2.0 * (w2_0 * f2_1_t5);
-    let f2_7_2 = wd2_4 - f2_7_t2;
-    let f2_8_t1 = 2.0 * (w2_1 * f2_1_t5);
-    let f2_8_0 = wd2_5 + f2_7_t1;
-    store(&a[513], f2_1_t1);
-    store(&a[514], f2_1_t4);
-    store(&a[515], f2_1_t6);
-    store(&a[516], f2_1_t7);
-    store(&a[517], f2_1_t8);
-    store(&a[518], f2_1_t9);
-    store(&a[519], f2_1_t10);
-    store(&a[520], f2_1_t11);
-    store(&a[521], f2_1_t12);
-    store(&a[522], f2_1_t13);
-    store(&a[523], f2_1_t14);
-    store(&a[524], f2_1_t15);
-    store(&a[525], f2_1_1);
-    store(&a[526], f2_2_2);
-    store(&a[528], adot2_1_t1);
-    store(&a[529], adot2_1_t2);
-    store(&a[532], f2_3_t1);
-    store(&a[535], f2_4_t1);
-    store(&a[536], f2_4_t2);
-    store(&a[538], f2_4_t3);
-    store(&a[539], f2_4_t4);
-    store(&a[543], f2_5_0);
-    store(&a[545], f2_6_t1);
-    store(&a[549], f2_8_1);
-    store(&a[550], f2_7_t1);
-    store(&a[551], f2_7_t2);
-    store(&a[554], f2_7_2);
-    store(&a[557], f2_8_t1);
-    store(&a[558], f2_8_0);
-}
-/// Task 5 `f_2^1..6`: 64 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_1 = load(&a[94]);
-    let p2_2 = load(&a[95]);
-    let p2_3 = load(&a[96]);
-    let p2_4 = load(&a[97]);
-    let p2_5 = load(&a[98]);
-    let p2_6 = load(&a[99]);
-    let qddr2 = load(&a[460]);
-    let s2 = load(&a[461]);
-    let wd2_0 = load(&a[498]);
-    let wd2_1 = load(&a[501]);
-    let e2_0 = load(&a[507]);
-    let e2_1 = load(&a[508]);
-    let f2_1_t1 = load(&a[513]);
-    let f2_1_t6 = load(&a[515]);
-    let f2_1_t7 = load(&a[516]);
-    let f2_1_t8 = load(&a[517]);
-    let f2_1_t9 = load(&a[518]);
-    let f2_1_t10 = load(&a[519]);
-    let f2_1_t11 = load(&a[520]);
-    let f2_1_t12 = load(&a[521]);
-    let f2_1_t14 = load(&a[523]);
-    let adot2_1_t1 = load(&a[528]);
-    let adot2_1_t2 = load(&a[529]);
-    let f2_3_t1 = load(&a[532]);
-    let f2_4_t1 = load(&a[535]);
-    let f2_4_t2 = load(&a[536]);
-    let f2_4_t3 = load(&a[538]);
-    let f2_4_t4 = load(&a[539]);
-    let f2_5_0 = load(&a[543]);
-    let f2_6_t1 = load(&a[545]);
-    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + adot2_1_t1 - adot2_1_t2));
-    let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
-    let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_0 * f2_2_0 + e2_1 * f2_2_1)));
-    let f2_3_0 = f2_1_t8 + f2_3_t1;
-    let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
-    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 - adot2_1_t1 + s2 * f2_3_2));
-    let f2_4_2 = f2_4_t2 - f2_4_t1;
-    let f2_4_0 = wd2_1 + (f2_1_t1 * f2_1_t6 + (f2_1_t9 - f2_4_t3));
-    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
-    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + s2 * f2_4_2));
-    let f2_5_1 = 2.0 * f2_1_t14 - f2_4_t2;
-    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + s2 * f2_5_2));
-    let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
-    let f2_6_1 = qddr2 - 2.0 * f2_1_t11;
-    let f2_6_2 = wd2_1 + 2.0 * f2_1_t9;
-    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
-    store(&a[527], f2_1_0);
-    store(&a[530], f2_2_0);
-    store(&a[531], f2_2_1);
-    store(&a[533], f2_3_0);
-    store(&a[534], f2_3_2);
-    store(&a[537], f2_4_2);
-    store(&a[540], f2_4_0);
-    store(&a[541], f2_4_1);
-    store(&a[542], f2_5_1);
-    store(&a[544], f2_5_2);
-    store(&a[546], f2_6_0);
-    store(&a[547], f2_6_1);
-    store(&a[548], f2_6_2);
-    store(&a[346], adot2_1);
-    store(&a[347], adot2_2);
-    store(&a[348], adot2_3);
-    store(&a[349], adot2_4);
-    store(&a[350], adot2_5);
-    store(&a[351], adot2_6);
-}
-/// Task 6 `f_2^7..10`: 54 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_7 = load(&a[100]);
-    let p2_8 = load(&a[101]);
-    let p2_9 = load(&a[102]);
-    let p2_10 = load(&a[103]);
-    let qdr2 = load(&a[459]);
-    let s2 = load(&a[461]);
-    let wd2_0 = load(&a[498]);
-    let wd2_t2 = load(&a[499]);
-    let wd2_t3 = load(&a[500]);
-    let wd2_3 = load(&a[502]);
-    let wd2_4 = load(&a[503]);
-    let e2_0 = load(&a[507]);
-    let e2_1 = load(&a[508]);
-    let e2_4 = load(&a[509]);
-    let e2_5 = load(&a[512]);
-    let f2_1_t4 = load(&a[514]);
-    let f2_1_t7 = load(&a[516]);
-    let f2_1_t13 = load(&a[522]);
-    let f2_1_t14 = load(&a[523]);
-    let f2_1_t15 = load(&a[524]);
-    let f2_3_t1 = load(&a[532]);
-    let f2_4_t2 = load(&a[536]);
-    let f2_4_t3 = load(&a[538]);
-    let f2_4_t4 = load(&a[539]);
-    let f2_5_0 = load(&a[543]);
-    let f2_6_t1 = load(&a[545]);
-    let f2_8_1 = load(&a[549]);
-    let f2_7_t1 = load(&a[550]);
-    let f2_7_t2 = load(&a[551]);
-    let f2_7_t3 = load(&a[552]);
-    let f2_7_2 = load(&a[554]);
-    let f2_8_t1 = load(&a[557]);
-    let f2_8_0 = load(&a[558]);
-    let f2_7_1 = f2_7_t3 - f2_7_t1;
-    let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
-    let adot2_7 = -(p2_7
-        * (e2_1 * f2_7_1 - e2_0 * f2_8_1 + s2 * f2_7_2 + e2_4 * f2_5_0 + e2_5 * f2_7_5));
-    let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
-    let f2_8_2 = -2.0 * f2_1_t15 - f2_8_t1 - wd2_3;
-    let f2_8_5 = wd2_0 + f2_4_t4;
-    let adot2_8 = -(p2_8
-        * (e2_0 * f2_8_0 + e2_1 * f2_8_1 + s2 * f2_8_2 + e2_4 * f2_8_4 + e2_5 * f2_8_5));
-    let f2_9_5 = -2.0 * f2_1_t13 - f2_4_t2;
-    let f2_9_0 = f2_7_t2 - wd2_4;
-    let f2_9_1 = wd2_3 + (f2_1_t15 + f2_8_t1 - qdr2 * f2_1_t4);
-    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
-    let adot2_9 = -(p2_9
-        * (e2_0 * f2_9_0 + e2_1 * f2_9_1 + e2_4 * f2_9_4 + e2_5 * f2_9_5));
-    let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
-    store(&a[553], f2_7_1);
-    store(&a[555], f2_7_5);
-    store(&a[556], f2_8_4);
-    store(&a[559], f2_8_2);
-    store(&a[560], f2_8_5);
-    store(&a[561], f2_9_5);
-    store(&a[562], f2_9_0);
-    store(&a[563], f2_9_1);
-    store(&a[564], f2_9_4);
-    store(&a[352], adot2_7);
-    store(&a[353], adot2_8);
-    store(&a[354], adot2_9);
-    store(&a[355], adot2_10);
-}
-/// Task 7 `up_3.2`: 57 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[13]);
-    let qdr2 = load(&a[459]);
-    let qddr2 = load(&a[460]);
-    let qdr3 = load(&a[462]);
-    let qddr3 = load(&a[463]);
-    let v2_0 = load(&a[492]);
-    let v2_1 = load(&a[493]);
-    let wd2_0 = load(&a[498]);
-    let wd2_1 = load(&a[501]);
-    let wd2_3 = load(&a[502]);
-    let wd2_4 = load(&a[503]);
-    let e2_t1 = load(&a[510]);
-    let f2_7_t3 = load(&a[552]);
-    let X3_01 = load(&a[565]);
-    let X3_00 = load(&a[566]);
-    let v3_t1 = load(&a[567]);
-    let v3_0 = load(&a[568]);
-    let v3_2 = load(&a[570]);
-    let v3_3 = load(&a[571]);
-    let v3_4 = load(&a[572]);
-    let v3_5 = load(&a[573]);
-    let w3_t1 = load(&a[574]);
-    let w3_t2 = load(&a[575]);
-    let w3_t3 = load(&a[576]);
-    let w3_0 = load(&a[577]);
-    let w3_t4 = load(&a[578]);
-    let w3_t5 = load(&a[579]);
-    let w3_2 = load(&a[580]);
-    let n826 = load(&a[581]);
-    let w3_3 = n826 - 0.15005 * w3_t4 + 0.4318 * (qdr2 * X3_01);
+    let w3_3 = 0.15005 * w3_t5 - 0.15005 * w3_t4 + 0.4318 * (qdr2 * X3_01);
     let w3_4 = e2_t1 + (0.0203 * w3_t5 - 0.0203 * w3_t4);
-    let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + 0.0203 * w3_t1
-        + 0.4318 * (qdr2 * X3_00);
     let wd3_t1 = qddr2 + qddr3;
     let wd3_t2 = wd2_0 + qdr3 * v2_1;
     let wd3_t3 = wd2_1 - qdr3 * v2_0;
@@ -476,326 +181,385 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let wd3_4 = f2_7_t3 + (0.0203 * wd3_t8 - 0.0203 * wd3_t7);
     let wd3_5 = -0.15005 * wd3_t5 - 0.15005 * wd3_t6 + 0.0203 * wd3_t1 - X3_01 * wd3_t4
         + wd2_4 * X3_00;
-    let e3_0 = v3_0 - w3_0;
-    let e3_1 = w3_t1 - v3_t1;
-    let e3_2 = v3_2 - w3_2;
-    let e3_3 = v3_3 - w3_3;
     let e3_4 = v3_4 - w3_4;
-    let e3_5 = v3_5 - w3_5;
-    store(&a[582], w3_3);
-    store(&a[583], w3_4);
-    store(&a[584], w3_5);
-    store(&a[585], wd3_t1);
-    store(&a[586], wd3_0);
-    store(&a[587], wd3_t7);
-    store(&a[588], wd3_t8);
-    store(&a[589], wd3_2);
-    store(&a[590], wd3_3);
-    store(&a[591], wd3_4);
-    store(&a[592], wd3_5);
-    store(&a[593], e3_0);
-    store(&a[594], e3_1);
-    store(&a[595], e3_2);
-    store(&a[596], e3_3);
-    store(&a[597], e3_4);
-    store(&a[598], e3_5);
+    let n1144 = wd3_t7 - wd3_t8;
+    let v4_3 = -0.4318 * v4_t3 - 0.4318 * v4_t4 + v3_3 * X4_00 + v3_4 * X4_01;
+    let wd5_t5 = wd3_5 - qdr5 * v4_3;
+    let n6648 = a1_2 * qddr1;
+    let n6697 = kd1 * s1;
+    store(&a[459], qddr2);
+    store(&a[477], wd2_0);
+    store(&a[478], wd2_t2);
+    store(&a[479], wd2_t3);
+    store(&a[480], wd2_1);
+    store(&a[481], wd2_3);
+    store(&a[482], wd2_4);
+    store(&a[483], wd2_t4);
+    store(&a[484], wd2_t5);
+    store(&a[485], e2_5);
+    store(&a[486], f2_1_t5);
+    store(&a[487], f2_7_t3);
+    store(&a[495], v3_3);
+    store(&a[496], v3_4);
+    store(&a[505], w3_3);
+    store(&a[506], w3_4);
+    store(&a[508], wd3_t1);
+    store(&a[509], wd3_0);
+    store(&a[510], wd3_2);
+    store(&a[511], wd3_3);
+    store(&a[512], wd3_4);
+    store(&a[513], wd3_5);
+    store(&a[517], e3_4);
+    store(&a[528], n1144);
+    store(&a[543], v4_3);
+    store(&a[614], wd5_t5);
+    store(&a[1362], n6648);
+    store(&a[1363], n6697);
+    store(&a[337], adot1_2);
 }
-/// Task 8 `fshared_3`: 47 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
-    let v3_0 = load(&a[568]);
-    let v3_1 = load(&a[569]);
-    let v3_2 = load(&a[570]);
-    let v3_3 = load(&a[571]);
-    let v3_4 = load(&a[572]);
-    let v3_5 = load(&a[573]);
-    let w3_t1 = load(&a[574]);
-    let w3_0 = load(&a[577]);
-    let w3_t4 = load(&a[578]);
-    let w3_t5 = load(&a[579]);
-    let w3_2 = load(&a[580]);
-    let wd3_2 = load(&a[589]);
-    let wd3_4 = load(&a[591]);
-    let wd3_5 = load(&a[592]);
-    let e3_1 = load(&a[594]);
-    let f3_1_t1 = 0.5 * v3_0;
-    let f3_1_t2 = 0.5 * v3_1;
-    let f3_1_t3 = 0.5 * v3_2;
-    let f3_1_t4 = 0.5 * v3_3;
-    let f3_1_t5 = 0.5 * v3_4;
-    let f3_1_t6 = 0.5 * v3_5;
-    let f3_1_t7 = w3_t4 - w3_t5;
-    let f3_1_t8 = f3_1_t2 * f3_1_t7;
-    let f3_1_t9 = w3_t1 * f3_1_t3;
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    let f3_1_t11 = w3_0 * f3_1_t3;
-    let f3_1_t12 = w3_t1 * f3_1_t1;
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t14 = f3_1_t5 * f3_1_t7;
-    let f3_1_t15 = w3_2 * f3_1_t4;
-    let f3_1_t16 = w3_t1 * f3_1_t4;
-    let f3_1_1 = f3_1_t10 + f3_1_t11;
-    let adot3_1_t1 = e3_1 * f3_1_1;
-    let f3_3_t1 = w3_2 * f3_1_t2;
-    let f3_4_t1 = w3_t1 * f3_1_t2;
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = f3_1_t1 * f3_1_t7;
-    let f3_4_t4 = 2.0 * f3_4_t1;
-    let f3_4_t5 = 2.0 * f3_4_t2;
-    let f3_4_t6 = 2.0 * f3_1_t11;
-    let f3_4_t7 = 2.0 * f3_1_t9;
-    let f3_5_t1 = w3_2 * f3_1_t3;
-    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
-    let f3_6_t1 = f3_1_t3 * f3_1_t7;
-    let f3_6_t2 = 2.0 * f3_1_t12;
-    let f3_8_1 = w3_2 * f3_1_t6 + f3_1_t6 * f3_1_t7;
-    let f3_7_t1 = 2.0 * (w3_0 * f3_1_t5);
-    let f3_7_t2 = 2.0 * (w3_0 * f3_1_t6);
-    let f3_7_2 = wd3_4 + (2.0 * f3_1_t15 - f3_7_t2);
-    let f3_8_t1 = 2.0 * f3_1_t14;
-    let f3_8_t2 = 2.0 * (w3_t1 * f3_1_t6);
-    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 + f3_7_t1);
-    store(&a[599], f3_1_t4);
-    store(&a[600], f3_1_t5);
-    store(&a[601], f3_1_t6);
-    store(&a[602], f3_1_t7);
-    store(&a[603], f3_1_t8);
-    store(&a[604], f3_1_t9);
-    store(&a[605], f3_1_t10);
-    store(&a[606], f3_1_t11);
-    store(&a[607], f3_1_t12);
-    store(&a[608], f3_1_t13);
-    store(&a[609], f3_1_t14);
-    store(&a[610], f3_1_t15);
-    store(&a[611], f3_1_t16);
-    store(&a[612], f3_1_1);
-    store(&a[615], adot3_1_t1);
-    store(&a[619], f3_3_t1);
-    store(&a[622], f3_4_t1);
-    store(&a[623], f3_4_t2);
-    store(&a[624], f3_4_t3);
-    store(&a[625], f3_4_t4);
-    store(&a[626], f3_4_t5);
-    store(&a[628], f3_4_t6);
-    store(&a[629], f3_4_t7);
-    store(&a[632], f3_5_t1);
-    store(&a[634], f3_5_0);
-    store(&a[636], f3_6_t1);
-    store(&a[638], f3_6_t2);
-    store(&a[641], f3_8_1);
-    store(&a[643], f3_7_t1);
-    store(&a[644], f3_7_t2);
-    store(&a[646], f3_7_2);
-    store(&a[649], f3_8_t1);
-    store(&a[650], f3_8_t2);
-    store(&a[651], f3_8_0);
+/// Task 2 `f_2^1..9+adot_2^1..10+F_2+…`: 227 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[13]);
+    let qd_d2 = load(&a[37]);
+    let kd2 = load(&a[73]);
+    let p2_1 = load(&a[94]);
+    let p2_2 = load(&a[95]);
+    let p2_3 = load(&a[96]);
+    let p2_4 = load(&a[97]);
+    let p2_5 = load(&a[98]);
+    let p2_6 = load(&a[99]);
+    let p2_7 = load(&a[100]);
+    let p2_8 = load(&a[101]);
+    let p2_9 = load(&a[102]);
+    let p2_10 = load(&a[103]);
+    let a2_1 = load(&a[214]);
+    let a2_2 = load(&a[215]);
+    let a2_3 = load(&a[216]);
+    let a2_4 = load(&a[217]);
+    let a2_5 = load(&a[218]);
+    let a2_6 = load(&a[219]);
+    let a2_7 = load(&a[220]);
+    let a2_8 = load(&a[221]);
+    let a2_9 = load(&a[222]);
+    let a2_10 = load(&a[223]);
+    let qdr2_t1 = load(&a[457]);
+    let qdr2 = load(&a[458]);
+    let qddr2 = load(&a[459]);
+    let v2_0 = load(&a[473]);
+    let v2_1 = load(&a[474]);
+    let w2_0 = load(&a[475]);
+    let w2_1 = load(&a[476]);
+    let wd2_0 = load(&a[477]);
+    let wd2_t2 = load(&a[478]);
+    let wd2_t3 = load(&a[479]);
+    let wd2_1 = load(&a[480]);
+    let wd2_3 = load(&a[481]);
+    let wd2_4 = load(&a[482]);
+    let wd2_t4 = load(&a[483]);
+    let wd2_t5 = load(&a[484]);
+    let e2_5 = load(&a[485]);
+    let f2_1_t5 = load(&a[486]);
+    let f2_7_t3 = load(&a[487]);
+    let s2 = qd2 - qdr2;
+    let v2_4 = 0.4318 * qd2;
+    let w2_4 = 0.4318 * qdr2;
+    let wd2_5 = wd2_t4 - wd2_t5;
+    let e2_0 = v2_0 - w2_0;
+    let e2_1 = v2_1 - w2_1;
+    let e2_4 = v2_4 - w2_4;
+    let f2_1_t1 = 0.5 * v2_0;
+    let f2_1_t2 = 0.5 * v2_1;
+    let f2_1_t3 = 0.5 * qd2;
+    let f2_1_t4 = 0.5 * v2_4;
+    let f2_1_t6 = qdr2_t1 - qd_d2;
+    let f2_1_t7 = f2_1_t2 * f2_1_t6;
+    let f2_1_t8 = w2_1 * f2_1_t3;
+    let f2_1_t9 = qdr2 * f2_1_t1;
+    let f2_1_t10 = w2_0 * f2_1_t3;
+    let f2_1_t11 = w2_1 * f2_1_t1;
+    let f2_1_t12 = w2_0 * f2_1_t2;
+    let f2_1_t13 = w2_1 * f2_1_t2;
+    let f2_1_t14 = qdr2 * f2_1_t3;
+    let f2_1_t15 = f2_1_t4 * f2_1_t6;
+    let f2_1_1 = f2_1_t9 + f2_1_t10;
+    let f2_2_2 = f2_1_t11 + f2_1_t12;
+    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
+    let adot2_1_t1 = e2_1 * f2_1_1;
+    let adot2_1_t2 = s2 * f2_2_2;
+    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + adot2_1_t1 - adot2_1_t2));
+    let f2_2_0 = f2_1_t7 - f2_1_t8;
+    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
+    let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_0 * f2_2_0 + e2_1 * f2_2_1)));
+    let f2_3_t1 = qdr2 * f2_1_t2;
+    let f2_3_0 = f2_1_t8 + f2_3_t1;
+    let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
+    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 - adot2_1_t1 + s2 * f2_3_2));
+    let f2_4_t1 = 2.0 * f2_1_t13;
+    let f2_4_t2 = 2.0 * (w2_0 * f2_1_t1);
+    let f2_4_2 = f2_4_t2 - f2_4_t1;
+    let f2_4_t3 = 2.0 * f2_1_t10;
+    let f2_4_t4 = 2.0 * f2_1_t8;
+    let f2_4_0 = wd2_1 + (f2_1_t1 * f2_1_t6 + (f2_1_t9 - f2_4_t3));
+    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
+    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + s2 * f2_4_2));
+    let f2_5_1 = 2.0 * f2_1_t14 - f2_4_t2;
+    let f2_5_0 = qddr2 + 2.0 * f2_1_t12;
+    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
+    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + s2 * f2_5_2));
+    let f2_6_t1 = f2_1_t3 * f2_1_t6;
+    let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
+    let f2_6_1 = qddr2 - 2.0 * f2_1_t11;
+    let f2_6_2 = wd2_1 + 2.0 * f2_1_t9;
+    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
+    let f2_8_1 = qdr2 * f2_1_t5 + f2_1_t5 * f2_1_t6;
+    let f2_7_t1 = 2.0 * (w2_0 * f2_1_t4);
+    let f2_7_t2 = 2.0 * (w2_0 * f2_1_t5);
+    let f2_7_1 = f2_7_t3 - f2_7_t1;
+    let f2_7_2 = wd2_4 - f2_7_t2;
+    let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
+    let adot2_7 = -(p2_7
+        * (e2_1 * f2_7_1 - e2_0 * f2_8_1 + s2 * f2_7_2 + e2_4 * f2_5_0 + e2_5 * f2_7_5));
+    let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
+    let f2_8_t1 = 2.0 * (w2_1 * f2_1_t5);
+    let f2_8_0 = wd2_5 + f2_7_t1;
+    let f2_8_2 = -2.0 * f2_1_t15 - f2_8_t1 - wd2_3;
+    let f2_8_5 = wd2_0 + f2_4_t4;
+    let adot2_8 = -(p2_8
+        * (e2_0 * f2_8_0 + e2_1 * f2_8_1 + s2 * f2_8_2 + e2_4 * f2_8_4 + e2_5 * f2_8_5));
+    let f2_9_5 = -2.0 * f2_1_t13 - f2_4_t2;
+    let f2_9_0 = f2_7_t2 - wd2_4;
+    let f2_9_1 = wd2_3 + (f2_1_t15 + f2_8_t1 - qdr2 * f2_1_t4);
+    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
+    let adot2_9 = -(p2_9
+        * (e2_0 * f2_9_0 + e2_1 * f2_9_1 + e2_4 * f2_9_4 + e2_5 * f2_9_5));
+    let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
+    let n6612 = a2_7 * f2_5_0 + a2_8 * f2_8_4 + (a2_9 * f2_9_4 + a2_10 * f2_7_2);
+    let n6613 = a2_7 * f2_7_5 + a2_8 * f2_8_5 + (a2_9 * f2_9_5 + a2_10 * f2_8_0);
+    let n6614 = a2_3 * f2_3_0 + (a2_1 * f2_1_0 + a2_2 * f2_2_0)
+        + (a2_4 * f2_4_0 + a2_5 * f2_5_0)
+        + (a2_9 * f2_9_0 + (a2_8 * f2_8_0 + (a2_6 * f2_6_0 - a2_7 * f2_8_1)));
+    let n6615 = a2_1 * f2_1_1 + a2_2 * f2_2_1 - a2_3 * f2_1_1
+        + (a2_4 * f2_4_1 + a2_5 * f2_5_1)
+        + (a2_9 * f2_9_1 + (a2_8 * f2_8_1 + (a2_6 * f2_6_1 + a2_7 * f2_7_1)));
+    let n6616 = a2_3 * f2_3_2 + (a2_2 * f2_2_2 - a2_1 * f2_2_2)
+        + (a2_4 * f2_4_2 + a2_5 * f2_5_2)
+        + (a2_8 * f2_8_2 + (a2_6 * f2_6_2 + a2_7 * f2_7_2));
+    let n6646 = kd2 * s2;
+    store(&a[1354], n6612);
+    store(&a[1355], n6613);
+    store(&a[1356], n6614);
+    store(&a[1357], n6615);
+    store(&a[1358], n6616);
+    store(&a[1361], n6646);
+    store(&a[346], adot2_1);
+    store(&a[347], adot2_2);
+    store(&a[348], adot2_3);
+    store(&a[349], adot2_4);
+    store(&a[350], adot2_5);
+    store(&a[351], adot2_6);
+    store(&a[352], adot2_7);
+    store(&a[353], adot2_8);
+    store(&a[354], adot2_9);
+    store(&a[355], adot2_10);
 }
-/// Task 9 `f_3^1..5`: 54 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_1 = load(&a[104]);
-    let p3_2 = load(&a[105]);
-    let p3_3 = load(&a[106]);
-    let p3_4 = load(&a[107]);
-    let p3_5 = load(&a[108]);
-    let wd3_t1 = load(&a[585]);
-    let wd3_0 = load(&a[586]);
-    let wd3_2 = load(&a[589]);
-    let e3_0 = load(&a[593]);
-    let e3_1 = load(&a[594]);
-    let e3_2 = load(&a[595]);
-    let f3_1_t8 = load(&a[603]);
-    let f3_1_t9 = load(&a[604]);
-    let f3_1_t10 = load(&a[605]);
-    let f3_1_t11 = load(&a[606]);
-    let f3_1_t12 = load(&a[607]);
-    let f3_1_t13 = load(&a[608]);
-    let adot3_1_t1 = load(&a[615]);
-    let f3_3_t1 = load(&a[619]);
-    let f3_4_t3 = load(&a[624]);
-    let f3_4_t4 = load(&a[625]);
-    let f3_4_t5 = load(&a[626]);
-    let f3_4_t6 = load(&a[628]);
-    let f3_4_t7 = load(&a[629]);
-    let f3_5_t1 = load(&a[632]);
-    let f3_5_0 = load(&a[634]);
-    let f3_1_2 = f3_1_t12 - f3_1_t13;
-    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
-    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + e3_2 * f3_1_2));
-    let f3_2_0 = f3_1_t8 + f3_1_t9;
-    let f3_2_2 = f3_1_t13 - f3_1_t12;
-    let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
-    let adot3_2 = -(p3_2 * (e3_0 * f3_2_0 + e3_1 * f3_2_1 + e3_2 * f3_2_2));
-    let f3_3_0 = f3_3_t1 - f3_1_t9;
-    let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
-    let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 - adot3_1_t1 + e3_2 * f3_3_2));
-    let f3_4_2 = f3_4_t4 + f3_4_t5;
-    let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
-    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
-    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
-    let f3_5_1 = 2.0 * f3_5_t1 - f3_4_t5;
-    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
-    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
-    store(&a[613], f3_1_2);
-    store(&a[614], f3_1_0);
-    store(&a[616], f3_2_0);
-    store(&a[617], f3_2_2);
-    store(&a[618], f3_2_1);
-    store(&a[620], f3_3_0);
-    store(&a[621], f3_3_2);
-    store(&a[627], f3_4_2);
-    store(&a[630], f3_4_0);
-    store(&a[631], f3_4_1);
-    store(&a[633], f3_5_1);
-    store(&a[635], f3_5_2);
-    store(&a[356], adot3_1);
-    store(&a[357], adot3_2);
-    store(&a[358], adot3_3);
-    store(&a[359], adot3_4);
-    store(&a[360], adot3_5);
-}
-/// Task 10 `f_3^6..8`: 53 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_6 = load(&a[109]);
-    let p3_7 = load(&a[110]);
-    let p3_8 = load(&a[111]);
-    let wd3_t1 = load(&a[585]);
-    let wd3_0 = load(&a[586]);
-    let wd3_t7 = load(&a[587]);
-    let wd3_t8 = load(&a[588]);
-    let wd3_2 = load(&a[589]);
-    let wd3_3 = load(&a[590]);
-    let wd3_5 = load(&a[592]);
-    let e3_0 = load(&a[593]);
-    let e3_1 = load(&a[594]);
-    let e3_2 = load(&a[595]);
-    let e3_3 = load(&a[596]);
-    let e3_4 = load(&a[597]);
-    let e3_5 = load(&a[598]);
-    let f3_1_t10 = load(&a[605]);
-    let f3_1_t16 = load(&a[611]);
-    let f3_4_t1 = load(&a[622]);
-    let f3_4_t2 = load(&a[623]);
-    let f3_4_t4 = load(&a[625]);
-    let f3_4_t6 = load(&a[628]);
-    let f3_4_t7 = load(&a[629]);
-    let f3_5_t1 = load(&a[632]);
-    let f3_5_0 = load(&a[634]);
-    let f3_6_t1 = load(&a[636]);
-    let f3_6_t2 = load(&a[638]);
-    let f3_8_1 = load(&a[641]);
-    let f3_7_t1 = load(&a[643]);
-    let f3_7_2 = load(&a[646]);
-    let f3_8_t1 = load(&a[649]);
-    let f3_8_t2 = load(&a[650]);
-    let f3_8_0 = load(&a[651]);
-    let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
-    let f3_6_1 = wd3_2 + f3_6_t2;
-    let f3_6_2 = 2.0 * f3_1_t10 - wd3_t1;
-    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
-    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
-    let f3_7_1 = -2.0 * f3_1_t16 - f3_7_t1 - wd3_5;
-    let f3_7_5 = wd3_t1 + f3_4_t6;
-    let adot3_7 = -(p3_7
-        * (e3_1 * f3_7_1 - e3_0 * f3_8_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_5_0
-            + e3_5 * f3_7_5));
-    let f3_8_4 = f3_6_t1 + (-2.0 * f3_4_t2 - f3_5_t1);
-    let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
-    let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
-    let f3_8_5 = wd3_0 - f3_4_t7;
-    let adot3_8 = -(p3_8
-        * (e3_0 * f3_8_0 + e3_1 * f3_8_1 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4
-            + e3_5 * f3_8_5));
-    store(&a[637], f3_6_0);
-    store(&a[639], f3_6_1);
-    store(&a[640], f3_6_2);
-    store(&a[642], f3_7_3);
-    store(&a[645], f3_7_1);
-    store(&a[647], f3_7_5);
-    store(&a[648], f3_8_4);
-    store(&a[652], f3_8_2);
-    store(&a[653], f3_8_3);
-    store(&a[654], f3_8_5);
-    store(&a[361], adot3_6);
-    store(&a[362], adot3_7);
-    store(&a[363], adot3_8);
-}
-/// Task 11 `f_3^9..10`: 33 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_9 = load(&a[112]);
-    let p3_10 = load(&a[113]);
-    let w3_2 = load(&a[580]);
-    let wd3_t1 = load(&a[585]);
-    let wd3_0 = load(&a[586]);
-    let wd3_3 = load(&a[590]);
-    let wd3_4 = load(&a[591]);
-    let e3_0 = load(&a[593]);
-    let e3_1 = load(&a[594]);
-    let e3_3 = load(&a[596]);
-    let e3_4 = load(&a[597]);
-    let e3_5 = load(&a[598]);
-    let f3_1_t4 = load(&a[599]);
-    let f3_1_t5 = load(&a[600]);
-    let f3_1_t7 = load(&a[602]);
-    let f3_1_t8 = load(&a[603]);
-    let f3_1_t10 = load(&a[605]);
-    let f3_1_t14 = load(&a[609]);
-    let f3_1_t15 = load(&a[610]);
-    let f3_3_t1 = load(&a[619]);
-    let f3_4_t3 = load(&a[624]);
-    let f3_4_t4 = load(&a[625]);
-    let f3_4_t5 = load(&a[626]);
-    let f3_7_t2 = load(&a[644]);
-    let f3_7_2 = load(&a[646]);
-    let f3_8_t1 = load(&a[649]);
-    let f3_8_t2 = load(&a[650]);
-    let f3_8_0 = load(&a[651]);
-    let f3_9_5 = f3_4_t4 - f3_4_t5;
-    let f3_9_0 = f3_1_t4 * f3_1_t7 + (f3_7_t2 - f3_1_t15) - wd3_4;
-    let f3_9_1 = wd3_3 + (f3_1_t14 - f3_8_t2 - w3_2 * f3_1_t5);
-    let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
-    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
-    let adot3_9 = -(p3_9
-        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_9_3 + e3_4 * f3_9_4
-            + e3_5 * f3_9_5));
-    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
-    let adot3_10 = -(p3_10 * (e3_3 * f3_10_3 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
-    store(&a[655], f3_9_5);
-    store(&a[656], f3_9_0);
-    store(&a[657], f3_9_1);
-    store(&a[658], f3_9_3);
-    store(&a[659], f3_9_4);
-    store(&a[660], f3_10_3);
-    store(&a[364], adot3_9);
-    store(&a[365], adot3_10);
-}
-/// Task 12 `up_4.2`: 49 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = load(&a[465]);
-    let qddr4 = load(&a[466]);
-    let v3_t1 = load(&a[567]);
-    let v3_0 = load(&a[568]);
-    let v3_3 = load(&a[571]);
-    let v3_4 = load(&a[572]);
-    let w3_3 = load(&a[582]);
-    let w3_4 = load(&a[583]);
-    let wd3_t1 = load(&a[585]);
-    let wd3_0 = load(&a[586]);
-    let wd3_2 = load(&a[589]);
-    let wd3_3 = load(&a[590]);
-    let wd3_4 = load(&a[591]);
-    let X4_01 = load(&a[661]);
-    let X4_00 = load(&a[662]);
-    let v4_1 = load(&a[663]);
-    let v4_0 = load(&a[666]);
-    let v4_2 = load(&a[667]);
-    let v4_3 = load(&a[668]);
-    let v4_5 = load(&a[671]);
-    let w4_1 = load(&a[672]);
-    let w4_t1 = load(&a[673]);
-    let w4_t2 = load(&a[674]);
-    let w4_0 = load(&a[675]);
-    let w4_t3 = load(&a[676]);
-    let w4_t4 = load(&a[677]);
+/// Task 3 `w_3..6+v_4..7+X_5..7+…`: 96 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    let q4 = load(&a[3]);
+    let q5 = load(&a[4]);
+    let q6 = load(&a[5]);
+    let q7 = load(&a[6]);
+    let qd4 = load(&a[15]);
+    let qd5 = load(&a[16]);
+    let qd6 = load(&a[17]);
+    let q_d4 = load(&a[27]);
+    let q_d6 = load(&a[29]);
+    let qd_d4 = load(&a[39]);
+    let qd_d6 = load(&a[41]);
+    let lambda4 = load(&a[63]);
+    let lambda6 = load(&a[65]);
+    let kd4 = load(&a[75]);
+    let kd6 = load(&a[77]);
+    let qdr5 = load(&a[462]);
+    let v3_t1 = load(&a[490]);
+    let v3_0 = load(&a[491]);
+    let v3_2 = load(&a[494]);
+    let w3_t1 = load(&a[498]);
+    let w3_t2 = load(&a[499]);
+    let w3_t3 = load(&a[500]);
+    let w3_2 = load(&a[504]);
+    let X4_01 = load(&a[534]);
+    let X4_00 = load(&a[535]);
+    let v4_t3 = load(&a[540]);
+    let v4_t4 = load(&a[541]);
+    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
+    let s4 = qd4 - qdr4;
+    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
+    let s6 = qd6 - qdr6;
+    let w3_0 = w3_t2 + w3_t3;
+    let v4_1 = qd4 + v3_2;
+    let v4_t1 = v3_0 * X4_00;
+    let v4_t2 = v3_t1 * X4_01;
+    let v4_0 = v4_t1 - v4_t2;
+    let v4_2 = v4_t3 + v4_t4;
+    let w4_1 = qdr4 + w3_2;
+    let w4_t1 = w3_0 * X4_00;
+    let w4_t2 = w3_t1 * X4_01;
+    let w4_0 = w4_t1 - w4_t2;
+    let w4_t3 = w3_0 * X4_01;
+    let w4_t4 = w3_t1 * X4_00;
     let w4_2 = w4_t3 + w4_t4;
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_01 = sincos_q5.0;
+    let X5_00 = sincos_q5.1;
+    let v5_t1 = qd5 + v4_2;
+    let v5_t2 = v4_0 * X5_00;
+    let v5_t3 = v4_1 * X5_01;
+    let v5_0 = v5_t2 + v5_t3;
+    let v5_t4 = v4_0 * X5_01;
+    let v5_t5 = v4_1 * X5_00;
+    let v5_2 = v5_t5 - v5_t4;
+    let w5_t1 = qdr5 + w4_2;
+    let w5_t2 = w4_0 * X5_00;
+    let w5_t3 = w4_1 * X5_01;
+    let w5_0 = w5_t2 + w5_t3;
+    let w5_t4 = w4_0 * X5_01;
+    let w5_t5 = w4_1 * X5_00;
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_01 = sincos_q6.0;
+    let X6_00 = sincos_q6.1;
+    let v6_1 = qd6 + v5_2;
+    let v6_t1 = v5_0 * X6_00;
+    let v6_t2 = v5_t1 * X6_01;
+    let v6_0 = v6_t1 - v6_t2;
+    let v6_t3 = v5_0 * X6_01;
+    let v6_t4 = v5_t1 * X6_00;
+    let w6_t1 = w5_0 * X6_00;
+    let w6_t2 = w5_t1 * X6_01;
+    let w6_t3 = w5_0 * X6_01;
+    let w6_t4 = w5_t1 * X6_00;
+    let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
+    let X7_01 = sincos_q7.0;
+    let X7_00 = sincos_q7.1;
+    let v7_t3 = v6_0 * X7_01;
+    let v7_t4 = v6_1 * X7_00;
+    let n6208 = kd6 * s6;
+    let n6426 = kd4 * s4;
+    store(&a[461], qdr4);
+    store(&a[463], qdr6);
+    store(&a[501], w3_0);
+    store(&a[536], v4_1);
+    store(&a[537], v4_t1);
+    store(&a[538], v4_t2);
+    store(&a[539], v4_0);
+    store(&a[542], v4_2);
+    store(&a[545], w4_1);
+    store(&a[546], w4_t1);
+    store(&a[547], w4_t2);
+    store(&a[548], w4_0);
+    store(&a[549], w4_t3);
+    store(&a[550], w4_t4);
+    store(&a[551], w4_2);
+    store(&a[591], X5_01);
+    store(&a[592], X5_00);
+    store(&a[593], v5_t1);
+    store(&a[594], v5_t2);
+    store(&a[595], v5_t3);
+    store(&a[596], v5_0);
+    store(&a[597], v5_t4);
+    store(&a[598], v5_t5);
+    store(&a[599], v5_2);
+    store(&a[603], w5_t1);
+    store(&a[604], w5_t2);
+    store(&a[605], w5_t3);
+    store(&a[606], w5_0);
+    store(&a[607], w5_t4);
+    store(&a[608], w5_t5);
+    store(&a[651], X6_01);
+    store(&a[652], X6_00);
+    store(&a[653], v6_1);
+    store(&a[654], v6_t1);
+    store(&a[655], v6_t2);
+    store(&a[656], v6_0);
+    store(&a[657], v6_t3);
+    store(&a[658], v6_t4);
+    store(&a[663], w6_t1);
+    store(&a[664], w6_t2);
+    store(&a[666], w6_t3);
+    store(&a[667], w6_t4);
+    store(&a[719], X7_01);
+    store(&a[720], X7_00);
+    store(&a[721], v7_t3);
+    store(&a[722], v7_t4);
+    store(&a[1313], n6208);
+    store(&a[1334], n6426);
+}
+/// Task 4 `v_4..7+w_4..6+wd_4..6+…`: 141 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let qd4 = load(&a[15]);
+    let qd5 = load(&a[16]);
+    let qd_d4 = load(&a[39]);
+    let qd_d5 = load(&a[40]);
+    let qdd_d4 = load(&a[51]);
+    let qdd_d5 = load(&a[52]);
+    let lambda4 = load(&a[63]);
+    let lambda5 = load(&a[64]);
+    let qdr4 = load(&a[461]);
+    let qdr5 = load(&a[462]);
+    let qdr6 = load(&a[463]);
+    let v3_t1 = load(&a[490]);
+    let v3_0 = load(&a[491]);
+    let v3_3 = load(&a[495]);
+    let v3_4 = load(&a[496]);
+    let v3_5 = load(&a[497]);
+    let w3_3 = load(&a[505]);
+    let w3_4 = load(&a[506]);
+    let w3_5 = load(&a[507]);
+    let wd3_t1 = load(&a[508]);
+    let wd3_0 = load(&a[509]);
+    let wd3_2 = load(&a[510]);
+    let wd3_3 = load(&a[511]);
+    let wd3_4 = load(&a[512]);
+    let X4_01 = load(&a[534]);
+    let X4_00 = load(&a[535]);
+    let v4_1 = load(&a[536]);
+    let v4_t1 = load(&a[537]);
+    let v4_t2 = load(&a[538]);
+    let v4_3 = load(&a[543]);
+    let w4_t1 = load(&a[546]);
+    let w4_t2 = load(&a[547]);
+    let w4_t3 = load(&a[549]);
+    let w4_t4 = load(&a[550]);
+    let X5_01 = load(&a[591]);
+    let X5_00 = load(&a[592]);
+    let v5_t1 = load(&a[593]);
+    let v5_t2 = load(&a[594]);
+    let v5_t3 = load(&a[595]);
+    let v5_0 = load(&a[596]);
+    let v5_t4 = load(&a[597]);
+    let v5_t5 = load(&a[598]);
+    let w5_t2 = load(&a[604]);
+    let w5_t3 = load(&a[605]);
+    let w5_t4 = load(&a[607]);
+    let w5_t5 = load(&a[608]);
+    let X6_01 = load(&a[651]);
+    let X6_00 = load(&a[652]);
+    let v6_t1 = load(&a[654]);
+    let v6_t2 = load(&a[655]);
+    let v6_t3 = load(&a[657]);
+    let v6_t4 = load(&a[658]);
+    let w6_t1 = load(&a[663]);
+    let w6_t2 = load(&a[664]);
+    let w6_t3 = load(&a[666]);
+    let w6_t4 = load(&a[667]);
+    let X7_01 = load(&a[719]);
+    let X7_00 = load(&a[720]);
+    let v7_t3 = load(&a[721]);
+    let v7_t4 = load(&a[722]);
+    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
+    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let v4_t5 = 0.4318 * v4_t1 - 0.4318 * v4_t2 + v3_3 * X4_01;
+    let v4_t6 = v3_4 * X4_00;
+    let v4_5 = v4_t5 - v4_t6;
     let w4_3 = -0.4318 * w4_t3 - 0.4318 * w4_t4 + w3_3 * X4_00 + w3_4 * X4_01;
     let w4_t5 = 0.4318 * w4_t1 - 0.4318 * w4_t2 + w3_3 * X4_01;
     let w4_t6 = w3_4 * X4_00;
@@ -812,881 +576,126 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let wd4_t8 = X4_00 * wd4_t2;
     let wd4_2 = wd4_t7 + wd4_t8;
     let wd4_3 = -0.4318 * wd4_t7 - 0.4318 * wd4_t8 + X4_00 * wd4_t3 + X4_01 * wd4_t4;
-    let wd4_t9 = 0.4318 * wd4_t5 - 0.4318 * wd4_t6 + X4_01 * wd4_t3;
-    let wd4_t10 = X4_00 * wd4_t4;
-    let wd4_5 = wd4_t9 - wd4_t10;
-    let e4_0 = v4_0 - w4_0;
-    let e4_1 = v4_1 - w4_1;
-    let e4_2 = v4_2 - w4_2;
     let e4_3 = v4_3 - w4_3;
     let e4_5 = v4_5 - w4_5;
-    store(&a[678], w4_2);
-    store(&a[679], w4_3);
-    store(&a[680], w4_t5);
-    store(&a[681], w4_t6);
-    store(&a[682], w4_5);
-    store(&a[683], wd4_1);
-    store(&a[684], wd4_t5);
-    store(&a[685], wd4_t6);
-    store(&a[686], wd4_0);
-    store(&a[687], wd4_2);
-    store(&a[688], wd4_3);
-    store(&a[689], wd4_t9);
-    store(&a[690], wd4_t10);
-    store(&a[691], wd4_5);
-    store(&a[692], e4_0);
-    store(&a[693], e4_1);
-    store(&a[694], e4_2);
-    store(&a[695], e4_3);
-    store(&a[696], e4_5);
-}
-/// Task 13 `up_5.1`: 52 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let qd5 = load(&a[16]);
-    let q_d5 = load(&a[28]);
-    let qd_d5 = load(&a[40]);
-    let qdd_d5 = load(&a[52]);
-    let lambda5 = load(&a[64]);
-    let v3_5 = load(&a[573]);
-    let v4_1 = load(&a[663]);
-    let v4_0 = load(&a[666]);
-    let v4_2 = load(&a[667]);
-    let v4_3 = load(&a[668]);
-    let v4_t5 = load(&a[669]);
-    let v4_t6 = load(&a[670]);
-    let w4_1 = load(&a[672]);
-    let w4_0 = load(&a[675]);
-    let w4_2 = load(&a[678]);
-    let w4_t5 = load(&a[680]);
-    let w4_t6 = load(&a[681]);
-    let wd4_t9 = load(&a[689]);
-    let wd4_t10 = load(&a[690]);
-    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
     let w5_4 = w4_t6 - w4_t5;
-    let wd5_4 = wd4_t10 - wd4_t9;
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let X5_01 = sincos_q5.0;
-    let X5_00 = sincos_q5.1;
-    let v5_t1 = qd5 + v4_2;
-    let v5_t2 = v4_0 * X5_00;
-    let v5_t3 = v4_1 * X5_01;
-    let v5_0 = v5_t2 + v5_t3;
-    let v5_1 = -v5_t1;
-    let v5_t4 = v4_0 * X5_01;
-    let v5_t5 = v4_1 * X5_00;
-    let v5_2 = v5_t5 - v5_t4;
+    let n1653 = wd4_t6 - wd4_t5;
     let v5_3 = 0.1 * v5_t5 - 0.1 * v5_t4 + v4_3 * X5_00 + v3_5 * X5_01;
     let v5_4 = v4_t6 - v4_t5;
     let v5_5 = -0.1 * v5_t2 - 0.1 * v5_t3 - v4_3 * X5_01 + v3_5 * X5_00;
-    let w5_t1 = qdr5 + w4_2;
-    let w5_t2 = w4_0 * X5_00;
-    let w5_t3 = w4_1 * X5_01;
-    let w5_0 = w5_t2 + w5_t3;
-    let w5_t4 = w4_0 * X5_01;
-    store(&a[468], qdr5);
-    store(&a[469], qddr5);
-    store(&a[699], w5_4);
-    store(&a[742], wd5_4);
-    store(&a[763], X5_01);
-    store(&a[764], X5_00);
-    store(&a[765], v5_t1);
-    store(&a[766], v5_0);
-    store(&a[767], v5_1);
-    store(&a[768], v5_2);
-    store(&a[769], v5_3);
-    store(&a[770], v5_4);
-    store(&a[771], v5_5);
-    store(&a[772], w5_t1);
-    store(&a[773], w5_t2);
-    store(&a[774], w5_t3);
-    store(&a[775], w5_0);
-    store(&a[776], w5_t4);
-}
-/// Task 14 `fshared_4`: 56 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let f3_1_t6 = load(&a[601]);
-    let v4_1 = load(&a[663]);
-    let v4_0 = load(&a[666]);
-    let v4_2 = load(&a[667]);
-    let v4_3 = load(&a[668]);
-    let v4_5 = load(&a[671]);
-    let w4_1 = load(&a[672]);
-    let w4_t1 = load(&a[673]);
-    let w4_t2 = load(&a[674]);
-    let w4_0 = load(&a[675]);
-    let w4_2 = load(&a[678]);
-    let w4_5 = load(&a[682]);
-    let wd4_0 = load(&a[686]);
-    let wd4_3 = load(&a[688]);
-    let wd4_5 = load(&a[691]);
-    let e4_0 = load(&a[692]);
-    let e4_2 = load(&a[694]);
-    let w5_4 = load(&a[699]);
-    let f4_1_t1 = 0.5 * v4_0;
-    let f4_1_t2 = 0.5 * v4_1;
-    let f4_1_t3 = 0.5 * v4_2;
-    let f4_1_t4 = 0.5 * v4_3;
-    let f4_1_t5 = 0.5 * v4_5;
-    let f4_1_t6 = w4_t2 - w4_t1;
-    let f4_1_t7 = w4_2 * f4_1_t2;
-    let f4_1_t8 = w4_1 * f4_1_t3;
-    let f4_1_t9 = w4_2 * f4_1_t1;
-    let f4_1_t10 = f4_1_t3 * f4_1_t6;
-    let f4_1_t11 = w4_1 * f4_1_t1;
-    let f4_1_t12 = w4_0 * f4_1_t2;
-    let f4_1_t13 = f4_1_t2 * w5_4;
-    let f4_1_t14 = f4_1_t5 * f4_1_t6;
-    let f4_1_t15 = f3_1_t6 * w4_0;
-    let f4_1_t16 = w4_0 * f4_1_t3;
-    let f4_2_2 = f4_1_t11 + f4_1_t12;
-    let adot4_1_t1 = e4_2 * f4_2_2;
-    let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let adot4_2_t1 = e4_0 * f4_3_0;
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = 2.0 * f4_4_t1;
-    let f4_4_t4 = -2.0 * f4_4_t1;
-    let f4_4_1 = wd4_0 + 2.0 * f4_1_t8;
-    let f4_5_t1 = f4_1_t1 * f4_1_t6;
-    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
-    let f4_5_t3 = 2.0 * f4_1_t7;
-    let f4_6_t1 = f4_1_t2 * f4_1_t6;
-    let f4_6_t2 = 2.0 * f4_1_t11;
-    let f4_6_t3 = 2.0 * f4_1_t9;
-    let f4_7_t1 = f4_1_t1 * w5_4;
-    let f4_7_t2 = 2.0 * (w4_1 * f4_1_t4);
-    let f4_7_t3 = 2.0 * (w4_2 * f4_1_t4);
-    let f4_7_t4 = w4_5 * f4_1_t1 + f4_7_t3;
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t6;
-    let f4_8_t2 = 2.0 * (f3_1_t6 * w4_2);
-    let f4_8_t3 = 2.0 * (w4_1 * f4_1_t5);
-    let f4_8_0 = wd4_5 + (2.0 * f4_1_t15 - f4_7_t2);
-    let f4_9_t1 = 2.0 * f4_1_t14;
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
-    store(&a[697], f4_1_t5);
-    store(&a[698], f4_1_t6);
-    store(&a[700], f4_1_t7);
-    store(&a[701], f4_1_t8);
-    store(&a[702], f4_1_t9);
-    store(&a[703], f4_1_t10);
-    store(&a[704], f4_1_t11);
-    store(&a[705], f4_1_t12);
-    store(&a[706], f4_1_t13);
-    store(&a[707], f4_1_t14);
-    store(&a[708], f4_1_t15);
-    store(&a[709], f4_1_t16);
-    store(&a[711], f4_2_2);
-    store(&a[713], adot4_1_t1);
-    store(&a[714], f4_3_0);
-    store(&a[716], adot4_2_t1);
-    store(&a[719], f4_4_t2);
-    store(&a[720], f4_4_t3);
-    store(&a[721], f4_4_t4);
-    store(&a[724], f4_4_1);
-    store(&a[725], f4_5_t1);
-    store(&a[726], f4_5_t2);
-    store(&a[728], f4_5_t3);
-    store(&a[731], f4_6_t1);
-    store(&a[733], f4_6_t2);
-    store(&a[734], f4_6_t3);
-    store(&a[737], f4_7_t1);
-    store(&a[739], f4_7_t2);
-    store(&a[740], f4_7_t3);
-    store(&a[741], f4_7_t4);
-    store(&a[747], f4_8_t1);
-    store(&a[748], f4_9_2);
-    store(&a[750], f4_8_t2);
-    store(&a[751], f4_8_t3);
-    store(&a[752], f4_8_0);
-    store(&a[756], f4_9_t1);
-    store(&a[758], f4_9_1);
-}
-/// Task 15 `f_4^1..6`: 62 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_1 = load(&a[114]);
-    let p4_2 = load(&a[115]);
-    let p4_3 = load(&a[116]);
-    let p4_4 = load(&a[117]);
-    let p4_5 = load(&a[118]);
-    let p4_6 = load(&a[119]);
-    let wd4_1 = load(&a[683]);
-    let wd4_0 = load(&a[686]);
-    let wd4_2 = load(&a[687]);
-    let e4_0 = load(&a[692]);
-    let e4_1 = load(&a[693]);
-    let e4_2 = load(&a[694]);
-    let f4_1_t7 = load(&a[700]);
-    let f4_1_t8 = load(&a[701]);
-    let f4_1_t9 = load(&a[702]);
-    let f4_1_t10 = load(&a[703]);
-    let f4_1_t11 = load(&a[704]);
-    let f4_1_t12 = load(&a[705]);
-    let f4_1_t16 = load(&a[709]);
-    let adot4_1_t1 = load(&a[713]);
-    let adot4_2_t1 = load(&a[716]);
-    let f4_4_t2 = load(&a[719]);
-    let f4_4_t3 = load(&a[720]);
-    let f4_4_1 = load(&a[724]);
-    let f4_5_t1 = load(&a[725]);
-    let f4_5_t2 = load(&a[726]);
-    let f4_5_t3 = load(&a[728]);
-    let f4_6_t1 = load(&a[731]);
-    let f4_6_t2 = load(&a[733]);
-    let f4_6_t3 = load(&a[734]);
-    let f4_1_1 = f4_1_t9 + f4_1_t16;
-    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + e4_1 * f4_1_1 - adot4_1_t1));
-    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
-    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1 * f4_2_1 - adot4_2_t1)));
-    let f4_3_1 = f4_1_t10 - f4_1_t9;
-    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + e4_2 * f4_3_2));
-    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
-    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
-    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    let f4_5_0 = wd4_2 + 2.0 * f4_1_t12;
-    let f4_5_2 = wd4_0 - f4_5_t3;
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
-    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
-    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    store(&a[710], f4_1_1);
-    store(&a[712], f4_1_0);
-    store(&a[715], f4_2_1);
-    store(&a[717], f4_3_1);
-    store(&a[718], f4_3_2);
-    store(&a[722], f4_4_2);
-    store(&a[723], f4_4_0);
-    store(&a[727], f4_5_1);
-    store(&a[729], f4_5_0);
-    store(&a[730], f4_5_2);
-    store(&a[732], f4_6_0);
-    store(&a[735], f4_6_1);
-    store(&a[736], f4_6_2);
-    store(&a[366], adot4_1);
-    store(&a[367], adot4_2);
-    store(&a[368], adot4_3);
-    store(&a[369], adot4_4);
-    store(&a[370], adot4_5);
-    store(&a[371], adot4_6);
-}
-/// Task 16 `f_4^7..9`: 66 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_7 = load(&a[120]);
-    let p4_8 = load(&a[121]);
-    let p4_9 = load(&a[122]);
-    let wd3_5 = load(&a[592]);
-    let e3_5 = load(&a[598]);
-    let f3_1_t6 = load(&a[601]);
-    let w4_0 = load(&a[675]);
-    let wd4_1 = load(&a[683]);
-    let wd4_t5 = load(&a[684]);
-    let wd4_t6 = load(&a[685]);
-    let wd4_2 = load(&a[687]);
-    let wd4_3 = load(&a[688]);
-    let e4_0 = load(&a[692]);
-    let e4_1 = load(&a[693]);
-    let e4_2 = load(&a[694]);
-    let e4_3 = load(&a[695]);
-    let e4_5 = load(&a[696]);
-    let f4_1_t5 = load(&a[697]);
-    let f4_1_t6 = load(&a[698]);
-    let f4_1_t10 = load(&a[703]);
-    let f4_1_t12 = load(&a[705]);
-    let f4_1_t13 = load(&a[706]);
-    let f4_1_t14 = load(&a[707]);
-    let f4_1_t15 = load(&a[708]);
-    let f4_1_t16 = load(&a[709]);
-    let f4_4_t2 = load(&a[719]);
-    let f4_4_t4 = load(&a[721]);
-    let f4_4_1 = load(&a[724]);
-    let f4_5_t1 = load(&a[725]);
-    let f4_5_t2 = load(&a[726]);
-    let f4_5_t3 = load(&a[728]);
-    let f4_6_t1 = load(&a[731]);
-    let f4_6_t2 = load(&a[733]);
-    let f4_6_t3 = load(&a[734]);
-    let f4_7_t1 = load(&a[737]);
-    let f4_7_t2 = load(&a[739]);
-    let f4_7_t4 = load(&a[741]);
-    let wd5_4 = load(&a[742]);
-    let f4_8_t1 = load(&a[747]);
-    let f4_9_2 = load(&a[748]);
-    let f4_8_t2 = load(&a[750]);
-    let f4_8_t3 = load(&a[751]);
-    let f4_8_0 = load(&a[752]);
-    let f4_9_t1 = load(&a[756]);
-    let f4_9_1 = load(&a[758]);
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    let f4_7_1 = f3_1_t6 * f4_1_t6 + (f4_7_t2 - f4_1_t15) + wd5_4;
-    let f4_7_2 = wd3_5 + (f4_7_t1 + (f4_1_t14 + f4_7_t4) - w4_0 * f4_1_t5);
-    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
-    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
-    let adot4_7 = -(p4_7
-        * (e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e3_5 * f4_7_4
-            + e4_5 * f4_7_5));
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
-    let f4_8_3 = f4_6_t2 - wd4_2;
-    let adot4_8 = -(p4_8
-        * (e4_0 * f4_8_0 - e4_1 * f4_9_2 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + e3_5 * f4_8_4
-            + e4_5 * f4_4_1));
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
-    let adot4_9 = -(p4_9
-        * (e4_1 * f4_9_1 - e4_0 * f4_9_t2 + e4_2 * f4_9_2 + e4_3 * f4_9_3 + e3_5 * f4_9_4
-            + e4_5 * f4_9_5));
-    store(&a[738], f4_7_3);
-    store(&a[743], f4_7_1);
-    store(&a[744], f4_7_2);
-    store(&a[745], f4_7_4);
-    store(&a[746], f4_7_5);
-    store(&a[749], f4_8_4);
-    store(&a[753], f4_8_2);
-    store(&a[754], f4_8_3);
-    store(&a[755], f4_9_5);
-    store(&a[757], f4_9_t2);
-    store(&a[759], f4_9_3);
-    store(&a[760], f4_9_4);
-    store(&a[372], adot4_7);
-    store(&a[373], adot4_8);
-    store(&a[374], adot4_9);
-}
-/// Task 17 `f_4^10`: 14 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_10 = load(&a[123]);
-    let wd3_5 = load(&a[592]);
-    let e3_5 = load(&a[598]);
-    let f3_1_t6 = load(&a[601]);
-    let w4_5 = load(&a[682]);
-    let e4_0 = load(&a[692]);
-    let e4_3 = load(&a[695]);
-    let e4_5 = load(&a[696]);
-    let w5_4 = load(&a[699]);
-    let f4_7_t3 = load(&a[740]);
-    let f4_8_0 = load(&a[752]);
-    let f4_9_t1 = load(&a[756]);
-    let f4_9_1 = load(&a[758]);
-    let f4_10_0 = f3_1_t6 * w4_5 + f3_1_t6 * w5_4;
-    let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
-    let adot4_10 = -(p4_10
-        * (e4_0 * f4_10_0 + e4_3 * f4_9_1 + e3_5 * f4_10_4 + e4_5 * f4_8_0));
-    store(&a[761], f4_10_0);
-    store(&a[762], f4_10_4);
-    store(&a[375], adot4_10);
-}
-/// Task 18 `up_5.2`: 51 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr5 = load(&a[468]);
-    let v3_5 = load(&a[573]);
-    let w3_5 = load(&a[584]);
-    let wd3_5 = load(&a[592]);
-    let v4_1 = load(&a[663]);
-    let v4_t1 = load(&a[664]);
-    let v4_t2 = load(&a[665]);
-    let v4_3 = load(&a[668]);
-    let w4_1 = load(&a[672]);
-    let w4_3 = load(&a[679]);
-    let wd4_1 = load(&a[683]);
-    let wd4_0 = load(&a[686]);
-    let wd4_3 = load(&a[688]);
-    let w5_4 = load(&a[699]);
-    let X5_01 = load(&a[763]);
-    let X5_00 = load(&a[764]);
-    let v5_t1 = load(&a[765]);
-    let v5_0 = load(&a[766]);
-    let v5_2 = load(&a[768]);
-    let v5_3 = load(&a[769]);
-    let v5_4 = load(&a[770]);
-    let v5_5 = load(&a[771]);
-    let w5_t1 = load(&a[772]);
-    let w5_t2 = load(&a[773]);
-    let w5_t3 = load(&a[774]);
-    let w5_0 = load(&a[775]);
-    let w5_t4 = load(&a[776]);
-    let w5_t5 = w4_1 * X5_00;
-    let w5_2 = w5_t5 - w5_t4;
     let w5_3 = 0.1 * w5_t5 - 0.1 * w5_t4 + w4_3 * X5_00 + w3_5 * X5_01;
     let w5_5 = -0.1 * w5_t2 - 0.1 * w5_t3 - w4_3 * X5_01 + w3_5 * X5_00;
+    let wd5_t1 = qddr5 + wd4_2;
     let wd5_t2 = wd4_0 + qdr5 * v4_1;
     let wd5_t3 = wd4_1 + qdr5 * (v4_t2 - v4_t1);
     let wd5_t4 = wd4_3 + qdr5 * v3_5;
-    let wd5_t5 = wd3_5 - qdr5 * v4_3;
     let wd5_t6 = X5_00 * wd5_t2;
     let wd5_t7 = X5_01 * wd5_t3;
     let wd5_0 = wd5_t6 + wd5_t7;
     let wd5_t8 = X5_01 * wd5_t2;
     let wd5_t9 = X5_00 * wd5_t3;
-    let wd5_2 = wd5_t9 - wd5_t8;
-    let wd5_3 = 0.1 * wd5_t9 - 0.1 * wd5_t8 + X5_00 * wd5_t4 + X5_01 * wd5_t5;
-    let wd5_5 = -0.1 * wd5_t6 - 0.1 * wd5_t7 - X5_01 * wd5_t4 + X5_00 * wd5_t5;
-    let e5_0 = v5_0 - w5_0;
-    let e5_1 = w5_t1 - v5_t1;
-    let e5_2 = v5_2 - w5_2;
-    let e5_3 = v5_3 - w5_3;
-    let e5_4 = v5_4 - w5_4;
-    let e5_5 = v5_5 - w5_5;
-    store(&a[777], w5_t5);
-    store(&a[778], w5_2);
-    store(&a[779], w5_3);
-    store(&a[780], w5_5);
-    store(&a[782], wd5_0);
-    store(&a[783], wd5_t8);
-    store(&a[784], wd5_t9);
-    store(&a[785], wd5_2);
-    store(&a[786], wd5_3);
-    store(&a[787], wd5_5);
-    store(&a[788], e5_0);
-    store(&a[789], e5_1);
-    store(&a[790], e5_2);
-    store(&a[791], e5_3);
-    store(&a[792], e5_4);
-    store(&a[793], e5_5);
-}
-/// Task 19 `up_6.1`: 50 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let qd6 = load(&a[17]);
-    let q_d6 = load(&a[29]);
-    let qd_d6 = load(&a[41]);
-    let qdd_d6 = load(&a[53]);
-    let lambda6 = load(&a[65]);
-    let qddr5 = load(&a[469]);
-    let wd4_2 = load(&a[687]);
-    let v5_t1 = load(&a[765]);
-    let v5_0 = load(&a[766]);
-    let v5_2 = load(&a[768]);
-    let v5_3 = load(&a[769]);
-    let v5_4 = load(&a[770]);
-    let w5_t1 = load(&a[772]);
-    let w5_0 = load(&a[775]);
-    let w5_2 = load(&a[778]);
-    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let wd5_t1 = qddr5 + wd4_2;
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let X6_01 = sincos_q6.0;
-    let X6_00 = sincos_q6.1;
-    let v6_1 = qd6 + v5_2;
-    let v6_t1 = v5_0 * X6_00;
-    let v6_t2 = v5_t1 * X6_01;
-    let v6_0 = v6_t1 - v6_t2;
-    let v6_t3 = v5_0 * X6_01;
-    let v6_t4 = v5_t1 * X6_00;
-    let v6_2 = v6_t3 + v6_t4;
+    let f5_1_t4 = 0.5 * v5_3;
     let v6_3 = -0.1 * v6_t3 - 0.1 * v6_t4 + v5_3 * X6_00 + v5_4 * X6_01;
     let v6_5 = 0.1 * v6_t1 - 0.1 * v6_t2 + v5_3 * X6_01 - v5_4 * X6_00;
-    let w6_1 = qdr6 + w5_2;
-    let w6_t1 = w5_0 * X6_00;
-    let w6_t2 = w5_t1 * X6_01;
-    let w6_0 = w6_t1 - w6_t2;
-    let w6_t3 = w5_0 * X6_01;
-    let w6_t4 = w5_t1 * X6_00;
-    store(&a[471], qdr6);
-    store(&a[472], qddr6);
-    store(&a[781], wd5_t1);
-    store(&a[856], X6_01);
-    store(&a[857], X6_00);
-    store(&a[858], v6_1);
-    store(&a[859], v6_t1);
-    store(&a[860], v6_t2);
-    store(&a[861], v6_0);
-    store(&a[862], v6_2);
-    store(&a[863], v6_3);
-    store(&a[864], v6_5);
-    store(&a[865], w6_1);
-    store(&a[866], w6_t1);
-    store(&a[867], w6_t2);
-    store(&a[868], w6_0);
-    store(&a[869], w6_t3);
-    store(&a[870], w6_t4);
-}
-/// Task 20 `fshared_5`: 53 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = load(&a[682]);
-    let w5_4 = load(&a[699]);
-    let wd5_4 = load(&a[742]);
-    let v5_0 = load(&a[766]);
-    let v5_1 = load(&a[767]);
-    let v5_2 = load(&a[768]);
-    let v5_3 = load(&a[769]);
-    let v5_4 = load(&a[770]);
-    let v5_5 = load(&a[771]);
-    let w5_t1 = load(&a[772]);
-    let w5_0 = load(&a[775]);
-    let w5_t4 = load(&a[776]);
-    let w5_t5 = load(&a[777]);
-    let w5_2 = load(&a[778]);
-    let wd5_2 = load(&a[785]);
-    let wd5_5 = load(&a[787]);
-    let e5_1 = load(&a[789]);
-    let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t2 = 0.5 * v5_1;
-    let f5_1_t3 = 0.5 * v5_2;
-    let f5_1_t4 = 0.5 * v5_3;
-    let f5_1_t5 = 0.5 * v5_4;
-    let f5_1_t6 = 0.5 * v5_5;
-    let f5_1_t7 = w5_t4 - w5_t5;
-    let f5_1_t8 = f5_1_t2 * f5_1_t7;
-    let f5_1_t9 = w5_t1 * f5_1_t3;
-    let f5_1_t10 = w5_2 * f5_1_t1;
-    let f5_1_t11 = w5_0 * f5_1_t3;
-    let f5_1_t12 = w5_t1 * f5_1_t1;
-    let f5_1_t13 = w5_0 * f5_1_t2;
-    let f5_1_t14 = w5_4 * f5_1_t3;
-    let f5_1_t15 = f5_1_t5 * f5_1_t7;
-    let f5_1_t16 = w5_2 * f5_1_t4;
-    let f5_1_1 = f5_1_t10 + f5_1_t11;
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let f5_3_t1 = w5_2 * f5_1_t2;
-    let f5_4_t1 = w5_t1 * f5_1_t2;
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = f5_1_t1 * f5_1_t7;
-    let f5_4_t4 = 2.0 * f5_4_t1;
-    let f5_4_t5 = 2.0 * f5_4_t2;
-    let f5_4_t6 = 2.0 * f5_1_t11;
-    let f5_4_t7 = 2.0 * f5_1_t9;
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    let f5_5_0 = wd5_2 + 2.0 * f5_1_t13;
-    let f5_6_t1 = f5_1_t3 * f5_1_t7;
-    let f5_6_t2 = 2.0 * f5_1_t12;
-    let f5_8_1 = w5_2 * f5_1_t6 + f5_1_t6 * f5_1_t7;
-    let f5_7_t1 = 2.0 * (w5_0 * f5_1_t6);
-    let f5_8_0 = wd5_5
-        + (w5_4 * f5_1_t1
-            + (w4_5 * f5_1_t1 + 2.0 * (w5_t1 * f5_1_t4) + 2.0 * (w5_0 * f5_1_t5)));
-    let f5_7_2 = wd5_4 + (2.0 * f5_1_t16 - f5_7_t1);
-    let f5_8_t1 = w4_5 * f5_1_t3;
-    let f5_8_t2 = 2.0 * f5_1_t15;
-    let f5_8_t3 = 2.0 * (w5_t1 * f5_1_t6);
-    store(&a[794], f5_1_t4);
-    store(&a[795], f5_1_t5);
-    store(&a[796], f5_1_t6);
-    store(&a[797], f5_1_t7);
-    store(&a[798], f5_1_t8);
-    store(&a[799], f5_1_t9);
-    store(&a[800], f5_1_t10);
-    store(&a[801], f5_1_t11);
-    store(&a[802], f5_1_t12);
-    store(&a[803], f5_1_t13);
-    store(&a[804], f5_1_t14);
-    store(&a[805], f5_1_t15);
-    store(&a[806], f5_1_t16);
-    store(&a[807], f5_1_1);
-    store(&a[810], adot5_1_t1);
-    store(&a[814], f5_3_t1);
-    store(&a[817], f5_4_t1);
-    store(&a[818], f5_4_t2);
-    store(&a[819], f5_4_t3);
-    store(&a[820], f5_4_t4);
-    store(&a[821], f5_4_t5);
-    store(&a[823], f5_4_t6);
-    store(&a[824], f5_4_t7);
-    store(&a[827], f5_5_t1);
-    store(&a[829], f5_5_0);
-    store(&a[831], f5_6_t1);
-    store(&a[833], f5_6_t2);
-    store(&a[836], f5_8_1);
-    store(&a[838], f5_7_t1);
-    store(&a[839], f5_8_0);
-    store(&a[840], f5_7_2);
-    store(&a[842], f5_8_t1);
-    store(&a[844], f5_8_t2);
-    store(&a[845], f5_8_t3);
-}
-/// Task 21 `f_5^1..5`: 54 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_1 = load(&a[124]);
-    let p5_2 = load(&a[125]);
-    let p5_3 = load(&a[126]);
-    let p5_4 = load(&a[127]);
-    let p5_5 = load(&a[128]);
-    let wd5_t1 = load(&a[781]);
-    let wd5_0 = load(&a[782]);
-    let wd5_2 = load(&a[785]);
-    let e5_0 = load(&a[788]);
-    let e5_1 = load(&a[789]);
-    let e5_2 = load(&a[790]);
-    let f5_1_t8 = load(&a[798]);
-    let f5_1_t9 = load(&a[799]);
-    let f5_1_t10 = load(&a[800]);
-    let f5_1_t11 = load(&a[801]);
-    let f5_1_t12 = load(&a[802]);
-    let f5_1_t13 = load(&a[803]);
-    let adot5_1_t1 = load(&a[810]);
-    let f5_3_t1 = load(&a[814]);
-    let f5_4_t3 = load(&a[819]);
-    let f5_4_t4 = load(&a[820]);
-    let f5_4_t5 = load(&a[821]);
-    let f5_4_t6 = load(&a[823]);
-    let f5_4_t7 = load(&a[824]);
-    let f5_5_t1 = load(&a[827]);
-    let f5_5_0 = load(&a[829]);
-    let f5_1_2 = f5_1_t12 - f5_1_t13;
-    let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t9);
-    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
-    let f5_2_0 = f5_1_t8 + f5_1_t9;
-    let f5_2_2 = f5_1_t13 - f5_1_t12;
-    let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
-    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
-    let f5_3_0 = f5_3_t1 - f5_1_t9;
-    let f5_3_2 = wd5_2 + (f5_1_t12 + f5_1_t13);
-    let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 - adot5_1_t1 + e5_2 * f5_3_2));
-    let f5_4_2 = f5_4_t4 + f5_4_t5;
-    let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
-    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
-    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
-    let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t5;
-    let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
-    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
-    store(&a[808], f5_1_2);
-    store(&a[809], f5_1_0);
-    store(&a[811], f5_2_0);
-    store(&a[812], f5_2_2);
-    store(&a[813], f5_2_1);
-    store(&a[815], f5_3_0);
-    store(&a[816], f5_3_2);
-    store(&a[822], f5_4_2);
-    store(&a[825], f5_4_0);
-    store(&a[826], f5_4_1);
-    store(&a[828], f5_5_1);
-    store(&a[830], f5_5_2);
-    store(&a[376], adot5_1);
-    store(&a[377], adot5_2);
-    store(&a[378], adot5_3);
-    store(&a[379], adot5_4);
-    store(&a[380], adot5_5);
-}
-/// Task 22 `f_5^6..8`: 52 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_6 = load(&a[129]);
-    let p5_7 = load(&a[130]);
-    let p5_8 = load(&a[131]);
-    let wd5_t1 = load(&a[781]);
-    let wd5_0 = load(&a[782]);
-    let wd5_t8 = load(&a[783]);
-    let wd5_t9 = load(&a[784]);
-    let wd5_2 = load(&a[785]);
-    let wd5_3 = load(&a[786]);
-    let e5_0 = load(&a[788]);
-    let e5_1 = load(&a[789]);
-    let e5_2 = load(&a[790]);
-    let e5_3 = load(&a[791]);
-    let e5_4 = load(&a[792]);
-    let e5_5 = load(&a[793]);
-    let f5_1_t10 = load(&a[800]);
-    let f5_1_t14 = load(&a[804]);
-    let f5_4_t1 = load(&a[817]);
-    let f5_4_t2 = load(&a[818]);
-    let f5_4_t4 = load(&a[820]);
-    let f5_4_t6 = load(&a[823]);
-    let f5_4_t7 = load(&a[824]);
-    let f5_5_t1 = load(&a[827]);
-    let f5_5_0 = load(&a[829]);
-    let f5_6_t1 = load(&a[831]);
-    let f5_6_t2 = load(&a[833]);
-    let f5_8_1 = load(&a[836]);
-    let f5_8_0 = load(&a[839]);
-    let f5_7_2 = load(&a[840]);
-    let f5_8_t1 = load(&a[842]);
-    let f5_8_t2 = load(&a[844]);
-    let f5_8_t3 = load(&a[845]);
-    let f5_6_0 = f5_6_t1 + (-2.0 * f5_4_t1 - f5_5_t1);
-    let f5_6_1 = wd5_2 + f5_6_t2;
-    let f5_6_2 = 2.0 * f5_1_t10 - wd5_t1;
-    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
-    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    let f5_7_5 = wd5_t1 + f5_4_t6;
-    let adot5_7 = -(p5_7
-        * (e5_2 * f5_7_2 - (e5_0 * f5_8_1 + e5_1 * f5_8_0) + e5_3 * f5_7_3
-            + e5_4 * f5_5_0 + e5_5 * f5_7_5));
-    let f5_8_4 = f5_6_t1 + (-2.0 * f5_4_t2 - f5_5_t1);
-    let f5_8_2 = f5_8_t3 - (f5_1_t14 + f5_8_t2) - f5_8_t1 - wd5_3;
-    let f5_8_3 = wd5_t8 - wd5_t9 - f5_6_t2;
-    let f5_8_5 = wd5_0 - f5_4_t7;
-    let adot5_8 = -(p5_8
-        * (e5_0 * f5_8_0 + e5_1 * f5_8_1 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
-            + e5_5 * f5_8_5));
-    store(&a[832], f5_6_0);
-    store(&a[834], f5_6_1);
-    store(&a[835], f5_6_2);
-    store(&a[837], f5_7_3);
-    store(&a[841], f5_7_5);
-    store(&a[843], f5_8_4);
-    store(&a[846], f5_8_2);
-    store(&a[847], f5_8_3);
-    store(&a[848], f5_8_5);
-    store(&a[381], adot5_6);
-    store(&a[382], adot5_7);
-    store(&a[383], adot5_8);
-}
-/// Task 23 `f_5^9..10`: 40 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_9 = load(&a[132]);
-    let p5_10 = load(&a[133]);
-    let w4_5 = load(&a[682]);
-    let wd4_5 = load(&a[691]);
-    let w5_4 = load(&a[699]);
-    let w5_2 = load(&a[778]);
-    let wd5_t1 = load(&a[781]);
-    let wd5_0 = load(&a[782]);
-    let wd5_3 = load(&a[786]);
-    let e5_0 = load(&a[788]);
-    let e5_1 = load(&a[789]);
-    let e5_2 = load(&a[790]);
-    let e5_3 = load(&a[791]);
-    let e5_4 = load(&a[792]);
-    let e5_5 = load(&a[793]);
-    let f5_1_t4 = load(&a[794]);
-    let f5_1_t5 = load(&a[795]);
-    let f5_1_t7 = load(&a[797]);
-    let f5_1_t8 = load(&a[798]);
-    let f5_1_t10 = load(&a[800]);
-    let f5_1_t14 = load(&a[804]);
-    let f5_1_t15 = load(&a[805]);
-    let f5_1_t16 = load(&a[806]);
-    let f5_3_t1 = load(&a[814]);
-    let f5_4_t3 = load(&a[819]);
-    let f5_4_t4 = load(&a[820]);
-    let f5_4_t5 = load(&a[821]);
-    let f5_7_t1 = load(&a[838]);
-    let f5_8_0 = load(&a[839]);
-    let f5_7_2 = load(&a[840]);
-    let f5_8_t1 = load(&a[842]);
-    let f5_8_t2 = load(&a[844]);
-    let f5_8_t3 = load(&a[845]);
-    let f5_9_5 = f5_4_t4 - f5_4_t5;
-    let f5_9_0 = wd4_5 + (f5_1_t4 * f5_1_t7 + (f5_7_t1 - f5_1_t16));
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_1_t15 - f5_8_t3) - w5_2 * f5_1_t5);
-    let f5_9_3 = f5_1_t10 - f5_4_t3 - wd5_t1;
-    let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
-    let adot5_9 = -(p5_9
-        * (e5_0 * f5_9_0 + e5_1 * f5_9_1 + e5_3 * f5_9_3 + e5_4 * f5_9_4
-            + e5_5 * f5_9_5));
-    let f5_10_2 = w5_4 * f5_1_t4 + w4_5 * f5_1_t4;
-    let f5_10_3 = wd5_3 + (f5_8_t2 - f5_8_t3);
-    let adot5_10 = -(p5_10
-        * (e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_7_2 + e5_5 * f5_8_0));
-    store(&a[849], f5_9_5);
-    store(&a[850], f5_9_0);
-    store(&a[851], f5_9_1);
-    store(&a[852], f5_9_3);
-    store(&a[853], f5_9_4);
-    store(&a[854], f5_10_2);
-    store(&a[855], f5_10_3);
-    store(&a[384], adot5_9);
-    store(&a[385], adot5_10);
-}
-/// Task 24 `up_6.2`: 49 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr6 = load(&a[471]);
-    let qddr6 = load(&a[472]);
-    let w5_4 = load(&a[699]);
-    let wd5_4 = load(&a[742]);
-    let v5_t1 = load(&a[765]);
-    let v5_0 = load(&a[766]);
-    let v5_3 = load(&a[769]);
-    let v5_4 = load(&a[770]);
-    let w5_3 = load(&a[779]);
-    let wd5_t1 = load(&a[781]);
-    let wd5_0 = load(&a[782]);
-    let wd5_2 = load(&a[785]);
-    let wd5_3 = load(&a[786]);
-    let X6_01 = load(&a[856]);
-    let X6_00 = load(&a[857]);
-    let v6_1 = load(&a[858]);
-    let v6_0 = load(&a[861]);
-    let v6_2 = load(&a[862]);
-    let v6_3 = load(&a[863]);
-    let v6_5 = load(&a[864]);
-    let w6_1 = load(&a[865]);
-    let w6_t1 = load(&a[866]);
-    let w6_t2 = load(&a[867]);
-    let w6_0 = load(&a[868]);
-    let w6_t3 = load(&a[869]);
-    let w6_t4 = load(&a[870]);
-    let w6_2 = w6_t3 + w6_t4;
     let w6_3 = -0.1 * w6_t3 - 0.1 * w6_t4 + w5_3 * X6_00 + w5_4 * X6_01;
     let w6_t5 = 0.1 * w6_t1 - 0.1 * w6_t2 + w5_3 * X6_01;
     let w6_t6 = w5_4 * X6_00;
     let w6_5 = w6_t5 - w6_t6;
-    let wd6_1 = qddr6 + wd5_2;
     let wd6_t1 = wd5_0 - qdr6 * v5_t1;
     let wd6_t2 = wd5_t1 + qdr6 * v5_0;
-    let wd6_t3 = wd5_3 + qdr6 * v5_4;
-    let wd6_t4 = wd5_4 - qdr6 * v5_3;
     let wd6_t5 = X6_00 * wd6_t1;
     let wd6_t6 = X6_01 * wd6_t2;
-    let wd6_0 = wd6_t5 - wd6_t6;
     let wd6_t7 = X6_01 * wd6_t1;
     let wd6_t8 = X6_00 * wd6_t2;
     let wd6_2 = wd6_t7 + wd6_t8;
-    let wd6_3 = -0.1 * wd6_t7 - 0.1 * wd6_t8 + X6_00 * wd6_t3 + X6_01 * wd6_t4;
-    let wd6_t9 = 0.1 * wd6_t5 - 0.1 * wd6_t6 + X6_01 * wd6_t3;
-    let wd6_t10 = X6_00 * wd6_t4;
-    let wd6_5 = wd6_t9 - wd6_t10;
-    let e6_0 = v6_0 - w6_0;
-    let e6_1 = v6_1 - w6_1;
-    let e6_2 = v6_2 - w6_2;
-    let e6_3 = v6_3 - w6_3;
-    let e6_5 = v6_5 - w6_5;
-    store(&a[871], w6_2);
-    store(&a[872], w6_3);
-    store(&a[873], w6_t5);
-    store(&a[874], w6_t6);
-    store(&a[875], w6_5);
-    store(&a[876], wd6_1);
-    store(&a[877], wd6_t5);
-    store(&a[878], wd6_t6);
-    store(&a[879], wd6_0);
-    store(&a[880], wd6_2);
-    store(&a[881], wd6_3);
-    store(&a[882], wd6_t9);
-    store(&a[883], wd6_t10);
-    store(&a[884], wd6_5);
-    store(&a[885], e6_0);
-    store(&a[886], e6_1);
-    store(&a[887], e6_2);
-    store(&a[888], e6_3);
-    store(&a[889], e6_5);
+    let n2264 = -0.1 * wd6_t7;
+    let v7_3 = 0.2 * v7_t4 - 0.2 * v7_t3 + v6_3 * X7_00 + v5_5 * X7_01;
+    store(&a[544], v4_5);
+    store(&a[552], w4_5);
+    store(&a[553], wd4_1);
+    store(&a[554], wd4_t3);
+    store(&a[555], wd4_t4);
+    store(&a[556], wd4_t5);
+    store(&a[557], wd4_t6);
+    store(&a[558], wd4_0);
+    store(&a[559], wd4_2);
+    store(&a[560], wd4_3);
+    store(&a[562], e4_3);
+    store(&a[563], e4_5);
+    store(&a[567], w5_4);
+    store(&a[586], n1653);
+    store(&a[600], v5_3);
+    store(&a[601], v5_4);
+    store(&a[602], v5_5);
+    store(&a[610], w5_3);
+    store(&a[611], w5_5);
+    store(&a[612], wd5_t1);
+    store(&a[613], wd5_t4);
+    store(&a[615], wd5_t6);
+    store(&a[616], wd5_t7);
+    store(&a[617], wd5_0);
+    store(&a[618], wd5_t8);
+    store(&a[619], wd5_t9);
+    store(&a[628], f5_1_t4);
+    store(&a[660], v6_3);
+    store(&a[661], v6_5);
+    store(&a[669], w6_3);
+    store(&a[670], w6_t5);
+    store(&a[671], w6_t6);
+    store(&a[672], w6_5);
+    store(&a[674], wd6_t5);
+    store(&a[675], wd6_t6);
+    store(&a[677], wd6_t8);
+    store(&a[678], wd6_2);
+    store(&a[679], n2264);
+    store(&a[724], v7_3);
 }
-/// Task 25 `up_7.1`: 50 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 5 `w_5..9+v_6..11+X_8..9,11+…`: 144 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let q7 = load(&a[6]);
+    let q8 = load(&a[7]);
+    let q9 = load(&a[8]);
+    let q11 = load(&a[10]);
     let qd7 = load(&a[18]);
+    let qd8 = load(&a[19]);
+    let qd10 = load(&a[21]);
     let q_d7 = load(&a[30]);
+    let q_d8 = load(&a[31]);
     let qd_d7 = load(&a[42]);
-    let qdd_d7 = load(&a[54]);
+    let qd_d8 = load(&a[43]);
     let lambda7 = load(&a[66]);
-    let v5_5 = load(&a[771]);
-    let v6_1 = load(&a[858]);
-    let v6_0 = load(&a[861]);
-    let v6_2 = load(&a[862]);
-    let v6_3 = load(&a[863]);
-    let w6_1 = load(&a[865]);
-    let w6_0 = load(&a[868]);
-    let w6_2 = load(&a[871]);
+    let lambda8 = load(&a[67]);
+    let kd7 = load(&a[78]);
+    let kd8 = load(&a[79]);
+    let a7_4 = load(&a[267]);
+    let a7_9 = load(&a[272]);
+    let qdr6 = load(&a[463]);
+    let w5_t4 = load(&a[607]);
+    let w5_t5 = load(&a[608]);
+    let v6_1 = load(&a[653]);
+    let v6_0 = load(&a[656]);
+    let v6_t3 = load(&a[657]);
+    let v6_t4 = load(&a[658]);
+    let w6_t1 = load(&a[663]);
+    let w6_t2 = load(&a[664]);
+    let w6_t3 = load(&a[666]);
+    let w6_t4 = load(&a[667]);
+    let X7_01 = load(&a[719]);
+    let X7_00 = load(&a[720]);
     let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
-    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
-    let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
-    let X7_01 = sincos_q7.0;
-    let X7_00 = sincos_q7.1;
+    let s7 = qd7 - qdr7;
+    let qdr8 = qd_d8 - lambda8 * (q8 - q_d8);
+    let s8 = qd8 - qdr8;
+    let w5_2 = w5_t5 - w5_t4;
+    let v6_2 = v6_t3 + v6_t4;
+    let w6_1 = qdr6 + w5_2;
+    let w6_0 = w6_t1 - w6_t2;
+    let w6_2 = w6_t3 + w6_t4;
     let v7_1 = qd7 + v6_2;
     let v7_t1 = v6_0 * X7_00;
     let v7_t2 = v6_1 * X7_01;
     let v7_0 = v7_t1 + v7_t2;
-    let v7_t3 = v6_0 * X7_01;
-    let v7_t4 = v6_1 * X7_00;
-    let v7_2 = v7_t3 - v7_t4;
-    let v7_3 = 0.2 * v7_t4 - 0.2 * v7_t3 + v6_3 * X7_00 + v5_5 * X7_01;
-    let v7_5 = 0.2 * v7_t1 + 0.2 * v7_t2 + v6_3 * X7_01 - v5_5 * X7_00;
+    let n2675 = 0.2 * v7_t1 + 0.2 * v7_t2;
     let w7_1 = qdr7 + w6_2;
     let w7_t1 = w6_0 * X7_00;
     let w7_t2 = w6_1 * X7_01;
@@ -1694,435 +703,506 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let w7_t3 = w6_0 * X7_01;
     let w7_t4 = w6_1 * X7_00;
     let w7_2 = w7_t3 - w7_t4;
-    store(&a[474], qdr7);
-    store(&a[475], qddr7);
-    store(&a[956], X7_01);
-    store(&a[957], X7_00);
-    store(&a[958], v7_1);
-    store(&a[959], v7_0);
-    store(&a[960], v7_2);
-    store(&a[961], v7_3);
-    store(&a[962], v7_5);
-    store(&a[963], w7_1);
-    store(&a[964], w7_t1);
-    store(&a[965], w7_t2);
-    store(&a[966], w7_0);
-    store(&a[967], w7_t3);
-    store(&a[968], w7_t4);
-    store(&a[969], w7_2);
-}
-/// Task 26 `up_8.1`: 47 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    let q8 = load(&a[7]);
-    let qd8 = load(&a[19]);
-    let q_d8 = load(&a[31]);
-    let qd_d8 = load(&a[43]);
-    let qdd_d8 = load(&a[55]);
-    let lambda8 = load(&a[67]);
-    let v6_5 = load(&a[864]);
-    let v7_1 = load(&a[958]);
-    let v7_0 = load(&a[959]);
-    let v7_2 = load(&a[960]);
-    let v7_3 = load(&a[961]);
-    let v7_5 = load(&a[962]);
-    let w7_1 = load(&a[963]);
-    let w7_0 = load(&a[966]);
-    let w7_2 = load(&a[969]);
-    let qdr8 = qd_d8 - lambda8 * (q8 - q_d8);
-    let qddr8 = qdd_d8 - lambda8 * (qd8 - qd_d8);
+    let e7_0 = v7_0 - w7_0;
+    let e7_1 = v7_1 - w7_1;
+    let f7_1_t1 = 0.5 * v7_0;
+    let f7_1_t2 = 0.5 * v7_1;
+    let f7_1_t6 = w7_t4 - w7_t3;
+    let f7_4_t1 = w7_1 * f7_1_t2;
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    let f7_4_t3 = f7_1_t1 * f7_1_t6;
+    let f7_4_t4 = 2.0 * f7_4_t1;
+    let f7_4_t5 = -2.0 * f7_4_t1;
+    let f7_4_t6 = 2.0 * f7_4_t2;
+    let f7_4_2 = f7_4_t6 - f7_4_t4;
+    let n2861 = -2.0 * f7_4_t2;
+    let f7_9_5 = f7_4_t5 - f7_4_t6;
     let sincos_q8 = arcgen_controller::spatial::sin_cos(q8);
     let X8_01 = sincos_q8.0;
     let X8_00 = sincos_q8.1;
-    let v8_2 = qd8 + v7_2;
     let v8_0 = v7_0 * X8_00 + v7_1 * X8_01;
     let v8_t1 = v7_0 * X8_01;
     let v8_t2 = v7_1 * X8_00;
     let v8_1 = v8_t2 - v8_t1;
-    let v8_3 = v7_3 * X8_00 + v6_5 * X8_01;
-    let v8_4 = 0.4318 * v8_2 - v7_3 * X8_01 + v6_5 * X8_00;
-    let v8_5 = v7_5 + (0.4318 * v8_t1 - 0.4318 * v8_t2);
+    let n3166 = 0.4318 * v8_t1 - 0.4318 * v8_t2;
     let w8_2 = qdr8 + w7_2;
     let w8_0 = w7_0 * X8_00 + w7_1 * X8_01;
     let w8_t1 = w7_0 * X8_01;
     let w8_t2 = w7_1 * X8_00;
-    store(&a[477], qdr8);
-    store(&a[478], qddr8);
-    store(&a[1061], X8_01);
-    store(&a[1062], X8_00);
-    store(&a[1063], v8_2);
-    store(&a[1064], v8_0);
-    store(&a[1065], v8_1);
-    store(&a[1066], v8_3);
-    store(&a[1067], v8_4);
-    store(&a[1068], v8_5);
-    store(&a[1069], w8_2);
-    store(&a[1070], w8_0);
-    store(&a[1071], w8_t1);
-    store(&a[1072], w8_t2);
-}
-/// Task 27 `up_9.1`: 40 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let q9 = load(&a[8]);
-    let qd9 = load(&a[20]);
-    let q_d9 = load(&a[32]);
-    let qd_d9 = load(&a[44]);
-    let qdd_d9 = load(&a[56]);
-    let lambda9 = load(&a[68]);
-    let v8_2 = load(&a[1063]);
-    let v8_0 = load(&a[1064]);
-    let v8_1 = load(&a[1065]);
-    let v8_3 = load(&a[1066]);
-    let v8_4 = load(&a[1067]);
-    let qdr9 = qd_d9 - lambda9 * (q9 - q_d9);
-    let qddr9 = qdd_d9 - lambda9 * (qd9 - qd_d9);
+    let w8_1 = w8_t2 - w8_t1;
+    let n3179 = 0.4318 * w8_2;
+    let n3188 = 0.4318 * w8_t1 - 0.4318 * w8_t2;
+    let n3195 = qdr8 * v7_1;
+    let n3196 = qdr8 * v7_0;
+    let f8_1_t7 = w8_t1 - w8_t2;
     let sincos_q9 = arcgen_controller::spatial::sin_cos(q9);
     let X9_01 = sincos_q9.0;
     let X9_00 = sincos_q9.1;
-    let v9_t1 = qd9 + v8_2;
     let v9_t2 = v8_0 * X9_00;
     let v9_t3 = v8_1 * X9_01;
     let v9_0 = v9_t2 + v9_t3;
-    let v9_1 = -v9_t1;
     let v9_t4 = v8_0 * X9_01;
     let v9_t5 = v8_1 * X9_00;
     let v9_2 = v9_t5 - v9_t4;
-    let v9_3 = 0.15005 * v9_t5 - 0.15005 * v9_t4 + v8_3 * X9_00 + v8_4 * X9_01;
+    let n3611 = 0.15005 * v9_t5 - 0.15005 * v9_t4;
     let n3619 = 0.0203 * v9_t5 - 0.0203 * v9_t4;
-    store(&a[480], qdr9);
-    store(&a[481], qddr9);
-    store(&a[1150], X9_01);
-    store(&a[1151], X9_00);
-    store(&a[1152], v9_t1);
-    store(&a[1153], v9_t2);
-    store(&a[1154], v9_t3);
-    store(&a[1155], v9_0);
-    store(&a[1156], v9_1);
-    store(&a[1157], v9_2);
-    store(&a[1158], v9_3);
-    store(&a[1159], n3619);
+    let n3625 = -0.15005 * v9_t2 - 0.15005 * v9_t3;
+    let w9_t2 = w8_0 * X9_00;
+    let w9_t4 = w8_0 * X9_01;
+    let w9_t5 = w8_1 * X9_00;
+    let n3645 = 0.15005 * w9_t5 - 0.15005 * w9_t4;
+    let n3655 = -0.15005 * w9_t2;
+    let v10_1 = qd10 + v9_2;
+    let f10_1_t2 = 0.5 * v10_1;
+    let sincos_q11 = arcgen_controller::spatial::sin_cos(q11);
+    let X11_01 = sincos_q11.0;
+    let X11_00 = sincos_q11.1;
+    let v11_t3 = v10_1 * X11_01;
+    let v11_t5 = v10_1 * X11_00;
+    let n4570 = 0.1 * v11_t5;
+    let n4580 = 0.1 * v11_t3;
+    let n5992 = kd8 * s8;
+    let n6007 = a7_4 * f7_4_2;
+    let n6032 = a7_9 * f7_9_5;
+    let n6101 = kd7 * s7;
+    store(&a[464], qdr7);
+    store(&a[465], qdr8);
+    store(&a[609], w5_2);
+    store(&a[659], v6_2);
+    store(&a[662], w6_1);
+    store(&a[665], w6_0);
+    store(&a[668], w6_2);
+    store(&a[725], n2675);
+    store(&a[727], w7_1);
+    store(&a[728], w7_t1);
+    store(&a[729], w7_t2);
+    store(&a[730], w7_0);
+    store(&a[731], w7_t3);
+    store(&a[732], w7_t4);
+    store(&a[733], w7_2);
+    store(&a[752], e7_0);
+    store(&a[753], e7_1);
+    store(&a[757], f7_1_t1);
+    store(&a[758], f7_1_t2);
+    store(&a[762], f7_1_t6);
+    store(&a[770], f7_4_t3);
+    store(&a[771], f7_4_t4);
+    store(&a[772], f7_4_t5);
+    store(&a[773], f7_4_t6);
+    store(&a[774], f7_4_2);
+    store(&a[778], n2861);
+    store(&a[791], f7_9_5);
+    store(&a[798], X8_01);
+    store(&a[799], X8_00);
+    store(&a[801], v8_0);
+    store(&a[802], v8_1);
+    store(&a[806], n3166);
+    store(&a[807], w8_2);
+    store(&a[808], w8_0);
+    store(&a[809], w8_1);
+    store(&a[811], n3179);
+    store(&a[813], n3188);
+    store(&a[815], n3195);
+    store(&a[816], n3196);
+    store(&a[837], f8_1_t7);
+    store(&a[850], X9_01);
+    store(&a[851], X9_00);
+    store(&a[853], v9_0);
+    store(&a[854], v9_2);
+    store(&a[855], n3611);
+    store(&a[857], n3619);
+    store(&a[859], n3625);
+    store(&a[863], w9_t2);
+    store(&a[866], w9_t4);
+    store(&a[867], w9_t5);
+    store(&a[869], n3645);
+    store(&a[873], n3655);
+    store(&a[936], v10_1);
+    store(&a[974], f10_1_t2);
+    store(&a[1025], X11_01);
+    store(&a[1026], X11_00);
+    store(&a[1028], v11_t3);
+    store(&a[1030], v11_t5);
+    store(&a[1032], n4570);
+    store(&a[1035], n4580);
+    store(&a[1285], n5992);
+    store(&a[1286], n6007);
+    store(&a[1290], n6032);
+    store(&a[1302], n6101);
 }
-/// Task 28 `fshared_6`: 57 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t6 = load(&a[796]);
-    let v6_1 = load(&a[858]);
-    let v6_0 = load(&a[861]);
-    let v6_2 = load(&a[862]);
-    let v6_3 = load(&a[863]);
-    let v6_5 = load(&a[864]);
-    let w6_1 = load(&a[865]);
-    let w6_t1 = load(&a[866]);
-    let w6_t2 = load(&a[867]);
-    let w6_0 = load(&a[868]);
-    let w6_2 = load(&a[871]);
-    let w6_t5 = load(&a[873]);
-    let w6_t6 = load(&a[874]);
-    let w6_5 = load(&a[875]);
-    let wd6_0 = load(&a[879]);
-    let wd6_3 = load(&a[881]);
-    let wd6_5 = load(&a[884]);
-    let e6_0 = load(&a[885]);
-    let e6_2 = load(&a[887]);
+/// Task 6 `f_3^1..10+adot_3^1..10+F_3+…`: 227 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_1 = load(&a[104]);
+    let p3_2 = load(&a[105]);
+    let p3_3 = load(&a[106]);
+    let p3_4 = load(&a[107]);
+    let p3_5 = load(&a[108]);
+    let p3_6 = load(&a[109]);
+    let p3_9 = load(&a[112]);
+    let a3_1 = load(&a[224]);
+    let a3_2 = load(&a[225]);
+    let a3_3 = load(&a[226]);
+    let a3_4 = load(&a[227]);
+    let a3_5 = load(&a[228]);
+    let a3_6 = load(&a[229]);
+    let a3_7 = load(&a[230]);
+    let a3_8 = load(&a[231]);
+    let a3_9 = load(&a[232]);
+    let a3_10 = load(&a[233]);
+    let v3_t1 = load(&a[490]);
+    let v3_0 = load(&a[491]);
+    let v3_2 = load(&a[494]);
+    let v3_3 = load(&a[495]);
+    let v3_4 = load(&a[496]);
+    let w3_t1 = load(&a[498]);
+    let w3_0 = load(&a[501]);
+    let w3_2 = load(&a[504]);
+    let w3_3 = load(&a[505]);
+    let wd3_t1 = load(&a[508]);
+    let wd3_0 = load(&a[509]);
+    let wd3_2 = load(&a[510]);
+    let wd3_3 = load(&a[511]);
+    let wd3_4 = load(&a[512]);
+    let wd3_5 = load(&a[513]);
+    let e3_1 = load(&a[514]);
+    let e3_2 = load(&a[515]);
+    let e3_4 = load(&a[517]);
+    let e3_5 = load(&a[518]);
+    let f3_1_t6 = load(&a[519]);
+    let f3_1_t7 = load(&a[520]);
+    let f3_8_t2 = load(&a[527]);
+    let n1144 = load(&a[528]);
+    let v3_1 = -v3_t1;
+    let e3_0 = v3_0 - w3_0;
+    let e3_3 = v3_3 - w3_3;
+    let f3_1_t1 = 0.5 * v3_0;
+    let f3_1_t2 = 0.5 * v3_1;
+    let f3_1_t3 = 0.5 * v3_2;
+    let f3_1_t4 = 0.5 * v3_3;
+    let f3_1_t5 = 0.5 * v3_4;
+    let f3_1_t8 = f3_1_t2 * f3_1_t7;
+    let f3_1_t9 = w3_t1 * f3_1_t3;
+    let f3_1_t10 = w3_2 * f3_1_t1;
+    let f3_1_t11 = w3_0 * f3_1_t3;
+    let f3_1_t12 = w3_t1 * f3_1_t1;
+    let f3_1_t13 = w3_0 * f3_1_t2;
+    let f3_1_t14 = f3_1_t5 * f3_1_t7;
+    let f3_1_t15 = w3_2 * f3_1_t4;
+    let f3_1_t16 = w3_t1 * f3_1_t4;
+    let f3_1_1 = f3_1_t10 + f3_1_t11;
+    let f3_1_2 = f3_1_t12 - f3_1_t13;
+    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
+    let adot3_1_t1 = e3_1 * f3_1_1;
+    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + e3_2 * f3_1_2));
+    let f3_2_0 = f3_1_t8 + f3_1_t9;
+    let f3_2_2 = f3_1_t13 - f3_1_t12;
+    let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
+    let adot3_2 = -(p3_2 * (e3_0 * f3_2_0 + e3_1 * f3_2_1 + e3_2 * f3_2_2));
+    let f3_3_t1 = w3_2 * f3_1_t2;
+    let f3_3_0 = f3_3_t1 - f3_1_t9;
+    let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
+    let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 - adot3_1_t1 + e3_2 * f3_3_2));
+    let f3_4_t1 = w3_t1 * f3_1_t2;
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_t3 = f3_1_t1 * f3_1_t7;
+    let f3_4_t4 = 2.0 * f3_4_t1;
+    let f3_4_t5 = 2.0 * f3_4_t2;
+    let f3_4_2 = f3_4_t4 + f3_4_t5;
+    let f3_4_t6 = 2.0 * f3_1_t11;
+    let f3_4_t7 = 2.0 * f3_1_t9;
+    let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
+    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
+    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    let f3_5_1 = 2.0 * f3_5_t1 - f3_4_t5;
+    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
+    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
+    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
+    let f3_6_t1 = f3_1_t3 * f3_1_t7;
+    let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
+    let f3_6_t2 = 2.0 * f3_1_t12;
+    let f3_6_1 = wd3_2 + f3_6_t2;
+    let f3_6_2 = 2.0 * f3_1_t10 - wd3_t1;
+    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
+    let f3_8_1 = w3_2 * f3_1_t6 + f3_1_t6 * f3_1_t7;
+    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
+    let f3_7_t1 = 2.0 * (w3_0 * f3_1_t5);
+    let f3_7_t2 = 2.0 * (w3_0 * f3_1_t6);
+    let f3_7_1 = -2.0 * f3_1_t16 - f3_7_t1 - wd3_5;
+    let f3_7_2 = wd3_4 + (2.0 * f3_1_t15 - f3_7_t2);
+    let n1100 = e3_1 * f3_7_1 - e3_0 * f3_8_1 + e3_2 * f3_7_2;
+    let f3_8_4 = f3_6_t1 + (-2.0 * f3_4_t2 - f3_5_t1);
+    let f3_8_t1 = 2.0 * f3_1_t14;
+    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 + f3_7_t1);
+    let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
+    let f3_8_3 = n1144 - f3_6_t2;
+    let f3_8_5 = wd3_0 - f3_4_t7;
+    let n1155 = e3_0 * f3_8_0 + e3_1 * f3_8_1 + e3_2 * f3_8_2 + e3_3 * f3_8_3;
+    let n1158 = e3_5 * f3_8_5;
+    let f3_9_5 = f3_4_t4 - f3_4_t5;
+    let f3_9_0 = f3_1_t4 * f3_1_t7 + (f3_7_t2 - f3_1_t15) - wd3_4;
+    let f3_9_1 = wd3_3 + (f3_1_t14 - f3_8_t2 - w3_2 * f3_1_t5);
+    let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
+    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
+    let adot3_9 = -(p3_9
+        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_9_3 + e3_4 * f3_9_4
+            + e3_5 * f3_9_5));
+    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
+    let n1237 = e3_3 * f3_10_3;
+    let n1240 = e3_5 * f3_8_0;
+    let n6459 = a3_8 * f3_8_5;
+    let n6471 = a3_3 * f3_3_0 + (a3_1 * f3_1_0 + a3_2 * f3_2_0);
+    let n6474 = a3_4 * f3_4_0 + a3_5 * f3_5_0;
+    let n6478 = a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1
+        + (a3_4 * f3_4_1 + a3_5 * f3_5_1);
+    let n6483 = a3_8 * f3_8_0 + (a3_6 * f3_6_0 - a3_7 * f3_8_1);
+    let n6487 = a3_7 * f3_5_0 + a3_8 * f3_8_4;
+    let n6490 = a3_9 * f3_9_4 + a3_10 * f3_7_2;
+    let n6491 = a3_9 * f3_9_5 + a3_10 * f3_8_0;
+    let n6493 = a3_9 * f3_9_1 + (a3_8 * f3_8_1 + (a3_6 * f3_6_1 + a3_7 * f3_7_1));
+    let n6494 = a3_7 * f3_7_3 + a3_8 * f3_8_3 + (a3_9 * f3_9_3 + a3_10 * f3_10_3);
+    let n6499 = a3_3 * f3_3_2 + (a3_1 * f3_1_2 + a3_2 * f3_2_2)
+        + (a3_4 * f3_4_2 + a3_5 * f3_5_2)
+        + (a3_8 * f3_8_2 + (a3_6 * f3_6_2 + a3_7 * f3_7_2));
+    store(&a[516], e3_3);
+    store(&a[521], f3_4_t6);
+    store(&a[522], f3_5_0);
+    store(&a[523], f3_7_3);
+    store(&a[524], f3_7_2);
+    store(&a[525], n1100);
+    store(&a[526], f3_8_4);
+    store(&a[529], n1155);
+    store(&a[530], n1158);
+    store(&a[531], f3_9_0);
+    store(&a[532], n1237);
+    store(&a[533], n1240);
+    store(&a[1335], n6459);
+    store(&a[1336], n6471);
+    store(&a[1337], n6474);
+    store(&a[1338], n6478);
+    store(&a[1339], n6483);
+    store(&a[1340], n6487);
+    store(&a[1341], n6490);
+    store(&a[1342], n6491);
+    store(&a[1343], n6493);
+    store(&a[1344], n6494);
+    store(&a[1346], n6499);
+    store(&a[356], adot3_1);
+    store(&a[357], adot3_2);
+    store(&a[358], adot3_3);
+    store(&a[359], adot3_4);
+    store(&a[360], adot3_5);
+    store(&a[361], adot3_6);
+    store(&a[364], adot3_9);
+}
+/// Task 7 `wd_4..6,8+f_4^7,5^1,6^1,4..8+…`: 63 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr6 = load(&a[463]);
+    let qdr8 = load(&a[465]);
+    let X4_01 = load(&a[534]);
+    let X4_00 = load(&a[535]);
+    let wd4_t3 = load(&a[554]);
+    let wd4_t4 = load(&a[555]);
+    let wd4_t5 = load(&a[556]);
+    let wd4_t6 = load(&a[557]);
+    let X5_01 = load(&a[591]);
+    let X5_00 = load(&a[592]);
+    let v5_3 = load(&a[600]);
+    let v5_4 = load(&a[601]);
+    let v5_5 = load(&a[602]);
+    let w5_5 = load(&a[611]);
+    let wd5_t4 = load(&a[613]);
+    let wd5_t5 = load(&a[614]);
+    let wd5_t8 = load(&a[618]);
+    let wd5_t9 = load(&a[619]);
+    let X6_01 = load(&a[651]);
+    let X6_00 = load(&a[652]);
+    let v6_1 = load(&a[653]);
+    let v6_0 = load(&a[656]);
+    let v6_2 = load(&a[659]);
+    let v6_3 = load(&a[660]);
+    let v6_5 = load(&a[661]);
+    let w6_1 = load(&a[662]);
+    let w6_t1 = load(&a[663]);
+    let w6_t2 = load(&a[664]);
+    let w6_0 = load(&a[665]);
+    let w6_2 = load(&a[668]);
+    let w6_3 = load(&a[669]);
+    let w6_5 = load(&a[672]);
+    let wd6_t5 = load(&a[674]);
+    let wd6_t6 = load(&a[675]);
+    let v7_3 = load(&a[724]);
+    let wd4_t9 = 0.4318 * wd4_t5 - 0.4318 * wd4_t6 + X4_01 * wd4_t3;
+    let wd4_t10 = X4_00 * wd4_t4;
+    let wd4_5 = wd4_t9 - wd4_t10;
+    let wd5_4 = wd4_t10 - wd4_t9;
+    let wd5_3 = 0.1 * wd5_t9 - 0.1 * wd5_t8 + X5_00 * wd5_t4 + X5_01 * wd5_t5;
+    let e5_5 = v5_5 - w5_5;
+    let f5_1_t6 = 0.5 * v5_5;
+    let wd6_t3 = wd5_3 + qdr6 * v5_4;
+    let wd6_t4 = wd5_4 - qdr6 * v5_3;
+    let n2268 = X6_00 * wd6_t3;
+    let n2270 = X6_01 * wd6_t4;
+    let wd6_t9 = 0.1 * wd6_t5 - 0.1 * wd6_t6 + X6_01 * wd6_t3;
+    let wd6_t10 = X6_00 * wd6_t4;
+    let wd6_5 = wd6_t9 - wd6_t10;
+    let e6_0 = v6_0 - w6_0;
+    let e6_1 = v6_1 - w6_1;
+    let e6_3 = v6_3 - w6_3;
+    let e6_5 = v6_5 - w6_5;
     let f6_1_t1 = 0.5 * v6_0;
     let f6_1_t2 = 0.5 * v6_1;
     let f6_1_t3 = 0.5 * v6_2;
     let f6_1_t4 = 0.5 * v6_3;
     let f6_1_t5 = 0.5 * v6_5;
     let f6_1_t6 = w6_t2 - w6_t1;
-    let f6_1_t7 = w6_t6 - w6_t5;
-    let f6_1_t8 = w6_2 * f6_1_t2;
     let f6_1_t9 = w6_1 * f6_1_t3;
-    let f6_1_t10 = w6_2 * f6_1_t1;
     let f6_1_t11 = f6_1_t3 * f6_1_t6;
     let f6_1_t12 = w6_1 * f6_1_t1;
     let f6_1_t13 = w6_0 * f6_1_t2;
-    let f6_1_t14 = f6_1_t2 * f6_1_t7;
-    let f6_1_t15 = f6_1_t5 * f6_1_t6;
+    let n2318 = w6_1 * f6_1_t5;
+    let n2332 = w6_1 * f6_1_t4;
     let f6_1_t16 = f5_1_t6 * w6_0;
     let f6_1_t17 = w6_0 * f6_1_t3;
-    let f6_2_2 = f6_1_t12 + f6_1_t13;
-    let adot6_1_t1 = e6_2 * f6_2_2;
-    let f6_3_0 = f6_1_t8 + f6_1_t9;
-    let adot6_2_t1 = e6_0 * f6_3_0;
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_t3 = 2.0 * f6_4_t1;
     let f6_4_t4 = -2.0 * f6_4_t1;
-    let f6_4_1 = wd6_0 + 2.0 * f6_1_t9;
-    let f6_5_t1 = f6_1_t1 * f6_1_t6;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
-    let f6_5_t3 = 2.0 * f6_1_t8;
-    let f6_6_t1 = f6_1_t2 * f6_1_t6;
-    let f6_6_t2 = 2.0 * f6_1_t12;
-    let f6_6_t3 = 2.0 * f6_1_t10;
-    let f6_7_t1 = f6_1_t1 * f6_1_t7;
-    let f6_7_t2 = 2.0 * (w6_1 * f6_1_t4);
-    let f6_7_t3 = 2.0 * (w6_2 * f6_1_t4);
-    let f6_7_t4 = w6_5 * f6_1_t1 + f6_7_t3;
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t6;
-    let f6_8_t2 = 2.0 * (f5_1_t6 * w6_2);
-    let f6_8_t3 = 2.0 * (w6_1 * f6_1_t5);
-    let f6_8_0 = wd6_5 + (2.0 * f6_1_t16 - f6_7_t2);
-    let f6_9_t1 = 2.0 * f6_1_t15;
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t3 + (f6_1_t14 - f6_8_t2)));
-    store(&a[890], f6_1_t5);
-    store(&a[891], f6_1_t6);
-    store(&a[892], f6_1_t7);
-    store(&a[893], f6_1_t8);
-    store(&a[894], f6_1_t9);
-    store(&a[895], f6_1_t10);
-    store(&a[896], f6_1_t11);
-    store(&a[897], f6_1_t12);
-    store(&a[898], f6_1_t13);
-    store(&a[899], f6_1_t14);
-    store(&a[900], f6_1_t15);
-    store(&a[901], f6_1_t16);
-    store(&a[902], f6_1_t17);
-    store(&a[904], f6_2_2);
-    store(&a[906], adot6_1_t1);
-    store(&a[907], f6_3_0);
-    store(&a[909], adot6_2_t1);
-    store(&a[912], f6_4_t2);
-    store(&a[913], f6_4_t3);
-    store(&a[914], f6_4_t4);
-    store(&a[917], f6_4_1);
-    store(&a[918], f6_5_t1);
-    store(&a[919], f6_5_t2);
-    store(&a[921], f6_5_t3);
-    store(&a[924], f6_6_t1);
-    store(&a[926], f6_6_t2);
-    store(&a[927], f6_6_t3);
-    store(&a[930], f6_7_t1);
-    store(&a[932], f6_7_t2);
-    store(&a[933], f6_7_t3);
-    store(&a[934], f6_7_t4);
-    store(&a[940], f6_8_t1);
-    store(&a[941], f6_9_2);
-    store(&a[943], f6_8_t2);
-    store(&a[944], f6_8_t3);
-    store(&a[945], f6_8_0);
-    store(&a[949], f6_9_t1);
-    store(&a[951], f6_9_1);
-}
-/// Task 29 `f_6^1..6`: 62 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_1 = load(&a[134]);
-    let p6_2 = load(&a[135]);
-    let p6_3 = load(&a[136]);
-    let p6_4 = load(&a[137]);
-    let p6_5 = load(&a[138]);
-    let p6_6 = load(&a[139]);
-    let wd6_1 = load(&a[876]);
-    let wd6_0 = load(&a[879]);
-    let wd6_2 = load(&a[880]);
-    let e6_0 = load(&a[885]);
-    let e6_1 = load(&a[886]);
-    let e6_2 = load(&a[887]);
-    let f6_1_t8 = load(&a[893]);
-    let f6_1_t9 = load(&a[894]);
-    let f6_1_t10 = load(&a[895]);
-    let f6_1_t11 = load(&a[896]);
-    let f6_1_t12 = load(&a[897]);
-    let f6_1_t13 = load(&a[898]);
-    let f6_1_t17 = load(&a[902]);
-    let adot6_1_t1 = load(&a[906]);
-    let adot6_2_t1 = load(&a[909]);
-    let f6_4_t2 = load(&a[912]);
-    let f6_4_t3 = load(&a[913]);
-    let f6_4_1 = load(&a[917]);
-    let f6_5_t1 = load(&a[918]);
-    let f6_5_t2 = load(&a[919]);
-    let f6_5_t3 = load(&a[921]);
-    let f6_6_t1 = load(&a[924]);
-    let f6_6_t2 = load(&a[926]);
-    let f6_6_t3 = load(&a[927]);
-    let f6_1_1 = f6_1_t10 + f6_1_t17;
-    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + e6_1 * f6_1_1 - adot6_1_t1));
-    let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
-    let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1 * f6_2_1 - adot6_2_t1)));
-    let f6_3_1 = f6_1_t11 - f6_1_t10;
-    let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
-    let adot6_3 = -(p6_3 * (adot6_2_t1 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
     let f6_4_2 = 2.0 * f6_4_t2 - f6_4_t3;
-    let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    let f6_5_0 = wd6_2 + 2.0 * f6_1_t13;
-    let f6_5_2 = wd6_0 - f6_5_t3;
-    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
     let f6_6_0 = f6_4_t3 - f6_5_t2;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 - f6_6_t2));
-    let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
-    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    store(&a[903], f6_1_1);
-    store(&a[905], f6_1_0);
-    store(&a[908], f6_2_1);
-    store(&a[910], f6_3_1);
-    store(&a[911], f6_3_2);
-    store(&a[915], f6_4_2);
-    store(&a[916], f6_4_0);
-    store(&a[920], f6_5_1);
-    store(&a[922], f6_5_0);
-    store(&a[923], f6_5_2);
-    store(&a[925], f6_6_0);
-    store(&a[928], f6_6_1);
-    store(&a[929], f6_6_2);
-    store(&a[386], adot6_1);
-    store(&a[387], adot6_2);
-    store(&a[388], adot6_3);
-    store(&a[389], adot6_4);
-    store(&a[390], adot6_5);
-    store(&a[391], adot6_6);
-}
-/// Task 30 `f_6^7..9`: 67 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_7 = load(&a[140]);
-    let p6_8 = load(&a[141]);
-    let p6_9 = load(&a[142]);
-    let wd5_5 = load(&a[787]);
-    let e5_5 = load(&a[793]);
-    let f5_1_t6 = load(&a[796]);
-    let w6_0 = load(&a[868]);
-    let wd6_1 = load(&a[876]);
-    let wd6_t5 = load(&a[877]);
-    let wd6_t6 = load(&a[878]);
-    let wd6_2 = load(&a[880]);
-    let wd6_3 = load(&a[881]);
-    let wd6_t9 = load(&a[882]);
-    let wd6_t10 = load(&a[883]);
-    let e6_0 = load(&a[885]);
-    let e6_1 = load(&a[886]);
-    let e6_2 = load(&a[887]);
-    let e6_3 = load(&a[888]);
-    let e6_5 = load(&a[889]);
-    let f6_1_t5 = load(&a[890]);
-    let f6_1_t6 = load(&a[891]);
-    let f6_1_t11 = load(&a[896]);
-    let f6_1_t13 = load(&a[898]);
-    let f6_1_t14 = load(&a[899]);
-    let f6_1_t15 = load(&a[900]);
-    let f6_1_t16 = load(&a[901]);
-    let f6_1_t17 = load(&a[902]);
-    let f6_4_t2 = load(&a[912]);
-    let f6_4_t4 = load(&a[914]);
-    let f6_4_1 = load(&a[917]);
-    let f6_5_t1 = load(&a[918]);
-    let f6_5_t2 = load(&a[919]);
-    let f6_5_t3 = load(&a[921]);
-    let f6_6_t1 = load(&a[924]);
-    let f6_6_t2 = load(&a[926]);
-    let f6_6_t3 = load(&a[927]);
-    let f6_7_t1 = load(&a[930]);
-    let f6_7_t2 = load(&a[932]);
-    let f6_7_t4 = load(&a[934]);
-    let f6_8_t1 = load(&a[940]);
-    let f6_9_2 = load(&a[941]);
-    let f6_8_t2 = load(&a[943]);
-    let f6_8_t3 = load(&a[944]);
-    let f6_8_0 = load(&a[945]);
-    let f6_9_t1 = load(&a[949]);
-    let f6_9_1 = load(&a[951]);
-    let f6_7_3 = f6_4_t4 - f6_5_t2;
     let f6_7_t5 = wd6_t10 - wd6_t9;
-    let f6_7_1 = f5_1_t6 * f6_1_t6 + (f6_7_t2 - f6_1_t16) + f6_7_t5;
-    let f6_7_2 = wd5_5 + (f6_7_t1 + (f6_1_t15 + f6_7_t4) - w6_0 * f6_1_t5);
-    let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
-    let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
-    let adot6_7 = -(p6_7
-        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e5_5 * f6_7_4
-            + e6_5 * f6_7_5));
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let f6_8_2 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1 - wd6_3;
-    let f6_8_3 = f6_6_t2 - wd6_2;
-    let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e5_5 * f6_8_4
-            + e6_5 * f6_4_1));
-    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
-    let f6_9_3 = wd6_1 + f6_6_t3;
-    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
-    let adot6_9 = -(p6_9
-        * (e6_1 * f6_9_1 - e6_0 * f6_9_t2 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e5_5 * f6_9_4
-            + e6_5 * f6_9_5));
-    store(&a[931], f6_7_3);
-    store(&a[935], f6_7_t5);
-    store(&a[936], f6_7_1);
-    store(&a[937], f6_7_2);
-    store(&a[938], f6_7_4);
-    store(&a[939], f6_7_5);
-    store(&a[942], f6_8_4);
-    store(&a[946], f6_8_2);
-    store(&a[947], f6_8_3);
-    store(&a[948], f6_9_5);
-    store(&a[950], f6_9_t2);
-    store(&a[952], f6_9_3);
-    store(&a[953], f6_9_4);
-    store(&a[392], adot6_7);
-    store(&a[393], adot6_8);
-    store(&a[394], adot6_9);
+    let f6_8_t2 = 2.0 * (f5_1_t6 * w6_2);
+    let n3198 = qdr8 * v6_5;
+    let wd8_t4 = wd6_5 - qdr8 * v7_3;
+    store(&a[561], wd4_5);
+    store(&a[580], wd5_4);
+    store(&a[621], wd5_3);
+    store(&a[624], e5_5);
+    store(&a[630], f5_1_t6);
+    store(&a[680], n2268);
+    store(&a[681], n2270);
+    store(&a[683], wd6_5);
+    store(&a[684], e6_0);
+    store(&a[685], e6_1);
+    store(&a[686], e6_3);
+    store(&a[687], e6_5);
+    store(&a[688], f6_1_t1);
+    store(&a[689], f6_1_t2);
+    store(&a[690], f6_1_t4);
+    store(&a[691], f6_1_t5);
+    store(&a[692], f6_1_t6);
+    store(&a[694], f6_1_t9);
+    store(&a[695], f6_1_t11);
+    store(&a[696], f6_1_t12);
+    store(&a[697], f6_1_t13);
+    store(&a[698], n2318);
+    store(&a[699], n2332);
+    store(&a[700], f6_1_t16);
+    store(&a[701], f6_1_t17);
+    store(&a[704], f6_4_t2);
+    store(&a[705], f6_4_t4);
+    store(&a[706], f6_4_2);
+    store(&a[707], f6_5_t2);
+    store(&a[709], f6_6_0);
+    store(&a[712], f6_7_t5);
+    store(&a[715], f6_8_t2);
+    store(&a[817], n3198);
+    store(&a[819], wd8_t4);
 }
-/// Task 31 `f_6^10`: 14 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_10 = load(&a[143]);
-    let wd5_5 = load(&a[787]);
-    let e5_5 = load(&a[793]);
-    let f5_1_t6 = load(&a[796]);
-    let w6_5 = load(&a[875]);
-    let e6_0 = load(&a[885]);
-    let e6_3 = load(&a[888]);
-    let e6_5 = load(&a[889]);
-    let f6_1_t7 = load(&a[892]);
-    let f6_7_t3 = load(&a[933]);
-    let f6_8_0 = load(&a[945]);
-    let f6_9_t1 = load(&a[949]);
-    let f6_9_1 = load(&a[951]);
-    let f6_10_0 = f5_1_t6 * w6_5 + f5_1_t6 * f6_1_t7;
-    let f6_10_4 = wd5_5 + (f6_7_t3 + f6_9_t1);
-    let adot6_10 = -(p6_10
-        * (e6_0 * f6_10_0 + e6_3 * f6_9_1 + e5_5 * f6_10_4 + e6_5 * f6_8_0));
-    store(&a[954], f6_10_0);
-    store(&a[955], f6_10_4);
-    store(&a[395], adot6_10);
+/// Task 8 `v_7..10+X_10+…`: 27 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    let q10 = load(&a[9]);
+    let qd8 = load(&a[19]);
+    let qd9 = load(&a[20]);
+    let v7_t3 = load(&a[721]);
+    let v7_t4 = load(&a[722]);
+    let v7_2 = v7_t3 - v7_t4;
+    let f7_1_t3 = 0.5 * v7_2;
+    let v8_2 = qd8 + v7_2;
+    let n3157 = 0.4318 * v8_2;
+    let f8_1_t3 = 0.5 * v8_2;
+    let v9_t1 = qd9 + v8_2;
+    let n3626 = 0.0203 * v9_t1;
+    let sincos_q10 = arcgen_controller::spatial::sin_cos(q10);
+    let X10_01 = sincos_q10.0;
+    let X10_00 = sincos_q10.1;
+    let v10_t2 = v9_t1 * X10_01;
+    let v10_t4 = v9_t1 * X10_00;
+    let n4102 = 0.4318 * v10_t4;
+    let n4110 = 0.4318 * v10_t2;
+    store(&a[723], v7_2);
+    store(&a[759], f7_1_t3);
+    store(&a[800], v8_2);
+    store(&a[804], n3157);
+    store(&a[833], f8_1_t3);
+    store(&a[852], v9_t1);
+    store(&a[860], n3626);
+    store(&a[934], X10_01);
+    store(&a[935], X10_00);
+    store(&a[938], v10_t2);
+    store(&a[940], v10_t4);
+    store(&a[942], n4102);
+    store(&a[946], n4110);
 }
-/// Task 32 `up_7.2`: 49 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr7 = load(&a[474]);
-    let qddr7 = load(&a[475]);
-    let v5_5 = load(&a[771]);
-    let w5_5 = load(&a[780]);
-    let wd5_5 = load(&a[787]);
-    let v6_1 = load(&a[858]);
-    let v6_t1 = load(&a[859]);
-    let v6_t2 = load(&a[860]);
-    let v6_3 = load(&a[863]);
-    let w6_3 = load(&a[872]);
-    let wd6_1 = load(&a[876]);
-    let wd6_0 = load(&a[879]);
-    let wd6_2 = load(&a[880]);
-    let wd6_3 = load(&a[881]);
-    let X7_01 = load(&a[956]);
-    let X7_00 = load(&a[957]);
-    let v7_1 = load(&a[958]);
-    let v7_0 = load(&a[959]);
-    let v7_2 = load(&a[960]);
-    let v7_3 = load(&a[961]);
-    let v7_5 = load(&a[962]);
-    let w7_1 = load(&a[963]);
-    let w7_t1 = load(&a[964]);
-    let w7_t2 = load(&a[965]);
-    let w7_0 = load(&a[966]);
-    let w7_t3 = load(&a[967]);
-    let w7_t4 = load(&a[968]);
-    let w7_2 = load(&a[969]);
-    let w7_3 = 0.2 * w7_t4 - 0.2 * w7_t3 + w6_3 * X7_00 + w5_5 * X7_01;
+/// Task 9 `qddr_6,8..9+wd_5..9+v_7..10+w_7..10+…`: 63 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[17]);
+    let qd8 = load(&a[19]);
+    let qd9 = load(&a[20]);
+    let qd_d6 = load(&a[41]);
+    let qd_d8 = load(&a[43]);
+    let qd_d9 = load(&a[44]);
+    let qdd_d6 = load(&a[53]);
+    let qdd_d8 = load(&a[55]);
+    let qdd_d9 = load(&a[56]);
+    let lambda6 = load(&a[65]);
+    let lambda8 = load(&a[67]);
+    let lambda9 = load(&a[68]);
+    let qdr7 = load(&a[464]);
+    let X5_01 = load(&a[591]);
+    let X5_00 = load(&a[592]);
+    let v5_5 = load(&a[602]);
+    let w5_5 = load(&a[611]);
+    let wd5_t4 = load(&a[613]);
+    let wd5_t5 = load(&a[614]);
+    let wd5_t6 = load(&a[615]);
+    let wd5_t7 = load(&a[616]);
+    let wd5_t8 = load(&a[618]);
+    let wd5_t9 = load(&a[619]);
+    let v6_1 = load(&a[653]);
+    let v6_t1 = load(&a[654]);
+    let v6_t2 = load(&a[655]);
+    let v6_3 = load(&a[660]);
+    let w6_3 = load(&a[669]);
+    let wd6_t5 = load(&a[674]);
+    let wd6_t6 = load(&a[675]);
+    let X7_01 = load(&a[719]);
+    let X7_00 = load(&a[720]);
+    let n2675 = load(&a[725]);
+    let w7_t1 = load(&a[728]);
+    let w7_t2 = load(&a[729]);
+    let n3166 = load(&a[806]);
+    let n3188 = load(&a[813]);
+    let n3619 = load(&a[857]);
+    let w9_t4 = load(&a[866]);
+    let w9_t5 = load(&a[867]);
+    let X10_01 = load(&a[934]);
+    let X10_00 = load(&a[935]);
+    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let qddr8 = qdd_d8 - lambda8 * (qd8 - qd_d8);
+    let qddr9 = qdd_d9 - lambda9 * (qd9 - qd_d9);
+    let wd5_2 = wd5_t9 - wd5_t8;
+    let wd5_5 = -0.1 * wd5_t6 - 0.1 * wd5_t7 - X5_01 * wd5_t4 + X5_00 * wd5_t5;
+    let wd6_1 = qddr6 + wd5_2;
+    let wd6_0 = wd6_t5 - wd6_t6;
+    let v7_5 = n2675 + v6_3 * X7_01 - v5_5 * X7_00;
     let w7_t5 = 0.2 * w7_t1 + 0.2 * w7_t2 + w6_3 * X7_01;
     let w7_t6 = w5_5 * X7_00;
     let w7_5 = w7_t5 - w7_t6;
-    let wd7_1 = qddr7 + wd6_2;
+    let n2712 = qdr7 * v5_5;
     let wd7_t1 = wd6_0 + qdr7 * v6_1;
     let wd7_t2 = wd6_1 + qdr7 * (v6_t2 - v6_t1);
-    let wd7_t3 = wd6_3 + qdr7 * v5_5;
     let wd7_t4 = wd5_5 - qdr7 * v6_3;
     let wd7_t5 = X7_00 * wd7_t1;
     let wd7_t6 = X7_01 * wd7_t2;
@@ -2130,826 +1210,252 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let wd7_t7 = X7_01 * wd7_t1;
     let wd7_t8 = X7_00 * wd7_t2;
     let wd7_2 = wd7_t7 - wd7_t8;
-    let wd7_3 = 0.2 * wd7_t8 - 0.2 * wd7_t7 + X7_00 * wd7_t3 + X7_01 * wd7_t4;
-    let wd7_t9 = 0.2 * wd7_t5 + 0.2 * wd7_t6 + X7_01 * wd7_t3;
-    let wd7_t10 = X7_00 * wd7_t4;
-    let wd7_5 = wd7_t9 - wd7_t10;
-    let e7_0 = v7_0 - w7_0;
-    let e7_1 = v7_1 - w7_1;
-    let e7_2 = v7_2 - w7_2;
-    let e7_3 = v7_3 - w7_3;
-    let e7_5 = v7_5 - w7_5;
-    store(&a[970], w7_3);
-    store(&a[971], w7_t5);
-    store(&a[972], w7_t6);
-    store(&a[973], w7_5);
-    store(&a[974], wd7_1);
-    store(&a[975], wd7_0);
-    store(&a[976], wd7_t7);
-    store(&a[977], wd7_t8);
-    store(&a[978], wd7_2);
-    store(&a[979], wd7_3);
-    store(&a[980], wd7_t9);
-    store(&a[981], wd7_t10);
-    store(&a[982], wd7_5);
-    store(&a[983], e7_0);
-    store(&a[984], e7_1);
-    store(&a[985], e7_2);
-    store(&a[986], e7_3);
-    store(&a[987], e7_5);
-}
-/// Task 33 `fshared_7`: 59 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let w6_5 = load(&a[875]);
-    let f6_1_t5 = load(&a[890]);
-    let f6_1_t7 = load(&a[892]);
-    let v7_1 = load(&a[958]);
-    let v7_0 = load(&a[959]);
-    let v7_2 = load(&a[960]);
-    let v7_3 = load(&a[961]);
-    let v7_5 = load(&a[962]);
-    let w7_1 = load(&a[963]);
-    let w7_0 = load(&a[966]);
-    let w7_t3 = load(&a[967]);
-    let w7_t4 = load(&a[968]);
-    let w7_2 = load(&a[969]);
-    let w7_t5 = load(&a[971]);
-    let w7_t6 = load(&a[972]);
-    let w7_5 = load(&a[973]);
-    let wd7_2 = load(&a[978]);
-    let wd7_5 = load(&a[982]);
-    let e7_1 = load(&a[984]);
-    let e7_2 = load(&a[985]);
-    let f7_1_t1 = 0.5 * v7_0;
-    let f7_1_t2 = 0.5 * v7_1;
-    let f7_1_t3 = 0.5 * v7_2;
-    let f7_1_t4 = 0.5 * v7_3;
-    let f7_1_t5 = 0.5 * v7_5;
-    let f7_1_t6 = w7_t4 - w7_t3;
-    let f7_1_t7 = w7_t6 - w7_t5;
-    let f7_1_t8 = f7_1_t2 * f7_1_t6;
-    let f7_1_t9 = w7_1 * f7_1_t3;
-    let f7_1_t10 = w7_2 * f7_1_t1;
-    let f7_1_t11 = w7_0 * f7_1_t3;
-    let f7_1_t12 = w7_1 * f7_1_t1;
-    let f7_1_t13 = w7_0 * f7_1_t2;
-    let f7_1_t14 = f7_1_t2 * f7_1_t7;
-    let f7_1_t15 = f7_1_t14 + w6_5 * f7_1_t3;
-    let f7_1_t16 = f6_1_t5 * f7_1_t6;
-    let f7_1_t17 = w7_5 * f7_1_t1;
-    let f7_1_t18 = w7_2 * f7_1_t4;
-    let f7_1_t19 = f6_1_t7 * f7_1_t1;
-    let f7_1_1 = f7_1_t10 + f7_1_t11;
-    let f7_2_2 = f7_1_t12 + f7_1_t13;
-    let adot7_1_t1 = e7_1 * f7_1_1;
-    let adot7_1_t2 = e7_2 * f7_2_2;
-    let f7_3_t1 = w7_2 * f7_1_t2;
-    let f7_4_t1 = w7_1 * f7_1_t2;
-    let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t3 = f7_1_t1 * f7_1_t6;
-    let f7_4_t4 = 2.0 * f7_4_t1;
-    let f7_4_t5 = -2.0 * f7_4_t1;
-    let f7_4_t6 = 2.0 * f7_4_t2;
-    let f7_4_t7 = 2.0 * f7_1_t11;
-    let f7_4_t8 = 2.0 * f7_1_t9;
-    let f7_5_t1 = w7_2 * f7_1_t3;
-    let f7_5_0 = wd7_2 + 2.0 * f7_1_t13;
-    let f7_6_t1 = f7_1_t3 * f7_1_t6;
-    let f7_6_t2 = 2.0 * f7_1_t12;
-    let f7_7_t1 = w6_5 * f7_1_t1;
-    let f7_7_t2 = f7_1_t1 * f7_1_t7;
-    let f7_8_1 = w7_2 * f7_1_t5 + f7_1_t5 * f7_1_t6;
-    let f7_7_t3 = 2.0 * (w7_1 * f7_1_t4);
-    let f7_7_t4 = 2.0 * (f6_1_t5 * w7_0);
-    let f7_7_t5 = 2.0 * f7_1_t18;
-    let f7_7_t6 = 2.0 * (w7_0 * f7_1_t5);
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    let f7_8_t2 = f6_1_t7 * f7_1_t3;
-    let f7_8_t3 = 2.0 * f7_1_t16;
-    let f7_8_t4 = 2.0 * (w7_1 * f7_1_t5);
-    let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_7_t4 + (f7_1_t19 - f7_7_t3)));
-    store(&a[988], f7_1_t4);
-    store(&a[989], f7_1_t6);
-    store(&a[990], f7_1_t7);
-    store(&a[991], f7_1_t8);
-    store(&a[992], f7_1_t9);
-    store(&a[993], f7_1_t10);
-    store(&a[994], f7_1_t11);
-    store(&a[995], f7_1_t12);
-    store(&a[996], f7_1_t13);
-    store(&a[997], f7_1_t14);
-    store(&a[998], f7_1_t15);
-    store(&a[999], f7_1_t16);
-    store(&a[1000], f7_1_t17);
-    store(&a[1001], f7_1_t18);
-    store(&a[1002], f7_1_t19);
-    store(&a[1003], f7_1_1);
-    store(&a[1004], f7_2_2);
-    store(&a[1006], adot7_1_t1);
-    store(&a[1007], adot7_1_t2);
-    store(&a[1010], f7_3_t1);
-    store(&a[1013], f7_4_t2);
-    store(&a[1014], f7_4_t3);
-    store(&a[1015], f7_4_t4);
-    store(&a[1016], f7_4_t5);
-    store(&a[1017], f7_4_t6);
-    store(&a[1019], f7_4_t7);
-    store(&a[1020], f7_4_t8);
-    store(&a[1023], f7_5_t1);
-    store(&a[1025], f7_5_0);
-    store(&a[1027], f7_6_t1);
-    store(&a[1029], f7_6_t2);
-    store(&a[1032], f7_7_t1);
-    store(&a[1033], f7_7_t2);
-    store(&a[1034], f7_8_1);
-    store(&a[1036], f7_7_t3);
-    store(&a[1037], f7_7_t4);
-    store(&a[1038], f7_7_t5);
-    store(&a[1039], f7_7_t6);
-    store(&a[1043], f7_8_t1);
-    store(&a[1044], f7_8_t2);
-    store(&a[1046], f7_8_t3);
-    store(&a[1047], f7_8_t4);
-    store(&a[1048], f7_8_0);
-}
-/// Task 34 `f_7^1..6`: 62 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_1 = load(&a[144]);
-    let p7_2 = load(&a[145]);
-    let p7_3 = load(&a[146]);
-    let p7_4 = load(&a[147]);
-    let p7_5 = load(&a[148]);
-    let p7_6 = load(&a[149]);
-    let wd7_1 = load(&a[974]);
-    let wd7_0 = load(&a[975]);
-    let wd7_2 = load(&a[978]);
-    let e7_0 = load(&a[983]);
-    let e7_1 = load(&a[984]);
-    let e7_2 = load(&a[985]);
-    let f7_1_t8 = load(&a[991]);
-    let f7_1_t9 = load(&a[992]);
-    let f7_1_t10 = load(&a[993]);
-    let f7_1_t11 = load(&a[994]);
-    let f7_1_t12 = load(&a[995]);
-    let f7_1_t13 = load(&a[996]);
-    let adot7_1_t1 = load(&a[1006]);
-    let adot7_1_t2 = load(&a[1007]);
-    let f7_3_t1 = load(&a[1010]);
-    let f7_4_t3 = load(&a[1014]);
-    let f7_4_t4 = load(&a[1015]);
-    let f7_4_t6 = load(&a[1017]);
-    let f7_4_t7 = load(&a[1019]);
-    let f7_4_t8 = load(&a[1020]);
-    let f7_5_t1 = load(&a[1023]);
-    let f7_5_0 = load(&a[1025]);
-    let f7_6_t1 = load(&a[1027]);
-    let f7_6_t2 = load(&a[1029]);
-    let f7_1_0 = wd7_0 + (f7_1_t8 + f7_1_t9);
-    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + adot7_1_t1 - adot7_1_t2));
-    let f7_2_0 = f7_1_t8 - f7_1_t9;
-    let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
-    let adot7_2 = -(p7_2 * (adot7_1_t2 + (e7_0 * f7_2_0 + e7_1 * f7_2_1)));
-    let f7_3_0 = f7_1_t9 + f7_3_t1;
-    let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
-    let adot7_3 = -(p7_3 * (e7_0 * f7_3_0 - adot7_1_t1 + e7_2 * f7_3_2));
-    let f7_4_2 = f7_4_t6 - f7_4_t4;
-    let f7_4_0 = wd7_1 + (f7_4_t3 + (f7_1_t10 - f7_4_t7));
-    let f7_4_1 = wd7_0 + (f7_3_t1 + (f7_1_t8 + f7_4_t8));
-    let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + e7_2 * f7_4_2));
-    let f7_5_1 = 2.0 * f7_5_t1 - f7_4_t6;
-    let f7_5_2 = wd7_0 + (f7_1_t8 - f7_3_t1);
-    let adot7_5 = -(p7_5 * (e7_0 * f7_5_0 + e7_1 * f7_5_1 + e7_2 * f7_5_2));
-    let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
-    let f7_6_1 = wd7_2 - f7_6_t2;
-    let f7_6_2 = wd7_1 + 2.0 * f7_1_t10;
-    let adot7_6 = -(p7_6 * (e7_0 * f7_6_0 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
-    store(&a[1005], f7_1_0);
-    store(&a[1008], f7_2_0);
-    store(&a[1009], f7_2_1);
-    store(&a[1011], f7_3_0);
-    store(&a[1012], f7_3_2);
-    store(&a[1018], f7_4_2);
-    store(&a[1021], f7_4_0);
-    store(&a[1022], f7_4_1);
-    store(&a[1024], f7_5_1);
-    store(&a[1026], f7_5_2);
-    store(&a[1028], f7_6_0);
-    store(&a[1030], f7_6_1);
-    store(&a[1031], f7_6_2);
-    store(&a[396], adot7_1);
-    store(&a[397], adot7_2);
-    store(&a[398], adot7_3);
-    store(&a[399], adot7_4);
-    store(&a[400], adot7_5);
-    store(&a[401], adot7_6);
-}
-/// Task 35 `f_7^9..10`: 52 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_9 = load(&a[152]);
-    let p7_10 = load(&a[153]);
-    let w6_5 = load(&a[875]);
-    let wd6_5 = load(&a[884]);
-    let e6_5 = load(&a[889]);
-    let f6_1_t5 = load(&a[890]);
-    let f6_1_t7 = load(&a[892]);
-    let f6_7_t5 = load(&a[935]);
-    let w7_2 = load(&a[969]);
-    let w7_5 = load(&a[973]);
-    let wd7_1 = load(&a[974]);
-    let wd7_0 = load(&a[975]);
-    let wd7_3 = load(&a[979]);
-    let e7_0 = load(&a[983]);
-    let e7_1 = load(&a[984]);
-    let e7_2 = load(&a[985]);
-    let e7_3 = load(&a[986]);
-    let e7_5 = load(&a[987]);
-    let f7_1_t4 = load(&a[988]);
-    let f7_1_t6 = load(&a[989]);
-    let f7_1_t7 = load(&a[990]);
-    let f7_1_t8 = load(&a[991]);
-    let f7_1_t10 = load(&a[993]);
-    let f7_1_t14 = load(&a[997]);
-    let f7_1_t15 = load(&a[998]);
-    let f7_1_t16 = load(&a[999]);
-    let f7_1_t17 = load(&a[1000]);
-    let f7_1_t18 = load(&a[1001]);
-    let f7_3_t1 = load(&a[1010]);
-    let f7_4_t3 = load(&a[1014]);
-    let f7_4_t5 = load(&a[1016]);
-    let f7_4_t6 = load(&a[1017]);
-    let f7_7_t2 = load(&a[1033]);
-    let f7_7_t5 = load(&a[1038]);
-    let f7_7_t6 = load(&a[1039]);
-    let f7_8_t1 = load(&a[1043]);
-    let f7_8_t2 = load(&a[1044]);
-    let f7_8_t3 = load(&a[1046]);
-    let f7_8_t4 = load(&a[1047]);
-    let f7_8_0 = load(&a[1048]);
-    let f7_9_5 = f7_4_t5 - f7_4_t6;
-    let f7_9_0 = f6_7_t5
-        + (f7_1_t4 * f7_1_t6 + (f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2));
-    let f7_9_1 = wd7_3
-        + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_1_t16 + f7_8_t4)) - f6_1_t5 * w7_2);
-    let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
-    let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
-    let adot7_9 = -(p7_9
-        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 + e7_3 * f7_9_3 + e6_5 * f7_9_4
-            + e7_5 * f7_9_5));
-    let f7_10_0 = f6_1_t5 * w7_5 + f6_1_t5 * f7_1_t7;
-    let f7_10_2 = w6_5 * f7_1_t4 + f6_1_t7 * f7_1_t4;
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 + f7_8_t3)));
-    let f7_10_4 = wd6_5 + (f7_7_t5 - f7_7_t6);
-    let adot7_10 = -(p7_10
-        * (e7_0 * f7_10_0 + e7_2 * f7_10_2 + e7_3 * f7_10_3 + e6_5 * f7_10_4
-            + e7_5 * f7_8_0));
-    store(&a[1052], f7_9_5);
-    store(&a[1053], f7_9_0);
-    store(&a[1054], f7_9_1);
-    store(&a[1055], f7_9_3);
-    store(&a[1056], f7_9_4);
-    store(&a[1057], f7_10_0);
-    store(&a[1058], f7_10_2);
-    store(&a[1059], f7_10_3);
-    store(&a[1060], f7_10_4);
-    store(&a[404], adot7_9);
-    store(&a[405], adot7_10);
-}
-/// Task 36 `f_7^7..8`: 49 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_7 = load(&a[150]);
-    let p7_8 = load(&a[151]);
-    let wd6_5 = load(&a[884]);
-    let e6_5 = load(&a[889]);
-    let wd7_1 = load(&a[974]);
-    let wd7_0 = load(&a[975]);
-    let wd7_t7 = load(&a[976]);
-    let wd7_t8 = load(&a[977]);
-    let wd7_3 = load(&a[979]);
-    let wd7_t9 = load(&a[980]);
-    let wd7_t10 = load(&a[981]);
-    let e7_0 = load(&a[983]);
-    let e7_1 = load(&a[984]);
-    let e7_2 = load(&a[985]);
-    let e7_3 = load(&a[986]);
-    let e7_5 = load(&a[987]);
-    let f7_1_t15 = load(&a[998]);
-    let f7_1_t17 = load(&a[1000]);
-    let f7_1_t19 = load(&a[1002]);
-    let f7_4_t2 = load(&a[1013]);
-    let f7_4_t5 = load(&a[1016]);
-    let f7_4_t7 = load(&a[1019]);
-    let f7_4_t8 = load(&a[1020]);
-    let f7_5_t1 = load(&a[1023]);
-    let f7_5_0 = load(&a[1025]);
-    let f7_6_t1 = load(&a[1027]);
-    let f7_6_t2 = load(&a[1029]);
-    let f7_7_t1 = load(&a[1032]);
-    let f7_7_t2 = load(&a[1033]);
-    let f7_8_1 = load(&a[1034]);
-    let f7_7_t3 = load(&a[1036]);
-    let f7_7_t4 = load(&a[1037]);
-    let f7_7_t5 = load(&a[1038]);
-    let f7_7_t6 = load(&a[1039]);
-    let f7_8_t1 = load(&a[1043]);
-    let f7_8_t2 = load(&a[1044]);
-    let f7_8_t3 = load(&a[1046]);
-    let f7_8_t4 = load(&a[1047]);
-    let f7_8_0 = load(&a[1048]);
-    let f7_7_3 = f7_6_t1 + (f7_4_t5 - f7_5_t1);
-    let f7_7_1 = f7_7_t3 - f7_1_t19 - f7_7_t4 - f7_7_t1 + (wd7_t10 - wd7_t9);
-    let f7_7_2 = wd6_5 + (f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6));
-    let f7_7_5 = f7_4_t7 - wd7_1;
-    let adot7_7 = -(p7_7
-        * (e7_1 * f7_7_1 - e7_0 * f7_8_1 + e7_2 * f7_7_2 + e7_3 * f7_7_3 + e6_5 * f7_5_0
-            + e7_5 * f7_7_5));
-    let f7_8_4 = f7_6_t1 + (-2.0 * f7_4_t2 - f7_5_t1);
-    let f7_8_t5 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_8_t3 + f7_8_t4)));
-    let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
-    let f7_8_5 = wd7_0 + f7_4_t8;
-    let adot7_8 = -(p7_8
-        * (e7_0 * f7_8_0 + e7_1 * f7_8_1 - e7_2 * f7_8_t5 + e7_3 * f7_8_3 + e6_5 * f7_8_4
-            + e7_5 * f7_8_5));
-    store(&a[1035], f7_7_3);
-    store(&a[1040], f7_7_1);
-    store(&a[1041], f7_7_2);
-    store(&a[1042], f7_7_5);
-    store(&a[1045], f7_8_4);
-    store(&a[1049], f7_8_t5);
-    store(&a[1050], f7_8_3);
-    store(&a[1051], f7_8_5);
-    store(&a[402], adot7_7);
-    store(&a[403], adot7_8);
-}
-/// Task 37 `up_8.2`: 46 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr8 = load(&a[477]);
-    let qddr8 = load(&a[478]);
-    let v6_5 = load(&a[864]);
-    let w6_5 = load(&a[875]);
-    let wd6_5 = load(&a[884]);
-    let v7_1 = load(&a[958]);
-    let v7_0 = load(&a[959]);
-    let v7_3 = load(&a[961]);
-    let w7_3 = load(&a[970]);
-    let w7_5 = load(&a[973]);
-    let wd7_1 = load(&a[974]);
-    let wd7_0 = load(&a[975]);
-    let wd7_2 = load(&a[978]);
-    let wd7_3 = load(&a[979]);
-    let wd7_5 = load(&a[982]);
-    let X8_01 = load(&a[1061]);
-    let X8_00 = load(&a[1062]);
-    let v8_2 = load(&a[1063]);
-    let v8_0 = load(&a[1064]);
-    let v8_1 = load(&a[1065]);
-    let v8_3 = load(&a[1066]);
-    let v8_4 = load(&a[1067]);
-    let v8_5 = load(&a[1068]);
-    let w8_2 = load(&a[1069]);
-    let w8_0 = load(&a[1070]);
-    let w8_t1 = load(&a[1071]);
-    let w8_t2 = load(&a[1072]);
-    let w8_1 = w8_t2 - w8_t1;
-    let w8_3 = w7_3 * X8_00 + w6_5 * X8_01;
-    let w8_4 = 0.4318 * w8_2 - w7_3 * X8_01 + w6_5 * X8_00;
-    let w8_5 = w7_5 + (0.4318 * w8_t1 - 0.4318 * w8_t2);
+    let n2730 = 0.2 * wd7_t8 - 0.2 * wd7_t7;
+    let v8_5 = v7_5 + n3166;
+    let w8_5 = w7_5 + n3188;
     let wd8_2 = qddr8 + wd7_2;
-    let wd8_t1 = wd7_0 + qdr8 * v7_1;
-    let wd8_t2 = wd7_1 - qdr8 * v7_0;
-    let wd8_t3 = wd7_3 + qdr8 * v6_5;
-    let wd8_t4 = wd6_5 - qdr8 * v7_3;
-    let wd8_0 = X8_00 * wd8_t1 + X8_01 * wd8_t2;
-    let wd8_t5 = X8_01 * wd8_t1;
-    let wd8_t6 = X8_00 * wd8_t2;
-    let wd8_1 = wd8_t6 - wd8_t5;
-    let wd8_3 = X8_00 * wd8_t3 + X8_01 * wd8_t4;
-    let wd8_4 = 0.4318 * wd8_2 - X8_01 * wd8_t3 + X8_00 * wd8_t4;
-    let wd8_5 = wd7_5 + (0.4318 * wd8_t5 - 0.4318 * wd8_t6);
-    let e8_0 = v8_0 - w8_0;
-    let e8_1 = v8_1 - w8_1;
-    let e8_2 = v8_2 - w8_2;
-    let e8_3 = v8_3 - w8_3;
-    let e8_4 = v8_4 - w8_4;
+    let n3216 = 0.4318 * wd8_2;
     let e8_5 = v8_5 - w8_5;
-    store(&a[1073], w8_1);
-    store(&a[1074], w8_3);
-    store(&a[1075], w8_4);
-    store(&a[1076], w8_5);
-    store(&a[1077], wd8_2);
-    store(&a[1078], wd8_0);
-    store(&a[1079], wd8_t5);
-    store(&a[1080], wd8_t6);
-    store(&a[1081], wd8_1);
-    store(&a[1082], wd8_3);
-    store(&a[1083], wd8_4);
-    store(&a[1084], wd8_5);
-    store(&a[1085], e8_0);
-    store(&a[1086], e8_1);
-    store(&a[1087], e8_2);
-    store(&a[1088], e8_3);
-    store(&a[1089], e8_4);
-    store(&a[1090], e8_5);
-}
-/// Task 38 `fshared_8`: 48 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
-    let v8_2 = load(&a[1063]);
-    let v8_0 = load(&a[1064]);
-    let v8_1 = load(&a[1065]);
-    let v8_3 = load(&a[1066]);
-    let v8_4 = load(&a[1067]);
-    let v8_5 = load(&a[1068]);
-    let w8_2 = load(&a[1069]);
-    let w8_0 = load(&a[1070]);
-    let w8_t1 = load(&a[1071]);
-    let w8_t2 = load(&a[1072]);
-    let w8_1 = load(&a[1073]);
-    let wd8_1 = load(&a[1081]);
-    let wd8_3 = load(&a[1082]);
-    let wd8_4 = load(&a[1083]);
-    let e8_0 = load(&a[1085]);
-    let e8_1 = load(&a[1086]);
-    let f8_1_t1 = 0.5 * v8_0;
-    let f8_1_t2 = 0.5 * v8_1;
-    let f8_1_t3 = 0.5 * v8_2;
-    let f8_1_t4 = 0.5 * v8_3;
-    let f8_1_t5 = 0.5 * v8_4;
     let f8_1_t6 = 0.5 * v8_5;
-    let f8_1_t7 = w8_t1 - w8_t2;
-    let f8_1_t8 = w8_2 * f8_1_t2;
-    let f8_1_t9 = w8_1 * f8_1_t3;
-    let f8_1_t10 = w8_2 * f8_1_t1;
-    let f8_1_t11 = w8_0 * f8_1_t3;
-    let f8_1_t12 = f8_1_t1 * f8_1_t7;
-    let f8_1_t13 = w8_0 * f8_1_t2;
-    let f8_1_t14 = w8_1 * f8_1_t6;
-    let f8_1_t15 = f8_1_t4 * f8_1_t7;
-    let f8_1_1 = f8_1_t10 + f8_1_t11;
-    let adot8_1_t1 = e8_1 * f8_1_1;
-    let f8_2_t1 = w8_1 * f8_1_t1;
-    let f8_3_0 = f8_1_t8 + f8_1_t9;
-    let adot8_2_t1 = e8_0 * f8_3_0;
-    let f8_4_t1 = w8_1 * f8_1_t2;
-    let f8_4_t2 = w8_0 * f8_1_t1;
-    let f8_4_t3 = f8_1_t2 * f8_1_t7;
-    let f8_4_t4 = 2.0 * f8_4_t2;
-    let f8_4_t5 = 2.0 * f8_1_t11;
-    let f8_5_t1 = f8_1_t3 * f8_1_t7;
-    let f8_5_t2 = 2.0 * (w8_2 * f8_1_t3);
-    let f8_5_t3 = 2.0 * f8_1_t13;
-    let f8_5_t4 = 2.0 * f8_1_t8;
-    let f8_6_2 = wd8_1 + 2.0 * f8_1_t10;
-    let f8_7_0 = f8_1_t5 * f8_1_t7 + w8_1 * f8_1_t5;
-    let f8_7_t1 = 2.0 * (w8_0 * f8_1_t5);
-    let f8_7_t2 = 2.0 * (w8_2 * f8_1_t4);
-    let f8_7_t3 = 2.0 * (w8_0 * f8_1_t6);
-    let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
-    let f8_8_t1 = 2.0 * (w8_2 * f8_1_t5);
-    let f8_9_1 = wd8_3 + (2.0 * f8_1_t14 - f8_8_t1);
-    store(&a[1091], f8_1_t4);
-    store(&a[1092], f8_1_t6);
-    store(&a[1093], f8_1_t7);
-    store(&a[1094], f8_1_t8);
-    store(&a[1095], f8_1_t9);
-    store(&a[1096], f8_1_t10);
-    store(&a[1097], f8_1_t11);
-    store(&a[1098], f8_1_t12);
-    store(&a[1099], f8_1_t13);
-    store(&a[1100], f8_1_t14);
-    store(&a[1101], f8_1_t15);
-    store(&a[1102], f8_1_1);
-    store(&a[1105], adot8_1_t1);
-    store(&a[1106], f8_2_t1);
-    store(&a[1107], f8_3_0);
-    store(&a[1110], adot8_2_t1);
-    store(&a[1112], f8_4_t1);
-    store(&a[1113], f8_4_t2);
-    store(&a[1114], f8_4_t3);
-    store(&a[1115], f8_4_t4);
-    store(&a[1117], f8_4_t5);
-    store(&a[1120], f8_5_t1);
-    store(&a[1121], f8_5_t2);
-    store(&a[1123], f8_5_t3);
-    store(&a[1124], f8_5_t4);
-    store(&a[1129], f8_6_2);
-    store(&a[1130], f8_7_0);
-    store(&a[1132], f8_7_t1);
-    store(&a[1133], f8_7_t2);
-    store(&a[1134], f8_7_t3);
-    store(&a[1136], f8_7_2);
-    store(&a[1140], f8_8_t1);
-    store(&a[1147], f8_9_1);
-}
-/// Task 39 `f_8^1..6`: 62 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
-    let p8_1 = load(&a[154]);
-    let p8_2 = load(&a[155]);
-    let p8_3 = load(&a[156]);
-    let p8_4 = load(&a[157]);
-    let p8_5 = load(&a[158]);
-    let p8_6 = load(&a[159]);
-    let wd8_2 = load(&a[1077]);
-    let wd8_0 = load(&a[1078]);
-    let wd8_1 = load(&a[1081]);
-    let e8_0 = load(&a[1085]);
-    let e8_1 = load(&a[1086]);
-    let e8_2 = load(&a[1087]);
-    let f8_1_t8 = load(&a[1094]);
-    let f8_1_t9 = load(&a[1095]);
-    let f8_1_t10 = load(&a[1096]);
-    let f8_1_t11 = load(&a[1097]);
-    let f8_1_t12 = load(&a[1098]);
-    let f8_1_t13 = load(&a[1099]);
-    let adot8_1_t1 = load(&a[1105]);
-    let f8_2_t1 = load(&a[1106]);
-    let adot8_2_t1 = load(&a[1110]);
-    let f8_4_t1 = load(&a[1112]);
-    let f8_4_t3 = load(&a[1114]);
-    let f8_4_t4 = load(&a[1115]);
-    let f8_4_t5 = load(&a[1117]);
-    let f8_5_t1 = load(&a[1120]);
-    let f8_5_t2 = load(&a[1121]);
-    let f8_5_t3 = load(&a[1123]);
-    let f8_5_t4 = load(&a[1124]);
-    let f8_6_2 = load(&a[1129]);
-    let f8_1_2 = f8_1_t12 - f8_1_t13;
-    let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
-    let adot8_1 = -(p8_1 * (e8_0 * f8_1_0 + adot8_1_t1 + e8_2 * f8_1_2));
-    let f8_2_2 = f8_1_t13 + f8_2_t1;
-    let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
-    let adot8_2 = -(p8_2 * (e8_1 * f8_2_1 - adot8_2_t1 + e8_2 * f8_2_2));
-    let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
-    let adot8_3 = -(p8_3 * (adot8_2_t1 - adot8_1_t1 + e8_2 * f8_3_2));
-    let f8_4_2 = f8_4_t3 + (f8_4_t4 - f8_4_t1);
-    let f8_4_0 = wd8_1 - f8_4_t5;
-    let f8_4_1 = wd8_0 + 2.0 * f8_1_t9;
-    let adot8_4 = -(p8_4 * (e8_0 * f8_4_0 + e8_1 * f8_4_1 + e8_2 * f8_4_2));
-    let f8_5_1 = f8_5_t2 - f8_4_t4;
-    let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
-    let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
-    let adot8_5 = -(p8_5 * (e8_0 * f8_5_0 + e8_1 * f8_5_1 + e8_2 * f8_5_2));
-    let f8_6_0 = 2.0 * f8_4_t1 - f8_5_t2;
-    let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
-    let adot8_6 = -(p8_6 * (e8_0 * f8_6_0 + e8_1 * f8_6_1 + e8_2 * f8_6_2));
-    store(&a[1103], f8_1_2);
-    store(&a[1104], f8_1_0);
-    store(&a[1108], f8_2_2);
-    store(&a[1109], f8_2_1);
-    store(&a[1111], f8_3_2);
-    store(&a[1116], f8_4_2);
-    store(&a[1118], f8_4_0);
-    store(&a[1119], f8_4_1);
-    store(&a[1122], f8_5_1);
-    store(&a[1125], f8_5_0);
-    store(&a[1126], f8_5_2);
-    store(&a[1127], f8_6_0);
-    store(&a[1128], f8_6_1);
-    store(&a[406], adot8_1);
-    store(&a[407], adot8_2);
-    store(&a[408], adot8_3);
-    store(&a[409], adot8_4);
-    store(&a[410], adot8_5);
-    store(&a[411], adot8_6);
-}
-/// Task 40 `f_8^7..9`: 64 operations (estimate).
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
-    let p8_7 = load(&a[160]);
-    let p8_8 = load(&a[161]);
-    let p8_9 = load(&a[162]);
-    let w8_1 = load(&a[1073]);
-    let wd8_2 = load(&a[1077]);
-    let wd8_0 = load(&a[1078]);
-    let wd8_t5 = load(&a[1079]);
-    let wd8_t6 = load(&a[1080]);
-    let wd8_3 = load(&a[1082]);
-    let wd8_4 = load(&a[1083]);
-    let wd8_5 = load(&a[1084]);
-    let e8_0 = load(&a[1085]);
-    let e8_1 = load(&a[1086]);
-    let e8_2 = load(&a[1087]);
-    let e8_3 = load(&a[1088]);
-    let e8_4 = load(&a[1089]);
-    let e8_5 = load(&a[1090]);
-    let f8_1_t4 = load(&a[1091]);
-    let f8_1_t6 = load(&a[1092]);
-    let f8_1_t7 = load(&a[1093]);
-    let f8_1_t9 = load(&a[1095]);
-    let f8_1_t12 = load(&a[1098]);
-    let f8_1_t14 = load(&a[1100]);
-    let f8_1_t15 = load(&a[1101]);
-    let f8_2_t1 = load(&a[1106]);
-    let f8_4_t1 = load(&a[1112]);
-    let f8_4_t2 = load(&a[1113]);
-    let f8_4_t3 = load(&a[1114]);
-    let f8_4_t4 = load(&a[1115]);
-    let f8_4_t5 = load(&a[1117]);
-    let f8_5_t1 = load(&a[1120]);
-    let f8_5_t2 = load(&a[1121]);
-    let f8_5_t3 = load(&a[1123]);
-    let f8_5_t4 = load(&a[1124]);
-    let f8_6_2 = load(&a[1129]);
-    let f8_7_0 = load(&a[1130]);
-    let f8_7_t1 = load(&a[1132]);
-    let f8_7_t2 = load(&a[1133]);
-    let f8_7_t3 = load(&a[1134]);
-    let f8_7_2 = load(&a[1136]);
-    let f8_8_t1 = load(&a[1140]);
-    let f8_9_1 = load(&a[1147]);
-    let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
-    let f8_7_1 = -2.0 * f8_1_t15 - f8_7_t1 - wd8_5;
-    let f8_7_4 = wd8_2 + f8_5_t3;
-    let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
-    let adot8_7 = -(p8_7
-        * (e8_0 * f8_7_0 + e8_1 * f8_7_1 + e8_2 * f8_7_2 + e8_3 * f8_7_3 + e8_4 * f8_7_4
-            + e8_5 * f8_7_5));
-    let f8_8_4 = -2.0 * f8_4_t2 - f8_5_t2;
-    let f8_8_0 = wd8_5 + (f8_1_t15 + f8_7_t1 - w8_1 * f8_1_t4);
-    let f8_8_2 = f8_1_t6 * f8_1_t7 + (f8_8_t1 - f8_1_t14) - wd8_3;
-    let f8_8_3 = f8_2_t1 - f8_1_t12 - wd8_2;
-    let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
-    let adot8_8 = -(p8_8
-        * (e8_0 * f8_8_0 + e8_2 * f8_8_2 + e8_3 * f8_8_3 + e8_4 * f8_8_4
-            + e8_5 * f8_8_5));
-    let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
-    let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
-    let f8_9_4 = f8_5_t4 - wd8_0;
-    let adot8_9 = -(p8_9
-        * (e8_0 * f8_9_0 + e8_1 * f8_9_1 - e8_2 * f8_7_0 + e8_3 * f8_6_2 + e8_4 * f8_9_4
-            + e8_5 * f8_9_5));
-    store(&a[1131], f8_7_3);
-    store(&a[1135], f8_7_1);
-    store(&a[1137], f8_7_4);
-    store(&a[1138], f8_7_5);
-    store(&a[1139], f8_8_4);
-    store(&a[1141], f8_8_0);
-    store(&a[1142], f8_8_2);
-    store(&a[1143], f8_8_3);
-    store(&a[1144], f8_8_5);
-    store(&a[1145], f8_9_5);
-    store(&a[1146], f8_9_0);
-    store(&a[1148], f8_9_4);
-    store(&a[412], adot8_7);
-    store(&a[413], adot8_8);
-    store(&a[414], adot8_9);
-}
-/// Task 41 `f_8^10`: 10 operations (estimate).
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
-    let p8_10 = load(&a[163]);
-    let wd8_5 = load(&a[1084]);
-    let e8_3 = load(&a[1088]);
-    let e8_4 = load(&a[1089]);
-    let e8_5 = load(&a[1090]);
-    let f8_1_t15 = load(&a[1101]);
-    let f8_7_t1 = load(&a[1132]);
-    let f8_7_2 = load(&a[1136]);
-    let f8_9_1 = load(&a[1147]);
-    let f8_10_5 = wd8_5 + (2.0 * f8_1_t15 + f8_7_t1);
-    let adot8_10 = -(p8_10 * (e8_3 * f8_9_1 + e8_4 * f8_7_2 + e8_5 * f8_10_5));
-    store(&a[1149], f8_10_5);
-    store(&a[415], adot8_10);
-}
-/// Task 42 `up_9.2`: 40 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr9 = load(&a[480]);
-    let v8_0 = load(&a[1064]);
-    let v8_1 = load(&a[1065]);
-    let v8_3 = load(&a[1066]);
-    let v8_4 = load(&a[1067]);
-    let v8_5 = load(&a[1068]);
-    let w8_2 = load(&a[1069]);
-    let w8_0 = load(&a[1070]);
-    let w8_1 = load(&a[1073]);
-    let w8_3 = load(&a[1074]);
-    let w8_4 = load(&a[1075]);
-    let w8_5 = load(&a[1076]);
-    let X9_01 = load(&a[1150]);
-    let X9_00 = load(&a[1151]);
-    let v9_t1 = load(&a[1152]);
-    let v9_t2 = load(&a[1153]);
-    let v9_t3 = load(&a[1154]);
-    let n3619 = load(&a[1159]);
     let v9_4 = n3619 - v8_5;
-    let v9_5 = -0.15005 * v9_t2 - 0.15005 * v9_t3 + 0.0203 * v9_t1 - v8_3 * X9_01
-        + v8_4 * X9_00;
-    let w9_t1 = qdr9 + w8_2;
-    let w9_t2 = w8_0 * X9_00;
-    let w9_t3 = w8_1 * X9_01;
-    let w9_0 = w9_t2 + w9_t3;
-    let w9_t4 = w8_0 * X9_01;
-    let w9_t5 = w8_1 * X9_00;
-    let w9_2 = w9_t5 - w9_t4;
-    let w9_3 = 0.15005 * w9_t5 - 0.15005 * w9_t4 + w8_3 * X9_00 + w8_4 * X9_01;
     let w9_t6 = 0.0203 * w9_t5 - 0.0203 * w9_t4;
     let w9_4 = w9_t6 - w8_5;
-    let w9_5 = -0.15005 * w9_t2 - 0.15005 * w9_t3 + 0.0203 * w9_t1 - w8_3 * X9_01
-        + w8_4 * X9_00;
-    let n3671 = qdr9 * v8_1;
-    let n3672 = qdr9 * v8_0;
-    let n3674 = qdr9 * v8_4;
-    store(&a[1160], v9_4);
-    store(&a[1161], v9_5);
-    store(&a[1162], w9_t1);
-    store(&a[1163], w9_0);
-    store(&a[1164], w9_t4);
-    store(&a[1165], w9_t5);
-    store(&a[1166], w9_2);
-    store(&a[1167], w9_3);
-    store(&a[1168], w9_t6);
-    store(&a[1169], w9_4);
-    store(&a[1170], w9_5);
-    store(&a[1171], n3671);
-    store(&a[1172], n3672);
-    store(&a[1173], n3674);
-}
-/// Task 43 `up_10.1`: 49 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
-    let q10 = load(&a[9]);
-    let qd10 = load(&a[21]);
-    let q_d10 = load(&a[33]);
-    let qd_d10 = load(&a[45]);
-    let qdd_d10 = load(&a[57]);
-    let lambda10 = load(&a[69]);
-    let v9_t1 = load(&a[1152]);
-    let v9_0 = load(&a[1155]);
-    let v9_2 = load(&a[1157]);
-    let v9_3 = load(&a[1158]);
-    let v9_4 = load(&a[1160]);
-    let w9_t1 = load(&a[1162]);
-    let w9_0 = load(&a[1163]);
-    let w9_2 = load(&a[1166]);
-    let qdr10 = qd_d10 - lambda10 * (q10 - q_d10);
-    let qddr10 = qdd_d10 - lambda10 * (qd10 - qd_d10);
-    let sincos_q10 = arcgen_controller::spatial::sin_cos(q10);
-    let X10_01 = sincos_q10.0;
-    let X10_00 = sincos_q10.1;
-    let v10_1 = qd10 + v9_2;
-    let v10_t1 = v9_0 * X10_00;
-    let v10_t2 = v9_t1 * X10_01;
-    let v10_0 = v10_t1 - v10_t2;
-    let v10_t3 = v9_0 * X10_01;
-    let v10_t4 = v9_t1 * X10_00;
-    let v10_2 = v10_t3 + v10_t4;
-    let v10_3 = -0.4318 * v10_t3 - 0.4318 * v10_t4 + v9_3 * X10_00 + v9_4 * X10_01;
-    let v10_t5 = 0.4318 * v10_t1 - 0.4318 * v10_t2 + v9_3 * X10_01;
+    let wd9_t1 = qddr9 + wd8_2;
+    let n4107 = v9_4 * X10_01;
     let v10_t6 = v9_4 * X10_00;
-    let v10_5 = v10_t5 - v10_t6;
+    let n4132 = w9_4 * X10_01;
+    let w10_t6 = w9_4 * X10_00;
+    store(&a[620], wd5_2);
+    store(&a[622], wd5_5);
+    store(&a[673], wd6_1);
+    store(&a[676], wd6_0);
+    store(&a[726], v7_5);
+    store(&a[735], w7_t5);
+    store(&a[736], w7_t6);
+    store(&a[737], w7_5);
+    store(&a[738], n2712);
+    store(&a[740], wd7_t4);
+    store(&a[741], wd7_t5);
+    store(&a[742], wd7_t6);
+    store(&a[743], wd7_0);
+    store(&a[744], wd7_t7);
+    store(&a[745], wd7_t8);
+    store(&a[746], wd7_2);
+    store(&a[747], n2730);
+    store(&a[814], w8_5);
+    store(&a[818], wd8_2);
+    store(&a[823], n3216);
+    store(&a[830], e8_5);
+    store(&a[836], f8_1_t6);
+    store(&a[858], v9_4);
+    store(&a[871], w9_t6);
+    store(&a[872], w9_4);
+    store(&a[878], wd9_t1);
+    store(&a[944], n4107);
+    store(&a[949], v10_t6);
+    store(&a[957], n4132);
+    store(&a[960], w10_t6);
+}
+/// Task 10 `w_7..11+v_8,10+…`: 63 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let q9 = load(&a[8]);
+    let q10 = load(&a[9]);
+    let qd9 = load(&a[20]);
+    let qd10 = load(&a[21]);
+    let q_d9 = load(&a[32]);
+    let q_d10 = load(&a[33]);
+    let qd_d9 = load(&a[44]);
+    let qd_d10 = load(&a[45]);
+    let lambda9 = load(&a[68]);
+    let lambda10 = load(&a[69]);
+    let kd9 = load(&a[80]);
+    let kd10 = load(&a[81]);
+    let a7_7 = load(&a[270]);
+    let a7_8 = load(&a[271]);
+    let w5_5 = load(&a[611]);
+    let v6_5 = load(&a[661]);
+    let w6_3 = load(&a[669]);
+    let w6_5 = load(&a[672]);
+    let X7_01 = load(&a[719]);
+    let X7_00 = load(&a[720]);
+    let v7_3 = load(&a[724]);
+    let w7_t3 = load(&a[731]);
+    let w7_t4 = load(&a[732]);
+    let w7_2 = load(&a[733]);
+    let f7_1_t3 = load(&a[759]);
+    let f7_1_t6 = load(&a[762]);
+    let f7_4_t5 = load(&a[772]);
+    let n2861 = load(&a[778]);
+    let X8_01 = load(&a[798]);
+    let X8_00 = load(&a[799]);
+    let n3157 = load(&a[804]);
+    let w8_2 = load(&a[807]);
+    let w8_1 = load(&a[809]);
+    let n3179 = load(&a[811]);
+    let X9_01 = load(&a[850]);
+    let X9_00 = load(&a[851]);
+    let v9_0 = load(&a[853]);
+    let w9_t2 = load(&a[863]);
+    let w9_t4 = load(&a[866]);
+    let w9_t5 = load(&a[867]);
+    let X10_01 = load(&a[934]);
+    let X10_00 = load(&a[935]);
+    let v10_t4 = load(&a[940]);
+    let n4102 = load(&a[942]);
+    let n4110 = load(&a[946]);
+    let X11_00 = load(&a[1026]);
+    let qdr9 = qd_d9 - lambda9 * (q9 - q_d9);
+    let s9 = qd9 - qdr9;
+    let qdr10 = qd_d10 - lambda10 * (q10 - q_d10);
+    let s10 = qd10 - qdr10;
+    let w7_3 = 0.2 * w7_t4 - 0.2 * w7_t3 + w6_3 * X7_00 + w5_5 * X7_01;
+    let f7_5_t1 = w7_2 * f7_1_t3;
+    let f7_6_t1 = f7_1_t3 * f7_1_t6;
+    let f7_7_3 = f7_6_t1 + (f7_4_t5 - f7_5_t1);
+    let f7_8_4 = f7_6_t1 + (n2861 - f7_5_t1);
+    let v8_3 = v7_3 * X8_00 + v6_5 * X8_01;
+    let v8_4 = n3157 - v7_3 * X8_01 + v6_5 * X8_00;
+    let w8_3 = w7_3 * X8_00 + w6_5 * X8_01;
+    let w8_4 = n3179 - w7_3 * X8_01 + w6_5 * X8_00;
+    let w9_t1 = qdr9 + w8_2;
+    let w9_t3 = w8_1 * X9_01;
+    let w9_0 = w9_t2 + w9_t3;
+    let w9_2 = w9_t5 - w9_t4;
+    let n3659 = 0.0203 * w9_t1;
+    let n3661 = w8_3 * X9_01;
+    let n3664 = w8_4 * X9_00;
+    let v10_t1 = v9_0 * X10_00;
+    let v10_t3 = v9_0 * X10_01;
+    let v10_2 = v10_t3 + v10_t4;
+    let n4104 = -0.4318 * v10_t3 - n4102;
+    let n4112 = 0.4318 * v10_t1 - n4110;
     let w10_1 = qdr10 + w9_2;
     let w10_t1 = w9_0 * X10_00;
     let w10_t2 = w9_t1 * X10_01;
     let w10_0 = w10_t1 - w10_t2;
     let w10_t3 = w9_0 * X10_01;
     let w10_t4 = w9_t1 * X10_00;
-    store(&a[483], qdr10);
-    store(&a[484], qddr10);
-    store(&a[1252], X10_01);
-    store(&a[1253], X10_00);
-    store(&a[1254], v10_1);
-    store(&a[1255], v10_t1);
-    store(&a[1256], v10_t2);
-    store(&a[1257], v10_0);
-    store(&a[1258], v10_2);
-    store(&a[1259], v10_3);
-    store(&a[1260], v10_t5);
-    store(&a[1261], v10_t6);
-    store(&a[1262], v10_5);
-    store(&a[1263], w10_1);
-    store(&a[1264], w10_t1);
-    store(&a[1265], w10_t2);
-    store(&a[1266], w10_0);
-    store(&a[1267], w10_t3);
-    store(&a[1268], w10_t4);
+    let w10_2 = w10_t3 + w10_t4;
+    let n4127 = 0.4318 * w10_t4;
+    let n4150 = qdr10 * v9_0;
+    let w11_t5 = w10_1 * X11_00;
+    let n5769 = kd10 * s10;
+    let n5888 = kd9 * s9;
+    let n6018 = a7_7 * f7_7_3;
+    let n6026 = a7_8 * f7_8_4;
+    store(&a[466], qdr9);
+    store(&a[467], qdr10);
+    store(&a[734], w7_3);
+    store(&a[777], f7_5_t1);
+    store(&a[780], f7_6_t1);
+    store(&a[783], f7_7_3);
+    store(&a[789], f7_8_4);
+    store(&a[803], v8_3);
+    store(&a[805], v8_4);
+    store(&a[810], w8_3);
+    store(&a[812], w8_4);
+    store(&a[862], w9_t1);
+    store(&a[864], w9_t3);
+    store(&a[865], w9_0);
+    store(&a[868], w9_2);
+    store(&a[874], n3659);
+    store(&a[875], n3661);
+    store(&a[876], n3664);
+    store(&a[937], v10_t1);
+    store(&a[941], v10_2);
+    store(&a[943], n4104);
+    store(&a[947], n4112);
+    store(&a[950], w10_1);
+    store(&a[951], w10_t1);
+    store(&a[952], w10_t2);
+    store(&a[953], w10_0);
+    store(&a[954], w10_t3);
+    store(&a[955], w10_2);
+    store(&a[956], n4127);
+    store(&a[962], n4150);
+    store(&a[1043], w11_t5);
+    store(&a[1252], n5769);
+    store(&a[1273], n5888);
+    store(&a[1287], n6018);
+    store(&a[1288], n6026);
 }
-/// Task 44 `up_9.3`: 38 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr9 = load(&a[480]);
-    let qddr9 = load(&a[481]);
-    let v8_3 = load(&a[1066]);
-    let wd8_2 = load(&a[1077]);
-    let wd8_0 = load(&a[1078]);
-    let wd8_1 = load(&a[1081]);
-    let wd8_3 = load(&a[1082]);
-    let wd8_4 = load(&a[1083]);
-    let wd8_5 = load(&a[1084]);
-    let X9_01 = load(&a[1150]);
-    let X9_00 = load(&a[1151]);
-    let v9_t1 = load(&a[1152]);
-    let v9_0 = load(&a[1155]);
-    let v9_2 = load(&a[1157]);
-    let v9_3 = load(&a[1158]);
-    let v9_4 = load(&a[1160]);
-    let v9_5 = load(&a[1161]);
-    let w9_t1 = load(&a[1162]);
-    let w9_0 = load(&a[1163]);
-    let w9_2 = load(&a[1166]);
-    let w9_3 = load(&a[1167]);
-    let w9_4 = load(&a[1169]);
-    let w9_5 = load(&a[1170]);
-    let n3671 = load(&a[1171]);
-    let n3672 = load(&a[1172]);
-    let n3674 = load(&a[1173]);
-    let wd9_t1 = qddr9 + wd8_2;
-    let wd9_t2 = wd8_0 + n3671;
-    let wd9_t3 = wd8_1 - n3672;
-    let wd9_t4 = wd8_3 + n3674;
+/// Task 11 `wd_6..9+f_8^1..2,4,7..8+…`: 94 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let qd7 = load(&a[18]);
+    let qd_d7 = load(&a[42]);
+    let qdd_d7 = load(&a[54]);
+    let lambda7 = load(&a[66]);
+    let qdr9 = load(&a[466]);
+    let wd6_t8 = load(&a[677]);
+    let wd6_2 = load(&a[678]);
+    let n2264 = load(&a[679]);
+    let n2268 = load(&a[680]);
+    let n2270 = load(&a[681]);
+    let X7_01 = load(&a[719]);
+    let X7_00 = load(&a[720]);
+    let n2712 = load(&a[738]);
+    let wd7_t4 = load(&a[740]);
+    let wd7_t5 = load(&a[741]);
+    let wd7_t6 = load(&a[742]);
+    let wd7_0 = load(&a[743]);
+    let n2730 = load(&a[747]);
+    let X8_01 = load(&a[798]);
+    let X8_00 = load(&a[799]);
+    let v8_2 = load(&a[800]);
+    let v8_0 = load(&a[801]);
+    let v8_1 = load(&a[802]);
+    let v8_3 = load(&a[803]);
+    let v8_4 = load(&a[805]);
+    let w8_2 = load(&a[807]);
+    let w8_0 = load(&a[808]);
+    let w8_1 = load(&a[809]);
+    let n3195 = load(&a[815]);
+    let n3196 = load(&a[816]);
+    let n3198 = load(&a[817]);
+    let wd8_t4 = load(&a[819]);
+    let n3216 = load(&a[823]);
+    let f8_1_t6 = load(&a[836]);
+    let f8_1_t7 = load(&a[837]);
+    let X9_01 = load(&a[850]);
+    let X9_00 = load(&a[851]);
+    let wd9_t1 = load(&a[878]);
+    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
+    let wd6_3 = n2264 - 0.1 * wd6_t8 + n2268 + n2270;
+    let wd7_1 = qddr7 + wd6_2;
+    let wd7_t3 = wd6_3 + n2712;
+    let wd7_3 = n2730 + X7_00 * wd7_t3 + X7_01 * wd7_t4;
+    let wd7_t9 = 0.2 * wd7_t5 + 0.2 * wd7_t6 + X7_01 * wd7_t3;
+    let wd7_t10 = X7_00 * wd7_t4;
+    let wd7_5 = wd7_t9 - wd7_t10;
+    let wd8_t1 = wd7_0 + n3195;
+    let wd8_t2 = wd7_1 - n3196;
+    let wd8_t3 = wd7_3 + n3198;
+    let wd8_0 = X8_00 * wd8_t1 + X8_01 * wd8_t2;
+    let wd8_t5 = X8_01 * wd8_t1;
+    let wd8_t6 = X8_00 * wd8_t2;
+    let wd8_1 = wd8_t6 - wd8_t5;
+    let wd8_3 = X8_00 * wd8_t3 + X8_01 * wd8_t4;
+    let wd8_4 = n3216 - X8_01 * wd8_t3 + X8_00 * wd8_t4;
+    let wd8_5 = wd7_5 + (0.4318 * wd8_t5 - 0.4318 * wd8_t6);
+    let e8_0 = v8_0 - w8_0;
+    let e8_1 = v8_1 - w8_1;
+    let e8_2 = v8_2 - w8_2;
+    let f8_1_t1 = 0.5 * v8_0;
+    let f8_1_t2 = 0.5 * v8_1;
+    let f8_1_t4 = 0.5 * v8_3;
+    let f8_1_t5 = 0.5 * v8_4;
+    let f8_1_t12 = f8_1_t1 * f8_1_t7;
+    let f8_1_t15 = f8_1_t4 * f8_1_t7;
+    let f8_2_t1 = w8_1 * f8_1_t1;
+    let f8_4_t2 = w8_0 * f8_1_t1;
+    let f8_7_t1 = 2.0 * (w8_0 * f8_1_t5);
+    let f8_7_t3 = 2.0 * (w8_0 * f8_1_t6);
+    let n3426 = wd8_t5 - wd8_t6;
+    let f8_7_1 = -2.0 * f8_1_t15 - f8_7_t1 - wd8_5;
+    let n3476 = f8_2_t1 - f8_1_t12;
+    let wd9_t2 = wd8_0 + qdr9 * v8_1;
+    let wd9_t3 = wd8_1 - qdr9 * v8_0;
+    let wd9_t4 = wd8_3 + qdr9 * v8_4;
     let wd9_t5 = wd8_4 - qdr9 * v8_3;
     let wd9_t6 = X9_00 * wd9_t2;
     let wd9_t7 = X9_01 * wd9_t3;
@@ -2962,344 +1468,220 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     let wd9_4 = wd9_t10 - wd8_5;
     let wd9_5 = -0.15005 * wd9_t6 - 0.15005 * wd9_t7 + 0.0203 * wd9_t1 - X9_01 * wd9_t4
         + X9_00 * wd9_t5;
-    let e9_0 = v9_0 - w9_0;
-    let e9_1 = w9_t1 - v9_t1;
-    let e9_2 = v9_2 - w9_2;
-    let e9_3 = v9_3 - w9_3;
-    let e9_4 = v9_4 - w9_4;
-    let e9_5 = v9_5 - w9_5;
-    store(&a[1174], wd9_t1);
-    store(&a[1175], wd9_0);
-    store(&a[1176], wd9_t8);
-    store(&a[1177], wd9_t9);
-    store(&a[1178], wd9_2);
-    store(&a[1179], wd9_3);
-    store(&a[1180], wd9_t10);
-    store(&a[1181], wd9_4);
-    store(&a[1182], wd9_5);
-    store(&a[1183], e9_0);
-    store(&a[1184], e9_1);
-    store(&a[1185], e9_2);
-    store(&a[1186], e9_3);
-    store(&a[1187], e9_4);
-    store(&a[1188], e9_5);
+    store(&a[682], wd6_3);
+    store(&a[739], wd7_1);
+    store(&a[748], wd7_3);
+    store(&a[749], wd7_t9);
+    store(&a[750], wd7_t10);
+    store(&a[751], wd7_5);
+    store(&a[820], wd8_0);
+    store(&a[821], wd8_1);
+    store(&a[822], wd8_3);
+    store(&a[824], wd8_4);
+    store(&a[825], wd8_5);
+    store(&a[826], e8_0);
+    store(&a[827], e8_1);
+    store(&a[828], e8_2);
+    store(&a[831], f8_1_t1);
+    store(&a[832], f8_1_t2);
+    store(&a[834], f8_1_t4);
+    store(&a[835], f8_1_t5);
+    store(&a[838], f8_1_t12);
+    store(&a[839], f8_1_t15);
+    store(&a[840], f8_2_t1);
+    store(&a[841], f8_4_t2);
+    store(&a[842], f8_7_t1);
+    store(&a[843], f8_7_t3);
+    store(&a[844], n3426);
+    store(&a[845], f8_7_1);
+    store(&a[847], n3476);
+    store(&a[879], wd9_0);
+    store(&a[880], wd9_t8);
+    store(&a[881], wd9_t9);
+    store(&a[882], wd9_2);
+    store(&a[883], wd9_3);
+    store(&a[884], wd9_t10);
+    store(&a[885], wd9_4);
+    store(&a[886], wd9_5);
 }
-/// Task 45 `fshared_9`: 54 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
-    let w8_5 = load(&a[1076]);
-    let v9_0 = load(&a[1155]);
-    let v9_1 = load(&a[1156]);
-    let v9_2 = load(&a[1157]);
-    let v9_3 = load(&a[1158]);
-    let v9_4 = load(&a[1160]);
-    let v9_5 = load(&a[1161]);
-    let w9_t1 = load(&a[1162]);
-    let w9_0 = load(&a[1163]);
-    let w9_t4 = load(&a[1164]);
-    let w9_t5 = load(&a[1165]);
-    let w9_2 = load(&a[1166]);
-    let w9_t6 = load(&a[1168]);
-    let w9_4 = load(&a[1169]);
-    let wd9_2 = load(&a[1178]);
-    let wd9_4 = load(&a[1181]);
-    let wd9_5 = load(&a[1182]);
-    let e9_1 = load(&a[1184]);
-    let f9_1_t1 = 0.5 * v9_0;
-    let f9_1_t2 = 0.5 * v9_1;
-    let f9_1_t3 = 0.5 * v9_2;
-    let f9_1_t4 = 0.5 * v9_3;
-    let f9_1_t5 = 0.5 * v9_4;
+/// Task 12 `v_9..12+w_9..12+X_12+…`: 94 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    let q11 = load(&a[10]);
+    let q12 = load(&a[11]);
+    let qd11 = load(&a[22]);
+    let qd12 = load(&a[23]);
+    let q_d11 = load(&a[34]);
+    let q_d12 = load(&a[35]);
+    let qd_d11 = load(&a[46]);
+    let qd_d12 = load(&a[47]);
+    let lambda11 = load(&a[70]);
+    let lambda12 = load(&a[71]);
+    let kd11 = load(&a[82]);
+    let v8_3 = load(&a[803]);
+    let v8_4 = load(&a[805]);
+    let w8_3 = load(&a[810]);
+    let w8_4 = load(&a[812]);
+    let X9_01 = load(&a[850]);
+    let X9_00 = load(&a[851]);
+    let n3611 = load(&a[855]);
+    let n3625 = load(&a[859]);
+    let n3626 = load(&a[860]);
+    let n3645 = load(&a[869]);
+    let X10_01 = load(&a[934]);
+    let X10_00 = load(&a[935]);
+    let v10_t1 = load(&a[937]);
+    let v10_t2 = load(&a[938]);
+    let v10_2 = load(&a[941]);
+    let n4104 = load(&a[943]);
+    let n4107 = load(&a[944]);
+    let n4112 = load(&a[947]);
+    let v10_t6 = load(&a[949]);
+    let w10_1 = load(&a[950]);
+    let w10_t1 = load(&a[951]);
+    let w10_t2 = load(&a[952]);
+    let w10_0 = load(&a[953]);
+    let w10_2 = load(&a[955]);
+    let w10_t6 = load(&a[960]);
+    let X11_01 = load(&a[1025]);
+    let X11_00 = load(&a[1026]);
+    let v11_t3 = load(&a[1028]);
+    let v11_t5 = load(&a[1030]);
+    let n4570 = load(&a[1032]);
+    let n4580 = load(&a[1035]);
+    let w11_t5 = load(&a[1043]);
+    let qdr11 = qd_d11 - lambda11 * (q11 - q_d11);
+    let s11 = qd11 - qdr11;
+    let qdr12 = qd_d12 - lambda12 * (q12 - q_d12);
+    let s12 = qd12 - qdr12;
+    let v9_3 = n3611 + v8_3 * X9_00 + v8_4 * X9_01;
+    let v9_5 = n3625 + n3626 - v8_3 * X9_01 + v8_4 * X9_00;
+    let w9_3 = n3645 + w8_3 * X9_00 + w8_4 * X9_01;
     let f9_1_t6 = 0.5 * v9_5;
-    let f9_1_t7 = w9_t4 - w9_t5;
-    let f9_1_t8 = w8_5 - w9_t6;
-    let f9_1_t9 = f9_1_t2 * f9_1_t7;
-    let f9_1_t10 = w9_t1 * f9_1_t3;
-    let f9_1_t11 = w9_2 * f9_1_t1;
-    let f9_1_t12 = w9_0 * f9_1_t3;
-    let f9_1_t13 = w9_t1 * f9_1_t1;
-    let f9_1_t14 = w9_0 * f9_1_t2;
-    let f9_1_t15 = w9_4 * f9_1_t3;
-    let f9_1_t16 = f9_1_t5 * f9_1_t7;
-    let f9_1_t17 = w9_2 * f9_1_t4;
-    let f9_1_1 = f9_1_t11 + f9_1_t12;
-    let adot9_1_t1 = e9_1 * f9_1_1;
-    let f9_3_t1 = w9_2 * f9_1_t2;
-    let f9_4_t1 = w9_t1 * f9_1_t2;
-    let f9_4_t2 = w9_0 * f9_1_t1;
-    let f9_4_t3 = f9_1_t1 * f9_1_t7;
-    let f9_4_t4 = 2.0 * f9_4_t1;
-    let f9_4_t5 = 2.0 * f9_4_t2;
-    let f9_4_t6 = 2.0 * f9_1_t12;
-    let f9_4_t7 = 2.0 * f9_1_t10;
-    let f9_5_t1 = w9_2 * f9_1_t3;
-    let f9_5_0 = wd9_2 + 2.0 * f9_1_t14;
-    let f9_6_t1 = f9_1_t3 * f9_1_t7;
-    let f9_6_t2 = 2.0 * f9_1_t13;
-    let f9_8_1 = w9_2 * f9_1_t6 + f9_1_t6 * f9_1_t7;
-    let f9_7_t1 = 2.0 * (w9_0 * f9_1_t6);
-    let f9_8_0 = wd9_5
-        + (w9_4 * f9_1_t1
-            + (f9_1_t1 * f9_1_t8 + 2.0 * (w9_t1 * f9_1_t4) + 2.0 * (w9_0 * f9_1_t5)));
-    let f9_7_2 = wd9_4 + (2.0 * f9_1_t17 - f9_7_t1);
-    let f9_8_t1 = f9_1_t3 * f9_1_t8;
-    let f9_8_t2 = 2.0 * f9_1_t16;
-    let f9_8_t3 = 2.0 * (w9_t1 * f9_1_t6);
-    store(&a[1189], f9_1_t4);
-    store(&a[1190], f9_1_t5);
-    store(&a[1191], f9_1_t6);
-    store(&a[1192], f9_1_t7);
-    store(&a[1193], f9_1_t8);
-    store(&a[1194], f9_1_t9);
-    store(&a[1195], f9_1_t10);
-    store(&a[1196], f9_1_t11);
-    store(&a[1197], f9_1_t12);
-    store(&a[1198], f9_1_t13);
-    store(&a[1199], f9_1_t14);
-    store(&a[1200], f9_1_t15);
-    store(&a[1201], f9_1_t16);
-    store(&a[1202], f9_1_t17);
-    store(&a[1203], f9_1_1);
-    store(&a[1206], adot9_1_t1);
-    store(&a[1210], f9_3_t1);
-    store(&a[1213], f9_4_t1);
-    store(&a[1214], f9_4_t2);
-    store(&a[1215], f9_4_t3);
-    store(&a[1216], f9_4_t4);
-    store(&a[1217], f9_4_t5);
-    store(&a[1219], f9_4_t6);
-    store(&a[1220], f9_4_t7);
-    store(&a[1223], f9_5_t1);
-    store(&a[1225], f9_5_0);
-    store(&a[1227], f9_6_t1);
-    store(&a[1229], f9_6_t2);
-    store(&a[1232], f9_8_1);
-    store(&a[1234], f9_7_t1);
-    store(&a[1235], f9_8_0);
-    store(&a[1236], f9_7_2);
-    store(&a[1238], f9_8_t1);
-    store(&a[1240], f9_8_t2);
-    store(&a[1241], f9_8_t3);
-}
-/// Task 46 `f_9^1..5`: 54 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
-    let p9_1 = load(&a[164]);
-    let p9_2 = load(&a[165]);
-    let p9_3 = load(&a[166]);
-    let p9_4 = load(&a[167]);
-    let p9_5 = load(&a[168]);
-    let wd9_t1 = load(&a[1174]);
-    let wd9_0 = load(&a[1175]);
-    let wd9_2 = load(&a[1178]);
-    let e9_0 = load(&a[1183]);
-    let e9_1 = load(&a[1184]);
-    let e9_2 = load(&a[1185]);
-    let f9_1_t9 = load(&a[1194]);
-    let f9_1_t10 = load(&a[1195]);
-    let f9_1_t11 = load(&a[1196]);
-    let f9_1_t12 = load(&a[1197]);
-    let f9_1_t13 = load(&a[1198]);
-    let f9_1_t14 = load(&a[1199]);
-    let adot9_1_t1 = load(&a[1206]);
-    let f9_3_t1 = load(&a[1210]);
-    let f9_4_t3 = load(&a[1215]);
-    let f9_4_t4 = load(&a[1216]);
-    let f9_4_t5 = load(&a[1217]);
-    let f9_4_t6 = load(&a[1219]);
-    let f9_4_t7 = load(&a[1220]);
-    let f9_5_t1 = load(&a[1223]);
-    let f9_5_0 = load(&a[1225]);
-    let f9_1_2 = f9_1_t13 - f9_1_t14;
-    let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
-    let adot9_1 = -(p9_1 * (e9_0 * f9_1_0 + adot9_1_t1 + e9_2 * f9_1_2));
-    let f9_2_0 = f9_1_t9 + f9_1_t10;
-    let f9_2_2 = f9_1_t14 - f9_1_t13;
-    let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
-    let adot9_2 = -(p9_2 * (e9_0 * f9_2_0 + e9_1 * f9_2_1 + e9_2 * f9_2_2));
-    let f9_3_0 = f9_3_t1 - f9_1_t10;
-    let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
-    let adot9_3 = -(p9_3 * (e9_0 * f9_3_0 - adot9_1_t1 + e9_2 * f9_3_2));
-    let f9_4_2 = f9_4_t4 + f9_4_t5;
-    let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
-    let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
-    let adot9_4 = -(p9_4 * (e9_0 * f9_4_0 + e9_1 * f9_4_1 + e9_2 * f9_4_2));
-    let f9_5_1 = 2.0 * f9_5_t1 - f9_4_t5;
-    let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
-    let adot9_5 = -(p9_5 * (e9_0 * f9_5_0 + e9_1 * f9_5_1 + e9_2 * f9_5_2));
-    store(&a[1204], f9_1_2);
-    store(&a[1205], f9_1_0);
-    store(&a[1207], f9_2_0);
-    store(&a[1208], f9_2_2);
-    store(&a[1209], f9_2_1);
-    store(&a[1211], f9_3_0);
-    store(&a[1212], f9_3_2);
-    store(&a[1218], f9_4_2);
-    store(&a[1221], f9_4_0);
-    store(&a[1222], f9_4_1);
-    store(&a[1224], f9_5_1);
-    store(&a[1226], f9_5_2);
-    store(&a[416], adot9_1);
-    store(&a[417], adot9_2);
-    store(&a[418], adot9_3);
-    store(&a[419], adot9_4);
-    store(&a[420], adot9_5);
-}
-/// Task 47 `f_9^6..8`: 52 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
-    let p9_6 = load(&a[169]);
-    let p9_7 = load(&a[170]);
-    let p9_8 = load(&a[171]);
-    let wd9_t1 = load(&a[1174]);
-    let wd9_0 = load(&a[1175]);
-    let wd9_t8 = load(&a[1176]);
-    let wd9_t9 = load(&a[1177]);
-    let wd9_2 = load(&a[1178]);
-    let wd9_3 = load(&a[1179]);
-    let e9_0 = load(&a[1183]);
-    let e9_1 = load(&a[1184]);
-    let e9_2 = load(&a[1185]);
-    let e9_3 = load(&a[1186]);
-    let e9_4 = load(&a[1187]);
-    let e9_5 = load(&a[1188]);
-    let f9_1_t11 = load(&a[1196]);
-    let f9_1_t15 = load(&a[1200]);
-    let f9_4_t1 = load(&a[1213]);
-    let f9_4_t2 = load(&a[1214]);
-    let f9_4_t4 = load(&a[1216]);
-    let f9_4_t6 = load(&a[1219]);
-    let f9_4_t7 = load(&a[1220]);
-    let f9_5_t1 = load(&a[1223]);
-    let f9_5_0 = load(&a[1225]);
-    let f9_6_t1 = load(&a[1227]);
-    let f9_6_t2 = load(&a[1229]);
-    let f9_8_1 = load(&a[1232]);
-    let f9_8_0 = load(&a[1235]);
-    let f9_7_2 = load(&a[1236]);
-    let f9_8_t1 = load(&a[1238]);
-    let f9_8_t2 = load(&a[1240]);
-    let f9_8_t3 = load(&a[1241]);
-    let f9_6_0 = f9_6_t1 + (-2.0 * f9_4_t1 - f9_5_t1);
-    let f9_6_1 = wd9_2 + f9_6_t2;
-    let f9_6_2 = 2.0 * f9_1_t11 - wd9_t1;
-    let adot9_6 = -(p9_6 * (e9_0 * f9_6_0 + e9_1 * f9_6_1 + e9_2 * f9_6_2));
-    let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
-    let f9_7_5 = wd9_t1 + f9_4_t6;
-    let adot9_7 = -(p9_7
-        * (e9_2 * f9_7_2 - (e9_0 * f9_8_1 + e9_1 * f9_8_0) + e9_3 * f9_7_3
-            + e9_4 * f9_5_0 + e9_5 * f9_7_5));
-    let f9_8_4 = f9_6_t1 + (-2.0 * f9_4_t2 - f9_5_t1);
-    let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
-    let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
-    let f9_8_5 = wd9_0 - f9_4_t7;
-    let adot9_8 = -(p9_8
-        * (e9_0 * f9_8_0 + e9_1 * f9_8_1 + e9_2 * f9_8_2 + e9_3 * f9_8_3 + e9_4 * f9_8_4
-            + e9_5 * f9_8_5));
-    store(&a[1228], f9_6_0);
-    store(&a[1230], f9_6_1);
-    store(&a[1231], f9_6_2);
-    store(&a[1233], f9_7_3);
-    store(&a[1237], f9_7_5);
-    store(&a[1239], f9_8_4);
-    store(&a[1242], f9_8_2);
-    store(&a[1243], f9_8_3);
-    store(&a[1244], f9_8_5);
-    store(&a[421], adot9_6);
-    store(&a[422], adot9_7);
-    store(&a[423], adot9_8);
-}
-/// Task 48 `f_9^9..10`: 41 operations (estimate).
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
-    let p9_9 = load(&a[172]);
-    let p9_10 = load(&a[173]);
-    let wd8_5 = load(&a[1084]);
-    let w9_2 = load(&a[1166]);
-    let w9_4 = load(&a[1169]);
-    let wd9_t1 = load(&a[1174]);
-    let wd9_0 = load(&a[1175]);
-    let wd9_3 = load(&a[1179]);
-    let wd9_t10 = load(&a[1180]);
-    let e9_0 = load(&a[1183]);
-    let e9_1 = load(&a[1184]);
-    let e9_2 = load(&a[1185]);
-    let e9_3 = load(&a[1186]);
-    let e9_4 = load(&a[1187]);
-    let e9_5 = load(&a[1188]);
-    let f9_1_t4 = load(&a[1189]);
-    let f9_1_t5 = load(&a[1190]);
-    let f9_1_t7 = load(&a[1192]);
-    let f9_1_t8 = load(&a[1193]);
-    let f9_1_t9 = load(&a[1194]);
-    let f9_1_t11 = load(&a[1196]);
-    let f9_1_t15 = load(&a[1200]);
-    let f9_1_t16 = load(&a[1201]);
-    let f9_1_t17 = load(&a[1202]);
-    let f9_3_t1 = load(&a[1210]);
-    let f9_4_t3 = load(&a[1215]);
-    let f9_4_t4 = load(&a[1216]);
-    let f9_4_t5 = load(&a[1217]);
-    let f9_7_t1 = load(&a[1234]);
-    let f9_8_0 = load(&a[1235]);
-    let f9_7_2 = load(&a[1236]);
-    let f9_8_t1 = load(&a[1238]);
-    let f9_8_t2 = load(&a[1240]);
-    let f9_8_t3 = load(&a[1241]);
-    let f9_9_5 = f9_4_t4 - f9_4_t5;
-    let f9_9_0 = f9_1_t4 * f9_1_t7 + (f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
-    let f9_9_1 = wd9_3 + (f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3) - w9_2 * f9_1_t5);
-    let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
-    let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
-    let adot9_9 = -(p9_9
-        * (e9_0 * f9_9_0 + e9_1 * f9_9_1 + e9_3 * f9_9_3 + e9_4 * f9_9_4
-            + e9_5 * f9_9_5));
-    let f9_10_2 = w9_4 * f9_1_t4 + f9_1_t4 * f9_1_t8;
-    let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
-    let adot9_10 = -(p9_10
-        * (e9_2 * f9_10_2 + e9_3 * f9_10_3 + e9_4 * f9_7_2 + e9_5 * f9_8_0));
-    store(&a[1245], f9_9_5);
-    store(&a[1246], f9_9_0);
-    store(&a[1247], f9_9_1);
-    store(&a[1248], f9_9_3);
-    store(&a[1249], f9_9_4);
-    store(&a[1250], f9_10_2);
-    store(&a[1251], f9_10_3);
-    store(&a[424], adot9_9);
-    store(&a[425], adot9_10);
-}
-/// Task 49 `up_10.2`: 49 operations (estimate).
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr10 = load(&a[483]);
-    let qddr10 = load(&a[484]);
-    let v9_t1 = load(&a[1152]);
-    let v9_0 = load(&a[1155]);
-    let v9_3 = load(&a[1158]);
-    let v9_4 = load(&a[1160]);
-    let w9_3 = load(&a[1167]);
-    let w9_4 = load(&a[1169]);
-    let wd9_t1 = load(&a[1174]);
-    let wd9_0 = load(&a[1175]);
-    let wd9_2 = load(&a[1178]);
-    let wd9_3 = load(&a[1179]);
-    let wd9_4 = load(&a[1181]);
-    let X10_01 = load(&a[1252]);
-    let X10_00 = load(&a[1253]);
-    let v10_1 = load(&a[1254]);
-    let v10_0 = load(&a[1257]);
-    let v10_2 = load(&a[1258]);
-    let v10_3 = load(&a[1259]);
-    let v10_5 = load(&a[1262]);
-    let w10_1 = load(&a[1263]);
-    let w10_t1 = load(&a[1264]);
-    let w10_t2 = load(&a[1265]);
-    let w10_0 = load(&a[1266]);
-    let w10_t3 = load(&a[1267]);
-    let w10_t4 = load(&a[1268]);
-    let w10_2 = w10_t3 + w10_t4;
-    let w10_3 = -0.4318 * w10_t3 - 0.4318 * w10_t4 + w9_3 * X10_00 + w9_4 * X10_01;
+    let v10_0 = v10_t1 - v10_t2;
+    let v10_3 = n4104 + v9_3 * X10_00 + n4107;
+    let v10_t5 = n4112 + v9_3 * X10_01;
     let w10_t5 = 0.4318 * w10_t1 - 0.4318 * w10_t2 + w9_3 * X10_01;
-    let w10_t6 = w9_4 * X10_00;
-    let w10_5 = w10_t5 - w10_t6;
+    let w11_4 = w10_t6 - w10_t5;
+    let v11_t1 = qd11 + v10_2;
+    let v11_t2 = v10_0 * X11_00;
+    let v11_0 = v11_t2 + v11_t3;
+    let v11_t4 = v10_0 * X11_01;
+    let v11_2 = v11_t5 - v11_t4;
+    let v11_3 = n4570 - 0.1 * v11_t4 + v10_3 * X11_00 + v9_5 * X11_01;
+    let v11_4 = v10_t6 - v10_t5;
+    let n4584 = -0.1 * v11_t2 - n4580 - v10_3 * X11_01;
+    let w11_t1 = qdr11 + w10_2;
+    let w11_t2 = w10_0 * X11_00;
+    let w11_t3 = w10_1 * X11_01;
+    let w11_0 = w11_t2 + w11_t3;
+    let w11_t4 = w10_0 * X11_01;
+    let w11_2 = w11_t5 - w11_t4;
+    let sincos_q12 = arcgen_controller::spatial::sin_cos(q12);
+    let X12_01 = sincos_q12.0;
+    let X12_00 = sincos_q12.1;
+    let v12_2 = qd12 + v11_2;
+    let v12_0 = v11_0 * X12_00 - v11_t1 * X12_01;
+    let v12_t1 = v11_0 * X12_01 + v11_t1 * X12_00;
+    let v12_1 = -v12_t1;
+    let v12_3 = v11_3 * X12_00 + v11_4 * X12_01;
+    let n5040 = v11_4 * X12_00;
+    let w12_2 = qdr12 + w11_2;
+    let w12_t1 = w11_0 * X12_00;
+    let w12_t3 = w11_0 * X12_01 + w11_t1 * X12_00;
+    let w12_t5 = w11_4 * X12_00;
+    let f12_1_t2 = 0.5 * v12_1;
+    let f12_1_t3 = 0.5 * v12_2;
+    let f12_1_t4 = 0.5 * v12_3;
+    let n5661 = kd11 * s11;
+    store(&a[468], qdr11);
+    store(&a[469], qdr12);
+    store(&a[470], s12);
+    store(&a[856], v9_3);
+    store(&a[861], v9_5);
+    store(&a[870], w9_3);
+    store(&a[898], f9_1_t6);
+    store(&a[939], v10_0);
+    store(&a[945], v10_3);
+    store(&a[948], v10_t5);
+    store(&a[959], w10_t5);
+    store(&a[977], w11_4);
+    store(&a[1027], v11_t1);
+    store(&a[1029], v11_0);
+    store(&a[1031], v11_2);
+    store(&a[1033], v11_3);
+    store(&a[1034], v11_4);
+    store(&a[1036], n4584);
+    store(&a[1038], w11_t1);
+    store(&a[1039], w11_t2);
+    store(&a[1040], w11_t3);
+    store(&a[1041], w11_0);
+    store(&a[1042], w11_t4);
+    store(&a[1044], w11_2);
+    store(&a[1106], X12_01);
+    store(&a[1107], X12_00);
+    store(&a[1108], v12_2);
+    store(&a[1109], v12_0);
+    store(&a[1110], v12_t1);
+    store(&a[1111], v12_3);
+    store(&a[1112], n5040);
+    store(&a[1114], w12_2);
+    store(&a[1115], w12_t1);
+    store(&a[1117], w12_t3);
+    store(&a[1118], w12_t5);
+    store(&a[1128], f12_1_t2);
+    store(&a[1129], f12_1_t3);
+    store(&a[1130], f12_1_t4);
+    store(&a[1227], n5661);
+}
+/// Task 13 `wd_10..11+f_10^1..7,9,11^8+…`: 88 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    let qd10 = load(&a[21]);
+    let qd11 = load(&a[22]);
+    let qd_d10 = load(&a[45]);
+    let qd_d11 = load(&a[46]);
+    let qdd_d10 = load(&a[57]);
+    let qdd_d11 = load(&a[58]);
+    let lambda10 = load(&a[69]);
+    let lambda11 = load(&a[70]);
+    let a10_1 = load(&a[294]);
+    let a10_2 = load(&a[295]);
+    let a10_3 = load(&a[296]);
+    let a10_4 = load(&a[297]);
+    let a10_5 = load(&a[298]);
+    let qdr10 = load(&a[467]);
+    let qdr11 = load(&a[468]);
+    let v9_t1 = load(&a[852]);
+    let v9_3 = load(&a[856]);
+    let v9_4 = load(&a[858]);
+    let v9_5 = load(&a[861]);
+    let wd9_t1 = load(&a[878]);
+    let wd9_0 = load(&a[879]);
+    let wd9_2 = load(&a[882]);
+    let wd9_3 = load(&a[883]);
+    let wd9_4 = load(&a[885]);
+    let wd9_5 = load(&a[886]);
+    let X10_01 = load(&a[934]);
+    let X10_00 = load(&a[935]);
+    let v10_1 = load(&a[936]);
+    let v10_t1 = load(&a[937]);
+    let v10_t2 = load(&a[938]);
+    let v10_0 = load(&a[939]);
+    let v10_2 = load(&a[941]);
+    let v10_3 = load(&a[945]);
+    let w10_1 = load(&a[950]);
+    let w10_t1 = load(&a[951]);
+    let w10_t2 = load(&a[952]);
+    let w10_0 = load(&a[953]);
+    let w10_2 = load(&a[955]);
+    let n4150 = load(&a[962]);
+    let f10_1_t2 = load(&a[974]);
+    let X11_01 = load(&a[1025]);
+    let X11_00 = load(&a[1026]);
+    let qddr10 = qdd_d10 - lambda10 * (qd10 - qd_d10);
+    let qddr11 = qdd_d11 - lambda11 * (qd11 - qd_d11);
     let wd10_1 = qddr10 + wd9_2;
     let wd10_t1 = wd9_0 - qdr10 * v9_t1;
-    let wd10_t2 = wd9_t1 + qdr10 * v9_0;
+    let wd10_t2 = wd9_t1 + n4150;
     let wd10_t3 = wd9_3 + qdr10 * v9_4;
     let wd10_t4 = wd9_4 - qdr10 * v9_3;
     let wd10_t5 = X10_00 * wd10_t1;
@@ -3315,404 +1697,23 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     let wd10_5 = wd10_t9 - wd10_t10;
     let e10_0 = v10_0 - w10_0;
     let e10_1 = v10_1 - w10_1;
-    let e10_2 = v10_2 - w10_2;
-    let e10_3 = v10_3 - w10_3;
-    let e10_5 = v10_5 - w10_5;
-    store(&a[1269], w10_2);
-    store(&a[1270], w10_3);
-    store(&a[1271], w10_t5);
-    store(&a[1272], w10_t6);
-    store(&a[1273], w10_5);
-    store(&a[1274], wd10_1);
-    store(&a[1275], wd10_t5);
-    store(&a[1276], wd10_t6);
-    store(&a[1277], wd10_0);
-    store(&a[1278], wd10_2);
-    store(&a[1279], wd10_3);
-    store(&a[1280], wd10_t9);
-    store(&a[1281], wd10_t10);
-    store(&a[1282], wd10_5);
-    store(&a[1283], e10_0);
-    store(&a[1284], e10_1);
-    store(&a[1285], e10_2);
-    store(&a[1286], e10_3);
-    store(&a[1287], e10_5);
-}
-/// Task 50 `up_11.1`: 52 operations (estimate).
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
-    let q11 = load(&a[10]);
-    let qd11 = load(&a[22]);
-    let q_d11 = load(&a[34]);
-    let qd_d11 = load(&a[46]);
-    let qdd_d11 = load(&a[58]);
-    let lambda11 = load(&a[70]);
-    let v9_5 = load(&a[1161]);
-    let v10_1 = load(&a[1254]);
-    let v10_0 = load(&a[1257]);
-    let v10_2 = load(&a[1258]);
-    let v10_3 = load(&a[1259]);
-    let v10_t5 = load(&a[1260]);
-    let v10_t6 = load(&a[1261]);
-    let w10_1 = load(&a[1263]);
-    let w10_0 = load(&a[1266]);
-    let w10_2 = load(&a[1269]);
-    let w10_t5 = load(&a[1271]);
-    let w10_t6 = load(&a[1272]);
-    let wd10_t9 = load(&a[1280]);
-    let wd10_t10 = load(&a[1281]);
-    let qdr11 = qd_d11 - lambda11 * (q11 - q_d11);
-    let qddr11 = qdd_d11 - lambda11 * (qd11 - qd_d11);
-    let w11_4 = w10_t6 - w10_t5;
-    let wd11_4 = wd10_t10 - wd10_t9;
-    let sincos_q11 = arcgen_controller::spatial::sin_cos(q11);
-    let X11_01 = sincos_q11.0;
-    let X11_00 = sincos_q11.1;
-    let v11_t1 = qd11 + v10_2;
-    let v11_t2 = v10_0 * X11_00;
-    let v11_t3 = v10_1 * X11_01;
-    let v11_0 = v11_t2 + v11_t3;
-    let v11_1 = -v11_t1;
-    let v11_t4 = v10_0 * X11_01;
-    let v11_t5 = v10_1 * X11_00;
-    let v11_2 = v11_t5 - v11_t4;
-    let v11_3 = 0.1 * v11_t5 - 0.1 * v11_t4 + v10_3 * X11_00 + v9_5 * X11_01;
-    let v11_4 = v10_t6 - v10_t5;
-    let v11_5 = -0.1 * v11_t2 - 0.1 * v11_t3 - v10_3 * X11_01 + v9_5 * X11_00;
-    let w11_t1 = qdr11 + w10_2;
-    let w11_t2 = w10_0 * X11_00;
-    let w11_t3 = w10_1 * X11_01;
-    let w11_0 = w11_t2 + w11_t3;
-    let w11_t4 = w10_0 * X11_01;
-    store(&a[486], qdr11);
-    store(&a[487], qddr11);
-    store(&a[1290], w11_4);
-    store(&a[1333], wd11_4);
-    store(&a[1354], X11_01);
-    store(&a[1355], X11_00);
-    store(&a[1356], v11_t1);
-    store(&a[1357], v11_0);
-    store(&a[1358], v11_1);
-    store(&a[1359], v11_2);
-    store(&a[1360], v11_3);
-    store(&a[1361], v11_4);
-    store(&a[1362], v11_5);
-    store(&a[1363], w11_t1);
-    store(&a[1364], w11_t2);
-    store(&a[1365], w11_t3);
-    store(&a[1366], w11_0);
-    store(&a[1367], w11_t4);
-}
-/// Task 51 `fshared_10`: 56 operations (estimate).
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
-    let f9_1_t6 = load(&a[1191]);
-    let v10_1 = load(&a[1254]);
-    let v10_0 = load(&a[1257]);
-    let v10_2 = load(&a[1258]);
-    let v10_3 = load(&a[1259]);
-    let v10_5 = load(&a[1262]);
-    let w10_1 = load(&a[1263]);
-    let w10_t1 = load(&a[1264]);
-    let w10_t2 = load(&a[1265]);
-    let w10_0 = load(&a[1266]);
-    let w10_2 = load(&a[1269]);
-    let w10_5 = load(&a[1273]);
-    let wd10_0 = load(&a[1277]);
-    let wd10_3 = load(&a[1279]);
-    let wd10_5 = load(&a[1282]);
-    let e10_0 = load(&a[1283]);
-    let e10_2 = load(&a[1285]);
-    let w11_4 = load(&a[1290]);
     let f10_1_t1 = 0.5 * v10_0;
-    let f10_1_t2 = 0.5 * v10_1;
     let f10_1_t3 = 0.5 * v10_2;
-    let f10_1_t4 = 0.5 * v10_3;
-    let f10_1_t5 = 0.5 * v10_5;
     let f10_1_t6 = w10_t2 - w10_t1;
-    let f10_1_t7 = w10_2 * f10_1_t2;
     let f10_1_t8 = w10_1 * f10_1_t3;
     let f10_1_t9 = w10_2 * f10_1_t1;
     let f10_1_t10 = f10_1_t3 * f10_1_t6;
-    let f10_1_t11 = w10_1 * f10_1_t1;
     let f10_1_t12 = w10_0 * f10_1_t2;
-    let f10_1_t13 = f10_1_t2 * w11_4;
-    let f10_1_t14 = f10_1_t5 * f10_1_t6;
-    let f10_1_t15 = f9_1_t6 * w10_0;
     let f10_1_t16 = w10_0 * f10_1_t3;
-    let f10_2_2 = f10_1_t11 + f10_1_t12;
-    let adot10_1_t1 = e10_2 * f10_2_2;
-    let f10_3_0 = f10_1_t7 + f10_1_t8;
-    let adot10_2_t1 = e10_0 * f10_3_0;
-    let f10_4_t1 = w10_1 * f10_1_t2;
-    let f10_4_t2 = w10_0 * f10_1_t1;
-    let f10_4_t3 = 2.0 * f10_4_t1;
-    let f10_4_t4 = -2.0 * f10_4_t1;
-    let f10_4_1 = wd10_0 + 2.0 * f10_1_t8;
-    let f10_5_t1 = f10_1_t1 * f10_1_t6;
-    let f10_5_t2 = 2.0 * (w10_2 * f10_1_t3);
-    let f10_5_t3 = 2.0 * f10_1_t7;
-    let f10_6_t1 = f10_1_t2 * f10_1_t6;
-    let f10_6_t2 = 2.0 * f10_1_t11;
-    let f10_6_t3 = 2.0 * f10_1_t9;
-    let f10_7_t1 = f10_1_t1 * w11_4;
-    let f10_7_t2 = 2.0 * (w10_1 * f10_1_t4);
-    let f10_7_t3 = 2.0 * (w10_2 * f10_1_t4);
-    let f10_7_t4 = w10_5 * f10_1_t1 + f10_7_t3;
-    let f10_8_t1 = w10_5 * f10_1_t2;
-    let f10_9_2 = w10_0 * f10_1_t4 + f10_1_t4 * f10_1_t6;
-    let f10_8_t2 = 2.0 * (f9_1_t6 * w10_2);
-    let f10_8_t3 = 2.0 * (w10_1 * f10_1_t5);
-    let f10_8_0 = wd10_5 + (2.0 * f10_1_t15 - f10_7_t2);
-    let f10_9_t1 = 2.0 * f10_1_t14;
-    let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
-    store(&a[1288], f10_1_t5);
-    store(&a[1289], f10_1_t6);
-    store(&a[1291], f10_1_t7);
-    store(&a[1292], f10_1_t8);
-    store(&a[1293], f10_1_t9);
-    store(&a[1294], f10_1_t10);
-    store(&a[1295], f10_1_t11);
-    store(&a[1296], f10_1_t12);
-    store(&a[1297], f10_1_t13);
-    store(&a[1298], f10_1_t14);
-    store(&a[1299], f10_1_t15);
-    store(&a[1300], f10_1_t16);
-    store(&a[1302], f10_2_2);
-    store(&a[1304], adot10_1_t1);
-    store(&a[1305], f10_3_0);
-    store(&a[1307], adot10_2_t1);
-    store(&a[1310], f10_4_t2);
-    store(&a[1311], f10_4_t3);
-    store(&a[1312], f10_4_t4);
-    store(&a[1315], f10_4_1);
-    store(&a[1316], f10_5_t1);
-    store(&a[1317], f10_5_t2);
-    store(&a[1319], f10_5_t3);
-    store(&a[1322], f10_6_t1);
-    store(&a[1324], f10_6_t2);
-    store(&a[1325], f10_6_t3);
-    store(&a[1328], f10_7_t1);
-    store(&a[1330], f10_7_t2);
-    store(&a[1331], f10_7_t3);
-    store(&a[1332], f10_7_t4);
-    store(&a[1338], f10_8_t1);
-    store(&a[1339], f10_9_2);
-    store(&a[1341], f10_8_t2);
-    store(&a[1342], f10_8_t3);
-    store(&a[1343], f10_8_0);
-    store(&a[1347], f10_9_t1);
-    store(&a[1349], f10_9_1);
-}
-/// Task 52 `f_10^1..6`: 62 operations (estimate).
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
-    let p10_1 = load(&a[174]);
-    let p10_2 = load(&a[175]);
-    let p10_3 = load(&a[176]);
-    let p10_4 = load(&a[177]);
-    let p10_5 = load(&a[178]);
-    let p10_6 = load(&a[179]);
-    let wd10_1 = load(&a[1274]);
-    let wd10_0 = load(&a[1277]);
-    let wd10_2 = load(&a[1278]);
-    let e10_0 = load(&a[1283]);
-    let e10_1 = load(&a[1284]);
-    let e10_2 = load(&a[1285]);
-    let f10_1_t7 = load(&a[1291]);
-    let f10_1_t8 = load(&a[1292]);
-    let f10_1_t9 = load(&a[1293]);
-    let f10_1_t10 = load(&a[1294]);
-    let f10_1_t11 = load(&a[1295]);
-    let f10_1_t12 = load(&a[1296]);
-    let f10_1_t16 = load(&a[1300]);
-    let adot10_1_t1 = load(&a[1304]);
-    let adot10_2_t1 = load(&a[1307]);
-    let f10_4_t2 = load(&a[1310]);
-    let f10_4_t3 = load(&a[1311]);
-    let f10_4_1 = load(&a[1315]);
-    let f10_5_t1 = load(&a[1316]);
-    let f10_5_t2 = load(&a[1317]);
-    let f10_5_t3 = load(&a[1319]);
-    let f10_6_t1 = load(&a[1322]);
-    let f10_6_t2 = load(&a[1324]);
-    let f10_6_t3 = load(&a[1325]);
     let f10_1_1 = f10_1_t9 + f10_1_t16;
-    let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
-    let adot10_1 = -(p10_1 * (e10_0 * f10_1_0 + e10_1 * f10_1_1 - adot10_1_t1));
     let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
-    let adot10_2 = -(p10_2 * (adot10_1_t1 + (e10_1 * f10_2_1 - adot10_2_t1)));
     let f10_3_1 = f10_1_t10 - f10_1_t9;
-    let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
-    let adot10_3 = -(p10_3 * (adot10_2_t1 + e10_1 * f10_3_1 + e10_2 * f10_3_2));
-    let f10_4_2 = 2.0 * f10_4_t2 - f10_4_t3;
     let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
-    let adot10_4 = -(p10_4 * (e10_0 * f10_4_0 + e10_1 * f10_4_1 + e10_2 * f10_4_2));
-    let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
     let f10_5_0 = wd10_2 + 2.0 * f10_1_t12;
-    let f10_5_2 = wd10_0 - f10_5_t3;
-    let adot10_5 = -(p10_5 * (e10_0 * f10_5_0 + e10_1 * f10_5_1 + e10_2 * f10_5_2));
-    let f10_6_0 = f10_4_t3 - f10_5_t2;
-    let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
-    let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
-    let adot10_6 = -(p10_6 * (e10_0 * f10_6_0 + e10_1 * f10_6_1 + e10_2 * f10_6_2));
-    store(&a[1301], f10_1_1);
-    store(&a[1303], f10_1_0);
-    store(&a[1306], f10_2_1);
-    store(&a[1308], f10_3_1);
-    store(&a[1309], f10_3_2);
-    store(&a[1313], f10_4_2);
-    store(&a[1314], f10_4_0);
-    store(&a[1318], f10_5_1);
-    store(&a[1320], f10_5_0);
-    store(&a[1321], f10_5_2);
-    store(&a[1323], f10_6_0);
-    store(&a[1326], f10_6_1);
-    store(&a[1327], f10_6_2);
-    store(&a[426], adot10_1);
-    store(&a[427], adot10_2);
-    store(&a[428], adot10_3);
-    store(&a[429], adot10_4);
-    store(&a[430], adot10_5);
-    store(&a[431], adot10_6);
-}
-/// Task 53 `f_10^7..9`: 66 operations (estimate).
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
-    let p10_7 = load(&a[180]);
-    let p10_8 = load(&a[181]);
-    let p10_9 = load(&a[182]);
-    let wd9_5 = load(&a[1182]);
-    let e9_5 = load(&a[1188]);
-    let f9_1_t6 = load(&a[1191]);
-    let w10_0 = load(&a[1266]);
-    let wd10_1 = load(&a[1274]);
-    let wd10_t5 = load(&a[1275]);
-    let wd10_t6 = load(&a[1276]);
-    let wd10_2 = load(&a[1278]);
-    let wd10_3 = load(&a[1279]);
-    let e10_0 = load(&a[1283]);
-    let e10_1 = load(&a[1284]);
-    let e10_2 = load(&a[1285]);
-    let e10_3 = load(&a[1286]);
-    let e10_5 = load(&a[1287]);
-    let f10_1_t5 = load(&a[1288]);
-    let f10_1_t6 = load(&a[1289]);
-    let f10_1_t10 = load(&a[1294]);
-    let f10_1_t12 = load(&a[1296]);
-    let f10_1_t13 = load(&a[1297]);
-    let f10_1_t14 = load(&a[1298]);
-    let f10_1_t15 = load(&a[1299]);
-    let f10_1_t16 = load(&a[1300]);
-    let f10_4_t2 = load(&a[1310]);
-    let f10_4_t4 = load(&a[1312]);
-    let f10_4_1 = load(&a[1315]);
-    let f10_5_t1 = load(&a[1316]);
-    let f10_5_t2 = load(&a[1317]);
-    let f10_5_t3 = load(&a[1319]);
-    let f10_6_t1 = load(&a[1322]);
-    let f10_6_t2 = load(&a[1324]);
-    let f10_6_t3 = load(&a[1325]);
-    let f10_7_t1 = load(&a[1328]);
-    let f10_7_t2 = load(&a[1330]);
-    let f10_7_t4 = load(&a[1332]);
-    let wd11_4 = load(&a[1333]);
-    let f10_8_t1 = load(&a[1338]);
-    let f10_9_2 = load(&a[1339]);
-    let f10_8_t2 = load(&a[1341]);
-    let f10_8_t3 = load(&a[1342]);
-    let f10_8_0 = load(&a[1343]);
-    let f10_9_t1 = load(&a[1347]);
-    let f10_9_1 = load(&a[1349]);
-    let f10_7_3 = f10_4_t4 - f10_5_t2;
-    let f10_7_1 = f9_1_t6 * f10_1_t6 + (f10_7_t2 - f10_1_t15) + wd11_4;
-    let f10_7_2 = wd9_5 + (f10_7_t1 + (f10_1_t14 + f10_7_t4) - w10_0 * f10_1_t5);
-    let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
-    let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
-    let adot10_7 = -(p10_7
-        * (e10_1 * f10_7_1 + e10_2 * f10_7_2 + e10_3 * f10_7_3 + e9_5 * f10_7_4
-            + e10_5 * f10_7_5));
-    let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
-    let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
-    let f10_8_3 = f10_6_t2 - wd10_2;
-    let adot10_8 = -(p10_8
-        * (e10_0 * f10_8_0 - e10_1 * f10_9_2 + e10_2 * f10_8_2 + e10_3 * f10_8_3
-            + e9_5 * f10_8_4 + e10_5 * f10_4_1));
-    let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
-    let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
-    let f10_9_3 = wd10_1 + f10_6_t3;
-    let f10_9_4 = f10_5_t3 + (wd10_t6 - wd10_t5);
-    let adot10_9 = -(p10_9
-        * (e10_1 * f10_9_1 - e10_0 * f10_9_t2 + e10_2 * f10_9_2 + e10_3 * f10_9_3
-            + e9_5 * f10_9_4 + e10_5 * f10_9_5));
-    store(&a[1329], f10_7_3);
-    store(&a[1334], f10_7_1);
-    store(&a[1335], f10_7_2);
-    store(&a[1336], f10_7_4);
-    store(&a[1337], f10_7_5);
-    store(&a[1340], f10_8_4);
-    store(&a[1344], f10_8_2);
-    store(&a[1345], f10_8_3);
-    store(&a[1346], f10_9_5);
-    store(&a[1348], f10_9_t2);
-    store(&a[1350], f10_9_3);
-    store(&a[1351], f10_9_4);
-    store(&a[432], adot10_7);
-    store(&a[433], adot10_8);
-    store(&a[434], adot10_9);
-}
-/// Task 54 `f_10^10`: 14 operations (estimate).
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
-    let p10_10 = load(&a[183]);
-    let wd9_5 = load(&a[1182]);
-    let e9_5 = load(&a[1188]);
-    let f9_1_t6 = load(&a[1191]);
-    let w10_5 = load(&a[1273]);
-    let e10_0 = load(&a[1283]);
-    let e10_3 = load(&a[1286]);
-    let e10_5 = load(&a[1287]);
-    let w11_4 = load(&a[1290]);
-    let f10_7_t3 = load(&a[1331]);
-    let f10_8_0 = load(&a[1343]);
-    let f10_9_t1 = load(&a[1347]);
-    let f10_9_1 = load(&a[1349]);
-    let f10_10_0 = f9_1_t6 * w10_5 + f9_1_t6 * w11_4;
-    let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
-    let adot10_10 = -(p10_10
-        * (e10_0 * f10_10_0 + e10_3 * f10_9_1 + e9_5 * f10_10_4 + e10_5 * f10_8_0));
-    store(&a[1352], f10_10_0);
-    store(&a[1353], f10_10_4);
-    store(&a[435], adot10_10);
-}
-/// Task 55 `up_11.2`: 51 operations (estimate).
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr11 = load(&a[486]);
-    let v9_5 = load(&a[1161]);
-    let w9_5 = load(&a[1170]);
-    let wd9_5 = load(&a[1182]);
-    let v10_1 = load(&a[1254]);
-    let v10_t1 = load(&a[1255]);
-    let v10_t2 = load(&a[1256]);
-    let v10_3 = load(&a[1259]);
-    let w10_1 = load(&a[1263]);
-    let w10_3 = load(&a[1270]);
-    let wd10_1 = load(&a[1274]);
-    let wd10_0 = load(&a[1277]);
-    let wd10_3 = load(&a[1279]);
-    let w11_4 = load(&a[1290]);
-    let X11_01 = load(&a[1354]);
-    let X11_00 = load(&a[1355]);
-    let v11_t1 = load(&a[1356]);
-    let v11_0 = load(&a[1357]);
-    let v11_2 = load(&a[1359]);
-    let v11_3 = load(&a[1360]);
-    let v11_4 = load(&a[1361]);
-    let v11_5 = load(&a[1362]);
-    let w11_t1 = load(&a[1363]);
-    let w11_t2 = load(&a[1364]);
-    let w11_t3 = load(&a[1365]);
-    let w11_0 = load(&a[1366]);
-    let w11_t4 = load(&a[1367]);
-    let w11_t5 = w10_1 * X11_00;
-    let w11_2 = w11_t5 - w11_t4;
-    let w11_3 = 0.1 * w11_t5 - 0.1 * w11_t4 + w10_3 * X11_00 + w9_5 * X11_01;
-    let w11_5 = -0.1 * w11_t2 - 0.1 * w11_t3 - w10_3 * X11_01 + w9_5 * X11_00;
+    let f10_6_t3 = 2.0 * f10_1_t9;
+    let wd11_4 = wd10_t10 - wd10_t9;
+    let n4494 = wd10_t6 - wd10_t5;
+    let wd11_t1 = qddr11 + wd10_2;
     let wd11_t2 = wd10_0 + qdr11 * v10_1;
     let wd11_t3 = wd10_1 + qdr11 * (v10_t2 - v10_t1);
     let wd11_t4 = wd10_3 + qdr11 * v9_5;
@@ -3722,77 +1723,2074 @@ pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     let wd11_0 = wd11_t6 + wd11_t7;
     let wd11_t8 = X11_01 * wd11_t2;
     let wd11_t9 = X11_00 * wd11_t3;
-    let wd11_2 = wd11_t9 - wd11_t8;
     let wd11_3 = 0.1 * wd11_t9 - 0.1 * wd11_t8 + X11_00 * wd11_t4 + X11_01 * wd11_t5;
-    let wd11_5 = -0.1 * wd11_t6 - 0.1 * wd11_t7 - X11_01 * wd11_t4 + X11_00 * wd11_t5;
-    let e11_0 = v11_0 - w11_0;
-    let e11_1 = w11_t1 - v11_t1;
-    let e11_2 = v11_2 - w11_2;
-    let e11_3 = v11_3 - w11_3;
-    let e11_4 = v11_4 - w11_4;
-    let e11_5 = v11_5 - w11_5;
-    store(&a[1368], w11_t5);
-    store(&a[1369], w11_2);
-    store(&a[1370], w11_3);
-    store(&a[1372], wd11_0);
-    store(&a[1373], wd11_t8);
-    store(&a[1374], wd11_t9);
-    store(&a[1375], wd11_2);
-    store(&a[1376], wd11_3);
-    store(&a[1377], wd11_5);
-    store(&a[1378], e11_0);
-    store(&a[1379], e11_1);
-    store(&a[1380], e11_2);
-    store(&a[1381], e11_3);
-    store(&a[1382], e11_4);
-    store(&a[1383], e11_5);
+    let n4643 = -0.1 * wd11_t6;
+    let n4645 = 0.1 * wd11_t7;
+    let n4647 = X11_01 * wd11_t4;
+    let n4917 = wd11_t8 - wd11_t9;
+    let n5673 = a10_3 * f10_3_1;
+    let n5708 = a10_1 * f10_1_1 + a10_2 * f10_2_1;
+    let n5713 = a10_4 * f10_4_0 + a10_5 * f10_5_0;
+    store(&a[963], wd10_1);
+    store(&a[964], wd10_0);
+    store(&a[965], wd10_2);
+    store(&a[966], wd10_3);
+    store(&a[967], wd10_5);
+    store(&a[968], e10_0);
+    store(&a[969], e10_1);
+    store(&a[973], f10_1_t1);
+    store(&a[975], f10_1_t3);
+    store(&a[976], f10_1_t6);
+    store(&a[979], f10_1_t8);
+    store(&a[980], f10_1_t10);
+    store(&a[981], f10_1_t12);
+    store(&a[982], f10_1_t16);
+    store(&a[983], f10_1_1);
+    store(&a[985], f10_2_1);
+    store(&a[987], f10_3_1);
+    store(&a[993], f10_4_0);
+    store(&a[997], f10_5_0);
+    store(&a[1000], f10_6_t3);
+    store(&a[1004], wd11_4);
+    store(&a[1017], n4494);
+    store(&a[1046], wd11_t1);
+    store(&a[1047], wd11_t5);
+    store(&a[1048], wd11_0);
+    store(&a[1049], wd11_t8);
+    store(&a[1050], wd11_t9);
+    store(&a[1051], wd11_3);
+    store(&a[1052], n4643);
+    store(&a[1053], n4645);
+    store(&a[1054], n4647);
+    store(&a[1094], n4917);
+    store(&a[1228], n5673);
+    store(&a[1235], n5708);
+    store(&a[1236], n5713);
 }
-/// Task 56 `up_12`: 73 operations (estimate).
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
-    let q12 = load(&a[11]);
+/// Task 14 `f_4^1,4..10,5^1..2,4..7,9..10+…`: 115 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    let wd3_5 = load(&a[513]);
+    let f3_1_t6 = load(&a[519]);
+    let v4_1 = load(&a[536]);
+    let v4_0 = load(&a[539]);
+    let v4_2 = load(&a[542]);
+    let v4_3 = load(&a[543]);
+    let v4_5 = load(&a[544]);
+    let w4_1 = load(&a[545]);
+    let w4_t1 = load(&a[546]);
+    let w4_t2 = load(&a[547]);
+    let w4_0 = load(&a[548]);
+    let w4_2 = load(&a[551]);
+    let w4_5 = load(&a[552]);
+    let wd4_3 = load(&a[560]);
+    let w5_4 = load(&a[567]);
+    let wd5_4 = load(&a[580]);
+    let v5_t1 = load(&a[593]);
+    let v5_0 = load(&a[596]);
+    let v5_2 = load(&a[599]);
+    let v5_4 = load(&a[601]);
+    let w5_t1 = load(&a[603]);
+    let w5_0 = load(&a[606]);
+    let w5_t4 = load(&a[607]);
+    let w5_t5 = load(&a[608]);
+    let w5_2 = load(&a[609]);
+    let wd5_t1 = load(&a[612]);
+    let wd5_5 = load(&a[622]);
+    let f5_1_t4 = load(&a[628]);
+    let f4_1_t1 = 0.5 * v4_0;
+    let f4_1_t2 = 0.5 * v4_1;
+    let f4_1_t3 = 0.5 * v4_2;
+    let f4_1_t4 = 0.5 * v4_3;
+    let f4_1_t5 = 0.5 * v4_5;
+    let f4_1_t6 = w4_t2 - w4_t1;
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    let f4_1_t10 = f4_1_t3 * f4_1_t6;
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    let f4_1_t13 = f4_1_t2 * w5_4;
+    let f4_1_t14 = f4_1_t5 * f4_1_t6;
+    let f4_1_t15 = f3_1_t6 * w4_0;
+    let f4_1_t16 = w4_0 * f4_1_t3;
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t3 = 2.0 * f4_4_t1;
+    let f4_4_t4 = -2.0 * f4_4_t1;
+    let f4_5_t1 = f4_1_t1 * f4_1_t6;
+    let f4_6_t1 = f4_1_t2 * f4_1_t6;
+    let f4_6_t2 = 2.0 * f4_1_t11;
+    let n1483 = f4_6_t1 + (f4_1_t12 - f4_6_t2);
+    let f4_7_t1 = f4_1_t1 * w5_4;
+    let f4_7_t2 = 2.0 * (w4_1 * f4_1_t4);
+    let f4_7_t3 = 2.0 * (w4_2 * f4_1_t4);
+    let f4_7_t4 = w4_5 * f4_1_t1 + f4_7_t3;
+    let n1535 = f4_1_t12 - f4_6_t1;
+    let n1537 = f4_1_t16 - f4_1_t10;
+    let f4_7_1 = f3_1_t6 * f4_1_t6 + (f4_7_t2 - f4_1_t15) + wd5_4;
+    let f4_7_2 = wd3_5 + (f4_7_t1 + (f4_1_t14 + f4_7_t4) - w4_0 * f4_1_t5);
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t6;
+    let n1591 = 2.0 * f4_1_t15 - f4_7_t2;
+    let f4_8_t2 = 2.0 * (f3_1_t6 * w4_2);
+    let f4_8_t3 = 2.0 * (w4_1 * f4_1_t5);
+    let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
+    let f4_9_t1 = 2.0 * f4_1_t14;
+    let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
+    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
+    let f4_10_0 = f3_1_t6 * w4_5 + f3_1_t6 * w5_4;
+    let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
+    let v5_1 = -v5_t1;
+    let e5_1 = w5_t1 - v5_t1;
+    let f5_1_t1 = 0.5 * v5_0;
+    let f5_1_t2 = 0.5 * v5_1;
+    let f5_1_t3 = 0.5 * v5_2;
+    let f5_1_t5 = 0.5 * v5_4;
+    let f5_1_t7 = w5_t4 - w5_t5;
+    let f5_1_t10 = w5_2 * f5_1_t1;
+    let f5_1_t11 = w5_0 * f5_1_t3;
+    let f5_1_1 = f5_1_t10 + f5_1_t11;
+    let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
+    let f5_4_t1 = w5_t1 * f5_1_t2;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_t3 = f5_1_t1 * f5_1_t7;
+    let f5_4_t4 = 2.0 * f5_4_t1;
+    let f5_4_t5 = 2.0 * f5_4_t2;
+    let f5_4_2 = f5_4_t4 + f5_4_t5;
+    let f5_4_t6 = 2.0 * f5_1_t11;
+    let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let n1932 = -2.0 * f5_4_t2;
+    let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t5;
+    let f5_6_t1 = f5_1_t3 * f5_1_t7;
+    let f5_6_0 = f5_6_t1 + (-2.0 * f5_4_t1 - f5_5_t1);
+    let f5_6_2 = 2.0 * f5_1_t10 - wd5_t1;
+    let f5_8_0 = wd5_5
+        + (w5_4 * f5_1_t1
+            + (w4_5 * f5_1_t1 + 2.0 * (w5_t1 * f5_1_t4) + 2.0 * (w5_0 * f5_1_t5)));
+    let f5_7_5 = wd5_t1 + f5_4_t6;
+    let f5_9_5 = f5_4_t4 - f5_4_t5;
+    let f5_9_3 = f5_1_t10 - f5_4_t3 - wd5_t1;
+    let n2153 = w5_4 * f5_1_t4;
+    let n2162 = w4_5 * f5_1_t4;
+    store(&a[564], f4_1_t1);
+    store(&a[565], f4_1_t2);
+    store(&a[566], f4_1_t3);
+    store(&a[568], f4_1_t9);
+    store(&a[569], f4_1_t10);
+    store(&a[570], f4_1_t11);
+    store(&a[571], f4_1_t12);
+    store(&a[572], f4_1_t16);
+    store(&a[573], f4_4_t3);
+    store(&a[574], f4_4_t4);
+    store(&a[575], f4_5_t1);
+    store(&a[576], f4_6_t2);
+    store(&a[577], n1483);
+    store(&a[578], n1535);
+    store(&a[579], n1537);
+    store(&a[581], f4_7_1);
+    store(&a[582], f4_7_2);
+    store(&a[583], f4_9_2);
+    store(&a[584], n1591);
+    store(&a[585], f4_8_2);
+    store(&a[587], f4_9_t2);
+    store(&a[588], f4_9_1);
+    store(&a[589], f4_10_0);
+    store(&a[590], f4_10_4);
+    store(&a[623], e5_1);
+    store(&a[625], f5_1_t1);
+    store(&a[626], f5_1_t2);
+    store(&a[627], f5_1_t3);
+    store(&a[629], f5_1_t5);
+    store(&a[631], f5_1_t7);
+    store(&a[632], f5_1_1);
+    store(&a[633], f5_2_1);
+    store(&a[634], f5_4_t4);
+    store(&a[635], f5_4_2);
+    store(&a[636], f5_4_0);
+    store(&a[637], f5_5_t1);
+    store(&a[638], n1932);
+    store(&a[639], f5_5_1);
+    store(&a[640], f5_6_t1);
+    store(&a[641], f5_6_0);
+    store(&a[642], f5_6_2);
+    store(&a[644], f5_8_0);
+    store(&a[645], f5_7_5);
+    store(&a[646], f5_9_5);
+    store(&a[648], f5_9_3);
+    store(&a[649], n2153);
+    store(&a[650], n2162);
+}
+/// Task 15 `f_3^7,4^1..9+adot_3^7..8,10,4^1..10+F_3..4+…`: 227 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_7 = load(&a[110]);
+    let p3_8 = load(&a[111]);
+    let p3_10 = load(&a[113]);
+    let p4_1 = load(&a[114]);
+    let p4_2 = load(&a[115]);
+    let p4_3 = load(&a[116]);
+    let p4_4 = load(&a[117]);
+    let p4_5 = load(&a[118]);
+    let p4_6 = load(&a[119]);
+    let p4_7 = load(&a[120]);
+    let p4_8 = load(&a[121]);
+    let p4_9 = load(&a[122]);
+    let p4_10 = load(&a[123]);
+    let a3_7 = load(&a[230]);
+    let a4_1 = load(&a[234]);
+    let a4_2 = load(&a[235]);
+    let a4_3 = load(&a[236]);
+    let a4_4 = load(&a[237]);
+    let a4_5 = load(&a[238]);
+    let a4_6 = load(&a[239]);
+    let a4_7 = load(&a[240]);
+    let a4_8 = load(&a[241]);
+    let a4_9 = load(&a[242]);
+    let a4_10 = load(&a[243]);
+    let wd3_t1 = load(&a[508]);
+    let e3_3 = load(&a[516]);
+    let e3_4 = load(&a[517]);
+    let e3_5 = load(&a[518]);
+    let f3_4_t6 = load(&a[521]);
+    let f3_5_0 = load(&a[522]);
+    let f3_7_3 = load(&a[523]);
+    let f3_7_2 = load(&a[524]);
+    let n1100 = load(&a[525]);
+    let f3_8_4 = load(&a[526]);
+    let n1155 = load(&a[529]);
+    let n1158 = load(&a[530]);
+    let n1237 = load(&a[532]);
+    let n1240 = load(&a[533]);
+    let v4_1 = load(&a[536]);
+    let v4_0 = load(&a[539]);
+    let v4_2 = load(&a[542]);
+    let w4_1 = load(&a[545]);
+    let w4_0 = load(&a[548]);
+    let w4_2 = load(&a[551]);
+    let wd4_1 = load(&a[553]);
+    let wd4_0 = load(&a[558]);
+    let wd4_2 = load(&a[559]);
+    let wd4_5 = load(&a[561]);
+    let e4_3 = load(&a[562]);
+    let e4_5 = load(&a[563]);
+    let f4_1_t1 = load(&a[564]);
+    let f4_1_t2 = load(&a[565]);
+    let f4_1_t3 = load(&a[566]);
+    let f4_1_t9 = load(&a[568]);
+    let f4_1_t10 = load(&a[569]);
+    let f4_1_t11 = load(&a[570]);
+    let f4_1_t12 = load(&a[571]);
+    let f4_1_t16 = load(&a[572]);
+    let f4_4_t3 = load(&a[573]);
+    let f4_4_t4 = load(&a[574]);
+    let f4_5_t1 = load(&a[575]);
+    let f4_6_t2 = load(&a[576]);
+    let n1483 = load(&a[577]);
+    let n1535 = load(&a[578]);
+    let n1537 = load(&a[579]);
+    let f4_7_1 = load(&a[581]);
+    let f4_7_2 = load(&a[582]);
+    let f4_9_2 = load(&a[583]);
+    let n1591 = load(&a[584]);
+    let f4_8_2 = load(&a[585]);
+    let n1653 = load(&a[586]);
+    let f4_9_t2 = load(&a[587]);
+    let f4_9_1 = load(&a[588]);
+    let f4_10_0 = load(&a[589]);
+    let f4_10_4 = load(&a[590]);
+    let n6459 = load(&a[1335]);
+    let n6491 = load(&a[1342]);
+    let f3_7_5 = wd3_t1 + f3_4_t6;
+    let adot3_7 = -(p3_7 * (n1100 + e3_3 * f3_7_3 + e3_4 * f3_5_0 + e3_5 * f3_7_5));
+    let adot3_8 = -(p3_8 * (n1155 + e3_4 * f3_8_4 + n1158));
+    let adot3_10 = -(p3_10 * (n1237 + e3_4 * f3_7_2 + n1240));
+    let e4_0 = v4_0 - w4_0;
+    let e4_1 = v4_1 - w4_1;
+    let e4_2 = v4_2 - w4_2;
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    let f4_1_1 = f4_1_t9 + f4_1_t16;
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
+    let adot4_1_t1 = e4_2 * f4_2_2;
+    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + e4_1 * f4_1_1 - adot4_1_t1));
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
+    let adot4_2_t1 = e4_0 * f4_3_0;
+    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1 * f4_2_1 - adot4_2_t1)));
+    let f4_3_1 = f4_1_t10 - f4_1_t9;
+    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
+    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + e4_2 * f4_3_2));
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
+    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
+    let f4_4_1 = wd4_0 + 2.0 * f4_1_t8;
+    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
+    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
+    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
+    let f4_5_t3 = 2.0 * f4_1_t7;
+    let f4_5_0 = wd4_2 + 2.0 * f4_1_t12;
+    let f4_5_2 = wd4_0 - f4_5_t3;
+    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
+    let f4_6_0 = f4_4_t3 - f4_5_t2;
+    let f4_6_t3 = 2.0 * f4_1_t9;
+    let f4_6_1 = wd4_2 + n1483;
+    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
+    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
+    let f4_7_3 = f4_4_t4 - f4_5_t2;
+    let f4_7_4 = wd4_2 + n1535;
+    let f4_7_5 = n1537 - wd4_1;
+    let adot4_7 = -(p4_7
+        * (e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e3_5 * f4_7_4
+            + e4_5 * f4_7_5));
+    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
+    let f4_8_0 = wd4_5 + n1591;
+    let f4_8_3 = f4_6_t2 - wd4_2;
+    let adot4_8 = -(p4_8
+        * (e4_0 * f4_8_0 - e4_1 * f4_9_2 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + e3_5 * f4_8_4
+            + e4_5 * f4_4_1));
+    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
+    let f4_9_3 = wd4_1 + f4_6_t3;
+    let f4_9_4 = f4_5_t3 + n1653;
+    let adot4_9 = -(p4_9
+        * (e4_1 * f4_9_1 - e4_0 * f4_9_t2 + e4_2 * f4_9_2 + e4_3 * f4_9_3 + e3_5 * f4_9_4
+            + e4_5 * f4_9_5));
+    let adot4_10 = -(p4_10
+        * (e4_0 * f4_10_0 + e4_3 * f4_9_1 + e3_5 * f4_10_4 + e4_5 * f4_8_0));
+    let n6391 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + (a4_9 * f4_9_3 + a4_10 * f4_9_1);
+    let n6392 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + (a4_9 * f4_9_4 + a4_10 * f4_10_4);
+    let n6393 = a4_7 * f4_7_5 + a4_8 * f4_4_1 + (a4_9 * f4_9_5 + a4_10 * f4_8_0);
+    let n6394 = a4_3 * f4_3_0 + (a4_1 * f4_1_0 - a4_2 * f4_3_0)
+        + (a4_4 * f4_4_0 + a4_5 * f4_5_0)
+        + (a4_6 * f4_6_0 + a4_8 * f4_8_0 + (a4_10 * f4_10_0 - a4_9 * f4_9_t2));
+    let n6395 = a4_3 * f4_3_1 + (a4_1 * f4_1_1 + a4_2 * f4_2_1)
+        + (a4_4 * f4_4_1 + a4_5 * f4_5_1)
+        + (a4_9 * f4_9_1 + (a4_6 * f4_6_1 + a4_7 * f4_7_1 - a4_8 * f4_9_2));
+    let n6396 = a4_3 * f4_3_2 + (a4_2 * f4_2_2 - a4_1 * f4_2_2)
+        + (a4_4 * f4_4_2 + a4_5 * f4_5_2)
+        + (a4_9 * f4_9_2 + (a4_8 * f4_8_2 + (a4_6 * f4_6_2 + a4_7 * f4_7_2)));
+    let n6496 = a3_7 * f3_7_5 + n6459 + n6491;
+    store(&a[1324], n6391);
+    store(&a[1325], n6392);
+    store(&a[1326], n6393);
+    store(&a[1327], n6394);
+    store(&a[1328], n6395);
+    store(&a[1329], n6396);
+    store(&a[1345], n6496);
+    store(&a[362], adot3_7);
+    store(&a[363], adot3_8);
+    store(&a[365], adot3_10);
+    store(&a[366], adot4_1);
+    store(&a[367], adot4_2);
+    store(&a[368], adot4_3);
+    store(&a[369], adot4_4);
+    store(&a[370], adot4_5);
+    store(&a[371], adot4_6);
+    store(&a[372], adot4_7);
+    store(&a[373], adot4_8);
+    store(&a[374], adot4_9);
+    store(&a[375], adot4_10);
+}
+/// Task 16 `f_5^1,7,9,6^1,3,5..8,10,7^1,3..9+…`: 65 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let wd4_5 = load(&a[561]);
+    let w5_0 = load(&a[606]);
+    let w5_2 = load(&a[609]);
+    let f5_1_t4 = load(&a[628]);
+    let f5_1_t6 = load(&a[630]);
+    let f5_1_t7 = load(&a[631]);
+    let w6_t5 = load(&a[670]);
+    let w6_t6 = load(&a[671]);
+    let w6_5 = load(&a[672]);
+    let wd6_2 = load(&a[678]);
+    let f6_1_t2 = load(&a[689]);
+    let f6_1_t5 = load(&a[691]);
+    let f6_1_t6 = load(&a[692]);
+    let f6_1_t12 = load(&a[696]);
+    let f6_1_t13 = load(&a[697]);
+    let n2332 = load(&a[699]);
+    let f6_1_t16 = load(&a[700]);
+    let f6_7_t5 = load(&a[712]);
+    let v7_3 = load(&a[724]);
+    let v7_5 = load(&a[726]);
+    let w7_1 = load(&a[727]);
+    let w7_0 = load(&a[730]);
+    let w7_2 = load(&a[733]);
+    let w7_5 = load(&a[737]);
+    let wd7_1 = load(&a[739]);
+    let f7_1_t1 = load(&a[757]);
+    let f7_1_t2 = load(&a[758]);
+    let f7_1_t3 = load(&a[759]);
+    let f7_1_t6 = load(&a[762]);
+    let f7_4_t3 = load(&a[770]);
+    let f7_4_t4 = load(&a[771]);
+    let f7_5_t1 = load(&a[777]);
+    let f7_6_t1 = load(&a[780]);
+    let f5_1_t16 = w5_2 * f5_1_t4;
+    let f5_7_t1 = 2.0 * (w5_0 * f5_1_t6);
+    let n2017 = 2.0 * f5_1_t16 - f5_7_t1;
+    let f5_9_0 = wd4_5 + (f5_1_t4 * f5_1_t7 + (f5_7_t1 - f5_1_t16));
+    let f6_1_t7 = w6_t6 - w6_t5;
+    let f6_2_2 = f6_1_t12 + f6_1_t13;
+    let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
+    let f6_5_0 = wd6_2 + 2.0 * f6_1_t13;
+    let f6_6_t1 = f6_1_t2 * f6_1_t6;
+    let f6_6_t2 = 2.0 * f6_1_t12;
+    let n2420 = f6_6_t1 + (f6_1_t13 - f6_6_t2);
+    let f6_7_t2 = 2.0 * n2332;
+    let n2472 = f6_1_t13 - f6_6_t1;
+    let f6_7_1 = f5_1_t6 * f6_1_t6 + (f6_7_t2 - f6_1_t16) + f6_7_t5;
+    let n2528 = 2.0 * f6_1_t16 - f6_7_t2;
+    let f6_8_3 = f6_6_t2 - wd6_2;
+    let f6_10_0 = f5_1_t6 * w6_5 + f5_1_t6 * f6_1_t7;
+    let e7_5 = v7_5 - w7_5;
+    let f7_1_t4 = 0.5 * v7_3;
+    let f7_1_t5 = 0.5 * v7_5;
+    let f7_1_t9 = w7_1 * f7_1_t3;
+    let f7_1_t10 = w7_2 * f7_1_t1;
+    let f7_1_t11 = w7_0 * f7_1_t3;
+    let f7_1_t17 = w7_5 * f7_1_t1;
+    let f7_1_t18 = w7_2 * f7_1_t4;
+    let f7_1_t19 = f6_1_t7 * f7_1_t1;
+    let f7_1_1 = f7_1_t10 + f7_1_t11;
+    let f7_3_t1 = w7_2 * f7_1_t2;
+    let f7_4_t7 = 2.0 * f7_1_t11;
+    let n2844 = f7_4_t3 + (f7_1_t10 - f7_4_t7);
+    let n2862 = 2.0 * f7_5_t1;
+    let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
+    let f7_8_1 = w7_2 * f7_1_t5 + f7_1_t5 * f7_1_t6;
+    let f7_7_t3 = 2.0 * (w7_1 * f7_1_t4);
+    let f7_7_t4 = 2.0 * (f6_1_t5 * w7_0);
+    let n2933 = f7_7_t3 - f7_1_t19 - f7_7_t4;
+    let f7_7_t5 = 2.0 * f7_1_t18;
+    let f7_7_t6 = 2.0 * (w7_0 * f7_1_t5);
+    let n2938 = f7_1_t17 + f7_7_t5 - f7_7_t6;
+    let n2996 = f7_1_t19 - f7_7_t3;
+    let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
+    store(&a[643], n2017);
+    store(&a[647], f5_9_0);
+    store(&a[693], f6_1_t7);
+    store(&a[702], f6_2_2);
+    store(&a[703], f6_3_2);
+    store(&a[708], f6_5_0);
+    store(&a[710], n2420);
+    store(&a[711], n2472);
+    store(&a[713], f6_7_1);
+    store(&a[714], n2528);
+    store(&a[716], f6_8_3);
+    store(&a[717], f6_10_0);
+    store(&a[756], e7_5);
+    store(&a[760], f7_1_t4);
+    store(&a[761], f7_1_t5);
+    store(&a[763], f7_1_t9);
+    store(&a[764], f7_1_t10);
+    store(&a[765], f7_1_t11);
+    store(&a[766], f7_1_t17);
+    store(&a[767], f7_1_t18);
+    store(&a[768], f7_1_1);
+    store(&a[769], f7_3_t1);
+    store(&a[775], f7_4_t7);
+    store(&a[776], n2844);
+    store(&a[779], n2862);
+    store(&a[781], f7_6_0);
+    store(&a[782], f7_8_1);
+    store(&a[784], f7_7_t4);
+    store(&a[785], n2933);
+    store(&a[786], f7_7_t5);
+    store(&a[787], f7_7_t6);
+    store(&a[788], n2938);
+    store(&a[790], n2996);
+    store(&a[792], f7_9_3);
+}
+/// Task 17 `f_5^1..10+adot_5^1..10+F_5+…`: 218 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_1 = load(&a[124]);
+    let p5_2 = load(&a[125]);
+    let p5_3 = load(&a[126]);
+    let p5_4 = load(&a[127]);
+    let p5_5 = load(&a[128]);
+    let p5_6 = load(&a[129]);
+    let p5_7 = load(&a[130]);
+    let p5_8 = load(&a[131]);
+    let p5_9 = load(&a[132]);
+    let p5_10 = load(&a[133]);
+    let a5_1 = load(&a[244]);
+    let a5_2 = load(&a[245]);
+    let a5_3 = load(&a[246]);
+    let a5_4 = load(&a[247]);
+    let a5_5 = load(&a[248]);
+    let a5_6 = load(&a[249]);
+    let a5_7 = load(&a[250]);
+    let a5_8 = load(&a[251]);
+    let a5_9 = load(&a[252]);
+    let a5_10 = load(&a[253]);
+    let w4_5 = load(&a[552]);
+    let w5_4 = load(&a[567]);
+    let wd5_4 = load(&a[580]);
+    let v5_0 = load(&a[596]);
+    let v5_2 = load(&a[599]);
+    let v5_3 = load(&a[600]);
+    let v5_4 = load(&a[601]);
+    let w5_t1 = load(&a[603]);
+    let w5_0 = load(&a[606]);
+    let w5_2 = load(&a[609]);
+    let w5_3 = load(&a[610]);
+    let wd5_0 = load(&a[617]);
+    let wd5_t8 = load(&a[618]);
+    let wd5_t9 = load(&a[619]);
+    let wd5_2 = load(&a[620]);
+    let wd5_3 = load(&a[621]);
+    let e5_1 = load(&a[623]);
+    let e5_5 = load(&a[624]);
+    let f5_1_t1 = load(&a[625]);
+    let f5_1_t2 = load(&a[626]);
+    let f5_1_t3 = load(&a[627]);
+    let f5_1_t5 = load(&a[629]);
+    let f5_1_t6 = load(&a[630]);
+    let f5_1_t7 = load(&a[631]);
+    let f5_1_1 = load(&a[632]);
+    let f5_2_1 = load(&a[633]);
+    let f5_4_t4 = load(&a[634]);
+    let f5_4_2 = load(&a[635]);
+    let f5_4_0 = load(&a[636]);
+    let f5_5_t1 = load(&a[637]);
+    let n1932 = load(&a[638]);
+    let f5_5_1 = load(&a[639]);
+    let f5_6_t1 = load(&a[640]);
+    let f5_6_0 = load(&a[641]);
+    let f5_6_2 = load(&a[642]);
+    let n2017 = load(&a[643]);
+    let f5_8_0 = load(&a[644]);
+    let f5_7_5 = load(&a[645]);
+    let f5_9_5 = load(&a[646]);
+    let f5_9_0 = load(&a[647]);
+    let f5_9_3 = load(&a[648]);
+    let n2153 = load(&a[649]);
+    let n2162 = load(&a[650]);
+    let e5_0 = v5_0 - w5_0;
+    let e5_2 = v5_2 - w5_2;
+    let e5_3 = v5_3 - w5_3;
+    let e5_4 = v5_4 - w5_4;
+    let f5_1_t8 = f5_1_t2 * f5_1_t7;
+    let f5_1_t9 = w5_t1 * f5_1_t3;
+    let f5_1_t12 = w5_t1 * f5_1_t1;
+    let f5_1_t13 = w5_0 * f5_1_t2;
+    let f5_1_t14 = w5_4 * f5_1_t3;
+    let f5_1_t15 = f5_1_t5 * f5_1_t7;
+    let f5_1_2 = f5_1_t12 - f5_1_t13;
+    let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t9);
+    let adot5_1_t1 = e5_1 * f5_1_1;
+    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
+    let f5_2_0 = f5_1_t8 + f5_1_t9;
+    let f5_2_2 = f5_1_t13 - f5_1_t12;
+    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
+    let f5_3_t1 = w5_2 * f5_1_t2;
+    let f5_3_0 = f5_3_t1 - f5_1_t9;
+    let f5_3_2 = wd5_2 + (f5_1_t12 + f5_1_t13);
+    let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 - adot5_1_t1 + e5_2 * f5_3_2));
+    let f5_4_t7 = 2.0 * f5_1_t9;
+    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
+    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
+    let f5_5_0 = wd5_2 + 2.0 * f5_1_t13;
+    let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
+    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
+    let f5_6_t2 = 2.0 * f5_1_t12;
+    let f5_6_1 = wd5_2 + f5_6_t2;
+    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
+    let f5_8_1 = w5_2 * f5_1_t6 + f5_1_t6 * f5_1_t7;
+    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
+    let f5_7_2 = wd5_4 + n2017;
+    let adot5_7 = -(p5_7
+        * (e5_2 * f5_7_2 - (e5_0 * f5_8_1 + e5_1 * f5_8_0) + e5_3 * f5_7_3
+            + e5_4 * f5_5_0 + e5_5 * f5_7_5));
+    let f5_8_t1 = w4_5 * f5_1_t3;
+    let f5_8_4 = f5_6_t1 + (n1932 - f5_5_t1);
+    let f5_8_t2 = 2.0 * f5_1_t15;
+    let f5_8_t3 = 2.0 * (w5_t1 * f5_1_t6);
+    let f5_8_2 = f5_8_t3 - (f5_1_t14 + f5_8_t2) - f5_8_t1 - wd5_3;
+    let f5_8_3 = wd5_t8 - wd5_t9 - f5_6_t2;
+    let f5_8_5 = wd5_0 - f5_4_t7;
+    let adot5_8 = -(p5_8
+        * (e5_0 * f5_8_0 + e5_1 * f5_8_1 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
+            + e5_5 * f5_8_5));
+    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_1_t15 - f5_8_t3) - w5_2 * f5_1_t5);
+    let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
+    let adot5_9 = -(p5_9
+        * (e5_0 * f5_9_0 + e5_1 * f5_9_1 + e5_3 * f5_9_3 + e5_4 * f5_9_4
+            + e5_5 * f5_9_5));
+    let f5_10_2 = n2153 + n2162;
+    let f5_10_3 = wd5_3 + (f5_8_t2 - f5_8_t3);
+    let adot5_10 = -(p5_10
+        * (e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_7_2 + e5_5 * f5_8_0));
+    let n6279 = a5_7 * f5_7_3 + a5_8 * f5_8_3 + (a5_9 * f5_9_3 + a5_10 * f5_10_3);
+    let n6280 = a5_7 * f5_5_0 + a5_8 * f5_8_4 + (a5_9 * f5_9_4 + a5_10 * f5_7_2);
+    let n6281 = a5_7 * f5_7_5 + a5_8 * f5_8_5 + (a5_9 * f5_9_5 + a5_10 * f5_8_0);
+    let n6282 = a5_3 * f5_3_0 + (a5_1 * f5_1_0 + a5_2 * f5_2_0)
+        + (a5_4 * f5_4_0 + a5_5 * f5_5_0)
+        + (a5_9 * f5_9_0 + (a5_8 * f5_8_0 + (a5_6 * f5_6_0 - a5_7 * f5_8_1)));
+    let n6283 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1
+        + (a5_4 * f5_4_1 + a5_5 * f5_5_1)
+        + (a5_9 * f5_9_1 + (a5_8 * f5_8_1 + (a5_6 * f5_6_1 - a5_7 * f5_8_0)));
+    let n6284 = a5_3 * f5_3_2 + (a5_1 * f5_1_2 + a5_2 * f5_2_2)
+        + (a5_4 * f5_4_2 + a5_5 * f5_5_2)
+        + (a5_10 * f5_10_2 + (a5_8 * f5_8_2 + (a5_6 * f5_6_2 + a5_7 * f5_7_2)));
+    store(&a[1314], n6279);
+    store(&a[1315], n6280);
+    store(&a[1316], n6281);
+    store(&a[1317], n6282);
+    store(&a[1318], n6283);
+    store(&a[1319], n6284);
+    store(&a[376], adot5_1);
+    store(&a[377], adot5_2);
+    store(&a[378], adot5_3);
+    store(&a[379], adot5_4);
+    store(&a[380], adot5_5);
+    store(&a[381], adot5_6);
+    store(&a[382], adot5_7);
+    store(&a[383], adot5_8);
+    store(&a[384], adot5_9);
+    store(&a[385], adot5_10);
+}
+/// Task 18 `f_6^1..10,7^10+adot_6^1..10,7^10+F_6..7+…`: 227 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_1 = load(&a[134]);
+    let p6_2 = load(&a[135]);
+    let p6_3 = load(&a[136]);
+    let p6_4 = load(&a[137]);
+    let p6_5 = load(&a[138]);
+    let p6_6 = load(&a[139]);
+    let p6_7 = load(&a[140]);
+    let p6_8 = load(&a[141]);
+    let p6_9 = load(&a[142]);
+    let a6_1 = load(&a[254]);
+    let a6_2 = load(&a[255]);
+    let a6_3 = load(&a[256]);
+    let a6_4 = load(&a[257]);
+    let a6_5 = load(&a[258]);
+    let a6_6 = load(&a[259]);
+    let a6_7 = load(&a[260]);
+    let a6_8 = load(&a[261]);
+    let a6_9 = load(&a[262]);
+    let a6_10 = load(&a[263]);
+    let a7_10 = load(&a[273]);
+    let wd5_5 = load(&a[622]);
+    let e5_5 = load(&a[624]);
+    let v6_2 = load(&a[659]);
+    let w6_0 = load(&a[665]);
+    let w6_2 = load(&a[668]);
+    let w6_5 = load(&a[672]);
+    let wd6_1 = load(&a[673]);
+    let wd6_t5 = load(&a[674]);
+    let wd6_t6 = load(&a[675]);
+    let wd6_0 = load(&a[676]);
+    let wd6_2 = load(&a[678]);
+    let wd6_3 = load(&a[682]);
+    let wd6_5 = load(&a[683]);
+    let e6_0 = load(&a[684]);
+    let e6_1 = load(&a[685]);
+    let e6_3 = load(&a[686]);
+    let e6_5 = load(&a[687]);
+    let f6_1_t1 = load(&a[688]);
+    let f6_1_t2 = load(&a[689]);
+    let f6_1_t4 = load(&a[690]);
+    let f6_1_t5 = load(&a[691]);
+    let f6_1_t6 = load(&a[692]);
+    let f6_1_t7 = load(&a[693]);
+    let f6_1_t9 = load(&a[694]);
+    let f6_1_t11 = load(&a[695]);
+    let n2318 = load(&a[698]);
+    let f6_1_t17 = load(&a[701]);
+    let f6_2_2 = load(&a[702]);
+    let f6_3_2 = load(&a[703]);
+    let f6_4_t2 = load(&a[704]);
+    let f6_4_t4 = load(&a[705]);
+    let f6_4_2 = load(&a[706]);
+    let f6_5_t2 = load(&a[707]);
+    let f6_5_0 = load(&a[708]);
+    let f6_6_0 = load(&a[709]);
+    let n2420 = load(&a[710]);
+    let n2472 = load(&a[711]);
+    let f6_7_1 = load(&a[713]);
+    let n2528 = load(&a[714]);
+    let f6_8_t2 = load(&a[715]);
+    let f6_8_3 = load(&a[716]);
+    let f6_10_0 = load(&a[717]);
+    let f7_7_t5 = load(&a[786]);
+    let f7_7_t6 = load(&a[787]);
+    let e6_2 = v6_2 - w6_2;
+    let f6_1_t8 = w6_2 * f6_1_t2;
+    let f6_1_t10 = w6_2 * f6_1_t1;
+    let f6_1_t14 = f6_1_t2 * f6_1_t7;
+    let f6_1_t15 = f6_1_t5 * f6_1_t6;
+    let f6_1_1 = f6_1_t10 + f6_1_t17;
+    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
+    let adot6_1_t1 = e6_2 * f6_2_2;
+    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + e6_1 * f6_1_1 - adot6_1_t1));
+    let f6_3_0 = f6_1_t8 + f6_1_t9;
+    let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
+    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1 * f6_2_1 - adot6_2_t1)));
+    let f6_3_1 = f6_1_t11 - f6_1_t10;
+    let adot6_3 = -(p6_3 * (adot6_2_t1 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
+    let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
+    let f6_4_1 = wd6_0 + 2.0 * f6_1_t9;
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    let f6_5_t1 = f6_1_t1 * f6_1_t6;
+    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
+    let f6_5_t3 = 2.0 * f6_1_t8;
+    let f6_5_2 = wd6_0 - f6_5_t3;
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
+    let f6_6_t3 = 2.0 * f6_1_t10;
+    let f6_6_1 = wd6_2 + n2420;
+    let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
+    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
+    let f6_7_t1 = f6_1_t1 * f6_1_t7;
+    let f6_7_3 = f6_4_t4 - f6_5_t2;
+    let f6_7_t3 = 2.0 * (w6_2 * f6_1_t4);
+    let f6_7_t4 = w6_5 * f6_1_t1 + f6_7_t3;
+    let f6_7_2 = wd5_5 + (f6_7_t1 + (f6_1_t15 + f6_7_t4) - w6_0 * f6_1_t5);
+    let f6_7_4 = wd6_2 + n2472;
+    let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
+    let adot6_7 = -(p6_7
+        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e5_5 * f6_7_4
+            + e6_5 * f6_7_5));
+    let f6_8_t1 = w6_5 * f6_1_t2;
+    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t6;
+    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
+    let f6_8_t3 = 2.0 * n2318;
+    let f6_8_0 = wd6_5 + n2528;
+    let f6_8_2 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1 - wd6_3;
+    let adot6_8 = -(p6_8
+        * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e5_5 * f6_8_4
+            + e6_5 * f6_4_1));
+    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
+    let f6_9_t1 = 2.0 * f6_1_t15;
+    let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
+    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t3 + (f6_1_t14 - f6_8_t2)));
+    let f6_9_3 = wd6_1 + f6_6_t3;
+    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
+    let adot6_9 = -(p6_9
+        * (e6_1 * f6_9_1 - e6_0 * f6_9_t2 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e5_5 * f6_9_4
+            + e6_5 * f6_9_5));
+    let f6_10_4 = wd5_5 + (f6_7_t3 + f6_9_t1);
+    let n2646 = e6_0 * f6_10_0 + e6_3 * f6_9_1 + e5_5 * f6_10_4 + e6_5 * f6_8_0;
+    let f7_10_4 = wd6_5 + (f7_7_t5 - f7_7_t6);
+    let n3125 = e6_5 * f7_10_4;
+    let n6036 = a7_10 * f7_10_4;
+    let n6173 = a6_7 * f6_7_3 + a6_8 * f6_8_3 + (a6_9 * f6_9_3 + a6_10 * f6_9_1);
+    let n6174 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + (a6_9 * f6_9_4 + a6_10 * f6_10_4);
+    let n6175 = a6_7 * f6_7_5 + a6_8 * f6_4_1 + (a6_9 * f6_9_5 + a6_10 * f6_8_0);
+    let n6176 = a6_3 * f6_3_0 + (a6_1 * f6_1_0 - a6_2 * f6_3_0)
+        + (a6_4 * f6_4_0 + a6_5 * f6_5_0)
+        + (a6_6 * f6_6_0 + a6_8 * f6_8_0 + (a6_10 * f6_10_0 - a6_9 * f6_9_t2));
+    let n6177 = a6_3 * f6_3_1 + (a6_1 * f6_1_1 + a6_2 * f6_2_1)
+        + (a6_4 * f6_4_1 + a6_5 * f6_5_1)
+        + (a6_9 * f6_9_1 + (a6_6 * f6_6_1 + a6_7 * f6_7_1 - a6_8 * f6_9_2));
+    let n6178 = a6_3 * f6_3_2 + (a6_2 * f6_2_2 - a6_1 * f6_2_2)
+        + (a6_4 * f6_4_2 + a6_5 * f6_5_2)
+        + (a6_9 * f6_9_2 + (a6_8 * f6_8_2 + (a6_6 * f6_6_2 + a6_7 * f6_7_2)));
+    store(&a[718], n2646);
+    store(&a[796], n3125);
+    store(&a[1291], n6036);
+    store(&a[1303], n6173);
+    store(&a[1304], n6174);
+    store(&a[1305], n6175);
+    store(&a[1306], n6176);
+    store(&a[1307], n6177);
+    store(&a[1308], n6178);
+    store(&a[386], adot6_1);
+    store(&a[387], adot6_2);
+    store(&a[388], adot6_3);
+    store(&a[389], adot6_4);
+    store(&a[390], adot6_5);
+    store(&a[391], adot6_6);
+    store(&a[392], adot6_7);
+    store(&a[393], adot6_8);
+    store(&a[394], adot6_9);
+}
+/// Task 19 `f_7^1..10+adot_7^1..10+F_7+…`: 227 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let p7_1 = load(&a[144]);
+    let p7_2 = load(&a[145]);
+    let p7_3 = load(&a[146]);
+    let p7_4 = load(&a[147]);
+    let p7_5 = load(&a[148]);
+    let p7_6 = load(&a[149]);
+    let p7_7 = load(&a[150]);
+    let p7_8 = load(&a[151]);
+    let p7_9 = load(&a[152]);
+    let a7_1 = load(&a[264]);
+    let a7_2 = load(&a[265]);
+    let a7_3 = load(&a[266]);
+    let a7_4 = load(&a[267]);
+    let a7_5 = load(&a[268]);
+    let a7_6 = load(&a[269]);
+    let a7_7 = load(&a[270]);
+    let a7_8 = load(&a[271]);
+    let a7_9 = load(&a[272]);
+    let a7_10 = load(&a[273]);
+    let w6_5 = load(&a[672]);
+    let wd6_5 = load(&a[683]);
+    let e6_5 = load(&a[687]);
+    let f6_1_t5 = load(&a[691]);
+    let f6_1_t7 = load(&a[693]);
+    let f6_7_t5 = load(&a[712]);
+    let v7_2 = load(&a[723]);
+    let v7_3 = load(&a[724]);
+    let w7_1 = load(&a[727]);
+    let w7_0 = load(&a[730]);
+    let w7_2 = load(&a[733]);
+    let w7_3 = load(&a[734]);
+    let w7_t5 = load(&a[735]);
+    let w7_t6 = load(&a[736]);
+    let w7_5 = load(&a[737]);
+    let wd7_1 = load(&a[739]);
+    let wd7_0 = load(&a[743]);
+    let wd7_t7 = load(&a[744]);
+    let wd7_t8 = load(&a[745]);
+    let wd7_2 = load(&a[746]);
+    let wd7_3 = load(&a[748]);
+    let wd7_t9 = load(&a[749]);
+    let wd7_t10 = load(&a[750]);
+    let wd7_5 = load(&a[751]);
+    let e7_0 = load(&a[752]);
+    let e7_1 = load(&a[753]);
+    let e7_5 = load(&a[756]);
+    let f7_1_t1 = load(&a[757]);
+    let f7_1_t2 = load(&a[758]);
+    let f7_1_t3 = load(&a[759]);
+    let f7_1_t4 = load(&a[760]);
+    let f7_1_t5 = load(&a[761]);
+    let f7_1_t6 = load(&a[762]);
+    let f7_1_t9 = load(&a[763]);
+    let f7_1_t10 = load(&a[764]);
+    let f7_1_t11 = load(&a[765]);
+    let f7_1_t17 = load(&a[766]);
+    let f7_1_t18 = load(&a[767]);
+    let f7_1_1 = load(&a[768]);
+    let f7_3_t1 = load(&a[769]);
+    let f7_4_t6 = load(&a[773]);
+    let f7_4_2 = load(&a[774]);
+    let f7_4_t7 = load(&a[775]);
+    let n2844 = load(&a[776]);
+    let n2862 = load(&a[779]);
+    let f7_6_0 = load(&a[781]);
+    let f7_8_1 = load(&a[782]);
+    let f7_7_3 = load(&a[783]);
+    let f7_7_t4 = load(&a[784]);
+    let n2933 = load(&a[785]);
+    let f7_7_t6 = load(&a[787]);
+    let n2938 = load(&a[788]);
+    let f7_8_4 = load(&a[789]);
+    let n2996 = load(&a[790]);
+    let f7_9_5 = load(&a[791]);
+    let f7_9_3 = load(&a[792]);
+    let n6007 = load(&a[1286]);
+    let n6018 = load(&a[1287]);
+    let n6026 = load(&a[1288]);
+    let n6032 = load(&a[1290]);
+    let e7_2 = v7_2 - w7_2;
+    let e7_3 = v7_3 - w7_3;
+    let f7_1_t7 = w7_t6 - w7_t5;
+    let f7_1_t8 = f7_1_t2 * f7_1_t6;
+    let f7_1_t12 = w7_1 * f7_1_t1;
+    let f7_1_t13 = w7_0 * f7_1_t2;
+    let f7_1_t14 = f7_1_t2 * f7_1_t7;
+    let f7_1_t15 = f7_1_t14 + w6_5 * f7_1_t3;
+    let f7_1_t16 = f6_1_t5 * f7_1_t6;
+    let f7_2_2 = f7_1_t12 + f7_1_t13;
+    let f7_1_0 = wd7_0 + (f7_1_t8 + f7_1_t9);
+    let adot7_1_t1 = e7_1 * f7_1_1;
+    let adot7_1_t2 = e7_2 * f7_2_2;
+    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + adot7_1_t1 - adot7_1_t2));
+    let f7_2_0 = f7_1_t8 - f7_1_t9;
+    let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
+    let adot7_2 = -(p7_2 * (adot7_1_t2 + (e7_0 * f7_2_0 + e7_1 * f7_2_1)));
+    let f7_3_0 = f7_1_t9 + f7_3_t1;
+    let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
+    let adot7_3 = -(p7_3 * (e7_0 * f7_3_0 - adot7_1_t1 + e7_2 * f7_3_2));
+    let f7_4_t8 = 2.0 * f7_1_t9;
+    let f7_4_0 = wd7_1 + n2844;
+    let f7_4_1 = wd7_0 + (f7_3_t1 + (f7_1_t8 + f7_4_t8));
+    let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + e7_2 * f7_4_2));
+    let f7_5_1 = n2862 - f7_4_t6;
+    let f7_5_0 = wd7_2 + 2.0 * f7_1_t13;
+    let f7_5_2 = wd7_0 + (f7_1_t8 - f7_3_t1);
+    let adot7_5 = -(p7_5 * (e7_0 * f7_5_0 + e7_1 * f7_5_1 + e7_2 * f7_5_2));
+    let f7_6_t2 = 2.0 * f7_1_t12;
+    let f7_6_1 = wd7_2 - f7_6_t2;
+    let f7_6_2 = wd7_1 + 2.0 * f7_1_t10;
+    let adot7_6 = -(p7_6 * (e7_0 * f7_6_0 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
+    let f7_7_t1 = w6_5 * f7_1_t1;
+    let f7_7_t2 = f7_1_t1 * f7_1_t7;
+    let f7_7_1 = n2933 - f7_7_t1 + (wd7_t10 - wd7_t9);
+    let f7_7_2 = wd6_5 + (f7_7_t2 + n2938);
+    let f7_7_5 = f7_4_t7 - wd7_1;
+    let adot7_7 = -(p7_7
+        * (e7_1 * f7_7_1 - e7_0 * f7_8_1 + e7_2 * f7_7_2 + e7_3 * f7_7_3 + e6_5 * f7_5_0
+            + e7_5 * f7_7_5));
+    let f7_8_t1 = w7_5 * f7_1_t2;
+    let f7_8_t2 = f6_1_t7 * f7_1_t3;
+    let f7_8_t3 = 2.0 * f7_1_t16;
+    let f7_8_t4 = 2.0 * (w7_1 * f7_1_t5);
+    let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_7_t4 + n2996));
+    let f7_8_t5 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_8_t3 + f7_8_t4)));
+    let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
+    let f7_8_5 = wd7_0 + f7_4_t8;
+    let adot7_8 = -(p7_8
+        * (e7_0 * f7_8_0 + e7_1 * f7_8_1 - e7_2 * f7_8_t5 + e7_3 * f7_8_3 + e6_5 * f7_8_4
+            + e7_5 * f7_8_5));
+    let f7_9_0 = f6_7_t5
+        + (f7_1_t4 * f7_1_t6 + (f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2));
+    let f7_9_1 = wd7_3
+        + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_1_t16 + f7_8_t4)) - f6_1_t5 * w7_2);
+    let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
+    let adot7_9 = -(p7_9
+        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 + e7_3 * f7_9_3 + e6_5 * f7_9_4
+            + e7_5 * f7_9_5));
+    let f7_10_0 = f6_1_t5 * w7_5 + f6_1_t5 * f7_1_t7;
+    let f7_10_2 = w6_5 * f7_1_t4 + f6_1_t7 * f7_1_t4;
+    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 + f7_8_t3)));
+    let n3127 = e7_5 * f7_8_0;
+    let n6031 = a7_9 * f7_9_4;
+    let n6057 = a7_7 * f7_5_0 + n6026;
+    let n6066 = n6018 + a7_8 * f7_8_3 + (a7_9 * f7_9_3 + a7_10 * f7_10_3);
+    let n6068 = a7_7 * f7_7_5 + a7_8 * f7_8_5 + (n6032 + a7_10 * f7_8_0);
+    let n6069 = a7_3 * f7_3_0 + (a7_1 * f7_1_0 + a7_2 * f7_2_0)
+        + (a7_4 * f7_4_0 + a7_5 * f7_5_0)
+        + (a7_8 * f7_8_0 + (a7_6 * f7_6_0 - a7_7 * f7_8_1)
+            + (a7_9 * f7_9_0 + a7_10 * f7_10_0));
+    let n6070 = a7_1 * f7_1_1 + a7_2 * f7_2_1 - a7_3 * f7_1_1
+        + (a7_4 * f7_4_1 + a7_5 * f7_5_1)
+        + (a7_9 * f7_9_1 + (a7_8 * f7_8_1 + (a7_6 * f7_6_1 + a7_7 * f7_7_1)));
+    let n6071 = a7_3 * f7_3_2 + (a7_2 * f7_2_2 - a7_1 * f7_2_2) + (n6007 + a7_5 * f7_5_2)
+        + (a7_10 * f7_10_2 + (a7_6 * f7_6_2 + a7_7 * f7_7_2 - a7_8 * f7_8_t5));
+    store(&a[754], e7_2);
+    store(&a[755], e7_3);
+    store(&a[793], f7_10_0);
+    store(&a[794], f7_10_2);
+    store(&a[795], f7_10_3);
+    store(&a[797], n3127);
+    store(&a[1289], n6031);
+    store(&a[1292], n6057);
+    store(&a[1293], n6066);
+    store(&a[1294], n6068);
+    store(&a[1295], n6069);
+    store(&a[1296], n6070);
+    store(&a[1297], n6071);
+    store(&a[396], adot7_1);
+    store(&a[397], adot7_2);
+    store(&a[398], adot7_3);
+    store(&a[399], adot7_4);
+    store(&a[400], adot7_5);
+    store(&a[401], adot7_6);
+    store(&a[402], adot7_7);
+    store(&a[403], adot7_8);
+    store(&a[404], adot7_9);
+}
+/// Task 20 `adot_6^10,7^10`: 11 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_10 = load(&a[143]);
+    let p7_10 = load(&a[153]);
+    let n2646 = load(&a[718]);
+    let e7_0 = load(&a[752]);
+    let e7_2 = load(&a[754]);
+    let e7_3 = load(&a[755]);
+    let f7_10_0 = load(&a[793]);
+    let f7_10_2 = load(&a[794]);
+    let f7_10_3 = load(&a[795]);
+    let n3125 = load(&a[796]);
+    let n3127 = load(&a[797]);
+    let adot6_10 = -(p6_10 * n2646);
+    let adot7_10 = -(p7_10
+        * (e7_0 * f7_10_0 + e7_2 * f7_10_2 + e7_3 * f7_10_3 + n3125 + n3127));
+    store(&a[395], adot6_10);
+    store(&a[405], adot7_10);
+}
+/// Task 21 `f_8^1..10+adot_8^1..10+F_8+…`: 227 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let p8_1 = load(&a[154]);
+    let p8_2 = load(&a[155]);
+    let p8_3 = load(&a[156]);
+    let p8_4 = load(&a[157]);
+    let p8_5 = load(&a[158]);
+    let p8_6 = load(&a[159]);
+    let p8_7 = load(&a[160]);
+    let p8_9 = load(&a[162]);
+    let p8_10 = load(&a[163]);
+    let a8_1 = load(&a[274]);
+    let a8_2 = load(&a[275]);
+    let a8_3 = load(&a[276]);
+    let a8_4 = load(&a[277]);
+    let a8_5 = load(&a[278]);
+    let a8_6 = load(&a[279]);
+    let a8_7 = load(&a[280]);
+    let a8_8 = load(&a[281]);
+    let a8_9 = load(&a[282]);
+    let a8_10 = load(&a[283]);
+    let v8_3 = load(&a[803]);
+    let v8_4 = load(&a[805]);
+    let w8_2 = load(&a[807]);
+    let w8_0 = load(&a[808]);
+    let w8_1 = load(&a[809]);
+    let w8_3 = load(&a[810]);
+    let w8_4 = load(&a[812]);
+    let wd8_2 = load(&a[818]);
+    let wd8_0 = load(&a[820]);
+    let wd8_1 = load(&a[821]);
+    let wd8_3 = load(&a[822]);
+    let wd8_4 = load(&a[824]);
+    let wd8_5 = load(&a[825]);
+    let e8_0 = load(&a[826]);
+    let e8_1 = load(&a[827]);
+    let e8_2 = load(&a[828]);
+    let e8_5 = load(&a[830]);
+    let f8_1_t1 = load(&a[831]);
+    let f8_1_t2 = load(&a[832]);
+    let f8_1_t3 = load(&a[833]);
+    let f8_1_t4 = load(&a[834]);
+    let f8_1_t5 = load(&a[835]);
+    let f8_1_t6 = load(&a[836]);
+    let f8_1_t7 = load(&a[837]);
+    let f8_1_t12 = load(&a[838]);
+    let f8_1_t15 = load(&a[839]);
+    let f8_2_t1 = load(&a[840]);
+    let f8_4_t2 = load(&a[841]);
+    let f8_7_t1 = load(&a[842]);
+    let f8_7_t3 = load(&a[843]);
+    let n3426 = load(&a[844]);
+    let f8_7_1 = load(&a[845]);
+    let n3476 = load(&a[847]);
+    let e8_3 = v8_3 - w8_3;
+    let e8_4 = v8_4 - w8_4;
+    let f8_1_t8 = w8_2 * f8_1_t2;
+    let f8_1_t9 = w8_1 * f8_1_t3;
+    let f8_1_t10 = w8_2 * f8_1_t1;
+    let f8_1_t11 = w8_0 * f8_1_t3;
+    let f8_1_t13 = w8_0 * f8_1_t2;
+    let f8_1_t14 = w8_1 * f8_1_t6;
+    let f8_1_1 = f8_1_t10 + f8_1_t11;
+    let f8_1_2 = f8_1_t12 - f8_1_t13;
+    let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
+    let adot8_1_t1 = e8_1 * f8_1_1;
+    let adot8_1 = -(p8_1 * (e8_0 * f8_1_0 + adot8_1_t1 + e8_2 * f8_1_2));
+    let f8_3_0 = f8_1_t8 + f8_1_t9;
+    let f8_2_2 = f8_1_t13 + f8_2_t1;
+    let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
+    let adot8_2_t1 = e8_0 * f8_3_0;
+    let adot8_2 = -(p8_2 * (e8_1 * f8_2_1 - adot8_2_t1 + e8_2 * f8_2_2));
+    let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
+    let adot8_3 = -(p8_3 * (adot8_2_t1 - adot8_1_t1 + e8_2 * f8_3_2));
+    let f8_4_t1 = w8_1 * f8_1_t2;
+    let f8_4_t3 = f8_1_t2 * f8_1_t7;
+    let f8_4_t4 = 2.0 * f8_4_t2;
+    let f8_4_2 = f8_4_t3 + (f8_4_t4 - f8_4_t1);
+    let f8_4_t5 = 2.0 * f8_1_t11;
+    let f8_4_0 = wd8_1 - f8_4_t5;
+    let f8_4_1 = wd8_0 + 2.0 * f8_1_t9;
+    let adot8_4 = -(p8_4 * (e8_0 * f8_4_0 + e8_1 * f8_4_1 + e8_2 * f8_4_2));
+    let f8_5_t1 = f8_1_t3 * f8_1_t7;
+    let f8_5_t2 = 2.0 * (w8_2 * f8_1_t3);
+    let f8_5_1 = f8_5_t2 - f8_4_t4;
+    let f8_5_t3 = 2.0 * f8_1_t13;
+    let f8_5_t4 = 2.0 * f8_1_t8;
+    let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
+    let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
+    let adot8_5 = -(p8_5 * (e8_0 * f8_5_0 + e8_1 * f8_5_1 + e8_2 * f8_5_2));
+    let f8_6_0 = 2.0 * f8_4_t1 - f8_5_t2;
+    let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
+    let f8_6_2 = wd8_1 + 2.0 * f8_1_t10;
+    let adot8_6 = -(p8_6 * (e8_0 * f8_6_0 + e8_1 * f8_6_1 + e8_2 * f8_6_2));
+    let f8_7_0 = f8_1_t5 * f8_1_t7 + w8_1 * f8_1_t5;
+    let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
+    let f8_7_t2 = 2.0 * (w8_2 * f8_1_t4);
+    let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
+    let f8_7_4 = wd8_2 + f8_5_t3;
+    let f8_7_5 = f8_4_t5 + n3426;
+    let adot8_7 = -(p8_7
+        * (e8_0 * f8_7_0 + e8_1 * f8_7_1 + e8_2 * f8_7_2 + e8_3 * f8_7_3 + e8_4 * f8_7_4
+            + e8_5 * f8_7_5));
+    let f8_8_4 = -2.0 * f8_4_t2 - f8_5_t2;
+    let f8_8_t1 = 2.0 * (w8_2 * f8_1_t5);
+    let f8_8_0 = wd8_5 + (f8_1_t15 + f8_7_t1 - w8_1 * f8_1_t4);
+    let f8_8_2 = f8_1_t6 * f8_1_t7 + (f8_8_t1 - f8_1_t14) - wd8_3;
+    let f8_8_3 = n3476 - wd8_2;
+    let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
+    let n3488 = e8_0 * f8_8_0 + e8_2 * f8_8_2 + e8_3 * f8_8_3;
+    let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
+    let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
+    let f8_9_1 = wd8_3 + (2.0 * f8_1_t14 - f8_8_t1);
+    let f8_9_4 = f8_5_t4 - wd8_0;
+    let adot8_9 = -(p8_9
+        * (e8_0 * f8_9_0 + e8_1 * f8_9_1 - e8_2 * f8_7_0 + e8_3 * f8_6_2 + e8_4 * f8_9_4
+            + e8_5 * f8_9_5));
+    let f8_10_5 = wd8_5 + (2.0 * f8_1_t15 + f8_7_t1);
+    let adot8_10 = -(p8_10 * (e8_3 * f8_9_1 + e8_4 * f8_7_2 + e8_5 * f8_10_5));
+    let n5915 = a8_7 * f8_7_5;
+    let n5953 = a8_9 * f8_9_5 + a8_10 * f8_10_5;
+    let n5957 = a8_7 * f8_7_3 + a8_8 * f8_8_3 + (a8_9 * f8_6_2 + a8_10 * f8_9_1);
+    let n5958 = a8_7 * f8_7_4 + a8_8 * f8_8_4 + (a8_9 * f8_9_4 + a8_10 * f8_7_2);
+    let n5960 = a8_3 * f8_3_0 + (a8_1 * f8_1_0 - a8_2 * f8_3_0)
+        + (a8_4 * f8_4_0 + a8_5 * f8_5_0)
+        + (a8_9 * f8_9_0 + (a8_8 * f8_8_0 + (a8_6 * f8_6_0 + a8_7 * f8_7_0)));
+    let n5961 = a8_1 * f8_1_1 + a8_2 * f8_2_1 - a8_3 * f8_1_1
+        + (a8_4 * f8_4_1 + a8_5 * f8_5_1)
+        + (a8_9 * f8_9_1 + (a8_6 * f8_6_1 + a8_7 * f8_7_1));
+    let n5962 = a8_3 * f8_3_2 + (a8_1 * f8_1_2 + a8_2 * f8_2_2)
+        + (a8_4 * f8_4_2 + a8_5 * f8_5_2)
+        + (a8_8 * f8_8_2 + (a8_6 * f8_6_2 + a8_7 * f8_7_2) - a8_9 * f8_7_0);
+    store(&a[829], e8_4);
+    store(&a[846], f8_8_4);
+    store(&a[848], f8_8_5);
+    store(&a[849], n3488);
+    store(&a[1274], n5915);
+    store(&a[1275], n5953);
+    store(&a[1276], n5957);
+    store(&a[1277], n5958);
+    store(&a[1278], n5960);
+    store(&a[1279], n5961);
+    store(&a[1280], n5962);
+    store(&a[406], adot8_1);
+    store(&a[407], adot8_2);
+    store(&a[408], adot8_3);
+    store(&a[409], adot8_4);
+    store(&a[410], adot8_5);
+    store(&a[411], adot8_6);
+    store(&a[412], adot8_7);
+    store(&a[414], adot8_9);
+    store(&a[415], adot8_10);
+}
+/// Task 22 `f_9^1..2,4..10+F_9+…`: 64 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let a9_2 = load(&a[285]);
+    let a9_5 = load(&a[288]);
+    let a9_6 = load(&a[289]);
+    let a9_7 = load(&a[290]);
+    let a9_8 = load(&a[291]);
+    let a9_9 = load(&a[292]);
+    let a9_10 = load(&a[293]);
+    let w8_5 = load(&a[814]);
+    let v9_t1 = load(&a[852]);
+    let v9_0 = load(&a[853]);
+    let v9_2 = load(&a[854]);
+    let v9_3 = load(&a[856]);
+    let v9_4 = load(&a[858]);
+    let w9_t1 = load(&a[862]);
+    let w9_0 = load(&a[865]);
+    let w9_t4 = load(&a[866]);
+    let w9_t5 = load(&a[867]);
+    let w9_2 = load(&a[868]);
+    let w9_3 = load(&a[870]);
+    let w9_t6 = load(&a[871]);
+    let w9_4 = load(&a[872]);
+    let wd9_t8 = load(&a[880]);
+    let wd9_t9 = load(&a[881]);
+    let wd9_2 = load(&a[882]);
+    let wd9_5 = load(&a[886]);
+    let v9_1 = -v9_t1;
+    let e9_1 = w9_t1 - v9_t1;
+    let e9_2 = v9_2 - w9_2;
+    let e9_3 = v9_3 - w9_3;
+    let e9_4 = v9_4 - w9_4;
+    let f9_1_t1 = 0.5 * v9_0;
+    let f9_1_t2 = 0.5 * v9_1;
+    let f9_1_t3 = 0.5 * v9_2;
+    let f9_1_t4 = 0.5 * v9_3;
+    let f9_1_t5 = 0.5 * v9_4;
+    let f9_1_t7 = w9_t4 - w9_t5;
+    let f9_1_t8 = w8_5 - w9_t6;
+    let f9_1_t13 = w9_t1 * f9_1_t1;
+    let f9_1_t14 = w9_0 * f9_1_t2;
+    let f9_1_t15 = w9_4 * f9_1_t3;
+    let f9_2_2 = f9_1_t14 - f9_1_t13;
+    let n3791 = e9_2 * f9_2_2;
+    let f9_4_t1 = w9_t1 * f9_1_t2;
+    let f9_4_t2 = w9_0 * f9_1_t1;
+    let f9_4_t4 = 2.0 * f9_4_t1;
+    let f9_4_t5 = 2.0 * f9_4_t2;
+    let f9_4_2 = f9_4_t4 + f9_4_t5;
+    let f9_5_t1 = w9_2 * f9_1_t3;
+    let f9_5_1 = 2.0 * f9_5_t1 - f9_4_t5;
+    let n3843 = e9_1 * f9_5_1;
+    let f9_6_t1 = f9_1_t3 * f9_1_t7;
+    let f9_6_0 = f9_6_t1 + (-2.0 * f9_4_t1 - f9_5_t1);
+    let f9_6_t2 = 2.0 * f9_1_t13;
+    let f9_6_1 = wd9_2 + f9_6_t2;
+    let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
+    let f9_8_0 = wd9_5
+        + (w9_4 * f9_1_t1
+            + (f9_1_t1 * f9_1_t8 + 2.0 * (w9_t1 * f9_1_t4) + 2.0 * (w9_0 * f9_1_t5)));
+    let f9_8_4 = f9_6_t1 + (-2.0 * f9_4_t2 - f9_5_t1);
+    let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
+    let n3989 = e9_3 * f9_8_3;
+    let f9_9_5 = f9_4_t4 - f9_4_t5;
+    let f9_10_2 = w9_4 * f9_1_t4 + f9_1_t4 * f9_1_t8;
+    let n4076 = e9_2 * f9_10_2;
+    let n5776 = a9_2 * f9_2_2;
+    let n5785 = a9_5 * f9_5_1;
+    let n5787 = a9_6 * f9_6_0;
+    let n5831 = a9_7 * f9_7_3 + a9_8 * f9_8_3;
+    let n5836 = a9_9 * f9_9_5 + a9_10 * f9_8_0;
+    store(&a[888], e9_1);
+    store(&a[889], e9_2);
+    store(&a[890], e9_3);
+    store(&a[891], e9_4);
+    store(&a[893], f9_1_t1);
+    store(&a[894], f9_1_t2);
+    store(&a[895], f9_1_t3);
+    store(&a[896], f9_1_t4);
+    store(&a[897], f9_1_t5);
+    store(&a[899], f9_1_t7);
+    store(&a[900], f9_1_t8);
+    store(&a[901], f9_1_t13);
+    store(&a[902], f9_1_t14);
+    store(&a[903], f9_1_t15);
+    store(&a[904], n3791);
+    store(&a[905], f9_4_2);
+    store(&a[907], n3843);
+    store(&a[910], f9_6_0);
+    store(&a[911], f9_6_1);
+    store(&a[914], f9_7_3);
+    store(&a[915], f9_8_0);
+    store(&a[919], f9_8_4);
+    store(&a[922], n3989);
+    store(&a[924], f9_9_5);
+    store(&a[930], f9_10_2);
+    store(&a[932], n4076);
+    store(&a[1253], n5776);
+    store(&a[1254], n5785);
+    store(&a[1255], n5787);
+    store(&a[1258], n5831);
+    store(&a[1259], n5836);
+}
+/// Task 23 `w_9..12+f_11^1,4..9,12^1,3..8,10+…`: 88 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let a11_6 = load(&a[309]);
+    let a11_7 = load(&a[310]);
+    let a11_8 = load(&a[311]);
+    let a12_1 = load(&a[314]);
+    let a12_3 = load(&a[316]);
+    let a12_6 = load(&a[319]);
+    let a12_10 = load(&a[323]);
+    let v9_5 = load(&a[861]);
+    let w9_t3 = load(&a[864]);
+    let w9_3 = load(&a[870]);
+    let n3655 = load(&a[873]);
+    let n3659 = load(&a[874]);
+    let n3661 = load(&a[875]);
+    let n3664 = load(&a[876]);
+    let X10_00 = load(&a[935]);
+    let w10_t3 = load(&a[954]);
+    let n4127 = load(&a[956]);
+    let n4132 = load(&a[957]);
+    let w10_t5 = load(&a[959]);
+    let w10_t6 = load(&a[960]);
+    let w11_4 = load(&a[977]);
+    let X11_01 = load(&a[1025]);
+    let X11_00 = load(&a[1026]);
+    let v11_t1 = load(&a[1027]);
+    let v11_2 = load(&a[1031]);
+    let v11_3 = load(&a[1033]);
+    let v11_4 = load(&a[1034]);
+    let n4584 = load(&a[1036]);
+    let w11_t1 = load(&a[1038]);
+    let w11_0 = load(&a[1041]);
+    let w11_t4 = load(&a[1042]);
+    let w11_t5 = load(&a[1043]);
+    let w11_2 = load(&a[1044]);
+    let X12_01 = load(&a[1106]);
+    let v12_0 = load(&a[1109]);
+    let n5040 = load(&a[1112]);
+    let w12_2 = load(&a[1114]);
+    let w12_t1 = load(&a[1115]);
+    let w12_t3 = load(&a[1117]);
+    let w12_t5 = load(&a[1118]);
+    let f12_1_t2 = load(&a[1128]);
+    let f12_1_t3 = load(&a[1129]);
+    let f12_1_t4 = load(&a[1130]);
+    let w9_5 = n3655 - 0.15005 * w9_t3 + n3659 - n3661 + n3664;
+    let w10_3 = -0.4318 * w10_t3 - n4127 + w9_3 * X10_00 + n4132;
+    let w10_5 = w10_t5 - w10_t6;
+    let v11_1 = -v11_t1;
+    let v11_5 = n4584 + v9_5 * X11_00;
+    let w11_3 = 0.1 * w11_t5 - 0.1 * w11_t4 + w10_3 * X11_00 + w9_5 * X11_01;
+    let f11_1_t2 = 0.5 * v11_1;
+    let f11_1_t3 = 0.5 * v11_2;
+    let f11_1_t5 = 0.5 * v11_4;
+    let f11_1_t6 = 0.5 * v11_5;
+    let f11_1_t7 = w11_t4 - w11_t5;
+    let f11_1_t9 = w11_t1 * f11_1_t3;
+    let f11_1_t11 = w11_0 * f11_1_t3;
+    let f11_1_t14 = w11_4 * f11_1_t3;
+    let f11_1_t15 = f11_1_t5 * f11_1_t7;
+    let f11_4_t1 = w11_t1 * f11_1_t2;
+    let f11_4_t6 = 2.0 * f11_1_t11;
+    let f11_4_t7 = 2.0 * f11_1_t9;
+    let f11_5_t1 = w11_2 * f11_1_t3;
+    let f11_6_t1 = f11_1_t3 * f11_1_t7;
+    let f11_6_0 = f11_6_t1 + (-2.0 * f11_4_t1 - f11_5_t1);
+    let f11_8_1 = w11_2 * f11_1_t6 + f11_1_t6 * f11_1_t7;
+    let f11_8_t1 = w10_5 * f11_1_t3;
+    let f11_8_t3 = 2.0 * (w11_t1 * f11_1_t6);
+    let n4963 = f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3) - w11_2 * f11_1_t5;
+    let v12_4 = n5040 - v11_3 * X12_01;
+    let w12_t2 = w11_t1 * X12_01;
+    let w12_0 = w12_t1 - w12_t2;
+    let w12_t4 = w11_3 * X12_01;
+    let w12_4 = w12_t5 - w12_t4;
+    let f12_1_t1 = 0.5 * v12_0;
+    let f12_1_t5 = 0.5 * v12_4;
+    let f12_1_t6 = w12_t2 - w12_t1;
+    let f12_1_t7 = w12_t4 - w12_t5;
+    let f12_1_t10 = w12_2 * f12_1_t1;
+    let f12_1_t11 = f12_1_t3 * f12_1_t6;
+    let f12_1_t18 = w12_0 * f12_1_t5;
+    let f12_1_t19 = w12_0 * f12_1_t3;
+    let f12_1_1 = f12_1_t10 + f12_1_t19;
+    let f12_3_1 = f12_1_t11 - f12_1_t10;
+    let f12_4_t1 = w12_t3 * f12_1_t2;
+    let f12_5_t2 = 2.0 * (w12_2 * f12_1_t3);
+    let f12_6_0 = -2.0 * f12_4_t1 - f12_5_t2;
+    let f12_7_t1 = w12_4 * f12_1_t1;
+    let f12_7_t2 = f12_1_t1 * f12_1_t7 + 2.0 * (w12_t3 * f12_1_t4);
+    let n5342 = f12_7_t2 + 2.0 * f12_1_t18;
+    let f12_10_2 = w12_4 * f12_1_t4 + f12_1_t4 * f12_1_t7;
+    let n5464 = a12_1 * f12_1_1;
+    let n5470 = a12_3 * f12_3_1;
+    let n5478 = a12_6 * f12_6_0;
+    let n5500 = a12_10 * f12_10_2;
+    let n5581 = a11_8 * f11_8_1;
+    let n5607 = a11_6 * f11_6_0 - a11_7 * f11_8_1;
+    store(&a[877], w9_5);
+    store(&a[958], w10_3);
+    store(&a[961], w10_5);
+    store(&a[1037], v11_5);
+    store(&a[1045], w11_3);
+    store(&a[1056], f11_1_t2);
+    store(&a[1057], f11_1_t5);
+    store(&a[1058], f11_1_t6);
+    store(&a[1059], f11_1_t7);
+    store(&a[1060], f11_1_t9);
+    store(&a[1061], f11_1_t11);
+    store(&a[1062], f11_1_t14);
+    store(&a[1063], f11_1_t15);
+    store(&a[1072], f11_4_t1);
+    store(&a[1074], f11_4_t6);
+    store(&a[1075], f11_4_t7);
+    store(&a[1078], f11_5_t1);
+    store(&a[1082], f11_6_t1);
+    store(&a[1083], f11_6_0);
+    store(&a[1086], f11_8_1);
+    store(&a[1091], f11_8_t1);
+    store(&a[1093], f11_8_t3);
+    store(&a[1099], n4963);
+    store(&a[1113], v12_4);
+    store(&a[1116], w12_0);
+    store(&a[1119], w12_4);
+    store(&a[1127], f12_1_t1);
+    store(&a[1131], f12_1_t5);
+    store(&a[1132], f12_1_t6);
+    store(&a[1133], f12_1_t7);
+    store(&a[1134], f12_1_t10);
+    store(&a[1135], f12_1_t11);
+    store(&a[1137], f12_1_t18);
+    store(&a[1138], f12_1_t19);
+    store(&a[1139], f12_1_1);
+    store(&a[1145], f12_3_1);
+    store(&a[1147], f12_4_t1);
+    store(&a[1151], f12_5_t2);
+    store(&a[1155], f12_6_0);
+    store(&a[1159], f12_7_t1);
+    store(&a[1161], f12_7_t2);
+    store(&a[1168], n5342);
+    store(&a[1179], f12_10_2);
+    store(&a[1182], n5464);
+    store(&a[1183], n5470);
+    store(&a[1186], n5478);
+    store(&a[1194], n5500);
+    store(&a[1205], n5581);
+    store(&a[1209], n5607);
+}
+/// Task 24 `f_11^1..3,5..6,8,12^1..3,5..6,8+F_11..12+…`: 35 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let qd12 = load(&a[23]);
-    let q_d12 = load(&a[35]);
     let qd_d12 = load(&a[47]);
     let qdd_d12 = load(&a[59]);
     let lambda12 = load(&a[71]);
-    let qddr11 = load(&a[487]);
-    let wd10_2 = load(&a[1278]);
-    let w11_4 = load(&a[1290]);
-    let wd11_4 = load(&a[1333]);
-    let v11_t1 = load(&a[1356]);
-    let v11_0 = load(&a[1357]);
-    let v11_2 = load(&a[1359]);
-    let v11_3 = load(&a[1360]);
-    let v11_4 = load(&a[1361]);
-    let w11_t1 = load(&a[1363]);
-    let w11_0 = load(&a[1366]);
-    let w11_2 = load(&a[1369]);
-    let w11_3 = load(&a[1370]);
-    let wd11_0 = load(&a[1372]);
-    let wd11_2 = load(&a[1375]);
-    let wd11_3 = load(&a[1376]);
-    let qdr12 = qd_d12 - lambda12 * (q12 - q_d12);
+    let a11_1 = load(&a[304]);
+    let a11_2 = load(&a[305]);
+    let a11_3 = load(&a[306]);
+    let a11_8 = load(&a[311]);
+    let a12_5 = load(&a[318]);
+    let v11_0 = load(&a[1029]);
+    let w11_t1 = load(&a[1038]);
+    let w11_0 = load(&a[1041]);
+    let wd11_t8 = load(&a[1049]);
+    let wd11_t9 = load(&a[1050]);
+    let f11_1_t2 = load(&a[1056]);
+    let n4917 = load(&a[1094]);
+    let w12_0 = load(&a[1116]);
+    let w12_t3 = load(&a[1117]);
+    let f12_1_t1 = load(&a[1127]);
+    let f12_1_t2 = load(&a[1128]);
     let qddr12 = qdd_d12 - lambda12 * (qd12 - qd_d12);
-    let wd11_t1 = qddr11 + wd10_2;
-    let sincos_q12 = arcgen_controller::spatial::sin_cos(q12);
-    let X12_01 = sincos_q12.0;
-    let X12_00 = sincos_q12.1;
-    let v12_2 = qd12 + v11_2;
-    let v12_0 = v11_0 * X12_00 - v11_t1 * X12_01;
-    let v12_t1 = v11_0 * X12_01 + v11_t1 * X12_00;
-    let v12_1 = -v12_t1;
-    let v12_3 = v11_3 * X12_00 + v11_4 * X12_01;
-    let v12_4 = v11_4 * X12_00 - v11_3 * X12_01;
-    let w12_2 = qdr12 + w11_2;
-    let w12_t1 = w11_0 * X12_00;
-    let w12_t2 = w11_t1 * X12_01;
-    let w12_0 = w12_t1 - w12_t2;
-    let w12_t3 = w11_0 * X12_01 + w11_t1 * X12_00;
-    let w12_3 = w11_3 * X12_00 + w11_4 * X12_01;
-    let w12_t4 = w11_3 * X12_01;
-    let w12_t5 = w11_4 * X12_00;
-    let w12_4 = w12_t5 - w12_t4;
+    let wd11_2 = wd11_t9 - wd11_t8;
+    let f11_1_t1 = 0.5 * v11_0;
+    let f11_1_t12 = w11_t1 * f11_1_t1;
+    let f11_1_t13 = w11_0 * f11_1_t2;
+    let f11_1_2 = f11_1_t12 - f11_1_t13;
+    let f11_2_2 = f11_1_t13 - f11_1_t12;
+    let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
+    let f11_5_0 = wd11_2 + 2.0 * f11_1_t13;
+    let f11_6_t2 = 2.0 * f11_1_t12;
+    let f11_6_1 = wd11_2 + f11_6_t2;
+    let f11_8_3 = n4917 - f11_6_t2;
     let wd12_2 = qddr12 + wd11_2;
+    let f12_1_t12 = w12_t3 * f12_1_t1;
+    let f12_1_t13 = w12_0 * f12_1_t2;
+    let f12_1_2 = f12_1_t12 - f12_1_t13;
+    let f12_2_2 = f12_1_t13 - f12_1_t12;
+    let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
+    let f12_5_0 = wd12_2 + 2.0 * f12_1_t13;
+    let f12_6_t2 = 2.0 * f12_1_t12;
+    let n5233 = f12_1_t13 + f12_6_t2;
+    let f12_8_t4 = wd12_2 + f12_6_t2;
+    let n5475 = a12_5 * f12_5_0;
+    let n5583 = a11_8 * f11_8_3;
+    let n5600 = a11_3 * f11_3_2 + (a11_1 * f11_1_2 + a11_2 * f11_2_2);
+    store(&a[1055], f11_1_t1);
+    store(&a[1065], f11_1_2);
+    store(&a[1068], f11_2_2);
+    store(&a[1071], f11_3_2);
+    store(&a[1080], f11_5_0);
+    store(&a[1084], f11_6_1);
+    store(&a[1096], f11_8_3);
+    store(&a[1120], wd12_2);
+    store(&a[1136], f12_1_t13);
+    store(&a[1140], f12_1_2);
+    store(&a[1142], f12_2_2);
+    store(&a[1146], f12_3_2);
+    store(&a[1153], f12_5_0);
+    store(&a[1156], n5233);
+    store(&a[1171], f12_8_t4);
+    store(&a[1185], n5475);
+    store(&a[1206], n5583);
+    store(&a[1207], n5600);
+}
+/// Task 25 `f_9^1..10+adot_9^1..5,7..10+F_9+…`: 149 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    let p9_1 = load(&a[164]);
+    let p9_2 = load(&a[165]);
+    let p9_3 = load(&a[166]);
+    let p9_4 = load(&a[167]);
+    let a9_1 = load(&a[284]);
+    let a9_2 = load(&a[285]);
+    let a9_3 = load(&a[286]);
+    let a9_4 = load(&a[287]);
+    let a9_5 = load(&a[288]);
+    let a9_6 = load(&a[289]);
+    let a9_7 = load(&a[290]);
+    let a9_8 = load(&a[291]);
+    let a9_9 = load(&a[292]);
+    let a9_10 = load(&a[293]);
+    let wd8_5 = load(&a[825]);
+    let v9_0 = load(&a[853]);
+    let w9_t1 = load(&a[862]);
+    let w9_0 = load(&a[865]);
+    let w9_2 = load(&a[868]);
+    let wd9_t1 = load(&a[878]);
+    let wd9_0 = load(&a[879]);
+    let wd9_2 = load(&a[882]);
+    let wd9_3 = load(&a[883]);
+    let wd9_t10 = load(&a[884]);
+    let wd9_4 = load(&a[885]);
+    let e9_1 = load(&a[888]);
+    let e9_2 = load(&a[889]);
+    let e9_4 = load(&a[891]);
+    let f9_1_t1 = load(&a[893]);
+    let f9_1_t2 = load(&a[894]);
+    let f9_1_t3 = load(&a[895]);
+    let f9_1_t4 = load(&a[896]);
+    let f9_1_t5 = load(&a[897]);
+    let f9_1_t6 = load(&a[898]);
+    let f9_1_t7 = load(&a[899]);
+    let f9_1_t8 = load(&a[900]);
+    let f9_1_t13 = load(&a[901]);
+    let f9_1_t14 = load(&a[902]);
+    let f9_1_t15 = load(&a[903]);
+    let n3791 = load(&a[904]);
+    let f9_4_2 = load(&a[905]);
+    let n3843 = load(&a[907]);
+    let f9_8_4 = load(&a[919]);
+    let f9_10_2 = load(&a[930]);
+    let n5776 = load(&a[1253]);
+    let n5785 = load(&a[1254]);
+    let n5831 = load(&a[1258]);
+    let n5836 = load(&a[1259]);
+    let e9_0 = v9_0 - w9_0;
+    let f9_1_t9 = f9_1_t2 * f9_1_t7;
+    let f9_1_t10 = w9_t1 * f9_1_t3;
+    let f9_1_t11 = w9_2 * f9_1_t1;
+    let f9_1_t12 = w9_0 * f9_1_t3;
+    let f9_1_t16 = f9_1_t5 * f9_1_t7;
+    let f9_1_t17 = w9_2 * f9_1_t4;
+    let f9_1_1 = f9_1_t11 + f9_1_t12;
+    let f9_1_2 = f9_1_t13 - f9_1_t14;
+    let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
+    let adot9_1_t1 = e9_1 * f9_1_1;
+    let adot9_1 = -(p9_1 * (e9_0 * f9_1_0 + adot9_1_t1 + e9_2 * f9_1_2));
+    let f9_2_0 = f9_1_t9 + f9_1_t10;
+    let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
+    let adot9_2 = -(p9_2 * (e9_0 * f9_2_0 + e9_1 * f9_2_1 + n3791));
+    let f9_3_t1 = w9_2 * f9_1_t2;
+    let f9_3_0 = f9_3_t1 - f9_1_t10;
+    let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
+    let adot9_3 = -(p9_3 * (e9_0 * f9_3_0 - adot9_1_t1 + e9_2 * f9_3_2));
+    let f9_4_t3 = f9_1_t1 * f9_1_t7;
+    let f9_4_t6 = 2.0 * f9_1_t12;
+    let f9_4_t7 = 2.0 * f9_1_t10;
+    let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
+    let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
+    let adot9_4 = -(p9_4 * (e9_0 * f9_4_0 + e9_1 * f9_4_1 + e9_2 * f9_4_2));
+    let f9_5_0 = wd9_2 + 2.0 * f9_1_t14;
+    let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
+    let n3844 = e9_0 * f9_5_0 + n3843;
+    let n3845 = e9_2 * f9_5_2;
+    let f9_6_2 = 2.0 * f9_1_t11 - wd9_t1;
+    let f9_8_1 = w9_2 * f9_1_t6 + f9_1_t6 * f9_1_t7;
+    let f9_7_t1 = 2.0 * (w9_0 * f9_1_t6);
+    let f9_7_2 = wd9_4 + (2.0 * f9_1_t17 - f9_7_t1);
+    let f9_7_5 = wd9_t1 + f9_4_t6;
+    let n3931 = e9_2 * f9_7_2;
+    let f9_8_t1 = f9_1_t3 * f9_1_t8;
+    let f9_8_t2 = 2.0 * f9_1_t16;
+    let f9_8_t3 = 2.0 * (w9_t1 * f9_1_t6);
+    let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
+    let f9_8_5 = wd9_0 - f9_4_t7;
+    let n3987 = e9_2 * f9_8_2;
+    let f9_9_0 = f9_1_t4 * f9_1_t7 + (f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
+    let f9_9_1 = wd9_3 + (f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3) - w9_2 * f9_1_t5);
+    let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
+    let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
+    let n4040 = e9_4 * f9_9_4;
+    let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
+    let n4079 = e9_4 * f9_7_2;
+    let n5822 = a9_3 * f9_3_0 + (a9_1 * f9_1_0 + a9_2 * f9_2_0)
+        + (a9_4 * f9_4_0 + a9_5 * f9_5_0);
+    let n5823 = a9_1 * f9_1_1 + a9_2 * f9_2_1 - a9_3 * f9_1_1 + (a9_4 * f9_4_1 + n5785);
+    let n5840 = n5831 + (a9_9 * f9_9_3 + a9_10 * f9_10_3);
+    let n5841 = a9_7 * f9_5_0 + a9_8 * f9_8_4 + (a9_9 * f9_9_4 + a9_10 * f9_7_2);
+    let n5842 = a9_7 * f9_7_5 + a9_8 * f9_8_5 + n5836;
+    let n5845 = a9_3 * f9_3_2 + (a9_1 * f9_1_2 + n5776) + (a9_4 * f9_4_2 + a9_5 * f9_5_2)
+        + (a9_10 * f9_10_2 + (a9_8 * f9_8_2 + (a9_6 * f9_6_2 + a9_7 * f9_7_2)));
+    store(&a[887], e9_0);
+    store(&a[906], f9_5_0);
+    store(&a[908], n3844);
+    store(&a[909], n3845);
+    store(&a[912], f9_6_2);
+    store(&a[913], f9_8_1);
+    store(&a[916], f9_7_5);
+    store(&a[917], n3931);
+    store(&a[920], f9_8_5);
+    store(&a[921], n3987);
+    store(&a[925], f9_9_0);
+    store(&a[926], f9_9_1);
+    store(&a[927], f9_9_3);
+    store(&a[928], n4040);
+    store(&a[931], f9_10_3);
+    store(&a[933], n4079);
+    store(&a[1256], n5822);
+    store(&a[1257], n5823);
+    store(&a[1260], n5840);
+    store(&a[1261], n5841);
+    store(&a[1262], n5842);
+    store(&a[1263], n5845);
+    store(&a[416], adot9_1);
+    store(&a[417], adot9_2);
+    store(&a[418], adot9_3);
+    store(&a[419], adot9_4);
+}
+/// Task 26 `f_10^1,3..10+F_10+…`: 133 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    let a10_1 = load(&a[294]);
+    let a10_2 = load(&a[295]);
+    let a10_3 = load(&a[296]);
+    let a10_4 = load(&a[297]);
+    let a10_5 = load(&a[298]);
+    let a10_6 = load(&a[299]);
+    let a10_7 = load(&a[300]);
+    let a10_8 = load(&a[301]);
+    let a10_9 = load(&a[302]);
+    let a10_10 = load(&a[303]);
+    let wd9_5 = load(&a[886]);
+    let f9_1_t6 = load(&a[898]);
+    let v10_3 = load(&a[945]);
+    let v10_t5 = load(&a[948]);
+    let v10_t6 = load(&a[949]);
+    let w10_1 = load(&a[950]);
+    let w10_0 = load(&a[953]);
+    let w10_2 = load(&a[955]);
+    let w10_3 = load(&a[958]);
+    let w10_5 = load(&a[961]);
+    let wd10_1 = load(&a[963]);
+    let wd10_0 = load(&a[964]);
+    let wd10_2 = load(&a[965]);
+    let wd10_3 = load(&a[966]);
+    let wd10_5 = load(&a[967]);
+    let e10_1 = load(&a[969]);
+    let f10_1_t1 = load(&a[973]);
+    let f10_1_t2 = load(&a[974]);
+    let f10_1_t3 = load(&a[975]);
+    let f10_1_t6 = load(&a[976]);
+    let w11_4 = load(&a[977]);
+    let f10_1_t10 = load(&a[980]);
+    let f10_1_t12 = load(&a[981]);
+    let f10_1_t16 = load(&a[982]);
+    let f10_6_t3 = load(&a[1000]);
+    let wd11_4 = load(&a[1004]);
+    let n4494 = load(&a[1017]);
+    let v10_5 = v10_t5 - v10_t6;
+    let e10_3 = v10_3 - w10_3;
+    let e10_5 = v10_5 - w10_5;
+    let f10_1_t4 = 0.5 * v10_3;
+    let f10_1_t5 = 0.5 * v10_5;
+    let f10_1_t7 = w10_2 * f10_1_t2;
+    let f10_1_t11 = w10_1 * f10_1_t1;
+    let f10_1_t13 = f10_1_t2 * w11_4;
+    let f10_1_t14 = f10_1_t5 * f10_1_t6;
+    let f10_1_t15 = f9_1_t6 * w10_0;
+    let f10_2_2 = f10_1_t11 + f10_1_t12;
+    let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
+    let f10_4_t1 = w10_1 * f10_1_t2;
+    let f10_4_t2 = w10_0 * f10_1_t1;
+    let f10_4_t3 = 2.0 * f10_4_t1;
+    let f10_4_t4 = -2.0 * f10_4_t1;
+    let f10_4_2 = 2.0 * f10_4_t2 - f10_4_t3;
+    let f10_5_t1 = f10_1_t1 * f10_1_t6;
+    let f10_5_t2 = 2.0 * (w10_2 * f10_1_t3);
+    let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
+    let f10_5_t3 = 2.0 * f10_1_t7;
+    let f10_5_2 = wd10_0 - f10_5_t3;
+    let n4310 = e10_1 * f10_5_1;
+    let f10_6_t1 = f10_1_t2 * f10_1_t6;
+    let f10_6_t2 = 2.0 * f10_1_t11;
+    let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
+    let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
+    let n4331 = e10_1 * f10_6_1;
+    let f10_7_t1 = f10_1_t1 * w11_4;
+    let f10_7_t2 = 2.0 * (w10_1 * f10_1_t4);
+    let f10_7_t3 = 2.0 * (w10_2 * f10_1_t4);
+    let f10_7_t4 = w10_5 * f10_1_t1 + f10_7_t3;
+    let f10_7_1 = f9_1_t6 * f10_1_t6 + (f10_7_t2 - f10_1_t15) + wd11_4;
+    let f10_7_2 = wd9_5 + (f10_7_t1 + (f10_1_t14 + f10_7_t4) - w10_0 * f10_1_t5);
+    let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
+    let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
+    let n4385 = e10_1 * f10_7_1;
+    let n4392 = e10_5 * f10_7_5;
+    let f10_8_t1 = w10_5 * f10_1_t2;
+    let f10_9_2 = w10_0 * f10_1_t4 + f10_1_t4 * f10_1_t6;
+    let n4425 = f10_4_t2 + f10_5_t2;
+    let f10_8_t2 = 2.0 * (f9_1_t6 * w10_2);
+    let f10_8_t3 = 2.0 * (w10_1 * f10_1_t5);
+    let f10_8_0 = wd10_5 + (2.0 * f10_1_t15 - f10_7_t2);
+    let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
+    let f10_8_3 = f10_6_t2 - wd10_2;
+    let n4450 = e10_3 * f10_8_3;
+    let f10_9_t1 = 2.0 * f10_1_t14;
+    let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
+    let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
+    let f10_9_3 = wd10_1 + f10_6_t3;
+    let f10_9_4 = f10_5_t3 + n4494;
+    let n4502 = e10_1 * f10_9_1;
+    let n4506 = e10_3 * f10_9_3;
+    let f10_10_0 = f9_1_t6 * w10_5 + f9_1_t6 * w11_4;
+    let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
+    let n4545 = e10_3 * f10_9_1;
+    let n5679 = a10_5 * f10_5_1;
+    let n5687 = a10_7 * f10_7_4;
+    let n5688 = a10_7 * f10_7_5;
+    let n5689 = a10_8 * f10_8_0;
+    let n5693 = a10_8 * f10_8_3;
+    let n5706 = a10_10 * f10_8_0;
+    let n5727 = a10_10 * f10_10_0 - a10_9 * f10_9_t2;
+    let n5728 = a10_9 * f10_9_3 + a10_10 * f10_9_1;
+    let n5729 = a10_9 * f10_9_4 + a10_10 * f10_10_4;
+    let n5732 = a10_9 * f10_9_1 + (a10_6 * f10_6_1 + a10_7 * f10_7_1 - a10_8 * f10_9_2);
+    let n5739 = a10_3 * f10_3_2 + (a10_2 * f10_2_2 - a10_1 * f10_2_2)
+        + (a10_4 * f10_4_2 + a10_5 * f10_5_2)
+        + (a10_9 * f10_9_2 + (a10_8 * f10_8_2 + (a10_6 * f10_6_2 + a10_7 * f10_7_2)));
+    store(&a[971], e10_3);
+    store(&a[972], e10_5);
+    store(&a[978], f10_1_t7);
+    store(&a[984], f10_2_2);
+    store(&a[988], f10_3_2);
+    store(&a[989], f10_4_t2);
+    store(&a[990], f10_4_t3);
+    store(&a[991], f10_4_t4);
+    store(&a[992], f10_4_2);
+    store(&a[995], f10_5_t1);
+    store(&a[996], f10_5_t2);
+    store(&a[998], f10_5_2);
+    store(&a[999], n4310);
+    store(&a[1001], f10_6_2);
+    store(&a[1003], n4331);
+    store(&a[1005], f10_7_2);
+    store(&a[1006], f10_7_4);
+    store(&a[1007], n4385);
+    store(&a[1009], n4392);
+    store(&a[1010], f10_9_2);
+    store(&a[1011], n4425);
+    store(&a[1012], f10_8_0);
+    store(&a[1013], f10_8_2);
+    store(&a[1014], n4450);
+    store(&a[1018], f10_9_t2);
+    store(&a[1019], f10_9_4);
+    store(&a[1020], n4502);
+    store(&a[1021], n4506);
+    store(&a[1022], f10_10_0);
+    store(&a[1023], f10_10_4);
+    store(&a[1024], n4545);
+    store(&a[1229], n5679);
+    store(&a[1230], n5687);
+    store(&a[1231], n5688);
+    store(&a[1232], n5689);
+    store(&a[1233], n5693);
+    store(&a[1234], n5706);
+    store(&a[1237], n5727);
+    store(&a[1238], n5728);
+    store(&a[1239], n5729);
+    store(&a[1240], n5732);
+    store(&a[1246], n5739);
+}
+/// Task 27 `adot_9^7..9,10^1..2,6..8+f_10^1..2,4,6..9+F_10+…`: 57 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let p10_1 = load(&a[174]);
+    let p10_2 = load(&a[175]);
+    let a10_1 = load(&a[294]);
+    let a10_2 = load(&a[295]);
+    let a10_3 = load(&a[296]);
+    let a10_4 = load(&a[297]);
+    let a10_6 = load(&a[299]);
+    let a10_7 = load(&a[300]);
+    let a10_8 = load(&a[301]);
+    let a10_9 = load(&a[302]);
+    let v9_5 = load(&a[861]);
+    let w9_5 = load(&a[877]);
+    let f9_7_5 = load(&a[916]);
+    let f9_8_5 = load(&a[920]);
+    let f9_9_5 = load(&a[924]);
+    let v10_2 = load(&a[941]);
+    let w10_2 = load(&a[955]);
+    let wd10_0 = load(&a[964]);
+    let e10_0 = load(&a[968]);
+    let e10_1 = load(&a[969]);
+    let e10_3 = load(&a[971]);
+    let f10_1_t7 = load(&a[978]);
+    let f10_1_t8 = load(&a[979]);
+    let f10_1_1 = load(&a[983]);
+    let f10_2_2 = load(&a[984]);
+    let f10_2_1 = load(&a[985]);
+    let f10_4_t2 = load(&a[989]);
+    let f10_4_t3 = load(&a[990]);
+    let f10_4_t4 = load(&a[991]);
+    let f10_5_t1 = load(&a[995]);
+    let f10_5_t2 = load(&a[996]);
+    let n4425 = load(&a[1011]);
+    let n5673 = load(&a[1228]);
+    let n5679 = load(&a[1229]);
+    let n5687 = load(&a[1230]);
+    let n5688 = load(&a[1231]);
+    let n5689 = load(&a[1232]);
+    let n5693 = load(&a[1233]);
+    let n5706 = load(&a[1234]);
+    let n5708 = load(&a[1235]);
+    let n5713 = load(&a[1236]);
+    let n5727 = load(&a[1237]);
+    let n5728 = load(&a[1238]);
+    let n5729 = load(&a[1239]);
+    let n5732 = load(&a[1240]);
+    let e9_5 = v9_5 - w9_5;
+    let n3937 = e9_5 * f9_7_5;
+    let n3993 = e9_5 * f9_8_5;
+    let n4042 = e9_5 * f9_9_5;
+    let e10_2 = v10_2 - w10_2;
+    let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
+    let adot10_1_t1 = e10_2 * f10_2_2;
+    let adot10_1 = -(p10_1 * (e10_0 * f10_1_0 + e10_1 * f10_1_1 - adot10_1_t1));
+    let f10_3_0 = f10_1_t7 + f10_1_t8;
+    let adot10_2_t1 = e10_0 * f10_3_0;
+    let adot10_2 = -(p10_2 * (adot10_1_t1 + (e10_1 * f10_2_1 - adot10_2_t1)));
+    let f10_4_1 = wd10_0 + 2.0 * f10_1_t8;
+    let f10_6_0 = f10_4_t3 - f10_5_t2;
+    let n4330 = e10_0 * f10_6_0;
+    let f10_7_3 = f10_4_t4 - f10_5_t2;
+    let n4388 = e10_3 * f10_7_3;
+    let f10_8_4 = f10_5_t1 - n4425;
+    let n4452 = e9_5 * f10_8_4;
+    let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
+    let n5734 = a10_7 * f10_7_3 + n5693 + n5728;
+    let n5735 = n5687 + a10_8 * f10_8_4 + n5729;
+    let n5736 = n5688 + a10_8 * f10_4_1 + (a10_9 * f10_9_5 + n5706);
+    let n5737 = a10_3 * f10_3_0 + (a10_1 * f10_1_0 - a10_2 * f10_3_0) + n5713
+        + (a10_6 * f10_6_0 + n5689 + n5727);
+    let n5738 = n5673 + n5708 + (a10_4 * f10_4_1 + n5679) + n5732;
+    store(&a[892], e9_5);
+    store(&a[918], n3937);
+    store(&a[923], n3993);
+    store(&a[929], n4042);
+    store(&a[970], e10_2);
+    store(&a[986], adot10_2_t1);
+    store(&a[994], f10_4_1);
+    store(&a[1002], n4330);
+    store(&a[1008], n4388);
+    store(&a[1015], n4452);
+    store(&a[1016], f10_9_5);
+    store(&a[1241], n5734);
+    store(&a[1242], n5735);
+    store(&a[1243], n5736);
+    store(&a[1244], n5737);
+    store(&a[1245], n5738);
+    store(&a[426], adot10_1);
+    store(&a[427], adot10_2);
+}
+/// Task 28 `adot_10^3..10`: 62 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let p10_3 = load(&a[176]);
+    let p10_4 = load(&a[177]);
+    let p10_5 = load(&a[178]);
+    let p10_6 = load(&a[179]);
+    let p10_7 = load(&a[180]);
+    let p10_8 = load(&a[181]);
+    let p10_9 = load(&a[182]);
+    let p10_10 = load(&a[183]);
+    let e9_5 = load(&a[892]);
+    let e10_0 = load(&a[968]);
+    let e10_1 = load(&a[969]);
+    let e10_2 = load(&a[970]);
+    let e10_5 = load(&a[972]);
+    let adot10_2_t1 = load(&a[986]);
+    let f10_3_1 = load(&a[987]);
+    let f10_3_2 = load(&a[988]);
+    let f10_4_2 = load(&a[992]);
+    let f10_4_0 = load(&a[993]);
+    let f10_4_1 = load(&a[994]);
+    let f10_5_0 = load(&a[997]);
+    let f10_5_2 = load(&a[998]);
+    let n4310 = load(&a[999]);
+    let f10_6_2 = load(&a[1001]);
+    let n4330 = load(&a[1002]);
+    let n4331 = load(&a[1003]);
+    let f10_7_2 = load(&a[1005]);
+    let f10_7_4 = load(&a[1006]);
+    let n4385 = load(&a[1007]);
+    let n4388 = load(&a[1008]);
+    let n4392 = load(&a[1009]);
+    let f10_9_2 = load(&a[1010]);
+    let f10_8_0 = load(&a[1012]);
+    let f10_8_2 = load(&a[1013]);
+    let n4450 = load(&a[1014]);
+    let n4452 = load(&a[1015]);
+    let f10_9_5 = load(&a[1016]);
+    let f10_9_t2 = load(&a[1018]);
+    let f10_9_4 = load(&a[1019]);
+    let n4502 = load(&a[1020]);
+    let n4506 = load(&a[1021]);
+    let f10_10_0 = load(&a[1022]);
+    let f10_10_4 = load(&a[1023]);
+    let n4545 = load(&a[1024]);
+    let adot10_3 = -(p10_3 * (adot10_2_t1 + e10_1 * f10_3_1 + e10_2 * f10_3_2));
+    let adot10_4 = -(p10_4 * (e10_0 * f10_4_0 + e10_1 * f10_4_1 + e10_2 * f10_4_2));
+    let adot10_5 = -(p10_5 * (e10_0 * f10_5_0 + n4310 + e10_2 * f10_5_2));
+    let adot10_6 = -(p10_6 * (n4330 + n4331 + e10_2 * f10_6_2));
+    let adot10_7 = -(p10_7 * (n4385 + e10_2 * f10_7_2 + n4388 + e9_5 * f10_7_4 + n4392));
+    let adot10_8 = -(p10_8
+        * (e10_0 * f10_8_0 - e10_1 * f10_9_2 + e10_2 * f10_8_2 + n4450 + n4452
+            + e10_5 * f10_4_1));
+    let adot10_9 = -(p10_9
+        * (n4502 - e10_0 * f10_9_t2 + e10_2 * f10_9_2 + n4506 + e9_5 * f10_9_4
+            + e10_5 * f10_9_5));
+    let adot10_10 = -(p10_10
+        * (e10_0 * f10_10_0 + n4545 + e9_5 * f10_10_4 + e10_5 * f10_8_0));
+    store(&a[428], adot10_3);
+    store(&a[429], adot10_4);
+    store(&a[430], adot10_5);
+    store(&a[431], adot10_6);
+    store(&a[432], adot10_7);
+    store(&a[433], adot10_8);
+    store(&a[434], adot10_9);
+    store(&a[435], adot10_10);
+}
+/// Task 29 `f_11^1..10,12^7..8+F_11..12+…`: 138 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    let a11_1 = load(&a[304]);
+    let a11_2 = load(&a[305]);
+    let a11_3 = load(&a[306]);
+    let a11_4 = load(&a[307]);
+    let a11_5 = load(&a[308]);
+    let a11_6 = load(&a[309]);
+    let a11_7 = load(&a[310]);
+    let a11_8 = load(&a[311]);
+    let a11_9 = load(&a[312]);
+    let a11_10 = load(&a[313]);
+    let a12_7 = load(&a[320]);
+    let a12_8 = load(&a[321]);
+    let a12_10 = load(&a[323]);
+    let w10_5 = load(&a[961]);
+    let wd10_5 = load(&a[967]);
+    let w11_4 = load(&a[977]);
+    let wd11_4 = load(&a[1004]);
+    let X11_00 = load(&a[1026]);
+    let v11_3 = load(&a[1033]);
+    let w11_t1 = load(&a[1038]);
+    let w11_0 = load(&a[1041]);
+    let w11_2 = load(&a[1044]);
+    let wd11_t1 = load(&a[1046]);
+    let wd11_t5 = load(&a[1047]);
+    let wd11_0 = load(&a[1048]);
+    let wd11_3 = load(&a[1051]);
+    let n4643 = load(&a[1052]);
+    let n4645 = load(&a[1053]);
+    let n4647 = load(&a[1054]);
+    let f11_1_t1 = load(&a[1055]);
+    let f11_1_t2 = load(&a[1056]);
+    let f11_1_t5 = load(&a[1057]);
+    let f11_1_t6 = load(&a[1058]);
+    let f11_1_t7 = load(&a[1059]);
+    let f11_1_t9 = load(&a[1060]);
+    let f11_1_t11 = load(&a[1061]);
+    let f11_1_t14 = load(&a[1062]);
+    let f11_1_t15 = load(&a[1063]);
+    let f11_4_t1 = load(&a[1072]);
+    let f11_4_t6 = load(&a[1074]);
+    let f11_4_t7 = load(&a[1075]);
+    let f11_5_t1 = load(&a[1078]);
+    let f11_5_0 = load(&a[1080]);
+    let f11_6_t1 = load(&a[1082]);
+    let f11_6_1 = load(&a[1084]);
+    let f11_8_t1 = load(&a[1091]);
+    let f11_8_t3 = load(&a[1093]);
+    let f12_1_t5 = load(&a[1131]);
+    let f12_1_t6 = load(&a[1132]);
+    let f12_1_t18 = load(&a[1137]);
+    let f12_7_t1 = load(&a[1159]);
+    let f12_7_t2 = load(&a[1161]);
+    let n5342 = load(&a[1168]);
+    let n5478 = load(&a[1186]);
+    let n5581 = load(&a[1205]);
+    let n5583 = load(&a[1206]);
+    let n5600 = load(&a[1207]);
+    let n5607 = load(&a[1209]);
+    let wd11_5 = n4643 - n4645 - n4647 + X11_00 * wd11_t5;
+    let f11_1_t4 = 0.5 * v11_3;
+    let f11_1_t8 = f11_1_t2 * f11_1_t7;
+    let f11_1_t10 = w11_2 * f11_1_t1;
+    let f11_1_t16 = w11_2 * f11_1_t4;
+    let f11_1_1 = f11_1_t10 + f11_1_t11;
+    let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
+    let f11_2_0 = f11_1_t8 + f11_1_t9;
+    let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
+    let f11_3_t1 = w11_2 * f11_1_t2;
+    let f11_3_0 = f11_3_t1 - f11_1_t9;
+    let f11_4_t2 = w11_0 * f11_1_t1;
+    let f11_4_t3 = f11_1_t1 * f11_1_t7;
+    let f11_4_t4 = 2.0 * f11_4_t1;
+    let f11_4_t5 = 2.0 * f11_4_t2;
+    let f11_4_2 = f11_4_t4 + f11_4_t5;
+    let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
+    let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
+    let f11_5_1 = 2.0 * f11_5_t1 - f11_4_t5;
+    let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
+    let f11_6_2 = 2.0 * f11_1_t10 - wd11_t1;
+    let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
+    let f11_7_t1 = 2.0 * (w11_0 * f11_1_t6);
+    let f11_8_0 = wd11_5
+        + (w11_4 * f11_1_t1
+            + (w10_5 * f11_1_t1 + 2.0 * (w11_t1 * f11_1_t4) + 2.0 * (w11_0 * f11_1_t5)));
+    let f11_7_2 = wd11_4 + (2.0 * f11_1_t16 - f11_7_t1);
+    let f11_8_4 = f11_6_t1 + (-2.0 * f11_4_t2 - f11_5_t1);
+    let f11_8_t2 = 2.0 * f11_1_t15;
+    let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
+    let f11_9_5 = f11_4_t4 - f11_4_t5;
+    let f11_9_0 = wd10_5 + (f11_1_t4 * f11_1_t7 + (f11_7_t1 - f11_1_t16));
+    let f11_9_3 = f11_1_t10 - f11_4_t3 - wd11_t1;
+    let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
+    let f11_10_2 = w11_4 * f11_1_t4 + w10_5 * f11_1_t4;
+    let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
+    let f12_7_1 = f12_1_t5 * f12_1_t6 - (f12_7_t1 + (f12_1_t18 + f12_7_t2)) - wd11_5;
+    let f12_8_0 = wd11_5 + (f12_7_t1 + n5342);
+    let n5481 = a12_7 * f12_7_1;
+    let n5503 = a12_10 * f12_8_0;
+    let n5518 = n5478 + a12_8 * f12_8_0;
+    let n5605 = a11_1 * f11_1_1 + a11_2 * f11_2_1 - a11_3 * f11_1_1
+        + (a11_4 * f11_4_1 + a11_5 * f11_5_1);
+    let n5611 = n5581 + (a11_6 * f11_6_1 - a11_7 * f11_8_0);
+    let n5618 = a11_9 * f11_9_5 + a11_10 * f11_8_0;
+    let n5622 = a11_7 * f11_7_3 + n5583 + (a11_9 * f11_9_3 + a11_10 * f11_10_3);
+    let n5623 = a11_7 * f11_5_0 + a11_8 * f11_8_4 + (a11_9 * f11_9_4 + a11_10 * f11_7_2);
+    let n5625 = a11_3 * f11_3_0 + (a11_1 * f11_1_0 + a11_2 * f11_2_0)
+        + (a11_4 * f11_4_0 + a11_5 * f11_5_0)
+        + (a11_9 * f11_9_0 + (a11_8 * f11_8_0 + n5607));
+    let n5627 = n5600 + (a11_4 * f11_4_2 + a11_5 * f11_5_2)
+        + (a11_10 * f11_10_2 + (a11_8 * f11_8_2 + (a11_6 * f11_6_2 + a11_7 * f11_7_2)));
+    store(&a[1064], f11_1_1);
+    store(&a[1066], f11_1_0);
+    store(&a[1067], f11_2_0);
+    store(&a[1069], f11_2_1);
+    store(&a[1070], f11_3_0);
+    store(&a[1073], f11_4_2);
+    store(&a[1076], f11_4_0);
+    store(&a[1077], f11_4_1);
+    store(&a[1079], f11_5_1);
+    store(&a[1081], f11_5_2);
+    store(&a[1085], f11_6_2);
+    store(&a[1087], f11_7_3);
+    store(&a[1088], f11_8_0);
+    store(&a[1089], f11_7_2);
+    store(&a[1092], f11_8_4);
+    store(&a[1095], f11_8_2);
+    store(&a[1098], f11_9_5);
+    store(&a[1100], f11_9_0);
+    store(&a[1102], f11_9_3);
+    store(&a[1103], f11_9_4);
+    store(&a[1104], f11_10_2);
+    store(&a[1105], f11_10_3);
+    store(&a[1162], f12_7_1);
+    store(&a[1169], f12_8_0);
+    store(&a[1188], n5481);
+    store(&a[1195], n5503);
+    store(&a[1199], n5518);
+    store(&a[1208], n5605);
+    store(&a[1210], n5611);
+    store(&a[1212], n5618);
+    store(&a[1213], n5622);
+    store(&a[1214], n5623);
+    store(&a[1215], n5625);
+    store(&a[1216], n5627);
+}
+/// Task 30 `f_11^7..8,12^1..2,4,6..7,9+wd_12+F_11..12`: 43 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let a11_7 = load(&a[310]);
+    let a11_8 = load(&a[311]);
+    let a12_2 = load(&a[315]);
+    let a12_4 = load(&a[317]);
+    let a12_7 = load(&a[320]);
+    let qdr12 = load(&a[469]);
+    let wd11_4 = load(&a[1004]);
+    let v11_t1 = load(&a[1027]);
+    let v11_0 = load(&a[1029]);
+    let v11_3 = load(&a[1033]);
+    let v11_4 = load(&a[1034]);
+    let wd11_t1 = load(&a[1046]);
+    let wd11_0 = load(&a[1048]);
+    let wd11_3 = load(&a[1051]);
+    let f11_4_t6 = load(&a[1074]);
+    let f11_4_t7 = load(&a[1075]);
+    let X12_01 = load(&a[1106]);
+    let X12_00 = load(&a[1107]);
+    let f12_1_t10 = load(&a[1134]);
+    let f12_1_t11 = load(&a[1135]);
+    let f12_1_t19 = load(&a[1138]);
+    let n5464 = load(&a[1182]);
+    let n5470 = load(&a[1183]);
+    let f11_7_5 = wd11_t1 + f11_4_t6;
+    let f11_8_5 = wd11_0 - f11_4_t7;
     let wd12_t1 = wd11_0 - qdr12 * v11_t1;
     let wd12_t2 = wd11_t1 + qdr12 * v11_0;
     let wd12_t3 = wd11_3 + qdr12 * v11_4;
@@ -3800,627 +3798,44 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     let wd12_t5 = X12_00 * wd12_t1;
     let wd12_t6 = X12_01 * wd12_t2;
     let wd12_0 = wd12_t5 - wd12_t6;
+    let wd12_t7 = X12_01 * wd12_t1 + X12_00 * wd12_t2;
     let wd12_3 = X12_00 * wd12_t3 + X12_01 * wd12_t4;
     let wd12_t8 = X12_01 * wd12_t3;
     let wd12_t9 = X12_00 * wd12_t4;
     let wd12_4 = wd12_t9 - wd12_t8;
-    let e12_0 = v12_0 - w12_0;
-    let e12_1 = w12_t3 - v12_t1;
-    let e12_2 = v12_2 - w12_2;
-    let e12_3 = v12_3 - w12_3;
-    let e12_4 = v12_4 - w12_4;
-    store(&a[489], qdr12);
-    store(&a[1371], wd11_t1);
-    store(&a[1446], X12_01);
-    store(&a[1447], X12_00);
-    store(&a[1448], v12_2);
-    store(&a[1449], v12_0);
-    store(&a[1450], v12_1);
-    store(&a[1451], v12_3);
-    store(&a[1452], v12_4);
-    store(&a[1453], w12_2);
-    store(&a[1454], w12_t1);
-    store(&a[1455], w12_t2);
-    store(&a[1456], w12_0);
-    store(&a[1457], w12_t3);
-    store(&a[1458], w12_t4);
-    store(&a[1459], w12_t5);
-    store(&a[1460], w12_4);
-    store(&a[1461], wd12_2);
-    store(&a[1462], wd12_t1);
-    store(&a[1463], wd12_t2);
-    store(&a[1464], wd12_t5);
-    store(&a[1465], wd12_t6);
-    store(&a[1466], wd12_0);
-    store(&a[1468], wd12_3);
-    store(&a[1469], wd12_t8);
-    store(&a[1470], wd12_t9);
-    store(&a[1471], wd12_4);
-    store(&a[1472], e12_0);
-    store(&a[1473], e12_1);
-    store(&a[1474], e12_2);
-    store(&a[1475], e12_3);
-    store(&a[1476], e12_4);
-}
-/// Task 57 `fshared_11`: 53 operations (estimate).
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
-    let w10_5 = load(&a[1273]);
-    let w11_4 = load(&a[1290]);
-    let wd11_4 = load(&a[1333]);
-    let v11_0 = load(&a[1357]);
-    let v11_1 = load(&a[1358]);
-    let v11_2 = load(&a[1359]);
-    let v11_3 = load(&a[1360]);
-    let v11_4 = load(&a[1361]);
-    let v11_5 = load(&a[1362]);
-    let w11_t1 = load(&a[1363]);
-    let w11_0 = load(&a[1366]);
-    let w11_t4 = load(&a[1367]);
-    let w11_t5 = load(&a[1368]);
-    let w11_2 = load(&a[1369]);
-    let wd11_2 = load(&a[1375]);
-    let wd11_5 = load(&a[1377]);
-    let e11_1 = load(&a[1379]);
-    let f11_1_t1 = 0.5 * v11_0;
-    let f11_1_t2 = 0.5 * v11_1;
-    let f11_1_t3 = 0.5 * v11_2;
-    let f11_1_t4 = 0.5 * v11_3;
-    let f11_1_t5 = 0.5 * v11_4;
-    let f11_1_t6 = 0.5 * v11_5;
-    let f11_1_t7 = w11_t4 - w11_t5;
-    let f11_1_t8 = f11_1_t2 * f11_1_t7;
-    let f11_1_t9 = w11_t1 * f11_1_t3;
-    let f11_1_t10 = w11_2 * f11_1_t1;
-    let f11_1_t11 = w11_0 * f11_1_t3;
-    let f11_1_t12 = w11_t1 * f11_1_t1;
-    let f11_1_t13 = w11_0 * f11_1_t2;
-    let f11_1_t14 = w11_4 * f11_1_t3;
-    let f11_1_t15 = f11_1_t5 * f11_1_t7;
-    let f11_1_t16 = w11_2 * f11_1_t4;
-    let f11_1_1 = f11_1_t10 + f11_1_t11;
-    let adot11_1_t1 = e11_1 * f11_1_1;
-    let f11_3_t1 = w11_2 * f11_1_t2;
-    let f11_4_t1 = w11_t1 * f11_1_t2;
-    let f11_4_t2 = w11_0 * f11_1_t1;
-    let f11_4_t3 = f11_1_t1 * f11_1_t7;
-    let f11_4_t4 = 2.0 * f11_4_t1;
-    let f11_4_t5 = 2.0 * f11_4_t2;
-    let f11_4_t6 = 2.0 * f11_1_t11;
-    let f11_4_t7 = 2.0 * f11_1_t9;
-    let f11_5_t1 = w11_2 * f11_1_t3;
-    let f11_5_0 = wd11_2 + 2.0 * f11_1_t13;
-    let f11_6_t1 = f11_1_t3 * f11_1_t7;
-    let f11_6_t2 = 2.0 * f11_1_t12;
-    let f11_8_1 = w11_2 * f11_1_t6 + f11_1_t6 * f11_1_t7;
-    let f11_7_t1 = 2.0 * (w11_0 * f11_1_t6);
-    let f11_8_0 = wd11_5
-        + (w11_4 * f11_1_t1
-            + (w10_5 * f11_1_t1 + 2.0 * (w11_t1 * f11_1_t4) + 2.0 * (w11_0 * f11_1_t5)));
-    let f11_7_2 = wd11_4 + (2.0 * f11_1_t16 - f11_7_t1);
-    let f11_8_t1 = w10_5 * f11_1_t3;
-    let f11_8_t2 = 2.0 * f11_1_t15;
-    let f11_8_t3 = 2.0 * (w11_t1 * f11_1_t6);
-    store(&a[1384], f11_1_t4);
-    store(&a[1385], f11_1_t5);
-    store(&a[1386], f11_1_t6);
-    store(&a[1387], f11_1_t7);
-    store(&a[1388], f11_1_t8);
-    store(&a[1389], f11_1_t9);
-    store(&a[1390], f11_1_t10);
-    store(&a[1391], f11_1_t11);
-    store(&a[1392], f11_1_t12);
-    store(&a[1393], f11_1_t13);
-    store(&a[1394], f11_1_t14);
-    store(&a[1395], f11_1_t15);
-    store(&a[1396], f11_1_t16);
-    store(&a[1397], f11_1_1);
-    store(&a[1400], adot11_1_t1);
-    store(&a[1404], f11_3_t1);
-    store(&a[1407], f11_4_t1);
-    store(&a[1408], f11_4_t2);
-    store(&a[1409], f11_4_t3);
-    store(&a[1410], f11_4_t4);
-    store(&a[1411], f11_4_t5);
-    store(&a[1413], f11_4_t6);
-    store(&a[1414], f11_4_t7);
-    store(&a[1417], f11_5_t1);
-    store(&a[1419], f11_5_0);
-    store(&a[1421], f11_6_t1);
-    store(&a[1423], f11_6_t2);
-    store(&a[1426], f11_8_1);
-    store(&a[1428], f11_7_t1);
-    store(&a[1429], f11_8_0);
-    store(&a[1430], f11_7_2);
-    store(&a[1432], f11_8_t1);
-    store(&a[1434], f11_8_t2);
-    store(&a[1435], f11_8_t3);
-}
-/// Task 58 `f_11^1..5`: 54 operations (estimate).
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
-    let p11_1 = load(&a[184]);
-    let p11_2 = load(&a[185]);
-    let p11_3 = load(&a[186]);
-    let p11_4 = load(&a[187]);
-    let p11_5 = load(&a[188]);
-    let wd11_t1 = load(&a[1371]);
-    let wd11_0 = load(&a[1372]);
-    let wd11_2 = load(&a[1375]);
-    let e11_0 = load(&a[1378]);
-    let e11_1 = load(&a[1379]);
-    let e11_2 = load(&a[1380]);
-    let f11_1_t8 = load(&a[1388]);
-    let f11_1_t9 = load(&a[1389]);
-    let f11_1_t10 = load(&a[1390]);
-    let f11_1_t11 = load(&a[1391]);
-    let f11_1_t12 = load(&a[1392]);
-    let f11_1_t13 = load(&a[1393]);
-    let adot11_1_t1 = load(&a[1400]);
-    let f11_3_t1 = load(&a[1404]);
-    let f11_4_t3 = load(&a[1409]);
-    let f11_4_t4 = load(&a[1410]);
-    let f11_4_t5 = load(&a[1411]);
-    let f11_4_t6 = load(&a[1413]);
-    let f11_4_t7 = load(&a[1414]);
-    let f11_5_t1 = load(&a[1417]);
-    let f11_5_0 = load(&a[1419]);
-    let f11_1_2 = f11_1_t12 - f11_1_t13;
-    let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
-    let adot11_1 = -(p11_1 * (e11_0 * f11_1_0 + adot11_1_t1 + e11_2 * f11_1_2));
-    let f11_2_0 = f11_1_t8 + f11_1_t9;
-    let f11_2_2 = f11_1_t13 - f11_1_t12;
-    let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
-    let adot11_2 = -(p11_2 * (e11_0 * f11_2_0 + e11_1 * f11_2_1 + e11_2 * f11_2_2));
-    let f11_3_0 = f11_3_t1 - f11_1_t9;
-    let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
-    let adot11_3 = -(p11_3 * (e11_0 * f11_3_0 - adot11_1_t1 + e11_2 * f11_3_2));
-    let f11_4_2 = f11_4_t4 + f11_4_t5;
-    let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
-    let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
-    let adot11_4 = -(p11_4 * (e11_0 * f11_4_0 + e11_1 * f11_4_1 + e11_2 * f11_4_2));
-    let f11_5_1 = 2.0 * f11_5_t1 - f11_4_t5;
-    let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
-    let adot11_5 = -(p11_5 * (e11_0 * f11_5_0 + e11_1 * f11_5_1 + e11_2 * f11_5_2));
-    store(&a[1398], f11_1_2);
-    store(&a[1399], f11_1_0);
-    store(&a[1401], f11_2_0);
-    store(&a[1402], f11_2_2);
-    store(&a[1403], f11_2_1);
-    store(&a[1405], f11_3_0);
-    store(&a[1406], f11_3_2);
-    store(&a[1412], f11_4_2);
-    store(&a[1415], f11_4_0);
-    store(&a[1416], f11_4_1);
-    store(&a[1418], f11_5_1);
-    store(&a[1420], f11_5_2);
-    store(&a[436], adot11_1);
-    store(&a[437], adot11_2);
-    store(&a[438], adot11_3);
-    store(&a[439], adot11_4);
-    store(&a[440], adot11_5);
-}
-/// Task 59 `f_11^6..8`: 52 operations (estimate).
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
-    let p11_6 = load(&a[189]);
-    let p11_7 = load(&a[190]);
-    let p11_8 = load(&a[191]);
-    let wd11_t1 = load(&a[1371]);
-    let wd11_0 = load(&a[1372]);
-    let wd11_t8 = load(&a[1373]);
-    let wd11_t9 = load(&a[1374]);
-    let wd11_2 = load(&a[1375]);
-    let wd11_3 = load(&a[1376]);
-    let e11_0 = load(&a[1378]);
-    let e11_1 = load(&a[1379]);
-    let e11_2 = load(&a[1380]);
-    let e11_3 = load(&a[1381]);
-    let e11_4 = load(&a[1382]);
-    let e11_5 = load(&a[1383]);
-    let f11_1_t10 = load(&a[1390]);
-    let f11_1_t14 = load(&a[1394]);
-    let f11_4_t1 = load(&a[1407]);
-    let f11_4_t2 = load(&a[1408]);
-    let f11_4_t4 = load(&a[1410]);
-    let f11_4_t6 = load(&a[1413]);
-    let f11_4_t7 = load(&a[1414]);
-    let f11_5_t1 = load(&a[1417]);
-    let f11_5_0 = load(&a[1419]);
-    let f11_6_t1 = load(&a[1421]);
-    let f11_6_t2 = load(&a[1423]);
-    let f11_8_1 = load(&a[1426]);
-    let f11_8_0 = load(&a[1429]);
-    let f11_7_2 = load(&a[1430]);
-    let f11_8_t1 = load(&a[1432]);
-    let f11_8_t2 = load(&a[1434]);
-    let f11_8_t3 = load(&a[1435]);
-    let f11_6_0 = f11_6_t1 + (-2.0 * f11_4_t1 - f11_5_t1);
-    let f11_6_1 = wd11_2 + f11_6_t2;
-    let f11_6_2 = 2.0 * f11_1_t10 - wd11_t1;
-    let adot11_6 = -(p11_6 * (e11_0 * f11_6_0 + e11_1 * f11_6_1 + e11_2 * f11_6_2));
-    let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
-    let f11_7_5 = wd11_t1 + f11_4_t6;
-    let adot11_7 = -(p11_7
-        * (e11_2 * f11_7_2 - (e11_0 * f11_8_1 + e11_1 * f11_8_0) + e11_3 * f11_7_3
-            + e11_4 * f11_5_0 + e11_5 * f11_7_5));
-    let f11_8_4 = f11_6_t1 + (-2.0 * f11_4_t2 - f11_5_t1);
-    let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
-    let f11_8_3 = wd11_t8 - wd11_t9 - f11_6_t2;
-    let f11_8_5 = wd11_0 - f11_4_t7;
-    let adot11_8 = -(p11_8
-        * (e11_0 * f11_8_0 + e11_1 * f11_8_1 + e11_2 * f11_8_2 + e11_3 * f11_8_3
-            + e11_4 * f11_8_4 + e11_5 * f11_8_5));
-    store(&a[1422], f11_6_0);
-    store(&a[1424], f11_6_1);
-    store(&a[1425], f11_6_2);
-    store(&a[1427], f11_7_3);
-    store(&a[1431], f11_7_5);
-    store(&a[1433], f11_8_4);
-    store(&a[1436], f11_8_2);
-    store(&a[1437], f11_8_3);
-    store(&a[1438], f11_8_5);
-    store(&a[441], adot11_6);
-    store(&a[442], adot11_7);
-    store(&a[443], adot11_8);
-}
-/// Task 60 `f_11^9..10`: 40 operations (estimate).
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
-    let p11_9 = load(&a[192]);
-    let p11_10 = load(&a[193]);
-    let w10_5 = load(&a[1273]);
-    let wd10_5 = load(&a[1282]);
-    let w11_4 = load(&a[1290]);
-    let w11_2 = load(&a[1369]);
-    let wd11_t1 = load(&a[1371]);
-    let wd11_0 = load(&a[1372]);
-    let wd11_3 = load(&a[1376]);
-    let e11_0 = load(&a[1378]);
-    let e11_1 = load(&a[1379]);
-    let e11_2 = load(&a[1380]);
-    let e11_3 = load(&a[1381]);
-    let e11_4 = load(&a[1382]);
-    let e11_5 = load(&a[1383]);
-    let f11_1_t4 = load(&a[1384]);
-    let f11_1_t5 = load(&a[1385]);
-    let f11_1_t7 = load(&a[1387]);
-    let f11_1_t8 = load(&a[1388]);
-    let f11_1_t10 = load(&a[1390]);
-    let f11_1_t14 = load(&a[1394]);
-    let f11_1_t15 = load(&a[1395]);
-    let f11_1_t16 = load(&a[1396]);
-    let f11_3_t1 = load(&a[1404]);
-    let f11_4_t3 = load(&a[1409]);
-    let f11_4_t4 = load(&a[1410]);
-    let f11_4_t5 = load(&a[1411]);
-    let f11_7_t1 = load(&a[1428]);
-    let f11_8_0 = load(&a[1429]);
-    let f11_7_2 = load(&a[1430]);
-    let f11_8_t1 = load(&a[1432]);
-    let f11_8_t2 = load(&a[1434]);
-    let f11_8_t3 = load(&a[1435]);
-    let f11_9_5 = f11_4_t4 - f11_4_t5;
-    let f11_9_0 = wd10_5 + (f11_1_t4 * f11_1_t7 + (f11_7_t1 - f11_1_t16));
-    let f11_9_1 = wd11_3
-        + (f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3) - w11_2 * f11_1_t5);
-    let f11_9_3 = f11_1_t10 - f11_4_t3 - wd11_t1;
-    let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
-    let adot11_9 = -(p11_9
-        * (e11_0 * f11_9_0 + e11_1 * f11_9_1 + e11_3 * f11_9_3 + e11_4 * f11_9_4
-            + e11_5 * f11_9_5));
-    let f11_10_2 = w11_4 * f11_1_t4 + w10_5 * f11_1_t4;
-    let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
-    let adot11_10 = -(p11_10
-        * (e11_2 * f11_10_2 + e11_3 * f11_10_3 + e11_4 * f11_7_2 + e11_5 * f11_8_0));
-    store(&a[1439], f11_9_5);
-    store(&a[1440], f11_9_0);
-    store(&a[1441], f11_9_1);
-    store(&a[1442], f11_9_3);
-    store(&a[1443], f11_9_4);
-    store(&a[1444], f11_10_2);
-    store(&a[1445], f11_10_3);
-    store(&a[444], adot11_9);
-    store(&a[445], adot11_10);
-}
-/// Task 61 `fshared_12`: 52 operations (estimate).
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
-    let wd11_5 = load(&a[1377]);
-    let f11_1_t6 = load(&a[1386]);
-    let X12_01 = load(&a[1446]);
-    let X12_00 = load(&a[1447]);
-    let v12_2 = load(&a[1448]);
-    let v12_0 = load(&a[1449]);
-    let v12_1 = load(&a[1450]);
-    let v12_3 = load(&a[1451]);
-    let v12_4 = load(&a[1452]);
-    let w12_2 = load(&a[1453]);
-    let w12_t1 = load(&a[1454]);
-    let w12_t2 = load(&a[1455]);
-    let w12_0 = load(&a[1456]);
-    let w12_t3 = load(&a[1457]);
-    let w12_t4 = load(&a[1458]);
-    let w12_t5 = load(&a[1459]);
-    let w12_4 = load(&a[1460]);
-    let wd12_t1 = load(&a[1462]);
-    let wd12_t2 = load(&a[1463]);
-    let wd12_0 = load(&a[1466]);
-    let wd12_t7 = X12_01 * wd12_t1 + X12_00 * wd12_t2;
-    let f12_1_t1 = 0.5 * v12_0;
-    let f12_1_t2 = 0.5 * v12_1;
-    let f12_1_t3 = 0.5 * v12_2;
-    let f12_1_t4 = 0.5 * v12_3;
-    let f12_1_t5 = 0.5 * v12_4;
-    let f12_1_t6 = w12_t2 - w12_t1;
-    let f12_1_t7 = w12_t4 - w12_t5;
-    let f12_1_t8 = w12_2 * f12_1_t2;
-    let f12_1_t9 = w12_t3 * f12_1_t3;
-    let f12_1_t10 = w12_2 * f12_1_t1;
-    let f12_1_t11 = f12_1_t3 * f12_1_t6;
-    let f12_1_t12 = w12_t3 * f12_1_t1;
-    let f12_1_t13 = w12_0 * f12_1_t2;
-    let f12_1_t14 = w12_4 * f12_1_t3;
-    let f12_1_t15 = w12_2 * f12_1_t5;
-    let f12_1_t16 = w12_2 * f12_1_t4;
-    let f12_1_t17 = f11_1_t6 * f12_1_t6;
-    let f12_1_t18 = w12_0 * f12_1_t5;
-    let f12_1_t19 = w12_0 * f12_1_t3;
-    let f12_4_t1 = w12_t3 * f12_1_t2;
-    let f12_4_t2 = w12_0 * f12_1_t1;
-    let f12_4_t3 = 2.0 * f12_4_t1;
-    let f12_4_1 = wd12_0 - 2.0 * f12_1_t9;
-    let f12_5_t1 = f12_1_t1 * f12_1_t6;
-    let f12_5_t2 = 2.0 * (w12_2 * f12_1_t3);
-    let f12_5_t3 = 2.0 * f12_1_t8;
-    let f12_6_t1 = f12_1_t2 * f12_1_t6;
-    let f12_6_t2 = 2.0 * f12_1_t12;
-    let f12_6_t3 = 2.0 * f12_1_t10;
-    let f12_7_t1 = w12_4 * f12_1_t1;
-    let f12_7_t2 = f12_1_t1 * f12_1_t7 + 2.0 * (w12_t3 * f12_1_t4);
-    let f12_7_t3 = 2.0 * f12_1_t16;
-    let f12_8_t1 = f12_1_t3 * f12_1_t7;
-    let f12_9_2 = w12_0 * f12_1_t4 + f12_1_t4 * f12_1_t6;
-    let f12_8_t2 = 2.0 * f12_1_t15;
-    let f12_8_t3 = 2.0 * (f11_1_t6 * w12_t3);
-    let f12_8_0 = wd11_5 + (f12_7_t1 + (f12_7_t2 + 2.0 * f12_1_t18));
-    let f12_9_t1 = 2.0 * f12_1_t17;
-    store(&a[1467], wd12_t7);
-    store(&a[1477], f12_1_t4);
-    store(&a[1478], f12_1_t5);
-    store(&a[1479], f12_1_t6);
-    store(&a[1480], f12_1_t7);
-    store(&a[1481], f12_1_t8);
-    store(&a[1482], f12_1_t9);
-    store(&a[1483], f12_1_t10);
-    store(&a[1484], f12_1_t11);
-    store(&a[1485], f12_1_t12);
-    store(&a[1486], f12_1_t13);
-    store(&a[1487], f12_1_t14);
-    store(&a[1488], f12_1_t15);
-    store(&a[1489], f12_1_t16);
-    store(&a[1490], f12_1_t17);
-    store(&a[1491], f12_1_t18);
-    store(&a[1492], f12_1_t19);
-    store(&a[1502], f12_4_t1);
-    store(&a[1503], f12_4_t2);
-    store(&a[1504], f12_4_t3);
-    store(&a[1507], f12_4_1);
-    store(&a[1508], f12_5_t1);
-    store(&a[1509], f12_5_t2);
-    store(&a[1511], f12_5_t3);
-    store(&a[1514], f12_6_t1);
-    store(&a[1516], f12_6_t2);
-    store(&a[1517], f12_6_t3);
-    store(&a[1520], f12_7_t1);
-    store(&a[1522], f12_7_t2);
-    store(&a[1523], f12_7_t3);
-    store(&a[1528], f12_8_t1);
-    store(&a[1529], f12_9_2);
-    store(&a[1531], f12_8_t2);
-    store(&a[1532], f12_8_t3);
-    store(&a[1533], f12_8_0);
-    store(&a[1537], f12_9_t1);
-}
-/// Task 62 `f_12^1..5`: 56 operations (estimate).
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
-    let p12_1 = load(&a[194]);
-    let p12_2 = load(&a[195]);
-    let p12_3 = load(&a[196]);
-    let p12_4 = load(&a[197]);
-    let p12_5 = load(&a[198]);
-    let wd12_2 = load(&a[1461]);
-    let wd12_0 = load(&a[1466]);
-    let wd12_t7 = load(&a[1467]);
-    let e12_0 = load(&a[1472]);
-    let e12_1 = load(&a[1473]);
-    let e12_2 = load(&a[1474]);
-    let f12_1_t8 = load(&a[1481]);
-    let f12_1_t9 = load(&a[1482]);
-    let f12_1_t10 = load(&a[1483]);
-    let f12_1_t11 = load(&a[1484]);
-    let f12_1_t12 = load(&a[1485]);
-    let f12_1_t13 = load(&a[1486]);
-    let f12_1_t19 = load(&a[1492]);
-    let f12_4_t2 = load(&a[1503]);
-    let f12_4_t3 = load(&a[1504]);
-    let f12_4_1 = load(&a[1507]);
-    let f12_5_t1 = load(&a[1508]);
-    let f12_5_t2 = load(&a[1509]);
-    let f12_5_t3 = load(&a[1511]);
-    let f12_1_1 = f12_1_t10 + f12_1_t19;
-    let f12_1_2 = f12_1_t12 - f12_1_t13;
-    let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
-    let adot12_1 = -(p12_1 * (e12_0 * f12_1_0 + e12_1 * f12_1_1 + e12_2 * f12_1_2));
-    let f12_2_0 = f12_1_t9 - f12_1_t8;
-    let f12_2_2 = f12_1_t13 - f12_1_t12;
     let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
-    let adot12_2 = -(p12_2 * (e12_0 * f12_2_0 + e12_1 * f12_2_1 + e12_2 * f12_2_2));
-    let f12_3_0 = f12_1_t8 - f12_1_t9;
-    let f12_3_1 = f12_1_t11 - f12_1_t10;
-    let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
-    let adot12_3 = -(p12_3 * (e12_0 * f12_3_0 + e12_1 * f12_3_1 + e12_2 * f12_3_2));
-    let f12_4_2 = f12_4_t3 + 2.0 * f12_4_t2;
     let f12_4_0 = f12_1_t11 - f12_1_t19 - wd12_t7;
-    let adot12_4 = -(p12_4 * (e12_0 * f12_4_0 + e12_1 * f12_4_1 + e12_2 * f12_4_2));
-    let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
-    let f12_5_0 = wd12_2 + 2.0 * f12_1_t13;
-    let f12_5_2 = wd12_0 - f12_5_t3;
-    let adot12_5 = -(p12_5 * (e12_0 * f12_5_0 + e12_1 * f12_5_1 + e12_2 * f12_5_2));
-    store(&a[1493], f12_1_1);
-    store(&a[1494], f12_1_2);
-    store(&a[1495], f12_1_0);
-    store(&a[1496], f12_2_0);
-    store(&a[1497], f12_2_2);
-    store(&a[1498], f12_2_1);
-    store(&a[1499], f12_3_0);
-    store(&a[1500], f12_3_1);
-    store(&a[1501], f12_3_2);
-    store(&a[1505], f12_4_2);
-    store(&a[1506], f12_4_0);
-    store(&a[1510], f12_5_1);
-    store(&a[1512], f12_5_0);
-    store(&a[1513], f12_5_2);
-    store(&a[446], adot12_1);
-    store(&a[447], adot12_2);
-    store(&a[448], adot12_3);
-    store(&a[449], adot12_4);
-    store(&a[450], adot12_5);
-}
-/// Task 63 `f_12^6..8`: 60 operations (estimate).
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
-    let p12_6 = load(&a[199]);
-    let p12_7 = load(&a[200]);
-    let p12_8 = load(&a[201]);
-    let wd11_5 = load(&a[1377]);
-    let e11_5 = load(&a[1383]);
-    let f11_1_t6 = load(&a[1386]);
-    let w12_0 = load(&a[1456]);
-    let wd12_2 = load(&a[1461]);
-    let wd12_t7 = load(&a[1467]);
-    let wd12_3 = load(&a[1468]);
-    let wd12_4 = load(&a[1471]);
-    let e12_0 = load(&a[1472]);
-    let e12_1 = load(&a[1473]);
-    let e12_2 = load(&a[1474]);
-    let e12_3 = load(&a[1475]);
-    let e12_4 = load(&a[1476]);
-    let f12_1_t5 = load(&a[1478]);
-    let f12_1_t6 = load(&a[1479]);
-    let f12_1_t11 = load(&a[1484]);
-    let f12_1_t13 = load(&a[1486]);
-    let f12_1_t14 = load(&a[1487]);
-    let f12_1_t17 = load(&a[1490]);
-    let f12_1_t18 = load(&a[1491]);
-    let f12_1_t19 = load(&a[1492]);
-    let f12_4_t1 = load(&a[1502]);
-    let f12_4_t2 = load(&a[1503]);
-    let f12_4_t3 = load(&a[1504]);
-    let f12_4_1 = load(&a[1507]);
-    let f12_5_t1 = load(&a[1508]);
-    let f12_5_t2 = load(&a[1509]);
-    let f12_6_t1 = load(&a[1514]);
-    let f12_6_t2 = load(&a[1516]);
-    let f12_6_t3 = load(&a[1517]);
-    let f12_7_t1 = load(&a[1520]);
-    let f12_7_t2 = load(&a[1522]);
-    let f12_7_t3 = load(&a[1523]);
-    let f12_8_t1 = load(&a[1528]);
-    let f12_9_2 = load(&a[1529]);
-    let f12_8_t2 = load(&a[1531]);
-    let f12_8_t3 = load(&a[1532]);
-    let f12_8_0 = load(&a[1533]);
-    let f12_6_0 = -2.0 * f12_4_t1 - f12_5_t2;
-    let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
+    let f12_6_t3 = 2.0 * f12_1_t10;
     let f12_6_2 = f12_1_t19 + (f12_1_t11 + f12_6_t3) - wd12_t7;
-    let adot12_6 = -(p12_6 * (e12_0 * f12_6_0 + e12_1 * f12_6_1 + e12_2 * f12_6_2));
-    let f12_7_3 = f12_4_t3 - f12_5_t2;
-    let f12_7_1 = f12_1_t5 * f12_1_t6 - (f12_7_t1 + (f12_1_t18 + f12_7_t2)) - wd11_5;
-    let f12_7_2 = wd12_4 + (f12_1_t17 + f12_7_t3 - f11_1_t6 * w12_0);
-    let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
     let f12_7_5 = wd12_t7 + (f12_1_t19 - f12_1_t11);
-    let adot12_7 = -(p12_7
-        * (e12_1 * f12_7_1 + e12_2 * f12_7_2 + e12_3 * f12_7_3 + e12_4 * f12_7_4
-            + e11_5 * f12_7_5));
-    let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
-    let f12_8_2 = f12_8_t2 - f12_1_t14 + f12_8_t3 - f12_8_t1 - wd12_3;
-    let f12_8_t4 = wd12_2 + f12_6_t2;
-    let adot12_8 = -(p12_8
-        * (e12_0 * f12_8_0 - e12_1 * f12_9_2 + e12_2 * f12_8_2 - e12_3 * f12_8_t4
-            + e12_4 * f12_8_4 + e11_5 * f12_4_1));
-    store(&a[1515], f12_6_0);
-    store(&a[1518], f12_6_1);
-    store(&a[1519], f12_6_2);
-    store(&a[1521], f12_7_3);
-    store(&a[1524], f12_7_1);
-    store(&a[1525], f12_7_2);
-    store(&a[1526], f12_7_4);
-    store(&a[1527], f12_7_5);
-    store(&a[1530], f12_8_4);
-    store(&a[1534], f12_8_2);
-    store(&a[1535], f12_8_t4);
-    store(&a[451], adot12_6);
-    store(&a[452], adot12_7);
-    store(&a[453], adot12_8);
-}
-/// Task 64 `f_12^9..10`: 43 operations (estimate).
-pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
-    let p12_9 = load(&a[202]);
-    let p12_10 = load(&a[203]);
-    let e11_5 = load(&a[1383]);
-    let w12_4 = load(&a[1460]);
-    let wd12_t5 = load(&a[1464]);
-    let wd12_t6 = load(&a[1465]);
-    let wd12_t7 = load(&a[1467]);
-    let wd12_3 = load(&a[1468]);
-    let wd12_t8 = load(&a[1469]);
-    let wd12_t9 = load(&a[1470]);
-    let wd12_4 = load(&a[1471]);
-    let e12_0 = load(&a[1472]);
-    let e12_1 = load(&a[1473]);
-    let e12_2 = load(&a[1474]);
-    let e12_3 = load(&a[1475]);
-    let e12_4 = load(&a[1476]);
-    let f12_1_t4 = load(&a[1477]);
-    let f12_1_t7 = load(&a[1480]);
-    let f12_1_t14 = load(&a[1487]);
-    let f12_1_t15 = load(&a[1488]);
-    let f12_1_t16 = load(&a[1489]);
-    let f12_4_t2 = load(&a[1503]);
-    let f12_4_t3 = load(&a[1504]);
-    let f12_5_t1 = load(&a[1508]);
-    let f12_5_t3 = load(&a[1511]);
-    let f12_6_t3 = load(&a[1517]);
-    let f12_7_t3 = load(&a[1523]);
-    let f12_8_t1 = load(&a[1528]);
-    let f12_9_2 = load(&a[1529]);
-    let f12_8_t2 = load(&a[1531]);
-    let f12_8_t3 = load(&a[1532]);
-    let f12_8_0 = load(&a[1533]);
-    let f12_9_t1 = load(&a[1537]);
-    let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
-    let f12_9_0 = -2.0 * f12_1_t16 - f12_9_t1 + (wd12_t8 - wd12_t9);
-    let f12_9_1 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t2 - f12_8_t3));
+    let n5401 = wd12_t8 - wd12_t9;
+    let n5402 = wd12_t6 - wd12_t5;
     let f12_9_3 = f12_6_t3 - wd12_t7;
-    let f12_9_4 = f12_5_t3 + (wd12_t6 - wd12_t5);
-    let adot12_9 = -(p12_9
-        * (e12_0 * f12_9_0 + e12_1 * f12_9_1 + e12_2 * f12_9_2 + e12_3 * f12_9_3
-            + e12_4 * f12_9_4 + e11_5 * f12_9_5));
-    let f12_10_2 = w12_4 * f12_1_t4 + f12_1_t4 * f12_1_t7;
-    let f12_10_3 = wd12_3 + (-2.0 * f12_1_t15 - f12_8_t3);
-    let f12_10_4 = wd12_4 + (f12_7_t3 + f12_9_t1);
-    let adot12_10 = -(p12_10
-        * (e12_2 * f12_10_2 + e12_3 * f12_10_3 + e12_4 * f12_10_4 + e11_5 * f12_8_0));
-    store(&a[1536], f12_9_5);
-    store(&a[1538], f12_9_0);
-    store(&a[1539], f12_9_1);
-    store(&a[1540], f12_9_3);
-    store(&a[1541], f12_9_4);
-    store(&a[1542], f12_10_2);
-    store(&a[1543], f12_10_3);
-    store(&a[1544], f12_10_4);
-    store(&a[454], adot12_9);
-    store(&a[455], adot12_10);
+    let n5472 = a12_4 * f12_4_0;
+    let n5485 = a12_7 * f12_7_5;
+    let n5508 = n5470 + (n5464 + a12_2 * f12_2_1);
+    let n5615 = a11_7 * f11_7_5 + a11_8 * f11_8_5;
+    store(&a[1090], f11_7_5);
+    store(&a[1097], f11_8_5);
+    store(&a[1121], wd12_0);
+    store(&a[1122], wd12_3);
+    store(&a[1123], wd12_4);
+    store(&a[1143], f12_2_1);
+    store(&a[1149], f12_4_0);
+    store(&a[1158], f12_6_2);
+    store(&a[1165], f12_7_5);
+    store(&a[1173], n5401);
+    store(&a[1174], n5402);
+    store(&a[1177], f12_9_3);
+    store(&a[1184], n5472);
+    store(&a[1189], n5485);
+    store(&a[1196], n5508);
+    store(&a[1211], n5615);
 }
-/// Task 65 `down_12`: 75 operations (estimate).
-pub fn task_65(a: &[AtomicU64; ARENA_LEN]) {
-    let qd12 = load(&a[23]);
+/// Task 31 `f_12^1..10+F_12+…`: 129 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let kd12 = load(&a[83]);
+    let p12_1 = load(&a[194]);
     let a12_1 = load(&a[314]);
     let a12_2 = load(&a[315]);
     let a12_3 = load(&a[316]);
@@ -4431,1632 +3846,1144 @@ pub fn task_65(a: &[AtomicU64; ARENA_LEN]) {
     let a12_8 = load(&a[321]);
     let a12_9 = load(&a[322]);
     let a12_10 = load(&a[323]);
-    let qdr12 = load(&a[489]);
-    let f12_1_1 = load(&a[1493]);
-    let f12_1_2 = load(&a[1494]);
-    let f12_1_0 = load(&a[1495]);
-    let f12_2_0 = load(&a[1496]);
-    let f12_2_2 = load(&a[1497]);
-    let f12_2_1 = load(&a[1498]);
-    let f12_3_0 = load(&a[1499]);
-    let f12_3_1 = load(&a[1500]);
-    let f12_3_2 = load(&a[1501]);
-    let f12_4_2 = load(&a[1505]);
-    let f12_4_0 = load(&a[1506]);
-    let f12_4_1 = load(&a[1507]);
-    let f12_5_1 = load(&a[1510]);
-    let f12_5_0 = load(&a[1512]);
-    let f12_5_2 = load(&a[1513]);
-    let f12_6_0 = load(&a[1515]);
-    let f12_6_1 = load(&a[1518]);
-    let f12_6_2 = load(&a[1519]);
-    let f12_7_3 = load(&a[1521]);
-    let f12_7_1 = load(&a[1524]);
-    let f12_7_2 = load(&a[1525]);
-    let f12_7_4 = load(&a[1526]);
-    let f12_7_5 = load(&a[1527]);
-    let f12_9_2 = load(&a[1529]);
-    let f12_8_4 = load(&a[1530]);
-    let f12_8_0 = load(&a[1533]);
-    let f12_8_2 = load(&a[1534]);
-    let f12_8_t4 = load(&a[1535]);
-    let f12_9_5 = load(&a[1536]);
-    let f12_9_0 = load(&a[1538]);
-    let f12_9_1 = load(&a[1539]);
-    let f12_9_3 = load(&a[1540]);
-    let f12_9_4 = load(&a[1541]);
-    let f12_10_2 = load(&a[1542]);
-    let f12_10_3 = load(&a[1543]);
-    let f12_10_4 = load(&a[1544]);
-    let s12 = qd12 - qdr12;
-    let F12_0 = a12_1 * f12_1_0 + a12_2 * f12_2_0 + a12_3 * f12_3_0 + a12_4 * f12_4_0
-        + a12_5 * f12_5_0 + a12_6 * f12_6_0 + a12_8 * f12_8_0 + a12_9 * f12_9_0;
-    let F12_1 = a12_1 * f12_1_1 + a12_2 * f12_2_1 + a12_3 * f12_3_1 + a12_4 * f12_4_1
-        + a12_5 * f12_5_1 + a12_6 * f12_6_1 + a12_7 * f12_7_1 - a12_8 * f12_9_2
-        + a12_9 * f12_9_1;
-    let F12_2 = a12_1 * f12_1_2 + a12_2 * f12_2_2 + a12_3 * f12_3_2 + a12_4 * f12_4_2
-        + a12_5 * f12_5_2 + a12_6 * f12_6_2 + a12_7 * f12_7_2 + a12_8 * f12_8_2
-        + a12_9 * f12_9_2 + a12_10 * f12_10_2;
-    let F12_3 = a12_7 * f12_7_3 - a12_8 * f12_8_t4 + a12_9 * f12_9_3 + a12_10 * f12_10_3;
-    let F12_4 = a12_7 * f12_7_4 + a12_8 * f12_8_4 + a12_9 * f12_9_4 + a12_10 * f12_10_4;
-    let F12_5 = a12_7 * f12_7_5 + a12_8 * f12_4_1 + a12_9 * f12_9_5 + a12_10 * f12_8_0;
-    let tau12 = F12_2 - kd12 * s12;
-    store(&a[1545], F12_0);
-    store(&a[1546], F12_1);
-    store(&a[1547], F12_2);
-    store(&a[1548], F12_3);
-    store(&a[1549], F12_4);
-    store(&a[1550], F12_5);
-    store(&a[335], tau12);
-}
-/// Task 66 `down_11.1`: 47 operations (estimate).
-pub fn task_66(a: &[AtomicU64; ARENA_LEN]) {
-    let qd11 = load(&a[22]);
-    let a11_1 = load(&a[304]);
-    let a11_2 = load(&a[305]);
-    let a11_3 = load(&a[306]);
-    let a11_4 = load(&a[307]);
-    let a11_5 = load(&a[308]);
-    let a11_6 = load(&a[309]);
-    let qdr11 = load(&a[486]);
-    let f11_1_1 = load(&a[1397]);
-    let f11_1_2 = load(&a[1398]);
-    let f11_1_0 = load(&a[1399]);
-    let f11_2_0 = load(&a[1401]);
-    let f11_2_2 = load(&a[1402]);
-    let f11_2_1 = load(&a[1403]);
-    let f11_3_0 = load(&a[1405]);
-    let f11_3_2 = load(&a[1406]);
-    let f11_4_2 = load(&a[1412]);
-    let f11_4_0 = load(&a[1415]);
-    let f11_4_1 = load(&a[1416]);
-    let f11_5_1 = load(&a[1418]);
-    let f11_5_0 = load(&a[1419]);
-    let f11_5_2 = load(&a[1420]);
-    let f11_6_0 = load(&a[1422]);
-    let f11_6_1 = load(&a[1424]);
-    let f11_6_2 = load(&a[1425]);
-    let X12_01 = load(&a[1446]);
-    let X12_00 = load(&a[1447]);
-    let F12_0 = load(&a[1545]);
-    let F12_1 = load(&a[1546]);
-    let F12_2 = load(&a[1547]);
-    let F12_3 = load(&a[1548]);
-    let F12_4 = load(&a[1549]);
-    let s11 = qd11 - qdr11;
+    let s12 = load(&a[470]);
+    let f11_1_t6 = load(&a[1058]);
+    let X12_01 = load(&a[1106]);
+    let X12_00 = load(&a[1107]);
+    let v12_2 = load(&a[1108]);
+    let v12_0 = load(&a[1109]);
+    let v12_t1 = load(&a[1110]);
+    let w12_2 = load(&a[1114]);
+    let w12_0 = load(&a[1116]);
+    let w12_t3 = load(&a[1117]);
+    let w12_4 = load(&a[1119]);
+    let wd12_2 = load(&a[1120]);
+    let wd12_0 = load(&a[1121]);
+    let wd12_3 = load(&a[1122]);
+    let wd12_4 = load(&a[1123]);
+    let f12_1_t1 = load(&a[1127]);
+    let f12_1_t2 = load(&a[1128]);
+    let f12_1_t3 = load(&a[1129]);
+    let f12_1_t4 = load(&a[1130]);
+    let f12_1_t5 = load(&a[1131]);
+    let f12_1_t6 = load(&a[1132]);
+    let f12_1_t7 = load(&a[1133]);
+    let f12_1_t13 = load(&a[1136]);
+    let f12_1_1 = load(&a[1139]);
+    let f12_1_2 = load(&a[1140]);
+    let f12_2_2 = load(&a[1142]);
+    let f12_3_2 = load(&a[1146]);
+    let f12_4_t1 = load(&a[1147]);
+    let f12_5_t2 = load(&a[1151]);
+    let n5233 = load(&a[1156]);
+    let f12_6_2 = load(&a[1158]);
+    let f12_8_t4 = load(&a[1171]);
+    let n5401 = load(&a[1173]);
+    let n5402 = load(&a[1174]);
+    let f12_9_3 = load(&a[1177]);
+    let n5472 = load(&a[1184]);
+    let n5475 = load(&a[1185]);
+    let n5485 = load(&a[1189]);
+    let n5500 = load(&a[1194]);
+    let n5508 = load(&a[1196]);
+    let e12_0 = v12_0 - w12_0;
+    let e12_1 = w12_t3 - v12_t1;
+    let e12_2 = v12_2 - w12_2;
+    let f12_1_t8 = w12_2 * f12_1_t2;
+    let f12_1_t9 = w12_t3 * f12_1_t3;
+    let f12_1_t14 = w12_4 * f12_1_t3;
+    let f12_1_t15 = w12_2 * f12_1_t5;
+    let f12_1_t16 = w12_2 * f12_1_t4;
+    let f12_1_t17 = f11_1_t6 * f12_1_t6;
+    let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
+    let adot12_1 = -(p12_1 * (e12_0 * f12_1_0 + e12_1 * f12_1_1 + e12_2 * f12_1_2));
+    let f12_2_0 = f12_1_t9 - f12_1_t8;
+    let f12_3_0 = f12_1_t8 - f12_1_t9;
+    let f12_4_t2 = w12_0 * f12_1_t1;
+    let f12_4_t3 = 2.0 * f12_4_t1;
+    let f12_4_2 = f12_4_t3 + 2.0 * f12_4_t2;
+    let f12_4_1 = wd12_0 - 2.0 * f12_1_t9;
+    let f12_5_t1 = f12_1_t1 * f12_1_t6;
+    let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
+    let f12_5_t3 = 2.0 * f12_1_t8;
+    let f12_5_2 = wd12_0 - f12_5_t3;
+    let f12_6_t1 = f12_1_t2 * f12_1_t6;
+    let f12_6_1 = wd12_2 + (f12_6_t1 + n5233);
+    let f12_7_3 = f12_4_t3 - f12_5_t2;
+    let f12_7_t3 = 2.0 * f12_1_t16;
+    let f12_7_2 = wd12_4 + (f12_1_t17 + f12_7_t3 - f11_1_t6 * w12_0);
+    let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
+    let f12_8_t1 = f12_1_t3 * f12_1_t7;
+    let f12_9_2 = w12_0 * f12_1_t4 + f12_1_t4 * f12_1_t6;
+    let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
+    let f12_8_t2 = 2.0 * f12_1_t15;
+    let f12_8_t3 = 2.0 * (f11_1_t6 * w12_t3);
+    let f12_8_2 = f12_8_t2 - f12_1_t14 + f12_8_t3 - f12_8_t1 - wd12_3;
+    let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
+    let f12_9_t1 = 2.0 * f12_1_t17;
+    let f12_9_0 = -2.0 * f12_1_t16 - f12_9_t1 + n5401;
+    let f12_9_1 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t2 - f12_8_t3));
+    let f12_9_4 = f12_5_t3 + n5402;
+    let f12_10_3 = wd12_3 + (-2.0 * f12_1_t15 - f12_8_t3);
+    let f12_10_4 = wd12_4 + (f12_7_t3 + f12_9_t1);
+    let n5479 = a12_6 * f12_6_1;
+    let n5487 = a12_8 * f12_9_2;
+    let n5494 = a12_9 * f12_9_0;
+    let n5495 = a12_9 * f12_9_1;
+    let n5499 = a12_9 * f12_9_5;
+    let n5513 = a12_3 * f12_3_0 + (a12_1 * f12_1_0 + a12_2 * f12_2_0) + (n5472 + n5475);
+    let n5514 = n5508 + (a12_4 * f12_4_1 + a12_5 * f12_5_1);
+    let n5523 = n5485 + a12_8 * f12_4_1;
+    let F12_3 = a12_7 * f12_7_3 - a12_8 * f12_8_t4
+        + (a12_9 * f12_9_3 + a12_10 * f12_10_3);
+    let F12_4 = a12_7 * f12_7_4 + a12_8 * f12_8_4
+        + (a12_9 * f12_9_4 + a12_10 * f12_10_4);
+    let F12_2 = a12_3 * f12_3_2 + (a12_1 * f12_1_2 + a12_2 * f12_2_2)
+        + (a12_4 * f12_4_2 + a12_5 * f12_5_2)
+        + (a12_8 * f12_8_2 + (a12_6 * f12_6_2 + a12_7 * f12_7_2)
+            + (a12_9 * f12_9_2 + n5500));
     let n5547 = X12_00 * F12_3 - X12_01 * F12_4;
     let n5550 = X12_01 * F12_3 + X12_00 * F12_4;
-    let n5582 = X12_01 * F12_0 + X12_00 * F12_1 + a11_1 * f11_1_1 + a11_2 * f11_2_1
-        - a11_3 * f11_1_1 + a11_4 * f11_4_1 + a11_5 * f11_5_1;
-    let n5583 = F12_2 + a11_1 * f11_1_2 + a11_2 * f11_2_2 + a11_3 * f11_3_2
-        + a11_4 * f11_4_2 + a11_5 * f11_5_2;
-    let n5585 = a11_6 * f11_6_1;
-    let n5586 = a11_6 * f11_6_2;
-    let n5587 = X12_00 * F12_0 - X12_01 * F12_1 + a11_1 * f11_1_0 + a11_2 * f11_2_0
-        + a11_3 * f11_3_0 + a11_4 * f11_4_0 + a11_5 * f11_5_0 + a11_6 * f11_6_0;
-    store(&a[488], s11);
-    store(&a[1551], n5547);
-    store(&a[1552], n5550);
-    store(&a[1553], n5582);
-    store(&a[1554], n5583);
-    store(&a[1555], n5585);
-    store(&a[1556], n5586);
-    store(&a[1557], n5587);
+    let tau12 = F12_2 - kd12 * s12;
+    store(&a[1124], e12_0);
+    store(&a[1125], e12_1);
+    store(&a[1126], e12_2);
+    store(&a[1141], f12_2_0);
+    store(&a[1144], f12_3_0);
+    store(&a[1148], f12_4_2);
+    store(&a[1150], f12_4_1);
+    store(&a[1152], f12_5_1);
+    store(&a[1154], f12_5_2);
+    store(&a[1157], f12_6_1);
+    store(&a[1160], f12_7_3);
+    store(&a[1163], f12_7_2);
+    store(&a[1164], f12_7_4);
+    store(&a[1166], f12_9_2);
+    store(&a[1167], f12_8_4);
+    store(&a[1170], f12_8_2);
+    store(&a[1172], f12_9_5);
+    store(&a[1175], f12_9_0);
+    store(&a[1176], f12_9_1);
+    store(&a[1178], f12_9_4);
+    store(&a[1180], f12_10_3);
+    store(&a[1181], f12_10_4);
+    store(&a[1187], n5479);
+    store(&a[1190], n5487);
+    store(&a[1191], n5494);
+    store(&a[1192], n5495);
+    store(&a[1193], n5499);
+    store(&a[1197], n5513);
+    store(&a[1198], n5514);
+    store(&a[1200], n5523);
+    store(&a[1201], F12_2);
+    store(&a[1203], n5547);
+    store(&a[1204], n5550);
+    store(&a[335], tau12);
+    store(&a[446], adot12_1);
 }
-/// Task 67 `down_11.2`: 47 operations (estimate).
-pub fn task_67(a: &[AtomicU64; ARENA_LEN]) {
-    let kd11 = load(&a[82]);
-    let a11_7 = load(&a[310]);
-    let a11_8 = load(&a[311]);
-    let a11_9 = load(&a[312]);
-    let a11_10 = load(&a[313]);
-    let s11 = load(&a[488]);
-    let f11_5_0 = load(&a[1419]);
-    let f11_8_1 = load(&a[1426]);
-    let f11_7_3 = load(&a[1427]);
-    let f11_8_0 = load(&a[1429]);
-    let f11_7_2 = load(&a[1430]);
-    let f11_7_5 = load(&a[1431]);
-    let f11_8_4 = load(&a[1433]);
-    let f11_8_2 = load(&a[1436]);
-    let f11_8_3 = load(&a[1437]);
-    let f11_8_5 = load(&a[1438]);
-    let f11_9_5 = load(&a[1439]);
-    let f11_9_0 = load(&a[1440]);
-    let f11_9_1 = load(&a[1441]);
-    let f11_9_3 = load(&a[1442]);
-    let f11_9_4 = load(&a[1443]);
-    let f11_10_2 = load(&a[1444]);
-    let f11_10_3 = load(&a[1445]);
-    let F12_5 = load(&a[1550]);
-    let n5547 = load(&a[1551]);
-    let n5550 = load(&a[1552]);
-    let n5582 = load(&a[1553]);
-    let n5583 = load(&a[1554]);
-    let n5585 = load(&a[1555]);
-    let n5586 = load(&a[1556]);
-    let n5587 = load(&a[1557]);
-    let F11_0 = n5587 - a11_7 * f11_8_1 + a11_8 * f11_8_0 + a11_9 * f11_9_0;
-    let F11_1 = n5582 + n5585 - a11_7 * f11_8_0 + a11_8 * f11_8_1 + a11_9 * f11_9_1;
-    let F11_2 = n5583 + n5586 + a11_7 * f11_7_2 + a11_8 * f11_8_2 + a11_10 * f11_10_2;
-    let F11_3 = n5547 + a11_7 * f11_7_3 + a11_8 * f11_8_3 + a11_9 * f11_9_3
-        + a11_10 * f11_10_3;
-    let F11_4 = n5550 + a11_7 * f11_5_0 + a11_8 * f11_8_4 + a11_9 * f11_9_4
-        + a11_10 * f11_7_2;
-    let F11_5 = F12_5 + a11_7 * f11_7_5 + a11_8 * f11_8_5 + a11_9 * f11_9_5
-        + a11_10 * f11_8_0;
-    let tau11 = -(F11_1 + kd11 * s11);
-    store(&a[1558], F11_0);
-    store(&a[1559], F11_1);
-    store(&a[1560], F11_2);
-    store(&a[1561], F11_3);
-    store(&a[1562], F11_4);
-    store(&a[1563], F11_5);
-    store(&a[334], tau11);
-}
-/// Task 68 `down_10.1`: 51 operations (estimate).
-pub fn task_68(a: &[AtomicU64; ARENA_LEN]) {
-    let qd10 = load(&a[21]);
-    let a10_1 = load(&a[294]);
-    let a10_2 = load(&a[295]);
-    let a10_3 = load(&a[296]);
-    let a10_4 = load(&a[297]);
-    let a10_5 = load(&a[298]);
-    let qdr10 = load(&a[483]);
-    let f10_1_1 = load(&a[1301]);
-    let f10_2_2 = load(&a[1302]);
-    let f10_1_0 = load(&a[1303]);
-    let f10_3_0 = load(&a[1305]);
-    let f10_2_1 = load(&a[1306]);
-    let f10_3_1 = load(&a[1308]);
-    let f10_3_2 = load(&a[1309]);
-    let f10_4_2 = load(&a[1313]);
-    let f10_4_0 = load(&a[1314]);
-    let f10_4_1 = load(&a[1315]);
-    let f10_5_1 = load(&a[1318]);
-    let f10_5_0 = load(&a[1320]);
-    let f10_5_2 = load(&a[1321]);
-    let X11_01 = load(&a[1354]);
-    let X11_00 = load(&a[1355]);
-    let F11_0 = load(&a[1558]);
-    let F11_1 = load(&a[1559]);
-    let F11_2 = load(&a[1560]);
-    let F11_3 = load(&a[1561]);
-    let F11_5 = load(&a[1563]);
-    let s10 = qd10 - qdr10;
+/// Task 32 `F_11..12+tau_11..12`: 30 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let X11_01 = load(&a[1025]);
+    let X11_00 = load(&a[1026]);
+    let X12_01 = load(&a[1106]);
+    let X12_00 = load(&a[1107]);
+    let n5479 = load(&a[1187]);
+    let n5481 = load(&a[1188]);
+    let n5487 = load(&a[1190]);
+    let n5494 = load(&a[1191]);
+    let n5495 = load(&a[1192]);
+    let n5499 = load(&a[1193]);
+    let n5503 = load(&a[1195]);
+    let n5513 = load(&a[1197]);
+    let n5514 = load(&a[1198]);
+    let n5518 = load(&a[1199]);
+    let n5523 = load(&a[1200]);
+    let n5547 = load(&a[1203]);
+    let n5615 = load(&a[1211]);
+    let n5618 = load(&a[1212]);
+    let n5622 = load(&a[1213]);
+    let n5625 = load(&a[1215]);
+    let F12_5 = n5523 + (n5499 + n5503);
+    let F12_0 = n5513 + (n5494 + n5518);
+    let F12_1 = n5514 + (n5495 + (n5479 + n5481 - n5487));
+    let n5543 = X12_01 * F12_0 + X12_00 * F12_1;
+    let F11_0 = X12_00 * F12_0 - X12_01 * F12_1 + n5625;
+    let F11_3 = n5547 + n5622;
+    let F11_5 = F12_5 + (n5615 + n5618);
+    let n5634 = X11_00 * F11_0;
     let tau11_t1 = X11_01 * F11_3;
+    let n5640 = 0.1 * tau11_t1;
     let tau11_t2 = X11_00 * F11_5;
+    let n5644 = 0.1 * tau11_t2;
+    let n5646 = X11_01 * F11_0;
     let tau11_t3 = X11_00 * F11_3;
+    let n5650 = 0.1 * tau11_t3;
     let tau11_t4 = X11_01 * F11_5;
+    let n5654 = 0.1 * tau11_t4;
     let n5658 = tau11_t3 - tau11_t4;
     let n5659 = tau11_t1 + tau11_t2;
-    let n5694 = X11_00 * F11_0 - X11_01 * F11_2 - 0.1 * tau11_t1 - 0.1 * tau11_t2
-        + a10_1 * f10_1_0 - a10_2 * f10_3_0 + a10_3 * f10_3_0 + a10_4 * f10_4_0
-        + a10_5 * f10_5_0;
-    let n5695 = X11_01 * F11_0 + X11_00 * F11_2 + 0.1 * tau11_t3 - 0.1 * tau11_t4
-        + a10_1 * f10_1_1 + a10_2 * f10_2_1 + a10_3 * f10_3_1 + a10_4 * f10_4_1
-        + a10_5 * f10_5_1;
-    let n5696 = a10_2 * f10_2_2 - (F11_1 + a10_1 * f10_2_2) + a10_3 * f10_3_2
-        + a10_4 * f10_4_2 + a10_5 * f10_5_2;
-    store(&a[485], s10);
-    store(&a[1564], n5658);
-    store(&a[1565], n5659);
-    store(&a[1566], n5694);
-    store(&a[1567], n5695);
-    store(&a[1568], n5696);
+    store(&a[1202], n5543);
+    store(&a[1219], n5634);
+    store(&a[1220], n5640);
+    store(&a[1221], n5644);
+    store(&a[1222], n5646);
+    store(&a[1223], n5650);
+    store(&a[1224], n5654);
+    store(&a[1225], n5658);
+    store(&a[1226], n5659);
 }
-/// Task 69 `down_10.2`: 50 operations (estimate).
-pub fn task_69(a: &[AtomicU64; ARENA_LEN]) {
-    let kd10 = load(&a[81]);
-    let a10_6 = load(&a[299]);
-    let a10_7 = load(&a[300]);
-    let a10_8 = load(&a[301]);
-    let a10_9 = load(&a[302]);
-    let a10_10 = load(&a[303]);
-    let s10 = load(&a[485]);
-    let f10_4_1 = load(&a[1315]);
-    let f10_6_0 = load(&a[1323]);
-    let f10_6_1 = load(&a[1326]);
-    let f10_6_2 = load(&a[1327]);
-    let f10_7_3 = load(&a[1329]);
-    let f10_7_1 = load(&a[1334]);
-    let f10_7_2 = load(&a[1335]);
-    let f10_7_4 = load(&a[1336]);
-    let f10_7_5 = load(&a[1337]);
-    let f10_9_2 = load(&a[1339]);
-    let f10_8_4 = load(&a[1340]);
-    let f10_8_0 = load(&a[1343]);
-    let f10_8_2 = load(&a[1344]);
-    let f10_8_3 = load(&a[1345]);
-    let f10_9_5 = load(&a[1346]);
-    let f10_9_t2 = load(&a[1348]);
-    let f10_9_1 = load(&a[1349]);
-    let f10_9_3 = load(&a[1350]);
-    let f10_9_4 = load(&a[1351]);
-    let f10_10_0 = load(&a[1352]);
-    let f10_10_4 = load(&a[1353]);
-    let F11_4 = load(&a[1562]);
-    let n5658 = load(&a[1564]);
-    let n5659 = load(&a[1565]);
-    let n5694 = load(&a[1566]);
-    let n5695 = load(&a[1567]);
-    let n5696 = load(&a[1568]);
-    let F10_1 = n5695 + a10_6 * f10_6_1 + a10_7 * f10_7_1 - a10_8 * f10_9_2
-        + a10_9 * f10_9_1;
-    let F10_2 = n5696 + a10_6 * f10_6_2 + a10_7 * f10_7_2 + a10_8 * f10_8_2
-        + a10_9 * f10_9_2;
-    let F10_0 = n5694 + a10_6 * f10_6_0 + a10_8 * f10_8_0 - a10_9 * f10_9_t2
-        + a10_10 * f10_10_0;
-    let F10_3 = n5658 + a10_7 * f10_7_3 + a10_8 * f10_8_3 + a10_9 * f10_9_3
-        + a10_10 * f10_9_1;
-    let F10_4 = n5659 + a10_7 * f10_7_4 + a10_8 * f10_8_4 + a10_9 * f10_9_4
-        + a10_10 * f10_10_4;
-    let F10_5 = a10_7 * f10_7_5 - F11_4 + a10_8 * f10_4_1 + a10_9 * f10_9_5
-        + a10_10 * f10_8_0;
-    let tau10 = F10_1 - kd10 * s10;
-    store(&a[1569], F10_1);
-    store(&a[1570], F10_2);
-    store(&a[1571], F10_0);
-    store(&a[1572], F10_3);
-    store(&a[1573], F10_4);
-    store(&a[1574], F10_5);
-    store(&a[333], tau10);
-}
-/// Task 70 `down_9.1`: 52 operations (estimate).
-pub fn task_70(a: &[AtomicU64; ARENA_LEN]) {
-    let qd9 = load(&a[20]);
-    let a9_1 = load(&a[284]);
-    let a9_2 = load(&a[285]);
-    let a9_3 = load(&a[286]);
-    let a9_4 = load(&a[287]);
-    let a9_5 = load(&a[288]);
-    let a9_6 = load(&a[289]);
-    let qdr9 = load(&a[480]);
-    let f9_1_1 = load(&a[1203]);
-    let f9_1_2 = load(&a[1204]);
-    let f9_1_0 = load(&a[1205]);
-    let f9_2_0 = load(&a[1207]);
-    let f9_2_2 = load(&a[1208]);
-    let f9_2_1 = load(&a[1209]);
-    let f9_3_0 = load(&a[1211]);
-    let f9_3_2 = load(&a[1212]);
-    let f9_4_2 = load(&a[1218]);
-    let f9_4_0 = load(&a[1221]);
-    let f9_4_1 = load(&a[1222]);
-    let f9_5_1 = load(&a[1224]);
-    let f9_5_0 = load(&a[1225]);
-    let f9_5_2 = load(&a[1226]);
-    let f9_6_0 = load(&a[1228]);
-    let X10_01 = load(&a[1252]);
-    let X10_00 = load(&a[1253]);
-    let F10_1 = load(&a[1569]);
-    let F10_2 = load(&a[1570]);
-    let F10_0 = load(&a[1571]);
-    let F10_3 = load(&a[1572]);
-    let F10_5 = load(&a[1574]);
-    let s9 = qd9 - qdr9;
+/// Task 33 `F_8..11+tau_8..11+…`: 35 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    let a8_8 = load(&a[281]);
+    let a11_9 = load(&a[312]);
+    let X8_01 = load(&a[798]);
+    let X8_00 = load(&a[799]);
+    let f8_8_5 = load(&a[848]);
+    let X9_01 = load(&a[850]);
+    let X9_00 = load(&a[851]);
+    let X10_01 = load(&a[934]);
+    let X10_00 = load(&a[935]);
+    let X11_00 = load(&a[1026]);
+    let wd11_3 = load(&a[1051]);
+    let n4963 = load(&a[1099]);
+    let F12_2 = load(&a[1201]);
+    let n5543 = load(&a[1202]);
+    let n5550 = load(&a[1204]);
+    let n5605 = load(&a[1208]);
+    let n5611 = load(&a[1210]);
+    let n5623 = load(&a[1214]);
+    let n5627 = load(&a[1216]);
+    let n5646 = load(&a[1222]);
+    let n5650 = load(&a[1223]);
+    let n5654 = load(&a[1224]);
+    let n5658 = load(&a[1225]);
+    let n5661 = load(&a[1227]);
+    let n5734 = load(&a[1241]);
+    let n5736 = load(&a[1243]);
+    let n5738 = load(&a[1245]);
+    let n5769 = load(&a[1252]);
+    let n5840 = load(&a[1260]);
+    let n5841 = load(&a[1261]);
+    let n5915 = load(&a[1274]);
+    let n5953 = load(&a[1275]);
+    let f11_9_1 = wd11_3 + n4963;
+    let F11_1 = n5543 + (n5605 + (a11_9 * f11_9_1 + n5611));
+    let F11_2 = F12_2 + n5627;
+    let F11_4 = n5550 + n5623;
+    let tau11 = -(F11_1 + n5661);
+    let F10_1 = n5646 + X11_00 * F11_2 + n5650 - n5654 + n5738;
+    let F10_3 = n5658 + n5734;
+    let F10_5 = n5736 - F11_4;
     let tau10_t1 = X10_01 * F10_3;
     let tau10_t2 = X10_00 * F10_5;
     let tau10_t3 = X10_00 * F10_3;
     let tau10_t4 = X10_01 * F10_5;
-    let n5767 = tau10_t3 + tau10_t4;
-    let n5769 = tau10_t1 - tau10_t2;
-    let n5800 = X10_00 * F10_0 + X10_01 * F10_2 - 0.4318 * tau10_t1 + 0.4318 * tau10_t2
-        + a9_1 * f9_1_0 + a9_2 * f9_2_0 + a9_3 * f9_3_0 + a9_4 * f9_4_0 + a9_5 * f9_5_0;
-    let n5801 = X10_01 * F10_0 - X10_00 * F10_2 + 0.4318 * tau10_t3 + 0.4318 * tau10_t4
-        + a9_1 * f9_1_1 + a9_2 * f9_2_1 - a9_3 * f9_1_1 + a9_4 * f9_4_1 + a9_5 * f9_5_1;
-    let n5802 = F10_1 + a9_1 * f9_1_2 + a9_2 * f9_2_2 + a9_3 * f9_3_2 + a9_4 * f9_4_2
-        + a9_5 * f9_5_2;
-    let n5803 = a9_6 * f9_6_0;
-    store(&a[482], s9);
-    store(&a[1575], n5767);
-    store(&a[1576], n5769);
-    store(&a[1577], n5800);
-    store(&a[1578], n5801);
-    store(&a[1579], n5802);
-    store(&a[1580], n5803);
+    let tau10 = F10_1 - n5769;
+    let F9_3 = tau10_t3 + tau10_t4 + n5840;
+    let F9_4 = tau10_t1 - tau10_t2 + n5841;
+    let tau9_t1 = X9_01 * F9_3;
+    let tau9_t3 = X9_00 * F9_3;
+    let F8_5 = n5915 + a8_8 * f8_8_5 + n5953 - F9_4;
+    let n5974 = 0.4318 * (X8_01 * F8_5);
+    let n5981 = 0.4318 * (X8_00 * F8_5);
+    store(&a[1101], f11_9_1);
+    store(&a[1217], F11_1);
+    store(&a[1218], F11_2);
+    store(&a[1247], F10_1);
+    store(&a[1248], tau10_t1);
+    store(&a[1249], tau10_t2);
+    store(&a[1250], tau10_t3);
+    store(&a[1251], tau10_t4);
+    store(&a[1265], F9_4);
+    store(&a[1266], tau9_t1);
+    store(&a[1269], tau9_t3);
+    store(&a[1281], F8_5);
+    store(&a[1282], n5974);
+    store(&a[1283], n5981);
+    store(&a[333], tau10);
+    store(&a[334], tau11);
 }
-/// Task 71 `down_9.2`: 51 operations (estimate).
-pub fn task_71(a: &[AtomicU64; ARENA_LEN]) {
-    let kd9 = load(&a[80]);
+/// Task 34 `F_2..10+tau_2..9+…`: 101 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    let p8_8 = load(&a[161]);
+    let X2_00 = load(&a[472]);
+    let X3_01 = load(&a[488]);
+    let X3_00 = load(&a[489]);
+    let X4_01 = load(&a[534]);
+    let X4_00 = load(&a[535]);
+    let X5_01 = load(&a[591]);
+    let X5_00 = load(&a[592]);
+    let X6_01 = load(&a[651]);
+    let X6_00 = load(&a[652]);
+    let X7_01 = load(&a[719]);
+    let X7_00 = load(&a[720]);
+    let X8_01 = load(&a[798]);
+    let X8_00 = load(&a[799]);
+    let e8_4 = load(&a[829]);
+    let e8_5 = load(&a[830]);
+    let f8_8_4 = load(&a[846]);
+    let f8_8_5 = load(&a[848]);
+    let n3488 = load(&a[849]);
+    let X9_01 = load(&a[850]);
+    let X9_00 = load(&a[851]);
+    let n5659 = load(&a[1226]);
+    let n5735 = load(&a[1242]);
+    let n5842 = load(&a[1262]);
+    let tau9_t1 = load(&a[1266]);
+    let tau9_t3 = load(&a[1269]);
+    let n5957 = load(&a[1276]);
+    let n5958 = load(&a[1277]);
+    let F8_5 = load(&a[1281]);
+    let n6031 = load(&a[1289]);
+    let n6036 = load(&a[1291]);
+    let n6057 = load(&a[1292]);
+    let n6066 = load(&a[1293]);
+    let n6068 = load(&a[1294]);
+    let n6173 = load(&a[1303]);
+    let n6174 = load(&a[1304]);
+    let n6175 = load(&a[1305]);
+    let n6279 = load(&a[1314]);
+    let n6280 = load(&a[1315]);
+    let n6281 = load(&a[1316]);
+    let n6391 = load(&a[1324]);
+    let n6392 = load(&a[1325]);
+    let n6393 = load(&a[1326]);
+    let n6487 = load(&a[1340]);
+    let n6490 = load(&a[1341]);
+    let n6494 = load(&a[1344]);
+    let n6496 = load(&a[1345]);
+    let n6612 = load(&a[1354]);
+    let n6613 = load(&a[1355]);
+    let adot8_8 = -(p8_8 * (n3488 + e8_4 * f8_8_4 + e8_5 * f8_8_5));
+    let F10_4 = n5659 + n5735;
+    let F9_5 = F10_4 + n5842;
+    let tau9_t2 = X9_00 * F9_5;
+    let n5866 = 0.15005 * tau9_t2;
+    let tau9_t4 = X9_01 * F9_5;
+    let n5879 = 0.15005 * tau9_t4;
+    let n5882 = 0.0203 * F9_5;
+    let F8_3 = tau9_t3 - tau9_t4 + n5957;
+    let F8_4 = tau9_t1 + tau9_t2 + n5958;
+    let n5983 = 0.4318 * F8_4;
+    let F7_3 = X8_00 * F8_3 - X8_01 * F8_4 + n6066;
+    let F7_4 = X8_01 * F8_3 + X8_00 * F8_4 + (n6057 + (n6031 + n6036));
+    let F7_5 = F8_5 + n6068;
+    let tau7_t1 = X7_01 * F7_3;
+    let n6083 = 0.2 * tau7_t1;
+    let tau7_t2 = X7_00 * F7_5;
+    let n6086 = 0.2 * tau7_t2;
+    let tau7_t3 = X7_00 * F7_3;
+    let n6093 = 0.2 * tau7_t3;
+    let tau7_t4 = X7_01 * F7_5;
+    let n6096 = 0.2 * tau7_t4;
+    let F6_3 = tau7_t3 + tau7_t4 + n6173;
+    let F6_4 = tau7_t1 - tau7_t2 + n6174;
+    let F6_5 = F7_4 + n6175;
+    let tau6_t1 = X6_01 * F6_3;
+    let n6190 = 0.1 * tau6_t1;
+    let tau6_t2 = X6_00 * F6_5;
+    let n6193 = 0.1 * tau6_t2;
+    let tau6_t3 = X6_00 * F6_3;
+    let n6200 = 0.1 * tau6_t3;
+    let tau6_t4 = X6_01 * F6_5;
+    let n6203 = 0.1 * tau6_t4;
+    let F5_3 = tau6_t3 + tau6_t4 + n6279;
+    let F5_4 = tau6_t1 - tau6_t2 + n6280;
+    let F5_5 = F6_4 + n6281;
+    let tau5_t1 = X5_01 * F5_3;
+    let n6297 = 0.1 * tau5_t1;
+    let tau5_t2 = X5_00 * F5_5;
+    let n6301 = 0.1 * tau5_t2;
+    let tau5_t3 = X5_00 * F5_3;
+    let n6307 = 0.1 * tau5_t3;
+    let tau5_t4 = X5_01 * F5_5;
+    let n6311 = 0.1 * tau5_t4;
+    let F4_3 = tau5_t3 - tau5_t4 + n6391;
+    let F4_4 = tau5_t1 + tau5_t2 + n6392;
+    let F4_5 = n6393 - F5_4;
+    let tau4_t1 = X4_01 * F4_3;
+    let n6408 = 0.4318 * tau4_t1;
+    let tau4_t2 = X4_00 * F4_5;
+    let n6411 = 0.4318 * tau4_t2;
+    let tau4_t3 = X4_00 * F4_3;
+    let n6418 = 0.4318 * tau4_t3;
+    let tau4_t4 = X4_01 * F4_5;
+    let n6421 = 0.4318 * tau4_t4;
+    let F3_3 = tau4_t3 + tau4_t4 + n6494;
+    let F3_4 = tau4_t1 - tau4_t2 + (n6487 + n6490);
+    let F3_5 = F4_4 + n6496;
+    let tau3_t1 = X3_01 * F3_3;
+    let n6512 = 0.15005 * tau3_t1;
+    let n6516 = 0.0203 * (X3_01 * F3_4);
+    let tau3_t2 = X3_00 * F3_5;
+    let n6520 = 0.15005 * tau3_t2;
+    let n6526 = 0.15005 * (X3_00 * F3_3);
+    let n6529 = 0.0203 * (X3_00 * F3_4);
+    let n6533 = 0.15005 * (X3_01 * F3_5);
+    let n6536 = 0.0203 * F3_5;
+    let F2_4 = tau3_t1 + tau3_t2 + n6612;
+    let F2_5 = n6613 - F3_4;
+    let n6635 = 0.4318 * (X2_00 * F2_5);
+    let n6637 = 0.4318 * F2_4;
+    store(&a[1268], n5866);
+    store(&a[1271], n5879);
+    store(&a[1272], n5882);
+    store(&a[1284], n5983);
+    store(&a[1298], n6083);
+    store(&a[1299], n6086);
+    store(&a[1300], n6093);
+    store(&a[1301], n6096);
+    store(&a[1309], n6190);
+    store(&a[1310], n6193);
+    store(&a[1311], n6200);
+    store(&a[1312], n6203);
+    store(&a[1320], n6297);
+    store(&a[1321], n6301);
+    store(&a[1322], n6307);
+    store(&a[1323], n6311);
+    store(&a[1330], n6408);
+    store(&a[1331], n6411);
+    store(&a[1332], n6418);
+    store(&a[1333], n6421);
+    store(&a[1347], n6512);
+    store(&a[1348], n6516);
+    store(&a[1349], n6520);
+    store(&a[1350], n6526);
+    store(&a[1351], n6529);
+    store(&a[1352], n6533);
+    store(&a[1353], n6536);
+    store(&a[1359], n6635);
+    store(&a[1360], n6637);
+    store(&a[413], adot8_8);
+}
+/// Task 35 `adot_9^5..10+tau_9..11+F_9..10`: 101 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    let p9_5 = load(&a[168]);
+    let p9_6 = load(&a[169]);
+    let p9_7 = load(&a[170]);
+    let p9_8 = load(&a[171]);
+    let p9_9 = load(&a[172]);
+    let p9_10 = load(&a[173]);
     let a9_6 = load(&a[289]);
     let a9_7 = load(&a[290]);
     let a9_8 = load(&a[291]);
     let a9_9 = load(&a[292]);
-    let a9_10 = load(&a[293]);
-    let s9 = load(&a[482]);
-    let f9_5_0 = load(&a[1225]);
-    let f9_6_1 = load(&a[1230]);
-    let f9_6_2 = load(&a[1231]);
-    let f9_8_1 = load(&a[1232]);
-    let f9_7_3 = load(&a[1233]);
-    let f9_8_0 = load(&a[1235]);
-    let f9_7_2 = load(&a[1236]);
-    let f9_7_5 = load(&a[1237]);
-    let f9_8_4 = load(&a[1239]);
-    let f9_8_2 = load(&a[1242]);
-    let f9_8_3 = load(&a[1243]);
-    let f9_8_5 = load(&a[1244]);
-    let f9_9_5 = load(&a[1245]);
-    let f9_9_0 = load(&a[1246]);
-    let f9_9_1 = load(&a[1247]);
-    let f9_9_3 = load(&a[1248]);
-    let f9_9_4 = load(&a[1249]);
-    let f9_10_2 = load(&a[1250]);
-    let f9_10_3 = load(&a[1251]);
-    let F10_4 = load(&a[1573]);
-    let n5767 = load(&a[1575]);
-    let n5769 = load(&a[1576]);
-    let n5800 = load(&a[1577]);
-    let n5801 = load(&a[1578]);
-    let n5802 = load(&a[1579]);
-    let n5803 = load(&a[1580]);
-    let F9_0 = n5800 + n5803 - a9_7 * f9_8_1 + a9_8 * f9_8_0 + a9_9 * f9_9_0;
-    let F9_1 = n5801 + a9_6 * f9_6_1 - a9_7 * f9_8_0 + a9_8 * f9_8_1 + a9_9 * f9_9_1;
-    let F9_2 = n5802 + a9_6 * f9_6_2 + a9_7 * f9_7_2 + a9_8 * f9_8_2 + a9_10 * f9_10_2;
-    let F9_3 = n5767 + a9_7 * f9_7_3 + a9_8 * f9_8_3 + a9_9 * f9_9_3 + a9_10 * f9_10_3;
-    let F9_4 = n5769 + a9_7 * f9_5_0 + a9_8 * f9_8_4 + a9_9 * f9_9_4 + a9_10 * f9_7_2;
-    let F9_5 = F10_4 + a9_7 * f9_7_5 + a9_8 * f9_8_5 + a9_9 * f9_9_5 + a9_10 * f9_8_0;
-    let tau9_t5 = 0.0203 * F9_5 - F9_1;
-    let tau9 = tau9_t5 - kd9 * s9;
-    store(&a[1581], F9_0);
-    store(&a[1582], F9_2);
-    store(&a[1583], F9_3);
-    store(&a[1584], F9_4);
-    store(&a[1585], F9_5);
-    store(&a[1586], tau9_t5);
+    let X9_01 = load(&a[850]);
+    let X9_00 = load(&a[851]);
+    let e9_0 = load(&a[887]);
+    let e9_1 = load(&a[888]);
+    let e9_2 = load(&a[889]);
+    let e9_3 = load(&a[890]);
+    let e9_4 = load(&a[891]);
+    let e9_5 = load(&a[892]);
+    let f9_5_0 = load(&a[906]);
+    let n3844 = load(&a[908]);
+    let n3845 = load(&a[909]);
+    let f9_6_0 = load(&a[910]);
+    let f9_6_1 = load(&a[911]);
+    let f9_6_2 = load(&a[912]);
+    let f9_8_1 = load(&a[913]);
+    let f9_7_3 = load(&a[914]);
+    let f9_8_0 = load(&a[915]);
+    let n3931 = load(&a[917]);
+    let n3937 = load(&a[918]);
+    let f9_8_4 = load(&a[919]);
+    let n3987 = load(&a[921]);
+    let n3989 = load(&a[922]);
+    let n3993 = load(&a[923]);
+    let f9_9_0 = load(&a[925]);
+    let f9_9_1 = load(&a[926]);
+    let f9_9_3 = load(&a[927]);
+    let n4040 = load(&a[928]);
+    let n4042 = load(&a[929]);
+    let f9_10_3 = load(&a[931]);
+    let n4076 = load(&a[932]);
+    let n4079 = load(&a[933]);
+    let X10_01 = load(&a[934]);
+    let X10_00 = load(&a[935]);
+    let X11_01 = load(&a[1025]);
+    let F11_1 = load(&a[1217]);
+    let F11_2 = load(&a[1218]);
+    let n5634 = load(&a[1219]);
+    let n5640 = load(&a[1220]);
+    let n5644 = load(&a[1221]);
+    let n5737 = load(&a[1244]);
+    let n5739 = load(&a[1246]);
+    let F10_1 = load(&a[1247]);
+    let tau10_t1 = load(&a[1248]);
+    let tau10_t2 = load(&a[1249]);
+    let tau10_t3 = load(&a[1250]);
+    let tau10_t4 = load(&a[1251]);
+    let n5787 = load(&a[1255]);
+    let n5822 = load(&a[1256]);
+    let n5823 = load(&a[1257]);
+    let n5845 = load(&a[1263]);
+    let F9_4 = load(&a[1265]);
+    let tau9_t1 = load(&a[1266]);
+    let tau9_t3 = load(&a[1269]);
+    let adot9_5 = -(p9_5 * (n3844 + n3845));
+    let adot9_6 = -(p9_6 * (e9_0 * f9_6_0 + e9_1 * f9_6_1 + e9_2 * f9_6_2));
+    let adot9_7 = -(p9_7
+        * (n3931 - (e9_0 * f9_8_1 + e9_1 * f9_8_0) + e9_3 * f9_7_3 + e9_4 * f9_5_0
+            + n3937));
+    let adot9_8 = -(p9_8
+        * (e9_0 * f9_8_0 + e9_1 * f9_8_1 + n3987 + n3989 + e9_4 * f9_8_4 + n3993));
+    let adot9_9 = -(p9_9
+        * (e9_0 * f9_9_0 + e9_1 * f9_9_1 + e9_3 * f9_9_3 + n4040 + n4042));
+    let adot9_10 = -(p9_10 * (n4076 + e9_3 * f9_10_3 + n4079 + e9_5 * f9_8_0));
+    let F10_0 = n5634 - X11_01 * F11_2 - n5640 - n5644 + n5737;
+    let F10_2 = n5739 - F11_1;
+    let F9_0 = X10_00 * F10_0 + X10_01 * F10_2 - 0.4318 * tau10_t1 + 0.4318 * tau10_t2
+        + (n5822 + (a9_9 * f9_9_0 + (a9_8 * f9_8_0 + (n5787 - a9_7 * f9_8_1))));
+    let F9_1 = X10_01 * F10_0 - X10_00 * F10_2 + 0.4318 * tau10_t3 + 0.4318 * tau10_t4
+        + (n5823 + (a9_9 * f9_9_1 + (a9_8 * f9_8_1 + (a9_6 * f9_6_1 - a9_7 * f9_8_0))));
+    let F9_2 = F10_1 + n5845;
+    let n5863 = X9_00 * F9_0 - X9_01 * F9_2 - 0.15005 * tau9_t1
+        - 0.0203 * (X9_01 * F9_4);
+    let n5876 = X9_01 * F9_0 + X9_00 * F9_2 + 0.15005 * tau9_t3
+        + 0.0203 * (X9_00 * F9_4);
+    store(&a[1264], F9_1);
+    store(&a[1267], n5863);
+    store(&a[1270], n5876);
+    store(&a[420], adot9_5);
+    store(&a[421], adot9_6);
+    store(&a[422], adot9_7);
+    store(&a[423], adot9_8);
+    store(&a[424], adot9_9);
+    store(&a[425], adot9_10);
+}
+/// Task 36 `tau_1..9+F_1..8+…`: 111 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    let qd3 = load(&a[14]);
+    let qd5 = load(&a[16]);
+    let kd3 = load(&a[74]);
+    let kd5 = load(&a[76]);
+    let a3_9 = load(&a[232]);
+    let qdr3 = load(&a[460]);
+    let qdr5 = load(&a[462]);
+    let X2_01 = load(&a[471]);
+    let X2_00 = load(&a[472]);
+    let X3_01 = load(&a[488]);
+    let X3_00 = load(&a[489]);
+    let f3_9_0 = load(&a[531]);
+    let X4_01 = load(&a[534]);
+    let X4_00 = load(&a[535]);
+    let X5_01 = load(&a[591]);
+    let X5_00 = load(&a[592]);
+    let X6_01 = load(&a[651]);
+    let X6_00 = load(&a[652]);
+    let X7_01 = load(&a[719]);
+    let X7_00 = load(&a[720]);
+    let X8_01 = load(&a[798]);
+    let X8_00 = load(&a[799]);
+    let F9_1 = load(&a[1264]);
+    let n5863 = load(&a[1267]);
+    let n5866 = load(&a[1268]);
+    let n5876 = load(&a[1270]);
+    let n5879 = load(&a[1271]);
+    let n5882 = load(&a[1272]);
+    let n5888 = load(&a[1273]);
+    let n5960 = load(&a[1278]);
+    let n5961 = load(&a[1279]);
+    let n5962 = load(&a[1280]);
+    let n5974 = load(&a[1282]);
+    let n5981 = load(&a[1283]);
+    let n5983 = load(&a[1284]);
+    let n5992 = load(&a[1285]);
+    let n6069 = load(&a[1295]);
+    let n6070 = load(&a[1296]);
+    let n6071 = load(&a[1297]);
+    let n6083 = load(&a[1298]);
+    let n6086 = load(&a[1299]);
+    let n6093 = load(&a[1300]);
+    let n6096 = load(&a[1301]);
+    let n6101 = load(&a[1302]);
+    let n6176 = load(&a[1306]);
+    let n6177 = load(&a[1307]);
+    let n6178 = load(&a[1308]);
+    let n6190 = load(&a[1309]);
+    let n6193 = load(&a[1310]);
+    let n6200 = load(&a[1311]);
+    let n6203 = load(&a[1312]);
+    let n6208 = load(&a[1313]);
+    let n6282 = load(&a[1317]);
+    let n6283 = load(&a[1318]);
+    let n6284 = load(&a[1319]);
+    let n6297 = load(&a[1320]);
+    let n6301 = load(&a[1321]);
+    let n6307 = load(&a[1322]);
+    let n6311 = load(&a[1323]);
+    let n6394 = load(&a[1327]);
+    let n6395 = load(&a[1328]);
+    let n6396 = load(&a[1329]);
+    let n6408 = load(&a[1330]);
+    let n6411 = load(&a[1331]);
+    let n6418 = load(&a[1332]);
+    let n6421 = load(&a[1333]);
+    let n6426 = load(&a[1334]);
+    let n6471 = load(&a[1336]);
+    let n6474 = load(&a[1337]);
+    let n6478 = load(&a[1338]);
+    let n6483 = load(&a[1339]);
+    let n6493 = load(&a[1343]);
+    let n6499 = load(&a[1346]);
+    let n6512 = load(&a[1347]);
+    let n6516 = load(&a[1348]);
+    let n6520 = load(&a[1349]);
+    let n6526 = load(&a[1350]);
+    let n6529 = load(&a[1351]);
+    let n6533 = load(&a[1352]);
+    let n6536 = load(&a[1353]);
+    let n6614 = load(&a[1356]);
+    let n6615 = load(&a[1357]);
+    let n6616 = load(&a[1358]);
+    let n6635 = load(&a[1359]);
+    let n6637 = load(&a[1360]);
+    let n6646 = load(&a[1361]);
+    let n6648 = load(&a[1362]);
+    let n6697 = load(&a[1363]);
+    let s3 = qd3 - qdr3;
+    let s5 = qd5 - qdr5;
+    let tau9_t5 = n5882 - F9_1;
+    let tau9 = tau9_t5 - n5888;
+    let F8_0 = n5863 - n5866 + n5960;
+    let F8_1 = n5876 - n5879 + n5961;
+    let F8_2 = tau9_t5 + n5962;
+    let tau8_t1 = F8_2 + n5983;
+    let tau8 = tau8_t1 - n5992;
+    let F7_0 = X8_00 * F8_0 - X8_01 * F8_1 + n5974 + n6069;
+    let F7_1 = X8_01 * F8_0 + X8_00 * F8_1 - n5981 + n6070;
+    let F7_2 = tau8_t1 + n6071;
+    let tau7 = F7_1 - n6101;
+    let F6_0 = X7_00 * F7_0 + X7_01 * F7_2 - n6083 + n6086 + n6176;
+    let F6_1 = X7_01 * F7_0 - X7_00 * F7_2 + n6093 + n6096 + n6177;
+    let F6_2 = F7_1 + n6178;
+    let tau6 = F6_1 - n6208;
+    let F5_0 = X6_00 * F6_0 + X6_01 * F6_2 - n6190 + n6193 + n6282;
+    let F5_1 = X6_01 * F6_0 - X6_00 * F6_2 + n6200 + n6203 + n6283;
+    let F5_2 = F6_1 + n6284;
+    let tau5 = -(F5_1 + kd5 * s5);
+    let F4_0 = X5_00 * F5_0 - X5_01 * F5_2 - n6297 - n6301 + n6394;
+    let F4_1 = X5_01 * F5_0 + X5_00 * F5_2 + n6307 - n6311 + n6395;
+    let F4_2 = n6396 - F5_1;
+    let tau4 = F4_1 - n6426;
+    let F3_0 = X4_00 * F4_0 + X4_01 * F4_2 - n6408 + n6411
+        + (n6471 + n6474 + (a3_9 * f3_9_0 + n6483));
+    let F3_1 = X4_01 * F4_0 - X4_00 * F4_2 + n6418 + n6421 + (n6478 + n6493);
+    let F3_2 = F4_1 + n6499;
+    let tau3_t3 = n6536 - F3_1;
+    let tau3 = tau3_t3 - kd3 * s3;
+    let F2_0 = X3_00 * F3_0 - X3_01 * F3_2 - n6512 - n6516 - n6520 + n6614;
+    let F2_1 = X3_01 * F3_0 + X3_00 * F3_2 + n6526 + n6529 - n6533 + n6615;
+    let F2_2 = tau3_t3 + n6616;
+    let tau2 = F2_2 + n6637 - n6646;
+    let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - n6635 + n6648;
+    let tau1 = F1_1 - n6697;
+    store(&a[324], tau1);
+    store(&a[325], tau2);
+    store(&a[326], tau3);
+    store(&a[327], tau4);
+    store(&a[328], tau5);
+    store(&a[329], tau6);
+    store(&a[330], tau7);
+    store(&a[331], tau8);
     store(&a[332], tau9);
 }
-/// Task 72 `down_8.1`: 54 operations (estimate).
-pub fn task_72(a: &[AtomicU64; ARENA_LEN]) {
-    let qd8 = load(&a[19]);
-    let a8_1 = load(&a[274]);
-    let a8_2 = load(&a[275]);
-    let a8_3 = load(&a[276]);
-    let a8_4 = load(&a[277]);
-    let a8_5 = load(&a[278]);
-    let qdr8 = load(&a[477]);
-    let f8_1_1 = load(&a[1102]);
-    let f8_1_2 = load(&a[1103]);
-    let f8_1_0 = load(&a[1104]);
-    let f8_3_0 = load(&a[1107]);
-    let f8_2_2 = load(&a[1108]);
-    let f8_2_1 = load(&a[1109]);
-    let f8_3_2 = load(&a[1111]);
-    let f8_4_2 = load(&a[1116]);
-    let f8_4_0 = load(&a[1118]);
-    let f8_4_1 = load(&a[1119]);
-    let f8_5_1 = load(&a[1122]);
-    let f8_5_0 = load(&a[1125]);
-    let f8_5_2 = load(&a[1126]);
-    let X9_01 = load(&a[1150]);
-    let X9_00 = load(&a[1151]);
-    let F9_0 = load(&a[1581]);
-    let F9_2 = load(&a[1582]);
-    let F9_3 = load(&a[1583]);
-    let F9_4 = load(&a[1584]);
-    let F9_5 = load(&a[1585]);
-    let tau9_t5 = load(&a[1586]);
-    let s8 = qd8 - qdr8;
-    let tau9_t1 = X9_01 * F9_3;
-    let tau9_t2 = X9_00 * F9_5;
-    let tau9_t3 = X9_00 * F9_3;
-    let tau9_t4 = X9_01 * F9_5;
-    let n5886 = tau9_t3 - tau9_t4;
-    let n5887 = tau9_t1 + tau9_t2;
-    let n5914 = X9_00 * F9_0 - X9_01 * F9_2 - 0.15005 * tau9_t1 - 0.0203 * (X9_01 * F9_4)
-        - 0.15005 * tau9_t2 + a8_1 * f8_1_0 - a8_2 * f8_3_0 + a8_3 * f8_3_0
-        + a8_4 * f8_4_0;
-    let n5915 = X9_01 * F9_0 + X9_00 * F9_2 + 0.15005 * tau9_t3 + 0.0203 * (X9_00 * F9_4)
-        - 0.15005 * tau9_t4 + a8_1 * f8_1_1 + a8_2 * f8_2_1 - a8_3 * f8_1_1
-        + a8_4 * f8_4_1;
-    let n5916 = tau9_t5 + a8_1 * f8_1_2 + a8_2 * f8_2_2 + a8_3 * f8_3_2 + a8_4 * f8_4_2;
-    let n5917 = a8_5 * f8_5_0;
-    let n5918 = a8_5 * f8_5_1;
-    let n5919 = a8_5 * f8_5_2;
-    store(&a[479], s8);
-    store(&a[1587], n5886);
-    store(&a[1588], n5887);
-    store(&a[1589], n5914);
-    store(&a[1590], n5915);
-    store(&a[1591], n5916);
-    store(&a[1592], n5917);
-    store(&a[1593], n5918);
-    store(&a[1594], n5919);
-}
-/// Task 73 `down_8.2`: 53 operations (estimate).
-pub fn task_73(a: &[AtomicU64; ARENA_LEN]) {
-    let kd8 = load(&a[79]);
-    let a8_6 = load(&a[279]);
-    let a8_7 = load(&a[280]);
-    let a8_8 = load(&a[281]);
-    let a8_9 = load(&a[282]);
-    let a8_10 = load(&a[283]);
-    let s8 = load(&a[479]);
-    let f8_6_0 = load(&a[1127]);
-    let f8_6_1 = load(&a[1128]);
-    let f8_6_2 = load(&a[1129]);
-    let f8_7_0 = load(&a[1130]);
-    let f8_7_3 = load(&a[1131]);
-    let f8_7_1 = load(&a[1135]);
-    let f8_7_2 = load(&a[1136]);
-    let f8_7_4 = load(&a[1137]);
-    let f8_7_5 = load(&a[1138]);
-    let f8_8_4 = load(&a[1139]);
-    let f8_8_0 = load(&a[1141]);
-    let f8_8_2 = load(&a[1142]);
-    let f8_8_3 = load(&a[1143]);
-    let f8_8_5 = load(&a[1144]);
-    let f8_9_5 = load(&a[1145]);
-    let f8_9_0 = load(&a[1146]);
-    let f8_9_1 = load(&a[1147]);
-    let f8_9_4 = load(&a[1148]);
-    let f8_10_5 = load(&a[1149]);
-    let F9_4 = load(&a[1584]);
-    let n5886 = load(&a[1587]);
-    let n5887 = load(&a[1588]);
-    let n5914 = load(&a[1589]);
-    let n5915 = load(&a[1590]);
-    let n5916 = load(&a[1591]);
-    let n5917 = load(&a[1592]);
-    let n5918 = load(&a[1593]);
-    let n5919 = load(&a[1594]);
-    let F8_0 = n5914 + n5917 + a8_6 * f8_6_0 + a8_7 * f8_7_0 + a8_8 * f8_8_0
-        + a8_9 * f8_9_0;
-    let F8_1 = n5915 + n5918 + a8_6 * f8_6_1 + a8_7 * f8_7_1 + a8_9 * f8_9_1;
-    let F8_2 = n5916 + n5919 + a8_6 * f8_6_2 + a8_7 * f8_7_2 + a8_8 * f8_8_2
-        - a8_9 * f8_7_0;
-    let F8_3 = n5886 + a8_7 * f8_7_3 + a8_8 * f8_8_3 + a8_9 * f8_6_2 + a8_10 * f8_9_1;
-    let F8_4 = n5887 + a8_7 * f8_7_4 + a8_8 * f8_8_4 + a8_9 * f8_9_4 + a8_10 * f8_7_2;
-    let F8_5 = a8_7 * f8_7_5 - F9_4 + a8_8 * f8_8_5 + a8_9 * f8_9_5 + a8_10 * f8_10_5;
-    let tau8_t1 = F8_2 + 0.4318 * F8_4;
-    let tau8 = tau8_t1 - kd8 * s8;
-    store(&a[1595], F8_0);
-    store(&a[1596], F8_1);
-    store(&a[1597], F8_3);
-    store(&a[1598], F8_4);
-    store(&a[1599], F8_5);
-    store(&a[1600], tau8_t1);
-    store(&a[331], tau8);
-}
-/// Task 74 `down_7.1`: 51 operations (estimate).
-pub fn task_74(a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = load(&a[18]);
-    let a7_1 = load(&a[264]);
-    let a7_2 = load(&a[265]);
-    let a7_3 = load(&a[266]);
-    let a7_4 = load(&a[267]);
-    let a7_5 = load(&a[268]);
-    let a7_6 = load(&a[269]);
-    let qdr7 = load(&a[474]);
-    let f7_1_1 = load(&a[1003]);
-    let f7_2_2 = load(&a[1004]);
-    let f7_1_0 = load(&a[1005]);
-    let f7_2_0 = load(&a[1008]);
-    let f7_2_1 = load(&a[1009]);
-    let f7_3_0 = load(&a[1011]);
-    let f7_3_2 = load(&a[1012]);
-    let f7_4_2 = load(&a[1018]);
-    let f7_4_0 = load(&a[1021]);
-    let f7_4_1 = load(&a[1022]);
-    let f7_5_1 = load(&a[1024]);
-    let f7_5_0 = load(&a[1025]);
-    let f7_5_2 = load(&a[1026]);
-    let f7_6_0 = load(&a[1028]);
-    let f7_6_1 = load(&a[1030]);
-    let X8_01 = load(&a[1061]);
-    let X8_00 = load(&a[1062]);
-    let F8_0 = load(&a[1595]);
-    let F8_1 = load(&a[1596]);
-    let F8_3 = load(&a[1597]);
-    let F8_4 = load(&a[1598]);
-    let F8_5 = load(&a[1599]);
-    let tau8_t1 = load(&a[1600]);
-    let s7 = qd7 - qdr7;
-    let n5989 = X8_00 * F8_3 - X8_01 * F8_4;
-    let n5992 = X8_01 * F8_3 + X8_00 * F8_4;
-    let n6024 = X8_00 * F8_0 - X8_01 * F8_1 + 0.4318 * (X8_01 * F8_5) + a7_1 * f7_1_0
-        + a7_2 * f7_2_0 + a7_3 * f7_3_0 + a7_4 * f7_4_0 + a7_5 * f7_5_0;
-    let n6025 = X8_01 * F8_0 + X8_00 * F8_1 - 0.4318 * (X8_00 * F8_5) + a7_1 * f7_1_1
-        + a7_2 * f7_2_1 - a7_3 * f7_1_1 + a7_4 * f7_4_1 + a7_5 * f7_5_1;
-    let n6026 = tau8_t1 - a7_1 * f7_2_2 + a7_2 * f7_2_2 + a7_3 * f7_3_2 + a7_4 * f7_4_2
-        + a7_5 * f7_5_2;
-    let n6027 = a7_6 * f7_6_0;
-    let n6028 = a7_6 * f7_6_1;
-    store(&a[476], s7);
-    store(&a[1601], n5989);
-    store(&a[1602], n5992);
-    store(&a[1603], n6024);
-    store(&a[1604], n6025);
-    store(&a[1605], n6026);
-    store(&a[1606], n6027);
-    store(&a[1607], n6028);
-}
-/// Task 75 `down_7.2`: 50 operations (estimate).
-pub fn task_75(a: &[AtomicU64; ARENA_LEN]) {
-    let kd7 = load(&a[78]);
-    let a7_6 = load(&a[269]);
-    let a7_7 = load(&a[270]);
-    let a7_8 = load(&a[271]);
-    let a7_9 = load(&a[272]);
-    let a7_10 = load(&a[273]);
-    let s7 = load(&a[476]);
-    let f7_5_0 = load(&a[1025]);
-    let f7_6_2 = load(&a[1031]);
-    let f7_8_1 = load(&a[1034]);
-    let f7_7_3 = load(&a[1035]);
-    let f7_7_1 = load(&a[1040]);
-    let f7_7_2 = load(&a[1041]);
-    let f7_7_5 = load(&a[1042]);
-    let f7_8_4 = load(&a[1045]);
-    let f7_8_0 = load(&a[1048]);
-    let f7_8_t5 = load(&a[1049]);
-    let f7_8_3 = load(&a[1050]);
-    let f7_8_5 = load(&a[1051]);
-    let f7_9_5 = load(&a[1052]);
-    let f7_9_0 = load(&a[1053]);
-    let f7_9_1 = load(&a[1054]);
-    let f7_9_3 = load(&a[1055]);
-    let f7_9_4 = load(&a[1056]);
-    let f7_10_0 = load(&a[1057]);
-    let f7_10_2 = load(&a[1058]);
-    let f7_10_3 = load(&a[1059]);
-    let f7_10_4 = load(&a[1060]);
-    let F8_5 = load(&a[1599]);
-    let n5989 = load(&a[1601]);
-    let n5992 = load(&a[1602]);
-    let n6024 = load(&a[1603]);
-    let n6025 = load(&a[1604]);
-    let n6026 = load(&a[1605]);
-    let n6027 = load(&a[1606]);
-    let n6028 = load(&a[1607]);
-    let F7_1 = n6025 + n6028 + a7_7 * f7_7_1 + a7_8 * f7_8_1 + a7_9 * f7_9_1;
-    let F7_0 = n6024 + n6027 - a7_7 * f7_8_1 + a7_8 * f7_8_0 + a7_9 * f7_9_0
-        + a7_10 * f7_10_0;
-    let F7_2 = n6026 + a7_6 * f7_6_2 + a7_7 * f7_7_2 - a7_8 * f7_8_t5 + a7_10 * f7_10_2;
-    let F7_3 = n5989 + a7_7 * f7_7_3 + a7_8 * f7_8_3 + a7_9 * f7_9_3 + a7_10 * f7_10_3;
-    let F7_4 = n5992 + a7_7 * f7_5_0 + a7_8 * f7_8_4 + a7_9 * f7_9_4 + a7_10 * f7_10_4;
-    let F7_5 = F8_5 + a7_7 * f7_7_5 + a7_8 * f7_8_5 + a7_9 * f7_9_5 + a7_10 * f7_8_0;
-    let tau7 = F7_1 - kd7 * s7;
-    store(&a[1608], F7_1);
-    store(&a[1609], F7_0);
-    store(&a[1610], F7_2);
-    store(&a[1611], F7_3);
-    store(&a[1612], F7_4);
-    store(&a[1613], F7_5);
-    store(&a[330], tau7);
-}
-/// Task 76 `down_6.1`: 51 operations (estimate).
-pub fn task_76(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[17]);
-    let a6_1 = load(&a[254]);
-    let a6_2 = load(&a[255]);
-    let a6_3 = load(&a[256]);
-    let a6_4 = load(&a[257]);
-    let a6_5 = load(&a[258]);
-    let qdr6 = load(&a[471]);
-    let f6_1_1 = load(&a[903]);
-    let f6_2_2 = load(&a[904]);
-    let f6_1_0 = load(&a[905]);
-    let f6_3_0 = load(&a[907]);
-    let f6_2_1 = load(&a[908]);
-    let f6_3_1 = load(&a[910]);
-    let f6_3_2 = load(&a[911]);
-    let f6_4_2 = load(&a[915]);
-    let f6_4_0 = load(&a[916]);
-    let f6_4_1 = load(&a[917]);
-    let f6_5_1 = load(&a[920]);
-    let f6_5_0 = load(&a[922]);
-    let f6_5_2 = load(&a[923]);
-    let X7_01 = load(&a[956]);
-    let X7_00 = load(&a[957]);
-    let F7_1 = load(&a[1608]);
-    let F7_0 = load(&a[1609]);
-    let F7_2 = load(&a[1610]);
-    let F7_3 = load(&a[1611]);
-    let F7_5 = load(&a[1613]);
-    let s6 = qd6 - qdr6;
-    let tau7_t1 = X7_01 * F7_3;
-    let tau7_t2 = X7_00 * F7_5;
-    let tau7_t3 = X7_00 * F7_3;
-    let tau7_t4 = X7_01 * F7_5;
-    let n6099 = tau7_t3 + tau7_t4;
-    let n6101 = tau7_t1 - tau7_t2;
-    let n6133 = X7_00 * F7_0 + X7_01 * F7_2 - 0.2 * tau7_t1 + 0.2 * tau7_t2
-        + a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0 + a6_5 * f6_5_0;
-    let n6134 = X7_01 * F7_0 - X7_00 * F7_2 + 0.2 * tau7_t3 + 0.2 * tau7_t4
-        + a6_1 * f6_1_1 + a6_2 * f6_2_1 + a6_3 * f6_3_1 + a6_4 * f6_4_1 + a6_5 * f6_5_1;
-    let n6135 = F7_1 - a6_1 * f6_2_2 + a6_2 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2
-        + a6_5 * f6_5_2;
-    store(&a[473], s6);
-    store(&a[1614], n6099);
-    store(&a[1615], n6101);
-    store(&a[1616], n6133);
-    store(&a[1617], n6134);
-    store(&a[1618], n6135);
-}
-/// Task 77 `down_6.2`: 50 operations (estimate).
-pub fn task_77(a: &[AtomicU64; ARENA_LEN]) {
-    let kd6 = load(&a[77]);
-    let a6_6 = load(&a[259]);
-    let a6_7 = load(&a[260]);
-    let a6_8 = load(&a[261]);
-    let a6_9 = load(&a[262]);
-    let a6_10 = load(&a[263]);
-    let s6 = load(&a[473]);
-    let f6_4_1 = load(&a[917]);
-    let f6_6_0 = load(&a[925]);
-    let f6_6_1 = load(&a[928]);
-    let f6_6_2 = load(&a[929]);
-    let f6_7_3 = load(&a[931]);
-    let f6_7_1 = load(&a[936]);
-    let f6_7_2 = load(&a[937]);
-    let f6_7_4 = load(&a[938]);
-    let f6_7_5 = load(&a[939]);
-    let f6_9_2 = load(&a[941]);
-    let f6_8_4 = load(&a[942]);
-    let f6_8_0 = load(&a[945]);
-    let f6_8_2 = load(&a[946]);
-    let f6_8_3 = load(&a[947]);
-    let f6_9_5 = load(&a[948]);
-    let f6_9_t2 = load(&a[950]);
-    let f6_9_1 = load(&a[951]);
-    let f6_9_3 = load(&a[952]);
-    let f6_9_4 = load(&a[953]);
-    let f6_10_0 = load(&a[954]);
-    let f6_10_4 = load(&a[955]);
-    let F7_4 = load(&a[1612]);
-    let n6099 = load(&a[1614]);
-    let n6101 = load(&a[1615]);
-    let n6133 = load(&a[1616]);
-    let n6134 = load(&a[1617]);
-    let n6135 = load(&a[1618]);
-    let F6_1 = n6134 + a6_6 * f6_6_1 + a6_7 * f6_7_1 - a6_8 * f6_9_2 + a6_9 * f6_9_1;
-    let F6_2 = n6135 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2 + a6_9 * f6_9_2;
-    let F6_0 = n6133 + a6_6 * f6_6_0 + a6_8 * f6_8_0 - a6_9 * f6_9_t2 + a6_10 * f6_10_0;
-    let F6_3 = n6099 + a6_7 * f6_7_3 + a6_8 * f6_8_3 + a6_9 * f6_9_3 + a6_10 * f6_9_1;
-    let F6_4 = n6101 + a6_7 * f6_7_4 + a6_8 * f6_8_4 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
-    let F6_5 = F7_4 + a6_7 * f6_7_5 + a6_8 * f6_4_1 + a6_9 * f6_9_5 + a6_10 * f6_8_0;
-    let tau6 = F6_1 - kd6 * s6;
-    store(&a[1619], F6_1);
-    store(&a[1620], F6_2);
-    store(&a[1621], F6_0);
-    store(&a[1622], F6_3);
-    store(&a[1623], F6_4);
-    store(&a[1624], F6_5);
-    store(&a[329], tau6);
-}
-/// Task 78 `down_5.1`: 51 operations (estimate).
-pub fn task_78(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[16]);
-    let a5_1 = load(&a[244]);
-    let a5_2 = load(&a[245]);
-    let a5_3 = load(&a[246]);
-    let a5_4 = load(&a[247]);
-    let a5_5 = load(&a[248]);
-    let qdr5 = load(&a[468]);
-    let f5_1_1 = load(&a[807]);
-    let f5_1_2 = load(&a[808]);
-    let f5_1_0 = load(&a[809]);
-    let f5_2_0 = load(&a[811]);
-    let f5_2_2 = load(&a[812]);
-    let f5_2_1 = load(&a[813]);
-    let f5_3_0 = load(&a[815]);
-    let f5_3_2 = load(&a[816]);
-    let f5_4_2 = load(&a[822]);
-    let f5_4_0 = load(&a[825]);
-    let f5_4_1 = load(&a[826]);
-    let f5_5_1 = load(&a[828]);
-    let f5_5_0 = load(&a[829]);
-    let f5_5_2 = load(&a[830]);
-    let X6_01 = load(&a[856]);
-    let X6_00 = load(&a[857]);
-    let F6_1 = load(&a[1619]);
-    let F6_2 = load(&a[1620]);
-    let F6_0 = load(&a[1621]);
-    let F6_3 = load(&a[1622]);
-    let F6_5 = load(&a[1624]);
-    let s5 = qd5 - qdr5;
-    let tau6_t1 = X6_01 * F6_3;
-    let tau6_t2 = X6_00 * F6_5;
-    let tau6_t3 = X6_00 * F6_3;
-    let tau6_t4 = X6_01 * F6_5;
-    let n6206 = tau6_t3 + tau6_t4;
-    let n6208 = tau6_t1 - tau6_t2;
-    let n6239 = X6_00 * F6_0 + X6_01 * F6_2 - 0.1 * tau6_t1 + 0.1 * tau6_t2
-        + a5_1 * f5_1_0 + a5_2 * f5_2_0 + a5_3 * f5_3_0 + a5_4 * f5_4_0 + a5_5 * f5_5_0;
-    let n6240 = X6_01 * F6_0 - X6_00 * F6_2 + 0.1 * tau6_t3 + 0.1 * tau6_t4
-        + a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1 + a5_4 * f5_4_1 + a5_5 * f5_5_1;
-    let n6241 = F6_1 + a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2
-        + a5_5 * f5_5_2;
-    store(&a[470], s5);
-    store(&a[1625], n6206);
-    store(&a[1626], n6208);
-    store(&a[1627], n6239);
-    store(&a[1628], n6240);
-    store(&a[1629], n6241);
-}
-/// Task 79 `down_5.2`: 51 operations (estimate).
-pub fn task_79(a: &[AtomicU64; ARENA_LEN]) {
-    let kd5 = load(&a[76]);
-    let a5_6 = load(&a[249]);
-    let a5_7 = load(&a[250]);
-    let a5_8 = load(&a[251]);
-    let a5_9 = load(&a[252]);
-    let a5_10 = load(&a[253]);
-    let s5 = load(&a[470]);
-    let f5_5_0 = load(&a[829]);
-    let f5_6_0 = load(&a[832]);
-    let f5_6_1 = load(&a[834]);
-    let f5_6_2 = load(&a[835]);
-    let f5_8_1 = load(&a[836]);
-    let f5_7_3 = load(&a[837]);
-    let f5_8_0 = load(&a[839]);
-    let f5_7_2 = load(&a[840]);
-    let f5_7_5 = load(&a[841]);
-    let f5_8_4 = load(&a[843]);
-    let f5_8_2 = load(&a[846]);
-    let f5_8_3 = load(&a[847]);
-    let f5_8_5 = load(&a[848]);
-    let f5_9_5 = load(&a[849]);
-    let f5_9_0 = load(&a[850]);
-    let f5_9_1 = load(&a[851]);
-    let f5_9_3 = load(&a[852]);
-    let f5_9_4 = load(&a[853]);
-    let f5_10_2 = load(&a[854]);
-    let f5_10_3 = load(&a[855]);
-    let F6_4 = load(&a[1623]);
-    let n6206 = load(&a[1625]);
-    let n6208 = load(&a[1626]);
-    let n6239 = load(&a[1627]);
-    let n6240 = load(&a[1628]);
-    let n6241 = load(&a[1629]);
-    let F5_0 = n6239 + a5_6 * f5_6_0 - a5_7 * f5_8_1 + a5_8 * f5_8_0 + a5_9 * f5_9_0;
-    let F5_1 = n6240 + a5_6 * f5_6_1 - a5_7 * f5_8_0 + a5_8 * f5_8_1 + a5_9 * f5_9_1;
-    let F5_2 = n6241 + a5_6 * f5_6_2 + a5_7 * f5_7_2 + a5_8 * f5_8_2 + a5_10 * f5_10_2;
-    let F5_3 = n6206 + a5_7 * f5_7_3 + a5_8 * f5_8_3 + a5_9 * f5_9_3 + a5_10 * f5_10_3;
-    let F5_4 = n6208 + a5_7 * f5_5_0 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_7_2;
-    let F5_5 = F6_4 + a5_7 * f5_7_5 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_8_0;
-    let tau5 = -(F5_1 + kd5 * s5);
-    store(&a[1630], F5_0);
-    store(&a[1631], F5_1);
-    store(&a[1632], F5_2);
-    store(&a[1633], F5_3);
-    store(&a[1634], F5_4);
-    store(&a[1635], F5_5);
-    store(&a[328], tau5);
-}
-/// Task 80 `down_4.1`: 51 operations (estimate).
-pub fn task_80(a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = load(&a[15]);
-    let a4_1 = load(&a[234]);
-    let a4_2 = load(&a[235]);
-    let a4_3 = load(&a[236]);
-    let a4_4 = load(&a[237]);
-    let a4_5 = load(&a[238]);
-    let qdr4 = load(&a[465]);
-    let f4_1_1 = load(&a[710]);
-    let f4_2_2 = load(&a[711]);
-    let f4_1_0 = load(&a[712]);
-    let f4_3_0 = load(&a[714]);
-    let f4_2_1 = load(&a[715]);
-    let f4_3_1 = load(&a[717]);
-    let f4_3_2 = load(&a[718]);
-    let f4_4_2 = load(&a[722]);
-    let f4_4_0 = load(&a[723]);
-    let f4_4_1 = load(&a[724]);
-    let f4_5_1 = load(&a[727]);
-    let f4_5_0 = load(&a[729]);
-    let f4_5_2 = load(&a[730]);
-    let X5_01 = load(&a[763]);
-    let X5_00 = load(&a[764]);
-    let F5_0 = load(&a[1630]);
-    let F5_1 = load(&a[1631]);
-    let F5_2 = load(&a[1632]);
-    let F5_3 = load(&a[1633]);
-    let F5_5 = load(&a[1635]);
-    let s4 = qd4 - qdr4;
-    let tau5_t1 = X5_01 * F5_3;
-    let tau5_t2 = X5_00 * F5_5;
-    let tau5_t3 = X5_00 * F5_3;
-    let tau5_t4 = X5_01 * F5_5;
-    let n6316 = tau5_t3 - tau5_t4;
-    let n6317 = tau5_t1 + tau5_t2;
-    let n6352 = X5_00 * F5_0 - X5_01 * F5_2 - 0.1 * tau5_t1 - 0.1 * tau5_t2
-        + a4_1 * f4_1_0 - a4_2 * f4_3_0 + a4_3 * f4_3_0 + a4_4 * f4_4_0 + a4_5 * f4_5_0;
-    let n6353 = X5_01 * F5_0 + X5_00 * F5_2 + 0.1 * tau5_t3 - 0.1 * tau5_t4
-        + a4_1 * f4_1_1 + a4_2 * f4_2_1 + a4_3 * f4_3_1 + a4_4 * f4_4_1 + a4_5 * f4_5_1;
-    let n6354 = a4_2 * f4_2_2 - (F5_1 + a4_1 * f4_2_2) + a4_3 * f4_3_2 + a4_4 * f4_4_2
-        + a4_5 * f4_5_2;
-    store(&a[467], s4);
-    store(&a[1636], n6316);
-    store(&a[1637], n6317);
-    store(&a[1638], n6352);
-    store(&a[1639], n6353);
-    store(&a[1640], n6354);
-}
-/// Task 81 `down_4.2`: 50 operations (estimate).
-pub fn task_81(a: &[AtomicU64; ARENA_LEN]) {
-    let kd4 = load(&a[75]);
-    let a4_6 = load(&a[239]);
-    let a4_7 = load(&a[240]);
-    let a4_8 = load(&a[241]);
-    let a4_9 = load(&a[242]);
-    let a4_10 = load(&a[243]);
-    let s4 = load(&a[467]);
-    let f4_4_1 = load(&a[724]);
-    let f4_6_0 = load(&a[732]);
-    let f4_6_1 = load(&a[735]);
-    let f4_6_2 = load(&a[736]);
-    let f4_7_3 = load(&a[738]);
-    let f4_7_1 = load(&a[743]);
-    let f4_7_2 = load(&a[744]);
-    let f4_7_4 = load(&a[745]);
-    let f4_7_5 = load(&a[746]);
-    let f4_9_2 = load(&a[748]);
-    let f4_8_4 = load(&a[749]);
-    let f4_8_0 = load(&a[752]);
-    let f4_8_2 = load(&a[753]);
-    let f4_8_3 = load(&a[754]);
-    let f4_9_5 = load(&a[755]);
-    let f4_9_t2 = load(&a[757]);
-    let f4_9_1 = load(&a[758]);
-    let f4_9_3 = load(&a[759]);
-    let f4_9_4 = load(&a[760]);
-    let f4_10_0 = load(&a[761]);
-    let f4_10_4 = load(&a[762]);
-    let F5_4 = load(&a[1634]);
-    let n6316 = load(&a[1636]);
-    let n6317 = load(&a[1637]);
-    let n6352 = load(&a[1638]);
-    let n6353 = load(&a[1639]);
-    let n6354 = load(&a[1640]);
-    let F4_1 = n6353 + a4_6 * f4_6_1 + a4_7 * f4_7_1 - a4_8 * f4_9_2 + a4_9 * f4_9_1;
-    let F4_2 = n6354 + a4_6 * f4_6_2 + a4_7 * f4_7_2 + a4_8 * f4_8_2 + a4_9 * f4_9_2;
-    let F4_0 = n6352 + a4_6 * f4_6_0 + a4_8 * f4_8_0 - a4_9 * f4_9_t2 + a4_10 * f4_10_0;
-    let F4_3 = n6316 + a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_9_1;
-    let F4_4 = n6317 + a4_7 * f4_7_4 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
-    let F4_5 = a4_7 * f4_7_5 - F5_4 + a4_8 * f4_4_1 + a4_9 * f4_9_5 + a4_10 * f4_8_0;
-    let tau4 = F4_1 - kd4 * s4;
-    store(&a[1641], F4_1);
-    store(&a[1642], F4_2);
-    store(&a[1643], F4_0);
-    store(&a[1644], F4_3);
-    store(&a[1645], F4_4);
-    store(&a[1646], F4_5);
-    store(&a[327], tau4);
-}
-/// Task 82 `down_3.1`: 51 operations (estimate).
-pub fn task_82(a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = load(&a[14]);
-    let a3_1 = load(&a[224]);
-    let a3_2 = load(&a[225]);
-    let a3_3 = load(&a[226]);
-    let a3_4 = load(&a[227]);
-    let a3_5 = load(&a[228]);
-    let qdr3 = load(&a[462]);
-    let f3_1_1 = load(&a[612]);
-    let f3_1_2 = load(&a[613]);
-    let f3_1_0 = load(&a[614]);
-    let f3_2_0 = load(&a[616]);
-    let f3_2_2 = load(&a[617]);
-    let f3_2_1 = load(&a[618]);
-    let f3_3_0 = load(&a[620]);
-    let f3_3_2 = load(&a[621]);
-    let f3_4_2 = load(&a[627]);
-    let f3_4_0 = load(&a[630]);
-    let f3_4_1 = load(&a[631]);
-    let f3_5_1 = load(&a[633]);
-    let f3_5_0 = load(&a[634]);
-    let f3_5_2 = load(&a[635]);
-    let X4_01 = load(&a[661]);
-    let X4_00 = load(&a[662]);
-    let F4_1 = load(&a[1641]);
-    let F4_2 = load(&a[1642]);
-    let F4_0 = load(&a[1643]);
-    let F4_3 = load(&a[1644]);
-    let F4_5 = load(&a[1646]);
-    let s3 = qd3 - qdr3;
-    let tau4_t1 = X4_01 * F4_3;
-    let tau4_t2 = X4_00 * F4_5;
-    let tau4_t3 = X4_00 * F4_3;
-    let tau4_t4 = X4_01 * F4_5;
-    let n6425 = tau4_t3 + tau4_t4;
-    let n6427 = tau4_t1 - tau4_t2;
-    let n6458 = X4_00 * F4_0 + X4_01 * F4_2 - 0.4318 * tau4_t1 + 0.4318 * tau4_t2
-        + a3_1 * f3_1_0 + a3_2 * f3_2_0 + a3_3 * f3_3_0 + a3_4 * f3_4_0 + a3_5 * f3_5_0;
-    let n6459 = X4_01 * F4_0 - X4_00 * F4_2 + 0.4318 * tau4_t3 + 0.4318 * tau4_t4
-        + a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1 + a3_4 * f3_4_1 + a3_5 * f3_5_1;
-    let n6460 = F4_1 + a3_1 * f3_1_2 + a3_2 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2
-        + a3_5 * f3_5_2;
-    store(&a[464], s3);
-    store(&a[1647], n6425);
-    store(&a[1648], n6427);
-    store(&a[1649], n6458);
-    store(&a[1650], n6459);
-    store(&a[1651], n6460);
-}
-/// Task 83 `down_3.2`: 50 operations (estimate).
-pub fn task_83(a: &[AtomicU64; ARENA_LEN]) {
-    let kd3 = load(&a[74]);
-    let a3_6 = load(&a[229]);
-    let a3_7 = load(&a[230]);
-    let a3_8 = load(&a[231]);
-    let a3_9 = load(&a[232]);
-    let a3_10 = load(&a[233]);
-    let s3 = load(&a[464]);
-    let f3_5_0 = load(&a[634]);
-    let f3_6_0 = load(&a[637]);
-    let f3_6_1 = load(&a[639]);
-    let f3_6_2 = load(&a[640]);
-    let f3_8_1 = load(&a[641]);
-    let f3_7_3 = load(&a[642]);
-    let f3_7_1 = load(&a[645]);
-    let f3_7_2 = load(&a[646]);
-    let f3_7_5 = load(&a[647]);
-    let f3_8_4 = load(&a[648]);
-    let f3_8_0 = load(&a[651]);
-    let f3_8_2 = load(&a[652]);
-    let f3_8_3 = load(&a[653]);
-    let f3_8_5 = load(&a[654]);
-    let f3_9_5 = load(&a[655]);
-    let f3_9_0 = load(&a[656]);
-    let f3_9_1 = load(&a[657]);
-    let f3_9_3 = load(&a[658]);
-    let f3_9_4 = load(&a[659]);
-    let f3_10_3 = load(&a[660]);
-    let F4_4 = load(&a[1645]);
-    let n6425 = load(&a[1647]);
-    let n6427 = load(&a[1648]);
-    let n6458 = load(&a[1649]);
-    let n6459 = load(&a[1650]);
-    let n6460 = load(&a[1651]);
-    let F3_2 = n6460 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2;
-    let F3_0 = n6458 + a3_6 * f3_6_0 - a3_7 * f3_8_1 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
-    let F3_1 = n6459 + a3_6 * f3_6_1 + a3_7 * f3_7_1 + a3_8 * f3_8_1 + a3_9 * f3_9_1;
-    let F3_3 = n6425 + a3_7 * f3_7_3 + a3_8 * f3_8_3 + a3_9 * f3_9_3 + a3_10 * f3_10_3;
-    let F3_4 = n6427 + a3_7 * f3_5_0 + a3_8 * f3_8_4 + a3_9 * f3_9_4 + a3_10 * f3_7_2;
-    let F3_5 = F4_4 + a3_7 * f3_7_5 + a3_8 * f3_8_5 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
-    let tau3_t3 = 0.0203 * F3_5 - F3_1;
-    let tau3 = tau3_t3 - kd3 * s3;
-    store(&a[1652], F3_2);
-    store(&a[1653], F3_0);
-    store(&a[1654], F3_3);
-    store(&a[1655], F3_4);
-    store(&a[1656], F3_5);
-    store(&a[1657], tau3_t3);
-    store(&a[326], tau3);
-}
-/// Task 84 `down_2.1`: 49 operations (estimate).
-pub fn task_84(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_1 = load(&a[214]);
-    let a2_2 = load(&a[215]);
-    let a2_3 = load(&a[216]);
-    let a2_4 = load(&a[217]);
-    let f2_1_1 = load(&a[525]);
-    let f2_2_2 = load(&a[526]);
-    let f2_1_0 = load(&a[527]);
-    let f2_2_0 = load(&a[530]);
-    let f2_2_1 = load(&a[531]);
-    let f2_3_0 = load(&a[533]);
-    let f2_3_2 = load(&a[534]);
-    let f2_4_2 = load(&a[537]);
-    let f2_4_0 = load(&a[540]);
-    let f2_4_1 = load(&a[541]);
-    let X3_01 = load(&a[565]);
-    let X3_00 = load(&a[566]);
-    let F3_2 = load(&a[1652]);
-    let F3_0 = load(&a[1653]);
-    let F3_3 = load(&a[1654]);
-    let F3_4 = load(&a[1655]);
-    let F3_5 = load(&a[1656]);
-    let tau3_t3 = load(&a[1657]);
-    let tau3_t1 = X3_01 * F3_3;
-    let tau3_t2 = X3_00 * F3_5;
-    let n6542 = tau3_t1 + tau3_t2;
-    let n6569 = X3_00 * F3_0 - X3_01 * F3_2 - 0.15005 * tau3_t1 - 0.0203 * (X3_01 * F3_4)
-        - 0.15005 * tau3_t2 + a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0
-        + a2_4 * f2_4_0;
-    let n6570 = X3_01 * F3_0 + X3_00 * F3_2 + 0.15005 * (X3_00 * F3_3)
-        + 0.0203 * (X3_00 * F3_4) - 0.15005 * (X3_01 * F3_5) + a2_1 * f2_1_1
-        + a2_2 * f2_2_1 - a2_3 * f2_1_1 + a2_4 * f2_4_1;
-    let n6571 = tau3_t3 - a2_1 * f2_2_2 + a2_2 * f2_2_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2;
-    store(&a[1658], n6542);
-    store(&a[1659], n6569);
-    store(&a[1660], n6570);
-    store(&a[1661], n6571);
-}
-/// Task 85 `down_2.2`: 48 operations (estimate).
-pub fn task_85(a: &[AtomicU64; ARENA_LEN]) {
-    let kd2 = load(&a[73]);
-    let a2_5 = load(&a[218]);
-    let a2_6 = load(&a[219]);
-    let a2_7 = load(&a[220]);
-    let a2_8 = load(&a[221]);
-    let a2_9 = load(&a[222]);
-    let a2_10 = load(&a[223]);
-    let s2 = load(&a[461]);
-    let f2_5_1 = load(&a[542]);
-    let f2_5_0 = load(&a[543]);
-    let f2_5_2 = load(&a[544]);
-    let f2_6_0 = load(&a[546]);
-    let f2_6_1 = load(&a[547]);
-    let f2_6_2 = load(&a[548]);
-    let f2_8_1 = load(&a[549]);
-    let f2_7_1 = load(&a[553]);
-    let f2_7_2 = load(&a[554]);
-    let f2_7_5 = load(&a[555]);
-    let f2_8_4 = load(&a[556]);
-    let f2_8_0 = load(&a[558]);
-    let f2_8_2 = load(&a[559]);
-    let f2_8_5 = load(&a[560]);
-    let f2_9_5 = load(&a[561]);
-    let f2_9_0 = load(&a[562]);
-    let f2_9_1 = load(&a[563]);
-    let f2_9_4 = load(&a[564]);
-    let F3_4 = load(&a[1655]);
-    let n6542 = load(&a[1658]);
-    let n6569 = load(&a[1659]);
-    let n6570 = load(&a[1660]);
-    let n6571 = load(&a[1661]);
-    let F2_2 = n6571 + a2_5 * f2_5_2 + a2_6 * f2_6_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
-    let F2_0 = n6569 + a2_5 * f2_5_0 + a2_6 * f2_6_0 - a2_7 * f2_8_1 + a2_8 * f2_8_0
-        + a2_9 * f2_9_0;
-    let F2_1 = n6570 + a2_5 * f2_5_1 + a2_6 * f2_6_1 + a2_7 * f2_7_1 + a2_8 * f2_8_1
-        + a2_9 * f2_9_1;
-    let F2_4 = n6542 + a2_7 * f2_5_0 + a2_8 * f2_8_4 + a2_9 * f2_9_4 + a2_10 * f2_7_2;
-    let F2_5 = a2_7 * f2_7_5 - F3_4 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_8_0;
-    let tau2 = F2_2 + 0.4318 * F2_4 - kd2 * s2;
-    store(&a[1662], F2_0);
-    store(&a[1663], F2_1);
-    store(&a[1664], F2_5);
-    store(&a[325], tau2);
-}
-/// Task 86 `down_1`: 10 operations (estimate).
-pub fn task_86(a: &[AtomicU64; ARENA_LEN]) {
-    let kd1 = load(&a[72]);
-    let a1_2 = load(&a[205]);
-    let qddr1 = load(&a[456]);
-    let s1 = load(&a[457]);
-    let X2_01 = load(&a[490]);
-    let X2_00 = load(&a[491]);
-    let F2_0 = load(&a[1662]);
-    let F2_1 = load(&a[1663]);
-    let F2_5 = load(&a[1664]);
-    let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - 0.4318 * (X2_00 * F2_5) + a1_2 * qddr1;
-    let tau1 = F1_1 - kd1 * s1;
-    store(&a[324], tau1);
+/// Task 37 `adot_11^1..10,12^2..10+…`: 186 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    let p11_1 = load(&a[184]);
+    let p11_2 = load(&a[185]);
+    let p11_3 = load(&a[186]);
+    let p11_4 = load(&a[187]);
+    let p11_5 = load(&a[188]);
+    let p11_6 = load(&a[189]);
+    let p11_7 = load(&a[190]);
+    let p11_8 = load(&a[191]);
+    let p11_9 = load(&a[192]);
+    let p11_10 = load(&a[193]);
+    let p12_2 = load(&a[195]);
+    let p12_3 = load(&a[196]);
+    let p12_4 = load(&a[197]);
+    let p12_5 = load(&a[198]);
+    let p12_6 = load(&a[199]);
+    let p12_7 = load(&a[200]);
+    let p12_8 = load(&a[201]);
+    let p12_9 = load(&a[202]);
+    let p12_10 = load(&a[203]);
+    let w9_5 = load(&a[877]);
+    let w10_3 = load(&a[958]);
+    let w11_4 = load(&a[977]);
+    let X11_01 = load(&a[1025]);
+    let X11_00 = load(&a[1026]);
+    let v11_t1 = load(&a[1027]);
+    let v11_0 = load(&a[1029]);
+    let v11_2 = load(&a[1031]);
+    let v11_3 = load(&a[1033]);
+    let v11_4 = load(&a[1034]);
+    let v11_5 = load(&a[1037]);
+    let w11_t1 = load(&a[1038]);
+    let w11_t2 = load(&a[1039]);
+    let w11_t3 = load(&a[1040]);
+    let w11_0 = load(&a[1041]);
+    let w11_2 = load(&a[1044]);
+    let w11_3 = load(&a[1045]);
+    let f11_1_1 = load(&a[1064]);
+    let f11_1_2 = load(&a[1065]);
+    let f11_1_0 = load(&a[1066]);
+    let f11_2_0 = load(&a[1067]);
+    let f11_2_2 = load(&a[1068]);
+    let f11_2_1 = load(&a[1069]);
+    let f11_3_0 = load(&a[1070]);
+    let f11_3_2 = load(&a[1071]);
+    let f11_4_2 = load(&a[1073]);
+    let f11_4_0 = load(&a[1076]);
+    let f11_4_1 = load(&a[1077]);
+    let f11_5_1 = load(&a[1079]);
+    let f11_5_0 = load(&a[1080]);
+    let f11_5_2 = load(&a[1081]);
+    let f11_6_0 = load(&a[1083]);
+    let f11_6_1 = load(&a[1084]);
+    let f11_6_2 = load(&a[1085]);
+    let f11_8_1 = load(&a[1086]);
+    let f11_7_3 = load(&a[1087]);
+    let f11_8_0 = load(&a[1088]);
+    let f11_7_2 = load(&a[1089]);
+    let f11_7_5 = load(&a[1090]);
+    let f11_8_4 = load(&a[1092]);
+    let f11_8_2 = load(&a[1095]);
+    let f11_8_3 = load(&a[1096]);
+    let f11_8_5 = load(&a[1097]);
+    let f11_9_5 = load(&a[1098]);
+    let f11_9_0 = load(&a[1100]);
+    let f11_9_1 = load(&a[1101]);
+    let f11_9_3 = load(&a[1102]);
+    let f11_9_4 = load(&a[1103]);
+    let f11_10_2 = load(&a[1104]);
+    let f11_10_3 = load(&a[1105]);
+    let X12_01 = load(&a[1106]);
+    let X12_00 = load(&a[1107]);
+    let v12_3 = load(&a[1111]);
+    let v12_4 = load(&a[1113]);
+    let w12_4 = load(&a[1119]);
+    let e12_0 = load(&a[1124]);
+    let e12_1 = load(&a[1125]);
+    let e12_2 = load(&a[1126]);
+    let f12_2_0 = load(&a[1141]);
+    let f12_2_2 = load(&a[1142]);
+    let f12_2_1 = load(&a[1143]);
+    let f12_3_0 = load(&a[1144]);
+    let f12_3_1 = load(&a[1145]);
+    let f12_3_2 = load(&a[1146]);
+    let f12_4_2 = load(&a[1148]);
+    let f12_4_0 = load(&a[1149]);
+    let f12_4_1 = load(&a[1150]);
+    let f12_5_1 = load(&a[1152]);
+    let f12_5_0 = load(&a[1153]);
+    let f12_5_2 = load(&a[1154]);
+    let f12_6_0 = load(&a[1155]);
+    let f12_6_1 = load(&a[1157]);
+    let f12_6_2 = load(&a[1158]);
+    let f12_7_3 = load(&a[1160]);
+    let f12_7_1 = load(&a[1162]);
+    let f12_7_2 = load(&a[1163]);
+    let f12_7_4 = load(&a[1164]);
+    let f12_7_5 = load(&a[1165]);
+    let f12_9_2 = load(&a[1166]);
+    let f12_8_4 = load(&a[1167]);
+    let f12_8_0 = load(&a[1169]);
+    let f12_8_2 = load(&a[1170]);
+    let f12_8_t4 = load(&a[1171]);
+    let f12_9_5 = load(&a[1172]);
+    let f12_9_0 = load(&a[1175]);
+    let f12_9_1 = load(&a[1176]);
+    let f12_9_3 = load(&a[1177]);
+    let f12_9_4 = load(&a[1178]);
+    let f12_10_2 = load(&a[1179]);
+    let f12_10_3 = load(&a[1180]);
+    let f12_10_4 = load(&a[1181]);
+    let w11_5 = -0.1 * w11_t2 - 0.1 * w11_t3 - w10_3 * X11_01 + w9_5 * X11_00;
+    let e11_0 = v11_0 - w11_0;
+    let e11_1 = w11_t1 - v11_t1;
+    let e11_2 = v11_2 - w11_2;
+    let e11_3 = v11_3 - w11_3;
+    let e11_4 = v11_4 - w11_4;
+    let e11_5 = v11_5 - w11_5;
+    let adot11_1_t1 = e11_1 * f11_1_1;
+    let adot11_1 = -(p11_1 * (e11_0 * f11_1_0 + adot11_1_t1 + e11_2 * f11_1_2));
+    let adot11_2 = -(p11_2 * (e11_0 * f11_2_0 + e11_1 * f11_2_1 + e11_2 * f11_2_2));
+    let adot11_3 = -(p11_3 * (e11_0 * f11_3_0 - adot11_1_t1 + e11_2 * f11_3_2));
+    let adot11_4 = -(p11_4 * (e11_0 * f11_4_0 + e11_1 * f11_4_1 + e11_2 * f11_4_2));
+    let adot11_5 = -(p11_5 * (e11_0 * f11_5_0 + e11_1 * f11_5_1 + e11_2 * f11_5_2));
+    let adot11_6 = -(p11_6 * (e11_0 * f11_6_0 + e11_1 * f11_6_1 + e11_2 * f11_6_2));
+    let adot11_7 = -(p11_7
+        * (e11_2 * f11_7_2 - (e11_0 * f11_8_1 + e11_1 * f11_8_0) + e11_3 * f11_7_3
+            + e11_4 * f11_5_0 + e11_5 * f11_7_5));
+    let adot11_8 = -(p11_8
+        * (e11_0 * f11_8_0 + e11_1 * f11_8_1 + e11_2 * f11_8_2 + e11_3 * f11_8_3
+            + e11_4 * f11_8_4 + e11_5 * f11_8_5));
+    let adot11_9 = -(p11_9
+        * (e11_0 * f11_9_0 + e11_1 * f11_9_1 + e11_3 * f11_9_3 + e11_4 * f11_9_4
+            + e11_5 * f11_9_5));
+    let adot11_10 = -(p11_10
+        * (e11_2 * f11_10_2 + e11_3 * f11_10_3 + e11_4 * f11_7_2 + e11_5 * f11_8_0));
+    let w12_3 = w11_3 * X12_00 + w11_4 * X12_01;
+    let e12_3 = v12_3 - w12_3;
+    let e12_4 = v12_4 - w12_4;
+    let adot12_2 = -(p12_2 * (e12_0 * f12_2_0 + e12_1 * f12_2_1 + e12_2 * f12_2_2));
+    let adot12_3 = -(p12_3 * (e12_0 * f12_3_0 + e12_1 * f12_3_1 + e12_2 * f12_3_2));
+    let adot12_4 = -(p12_4 * (e12_0 * f12_4_0 + e12_1 * f12_4_1 + e12_2 * f12_4_2));
+    let adot12_5 = -(p12_5 * (e12_0 * f12_5_0 + e12_1 * f12_5_1 + e12_2 * f12_5_2));
+    let adot12_6 = -(p12_6 * (e12_0 * f12_6_0 + e12_1 * f12_6_1 + e12_2 * f12_6_2));
+    let adot12_7 = -(p12_7
+        * (e12_1 * f12_7_1 + e12_2 * f12_7_2 + e12_3 * f12_7_3 + e12_4 * f12_7_4
+            + e11_5 * f12_7_5));
+    let adot12_8 = -(p12_8
+        * (e12_0 * f12_8_0 - e12_1 * f12_9_2 + e12_2 * f12_8_2 - e12_3 * f12_8_t4
+            + e12_4 * f12_8_4 + e11_5 * f12_4_1));
+    let adot12_9 = -(p12_9
+        * (e12_0 * f12_9_0 + e12_1 * f12_9_1 + e12_2 * f12_9_2 + e12_3 * f12_9_3
+            + e12_4 * f12_9_4 + e11_5 * f12_9_5));
+    let adot12_10 = -(p12_10
+        * (e12_2 * f12_10_2 + e12_3 * f12_10_3 + e12_4 * f12_10_4 + e11_5 * f12_8_0));
+    store(&a[436], adot11_1);
+    store(&a[437], adot11_2);
+    store(&a[438], adot11_3);
+    store(&a[439], adot11_4);
+    store(&a[440], adot11_5);
+    store(&a[441], adot11_6);
+    store(&a[442], adot11_7);
+    store(&a[443], adot11_8);
+    store(&a[444], adot11_9);
+    store(&a[445], adot11_10);
+    store(&a[447], adot12_2);
+    store(&a[448], adot12_3);
+    store(&a[449], adot12_4);
+    store(&a[450], adot12_5);
+    store(&a[451], adot12_6);
+    store(&a[452], adot12_7);
+    store(&a[453], adot12_8);
+    store(&a[454], adot12_9);
+    store(&a[455], adot12_10);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "arm12",
     preset: "coarse",
-    grain_ops: 57,
+    grain_tasks: 38,
+    op_critical_path: 108,
     dof: 12,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "up_1+up_2",
-            cost: 57,
+            name: "qdr_1..3,5+X_2..4+v_2..4+w_2..3+…",
+            cost: 102,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_3.1",
-            cost: 57,
-            preds: &[(0, 8)],
+            name: "v_2..4+wd_2..3,5+w_3+…",
+            cost: 99,
+            preds: &[(0, 19)],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_4.1",
-            cost: 49,
-            preds: &[(1, 8)],
+            name: "f_2^1..9+adot_2^1..10+F_2+…",
+            cost: 227,
+            preds: &[(0, 6), (1, 12)],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_1+f_1^1..10",
-            cost: 3,
-            preds: &[(0, 2)],
+            name: "w_3..6+v_4..7+X_5..7+…",
+            cost: 96,
+            preds: &[(0, 12)],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_2",
-            cost: 39,
-            preds: &[(0, 13)],
+            name: "v_4..7+w_4..6+wd_4..6+…",
+            cost: 141,
+            preds: &[(0, 7), (1, 10), (3, 35)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..6",
-            cost: 64,
-            preds: &[(0, 6), (4, 18)],
+            name: "w_5..9+v_6..11+X_8..9,11+…",
+            cost: 144,
+            preds: &[(3, 13)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^7..10",
-            cost: 54,
-            preds: &[(0, 11), (1, 1), (4, 17)],
+            name: "f_3^1..10+adot_3^1..10+F_3+…",
+            cost: 227,
+            preds: &[(0, 11), (1, 11), (3, 1)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_3.2",
-            cost: 57,
-            preds: &[(0, 9), (1, 19)],
+            name: "wd_4..6,8+f_4^7,5^1,6^1,4..8+…",
+            cost: 63,
+            preds: &[(0, 2), (1, 1), (3, 9), (4, 18), (5, 5)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_3",
-            cost: 47,
-            preds: &[(1, 11), (7, 4)],
+            name: "v_7..10+X_10+…",
+            cost: 27,
+            preds: &[(3, 2)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..5",
-            cost: 54,
-            preds: &[(7, 6), (8, 15)],
+            name: "qddr_6,8..9+wd_5..9+v_7..10+w_7..10+…",
+            cost: 63,
+            preds: &[(1, 1), (3, 7), (4, 11), (5, 9), (8, 2)],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^6..8",
-            cost: 53,
-            preds: &[(7, 13), (8, 17)],
+            name: "w_7..11+v_8,10+…",
+            cost: 63,
+            preds: &[(3, 2), (4, 5), (5, 18), (8, 7)],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^9..10",
-            cost: 33,
-            preds: &[(1, 1), (7, 9), (8, 16)],
+            name: "wd_6..9+f_8^1..2,4,7..8+…",
+            cost: 94,
+            preds: &[(3, 2), (4, 3), (5, 12), (7, 4), (8, 1), (9, 9), (10, 3)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_4.2",
-            cost: 49,
-            preds: &[(1, 4), (2, 15), (7, 7)],
+            name: "v_9..12+w_9..12+X_12+…",
+            cost: 94,
+            preds: &[(5, 11), (8, 4), (9, 3), (10, 14)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_5.1",
-            cost: 52,
-            preds: &[(1, 1), (2, 8), (12, 5)],
+            name: "wd_10..11+f_10^1..7,9,11^8+…",
+            cost: 88,
+            preds: &[(5, 4), (8, 4), (9, 2), (10, 9), (11, 5), (12, 5)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_4",
-            cost: 56,
-            preds: &[(2, 9), (8, 1), (12, 7), (13, 1)],
+            name: "f_4^1,4..10,5^1..2,4..7,9..10+…",
+            cost: 115,
+            preds: &[(0, 1), (1, 2), (3, 15), (4, 7), (5, 1), (7, 1), (9, 1)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..6",
-            cost: 62,
-            preds: &[(12, 6), (14, 18)],
+            name: "f_3^7,4^1..9+adot_3^7..8,10,4^1..10+F_3..4+…",
+            cost: 227,
+            preds: &[(0, 1), (1, 2), (3, 6), (4, 6), (6, 13), (7, 1), (14, 24)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^7..9",
-            cost: 66,
-            preds: &[(2, 1), (7, 2), (8, 1), (12, 10), (13, 1), (14, 27)],
+            name: "f_5^1,7,9,6^1,3,5..8,10,7^1,3..9+…",
+            cost: 65,
+            preds: &[
+                (3, 1),
+                (4, 6),
+                (5, 9),
+                (7, 10),
+                (8, 1),
+                (9, 2),
+                (10, 2),
+                (11, 1),
+                (14, 1),
+            ],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^10",
-            cost: 14,
-            preds: &[(7, 2), (8, 1), (12, 4), (13, 1), (14, 4)],
+            name: "f_5^1..10+adot_5^1..10+F_5+…",
+            cost: 218,
+            preds: &[(3, 4), (4, 8), (5, 1), (7, 4), (9, 1), (14, 23), (16, 2)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_5.2",
-            cost: 51,
-            preds: &[(1, 1), (2, 5), (7, 2), (12, 4), (13, 15)],
+            name: "f_6^1..10,7^10+adot_6^1..10,7^10+F_6..7+…",
+            cost: 227,
+            preds: &[(4, 4), (5, 3), (7, 21), (9, 3), (11, 1), (16, 12)],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_6.1",
-            cost: 50,
-            preds: &[(12, 1), (13, 8), (18, 1)],
+            name: "f_7^1..10+adot_7^1..10+F_7+…",
+            cost: 227,
+            preds: &[
+                (4, 2),
+                (5, 13),
+                (7, 4),
+                (8, 2),
+                (9, 7),
+                (10, 5),
+                (11, 5),
+                (16, 22),
+            ],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_5",
-            cost: 53,
-            preds: &[(12, 1), (13, 11), (18, 5)],
+            name: "adot_6^10,7^10",
+            cost: 11,
+            preds: &[(5, 1), (18, 2), (19, 6)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..5",
-            cost: 54,
-            preds: &[(18, 5), (19, 1), (20, 15)],
+            name: "f_8^1..10+adot_8^1..10+F_8+…",
+            cost: 227,
+            preds: &[(5, 4), (8, 1), (9, 3), (10, 4), (11, 21)],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^6..8",
-            cost: 52,
-            preds: &[(18, 11), (19, 1), (20, 17)],
+            name: "f_9^1..2,4..10+F_9+…",
+            cost: 64,
+            preds: &[(5, 4), (8, 1), (9, 4), (10, 3), (11, 4), (12, 2)],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^9..10",
-            cost: 40,
-            preds: &[(12, 2), (13, 1), (18, 9), (19, 1), (20, 18)],
+            name: "w_9..12+f_11^1,4..9,12^1,3..8,10+…",
+            cost: 88,
+            preds: &[(5, 3), (8, 1), (9, 2), (10, 7), (12, 23)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_6.2",
-            cost: 49,
-            preds: &[(13, 6), (18, 4), (19, 16)],
+            name: "f_11^1..3,5..6,8,12^1..3,5..6,8+F_11..12+…",
+            cost: 35,
+            preds: &[(12, 5), (13, 3), (23, 3)],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_7.1",
-            cost: 50,
-            preds: &[(13, 1), (19, 6), (24, 1)],
+            name: "f_9^1..10+adot_9^1..5,7..10+F_9+…",
+            cost: 149,
+            preds: &[(5, 1), (9, 1), (10, 3), (11, 6), (12, 1), (22, 22)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_8.1",
-            cost: 47,
-            preds: &[(19, 1), (25, 8)],
+            name: "f_10^1,3..10+F_10+…",
+            cost: 133,
+            preds: &[(5, 1), (9, 1), (10, 3), (11, 1), (12, 4), (13, 15), (23, 2)],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_9.1",
-            cost: 40,
-            preds: &[(26, 5)],
+            name: "adot_9^7..9,10^1..2,6..8+f_10^1..2,4,6..9+F_10+…",
+            cost: 57,
+            preds: &[(10, 2), (12, 1), (13, 9), (22, 1), (23, 1), (25, 2), (26, 19)],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_6",
-            cost: 57,
-            preds: &[(19, 9), (20, 1), (24, 9)],
+            name: "adot_10^3..10",
+            cost: 62,
+            preds: &[(13, 5), (26, 22), (27, 8)],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..6",
-            cost: 62,
-            preds: &[(24, 6), (28, 18)],
+            name: "f_11^1..10,12^7..8+F_11..12+…",
+            cost: 138,
+            preds: &[(5, 1), (12, 5), (13, 9), (23, 25), (24, 5)],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^7..9",
-            cost: 67,
-            preds: &[(18, 2), (19, 1), (20, 1), (24, 12), (28, 27)],
+            name: "f_11^7..8,12^1..2,4,6..7,9+wd_12+F_11..12",
+            cost: 43,
+            preds: &[(12, 7), (13, 4), (23, 7)],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^10",
-            cost: 14,
-            preds: &[(18, 2), (20, 1), (24, 4), (28, 5)],
+            name: "f_12^1..10+F_12+…",
+            cost: 129,
+            preds: &[(12, 11), (23, 11), (24, 8), (30, 10)],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_7.2",
-            cost: 49,
-            preds: &[(13, 1), (18, 2), (19, 4), (24, 5), (25, 16)],
+            name: "F_11..12+tau_11..12",
+            cost: 30,
+            preds: &[(5, 2), (12, 2), (29, 6), (30, 1), (31, 9)],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_7",
-            cost: 59,
-            preds: &[(24, 1), (25, 10), (28, 2), (32, 7)],
+            name: "F_8..11+tau_8..11+…",
+            cost: 35,
+            preds: &[
+                (5, 5),
+                (8, 2),
+                (10, 1),
+                (12, 1),
+                (13, 1),
+                (21, 3),
+                (23, 1),
+                (25, 2),
+                (27, 3),
+                (29, 4),
+                (31, 2),
+                (32, 5),
+            ],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^1..6",
-            cost: 62,
-            preds: &[(32, 6), (33, 18)],
+            name: "F_2..10+tau_2..9+…",
+            cost: 101,
+            preds: &[
+                (0, 5),
+                (2, 2),
+                (3, 6),
+                (5, 4),
+                (6, 3),
+                (9, 1),
+                (15, 4),
+                (17, 3),
+                (18, 4),
+                (19, 4),
+                (21, 6),
+                (25, 1),
+                (27, 1),
+                (32, 1),
+                (33, 3),
+            ],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^9..10",
-            cost: 52,
-            preds: &[(24, 3), (25, 1), (28, 2), (30, 1), (32, 9), (33, 22)],
+            name: "adot_9^5..10+tau_9..11+F_9..10",
+            cost: 101,
+            preds: &[
+                (5, 3),
+                (8, 2),
+                (22, 12),
+                (25, 17),
+                (26, 1),
+                (27, 5),
+                (32, 3),
+                (33, 10),
+            ],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^7..8",
-            cost: 49,
-            preds: &[(24, 2), (32, 12), (33, 23)],
+            name: "tau_1..9+F_1..8+…",
+            cost: 111,
+            preds: &[
+                (0, 8),
+                (1, 2),
+                (2, 4),
+                (3, 8),
+                (5, 4),
+                (6, 7),
+                (10, 1),
+                (15, 3),
+                (17, 3),
+                (18, 3),
+                (19, 3),
+                (21, 3),
+                (33, 2),
+                (34, 29),
+                (35, 3),
+            ],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_8.2",
-            cost: 46,
-            preds: &[(19, 1), (24, 2), (25, 3), (26, 14), (32, 7)],
+            name: "adot_11^1..10,12^2..10+…",
+            cost: 186,
+            preds: &[
+                (5, 2),
+                (12, 14),
+                (23, 11),
+                (24, 10),
+                (29, 24),
+                (30, 7),
+                (31, 22),
+                (33, 1),
+            ],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "fshared_8",
-            cost: 48,
-            preds: &[(26, 10), (37, 6)],
-            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_8^1..6",
-            cost: 62,
-            preds: &[(37, 6), (38, 18)],
-            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_8^7..9",
-            cost: 64,
-            preds: &[(37, 14), (38, 25)],
-            run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_8^10",
-            cost: 10,
-            preds: &[(37, 4), (38, 4)],
-            run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_9.2",
-            cost: 40,
-            preds: &[(26, 7), (27, 7), (37, 4)],
-            run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_10.1",
-            cost: 49,
-            preds: &[(27, 4), (42, 4)],
-            run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_9.3",
-            cost: 38,
-            preds: &[(26, 1), (27, 8), (37, 6), (42, 11)],
-            run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "fshared_9",
-            cost: 54,
-            preds: &[(27, 4), (37, 1), (42, 9), (44, 4)],
-            run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_9^1..5",
-            cost: 54,
-            preds: &[(44, 6), (45, 15)],
-            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_9^6..8",
-            cost: 52,
-            preds: &[(44, 12), (45, 17)],
-            run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_9^9..10",
-            cost: 41,
-            preds: &[(37, 1), (42, 2), (44, 10), (45, 19)],
-            run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_10.2",
-            cost: 49,
-            preds: &[(27, 3), (42, 3), (43, 15), (44, 5)],
-            run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_11.1",
-            cost: 52,
-            preds: &[(42, 1), (43, 8), (49, 5)],
-            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "fshared_10",
-            cost: 56,
-            preds: &[(43, 9), (45, 1), (49, 7), (50, 1)],
-            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_10^1..6",
-            cost: 62,
-            preds: &[(49, 6), (51, 18)],
-            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_10^7..9",
-            cost: 66,
-            preds: &[(43, 1), (44, 2), (45, 1), (49, 10), (50, 1), (51, 27)],
-            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_10^10",
-            cost: 14,
-            preds: &[(44, 2), (45, 1), (49, 4), (50, 1), (51, 4)],
-            run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_11.2",
-            cost: 51,
-            preds: &[(42, 2), (43, 5), (44, 1), (49, 4), (50, 15)],
-            run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "up_12",
-            cost: 73,
-            preds: &[(49, 1), (50, 10), (55, 5)],
-            run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "fshared_11",
-            cost: 53,
-            preds: &[(49, 1), (50, 11), (55, 5)],
-            run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_11^1..5",
-            cost: 54,
-            preds: &[(55, 5), (56, 1), (57, 15)],
-            run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_11^6..8",
-            cost: 52,
-            preds: &[(55, 11), (56, 1), (57, 17)],
-            run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_11^9..10",
-            cost: 40,
-            preds: &[(49, 2), (50, 1), (55, 9), (56, 1), (57, 18)],
-            run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "fshared_12",
-            cost: 52,
-            preds: &[(55, 1), (56, 18), (57, 1)],
-            run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_12^1..5",
-            cost: 56,
-            preds: &[(56, 5), (61, 14)],
-            run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_12^6..8",
-            cost: 60,
-            preds: &[(55, 2), (56, 9), (57, 1), (61, 26)],
-            run: |a| task_63(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_12^9..10",
-            cost: 43,
-            preds: &[(55, 1), (56, 12), (61, 18)],
-            run: |a| task_64(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_12",
-            cost: 75,
-            preds: &[(56, 1), (61, 3), (62, 14), (63, 11), (64, 8)],
-            run: |a| task_65(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_11.1",
-            cost: 47,
-            preds: &[(50, 1), (56, 2), (57, 2), (58, 12), (59, 3), (65, 5)],
-            run: |a| task_66(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_11.2",
-            cost: 47,
-            preds: &[(57, 4), (59, 6), (60, 7), (65, 1), (66, 8)],
-            run: |a| task_67(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_10.1",
-            cost: 51,
-            preds: &[(43, 1), (50, 2), (51, 3), (52, 10), (67, 5)],
-            run: |a| task_68(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_10.2",
-            cost: 50,
-            preds: &[(51, 4), (52, 3), (53, 12), (54, 2), (67, 1), (68, 6)],
-            run: |a| task_69(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_9.1",
-            cost: 52,
-            preds: &[(27, 1), (43, 2), (45, 2), (46, 12), (47, 1), (69, 5)],
-            run: |a| task_70(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_9.2",
-            cost: 51,
-            preds: &[(45, 4), (47, 8), (48, 7), (69, 1), (70, 7)],
-            run: |a| task_71(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_8.1",
-            cost: 54,
-            preds: &[(26, 1), (27, 2), (38, 2), (39, 11), (71, 6)],
-            run: |a| task_72(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_8.2",
-            cost: 53,
-            preds: &[(38, 4), (39, 2), (40, 12), (41, 1), (71, 1), (72, 9)],
-            run: |a| task_73(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_7.1",
-            cost: 51,
-            preds: &[(25, 1), (26, 2), (33, 3), (34, 12), (73, 6)],
-            run: |a| task_74(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_7.2",
-            cost: 50,
-            preds: &[(33, 3), (34, 1), (35, 9), (36, 8), (73, 1), (74, 8)],
-            run: |a| task_75(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_6.1",
-            cost: 51,
-            preds: &[(19, 1), (25, 2), (28, 3), (29, 10), (75, 5)],
-            run: |a| task_76(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_6.2",
-            cost: 50,
-            preds: &[(28, 4), (29, 3), (30, 12), (31, 2), (75, 1), (76, 6)],
-            run: |a| task_77(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_5.1",
-            cost: 51,
-            preds: &[(13, 1), (19, 2), (20, 2), (21, 12), (77, 5)],
-            run: |a| task_78(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_5.2",
-            cost: 51,
-            preds: &[(20, 4), (22, 9), (23, 7), (77, 1), (78, 6)],
-            run: |a| task_79(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_4.1",
-            cost: 51,
-            preds: &[(2, 1), (13, 2), (14, 3), (15, 10), (79, 5)],
-            run: |a| task_80(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_4.2",
-            cost: 50,
-            preds: &[(14, 4), (15, 3), (16, 12), (17, 2), (79, 1), (80, 6)],
-            run: |a| task_81(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_3.1",
-            cost: 51,
-            preds: &[(1, 1), (2, 2), (8, 2), (9, 12), (81, 5)],
-            run: |a| task_82(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_3.2",
-            cost: 50,
-            preds: &[(8, 4), (10, 10), (11, 6), (81, 1), (82, 6)],
-            run: |a| task_83(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_2.1",
-            cost: 49,
-            preds: &[(1, 2), (4, 2), (5, 8), (83, 6)],
-            run: |a| task_84(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_2.2",
-            cost: 48,
-            preds: &[(0, 1), (4, 4), (5, 5), (6, 9), (83, 1), (84, 4)],
-            run: |a| task_85(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_1",
-            cost: 10,
-            preds: &[(0, 4), (85, 3)],
-            run: |a| task_86(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[

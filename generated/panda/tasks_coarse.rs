@@ -4,11 +4,13 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 953;
-/// Task 0 `up_1+up_2`: 41 operations (estimate).
+pub const ARENA_LEN: usize = 948;
+/// Task 0 `X_2..4+v_2..4+…`: 62 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
+    let q3 = load(&a[2]);
+    let q4 = load(&a[3]);
     let qd1 = load(&a[7]);
     let qd2 = load(&a[8]);
     let q_d1 = load(&a[14]);
@@ -16,73 +18,22 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let qd_d1 = load(&a[21]);
     let qd_d2 = load(&a[22]);
     let qdd_d1 = load(&a[28]);
-    let qdd_d2 = load(&a[29]);
     let lambda1 = load(&a[35]);
     let lambda2 = load(&a[36]);
+    let p1_3 = load(&a[51]);
     let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
     let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
     let s1 = qd1 - qdr1;
     let qdr2_t1 = lambda2 * (q2 - q_d2);
     let qdr2 = qd_d2 - qdr2_t1;
-    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
-    let s2 = qd2 - qdr2;
+    let adot1_3 = -(p1_3 * (qddr1 * s1));
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let sin_q2 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
     let v2_t1 = qd1 * sin_q2;
-    let v2_0 = -v2_t1;
     let v2_t2 = qd1 * X2_00;
-    let v2_1 = -v2_t2;
-    let w2_t1 = qdr1 * sin_q2;
-    let w2_t2 = qdr1 * X2_00;
     let wd2_t1 = qdr2 * v2_t1;
     let wd2_t2 = qddr1 * X2_00;
-    let wd2_1 = wd2_t1 - wd2_t2;
-    let e2_0 = w2_t1 - v2_t1;
-    let e2_1 = w2_t2 - v2_t2;
-    store(&a[266], qddr1);
-    store(&a[267], s1);
-    store(&a[268], qdr2_t1);
-    store(&a[269], qdr2);
-    store(&a[270], qddr2);
-    store(&a[271], s2);
-    store(&a[285], sin_q2);
-    store(&a[286], X2_00);
-    store(&a[287], v2_t1);
-    store(&a[288], v2_0);
-    store(&a[289], v2_t2);
-    store(&a[290], v2_1);
-    store(&a[291], w2_t1);
-    store(&a[292], w2_t2);
-    store(&a[293], wd2_t1);
-    store(&a[294], wd2_t2);
-    store(&a[297], wd2_1);
-    store(&a[298], e2_0);
-    store(&a[299], e2_1);
-}
-/// Task 1 `up_3.1`: 43 operations (estimate).
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let qd2 = load(&a[8]);
-    let qd3 = load(&a[9]);
-    let q_d3 = load(&a[16]);
-    let qd_d3 = load(&a[23]);
-    let qdd_d3 = load(&a[30]);
-    let lambda3 = load(&a[37]);
-    let qddr1 = load(&a[266]);
-    let qdr2 = load(&a[269]);
-    let sin_q2 = load(&a[285]);
-    let X2_00 = load(&a[286]);
-    let v2_t1 = load(&a[287]);
-    let v2_t2 = load(&a[289]);
-    let w2_t1 = load(&a[291]);
-    let wd2_t1 = load(&a[293]);
-    let wd2_t2 = load(&a[294]);
-    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
-    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
-    let f2_9_0 = 9.81 * X2_00;
-    let wd2_t3 = qdr2 * v2_t2 + qddr1 * sin_q2;
-    let n417 = wd2_t2 - wd2_t1;
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
     let X3_02 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
@@ -90,56 +41,567 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let v3_t2 = qd2 * X3_02;
     let v3_0 = v3_t2 - v3_t1;
     let v3_t3 = v2_t1 * X3_02;
+    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let X4_00 = sincos_q4.1;
+    let n848 = v3_0 * X4_00;
+    store(&a[266], qdr1);
+    store(&a[267], qddr1);
+    store(&a[268], s1);
+    store(&a[269], qdr2_t1);
+    store(&a[270], qdr2);
+    store(&a[279], sin_q2);
+    store(&a[280], X2_00);
+    store(&a[281], v2_t1);
+    store(&a[282], v2_t2);
+    store(&a[285], wd2_t1);
+    store(&a[286], wd2_t2);
+    store(&a[310], X3_02);
+    store(&a[311], X3_00);
+    store(&a[312], v3_t1);
+    store(&a[313], v3_t2);
+    store(&a[314], v3_0);
+    store(&a[315], v3_t3);
+    store(&a[385], X4_00);
+    store(&a[386], n848);
+    store(&a[198], adot1_3);
+}
+/// Task 1 `v_3..5+X_4..5+…`: 35 operations (estimate).
+pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    let q3 = load(&a[2]);
+    let q4 = load(&a[3]);
+    let q5 = load(&a[4]);
+    let qd2 = load(&a[8]);
+    let qd3 = load(&a[9]);
+    let qd4 = load(&a[10]);
+    let q_d3 = load(&a[16]);
+    let qd_d3 = load(&a[23]);
+    let lambda3 = load(&a[37]);
+    let v2_t2 = load(&a[282]);
+    let X3_00 = load(&a[311]);
+    let v3_t3 = load(&a[315]);
+    let n848 = load(&a[386]);
+    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
     let v3_t4 = qd2 * X3_00;
     let v3_1 = v3_t3 + v3_t4;
-    let v3_3 = 0.316 * v3_t3 + 0.316 * v3_t4;
+    let v3_2 = qd3 + v2_t2;
+    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let X4_02 = sincos_q4.0;
+    let v4_0 = n848 + v3_2 * X4_02;
+    let v4_2 = qd4 - v3_1;
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let sin_q5 = sincos_q5.0;
+    let X5_00 = sincos_q5.1;
+    let v5_t1 = v4_0 * X5_00;
+    let v5_t2 = v4_2 * sin_q5;
+    store(&a[273], qdr3);
+    store(&a[316], v3_t4);
+    store(&a[317], v3_1);
+    store(&a[320], v3_2);
+    store(&a[384], X4_02);
+    store(&a[387], v4_0);
+    store(&a[394], v4_2);
+    store(&a[500], sin_q5);
+    store(&a[501], X5_00);
+    store(&a[502], v5_t1);
+    store(&a[503], v5_t2);
+}
+/// Task 2 `qddr_2,4+wd_2..3+v_3..5+…`: 46 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[8]);
+    let qd4 = load(&a[10]);
+    let qd_d2 = load(&a[22]);
+    let qd_d4 = load(&a[24]);
+    let qdd_d2 = load(&a[29]);
+    let qdd_d4 = load(&a[31]);
+    let lambda2 = load(&a[36]);
+    let lambda4 = load(&a[38]);
+    let p2_8 = load(&a[66]);
+    let qddr1 = load(&a[267]);
+    let qdr2 = load(&a[270]);
+    let qdr3 = load(&a[273]);
+    let sin_q2 = load(&a[279]);
+    let v2_t2 = load(&a[282]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let v3_t1 = load(&a[312]);
+    let v3_t2 = load(&a[313]);
+    let v3_1 = load(&a[317]);
+    let v3_2 = load(&a[320]);
+    let X5_00 = load(&a[501]);
+    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
+    let s2 = qd2 - qdr2;
+    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
+    let wd2_t3 = qdr2 * v2_t2 + qddr1 * sin_q2;
+    let adot2_8 = -9.81 * (p2_8 * (s2 * sin_q2));
     let v3_t5 = 0.316 * v3_t1;
     let v3_t6 = 0.316 * v3_t2;
     let v3_4 = v3_t5 - v3_t6;
-    let v3_2 = qd3 + v2_t2;
+    let wd3_t2 = wd2_t3 * X3_00;
+    let wd3_t3 = qddr2 * X3_02;
+    let wd3_t4 = wd2_t3 * X3_02;
+    let wd3_t5 = qddr2 * X3_00;
+    let n531 = 0.316 * wd3_t2 - 0.316 * wd3_t3;
+    let n534 = 9.81 * (sin_q2 * X3_02);
+    let wd3_0 = qdr3 * v3_1 + (wd3_t3 - wd3_t2);
+    let wd3_1 = qdr3 * (v3_t1 - v3_t2) + (wd3_t4 + wd3_t5);
+    let wd3_3 = qdr3 * v3_4
+        + (0.316 * wd3_t4 + 0.316 * wd3_t5 - 9.81 * (sin_q2 * X3_00));
+    let f3_1_t5 = 0.5 * v3_4;
+    let v4_5 = v3_t6 - v3_t5 - 0.0825 * v3_2;
+    let n1226 = wd3_1 - qddr4;
+    let v5_t9 = v4_5 * X5_00;
+    store(&a[271], qddr2);
+    store(&a[272], s2);
+    store(&a[275], qddr4);
+    store(&a[288], wd2_t3);
+    store(&a[319], v3_4);
+    store(&a[331], n531);
+    store(&a[332], n534);
+    store(&a[335], wd3_0);
+    store(&a[336], wd3_1);
+    store(&a[337], wd3_3);
+    store(&a[343], f3_1_t5);
+    store(&a[393], v4_5);
+    store(&a[476], n1226);
+    store(&a[514], v5_t9);
+    store(&a[213], adot2_8);
+}
+/// Task 3 `w_2..5+v_3..6+…`: 46 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    let q4 = load(&a[3]);
+    let qd4 = load(&a[10]);
+    let qd6 = load(&a[12]);
+    let q_d4 = load(&a[17]);
+    let qd_d4 = load(&a[24]);
+    let lambda4 = load(&a[38]);
+    let kd4 = load(&a[45]);
+    let qdr1 = load(&a[266]);
+    let qdr2 = load(&a[270]);
+    let qdr3 = load(&a[273]);
+    let sin_q2 = load(&a[279]);
+    let X2_00 = load(&a[280]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let v3_0 = load(&a[314]);
+    let v3_t3 = load(&a[315]);
+    let v3_t4 = load(&a[316]);
+    let v3_2 = load(&a[320]);
+    let X4_02 = load(&a[384]);
+    let X4_00 = load(&a[385]);
+    let v4_0 = load(&a[387]);
+    let v4_2 = load(&a[394]);
+    let sin_q5 = load(&a[500]);
+    let X5_00 = load(&a[501]);
+    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
+    let s4 = qd4 - qdr4;
+    let w2_t1 = qdr1 * sin_q2;
+    let w2_t2 = qdr1 * X2_00;
+    let v3_3 = 0.316 * v3_t3 + 0.316 * v3_t4;
     let w3_t1 = w2_t1 * X3_00;
     let w3_t2 = qdr2 * X3_02;
     let w3_0 = w3_t2 - w3_t1;
-    store(&a[272], qdr3);
-    store(&a[273], qddr3);
-    store(&a[295], f2_9_0);
-    store(&a[296], wd2_t3);
-    store(&a[331], n417);
-    store(&a[332], X3_02);
-    store(&a[333], X3_00);
-    store(&a[334], v3_t1);
-    store(&a[335], v3_t2);
-    store(&a[336], v3_0);
-    store(&a[337], v3_1);
-    store(&a[338], v3_3);
-    store(&a[339], v3_t5);
-    store(&a[340], v3_t6);
-    store(&a[341], v3_4);
-    store(&a[342], v3_2);
-    store(&a[343], w3_t1);
-    store(&a[344], w3_t2);
-    store(&a[345], w3_0);
+    let w3_t3 = w2_t1 * X3_02;
+    let w3_t4 = qdr2 * X3_00;
+    let w3_1 = w3_t3 + w3_t4;
+    let w3_3 = 0.316 * w3_t3 + 0.316 * w3_t4;
+    let w3_t5 = 0.316 * w3_t1;
+    let w3_t6 = 0.316 * w3_t2;
+    let w3_4 = w3_t5 - w3_t6;
+    let w3_2 = qdr3 + w2_t2;
+    let e3_3 = v3_3 - w3_3;
+    let v4_1 = v3_2 * X4_00 - v3_0 * X4_02;
+    let w4_0 = w3_0 * X4_00 + w3_2 * X4_02;
+    let w4_t1 = w3_0 * X4_02;
+    let w4_t2 = w3_2 * X4_00;
+    let w4_1 = w4_t2 - w4_t1;
+    let w4_2 = qdr4 - w3_1;
+    let v5_t3 = v4_0 * sin_q5;
+    let v5_t4 = v4_2 * X5_00;
+    let v5_t5 = v5_t3 + v5_t4;
+    let w5_t3 = w4_0 * sin_q5;
+    let w5_t4 = w4_2 * X5_00;
+    let n1432 = -0.384 * w5_t3 - 0.0825 * (w4_1 * sin_q5) - 0.384 * w5_t4;
+    let v6_2 = qd6 + v5_t5;
+    let n3282 = kd4 * s4;
+    store(&a[274], qdr4);
+    store(&a[283], w2_t1);
+    store(&a[284], w2_t2);
+    store(&a[318], v3_3);
+    store(&a[321], w3_t1);
+    store(&a[322], w3_t2);
+    store(&a[323], w3_0);
+    store(&a[324], w3_1);
+    store(&a[325], w3_3);
+    store(&a[326], w3_t5);
+    store(&a[327], w3_t6);
+    store(&a[328], w3_4);
+    store(&a[329], w3_2);
+    store(&a[341], e3_3);
+    store(&a[388], v4_1);
+    store(&a[395], w4_0);
+    store(&a[396], w4_t1);
+    store(&a[397], w4_t2);
+    store(&a[398], w4_1);
+    store(&a[406], w4_2);
+    store(&a[505], v5_t3);
+    store(&a[506], v5_t4);
+    store(&a[507], v5_t5);
+    store(&a[521], w5_t3);
+    store(&a[522], w5_t4);
+    store(&a[524], n1432);
+    store(&a[633], v6_2);
+    store(&a[924], n3282);
 }
-/// Task 2 `fshared_1+f_1^1..10`: 3 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
-    let p1_3 = load(&a[51]);
-    let qddr1 = load(&a[266]);
-    let s1 = load(&a[267]);
-    let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[198], adot1_3);
+/// Task 4 `wd_3..5+v_4..5+w_4..5+…`: 54 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let qd3 = load(&a[9]);
+    let qd_d3 = load(&a[23]);
+    let qdd_d3 = load(&a[30]);
+    let lambda3 = load(&a[37]);
+    let qdr3 = load(&a[273]);
+    let qdr4 = load(&a[274]);
+    let qddr4 = load(&a[275]);
+    let wd2_t1 = load(&a[285]);
+    let wd2_t2 = load(&a[286]);
+    let v3_1 = load(&a[317]);
+    let v3_3 = load(&a[318]);
+    let w3_1 = load(&a[324]);
+    let w3_3 = load(&a[325]);
+    let w3_t5 = load(&a[326]);
+    let w3_t6 = load(&a[327]);
+    let w3_2 = load(&a[329]);
+    let n531 = load(&a[331]);
+    let n534 = load(&a[332]);
+    let wd3_0 = load(&a[335]);
+    let wd3_1 = load(&a[336]);
+    let X4_02 = load(&a[384]);
+    let X4_00 = load(&a[385]);
+    let v4_0 = load(&a[387]);
+    let v4_1 = load(&a[388]);
+    let sin_q5 = load(&a[500]);
+    let X5_00 = load(&a[501]);
+    let v5_t1 = load(&a[502]);
+    let v5_t2 = load(&a[503]);
+    let n1432 = load(&a[524]);
+    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
+    let wd3_t1 = qdr3 * v3_3;
+    let wd3_t6 = n531 + n534;
+    let wd3_2 = qddr3 + (wd2_t2 - wd2_t1);
+    let f3_1_t7 = w3_t6 - w3_t5;
+    let f3_9_t1 = wd3_t1 - wd3_t6;
+    let v4_t1 = v3_3 * X4_00;
+    let v4_t2 = 0.0825 * (v3_1 * X4_02);
+    let v4_3 = v4_t1 - v4_t2;
+    let w4_t3 = w3_3 * X4_00;
+    let w4_t4 = 0.0825 * (w3_1 * X4_02);
+    let w4_3 = w4_t3 - w4_t4;
+    let w4_t6 = 0.0825 * w3_2;
+    let w4_5 = f3_1_t7 - w4_t6;
+    let wd4_t1 = qdr4 * v4_0;
+    let wd4_t3 = wd3_2 * X4_00 - wd3_0 * X4_02;
+    let wd4_t5 = 0.0825 * wd3_2;
+    let wd4_5 = f3_9_t1 - wd4_t5;
+    let wd4_2 = qddr4 - wd3_1;
+    let wd4_0 = qdr4 * v4_1 + (wd3_0 * X4_00 + wd3_2 * X4_02);
+    let wd4_1 = wd4_t3 - wd4_t1;
+    let v5_t8 = -0.384 * v5_t1 - 0.0825 * (v4_1 * X5_00) + 0.384 * v5_t2 - v4_3 * sin_q5;
+    let w5_t6 = n1432 + w4_3 * X5_00;
+    let w5_t7 = w4_5 * sin_q5;
+    let w5_3 = w5_t6 - w5_t7;
+    let wd5_t4 = wd4_2 * sin_q5;
+    let wd5_t6 = wd4_0 * sin_q5;
+    let wd5_t7 = wd4_2 * X5_00;
+    let n1478 = 0.0825 * (wd4_1 * sin_q5);
+    let n1481 = 0.384 * wd5_t7;
+    let n1485 = wd4_5 * sin_q5;
+    let n1493 = 0.384 * wd5_t4;
+    let n1498 = wd4_5 * X5_00;
+    let wd5_t9 = 0.0825 * wd4_2;
+    store(&a[330], wd3_t1);
+    store(&a[333], wd3_t6);
+    store(&a[334], wd3_2);
+    store(&a[344], f3_1_t7);
+    store(&a[375], f3_9_t1);
+    store(&a[389], v4_t1);
+    store(&a[390], v4_t2);
+    store(&a[391], v4_3);
+    store(&a[399], w4_t3);
+    store(&a[400], w4_t4);
+    store(&a[401], w4_3);
+    store(&a[404], w4_t6);
+    store(&a[405], w4_5);
+    store(&a[407], wd4_t1);
+    store(&a[408], wd4_t3);
+    store(&a[409], wd4_t5);
+    store(&a[410], wd4_5);
+    store(&a[411], wd4_2);
+    store(&a[412], wd4_0);
+    store(&a[413], wd4_1);
+    store(&a[513], v5_t8);
+    store(&a[525], w5_t6);
+    store(&a[526], w5_t7);
+    store(&a[527], w5_3);
+    store(&a[533], wd5_t4);
+    store(&a[534], wd5_t6);
+    store(&a[535], wd5_t7);
+    store(&a[536], n1478);
+    store(&a[537], n1481);
+    store(&a[538], n1485);
+    store(&a[539], n1493);
+    store(&a[541], n1498);
+    store(&a[542], wd5_t9);
 }
-/// Task 3 `fshared_2`: 19 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 5 `v_4..6+w_4..6+f_4^1,4,5^1+X_6+…`: 54 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let q6 = load(&a[5]);
+    let qd5 = load(&a[11]);
+    let q_d5 = load(&a[18]);
+    let qd_d5 = load(&a[25]);
+    let lambda5 = load(&a[39]);
+    let kd5 = load(&a[46]);
+    let v3_1 = load(&a[317]);
+    let v3_3 = load(&a[318]);
+    let w3_1 = load(&a[324]);
+    let w3_3 = load(&a[325]);
+    let X4_02 = load(&a[384]);
+    let X4_00 = load(&a[385]);
+    let v4_0 = load(&a[387]);
+    let v4_1 = load(&a[388]);
+    let v4_2 = load(&a[394]);
+    let w4_0 = load(&a[395]);
+    let w4_1 = load(&a[398]);
+    let w4_2 = load(&a[406]);
+    let sin_q5 = load(&a[500]);
+    let X5_00 = load(&a[501]);
+    let v5_t1 = load(&a[502]);
+    let v5_t2 = load(&a[503]);
+    let v5_t3 = load(&a[505]);
+    let v5_t4 = load(&a[506]);
+    let v5_t5 = load(&a[507]);
+    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
+    let s5 = qd5 - qdr5;
+    let v4_t3 = v3_3 * X4_02 + 0.0825 * (v3_1 * X4_00);
+    let v4_4 = -v4_t3;
+    let n885 = w3_3 * X4_02;
+    let n887 = 0.0825 * (w3_1 * X4_00);
+    let f4_1_t1 = 0.5 * v4_0;
+    let f4_1_t3 = 0.5 * v4_2;
+    let f4_1_t5 = 0.5 * v4_4;
+    let f4_1_t12 = w4_1 * f4_1_t3;
+    let f4_1_t14 = w4_2 * f4_1_t1;
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let v5_0 = v5_t1 - v5_t2;
+    let v5_1 = -v5_t5;
+    let n1384 = -0.384 * v5_t3;
+    let n1387 = 0.0825 * (v4_1 * sin_q5);
+    let n1390 = 0.384 * v5_t4;
+    let v5_2 = qd5 + v4_1;
+    let w5_t1 = w4_0 * X5_00;
+    let w5_t2 = w4_2 * sin_q5;
+    let w5_0 = w5_t1 - w5_t2;
+    let n1452 = 0.0825 * w4_2;
+    let w5_2 = qdr5 + w4_1;
+    let e5_2 = v5_2 - w5_2;
+    let f5_1_t2 = 0.5 * v5_1;
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_02 = sincos_q6.0;
+    let X6_00 = sincos_q6.1;
+    let v6_t1 = v5_0 * X6_02;
+    let v6_t2 = v5_2 * X6_00;
+    let w6_t1 = w5_0 * X6_02;
+    let w6_t2 = w5_2 * X6_00;
+    let n1950 = v6_t1 - v6_t2;
+    let n3155 = kd5 * s5;
+    store(&a[276], qdr5);
+    store(&a[392], v4_t3);
+    store(&a[402], n885);
+    store(&a[403], n887);
+    store(&a[422], f4_1_t1);
+    store(&a[424], f4_1_t3);
+    store(&a[426], f4_1_t5);
+    store(&a[431], f4_1_t12);
+    store(&a[433], f4_1_t14);
+    store(&a[449], f4_4_t2);
+    store(&a[504], v5_0);
+    store(&a[508], n1384);
+    store(&a[509], n1387);
+    store(&a[510], n1390);
+    store(&a[517], v5_2);
+    store(&a[518], w5_t1);
+    store(&a[519], w5_t2);
+    store(&a[520], w5_0);
+    store(&a[529], n1452);
+    store(&a[531], w5_2);
+    store(&a[551], e5_2);
+    store(&a[555], f5_1_t2);
+    store(&a[625], X6_02);
+    store(&a[626], X6_00);
+    store(&a[628], v6_t1);
+    store(&a[629], v6_t2);
+    store(&a[635], w6_t1);
+    store(&a[636], w6_t2);
+    store(&a[641], n1950);
+    store(&a[901], n3155);
+}
+/// Task 6 `qdr_6+w_4..7+f_5^1,7,6^1+…`: 20 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
+    let q_d6 = load(&a[19]);
+    let qd_d6 = load(&a[26]);
+    let lambda6 = load(&a[40]);
+    let v4_t3 = load(&a[392]);
+    let n885 = load(&a[402]);
+    let n887 = load(&a[403]);
+    let v5_0 = load(&a[504]);
+    let v5_2 = load(&a[517]);
+    let w5_t1 = load(&a[518]);
+    let w5_t2 = load(&a[519]);
+    let w5_t3 = load(&a[521]);
+    let w5_t4 = load(&a[522]);
+    let w5_3 = load(&a[527]);
+    let n1452 = load(&a[529]);
+    let X6_02 = load(&a[625]);
+    let X6_00 = load(&a[626]);
+    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
+    let w4_t5 = n885 + n887;
+    let e4_4 = w4_t5 - v4_t3;
+    let w5_t5 = w5_t3 + w5_t4;
+    let w5_t10 = w4_t5 + n1452;
+    let f5_1_t1 = 0.5 * v5_0;
+    let f5_1_t3 = 0.5 * v5_2;
+    let f5_1_t7 = w5_t2 - w5_t1;
+    let f5_7_t3 = w5_3 * f5_1_t3;
+    let w6_t3 = w5_3 * X6_00;
+    let w6_t4 = w5_t10 * X6_02;
+    let w6_3 = w6_t3 - w6_t4;
+    let w6_t5 = w5_3 * X6_02 + w5_t10 * X6_00;
+    let w6_2 = qdr6 + w5_t5;
+    let f6_1_t8 = w6_t4 - w6_t3;
+    let w7_t5 = 0.088 * w6_2;
+    store(&a[277], qdr6);
+    store(&a[420], e4_4);
+    store(&a[523], w5_t5);
+    store(&a[530], w5_t10);
+    store(&a[554], f5_1_t1);
+    store(&a[556], f5_1_t3);
+    store(&a[559], f5_1_t7);
+    store(&a[591], f5_7_t3);
+    store(&a[638], w6_3);
+    store(&a[639], w6_t5);
+    store(&a[640], w6_2);
+    store(&a[661], f6_1_t8);
+    store(&a[737], w7_t5);
+}
+/// Task 7 `w_5..7+wd_5..6+v_6..7+X_7+…`: 60 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let q7 = load(&a[6]);
+    let qd6 = load(&a[12]);
+    let qd_d6 = load(&a[26]);
+    let qdd_d6 = load(&a[33]);
+    let lambda6 = load(&a[40]);
+    let qdr5 = load(&a[276]);
+    let w4_1 = load(&a[398]);
+    let w4_3 = load(&a[401]);
+    let w4_5 = load(&a[405]);
+    let sin_q5 = load(&a[500]);
+    let X5_00 = load(&a[501]);
+    let v5_t1 = load(&a[502]);
+    let v5_t2 = load(&a[503]);
+    let v5_0 = load(&a[504]);
+    let v5_t8 = load(&a[513]);
+    let v5_t9 = load(&a[514]);
+    let v5_2 = load(&a[517]);
+    let w5_t1 = load(&a[518]);
+    let w5_t2 = load(&a[519]);
+    let wd5_t6 = load(&a[534]);
+    let wd5_t7 = load(&a[535]);
+    let X6_02 = load(&a[625]);
+    let X6_00 = load(&a[626]);
+    let v6_t1 = load(&a[628]);
+    let v6_t2 = load(&a[629]);
+    let v6_2 = load(&a[633]);
+    let w6_t1 = load(&a[635]);
+    let w6_t2 = load(&a[636]);
+    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let w5_t8 = -0.384 * w5_t1 - 0.0825 * (w4_1 * X5_00) + 0.384 * w5_t2 - w4_3 * sin_q5;
+    let w5_t9 = w4_5 * X5_00;
+    let w5_4 = w5_t8 - w5_t9;
+    let v6_5 = v5_t9 - v5_t8;
+    let wd5_t2 = qdr5 * (v5_t2 - v5_t1);
+    let wd5_t8 = wd5_t6 + wd5_t7;
+    let wd5_1 = wd5_t2 - wd5_t8;
+    let w6_5 = w5_t9 - w5_t8;
+    let f5_7_t7 = wd5_t8 - wd5_t2;
+    let v6_0 = v5_0 * X6_00 + v5_2 * X6_02;
+    let v6_1 = v6_t2 - v6_t1;
+    let w6_1 = w6_t2 - w6_t1;
+    let wd6_2 = qddr6 + f5_7_t7;
+    let e6_1 = v6_1 - w6_1;
+    let f6_1_t2 = 0.5 * v6_1;
+    let f6_1_t3 = 0.5 * v6_2;
+    let f6_1_t7 = w6_t1 - w6_t2;
+    let f6_1_t10 = w6_1 * f6_1_t3;
+    let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
+    let X7_02 = sincos_q7.0;
+    let X7_00 = sincos_q7.1;
+    let v7_0 = v6_0 * X7_00 + v6_2 * X7_02;
+    let v7_1 = v6_2 * X7_00 - v6_0 * X7_02;
+    let n2384 = 0.088 * (v6_1 * X7_02);
+    let n2392 = 0.088 * (v6_1 * X7_00);
+    let n2419 = 0.088 * (w6_1 * X7_00);
+    let w7_t4 = w6_5 * X7_00;
+    store(&a[528], w5_4);
+    store(&a[532], v6_5);
+    store(&a[546], wd5_1);
+    store(&a[561], w6_5);
+    store(&a[597], f5_7_t7);
+    store(&a[627], v6_0);
+    store(&a[630], v6_1);
+    store(&a[637], w6_1);
+    store(&a[645], wd6_2);
+    store(&a[651], e6_1);
+    store(&a[656], f6_1_t2);
+    store(&a[657], f6_1_t3);
+    store(&a[660], f6_1_t7);
+    store(&a[663], f6_1_t10);
+    store(&a[724], X7_02);
+    store(&a[725], X7_00);
+    store(&a[726], v7_0);
+    store(&a[727], v7_1);
+    store(&a[728], n2384);
+    store(&a[730], n2392);
+    store(&a[734], n2419);
+    store(&a[735], w7_t4);
+}
+/// Task 8 `f_2^1..6+adot_2^1..2,7,9+…`: 68 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[8]);
     let qd_d2 = load(&a[22]);
-    let qdr2_t1 = load(&a[268]);
-    let qdr2 = load(&a[269]);
-    let qddr2 = load(&a[270]);
-    let s2 = load(&a[271]);
-    let v2_0 = load(&a[288]);
-    let v2_1 = load(&a[290]);
-    let w2_t1 = load(&a[291]);
-    let w2_t2 = load(&a[292]);
+    let p2_1 = load(&a[59]);
+    let p2_2 = load(&a[60]);
+    let p2_7 = load(&a[65]);
+    let p2_9 = load(&a[67]);
+    let a2_2 = load(&a[130]);
+    let qdr2_t1 = load(&a[269]);
+    let qdr2 = load(&a[270]);
+    let qddr2 = load(&a[271]);
+    let s2 = load(&a[272]);
+    let sin_q2 = load(&a[279]);
+    let X2_00 = load(&a[280]);
+    let v2_t1 = load(&a[281]);
+    let v2_t2 = load(&a[282]);
+    let w2_t1 = load(&a[283]);
+    let w2_t2 = load(&a[284]);
+    let wd2_t1 = load(&a[285]);
+    let wd2_t2 = load(&a[286]);
+    let wd2_t3 = load(&a[288]);
+    let v2_0 = -v2_t1;
+    let v2_1 = -v2_t2;
+    let f2_9_0 = 9.81 * X2_00;
+    let wd2_1 = wd2_t1 - wd2_t2;
+    let e2_0 = w2_t1 - v2_t1;
+    let e2_1 = w2_t2 - v2_t2;
     let f2_1_t1 = 0.5 * v2_0;
     let f2_1_t2 = 0.5 * v2_1;
     let f2_1_t3 = 0.5 * qd2;
@@ -150,320 +612,170 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let f2_1_t8 = w2_t1 * f2_1_t3;
     let f2_1_t9 = w2_t2 * f2_1_t1;
     let f2_1_t10 = w2_t1 * f2_1_t2;
-    let f2_1_2 = f2_1_t9 + f2_1_t10;
-    let adot2_1_t1 = s2 * f2_1_2;
-    let f2_3_t1 = qdr2 * f2_1_t2;
-    let f2_4_t1 = w2_t2 * f2_1_t2;
-    let f2_4_t2 = 2.0 * (w2_t1 * f2_1_t1);
-    let f2_5_t1 = qdr2 * f2_1_t3;
-    let f2_5_0 = qddr2 - 2.0 * f2_1_t10;
-    store(&a[300], f2_1_t1);
-    store(&a[301], f2_1_t3);
-    store(&a[302], f2_1_t4);
-    store(&a[303], f2_1_t5);
-    store(&a[304], f2_1_t6);
-    store(&a[305], f2_1_t7);
-    store(&a[306], f2_1_t8);
-    store(&a[307], f2_1_t9);
-    store(&a[308], f2_1_t10);
-    store(&a[310], f2_1_2);
-    store(&a[312], adot2_1_t1);
-    store(&a[315], f2_3_t1);
-    store(&a[319], f2_4_t1);
-    store(&a[320], f2_4_t2);
-    store(&a[324], f2_5_t1);
-    store(&a[326], f2_5_0);
-}
-/// Task 4 `f_2^1..5`: 58 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_1 = load(&a[59]);
-    let p2_2 = load(&a[60]);
-    let p2_3 = load(&a[61]);
-    let p2_4 = load(&a[62]);
-    let p2_5 = load(&a[63]);
-    let qddr2 = load(&a[270]);
-    let s2 = load(&a[271]);
-    let wd2_t3 = load(&a[296]);
-    let wd2_1 = load(&a[297]);
-    let e2_0 = load(&a[298]);
-    let e2_1 = load(&a[299]);
-    let f2_1_t1 = load(&a[300]);
-    let f2_1_t4 = load(&a[302]);
-    let f2_1_t5 = load(&a[303]);
-    let f2_1_t6 = load(&a[304]);
-    let f2_1_t7 = load(&a[305]);
-    let f2_1_t8 = load(&a[306]);
-    let f2_1_t9 = load(&a[307]);
-    let f2_1_t10 = load(&a[308]);
-    let adot2_1_t1 = load(&a[312]);
-    let f2_3_t1 = load(&a[315]);
-    let f2_4_t1 = load(&a[319]);
-    let f2_4_t2 = load(&a[320]);
-    let f2_5_t1 = load(&a[324]);
-    let f2_5_0 = load(&a[326]);
+    let n313 = f2_1_t9 - f2_1_t10;
     let f2_1_1 = f2_1_t7 - f2_1_t8;
+    let f2_1_2 = f2_1_t9 + f2_1_t10;
     let f2_1_0 = f2_1_t5 - f2_1_t6 - wd2_t3;
+    let adot2_1_t1 = s2 * f2_1_2;
     let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + e2_1 * f2_1_1 + adot2_1_t1));
     let f2_2_0 = f2_1_t5 + f2_1_t6;
     let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t8);
     let adot2_2 = -(p2_2 * (e2_0 * f2_2_0 + e2_1 * f2_2_1 - adot2_1_t1));
+    let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_3_t1 - f2_1_t6;
-    let f2_3_1 = f2_1_t8 - f2_1_t7;
-    let f2_3_2 = qddr2 + (f2_1_t9 - f2_1_t10);
-    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 + e2_1 * f2_3_1 + s2 * f2_3_2));
+    let f2_4_t1 = w2_t2 * f2_1_t2;
+    let n352 = f2_1_t1 * f2_1_t4;
+    let f2_4_t2 = 2.0 * (w2_t1 * f2_1_t1);
     let f2_4_2 = 2.0 * f2_4_t1 - f2_4_t2;
-    let f2_4_0 = wd2_1 + (f2_1_t1 * f2_1_t4 + (f2_1_t7 + 2.0 * f2_1_t8));
-    let f2_4_1 = f2_3_t1 + (f2_1_t5 - 2.0 * f2_1_t6) - wd2_t3;
-    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + s2 * f2_4_2));
+    let n361 = f2_1_t5 - 2.0 * f2_1_t6;
+    let f2_5_t1 = qdr2 * f2_1_t3;
     let f2_5_1 = f2_4_t2 + 2.0 * f2_5_t1;
-    let f2_5_2 = f2_1_t5 - f2_3_t1 - wd2_t3;
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + s2 * f2_5_2));
-    store(&a[309], f2_1_1);
-    store(&a[311], f2_1_0);
-    store(&a[313], f2_2_0);
-    store(&a[314], f2_2_1);
-    store(&a[316], f2_3_0);
-    store(&a[317], f2_3_1);
-    store(&a[318], f2_3_2);
-    store(&a[321], f2_4_2);
-    store(&a[322], f2_4_0);
-    store(&a[323], f2_4_1);
-    store(&a[325], f2_5_1);
-    store(&a[327], f2_5_2);
+    let f2_5_0 = qddr2 - 2.0 * f2_1_t10;
+    let n398 = -2.0 * f2_4_t1 - f2_5_t1;
+    let f2_6_1 = qddr2 + 2.0 * f2_1_t9;
+    let adot2_7 = 9.81 * (p2_7 * (s2 * X2_00));
+    let adot2_9 = -(p2_9 * (9.81 * (X2_00 * e2_0) - 9.81 * (sin_q2 * e2_1)));
+    let n3397 = a2_2 * f2_2_0;
+    let n3398 = a2_2 * f2_2_1;
+    store(&a[287], f2_9_0);
+    store(&a[289], wd2_1);
+    store(&a[290], e2_0);
+    store(&a[291], e2_1);
+    store(&a[292], f2_1_t3);
+    store(&a[293], f2_1_t4);
+    store(&a[294], f2_1_t5);
+    store(&a[295], f2_1_t7);
+    store(&a[296], f2_1_t8);
+    store(&a[297], n313);
+    store(&a[298], f2_1_1);
+    store(&a[299], f2_1_2);
+    store(&a[300], f2_1_0);
+    store(&a[301], f2_3_t1);
+    store(&a[302], f2_3_0);
+    store(&a[303], n352);
+    store(&a[304], f2_4_2);
+    store(&a[305], n361);
+    store(&a[306], f2_5_1);
+    store(&a[307], f2_5_0);
+    store(&a[308], n398);
+    store(&a[309], f2_6_1);
+    store(&a[941], n3397);
+    store(&a[942], n3398);
     store(&a[206], adot2_1);
     store(&a[207], adot2_2);
+    store(&a[212], adot2_7);
+    store(&a[214], adot2_9);
+}
+/// Task 9 `f_2^3..6+adot_2^3..6+F_2`: 85 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_3 = load(&a[61]);
+    let p2_4 = load(&a[62]);
+    let p2_5 = load(&a[63]);
+    let p2_6 = load(&a[64]);
+    let a2_1 = load(&a[129]);
+    let a2_2 = load(&a[130]);
+    let a2_3 = load(&a[131]);
+    let a2_4 = load(&a[132]);
+    let a2_5 = load(&a[133]);
+    let a2_6 = load(&a[134]);
+    let a2_7 = load(&a[135]);
+    let a2_8 = load(&a[136]);
+    let a2_9 = load(&a[137]);
+    let qddr2 = load(&a[271]);
+    let s2 = load(&a[272]);
+    let sin_q2 = load(&a[279]);
+    let X2_00 = load(&a[280]);
+    let wd2_t3 = load(&a[288]);
+    let wd2_1 = load(&a[289]);
+    let e2_0 = load(&a[290]);
+    let e2_1 = load(&a[291]);
+    let f2_1_t3 = load(&a[292]);
+    let f2_1_t4 = load(&a[293]);
+    let f2_1_t5 = load(&a[294]);
+    let f2_1_t7 = load(&a[295]);
+    let f2_1_t8 = load(&a[296]);
+    let n313 = load(&a[297]);
+    let f2_1_1 = load(&a[298]);
+    let f2_1_2 = load(&a[299]);
+    let f2_1_0 = load(&a[300]);
+    let f2_3_t1 = load(&a[301]);
+    let f2_3_0 = load(&a[302]);
+    let n352 = load(&a[303]);
+    let f2_4_2 = load(&a[304]);
+    let n361 = load(&a[305]);
+    let f2_5_1 = load(&a[306]);
+    let f2_5_0 = load(&a[307]);
+    let n398 = load(&a[308]);
+    let f2_6_1 = load(&a[309]);
+    let n3397 = load(&a[941]);
+    let n3398 = load(&a[942]);
+    let f2_3_1 = f2_1_t8 - f2_1_t7;
+    let f2_3_2 = qddr2 + n313;
+    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 + e2_1 * f2_3_1 + s2 * f2_3_2));
+    let f2_4_0 = wd2_1 + (n352 + (f2_1_t7 + 2.0 * f2_1_t8));
+    let f2_4_1 = f2_3_t1 + n361 - wd2_t3;
+    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + s2 * f2_4_2));
+    let f2_5_2 = f2_1_t5 - f2_3_t1 - wd2_t3;
+    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + s2 * f2_5_2));
+    let f2_6_0 = f2_1_t3 * f2_1_t4 + n398;
+    let f2_6_2 = wd2_1 + 2.0 * f2_1_t7;
+    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
+    let n3463 = a2_3 * f2_3_0 + (a2_1 * f2_1_0 + n3397) + (a2_4 * f2_4_0 + a2_5 * f2_5_0)
+        + (a2_6 * f2_6_0 + 9.81 * (a2_9 * X2_00));
+    let n3464 = a2_3 * f2_3_1 + (a2_1 * f2_1_1 + n3398) + (a2_4 * f2_4_1 + a2_5 * f2_5_1)
+        + (a2_6 * f2_6_1 - 9.81 * (a2_9 * sin_q2));
+    let n3465 = a2_3 * f2_3_2 + (a2_1 * f2_1_2 - a2_2 * f2_1_2)
+        + (a2_4 * f2_4_2 + a2_5 * f2_5_2)
+        + (9.81 * (a2_8 * sin_q2) + (a2_6 * f2_6_2 - 9.81 * (a2_7 * X2_00)));
+    store(&a[943], n3463);
+    store(&a[944], n3464);
+    store(&a[945], n3465);
     store(&a[208], adot2_3);
     store(&a[209], adot2_4);
     store(&a[210], adot2_5);
-}
-/// Task 5 `f_2^6..10`: 28 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_6 = load(&a[64]);
-    let p2_7 = load(&a[65]);
-    let p2_8 = load(&a[66]);
-    let p2_9 = load(&a[67]);
-    let qddr2 = load(&a[270]);
-    let s2 = load(&a[271]);
-    let sin_q2 = load(&a[285]);
-    let X2_00 = load(&a[286]);
-    let wd2_1 = load(&a[297]);
-    let e2_0 = load(&a[298]);
-    let e2_1 = load(&a[299]);
-    let f2_1_t3 = load(&a[301]);
-    let f2_1_t4 = load(&a[302]);
-    let f2_1_t7 = load(&a[305]);
-    let f2_1_t9 = load(&a[307]);
-    let f2_4_t1 = load(&a[319]);
-    let f2_5_t1 = load(&a[324]);
-    let f2_6_0 = f2_1_t3 * f2_1_t4 + (-2.0 * f2_4_t1 - f2_5_t1);
-    let f2_6_1 = qddr2 + 2.0 * f2_1_t9;
-    let f2_6_2 = wd2_1 + 2.0 * f2_1_t7;
-    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
-    let adot2_7 = 9.81 * (p2_7 * (s2 * X2_00));
-    let adot2_8 = -9.81 * (p2_8 * (s2 * sin_q2));
-    let adot2_9 = -(p2_9 * (9.81 * (X2_00 * e2_0) - 9.81 * (sin_q2 * e2_1)));
-    store(&a[328], f2_6_0);
-    store(&a[329], f2_6_1);
-    store(&a[330], f2_6_2);
     store(&a[211], adot2_6);
-    store(&a[212], adot2_7);
-    store(&a[213], adot2_8);
-    store(&a[214], adot2_9);
 }
-/// Task 6 `up_3.2`: 43 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr2 = load(&a[269]);
-    let qddr2 = load(&a[270]);
-    let qdr3 = load(&a[272]);
-    let qddr3 = load(&a[273]);
-    let sin_q2 = load(&a[285]);
-    let w2_t1 = load(&a[291]);
-    let w2_t2 = load(&a[292]);
-    let wd2_t3 = load(&a[296]);
-    let n417 = load(&a[331]);
-    let X3_02 = load(&a[332]);
-    let X3_00 = load(&a[333]);
-    let v3_t1 = load(&a[334]);
-    let v3_t2 = load(&a[335]);
-    let v3_0 = load(&a[336]);
-    let v3_1 = load(&a[337]);
-    let v3_3 = load(&a[338]);
-    let v3_4 = load(&a[341]);
-    let v3_2 = load(&a[342]);
-    let w3_t1 = load(&a[343]);
-    let w3_t2 = load(&a[344]);
-    let w3_0 = load(&a[345]);
-    let w3_t3 = w2_t1 * X3_02;
-    let w3_t4 = qdr2 * X3_00;
-    let w3_1 = w3_t3 + w3_t4;
-    let w3_3 = 0.316 * w3_t3 + 0.316 * w3_t4;
-    let w3_t5 = 0.316 * w3_t1;
-    let w3_t6 = 0.316 * w3_t2;
-    let w3_4 = w3_t5 - w3_t6;
-    let w3_2 = qdr3 + w2_t2;
-    let wd3_t1 = qdr3 * v3_3;
-    let wd3_t2 = wd2_t3 * X3_00;
-    let wd3_t3 = qddr2 * X3_02;
-    let wd3_t4 = wd2_t3 * X3_02;
-    let wd3_t5 = qddr2 * X3_00;
-    let wd3_t6 = 0.316 * wd3_t2 - 0.316 * wd3_t3 + 9.81 * (sin_q2 * X3_02);
-    let wd3_2 = qddr3 + n417;
-    let wd3_0 = qdr3 * v3_1 + (wd3_t3 - wd3_t2);
-    let wd3_1 = qdr3 * (v3_t1 - v3_t2) + (wd3_t4 + wd3_t5);
-    let wd3_3 = qdr3 * v3_4
-        + (0.316 * wd3_t4 + 0.316 * wd3_t5 - 9.81 * (sin_q2 * X3_00));
+/// Task 10 `f_3^1..10+adot_3^1..3,6..10+F_3+…`: 121 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_1 = load(&a[139]);
+    let a3_2 = load(&a[140]);
+    let a3_3 = load(&a[141]);
+    let a3_5 = load(&a[143]);
+    let a3_6 = load(&a[144]);
+    let a3_7 = load(&a[145]);
+    let a3_8 = load(&a[146]);
+    let a3_9 = load(&a[147]);
+    let a3_10 = load(&a[148]);
+    let v3_0 = load(&a[314]);
+    let v3_1 = load(&a[317]);
+    let v3_3 = load(&a[318]);
+    let v3_4 = load(&a[319]);
+    let v3_2 = load(&a[320]);
+    let w3_t1 = load(&a[321]);
+    let w3_t2 = load(&a[322]);
+    let w3_0 = load(&a[323]);
+    let w3_1 = load(&a[324]);
+    let w3_4 = load(&a[328]);
+    let w3_2 = load(&a[329]);
+    let wd3_t1 = load(&a[330]);
+    let wd3_t6 = load(&a[333]);
+    let wd3_2 = load(&a[334]);
+    let wd3_0 = load(&a[335]);
+    let wd3_1 = load(&a[336]);
+    let wd3_3 = load(&a[337]);
+    let e3_3 = load(&a[341]);
+    let f3_1_t5 = load(&a[343]);
+    let f3_1_t7 = load(&a[344]);
+    let f3_9_t1 = load(&a[375]);
     let wd3_4 = wd3_t6 - wd3_t1;
     let e3_0 = v3_0 - w3_0;
     let e3_1 = v3_1 - w3_1;
     let e3_2 = v3_2 - w3_2;
-    let e3_3 = v3_3 - w3_3;
     let e3_4 = v3_4 - w3_4;
-    store(&a[346], w3_1);
-    store(&a[347], w3_3);
-    store(&a[348], w3_t5);
-    store(&a[349], w3_t6);
-    store(&a[350], w3_4);
-    store(&a[351], w3_2);
-    store(&a[352], wd3_t1);
-    store(&a[353], wd3_t6);
-    store(&a[354], wd3_2);
-    store(&a[355], wd3_0);
-    store(&a[356], wd3_1);
-    store(&a[357], wd3_3);
-    store(&a[358], wd3_4);
-    store(&a[359], e3_0);
-    store(&a[360], e3_1);
-    store(&a[361], e3_2);
-    store(&a[362], e3_3);
-    store(&a[363], e3_4);
-}
-/// Task 7 `up_4.1`: 49 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let qd4 = load(&a[10]);
-    let q_d4 = load(&a[17]);
-    let qd_d4 = load(&a[24]);
-    let qdd_d4 = load(&a[31]);
-    let lambda4 = load(&a[38]);
-    let v3_0 = load(&a[336]);
-    let v3_1 = load(&a[337]);
-    let v3_3 = load(&a[338]);
-    let v3_t5 = load(&a[339]);
-    let v3_t6 = load(&a[340]);
-    let v3_2 = load(&a[342]);
-    let w3_0 = load(&a[345]);
-    let w3_t5 = load(&a[348]);
-    let w3_t6 = load(&a[349]);
-    let w3_2 = load(&a[351]);
-    let wd3_t1 = load(&a[352]);
-    let wd3_t6 = load(&a[353]);
-    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
-    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
-    let f3_1_t7 = w3_t6 - w3_t5;
-    let f3_9_t1 = wd3_t1 - wd3_t6;
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
-    let X4_02 = sincos_q4.0;
-    let X4_00 = sincos_q4.1;
-    let v4_0 = v3_0 * X4_00 + v3_2 * X4_02;
-    let v4_1 = v3_2 * X4_00 - v3_0 * X4_02;
-    let v4_t1 = v3_3 * X4_00;
-    let v4_t2 = 0.0825 * (v3_1 * X4_02);
-    let v4_3 = v4_t1 - v4_t2;
-    let v4_t3 = v3_3 * X4_02 + 0.0825 * (v3_1 * X4_00);
-    let v4_4 = -v4_t3;
-    let v4_5 = v3_t6 - v3_t5 - 0.0825 * v3_2;
-    let v4_2 = qd4 - v3_1;
-    let w4_0 = w3_0 * X4_00 + w3_2 * X4_02;
-    let w4_t1 = w3_0 * X4_02;
-    let w4_t2 = w3_2 * X4_00;
-    let w4_1 = w4_t2 - w4_t1;
-    store(&a[275], qdr4);
-    store(&a[276], qddr4);
-    store(&a[367], f3_1_t7);
-    store(&a[419], f3_9_t1);
-    store(&a[426], X4_02);
-    store(&a[427], X4_00);
-    store(&a[428], v4_0);
-    store(&a[429], v4_1);
-    store(&a[430], v4_t1);
-    store(&a[431], v4_t2);
-    store(&a[432], v4_3);
-    store(&a[433], v4_t3);
-    store(&a[434], v4_4);
-    store(&a[435], v4_5);
-    store(&a[436], v4_2);
-    store(&a[437], w4_0);
-    store(&a[438], w4_t1);
-    store(&a[439], w4_t2);
-    store(&a[440], w4_1);
-}
-/// Task 8 `up_5.1`: 43 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let qd5 = load(&a[11]);
-    let q_d5 = load(&a[18]);
-    let qd_d5 = load(&a[25]);
-    let qdd_d5 = load(&a[32]);
-    let lambda5 = load(&a[39]);
-    let v4_0 = load(&a[428]);
-    let v4_1 = load(&a[429]);
-    let v4_3 = load(&a[432]);
-    let v4_5 = load(&a[435]);
-    let v4_2 = load(&a[436]);
-    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let sin_q5 = sincos_q5.0;
-    let X5_00 = sincos_q5.1;
-    let v5_t1 = v4_0 * X5_00;
-    let v5_t2 = v4_2 * sin_q5;
-    let v5_0 = v5_t1 - v5_t2;
-    let v5_t3 = v4_0 * sin_q5;
-    let v5_t4 = v4_2 * X5_00;
-    let v5_t5 = v5_t3 + v5_t4;
-    let v5_1 = -v5_t5;
-    let v5_t6 = -0.384 * v5_t3 - 0.0825 * (v4_1 * sin_q5) - 0.384 * v5_t4 + v4_3 * X5_00;
-    let v5_t7 = v4_5 * sin_q5;
-    let v5_3 = v5_t6 - v5_t7;
-    let n1401 = -0.384 * v5_t1 - 0.0825 * (v4_1 * X5_00);
-    store(&a[278], qdr5);
-    store(&a[279], qddr5);
-    store(&a[554], sin_q5);
-    store(&a[555], X5_00);
-    store(&a[556], v5_t1);
-    store(&a[557], v5_t2);
-    store(&a[558], v5_0);
-    store(&a[559], v5_t5);
-    store(&a[560], v5_1);
-    store(&a[561], v5_t6);
-    store(&a[562], v5_t7);
-    store(&a[563], v5_3);
-    store(&a[564], n1401);
-}
-/// Task 9 `fshared_3`: 49 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    let f2_9_0 = load(&a[295]);
-    let v3_0 = load(&a[336]);
-    let v3_1 = load(&a[337]);
-    let v3_3 = load(&a[338]);
-    let v3_4 = load(&a[341]);
-    let v3_2 = load(&a[342]);
-    let w3_t1 = load(&a[343]);
-    let w3_t2 = load(&a[344]);
-    let w3_0 = load(&a[345]);
-    let w3_1 = load(&a[346]);
-    let w3_4 = load(&a[350]);
-    let w3_2 = load(&a[351]);
-    let wd3_0 = load(&a[355]);
-    let wd3_4 = load(&a[358]);
-    let e3_0 = load(&a[359]);
-    let e3_2 = load(&a[361]);
-    let f3_1_t7 = load(&a[367]);
     let f3_1_t1 = 0.5 * v3_0;
     let f3_1_t2 = 0.5 * v3_1;
     let f3_1_t3 = 0.5 * v3_2;
     let f3_1_t4 = 0.5 * v3_3;
-    let f3_1_t5 = 0.5 * v3_4;
     let f3_1_t6 = w3_t1 - w3_t2;
     let f3_1_t8 = w3_2 * f3_1_t2;
     let f3_1_t9 = w3_1 * f3_1_t3;
@@ -471,1714 +783,477 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let f3_1_t11 = f3_1_t3 * f3_1_t6;
     let f3_1_t12 = w3_1 * f3_1_t1;
     let f3_1_t13 = w3_0 * f3_1_t2;
+    let n571 = f3_1_t13 - f3_1_t12;
     let f3_1_t14 = w3_4 * f3_1_t3;
     let f3_1_t15 = f3_1_t1 * f3_1_t7;
     let f3_1_t16 = w3_0 * f3_1_t5;
     let f3_1_t17 = w3_0 * f3_1_t3;
+    let f3_1_1 = f3_1_t10 + f3_1_t17;
     let f3_2_2 = f3_1_t12 + f3_1_t13;
-    let adot3_1_t1 = e3_2 * f3_2_2;
+    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
+    let n596 = e3_0 * f3_1_0 + e3_1 * f3_1_1;
     let f3_3_0 = f3_1_t8 + f3_1_t9;
+    let f3_2_1 = wd3_1 + (f3_1_t10 + f3_1_t11);
     let adot3_2_t1 = e3_0 * f3_3_0;
+    let n609 = e3_1 * f3_2_1 - adot3_2_t1;
+    let f3_3_1 = f3_1_t11 - f3_1_t10;
+    let n617 = adot3_2_t1 + e3_1 * f3_3_1;
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = 2.0 * f3_4_t1;
+    let f3_4_2 = 2.0 * f3_4_t2 - f3_4_t3;
+    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
     let f3_4_1 = wd3_0 + 2.0 * f3_1_t9;
     let f3_5_t1 = f3_1_t1 * f3_1_t6;
     let f3_5_t2 = 2.0 * (w3_2 * f3_1_t3);
+    let f3_5_1 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
     let f3_5_t3 = 2.0 * f3_1_t8;
+    let f3_5_2 = wd3_0 - f3_5_t3;
     let f3_6_t1 = f3_1_t2 * f3_1_t6;
+    let f3_6_0 = f3_4_t3 - f3_5_t2;
     let f3_6_t2 = 2.0 * f3_1_t12;
     let f3_6_t3 = 2.0 * f3_1_t10;
+    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
+    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 + f3_6_t3));
+    let n678 = e3_1 * f3_6_1;
     let f3_7_t1 = w3_4 * f3_1_t1;
+    let f3_7_3 = -2.0 * f3_4_t1 - f3_5_t2;
     let f3_7_t2 = 2.0 * (w3_1 * f3_1_t4);
+    let n709 = f3_1_t5 * f3_1_t6 + (f3_7_t2 - f3_1_t15 - f3_1_t16 - f3_7_t1);
     let f3_7_t3 = 2.0 * (w3_2 * f3_1_t4);
     let f3_7_2 = wd3_4 + f3_7_t3;
+    let n722 = e3_3 * f3_7_3;
     let f3_8_t1 = f3_1_t3 * f3_1_t7;
     let f3_9_2 = w3_0 * f3_1_t4 + f3_1_t4 * f3_1_t6;
+    let f3_8_4 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
+    let n756 = f3_1_t15 - f3_7_t2 + 2.0 * f3_1_t16;
     let f3_8_t2 = 2.0 * (w3_2 * f3_1_t5);
-    let f3_8_0 = f2_9_0 + (f3_7_t1 + (f3_1_t15 - f3_7_t2 + 2.0 * f3_1_t16));
-    store(&a[364], f3_1_t4);
-    store(&a[365], f3_1_t5);
-    store(&a[366], f3_1_t6);
-    store(&a[368], f3_1_t8);
-    store(&a[369], f3_1_t9);
-    store(&a[370], f3_1_t10);
-    store(&a[371], f3_1_t11);
-    store(&a[372], f3_1_t12);
-    store(&a[373], f3_1_t13);
-    store(&a[374], f3_1_t14);
-    store(&a[375], f3_1_t15);
-    store(&a[376], f3_1_t16);
-    store(&a[377], f3_1_t17);
-    store(&a[379], f3_2_2);
-    store(&a[381], adot3_1_t1);
-    store(&a[382], f3_3_0);
-    store(&a[384], adot3_2_t1);
-    store(&a[387], f3_4_t1);
-    store(&a[388], f3_4_t2);
-    store(&a[389], f3_4_t3);
-    store(&a[392], f3_4_1);
-    store(&a[393], f3_5_t1);
-    store(&a[394], f3_5_t2);
-    store(&a[396], f3_5_t3);
-    store(&a[399], f3_6_t1);
-    store(&a[401], f3_6_t2);
-    store(&a[402], f3_6_t3);
-    store(&a[405], f3_7_t1);
-    store(&a[407], f3_7_t2);
-    store(&a[408], f3_7_t3);
-    store(&a[410], f3_7_2);
-    store(&a[412], f3_8_t1);
-    store(&a[413], f3_9_2);
-    store(&a[415], f3_8_t2);
-    store(&a[416], f3_8_0);
+    let n761 = f3_8_t2 - f3_1_t14 - f3_8_t1;
+    let n768 = e3_1 * f3_9_2;
+    let n799 = f3_1_t14 - f3_8_t2;
+    let f3_9_0 = f3_9_t1 - f3_7_t3;
+    let f3_9_4 = f3_5_t3 - wd3_0;
+    let n807 = e3_0 * f3_9_0;
+    let n814 = e3_4 * f3_9_4;
+    let f3_10_2 = w3_4 * f3_1_t4 + f3_1_t4 * f3_1_t7;
+    let f3_10_3 = wd3_3 - f3_8_t2;
+    let n832 = e3_2 * f3_10_2;
+    let n835 = e3_4 * f3_7_2;
+    let n3292 = a3_3 * f3_3_0;
+    let n3300 = a3_5 * f3_5_2;
+    let n3314 = a3_8 * f3_8_4;
+    let n3323 = a3_10 * f3_10_3;
+    let n3326 = a3_1 * f3_1_0 - a3_2 * f3_3_0;
+    let n3330 = a3_3 * f3_3_1 + (a3_1 * f3_1_1 + a3_2 * f3_2_1);
+    let n3339 = a3_6 * f3_6_2 + a3_7 * f3_7_2;
+    let n3348 = a3_9 * f3_9_4 + a3_10 * f3_7_2;
+    store(&a[338], e3_0);
+    store(&a[339], e3_1);
+    store(&a[340], e3_2);
+    store(&a[342], e3_4);
+    store(&a[345], f3_1_t13);
+    store(&a[346], n571);
+    store(&a[347], f3_2_2);
+    store(&a[348], n596);
+    store(&a[349], n609);
+    store(&a[350], n617);
+    store(&a[351], f3_4_2);
+    store(&a[352], f3_4_0);
+    store(&a[353], f3_4_1);
+    store(&a[354], f3_5_1);
+    store(&a[355], f3_5_2);
+    store(&a[356], f3_6_t1);
+    store(&a[357], f3_6_0);
+    store(&a[358], f3_6_t2);
+    store(&a[359], f3_6_t3);
+    store(&a[360], f3_6_1);
+    store(&a[361], f3_6_2);
+    store(&a[362], n678);
+    store(&a[363], f3_7_t1);
+    store(&a[364], f3_7_3);
+    store(&a[365], n709);
+    store(&a[366], f3_7_2);
+    store(&a[367], n722);
+    store(&a[368], f3_8_t1);
+    store(&a[369], f3_9_2);
+    store(&a[370], f3_8_4);
+    store(&a[371], n756);
+    store(&a[372], n761);
+    store(&a[373], n768);
+    store(&a[374], n799);
+    store(&a[376], f3_9_0);
+    store(&a[377], n807);
+    store(&a[379], n814);
+    store(&a[380], f3_10_2);
+    store(&a[381], f3_10_3);
+    store(&a[382], n832);
+    store(&a[383], n835);
+    store(&a[925], n3292);
+    store(&a[926], n3300);
+    store(&a[927], n3314);
+    store(&a[928], n3323);
+    store(&a[929], n3326);
+    store(&a[930], n3330);
+    store(&a[931], n3339);
+    store(&a[933], n3348);
 }
-/// Task 10 `f_3^1..6`: 62 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 11 `adot_3^1..10+f_3^3,5,7..9+F_3`: 114 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[69]);
     let p3_2 = load(&a[70]);
     let p3_3 = load(&a[71]);
     let p3_4 = load(&a[72]);
     let p3_5 = load(&a[73]);
     let p3_6 = load(&a[74]);
-    let wd3_2 = load(&a[354]);
-    let wd3_0 = load(&a[355]);
-    let wd3_1 = load(&a[356]);
-    let e3_0 = load(&a[359]);
-    let e3_1 = load(&a[360]);
-    let e3_2 = load(&a[361]);
-    let f3_1_t8 = load(&a[368]);
-    let f3_1_t9 = load(&a[369]);
-    let f3_1_t10 = load(&a[370]);
-    let f3_1_t11 = load(&a[371]);
-    let f3_1_t12 = load(&a[372]);
-    let f3_1_t13 = load(&a[373]);
-    let f3_1_t17 = load(&a[377]);
-    let adot3_1_t1 = load(&a[381]);
-    let adot3_2_t1 = load(&a[384]);
-    let f3_4_t2 = load(&a[388]);
-    let f3_4_t3 = load(&a[389]);
-    let f3_4_1 = load(&a[392]);
-    let f3_5_t1 = load(&a[393]);
-    let f3_5_t2 = load(&a[394]);
-    let f3_5_t3 = load(&a[396]);
-    let f3_6_t1 = load(&a[399]);
-    let f3_6_t2 = load(&a[401]);
-    let f3_6_t3 = load(&a[402]);
-    let f3_1_1 = f3_1_t10 + f3_1_t17;
-    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
-    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + e3_1 * f3_1_1 - adot3_1_t1));
-    let f3_2_1 = wd3_1 + (f3_1_t10 + f3_1_t11);
-    let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_1 * f3_2_1 - adot3_2_t1)));
-    let f3_3_1 = f3_1_t11 - f3_1_t10;
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    let adot3_3 = -(p3_3 * (adot3_2_t1 + e3_1 * f3_3_1 + e3_2 * f3_3_2));
-    let f3_4_2 = 2.0 * f3_4_t2 - f3_4_t3;
-    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
+    let p3_7 = load(&a[75]);
+    let p3_8 = load(&a[76]);
+    let p3_10 = load(&a[78]);
+    let a3_1 = load(&a[139]);
+    let a3_2 = load(&a[140]);
+    let a3_3 = load(&a[141]);
+    let a3_4 = load(&a[142]);
+    let a3_5 = load(&a[143]);
+    let a3_6 = load(&a[144]);
+    let a3_7 = load(&a[145]);
+    let a3_8 = load(&a[146]);
+    let a3_9 = load(&a[147]);
+    let a3_10 = load(&a[148]);
+    let f2_9_0 = load(&a[287]);
+    let wd3_2 = load(&a[334]);
+    let wd3_3 = load(&a[337]);
+    let e3_0 = load(&a[338]);
+    let e3_1 = load(&a[339]);
+    let e3_2 = load(&a[340]);
+    let e3_3 = load(&a[341]);
+    let e3_4 = load(&a[342]);
+    let f3_1_t13 = load(&a[345]);
+    let n571 = load(&a[346]);
+    let f3_2_2 = load(&a[347]);
+    let n596 = load(&a[348]);
+    let n609 = load(&a[349]);
+    let n617 = load(&a[350]);
+    let f3_4_2 = load(&a[351]);
+    let f3_4_0 = load(&a[352]);
+    let f3_4_1 = load(&a[353]);
+    let f3_5_1 = load(&a[354]);
+    let f3_5_2 = load(&a[355]);
+    let f3_6_t1 = load(&a[356]);
+    let f3_6_0 = load(&a[357]);
+    let f3_6_t2 = load(&a[358]);
+    let f3_6_1 = load(&a[360]);
+    let f3_6_2 = load(&a[361]);
+    let n678 = load(&a[362]);
+    let f3_7_t1 = load(&a[363]);
+    let f3_7_3 = load(&a[364]);
+    let n709 = load(&a[365]);
+    let f3_7_2 = load(&a[366]);
+    let n722 = load(&a[367]);
+    let f3_8_t1 = load(&a[368]);
+    let f3_9_2 = load(&a[369]);
+    let f3_8_4 = load(&a[370]);
+    let n756 = load(&a[371]);
+    let n761 = load(&a[372]);
+    let n768 = load(&a[373]);
+    let n799 = load(&a[374]);
+    let f3_9_0 = load(&a[376]);
+    let n807 = load(&a[377]);
+    let f3_10_2 = load(&a[380]);
+    let f3_10_3 = load(&a[381]);
+    let n832 = load(&a[382]);
+    let n835 = load(&a[383]);
+    let n3292 = load(&a[925]);
+    let n3300 = load(&a[926]);
+    let n3314 = load(&a[927]);
+    let n3326 = load(&a[929]);
+    let n3330 = load(&a[930]);
+    let n3339 = load(&a[931]);
+    let n3348 = load(&a[933]);
+    let adot3_1_t1 = e3_2 * f3_2_2;
+    let adot3_1 = -(p3_1 * (n596 - adot3_1_t1));
+    let adot3_2 = -(p3_2 * (adot3_1_t1 + n609));
+    let f3_3_2 = wd3_2 + n571;
+    let adot3_3 = -(p3_3 * (n617 + e3_2 * f3_3_2));
     let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
-    let f3_5_1 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
     let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
-    let f3_5_2 = wd3_0 - f3_5_t3;
     let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
-    let f3_6_0 = f3_4_t3 - f3_5_t2;
-    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 + f3_6_t3));
-    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
-    store(&a[378], f3_1_1);
-    store(&a[380], f3_1_0);
-    store(&a[383], f3_2_1);
-    store(&a[385], f3_3_1);
-    store(&a[386], f3_3_2);
-    store(&a[390], f3_4_2);
-    store(&a[391], f3_4_0);
-    store(&a[395], f3_5_1);
-    store(&a[397], f3_5_0);
-    store(&a[398], f3_5_2);
-    store(&a[400], f3_6_0);
-    store(&a[403], f3_6_1);
-    store(&a[404], f3_6_2);
+    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + n678 + e3_2 * f3_6_2));
+    let f3_7_1 = n709 - f2_9_0;
+    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
+    let adot3_7 = -(p3_7 * (e3_1 * f3_7_1 + e3_2 * f3_7_2 + n722 + e3_4 * f3_7_4));
+    let f3_8_0 = f2_9_0 + (f3_7_t1 + n756);
+    let f3_8_2 = n761 - wd3_3;
+    let f3_8_3 = f3_6_t2 - wd3_2;
+    let adot3_8 = -(p3_8
+        * (e3_0 * f3_8_0 - n768 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4));
+    let f3_9_1 = wd3_3 + (f3_8_t1 + n799);
+    let n811 = n807 + e3_1 * f3_9_1 + e3_2 * f3_9_2;
+    let adot3_10 = -(p3_10 * (n832 + e3_3 * f3_10_3 + n835));
+    let n3343 = a3_7 * f3_7_3 + a3_8 * f3_8_3;
+    let n3354 = a3_7 * f3_7_4 + n3314 + n3348;
+    let n3356 = n3292 + n3326 + (a3_4 * f3_4_0 + a3_5 * f3_5_0)
+        + (a3_9 * f3_9_0 + (a3_6 * f3_6_0 + a3_8 * f3_8_0));
+    let n3357 = n3330 + (a3_4 * f3_4_1 + a3_5 * f3_5_1)
+        + (a3_9 * f3_9_1 + (a3_6 * f3_6_1 + a3_7 * f3_7_1 - a3_8 * f3_9_2));
+    let n3358 = a3_3 * f3_3_2 + (a3_2 * f3_2_2 - a3_1 * f3_2_2) + (a3_4 * f3_4_2 + n3300)
+        + (a3_8 * f3_8_2 + n3339 + (a3_9 * f3_9_2 + a3_10 * f3_10_2));
+    store(&a[378], n811);
+    store(&a[932], n3343);
+    store(&a[934], n3354);
+    store(&a[935], n3356);
+    store(&a[936], n3357);
+    store(&a[937], n3358);
     store(&a[216], adot3_1);
     store(&a[217], adot3_2);
     store(&a[218], adot3_3);
     store(&a[219], adot3_4);
     store(&a[220], adot3_5);
     store(&a[221], adot3_6);
-}
-/// Task 11 `f_3^7..9`: 53 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_7 = load(&a[75]);
-    let p3_8 = load(&a[76]);
-    let p3_9 = load(&a[77]);
-    let f2_9_0 = load(&a[295]);
-    let wd3_2 = load(&a[354]);
-    let wd3_0 = load(&a[355]);
-    let wd3_1 = load(&a[356]);
-    let wd3_3 = load(&a[357]);
-    let e3_0 = load(&a[359]);
-    let e3_1 = load(&a[360]);
-    let e3_2 = load(&a[361]);
-    let e3_3 = load(&a[362]);
-    let e3_4 = load(&a[363]);
-    let f3_1_t5 = load(&a[365]);
-    let f3_1_t6 = load(&a[366]);
-    let f3_1_t13 = load(&a[373]);
-    let f3_1_t14 = load(&a[374]);
-    let f3_1_t15 = load(&a[375]);
-    let f3_1_t16 = load(&a[376]);
-    let f3_4_t1 = load(&a[387]);
-    let f3_4_t2 = load(&a[388]);
-    let f3_5_t1 = load(&a[393]);
-    let f3_5_t2 = load(&a[394]);
-    let f3_5_t3 = load(&a[396]);
-    let f3_6_t1 = load(&a[399]);
-    let f3_6_t2 = load(&a[401]);
-    let f3_6_t3 = load(&a[402]);
-    let f3_7_t1 = load(&a[405]);
-    let f3_7_t2 = load(&a[407]);
-    let f3_7_t3 = load(&a[408]);
-    let f3_7_2 = load(&a[410]);
-    let f3_8_t1 = load(&a[412]);
-    let f3_9_2 = load(&a[413]);
-    let f3_8_t2 = load(&a[415]);
-    let f3_8_0 = load(&a[416]);
-    let f3_9_t1 = load(&a[419]);
-    let f3_7_3 = -2.0 * f3_4_t1 - f3_5_t2;
-    let f3_7_1 = f3_1_t5 * f3_1_t6 + (f3_7_t2 - f3_1_t15 - f3_1_t16 - f3_7_t1) - f2_9_0;
-    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    let adot3_7 = -(p3_7
-        * (e3_1 * f3_7_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_7_4));
-    let f3_8_4 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
-    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t1 - wd3_3;
-    let f3_8_3 = f3_6_t2 - wd3_2;
-    let adot3_8 = -(p3_8
-        * (e3_0 * f3_8_0 - e3_1 * f3_9_2 + e3_2 * f3_8_2 + e3_3 * f3_8_3
-            + e3_4 * f3_8_4));
-    let f3_9_0 = f3_9_t1 - f3_7_t3;
-    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_1_t14 - f3_8_t2));
-    let f3_9_3 = wd3_1 + f3_6_t3;
-    let f3_9_4 = f3_5_t3 - wd3_0;
-    let adot3_9 = -(p3_9
-        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_2 * f3_9_2 + e3_3 * f3_9_3
-            + e3_4 * f3_9_4));
-    store(&a[406], f3_7_3);
-    store(&a[409], f3_7_1);
-    store(&a[411], f3_7_4);
-    store(&a[414], f3_8_4);
-    store(&a[417], f3_8_2);
-    store(&a[418], f3_8_3);
-    store(&a[420], f3_9_0);
-    store(&a[421], f3_9_1);
-    store(&a[422], f3_9_3);
-    store(&a[423], f3_9_4);
     store(&a[222], adot3_7);
     store(&a[223], adot3_8);
-    store(&a[224], adot3_9);
-}
-/// Task 12 `f_3^10`: 11 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_10 = load(&a[78]);
-    let w3_4 = load(&a[350]);
-    let wd3_3 = load(&a[357]);
-    let e3_2 = load(&a[361]);
-    let e3_3 = load(&a[362]);
-    let e3_4 = load(&a[363]);
-    let f3_1_t4 = load(&a[364]);
-    let f3_1_t7 = load(&a[367]);
-    let f3_7_2 = load(&a[410]);
-    let f3_8_t2 = load(&a[415]);
-    let f3_10_2 = w3_4 * f3_1_t4 + f3_1_t4 * f3_1_t7;
-    let f3_10_3 = wd3_3 - f3_8_t2;
-    let adot3_10 = -(p3_10 * (e3_2 * f3_10_2 + e3_3 * f3_10_3 + e3_4 * f3_7_2));
-    store(&a[424], f3_10_2);
-    store(&a[425], f3_10_3);
     store(&a[225], adot3_10);
 }
-/// Task 13 `up_4.2`: 49 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = load(&a[275]);
-    let qddr4 = load(&a[276]);
-    let X2_00 = load(&a[286]);
-    let w3_1 = load(&a[346]);
-    let w3_3 = load(&a[347]);
-    let w3_2 = load(&a[351]);
-    let wd3_2 = load(&a[354]);
-    let wd3_0 = load(&a[355]);
-    let wd3_1 = load(&a[356]);
-    let wd3_3 = load(&a[357]);
-    let f3_1_t7 = load(&a[367]);
-    let f3_9_t1 = load(&a[419]);
-    let X4_02 = load(&a[426]);
-    let X4_00 = load(&a[427]);
-    let v4_0 = load(&a[428]);
-    let v4_1 = load(&a[429]);
-    let v4_t1 = load(&a[430]);
-    let v4_t2 = load(&a[431]);
-    let v4_3 = load(&a[432]);
-    let v4_t3 = load(&a[433]);
-    let v4_5 = load(&a[435]);
-    let v4_2 = load(&a[436]);
-    let w4_0 = load(&a[437]);
-    let w4_1 = load(&a[440]);
-    let w4_t3 = w3_3 * X4_00;
-    let w4_t4 = 0.0825 * (w3_1 * X4_02);
-    let w4_3 = w4_t3 - w4_t4;
-    let w4_t5 = w3_3 * X4_02 + 0.0825 * (w3_1 * X4_00);
-    let w4_t6 = 0.0825 * w3_2;
-    let w4_5 = f3_1_t7 - w4_t6;
-    let w4_2 = qdr4 - w3_1;
-    let wd4_t1 = qdr4 * v4_0;
+/// Task 12 `wd_4..6+v_5..7+…`: 60 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr4 = load(&a[274]);
+    let qdr5 = load(&a[276]);
+    let X2_00 = load(&a[280]);
+    let wd3_1 = load(&a[336]);
+    let wd3_3 = load(&a[337]);
+    let X4_02 = load(&a[384]);
+    let X4_00 = load(&a[385]);
+    let v4_t1 = load(&a[389]);
+    let v4_t2 = load(&a[390]);
+    let v4_3 = load(&a[391]);
+    let v4_t3 = load(&a[392]);
+    let v4_5 = load(&a[393]);
+    let v4_2 = load(&a[394]);
+    let sin_q5 = load(&a[500]);
+    let X5_00 = load(&a[501]);
+    let n1384 = load(&a[508]);
+    let n1387 = load(&a[509]);
+    let n1390 = load(&a[510]);
+    let v5_t8 = load(&a[513]);
+    let v5_t9 = load(&a[514]);
+    let w5_0 = load(&a[520]);
+    let w5_3 = load(&a[527]);
+    let w5_2 = load(&a[531]);
+    let wd5_t6 = load(&a[534]);
+    let n1478 = load(&a[536]);
+    let n1481 = load(&a[537]);
+    let n1485 = load(&a[538]);
+    let wd5_t9 = load(&a[542]);
+    let X6_02 = load(&a[625]);
+    let X6_00 = load(&a[626]);
+    let v6_2 = load(&a[633]);
     let wd4_t2 = qdr4 * v4_t3;
-    let wd4_t3 = wd3_2 * X4_00 - wd3_0 * X4_02;
     let wd4_t4 = wd3_3 * X4_00 - 0.0825 * (wd3_1 * X4_02) + 9.81 * (X2_00 * X4_02);
-    let wd4_t5 = 0.0825 * wd3_2;
-    let wd4_5 = f3_9_t1 - wd4_t5;
-    let wd4_2 = qddr4 - wd3_1;
-    let wd4_0 = qdr4 * v4_1 + (wd3_0 * X4_00 + wd3_2 * X4_02);
-    let wd4_1 = wd4_t3 - wd4_t1;
     let wd4_3 = wd4_t4 - wd4_t2;
     let wd4_4 = qdr4 * (v4_t2 - v4_t1)
         + (9.81 * (X2_00 * X4_00) - (wd3_3 * X4_02 + 0.0825 * (wd3_1 * X4_00)));
-    let e4_0 = v4_0 - w4_0;
-    let e4_1 = v4_1 - w4_1;
-    let e4_2 = v4_2 - w4_2;
-    let e4_3 = v4_3 - w4_3;
-    let e4_4 = w4_t5 - v4_t3;
-    let e4_5 = v4_5 - w4_5;
-    store(&a[441], w4_t3);
-    store(&a[442], w4_t4);
-    store(&a[443], w4_3);
-    store(&a[444], w4_t5);
-    store(&a[445], w4_t6);
-    store(&a[446], w4_5);
-    store(&a[447], w4_2);
-    store(&a[448], wd4_t1);
-    store(&a[449], wd4_t2);
-    store(&a[450], wd4_t3);
-    store(&a[451], wd4_t4);
-    store(&a[452], wd4_t5);
-    store(&a[453], wd4_5);
-    store(&a[454], wd4_2);
-    store(&a[455], wd4_0);
-    store(&a[456], wd4_1);
-    store(&a[457], wd4_3);
-    store(&a[458], wd4_4);
-    store(&a[459], e4_0);
-    store(&a[460], e4_1);
-    store(&a[461], e4_2);
-    store(&a[462], e4_3);
-    store(&a[463], e4_4);
-    store(&a[464], e4_5);
-}
-/// Task 14 `fshared_4`: 57 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = load(&a[275]);
-    let w3_1 = load(&a[346]);
-    let f3_1_t7 = load(&a[367]);
-    let v4_0 = load(&a[428]);
-    let v4_1 = load(&a[429]);
-    let v4_3 = load(&a[432]);
-    let v4_4 = load(&a[434]);
-    let v4_5 = load(&a[435]);
-    let v4_2 = load(&a[436]);
-    let w4_0 = load(&a[437]);
-    let w4_t1 = load(&a[438]);
-    let w4_t2 = load(&a[439]);
-    let w4_1 = load(&a[440]);
-    let w4_t3 = load(&a[441]);
-    let w4_t4 = load(&a[442]);
-    let w4_3 = load(&a[443]);
-    let w4_t6 = load(&a[445]);
-    let w4_5 = load(&a[446]);
-    let w4_2 = load(&a[447]);
-    let e4_1 = load(&a[460]);
-    let f4_1_t1 = 0.5 * v4_0;
-    let f4_1_t2 = 0.5 * v4_1;
-    let f4_1_t3 = 0.5 * v4_2;
-    let f4_1_t4 = 0.5 * v4_3;
-    let f4_1_t5 = 0.5 * v4_4;
-    let f4_1_t6 = 0.5 * v4_5;
-    let f4_1_t7 = w3_1 - qdr4;
-    let f4_1_t8 = w4_t1 - w4_t2;
-    let f4_1_t9 = w4_t6 - f3_1_t7;
-    let f4_1_t10 = w4_t4 - w4_t3;
-    let f4_1_t11 = f4_1_t2 * f4_1_t7;
-    let f4_1_t12 = w4_1 * f4_1_t3;
-    let f4_1_t13 = f4_1_t11 + f4_1_t12;
-    let f4_1_t14 = w4_2 * f4_1_t1;
-    let f4_1_t15 = w4_0 * f4_1_t3;
-    let f4_1_t16 = f4_1_t1 * f4_1_t8;
-    let f4_1_t17 = w4_0 * f4_1_t2;
-    let f4_1_t18 = f4_1_t2 * f4_1_t9;
-    let f4_1_t19 = f4_1_t5 * f4_1_t7;
-    let f4_1_t20 = w4_1 * f4_1_t6;
-    let f4_1_t21 = f4_1_t3 * f4_1_t10;
-    let f4_1_t22 = w4_5 * f4_1_t1 + f4_1_t21;
-    let f4_1_t23 = w4_2 * f4_1_t4;
-    let f4_1_t24 = w4_3 * f4_1_t2;
-    let f4_1_t25 = f4_1_t4 * f4_1_t8;
-    let f4_1_1 = f4_1_t14 + f4_1_t15;
-    let adot4_1_t1 = e4_1 * f4_1_1;
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_3_t1 = w4_2 * f4_1_t2;
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = f4_1_t1 * f4_1_t7;
-    let f4_4_t4 = f4_1_t2 * f4_1_t8;
-    let f4_4_t5 = 2.0 * f4_4_t2;
-    let f4_4_t6 = 2.0 * f4_1_t15;
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    let f4_5_t2 = f4_1_t3 * f4_1_t8;
-    let f4_5_t3 = 2.0 * f4_1_t17;
-    let f4_6_t1 = f4_1_t3 * f4_1_t7;
-    let f4_7_t1 = w4_2 * f4_1_t6;
-    let f4_7_t2 = f4_1_t5 * f4_1_t8;
-    let f4_7_t3 = f4_1_t1 * f4_1_t9;
-    let f4_7_t4 = f4_1_t6 * f4_1_t7;
-    let f4_7_t5 = w4_1 * f4_1_t5;
-    let f4_7_t6 = f4_1_t2 * f4_1_t10;
-    let f4_7_t7 = w4_3 * f4_1_t3;
-    let f4_7_t8 = 2.0 * f4_1_t25;
-    let f4_7_t9 = 2.0 * (w4_0 * f4_1_t5);
-    let f4_7_t10 = 2.0 * f4_1_t23;
-    let f4_7_t11 = 2.0 * (w4_0 * f4_1_t6);
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = f4_1_t18 + 2.0 * f4_1_t19;
-    let f4_9_t2 = 2.0 * f4_1_t20;
-    store(&a[465], f4_1_t4);
-    store(&a[466], f4_1_t5);
-    store(&a[467], f4_1_t6);
-    store(&a[468], f4_1_t7);
-    store(&a[469], f4_1_t8);
-    store(&a[470], f4_1_t9);
-    store(&a[471], f4_1_t10);
-    store(&a[472], f4_1_t11);
-    store(&a[473], f4_1_t12);
-    store(&a[474], f4_1_t13);
-    store(&a[475], f4_1_t14);
-    store(&a[476], f4_1_t15);
-    store(&a[477], f4_1_t16);
-    store(&a[478], f4_1_t17);
-    store(&a[479], f4_1_t18);
-    store(&a[480], f4_1_t19);
-    store(&a[481], f4_1_t20);
-    store(&a[482], f4_1_t21);
-    store(&a[483], f4_1_t22);
-    store(&a[484], f4_1_t23);
-    store(&a[485], f4_1_t24);
-    store(&a[486], f4_1_t25);
-    store(&a[487], f4_1_1);
-    store(&a[490], adot4_1_t1);
-    store(&a[491], f4_2_t1);
-    store(&a[495], f4_3_t1);
-    store(&a[498], f4_4_t1);
-    store(&a[499], f4_4_t2);
-    store(&a[500], f4_4_t3);
-    store(&a[501], f4_4_t4);
-    store(&a[502], f4_4_t5);
-    store(&a[504], f4_4_t6);
-    store(&a[507], f4_5_t1);
-    store(&a[508], f4_5_t2);
-    store(&a[510], f4_5_t3);
-    store(&a[513], f4_6_t1);
-    store(&a[517], f4_7_t1);
-    store(&a[518], f4_7_t2);
-    store(&a[519], f4_7_t3);
-    store(&a[520], f4_7_t4);
-    store(&a[521], f4_7_t5);
-    store(&a[522], f4_7_t6);
-    store(&a[523], f4_7_t7);
-    store(&a[526], f4_7_t8);
-    store(&a[527], f4_7_t9);
-    store(&a[528], f4_7_t10);
-    store(&a[529], f4_7_t11);
-    store(&a[534], f4_8_t1);
-    store(&a[537], f4_8_t2);
-    store(&a[544], f4_9_t2);
-}
-/// Task 15 `f_4^1..5`: 59 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_1 = load(&a[79]);
-    let p4_2 = load(&a[80]);
-    let p4_3 = load(&a[81]);
-    let p4_4 = load(&a[82]);
-    let p4_5 = load(&a[83]);
-    let wd4_2 = load(&a[454]);
-    let wd4_0 = load(&a[455]);
-    let wd4_1 = load(&a[456]);
-    let e4_0 = load(&a[459]);
-    let e4_1 = load(&a[460]);
-    let e4_2 = load(&a[461]);
-    let f4_1_t11 = load(&a[472]);
-    let f4_1_t12 = load(&a[473]);
-    let f4_1_t13 = load(&a[474]);
-    let f4_1_t14 = load(&a[475]);
-    let f4_1_t15 = load(&a[476]);
-    let f4_1_t16 = load(&a[477]);
-    let f4_1_t17 = load(&a[478]);
-    let adot4_1_t1 = load(&a[490]);
-    let f4_2_t1 = load(&a[491]);
-    let f4_3_t1 = load(&a[495]);
-    let f4_4_t1 = load(&a[498]);
-    let f4_4_t3 = load(&a[500]);
-    let f4_4_t4 = load(&a[501]);
-    let f4_4_t5 = load(&a[502]);
-    let f4_4_t6 = load(&a[504]);
-    let f4_5_t1 = load(&a[507]);
-    let f4_5_t2 = load(&a[508]);
-    let f4_5_t3 = load(&a[510]);
-    let f4_1_2 = f4_1_t16 - f4_1_t17;
-    let f4_1_0 = wd4_0 + f4_1_t13;
-    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + adot4_1_t1 + e4_2 * f4_1_2));
-    let f4_2_0 = f4_1_t11 - f4_1_t12;
-    let f4_2_2 = f4_1_t17 + f4_2_t1;
-    let f4_2_1 = wd4_1 + (f4_1_t14 - f4_1_t15);
-    let adot4_2 = -(p4_2 * (e4_0 * f4_2_0 + e4_1 * f4_2_1 + e4_2 * f4_2_2));
-    let f4_3_0 = f4_1_t12 + f4_3_t1;
-    let f4_3_2 = wd4_2 + (f4_1_t16 + f4_1_t17);
-    let adot4_3 = -(p4_3 * (e4_0 * f4_3_0 - adot4_1_t1 + e4_2 * f4_3_2));
-    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
-    let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t14 - f4_4_t6));
-    let f4_4_1 = wd4_0 + (f4_3_t1 + (f4_1_t11 + 2.0 * f4_1_t12));
-    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
-    let f4_5_1 = 2.0 * f4_5_t1 - f4_4_t5;
-    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t16 + f4_5_t3));
-    let f4_5_2 = wd4_0 + (f4_1_t13 + (f4_5_t2 - f4_3_t1));
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
-    store(&a[488], f4_1_2);
-    store(&a[489], f4_1_0);
-    store(&a[492], f4_2_0);
-    store(&a[493], f4_2_2);
-    store(&a[494], f4_2_1);
-    store(&a[496], f4_3_0);
-    store(&a[497], f4_3_2);
-    store(&a[503], f4_4_2);
-    store(&a[505], f4_4_0);
-    store(&a[506], f4_4_1);
-    store(&a[509], f4_5_1);
-    store(&a[511], f4_5_0);
-    store(&a[512], f4_5_2);
-    store(&a[226], adot4_1);
-    store(&a[227], adot4_2);
-    store(&a[228], adot4_3);
-    store(&a[229], adot4_4);
-    store(&a[230], adot4_5);
-}
-/// Task 16 `f_4^8..9`: 67 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_8 = load(&a[86]);
-    let p4_9 = load(&a[87]);
-    let qddr4 = load(&a[276]);
-    let wd3_1 = load(&a[356]);
-    let w4_1 = load(&a[440]);
-    let w4_2 = load(&a[447]);
-    let wd4_t2 = load(&a[449]);
-    let wd4_t4 = load(&a[451]);
-    let wd4_5 = load(&a[453]);
-    let wd4_0 = load(&a[455]);
-    let wd4_1 = load(&a[456]);
-    let wd4_3 = load(&a[457]);
-    let wd4_4 = load(&a[458]);
-    let e4_0 = load(&a[459]);
-    let e4_1 = load(&a[460]);
-    let e4_2 = load(&a[461]);
-    let e4_3 = load(&a[462]);
-    let e4_4 = load(&a[463]);
-    let e4_5 = load(&a[464]);
-    let f4_1_t4 = load(&a[465]);
-    let f4_1_t5 = load(&a[466]);
-    let f4_1_t6 = load(&a[467]);
-    let f4_1_t7 = load(&a[468]);
-    let f4_1_t8 = load(&a[469]);
-    let f4_1_t11 = load(&a[472]);
-    let f4_1_t12 = load(&a[473]);
-    let f4_1_t14 = load(&a[475]);
-    let f4_1_t16 = load(&a[477]);
-    let f4_1_t18 = load(&a[479]);
-    let f4_1_t19 = load(&a[480]);
-    let f4_1_t20 = load(&a[481]);
-    let f4_1_t22 = load(&a[483]);
-    let f4_1_t23 = load(&a[484]);
-    let f4_1_t24 = load(&a[485]);
-    let f4_1_t25 = load(&a[486]);
-    let f4_2_t1 = load(&a[491]);
-    let f4_3_t1 = load(&a[495]);
-    let f4_4_t1 = load(&a[498]);
-    let f4_4_t2 = load(&a[499]);
-    let f4_4_t3 = load(&a[500]);
-    let f4_4_t4 = load(&a[501]);
-    let f4_4_t5 = load(&a[502]);
-    let f4_5_t1 = load(&a[507]);
-    let f4_5_t2 = load(&a[508]);
-    let f4_6_t1 = load(&a[513]);
-    let f4_7_t1 = load(&a[517]);
-    let f4_7_t2 = load(&a[518]);
-    let f4_7_t3 = load(&a[519]);
-    let f4_7_t4 = load(&a[520]);
-    let f4_7_t5 = load(&a[521]);
-    let f4_7_t6 = load(&a[522]);
-    let f4_7_t7 = load(&a[523]);
-    let f4_7_t9 = load(&a[527]);
-    let f4_7_t11 = load(&a[529]);
-    let f4_8_t1 = load(&a[534]);
-    let f4_8_t2 = load(&a[537]);
-    let f4_9_t2 = load(&a[544]);
-    let f4_8_1 = f4_7_t1 + f4_7_t4;
-    let f4_8_4 = f4_6_t1 + (-2.0 * f4_4_t2 - f4_5_t1);
-    let f4_8_0 = wd4_5 + (f4_7_t6 + (f4_7_t9 + (f4_1_t24 + f4_1_t25)) - w4_1 * f4_1_t4);
-    let f4_8_2 = f4_1_t6 * f4_1_t8 - (f4_8_t1 + (f4_1_t20 + f4_8_t2))
-        + (wd4_t2 - wd4_t4);
-    let f4_8_3 = f4_2_t1 - f4_1_t16 + (wd3_1 - qddr4);
-    let f4_8_5 = wd4_0 + (f4_1_t12 - f4_5_t2);
-    let adot4_8 = -(p4_8
-        * (e4_0 * f4_8_0 + e4_1 * f4_8_1 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + e4_4 * f4_8_4
-            + e4_5 * f4_8_5));
-    let f4_9_t1 = f4_7_t2 + f4_7_t5;
-    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
-    let f4_9_0 = f4_1_t4 * f4_1_t7
-        + (f4_7_t11 - (f4_1_t22 + f4_1_t23) - f4_7_t3 - f4_7_t7) - wd4_4;
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t18 + f4_1_t19 + f4_9_t2) - w4_2 * f4_1_t5);
-    let f4_9_3 = wd4_1 + (f4_1_t14 - f4_4_t3);
-    let f4_9_4 = f4_3_t1 - f4_1_t11 - wd4_0;
-    let adot4_9 = -(p4_9
-        * (e4_0 * f4_9_0 + e4_1 * f4_9_1 - e4_2 * f4_9_t1 + e4_3 * f4_9_3 + e4_4 * f4_9_4
-            + e4_5 * f4_9_5));
-    store(&a[535], f4_8_1);
-    store(&a[536], f4_8_4);
-    store(&a[538], f4_8_0);
-    store(&a[539], f4_8_2);
-    store(&a[540], f4_8_3);
-    store(&a[541], f4_8_5);
-    store(&a[542], f4_9_t1);
-    store(&a[543], f4_9_5);
-    store(&a[545], f4_9_0);
-    store(&a[546], f4_9_1);
-    store(&a[547], f4_9_3);
-    store(&a[548], f4_9_4);
-    store(&a[233], adot4_8);
-    store(&a[234], adot4_9);
-}
-/// Task 17 `f_4^6..7`: 46 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_6 = load(&a[84]);
-    let p4_7 = load(&a[85]);
-    let f3_9_t1 = load(&a[419]);
-    let wd4_t1 = load(&a[448]);
-    let wd4_t3 = load(&a[450]);
-    let wd4_t5 = load(&a[452]);
-    let wd4_2 = load(&a[454]);
-    let wd4_1 = load(&a[456]);
-    let wd4_4 = load(&a[458]);
-    let e4_0 = load(&a[459]);
-    let e4_1 = load(&a[460]);
-    let e4_2 = load(&a[461]);
-    let e4_3 = load(&a[462]);
-    let e4_4 = load(&a[463]);
-    let e4_5 = load(&a[464]);
-    let f4_1_t14 = load(&a[475]);
-    let f4_1_t16 = load(&a[477]);
-    let f4_1_t22 = load(&a[483]);
-    let f4_1_t24 = load(&a[485]);
-    let f4_2_t1 = load(&a[491]);
-    let f4_4_t1 = load(&a[498]);
-    let f4_4_t4 = load(&a[501]);
-    let f4_4_t6 = load(&a[504]);
-    let f4_5_t1 = load(&a[507]);
-    let f4_5_t3 = load(&a[510]);
-    let f4_6_t1 = load(&a[513]);
-    let f4_7_t1 = load(&a[517]);
-    let f4_7_t2 = load(&a[518]);
-    let f4_7_t3 = load(&a[519]);
-    let f4_7_t4 = load(&a[520]);
-    let f4_7_t5 = load(&a[521]);
-    let f4_7_t6 = load(&a[522]);
-    let f4_7_t7 = load(&a[523]);
-    let f4_7_t8 = load(&a[526]);
-    let f4_7_t9 = load(&a[527]);
-    let f4_7_t10 = load(&a[528]);
-    let f4_7_t11 = load(&a[529]);
-    let f4_6_0 = f4_6_t1 + (2.0 * f4_4_t1 - f4_5_t1);
-    let f4_6_1 = wd4_2 + (f4_1_t16 - f4_2_t1);
-    let f4_6_2 = wd4_1 + 2.0 * f4_1_t14;
-    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
-    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
-    let f4_7_1 = wd4_t5 - f3_9_t1 - (f4_7_t6 + (f4_1_t24 + f4_7_t8 + f4_7_t9));
-    let f4_7_2 = wd4_4 + (f4_7_t7 + (f4_7_t3 + (f4_1_t22 + f4_7_t10 - f4_7_t11)));
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    let f4_7_5 = f4_4_t6 + (wd4_t1 - wd4_t3);
-    let adot4_7 = -(p4_7
-        * (e4_0 * f4_7_0 + e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e4_4 * f4_7_4
-            + e4_5 * f4_7_5));
-    store(&a[514], f4_6_0);
-    store(&a[515], f4_6_1);
-    store(&a[516], f4_6_2);
-    store(&a[524], f4_7_0);
-    store(&a[525], f4_7_3);
-    store(&a[530], f4_7_1);
-    store(&a[531], f4_7_2);
-    store(&a[532], f4_7_4);
-    store(&a[533], f4_7_5);
-    store(&a[231], adot4_6);
-    store(&a[232], adot4_7);
-}
-/// Task 18 `f_4^10`: 26 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_10 = load(&a[88]);
-    let w4_3 = load(&a[443]);
-    let w4_5 = load(&a[446]);
-    let wd4_5 = load(&a[453]);
-    let wd4_3 = load(&a[457]);
-    let wd4_4 = load(&a[458]);
-    let e4_0 = load(&a[459]);
-    let e4_1 = load(&a[460]);
-    let e4_3 = load(&a[462]);
-    let e4_4 = load(&a[463]);
-    let e4_5 = load(&a[464]);
-    let f4_1_t5 = load(&a[466]);
-    let f4_1_t6 = load(&a[467]);
-    let f4_1_t9 = load(&a[470]);
-    let f4_1_t10 = load(&a[471]);
-    let f4_1_t21 = load(&a[482]);
-    let f4_7_t7 = load(&a[523]);
-    let f4_7_t8 = load(&a[526]);
-    let f4_7_t9 = load(&a[527]);
-    let f4_7_t10 = load(&a[528]);
-    let f4_7_t11 = load(&a[529]);
-    let f4_8_t1 = load(&a[534]);
-    let f4_8_t2 = load(&a[537]);
-    let f4_9_t2 = load(&a[544]);
-    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t9;
-    let f4_10_1 = w4_3 * f4_1_t6 + f4_1_t6 * f4_1_t10;
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
-    let f4_10_4 = wd4_4 + (f4_7_t7 + (f4_1_t21 + f4_7_t10 - f4_7_t11));
-    let f4_10_5 = wd4_5 + (f4_7_t8 + f4_7_t9);
-    let adot4_10 = -(p4_10
-        * (e4_0 * f4_10_0 + e4_1 * f4_10_1 + e4_3 * f4_10_3 + e4_4 * f4_10_4
-            + e4_5 * f4_10_5));
-    store(&a[549], f4_10_0);
-    store(&a[550], f4_10_1);
-    store(&a[551], f4_10_3);
-    store(&a[552], f4_10_4);
-    store(&a[553], f4_10_5);
-    store(&a[235], adot4_10);
-}
-/// Task 19 `up_5.2`: 43 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[11]);
-    let qdr5 = load(&a[278]);
-    let v4_1 = load(&a[429]);
-    let v4_3 = load(&a[432]);
-    let v4_t3 = load(&a[433]);
-    let v4_5 = load(&a[435]);
-    let v4_2 = load(&a[436]);
-    let w4_0 = load(&a[437]);
-    let w4_1 = load(&a[440]);
-    let w4_3 = load(&a[443]);
-    let w4_t5 = load(&a[444]);
-    let w4_5 = load(&a[446]);
-    let w4_2 = load(&a[447]);
-    let sin_q5 = load(&a[554]);
-    let X5_00 = load(&a[555]);
-    let v5_t1 = load(&a[556]);
-    let v5_t2 = load(&a[557]);
-    let v5_t5 = load(&a[559]);
-    let v5_t6 = load(&a[561]);
-    let v5_t7 = load(&a[562]);
-    let n1401 = load(&a[564]);
-    let v5_t8 = n1401 + 0.384 * v5_t2 - v4_3 * sin_q5;
-    let v5_t9 = v4_5 * X5_00;
+    let n1225 = wd4_t2 - wd4_t4;
+    let v5_t6 = n1384 - n1387 - n1390 + v4_3 * X5_00;
+    let v5_t7 = v4_5 * sin_q5;
+    let v5_3 = v5_t6 - v5_t7;
     let v5_4 = v5_t8 - v5_t9;
     let v5_t10 = v4_t3 + 0.0825 * v4_2;
-    let v5_5 = -v5_t10;
-    let v5_2 = qd5 + v4_1;
-    let w5_t1 = w4_0 * X5_00;
-    let w5_t2 = w4_2 * sin_q5;
-    let w5_0 = w5_t1 - w5_t2;
-    let w5_t3 = w4_0 * sin_q5;
-    let w5_t4 = w4_2 * X5_00;
-    let w5_t5 = w5_t3 + w5_t4;
-    let w5_t6 = -0.384 * w5_t3 - 0.0825 * (w4_1 * sin_q5) - 0.384 * w5_t4 + w4_3 * X5_00;
-    let w5_t7 = w4_5 * sin_q5;
-    let w5_3 = w5_t6 - w5_t7;
-    let w5_t8 = -0.384 * w5_t1 - 0.0825 * (w4_1 * X5_00) + 0.384 * w5_t2 - w4_3 * sin_q5;
-    let w5_t9 = w4_5 * X5_00;
-    let w5_4 = w5_t8 - w5_t9;
-    let w5_t10 = w4_t5 + 0.0825 * w4_2;
-    let w5_2 = qdr5 + w4_1;
-    let n1458 = v5_t7 - v5_t6;
-    let wd5_t1 = qdr5 * v5_t5;
-    let wd5_t2 = qdr5 * (v5_t2 - v5_t1);
-    store(&a[565], v5_t8);
-    store(&a[566], v5_t9);
-    store(&a[567], v5_4);
-    store(&a[568], v5_t10);
-    store(&a[569], v5_5);
-    store(&a[570], v5_2);
-    store(&a[571], w5_t1);
-    store(&a[572], w5_t2);
-    store(&a[573], w5_0);
-    store(&a[574], w5_t5);
-    store(&a[575], w5_t6);
-    store(&a[576], w5_t7);
-    store(&a[577], w5_3);
-    store(&a[578], w5_t8);
-    store(&a[579], w5_t9);
-    store(&a[580], w5_4);
-    store(&a[581], w5_t10);
-    store(&a[582], w5_2);
-    store(&a[583], n1458);
-    store(&a[585], wd5_t1);
-    store(&a[586], wd5_t2);
-}
-/// Task 20 `up_5.3`: 41 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr5 = load(&a[278]);
-    let qddr5 = load(&a[279]);
-    let wd4_5 = load(&a[453]);
-    let wd4_2 = load(&a[454]);
-    let wd4_0 = load(&a[455]);
-    let wd4_1 = load(&a[456]);
-    let wd4_3 = load(&a[457]);
-    let wd4_4 = load(&a[458]);
-    let sin_q5 = load(&a[554]);
-    let X5_00 = load(&a[555]);
-    let v5_0 = load(&a[558]);
-    let v5_t5 = load(&a[559]);
-    let v5_3 = load(&a[563]);
-    let v5_4 = load(&a[567]);
-    let v5_t10 = load(&a[568]);
-    let v5_2 = load(&a[570]);
-    let w5_0 = load(&a[573]);
-    let w5_t5 = load(&a[574]);
-    let w5_3 = load(&a[577]);
-    let w5_4 = load(&a[580]);
-    let w5_t10 = load(&a[581]);
-    let w5_2 = load(&a[582]);
-    let n1458 = load(&a[583]);
-    let wd5_t1 = load(&a[585]);
-    let wd5_t2 = load(&a[586]);
-    let wd5_t3 = wd4_0 * X5_00;
-    let wd5_t4 = wd4_2 * sin_q5;
-    let wd5_t5 = wd5_t3 - wd5_t4;
-    let wd5_t6 = wd4_0 * sin_q5;
-    let wd5_t7 = wd4_2 * X5_00;
-    let wd5_t8 = wd5_t6 + wd5_t7;
-    let wd5_t9 = 0.0825 * wd4_2;
+    let n1495 = wd4_3 * sin_q5;
     let wd5_5 = wd4_4 - wd5_t9;
-    let wd5_2 = qddr5 + wd4_1;
-    let wd5_0 = wd5_t5 - wd5_t1;
-    let wd5_1 = wd5_t2 - wd5_t8;
-    let wd5_3 = qdr5 * v5_4
-        + (-0.384 * wd5_t6 - 0.0825 * (wd4_1 * sin_q5) - 0.384 * wd5_t7 + wd4_3 * X5_00
-            - wd4_5 * sin_q5);
-    let wd5_4 = qdr5 * n1458
-        + (-0.384 * wd5_t3 - 0.0825 * (wd4_1 * X5_00) + 0.384 * wd5_t4 - wd4_3 * sin_q5
-            - wd4_5 * X5_00);
-    let e5_0 = v5_0 - w5_0;
-    let e5_1 = w5_t5 - v5_t5;
-    let e5_2 = v5_2 - w5_2;
+    let wd5_3 = qdr5 * v5_4 + (-0.384 * wd5_t6 - n1478 - n1481 + wd4_3 * X5_00 - n1485);
     let e5_3 = v5_3 - w5_3;
-    let e5_4 = v5_4 - w5_4;
-    let e5_5 = w5_t10 - v5_t10;
-    store(&a[587], wd5_t5);
-    store(&a[588], wd5_t8);
-    store(&a[589], wd5_t9);
-    store(&a[590], wd5_5);
-    store(&a[591], wd5_2);
-    store(&a[592], wd5_0);
-    store(&a[593], wd5_1);
-    store(&a[594], wd5_3);
-    store(&a[595], wd5_4);
-    store(&a[596], e5_0);
-    store(&a[597], e5_1);
-    store(&a[598], e5_2);
-    store(&a[599], e5_3);
-    store(&a[600], e5_4);
-    store(&a[601], e5_5);
-}
-/// Task 21 `up_6`: 80 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let qd6 = load(&a[12]);
-    let q_d6 = load(&a[19]);
-    let qd_d6 = load(&a[26]);
-    let qdd_d6 = load(&a[33]);
-    let lambda6 = load(&a[40]);
-    let v5_0 = load(&a[558]);
-    let v5_t5 = load(&a[559]);
-    let v5_3 = load(&a[563]);
-    let v5_t8 = load(&a[565]);
-    let v5_t9 = load(&a[566]);
-    let v5_t10 = load(&a[568]);
-    let v5_2 = load(&a[570]);
-    let w5_0 = load(&a[573]);
-    let w5_t5 = load(&a[574]);
-    let w5_3 = load(&a[577]);
-    let w5_t8 = load(&a[578]);
-    let w5_t9 = load(&a[579]);
-    let w5_t10 = load(&a[581]);
-    let w5_2 = load(&a[582]);
-    let wd5_t2 = load(&a[586]);
-    let wd5_t8 = load(&a[588]);
-    let wd5_5 = load(&a[590]);
-    let wd5_2 = load(&a[591]);
-    let wd5_0 = load(&a[592]);
-    let wd5_3 = load(&a[594]);
-    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let v6_5 = v5_t9 - v5_t8;
-    let w6_5 = w5_t9 - w5_t8;
-    let f5_7_t7 = wd5_t8 - wd5_t2;
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let X6_02 = sincos_q6.0;
-    let X6_00 = sincos_q6.1;
-    let v6_0 = v5_0 * X6_00 + v5_2 * X6_02;
-    let v6_t1 = v5_0 * X6_02;
-    let v6_t2 = v5_2 * X6_00;
-    let v6_1 = v6_t2 - v6_t1;
+    let f5_1_t4 = 0.5 * v5_3;
+    let n1719 = wd5_t9 - wd4_4;
     let v6_t3 = v5_3 * X6_00;
     let v6_t4 = v5_t10 * X6_02;
     let v6_3 = v6_t3 - v6_t4;
     let v6_t5 = v5_3 * X6_02 + v5_t10 * X6_00;
-    let v6_4 = -v6_t5;
-    let v6_2 = qd6 + v5_t5;
     let w6_0 = w5_0 * X6_00 + w5_2 * X6_02;
-    let w6_t1 = w5_0 * X6_02;
-    let w6_t2 = w5_2 * X6_00;
-    let w6_1 = w6_t2 - w6_t1;
-    let w6_t3 = w5_3 * X6_00;
-    let w6_t4 = w5_t10 * X6_02;
-    let w6_3 = w6_t3 - w6_t4;
-    let w6_t5 = w5_3 * X6_02 + w5_t10 * X6_00;
-    let w6_2 = qdr6 + w5_t5;
-    let wd6_t1 = qdr6 * v6_0;
-    let wd6_t2 = qdr6 * v6_t5;
-    let wd6_t3 = wd5_2 * X6_00 - wd5_0 * X6_02;
+    let n1951 = v6_t4 - v6_t3;
     let wd6_t4 = wd5_3 * X6_00 + wd5_5 * X6_02;
-    let wd6_2 = qddr6 + f5_7_t7;
+    let n1971 = wd5_5 * X6_00 - wd5_3 * X6_02;
+    let v7_5 = v6_t5 - 0.088 * v6_2;
+    store(&a[414], wd4_3);
+    store(&a[415], wd4_4);
+    store(&a[475], n1225);
+    store(&a[511], v5_t6);
+    store(&a[512], v5_t7);
+    store(&a[515], v5_4);
+    store(&a[516], v5_t10);
+    store(&a[540], n1495);
+    store(&a[543], wd5_5);
+    store(&a[547], wd5_3);
+    store(&a[552], e5_3);
+    store(&a[557], f5_1_t4);
+    store(&a[596], n1719);
+    store(&a[631], v6_3);
+    store(&a[632], v6_t5);
+    store(&a[634], w6_0);
+    store(&a[642], n1951);
+    store(&a[643], wd6_t4);
+    store(&a[644], n1971);
+    store(&a[731], v7_5);
+}
+/// Task 13 `wd_5..7+f_5^1..2,5..9,6^4,7+…`: 70 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    let qd5 = load(&a[11]);
+    let qd7 = load(&a[13]);
+    let qd_d5 = load(&a[25]);
+    let qd_d7 = load(&a[27]);
+    let qdd_d5 = load(&a[32]);
+    let qdd_d7 = load(&a[34]);
+    let lambda5 = load(&a[39]);
+    let lambda7 = load(&a[41]);
+    let a5_1 = load(&a[159]);
+    let a5_2 = load(&a[160]);
+    let a5_6 = load(&a[164]);
+    let a5_8 = load(&a[166]);
+    let qdr5 = load(&a[276]);
+    let qdr6 = load(&a[277]);
+    let wd4_0 = load(&a[412]);
+    let wd4_1 = load(&a[413]);
+    let X5_00 = load(&a[501]);
+    let v5_t5 = load(&a[507]);
+    let v5_t6 = load(&a[511]);
+    let v5_t7 = load(&a[512]);
+    let v5_t10 = load(&a[516]);
+    let w5_0 = load(&a[520]);
+    let w5_t5 = load(&a[523]);
+    let wd5_t4 = load(&a[533]);
+    let n1493 = load(&a[539]);
+    let n1495 = load(&a[540]);
+    let n1498 = load(&a[541]);
+    let e5_2 = load(&a[551]);
+    let e5_3 = load(&a[552]);
+    let f5_1_t1 = load(&a[554]);
+    let f5_1_t2 = load(&a[555]);
+    let f5_1_t7 = load(&a[559]);
+    let X6_02 = load(&a[625]);
+    let X6_00 = load(&a[626]);
+    let v6_0 = load(&a[627]);
+    let v6_1 = load(&a[630]);
+    let wd6_2 = load(&a[645]);
+    let f6_1_t10 = load(&a[663]);
+    let X7_02 = load(&a[724]);
+    let X7_00 = load(&a[725]);
+    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
+    let v5_5 = -v5_t10;
+    let wd5_t1 = qdr5 * v5_t5;
+    let wd5_t3 = wd4_0 * X5_00;
+    let wd5_t5 = wd5_t3 - wd5_t4;
+    let wd5_2 = qddr5 + wd4_1;
+    let wd5_0 = wd5_t5 - wd5_t1;
+    let wd5_4 = qdr5 * (v5_t7 - v5_t6)
+        + (-0.384 * wd5_t3 - 0.0825 * (wd4_1 * X5_00) + n1493 - n1495 - n1498);
+    let f5_1_t6 = 0.5 * v5_5;
+    let f5_1_t13 = w5_t5 * f5_1_t1;
+    let f5_1_t14 = w5_0 * f5_1_t2;
+    let n1542 = f5_1_t13 + f5_1_t14;
+    let f5_1_t17 = f5_1_t6 * f5_1_t7;
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    let n1575 = e5_2 * f5_1_2;
+    let f5_2_2 = f5_1_t14 - f5_1_t13;
+    let n1586 = e5_2 * f5_2_2;
+    let f5_5_t1 = f5_1_t1 * f5_1_t7;
+    let n1629 = 2.0 * f5_1_t14;
+    let f5_6_t1 = f5_1_t2 * f5_1_t7;
+    let f5_6_t2 = 2.0 * f5_1_t13;
+    let f5_6_1 = wd5_2 + (f5_6_t1 + (f5_1_t14 + f5_6_t2));
+    let n1689 = w5_0 * f5_1_t6;
+    let n1716 = f5_1_t14 - f5_6_t1;
+    let f5_8_t5 = wd5_2 + f5_6_t2;
+    let n1791 = e5_3 * f5_8_t5;
+    let n1839 = wd5_t1 - wd5_t5;
+    let wd6_t1 = qdr6 * v6_0;
+    let wd6_t3 = wd5_2 * X6_00 - wd5_0 * X6_02;
     let wd6_0 = qdr6 * v6_1 + (wd5_0 * X6_00 + wd5_2 * X6_02);
     let wd6_1 = wd6_t3 - wd6_t1;
-    let wd6_3 = wd6_t4 - wd6_t2;
-    let wd6_4 = qdr6 * (v6_t4 - v6_t3) + (wd5_5 * X6_00 - wd5_3 * X6_02);
-    let e6_0 = v6_0 - w6_0;
-    let e6_1 = v6_1 - w6_1;
-    let e6_2 = v6_2 - w6_2;
-    let e6_3 = v6_3 - w6_3;
-    let e6_4 = w6_t5 - v6_t5;
-    let e6_5 = v6_5 - w6_5;
-    store(&a[281], qdr6);
-    store(&a[584], v6_5);
-    store(&a[607], w6_5);
-    store(&a[654], f5_7_t7);
-    store(&a[677], X6_02);
-    store(&a[678], X6_00);
-    store(&a[679], v6_0);
-    store(&a[680], v6_t1);
-    store(&a[681], v6_t2);
-    store(&a[682], v6_1);
-    store(&a[683], v6_3);
-    store(&a[684], v6_t5);
-    store(&a[685], v6_4);
-    store(&a[686], v6_2);
-    store(&a[687], w6_0);
-    store(&a[688], w6_t1);
-    store(&a[689], w6_t2);
-    store(&a[690], w6_1);
-    store(&a[691], w6_t3);
-    store(&a[692], w6_t4);
-    store(&a[693], w6_3);
-    store(&a[694], w6_t5);
-    store(&a[695], w6_2);
-    store(&a[696], wd6_t1);
-    store(&a[697], wd6_t2);
-    store(&a[698], wd6_t3);
-    store(&a[699], wd6_t4);
-    store(&a[700], wd6_2);
-    store(&a[701], wd6_0);
-    store(&a[702], wd6_1);
-    store(&a[703], wd6_3);
-    store(&a[704], wd6_4);
-    store(&a[705], e6_0);
-    store(&a[706], e6_1);
-    store(&a[707], e6_2);
-    store(&a[708], e6_3);
-    store(&a[709], e6_4);
-    store(&a[710], e6_5);
+    let f6_4_1 = wd6_0 + 2.0 * f6_1_t10;
+    let f6_7_t9 = wd6_t1 - wd6_t3;
+    let n2442 = wd6_0 * X7_00 + wd6_2 * X7_02;
+    let wd7_t2 = wd6_2 * X7_00 - wd6_0 * X7_02;
+    let n2447 = wd6_1 * X7_02;
+    let n2462 = wd5_4 * X7_00;
+    let wd7_2 = qddr7 + f6_7_t9;
+    let n3072 = a5_6 * f5_6_1;
+    let n3083 = a5_8 * f5_8_t5;
+    let n3101 = a5_1 * f5_1_2 + a5_2 * f5_2_2;
+    store(&a[544], wd5_2);
+    store(&a[545], wd5_0);
+    store(&a[548], wd5_4);
+    store(&a[558], f5_1_t6);
+    store(&a[565], n1542);
+    store(&a[567], f5_1_t17);
+    store(&a[570], n1575);
+    store(&a[573], n1586);
+    store(&a[580], f5_5_t1);
+    store(&a[583], n1629);
+    store(&a[588], f5_6_1);
+    store(&a[590], n1689);
+    store(&a[594], n1716);
+    store(&a[610], n1791);
+    store(&a[614], n1839);
+    store(&a[646], wd6_0);
+    store(&a[647], wd6_1);
+    store(&a[685], f6_4_1);
+    store(&a[700], f6_7_t9);
+    store(&a[742], n2442);
+    store(&a[743], wd7_t2);
+    store(&a[744], n2447);
+    store(&a[745], n2462);
+    store(&a[747], wd7_2);
+    store(&a[876], n3072);
+    store(&a[879], n3083);
+    store(&a[883], n3101);
 }
-/// Task 22 `up_7.1`: 46 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 14 `v_7+w_7+f_7^1..2,4..8,10+…`: 80 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let q7 = load(&a[6]);
     let qd7 = load(&a[13]);
     let q_d7 = load(&a[20]);
     let qd_d7 = load(&a[27]);
-    let qdd_d7 = load(&a[34]);
     let lambda7 = load(&a[41]);
-    let v6_5 = load(&a[584]);
-    let v6_0 = load(&a[679]);
-    let v6_t1 = load(&a[680]);
-    let v6_t2 = load(&a[681]);
-    let v6_1 = load(&a[682]);
-    let v6_3 = load(&a[683]);
-    let v6_t5 = load(&a[684]);
-    let v6_2 = load(&a[686]);
-    let w6_t1 = load(&a[688]);
-    let w6_t2 = load(&a[689]);
-    let wd6_t1 = load(&a[696]);
-    let wd6_t3 = load(&a[698]);
+    let a7_2 = load(&a[180]);
+    let a7_3 = load(&a[181]);
+    let a7_7 = load(&a[185]);
+    let a7_9 = load(&a[187]);
+    let v6_5 = load(&a[532]);
+    let v6_3 = load(&a[631]);
+    let w6_0 = load(&a[634]);
+    let w6_3 = load(&a[638]);
+    let w6_t5 = load(&a[639]);
+    let w6_2 = load(&a[640]);
+    let n1950 = load(&a[641]);
+    let f6_1_t7 = load(&a[660]);
+    let X7_02 = load(&a[724]);
+    let X7_00 = load(&a[725]);
+    let v7_0 = load(&a[726]);
+    let v7_1 = load(&a[727]);
+    let n2384 = load(&a[728]);
+    let n2392 = load(&a[730]);
+    let v7_5 = load(&a[731]);
+    let n2419 = load(&a[734]);
+    let w7_t4 = load(&a[735]);
+    let w7_t5 = load(&a[737]);
     let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
-    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
-    let f6_1_t7 = w6_t1 - w6_t2;
-    let f6_7_t9 = wd6_t1 - wd6_t3;
-    let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
-    let X7_02 = sincos_q7.0;
-    let X7_00 = sincos_q7.1;
-    let v7_0 = v6_0 * X7_00 + v6_2 * X7_02;
-    let v7_1 = v6_2 * X7_00 - v6_0 * X7_02;
-    let v7_3 = v6_3 * X7_00 - 0.088 * (v6_1 * X7_02) + v6_5 * X7_02;
-    let v7_4 = v6_5 * X7_00 - (v6_3 * X7_02 + 0.088 * (v6_1 * X7_00));
-    let v7_5 = v6_t5 - 0.088 * v6_2;
-    let v7_2 = qd7 + (v6_t1 - v6_t2);
-    store(&a[283], qdr7);
-    store(&a[284], qddr7);
-    store(&a[714], f6_1_t7);
-    store(&a[765], f6_7_t9);
-    store(&a[785], X7_02);
-    store(&a[786], X7_00);
-    store(&a[787], v7_0);
-    store(&a[788], v7_1);
-    store(&a[789], v7_3);
-    store(&a[790], v7_4);
-    store(&a[791], v7_5);
-    store(&a[792], v7_2);
-}
-/// Task 23 `fshared_5`: 56 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let v5_0 = load(&a[558]);
-    let v5_1 = load(&a[560]);
-    let v5_3 = load(&a[563]);
-    let v5_4 = load(&a[567]);
-    let v5_5 = load(&a[569]);
-    let v5_2 = load(&a[570]);
-    let w5_t1 = load(&a[571]);
-    let w5_t2 = load(&a[572]);
-    let w5_0 = load(&a[573]);
-    let w5_t5 = load(&a[574]);
-    let w5_t6 = load(&a[575]);
-    let w5_t7 = load(&a[576]);
-    let w5_3 = load(&a[577]);
-    let w5_4 = load(&a[580]);
-    let w5_2 = load(&a[582]);
-    let wd5_0 = load(&a[592]);
-    let wd5_4 = load(&a[595]);
-    let w6_5 = load(&a[607]);
-    let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t2 = 0.5 * v5_1;
-    let f5_1_t3 = 0.5 * v5_2;
-    let f5_1_t4 = 0.5 * v5_3;
-    let f5_1_t5 = 0.5 * v5_4;
-    let f5_1_t6 = 0.5 * v5_5;
-    let f5_1_t7 = w5_t2 - w5_t1;
-    let f5_1_t8 = w5_t7 - w5_t6;
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    let f5_1_t10 = w5_t5 * f5_1_t3;
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    let f5_1_t12 = f5_1_t3 * f5_1_t7;
-    let f5_1_t13 = w5_t5 * f5_1_t1;
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let f5_1_t15 = w5_4 * f5_1_t3;
-    let f5_1_t16 = w5_2 * f5_1_t5;
-    let f5_1_t17 = f5_1_t6 * f5_1_t7;
-    let f5_1_t18 = f5_1_t1 * w6_5;
-    let f5_1_t19 = w5_0 * f5_1_t5;
-    let f5_1_t20 = w5_0 * f5_1_t3;
-    let f5_4_t1 = w5_t5 * f5_1_t2;
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = 2.0 * f5_4_t1;
-    let f5_4_1 = wd5_0 - 2.0 * f5_1_t10;
-    let f5_5_t1 = f5_1_t1 * f5_1_t7;
-    let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
-    let f5_5_t3 = 2.0 * f5_1_t9;
-    let f5_6_t1 = f5_1_t2 * f5_1_t7;
-    let f5_6_t2 = 2.0 * f5_1_t13;
-    let f5_6_t3 = 2.0 * f5_1_t11;
-    let f5_7_t1 = w5_4 * f5_1_t1;
-    let f5_7_t2 = f5_1_t2 * f5_1_t8;
-    let f5_7_t3 = w5_3 * f5_1_t3;
-    let f5_7_t4 = 2.0 * (w5_t5 * f5_1_t4);
-    let f5_7_t5 = f5_1_t18 + w5_3 * f5_1_t2 + f5_7_t4;
-    let f5_7_t6 = f5_1_t3 * f5_1_t8 + 2.0 * (w5_2 * f5_1_t4);
-    let f5_8_t1 = f5_1_t3 * w6_5;
-    let f5_9_2 = w5_0 * f5_1_t4 + f5_1_t4 * f5_1_t7;
-    let f5_8_t2 = 2.0 * f5_1_t19;
-    let f5_8_t3 = 2.0 * f5_1_t16;
-    let f5_8_t4 = 2.0 * (w5_t5 * f5_1_t6);
-    let f5_10_4 = wd5_4 + (f5_7_t3 + (f5_7_t6 + 2.0 * f5_1_t17));
-    store(&a[602], f5_1_t4);
-    store(&a[603], f5_1_t5);
-    store(&a[604], f5_1_t6);
-    store(&a[605], f5_1_t7);
-    store(&a[606], f5_1_t8);
-    store(&a[608], f5_1_t9);
-    store(&a[609], f5_1_t10);
-    store(&a[610], f5_1_t11);
-    store(&a[611], f5_1_t12);
-    store(&a[612], f5_1_t13);
-    store(&a[613], f5_1_t14);
-    store(&a[614], f5_1_t15);
-    store(&a[615], f5_1_t16);
-    store(&a[616], f5_1_t17);
-    store(&a[617], f5_1_t18);
-    store(&a[618], f5_1_t19);
-    store(&a[619], f5_1_t20);
-    store(&a[629], f5_4_t1);
-    store(&a[630], f5_4_t2);
-    store(&a[631], f5_4_t3);
-    store(&a[634], f5_4_1);
-    store(&a[635], f5_5_t1);
-    store(&a[636], f5_5_t2);
-    store(&a[638], f5_5_t3);
-    store(&a[641], f5_6_t1);
-    store(&a[643], f5_6_t2);
-    store(&a[644], f5_6_t3);
-    store(&a[647], f5_7_t1);
-    store(&a[648], f5_7_t2);
-    store(&a[649], f5_7_t3);
-    store(&a[651], f5_7_t4);
-    store(&a[652], f5_7_t5);
-    store(&a[653], f5_7_t6);
-    store(&a[659], f5_8_t1);
-    store(&a[660], f5_9_2);
-    store(&a[662], f5_8_t2);
-    store(&a[663], f5_8_t3);
-    store(&a[664], f5_8_t4);
-    store(&a[669], f5_10_4);
-}
-/// Task 24 `f_5^1..5`: 56 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_1 = load(&a[89]);
-    let p5_2 = load(&a[90]);
-    let p5_3 = load(&a[91]);
-    let p5_4 = load(&a[92]);
-    let p5_5 = load(&a[93]);
-    let wd5_2 = load(&a[591]);
-    let wd5_0 = load(&a[592]);
-    let wd5_1 = load(&a[593]);
-    let e5_0 = load(&a[596]);
-    let e5_1 = load(&a[597]);
-    let e5_2 = load(&a[598]);
-    let f5_1_t9 = load(&a[608]);
-    let f5_1_t10 = load(&a[609]);
-    let f5_1_t11 = load(&a[610]);
-    let f5_1_t12 = load(&a[611]);
-    let f5_1_t13 = load(&a[612]);
-    let f5_1_t14 = load(&a[613]);
-    let f5_1_t20 = load(&a[619]);
-    let f5_4_t2 = load(&a[630]);
-    let f5_4_t3 = load(&a[631]);
-    let f5_4_1 = load(&a[634]);
-    let f5_5_t1 = load(&a[635]);
-    let f5_5_t2 = load(&a[636]);
-    let f5_5_t3 = load(&a[638]);
-    let f5_1_1 = f5_1_t11 + f5_1_t20;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let f5_1_0 = wd5_0 - (f5_1_t9 + f5_1_t10);
-    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + e5_1 * f5_1_1 + e5_2 * f5_1_2));
-    let f5_2_0 = f5_1_t10 - f5_1_t9;
-    let f5_2_2 = f5_1_t14 - f5_1_t13;
-    let f5_2_1 = wd5_1 + (f5_1_t11 + f5_1_t12);
-    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
-    let f5_3_0 = f5_1_t9 - f5_1_t10;
-    let f5_3_1 = f5_1_t12 - f5_1_t11;
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 + e5_1 * f5_3_1 + e5_2 * f5_3_2));
-    let f5_4_2 = f5_4_t3 + 2.0 * f5_4_t2;
-    let f5_4_0 = wd5_1 + (f5_1_t12 - f5_1_t20);
-    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
-    let f5_5_1 = f5_5_t1 + (f5_5_t2 - f5_4_t2);
-    let f5_5_0 = wd5_2 + 2.0 * f5_1_t14;
-    let f5_5_2 = wd5_0 - f5_5_t3;
-    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
-    store(&a[620], f5_1_1);
-    store(&a[621], f5_1_2);
-    store(&a[622], f5_1_0);
-    store(&a[623], f5_2_0);
-    store(&a[624], f5_2_2);
-    store(&a[625], f5_2_1);
-    store(&a[626], f5_3_0);
-    store(&a[627], f5_3_1);
-    store(&a[628], f5_3_2);
-    store(&a[632], f5_4_2);
-    store(&a[633], f5_4_0);
-    store(&a[637], f5_5_1);
-    store(&a[639], f5_5_0);
-    store(&a[640], f5_5_2);
-    store(&a[236], adot5_1);
-    store(&a[237], adot5_2);
-    store(&a[238], adot5_3);
-    store(&a[239], adot5_4);
-    store(&a[240], adot5_5);
-}
-/// Task 25 `f_5^6..8`: 67 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_6 = load(&a[94]);
-    let p5_7 = load(&a[95]);
-    let p5_8 = load(&a[96]);
-    let wd4_4 = load(&a[458]);
-    let w5_0 = load(&a[573]);
-    let wd5_t9 = load(&a[589]);
-    let wd5_5 = load(&a[590]);
-    let wd5_2 = load(&a[591]);
-    let wd5_1 = load(&a[593]);
-    let wd5_3 = load(&a[594]);
-    let wd5_4 = load(&a[595]);
-    let e5_0 = load(&a[596]);
-    let e5_1 = load(&a[597]);
-    let e5_2 = load(&a[598]);
-    let e5_3 = load(&a[599]);
-    let e5_4 = load(&a[600]);
-    let e5_5 = load(&a[601]);
-    let f5_1_t5 = load(&a[603]);
-    let f5_1_t6 = load(&a[604]);
-    let f5_1_t7 = load(&a[605]);
-    let f5_1_t12 = load(&a[611]);
-    let f5_1_t14 = load(&a[613]);
-    let f5_1_t15 = load(&a[614]);
-    let f5_1_t17 = load(&a[616]);
-    let f5_1_t19 = load(&a[618]);
-    let f5_1_t20 = load(&a[619]);
-    let f5_4_t1 = load(&a[629]);
-    let f5_4_t2 = load(&a[630]);
-    let f5_4_t3 = load(&a[631]);
-    let f5_4_1 = load(&a[634]);
-    let f5_5_t1 = load(&a[635]);
-    let f5_5_t2 = load(&a[636]);
-    let f5_6_t1 = load(&a[641]);
-    let f5_6_t2 = load(&a[643]);
-    let f5_6_t3 = load(&a[644]);
-    let f5_7_t1 = load(&a[647]);
-    let f5_7_t2 = load(&a[648]);
-    let f5_7_t3 = load(&a[649]);
-    let f5_7_t5 = load(&a[652]);
-    let f5_7_t6 = load(&a[653]);
-    let f5_7_t7 = load(&a[654]);
-    let f5_8_t1 = load(&a[659]);
-    let f5_9_2 = load(&a[660]);
-    let f5_8_t2 = load(&a[662]);
-    let f5_8_t3 = load(&a[663]);
-    let f5_8_t4 = load(&a[664]);
-    let f5_6_0 = -2.0 * f5_4_t1 - f5_5_t2;
-    let f5_6_1 = wd5_2 + (f5_6_t1 + (f5_1_t14 + f5_6_t2));
-    let f5_6_2 = wd5_1 + (f5_1_t20 + (f5_1_t12 + f5_6_t3));
-    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
-    let f5_7_3 = f5_4_t3 - f5_5_t2;
-    let f5_7_1 = f5_1_t5 * f5_1_t7 - (f5_7_t1 + (f5_1_t19 + f5_7_t5)) - f5_7_t2
-        + (wd5_t9 - wd4_4);
-    let f5_7_2 = wd5_4 + (f5_7_t3 + (f5_1_t17 + f5_7_t6 - w5_0 * f5_1_t6));
-    let f5_7_4 = wd5_2 + (f5_1_t14 - f5_6_t1);
-    let f5_7_5 = f5_1_t20 - f5_1_t12 + f5_7_t7;
-    let adot5_7 = -(p5_7
-        * (e5_1 * f5_7_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_7_4
-            + e5_5 * f5_7_5));
-    let f5_8_4 = f5_5_t1 - (f5_4_t2 + f5_5_t2);
-    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + f5_8_t2)));
-    let f5_8_2 = f5_8_t3 - f5_1_t15 + f5_8_t4 - f5_8_t1 - wd5_3;
-    let f5_8_t5 = wd5_2 + f5_6_t2;
-    let adot5_8 = -(p5_8
-        * (e5_0 * f5_8_0 - e5_1 * f5_9_2 + e5_2 * f5_8_2 - e5_3 * f5_8_t5 + e5_4 * f5_8_4
-            + e5_5 * f5_4_1));
-    store(&a[642], f5_6_0);
-    store(&a[645], f5_6_1);
-    store(&a[646], f5_6_2);
-    store(&a[650], f5_7_3);
-    store(&a[655], f5_7_1);
-    store(&a[656], f5_7_2);
-    store(&a[657], f5_7_4);
-    store(&a[658], f5_7_5);
-    store(&a[661], f5_8_4);
-    store(&a[665], f5_8_0);
-    store(&a[666], f5_8_2);
-    store(&a[667], f5_8_t5);
-    store(&a[241], adot5_6);
-    store(&a[242], adot5_7);
-    store(&a[243], adot5_8);
-}
-/// Task 26 `f_5^9..10`: 46 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_9 = load(&a[97]);
-    let p5_10 = load(&a[98]);
-    let w5_3 = load(&a[577]);
-    let w5_4 = load(&a[580]);
-    let wd5_t1 = load(&a[585]);
-    let wd5_t5 = load(&a[587]);
-    let wd5_5 = load(&a[590]);
-    let wd5_1 = load(&a[593]);
-    let wd5_3 = load(&a[594]);
-    let e5_0 = load(&a[596]);
-    let e5_1 = load(&a[597]);
-    let e5_2 = load(&a[598]);
-    let e5_3 = load(&a[599]);
-    let e5_4 = load(&a[600]);
-    let e5_5 = load(&a[601]);
-    let f5_1_t4 = load(&a[602]);
-    let f5_1_t6 = load(&a[604]);
-    let f5_1_t8 = load(&a[606]);
-    let w6_5 = load(&a[607]);
-    let f5_1_t15 = load(&a[614]);
-    let f5_1_t16 = load(&a[615]);
-    let f5_1_t18 = load(&a[617]);
-    let f5_4_t2 = load(&a[630]);
-    let f5_4_t3 = load(&a[631]);
-    let f5_5_t1 = load(&a[635]);
-    let f5_5_t3 = load(&a[638]);
-    let f5_6_t3 = load(&a[644]);
-    let f5_7_t1 = load(&a[647]);
-    let f5_7_t4 = load(&a[651]);
-    let f5_8_t1 = load(&a[659]);
-    let f5_9_2 = load(&a[660]);
-    let f5_8_t2 = load(&a[662]);
-    let f5_8_t3 = load(&a[663]);
-    let f5_8_t4 = load(&a[664]);
-    let f5_10_4 = load(&a[669]);
-    let f5_9_5 = f5_5_t1 + (f5_4_t3 - f5_4_t2);
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t15 - f5_8_t3 - f5_8_t4));
-    let f5_9_3 = wd5_1 + f5_6_t3;
-    let f5_9_4 = f5_5_t3 + (wd5_t1 - wd5_t5);
-    let adot5_9 = -(p5_9
-        * (e5_1 * f5_9_1 - e5_0 * f5_10_4 + e5_2 * f5_9_2 + e5_3 * f5_9_3 + e5_4 * f5_9_4
-            + e5_5 * f5_9_5));
-    let f5_10_1 = w5_3 * f5_1_t6 + f5_1_t6 * f5_1_t8;
-    let f5_10_2 = w5_4 * f5_1_t4 + f5_1_t4 * w6_5;
-    let f5_10_3 = wd5_3 + (-2.0 * f5_1_t16 - f5_8_t4);
-    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_8_t2 + (f5_1_t18 + f5_7_t4)));
-    let adot5_10 = -(p5_10
-        * (e5_1 * f5_10_1 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_10_4
-            + e5_5 * f5_10_5));
-    store(&a[668], f5_9_5);
-    store(&a[670], f5_9_1);
-    store(&a[671], f5_9_3);
-    store(&a[672], f5_9_4);
-    store(&a[673], f5_10_1);
-    store(&a[674], f5_10_2);
-    store(&a[675], f5_10_3);
-    store(&a[676], f5_10_5);
-    store(&a[244], adot5_9);
-    store(&a[245], adot5_10);
-}
-/// Task 27 `fshared_6`: 59 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let w5_4 = load(&a[580]);
-    let v6_5 = load(&a[584]);
-    let w6_5 = load(&a[607]);
-    let v6_0 = load(&a[679]);
-    let v6_1 = load(&a[682]);
-    let v6_3 = load(&a[683]);
-    let v6_4 = load(&a[685]);
-    let v6_2 = load(&a[686]);
-    let w6_0 = load(&a[687]);
-    let w6_1 = load(&a[690]);
-    let w6_t3 = load(&a[691]);
-    let w6_t4 = load(&a[692]);
-    let w6_3 = load(&a[693]);
-    let w6_2 = load(&a[695]);
-    let wd6_1 = load(&a[702]);
-    let wd6_3 = load(&a[703]);
-    let e6_0 = load(&a[705]);
-    let e6_1 = load(&a[706]);
-    let f6_1_t7 = load(&a[714]);
-    let f6_1_t1 = 0.5 * v6_0;
-    let f6_1_t2 = 0.5 * v6_1;
-    let f6_1_t3 = 0.5 * v6_2;
-    let f6_1_t4 = 0.5 * v6_3;
-    let f6_1_t5 = 0.5 * v6_4;
-    let f6_1_t6 = 0.5 * v6_5;
-    let f6_1_t8 = w6_t4 - w6_t3;
-    let f6_1_t9 = w6_2 * f6_1_t2;
-    let f6_1_t10 = w6_1 * f6_1_t3;
-    let f6_1_t11 = w6_2 * f6_1_t1;
-    let f6_1_t12 = w6_0 * f6_1_t3;
-    let f6_1_t13 = f6_1_t1 * f6_1_t7;
-    let f6_1_t14 = w6_0 * f6_1_t2;
-    let f6_1_t15 = w5_4 * f6_1_t2;
-    let f6_1_t16 = w6_1 * f6_1_t6;
-    let f6_1_t17 = f6_1_t3 * f6_1_t8;
-    let f6_1_t18 = w6_3 * f6_1_t2;
-    let f6_1_t19 = f6_1_t4 * f6_1_t7;
-    let f6_1_1 = f6_1_t11 + f6_1_t12;
-    let adot6_1_t1 = e6_1 * f6_1_1;
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    let f6_3_0 = f6_1_t9 + f6_1_t10;
-    let adot6_2_t1 = e6_0 * f6_3_0;
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    let f6_4_t4 = 2.0 * f6_4_t2;
-    let f6_4_t5 = 2.0 * f6_1_t12;
-    let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
-    let f6_5_t3 = 2.0 * f6_1_t14;
-    let f6_5_t4 = 2.0 * f6_1_t9;
-    let f6_6_2 = wd6_1 + 2.0 * f6_1_t11;
-    let f6_7_t1 = w5_4 * f6_1_t1;
-    let f6_7_t2 = f6_1_t2 * f6_1_t8;
-    let f6_7_t3 = w6_3 * f6_1_t3;
-    let f6_7_0 = f6_1_t5 * f6_1_t7 + w6_1 * f6_1_t5;
-    let f6_7_t4 = 2.0 * f6_1_t19;
-    let f6_7_t5 = 2.0 * (w6_0 * f6_1_t5);
-    let f6_7_t6 = 2.0 * (w6_2 * f6_1_t4);
-    let f6_7_t7 = w6_5 * f6_1_t1 + f6_1_t17 + f6_7_t6;
-    let f6_7_t8 = 2.0 * (w6_0 * f6_1_t6);
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_8_t2 = 2.0 * (w6_2 * f6_1_t5);
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t15 - f6_8_t2 + 2.0 * f6_1_t16));
-    store(&a[711], f6_1_t4);
-    store(&a[712], f6_1_t5);
-    store(&a[713], f6_1_t6);
-    store(&a[715], f6_1_t8);
-    store(&a[716], f6_1_t9);
-    store(&a[717], f6_1_t10);
-    store(&a[718], f6_1_t11);
-    store(&a[719], f6_1_t12);
-    store(&a[720], f6_1_t13);
-    store(&a[721], f6_1_t14);
-    store(&a[722], f6_1_t15);
-    store(&a[723], f6_1_t16);
-    store(&a[724], f6_1_t17);
-    store(&a[725], f6_1_t18);
-    store(&a[726], f6_1_t19);
-    store(&a[727], f6_1_1);
-    store(&a[730], adot6_1_t1);
-    store(&a[731], f6_2_t1);
-    store(&a[732], f6_3_0);
-    store(&a[735], adot6_2_t1);
-    store(&a[737], f6_4_t1);
-    store(&a[738], f6_4_t2);
-    store(&a[739], f6_4_t3);
-    store(&a[740], f6_4_t4);
-    store(&a[742], f6_4_t5);
-    store(&a[745], f6_5_t1);
-    store(&a[746], f6_5_t2);
-    store(&a[748], f6_5_t3);
-    store(&a[749], f6_5_t4);
-    store(&a[754], f6_6_2);
-    store(&a[755], f6_7_t1);
-    store(&a[756], f6_7_t2);
-    store(&a[757], f6_7_t3);
-    store(&a[758], f6_7_0);
-    store(&a[760], f6_7_t4);
-    store(&a[761], f6_7_t5);
-    store(&a[762], f6_7_t6);
-    store(&a[763], f6_7_t7);
-    store(&a[764], f6_7_t8);
-    store(&a[770], f6_8_t1);
-    store(&a[772], f6_8_t2);
-    store(&a[779], f6_9_1);
-}
-/// Task 28 `f_6^1..6`: 62 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_1 = load(&a[99]);
-    let p6_2 = load(&a[100]);
-    let p6_3 = load(&a[101]);
-    let p6_4 = load(&a[102]);
-    let p6_5 = load(&a[103]);
-    let p6_6 = load(&a[104]);
-    let wd6_2 = load(&a[700]);
-    let wd6_0 = load(&a[701]);
-    let wd6_1 = load(&a[702]);
-    let e6_0 = load(&a[705]);
-    let e6_1 = load(&a[706]);
-    let e6_2 = load(&a[707]);
-    let f6_1_t9 = load(&a[716]);
-    let f6_1_t10 = load(&a[717]);
-    let f6_1_t11 = load(&a[718]);
-    let f6_1_t12 = load(&a[719]);
-    let f6_1_t13 = load(&a[720]);
-    let f6_1_t14 = load(&a[721]);
-    let adot6_1_t1 = load(&a[730]);
-    let f6_2_t1 = load(&a[731]);
-    let adot6_2_t1 = load(&a[735]);
-    let f6_4_t1 = load(&a[737]);
-    let f6_4_t3 = load(&a[739]);
-    let f6_4_t4 = load(&a[740]);
-    let f6_4_t5 = load(&a[742]);
-    let f6_5_t1 = load(&a[745]);
-    let f6_5_t2 = load(&a[746]);
-    let f6_5_t3 = load(&a[748]);
-    let f6_5_t4 = load(&a[749]);
-    let f6_6_2 = load(&a[754]);
-    let f6_1_2 = f6_1_t13 - f6_1_t14;
-    let f6_1_0 = wd6_0 + (f6_1_t10 - f6_1_t9);
-    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + adot6_1_t1 + e6_2 * f6_1_2));
-    let f6_2_2 = f6_1_t14 + f6_2_t1;
-    let f6_2_1 = wd6_1 + (f6_1_t11 - f6_1_t12);
-    let adot6_2 = -(p6_2 * (e6_1 * f6_2_1 - adot6_2_t1 + e6_2 * f6_2_2));
-    let f6_3_2 = wd6_2 + (f6_1_t13 + f6_1_t14);
-    let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + e6_2 * f6_3_2));
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    let f6_4_1 = wd6_0 + 2.0 * f6_1_t10;
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t13 + f6_5_t3));
-    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t10 - f6_5_t4));
-    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
-    let f6_6_0 = 2.0 * f6_4_t1 - f6_5_t2;
-    let f6_6_1 = wd6_2 + (f6_1_t13 - f6_2_t1);
-    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    store(&a[728], f6_1_2);
-    store(&a[729], f6_1_0);
-    store(&a[733], f6_2_2);
-    store(&a[734], f6_2_1);
-    store(&a[736], f6_3_2);
-    store(&a[741], f6_4_2);
-    store(&a[743], f6_4_0);
-    store(&a[744], f6_4_1);
-    store(&a[747], f6_5_1);
-    store(&a[750], f6_5_0);
-    store(&a[751], f6_5_2);
-    store(&a[752], f6_6_0);
-    store(&a[753], f6_6_1);
-    store(&a[246], adot6_1);
-    store(&a[247], adot6_2);
-    store(&a[248], adot6_3);
-    store(&a[249], adot6_4);
-    store(&a[250], adot6_5);
-    store(&a[251], adot6_6);
-}
-/// Task 29 `f_6^7..8`: 55 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_7 = load(&a[105]);
-    let p6_8 = load(&a[106]);
-    let wd5_4 = load(&a[595]);
-    let w6_1 = load(&a[690]);
-    let wd6_t2 = load(&a[697]);
-    let wd6_t4 = load(&a[699]);
-    let wd6_2 = load(&a[700]);
-    let wd6_0 = load(&a[701]);
-    let wd6_4 = load(&a[704]);
-    let e6_0 = load(&a[705]);
-    let e6_1 = load(&a[706]);
-    let e6_2 = load(&a[707]);
-    let e6_3 = load(&a[708]);
-    let e6_4 = load(&a[709]);
-    let e6_5 = load(&a[710]);
-    let f6_1_t4 = load(&a[711]);
-    let f6_1_t6 = load(&a[713]);
-    let f6_1_t7 = load(&a[714]);
-    let f6_1_t10 = load(&a[717]);
-    let f6_1_t13 = load(&a[720]);
-    let f6_1_t15 = load(&a[722]);
-    let f6_1_t16 = load(&a[723]);
-    let f6_1_t18 = load(&a[725]);
-    let f6_1_t19 = load(&a[726]);
-    let f6_2_t1 = load(&a[731]);
-    let f6_4_t1 = load(&a[737]);
-    let f6_4_t2 = load(&a[738]);
-    let f6_4_t3 = load(&a[739]);
-    let f6_4_t5 = load(&a[742]);
-    let f6_5_t1 = load(&a[745]);
-    let f6_5_t2 = load(&a[746]);
-    let f6_5_t3 = load(&a[748]);
-    let f6_7_t1 = load(&a[755]);
-    let f6_7_t2 = load(&a[756]);
-    let f6_7_t3 = load(&a[757]);
-    let f6_7_0 = load(&a[758]);
-    let f6_7_t4 = load(&a[760]);
-    let f6_7_t5 = load(&a[761]);
-    let f6_7_t7 = load(&a[763]);
-    let f6_7_t8 = load(&a[764]);
-    let f6_7_t9 = load(&a[765]);
-    let f6_8_t1 = load(&a[770]);
-    let f6_8_t2 = load(&a[772]);
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    let f6_7_1 = wd5_4 - (f6_7_t2 + (f6_1_t18 + f6_7_t4 + f6_7_t5));
-    let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_7_t1 + (f6_7_t7 - f6_7_t8)));
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    let f6_7_5 = f6_4_t5 + f6_7_t9;
-    let adot6_7 = -(p6_7
-        * (e6_0 * f6_7_0 + e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
-            + e6_5 * f6_7_5));
-    let f6_8_4 = -2.0 * f6_4_t2 - f6_5_t2;
-    let f6_8_0 = f6_7_t2 + (f6_7_t5 + (f6_1_t18 + f6_1_t19)) - w6_1 * f6_1_t4 - wd5_4;
-    let f6_8_2 = f6_1_t6 * f6_1_t7 + (f6_8_t2 - f6_1_t15 - f6_1_t16 - f6_8_t1)
-        + (wd6_t2 - wd6_t4);
-    let f6_8_3 = f6_2_t1 - f6_1_t13 - wd6_2;
-    let f6_8_5 = wd6_0 + (f6_1_t10 - f6_5_t1);
-    let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
-            + e6_5 * f6_8_5));
-    store(&a[759], f6_7_3);
-    store(&a[766], f6_7_1);
-    store(&a[767], f6_7_2);
-    store(&a[768], f6_7_4);
-    store(&a[769], f6_7_5);
-    store(&a[771], f6_8_4);
-    store(&a[773], f6_8_0);
-    store(&a[774], f6_8_2);
-    store(&a[775], f6_8_3);
-    store(&a[776], f6_8_5);
-    store(&a[252], adot6_7);
-    store(&a[253], adot6_8);
-}
-/// Task 30 `f_6^9..10`: 43 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_9 = load(&a[107]);
-    let p6_10 = load(&a[108]);
-    let w5_4 = load(&a[580]);
-    let wd5_4 = load(&a[595]);
-    let w6_5 = load(&a[607]);
-    let w6_3 = load(&a[693]);
-    let wd6_0 = load(&a[701]);
-    let wd6_4 = load(&a[704]);
-    let e6_0 = load(&a[705]);
-    let e6_1 = load(&a[706]);
-    let e6_2 = load(&a[707]);
-    let e6_3 = load(&a[708]);
-    let e6_4 = load(&a[709]);
-    let e6_5 = load(&a[710]);
-    let f6_1_t5 = load(&a[712]);
-    let f6_1_t6 = load(&a[713]);
-    let f6_1_t8 = load(&a[715]);
-    let f6_1_t17 = load(&a[724]);
-    let f6_4_t1 = load(&a[737]);
-    let f6_4_t3 = load(&a[739]);
-    let f6_4_t4 = load(&a[740]);
-    let f6_5_t4 = load(&a[749]);
-    let f6_6_2 = load(&a[754]);
-    let f6_7_t1 = load(&a[755]);
-    let f6_7_t3 = load(&a[757]);
-    let f6_7_0 = load(&a[758]);
-    let f6_7_t4 = load(&a[760]);
-    let f6_7_t5 = load(&a[761]);
-    let f6_7_t6 = load(&a[762]);
-    let f6_7_t7 = load(&a[763]);
-    let f6_7_t8 = load(&a[764]);
-    let f6_9_1 = load(&a[779]);
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    let f6_9_0 = f6_7_t8 - f6_7_t7 - f6_7_t1 - f6_7_t3 - wd6_4;
-    let f6_9_4 = f6_5_t4 - wd6_0;
-    let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + e6_3 * f6_6_2 + e6_4 * f6_9_4
-            + e6_5 * f6_9_5));
-    let f6_10_0 = w6_5 * f6_1_t5 + w5_4 * f6_1_t5;
-    let f6_10_1 = w6_3 * f6_1_t6 + f6_1_t6 * f6_1_t8;
-    let f6_10_4 = wd6_4 + (f6_7_t3 + (f6_1_t17 + f6_7_t6 - f6_7_t8));
-    let f6_10_5 = f6_7_t4 + f6_7_t5 - wd5_4;
-    let adot6_10 = -(p6_10
-        * (e6_0 * f6_10_0 + e6_1 * f6_10_1 + e6_3 * f6_9_1 + e6_4 * f6_10_4
-            + e6_5 * f6_10_5));
-    store(&a[777], f6_9_5);
-    store(&a[778], f6_9_0);
-    store(&a[780], f6_9_4);
-    store(&a[781], f6_10_0);
-    store(&a[782], f6_10_1);
-    store(&a[783], f6_10_4);
-    store(&a[784], f6_10_5);
-    store(&a[254], adot6_9);
-    store(&a[255], adot6_10);
-}
-/// Task 31 `up_7.2`: 46 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr7 = load(&a[283]);
-    let qddr7 = load(&a[284]);
-    let wd5_4 = load(&a[595]);
-    let w6_5 = load(&a[607]);
-    let w6_0 = load(&a[687]);
-    let w6_1 = load(&a[690]);
-    let w6_3 = load(&a[693]);
-    let w6_t5 = load(&a[694]);
-    let w6_2 = load(&a[695]);
-    let wd6_2 = load(&a[700]);
-    let wd6_0 = load(&a[701]);
-    let wd6_1 = load(&a[702]);
-    let wd6_3 = load(&a[703]);
-    let f6_1_t7 = load(&a[714]);
-    let f6_7_t9 = load(&a[765]);
-    let X7_02 = load(&a[785]);
-    let X7_00 = load(&a[786]);
-    let v7_0 = load(&a[787]);
-    let v7_1 = load(&a[788]);
-    let v7_3 = load(&a[789]);
-    let v7_4 = load(&a[790]);
-    let v7_5 = load(&a[791]);
-    let v7_2 = load(&a[792]);
+    let v7_3 = v6_3 * X7_00 - n2384 + v6_5 * X7_02;
+    let v7_4 = v6_5 * X7_00 - (v6_3 * X7_02 + n2392);
+    let v7_2 = qd7 + n1950;
     let w7_0 = w6_0 * X7_00 + w6_2 * X7_02;
     let w7_t1 = w6_0 * X7_02;
     let w7_t2 = w6_2 * X7_00;
     let w7_1 = w7_t2 - w7_t1;
-    let w7_3 = w6_3 * X7_00 - 0.088 * (w6_1 * X7_02) + w6_5 * X7_02;
-    let w7_t3 = w6_3 * X7_02 + 0.088 * (w6_1 * X7_00);
-    let w7_t4 = w6_5 * X7_00;
+    let w7_t3 = w6_3 * X7_02 + n2419;
     let w7_4 = w7_t4 - w7_t3;
-    let w7_t5 = 0.088 * w6_2;
     let w7_5 = w6_t5 - w7_t5;
     let w7_2 = qdr7 + f6_1_t7;
+    let n2434 = qdr7 * v7_1;
     let wd7_t1 = qdr7 * v7_0;
-    let wd7_t2 = wd6_2 * X7_00 - wd6_0 * X7_02;
-    let wd7_2 = qddr7 + f6_7_t9;
-    let wd7_0 = qdr7 * v7_1 + (wd6_0 * X7_00 + wd6_2 * X7_02);
-    let wd7_1 = wd7_t2 - wd7_t1;
-    let wd7_3 = qdr7 * v7_4 + (wd6_3 * X7_00 - 0.088 * (wd6_1 * X7_02) - wd5_4 * X7_02);
+    let n2437 = qdr7 * v7_4;
     let e7_0 = v7_0 - w7_0;
     let e7_1 = v7_1 - w7_1;
     let e7_2 = v7_2 - w7_2;
-    let e7_3 = v7_3 - w7_3;
     let e7_4 = v7_4 - w7_4;
     let e7_5 = v7_5 - w7_5;
-    store(&a[793], w7_0);
-    store(&a[794], w7_t1);
-    store(&a[795], w7_t2);
-    store(&a[796], w7_1);
-    store(&a[797], w7_t3);
-    store(&a[798], w7_t4);
-    store(&a[799], w7_4);
-    store(&a[800], w7_t5);
-    store(&a[801], w7_5);
-    store(&a[802], w7_2);
-    store(&a[803], wd7_t1);
-    store(&a[804], wd7_t2);
-    store(&a[806], wd7_2);
-    store(&a[807], wd7_0);
-    store(&a[808], wd7_1);
-    store(&a[809], wd7_3);
-    store(&a[811], e7_0);
-    store(&a[812], e7_1);
-    store(&a[813], e7_2);
-    store(&a[814], e7_3);
-    store(&a[815], e7_4);
-    store(&a[816], e7_5);
-}
-/// Task 32 `fshared_7`: 70 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr7 = load(&a[283]);
-    let wd5_4 = load(&a[595]);
-    let w6_t5 = load(&a[694]);
-    let wd6_2 = load(&a[700]);
-    let wd6_1 = load(&a[702]);
-    let wd6_3 = load(&a[703]);
-    let wd6_4 = load(&a[704]);
-    let X7_02 = load(&a[785]);
-    let X7_00 = load(&a[786]);
-    let v7_0 = load(&a[787]);
-    let v7_1 = load(&a[788]);
-    let v7_3 = load(&a[789]);
-    let v7_4 = load(&a[790]);
-    let v7_5 = load(&a[791]);
-    let v7_2 = load(&a[792]);
-    let w7_0 = load(&a[793]);
-    let w7_t1 = load(&a[794]);
-    let w7_t2 = load(&a[795]);
-    let w7_1 = load(&a[796]);
-    let w7_t3 = load(&a[797]);
-    let w7_t4 = load(&a[798]);
-    let w7_4 = load(&a[799]);
-    let w7_t5 = load(&a[800]);
-    let w7_5 = load(&a[801]);
-    let w7_2 = load(&a[802]);
-    let wd7_1 = load(&a[808]);
-    let e7_0 = load(&a[811]);
-    let e7_1 = load(&a[812]);
-    let wd7_t3 = wd6_4 + 0.088 * wd6_2;
-    let wd7_t4 = qdr7 * v7_3 + (wd6_3 * X7_02 + 0.088 * (wd6_1 * X7_00) + wd5_4 * X7_00);
     let f7_1_t1 = 0.5 * v7_0;
     let f7_1_t2 = 0.5 * v7_1;
     let f7_1_t3 = 0.5 * v7_2;
@@ -2190,305 +1265,1322 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let f7_1_t9 = w7_t3 - w7_t4;
     let f7_1_t10 = w7_2 * f7_1_t2;
     let f7_1_t11 = w7_1 * f7_1_t3;
-    let f7_1_t12 = w7_2 * f7_1_t1;
-    let f7_1_t13 = w7_0 * f7_1_t3;
-    let f7_1_t14 = f7_1_t1 * f7_1_t7;
+    let n2503 = f7_1_t11 - f7_1_t10;
     let f7_1_t15 = w7_0 * f7_1_t2;
     let f7_1_t16 = f7_1_t2 * f7_1_t8;
     let f7_1_t17 = f7_1_t16 + w7_4 * f7_1_t3;
     let f7_1_t18 = w7_1 * f7_1_t6;
-    let f7_1_t19 = f7_1_t1 * f7_1_t9;
     let f7_1_t20 = f7_1_t4 * f7_1_t7;
-    let f7_1_1 = f7_1_t12 + f7_1_t13;
-    let adot7_1_t1 = e7_1 * f7_1_1;
-    let f7_2_t1 = w7_1 * f7_1_t1;
     let f7_3_0 = f7_1_t10 + f7_1_t11;
-    let adot7_2_t1 = e7_0 * f7_3_0;
     let f7_4_t1 = w7_1 * f7_1_t2;
-    let f7_4_t2 = w7_0 * f7_1_t1;
     let f7_4_t3 = f7_1_t2 * f7_1_t7;
-    let f7_4_t4 = 2.0 * f7_4_t2;
-    let f7_4_t5 = 2.0 * f7_1_t13;
     let f7_5_t1 = f7_1_t3 * f7_1_t7;
-    let f7_5_t2 = 2.0 * (w7_2 * f7_1_t3);
-    let f7_5_t3 = 2.0 * f7_1_t15;
     let f7_5_t4 = 2.0 * f7_1_t10;
-    let f7_6_2 = wd7_1 + 2.0 * f7_1_t12;
+    let n2604 = f7_5_t1 + (f7_1_t11 - f7_5_t4);
+    let n2617 = 2.0 * f7_4_t1;
     let f7_7_t1 = w7_4 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t8;
     let f7_7_0 = f7_1_t5 * f7_1_t7 + w7_1 * f7_1_t5;
+    let n2662 = f7_4_t3 - f7_4_t1;
     let f7_7_t3 = 2.0 * (w7_0 * f7_1_t5);
-    let f7_7_t4 = f7_7_t1 + (f7_1_t19 + 2.0 * f7_1_t20 + f7_7_t3);
     let f7_7_t5 = 2.0 * (w7_2 * f7_1_t4);
     let f7_7_t6 = w7_5 * f7_1_t1 + f7_7_t5;
-    let f7_7_t7 = 2.0 * (w7_0 * f7_1_t6);
     let f7_8_t1 = w7_5 * f7_1_t2;
-    let f7_8_t2 = f7_1_t3 * f7_1_t9;
     let f7_8_t3 = 2.0 * (w7_2 * f7_1_t5);
-    let f7_9_t1 = 2.0 * f7_1_t18;
-    store(&a[805], wd7_t3);
-    store(&a[810], wd7_t4);
-    store(&a[817], f7_1_t4);
-    store(&a[818], f7_1_t5);
-    store(&a[819], f7_1_t6);
-    store(&a[820], f7_1_t7);
-    store(&a[821], f7_1_t8);
-    store(&a[822], f7_1_t9);
-    store(&a[823], f7_1_t10);
-    store(&a[824], f7_1_t11);
-    store(&a[825], f7_1_t12);
-    store(&a[826], f7_1_t13);
-    store(&a[827], f7_1_t14);
-    store(&a[828], f7_1_t15);
-    store(&a[829], f7_1_t16);
-    store(&a[830], f7_1_t17);
-    store(&a[831], f7_1_t18);
-    store(&a[832], f7_1_t19);
-    store(&a[833], f7_1_t20);
-    store(&a[834], f7_1_1);
-    store(&a[837], adot7_1_t1);
-    store(&a[838], f7_2_t1);
-    store(&a[839], f7_3_0);
-    store(&a[842], adot7_2_t1);
-    store(&a[844], f7_4_t1);
-    store(&a[845], f7_4_t2);
-    store(&a[846], f7_4_t3);
-    store(&a[847], f7_4_t4);
-    store(&a[849], f7_4_t5);
-    store(&a[852], f7_5_t1);
-    store(&a[853], f7_5_t2);
-    store(&a[855], f7_5_t3);
-    store(&a[856], f7_5_t4);
-    store(&a[861], f7_6_2);
-    store(&a[862], f7_7_t1);
-    store(&a[863], f7_7_t2);
-    store(&a[864], f7_7_0);
-    store(&a[866], f7_7_t3);
-    store(&a[867], f7_7_t4);
-    store(&a[868], f7_7_t5);
-    store(&a[869], f7_7_t6);
-    store(&a[870], f7_7_t7);
-    store(&a[875], f7_8_t1);
-    store(&a[876], f7_8_t2);
-    store(&a[878], f7_8_t3);
-    store(&a[884], f7_9_t1);
-}
-/// Task 33 `f_7^1..6`: 62 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_1 = load(&a[109]);
-    let p7_2 = load(&a[110]);
-    let p7_3 = load(&a[111]);
-    let p7_4 = load(&a[112]);
-    let p7_5 = load(&a[113]);
-    let p7_6 = load(&a[114]);
-    let wd7_2 = load(&a[806]);
-    let wd7_0 = load(&a[807]);
-    let wd7_1 = load(&a[808]);
-    let e7_0 = load(&a[811]);
-    let e7_1 = load(&a[812]);
-    let e7_2 = load(&a[813]);
-    let f7_1_t10 = load(&a[823]);
-    let f7_1_t11 = load(&a[824]);
-    let f7_1_t12 = load(&a[825]);
-    let f7_1_t13 = load(&a[826]);
-    let f7_1_t14 = load(&a[827]);
-    let f7_1_t15 = load(&a[828]);
-    let adot7_1_t1 = load(&a[837]);
-    let f7_2_t1 = load(&a[838]);
-    let adot7_2_t1 = load(&a[842]);
-    let f7_4_t1 = load(&a[844]);
-    let f7_4_t3 = load(&a[846]);
-    let f7_4_t4 = load(&a[847]);
-    let f7_4_t5 = load(&a[849]);
-    let f7_5_t1 = load(&a[852]);
-    let f7_5_t2 = load(&a[853]);
-    let f7_5_t3 = load(&a[855]);
-    let f7_5_t4 = load(&a[856]);
-    let f7_6_2 = load(&a[861]);
-    let f7_1_2 = f7_1_t14 - f7_1_t15;
-    let f7_1_0 = wd7_0 + (f7_1_t11 - f7_1_t10);
-    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + adot7_1_t1 + e7_2 * f7_1_2));
-    let f7_2_2 = f7_1_t15 + f7_2_t1;
-    let f7_2_1 = wd7_1 + (f7_1_t12 - f7_1_t13);
-    let adot7_2 = -(p7_2 * (e7_1 * f7_2_1 - adot7_2_t1 + e7_2 * f7_2_2));
-    let f7_3_2 = wd7_2 + (f7_1_t14 + f7_1_t15);
-    let adot7_3 = -(p7_3 * (adot7_2_t1 - adot7_1_t1 + e7_2 * f7_3_2));
-    let f7_4_2 = f7_4_t3 + (f7_4_t4 - f7_4_t1);
-    let f7_4_0 = wd7_1 - f7_4_t5;
-    let f7_4_1 = wd7_0 + 2.0 * f7_1_t11;
-    let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + e7_2 * f7_4_2));
-    let f7_5_1 = f7_5_t2 - f7_4_t4;
-    let f7_5_0 = wd7_2 + (f7_2_t1 + (f7_1_t14 + f7_5_t3));
-    let f7_5_2 = wd7_0 + (f7_5_t1 + (f7_1_t11 - f7_5_t4));
-    let adot7_5 = -(p7_5 * (e7_0 * f7_5_0 + e7_1 * f7_5_1 + e7_2 * f7_5_2));
-    let f7_6_0 = 2.0 * f7_4_t1 - f7_5_t2;
-    let f7_6_1 = wd7_2 + (f7_1_t14 - f7_2_t1);
-    let adot7_6 = -(p7_6 * (e7_0 * f7_6_0 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
-    store(&a[835], f7_1_2);
-    store(&a[836], f7_1_0);
-    store(&a[840], f7_2_2);
-    store(&a[841], f7_2_1);
-    store(&a[843], f7_3_2);
-    store(&a[848], f7_4_2);
-    store(&a[850], f7_4_0);
-    store(&a[851], f7_4_1);
-    store(&a[854], f7_5_1);
-    store(&a[857], f7_5_0);
-    store(&a[858], f7_5_2);
-    store(&a[859], f7_6_0);
-    store(&a[860], f7_6_1);
-    store(&a[256], adot7_1);
-    store(&a[257], adot7_2);
-    store(&a[258], adot7_3);
-    store(&a[259], adot7_4);
-    store(&a[260], adot7_5);
-    store(&a[261], adot7_6);
-}
-/// Task 34 `f_7^7..8`: 52 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_7 = load(&a[115]);
-    let p7_8 = load(&a[116]);
-    let w7_1 = load(&a[796]);
-    let wd7_t1 = load(&a[803]);
-    let wd7_t2 = load(&a[804]);
-    let wd7_t3 = load(&a[805]);
-    let wd7_2 = load(&a[806]);
-    let wd7_0 = load(&a[807]);
-    let wd7_3 = load(&a[809]);
-    let wd7_t4 = load(&a[810]);
-    let e7_0 = load(&a[811]);
-    let e7_1 = load(&a[812]);
-    let e7_2 = load(&a[813]);
-    let e7_3 = load(&a[814]);
-    let e7_4 = load(&a[815]);
-    let e7_5 = load(&a[816]);
-    let f7_1_t4 = load(&a[817]);
-    let f7_1_t6 = load(&a[819]);
-    let f7_1_t7 = load(&a[820]);
-    let f7_1_t11 = load(&a[824]);
-    let f7_1_t14 = load(&a[827]);
-    let f7_1_t17 = load(&a[830]);
-    let f7_1_t18 = load(&a[831]);
-    let f7_1_t19 = load(&a[832]);
-    let f7_1_t20 = load(&a[833]);
-    let f7_2_t1 = load(&a[838]);
-    let f7_4_t1 = load(&a[844]);
-    let f7_4_t2 = load(&a[845]);
-    let f7_4_t3 = load(&a[846]);
-    let f7_4_t5 = load(&a[849]);
-    let f7_5_t1 = load(&a[852]);
-    let f7_5_t2 = load(&a[853]);
-    let f7_5_t3 = load(&a[855]);
-    let f7_7_t1 = load(&a[862]);
-    let f7_7_t2 = load(&a[863]);
-    let f7_7_0 = load(&a[864]);
-    let f7_7_t3 = load(&a[866]);
-    let f7_7_t4 = load(&a[867]);
-    let f7_7_t6 = load(&a[869]);
-    let f7_7_t7 = load(&a[870]);
-    let f7_8_t1 = load(&a[875]);
-    let f7_8_t2 = load(&a[876]);
-    let f7_8_t3 = load(&a[878]);
-    let f7_7_3 = f7_4_t3 - f7_4_t1 - f7_5_t2;
-    let f7_7_1 = wd7_t3 - f7_7_t4;
-    let f7_7_2 = f7_7_t2 + (f7_7_t6 - f7_7_t7) - wd7_t4;
-    let f7_7_4 = wd7_2 + f7_5_t3;
-    let f7_7_5 = f7_4_t5 + (wd7_t1 - wd7_t2);
-    let adot7_7 = -(p7_7
-        * (e7_0 * f7_7_0 + e7_1 * f7_7_1 + e7_2 * f7_7_2 + e7_3 * f7_7_3 + e7_4 * f7_7_4
-            + e7_5 * f7_7_5));
-    let f7_8_4 = -2.0 * f7_4_t2 - f7_5_t2;
-    let f7_8_0 = f7_7_t1 + (f7_7_t3 + (f7_1_t19 + f7_1_t20)) - w7_1 * f7_1_t4 - wd7_t3;
-    let f7_8_2 = f7_1_t6 * f7_1_t7 + (f7_8_t3 - f7_1_t17 - f7_1_t18 - f7_8_t1) - f7_8_t2
-        - wd7_3;
-    let f7_8_3 = f7_2_t1 - f7_1_t14 - wd7_2;
-    let f7_8_5 = wd7_0 + (f7_1_t11 - f7_5_t1);
-    let adot7_8 = -(p7_8
-        * (e7_0 * f7_8_0 + e7_2 * f7_8_2 + e7_3 * f7_8_3 + e7_4 * f7_8_4
-            + e7_5 * f7_8_5));
-    store(&a[865], f7_7_3);
-    store(&a[871], f7_7_1);
-    store(&a[872], f7_7_2);
-    store(&a[873], f7_7_4);
-    store(&a[874], f7_7_5);
-    store(&a[877], f7_8_4);
-    store(&a[879], f7_8_0);
-    store(&a[880], f7_8_2);
-    store(&a[881], f7_8_3);
-    store(&a[882], f7_8_5);
-    store(&a[262], adot7_7);
-    store(&a[263], adot7_8);
-}
-/// Task 35 `f_7^9..10`: 48 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_9 = load(&a[117]);
-    let p7_10 = load(&a[118]);
-    let w7_4 = load(&a[799]);
-    let w7_5 = load(&a[801]);
-    let wd7_t3 = load(&a[805]);
-    let wd7_0 = load(&a[807]);
-    let wd7_3 = load(&a[809]);
-    let wd7_t4 = load(&a[810]);
-    let e7_0 = load(&a[811]);
-    let e7_1 = load(&a[812]);
-    let e7_2 = load(&a[813]);
-    let e7_3 = load(&a[814]);
-    let e7_4 = load(&a[815]);
-    let e7_5 = load(&a[816]);
-    let f7_1_t4 = load(&a[817]);
-    let f7_1_t5 = load(&a[818]);
-    let f7_1_t8 = load(&a[821]);
-    let f7_1_t9 = load(&a[822]);
-    let f7_1_t16 = load(&a[829]);
-    let f7_1_t17 = load(&a[830]);
-    let f7_4_t1 = load(&a[844]);
-    let f7_4_t3 = load(&a[846]);
-    let f7_4_t4 = load(&a[847]);
-    let f7_5_t4 = load(&a[856]);
-    let f7_6_2 = load(&a[861]);
-    let f7_7_t2 = load(&a[863]);
-    let f7_7_0 = load(&a[864]);
-    let f7_7_t4 = load(&a[867]);
-    let f7_7_t5 = load(&a[868]);
-    let f7_7_t6 = load(&a[869]);
-    let f7_7_t7 = load(&a[870]);
-    let f7_8_t1 = load(&a[875]);
-    let f7_8_t2 = load(&a[876]);
-    let f7_8_t3 = load(&a[878]);
-    let f7_9_t1 = load(&a[884]);
-    let f7_9_5 = f7_4_t3 - (f7_4_t1 + f7_4_t4);
-    let f7_9_0 = wd7_t4 + (f7_7_t7 - f7_7_t6 - f7_7_t2);
-    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t17 - f7_8_t3 + f7_9_t1)));
-    let f7_9_4 = f7_5_t4 - wd7_0;
-    let adot7_9 = -(p7_9
-        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 - e7_2 * f7_7_0 + e7_3 * f7_6_2 + e7_4 * f7_9_4
-            + e7_5 * f7_9_5));
+    let n2745 = f7_1_t11 - f7_5_t1;
     let f7_10_0 = w7_5 * f7_1_t5 + f7_1_t5 * f7_1_t8;
-    let f7_10_2 = w7_4 * f7_1_t4 + f7_1_t4 * f7_1_t9;
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_9_t1 + (f7_1_t16 - f7_8_t3)));
-    let f7_10_4 = f7_7_t5 - f7_7_t7 - wd7_t4;
-    let f7_10_5 = f7_7_t4 - wd7_t3;
-    let adot7_10 = -(p7_10
-        * (e7_0 * f7_10_0 + e7_2 * f7_10_2 + e7_3 * f7_10_3 + e7_4 * f7_10_4
-            + e7_5 * f7_10_5));
-    store(&a[883], f7_9_5);
-    store(&a[885], f7_9_0);
-    store(&a[886], f7_9_1);
-    store(&a[887], f7_9_4);
-    store(&a[888], f7_10_0);
-    store(&a[889], f7_10_2);
-    store(&a[890], f7_10_3);
-    store(&a[891], f7_10_4);
-    store(&a[892], f7_10_5);
-    store(&a[264], adot7_9);
-    store(&a[265], adot7_10);
+    let n2868 = a7_2 * f7_3_0;
+    let n2872 = a7_3 * f7_3_0;
+    let n2885 = a7_7 * f7_7_0;
+    let n2898 = a7_9 * f7_7_0;
+    store(&a[278], qdr7);
+    store(&a[729], v7_3);
+    store(&a[732], w7_0);
+    store(&a[733], w7_1);
+    store(&a[736], w7_4);
+    store(&a[738], w7_2);
+    store(&a[739], n2434);
+    store(&a[740], wd7_t1);
+    store(&a[741], n2437);
+    store(&a[750], e7_0);
+    store(&a[751], e7_1);
+    store(&a[752], e7_2);
+    store(&a[753], e7_4);
+    store(&a[754], e7_5);
+    store(&a[755], f7_1_t1);
+    store(&a[756], f7_1_t3);
+    store(&a[757], f7_1_t4);
+    store(&a[758], f7_1_t6);
+    store(&a[759], f7_1_t7);
+    store(&a[760], f7_1_t9);
+    store(&a[761], f7_1_t11);
+    store(&a[762], n2503);
+    store(&a[763], f7_1_t15);
+    store(&a[765], f7_1_t16);
+    store(&a[766], f7_1_t17);
+    store(&a[767], f7_1_t18);
+    store(&a[769], f7_1_t20);
+    store(&a[774], f7_3_0);
+    store(&a[778], f7_4_t1);
+    store(&a[780], f7_4_t3);
+    store(&a[790], f7_5_t4);
+    store(&a[791], n2604);
+    store(&a[794], n2617);
+    store(&a[799], f7_7_t1);
+    store(&a[800], f7_7_t2);
+    store(&a[801], f7_7_0);
+    store(&a[802], n2662);
+    store(&a[804], f7_7_t3);
+    store(&a[805], f7_7_t5);
+    store(&a[806], f7_7_t6);
+    store(&a[813], f7_8_t1);
+    store(&a[817], f7_8_t3);
+    store(&a[819], n2745);
+    store(&a[828], f7_10_0);
+    store(&a[833], n2868);
+    store(&a[834], n2872);
+    store(&a[840], n2885);
+    store(&a[845], n2898);
 }
-/// Task 36 `down_7`: 77 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = load(&a[13]);
-    let kd7 = load(&a[48]);
+/// Task 15 `f_4^1..10+…`: 74 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_10 = load(&a[158]);
+    let qdr4 = load(&a[274]);
+    let w3_1 = load(&a[324]);
+    let f3_1_t7 = load(&a[344]);
+    let v4_0 = load(&a[387]);
+    let v4_1 = load(&a[388]);
+    let v4_3 = load(&a[391]);
+    let v4_5 = load(&a[393]);
+    let w4_0 = load(&a[395]);
+    let w4_t1 = load(&a[396]);
+    let w4_t2 = load(&a[397]);
+    let w4_1 = load(&a[398]);
+    let w4_t3 = load(&a[399]);
+    let w4_t4 = load(&a[400]);
+    let w4_3 = load(&a[401]);
+    let w4_t6 = load(&a[404]);
+    let w4_5 = load(&a[405]);
+    let w4_2 = load(&a[406]);
+    let wd4_0 = load(&a[412]);
+    let wd4_1 = load(&a[413]);
+    let f4_1_t1 = load(&a[422]);
+    let f4_1_t3 = load(&a[424]);
+    let f4_1_t5 = load(&a[426]);
+    let f4_1_t12 = load(&a[431]);
+    let f4_1_t14 = load(&a[433]);
+    let f4_4_t2 = load(&a[449]);
+    let e4_0 = v4_0 - w4_0;
+    let e4_3 = v4_3 - w4_3;
+    let e4_5 = v4_5 - w4_5;
+    let f4_1_t2 = 0.5 * v4_1;
+    let f4_1_t4 = 0.5 * v4_3;
+    let f4_1_t6 = 0.5 * v4_5;
+    let f4_1_t7 = w3_1 - qdr4;
+    let f4_1_t8 = w4_t1 - w4_t2;
+    let f4_1_t9 = w4_t6 - f3_1_t7;
+    let f4_1_t10 = w4_t4 - w4_t3;
+    let f4_1_t11 = f4_1_t2 * f4_1_t7;
+    let f4_1_t13 = f4_1_t11 + f4_1_t12;
+    let f4_1_t15 = w4_0 * f4_1_t3;
+    let n967 = f4_1_t14 - f4_1_t15;
+    let f4_1_t17 = w4_0 * f4_1_t2;
+    let f4_1_t19 = f4_1_t5 * f4_1_t7;
+    let n984 = w4_0 * f4_1_t6;
+    let n992 = w4_0 * f4_1_t5;
+    let f4_1_1 = f4_1_t14 + f4_1_t15;
+    let f4_2_0 = f4_1_t11 - f4_1_t12;
+    let f4_3_t1 = w4_2 * f4_1_t2;
+    let f4_3_0 = f4_1_t12 + f4_3_t1;
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t3 = f4_1_t1 * f4_1_t7;
+    let f4_4_t4 = f4_1_t2 * f4_1_t8;
+    let f4_4_t5 = 2.0 * f4_4_t2;
+    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
+    let f4_4_t6 = 2.0 * f4_1_t15;
+    let n1042 = f4_4_t3 + (f4_1_t14 - f4_4_t6);
+    let f4_4_1 = wd4_0 + (f4_3_t1 + (f4_1_t11 + 2.0 * f4_1_t12));
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    let f4_5_t2 = f4_1_t3 * f4_1_t8;
+    let f4_5_1 = 2.0 * f4_5_t1 - f4_4_t5;
+    let n1063 = f4_5_t2 - f4_3_t1;
+    let f4_6_t1 = f4_1_t3 * f4_1_t7;
+    let f4_6_0 = f4_6_t1 + (2.0 * f4_4_t1 - f4_5_t1);
+    let f4_6_2 = wd4_1 + 2.0 * f4_1_t14;
+    let f4_7_t1 = w4_2 * f4_1_t6;
+    let f4_7_t2 = f4_1_t5 * f4_1_t8;
+    let f4_7_t4 = f4_1_t6 * f4_1_t7;
+    let f4_7_t5 = w4_1 * f4_1_t5;
+    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
+    let f4_8_4 = f4_6_t1 + (-2.0 * f4_4_t2 - f4_5_t1);
+    let n1224 = f4_1_t12 - f4_5_t2;
+    let n1254 = f4_1_t4 * f4_1_t7;
+    let n1257 = w4_2 * f4_1_t5;
+    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
+    let f4_9_3 = wd4_1 + (f4_1_t14 - f4_4_t3);
+    let f4_9_4 = f4_3_t1 - f4_1_t11 - wd4_0;
+    let n1307 = e4_5 * f4_9_5;
+    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t9;
+    let f4_10_1 = w4_3 * f4_1_t6 + f4_1_t6 * f4_1_t10;
+    let n1349 = e4_0 * f4_10_0;
+    let n3195 = a4_10 * f4_10_0;
+    store(&a[416], e4_0);
+    store(&a[419], e4_3);
+    store(&a[421], e4_5);
+    store(&a[423], f4_1_t2);
+    store(&a[425], f4_1_t4);
+    store(&a[427], f4_1_t6);
+    store(&a[428], f4_1_t8);
+    store(&a[429], f4_1_t9);
+    store(&a[430], f4_1_t10);
+    store(&a[432], f4_1_t13);
+    store(&a[434], n967);
+    store(&a[435], f4_1_t17);
+    store(&a[436], f4_1_t19);
+    store(&a[437], n984);
+    store(&a[438], n992);
+    store(&a[439], f4_1_1);
+    store(&a[442], f4_2_0);
+    store(&a[446], f4_3_0);
+    store(&a[450], f4_4_2);
+    store(&a[451], f4_4_t6);
+    store(&a[452], n1042);
+    store(&a[453], f4_4_1);
+    store(&a[455], f4_5_1);
+    store(&a[456], n1063);
+    store(&a[458], f4_6_0);
+    store(&a[460], f4_6_2);
+    store(&a[461], f4_7_t1);
+    store(&a[462], f4_7_t2);
+    store(&a[463], f4_7_t4);
+    store(&a[464], f4_7_t5);
+    store(&a[466], f4_7_3);
+    store(&a[473], f4_8_4);
+    store(&a[474], n1224);
+    store(&a[483], n1254);
+    store(&a[484], n1257);
+    store(&a[486], f4_9_5);
+    store(&a[489], f4_9_3);
+    store(&a[490], f4_9_4);
+    store(&a[492], n1307);
+    store(&a[493], f4_10_1);
+    store(&a[497], n1349);
+    store(&a[904], n3195);
+}
+/// Task 16 `f_4^1..3,5..10+adot_4^6..8+…`: 80 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_6 = load(&a[84]);
+    let a4_6 = load(&a[154]);
+    let a4_7 = load(&a[155]);
+    let a4_8 = load(&a[156]);
+    let v4_1 = load(&a[388]);
+    let v4_2 = load(&a[394]);
+    let w4_1 = load(&a[398]);
+    let w4_3 = load(&a[401]);
+    let w4_5 = load(&a[405]);
+    let w4_2 = load(&a[406]);
+    let wd4_5 = load(&a[410]);
+    let wd4_2 = load(&a[411]);
+    let wd4_4 = load(&a[415]);
+    let e4_0 = load(&a[416]);
+    let f4_1_t1 = load(&a[422]);
+    let f4_1_t2 = load(&a[423]);
+    let f4_1_t3 = load(&a[424]);
+    let f4_1_t4 = load(&a[425]);
+    let f4_1_t6 = load(&a[427]);
+    let f4_1_t8 = load(&a[428]);
+    let f4_1_t9 = load(&a[429]);
+    let f4_1_t10 = load(&a[430]);
+    let f4_1_t17 = load(&a[435]);
+    let f4_1_t19 = load(&a[436]);
+    let n984 = load(&a[437]);
+    let n992 = load(&a[438]);
+    let f4_6_0 = load(&a[458]);
+    let f4_6_2 = load(&a[460]);
+    let n1225 = load(&a[475]);
+    let n1226 = load(&a[476]);
+    let e4_1 = v4_1 - w4_1;
+    let e4_2 = v4_2 - w4_2;
+    let f4_1_t16 = f4_1_t1 * f4_1_t8;
+    let f4_1_t18 = f4_1_t2 * f4_1_t9;
+    let f4_1_t20 = w4_1 * f4_1_t6;
+    let f4_1_t21 = f4_1_t3 * f4_1_t10;
+    let f4_1_t22 = w4_5 * f4_1_t1 + f4_1_t21;
+    let f4_1_t23 = w4_2 * f4_1_t4;
+    let f4_1_t24 = w4_3 * f4_1_t2;
+    let f4_1_t25 = f4_1_t4 * f4_1_t8;
+    let f4_1_2 = f4_1_t16 - f4_1_t17;
+    let f4_2_t1 = w4_1 * f4_1_t1;
+    let f4_2_2 = f4_1_t17 + f4_2_t1;
+    let f4_3_2 = wd4_2 + (f4_1_t16 + f4_1_t17);
+    let f4_5_t3 = 2.0 * f4_1_t17;
+    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t16 + f4_5_t3));
+    let f4_6_1 = wd4_2 + (f4_1_t16 - f4_2_t1);
+    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
+    let f4_7_t3 = f4_1_t1 * f4_1_t9;
+    let f4_7_t6 = f4_1_t2 * f4_1_t10;
+    let f4_7_t7 = w4_3 * f4_1_t3;
+    let f4_7_t8 = 2.0 * f4_1_t25;
+    let f4_7_t9 = 2.0 * n992;
+    let n1145 = f4_7_t6 + (f4_1_t24 + f4_7_t8 + f4_7_t9);
+    let f4_7_t10 = 2.0 * f4_1_t23;
+    let f4_7_t11 = 2.0 * n984;
+    let f4_7_2 = wd4_4 + (f4_7_t7 + (f4_7_t3 + (f4_1_t22 + f4_7_t10 - f4_7_t11)));
+    let f4_7_4 = wd4_2 + f4_5_t3;
+    let n1162 = e4_2 * f4_7_2;
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_8_t2 = f4_1_t18 + 2.0 * f4_1_t19;
+    let f4_8_0 = wd4_5 + (f4_7_t6 + (f4_7_t9 + (f4_1_t24 + f4_1_t25)) - w4_1 * f4_1_t4);
+    let f4_8_2 = f4_1_t6 * f4_1_t8 - (f4_8_t1 + (f4_1_t20 + f4_8_t2)) + n1225;
+    let f4_8_3 = f4_2_t1 - f4_1_t16 + n1226;
+    let n1231 = e4_0 * f4_8_0;
+    let n1281 = f4_7_t11 - (f4_1_t22 + f4_1_t23) - f4_7_t3;
+    let f4_9_t2 = 2.0 * f4_1_t20;
+    let n1287 = f4_8_t1 + (f4_1_t18 + f4_1_t19 + f4_9_t2);
+    let n1341 = f4_8_t1 + (f4_8_t2 + f4_9_t2);
+    let n1343 = f4_1_t21 + f4_7_t10 - f4_7_t11;
+    let f4_10_5 = wd4_5 + (f4_7_t8 + f4_7_t9);
+    let n3182 = a4_8 * f4_8_0;
+    let n3214 = a4_6 * f4_6_2 + a4_7 * f4_7_2;
+    store(&a[417], e4_1);
+    store(&a[418], e4_2);
+    store(&a[440], f4_1_2);
+    store(&a[443], f4_2_2);
+    store(&a[447], f4_3_2);
+    store(&a[457], f4_5_0);
+    store(&a[459], f4_6_1);
+    store(&a[465], f4_7_t7);
+    store(&a[467], n1145);
+    store(&a[468], f4_7_4);
+    store(&a[471], n1162);
+    store(&a[477], f4_8_2);
+    store(&a[478], f4_8_3);
+    store(&a[480], n1231);
+    store(&a[487], n1281);
+    store(&a[488], n1287);
+    store(&a[494], n1341);
+    store(&a[495], n1343);
+    store(&a[496], f4_10_5);
+    store(&a[903], n3182);
+    store(&a[906], n3214);
+    store(&a[231], adot4_6);
+}
+/// Task 17 `f_4^1..2,4..5,7..9+adot_4^1..5,7..10+F_4`: 67 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_5 = load(&a[83]);
+    let a4_1 = load(&a[149]);
+    let a4_2 = load(&a[150]);
+    let a4_3 = load(&a[151]);
+    let a4_4 = load(&a[152]);
+    let a4_5 = load(&a[153]);
+    let a4_6 = load(&a[154]);
+    let a4_7 = load(&a[155]);
+    let a4_8 = load(&a[156]);
+    let a4_9 = load(&a[157]);
+    let a4_10 = load(&a[158]);
+    let f3_9_t1 = load(&a[375]);
+    let wd4_t1 = load(&a[407]);
+    let wd4_t3 = load(&a[408]);
+    let wd4_t5 = load(&a[409]);
+    let wd4_0 = load(&a[412]);
+    let wd4_1 = load(&a[413]);
+    let wd4_3 = load(&a[414]);
+    let e4_0 = load(&a[416]);
+    let e4_1 = load(&a[417]);
+    let e4_2 = load(&a[418]);
+    let e4_5 = load(&a[421]);
+    let f4_1_t13 = load(&a[432]);
+    let n967 = load(&a[434]);
+    let f4_1_1 = load(&a[439]);
+    let f4_2_0 = load(&a[442]);
+    let f4_3_0 = load(&a[446]);
+    let f4_4_t6 = load(&a[451]);
+    let n1042 = load(&a[452]);
+    let f4_4_1 = load(&a[453]);
+    let f4_5_1 = load(&a[455]);
+    let n1063 = load(&a[456]);
+    let f4_5_0 = load(&a[457]);
+    let f4_6_0 = load(&a[458]);
+    let f4_6_1 = load(&a[459]);
+    let f4_7_t1 = load(&a[461]);
+    let f4_7_t2 = load(&a[462]);
+    let f4_7_t4 = load(&a[463]);
+    let f4_7_t5 = load(&a[464]);
+    let n1145 = load(&a[467]);
+    let n1224 = load(&a[474]);
+    let n1257 = load(&a[484]);
+    let n1287 = load(&a[488]);
+    let f4_10_1 = load(&a[493]);
+    let f4_10_5 = load(&a[496]);
+    let n3182 = load(&a[903]);
+    let f4_1_0 = wd4_0 + f4_1_t13;
+    let adot4_1_t1 = e4_1 * f4_1_1;
+    let n1000 = e4_0 * f4_1_0 + adot4_1_t1;
+    let f4_2_1 = wd4_1 + n967;
+    let n1012 = e4_0 * f4_2_0 + e4_1 * f4_2_1;
+    let n1024 = e4_0 * f4_3_0 - adot4_1_t1;
+    let f4_4_0 = wd4_1 + n1042;
+    let n1050 = e4_0 * f4_4_0 + e4_1 * f4_4_1;
+    let f4_5_2 = wd4_0 + (f4_1_t13 + n1063);
+    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
+    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
+    let f4_7_1 = wd4_t5 - f3_9_t1 - n1145;
+    let f4_7_5 = f4_4_t6 + (wd4_t1 - wd4_t3);
+    let n1161 = e4_0 * f4_7_0 + e4_1 * f4_7_1;
+    let n1168 = e4_5 * f4_7_5;
+    let f4_8_1 = f4_7_t1 + f4_7_t4;
+    let f4_8_5 = wd4_0 + n1224;
+    let n1232 = e4_1 * f4_8_1;
+    let n1240 = e4_5 * f4_8_5;
+    let f4_9_t1 = f4_7_t2 + f4_7_t5;
+    let f4_9_1 = wd4_3 + (n1287 - n1257);
+    let n1298 = e4_1 * f4_9_1;
+    let n1350 = e4_1 * f4_10_1;
+    let n1356 = e4_5 * f4_10_5;
+    let n3172 = a4_5 * f4_5_2;
+    let n3209 = a4_3 * f4_3_0 + (a4_1 * f4_1_0 + a4_2 * f4_2_0)
+        + (a4_4 * f4_4_0 + a4_5 * f4_5_0);
+    let n3215 = n3182 + (a4_6 * f4_6_0 + a4_7 * f4_7_0);
+    let n3227 = a4_8 * f4_8_1 + (a4_6 * f4_6_1 + a4_7 * f4_7_1)
+        + (a4_9 * f4_9_1 + a4_10 * f4_10_1);
+    store(&a[441], n1000);
+    store(&a[444], f4_2_1);
+    store(&a[445], n1012);
+    store(&a[448], n1024);
+    store(&a[454], n1050);
+    store(&a[469], f4_7_5);
+    store(&a[470], n1161);
+    store(&a[472], n1168);
+    store(&a[479], f4_8_5);
+    store(&a[481], n1232);
+    store(&a[482], n1240);
+    store(&a[485], f4_9_t1);
+    store(&a[491], n1298);
+    store(&a[498], n1350);
+    store(&a[499], n1356);
+    store(&a[902], n3172);
+    store(&a[905], n3209);
+    store(&a[907], n3215);
+    store(&a[908], n3227);
+    store(&a[230], adot4_5);
+}
+/// Task 18 `adot_4^1..4,7..10+F_4+…`: 90 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_1 = load(&a[79]);
+    let p4_2 = load(&a[80]);
+    let p4_3 = load(&a[81]);
+    let p4_4 = load(&a[82]);
+    let p4_7 = load(&a[85]);
+    let p4_8 = load(&a[86]);
+    let p4_9 = load(&a[87]);
+    let p4_10 = load(&a[88]);
+    let a4_1 = load(&a[149]);
+    let a4_2 = load(&a[150]);
+    let a4_3 = load(&a[151]);
+    let a4_4 = load(&a[152]);
+    let a4_7 = load(&a[155]);
+    let a4_8 = load(&a[156]);
+    let a4_9 = load(&a[157]);
+    let a4_10 = load(&a[158]);
+    let wd4_3 = load(&a[414]);
+    let wd4_4 = load(&a[415]);
+    let e4_0 = load(&a[416]);
+    let e4_2 = load(&a[418]);
+    let e4_3 = load(&a[419]);
+    let e4_4 = load(&a[420]);
+    let f4_1_2 = load(&a[440]);
+    let n1000 = load(&a[441]);
+    let f4_2_2 = load(&a[443]);
+    let n1012 = load(&a[445]);
+    let f4_3_2 = load(&a[447]);
+    let n1024 = load(&a[448]);
+    let f4_4_2 = load(&a[450]);
+    let n1050 = load(&a[454]);
+    let f4_7_t7 = load(&a[465]);
+    let f4_7_3 = load(&a[466]);
+    let f4_7_4 = load(&a[468]);
+    let n1161 = load(&a[470]);
+    let n1162 = load(&a[471]);
+    let n1168 = load(&a[472]);
+    let f4_8_4 = load(&a[473]);
+    let f4_8_2 = load(&a[477]);
+    let f4_8_3 = load(&a[478]);
+    let n1231 = load(&a[480]);
+    let n1232 = load(&a[481]);
+    let n1240 = load(&a[482]);
+    let n1254 = load(&a[483]);
+    let f4_9_t1 = load(&a[485]);
+    let n1281 = load(&a[487]);
+    let f4_9_3 = load(&a[489]);
+    let f4_9_4 = load(&a[490]);
+    let n1298 = load(&a[491]);
+    let n1307 = load(&a[492]);
+    let n1341 = load(&a[494]);
+    let n1343 = load(&a[495]);
+    let n1349 = load(&a[497]);
+    let n1350 = load(&a[498]);
+    let n1356 = load(&a[499]);
+    let n3172 = load(&a[902]);
+    let n3195 = load(&a[904]);
+    let n3209 = load(&a[905]);
+    let n3214 = load(&a[906]);
+    let n3215 = load(&a[907]);
+    let adot4_1 = -(p4_1 * (n1000 + e4_2 * f4_1_2));
+    let adot4_2 = -(p4_2 * (n1012 + e4_2 * f4_2_2));
+    let adot4_3 = -(p4_3 * (n1024 + e4_2 * f4_3_2));
+    let adot4_4 = -(p4_4 * (n1050 + e4_2 * f4_4_2));
+    let adot4_7 = -(p4_7 * (n1161 + n1162 + e4_3 * f4_7_3 + e4_4 * f4_7_4 + n1168));
+    let adot4_8 = -(p4_8
+        * (n1231 + n1232 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + e4_4 * f4_8_4 + n1240));
+    let f4_9_0 = n1254 + (n1281 - f4_7_t7) - wd4_4;
+    let adot4_9 = -(p4_9
+        * (e4_0 * f4_9_0 + n1298 - e4_2 * f4_9_t1 + e4_3 * f4_9_3 + e4_4 * f4_9_4
+            + n1307));
+    let f4_10_3 = wd4_3 + n1341;
+    let f4_10_4 = wd4_4 + (f4_7_t7 + n1343);
+    let adot4_10 = -(p4_10 * (n1349 + n1350 + e4_3 * f4_10_3 + e4_4 * f4_10_4 + n1356));
+    let n3229 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + (a4_9 * f4_9_3 + a4_10 * f4_10_3);
+    let n3230 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + (a4_9 * f4_9_4 + a4_10 * f4_10_4);
+    let n3232 = n3209 + (n3215 + (a4_9 * f4_9_0 + n3195));
+    let n3234 = a4_3 * f4_3_2 + (a4_1 * f4_1_2 + a4_2 * f4_2_2) + (a4_4 * f4_4_2 + n3172)
+        + (a4_8 * f4_8_2 + n3214 - a4_9 * f4_9_t1);
+    store(&a[909], n3229);
+    store(&a[910], n3230);
+    store(&a[911], n3232);
+    store(&a[912], n3234);
+    store(&a[226], adot4_1);
+    store(&a[227], adot4_2);
+    store(&a[228], adot4_3);
+    store(&a[229], adot4_4);
+    store(&a[232], adot4_7);
+    store(&a[233], adot4_8);
+    store(&a[234], adot4_9);
+    store(&a[235], adot4_10);
+}
+/// Task 19 `f_5^1,4..10+…`: 56 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_7 = load(&a[165]);
+    let a5_8 = load(&a[166]);
+    let a5_9 = load(&a[167]);
+    let a5_10 = load(&a[168]);
+    let v5_4 = load(&a[515]);
+    let w5_0 = load(&a[520]);
+    let w5_t5 = load(&a[523]);
+    let w5_t6 = load(&a[525]);
+    let w5_t7 = load(&a[526]);
+    let w5_3 = load(&a[527]);
+    let w5_4 = load(&a[528]);
+    let w5_2 = load(&a[531]);
+    let e5_2 = load(&a[551]);
+    let e5_3 = load(&a[552]);
+    let f5_1_t1 = load(&a[554]);
+    let f5_1_t2 = load(&a[555]);
+    let f5_1_t3 = load(&a[556]);
+    let f5_1_t4 = load(&a[557]);
+    let f5_1_t7 = load(&a[559]);
+    let w6_5 = load(&a[561]);
+    let e5_4 = v5_4 - w5_4;
+    let f5_1_t5 = 0.5 * v5_4;
+    let f5_1_t8 = w5_t7 - w5_t6;
+    let f5_1_t16 = w5_2 * f5_1_t5;
+    let f5_1_t18 = f5_1_t1 * w6_5;
+    let f5_1_t19 = w5_0 * f5_1_t5;
+    let f5_4_t1 = w5_t5 * f5_1_t2;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_t3 = 2.0 * f5_4_t1;
+    let f5_4_2 = f5_4_t3 + 2.0 * f5_4_t2;
+    let n1617 = e5_2 * f5_4_2;
+    let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
+    let n1627 = f5_5_t2 - f5_4_t2;
+    let f5_6_0 = -2.0 * f5_4_t1 - f5_5_t2;
+    let f5_7_t1 = w5_4 * f5_1_t1;
+    let f5_7_t2 = f5_1_t2 * f5_1_t8;
+    let f5_7_3 = f5_4_t3 - f5_5_t2;
+    let f5_7_t4 = 2.0 * (w5_t5 * f5_1_t4);
+    let f5_7_t5 = f5_1_t18 + w5_3 * f5_1_t2 + f5_7_t4;
+    let n1710 = f5_1_t5 * f5_1_t7 - (f5_7_t1 + (f5_1_t19 + f5_7_t5)) - f5_7_t2;
+    let f5_7_t6 = f5_1_t3 * f5_1_t8 + 2.0 * (w5_2 * f5_1_t4);
+    let n1728 = e5_3 * f5_7_3;
+    let f5_9_2 = w5_0 * f5_1_t4 + f5_1_t4 * f5_1_t7;
+    let n1763 = f5_4_t2 + f5_5_t2;
+    let f5_8_t2 = 2.0 * f5_1_t19;
+    let n1771 = f5_7_t2 + (f5_7_t1 + (f5_7_t5 + f5_8_t2));
+    let n1825 = f5_4_t3 - f5_4_t2;
+    let f5_10_2 = w5_4 * f5_1_t4 + f5_1_t4 * w6_5;
+    let n1895 = f5_7_t1 + (f5_8_t2 + (f5_1_t18 + f5_7_t4));
+    let n1899 = e5_2 * f5_10_2;
+    let n3076 = a5_7 * f5_7_3;
+    let n3080 = a5_8 * f5_9_2;
+    let n3120 = a5_9 * f5_9_2 + a5_10 * f5_10_2;
+    store(&a[553], e5_4);
+    store(&a[560], f5_1_t8);
+    store(&a[566], f5_1_t16);
+    store(&a[577], f5_4_2);
+    store(&a[579], n1617);
+    store(&a[581], n1627);
+    store(&a[586], f5_6_0);
+    store(&a[592], n1710);
+    store(&a[593], f5_7_t6);
+    store(&a[601], n1728);
+    store(&a[604], f5_9_2);
+    store(&a[605], n1763);
+    store(&a[606], n1771);
+    store(&a[613], n1825);
+    store(&a[620], n1895);
+    store(&a[621], n1899);
+    store(&a[877], n3076);
+    store(&a[878], n3080);
+    store(&a[889], n3120);
+}
+/// Task 20 `f_5^1,7,6^1..10+…`: 69 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr6 = load(&a[277]);
+    let w5_0 = load(&a[520]);
+    let w5_4 = load(&a[528]);
+    let v6_5 = load(&a[532]);
+    let f5_1_t3 = load(&a[556]);
+    let f5_1_t7 = load(&a[559]);
+    let w6_5 = load(&a[561]);
+    let v6_0 = load(&a[627]);
+    let v6_3 = load(&a[631]);
+    let v6_t5 = load(&a[632]);
+    let w6_0 = load(&a[634]);
+    let w6_1 = load(&a[637]);
+    let w6_3 = load(&a[638]);
+    let w6_t5 = load(&a[639]);
+    let w6_2 = load(&a[640]);
+    let n1951 = load(&a[642]);
+    let wd6_t4 = load(&a[643]);
+    let n1971 = load(&a[644]);
+    let wd6_2 = load(&a[645]);
+    let f6_1_t2 = load(&a[656]);
+    let f6_1_t3 = load(&a[657]);
+    let f6_1_t7 = load(&a[660]);
+    let f6_1_t8 = load(&a[661]);
+    let f6_1_t10 = load(&a[663]);
+    let f5_1_t12 = f5_1_t3 * f5_1_t7;
+    let f5_1_t20 = w5_0 * f5_1_t3;
+    let n1718 = f5_1_t20 - f5_1_t12;
+    let v6_4 = -v6_t5;
+    let wd6_t2 = qdr6 * v6_t5;
+    let wd6_3 = wd6_t4 - wd6_t2;
+    let wd6_4 = qdr6 * n1951 + n1971;
+    let e6_3 = v6_3 - w6_3;
+    let e6_4 = w6_t5 - v6_t5;
+    let e6_5 = v6_5 - w6_5;
+    let f6_1_t1 = 0.5 * v6_0;
+    let f6_1_t4 = 0.5 * v6_3;
+    let f6_1_t5 = 0.5 * v6_4;
+    let f6_1_t6 = 0.5 * v6_5;
+    let f6_1_t9 = w6_2 * f6_1_t2;
+    let n2002 = f6_1_t10 - f6_1_t9;
+    let f6_1_t11 = w6_2 * f6_1_t1;
+    let f6_1_t12 = w6_0 * f6_1_t3;
+    let n2006 = f6_1_t11 - f6_1_t12;
+    let f6_1_t13 = f6_1_t1 * f6_1_t7;
+    let f6_1_t14 = w6_0 * f6_1_t2;
+    let f6_1_t16 = w6_1 * f6_1_t6;
+    let f6_1_t17 = f6_1_t3 * f6_1_t8;
+    let f6_1_t18 = w6_3 * f6_1_t2;
+    let n2032 = w6_0 * f6_1_t5;
+    let f6_1_1 = f6_1_t11 + f6_1_t12;
+    let f6_1_2 = f6_1_t13 - f6_1_t14;
+    let f6_2_t1 = w6_1 * f6_1_t1;
+    let f6_2_2 = f6_1_t14 + f6_2_t1;
+    let f6_3_2 = wd6_2 + (f6_1_t13 + f6_1_t14);
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t4 = 2.0 * f6_4_t2;
+    let n2093 = -2.0 * f6_4_t2;
+    let f6_5_t3 = 2.0 * f6_1_t14;
+    let n2099 = f6_2_t1 + (f6_1_t13 + f6_5_t3);
+    let n2119 = f6_1_t13 - f6_2_t1;
+    let f6_7_t1 = w5_4 * f6_1_t1;
+    let f6_7_t3 = w6_3 * f6_1_t3;
+    let f6_7_t6 = 2.0 * (w6_2 * f6_1_t4);
+    let f6_7_t7 = w6_5 * f6_1_t1 + f6_1_t17 + f6_7_t6;
+    let f6_7_t8 = 2.0 * (w6_0 * f6_1_t6);
+    let n2182 = f6_7_t1 + (f6_7_t7 - f6_7_t8);
+    let f6_7_4 = wd6_2 + f6_5_t3;
+    let n2196 = e6_4 * f6_7_4;
+    let n2224 = f6_1_t6 * f6_1_t7;
+    let n2245 = wd6_t2 - wd6_t4;
+    let f6_8_3 = f6_2_t1 - f6_1_t13 - wd6_2;
+    let n2294 = f6_7_t8 - f6_7_t7 - f6_7_t1;
+    let f6_10_1 = w6_3 * f6_1_t6 + f6_1_t6 * f6_1_t8;
+    let f6_10_4 = wd6_4 + (f6_7_t3 + (f6_1_t17 + f6_7_t6 - f6_7_t8));
+    let n2359 = e6_4 * f6_10_4;
+    let wd7_t3 = wd6_4 + 0.088 * wd6_2;
+    store(&a[564], f5_1_t12);
+    store(&a[568], f5_1_t20);
+    store(&a[595], n1718);
+    store(&a[648], wd6_3);
+    store(&a[649], wd6_4);
+    store(&a[653], e6_3);
+    store(&a[654], e6_4);
+    store(&a[655], e6_5);
+    store(&a[658], f6_1_t4);
+    store(&a[659], f6_1_t5);
+    store(&a[662], f6_1_t9);
+    store(&a[664], n2002);
+    store(&a[665], f6_1_t11);
+    store(&a[666], f6_1_t12);
+    store(&a[667], n2006);
+    store(&a[668], f6_1_t16);
+    store(&a[669], f6_1_t18);
+    store(&a[670], n2032);
+    store(&a[671], f6_1_1);
+    store(&a[672], f6_1_2);
+    store(&a[675], f6_2_2);
+    store(&a[678], f6_3_2);
+    store(&a[679], f6_4_t1);
+    store(&a[681], f6_4_t4);
+    store(&a[686], n2093);
+    store(&a[689], n2099);
+    store(&a[693], n2119);
+    store(&a[696], f6_7_t3);
+    store(&a[699], n2182);
+    store(&a[702], f6_7_4);
+    store(&a[705], n2196);
+    store(&a[706], n2224);
+    store(&a[707], n2245);
+    store(&a[710], f6_8_3);
+    store(&a[715], n2294);
+    store(&a[719], f6_10_1);
+    store(&a[720], f6_10_4);
+    store(&a[723], n2359);
+    store(&a[746], wd7_t3);
+}
+/// Task 21 `f_5^1..10+adot_5^1,4,7..10+F_5+…`: 100 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_4 = load(&a[92]);
+    let a5_1 = load(&a[159]);
+    let a5_2 = load(&a[160]);
+    let a5_3 = load(&a[161]);
+    let a5_4 = load(&a[162]);
+    let a5_5 = load(&a[163]);
+    let a5_6 = load(&a[164]);
+    let a5_7 = load(&a[165]);
+    let a5_8 = load(&a[166]);
+    let a5_9 = load(&a[167]);
+    let a5_10 = load(&a[168]);
+    let v5_0 = load(&a[504]);
+    let v5_t5 = load(&a[507]);
+    let v5_t10 = load(&a[516]);
+    let w5_0 = load(&a[520]);
+    let w5_t5 = load(&a[523]);
+    let w5_3 = load(&a[527]);
+    let w5_4 = load(&a[528]);
+    let w5_t10 = load(&a[530]);
+    let w5_2 = load(&a[531]);
+    let wd5_5 = load(&a[543]);
+    let wd5_2 = load(&a[544]);
+    let wd5_0 = load(&a[545]);
+    let wd5_1 = load(&a[546]);
+    let wd5_3 = load(&a[547]);
+    let e5_3 = load(&a[552]);
+    let e5_4 = load(&a[553]);
+    let f5_1_t1 = load(&a[554]);
+    let f5_1_t2 = load(&a[555]);
+    let f5_1_t3 = load(&a[556]);
+    let f5_1_t6 = load(&a[558]);
+    let f5_1_t8 = load(&a[560]);
+    let w6_5 = load(&a[561]);
+    let f5_1_t12 = load(&a[564]);
+    let f5_1_t16 = load(&a[566]);
+    let f5_1_t20 = load(&a[568]);
+    let f5_4_2 = load(&a[577]);
+    let n1617 = load(&a[579]);
+    let f5_5_t1 = load(&a[580]);
+    let n1627 = load(&a[581]);
+    let f5_6_0 = load(&a[586]);
+    let n1716 = load(&a[594]);
+    let n1718 = load(&a[595]);
+    let f5_7_t7 = load(&a[597]);
+    let n1763 = load(&a[605]);
+    let n1771 = load(&a[606]);
+    let n1825 = load(&a[613]);
+    let n1839 = load(&a[614]);
+    let n1895 = load(&a[620]);
+    let n1899 = load(&a[621]);
+    let n3076 = load(&a[877]);
+    let n3083 = load(&a[879]);
+    let e5_0 = v5_0 - w5_0;
+    let e5_1 = w5_t5 - v5_t5;
+    let e5_5 = w5_t10 - v5_t10;
+    let f5_1_t9 = w5_2 * f5_1_t2;
+    let f5_1_t10 = w5_t5 * f5_1_t3;
+    let f5_1_t11 = w5_2 * f5_1_t1;
+    let f5_1_t15 = w5_4 * f5_1_t3;
+    let f5_1_1 = f5_1_t11 + f5_1_t20;
+    let n1573 = e5_1 * f5_1_1;
+    let f5_2_0 = f5_1_t10 - f5_1_t9;
+    let f5_2_1 = wd5_1 + (f5_1_t11 + f5_1_t12);
+    let f5_3_1 = f5_1_t12 - f5_1_t11;
+    let f5_4_0 = wd5_1 + (f5_1_t12 - f5_1_t20);
+    let f5_4_1 = wd5_0 - 2.0 * f5_1_t10;
+    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + n1617));
+    let f5_5_1 = f5_5_t1 + n1627;
+    let f5_5_t3 = 2.0 * f5_1_t9;
+    let f5_5_2 = wd5_0 - f5_5_t3;
+    let f5_6_t3 = 2.0 * f5_1_t11;
+    let f5_7_4 = wd5_2 + n1716;
+    let f5_7_5 = n1718 + f5_7_t7;
+    let n1730 = e5_4 * f5_7_4;
+    let n1732 = e5_5 * f5_7_5;
+    let f5_8_t1 = f5_1_t3 * w6_5;
+    let f5_8_4 = f5_5_t1 - n1763;
+    let f5_8_t3 = 2.0 * f5_1_t16;
+    let f5_8_t4 = 2.0 * (w5_t5 * f5_1_t6);
+    let f5_8_0 = wd5_5 + n1771;
+    let f5_8_2 = f5_8_t3 - f5_1_t15 + f5_8_t4 - f5_8_t1 - wd5_3;
+    let n1794 = e5_4 * f5_8_4;
+    let n1796 = e5_5 * f5_4_1;
+    let f5_9_5 = f5_5_t1 + n1825;
+    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t15 - f5_8_t3 - f5_8_t4));
+    let f5_9_3 = wd5_1 + f5_6_t3;
+    let f5_9_4 = f5_5_t3 + n1839;
+    let n1851 = e5_3 * f5_9_3;
+    let n1853 = e5_4 * f5_9_4;
+    let n1855 = e5_5 * f5_9_5;
+    let f5_10_1 = w5_3 * f5_1_t6 + f5_1_t6 * f5_1_t8;
+    let f5_10_3 = wd5_3 + (-2.0 * f5_1_t16 - f5_8_t4);
+    let f5_10_5 = wd5_5 + n1895;
+    let n1902 = e5_1 * f5_10_1 + n1899 + e5_3 * f5_10_3;
+    let n1905 = e5_5 * f5_10_5;
+    let n3059 = a5_2 * f5_2_0;
+    let n3092 = a5_9 * f5_9_4;
+    let n3107 = a5_4 * f5_4_2 + a5_5 * f5_5_2;
+    let n3109 = a5_3 * f5_3_1 + (a5_1 * f5_1_1 + a5_2 * f5_2_1)
+        + (a5_4 * f5_4_1 + a5_5 * f5_5_1);
+    let n3113 = a5_6 * f5_6_0 + a5_8 * f5_8_0;
+    let n3117 = a5_7 * f5_7_4 + a5_8 * f5_8_4;
+    let n3119 = a5_9 * f5_9_1 + a5_10 * f5_10_1;
+    let n3127 = n3076 - n3083 + (a5_9 * f5_9_3 + a5_10 * f5_10_3);
+    let n3129 = a5_7 * f5_7_5 + a5_8 * f5_4_1 + (a5_9 * f5_9_5 + a5_10 * f5_10_5);
+    store(&a[549], e5_0);
+    store(&a[550], e5_1);
+    store(&a[562], f5_1_t9);
+    store(&a[563], f5_1_t10);
+    store(&a[569], n1573);
+    store(&a[571], f5_2_0);
+    store(&a[572], f5_2_1);
+    store(&a[574], f5_3_1);
+    store(&a[578], f5_4_0);
+    store(&a[582], f5_5_1);
+    store(&a[584], f5_5_2);
+    store(&a[587], f5_6_t3);
+    store(&a[602], n1730);
+    store(&a[603], n1732);
+    store(&a[607], f5_8_0);
+    store(&a[608], f5_8_2);
+    store(&a[611], n1794);
+    store(&a[612], n1796);
+    store(&a[616], f5_9_1);
+    store(&a[617], n1851);
+    store(&a[618], n1853);
+    store(&a[619], n1855);
+    store(&a[622], n1902);
+    store(&a[624], n1905);
+    store(&a[875], n3059);
+    store(&a[881], n3092);
+    store(&a[884], n3107);
+    store(&a[885], n3109);
+    store(&a[886], n3113);
+    store(&a[887], n3117);
+    store(&a[888], n3119);
+    store(&a[890], n3127);
+    store(&a[891], n3129);
+    store(&a[239], adot5_4);
+}
+/// Task 22 `f_6^1..2,4..9+F_6+…`: 43 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_1 = load(&a[169]);
+    let a6_2 = load(&a[170]);
+    let a6_3 = load(&a[171]);
+    let a6_4 = load(&a[172]);
+    let a6_5 = load(&a[173]);
+    let a6_6 = load(&a[174]);
+    let a6_7 = load(&a[175]);
+    let a6_8 = load(&a[176]);
+    let a6_9 = load(&a[177]);
+    let a6_10 = load(&a[178]);
+    let w6_2 = load(&a[640]);
+    let wd6_0 = load(&a[646]);
+    let wd6_1 = load(&a[647]);
+    let e6_4 = load(&a[654]);
+    let f6_1_t2 = load(&a[656]);
+    let f6_1_t3 = load(&a[657]);
+    let f6_1_t7 = load(&a[660]);
+    let f6_1_t9 = load(&a[662]);
+    let f6_1_t10 = load(&a[663]);
+    let n2002 = load(&a[664]);
+    let f6_1_t11 = load(&a[665]);
+    let f6_1_t12 = load(&a[666]);
+    let f6_4_t1 = load(&a[679]);
+    let f6_4_t4 = load(&a[681]);
+    let n2093 = load(&a[686]);
+    let f6_7_t9 = load(&a[700]);
+    let f6_7_4 = load(&a[702]);
+    let f6_10_4 = load(&a[720]);
+    let f6_1_0 = wd6_0 + n2002;
+    let f6_3_0 = f6_1_t9 + f6_1_t10;
+    let f6_4_t3 = f6_1_t2 * f6_1_t7;
+    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
+    let f6_4_t5 = 2.0 * f6_1_t12;
+    let f6_5_t1 = f6_1_t3 * f6_1_t7;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let f6_5_1 = f6_5_t2 - f6_4_t4;
+    let f6_5_t4 = 2.0 * f6_1_t9;
+    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t10 - f6_5_t4));
+    let f6_6_2 = wd6_1 + 2.0 * f6_1_t11;
+    let f6_7_5 = f6_4_t5 + f6_7_t9;
+    let f6_8_4 = n2093 - f6_5_t2;
+    let f6_8_5 = wd6_0 + (f6_1_t10 - f6_5_t1);
+    let n2256 = e6_4 * f6_8_4;
+    let n2285 = f6_4_t1 + f6_4_t4;
+    let f6_9_4 = f6_5_t4 - wd6_0;
+    let n2313 = e6_4 * f6_9_4;
+    let n2963 = a6_6 * f6_6_2;
+    let n2979 = a6_9 * f6_6_2;
+    let n2990 = a6_3 * f6_3_0 + (a6_1 * f6_1_0 - a6_2 * f6_3_0);
+    let n2995 = a6_4 * f6_4_2 + a6_5 * f6_5_2;
+    let n3005 = a6_7 * f6_7_4 + a6_8 * f6_8_4;
+    let n3006 = a6_7 * f6_7_5 + a6_8 * f6_8_5;
+    let n3010 = a6_9 * f6_9_4 + a6_10 * f6_10_4;
+    store(&a[673], f6_1_0);
+    store(&a[674], f6_3_0);
+    store(&a[680], f6_4_t3);
+    store(&a[682], f6_4_2);
+    store(&a[683], f6_4_t5);
+    store(&a[687], f6_5_t2);
+    store(&a[688], f6_5_1);
+    store(&a[691], f6_5_2);
+    store(&a[694], f6_6_2);
+    store(&a[703], f6_7_5);
+    store(&a[711], f6_8_5);
+    store(&a[712], n2256);
+    store(&a[713], n2285);
+    store(&a[718], n2313);
+    store(&a[853], n2963);
+    store(&a[855], n2979);
+    store(&a[856], n2990);
+    store(&a[857], n2995);
+    store(&a[862], n3005);
+    store(&a[863], n3006);
+    store(&a[866], n3010);
+}
+/// Task 23 `f_5^7,9,6^1,4..10+F_5..6+…`: 55 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_9 = load(&a[167]);
+    let a5_10 = load(&a[168]);
+    let a6_4 = load(&a[172]);
+    let a6_5 = load(&a[173]);
+    let a6_6 = load(&a[174]);
+    let a6_7 = load(&a[175]);
+    let a6_8 = load(&a[176]);
+    let a6_9 = load(&a[177]);
+    let a6_10 = load(&a[178]);
+    let wd5_4 = load(&a[548]);
+    let e5_4 = load(&a[553]);
+    let f5_1_t17 = load(&a[567]);
+    let n1689 = load(&a[590]);
+    let f5_7_t3 = load(&a[591]);
+    let f5_7_t6 = load(&a[593]);
+    let w6_1 = load(&a[637]);
+    let wd6_2 = load(&a[645]);
+    let wd6_1 = load(&a[647]);
+    let e6_1 = load(&a[651]);
+    let f6_1_t2 = load(&a[656]);
+    let f6_1_t4 = load(&a[658]);
+    let f6_1_t5 = load(&a[659]);
+    let f6_1_t7 = load(&a[660]);
+    let f6_1_t8 = load(&a[661]);
+    let f6_1_t18 = load(&a[669]);
+    let n2032 = load(&a[670]);
+    let f6_4_t1 = load(&a[679]);
+    let f6_4_t3 = load(&a[680]);
+    let f6_4_t5 = load(&a[683]);
+    let f6_5_t2 = load(&a[687]);
+    let n2099 = load(&a[689]);
+    let n2119 = load(&a[693]);
+    let n2285 = load(&a[713]);
+    let n2990 = load(&a[856]);
+    let n3006 = load(&a[863]);
+    let f5_7_2 = wd5_4 + (f5_7_t3 + (f5_1_t17 + f5_7_t6 - n1689));
+    let f5_10_4 = wd5_4 + (f5_7_t3 + (f5_7_t6 + 2.0 * f5_1_t17));
+    let n1903 = e5_4 * f5_10_4;
+    let f6_1_t19 = f6_1_t4 * f6_1_t7;
+    let f6_4_0 = wd6_1 - f6_4_t5;
+    let f6_5_0 = wd6_2 + n2099;
+    let f6_6_0 = 2.0 * f6_4_t1 - f6_5_t2;
+    let f6_6_1 = wd6_2 + n2119;
+    let n2124 = e6_1 * f6_6_1;
+    let f6_7_t2 = f6_1_t2 * f6_1_t8;
+    let f6_7_0 = f6_1_t5 * f6_1_t7 + w6_1 * f6_1_t5;
+    let f6_7_t4 = 2.0 * f6_1_t19;
+    let f6_7_t5 = 2.0 * n2032;
+    let f6_7_1 = wd5_4 - (f6_7_t2 + (f6_1_t18 + f6_7_t4 + f6_7_t5));
+    let n2190 = e6_1 * f6_7_1;
+    let f6_8_0 = f6_7_t2 + (f6_7_t5 + (f6_1_t18 + f6_1_t19)) - w6_1 * f6_1_t4 - wd5_4;
+    let f6_9_5 = f6_4_t3 - n2285;
+    let f6_10_5 = f6_7_t4 + f6_7_t5 - wd5_4;
+    let n2977 = a6_9 * f6_7_0;
+    let n2996 = n2990 + (a6_4 * f6_4_0 + a6_5 * f6_5_0);
+    let n3000 = a6_6 * f6_6_1 + a6_7 * f6_7_1;
+    let n3002 = a6_8 * f6_8_0 + (a6_6 * f6_6_0 + a6_7 * f6_7_0);
+    let n3017 = n3006 + (a6_9 * f6_9_5 + a6_10 * f6_10_5);
+    let n3087 = a5_9 * f5_10_4;
+    let n3097 = a5_10 * f5_10_4;
+    store(&a[598], f5_7_2);
+    store(&a[615], f5_10_4);
+    store(&a[623], n1903);
+    store(&a[684], f6_4_0);
+    store(&a[690], f6_5_0);
+    store(&a[692], f6_6_0);
+    store(&a[695], n2124);
+    store(&a[697], f6_7_0);
+    store(&a[704], n2190);
+    store(&a[708], f6_8_0);
+    store(&a[714], f6_9_5);
+    store(&a[721], f6_10_5);
+    store(&a[854], n2977);
+    store(&a[858], n2996);
+    store(&a[859], n3000);
+    store(&a[860], n3002);
+    store(&a[868], n3017);
+    store(&a[880], n3087);
+    store(&a[882], n3097);
+}
+/// Task 24 `f_5^1,3,5..6+adot_5^1,3,5,7..8+F_5`: 38 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_1 = load(&a[89]);
+    let a5_1 = load(&a[159]);
+    let a5_3 = load(&a[161]);
+    let a5_4 = load(&a[162]);
+    let a5_5 = load(&a[163]);
+    let a5_6 = load(&a[164]);
+    let a5_7 = load(&a[165]);
+    let a5_8 = load(&a[166]);
+    let wd5_2 = load(&a[544]);
+    let wd5_0 = load(&a[545]);
+    let wd5_1 = load(&a[546]);
+    let e5_0 = load(&a[549]);
+    let e5_2 = load(&a[551]);
+    let f5_1_t9 = load(&a[562]);
+    let f5_1_t10 = load(&a[563]);
+    let f5_1_t12 = load(&a[564]);
+    let n1542 = load(&a[565]);
+    let f5_1_t20 = load(&a[568]);
+    let n1573 = load(&a[569]);
+    let n1575 = load(&a[570]);
+    let f5_4_0 = load(&a[578]);
+    let n1629 = load(&a[583]);
+    let f5_6_t3 = load(&a[587]);
+    let f5_7_2 = load(&a[598]);
+    let f5_8_2 = load(&a[608]);
+    let n3059 = load(&a[875]);
+    let n3087 = load(&a[880]);
+    let n3101 = load(&a[883]);
+    let n3107 = load(&a[884]);
+    let n3113 = load(&a[886]);
+    let n3120 = load(&a[889]);
+    let f5_1_0 = wd5_0 - (f5_1_t9 + f5_1_t10);
+    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + n1573 + n1575));
+    let f5_3_0 = f5_1_t9 - f5_1_t10;
+    let f5_3_2 = wd5_2 + n1542;
+    let n1594 = e5_0 * f5_3_0;
+    let n1597 = e5_2 * f5_3_2;
+    let f5_5_0 = wd5_2 + n1629;
+    let n1634 = e5_0 * f5_5_0;
+    let f5_6_2 = wd5_1 + (f5_1_t20 + (f5_1_t12 + f5_6_t3));
+    let n1726 = e5_2 * f5_7_2;
+    let n1789 = e5_2 * f5_8_2;
+    let n3130 = a5_3 * f5_3_0 + (a5_1 * f5_1_0 + n3059) + (a5_4 * f5_4_0 + a5_5 * f5_5_0)
+        + (n3113 - n3087);
+    let n3132 = a5_3 * f5_3_2 + n3101 + n3107
+        + (a5_8 * f5_8_2 + (a5_6 * f5_6_2 + a5_7 * f5_7_2) + n3120);
+    store(&a[575], n1594);
+    store(&a[576], n1597);
+    store(&a[585], n1634);
+    store(&a[589], f5_6_2);
+    store(&a[600], n1726);
+    store(&a[609], n1789);
+    store(&a[892], n3130);
+    store(&a[893], n3132);
+    store(&a[236], adot5_1);
+}
+/// Task 25 `adot_5^2..3,5..6,8..9`: 43 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_2 = load(&a[90]);
+    let p5_3 = load(&a[91]);
+    let p5_5 = load(&a[93]);
+    let p5_6 = load(&a[94]);
+    let p5_8 = load(&a[96]);
+    let p5_9 = load(&a[97]);
+    let e5_0 = load(&a[549]);
+    let e5_1 = load(&a[550]);
+    let e5_2 = load(&a[551]);
+    let f5_2_0 = load(&a[571]);
+    let f5_2_1 = load(&a[572]);
+    let n1586 = load(&a[573]);
+    let f5_3_1 = load(&a[574]);
+    let n1594 = load(&a[575]);
+    let n1597 = load(&a[576]);
+    let f5_5_1 = load(&a[582]);
+    let f5_5_2 = load(&a[584]);
+    let n1634 = load(&a[585]);
+    let f5_6_0 = load(&a[586]);
+    let f5_6_1 = load(&a[588]);
+    let f5_6_2 = load(&a[589]);
+    let f5_9_2 = load(&a[604]);
+    let f5_8_0 = load(&a[607]);
+    let n1789 = load(&a[609]);
+    let n1791 = load(&a[610]);
+    let n1794 = load(&a[611]);
+    let n1796 = load(&a[612]);
+    let f5_10_4 = load(&a[615]);
+    let f5_9_1 = load(&a[616]);
+    let n1851 = load(&a[617]);
+    let n1853 = load(&a[618]);
+    let n1855 = load(&a[619]);
+    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + n1586));
+    let adot5_3 = -(p5_3 * (n1594 + e5_1 * f5_3_1 + n1597));
+    let adot5_5 = -(p5_5 * (n1634 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
+    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
+    let adot5_8 = -(p5_8
+        * (e5_0 * f5_8_0 - e5_1 * f5_9_2 + n1789 - n1791 + n1794 + n1796));
+    let adot5_9 = -(p5_9
+        * (e5_1 * f5_9_1 - e5_0 * f5_10_4 + e5_2 * f5_9_2 + n1851 + n1853 + n1855));
+    store(&a[237], adot5_2);
+    store(&a[238], adot5_3);
+    store(&a[240], adot5_5);
+    store(&a[241], adot5_6);
+    store(&a[243], adot5_8);
+    store(&a[244], adot5_9);
+}
+/// Task 26 `f_6^1..2,7..10+adot_6^2,10+F_6+…`: 53 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_2 = load(&a[100]);
+    let a6_2 = load(&a[170]);
+    let a6_7 = load(&a[175]);
+    let a6_8 = load(&a[176]);
+    let a6_9 = load(&a[177]);
+    let a6_10 = load(&a[178]);
+    let w5_4 = load(&a[528]);
+    let w6_5 = load(&a[561]);
+    let v6_0 = load(&a[627]);
+    let v6_2 = load(&a[633]);
+    let w6_0 = load(&a[634]);
+    let w6_2 = load(&a[640]);
+    let wd6_1 = load(&a[647]);
+    let wd6_3 = load(&a[648]);
+    let wd6_4 = load(&a[649]);
+    let e6_1 = load(&a[651]);
+    let f6_1_t2 = load(&a[656]);
+    let f6_1_t5 = load(&a[659]);
+    let n2006 = load(&a[667]);
+    let f6_1_t16 = load(&a[668]);
+    let f6_3_0 = load(&a[674]);
+    let f6_2_2 = load(&a[675]);
+    let f6_4_t1 = load(&a[679]);
+    let f6_4_t3 = load(&a[680]);
+    let f6_5_t2 = load(&a[687]);
+    let f6_7_t3 = load(&a[696]);
+    let n2182 = load(&a[699]);
+    let n2224 = load(&a[706]);
+    let n2245 = load(&a[707]);
+    let f6_8_3 = load(&a[710]);
+    let n2294 = load(&a[715]);
+    let f6_10_1 = load(&a[719]);
+    let n2963 = load(&a[853]);
+    let n2979 = load(&a[855]);
+    let e6_0 = v6_0 - w6_0;
+    let e6_2 = v6_2 - w6_2;
+    let f6_1_t15 = w5_4 * f6_1_t2;
+    let f6_2_1 = wd6_1 + n2006;
+    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_2 = -(p6_2 * (e6_1 * f6_2_1 - adot6_2_t1 + e6_2 * f6_2_2));
+    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
+    let f6_7_2 = wd6_4 + (f6_7_t3 + n2182);
+    let f6_8_t1 = w6_5 * f6_1_t2;
+    let f6_8_t2 = 2.0 * (w6_2 * f6_1_t5);
+    let f6_8_2 = n2224 + (f6_8_t2 - f6_1_t15 - f6_1_t16 - f6_8_t1) + n2245;
+    let f6_9_0 = n2294 - f6_7_t3 - wd6_4;
+    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t15 - f6_8_t2 + 2.0 * f6_1_t16));
+    let f6_10_0 = w6_5 * f6_1_t5 + w5_4 * f6_1_t5;
+    let n2356 = e6_0 * f6_10_0 + e6_1 * f6_10_1;
+    let n2950 = a6_2 * f6_2_2;
+    let n3003 = a6_8 * f6_8_2 + (n2963 + a6_7 * f6_7_2);
+    let n3007 = a6_9 * f6_9_0 + a6_10 * f6_10_0;
+    let n3008 = a6_9 * f6_9_1 + a6_10 * f6_10_1;
+    let n3015 = a6_7 * f6_7_3 + a6_8 * f6_8_3 + (n2979 + a6_10 * f6_9_1);
+    store(&a[650], e6_0);
+    store(&a[652], e6_2);
+    store(&a[676], f6_2_1);
+    store(&a[677], adot6_2_t1);
+    store(&a[698], f6_7_3);
+    store(&a[701], f6_7_2);
+    store(&a[709], f6_8_2);
+    store(&a[716], f6_9_0);
+    store(&a[717], f6_9_1);
+    store(&a[722], n2356);
+    store(&a[852], n2950);
+    store(&a[861], n3003);
+    store(&a[864], n3007);
+    store(&a[865], n3008);
+    store(&a[867], n3015);
+    store(&a[247], adot6_2);
+}
+/// Task 27 `adot_6^1,3..10`: 72 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_1 = load(&a[99]);
+    let p6_3 = load(&a[101]);
+    let p6_4 = load(&a[102]);
+    let p6_5 = load(&a[103]);
+    let p6_6 = load(&a[104]);
+    let p6_7 = load(&a[105]);
+    let p6_8 = load(&a[106]);
+    let p6_9 = load(&a[107]);
+    let p6_10 = load(&a[108]);
+    let e6_0 = load(&a[650]);
+    let e6_1 = load(&a[651]);
+    let e6_2 = load(&a[652]);
+    let e6_3 = load(&a[653]);
+    let e6_5 = load(&a[655]);
+    let f6_1_1 = load(&a[671]);
+    let f6_1_2 = load(&a[672]);
+    let f6_1_0 = load(&a[673]);
+    let adot6_2_t1 = load(&a[677]);
+    let f6_3_2 = load(&a[678]);
+    let f6_4_2 = load(&a[682]);
+    let f6_4_0 = load(&a[684]);
+    let f6_4_1 = load(&a[685]);
+    let f6_5_1 = load(&a[688]);
+    let f6_5_0 = load(&a[690]);
+    let f6_5_2 = load(&a[691]);
+    let f6_6_0 = load(&a[692]);
+    let f6_6_2 = load(&a[694]);
+    let n2124 = load(&a[695]);
+    let f6_7_0 = load(&a[697]);
+    let f6_7_3 = load(&a[698]);
+    let f6_7_2 = load(&a[701]);
+    let f6_7_5 = load(&a[703]);
+    let n2190 = load(&a[704]);
+    let n2196 = load(&a[705]);
+    let f6_8_0 = load(&a[708]);
+    let f6_8_2 = load(&a[709]);
+    let f6_8_3 = load(&a[710]);
+    let f6_8_5 = load(&a[711]);
+    let n2256 = load(&a[712]);
+    let f6_9_5 = load(&a[714]);
+    let f6_9_0 = load(&a[716]);
+    let f6_9_1 = load(&a[717]);
+    let n2313 = load(&a[718]);
+    let f6_10_5 = load(&a[721]);
+    let n2356 = load(&a[722]);
+    let n2359 = load(&a[723]);
+    let adot6_1_t1 = e6_1 * f6_1_1;
+    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + adot6_1_t1 + e6_2 * f6_1_2));
+    let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + e6_2 * f6_3_2));
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
+    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + n2124 + e6_2 * f6_6_2));
+    let adot6_7 = -(p6_7
+        * (e6_0 * f6_7_0 + n2190 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + n2196
+            + e6_5 * f6_7_5));
+    let adot6_8 = -(p6_8
+        * (e6_0 * f6_8_0 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + n2256 + e6_5 * f6_8_5));
+    let adot6_9 = -(p6_9
+        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + e6_3 * f6_6_2 + n2313
+            + e6_5 * f6_9_5));
+    let adot6_10 = -(p6_10 * (n2356 + e6_3 * f6_9_1 + n2359 + e6_5 * f6_10_5));
+    store(&a[246], adot6_1);
+    store(&a[248], adot6_3);
+    store(&a[249], adot6_4);
+    store(&a[250], adot6_5);
+    store(&a[251], adot6_6);
+    store(&a[252], adot6_7);
+    store(&a[253], adot6_8);
+    store(&a[254], adot6_9);
+    store(&a[255], adot6_10);
+}
+/// Task 28 `f_7^1..2,4..8+F_7+…`: 36 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let a7_1 = load(&a[179]);
     let a7_2 = load(&a[180]);
+    let a7_3 = load(&a[181]);
+    let a7_6 = load(&a[184]);
+    let w7_0 = load(&a[732]);
+    let w7_1 = load(&a[733]);
+    let w7_2 = load(&a[738]);
+    let n2434 = load(&a[739]);
+    let wd7_t1 = load(&a[740]);
+    let n2442 = load(&a[742]);
+    let wd7_t2 = load(&a[743]);
+    let f7_1_t1 = load(&a[755]);
+    let f7_1_t3 = load(&a[756]);
+    let f7_1_t6 = load(&a[758]);
+    let f7_1_t7 = load(&a[759]);
+    let f7_1_t9 = load(&a[760]);
+    let n2503 = load(&a[762]);
+    let f7_1_t15 = load(&a[763]);
+    let wd7_0 = n2434 + n2442;
+    let wd7_1 = wd7_t2 - wd7_t1;
+    let f7_1_t12 = w7_2 * f7_1_t1;
+    let f7_1_t13 = w7_0 * f7_1_t3;
+    let f7_1_t14 = f7_1_t1 * f7_1_t7;
+    let n2510 = f7_1_t14 + f7_1_t15;
+    let f7_1_t19 = f7_1_t1 * f7_1_t9;
+    let f7_1_1 = f7_1_t12 + f7_1_t13;
+    let f7_1_2 = f7_1_t14 - f7_1_t15;
+    let f7_1_0 = wd7_0 + n2503;
+    let f7_2_t1 = w7_1 * f7_1_t1;
+    let f7_2_2 = f7_1_t15 + f7_2_t1;
+    let f7_2_1 = wd7_1 + (f7_1_t12 - f7_1_t13);
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    let f7_4_t4 = 2.0 * f7_4_t2;
+    let f7_4_t5 = 2.0 * f7_1_t13;
+    let f7_5_t2 = 2.0 * (w7_2 * f7_1_t3);
+    let f7_5_t3 = 2.0 * f7_1_t15;
+    let n2599 = f7_1_t14 + f7_5_t3;
+    let n2620 = f7_1_t14 - f7_2_t1;
+    let f7_6_2 = wd7_1 + 2.0 * f7_1_t12;
+    let f7_7_t7 = 2.0 * (w7_0 * f7_1_t6);
+    let n2681 = wd7_t1 - wd7_t2;
+    let n2721 = f7_1_t6 * f7_1_t7;
+    let f7_8_t2 = f7_1_t3 * f7_1_t9;
+    let n2744 = f7_2_t1 - f7_1_t14;
+    let n2884 = a7_6 * f7_6_2;
+    let n2912 = a7_1 * f7_1_1 + a7_2 * f7_2_1 - a7_3 * f7_1_1;
+    store(&a[748], wd7_0);
+    store(&a[749], wd7_1);
+    store(&a[764], n2510);
+    store(&a[768], f7_1_t19);
+    store(&a[770], f7_1_1);
+    store(&a[771], f7_1_2);
+    store(&a[772], f7_1_0);
+    store(&a[773], f7_2_t1);
+    store(&a[775], f7_2_2);
+    store(&a[776], f7_2_1);
+    store(&a[779], f7_4_t2);
+    store(&a[781], f7_4_t4);
+    store(&a[783], f7_4_t5);
+    store(&a[786], f7_5_t2);
+    store(&a[788], f7_5_t3);
+    store(&a[789], n2599);
+    store(&a[796], n2620);
+    store(&a[798], f7_6_2);
+    store(&a[807], f7_7_t7);
+    store(&a[808], n2681);
+    store(&a[814], n2721);
+    store(&a[815], f7_8_t2);
+    store(&a[818], n2744);
+    store(&a[839], n2884);
+    store(&a[846], n2912);
+}
+/// Task 29 `wd_7+f_7^3..10+F_6..7`: 46 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let a7_3 = load(&a[181]);
     let a7_4 = load(&a[182]);
     let a7_5 = load(&a[183]);
@@ -2497,857 +2589,913 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let a7_8 = load(&a[186]);
     let a7_9 = load(&a[187]);
     let a7_10 = load(&a[188]);
-    let qdr7 = load(&a[283]);
-    let f7_1_1 = load(&a[834]);
-    let f7_1_2 = load(&a[835]);
-    let f7_1_0 = load(&a[836]);
-    let f7_3_0 = load(&a[839]);
-    let f7_2_2 = load(&a[840]);
-    let f7_2_1 = load(&a[841]);
-    let f7_3_2 = load(&a[843]);
-    let f7_4_2 = load(&a[848]);
-    let f7_4_0 = load(&a[850]);
-    let f7_4_1 = load(&a[851]);
-    let f7_5_1 = load(&a[854]);
-    let f7_5_0 = load(&a[857]);
-    let f7_5_2 = load(&a[858]);
-    let f7_6_0 = load(&a[859]);
-    let f7_6_1 = load(&a[860]);
-    let f7_6_2 = load(&a[861]);
-    let f7_7_0 = load(&a[864]);
-    let f7_7_3 = load(&a[865]);
-    let f7_7_1 = load(&a[871]);
-    let f7_7_2 = load(&a[872]);
-    let f7_7_4 = load(&a[873]);
-    let f7_7_5 = load(&a[874]);
-    let f7_8_4 = load(&a[877]);
-    let f7_8_0 = load(&a[879]);
-    let f7_8_2 = load(&a[880]);
-    let f7_8_3 = load(&a[881]);
-    let f7_8_5 = load(&a[882]);
-    let f7_9_5 = load(&a[883]);
-    let f7_9_0 = load(&a[885]);
-    let f7_9_1 = load(&a[886]);
-    let f7_9_4 = load(&a[887]);
-    let f7_10_0 = load(&a[888]);
-    let f7_10_2 = load(&a[889]);
-    let f7_10_3 = load(&a[890]);
-    let f7_10_4 = load(&a[891]);
-    let f7_10_5 = load(&a[892]);
-    let s7 = qd7 - qdr7;
-    let F7_1 = a7_1 * f7_1_1 + a7_2 * f7_2_1 - a7_3 * f7_1_1 + a7_4 * f7_4_1
-        + a7_5 * f7_5_1 + a7_6 * f7_6_1 + a7_7 * f7_7_1 + a7_9 * f7_9_1;
-    let F7_0 = a7_1 * f7_1_0 - a7_2 * f7_3_0 + a7_3 * f7_3_0 + a7_4 * f7_4_0
-        + a7_5 * f7_5_0 + a7_6 * f7_6_0 + a7_7 * f7_7_0 + a7_8 * f7_8_0 + a7_9 * f7_9_0
-        + a7_10 * f7_10_0;
-    let F7_2 = a7_1 * f7_1_2 + a7_2 * f7_2_2 + a7_3 * f7_3_2 + a7_4 * f7_4_2
-        + a7_5 * f7_5_2 + a7_6 * f7_6_2 + a7_7 * f7_7_2 + a7_8 * f7_8_2 - a7_9 * f7_7_0
-        + a7_10 * f7_10_2;
-    let F7_3 = a7_7 * f7_7_3 + a7_8 * f7_8_3 + a7_9 * f7_6_2 + a7_10 * f7_10_3;
-    let F7_4 = a7_7 * f7_7_4 + a7_8 * f7_8_4 + a7_9 * f7_9_4 + a7_10 * f7_10_4;
-    let F7_5 = a7_7 * f7_7_5 + a7_8 * f7_8_5 + a7_9 * f7_9_5 + a7_10 * f7_10_5;
-    let tau7 = F7_2 - kd7 * s7;
-    store(&a[893], F7_1);
-    store(&a[894], F7_0);
-    store(&a[895], F7_2);
-    store(&a[896], F7_3);
-    store(&a[897], F7_4);
-    store(&a[898], F7_5);
-    store(&a[195], tau7);
+    let qdr7 = load(&a[278]);
+    let wd6_1 = load(&a[647]);
+    let wd6_3 = load(&a[648]);
+    let X7_02 = load(&a[724]);
+    let X7_00 = load(&a[725]);
+    let v7_3 = load(&a[729]);
+    let n2462 = load(&a[745]);
+    let wd7_2 = load(&a[747]);
+    let wd7_0 = load(&a[748]);
+    let f7_1_t11 = load(&a[761]);
+    let n2510 = load(&a[764]);
+    let f7_4_t2 = load(&a[779]);
+    let f7_4_t4 = load(&a[781]);
+    let f7_5_t2 = load(&a[786]);
+    let f7_5_t3 = load(&a[788]);
+    let f7_5_t4 = load(&a[790]);
+    let n2604 = load(&a[791]);
+    let n2617 = load(&a[794]);
+    let n2620 = load(&a[796]);
+    let f7_7_t2 = load(&a[800]);
+    let f7_7_t5 = load(&a[805]);
+    let f7_7_t6 = load(&a[806]);
+    let f7_7_t7 = load(&a[807]);
+    let f7_10_0 = load(&a[828]);
+    let n2885 = load(&a[840]);
+    let wd7_t4 = qdr7 * v7_3 + (wd6_3 * X7_02 + 0.088 * (wd6_1 * X7_00) + n2462);
+    let f7_3_2 = wd7_2 + n2510;
+    let f7_4_1 = wd7_0 + 2.0 * f7_1_t11;
+    let f7_5_1 = f7_5_t2 - f7_4_t4;
+    let f7_5_2 = wd7_0 + n2604;
+    let f7_6_0 = n2617 - f7_5_t2;
+    let f7_6_1 = wd7_2 + n2620;
+    let f7_7_2 = f7_7_t2 + (f7_7_t6 - f7_7_t7) - wd7_t4;
+    let f7_7_4 = wd7_2 + f7_5_t3;
+    let f7_8_4 = -2.0 * f7_4_t2 - f7_5_t2;
+    let f7_9_0 = wd7_t4 + (f7_7_t7 - f7_7_t6 - f7_7_t2);
+    let f7_9_4 = f7_5_t4 - wd7_0;
+    let f7_10_4 = f7_7_t5 - f7_7_t7 - wd7_t4;
+    let n2875 = a7_3 * f7_3_2;
+    let n2881 = a7_5 * f7_5_2;
+    let n2883 = a7_6 * f7_6_1;
+    let n2915 = a7_4 * f7_4_1 + a7_5 * f7_5_1;
+    let n2920 = a7_6 * f7_6_0 + n2885;
+    let n2928 = a7_9 * f7_9_0 + a7_10 * f7_10_0;
+    let F7_4 = a7_7 * f7_7_4 + a7_8 * f7_8_4 + (a7_9 * f7_9_4 + a7_10 * f7_10_4);
+    let F6_t2 = X7_00 * F7_4;
+    let n3043 = X7_02 * F7_4;
+    store(&a[777], f7_3_2);
+    store(&a[785], f7_4_1);
+    store(&a[787], f7_5_1);
+    store(&a[793], f7_5_2);
+    store(&a[795], f7_6_0);
+    store(&a[797], f7_6_1);
+    store(&a[810], f7_7_2);
+    store(&a[811], f7_7_4);
+    store(&a[816], f7_8_4);
+    store(&a[824], f7_9_0);
+    store(&a[826], f7_9_4);
+    store(&a[831], f7_10_4);
+    store(&a[835], n2875);
+    store(&a[837], n2881);
+    store(&a[838], n2883);
+    store(&a[847], n2915);
+    store(&a[849], n2920);
+    store(&a[850], n2928);
+    store(&a[870], F6_t2);
+    store(&a[873], n3043);
 }
-/// Task 37 `down_6.1`: 51 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 30 `wd_7+f_7^4..5,7..10+F_6..7`: 45 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_1 = load(&a[179]);
+    let a7_4 = load(&a[182]);
+    let a7_5 = load(&a[183]);
+    let a7_7 = load(&a[185]);
+    let a7_8 = load(&a[186]);
+    let a7_9 = load(&a[187]);
+    let a7_10 = load(&a[188]);
+    let wd5_4 = load(&a[548]);
+    let wd6_3 = load(&a[648]);
+    let X7_02 = load(&a[724]);
+    let X7_00 = load(&a[725]);
+    let n2437 = load(&a[741]);
+    let n2447 = load(&a[744]);
+    let wd7_2 = load(&a[747]);
+    let wd7_1 = load(&a[749]);
+    let f7_1_t16 = load(&a[765]);
+    let f7_1_t17 = load(&a[766]);
+    let f7_1_t18 = load(&a[767]);
+    let f7_1_0 = load(&a[772]);
+    let f7_2_t1 = load(&a[773]);
+    let f7_4_t5 = load(&a[783]);
+    let f7_5_t2 = load(&a[786]);
+    let n2599 = load(&a[789]);
+    let f7_6_2 = load(&a[798]);
+    let n2662 = load(&a[802]);
+    let f7_8_t1 = load(&a[813]);
+    let n2721 = load(&a[814]);
+    let f7_8_t2 = load(&a[815]);
+    let f7_8_t3 = load(&a[817]);
+    let n2744 = load(&a[818]);
+    let n2868 = load(&a[833]);
+    let n2872 = load(&a[834]);
+    let wd7_3 = n2437 + (wd6_3 * X7_00 - 0.088 * n2447 - wd5_4 * X7_02);
+    let f7_4_0 = wd7_1 - f7_4_t5;
+    let f7_5_0 = wd7_2 + (f7_2_t1 + n2599);
+    let f7_7_3 = n2662 - f7_5_t2;
+    let f7_8_2 = n2721 + (f7_8_t3 - f7_1_t17 - f7_1_t18 - f7_8_t1) - f7_8_t2 - wd7_3;
+    let f7_8_3 = n2744 - wd7_2;
+    let f7_9_t1 = 2.0 * f7_1_t18;
+    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t17 - f7_8_t3 + f7_9_t1)));
+    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_9_t1 + (f7_1_t16 - f7_8_t3)));
+    let n2892 = a7_8 * f7_8_2;
+    let n2897 = a7_9 * f7_9_1;
+    let n2917 = n2872 + (a7_1 * f7_1_0 - n2868) + (a7_4 * f7_4_0 + a7_5 * f7_5_0);
+    let F7_3 = a7_7 * f7_7_3 + a7_8 * f7_8_3 + (a7_9 * f7_6_2 + a7_10 * f7_10_3);
+    let F6_t1 = X7_02 * F7_3;
+    let n3042 = X7_00 * F7_3;
+    store(&a[784], f7_4_0);
+    store(&a[792], f7_5_0);
+    store(&a[803], f7_7_3);
+    store(&a[821], f7_8_2);
+    store(&a[822], f7_8_3);
+    store(&a[825], f7_9_1);
+    store(&a[830], f7_10_3);
+    store(&a[843], n2892);
+    store(&a[844], n2897);
+    store(&a[848], n2917);
+    store(&a[869], F6_t1);
+    store(&a[872], n3042);
+}
+/// Task 31 `f_7^4,7..10+F_5..7+…`: 39 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_4 = load(&a[182]);
+    let a7_7 = load(&a[185]);
+    let a7_8 = load(&a[186]);
+    let a7_9 = load(&a[187]);
+    let a7_10 = load(&a[188]);
+    let X6_02 = load(&a[625]);
+    let w7_1 = load(&a[733]);
+    let w7_4 = load(&a[736]);
+    let wd7_t3 = load(&a[746]);
+    let wd7_0 = load(&a[748]);
+    let e7_5 = load(&a[754]);
+    let f7_1_t4 = load(&a[757]);
+    let f7_1_t9 = load(&a[760]);
+    let f7_1_t19 = load(&a[768]);
+    let f7_1_t20 = load(&a[769]);
+    let f7_4_t1 = load(&a[778]);
+    let f7_4_t3 = load(&a[780]);
+    let f7_4_t4 = load(&a[781]);
+    let f7_4_t5 = load(&a[783]);
+    let f7_7_t1 = load(&a[799]);
+    let f7_7_t3 = load(&a[804]);
+    let n2681 = load(&a[808]);
+    let n2745 = load(&a[819]);
+    let n2898 = load(&a[845]);
+    let n3005 = load(&a[862]);
+    let n3010 = load(&a[866]);
+    let f7_4_2 = f7_4_t3 + (f7_4_t4 - f7_4_t1);
+    let f7_7_t4 = f7_7_t1 + (f7_1_t19 + 2.0 * f7_1_t20 + f7_7_t3);
+    let f7_7_1 = wd7_t3 - f7_7_t4;
+    let f7_7_5 = f7_4_t5 + n2681;
+    let n2695 = e7_5 * f7_7_5;
+    let f7_8_0 = f7_7_t1 + (f7_7_t3 + (f7_1_t19 + f7_1_t20)) - w7_1 * f7_1_t4 - wd7_t3;
+    let f7_8_5 = wd7_0 + n2745;
+    let f7_9_5 = f7_4_t3 - (f7_4_t1 + f7_4_t4);
+    let n2813 = e7_5 * f7_9_5;
+    let f7_10_2 = w7_4 * f7_1_t4 + f7_1_t4 * f7_1_t9;
+    let f7_10_5 = f7_7_t4 - wd7_t3;
+    let n2878 = a7_4 * f7_4_2;
+    let n2886 = a7_7 * f7_7_1;
+    let n2891 = a7_8 * f7_8_0;
+    let n2929 = a7_10 * f7_10_2 - n2898;
+    let F7_5 = a7_7 * f7_7_5 + a7_8 * f7_8_5 + (a7_9 * f7_9_5 + a7_10 * f7_10_5);
+    let n3040 = 0.088 * F7_5;
+    let F6_4 = n3005 + n3010 - F7_5;
+    let n3142 = X6_02 * F6_4;
+    store(&a[782], f7_4_2);
+    store(&a[809], f7_7_1);
+    store(&a[812], n2695);
+    store(&a[820], f7_8_0);
+    store(&a[823], f7_8_5);
+    store(&a[827], n2813);
+    store(&a[829], f7_10_2);
+    store(&a[832], f7_10_5);
+    store(&a[836], n2878);
+    store(&a[841], n2886);
+    store(&a[842], n2891);
+    store(&a[851], n2929);
+    store(&a[871], n3040);
+    store(&a[874], F6_4);
+    store(&a[898], n3142);
+}
+/// Task 32 `F_4..7+…`: 40 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[12]);
+    let kd6 = load(&a[47]);
+    let a5_7 = load(&a[165]);
+    let a6_1 = load(&a[169]);
+    let a6_3 = load(&a[171]);
+    let qdr6 = load(&a[277]);
+    let sin_q5 = load(&a[500]);
+    let X5_00 = load(&a[501]);
+    let e5_1 = load(&a[550]);
+    let n1710 = load(&a[592]);
+    let n1719 = load(&a[596]);
+    let X6_02 = load(&a[625]);
+    let X6_00 = load(&a[626]);
+    let f6_1_2 = load(&a[672]);
+    let f6_3_2 = load(&a[678]);
+    let X7_02 = load(&a[724]);
+    let X7_00 = load(&a[725]);
+    let n2883 = load(&a[838]);
+    let n2886 = load(&a[841]);
+    let n2891 = load(&a[842]);
+    let n2897 = load(&a[844]);
+    let n2912 = load(&a[846]);
+    let n2915 = load(&a[847]);
+    let n2917 = load(&a[848]);
+    let n2920 = load(&a[849]);
+    let n2928 = load(&a[850]);
+    let n2950 = load(&a[852]);
+    let n2977 = load(&a[854]);
+    let n2995 = load(&a[857]);
+    let n2996 = load(&a[858]);
+    let n3002 = load(&a[860]);
+    let n3003 = load(&a[861]);
+    let n3007 = load(&a[864]);
+    let n3040 = load(&a[871]);
+    let n3072 = load(&a[876]);
+    let n3080 = load(&a[878]);
+    let n3109 = load(&a[885]);
+    let n3119 = load(&a[888]);
+    let s6 = qd6 - qdr6;
+    let f5_7_1 = n1710 + n1719;
+    let n1725 = e5_1 * f5_7_1;
+    let F7_0 = n2917 + (n2891 + n2920 + n2928);
+    let F7_1 = n2912 + n2915 + (n2897 + (n2883 + n2886));
+    let F6_0 = n2996 + (n3002 + n3007) + (X7_00 * F7_0 - X7_02 * F7_1);
+    let F6_2 = a6_3 * f6_3_2 + (a6_1 * f6_1_2 + n2950) + n2995 + (n3003 - n2977)
+        + (X7_02 * F7_0 + X7_00 * F7_1 - n3040);
+    let tau6 = F6_2 - kd6 * s6;
+    let n3133 = X6_00 * F6_0;
+    let n3138 = X6_02 * F6_0;
+    let F5_1 = n3109 + (n3072 + a5_7 * f5_7_1 - n3080 + n3119) - F6_2;
+    let n3236 = sin_q5 * F5_1;
+    let n3255 = X5_00 * F5_1;
+    store(&a[599], n1725);
+    store(&a[894], n3133);
+    store(&a[896], n3138);
+    store(&a[913], n3236);
+    store(&a[919], n3255);
+    store(&a[194], tau6);
+}
+/// Task 33 `F_5..7+…`: 33 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    let qd7 = load(&a[13]);
+    let kd7 = load(&a[48]);
     let a6_1 = load(&a[169]);
     let a6_2 = load(&a[170]);
     let a6_3 = load(&a[171]);
     let a6_4 = load(&a[172]);
     let a6_5 = load(&a[173]);
-    let a6_6 = load(&a[174]);
-    let qdr6 = load(&a[281]);
-    let f6_1_1 = load(&a[727]);
-    let f6_1_2 = load(&a[728]);
-    let f6_1_0 = load(&a[729]);
-    let f6_3_0 = load(&a[732]);
-    let f6_2_2 = load(&a[733]);
-    let f6_2_1 = load(&a[734]);
-    let f6_3_2 = load(&a[736]);
-    let f6_4_2 = load(&a[741]);
-    let f6_4_0 = load(&a[743]);
-    let f6_4_1 = load(&a[744]);
-    let f6_5_1 = load(&a[747]);
-    let f6_5_0 = load(&a[750]);
-    let f6_5_2 = load(&a[751]);
-    let f6_6_0 = load(&a[752]);
-    let f6_6_1 = load(&a[753]);
-    let X7_02 = load(&a[785]);
-    let X7_00 = load(&a[786]);
-    let F7_1 = load(&a[893]);
-    let F7_0 = load(&a[894]);
-    let F7_2 = load(&a[895]);
-    let F7_3 = load(&a[896]);
-    let F7_4 = load(&a[897]);
-    let F7_5 = load(&a[898]);
-    let s6 = qd6 - qdr6;
-    let F6_t1 = X7_02 * F7_3;
-    let F6_t2 = X7_00 * F7_4;
-    let n2968 = X7_00 * F7_3 - X7_02 * F7_4;
-    let n2970 = F6_t1 + F6_t2;
-    let n3000 = X7_00 * F7_0 - X7_02 * F7_1 + a6_1 * f6_1_0 - a6_2 * f6_3_0
-        + a6_3 * f6_3_0 + a6_4 * f6_4_0 + a6_5 * f6_5_0;
-    let n3001 = a6_1 * f6_1_1 - (F7_2 + 0.088 * F6_t1 + 0.088 * F6_t2) + a6_2 * f6_2_1
-        - a6_3 * f6_1_1 + a6_4 * f6_4_1 + a6_5 * f6_5_1;
-    let n3002 = X7_02 * F7_0 + X7_00 * F7_1 - 0.088 * F7_5 + a6_1 * f6_1_2
-        + a6_2 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2 + a6_5 * f6_5_2;
-    let n3003 = a6_6 * f6_6_0;
-    let n3004 = a6_6 * f6_6_1;
-    store(&a[282], s6);
-    store(&a[899], n2968);
-    store(&a[900], n2970);
-    store(&a[901], n3000);
-    store(&a[902], n3001);
-    store(&a[903], n3002);
-    store(&a[904], n3003);
-    store(&a[905], n3004);
+    let a7_1 = load(&a[179]);
+    let a7_2 = load(&a[180]);
+    let a7_7 = load(&a[185]);
+    let qdr7 = load(&a[278]);
+    let X6_02 = load(&a[625]);
+    let X6_00 = load(&a[626]);
+    let f6_1_1 = load(&a[671]);
+    let f6_2_1 = load(&a[676]);
+    let f6_4_1 = load(&a[685]);
+    let f6_5_1 = load(&a[688]);
+    let f7_1_2 = load(&a[771]);
+    let f7_2_2 = load(&a[775]);
+    let f7_7_2 = load(&a[810]);
+    let n2875 = load(&a[835]);
+    let n2878 = load(&a[836]);
+    let n2881 = load(&a[837]);
+    let n2884 = load(&a[839]);
+    let n2892 = load(&a[843]);
+    let n2929 = load(&a[851]);
+    let n3000 = load(&a[859]);
+    let n3008 = load(&a[865]);
+    let F6_t1 = load(&a[869]);
+    let F6_t2 = load(&a[870]);
+    let F6_4 = load(&a[874]);
+    let s7 = qd7 - qdr7;
+    let F7_2 = n2875 + (a7_1 * f7_1_2 + a7_2 * f7_2_2) + (n2878 + n2881)
+        + (n2892 + (n2884 + a7_7 * f7_7_2) + n2929);
+    let tau7 = F7_2 - kd7 * s7;
+    let F6_1 = a6_1 * f6_1_1 + a6_2 * f6_2_1 - a6_3 * f6_1_1
+        + (a6_4 * f6_4_1 + a6_5 * f6_5_1) + (n3000 + n3008)
+        - (F7_2 + 0.088 * F6_t1 + 0.088 * F6_t2);
+    let n3134 = X6_02 * F6_1;
+    let n3139 = X6_00 * F6_1;
+    let n3147 = X6_00 * F6_4;
+    store(&a[895], n3134);
+    store(&a[897], n3139);
+    store(&a[900], n3147);
+    store(&a[195], tau7);
 }
-/// Task 38 `down_6.2`: 50 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
-    let kd6 = load(&a[47]);
-    let a6_6 = load(&a[174]);
-    let a6_7 = load(&a[175]);
-    let a6_8 = load(&a[176]);
-    let a6_9 = load(&a[177]);
-    let a6_10 = load(&a[178]);
-    let s6 = load(&a[282]);
-    let f6_6_2 = load(&a[754]);
-    let f6_7_0 = load(&a[758]);
-    let f6_7_3 = load(&a[759]);
-    let f6_7_1 = load(&a[766]);
-    let f6_7_2 = load(&a[767]);
-    let f6_7_4 = load(&a[768]);
-    let f6_7_5 = load(&a[769]);
-    let f6_8_4 = load(&a[771]);
-    let f6_8_0 = load(&a[773]);
-    let f6_8_2 = load(&a[774]);
-    let f6_8_3 = load(&a[775]);
-    let f6_8_5 = load(&a[776]);
-    let f6_9_5 = load(&a[777]);
-    let f6_9_0 = load(&a[778]);
-    let f6_9_1 = load(&a[779]);
-    let f6_9_4 = load(&a[780]);
-    let f6_10_0 = load(&a[781]);
-    let f6_10_1 = load(&a[782]);
-    let f6_10_4 = load(&a[783]);
-    let f6_10_5 = load(&a[784]);
-    let F7_5 = load(&a[898]);
-    let n2968 = load(&a[899]);
-    let n2970 = load(&a[900]);
-    let n3000 = load(&a[901]);
-    let n3001 = load(&a[902]);
-    let n3002 = load(&a[903]);
-    let n3003 = load(&a[904]);
-    let n3004 = load(&a[905]);
-    let F6_t3 = n3002 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2;
-    let F6_t4 = a6_9 * f6_7_0;
-    let F6_2 = F6_t3 - F6_t4;
-    let F6_0 = n3000 + n3003 + a6_7 * f6_7_0 + a6_8 * f6_8_0 + a6_9 * f6_9_0
-        + a6_10 * f6_10_0;
-    let F6_1 = n3001 + n3004 + a6_7 * f6_7_1 + a6_9 * f6_9_1 + a6_10 * f6_10_1;
-    let F6_3 = n2968 + a6_7 * f6_7_3 + a6_8 * f6_8_3 + a6_9 * f6_6_2 + a6_10 * f6_9_1;
-    let F6_4 = a6_7 * f6_7_4 - F7_5 + a6_8 * f6_8_4 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
-    let F6_5 = n2970 + a6_7 * f6_7_5 + a6_8 * f6_8_5 + a6_9 * f6_9_5 + a6_10 * f6_10_5;
-    let tau6 = F6_2 - kd6 * s6;
-    store(&a[906], F6_t3);
-    store(&a[907], F6_t4);
-    store(&a[908], F6_0);
-    store(&a[909], F6_1);
-    store(&a[910], F6_3);
-    store(&a[911], F6_4);
-    store(&a[912], F6_5);
-    store(&a[194], tau6);
+/// Task 34 `adot_7^1..10+…`: 93 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    let p7_1 = load(&a[109]);
+    let p7_2 = load(&a[110]);
+    let p7_3 = load(&a[111]);
+    let p7_4 = load(&a[112]);
+    let p7_5 = load(&a[113]);
+    let p7_6 = load(&a[114]);
+    let p7_7 = load(&a[115]);
+    let p7_8 = load(&a[116]);
+    let p7_9 = load(&a[117]);
+    let p7_10 = load(&a[118]);
+    let w6_5 = load(&a[561]);
+    let w6_1 = load(&a[637]);
+    let w6_3 = load(&a[638]);
+    let X7_02 = load(&a[724]);
+    let X7_00 = load(&a[725]);
+    let v7_3 = load(&a[729]);
+    let e7_0 = load(&a[750]);
+    let e7_1 = load(&a[751]);
+    let e7_2 = load(&a[752]);
+    let e7_4 = load(&a[753]);
+    let e7_5 = load(&a[754]);
+    let f7_1_1 = load(&a[770]);
+    let f7_1_2 = load(&a[771]);
+    let f7_1_0 = load(&a[772]);
+    let f7_3_0 = load(&a[774]);
+    let f7_2_2 = load(&a[775]);
+    let f7_2_1 = load(&a[776]);
+    let f7_3_2 = load(&a[777]);
+    let f7_4_2 = load(&a[782]);
+    let f7_4_0 = load(&a[784]);
+    let f7_4_1 = load(&a[785]);
+    let f7_5_1 = load(&a[787]);
+    let f7_5_0 = load(&a[792]);
+    let f7_5_2 = load(&a[793]);
+    let f7_6_0 = load(&a[795]);
+    let f7_6_1 = load(&a[797]);
+    let f7_6_2 = load(&a[798]);
+    let f7_7_0 = load(&a[801]);
+    let f7_7_3 = load(&a[803]);
+    let f7_7_1 = load(&a[809]);
+    let f7_7_2 = load(&a[810]);
+    let f7_7_4 = load(&a[811]);
+    let n2695 = load(&a[812]);
+    let f7_8_4 = load(&a[816]);
+    let f7_8_0 = load(&a[820]);
+    let f7_8_2 = load(&a[821]);
+    let f7_8_3 = load(&a[822]);
+    let f7_8_5 = load(&a[823]);
+    let f7_9_0 = load(&a[824]);
+    let f7_9_1 = load(&a[825]);
+    let f7_9_4 = load(&a[826]);
+    let n2813 = load(&a[827]);
+    let f7_10_0 = load(&a[828]);
+    let f7_10_2 = load(&a[829]);
+    let f7_10_3 = load(&a[830]);
+    let f7_10_4 = load(&a[831]);
+    let f7_10_5 = load(&a[832]);
+    let w7_3 = w6_3 * X7_00 - 0.088 * (w6_1 * X7_02) + w6_5 * X7_02;
+    let e7_3 = v7_3 - w7_3;
+    let adot7_1_t1 = e7_1 * f7_1_1;
+    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + adot7_1_t1 + e7_2 * f7_1_2));
+    let adot7_2_t1 = e7_0 * f7_3_0;
+    let adot7_2 = -(p7_2 * (e7_1 * f7_2_1 - adot7_2_t1 + e7_2 * f7_2_2));
+    let adot7_3 = -(p7_3 * (adot7_2_t1 - adot7_1_t1 + e7_2 * f7_3_2));
+    let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + e7_2 * f7_4_2));
+    let adot7_5 = -(p7_5 * (e7_0 * f7_5_0 + e7_1 * f7_5_1 + e7_2 * f7_5_2));
+    let adot7_6 = -(p7_6 * (e7_0 * f7_6_0 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
+    let adot7_7 = -(p7_7
+        * (e7_0 * f7_7_0 + e7_1 * f7_7_1 + e7_2 * f7_7_2 + e7_3 * f7_7_3 + e7_4 * f7_7_4
+            + n2695));
+    let adot7_8 = -(p7_8
+        * (e7_0 * f7_8_0 + e7_2 * f7_8_2 + e7_3 * f7_8_3 + e7_4 * f7_8_4
+            + e7_5 * f7_8_5));
+    let adot7_9 = -(p7_9
+        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 - e7_2 * f7_7_0 + e7_3 * f7_6_2 + e7_4 * f7_9_4
+            + n2813));
+    let adot7_10 = -(p7_10
+        * (e7_0 * f7_10_0 + e7_2 * f7_10_2 + e7_3 * f7_10_3 + e7_4 * f7_10_4
+            + e7_5 * f7_10_5));
+    store(&a[256], adot7_1);
+    store(&a[257], adot7_2);
+    store(&a[258], adot7_3);
+    store(&a[259], adot7_4);
+    store(&a[260], adot7_5);
+    store(&a[261], adot7_6);
+    store(&a[262], adot7_7);
+    store(&a[263], adot7_8);
+    store(&a[264], adot7_9);
+    store(&a[265], adot7_10);
 }
-/// Task 39 `down_5.1`: 48 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[11]);
-    let a5_1 = load(&a[159]);
-    let a5_2 = load(&a[160]);
-    let a5_3 = load(&a[161]);
-    let a5_4 = load(&a[162]);
-    let a5_5 = load(&a[163]);
-    let a5_6 = load(&a[164]);
-    let qdr5 = load(&a[278]);
-    let f5_1_1 = load(&a[620]);
-    let f5_1_2 = load(&a[621]);
-    let f5_1_0 = load(&a[622]);
-    let f5_2_0 = load(&a[623]);
-    let f5_2_2 = load(&a[624]);
-    let f5_2_1 = load(&a[625]);
-    let f5_3_0 = load(&a[626]);
-    let f5_3_1 = load(&a[627]);
-    let f5_3_2 = load(&a[628]);
-    let f5_4_2 = load(&a[632]);
-    let f5_4_0 = load(&a[633]);
-    let f5_4_1 = load(&a[634]);
-    let f5_5_1 = load(&a[637]);
-    let f5_5_0 = load(&a[639]);
-    let f5_5_2 = load(&a[640]);
-    let f5_6_0 = load(&a[642]);
-    let f5_6_1 = load(&a[645]);
-    let f5_6_2 = load(&a[646]);
-    let X6_02 = load(&a[677]);
-    let X6_00 = load(&a[678]);
-    let F6_t3 = load(&a[906]);
-    let F6_t4 = load(&a[907]);
-    let F6_0 = load(&a[908]);
-    let F6_1 = load(&a[909]);
-    let F6_3 = load(&a[910]);
-    let F6_4 = load(&a[911]);
-    let s5 = qd5 - qdr5;
-    let n3067 = X6_00 * F6_3 - X6_02 * F6_4;
-    let n3071 = X6_02 * F6_3 + X6_00 * F6_4;
-    let n3100 = F6_t4 - F6_t3 + a5_1 * f5_1_1 + a5_2 * f5_2_1 + a5_3 * f5_3_1
-        + a5_4 * f5_4_1 + a5_5 * f5_5_1;
-    let n3101 = X6_02 * F6_0 + X6_00 * F6_1 + a5_1 * f5_1_2 + a5_2 * f5_2_2
-        + a5_3 * f5_3_2 + a5_4 * f5_4_2 + a5_5 * f5_5_2;
-    let n3103 = a5_6 * f5_6_1;
-    let n3104 = a5_6 * f5_6_2;
-    let n3105 = X6_00 * F6_0 - X6_02 * F6_1 + a5_1 * f5_1_0 + a5_2 * f5_2_0
-        + a5_3 * f5_3_0 + a5_4 * f5_4_0 + a5_5 * f5_5_0 + a5_6 * f5_6_0;
-    store(&a[280], s5);
-    store(&a[913], n3067);
-    store(&a[914], n3071);
-    store(&a[915], n3100);
-    store(&a[916], n3101);
-    store(&a[917], n3103);
-    store(&a[918], n3104);
-    store(&a[919], n3105);
+/// Task 35 `F_2..6`: 38 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_7 = load(&a[155]);
+    let a4_8 = load(&a[156]);
+    let a4_9 = load(&a[157]);
+    let a4_10 = load(&a[158]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let f4_7_5 = load(&a[469]);
+    let f4_8_5 = load(&a[479]);
+    let f4_9_5 = load(&a[486]);
+    let f4_10_5 = load(&a[496]);
+    let sin_q5 = load(&a[500]);
+    let X5_00 = load(&a[501]);
+    let X6_02 = load(&a[625]);
+    let X6_00 = load(&a[626]);
+    let n3015 = load(&a[867]);
+    let n3017 = load(&a[868]);
+    let F6_t1 = load(&a[869]);
+    let F6_t2 = load(&a[870]);
+    let n3042 = load(&a[872]);
+    let n3043 = load(&a[873]);
+    let n3092 = load(&a[881]);
+    let n3097 = load(&a[882]);
+    let n3117 = load(&a[887]);
+    let n3127 = load(&a[890]);
+    let n3142 = load(&a[898]);
+    let n3354 = load(&a[934]);
+    let F6_3 = n3015 + (n3042 - n3043);
+    let F6_5 = n3017 + (F6_t1 + F6_t2);
+    let n3146 = X6_02 * F6_3;
+    let F5_3 = n3127 + (X6_00 * F6_3 - n3142);
+    let F5_4 = n3117 + (n3092 + n3097) - F6_5;
+    let F4_t1 = a4_7 * f4_7_5 + a4_8 * f4_8_5 + (a4_9 * f4_9_5 + a4_10 * f4_10_5);
+    let F4_t2 = sin_q5 * F5_3;
+    let n3241 = 0.384 * F4_t2;
+    let F4_t3 = X5_00 * F5_4;
+    let n3245 = 0.384 * F4_t3;
+    let n3248 = 0.0825 * F4_t2;
+    let n3251 = 0.0825 * F4_t3;
+    let F4_t4 = X5_00 * F5_3;
+    let n3261 = 0.384 * F4_t4;
+    let F4_t5 = sin_q5 * F5_4;
+    let n3265 = 0.384 * F4_t5;
+    let n3271 = F4_t4 - F4_t5;
+    let F4_t6 = F4_t2 + F4_t3;
+    let F4_5 = F4_t1 - F4_t6;
+    let n3378 = 0.0825 * F4_5;
+    let F3_4 = n3354 + (F4_t6 - F4_t1);
+    let n3476 = 0.316 * (X3_00 * F3_4);
+    let n3487 = 0.316 * (X3_02 * F3_4);
+    store(&a[899], n3146);
+    store(&a[914], n3241);
+    store(&a[915], n3245);
+    store(&a[917], n3248);
+    store(&a[918], n3251);
+    store(&a[920], n3261);
+    store(&a[921], n3265);
+    store(&a[923], n3271);
+    store(&a[940], n3378);
+    store(&a[946], n3476);
+    store(&a[947], n3487);
 }
-/// Task 40 `down_5.2`: 48 operations (estimate).
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
-    let kd5 = load(&a[46]);
-    let a5_7 = load(&a[165]);
-    let a5_8 = load(&a[166]);
-    let a5_9 = load(&a[167]);
-    let a5_10 = load(&a[168]);
-    let s5 = load(&a[280]);
-    let f5_4_1 = load(&a[634]);
-    let f5_7_3 = load(&a[650]);
-    let f5_7_1 = load(&a[655]);
-    let f5_7_2 = load(&a[656]);
-    let f5_7_4 = load(&a[657]);
-    let f5_7_5 = load(&a[658]);
-    let f5_9_2 = load(&a[660]);
-    let f5_8_4 = load(&a[661]);
-    let f5_8_0 = load(&a[665]);
-    let f5_8_2 = load(&a[666]);
-    let f5_8_t5 = load(&a[667]);
-    let f5_9_5 = load(&a[668]);
-    let f5_10_4 = load(&a[669]);
-    let f5_9_1 = load(&a[670]);
-    let f5_9_3 = load(&a[671]);
-    let f5_9_4 = load(&a[672]);
-    let f5_10_1 = load(&a[673]);
-    let f5_10_2 = load(&a[674]);
-    let f5_10_3 = load(&a[675]);
-    let f5_10_5 = load(&a[676]);
-    let F6_5 = load(&a[912]);
-    let n3067 = load(&a[913]);
-    let n3071 = load(&a[914]);
-    let n3100 = load(&a[915]);
-    let n3101 = load(&a[916]);
-    let n3103 = load(&a[917]);
-    let n3104 = load(&a[918]);
-    let n3105 = load(&a[919]);
-    let F5_0 = n3105 + a5_8 * f5_8_0 - a5_9 * f5_10_4;
-    let F5_1 = n3100 + n3103 + a5_7 * f5_7_1 - a5_8 * f5_9_2 + a5_9 * f5_9_1
-        + a5_10 * f5_10_1;
-    let F5_2 = n3101 + n3104 + a5_7 * f5_7_2 + a5_8 * f5_8_2 + a5_9 * f5_9_2
-        + a5_10 * f5_10_2;
-    let F5_3 = n3067 + a5_7 * f5_7_3 - a5_8 * f5_8_t5 + a5_9 * f5_9_3 + a5_10 * f5_10_3;
-    let F5_4 = a5_7 * f5_7_4 - F6_5 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_10_4;
-    let F5_5 = n3071 + a5_7 * f5_7_5 + a5_8 * f5_4_1 + a5_9 * f5_9_5 + a5_10 * f5_10_5;
-    let tau5 = F5_2 - kd5 * s5;
-    store(&a[920], F5_0);
-    store(&a[921], F5_1);
-    store(&a[922], F5_2);
-    store(&a[923], F5_3);
-    store(&a[924], F5_4);
-    store(&a[925], F5_5);
-    store(&a[193], tau5);
-}
-/// Task 41 `down_4.1`: 56 operations (estimate).
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = load(&a[10]);
+/// Task 36 `adot_5^7,10+F_3..5+…`: 38 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_7 = load(&a[95]);
+    let p5_10 = load(&a[98]);
     let a4_1 = load(&a[149]);
     let a4_2 = load(&a[150]);
     let a4_3 = load(&a[151]);
     let a4_4 = load(&a[152]);
     let a4_5 = load(&a[153]);
-    let qdr4 = load(&a[275]);
-    let f4_1_1 = load(&a[487]);
-    let f4_1_2 = load(&a[488]);
-    let f4_1_0 = load(&a[489]);
-    let f4_2_0 = load(&a[492]);
-    let f4_2_2 = load(&a[493]);
-    let f4_2_1 = load(&a[494]);
-    let f4_3_0 = load(&a[496]);
-    let f4_3_2 = load(&a[497]);
-    let f4_4_2 = load(&a[503]);
-    let f4_4_0 = load(&a[505]);
-    let f4_4_1 = load(&a[506]);
-    let f4_5_1 = load(&a[509]);
-    let f4_5_0 = load(&a[511]);
-    let f4_5_2 = load(&a[512]);
-    let sin_q5 = load(&a[554]);
-    let X5_00 = load(&a[555]);
-    let F5_0 = load(&a[920]);
-    let F5_1 = load(&a[921]);
-    let F5_2 = load(&a[922]);
-    let F5_3 = load(&a[923]);
-    let F5_4 = load(&a[924]);
-    let F5_5 = load(&a[925]);
-    let s4 = qd4 - qdr4;
-    let F4_t1 = sin_q5 * F5_3;
-    let F4_t2 = X5_00 * F5_4;
-    let F4_t3 = X5_00 * F5_3;
-    let F4_t4 = sin_q5 * F5_4;
-    let n3193 = F4_t3 - F4_t4;
-    let n3196 = F4_t1 + F4_t2;
-    let n3222 = 0.384 * F4_t4 - (sin_q5 * F5_0 + X5_00 * F5_1 + 0.384 * F4_t3)
-        - 0.0825 * F5_5 + a4_1 * f4_1_2 + a4_2 * f4_2_2 + a4_3 * f4_3_2 + a4_4 * f4_4_2;
-    let n3225 = a4_5 * f4_5_2;
-    let n3226 = X5_00 * F5_0 - sin_q5 * F5_1 - 0.384 * F4_t1 - 0.384 * F4_t2
-        + a4_1 * f4_1_0 + a4_2 * f4_2_0 + a4_3 * f4_3_0 + a4_4 * f4_4_0 + a4_5 * f4_5_0;
-    let n3227 = F5_2 - 0.0825 * F4_t1 - 0.0825 * F4_t2 + a4_1 * f4_1_1 + a4_2 * f4_2_1
-        - a4_3 * f4_1_1 + a4_4 * f4_4_1 + a4_5 * f4_5_1;
-    store(&a[277], s4);
-    store(&a[926], n3193);
-    store(&a[927], n3196);
-    store(&a[928], n3222);
-    store(&a[929], n3225);
-    store(&a[930], n3226);
-    store(&a[931], n3227);
+    let X4_02 = load(&a[384]);
+    let X4_00 = load(&a[385]);
+    let f4_1_1 = load(&a[439]);
+    let f4_2_1 = load(&a[444]);
+    let f4_4_1 = load(&a[453]);
+    let f4_5_1 = load(&a[455]);
+    let sin_q5 = load(&a[500]);
+    let X5_00 = load(&a[501]);
+    let n1725 = load(&a[599]);
+    let n1726 = load(&a[600]);
+    let n1728 = load(&a[601]);
+    let n1730 = load(&a[602]);
+    let n1732 = load(&a[603]);
+    let n1902 = load(&a[622]);
+    let n1903 = load(&a[623]);
+    let n1905 = load(&a[624]);
+    let n3130 = load(&a[892]);
+    let n3132 = load(&a[893]);
+    let n3133 = load(&a[894]);
+    let n3134 = load(&a[895]);
+    let n3138 = load(&a[896]);
+    let n3139 = load(&a[897]);
+    let n3155 = load(&a[901]);
+    let n3227 = load(&a[908]);
+    let n3236 = load(&a[913]);
+    let n3241 = load(&a[914]);
+    let n3245 = load(&a[915]);
+    let n3248 = load(&a[917]);
+    let n3251 = load(&a[918]);
+    let n3255 = load(&a[919]);
+    let n3261 = load(&a[920]);
+    let n3265 = load(&a[921]);
+    let adot5_7 = -(p5_7 * (n1725 + n1726 + n1728 + n1730 + n1732));
+    let adot5_10 = -(p5_10 * (n1902 + n1903 + n1905));
+    let F5_0 = n3130 + (n3133 - n3134);
+    let F5_2 = n3132 + (n3138 + n3139);
+    let tau5 = F5_2 - n3155;
+    let n3246 = X5_00 * F5_0 - n3236 - n3241 - n3245;
+    let n3266 = n3265 - (sin_q5 * F5_0 + n3255 + n3261);
+    let F4_1 = a4_1 * f4_1_1 + a4_2 * f4_2_1 - a4_3 * f4_1_1
+        + (a4_4 * f4_4_1 + a4_5 * f4_5_1) + n3227 + (F5_2 - n3248 - n3251);
+    let n3360 = X4_02 * F4_1;
+    let n3375 = X4_00 * F4_1;
+    store(&a[916], n3246);
+    store(&a[922], n3266);
+    store(&a[938], n3360);
+    store(&a[939], n3375);
+    store(&a[193], tau5);
+    store(&a[242], adot5_7);
+    store(&a[245], adot5_10);
 }
-/// Task 42 `down_4.2`: 55 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
-    let kd4 = load(&a[45]);
-    let a4_6 = load(&a[154]);
-    let a4_7 = load(&a[155]);
-    let a4_8 = load(&a[156]);
-    let a4_9 = load(&a[157]);
-    let a4_10 = load(&a[158]);
-    let s4 = load(&a[277]);
-    let f4_6_0 = load(&a[514]);
-    let f4_6_1 = load(&a[515]);
-    let f4_6_2 = load(&a[516]);
-    let f4_7_0 = load(&a[524]);
-    let f4_7_3 = load(&a[525]);
-    let f4_7_1 = load(&a[530]);
-    let f4_7_2 = load(&a[531]);
-    let f4_7_4 = load(&a[532]);
-    let f4_7_5 = load(&a[533]);
-    let f4_8_1 = load(&a[535]);
-    let f4_8_4 = load(&a[536]);
-    let f4_8_0 = load(&a[538]);
-    let f4_8_2 = load(&a[539]);
-    let f4_8_3 = load(&a[540]);
-    let f4_8_5 = load(&a[541]);
-    let f4_9_t1 = load(&a[542]);
-    let f4_9_5 = load(&a[543]);
-    let f4_9_0 = load(&a[545]);
-    let f4_9_1 = load(&a[546]);
-    let f4_9_3 = load(&a[547]);
-    let f4_9_4 = load(&a[548]);
-    let f4_10_0 = load(&a[549]);
-    let f4_10_1 = load(&a[550]);
-    let f4_10_3 = load(&a[551]);
-    let f4_10_4 = load(&a[552]);
-    let f4_10_5 = load(&a[553]);
-    let F5_5 = load(&a[925]);
-    let n3193 = load(&a[926]);
-    let n3196 = load(&a[927]);
-    let n3222 = load(&a[928]);
-    let n3225 = load(&a[929]);
-    let n3226 = load(&a[930]);
-    let n3227 = load(&a[931]);
-    let F4_t5 = n3222 + n3225 + a4_6 * f4_6_2 + a4_7 * f4_7_2 + a4_8 * f4_8_2;
-    let F4_t6 = a4_9 * f4_9_t1;
-    let F4_2 = F4_t5 - F4_t6;
-    let F4_0 = n3226 + a4_6 * f4_6_0 + a4_7 * f4_7_0 + a4_8 * f4_8_0 + a4_9 * f4_9_0
-        + a4_10 * f4_10_0;
-    let F4_1 = n3227 + a4_6 * f4_6_1 + a4_7 * f4_7_1 + a4_8 * f4_8_1 + a4_9 * f4_9_1
-        + a4_10 * f4_10_1;
-    let F4_3 = n3193 + a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_10_3;
-    let F4_4 = F5_5 + a4_7 * f4_7_4 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
-    let F4_5 = a4_7 * f4_7_5 - n3196 + a4_8 * f4_8_5 + a4_9 * f4_9_5 + a4_10 * f4_10_5;
-    let tau4 = F4_2 - kd4 * s4;
-    store(&a[932], F4_t5);
-    store(&a[933], F4_t6);
-    store(&a[934], F4_0);
-    store(&a[935], F4_1);
-    store(&a[936], F4_3);
-    store(&a[937], F4_4);
-    store(&a[938], F4_5);
-    store(&a[192], tau4);
-}
-/// Task 43 `down_3.1`: 46 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 37 `F_1..5+tau_1..4+…`: 65 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[9]);
-    let a3_1 = load(&a[139]);
-    let a3_2 = load(&a[140]);
-    let a3_3 = load(&a[141]);
-    let a3_4 = load(&a[142]);
-    let a3_5 = load(&a[143]);
-    let qdr3 = load(&a[272]);
-    let f3_1_1 = load(&a[378]);
-    let f3_2_2 = load(&a[379]);
-    let f3_1_0 = load(&a[380]);
-    let f3_3_0 = load(&a[382]);
-    let f3_2_1 = load(&a[383]);
-    let f3_3_1 = load(&a[385]);
-    let f3_3_2 = load(&a[386]);
-    let f3_4_2 = load(&a[390]);
-    let f3_4_0 = load(&a[391]);
-    let f3_4_1 = load(&a[392]);
-    let f3_5_1 = load(&a[395]);
-    let f3_5_0 = load(&a[397]);
-    let f3_5_2 = load(&a[398]);
-    let X4_02 = load(&a[426]);
-    let X4_00 = load(&a[427]);
-    let F4_t5 = load(&a[932]);
-    let F4_t6 = load(&a[933]);
-    let F4_0 = load(&a[934]);
-    let F4_1 = load(&a[935]);
-    let F4_3 = load(&a[936]);
-    let F4_4 = load(&a[937]);
-    let F4_5 = load(&a[938]);
-    let s3 = qd3 - qdr3;
-    let n3306 = X4_00 * F4_3 - X4_02 * F4_4;
-    let n3332 = X4_00 * F4_0 - X4_02 * F4_1 + a3_1 * f3_1_0 - a3_2 * f3_3_0
-        + a3_3 * f3_3_0 + a3_4 * f3_4_0;
-    let n3333 = F4_t6 - F4_t5 - 0.0825 * (X4_02 * F4_3) - 0.0825 * (X4_00 * F4_4)
-        + a3_1 * f3_1_1 + a3_2 * f3_2_1 + a3_3 * f3_3_1 + a3_4 * f3_4_1;
-    let n3334 = X4_02 * F4_0 + X4_00 * F4_1 - 0.0825 * F4_5 - a3_1 * f3_2_2
-        + a3_2 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2;
-    let n3335 = a3_5 * f3_5_0;
-    let n3336 = a3_5 * f3_5_1;
-    let n3337 = a3_5 * f3_5_2;
-    store(&a[274], s3);
-    store(&a[939], n3306);
-    store(&a[940], n3332);
-    store(&a[941], n3333);
-    store(&a[942], n3334);
-    store(&a[943], n3335);
-    store(&a[944], n3336);
-    store(&a[945], n3337);
-}
-/// Task 44 `down_3.2`: 45 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
-    let kd3 = load(&a[44]);
-    let a3_6 = load(&a[144]);
-    let a3_7 = load(&a[145]);
-    let a3_8 = load(&a[146]);
-    let a3_9 = load(&a[147]);
-    let a3_10 = load(&a[148]);
-    let s3 = load(&a[274]);
-    let f3_6_0 = load(&a[400]);
-    let f3_6_1 = load(&a[403]);
-    let f3_6_2 = load(&a[404]);
-    let f3_7_3 = load(&a[406]);
-    let f3_7_1 = load(&a[409]);
-    let f3_7_2 = load(&a[410]);
-    let f3_7_4 = load(&a[411]);
-    let f3_9_2 = load(&a[413]);
-    let f3_8_4 = load(&a[414]);
-    let f3_8_0 = load(&a[416]);
-    let f3_8_2 = load(&a[417]);
-    let f3_8_3 = load(&a[418]);
-    let f3_9_0 = load(&a[420]);
-    let f3_9_1 = load(&a[421]);
-    let f3_9_3 = load(&a[422]);
-    let f3_9_4 = load(&a[423]);
-    let f3_10_2 = load(&a[424]);
-    let f3_10_3 = load(&a[425]);
-    let F4_5 = load(&a[938]);
-    let n3306 = load(&a[939]);
-    let n3332 = load(&a[940]);
-    let n3333 = load(&a[941]);
-    let n3334 = load(&a[942]);
-    let n3335 = load(&a[943]);
-    let n3336 = load(&a[944]);
-    let n3337 = load(&a[945]);
-    let F3_0 = n3332 + n3335 + a3_6 * f3_6_0 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
-    let F3_1 = n3333 + n3336 + a3_6 * f3_6_1 + a3_7 * f3_7_1 - a3_8 * f3_9_2
-        + a3_9 * f3_9_1;
-    let F3_2 = n3334 + n3337 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2
-        + a3_9 * f3_9_2 + a3_10 * f3_10_2;
-    let F3_3 = n3306 + a3_7 * f3_7_3 + a3_8 * f3_8_3 + a3_9 * f3_9_3 + a3_10 * f3_10_3;
-    let F3_4 = a3_7 * f3_7_4 - F4_5 + a3_8 * f3_8_4 + a3_9 * f3_9_4 + a3_10 * f3_7_2;
-    let tau3 = F3_2 - kd3 * s3;
-    store(&a[946], F3_0);
-    store(&a[947], F3_1);
-    store(&a[948], F3_2);
-    store(&a[949], F3_3);
-    store(&a[950], F3_4);
-    store(&a[191], tau3);
-}
-/// Task 45 `down_2`: 68 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
-    let kd2 = load(&a[43]);
-    let a2_1 = load(&a[129]);
-    let a2_2 = load(&a[130]);
-    let a2_3 = load(&a[131]);
-    let a2_4 = load(&a[132]);
-    let a2_5 = load(&a[133]);
-    let a2_6 = load(&a[134]);
-    let a2_7 = load(&a[135]);
-    let a2_8 = load(&a[136]);
-    let a2_9 = load(&a[137]);
-    let s2 = load(&a[271]);
-    let sin_q2 = load(&a[285]);
-    let X2_00 = load(&a[286]);
-    let f2_1_1 = load(&a[309]);
-    let f2_1_2 = load(&a[310]);
-    let f2_1_0 = load(&a[311]);
-    let f2_2_0 = load(&a[313]);
-    let f2_2_1 = load(&a[314]);
-    let f2_3_0 = load(&a[316]);
-    let f2_3_1 = load(&a[317]);
-    let f2_3_2 = load(&a[318]);
-    let f2_4_2 = load(&a[321]);
-    let f2_4_0 = load(&a[322]);
-    let f2_4_1 = load(&a[323]);
-    let f2_5_1 = load(&a[325]);
-    let f2_5_0 = load(&a[326]);
-    let f2_5_2 = load(&a[327]);
-    let f2_6_0 = load(&a[328]);
-    let f2_6_1 = load(&a[329]);
-    let f2_6_2 = load(&a[330]);
-    let X3_02 = load(&a[332]);
-    let X3_00 = load(&a[333]);
-    let F3_0 = load(&a[946]);
-    let F3_1 = load(&a[947]);
-    let F3_2 = load(&a[948]);
-    let F3_3 = load(&a[949]);
-    let F3_4 = load(&a[950]);
-    let F2_2 = X3_02 * F3_0 + X3_00 * F3_1 + 0.316 * (X3_00 * F3_3)
-        - 0.316 * (X3_02 * F3_4) + a2_1 * f2_1_2 - a2_2 * f2_1_2 + a2_3 * f2_3_2
-        + a2_4 * f2_4_2 + a2_5 * f2_5_2 + a2_6 * f2_6_2 - 9.81 * (a2_7 * X2_00)
-        + 9.81 * (a2_8 * sin_q2);
-    let F2_0 = X3_00 * F3_0 - X3_02 * F3_1 - 0.316 * (X3_02 * F3_3)
-        - 0.316 * (X3_00 * F3_4) + a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0
-        + a2_4 * f2_4_0 + a2_5 * f2_5_0 + a2_6 * f2_6_0 + 9.81 * (a2_9 * X2_00);
-    let F2_1 = a2_1 * f2_1_1 - F3_2 + a2_2 * f2_2_1 + a2_3 * f2_3_1 + a2_4 * f2_4_1
-        + a2_5 * f2_5_1 + a2_6 * f2_6_1 - 9.81 * (a2_9 * sin_q2);
-    let tau2 = F2_2 - kd2 * s2;
-    store(&a[951], F2_0);
-    store(&a[952], F2_1);
-    store(&a[190], tau2);
-}
-/// Task 46 `down_1`: 7 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[42]);
+    let kd2 = load(&a[43]);
+    let kd3 = load(&a[44]);
+    let p3_9 = load(&a[77]);
     let a1_3 = load(&a[121]);
-    let qddr1 = load(&a[266]);
-    let s1 = load(&a[267]);
-    let sin_q2 = load(&a[285]);
-    let X2_00 = load(&a[286]);
-    let F2_0 = load(&a[951]);
-    let F2_1 = load(&a[952]);
+    let a3_9 = load(&a[147]);
+    let qddr1 = load(&a[267]);
+    let s1 = load(&a[268]);
+    let s2 = load(&a[272]);
+    let qdr3 = load(&a[273]);
+    let sin_q2 = load(&a[279]);
+    let X2_00 = load(&a[280]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let wd3_1 = load(&a[336]);
+    let e3_3 = load(&a[341]);
+    let f3_6_t3 = load(&a[359]);
+    let n811 = load(&a[378]);
+    let n814 = load(&a[379]);
+    let X4_02 = load(&a[384]);
+    let X4_00 = load(&a[385]);
+    let n3129 = load(&a[891]);
+    let n3146 = load(&a[899]);
+    let n3147 = load(&a[900]);
+    let n3229 = load(&a[909]);
+    let n3230 = load(&a[910]);
+    let n3232 = load(&a[911]);
+    let n3234 = load(&a[912]);
+    let n3246 = load(&a[916]);
+    let n3266 = load(&a[922]);
+    let n3271 = load(&a[923]);
+    let n3282 = load(&a[924]);
+    let n3323 = load(&a[928]);
+    let n3343 = load(&a[932]);
+    let n3356 = load(&a[935]);
+    let n3357 = load(&a[936]);
+    let n3358 = load(&a[937]);
+    let n3360 = load(&a[938]);
+    let n3375 = load(&a[939]);
+    let n3378 = load(&a[940]);
+    let n3463 = load(&a[943]);
+    let n3464 = load(&a[944]);
+    let n3465 = load(&a[945]);
+    let n3476 = load(&a[946]);
+    let n3487 = load(&a[947]);
+    let s3 = qd3 - qdr3;
+    let f3_9_3 = wd3_1 + f3_6_t3;
+    let adot3_9 = -(p3_9 * (n811 + e3_3 * f3_9_3 + n814));
+    let F5_5 = n3129 + (n3146 + n3147);
+    let F4_0 = n3232 + n3246;
+    let F4_2 = n3234 + (n3266 - 0.0825 * F5_5);
+    let F4_3 = n3229 + n3271;
+    let F4_4 = F5_5 + n3230;
+    let tau4 = F4_2 - n3282;
+    let F3_0 = n3356 + (X4_00 * F4_0 - n3360);
+    let F3_1 = n3357 - (F4_2 + 0.0825 * (X4_02 * F4_3) + 0.0825 * (X4_00 * F4_4));
+    let F3_2 = n3358 + (X4_02 * F4_0 + n3375 - n3378);
+    let F3_3 = n3343 + (a3_9 * f3_9_3 + n3323) + (X4_00 * F4_3 - X4_02 * F4_4);
+    let tau3 = F3_2 - kd3 * s3;
+    let F2_0 = n3463 + (X3_00 * F3_0 - X3_02 * F3_1 - 0.316 * (X3_02 * F3_3) - n3476);
+    let F2_1 = n3464 - F3_2;
+    let F2_2 = n3465 + (X3_02 * F3_0 + X3_00 * F3_1 + 0.316 * (X3_00 * F3_3) - n3487);
+    let tau2 = F2_2 - kd2 * s2;
     let F1_2 = a1_3 * qddr1 - (sin_q2 * F2_0 + X2_00 * F2_1);
     let tau1 = F1_2 - kd1 * s1;
     store(&a[189], tau1);
+    store(&a[190], tau2);
+    store(&a[191], tau3);
+    store(&a[192], tau4);
+    store(&a[224], adot3_9);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "panda",
     preset: "coarse",
-    grain_ops: 57,
+    grain_tasks: 38,
+    op_critical_path: 61,
     dof: 7,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "up_1+up_2",
-            cost: 41,
+            name: "X_2..4+v_2..4+…",
+            cost: 62,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_3.1",
-            cost: 43,
-            preds: &[(0, 9)],
+            name: "v_3..5+X_4..5+…",
+            cost: 35,
+            preds: &[(0, 4)],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_1+f_1^1..10",
-            cost: 3,
-            preds: &[(0, 2)],
+            name: "qddr_2,4+wd_2..3+v_3..5+…",
+            cost: 46,
+            preds: &[(0, 8), (1, 4)],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_2",
-            cost: 19,
-            preds: &[(0, 8)],
+            name: "w_2..5+v_3..6+…",
+            cost: 46,
+            preds: &[(0, 9), (1, 8)],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..5",
-            cost: 58,
-            preds: &[(0, 5), (1, 1), (3, 14)],
+            name: "wd_3..5+v_4..5+w_4..5+…",
+            cost: 54,
+            preds: &[(0, 3), (1, 8), (2, 5), (3, 9)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^6..10",
-            cost: 28,
-            preds: &[(0, 7), (3, 6)],
+            name: "v_4..6+w_4..6+f_4^1,4,5^1+X_6+…",
+            cost: 54,
+            preds: &[(0, 1), (1, 8), (3, 10)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_3.2",
-            cost: 43,
-            preds: &[(0, 5), (1, 16)],
+            name: "qdr_6+w_4..7+f_5^1,7,6^1+…",
+            cost: 20,
+            preds: &[(3, 2), (4, 1), (5, 10)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_4.1",
-            cost: 49,
-            preds: &[(1, 7), (6, 5)],
+            name: "w_5..7+wd_5..6+v_6..7+X_7+…",
+            cost: 60,
+            preds: &[(1, 4), (2, 1), (3, 2), (4, 5), (5, 11)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_5.1",
-            cost: 43,
-            preds: &[(7, 5)],
+            name: "f_2^1..6+adot_2^1..2,7,9+…",
+            cost: 68,
+            preds: &[(0, 8), (2, 3), (3, 2)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_3",
-            cost: 49,
-            preds: &[(1, 9), (6, 7), (7, 1)],
+            name: "f_2^3..6+adot_2^3..6+F_2",
+            cost: 85,
+            preds: &[(0, 2), (2, 3), (8, 23)],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..6",
-            cost: 62,
-            preds: &[(6, 6), (9, 18)],
+            name: "f_3^1..10+adot_3^1..3,6..10+F_3+…",
+            cost: 121,
+            preds: &[(0, 1), (1, 2), (2, 5), (3, 8), (4, 5)],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^7..9",
-            cost: 53,
-            preds: &[(1, 1), (6, 9), (7, 1), (9, 22)],
+            name: "adot_3^1..10+f_3^3,5,7..9+F_3",
+            cost: 114,
+            preds: &[(2, 1), (3, 1), (4, 1), (8, 1), (10, 46)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^10",
-            cost: 11,
-            preds: &[(6, 5), (7, 1), (9, 3)],
+            name: "wd_4..6+v_5..7+…",
+            cost: 60,
+            preds: &[(0, 2), (1, 4), (2, 4), (3, 2), (4, 10), (5, 9)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_4.2",
-            cost: 49,
-            preds: &[(0, 1), (6, 7), (7, 16)],
+            name: "wd_5..7+f_5^1..2,5..9,6^4,7+…",
+            cost: 70,
+            preds: &[(1, 1), (3, 1), (4, 5), (5, 6), (6, 4), (7, 6), (12, 5)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_4",
-            cost: 57,
-            preds: &[(6, 1), (7, 12), (13, 7)],
+            name: "v_7+w_7+f_7^1..2,4..8,10+…",
+            cost: 80,
+            preds: &[(5, 1), (6, 4), (7, 10), (12, 3)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..5",
-            cost: 59,
-            preds: &[(13, 6), (14, 18)],
+            name: "f_4^1..10+…",
+            cost: 74,
+            preds: &[(1, 1), (2, 1), (3, 8), (4, 9), (5, 6)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^8..9",
-            cost: 67,
-            preds: &[(6, 1), (7, 2), (13, 14), (14, 38)],
+            name: "f_4^1..3,5..10+adot_4^6..8+…",
+            cost: 80,
+            preds: &[(1, 1), (2, 1), (3, 3), (4, 4), (5, 2), (12, 2), (15, 13)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^6..7",
-            cost: 46,
-            preds: &[(7, 1), (13, 12), (14, 22)],
+            name: "f_4^1..2,4..5,7..9+adot_4^1..5,7..10+F_4",
+            cost: 67,
+            preds: &[(4, 6), (12, 1), (15, 20), (16, 8)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^10",
-            cost: 26,
-            preds: &[(13, 10), (14, 13)],
+            name: "adot_4^1..4,7..10+F_4+…",
+            cost: 90,
+            preds: &[(6, 1), (12, 2), (15, 11), (16, 14), (17, 15)],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_5.2",
-            cost: 43,
-            preds: &[(7, 7), (8, 9), (13, 4)],
+            name: "f_5^1,4..10+…",
+            cost: 56,
+            preds: &[(4, 3), (5, 4), (6, 4), (7, 2), (12, 3)],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_5.3",
-            cost: 41,
-            preds: &[(8, 7), (13, 6), (19, 12)],
+            name: "f_5^1,7,6^1..10+…",
+            cost: 69,
+            preds: &[(5, 1), (6, 7), (7, 10), (12, 6)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_6",
-            cost: 80,
-            preds: &[(8, 3), (19, 12), (20, 5)],
+            name: "f_5^1..10+adot_5^1,4,7..10+F_5+…",
+            cost: 100,
+            preds: &[
+                (3, 1),
+                (4, 1),
+                (5, 4),
+                (6, 4),
+                (7, 4),
+                (12, 4),
+                (13, 7),
+                (19, 13),
+                (20, 3),
+            ],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_7.1",
-            cost: 46,
-            preds: &[(21, 12)],
+            name: "f_6^1..2,4..9+F_6+…",
+            cost: 43,
+            preds: &[(6, 1), (7, 4), (13, 3), (20, 10)],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_5",
-            cost: 56,
-            preds: &[(8, 3), (19, 12), (20, 2), (21, 1)],
+            name: "f_5^7,9,6^1,4..10+F_5..6+…",
+            cost: 55,
+            preds: &[(6, 2), (7, 5), (13, 4), (19, 2), (20, 7), (22, 6)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..5",
-            cost: 56,
-            preds: &[(20, 6), (23, 13)],
+            name: "f_5^1,3,5..6+adot_5^1,3,5,7..8+F_5",
+            cost: 38,
+            preds: &[(5, 1), (7, 1), (13, 6), (19, 1), (20, 2), (21, 10), (23, 2)],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^6..8",
-            cost: 67,
-            preds: &[(13, 1), (19, 1), (20, 12), (21, 1), (23, 28)],
+            name: "adot_5^2..3,5..6,8..9",
+            cost: 43,
+            preds: &[(5, 1), (13, 3), (19, 2), (21, 14), (23, 1), (24, 5)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^9..10",
-            cost: 46,
-            preds: &[(19, 3), (20, 10), (21, 1), (23, 19)],
+            name: "f_6^1..2,7..10+adot_6^2,10+F_6+…",
+            cost: 53,
+            preds: &[(3, 1), (6, 1), (7, 5), (12, 1), (13, 1), (20, 14), (22, 5)],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_6",
-            cost: 59,
-            preds: &[(19, 1), (21, 17), (22, 1)],
+            name: "adot_6^1,3..10",
+            cost: 72,
+            preds: &[(7, 1), (13, 1), (20, 8), (22, 9), (23, 9), (26, 9)],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..6",
-            cost: 62,
-            preds: &[(21, 6), (27, 18)],
+            name: "f_7^1..2,4..8+F_7+…",
+            cost: 36,
+            preds: &[(13, 2), (14, 12)],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^7..8",
-            cost: 55,
-            preds: &[(20, 1), (21, 12), (22, 2), (27, 26)],
+            name: "wd_7+f_7^3..10+F_6..7",
+            cost: 46,
+            preds: &[(7, 2), (13, 3), (14, 11), (20, 1), (28, 8)],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^9..10",
-            cost: 43,
-            preds: &[(19, 1), (20, 1), (21, 10), (27, 18)],
+            name: "wd_7+f_7^4..5,7..10+F_6..7",
+            cost: 45,
+            preds: &[(7, 2), (13, 3), (14, 9), (20, 1), (28, 10)],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_7.2",
-            cost: 46,
-            preds: &[(20, 1), (21, 10), (22, 12)],
+            name: "f_7^4,7..10+F_5..7+…",
+            cost: 39,
+            preds: &[(5, 1), (14, 12), (20, 1), (22, 2), (28, 5)],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_7",
-            cost: 70,
-            preds: &[(20, 1), (21, 5), (22, 9), (31, 13)],
+            name: "F_4..7+…",
+            cost: 40,
+            preds: &[
+                (1, 2),
+                (5, 2),
+                (6, 1),
+                (7, 2),
+                (12, 1),
+                (13, 1),
+                (19, 2),
+                (20, 2),
+                (21, 3),
+                (22, 1),
+                (23, 3),
+                (26, 3),
+                (28, 1),
+                (29, 4),
+                (30, 2),
+                (31, 3),
+            ],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^1..6",
-            cost: 62,
-            preds: &[(31, 6), (32, 18)],
+            name: "F_5..7+…",
+            cost: 33,
+            preds: &[
+                (5, 2),
+                (13, 1),
+                (14, 1),
+                (20, 1),
+                (22, 1),
+                (23, 1),
+                (26, 2),
+                (28, 3),
+                (29, 4),
+                (30, 2),
+                (31, 3),
+            ],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^7..8",
-            cost: 52,
-            preds: &[(31, 12), (32, 29)],
+            name: "adot_7^1..10+…",
+            cost: 93,
+            preds: &[(6, 1), (7, 4), (14, 9), (28, 6), (29, 12), (30, 7), (31, 8)],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^9..10",
-            cost: 48,
-            preds: &[(31, 10), (32, 23)],
+            name: "F_2..6",
+            cost: 38,
+            preds: &[
+                (0, 2),
+                (1, 2),
+                (5, 2),
+                (11, 1),
+                (15, 1),
+                (16, 1),
+                (17, 2),
+                (21, 3),
+                (23, 2),
+                (26, 1),
+                (29, 2),
+                (30, 2),
+                (31, 1),
+            ],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_7",
-            cost: 77,
-            preds: &[(22, 1), (32, 4), (33, 13), (34, 10), (35, 9)],
+            name: "adot_5^7,10+F_3..5+…",
+            cost: 38,
+            preds: &[
+                (0, 1),
+                (1, 3),
+                (5, 1),
+                (15, 3),
+                (17, 2),
+                (19, 1),
+                (21, 4),
+                (23, 1),
+                (24, 3),
+                (32, 5),
+                (33, 2),
+                (35, 6),
+            ],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_6.1",
-            cost: 51,
-            preds: &[(21, 1), (22, 2), (27, 2), (28, 13), (36, 6)],
+            name: "F_1..5+tau_1..4+…",
+            cost: 65,
+            preds: &[
+                (0, 7),
+                (1, 2),
+                (2, 2),
+                (3, 2),
+                (9, 3),
+                (10, 3),
+                (11, 5),
+                (18, 4),
+                (21, 1),
+                (33, 1),
+                (35, 5),
+                (36, 4),
+            ],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_6.2",
-            cost: 50,
-            preds: &[(27, 3), (29, 10), (30, 7), (36, 1), (37, 8)],
-            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_5.1",
-            cost: 48,
-            preds: &[(8, 1), (21, 2), (23, 1), (24, 14), (25, 3), (38, 6)],
-            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_5.2",
-            cost: 48,
-            preds: &[(23, 3), (25, 9), (26, 8), (38, 1), (39, 8)],
-            run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_4.1",
-            cost: 56,
-            preds: &[(7, 1), (8, 2), (14, 1), (15, 13), (40, 6)],
-            run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_4.2",
-            cost: 55,
-            preds: &[(16, 12), (17, 9), (18, 5), (40, 1), (41, 7)],
-            run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_3.1",
-            cost: 46,
-            preds: &[(1, 1), (7, 2), (9, 3), (10, 10), (42, 7)],
-            run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_3.2",
-            cost: 45,
-            preds: &[(9, 3), (10, 3), (11, 10), (12, 2), (42, 1), (43, 8)],
-            run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_2",
-            cost: 68,
-            preds: &[(0, 3), (1, 2), (3, 2), (4, 12), (5, 3), (44, 5)],
-            run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_1",
-            cost: 7,
-            preds: &[(0, 4), (45, 2)],
-            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[

@@ -4,126 +4,502 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 1056;
-/// Task 0 `up_1`: 7 operations (estimate).
+pub const ARENA_LEN: usize = 978;
+/// Task 0 `qdr_1..2+X_2..3+…`: 37 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
-    let qd1 = load(&a[7]);
-    let q_d1 = load(&a[14]);
-    let qd_d1 = load(&a[21]);
-    let qdd_d1 = load(&a[28]);
-    let lambda1 = load(&a[35]);
-    let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
-    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
-    let s1 = qd1 - qdr1;
-    store(&a[266], qdr1);
-    store(&a[267], qddr1);
-    store(&a[268], s1);
-}
-/// Task 1 `up_2`: 34 operations (estimate).
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
+    let q3 = load(&a[2]);
     let qd1 = load(&a[7]);
     let qd2 = load(&a[8]);
+    let q_d1 = load(&a[14]);
     let q_d2 = load(&a[15]);
+    let qd_d1 = load(&a[21]);
     let qd_d2 = load(&a[22]);
-    let qdd_d2 = load(&a[29]);
+    let lambda1 = load(&a[35]);
     let lambda2 = load(&a[36]);
-    let qdr1 = load(&a[266]);
-    let qddr1 = load(&a[267]);
+    let kd1 = load(&a[42]);
+    let kd2 = load(&a[43]);
+    let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
+    let s1 = qd1 - qdr1;
     let qdr2_t1 = lambda2 * (q2 - q_d2);
     let qdr2 = qd_d2 - qdr2_t1;
-    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
     let s2 = qd2 - qdr2;
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let sin_q2 = sincos_q2.0;
-    let X2_00 = sincos_q2.1;
     let v2_t1 = qd1 * sin_q2;
-    let v2_0 = -v2_t1;
-    let v2_t2 = qd1 * X2_00;
-    let v2_1 = -v2_t2;
     let w2_t1 = qdr1 * sin_q2;
-    let w2_t2 = qdr1 * X2_00;
-    let wd2_t1 = qdr2 * v2_t1;
-    let wd2_t2 = qddr1 * X2_00;
-    let wd2_1 = wd2_t1 - wd2_t2;
-    let e2_0 = w2_t1 - v2_t1;
-    let e2_1 = w2_t2 - v2_t2;
-    store(&a[269], qdr2_t1);
-    store(&a[270], qdr2);
-    store(&a[271], qddr2);
-    store(&a[272], s2);
-    store(&a[288], sin_q2);
-    store(&a[289], X2_00);
-    store(&a[290], v2_t1);
-    store(&a[291], v2_0);
-    store(&a[292], v2_t2);
-    store(&a[293], v2_1);
-    store(&a[294], w2_t1);
-    store(&a[295], w2_t2);
-    store(&a[296], wd2_t1);
-    store(&a[297], wd2_t2);
-    store(&a[300], wd2_1);
-    store(&a[301], e2_0);
-    store(&a[302], e2_1);
-}
-/// Task 2 `up_3.1`: 29 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let qd2 = load(&a[8]);
-    let qd3 = load(&a[9]);
-    let q_d3 = load(&a[16]);
-    let qd_d3 = load(&a[23]);
-    let qdd_d3 = load(&a[30]);
-    let lambda3 = load(&a[37]);
-    let qddr1 = load(&a[267]);
-    let qdr2 = load(&a[270]);
-    let sin_q2 = load(&a[288]);
-    let X2_00 = load(&a[289]);
-    let v2_t1 = load(&a[290]);
-    let v2_t2 = load(&a[292]);
-    let wd2_t1 = load(&a[296]);
-    let wd2_t2 = load(&a[297]);
-    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
-    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
-    let f2_9_0 = 9.81 * X2_00;
-    let wd2_t3 = qdr2 * v2_t2 + qddr1 * sin_q2;
-    let n417 = wd2_t2 - wd2_t1;
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
     let X3_02 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
-    let v3_t1 = v2_t1 * X3_00;
-    let v3_t2 = qd2 * X3_02;
-    store(&a[273], qdr3);
-    store(&a[274], qddr3);
-    store(&a[298], f2_9_0);
-    store(&a[299], wd2_t3);
-    store(&a[334], n417);
-    store(&a[335], X3_02);
-    store(&a[336], X3_00);
-    store(&a[337], v3_t1);
-    store(&a[338], v3_t2);
+    let v3_t3 = v2_t1 * X3_02;
+    let n3499 = kd2 * s2;
+    let n3547 = kd1 * s1;
+    store(&a[266], qdr1);
+    store(&a[267], s1);
+    store(&a[268], qdr2_t1);
+    store(&a[269], qdr2);
+    store(&a[271], s2);
+    store(&a[279], sin_q2);
+    store(&a[281], v2_t1);
+    store(&a[283], w2_t1);
+    store(&a[310], X3_02);
+    store(&a[311], X3_00);
+    store(&a[313], v3_t3);
+    store(&a[975], n3499);
+    store(&a[977], n3547);
 }
-/// Task 3 `fshared_1+f_1^1..10`: 3 operations (estimate).
+/// Task 1 `qdr_3+s_3+tau_3`: 5 operations (estimate).
+pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    let q3 = load(&a[2]);
+    let qd3 = load(&a[9]);
+    let q_d3 = load(&a[16]);
+    let qd_d3 = load(&a[23]);
+    let lambda3 = load(&a[37]);
+    let kd3 = load(&a[44]);
+    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
+    let s3 = qd3 - qdr3;
+    let n3392 = kd3 * s3;
+    store(&a[272], qdr3);
+    store(&a[963], n3392);
+}
+/// Task 2 `X_4.1`: 8 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    let q4 = load(&a[3]);
+    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let X4_02 = sincos_q4.0;
+    store(&a[390], X4_02);
+}
+/// Task 3 `X_2+wd_4`: 10 operations (estimate).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let X4_02 = load(&a[390]);
+    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
+    let X2_00 = sincos_q2.1;
+    let n918 = 9.81 * (X2_00 * X4_02);
+    store(&a[280], X2_00);
+    store(&a[407], n918);
+}
+/// Task 4 `X_4.2`: 8 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let q4 = load(&a[3]);
+    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let X4_00 = sincos_q4.1;
+    store(&a[391], X4_00);
+}
+/// Task 5 `X_5.1`: 8 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let sin_q5 = sincos_q5.0;
+    store(&a[510], sin_q5);
+}
+/// Task 6 `qddr_1+adot_1^3+w_2..5+f_3^1,4^1+…`: 28 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    let qd1 = load(&a[7]);
+    let qd_d1 = load(&a[21]);
+    let qdd_d1 = load(&a[28]);
+    let lambda1 = load(&a[35]);
     let p1_3 = load(&a[51]);
-    let qddr1 = load(&a[267]);
-    let s1 = load(&a[268]);
+    let a1_3 = load(&a[121]);
+    let qdr1 = load(&a[266]);
+    let s1 = load(&a[267]);
+    let qdr2 = load(&a[269]);
+    let qdr3 = load(&a[272]);
+    let sin_q2 = load(&a[279]);
+    let X2_00 = load(&a[280]);
+    let w2_t1 = load(&a[283]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let X4_02 = load(&a[390]);
+    let X4_00 = load(&a[391]);
+    let sin_q5 = load(&a[510]);
+    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
     let adot1_3 = -(p1_3 * (qddr1 * s1));
+    let w2_t2 = qdr1 * X2_00;
+    let n283 = qddr1 * sin_q2;
+    let wd2_t2 = qddr1 * X2_00;
+    let w3_t1 = w2_t1 * X3_00;
+    let w3_t2 = qdr2 * X3_02;
+    let w3_0 = w3_t2 - w3_t1;
+    let w3_t5 = 0.316 * w3_t1;
+    let w3_t6 = 0.316 * w3_t2;
+    let w3_4 = w3_t5 - w3_t6;
+    let w3_2 = qdr3 + w2_t2;
+    let f3_1_t6 = w3_t1 - w3_t2;
+    let f3_1_t7 = w3_t6 - w3_t5;
+    let n871 = w3_0 * X4_00;
+    let w4_t1 = w3_0 * X4_02;
+    let w4_t2 = w3_2 * X4_00;
+    let w4_1 = w4_t2 - w4_t1;
+    let w4_t6 = 0.0825 * w3_2;
+    let w4_5 = f3_1_t7 - w4_t6;
+    let f4_1_t8 = w4_t1 - w4_t2;
+    let f4_1_t9 = w4_t6 - f3_1_t7;
+    let w5_t7 = w4_5 * sin_q5;
+    let n3501 = a1_3 * qddr1;
+    store(&a[284], w2_t2);
+    store(&a[287], n283);
+    store(&a[288], wd2_t2);
+    store(&a[318], w3_0);
+    store(&a[321], w3_4);
+    store(&a[322], w3_2);
+    store(&a[343], f3_1_t6);
+    store(&a[344], f3_1_t7);
+    store(&a[400], n871);
+    store(&a[402], w4_1);
+    store(&a[405], w4_5);
+    store(&a[429], f4_1_t8);
+    store(&a[430], f4_1_t9);
+    store(&a[537], w5_t7);
+    store(&a[976], n3501);
     store(&a[198], adot1_3);
 }
-/// Task 4 `fshared_2`: 19 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 7 `X_5.2`: 8 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_00 = sincos_q5.1;
+    store(&a[511], X5_00);
+}
+/// Task 8 `qddr_2+v_3..5+wd_3+…`: 28 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[8]);
+    let qd4 = load(&a[10]);
+    let qd_d2 = load(&a[22]);
+    let qdd_d2 = load(&a[29]);
+    let lambda2 = load(&a[36]);
+    let qdr3 = load(&a[272]);
+    let sin_q2 = load(&a[279]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let v3_t3 = load(&a[313]);
+    let X4_02 = load(&a[390]);
+    let X4_00 = load(&a[391]);
+    let sin_q5 = load(&a[510]);
+    let X5_00 = load(&a[511]);
+    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
+    let v3_t4 = qd2 * X3_00;
+    let v3_1 = v3_t3 + v3_t4;
+    let v3_3 = 0.316 * v3_t3 + 0.316 * v3_t4;
+    let wd3_t1 = qdr3 * v3_3;
+    let wd3_t3 = qddr2 * X3_02;
+    let wd3_t5 = qddr2 * X3_00;
+    let n530 = 0.316 * wd3_t3;
+    let n534 = 9.81 * (sin_q2 * X3_02);
+    let f3_1_t2 = 0.5 * v3_1;
+    let v4_t1 = v3_3 * X4_00;
+    let v4_t2 = 0.0825 * (v3_1 * X4_02);
+    let v4_3 = v4_t1 - v4_t2;
+    let v4_t3 = v3_3 * X4_02 + 0.0825 * (v3_1 * X4_00);
+    let v4_2 = qd4 - v3_1;
+    let f4_1_t3 = 0.5 * v4_2;
+    let v5_t2 = v4_2 * sin_q5;
+    let v5_t4 = v4_2 * X5_00;
+    let n1392 = v4_3 * X5_00;
+    store(&a[270], qddr2);
+    store(&a[314], v3_1);
+    store(&a[315], v3_3);
+    store(&a[325], wd3_t1);
+    store(&a[326], wd3_t3);
+    store(&a[327], wd3_t5);
+    store(&a[329], n530);
+    store(&a[330], n534);
+    store(&a[340], f3_1_t2);
+    store(&a[394], v4_t1);
+    store(&a[395], v4_t2);
+    store(&a[396], v4_3);
+    store(&a[397], v4_t3);
+    store(&a[399], v4_2);
+    store(&a[424], f4_1_t3);
+    store(&a[513], v5_t2);
+    store(&a[515], v5_t4);
+    store(&a[518], n1392);
+}
+/// Task 9 `qdr_4+w_3..5+…`: 28 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    let q4 = load(&a[3]);
+    let qd4 = load(&a[10]);
+    let q_d4 = load(&a[17]);
+    let qd_d4 = load(&a[24]);
+    let lambda4 = load(&a[38]);
+    let kd4 = load(&a[45]);
+    let qdr2 = load(&a[269]);
+    let w2_t1 = load(&a[283]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let X4_02 = load(&a[390]);
+    let X4_00 = load(&a[391]);
+    let sin_q5 = load(&a[510]);
+    let X5_00 = load(&a[511]);
+    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
+    let s4 = qd4 - qdr4;
+    let w3_t3 = w2_t1 * X3_02;
+    let w3_t4 = qdr2 * X3_00;
+    let w3_1 = w3_t3 + w3_t4;
+    let w3_3 = 0.316 * w3_t3 + 0.316 * w3_t4;
+    let w4_t3 = w3_3 * X4_00;
+    let w4_t4 = 0.0825 * (w3_1 * X4_02);
+    let w4_3 = w4_t3 - w4_t4;
+    let w4_t5 = w3_3 * X4_02 + 0.0825 * (w3_1 * X4_00);
+    let w4_2 = qdr4 - w3_1;
+    let f4_1_t7 = w3_1 - qdr4;
+    let f4_1_t10 = w4_t4 - w4_t3;
+    let w5_t2 = w4_2 * sin_q5;
+    let w5_t4 = w4_2 * X5_00;
+    let n1431 = 0.384 * w5_t4;
+    let n1433 = w4_3 * X5_00;
+    let n1443 = 0.384 * w5_t2;
+    let n1452 = 0.0825 * w4_2;
+    let n3282 = kd4 * s4;
+    store(&a[273], qdr4);
+    store(&a[319], w3_1);
+    store(&a[320], w3_3);
+    store(&a[403], w4_3);
+    store(&a[404], w4_t5);
+    store(&a[406], w4_2);
+    store(&a[428], f4_1_t7);
+    store(&a[431], f4_1_t10);
+    store(&a[528], w5_t2);
+    store(&a[530], w5_t4);
+    store(&a[534], n1431);
+    store(&a[535], n1433);
+    store(&a[540], n1443);
+    store(&a[544], n1452);
+    store(&a[942], n3282);
+}
+/// Task 10 `v_2..5+wd_2..3+f_4^1,5^1`: 28 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let qd1 = load(&a[7]);
+    let qd2 = load(&a[8]);
+    let qd3 = load(&a[9]);
+    let qd5 = load(&a[11]);
+    let qdr2 = load(&a[269]);
+    let qdr3 = load(&a[272]);
+    let X2_00 = load(&a[280]);
+    let v2_t1 = load(&a[281]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let X4_02 = load(&a[390]);
+    let X4_00 = load(&a[391]);
+    let sin_q5 = load(&a[510]);
+    let X5_00 = load(&a[511]);
+    let v2_t2 = qd1 * X2_00;
+    let n280 = qdr2 * v2_t2;
+    let v3_t1 = v2_t1 * X3_00;
+    let v3_t2 = qd2 * X3_02;
+    let v3_0 = v3_t2 - v3_t1;
+    let v3_t5 = 0.316 * v3_t1;
+    let v3_t6 = 0.316 * v3_t2;
+    let v3_4 = v3_t5 - v3_t6;
+    let v3_2 = qd3 + v2_t2;
+    let n508 = qdr3 * (v3_t1 - v3_t2);
+    let n509 = qdr3 * v3_4;
+    let v4_0 = v3_0 * X4_00 + v3_2 * X4_02;
+    let v4_1 = v3_2 * X4_00 - v3_0 * X4_02;
+    let v4_5 = v3_t6 - v3_t5 - 0.0825 * v3_2;
+    let f4_1_t1 = 0.5 * v4_0;
+    let f4_1_t2 = 0.5 * v4_1;
+    let v5_t1 = v4_0 * X5_00;
+    let n1385 = v4_1 * sin_q5;
+    let v5_t7 = v4_5 * sin_q5;
+    let v5_2 = qd5 + v4_1;
+    let f5_1_t3 = 0.5 * v5_2;
+    store(&a[282], v2_t2);
+    store(&a[285], n280);
+    store(&a[312], v3_0);
+    store(&a[316], v3_4);
+    store(&a[317], v3_2);
+    store(&a[323], n508);
+    store(&a[324], n509);
+    store(&a[392], v4_0);
+    store(&a[393], v4_1);
+    store(&a[398], v4_5);
+    store(&a[422], f4_1_t1);
+    store(&a[423], f4_1_t2);
+    store(&a[512], v5_t1);
+    store(&a[517], n1385);
+    store(&a[520], v5_t7);
+    store(&a[527], v5_2);
+    store(&a[567], f5_1_t3);
+}
+/// Task 11 `qddr_4+wd_2..4+adot_2^8+…`: 19 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let qd4 = load(&a[10]);
+    let qd_d4 = load(&a[24]);
+    let qdd_d4 = load(&a[31]);
+    let lambda4 = load(&a[38]);
+    let p2_8 = load(&a[66]);
+    let s2 = load(&a[271]);
+    let sin_q2 = load(&a[279]);
+    let n280 = load(&a[285]);
+    let n283 = load(&a[287]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let v3_3 = load(&a[315]);
+    let n508 = load(&a[323]);
+    let n509 = load(&a[324]);
+    let wd3_t5 = load(&a[327]);
+    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
+    let wd2_t3 = n280 + n283;
+    let adot2_8 = -9.81 * (p2_8 * (s2 * sin_q2));
+    let wd3_t4 = wd2_t3 * X3_02;
+    let wd3_1 = n508 + (wd3_t4 + wd3_t5);
+    let wd3_3 = n509 + (0.316 * wd3_t4 + 0.316 * wd3_t5 - 9.81 * (sin_q2 * X3_00));
+    let f3_1_t4 = 0.5 * v3_3;
+    let wd4_2 = qddr4 - wd3_1;
+    store(&a[274], qddr4);
+    store(&a[290], wd2_t3);
+    store(&a[334], wd3_1);
+    store(&a[335], wd3_3);
+    store(&a[341], f3_1_t4);
+    store(&a[411], wd4_2);
+    store(&a[213], adot2_8);
+}
+/// Task 12 `qddr_3,5+wd_2..5+…`: 33 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    let qd3 = load(&a[9]);
+    let qd5 = load(&a[11]);
+    let qd_d3 = load(&a[23]);
+    let qd_d5 = load(&a[25]);
+    let qdd_d3 = load(&a[30]);
+    let qdd_d5 = load(&a[32]);
+    let lambda3 = load(&a[37]);
+    let lambda5 = load(&a[39]);
+    let qdr2 = load(&a[269]);
+    let qdr3 = load(&a[272]);
+    let qdr4 = load(&a[273]);
+    let v2_t1 = load(&a[281]);
+    let wd2_t2 = load(&a[288]);
+    let wd2_t3 = load(&a[290]);
+    let X3_00 = load(&a[311]);
+    let v3_1 = load(&a[314]);
+    let wd3_t3 = load(&a[326]);
+    let wd3_1 = load(&a[334]);
+    let wd3_3 = load(&a[335]);
+    let X4_02 = load(&a[390]);
+    let X4_00 = load(&a[391]);
+    let v4_0 = load(&a[392]);
+    let v4_1 = load(&a[393]);
+    let n918 = load(&a[407]);
+    let sin_q5 = load(&a[510]);
+    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
+    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let wd2_t1 = qdr2 * v2_t1;
+    let wd3_t2 = wd2_t3 * X3_00;
+    let n528 = 0.316 * wd3_t2;
+    let wd3_2 = qddr3 + (wd2_t2 - wd2_t1);
+    let wd3_0 = qdr3 * v3_1 + (wd3_t3 - wd3_t2);
+    let wd4_t1 = qdr4 * v4_0;
+    let wd4_t3 = wd3_2 * X4_00 - wd3_0 * X4_02;
+    let wd4_t4 = wd3_3 * X4_00 - 0.0825 * (wd3_1 * X4_02) + n918;
+    let wd4_t5 = 0.0825 * wd3_2;
+    let wd4_0 = qdr4 * v4_1 + (wd3_0 * X4_00 + wd3_2 * X4_02);
+    let wd4_1 = wd4_t3 - wd4_t1;
+    let n1154 = wd4_t1 - wd4_t3;
+    let wd5_t6 = wd4_0 * sin_q5;
+    let wd5_2 = qddr5 + wd4_1;
+    store(&a[286], wd2_t1);
+    store(&a[328], n528);
+    store(&a[332], wd3_2);
+    store(&a[333], wd3_0);
+    store(&a[408], wd4_t4);
+    store(&a[409], wd4_t5);
+    store(&a[412], wd4_0);
+    store(&a[413], wd4_1);
+    store(&a[478], n1154);
+    store(&a[553], wd5_t6);
+    store(&a[558], wd5_2);
+}
+/// Task 13 `w_4..6+f_4^1,4..5,5^1+v_5+…`: 32 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
+    let q_d6 = load(&a[19]);
+    let qd_d6 = load(&a[26]);
+    let lambda6 = load(&a[40]);
+    let w3_2 = load(&a[322]);
+    let X4_02 = load(&a[390]);
+    let v4_0 = load(&a[392]);
+    let n871 = load(&a[400]);
+    let f4_1_t1 = load(&a[422]);
+    let f4_1_t2 = load(&a[423]);
+    let f4_1_t3 = load(&a[424]);
+    let sin_q5 = load(&a[510]);
+    let X5_00 = load(&a[511]);
+    let v5_t4 = load(&a[515]);
+    let n1385 = load(&a[517]);
+    let n1392 = load(&a[518]);
+    let v5_t7 = load(&a[520]);
+    let w5_t2 = load(&a[528]);
+    let w5_t4 = load(&a[530]);
+    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
+    let w4_0 = n871 + w3_2 * X4_02;
+    let e4_0 = v4_0 - w4_0;
+    let f4_1_t15 = w4_0 * f4_1_t3;
+    let f4_1_t17 = w4_0 * f4_1_t2;
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t5 = 2.0 * f4_4_t2;
+    let n1060 = -2.0 * f4_4_t2;
+    let v5_t3 = v4_0 * sin_q5;
+    let v5_t5 = v5_t3 + v5_t4;
+    let v5_1 = -v5_t5;
+    let v5_t6 = -0.384 * v5_t3 - 0.0825 * n1385 - 0.384 * v5_t4 + n1392;
+    let v5_3 = v5_t6 - v5_t7;
+    let w5_t1 = w4_0 * X5_00;
+    let w5_0 = w5_t1 - w5_t2;
+    let w5_t3 = w4_0 * sin_q5;
+    let w5_t5 = w5_t3 + w5_t4;
+    let n1425 = -0.384 * w5_t3;
+    let n1438 = -0.384 * w5_t1;
+    let f5_1_t2 = 0.5 * v5_1;
+    let f5_1_t4 = 0.5 * v5_3;
+    let f5_1_t7 = w5_t2 - w5_t1;
+    let n1563 = w5_t5 * f5_1_t4;
+    let w6_2 = qdr6 + w5_t5;
+    store(&a[277], qdr6);
+    store(&a[401], w4_0);
+    store(&a[416], e4_0);
+    store(&a[435], f4_1_t15);
+    store(&a[437], f4_1_t17);
+    store(&a[455], f4_4_t5);
+    store(&a[461], n1060);
+    store(&a[516], v5_t5);
+    store(&a[519], v5_t6);
+    store(&a[521], v5_3);
+    store(&a[529], w5_0);
+    store(&a[531], w5_t5);
+    store(&a[532], n1425);
+    store(&a[539], n1438);
+    store(&a[566], f5_1_t2);
+    store(&a[568], f5_1_t4);
+    store(&a[571], f5_1_t7);
+    store(&a[586], n1563);
+    store(&a[658], w6_2);
+}
+/// Task 14 `f_2^1,3..6+adot_2^3,5..7,9+F_2+…`: 63 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[8]);
     let qd_d2 = load(&a[22]);
-    let qdr2_t1 = load(&a[269]);
-    let qdr2 = load(&a[270]);
-    let qddr2 = load(&a[271]);
-    let s2 = load(&a[272]);
-    let v2_0 = load(&a[291]);
-    let v2_1 = load(&a[293]);
-    let w2_t1 = load(&a[294]);
-    let w2_t2 = load(&a[295]);
+    let p2_7 = load(&a[65]);
+    let p2_9 = load(&a[67]);
+    let a2_5 = load(&a[133]);
+    let a2_6 = load(&a[134]);
+    let a2_9 = load(&a[137]);
+    let qdr2_t1 = load(&a[268]);
+    let qdr2 = load(&a[269]);
+    let qddr2 = load(&a[270]);
+    let s2 = load(&a[271]);
+    let sin_q2 = load(&a[279]);
+    let X2_00 = load(&a[280]);
+    let v2_t1 = load(&a[281]);
+    let v2_t2 = load(&a[282]);
+    let w2_t1 = load(&a[283]);
+    let w2_t2 = load(&a[284]);
+    let v2_0 = -v2_t1;
+    let v2_1 = -v2_t2;
+    let f2_9_0 = 9.81 * X2_00;
+    let e2_0 = w2_t1 - v2_t1;
+    let e2_1 = w2_t2 - v2_t2;
     let f2_1_t1 = 0.5 * v2_0;
     let f2_1_t2 = 0.5 * v2_1;
     let f2_1_t3 = 0.5 * qd2;
@@ -135,4048 +511,3689 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let f2_1_t9 = w2_t2 * f2_1_t1;
     let f2_1_t10 = w2_t1 * f2_1_t2;
     let f2_1_2 = f2_1_t9 + f2_1_t10;
-    let adot2_1_t1 = s2 * f2_1_2;
     let f2_3_t1 = qdr2 * f2_1_t2;
-    let f2_4_t1 = w2_t2 * f2_1_t2;
-    let f2_4_t2 = 2.0 * (w2_t1 * f2_1_t1);
-    let f2_5_t1 = qdr2 * f2_1_t3;
-    let f2_5_0 = qddr2 - 2.0 * f2_1_t10;
-    store(&a[303], f2_1_t1);
-    store(&a[304], f2_1_t3);
-    store(&a[305], f2_1_t4);
-    store(&a[306], f2_1_t5);
-    store(&a[307], f2_1_t6);
-    store(&a[308], f2_1_t7);
-    store(&a[309], f2_1_t8);
-    store(&a[310], f2_1_t9);
-    store(&a[311], f2_1_t10);
-    store(&a[313], f2_1_2);
-    store(&a[315], adot2_1_t1);
-    store(&a[318], f2_3_t1);
-    store(&a[322], f2_4_t1);
-    store(&a[323], f2_4_t2);
-    store(&a[327], f2_5_t1);
-    store(&a[329], f2_5_0);
-}
-/// Task 5 `f_2^1..3`: 29 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_1 = load(&a[59]);
-    let p2_2 = load(&a[60]);
-    let p2_3 = load(&a[61]);
-    let qddr2 = load(&a[271]);
-    let s2 = load(&a[272]);
-    let wd2_t3 = load(&a[299]);
-    let wd2_1 = load(&a[300]);
-    let e2_0 = load(&a[301]);
-    let e2_1 = load(&a[302]);
-    let f2_1_t5 = load(&a[306]);
-    let f2_1_t6 = load(&a[307]);
-    let f2_1_t7 = load(&a[308]);
-    let f2_1_t8 = load(&a[309]);
-    let f2_1_t9 = load(&a[310]);
-    let f2_1_t10 = load(&a[311]);
-    let adot2_1_t1 = load(&a[315]);
-    let f2_3_t1 = load(&a[318]);
-    let f2_1_1 = f2_1_t7 - f2_1_t8;
-    let f2_1_0 = f2_1_t5 - f2_1_t6 - wd2_t3;
-    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + e2_1 * f2_1_1 + adot2_1_t1));
-    let f2_2_0 = f2_1_t5 + f2_1_t6;
-    let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t8);
-    let adot2_2 = -(p2_2 * (e2_0 * f2_2_0 + e2_1 * f2_2_1 - adot2_1_t1));
-    let f2_3_0 = f2_3_t1 - f2_1_t6;
-    let f2_3_1 = f2_1_t8 - f2_1_t7;
     let f2_3_2 = qddr2 + (f2_1_t9 - f2_1_t10);
-    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 + e2_1 * f2_3_1 + s2 * f2_3_2));
-    store(&a[312], f2_1_1);
-    store(&a[314], f2_1_0);
-    store(&a[316], f2_2_0);
-    store(&a[317], f2_2_1);
-    store(&a[319], f2_3_0);
-    store(&a[320], f2_3_1);
-    store(&a[321], f2_3_2);
-    store(&a[206], adot2_1);
-    store(&a[207], adot2_2);
-    store(&a[208], adot2_3);
-}
-/// Task 6 `f_2^4..5`: 29 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_4 = load(&a[62]);
-    let p2_5 = load(&a[63]);
-    let s2 = load(&a[272]);
-    let wd2_t3 = load(&a[299]);
-    let wd2_1 = load(&a[300]);
-    let e2_0 = load(&a[301]);
-    let e2_1 = load(&a[302]);
-    let f2_1_t1 = load(&a[303]);
-    let f2_1_t4 = load(&a[305]);
-    let f2_1_t5 = load(&a[306]);
-    let f2_1_t6 = load(&a[307]);
-    let f2_1_t7 = load(&a[308]);
-    let f2_1_t8 = load(&a[309]);
-    let f2_3_t1 = load(&a[318]);
-    let f2_4_t1 = load(&a[322]);
-    let f2_4_t2 = load(&a[323]);
-    let f2_5_t1 = load(&a[327]);
-    let f2_5_0 = load(&a[329]);
+    let n344 = s2 * f2_3_2;
+    let f2_4_t1 = w2_t2 * f2_1_t2;
+    let n352 = f2_1_t1 * f2_1_t4;
+    let f2_4_t2 = 2.0 * (w2_t1 * f2_1_t1);
     let f2_4_2 = 2.0 * f2_4_t1 - f2_4_t2;
-    let f2_4_0 = wd2_1 + (f2_1_t1 * f2_1_t4 + (f2_1_t7 + 2.0 * f2_1_t8));
-    let f2_4_1 = f2_3_t1 + (f2_1_t5 - 2.0 * f2_1_t6) - wd2_t3;
-    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + s2 * f2_4_2));
+    let f2_5_t1 = qdr2 * f2_1_t3;
     let f2_5_1 = f2_4_t2 + 2.0 * f2_5_t1;
-    let f2_5_2 = f2_1_t5 - f2_3_t1 - wd2_t3;
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + s2 * f2_5_2));
-    store(&a[324], f2_4_2);
-    store(&a[325], f2_4_0);
-    store(&a[326], f2_4_1);
-    store(&a[328], f2_5_1);
-    store(&a[330], f2_5_2);
-    store(&a[209], adot2_4);
-    store(&a[210], adot2_5);
-}
-/// Task 7 `f_2^6..10`: 28 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_6 = load(&a[64]);
-    let p2_7 = load(&a[65]);
-    let p2_8 = load(&a[66]);
-    let p2_9 = load(&a[67]);
-    let qddr2 = load(&a[271]);
-    let s2 = load(&a[272]);
-    let sin_q2 = load(&a[288]);
-    let X2_00 = load(&a[289]);
-    let wd2_1 = load(&a[300]);
-    let e2_0 = load(&a[301]);
-    let e2_1 = load(&a[302]);
-    let f2_1_t3 = load(&a[304]);
-    let f2_1_t4 = load(&a[305]);
-    let f2_1_t7 = load(&a[308]);
-    let f2_1_t9 = load(&a[310]);
-    let f2_4_t1 = load(&a[322]);
-    let f2_5_t1 = load(&a[327]);
+    let f2_5_0 = qddr2 - 2.0 * f2_1_t10;
+    let n386 = e2_0 * f2_5_0 + e2_1 * f2_5_1;
     let f2_6_0 = f2_1_t3 * f2_1_t4 + (-2.0 * f2_4_t1 - f2_5_t1);
     let f2_6_1 = qddr2 + 2.0 * f2_1_t9;
-    let f2_6_2 = wd2_1 + 2.0 * f2_1_t7;
-    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
+    let n406 = e2_0 * f2_6_0 + e2_1 * f2_6_1;
     let adot2_7 = 9.81 * (p2_7 * (s2 * X2_00));
-    let adot2_8 = -9.81 * (p2_8 * (s2 * sin_q2));
     let adot2_9 = -(p2_9 * (9.81 * (X2_00 * e2_0) - 9.81 * (sin_q2 * e2_1)));
-    store(&a[331], f2_6_0);
-    store(&a[332], f2_6_1);
-    store(&a[333], f2_6_2);
-    store(&a[211], adot2_6);
+    let n3407 = a2_5 * f2_5_0;
+    let n3408 = a2_5 * f2_5_1;
+    let n3457 = a2_6 * f2_6_0 + 9.81 * (a2_9 * X2_00);
+    let n3459 = a2_6 * f2_6_1 - 9.81 * (a2_9 * sin_q2);
+    store(&a[289], f2_9_0);
+    store(&a[291], e2_0);
+    store(&a[292], e2_1);
+    store(&a[293], f2_1_t5);
+    store(&a[294], f2_1_t6);
+    store(&a[295], f2_1_t7);
+    store(&a[296], f2_1_t8);
+    store(&a[297], f2_1_2);
+    store(&a[300], f2_3_t1);
+    store(&a[301], f2_3_2);
+    store(&a[302], n344);
+    store(&a[303], n352);
+    store(&a[304], f2_4_2);
+    store(&a[307], n386);
+    store(&a[309], n406);
+    store(&a[964], n3407);
+    store(&a[965], n3408);
+    store(&a[966], n3457);
+    store(&a[967], n3459);
     store(&a[212], adot2_7);
-    store(&a[213], adot2_8);
     store(&a[214], adot2_9);
 }
-/// Task 8 `up_3.2`: 29 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[8]);
-    let qd3 = load(&a[9]);
-    let qdr2 = load(&a[270]);
-    let qdr3 = load(&a[273]);
-    let v2_t1 = load(&a[290]);
-    let v2_t2 = load(&a[292]);
-    let w2_t1 = load(&a[294]);
-    let w2_t2 = load(&a[295]);
-    let X3_02 = load(&a[335]);
-    let X3_00 = load(&a[336]);
-    let v3_t1 = load(&a[337]);
-    let v3_t2 = load(&a[338]);
-    let v3_0 = v3_t2 - v3_t1;
-    let v3_t3 = v2_t1 * X3_02;
-    let v3_t4 = qd2 * X3_00;
-    let v3_1 = v3_t3 + v3_t4;
-    let v3_3 = 0.316 * v3_t3 + 0.316 * v3_t4;
-    let v3_t5 = 0.316 * v3_t1;
-    let v3_t6 = 0.316 * v3_t2;
-    let v3_4 = v3_t5 - v3_t6;
-    let v3_2 = qd3 + v2_t2;
-    let w3_t1 = w2_t1 * X3_00;
-    let w3_t2 = qdr2 * X3_02;
-    let w3_0 = w3_t2 - w3_t1;
-    let w3_t3 = w2_t1 * X3_02;
-    let w3_t4 = qdr2 * X3_00;
-    let w3_1 = w3_t3 + w3_t4;
-    let w3_3 = 0.316 * w3_t3 + 0.316 * w3_t4;
-    let w3_t5 = 0.316 * w3_t1;
-    let w3_t6 = 0.316 * w3_t2;
-    let w3_4 = w3_t5 - w3_t6;
-    let w3_2 = qdr3 + w2_t2;
-    let n507 = qdr3 * v3_1;
-    let n508 = qdr3 * (v3_t1 - v3_t2);
-    let n509 = qdr3 * v3_4;
-    let wd3_t1 = qdr3 * v3_3;
-    store(&a[339], v3_0);
-    store(&a[340], v3_1);
-    store(&a[341], v3_3);
-    store(&a[342], v3_t5);
-    store(&a[343], v3_t6);
-    store(&a[344], v3_4);
-    store(&a[345], v3_2);
-    store(&a[346], w3_t1);
-    store(&a[347], w3_t2);
-    store(&a[348], w3_0);
-    store(&a[349], w3_1);
-    store(&a[350], w3_3);
-    store(&a[351], w3_t5);
-    store(&a[352], w3_t6);
-    store(&a[353], w3_4);
-    store(&a[354], w3_2);
-    store(&a[356], n507);
-    store(&a[357], n508);
-    store(&a[358], n509);
-    store(&a[359], wd3_t1);
-}
-/// Task 9 `up_3.3`: 28 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    let qddr2 = load(&a[271]);
-    let qddr3 = load(&a[274]);
-    let sin_q2 = load(&a[288]);
-    let wd2_t3 = load(&a[299]);
-    let n417 = load(&a[334]);
-    let X3_02 = load(&a[335]);
-    let X3_00 = load(&a[336]);
-    let v3_0 = load(&a[339]);
-    let v3_1 = load(&a[340]);
-    let v3_3 = load(&a[341]);
-    let v3_4 = load(&a[344]);
-    let v3_2 = load(&a[345]);
-    let w3_0 = load(&a[348]);
-    let w3_1 = load(&a[349]);
-    let w3_3 = load(&a[350]);
-    let w3_4 = load(&a[353]);
-    let w3_2 = load(&a[354]);
-    let n507 = load(&a[356]);
-    let n508 = load(&a[357]);
-    let n509 = load(&a[358]);
-    let wd3_t1 = load(&a[359]);
-    let wd3_t2 = wd2_t3 * X3_00;
-    let wd3_t3 = qddr2 * X3_02;
-    let wd3_t4 = wd2_t3 * X3_02;
-    let wd3_t5 = qddr2 * X3_00;
-    let wd3_t6 = 0.316 * wd3_t2 - 0.316 * wd3_t3 + 9.81 * (sin_q2 * X3_02);
-    let wd3_2 = qddr3 + n417;
-    let wd3_0 = n507 + (wd3_t3 - wd3_t2);
-    let wd3_1 = n508 + (wd3_t4 + wd3_t5);
-    let wd3_3 = n509 + (0.316 * wd3_t4 + 0.316 * wd3_t5 - 9.81 * (sin_q2 * X3_00));
-    let wd3_4 = wd3_t6 - wd3_t1;
-    let e3_0 = v3_0 - w3_0;
-    let e3_1 = v3_1 - w3_1;
-    let e3_2 = v3_2 - w3_2;
-    let e3_3 = v3_3 - w3_3;
-    let e3_4 = v3_4 - w3_4;
-    store(&a[360], wd3_t6);
-    store(&a[361], wd3_2);
-    store(&a[362], wd3_0);
-    store(&a[363], wd3_1);
-    store(&a[364], wd3_3);
-    store(&a[365], wd3_4);
-    store(&a[366], e3_0);
-    store(&a[367], e3_1);
-    store(&a[368], e3_2);
-    store(&a[369], e3_3);
-    store(&a[370], e3_4);
-}
-/// Task 10 `up_4.1`: 33 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let qd4 = load(&a[10]);
-    let q_d4 = load(&a[17]);
-    let qd_d4 = load(&a[24]);
-    let qdd_d4 = load(&a[31]);
-    let lambda4 = load(&a[38]);
-    let v3_0 = load(&a[339]);
-    let v3_1 = load(&a[340]);
-    let v3_3 = load(&a[341]);
-    let v3_t5 = load(&a[342]);
-    let v3_t6 = load(&a[343]);
-    let v3_2 = load(&a[345]);
-    let w3_t5 = load(&a[351]);
-    let w3_t6 = load(&a[352]);
-    let wd3_t1 = load(&a[359]);
-    let wd3_t6 = load(&a[360]);
-    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
-    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
-    let n506 = v3_t6 - v3_t5;
-    let f3_1_t7 = w3_t6 - w3_t5;
-    let f3_9_t1 = wd3_t1 - wd3_t6;
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
-    let X4_02 = sincos_q4.0;
-    let X4_00 = sincos_q4.1;
-    let v4_0 = v3_0 * X4_00 + v3_2 * X4_02;
-    let v4_1 = v3_2 * X4_00 - v3_0 * X4_02;
-    let n855 = v3_1 * X4_02;
-    let v4_t1 = v3_3 * X4_00;
-    store(&a[276], qdr4);
-    store(&a[277], qddr4);
-    store(&a[355], n506);
-    store(&a[374], f3_1_t7);
-    store(&a[426], f3_9_t1);
-    store(&a[433], X4_02);
-    store(&a[434], X4_00);
-    store(&a[435], v4_0);
-    store(&a[436], v4_1);
-    store(&a[437], n855);
-    store(&a[438], v4_t1);
-}
-/// Task 11 `fshared_3`: 49 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    let f2_9_0 = load(&a[298]);
-    let v3_0 = load(&a[339]);
-    let v3_1 = load(&a[340]);
-    let v3_3 = load(&a[341]);
-    let v3_4 = load(&a[344]);
-    let v3_2 = load(&a[345]);
-    let w3_t1 = load(&a[346]);
-    let w3_t2 = load(&a[347]);
-    let w3_0 = load(&a[348]);
-    let w3_1 = load(&a[349]);
-    let w3_4 = load(&a[353]);
-    let w3_2 = load(&a[354]);
-    let wd3_0 = load(&a[362]);
-    let wd3_4 = load(&a[365]);
-    let e3_0 = load(&a[366]);
-    let e3_2 = load(&a[368]);
-    let f3_1_t7 = load(&a[374]);
-    let f3_1_t1 = 0.5 * v3_0;
-    let f3_1_t2 = 0.5 * v3_1;
-    let f3_1_t3 = 0.5 * v3_2;
-    let f3_1_t4 = 0.5 * v3_3;
-    let f3_1_t5 = 0.5 * v3_4;
-    let f3_1_t6 = w3_t1 - w3_t2;
-    let f3_1_t8 = w3_2 * f3_1_t2;
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    let f3_1_t11 = f3_1_t3 * f3_1_t6;
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t14 = w3_4 * f3_1_t3;
-    let f3_1_t15 = f3_1_t1 * f3_1_t7;
-    let f3_1_t16 = w3_0 * f3_1_t5;
-    let f3_1_t17 = w3_0 * f3_1_t3;
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    let adot3_1_t1 = e3_2 * f3_2_2;
-    let f3_3_0 = f3_1_t8 + f3_1_t9;
-    let adot3_2_t1 = e3_0 * f3_3_0;
-    let f3_4_t1 = w3_1 * f3_1_t2;
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = 2.0 * f3_4_t1;
-    let f3_4_1 = wd3_0 + 2.0 * f3_1_t9;
-    let f3_5_t1 = f3_1_t1 * f3_1_t6;
-    let f3_5_t2 = 2.0 * (w3_2 * f3_1_t3);
-    let f3_5_t3 = 2.0 * f3_1_t8;
-    let f3_6_t1 = f3_1_t2 * f3_1_t6;
-    let f3_6_t2 = 2.0 * f3_1_t12;
-    let f3_6_t3 = 2.0 * f3_1_t10;
-    let f3_7_t1 = w3_4 * f3_1_t1;
-    let f3_7_t2 = 2.0 * (w3_1 * f3_1_t4);
-    let f3_7_t3 = 2.0 * (w3_2 * f3_1_t4);
-    let f3_7_2 = wd3_4 + f3_7_t3;
-    let f3_8_t1 = f3_1_t3 * f3_1_t7;
-    let f3_9_2 = w3_0 * f3_1_t4 + f3_1_t4 * f3_1_t6;
-    let f3_8_t2 = 2.0 * (w3_2 * f3_1_t5);
-    let f3_8_0 = f2_9_0 + (f3_7_t1 + (f3_1_t15 - f3_7_t2 + 2.0 * f3_1_t16));
-    store(&a[371], f3_1_t4);
-    store(&a[372], f3_1_t5);
-    store(&a[373], f3_1_t6);
-    store(&a[375], f3_1_t8);
-    store(&a[376], f3_1_t9);
-    store(&a[377], f3_1_t10);
-    store(&a[378], f3_1_t11);
-    store(&a[379], f3_1_t12);
-    store(&a[380], f3_1_t13);
-    store(&a[381], f3_1_t14);
-    store(&a[382], f3_1_t15);
-    store(&a[383], f3_1_t16);
-    store(&a[384], f3_1_t17);
-    store(&a[386], f3_2_2);
-    store(&a[388], adot3_1_t1);
-    store(&a[389], f3_3_0);
-    store(&a[391], adot3_2_t1);
-    store(&a[394], f3_4_t1);
-    store(&a[395], f3_4_t2);
-    store(&a[396], f3_4_t3);
-    store(&a[399], f3_4_1);
-    store(&a[400], f3_5_t1);
-    store(&a[401], f3_5_t2);
-    store(&a[403], f3_5_t3);
-    store(&a[406], f3_6_t1);
-    store(&a[408], f3_6_t2);
-    store(&a[409], f3_6_t3);
-    store(&a[412], f3_7_t1);
-    store(&a[414], f3_7_t2);
-    store(&a[415], f3_7_t3);
-    store(&a[417], f3_7_2);
-    store(&a[419], f3_8_t1);
-    store(&a[420], f3_9_2);
-    store(&a[422], f3_8_t2);
-    store(&a[423], f3_8_0);
-}
-/// Task 12 `f_3^1..4`: 36 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_1 = load(&a[69]);
-    let p3_2 = load(&a[70]);
-    let p3_3 = load(&a[71]);
-    let p3_4 = load(&a[72]);
-    let wd3_2 = load(&a[361]);
-    let wd3_0 = load(&a[362]);
-    let wd3_1 = load(&a[363]);
-    let e3_0 = load(&a[366]);
-    let e3_1 = load(&a[367]);
-    let e3_2 = load(&a[368]);
-    let f3_1_t8 = load(&a[375]);
-    let f3_1_t9 = load(&a[376]);
-    let f3_1_t10 = load(&a[377]);
-    let f3_1_t11 = load(&a[378]);
-    let f3_1_t12 = load(&a[379]);
-    let f3_1_t13 = load(&a[380]);
-    let f3_1_t17 = load(&a[384]);
-    let adot3_1_t1 = load(&a[388]);
-    let adot3_2_t1 = load(&a[391]);
-    let f3_4_t2 = load(&a[395]);
-    let f3_4_t3 = load(&a[396]);
-    let f3_4_1 = load(&a[399]);
-    let f3_1_1 = f3_1_t10 + f3_1_t17;
-    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
-    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + e3_1 * f3_1_1 - adot3_1_t1));
-    let f3_2_1 = wd3_1 + (f3_1_t10 + f3_1_t11);
-    let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_1 * f3_2_1 - adot3_2_t1)));
-    let f3_3_1 = f3_1_t11 - f3_1_t10;
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    let adot3_3 = -(p3_3 * (adot3_2_t1 + e3_1 * f3_3_1 + e3_2 * f3_3_2));
-    let f3_4_2 = 2.0 * f3_4_t2 - f3_4_t3;
-    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
-    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
-    store(&a[385], f3_1_1);
-    store(&a[387], f3_1_0);
-    store(&a[390], f3_2_1);
-    store(&a[392], f3_3_1);
-    store(&a[393], f3_3_2);
-    store(&a[397], f3_4_2);
-    store(&a[398], f3_4_0);
-    store(&a[216], adot3_1);
-    store(&a[217], adot3_2);
-    store(&a[218], adot3_3);
-    store(&a[219], adot3_4);
-}
-/// Task 13 `f_3^7..8`: 36 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_7 = load(&a[75]);
-    let p3_8 = load(&a[76]);
-    let f2_9_0 = load(&a[298]);
-    let wd3_2 = load(&a[361]);
-    let wd3_3 = load(&a[364]);
-    let e3_0 = load(&a[366]);
-    let e3_1 = load(&a[367]);
-    let e3_2 = load(&a[368]);
-    let e3_3 = load(&a[369]);
-    let e3_4 = load(&a[370]);
-    let f3_1_t5 = load(&a[372]);
-    let f3_1_t6 = load(&a[373]);
-    let f3_1_t13 = load(&a[380]);
-    let f3_1_t14 = load(&a[381]);
-    let f3_1_t15 = load(&a[382]);
-    let f3_1_t16 = load(&a[383]);
-    let f3_4_t1 = load(&a[394]);
-    let f3_4_t2 = load(&a[395]);
-    let f3_5_t1 = load(&a[400]);
-    let f3_5_t2 = load(&a[401]);
-    let f3_6_t1 = load(&a[406]);
-    let f3_6_t2 = load(&a[408]);
-    let f3_7_t1 = load(&a[412]);
-    let f3_7_t2 = load(&a[414]);
-    let f3_7_2 = load(&a[417]);
-    let f3_8_t1 = load(&a[419]);
-    let f3_9_2 = load(&a[420]);
-    let f3_8_t2 = load(&a[422]);
-    let f3_8_0 = load(&a[423]);
-    let f3_7_3 = -2.0 * f3_4_t1 - f3_5_t2;
-    let f3_7_1 = f3_1_t5 * f3_1_t6 + (f3_7_t2 - f3_1_t15 - f3_1_t16 - f3_7_t1) - f2_9_0;
-    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    let adot3_7 = -(p3_7
-        * (e3_1 * f3_7_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_7_4));
-    let f3_8_4 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
-    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t1 - wd3_3;
-    let f3_8_3 = f3_6_t2 - wd3_2;
-    let adot3_8 = -(p3_8
-        * (e3_0 * f3_8_0 - e3_1 * f3_9_2 + e3_2 * f3_8_2 + e3_3 * f3_8_3
-            + e3_4 * f3_8_4));
-    store(&a[413], f3_7_3);
-    store(&a[416], f3_7_1);
-    store(&a[418], f3_7_4);
-    store(&a[421], f3_8_4);
-    store(&a[424], f3_8_2);
-    store(&a[425], f3_8_3);
-    store(&a[222], adot3_7);
-    store(&a[223], adot3_8);
-}
-/// Task 14 `f_3^5..6`: 26 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_5 = load(&a[73]);
-    let p3_6 = load(&a[74]);
-    let wd3_2 = load(&a[361]);
-    let wd3_0 = load(&a[362]);
-    let wd3_1 = load(&a[363]);
-    let e3_0 = load(&a[366]);
-    let e3_1 = load(&a[367]);
-    let e3_2 = load(&a[368]);
-    let f3_1_t11 = load(&a[378]);
-    let f3_1_t13 = load(&a[380]);
-    let f3_1_t17 = load(&a[384]);
-    let f3_4_t2 = load(&a[395]);
-    let f3_4_t3 = load(&a[396]);
-    let f3_5_t1 = load(&a[400]);
-    let f3_5_t2 = load(&a[401]);
-    let f3_5_t3 = load(&a[403]);
-    let f3_6_t1 = load(&a[406]);
-    let f3_6_t2 = load(&a[408]);
-    let f3_6_t3 = load(&a[409]);
-    let f3_5_1 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
-    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
-    let f3_5_2 = wd3_0 - f3_5_t3;
-    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
-    let f3_6_0 = f3_4_t3 - f3_5_t2;
-    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 + f3_6_t3));
-    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
-    store(&a[402], f3_5_1);
-    store(&a[404], f3_5_0);
-    store(&a[405], f3_5_2);
-    store(&a[407], f3_6_0);
-    store(&a[410], f3_6_1);
-    store(&a[411], f3_6_2);
-    store(&a[220], adot3_5);
-    store(&a[221], adot3_6);
-}
-/// Task 15 `f_3^9..10`: 28 operations (estimate).
+/// Task 15 `f_2^1..6+adot_2^1..4+F_2+…`: 54 operations (estimate).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_9 = load(&a[77]);
-    let p3_10 = load(&a[78]);
-    let w3_4 = load(&a[353]);
-    let wd3_0 = load(&a[362]);
-    let wd3_1 = load(&a[363]);
-    let wd3_3 = load(&a[364]);
-    let e3_0 = load(&a[366]);
-    let e3_1 = load(&a[367]);
-    let e3_2 = load(&a[368]);
-    let e3_3 = load(&a[369]);
-    let e3_4 = load(&a[370]);
-    let f3_1_t4 = load(&a[371]);
-    let f3_1_t7 = load(&a[374]);
-    let f3_1_t14 = load(&a[381]);
-    let f3_5_t3 = load(&a[403]);
-    let f3_6_t3 = load(&a[409]);
-    let f3_7_t3 = load(&a[415]);
-    let f3_7_2 = load(&a[417]);
-    let f3_8_t1 = load(&a[419]);
-    let f3_9_2 = load(&a[420]);
-    let f3_8_t2 = load(&a[422]);
-    let f3_9_t1 = load(&a[426]);
-    let f3_9_0 = f3_9_t1 - f3_7_t3;
-    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_1_t14 - f3_8_t2));
-    let f3_9_3 = wd3_1 + f3_6_t3;
-    let f3_9_4 = f3_5_t3 - wd3_0;
-    let adot3_9 = -(p3_9
-        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_2 * f3_9_2 + e3_3 * f3_9_3
-            + e3_4 * f3_9_4));
-    let f3_10_2 = w3_4 * f3_1_t4 + f3_1_t4 * f3_1_t7;
-    let f3_10_3 = wd3_3 - f3_8_t2;
-    let adot3_10 = -(p3_10 * (e3_2 * f3_10_2 + e3_3 * f3_10_3 + e3_4 * f3_7_2));
-    store(&a[427], f3_9_0);
-    store(&a[428], f3_9_1);
-    store(&a[429], f3_9_3);
-    store(&a[430], f3_9_4);
-    store(&a[431], f3_10_2);
-    store(&a[432], f3_10_3);
-    store(&a[224], adot3_9);
-    store(&a[225], adot3_10);
-}
-/// Task 16 `up_4.2`: 33 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = load(&a[10]);
-    let qdr4 = load(&a[276]);
-    let v3_1 = load(&a[340]);
-    let v3_3 = load(&a[341]);
-    let v3_2 = load(&a[345]);
-    let w3_0 = load(&a[348]);
-    let w3_1 = load(&a[349]);
-    let w3_3 = load(&a[350]);
-    let w3_2 = load(&a[354]);
-    let n506 = load(&a[355]);
-    let wd3_0 = load(&a[362]);
-    let f3_1_t7 = load(&a[374]);
-    let X4_02 = load(&a[433]);
-    let X4_00 = load(&a[434]);
-    let v4_0 = load(&a[435]);
-    let v4_1 = load(&a[436]);
-    let n855 = load(&a[437]);
-    let v4_t1 = load(&a[438]);
-    let v4_t2 = 0.0825 * n855;
-    let v4_3 = v4_t1 - v4_t2;
-    let v4_t3 = v3_3 * X4_02 + 0.0825 * (v3_1 * X4_00);
-    let v4_4 = -v4_t3;
-    let v4_5 = n506 - 0.0825 * v3_2;
-    let v4_2 = qd4 - v3_1;
-    let w4_0 = w3_0 * X4_00 + w3_2 * X4_02;
-    let w4_t1 = w3_0 * X4_02;
-    let w4_t2 = w3_2 * X4_00;
-    let w4_1 = w4_t2 - w4_t1;
-    let w4_t3 = w3_3 * X4_00;
-    let w4_t4 = 0.0825 * (w3_1 * X4_02);
-    let w4_3 = w4_t3 - w4_t4;
-    let w4_t5 = w3_3 * X4_02 + 0.0825 * (w3_1 * X4_00);
-    let w4_t6 = 0.0825 * w3_2;
-    let w4_5 = f3_1_t7 - w4_t6;
-    let w4_2 = qdr4 - w3_1;
-    let n899 = qdr4 * v4_1;
-    let wd4_t1 = qdr4 * v4_0;
-    let wd4_t2 = qdr4 * v4_t3;
-    let n904 = qdr4 * (v4_t2 - v4_t1);
-    let n905 = wd3_0 * X4_00;
-    store(&a[439], v4_3);
-    store(&a[440], v4_t3);
-    store(&a[441], v4_4);
-    store(&a[442], v4_5);
-    store(&a[443], v4_2);
-    store(&a[444], w4_0);
-    store(&a[445], w4_t1);
-    store(&a[446], w4_t2);
-    store(&a[447], w4_1);
-    store(&a[448], w4_t3);
-    store(&a[449], w4_t4);
-    store(&a[450], w4_3);
-    store(&a[451], w4_t5);
-    store(&a[452], w4_t6);
-    store(&a[453], w4_5);
-    store(&a[454], w4_2);
-    store(&a[455], n899);
-    store(&a[456], wd4_t1);
-    store(&a[457], wd4_t2);
-    store(&a[458], n904);
-    store(&a[459], n905);
-}
-/// Task 17 `up_5.1`: 32 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let qd5 = load(&a[11]);
-    let q_d5 = load(&a[18]);
-    let qd_d5 = load(&a[25]);
-    let qdd_d5 = load(&a[32]);
-    let lambda5 = load(&a[39]);
-    let v4_0 = load(&a[435]);
-    let v4_1 = load(&a[436]);
-    let v4_2 = load(&a[443]);
-    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let sin_q5 = sincos_q5.0;
-    let X5_00 = sincos_q5.1;
-    let v5_t1 = v4_0 * X5_00;
-    let v5_t2 = v4_2 * sin_q5;
-    let v5_0 = v5_t1 - v5_t2;
-    let v5_t3 = v4_0 * sin_q5;
-    let v5_t4 = v4_2 * X5_00;
-    let v5_t5 = v5_t3 + v5_t4;
-    let v5_1 = -v5_t5;
-    let n1384 = -0.384 * v5_t3;
-    let n1387 = 0.0825 * (v4_1 * sin_q5);
-    store(&a[279], qdr5);
-    store(&a[280], qddr5);
-    store(&a[569], sin_q5);
-    store(&a[570], X5_00);
-    store(&a[571], v5_t1);
-    store(&a[572], v5_t2);
-    store(&a[573], v5_0);
-    store(&a[574], v5_t4);
-    store(&a[575], v5_t5);
-    store(&a[576], v5_1);
-    store(&a[577], n1384);
-    store(&a[578], n1387);
-}
-/// Task 18 `up_4.3`: 32 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let qddr4 = load(&a[277]);
-    let X2_00 = load(&a[289]);
-    let wd3_2 = load(&a[361]);
-    let wd3_0 = load(&a[362]);
-    let wd3_1 = load(&a[363]);
-    let wd3_3 = load(&a[364]);
-    let f3_9_t1 = load(&a[426]);
-    let X4_02 = load(&a[433]);
-    let X4_00 = load(&a[434]);
-    let v4_0 = load(&a[435]);
-    let v4_1 = load(&a[436]);
-    let v4_3 = load(&a[439]);
-    let v4_t3 = load(&a[440]);
-    let v4_5 = load(&a[442]);
-    let v4_2 = load(&a[443]);
-    let w4_0 = load(&a[444]);
-    let w4_1 = load(&a[447]);
-    let w4_3 = load(&a[450]);
-    let w4_t5 = load(&a[451]);
-    let w4_5 = load(&a[453]);
-    let w4_2 = load(&a[454]);
-    let n899 = load(&a[455]);
-    let wd4_t1 = load(&a[456]);
-    let wd4_t2 = load(&a[457]);
-    let n904 = load(&a[458]);
-    let n905 = load(&a[459]);
-    let wd4_t3 = wd3_2 * X4_00 - wd3_0 * X4_02;
-    let wd4_t4 = wd3_3 * X4_00 - 0.0825 * (wd3_1 * X4_02) + 9.81 * (X2_00 * X4_02);
-    let wd4_t5 = 0.0825 * wd3_2;
-    let wd4_5 = f3_9_t1 - wd4_t5;
-    let wd4_2 = qddr4 - wd3_1;
-    let wd4_0 = n899 + (n905 + wd3_2 * X4_02);
-    let wd4_1 = wd4_t3 - wd4_t1;
-    let wd4_3 = wd4_t4 - wd4_t2;
-    let wd4_4 = n904
-        + (9.81 * (X2_00 * X4_00) - (wd3_3 * X4_02 + 0.0825 * (wd3_1 * X4_00)));
-    let e4_0 = v4_0 - w4_0;
-    let e4_1 = v4_1 - w4_1;
-    let e4_2 = v4_2 - w4_2;
-    let e4_3 = v4_3 - w4_3;
-    let e4_4 = w4_t5 - v4_t3;
-    let e4_5 = v4_5 - w4_5;
-    store(&a[460], wd4_t3);
-    store(&a[461], wd4_t4);
-    store(&a[462], wd4_t5);
-    store(&a[463], wd4_5);
-    store(&a[464], wd4_2);
-    store(&a[465], wd4_0);
-    store(&a[466], wd4_1);
-    store(&a[467], wd4_3);
-    store(&a[468], wd4_4);
-    store(&a[469], e4_0);
-    store(&a[470], e4_1);
-    store(&a[471], e4_2);
-    store(&a[472], e4_3);
-    store(&a[473], e4_4);
-    store(&a[474], e4_5);
-}
-/// Task 19 `fshared_4.1`: 29 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = load(&a[276]);
-    let w3_1 = load(&a[349]);
-    let f3_1_t7 = load(&a[374]);
-    let v4_0 = load(&a[435]);
-    let v4_1 = load(&a[436]);
-    let v4_3 = load(&a[439]);
-    let v4_4 = load(&a[441]);
-    let v4_5 = load(&a[442]);
-    let v4_2 = load(&a[443]);
-    let w4_0 = load(&a[444]);
-    let w4_t1 = load(&a[445]);
-    let w4_t2 = load(&a[446]);
-    let w4_1 = load(&a[447]);
-    let w4_t3 = load(&a[448]);
-    let w4_t4 = load(&a[449]);
-    let w4_3 = load(&a[450]);
-    let w4_t6 = load(&a[452]);
-    let w4_5 = load(&a[453]);
-    let w4_2 = load(&a[454]);
-    let f4_1_t1 = 0.5 * v4_0;
-    let f4_1_t2 = 0.5 * v4_1;
-    let f4_1_t3 = 0.5 * v4_2;
-    let f4_1_t4 = 0.5 * v4_3;
-    let f4_1_t5 = 0.5 * v4_4;
-    let f4_1_t6 = 0.5 * v4_5;
-    let f4_1_t7 = w3_1 - qdr4;
-    let f4_1_t8 = w4_t1 - w4_t2;
-    let f4_1_t9 = w4_t6 - f3_1_t7;
-    let f4_1_t10 = w4_t4 - w4_t3;
-    let f4_1_t11 = f4_1_t2 * f4_1_t7;
-    let f4_1_t12 = w4_1 * f4_1_t3;
-    let f4_1_t13 = f4_1_t11 + f4_1_t12;
-    let f4_1_t14 = w4_2 * f4_1_t1;
-    let f4_1_t15 = w4_0 * f4_1_t3;
-    let f4_1_t16 = f4_1_t1 * f4_1_t8;
-    let f4_1_t17 = w4_0 * f4_1_t2;
-    let f4_1_t18 = f4_1_t2 * f4_1_t9;
-    let f4_1_t19 = f4_1_t5 * f4_1_t7;
-    let f4_1_t20 = w4_1 * f4_1_t6;
-    let f4_1_t21 = f4_1_t3 * f4_1_t10;
-    let f4_1_t22 = w4_5 * f4_1_t1 + f4_1_t21;
-    let f4_1_t23 = w4_2 * f4_1_t4;
-    let n984 = w4_0 * f4_1_t6;
-    let f4_1_t24 = w4_3 * f4_1_t2;
-    let f4_1_t25 = f4_1_t4 * f4_1_t8;
-    let n992 = w4_0 * f4_1_t5;
-    let f4_1_1 = f4_1_t14 + f4_1_t15;
-    store(&a[475], f4_1_t1);
-    store(&a[476], f4_1_t2);
-    store(&a[477], f4_1_t3);
-    store(&a[478], f4_1_t4);
-    store(&a[479], f4_1_t5);
-    store(&a[480], f4_1_t6);
-    store(&a[481], f4_1_t7);
-    store(&a[482], f4_1_t8);
-    store(&a[483], f4_1_t9);
-    store(&a[484], f4_1_t10);
-    store(&a[485], f4_1_t11);
-    store(&a[486], f4_1_t12);
-    store(&a[487], f4_1_t13);
-    store(&a[488], f4_1_t14);
-    store(&a[489], f4_1_t15);
-    store(&a[490], f4_1_t16);
-    store(&a[491], f4_1_t17);
-    store(&a[492], f4_1_t18);
-    store(&a[493], f4_1_t19);
-    store(&a[494], f4_1_t20);
-    store(&a[495], f4_1_t21);
-    store(&a[496], f4_1_t22);
-    store(&a[497], f4_1_t23);
-    store(&a[498], n984);
-    store(&a[499], f4_1_t24);
-    store(&a[500], f4_1_t25);
-    store(&a[501], n992);
-    store(&a[502], f4_1_1);
-}
-/// Task 20 `fshared_4.2`: 28 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let w4_0 = load(&a[444]);
-    let w4_1 = load(&a[447]);
-    let w4_3 = load(&a[450]);
-    let w4_5 = load(&a[453]);
-    let w4_2 = load(&a[454]);
-    let e4_1 = load(&a[470]);
-    let f4_1_t1 = load(&a[475]);
-    let f4_1_t2 = load(&a[476]);
-    let f4_1_t3 = load(&a[477]);
-    let f4_1_t5 = load(&a[479]);
-    let f4_1_t6 = load(&a[480]);
-    let f4_1_t7 = load(&a[481]);
-    let f4_1_t8 = load(&a[482]);
-    let f4_1_t9 = load(&a[483]);
-    let f4_1_t10 = load(&a[484]);
-    let f4_1_t15 = load(&a[489]);
-    let f4_1_t17 = load(&a[491]);
-    let f4_1_t18 = load(&a[492]);
-    let f4_1_t19 = load(&a[493]);
-    let f4_1_t20 = load(&a[494]);
-    let f4_1_t23 = load(&a[497]);
-    let n984 = load(&a[498]);
-    let f4_1_t25 = load(&a[500]);
-    let n992 = load(&a[501]);
-    let f4_1_1 = load(&a[502]);
-    let adot4_1_t1 = e4_1 * f4_1_1;
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_3_t1 = w4_2 * f4_1_t2;
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = f4_1_t1 * f4_1_t7;
-    let f4_4_t4 = f4_1_t2 * f4_1_t8;
-    let f4_4_t5 = 2.0 * f4_4_t2;
-    let f4_4_t6 = 2.0 * f4_1_t15;
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    let f4_5_t2 = f4_1_t3 * f4_1_t8;
-    let f4_5_t3 = 2.0 * f4_1_t17;
-    let f4_6_t1 = f4_1_t3 * f4_1_t7;
-    let f4_7_t1 = w4_2 * f4_1_t6;
-    let f4_7_t2 = f4_1_t5 * f4_1_t8;
-    let f4_7_t3 = f4_1_t1 * f4_1_t9;
-    let f4_7_t4 = f4_1_t6 * f4_1_t7;
-    let f4_7_t5 = w4_1 * f4_1_t5;
-    let f4_7_t6 = f4_1_t2 * f4_1_t10;
-    let f4_7_t7 = w4_3 * f4_1_t3;
-    let f4_7_t8 = 2.0 * f4_1_t25;
-    let f4_7_t9 = 2.0 * n992;
-    let f4_7_t10 = 2.0 * f4_1_t23;
-    let f4_7_t11 = 2.0 * n984;
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = f4_1_t18 + 2.0 * f4_1_t19;
-    let f4_9_t2 = 2.0 * f4_1_t20;
-    store(&a[505], adot4_1_t1);
-    store(&a[506], f4_2_t1);
-    store(&a[510], f4_3_t1);
-    store(&a[513], f4_4_t1);
-    store(&a[514], f4_4_t2);
-    store(&a[515], f4_4_t3);
-    store(&a[516], f4_4_t4);
-    store(&a[517], f4_4_t5);
-    store(&a[519], f4_4_t6);
-    store(&a[522], f4_5_t1);
-    store(&a[523], f4_5_t2);
-    store(&a[525], f4_5_t3);
-    store(&a[528], f4_6_t1);
-    store(&a[532], f4_7_t1);
-    store(&a[533], f4_7_t2);
-    store(&a[534], f4_7_t3);
-    store(&a[535], f4_7_t4);
-    store(&a[536], f4_7_t5);
-    store(&a[537], f4_7_t6);
-    store(&a[538], f4_7_t7);
-    store(&a[541], f4_7_t8);
-    store(&a[542], f4_7_t9);
-    store(&a[543], f4_7_t10);
-    store(&a[544], f4_7_t11);
-    store(&a[549], f4_8_t1);
-    store(&a[552], f4_8_t2);
-    store(&a[559], f4_9_t2);
-}
-/// Task 21 `f_4^9`: 33 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_9 = load(&a[87]);
-    let w4_2 = load(&a[454]);
-    let wd4_0 = load(&a[465]);
-    let wd4_1 = load(&a[466]);
-    let wd4_3 = load(&a[467]);
-    let wd4_4 = load(&a[468]);
-    let e4_0 = load(&a[469]);
-    let e4_1 = load(&a[470]);
-    let e4_2 = load(&a[471]);
-    let e4_3 = load(&a[472]);
-    let e4_4 = load(&a[473]);
-    let e4_5 = load(&a[474]);
-    let f4_1_t4 = load(&a[478]);
-    let f4_1_t5 = load(&a[479]);
-    let f4_1_t7 = load(&a[481]);
-    let f4_1_t11 = load(&a[485]);
-    let f4_1_t14 = load(&a[488]);
-    let f4_1_t18 = load(&a[492]);
-    let f4_1_t19 = load(&a[493]);
-    let f4_1_t22 = load(&a[496]);
-    let f4_1_t23 = load(&a[497]);
-    let f4_3_t1 = load(&a[510]);
-    let f4_4_t1 = load(&a[513]);
-    let f4_4_t3 = load(&a[515]);
-    let f4_4_t4 = load(&a[516]);
-    let f4_4_t5 = load(&a[517]);
-    let f4_7_t2 = load(&a[533]);
-    let f4_7_t3 = load(&a[534]);
-    let f4_7_t5 = load(&a[536]);
-    let f4_7_t7 = load(&a[538]);
-    let f4_7_t11 = load(&a[544]);
-    let f4_8_t1 = load(&a[549]);
-    let f4_9_t2 = load(&a[559]);
-    let f4_9_t1 = f4_7_t2 + f4_7_t5;
-    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
-    let f4_9_0 = f4_1_t4 * f4_1_t7
-        + (f4_7_t11 - (f4_1_t22 + f4_1_t23) - f4_7_t3 - f4_7_t7) - wd4_4;
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t18 + f4_1_t19 + f4_9_t2) - w4_2 * f4_1_t5);
-    let f4_9_3 = wd4_1 + (f4_1_t14 - f4_4_t3);
-    let f4_9_4 = f4_3_t1 - f4_1_t11 - wd4_0;
-    let adot4_9 = -(p4_9
-        * (e4_0 * f4_9_0 + e4_1 * f4_9_1 - e4_2 * f4_9_t1 + e4_3 * f4_9_3 + e4_4 * f4_9_4
-            + e4_5 * f4_9_5));
-    store(&a[557], f4_9_t1);
-    store(&a[558], f4_9_5);
-    store(&a[560], f4_9_0);
-    store(&a[561], f4_9_1);
-    store(&a[562], f4_9_3);
-    store(&a[563], f4_9_4);
-    store(&a[234], adot4_9);
-}
-/// Task 22 `f_4^1..3`: 28 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_1 = load(&a[79]);
-    let p4_2 = load(&a[80]);
-    let p4_3 = load(&a[81]);
-    let wd4_2 = load(&a[464]);
-    let wd4_0 = load(&a[465]);
-    let wd4_1 = load(&a[466]);
-    let e4_0 = load(&a[469]);
-    let e4_1 = load(&a[470]);
-    let e4_2 = load(&a[471]);
-    let f4_1_t11 = load(&a[485]);
-    let f4_1_t12 = load(&a[486]);
-    let f4_1_t13 = load(&a[487]);
-    let f4_1_t14 = load(&a[488]);
-    let f4_1_t15 = load(&a[489]);
-    let f4_1_t16 = load(&a[490]);
-    let f4_1_t17 = load(&a[491]);
-    let adot4_1_t1 = load(&a[505]);
-    let f4_2_t1 = load(&a[506]);
-    let f4_3_t1 = load(&a[510]);
-    let f4_1_2 = f4_1_t16 - f4_1_t17;
-    let f4_1_0 = wd4_0 + f4_1_t13;
-    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + adot4_1_t1 + e4_2 * f4_1_2));
-    let f4_2_0 = f4_1_t11 - f4_1_t12;
-    let f4_2_2 = f4_1_t17 + f4_2_t1;
-    let f4_2_1 = wd4_1 + (f4_1_t14 - f4_1_t15);
-    let adot4_2 = -(p4_2 * (e4_0 * f4_2_0 + e4_1 * f4_2_1 + e4_2 * f4_2_2));
-    let f4_3_0 = f4_1_t12 + f4_3_t1;
-    let f4_3_2 = wd4_2 + (f4_1_t16 + f4_1_t17);
-    let adot4_3 = -(p4_3 * (e4_0 * f4_3_0 - adot4_1_t1 + e4_2 * f4_3_2));
-    store(&a[503], f4_1_2);
-    store(&a[504], f4_1_0);
-    store(&a[507], f4_2_0);
-    store(&a[508], f4_2_2);
-    store(&a[509], f4_2_1);
-    store(&a[511], f4_3_0);
-    store(&a[512], f4_3_2);
-    store(&a[226], adot4_1);
-    store(&a[227], adot4_2);
-    store(&a[228], adot4_3);
-}
-/// Task 23 `f_4^4..5`: 31 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_4 = load(&a[82]);
-    let p4_5 = load(&a[83]);
-    let wd4_2 = load(&a[464]);
-    let wd4_0 = load(&a[465]);
-    let wd4_1 = load(&a[466]);
-    let e4_0 = load(&a[469]);
-    let e4_1 = load(&a[470]);
-    let e4_2 = load(&a[471]);
-    let f4_1_t11 = load(&a[485]);
-    let f4_1_t12 = load(&a[486]);
-    let f4_1_t13 = load(&a[487]);
-    let f4_1_t14 = load(&a[488]);
-    let f4_1_t16 = load(&a[490]);
-    let f4_2_t1 = load(&a[506]);
-    let f4_3_t1 = load(&a[510]);
-    let f4_4_t1 = load(&a[513]);
-    let f4_4_t3 = load(&a[515]);
-    let f4_4_t4 = load(&a[516]);
-    let f4_4_t5 = load(&a[517]);
-    let f4_4_t6 = load(&a[519]);
-    let f4_5_t1 = load(&a[522]);
-    let f4_5_t2 = load(&a[523]);
-    let f4_5_t3 = load(&a[525]);
-    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
-    let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t14 - f4_4_t6));
-    let f4_4_1 = wd4_0 + (f4_3_t1 + (f4_1_t11 + 2.0 * f4_1_t12));
-    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
-    let f4_5_1 = 2.0 * f4_5_t1 - f4_4_t5;
-    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t16 + f4_5_t3));
-    let f4_5_2 = wd4_0 + (f4_1_t13 + (f4_5_t2 - f4_3_t1));
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
-    store(&a[518], f4_4_2);
-    store(&a[520], f4_4_0);
-    store(&a[521], f4_4_1);
-    store(&a[524], f4_5_1);
-    store(&a[526], f4_5_0);
-    store(&a[527], f4_5_2);
-    store(&a[229], adot4_4);
-    store(&a[230], adot4_5);
-}
-/// Task 24 `f_4^8`: 34 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_8 = load(&a[86]);
-    let qddr4 = load(&a[277]);
-    let wd3_1 = load(&a[363]);
-    let w4_1 = load(&a[447]);
-    let wd4_t2 = load(&a[457]);
-    let wd4_t4 = load(&a[461]);
-    let wd4_5 = load(&a[463]);
-    let wd4_0 = load(&a[465]);
-    let e4_0 = load(&a[469]);
-    let e4_1 = load(&a[470]);
-    let e4_2 = load(&a[471]);
-    let e4_3 = load(&a[472]);
-    let e4_4 = load(&a[473]);
-    let e4_5 = load(&a[474]);
-    let f4_1_t4 = load(&a[478]);
-    let f4_1_t6 = load(&a[480]);
-    let f4_1_t8 = load(&a[482]);
-    let f4_1_t12 = load(&a[486]);
-    let f4_1_t16 = load(&a[490]);
-    let f4_1_t20 = load(&a[494]);
-    let f4_1_t24 = load(&a[499]);
-    let f4_1_t25 = load(&a[500]);
-    let f4_2_t1 = load(&a[506]);
-    let f4_4_t2 = load(&a[514]);
-    let f4_5_t1 = load(&a[522]);
-    let f4_5_t2 = load(&a[523]);
-    let f4_6_t1 = load(&a[528]);
-    let f4_7_t1 = load(&a[532]);
-    let f4_7_t4 = load(&a[535]);
-    let f4_7_t6 = load(&a[537]);
-    let f4_7_t9 = load(&a[542]);
-    let f4_8_t1 = load(&a[549]);
-    let f4_8_t2 = load(&a[552]);
-    let f4_8_1 = f4_7_t1 + f4_7_t4;
-    let f4_8_4 = f4_6_t1 + (-2.0 * f4_4_t2 - f4_5_t1);
-    let f4_8_0 = wd4_5 + (f4_7_t6 + (f4_7_t9 + (f4_1_t24 + f4_1_t25)) - w4_1 * f4_1_t4);
-    let f4_8_2 = f4_1_t6 * f4_1_t8 - (f4_8_t1 + (f4_1_t20 + f4_8_t2))
-        + (wd4_t2 - wd4_t4);
-    let f4_8_3 = f4_2_t1 - f4_1_t16 + (wd3_1 - qddr4);
-    let f4_8_5 = wd4_0 + (f4_1_t12 - f4_5_t2);
-    let adot4_8 = -(p4_8
-        * (e4_0 * f4_8_0 + e4_1 * f4_8_1 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + e4_4 * f4_8_4
-            + e4_5 * f4_8_5));
-    store(&a[550], f4_8_1);
-    store(&a[551], f4_8_4);
-    store(&a[553], f4_8_0);
-    store(&a[554], f4_8_2);
-    store(&a[555], f4_8_3);
-    store(&a[556], f4_8_5);
-    store(&a[233], adot4_8);
-}
-/// Task 25 `f_4^6..7`: 46 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_6 = load(&a[84]);
-    let p4_7 = load(&a[85]);
-    let f3_9_t1 = load(&a[426]);
-    let wd4_t1 = load(&a[456]);
-    let wd4_t3 = load(&a[460]);
-    let wd4_t5 = load(&a[462]);
-    let wd4_2 = load(&a[464]);
-    let wd4_1 = load(&a[466]);
-    let wd4_4 = load(&a[468]);
-    let e4_0 = load(&a[469]);
-    let e4_1 = load(&a[470]);
-    let e4_2 = load(&a[471]);
-    let e4_3 = load(&a[472]);
-    let e4_4 = load(&a[473]);
-    let e4_5 = load(&a[474]);
-    let f4_1_t14 = load(&a[488]);
-    let f4_1_t16 = load(&a[490]);
-    let f4_1_t22 = load(&a[496]);
-    let f4_1_t24 = load(&a[499]);
-    let f4_2_t1 = load(&a[506]);
-    let f4_4_t1 = load(&a[513]);
-    let f4_4_t4 = load(&a[516]);
-    let f4_4_t6 = load(&a[519]);
-    let f4_5_t1 = load(&a[522]);
-    let f4_5_t3 = load(&a[525]);
-    let f4_6_t1 = load(&a[528]);
-    let f4_7_t1 = load(&a[532]);
-    let f4_7_t2 = load(&a[533]);
-    let f4_7_t3 = load(&a[534]);
-    let f4_7_t4 = load(&a[535]);
-    let f4_7_t5 = load(&a[536]);
-    let f4_7_t6 = load(&a[537]);
-    let f4_7_t7 = load(&a[538]);
-    let f4_7_t8 = load(&a[541]);
-    let f4_7_t9 = load(&a[542]);
-    let f4_7_t10 = load(&a[543]);
-    let f4_7_t11 = load(&a[544]);
-    let f4_6_0 = f4_6_t1 + (2.0 * f4_4_t1 - f4_5_t1);
-    let f4_6_1 = wd4_2 + (f4_1_t16 - f4_2_t1);
-    let f4_6_2 = wd4_1 + 2.0 * f4_1_t14;
-    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
-    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
-    let f4_7_1 = wd4_t5 - f3_9_t1 - (f4_7_t6 + (f4_1_t24 + f4_7_t8 + f4_7_t9));
-    let f4_7_2 = wd4_4 + (f4_7_t7 + (f4_7_t3 + (f4_1_t22 + f4_7_t10 - f4_7_t11)));
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    let f4_7_5 = f4_4_t6 + (wd4_t1 - wd4_t3);
-    let adot4_7 = -(p4_7
-        * (e4_0 * f4_7_0 + e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e4_4 * f4_7_4
-            + e4_5 * f4_7_5));
-    store(&a[529], f4_6_0);
-    store(&a[530], f4_6_1);
-    store(&a[531], f4_6_2);
-    store(&a[539], f4_7_0);
-    store(&a[540], f4_7_3);
-    store(&a[545], f4_7_1);
-    store(&a[546], f4_7_2);
-    store(&a[547], f4_7_4);
-    store(&a[548], f4_7_5);
-    store(&a[231], adot4_6);
-    store(&a[232], adot4_7);
-}
-/// Task 26 `f_4^10`: 26 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_10 = load(&a[88]);
-    let w4_3 = load(&a[450]);
-    let w4_5 = load(&a[453]);
-    let wd4_5 = load(&a[463]);
-    let wd4_3 = load(&a[467]);
-    let wd4_4 = load(&a[468]);
-    let e4_0 = load(&a[469]);
-    let e4_1 = load(&a[470]);
-    let e4_3 = load(&a[472]);
-    let e4_4 = load(&a[473]);
-    let e4_5 = load(&a[474]);
-    let f4_1_t5 = load(&a[479]);
-    let f4_1_t6 = load(&a[480]);
-    let f4_1_t9 = load(&a[483]);
-    let f4_1_t10 = load(&a[484]);
-    let f4_1_t21 = load(&a[495]);
-    let f4_7_t7 = load(&a[538]);
-    let f4_7_t8 = load(&a[541]);
-    let f4_7_t9 = load(&a[542]);
-    let f4_7_t10 = load(&a[543]);
-    let f4_7_t11 = load(&a[544]);
-    let f4_8_t1 = load(&a[549]);
-    let f4_8_t2 = load(&a[552]);
-    let f4_9_t2 = load(&a[559]);
-    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t9;
-    let f4_10_1 = w4_3 * f4_1_t6 + f4_1_t6 * f4_1_t10;
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
-    let f4_10_4 = wd4_4 + (f4_7_t7 + (f4_1_t21 + f4_7_t10 - f4_7_t11));
-    let f4_10_5 = wd4_5 + (f4_7_t8 + f4_7_t9);
-    let adot4_10 = -(p4_10
-        * (e4_0 * f4_10_0 + e4_1 * f4_10_1 + e4_3 * f4_10_3 + e4_4 * f4_10_4
-            + e4_5 * f4_10_5));
-    store(&a[564], f4_10_0);
-    store(&a[565], f4_10_1);
-    store(&a[566], f4_10_3);
-    store(&a[567], f4_10_4);
-    store(&a[568], f4_10_5);
-    store(&a[235], adot4_10);
-}
-/// Task 27 `up_5.2`: 32 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[11]);
-    let v4_1 = load(&a[436]);
-    let v4_3 = load(&a[439]);
-    let v4_t3 = load(&a[440]);
-    let v4_5 = load(&a[442]);
-    let v4_2 = load(&a[443]);
-    let w4_0 = load(&a[444]);
-    let w4_1 = load(&a[447]);
-    let w4_2 = load(&a[454]);
-    let sin_q5 = load(&a[569]);
-    let X5_00 = load(&a[570]);
-    let v5_t1 = load(&a[571]);
-    let v5_t2 = load(&a[572]);
-    let v5_t4 = load(&a[574]);
-    let n1384 = load(&a[577]);
-    let n1387 = load(&a[578]);
-    let v5_t6 = n1384 - n1387 - 0.384 * v5_t4 + v4_3 * X5_00;
-    let v5_t7 = v4_5 * sin_q5;
-    let v5_3 = v5_t6 - v5_t7;
-    let v5_t8 = -0.384 * v5_t1 - 0.0825 * (v4_1 * X5_00) + 0.384 * v5_t2 - v4_3 * sin_q5;
-    let v5_t9 = v4_5 * X5_00;
-    let v5_4 = v5_t8 - v5_t9;
-    let v5_t10 = v4_t3 + 0.0825 * v4_2;
-    let v5_5 = -v5_t10;
-    let v5_2 = qd5 + v4_1;
-    let w5_t1 = w4_0 * X5_00;
-    let w5_t2 = w4_2 * sin_q5;
-    let w5_0 = w5_t1 - w5_t2;
-    let w5_t3 = w4_0 * sin_q5;
-    let w5_t4 = w4_2 * X5_00;
-    let w5_t5 = w5_t3 + w5_t4;
-    let n1429 = -0.384 * w5_t3 - 0.0825 * (w4_1 * sin_q5);
-    let n1431 = 0.384 * w5_t4;
-    store(&a[579], v5_t6);
-    store(&a[580], v5_t7);
-    store(&a[581], v5_3);
-    store(&a[582], v5_t8);
-    store(&a[583], v5_t9);
-    store(&a[584], v5_4);
-    store(&a[585], v5_t10);
-    store(&a[586], v5_5);
-    store(&a[587], v5_2);
-    store(&a[588], w5_t1);
-    store(&a[589], w5_t2);
-    store(&a[590], w5_0);
-    store(&a[591], w5_t5);
-    store(&a[592], n1429);
-    store(&a[593], n1431);
-}
-/// Task 28 `up_5.3`: 32 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr5 = load(&a[279]);
-    let w4_1 = load(&a[447]);
-    let w4_3 = load(&a[450]);
-    let w4_t5 = load(&a[451]);
-    let w4_5 = load(&a[453]);
-    let w4_2 = load(&a[454]);
-    let wd4_2 = load(&a[464]);
-    let wd4_0 = load(&a[465]);
-    let wd4_1 = load(&a[466]);
-    let sin_q5 = load(&a[569]);
-    let X5_00 = load(&a[570]);
-    let v5_t1 = load(&a[571]);
-    let v5_t2 = load(&a[572]);
-    let v5_t5 = load(&a[575]);
-    let v5_t6 = load(&a[579]);
-    let v5_t7 = load(&a[580]);
-    let v5_4 = load(&a[584]);
-    let w5_t1 = load(&a[588]);
-    let w5_t2 = load(&a[589]);
-    let n1429 = load(&a[592]);
-    let n1431 = load(&a[593]);
-    let w5_t6 = n1429 - n1431 + w4_3 * X5_00;
-    let w5_t7 = w4_5 * sin_q5;
-    let w5_3 = w5_t6 - w5_t7;
-    let w5_t8 = -0.384 * w5_t1 - 0.0825 * (w4_1 * X5_00) + 0.384 * w5_t2 - w4_3 * sin_q5;
-    let w5_t9 = w4_5 * X5_00;
-    let w5_4 = w5_t8 - w5_t9;
-    let w5_t10 = w4_t5 + 0.0825 * w4_2;
-    let w5_2 = qdr5 + w4_1;
-    let wd5_t1 = qdr5 * v5_t5;
-    let wd5_t2 = qdr5 * (v5_t2 - v5_t1);
-    let n1463 = qdr5 * v5_4;
-    let n1464 = qdr5 * (v5_t7 - v5_t6);
-    let wd5_t3 = wd4_0 * X5_00;
-    let wd5_t4 = wd4_2 * sin_q5;
-    let wd5_t5 = wd5_t3 - wd5_t4;
-    let wd5_t6 = wd4_0 * sin_q5;
-    let wd5_t7 = wd4_2 * X5_00;
-    let wd5_t8 = wd5_t6 + wd5_t7;
-    let n1475 = -0.384 * wd5_t6;
-    let n1476 = wd4_1 * sin_q5;
-    store(&a[594], w5_t6);
-    store(&a[595], w5_t7);
-    store(&a[596], w5_3);
-    store(&a[597], w5_t8);
-    store(&a[598], w5_t9);
-    store(&a[599], w5_4);
-    store(&a[600], w5_t10);
-    store(&a[601], w5_2);
-    store(&a[603], wd5_t1);
-    store(&a[604], wd5_t2);
-    store(&a[605], n1463);
-    store(&a[606], n1464);
-    store(&a[607], wd5_t3);
-    store(&a[608], wd5_t4);
-    store(&a[609], wd5_t5);
-    store(&a[610], wd5_t7);
-    store(&a[611], wd5_t8);
-    store(&a[612], n1475);
-    store(&a[613], n1476);
-}
-/// Task 29 `up_6.1`: 27 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let qd6 = load(&a[12]);
-    let q_d6 = load(&a[19]);
-    let qd_d6 = load(&a[26]);
-    let qdd_d6 = load(&a[33]);
-    let lambda6 = load(&a[40]);
-    let v5_0 = load(&a[573]);
-    let v5_t8 = load(&a[582]);
-    let v5_t9 = load(&a[583]);
-    let v5_2 = load(&a[587]);
-    let w5_t8 = load(&a[597]);
-    let w5_t9 = load(&a[598]);
-    let wd5_t2 = load(&a[604]);
-    let wd5_t8 = load(&a[611]);
-    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let v6_5 = v5_t9 - v5_t8;
-    let w6_5 = w5_t9 - w5_t8;
-    let f5_7_t7 = wd5_t8 - wd5_t2;
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let X6_02 = sincos_q6.0;
-    let X6_00 = sincos_q6.1;
-    let n1912 = v5_0 * X6_00;
-    let n1913 = v5_2 * X6_02;
-    store(&a[282], qdr6);
-    store(&a[283], qddr6);
-    store(&a[602], v6_5);
-    store(&a[635], w6_5);
-    store(&a[687], f5_7_t7);
-    store(&a[710], X6_02);
-    store(&a[711], X6_00);
-    store(&a[712], n1912);
-    store(&a[713], n1913);
-}
-/// Task 30 `up_5.4`: 31 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let qddr5 = load(&a[280]);
-    let wd4_5 = load(&a[463]);
-    let wd4_2 = load(&a[464]);
-    let wd4_1 = load(&a[466]);
-    let wd4_3 = load(&a[467]);
-    let wd4_4 = load(&a[468]);
-    let sin_q5 = load(&a[569]);
-    let X5_00 = load(&a[570]);
-    let v5_0 = load(&a[573]);
-    let v5_t5 = load(&a[575]);
-    let v5_3 = load(&a[581]);
-    let v5_4 = load(&a[584]);
-    let v5_t10 = load(&a[585]);
-    let v5_2 = load(&a[587]);
-    let w5_0 = load(&a[590]);
-    let w5_t5 = load(&a[591]);
-    let w5_3 = load(&a[596]);
-    let w5_4 = load(&a[599]);
-    let w5_t10 = load(&a[600]);
-    let w5_2 = load(&a[601]);
-    let wd5_t1 = load(&a[603]);
-    let wd5_t2 = load(&a[604]);
-    let n1463 = load(&a[605]);
-    let n1464 = load(&a[606]);
-    let wd5_t3 = load(&a[607]);
-    let wd5_t4 = load(&a[608]);
-    let wd5_t5 = load(&a[609]);
-    let wd5_t7 = load(&a[610]);
-    let wd5_t8 = load(&a[611]);
-    let n1475 = load(&a[612]);
-    let n1476 = load(&a[613]);
-    let wd5_t9 = 0.0825 * wd4_2;
-    let wd5_5 = wd4_4 - wd5_t9;
-    let wd5_2 = qddr5 + wd4_1;
-    let wd5_0 = wd5_t5 - wd5_t1;
-    let wd5_1 = wd5_t2 - wd5_t8;
-    let wd5_3 = n1463
-        + (n1475 - 0.0825 * n1476 - 0.384 * wd5_t7 + wd4_3 * X5_00 - wd4_5 * sin_q5);
-    let wd5_4 = n1464
-        + (-0.384 * wd5_t3 - 0.0825 * (wd4_1 * X5_00) + 0.384 * wd5_t4 - wd4_3 * sin_q5
-            - wd4_5 * X5_00);
-    let e5_0 = v5_0 - w5_0;
-    let e5_1 = w5_t5 - v5_t5;
-    let e5_2 = v5_2 - w5_2;
-    let e5_3 = v5_3 - w5_3;
-    let e5_4 = v5_4 - w5_4;
-    let e5_5 = w5_t10 - v5_t10;
-    store(&a[614], wd5_t9);
-    store(&a[615], wd5_5);
-    store(&a[616], wd5_2);
-    store(&a[617], wd5_0);
-    store(&a[618], wd5_1);
-    store(&a[619], wd5_3);
-    store(&a[620], wd5_4);
-    store(&a[621], e5_0);
-    store(&a[622], e5_1);
-    store(&a[623], e5_2);
-    store(&a[624], e5_3);
-    store(&a[625], e5_4);
-    store(&a[626], e5_5);
-}
-/// Task 31 `fshared_5.1`: 28 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let v5_0 = load(&a[573]);
-    let v5_1 = load(&a[576]);
-    let v5_3 = load(&a[581]);
-    let v5_4 = load(&a[584]);
-    let v5_5 = load(&a[586]);
-    let v5_2 = load(&a[587]);
-    let w5_t1 = load(&a[588]);
-    let w5_t2 = load(&a[589]);
-    let w5_0 = load(&a[590]);
-    let w5_t5 = load(&a[591]);
-    let w5_t6 = load(&a[594]);
-    let w5_t7 = load(&a[595]);
-    let w5_3 = load(&a[596]);
-    let w5_4 = load(&a[599]);
-    let w5_2 = load(&a[601]);
-    let w6_5 = load(&a[635]);
-    let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t2 = 0.5 * v5_1;
-    let f5_1_t3 = 0.5 * v5_2;
-    let f5_1_t4 = 0.5 * v5_3;
-    let f5_1_t5 = 0.5 * v5_4;
-    let f5_1_t6 = 0.5 * v5_5;
-    let f5_1_t7 = w5_t2 - w5_t1;
-    let f5_1_t8 = w5_t7 - w5_t6;
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    let f5_1_t10 = w5_t5 * f5_1_t3;
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    let f5_1_t12 = f5_1_t3 * f5_1_t7;
-    let f5_1_t13 = w5_t5 * f5_1_t1;
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let f5_1_t15 = w5_4 * f5_1_t3;
-    let f5_1_t16 = w5_2 * f5_1_t5;
-    let n1549 = w5_t5 * f5_1_t6;
-    let n1554 = f5_1_t3 * f5_1_t8;
-    let n1556 = w5_2 * f5_1_t4;
-    let f5_1_t17 = f5_1_t6 * f5_1_t7;
-    let f5_1_t18 = f5_1_t1 * w6_5;
-    let n1562 = f5_1_t18 + w5_3 * f5_1_t2;
-    let n1563 = w5_t5 * f5_1_t4;
-    let f5_1_t19 = w5_0 * f5_1_t5;
-    let f5_1_t20 = w5_0 * f5_1_t3;
-    let f5_4_t1 = w5_t5 * f5_1_t2;
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[627], f5_1_t1);
-    store(&a[628], f5_1_t2);
-    store(&a[629], f5_1_t3);
-    store(&a[630], f5_1_t4);
-    store(&a[631], f5_1_t5);
-    store(&a[632], f5_1_t6);
-    store(&a[633], f5_1_t7);
-    store(&a[634], f5_1_t8);
-    store(&a[636], f5_1_t9);
-    store(&a[637], f5_1_t10);
-    store(&a[638], f5_1_t11);
-    store(&a[639], f5_1_t12);
-    store(&a[640], f5_1_t13);
-    store(&a[641], f5_1_t14);
-    store(&a[642], f5_1_t15);
-    store(&a[643], f5_1_t16);
-    store(&a[644], n1549);
-    store(&a[645], n1554);
-    store(&a[646], n1556);
-    store(&a[647], f5_1_t17);
-    store(&a[648], f5_1_t18);
-    store(&a[649], n1562);
-    store(&a[650], n1563);
-    store(&a[651], f5_1_t19);
-    store(&a[652], f5_1_t20);
-    store(&a[662], f5_4_t1);
-    store(&a[663], f5_4_t2);
-}
-/// Task 32 `f_5^1..3`: 33 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_1 = load(&a[89]);
-    let p5_2 = load(&a[90]);
-    let p5_3 = load(&a[91]);
-    let wd5_2 = load(&a[616]);
-    let wd5_0 = load(&a[617]);
-    let wd5_1 = load(&a[618]);
-    let e5_0 = load(&a[621]);
-    let e5_1 = load(&a[622]);
-    let e5_2 = load(&a[623]);
-    let f5_1_t9 = load(&a[636]);
-    let f5_1_t10 = load(&a[637]);
-    let f5_1_t11 = load(&a[638]);
-    let f5_1_t12 = load(&a[639]);
-    let f5_1_t13 = load(&a[640]);
-    let f5_1_t14 = load(&a[641]);
-    let f5_1_t20 = load(&a[652]);
-    let f5_1_1 = f5_1_t11 + f5_1_t20;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let f5_1_0 = wd5_0 - (f5_1_t9 + f5_1_t10);
-    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + e5_1 * f5_1_1 + e5_2 * f5_1_2));
-    let f5_2_0 = f5_1_t10 - f5_1_t9;
-    let f5_2_2 = f5_1_t14 - f5_1_t13;
-    let f5_2_1 = wd5_1 + (f5_1_t11 + f5_1_t12);
-    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
-    let f5_3_0 = f5_1_t9 - f5_1_t10;
-    let f5_3_1 = f5_1_t12 - f5_1_t11;
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 + e5_1 * f5_3_1 + e5_2 * f5_3_2));
-    store(&a[653], f5_1_1);
-    store(&a[654], f5_1_2);
-    store(&a[655], f5_1_0);
-    store(&a[656], f5_2_0);
-    store(&a[657], f5_2_2);
-    store(&a[658], f5_2_1);
-    store(&a[659], f5_3_0);
-    store(&a[660], f5_3_1);
-    store(&a[661], f5_3_2);
-    store(&a[236], adot5_1);
-    store(&a[237], adot5_2);
-    store(&a[238], adot5_3);
-}
-/// Task 33 `fshared_5.2`: 28 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let w5_0 = load(&a[590]);
-    let w5_3 = load(&a[596]);
-    let w5_4 = load(&a[599]);
-    let w5_2 = load(&a[601]);
-    let wd5_0 = load(&a[617]);
-    let wd5_4 = load(&a[620]);
-    let f5_1_t1 = load(&a[627]);
-    let f5_1_t2 = load(&a[628]);
-    let f5_1_t3 = load(&a[629]);
-    let f5_1_t4 = load(&a[630]);
-    let f5_1_t7 = load(&a[633]);
-    let f5_1_t8 = load(&a[634]);
-    let w6_5 = load(&a[635]);
-    let f5_1_t9 = load(&a[636]);
-    let f5_1_t10 = load(&a[637]);
-    let f5_1_t11 = load(&a[638]);
-    let f5_1_t13 = load(&a[640]);
-    let f5_1_t16 = load(&a[643]);
-    let n1549 = load(&a[644]);
-    let n1554 = load(&a[645]);
-    let n1556 = load(&a[646]);
-    let f5_1_t17 = load(&a[647]);
-    let n1562 = load(&a[649]);
-    let n1563 = load(&a[650]);
-    let f5_1_t19 = load(&a[651]);
-    let f5_4_t1 = load(&a[662]);
-    let f5_4_t3 = 2.0 * f5_4_t1;
-    let f5_4_1 = wd5_0 - 2.0 * f5_1_t10;
-    let f5_5_t1 = f5_1_t1 * f5_1_t7;
-    let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
-    let f5_5_t3 = 2.0 * f5_1_t9;
-    let f5_6_t1 = f5_1_t2 * f5_1_t7;
-    let f5_6_t2 = 2.0 * f5_1_t13;
-    let f5_6_t3 = 2.0 * f5_1_t11;
-    let f5_7_t1 = w5_4 * f5_1_t1;
-    let f5_7_t2 = f5_1_t2 * f5_1_t8;
-    let f5_7_t3 = w5_3 * f5_1_t3;
-    let f5_7_t4 = 2.0 * n1563;
-    let f5_7_t5 = n1562 + f5_7_t4;
-    let f5_7_t6 = n1554 + 2.0 * n1556;
-    let f5_8_t1 = f5_1_t3 * w6_5;
-    let f5_9_2 = w5_0 * f5_1_t4 + f5_1_t4 * f5_1_t7;
-    let f5_8_t2 = 2.0 * f5_1_t19;
-    let f5_8_t3 = 2.0 * f5_1_t16;
-    let f5_8_t4 = 2.0 * n1549;
-    let f5_10_4 = wd5_4 + (f5_7_t3 + (f5_7_t6 + 2.0 * f5_1_t17));
-    store(&a[664], f5_4_t3);
-    store(&a[667], f5_4_1);
-    store(&a[668], f5_5_t1);
-    store(&a[669], f5_5_t2);
-    store(&a[671], f5_5_t3);
-    store(&a[674], f5_6_t1);
-    store(&a[676], f5_6_t2);
-    store(&a[677], f5_6_t3);
-    store(&a[680], f5_7_t1);
-    store(&a[681], f5_7_t2);
-    store(&a[682], f5_7_t3);
-    store(&a[684], f5_7_t4);
-    store(&a[685], f5_7_t5);
-    store(&a[686], f5_7_t6);
-    store(&a[692], f5_8_t1);
-    store(&a[693], f5_9_2);
-    store(&a[695], f5_8_t2);
-    store(&a[696], f5_8_t3);
-    store(&a[697], f5_8_t4);
-    store(&a[702], f5_10_4);
-}
-/// Task 34 `f_5^4..6`: 38 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_4 = load(&a[92]);
-    let p5_5 = load(&a[93]);
-    let p5_6 = load(&a[94]);
-    let wd5_2 = load(&a[616]);
-    let wd5_0 = load(&a[617]);
-    let wd5_1 = load(&a[618]);
-    let e5_0 = load(&a[621]);
-    let e5_1 = load(&a[622]);
-    let e5_2 = load(&a[623]);
-    let f5_1_t12 = load(&a[639]);
-    let f5_1_t14 = load(&a[641]);
-    let f5_1_t20 = load(&a[652]);
-    let f5_4_t1 = load(&a[662]);
-    let f5_4_t2 = load(&a[663]);
-    let f5_4_t3 = load(&a[664]);
-    let f5_4_1 = load(&a[667]);
-    let f5_5_t1 = load(&a[668]);
-    let f5_5_t2 = load(&a[669]);
-    let f5_5_t3 = load(&a[671]);
-    let f5_6_t1 = load(&a[674]);
-    let f5_6_t2 = load(&a[676]);
-    let f5_6_t3 = load(&a[677]);
-    let f5_4_2 = f5_4_t3 + 2.0 * f5_4_t2;
-    let f5_4_0 = wd5_1 + (f5_1_t12 - f5_1_t20);
-    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
-    let f5_5_1 = f5_5_t1 + (f5_5_t2 - f5_4_t2);
-    let f5_5_0 = wd5_2 + 2.0 * f5_1_t14;
-    let f5_5_2 = wd5_0 - f5_5_t3;
-    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
-    let f5_6_0 = -2.0 * f5_4_t1 - f5_5_t2;
-    let f5_6_1 = wd5_2 + (f5_6_t1 + (f5_1_t14 + f5_6_t2));
-    let f5_6_2 = wd5_1 + (f5_1_t20 + (f5_1_t12 + f5_6_t3));
-    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
-    store(&a[665], f5_4_2);
-    store(&a[666], f5_4_0);
-    store(&a[670], f5_5_1);
-    store(&a[672], f5_5_0);
-    store(&a[673], f5_5_2);
-    store(&a[675], f5_6_0);
-    store(&a[678], f5_6_1);
-    store(&a[679], f5_6_2);
-    store(&a[239], adot5_4);
-    store(&a[240], adot5_5);
-    store(&a[241], adot5_6);
-}
-/// Task 35 `f_5^7`: 28 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_7 = load(&a[95]);
-    let wd4_4 = load(&a[468]);
-    let w5_0 = load(&a[590]);
-    let wd5_t9 = load(&a[614]);
-    let wd5_2 = load(&a[616]);
-    let wd5_4 = load(&a[620]);
-    let e5_1 = load(&a[622]);
-    let e5_2 = load(&a[623]);
-    let e5_3 = load(&a[624]);
-    let e5_4 = load(&a[625]);
-    let e5_5 = load(&a[626]);
-    let f5_1_t5 = load(&a[631]);
-    let f5_1_t6 = load(&a[632]);
-    let f5_1_t7 = load(&a[633]);
-    let f5_1_t12 = load(&a[639]);
-    let f5_1_t14 = load(&a[641]);
-    let f5_1_t17 = load(&a[647]);
-    let f5_1_t19 = load(&a[651]);
-    let f5_1_t20 = load(&a[652]);
-    let f5_4_t3 = load(&a[664]);
-    let f5_5_t2 = load(&a[669]);
-    let f5_6_t1 = load(&a[674]);
-    let f5_7_t1 = load(&a[680]);
-    let f5_7_t2 = load(&a[681]);
-    let f5_7_t3 = load(&a[682]);
-    let f5_7_t5 = load(&a[685]);
-    let f5_7_t6 = load(&a[686]);
-    let f5_7_t7 = load(&a[687]);
-    let f5_7_3 = f5_4_t3 - f5_5_t2;
-    let f5_7_1 = f5_1_t5 * f5_1_t7 - (f5_7_t1 + (f5_1_t19 + f5_7_t5)) - f5_7_t2
-        + (wd5_t9 - wd4_4);
-    let f5_7_2 = wd5_4 + (f5_7_t3 + (f5_1_t17 + f5_7_t6 - w5_0 * f5_1_t6));
-    let f5_7_4 = wd5_2 + (f5_1_t14 - f5_6_t1);
-    let f5_7_5 = f5_1_t20 - f5_1_t12 + f5_7_t7;
-    let adot5_7 = -(p5_7
-        * (e5_1 * f5_7_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_7_4
-            + e5_5 * f5_7_5));
-    store(&a[683], f5_7_3);
-    store(&a[688], f5_7_1);
-    store(&a[689], f5_7_2);
-    store(&a[690], f5_7_4);
-    store(&a[691], f5_7_5);
-    store(&a[242], adot5_7);
-}
-/// Task 36 `f_5^8`: 24 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_8 = load(&a[96]);
-    let wd5_5 = load(&a[615]);
-    let wd5_2 = load(&a[616]);
-    let wd5_3 = load(&a[619]);
-    let e5_0 = load(&a[621]);
-    let e5_1 = load(&a[622]);
-    let e5_2 = load(&a[623]);
-    let e5_3 = load(&a[624]);
-    let e5_4 = load(&a[625]);
-    let e5_5 = load(&a[626]);
-    let f5_1_t15 = load(&a[642]);
-    let f5_4_t2 = load(&a[663]);
-    let f5_4_1 = load(&a[667]);
-    let f5_5_t1 = load(&a[668]);
-    let f5_5_t2 = load(&a[669]);
-    let f5_6_t2 = load(&a[676]);
-    let f5_7_t1 = load(&a[680]);
-    let f5_7_t2 = load(&a[681]);
-    let f5_7_t5 = load(&a[685]);
-    let f5_8_t1 = load(&a[692]);
-    let f5_9_2 = load(&a[693]);
-    let f5_8_t2 = load(&a[695]);
-    let f5_8_t3 = load(&a[696]);
-    let f5_8_t4 = load(&a[697]);
-    let f5_8_4 = f5_5_t1 - (f5_4_t2 + f5_5_t2);
-    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + f5_8_t2)));
-    let f5_8_2 = f5_8_t3 - f5_1_t15 + f5_8_t4 - f5_8_t1 - wd5_3;
-    let f5_8_t5 = wd5_2 + f5_6_t2;
-    let adot5_8 = -(p5_8
-        * (e5_0 * f5_8_0 - e5_1 * f5_9_2 + e5_2 * f5_8_2 - e5_3 * f5_8_t5 + e5_4 * f5_8_4
-            + e5_5 * f5_4_1));
-    store(&a[694], f5_8_4);
-    store(&a[698], f5_8_0);
-    store(&a[699], f5_8_2);
-    store(&a[700], f5_8_t5);
-    store(&a[243], adot5_8);
-}
-/// Task 37 `f_5^9..10`: 46 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_9 = load(&a[97]);
-    let p5_10 = load(&a[98]);
-    let w5_3 = load(&a[596]);
-    let w5_4 = load(&a[599]);
-    let wd5_t1 = load(&a[603]);
-    let wd5_t5 = load(&a[609]);
-    let wd5_5 = load(&a[615]);
-    let wd5_1 = load(&a[618]);
-    let wd5_3 = load(&a[619]);
-    let e5_0 = load(&a[621]);
-    let e5_1 = load(&a[622]);
-    let e5_2 = load(&a[623]);
-    let e5_3 = load(&a[624]);
-    let e5_4 = load(&a[625]);
-    let e5_5 = load(&a[626]);
-    let f5_1_t4 = load(&a[630]);
-    let f5_1_t6 = load(&a[632]);
-    let f5_1_t8 = load(&a[634]);
-    let w6_5 = load(&a[635]);
-    let f5_1_t15 = load(&a[642]);
-    let f5_1_t16 = load(&a[643]);
-    let f5_1_t18 = load(&a[648]);
-    let f5_4_t2 = load(&a[663]);
-    let f5_4_t3 = load(&a[664]);
-    let f5_5_t1 = load(&a[668]);
-    let f5_5_t3 = load(&a[671]);
-    let f5_6_t3 = load(&a[677]);
-    let f5_7_t1 = load(&a[680]);
-    let f5_7_t4 = load(&a[684]);
-    let f5_8_t1 = load(&a[692]);
-    let f5_9_2 = load(&a[693]);
-    let f5_8_t2 = load(&a[695]);
-    let f5_8_t3 = load(&a[696]);
-    let f5_8_t4 = load(&a[697]);
-    let f5_10_4 = load(&a[702]);
-    let f5_9_5 = f5_5_t1 + (f5_4_t3 - f5_4_t2);
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t15 - f5_8_t3 - f5_8_t4));
-    let f5_9_3 = wd5_1 + f5_6_t3;
-    let f5_9_4 = f5_5_t3 + (wd5_t1 - wd5_t5);
-    let adot5_9 = -(p5_9
-        * (e5_1 * f5_9_1 - e5_0 * f5_10_4 + e5_2 * f5_9_2 + e5_3 * f5_9_3 + e5_4 * f5_9_4
-            + e5_5 * f5_9_5));
-    let f5_10_1 = w5_3 * f5_1_t6 + f5_1_t6 * f5_1_t8;
-    let f5_10_2 = w5_4 * f5_1_t4 + f5_1_t4 * w6_5;
-    let f5_10_3 = wd5_3 + (-2.0 * f5_1_t16 - f5_8_t4);
-    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_8_t2 + (f5_1_t18 + f5_7_t4)));
-    let adot5_10 = -(p5_10
-        * (e5_1 * f5_10_1 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_10_4
-            + e5_5 * f5_10_5));
-    store(&a[701], f5_9_5);
-    store(&a[703], f5_9_1);
-    store(&a[704], f5_9_3);
-    store(&a[705], f5_9_4);
-    store(&a[706], f5_10_1);
-    store(&a[707], f5_10_2);
-    store(&a[708], f5_10_3);
-    store(&a[709], f5_10_5);
-    store(&a[244], adot5_9);
-    store(&a[245], adot5_10);
-}
-/// Task 38 `up_6.2`: 27 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[12]);
-    let qdr6 = load(&a[282]);
-    let v5_0 = load(&a[573]);
-    let v5_t5 = load(&a[575]);
-    let v5_3 = load(&a[581]);
-    let v5_t10 = load(&a[585]);
-    let v5_2 = load(&a[587]);
-    let w5_0 = load(&a[590]);
-    let w5_t5 = load(&a[591]);
-    let w5_3 = load(&a[596]);
-    let w5_t10 = load(&a[600]);
-    let w5_2 = load(&a[601]);
-    let X6_02 = load(&a[710]);
-    let X6_00 = load(&a[711]);
-    let n1912 = load(&a[712]);
-    let n1913 = load(&a[713]);
-    let v6_0 = n1912 + n1913;
-    let v6_t1 = v5_0 * X6_02;
-    let v6_t2 = v5_2 * X6_00;
-    let v6_1 = v6_t2 - v6_t1;
-    let v6_t3 = v5_3 * X6_00;
-    let v6_t4 = v5_t10 * X6_02;
-    let v6_3 = v6_t3 - v6_t4;
-    let v6_t5 = v5_3 * X6_02 + v5_t10 * X6_00;
-    let v6_4 = -v6_t5;
-    let v6_2 = qd6 + v5_t5;
-    let w6_0 = w5_0 * X6_00 + w5_2 * X6_02;
-    let w6_t1 = w5_0 * X6_02;
-    let w6_t2 = w5_2 * X6_00;
-    let w6_1 = w6_t2 - w6_t1;
-    let w6_t3 = w5_3 * X6_00;
-    let w6_t4 = w5_t10 * X6_02;
-    let w6_3 = w6_t3 - w6_t4;
-    let w6_t5 = w5_3 * X6_02 + w5_t10 * X6_00;
-    let w6_2 = qdr6 + w5_t5;
-    let n1951 = v6_t4 - v6_t3;
-    let n1952 = qdr6 * v6_1;
-    store(&a[714], v6_0);
-    store(&a[715], v6_t1);
-    store(&a[716], v6_t2);
-    store(&a[717], v6_1);
-    store(&a[718], v6_3);
-    store(&a[719], v6_t5);
-    store(&a[720], v6_4);
-    store(&a[721], v6_2);
-    store(&a[722], w6_0);
-    store(&a[723], w6_t1);
-    store(&a[724], w6_t2);
-    store(&a[725], w6_1);
-    store(&a[726], w6_t3);
-    store(&a[727], w6_t4);
-    store(&a[728], w6_3);
-    store(&a[729], w6_t5);
-    store(&a[730], w6_2);
-    store(&a[732], n1951);
-    store(&a[733], n1952);
-}
-/// Task 39 `up_6.3`: 26 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr6 = load(&a[282]);
-    let qddr6 = load(&a[283]);
-    let v6_5 = load(&a[602]);
-    let wd5_5 = load(&a[615]);
-    let wd5_2 = load(&a[616]);
-    let wd5_0 = load(&a[617]);
-    let wd5_3 = load(&a[619]);
-    let w6_5 = load(&a[635]);
-    let f5_7_t7 = load(&a[687]);
-    let X6_02 = load(&a[710]);
-    let X6_00 = load(&a[711]);
-    let v6_0 = load(&a[714]);
-    let v6_1 = load(&a[717]);
-    let v6_3 = load(&a[718]);
-    let v6_t5 = load(&a[719]);
-    let v6_2 = load(&a[721]);
-    let w6_0 = load(&a[722]);
-    let w6_1 = load(&a[725]);
-    let w6_3 = load(&a[728]);
-    let w6_t5 = load(&a[729]);
-    let w6_2 = load(&a[730]);
-    let n1951 = load(&a[732]);
-    let n1952 = load(&a[733]);
-    let wd6_t1 = qdr6 * v6_0;
-    let wd6_t2 = qdr6 * v6_t5;
-    let wd6_t3 = wd5_2 * X6_00 - wd5_0 * X6_02;
-    let wd6_t4 = wd5_3 * X6_00 + wd5_5 * X6_02;
-    let wd6_2 = qddr6 + f5_7_t7;
-    let wd6_0 = n1952 + (wd5_0 * X6_00 + wd5_2 * X6_02);
-    let wd6_1 = wd6_t3 - wd6_t1;
-    let wd6_3 = wd6_t4 - wd6_t2;
-    let wd6_4 = qdr6 * n1951 + (wd5_5 * X6_00 - wd5_3 * X6_02);
-    let e6_0 = v6_0 - w6_0;
-    let e6_1 = v6_1 - w6_1;
-    let e6_2 = v6_2 - w6_2;
-    let e6_3 = v6_3 - w6_3;
-    let e6_4 = w6_t5 - v6_t5;
-    let e6_5 = v6_5 - w6_5;
-    store(&a[734], wd6_t1);
-    store(&a[735], wd6_t2);
-    store(&a[736], wd6_t3);
-    store(&a[737], wd6_t4);
-    store(&a[738], wd6_2);
-    store(&a[739], wd6_0);
-    store(&a[740], wd6_1);
-    store(&a[741], wd6_3);
-    store(&a[742], wd6_4);
-    store(&a[743], e6_0);
-    store(&a[744], e6_1);
-    store(&a[745], e6_2);
-    store(&a[746], e6_3);
-    store(&a[747], e6_4);
-    store(&a[748], e6_5);
-}
-/// Task 40 `up_7.1`: 31 operations (estimate).
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
-    let q7 = load(&a[6]);
-    let qd7 = load(&a[13]);
-    let q_d7 = load(&a[20]);
-    let qd_d7 = load(&a[27]);
-    let qdd_d7 = load(&a[34]);
-    let lambda7 = load(&a[41]);
-    let v6_0 = load(&a[714]);
-    let v6_t1 = load(&a[715]);
-    let v6_t2 = load(&a[716]);
-    let v6_2 = load(&a[721]);
-    let w6_t1 = load(&a[723]);
-    let w6_t2 = load(&a[724]);
-    let wd6_t1 = load(&a[734]);
-    let wd6_t3 = load(&a[736]);
-    let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
-    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
-    let n1950 = v6_t1 - v6_t2;
-    let f6_1_t7 = w6_t1 - w6_t2;
-    let f6_7_t9 = wd6_t1 - wd6_t3;
-    let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
-    let X7_02 = sincos_q7.0;
-    let X7_00 = sincos_q7.1;
-    let v7_0 = v6_0 * X7_00 + v6_2 * X7_02;
-    let v7_1 = v6_2 * X7_00 - v6_0 * X7_02;
-    store(&a[285], qdr7);
-    store(&a[286], qddr7);
-    store(&a[731], n1950);
-    store(&a[755], f6_1_t7);
-    store(&a[811], f6_7_t9);
-    store(&a[831], X7_02);
-    store(&a[832], X7_00);
-    store(&a[833], v7_0);
-    store(&a[834], v7_1);
-}
-/// Task 41 `fshared_6.1`: 30 operations (estimate).
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
-    let w5_4 = load(&a[599]);
-    let v6_5 = load(&a[602]);
-    let w6_5 = load(&a[635]);
-    let v6_0 = load(&a[714]);
-    let v6_1 = load(&a[717]);
-    let v6_3 = load(&a[718]);
-    let v6_4 = load(&a[720]);
-    let v6_2 = load(&a[721]);
-    let w6_0 = load(&a[722]);
-    let w6_1 = load(&a[725]);
-    let w6_t3 = load(&a[726]);
-    let w6_t4 = load(&a[727]);
-    let w6_3 = load(&a[728]);
-    let w6_2 = load(&a[730]);
-    let e6_0 = load(&a[743]);
-    let e6_1 = load(&a[744]);
-    let f6_1_t7 = load(&a[755]);
-    let f6_1_t1 = 0.5 * v6_0;
-    let f6_1_t2 = 0.5 * v6_1;
-    let f6_1_t3 = 0.5 * v6_2;
-    let f6_1_t4 = 0.5 * v6_3;
-    let f6_1_t5 = 0.5 * v6_4;
-    let f6_1_t6 = 0.5 * v6_5;
-    let f6_1_t8 = w6_t4 - w6_t3;
-    let f6_1_t9 = w6_2 * f6_1_t2;
-    let f6_1_t10 = w6_1 * f6_1_t3;
-    let f6_1_t11 = w6_2 * f6_1_t1;
-    let f6_1_t12 = w6_0 * f6_1_t3;
-    let f6_1_t13 = f6_1_t1 * f6_1_t7;
-    let f6_1_t14 = w6_0 * f6_1_t2;
-    let f6_1_t15 = w5_4 * f6_1_t2;
-    let n2014 = w6_2 * f6_1_t5;
-    let f6_1_t16 = w6_1 * f6_1_t6;
-    let f6_1_t17 = f6_1_t3 * f6_1_t8;
-    let n2021 = w6_5 * f6_1_t1 + f6_1_t17;
-    let n2022 = w6_2 * f6_1_t4;
-    let n2024 = w6_0 * f6_1_t6;
-    let f6_1_t18 = w6_3 * f6_1_t2;
-    let f6_1_t19 = f6_1_t4 * f6_1_t7;
-    let n2032 = w6_0 * f6_1_t5;
-    let f6_1_1 = f6_1_t11 + f6_1_t12;
-    let adot6_1_t1 = e6_1 * f6_1_1;
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    let f6_3_0 = f6_1_t9 + f6_1_t10;
-    let adot6_2_t1 = e6_0 * f6_3_0;
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[749], f6_1_t1);
-    store(&a[750], f6_1_t2);
-    store(&a[751], f6_1_t3);
-    store(&a[752], f6_1_t4);
-    store(&a[753], f6_1_t5);
-    store(&a[754], f6_1_t6);
-    store(&a[756], f6_1_t8);
-    store(&a[757], f6_1_t9);
-    store(&a[758], f6_1_t10);
-    store(&a[759], f6_1_t11);
-    store(&a[760], f6_1_t12);
-    store(&a[761], f6_1_t13);
-    store(&a[762], f6_1_t14);
-    store(&a[763], f6_1_t15);
-    store(&a[764], n2014);
-    store(&a[765], f6_1_t16);
-    store(&a[766], f6_1_t17);
-    store(&a[767], n2021);
-    store(&a[768], n2022);
-    store(&a[769], n2024);
-    store(&a[770], f6_1_t18);
-    store(&a[771], f6_1_t19);
-    store(&a[772], n2032);
-    store(&a[773], f6_1_1);
-    store(&a[776], adot6_1_t1);
-    store(&a[777], f6_2_t1);
-    store(&a[778], f6_3_0);
-    store(&a[781], adot6_2_t1);
-    store(&a[783], f6_4_t1);
-}
-/// Task 42 `fshared_6.2`: 29 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
-    let w5_4 = load(&a[599]);
-    let w6_5 = load(&a[635]);
-    let w6_0 = load(&a[722]);
-    let w6_1 = load(&a[725]);
-    let w6_3 = load(&a[728]);
-    let w6_2 = load(&a[730]);
-    let wd6_1 = load(&a[740]);
-    let wd6_3 = load(&a[741]);
-    let f6_1_t1 = load(&a[749]);
-    let f6_1_t2 = load(&a[750]);
-    let f6_1_t3 = load(&a[751]);
-    let f6_1_t5 = load(&a[753]);
-    let f6_1_t7 = load(&a[755]);
-    let f6_1_t8 = load(&a[756]);
-    let f6_1_t9 = load(&a[757]);
-    let f6_1_t11 = load(&a[759]);
-    let f6_1_t12 = load(&a[760]);
-    let f6_1_t14 = load(&a[762]);
-    let f6_1_t15 = load(&a[763]);
-    let n2014 = load(&a[764]);
-    let f6_1_t16 = load(&a[765]);
-    let n2021 = load(&a[767]);
-    let n2022 = load(&a[768]);
-    let n2024 = load(&a[769]);
-    let f6_1_t19 = load(&a[771]);
-    let n2032 = load(&a[772]);
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    let f6_4_t4 = 2.0 * f6_4_t2;
-    let f6_4_t5 = 2.0 * f6_1_t12;
-    let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
-    let f6_5_t3 = 2.0 * f6_1_t14;
-    let f6_5_t4 = 2.0 * f6_1_t9;
-    let f6_6_2 = wd6_1 + 2.0 * f6_1_t11;
-    let f6_7_t1 = w5_4 * f6_1_t1;
-    let f6_7_t2 = f6_1_t2 * f6_1_t8;
-    let f6_7_t3 = w6_3 * f6_1_t3;
-    let f6_7_0 = f6_1_t5 * f6_1_t7 + w6_1 * f6_1_t5;
-    let f6_7_t4 = 2.0 * f6_1_t19;
-    let f6_7_t5 = 2.0 * n2032;
-    let f6_7_t6 = 2.0 * n2022;
-    let f6_7_t7 = n2021 + f6_7_t6;
-    let f6_7_t8 = 2.0 * n2024;
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_8_t2 = 2.0 * n2014;
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t15 - f6_8_t2 + 2.0 * f6_1_t16));
-    store(&a[784], f6_4_t2);
-    store(&a[785], f6_4_t3);
-    store(&a[786], f6_4_t4);
-    store(&a[788], f6_4_t5);
-    store(&a[791], f6_5_t1);
-    store(&a[792], f6_5_t2);
-    store(&a[794], f6_5_t3);
-    store(&a[795], f6_5_t4);
-    store(&a[800], f6_6_2);
-    store(&a[801], f6_7_t1);
-    store(&a[802], f6_7_t2);
-    store(&a[803], f6_7_t3);
-    store(&a[804], f6_7_0);
-    store(&a[806], f6_7_t4);
-    store(&a[807], f6_7_t5);
-    store(&a[808], f6_7_t6);
-    store(&a[809], f6_7_t7);
-    store(&a[810], f6_7_t8);
-    store(&a[816], f6_8_t1);
-    store(&a[818], f6_8_t2);
-    store(&a[825], f6_9_1);
-}
-/// Task 43 `f_6^1..4`: 37 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_1 = load(&a[99]);
-    let p6_2 = load(&a[100]);
-    let p6_3 = load(&a[101]);
-    let p6_4 = load(&a[102]);
-    let wd6_2 = load(&a[738]);
-    let wd6_0 = load(&a[739]);
-    let wd6_1 = load(&a[740]);
-    let e6_0 = load(&a[743]);
-    let e6_1 = load(&a[744]);
-    let e6_2 = load(&a[745]);
-    let f6_1_t9 = load(&a[757]);
-    let f6_1_t10 = load(&a[758]);
-    let f6_1_t11 = load(&a[759]);
-    let f6_1_t12 = load(&a[760]);
-    let f6_1_t13 = load(&a[761]);
-    let f6_1_t14 = load(&a[762]);
-    let adot6_1_t1 = load(&a[776]);
-    let f6_2_t1 = load(&a[777]);
-    let adot6_2_t1 = load(&a[781]);
-    let f6_4_t1 = load(&a[783]);
-    let f6_4_t3 = load(&a[785]);
-    let f6_4_t4 = load(&a[786]);
-    let f6_4_t5 = load(&a[788]);
-    let f6_1_2 = f6_1_t13 - f6_1_t14;
-    let f6_1_0 = wd6_0 + (f6_1_t10 - f6_1_t9);
-    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + adot6_1_t1 + e6_2 * f6_1_2));
-    let f6_2_2 = f6_1_t14 + f6_2_t1;
-    let f6_2_1 = wd6_1 + (f6_1_t11 - f6_1_t12);
-    let adot6_2 = -(p6_2 * (e6_1 * f6_2_1 - adot6_2_t1 + e6_2 * f6_2_2));
-    let f6_3_2 = wd6_2 + (f6_1_t13 + f6_1_t14);
-    let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + e6_2 * f6_3_2));
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    let f6_4_1 = wd6_0 + 2.0 * f6_1_t10;
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
-    store(&a[774], f6_1_2);
-    store(&a[775], f6_1_0);
-    store(&a[779], f6_2_2);
-    store(&a[780], f6_2_1);
-    store(&a[782], f6_3_2);
-    store(&a[787], f6_4_2);
-    store(&a[789], f6_4_0);
-    store(&a[790], f6_4_1);
-    store(&a[246], adot6_1);
-    store(&a[247], adot6_2);
-    store(&a[248], adot6_3);
-    store(&a[249], adot6_4);
-}
-/// Task 44 `f_6^8`: 30 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_8 = load(&a[106]);
-    let wd5_4 = load(&a[620]);
-    let w6_1 = load(&a[725]);
-    let wd6_t2 = load(&a[735]);
-    let wd6_t4 = load(&a[737]);
-    let wd6_2 = load(&a[738]);
-    let wd6_0 = load(&a[739]);
-    let e6_0 = load(&a[743]);
-    let e6_2 = load(&a[745]);
-    let e6_3 = load(&a[746]);
-    let e6_4 = load(&a[747]);
-    let e6_5 = load(&a[748]);
-    let f6_1_t4 = load(&a[752]);
-    let f6_1_t6 = load(&a[754]);
-    let f6_1_t7 = load(&a[755]);
-    let f6_1_t10 = load(&a[758]);
-    let f6_1_t13 = load(&a[761]);
-    let f6_1_t15 = load(&a[763]);
-    let f6_1_t16 = load(&a[765]);
-    let f6_1_t18 = load(&a[770]);
-    let f6_1_t19 = load(&a[771]);
-    let f6_2_t1 = load(&a[777]);
-    let f6_4_t2 = load(&a[784]);
-    let f6_5_t1 = load(&a[791]);
-    let f6_5_t2 = load(&a[792]);
-    let f6_7_t2 = load(&a[802]);
-    let f6_7_t5 = load(&a[807]);
-    let f6_8_t1 = load(&a[816]);
-    let f6_8_t2 = load(&a[818]);
-    let f6_8_4 = -2.0 * f6_4_t2 - f6_5_t2;
-    let f6_8_0 = f6_7_t2 + (f6_7_t5 + (f6_1_t18 + f6_1_t19)) - w6_1 * f6_1_t4 - wd5_4;
-    let f6_8_2 = f6_1_t6 * f6_1_t7 + (f6_8_t2 - f6_1_t15 - f6_1_t16 - f6_8_t1)
-        + (wd6_t2 - wd6_t4);
-    let f6_8_3 = f6_2_t1 - f6_1_t13 - wd6_2;
-    let f6_8_5 = wd6_0 + (f6_1_t10 - f6_5_t1);
-    let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
-            + e6_5 * f6_8_5));
-    store(&a[817], f6_8_4);
-    store(&a[819], f6_8_0);
-    store(&a[820], f6_8_2);
-    store(&a[821], f6_8_3);
-    store(&a[822], f6_8_5);
-    store(&a[253], adot6_8);
-}
-/// Task 45 `f_6^5..6`: 25 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_5 = load(&a[103]);
-    let p6_6 = load(&a[104]);
-    let wd6_2 = load(&a[738]);
-    let wd6_0 = load(&a[739]);
-    let e6_0 = load(&a[743]);
-    let e6_1 = load(&a[744]);
-    let e6_2 = load(&a[745]);
-    let f6_1_t10 = load(&a[758]);
-    let f6_1_t13 = load(&a[761]);
-    let f6_2_t1 = load(&a[777]);
-    let f6_4_t1 = load(&a[783]);
-    let f6_4_t4 = load(&a[786]);
-    let f6_5_t1 = load(&a[791]);
-    let f6_5_t2 = load(&a[792]);
-    let f6_5_t3 = load(&a[794]);
-    let f6_5_t4 = load(&a[795]);
-    let f6_6_2 = load(&a[800]);
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t13 + f6_5_t3));
-    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t10 - f6_5_t4));
-    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
-    let f6_6_0 = 2.0 * f6_4_t1 - f6_5_t2;
-    let f6_6_1 = wd6_2 + (f6_1_t13 - f6_2_t1);
-    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    store(&a[793], f6_5_1);
-    store(&a[796], f6_5_0);
-    store(&a[797], f6_5_2);
-    store(&a[798], f6_6_0);
-    store(&a[799], f6_6_1);
-    store(&a[250], adot6_5);
-    store(&a[251], adot6_6);
-}
-/// Task 46 `f_6^7`: 25 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_7 = load(&a[105]);
-    let wd5_4 = load(&a[620]);
-    let wd6_2 = load(&a[738]);
-    let wd6_4 = load(&a[742]);
-    let e6_0 = load(&a[743]);
-    let e6_1 = load(&a[744]);
-    let e6_2 = load(&a[745]);
-    let e6_3 = load(&a[746]);
-    let e6_4 = load(&a[747]);
-    let e6_5 = load(&a[748]);
-    let f6_1_t18 = load(&a[770]);
-    let f6_4_t1 = load(&a[783]);
-    let f6_4_t3 = load(&a[785]);
-    let f6_4_t5 = load(&a[788]);
-    let f6_5_t2 = load(&a[792]);
-    let f6_5_t3 = load(&a[794]);
-    let f6_7_t1 = load(&a[801]);
-    let f6_7_t2 = load(&a[802]);
-    let f6_7_t3 = load(&a[803]);
-    let f6_7_0 = load(&a[804]);
-    let f6_7_t4 = load(&a[806]);
-    let f6_7_t5 = load(&a[807]);
-    let f6_7_t7 = load(&a[809]);
-    let f6_7_t8 = load(&a[810]);
-    let f6_7_t9 = load(&a[811]);
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    let f6_7_1 = wd5_4 - (f6_7_t2 + (f6_1_t18 + f6_7_t4 + f6_7_t5));
-    let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_7_t1 + (f6_7_t7 - f6_7_t8)));
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    let f6_7_5 = f6_4_t5 + f6_7_t9;
-    let adot6_7 = -(p6_7
-        * (e6_0 * f6_7_0 + e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
-            + e6_5 * f6_7_5));
-    store(&a[805], f6_7_3);
-    store(&a[812], f6_7_1);
-    store(&a[813], f6_7_2);
-    store(&a[814], f6_7_4);
-    store(&a[815], f6_7_5);
-    store(&a[252], adot6_7);
-}
-/// Task 47 `f_6^9..10`: 43 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_9 = load(&a[107]);
-    let p6_10 = load(&a[108]);
-    let w5_4 = load(&a[599]);
-    let wd5_4 = load(&a[620]);
-    let w6_5 = load(&a[635]);
-    let w6_3 = load(&a[728]);
-    let wd6_0 = load(&a[739]);
-    let wd6_4 = load(&a[742]);
-    let e6_0 = load(&a[743]);
-    let e6_1 = load(&a[744]);
-    let e6_2 = load(&a[745]);
-    let e6_3 = load(&a[746]);
-    let e6_4 = load(&a[747]);
-    let e6_5 = load(&a[748]);
-    let f6_1_t5 = load(&a[753]);
-    let f6_1_t6 = load(&a[754]);
-    let f6_1_t8 = load(&a[756]);
-    let f6_1_t17 = load(&a[766]);
-    let f6_4_t1 = load(&a[783]);
-    let f6_4_t3 = load(&a[785]);
-    let f6_4_t4 = load(&a[786]);
-    let f6_5_t4 = load(&a[795]);
-    let f6_6_2 = load(&a[800]);
-    let f6_7_t1 = load(&a[801]);
-    let f6_7_t3 = load(&a[803]);
-    let f6_7_0 = load(&a[804]);
-    let f6_7_t4 = load(&a[806]);
-    let f6_7_t5 = load(&a[807]);
-    let f6_7_t6 = load(&a[808]);
-    let f6_7_t7 = load(&a[809]);
-    let f6_7_t8 = load(&a[810]);
-    let f6_9_1 = load(&a[825]);
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    let f6_9_0 = f6_7_t8 - f6_7_t7 - f6_7_t1 - f6_7_t3 - wd6_4;
-    let f6_9_4 = f6_5_t4 - wd6_0;
-    let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + e6_3 * f6_6_2 + e6_4 * f6_9_4
-            + e6_5 * f6_9_5));
-    let f6_10_0 = w6_5 * f6_1_t5 + w5_4 * f6_1_t5;
-    let f6_10_1 = w6_3 * f6_1_t6 + f6_1_t6 * f6_1_t8;
-    let f6_10_4 = wd6_4 + (f6_7_t3 + (f6_1_t17 + f6_7_t6 - f6_7_t8));
-    let f6_10_5 = f6_7_t4 + f6_7_t5 - wd5_4;
-    let adot6_10 = -(p6_10
-        * (e6_0 * f6_10_0 + e6_1 * f6_10_1 + e6_3 * f6_9_1 + e6_4 * f6_10_4
-            + e6_5 * f6_10_5));
-    store(&a[823], f6_9_5);
-    store(&a[824], f6_9_0);
-    store(&a[826], f6_9_4);
-    store(&a[827], f6_10_0);
-    store(&a[828], f6_10_1);
-    store(&a[829], f6_10_4);
-    store(&a[830], f6_10_5);
-    store(&a[254], adot6_9);
-    store(&a[255], adot6_10);
-}
-/// Task 48 `up_7.2`: 31 operations (estimate).
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = load(&a[13]);
-    let v6_5 = load(&a[602]);
-    let w6_5 = load(&a[635]);
-    let v6_1 = load(&a[717]);
-    let v6_3 = load(&a[718]);
-    let v6_t5 = load(&a[719]);
-    let v6_2 = load(&a[721]);
-    let w6_0 = load(&a[722]);
-    let w6_1 = load(&a[725]);
-    let w6_3 = load(&a[728]);
-    let w6_2 = load(&a[730]);
-    let n1950 = load(&a[731]);
-    let X7_02 = load(&a[831]);
-    let X7_00 = load(&a[832]);
-    let v7_3 = v6_3 * X7_00 - 0.088 * (v6_1 * X7_02) + v6_5 * X7_02;
-    let v7_4 = v6_5 * X7_00 - (v6_3 * X7_02 + 0.088 * (v6_1 * X7_00));
-    let v7_5 = v6_t5 - 0.088 * v6_2;
-    let v7_2 = qd7 + n1950;
-    let w7_0 = w6_0 * X7_00 + w6_2 * X7_02;
-    let w7_t1 = w6_0 * X7_02;
-    let w7_t2 = w6_2 * X7_00;
-    let w7_1 = w7_t2 - w7_t1;
-    let w7_3 = w6_3 * X7_00 - 0.088 * (w6_1 * X7_02) + w6_5 * X7_02;
-    let w7_t3 = w6_3 * X7_02 + 0.088 * (w6_1 * X7_00);
-    store(&a[835], v7_3);
-    store(&a[836], v7_4);
-    store(&a[837], v7_5);
-    store(&a[838], v7_2);
-    store(&a[839], w7_0);
-    store(&a[840], w7_t1);
-    store(&a[841], w7_t2);
-    store(&a[842], w7_1);
-    store(&a[843], w7_3);
-    store(&a[844], w7_t3);
-}
-/// Task 49 `up_7.3`: 30 operations (estimate).
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr7 = load(&a[285]);
-    let qddr7 = load(&a[286]);
-    let wd5_4 = load(&a[620]);
-    let w6_5 = load(&a[635]);
-    let w6_t5 = load(&a[729]);
-    let w6_2 = load(&a[730]);
-    let wd6_2 = load(&a[738]);
-    let wd6_0 = load(&a[739]);
-    let wd6_1 = load(&a[740]);
-    let wd6_3 = load(&a[741]);
-    let f6_1_t7 = load(&a[755]);
-    let f6_7_t9 = load(&a[811]);
-    let X7_02 = load(&a[831]);
-    let X7_00 = load(&a[832]);
-    let v7_0 = load(&a[833]);
-    let v7_1 = load(&a[834]);
-    let v7_3 = load(&a[835]);
-    let v7_4 = load(&a[836]);
-    let v7_5 = load(&a[837]);
-    let v7_2 = load(&a[838]);
-    let w7_0 = load(&a[839]);
-    let w7_1 = load(&a[842]);
-    let w7_3 = load(&a[843]);
-    let w7_t3 = load(&a[844]);
-    let w7_t4 = w6_5 * X7_00;
-    let w7_4 = w7_t4 - w7_t3;
-    let w7_t5 = 0.088 * w6_2;
-    let w7_5 = w6_t5 - w7_t5;
-    let w7_2 = qdr7 + f6_1_t7;
-    let wd7_t1 = qdr7 * v7_0;
-    let wd7_t2 = wd6_2 * X7_00 - wd6_0 * X7_02;
-    let wd7_2 = qddr7 + f6_7_t9;
-    let wd7_0 = qdr7 * v7_1 + (wd6_0 * X7_00 + wd6_2 * X7_02);
-    let wd7_1 = wd7_t2 - wd7_t1;
-    let wd7_3 = qdr7 * v7_4 + (wd6_3 * X7_00 - 0.088 * (wd6_1 * X7_02) - wd5_4 * X7_02);
-    let e7_0 = v7_0 - w7_0;
-    let e7_1 = v7_1 - w7_1;
-    let e7_2 = v7_2 - w7_2;
-    let e7_3 = v7_3 - w7_3;
-    let e7_4 = v7_4 - w7_4;
-    let e7_5 = v7_5 - w7_5;
-    store(&a[845], w7_t4);
-    store(&a[846], w7_4);
-    store(&a[847], w7_t5);
-    store(&a[848], w7_5);
-    store(&a[849], w7_2);
-    store(&a[850], wd7_t1);
-    store(&a[851], wd7_t2);
-    store(&a[853], wd7_2);
-    store(&a[854], wd7_0);
-    store(&a[855], wd7_1);
-    store(&a[856], wd7_3);
-    store(&a[858], e7_0);
-    store(&a[859], e7_1);
-    store(&a[860], e7_2);
-    store(&a[861], e7_3);
-    store(&a[862], e7_4);
-    store(&a[863], e7_5);
-}
-/// Task 50 `fshared_7.1`: 24 operations (estimate).
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr7 = load(&a[285]);
-    let wd5_4 = load(&a[620]);
-    let w6_t5 = load(&a[729]);
-    let wd6_2 = load(&a[738]);
-    let wd6_1 = load(&a[740]);
-    let wd6_3 = load(&a[741]);
-    let wd6_4 = load(&a[742]);
-    let X7_02 = load(&a[831]);
-    let X7_00 = load(&a[832]);
-    let v7_0 = load(&a[833]);
-    let v7_1 = load(&a[834]);
-    let v7_3 = load(&a[835]);
-    let v7_4 = load(&a[836]);
-    let v7_5 = load(&a[837]);
-    let v7_2 = load(&a[838]);
-    let w7_0 = load(&a[839]);
-    let w7_t1 = load(&a[840]);
-    let w7_t2 = load(&a[841]);
-    let w7_1 = load(&a[842]);
-    let w7_t3 = load(&a[844]);
-    let w7_t4 = load(&a[845]);
-    let w7_t5 = load(&a[847]);
-    let w7_2 = load(&a[849]);
-    let wd7_t3 = wd6_4 + 0.088 * wd6_2;
-    let wd7_t4 = qdr7 * v7_3 + (wd6_3 * X7_02 + 0.088 * (wd6_1 * X7_00) + wd5_4 * X7_00);
-    let f7_1_t1 = 0.5 * v7_0;
-    let f7_1_t2 = 0.5 * v7_1;
-    let f7_1_t3 = 0.5 * v7_2;
-    let f7_1_t4 = 0.5 * v7_3;
-    let f7_1_t5 = 0.5 * v7_4;
-    let f7_1_t6 = 0.5 * v7_5;
-    let f7_1_t7 = w7_t1 - w7_t2;
-    let f7_1_t8 = w7_t5 - w6_t5;
-    let f7_1_t9 = w7_t3 - w7_t4;
-    let f7_1_t10 = w7_2 * f7_1_t2;
-    let f7_1_t11 = w7_1 * f7_1_t3;
-    let f7_1_t12 = w7_2 * f7_1_t1;
-    let f7_1_t13 = w7_0 * f7_1_t3;
-    let f7_1_t14 = f7_1_t1 * f7_1_t7;
-    store(&a[852], wd7_t3);
-    store(&a[857], wd7_t4);
-    store(&a[864], f7_1_t1);
-    store(&a[865], f7_1_t2);
-    store(&a[866], f7_1_t3);
-    store(&a[867], f7_1_t4);
-    store(&a[868], f7_1_t5);
-    store(&a[869], f7_1_t6);
-    store(&a[870], f7_1_t7);
-    store(&a[871], f7_1_t8);
-    store(&a[872], f7_1_t9);
-    store(&a[873], f7_1_t10);
-    store(&a[874], f7_1_t11);
-    store(&a[875], f7_1_t12);
-    store(&a[876], f7_1_t13);
-    store(&a[877], f7_1_t14);
-}
-/// Task 51 `fshared_7.2`: 24 operations (estimate).
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
-    let w7_0 = load(&a[839]);
-    let w7_1 = load(&a[842]);
-    let w7_4 = load(&a[846]);
-    let w7_5 = load(&a[848]);
-    let w7_2 = load(&a[849]);
-    let e7_0 = load(&a[858]);
-    let e7_1 = load(&a[859]);
-    let f7_1_t1 = load(&a[864]);
-    let f7_1_t2 = load(&a[865]);
-    let f7_1_t3 = load(&a[866]);
-    let f7_1_t4 = load(&a[867]);
-    let f7_1_t5 = load(&a[868]);
-    let f7_1_t6 = load(&a[869]);
-    let f7_1_t7 = load(&a[870]);
-    let f7_1_t8 = load(&a[871]);
-    let f7_1_t9 = load(&a[872]);
-    let f7_1_t10 = load(&a[873]);
-    let f7_1_t11 = load(&a[874]);
-    let f7_1_t12 = load(&a[875]);
-    let f7_1_t13 = load(&a[876]);
-    let f7_1_t15 = w7_0 * f7_1_t2;
-    let f7_1_t16 = f7_1_t2 * f7_1_t8;
-    let f7_1_t17 = f7_1_t16 + w7_4 * f7_1_t3;
-    let n2514 = w7_2 * f7_1_t5;
-    let f7_1_t18 = w7_1 * f7_1_t6;
-    let n2519 = w7_5 * f7_1_t1;
-    let n2523 = w7_2 * f7_1_t4;
-    let n2525 = w7_0 * f7_1_t6;
-    let f7_1_t19 = f7_1_t1 * f7_1_t9;
-    let f7_1_t20 = f7_1_t4 * f7_1_t7;
-    let n2533 = w7_0 * f7_1_t5;
-    let f7_1_1 = f7_1_t12 + f7_1_t13;
-    let adot7_1_t1 = e7_1 * f7_1_1;
-    let f7_2_t1 = w7_1 * f7_1_t1;
-    let f7_3_0 = f7_1_t10 + f7_1_t11;
-    let adot7_2_t1 = e7_0 * f7_3_0;
-    let f7_4_t1 = w7_1 * f7_1_t2;
-    let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t3 = f7_1_t2 * f7_1_t7;
-    let f7_4_t4 = 2.0 * f7_4_t2;
-    let f7_4_t5 = 2.0 * f7_1_t13;
-    let n2590 = w7_2 * f7_1_t3;
-    let f7_5_t1 = f7_1_t3 * f7_1_t7;
-    store(&a[878], f7_1_t15);
-    store(&a[879], f7_1_t16);
-    store(&a[880], f7_1_t17);
-    store(&a[881], n2514);
-    store(&a[882], f7_1_t18);
-    store(&a[883], n2519);
-    store(&a[884], n2523);
-    store(&a[885], n2525);
-    store(&a[886], f7_1_t19);
-    store(&a[887], f7_1_t20);
-    store(&a[888], n2533);
-    store(&a[889], f7_1_1);
-    store(&a[892], adot7_1_t1);
-    store(&a[893], f7_2_t1);
-    store(&a[894], f7_3_0);
-    store(&a[897], adot7_2_t1);
-    store(&a[899], f7_4_t1);
-    store(&a[900], f7_4_t2);
-    store(&a[901], f7_4_t3);
-    store(&a[902], f7_4_t4);
-    store(&a[904], f7_4_t5);
-    store(&a[907], n2590);
-    store(&a[908], f7_5_t1);
-}
-/// Task 52 `f_7^1..4`: 37 operations (estimate).
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_1 = load(&a[109]);
-    let p7_2 = load(&a[110]);
-    let p7_3 = load(&a[111]);
-    let p7_4 = load(&a[112]);
-    let wd7_2 = load(&a[853]);
-    let wd7_0 = load(&a[854]);
-    let wd7_1 = load(&a[855]);
-    let e7_0 = load(&a[858]);
-    let e7_1 = load(&a[859]);
-    let e7_2 = load(&a[860]);
-    let f7_1_t10 = load(&a[873]);
-    let f7_1_t11 = load(&a[874]);
-    let f7_1_t12 = load(&a[875]);
-    let f7_1_t13 = load(&a[876]);
-    let f7_1_t14 = load(&a[877]);
-    let f7_1_t15 = load(&a[878]);
-    let adot7_1_t1 = load(&a[892]);
-    let f7_2_t1 = load(&a[893]);
-    let adot7_2_t1 = load(&a[897]);
-    let f7_4_t1 = load(&a[899]);
-    let f7_4_t3 = load(&a[901]);
-    let f7_4_t4 = load(&a[902]);
-    let f7_4_t5 = load(&a[904]);
-    let f7_1_2 = f7_1_t14 - f7_1_t15;
-    let f7_1_0 = wd7_0 + (f7_1_t11 - f7_1_t10);
-    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + adot7_1_t1 + e7_2 * f7_1_2));
-    let f7_2_2 = f7_1_t15 + f7_2_t1;
-    let f7_2_1 = wd7_1 + (f7_1_t12 - f7_1_t13);
-    let adot7_2 = -(p7_2 * (e7_1 * f7_2_1 - adot7_2_t1 + e7_2 * f7_2_2));
-    let f7_3_2 = wd7_2 + (f7_1_t14 + f7_1_t15);
-    let adot7_3 = -(p7_3 * (adot7_2_t1 - adot7_1_t1 + e7_2 * f7_3_2));
-    let f7_4_2 = f7_4_t3 + (f7_4_t4 - f7_4_t1);
-    let f7_4_0 = wd7_1 - f7_4_t5;
-    let f7_4_1 = wd7_0 + 2.0 * f7_1_t11;
-    let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + e7_2 * f7_4_2));
-    store(&a[890], f7_1_2);
-    store(&a[891], f7_1_0);
-    store(&a[895], f7_2_2);
-    store(&a[896], f7_2_1);
-    store(&a[898], f7_3_2);
-    store(&a[903], f7_4_2);
-    store(&a[905], f7_4_0);
-    store(&a[906], f7_4_1);
-    store(&a[256], adot7_1);
-    store(&a[257], adot7_2);
-    store(&a[258], adot7_3);
-    store(&a[259], adot7_4);
-}
-/// Task 53 `fshared_7.3`: 22 operations (estimate).
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
-    let w7_1 = load(&a[842]);
-    let w7_4 = load(&a[846]);
-    let w7_5 = load(&a[848]);
-    let wd7_1 = load(&a[855]);
-    let f7_1_t1 = load(&a[864]);
-    let f7_1_t2 = load(&a[865]);
-    let f7_1_t3 = load(&a[866]);
-    let f7_1_t5 = load(&a[868]);
-    let f7_1_t7 = load(&a[870]);
-    let f7_1_t8 = load(&a[871]);
-    let f7_1_t9 = load(&a[872]);
-    let f7_1_t10 = load(&a[873]);
-    let f7_1_t12 = load(&a[875]);
-    let f7_1_t15 = load(&a[878]);
-    let n2514 = load(&a[881]);
-    let f7_1_t18 = load(&a[882]);
-    let n2519 = load(&a[883]);
-    let n2523 = load(&a[884]);
-    let n2525 = load(&a[885]);
-    let f7_1_t19 = load(&a[886]);
-    let f7_1_t20 = load(&a[887]);
-    let n2533 = load(&a[888]);
-    let n2590 = load(&a[907]);
-    let f7_5_t2 = 2.0 * n2590;
-    let f7_5_t3 = 2.0 * f7_1_t15;
-    let f7_5_t4 = 2.0 * f7_1_t10;
-    let f7_6_2 = wd7_1 + 2.0 * f7_1_t12;
-    let f7_7_t1 = w7_4 * f7_1_t1;
-    let f7_7_t2 = f7_1_t1 * f7_1_t8;
-    let f7_7_0 = f7_1_t5 * f7_1_t7 + w7_1 * f7_1_t5;
-    let f7_7_t3 = 2.0 * n2533;
-    let f7_7_t4 = f7_7_t1 + (f7_1_t19 + 2.0 * f7_1_t20 + f7_7_t3);
-    let f7_7_t5 = 2.0 * n2523;
-    let f7_7_t6 = n2519 + f7_7_t5;
-    let f7_7_t7 = 2.0 * n2525;
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    let f7_8_t2 = f7_1_t3 * f7_1_t9;
-    let f7_8_t3 = 2.0 * n2514;
-    let f7_9_t1 = 2.0 * f7_1_t18;
-    store(&a[909], f7_5_t2);
-    store(&a[911], f7_5_t3);
-    store(&a[912], f7_5_t4);
-    store(&a[917], f7_6_2);
-    store(&a[918], f7_7_t1);
-    store(&a[919], f7_7_t2);
-    store(&a[920], f7_7_0);
-    store(&a[922], f7_7_t3);
-    store(&a[923], f7_7_t4);
-    store(&a[924], f7_7_t5);
-    store(&a[925], f7_7_t6);
-    store(&a[926], f7_7_t7);
-    store(&a[931], f7_8_t1);
-    store(&a[932], f7_8_t2);
-    store(&a[934], f7_8_t3);
-    store(&a[940], f7_9_t1);
-}
-/// Task 54 `f_7^8`: 30 operations (estimate).
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_8 = load(&a[116]);
-    let w7_1 = load(&a[842]);
-    let wd7_t3 = load(&a[852]);
-    let wd7_2 = load(&a[853]);
-    let wd7_0 = load(&a[854]);
-    let wd7_3 = load(&a[856]);
-    let e7_0 = load(&a[858]);
-    let e7_2 = load(&a[860]);
-    let e7_3 = load(&a[861]);
-    let e7_4 = load(&a[862]);
-    let e7_5 = load(&a[863]);
-    let f7_1_t4 = load(&a[867]);
-    let f7_1_t6 = load(&a[869]);
-    let f7_1_t7 = load(&a[870]);
-    let f7_1_t11 = load(&a[874]);
-    let f7_1_t14 = load(&a[877]);
-    let f7_1_t17 = load(&a[880]);
-    let f7_1_t18 = load(&a[882]);
-    let f7_1_t19 = load(&a[886]);
-    let f7_1_t20 = load(&a[887]);
-    let f7_2_t1 = load(&a[893]);
-    let f7_4_t2 = load(&a[900]);
-    let f7_5_t1 = load(&a[908]);
-    let f7_5_t2 = load(&a[909]);
-    let f7_7_t1 = load(&a[918]);
-    let f7_7_t3 = load(&a[922]);
-    let f7_8_t1 = load(&a[931]);
-    let f7_8_t2 = load(&a[932]);
-    let f7_8_t3 = load(&a[934]);
-    let f7_8_4 = -2.0 * f7_4_t2 - f7_5_t2;
-    let f7_8_0 = f7_7_t1 + (f7_7_t3 + (f7_1_t19 + f7_1_t20)) - w7_1 * f7_1_t4 - wd7_t3;
-    let f7_8_2 = f7_1_t6 * f7_1_t7 + (f7_8_t3 - f7_1_t17 - f7_1_t18 - f7_8_t1) - f7_8_t2
-        - wd7_3;
-    let f7_8_3 = f7_2_t1 - f7_1_t14 - wd7_2;
-    let f7_8_5 = wd7_0 + (f7_1_t11 - f7_5_t1);
-    let adot7_8 = -(p7_8
-        * (e7_0 * f7_8_0 + e7_2 * f7_8_2 + e7_3 * f7_8_3 + e7_4 * f7_8_4
-            + e7_5 * f7_8_5));
-    store(&a[933], f7_8_4);
-    store(&a[935], f7_8_0);
-    store(&a[936], f7_8_2);
-    store(&a[937], f7_8_3);
-    store(&a[938], f7_8_5);
-    store(&a[263], adot7_8);
-}
-/// Task 55 `f_7^5..6`: 25 operations (estimate).
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_5 = load(&a[113]);
-    let p7_6 = load(&a[114]);
-    let wd7_2 = load(&a[853]);
-    let wd7_0 = load(&a[854]);
-    let e7_0 = load(&a[858]);
-    let e7_1 = load(&a[859]);
-    let e7_2 = load(&a[860]);
-    let f7_1_t11 = load(&a[874]);
-    let f7_1_t14 = load(&a[877]);
-    let f7_2_t1 = load(&a[893]);
-    let f7_4_t1 = load(&a[899]);
-    let f7_4_t4 = load(&a[902]);
-    let f7_5_t1 = load(&a[908]);
-    let f7_5_t2 = load(&a[909]);
-    let f7_5_t3 = load(&a[911]);
-    let f7_5_t4 = load(&a[912]);
-    let f7_6_2 = load(&a[917]);
-    let f7_5_1 = f7_5_t2 - f7_4_t4;
-    let f7_5_0 = wd7_2 + (f7_2_t1 + (f7_1_t14 + f7_5_t3));
-    let f7_5_2 = wd7_0 + (f7_5_t1 + (f7_1_t11 - f7_5_t4));
-    let adot7_5 = -(p7_5 * (e7_0 * f7_5_0 + e7_1 * f7_5_1 + e7_2 * f7_5_2));
-    let f7_6_0 = 2.0 * f7_4_t1 - f7_5_t2;
-    let f7_6_1 = wd7_2 + (f7_1_t14 - f7_2_t1);
-    let adot7_6 = -(p7_6 * (e7_0 * f7_6_0 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
-    store(&a[910], f7_5_1);
-    store(&a[913], f7_5_0);
-    store(&a[914], f7_5_2);
-    store(&a[915], f7_6_0);
-    store(&a[916], f7_6_1);
-    store(&a[260], adot7_5);
-    store(&a[261], adot7_6);
-}
-/// Task 56 `down_7.1`: 26 operations (estimate).
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = load(&a[13]);
-    let a7_1 = load(&a[179]);
-    let a7_2 = load(&a[180]);
-    let a7_3 = load(&a[181]);
-    let a7_4 = load(&a[182]);
-    let a7_5 = load(&a[183]);
-    let qdr7 = load(&a[285]);
-    let f7_1_1 = load(&a[889]);
-    let f7_1_2 = load(&a[890]);
-    let f7_1_0 = load(&a[891]);
-    let f7_3_0 = load(&a[894]);
-    let f7_2_2 = load(&a[895]);
-    let f7_2_1 = load(&a[896]);
-    let f7_3_2 = load(&a[898]);
-    let f7_4_2 = load(&a[903]);
-    let f7_4_0 = load(&a[905]);
-    let f7_4_1 = load(&a[906]);
-    let f7_5_1 = load(&a[910]);
-    let f7_5_0 = load(&a[913]);
-    let f7_5_2 = load(&a[914]);
-    let s7 = qd7 - qdr7;
-    let n2886 = a7_1 * f7_1_1 + a7_2 * f7_2_1 - a7_3 * f7_1_1 + a7_4 * f7_4_1;
-    let n2887 = a7_1 * f7_1_2 + a7_2 * f7_2_2 + a7_3 * f7_3_2 + a7_4 * f7_4_2;
-    let n2889 = a7_5 * f7_5_1;
-    let n2890 = a7_5 * f7_5_2;
-    let n2891 = a7_1 * f7_1_0 - a7_2 * f7_3_0 + a7_3 * f7_3_0 + a7_4 * f7_4_0
-        + a7_5 * f7_5_0;
-    store(&a[287], s7);
-    store(&a[949], n2886);
-    store(&a[950], n2887);
-    store(&a[951], n2889);
-    store(&a[952], n2890);
-    store(&a[953], n2891);
-}
-/// Task 57 `f_7^7`: 22 operations (estimate).
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_7 = load(&a[115]);
-    let wd7_t1 = load(&a[850]);
-    let wd7_t2 = load(&a[851]);
-    let wd7_t3 = load(&a[852]);
-    let wd7_2 = load(&a[853]);
-    let wd7_t4 = load(&a[857]);
-    let e7_0 = load(&a[858]);
-    let e7_1 = load(&a[859]);
-    let e7_2 = load(&a[860]);
-    let e7_3 = load(&a[861]);
-    let e7_4 = load(&a[862]);
-    let e7_5 = load(&a[863]);
-    let f7_4_t1 = load(&a[899]);
-    let f7_4_t3 = load(&a[901]);
-    let f7_4_t5 = load(&a[904]);
-    let f7_5_t2 = load(&a[909]);
-    let f7_5_t3 = load(&a[911]);
-    let f7_7_t2 = load(&a[919]);
-    let f7_7_0 = load(&a[920]);
-    let f7_7_t4 = load(&a[923]);
-    let f7_7_t6 = load(&a[925]);
-    let f7_7_t7 = load(&a[926]);
-    let f7_7_3 = f7_4_t3 - f7_4_t1 - f7_5_t2;
-    let f7_7_1 = wd7_t3 - f7_7_t4;
-    let f7_7_2 = f7_7_t2 + (f7_7_t6 - f7_7_t7) - wd7_t4;
-    let f7_7_4 = wd7_2 + f7_5_t3;
-    let f7_7_5 = f7_4_t5 + (wd7_t1 - wd7_t2);
-    let adot7_7 = -(p7_7
-        * (e7_0 * f7_7_0 + e7_1 * f7_7_1 + e7_2 * f7_7_2 + e7_3 * f7_7_3 + e7_4 * f7_7_4
-            + e7_5 * f7_7_5));
-    store(&a[921], f7_7_3);
-    store(&a[927], f7_7_1);
-    store(&a[928], f7_7_2);
-    store(&a[929], f7_7_4);
-    store(&a[930], f7_7_5);
-    store(&a[262], adot7_7);
-}
-/// Task 58 `f_7^9`: 24 operations (estimate).
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_9 = load(&a[117]);
-    let wd7_0 = load(&a[854]);
-    let wd7_3 = load(&a[856]);
-    let wd7_t4 = load(&a[857]);
-    let e7_0 = load(&a[858]);
-    let e7_1 = load(&a[859]);
-    let e7_2 = load(&a[860]);
-    let e7_3 = load(&a[861]);
-    let e7_4 = load(&a[862]);
-    let e7_5 = load(&a[863]);
-    let f7_1_t17 = load(&a[880]);
-    let f7_4_t1 = load(&a[899]);
-    let f7_4_t3 = load(&a[901]);
-    let f7_4_t4 = load(&a[902]);
-    let f7_5_t4 = load(&a[912]);
-    let f7_6_2 = load(&a[917]);
-    let f7_7_t2 = load(&a[919]);
-    let f7_7_0 = load(&a[920]);
-    let f7_7_t6 = load(&a[925]);
-    let f7_7_t7 = load(&a[926]);
-    let f7_8_t1 = load(&a[931]);
-    let f7_8_t2 = load(&a[932]);
-    let f7_8_t3 = load(&a[934]);
-    let f7_9_t1 = load(&a[940]);
-    let f7_9_5 = f7_4_t3 - (f7_4_t1 + f7_4_t4);
-    let f7_9_0 = wd7_t4 + (f7_7_t7 - f7_7_t6 - f7_7_t2);
-    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t17 - f7_8_t3 + f7_9_t1)));
-    let f7_9_4 = f7_5_t4 - wd7_0;
-    let adot7_9 = -(p7_9
-        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 - e7_2 * f7_7_0 + e7_3 * f7_6_2 + e7_4 * f7_9_4
-            + e7_5 * f7_9_5));
-    store(&a[939], f7_9_5);
-    store(&a[941], f7_9_0);
-    store(&a[942], f7_9_1);
-    store(&a[943], f7_9_4);
-    store(&a[264], adot7_9);
-}
-/// Task 59 `f_7^10`: 24 operations (estimate).
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_10 = load(&a[118]);
-    let w7_4 = load(&a[846]);
-    let w7_5 = load(&a[848]);
-    let wd7_t3 = load(&a[852]);
-    let wd7_3 = load(&a[856]);
-    let wd7_t4 = load(&a[857]);
-    let e7_0 = load(&a[858]);
-    let e7_2 = load(&a[860]);
-    let e7_3 = load(&a[861]);
-    let e7_4 = load(&a[862]);
-    let e7_5 = load(&a[863]);
-    let f7_1_t4 = load(&a[867]);
-    let f7_1_t5 = load(&a[868]);
-    let f7_1_t8 = load(&a[871]);
-    let f7_1_t9 = load(&a[872]);
-    let f7_1_t16 = load(&a[879]);
-    let f7_7_t4 = load(&a[923]);
-    let f7_7_t5 = load(&a[924]);
-    let f7_7_t7 = load(&a[926]);
-    let f7_8_t1 = load(&a[931]);
-    let f7_8_t3 = load(&a[934]);
-    let f7_9_t1 = load(&a[940]);
-    let f7_10_0 = w7_5 * f7_1_t5 + f7_1_t5 * f7_1_t8;
-    let f7_10_2 = w7_4 * f7_1_t4 + f7_1_t4 * f7_1_t9;
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_9_t1 + (f7_1_t16 - f7_8_t3)));
-    let f7_10_4 = f7_7_t5 - f7_7_t7 - wd7_t4;
-    let f7_10_5 = f7_7_t4 - wd7_t3;
-    let adot7_10 = -(p7_10
-        * (e7_0 * f7_10_0 + e7_2 * f7_10_2 + e7_3 * f7_10_3 + e7_4 * f7_10_4
-            + e7_5 * f7_10_5));
-    store(&a[944], f7_10_0);
-    store(&a[945], f7_10_2);
-    store(&a[946], f7_10_3);
-    store(&a[947], f7_10_4);
-    store(&a[948], f7_10_5);
-    store(&a[265], adot7_10);
-}
-/// Task 60 `down_7.2`: 26 operations (estimate).
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
-    let a7_6 = load(&a[184]);
-    let a7_7 = load(&a[185]);
-    let a7_8 = load(&a[186]);
-    let f7_6_0 = load(&a[915]);
-    let f7_6_1 = load(&a[916]);
-    let f7_6_2 = load(&a[917]);
-    let f7_7_0 = load(&a[920]);
-    let f7_7_3 = load(&a[921]);
-    let f7_7_1 = load(&a[927]);
-    let f7_7_2 = load(&a[928]);
-    let f7_7_4 = load(&a[929]);
-    let f7_7_5 = load(&a[930]);
-    let f7_8_4 = load(&a[933]);
-    let f7_8_0 = load(&a[935]);
-    let f7_8_2 = load(&a[936]);
-    let f7_8_3 = load(&a[937]);
-    let f7_8_5 = load(&a[938]);
-    let n2886 = load(&a[949]);
-    let n2887 = load(&a[950]);
-    let n2889 = load(&a[951]);
-    let n2890 = load(&a[952]);
-    let n2891 = load(&a[953]);
-    let n2905 = a7_7 * f7_7_5;
-    let n2907 = n2886 + n2889 + a7_6 * f7_6_1 + a7_7 * f7_7_1;
-    let n2913 = a7_8 * f7_8_5;
-    let n2914 = n2891 + a7_6 * f7_6_0 + a7_7 * f7_7_0 + a7_8 * f7_8_0;
-    let n2915 = n2887 + n2890 + a7_6 * f7_6_2 + a7_7 * f7_7_2 + a7_8 * f7_8_2;
-    let n2916 = a7_7 * f7_7_3 + a7_8 * f7_8_3;
-    let n2917 = a7_7 * f7_7_4 + a7_8 * f7_8_4;
-    store(&a[954], n2905);
-    store(&a[955], n2907);
-    store(&a[956], n2913);
-    store(&a[957], n2914);
-    store(&a[958], n2915);
-    store(&a[959], n2916);
-    store(&a[960], n2917);
-}
-/// Task 61 `down_7.3`: 25 operations (estimate).
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
-    let kd7 = load(&a[48]);
-    let a7_9 = load(&a[187]);
-    let a7_10 = load(&a[188]);
-    let s7 = load(&a[287]);
-    let f7_6_2 = load(&a[917]);
-    let f7_7_0 = load(&a[920]);
-    let f7_9_5 = load(&a[939]);
-    let f7_9_0 = load(&a[941]);
-    let f7_9_1 = load(&a[942]);
-    let f7_9_4 = load(&a[943]);
-    let f7_10_0 = load(&a[944]);
-    let f7_10_2 = load(&a[945]);
-    let f7_10_3 = load(&a[946]);
-    let f7_10_4 = load(&a[947]);
-    let f7_10_5 = load(&a[948]);
-    let n2905 = load(&a[954]);
-    let n2907 = load(&a[955]);
-    let n2913 = load(&a[956]);
-    let n2914 = load(&a[957]);
-    let n2915 = load(&a[958]);
-    let n2916 = load(&a[959]);
-    let n2917 = load(&a[960]);
-    let F7_1 = n2907 + a7_9 * f7_9_1;
-    let F7_0 = n2914 + a7_9 * f7_9_0 + a7_10 * f7_10_0;
-    let F7_2 = n2915 - a7_9 * f7_7_0 + a7_10 * f7_10_2;
-    let F7_3 = n2916 + a7_9 * f7_6_2 + a7_10 * f7_10_3;
-    let F7_4 = n2917 + a7_9 * f7_9_4 + a7_10 * f7_10_4;
-    let F7_5 = n2905 + n2913 + a7_9 * f7_9_5 + a7_10 * f7_10_5;
-    let tau7 = F7_2 - kd7 * s7;
-    store(&a[961], F7_1);
-    store(&a[962], F7_0);
-    store(&a[963], F7_2);
-    store(&a[964], F7_3);
-    store(&a[965], F7_4);
-    store(&a[966], F7_5);
-    store(&a[195], tau7);
-}
-/// Task 62 `down_6.1`: 34 operations (estimate).
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[12]);
-    let a6_1 = load(&a[169]);
-    let a6_2 = load(&a[170]);
-    let a6_3 = load(&a[171]);
-    let qdr6 = load(&a[282]);
-    let f6_1_1 = load(&a[773]);
-    let f6_1_2 = load(&a[774]);
-    let f6_1_0 = load(&a[775]);
-    let f6_3_0 = load(&a[778]);
-    let f6_2_2 = load(&a[779]);
-    let f6_2_1 = load(&a[780]);
-    let f6_3_2 = load(&a[782]);
-    let X7_02 = load(&a[831]);
-    let X7_00 = load(&a[832]);
-    let F7_1 = load(&a[961]);
-    let F7_0 = load(&a[962]);
-    let F7_2 = load(&a[963]);
-    let F7_3 = load(&a[964]);
-    let F7_4 = load(&a[965]);
-    let F7_5 = load(&a[966]);
-    let s6 = qd6 - qdr6;
-    let F6_t1 = X7_02 * F7_3;
-    let F6_t2 = X7_00 * F7_4;
-    let n2968 = X7_00 * F7_3 - X7_02 * F7_4;
-    let n2970 = F6_t1 + F6_t2;
-    let n2981 = X7_00 * F7_0 - X7_02 * F7_1 + a6_1 * f6_1_0 - a6_2 * f6_3_0;
-    let n2982 = a6_1 * f6_1_1 - (F7_2 + 0.088 * F6_t1 + 0.088 * F6_t2) + a6_2 * f6_2_1;
-    let n2983 = X7_02 * F7_0 + X7_00 * F7_1 - 0.088 * F7_5 + a6_1 * f6_1_2
-        + a6_2 * f6_2_2;
-    let n2984 = a6_3 * f6_3_0;
-    let n2985 = a6_3 * f6_1_1;
-    let n2987 = a6_3 * f6_3_2;
-    store(&a[284], s6);
-    store(&a[967], n2968);
-    store(&a[968], n2970);
-    store(&a[969], n2981);
-    store(&a[970], n2982);
-    store(&a[971], n2983);
-    store(&a[972], n2984);
-    store(&a[973], n2985);
-    store(&a[974], n2987);
-}
-/// Task 63 `down_6.2`: 34 operations (estimate).
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_4 = load(&a[172]);
-    let a6_5 = load(&a[173]);
-    let a6_6 = load(&a[174]);
-    let a6_7 = load(&a[175]);
-    let a6_8 = load(&a[176]);
-    let f6_4_2 = load(&a[787]);
-    let f6_4_0 = load(&a[789]);
-    let f6_4_1 = load(&a[790]);
-    let f6_5_1 = load(&a[793]);
-    let f6_5_0 = load(&a[796]);
-    let f6_5_2 = load(&a[797]);
-    let f6_6_0 = load(&a[798]);
-    let f6_6_1 = load(&a[799]);
-    let f6_6_2 = load(&a[800]);
-    let f6_7_0 = load(&a[804]);
-    let f6_7_3 = load(&a[805]);
-    let f6_7_1 = load(&a[812]);
-    let f6_7_2 = load(&a[813]);
-    let f6_7_4 = load(&a[814]);
-    let f6_7_5 = load(&a[815]);
-    let f6_8_0 = load(&a[819]);
-    let F7_5 = load(&a[966]);
-    let n2968 = load(&a[967]);
-    let n2970 = load(&a[968]);
-    let n2981 = load(&a[969]);
-    let n2982 = load(&a[970]);
-    let n2983 = load(&a[971]);
-    let n2984 = load(&a[972]);
-    let n2985 = load(&a[973]);
-    let n2987 = load(&a[974]);
-    let n3015 = n2981 + n2984 + a6_4 * f6_4_0 + a6_5 * f6_5_0 + a6_6 * f6_6_0
-        + a6_7 * f6_7_0;
-    let n3016 = n2982 - n2985 + a6_4 * f6_4_1 + a6_5 * f6_5_1 + a6_6 * f6_6_1
-        + a6_7 * f6_7_1;
-    let n3017 = n2983 + n2987 + a6_4 * f6_4_2 + a6_5 * f6_5_2 + a6_6 * f6_6_2
-        + a6_7 * f6_7_2;
-    let n3018 = n2968 + a6_7 * f6_7_3;
-    let n3019 = a6_7 * f6_7_4 - F7_5;
-    let n3020 = n2970 + a6_7 * f6_7_5;
-    let n3021 = a6_8 * f6_8_0;
-    store(&a[975], n3015);
-    store(&a[976], n3016);
-    store(&a[977], n3017);
-    store(&a[978], n3018);
-    store(&a[979], n3019);
-    store(&a[980], n3020);
-    store(&a[981], n3021);
-}
-/// Task 64 `down_6.3`: 33 operations (estimate).
-pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
-    let kd6 = load(&a[47]);
-    let a6_8 = load(&a[176]);
-    let a6_9 = load(&a[177]);
-    let a6_10 = load(&a[178]);
-    let s6 = load(&a[284]);
-    let f6_6_2 = load(&a[800]);
-    let f6_7_0 = load(&a[804]);
-    let f6_8_4 = load(&a[817]);
-    let f6_8_2 = load(&a[820]);
-    let f6_8_3 = load(&a[821]);
-    let f6_8_5 = load(&a[822]);
-    let f6_9_5 = load(&a[823]);
-    let f6_9_0 = load(&a[824]);
-    let f6_9_1 = load(&a[825]);
-    let f6_9_4 = load(&a[826]);
-    let f6_10_0 = load(&a[827]);
-    let f6_10_1 = load(&a[828]);
-    let f6_10_4 = load(&a[829]);
-    let f6_10_5 = load(&a[830]);
-    let n3015 = load(&a[975]);
-    let n3016 = load(&a[976]);
-    let n3017 = load(&a[977]);
-    let n3018 = load(&a[978]);
-    let n3019 = load(&a[979]);
-    let n3020 = load(&a[980]);
-    let n3021 = load(&a[981]);
-    let F6_t3 = n3017 + a6_8 * f6_8_2;
-    let F6_t4 = a6_9 * f6_7_0;
-    let F6_2 = F6_t3 - F6_t4;
-    let F6_0 = n3015 + n3021 + a6_9 * f6_9_0 + a6_10 * f6_10_0;
-    let F6_1 = n3016 + a6_9 * f6_9_1 + a6_10 * f6_10_1;
-    let F6_3 = n3018 + a6_8 * f6_8_3 + a6_9 * f6_6_2 + a6_10 * f6_9_1;
-    let F6_4 = n3019 + a6_8 * f6_8_4 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
-    let F6_5 = n3020 + a6_8 * f6_8_5 + a6_9 * f6_9_5 + a6_10 * f6_10_5;
-    let tau6 = F6_2 - kd6 * s6;
-    store(&a[982], F6_t3);
-    store(&a[983], F6_t4);
-    store(&a[984], F6_0);
-    store(&a[985], F6_1);
-    store(&a[986], F6_3);
-    store(&a[987], F6_4);
-    store(&a[988], F6_5);
-    store(&a[194], tau6);
-}
-/// Task 65 `down_5.1`: 32 operations (estimate).
-pub fn task_65(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[11]);
-    let a5_1 = load(&a[159]);
-    let a5_2 = load(&a[160]);
-    let a5_3 = load(&a[161]);
-    let qdr5 = load(&a[279]);
-    let f5_1_1 = load(&a[653]);
-    let f5_1_2 = load(&a[654]);
-    let f5_1_0 = load(&a[655]);
-    let f5_2_0 = load(&a[656]);
-    let f5_2_2 = load(&a[657]);
-    let f5_2_1 = load(&a[658]);
-    let f5_3_0 = load(&a[659]);
-    let f5_3_1 = load(&a[660]);
-    let f5_3_2 = load(&a[661]);
-    let X6_02 = load(&a[710]);
-    let X6_00 = load(&a[711]);
-    let F6_t3 = load(&a[982]);
-    let F6_t4 = load(&a[983]);
-    let F6_0 = load(&a[984]);
-    let F6_1 = load(&a[985]);
-    let F6_3 = load(&a[986]);
-    let F6_4 = load(&a[987]);
-    let s5 = qd5 - qdr5;
-    let n3067 = X6_00 * F6_3 - X6_02 * F6_4;
-    let n3071 = X6_02 * F6_3 + X6_00 * F6_4;
-    let n3087 = X6_00 * F6_0 - X6_02 * F6_1 + a5_1 * f5_1_0 + a5_2 * f5_2_0
-        + a5_3 * f5_3_0;
-    let n3088 = F6_t4 - F6_t3 + a5_1 * f5_1_1 + a5_2 * f5_2_1 + a5_3 * f5_3_1;
-    let n3089 = X6_02 * F6_0 + X6_00 * F6_1 + a5_1 * f5_1_2 + a5_2 * f5_2_2
-        + a5_3 * f5_3_2;
-    store(&a[281], s5);
-    store(&a[989], n3067);
-    store(&a[990], n3071);
-    store(&a[991], n3087);
-    store(&a[992], n3088);
-    store(&a[993], n3089);
-}
-/// Task 66 `down_5.2`: 32 operations (estimate).
-pub fn task_66(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_4 = load(&a[162]);
-    let a5_5 = load(&a[163]);
-    let a5_6 = load(&a[164]);
-    let a5_7 = load(&a[165]);
-    let a5_8 = load(&a[166]);
-    let f5_4_2 = load(&a[665]);
-    let f5_4_0 = load(&a[666]);
-    let f5_4_1 = load(&a[667]);
-    let f5_5_1 = load(&a[670]);
-    let f5_5_0 = load(&a[672]);
-    let f5_5_2 = load(&a[673]);
-    let f5_6_0 = load(&a[675]);
-    let f5_6_1 = load(&a[678]);
-    let f5_6_2 = load(&a[679]);
-    let f5_7_3 = load(&a[683]);
-    let f5_7_1 = load(&a[688]);
-    let f5_7_2 = load(&a[689]);
-    let f5_7_4 = load(&a[690]);
-    let f5_7_5 = load(&a[691]);
-    let f5_9_2 = load(&a[693]);
-    let f5_8_0 = load(&a[698]);
-    let f5_8_2 = load(&a[699]);
-    let f5_8_t5 = load(&a[700]);
-    let F6_5 = load(&a[988]);
-    let n3067 = load(&a[989]);
-    let n3071 = load(&a[990]);
-    let n3087 = load(&a[991]);
-    let n3088 = load(&a[992]);
-    let n3089 = load(&a[993]);
-    let n3105 = n3087 + a5_4 * f5_4_0 + a5_5 * f5_5_0 + a5_6 * f5_6_0;
-    let n3113 = n3088 + a5_4 * f5_4_1 + a5_5 * f5_5_1 + a5_6 * f5_6_1 + a5_7 * f5_7_1;
-    let n3114 = n3089 + a5_4 * f5_4_2 + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2;
-    let n3115 = n3067 + a5_7 * f5_7_3;
-    let n3116 = a5_7 * f5_7_4 - F6_5;
-    let n3117 = n3071 + a5_7 * f5_7_5;
-    let n3118 = a5_8 * f5_8_0;
-    let n3119 = a5_8 * f5_9_2;
-    let n3121 = a5_8 * f5_8_2;
-    let n3122 = a5_8 * f5_8_t5;
-    store(&a[994], n3105);
-    store(&a[995], n3113);
-    store(&a[996], n3114);
-    store(&a[997], n3115);
-    store(&a[998], n3116);
-    store(&a[999], n3117);
-    store(&a[1000], n3118);
-    store(&a[1001], n3119);
-    store(&a[1002], n3121);
-    store(&a[1003], n3122);
-}
-/// Task 67 `down_5.3`: 32 operations (estimate).
-pub fn task_67(a: &[AtomicU64; ARENA_LEN]) {
-    let kd5 = load(&a[46]);
-    let a5_8 = load(&a[166]);
-    let a5_9 = load(&a[167]);
-    let a5_10 = load(&a[168]);
-    let s5 = load(&a[281]);
-    let f5_4_1 = load(&a[667]);
-    let f5_9_2 = load(&a[693]);
-    let f5_8_4 = load(&a[694]);
-    let f5_9_5 = load(&a[701]);
-    let f5_10_4 = load(&a[702]);
-    let f5_9_1 = load(&a[703]);
-    let f5_9_3 = load(&a[704]);
-    let f5_9_4 = load(&a[705]);
-    let f5_10_1 = load(&a[706]);
-    let f5_10_2 = load(&a[707]);
-    let f5_10_3 = load(&a[708]);
-    let f5_10_5 = load(&a[709]);
-    let n3105 = load(&a[994]);
-    let n3113 = load(&a[995]);
-    let n3114 = load(&a[996]);
-    let n3115 = load(&a[997]);
-    let n3116 = load(&a[998]);
-    let n3117 = load(&a[999]);
-    let n3118 = load(&a[1000]);
-    let n3119 = load(&a[1001]);
-    let n3121 = load(&a[1002]);
-    let n3122 = load(&a[1003]);
-    let F5_0 = n3105 + n3118 - a5_9 * f5_10_4;
-    let F5_1 = n3113 - n3119 + a5_9 * f5_9_1 + a5_10 * f5_10_1;
-    let F5_2 = n3114 + n3121 + a5_9 * f5_9_2 + a5_10 * f5_10_2;
-    let F5_3 = n3115 - n3122 + a5_9 * f5_9_3 + a5_10 * f5_10_3;
-    let F5_4 = n3116 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_10_4;
-    let F5_5 = n3117 + a5_8 * f5_4_1 + a5_9 * f5_9_5 + a5_10 * f5_10_5;
-    let tau5 = F5_2 - kd5 * s5;
-    store(&a[1004], F5_0);
-    store(&a[1005], F5_1);
-    store(&a[1006], F5_2);
-    store(&a[1007], F5_3);
-    store(&a[1008], F5_4);
-    store(&a[1009], F5_5);
-    store(&a[193], tau5);
-}
-/// Task 68 `down_4.1`: 28 operations (estimate).
-pub fn task_68(a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = load(&a[10]);
-    let a4_1 = load(&a[149]);
-    let qdr4 = load(&a[276]);
-    let f4_1_0 = load(&a[504]);
-    let sin_q5 = load(&a[569]);
-    let X5_00 = load(&a[570]);
-    let F5_0 = load(&a[1004]);
-    let F5_1 = load(&a[1005]);
-    let F5_2 = load(&a[1006]);
-    let F5_3 = load(&a[1007]);
-    let F5_4 = load(&a[1008]);
-    let F5_5 = load(&a[1009]);
-    let s4 = qd4 - qdr4;
-    let F4_t1 = sin_q5 * F5_3;
-    let F4_t2 = X5_00 * F5_4;
-    let n3168 = X5_00 * F5_0 - sin_q5 * F5_1 - 0.384 * F4_t1 - 0.384 * F4_t2;
-    let n3174 = F5_2 - 0.0825 * F4_t1 - 0.0825 * F4_t2;
-    let F4_t3 = X5_00 * F5_3;
-    let F4_t4 = sin_q5 * F5_4;
-    let n3191 = 0.384 * F4_t4 - (sin_q5 * F5_0 + X5_00 * F5_1 + 0.384 * F4_t3)
-        - 0.0825 * F5_5;
-    let n3193 = F4_t3 - F4_t4;
-    let n3196 = F4_t1 + F4_t2;
-    let n3198 = a4_1 * f4_1_0;
-    store(&a[278], s4);
-    store(&a[1010], n3168);
-    store(&a[1011], n3174);
-    store(&a[1012], n3191);
-    store(&a[1013], n3193);
-    store(&a[1014], n3196);
-    store(&a[1015], n3198);
-}
-/// Task 69 `down_4.2`: 28 operations (estimate).
-pub fn task_69(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_1 = load(&a[149]);
-    let a4_2 = load(&a[150]);
-    let a4_3 = load(&a[151]);
-    let a4_4 = load(&a[152]);
-    let a4_5 = load(&a[153]);
-    let f4_1_1 = load(&a[502]);
-    let f4_1_2 = load(&a[503]);
-    let f4_2_0 = load(&a[507]);
-    let f4_2_2 = load(&a[508]);
-    let f4_2_1 = load(&a[509]);
-    let f4_3_0 = load(&a[511]);
-    let f4_3_2 = load(&a[512]);
-    let f4_4_2 = load(&a[518]);
-    let f4_4_0 = load(&a[520]);
-    let f4_4_1 = load(&a[521]);
-    let f4_5_1 = load(&a[524]);
-    let f4_5_0 = load(&a[526]);
-    let f4_5_2 = load(&a[527]);
-    let n3168 = load(&a[1010]);
-    let n3174 = load(&a[1011]);
-    let n3191 = load(&a[1012]);
-    let n3198 = load(&a[1015]);
-    let n3222 = n3191 + a4_1 * f4_1_2 + a4_2 * f4_2_2 + a4_3 * f4_3_2 + a4_4 * f4_4_2;
-    let n3225 = a4_5 * f4_5_2;
-    let n3226 = n3168 + n3198 + a4_2 * f4_2_0 + a4_3 * f4_3_0 + a4_4 * f4_4_0
-        + a4_5 * f4_5_0;
-    let n3227 = n3174 + a4_1 * f4_1_1 + a4_2 * f4_2_1 - a4_3 * f4_1_1 + a4_4 * f4_4_1
-        + a4_5 * f4_5_1;
-    store(&a[1016], n3222);
-    store(&a[1017], n3225);
-    store(&a[1018], n3226);
-    store(&a[1019], n3227);
-}
-/// Task 70 `down_4.3`: 28 operations (estimate).
-pub fn task_70(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_6 = load(&a[154]);
-    let a4_7 = load(&a[155]);
-    let a4_8 = load(&a[156]);
-    let f4_6_0 = load(&a[529]);
-    let f4_6_1 = load(&a[530]);
-    let f4_6_2 = load(&a[531]);
-    let f4_7_0 = load(&a[539]);
-    let f4_7_3 = load(&a[540]);
-    let f4_7_1 = load(&a[545]);
-    let f4_7_2 = load(&a[546]);
-    let f4_7_4 = load(&a[547]);
-    let f4_7_5 = load(&a[548]);
-    let f4_8_1 = load(&a[550]);
-    let f4_8_4 = load(&a[551]);
-    let f4_8_0 = load(&a[553]);
-    let f4_8_2 = load(&a[554]);
-    let f4_8_3 = load(&a[555]);
-    let f4_8_5 = load(&a[556]);
-    let F5_5 = load(&a[1009]);
-    let n3193 = load(&a[1013]);
-    let n3196 = load(&a[1014]);
-    let n3222 = load(&a[1016]);
-    let n3225 = load(&a[1017]);
-    let n3226 = load(&a[1018]);
-    let n3227 = load(&a[1019]);
-    let n3244 = n3193 + a4_7 * f4_7_3;
-    let n3245 = F5_5 + a4_7 * f4_7_4;
-    let n3246 = a4_7 * f4_7_5 - n3196;
-    let n3250 = a4_8 * f4_8_3;
-    let n3251 = a4_8 * f4_8_4;
-    let n3252 = a4_8 * f4_8_5;
-    let n3253 = n3226 + a4_6 * f4_6_0 + a4_7 * f4_7_0 + a4_8 * f4_8_0;
-    let n3254 = n3227 + a4_6 * f4_6_1 + a4_7 * f4_7_1 + a4_8 * f4_8_1;
-    let F4_t5 = n3222 + n3225 + a4_6 * f4_6_2 + a4_7 * f4_7_2 + a4_8 * f4_8_2;
-    store(&a[1020], n3244);
-    store(&a[1021], n3245);
-    store(&a[1022], n3246);
-    store(&a[1023], n3250);
-    store(&a[1024], n3251);
-    store(&a[1025], n3252);
-    store(&a[1026], n3253);
-    store(&a[1027], n3254);
-    store(&a[1028], F4_t5);
-}
-/// Task 71 `down_4.4`: 27 operations (estimate).
-pub fn task_71(a: &[AtomicU64; ARENA_LEN]) {
-    let kd4 = load(&a[45]);
-    let a4_9 = load(&a[157]);
-    let a4_10 = load(&a[158]);
-    let s4 = load(&a[278]);
-    let f4_9_t1 = load(&a[557]);
-    let f4_9_5 = load(&a[558]);
-    let f4_9_0 = load(&a[560]);
-    let f4_9_1 = load(&a[561]);
-    let f4_9_3 = load(&a[562]);
-    let f4_9_4 = load(&a[563]);
-    let f4_10_0 = load(&a[564]);
-    let f4_10_1 = load(&a[565]);
-    let f4_10_3 = load(&a[566]);
-    let f4_10_4 = load(&a[567]);
-    let f4_10_5 = load(&a[568]);
-    let n3244 = load(&a[1020]);
-    let n3245 = load(&a[1021]);
-    let n3246 = load(&a[1022]);
-    let n3250 = load(&a[1023]);
-    let n3251 = load(&a[1024]);
-    let n3252 = load(&a[1025]);
-    let n3253 = load(&a[1026]);
-    let n3254 = load(&a[1027]);
-    let F4_t5 = load(&a[1028]);
-    let F4_t6 = a4_9 * f4_9_t1;
-    let F4_2 = F4_t5 - F4_t6;
-    let F4_0 = n3253 + a4_9 * f4_9_0 + a4_10 * f4_10_0;
-    let F4_1 = n3254 + a4_9 * f4_9_1 + a4_10 * f4_10_1;
-    let F4_3 = n3244 + n3250 + a4_9 * f4_9_3 + a4_10 * f4_10_3;
-    let F4_4 = n3245 + n3251 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
-    let F4_5 = n3246 + n3252 + a4_9 * f4_9_5 + a4_10 * f4_10_5;
-    let tau4 = F4_2 - kd4 * s4;
-    store(&a[1029], F4_t6);
-    store(&a[1030], F4_0);
-    store(&a[1031], F4_1);
-    store(&a[1032], F4_3);
-    store(&a[1033], F4_4);
-    store(&a[1034], F4_5);
-    store(&a[192], tau4);
-}
-/// Task 72 `down_3.1`: 31 operations (estimate).
-pub fn task_72(a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = load(&a[9]);
-    let a3_1 = load(&a[139]);
-    let a3_2 = load(&a[140]);
-    let qdr3 = load(&a[273]);
-    let f3_1_1 = load(&a[385]);
-    let f3_2_2 = load(&a[386]);
-    let f3_1_0 = load(&a[387]);
-    let f3_3_0 = load(&a[389]);
-    let f3_2_1 = load(&a[390]);
-    let X4_02 = load(&a[433]);
-    let X4_00 = load(&a[434]);
-    let F4_t5 = load(&a[1028]);
-    let F4_t6 = load(&a[1029]);
-    let F4_0 = load(&a[1030]);
-    let F4_1 = load(&a[1031]);
-    let F4_3 = load(&a[1032]);
-    let F4_4 = load(&a[1033]);
-    let F4_5 = load(&a[1034]);
-    let s3 = qd3 - qdr3;
-    let n3306 = X4_00 * F4_3 - X4_02 * F4_4;
-    let n3320 = X4_00 * F4_0 - X4_02 * F4_1 + a3_1 * f3_1_0 - a3_2 * f3_3_0;
-    let n3321 = F4_t6 - F4_t5 - 0.0825 * (X4_02 * F4_3) - 0.0825 * (X4_00 * F4_4)
-        + a3_1 * f3_1_1 + a3_2 * f3_2_1;
-    let n3322 = X4_02 * F4_0 + X4_00 * F4_1 - 0.0825 * F4_5 - a3_1 * f3_2_2
-        + a3_2 * f3_2_2;
-    store(&a[275], s3);
-    store(&a[1035], n3306);
-    store(&a[1036], n3320);
-    store(&a[1037], n3321);
-    store(&a[1038], n3322);
-}
-/// Task 73 `down_3.2`: 31 operations (estimate).
-pub fn task_73(a: &[AtomicU64; ARENA_LEN]) {
-    let a3_3 = load(&a[141]);
-    let a3_4 = load(&a[142]);
-    let a3_5 = load(&a[143]);
-    let a3_6 = load(&a[144]);
-    let a3_7 = load(&a[145]);
-    let f3_3_0 = load(&a[389]);
-    let f3_3_1 = load(&a[392]);
-    let f3_3_2 = load(&a[393]);
-    let f3_4_2 = load(&a[397]);
-    let f3_4_0 = load(&a[398]);
-    let f3_4_1 = load(&a[399]);
-    let f3_5_1 = load(&a[402]);
-    let f3_5_0 = load(&a[404]);
-    let f3_5_2 = load(&a[405]);
-    let f3_6_0 = load(&a[407]);
-    let f3_6_1 = load(&a[410]);
-    let f3_6_2 = load(&a[411]);
-    let f3_7_3 = load(&a[413]);
-    let f3_7_1 = load(&a[416]);
-    let f3_7_2 = load(&a[417]);
-    let f3_7_4 = load(&a[418]);
-    let n3306 = load(&a[1035]);
-    let n3320 = load(&a[1036]);
-    let n3321 = load(&a[1037]);
-    let n3322 = load(&a[1038]);
-    let n3344 = n3320 + a3_3 * f3_3_0 + a3_4 * f3_4_0 + a3_5 * f3_5_0 + a3_6 * f3_6_0;
-    let n3350 = a3_7 * f3_7_4;
-    let n3352 = n3321 + a3_3 * f3_3_1 + a3_4 * f3_4_1 + a3_5 * f3_5_1 + a3_6 * f3_6_1
-        + a3_7 * f3_7_1;
-    let n3353 = n3322 + a3_3 * f3_3_2 + a3_4 * f3_4_2 + a3_5 * f3_5_2 + a3_6 * f3_6_2
-        + a3_7 * f3_7_2;
-    let n3354 = n3306 + a3_7 * f3_7_3;
-    store(&a[1039], n3344);
-    store(&a[1040], n3350);
-    store(&a[1041], n3352);
-    store(&a[1042], n3353);
-    store(&a[1043], n3354);
-}
-/// Task 74 `down_3.3`: 29 operations (estimate).
-pub fn task_74(a: &[AtomicU64; ARENA_LEN]) {
-    let kd3 = load(&a[44]);
-    let a3_8 = load(&a[146]);
-    let a3_9 = load(&a[147]);
-    let a3_10 = load(&a[148]);
-    let s3 = load(&a[275]);
-    let f3_7_2 = load(&a[417]);
-    let f3_9_2 = load(&a[420]);
-    let f3_8_4 = load(&a[421]);
-    let f3_8_0 = load(&a[423]);
-    let f3_8_2 = load(&a[424]);
-    let f3_8_3 = load(&a[425]);
-    let f3_9_0 = load(&a[427]);
-    let f3_9_1 = load(&a[428]);
-    let f3_9_3 = load(&a[429]);
-    let f3_9_4 = load(&a[430]);
-    let f3_10_2 = load(&a[431]);
-    let f3_10_3 = load(&a[432]);
-    let F4_5 = load(&a[1034]);
-    let n3344 = load(&a[1039]);
-    let n3350 = load(&a[1040]);
-    let n3352 = load(&a[1041]);
-    let n3353 = load(&a[1042]);
-    let n3354 = load(&a[1043]);
-    let F3_0 = n3344 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
-    let F3_1 = n3352 - a3_8 * f3_9_2 + a3_9 * f3_9_1;
-    let F3_2 = n3353 + a3_8 * f3_8_2 + a3_9 * f3_9_2 + a3_10 * f3_10_2;
-    let F3_3 = n3354 + a3_8 * f3_8_3 + a3_9 * f3_9_3 + a3_10 * f3_10_3;
-    let F3_4 = n3350 - F4_5 + a3_8 * f3_8_4 + a3_9 * f3_9_4 + a3_10 * f3_7_2;
-    let tau3 = F3_2 - kd3 * s3;
-    store(&a[1044], F3_0);
-    store(&a[1045], F3_1);
-    store(&a[1046], F3_2);
-    store(&a[1047], F3_3);
-    store(&a[1048], F3_4);
-    store(&a[191], tau3);
-}
-/// Task 75 `down_2.1`: 34 operations (estimate).
-pub fn task_75(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_3 = load(&a[61]);
     let a2_1 = load(&a[129]);
     let a2_2 = load(&a[130]);
     let a2_3 = load(&a[131]);
-    let f2_1_1 = load(&a[312]);
-    let f2_1_2 = load(&a[313]);
-    let f2_1_0 = load(&a[314]);
-    let f2_2_0 = load(&a[316]);
-    let f2_2_1 = load(&a[317]);
-    let f2_3_0 = load(&a[319]);
-    let f2_3_1 = load(&a[320]);
-    let f2_3_2 = load(&a[321]);
-    let X3_02 = load(&a[335]);
-    let X3_00 = load(&a[336]);
-    let F3_0 = load(&a[1044]);
-    let F3_1 = load(&a[1045]);
-    let F3_2 = load(&a[1046]);
-    let F3_3 = load(&a[1047]);
-    let F3_4 = load(&a[1048]);
-    let n3430 = a2_1 * f2_1_1 - F3_2 + a2_2 * f2_2_1;
-    let n3431 = X3_02 * F3_0 + X3_00 * F3_1 + 0.316 * (X3_00 * F3_3)
-        - 0.316 * (X3_02 * F3_4) + a2_1 * f2_1_2 - a2_2 * f2_1_2;
-    let n3433 = a2_3 * f2_3_1;
-    let n3434 = a2_3 * f2_3_2;
-    let n3435 = X3_00 * F3_0 - X3_02 * F3_1 - 0.316 * (X3_02 * F3_3)
-        - 0.316 * (X3_00 * F3_4) + a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0;
-    store(&a[1049], n3430);
-    store(&a[1050], n3431);
-    store(&a[1051], n3433);
-    store(&a[1052], n3434);
-    store(&a[1053], n3435);
+    let a2_4 = load(&a[132]);
+    let wd2_t1 = load(&a[286]);
+    let wd2_t2 = load(&a[288]);
+    let wd2_t3 = load(&a[290]);
+    let e2_0 = load(&a[291]);
+    let e2_1 = load(&a[292]);
+    let f2_1_t5 = load(&a[293]);
+    let f2_1_t6 = load(&a[294]);
+    let f2_1_t7 = load(&a[295]);
+    let f2_1_t8 = load(&a[296]);
+    let f2_3_t1 = load(&a[300]);
+    let n344 = load(&a[302]);
+    let n352 = load(&a[303]);
+    let n3407 = load(&a[964]);
+    let n3408 = load(&a[965]);
+    let n3457 = load(&a[966]);
+    let n3459 = load(&a[967]);
+    let wd2_1 = wd2_t1 - wd2_t2;
+    let f2_1_1 = f2_1_t7 - f2_1_t8;
+    let f2_1_0 = f2_1_t5 - f2_1_t6 - wd2_t3;
+    let n320 = e2_0 * f2_1_0 + e2_1 * f2_1_1;
+    let f2_2_0 = f2_1_t5 + f2_1_t6;
+    let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t8);
+    let n331 = e2_0 * f2_2_0 + e2_1 * f2_2_1;
+    let f2_3_0 = f2_3_t1 - f2_1_t6;
+    let f2_3_1 = f2_1_t8 - f2_1_t7;
+    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 + e2_1 * f2_3_1 + n344));
+    let f2_4_0 = wd2_1 + (n352 + (f2_1_t7 + 2.0 * f2_1_t8));
+    let f2_4_1 = f2_3_t1 + (f2_1_t5 - 2.0 * f2_1_t6) - wd2_t3;
+    let n367 = e2_0 * f2_4_0 + e2_1 * f2_4_1;
+    let f2_5_2 = f2_1_t5 - f2_3_t1 - wd2_t3;
+    let f2_6_2 = wd2_1 + 2.0 * f2_1_t7;
+    let n3463 = a2_3 * f2_3_0 + (a2_1 * f2_1_0 + a2_2 * f2_2_0) + (a2_4 * f2_4_0 + n3407)
+        + n3457;
+    let n3464 = a2_3 * f2_3_1 + (a2_1 * f2_1_1 + a2_2 * f2_2_1) + (a2_4 * f2_4_1 + n3408)
+        + n3459;
+    store(&a[298], n320);
+    store(&a[299], n331);
+    store(&a[305], n367);
+    store(&a[306], f2_5_2);
+    store(&a[308], f2_6_2);
+    store(&a[968], n3463);
+    store(&a[969], n3464);
+    store(&a[208], adot2_3);
 }
-/// Task 76 `down_2.2`: 34 operations (estimate).
-pub fn task_76(a: &[AtomicU64; ARENA_LEN]) {
-    let kd2 = load(&a[43]);
+/// Task 16 `adot_2^1..2,4..6+F_2`: 36 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_1 = load(&a[59]);
+    let p2_2 = load(&a[60]);
+    let p2_4 = load(&a[62]);
+    let p2_5 = load(&a[63]);
+    let p2_6 = load(&a[64]);
+    let a2_1 = load(&a[129]);
+    let a2_2 = load(&a[130]);
+    let a2_3 = load(&a[131]);
     let a2_4 = load(&a[132]);
     let a2_5 = load(&a[133]);
     let a2_6 = load(&a[134]);
     let a2_7 = load(&a[135]);
     let a2_8 = load(&a[136]);
-    let a2_9 = load(&a[137]);
-    let s2 = load(&a[272]);
-    let sin_q2 = load(&a[288]);
-    let X2_00 = load(&a[289]);
-    let f2_4_2 = load(&a[324]);
-    let f2_4_0 = load(&a[325]);
-    let f2_4_1 = load(&a[326]);
-    let f2_5_1 = load(&a[328]);
-    let f2_5_0 = load(&a[329]);
-    let f2_5_2 = load(&a[330]);
-    let f2_6_0 = load(&a[331]);
-    let f2_6_1 = load(&a[332]);
-    let f2_6_2 = load(&a[333]);
-    let n3430 = load(&a[1049]);
-    let n3431 = load(&a[1050]);
-    let n3433 = load(&a[1051]);
-    let n3434 = load(&a[1052]);
-    let n3435 = load(&a[1053]);
-    let F2_2 = n3431 + n3434 + a2_4 * f2_4_2 + a2_5 * f2_5_2 + a2_6 * f2_6_2
-        - 9.81 * (a2_7 * X2_00) + 9.81 * (a2_8 * sin_q2);
-    let F2_0 = n3435 + a2_4 * f2_4_0 + a2_5 * f2_5_0 + a2_6 * f2_6_0
-        + 9.81 * (a2_9 * X2_00);
-    let F2_1 = n3430 + n3433 + a2_4 * f2_4_1 + a2_5 * f2_5_1 + a2_6 * f2_6_1
-        - 9.81 * (a2_9 * sin_q2);
-    let tau2 = F2_2 - kd2 * s2;
-    store(&a[1054], F2_0);
-    store(&a[1055], F2_1);
-    store(&a[190], tau2);
+    let s2 = load(&a[271]);
+    let sin_q2 = load(&a[279]);
+    let X2_00 = load(&a[280]);
+    let f2_1_2 = load(&a[297]);
+    let n320 = load(&a[298]);
+    let n331 = load(&a[299]);
+    let f2_3_2 = load(&a[301]);
+    let f2_4_2 = load(&a[304]);
+    let n367 = load(&a[305]);
+    let f2_5_2 = load(&a[306]);
+    let n386 = load(&a[307]);
+    let f2_6_2 = load(&a[308]);
+    let n406 = load(&a[309]);
+    let adot2_1_t1 = s2 * f2_1_2;
+    let adot2_1 = -(p2_1 * (n320 + adot2_1_t1));
+    let adot2_2 = -(p2_2 * (n331 - adot2_1_t1));
+    let adot2_4 = -(p2_4 * (n367 + s2 * f2_4_2));
+    let adot2_5 = -(p2_5 * (n386 + s2 * f2_5_2));
+    let adot2_6 = -(p2_6 * (n406 + s2 * f2_6_2));
+    let n3465 = a2_3 * f2_3_2 + (a2_1 * f2_1_2 - a2_2 * f2_1_2)
+        + (a2_4 * f2_4_2 + a2_5 * f2_5_2)
+        + (9.81 * (a2_8 * sin_q2) + (a2_6 * f2_6_2 - 9.81 * (a2_7 * X2_00)));
+    store(&a[970], n3465);
+    store(&a[206], adot2_1);
+    store(&a[207], adot2_2);
+    store(&a[209], adot2_4);
+    store(&a[210], adot2_5);
+    store(&a[211], adot2_6);
 }
-/// Task 77 `down_1`: 7 operations (estimate).
-pub fn task_77(a: &[AtomicU64; ARENA_LEN]) {
-    let kd1 = load(&a[42]);
-    let a1_3 = load(&a[121]);
-    let qddr1 = load(&a[267]);
-    let s1 = load(&a[268]);
-    let sin_q2 = load(&a[288]);
-    let X2_00 = load(&a[289]);
-    let F2_0 = load(&a[1054]);
-    let F2_1 = load(&a[1055]);
-    let F1_2 = a1_3 * qddr1 - (sin_q2 * F2_0 + X2_00 * F2_1);
-    let tau1 = F1_2 - kd1 * s1;
+/// Task 17 `f_3^1..10+F_3+…`: 71 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_1 = load(&a[139]);
+    let a3_2 = load(&a[140]);
+    let a3_3 = load(&a[141]);
+    let a3_8 = load(&a[146]);
+    let a3_9 = load(&a[147]);
+    let a3_10 = load(&a[148]);
+    let v3_0 = load(&a[312]);
+    let v3_1 = load(&a[314]);
+    let v3_4 = load(&a[316]);
+    let v3_2 = load(&a[317]);
+    let w3_0 = load(&a[318]);
+    let w3_1 = load(&a[319]);
+    let w3_4 = load(&a[321]);
+    let w3_2 = load(&a[322]);
+    let wd3_1 = load(&a[334]);
+    let wd3_3 = load(&a[335]);
+    let f3_1_t2 = load(&a[340]);
+    let f3_1_t4 = load(&a[341]);
+    let f3_1_t6 = load(&a[343]);
+    let f3_1_t7 = load(&a[344]);
+    let e3_1 = v3_1 - w3_1;
+    let f3_1_t1 = 0.5 * v3_0;
+    let f3_1_t3 = 0.5 * v3_2;
+    let f3_1_t5 = 0.5 * v3_4;
+    let f3_1_t9 = w3_1 * f3_1_t3;
+    let f3_1_t10 = w3_2 * f3_1_t1;
+    let f3_1_t11 = f3_1_t3 * f3_1_t6;
+    let f3_1_t12 = w3_1 * f3_1_t1;
+    let f3_1_t13 = w3_0 * f3_1_t2;
+    let n571 = f3_1_t13 - f3_1_t12;
+    let f3_1_t14 = w3_4 * f3_1_t3;
+    let f3_1_t15 = f3_1_t1 * f3_1_t7;
+    let f3_1_t17 = w3_0 * f3_1_t3;
+    let f3_1_1 = f3_1_t10 + f3_1_t17;
+    let f3_2_2 = f3_1_t12 + f3_1_t13;
+    let f3_2_1 = wd3_1 + (f3_1_t10 + f3_1_t11);
+    let n608 = e3_1 * f3_2_1;
+    let f3_3_1 = f3_1_t11 - f3_1_t10;
+    let f3_4_t1 = w3_1 * f3_1_t2;
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_t3 = 2.0 * f3_4_t1;
+    let f3_4_2 = 2.0 * f3_4_t2 - f3_4_t3;
+    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
+    let f3_5_t1 = f3_1_t1 * f3_1_t6;
+    let f3_5_t2 = 2.0 * (w3_2 * f3_1_t3);
+    let f3_5_1 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
+    let f3_6_t1 = f3_1_t2 * f3_1_t6;
+    let f3_6_0 = f3_4_t3 - f3_5_t2;
+    let f3_6_t2 = 2.0 * f3_1_t12;
+    let n671 = f3_6_t1 + (f3_1_t13 - f3_6_t2);
+    let f3_6_t3 = 2.0 * f3_1_t10;
+    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 + f3_6_t3));
+    let f3_7_t1 = w3_4 * f3_1_t1;
+    let n695 = f3_1_t5 * f3_1_t6;
+    let f3_7_3 = -2.0 * f3_4_t1 - f3_5_t2;
+    let f3_7_t2 = 2.0 * (w3_1 * f3_1_t4);
+    let f3_8_t1 = f3_1_t3 * f3_1_t7;
+    let f3_9_2 = w3_0 * f3_1_t4 + f3_1_t4 * f3_1_t6;
+    let f3_8_4 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
+    let f3_8_t2 = 2.0 * (w3_2 * f3_1_t5);
+    let f3_9_3 = wd3_1 + f3_6_t3;
+    let f3_10_2 = w3_4 * f3_1_t4 + f3_1_t4 * f3_1_t7;
+    let f3_10_3 = wd3_3 - f3_8_t2;
+    let n3310 = a3_8 * f3_9_2;
+    let n3330 = a3_3 * f3_3_1 + (a3_1 * f3_1_1 + a3_2 * f3_2_1);
+    let n3346 = a3_9 * f3_9_2 + a3_10 * f3_10_2;
+    let n3347 = a3_9 * f3_9_3 + a3_10 * f3_10_3;
+    store(&a[337], e3_1);
+    store(&a[342], f3_1_t5);
+    store(&a[345], f3_1_t9);
+    store(&a[346], f3_1_t13);
+    store(&a[347], n571);
+    store(&a[348], f3_1_t14);
+    store(&a[349], f3_1_t15);
+    store(&a[350], f3_1_1);
+    store(&a[351], f3_2_2);
+    store(&a[354], n608);
+    store(&a[355], f3_3_1);
+    store(&a[356], f3_4_2);
+    store(&a[357], f3_4_0);
+    store(&a[359], f3_5_1);
+    store(&a[362], f3_6_t1);
+    store(&a[363], f3_6_0);
+    store(&a[364], f3_6_t2);
+    store(&a[365], n671);
+    store(&a[366], f3_6_2);
+    store(&a[368], f3_7_t1);
+    store(&a[369], n695);
+    store(&a[370], f3_7_3);
+    store(&a[371], f3_7_t2);
+    store(&a[376], f3_8_t1);
+    store(&a[377], f3_9_2);
+    store(&a[378], f3_8_4);
+    store(&a[379], f3_8_t2);
+    store(&a[385], f3_9_3);
+    store(&a[388], f3_10_2);
+    store(&a[389], f3_10_3);
+    store(&a[943], n3310);
+    store(&a[945], n3330);
+    store(&a[948], n3346);
+    store(&a[949], n3347);
+}
+/// Task 18 `w_5`: 2 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let w4_1 = load(&a[402]);
+    let sin_q5 = load(&a[510]);
+    let n1428 = 0.0825 * (w4_1 * sin_q5);
+    store(&a[533], n1428);
+}
+/// Task 19 `X_6`: 8 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_02 = sincos_q6.0;
+    store(&a[638], X6_02);
+}
+/// Task 20 `v_4..6+X_6+…`: 32 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let q6 = load(&a[5]);
+    let qd5 = load(&a[11]);
+    let q_d5 = load(&a[18]);
+    let qd_d5 = load(&a[25]);
+    let lambda5 = load(&a[39]);
+    let v4_1 = load(&a[393]);
+    let v4_t3 = load(&a[397]);
+    let v4_5 = load(&a[398]);
+    let v4_2 = load(&a[399]);
+    let w4_1 = load(&a[402]);
+    let f4_1_t8 = load(&a[429]);
+    let X5_00 = load(&a[511]);
+    let v5_t1 = load(&a[512]);
+    let v5_t2 = load(&a[513]);
+    let v5_2 = load(&a[527]);
+    let X6_02 = load(&a[638]);
+    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
+    let s5 = qd5 - qdr5;
+    let v4_4 = -v4_t3;
+    let f4_1_t5 = 0.5 * v4_4;
+    let f4_7_t2 = f4_1_t5 * f4_1_t8;
+    let f4_7_t5 = w4_1 * f4_1_t5;
+    let v5_0 = v5_t1 - v5_t2;
+    let n1400 = 0.0825 * (v4_1 * X5_00);
+    let v5_t9 = v4_5 * X5_00;
+    let v5_t10 = v4_t3 + 0.0825 * v4_2;
+    let w5_2 = qdr5 + w4_1;
+    let e5_2 = v5_2 - w5_2;
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_00 = sincos_q6.1;
+    let v6_0 = v5_0 * X6_00 + v5_2 * X6_02;
+    let v6_t1 = v5_0 * X6_02;
+    let v6_t2 = v5_2 * X6_00;
+    let v6_1 = v6_t2 - v6_t1;
+    let v6_t4 = v5_t10 * X6_02;
+    let n1925 = v5_t10 * X6_00;
+    store(&a[275], qdr5);
+    store(&a[276], s5);
+    store(&a[426], f4_1_t5);
+    store(&a[470], f4_7_t2);
+    store(&a[471], f4_7_t5);
+    store(&a[514], v5_0);
+    store(&a[522], n1400);
+    store(&a[524], v5_t9);
+    store(&a[526], v5_t10);
+    store(&a[546], w5_2);
+    store(&a[565], e5_2);
+    store(&a[639], X6_00);
+    store(&a[640], v6_0);
+    store(&a[641], v6_t1);
+    store(&a[642], v6_t2);
+    store(&a[643], v6_1);
+    store(&a[645], v6_t4);
+    store(&a[647], n1925);
+}
+/// Task 21 `wd_3..5+f_3^9,4^7..8`: 14 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr4 = load(&a[273]);
+    let qdr5 = load(&a[275]);
+    let wd3_t1 = load(&a[325]);
+    let n528 = load(&a[328]);
+    let n530 = load(&a[329]);
+    let n534 = load(&a[330]);
+    let v4_t3 = load(&a[397]);
+    let wd4_t4 = load(&a[408]);
+    let wd4_t5 = load(&a[409]);
+    let wd4_2 = load(&a[411]);
+    let wd4_0 = load(&a[412]);
+    let wd4_1 = load(&a[413]);
+    let sin_q5 = load(&a[510]);
+    let X5_00 = load(&a[511]);
+    let v5_t5 = load(&a[516]);
+    let wd3_t6 = n528 - n530 + n534;
+    let f3_9_t1 = wd3_t1 - wd3_t6;
+    let wd4_t2 = qdr4 * v4_t3;
+    let wd4_5 = f3_9_t1 - wd4_t5;
+    let wd4_3 = wd4_t4 - wd4_t2;
+    let n1153 = wd4_t5 - f3_9_t1;
+    let n1225 = wd4_t2 - wd4_t4;
+    let wd5_t1 = qdr5 * v5_t5;
+    let wd5_t3 = wd4_0 * X5_00;
+    let wd5_t4 = wd4_2 * sin_q5;
+    let wd5_t5 = wd5_t3 - wd5_t4;
+    let n1489 = wd4_1 * X5_00;
+    let wd5_0 = wd5_t5 - wd5_t1;
+    store(&a[331], wd3_t6);
+    store(&a[383], f3_9_t1);
+    store(&a[410], wd4_5);
+    store(&a[414], wd4_3);
+    store(&a[477], n1153);
+    store(&a[486], n1225);
+    store(&a[548], wd5_t1);
+    store(&a[550], wd5_t3);
+    store(&a[551], wd5_t4);
+    store(&a[552], wd5_t5);
+    store(&a[556], n1489);
+    store(&a[559], wd5_0);
+}
+/// Task 22 `f_3^1..2,4..9+F_3+…`: 68 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_1 = load(&a[139]);
+    let a3_2 = load(&a[140]);
+    let a3_3 = load(&a[141]);
+    let a3_4 = load(&a[142]);
+    let a3_5 = load(&a[143]);
+    let a3_6 = load(&a[144]);
+    let a3_7 = load(&a[145]);
+    let a3_8 = load(&a[146]);
+    let a3_9 = load(&a[147]);
+    let a3_10 = load(&a[148]);
+    let f2_9_0 = load(&a[289]);
+    let v3_0 = load(&a[312]);
+    let w3_0 = load(&a[318]);
+    let w3_2 = load(&a[322]);
+    let wd3_t1 = load(&a[325]);
+    let wd3_t6 = load(&a[331]);
+    let wd3_2 = load(&a[332]);
+    let wd3_0 = load(&a[333]);
+    let wd3_3 = load(&a[335]);
+    let e3_1 = load(&a[337]);
+    let f3_1_t2 = load(&a[340]);
+    let f3_1_t4 = load(&a[341]);
+    let f3_1_t5 = load(&a[342]);
+    let f3_1_t9 = load(&a[345]);
+    let f3_1_t14 = load(&a[348]);
+    let f3_1_t15 = load(&a[349]);
+    let f3_5_1 = load(&a[359]);
+    let f3_6_0 = load(&a[363]);
+    let n671 = load(&a[365]);
+    let f3_6_2 = load(&a[366]);
+    let f3_7_t1 = load(&a[368]);
+    let n695 = load(&a[369]);
+    let f3_7_t2 = load(&a[371]);
+    let f3_8_t1 = load(&a[376]);
+    let f3_8_t2 = load(&a[379]);
+    let f3_9_t1 = load(&a[383]);
+    let n3310 = load(&a[943]);
+    let n3330 = load(&a[945]);
+    let wd3_4 = wd3_t6 - wd3_t1;
+    let e3_0 = v3_0 - w3_0;
+    let f3_1_t8 = w3_2 * f3_1_t2;
+    let f3_1_t16 = w3_0 * f3_1_t5;
+    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
+    let n594 = e3_0 * f3_1_0;
+    let f3_3_0 = f3_1_t8 + f3_1_t9;
+    let f3_4_1 = wd3_0 + 2.0 * f3_1_t9;
+    let n637 = e3_1 * f3_4_1;
+    let f3_5_t3 = 2.0 * f3_1_t8;
+    let f3_5_2 = wd3_0 - f3_5_t3;
+    let n657 = e3_1 * f3_5_1;
+    let f3_6_1 = wd3_2 + n671;
+    let n678 = e3_1 * f3_6_1;
+    let f3_7_t3 = 2.0 * (w3_2 * f3_1_t4);
+    let f3_7_1 = n695 + (f3_7_t2 - f3_1_t15 - f3_1_t16 - f3_7_t1) - f2_9_0;
+    let f3_7_2 = wd3_4 + f3_7_t3;
+    let f3_8_0 = f2_9_0 + (f3_7_t1 + (f3_1_t15 - f3_7_t2 + 2.0 * f3_1_t16));
+    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t1 - wd3_3;
+    let n767 = e3_0 * f3_8_0;
+    let f3_9_0 = f3_9_t1 - f3_7_t3;
+    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_1_t14 - f3_8_t2));
+    let f3_9_4 = f3_5_t3 - wd3_0;
+    let n807 = e3_0 * f3_9_0;
+    let n3329 = a3_3 * f3_3_0 + (a3_1 * f3_1_0 - a3_2 * f3_3_0);
+    let n3342 = a3_8 * f3_8_2 + (a3_6 * f3_6_2 + a3_7 * f3_7_2);
+    let n3348 = a3_9 * f3_9_4 + a3_10 * f3_7_2;
+    let n3350 = a3_9 * f3_9_0 + (a3_6 * f3_6_0 + a3_8 * f3_8_0);
+    let n3357 = n3330 + (a3_4 * f3_4_1 + a3_5 * f3_5_1)
+        + (a3_9 * f3_9_1 + (a3_6 * f3_6_1 + a3_7 * f3_7_1 - n3310));
+    store(&a[336], e3_0);
+    store(&a[352], n594);
+    store(&a[353], f3_3_0);
+    store(&a[358], n637);
+    store(&a[360], f3_5_2);
+    store(&a[361], n657);
+    store(&a[367], n678);
+    store(&a[372], f3_7_1);
+    store(&a[373], f3_7_2);
+    store(&a[380], f3_8_2);
+    store(&a[381], n767);
+    store(&a[384], f3_9_1);
+    store(&a[386], f3_9_4);
+    store(&a[387], n807);
+    store(&a[944], n3329);
+    store(&a[946], n3342);
+    store(&a[950], n3348);
+    store(&a[951], n3350);
+    store(&a[954], n3357);
+}
+/// Task 23 `adot_3^1..5,7..8+F_3+…`: 62 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_1 = load(&a[69]);
+    let p3_2 = load(&a[70]);
+    let p3_3 = load(&a[71]);
+    let p3_4 = load(&a[72]);
+    let p3_5 = load(&a[73]);
+    let a3_1 = load(&a[139]);
+    let a3_2 = load(&a[140]);
+    let a3_3 = load(&a[141]);
+    let a3_4 = load(&a[142]);
+    let a3_5 = load(&a[143]);
+    let a3_7 = load(&a[145]);
+    let a3_8 = load(&a[146]);
+    let v3_3 = load(&a[315]);
+    let v3_2 = load(&a[317]);
+    let w3_3 = load(&a[320]);
+    let w3_2 = load(&a[322]);
+    let wd3_2 = load(&a[332]);
+    let e3_0 = load(&a[336]);
+    let e3_1 = load(&a[337]);
+    let f3_1_t13 = load(&a[346]);
+    let n571 = load(&a[347]);
+    let f3_1_1 = load(&a[350]);
+    let f3_2_2 = load(&a[351]);
+    let n594 = load(&a[352]);
+    let f3_3_0 = load(&a[353]);
+    let n608 = load(&a[354]);
+    let f3_3_1 = load(&a[355]);
+    let f3_4_2 = load(&a[356]);
+    let f3_4_0 = load(&a[357]);
+    let n637 = load(&a[358]);
+    let f3_5_2 = load(&a[360]);
+    let n657 = load(&a[361]);
+    let f3_6_t1 = load(&a[362]);
+    let f3_6_t2 = load(&a[364]);
+    let f3_7_3 = load(&a[370]);
+    let f3_8_4 = load(&a[378]);
+    let n3329 = load(&a[944]);
+    let n3342 = load(&a[946]);
+    let n3346 = load(&a[948]);
+    let n3347 = load(&a[949]);
+    let n3350 = load(&a[951]);
+    let e3_2 = v3_2 - w3_2;
+    let e3_3 = v3_3 - w3_3;
+    let adot3_1_t1 = e3_2 * f3_2_2;
+    let adot3_1 = -(p3_1 * (n594 + e3_1 * f3_1_1 - adot3_1_t1));
+    let adot3_2_t1 = e3_0 * f3_3_0;
+    let adot3_2 = -(p3_2 * (adot3_1_t1 + (n608 - adot3_2_t1)));
+    let f3_3_2 = wd3_2 + n571;
+    let adot3_3 = -(p3_3 * (adot3_2_t1 + e3_1 * f3_3_1 + e3_2 * f3_3_2));
+    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + n637 + e3_2 * f3_4_2));
+    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
+    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + n657 + e3_2 * f3_5_2));
+    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
+    let n722 = e3_3 * f3_7_3;
+    let f3_8_3 = f3_6_t2 - wd3_2;
+    let n773 = e3_3 * f3_8_3;
+    let n3344 = a3_7 * f3_7_4 + a3_8 * f3_8_4;
+    let n3353 = a3_7 * f3_7_3 + a3_8 * f3_8_3 + n3347;
+    let n3356 = n3329 + (a3_4 * f3_4_0 + a3_5 * f3_5_0) + n3350;
+    let n3358 = a3_3 * f3_3_2 + (a3_2 * f3_2_2 - a3_1 * f3_2_2)
+        + (a3_4 * f3_4_2 + a3_5 * f3_5_2) + (n3342 + n3346);
+    store(&a[338], e3_2);
+    store(&a[339], e3_3);
+    store(&a[374], f3_7_4);
+    store(&a[375], n722);
+    store(&a[382], n773);
+    store(&a[947], n3344);
+    store(&a[952], n3353);
+    store(&a[953], n3356);
+    store(&a[955], n3358);
+    store(&a[216], adot3_1);
+    store(&a[217], adot3_2);
+    store(&a[218], adot3_3);
+    store(&a[219], adot3_4);
+    store(&a[220], adot3_5);
+}
+/// Task 24 `adot_3^6..10+…`: 41 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_6 = load(&a[74]);
+    let p3_7 = load(&a[75]);
+    let p3_8 = load(&a[76]);
+    let p3_9 = load(&a[77]);
+    let p3_10 = load(&a[78]);
+    let v3_4 = load(&a[316]);
+    let w3_4 = load(&a[321]);
+    let e3_0 = load(&a[336]);
+    let e3_1 = load(&a[337]);
+    let e3_2 = load(&a[338]);
+    let e3_3 = load(&a[339]);
+    let f3_6_0 = load(&a[363]);
+    let f3_6_2 = load(&a[366]);
+    let n678 = load(&a[367]);
+    let f3_7_1 = load(&a[372]);
+    let f3_7_2 = load(&a[373]);
+    let f3_7_4 = load(&a[374]);
+    let n722 = load(&a[375]);
+    let f3_9_2 = load(&a[377]);
+    let f3_8_4 = load(&a[378]);
+    let f3_8_2 = load(&a[380]);
+    let n767 = load(&a[381]);
+    let n773 = load(&a[382]);
+    let f3_9_1 = load(&a[384]);
+    let f3_9_3 = load(&a[385]);
+    let f3_9_4 = load(&a[386]);
+    let n807 = load(&a[387]);
+    let f3_10_2 = load(&a[388]);
+    let f3_10_3 = load(&a[389]);
+    let e3_4 = v3_4 - w3_4;
+    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + n678 + e3_2 * f3_6_2));
+    let adot3_7 = -(p3_7 * (e3_1 * f3_7_1 + e3_2 * f3_7_2 + n722 + e3_4 * f3_7_4));
+    let adot3_8 = -(p3_8
+        * (n767 - e3_1 * f3_9_2 + e3_2 * f3_8_2 + n773 + e3_4 * f3_8_4));
+    let adot3_9 = -(p3_9
+        * (n807 + e3_1 * f3_9_1 + e3_2 * f3_9_2 + e3_3 * f3_9_3 + e3_4 * f3_9_4));
+    let adot3_10 = -(p3_10 * (e3_2 * f3_10_2 + e3_3 * f3_10_3 + e3_4 * f3_7_2));
+    store(&a[221], adot3_6);
+    store(&a[222], adot3_7);
+    store(&a[223], adot3_8);
+    store(&a[224], adot3_9);
+    store(&a[225], adot3_10);
+}
+/// Task 25 `f_4^1,4..5,5^1+v_5+w_5`: 28 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    let v4_3 = load(&a[396]);
+    let v4_5 = load(&a[398]);
+    let w4_0 = load(&a[401]);
+    let w4_1 = load(&a[402]);
+    let w4_3 = load(&a[403]);
+    let w4_5 = load(&a[405]);
+    let w4_2 = load(&a[406]);
+    let f4_1_t1 = load(&a[422]);
+    let f4_1_t2 = load(&a[423]);
+    let f4_1_t3 = load(&a[424]);
+    let f4_1_t5 = load(&a[426]);
+    let f4_1_t10 = load(&a[431]);
+    let f4_1_t15 = load(&a[435]);
+    let sin_q5 = load(&a[510]);
+    let X5_00 = load(&a[511]);
+    let v5_t1 = load(&a[512]);
+    let v5_t2 = load(&a[513]);
+    let n1400 = load(&a[522]);
+    let n1438 = load(&a[539]);
+    let n1443 = load(&a[540]);
+    let f4_1_t4 = 0.5 * v4_3;
+    let f4_1_t6 = 0.5 * v4_5;
+    let f4_1_t14 = w4_2 * f4_1_t1;
+    let n967 = f4_1_t14 - f4_1_t15;
+    let f4_1_t21 = f4_1_t3 * f4_1_t10;
+    let f4_1_t22 = w4_5 * f4_1_t1 + f4_1_t21;
+    let f4_1_t23 = w4_2 * f4_1_t4;
+    let n984 = w4_0 * f4_1_t6;
+    let f4_1_t24 = w4_3 * f4_1_t2;
+    let n992 = w4_0 * f4_1_t5;
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    let n1061 = 2.0 * f4_5_t1;
+    let v5_t8 = -0.384 * v5_t1 - n1400 + 0.384 * v5_t2 - v4_3 * sin_q5;
+    let w5_t8 = n1438 - 0.0825 * (w4_1 * X5_00) + n1443 - w4_3 * sin_q5;
+    let w5_t9 = w4_5 * X5_00;
+    let w6_5 = w5_t9 - w5_t8;
+    store(&a[425], f4_1_t4);
+    store(&a[427], f4_1_t6);
+    store(&a[434], f4_1_t14);
+    store(&a[436], n967);
+    store(&a[438], f4_1_t21);
+    store(&a[439], f4_1_t22);
+    store(&a[440], f4_1_t23);
+    store(&a[441], n984);
+    store(&a[442], f4_1_t24);
+    store(&a[443], n992);
+    store(&a[453], f4_4_t1);
+    store(&a[460], f4_5_t1);
+    store(&a[462], n1061);
+    store(&a[523], v5_t8);
+    store(&a[541], w5_t8);
+    store(&a[542], w5_t9);
+    store(&a[573], w6_5);
+}
+/// Task 26 `f_4^1,4,6..10+…`: 71 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_1 = load(&a[149]);
+    let a4_10 = load(&a[158]);
+    let v4_1 = load(&a[393]);
+    let v4_2 = load(&a[399]);
+    let w4_1 = load(&a[402]);
+    let w4_3 = load(&a[403]);
+    let w4_5 = load(&a[405]);
+    let w4_2 = load(&a[406]);
+    let wd4_1 = load(&a[413]);
+    let e4_0 = load(&a[416]);
+    let f4_1_t1 = load(&a[422]);
+    let f4_1_t2 = load(&a[423]);
+    let f4_1_t3 = load(&a[424]);
+    let f4_1_t4 = load(&a[425]);
+    let f4_1_t5 = load(&a[426]);
+    let f4_1_t6 = load(&a[427]);
+    let f4_1_t7 = load(&a[428]);
+    let f4_1_t8 = load(&a[429]);
+    let f4_1_t9 = load(&a[430]);
+    let f4_1_t10 = load(&a[431]);
+    let f4_1_t14 = load(&a[434]);
+    let f4_1_t15 = load(&a[435]);
+    let f4_1_t21 = load(&a[438]);
+    let f4_1_t22 = load(&a[439]);
+    let f4_1_t23 = load(&a[440]);
+    let n984 = load(&a[441]);
+    let f4_1_t24 = load(&a[442]);
+    let n992 = load(&a[443]);
+    let f4_4_t1 = load(&a[453]);
+    let f4_4_t5 = load(&a[455]);
+    let f4_5_t1 = load(&a[460]);
+    let f4_7_t2 = load(&a[470]);
+    let n1154 = load(&a[478]);
+    let e4_1 = v4_1 - w4_1;
+    let e4_2 = v4_2 - w4_2;
+    let f4_1_t25 = f4_1_t4 * f4_1_t8;
+    let f4_1_1 = f4_1_t14 + f4_1_t15;
+    let f4_4_t3 = f4_1_t1 * f4_1_t7;
+    let f4_4_t4 = f4_1_t2 * f4_1_t8;
+    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
+    let f4_4_t6 = 2.0 * f4_1_t15;
+    let n1042 = f4_4_t3 + (f4_1_t14 - f4_4_t6);
+    let n1051 = e4_2 * f4_4_2;
+    let f4_6_t1 = f4_1_t3 * f4_1_t7;
+    let f4_6_0 = f4_6_t1 + (2.0 * f4_4_t1 - f4_5_t1);
+    let f4_6_2 = wd4_1 + 2.0 * f4_1_t14;
+    let f4_7_t1 = w4_2 * f4_1_t6;
+    let f4_7_t3 = f4_1_t1 * f4_1_t9;
+    let f4_7_t4 = f4_1_t6 * f4_1_t7;
+    let f4_7_t6 = f4_1_t2 * f4_1_t10;
+    let f4_7_t7 = w4_3 * f4_1_t3;
+    let n1130 = f4_7_t2 - f4_7_t1 - f4_7_t4;
+    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
+    let f4_7_t8 = 2.0 * f4_1_t25;
+    let f4_7_t9 = 2.0 * n992;
+    let n1145 = f4_7_t6 + (f4_1_t24 + f4_7_t8 + f4_7_t9);
+    let f4_7_t10 = 2.0 * f4_1_t23;
+    let f4_7_t11 = 2.0 * n984;
+    let n1152 = f4_7_t7 + (f4_7_t3 + (f4_1_t22 + f4_7_t10 - f4_7_t11));
+    let f4_7_5 = f4_4_t6 + n1154;
+    let f4_8_1 = f4_7_t1 + f4_7_t4;
+    let n1213 = f4_7_t6 + (f4_7_t9 + (f4_1_t24 + f4_1_t25)) - w4_1 * f4_1_t4;
+    let n1272 = f4_4_t1 + f4_4_t5;
+    let n1283 = f4_1_t4 * f4_1_t7
+        + (f4_7_t11 - (f4_1_t22 + f4_1_t23) - f4_7_t3 - f4_7_t7);
+    let f4_9_3 = wd4_1 + (f4_1_t14 - f4_4_t3);
+    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t9;
+    let f4_10_1 = w4_3 * f4_1_t6 + f4_1_t6 * f4_1_t10;
+    let n1344 = f4_7_t7 + (f4_1_t21 + f4_7_t10 - f4_7_t11);
+    let n1345 = f4_7_t8 + f4_7_t9;
+    let n1351 = e4_0 * f4_10_0 + e4_1 * f4_10_1;
+    let n3158 = a4_1 * f4_1_1;
+    let n3195 = a4_10 * f4_10_0;
+    let n3196 = a4_10 * f4_10_1;
+    store(&a[417], e4_1);
+    store(&a[418], e4_2);
+    store(&a[444], f4_1_1);
+    store(&a[454], f4_4_t4);
+    store(&a[456], f4_4_2);
+    store(&a[457], n1042);
+    store(&a[459], n1051);
+    store(&a[466], f4_6_t1);
+    store(&a[467], f4_6_0);
+    store(&a[469], f4_6_2);
+    store(&a[472], n1130);
+    store(&a[474], f4_7_3);
+    store(&a[475], n1145);
+    store(&a[476], n1152);
+    store(&a[482], f4_7_5);
+    store(&a[483], f4_8_1);
+    store(&a[485], n1213);
+    store(&a[494], n1272);
+    store(&a[495], n1283);
+    store(&a[497], f4_9_3);
+    store(&a[503], n1344);
+    store(&a[504], n1345);
+    store(&a[508], n1351);
+    store(&a[906], n3158);
+    store(&a[918], n3195);
+    store(&a[919], n3196);
+}
+/// Task 27 `f_4^1..10+F_4+…`: 71 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_1 = load(&a[149]);
+    let a4_2 = load(&a[150]);
+    let a4_3 = load(&a[151]);
+    let a4_4 = load(&a[152]);
+    let a4_5 = load(&a[153]);
+    let a4_6 = load(&a[154]);
+    let a4_7 = load(&a[155]);
+    let a4_8 = load(&a[156]);
+    let a4_9 = load(&a[157]);
+    let a4_10 = load(&a[158]);
+    let qddr4 = load(&a[274]);
+    let wd3_1 = load(&a[334]);
+    let w4_1 = load(&a[402]);
+    let w4_5 = load(&a[405]);
+    let w4_2 = load(&a[406]);
+    let wd4_2 = load(&a[411]);
+    let wd4_0 = load(&a[412]);
+    let wd4_3 = load(&a[414]);
+    let e4_0 = load(&a[416]);
+    let f4_1_t1 = load(&a[422]);
+    let f4_1_t2 = load(&a[423]);
+    let f4_1_t3 = load(&a[424]);
+    let f4_1_t5 = load(&a[426]);
+    let f4_1_t6 = load(&a[427]);
+    let f4_1_t7 = load(&a[428]);
+    let f4_1_t8 = load(&a[429]);
+    let f4_1_t9 = load(&a[430]);
+    let f4_1_t17 = load(&a[437]);
+    let f4_4_t5 = load(&a[455]);
+    let n1061 = load(&a[462]);
+    let n1225 = load(&a[486]);
+    let f4_1_t11 = f4_1_t2 * f4_1_t7;
+    let f4_1_t12 = w4_1 * f4_1_t3;
+    let f4_1_t13 = f4_1_t11 + f4_1_t12;
+    let f4_1_t16 = f4_1_t1 * f4_1_t8;
+    let f4_1_t18 = f4_1_t2 * f4_1_t9;
+    let f4_1_t19 = f4_1_t5 * f4_1_t7;
+    let f4_1_t20 = w4_1 * f4_1_t6;
+    let f4_1_2 = f4_1_t16 - f4_1_t17;
+    let f4_1_0 = wd4_0 + f4_1_t13;
+    let n998 = e4_0 * f4_1_0;
+    let f4_2_t1 = w4_1 * f4_1_t1;
+    let f4_2_0 = f4_1_t11 - f4_1_t12;
+    let f4_2_2 = f4_1_t17 + f4_2_t1;
+    let n1010 = e4_0 * f4_2_0;
+    let f4_3_t1 = w4_2 * f4_1_t2;
+    let f4_3_0 = f4_1_t12 + f4_3_t1;
+    let f4_3_2 = wd4_2 + (f4_1_t16 + f4_1_t17);
+    let f4_4_1 = wd4_0 + (f4_3_t1 + (f4_1_t11 + 2.0 * f4_1_t12));
+    let f4_5_1 = n1061 - f4_4_t5;
+    let f4_5_t3 = 2.0 * f4_1_t17;
+    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t16 + f4_5_t3));
+    let f4_6_1 = wd4_2 + (f4_1_t16 - f4_2_t1);
+    let f4_7_4 = wd4_2 + f4_5_t3;
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_8_t2 = f4_1_t18 + 2.0 * f4_1_t19;
+    let f4_8_2 = f4_1_t6 * f4_1_t8 - (f4_8_t1 + (f4_1_t20 + f4_8_t2)) + n1225;
+    let f4_8_3 = f4_2_t1 - f4_1_t16 + (wd3_1 - qddr4);
+    let f4_9_t2 = 2.0 * f4_1_t20;
+    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t18 + f4_1_t19 + f4_9_t2) - w4_2 * f4_1_t5);
+    let f4_9_4 = f4_3_t1 - f4_1_t11 - wd4_0;
+    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
+    let n3157 = a4_1 * f4_1_0;
+    let n3160 = a4_2 * f4_2_0;
+    let n3163 = a4_3 * f4_3_0;
+    let n3174 = a4_6 * f4_6_1;
+    let n3180 = a4_7 * f4_7_4;
+    let n3184 = a4_8 * f4_8_2;
+    let n3185 = a4_8 * f4_8_3;
+    let n3189 = a4_9 * f4_9_1;
+    let n3193 = a4_9 * f4_9_4;
+    let n3197 = a4_10 * f4_10_3;
+    let n3205 = a4_3 * f4_3_2 + (a4_1 * f4_1_2 + a4_2 * f4_2_2);
+    let n3207 = a4_4 * f4_4_1 + a4_5 * f4_5_1;
+    store(&a[432], f4_1_t12);
+    store(&a[433], f4_1_t13);
+    store(&a[445], f4_1_2);
+    store(&a[446], n998);
+    store(&a[448], f4_2_2);
+    store(&a[449], n1010);
+    store(&a[450], f4_3_t1);
+    store(&a[451], f4_3_0);
+    store(&a[452], f4_3_2);
+    store(&a[458], f4_4_1);
+    store(&a[463], f4_5_1);
+    store(&a[464], f4_5_0);
+    store(&a[468], f4_6_1);
+    store(&a[481], f4_7_4);
+    store(&a[487], f4_8_2);
+    store(&a[488], f4_8_3);
+    store(&a[496], f4_9_1);
+    store(&a[498], f4_9_4);
+    store(&a[505], f4_10_3);
+    store(&a[905], n3157);
+    store(&a[907], n3160);
+    store(&a[908], n3163);
+    store(&a[910], n3174);
+    store(&a[911], n3180);
+    store(&a[913], n3184);
+    store(&a[914], n3185);
+    store(&a[916], n3189);
+    store(&a[917], n3193);
+    store(&a[920], n3197);
+    store(&a[921], n3205);
+    store(&a[922], n3207);
+}
+/// Task 28 `f_5^1,3..8,10+…`: 32 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_8 = load(&a[166]);
+    let v5_0 = load(&a[514]);
+    let v5_t8 = load(&a[523]);
+    let v5_t9 = load(&a[524]);
+    let v5_t10 = load(&a[526]);
+    let w5_0 = load(&a[529]);
+    let w5_t5 = load(&a[531]);
+    let w5_t8 = load(&a[541]);
+    let w5_t9 = load(&a[542]);
+    let w5_2 = load(&a[546]);
+    let f5_1_t3 = load(&a[567]);
+    let f5_1_t4 = load(&a[568]);
+    let f5_1_t7 = load(&a[571]);
+    let w6_5 = load(&a[573]);
+    let v5_4 = v5_t8 - v5_t9;
+    let v5_5 = -v5_t10;
+    let w5_4 = w5_t8 - w5_t9;
+    let f5_1_t1 = 0.5 * v5_0;
+    let f5_1_t5 = 0.5 * v5_4;
+    let f5_1_t6 = 0.5 * v5_5;
+    let f5_1_t11 = w5_2 * f5_1_t1;
+    let f5_1_t12 = f5_1_t3 * f5_1_t7;
+    let f5_1_t13 = w5_t5 * f5_1_t1;
+    let f5_1_t16 = w5_2 * f5_1_t5;
+    let n1549 = w5_t5 * f5_1_t6;
+    let n1556 = w5_2 * f5_1_t4;
+    let f5_1_t17 = f5_1_t6 * f5_1_t7;
+    let f5_1_t18 = f5_1_t1 * w6_5;
+    let f5_1_t19 = w5_0 * f5_1_t5;
+    let f5_3_1 = f5_1_t12 - f5_1_t11;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_5_t1 = f5_1_t1 * f5_1_t7;
+    let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
+    let f5_5_1 = f5_5_t1 + (f5_5_t2 - f5_4_t2);
+    let f5_6_t2 = 2.0 * f5_1_t13;
+    let f5_6_t3 = 2.0 * f5_1_t11;
+    let f5_7_t1 = w5_4 * f5_1_t1;
+    let f5_9_2 = w5_0 * f5_1_t4 + f5_1_t4 * f5_1_t7;
+    let f5_10_2 = w5_4 * f5_1_t4 + f5_1_t4 * w6_5;
+    let n3080 = a5_8 * f5_9_2;
+    store(&a[525], v5_4);
+    store(&a[543], w5_4);
+    store(&a[569], f5_1_t5);
+    store(&a[570], f5_1_t6);
+    store(&a[576], f5_1_t11);
+    store(&a[577], f5_1_t12);
+    store(&a[578], f5_1_t13);
+    store(&a[581], f5_1_t16);
+    store(&a[582], n1549);
+    store(&a[583], n1556);
+    store(&a[584], f5_1_t17);
+    store(&a[585], f5_1_t18);
+    store(&a[587], f5_1_t19);
+    store(&a[592], f5_3_1);
+    store(&a[593], f5_4_t2);
+    store(&a[596], f5_5_t1);
+    store(&a[597], f5_5_t2);
+    store(&a[598], f5_5_1);
+    store(&a[602], f5_6_t2);
+    store(&a[603], f5_6_t3);
+    store(&a[607], f5_7_t1);
+    store(&a[620], f5_9_2);
+    store(&a[634], f5_10_2);
+    store(&a[885], n3080);
+}
+/// Task 29 `w_5..7+f_5^1,6^1,7^1+v_6..7+…`: 28 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[12]);
+    let w4_t5 = load(&a[404]);
+    let v5_t5 = load(&a[516]);
+    let v5_3 = load(&a[521]);
+    let w5_0 = load(&a[529]);
+    let n1425 = load(&a[532]);
+    let n1428 = load(&a[533]);
+    let n1431 = load(&a[534]);
+    let n1433 = load(&a[535]);
+    let w5_t7 = load(&a[537]);
+    let n1452 = load(&a[544]);
+    let w5_2 = load(&a[546]);
+    let f5_1_t2 = load(&a[566]);
+    let X6_02 = load(&a[638]);
+    let X6_00 = load(&a[639]);
+    let v6_t4 = load(&a[645]);
+    let n1925 = load(&a[647]);
+    let w6_2 = load(&a[658]);
+    let w5_t6 = n1425 - n1428 - n1431 + n1433;
+    let w5_3 = w5_t6 - w5_t7;
+    let w5_t10 = w4_t5 + n1452;
+    let f5_1_t9 = w5_2 * f5_1_t2;
+    let v6_t3 = v5_3 * X6_00;
+    let v6_3 = v6_t3 - v6_t4;
+    let v6_t5 = v5_3 * X6_02 + n1925;
+    let v6_4 = -v6_t5;
+    let v6_2 = qd6 + v5_t5;
+    let w6_t1 = w5_0 * X6_02;
+    let w6_t2 = w5_2 * X6_00;
+    let w6_t3 = w5_3 * X6_00;
+    let w6_t4 = w5_t10 * X6_02;
+    let w6_3 = w6_t3 - w6_t4;
+    let w6_t5 = w5_3 * X6_02 + w5_t10 * X6_00;
+    let e6_2 = v6_2 - w6_2;
+    let f6_1_t3 = 0.5 * v6_2;
+    let f6_1_t5 = 0.5 * v6_4;
+    let v7_5 = v6_t5 - 0.088 * v6_2;
+    let w7_t5 = 0.088 * w6_2;
+    let f7_1_t6 = 0.5 * v7_5;
+    let f7_1_t8 = w7_t5 - w6_t5;
+    store(&a[536], w5_t6);
+    store(&a[538], w5_3);
+    store(&a[545], w5_t10);
+    store(&a[574], f5_1_t9);
+    store(&a[644], v6_t3);
+    store(&a[646], v6_3);
+    store(&a[648], v6_t5);
+    store(&a[649], v6_2);
+    store(&a[651], w6_t1);
+    store(&a[652], w6_t2);
+    store(&a[654], w6_t3);
+    store(&a[655], w6_t4);
+    store(&a[656], w6_3);
+    store(&a[657], w6_t5);
+    store(&a[668], e6_2);
+    store(&a[673], f6_1_t3);
+    store(&a[675], f6_1_t5);
+    store(&a[747], v7_5);
+    store(&a[751], w7_t5);
+    store(&a[774], f7_1_t6);
+    store(&a[776], f7_1_t8);
+}
+/// Task 30 `X_7.1`: 8 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let q7 = load(&a[6]);
+    let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
+    let X7_02 = sincos_q7.0;
+    store(&a[741], X7_02);
+}
+/// Task 31 `X_7.2`: 8 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    let q7 = load(&a[6]);
+    let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
+    let X7_00 = sincos_q7.1;
+    store(&a[742], X7_00);
+}
+/// Task 32 `wd_5..7+f_5^7,7^1+w_6..7+v_7+…`: 33 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[12]);
+    let qd_d6 = load(&a[26]);
+    let qdd_d6 = load(&a[33]);
+    let lambda6 = load(&a[40]);
+    let qdr5 = load(&a[275]);
+    let wd4_2 = load(&a[411]);
+    let X5_00 = load(&a[511]);
+    let v5_t1 = load(&a[512]);
+    let v5_t2 = load(&a[513]);
+    let v5_t8 = load(&a[523]);
+    let v5_t9 = load(&a[524]);
+    let wd5_t6 = load(&a[553]);
+    let w6_5 = load(&a[573]);
+    let v6_1 = load(&a[643]);
+    let v6_3 = load(&a[646]);
+    let w6_t1 = load(&a[651]);
+    let w6_t2 = load(&a[652]);
+    let w6_3 = load(&a[656]);
+    let X7_02 = load(&a[741]);
+    let X7_00 = load(&a[742]);
+    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let v6_5 = v5_t9 - v5_t8;
+    let wd5_t2 = qdr5 * (v5_t2 - v5_t1);
+    let wd5_t7 = wd4_2 * X5_00;
+    let wd5_t8 = wd5_t6 + wd5_t7;
+    let f5_7_t7 = wd5_t8 - wd5_t2;
+    let w6_1 = w6_t2 - w6_t1;
+    let wd6_2 = qddr6 + f5_7_t7;
+    let v7_3 = v6_3 * X7_00 - 0.088 * (v6_1 * X7_02) + v6_5 * X7_02;
+    let v7_4 = v6_5 * X7_00 - (v6_3 * X7_02 + 0.088 * (v6_1 * X7_00));
+    let w7_t3 = w6_3 * X7_02 + 0.088 * (w6_1 * X7_00);
+    let w7_t4 = w6_5 * X7_00;
+    let w7_4 = w7_t4 - w7_t3;
+    let n2467 = 0.088 * wd6_2;
+    let f7_1_t4 = 0.5 * v7_3;
+    let f7_1_t5 = 0.5 * v7_4;
+    let f7_1_t9 = w7_t3 - w7_t4;
+    store(&a[547], v6_5);
+    store(&a[549], wd5_t2);
+    store(&a[554], wd5_t7);
+    store(&a[555], wd5_t8);
+    store(&a[614], f5_7_t7);
+    store(&a[653], w6_1);
+    store(&a[662], wd6_2);
+    store(&a[745], v7_3);
+    store(&a[746], v7_4);
+    store(&a[750], w7_4);
+    store(&a[760], n2467);
+    store(&a[772], f7_1_t4);
+    store(&a[773], f7_1_t5);
+    store(&a[777], f7_1_t9);
+}
+/// Task 33 `w_6..7+f_6^1,4,7^1+v_7+…`: 33 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    let q7 = load(&a[6]);
+    let qd7 = load(&a[13]);
+    let q_d7 = load(&a[20]);
+    let qd_d7 = load(&a[27]);
+    let lambda7 = load(&a[41]);
+    let w5_0 = load(&a[529]);
+    let w5_2 = load(&a[546]);
+    let X6_02 = load(&a[638]);
+    let X6_00 = load(&a[639]);
+    let v6_0 = load(&a[640]);
+    let v6_t1 = load(&a[641]);
+    let v6_t2 = load(&a[642]);
+    let v6_1 = load(&a[643]);
+    let v6_2 = load(&a[649]);
+    let w6_t1 = load(&a[651]);
+    let w6_t2 = load(&a[652]);
+    let w6_2 = load(&a[658]);
+    let X7_02 = load(&a[741]);
+    let X7_00 = load(&a[742]);
+    let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
+    let w6_0 = w5_0 * X6_00 + w5_2 * X6_02;
+    let f6_1_t1 = 0.5 * v6_0;
+    let f6_1_t2 = 0.5 * v6_1;
+    let f6_1_t7 = w6_t1 - w6_t2;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t4 = 2.0 * f6_4_t2;
+    let v7_0 = v6_0 * X7_00 + v6_2 * X7_02;
+    let v7_1 = v6_2 * X7_00 - v6_0 * X7_02;
+    let v7_2 = qd7 + (v6_t1 - v6_t2);
+    let w7_0 = w6_0 * X7_00 + w6_2 * X7_02;
+    let w7_t1 = w6_0 * X7_02;
+    let w7_t2 = w6_2 * X7_00;
+    let w7_1 = w7_t2 - w7_t1;
+    let w7_2 = qdr7 + f6_1_t7;
+    let e7_0 = v7_0 - w7_0;
+    let e7_2 = v7_2 - w7_2;
+    let f7_1_t1 = 0.5 * v7_0;
+    let f7_1_t2 = 0.5 * v7_1;
+    let f7_1_t3 = 0.5 * v7_2;
+    let f7_1_t7 = w7_t1 - w7_t2;
+    let f7_1_t10 = w7_2 * f7_1_t2;
+    store(&a[278], qdr7);
+    store(&a[650], w6_0);
+    store(&a[671], f6_1_t1);
+    store(&a[672], f6_1_t2);
+    store(&a[676], f6_1_t7);
+    store(&a[693], f6_4_t2);
+    store(&a[695], f6_4_t4);
+    store(&a[743], v7_0);
+    store(&a[744], v7_1);
+    store(&a[748], w7_0);
+    store(&a[749], w7_1);
+    store(&a[753], w7_2);
+    store(&a[766], e7_0);
+    store(&a[768], e7_2);
+    store(&a[769], f7_1_t1);
+    store(&a[770], f7_1_t2);
+    store(&a[771], f7_1_t3);
+    store(&a[775], f7_1_t7);
+    store(&a[778], f7_1_t10);
+}
+/// Task 34 `wd_4..7+f_5^4..9,6^7+…`: 45 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    let qd7 = load(&a[13]);
+    let qd_d7 = load(&a[27]);
+    let qdd_d7 = load(&a[34]);
+    let lambda7 = load(&a[41]);
+    let a5_6 = load(&a[164]);
+    let a5_7 = load(&a[165]);
+    let a5_8 = load(&a[166]);
+    let a5_9 = load(&a[167]);
+    let qdr4 = load(&a[273]);
+    let qdr6 = load(&a[277]);
+    let X2_00 = load(&a[280]);
+    let wd3_1 = load(&a[334]);
+    let wd3_3 = load(&a[335]);
+    let X4_02 = load(&a[390]);
+    let X4_00 = load(&a[391]);
+    let v4_t1 = load(&a[394]);
+    let v4_t2 = load(&a[395]);
+    let wd4_2 = load(&a[411]);
+    let w5_t5 = load(&a[531]);
+    let wd5_2 = load(&a[558]);
+    let wd5_0 = load(&a[559]);
+    let f5_1_t2 = load(&a[566]);
+    let f5_1_t9 = load(&a[574]);
+    let f5_4_t2 = load(&a[593]);
+    let f5_5_t1 = load(&a[596]);
+    let f5_5_t2 = load(&a[597]);
+    let X6_02 = load(&a[638]);
+    let X6_00 = load(&a[639]);
+    let v6_0 = load(&a[640]);
+    let X7_02 = load(&a[741]);
+    let X7_00 = load(&a[742]);
+    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
+    let wd4_4 = qdr4 * (v4_t2 - v4_t1)
+        + (9.81 * (X2_00 * X4_00) - (wd3_3 * X4_02 + 0.0825 * (wd3_1 * X4_00)));
+    let wd5_t9 = 0.0825 * wd4_2;
+    let wd5_5 = wd4_4 - wd5_t9;
+    let f5_4_t1 = w5_t5 * f5_1_t2;
+    let f5_4_t3 = 2.0 * f5_4_t1;
+    let f5_4_2 = f5_4_t3 + 2.0 * f5_4_t2;
+    let f5_5_t3 = 2.0 * f5_1_t9;
+    let f5_5_2 = wd5_0 - f5_5_t3;
+    let f5_6_0 = -2.0 * f5_4_t1 - f5_5_t2;
+    let f5_7_3 = f5_4_t3 - f5_5_t2;
+    let n1719 = wd5_t9 - wd4_4;
+    let f5_8_4 = f5_5_t1 - (f5_4_t2 + f5_5_t2);
+    let f5_9_5 = f5_5_t1 + (f5_4_t3 - f5_4_t2);
+    let wd6_t1 = qdr6 * v6_0;
+    let wd6_t3 = wd5_2 * X6_00 - wd5_0 * X6_02;
+    let n1966 = wd5_5 * X6_02;
+    let wd6_1 = wd6_t3 - wd6_t1;
+    let f6_7_t9 = wd6_t1 - wd6_t3;
+    let n2450 = 0.088 * (wd6_1 * X7_02);
+    let n2459 = 0.088 * (wd6_1 * X7_00);
+    let wd7_2 = qddr7 + f6_7_t9;
+    let n3071 = a5_6 * f5_6_0;
+    let n3076 = a5_7 * f5_7_3;
+    let n3085 = a5_8 * f5_8_4;
+    let n3093 = a5_9 * f5_9_5;
+    store(&a[415], wd4_4);
+    store(&a[557], wd5_5);
+    store(&a[594], f5_4_2);
+    store(&a[599], f5_5_t3);
+    store(&a[600], f5_5_2);
+    store(&a[601], f5_6_0);
+    store(&a[609], f5_7_3);
+    store(&a[613], n1719);
+    store(&a[621], f5_8_4);
+    store(&a[628], f5_9_5);
+    store(&a[660], n1966);
+    store(&a[664], wd6_1);
+    store(&a[717], f6_7_t9);
+    store(&a[756], n2450);
+    store(&a[758], n2459);
+    store(&a[762], wd7_2);
+    store(&a[882], n3071);
+    store(&a[884], n3076);
+    store(&a[886], n3085);
+    store(&a[888], n3093);
+}
+/// Task 35 `f_4^5,7..10+adot_4^8..10+F_4+…`: 44 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_4 = load(&a[152]);
+    let a4_5 = load(&a[153]);
+    let a4_6 = load(&a[154]);
+    let a4_7 = load(&a[155]);
+    let a4_8 = load(&a[156]);
+    let a4_9 = load(&a[157]);
+    let a4_10 = load(&a[158]);
+    let v4_3 = load(&a[396]);
+    let v4_t3 = load(&a[397]);
+    let v4_5 = load(&a[398]);
+    let w4_3 = load(&a[403]);
+    let w4_t5 = load(&a[404]);
+    let w4_5 = load(&a[405]);
+    let wd4_5 = load(&a[410]);
+    let wd4_0 = load(&a[412]);
+    let wd4_4 = load(&a[415]);
+    let e4_0 = load(&a[416]);
+    let e4_2 = load(&a[418]);
+    let f4_1_t3 = load(&a[424]);
+    let f4_1_t8 = load(&a[429]);
+    let f4_1_t12 = load(&a[432]);
+    let f4_1_t13 = load(&a[433]);
+    let f4_3_t1 = load(&a[450]);
+    let f4_4_t4 = load(&a[454]);
+    let f4_4_2 = load(&a[456]);
+    let f4_5_t1 = load(&a[460]);
+    let n1060 = load(&a[461]);
+    let f4_6_t1 = load(&a[466]);
+    let f4_6_0 = load(&a[467]);
+    let f4_7_t2 = load(&a[470]);
+    let f4_7_t5 = load(&a[471]);
+    let n1130 = load(&a[472]);
+    let f4_7_3 = load(&a[474]);
+    let f4_7_5 = load(&a[482]);
+    let n1213 = load(&a[485]);
+    let f4_8_3 = load(&a[488]);
+    let n1272 = load(&a[494]);
+    let n1283 = load(&a[495]);
+    let f4_9_3 = load(&a[497]);
+    let n1344 = load(&a[503]);
+    let n1345 = load(&a[504]);
+    let n3185 = load(&a[914]);
+    let n3195 = load(&a[918]);
+    let n3197 = load(&a[920]);
+    let e4_3 = v4_3 - w4_3;
+    let e4_4 = w4_t5 - v4_t3;
+    let e4_5 = v4_5 - w4_5;
+    let f4_5_t2 = f4_1_t3 * f4_1_t8;
+    let f4_5_2 = wd4_0 + (f4_1_t13 + (f4_5_t2 - f4_3_t1));
+    let f4_7_0 = f4_7_t5 + n1130;
+    let f4_8_4 = f4_6_t1 + (n1060 - f4_5_t1);
+    let f4_8_0 = wd4_5 + n1213;
+    let f4_8_5 = wd4_0 + (f4_1_t12 - f4_5_t2);
+    let n1231 = e4_0 * f4_8_0;
+    let n1236 = e4_3 * f4_8_3;
+    let f4_9_t1 = f4_7_t2 + f4_7_t5;
+    let f4_9_5 = f4_4_t4 - n1272;
+    let f4_9_0 = n1283 - wd4_4;
+    let n1297 = e4_0 * f4_9_0;
+    let n1300 = e4_2 * f4_9_t1;
+    let n1307 = e4_5 * f4_9_5;
+    let f4_10_4 = wd4_4 + n1344;
+    let f4_10_5 = wd4_5 + n1345;
+    let n1354 = e4_4 * f4_10_4;
+    let n3181 = a4_7 * f4_7_5;
+    let n3187 = a4_8 * f4_8_5;
+    let n3208 = a4_4 * f4_4_2 + a4_5 * f4_5_2;
+    let n3218 = a4_7 * f4_7_3 + n3185;
+    let n3223 = a4_9 * f4_9_3 + n3197;
+    let n3225 = a4_9 * f4_9_5 + a4_10 * f4_10_5;
+    let n3226 = a4_8 * f4_8_0 + (a4_6 * f4_6_0 + a4_7 * f4_7_0)
+        + (a4_9 * f4_9_0 + n3195);
+    store(&a[419], e4_3);
+    store(&a[420], e4_4);
+    store(&a[421], e4_5);
+    store(&a[465], f4_5_2);
+    store(&a[473], f4_7_0);
+    store(&a[484], f4_8_4);
+    store(&a[489], f4_8_5);
+    store(&a[490], n1231);
+    store(&a[492], n1236);
+    store(&a[493], f4_9_t1);
+    store(&a[499], n1297);
+    store(&a[501], n1300);
+    store(&a[502], n1307);
+    store(&a[506], f4_10_4);
+    store(&a[507], f4_10_5);
+    store(&a[509], n1354);
+    store(&a[912], n3181);
+    store(&a[915], n3187);
+    store(&a[923], n3208);
+    store(&a[925], n3218);
+    store(&a[926], n3223);
+    store(&a[927], n3225);
+    store(&a[928], n3226);
+}
+/// Task 36 `adot_4^1..2,4,8..9+F_4+…`: 47 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_1 = load(&a[79]);
+    let p4_2 = load(&a[80]);
+    let p4_4 = load(&a[82]);
+    let a4_2 = load(&a[150]);
+    let a4_3 = load(&a[151]);
+    let a4_4 = load(&a[152]);
+    let a4_6 = load(&a[154]);
+    let a4_7 = load(&a[155]);
+    let a4_8 = load(&a[156]);
+    let a4_9 = load(&a[157]);
+    let wd4_1 = load(&a[413]);
+    let wd4_4 = load(&a[415]);
+    let e4_0 = load(&a[416]);
+    let e4_1 = load(&a[417]);
+    let e4_2 = load(&a[418]);
+    let n967 = load(&a[436]);
+    let f4_1_1 = load(&a[444]);
+    let f4_1_2 = load(&a[445]);
+    let n998 = load(&a[446]);
+    let f4_2_2 = load(&a[448]);
+    let n1010 = load(&a[449]);
+    let n1042 = load(&a[457]);
+    let f4_4_1 = load(&a[458]);
+    let n1051 = load(&a[459]);
+    let f4_6_2 = load(&a[469]);
+    let n1145 = load(&a[475]);
+    let n1152 = load(&a[476]);
+    let n1153 = load(&a[477]);
+    let f4_8_1 = load(&a[483]);
+    let f4_8_2 = load(&a[487]);
+    let n1231 = load(&a[490]);
+    let f4_9_t1 = load(&a[493]);
+    let f4_9_1 = load(&a[496]);
+    let n3158 = load(&a[906]);
+    let n3174 = load(&a[910]);
+    let n3184 = load(&a[913]);
+    let n3189 = load(&a[916]);
+    let n3196 = load(&a[919]);
+    let n3205 = load(&a[921]);
+    let n3207 = load(&a[922]);
+    let n3208 = load(&a[923]);
+    let adot4_1_t1 = e4_1 * f4_1_1;
+    let adot4_1 = -(p4_1 * (n998 + adot4_1_t1 + e4_2 * f4_1_2));
+    let f4_2_1 = wd4_1 + n967;
+    let adot4_2 = -(p4_2 * (n1010 + e4_1 * f4_2_1 + e4_2 * f4_2_2));
+    let f4_4_0 = wd4_1 + n1042;
+    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + n1051));
+    let f4_7_1 = n1153 - n1145;
+    let f4_7_2 = wd4_4 + n1152;
+    let n1235 = n1231 + e4_1 * f4_8_1 + e4_2 * f4_8_2;
+    let n1298 = e4_1 * f4_9_1;
+    let n3167 = a4_4 * f4_4_0;
+    let n3210 = n3158 + a4_2 * f4_2_1 - a4_3 * f4_1_1 + n3207;
+    let n3227 = a4_8 * f4_8_1 + (n3174 + a4_7 * f4_7_1) + (n3189 + n3196);
+    let n3234 = n3205 + n3208
+        + (n3184 + (a4_6 * f4_6_2 + a4_7 * f4_7_2) - a4_9 * f4_9_t1);
+    store(&a[447], adot4_1_t1);
+    store(&a[479], f4_7_1);
+    store(&a[480], f4_7_2);
+    store(&a[491], n1235);
+    store(&a[500], n1298);
+    store(&a[909], n3167);
+    store(&a[924], n3210);
+    store(&a[929], n3227);
+    store(&a[930], n3234);
+    store(&a[226], adot4_1);
+    store(&a[227], adot4_2);
+    store(&a[229], adot4_4);
+}
+/// Task 37 `adot_4^3,5..7`: 33 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_3 = load(&a[81]);
+    let p4_5 = load(&a[83]);
+    let p4_6 = load(&a[84]);
+    let p4_7 = load(&a[85]);
+    let e4_0 = load(&a[416]);
+    let e4_1 = load(&a[417]);
+    let e4_2 = load(&a[418]);
+    let e4_3 = load(&a[419]);
+    let e4_4 = load(&a[420]);
+    let e4_5 = load(&a[421]);
+    let adot4_1_t1 = load(&a[447]);
+    let f4_3_0 = load(&a[451]);
+    let f4_3_2 = load(&a[452]);
+    let f4_5_1 = load(&a[463]);
+    let f4_5_0 = load(&a[464]);
+    let f4_5_2 = load(&a[465]);
+    let f4_6_0 = load(&a[467]);
+    let f4_6_1 = load(&a[468]);
+    let f4_6_2 = load(&a[469]);
+    let f4_7_0 = load(&a[473]);
+    let f4_7_3 = load(&a[474]);
+    let f4_7_1 = load(&a[479]);
+    let f4_7_2 = load(&a[480]);
+    let f4_7_4 = load(&a[481]);
+    let f4_7_5 = load(&a[482]);
+    let adot4_3 = -(p4_3 * (e4_0 * f4_3_0 - adot4_1_t1 + e4_2 * f4_3_2));
+    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
+    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
+    let adot4_7 = -(p4_7
+        * (e4_0 * f4_7_0 + e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e4_4 * f4_7_4
+            + e4_5 * f4_7_5));
+    store(&a[228], adot4_3);
+    store(&a[230], adot4_5);
+    store(&a[231], adot4_6);
+    store(&a[232], adot4_7);
+}
+/// Task 38 `wd_5,7+f_6^1,5,7..10+…`: 46 operations (estimate).
+pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_9 = load(&a[177]);
+    let a6_10 = load(&a[178]);
+    let qdr5 = load(&a[275]);
+    let wd4_5 = load(&a[410]);
+    let wd4_3 = load(&a[414]);
+    let sin_q5 = load(&a[510]);
+    let X5_00 = load(&a[511]);
+    let v5_t6 = load(&a[519]);
+    let v5_t7 = load(&a[520]);
+    let w5_4 = load(&a[543]);
+    let v6_5 = load(&a[547]);
+    let wd5_t3 = load(&a[550]);
+    let wd5_t4 = load(&a[551]);
+    let n1489 = load(&a[556]);
+    let w6_5 = load(&a[573]);
+    let v6_0 = load(&a[640]);
+    let v6_3 = load(&a[646]);
+    let w6_0 = load(&a[650]);
+    let w6_1 = load(&a[653]);
+    let w6_t3 = load(&a[654]);
+    let w6_t4 = load(&a[655]);
+    let w6_3 = load(&a[656]);
+    let w6_2 = load(&a[658]);
+    let f6_1_t2 = load(&a[672]);
+    let f6_1_t3 = load(&a[673]);
+    let f6_1_t5 = load(&a[675]);
+    let f6_1_t7 = load(&a[676]);
+    let f6_4_t4 = load(&a[695]);
+    let X7_02 = load(&a[741]);
+    let X7_00 = load(&a[742]);
+    let wd5_4 = qdr5 * (v5_t7 - v5_t6)
+        + (-0.384 * wd5_t3 - 0.0825 * n1489 + 0.384 * wd5_t4 - wd4_3 * sin_q5
+            - wd4_5 * X5_00);
+    let e6_0 = v6_0 - w6_0;
+    let f6_1_t4 = 0.5 * v6_3;
+    let f6_1_t6 = 0.5 * v6_5;
+    let f6_1_t8 = w6_t4 - w6_t3;
+    let f6_1_t16 = w6_1 * f6_1_t6;
+    let f6_1_t17 = f6_1_t3 * f6_1_t8;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let f6_5_1 = f6_5_t2 - f6_4_t4;
+    let f6_7_t3 = w6_3 * f6_1_t3;
+    let f6_7_0 = f6_1_t5 * f6_1_t7 + w6_1 * f6_1_t5;
+    let f6_7_t6 = 2.0 * (w6_2 * f6_1_t4);
+    let f6_7_t8 = 2.0 * (w6_0 * f6_1_t6);
+    let f6_8_t1 = w6_5 * f6_1_t2;
+    let n2224 = f6_1_t6 * f6_1_t7;
+    let n2297 = 2.0 * f6_1_t16;
+    let f6_10_0 = w6_5 * f6_1_t5 + w5_4 * f6_1_t5;
+    let f6_10_1 = w6_3 * f6_1_t6 + f6_1_t6 * f6_1_t8;
+    let n2350 = f6_7_t3 + (f6_1_t17 + f6_7_t6 - f6_7_t8);
+    let n2452 = wd5_4 * X7_02;
+    let n2462 = wd5_4 * X7_00;
+    let n2977 = a6_9 * f6_7_0;
+    let n2982 = a6_10 * f6_10_0;
+    let n2983 = a6_10 * f6_10_1;
+    store(&a[562], wd5_4);
+    store(&a[666], e6_0);
+    store(&a[674], f6_1_t4);
+    store(&a[677], f6_1_t8);
+    store(&a[681], f6_1_t16);
+    store(&a[683], f6_1_t17);
+    store(&a[700], f6_5_t2);
+    store(&a[701], f6_5_1);
+    store(&a[712], f6_7_t3);
+    store(&a[713], f6_7_0);
+    store(&a[715], f6_7_t6);
+    store(&a[716], f6_7_t8);
+    store(&a[722], f6_8_t1);
+    store(&a[723], n2224);
+    store(&a[732], n2297);
+    store(&a[736], f6_10_0);
+    store(&a[737], f6_10_1);
+    store(&a[738], n2350);
+    store(&a[757], n2452);
+    store(&a[759], n2462);
+    store(&a[863], n2977);
+    store(&a[865], n2982);
+    store(&a[866], n2983);
+}
+/// Task 39 `wd_5..7+f_6^1,4,7^1..2,4..5+F_6..7+…`: 44 operations (estimate).
+pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_4 = load(&a[172]);
+    let a7_1 = load(&a[179]);
+    let a7_2 = load(&a[180]);
+    let a7_3 = load(&a[181]);
+    let qdr5 = load(&a[275]);
+    let qdr6 = load(&a[277]);
+    let qdr7 = load(&a[278]);
+    let wd4_5 = load(&a[410]);
+    let wd4_1 = load(&a[413]);
+    let wd4_3 = load(&a[414]);
+    let sin_q5 = load(&a[510]);
+    let X5_00 = load(&a[511]);
+    let v5_4 = load(&a[525]);
+    let wd5_t6 = load(&a[553]);
+    let wd5_t7 = load(&a[554]);
+    let wd5_2 = load(&a[558]);
+    let wd5_0 = load(&a[559]);
+    let X6_02 = load(&a[638]);
+    let X6_00 = load(&a[639]);
+    let v6_1 = load(&a[643]);
+    let w6_1 = load(&a[653]);
+    let wd6_2 = load(&a[662]);
+    let f6_1_t3 = load(&a[673]);
+    let X7_02 = load(&a[741]);
+    let X7_00 = load(&a[742]);
+    let v7_1 = load(&a[744]);
+    let v7_3 = load(&a[745]);
+    let v7_4 = load(&a[746]);
+    let w7_0 = load(&a[748]);
+    let w7_1 = load(&a[749]);
+    let f7_1_t1 = load(&a[769]);
+    let f7_1_t3 = load(&a[771]);
+    let f7_1_t10 = load(&a[778]);
+    let wd5_3 = qdr5 * v5_4
+        + (-0.384 * wd5_t6 - 0.0825 * (wd4_1 * sin_q5) - 0.384 * wd5_t7 + wd4_3 * X5_00
+            - wd4_5 * sin_q5);
+    let n1965 = wd5_3 * X6_00;
+    let n1968 = wd5_3 * X6_02;
+    let wd6_0 = qdr6 * v6_1 + (wd5_0 * X6_00 + wd5_2 * X6_02);
+    let f6_1_t10 = w6_1 * f6_1_t3;
+    let f6_4_1 = wd6_0 + 2.0 * f6_1_t10;
+    let n2437 = qdr7 * v7_4;
+    let n2438 = qdr7 * v7_3;
+    let wd7_0 = qdr7 * v7_1 + (wd6_0 * X7_00 + wd6_2 * X7_02);
+    let e7_1 = v7_1 - w7_1;
+    let f7_1_t11 = w7_1 * f7_1_t3;
+    let f7_1_0 = wd7_0 + (f7_1_t11 - f7_1_t10);
+    let f7_2_t1 = w7_1 * f7_1_t1;
+    let f7_3_0 = f7_1_t10 + f7_1_t11;
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    let f7_4_t4 = 2.0 * f7_4_t2;
+    let n2594 = -2.0 * f7_4_t2;
+    let n2911 = a7_3 * f7_3_0 + (a7_1 * f7_1_0 - a7_2 * f7_3_0);
+    let n2956 = a6_4 * f6_4_1;
+    store(&a[561], wd5_3);
+    store(&a[659], n1965);
+    store(&a[661], n1968);
+    store(&a[663], wd6_0);
+    store(&a[679], f6_1_t10);
+    store(&a[699], f6_4_1);
+    store(&a[754], n2437);
+    store(&a[755], n2438);
+    store(&a[763], wd7_0);
+    store(&a[767], e7_1);
+    store(&a[779], f7_1_t11);
+    store(&a[782], f7_1_0);
+    store(&a[783], f7_2_t1);
+    store(&a[784], f7_3_0);
+    store(&a[790], f7_4_t4);
+    store(&a[794], n2594);
+    store(&a[845], n2911);
+    store(&a[857], n2956);
+}
+/// Task 40 `f_5^1..2,4,6..10+adot_5^1+…`: 46 operations (estimate).
+pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_1 = load(&a[89]);
+    let a5_1 = load(&a[159]);
+    let v5_0 = load(&a[514]);
+    let v5_t5 = load(&a[516]);
+    let w5_0 = load(&a[529]);
+    let w5_t5 = load(&a[531]);
+    let w5_t6 = load(&a[536]);
+    let w5_t7 = load(&a[537]);
+    let w5_3 = load(&a[538]);
+    let w5_4 = load(&a[543]);
+    let wd5_t2 = load(&a[549]);
+    let wd5_t8 = load(&a[555]);
+    let wd5_0 = load(&a[559]);
+    let e5_2 = load(&a[565]);
+    let f5_1_t2 = load(&a[566]);
+    let f5_1_t3 = load(&a[567]);
+    let f5_1_t6 = load(&a[570]);
+    let w6_5 = load(&a[573]);
+    let f5_1_t9 = load(&a[574]);
+    let f5_1_t11 = load(&a[576]);
+    let f5_1_t12 = load(&a[577]);
+    let f5_1_t13 = load(&a[578]);
+    let f5_1_t16 = load(&a[581]);
+    let n1549 = load(&a[582]);
+    let n1556 = load(&a[583]);
+    let f5_1_t17 = load(&a[584]);
+    let f5_6_t3 = load(&a[603]);
+    let wd5_1 = wd5_t2 - wd5_t8;
+    let e5_0 = v5_0 - w5_0;
+    let e5_1 = w5_t5 - v5_t5;
+    let f5_1_t8 = w5_t7 - w5_t6;
+    let f5_1_t10 = w5_t5 * f5_1_t3;
+    let f5_1_t14 = w5_0 * f5_1_t2;
+    let f5_1_t15 = w5_4 * f5_1_t3;
+    let f5_1_t20 = w5_0 * f5_1_t3;
+    let f5_1_1 = f5_1_t11 + f5_1_t20;
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    let f5_1_0 = wd5_0 - (f5_1_t9 + f5_1_t10);
+    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + e5_1 * f5_1_1 + e5_2 * f5_1_2));
+    let f5_2_1 = wd5_1 + (f5_1_t11 + f5_1_t12);
+    let f5_4_1 = wd5_0 - 2.0 * f5_1_t10;
+    let n1653 = f5_1_t12 + f5_6_t3;
+    let f5_7_t3 = w5_3 * f5_1_t3;
+    let f5_7_t6 = f5_1_t3 * f5_1_t8 + 2.0 * n1556;
+    let n1715 = f5_7_t3 + (f5_1_t17 + f5_7_t6 - w5_0 * f5_1_t6);
+    let n1718 = f5_1_t20 - f5_1_t12;
+    let f5_8_t1 = f5_1_t3 * w6_5;
+    let f5_8_t3 = 2.0 * f5_1_t16;
+    let f5_8_t4 = 2.0 * n1549;
+    let n1777 = f5_8_t3 - f5_1_t15 + f5_8_t4 - f5_8_t1;
+    let f5_9_3 = wd5_1 + f5_6_t3;
+    let f5_10_1 = w5_3 * f5_1_t6 + f5_1_t6 * f5_1_t8;
+    let n1892 = -2.0 * f5_1_t16 - f5_8_t4;
+    let n3057 = a5_1 * f5_1_1;
+    store(&a[560], wd5_1);
+    store(&a[563], e5_0);
+    store(&a[564], e5_1);
+    store(&a[572], f5_1_t8);
+    store(&a[575], f5_1_t10);
+    store(&a[579], f5_1_t14);
+    store(&a[580], f5_1_t15);
+    store(&a[588], f5_1_t20);
+    store(&a[589], f5_1_2);
+    store(&a[590], f5_1_0);
+    store(&a[591], f5_2_1);
+    store(&a[595], f5_4_1);
+    store(&a[604], n1653);
+    store(&a[608], f5_7_t3);
+    store(&a[610], f5_7_t6);
+    store(&a[611], n1715);
+    store(&a[612], n1718);
+    store(&a[619], f5_8_t1);
+    store(&a[622], f5_8_t3);
+    store(&a[623], f5_8_t4);
+    store(&a[624], n1777);
+    store(&a[631], f5_9_3);
+    store(&a[633], f5_10_1);
+    store(&a[635], n1892);
+    store(&a[881], n3057);
+    store(&a[236], adot5_1);
+}
+/// Task 41 `f_5^1..8+adot_5^2..5,7..8+F_5`: 71 operations (estimate).
+pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_2 = load(&a[90]);
+    let p5_3 = load(&a[91]);
+    let p5_4 = load(&a[92]);
+    let p5_5 = load(&a[93]);
+    let a5_1 = load(&a[159]);
+    let a5_2 = load(&a[160]);
+    let a5_3 = load(&a[161]);
+    let a5_4 = load(&a[162]);
+    let a5_5 = load(&a[163]);
+    let a5_6 = load(&a[164]);
+    let a5_7 = load(&a[165]);
+    let a5_8 = load(&a[166]);
+    let a5_9 = load(&a[167]);
+    let a5_10 = load(&a[168]);
+    let wd5_2 = load(&a[558]);
+    let wd5_1 = load(&a[560]);
+    let wd5_3 = load(&a[561]);
+    let wd5_4 = load(&a[562]);
+    let e5_0 = load(&a[563]);
+    let e5_1 = load(&a[564]);
+    let e5_2 = load(&a[565]);
+    let f5_1_t9 = load(&a[574]);
+    let f5_1_t10 = load(&a[575]);
+    let f5_1_t12 = load(&a[577]);
+    let f5_1_t13 = load(&a[578]);
+    let f5_1_t14 = load(&a[579]);
+    let f5_1_t20 = load(&a[588]);
+    let f5_1_2 = load(&a[589]);
+    let f5_1_0 = load(&a[590]);
+    let f5_2_1 = load(&a[591]);
+    let f5_3_1 = load(&a[592]);
+    let f5_4_2 = load(&a[594]);
+    let f5_4_1 = load(&a[595]);
+    let f5_5_1 = load(&a[598]);
+    let f5_5_2 = load(&a[600]);
+    let n1653 = load(&a[604]);
+    let n1715 = load(&a[611]);
+    let f5_9_2 = load(&a[620]);
+    let n1777 = load(&a[624]);
+    let f5_10_2 = load(&a[634]);
+    let f5_2_0 = f5_1_t10 - f5_1_t9;
+    let f5_2_2 = f5_1_t14 - f5_1_t13;
+    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
+    let f5_3_0 = f5_1_t9 - f5_1_t10;
+    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 + e5_1 * f5_3_1 + e5_2 * f5_3_2));
+    let f5_4_0 = wd5_1 + (f5_1_t12 - f5_1_t20);
+    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
+    let f5_5_0 = wd5_2 + 2.0 * f5_1_t14;
+    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
+    let f5_6_2 = wd5_1 + (f5_1_t20 + n1653);
+    let f5_7_2 = wd5_4 + n1715;
+    let n1726 = e5_2 * f5_7_2;
+    let f5_8_2 = n1777 - wd5_3;
+    let n1789 = e5_2 * f5_8_2;
+    let n3108 = a5_3 * f5_3_0 + (a5_1 * f5_1_0 + a5_2 * f5_2_0)
+        + (a5_4 * f5_4_0 + a5_5 * f5_5_0);
+    let n3132 = a5_3 * f5_3_2 + (a5_1 * f5_1_2 + a5_2 * f5_2_2)
+        + (a5_4 * f5_4_2 + a5_5 * f5_5_2)
+        + (a5_8 * f5_8_2 + (a5_6 * f5_6_2 + a5_7 * f5_7_2)
+            + (a5_9 * f5_9_2 + a5_10 * f5_10_2));
+    store(&a[606], f5_6_2);
+    store(&a[618], n1726);
+    store(&a[627], n1789);
+    store(&a[889], n3108);
+    store(&a[897], n3132);
+    store(&a[237], adot5_2);
+    store(&a[238], adot5_3);
+    store(&a[239], adot5_4);
+    store(&a[240], adot5_5);
+}
+/// Task 42 `f_5^1,6..10+F_5`: 61 operations (estimate).
+pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_2 = load(&a[160]);
+    let a5_3 = load(&a[161]);
+    let a5_4 = load(&a[162]);
+    let a5_5 = load(&a[163]);
+    let a5_7 = load(&a[165]);
+    let a5_8 = load(&a[166]);
+    let a5_9 = load(&a[167]);
+    let a5_10 = load(&a[168]);
+    let w5_3 = load(&a[538]);
+    let wd5_5 = load(&a[557]);
+    let wd5_2 = load(&a[558]);
+    let wd5_3 = load(&a[561]);
+    let f5_1_t2 = load(&a[566]);
+    let f5_1_t5 = load(&a[569]);
+    let f5_1_t7 = load(&a[571]);
+    let f5_1_t8 = load(&a[572]);
+    let f5_1_t14 = load(&a[579]);
+    let f5_1_t15 = load(&a[580]);
+    let f5_1_t18 = load(&a[585]);
+    let n1563 = load(&a[586]);
+    let f5_1_t19 = load(&a[587]);
+    let f5_2_1 = load(&a[591]);
+    let f5_3_1 = load(&a[592]);
+    let f5_4_1 = load(&a[595]);
+    let f5_5_1 = load(&a[598]);
+    let f5_6_t2 = load(&a[602]);
+    let f5_7_t1 = load(&a[607]);
+    let n1718 = load(&a[612]);
+    let n1719 = load(&a[613]);
+    let f5_7_t7 = load(&a[614]);
+    let f5_8_t1 = load(&a[619]);
+    let f5_8_t3 = load(&a[622]);
+    let f5_8_t4 = load(&a[623]);
+    let f5_9_3 = load(&a[631]);
+    let f5_10_1 = load(&a[633]);
+    let n1892 = load(&a[635]);
+    let n3057 = load(&a[881]);
+    let n3071 = load(&a[882]);
+    let n3076 = load(&a[884]);
+    let n3085 = load(&a[886]);
+    let n3093 = load(&a[888]);
+    let f5_6_t1 = f5_1_t2 * f5_1_t7;
+    let f5_6_1 = wd5_2 + (f5_6_t1 + (f5_1_t14 + f5_6_t2));
+    let f5_7_t2 = f5_1_t2 * f5_1_t8;
+    let f5_7_t4 = 2.0 * n1563;
+    let f5_7_t5 = f5_1_t18 + w5_3 * f5_1_t2 + f5_7_t4;
+    let f5_7_1 = f5_1_t5 * f5_1_t7 - (f5_7_t1 + (f5_1_t19 + f5_7_t5)) - f5_7_t2 + n1719;
+    let f5_7_4 = wd5_2 + (f5_1_t14 - f5_6_t1);
+    let f5_7_5 = n1718 + f5_7_t7;
+    let f5_8_t2 = 2.0 * f5_1_t19;
+    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + f5_8_t2)));
+    let f5_8_t5 = wd5_2 + f5_6_t2;
+    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t15 - f5_8_t3 - f5_8_t4));
+    let f5_10_3 = wd5_3 + n1892;
+    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_8_t2 + (f5_1_t18 + f5_7_t4)));
+    let n3074 = a5_7 * f5_7_1;
+    let n3109 = a5_3 * f5_3_1 + (n3057 + a5_2 * f5_2_1)
+        + (a5_4 * f5_4_1 + a5_5 * f5_5_1);
+    let n3113 = n3071 + a5_8 * f5_8_0;
+    let n3117 = a5_7 * f5_7_4 + n3085;
+    let n3119 = a5_9 * f5_9_1 + a5_10 * f5_10_1;
+    let n3127 = n3076 - a5_8 * f5_8_t5 + (a5_9 * f5_9_3 + a5_10 * f5_10_3);
+    let n3129 = a5_7 * f5_7_5 + a5_8 * f5_4_1 + (n3093 + a5_10 * f5_10_5);
+    store(&a[605], f5_6_1);
+    store(&a[615], f5_7_1);
+    store(&a[616], f5_7_4);
+    store(&a[617], f5_7_5);
+    store(&a[625], f5_8_0);
+    store(&a[626], f5_8_t5);
+    store(&a[630], f5_9_1);
+    store(&a[636], f5_10_3);
+    store(&a[637], f5_10_5);
+    store(&a[883], n3074);
+    store(&a[890], n3109);
+    store(&a[891], n3113);
+    store(&a[892], n3117);
+    store(&a[893], n3119);
+    store(&a[895], n3127);
+    store(&a[896], n3129);
+}
+/// Task 43 `f_6^1..6,8..9+F_6+…`: 46 operations (estimate).
+pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_1 = load(&a[169]);
+    let a6_2 = load(&a[170]);
+    let a6_3 = load(&a[171]);
+    let a6_4 = load(&a[172]);
+    let w5_4 = load(&a[543]);
+    let v6_5 = load(&a[547]);
+    let w6_5 = load(&a[573]);
+    let v6_1 = load(&a[643]);
+    let w6_0 = load(&a[650]);
+    let w6_1 = load(&a[653]);
+    let w6_2 = load(&a[658]);
+    let wd6_2 = load(&a[662]);
+    let f6_1_t1 = load(&a[671]);
+    let f6_1_t2 = load(&a[672]);
+    let f6_1_t3 = load(&a[673]);
+    let f6_1_t5 = load(&a[675]);
+    let f6_1_t7 = load(&a[676]);
+    let f6_4_t4 = load(&a[695]);
+    let e6_1 = v6_1 - w6_1;
+    let e6_5 = v6_5 - w6_5;
+    let f6_1_t9 = w6_2 * f6_1_t2;
+    let f6_1_t11 = w6_2 * f6_1_t1;
+    let f6_1_t12 = w6_0 * f6_1_t3;
+    let n2006 = f6_1_t11 - f6_1_t12;
+    let f6_1_t13 = f6_1_t1 * f6_1_t7;
+    let f6_1_t14 = w6_0 * f6_1_t2;
+    let f6_1_t15 = w5_4 * f6_1_t2;
+    let n2019 = w6_5 * f6_1_t1;
+    let f6_1_1 = f6_1_t11 + f6_1_t12;
+    let f6_1_2 = f6_1_t13 - f6_1_t14;
+    let adot6_1_t1 = e6_1 * f6_1_1;
+    let f6_2_t1 = w6_1 * f6_1_t1;
+    let f6_2_2 = f6_1_t14 + f6_2_t1;
+    let f6_3_2 = wd6_2 + (f6_1_t13 + f6_1_t14);
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let f6_4_t3 = f6_1_t2 * f6_1_t7;
+    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
+    let f6_4_t5 = 2.0 * f6_1_t12;
+    let f6_5_t3 = 2.0 * f6_1_t14;
+    let f6_5_t4 = 2.0 * f6_1_t9;
+    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t13 + f6_5_t3));
+    let n2116 = 2.0 * f6_4_t1;
+    let n2120 = 2.0 * f6_1_t11;
+    let f6_6_1 = wd6_2 + (f6_1_t13 - f6_2_t1);
+    let n2124 = e6_1 * f6_6_1;
+    let f6_8_t2 = 2.0 * (w6_2 * f6_1_t5);
+    let n2239 = f6_8_t2 - f6_1_t15;
+    let f6_8_3 = f6_2_t1 - f6_1_t13 - wd6_2;
+    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
+    let n2296 = f6_1_t15 - f6_8_t2;
+    let n2957 = a6_4 * f6_4_2;
+    let n2992 = a6_3 * f6_3_2 + (a6_1 * f6_1_2 + a6_2 * f6_2_2);
+    store(&a[667], e6_1);
+    store(&a[670], e6_5);
+    store(&a[678], f6_1_t9);
+    store(&a[680], n2006);
+    store(&a[682], n2019);
+    store(&a[684], f6_1_1);
+    store(&a[685], f6_1_2);
+    store(&a[687], adot6_1_t1);
+    store(&a[689], f6_2_2);
+    store(&a[691], f6_3_2);
+    store(&a[692], f6_4_t1);
+    store(&a[694], f6_4_t3);
+    store(&a[696], f6_4_2);
+    store(&a[697], f6_4_t5);
+    store(&a[702], f6_5_t3);
+    store(&a[703], f6_5_t4);
+    store(&a[704], f6_5_0);
+    store(&a[706], n2116);
+    store(&a[708], n2120);
+    store(&a[709], f6_6_1);
+    store(&a[711], n2124);
+    store(&a[725], n2239);
+    store(&a[728], f6_8_3);
+    store(&a[730], f6_9_5);
+    store(&a[731], n2296);
+    store(&a[858], n2957);
+    store(&a[869], n2992);
+}
+/// Task 44 `f_5^9,6^1,7..8,10+F_5..6+…`: 36 operations (estimate).
+pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_9 = load(&a[167]);
+    let a5_10 = load(&a[168]);
+    let a6_6 = load(&a[174]);
+    let a6_7 = load(&a[175]);
+    let a6_8 = load(&a[176]);
+    let a6_9 = load(&a[177]);
+    let a6_10 = load(&a[178]);
+    let wd5_t1 = load(&a[548]);
+    let wd5_t5 = load(&a[552]);
+    let wd5_4 = load(&a[562]);
+    let f5_1_t17 = load(&a[584]);
+    let f5_5_t3 = load(&a[599]);
+    let f5_7_t3 = load(&a[608]);
+    let f5_7_t6 = load(&a[610]);
+    let v6_3 = load(&a[646]);
+    let w6_0 = load(&a[650]);
+    let w6_1 = load(&a[653]);
+    let w6_3 = load(&a[656]);
+    let f6_1_t2 = load(&a[672]);
+    let f6_1_t4 = load(&a[674]);
+    let f6_1_t5 = load(&a[675]);
+    let f6_1_t7 = load(&a[676]);
+    let f6_1_t8 = load(&a[677]);
+    let f6_6_1 = load(&a[709]);
+    let f6_9_5 = load(&a[730]);
+    let f5_10_4 = wd5_4 + (f5_7_t3 + (f5_7_t6 + 2.0 * f5_1_t17));
+    let f5_9_4 = f5_5_t3 + (wd5_t1 - wd5_t5);
+    let e6_3 = v6_3 - w6_3;
+    let f6_1_t18 = w6_3 * f6_1_t2;
+    let f6_1_t19 = f6_1_t4 * f6_1_t7;
+    let f6_7_t2 = f6_1_t2 * f6_1_t8;
+    let f6_7_t4 = 2.0 * f6_1_t19;
+    let f6_7_t5 = 2.0 * (w6_0 * f6_1_t5);
+    let f6_7_1 = wd5_4 - (f6_7_t2 + (f6_1_t18 + f6_7_t4 + f6_7_t5));
+    let f6_8_0 = f6_7_t2 + (f6_7_t5 + (f6_1_t18 + f6_1_t19)) - w6_1 * f6_1_t4 - wd5_4;
+    let f6_10_5 = f6_7_t4 + f6_7_t5 - wd5_4;
+    let n2970 = a6_8 * f6_8_0;
+    let n3000 = a6_6 * f6_6_1 + a6_7 * f6_7_1;
+    let n3011 = a6_9 * f6_9_5 + a6_10 * f6_10_5;
+    let n3087 = a5_9 * f5_10_4;
+    let n3122 = a5_9 * f5_9_4 + a5_10 * f5_10_4;
+    store(&a[629], f5_10_4);
+    store(&a[632], f5_9_4);
+    store(&a[669], e6_3);
+    store(&a[718], f6_7_1);
+    store(&a[726], f6_8_0);
+    store(&a[740], f6_10_5);
+    store(&a[861], n2970);
+    store(&a[871], n3000);
+    store(&a[874], n3011);
+    store(&a[887], n3087);
+    store(&a[894], n3122);
+}
+/// Task 45 `adot_5^6..10+…`: 56 operations (estimate).
+pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_6 = load(&a[94]);
+    let p5_7 = load(&a[95]);
+    let p5_8 = load(&a[96]);
+    let p5_9 = load(&a[97]);
+    let p5_10 = load(&a[98]);
+    let v5_3 = load(&a[521]);
+    let v5_4 = load(&a[525]);
+    let v5_t10 = load(&a[526]);
+    let w5_3 = load(&a[538]);
+    let w5_4 = load(&a[543]);
+    let w5_t10 = load(&a[545]);
+    let e5_0 = load(&a[563]);
+    let e5_1 = load(&a[564]);
+    let e5_2 = load(&a[565]);
+    let f5_4_1 = load(&a[595]);
+    let f5_6_0 = load(&a[601]);
+    let f5_6_1 = load(&a[605]);
+    let f5_6_2 = load(&a[606]);
+    let f5_7_3 = load(&a[609]);
+    let f5_7_1 = load(&a[615]);
+    let f5_7_4 = load(&a[616]);
+    let f5_7_5 = load(&a[617]);
+    let n1726 = load(&a[618]);
+    let f5_9_2 = load(&a[620]);
+    let f5_8_4 = load(&a[621]);
+    let f5_8_0 = load(&a[625]);
+    let f5_8_t5 = load(&a[626]);
+    let n1789 = load(&a[627]);
+    let f5_9_5 = load(&a[628]);
+    let f5_10_4 = load(&a[629]);
+    let f5_9_1 = load(&a[630]);
+    let f5_9_3 = load(&a[631]);
+    let f5_9_4 = load(&a[632]);
+    let f5_10_1 = load(&a[633]);
+    let f5_10_2 = load(&a[634]);
+    let f5_10_3 = load(&a[636]);
+    let f5_10_5 = load(&a[637]);
+    let e5_3 = v5_3 - w5_3;
+    let e5_4 = v5_4 - w5_4;
+    let e5_5 = w5_t10 - v5_t10;
+    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
+    let adot5_7 = -(p5_7
+        * (e5_1 * f5_7_1 + n1726 + e5_3 * f5_7_3 + e5_4 * f5_7_4 + e5_5 * f5_7_5));
+    let adot5_8 = -(p5_8
+        * (e5_0 * f5_8_0 - e5_1 * f5_9_2 + n1789 - e5_3 * f5_8_t5 + e5_4 * f5_8_4
+            + e5_5 * f5_4_1));
+    let adot5_9 = -(p5_9
+        * (e5_1 * f5_9_1 - e5_0 * f5_10_4 + e5_2 * f5_9_2 + e5_3 * f5_9_3 + e5_4 * f5_9_4
+            + e5_5 * f5_9_5));
+    let adot5_10 = -(p5_10
+        * (e5_1 * f5_10_1 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_10_4
+            + e5_5 * f5_10_5));
+    store(&a[241], adot5_6);
+    store(&a[242], adot5_7);
+    store(&a[243], adot5_8);
+    store(&a[244], adot5_9);
+    store(&a[245], adot5_10);
+}
+/// Task 46 `f_7^1,4,7..10+…`: 45 operations (estimate).
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_10 = load(&a[188]);
+    let w6_t5 = load(&a[657]);
+    let w7_0 = load(&a[748]);
+    let w7_1 = load(&a[749]);
+    let w7_4 = load(&a[750]);
+    let w7_t5 = load(&a[751]);
+    let w7_2 = load(&a[753]);
+    let f7_1_t1 = load(&a[769]);
+    let f7_1_t2 = load(&a[770]);
+    let f7_1_t3 = load(&a[771]);
+    let f7_1_t4 = load(&a[772]);
+    let f7_1_t5 = load(&a[773]);
+    let f7_1_t6 = load(&a[774]);
+    let f7_1_t7 = load(&a[775]);
+    let f7_1_t8 = load(&a[776]);
+    let f7_1_t9 = load(&a[777]);
+    let w7_5 = w6_t5 - w7_t5;
+    let f7_1_t16 = f7_1_t2 * f7_1_t8;
+    let f7_1_t17 = f7_1_t16 + w7_4 * f7_1_t3;
+    let f7_1_t18 = w7_1 * f7_1_t6;
+    let f7_4_t1 = w7_1 * f7_1_t2;
+    let f7_4_t3 = f7_1_t2 * f7_1_t7;
+    let f7_7_t1 = w7_4 * f7_1_t1;
+    let f7_7_t2 = f7_1_t1 * f7_1_t8;
+    let f7_7_0 = f7_1_t5 * f7_1_t7 + w7_1 * f7_1_t5;
+    let f7_7_t3 = 2.0 * (w7_0 * f7_1_t5);
+    let f7_7_t5 = 2.0 * (w7_2 * f7_1_t4);
+    let f7_7_t6 = w7_5 * f7_1_t1 + f7_7_t5;
+    let f7_7_t7 = 2.0 * (w7_0 * f7_1_t6);
+    let n2680 = f7_7_t2 + (f7_7_t6 - f7_7_t7);
+    let f7_8_t1 = w7_5 * f7_1_t2;
+    let f7_8_t2 = f7_1_t3 * f7_1_t9;
+    let f7_8_t3 = 2.0 * (w7_2 * f7_1_t5);
+    let n2742 = f7_1_t6 * f7_1_t7 + (f7_8_t3 - f7_1_t17 - f7_1_t18 - f7_8_t1);
+    let n2793 = f7_7_t7 - f7_7_t6 - f7_7_t2;
+    let f7_9_t1 = 2.0 * f7_1_t18;
+    let n2798 = f7_8_t2 + (f7_8_t1 + (f7_1_t17 - f7_8_t3 + f7_9_t1));
+    let f7_10_0 = w7_5 * f7_1_t5 + f7_1_t5 * f7_1_t8;
+    let n2848 = f7_9_t1 + (f7_1_t16 - f7_8_t3);
+    let n2850 = f7_7_t5 - f7_7_t7;
+    let n2903 = a7_10 * f7_10_0;
+    store(&a[752], w7_5);
+    store(&a[788], f7_4_t1);
+    store(&a[789], f7_4_t3);
+    store(&a[801], f7_7_t1);
+    store(&a[802], f7_7_0);
+    store(&a[804], f7_7_t3);
+    store(&a[806], n2680);
+    store(&a[811], f7_8_t1);
+    store(&a[812], f7_8_t2);
+    store(&a[814], n2742);
+    store(&a[820], n2793);
+    store(&a[821], n2798);
+    store(&a[825], f7_10_0);
+    store(&a[827], n2848);
+    store(&a[828], n2850);
+    store(&a[844], n2903);
+}
+/// Task 47 `wd_6..7+f_6^6..7,10,7^1,4,7..8,10+F_6..7`: 39 operations (estimate).
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_6 = load(&a[174]);
+    let a6_7 = load(&a[175]);
+    let a6_8 = load(&a[176]);
+    let a7_7 = load(&a[185]);
+    let a7_8 = load(&a[186]);
+    let a7_9 = load(&a[187]);
+    let a7_10 = load(&a[188]);
+    let qdr6 = load(&a[277]);
+    let wd5_5 = load(&a[557]);
+    let X6_00 = load(&a[639]);
+    let v6_t3 = load(&a[644]);
+    let v6_t4 = load(&a[645]);
+    let n1968 = load(&a[661]);
+    let f6_4_t1 = load(&a[692]);
+    let f6_4_t3 = load(&a[694]);
+    let f6_5_t2 = load(&a[700]);
+    let n2116 = load(&a[706]);
+    let f6_7_0 = load(&a[713]);
+    let f6_8_3 = load(&a[728]);
+    let n2350 = load(&a[738]);
+    let w7_1 = load(&a[749]);
+    let w7_4 = load(&a[750]);
+    let n2467 = load(&a[760]);
+    let f7_1_t1 = load(&a[769]);
+    let f7_1_t4 = load(&a[772]);
+    let f7_1_t7 = load(&a[775]);
+    let f7_1_t9 = load(&a[777]);
+    let f7_4_t1 = load(&a[788]);
+    let f7_4_t3 = load(&a[789]);
+    let f7_4_t4 = load(&a[790]);
+    let f7_7_t1 = load(&a[801]);
+    let f7_7_0 = load(&a[802]);
+    let f7_7_t3 = load(&a[804]);
+    let wd6_4 = qdr6 * (v6_t4 - v6_t3) + (wd5_5 * X6_00 - n1968);
+    let f6_6_0 = n2116 - f6_5_t2;
+    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
+    let f6_10_4 = wd6_4 + n2350;
+    let wd7_t3 = wd6_4 + n2467;
+    let f7_1_t19 = f7_1_t1 * f7_1_t9;
+    let f7_1_t20 = f7_1_t4 * f7_1_t7;
+    let f7_4_2 = f7_4_t3 + (f7_4_t4 - f7_4_t1);
+    let f7_7_t4 = f7_7_t1 + (f7_1_t19 + 2.0 * f7_1_t20 + f7_7_t3);
+    let f7_7_1 = wd7_t3 - f7_7_t4;
+    let f7_8_0 = f7_7_t1 + (f7_7_t3 + (f7_1_t19 + f7_1_t20)) - w7_1 * f7_1_t4 - wd7_t3;
+    let f7_10_2 = w7_4 * f7_1_t4 + f7_1_t4 * f7_1_t9;
+    let n2886 = a7_7 * f7_7_1;
+    let n2891 = a7_8 * f7_8_0;
+    let n2929 = a7_10 * f7_10_2 - a7_9 * f7_7_0;
+    let n2999 = a6_6 * f6_6_0 + a6_7 * f6_7_0;
+    let n3004 = a6_7 * f6_7_3 + a6_8 * f6_8_3;
+    store(&a[665], wd6_4);
+    store(&a[707], f6_6_0);
+    store(&a[714], f6_7_3);
+    store(&a[739], f6_10_4);
+    store(&a[761], wd7_t3);
+    store(&a[791], f7_4_2);
+    store(&a[805], f7_7_t4);
+    store(&a[807], f7_7_1);
+    store(&a[815], f7_8_0);
+    store(&a[826], f7_10_2);
+    store(&a[839], n2886);
+    store(&a[840], n2891);
+    store(&a[854], n2929);
+    store(&a[870], n2999);
+    store(&a[872], n3004);
+}
+/// Task 48 `wd_6..7+f_6^1..2,5..9,7^7+F_6`: 39 operations (estimate).
+pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_1 = load(&a[169]);
+    let a6_2 = load(&a[170]);
+    let a6_5 = load(&a[173]);
+    let a6_6 = load(&a[174]);
+    let a6_9 = load(&a[177]);
+    let a6_10 = load(&a[178]);
+    let qdr6 = load(&a[277]);
+    let v6_t5 = load(&a[648]);
+    let n1965 = load(&a[659]);
+    let n1966 = load(&a[660]);
+    let wd6_0 = load(&a[663]);
+    let wd6_1 = load(&a[664]);
+    let f6_1_t3 = load(&a[673]);
+    let f6_1_t7 = load(&a[676]);
+    let f6_1_t9 = load(&a[678]);
+    let f6_1_t10 = load(&a[679]);
+    let f6_1_t16 = load(&a[681]);
+    let f6_4_t5 = load(&a[697]);
+    let f6_5_t4 = load(&a[703]);
+    let n2120 = load(&a[708]);
+    let f6_7_t9 = load(&a[717]);
+    let f6_8_t1 = load(&a[722]);
+    let n2224 = load(&a[723]);
+    let n2239 = load(&a[725]);
+    let n2296 = load(&a[731]);
+    let n2297 = load(&a[732]);
+    let X7_02 = load(&a[741]);
+    let X7_00 = load(&a[742]);
+    let n2437 = load(&a[754]);
+    let n2438 = load(&a[755]);
+    let n2450 = load(&a[756]);
+    let n2452 = load(&a[757]);
+    let n2459 = load(&a[758]);
+    let n2462 = load(&a[759]);
+    let n2680 = load(&a[806]);
+    let wd6_t2 = qdr6 * v6_t5;
+    let wd6_t4 = n1965 + n1966;
+    let wd6_3 = wd6_t4 - wd6_t2;
+    let f6_1_0 = wd6_0 + (f6_1_t10 - f6_1_t9);
+    let f6_3_0 = f6_1_t9 + f6_1_t10;
+    let f6_5_t1 = f6_1_t3 * f6_1_t7;
+    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t10 - f6_5_t4));
+    let f6_6_2 = wd6_1 + n2120;
+    let f6_7_5 = f6_4_t5 + f6_7_t9;
+    let f6_8_2 = n2224 + (n2239 - f6_1_t16 - f6_8_t1) + (wd6_t2 - wd6_t4);
+    let f6_8_5 = wd6_0 + (f6_1_t10 - f6_5_t1);
+    let f6_9_1 = wd6_3 + (f6_8_t1 + (n2296 + n2297));
+    let wd7_3 = n2437 + (wd6_3 * X7_00 - n2450 - n2452);
+    let wd7_t4 = n2438 + (wd6_3 * X7_02 + n2459 + n2462);
+    let f7_7_2 = n2680 - wd7_t4;
+    let n2960 = a6_5 * f6_5_2;
+    let n2963 = a6_6 * f6_6_2;
+    let n2976 = a6_9 * f6_9_1;
+    let n2979 = a6_9 * f6_6_2;
+    let n2984 = a6_10 * f6_9_1;
+    let n2987 = a6_1 * f6_1_0 - a6_2 * f6_3_0;
+    store(&a[686], f6_1_0);
+    store(&a[688], f6_3_0);
+    store(&a[705], f6_5_2);
+    store(&a[710], f6_6_2);
+    store(&a[721], f6_7_5);
+    store(&a[727], f6_8_2);
+    store(&a[729], f6_8_5);
+    store(&a[734], f6_9_1);
+    store(&a[764], wd7_3);
+    store(&a[765], wd7_t4);
+    store(&a[808], f7_7_2);
+    store(&a[859], n2960);
+    store(&a[860], n2963);
+    store(&a[862], n2976);
+    store(&a[864], n2979);
+    store(&a[867], n2984);
+    store(&a[868], n2987);
+}
+/// Task 49 `f_6^1,4,7,9+F_6`: 22 operations (estimate).
+pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_7 = load(&a[175]);
+    let a6_8 = load(&a[176]);
+    let a6_9 = load(&a[177]);
+    let w5_4 = load(&a[543]);
+    let wd6_1 = load(&a[664]);
+    let wd6_4 = load(&a[665]);
+    let f6_1_t1 = load(&a[671]);
+    let n2019 = load(&a[682]);
+    let f6_1_t17 = load(&a[683]);
+    let f6_4_t5 = load(&a[697]);
+    let f6_7_t3 = load(&a[712]);
+    let f6_7_t6 = load(&a[715]);
+    let f6_7_t8 = load(&a[716]);
+    let f6_8_2 = load(&a[727]);
+    let n2957 = load(&a[858]);
+    let n2960 = load(&a[859]);
+    let n2963 = load(&a[860]);
+    let n2977 = load(&a[863]);
+    let n2982 = load(&a[865]);
+    let n2992 = load(&a[869]);
+    let f6_4_0 = wd6_1 - f6_4_t5;
+    let f6_7_t1 = w5_4 * f6_1_t1;
+    let f6_7_t7 = n2019 + f6_1_t17 + f6_7_t6;
+    let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_7_t1 + (f6_7_t7 - f6_7_t8)));
+    let f6_9_0 = f6_7_t8 - f6_7_t7 - f6_7_t1 - f6_7_t3 - wd6_4;
+    let n3007 = a6_9 * f6_9_0 + n2982;
+    let n3020 = n2992 + (n2957 + n2960)
+        + (a6_8 * f6_8_2 + (n2963 + a6_7 * f6_7_2) - n2977);
+    store(&a[698], f6_4_0);
+    store(&a[719], f6_7_2);
+    store(&a[733], f6_9_0);
+    store(&a[873], n3007);
+    store(&a[875], n3020);
+}
+/// Task 50 `wd_7+f_7^1..2,4..9+F_7`: 40 operations (estimate).
+pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_1 = load(&a[179]);
+    let a7_2 = load(&a[180]);
+    let a7_3 = load(&a[181]);
+    let a7_4 = load(&a[182]);
+    let a7_5 = load(&a[183]);
+    let a7_6 = load(&a[184]);
+    let a7_7 = load(&a[185]);
+    let a7_8 = load(&a[186]);
+    let a7_9 = load(&a[187]);
+    let qdr7 = load(&a[278]);
+    let wd6_2 = load(&a[662]);
+    let wd6_0 = load(&a[663]);
+    let X7_02 = load(&a[741]);
+    let X7_00 = load(&a[742]);
+    let v7_0 = load(&a[743]);
+    let w7_0 = load(&a[748]);
+    let w7_2 = load(&a[753]);
+    let wd7_0 = load(&a[763]);
+    let f7_1_t1 = load(&a[769]);
+    let f7_1_t3 = load(&a[771]);
+    let f7_1_t7 = load(&a[775]);
+    let f7_1_t10 = load(&a[778]);
+    let f7_1_t11 = load(&a[779]);
+    let wd7_t1 = qdr7 * v7_0;
+    let wd7_t2 = wd6_2 * X7_00 - wd6_0 * X7_02;
+    let wd7_1 = wd7_t2 - wd7_t1;
+    let f7_1_t12 = w7_2 * f7_1_t1;
+    let f7_1_t13 = w7_0 * f7_1_t3;
+    let f7_1_1 = f7_1_t12 + f7_1_t13;
+    let f7_2_1 = wd7_1 + (f7_1_t12 - f7_1_t13);
+    let f7_4_t5 = 2.0 * f7_1_t13;
+    let f7_4_0 = wd7_1 - f7_4_t5;
+    let f7_4_1 = wd7_0 + 2.0 * f7_1_t11;
+    let f7_5_t1 = f7_1_t3 * f7_1_t7;
+    let f7_5_t4 = 2.0 * f7_1_t10;
+    let f7_5_2 = wd7_0 + (f7_5_t1 + (f7_1_t11 - f7_5_t4));
+    let f7_6_2 = wd7_1 + 2.0 * f7_1_t12;
+    let f7_7_5 = f7_4_t5 + (wd7_t1 - wd7_t2);
+    let f7_8_5 = wd7_0 + (f7_1_t11 - f7_5_t1);
+    let f7_9_4 = f7_5_t4 - wd7_0;
+    let n2876 = a7_4 * f7_4_0;
+    let n2877 = a7_4 * f7_4_1;
+    let n2881 = a7_5 * f7_5_2;
+    let n2884 = a7_6 * f7_6_2;
+    let n2900 = a7_9 * f7_6_2;
+    let n2901 = a7_9 * f7_9_4;
+    let n2912 = a7_1 * f7_1_1 + a7_2 * f7_2_1 - a7_3 * f7_1_1;
+    let n2927 = a7_7 * f7_7_5 + a7_8 * f7_8_5;
+    store(&a[780], f7_1_1);
+    store(&a[786], f7_2_1);
+    store(&a[792], f7_4_0);
+    store(&a[793], f7_4_1);
+    store(&a[797], f7_5_2);
+    store(&a[800], f7_6_2);
+    store(&a[810], f7_7_5);
+    store(&a[818], f7_8_5);
+    store(&a[824], f7_9_4);
+    store(&a[832], n2876);
+    store(&a[833], n2877);
+    store(&a[836], n2881);
+    store(&a[838], n2884);
+    store(&a[842], n2900);
+    store(&a[843], n2901);
+    store(&a[846], n2912);
+    store(&a[852], n2927);
+}
+/// Task 51 `f_6^5,7..9,7^9..10+F_5..7`: 22 operations (estimate).
+pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_7 = load(&a[175]);
+    let a6_8 = load(&a[176]);
+    let a6_9 = load(&a[177]);
+    let a6_10 = load(&a[178]);
+    let a7_9 = load(&a[187]);
+    let a7_10 = load(&a[188]);
+    let X6_02 = load(&a[638]);
+    let X6_00 = load(&a[639]);
+    let wd6_2 = load(&a[662]);
+    let wd6_0 = load(&a[663]);
+    let f6_4_t2 = load(&a[693]);
+    let f6_5_t2 = load(&a[700]);
+    let f6_5_t3 = load(&a[702]);
+    let f6_5_t4 = load(&a[703]);
+    let f6_10_4 = load(&a[739]);
+    let wd7_t3 = load(&a[761]);
+    let f7_4_t1 = load(&a[788]);
+    let f7_4_t3 = load(&a[789]);
+    let f7_4_t4 = load(&a[790]);
+    let f7_7_t4 = load(&a[805]);
+    let n2927 = load(&a[852]);
+    let f6_7_4 = wd6_2 + f6_5_t3;
+    let f6_8_4 = -2.0 * f6_4_t2 - f6_5_t2;
+    let f6_9_4 = f6_5_t4 - wd6_0;
+    let f7_9_5 = f7_4_t3 - (f7_4_t1 + f7_4_t4);
+    let f7_10_5 = f7_7_t4 - wd7_t3;
+    let F7_5 = n2927 + (a7_9 * f7_9_5 + a7_10 * f7_10_5);
+    let n3040 = 0.088 * F7_5;
+    let F6_4 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + (a6_9 * f6_9_4 + a6_10 * f6_10_4) - F7_5;
+    let n3142 = X6_02 * F6_4;
+    let n3147 = X6_00 * F6_4;
+    store(&a[720], f6_7_4);
+    store(&a[724], f6_8_4);
+    store(&a[735], f6_9_4);
+    store(&a[819], f7_9_5);
+    store(&a[831], f7_10_5);
+    store(&a[880], n3040);
+    store(&a[902], n3142);
+    store(&a[904], n3147);
+}
+/// Task 52 `adot_6^6..10+…`: 55 operations (estimate).
+pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_6 = load(&a[104]);
+    let p6_7 = load(&a[105]);
+    let p6_8 = load(&a[106]);
+    let p6_9 = load(&a[107]);
+    let p6_10 = load(&a[108]);
+    let v6_t5 = load(&a[648]);
+    let w6_t5 = load(&a[657]);
+    let e6_0 = load(&a[666]);
+    let e6_1 = load(&a[667]);
+    let e6_2 = load(&a[668]);
+    let e6_3 = load(&a[669]);
+    let e6_5 = load(&a[670]);
+    let f6_6_0 = load(&a[707]);
+    let f6_6_2 = load(&a[710]);
+    let n2124 = load(&a[711]);
+    let f6_7_0 = load(&a[713]);
+    let f6_7_3 = load(&a[714]);
+    let f6_7_1 = load(&a[718]);
+    let f6_7_2 = load(&a[719]);
+    let f6_7_4 = load(&a[720]);
+    let f6_7_5 = load(&a[721]);
+    let f6_8_4 = load(&a[724]);
+    let f6_8_0 = load(&a[726]);
+    let f6_8_2 = load(&a[727]);
+    let f6_8_3 = load(&a[728]);
+    let f6_8_5 = load(&a[729]);
+    let f6_9_5 = load(&a[730]);
+    let f6_9_0 = load(&a[733]);
+    let f6_9_1 = load(&a[734]);
+    let f6_9_4 = load(&a[735]);
+    let f6_10_0 = load(&a[736]);
+    let f6_10_1 = load(&a[737]);
+    let f6_10_4 = load(&a[739]);
+    let f6_10_5 = load(&a[740]);
+    let e6_4 = w6_t5 - v6_t5;
+    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + n2124 + e6_2 * f6_6_2));
+    let adot6_7 = -(p6_7
+        * (e6_0 * f6_7_0 + e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
+            + e6_5 * f6_7_5));
+    let adot6_8 = -(p6_8
+        * (e6_0 * f6_8_0 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
+            + e6_5 * f6_8_5));
+    let adot6_9 = -(p6_9
+        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + e6_3 * f6_6_2 + e6_4 * f6_9_4
+            + e6_5 * f6_9_5));
+    let adot6_10 = -(p6_10
+        * (e6_0 * f6_10_0 + e6_1 * f6_10_1 + e6_3 * f6_9_1 + e6_4 * f6_10_4
+            + e6_5 * f6_10_5));
+    store(&a[251], adot6_6);
+    store(&a[252], adot6_7);
+    store(&a[253], adot6_8);
+    store(&a[254], adot6_9);
+    store(&a[255], adot6_10);
+}
+/// Task 53 `f_7^1..3,5..8+F_7`: 40 operations (estimate).
+pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_1 = load(&a[179]);
+    let a7_2 = load(&a[180]);
+    let a7_3 = load(&a[181]);
+    let a7_5 = load(&a[183]);
+    let a7_6 = load(&a[184]);
+    let a7_7 = load(&a[185]);
+    let a7_8 = load(&a[186]);
+    let w7_0 = load(&a[748]);
+    let w7_2 = load(&a[753]);
+    let wd7_2 = load(&a[762]);
+    let f7_1_t1 = load(&a[769]);
+    let f7_1_t2 = load(&a[770]);
+    let f7_1_t3 = load(&a[771]);
+    let f7_1_t7 = load(&a[775]);
+    let f7_2_t1 = load(&a[783]);
+    let f7_4_t1 = load(&a[788]);
+    let f7_4_t3 = load(&a[789]);
+    let f7_4_t4 = load(&a[790]);
+    let n2594 = load(&a[794]);
+    let f7_7_0 = load(&a[802]);
+    let f7_1_t14 = f7_1_t1 * f7_1_t7;
+    let f7_1_t15 = w7_0 * f7_1_t2;
+    let f7_1_2 = f7_1_t14 - f7_1_t15;
+    let f7_2_2 = f7_1_t15 + f7_2_t1;
+    let f7_3_2 = wd7_2 + (f7_1_t14 + f7_1_t15);
+    let f7_5_t2 = 2.0 * (w7_2 * f7_1_t3);
+    let f7_5_1 = f7_5_t2 - f7_4_t4;
+    let f7_5_t3 = 2.0 * f7_1_t15;
+    let f7_5_0 = wd7_2 + (f7_2_t1 + (f7_1_t14 + f7_5_t3));
+    let f7_6_0 = 2.0 * f7_4_t1 - f7_5_t2;
+    let f7_6_1 = wd7_2 + (f7_1_t14 - f7_2_t1);
+    let f7_7_3 = f7_4_t3 - f7_4_t1 - f7_5_t2;
+    let f7_7_4 = wd7_2 + f7_5_t3;
+    let f7_8_4 = n2594 - f7_5_t2;
+    let f7_8_3 = f7_2_t1 - f7_1_t14 - wd7_2;
+    let n2879 = a7_5 * f7_5_0;
+    let n2880 = a7_5 * f7_5_1;
+    let n2883 = a7_6 * f7_6_1;
+    let n2913 = a7_3 * f7_3_2 + (a7_1 * f7_1_2 + a7_2 * f7_2_2);
+    let n2920 = a7_6 * f7_6_0 + a7_7 * f7_7_0;
+    let n2925 = a7_7 * f7_7_3 + a7_8 * f7_8_3;
+    let n2926 = a7_7 * f7_7_4 + a7_8 * f7_8_4;
+    store(&a[781], f7_1_2);
+    store(&a[785], f7_2_2);
+    store(&a[787], f7_3_2);
+    store(&a[795], f7_5_1);
+    store(&a[796], f7_5_0);
+    store(&a[798], f7_6_0);
+    store(&a[799], f7_6_1);
+    store(&a[803], f7_7_3);
+    store(&a[809], f7_7_4);
+    store(&a[813], f7_8_4);
+    store(&a[817], f7_8_3);
+    store(&a[834], n2879);
+    store(&a[835], n2880);
+    store(&a[837], n2883);
+    store(&a[847], n2913);
+    store(&a[848], n2920);
+    store(&a[850], n2925);
+    store(&a[851], n2926);
+}
+/// Task 54 `adot_7^1..6`: 40 operations (estimate).
+pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+    let p7_1 = load(&a[109]);
+    let p7_2 = load(&a[110]);
+    let p7_3 = load(&a[111]);
+    let p7_4 = load(&a[112]);
+    let p7_5 = load(&a[113]);
+    let p7_6 = load(&a[114]);
+    let e7_0 = load(&a[766]);
+    let e7_1 = load(&a[767]);
+    let e7_2 = load(&a[768]);
+    let f7_1_1 = load(&a[780]);
+    let f7_1_2 = load(&a[781]);
+    let f7_1_0 = load(&a[782]);
+    let f7_3_0 = load(&a[784]);
+    let f7_2_2 = load(&a[785]);
+    let f7_2_1 = load(&a[786]);
+    let f7_3_2 = load(&a[787]);
+    let f7_4_2 = load(&a[791]);
+    let f7_4_0 = load(&a[792]);
+    let f7_4_1 = load(&a[793]);
+    let f7_5_1 = load(&a[795]);
+    let f7_5_0 = load(&a[796]);
+    let f7_5_2 = load(&a[797]);
+    let f7_6_0 = load(&a[798]);
+    let f7_6_1 = load(&a[799]);
+    let f7_6_2 = load(&a[800]);
+    let adot7_1_t1 = e7_1 * f7_1_1;
+    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + adot7_1_t1 + e7_2 * f7_1_2));
+    let adot7_2_t1 = e7_0 * f7_3_0;
+    let adot7_2 = -(p7_2 * (e7_1 * f7_2_1 - adot7_2_t1 + e7_2 * f7_2_2));
+    let adot7_3 = -(p7_3 * (adot7_2_t1 - adot7_1_t1 + e7_2 * f7_3_2));
+    let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + e7_2 * f7_4_2));
+    let adot7_5 = -(p7_5 * (e7_0 * f7_5_0 + e7_1 * f7_5_1 + e7_2 * f7_5_2));
+    let adot7_6 = -(p7_6 * (e7_0 * f7_6_0 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
+    store(&a[256], adot7_1);
+    store(&a[257], adot7_2);
+    store(&a[258], adot7_3);
+    store(&a[259], adot7_4);
+    store(&a[260], adot7_5);
+    store(&a[261], adot7_6);
+}
+/// Task 55 `f_7^8..10+F_6..7`: 22 operations (estimate).
+pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_7 = load(&a[185]);
+    let a7_8 = load(&a[186]);
+    let a7_9 = load(&a[187]);
+    let a7_10 = load(&a[188]);
+    let X7_02 = load(&a[741]);
+    let X7_00 = load(&a[742]);
+    let wd7_3 = load(&a[764]);
+    let wd7_t4 = load(&a[765]);
+    let f7_7_2 = load(&a[808]);
+    let f7_8_t1 = load(&a[811]);
+    let f7_8_t2 = load(&a[812]);
+    let n2742 = load(&a[814]);
+    let n2793 = load(&a[820]);
+    let n2798 = load(&a[821]);
+    let n2848 = load(&a[827]);
+    let n2850 = load(&a[828]);
+    let n2884 = load(&a[838]);
+    let n2900 = load(&a[842]);
+    let n2901 = load(&a[843]);
+    let n2903 = load(&a[844]);
+    let n2925 = load(&a[850]);
+    let n2926 = load(&a[851]);
+    let f7_8_2 = n2742 - f7_8_t2 - wd7_3;
+    let f7_9_0 = wd7_t4 + n2793;
+    let f7_9_1 = wd7_3 + n2798;
+    let f7_10_3 = wd7_3 + (f7_8_t1 + n2848);
+    let f7_10_4 = n2850 - wd7_t4;
+    let n2897 = a7_9 * f7_9_1;
+    let n2924 = a7_8 * f7_8_2 + (n2884 + a7_7 * f7_7_2);
+    let n2928 = a7_9 * f7_9_0 + n2903;
+    let F7_3 = n2925 + (n2900 + a7_10 * f7_10_3);
+    let F7_4 = n2926 + (n2901 + a7_10 * f7_10_4);
+    let F6_t1 = X7_02 * F7_3;
+    let F6_t2 = X7_00 * F7_4;
+    store(&a[816], f7_8_2);
+    store(&a[822], f7_9_0);
+    store(&a[823], f7_9_1);
+    store(&a[829], f7_10_3);
+    store(&a[830], f7_10_4);
+    store(&a[841], n2897);
+    store(&a[849], n2924);
+    store(&a[853], n2928);
+    store(&a[855], F7_3);
+    store(&a[856], F7_4);
+    store(&a[876], F6_t1);
+    store(&a[877], F6_t2);
+}
+/// Task 56 `F_5..7+…`: 27 operations (estimate).
+pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+    let qd7 = load(&a[13]);
+    let kd7 = load(&a[48]);
+    let a6_1 = load(&a[169]);
+    let a6_2 = load(&a[170]);
+    let a6_3 = load(&a[171]);
+    let a6_5 = load(&a[173]);
+    let a7_4 = load(&a[182]);
+    let qdr7 = load(&a[278]);
+    let X6_02 = load(&a[638]);
+    let X6_00 = load(&a[639]);
+    let wd6_1 = load(&a[664]);
+    let n2006 = load(&a[680]);
+    let f6_1_1 = load(&a[684]);
+    let f6_5_1 = load(&a[701]);
+    let f7_4_2 = load(&a[791]);
+    let n2881 = load(&a[836]);
+    let n2913 = load(&a[847]);
+    let n2924 = load(&a[849]);
+    let n2929 = load(&a[854]);
+    let n2956 = load(&a[857]);
+    let n2976 = load(&a[862]);
+    let n2983 = load(&a[866]);
+    let n3000 = load(&a[871]);
+    let F6_t1 = load(&a[876]);
+    let F6_t2 = load(&a[877]);
+    let s7 = qd7 - qdr7;
+    let f6_2_1 = wd6_1 + n2006;
+    let F7_2 = n2913 + (a7_4 * f7_4_2 + n2881) + (n2924 + n2929);
+    let tau7 = F7_2 - kd7 * s7;
+    let F6_1 = a6_1 * f6_1_1 + a6_2 * f6_2_1 - a6_3 * f6_1_1 + (n2956 + a6_5 * f6_5_1)
+        + (n3000 + (n2976 + n2983)) - (F7_2 + 0.088 * F6_t1 + 0.088 * F6_t2);
+    let n3134 = X6_02 * F6_1;
+    let n3139 = X6_00 * F6_1;
+    store(&a[690], f6_2_1);
+    store(&a[899], n3134);
+    store(&a[901], n3139);
+    store(&a[195], tau7);
+}
+/// Task 57 `adot_6^1..5`: 32 operations (estimate).
+pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_1 = load(&a[99]);
+    let p6_2 = load(&a[100]);
+    let p6_3 = load(&a[101]);
+    let p6_4 = load(&a[102]);
+    let p6_5 = load(&a[103]);
+    let e6_0 = load(&a[666]);
+    let e6_1 = load(&a[667]);
+    let e6_2 = load(&a[668]);
+    let f6_1_2 = load(&a[685]);
+    let f6_1_0 = load(&a[686]);
+    let adot6_1_t1 = load(&a[687]);
+    let f6_3_0 = load(&a[688]);
+    let f6_2_2 = load(&a[689]);
+    let f6_2_1 = load(&a[690]);
+    let f6_3_2 = load(&a[691]);
+    let f6_4_2 = load(&a[696]);
+    let f6_4_0 = load(&a[698]);
+    let f6_4_1 = load(&a[699]);
+    let f6_5_1 = load(&a[701]);
+    let f6_5_0 = load(&a[704]);
+    let f6_5_2 = load(&a[705]);
+    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + adot6_1_t1 + e6_2 * f6_1_2));
+    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_2 = -(p6_2 * (e6_1 * f6_2_1 - adot6_2_t1 + e6_2 * f6_2_2));
+    let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + e6_2 * f6_3_2));
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
+    store(&a[246], adot6_1);
+    store(&a[247], adot6_2);
+    store(&a[248], adot6_3);
+    store(&a[249], adot6_4);
+    store(&a[250], adot6_5);
+}
+/// Task 58 `w_7+adot_7^7..10+…`: 57 operations (estimate).
+pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    let p7_7 = load(&a[115]);
+    let p7_8 = load(&a[116]);
+    let p7_9 = load(&a[117]);
+    let p7_10 = load(&a[118]);
+    let w6_5 = load(&a[573]);
+    let w6_1 = load(&a[653]);
+    let w6_3 = load(&a[656]);
+    let X7_02 = load(&a[741]);
+    let X7_00 = load(&a[742]);
+    let v7_3 = load(&a[745]);
+    let v7_4 = load(&a[746]);
+    let v7_5 = load(&a[747]);
+    let w7_4 = load(&a[750]);
+    let w7_5 = load(&a[752]);
+    let e7_0 = load(&a[766]);
+    let e7_1 = load(&a[767]);
+    let e7_2 = load(&a[768]);
+    let f7_6_2 = load(&a[800]);
+    let f7_7_0 = load(&a[802]);
+    let f7_7_3 = load(&a[803]);
+    let f7_7_1 = load(&a[807]);
+    let f7_7_2 = load(&a[808]);
+    let f7_7_4 = load(&a[809]);
+    let f7_7_5 = load(&a[810]);
+    let f7_8_4 = load(&a[813]);
+    let f7_8_0 = load(&a[815]);
+    let f7_8_2 = load(&a[816]);
+    let f7_8_3 = load(&a[817]);
+    let f7_8_5 = load(&a[818]);
+    let f7_9_5 = load(&a[819]);
+    let f7_9_0 = load(&a[822]);
+    let f7_9_1 = load(&a[823]);
+    let f7_9_4 = load(&a[824]);
+    let f7_10_0 = load(&a[825]);
+    let f7_10_2 = load(&a[826]);
+    let f7_10_3 = load(&a[829]);
+    let f7_10_4 = load(&a[830]);
+    let f7_10_5 = load(&a[831]);
+    let w7_3 = w6_3 * X7_00 - 0.088 * (w6_1 * X7_02) + w6_5 * X7_02;
+    let e7_3 = v7_3 - w7_3;
+    let e7_4 = v7_4 - w7_4;
+    let e7_5 = v7_5 - w7_5;
+    let adot7_7 = -(p7_7
+        * (e7_0 * f7_7_0 + e7_1 * f7_7_1 + e7_2 * f7_7_2 + e7_3 * f7_7_3 + e7_4 * f7_7_4
+            + e7_5 * f7_7_5));
+    let adot7_8 = -(p7_8
+        * (e7_0 * f7_8_0 + e7_2 * f7_8_2 + e7_3 * f7_8_3 + e7_4 * f7_8_4
+            + e7_5 * f7_8_5));
+    let adot7_9 = -(p7_9
+        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 - e7_2 * f7_7_0 + e7_3 * f7_6_2 + e7_4 * f7_9_4
+            + e7_5 * f7_9_5));
+    let adot7_10 = -(p7_10
+        * (e7_0 * f7_10_0 + e7_2 * f7_10_2 + e7_3 * f7_10_3 + e7_4 * f7_10_4
+            + e7_5 * f7_10_5));
+    store(&a[262], adot7_7);
+    store(&a[263], adot7_8);
+    store(&a[264], adot7_9);
+    store(&a[265], adot7_10);
+}
+/// Task 59 `F_5..7`: 27 operations (estimate).
+pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_3 = load(&a[171]);
+    let a6_4 = load(&a[172]);
+    let a6_5 = load(&a[173]);
+    let X6_02 = load(&a[638]);
+    let X6_00 = load(&a[639]);
+    let f6_3_0 = load(&a[688]);
+    let f6_4_0 = load(&a[698]);
+    let f6_5_0 = load(&a[704]);
+    let X7_02 = load(&a[741]);
+    let X7_00 = load(&a[742]);
+    let n2876 = load(&a[832]);
+    let n2877 = load(&a[833]);
+    let n2879 = load(&a[834]);
+    let n2880 = load(&a[835]);
+    let n2883 = load(&a[837]);
+    let n2886 = load(&a[839]);
+    let n2891 = load(&a[840]);
+    let n2897 = load(&a[841]);
+    let n2911 = load(&a[845]);
+    let n2912 = load(&a[846]);
+    let n2920 = load(&a[848]);
+    let n2928 = load(&a[853]);
+    let n2970 = load(&a[861]);
+    let n2987 = load(&a[868]);
+    let n2999 = load(&a[870]);
+    let n3007 = load(&a[873]);
+    let F7_0 = n2911 + (n2876 + n2879) + (n2891 + n2920 + n2928);
+    let F7_1 = n2912 + (n2877 + n2880) + (n2897 + (n2883 + n2886));
+    let n3036 = X7_02 * F7_0;
+    let n3037 = X7_00 * F7_1;
+    let F6_0 = a6_3 * f6_3_0 + n2987 + (a6_4 * f6_4_0 + a6_5 * f6_5_0)
+        + (n2970 + n2999 + n3007) + (X7_00 * F7_0 - X7_02 * F7_1);
+    let n3133 = X6_00 * F6_0;
+    let n3138 = X6_02 * F6_0;
+    store(&a[878], n3036);
+    store(&a[879], n3037);
+    store(&a[898], n3133);
+    store(&a[900], n3138);
+}
+/// Task 60 `F_4..6`: 27 operations (estimate).
+pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_7 = load(&a[175]);
+    let a6_8 = load(&a[176]);
+    let sin_q5 = load(&a[510]);
+    let X5_00 = load(&a[511]);
+    let X6_02 = load(&a[638]);
+    let X6_00 = load(&a[639]);
+    let f6_7_5 = load(&a[721]);
+    let f6_8_5 = load(&a[729]);
+    let X7_02 = load(&a[741]);
+    let X7_00 = load(&a[742]);
+    let F7_3 = load(&a[855]);
+    let F7_4 = load(&a[856]);
+    let n2979 = load(&a[864]);
+    let n2984 = load(&a[867]);
+    let n3004 = load(&a[872]);
+    let n3011 = load(&a[874]);
+    let F6_t1 = load(&a[876]);
+    let F6_t2 = load(&a[877]);
+    let n3117 = load(&a[892]);
+    let n3122 = load(&a[894]);
+    let n3127 = load(&a[895]);
+    let n3142 = load(&a[902]);
+    let F6_3 = n3004 + (n2979 + n2984) + (X7_00 * F7_3 - X7_02 * F7_4);
+    let F6_5 = a6_7 * f6_7_5 + a6_8 * f6_8_5 + n3011 + (F6_t1 + F6_t2);
+    let n3146 = X6_02 * F6_3;
+    let F5_3 = n3127 + (X6_00 * F6_3 - n3142);
+    let F5_4 = n3117 + n3122 - F6_5;
+    let F4_t2 = sin_q5 * F5_3;
+    let n3241 = 0.384 * F4_t2;
+    let F4_t3 = X5_00 * F5_4;
+    let n3245 = 0.384 * F4_t3;
+    let n3251 = 0.0825 * F4_t3;
+    let F4_t4 = X5_00 * F5_3;
+    let n3261 = 0.384 * F4_t4;
+    let F4_t5 = sin_q5 * F5_4;
+    let n3265 = 0.384 * F4_t5;
+    store(&a[903], n3146);
+    store(&a[931], F4_t2);
+    store(&a[932], n3241);
+    store(&a[933], F4_t3);
+    store(&a[934], n3245);
+    store(&a[935], n3251);
+    store(&a[936], F4_t4);
+    store(&a[937], n3261);
+    store(&a[938], F4_t5);
+    store(&a[939], n3265);
+}
+/// Task 61 `F_3..6+…`: 35 operations (estimate).
+pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[12]);
+    let kd6 = load(&a[47]);
+    let a4_5 = load(&a[153]);
+    let a5_6 = load(&a[164]);
+    let qdr6 = load(&a[277]);
+    let X4_02 = load(&a[390]);
+    let X4_00 = load(&a[391]);
+    let f4_5_0 = load(&a[464]);
+    let sin_q5 = load(&a[510]);
+    let X5_00 = load(&a[511]);
+    let f5_6_1 = load(&a[605]);
+    let n3020 = load(&a[875]);
+    let n3036 = load(&a[878]);
+    let n3037 = load(&a[879]);
+    let n3040 = load(&a[880]);
+    let n3074 = load(&a[883]);
+    let n3080 = load(&a[885]);
+    let n3087 = load(&a[887]);
+    let n3108 = load(&a[889]);
+    let n3109 = load(&a[890]);
+    let n3113 = load(&a[891]);
+    let n3119 = load(&a[893]);
+    let n3133 = load(&a[898]);
+    let n3134 = load(&a[899]);
+    let n3157 = load(&a[905]);
+    let n3160 = load(&a[907]);
+    let n3163 = load(&a[908]);
+    let n3167 = load(&a[909]);
+    let n3226 = load(&a[928]);
+    let n3241 = load(&a[932]);
+    let n3245 = load(&a[934]);
+    let n3261 = load(&a[937]);
+    let n3265 = load(&a[939]);
+    let s6 = qd6 - qdr6;
+    let F6_2 = n3020 + (n3036 + n3037 - n3040);
+    let tau6 = F6_2 - kd6 * s6;
+    let F5_0 = n3108 + (n3113 - n3087) + (n3133 - n3134);
+    let F5_1 = n3109 + (a5_6 * f5_6_1 + n3074 - n3080 + n3119) - F6_2;
+    let n3266 = n3265 - (sin_q5 * F5_0 + X5_00 * F5_1 + n3261);
+    let F4_0 = n3163 + (n3157 + n3160) + (n3167 + a4_5 * f4_5_0) + n3226
+        + (X5_00 * F5_0 - sin_q5 * F5_1 - n3241 - n3245);
+    let n3359 = X4_00 * F4_0;
+    let n3374 = X4_02 * F4_0;
+    store(&a[940], n3266);
+    store(&a[956], n3359);
+    store(&a[960], n3374);
+    store(&a[194], tau6);
+}
+/// Task 62 `adot_4^8..10+F_2..4`: 35 operations (estimate).
+pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_8 = load(&a[86]);
+    let p4_9 = load(&a[87]);
+    let p4_10 = load(&a[88]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let e4_3 = load(&a[419]);
+    let e4_4 = load(&a[420]);
+    let e4_5 = load(&a[421]);
+    let f4_8_4 = load(&a[484]);
+    let f4_8_5 = load(&a[489]);
+    let n1235 = load(&a[491]);
+    let n1236 = load(&a[492]);
+    let f4_9_3 = load(&a[497]);
+    let f4_9_4 = load(&a[498]);
+    let n1297 = load(&a[499]);
+    let n1298 = load(&a[500]);
+    let n1300 = load(&a[501]);
+    let n1307 = load(&a[502]);
+    let f4_10_3 = load(&a[505]);
+    let f4_10_5 = load(&a[507]);
+    let n1351 = load(&a[508]);
+    let n1354 = load(&a[509]);
+    let n3181 = load(&a[912]);
+    let n3187 = load(&a[915]);
+    let n3225 = load(&a[927]);
+    let F4_t2 = load(&a[931]);
+    let F4_t3 = load(&a[933]);
+    let n3344 = load(&a[947]);
+    let n3348 = load(&a[950]);
+    let adot4_8 = -(p4_8 * (n1235 + n1236 + e4_4 * f4_8_4 + e4_5 * f4_8_5));
+    let adot4_9 = -(p4_9
+        * (n1297 + n1298 - n1300 + e4_3 * f4_9_3 + e4_4 * f4_9_4 + n1307));
+    let adot4_10 = -(p4_10 * (n1351 + e4_3 * f4_10_3 + n1354 + e4_5 * f4_10_5));
+    let F4_t1 = n3181 + n3187 + n3225;
+    let F4_t6 = F4_t2 + F4_t3;
+    let F4_5 = F4_t1 - F4_t6;
+    let n3378 = 0.0825 * F4_5;
+    let F3_4 = n3344 + n3348 + (F4_t6 - F4_t1);
+    let n3476 = 0.316 * (X3_00 * F3_4);
+    let n3487 = 0.316 * (X3_02 * F3_4);
+    store(&a[962], n3378);
+    store(&a[972], n3476);
+    store(&a[974], n3487);
+    store(&a[233], adot4_8);
+    store(&a[234], adot4_9);
+    store(&a[235], adot4_10);
+}
+/// Task 63 `F_2..5+…`: 35 operations (estimate).
+pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+    let kd5 = load(&a[46]);
+    let a4_8 = load(&a[156]);
+    let a4_10 = load(&a[158]);
+    let s5 = load(&a[276]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let X4_02 = load(&a[390]);
+    let X4_00 = load(&a[391]);
+    let f4_8_4 = load(&a[484]);
+    let f4_10_4 = load(&a[506]);
+    let n3129 = load(&a[896]);
+    let n3132 = load(&a[897]);
+    let n3138 = load(&a[900]);
+    let n3139 = load(&a[901]);
+    let n3146 = load(&a[903]);
+    let n3147 = load(&a[904]);
+    let n3180 = load(&a[911]);
+    let n3193 = load(&a[917]);
+    let n3210 = load(&a[924]);
+    let n3218 = load(&a[925]);
+    let n3223 = load(&a[926]);
+    let n3227 = load(&a[929]);
+    let F4_t2 = load(&a[931]);
+    let n3251 = load(&a[935]);
+    let F4_t4 = load(&a[936]);
+    let F4_t5 = load(&a[938]);
+    let n3353 = load(&a[952]);
+    let F5_2 = n3132 + (n3138 + n3139);
+    let F5_5 = n3129 + (n3146 + n3147);
+    let tau5 = F5_2 - kd5 * s5;
+    let n3268 = 0.0825 * F5_5;
+    let F4_1 = n3210 + n3227 + (F5_2 - 0.0825 * F4_t2 - n3251);
+    let F4_3 = n3218 + n3223 + (F4_t4 - F4_t5);
+    let F4_4 = F5_5 + (n3180 + a4_8 * f4_8_4 + (n3193 + a4_10 * f4_10_4));
+    let n3360 = X4_02 * F4_1;
+    let n3366 = 0.0825 * (X4_02 * F4_3);
+    let n3371 = 0.0825 * (X4_00 * F4_4);
+    let n3375 = X4_00 * F4_1;
+    let F3_3 = n3353 + (X4_00 * F4_3 - X4_02 * F4_4);
+    let n3472 = 0.316 * (X3_02 * F3_3);
+    let n3483 = 0.316 * (X3_00 * F3_3);
+    store(&a[941], n3268);
+    store(&a[957], n3360);
+    store(&a[958], n3366);
+    store(&a[959], n3371);
+    store(&a[961], n3375);
+    store(&a[971], n3472);
+    store(&a[973], n3483);
+    store(&a[193], tau5);
+}
+/// Task 64 `F_1..4+tau_1..4`: 31 operations (estimate).
+pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+    let sin_q2 = load(&a[279]);
+    let X2_00 = load(&a[280]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let n3234 = load(&a[930]);
+    let n3266 = load(&a[940]);
+    let n3268 = load(&a[941]);
+    let n3282 = load(&a[942]);
+    let n3356 = load(&a[953]);
+    let n3357 = load(&a[954]);
+    let n3358 = load(&a[955]);
+    let n3359 = load(&a[956]);
+    let n3360 = load(&a[957]);
+    let n3366 = load(&a[958]);
+    let n3371 = load(&a[959]);
+    let n3374 = load(&a[960]);
+    let n3375 = load(&a[961]);
+    let n3378 = load(&a[962]);
+    let n3392 = load(&a[963]);
+    let n3463 = load(&a[968]);
+    let n3464 = load(&a[969]);
+    let n3465 = load(&a[970]);
+    let n3472 = load(&a[971]);
+    let n3476 = load(&a[972]);
+    let n3483 = load(&a[973]);
+    let n3487 = load(&a[974]);
+    let n3499 = load(&a[975]);
+    let n3501 = load(&a[976]);
+    let n3547 = load(&a[977]);
+    let F4_2 = n3234 + (n3266 - n3268);
+    let tau4 = F4_2 - n3282;
+    let F3_0 = n3356 + (n3359 - n3360);
+    let F3_1 = n3357 - (F4_2 + n3366 + n3371);
+    let F3_2 = n3358 + (n3374 + n3375 - n3378);
+    let tau3 = F3_2 - n3392;
+    let F2_0 = n3463 + (X3_00 * F3_0 - X3_02 * F3_1 - n3472 - n3476);
+    let F2_1 = n3464 - F3_2;
+    let F2_2 = n3465 + (X3_02 * F3_0 + X3_00 * F3_1 + n3483 - n3487);
+    let tau2 = F2_2 - n3499;
+    let F1_2 = n3501 - (sin_q2 * F2_0 + X2_00 * F2_1);
+    let tau1 = F1_2 - n3547;
     store(&a[189], tau1);
+    store(&a[190], tau2);
+    store(&a[191], tau3);
+    store(&a[192], tau4);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "panda",
     preset: "fine",
-    grain_ops: 34,
+    grain_tasks: 65,
+    op_critical_path: 61,
     dof: 7,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "up_1",
-            cost: 7,
+            name: "qdr_1..2+X_2..3+…",
+            cost: 37,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_2",
-            cost: 34,
-            preds: &[(0, 2)],
+            name: "qdr_3+s_3+tau_3",
+            cost: 5,
+            preds: &[],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_3.1",
-            cost: 29,
-            preds: &[(0, 1), (1, 7)],
+            name: "X_4.1",
+            cost: 8,
+            preds: &[],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_1+f_1^1..10",
-            cost: 3,
-            preds: &[(0, 2)],
+            name: "X_2+wd_4",
+            cost: 10,
+            preds: &[(2, 1)],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_2",
-            cost: 19,
-            preds: &[(1, 8)],
+            name: "X_4.2",
+            cost: 8,
+            preds: &[],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..3",
-            cost: 29,
-            preds: &[(1, 5), (2, 1), (4, 8)],
+            name: "X_5.1",
+            cost: 8,
+            preds: &[],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^4..5",
-            cost: 29,
-            preds: &[(1, 4), (2, 1), (4, 11)],
+            name: "qddr_1+adot_1^3+w_2..5+f_3^1,4^1+…",
+            cost: 28,
+            preds: &[(0, 7), (1, 1), (2, 1), (3, 1), (4, 1), (5, 1)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^6..10",
-            cost: 28,
-            preds: &[(1, 7), (4, 6)],
+            name: "X_5.2",
+            cost: 8,
+            preds: &[],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_3.2",
-            cost: 29,
-            preds: &[(1, 5), (2, 5)],
+            name: "qddr_2+v_3..5+wd_3+…",
+            cost: 28,
+            preds: &[(0, 4), (1, 1), (2, 1), (4, 1), (5, 1), (7, 1)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_3.3",
+            name: "qdr_4+w_3..5+…",
             cost: 28,
-            preds: &[(1, 2), (2, 5), (8, 14)],
+            preds: &[(0, 4), (2, 1), (4, 1), (5, 1), (7, 1)],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_4.1",
-            cost: 33,
-            preds: &[(8, 9), (9, 1)],
+            name: "v_2..5+wd_2..3+f_4^1,5^1",
+            cost: 28,
+            preds: &[(0, 4), (1, 1), (2, 1), (3, 1), (4, 1), (5, 1), (7, 1)],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_3",
-            cost: 49,
-            preds: &[(2, 1), (8, 11), (9, 4), (10, 1)],
+            name: "qddr_4+wd_2..4+adot_2^8+…",
+            cost: 19,
+            preds: &[(0, 4), (6, 1), (8, 2), (10, 3)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..4",
-            cost: 36,
-            preds: &[(9, 6), (11, 12)],
+            name: "qddr_3,5+wd_2..5+…",
+            cost: 33,
+            preds: &[
+                (0, 3),
+                (1, 1),
+                (2, 1),
+                (3, 1),
+                (4, 1),
+                (5, 1),
+                (6, 1),
+                (8, 2),
+                (9, 1),
+                (10, 2),
+                (11, 3),
+            ],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^7..8",
-            cost: 36,
-            preds: &[(2, 1), (9, 7), (11, 19)],
+            name: "w_4..6+f_4^1,4..5,5^1+v_5+…",
+            cost: 32,
+            preds: &[(2, 1), (5, 1), (6, 2), (7, 1), (8, 3), (9, 2), (10, 5)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^5..6",
-            cost: 26,
-            preds: &[(9, 6), (11, 11)],
+            name: "f_2^1,3..6+adot_2^3,5..7,9+F_2+…",
+            cost: 63,
+            preds: &[(0, 6), (3, 1), (6, 1), (8, 1), (10, 1)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^9..10",
-            cost: 28,
-            preds: &[(8, 1), (9, 8), (10, 2), (11, 9)],
+            name: "f_2^1..6+adot_2^1..4+F_2+…",
+            cost: 54,
+            preds: &[(6, 1), (11, 1), (12, 1), (14, 13)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_4.2",
-            cost: 33,
-            preds: &[(8, 7), (9, 1), (10, 9)],
+            name: "adot_2^1..2,4..6+F_2",
+            cost: 36,
+            preds: &[(0, 2), (3, 1), (14, 5), (15, 5)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_5.1",
-            cost: 32,
-            preds: &[(10, 2), (16, 1)],
+            name: "f_3^1..10+F_3+…",
+            cost: 71,
+            preds: &[(6, 5), (8, 2), (9, 1), (10, 3), (11, 3)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_4.3",
-            cost: 32,
-            preds: &[(1, 1), (9, 4), (10, 6), (16, 15)],
+            name: "w_5",
+            cost: 2,
+            preds: &[(5, 1), (6, 1)],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_4.1",
-            cost: 29,
-            preds: &[(8, 1), (10, 4), (16, 14)],
+            name: "X_6",
+            cost: 8,
+            preds: &[],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_4.2",
-            cost: 28,
-            preds: &[(16, 5), (18, 1), (19, 19)],
+            name: "v_4..6+X_6+…",
+            cost: 32,
+            preds: &[(6, 2), (7, 1), (8, 3), (10, 4), (19, 1)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^9",
-            cost: 33,
-            preds: &[(16, 1), (18, 10), (19, 9), (20, 12)],
+            name: "wd_3..5+f_3^9,4^7..8",
+            cost: 14,
+            preds: &[(5, 1), (7, 1), (8, 4), (9, 1), (11, 1), (12, 5), (13, 1), (20, 1)],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..3",
-            cost: 28,
-            preds: &[(18, 6), (19, 7), (20, 3)],
+            name: "f_3^1..2,4..9+F_3+…",
+            cost: 68,
+            preds: &[
+                (6, 2),
+                (8, 2),
+                (10, 1),
+                (11, 2),
+                (12, 2),
+                (14, 1),
+                (17, 16),
+                (21, 2),
+            ],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^4..5",
-            cost: 31,
-            preds: &[(18, 6), (19, 5), (20, 10)],
+            name: "adot_3^1..5,7..8+F_3+…",
+            cost: 62,
+            preds: &[(6, 1), (8, 1), (9, 1), (10, 1), (12, 1), (17, 15), (22, 9)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^8",
-            cost: 34,
-            preds: &[(9, 1), (10, 1), (16, 2), (18, 9), (19, 8), (20, 11)],
+            name: "adot_3^6..10+…",
+            cost: 41,
+            preds: &[(6, 1), (10, 1), (17, 8), (22, 9), (23, 5)],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^6..7",
-            cost: 46,
-            preds: &[(10, 1), (16, 1), (18, 11), (19, 4), (20, 18)],
+            name: "f_4^1,4..5,5^1+v_5+w_5",
+            cost: 28,
+            preds: &[(5, 1), (6, 2), (7, 1), (8, 3), (9, 4), (10, 4), (13, 3), (20, 2)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^10",
-            cost: 26,
-            preds: &[(16, 2), (18, 8), (19, 5), (20, 8)],
+            name: "f_4^1,4,6..10+…",
+            cost: 71,
+            preds: &[
+                (6, 4),
+                (8, 2),
+                (9, 4),
+                (10, 3),
+                (12, 2),
+                (13, 3),
+                (20, 2),
+                (25, 11),
+            ],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_5.2",
-            cost: 32,
-            preds: &[(10, 1), (16, 7), (17, 7)],
+            name: "f_4^1..10+F_4+…",
+            cost: 71,
+            preds: &[
+                (6, 4),
+                (8, 1),
+                (9, 2),
+                (10, 2),
+                (11, 3),
+                (12, 1),
+                (13, 3),
+                (20, 1),
+                (21, 2),
+                (25, 2),
+            ],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_5.3",
+            name: "f_5^1,3..8,10+…",
             cost: 32,
-            preds: &[(16, 5), (17, 6), (18, 3), (27, 7)],
+            preds: &[(10, 1), (13, 4), (20, 4), (25, 4)],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_6.1",
-            cost: 27,
-            preds: &[(17, 1), (27, 3), (28, 4)],
+            name: "w_5..7+f_5^1,6^1,7^1+v_6..7+…",
+            cost: 28,
+            preds: &[(6, 1), (9, 4), (13, 6), (18, 1), (19, 1), (20, 4)],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_5.4",
-            cost: 31,
-            preds: &[(17, 5), (18, 5), (27, 6), (28, 15)],
+            name: "X_7.1",
+            cost: 8,
+            preds: &[],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_5.1",
-            cost: 28,
-            preds: &[(17, 2), (27, 8), (28, 5), (29, 1)],
+            name: "X_7.2",
+            cost: 8,
+            preds: &[],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..3",
+            name: "wd_5..7+f_5^7,7^1+w_6..7+v_7+…",
             cost: 33,
-            preds: &[(30, 6), (31, 7)],
+            preds: &[
+                (7, 1),
+                (8, 1),
+                (10, 1),
+                (11, 1),
+                (12, 1),
+                (20, 3),
+                (25, 2),
+                (29, 4),
+                (30, 1),
+                (31, 1),
+            ],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_5.2",
-            cost: 28,
-            preds: &[(27, 1), (28, 3), (29, 1), (30, 2), (31, 19)],
+            name: "w_6..7+f_6^1,4,7^1+v_7+…",
+            cost: 33,
+            preds: &[(13, 2), (19, 1), (20, 6), (29, 3), (30, 1), (31, 1)],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^4..6",
-            cost: 38,
-            preds: &[(30, 6), (31, 5), (33, 8)],
+            name: "wd_4..7+f_5^4..9,6^7+…",
+            cost: 45,
+            preds: &[
+                (2, 1),
+                (3, 1),
+                (4, 1),
+                (8, 2),
+                (9, 1),
+                (11, 3),
+                (12, 1),
+                (13, 3),
+                (19, 1),
+                (20, 2),
+                (21, 1),
+                (28, 3),
+                (29, 1),
+                (30, 1),
+                (31, 1),
+            ],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^7",
-            cost: 28,
-            preds: &[(18, 1), (27, 1), (29, 1), (30, 8), (31, 8), (33, 8)],
+            name: "f_4^5,7..10+adot_4^8..10+F_4+…",
+            cost: 44,
+            preds: &[
+                (6, 2),
+                (8, 3),
+                (9, 2),
+                (10, 1),
+                (12, 1),
+                (13, 2),
+                (20, 2),
+                (21, 1),
+                (25, 1),
+                (26, 15),
+                (27, 6),
+                (34, 1),
+            ],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^8",
-            cost: 24,
-            preds: &[(30, 9), (31, 2), (33, 12)],
+            name: "adot_4^1..2,4,8..9+F_4+…",
+            cost: 47,
+            preds: &[
+                (12, 1),
+                (13, 1),
+                (21, 1),
+                (25, 1),
+                (26, 11),
+                (27, 12),
+                (34, 1),
+                (35, 3),
+            ],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^9..10",
-            cost: 46,
-            preds: &[(28, 4), (29, 1), (30, 9), (31, 7), (33, 12)],
+            name: "adot_4^3,5..7",
+            cost: 33,
+            preds: &[(13, 1), (26, 6), (27, 6), (35, 5), (36, 3)],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_6.2",
-            cost: 27,
-            preds: &[(17, 2), (27, 5), (28, 3), (29, 5)],
+            name: "wd_5,7+f_6^1,5,7..10+…",
+            cost: 46,
+            preds: &[
+                (5, 1),
+                (7, 1),
+                (10, 1),
+                (13, 2),
+                (20, 2),
+                (21, 5),
+                (25, 1),
+                (28, 1),
+                (29, 6),
+                (30, 1),
+                (31, 1),
+                (32, 2),
+                (33, 4),
+            ],
             run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_6.3",
-            cost: 26,
-            preds: &[(29, 7), (30, 4), (38, 12)],
+            name: "wd_5..7+f_6^1,4,7^1..2,4..5+F_6..7+…",
+            cost: 44,
+            preds: &[
+                (5, 1),
+                (7, 1),
+                (12, 3),
+                (13, 1),
+                (19, 1),
+                (20, 3),
+                (21, 3),
+                (28, 1),
+                (29, 1),
+                (30, 1),
+                (31, 1),
+                (32, 5),
+                (33, 7),
+            ],
             run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_7.1",
-            cost: 31,
-            preds: &[(38, 6), (39, 2)],
+            name: "f_5^1..2,4,6..10+adot_5^1+…",
+            cost: 46,
+            preds: &[
+                (6, 1),
+                (10, 1),
+                (13, 4),
+                (20, 2),
+                (21, 1),
+                (25, 1),
+                (28, 10),
+                (29, 3),
+                (32, 2),
+            ],
             run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_6.1",
-            cost: 30,
-            preds: &[(28, 1), (29, 2), (38, 11), (39, 2), (40, 1)],
+            name: "f_5^1..8+adot_5^2..5,7..8+F_5",
+            cost: 71,
+            preds: &[
+                (12, 1),
+                (20, 1),
+                (28, 6),
+                (29, 1),
+                (34, 2),
+                (38, 1),
+                (39, 1),
+                (40, 13),
+            ],
             run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_6.2",
-            cost: 29,
-            preds: &[(28, 1), (29, 1), (38, 4), (39, 2), (40, 1), (41, 17)],
+            name: "f_5^1,6..10+F_5",
+            cost: 61,
+            preds: &[
+                (12, 1),
+                (13, 3),
+                (28, 7),
+                (29, 1),
+                (32, 1),
+                (34, 6),
+                (39, 1),
+                (40, 13),
+            ],
             run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..4",
-            cost: 37,
-            preds: &[(39, 6), (41, 10), (42, 3)],
+            name: "f_6^1..6,8..9+F_6+…",
+            cost: 46,
+            preds: &[(13, 1), (20, 1), (25, 1), (28, 1), (29, 2), (32, 3), (33, 5)],
             run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^8",
-            cost: 30,
-            preds: &[(30, 1), (38, 1), (39, 9), (40, 1), (41, 9), (42, 7)],
+            name: "f_5^9,6^1,7..8,10+F_5..6+…",
+            cost: 36,
+            preds: &[
+                (21, 2),
+                (28, 1),
+                (29, 3),
+                (32, 1),
+                (33, 3),
+                (34, 1),
+                (38, 3),
+                (40, 2),
+                (43, 2),
+            ],
             run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^5..6",
-            cost: 25,
-            preds: &[(39, 5), (41, 4), (42, 6)],
+            name: "adot_5^6..10+…",
+            cost: 56,
+            preds: &[
+                (13, 1),
+                (20, 2),
+                (28, 4),
+                (29, 2),
+                (34, 4),
+                (40, 5),
+                (41, 3),
+                (42, 9),
+                (44, 2),
+            ],
             run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^7",
-            cost: 25,
-            preds: &[(30, 1), (39, 8), (40, 1), (41, 2), (42, 12)],
+            name: "f_7^1,4,7..10+…",
+            cost: 45,
+            preds: &[(29, 4), (32, 4), (33, 7)],
             run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^9..10",
-            cost: 43,
-            preds: &[(28, 1), (29, 1), (30, 1), (38, 1), (39, 8), (41, 5), (42, 13)],
+            name: "wd_6..7+f_6^6..7,10,7^1,4,7..8,10+F_6..7",
+            cost: 39,
+            preds: &[
+                (13, 1),
+                (20, 2),
+                (29, 1),
+                (32, 4),
+                (33, 3),
+                (34, 1),
+                (38, 3),
+                (39, 2),
+                (43, 4),
+                (46, 5),
+            ],
             run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_7.2",
-            cost: 31,
-            preds: &[(29, 2), (38, 8), (40, 3)],
+            name: "wd_6..7+f_6^1..2,5..9,7^7+F_6",
+            cost: 39,
+            preds: &[
+                (13, 1),
+                (29, 2),
+                (30, 1),
+                (31, 1),
+                (33, 1),
+                (34, 5),
+                (38, 6),
+                (39, 5),
+                (43, 6),
+                (46, 1),
+            ],
             run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_7.3",
-            cost: 30,
-            preds: &[(29, 1), (30, 1), (38, 2), (39, 4), (40, 8), (48, 8)],
+            name: "f_6^1,4,7,9+F_6",
+            cost: 22,
+            preds: &[(28, 1), (33, 1), (34, 1), (38, 6), (43, 4), (47, 1), (48, 3)],
             run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_7.1",
-            cost: 24,
-            preds: &[(30, 1), (38, 1), (39, 4), (40, 5), (48, 9), (49, 3)],
+            name: "wd_7+f_7^1..2,4..9+F_7",
+            cost: 40,
+            preds: &[(30, 1), (31, 1), (32, 1), (33, 8), (39, 3)],
             run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_7.2",
-            cost: 24,
-            preds: &[(48, 2), (49, 5), (50, 13)],
+            name: "f_6^5,7..9,7^9..10+F_5..7",
+            cost: 22,
+            preds: &[
+                (19, 1),
+                (20, 1),
+                (32, 1),
+                (33, 1),
+                (38, 1),
+                (39, 2),
+                (43, 2),
+                (46, 2),
+                (47, 3),
+                (50, 1),
+            ],
             run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^1..4",
-            cost: 37,
-            preds: &[(49, 6), (50, 5), (51, 8)],
+            name: "adot_6^6..10+…",
+            cost: 55,
+            preds: &[
+                (29, 3),
+                (38, 4),
+                (43, 5),
+                (44, 4),
+                (47, 3),
+                (48, 5),
+                (49, 2),
+                (51, 3),
+            ],
             run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_7.3",
-            cost: 22,
-            preds: &[(48, 1), (49, 3), (50, 9), (51, 10)],
+            name: "f_7^1..3,5..8+F_7",
+            cost: 40,
+            preds: &[(33, 6), (34, 1), (39, 3), (46, 3)],
             run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^8",
-            cost: 30,
-            preds: &[(48, 1), (49, 8), (50, 6), (51, 7), (53, 6)],
+            name: "adot_7^1..6",
+            cost: 40,
+            preds: &[(33, 2), (39, 3), (47, 1), (50, 6), (53, 7)],
             run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^5..6",
-            cost: 25,
-            preds: &[(49, 5), (50, 2), (51, 4), (53, 4)],
+            name: "f_7^8..10+F_6..7",
+            cost: 22,
+            preds: &[(30, 1), (31, 1), (46, 8), (48, 3), (50, 3), (53, 2)],
             run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_7.1",
-            cost: 26,
-            preds: &[(40, 1), (51, 2), (52, 8), (55, 3)],
+            name: "F_5..7+…",
+            cost: 27,
+            preds: &[
+                (19, 1),
+                (20, 1),
+                (33, 1),
+                (34, 1),
+                (38, 2),
+                (39, 1),
+                (43, 2),
+                (44, 1),
+                (47, 2),
+                (48, 1),
+                (50, 1),
+                (53, 1),
+                (55, 3),
+            ],
             run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^7",
-            cost: 22,
-            preds: &[(49, 9), (50, 2), (51, 3), (53, 7)],
+            name: "adot_6^1..5",
+            cost: 32,
+            preds: &[(29, 1), (38, 2), (39, 1), (43, 7), (48, 3), (49, 1), (56, 1)],
             run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^9",
-            cost: 24,
-            preds: &[(49, 8), (50, 1), (51, 4), (53, 10)],
+            name: "w_7+adot_7^7..10+…",
+            cost: 57,
+            preds: &[
+                (25, 1),
+                (29, 2),
+                (30, 1),
+                (31, 1),
+                (32, 4),
+                (33, 2),
+                (39, 1),
+                (46, 3),
+                (47, 3),
+                (48, 1),
+                (50, 4),
+                (51, 2),
+                (53, 4),
+                (55, 5),
+            ],
             run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^10",
-            cost: 24,
-            preds: &[(49, 8), (50, 6), (51, 1), (53, 6)],
+            name: "F_5..7",
+            cost: 27,
+            preds: &[
+                (19, 1),
+                (20, 1),
+                (30, 1),
+                (31, 1),
+                (39, 1),
+                (43, 1),
+                (44, 1),
+                (47, 3),
+                (48, 2),
+                (49, 2),
+                (50, 3),
+                (53, 4),
+                (55, 2),
+            ],
             run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_7.2",
-            cost: 26,
-            preds: &[(53, 2), (54, 5), (55, 2), (56, 5), (57, 5)],
+            name: "F_4..6",
+            cost: 27,
+            preds: &[
+                (5, 1),
+                (7, 1),
+                (19, 1),
+                (20, 1),
+                (30, 1),
+                (31, 1),
+                (42, 2),
+                (44, 2),
+                (47, 1),
+                (48, 4),
+                (51, 1),
+                (55, 4),
+            ],
             run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_7.3",
-            cost: 25,
-            preds: &[(53, 2), (56, 1), (58, 4), (59, 5), (60, 7)],
+            name: "F_3..6+…",
+            cost: 35,
+            preds: &[
+                (2, 1),
+                (4, 1),
+                (5, 1),
+                (7, 1),
+                (13, 1),
+                (27, 4),
+                (28, 1),
+                (35, 1),
+                (36, 1),
+                (41, 1),
+                (42, 5),
+                (44, 1),
+                (49, 1),
+                (51, 1),
+                (56, 1),
+                (59, 3),
+                (60, 4),
+            ],
             run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_6.1",
-            cost: 34,
-            preds: &[(29, 1), (40, 2), (41, 2), (43, 5), (61, 6)],
+            name: "adot_4^8..10+F_2..4",
+            cost: 35,
+            preds: &[
+                (0, 2),
+                (22, 1),
+                (23, 1),
+                (26, 2),
+                (27, 2),
+                (35, 14),
+                (36, 2),
+                (60, 2),
+            ],
             run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_6.2",
-            cost: 34,
-            preds: &[(42, 2), (43, 3), (44, 1), (45, 5), (46, 5), (61, 1), (62, 8)],
+            name: "F_2..5+…",
+            cost: 35,
+            preds: &[
+                (0, 2),
+                (2, 1),
+                (4, 1),
+                (20, 1),
+                (23, 1),
+                (27, 2),
+                (35, 4),
+                (36, 2),
+                (41, 1),
+                (42, 1),
+                (51, 1),
+                (56, 1),
+                (59, 1),
+                (60, 5),
+            ],
             run: |a| task_63(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_6.3",
-            cost: 33,
-            preds: &[(42, 3), (44, 4), (47, 7), (62, 1), (63, 7)],
+            name: "F_1..4+tau_1..4",
+            cost: 31,
+            preds: &[
+                (0, 5),
+                (1, 1),
+                (3, 1),
+                (6, 1),
+                (9, 1),
+                (15, 2),
+                (16, 1),
+                (22, 1),
+                (23, 2),
+                (36, 1),
+                (61, 3),
+                (62, 3),
+                (63, 7),
+            ],
             run: |a| task_64(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_5.1",
-            cost: 32,
-            preds: &[(17, 1), (29, 2), (32, 9), (64, 6)],
-            run: |a| task_65(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_5.2",
-            cost: 32,
-            preds: &[(33, 2), (34, 8), (35, 5), (36, 3), (64, 1), (65, 5)],
-            run: |a| task_66(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_5.3",
-            cost: 32,
-            preds: &[(33, 3), (36, 1), (37, 8), (65, 1), (66, 10)],
-            run: |a| task_67(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_4.1",
-            cost: 28,
-            preds: &[(10, 1), (17, 2), (22, 1), (67, 6)],
-            run: |a| task_68(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_4.2",
-            cost: 28,
-            preds: &[(19, 1), (22, 6), (23, 6), (68, 4)],
-            run: |a| task_69(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_4.3",
-            cost: 28,
-            preds: &[(24, 6), (25, 9), (67, 1), (68, 2), (69, 4)],
-            run: |a| task_70(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_4.4",
-            cost: 27,
-            preds: &[(21, 6), (26, 5), (68, 1), (70, 9)],
-            run: |a| task_71(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_3.1",
-            cost: 31,
-            preds: &[(2, 1), (10, 2), (11, 2), (12, 3), (70, 1), (71, 6)],
-            run: |a| task_72(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_3.2",
-            cost: 31,
-            preds: &[(11, 3), (12, 4), (13, 3), (14, 6), (72, 4)],
-            run: |a| task_73(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_3.3",
-            cost: 29,
-            preds: &[(11, 3), (13, 3), (15, 6), (71, 1), (72, 1), (73, 5)],
-            run: |a| task_74(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_2.1",
-            cost: 34,
-            preds: &[(2, 2), (4, 1), (5, 7), (74, 5)],
-            run: |a| task_75(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_2.2",
-            cost: 34,
-            preds: &[(1, 3), (4, 1), (6, 5), (7, 3), (75, 5)],
-            run: |a| task_76(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_1",
-            cost: 7,
-            preds: &[(0, 2), (1, 2), (76, 2)],
-            run: |a| task_77(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[

@@ -4,219 +4,653 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 101;
-/// Task 0 `up_1`: 26 operations (estimate).
+pub const ARENA_LEN: usize = 132;
+/// Task 0 `qdr_1+s_1`: 4 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let qd1 = load(&a[2]);
     let q_d1 = load(&a[4]);
     let qd_d1 = load(&a[6]);
-    let qdd_d1 = load(&a[8]);
     let lambda1 = load(&a[10]);
     let qdr1_t1 = lambda1 * (q1 - q_d1);
     let qdr1 = qd_d1 - qdr1_t1;
-    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
     let s1 = qd1 - qdr1;
-    let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
-    let X1_01 = sincos_q1.0;
-    let X1_00 = sincos_q1.1;
-    let wd1_3 = 9.81 * X1_01;
-    let wd1_4 = qddr1 + 9.81 * X1_00;
     store(&a[76], qdr1_t1);
     store(&a[77], qdr1);
-    store(&a[78], qddr1);
     store(&a[79], s1);
-    store(&a[81], wd1_3);
-    store(&a[82], wd1_4);
 }
-/// Task 1 `up_2`: 46 operations (estimate).
+/// Task 1 `qddr_1+F_1`: 4 operations (estimate).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    let qd1 = load(&a[2]);
+    let qd_d1 = load(&a[6]);
+    let qdd_d1 = load(&a[8]);
+    let lambda1 = load(&a[10]);
+    let a1_3 = load(&a[36]);
+    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
+    let n297 = a1_3 * qddr1;
+    store(&a[78], qddr1);
+    store(&a[126], n297);
+}
+/// Task 2 `qdr_2+s_2+wd_2`: 5 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let qd1 = load(&a[2]);
     let qd2 = load(&a[3]);
     let q_d2 = load(&a[5]);
     let qd_d2 = load(&a[7]);
+    let lambda2 = load(&a[11]);
+    let qdr2 = qd_d2 - lambda2 * (q2 - q_d2);
+    let s2 = qd2 - qdr2;
+    let n155 = qd1 * qdr2;
+    store(&a[80], qdr2);
+    store(&a[82], s2);
+    store(&a[98], n155);
+}
+/// Task 3 `qddr_2`: 3 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[3]);
+    let qd_d2 = load(&a[7]);
     let qdd_d2 = load(&a[9]);
     let lambda2 = load(&a[11]);
-    let qdr1 = load(&a[77]);
-    let qddr1 = load(&a[78]);
-    let wd1_3 = load(&a[81]);
-    let wd1_4 = load(&a[82]);
-    let qdr2 = qd_d2 - lambda2 * (q2 - q_d2);
     let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
-    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
-    let X2_01 = sincos_q2.0;
-    let X2_00 = sincos_q2.1;
-    let v2_2 = qd1 + qd2;
-    let v2_3 = qd1 * X2_01;
-    let v2_4 = 0.8 * v2_2 + qd1 * X2_00;
-    let w2_2 = qdr1 + qdr2;
-    let w2_3 = qdr1 * X2_01;
-    let w2_4 = 0.8 * w2_2 + qdr1 * X2_00;
-    let wd2_2 = qddr1 + qddr2;
-    let wd2_t1 = wd1_3 + qd1 * qdr2;
-    let wd2_3 = X2_00 * wd2_t1 + wd1_4 * X2_01;
-    let wd2_4 = 0.8 * wd2_2 - X2_01 * wd2_t1 + wd1_4 * X2_00;
-    let e2_2 = v2_2 - w2_2;
-    let e2_3 = v2_3 - w2_3;
-    let e2_4 = v2_4 - w2_4;
-    store(&a[80], qdr2);
-    store(&a[85], X2_01);
-    store(&a[86], X2_00);
-    store(&a[87], v2_2);
-    store(&a[88], v2_3);
-    store(&a[89], v2_4);
-    store(&a[90], w2_2);
-    store(&a[91], wd2_2);
-    store(&a[92], wd2_3);
-    store(&a[93], wd2_4);
-    store(&a[94], e2_2);
-    store(&a[95], e2_3);
-    store(&a[96], e2_4);
+    store(&a[81], qddr2);
 }
-/// Task 2 `fshared_1+f_1^1..10`: 22 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 4 `X_1+wd_1.1`: 9 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let q1 = load(&a[0]);
+    let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
+    let X1_01 = sincos_q1.0;
+    let wd1_3 = 9.81 * X1_01;
+    store(&a[83], wd1_3);
+}
+/// Task 5 `X_1+wd_1.2`: 9 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    let q1 = load(&a[0]);
+    let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
+    let X1_00 = sincos_q1.1;
+    let n83 = 9.81 * X1_00;
+    store(&a[84], n83);
+}
+/// Task 6 `f_1^1,6,8`: 7 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd_d1 = load(&a[6]);
-    let p1_3 = load(&a[16]);
-    let p1_7 = load(&a[20]);
-    let p1_8 = load(&a[21]);
-    let p1_10 = load(&a[23]);
     let qdr1_t1 = load(&a[76]);
     let qdr1 = load(&a[77]);
-    let qddr1 = load(&a[78]);
-    let s1 = load(&a[79]);
-    let wd1_3 = load(&a[81]);
-    let wd1_4 = load(&a[82]);
     let f1_1_t1 = 0.5 * qd1;
     let f1_1_t2 = qdr1 * f1_1_t1;
     let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
-    let adot1_3_t1 = qddr1 * s1;
-    let adot1_3 = -(p1_3 * adot1_3_t1);
     let f1_6_0 = f1_1_t3 - f1_1_t2;
+    let n110 = f1_1_t2 + 3.0 * f1_1_t3;
+    store(&a[87], f1_6_0);
+    store(&a[88], n110);
+}
+/// Task 7 `adot_1^3+wd_2`: 3 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let qddr1 = load(&a[78]);
+    let s1 = load(&a[79]);
+    let qddr2 = load(&a[81]);
+    let adot1_3_t1 = qddr1 * s1;
+    let wd2_2 = qddr1 + qddr2;
+    let n161 = 0.8 * wd2_2;
+    store(&a[86], adot1_3_t1);
+    store(&a[99], wd2_2);
+    store(&a[102], n161);
+}
+/// Task 8 `X_2+v_2.1`: 9 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let qd1 = load(&a[2]);
+    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
+    let X2_01 = sincos_q2.0;
+    let v2_3 = qd1 * X2_01;
+    store(&a[90], X2_01);
+    store(&a[93], v2_3);
+}
+/// Task 9 `X_2+v_2.2`: 9 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let qd1 = load(&a[2]);
+    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
+    let X2_00 = sincos_q2.1;
+    let n147 = qd1 * X2_00;
+    store(&a[91], X2_00);
+    store(&a[95], n147);
+}
+/// Task 10 `wd_1..2`: 3 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let qddr1 = load(&a[78]);
+    let n83 = load(&a[84]);
+    let X2_01 = load(&a[90]);
+    let X2_00 = load(&a[91]);
+    let wd1_4 = qddr1 + n83;
+    let n159 = wd1_4 * X2_01;
+    let n165 = wd1_4 * X2_00;
+    store(&a[85], wd1_4);
+    store(&a[101], n159);
+    store(&a[104], n165);
+}
+/// Task 11 `adot_1^3,7,10+tau_1`: 9 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let kd1 = load(&a[12]);
+    let p1_3 = load(&a[16]);
+    let p1_7 = load(&a[20]);
+    let p1_10 = load(&a[23]);
+    let s1 = load(&a[79]);
+    let wd1_4 = load(&a[85]);
+    let adot1_3_t1 = load(&a[86]);
+    let adot1_3 = -(p1_3 * adot1_3_t1);
     let adot1_7_t1 = s1 * wd1_4;
     let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
-    let f1_8_t1 = wd1_3 + (f1_1_t2 + 3.0 * f1_1_t3);
-    let adot1_8 = -(p1_8 * (s1 * f1_6_0 - s1 * f1_8_t1));
     let adot1_10 = -(p1_10 * adot1_7_t1);
-    store(&a[83], f1_6_0);
-    store(&a[84], f1_8_t1);
+    let n345 = kd1 * s1;
+    store(&a[131], n345);
     store(&a[58], adot1_3);
     store(&a[62], adot1_7);
-    store(&a[63], adot1_8);
     store(&a[65], adot1_10);
 }
-/// Task 3 `fshared_2+f_2^1..10`: 35 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_3 = load(&a[26]);
-    let p2_7 = load(&a[30]);
-    let p2_8 = load(&a[31]);
-    let p2_10 = load(&a[33]);
-    let v2_2 = load(&a[87]);
-    let v2_3 = load(&a[88]);
-    let v2_4 = load(&a[89]);
-    let w2_2 = load(&a[90]);
-    let wd2_2 = load(&a[91]);
-    let wd2_3 = load(&a[92]);
-    let wd2_4 = load(&a[93]);
-    let e2_2 = load(&a[94]);
-    let e2_3 = load(&a[95]);
-    let e2_4 = load(&a[96]);
-    let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
-    let f2_5_t1 = w2_2 * 0.5 * v2_2;
-    let f2_7_2 = wd2_4 + 2.0 * (w2_2 * 0.5 * v2_3);
-    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - 2.0 * (e2_3 * f2_5_t1) + wd2_2 * e2_4));
-    let f2_8_t1 = 2.0 * (w2_2 * 0.5 * v2_4);
-    let f2_8_2 = f2_8_t1 - wd2_3;
-    let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - wd2_2 * e2_3 - 2.0 * (e2_4 * f2_5_t1)));
-    let f2_9_1 = wd2_3 - f2_8_t1;
-    let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_4 * f2_7_2));
-    store(&a[97], f2_5_t1);
-    store(&a[98], f2_7_2);
-    store(&a[99], f2_8_2);
-    store(&a[100], f2_9_1);
-    store(&a[68], adot2_3);
-    store(&a[72], adot2_7);
-    store(&a[73], adot2_8);
-    store(&a[75], adot2_10);
-}
-/// Task 4 `down_2+down_1`: 40 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[3]);
-    let kd1 = load(&a[12]);
-    let kd2 = load(&a[13]);
-    let a1_3 = load(&a[36]);
+/// Task 12 `f_1^8+F_1`: 5 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let a1_7 = load(&a[40]);
     let a1_8 = load(&a[41]);
-    let a1_10 = load(&a[43]);
+    let wd1_3 = load(&a[83]);
+    let wd1_4 = load(&a[85]);
+    let n110 = load(&a[88]);
+    let n297 = load(&a[126]);
+    let f1_8_t1 = wd1_3 + n110;
+    let n324 = n297 + (a1_7 * wd1_4 - a1_8 * f1_8_t1);
+    store(&a[89], f1_8_t1);
+    store(&a[128], n324);
+}
+/// Task 13 `adot_1^8`: 5 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    let p1_8 = load(&a[21]);
+    let s1 = load(&a[79]);
+    let f1_6_0 = load(&a[87]);
+    let f1_8_t1 = load(&a[89]);
+    let adot1_8 = -(p1_8 * (s1 * f1_6_0 - s1 * f1_8_t1));
+    store(&a[63], adot1_8);
+}
+/// Task 14 `v_2+f_2^1`: 3 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    let qd1 = load(&a[2]);
+    let qd2 = load(&a[3]);
+    let v2_2 = qd1 + qd2;
+    let n146 = 0.8 * v2_2;
+    let n170 = 0.5 * v2_2;
+    store(&a[92], v2_2);
+    store(&a[94], n146);
+    store(&a[108], n170);
+}
+/// Task 15 `w_2+f_2^5`: 2 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr1 = load(&a[77]);
+    let qdr2 = load(&a[80]);
+    let n170 = load(&a[108]);
+    let w2_2 = qdr1 + qdr2;
+    let f2_5_t1 = w2_2 * n170;
+    store(&a[97], w2_2);
+    store(&a[109], f2_5_t1);
+}
+/// Task 16 `v_2+f_2^1,8`: 4 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let n146 = load(&a[94]);
+    let n147 = load(&a[95]);
+    let w2_2 = load(&a[97]);
+    let v2_4 = n146 + n147;
+    let f2_8_t1 = 2.0 * (w2_2 * 0.5 * v2_4);
+    store(&a[96], v2_4);
+    store(&a[113], f2_8_t1);
+}
+/// Task 17 `w_2+e_2+adot_2^7..8`: 5 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr1 = load(&a[77]);
+    let X2_01 = load(&a[90]);
+    let v2_3 = load(&a[93]);
+    let wd2_2 = load(&a[99]);
+    let f2_5_t1 = load(&a[109]);
+    let w2_3 = qdr1 * X2_01;
+    let e2_3 = v2_3 - w2_3;
+    let n200 = 2.0 * (e2_3 * f2_5_t1);
+    let n213 = wd2_2 * e2_3;
+    store(&a[106], e2_3);
+    store(&a[112], n200);
+    store(&a[115], n213);
+}
+/// Task 18 `w_2+e_2`: 4 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr1 = load(&a[77]);
+    let X2_00 = load(&a[91]);
+    let v2_4 = load(&a[96]);
+    let w2_2 = load(&a[97]);
+    let w2_4 = 0.8 * w2_2 + qdr1 * X2_00;
+    let e2_4 = v2_4 - w2_4;
+    store(&a[107], e2_4);
+}
+/// Task 19 `wd_2`: 3 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let wd1_3 = load(&a[83]);
+    let X2_01 = load(&a[90]);
+    let X2_00 = load(&a[91]);
+    let n155 = load(&a[98]);
+    let wd2_t1 = wd1_3 + n155;
+    let n158 = X2_00 * wd2_t1;
+    let n162 = X2_01 * wd2_t1;
+    store(&a[100], n158);
+    store(&a[103], n162);
+}
+/// Task 20 `wd_2+f_2^8..9`: 3 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    let n158 = load(&a[100]);
+    let n159 = load(&a[101]);
+    let f2_8_t1 = load(&a[113]);
+    let wd2_3 = n158 + n159;
+    let f2_8_2 = f2_8_t1 - wd2_3;
+    let f2_9_1 = wd2_3 - f2_8_t1;
+    store(&a[114], f2_8_2);
+    store(&a[116], f2_9_1);
+}
+/// Task 21 `e_2+adot_2^3`: 4 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_3 = load(&a[26]);
+    let v2_2 = load(&a[92]);
+    let w2_2 = load(&a[97]);
+    let wd2_2 = load(&a[99]);
+    let e2_2 = v2_2 - w2_2;
+    let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
+    store(&a[105], e2_2);
+    store(&a[68], adot2_3);
+}
+/// Task 22 `f_2^1,7`: 3 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let v2_3 = load(&a[93]);
+    let w2_2 = load(&a[97]);
+    let n195 = 2.0 * (w2_2 * 0.5 * v2_3);
+    store(&a[110], n195);
+}
+/// Task 23 `wd_2+f_2^7`: 3 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let n161 = load(&a[102]);
+    let n162 = load(&a[103]);
+    let n165 = load(&a[104]);
+    let n195 = load(&a[110]);
+    let wd2_4 = n161 - n162 + n165;
+    let f2_7_2 = wd2_4 + n195;
+    store(&a[111], f2_7_2);
+}
+/// Task 24 `adot_2^7`: 6 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_7 = load(&a[30]);
+    let wd2_2 = load(&a[99]);
+    let e2_2 = load(&a[105]);
+    let e2_4 = load(&a[107]);
+    let f2_7_2 = load(&a[111]);
+    let n200 = load(&a[112]);
+    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - n200 + wd2_2 * e2_4));
+    store(&a[72], adot2_7);
+}
+/// Task 25 `adot_2^8`: 7 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_8 = load(&a[31]);
+    let e2_2 = load(&a[105]);
+    let e2_4 = load(&a[107]);
+    let f2_5_t1 = load(&a[109]);
+    let f2_8_2 = load(&a[114]);
+    let n213 = load(&a[115]);
+    let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - n213 - 2.0 * (e2_4 * f2_5_t1)));
+    store(&a[73], adot2_8);
+}
+/// Task 26 `adot_2^10.1`: 1 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    let e2_3 = load(&a[106]);
+    let f2_9_1 = load(&a[116]);
+    let n238 = e2_3 * f2_9_1;
+    store(&a[117], n238);
+}
+/// Task 27 `adot_2^10.2`: 4 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_10 = load(&a[33]);
+    let e2_4 = load(&a[107]);
+    let f2_7_2 = load(&a[111]);
+    let n238 = load(&a[117]);
+    let adot2_10 = -(p2_10 * (n238 + e2_4 * f2_7_2));
+    store(&a[75], adot2_10);
+}
+/// Task 28 `F_2.1`: 5 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let a2_3 = load(&a[46]);
     let a2_7 = load(&a[50]);
     let a2_8 = load(&a[51]);
+    let wd2_2 = load(&a[99]);
+    let f2_5_t1 = load(&a[109]);
+    let n243 = a2_3 * wd2_2;
+    let n269 = a2_7 * wd2_2 - 2.0 * (a2_8 * f2_5_t1);
+    store(&a[118], n243);
+    store(&a[120], n269);
+}
+/// Task 29 `F_2.2`: 4 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    let a2_7 = load(&a[50]);
+    let a2_8 = load(&a[51]);
+    let f2_7_2 = load(&a[111]);
+    let f2_8_2 = load(&a[114]);
+    let n243 = load(&a[118]);
+    let F2_2 = n243 + (a2_7 * f2_7_2 + a2_8 * f2_8_2);
+    store(&a[121], F2_2);
+}
+/// Task 30 `F_2.3`: 4 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let a2_7 = load(&a[50]);
+    let a2_8 = load(&a[51]);
+    let wd2_2 = load(&a[99]);
+    let f2_5_t1 = load(&a[109]);
+    let n266 = a2_8 * wd2_2 + 2.0 * (a2_7 * f2_5_t1);
+    store(&a[119], n266);
+}
+/// Task 31 `F_2+tau_2.1`: 3 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let a2_10 = load(&a[53]);
-    let qddr1 = load(&a[78]);
-    let s1 = load(&a[79]);
-    let qdr2 = load(&a[80]);
-    let wd1_4 = load(&a[82]);
-    let f1_6_0 = load(&a[83]);
-    let f1_8_t1 = load(&a[84]);
-    let X2_01 = load(&a[85]);
-    let X2_00 = load(&a[86]);
-    let wd2_2 = load(&a[91]);
-    let f2_5_t1 = load(&a[97]);
-    let f2_7_2 = load(&a[98]);
-    let f2_8_2 = load(&a[99]);
-    let f2_9_1 = load(&a[100]);
-    let s2 = qd2 - qdr2;
-    let F2_2 = a2_3 * wd2_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
-    let F2_3 = a2_10 * f2_9_1 - (a2_8 * wd2_2 + 2.0 * (a2_7 * f2_5_t1));
-    let F2_4 = a2_7 * wd2_2 - 2.0 * (a2_8 * f2_5_t1) + a2_10 * f2_7_2;
-    let tau2_t1 = F2_2 + 0.8 * F2_4;
+    let X2_01 = load(&a[90]);
+    let f2_9_1 = load(&a[116]);
+    let n266 = load(&a[119]);
+    let F2_3 = a2_10 * f2_9_1 - n266;
+    let n292 = X2_01 * F2_3;
+    store(&a[124], n292);
+}
+/// Task 32 `F_2+tau_2.2`: 4 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let a2_10 = load(&a[53]);
+    let X2_00 = load(&a[91]);
+    let f2_7_2 = load(&a[111]);
+    let n269 = load(&a[120]);
+    let F2_4 = a2_10 * f2_7_2 + n269;
+    let n286 = 0.8 * F2_4;
+    let n293 = X2_00 * F2_4;
+    store(&a[122], n286);
+    store(&a[125], n293);
+}
+/// Task 33 `tau_2+F_1.1`: 2 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    let F2_2 = load(&a[121]);
+    let n286 = load(&a[122]);
+    let n324 = load(&a[128]);
+    let tau2_t1 = F2_2 + n286;
+    let F1_2 = tau2_t1 + n324;
+    store(&a[123], tau2_t1);
+    store(&a[129], F1_2);
+}
+/// Task 34 `tau_2`: 2 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    let kd2 = load(&a[13]);
+    let s2 = load(&a[82]);
+    let tau2_t1 = load(&a[123]);
     let tau2 = tau2_t1 - kd2 * s2;
-    let F1_2 = tau2_t1 + a1_3 * qddr1 + a1_7 * wd1_4 - a1_8 * f1_8_t1;
-    let F1_4 = X2_01 * F2_3 + X2_00 * F2_4 + a1_7 * qddr1 + a1_8 * f1_6_0
-        + a1_10 * wd1_4;
-    let tau1 = F1_2 + F1_4 - kd1 * s1;
-    store(&a[54], tau1);
     store(&a[55], tau2);
+}
+/// Task 35 `F_1`: 5 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    let a1_7 = load(&a[40]);
+    let a1_8 = load(&a[41]);
+    let a1_10 = load(&a[43]);
+    let qddr1 = load(&a[78]);
+    let wd1_4 = load(&a[85]);
+    let f1_6_0 = load(&a[87]);
+    let n321 = a1_10 * wd1_4 + (a1_7 * qddr1 + a1_8 * f1_6_0);
+    store(&a[127], n321);
+}
+/// Task 36 `tau_2+F_1.2`: 2 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    let n292 = load(&a[124]);
+    let n293 = load(&a[125]);
+    let n321 = load(&a[127]);
+    let F1_4 = n292 + n293 + n321;
+    store(&a[130], F1_4);
+}
+/// Task 37 `tau_1`: 2 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    let F1_2 = load(&a[129]);
+    let F1_4 = load(&a[130]);
+    let n345 = load(&a[131]);
+    let tau1 = F1_2 + F1_4 - n345;
+    store(&a[54], tau1);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "planar2",
     preset: "coarse",
-    grain_ops: 57,
+    grain_tasks: 38,
+    op_critical_path: 21,
     dof: 2,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "up_1",
-            cost: 26,
+            name: "qdr_1+s_1",
+            cost: 4,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_2",
-            cost: 46,
-            preds: &[(0, 4)],
+            name: "qddr_1+F_1",
+            cost: 4,
+            preds: &[],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_1+f_1^1..10",
-            cost: 22,
-            preds: &[(0, 6)],
+            name: "qdr_2+s_2+wd_2",
+            cost: 5,
+            preds: &[],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_2+f_2^1..10",
-            cost: 35,
-            preds: &[(1, 10)],
+            name: "qddr_2",
+            cost: 3,
+            preds: &[],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_2+down_1",
-            cost: 40,
-            preds: &[(0, 3), (1, 4), (2, 2), (3, 4)],
+            name: "X_1+wd_1.1",
+            cost: 9,
+            preds: &[],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "X_1+wd_1.2",
+            cost: 9,
+            preds: &[],
+            run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_1^1,6,8",
+            cost: 7,
+            preds: &[(0, 2)],
+            run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "adot_1^3+wd_2",
+            cost: 3,
+            preds: &[(0, 1), (1, 1), (3, 1)],
+            run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "X_2+v_2.1",
+            cost: 9,
+            preds: &[],
+            run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "X_2+v_2.2",
+            cost: 9,
+            preds: &[],
+            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "wd_1..2",
+            cost: 3,
+            preds: &[(1, 1), (5, 1), (8, 1), (9, 1)],
+            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "adot_1^3,7,10+tau_1",
+            cost: 9,
+            preds: &[(0, 1), (7, 1), (10, 1)],
+            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_1^8+F_1",
+            cost: 5,
+            preds: &[(1, 1), (4, 1), (6, 1), (10, 1)],
+            run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "adot_1^8",
+            cost: 5,
+            preds: &[(0, 1), (6, 1), (12, 1)],
+            run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "v_2+f_2^1",
+            cost: 3,
+            preds: &[],
+            run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "w_2+f_2^5",
+            cost: 2,
+            preds: &[(0, 1), (2, 1), (14, 1)],
+            run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "v_2+f_2^1,8",
+            cost: 4,
+            preds: &[(9, 1), (14, 1), (15, 1)],
+            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "w_2+e_2+adot_2^7..8",
+            cost: 5,
+            preds: &[(0, 1), (7, 1), (8, 2), (15, 1)],
+            run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "w_2+e_2",
+            cost: 4,
+            preds: &[(0, 1), (9, 1), (15, 1), (16, 1)],
+            run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "wd_2",
+            cost: 3,
+            preds: &[(2, 1), (4, 1), (8, 1), (9, 1)],
+            run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "wd_2+f_2^8..9",
+            cost: 3,
+            preds: &[(10, 1), (16, 1), (19, 1)],
+            run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "e_2+adot_2^3",
+            cost: 4,
+            preds: &[(7, 1), (14, 1), (15, 1)],
+            run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_2^1,7",
+            cost: 3,
+            preds: &[(8, 1), (15, 1)],
+            run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "wd_2+f_2^7",
+            cost: 3,
+            preds: &[(7, 1), (10, 1), (19, 1), (22, 1)],
+            run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "adot_2^7",
+            cost: 6,
+            preds: &[(7, 1), (17, 1), (18, 1), (21, 1), (23, 1)],
+            run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "adot_2^8",
+            cost: 7,
+            preds: &[(15, 1), (17, 1), (18, 1), (20, 1), (21, 1)],
+            run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "adot_2^10.1",
+            cost: 1,
+            preds: &[(17, 1), (20, 1)],
+            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "adot_2^10.2",
+            cost: 4,
+            preds: &[(18, 1), (23, 1), (26, 1)],
+            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "F_2.1",
+            cost: 5,
+            preds: &[(7, 1), (15, 1)],
+            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "F_2.2",
+            cost: 4,
+            preds: &[(20, 1), (23, 1), (28, 1)],
+            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "F_2.3",
+            cost: 4,
+            preds: &[(7, 1), (15, 1)],
+            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "F_2+tau_2.1",
+            cost: 3,
+            preds: &[(8, 1), (20, 1), (30, 1)],
+            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "F_2+tau_2.2",
+            cost: 4,
+            preds: &[(9, 1), (23, 1), (28, 1)],
+            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "tau_2+F_1.1",
+            cost: 2,
+            preds: &[(12, 1), (29, 1), (32, 1)],
+            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "tau_2",
+            cost: 2,
+            preds: &[(2, 1), (33, 1)],
+            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "F_1",
+            cost: 5,
+            preds: &[(1, 1), (6, 1), (10, 1)],
+            run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "tau_2+F_1.2",
+            cost: 2,
+            preds: &[(31, 1), (32, 1), (35, 1)],
+            run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "tau_1",
+            cost: 2,
+            preds: &[(11, 1), (33, 1), (36, 1)],
+            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[

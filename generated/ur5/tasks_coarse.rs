@@ -4,455 +4,319 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 784;
-/// Task 0 `up_1`: 7 operations (estimate).
+pub const ARENA_LEN: usize = 767;
+/// Task 0 `X_2..3+v_2..3+w_2..3+…`: 55 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
+    let q2 = load(&a[1]);
+    let q3 = load(&a[2]);
     let qd1 = load(&a[6]);
     let q_d1 = load(&a[12]);
     let qd_d1 = load(&a[18]);
     let qdd_d1 = load(&a[24]);
     let lambda1 = load(&a[30]);
+    let p1_3 = load(&a[44]);
     let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
     let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
     let s1 = qd1 - qdr1;
-    store(&a[228], qdr1);
-    store(&a[229], qddr1);
-    store(&a[230], s1);
-}
-/// Task 1 `up_2`: 53 operations (estimate).
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let qd1 = load(&a[6]);
-    let qd2 = load(&a[7]);
-    let q_d2 = load(&a[13]);
-    let qd_d2 = load(&a[19]);
-    let qdd_d2 = load(&a[25]);
-    let lambda2 = load(&a[31]);
-    let qdr1 = load(&a[228]);
-    let qddr1 = load(&a[229]);
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    let qdr2 = qd_d2 - qdr2_t1;
-    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
-    let qddr2 = qdd_d2 - qddr2_t1;
-    let s2 = qd2 - qdr2;
+    let adot1_3 = -(p1_3 * (qddr1 * s1));
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let sin_q2 = sincos_q2.0;
     let X2_20 = sincos_q2.1;
     let v2_t1 = qd1 * X2_20;
-    let v2_0 = -v2_t1;
     let v2_t2 = qd1 * sin_q2;
-    let v2_2 = -v2_t2;
-    let v2_3 = 0.13585 * v2_t2;
-    let v2_5 = -0.13585 * v2_t1;
     let w2_t1 = qdr1 * X2_20;
     let w2_t2 = qdr1 * sin_q2;
-    let w2_3 = 0.13585 * w2_t2;
-    let wd2_t1 = qdr2 * v2_t2;
-    let wd2_t2 = qdr2 * v2_t1;
-    let wd2_t3 = qddr1 * X2_20;
-    let wd2_t4 = qddr1 * sin_q2;
-    let wd2_0 = wd2_t1 - wd2_t3;
-    let wd2_3 = 0.13585 * wd2_t2 + (0.13585 * wd2_t4 - 9.81 * X2_20);
-    let wd2_5 = 0.13585 * wd2_t1 + (-0.13585 * wd2_t3 - 9.81 * sin_q2);
-    let e2_0 = w2_t1 - v2_t1;
-    let e2_2 = w2_t2 - v2_t2;
-    let e2_3 = v2_3 - w2_3;
-    let e2_5 = 0.13585 * w2_t1 - 0.13585 * v2_t1;
-    store(&a[231], qdr2_t1);
-    store(&a[232], qdr2);
-    store(&a[233], qddr2_t1);
-    store(&a[234], qddr2);
-    store(&a[235], s2);
-    store(&a[247], sin_q2);
-    store(&a[248], X2_20);
-    store(&a[249], v2_t1);
-    store(&a[250], v2_0);
-    store(&a[251], v2_t2);
-    store(&a[252], v2_2);
-    store(&a[253], v2_3);
-    store(&a[254], v2_5);
-    store(&a[255], w2_t1);
-    store(&a[256], w2_t2);
-    store(&a[257], wd2_t2);
-    store(&a[258], wd2_t4);
-    store(&a[259], wd2_0);
-    store(&a[261], wd2_3);
-    store(&a[262], wd2_5);
-    store(&a[263], e2_0);
-    store(&a[264], e2_2);
-    store(&a[265], e2_3);
-    store(&a[266], e2_5);
-}
-/// Task 2 `up_3.1`: 53 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let qd2 = load(&a[7]);
-    let qd3 = load(&a[8]);
-    let q_d3 = load(&a[14]);
-    let qd_d3 = load(&a[20]);
-    let qdd_d3 = load(&a[26]);
-    let lambda3 = load(&a[32]);
-    let qdr2 = load(&a[232]);
-    let v2_t1 = load(&a[249]);
-    let v2_t2 = load(&a[251]);
-    let w2_t1 = load(&a[255]);
-    let w2_t2 = load(&a[256]);
-    let wd2_t2 = load(&a[257]);
-    let wd2_t4 = load(&a[258]);
-    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
-    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
-    let wd2_t5 = wd2_t2 + wd2_t4;
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
     let X3_20 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
     let v3_t1 = v2_t1 * X3_00;
     let v3_t2 = v2_t2 * X3_20;
-    let v3_0 = v3_t2 - v3_t1;
     let v3_t3 = v2_t1 * X3_20;
     let v3_t4 = v2_t2 * X3_00;
-    let v3_t5 = v3_t3 + v3_t4;
-    let v3_2 = -v3_t5;
-    let v3_3 = 0.425 * (qd2 * X3_00)
-        + (0.016149999999999998 * v3_t4 + 0.016149999999999998 * v3_t3);
     let v3_4 = 0.425 * v2_t1;
-    let v3_5 = 0.425 * (qd2 * X3_20)
-        + (0.016149999999999998 * v3_t2 - 0.016149999999999998 * v3_t1);
-    let v3_1 = qd2 + qd3;
     let w3_t1 = w2_t1 * X3_00;
     let w3_t2 = w2_t2 * X3_20;
-    let w3_0 = w3_t2 - w3_t1;
     let w3_t3 = w2_t1 * X3_20;
     let w3_t4 = w2_t2 * X3_00;
-    let w3_t5 = w3_t3 + w3_t4;
-    let n629 = 0.425 * (qdr2 * X3_00);
-    let n635 = 0.016149999999999998 * w3_t4;
-    store(&a[236], qdr3);
-    store(&a[237], qddr3);
-    store(&a[260], wd2_t5);
-    store(&a[317], X3_20);
-    store(&a[318], X3_00);
-    store(&a[319], v3_0);
-    store(&a[320], v3_t5);
-    store(&a[321], v3_2);
-    store(&a[322], v3_3);
-    store(&a[323], v3_4);
-    store(&a[324], v3_5);
-    store(&a[325], v3_1);
-    store(&a[326], w3_t1);
-    store(&a[327], w3_t2);
-    store(&a[328], w3_0);
-    store(&a[329], w3_t3);
-    store(&a[330], w3_t5);
-    store(&a[331], n629);
-    store(&a[332], n635);
+    store(&a[228], qddr1);
+    store(&a[229], s1);
+    store(&a[237], sin_q2);
+    store(&a[238], X2_20);
+    store(&a[239], v2_t1);
+    store(&a[240], v2_t2);
+    store(&a[241], w2_t1);
+    store(&a[242], w2_t2);
+    store(&a[282], X3_20);
+    store(&a[283], X3_00);
+    store(&a[284], v3_t1);
+    store(&a[285], v3_t2);
+    store(&a[287], v3_t3);
+    store(&a[288], v3_t4);
+    store(&a[291], v3_4);
+    store(&a[294], w3_t1);
+    store(&a[295], w3_t2);
+    store(&a[297], w3_t3);
+    store(&a[298], w3_t4);
+    store(&a[170], adot1_3);
 }
-/// Task 3 `up_4.1`: 49 operations (estimate).
+/// Task 1 `qddr_2..4+wd_3..5+X_4..5+…`: 31 operations (estimate).
+pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    let q4 = load(&a[3]);
+    let q5 = load(&a[4]);
+    let qd2 = load(&a[7]);
+    let qd3 = load(&a[8]);
+    let qd4 = load(&a[9]);
+    let qd_d2 = load(&a[19]);
+    let qd_d3 = load(&a[20]);
+    let qd_d4 = load(&a[21]);
+    let qdd_d2 = load(&a[25]);
+    let qdd_d3 = load(&a[26]);
+    let qdd_d4 = load(&a[27]);
+    let lambda2 = load(&a[31]);
+    let lambda3 = load(&a[32]);
+    let lambda4 = load(&a[33]);
+    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
+    let qddr2 = qdd_d2 - qddr2_t1;
+    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
+    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
+    let n450 = qddr2_t1 - qdd_d2;
+    let wd3_1 = qddr2 + qddr3;
+    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let X4_20 = sincos_q4.1;
+    let n1172 = 0.39225 * (wd3_1 * X4_20);
+    let wd4_1 = qddr4 + wd3_1;
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_01 = sincos_q5.0;
+    let n1647 = wd4_1 * X5_01;
+    store(&a[231], qddr2);
+    store(&a[274], n450);
+    store(&a[307], wd3_1);
+    store(&a[371], X4_20);
+    store(&a[398], n1172);
+    store(&a[400], wd4_1);
+    store(&a[477], X5_01);
+    store(&a[501], n1647);
+}
+/// Task 2 `qdr_2..4+f_2^1,3^1,4+v_3..5+w_3..5+…`: 24 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let q3 = load(&a[2]);
+    let q4 = load(&a[3]);
+    let qd2 = load(&a[7]);
+    let qd3 = load(&a[8]);
+    let qd4 = load(&a[9]);
+    let q_d2 = load(&a[13]);
+    let q_d3 = load(&a[14]);
+    let q_d4 = load(&a[15]);
+    let qd_d2 = load(&a[19]);
+    let qd_d3 = load(&a[20]);
+    let qd_d4 = load(&a[21]);
+    let lambda2 = load(&a[31]);
+    let lambda3 = load(&a[32]);
+    let lambda4 = load(&a[33]);
+    let X4_20 = load(&a[371]);
+    let X5_01 = load(&a[477]);
+    let qdr2_t1 = lambda2 * (q2 - q_d2);
+    let qdr2 = qd_d2 - qdr2_t1;
+    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
+    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
+    let f2_1_t6 = qdr2_t1 - qd_d2;
+    let v3_1 = qd2 + qd3;
+    let w3_1 = qdr2 + qdr3;
+    let e3_1 = v3_1 - w3_1;
+    let f3_1_t2 = 0.5 * v3_1;
+    let f3_4_t1 = w3_1 * f3_1_t2;
+    let n1101 = 0.39225 * (v3_1 * X4_20);
+    let v4_1 = qd4 + v3_1;
+    let n1130 = 0.39225 * (w3_1 * X4_20);
+    let w4_1 = qdr4 + w3_1;
+    let e4_1 = v4_1 - w4_1;
+    let n1585 = v4_1 * X5_01;
+    let n1610 = w4_1 * X5_01;
+    store(&a[230], qdr2);
+    store(&a[233], qdr3);
+    store(&a[234], qdr4);
+    store(&a[254], f2_1_t6);
+    store(&a[293], v3_1);
+    store(&a[303], w3_1);
+    store(&a[313], e3_1);
+    store(&a[317], f3_1_t2);
+    store(&a[334], f3_4_t1);
+    store(&a[375], n1101);
+    store(&a[377], v4_1);
+    store(&a[385], n1130);
+    store(&a[389], w4_1);
+    store(&a[406], e4_1);
+    store(&a[479], n1585);
+    store(&a[487], n1610);
+}
+/// Task 3 `X_4`: 8 operations (estimate).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
-    let qd4 = load(&a[9]);
-    let q_d4 = load(&a[15]);
-    let qd_d4 = load(&a[21]);
-    let qdd_d4 = load(&a[27]);
-    let lambda4 = load(&a[33]);
-    let wd2_0 = load(&a[259]);
-    let v3_0 = load(&a[319]);
-    let v3_t5 = load(&a[320]);
-    let v3_3 = load(&a[322]);
-    let v3_4 = load(&a[323]);
-    let v3_5 = load(&a[324]);
-    let v3_1 = load(&a[325]);
-    let w3_0 = load(&a[328]);
-    let w3_t5 = load(&a[330]);
-    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
-    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
-    let f3_7_t3 = 0.425 * wd2_0;
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
     let sin_q4 = sincos_q4.0;
-    let X4_20 = sincos_q4.1;
+    store(&a[370], sin_q4);
+}
+/// Task 4 `v_3..5+w_3..5+X_5..6+…`: 50 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let q6 = load(&a[5]);
+    let q_d5 = load(&a[16]);
+    let qd_d5 = load(&a[22]);
+    let lambda5 = load(&a[34]);
+    let qdr4 = load(&a[234]);
+    let v3_t1 = load(&a[284]);
+    let v3_t2 = load(&a[285]);
+    let v3_t3 = load(&a[287]);
+    let v3_t4 = load(&a[288]);
+    let w3_t1 = load(&a[294]);
+    let w3_t2 = load(&a[295]);
+    let w3_t3 = load(&a[297]);
+    let w3_t4 = load(&a[298]);
+    let sin_q4 = load(&a[370]);
+    let X4_20 = load(&a[371]);
+    let w4_1 = load(&a[389]);
+    let X5_01 = load(&a[477]);
+    let n1610 = load(&a[487]);
+    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
+    let v3_0 = v3_t2 - v3_t1;
+    let v3_t5 = v3_t3 + v3_t4;
+    let w3_0 = w3_t2 - w3_t1;
+    let w3_t5 = w3_t3 + w3_t4;
     let v4_0 = v3_t5 * X4_20 - v3_0 * sin_q4;
     let v4_2 = v3_0 * X4_20 + v3_t5 * sin_q4;
-    let v4_t1 = v3_3 * sin_q4 + 0.39225 * (v3_1 * sin_q4) + v3_5 * X4_20;
-    let v4_3 = -v4_t1;
-    let v4_4 = v3_4 - 0.39225 * v3_0;
-    let v4_t2 = 0.39225 * (v3_1 * X4_20) + v3_3 * X4_20;
-    let v4_t3 = v3_5 * sin_q4;
-    let v4_5 = v4_t2 - v4_t3;
-    let v4_1 = qd4 + v3_1;
     let w4_t1 = w3_0 * sin_q4;
     let w4_t2 = w3_t5 * X4_20;
     let w4_0 = w4_t2 - w4_t1;
-    let n1112 = w3_0 * X4_20;
-    store(&a[239], qdr4);
-    store(&a[240], qddr4);
-    store(&a[393], f3_7_t3);
-    store(&a[409], sin_q4);
-    store(&a[410], X4_20);
-    store(&a[411], v4_0);
-    store(&a[412], v4_2);
-    store(&a[413], v4_t1);
-    store(&a[414], v4_3);
-    store(&a[415], v4_4);
-    store(&a[416], v4_t2);
-    store(&a[417], v4_t3);
-    store(&a[418], v4_5);
-    store(&a[419], v4_1);
-    store(&a[420], w4_t1);
-    store(&a[421], w4_t2);
-    store(&a[422], w4_0);
-    store(&a[423], n1112);
+    let w4_2 = w3_0 * X4_20 + w3_t5 * sin_q4;
+    let n1142 = qdr4 * v4_2;
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_00 = sincos_q5.1;
+    let n1587 = v4_0 * X5_01;
+    let w5_0 = w4_0 * X5_00 + n1610;
+    let w5_t1 = w4_0 * X5_01;
+    let w5_t2 = w4_1 * X5_00;
+    let w5_1 = w5_t2 - w5_t1;
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_20 = sincos_q6.0;
+    let X6_00 = sincos_q6.1;
+    store(&a[235], qdr5);
+    store(&a[286], v3_0);
+    store(&a[289], v3_t5);
+    store(&a[296], w3_0);
+    store(&a[299], w3_t5);
+    store(&a[372], v4_0);
+    store(&a[373], v4_2);
+    store(&a[378], w4_t1);
+    store(&a[379], w4_t2);
+    store(&a[380], w4_0);
+    store(&a[381], w4_2);
+    store(&a[391], n1142);
+    store(&a[478], X5_00);
+    store(&a[481], n1587);
+    store(&a[488], w5_0);
+    store(&a[489], w5_t1);
+    store(&a[490], w5_t2);
+    store(&a[491], w5_1);
+    store(&a[578], X6_20);
+    store(&a[579], X6_00);
 }
-/// Task 4 `fshared_1+f_1^1..10`: 3 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
-    let p1_3 = load(&a[44]);
-    let qddr1 = load(&a[229]);
-    let s1 = load(&a[230]);
-    let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[170], adot1_3);
-}
-/// Task 5 `fshared_2`: 36 operations (estimate).
+/// Task 5 `wd_2..4+v_3..4+w_3..4`: 50 operations (estimate).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
-    let qd_d2 = load(&a[19]);
-    let qdr2_t1 = load(&a[231]);
-    let qdr2 = load(&a[232]);
-    let qddr2 = load(&a[234]);
-    let s2 = load(&a[235]);
-    let v2_0 = load(&a[250]);
-    let v2_2 = load(&a[252]);
-    let v2_3 = load(&a[253]);
-    let v2_5 = load(&a[254]);
-    let w2_t1 = load(&a[255]);
-    let w2_t2 = load(&a[256]);
-    let wd2_3 = load(&a[261]);
-    let wd2_5 = load(&a[262]);
-    let f2_1_t1 = 0.5 * v2_0;
-    let f2_1_t2 = 0.5 * qd2;
-    let f2_1_t3 = 0.5 * v2_2;
-    let f2_1_t4 = 0.5 * v2_3;
-    let f2_1_t5 = 0.5 * v2_5;
-    let f2_1_t6 = qdr2_t1 - qd_d2;
-    let f2_1_t7 = w2_t2 * f2_1_t2;
-    let f2_1_t8 = qdr2 * f2_1_t3;
-    let f2_1_t9 = w2_t2 * f2_1_t1;
-    let f2_1_t10 = w2_t1 * f2_1_t3;
-    let f2_1_t11 = f2_1_t1 * f2_1_t6;
-    let f2_1_t12 = w2_t1 * f2_1_t2;
-    let f2_1_t13 = qdr2 * f2_1_t5;
-    let f2_1_t14 = w2_t1 * f2_1_t1;
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    let f2_3_1 = f2_1_t9 + f2_1_t10;
-    let adot2_1_t1 = s2 * f2_3_1;
-    let f2_2_t1 = qdr2 * f2_1_t1;
-    let f2_4_t1 = qdr2 * f2_1_t2;
-    let f2_4_t2 = f2_1_t2 * f2_1_t6;
-    let f2_4_t3 = 2.0 * f2_1_t14;
-    let f2_4_t4 = 2.0 * f2_1_t10;
-    let f2_5_t1 = f2_1_t3 * f2_1_t6;
-    let f2_5_t2 = 2.0 * (w2_t2 * f2_1_t3);
-    let f2_6_2 = qddr2 - 2.0 * f2_1_t9;
-    let f2_7_t1 = 2.0 * (w2_t2 * f2_1_t4);
-    let f2_7_t2 = 2.0 * (w2_t1 * f2_1_t5);
-    let f2_7_2 = f2_7_t2 - f2_7_t1;
-    let f2_10_5 = wd2_5 + 2.0 * f2_1_t15;
-    let f2_9_1 = wd2_3 + 2.0 * f2_1_t13;
-    store(&a[267], f2_1_t4);
-    store(&a[268], f2_1_t5);
-    store(&a[269], f2_1_t6);
-    store(&a[270], f2_1_t7);
-    store(&a[271], f2_1_t8);
-    store(&a[272], f2_1_t9);
-    store(&a[273], f2_1_t10);
-    store(&a[274], f2_1_t11);
-    store(&a[275], f2_1_t12);
-    store(&a[276], f2_1_t13);
-    store(&a[277], f2_1_t14);
-    store(&a[278], f2_1_t15);
-    store(&a[279], f2_3_1);
-    store(&a[282], adot2_1_t1);
-    store(&a[283], f2_2_t1);
-    store(&a[289], f2_4_t1);
-    store(&a[290], f2_4_t2);
-    store(&a[291], f2_4_t3);
-    store(&a[293], f2_4_t4);
-    store(&a[296], f2_5_t1);
-    store(&a[297], f2_5_t2);
-    store(&a[303], f2_6_2);
-    store(&a[305], f2_7_t1);
-    store(&a[306], f2_7_t2);
-    store(&a[307], f2_7_2);
-    store(&a[308], f2_10_5);
-    store(&a[316], f2_9_1);
-}
-/// Task 6 `f_2^1..5`: 58 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_1 = load(&a[52]);
-    let p2_2 = load(&a[53]);
-    let p2_3 = load(&a[54]);
-    let p2_4 = load(&a[55]);
-    let p2_5 = load(&a[56]);
-    let qddr2 = load(&a[234]);
-    let s2 = load(&a[235]);
-    let wd2_0 = load(&a[259]);
-    let wd2_t5 = load(&a[260]);
-    let e2_0 = load(&a[263]);
-    let e2_2 = load(&a[264]);
-    let f2_1_t7 = load(&a[270]);
-    let f2_1_t8 = load(&a[271]);
-    let f2_1_t9 = load(&a[272]);
-    let f2_1_t10 = load(&a[273]);
-    let f2_1_t11 = load(&a[274]);
-    let f2_1_t12 = load(&a[275]);
-    let f2_1_t14 = load(&a[277]);
-    let adot2_1_t1 = load(&a[282]);
-    let f2_2_t1 = load(&a[283]);
-    let f2_4_t1 = load(&a[289]);
-    let f2_4_t2 = load(&a[290]);
-    let f2_4_t3 = load(&a[291]);
-    let f2_4_t4 = load(&a[293]);
-    let f2_5_t1 = load(&a[296]);
-    let f2_5_t2 = load(&a[297]);
-    let f2_1_2 = f2_1_t11 + f2_1_t12;
-    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 - adot2_1_t1 + e2_2 * f2_1_2));
-    let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let f2_2_2 = f2_2_t1 - f2_1_t12;
-    let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
-    let adot2_2 = -(p2_2 * (e2_0 * f2_2_0 + s2 * f2_2_1 + e2_2 * f2_2_2));
-    let f2_3_0 = f2_1_t8 - f2_1_t7;
-    let f2_3_2 = f2_1_t11 - f2_1_t12 - wd2_t5;
-    let adot2_3 = -(p2_3 * (adot2_1_t1 + e2_0 * f2_3_0 + e2_2 * f2_3_2));
-    let f2_4_2 = f2_4_t2 + (-2.0 * f2_1_t14 - f2_4_t1);
-    let f2_4_0 = qddr2 + f2_4_t4;
-    let f2_4_1 = wd2_0 + 2.0 * f2_1_t8;
-    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + s2 * f2_4_1 + e2_2 * f2_4_2));
-    let f2_5_1 = f2_4_t3 - f2_5_t2;
-    let f2_5_0 = f2_2_t1 + (f2_1_t11 - 2.0 * f2_1_t12) - wd2_t5;
-    let f2_5_2 = wd2_0 + (f2_5_t1 + (f2_1_t8 + 2.0 * f2_1_t7));
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + s2 * f2_5_1 + e2_2 * f2_5_2));
-    store(&a[280], f2_1_2);
-    store(&a[281], f2_1_0);
-    store(&a[284], f2_2_0);
-    store(&a[285], f2_2_2);
-    store(&a[286], f2_2_1);
-    store(&a[287], f2_3_0);
-    store(&a[288], f2_3_2);
-    store(&a[292], f2_4_2);
-    store(&a[294], f2_4_0);
-    store(&a[295], f2_4_1);
-    store(&a[298], f2_5_1);
-    store(&a[299], f2_5_0);
-    store(&a[300], f2_5_2);
-    store(&a[178], adot2_1);
-    store(&a[179], adot2_2);
-    store(&a[180], adot2_3);
-    store(&a[181], adot2_4);
-    store(&a[182], adot2_5);
-}
-/// Task 7 `f_2^6..10`: 60 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = load(&a[25]);
-    let p2_6 = load(&a[57]);
-    let p2_7 = load(&a[58]);
-    let p2_8 = load(&a[59]);
-    let p2_9 = load(&a[60]);
-    let p2_10 = load(&a[61]);
-    let qdr2 = load(&a[232]);
-    let qddr2_t1 = load(&a[233]);
-    let s2 = load(&a[235]);
-    let wd2_0 = load(&a[259]);
-    let wd2_t5 = load(&a[260]);
-    let wd2_3 = load(&a[261]);
-    let wd2_5 = load(&a[262]);
-    let e2_0 = load(&a[263]);
-    let e2_2 = load(&a[264]);
-    let e2_3 = load(&a[265]);
-    let e2_5 = load(&a[266]);
-    let f2_1_t4 = load(&a[267]);
-    let f2_1_t5 = load(&a[268]);
-    let f2_1_t6 = load(&a[269]);
-    let f2_1_t8 = load(&a[271]);
-    let f2_1_t11 = load(&a[274]);
-    let f2_1_t13 = load(&a[276]);
-    let f2_1_t15 = load(&a[278]);
-    let f2_2_t1 = load(&a[283]);
-    let f2_4_t1 = load(&a[289]);
-    let f2_4_t2 = load(&a[290]);
-    let f2_4_t3 = load(&a[291]);
-    let f2_4_t4 = load(&a[293]);
-    let f2_5_t1 = load(&a[296]);
-    let f2_5_t2 = load(&a[297]);
-    let f2_6_2 = load(&a[303]);
-    let f2_7_t1 = load(&a[305]);
-    let f2_7_t2 = load(&a[306]);
-    let f2_7_2 = load(&a[307]);
-    let f2_10_5 = load(&a[308]);
-    let f2_9_1 = load(&a[316]);
-    let f2_6_0 = f2_5_t2 + 2.0 * f2_4_t1;
-    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
-    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + s2 * f2_6_1 + e2_2 * f2_6_2));
-    let f2_7_3 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
-    let f2_7_5 = qddr2_t1 - qdd_d2 - f2_4_t4;
-    let adot2_7 = -(p2_7
-        * (e2_2 * f2_7_2 - s2 * f2_10_5 + e2_3 * f2_7_3 + e2_5 * f2_7_5));
-    let f2_8_0 = wd2_5 + (f2_1_t15 - qdr2 * f2_1_t4);
-    let f2_8_2 = f2_1_t5 * f2_1_t6 - f2_1_t13 - wd2_3;
-    let f2_8_3 = wd2_t5 + (f2_2_t1 - f2_1_t11);
-    let f2_8_5 = wd2_0 + (f2_1_t8 - f2_5_t1);
-    let adot2_8 = -(p2_8
-        * (e2_0 * f2_8_0 + e2_2 * f2_8_2 + e2_3 * f2_8_3 + e2_5 * f2_8_5));
-    let f2_9_5 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    let f2_9_0 = f2_7_t1 - f2_7_t2;
-    let adot2_9 = -(p2_9
-        * (e2_0 * f2_9_0 + s2 * f2_9_1 + e2_3 * f2_6_2 + e2_5 * f2_9_5));
-    let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_5 * f2_10_5));
-    store(&a[301], f2_6_0);
-    store(&a[302], f2_6_1);
-    store(&a[304], f2_7_3);
-    store(&a[309], f2_7_5);
-    store(&a[310], f2_8_0);
-    store(&a[311], f2_8_2);
-    store(&a[312], f2_8_3);
-    store(&a[313], f2_8_5);
-    store(&a[314], f2_9_5);
-    store(&a[315], f2_9_0);
-    store(&a[183], adot2_6);
-    store(&a[184], adot2_7);
-    store(&a[185], adot2_8);
-    store(&a[186], adot2_9);
-    store(&a[187], adot2_10);
-}
-/// Task 8 `up_3.2`: 52 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr2 = load(&a[232]);
-    let qddr2 = load(&a[234]);
-    let qdr3 = load(&a[236]);
-    let qddr3 = load(&a[237]);
-    let w2_t1 = load(&a[255]);
-    let wd2_0 = load(&a[259]);
-    let wd2_t5 = load(&a[260]);
-    let wd2_3 = load(&a[261]);
-    let wd2_5 = load(&a[262]);
-    let X3_20 = load(&a[317]);
-    let X3_00 = load(&a[318]);
-    let v3_0 = load(&a[319]);
-    let v3_t5 = load(&a[320]);
-    let v3_3 = load(&a[322]);
-    let v3_4 = load(&a[323]);
-    let v3_5 = load(&a[324]);
-    let v3_1 = load(&a[325]);
-    let w3_t1 = load(&a[326]);
-    let w3_t2 = load(&a[327]);
-    let w3_0 = load(&a[328]);
-    let w3_t3 = load(&a[329]);
-    let w3_t5 = load(&a[330]);
-    let n629 = load(&a[331]);
-    let n635 = load(&a[332]);
-    let w3_3 = n629 + (n635 + 0.016149999999999998 * w3_t3);
-    let w3_4 = 0.425 * w2_t1;
+    let qddr1 = load(&a[228]);
+    let qdr2 = load(&a[230]);
+    let qddr2 = load(&a[231]);
+    let sin_q2 = load(&a[237]);
+    let X2_20 = load(&a[238]);
+    let v2_t2 = load(&a[240]);
+    let X3_20 = load(&a[282]);
+    let X3_00 = load(&a[283]);
+    let v3_t1 = load(&a[284]);
+    let v3_t2 = load(&a[285]);
+    let v3_t3 = load(&a[287]);
+    let v3_t4 = load(&a[288]);
+    let v3_1 = load(&a[293]);
+    let w3_t1 = load(&a[294]);
+    let w3_t2 = load(&a[295]);
+    let w3_t3 = load(&a[297]);
+    let w3_t4 = load(&a[298]);
+    let sin_q4 = load(&a[370]);
+    let X4_20 = load(&a[371]);
+    let n1101 = load(&a[375]);
+    let n1130 = load(&a[385]);
+    let wd2_t1 = qdr2 * v2_t2;
+    let wd2_t3 = qddr1 * X2_20;
+    let n268 = 9.81 * X2_20;
+    let wd2_0 = wd2_t1 - wd2_t3;
+    let wd2_5 = 0.13585 * wd2_t1 + (-0.13585 * wd2_t3 - 9.81 * sin_q2);
+    let v3_3 = 0.425 * (qd2 * X3_00)
+        + (0.016149999999999998 * v3_t4 + 0.016149999999999998 * v3_t3);
+    let v3_5 = 0.425 * (qd2 * X3_20)
+        + (0.016149999999999998 * v3_t2 - 0.016149999999999998 * v3_t1);
+    let w3_3 = 0.425 * (qdr2 * X3_00)
+        + (0.016149999999999998 * w3_t4 + 0.016149999999999998 * w3_t3);
     let w3_5 = 0.425 * (qdr2 * X3_20)
         + (0.016149999999999998 * w3_t2 - 0.016149999999999998 * w3_t1);
-    let w3_1 = qdr2 + qdr3;
+    let n694 = 0.425 * (qddr2 * X3_20);
+    let v4_t1 = v3_3 * sin_q4 + 0.39225 * (v3_1 * sin_q4) + v3_5 * X4_20;
+    let v4_t2 = n1101 + v3_3 * X4_20;
+    let v4_t3 = v3_5 * sin_q4;
+    let v4_5 = v4_t2 - v4_t3;
+    let n1122 = w3_5 * X4_20;
+    let w4_t5 = n1130 + w3_3 * X4_20;
+    let w4_t6 = w3_5 * sin_q4;
+    let n1140 = v4_t3 - v4_t2;
+    store(&a[243], n268);
+    store(&a[244], wd2_0);
+    store(&a[247], wd2_5);
+    store(&a[290], v3_3);
+    store(&a[292], v3_5);
+    store(&a[300], w3_3);
+    store(&a[302], w3_5);
+    store(&a[306], n694);
+    store(&a[374], v4_t1);
+    store(&a[376], v4_5);
+    store(&a[382], n1122);
+    store(&a[386], w4_t5);
+    store(&a[387], w4_t6);
+    store(&a[390], n1140);
+}
+/// Task 6 `wd_2..4+…`: 60 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    let qddr1 = load(&a[228]);
+    let qdr2 = load(&a[230]);
+    let qddr2 = load(&a[231]);
+    let qdr3 = load(&a[233]);
+    let sin_q2 = load(&a[237]);
+    let v2_t1 = load(&a[239]);
+    let w2_t1 = load(&a[241]);
+    let n268 = load(&a[243]);
+    let wd2_0 = load(&a[244]);
+    let wd2_5 = load(&a[247]);
+    let X3_20 = load(&a[282]);
+    let X3_00 = load(&a[283]);
+    let v3_0 = load(&a[286]);
+    let v3_t5 = load(&a[289]);
+    let v3_3 = load(&a[290]);
+    let v3_5 = load(&a[292]);
+    let n694 = load(&a[306]);
+    let wd3_1 = load(&a[307]);
+    let sin_q4 = load(&a[370]);
+    let X4_20 = load(&a[371]);
+    let n1172 = load(&a[398]);
+    let v2_0 = -v2_t1;
+    let v2_5 = -0.13585 * v2_t1;
+    let wd2_t2 = qdr2 * v2_t1;
+    let wd2_t4 = qddr1 * sin_q2;
+    let wd2_t5 = wd2_t2 + wd2_t4;
+    let wd2_3 = 0.13585 * wd2_t2 + (0.13585 * wd2_t4 - n268);
+    let e2_5 = 0.13585 * w2_t1 - 0.13585 * v2_t1;
+    let f2_1_t1 = 0.5 * v2_0;
+    let f2_1_t5 = 0.5 * v2_5;
+    let f2_1_t13 = qdr2 * f2_1_t5;
+    let f2_7_t2 = 2.0 * (w2_t1 * f2_1_t5);
     let wd3_t1 = qdr3 * v3_5;
     let wd3_t2 = wd2_0 * X3_00;
     let wd3_t3 = wd2_t5 * X3_20;
@@ -460,1556 +324,1687 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let wd3_t5 = wd2_t5 * X3_00;
     let wd3_t6 = 0.1197 * wd3_t4 + 0.425 * (qddr2 * X3_00) - 0.1197 * wd3_t5
         + wd2_3 * X3_00 - wd2_5 * X3_20;
-    let wd3_1 = qddr2 + qddr3;
     let wd3_0 = qdr3 * v3_t5 + (wd3_t2 + wd3_t3);
     let wd3_2 = qdr3 * v3_0 + (wd3_t4 - wd3_t5);
     let wd3_3 = wd3_t6 - wd3_t1;
     let wd3_5 = qdr3 * v3_3
-        + (0.425 * (qddr2 * X3_20) - 0.1197 * wd3_t2 - 0.1197 * wd3_t3 + wd2_3 * X3_20
-            + wd2_5 * X3_00);
-    let e3_0 = v3_0 - w3_0;
-    let e3_1 = v3_1 - w3_1;
-    let e3_2 = w3_t5 - v3_t5;
-    let e3_3 = v3_3 - w3_3;
-    let e3_4 = v3_4 - w3_4;
-    let e3_5 = v3_5 - w3_5;
-    store(&a[333], w3_3);
-    store(&a[334], w3_4);
-    store(&a[335], w3_5);
-    store(&a[336], w3_1);
-    store(&a[337], wd3_t1);
-    store(&a[338], wd3_t6);
-    store(&a[339], wd3_1);
-    store(&a[340], wd3_0);
-    store(&a[341], wd3_2);
-    store(&a[342], wd3_3);
-    store(&a[343], wd3_5);
-    store(&a[344], e3_0);
-    store(&a[345], e3_1);
-    store(&a[346], e3_2);
-    store(&a[347], e3_3);
-    store(&a[348], e3_4);
-    store(&a[349], e3_5);
+        + (n694 - 0.1197 * wd3_t2 - 0.1197 * wd3_t3 + wd2_3 * X3_20 + wd2_5 * X3_00);
+    let n1148 = wd3_0 * sin_q4;
+    let wd4_t3 = wd3_3 * sin_q4 + 0.39225 * (wd3_1 * sin_q4) + wd3_5 * X4_20;
+    let wd4_t4 = n1172 + wd3_3 * X4_20 - wd3_5 * sin_q4;
+    store(&a[245], wd2_t5);
+    store(&a[246], wd2_3);
+    store(&a[251], e2_5);
+    store(&a[252], f2_1_t1);
+    store(&a[253], f2_1_t5);
+    store(&a[258], f2_1_t13);
+    store(&a[272], f2_7_t2);
+    store(&a[304], wd3_t1);
+    store(&a[305], wd3_t6);
+    store(&a[308], wd3_0);
+    store(&a[309], wd3_2);
+    store(&a[310], wd3_3);
+    store(&a[311], wd3_5);
+    store(&a[395], n1148);
+    store(&a[396], wd4_t3);
+    store(&a[399], wd4_t4);
 }
-/// Task 9 `fshared_3`: 48 operations (estimate).
+/// Task 7 `f_2^1..9+adot_2^5..7,9..10+…`: 102 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[7]);
+    let p2_5 = load(&a[56]);
+    let p2_6 = load(&a[57]);
+    let p2_9 = load(&a[60]);
+    let a2_4 = load(&a[115]);
+    let a2_5 = load(&a[116]);
+    let a2_6 = load(&a[117]);
+    let a2_9 = load(&a[120]);
+    let a2_10 = load(&a[121]);
+    let qdr2 = load(&a[230]);
+    let qddr2 = load(&a[231]);
+    let v2_t1 = load(&a[239]);
+    let v2_t2 = load(&a[240]);
+    let w2_t1 = load(&a[241]);
+    let w2_t2 = load(&a[242]);
+    let wd2_0 = load(&a[244]);
+    let wd2_t5 = load(&a[245]);
+    let wd2_3 = load(&a[246]);
+    let e2_5 = load(&a[251]);
+    let f2_1_t1 = load(&a[252]);
+    let f2_1_t6 = load(&a[254]);
+    let f2_1_t13 = load(&a[258]);
+    let f2_7_t2 = load(&a[272]);
+    let s2 = qd2 - qdr2;
+    let v2_2 = -v2_t2;
+    let v2_3 = 0.13585 * v2_t2;
+    let w2_3 = 0.13585 * w2_t2;
+    let e2_0 = w2_t1 - v2_t1;
+    let e2_2 = w2_t2 - v2_t2;
+    let e2_3 = v2_3 - w2_3;
+    let f2_1_t2 = 0.5 * qd2;
+    let f2_1_t3 = 0.5 * v2_2;
+    let f2_1_t4 = 0.5 * v2_3;
+    let f2_1_t7 = w2_t2 * f2_1_t2;
+    let f2_1_t8 = qdr2 * f2_1_t3;
+    let f2_1_t9 = w2_t2 * f2_1_t1;
+    let f2_1_t10 = w2_t1 * f2_1_t3;
+    let f2_1_t11 = f2_1_t1 * f2_1_t6;
+    let f2_1_t12 = w2_t1 * f2_1_t2;
+    let n307 = f2_1_t11 - f2_1_t12;
+    let f2_1_t14 = w2_t1 * f2_1_t1;
+    let f2_1_t15 = f2_1_t4 * f2_1_t6;
+    let f2_1_2 = f2_1_t11 + f2_1_t12;
+    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
+    let f2_2_t1 = qdr2 * f2_1_t1;
+    let f2_2_0 = f2_1_t7 - f2_1_t8;
+    let f2_2_2 = f2_2_t1 - f2_1_t12;
+    let f2_3_0 = f2_1_t8 - f2_1_t7;
+    let f2_4_t1 = qdr2 * f2_1_t2;
+    let f2_4_t2 = f2_1_t2 * f2_1_t6;
+    let f2_4_t3 = 2.0 * f2_1_t14;
+    let f2_4_2 = f2_4_t2 + (-2.0 * f2_1_t14 - f2_4_t1);
+    let f2_4_1 = wd2_0 + 2.0 * f2_1_t8;
+    let f2_5_t1 = f2_1_t3 * f2_1_t6;
+    let f2_5_t2 = 2.0 * (w2_t2 * f2_1_t3);
+    let f2_5_1 = f2_4_t3 - f2_5_t2;
+    let f2_5_0 = f2_2_t1 + (f2_1_t11 - 2.0 * f2_1_t12) - wd2_t5;
+    let f2_5_2 = wd2_0 + (f2_5_t1 + (f2_1_t8 + 2.0 * f2_1_t7));
+    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + s2 * f2_5_1 + e2_2 * f2_5_2));
+    let f2_6_0 = f2_5_t2 + 2.0 * f2_4_t1;
+    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
+    let f2_6_2 = qddr2 - 2.0 * f2_1_t9;
+    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + s2 * f2_6_1 + e2_2 * f2_6_2));
+    let f2_7_3 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
+    let f2_7_t1 = 2.0 * (w2_t2 * f2_1_t4);
+    let f2_7_2 = f2_7_t2 - f2_7_t1;
+    let n460 = e2_3 * f2_7_3;
+    let n490 = f2_1_t15 - qdr2 * f2_1_t4;
+    let n493 = f2_2_t1 - f2_1_t11;
+    let f2_8_5 = wd2_0 + (f2_1_t8 - f2_5_t1);
+    let f2_9_5 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
+    let f2_9_0 = f2_7_t1 - f2_7_t2;
+    let f2_9_1 = wd2_3 + 2.0 * f2_1_t13;
+    let adot2_9 = -(p2_9
+        * (e2_0 * f2_9_0 + s2 * f2_9_1 + e2_3 * f2_6_2 + e2_5 * f2_9_5));
+    let n547 = e2_3 * f2_9_1;
+    let n2946 = a2_5 * f2_5_0;
+    let n2948 = a2_5 * f2_5_2;
+    let n2951 = a2_6 * f2_6_2;
+    let n2965 = a2_9 * f2_9_1;
+    let n2979 = a2_4 * f2_4_1 + a2_5 * f2_5_1;
+    let n2991 = a2_9 * f2_6_2 + a2_10 * f2_9_1;
+    store(&a[232], s2);
+    store(&a[248], e2_0);
+    store(&a[249], e2_2);
+    store(&a[250], e2_3);
+    store(&a[255], f2_1_t9);
+    store(&a[256], f2_1_t10);
+    store(&a[257], n307);
+    store(&a[259], f2_1_t15);
+    store(&a[261], f2_1_2);
+    store(&a[262], f2_1_0);
+    store(&a[263], f2_2_0);
+    store(&a[264], f2_2_2);
+    store(&a[266], f2_3_0);
+    store(&a[267], f2_4_2);
+    store(&a[268], f2_4_1);
+    store(&a[269], f2_6_0);
+    store(&a[270], f2_6_1);
+    store(&a[271], f2_7_3);
+    store(&a[273], f2_7_2);
+    store(&a[275], n460);
+    store(&a[276], n490);
+    store(&a[277], n493);
+    store(&a[278], f2_8_5);
+    store(&a[279], f2_9_5);
+    store(&a[280], f2_9_0);
+    store(&a[281], n547);
+    store(&a[745], n2946);
+    store(&a[746], n2948);
+    store(&a[747], n2951);
+    store(&a[748], n2965);
+    store(&a[749], n2979);
+    store(&a[752], n2991);
+    store(&a[182], adot2_5);
+    store(&a[183], adot2_6);
+    store(&a[186], adot2_9);
+}
+/// Task 8 `f_2^1..4,7..8+adot_2^1..4,7..8,10+F_2`: 102 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_1 = load(&a[52]);
+    let p2_2 = load(&a[53]);
+    let p2_3 = load(&a[54]);
+    let p2_4 = load(&a[55]);
+    let p2_7 = load(&a[58]);
+    let p2_8 = load(&a[59]);
+    let p2_10 = load(&a[61]);
+    let a2_1 = load(&a[112]);
+    let a2_2 = load(&a[113]);
+    let a2_3 = load(&a[114]);
+    let a2_4 = load(&a[115]);
+    let a2_6 = load(&a[117]);
+    let a2_7 = load(&a[118]);
+    let a2_8 = load(&a[119]);
+    let a2_9 = load(&a[120]);
+    let a2_10 = load(&a[121]);
+    let qddr2 = load(&a[231]);
+    let s2 = load(&a[232]);
+    let wd2_t5 = load(&a[245]);
+    let wd2_3 = load(&a[246]);
+    let wd2_5 = load(&a[247]);
+    let e2_0 = load(&a[248]);
+    let e2_2 = load(&a[249]);
+    let e2_3 = load(&a[250]);
+    let e2_5 = load(&a[251]);
+    let f2_1_t5 = load(&a[253]);
+    let f2_1_t6 = load(&a[254]);
+    let f2_1_t9 = load(&a[255]);
+    let f2_1_t10 = load(&a[256]);
+    let n307 = load(&a[257]);
+    let f2_1_t13 = load(&a[258]);
+    let f2_1_t15 = load(&a[259]);
+    let f2_1_2 = load(&a[261]);
+    let f2_1_0 = load(&a[262]);
+    let f2_2_0 = load(&a[263]);
+    let f2_2_2 = load(&a[264]);
+    let f2_3_0 = load(&a[266]);
+    let f2_4_2 = load(&a[267]);
+    let f2_4_1 = load(&a[268]);
+    let f2_6_0 = load(&a[269]);
+    let f2_6_1 = load(&a[270]);
+    let f2_7_3 = load(&a[271]);
+    let f2_7_2 = load(&a[273]);
+    let n450 = load(&a[274]);
+    let n460 = load(&a[275]);
+    let n490 = load(&a[276]);
+    let n493 = load(&a[277]);
+    let f2_8_5 = load(&a[278]);
+    let f2_9_5 = load(&a[279]);
+    let f2_9_0 = load(&a[280]);
+    let n547 = load(&a[281]);
+    let n2946 = load(&a[745]);
+    let n2948 = load(&a[746]);
+    let n2951 = load(&a[747]);
+    let f2_3_1 = f2_1_t9 + f2_1_t10;
+    let adot2_1_t1 = s2 * f2_3_1;
+    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 - adot2_1_t1 + e2_2 * f2_1_2));
+    let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
+    let adot2_2 = -(p2_2 * (e2_0 * f2_2_0 + s2 * f2_2_1 + e2_2 * f2_2_2));
+    let f2_3_2 = n307 - wd2_t5;
+    let adot2_3 = -(p2_3 * (adot2_1_t1 + e2_0 * f2_3_0 + e2_2 * f2_3_2));
+    let f2_4_t4 = 2.0 * f2_1_t10;
+    let f2_4_0 = qddr2 + f2_4_t4;
+    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + s2 * f2_4_1 + e2_2 * f2_4_2));
+    let f2_10_5 = wd2_5 + 2.0 * f2_1_t15;
+    let f2_7_5 = n450 - f2_4_t4;
+    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - s2 * f2_10_5 + n460 + e2_5 * f2_7_5));
+    let f2_8_0 = wd2_5 + n490;
+    let f2_8_2 = f2_1_t5 * f2_1_t6 - f2_1_t13 - wd2_3;
+    let f2_8_3 = wd2_t5 + n493;
+    let adot2_8 = -(p2_8
+        * (e2_0 * f2_8_0 + e2_2 * f2_8_2 + e2_3 * f2_8_3 + e2_5 * f2_8_5));
+    let adot2_10 = -(p2_10 * (n547 + e2_5 * f2_10_5));
+    let n2984 = a2_6 * f2_6_1 - a2_7 * f2_10_5;
+    let n2988 = a2_7 * f2_7_3 + a2_8 * f2_8_3;
+    let n2998 = a2_7 * f2_7_5 + a2_8 * f2_8_5 + (a2_9 * f2_9_5 + a2_10 * f2_10_5);
+    let n2999 = a2_3 * f2_3_0 + (a2_1 * f2_1_0 + a2_2 * f2_2_0) + (a2_4 * f2_4_0 + n2946)
+        + (a2_9 * f2_9_0 + (a2_6 * f2_6_0 + a2_8 * f2_8_0));
+    let n3001 = a2_3 * f2_3_2 + (a2_1 * f2_1_2 + a2_2 * f2_2_2) + (a2_4 * f2_4_2 + n2948)
+        + (a2_8 * f2_8_2 + (n2951 + a2_7 * f2_7_2));
+    store(&a[260], f2_3_1);
+    store(&a[265], f2_2_1);
+    store(&a[750], n2984);
+    store(&a[751], n2988);
+    store(&a[753], n2998);
+    store(&a[754], n2999);
+    store(&a[755], n3001);
+    store(&a[178], adot2_1);
+    store(&a[179], adot2_2);
+    store(&a[180], adot2_3);
+    store(&a[181], adot2_4);
+    store(&a[184], adot2_7);
+    store(&a[185], adot2_8);
+    store(&a[187], adot2_10);
+}
+/// Task 9 `f_3^1,3..9+…`: 44 operations (estimate).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    let v3_0 = load(&a[319]);
-    let v3_2 = load(&a[321]);
-    let v3_3 = load(&a[322]);
-    let v3_4 = load(&a[323]);
-    let v3_5 = load(&a[324]);
-    let v3_1 = load(&a[325]);
-    let w3_t1 = load(&a[326]);
-    let w3_t2 = load(&a[327]);
-    let w3_0 = load(&a[328]);
-    let w3_t5 = load(&a[330]);
-    let w3_1 = load(&a[336]);
-    let wd3_0 = load(&a[340]);
-    let wd3_3 = load(&a[342]);
-    let wd3_5 = load(&a[343]);
-    let e3_2 = load(&a[346]);
+    let v3_0 = load(&a[286]);
+    let v3_t5 = load(&a[289]);
+    let v3_3 = load(&a[290]);
+    let v3_4 = load(&a[291]);
+    let v3_5 = load(&a[292]);
+    let w3_t1 = load(&a[294]);
+    let w3_t2 = load(&a[295]);
+    let w3_0 = load(&a[296]);
+    let w3_t5 = load(&a[299]);
+    let w3_5 = load(&a[302]);
+    let w3_1 = load(&a[303]);
+    let v3_2 = -v3_t5;
+    let e3_0 = v3_0 - w3_0;
+    let e3_2 = w3_t5 - v3_t5;
+    let e3_5 = v3_5 - w3_5;
     let f3_1_t1 = 0.5 * v3_0;
-    let f3_1_t2 = 0.5 * v3_1;
     let f3_1_t3 = 0.5 * v3_2;
     let f3_1_t4 = 0.5 * v3_3;
     let f3_1_t5 = 0.5 * v3_4;
     let f3_1_t6 = 0.5 * v3_5;
     let f3_1_t7 = w3_t1 - w3_t2;
-    let f3_1_t8 = w3_t5 * f3_1_t2;
     let f3_1_t9 = w3_1 * f3_1_t3;
     let f3_1_t10 = w3_t5 * f3_1_t1;
     let f3_1_t11 = f3_1_t3 * f3_1_t7;
+    let n737 = f3_1_t11 - f3_1_t10;
     let f3_1_t12 = w3_1 * f3_1_t1;
-    let f3_1_t13 = w3_0 * f3_1_t2;
     let f3_1_t14 = w3_t5 * f3_1_t5;
+    let n749 = w3_1 * f3_1_t6;
+    let n755 = w3_t5 * f3_1_t4;
     let f3_1_t15 = f3_1_t6 * f3_1_t7;
     let f3_1_t16 = w3_0 * f3_1_t5;
     let f3_1_t17 = w3_0 * f3_1_t3;
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    let adot3_1_t1 = e3_2 * f3_2_2;
-    let f3_4_t1 = w3_1 * f3_1_t2;
+    let f3_1_1 = f3_1_t17 - f3_1_t10;
+    let f3_3_1 = f3_1_t10 + f3_1_t11;
     let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = 2.0 * f3_4_t1;
-    let f3_4_1 = wd3_0 + 2.0 * f3_1_t9;
     let f3_5_t1 = f3_1_t1 * f3_1_t7;
     let f3_5_t2 = 2.0 * (w3_t5 * f3_1_t3);
-    let f3_5_2 = wd3_0 + 2.0 * f3_1_t8;
-    let f3_6_t1 = f3_1_t2 * f3_1_t7;
-    let f3_6_t2 = 2.0 * f3_1_t12;
+    let f3_5_1 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
     let f3_6_t3 = 2.0 * f3_1_t10;
+    let n857 = f3_1_t11 - f3_6_t3;
+    let n890 = w3_0 * f3_1_t6;
     let f3_7_t1 = 2.0 * (w3_1 * f3_1_t4);
-    let f3_7_t2 = 2.0 * (w3_t5 * f3_1_t4);
+    let n902 = f3_1_t5 * f3_1_t7 + (f3_7_t1 - f3_1_t16);
     let f3_9_2 = w3_0 * f3_1_t4 + f3_1_t4 * f3_1_t7;
-    let f3_8_t1 = 2.0 * (w3_1 * f3_1_t6);
-    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 - f3_7_t1);
+    let n958 = f3_5_t2 - f3_4_t2;
+    let n964 = 2.0 * f3_1_t16 - f3_7_t1;
     let f3_9_t1 = 2.0 * f3_1_t15;
-    let f3_9_1 = wd3_3 + (2.0 * f3_1_t14 + f3_8_t1);
-    store(&a[350], f3_1_t5);
-    store(&a[351], f3_1_t6);
-    store(&a[352], f3_1_t7);
-    store(&a[353], f3_1_t8);
-    store(&a[354], f3_1_t9);
-    store(&a[355], f3_1_t10);
-    store(&a[356], f3_1_t11);
-    store(&a[357], f3_1_t12);
-    store(&a[358], f3_1_t13);
-    store(&a[359], f3_1_t14);
-    store(&a[360], f3_1_t15);
-    store(&a[361], f3_1_t16);
-    store(&a[362], f3_1_t17);
-    store(&a[364], f3_2_2);
-    store(&a[366], adot3_1_t1);
-    store(&a[372], f3_4_t1);
-    store(&a[373], f3_4_t2);
-    store(&a[374], f3_4_t3);
-    store(&a[377], f3_4_1);
-    store(&a[378], f3_5_t1);
-    store(&a[379], f3_5_t2);
-    store(&a[382], f3_5_2);
-    store(&a[383], f3_6_t1);
-    store(&a[385], f3_6_t2);
-    store(&a[386], f3_6_t3);
-    store(&a[390], f3_7_t1);
-    store(&a[391], f3_7_t2);
-    store(&a[397], f3_9_2);
-    store(&a[399], f3_8_t1);
-    store(&a[400], f3_8_0);
-    store(&a[404], f3_9_t1);
-    store(&a[406], f3_9_1);
+    store(&a[312], e3_0);
+    store(&a[314], e3_2);
+    store(&a[316], e3_5);
+    store(&a[318], f3_1_t7);
+    store(&a[320], f3_1_t9);
+    store(&a[321], f3_1_t11);
+    store(&a[322], n737);
+    store(&a[323], f3_1_t12);
+    store(&a[324], f3_1_t14);
+    store(&a[325], n749);
+    store(&a[326], n755);
+    store(&a[327], f3_1_t15);
+    store(&a[328], f3_1_t17);
+    store(&a[329], f3_1_1);
+    store(&a[333], f3_3_1);
+    store(&a[335], f3_4_t2);
+    store(&a[339], f3_5_t1);
+    store(&a[340], f3_5_t2);
+    store(&a[341], f3_5_1);
+    store(&a[344], f3_6_t3);
+    store(&a[345], n857);
+    store(&a[348], n890);
+    store(&a[350], n902);
+    store(&a[356], f3_9_2);
+    store(&a[357], n958);
+    store(&a[359], n964);
+    store(&a[365], f3_9_t1);
 }
-/// Task 10 `f_3^1..5`: 51 operations (estimate).
+/// Task 10 `f_3^1..9+adot_3^1..4,7+F_3`: 101 operations (estimate).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_1 = load(&a[62]);
-    let p3_2 = load(&a[63]);
     let p3_3 = load(&a[64]);
     let p3_4 = load(&a[65]);
-    let p3_5 = load(&a[66]);
-    let wd3_1 = load(&a[339]);
-    let wd3_0 = load(&a[340]);
-    let wd3_2 = load(&a[341]);
-    let e3_0 = load(&a[344]);
-    let e3_1 = load(&a[345]);
-    let e3_2 = load(&a[346]);
-    let f3_1_t8 = load(&a[353]);
-    let f3_1_t9 = load(&a[354]);
-    let f3_1_t10 = load(&a[355]);
-    let f3_1_t11 = load(&a[356]);
-    let f3_1_t12 = load(&a[357]);
-    let f3_1_t13 = load(&a[358]);
-    let f3_1_t17 = load(&a[362]);
-    let adot3_1_t1 = load(&a[366]);
-    let f3_4_t2 = load(&a[373]);
-    let f3_4_t3 = load(&a[374]);
-    let f3_4_1 = load(&a[377]);
-    let f3_5_t1 = load(&a[378]);
-    let f3_5_t2 = load(&a[379]);
-    let f3_5_2 = load(&a[382]);
-    let f3_1_1 = f3_1_t17 - f3_1_t10;
+    let a3_1 = load(&a[122]);
+    let a3_2 = load(&a[123]);
+    let a3_3 = load(&a[124]);
+    let a3_4 = load(&a[125]);
+    let a3_5 = load(&a[126]);
+    let a3_7 = load(&a[128]);
+    let a3_8 = load(&a[129]);
+    let a3_9 = load(&a[130]);
+    let a3_10 = load(&a[131]);
+    let w3_0 = load(&a[296]);
+    let w3_t5 = load(&a[299]);
+    let wd3_t1 = load(&a[304]);
+    let wd3_t6 = load(&a[305]);
+    let wd3_1 = load(&a[307]);
+    let wd3_0 = load(&a[308]);
+    let wd3_2 = load(&a[309]);
+    let wd3_3 = load(&a[310]);
+    let wd3_5 = load(&a[311]);
+    let e3_0 = load(&a[312]);
+    let e3_1 = load(&a[313]);
+    let e3_2 = load(&a[314]);
+    let f3_1_t2 = load(&a[317]);
+    let f3_1_t7 = load(&a[318]);
+    let f3_1_t9 = load(&a[320]);
+    let f3_1_t11 = load(&a[321]);
+    let n737 = load(&a[322]);
+    let f3_1_t12 = load(&a[323]);
+    let f3_1_t14 = load(&a[324]);
+    let n749 = load(&a[325]);
+    let f3_1_t17 = load(&a[328]);
+    let f3_1_1 = load(&a[329]);
+    let f3_3_1 = load(&a[333]);
+    let f3_4_t1 = load(&a[334]);
+    let f3_4_t2 = load(&a[335]);
+    let f3_5_t1 = load(&a[339]);
+    let f3_6_t3 = load(&a[344]);
+    let n857 = load(&a[345]);
+    let n902 = load(&a[350]);
+    let n958 = load(&a[357]);
+    let n964 = load(&a[359]);
+    let f3_1_t8 = w3_t5 * f3_1_t2;
+    let f3_1_t13 = w3_0 * f3_1_t2;
+    let f3_2_2 = f3_1_t12 + f3_1_t13;
     let f3_1_0 = wd3_0 + (f3_1_t8 + f3_1_t9);
-    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + e3_1 * f3_1_1 - adot3_1_t1));
+    let n778 = e3_0 * f3_1_0 + e3_1 * f3_1_1;
     let f3_2_0 = f3_1_t8 - f3_1_t9;
-    let f3_2_1 = wd3_1 + (f3_1_t11 - f3_1_t10);
-    let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_0 * f3_2_0 + e3_1 * f3_2_1)));
+    let f3_2_1 = wd3_1 + n737;
+    let n789 = e3_0 * f3_2_0 + e3_1 * f3_2_1;
     let f3_3_0 = f3_1_t9 - f3_1_t8;
-    let f3_3_1 = f3_1_t10 + f3_1_t11;
     let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
     let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 + e3_1 * f3_3_1 + e3_2 * f3_3_2));
+    let f3_4_t3 = 2.0 * f3_4_t1;
     let f3_4_2 = 2.0 * f3_4_t2 - f3_4_t3;
     let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
+    let f3_4_1 = wd3_0 + 2.0 * f3_1_t9;
     let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
-    let f3_5_1 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
     let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
-    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
-    store(&a[363], f3_1_1);
-    store(&a[365], f3_1_0);
-    store(&a[367], f3_2_0);
-    store(&a[368], f3_2_1);
-    store(&a[369], f3_3_0);
-    store(&a[370], f3_3_1);
-    store(&a[371], f3_3_2);
-    store(&a[375], f3_4_2);
-    store(&a[376], f3_4_0);
-    store(&a[380], f3_5_1);
-    store(&a[381], f3_5_0);
-    store(&a[188], adot3_1);
-    store(&a[189], adot3_2);
-    store(&a[190], adot3_3);
-    store(&a[191], adot3_4);
-    store(&a[192], adot3_5);
-}
-/// Task 11 `f_3^9..10`: 28 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_9 = load(&a[70]);
-    let p3_10 = load(&a[71]);
-    let wd3_1 = load(&a[339]);
-    let e3_0 = load(&a[344]);
-    let e3_1 = load(&a[345]);
-    let e3_2 = load(&a[346]);
-    let e3_3 = load(&a[347]);
-    let e3_4 = load(&a[348]);
-    let e3_5 = load(&a[349]);
-    let f3_4_t1 = load(&a[372]);
-    let f3_4_t2 = load(&a[373]);
-    let f3_5_t1 = load(&a[378]);
-    let f3_5_2 = load(&a[382]);
-    let f3_6_t3 = load(&a[386]);
-    let f3_7_t2 = load(&a[391]);
-    let f3_7_t3 = load(&a[393]);
-    let f3_9_2 = load(&a[397]);
-    let f3_8_0 = load(&a[400]);
-    let f3_9_t1 = load(&a[404]);
-    let f3_9_1 = load(&a[406]);
-    let f3_9_5 = f3_5_t1 + (-2.0 * f3_4_t1 - f3_4_t2);
-    let f3_9_0 = f3_7_t3 + (f3_7_t2 - f3_9_t1);
-    let f3_9_3 = wd3_1 - f3_6_t3;
-    let adot3_9 = -(p3_9
-        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_2 * f3_9_2 + e3_3 * f3_9_3 - e3_4 * f3_5_2
-            + e3_5 * f3_9_5));
-    let f3_10_4 = f3_9_t1 - f3_7_t2 - f3_7_t3;
-    let adot3_10 = -(p3_10 * (e3_3 * f3_9_1 + e3_4 * f3_10_4 + e3_5 * f3_8_0));
-    store(&a[403], f3_9_5);
-    store(&a[405], f3_9_0);
-    store(&a[407], f3_9_3);
-    store(&a[408], f3_10_4);
-    store(&a[196], adot3_9);
-    store(&a[197], adot3_10);
-}
-/// Task 12 `f_3^6..8`: 58 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_6 = load(&a[67]);
-    let p3_7 = load(&a[68]);
-    let p3_8 = load(&a[69]);
-    let w3_0 = load(&a[328]);
-    let wd3_t1 = load(&a[337]);
-    let wd3_t6 = load(&a[338]);
-    let wd3_1 = load(&a[339]);
-    let wd3_2 = load(&a[341]);
-    let wd3_5 = load(&a[343]);
-    let e3_0 = load(&a[344]);
-    let e3_1 = load(&a[345]);
-    let e3_2 = load(&a[346]);
-    let e3_3 = load(&a[347]);
-    let e3_4 = load(&a[348]);
-    let e3_5 = load(&a[349]);
-    let f3_1_t5 = load(&a[350]);
-    let f3_1_t6 = load(&a[351]);
-    let f3_1_t7 = load(&a[352]);
-    let f3_1_t11 = load(&a[356]);
-    let f3_1_t13 = load(&a[358]);
-    let f3_1_t14 = load(&a[359]);
-    let f3_1_t15 = load(&a[360]);
-    let f3_1_t16 = load(&a[361]);
-    let f3_1_t17 = load(&a[362]);
-    let f3_4_t2 = load(&a[373]);
-    let f3_4_t3 = load(&a[374]);
-    let f3_4_1 = load(&a[377]);
-    let f3_5_t1 = load(&a[378]);
-    let f3_5_t2 = load(&a[379]);
-    let f3_6_t1 = load(&a[383]);
-    let f3_6_t2 = load(&a[385]);
-    let f3_6_t3 = load(&a[386]);
-    let f3_7_t1 = load(&a[390]);
-    let f3_7_t2 = load(&a[391]);
-    let f3_7_t3 = load(&a[393]);
-    let f3_9_2 = load(&a[397]);
-    let f3_8_t1 = load(&a[399]);
-    let f3_8_0 = load(&a[400]);
-    let f3_6_0 = f3_4_t3 + f3_5_t2;
+    let f3_6_t1 = f3_1_t2 * f3_1_t7;
+    let f3_6_t2 = 2.0 * f3_1_t12;
     let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 - f3_6_t3));
-    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
-    let f3_7_3 = f3_5_t2 - f3_4_t3;
-    let f3_7_1 = f3_1_t5 * f3_1_t7 + (f3_7_t1 - f3_1_t16) - wd3_5;
-    let f3_7_2 = f3_1_t15 - f3_7_t2 - w3_0 * f3_1_t6 - f3_7_t3;
+    let f3_6_2 = wd3_1 + (f3_1_t17 + n857);
+    let f3_7_1 = n902 - wd3_5;
     let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
     let f3_7_5 = f3_1_t17 - f3_1_t11 - wd3_1;
-    let adot3_7 = -(p3_7
-        * (e3_1 * f3_7_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_7_4
-            + e3_5 * f3_7_5));
-    let f3_8_4 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
+    let n917 = e3_1 * f3_7_1;
+    let f3_8_4 = f3_5_t1 + n958;
+    let f3_8_t1 = 2.0 * n749;
+    let f3_8_0 = wd3_5 + n964;
     let f3_8_2 = -2.0 * f3_1_t14 - f3_8_t1 + (wd3_t1 - wd3_t6);
     let f3_8_3 = f3_6_t2 - wd3_2;
-    let adot3_8 = -(p3_8
-        * (e3_0 * f3_8_0 - e3_1 * f3_9_2 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4
-            + e3_5 * f3_4_1));
-    store(&a[384], f3_6_0);
-    store(&a[387], f3_6_1);
-    store(&a[388], f3_6_2);
-    store(&a[389], f3_7_3);
-    store(&a[392], f3_7_1);
-    store(&a[394], f3_7_2);
-    store(&a[395], f3_7_4);
-    store(&a[396], f3_7_5);
-    store(&a[398], f3_8_4);
-    store(&a[401], f3_8_2);
-    store(&a[402], f3_8_3);
-    store(&a[193], adot3_6);
-    store(&a[194], adot3_7);
-    store(&a[195], adot3_8);
+    let f3_9_5 = f3_5_t1 + (-2.0 * f3_4_t1 - f3_4_t2);
+    let f3_9_1 = wd3_3 + (2.0 * f3_1_t14 + f3_8_t1);
+    let f3_9_3 = wd3_1 - f3_6_t3;
+    let n2843 = a3_7 * f3_7_1;
+    let n2852 = a3_8 * f3_8_3;
+    let n2869 = a3_3 * f3_3_1 + (a3_1 * f3_1_1 + a3_2 * f3_2_1);
+    let n2870 = a3_3 * f3_3_2 + (a3_2 * f3_2_2 - a3_1 * f3_2_2);
+    let n2874 = a3_3 * f3_3_0 + (a3_1 * f3_1_0 + a3_2 * f3_2_0)
+        + (a3_4 * f3_4_0 + a3_5 * f3_5_0);
+    let n2883 = a3_7 * f3_7_4 + a3_8 * f3_8_4;
+    let n2885 = a3_9 * f3_9_3 + a3_10 * f3_9_1;
+    let n2893 = a3_7 * f3_7_5 + a3_8 * f3_4_1 + (a3_9 * f3_9_5 + a3_10 * f3_8_0);
+    store(&a[319], f3_1_t8);
+    store(&a[330], f3_2_2);
+    store(&a[331], n778);
+    store(&a[332], n789);
+    store(&a[336], f3_4_t3);
+    store(&a[337], f3_4_2);
+    store(&a[338], f3_4_1);
+    store(&a[342], f3_5_0);
+    store(&a[346], f3_6_1);
+    store(&a[347], f3_6_2);
+    store(&a[353], f3_7_4);
+    store(&a[354], f3_7_5);
+    store(&a[355], n917);
+    store(&a[358], f3_8_4);
+    store(&a[360], f3_8_0);
+    store(&a[361], f3_8_2);
+    store(&a[362], f3_8_3);
+    store(&a[364], f3_9_5);
+    store(&a[366], f3_9_1);
+    store(&a[367], f3_9_3);
+    store(&a[727], n2843);
+    store(&a[728], n2852);
+    store(&a[729], n2869);
+    store(&a[730], n2870);
+    store(&a[731], n2874);
+    store(&a[732], n2883);
+    store(&a[733], n2885);
+    store(&a[736], n2893);
+    store(&a[190], adot3_3);
+    store(&a[191], adot3_4);
 }
-/// Task 13 `up_4.2`: 48 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = load(&a[239]);
-    let qddr4 = load(&a[240]);
-    let w3_0 = load(&a[328]);
-    let w3_t5 = load(&a[330]);
-    let w3_3 = load(&a[333]);
-    let w3_4 = load(&a[334]);
-    let w3_5 = load(&a[335]);
-    let w3_1 = load(&a[336]);
-    let wd3_1 = load(&a[339]);
-    let wd3_0 = load(&a[340]);
-    let wd3_2 = load(&a[341]);
-    let wd3_3 = load(&a[342]);
-    let wd3_5 = load(&a[343]);
-    let f3_7_t3 = load(&a[393]);
-    let sin_q4 = load(&a[409]);
-    let X4_20 = load(&a[410]);
-    let v4_0 = load(&a[411]);
-    let v4_2 = load(&a[412]);
-    let v4_t1 = load(&a[413]);
-    let v4_4 = load(&a[415]);
-    let v4_t2 = load(&a[416]);
-    let v4_t3 = load(&a[417]);
-    let v4_5 = load(&a[418]);
-    let v4_1 = load(&a[419]);
-    let w4_0 = load(&a[422]);
-    let n1112 = load(&a[423]);
-    let w4_2 = n1112 + w3_t5 * sin_q4;
-    let w4_t3 = w3_3 * sin_q4 + 0.39225 * (w3_1 * sin_q4) + w3_5 * X4_20;
-    let w4_t4 = 0.39225 * w3_0;
-    let w4_4 = w3_4 - w4_t4;
-    let w4_t5 = 0.39225 * (w3_1 * X4_20) + w3_3 * X4_20;
-    let w4_t6 = w3_5 * sin_q4;
-    let w4_5 = w4_t5 - w4_t6;
-    let w4_1 = qdr4 + w3_1;
-    let wd4_t1 = qdr4 * (v4_t3 - v4_t2);
-    let wd4_t2 = qdr4 * v4_t1;
-    let wd4_t3 = wd3_3 * sin_q4 + 0.39225 * (wd3_1 * sin_q4) + wd3_5 * X4_20;
-    let wd4_4 = -0.39225 * wd3_0 - f3_7_t3;
-    let wd4_t4 = 0.39225 * (wd3_1 * X4_20) + wd3_3 * X4_20 - wd3_5 * sin_q4;
-    let wd4_1 = qddr4 + wd3_1;
-    let wd4_2 = qdr4 * v4_0 + (wd3_0 * X4_20 - wd3_2 * sin_q4);
-    let wd4_3 = wd4_t1 - wd4_t3;
-    let wd4_5 = wd4_t4 - wd4_t2;
-    let e4_0 = v4_0 - w4_0;
-    let e4_1 = v4_1 - w4_1;
-    let e4_2 = v4_2 - w4_2;
-    let e4_3 = w4_t3 - v4_t1;
-    let e4_4 = v4_4 - w4_4;
-    let e4_5 = v4_5 - w4_5;
-    store(&a[424], w4_2);
-    store(&a[425], w4_t3);
-    store(&a[426], w4_t4);
-    store(&a[427], w4_4);
-    store(&a[428], w4_t5);
-    store(&a[429], w4_t6);
-    store(&a[430], w4_5);
-    store(&a[431], w4_1);
-    store(&a[432], wd4_t1);
-    store(&a[433], wd4_t2);
-    store(&a[434], wd4_t3);
-    store(&a[435], wd4_4);
-    store(&a[436], wd4_t4);
-    store(&a[437], wd4_1);
-    store(&a[439], wd4_2);
-    store(&a[440], wd4_3);
-    store(&a[441], wd4_5);
-    store(&a[442], e4_0);
-    store(&a[443], e4_1);
-    store(&a[444], e4_2);
-    store(&a[445], e4_3);
-    store(&a[446], e4_4);
-    store(&a[447], e4_5);
+/// Task 11 `v_5`: 2 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let v4_1 = load(&a[377]);
+    let X5_00 = load(&a[478]);
+    let n1587 = load(&a[481]);
+    let v5_1 = v4_1 * X5_00 - n1587;
+    store(&a[482], v5_1);
 }
-/// Task 14 `up_5.1`: 53 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let qd5 = load(&a[10]);
-    let q_d5 = load(&a[16]);
-    let qd_d5 = load(&a[22]);
-    let qdd_d5 = load(&a[28]);
-    let lambda5 = load(&a[34]);
-    let qdr4 = load(&a[239]);
-    let wd3_0 = load(&a[340]);
-    let wd3_2 = load(&a[341]);
-    let sin_q4 = load(&a[409]);
-    let X4_20 = load(&a[410]);
-    let v4_0 = load(&a[411]);
-    let v4_2 = load(&a[412]);
-    let v4_t1 = load(&a[413]);
-    let v4_4 = load(&a[415]);
-    let v4_5 = load(&a[418]);
-    let v4_1 = load(&a[419]);
-    let w4_0 = load(&a[422]);
-    let w4_1 = load(&a[431]);
-    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
-    let wd4_t5 = qdr4 * v4_2 + (wd3_0 * sin_q4 + wd3_2 * X4_20);
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let X5_01 = sincos_q5.0;
-    let X5_00 = sincos_q5.1;
-    let v5_0 = v4_0 * X5_00 + v4_1 * X5_01;
-    let v5_1 = v4_1 * X5_00 - v4_0 * X5_01;
-    let v5_t1 = v4_t1 * X5_00 + 0.093 * (v4_2 * X5_00);
-    let v5_t2 = v4_4 * X5_01;
-    let v5_3 = v5_t2 - v5_t1;
-    let v5_4 = 0.093 * (v4_2 * X5_01) + v4_t1 * X5_01 + v4_4 * X5_00;
-    let v5_5 = v4_5 + 0.093 * v4_0;
-    let v5_2 = qd5 + v4_2;
-    let w5_0 = w4_0 * X5_00 + w4_1 * X5_01;
-    let w5_t1 = w4_0 * X5_01;
-    let w5_t2 = w4_1 * X5_00;
-    store(&a[242], qdr5);
-    store(&a[243], qddr5);
-    store(&a[438], wd4_t5);
-    store(&a[520], X5_01);
-    store(&a[521], X5_00);
-    store(&a[522], v5_0);
-    store(&a[523], v5_1);
-    store(&a[524], v5_t1);
-    store(&a[525], v5_t2);
-    store(&a[526], v5_3);
-    store(&a[527], v5_4);
-    store(&a[528], v5_5);
-    store(&a[529], v5_2);
-    store(&a[530], w5_0);
-    store(&a[531], w5_t1);
-    store(&a[532], w5_t2);
-}
-/// Task 15 `fshared_4`: 63 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let w3_4 = load(&a[334]);
-    let v4_0 = load(&a[411]);
-    let v4_2 = load(&a[412]);
-    let v4_3 = load(&a[414]);
-    let v4_4 = load(&a[415]);
-    let v4_5 = load(&a[418]);
-    let v4_1 = load(&a[419]);
-    let w4_t1 = load(&a[420]);
-    let w4_t2 = load(&a[421]);
-    let w4_0 = load(&a[422]);
-    let w4_2 = load(&a[424]);
-    let w4_t4 = load(&a[426]);
-    let w4_4 = load(&a[427]);
-    let w4_t5 = load(&a[428]);
-    let w4_t6 = load(&a[429]);
-    let w4_5 = load(&a[430]);
-    let w4_1 = load(&a[431]);
-    let wd4_t5 = load(&a[438]);
-    let wd4_5 = load(&a[441]);
-    let e4_0 = load(&a[442]);
-    let e4_2 = load(&a[444]);
-    let f4_1_t1 = 0.5 * v4_0;
-    let f4_1_t2 = 0.5 * v4_1;
-    let f4_1_t3 = 0.5 * v4_2;
-    let f4_1_t4 = 0.5 * v4_3;
-    let f4_1_t5 = 0.5 * v4_4;
-    let f4_1_t6 = 0.5 * v4_5;
-    let f4_1_t7 = w4_t1 - w4_t2;
-    let f4_1_t8 = w4_t6 - w4_t5;
-    let f4_1_t9 = w4_t4 - w3_4;
-    let f4_1_t10 = w4_2 * f4_1_t2;
-    let f4_1_t11 = w4_1 * f4_1_t3;
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    let f4_1_t13 = f4_1_t3 * f4_1_t7;
-    let f4_1_t14 = w4_1 * f4_1_t1;
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    let f4_1_t16 = f4_1_t2 * f4_1_t8;
-    let f4_1_t17 = f4_1_t16 + w4_4 * f4_1_t3;
-    let f4_1_t18 = f4_1_t6 * f4_1_t7;
-    let f4_1_t19 = f4_1_t1 * f4_1_t9;
-    let f4_1_t20 = w4_0 * f4_1_t5;
-    let f4_1_t21 = w4_0 * f4_1_t3;
-    let f4_2_2 = f4_1_t14 + f4_1_t15;
-    let adot4_1_t1 = e4_2 * f4_2_2;
-    let f4_3_0 = f4_1_t10 + f4_1_t11;
-    let adot4_2_t1 = e4_0 * f4_3_0;
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = 2.0 * f4_4_t1;
-    let f4_4_t4 = -2.0 * f4_4_t1;
-    let f4_4_1 = 2.0 * f4_1_t11 - wd4_t5;
-    let f4_5_t1 = f4_1_t1 * f4_1_t7;
-    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
-    let f4_9_4 = wd4_t5 + 2.0 * f4_1_t10;
-    let f4_6_t1 = f4_1_t2 * f4_1_t7;
-    let f4_6_t2 = 2.0 * f4_1_t14;
-    let f4_6_t3 = 2.0 * f4_1_t12;
-    let f4_7_t1 = w4_4 * f4_1_t1;
-    let f4_7_t2 = f4_1_t1 * f4_1_t8;
-    let f4_7_t3 = 2.0 * (w4_1 * f4_1_t4);
-    let f4_7_t4 = 2.0 * (w4_2 * f4_1_t4);
-    let f4_7_t5 = w4_5 * f4_1_t1 + f4_7_t4;
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = f4_1_t3 * f4_1_t9;
-    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t7;
-    let f4_8_t3 = 2.0 * (w4_2 * f4_1_t5);
-    let f4_8_t4 = 2.0 * (w4_1 * f4_1_t6);
-    let f4_8_0 = wd4_5 + (f4_7_t1 + (f4_1_t19 - f4_7_t3 + 2.0 * f4_1_t20));
-    let f4_9_t1 = 2.0 * f4_1_t18;
-    store(&a[448], f4_1_t4);
-    store(&a[449], f4_1_t5);
-    store(&a[450], f4_1_t6);
-    store(&a[451], f4_1_t7);
-    store(&a[452], f4_1_t8);
-    store(&a[453], f4_1_t9);
-    store(&a[454], f4_1_t10);
-    store(&a[455], f4_1_t11);
-    store(&a[456], f4_1_t12);
-    store(&a[457], f4_1_t13);
-    store(&a[458], f4_1_t14);
-    store(&a[459], f4_1_t15);
-    store(&a[460], f4_1_t16);
-    store(&a[461], f4_1_t17);
-    store(&a[462], f4_1_t18);
-    store(&a[463], f4_1_t19);
-    store(&a[464], f4_1_t20);
-    store(&a[465], f4_1_t21);
-    store(&a[467], f4_2_2);
-    store(&a[469], adot4_1_t1);
-    store(&a[470], f4_3_0);
-    store(&a[472], adot4_2_t1);
-    store(&a[475], f4_4_t2);
-    store(&a[476], f4_4_t3);
-    store(&a[477], f4_4_t4);
-    store(&a[480], f4_4_1);
-    store(&a[481], f4_5_t1);
-    store(&a[482], f4_5_t2);
-    store(&a[485], f4_9_4);
-    store(&a[486], f4_6_t1);
-    store(&a[488], f4_6_t2);
-    store(&a[489], f4_6_t3);
-    store(&a[492], f4_7_t1);
-    store(&a[493], f4_7_t2);
-    store(&a[495], f4_7_t3);
-    store(&a[496], f4_7_t4);
-    store(&a[497], f4_7_t5);
-    store(&a[502], f4_8_t1);
-    store(&a[503], f4_8_t2);
-    store(&a[504], f4_9_2);
-    store(&a[506], f4_8_t3);
-    store(&a[507], f4_8_t4);
-    store(&a[508], f4_8_0);
-    store(&a[512], f4_9_t1);
-}
-/// Task 16 `f_4^1..6`: 61 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_1 = load(&a[72]);
-    let p4_2 = load(&a[73]);
-    let p4_3 = load(&a[74]);
-    let p4_4 = load(&a[75]);
-    let p4_5 = load(&a[76]);
-    let p4_6 = load(&a[77]);
-    let wd4_1 = load(&a[437]);
-    let wd4_t5 = load(&a[438]);
-    let wd4_2 = load(&a[439]);
-    let e4_0 = load(&a[442]);
-    let e4_1 = load(&a[443]);
-    let e4_2 = load(&a[444]);
-    let f4_1_t10 = load(&a[454]);
-    let f4_1_t11 = load(&a[455]);
-    let f4_1_t12 = load(&a[456]);
-    let f4_1_t13 = load(&a[457]);
-    let f4_1_t14 = load(&a[458]);
-    let f4_1_t15 = load(&a[459]);
-    let f4_1_t21 = load(&a[465]);
-    let adot4_1_t1 = load(&a[469]);
-    let adot4_2_t1 = load(&a[472]);
-    let f4_4_t2 = load(&a[475]);
-    let f4_4_t3 = load(&a[476]);
-    let f4_4_1 = load(&a[480]);
-    let f4_5_t1 = load(&a[481]);
-    let f4_5_t2 = load(&a[482]);
-    let f4_9_4 = load(&a[485]);
-    let f4_6_t1 = load(&a[486]);
-    let f4_6_t2 = load(&a[488]);
-    let f4_6_t3 = load(&a[489]);
-    let f4_1_1 = f4_1_t12 + f4_1_t21;
-    let f4_1_0 = f4_1_t11 - f4_1_t10 - wd4_t5;
-    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + e4_1 * f4_1_1 - adot4_1_t1));
-    let f4_2_1 = wd4_1 + (f4_1_t12 + f4_1_t13);
-    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1 * f4_2_1 - adot4_2_t1)));
-    let f4_3_1 = f4_1_t13 - f4_1_t12;
-    let f4_3_2 = wd4_2 + (f4_1_t15 - f4_1_t14);
-    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + e4_2 * f4_3_2));
-    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
-    let f4_4_0 = wd4_1 + (f4_1_t13 - f4_1_t21);
-    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    let f4_5_0 = wd4_2 + 2.0 * f4_1_t15;
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 - e4_2 * f4_9_4));
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t15 - f4_6_t2));
-    let f4_6_2 = wd4_1 + (f4_1_t21 + (f4_1_t13 + f4_6_t3));
-    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    store(&a[466], f4_1_1);
-    store(&a[468], f4_1_0);
-    store(&a[471], f4_2_1);
-    store(&a[473], f4_3_1);
-    store(&a[474], f4_3_2);
-    store(&a[478], f4_4_2);
-    store(&a[479], f4_4_0);
-    store(&a[483], f4_5_1);
-    store(&a[484], f4_5_0);
-    store(&a[487], f4_6_0);
-    store(&a[490], f4_6_1);
-    store(&a[491], f4_6_2);
-    store(&a[198], adot4_1);
-    store(&a[199], adot4_2);
-    store(&a[200], adot4_3);
-    store(&a[201], adot4_4);
-    store(&a[202], adot4_5);
-    store(&a[203], adot4_6);
-}
-/// Task 17 `f_4^7..8`: 50 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_7 = load(&a[78]);
-    let p4_8 = load(&a[79]);
-    let w4_0 = load(&a[422]);
-    let wd4_t1 = load(&a[432]);
-    let wd4_t2 = load(&a[433]);
-    let wd4_t3 = load(&a[434]);
-    let wd4_4 = load(&a[435]);
-    let wd4_t4 = load(&a[436]);
-    let wd4_1 = load(&a[437]);
-    let wd4_2 = load(&a[439]);
-    let e4_0 = load(&a[442]);
-    let e4_1 = load(&a[443]);
-    let e4_2 = load(&a[444]);
-    let e4_3 = load(&a[445]);
-    let e4_4 = load(&a[446]);
-    let e4_5 = load(&a[447]);
-    let f4_1_t5 = load(&a[449]);
-    let f4_1_t6 = load(&a[450]);
-    let f4_1_t7 = load(&a[451]);
-    let f4_1_t13 = load(&a[457]);
-    let f4_1_t15 = load(&a[459]);
-    let f4_1_t17 = load(&a[461]);
-    let f4_1_t18 = load(&a[462]);
-    let f4_1_t19 = load(&a[463]);
-    let f4_1_t20 = load(&a[464]);
-    let f4_1_t21 = load(&a[465]);
-    let f4_4_t2 = load(&a[475]);
-    let f4_4_t4 = load(&a[477]);
-    let f4_4_1 = load(&a[480]);
-    let f4_5_t1 = load(&a[481]);
-    let f4_5_t2 = load(&a[482]);
-    let f4_6_t1 = load(&a[486]);
-    let f4_6_t2 = load(&a[488]);
-    let f4_7_t1 = load(&a[492]);
-    let f4_7_t2 = load(&a[493]);
-    let f4_7_t3 = load(&a[495]);
-    let f4_7_t5 = load(&a[497]);
-    let f4_8_t1 = load(&a[502]);
-    let f4_8_t2 = load(&a[503]);
-    let f4_9_2 = load(&a[504]);
-    let f4_8_t3 = load(&a[506]);
-    let f4_8_t4 = load(&a[507]);
-    let f4_8_0 = load(&a[508]);
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    let f4_7_1 = f4_1_t5 * f4_1_t7 + (f4_7_t3 - f4_1_t19 - f4_1_t20 - f4_7_t1)
-        + (wd4_t2 - wd4_t4);
-    let f4_7_2 = wd4_4 + (f4_7_t2 + (f4_1_t18 + f4_7_t5) - w4_0 * f4_1_t6);
-    let f4_7_4 = wd4_2 + (f4_1_t15 - f4_6_t1);
-    let f4_7_5 = f4_1_t21 - f4_1_t13 - wd4_1;
-    let adot4_7 = -(p4_7
-        * (e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e4_4 * f4_7_4
-            + e4_5 * f4_7_5));
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    let f4_8_2 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1 - f4_8_t2 + (wd4_t3 - wd4_t1);
-    let f4_8_3 = f4_6_t2 - wd4_2;
-    let adot4_8 = -(p4_8
-        * (e4_0 * f4_8_0 - e4_1 * f4_9_2 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + e4_4 * f4_8_4
-            + e4_5 * f4_4_1));
-    store(&a[494], f4_7_3);
-    store(&a[498], f4_7_1);
-    store(&a[499], f4_7_2);
-    store(&a[500], f4_7_4);
-    store(&a[501], f4_7_5);
-    store(&a[505], f4_8_4);
-    store(&a[509], f4_8_2);
-    store(&a[510], f4_8_3);
-    store(&a[204], adot4_7);
-    store(&a[205], adot4_8);
-}
-/// Task 18 `f_4^9..10`: 49 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_9 = load(&a[80]);
-    let p4_10 = load(&a[81]);
-    let wd3_0 = load(&a[340]);
-    let f3_7_t3 = load(&a[393]);
-    let w4_4 = load(&a[427]);
-    let w4_5 = load(&a[430]);
-    let wd4_4 = load(&a[435]);
-    let wd4_1 = load(&a[437]);
-    let wd4_3 = load(&a[440]);
-    let e4_0 = load(&a[442]);
-    let e4_1 = load(&a[443]);
-    let e4_2 = load(&a[444]);
-    let e4_3 = load(&a[445]);
-    let e4_4 = load(&a[446]);
-    let e4_5 = load(&a[447]);
-    let f4_1_t4 = load(&a[448]);
-    let f4_1_t5 = load(&a[449]);
-    let f4_1_t8 = load(&a[452]);
-    let f4_1_t9 = load(&a[453]);
-    let f4_1_t16 = load(&a[460]);
-    let f4_1_t17 = load(&a[461]);
-    let f4_4_t2 = load(&a[475]);
-    let f4_4_t4 = load(&a[477]);
-    let f4_5_t1 = load(&a[481]);
-    let f4_9_4 = load(&a[485]);
-    let f4_6_t3 = load(&a[489]);
-    let f4_7_t2 = load(&a[493]);
-    let f4_7_t4 = load(&a[496]);
-    let f4_7_t5 = load(&a[497]);
-    let f4_8_t1 = load(&a[502]);
-    let f4_8_t2 = load(&a[503]);
-    let f4_9_2 = load(&a[504]);
-    let f4_8_t3 = load(&a[506]);
-    let f4_8_t4 = load(&a[507]);
-    let f4_8_0 = load(&a[508]);
-    let f4_9_t1 = load(&a[512]);
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    let f4_9_0 = f3_7_t3 + 0.39225 * wd3_0 - (f4_7_t2 + (f4_7_t5 + f4_9_t1));
-    let f4_9_1 = wd4_3 + (f4_8_t2 + (f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3))));
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    let adot4_9 = -(p4_9
-        * (e4_0 * f4_9_0 + e4_1 * f4_9_1 + e4_2 * f4_9_2 + e4_3 * f4_9_3 + e4_4 * f4_9_4
-            + e4_5 * f4_9_5));
-    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t8;
-    let f4_10_2 = w4_4 * f4_1_t4 + f4_1_t4 * f4_1_t9;
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t4 + (f4_1_t16 - f4_8_t3)));
-    let f4_10_4 = wd4_4 + (f4_7_t4 + f4_9_t1);
-    let adot4_10 = -(p4_10
-        * (e4_0 * f4_10_0 + e4_2 * f4_10_2 + e4_3 * f4_10_3 + e4_4 * f4_10_4
-            + e4_5 * f4_8_0));
-    store(&a[511], f4_9_5);
-    store(&a[513], f4_9_0);
-    store(&a[514], f4_9_1);
-    store(&a[515], f4_9_3);
-    store(&a[516], f4_10_0);
-    store(&a[517], f4_10_2);
-    store(&a[518], f4_10_3);
-    store(&a[519], f4_10_4);
-    store(&a[206], adot4_9);
-    store(&a[207], adot4_10);
-}
-/// Task 19 `up_5.2`: 52 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr5 = load(&a[242]);
-    let qddr5 = load(&a[243]);
-    let w4_0 = load(&a[422]);
-    let w4_2 = load(&a[424]);
-    let w4_t3 = load(&a[425]);
-    let w4_4 = load(&a[427]);
-    let w4_5 = load(&a[430]);
-    let wd4_4 = load(&a[435]);
-    let wd4_1 = load(&a[437]);
-    let wd4_t5 = load(&a[438]);
-    let wd4_2 = load(&a[439]);
-    let wd4_3 = load(&a[440]);
-    let wd4_5 = load(&a[441]);
-    let X5_01 = load(&a[520]);
-    let X5_00 = load(&a[521]);
-    let v5_0 = load(&a[522]);
-    let v5_1 = load(&a[523]);
-    let v5_t1 = load(&a[524]);
-    let v5_t2 = load(&a[525]);
-    let v5_3 = load(&a[526]);
-    let v5_4 = load(&a[527]);
-    let v5_5 = load(&a[528]);
-    let v5_2 = load(&a[529]);
-    let w5_0 = load(&a[530]);
-    let w5_t1 = load(&a[531]);
-    let w5_t2 = load(&a[532]);
-    let w5_1 = w5_t2 - w5_t1;
-    let w5_t3 = w4_t3 * X5_00 + 0.093 * (w4_2 * X5_00);
-    let w5_t4 = w4_4 * X5_01;
-    let w5_3 = w5_t4 - w5_t3;
-    let w5_4 = 0.093 * (w4_2 * X5_01) + w4_t3 * X5_01 + w4_4 * X5_00;
-    let w5_5 = w4_5 + 0.093 * w4_0;
-    let w5_2 = qdr5 + w4_2;
-    let wd5_t1 = qdr5 * v5_0;
-    let wd5_t2 = wd4_t5 * X5_01 + wd4_1 * X5_00;
-    let wd5_t3 = 0.093 * wd4_t5;
-    let wd5_5 = wd4_5 - wd5_t3;
-    let wd5_2 = qddr5 + wd4_2;
-    let wd5_0 = qdr5 * v5_1 + (wd4_1 * X5_01 - wd4_t5 * X5_00);
-    let wd5_1 = wd5_t2 - wd5_t1;
-    let wd5_3 = qdr5 * v5_4 + (wd4_3 * X5_00 - 0.093 * (wd4_2 * X5_00) + wd4_4 * X5_01);
-    let wd5_4 = qdr5 * (v5_t1 - v5_t2)
-        + (0.093 * (wd4_2 * X5_01) - wd4_3 * X5_01 + wd4_4 * X5_00);
-    let e5_0 = v5_0 - w5_0;
-    let e5_1 = v5_1 - w5_1;
-    let e5_2 = v5_2 - w5_2;
-    let e5_3 = v5_3 - w5_3;
-    let e5_4 = v5_4 - w5_4;
-    let e5_5 = v5_5 - w5_5;
-    store(&a[533], w5_1);
-    store(&a[534], w5_t3);
-    store(&a[535], w5_t4);
-    store(&a[536], w5_3);
-    store(&a[537], w5_4);
-    store(&a[538], w5_5);
-    store(&a[539], w5_2);
-    store(&a[540], wd5_t1);
-    store(&a[541], wd5_t2);
-    store(&a[542], wd5_t3);
-    store(&a[543], wd5_5);
-    store(&a[544], wd5_2);
-    store(&a[545], wd5_0);
-    store(&a[546], wd5_1);
-    store(&a[547], wd5_3);
-    store(&a[548], wd5_4);
-    store(&a[549], e5_0);
-    store(&a[550], e5_1);
-    store(&a[551], e5_2);
-    store(&a[552], e5_3);
-    store(&a[553], e5_4);
-    store(&a[554], e5_5);
-}
-/// Task 20 `up_6.1`: 50 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 12 `w_4..6+f_4^1,4..5,5^1,4,6^1+v_5..6+…`: 58 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
+    let qd5 = load(&a[10]);
     let qd6 = load(&a[11]);
     let q_d6 = load(&a[17]);
     let qd_d6 = load(&a[23]);
-    let qdd_d6 = load(&a[29]);
     let lambda6 = load(&a[35]);
-    let v5_0 = load(&a[522]);
-    let v5_1 = load(&a[523]);
-    let v5_3 = load(&a[526]);
-    let v5_4 = load(&a[527]);
-    let v5_5 = load(&a[528]);
-    let v5_2 = load(&a[529]);
-    let w5_0 = load(&a[530]);
-    let w5_1 = load(&a[533]);
-    let w5_2 = load(&a[539]);
+    let qdr4 = load(&a[234]);
+    let qdr5 = load(&a[235]);
+    let v4_0 = load(&a[372]);
+    let v4_2 = load(&a[373]);
+    let v4_5 = load(&a[376]);
+    let v4_1 = load(&a[377]);
+    let w4_0 = load(&a[380]);
+    let w4_2 = load(&a[381]);
+    let w4_t5 = load(&a[386]);
+    let w4_t6 = load(&a[387]);
+    let n1140 = load(&a[390]);
+    let X5_00 = load(&a[478]);
+    let n1585 = load(&a[479]);
+    let v5_1 = load(&a[482]);
+    let w5_0 = load(&a[488]);
+    let w5_1 = load(&a[491]);
+    let X6_20 = load(&a[578]);
+    let X6_00 = load(&a[579]);
     let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let X6_20 = sincos_q6.0;
-    let X6_00 = sincos_q6.1;
-    let v6_0 = v5_0 * X6_00 - v5_2 * X6_20;
-    let v6_2 = v5_0 * X6_20 + v5_2 * X6_00;
-    let v6_3 = 0.09465 * (v5_1 * X6_00) + v5_3 * X6_00 - v5_5 * X6_20;
-    let v6_4 = v5_4 - 0.09465 * v5_0;
-    let v6_5 = 0.09465 * (v5_1 * X6_20) + v5_3 * X6_20 + v5_5 * X6_00;
-    let v6_1 = qd6 + v5_1;
-    let w6_t1 = w5_0 * X6_00;
-    let w6_t2 = w5_2 * X6_20;
-    let w6_0 = w6_t1 - w6_t2;
-    let w6_2 = w5_0 * X6_20 + w5_2 * X6_00;
-    let n2086 = w5_1 * X6_00;
-    store(&a[245], qdr6);
-    store(&a[246], qddr6);
-    store(&a[620], X6_20);
-    store(&a[621], X6_00);
-    store(&a[622], v6_0);
-    store(&a[623], v6_2);
-    store(&a[624], v6_3);
-    store(&a[625], v6_4);
-    store(&a[626], v6_5);
-    store(&a[627], v6_1);
-    store(&a[628], w6_t1);
-    store(&a[629], w6_t2);
-    store(&a[630], w6_0);
-    store(&a[631], w6_2);
-    store(&a[632], n2086);
-}
-/// Task 21 `fshared_5`: 56 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
-    let v5_0 = load(&a[522]);
-    let v5_1 = load(&a[523]);
-    let v5_3 = load(&a[526]);
-    let v5_4 = load(&a[527]);
-    let v5_5 = load(&a[528]);
-    let v5_2 = load(&a[529]);
-    let w5_0 = load(&a[530]);
-    let w5_t1 = load(&a[531]);
-    let w5_t2 = load(&a[532]);
-    let w5_1 = load(&a[533]);
-    let w5_t3 = load(&a[534]);
-    let w5_t4 = load(&a[535]);
-    let w5_3 = load(&a[536]);
-    let w5_2 = load(&a[539]);
-    let wd5_1 = load(&a[546]);
-    let wd5_3 = load(&a[547]);
-    let wd5_4 = load(&a[548]);
-    let e5_0 = load(&a[549]);
-    let e5_1 = load(&a[550]);
+    let w4_5 = w4_t5 - w4_t6;
+    let n1144 = qdr4 * v4_0;
+    let wd4_t1 = qdr4 * n1140;
+    let e4_0 = v4_0 - w4_0;
+    let e4_2 = v4_2 - w4_2;
+    let f4_1_t1 = 0.5 * v4_0;
+    let f4_1_t2 = 0.5 * v4_1;
+    let f4_1_t3 = 0.5 * v4_2;
+    let f4_1_t8 = w4_t6 - w4_t5;
+    let f4_1_t10 = w4_2 * f4_1_t2;
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let n1297 = w4_2 * f4_1_t3;
+    let v5_0 = v4_0 * X5_00 + n1585;
+    let v5_5 = v4_5 + 0.093 * v4_0;
+    let v5_2 = qd5 + v4_2;
+    let w5_5 = w4_5 + 0.093 * w4_0;
+    let w5_2 = qdr5 + w4_2;
+    let wd5_t1 = qdr5 * v5_0;
+    let e5_5 = v5_5 - w5_5;
     let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t2 = 0.5 * v5_1;
     let f5_1_t3 = 0.5 * v5_2;
-    let f5_1_t4 = 0.5 * v5_3;
-    let f5_1_t5 = 0.5 * v5_4;
-    let f5_1_t6 = 0.5 * v5_5;
-    let f5_1_t7 = w5_t1 - w5_t2;
-    let f5_1_t8 = w5_t3 - w5_t4;
-    let f5_1_t9 = w5_2 * f5_1_t2;
     let f5_1_t10 = w5_1 * f5_1_t3;
     let f5_1_t11 = w5_2 * f5_1_t1;
     let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let f5_1_t15 = w5_1 * f5_1_t6;
-    let f5_1_t16 = w5_3 * f5_1_t2;
-    let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let f5_2_t1 = w5_1 * f5_1_t1;
-    let f5_3_0 = f5_1_t9 + f5_1_t10;
-    let adot5_2_t1 = e5_0 * f5_3_0;
-    let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    let f5_4_t4 = 2.0 * f5_4_t2;
-    let f5_4_t5 = 2.0 * f5_1_t12;
-    let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
-    let f5_5_t3 = 2.0 * f5_1_t14;
-    let f5_5_t4 = 2.0 * f5_1_t9;
-    let f5_6_2 = wd5_1 + 2.0 * f5_1_t11;
-    let f5_7_t1 = f5_1_t2 * f5_1_t8;
-    let f5_7_t2 = w5_3 * f5_1_t3;
-    let f5_7_0 = f5_1_t5 * f5_1_t7 + w5_1 * f5_1_t5;
-    let f5_7_t3 = 2.0 * f5_1_t17;
-    let f5_7_t4 = 2.0 * (w5_0 * f5_1_t5);
-    let f5_7_t5 = f5_1_t3 * f5_1_t8 + 2.0 * (w5_2 * f5_1_t4);
-    let f5_7_t6 = 2.0 * (w5_0 * f5_1_t6);
-    let f5_7_2 = wd5_4 + (f5_7_t2 + (f5_7_t5 - f5_7_t6));
-    let f5_8_t1 = 2.0 * (w5_2 * f5_1_t5);
-    let f5_9_1 = wd5_3 + (2.0 * f5_1_t15 - f5_8_t1);
-    store(&a[555], f5_1_t4);
-    store(&a[556], f5_1_t6);
-    store(&a[557], f5_1_t7);
-    store(&a[558], f5_1_t8);
-    store(&a[559], f5_1_t9);
-    store(&a[560], f5_1_t10);
-    store(&a[561], f5_1_t11);
-    store(&a[562], f5_1_t12);
-    store(&a[563], f5_1_t13);
-    store(&a[564], f5_1_t14);
-    store(&a[565], f5_1_t15);
-    store(&a[566], f5_1_t16);
-    store(&a[567], f5_1_t17);
-    store(&a[568], f5_1_1);
-    store(&a[571], adot5_1_t1);
-    store(&a[572], f5_2_t1);
-    store(&a[573], f5_3_0);
-    store(&a[576], adot5_2_t1);
-    store(&a[578], f5_4_t1);
-    store(&a[579], f5_4_t2);
-    store(&a[580], f5_4_t3);
-    store(&a[581], f5_4_t4);
-    store(&a[583], f5_4_t5);
-    store(&a[586], f5_5_t1);
-    store(&a[587], f5_5_t2);
-    store(&a[589], f5_5_t3);
-    store(&a[590], f5_5_t4);
-    store(&a[595], f5_6_2);
-    store(&a[596], f5_7_t1);
-    store(&a[597], f5_7_t2);
-    store(&a[598], f5_7_0);
-    store(&a[600], f5_7_t3);
-    store(&a[601], f5_7_t4);
-    store(&a[602], f5_7_t5);
-    store(&a[603], f5_7_t6);
-    store(&a[605], f5_7_2);
-    store(&a[609], f5_8_t1);
-    store(&a[616], f5_9_1);
-}
-/// Task 22 `f_5^1..6`: 62 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_1 = load(&a[82]);
-    let p5_2 = load(&a[83]);
-    let p5_3 = load(&a[84]);
-    let p5_4 = load(&a[85]);
-    let p5_5 = load(&a[86]);
-    let p5_6 = load(&a[87]);
-    let wd5_2 = load(&a[544]);
-    let wd5_0 = load(&a[545]);
-    let wd5_1 = load(&a[546]);
-    let e5_0 = load(&a[549]);
-    let e5_1 = load(&a[550]);
-    let e5_2 = load(&a[551]);
-    let f5_1_t9 = load(&a[559]);
-    let f5_1_t10 = load(&a[560]);
-    let f5_1_t11 = load(&a[561]);
-    let f5_1_t12 = load(&a[562]);
-    let f5_1_t13 = load(&a[563]);
-    let f5_1_t14 = load(&a[564]);
-    let adot5_1_t1 = load(&a[571]);
-    let f5_2_t1 = load(&a[572]);
-    let adot5_2_t1 = load(&a[576]);
-    let f5_4_t1 = load(&a[578]);
-    let f5_4_t3 = load(&a[580]);
-    let f5_4_t4 = load(&a[581]);
-    let f5_4_t5 = load(&a[583]);
-    let f5_5_t1 = load(&a[586]);
-    let f5_5_t2 = load(&a[587]);
-    let f5_5_t3 = load(&a[589]);
-    let f5_5_t4 = load(&a[590]);
-    let f5_6_2 = load(&a[595]);
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
-    let f5_2_2 = f5_1_t14 + f5_2_t1;
-    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
-    let adot5_2 = -(p5_2 * (e5_1 * f5_2_1 - adot5_2_t1 + e5_2 * f5_2_2));
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    let adot5_3 = -(p5_3 * (adot5_2_t1 - adot5_1_t1 + e5_2 * f5_3_2));
-    let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
-    let f5_4_0 = wd5_1 - f5_4_t5;
-    let f5_4_1 = wd5_0 + 2.0 * f5_1_t10;
-    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
-    let f5_5_1 = f5_5_t2 - f5_4_t4;
-    let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
-    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
-    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
-    let f5_6_0 = 2.0 * f5_4_t1 - f5_5_t2;
-    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
-    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
-    store(&a[569], f5_1_2);
-    store(&a[570], f5_1_0);
-    store(&a[574], f5_2_2);
-    store(&a[575], f5_2_1);
-    store(&a[577], f5_3_2);
-    store(&a[582], f5_4_2);
-    store(&a[584], f5_4_0);
-    store(&a[585], f5_4_1);
-    store(&a[588], f5_5_1);
-    store(&a[591], f5_5_0);
-    store(&a[592], f5_5_2);
-    store(&a[593], f5_6_0);
-    store(&a[594], f5_6_1);
-    store(&a[208], adot5_1);
-    store(&a[209], adot5_2);
-    store(&a[210], adot5_3);
-    store(&a[211], adot5_4);
-    store(&a[212], adot5_5);
-    store(&a[213], adot5_6);
-}
-/// Task 23 `f_5^7..8`: 50 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_7 = load(&a[88]);
-    let p5_8 = load(&a[89]);
-    let wd4_5 = load(&a[441]);
-    let w5_1 = load(&a[533]);
-    let wd5_t1 = load(&a[540]);
-    let wd5_t2 = load(&a[541]);
-    let wd5_t3 = load(&a[542]);
-    let wd5_5 = load(&a[543]);
-    let wd5_2 = load(&a[544]);
-    let wd5_0 = load(&a[545]);
-    let wd5_3 = load(&a[547]);
-    let e5_0 = load(&a[549]);
-    let e5_1 = load(&a[550]);
-    let e5_2 = load(&a[551]);
-    let e5_3 = load(&a[552]);
-    let e5_4 = load(&a[553]);
-    let e5_5 = load(&a[554]);
-    let f5_1_t4 = load(&a[555]);
-    let f5_1_t6 = load(&a[556]);
-    let f5_1_t7 = load(&a[557]);
-    let f5_1_t10 = load(&a[560]);
-    let f5_1_t13 = load(&a[563]);
-    let f5_1_t15 = load(&a[565]);
-    let f5_1_t16 = load(&a[566]);
-    let f5_1_t17 = load(&a[567]);
-    let f5_2_t1 = load(&a[572]);
-    let f5_4_t1 = load(&a[578]);
-    let f5_4_t2 = load(&a[579]);
-    let f5_4_t3 = load(&a[580]);
-    let f5_4_t5 = load(&a[583]);
-    let f5_5_t1 = load(&a[586]);
-    let f5_5_t2 = load(&a[587]);
-    let f5_5_t3 = load(&a[589]);
-    let f5_7_t1 = load(&a[596]);
-    let f5_7_0 = load(&a[598]);
-    let f5_7_t3 = load(&a[600]);
-    let f5_7_t4 = load(&a[601]);
-    let f5_7_2 = load(&a[605]);
-    let f5_8_t1 = load(&a[609]);
-    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    let f5_7_1 = wd5_t3 - wd4_5 - (f5_7_t1 + (f5_1_t16 + f5_7_t3 + f5_7_t4));
-    let f5_7_4 = wd5_2 + f5_5_t3;
-    let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t2);
-    let adot5_7 = -(p5_7
-        * (e5_0 * f5_7_0 + e5_1 * f5_7_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_7_4
-            + e5_5 * f5_7_5));
-    let f5_8_4 = -2.0 * f5_4_t2 - f5_5_t2;
-    let f5_8_0 = wd5_5 + (f5_7_t1 + (f5_7_t4 + (f5_1_t16 + f5_1_t17)) - w5_1 * f5_1_t4);
-    let f5_8_2 = f5_1_t6 * f5_1_t7 + (f5_8_t1 - f5_1_t15) - wd5_3;
-    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
-    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
-    let adot5_8 = -(p5_8
-        * (e5_0 * f5_8_0 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
-            + e5_5 * f5_8_5));
-    store(&a[599], f5_7_3);
-    store(&a[604], f5_7_1);
-    store(&a[606], f5_7_4);
-    store(&a[607], f5_7_5);
-    store(&a[608], f5_8_4);
-    store(&a[610], f5_8_0);
-    store(&a[611], f5_8_2);
-    store(&a[612], f5_8_3);
-    store(&a[613], f5_8_5);
-    store(&a[214], adot5_7);
-    store(&a[215], adot5_8);
-}
-/// Task 24 `f_5^9..10`: 33 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_9 = load(&a[90]);
-    let p5_10 = load(&a[91]);
-    let w5_3 = load(&a[536]);
-    let wd5_5 = load(&a[543]);
-    let wd5_0 = load(&a[545]);
-    let wd5_4 = load(&a[548]);
-    let e5_0 = load(&a[549]);
-    let e5_1 = load(&a[550]);
-    let e5_2 = load(&a[551]);
-    let e5_3 = load(&a[552]);
-    let e5_4 = load(&a[553]);
-    let e5_5 = load(&a[554]);
-    let f5_1_t6 = load(&a[556]);
-    let f5_1_t8 = load(&a[558]);
-    let f5_4_t1 = load(&a[578]);
-    let f5_4_t3 = load(&a[580]);
-    let f5_4_t4 = load(&a[581]);
-    let f5_5_t4 = load(&a[590]);
-    let f5_6_2 = load(&a[595]);
-    let f5_7_t2 = load(&a[597]);
-    let f5_7_0 = load(&a[598]);
-    let f5_7_t3 = load(&a[600]);
-    let f5_7_t4 = load(&a[601]);
-    let f5_7_t5 = load(&a[602]);
-    let f5_7_t6 = load(&a[603]);
-    let f5_7_2 = load(&a[605]);
-    let f5_9_1 = load(&a[616]);
-    let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
-    let f5_9_4 = f5_5_t4 - wd5_0;
-    let adot5_9 = -(p5_9
-        * (e5_0 * f5_9_0 + e5_1 * f5_9_1 - e5_2 * f5_7_0 + e5_3 * f5_6_2 + e5_4 * f5_9_4
-            + e5_5 * f5_9_5));
-    let f5_10_1 = w5_3 * f5_1_t6 + f5_1_t6 * f5_1_t8;
-    let f5_10_5 = wd5_5 + (f5_7_t3 + f5_7_t4);
-    let adot5_10 = -(p5_10
-        * (e5_1 * f5_10_1 + e5_3 * f5_9_1 + e5_4 * f5_7_2 + e5_5 * f5_10_5));
-    store(&a[614], f5_9_5);
-    store(&a[615], f5_9_0);
-    store(&a[617], f5_9_4);
-    store(&a[618], f5_10_1);
-    store(&a[619], f5_10_5);
-    store(&a[216], adot5_9);
-    store(&a[217], adot5_10);
-}
-/// Task 25 `up_6.2`: 49 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr6 = load(&a[245]);
-    let qddr6 = load(&a[246]);
-    let w5_0 = load(&a[530]);
-    let w5_1 = load(&a[533]);
-    let w5_3 = load(&a[536]);
-    let w5_4 = load(&a[537]);
-    let w5_5 = load(&a[538]);
-    let wd5_5 = load(&a[543]);
-    let wd5_2 = load(&a[544]);
-    let wd5_0 = load(&a[545]);
-    let wd5_1 = load(&a[546]);
-    let wd5_3 = load(&a[547]);
-    let wd5_4 = load(&a[548]);
-    let X6_20 = load(&a[620]);
-    let X6_00 = load(&a[621]);
-    let v6_0 = load(&a[622]);
-    let v6_2 = load(&a[623]);
-    let v6_3 = load(&a[624]);
-    let v6_4 = load(&a[625]);
-    let v6_5 = load(&a[626]);
-    let v6_1 = load(&a[627]);
-    let w6_0 = load(&a[630]);
-    let w6_2 = load(&a[631]);
-    let n2086 = load(&a[632]);
-    let w6_t3 = 0.09465 * n2086 + w5_3 * X6_00;
+    let n1779 = 2.0 * f5_1_t10;
+    let v6_0 = v5_0 * X6_00 - v5_2 * X6_20;
+    let v6_2 = v5_0 * X6_20 + v5_2 * X6_00;
+    let n2070 = 0.09465 * v5_0;
+    let v6_1 = qd6 + v5_1;
+    let w6_t1 = w5_0 * X6_00;
+    let w6_t2 = w5_2 * X6_20;
+    let w6_2 = w5_0 * X6_20 + w5_2 * X6_00;
     let w6_t4 = w5_5 * X6_20;
-    let w6_3 = w6_t3 - w6_t4;
-    let w6_t5 = 0.09465 * w5_0;
-    let w6_4 = w5_4 - w6_t5;
-    let w6_5 = 0.09465 * (w5_1 * X6_20) + w5_3 * X6_20 + w5_5 * X6_00;
     let w6_1 = qdr6 + w5_1;
     let wd6_t1 = qdr6 * v6_2;
-    let wd6_t2 = qdr6 * v6_5;
-    let wd6_t3 = wd5_0 * X6_00 - wd5_2 * X6_20;
-    let wd6_t4 = 0.09465 * (wd5_1 * X6_00) + wd5_3 * X6_00 - wd5_5 * X6_20;
-    let wd6_t5 = 0.09465 * wd5_0;
-    let wd6_4 = wd5_4 - wd6_t5;
-    let wd6_1 = qddr6 + wd5_1;
-    let wd6_0 = wd6_t3 - wd6_t1;
-    let wd6_2 = qdr6 * v6_0 + (wd5_0 * X6_20 + wd5_2 * X6_00);
-    let wd6_3 = wd6_t4 - wd6_t2;
-    let wd6_5 = qdr6 * v6_3
-        + (0.09465 * (wd5_1 * X6_20) + wd5_3 * X6_20 + wd5_5 * X6_00);
-    let e6_0 = v6_0 - w6_0;
-    let e6_1 = v6_1 - w6_1;
+    let n2111 = qdr6 * v6_0;
     let e6_2 = v6_2 - w6_2;
-    let e6_3 = v6_3 - w6_3;
-    let e6_4 = v6_4 - w6_4;
-    let e6_5 = v6_5 - w6_5;
-    store(&a[633], w6_t3);
-    store(&a[634], w6_t4);
-    store(&a[635], w6_3);
-    store(&a[636], w6_t5);
-    store(&a[637], w6_4);
-    store(&a[638], w6_1);
-    store(&a[639], wd6_t1);
-    store(&a[640], wd6_t2);
-    store(&a[641], wd6_t3);
-    store(&a[642], wd6_t4);
-    store(&a[643], wd6_t5);
-    store(&a[644], wd6_4);
-    store(&a[645], wd6_1);
-    store(&a[646], wd6_0);
-    store(&a[647], wd6_2);
-    store(&a[648], wd6_3);
-    store(&a[649], wd6_5);
-    store(&a[650], e6_0);
-    store(&a[651], e6_1);
-    store(&a[652], e6_2);
-    store(&a[653], e6_3);
-    store(&a[654], e6_4);
-    store(&a[655], e6_5);
-}
-/// Task 26 `fshared_6`: 60 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    let w5_4 = load(&a[537]);
-    let v6_0 = load(&a[622]);
-    let v6_2 = load(&a[623]);
-    let v6_3 = load(&a[624]);
-    let v6_4 = load(&a[625]);
-    let v6_5 = load(&a[626]);
-    let v6_1 = load(&a[627]);
-    let w6_t1 = load(&a[628]);
-    let w6_t2 = load(&a[629]);
-    let w6_0 = load(&a[630]);
-    let w6_2 = load(&a[631]);
-    let w6_t3 = load(&a[633]);
-    let w6_t4 = load(&a[634]);
-    let w6_3 = load(&a[635]);
-    let w6_t5 = load(&a[636]);
-    let w6_4 = load(&a[637]);
-    let w6_1 = load(&a[638]);
-    let wd6_0 = load(&a[646]);
-    let e6_0 = load(&a[650]);
-    let e6_2 = load(&a[652]);
     let f6_1_t1 = 0.5 * v6_0;
     let f6_1_t2 = 0.5 * v6_1;
     let f6_1_t3 = 0.5 * v6_2;
-    let f6_1_t4 = 0.5 * v6_3;
-    let f6_1_t5 = 0.5 * v6_4;
-    let f6_1_t6 = 0.5 * v6_5;
     let f6_1_t7 = w6_t2 - w6_t1;
-    let f6_1_t8 = w6_t4 - w6_t3;
-    let f6_1_t9 = w6_t5 - w5_4;
-    let f6_1_t10 = w6_2 * f6_1_t2;
     let f6_1_t11 = w6_1 * f6_1_t3;
     let f6_1_t12 = w6_2 * f6_1_t1;
     let f6_1_t13 = f6_1_t3 * f6_1_t7;
     let f6_1_t14 = w6_1 * f6_1_t1;
+    store(&a[236], qdr6);
+    store(&a[388], w4_5);
+    store(&a[392], n1144);
+    store(&a[393], wd4_t1);
+    store(&a[405], e4_0);
+    store(&a[407], e4_2);
+    store(&a[411], f4_1_t1);
+    store(&a[412], f4_1_t2);
+    store(&a[413], f4_1_t3);
+    store(&a[418], f4_1_t8);
+    store(&a[420], f4_1_t10);
+    store(&a[434], f4_4_t2);
+    store(&a[439], n1297);
+    store(&a[480], v5_0);
+    store(&a[485], v5_5);
+    store(&a[486], v5_2);
+    store(&a[496], w5_5);
+    store(&a[497], w5_2);
+    store(&a[498], wd5_t1);
+    store(&a[514], e5_5);
+    store(&a[515], f5_1_t1);
+    store(&a[517], f5_1_t3);
+    store(&a[522], f5_1_t10);
+    store(&a[523], f5_1_t11);
+    store(&a[524], f5_1_t12);
+    store(&a[538], f5_4_t2);
+    store(&a[542], n1779);
+    store(&a[580], v6_0);
+    store(&a[583], n2070);
+    store(&a[587], v6_1);
+    store(&a[588], w6_t1);
+    store(&a[589], w6_t2);
+    store(&a[591], w6_2);
+    store(&a[593], w6_t4);
+    store(&a[596], w6_1);
+    store(&a[597], wd6_t1);
+    store(&a[598], n2111);
+    store(&a[610], e6_2);
+    store(&a[611], f6_1_t1);
+    store(&a[612], f6_1_t2);
+    store(&a[613], f6_1_t3);
+    store(&a[615], f6_1_t7);
+    store(&a[618], f6_1_t11);
+    store(&a[619], f6_1_t12);
+    store(&a[620], f6_1_t13);
+    store(&a[621], f6_1_t14);
+}
+/// Task 13 `w_3..6+v_4..6+f_4^1,5^1,4+…`: 58 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr4 = load(&a[234]);
+    let qdr5 = load(&a[235]);
+    let w2_t1 = load(&a[241]);
+    let v3_0 = load(&a[286]);
+    let v3_4 = load(&a[291]);
+    let w3_0 = load(&a[296]);
+    let w3_3 = load(&a[300]);
+    let w3_1 = load(&a[303]);
+    let sin_q4 = load(&a[370]);
+    let v4_2 = load(&a[373]);
+    let v4_t1 = load(&a[374]);
+    let w4_2 = load(&a[381]);
+    let n1122 = load(&a[382]);
+    let X5_01 = load(&a[477]);
+    let X5_00 = load(&a[478]);
+    let v5_1 = load(&a[482]);
+    let w5_0 = load(&a[488]);
+    let w5_1 = load(&a[491]);
+    let X6_20 = load(&a[578]);
+    let X6_00 = load(&a[579]);
+    let w3_4 = 0.425 * w2_t1;
+    let e3_4 = v3_4 - w3_4;
+    let v4_3 = -v4_t1;
+    let v4_4 = v3_4 - 0.39225 * v3_0;
+    let w4_t3 = w3_3 * sin_q4 + 0.39225 * (w3_1 * sin_q4) + n1122;
+    let w4_t4 = 0.39225 * w3_0;
+    let w4_4 = w3_4 - w4_t4;
+    let wd4_t2 = qdr4 * v4_t1;
+    let e4_3 = w4_t3 - v4_t1;
+    let e4_4 = v4_4 - w4_4;
+    let f4_1_t4 = 0.5 * v4_3;
+    let f4_1_t5 = 0.5 * v4_4;
+    let n1229 = w4_2 * f4_1_t4;
+    let v5_t1 = v4_t1 * X5_00 + 0.093 * (v4_2 * X5_00);
+    let v5_t2 = v4_4 * X5_01;
+    let v5_3 = v5_t2 - v5_t1;
+    let v5_4 = 0.093 * (v4_2 * X5_01) + v4_t1 * X5_01 + v4_4 * X5_00;
+    let w5_t3 = w4_t3 * X5_00 + 0.093 * (w4_2 * X5_00);
+    let w5_t4 = w4_4 * X5_01;
+    let w5_3 = w5_t4 - w5_t3;
+    let w5_4 = 0.093 * (w4_2 * X5_01) + w4_t3 * X5_01 + w4_4 * X5_00;
+    let n1643 = qdr5 * v5_4;
+    let n1644 = qdr5 * (v5_t1 - v5_t2);
+    let f5_1_t2 = 0.5 * v5_1;
+    let f5_1_t4 = 0.5 * v5_3;
+    let f5_1_t5 = 0.5 * v5_4;
+    let f5_1_t14 = w5_0 * f5_1_t2;
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    let n2063 = 0.09465 * (v5_1 * X6_00);
+    let n2073 = 0.09465 * (v5_1 * X6_20);
+    let w6_t3 = 0.09465 * (w5_1 * X6_00) + w5_3 * X6_00;
+    store(&a[301], w3_4);
+    store(&a[315], e3_4);
+    store(&a[383], w4_t4);
+    store(&a[384], w4_4);
+    store(&a[394], wd4_t2);
+    store(&a[408], e4_3);
+    store(&a[409], e4_4);
+    store(&a[414], f4_1_t4);
+    store(&a[415], f4_1_t5);
+    store(&a[424], n1229);
+    store(&a[483], v5_3);
+    store(&a[484], v5_4);
+    store(&a[492], w5_t3);
+    store(&a[493], w5_t4);
+    store(&a[494], w5_3);
+    store(&a[495], w5_4);
+    store(&a[499], n1643);
+    store(&a[500], n1644);
+    store(&a[516], f5_1_t2);
+    store(&a[518], f5_1_t4);
+    store(&a[519], f5_1_t5);
+    store(&a[526], f5_1_t14);
+    store(&a[537], f5_4_t1);
+    store(&a[581], n2063);
+    store(&a[585], n2073);
+    store(&a[592], w6_t3);
+}
+/// Task 14 `qddr_5..6+wd_4..6+…`: 40 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    let qd5 = load(&a[10]);
+    let qd6 = load(&a[11]);
+    let qd_d5 = load(&a[22]);
+    let qd_d6 = load(&a[23]);
+    let qdd_d5 = load(&a[28]);
+    let qdd_d6 = load(&a[29]);
+    let lambda5 = load(&a[34]);
+    let lambda6 = load(&a[35]);
+    let qdr5 = load(&a[235]);
+    let wd2_0 = load(&a[244]);
+    let wd3_0 = load(&a[308]);
+    let wd3_2 = load(&a[309]);
+    let sin_q4 = load(&a[370]);
+    let X4_20 = load(&a[371]);
+    let n1142 = load(&a[391]);
+    let n1144 = load(&a[392]);
+    let wd4_t1 = load(&a[393]);
+    let wd4_t2 = load(&a[394]);
+    let n1148 = load(&a[395]);
+    let wd4_t3 = load(&a[396]);
+    let wd4_t4 = load(&a[399]);
+    let wd4_1 = load(&a[400]);
+    let X5_01 = load(&a[477]);
+    let X5_00 = load(&a[478]);
+    let v5_1 = load(&a[482]);
+    let wd5_t1 = load(&a[498]);
+    let n1644 = load(&a[500]);
+    let n1647 = load(&a[501]);
+    let f5_1_t11 = load(&a[523]);
+    let X6_00 = load(&a[579]);
+    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let f3_7_t3 = 0.425 * wd2_0;
+    let wd4_4 = -0.39225 * wd3_0 - f3_7_t3;
+    let wd4_t5 = n1142 + (n1148 + wd3_2 * X4_20);
+    let wd4_2 = n1144 + (wd3_0 * X4_20 - wd3_2 * sin_q4);
+    let wd4_3 = wd4_t1 - wd4_t3;
+    let wd4_5 = wd4_t4 - wd4_t2;
+    let wd5_t2 = wd4_t5 * X5_01 + wd4_1 * X5_00;
+    let n1652 = wd4_2 * X5_00;
+    let n1657 = wd4_4 * X5_01;
+    let wd5_2 = qddr5 + wd4_2;
+    let wd5_0 = qdr5 * v5_1 + (n1647 - wd4_t5 * X5_00);
+    let wd5_1 = wd5_t2 - wd5_t1;
+    let wd5_4 = n1644 + (0.093 * (wd4_2 * X5_01) - wd4_3 * X5_01 + wd4_4 * X5_00);
+    let f5_6_2 = wd5_1 + 2.0 * f5_1_t11;
+    let n2115 = wd5_0 * X6_00;
+    let wd6_1 = qddr6 + wd5_1;
+    store(&a[351], f3_7_t3);
+    store(&a[397], wd4_4);
+    store(&a[401], wd4_t5);
+    store(&a[402], wd4_2);
+    store(&a[403], wd4_3);
+    store(&a[404], wd4_5);
+    store(&a[502], wd5_t2);
+    store(&a[503], n1652);
+    store(&a[504], n1657);
+    store(&a[507], wd5_2);
+    store(&a[508], wd5_0);
+    store(&a[509], wd5_1);
+    store(&a[511], wd5_4);
+    store(&a[553], f5_6_2);
+    store(&a[601], n2115);
+    store(&a[603], wd6_1);
+}
+/// Task 15 `f_4^1..2,4..5,7..10+…`: 60 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_1 = load(&a[132]);
+    let a4_2 = load(&a[133]);
+    let a4_9 = load(&a[140]);
+    let a4_10 = load(&a[141]);
+    let w3_4 = load(&a[301]);
+    let v4_5 = load(&a[376]);
+    let w4_t1 = load(&a[378]);
+    let w4_t2 = load(&a[379]);
+    let w4_0 = load(&a[380]);
+    let w4_2 = load(&a[381]);
+    let w4_t4 = load(&a[383]);
+    let w4_4 = load(&a[384]);
+    let w4_5 = load(&a[388]);
+    let w4_1 = load(&a[389]);
+    let wd4_4 = load(&a[397]);
+    let wd4_1 = load(&a[400]);
+    let wd4_t5 = load(&a[401]);
+    let e4_0 = load(&a[405]);
+    let e4_2 = load(&a[407]);
+    let e4_4 = load(&a[409]);
+    let f4_1_t1 = load(&a[411]);
+    let f4_1_t2 = load(&a[412]);
+    let f4_1_t3 = load(&a[413]);
+    let f4_1_t4 = load(&a[414]);
+    let f4_1_t5 = load(&a[415]);
+    let f4_1_t8 = load(&a[418]);
+    let f4_1_t10 = load(&a[420]);
+    let n1229 = load(&a[424]);
+    let f4_1_t6 = 0.5 * v4_5;
+    let f4_1_t7 = w4_t1 - w4_t2;
+    let f4_1_t9 = w4_t4 - w3_4;
+    let f4_1_t11 = w4_1 * f4_1_t3;
+    let f4_1_t12 = w4_2 * f4_1_t1;
+    let f4_1_t13 = f4_1_t3 * f4_1_t7;
+    let f4_1_t16 = f4_1_t2 * f4_1_t8;
+    let f4_1_t17 = f4_1_t16 + w4_4 * f4_1_t3;
+    let f4_1_t18 = f4_1_t6 * f4_1_t7;
+    let f4_1_t21 = w4_0 * f4_1_t3;
+    let f4_1_1 = f4_1_t12 + f4_1_t21;
+    let f4_1_0 = f4_1_t11 - f4_1_t10 - wd4_t5;
+    let f4_3_0 = f4_1_t10 + f4_1_t11;
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t3 = 2.0 * f4_4_t1;
+    let f4_4_t4 = -2.0 * f4_4_t1;
+    let f4_4_0 = wd4_1 + (f4_1_t13 - f4_1_t21);
+    let f4_4_1 = 2.0 * f4_1_t11 - wd4_t5;
+    let f4_9_4 = wd4_t5 + 2.0 * f4_1_t10;
+    let f4_7_t2 = f4_1_t1 * f4_1_t8;
+    let f4_7_t4 = 2.0 * n1229;
+    let f4_7_t5 = w4_5 * f4_1_t1 + f4_7_t4;
+    let f4_7_2 = wd4_4 + (f4_7_t2 + (f4_1_t18 + f4_7_t5) - w4_0 * f4_1_t6);
+    let f4_7_5 = f4_1_t21 - f4_1_t13 - wd4_1;
+    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t7;
+    let f4_8_t3 = 2.0 * (w4_2 * f4_1_t5);
+    let f4_9_t1 = 2.0 * f4_1_t18;
+    let n1522 = e4_4 * f4_9_4;
+    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t8;
+    let f4_10_2 = w4_4 * f4_1_t4 + f4_1_t4 * f4_1_t9;
+    let n1558 = f4_1_t16 - f4_8_t3;
+    let f4_10_4 = wd4_4 + (f4_7_t4 + f4_9_t1);
+    let n1566 = e4_0 * f4_10_0 + e4_2 * f4_10_2;
+    let n1569 = e4_4 * f4_10_4;
+    let n2717 = a4_1 * f4_1_0;
+    let n2721 = a4_2 * f4_3_0;
+    let n2782 = a4_9 * f4_9_2 + a4_10 * f4_10_2;
+    store(&a[416], f4_1_t6);
+    store(&a[417], f4_1_t7);
+    store(&a[419], f4_1_t9);
+    store(&a[421], f4_1_t12);
+    store(&a[422], f4_1_t13);
+    store(&a[423], f4_1_t17);
+    store(&a[425], f4_1_t21);
+    store(&a[426], f4_1_1);
+    store(&a[428], f4_1_0);
+    store(&a[429], f4_3_0);
+    store(&a[435], f4_4_t3);
+    store(&a[436], f4_4_t4);
+    store(&a[437], f4_4_0);
+    store(&a[438], f4_4_1);
+    store(&a[444], f4_9_4);
+    store(&a[448], f4_7_t2);
+    store(&a[450], f4_7_t5);
+    store(&a[452], f4_7_2);
+    store(&a[454], f4_7_5);
+    store(&a[456], f4_9_2);
+    store(&a[457], f4_8_t3);
+    store(&a[464], f4_9_t1);
+    store(&a[469], n1522);
+    store(&a[470], f4_10_0);
+    store(&a[471], n1558);
+    store(&a[473], f4_10_4);
+    store(&a[474], n1566);
+    store(&a[476], n1569);
+    store(&a[712], n2717);
+    store(&a[713], n2721);
+    store(&a[718], n2782);
+}
+/// Task 16 `adot_3^1..2,5..6,8..9+f_3^5..7,9..10,4^9+F_3..4`: 82 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_1 = load(&a[62]);
+    let p3_2 = load(&a[63]);
+    let p3_5 = load(&a[66]);
+    let p3_6 = load(&a[67]);
+    let a3_4 = load(&a[125]);
+    let a3_5 = load(&a[126]);
+    let a3_6 = load(&a[127]);
+    let a3_7 = load(&a[128]);
+    let a3_8 = load(&a[129]);
+    let a3_9 = load(&a[130]);
+    let a3_10 = load(&a[131]);
+    let a4_9 = load(&a[140]);
+    let a4_10 = load(&a[141]);
+    let wd3_0 = load(&a[308]);
+    let e3_0 = load(&a[312]);
+    let e3_1 = load(&a[313]);
+    let e3_2 = load(&a[314]);
+    let f3_1_t8 = load(&a[319]);
+    let n755 = load(&a[326]);
+    let f3_1_t15 = load(&a[327]);
+    let f3_2_2 = load(&a[330]);
+    let n778 = load(&a[331]);
+    let n789 = load(&a[332]);
+    let f3_4_t3 = load(&a[336]);
+    let f3_4_2 = load(&a[337]);
+    let f3_4_1 = load(&a[338]);
+    let f3_5_t2 = load(&a[340]);
+    let f3_5_1 = load(&a[341]);
+    let f3_5_0 = load(&a[342]);
+    let f3_6_1 = load(&a[346]);
+    let f3_6_2 = load(&a[347]);
+    let n890 = load(&a[348]);
+    let f3_7_t3 = load(&a[351]);
+    let f3_9_2 = load(&a[356]);
+    let f3_8_0 = load(&a[360]);
+    let f3_8_2 = load(&a[361]);
+    let f3_9_t1 = load(&a[365]);
+    let f3_9_1 = load(&a[366]);
+    let f4_7_t2 = load(&a[448]);
+    let f4_7_t5 = load(&a[450]);
+    let f4_9_t1 = load(&a[464]);
+    let f4_10_0 = load(&a[470]);
+    let n2843 = load(&a[727]);
+    let n2852 = load(&a[728]);
+    let n2869 = load(&a[729]);
+    let n2870 = load(&a[730]);
+    let n2874 = load(&a[731]);
+    let n2885 = load(&a[733]);
+    let adot3_1_t1 = e3_2 * f3_2_2;
+    let adot3_1 = -(p3_1 * (n778 - adot3_1_t1));
+    let adot3_2 = -(p3_2 * (adot3_1_t1 + n789));
+    let f3_5_2 = wd3_0 + 2.0 * f3_1_t8;
+    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
+    let f3_6_0 = f3_4_t3 + f3_5_t2;
+    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
+    let f3_7_3 = f3_5_t2 - f3_4_t3;
+    let f3_7_t2 = 2.0 * n755;
+    let f3_7_2 = f3_1_t15 - f3_7_t2 - n890 - f3_7_t3;
+    let n977 = e3_0 * f3_8_0 - e3_1 * f3_9_2;
+    let f3_9_0 = f3_7_t3 + (f3_7_t2 - f3_9_t1);
+    let n1019 = e3_0 * f3_9_0 + e3_1 * f3_9_1;
+    let f3_10_4 = f3_9_t1 - f3_7_t2 - f3_7_t3;
+    let f4_9_0 = f3_7_t3 + 0.39225 * wd3_0 - (f4_7_t2 + (f4_7_t5 + f4_9_t1));
+    let n2781 = a4_9 * f4_9_0 + a4_10 * f4_10_0;
+    let n2886 = a3_10 * f3_10_4 - a3_9 * f3_5_2;
+    let n2891 = a3_7 * f3_7_3 + n2852 + n2885;
+    let n2894 = n2874 + (a3_9 * f3_9_0 + (a3_6 * f3_6_0 + a3_8 * f3_8_0));
+    let n2895 = n2869 + (a3_4 * f3_4_1 + a3_5 * f3_5_1)
+        + (a3_9 * f3_9_1 + (a3_6 * f3_6_1 + n2843 - a3_8 * f3_9_2));
+    let n2896 = n2870 + (a3_4 * f3_4_2 + a3_5 * f3_5_2)
+        + (a3_9 * f3_9_2 + (a3_8 * f3_8_2 + (a3_6 * f3_6_2 + a3_7 * f3_7_2)));
+    store(&a[343], f3_5_2);
+    store(&a[349], f3_7_3);
+    store(&a[352], f3_7_2);
+    store(&a[363], n977);
+    store(&a[368], n1019);
+    store(&a[369], f3_10_4);
+    store(&a[465], f4_9_0);
+    store(&a[717], n2781);
+    store(&a[734], n2886);
+    store(&a[735], n2891);
+    store(&a[737], n2894);
+    store(&a[738], n2895);
+    store(&a[739], n2896);
+    store(&a[188], adot3_1);
+    store(&a[189], adot3_2);
+    store(&a[192], adot3_5);
+    store(&a[193], adot3_6);
+}
+/// Task 17 `adot_3^7..10+…`: 38 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_7 = load(&a[68]);
+    let p3_8 = load(&a[69]);
+    let p3_9 = load(&a[70]);
+    let p3_10 = load(&a[71]);
+    let v3_3 = load(&a[290]);
+    let w3_3 = load(&a[300]);
+    let e3_2 = load(&a[314]);
+    let e3_4 = load(&a[315]);
+    let e3_5 = load(&a[316]);
+    let f3_4_1 = load(&a[338]);
+    let f3_5_2 = load(&a[343]);
+    let f3_7_3 = load(&a[349]);
+    let f3_7_2 = load(&a[352]);
+    let f3_7_4 = load(&a[353]);
+    let f3_7_5 = load(&a[354]);
+    let n917 = load(&a[355]);
+    let f3_9_2 = load(&a[356]);
+    let f3_8_4 = load(&a[358]);
+    let f3_8_0 = load(&a[360]);
+    let f3_8_2 = load(&a[361]);
+    let f3_8_3 = load(&a[362]);
+    let n977 = load(&a[363]);
+    let f3_9_5 = load(&a[364]);
+    let f3_9_1 = load(&a[366]);
+    let f3_9_3 = load(&a[367]);
+    let n1019 = load(&a[368]);
+    let f3_10_4 = load(&a[369]);
+    let e3_3 = v3_3 - w3_3;
+    let adot3_7 = -(p3_7
+        * (n917 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_7_4 + e3_5 * f3_7_5));
+    let adot3_8 = -(p3_8
+        * (n977 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4 + e3_5 * f3_4_1));
+    let adot3_9 = -(p3_9
+        * (n1019 + e3_2 * f3_9_2 + e3_3 * f3_9_3 - e3_4 * f3_5_2 + e3_5 * f3_9_5));
+    let adot3_10 = -(p3_10 * (e3_3 * f3_9_1 + e3_4 * f3_10_4 + e3_5 * f3_8_0));
+    store(&a[194], adot3_7);
+    store(&a[195], adot3_8);
+    store(&a[196], adot3_9);
+    store(&a[197], adot3_10);
+}
+/// Task 18 `f_4^1..3,5..10+adot_4^7..10+…`: 81 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_6 = load(&a[137]);
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let w4_0 = load(&a[380]);
+    let w4_4 = load(&a[384]);
+    let w4_5 = load(&a[388]);
+    let w4_1 = load(&a[389]);
+    let wd4_t1 = load(&a[393]);
+    let wd4_t2 = load(&a[394]);
+    let wd4_t3 = load(&a[396]);
+    let wd4_t4 = load(&a[399]);
+    let wd4_1 = load(&a[400]);
+    let wd4_2 = load(&a[402]);
+    let wd4_3 = load(&a[403]);
+    let wd4_5 = load(&a[404]);
+    let e4_1 = load(&a[406]);
+    let e4_2 = load(&a[407]);
+    let e4_3 = load(&a[408]);
+    let e4_4 = load(&a[409]);
+    let f4_1_t1 = load(&a[411]);
+    let f4_1_t2 = load(&a[412]);
+    let f4_1_t3 = load(&a[413]);
+    let f4_1_t4 = load(&a[414]);
+    let f4_1_t5 = load(&a[415]);
+    let f4_1_t6 = load(&a[416]);
+    let f4_1_t7 = load(&a[417]);
+    let f4_1_t9 = load(&a[419]);
+    let f4_1_t12 = load(&a[421]);
+    let f4_1_t13 = load(&a[422]);
+    let f4_1_t17 = load(&a[423]);
+    let f4_1_t21 = load(&a[425]);
+    let f4_4_t2 = load(&a[434]);
+    let f4_4_t3 = load(&a[435]);
+    let f4_4_t4 = load(&a[436]);
+    let n1297 = load(&a[439]);
+    let f4_7_2 = load(&a[452]);
+    let f4_8_t3 = load(&a[457]);
+    let n1558 = load(&a[471]);
+    let f4_1_t14 = w4_1 * f4_1_t1;
+    let f4_1_t15 = w4_0 * f4_1_t2;
+    let f4_1_t19 = f4_1_t1 * f4_1_t9;
+    let f4_1_t20 = w4_0 * f4_1_t5;
+    let f4_2_2 = f4_1_t14 + f4_1_t15;
+    let f4_2_1 = wd4_1 + (f4_1_t12 + f4_1_t13);
+    let f4_3_1 = f4_1_t13 - f4_1_t12;
+    let f4_3_2 = wd4_2 + (f4_1_t15 - f4_1_t14);
+    let f4_5_t1 = f4_1_t1 * f4_1_t7;
+    let f4_5_t2 = 2.0 * n1297;
+    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
+    let f4_5_0 = wd4_2 + 2.0 * f4_1_t15;
+    let f4_6_t1 = f4_1_t2 * f4_1_t7;
+    let f4_6_0 = f4_4_t3 - f4_5_t2;
+    let f4_6_t2 = 2.0 * f4_1_t14;
+    let f4_6_t3 = 2.0 * f4_1_t12;
+    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t15 - f4_6_t2));
+    let f4_6_2 = wd4_1 + (f4_1_t21 + (f4_1_t13 + f4_6_t3));
+    let f4_7_t1 = w4_4 * f4_1_t1;
+    let f4_7_3 = f4_4_t4 - f4_5_t2;
+    let f4_7_t3 = 2.0 * (w4_1 * f4_1_t4);
+    let f4_7_1 = f4_1_t5 * f4_1_t7 + (f4_7_t3 - f4_1_t19 - f4_1_t20 - f4_7_t1)
+        + (wd4_t2 - wd4_t4);
+    let f4_7_4 = wd4_2 + (f4_1_t15 - f4_6_t1);
+    let n1401 = e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e4_4 * f4_7_4;
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_8_t2 = f4_1_t3 * f4_1_t9;
+    let f4_8_t4 = 2.0 * (w4_1 * f4_1_t6);
+    let f4_8_0 = wd4_5 + (f4_7_t1 + (f4_1_t19 - f4_7_t3 + 2.0 * f4_1_t20));
+    let f4_8_2 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1 - f4_8_t2 + (wd4_t3 - wd4_t1);
+    let f4_8_3 = f4_6_t2 - wd4_2;
+    let n1465 = e4_3 * f4_8_3;
+    let f4_9_1 = wd4_3 + (f4_8_t2 + (f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3))));
+    let f4_9_3 = wd4_1 + f4_6_t3;
+    let n1520 = e4_3 * f4_9_3;
+    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t4 + n1558));
+    let n1567 = e4_3 * f4_10_3;
+    let n2735 = a4_6 * f4_6_0;
+    let n2743 = a4_8 * f4_8_0;
+    let n2777 = a4_8 * f4_8_2 + (a4_6 * f4_6_2 + a4_7 * f4_7_2);
+    store(&a[427], f4_2_2);
+    store(&a[430], f4_2_1);
+    store(&a[432], f4_3_1);
+    store(&a[433], f4_3_2);
+    store(&a[440], f4_5_t1);
+    store(&a[441], f4_5_t2);
+    store(&a[442], f4_5_1);
+    store(&a[443], f4_5_0);
+    store(&a[445], f4_6_0);
+    store(&a[446], f4_6_1);
+    store(&a[447], f4_6_2);
+    store(&a[449], f4_7_3);
+    store(&a[451], f4_7_1);
+    store(&a[453], f4_7_4);
+    store(&a[455], n1401);
+    store(&a[458], f4_8_0);
+    store(&a[459], f4_8_2);
+    store(&a[460], f4_8_3);
+    store(&a[461], n1465);
+    store(&a[466], f4_9_1);
+    store(&a[467], f4_9_3);
+    store(&a[468], n1520);
+    store(&a[472], f4_10_3);
+    store(&a[475], n1567);
+    store(&a[714], n2735);
+    store(&a[715], n2743);
+    store(&a[716], n2777);
+}
+/// Task 19 `adot_4^2..4,7+F_4+…`: 32 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_3 = load(&a[74]);
+    let p4_4 = load(&a[75]);
+    let p4_7 = load(&a[78]);
+    let a4_1 = load(&a[132]);
+    let a4_2 = load(&a[133]);
+    let a4_3 = load(&a[134]);
+    let a4_4 = load(&a[135]);
+    let a4_5 = load(&a[136]);
+    let v4_5 = load(&a[376]);
+    let w4_5 = load(&a[388]);
+    let e4_0 = load(&a[405]);
+    let e4_1 = load(&a[406]);
+    let e4_2 = load(&a[407]);
+    let f4_2_2 = load(&a[427]);
+    let f4_3_0 = load(&a[429]);
+    let f4_3_1 = load(&a[432]);
+    let f4_3_2 = load(&a[433]);
+    let f4_4_t2 = load(&a[434]);
+    let f4_4_t3 = load(&a[435]);
+    let f4_4_0 = load(&a[437]);
+    let f4_4_1 = load(&a[438]);
+    let f4_9_4 = load(&a[444]);
+    let f4_7_5 = load(&a[454]);
+    let n1401 = load(&a[455]);
+    let n2777 = load(&a[716]);
+    let n2782 = load(&a[718]);
+    let e4_5 = v4_5 - w4_5;
+    let adot4_2_t1 = e4_0 * f4_3_0;
+    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + e4_2 * f4_3_2));
+    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
+    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
+    let adot4_7 = -(p4_7 * (n1401 + e4_5 * f4_7_5));
+    let n2794 = a4_3 * f4_3_2 + (a4_2 * f4_2_2 - a4_1 * f4_2_2)
+        + (a4_4 * f4_4_2 - a4_5 * f4_9_4) + (n2777 + n2782);
+    store(&a[410], e4_5);
+    store(&a[431], adot4_2_t1);
+    store(&a[720], n2794);
+    store(&a[200], adot4_3);
+    store(&a[201], adot4_4);
+    store(&a[204], adot4_7);
+}
+/// Task 20 `f_5^1..2,5,6^1,4+v_6+w_6`: 20 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    let v5_3 = load(&a[483]);
+    let v5_4 = load(&a[484]);
+    let v5_5 = load(&a[485]);
+    let w5_0 = load(&a[488]);
+    let w5_t1 = load(&a[489]);
+    let w5_t2 = load(&a[490]);
+    let w5_1 = load(&a[491]);
+    let w5_4 = load(&a[495]);
+    let f5_1_t1 = load(&a[515]);
+    let f5_1_t14 = load(&a[526]);
+    let X6_20 = load(&a[578]);
+    let X6_00 = load(&a[579]);
+    let n2063 = load(&a[581]);
+    let n2070 = load(&a[583]);
+    let n2073 = load(&a[585]);
+    let w6_t1 = load(&a[588]);
+    let w6_t2 = load(&a[589]);
+    let f6_1_t1 = load(&a[611]);
+    let f5_1_t7 = w5_t1 - w5_t2;
+    let f5_1_t13 = f5_1_t1 * f5_1_t7;
+    let f5_2_t1 = w5_1 * f5_1_t1;
+    let f5_5_t3 = 2.0 * f5_1_t14;
+    let v6_3 = n2063 + v5_3 * X6_00 - v5_5 * X6_20;
+    let v6_4 = v5_4 - n2070;
+    let v6_5 = n2073 + v5_3 * X6_20 + v5_5 * X6_00;
+    let w6_0 = w6_t1 - w6_t2;
+    let w6_t5 = 0.09465 * w5_0;
+    let w6_4 = w5_4 - w6_t5;
+    let f6_1_t5 = 0.5 * v6_4;
+    let f6_1_t9 = w6_t5 - w5_4;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let n2244 = 2.0 * f6_4_t2;
+    store(&a[521], f5_1_t7);
+    store(&a[525], f5_1_t13);
+    store(&a[532], f5_2_t1);
+    store(&a[547], f5_5_t3);
+    store(&a[582], v6_3);
+    store(&a[584], v6_4);
+    store(&a[586], v6_5);
+    store(&a[590], w6_0);
+    store(&a[595], w6_4);
+    store(&a[614], f6_1_t5);
+    store(&a[616], f6_1_t9);
+    store(&a[633], f6_4_t2);
+    store(&a[634], n2244);
+}
+/// Task 21 `f_5^1..2,4..5,7..10,6^1,3..9+F_5..6+…`: 82 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_1 = load(&a[142]);
+    let a6_1 = load(&a[152]);
+    let a6_2 = load(&a[153]);
+    let a6_3 = load(&a[154]);
+    let a6_4 = load(&a[155]);
+    let a6_6 = load(&a[157]);
+    let a6_7 = load(&a[158]);
+    let a6_8 = load(&a[159]);
+    let v5_5 = load(&a[485]);
+    let w5_0 = load(&a[488]);
+    let w5_1 = load(&a[491]);
+    let w5_t3 = load(&a[492]);
+    let w5_t4 = load(&a[493]);
+    let w5_3 = load(&a[494]);
+    let w5_2 = load(&a[497]);
+    let wd5_2 = load(&a[507]);
+    let wd5_0 = load(&a[508]);
+    let f5_1_t2 = load(&a[516]);
+    let f5_1_t3 = load(&a[517]);
+    let f5_1_t4 = load(&a[518]);
+    let f5_1_t5 = load(&a[519]);
+    let f5_1_t7 = load(&a[521]);
+    let f5_1_t10 = load(&a[522]);
+    let f5_4_t1 = load(&a[537]);
+    let f5_4_t2 = load(&a[538]);
+    let X6_20 = load(&a[578]);
+    let X6_00 = load(&a[579]);
+    let w6_0 = load(&a[590]);
+    let w6_2 = load(&a[591]);
+    let w6_1 = load(&a[596]);
+    let n2111 = load(&a[598]);
+    let f6_1_t1 = load(&a[611]);
+    let f6_1_t2 = load(&a[612]);
+    let f6_1_t3 = load(&a[613]);
+    let f6_1_t7 = load(&a[615]);
+    let f6_1_t14 = load(&a[621]);
+    let f6_4_t2 = load(&a[633]);
+    let n2244 = load(&a[634]);
+    let f5_1_t6 = 0.5 * v5_5;
+    let f5_1_t8 = w5_t3 - w5_t4;
+    let f5_1_t9 = w5_2 * f5_1_t2;
+    let f5_1_t15 = w5_1 * f5_1_t6;
+    let n1723 = w5_0 * f5_1_t6;
+    let f5_1_t16 = w5_3 * f5_1_t2;
+    let f5_1_t17 = f5_1_t4 * f5_1_t7;
+    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
+    let f5_3_0 = f5_1_t9 + f5_1_t10;
+    let f5_4_t4 = 2.0 * f5_4_t2;
+    let n1775 = f5_4_t4 - f5_4_t1;
+    let f5_5_t1 = f5_1_t3 * f5_1_t7;
+    let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
+    let f5_5_1 = f5_5_t2 - f5_4_t4;
+    let f5_5_t4 = 2.0 * f5_1_t9;
+    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
+    let f5_7_t1 = f5_1_t2 * f5_1_t8;
+    let f5_7_t3 = 2.0 * f5_1_t17;
+    let f5_7_t4 = 2.0 * (w5_0 * f5_1_t5);
+    let n1876 = f5_7_t1 + (f5_1_t16 + f5_7_t3 + f5_7_t4);
+    let f5_7_t5 = f5_1_t3 * f5_1_t8 + 2.0 * (w5_2 * f5_1_t4);
+    let n1929 = f5_7_t1 + (f5_7_t4 + (f5_1_t16 + f5_1_t17));
+    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
+    let n1976 = f5_4_t1 + f5_4_t4;
+    let f5_10_1 = w5_3 * f5_1_t6 + f5_1_t6 * f5_1_t8;
+    let n2035 = f5_7_t3 + f5_7_t4;
+    let wd6_2 = n2111 + (wd5_0 * X6_20 + wd5_2 * X6_00);
     let f6_1_t15 = w6_0 * f6_1_t2;
+    let f6_2_2 = f6_1_t14 + f6_1_t15;
+    let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let f6_4_t3 = 2.0 * f6_4_t1;
+    let f6_4_t4 = -2.0 * f6_4_t1;
+    let f6_4_2 = n2244 - f6_4_t3;
+    let f6_5_t1 = f6_1_t1 * f6_1_t7;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
+    let f6_6_t1 = f6_1_t2 * f6_1_t7;
+    let f6_6_0 = f6_4_t3 - f6_5_t2;
+    let f6_6_t2 = 2.0 * f6_1_t14;
+    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
+    let f6_7_3 = f6_4_t4 - f6_5_t2;
+    let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
+    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
+    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
+    let n2547 = a6_4 * f6_4_2;
+    let n2552 = a6_6 * f6_6_1;
+    let n2582 = a6_3 * f6_3_2 + (a6_2 * f6_2_2 - a6_1 * f6_2_2);
+    let n2595 = a6_7 * f6_7_4 + a6_8 * f6_8_4;
+    let n2613 = a5_1 * f5_1_0;
+    store(&a[520], f5_1_t6);
+    store(&a[527], f5_1_t15);
+    store(&a[528], n1723);
+    store(&a[531], f5_1_0);
+    store(&a[533], f5_3_0);
+    store(&a[539], n1775);
+    store(&a[545], f5_5_t2);
+    store(&a[546], f5_5_1);
+    store(&a[548], f5_5_t4);
+    store(&a[550], f5_5_2);
+    store(&a[557], n1876);
+    store(&a[558], f5_7_t5);
+    store(&a[564], n1929);
+    store(&a[568], f5_8_5);
+    store(&a[569], n1976);
+    store(&a[574], f5_10_1);
+    store(&a[575], n2035);
+    store(&a[605], wd6_2);
+    store(&a[622], f6_1_t15);
+    store(&a[627], f6_2_2);
+    store(&a[632], f6_3_2);
+    store(&a[635], f6_4_2);
+    store(&a[639], f6_5_1);
+    store(&a[641], f6_6_0);
+    store(&a[642], f6_6_t2);
+    store(&a[643], f6_6_1);
+    store(&a[648], f6_7_3);
+    store(&a[653], f6_7_4);
+    store(&a[656], f6_8_4);
+    store(&a[662], f6_9_5);
+    store(&a[676], n2547);
+    store(&a[677], n2552);
+    store(&a[681], n2582);
+    store(&a[683], n2595);
+    store(&a[687], n2613);
+}
+/// Task 22 `f_6^1,3,7..10+…`: 63 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_8 = load(&a[159]);
+    let a6_9 = load(&a[160]);
+    let a6_10 = load(&a[161]);
+    let qdr6 = load(&a[236]);
+    let v6_3 = load(&a[582]);
+    let v6_5 = load(&a[586]);
+    let w6_0 = load(&a[590]);
+    let w6_2 = load(&a[591]);
+    let w6_t3 = load(&a[592]);
+    let w6_t4 = load(&a[593]);
+    let w6_4 = load(&a[595]);
+    let w6_1 = load(&a[596]);
+    let f6_1_t1 = load(&a[611]);
+    let f6_1_t2 = load(&a[612]);
+    let f6_1_t3 = load(&a[613]);
+    let f6_1_t5 = load(&a[614]);
+    let f6_1_t7 = load(&a[615]);
+    let f6_1_t9 = load(&a[616]);
+    let f6_1_t12 = load(&a[619]);
+    let f6_1_t13 = load(&a[620]);
+    let w6_3 = w6_t3 - w6_t4;
+    let wd6_t2 = qdr6 * v6_5;
+    let n2114 = qdr6 * v6_3;
+    let f6_1_t4 = 0.5 * v6_3;
+    let f6_1_t6 = 0.5 * v6_5;
+    let f6_1_t8 = w6_t4 - w6_t3;
     let f6_1_t16 = w6_4 * f6_1_t3;
     let f6_1_t17 = f6_1_t6 * f6_1_t7;
     let f6_1_t18 = f6_1_t1 * f6_1_t9;
     let f6_1_t19 = f6_1_t18 + w6_3 * f6_1_t2;
     let f6_1_t20 = w6_0 * f6_1_t5;
     let f6_1_t21 = w6_0 * f6_1_t3;
-    let f6_2_2 = f6_1_t14 + f6_1_t15;
-    let adot6_1_t1 = e6_2 * f6_2_2;
-    let f6_3_0 = f6_1_t10 + f6_1_t11;
-    let adot6_2_t1 = e6_0 * f6_3_0;
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = 2.0 * f6_4_t1;
-    let f6_4_t4 = -2.0 * f6_4_t1;
-    let f6_4_1 = wd6_0 + 2.0 * f6_1_t11;
-    let f6_5_t1 = f6_1_t1 * f6_1_t7;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
-    let f6_5_t3 = 2.0 * f6_1_t10;
-    let f6_6_t1 = f6_1_t2 * f6_1_t7;
-    let f6_6_t2 = 2.0 * f6_1_t14;
-    let f6_6_t3 = 2.0 * f6_1_t12;
+    let f6_1_1 = f6_1_t12 + f6_1_t21;
+    let f6_3_1 = f6_1_t13 - f6_1_t12;
     let f6_7_t1 = w6_4 * f6_1_t1;
     let f6_7_t2 = f6_1_t2 * f6_1_t8;
     let f6_7_t3 = w6_3 * f6_1_t3;
     let f6_7_t4 = 2.0 * (w6_1 * f6_1_t4);
     let f6_7_t5 = f6_1_t3 * f6_1_t8 + 2.0 * (w6_2 * f6_1_t4);
+    let n2346 = f6_7_t3 + (f6_1_t17 + f6_7_t5 - w6_0 * f6_1_t6);
     let f6_8_t1 = f6_1_t3 * f6_1_t9;
     let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t7;
     let f6_8_t2 = 2.0 * f6_1_t20;
+    let n2402 = f6_7_t1 + (f6_1_t19 - f6_7_t4 + f6_8_t2);
     let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
     let f6_8_t4 = 2.0 * (w6_1 * f6_1_t6);
+    let n2409 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1;
     let f6_9_t1 = f6_7_t3 + (f6_7_t5 + 2.0 * f6_1_t17);
-    store(&a[656], f6_1_t4);
-    store(&a[657], f6_1_t5);
-    store(&a[658], f6_1_t6);
-    store(&a[659], f6_1_t7);
-    store(&a[660], f6_1_t8);
-    store(&a[661], f6_1_t9);
-    store(&a[662], f6_1_t10);
-    store(&a[663], f6_1_t11);
-    store(&a[664], f6_1_t12);
-    store(&a[665], f6_1_t13);
-    store(&a[666], f6_1_t14);
-    store(&a[667], f6_1_t15);
-    store(&a[668], f6_1_t16);
-    store(&a[669], f6_1_t17);
-    store(&a[670], f6_1_t18);
-    store(&a[671], f6_1_t19);
-    store(&a[672], f6_1_t20);
-    store(&a[673], f6_1_t21);
-    store(&a[675], f6_2_2);
-    store(&a[677], adot6_1_t1);
-    store(&a[678], f6_3_0);
-    store(&a[680], adot6_2_t1);
-    store(&a[683], f6_4_t2);
-    store(&a[684], f6_4_t3);
-    store(&a[685], f6_4_t4);
-    store(&a[688], f6_4_1);
-    store(&a[689], f6_5_t1);
-    store(&a[690], f6_5_t2);
-    store(&a[692], f6_5_t3);
-    store(&a[695], f6_6_t1);
-    store(&a[697], f6_6_t2);
-    store(&a[698], f6_6_t3);
-    store(&a[701], f6_7_t1);
-    store(&a[702], f6_7_t2);
-    store(&a[703], f6_7_t3);
-    store(&a[705], f6_7_t4);
-    store(&a[706], f6_7_t5);
-    store(&a[711], f6_8_t1);
-    store(&a[712], f6_9_2);
-    store(&a[714], f6_8_t2);
-    store(&a[715], f6_8_t3);
-    store(&a[716], f6_8_t4);
-    store(&a[721], f6_9_t1);
-}
-/// Task 27 `f_6^1..6`: 62 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_1 = load(&a[92]);
-    let p6_2 = load(&a[93]);
-    let p6_3 = load(&a[94]);
-    let p6_4 = load(&a[95]);
-    let p6_5 = load(&a[96]);
-    let p6_6 = load(&a[97]);
-    let wd6_1 = load(&a[645]);
-    let wd6_0 = load(&a[646]);
-    let wd6_2 = load(&a[647]);
-    let e6_0 = load(&a[650]);
-    let e6_1 = load(&a[651]);
-    let e6_2 = load(&a[652]);
-    let f6_1_t10 = load(&a[662]);
-    let f6_1_t11 = load(&a[663]);
-    let f6_1_t12 = load(&a[664]);
-    let f6_1_t13 = load(&a[665]);
-    let f6_1_t14 = load(&a[666]);
-    let f6_1_t15 = load(&a[667]);
-    let f6_1_t21 = load(&a[673]);
-    let adot6_1_t1 = load(&a[677]);
-    let adot6_2_t1 = load(&a[680]);
-    let f6_4_t2 = load(&a[683]);
-    let f6_4_t3 = load(&a[684]);
-    let f6_4_1 = load(&a[688]);
-    let f6_5_t1 = load(&a[689]);
-    let f6_5_t2 = load(&a[690]);
-    let f6_5_t3 = load(&a[692]);
-    let f6_6_t1 = load(&a[695]);
-    let f6_6_t2 = load(&a[697]);
-    let f6_6_t3 = load(&a[698]);
-    let f6_1_1 = f6_1_t12 + f6_1_t21;
-    let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + e6_1 * f6_1_1 - adot6_1_t1));
-    let f6_2_1 = wd6_1 + (f6_1_t12 + f6_1_t13);
-    let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1 * f6_2_1 - adot6_2_t1)));
-    let f6_3_1 = f6_1_t13 - f6_1_t12;
-    let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
-    let adot6_3 = -(p6_3 * (adot6_2_t1 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
-    let f6_4_2 = 2.0 * f6_4_t2 - f6_4_t3;
-    let f6_4_0 = wd6_1 + (f6_1_t13 - f6_1_t21);
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    let f6_5_0 = wd6_2 + 2.0 * f6_1_t15;
-    let f6_5_2 = wd6_0 - f6_5_t3;
-    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
-    let f6_6_0 = f6_4_t3 - f6_5_t2;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
-    let f6_6_2 = wd6_1 + (f6_1_t21 + (f6_1_t13 + f6_6_t3));
-    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    store(&a[674], f6_1_1);
-    store(&a[676], f6_1_0);
-    store(&a[679], f6_2_1);
-    store(&a[681], f6_3_1);
-    store(&a[682], f6_3_2);
-    store(&a[686], f6_4_2);
-    store(&a[687], f6_4_0);
-    store(&a[691], f6_5_1);
-    store(&a[693], f6_5_0);
-    store(&a[694], f6_5_2);
-    store(&a[696], f6_6_0);
-    store(&a[699], f6_6_1);
-    store(&a[700], f6_6_2);
-    store(&a[218], adot6_1);
-    store(&a[219], adot6_2);
-    store(&a[220], adot6_3);
-    store(&a[221], adot6_4);
-    store(&a[222], adot6_5);
-    store(&a[223], adot6_6);
-}
-/// Task 28 `f_6^7..8`: 54 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_7 = load(&a[98]);
-    let p6_8 = load(&a[99]);
-    let w6_0 = load(&a[630]);
-    let wd6_t2 = load(&a[640]);
-    let wd6_t4 = load(&a[642]);
-    let wd6_4 = load(&a[644]);
-    let wd6_1 = load(&a[645]);
-    let wd6_2 = load(&a[647]);
-    let wd6_5 = load(&a[649]);
-    let e6_0 = load(&a[650]);
-    let e6_1 = load(&a[651]);
-    let e6_2 = load(&a[652]);
-    let e6_3 = load(&a[653]);
-    let e6_4 = load(&a[654]);
-    let e6_5 = load(&a[655]);
-    let f6_1_t5 = load(&a[657]);
-    let f6_1_t6 = load(&a[658]);
-    let f6_1_t7 = load(&a[659]);
-    let f6_1_t13 = load(&a[665]);
-    let f6_1_t15 = load(&a[667]);
-    let f6_1_t16 = load(&a[668]);
-    let f6_1_t17 = load(&a[669]);
-    let f6_1_t19 = load(&a[671]);
-    let f6_1_t20 = load(&a[672]);
-    let f6_1_t21 = load(&a[673]);
-    let f6_4_t2 = load(&a[683]);
-    let f6_4_t4 = load(&a[685]);
-    let f6_4_1 = load(&a[688]);
-    let f6_5_t1 = load(&a[689]);
-    let f6_5_t2 = load(&a[690]);
-    let f6_6_t1 = load(&a[695]);
-    let f6_6_t2 = load(&a[697]);
-    let f6_7_t1 = load(&a[701]);
-    let f6_7_t2 = load(&a[702]);
-    let f6_7_t3 = load(&a[703]);
-    let f6_7_t4 = load(&a[705]);
-    let f6_7_t5 = load(&a[706]);
-    let f6_8_t1 = load(&a[711]);
-    let f6_9_2 = load(&a[712]);
-    let f6_8_t2 = load(&a[714]);
-    let f6_8_t3 = load(&a[715]);
-    let f6_8_t4 = load(&a[716]);
-    let f6_7_3 = f6_4_t4 - f6_5_t2;
-    let f6_7_1 = f6_1_t5 * f6_1_t7 + (f6_7_t4 - f6_1_t19 - f6_1_t20 - f6_7_t1) - f6_7_t2
-        - wd6_5;
-    let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_1_t17 + f6_7_t5 - w6_0 * f6_1_t6));
-    let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
-    let f6_7_5 = f6_1_t21 - f6_1_t13 - wd6_1;
-    let adot6_7 = -(p6_7
-        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
-            + e6_5 * f6_7_5));
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let f6_8_0 = wd6_5 + (f6_7_t2 + (f6_7_t1 + (f6_1_t19 - f6_7_t4 + f6_8_t2)));
-    let f6_8_2 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1 + (wd6_t2 - wd6_t4);
-    let f6_8_3 = f6_6_t2 - wd6_2;
-    let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
-            + e6_5 * f6_4_1));
-    store(&a[704], f6_7_3);
-    store(&a[707], f6_7_1);
-    store(&a[708], f6_7_2);
-    store(&a[709], f6_7_4);
-    store(&a[710], f6_7_5);
-    store(&a[713], f6_8_4);
-    store(&a[717], f6_8_0);
-    store(&a[718], f6_8_2);
-    store(&a[719], f6_8_3);
-    store(&a[224], adot6_7);
-    store(&a[225], adot6_8);
-}
-/// Task 29 `f_6^9..10`: 48 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_9 = load(&a[100]);
-    let p6_10 = load(&a[101]);
-    let wd5_4 = load(&a[548]);
-    let w6_3 = load(&a[635]);
-    let w6_4 = load(&a[637]);
-    let wd6_t1 = load(&a[639]);
-    let wd6_t3 = load(&a[641]);
-    let wd6_t5 = load(&a[643]);
-    let wd6_4 = load(&a[644]);
-    let wd6_1 = load(&a[645]);
-    let wd6_3 = load(&a[648]);
-    let wd6_5 = load(&a[649]);
-    let e6_0 = load(&a[650]);
-    let e6_1 = load(&a[651]);
-    let e6_2 = load(&a[652]);
-    let e6_3 = load(&a[653]);
-    let e6_4 = load(&a[654]);
-    let e6_5 = load(&a[655]);
-    let f6_1_t4 = load(&a[656]);
-    let f6_1_t6 = load(&a[658]);
-    let f6_1_t8 = load(&a[660]);
-    let f6_1_t9 = load(&a[661]);
-    let f6_1_t16 = load(&a[668]);
-    let f6_1_t18 = load(&a[670]);
-    let f6_4_t2 = load(&a[683]);
-    let f6_4_t4 = load(&a[685]);
-    let f6_5_t1 = load(&a[689]);
-    let f6_5_t3 = load(&a[692]);
-    let f6_6_t3 = load(&a[698]);
-    let f6_7_t1 = load(&a[701]);
-    let f6_7_t4 = load(&a[705]);
-    let f6_8_t1 = load(&a[711]);
-    let f6_9_2 = load(&a[712]);
-    let f6_8_t2 = load(&a[714]);
-    let f6_8_t3 = load(&a[715]);
-    let f6_8_t4 = load(&a[716]);
-    let f6_9_t1 = load(&a[721]);
-    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    let f6_9_0 = wd6_t5 - wd5_4 - f6_9_t1;
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t4 + (f6_1_t16 - f6_8_t3)));
-    let f6_9_3 = wd6_1 + f6_6_t3;
-    let f6_9_4 = f6_5_t3 + (wd6_t1 - wd6_t3);
-    let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e6_4 * f6_9_4
-            + e6_5 * f6_9_5));
+    let n2465 = f6_8_t1 + (f6_8_t4 + (f6_1_t16 - f6_8_t3));
     let f6_10_1 = w6_3 * f6_1_t6 + f6_1_t6 * f6_1_t8;
     let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t9;
-    let f6_10_3 = wd6_3 + (f6_8_t4 - f6_8_t3);
-    let f6_10_4 = wd6_4 + f6_9_t1;
-    let f6_10_5 = wd6_5 + (f6_7_t1 + (f6_8_t2 + (f6_1_t18 - f6_7_t4)));
-    let adot6_10 = -(p6_10
-        * (e6_1 * f6_10_1 + e6_2 * f6_10_2 + e6_3 * f6_10_3 + e6_4 * f6_10_4
-            + e6_5 * f6_10_5));
-    store(&a[720], f6_9_5);
-    store(&a[722], f6_9_0);
-    store(&a[723], f6_9_1);
-    store(&a[724], f6_9_3);
-    store(&a[725], f6_9_4);
-    store(&a[726], f6_10_1);
-    store(&a[727], f6_10_2);
-    store(&a[728], f6_10_3);
-    store(&a[729], f6_10_4);
-    store(&a[730], f6_10_5);
-    store(&a[226], adot6_9);
-    store(&a[227], adot6_10);
+    let n2516 = f6_8_t4 - f6_8_t3;
+    let n2519 = f6_7_t1 + (f6_8_t2 + (f6_1_t18 - f6_7_t4));
+    let n2560 = a6_8 * f6_9_2;
+    let n2598 = a6_9 * f6_9_2 + a6_10 * f6_10_2;
+    store(&a[594], w6_3);
+    store(&a[599], wd6_t2);
+    store(&a[600], n2114);
+    store(&a[623], f6_1_t19);
+    store(&a[624], f6_1_t20);
+    store(&a[625], f6_1_t21);
+    store(&a[626], f6_1_1);
+    store(&a[631], f6_3_1);
+    store(&a[646], f6_7_t1);
+    store(&a[647], f6_7_t2);
+    store(&a[649], f6_7_t4);
+    store(&a[650], n2346);
+    store(&a[655], f6_9_2);
+    store(&a[657], n2402);
+    store(&a[658], n2409);
+    store(&a[663], f6_9_t1);
+    store(&a[664], n2465);
+    store(&a[669], f6_10_1);
+    store(&a[670], f6_10_2);
+    store(&a[671], n2516);
+    store(&a[672], n2519);
+    store(&a[678], n2560);
+    store(&a[684], n2598);
 }
-/// Task 30 `down_6`: 77 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[11]);
-    let kd6 = load(&a[41]);
+/// Task 23 `wd_5..6+f_5^4,6^1,4..5,8..10+…`: 39 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_9 = load(&a[160]);
+    let wd4_t5 = load(&a[401]);
+    let wd4_3 = load(&a[403]);
+    let wd4_5 = load(&a[404]);
+    let X5_00 = load(&a[478]);
+    let n1643 = load(&a[499]);
+    let n1652 = load(&a[503]);
+    let n1657 = load(&a[504]);
+    let wd5_2 = load(&a[507]);
+    let wd5_0 = load(&a[508]);
+    let wd5_1 = load(&a[509]);
+    let wd5_4 = load(&a[511]);
+    let f5_1_t12 = load(&a[524]);
+    let X6_20 = load(&a[578]);
+    let X6_00 = load(&a[579]);
+    let w6_2 = load(&a[591]);
+    let wd6_t1 = load(&a[597]);
+    let wd6_t2 = load(&a[599]);
+    let n2114 = load(&a[600]);
+    let n2115 = load(&a[601]);
+    let f6_1_t2 = load(&a[612]);
+    let f6_1_t11 = load(&a[618]);
+    let n2409 = load(&a[658]);
+    let f6_9_t1 = load(&a[663]);
+    let n2516 = load(&a[671]);
+    let wd5_t3 = 0.093 * wd4_t5;
+    let wd5_5 = wd4_5 - wd5_t3;
+    let wd5_3 = n1643 + (wd4_3 * X5_00 - 0.093 * n1652 + n1657);
+    let f5_4_t5 = 2.0 * f5_1_t12;
+    let wd6_t3 = n2115 - wd5_2 * X6_20;
+    let wd6_t4 = 0.09465 * (wd5_1 * X6_00) + wd5_3 * X6_00 - wd5_5 * X6_20;
+    let wd6_t5 = 0.09465 * wd5_0;
+    let wd6_0 = wd6_t3 - wd6_t1;
+    let wd6_3 = wd6_t4 - wd6_t2;
+    let wd6_5 = n2114 + (0.09465 * (wd5_1 * X6_20) + wd5_3 * X6_20 + wd5_5 * X6_00);
+    let f6_1_t10 = w6_2 * f6_1_t2;
+    let n2247 = 2.0 * f6_1_t11;
+    let f6_5_t3 = 2.0 * f6_1_t10;
+    let f6_5_2 = wd6_0 - f6_5_t3;
+    let f6_8_2 = n2409 + (wd6_t2 - wd6_t4);
+    let f6_9_0 = wd6_t5 - wd5_4 - f6_9_t1;
+    let f6_9_4 = f6_5_t3 + (wd6_t1 - wd6_t3);
+    let f6_10_3 = wd6_3 + n2516;
+    let n2566 = a6_9 * f6_9_0;
+    let n2570 = a6_9 * f6_9_4;
+    store(&a[505], wd5_t3);
+    store(&a[506], wd5_5);
+    store(&a[510], wd5_3);
+    store(&a[541], f5_4_t5);
+    store(&a[602], wd6_t5);
+    store(&a[604], wd6_0);
+    store(&a[606], wd6_3);
+    store(&a[607], wd6_5);
+    store(&a[617], f6_1_t10);
+    store(&a[636], n2247);
+    store(&a[640], f6_5_2);
+    store(&a[660], f6_8_2);
+    store(&a[665], f6_9_0);
+    store(&a[668], f6_9_4);
+    store(&a[673], f6_10_3);
+    store(&a[679], n2566);
+    store(&a[680], n2570);
+}
+/// Task 24 `f_5^1..2,4..9+adot_5^4..7,9..10+F_5+…`: 61 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_1 = load(&a[142]);
+    let a5_2 = load(&a[143]);
+    let a5_3 = load(&a[144]);
+    let a5_4 = load(&a[145]);
+    let a5_5 = load(&a[146]);
+    let a5_6 = load(&a[147]);
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a5_9 = load(&a[150]);
+    let a5_10 = load(&a[151]);
+    let wd4_5 = load(&a[404]);
+    let v5_1 = load(&a[482]);
+    let v5_3 = load(&a[483]);
+    let w5_1 = load(&a[491]);
+    let w5_3 = load(&a[494]);
+    let w5_2 = load(&a[497]);
+    let wd5_t3 = load(&a[505]);
+    let wd5_2 = load(&a[507]);
+    let wd5_0 = load(&a[508]);
+    let wd5_1 = load(&a[509]);
+    let wd5_3 = load(&a[510]);
+    let f5_1_t5 = load(&a[519]);
+    let f5_1_t6 = load(&a[520]);
+    let f5_1_t7 = load(&a[521]);
+    let f5_1_t11 = load(&a[523]);
+    let f5_1_t12 = load(&a[524]);
+    let f5_1_t13 = load(&a[525]);
+    let f5_1_t15 = load(&a[527]);
+    let f5_2_t1 = load(&a[532]);
+    let f5_3_0 = load(&a[533]);
+    let f5_4_t5 = load(&a[541]);
+    let n1779 = load(&a[542]);
+    let f5_5_1 = load(&a[546]);
+    let f5_5_t3 = load(&a[547]);
+    let n1876 = load(&a[557]);
+    let f5_10_1 = load(&a[574]);
+    let n2613 = load(&a[687]);
+    let e5_1 = v5_1 - w5_1;
+    let e5_3 = v5_3 - w5_3;
+    let f5_1_1 = f5_1_t11 + f5_1_t12;
+    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
+    let f5_4_0 = wd5_1 - f5_4_t5;
+    let f5_4_1 = wd5_0 + n1779;
+    let n1783 = e5_1 * f5_4_1;
+    let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
+    let n1807 = e5_1 * f5_5_1;
+    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
+    let n1824 = e5_1 * f5_6_1;
+    let f5_7_1 = wd5_t3 - wd4_5 - n1876;
+    let n1890 = e5_1 * f5_7_1;
+    let f5_8_t1 = 2.0 * (w5_2 * f5_1_t5);
+    let f5_8_2 = f5_1_t6 * f5_1_t7 + (f5_8_t1 - f5_1_t15) - wd5_3;
+    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
+    let f5_9_1 = wd5_3 + (2.0 * f5_1_t15 - f5_8_t1);
+    let n1994 = e5_1 * f5_9_1;
+    let n2039 = e5_1 * f5_10_1 + e5_3 * f5_9_1;
+    let n2640 = a5_8 * f5_8_2;
+    let n2641 = a5_8 * f5_8_3;
+    let n2652 = a5_10 * f5_9_1;
+    let n2664 = a5_3 * f5_3_0 + (n2613 - a5_2 * f5_3_0)
+        + (a5_4 * f5_4_0 + a5_5 * f5_5_0);
+    let n2686 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1
+        + (a5_4 * f5_4_1 + a5_5 * f5_5_1)
+        + (a5_6 * f5_6_1 + a5_7 * f5_7_1 + (a5_9 * f5_9_1 + a5_10 * f5_10_1));
+    store(&a[512], e5_1);
+    store(&a[513], e5_3);
+    store(&a[529], f5_1_1);
+    store(&a[535], f5_2_1);
+    store(&a[543], f5_4_0);
+    store(&a[544], n1783);
+    store(&a[549], f5_5_0);
+    store(&a[551], n1807);
+    store(&a[554], n1824);
+    store(&a[562], n1890);
+    store(&a[566], f5_8_2);
+    store(&a[567], f5_8_3);
+    store(&a[573], n1994);
+    store(&a[577], n2039);
+    store(&a[688], n2640);
+    store(&a[689], n2641);
+    store(&a[692], n2652);
+    store(&a[694], n2664);
+    store(&a[699], n2686);
+}
+/// Task 25 `f_5^1..10+F_5`: 61 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_1 = load(&a[142]);
+    let a5_2 = load(&a[143]);
+    let a5_3 = load(&a[144]);
+    let a5_4 = load(&a[145]);
+    let a5_5 = load(&a[146]);
+    let a5_6 = load(&a[147]);
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a5_9 = load(&a[150]);
+    let a5_10 = load(&a[151]);
+    let w5_1 = load(&a[491]);
+    let w5_3 = load(&a[494]);
+    let wd5_t1 = load(&a[498]);
+    let wd5_t2 = load(&a[502]);
+    let wd5_5 = load(&a[506]);
+    let wd5_2 = load(&a[507]);
+    let wd5_0 = load(&a[508]);
+    let wd5_4 = load(&a[511]);
+    let f5_1_t2 = load(&a[516]);
+    let f5_1_t3 = load(&a[517]);
+    let f5_1_t4 = load(&a[518]);
+    let f5_1_t5 = load(&a[519]);
+    let f5_1_t7 = load(&a[521]);
+    let f5_1_t13 = load(&a[525]);
+    let f5_1_t14 = load(&a[526]);
+    let n1723 = load(&a[528]);
+    let f5_2_t1 = load(&a[532]);
+    let f5_4_t1 = load(&a[537]);
+    let f5_4_t2 = load(&a[538]);
+    let n1775 = load(&a[539]);
+    let f5_4_t5 = load(&a[541]);
+    let f5_5_t2 = load(&a[545]);
+    let f5_5_t3 = load(&a[547]);
+    let f5_5_t4 = load(&a[548]);
+    let f5_5_2 = load(&a[550]);
+    let f5_6_2 = load(&a[553]);
+    let f5_7_t5 = load(&a[558]);
+    let n1929 = load(&a[564]);
+    let n1976 = load(&a[569]);
+    let n2035 = load(&a[575]);
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    let f5_2_2 = f5_1_t14 + f5_2_t1;
+    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let f5_4_t3 = f5_1_t2 * f5_1_t7;
+    let f5_4_2 = f5_4_t3 + n1775;
+    let f5_6_0 = 2.0 * f5_4_t1 - f5_5_t2;
+    let f5_7_t2 = w5_3 * f5_1_t3;
+    let f5_7_0 = f5_1_t5 * f5_1_t7 + w5_1 * f5_1_t5;
+    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
+    let f5_7_t6 = 2.0 * n1723;
+    let f5_7_2 = wd5_4 + (f5_7_t2 + (f5_7_t5 - f5_7_t6));
+    let f5_7_4 = wd5_2 + f5_5_t3;
+    let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t2);
+    let f5_8_4 = -2.0 * f5_4_t2 - f5_5_t2;
+    let f5_8_0 = wd5_5 + (n1929 - w5_1 * f5_1_t4);
+    let f5_9_5 = f5_4_t3 - n1976;
+    let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
+    let f5_9_4 = f5_5_t4 - wd5_0;
+    let f5_10_5 = wd5_5 + n2035;
+    let n2646 = a5_9 * f5_7_0;
+    let n2650 = a5_9 * f5_9_5;
+    let n2654 = a5_10 * f5_10_5;
+    let n2666 = a5_3 * f5_3_2 + (a5_1 * f5_1_2 + a5_2 * f5_2_2)
+        + (a5_4 * f5_4_2 + a5_5 * f5_5_2);
+    let n2669 = a5_6 * f5_6_2 + a5_7 * f5_7_2;
+    let n2679 = a5_9 * f5_9_0 + (a5_8 * f5_8_0 + (a5_6 * f5_6_0 + a5_7 * f5_7_0));
+    let n2683 = a5_7 * f5_7_4 + a5_8 * f5_8_4 + (a5_9 * f5_9_4 + a5_10 * f5_7_2);
+    store(&a[530], f5_1_2);
+    store(&a[534], f5_2_2);
+    store(&a[536], f5_3_2);
+    store(&a[540], f5_4_2);
+    store(&a[552], f5_6_0);
+    store(&a[555], f5_7_0);
+    store(&a[556], f5_7_3);
+    store(&a[559], f5_7_2);
+    store(&a[560], f5_7_4);
+    store(&a[561], f5_7_5);
+    store(&a[563], f5_8_4);
+    store(&a[565], f5_8_0);
+    store(&a[570], f5_9_5);
+    store(&a[571], f5_9_0);
+    store(&a[572], f5_9_4);
+    store(&a[576], f5_10_5);
+    store(&a[690], n2646);
+    store(&a[691], n2650);
+    store(&a[693], n2654);
+    store(&a[695], n2666);
+    store(&a[696], n2669);
+    store(&a[697], n2679);
+    store(&a[698], n2683);
+}
+/// Task 26 `adot_5^1..10+…`: 81 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_1 = load(&a[82]);
+    let p5_2 = load(&a[83]);
+    let p5_3 = load(&a[84]);
+    let p5_4 = load(&a[85]);
+    let p5_5 = load(&a[86]);
+    let p5_6 = load(&a[87]);
+    let p5_7 = load(&a[88]);
+    let p5_8 = load(&a[89]);
+    let p5_9 = load(&a[90]);
+    let p5_10 = load(&a[91]);
+    let v5_0 = load(&a[480]);
+    let v5_4 = load(&a[484]);
+    let v5_2 = load(&a[486]);
+    let w5_0 = load(&a[488]);
+    let w5_4 = load(&a[495]);
+    let w5_2 = load(&a[497]);
+    let e5_1 = load(&a[512]);
+    let e5_3 = load(&a[513]);
+    let e5_5 = load(&a[514]);
+    let f5_1_1 = load(&a[529]);
+    let f5_1_2 = load(&a[530]);
+    let f5_1_0 = load(&a[531]);
+    let f5_3_0 = load(&a[533]);
+    let f5_2_2 = load(&a[534]);
+    let f5_2_1 = load(&a[535]);
+    let f5_3_2 = load(&a[536]);
+    let f5_4_2 = load(&a[540]);
+    let f5_4_0 = load(&a[543]);
+    let n1783 = load(&a[544]);
+    let f5_5_0 = load(&a[549]);
+    let f5_5_2 = load(&a[550]);
+    let n1807 = load(&a[551]);
+    let f5_6_0 = load(&a[552]);
+    let f5_6_2 = load(&a[553]);
+    let n1824 = load(&a[554]);
+    let f5_7_0 = load(&a[555]);
+    let f5_7_3 = load(&a[556]);
+    let f5_7_2 = load(&a[559]);
+    let f5_7_4 = load(&a[560]);
+    let f5_7_5 = load(&a[561]);
+    let n1890 = load(&a[562]);
+    let f5_8_4 = load(&a[563]);
+    let f5_8_0 = load(&a[565]);
+    let f5_8_2 = load(&a[566]);
+    let f5_8_3 = load(&a[567]);
+    let f5_8_5 = load(&a[568]);
+    let f5_9_5 = load(&a[570]);
+    let f5_9_0 = load(&a[571]);
+    let f5_9_4 = load(&a[572]);
+    let n1994 = load(&a[573]);
+    let f5_10_5 = load(&a[576]);
+    let n2039 = load(&a[577]);
+    let e5_0 = v5_0 - w5_0;
+    let e5_2 = v5_2 - w5_2;
+    let e5_4 = v5_4 - w5_4;
+    let adot5_1_t1 = e5_1 * f5_1_1;
+    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
+    let adot5_2_t1 = e5_0 * f5_3_0;
+    let adot5_2 = -(p5_2 * (e5_1 * f5_2_1 - adot5_2_t1 + e5_2 * f5_2_2));
+    let adot5_3 = -(p5_3 * (adot5_2_t1 - adot5_1_t1 + e5_2 * f5_3_2));
+    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + n1783 + e5_2 * f5_4_2));
+    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + n1807 + e5_2 * f5_5_2));
+    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + n1824 + e5_2 * f5_6_2));
+    let adot5_7 = -(p5_7
+        * (e5_0 * f5_7_0 + n1890 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_7_4
+            + e5_5 * f5_7_5));
+    let adot5_8 = -(p5_8
+        * (e5_0 * f5_8_0 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
+            + e5_5 * f5_8_5));
+    let adot5_9 = -(p5_9
+        * (e5_0 * f5_9_0 + n1994 - e5_2 * f5_7_0 + e5_3 * f5_6_2 + e5_4 * f5_9_4
+            + e5_5 * f5_9_5));
+    let adot5_10 = -(p5_10 * (n2039 + e5_4 * f5_7_2 + e5_5 * f5_10_5));
+    store(&a[208], adot5_1);
+    store(&a[209], adot5_2);
+    store(&a[210], adot5_3);
+    store(&a[211], adot5_4);
+    store(&a[212], adot5_5);
+    store(&a[213], adot5_6);
+    store(&a[214], adot5_7);
+    store(&a[215], adot5_8);
+    store(&a[216], adot5_9);
+    store(&a[217], adot5_10);
+}
+/// Task 27 `f_6^1..2,4,6..10+F_5..6+…`: 61 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
     let a6_3 = load(&a[154]);
@@ -2020,485 +2015,599 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let a6_8 = load(&a[159]);
     let a6_9 = load(&a[160]);
     let a6_10 = load(&a[161]);
-    let qdr6 = load(&a[245]);
-    let f6_1_1 = load(&a[674]);
-    let f6_2_2 = load(&a[675]);
-    let f6_1_0 = load(&a[676]);
-    let f6_3_0 = load(&a[678]);
-    let f6_2_1 = load(&a[679]);
-    let f6_3_1 = load(&a[681]);
-    let f6_3_2 = load(&a[682]);
-    let f6_4_2 = load(&a[686]);
-    let f6_4_0 = load(&a[687]);
-    let f6_4_1 = load(&a[688]);
-    let f6_5_1 = load(&a[691]);
-    let f6_5_0 = load(&a[693]);
-    let f6_5_2 = load(&a[694]);
-    let f6_6_0 = load(&a[696]);
-    let f6_6_1 = load(&a[699]);
-    let f6_6_2 = load(&a[700]);
-    let f6_7_3 = load(&a[704]);
-    let f6_7_1 = load(&a[707]);
-    let f6_7_2 = load(&a[708]);
-    let f6_7_4 = load(&a[709]);
-    let f6_7_5 = load(&a[710]);
-    let f6_9_2 = load(&a[712]);
-    let f6_8_4 = load(&a[713]);
-    let f6_8_0 = load(&a[717]);
-    let f6_8_2 = load(&a[718]);
-    let f6_8_3 = load(&a[719]);
-    let f6_9_5 = load(&a[720]);
-    let f6_9_0 = load(&a[722]);
-    let f6_9_1 = load(&a[723]);
-    let f6_9_3 = load(&a[724]);
-    let f6_9_4 = load(&a[725]);
-    let f6_10_1 = load(&a[726]);
-    let f6_10_2 = load(&a[727]);
-    let f6_10_3 = load(&a[728]);
-    let f6_10_4 = load(&a[729]);
-    let f6_10_5 = load(&a[730]);
-    let s6 = qd6 - qdr6;
-    let F6_0 = a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0
-        + a6_5 * f6_5_0 + a6_6 * f6_6_0 + a6_8 * f6_8_0 + a6_9 * f6_9_0;
-    let F6_1 = a6_1 * f6_1_1 + a6_2 * f6_2_1 + a6_3 * f6_3_1 + a6_4 * f6_4_1
-        + a6_5 * f6_5_1 + a6_6 * f6_6_1 + a6_7 * f6_7_1 - a6_8 * f6_9_2 + a6_9 * f6_9_1
-        + a6_10 * f6_10_1;
-    let F6_2 = a6_2 * f6_2_2 - a6_1 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2
-        + a6_5 * f6_5_2 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2 + a6_9 * f6_9_2
-        + a6_10 * f6_10_2;
-    let F6_3 = a6_7 * f6_7_3 + a6_8 * f6_8_3 + a6_9 * f6_9_3 + a6_10 * f6_10_3;
-    let F6_4 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
-    let F6_5 = a6_7 * f6_7_5 + a6_8 * f6_4_1 + a6_9 * f6_9_5 + a6_10 * f6_10_5;
-    let tau6 = F6_1 - kd6 * s6;
-    store(&a[731], F6_0);
-    store(&a[732], F6_1);
-    store(&a[733], F6_2);
-    store(&a[734], F6_3);
-    store(&a[735], F6_4);
-    store(&a[736], F6_5);
-    store(&a[167], tau6);
-}
-/// Task 31 `down_5.1`: 50 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[10]);
-    let a5_1 = load(&a[142]);
-    let a5_2 = load(&a[143]);
-    let a5_3 = load(&a[144]);
-    let a5_4 = load(&a[145]);
-    let a5_5 = load(&a[146]);
-    let a5_6 = load(&a[147]);
-    let qdr5 = load(&a[242]);
-    let f5_1_1 = load(&a[568]);
-    let f5_1_2 = load(&a[569]);
-    let f5_1_0 = load(&a[570]);
-    let f5_3_0 = load(&a[573]);
-    let f5_2_2 = load(&a[574]);
-    let f5_2_1 = load(&a[575]);
-    let f5_3_2 = load(&a[577]);
-    let f5_4_2 = load(&a[582]);
-    let f5_4_0 = load(&a[584]);
-    let f5_4_1 = load(&a[585]);
-    let f5_5_1 = load(&a[588]);
-    let f5_5_0 = load(&a[591]);
-    let f5_5_2 = load(&a[592]);
-    let f5_6_0 = load(&a[593]);
-    let X6_20 = load(&a[620]);
-    let X6_00 = load(&a[621]);
-    let F6_0 = load(&a[731]);
-    let F6_1 = load(&a[732]);
-    let F6_2 = load(&a[733]);
-    let F6_3 = load(&a[734]);
-    let F6_4 = load(&a[735]);
-    let F6_5 = load(&a[736]);
-    let s5 = qd5 - qdr5;
+    let wd5_4 = load(&a[511]);
+    let X6_20 = load(&a[578]);
+    let X6_00 = load(&a[579]);
+    let wd6_t5 = load(&a[602]);
+    let wd6_1 = load(&a[603]);
+    let wd6_0 = load(&a[604]);
+    let wd6_2 = load(&a[605]);
+    let wd6_5 = load(&a[607]);
+    let f6_1_t12 = load(&a[619]);
+    let f6_1_t13 = load(&a[620]);
+    let f6_1_t21 = load(&a[625]);
+    let f6_1_1 = load(&a[626]);
+    let f6_3_1 = load(&a[631]);
+    let n2247 = load(&a[636]);
+    let f6_5_1 = load(&a[639]);
+    let f6_5_2 = load(&a[640]);
+    let f6_6_t2 = load(&a[642]);
+    let f6_7_3 = load(&a[648]);
+    let n2346 = load(&a[650]);
+    let f6_8_2 = load(&a[660]);
+    let f6_9_5 = load(&a[662]);
+    let f6_9_t1 = load(&a[663]);
+    let n2519 = load(&a[672]);
+    let f6_10_3 = load(&a[673]);
+    let n2547 = load(&a[676]);
+    let n2570 = load(&a[680]);
+    let n2582 = load(&a[681]);
+    let n2595 = load(&a[683]);
+    let n2598 = load(&a[684]);
+    let wd6_4 = wd5_4 - wd6_t5;
+    let f6_2_1 = wd6_1 + (f6_1_t12 + f6_1_t13);
+    let f6_4_1 = wd6_0 + n2247;
+    let f6_6_t3 = 2.0 * f6_1_t12;
+    let f6_6_2 = wd6_1 + (f6_1_t21 + (f6_1_t13 + f6_6_t3));
+    let f6_7_2 = wd6_4 + n2346;
+    let f6_7_5 = f6_1_t21 - f6_1_t13 - wd6_1;
+    let f6_8_3 = f6_6_t2 - wd6_2;
+    let f6_9_3 = wd6_1 + f6_6_t3;
+    let f6_10_4 = wd6_4 + f6_9_t1;
+    let f6_10_5 = wd6_5 + n2519;
+    let n2587 = a6_3 * f6_3_1 + (a6_1 * f6_1_1 + a6_2 * f6_2_1)
+        + (a6_4 * f6_4_1 + a6_5 * f6_5_1);
+    let F6_3 = a6_7 * f6_7_3 + a6_8 * f6_8_3 + (a6_9 * f6_9_3 + a6_10 * f6_10_3);
+    let F6_4 = n2595 + (n2570 + a6_10 * f6_10_4);
+    let F6_5 = a6_7 * f6_7_5 + a6_8 * f6_4_1 + (a6_9 * f6_9_5 + a6_10 * f6_10_5);
+    let F6_2 = n2582 + (n2547 + a6_5 * f6_5_2)
+        + (a6_8 * f6_8_2 + (a6_6 * f6_6_2 + a6_7 * f6_7_2) + n2598);
+    let n2689 = X6_20 * F6_2;
     let F5_t1 = X6_00 * F6_3;
+    let n2695 = 0.09465 * F5_t1;
     let F5_t2 = X6_20 * F6_5;
-    let n2629 = F5_t1 + F5_t2;
-    let n2633 = X6_00 * F6_5 - X6_20 * F6_3;
-    let n2663 = X6_00 * F6_0 + X6_20 * F6_2 - 0.09465 * F6_4 + a5_1 * f5_1_0
-        - a5_2 * f5_3_0 + a5_3 * f5_3_0 + a5_4 * f5_4_0 + a5_5 * f5_5_0;
-    let n2664 = F6_1 + 0.09465 * F5_t1 + 0.09465 * F5_t2 + a5_1 * f5_1_1 + a5_2 * f5_2_1
-        - a5_3 * f5_1_1 + a5_4 * f5_4_1 + a5_5 * f5_5_1;
-    let n2665 = X6_00 * F6_2 - X6_20 * F6_0 + a5_1 * f5_1_2 + a5_2 * f5_2_2
-        + a5_3 * f5_3_2 + a5_4 * f5_4_2 + a5_5 * f5_5_2;
-    let n2666 = a5_6 * f5_6_0;
-    store(&a[244], s5);
-    store(&a[737], n2629);
-    store(&a[738], n2633);
-    store(&a[739], n2663);
-    store(&a[740], n2664);
-    store(&a[741], n2665);
-    store(&a[742], n2666);
+    let n2698 = 0.09465 * F5_t2;
+    let n2702 = X6_00 * F6_2;
+    let n2704 = F5_t1 + F5_t2;
+    let n2708 = X6_00 * F6_5 - X6_20 * F6_3;
+    store(&a[629], f6_2_1);
+    store(&a[637], f6_4_1);
+    store(&a[644], f6_6_2);
+    store(&a[652], f6_7_2);
+    store(&a[654], f6_7_5);
+    store(&a[661], f6_8_3);
+    store(&a[667], f6_9_3);
+    store(&a[674], f6_10_4);
+    store(&a[675], f6_10_5);
+    store(&a[682], n2587);
+    store(&a[686], F6_4);
+    store(&a[701], n2689);
+    store(&a[702], n2695);
+    store(&a[703], n2698);
+    store(&a[705], n2702);
+    store(&a[706], n2704);
+    store(&a[707], n2708);
 }
-/// Task 32 `down_5.2`: 49 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let kd5 = load(&a[40]);
-    let a5_6 = load(&a[147]);
+/// Task 28 `f_4^8..9+F_3..5+…`: 29 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
+    let a4_10 = load(&a[141]);
     let a5_7 = load(&a[148]);
     let a5_8 = load(&a[149]);
-    let a5_9 = load(&a[150]);
-    let a5_10 = load(&a[151]);
-    let s5 = load(&a[244]);
-    let f5_6_1 = load(&a[594]);
-    let f5_6_2 = load(&a[595]);
-    let f5_7_0 = load(&a[598]);
-    let f5_7_3 = load(&a[599]);
-    let f5_7_1 = load(&a[604]);
-    let f5_7_2 = load(&a[605]);
-    let f5_7_4 = load(&a[606]);
-    let f5_7_5 = load(&a[607]);
-    let f5_8_4 = load(&a[608]);
-    let f5_8_0 = load(&a[610]);
-    let f5_8_2 = load(&a[611]);
-    let f5_8_3 = load(&a[612]);
-    let f5_8_5 = load(&a[613]);
-    let f5_9_5 = load(&a[614]);
-    let f5_9_0 = load(&a[615]);
-    let f5_9_1 = load(&a[616]);
-    let f5_9_4 = load(&a[617]);
-    let f5_10_1 = load(&a[618]);
-    let f5_10_5 = load(&a[619]);
-    let F6_4 = load(&a[735]);
-    let n2629 = load(&a[737]);
-    let n2633 = load(&a[738]);
-    let n2663 = load(&a[739]);
-    let n2664 = load(&a[740]);
-    let n2665 = load(&a[741]);
-    let n2666 = load(&a[742]);
-    let F5_0 = n2663 + n2666 + a5_7 * f5_7_0 + a5_8 * f5_8_0 + a5_9 * f5_9_0;
-    let F5_2 = n2665 + a5_6 * f5_6_2 + a5_7 * f5_7_2 + a5_8 * f5_8_2 - a5_9 * f5_7_0;
-    let F5_1 = n2664 + a5_6 * f5_6_1 + a5_7 * f5_7_1 + a5_9 * f5_9_1 + a5_10 * f5_10_1;
-    let F5_3 = n2629 + a5_7 * f5_7_3 + a5_8 * f5_8_3 + a5_9 * f5_6_2 + a5_10 * f5_9_1;
-    let F5_4 = F6_4 + a5_7 * f5_7_4 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_7_2;
-    let F5_5 = n2633 + a5_7 * f5_7_5 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_10_5;
-    let tau5 = F5_2 - kd5 * s5;
-    store(&a[743], F5_0);
-    store(&a[744], F5_2);
-    store(&a[745], F5_1);
-    store(&a[746], F5_3);
-    store(&a[747], F5_4);
-    store(&a[748], F5_5);
-    store(&a[166], tau5);
+    let sin_q4 = load(&a[370]);
+    let X4_20 = load(&a[371]);
+    let e4_4 = load(&a[409]);
+    let f4_4_t2 = load(&a[434]);
+    let f4_4_t4 = load(&a[436]);
+    let f4_4_1 = load(&a[438]);
+    let f4_5_t1 = load(&a[440]);
+    let f4_5_t2 = load(&a[441]);
+    let f4_9_4 = load(&a[444]);
+    let f4_7_4 = load(&a[453]);
+    let f4_7_5 = load(&a[454]);
+    let f4_8_0 = load(&a[458]);
+    let f4_10_4 = load(&a[473]);
+    let f5_7_5 = load(&a[561]);
+    let f5_8_5 = load(&a[568]);
+    let n2650 = load(&a[691]);
+    let n2654 = load(&a[693]);
+    let n2708 = load(&a[707]);
+    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
+    let n1467 = e4_4 * f4_8_4;
+    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
+    let F5_5 = a5_7 * f5_7_5 + a5_8 * f5_8_5 + (n2650 + n2654) + n2708;
+    let n2790 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + (a4_9 * f4_9_4 + a4_10 * f4_10_4);
+    let n2799 = 0.093 * F5_5;
+    let F4_5 = F5_5 + (a4_7 * f4_7_5 + a4_8 * f4_4_1 + (a4_9 * f4_9_5 + a4_10 * f4_8_0));
+    let F3_t2 = X4_20 * F4_5;
+    let n2921 = sin_q4 * F4_5;
+    store(&a[462], n1467);
+    store(&a[463], f4_9_5);
+    store(&a[719], n2790);
+    store(&a[722], n2799);
+    store(&a[743], F3_t2);
+    store(&a[744], n2921);
 }
-/// Task 33 `down_4.1`: 51 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 29 `adot_4^1..2,5..6,8..10`: 54 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_1 = load(&a[72]);
+    let p4_2 = load(&a[73]);
+    let p4_5 = load(&a[76]);
+    let p4_6 = load(&a[77]);
+    let p4_8 = load(&a[79]);
+    let p4_9 = load(&a[80]);
+    let p4_10 = load(&a[81]);
+    let e4_0 = load(&a[405]);
+    let e4_1 = load(&a[406]);
+    let e4_2 = load(&a[407]);
+    let e4_5 = load(&a[410]);
+    let f4_1_1 = load(&a[426]);
+    let f4_2_2 = load(&a[427]);
+    let f4_1_0 = load(&a[428]);
+    let f4_2_1 = load(&a[430]);
+    let adot4_2_t1 = load(&a[431]);
+    let f4_4_1 = load(&a[438]);
+    let f4_5_1 = load(&a[442]);
+    let f4_5_0 = load(&a[443]);
+    let f4_9_4 = load(&a[444]);
+    let f4_6_0 = load(&a[445]);
+    let f4_6_1 = load(&a[446]);
+    let f4_6_2 = load(&a[447]);
+    let f4_9_2 = load(&a[456]);
+    let f4_8_0 = load(&a[458]);
+    let f4_8_2 = load(&a[459]);
+    let n1465 = load(&a[461]);
+    let n1467 = load(&a[462]);
+    let f4_9_5 = load(&a[463]);
+    let f4_9_0 = load(&a[465]);
+    let f4_9_1 = load(&a[466]);
+    let n1520 = load(&a[468]);
+    let n1522 = load(&a[469]);
+    let n1566 = load(&a[474]);
+    let n1567 = load(&a[475]);
+    let n1569 = load(&a[476]);
+    let adot4_1_t1 = e4_2 * f4_2_2;
+    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + e4_1 * f4_1_1 - adot4_1_t1));
+    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1 * f4_2_1 - adot4_2_t1)));
+    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 - e4_2 * f4_9_4));
+    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
+    let adot4_8 = -(p4_8
+        * (e4_0 * f4_8_0 - e4_1 * f4_9_2 + e4_2 * f4_8_2 + n1465 + n1467
+            + e4_5 * f4_4_1));
+    let adot4_9 = -(p4_9
+        * (e4_0 * f4_9_0 + e4_1 * f4_9_1 + e4_2 * f4_9_2 + n1520 + n1522
+            + e4_5 * f4_9_5));
+    let adot4_10 = -(p4_10 * (n1566 + n1567 + n1569 + e4_5 * f4_8_0));
+    store(&a[198], adot4_1);
+    store(&a[199], adot4_2);
+    store(&a[202], adot4_5);
+    store(&a[203], adot4_6);
+    store(&a[205], adot4_8);
+    store(&a[206], adot4_9);
+    store(&a[207], adot4_10);
+}
+/// Task 30 `f_6^1..2,4..5,7..9+adot_6^1..6+F_5..6+…`: 61 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_3 = load(&a[94]);
+    let p6_5 = load(&a[96]);
+    let a6_1 = load(&a[152]);
+    let a6_2 = load(&a[153]);
+    let a6_3 = load(&a[154]);
+    let a6_4 = load(&a[155]);
+    let a6_5 = load(&a[156]);
+    let a6_6 = load(&a[157]);
+    let a6_7 = load(&a[158]);
+    let a6_8 = load(&a[159]);
+    let a6_9 = load(&a[160]);
+    let a6_10 = load(&a[161]);
+    let X6_20 = load(&a[578]);
+    let X6_00 = load(&a[579]);
+    let v6_0 = load(&a[580]);
+    let v6_1 = load(&a[587]);
+    let w6_0 = load(&a[590]);
+    let w6_1 = load(&a[596]);
+    let wd6_1 = load(&a[603]);
+    let wd6_0 = load(&a[604]);
+    let wd6_2 = load(&a[605]);
+    let wd6_3 = load(&a[606]);
+    let wd6_5 = load(&a[607]);
+    let e6_2 = load(&a[610]);
+    let f6_1_t5 = load(&a[614]);
+    let f6_1_t7 = load(&a[615]);
+    let f6_1_t10 = load(&a[617]);
+    let f6_1_t11 = load(&a[618]);
+    let f6_1_t13 = load(&a[620]);
+    let f6_1_t15 = load(&a[622]);
+    let f6_1_t19 = load(&a[623]);
+    let f6_1_t20 = load(&a[624]);
+    let f6_1_t21 = load(&a[625]);
+    let f6_1_1 = load(&a[626]);
+    let f6_3_1 = load(&a[631]);
+    let f6_3_2 = load(&a[632]);
+    let f6_5_1 = load(&a[639]);
+    let f6_5_2 = load(&a[640]);
+    let f6_6_0 = load(&a[641]);
+    let f6_7_t1 = load(&a[646]);
+    let f6_7_t2 = load(&a[647]);
+    let f6_7_t4 = load(&a[649]);
+    let n2402 = load(&a[657]);
+    let n2465 = load(&a[664]);
+    let f6_10_1 = load(&a[669]);
+    let n2552 = load(&a[677]);
+    let n2560 = load(&a[678]);
+    let n2566 = load(&a[679]);
+    let e6_0 = v6_0 - w6_0;
+    let e6_1 = v6_1 - w6_1;
+    let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
+    let n2210 = e6_0 * f6_1_0 + e6_1 * f6_1_1;
+    let f6_3_0 = f6_1_t10 + f6_1_t11;
+    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_3 = -(p6_3 * (adot6_2_t1 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
+    let f6_4_0 = wd6_1 + (f6_1_t13 - f6_1_t21);
+    let n2250 = e6_0 * f6_4_0;
+    let f6_5_0 = wd6_2 + 2.0 * f6_1_t15;
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
+    let n2291 = e6_0 * f6_6_0;
+    let f6_7_1 = f6_1_t5 * f6_1_t7 + (f6_7_t4 - f6_1_t19 - f6_1_t20 - f6_7_t1) - f6_7_t2
+        - wd6_5;
+    let f6_8_0 = wd6_5 + (f6_7_t2 + n2402);
+    let f6_9_1 = wd6_3 + n2465;
+    let n2603 = n2552 + a6_7 * f6_7_1 - n2560 + (a6_9 * f6_9_1 + a6_10 * f6_10_1);
+    let F6_0 = a6_3 * f6_3_0 + (a6_1 * f6_1_0 - a6_2 * f6_3_0)
+        + (a6_4 * f6_4_0 + a6_5 * f6_5_0) + (n2566 + (a6_6 * f6_6_0 + a6_8 * f6_8_0));
+    let n2688 = X6_00 * F6_0;
+    let n2700 = X6_20 * F6_0;
+    store(&a[608], e6_0);
+    store(&a[609], e6_1);
+    store(&a[628], n2210);
+    store(&a[630], adot6_2_t1);
+    store(&a[638], n2250);
+    store(&a[645], n2291);
+    store(&a[651], f6_7_1);
+    store(&a[659], f6_8_0);
+    store(&a[666], f6_9_1);
+    store(&a[685], n2603);
+    store(&a[700], n2688);
+    store(&a[704], n2700);
+    store(&a[220], adot6_3);
+    store(&a[222], adot6_5);
+}
+/// Task 31 `F_4..6+…`: 27 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[11]);
+    let kd6 = load(&a[41]);
+    let a5_7 = load(&a[148]);
+    let a5_9 = load(&a[150]);
+    let qdr6 = load(&a[236]);
+    let X5_01 = load(&a[477]);
+    let X5_00 = load(&a[478]);
+    let f5_6_2 = load(&a[553]);
+    let f5_7_3 = load(&a[556]);
+    let n2587 = load(&a[682]);
+    let n2603 = load(&a[685]);
+    let F6_4 = load(&a[686]);
+    let n2641 = load(&a[689]);
+    let n2652 = load(&a[692]);
+    let n2664 = load(&a[694]);
+    let n2679 = load(&a[697]);
+    let n2683 = load(&a[698]);
+    let n2686 = load(&a[699]);
+    let n2688 = load(&a[700]);
+    let n2689 = load(&a[701]);
+    let n2695 = load(&a[702]);
+    let n2698 = load(&a[703]);
+    let n2704 = load(&a[706]);
+    let s6 = qd6 - qdr6;
+    let F6_1 = n2587 + n2603;
+    let tau6 = F6_1 - kd6 * s6;
+    let F5_0 = n2664 + n2679 + (n2688 + n2689 - 0.09465 * F6_4);
+    let F5_1 = n2686 + (F6_1 + n2695 + n2698);
+    let F5_3 = a5_7 * f5_7_3 + n2641 + (a5_9 * f5_6_2 + n2652) + n2704;
+    let F5_4 = F6_4 + n2683;
+    let n2798 = X5_00 * F5_0 - X5_01 * F5_1;
+    let F4_t1 = X5_00 * F5_3;
+    let n2806 = 0.093 * F4_t1;
+    let F4_t2 = X5_01 * F5_4;
+    let n2809 = 0.093 * F4_t2;
+    let n2812 = F4_t1 - F4_t2;
+    store(&a[708], F5_0);
+    store(&a[709], F5_1);
+    store(&a[710], F5_3);
+    store(&a[711], F5_4);
+    store(&a[721], n2798);
+    store(&a[723], n2806);
+    store(&a[724], n2809);
+    store(&a[725], n2812);
+    store(&a[167], tau6);
+}
+/// Task 32 `F_2..4+…`: 32 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[9]);
+    let kd4 = load(&a[39]);
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_3 = load(&a[134]);
     let a4_4 = load(&a[135]);
     let a4_5 = load(&a[136]);
     let a4_6 = load(&a[137]);
-    let qdr4 = load(&a[239]);
-    let f4_1_1 = load(&a[466]);
-    let f4_2_2 = load(&a[467]);
-    let f4_1_0 = load(&a[468]);
-    let f4_3_0 = load(&a[470]);
-    let f4_2_1 = load(&a[471]);
-    let f4_3_1 = load(&a[473]);
-    let f4_3_2 = load(&a[474]);
-    let f4_4_2 = load(&a[478]);
-    let f4_4_0 = load(&a[479]);
-    let f4_4_1 = load(&a[480]);
-    let f4_5_1 = load(&a[483]);
-    let f4_5_0 = load(&a[484]);
-    let f4_9_4 = load(&a[485]);
-    let f4_6_0 = load(&a[487]);
-    let f4_6_1 = load(&a[490]);
-    let X5_01 = load(&a[520]);
-    let X5_00 = load(&a[521]);
-    let F5_0 = load(&a[743]);
-    let F5_2 = load(&a[744]);
-    let F5_1 = load(&a[745]);
-    let F5_3 = load(&a[746]);
-    let F5_4 = load(&a[747]);
-    let F5_5 = load(&a[748]);
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
+    let qdr4 = load(&a[234]);
+    let f4_1_1 = load(&a[426]);
+    let f4_2_1 = load(&a[430]);
+    let f4_3_1 = load(&a[432]);
+    let f4_4_1 = load(&a[438]);
+    let f4_5_1 = load(&a[442]);
+    let f4_6_1 = load(&a[446]);
+    let f4_7_1 = load(&a[451]);
+    let f4_9_2 = load(&a[456]);
+    let f4_9_1 = load(&a[466]);
+    let X5_01 = load(&a[477]);
+    let X5_00 = load(&a[478]);
+    let F5_0 = load(&a[708]);
+    let F5_1 = load(&a[709]);
+    let F5_3 = load(&a[710]);
+    let F5_4 = load(&a[711]);
+    let n2790 = load(&a[719]);
+    let n2883 = load(&a[732]);
+    let n2886 = load(&a[734]);
     let s4 = qd4 - qdr4;
-    let F4_t1 = X5_00 * F5_3;
-    let F4_t2 = X5_01 * F5_4;
-    let n2734 = F4_t1 - F4_t2;
-    let n2737 = X5_01 * F5_3 + X5_00 * F5_4;
-    let n2768 = X5_00 * F5_0 - X5_01 * F5_1 + 0.093 * F5_5 + a4_1 * f4_1_0
-        - a4_2 * f4_3_0 + a4_3 * f4_3_0 + a4_4 * f4_4_0 + a4_5 * f4_5_0;
-    let n2769 = X5_01 * F5_0 + X5_00 * F5_1 + a4_1 * f4_1_1 + a4_2 * f4_2_1
-        + a4_3 * f4_3_1 + a4_4 * f4_4_1 + a4_5 * f4_5_1;
-    let n2770 = F5_2 - 0.093 * F4_t1 + 0.093 * F4_t2 - a4_1 * f4_2_2 + a4_2 * f4_2_2
-        + a4_3 * f4_3_2 + a4_4 * f4_4_2 - a4_5 * f4_9_4;
-    let n2771 = a4_6 * f4_6_0;
-    let n2772 = a4_6 * f4_6_1;
-    store(&a[241], s4);
-    store(&a[749], n2734);
-    store(&a[750], n2737);
-    store(&a[751], n2768);
-    store(&a[752], n2769);
-    store(&a[753], n2770);
-    store(&a[754], n2771);
-    store(&a[755], n2772);
+    let F4_1 = a4_3 * f4_3_1 + (a4_1 * f4_1_1 + a4_2 * f4_2_1)
+        + (a4_4 * f4_4_1 + a4_5 * f4_5_1)
+        + (a4_9 * f4_9_1 + (a4_6 * f4_6_1 + a4_7 * f4_7_1 - a4_8 * f4_9_2))
+        + (X5_01 * F5_0 + X5_00 * F5_1);
+    let F4_4 = n2790 + (X5_01 * F5_3 + X5_00 * F5_4);
+    let tau4 = F4_1 - kd4 * s4;
+    let n2902 = 0.39225 * F4_4;
+    let F3_4 = F4_4 + (n2883 + n2886);
+    let n3009 = 0.425 * F3_4;
+    store(&a[726], F4_1);
+    store(&a[741], n2902);
+    store(&a[758], n3009);
+    store(&a[165], tau4);
 }
-/// Task 34 `down_4.2`: 50 operations (estimate).
+/// Task 33 `F_2..5+…`: 32 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    let qd5 = load(&a[10]);
+    let kd5 = load(&a[40]);
+    let a4_3 = load(&a[134]);
+    let a4_4 = load(&a[135]);
+    let a4_5 = load(&a[136]);
+    let qdr5 = load(&a[235]);
+    let X3_20 = load(&a[282]);
+    let X3_00 = load(&a[283]);
+    let sin_q4 = load(&a[370]);
+    let X4_20 = load(&a[371]);
+    let f4_3_0 = load(&a[429]);
+    let f4_4_0 = load(&a[437]);
+    let f4_5_0 = load(&a[443]);
+    let n2640 = load(&a[688]);
+    let n2646 = load(&a[690]);
+    let n2666 = load(&a[695]);
+    let n2669 = load(&a[696]);
+    let n2700 = load(&a[704]);
+    let n2702 = load(&a[705]);
+    let n2717 = load(&a[712]);
+    let n2721 = load(&a[713]);
+    let n2735 = load(&a[714]);
+    let n2743 = load(&a[715]);
+    let n2781 = load(&a[717]);
+    let n2794 = load(&a[720]);
+    let n2798 = load(&a[721]);
+    let n2799 = load(&a[722]);
+    let n2806 = load(&a[723]);
+    let n2809 = load(&a[724]);
+    let n2896 = load(&a[739]);
+    let s5 = qd5 - qdr5;
+    let F5_2 = n2666 + (n2640 + n2669 - n2646) + (n2702 - n2700);
+    let tau5 = F5_2 - kd5 * s5;
+    let F4_0 = a4_3 * f4_3_0 + (n2717 - n2721) + (a4_4 * f4_4_0 + a4_5 * f4_5_0)
+        + (n2735 + n2743 + n2781) + (n2798 + n2799);
+    let F4_2 = n2794 + (F5_2 - n2806 + n2809);
+    let n2900 = X4_20 * F4_2 - sin_q4 * F4_0;
+    let F3_2 = n2896 - (X4_20 * F4_0 + sin_q4 * F4_2);
+    let n3003 = X3_20 * F3_2;
+    let n3023 = X3_00 * F3_2;
+    store(&a[740], n2900);
+    store(&a[756], n3003);
+    store(&a[762], n3023);
+    store(&a[166], tau5);
+}
+/// Task 34 `adot_6^1..2,4,6..10+…`: 78 operations (estimate).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let kd4 = load(&a[39]);
-    let a4_6 = load(&a[137]);
+    let p6_1 = load(&a[92]);
+    let p6_2 = load(&a[93]);
+    let p6_4 = load(&a[95]);
+    let p6_6 = load(&a[97]);
+    let p6_7 = load(&a[98]);
+    let p6_8 = load(&a[99]);
+    let p6_9 = load(&a[100]);
+    let p6_10 = load(&a[101]);
+    let w5_1 = load(&a[491]);
+    let w5_3 = load(&a[494]);
+    let w5_5 = load(&a[496]);
+    let X6_20 = load(&a[578]);
+    let X6_00 = load(&a[579]);
+    let v6_3 = load(&a[582]);
+    let v6_4 = load(&a[584]);
+    let v6_5 = load(&a[586]);
+    let w6_3 = load(&a[594]);
+    let w6_4 = load(&a[595]);
+    let e6_0 = load(&a[608]);
+    let e6_1 = load(&a[609]);
+    let e6_2 = load(&a[610]);
+    let f6_2_2 = load(&a[627]);
+    let n2210 = load(&a[628]);
+    let f6_2_1 = load(&a[629]);
+    let adot6_2_t1 = load(&a[630]);
+    let f6_4_2 = load(&a[635]);
+    let f6_4_1 = load(&a[637]);
+    let n2250 = load(&a[638]);
+    let f6_6_1 = load(&a[643]);
+    let f6_6_2 = load(&a[644]);
+    let n2291 = load(&a[645]);
+    let f6_7_3 = load(&a[648]);
+    let f6_7_1 = load(&a[651]);
+    let f6_7_2 = load(&a[652]);
+    let f6_7_4 = load(&a[653]);
+    let f6_7_5 = load(&a[654]);
+    let f6_9_2 = load(&a[655]);
+    let f6_8_4 = load(&a[656]);
+    let f6_8_0 = load(&a[659]);
+    let f6_8_2 = load(&a[660]);
+    let f6_8_3 = load(&a[661]);
+    let f6_9_5 = load(&a[662]);
+    let f6_9_0 = load(&a[665]);
+    let f6_9_1 = load(&a[666]);
+    let f6_9_3 = load(&a[667]);
+    let f6_9_4 = load(&a[668]);
+    let f6_10_1 = load(&a[669]);
+    let f6_10_2 = load(&a[670]);
+    let f6_10_3 = load(&a[673]);
+    let f6_10_4 = load(&a[674]);
+    let f6_10_5 = load(&a[675]);
+    let w6_5 = 0.09465 * (w5_1 * X6_20) + w5_3 * X6_20 + w5_5 * X6_00;
+    let e6_3 = v6_3 - w6_3;
+    let e6_4 = v6_4 - w6_4;
+    let e6_5 = v6_5 - w6_5;
+    let adot6_1_t1 = e6_2 * f6_2_2;
+    let adot6_1 = -(p6_1 * (n2210 - adot6_1_t1));
+    let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1 * f6_2_1 - adot6_2_t1)));
+    let adot6_4 = -(p6_4 * (n2250 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    let adot6_6 = -(p6_6 * (n2291 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
+    let adot6_7 = -(p6_7
+        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
+            + e6_5 * f6_7_5));
+    let adot6_8 = -(p6_8
+        * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
+            + e6_5 * f6_4_1));
+    let adot6_9 = -(p6_9
+        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e6_4 * f6_9_4
+            + e6_5 * f6_9_5));
+    let adot6_10 = -(p6_10
+        * (e6_1 * f6_10_1 + e6_2 * f6_10_2 + e6_3 * f6_10_3 + e6_4 * f6_10_4
+            + e6_5 * f6_10_5));
+    store(&a[218], adot6_1);
+    store(&a[219], adot6_2);
+    store(&a[221], adot6_4);
+    store(&a[223], adot6_6);
+    store(&a[224], adot6_7);
+    store(&a[225], adot6_8);
+    store(&a[226], adot6_9);
+    store(&a[227], adot6_10);
+}
+/// Task 35 `F_1..4`: 32 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
     let a4_9 = load(&a[140]);
     let a4_10 = load(&a[141]);
-    let s4 = load(&a[241]);
-    let f4_4_1 = load(&a[480]);
-    let f4_9_4 = load(&a[485]);
-    let f4_6_2 = load(&a[491]);
-    let f4_7_3 = load(&a[494]);
-    let f4_7_1 = load(&a[498]);
-    let f4_7_2 = load(&a[499]);
-    let f4_7_4 = load(&a[500]);
-    let f4_7_5 = load(&a[501]);
-    let f4_9_2 = load(&a[504]);
-    let f4_8_4 = load(&a[505]);
-    let f4_8_0 = load(&a[508]);
-    let f4_8_2 = load(&a[509]);
-    let f4_8_3 = load(&a[510]);
-    let f4_9_5 = load(&a[511]);
-    let f4_9_0 = load(&a[513]);
-    let f4_9_1 = load(&a[514]);
-    let f4_9_3 = load(&a[515]);
-    let f4_10_0 = load(&a[516]);
-    let f4_10_2 = load(&a[517]);
-    let f4_10_3 = load(&a[518]);
-    let f4_10_4 = load(&a[519]);
-    let F5_5 = load(&a[748]);
-    let n2734 = load(&a[749]);
-    let n2737 = load(&a[750]);
-    let n2768 = load(&a[751]);
-    let n2769 = load(&a[752]);
-    let n2770 = load(&a[753]);
-    let n2771 = load(&a[754]);
-    let n2772 = load(&a[755]);
-    let F4_1 = n2769 + n2772 + a4_7 * f4_7_1 - a4_8 * f4_9_2 + a4_9 * f4_9_1;
-    let F4_0 = n2768 + n2771 + a4_8 * f4_8_0 + a4_9 * f4_9_0 + a4_10 * f4_10_0;
-    let F4_2 = n2770 + a4_6 * f4_6_2 + a4_7 * f4_7_2 + a4_8 * f4_8_2 + a4_9 * f4_9_2
-        + a4_10 * f4_10_2;
-    let F4_3 = n2734 + a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_10_3;
-    let F4_4 = n2737 + a4_7 * f4_7_4 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
-    let F4_5 = F5_5 + a4_7 * f4_7_5 + a4_8 * f4_4_1 + a4_9 * f4_9_5 + a4_10 * f4_8_0;
-    let tau4 = F4_1 - kd4 * s4;
-    store(&a[756], F4_1);
-    store(&a[757], F4_0);
-    store(&a[758], F4_2);
-    store(&a[759], F4_3);
-    store(&a[760], F4_4);
-    store(&a[761], F4_5);
-    store(&a[165], tau4);
-}
-/// Task 35 `down_3.1`: 49 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = load(&a[8]);
-    let a3_1 = load(&a[122]);
-    let a3_2 = load(&a[123]);
-    let a3_3 = load(&a[124]);
-    let a3_4 = load(&a[125]);
-    let a3_5 = load(&a[126]);
-    let qdr3 = load(&a[236]);
-    let f3_1_1 = load(&a[363]);
-    let f3_2_2 = load(&a[364]);
-    let f3_1_0 = load(&a[365]);
-    let f3_2_0 = load(&a[367]);
-    let f3_2_1 = load(&a[368]);
-    let f3_3_0 = load(&a[369]);
-    let f3_3_1 = load(&a[370]);
-    let f3_3_2 = load(&a[371]);
-    let f3_4_2 = load(&a[375]);
-    let f3_4_0 = load(&a[376]);
-    let f3_4_1 = load(&a[377]);
-    let f3_5_1 = load(&a[380]);
-    let f3_5_0 = load(&a[381]);
-    let f3_5_2 = load(&a[382]);
-    let sin_q4 = load(&a[409]);
-    let X4_20 = load(&a[410]);
-    let F4_1 = load(&a[756]);
-    let F4_0 = load(&a[757]);
-    let F4_2 = load(&a[758]);
-    let F4_3 = load(&a[759]);
-    let F4_4 = load(&a[760]);
-    let F4_5 = load(&a[761]);
-    let s3 = qd3 - qdr3;
+    let sin_q2 = load(&a[237]);
+    let X2_20 = load(&a[238]);
+    let X3_20 = load(&a[282]);
+    let X3_00 = load(&a[283]);
+    let sin_q4 = load(&a[370]);
+    let X4_20 = load(&a[371]);
+    let f4_7_3 = load(&a[449]);
+    let f4_8_3 = load(&a[460]);
+    let f4_9_3 = load(&a[467]);
+    let f4_10_3 = load(&a[472]);
+    let n2812 = load(&a[725]);
+    let n2891 = load(&a[735]);
+    let n2893 = load(&a[736]);
+    let F3_t2 = load(&a[743]);
+    let n2921 = load(&a[744]);
+    let n2988 = load(&a[751]);
+    let n2991 = load(&a[752]);
+    let n2998 = load(&a[753]);
+    let F4_3 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + (a4_9 * f4_9_3 + a4_10 * f4_10_3) + n2812;
     let F3_t1 = sin_q4 * F4_3;
-    let F3_t2 = X4_20 * F4_5;
-    let n2845 = F3_t2 - F3_t1;
-    let n2850 = X4_20 * F4_3 + sin_q4 * F4_5;
-    let n2881 = X4_20 * F4_2 - sin_q4 * F4_0 - 0.39225 * F4_4 + a3_1 * f3_1_0
-        + a3_2 * f3_2_0 + a3_3 * f3_3_0 + a3_4 * f3_4_0 + a3_5 * f3_5_0;
-    let n2882 = F4_1 - 0.39225 * F3_t1 + 0.39225 * F3_t2 + a3_1 * f3_1_1 + a3_2 * f3_2_1
-        + a3_3 * f3_3_1 + a3_4 * f3_4_1 + a3_5 * f3_5_1;
-    let n2883 = a3_2 * f3_2_2 - (X4_20 * F4_0 + sin_q4 * F4_2 + a3_1 * f3_2_2)
-        + a3_3 * f3_3_2 + a3_4 * f3_4_2 + a3_5 * f3_5_2;
-    store(&a[238], s3);
-    store(&a[762], n2845);
-    store(&a[763], n2850);
-    store(&a[764], n2881);
-    store(&a[765], n2882);
-    store(&a[766], n2883);
+    let F3_3 = n2891 + (F3_t2 - F3_t1);
+    let F3_5 = n2893 - (X4_20 * F4_3 + n2921);
+    let F2_t1 = X3_20 * F3_3;
+    let n3006 = 0.1197 * F2_t1;
+    let F2_t2 = X3_00 * F3_5;
+    let n3013 = 0.1197 * F2_t2;
+    let F2_t3 = X3_00 * F3_3;
+    let F2_t4 = X3_20 * F3_5;
+    let n3019 = 0.425 * F2_t4;
+    let n3025 = 0.1197 * F2_t3;
+    let n3027 = 0.1197 * F2_t4;
+    let F2_3 = n2988 + n2991 + (F2_t3 + F2_t4);
+    let F2_5 = n2998 + (F2_t2 - F2_t1);
+    let n3079 = 0.13585 * (sin_q2 * F2_3);
+    let n3083 = 0.13585 * (X2_20 * F2_5);
+    store(&a[742], F3_t1);
+    store(&a[757], n3006);
+    store(&a[759], n3013);
+    store(&a[760], F2_t3);
+    store(&a[761], n3019);
+    store(&a[763], n3025);
+    store(&a[764], n3027);
+    store(&a[765], n3079);
+    store(&a[766], n3083);
 }
-/// Task 36 `down_3.2`: 48 operations (estimate).
+/// Task 36 `F_2..3+tau_2..3+…`: 22 operations (estimate).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    let qd3 = load(&a[8]);
+    let kd2 = load(&a[37]);
     let kd3 = load(&a[38]);
-    let a3_6 = load(&a[127]);
-    let a3_7 = load(&a[128]);
-    let a3_8 = load(&a[129]);
-    let a3_9 = load(&a[130]);
-    let a3_10 = load(&a[131]);
-    let s3 = load(&a[238]);
-    let f3_4_1 = load(&a[377]);
-    let f3_5_2 = load(&a[382]);
-    let f3_6_0 = load(&a[384]);
-    let f3_6_1 = load(&a[387]);
-    let f3_6_2 = load(&a[388]);
-    let f3_7_3 = load(&a[389]);
-    let f3_7_1 = load(&a[392]);
-    let f3_7_2 = load(&a[394]);
-    let f3_7_4 = load(&a[395]);
-    let f3_7_5 = load(&a[396]);
-    let f3_9_2 = load(&a[397]);
-    let f3_8_4 = load(&a[398]);
-    let f3_8_0 = load(&a[400]);
-    let f3_8_2 = load(&a[401]);
-    let f3_8_3 = load(&a[402]);
-    let f3_9_5 = load(&a[403]);
-    let f3_9_0 = load(&a[405]);
-    let f3_9_1 = load(&a[406]);
-    let f3_9_3 = load(&a[407]);
-    let f3_10_4 = load(&a[408]);
-    let F4_4 = load(&a[760]);
-    let n2845 = load(&a[762]);
-    let n2850 = load(&a[763]);
-    let n2881 = load(&a[764]);
-    let n2882 = load(&a[765]);
-    let n2883 = load(&a[766]);
-    let F3_0 = n2881 + a3_6 * f3_6_0 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
-    let F3_1 = n2882 + a3_6 * f3_6_1 + a3_7 * f3_7_1 - a3_8 * f3_9_2 + a3_9 * f3_9_1;
-    let F3_2 = n2883 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2 + a3_9 * f3_9_2;
-    let F3_3 = n2845 + a3_7 * f3_7_3 + a3_8 * f3_8_3 + a3_9 * f3_9_3 + a3_10 * f3_9_1;
-    let F3_4 = F4_4 + a3_7 * f3_7_4 + a3_8 * f3_8_4 - a3_9 * f3_5_2 + a3_10 * f3_10_4;
-    let F3_5 = a3_7 * f3_7_5 - n2850 + a3_8 * f3_4_1 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
-    let tau3 = F3_1 - kd3 * s3;
-    store(&a[767], F3_0);
-    store(&a[768], F3_1);
-    store(&a[769], F3_2);
-    store(&a[770], F3_3);
-    store(&a[771], F3_4);
-    store(&a[772], F3_5);
-    store(&a[164], tau3);
-}
-/// Task 37 `down_2.1`: 46 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     let a2_1 = load(&a[112]);
     let a2_2 = load(&a[113]);
     let a2_3 = load(&a[114]);
-    let a2_4 = load(&a[115]);
-    let f2_3_1 = load(&a[279]);
-    let f2_1_2 = load(&a[280]);
-    let f2_1_0 = load(&a[281]);
-    let f2_2_0 = load(&a[284]);
-    let f2_2_2 = load(&a[285]);
-    let f2_2_1 = load(&a[286]);
-    let f2_3_0 = load(&a[287]);
-    let f2_3_2 = load(&a[288]);
-    let f2_4_0 = load(&a[294]);
-    let f2_4_1 = load(&a[295]);
-    let X3_20 = load(&a[317]);
-    let X3_00 = load(&a[318]);
-    let F3_0 = load(&a[767]);
-    let F3_1 = load(&a[768]);
-    let F3_2 = load(&a[769]);
-    let F3_3 = load(&a[770]);
-    let F3_4 = load(&a[771]);
-    let F3_5 = load(&a[772]);
-    let F2_t1 = X3_20 * F3_3;
-    let F2_t2 = X3_00 * F3_5;
-    let F2_t3 = X3_00 * F3_3;
-    let F2_t4 = X3_20 * F3_5;
-    let n2961 = F2_t3 + F2_t4;
-    let n2963 = F2_t2 - F2_t1;
-    let n2980 = X3_00 * F3_0 + X3_20 * F3_2 + 0.1197 * F2_t1 - 0.425 * F3_4
-        - 0.1197 * F2_t2 + a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0;
-    let n2981 = F3_1 + 0.425 * F2_t3 + 0.425 * F2_t4 - a2_1 * f2_3_1 + a2_2 * f2_2_1
-        + a2_3 * f2_3_1;
-    let n2982 = X3_00 * F3_2 - X3_20 * F3_0 + 0.1197 * F2_t3 + 0.1197 * F2_t4
-        + a2_1 * f2_1_2 + a2_2 * f2_2_2 + a2_3 * f2_3_2;
-    let n2983 = a2_4 * f2_4_0;
-    let n2984 = a2_4 * f2_4_1;
-    store(&a[773], n2961);
-    store(&a[774], n2963);
-    store(&a[775], n2980);
-    store(&a[776], n2981);
-    store(&a[777], n2982);
-    store(&a[778], n2983);
-    store(&a[779], n2984);
-}
-/// Task 38 `down_2.2`: 46 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
-    let kd2 = load(&a[37]);
-    let a2_4 = load(&a[115]);
-    let a2_5 = load(&a[116]);
-    let a2_6 = load(&a[117]);
-    let a2_7 = load(&a[118]);
-    let a2_8 = load(&a[119]);
-    let a2_9 = load(&a[120]);
-    let a2_10 = load(&a[121]);
-    let s2 = load(&a[235]);
-    let f2_4_2 = load(&a[292]);
-    let f2_5_1 = load(&a[298]);
-    let f2_5_0 = load(&a[299]);
-    let f2_5_2 = load(&a[300]);
-    let f2_6_0 = load(&a[301]);
-    let f2_6_1 = load(&a[302]);
-    let f2_6_2 = load(&a[303]);
-    let f2_7_3 = load(&a[304]);
-    let f2_7_2 = load(&a[307]);
-    let f2_10_5 = load(&a[308]);
-    let f2_7_5 = load(&a[309]);
-    let f2_8_0 = load(&a[310]);
-    let f2_8_2 = load(&a[311]);
-    let f2_8_3 = load(&a[312]);
-    let f2_8_5 = load(&a[313]);
-    let f2_9_5 = load(&a[314]);
-    let f2_9_0 = load(&a[315]);
-    let f2_9_1 = load(&a[316]);
-    let n2961 = load(&a[773]);
-    let n2963 = load(&a[774]);
-    let n2980 = load(&a[775]);
-    let n2981 = load(&a[776]);
-    let n2982 = load(&a[777]);
-    let n2983 = load(&a[778]);
-    let n2984 = load(&a[779]);
-    let F2_2 = n2982 + a2_4 * f2_4_2 + a2_5 * f2_5_2 + a2_6 * f2_6_2 + a2_7 * f2_7_2
-        + a2_8 * f2_8_2;
-    let F2_0 = n2980 + n2983 + a2_5 * f2_5_0 + a2_6 * f2_6_0 + a2_8 * f2_8_0
-        + a2_9 * f2_9_0;
-    let F2_1 = n2981 + n2984 + a2_5 * f2_5_1 + a2_6 * f2_6_1 - a2_7 * f2_10_5
-        + a2_9 * f2_9_1;
-    let F2_3 = n2961 + a2_7 * f2_7_3 + a2_8 * f2_8_3 + a2_9 * f2_6_2 + a2_10 * f2_9_1;
-    let F2_5 = n2963 + a2_7 * f2_7_5 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_10_5;
+    let s2 = load(&a[232]);
+    let qdr3 = load(&a[233]);
+    let f2_3_1 = load(&a[260]);
+    let f2_2_1 = load(&a[265]);
+    let F4_1 = load(&a[726]);
+    let n2895 = load(&a[738]);
+    let F3_t1 = load(&a[742]);
+    let F3_t2 = load(&a[743]);
+    let n2965 = load(&a[748]);
+    let n2979 = load(&a[749]);
+    let n2984 = load(&a[750]);
+    let F2_t3 = load(&a[760]);
+    let n3019 = load(&a[761]);
+    let s3 = qd3 - qdr3;
+    let F3_1 = n2895 + (F4_1 - 0.39225 * F3_t1 + 0.39225 * F3_t2);
+    let tau3 = F3_1 - kd3 * s3;
+    let F2_1 = a2_3 * f2_3_1 + (a2_2 * f2_2_1 - a2_1 * f2_3_1) + n2979 + (n2965 + n2984)
+        + (F3_1 + 0.425 * F2_t3 + n3019);
     let tau2 = F2_1 - kd2 * s2;
-    store(&a[780], F2_2);
-    store(&a[781], F2_0);
-    store(&a[782], F2_3);
-    store(&a[783], F2_5);
     store(&a[163], tau2);
+    store(&a[164], tau3);
 }
-/// Task 39 `down_1`: 13 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 37 `F_1..3+…`: 22 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[36]);
     let a1_3 = load(&a[104]);
-    let qddr1 = load(&a[229]);
-    let s1 = load(&a[230]);
-    let sin_q2 = load(&a[247]);
-    let X2_20 = load(&a[248]);
-    let F2_2 = load(&a[780]);
-    let F2_0 = load(&a[781]);
-    let F2_3 = load(&a[782]);
-    let F2_5 = load(&a[783]);
-    let F1_2 = 0.13585 * (sin_q2 * F2_3) - (X2_20 * F2_0 + sin_q2 * F2_2)
-        - 0.13585 * (X2_20 * F2_5) + a1_3 * qddr1;
+    let qddr1 = load(&a[228]);
+    let s1 = load(&a[229]);
+    let sin_q2 = load(&a[237]);
+    let X2_20 = load(&a[238]);
+    let X3_20 = load(&a[282]);
+    let X3_00 = load(&a[283]);
+    let n2894 = load(&a[737]);
+    let n2900 = load(&a[740]);
+    let n2902 = load(&a[741]);
+    let n2999 = load(&a[754]);
+    let n3001 = load(&a[755]);
+    let n3003 = load(&a[756]);
+    let n3006 = load(&a[757]);
+    let n3009 = load(&a[758]);
+    let n3013 = load(&a[759]);
+    let n3023 = load(&a[762]);
+    let n3025 = load(&a[763]);
+    let n3027 = load(&a[764]);
+    let n3079 = load(&a[765]);
+    let n3083 = load(&a[766]);
+    let F3_0 = n2894 + (n2900 - n2902);
+    let F2_0 = n2999 + (X3_00 * F3_0 + n3003 + n3006 - n3009 - n3013);
+    let F2_2 = n3001 + (n3023 - X3_20 * F3_0 + n3025 + n3027);
+    let F1_2 = a1_3 * qddr1 + (n3079 - (X2_20 * F2_0 + sin_q2 * F2_2) - n3083);
     let tau1 = F1_2 - kd1 * s1;
     store(&a[162], tau1);
 }
@@ -2507,249 +2616,321 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "ur5",
     preset: "coarse",
-    grain_ops: 57,
+    grain_tasks: 38,
+    op_critical_path: 59,
     dof: 6,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "up_1",
-            cost: 7,
+            name: "X_2..3+v_2..3+w_2..3+…",
+            cost: 55,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_2",
-            cost: 53,
-            preds: &[(0, 2)],
+            name: "qddr_2..4+wd_3..5+X_4..5+…",
+            cost: 31,
+            preds: &[],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_3.1",
-            cost: 53,
-            preds: &[(1, 7)],
+            name: "qdr_2..4+f_2^1,3^1,4+v_3..5+w_3..5+…",
+            cost: 24,
+            preds: &[(1, 2)],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_4.1",
-            cost: 49,
-            preds: &[(1, 1), (2, 8)],
+            name: "X_4",
+            cost: 8,
+            preds: &[],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_1+f_1^1..10",
-            cost: 3,
-            preds: &[(0, 2)],
+            name: "v_3..5+w_3..5+X_5..6+…",
+            cost: 50,
+            preds: &[(0, 8), (1, 2), (2, 3), (3, 1)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_2",
-            cost: 36,
-            preds: &[(1, 12)],
+            name: "wd_2..4+v_3..4+w_3..4",
+            cost: 50,
+            preds: &[(0, 14), (1, 2), (2, 4), (3, 1)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..5",
-            cost: 58,
-            preds: &[(1, 5), (2, 1), (5, 15)],
+            name: "wd_2..4+…",
+            cost: 60,
+            preds: &[(0, 6), (1, 4), (2, 2), (3, 1), (4, 2), (5, 6)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^6..10",
-            cost: 60,
-            preds: &[(1, 10), (2, 1), (5, 20)],
+            name: "f_2^1..9+adot_2^5..7,9..10+…",
+            cost: 102,
+            preds: &[(0, 4), (1, 1), (2, 2), (5, 1), (6, 6)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_3.2",
-            cost: 52,
-            preds: &[(1, 6), (2, 18)],
+            name: "f_2^1..4,7..8+adot_2^1..4,7..8,10+F_2",
+            cost: 102,
+            preds: &[(1, 2), (2, 1), (5, 1), (6, 5), (7, 29)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_3",
-            cost: 48,
-            preds: &[(2, 10), (8, 5)],
+            name: "f_3^1,3..9+…",
+            cost: 44,
+            preds: &[(0, 3), (2, 1), (4, 4), (5, 3)],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..5",
-            cost: 51,
-            preds: &[(8, 6), (9, 14)],
+            name: "f_3^1..9+adot_3^1..4,7+F_3",
+            cost: 101,
+            preds: &[(1, 1), (2, 3), (4, 2), (6, 6), (9, 19)],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^9..10",
-            cost: 28,
-            preds: &[(3, 1), (8, 7), (9, 10)],
+            name: "v_5",
+            cost: 2,
+            preds: &[(2, 1), (4, 2)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^6..8",
+            name: "w_4..6+f_4^1,4..5,5^1,4,6^1+v_5..6+…",
             cost: 58,
-            preds: &[(2, 1), (3, 1), (8, 11), (9, 22)],
+            preds: &[(2, 3), (4, 10), (5, 4), (11, 1)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_4.2",
-            cost: 48,
-            preds: &[(2, 2), (3, 15), (8, 9)],
+            name: "w_3..6+v_4..6+f_4^1,5^1,4+…",
+            cost: 58,
+            preds: &[(0, 2), (1, 1), (2, 2), (3, 1), (4, 10), (5, 3), (11, 1)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_5.1",
-            cost: 53,
-            preds: &[(3, 10), (8, 2), (13, 1)],
+            name: "qddr_5..6+wd_4..6+…",
+            cost: 40,
+            preds: &[(1, 4), (3, 1), (4, 4), (5, 1), (6, 5), (11, 1), (12, 4), (13, 2)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_4",
-            cost: 63,
-            preds: &[(3, 9), (8, 1), (13, 10), (14, 1)],
+            name: "f_4^1..2,4..5,7..10+…",
+            cost: 60,
+            preds: &[(1, 1), (2, 1), (4, 4), (5, 1), (12, 8), (13, 7), (14, 2)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..6",
-            cost: 61,
-            preds: &[(13, 5), (14, 1), (15, 18)],
+            name: "adot_3^1..2,5..6,8..9+f_3^5..7,9..10,4^9+F_3..4",
+            cost: 82,
+            preds: &[(2, 1), (6, 1), (9, 9), (10, 19), (14, 1), (15, 4)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^7..8",
-            cost: 50,
-            preds: &[(3, 1), (13, 13), (15, 27)],
+            name: "adot_3^7..10+…",
+            cost: 38,
+            preds: &[(5, 2), (9, 3), (10, 11), (13, 1), (16, 6)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^9..10",
-            cost: 49,
-            preds: &[(3, 1), (8, 1), (13, 11), (15, 21)],
+            name: "f_4^1..3,5..10+adot_4^7..10+…",
+            cost: 81,
+            preds: &[
+                (1, 1),
+                (2, 2),
+                (4, 1),
+                (6, 2),
+                (12, 8),
+                (13, 6),
+                (14, 3),
+                (15, 12),
+            ],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_5.2",
-            cost: 52,
-            preds: &[(3, 1), (13, 9), (14, 16)],
+            name: "adot_4^2..4,7+F_4+…",
+            cost: 32,
+            preds: &[(2, 1), (5, 1), (12, 4), (15, 7), (18, 5)],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_6.1",
-            cost: 50,
-            preds: &[(14, 7), (19, 2)],
+            name: "f_5^1..2,5,6^1,4+v_6+w_6",
+            cost: 20,
+            preds: &[(4, 6), (12, 6), (13, 6)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_5",
-            cost: 56,
-            preds: &[(14, 9), (19, 10)],
+            name: "f_5^1..2,4..5,7..10,6^1,3..9+F_5..6+…",
+            cost: 82,
+            preds: &[(4, 4), (12, 13), (13, 7), (14, 2), (20, 4)],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..6",
-            cost: 62,
-            preds: &[(19, 6), (21, 18)],
+            name: "f_6^1,3,7..10+…",
+            cost: 63,
+            preds: &[(12, 10), (13, 1), (20, 6)],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^7..8",
-            cost: 50,
-            preds: &[(13, 1), (19, 14), (21, 22)],
+            name: "wd_5..6+f_5^4,6^1,4..5,8..10+…",
+            cost: 39,
+            preds: &[(4, 3), (12, 5), (13, 1), (14, 10), (22, 5)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^9..10",
-            cost: 33,
-            preds: &[(19, 10), (21, 15)],
+            name: "f_5^1..2,4..9+adot_5^4..7,9..10+F_5+…",
+            cost: 61,
+            preds: &[
+                (4, 1),
+                (11, 1),
+                (12, 4),
+                (13, 3),
+                (14, 4),
+                (20, 4),
+                (21, 7),
+                (23, 3),
+            ],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_6.2",
-            cost: 49,
-            preds: &[(14, 1), (19, 10), (20, 13)],
+            name: "f_5^1..10+F_5",
+            cost: 61,
+            preds: &[(4, 1), (12, 3), (13, 6), (14, 5), (20, 4), (21, 9), (23, 2)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_6",
-            cost: 60,
-            preds: &[(19, 1), (20, 10), (25, 9)],
+            name: "adot_5^1..10+…",
+            cost: 81,
+            preds: &[(4, 1), (12, 4), (13, 2), (14, 1), (21, 4), (24, 14), (25, 16)],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..6",
-            cost: 62,
-            preds: &[(25, 6), (26, 18)],
+            name: "f_6^1..2,4,6..10+F_5..6+…",
+            cost: 61,
+            preds: &[(4, 2), (12, 2), (14, 2), (21, 8), (22, 7), (23, 8)],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^7..8",
-            cost: 54,
-            preds: &[(20, 1), (25, 12), (26, 27)],
+            name: "f_4^8..9+F_3..5+…",
+            cost: 29,
+            preds: &[
+                (1, 1),
+                (3, 1),
+                (12, 1),
+                (13, 1),
+                (15, 5),
+                (18, 4),
+                (21, 1),
+                (25, 3),
+                (27, 1),
+            ],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^9..10",
-            cost: 48,
-            preds: &[(19, 1), (25, 15), (26, 19)],
+            name: "adot_4^1..2,5..6,8..10",
+            cost: 54,
+            preds: &[(2, 1), (12, 2), (15, 8), (16, 1), (18, 13), (19, 2), (28, 2)],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_6",
-            cost: 77,
-            preds: &[(20, 1), (26, 4), (27, 13), (28, 9), (29, 10)],
+            name: "f_6^1..2,4..5,7..9+adot_6^1..6+F_5..6+…",
+            cost: 61,
+            preds: &[(4, 2), (12, 7), (14, 1), (20, 2), (21, 6), (22, 12), (23, 6)],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_5.1",
-            cost: 50,
-            preds: &[(14, 1), (20, 2), (21, 2), (22, 12), (30, 6)],
+            name: "F_4..6+…",
+            cost: 27,
+            preds: &[
+                (1, 1),
+                (4, 1),
+                (12, 1),
+                (14, 1),
+                (24, 4),
+                (25, 3),
+                (27, 6),
+                (30, 2),
+            ],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_5.2",
-            cost: 49,
-            preds: &[(21, 4), (22, 1), (23, 9), (24, 5), (30, 1), (31, 7)],
+            name: "F_2..4+…",
+            cost: 32,
+            preds: &[
+                (1, 1),
+                (2, 1),
+                (4, 1),
+                (10, 1),
+                (15, 3),
+                (16, 1),
+                (18, 6),
+                (28, 1),
+                (31, 4),
+            ],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_4.1",
-            cost: 51,
-            preds: &[(3, 1), (14, 2), (15, 4), (16, 11), (32, 6)],
+            name: "F_2..5+…",
+            cost: 32,
+            preds: &[
+                (0, 2),
+                (1, 1),
+                (3, 1),
+                (4, 1),
+                (15, 4),
+                (16, 2),
+                (18, 3),
+                (19, 1),
+                (24, 1),
+                (25, 3),
+                (27, 1),
+                (28, 1),
+                (30, 1),
+                (31, 3),
+            ],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_4.2",
-            cost: 50,
-            preds: &[(15, 4), (16, 1), (17, 8), (18, 8), (32, 1), (33, 8)],
+            name: "adot_6^1..2,4,6..10+…",
+            cost: 78,
+            preds: &[
+                (4, 3),
+                (12, 2),
+                (13, 1),
+                (20, 4),
+                (21, 7),
+                (22, 4),
+                (23, 4),
+                (27, 9),
+                (30, 9),
+            ],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_3.1",
-            cost: 49,
-            preds: &[(2, 1), (3, 2), (9, 3), (10, 11), (34, 6)],
+            name: "F_1..4",
+            cost: 32,
+            preds: &[
+                (0, 4),
+                (1, 1),
+                (3, 1),
+                (7, 1),
+                (8, 2),
+                (10, 1),
+                (16, 1),
+                (18, 4),
+                (28, 2),
+                (31, 1),
+            ],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_3.2",
-            cost: 48,
-            preds: &[(9, 5), (11, 4), (12, 11), (34, 1), (35, 6)],
+            name: "F_2..3+tau_2..3+…",
+            cost: 22,
+            preds: &[(2, 1), (7, 3), (8, 3), (16, 1), (28, 1), (32, 1), (35, 3)],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_2.1",
-            cost: 46,
-            preds: &[(2, 2), (5, 1), (6, 9), (36, 6)],
+            name: "F_1..3+…",
+            cost: 22,
+            preds: &[(0, 6), (8, 2), (16, 1), (32, 2), (33, 3), (35, 6)],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_2.2",
-            cost: 46,
-            preds: &[(1, 1), (5, 4), (6, 4), (7, 10), (37, 7)],
-            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_1",
-            cost: 13,
-            preds: &[(0, 2), (1, 2), (38, 4)],
-            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[

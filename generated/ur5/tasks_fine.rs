@@ -4,146 +4,256 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 871;
-/// Task 0 `up_1+up_2.1`: 34 operations (estimate).
+pub const ARENA_LEN: usize = 813;
+/// Task 0 `qdr_1+qddr_1+s_1+adot_1^3`: 10 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
-    let q2 = load(&a[1]);
     let qd1 = load(&a[6]);
-    let qd2 = load(&a[7]);
     let q_d1 = load(&a[12]);
-    let q_d2 = load(&a[13]);
     let qd_d1 = load(&a[18]);
-    let qd_d2 = load(&a[19]);
     let qdd_d1 = load(&a[24]);
-    let qdd_d2 = load(&a[25]);
     let lambda1 = load(&a[30]);
-    let lambda2 = load(&a[31]);
+    let p1_3 = load(&a[44]);
     let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
     let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
     let s1 = qd1 - qdr1;
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    let qdr2 = qd_d2 - qdr2_t1;
-    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
-    let qddr2 = qdd_d2 - qddr2_t1;
-    let s2 = qd2 - qdr2;
-    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
-    let sin_q2 = sincos_q2.0;
-    let X2_20 = sincos_q2.1;
-    let v2_t1 = qd1 * X2_20;
-    let v2_0 = -v2_t1;
-    let v2_t2 = qd1 * sin_q2;
-    let v2_2 = -v2_t2;
+    let adot1_3 = -(p1_3 * (qddr1 * s1));
     store(&a[228], qdr1);
     store(&a[229], qddr1);
     store(&a[230], s1);
-    store(&a[231], qdr2_t1);
-    store(&a[232], qdr2);
-    store(&a[233], qddr2_t1);
-    store(&a[234], qddr2);
-    store(&a[235], s2);
-    store(&a[248], sin_q2);
-    store(&a[249], X2_20);
-    store(&a[250], v2_t1);
-    store(&a[251], v2_0);
-    store(&a[252], v2_t2);
-    store(&a[253], v2_2);
-}
-/// Task 1 `fshared_1+f_1^1..10`: 3 operations (estimate).
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
-    let p1_3 = load(&a[44]);
-    let qddr1 = load(&a[229]);
-    let s1 = load(&a[230]);
-    let adot1_3 = -(p1_3 * (qddr1 * s1));
     store(&a[170], adot1_3);
 }
-/// Task 2 `up_2.2`: 26 operations (estimate).
+/// Task 1 `X_2+v_2+wd_2`: 10 operations (estimate).
+pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let qd1 = load(&a[6]);
+    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
+    let X2_20 = sincos_q2.1;
+    let v2_t1 = qd1 * X2_20;
+    let n268 = 9.81 * X2_20;
+    store(&a[241], X2_20);
+    store(&a[242], v2_t1);
+    store(&a[248], n268);
+}
+/// Task 2 `X_3+v_3.1`: 10 operations (estimate).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    let q3 = load(&a[2]);
+    let qd2 = load(&a[7]);
+    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
+    let X3_20 = sincos_q3.0;
+    let n600 = 0.425 * (qd2 * X3_20);
+    store(&a[298], X3_20);
+    store(&a[309], n600);
+}
+/// Task 3 `X_3+v_3.2`: 10 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    let q3 = load(&a[2]);
+    let qd2 = load(&a[7]);
+    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
+    let X3_00 = sincos_q3.1;
+    let n580 = 0.425 * (qd2 * X3_00);
+    store(&a[299], X3_00);
+    store(&a[306], n580);
+}
+/// Task 4 `X_2+v_2..3+w_2..3`: 19 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let qd1 = load(&a[6]);
     let qdr1 = load(&a[228]);
-    let qddr1 = load(&a[229]);
-    let qdr2 = load(&a[232]);
-    let sin_q2 = load(&a[248]);
-    let X2_20 = load(&a[249]);
-    let v2_t1 = load(&a[250]);
-    let v2_t2 = load(&a[252]);
-    let v2_3 = 0.13585 * v2_t2;
-    let v2_5 = -0.13585 * v2_t1;
+    let X2_20 = load(&a[241]);
+    let v2_t1 = load(&a[242]);
+    let X3_20 = load(&a[298]);
+    let X3_00 = load(&a[299]);
+    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
+    let sin_q2 = sincos_q2.0;
+    let v2_t2 = qd1 * sin_q2;
     let w2_t1 = qdr1 * X2_20;
     let w2_t2 = qdr1 * sin_q2;
-    let w2_3 = 0.13585 * w2_t2;
-    let wd2_t1 = qdr2 * v2_t2;
+    let v3_t1 = v2_t1 * X3_00;
+    let v3_t2 = v2_t2 * X3_20;
+    let v3_t3 = v2_t1 * X3_20;
+    let v3_t4 = v2_t2 * X3_00;
+    let w3_t1 = w2_t1 * X3_00;
+    let w3_t2 = w2_t2 * X3_20;
+    let w3_t3 = w2_t1 * X3_20;
+    let w3_t4 = w2_t2 * X3_00;
+    store(&a[240], sin_q2);
+    store(&a[243], v2_t2);
+    store(&a[244], w2_t1);
+    store(&a[245], w2_t2);
+    store(&a[300], v3_t1);
+    store(&a[301], v3_t2);
+    store(&a[303], v3_t3);
+    store(&a[304], v3_t4);
+    store(&a[312], w3_t1);
+    store(&a[313], w3_t2);
+    store(&a[315], w3_t3);
+    store(&a[316], w3_t4);
+}
+/// Task 5 `X_4.1`: 8 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    let q4 = load(&a[3]);
+    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let sin_q4 = sincos_q4.0;
+    store(&a[386], sin_q4);
+}
+/// Task 6 `X_4.2`: 8 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    let q4 = load(&a[3]);
+    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let X4_20 = sincos_q4.1;
+    store(&a[387], X4_20);
+}
+/// Task 7 `X_5.1`: 8 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_01 = sincos_q5.0;
+    store(&a[493], X5_01);
+}
+/// Task 8 `qdr_2..4+wd_2+v_3..4+w_3..5+…`: 19 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let q3 = load(&a[2]);
+    let q4 = load(&a[3]);
+    let qd2 = load(&a[7]);
+    let qd3 = load(&a[8]);
+    let qd4 = load(&a[9]);
+    let q_d2 = load(&a[13]);
+    let q_d3 = load(&a[14]);
+    let q_d4 = load(&a[15]);
+    let qd_d2 = load(&a[19]);
+    let qd_d3 = load(&a[20]);
+    let qd_d4 = load(&a[21]);
+    let lambda2 = load(&a[31]);
+    let lambda3 = load(&a[32]);
+    let lambda4 = load(&a[33]);
+    let v2_t1 = load(&a[242]);
+    let X5_01 = load(&a[493]);
+    let qdr2_t1 = lambda2 * (q2 - q_d2);
+    let qdr2 = qd_d2 - qdr2_t1;
+    let s2 = qd2 - qdr2;
+    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
+    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
     let wd2_t2 = qdr2 * v2_t1;
+    let n261 = 0.13585 * wd2_t2;
+    let v3_1 = qd2 + qd3;
+    let w3_1 = qdr2 + qdr3;
+    let e3_1 = v3_1 - w3_1;
+    let v4_1 = qd4 + v3_1;
+    let w4_1 = qdr4 + w3_1;
+    let f4_1_t2 = 0.5 * v4_1;
+    let n1610 = w4_1 * X5_01;
+    store(&a[231], qdr2_t1);
+    store(&a[232], qdr2);
+    store(&a[234], s2);
+    store(&a[235], qdr3);
+    store(&a[236], qdr4);
+    store(&a[246], wd2_t2);
+    store(&a[247], n261);
+    store(&a[311], v3_1);
+    store(&a[321], w3_1);
+    store(&a[333], e3_1);
+    store(&a[394], v4_1);
+    store(&a[405], w4_1);
+    store(&a[423], f4_1_t2);
+    store(&a[505], n1610);
+}
+/// Task 9 `qddr_2..4+wd_3..5+…`: 17 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[7]);
+    let qd3 = load(&a[8]);
+    let qd4 = load(&a[9]);
+    let qd_d2 = load(&a[19]);
+    let qd_d3 = load(&a[20]);
+    let qd_d4 = load(&a[21]);
+    let qdd_d2 = load(&a[25]);
+    let qdd_d3 = load(&a[26]);
+    let qdd_d4 = load(&a[27]);
+    let lambda2 = load(&a[31]);
+    let lambda3 = load(&a[32]);
+    let lambda4 = load(&a[33]);
+    let X3_20 = load(&a[298]);
+    let X3_00 = load(&a[299]);
+    let X5_01 = load(&a[493]);
+    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
+    let qddr2 = qdd_d2 - qddr2_t1;
+    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
+    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
+    let n450 = qddr2_t1 - qdd_d2;
+    let n681 = 0.425 * (qddr2 * X3_00);
+    let n694 = 0.425 * (qddr2 * X3_20);
+    let wd3_1 = qddr2 + qddr3;
+    let wd4_1 = qddr4 + wd3_1;
+    let n1647 = wd4_1 * X5_01;
+    store(&a[233], qddr2);
+    store(&a[289], n450);
+    store(&a[324], n681);
+    store(&a[326], n694);
+    store(&a[327], wd3_1);
+    store(&a[412], wd4_1);
+    store(&a[518], n1647);
+}
+/// Task 10 `wd_2..3+w_3+…`: 22 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let qddr1 = load(&a[229]);
+    let qdr2 = load(&a[232]);
+    let sin_q2 = load(&a[240]);
+    let X2_20 = load(&a[241]);
+    let v2_t1 = load(&a[242]);
+    let v2_t2 = load(&a[243]);
+    let w2_t1 = load(&a[244]);
+    let wd2_t2 = load(&a[246]);
+    let n261 = load(&a[247]);
+    let n268 = load(&a[248]);
+    let X3_20 = load(&a[298]);
+    let X3_00 = load(&a[299]);
+    let w3_t3 = load(&a[315]);
+    let w3_t4 = load(&a[316]);
+    let wd2_t1 = qdr2 * v2_t2;
     let wd2_t3 = qddr1 * X2_20;
     let wd2_t4 = qddr1 * sin_q2;
     let wd2_0 = wd2_t1 - wd2_t3;
-    let wd2_3 = 0.13585 * wd2_t2 + (0.13585 * wd2_t4 - 9.81 * X2_20);
+    let wd2_t5 = wd2_t2 + wd2_t4;
+    let wd2_3 = n261 + (0.13585 * wd2_t4 - n268);
     let wd2_5 = 0.13585 * wd2_t1 + (-0.13585 * wd2_t3 - 9.81 * sin_q2);
+    let v3_4 = 0.425 * v2_t1;
+    let w3_3 = 0.425 * (qdr2 * X3_00)
+        + (0.016149999999999998 * w3_t4 + 0.016149999999999998 * w3_t3);
+    let w3_4 = 0.425 * w2_t1;
+    let wd3_t3 = wd2_t5 * X3_20;
+    store(&a[249], wd2_0);
+    store(&a[250], wd2_t5);
+    store(&a[251], wd2_3);
+    store(&a[252], wd2_5);
+    store(&a[308], v3_4);
+    store(&a[318], w3_3);
+    store(&a[319], w3_4);
+    store(&a[323], wd3_t3);
+}
+/// Task 11 `e_2+f_2^1..6,8..9+…`: 46 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[7]);
+    let qd_d2 = load(&a[19]);
+    let a2_4 = load(&a[115]);
+    let qdr2_t1 = load(&a[231]);
+    let qdr2 = load(&a[232]);
+    let qddr2 = load(&a[233]);
+    let v2_t1 = load(&a[242]);
+    let v2_t2 = load(&a[243]);
+    let w2_t1 = load(&a[244]);
+    let w2_t2 = load(&a[245]);
+    let wd2_0 = load(&a[249]);
+    let wd2_3 = load(&a[251]);
+    let v2_0 = -v2_t1;
+    let v2_2 = -v2_t2;
+    let v2_3 = 0.13585 * v2_t2;
+    let v2_5 = -0.13585 * v2_t1;
+    let w2_3 = 0.13585 * w2_t2;
     let e2_0 = w2_t1 - v2_t1;
     let e2_2 = w2_t2 - v2_t2;
     let e2_3 = v2_3 - w2_3;
     let e2_5 = 0.13585 * w2_t1 - 0.13585 * v2_t1;
-    store(&a[254], v2_3);
-    store(&a[255], v2_5);
-    store(&a[256], w2_t1);
-    store(&a[257], w2_t2);
-    store(&a[258], wd2_t2);
-    store(&a[259], wd2_t4);
-    store(&a[260], wd2_0);
-    store(&a[262], wd2_3);
-    store(&a[263], wd2_5);
-    store(&a[264], e2_0);
-    store(&a[265], e2_2);
-    store(&a[266], e2_3);
-    store(&a[267], e2_5);
-}
-/// Task 3 `up_3.1`: 27 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let qd3 = load(&a[8]);
-    let q_d3 = load(&a[14]);
-    let qd_d3 = load(&a[20]);
-    let qdd_d3 = load(&a[26]);
-    let lambda3 = load(&a[32]);
-    let v2_t1 = load(&a[250]);
-    let v2_t2 = load(&a[252]);
-    let wd2_t2 = load(&a[258]);
-    let wd2_t4 = load(&a[259]);
-    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
-    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
-    let wd2_t5 = wd2_t2 + wd2_t4;
-    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
-    let X3_20 = sincos_q3.0;
-    let X3_00 = sincos_q3.1;
-    let v3_t1 = v2_t1 * X3_00;
-    let v3_t2 = v2_t2 * X3_20;
-    let v3_0 = v3_t2 - v3_t1;
-    let v3_t3 = v2_t1 * X3_20;
-    store(&a[236], qdr3);
-    store(&a[237], qddr3);
-    store(&a[261], wd2_t5);
-    store(&a[318], X3_20);
-    store(&a[319], X3_00);
-    store(&a[320], v3_t1);
-    store(&a[321], v3_t2);
-    store(&a[322], v3_0);
-    store(&a[323], v3_t3);
-}
-/// Task 4 `fshared_2`: 36 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[7]);
-    let qd_d2 = load(&a[19]);
-    let qdr2_t1 = load(&a[231]);
-    let qdr2 = load(&a[232]);
-    let qddr2 = load(&a[234]);
-    let s2 = load(&a[235]);
-    let v2_0 = load(&a[251]);
-    let v2_2 = load(&a[253]);
-    let v2_3 = load(&a[254]);
-    let v2_5 = load(&a[255]);
-    let w2_t1 = load(&a[256]);
-    let w2_t2 = load(&a[257]);
-    let wd2_3 = load(&a[262]);
-    let wd2_5 = load(&a[263]);
     let f2_1_t1 = 0.5 * v2_0;
     let f2_1_t2 = 0.5 * qd2;
     let f2_1_t3 = 0.5 * v2_2;
@@ -154,2889 +264,2690 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let f2_1_t8 = qdr2 * f2_1_t3;
     let f2_1_t9 = w2_t2 * f2_1_t1;
     let f2_1_t10 = w2_t1 * f2_1_t3;
+    let f2_1_t13 = qdr2 * f2_1_t5;
+    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
+    let f2_2_0 = f2_1_t7 - f2_1_t8;
+    let f2_3_0 = f2_1_t8 - f2_1_t7;
+    let f2_4_t4 = 2.0 * f2_1_t10;
+    let f2_4_0 = qddr2 + f2_4_t4;
+    let f2_4_1 = wd2_0 + 2.0 * f2_1_t8;
+    let f2_5_t1 = f2_1_t3 * f2_1_t6;
+    let f2_5_2 = wd2_0 + (f2_5_t1 + (f2_1_t8 + 2.0 * f2_1_t7));
+    let f2_6_2 = qddr2 - 2.0 * f2_1_t9;
+    let f2_8_2 = f2_1_t5 * f2_1_t6 - f2_1_t13 - wd2_3;
+    let f2_8_5 = wd2_0 + (f2_1_t8 - f2_5_t1);
+    let n501 = e2_2 * f2_8_2;
+    let f2_9_1 = wd2_3 + 2.0 * f2_1_t13;
+    let n2943 = a2_4 * f2_4_0;
+    store(&a[253], e2_0);
+    store(&a[254], e2_2);
+    store(&a[255], e2_3);
+    store(&a[256], e2_5);
+    store(&a[257], f2_1_t1);
+    store(&a[258], f2_1_t2);
+    store(&a[259], f2_1_t3);
+    store(&a[260], f2_1_t4);
+    store(&a[261], f2_1_t5);
+    store(&a[262], f2_1_t6);
+    store(&a[263], f2_1_t9);
+    store(&a[264], f2_1_t10);
+    store(&a[267], f2_1_0);
+    store(&a[268], f2_2_0);
+    store(&a[270], f2_3_0);
+    store(&a[276], f2_4_t4);
+    store(&a[277], f2_4_0);
+    store(&a[278], f2_4_1);
+    store(&a[281], f2_5_2);
+    store(&a[285], f2_6_2);
+    store(&a[292], f2_8_2);
+    store(&a[294], f2_8_5);
+    store(&a[295], n501);
+    store(&a[297], f2_9_1);
+    store(&a[794], n2943);
+}
+/// Task 12 `f_2^1..9+…`: 44 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    let a2_4 = load(&a[115]);
+    let a2_5 = load(&a[116]);
+    let qdr2 = load(&a[232]);
+    let s2 = load(&a[234]);
+    let w2_t1 = load(&a[244]);
+    let w2_t2 = load(&a[245]);
+    let wd2_t5 = load(&a[250]);
+    let e2_2 = load(&a[254]);
+    let f2_1_t1 = load(&a[257]);
+    let f2_1_t2 = load(&a[258]);
+    let f2_1_t3 = load(&a[259]);
+    let f2_1_t4 = load(&a[260]);
+    let f2_1_t5 = load(&a[261]);
+    let f2_1_t6 = load(&a[262]);
+    let f2_4_1 = load(&a[278]);
     let f2_1_t11 = f2_1_t1 * f2_1_t6;
     let f2_1_t12 = w2_t1 * f2_1_t2;
-    let f2_1_t13 = qdr2 * f2_1_t5;
     let f2_1_t14 = w2_t1 * f2_1_t1;
     let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    let f2_3_1 = f2_1_t9 + f2_1_t10;
-    let adot2_1_t1 = s2 * f2_3_1;
+    let f2_1_2 = f2_1_t11 + f2_1_t12;
     let f2_2_t1 = qdr2 * f2_1_t1;
+    let f2_2_2 = f2_2_t1 - f2_1_t12;
+    let f2_3_2 = f2_1_t11 - f2_1_t12 - wd2_t5;
     let f2_4_t1 = qdr2 * f2_1_t2;
     let f2_4_t2 = f2_1_t2 * f2_1_t6;
     let f2_4_t3 = 2.0 * f2_1_t14;
-    let f2_4_t4 = 2.0 * f2_1_t10;
-    let f2_5_t1 = f2_1_t3 * f2_1_t6;
+    let n369 = -2.0 * f2_1_t14 - f2_4_t1;
+    let n376 = s2 * f2_4_1;
     let f2_5_t2 = 2.0 * (w2_t2 * f2_1_t3);
-    let f2_6_2 = qddr2 - 2.0 * f2_1_t9;
+    let f2_5_1 = f2_4_t3 - f2_5_t2;
+    let f2_5_0 = f2_2_t1 + (f2_1_t11 - 2.0 * f2_1_t12) - wd2_t5;
+    let n397 = s2 * f2_5_1;
+    let f2_6_0 = f2_5_t2 + 2.0 * f2_4_t1;
+    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
+    let n414 = s2 * f2_6_1;
+    let f2_7_3 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
     let f2_7_t1 = 2.0 * (w2_t2 * f2_1_t4);
     let f2_7_t2 = 2.0 * (w2_t1 * f2_1_t5);
     let f2_7_2 = f2_7_t2 - f2_7_t1;
-    let f2_10_5 = wd2_5 + 2.0 * f2_1_t15;
-    let f2_9_1 = wd2_3 + 2.0 * f2_1_t13;
-    store(&a[268], f2_1_t4);
-    store(&a[269], f2_1_t5);
-    store(&a[270], f2_1_t6);
-    store(&a[271], f2_1_t7);
-    store(&a[272], f2_1_t8);
-    store(&a[273], f2_1_t9);
-    store(&a[274], f2_1_t10);
-    store(&a[275], f2_1_t11);
-    store(&a[276], f2_1_t12);
-    store(&a[277], f2_1_t13);
-    store(&a[278], f2_1_t14);
-    store(&a[279], f2_1_t15);
-    store(&a[280], f2_3_1);
-    store(&a[283], adot2_1_t1);
-    store(&a[284], f2_2_t1);
-    store(&a[290], f2_4_t1);
-    store(&a[291], f2_4_t2);
-    store(&a[292], f2_4_t3);
-    store(&a[294], f2_4_t4);
-    store(&a[297], f2_5_t1);
-    store(&a[298], f2_5_t2);
-    store(&a[304], f2_6_2);
-    store(&a[306], f2_7_t1);
-    store(&a[307], f2_7_t2);
-    store(&a[308], f2_7_2);
-    store(&a[309], f2_10_5);
-    store(&a[317], f2_9_1);
+    let n458 = e2_2 * f2_7_2;
+    let n490 = f2_1_t15 - qdr2 * f2_1_t4;
+    let f2_8_3 = wd2_t5 + (f2_2_t1 - f2_1_t11);
+    let f2_9_0 = f2_7_t1 - f2_7_t2;
+    let n2979 = a2_4 * f2_4_1 + a2_5 * f2_5_1;
+    store(&a[265], f2_1_t15);
+    store(&a[266], f2_1_2);
+    store(&a[269], f2_2_2);
+    store(&a[271], f2_3_2);
+    store(&a[272], f2_4_t1);
+    store(&a[273], f2_4_t2);
+    store(&a[274], f2_4_t3);
+    store(&a[275], n369);
+    store(&a[279], n376);
+    store(&a[280], f2_5_0);
+    store(&a[282], n397);
+    store(&a[283], f2_6_0);
+    store(&a[284], f2_6_1);
+    store(&a[286], n414);
+    store(&a[287], f2_7_3);
+    store(&a[288], f2_7_2);
+    store(&a[290], n458);
+    store(&a[291], n490);
+    store(&a[293], f2_8_3);
+    store(&a[296], f2_9_0);
+    store(&a[797], n2979);
 }
-/// Task 5 `f_2^1..3`: 29 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_1 = load(&a[52]);
-    let p2_2 = load(&a[53]);
-    let p2_3 = load(&a[54]);
-    let qddr2 = load(&a[234]);
-    let s2 = load(&a[235]);
-    let wd2_0 = load(&a[260]);
-    let wd2_t5 = load(&a[261]);
-    let e2_0 = load(&a[264]);
-    let e2_2 = load(&a[265]);
-    let f2_1_t7 = load(&a[271]);
-    let f2_1_t8 = load(&a[272]);
-    let f2_1_t9 = load(&a[273]);
-    let f2_1_t10 = load(&a[274]);
-    let f2_1_t11 = load(&a[275]);
-    let f2_1_t12 = load(&a[276]);
-    let adot2_1_t1 = load(&a[283]);
-    let f2_2_t1 = load(&a[284]);
-    let f2_1_2 = f2_1_t11 + f2_1_t12;
-    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 - adot2_1_t1 + e2_2 * f2_1_2));
-    let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let f2_2_2 = f2_2_t1 - f2_1_t12;
-    let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
-    let adot2_2 = -(p2_2 * (e2_0 * f2_2_0 + s2 * f2_2_1 + e2_2 * f2_2_2));
-    let f2_3_0 = f2_1_t8 - f2_1_t7;
-    let f2_3_2 = f2_1_t11 - f2_1_t12 - wd2_t5;
-    let adot2_3 = -(p2_3 * (adot2_1_t1 + e2_0 * f2_3_0 + e2_2 * f2_3_2));
-    store(&a[281], f2_1_2);
-    store(&a[282], f2_1_0);
-    store(&a[285], f2_2_0);
-    store(&a[286], f2_2_2);
-    store(&a[287], f2_2_1);
-    store(&a[288], f2_3_0);
-    store(&a[289], f2_3_2);
-    store(&a[178], adot2_1);
-    store(&a[179], adot2_2);
-    store(&a[180], adot2_3);
-}
-/// Task 6 `f_2^4..6`: 40 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 13 `adot_2^4..6+F_2+…`: 42 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let p2_4 = load(&a[55]);
     let p2_5 = load(&a[56]);
     let p2_6 = load(&a[57]);
-    let qddr2 = load(&a[234]);
-    let s2 = load(&a[235]);
-    let wd2_0 = load(&a[260]);
-    let wd2_t5 = load(&a[261]);
-    let e2_0 = load(&a[264]);
-    let e2_2 = load(&a[265]);
-    let f2_1_t7 = load(&a[271]);
-    let f2_1_t8 = load(&a[272]);
-    let f2_1_t11 = load(&a[275]);
-    let f2_1_t12 = load(&a[276]);
-    let f2_1_t14 = load(&a[278]);
-    let f2_2_t1 = load(&a[284]);
-    let f2_4_t1 = load(&a[290]);
-    let f2_4_t2 = load(&a[291]);
-    let f2_4_t3 = load(&a[292]);
-    let f2_4_t4 = load(&a[294]);
-    let f2_5_t1 = load(&a[297]);
-    let f2_5_t2 = load(&a[298]);
-    let f2_6_2 = load(&a[304]);
-    let f2_4_2 = f2_4_t2 + (-2.0 * f2_1_t14 - f2_4_t1);
-    let f2_4_0 = qddr2 + f2_4_t4;
-    let f2_4_1 = wd2_0 + 2.0 * f2_1_t8;
-    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + s2 * f2_4_1 + e2_2 * f2_4_2));
-    let f2_5_1 = f2_4_t3 - f2_5_t2;
-    let f2_5_0 = f2_2_t1 + (f2_1_t11 - 2.0 * f2_1_t12) - wd2_t5;
-    let f2_5_2 = wd2_0 + (f2_5_t1 + (f2_1_t8 + 2.0 * f2_1_t7));
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + s2 * f2_5_1 + e2_2 * f2_5_2));
-    let f2_6_0 = f2_5_t2 + 2.0 * f2_4_t1;
-    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
-    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + s2 * f2_6_1 + e2_2 * f2_6_2));
-    store(&a[293], f2_4_2);
-    store(&a[295], f2_4_0);
-    store(&a[296], f2_4_1);
-    store(&a[299], f2_5_1);
-    store(&a[300], f2_5_0);
-    store(&a[301], f2_5_2);
-    store(&a[302], f2_6_0);
-    store(&a[303], f2_6_1);
+    let a2_1 = load(&a[112]);
+    let a2_2 = load(&a[113]);
+    let a2_3 = load(&a[114]);
+    let a2_4 = load(&a[115]);
+    let a2_5 = load(&a[116]);
+    let a2_6 = load(&a[117]);
+    let a2_7 = load(&a[118]);
+    let a2_8 = load(&a[119]);
+    let a2_9 = load(&a[120]);
+    let a2_10 = load(&a[121]);
+    let e2_0 = load(&a[253]);
+    let e2_2 = load(&a[254]);
+    let f2_1_2 = load(&a[266]);
+    let f2_2_2 = load(&a[269]);
+    let f2_3_2 = load(&a[271]);
+    let f2_4_t2 = load(&a[273]);
+    let n369 = load(&a[275]);
+    let f2_4_0 = load(&a[277]);
+    let n376 = load(&a[279]);
+    let f2_5_0 = load(&a[280]);
+    let f2_5_2 = load(&a[281]);
+    let n397 = load(&a[282]);
+    let f2_6_0 = load(&a[283]);
+    let f2_6_2 = load(&a[285]);
+    let n414 = load(&a[286]);
+    let f2_7_3 = load(&a[287]);
+    let f2_7_2 = load(&a[288]);
+    let f2_8_2 = load(&a[292]);
+    let f2_8_3 = load(&a[293]);
+    let f2_9_1 = load(&a[297]);
+    let f2_4_2 = f2_4_t2 + n369;
+    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + n376 + e2_2 * f2_4_2));
+    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + n397 + e2_2 * f2_5_2));
+    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + n414 + e2_2 * f2_6_2));
+    let n2965 = a2_9 * f2_9_1;
+    let n2996 = a2_7 * f2_7_3 + a2_8 * f2_8_3 + (a2_9 * f2_6_2 + a2_10 * f2_9_1);
+    let n3001 = a2_3 * f2_3_2 + (a2_1 * f2_1_2 + a2_2 * f2_2_2)
+        + (a2_4 * f2_4_2 + a2_5 * f2_5_2)
+        + (a2_8 * f2_8_2 + (a2_6 * f2_6_2 + a2_7 * f2_7_2));
+    store(&a[795], n2965);
+    store(&a[800], n2996);
+    store(&a[803], n3001);
     store(&a[181], adot2_4);
     store(&a[182], adot2_5);
     store(&a[183], adot2_6);
 }
-/// Task 7 `f_2^7..8`: 32 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = load(&a[25]);
+/// Task 14 `f_2^7..9+adot_2^7..10+F_2`: 51 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let p2_7 = load(&a[58]);
     let p2_8 = load(&a[59]);
-    let qdr2 = load(&a[232]);
-    let qddr2_t1 = load(&a[233]);
-    let s2 = load(&a[235]);
-    let wd2_0 = load(&a[260]);
-    let wd2_t5 = load(&a[261]);
-    let wd2_3 = load(&a[262]);
-    let wd2_5 = load(&a[263]);
-    let e2_0 = load(&a[264]);
-    let e2_2 = load(&a[265]);
-    let e2_3 = load(&a[266]);
-    let e2_5 = load(&a[267]);
-    let f2_1_t4 = load(&a[268]);
-    let f2_1_t5 = load(&a[269]);
-    let f2_1_t6 = load(&a[270]);
-    let f2_1_t8 = load(&a[272]);
-    let f2_1_t11 = load(&a[275]);
-    let f2_1_t13 = load(&a[277]);
-    let f2_1_t15 = load(&a[279]);
-    let f2_2_t1 = load(&a[284]);
-    let f2_4_t1 = load(&a[290]);
-    let f2_4_t2 = load(&a[291]);
-    let f2_4_t4 = load(&a[294]);
-    let f2_5_t1 = load(&a[297]);
-    let f2_5_t2 = load(&a[298]);
-    let f2_7_2 = load(&a[308]);
-    let f2_10_5 = load(&a[309]);
-    let f2_7_3 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
-    let f2_7_5 = qddr2_t1 - qdd_d2 - f2_4_t4;
-    let adot2_7 = -(p2_7
-        * (e2_2 * f2_7_2 - s2 * f2_10_5 + e2_3 * f2_7_3 + e2_5 * f2_7_5));
-    let f2_8_0 = wd2_5 + (f2_1_t15 - qdr2 * f2_1_t4);
-    let f2_8_2 = f2_1_t5 * f2_1_t6 - f2_1_t13 - wd2_3;
-    let f2_8_3 = wd2_t5 + (f2_2_t1 - f2_1_t11);
-    let f2_8_5 = wd2_0 + (f2_1_t8 - f2_5_t1);
-    let adot2_8 = -(p2_8
-        * (e2_0 * f2_8_0 + e2_2 * f2_8_2 + e2_3 * f2_8_3 + e2_5 * f2_8_5));
-    store(&a[305], f2_7_3);
-    store(&a[310], f2_7_5);
-    store(&a[311], f2_8_0);
-    store(&a[312], f2_8_2);
-    store(&a[313], f2_8_3);
-    store(&a[314], f2_8_5);
-    store(&a[184], adot2_7);
-    store(&a[185], adot2_8);
-}
-/// Task 8 `f_2^9..10`: 17 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let p2_9 = load(&a[60]);
     let p2_10 = load(&a[61]);
-    let s2 = load(&a[235]);
-    let e2_0 = load(&a[264]);
-    let e2_3 = load(&a[266]);
-    let e2_5 = load(&a[267]);
-    let f2_4_t1 = load(&a[290]);
-    let f2_4_t2 = load(&a[291]);
-    let f2_4_t3 = load(&a[292]);
-    let f2_6_2 = load(&a[304]);
-    let f2_7_t1 = load(&a[306]);
-    let f2_7_t2 = load(&a[307]);
-    let f2_10_5 = load(&a[309]);
-    let f2_9_1 = load(&a[317]);
+    let a2_6 = load(&a[117]);
+    let a2_7 = load(&a[118]);
+    let a2_8 = load(&a[119]);
+    let a2_9 = load(&a[120]);
+    let a2_10 = load(&a[121]);
+    let s2 = load(&a[234]);
+    let wd2_5 = load(&a[252]);
+    let e2_0 = load(&a[253]);
+    let e2_3 = load(&a[255]);
+    let e2_5 = load(&a[256]);
+    let f2_1_t15 = load(&a[265]);
+    let f2_4_t1 = load(&a[272]);
+    let f2_4_t2 = load(&a[273]);
+    let f2_4_t3 = load(&a[274]);
+    let f2_4_t4 = load(&a[276]);
+    let f2_6_0 = load(&a[283]);
+    let f2_6_1 = load(&a[284]);
+    let f2_6_2 = load(&a[285]);
+    let f2_7_3 = load(&a[287]);
+    let n450 = load(&a[289]);
+    let n458 = load(&a[290]);
+    let n490 = load(&a[291]);
+    let f2_8_3 = load(&a[293]);
+    let f2_8_5 = load(&a[294]);
+    let n501 = load(&a[295]);
+    let f2_9_0 = load(&a[296]);
+    let f2_9_1 = load(&a[297]);
+    let f2_10_5 = wd2_5 + 2.0 * f2_1_t15;
+    let f2_7_5 = n450 - f2_4_t4;
+    let adot2_7 = -(p2_7 * (n458 - s2 * f2_10_5 + e2_3 * f2_7_3 + e2_5 * f2_7_5));
+    let f2_8_0 = wd2_5 + n490;
+    let adot2_8 = -(p2_8 * (e2_0 * f2_8_0 + n501 + e2_3 * f2_8_3 + e2_5 * f2_8_5));
     let f2_9_5 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    let f2_9_0 = f2_7_t1 - f2_7_t2;
     let adot2_9 = -(p2_9
         * (e2_0 * f2_9_0 + s2 * f2_9_1 + e2_3 * f2_6_2 + e2_5 * f2_9_5));
     let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_5 * f2_10_5));
-    store(&a[315], f2_9_5);
-    store(&a[316], f2_9_0);
+    let n2984 = a2_6 * f2_6_1 - a2_7 * f2_10_5;
+    let n2994 = a2_9 * f2_9_0 + (a2_6 * f2_6_0 + a2_8 * f2_8_0);
+    let n2998 = a2_7 * f2_7_5 + a2_8 * f2_8_5 + (a2_9 * f2_9_5 + a2_10 * f2_10_5);
+    store(&a[798], n2984);
+    store(&a[799], n2994);
+    store(&a[801], n2998);
+    store(&a[184], adot2_7);
+    store(&a[185], adot2_8);
     store(&a[186], adot2_9);
     store(&a[187], adot2_10);
 }
-/// Task 9 `up_3.2`: 27 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[7]);
-    let qd3 = load(&a[8]);
-    let qdr2 = load(&a[232]);
-    let v2_t1 = load(&a[250]);
-    let v2_t2 = load(&a[252]);
-    let w2_t1 = load(&a[256]);
-    let w2_t2 = load(&a[257]);
-    let X3_20 = load(&a[318]);
-    let X3_00 = load(&a[319]);
-    let v3_t1 = load(&a[320]);
-    let v3_t2 = load(&a[321]);
-    let v3_t3 = load(&a[323]);
-    let v3_t4 = v2_t2 * X3_00;
-    let v3_t5 = v3_t3 + v3_t4;
-    let v3_2 = -v3_t5;
-    let v3_3 = 0.425 * (qd2 * X3_00)
-        + (0.016149999999999998 * v3_t4 + 0.016149999999999998 * v3_t3);
-    let v3_4 = 0.425 * v2_t1;
-    let v3_5 = 0.425 * (qd2 * X3_20)
-        + (0.016149999999999998 * v3_t2 - 0.016149999999999998 * v3_t1);
-    let v3_1 = qd2 + qd3;
-    let w3_t1 = w2_t1 * X3_00;
-    let w3_t2 = w2_t2 * X3_20;
-    let w3_0 = w3_t2 - w3_t1;
-    let w3_t3 = w2_t1 * X3_20;
-    let w3_t4 = w2_t2 * X3_00;
-    let w3_t5 = w3_t3 + w3_t4;
-    let n629 = 0.425 * (qdr2 * X3_00);
-    let n635 = 0.016149999999999998 * w3_t4;
-    let n640 = 0.016149999999999998 * w3_t3;
-    store(&a[324], v3_t5);
-    store(&a[325], v3_2);
-    store(&a[326], v3_3);
-    store(&a[327], v3_4);
-    store(&a[328], v3_5);
-    store(&a[329], v3_1);
-    store(&a[330], w3_t1);
-    store(&a[331], w3_t2);
-    store(&a[332], w3_0);
-    store(&a[333], w3_t5);
-    store(&a[334], n629);
-    store(&a[335], n635);
-    store(&a[336], n640);
+/// Task 15 `adot_2^1..3+F_2+…`: 37 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_1 = load(&a[52]);
+    let p2_2 = load(&a[53]);
+    let p2_3 = load(&a[54]);
+    let a2_1 = load(&a[112]);
+    let a2_2 = load(&a[113]);
+    let a2_3 = load(&a[114]);
+    let a2_5 = load(&a[116]);
+    let qddr2 = load(&a[233]);
+    let s2 = load(&a[234]);
+    let e2_0 = load(&a[253]);
+    let e2_2 = load(&a[254]);
+    let f2_1_t9 = load(&a[263]);
+    let f2_1_t10 = load(&a[264]);
+    let f2_1_2 = load(&a[266]);
+    let f2_1_0 = load(&a[267]);
+    let f2_2_0 = load(&a[268]);
+    let f2_2_2 = load(&a[269]);
+    let f2_3_0 = load(&a[270]);
+    let f2_3_2 = load(&a[271]);
+    let f2_5_0 = load(&a[280]);
+    let n2943 = load(&a[794]);
+    let n2994 = load(&a[799]);
+    let f2_3_1 = f2_1_t9 + f2_1_t10;
+    let adot2_1_t1 = s2 * f2_3_1;
+    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 - adot2_1_t1 + e2_2 * f2_1_2));
+    let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
+    let adot2_2 = -(p2_2 * (e2_0 * f2_2_0 + s2 * f2_2_1 + e2_2 * f2_2_2));
+    let adot2_3 = -(p2_3 * (adot2_1_t1 + e2_0 * f2_3_0 + e2_2 * f2_3_2));
+    let n2976 = a2_3 * f2_3_1 + (a2_2 * f2_2_1 - a2_1 * f2_3_1);
+    let n2999 = a2_3 * f2_3_0 + (a2_1 * f2_1_0 + a2_2 * f2_2_0) + (n2943 + a2_5 * f2_5_0)
+        + n2994;
+    store(&a[796], n2976);
+    store(&a[802], n2999);
+    store(&a[178], adot2_1);
+    store(&a[179], adot2_2);
+    store(&a[180], adot2_3);
 }
-/// Task 10 `up_4.1`: 33 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let qd4 = load(&a[9]);
-    let q_d4 = load(&a[15]);
-    let qd_d4 = load(&a[21]);
-    let qdd_d4 = load(&a[27]);
-    let lambda4 = load(&a[33]);
-    let wd2_0 = load(&a[260]);
-    let v3_0 = load(&a[322]);
-    let v3_t5 = load(&a[324]);
-    let v3_3 = load(&a[326]);
-    let v3_1 = load(&a[329]);
-    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
-    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
-    let f3_7_t3 = 0.425 * wd2_0;
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
-    let sin_q4 = sincos_q4.0;
-    let X4_20 = sincos_q4.1;
-    let v4_0 = v3_t5 * X4_20 - v3_0 * sin_q4;
-    let v4_2 = v3_0 * X4_20 + v3_t5 * sin_q4;
-    let n1091 = v3_3 * sin_q4 + 0.39225 * (v3_1 * sin_q4);
-    store(&a[239], qdr4);
-    store(&a[240], qddr4);
-    store(&a[406], f3_7_t3);
-    store(&a[422], sin_q4);
-    store(&a[423], X4_20);
-    store(&a[424], v4_0);
-    store(&a[425], v4_2);
-    store(&a[426], n1091);
+/// Task 16 `X_5.2`: 8 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_00 = sincos_q5.1;
+    store(&a[494], X5_00);
 }
-/// Task 11 `up_3.3`: 27 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 17 `v_3..5+w_3..4`: 22 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let qdr2 = load(&a[232]);
-    let qddr2 = load(&a[234]);
-    let qdr3 = load(&a[236]);
-    let w2_t1 = load(&a[256]);
-    let wd2_0 = load(&a[260]);
-    let wd2_t5 = load(&a[261]);
-    let wd2_3 = load(&a[262]);
-    let X3_20 = load(&a[318]);
-    let X3_00 = load(&a[319]);
-    let v3_0 = load(&a[322]);
-    let v3_t5 = load(&a[324]);
-    let v3_3 = load(&a[326]);
-    let v3_5 = load(&a[328]);
-    let w3_t1 = load(&a[330]);
-    let w3_t2 = load(&a[331]);
-    let n629 = load(&a[334]);
-    let n635 = load(&a[335]);
-    let n640 = load(&a[336]);
-    let w3_3 = n629 + (n635 + n640);
-    let w3_4 = 0.425 * w2_t1;
+    let X3_20 = load(&a[298]);
+    let v3_t1 = load(&a[300]);
+    let v3_t2 = load(&a[301]);
+    let v3_t3 = load(&a[303]);
+    let v3_t4 = load(&a[304]);
+    let n580 = load(&a[306]);
+    let n600 = load(&a[309]);
+    let v3_1 = load(&a[311]);
+    let w3_t1 = load(&a[312]);
+    let w3_t2 = load(&a[313]);
+    let sin_q4 = load(&a[386]);
+    let X4_20 = load(&a[387]);
+    let X5_00 = load(&a[494]);
+    let v3_3 = n580 + (0.016149999999999998 * v3_t4 + 0.016149999999999998 * v3_t3);
+    let v3_5 = n600 + (0.016149999999999998 * v3_t2 - 0.016149999999999998 * v3_t1);
     let w3_5 = 0.425 * (qdr2 * X3_20)
         + (0.016149999999999998 * w3_t2 - 0.016149999999999998 * w3_t1);
-    let w3_1 = qdr2 + qdr3;
-    let n667 = qdr3 * v3_t5;
-    let n668 = qdr3 * v3_0;
-    let wd3_t1 = qdr3 * v3_5;
-    let n671 = qdr3 * v3_3;
-    let wd3_t2 = wd2_0 * X3_00;
-    let wd3_t3 = wd2_t5 * X3_20;
-    let n674 = wd3_t2 + wd3_t3;
-    let wd3_t4 = wd2_0 * X3_20;
-    let wd3_t5 = wd2_t5 * X3_00;
-    let n678 = wd3_t4 - wd3_t5;
-    let n685 = 0.1197 * wd3_t4 + 0.425 * (qddr2 * X3_00) - 0.1197 * wd3_t5;
-    let n686 = wd2_3 * X3_00;
-    store(&a[337], w3_3);
-    store(&a[338], w3_4);
-    store(&a[339], w3_5);
-    store(&a[340], w3_1);
-    store(&a[341], n667);
-    store(&a[342], n668);
-    store(&a[343], wd3_t1);
-    store(&a[344], n671);
-    store(&a[345], wd3_t2);
-    store(&a[346], wd3_t3);
-    store(&a[347], n674);
-    store(&a[348], n678);
-    store(&a[349], n685);
-    store(&a[350], n686);
+    let v4_t1 = v3_3 * sin_q4 + 0.39225 * (v3_1 * sin_q4) + v3_5 * X4_20;
+    let w4_t6 = w3_5 * sin_q4;
+    let n1593 = v4_t1 * X5_00;
+    store(&a[307], v3_3);
+    store(&a[310], v3_5);
+    store(&a[320], w3_5);
+    store(&a[390], v4_t1);
+    store(&a[403], w4_t6);
+    store(&a[497], n1593);
 }
-/// Task 12 `up_3.4`: 24 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let qddr2 = load(&a[234]);
-    let qddr3 = load(&a[237]);
-    let wd2_3 = load(&a[262]);
-    let wd2_5 = load(&a[263]);
-    let X3_20 = load(&a[318]);
-    let X3_00 = load(&a[319]);
-    let v3_0 = load(&a[322]);
-    let v3_t5 = load(&a[324]);
-    let v3_3 = load(&a[326]);
-    let v3_4 = load(&a[327]);
-    let v3_5 = load(&a[328]);
-    let v3_1 = load(&a[329]);
-    let w3_0 = load(&a[332]);
-    let w3_t5 = load(&a[333]);
-    let w3_3 = load(&a[337]);
-    let w3_4 = load(&a[338]);
-    let w3_5 = load(&a[339]);
-    let w3_1 = load(&a[340]);
-    let n667 = load(&a[341]);
-    let n668 = load(&a[342]);
-    let wd3_t1 = load(&a[343]);
-    let n671 = load(&a[344]);
-    let wd3_t2 = load(&a[345]);
-    let wd3_t3 = load(&a[346]);
-    let n674 = load(&a[347]);
-    let n678 = load(&a[348]);
-    let n685 = load(&a[349]);
-    let n686 = load(&a[350]);
-    let wd3_t6 = n685 + n686 - wd2_5 * X3_20;
-    let wd3_1 = qddr2 + qddr3;
-    let wd3_0 = n667 + n674;
-    let wd3_2 = n668 + n678;
-    let wd3_3 = wd3_t6 - wd3_t1;
-    let wd3_5 = n671
-        + (0.425 * (qddr2 * X3_20) - 0.1197 * wd3_t2 - 0.1197 * wd3_t3 + wd2_3 * X3_20
-            + wd2_5 * X3_00);
-    let e3_0 = v3_0 - w3_0;
-    let e3_1 = v3_1 - w3_1;
-    let e3_2 = w3_t5 - v3_t5;
-    let e3_3 = v3_3 - w3_3;
-    let e3_4 = v3_4 - w3_4;
-    let e3_5 = v3_5 - w3_5;
-    store(&a[351], wd3_t6);
-    store(&a[352], wd3_1);
-    store(&a[353], wd3_0);
-    store(&a[354], wd3_2);
-    store(&a[355], wd3_3);
-    store(&a[356], wd3_5);
-    store(&a[357], e3_0);
-    store(&a[358], e3_1);
-    store(&a[359], e3_2);
-    store(&a[360], e3_3);
-    store(&a[361], e3_4);
-    store(&a[362], e3_5);
+/// Task 18 `w_3..5+wd_4+…`: 22 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let w3_t1 = load(&a[312]);
+    let w3_t2 = load(&a[313]);
+    let w3_t3 = load(&a[315]);
+    let w3_t4 = load(&a[316]);
+    let w3_1 = load(&a[321]);
+    let wd3_1 = load(&a[327]);
+    let sin_q4 = load(&a[386]);
+    let X4_20 = load(&a[387]);
+    let f4_1_t2 = load(&a[423]);
+    let X5_01 = load(&a[493]);
+    let X5_00 = load(&a[494]);
+    let w3_0 = w3_t2 - w3_t1;
+    let w3_t5 = w3_t3 + w3_t4;
+    let w4_t1 = w3_0 * sin_q4;
+    let w4_t2 = w3_t5 * X4_20;
+    let w4_0 = w4_t2 - w4_t1;
+    let w4_2 = w3_0 * X4_20 + w3_t5 * sin_q4;
+    let n1119 = 0.39225 * (w3_1 * sin_q4);
+    let w4_t4 = 0.39225 * w3_0;
+    let n1130 = 0.39225 * (w3_1 * X4_20);
+    let n1158 = wd3_1 * sin_q4;
+    let n1172 = 0.39225 * (wd3_1 * X4_20);
+    let f4_1_t7 = w4_t1 - w4_t2;
+    let f4_1_t10 = w4_2 * f4_1_t2;
+    let w5_t1 = w4_0 * X5_01;
+    let n1616 = w4_2 * X5_00;
+    let n1626 = 0.093 * (w4_2 * X5_01);
+    store(&a[314], w3_0);
+    store(&a[317], w3_t5);
+    store(&a[395], w4_0);
+    store(&a[396], w4_2);
+    store(&a[397], n1119);
+    store(&a[399], w4_t4);
+    store(&a[401], n1130);
+    store(&a[408], n1158);
+    store(&a[410], n1172);
+    store(&a[428], f4_1_t7);
+    store(&a[431], f4_1_t10);
+    store(&a[507], w5_t1);
+    store(&a[510], n1616);
+    store(&a[514], n1626);
 }
-/// Task 13 `up_5.1`: 27 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
+/// Task 19 `X_6.1`: 8 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_20 = sincos_q6.0;
+    store(&a[603], X6_20);
+}
+/// Task 20 `v_3..6+…`: 22 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
-    let q_d5 = load(&a[16]);
-    let qd_d5 = load(&a[22]);
-    let qdd_d5 = load(&a[28]);
-    let lambda5 = load(&a[34]);
-    let qdr4 = load(&a[239]);
-    let wd3_0 = load(&a[353]);
-    let wd3_2 = load(&a[354]);
-    let sin_q4 = load(&a[422]);
-    let X4_20 = load(&a[423]);
-    let v4_2 = load(&a[425]);
-    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
-    let wd4_t5 = qdr4 * v4_2 + (wd3_0 * sin_q4 + wd3_2 * X4_20);
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let X5_01 = sincos_q5.0;
-    let X5_00 = sincos_q5.1;
-    store(&a[242], qdr5);
-    store(&a[243], qddr5);
-    store(&a[451], wd4_t5);
-    store(&a[542], X5_01);
-    store(&a[543], X5_00);
+    let qd6 = load(&a[11]);
+    let v3_t1 = load(&a[300]);
+    let v3_t2 = load(&a[301]);
+    let v3_t3 = load(&a[303]);
+    let v3_t4 = load(&a[304]);
+    let sin_q4 = load(&a[386]);
+    let X4_20 = load(&a[387]);
+    let v4_1 = load(&a[394]);
+    let w4_1 = load(&a[405]);
+    let X5_01 = load(&a[493]);
+    let X5_00 = load(&a[494]);
+    let X6_20 = load(&a[603]);
+    let v3_0 = v3_t2 - v3_t1;
+    let v3_t5 = v3_t3 + v3_t4;
+    let v4_0 = v3_t5 * X4_20 - v3_0 * sin_q4;
+    let v4_2 = v3_0 * X4_20 + v3_t5 * sin_q4;
+    let n1098 = 0.39225 * v3_0;
+    let v5_0 = v4_0 * X5_00 + v4_1 * X5_01;
+    let v5_1 = v4_1 * X5_00 - v4_0 * X5_01;
+    let n1601 = 0.093 * (v4_2 * X5_01);
+    let v5_2 = qd5 + v4_2;
+    let w5_t2 = w4_1 * X5_00;
+    let n2056 = v5_2 * X6_20;
+    let n2059 = v5_0 * X6_20;
+    let v6_1 = qd6 + v5_1;
+    store(&a[302], v3_0);
+    store(&a[305], v3_t5);
+    store(&a[388], v4_0);
+    store(&a[389], v4_2);
+    store(&a[391], n1098);
+    store(&a[495], v5_0);
+    store(&a[496], v5_1);
+    store(&a[501], n1601);
+    store(&a[504], v5_2);
+    store(&a[508], w5_t2);
+    store(&a[605], n2056);
+    store(&a[607], n2059);
+    store(&a[614], v6_1);
 }
-/// Task 14 `fshared_3`: 48 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let v3_0 = load(&a[322]);
-    let v3_2 = load(&a[325]);
-    let v3_3 = load(&a[326]);
-    let v3_4 = load(&a[327]);
-    let v3_5 = load(&a[328]);
-    let v3_1 = load(&a[329]);
-    let w3_t1 = load(&a[330]);
-    let w3_t2 = load(&a[331]);
-    let w3_0 = load(&a[332]);
-    let w3_t5 = load(&a[333]);
-    let w3_1 = load(&a[340]);
-    let wd3_0 = load(&a[353]);
-    let wd3_3 = load(&a[355]);
-    let wd3_5 = load(&a[356]);
-    let e3_2 = load(&a[359]);
+/// Task 21 `f_3^1,3..9+…`: 41 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_1 = load(&a[122]);
+    let a3_3 = load(&a[124]);
+    let a3_6 = load(&a[127]);
+    let a3_7 = load(&a[128]);
+    let v3_0 = load(&a[302]);
+    let v3_t5 = load(&a[305]);
+    let v3_4 = load(&a[308]);
+    let v3_5 = load(&a[310]);
+    let v3_1 = load(&a[311]);
+    let w3_t1 = load(&a[312]);
+    let w3_t2 = load(&a[313]);
+    let w3_0 = load(&a[314]);
+    let w3_t5 = load(&a[317]);
+    let w3_5 = load(&a[320]);
+    let w3_1 = load(&a[321]);
+    let v3_2 = -v3_t5;
+    let e3_0 = v3_0 - w3_0;
+    let e3_2 = w3_t5 - v3_t5;
+    let e3_5 = v3_5 - w3_5;
     let f3_1_t1 = 0.5 * v3_0;
     let f3_1_t2 = 0.5 * v3_1;
     let f3_1_t3 = 0.5 * v3_2;
-    let f3_1_t4 = 0.5 * v3_3;
     let f3_1_t5 = 0.5 * v3_4;
     let f3_1_t6 = 0.5 * v3_5;
     let f3_1_t7 = w3_t1 - w3_t2;
     let f3_1_t8 = w3_t5 * f3_1_t2;
     let f3_1_t9 = w3_1 * f3_1_t3;
+    let n733 = f3_1_t8 + f3_1_t9;
     let f3_1_t10 = w3_t5 * f3_1_t1;
     let f3_1_t11 = f3_1_t3 * f3_1_t7;
-    let f3_1_t12 = w3_1 * f3_1_t1;
+    let n737 = f3_1_t11 - f3_1_t10;
     let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t14 = w3_t5 * f3_1_t5;
     let f3_1_t15 = f3_1_t6 * f3_1_t7;
     let f3_1_t16 = w3_0 * f3_1_t5;
     let f3_1_t17 = w3_0 * f3_1_t3;
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    let adot3_1_t1 = e3_2 * f3_2_2;
+    let f3_1_1 = f3_1_t17 - f3_1_t10;
+    let f3_3_0 = f3_1_t9 - f3_1_t8;
+    let n797 = e3_0 * f3_3_0;
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = 2.0 * f3_4_t1;
-    let f3_4_1 = wd3_0 + 2.0 * f3_1_t9;
-    let f3_5_t1 = f3_1_t1 * f3_1_t7;
-    let f3_5_t2 = 2.0 * (w3_t5 * f3_1_t3);
-    let f3_5_2 = wd3_0 + 2.0 * f3_1_t8;
-    let f3_6_t1 = f3_1_t2 * f3_1_t7;
-    let f3_6_t2 = 2.0 * f3_1_t12;
-    let f3_6_t3 = 2.0 * f3_1_t10;
-    let f3_7_t1 = 2.0 * (w3_1 * f3_1_t4);
-    let f3_7_t2 = 2.0 * (w3_t5 * f3_1_t4);
-    let f3_9_2 = w3_0 * f3_1_t4 + f3_1_t4 * f3_1_t7;
-    let f3_8_t1 = 2.0 * (w3_1 * f3_1_t6);
-    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 - f3_7_t1);
-    let f3_9_t1 = 2.0 * f3_1_t15;
-    let f3_9_1 = wd3_3 + (2.0 * f3_1_t14 + f3_8_t1);
-    store(&a[363], f3_1_t5);
-    store(&a[364], f3_1_t6);
-    store(&a[365], f3_1_t7);
-    store(&a[366], f3_1_t8);
-    store(&a[367], f3_1_t9);
-    store(&a[368], f3_1_t10);
-    store(&a[369], f3_1_t11);
-    store(&a[370], f3_1_t12);
-    store(&a[371], f3_1_t13);
-    store(&a[372], f3_1_t14);
-    store(&a[373], f3_1_t15);
-    store(&a[374], f3_1_t16);
-    store(&a[375], f3_1_t17);
-    store(&a[377], f3_2_2);
-    store(&a[379], adot3_1_t1);
-    store(&a[385], f3_4_t1);
-    store(&a[386], f3_4_t2);
-    store(&a[387], f3_4_t3);
-    store(&a[390], f3_4_1);
-    store(&a[391], f3_5_t1);
-    store(&a[392], f3_5_t2);
-    store(&a[395], f3_5_2);
-    store(&a[396], f3_6_t1);
-    store(&a[398], f3_6_t2);
-    store(&a[399], f3_6_t3);
-    store(&a[403], f3_7_t1);
-    store(&a[404], f3_7_t2);
-    store(&a[410], f3_9_2);
-    store(&a[412], f3_8_t1);
-    store(&a[413], f3_8_0);
-    store(&a[417], f3_9_t1);
-    store(&a[419], f3_9_1);
-}
-/// Task 15 `f_3^1..4`: 40 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_1 = load(&a[62]);
-    let p3_2 = load(&a[63]);
-    let p3_3 = load(&a[64]);
-    let p3_4 = load(&a[65]);
-    let wd3_1 = load(&a[352]);
-    let wd3_0 = load(&a[353]);
-    let wd3_2 = load(&a[354]);
-    let e3_0 = load(&a[357]);
-    let e3_1 = load(&a[358]);
-    let e3_2 = load(&a[359]);
-    let f3_1_t8 = load(&a[366]);
-    let f3_1_t9 = load(&a[367]);
-    let f3_1_t10 = load(&a[368]);
-    let f3_1_t11 = load(&a[369]);
-    let f3_1_t12 = load(&a[370]);
-    let f3_1_t13 = load(&a[371]);
-    let f3_1_t17 = load(&a[375]);
-    let adot3_1_t1 = load(&a[379]);
-    let f3_4_t2 = load(&a[386]);
-    let f3_4_t3 = load(&a[387]);
-    let f3_4_1 = load(&a[390]);
-    let f3_1_1 = f3_1_t17 - f3_1_t10;
-    let f3_1_0 = wd3_0 + (f3_1_t8 + f3_1_t9);
-    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + e3_1 * f3_1_1 - adot3_1_t1));
-    let f3_2_0 = f3_1_t8 - f3_1_t9;
-    let f3_2_1 = wd3_1 + (f3_1_t11 - f3_1_t10);
-    let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_0 * f3_2_0 + e3_1 * f3_2_1)));
-    let f3_3_0 = f3_1_t9 - f3_1_t8;
-    let f3_3_1 = f3_1_t10 + f3_1_t11;
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 + e3_1 * f3_3_1 + e3_2 * f3_3_2));
     let f3_4_2 = 2.0 * f3_4_t2 - f3_4_t3;
-    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
-    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
-    store(&a[376], f3_1_1);
-    store(&a[378], f3_1_0);
-    store(&a[380], f3_2_0);
-    store(&a[381], f3_2_1);
-    store(&a[382], f3_3_0);
-    store(&a[383], f3_3_1);
-    store(&a[384], f3_3_2);
-    store(&a[388], f3_4_2);
-    store(&a[389], f3_4_0);
-    store(&a[188], adot3_1);
-    store(&a[189], adot3_2);
-    store(&a[190], adot3_3);
-    store(&a[191], adot3_4);
-}
-/// Task 16 `f_3^9..10`: 28 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_9 = load(&a[70]);
-    let p3_10 = load(&a[71]);
-    let wd3_1 = load(&a[352]);
-    let e3_0 = load(&a[357]);
-    let e3_1 = load(&a[358]);
-    let e3_2 = load(&a[359]);
-    let e3_3 = load(&a[360]);
-    let e3_4 = load(&a[361]);
-    let e3_5 = load(&a[362]);
-    let f3_4_t1 = load(&a[385]);
-    let f3_4_t2 = load(&a[386]);
-    let f3_5_t1 = load(&a[391]);
-    let f3_5_2 = load(&a[395]);
-    let f3_6_t3 = load(&a[399]);
-    let f3_7_t2 = load(&a[404]);
-    let f3_7_t3 = load(&a[406]);
-    let f3_9_2 = load(&a[410]);
-    let f3_8_0 = load(&a[413]);
-    let f3_9_t1 = load(&a[417]);
-    let f3_9_1 = load(&a[419]);
-    let f3_9_5 = f3_5_t1 + (-2.0 * f3_4_t1 - f3_4_t2);
-    let f3_9_0 = f3_7_t3 + (f3_7_t2 - f3_9_t1);
-    let f3_9_3 = wd3_1 - f3_6_t3;
-    let adot3_9 = -(p3_9
-        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_2 * f3_9_2 + e3_3 * f3_9_3 - e3_4 * f3_5_2
-            + e3_5 * f3_9_5));
-    let f3_10_4 = f3_9_t1 - f3_7_t2 - f3_7_t3;
-    let adot3_10 = -(p3_10 * (e3_3 * f3_9_1 + e3_4 * f3_10_4 + e3_5 * f3_8_0));
-    store(&a[416], f3_9_5);
-    store(&a[418], f3_9_0);
-    store(&a[420], f3_9_3);
-    store(&a[421], f3_10_4);
-    store(&a[196], adot3_9);
-    store(&a[197], adot3_10);
-}
-/// Task 17 `f_3^5..6`: 25 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_5 = load(&a[66]);
-    let p3_6 = load(&a[67]);
-    let wd3_1 = load(&a[352]);
-    let wd3_2 = load(&a[354]);
-    let e3_0 = load(&a[357]);
-    let e3_1 = load(&a[358]);
-    let e3_2 = load(&a[359]);
-    let f3_1_t11 = load(&a[369]);
-    let f3_1_t13 = load(&a[371]);
-    let f3_1_t17 = load(&a[375]);
-    let f3_4_t2 = load(&a[386]);
-    let f3_4_t3 = load(&a[387]);
-    let f3_5_t1 = load(&a[391]);
-    let f3_5_t2 = load(&a[392]);
-    let f3_5_2 = load(&a[395]);
-    let f3_6_t1 = load(&a[396]);
-    let f3_6_t2 = load(&a[398]);
-    let f3_6_t3 = load(&a[399]);
-    let f3_5_1 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
-    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
-    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
+    let f3_5_t2 = 2.0 * (w3_t5 * f3_1_t3);
+    let n833 = f3_4_t2 + f3_5_t2;
     let f3_6_0 = f3_4_t3 + f3_5_t2;
-    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 - f3_6_t3));
-    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
-    store(&a[393], f3_5_1);
-    store(&a[394], f3_5_0);
-    store(&a[397], f3_6_0);
-    store(&a[400], f3_6_1);
-    store(&a[401], f3_6_2);
-    store(&a[192], adot3_5);
-    store(&a[193], adot3_6);
-}
-/// Task 18 `f_3^7..8`: 44 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_7 = load(&a[68]);
-    let p3_8 = load(&a[69]);
-    let w3_0 = load(&a[332]);
-    let wd3_t1 = load(&a[343]);
-    let wd3_t6 = load(&a[351]);
-    let wd3_1 = load(&a[352]);
-    let wd3_2 = load(&a[354]);
-    let wd3_5 = load(&a[356]);
-    let e3_0 = load(&a[357]);
-    let e3_1 = load(&a[358]);
-    let e3_2 = load(&a[359]);
-    let e3_3 = load(&a[360]);
-    let e3_4 = load(&a[361]);
-    let e3_5 = load(&a[362]);
-    let f3_1_t5 = load(&a[363]);
-    let f3_1_t6 = load(&a[364]);
-    let f3_1_t7 = load(&a[365]);
-    let f3_1_t11 = load(&a[369]);
-    let f3_1_t13 = load(&a[371]);
-    let f3_1_t14 = load(&a[372]);
-    let f3_1_t15 = load(&a[373]);
-    let f3_1_t16 = load(&a[374]);
-    let f3_1_t17 = load(&a[375]);
-    let f3_4_t2 = load(&a[386]);
-    let f3_4_t3 = load(&a[387]);
-    let f3_4_1 = load(&a[390]);
-    let f3_5_t1 = load(&a[391]);
-    let f3_5_t2 = load(&a[392]);
-    let f3_6_t1 = load(&a[396]);
-    let f3_6_t2 = load(&a[398]);
-    let f3_7_t1 = load(&a[403]);
-    let f3_7_t2 = load(&a[404]);
-    let f3_7_t3 = load(&a[406]);
-    let f3_9_2 = load(&a[410]);
-    let f3_8_t1 = load(&a[412]);
-    let f3_8_0 = load(&a[413]);
+    let n861 = e3_0 * f3_6_0;
     let f3_7_3 = f3_5_t2 - f3_4_t3;
-    let f3_7_1 = f3_1_t5 * f3_1_t7 + (f3_7_t1 - f3_1_t16) - wd3_5;
-    let f3_7_2 = f3_1_t15 - f3_7_t2 - w3_0 * f3_1_t6 - f3_7_t3;
-    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    let f3_7_5 = f3_1_t17 - f3_1_t11 - wd3_1;
-    let adot3_7 = -(p3_7
-        * (e3_1 * f3_7_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_7_4
-            + e3_5 * f3_7_5));
-    let f3_8_4 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
-    let f3_8_2 = -2.0 * f3_1_t14 - f3_8_t1 + (wd3_t1 - wd3_t6);
-    let f3_8_3 = f3_6_t2 - wd3_2;
-    let adot3_8 = -(p3_8
-        * (e3_0 * f3_8_0 - e3_1 * f3_9_2 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4
-            + e3_5 * f3_4_1));
-    store(&a[402], f3_7_3);
-    store(&a[405], f3_7_1);
-    store(&a[407], f3_7_2);
-    store(&a[408], f3_7_4);
-    store(&a[409], f3_7_5);
-    store(&a[411], f3_8_4);
-    store(&a[414], f3_8_2);
-    store(&a[415], f3_8_3);
-    store(&a[194], adot3_7);
-    store(&a[195], adot3_8);
+    let n958 = f3_5_t2 - f3_4_t2;
+    let n1004 = -2.0 * f3_4_t1 - f3_4_t2;
+    let n2825 = a3_1 * f3_1_1;
+    let n2831 = a3_3 * f3_3_0;
+    let n2840 = a3_6 * f3_6_0;
+    let n2845 = a3_7 * f3_7_3;
+    store(&a[332], e3_0);
+    store(&a[334], e3_2);
+    store(&a[335], e3_5);
+    store(&a[336], f3_1_t1);
+    store(&a[337], f3_1_t2);
+    store(&a[338], f3_1_t5);
+    store(&a[339], f3_1_t6);
+    store(&a[340], f3_1_t7);
+    store(&a[341], f3_1_t8);
+    store(&a[342], f3_1_t9);
+    store(&a[343], n733);
+    store(&a[344], f3_1_t10);
+    store(&a[345], f3_1_t11);
+    store(&a[346], n737);
+    store(&a[347], f3_1_t13);
+    store(&a[348], f3_1_t15);
+    store(&a[349], f3_1_t16);
+    store(&a[350], f3_1_t17);
+    store(&a[351], f3_1_1);
+    store(&a[356], n797);
+    store(&a[358], f3_4_2);
+    store(&a[363], n833);
+    store(&a[366], n861);
+    store(&a[368], f3_7_3);
+    store(&a[375], n958);
+    store(&a[380], n1004);
+    store(&a[766], n2825);
+    store(&a[767], n2831);
+    store(&a[769], n2840);
+    store(&a[771], n2845);
 }
-/// Task 19 `up_4.2`: 33 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = load(&a[9]);
-    let qdr4 = load(&a[239]);
-    let v3_0 = load(&a[322]);
-    let v3_3 = load(&a[326]);
-    let v3_4 = load(&a[327]);
-    let v3_5 = load(&a[328]);
-    let v3_1 = load(&a[329]);
-    let w3_0 = load(&a[332]);
-    let w3_t5 = load(&a[333]);
-    let w3_3 = load(&a[337]);
-    let w3_4 = load(&a[338]);
-    let w3_5 = load(&a[339]);
-    let w3_1 = load(&a[340]);
-    let sin_q4 = load(&a[422]);
-    let X4_20 = load(&a[423]);
-    let n1091 = load(&a[426]);
-    let v4_t1 = n1091 + v3_5 * X4_20;
-    let v4_3 = -v4_t1;
-    let v4_4 = v3_4 - 0.39225 * v3_0;
-    let v4_t2 = 0.39225 * (v3_1 * X4_20) + v3_3 * X4_20;
-    let v4_t3 = v3_5 * sin_q4;
-    let v4_5 = v4_t2 - v4_t3;
-    let v4_1 = qd4 + v3_1;
-    let w4_t1 = w3_0 * sin_q4;
-    let w4_t2 = w3_t5 * X4_20;
-    let w4_0 = w4_t2 - w4_t1;
-    let w4_2 = w3_0 * X4_20 + w3_t5 * sin_q4;
-    let w4_t3 = w3_3 * sin_q4 + 0.39225 * (w3_1 * sin_q4) + w3_5 * X4_20;
-    let w4_t4 = 0.39225 * w3_0;
-    let w4_4 = w3_4 - w4_t4;
-    let w4_t5 = 0.39225 * (w3_1 * X4_20) + w3_3 * X4_20;
-    let w4_t6 = w3_5 * sin_q4;
-    let w4_5 = w4_t5 - w4_t6;
-    let w4_1 = qdr4 + w3_1;
-    store(&a[427], v4_t1);
-    store(&a[428], v4_3);
-    store(&a[429], v4_4);
-    store(&a[430], v4_t2);
-    store(&a[431], v4_t3);
-    store(&a[432], v4_5);
-    store(&a[433], v4_1);
-    store(&a[434], w4_t1);
-    store(&a[435], w4_t2);
-    store(&a[436], w4_0);
-    store(&a[437], w4_2);
-    store(&a[438], w4_t3);
-    store(&a[439], w4_t4);
-    store(&a[440], w4_4);
-    store(&a[441], w4_t5);
-    store(&a[442], w4_t6);
-    store(&a[443], w4_5);
-    store(&a[444], w4_1);
-}
-/// Task 20 `up_4.3`: 31 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = load(&a[239]);
-    let qddr4 = load(&a[240]);
-    let wd3_1 = load(&a[352]);
-    let wd3_0 = load(&a[353]);
-    let wd3_2 = load(&a[354]);
-    let wd3_3 = load(&a[355]);
-    let wd3_5 = load(&a[356]);
-    let f3_7_t3 = load(&a[406]);
-    let sin_q4 = load(&a[422]);
-    let X4_20 = load(&a[423]);
-    let v4_0 = load(&a[424]);
-    let v4_2 = load(&a[425]);
-    let v4_t1 = load(&a[427]);
-    let v4_4 = load(&a[429]);
-    let v4_t2 = load(&a[430]);
-    let v4_t3 = load(&a[431]);
-    let v4_5 = load(&a[432]);
-    let v4_1 = load(&a[433]);
-    let w4_0 = load(&a[436]);
-    let w4_2 = load(&a[437]);
-    let w4_t3 = load(&a[438]);
-    let w4_4 = load(&a[440]);
-    let w4_5 = load(&a[443]);
-    let w4_1 = load(&a[444]);
-    let wd4_t1 = qdr4 * (v4_t3 - v4_t2);
-    let wd4_t2 = qdr4 * v4_t1;
-    let wd4_t3 = wd3_3 * sin_q4 + 0.39225 * (wd3_1 * sin_q4) + wd3_5 * X4_20;
-    let wd4_4 = -0.39225 * wd3_0 - f3_7_t3;
-    let wd4_t4 = 0.39225 * (wd3_1 * X4_20) + wd3_3 * X4_20 - wd3_5 * sin_q4;
-    let wd4_1 = qddr4 + wd3_1;
-    let wd4_2 = qdr4 * v4_0 + (wd3_0 * X4_20 - wd3_2 * sin_q4);
-    let wd4_3 = wd4_t1 - wd4_t3;
-    let wd4_5 = wd4_t4 - wd4_t2;
-    let e4_0 = v4_0 - w4_0;
-    let e4_1 = v4_1 - w4_1;
-    let e4_2 = v4_2 - w4_2;
-    let e4_3 = w4_t3 - v4_t1;
-    let e4_4 = v4_4 - w4_4;
-    let e4_5 = v4_5 - w4_5;
-    store(&a[445], wd4_t1);
-    store(&a[446], wd4_t2);
-    store(&a[447], wd4_t3);
-    store(&a[448], wd4_4);
-    store(&a[449], wd4_t4);
-    store(&a[450], wd4_1);
-    store(&a[452], wd4_2);
-    store(&a[453], wd4_3);
-    store(&a[454], wd4_5);
-    store(&a[455], e4_0);
-    store(&a[456], e4_1);
-    store(&a[457], e4_2);
-    store(&a[458], e4_3);
-    store(&a[459], e4_4);
-    store(&a[460], e4_5);
-}
-/// Task 21 `fshared_4.1`: 32 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
-    let w3_4 = load(&a[338]);
-    let v4_0 = load(&a[424]);
-    let v4_2 = load(&a[425]);
-    let v4_3 = load(&a[428]);
-    let v4_4 = load(&a[429]);
-    let v4_5 = load(&a[432]);
-    let v4_1 = load(&a[433]);
-    let w4_t1 = load(&a[434]);
-    let w4_t2 = load(&a[435]);
-    let w4_0 = load(&a[436]);
-    let w4_2 = load(&a[437]);
-    let w4_t4 = load(&a[439]);
-    let w4_4 = load(&a[440]);
-    let w4_t5 = load(&a[441]);
-    let w4_t6 = load(&a[442]);
-    let w4_5 = load(&a[443]);
-    let w4_1 = load(&a[444]);
-    let e4_0 = load(&a[455]);
-    let e4_2 = load(&a[457]);
-    let f4_1_t1 = 0.5 * v4_0;
-    let f4_1_t2 = 0.5 * v4_1;
-    let f4_1_t3 = 0.5 * v4_2;
-    let f4_1_t4 = 0.5 * v4_3;
-    let f4_1_t5 = 0.5 * v4_4;
-    let f4_1_t6 = 0.5 * v4_5;
-    let f4_1_t7 = w4_t1 - w4_t2;
-    let f4_1_t8 = w4_t6 - w4_t5;
-    let f4_1_t9 = w4_t4 - w3_4;
-    let f4_1_t10 = w4_2 * f4_1_t2;
-    let f4_1_t11 = w4_1 * f4_1_t3;
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    let f4_1_t13 = f4_1_t3 * f4_1_t7;
-    let f4_1_t14 = w4_1 * f4_1_t1;
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    let f4_1_t16 = f4_1_t2 * f4_1_t8;
-    let f4_1_t17 = f4_1_t16 + w4_4 * f4_1_t3;
-    let n1221 = w4_2 * f4_1_t5;
-    let n1224 = w4_1 * f4_1_t6;
-    let n1226 = w4_5 * f4_1_t1;
-    let n1229 = w4_2 * f4_1_t4;
-    let f4_1_t18 = f4_1_t6 * f4_1_t7;
-    let f4_1_t19 = f4_1_t1 * f4_1_t9;
-    let n1237 = w4_1 * f4_1_t4;
-    let f4_1_t20 = w4_0 * f4_1_t5;
-    let f4_1_t21 = w4_0 * f4_1_t3;
-    let f4_2_2 = f4_1_t14 + f4_1_t15;
-    let adot4_1_t1 = e4_2 * f4_2_2;
-    let f4_3_0 = f4_1_t10 + f4_1_t11;
-    let adot4_2_t1 = e4_0 * f4_3_0;
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    store(&a[461], f4_1_t1);
-    store(&a[462], f4_1_t2);
-    store(&a[463], f4_1_t3);
-    store(&a[464], f4_1_t4);
-    store(&a[465], f4_1_t5);
-    store(&a[466], f4_1_t6);
-    store(&a[467], f4_1_t7);
-    store(&a[468], f4_1_t8);
-    store(&a[469], f4_1_t9);
-    store(&a[470], f4_1_t10);
-    store(&a[471], f4_1_t11);
-    store(&a[472], f4_1_t12);
-    store(&a[473], f4_1_t13);
-    store(&a[474], f4_1_t14);
-    store(&a[475], f4_1_t15);
-    store(&a[476], f4_1_t16);
-    store(&a[477], f4_1_t17);
-    store(&a[478], n1221);
-    store(&a[479], n1224);
-    store(&a[480], n1226);
-    store(&a[481], n1229);
-    store(&a[482], f4_1_t18);
-    store(&a[483], f4_1_t19);
-    store(&a[484], n1237);
-    store(&a[485], f4_1_t20);
-    store(&a[486], f4_1_t21);
-    store(&a[488], f4_2_2);
-    store(&a[490], adot4_1_t1);
-    store(&a[491], f4_3_0);
-    store(&a[493], adot4_2_t1);
-    store(&a[496], f4_4_t1);
-}
-/// Task 22 `fshared_4.2`: 31 operations (estimate).
+/// Task 22 `wd_3..5+…`: 41 operations (estimate).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let w4_0 = load(&a[436]);
-    let w4_2 = load(&a[437]);
-    let w4_4 = load(&a[440]);
-    let w4_5 = load(&a[443]);
-    let wd4_t5 = load(&a[451]);
-    let wd4_5 = load(&a[454]);
-    let f4_1_t1 = load(&a[461]);
-    let f4_1_t2 = load(&a[462]);
-    let f4_1_t3 = load(&a[463]);
-    let f4_1_t4 = load(&a[464]);
-    let f4_1_t7 = load(&a[467]);
-    let f4_1_t8 = load(&a[468]);
-    let f4_1_t9 = load(&a[469]);
-    let f4_1_t10 = load(&a[470]);
-    let f4_1_t11 = load(&a[471]);
-    let f4_1_t12 = load(&a[472]);
-    let f4_1_t14 = load(&a[474]);
-    let n1221 = load(&a[478]);
-    let n1224 = load(&a[479]);
-    let n1226 = load(&a[480]);
-    let n1229 = load(&a[481]);
-    let f4_1_t18 = load(&a[482]);
-    let f4_1_t19 = load(&a[483]);
-    let n1237 = load(&a[484]);
-    let f4_1_t20 = load(&a[485]);
-    let f4_4_t1 = load(&a[496]);
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = 2.0 * f4_4_t1;
-    let f4_4_t4 = -2.0 * f4_4_t1;
-    let f4_4_1 = 2.0 * f4_1_t11 - wd4_t5;
-    let f4_5_t1 = f4_1_t1 * f4_1_t7;
-    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
-    let f4_9_4 = wd4_t5 + 2.0 * f4_1_t10;
-    let f4_6_t1 = f4_1_t2 * f4_1_t7;
-    let f4_6_t2 = 2.0 * f4_1_t14;
-    let f4_6_t3 = 2.0 * f4_1_t12;
-    let f4_7_t1 = w4_4 * f4_1_t1;
-    let f4_7_t2 = f4_1_t1 * f4_1_t8;
-    let f4_7_t3 = 2.0 * n1237;
-    let f4_7_t4 = 2.0 * n1229;
-    let f4_7_t5 = n1226 + f4_7_t4;
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = f4_1_t3 * f4_1_t9;
-    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t7;
-    let f4_8_t3 = 2.0 * n1221;
-    let f4_8_t4 = 2.0 * n1224;
-    let f4_8_0 = wd4_5 + (f4_7_t1 + (f4_1_t19 - f4_7_t3 + 2.0 * f4_1_t20));
-    let f4_9_t1 = 2.0 * f4_1_t18;
-    store(&a[497], f4_4_t2);
-    store(&a[498], f4_4_t3);
-    store(&a[499], f4_4_t4);
-    store(&a[502], f4_4_1);
-    store(&a[503], f4_5_t1);
-    store(&a[504], f4_5_t2);
-    store(&a[507], f4_9_4);
-    store(&a[508], f4_6_t1);
-    store(&a[510], f4_6_t2);
-    store(&a[511], f4_6_t3);
-    store(&a[514], f4_7_t1);
-    store(&a[515], f4_7_t2);
-    store(&a[517], f4_7_t3);
-    store(&a[518], f4_7_t4);
-    store(&a[519], f4_7_t5);
-    store(&a[524], f4_8_t1);
-    store(&a[525], f4_8_t2);
-    store(&a[526], f4_9_2);
-    store(&a[528], f4_8_t3);
-    store(&a[529], f4_8_t4);
-    store(&a[530], f4_8_0);
-    store(&a[534], f4_9_t1);
+    let qdr3 = load(&a[235]);
+    let qdr4 = load(&a[236]);
+    let wd2_0 = load(&a[249]);
+    let wd2_t5 = load(&a[250]);
+    let wd2_3 = load(&a[251]);
+    let wd2_5 = load(&a[252]);
+    let X3_20 = load(&a[298]);
+    let X3_00 = load(&a[299]);
+    let v3_0 = load(&a[302]);
+    let v3_t5 = load(&a[305]);
+    let v3_3 = load(&a[307]);
+    let v3_5 = load(&a[310]);
+    let wd3_t3 = load(&a[323]);
+    let n681 = load(&a[324]);
+    let n694 = load(&a[326]);
+    let sin_q4 = load(&a[386]);
+    let X4_20 = load(&a[387]);
+    let v4_0 = load(&a[388]);
+    let v4_t1 = load(&a[390]);
+    let n1172 = load(&a[410]);
+    let X5_00 = load(&a[494]);
+    let wd3_t1 = qdr3 * v3_5;
+    let wd3_t2 = wd2_0 * X3_00;
+    let wd3_t4 = wd2_0 * X3_20;
+    let wd3_t5 = wd2_t5 * X3_00;
+    let wd3_t6 = 0.1197 * wd3_t4 + n681 - 0.1197 * wd3_t5 + wd2_3 * X3_00
+        - wd2_5 * X3_20;
+    let wd3_0 = qdr3 * v3_t5 + (wd3_t2 + wd3_t3);
+    let wd3_2 = qdr3 * v3_0 + (wd3_t4 - wd3_t5);
+    let wd3_3 = wd3_t6 - wd3_t1;
+    let wd3_5 = qdr3 * v3_3
+        + (n694 - 0.1197 * wd3_t2 - 0.1197 * wd3_t3 + wd2_3 * X3_20 + wd2_5 * X3_00);
+    let wd4_t2 = qdr4 * v4_t1;
+    let wd4_t4 = n1172 + wd3_3 * X4_20 - wd3_5 * sin_q4;
+    let wd4_2 = qdr4 * v4_0 + (wd3_0 * X4_20 - wd3_2 * sin_q4);
+    let n1389 = wd4_t2 - wd4_t4;
+    let n1652 = wd4_2 * X5_00;
+    store(&a[322], wd3_t1);
+    store(&a[325], wd3_t6);
+    store(&a[328], wd3_0);
+    store(&a[329], wd3_2);
+    store(&a[330], wd3_3);
+    store(&a[331], wd3_5);
+    store(&a[407], wd4_t2);
+    store(&a[411], wd4_t4);
+    store(&a[414], wd4_2);
+    store(&a[464], n1389);
+    store(&a[520], n1652);
 }
-/// Task 23 `f_4^1..4`: 36 operations (estimate).
+/// Task 23 `v_4+w_4..5+e_4`: 4 operations (estimate).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_1 = load(&a[72]);
-    let p4_2 = load(&a[73]);
-    let p4_3 = load(&a[74]);
-    let p4_4 = load(&a[75]);
-    let wd4_1 = load(&a[450]);
-    let wd4_t5 = load(&a[451]);
-    let wd4_2 = load(&a[452]);
-    let e4_0 = load(&a[455]);
-    let e4_1 = load(&a[456]);
-    let e4_2 = load(&a[457]);
-    let f4_1_t10 = load(&a[470]);
-    let f4_1_t11 = load(&a[471]);
-    let f4_1_t12 = load(&a[472]);
-    let f4_1_t13 = load(&a[473]);
-    let f4_1_t14 = load(&a[474]);
-    let f4_1_t15 = load(&a[475]);
-    let f4_1_t21 = load(&a[486]);
-    let adot4_1_t1 = load(&a[490]);
-    let adot4_2_t1 = load(&a[493]);
-    let f4_4_t2 = load(&a[497]);
-    let f4_4_t3 = load(&a[498]);
-    let f4_4_1 = load(&a[502]);
-    let f4_1_1 = f4_1_t12 + f4_1_t21;
-    let f4_1_0 = f4_1_t11 - f4_1_t10 - wd4_t5;
-    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + e4_1 * f4_1_1 - adot4_1_t1));
-    let f4_2_1 = wd4_1 + (f4_1_t12 + f4_1_t13);
-    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1 * f4_2_1 - adot4_2_t1)));
-    let f4_3_1 = f4_1_t13 - f4_1_t12;
-    let f4_3_2 = wd4_2 + (f4_1_t15 - f4_1_t14);
-    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + e4_2 * f4_3_2));
-    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
-    let f4_4_0 = wd4_1 + (f4_1_t13 - f4_1_t21);
-    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
-    store(&a[487], f4_1_1);
-    store(&a[489], f4_1_0);
-    store(&a[492], f4_2_1);
-    store(&a[494], f4_3_1);
-    store(&a[495], f4_3_2);
-    store(&a[500], f4_4_2);
-    store(&a[501], f4_4_0);
-    store(&a[198], adot4_1);
-    store(&a[199], adot4_2);
-    store(&a[200], adot4_3);
-    store(&a[201], adot4_4);
+    let v3_4 = load(&a[308]);
+    let w3_4 = load(&a[319]);
+    let n1098 = load(&a[391]);
+    let w4_t4 = load(&a[399]);
+    let w5_t1 = load(&a[507]);
+    let w5_t2 = load(&a[508]);
+    let v4_4 = v3_4 - n1098;
+    let w4_4 = w3_4 - w4_t4;
+    let e4_4 = v4_4 - w4_4;
+    let w5_1 = w5_t2 - w5_t1;
+    store(&a[392], v4_4);
+    store(&a[400], w4_4);
+    store(&a[420], e4_4);
+    store(&a[509], w5_1);
 }
-/// Task 24 `f_4^5..6`: 25 operations (estimate).
+/// Task 24 `X_6.2`: 8 operations (estimate).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_5 = load(&a[76]);
-    let p4_6 = load(&a[77]);
-    let wd4_1 = load(&a[450]);
-    let wd4_2 = load(&a[452]);
-    let e4_0 = load(&a[455]);
-    let e4_1 = load(&a[456]);
-    let e4_2 = load(&a[457]);
-    let f4_1_t13 = load(&a[473]);
-    let f4_1_t15 = load(&a[475]);
-    let f4_1_t21 = load(&a[486]);
-    let f4_4_t2 = load(&a[497]);
-    let f4_4_t3 = load(&a[498]);
-    let f4_5_t1 = load(&a[503]);
-    let f4_5_t2 = load(&a[504]);
-    let f4_9_4 = load(&a[507]);
-    let f4_6_t1 = load(&a[508]);
-    let f4_6_t2 = load(&a[510]);
-    let f4_6_t3 = load(&a[511]);
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    let f4_5_0 = wd4_2 + 2.0 * f4_1_t15;
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 - e4_2 * f4_9_4));
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t15 - f4_6_t2));
-    let f4_6_2 = wd4_1 + (f4_1_t21 + (f4_1_t13 + f4_6_t3));
-    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    store(&a[505], f4_5_1);
-    store(&a[506], f4_5_0);
-    store(&a[509], f4_6_0);
-    store(&a[512], f4_6_1);
-    store(&a[513], f4_6_2);
-    store(&a[202], adot4_5);
-    store(&a[203], adot4_6);
+    let q6 = load(&a[5]);
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_00 = sincos_q6.1;
+    store(&a[604], X6_00);
 }
-/// Task 25 `f_4^7`: 28 operations (estimate).
+/// Task 25 `f_4^1,4,5^1,4,6^1+v_5..6+w_5..6+…`: 33 operations (estimate).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_7 = load(&a[78]);
-    let w4_0 = load(&a[436]);
-    let wd4_t2 = load(&a[446]);
-    let wd4_4 = load(&a[448]);
-    let wd4_t4 = load(&a[449]);
-    let wd4_1 = load(&a[450]);
-    let wd4_2 = load(&a[452]);
-    let e4_1 = load(&a[456]);
-    let e4_2 = load(&a[457]);
-    let e4_3 = load(&a[458]);
-    let e4_4 = load(&a[459]);
-    let e4_5 = load(&a[460]);
-    let f4_1_t5 = load(&a[465]);
-    let f4_1_t6 = load(&a[466]);
-    let f4_1_t7 = load(&a[467]);
-    let f4_1_t13 = load(&a[473]);
-    let f4_1_t15 = load(&a[475]);
-    let f4_1_t18 = load(&a[482]);
-    let f4_1_t19 = load(&a[483]);
-    let f4_1_t20 = load(&a[485]);
-    let f4_1_t21 = load(&a[486]);
-    let f4_4_t4 = load(&a[499]);
-    let f4_5_t2 = load(&a[504]);
-    let f4_6_t1 = load(&a[508]);
-    let f4_7_t1 = load(&a[514]);
-    let f4_7_t2 = load(&a[515]);
-    let f4_7_t3 = load(&a[517]);
-    let f4_7_t5 = load(&a[519]);
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    let f4_7_1 = f4_1_t5 * f4_1_t7 + (f4_7_t3 - f4_1_t19 - f4_1_t20 - f4_7_t1)
-        + (wd4_t2 - wd4_t4);
-    let f4_7_2 = wd4_4 + (f4_7_t2 + (f4_1_t18 + f4_7_t5) - w4_0 * f4_1_t6);
-    let f4_7_4 = wd4_2 + (f4_1_t15 - f4_6_t1);
-    let f4_7_5 = f4_1_t21 - f4_1_t13 - wd4_1;
-    let adot4_7 = -(p4_7
-        * (e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e4_4 * f4_7_4
-            + e4_5 * f4_7_5));
-    store(&a[516], f4_7_3);
-    store(&a[520], f4_7_1);
-    store(&a[521], f4_7_2);
-    store(&a[522], f4_7_4);
-    store(&a[523], f4_7_5);
-    store(&a[204], adot4_7);
-}
-/// Task 26 `f_4^8`: 22 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_8 = load(&a[79]);
-    let wd4_t1 = load(&a[445]);
-    let wd4_t3 = load(&a[447]);
-    let wd4_2 = load(&a[452]);
-    let e4_0 = load(&a[455]);
-    let e4_1 = load(&a[456]);
-    let e4_2 = load(&a[457]);
-    let e4_3 = load(&a[458]);
-    let e4_4 = load(&a[459]);
-    let e4_5 = load(&a[460]);
-    let f4_1_t17 = load(&a[477]);
-    let f4_4_t2 = load(&a[497]);
-    let f4_4_1 = load(&a[502]);
-    let f4_5_t1 = load(&a[503]);
-    let f4_5_t2 = load(&a[504]);
-    let f4_6_t2 = load(&a[510]);
-    let f4_8_t1 = load(&a[524]);
-    let f4_8_t2 = load(&a[525]);
-    let f4_9_2 = load(&a[526]);
-    let f4_8_t3 = load(&a[528]);
-    let f4_8_t4 = load(&a[529]);
-    let f4_8_0 = load(&a[530]);
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    let f4_8_2 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1 - f4_8_t2 + (wd4_t3 - wd4_t1);
-    let f4_8_3 = f4_6_t2 - wd4_2;
-    let adot4_8 = -(p4_8
-        * (e4_0 * f4_8_0 - e4_1 * f4_9_2 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + e4_4 * f4_8_4
-            + e4_5 * f4_4_1));
-    store(&a[527], f4_8_4);
-    store(&a[531], f4_8_2);
-    store(&a[532], f4_8_3);
-    store(&a[205], adot4_8);
-}
-/// Task 27 `f_4^9`: 26 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_9 = load(&a[80]);
-    let wd3_0 = load(&a[353]);
-    let f3_7_t3 = load(&a[406]);
-    let wd4_1 = load(&a[450]);
-    let wd4_3 = load(&a[453]);
-    let e4_0 = load(&a[455]);
-    let e4_1 = load(&a[456]);
-    let e4_2 = load(&a[457]);
-    let e4_3 = load(&a[458]);
-    let e4_4 = load(&a[459]);
-    let e4_5 = load(&a[460]);
-    let f4_1_t17 = load(&a[477]);
-    let f4_4_t2 = load(&a[497]);
-    let f4_4_t4 = load(&a[499]);
-    let f4_5_t1 = load(&a[503]);
-    let f4_9_4 = load(&a[507]);
-    let f4_6_t3 = load(&a[511]);
-    let f4_7_t2 = load(&a[515]);
-    let f4_7_t5 = load(&a[519]);
-    let f4_8_t1 = load(&a[524]);
-    let f4_8_t2 = load(&a[525]);
-    let f4_9_2 = load(&a[526]);
-    let f4_8_t3 = load(&a[528]);
-    let f4_8_t4 = load(&a[529]);
-    let f4_9_t1 = load(&a[534]);
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    let f4_9_0 = f3_7_t3 + 0.39225 * wd3_0 - (f4_7_t2 + (f4_7_t5 + f4_9_t1));
-    let f4_9_1 = wd4_3 + (f4_8_t2 + (f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3))));
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    let adot4_9 = -(p4_9
-        * (e4_0 * f4_9_0 + e4_1 * f4_9_1 + e4_2 * f4_9_2 + e4_3 * f4_9_3 + e4_4 * f4_9_4
-            + e4_5 * f4_9_5));
-    store(&a[533], f4_9_5);
-    store(&a[535], f4_9_0);
-    store(&a[536], f4_9_1);
-    store(&a[537], f4_9_3);
-    store(&a[206], adot4_9);
-}
-/// Task 28 `f_4^10`: 23 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_10 = load(&a[81]);
-    let w4_4 = load(&a[440]);
-    let w4_5 = load(&a[443]);
-    let wd4_4 = load(&a[448]);
-    let wd4_3 = load(&a[453]);
-    let e4_0 = load(&a[455]);
-    let e4_2 = load(&a[457]);
-    let e4_3 = load(&a[458]);
-    let e4_4 = load(&a[459]);
-    let e4_5 = load(&a[460]);
-    let f4_1_t4 = load(&a[464]);
-    let f4_1_t5 = load(&a[465]);
-    let f4_1_t8 = load(&a[468]);
-    let f4_1_t9 = load(&a[469]);
-    let f4_1_t16 = load(&a[476]);
-    let f4_7_t4 = load(&a[518]);
-    let f4_8_t1 = load(&a[524]);
-    let f4_8_t3 = load(&a[528]);
-    let f4_8_t4 = load(&a[529]);
-    let f4_8_0 = load(&a[530]);
-    let f4_9_t1 = load(&a[534]);
-    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t8;
-    let f4_10_2 = w4_4 * f4_1_t4 + f4_1_t4 * f4_1_t9;
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t4 + (f4_1_t16 - f4_8_t3)));
-    let f4_10_4 = wd4_4 + (f4_7_t4 + f4_9_t1);
-    let adot4_10 = -(p4_10
-        * (e4_0 * f4_10_0 + e4_2 * f4_10_2 + e4_3 * f4_10_3 + e4_4 * f4_10_4
-            + e4_5 * f4_8_0));
-    store(&a[538], f4_10_0);
-    store(&a[539], f4_10_2);
-    store(&a[540], f4_10_3);
-    store(&a[541], f4_10_4);
-    store(&a[207], adot4_10);
-}
-/// Task 29 `up_5.2`: 27 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[10]);
-    let v4_0 = load(&a[424]);
-    let v4_2 = load(&a[425]);
-    let v4_t1 = load(&a[427]);
-    let v4_4 = load(&a[429]);
-    let v4_5 = load(&a[432]);
-    let v4_1 = load(&a[433]);
-    let w4_0 = load(&a[436]);
-    let w4_1 = load(&a[444]);
-    let X5_01 = load(&a[542]);
-    let X5_00 = load(&a[543]);
-    let v5_0 = v4_0 * X5_00 + v4_1 * X5_01;
-    let v5_1 = v4_1 * X5_00 - v4_0 * X5_01;
-    let v5_t1 = v4_t1 * X5_00 + 0.093 * (v4_2 * X5_00);
+    let q5 = load(&a[4]);
+    let q_d5 = load(&a[16]);
+    let qd_d5 = load(&a[22]);
+    let lambda5 = load(&a[34]);
+    let v4_0 = load(&a[388]);
+    let v4_2 = load(&a[389]);
+    let v4_4 = load(&a[392]);
+    let w4_0 = load(&a[395]);
+    let w4_2 = load(&a[396]);
+    let X5_01 = load(&a[493]);
+    let X5_00 = load(&a[494]);
+    let v5_0 = load(&a[495]);
+    let n1593 = load(&a[497]);
+    let v5_2 = load(&a[504]);
+    let n1610 = load(&a[505]);
+    let w5_1 = load(&a[509]);
+    let X6_20 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let n2056 = load(&a[605]);
+    let n2059 = load(&a[607]);
+    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
+    let f4_1_t1 = 0.5 * v4_0;
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let v5_t1 = n1593 + 0.093 * (v4_2 * X5_00);
     let v5_t2 = v4_4 * X5_01;
     let v5_3 = v5_t2 - v5_t1;
-    let v5_4 = 0.093 * (v4_2 * X5_01) + v4_t1 * X5_01 + v4_4 * X5_00;
-    let v5_5 = v4_5 + 0.093 * v4_0;
-    let v5_2 = qd5 + v4_2;
-    let w5_0 = w4_0 * X5_00 + w4_1 * X5_01;
-    let w5_t1 = w4_0 * X5_01;
-    let w5_t2 = w4_1 * X5_00;
-    let w5_1 = w5_t2 - w5_t1;
-    store(&a[544], v5_0);
-    store(&a[545], v5_1);
-    store(&a[546], v5_t1);
-    store(&a[547], v5_t2);
-    store(&a[548], v5_3);
-    store(&a[549], v5_4);
-    store(&a[550], v5_5);
-    store(&a[551], v5_2);
-    store(&a[552], w5_0);
-    store(&a[553], w5_t1);
-    store(&a[554], w5_t2);
-    store(&a[555], w5_1);
-}
-/// Task 30 `up_6.1`: 33 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let qd6 = load(&a[11]);
-    let q_d6 = load(&a[17]);
-    let qd_d6 = load(&a[23]);
-    let qdd_d6 = load(&a[29]);
-    let lambda6 = load(&a[35]);
-    let v5_0 = load(&a[544]);
-    let v5_1 = load(&a[545]);
-    let v5_3 = load(&a[548]);
-    let v5_5 = load(&a[550]);
-    let v5_2 = load(&a[551]);
-    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let X6_20 = sincos_q6.0;
-    let X6_00 = sincos_q6.1;
-    let v6_0 = v5_0 * X6_00 - v5_2 * X6_20;
-    let v6_2 = v5_0 * X6_20 + v5_2 * X6_00;
-    let n2065 = 0.09465 * (v5_1 * X6_00) + v5_3 * X6_00;
-    let n2066 = v5_5 * X6_20;
-    store(&a[245], qdr6);
-    store(&a[246], qddr6);
-    store(&a[656], X6_20);
-    store(&a[657], X6_00);
-    store(&a[658], v6_0);
-    store(&a[659], v6_2);
-    store(&a[660], n2065);
-    store(&a[661], n2066);
-}
-/// Task 31 `up_5.3`: 27 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr5 = load(&a[242]);
-    let w4_0 = load(&a[436]);
-    let w4_2 = load(&a[437]);
-    let w4_t3 = load(&a[438]);
-    let w4_4 = load(&a[440]);
-    let w4_5 = load(&a[443]);
-    let wd4_1 = load(&a[450]);
-    let wd4_t5 = load(&a[451]);
-    let wd4_2 = load(&a[452]);
-    let X5_01 = load(&a[542]);
-    let X5_00 = load(&a[543]);
-    let v5_0 = load(&a[544]);
-    let v5_1 = load(&a[545]);
-    let v5_t1 = load(&a[546]);
-    let v5_t2 = load(&a[547]);
-    let v5_4 = load(&a[549]);
-    let w5_t3 = w4_t3 * X5_00 + 0.093 * (w4_2 * X5_00);
-    let w5_t4 = w4_4 * X5_01;
-    let w5_3 = w5_t4 - w5_t3;
-    let w5_4 = 0.093 * (w4_2 * X5_01) + w4_t3 * X5_01 + w4_4 * X5_00;
-    let w5_5 = w4_5 + 0.093 * w4_0;
+    let w5_0 = w4_0 * X5_00 + n1610;
     let w5_2 = qdr5 + w4_2;
-    let n1640 = qdr5 * v5_1;
     let wd5_t1 = qdr5 * v5_0;
-    let n1643 = qdr5 * v5_4;
-    let n1644 = qdr5 * (v5_t1 - v5_t2);
-    let n1648 = wd4_1 * X5_01 - wd4_t5 * X5_00;
-    let wd5_t2 = wd4_t5 * X5_01 + wd4_1 * X5_00;
-    let n1652 = wd4_2 * X5_00;
-    store(&a[556], w5_t3);
-    store(&a[557], w5_t4);
-    store(&a[558], w5_3);
-    store(&a[559], w5_4);
-    store(&a[560], w5_5);
-    store(&a[561], w5_2);
-    store(&a[562], n1640);
-    store(&a[563], wd5_t1);
-    store(&a[564], n1643);
-    store(&a[565], n1644);
-    store(&a[566], n1648);
-    store(&a[567], wd5_t2);
-    store(&a[568], n1652);
-}
-/// Task 32 `up_5.4`: 24 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let qddr5 = load(&a[243]);
-    let wd4_4 = load(&a[448]);
-    let wd4_t5 = load(&a[451]);
-    let wd4_2 = load(&a[452]);
-    let wd4_3 = load(&a[453]);
-    let wd4_5 = load(&a[454]);
-    let X5_01 = load(&a[542]);
-    let X5_00 = load(&a[543]);
-    let v5_0 = load(&a[544]);
-    let v5_1 = load(&a[545]);
-    let v5_3 = load(&a[548]);
-    let v5_4 = load(&a[549]);
-    let v5_5 = load(&a[550]);
-    let v5_2 = load(&a[551]);
-    let w5_0 = load(&a[552]);
-    let w5_1 = load(&a[555]);
-    let w5_3 = load(&a[558]);
-    let w5_4 = load(&a[559]);
-    let w5_5 = load(&a[560]);
-    let w5_2 = load(&a[561]);
-    let n1640 = load(&a[562]);
-    let wd5_t1 = load(&a[563]);
-    let n1643 = load(&a[564]);
-    let n1644 = load(&a[565]);
-    let n1648 = load(&a[566]);
-    let wd5_t2 = load(&a[567]);
-    let n1652 = load(&a[568]);
-    let wd5_t3 = 0.093 * wd4_t5;
-    let wd5_5 = wd4_5 - wd5_t3;
-    let wd5_2 = qddr5 + wd4_2;
-    let wd5_0 = n1640 + n1648;
-    let wd5_1 = wd5_t2 - wd5_t1;
-    let wd5_3 = n1643 + (wd4_3 * X5_00 - 0.093 * n1652 + wd4_4 * X5_01);
-    let wd5_4 = n1644 + (0.093 * (wd4_2 * X5_01) - wd4_3 * X5_01 + wd4_4 * X5_00);
-    let e5_0 = v5_0 - w5_0;
-    let e5_1 = v5_1 - w5_1;
-    let e5_2 = v5_2 - w5_2;
-    let e5_3 = v5_3 - w5_3;
-    let e5_4 = v5_4 - w5_4;
-    let e5_5 = v5_5 - w5_5;
-    store(&a[569], wd5_t3);
-    store(&a[570], wd5_5);
-    store(&a[571], wd5_2);
-    store(&a[572], wd5_0);
-    store(&a[573], wd5_1);
-    store(&a[574], wd5_3);
-    store(&a[575], wd5_4);
-    store(&a[576], e5_0);
-    store(&a[577], e5_1);
-    store(&a[578], e5_2);
-    store(&a[579], e5_3);
-    store(&a[580], e5_4);
-    store(&a[581], e5_5);
-}
-/// Task 33 `fshared_5.1`: 28 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let v5_0 = load(&a[544]);
-    let v5_1 = load(&a[545]);
-    let v5_3 = load(&a[548]);
-    let v5_4 = load(&a[549]);
-    let v5_5 = load(&a[550]);
-    let v5_2 = load(&a[551]);
-    let w5_0 = load(&a[552]);
-    let w5_t1 = load(&a[553]);
-    let w5_t2 = load(&a[554]);
-    let w5_1 = load(&a[555]);
-    let w5_t3 = load(&a[556]);
-    let w5_t4 = load(&a[557]);
-    let w5_3 = load(&a[558]);
-    let w5_2 = load(&a[561]);
-    let e5_0 = load(&a[576]);
-    let e5_1 = load(&a[577]);
     let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t2 = 0.5 * v5_1;
     let f5_1_t3 = 0.5 * v5_2;
-    let f5_1_t4 = 0.5 * v5_3;
-    let f5_1_t5 = 0.5 * v5_4;
-    let f5_1_t6 = 0.5 * v5_5;
-    let f5_1_t7 = w5_t1 - w5_t2;
-    let f5_1_t8 = w5_t3 - w5_t4;
-    let f5_1_t9 = w5_2 * f5_1_t2;
     let f5_1_t10 = w5_1 * f5_1_t3;
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let n1713 = w5_2 * f5_1_t5;
-    let f5_1_t15 = w5_1 * f5_1_t6;
-    let n1719 = f5_1_t3 * f5_1_t8;
-    let n1721 = w5_2 * f5_1_t4;
-    let n1723 = w5_0 * f5_1_t6;
-    let f5_1_t16 = w5_3 * f5_1_t2;
-    let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    let n1732 = w5_0 * f5_1_t5;
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let f5_2_t1 = w5_1 * f5_1_t1;
-    let f5_3_0 = f5_1_t9 + f5_1_t10;
-    let adot5_2_t1 = e5_0 * f5_3_0;
-    let f5_4_t1 = w5_1 * f5_1_t2;
-    store(&a[582], f5_1_t1);
-    store(&a[583], f5_1_t2);
-    store(&a[584], f5_1_t3);
-    store(&a[585], f5_1_t4);
-    store(&a[586], f5_1_t5);
-    store(&a[587], f5_1_t6);
-    store(&a[588], f5_1_t7);
-    store(&a[589], f5_1_t8);
-    store(&a[590], f5_1_t9);
-    store(&a[591], f5_1_t10);
-    store(&a[592], f5_1_t11);
-    store(&a[593], f5_1_t12);
-    store(&a[594], f5_1_t13);
-    store(&a[595], f5_1_t14);
-    store(&a[596], n1713);
-    store(&a[597], f5_1_t15);
-    store(&a[598], n1719);
-    store(&a[599], n1721);
-    store(&a[600], n1723);
-    store(&a[601], f5_1_t16);
-    store(&a[602], f5_1_t17);
-    store(&a[603], n1732);
-    store(&a[604], f5_1_1);
-    store(&a[607], adot5_1_t1);
-    store(&a[608], f5_2_t1);
-    store(&a[609], f5_3_0);
-    store(&a[612], adot5_2_t1);
-    store(&a[614], f5_4_t1);
-}
-/// Task 34 `fshared_5.2`: 28 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let w5_0 = load(&a[552]);
-    let w5_1 = load(&a[555]);
-    let w5_3 = load(&a[558]);
-    let w5_2 = load(&a[561]);
-    let wd5_1 = load(&a[573]);
-    let wd5_3 = load(&a[574]);
-    let wd5_4 = load(&a[575]);
-    let f5_1_t1 = load(&a[582]);
-    let f5_1_t2 = load(&a[583]);
-    let f5_1_t3 = load(&a[584]);
-    let f5_1_t5 = load(&a[586]);
-    let f5_1_t7 = load(&a[588]);
-    let f5_1_t8 = load(&a[589]);
-    let f5_1_t9 = load(&a[590]);
-    let f5_1_t11 = load(&a[592]);
-    let f5_1_t12 = load(&a[593]);
-    let f5_1_t14 = load(&a[595]);
-    let n1713 = load(&a[596]);
-    let f5_1_t15 = load(&a[597]);
-    let n1719 = load(&a[598]);
-    let n1721 = load(&a[599]);
-    let n1723 = load(&a[600]);
-    let f5_1_t17 = load(&a[602]);
-    let n1732 = load(&a[603]);
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    let f5_4_t4 = 2.0 * f5_4_t2;
-    let f5_4_t5 = 2.0 * f5_1_t12;
-    let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
-    let f5_5_t3 = 2.0 * f5_1_t14;
-    let f5_5_t4 = 2.0 * f5_1_t9;
-    let f5_6_2 = wd5_1 + 2.0 * f5_1_t11;
-    let f5_7_t1 = f5_1_t2 * f5_1_t8;
-    let f5_7_t2 = w5_3 * f5_1_t3;
-    let f5_7_0 = f5_1_t5 * f5_1_t7 + w5_1 * f5_1_t5;
-    let f5_7_t3 = 2.0 * f5_1_t17;
-    let f5_7_t4 = 2.0 * n1732;
-    let f5_7_t5 = n1719 + 2.0 * n1721;
-    let f5_7_t6 = 2.0 * n1723;
-    let f5_7_2 = wd5_4 + (f5_7_t2 + (f5_7_t5 - f5_7_t6));
-    let f5_8_t1 = 2.0 * n1713;
-    let f5_9_1 = wd5_3 + (2.0 * f5_1_t15 - f5_8_t1);
-    store(&a[615], f5_4_t2);
-    store(&a[616], f5_4_t3);
-    store(&a[617], f5_4_t4);
-    store(&a[619], f5_4_t5);
-    store(&a[622], f5_5_t1);
-    store(&a[623], f5_5_t2);
-    store(&a[625], f5_5_t3);
-    store(&a[626], f5_5_t4);
-    store(&a[631], f5_6_2);
-    store(&a[632], f5_7_t1);
-    store(&a[633], f5_7_t2);
-    store(&a[634], f5_7_0);
-    store(&a[636], f5_7_t3);
-    store(&a[637], f5_7_t4);
-    store(&a[638], f5_7_t5);
-    store(&a[639], f5_7_t6);
-    store(&a[641], f5_7_2);
-    store(&a[645], f5_8_t1);
-    store(&a[652], f5_9_1);
-}
-/// Task 35 `f_5^1..4`: 37 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_1 = load(&a[82]);
-    let p5_2 = load(&a[83]);
-    let p5_3 = load(&a[84]);
-    let p5_4 = load(&a[85]);
-    let wd5_2 = load(&a[571]);
-    let wd5_0 = load(&a[572]);
-    let wd5_1 = load(&a[573]);
-    let e5_0 = load(&a[576]);
-    let e5_1 = load(&a[577]);
-    let e5_2 = load(&a[578]);
-    let f5_1_t9 = load(&a[590]);
-    let f5_1_t10 = load(&a[591]);
-    let f5_1_t11 = load(&a[592]);
-    let f5_1_t12 = load(&a[593]);
-    let f5_1_t13 = load(&a[594]);
-    let f5_1_t14 = load(&a[595]);
-    let adot5_1_t1 = load(&a[607]);
-    let f5_2_t1 = load(&a[608]);
-    let adot5_2_t1 = load(&a[612]);
-    let f5_4_t1 = load(&a[614]);
-    let f5_4_t3 = load(&a[616]);
-    let f5_4_t4 = load(&a[617]);
-    let f5_4_t5 = load(&a[619]);
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
-    let f5_2_2 = f5_1_t14 + f5_2_t1;
-    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
-    let adot5_2 = -(p5_2 * (e5_1 * f5_2_1 - adot5_2_t1 + e5_2 * f5_2_2));
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    let adot5_3 = -(p5_3 * (adot5_2_t1 - adot5_1_t1 + e5_2 * f5_3_2));
-    let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
-    let f5_4_0 = wd5_1 - f5_4_t5;
-    let f5_4_1 = wd5_0 + 2.0 * f5_1_t10;
-    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
-    store(&a[605], f5_1_2);
-    store(&a[606], f5_1_0);
-    store(&a[610], f5_2_2);
-    store(&a[611], f5_2_1);
-    store(&a[613], f5_3_2);
-    store(&a[618], f5_4_2);
-    store(&a[620], f5_4_0);
-    store(&a[621], f5_4_1);
-    store(&a[208], adot5_1);
-    store(&a[209], adot5_2);
-    store(&a[210], adot5_3);
-    store(&a[211], adot5_4);
-}
-/// Task 36 `f_5^8`: 27 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_8 = load(&a[89]);
-    let w5_1 = load(&a[555]);
-    let wd5_5 = load(&a[570]);
-    let wd5_2 = load(&a[571]);
-    let wd5_0 = load(&a[572]);
-    let wd5_3 = load(&a[574]);
-    let e5_0 = load(&a[576]);
-    let e5_2 = load(&a[578]);
-    let e5_3 = load(&a[579]);
-    let e5_4 = load(&a[580]);
-    let e5_5 = load(&a[581]);
-    let f5_1_t4 = load(&a[585]);
-    let f5_1_t6 = load(&a[587]);
-    let f5_1_t7 = load(&a[588]);
-    let f5_1_t10 = load(&a[591]);
-    let f5_1_t13 = load(&a[594]);
-    let f5_1_t15 = load(&a[597]);
-    let f5_1_t16 = load(&a[601]);
-    let f5_1_t17 = load(&a[602]);
-    let f5_2_t1 = load(&a[608]);
-    let f5_4_t2 = load(&a[615]);
-    let f5_5_t1 = load(&a[622]);
-    let f5_5_t2 = load(&a[623]);
-    let f5_7_t1 = load(&a[632]);
-    let f5_7_t4 = load(&a[637]);
-    let f5_8_t1 = load(&a[645]);
-    let f5_8_4 = -2.0 * f5_4_t2 - f5_5_t2;
-    let f5_8_0 = wd5_5 + (f5_7_t1 + (f5_7_t4 + (f5_1_t16 + f5_1_t17)) - w5_1 * f5_1_t4);
-    let f5_8_2 = f5_1_t6 * f5_1_t7 + (f5_8_t1 - f5_1_t15) - wd5_3;
-    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
-    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
-    let adot5_8 = -(p5_8
-        * (e5_0 * f5_8_0 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
-            + e5_5 * f5_8_5));
-    store(&a[644], f5_8_4);
-    store(&a[646], f5_8_0);
-    store(&a[647], f5_8_2);
-    store(&a[648], f5_8_3);
-    store(&a[649], f5_8_5);
-    store(&a[215], adot5_8);
-}
-/// Task 37 `f_5^5..6`: 25 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_5 = load(&a[86]);
-    let p5_6 = load(&a[87]);
-    let wd5_2 = load(&a[571]);
-    let wd5_0 = load(&a[572]);
-    let e5_0 = load(&a[576]);
-    let e5_1 = load(&a[577]);
-    let e5_2 = load(&a[578]);
-    let f5_1_t10 = load(&a[591]);
-    let f5_1_t13 = load(&a[594]);
-    let f5_2_t1 = load(&a[608]);
-    let f5_4_t1 = load(&a[614]);
-    let f5_4_t4 = load(&a[617]);
-    let f5_5_t1 = load(&a[622]);
-    let f5_5_t2 = load(&a[623]);
-    let f5_5_t3 = load(&a[625]);
-    let f5_5_t4 = load(&a[626]);
-    let f5_6_2 = load(&a[631]);
-    let f5_5_1 = f5_5_t2 - f5_4_t4;
-    let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
-    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
-    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
-    let f5_6_0 = 2.0 * f5_4_t1 - f5_5_t2;
-    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
-    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
-    store(&a[624], f5_5_1);
-    store(&a[627], f5_5_0);
-    store(&a[628], f5_5_2);
-    store(&a[629], f5_6_0);
-    store(&a[630], f5_6_1);
-    store(&a[212], adot5_5);
-    store(&a[213], adot5_6);
-}
-/// Task 38 `f_5^7`: 23 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_7 = load(&a[88]);
-    let wd4_5 = load(&a[454]);
-    let wd5_t1 = load(&a[563]);
-    let wd5_t2 = load(&a[567]);
-    let wd5_t3 = load(&a[569]);
-    let wd5_2 = load(&a[571]);
-    let e5_0 = load(&a[576]);
-    let e5_1 = load(&a[577]);
-    let e5_2 = load(&a[578]);
-    let e5_3 = load(&a[579]);
-    let e5_4 = load(&a[580]);
-    let e5_5 = load(&a[581]);
-    let f5_1_t16 = load(&a[601]);
-    let f5_4_t1 = load(&a[614]);
-    let f5_4_t3 = load(&a[616]);
-    let f5_4_t5 = load(&a[619]);
-    let f5_5_t2 = load(&a[623]);
-    let f5_5_t3 = load(&a[625]);
-    let f5_7_t1 = load(&a[632]);
-    let f5_7_0 = load(&a[634]);
-    let f5_7_t3 = load(&a[636]);
-    let f5_7_t4 = load(&a[637]);
-    let f5_7_2 = load(&a[641]);
-    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    let f5_7_1 = wd5_t3 - wd4_5 - (f5_7_t1 + (f5_1_t16 + f5_7_t3 + f5_7_t4));
-    let f5_7_4 = wd5_2 + f5_5_t3;
-    let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t2);
-    let adot5_7 = -(p5_7
-        * (e5_0 * f5_7_0 + e5_1 * f5_7_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_7_4
-            + e5_5 * f5_7_5));
-    store(&a[635], f5_7_3);
-    store(&a[640], f5_7_1);
-    store(&a[642], f5_7_4);
-    store(&a[643], f5_7_5);
-    store(&a[214], adot5_7);
-}
-/// Task 39 `f_5^9..10`: 33 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_9 = load(&a[90]);
-    let p5_10 = load(&a[91]);
-    let w5_3 = load(&a[558]);
-    let wd5_5 = load(&a[570]);
-    let wd5_0 = load(&a[572]);
-    let wd5_4 = load(&a[575]);
-    let e5_0 = load(&a[576]);
-    let e5_1 = load(&a[577]);
-    let e5_2 = load(&a[578]);
-    let e5_3 = load(&a[579]);
-    let e5_4 = load(&a[580]);
-    let e5_5 = load(&a[581]);
-    let f5_1_t6 = load(&a[587]);
-    let f5_1_t8 = load(&a[589]);
-    let f5_4_t1 = load(&a[614]);
-    let f5_4_t3 = load(&a[616]);
-    let f5_4_t4 = load(&a[617]);
-    let f5_5_t4 = load(&a[626]);
-    let f5_6_2 = load(&a[631]);
-    let f5_7_t2 = load(&a[633]);
-    let f5_7_0 = load(&a[634]);
-    let f5_7_t3 = load(&a[636]);
-    let f5_7_t4 = load(&a[637]);
-    let f5_7_t5 = load(&a[638]);
-    let f5_7_t6 = load(&a[639]);
-    let f5_7_2 = load(&a[641]);
-    let f5_9_1 = load(&a[652]);
-    let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
-    let f5_9_4 = f5_5_t4 - wd5_0;
-    let adot5_9 = -(p5_9
-        * (e5_0 * f5_9_0 + e5_1 * f5_9_1 - e5_2 * f5_7_0 + e5_3 * f5_6_2 + e5_4 * f5_9_4
-            + e5_5 * f5_9_5));
-    let f5_10_1 = w5_3 * f5_1_t6 + f5_1_t6 * f5_1_t8;
-    let f5_10_5 = wd5_5 + (f5_7_t3 + f5_7_t4);
-    let adot5_10 = -(p5_10
-        * (e5_1 * f5_10_1 + e5_3 * f5_9_1 + e5_4 * f5_7_2 + e5_5 * f5_10_5));
-    store(&a[650], f5_9_5);
-    store(&a[651], f5_9_0);
-    store(&a[653], f5_9_4);
-    store(&a[654], f5_10_1);
-    store(&a[655], f5_10_5);
-    store(&a[216], adot5_9);
-    store(&a[217], adot5_10);
-}
-/// Task 40 `up_6.2`: 33 operations (estimate).
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[11]);
-    let qdr6 = load(&a[245]);
-    let v5_0 = load(&a[544]);
-    let v5_1 = load(&a[545]);
-    let v5_3 = load(&a[548]);
-    let v5_4 = load(&a[549]);
-    let v5_5 = load(&a[550]);
-    let w5_0 = load(&a[552]);
-    let w5_1 = load(&a[555]);
-    let w5_3 = load(&a[558]);
-    let w5_4 = load(&a[559]);
-    let w5_5 = load(&a[560]);
-    let w5_2 = load(&a[561]);
-    let X6_20 = load(&a[656]);
-    let X6_00 = load(&a[657]);
-    let v6_0 = load(&a[658]);
-    let v6_2 = load(&a[659]);
-    let n2065 = load(&a[660]);
-    let n2066 = load(&a[661]);
-    let v6_3 = n2065 - n2066;
-    let v6_4 = v5_4 - 0.09465 * v5_0;
-    let v6_5 = 0.09465 * (v5_1 * X6_20) + v5_3 * X6_20 + v5_5 * X6_00;
-    let v6_1 = qd6 + v5_1;
+    let n1779 = 2.0 * f5_1_t10;
+    let v6_0 = v5_0 * X6_00 - n2056;
+    let v6_2 = n2059 + v5_2 * X6_00;
+    let n2070 = 0.09465 * v5_0;
     let w6_t1 = w5_0 * X6_00;
     let w6_t2 = w5_2 * X6_20;
     let w6_0 = w6_t1 - w6_t2;
     let w6_2 = w5_0 * X6_20 + w5_2 * X6_00;
-    let w6_t3 = 0.09465 * (w5_1 * X6_00) + w5_3 * X6_00;
-    let w6_t4 = w5_5 * X6_20;
-    let w6_3 = w6_t3 - w6_t4;
     let w6_t5 = 0.09465 * w5_0;
-    let w6_4 = w5_4 - w6_t5;
-    let w6_5 = 0.09465 * (w5_1 * X6_20) + w5_3 * X6_20 + w5_5 * X6_00;
-    let w6_1 = qdr6 + w5_1;
-    let wd6_t1 = qdr6 * v6_2;
-    let n2111 = qdr6 * v6_0;
-    store(&a[662], v6_3);
-    store(&a[663], v6_4);
-    store(&a[664], v6_5);
-    store(&a[665], v6_1);
-    store(&a[666], w6_t1);
-    store(&a[667], w6_t2);
-    store(&a[668], w6_0);
-    store(&a[669], w6_2);
-    store(&a[670], w6_t3);
-    store(&a[671], w6_t4);
-    store(&a[672], w6_3);
-    store(&a[673], w6_t5);
-    store(&a[674], w6_4);
-    store(&a[675], w6_5);
-    store(&a[676], w6_1);
-    store(&a[677], wd6_t1);
-    store(&a[678], n2111);
-}
-/// Task 41 `up_6.3`: 33 operations (estimate).
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr6 = load(&a[245]);
-    let qddr6 = load(&a[246]);
-    let wd5_5 = load(&a[570]);
-    let wd5_2 = load(&a[571]);
-    let wd5_0 = load(&a[572]);
-    let wd5_1 = load(&a[573]);
-    let wd5_3 = load(&a[574]);
-    let wd5_4 = load(&a[575]);
-    let X6_20 = load(&a[656]);
-    let X6_00 = load(&a[657]);
-    let v6_0 = load(&a[658]);
-    let v6_2 = load(&a[659]);
-    let v6_3 = load(&a[662]);
-    let v6_4 = load(&a[663]);
-    let v6_5 = load(&a[664]);
-    let v6_1 = load(&a[665]);
-    let w6_0 = load(&a[668]);
-    let w6_2 = load(&a[669]);
-    let w6_3 = load(&a[672]);
-    let w6_4 = load(&a[674]);
-    let w6_5 = load(&a[675]);
-    let w6_1 = load(&a[676]);
-    let wd6_t1 = load(&a[677]);
-    let n2111 = load(&a[678]);
-    let wd6_t2 = qdr6 * v6_5;
-    let wd6_t3 = wd5_0 * X6_00 - wd5_2 * X6_20;
-    let wd6_t4 = 0.09465 * (wd5_1 * X6_00) + wd5_3 * X6_00 - wd5_5 * X6_20;
-    let wd6_t5 = 0.09465 * wd5_0;
-    let wd6_4 = wd5_4 - wd6_t5;
-    let wd6_1 = qddr6 + wd5_1;
-    let wd6_0 = wd6_t3 - wd6_t1;
-    let wd6_2 = n2111 + (wd5_0 * X6_20 + wd5_2 * X6_00);
-    let wd6_3 = wd6_t4 - wd6_t2;
-    let wd6_5 = qdr6 * v6_3
-        + (0.09465 * (wd5_1 * X6_20) + wd5_3 * X6_20 + wd5_5 * X6_00);
     let e6_0 = v6_0 - w6_0;
-    let e6_1 = v6_1 - w6_1;
-    let e6_2 = v6_2 - w6_2;
-    let e6_3 = v6_3 - w6_3;
-    let e6_4 = v6_4 - w6_4;
-    let e6_5 = v6_5 - w6_5;
-    store(&a[679], wd6_t2);
-    store(&a[680], wd6_t3);
-    store(&a[681], wd6_t4);
-    store(&a[682], wd6_t5);
-    store(&a[683], wd6_4);
-    store(&a[684], wd6_1);
-    store(&a[685], wd6_0);
-    store(&a[686], wd6_2);
-    store(&a[687], wd6_3);
-    store(&a[688], wd6_5);
-    store(&a[689], e6_0);
-    store(&a[690], e6_1);
-    store(&a[691], e6_2);
-    store(&a[692], e6_3);
-    store(&a[693], e6_4);
-    store(&a[694], e6_5);
-}
-/// Task 42 `fshared_6.1`: 30 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
-    let w5_4 = load(&a[559]);
-    let v6_0 = load(&a[658]);
-    let v6_2 = load(&a[659]);
-    let v6_3 = load(&a[662]);
-    let v6_4 = load(&a[663]);
-    let v6_5 = load(&a[664]);
-    let v6_1 = load(&a[665]);
-    let w6_t1 = load(&a[666]);
-    let w6_t2 = load(&a[667]);
-    let w6_0 = load(&a[668]);
-    let w6_2 = load(&a[669]);
-    let w6_t3 = load(&a[670]);
-    let w6_t4 = load(&a[671]);
-    let w6_3 = load(&a[672]);
-    let w6_t5 = load(&a[673]);
-    let w6_4 = load(&a[674]);
-    let w6_1 = load(&a[676]);
-    let e6_2 = load(&a[691]);
     let f6_1_t1 = 0.5 * v6_0;
-    let f6_1_t2 = 0.5 * v6_1;
-    let f6_1_t3 = 0.5 * v6_2;
-    let f6_1_t4 = 0.5 * v6_3;
-    let f6_1_t5 = 0.5 * v6_4;
-    let f6_1_t6 = 0.5 * v6_5;
     let f6_1_t7 = w6_t2 - w6_t1;
-    let f6_1_t8 = w6_t4 - w6_t3;
-    let f6_1_t9 = w6_t5 - w5_4;
-    let f6_1_t10 = w6_2 * f6_1_t2;
-    let f6_1_t11 = w6_1 * f6_1_t3;
-    let f6_1_t12 = w6_2 * f6_1_t1;
-    let f6_1_t13 = f6_1_t3 * f6_1_t7;
-    let f6_1_t14 = w6_1 * f6_1_t1;
-    let f6_1_t15 = w6_0 * f6_1_t2;
-    let f6_1_t16 = w6_4 * f6_1_t3;
-    let n2182 = w6_2 * f6_1_t5;
-    let n2185 = w6_1 * f6_1_t6;
-    let n2188 = f6_1_t3 * f6_1_t8;
-    let n2190 = w6_2 * f6_1_t4;
-    let f6_1_t17 = f6_1_t6 * f6_1_t7;
-    let f6_1_t18 = f6_1_t1 * f6_1_t9;
-    let f6_1_t19 = f6_1_t18 + w6_3 * f6_1_t2;
-    let n2197 = w6_1 * f6_1_t4;
-    let f6_1_t20 = w6_0 * f6_1_t5;
-    let f6_1_t21 = w6_0 * f6_1_t3;
-    let f6_2_2 = f6_1_t14 + f6_1_t15;
-    let adot6_1_t1 = e6_2 * f6_2_2;
-    let f6_3_0 = f6_1_t10 + f6_1_t11;
-    store(&a[695], f6_1_t1);
-    store(&a[696], f6_1_t2);
-    store(&a[697], f6_1_t3);
-    store(&a[698], f6_1_t4);
-    store(&a[699], f6_1_t5);
-    store(&a[700], f6_1_t6);
-    store(&a[701], f6_1_t7);
-    store(&a[702], f6_1_t8);
-    store(&a[703], f6_1_t9);
-    store(&a[704], f6_1_t10);
-    store(&a[705], f6_1_t11);
-    store(&a[706], f6_1_t12);
-    store(&a[707], f6_1_t13);
-    store(&a[708], f6_1_t14);
-    store(&a[709], f6_1_t15);
-    store(&a[710], f6_1_t16);
-    store(&a[711], n2182);
-    store(&a[712], n2185);
-    store(&a[713], n2188);
-    store(&a[714], n2190);
-    store(&a[715], f6_1_t17);
-    store(&a[716], f6_1_t18);
-    store(&a[717], f6_1_t19);
-    store(&a[718], n2197);
-    store(&a[719], f6_1_t20);
-    store(&a[720], f6_1_t21);
-    store(&a[722], f6_2_2);
-    store(&a[724], adot6_1_t1);
-    store(&a[725], f6_3_0);
+    store(&a[237], qdr5);
+    store(&a[422], f4_1_t1);
+    store(&a[445], f4_4_t2);
+    store(&a[498], v5_t1);
+    store(&a[499], v5_t2);
+    store(&a[500], v5_3);
+    store(&a[506], w5_0);
+    store(&a[516], w5_2);
+    store(&a[517], wd5_t1);
+    store(&a[534], f5_1_t1);
+    store(&a[536], f5_1_t3);
+    store(&a[542], f5_1_t10);
+    store(&a[564], n1779);
+    store(&a[606], v6_0);
+    store(&a[608], v6_2);
+    store(&a[611], n2070);
+    store(&a[615], w6_0);
+    store(&a[616], w6_2);
+    store(&a[618], w6_t5);
+    store(&a[629], e6_0);
+    store(&a[633], f6_1_t1);
+    store(&a[638], f6_1_t7);
 }
-/// Task 43 `fshared_6.2`: 30 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
-    let w6_0 = load(&a[668]);
-    let w6_2 = load(&a[669]);
-    let w6_3 = load(&a[672]);
-    let w6_4 = load(&a[674]);
-    let w6_1 = load(&a[676]);
-    let wd6_0 = load(&a[685]);
-    let e6_0 = load(&a[689]);
-    let f6_1_t1 = load(&a[695]);
-    let f6_1_t2 = load(&a[696]);
-    let f6_1_t3 = load(&a[697]);
-    let f6_1_t4 = load(&a[698]);
-    let f6_1_t7 = load(&a[701]);
-    let f6_1_t8 = load(&a[702]);
-    let f6_1_t9 = load(&a[703]);
-    let f6_1_t10 = load(&a[704]);
-    let f6_1_t11 = load(&a[705]);
-    let f6_1_t12 = load(&a[706]);
-    let f6_1_t14 = load(&a[708]);
-    let n2182 = load(&a[711]);
-    let n2185 = load(&a[712]);
-    let n2188 = load(&a[713]);
-    let n2190 = load(&a[714]);
-    let f6_1_t17 = load(&a[715]);
-    let n2197 = load(&a[718]);
-    let f6_1_t20 = load(&a[719]);
-    let f6_3_0 = load(&a[725]);
-    let adot6_2_t1 = e6_0 * f6_3_0;
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = 2.0 * f6_4_t1;
-    let f6_4_t4 = -2.0 * f6_4_t1;
-    let f6_4_1 = wd6_0 + 2.0 * f6_1_t11;
-    let f6_5_t1 = f6_1_t1 * f6_1_t7;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
-    let f6_5_t3 = 2.0 * f6_1_t10;
-    let f6_6_t1 = f6_1_t2 * f6_1_t7;
-    let f6_6_t2 = 2.0 * f6_1_t14;
-    let f6_6_t3 = 2.0 * f6_1_t12;
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t2 = f6_1_t2 * f6_1_t8;
-    let f6_7_t3 = w6_3 * f6_1_t3;
-    let f6_7_t4 = 2.0 * n2197;
-    let f6_7_t5 = n2188 + 2.0 * n2190;
-    let f6_8_t1 = f6_1_t3 * f6_1_t9;
-    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t7;
-    let f6_8_t2 = 2.0 * f6_1_t20;
-    let f6_8_t3 = 2.0 * n2182;
-    let f6_8_t4 = 2.0 * n2185;
-    let f6_9_t1 = f6_7_t3 + (f6_7_t5 + 2.0 * f6_1_t17);
-    store(&a[727], adot6_2_t1);
-    store(&a[730], f6_4_t2);
-    store(&a[731], f6_4_t3);
-    store(&a[732], f6_4_t4);
-    store(&a[735], f6_4_1);
-    store(&a[736], f6_5_t1);
-    store(&a[737], f6_5_t2);
-    store(&a[739], f6_5_t3);
-    store(&a[742], f6_6_t1);
-    store(&a[744], f6_6_t2);
-    store(&a[745], f6_6_t3);
-    store(&a[748], f6_7_t1);
-    store(&a[749], f6_7_t2);
-    store(&a[750], f6_7_t3);
-    store(&a[752], f6_7_t4);
-    store(&a[753], f6_7_t5);
-    store(&a[758], f6_8_t1);
-    store(&a[759], f6_9_2);
-    store(&a[761], f6_8_t2);
-    store(&a[762], f6_8_t3);
-    store(&a[763], f6_8_t4);
-    store(&a[768], f6_9_t1);
-}
-/// Task 44 `f_6^1..4`: 36 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_1 = load(&a[92]);
-    let p6_2 = load(&a[93]);
-    let p6_3 = load(&a[94]);
-    let p6_4 = load(&a[95]);
-    let wd6_1 = load(&a[684]);
-    let wd6_0 = load(&a[685]);
-    let wd6_2 = load(&a[686]);
-    let e6_0 = load(&a[689]);
-    let e6_1 = load(&a[690]);
-    let e6_2 = load(&a[691]);
-    let f6_1_t10 = load(&a[704]);
-    let f6_1_t11 = load(&a[705]);
-    let f6_1_t12 = load(&a[706]);
-    let f6_1_t13 = load(&a[707]);
-    let f6_1_t14 = load(&a[708]);
-    let f6_1_t15 = load(&a[709]);
-    let f6_1_t21 = load(&a[720]);
-    let adot6_1_t1 = load(&a[724]);
-    let adot6_2_t1 = load(&a[727]);
-    let f6_4_t2 = load(&a[730]);
-    let f6_4_t3 = load(&a[731]);
-    let f6_4_1 = load(&a[735]);
-    let f6_1_1 = f6_1_t12 + f6_1_t21;
-    let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + e6_1 * f6_1_1 - adot6_1_t1));
-    let f6_2_1 = wd6_1 + (f6_1_t12 + f6_1_t13);
-    let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1 * f6_2_1 - adot6_2_t1)));
-    let f6_3_1 = f6_1_t13 - f6_1_t12;
-    let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
-    let adot6_3 = -(p6_3 * (adot6_2_t1 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
-    let f6_4_2 = 2.0 * f6_4_t2 - f6_4_t3;
-    let f6_4_0 = wd6_1 + (f6_1_t13 - f6_1_t21);
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
-    store(&a[721], f6_1_1);
-    store(&a[723], f6_1_0);
-    store(&a[726], f6_2_1);
-    store(&a[728], f6_3_1);
-    store(&a[729], f6_3_2);
-    store(&a[733], f6_4_2);
-    store(&a[734], f6_4_0);
-    store(&a[218], adot6_1);
-    store(&a[219], adot6_2);
-    store(&a[220], adot6_3);
-    store(&a[221], adot6_4);
-}
-/// Task 45 `f_6^5..6`: 26 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_5 = load(&a[96]);
-    let p6_6 = load(&a[97]);
-    let wd6_1 = load(&a[684]);
-    let wd6_0 = load(&a[685]);
-    let wd6_2 = load(&a[686]);
-    let e6_0 = load(&a[689]);
-    let e6_1 = load(&a[690]);
-    let e6_2 = load(&a[691]);
-    let f6_1_t13 = load(&a[707]);
-    let f6_1_t15 = load(&a[709]);
-    let f6_1_t21 = load(&a[720]);
-    let f6_4_t2 = load(&a[730]);
-    let f6_4_t3 = load(&a[731]);
-    let f6_5_t1 = load(&a[736]);
-    let f6_5_t2 = load(&a[737]);
-    let f6_5_t3 = load(&a[739]);
-    let f6_6_t1 = load(&a[742]);
-    let f6_6_t2 = load(&a[744]);
-    let f6_6_t3 = load(&a[745]);
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    let f6_5_0 = wd6_2 + 2.0 * f6_1_t15;
-    let f6_5_2 = wd6_0 - f6_5_t3;
-    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
-    let f6_6_0 = f6_4_t3 - f6_5_t2;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
-    let f6_6_2 = wd6_1 + (f6_1_t21 + (f6_1_t13 + f6_6_t3));
-    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    store(&a[738], f6_5_1);
-    store(&a[740], f6_5_0);
-    store(&a[741], f6_5_2);
-    store(&a[743], f6_6_0);
-    store(&a[746], f6_6_1);
-    store(&a[747], f6_6_2);
-    store(&a[222], adot6_5);
-    store(&a[223], adot6_6);
-}
-/// Task 46 `down_6.1`: 26 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 26 `v_4..6+w_4..6+…`: 33 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
     let qd6 = load(&a[11]);
-    let a6_1 = load(&a[152]);
-    let a6_2 = load(&a[153]);
-    let a6_3 = load(&a[154]);
-    let a6_4 = load(&a[155]);
-    let a6_5 = load(&a[156]);
-    let qdr6 = load(&a[245]);
-    let f6_1_1 = load(&a[721]);
-    let f6_2_2 = load(&a[722]);
-    let f6_1_0 = load(&a[723]);
-    let f6_3_0 = load(&a[725]);
-    let f6_2_1 = load(&a[726]);
-    let f6_3_1 = load(&a[728]);
-    let f6_3_2 = load(&a[729]);
-    let f6_4_2 = load(&a[733]);
-    let f6_4_0 = load(&a[734]);
-    let f6_4_1 = load(&a[735]);
-    let f6_5_1 = load(&a[738]);
-    let f6_5_0 = load(&a[740]);
-    let f6_5_2 = load(&a[741]);
+    let q_d6 = load(&a[17]);
+    let qd_d6 = load(&a[23]);
+    let lambda6 = load(&a[35]);
+    let qdr4 = load(&a[236]);
+    let v3_3 = load(&a[307]);
+    let v3_5 = load(&a[310]);
+    let v3_1 = load(&a[311]);
+    let w3_3 = load(&a[318]);
+    let w3_5 = load(&a[320]);
+    let sin_q4 = load(&a[386]);
+    let X4_20 = load(&a[387]);
+    let v4_0 = load(&a[388]);
+    let w4_0 = load(&a[395]);
+    let n1119 = load(&a[397]);
+    let w4_4 = load(&a[400]);
+    let n1130 = load(&a[401]);
+    let w4_t6 = load(&a[403]);
+    let X5_01 = load(&a[493]);
+    let X5_00 = load(&a[494]);
+    let v5_1 = load(&a[496]);
+    let w5_1 = load(&a[509]);
+    let n1616 = load(&a[510]);
+    let X6_00 = load(&a[604]);
+    let v6_1 = load(&a[614]);
+    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
     let s6 = qd6 - qdr6;
-    let n2555 = a6_1 * f6_1_1 + a6_2 * f6_2_1 + a6_3 * f6_3_1 + a6_4 * f6_4_1;
-    let n2556 = a6_2 * f6_2_2 - a6_1 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2;
-    let n2558 = a6_5 * f6_5_1;
-    let n2559 = a6_5 * f6_5_2;
-    let n2560 = a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0
-        + a6_5 * f6_5_0;
-    store(&a[247], s6);
-    store(&a[778], n2555);
-    store(&a[779], n2556);
-    store(&a[780], n2558);
-    store(&a[781], n2559);
-    store(&a[782], n2560);
+    let v4_t2 = 0.39225 * (v3_1 * X4_20) + v3_3 * X4_20;
+    let v4_t3 = v3_5 * sin_q4;
+    let v4_5 = v4_t2 - v4_t3;
+    let w4_t3 = w3_3 * sin_q4 + n1119 + w3_5 * X4_20;
+    let w4_t5 = n1130 + w3_3 * X4_20;
+    let w4_5 = w4_t5 - w4_t6;
+    let wd4_t1 = qdr4 * (v4_t3 - v4_t2);
+    let v5_5 = v4_5 + 0.093 * v4_0;
+    let w5_t3 = w4_t3 * X5_00 + 0.093 * n1616;
+    let w5_t4 = w4_4 * X5_01;
+    let w5_3 = w5_t4 - w5_t3;
+    let w5_5 = w4_5 + 0.093 * w4_0;
+    let n2063 = 0.09465 * (v5_1 * X6_00);
+    let w6_1 = qdr6 + w5_1;
+    let e6_1 = v6_1 - w6_1;
+    let f6_1_t2 = 0.5 * v6_1;
+    store(&a[238], qdr6);
+    store(&a[239], s6);
+    store(&a[393], v4_5);
+    store(&a[398], w4_t3);
+    store(&a[402], w4_t5);
+    store(&a[404], w4_5);
+    store(&a[406], wd4_t1);
+    store(&a[503], v5_5);
+    store(&a[511], w5_t3);
+    store(&a[512], w5_t4);
+    store(&a[513], w5_3);
+    store(&a[515], w5_5);
+    store(&a[609], n2063);
+    store(&a[622], w6_1);
+    store(&a[630], e6_1);
+    store(&a[634], f6_1_t2);
 }
-/// Task 47 `f_6^7`: 28 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_7 = load(&a[98]);
-    let w6_0 = load(&a[668]);
-    let wd6_4 = load(&a[683]);
-    let wd6_1 = load(&a[684]);
-    let wd6_2 = load(&a[686]);
-    let wd6_5 = load(&a[688]);
-    let e6_1 = load(&a[690]);
-    let e6_2 = load(&a[691]);
-    let e6_3 = load(&a[692]);
-    let e6_4 = load(&a[693]);
-    let e6_5 = load(&a[694]);
-    let f6_1_t5 = load(&a[699]);
-    let f6_1_t6 = load(&a[700]);
-    let f6_1_t7 = load(&a[701]);
-    let f6_1_t13 = load(&a[707]);
-    let f6_1_t15 = load(&a[709]);
-    let f6_1_t17 = load(&a[715]);
-    let f6_1_t19 = load(&a[717]);
-    let f6_1_t20 = load(&a[719]);
-    let f6_1_t21 = load(&a[720]);
-    let f6_4_t4 = load(&a[732]);
-    let f6_5_t2 = load(&a[737]);
-    let f6_6_t1 = load(&a[742]);
-    let f6_7_t1 = load(&a[748]);
-    let f6_7_t2 = load(&a[749]);
-    let f6_7_t3 = load(&a[750]);
-    let f6_7_t4 = load(&a[752]);
-    let f6_7_t5 = load(&a[753]);
-    let f6_7_3 = f6_4_t4 - f6_5_t2;
-    let f6_7_1 = f6_1_t5 * f6_1_t7 + (f6_7_t4 - f6_1_t19 - f6_1_t20 - f6_7_t1) - f6_7_t2
-        - wd6_5;
-    let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_1_t17 + f6_7_t5 - w6_0 * f6_1_t6));
-    let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
-    let f6_7_5 = f6_1_t21 - f6_1_t13 - wd6_1;
-    let adot6_7 = -(p6_7
-        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
-            + e6_5 * f6_7_5));
-    store(&a[751], f6_7_3);
-    store(&a[754], f6_7_1);
-    store(&a[755], f6_7_2);
-    store(&a[756], f6_7_4);
-    store(&a[757], f6_7_5);
-    store(&a[224], adot6_7);
-}
-/// Task 48 `f_6^8`: 26 operations (estimate).
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_8 = load(&a[99]);
-    let wd6_t2 = load(&a[679]);
-    let wd6_t4 = load(&a[681]);
-    let wd6_2 = load(&a[686]);
-    let wd6_5 = load(&a[688]);
-    let e6_0 = load(&a[689]);
-    let e6_1 = load(&a[690]);
-    let e6_2 = load(&a[691]);
-    let e6_3 = load(&a[692]);
-    let e6_4 = load(&a[693]);
-    let e6_5 = load(&a[694]);
-    let f6_1_t16 = load(&a[710]);
-    let f6_1_t19 = load(&a[717]);
-    let f6_4_t2 = load(&a[730]);
-    let f6_4_1 = load(&a[735]);
-    let f6_5_t1 = load(&a[736]);
-    let f6_5_t2 = load(&a[737]);
-    let f6_6_t2 = load(&a[744]);
-    let f6_7_t1 = load(&a[748]);
-    let f6_7_t2 = load(&a[749]);
-    let f6_7_t4 = load(&a[752]);
-    let f6_8_t1 = load(&a[758]);
-    let f6_9_2 = load(&a[759]);
-    let f6_8_t2 = load(&a[761]);
-    let f6_8_t3 = load(&a[762]);
-    let f6_8_t4 = load(&a[763]);
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let f6_8_0 = wd6_5 + (f6_7_t2 + (f6_7_t1 + (f6_1_t19 - f6_7_t4 + f6_8_t2)));
-    let f6_8_2 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1 + (wd6_t2 - wd6_t4);
-    let f6_8_3 = f6_6_t2 - wd6_2;
-    let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
-            + e6_5 * f6_4_1));
-    store(&a[760], f6_8_4);
-    store(&a[764], f6_8_0);
-    store(&a[765], f6_8_2);
-    store(&a[766], f6_8_3);
-    store(&a[225], adot6_8);
-}
-/// Task 49 `f_6^9`: 24 operations (estimate).
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_9 = load(&a[100]);
-    let wd5_4 = load(&a[575]);
-    let wd6_t1 = load(&a[677]);
-    let wd6_t3 = load(&a[680]);
-    let wd6_t5 = load(&a[682]);
-    let wd6_1 = load(&a[684]);
-    let wd6_3 = load(&a[687]);
-    let e6_0 = load(&a[689]);
-    let e6_1 = load(&a[690]);
-    let e6_2 = load(&a[691]);
-    let e6_3 = load(&a[692]);
-    let e6_4 = load(&a[693]);
-    let e6_5 = load(&a[694]);
-    let f6_1_t16 = load(&a[710]);
-    let f6_4_t2 = load(&a[730]);
-    let f6_4_t4 = load(&a[732]);
-    let f6_5_t1 = load(&a[736]);
-    let f6_5_t3 = load(&a[739]);
-    let f6_6_t3 = load(&a[745]);
-    let f6_8_t1 = load(&a[758]);
-    let f6_9_2 = load(&a[759]);
-    let f6_8_t3 = load(&a[762]);
-    let f6_8_t4 = load(&a[763]);
-    let f6_9_t1 = load(&a[768]);
-    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    let f6_9_0 = wd6_t5 - wd5_4 - f6_9_t1;
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t4 + (f6_1_t16 - f6_8_t3)));
-    let f6_9_3 = wd6_1 + f6_6_t3;
-    let f6_9_4 = f6_5_t3 + (wd6_t1 - wd6_t3);
-    let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e6_4 * f6_9_4
-            + e6_5 * f6_9_5));
-    store(&a[767], f6_9_5);
-    store(&a[769], f6_9_0);
-    store(&a[770], f6_9_1);
-    store(&a[771], f6_9_3);
-    store(&a[772], f6_9_4);
-    store(&a[226], adot6_9);
-}
-/// Task 50 `f_6^10`: 24 operations (estimate).
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_10 = load(&a[101]);
-    let w6_3 = load(&a[672]);
-    let w6_4 = load(&a[674]);
-    let wd6_4 = load(&a[683]);
-    let wd6_3 = load(&a[687]);
-    let wd6_5 = load(&a[688]);
-    let e6_1 = load(&a[690]);
-    let e6_2 = load(&a[691]);
-    let e6_3 = load(&a[692]);
-    let e6_4 = load(&a[693]);
-    let e6_5 = load(&a[694]);
-    let f6_1_t4 = load(&a[698]);
-    let f6_1_t6 = load(&a[700]);
-    let f6_1_t8 = load(&a[702]);
-    let f6_1_t9 = load(&a[703]);
-    let f6_1_t18 = load(&a[716]);
-    let f6_7_t1 = load(&a[748]);
-    let f6_7_t4 = load(&a[752]);
-    let f6_8_t2 = load(&a[761]);
-    let f6_8_t3 = load(&a[762]);
-    let f6_8_t4 = load(&a[763]);
-    let f6_9_t1 = load(&a[768]);
-    let f6_10_1 = w6_3 * f6_1_t6 + f6_1_t6 * f6_1_t8;
-    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t9;
-    let f6_10_3 = wd6_3 + (f6_8_t4 - f6_8_t3);
-    let f6_10_4 = wd6_4 + f6_9_t1;
-    let f6_10_5 = wd6_5 + (f6_7_t1 + (f6_8_t2 + (f6_1_t18 - f6_7_t4)));
-    let adot6_10 = -(p6_10
-        * (e6_1 * f6_10_1 + e6_2 * f6_10_2 + e6_3 * f6_10_3 + e6_4 * f6_10_4
-            + e6_5 * f6_10_5));
-    store(&a[773], f6_10_1);
-    store(&a[774], f6_10_2);
-    store(&a[775], f6_10_3);
-    store(&a[776], f6_10_4);
-    store(&a[777], f6_10_5);
-    store(&a[227], adot6_10);
-}
-/// Task 51 `down_6.2`: 26 operations (estimate).
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_6 = load(&a[157]);
-    let a6_7 = load(&a[158]);
-    let a6_8 = load(&a[159]);
-    let f6_4_1 = load(&a[735]);
-    let f6_6_0 = load(&a[743]);
-    let f6_6_1 = load(&a[746]);
-    let f6_6_2 = load(&a[747]);
-    let f6_7_3 = load(&a[751]);
-    let f6_7_1 = load(&a[754]);
-    let f6_7_2 = load(&a[755]);
-    let f6_7_4 = load(&a[756]);
-    let f6_7_5 = load(&a[757]);
-    let f6_9_2 = load(&a[759]);
-    let f6_8_4 = load(&a[760]);
-    let f6_8_0 = load(&a[764]);
-    let f6_8_2 = load(&a[765]);
-    let f6_8_3 = load(&a[766]);
-    let n2555 = load(&a[778]);
-    let n2556 = load(&a[779]);
-    let n2558 = load(&a[780]);
-    let n2559 = load(&a[781]);
-    let n2560 = load(&a[782]);
-    let n2573 = a6_7 * f6_7_5;
-    let n2582 = a6_8 * f6_4_1;
-    let n2583 = n2560 + a6_6 * f6_6_0 + a6_8 * f6_8_0;
-    let n2584 = n2555 + n2558 + a6_6 * f6_6_1 + a6_7 * f6_7_1 - a6_8 * f6_9_2;
-    let n2585 = n2556 + n2559 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2;
-    let n2586 = a6_7 * f6_7_3 + a6_8 * f6_8_3;
-    let n2587 = a6_7 * f6_7_4 + a6_8 * f6_8_4;
-    store(&a[783], n2573);
-    store(&a[784], n2582);
-    store(&a[785], n2583);
-    store(&a[786], n2584);
-    store(&a[787], n2585);
-    store(&a[788], n2586);
-    store(&a[789], n2587);
-}
-/// Task 52 `down_6.3`: 25 operations (estimate).
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
-    let kd6 = load(&a[41]);
-    let a6_9 = load(&a[160]);
-    let a6_10 = load(&a[161]);
-    let s6 = load(&a[247]);
-    let f6_9_2 = load(&a[759]);
-    let f6_9_5 = load(&a[767]);
-    let f6_9_0 = load(&a[769]);
-    let f6_9_1 = load(&a[770]);
-    let f6_9_3 = load(&a[771]);
-    let f6_9_4 = load(&a[772]);
-    let f6_10_1 = load(&a[773]);
-    let f6_10_2 = load(&a[774]);
-    let f6_10_3 = load(&a[775]);
-    let f6_10_4 = load(&a[776]);
-    let f6_10_5 = load(&a[777]);
-    let n2573 = load(&a[783]);
-    let n2582 = load(&a[784]);
-    let n2583 = load(&a[785]);
-    let n2584 = load(&a[786]);
-    let n2585 = load(&a[787]);
-    let n2586 = load(&a[788]);
-    let n2587 = load(&a[789]);
-    let F6_0 = n2583 + a6_9 * f6_9_0;
-    let F6_1 = n2584 + a6_9 * f6_9_1 + a6_10 * f6_10_1;
-    let F6_2 = n2585 + a6_9 * f6_9_2 + a6_10 * f6_10_2;
-    let F6_3 = n2586 + a6_9 * f6_9_3 + a6_10 * f6_10_3;
-    let F6_4 = n2587 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
-    let F6_5 = n2573 + n2582 + a6_9 * f6_9_5 + a6_10 * f6_10_5;
-    let tau6 = F6_1 - kd6 * s6;
-    store(&a[790], F6_0);
-    store(&a[791], F6_1);
-    store(&a[792], F6_2);
-    store(&a[793], F6_3);
-    store(&a[794], F6_4);
-    store(&a[795], F6_5);
-    store(&a[167], tau6);
-}
-/// Task 53 `down_5.1`: 33 operations (estimate).
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 27 `qddr_5+wd_4..6+…`: 29 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
-    let a5_1 = load(&a[142]);
-    let a5_2 = load(&a[143]);
-    let a5_3 = load(&a[144]);
-    let qdr5 = load(&a[242]);
-    let f5_1_1 = load(&a[604]);
-    let f5_1_2 = load(&a[605]);
-    let f5_1_0 = load(&a[606]);
-    let f5_3_0 = load(&a[609]);
-    let f5_2_2 = load(&a[610]);
-    let f5_2_1 = load(&a[611]);
-    let X6_20 = load(&a[656]);
-    let X6_00 = load(&a[657]);
-    let F6_0 = load(&a[790]);
-    let F6_1 = load(&a[791]);
-    let F6_2 = load(&a[792]);
-    let F6_3 = load(&a[793]);
-    let F6_4 = load(&a[794]);
-    let F6_5 = load(&a[795]);
-    let s5 = qd5 - qdr5;
-    let F5_t1 = X6_00 * F6_3;
-    let F5_t2 = X6_20 * F6_5;
-    let n2629 = F5_t1 + F5_t2;
-    let n2633 = X6_00 * F6_5 - X6_20 * F6_3;
-    let n2644 = X6_00 * F6_0 + X6_20 * F6_2 - 0.09465 * F6_4 + a5_1 * f5_1_0
-        - a5_2 * f5_3_0;
-    let n2645 = F6_1 + 0.09465 * F5_t1 + 0.09465 * F5_t2 + a5_1 * f5_1_1 + a5_2 * f5_2_1;
-    let n2646 = X6_00 * F6_2 - X6_20 * F6_0 + a5_1 * f5_1_2 + a5_2 * f5_2_2;
-    let n2647 = a5_3 * f5_3_0;
-    let n2648 = a5_3 * f5_1_1;
-    store(&a[244], s5);
-    store(&a[796], n2629);
-    store(&a[797], n2633);
-    store(&a[798], n2644);
-    store(&a[799], n2645);
-    store(&a[800], n2646);
-    store(&a[801], n2647);
-    store(&a[802], n2648);
-}
-/// Task 54 `down_5.2`: 33 operations (estimate).
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_3 = load(&a[144]);
+    let qd_d5 = load(&a[22]);
+    let qdd_d5 = load(&a[28]);
+    let lambda5 = load(&a[34]);
     let a5_4 = load(&a[145]);
-    let a5_5 = load(&a[146]);
-    let a5_6 = load(&a[147]);
-    let a5_7 = load(&a[148]);
-    let f5_3_2 = load(&a[613]);
-    let f5_4_2 = load(&a[618]);
-    let f5_4_0 = load(&a[620]);
-    let f5_4_1 = load(&a[621]);
-    let f5_5_1 = load(&a[624]);
-    let f5_5_0 = load(&a[627]);
-    let f5_5_2 = load(&a[628]);
-    let f5_6_0 = load(&a[629]);
-    let f5_6_1 = load(&a[630]);
-    let f5_6_2 = load(&a[631]);
-    let f5_7_0 = load(&a[634]);
-    let f5_7_3 = load(&a[635]);
-    let f5_7_1 = load(&a[640]);
-    let f5_7_2 = load(&a[641]);
-    let f5_7_4 = load(&a[642]);
-    let f5_7_5 = load(&a[643]);
-    let F6_4 = load(&a[794]);
-    let n2629 = load(&a[796]);
-    let n2644 = load(&a[798]);
-    let n2645 = load(&a[799]);
-    let n2646 = load(&a[800]);
-    let n2647 = load(&a[801]);
-    let n2648 = load(&a[802]);
-    let n2677 = a5_7 * f5_7_5;
-    let n2678 = n2644 + n2647 + a5_4 * f5_4_0 + a5_5 * f5_5_0 + a5_6 * f5_6_0
-        + a5_7 * f5_7_0;
-    let n2679 = n2645 - n2648 + a5_4 * f5_4_1 + a5_5 * f5_5_1 + a5_6 * f5_6_1
-        + a5_7 * f5_7_1;
-    let n2680 = n2646 + a5_3 * f5_3_2 + a5_4 * f5_4_2 + a5_5 * f5_5_2 + a5_6 * f5_6_2
-        + a5_7 * f5_7_2;
-    let n2681 = n2629 + a5_7 * f5_7_3;
-    let n2682 = F6_4 + a5_7 * f5_7_4;
-    store(&a[803], n2677);
-    store(&a[804], n2678);
-    store(&a[805], n2679);
-    store(&a[806], n2680);
-    store(&a[807], n2681);
-    store(&a[808], n2682);
+    let qdr4 = load(&a[236]);
+    let qdr5 = load(&a[237]);
+    let qdr6 = load(&a[238]);
+    let wd3_0 = load(&a[328]);
+    let wd3_2 = load(&a[329]);
+    let sin_q4 = load(&a[386]);
+    let X4_20 = load(&a[387]);
+    let v4_2 = load(&a[389]);
+    let wd4_t2 = load(&a[407]);
+    let wd4_t4 = load(&a[411]);
+    let wd4_1 = load(&a[412]);
+    let wd4_2 = load(&a[414]);
+    let X5_01 = load(&a[493]);
+    let X5_00 = load(&a[494]);
+    let v5_1 = load(&a[496]);
+    let wd5_t1 = load(&a[517]);
+    let n1647 = load(&a[518]);
+    let n1779 = load(&a[564]);
+    let X6_20 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let v6_0 = load(&a[606]);
+    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let wd4_t5 = qdr4 * v4_2 + (wd3_0 * sin_q4 + wd3_2 * X4_20);
+    let wd4_5 = wd4_t4 - wd4_t2;
+    let wd5_t2 = wd4_t5 * X5_01 + wd4_1 * X5_00;
+    let wd5_t3 = 0.093 * wd4_t5;
+    let wd5_5 = wd4_5 - wd5_t3;
+    let wd5_2 = qddr5 + wd4_2;
+    let wd5_0 = qdr5 * v5_1 + (n1647 - wd4_t5 * X5_00);
+    let wd5_1 = wd5_t2 - wd5_t1;
+    let f5_4_1 = wd5_0 + n1779;
+    let n1883 = wd5_t3 - wd4_5;
+    let wd6_t5 = 0.09465 * wd5_0;
+    let wd6_2 = qdr6 * v6_0 + (wd5_0 * X6_20 + wd5_2 * X6_00);
+    let n2625 = a5_4 * f5_4_1;
+    store(&a[413], wd4_t5);
+    store(&a[416], wd4_5);
+    store(&a[519], wd5_t2);
+    store(&a[522], wd5_5);
+    store(&a[523], wd5_2);
+    store(&a[524], wd5_0);
+    store(&a[525], wd5_1);
+    store(&a[566], f5_4_1);
+    store(&a[581], n1883);
+    store(&a[625], wd6_t5);
+    store(&a[627], wd6_2);
+    store(&a[722], n2625);
 }
-/// Task 55 `down_5.3`: 33 operations (estimate).
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
-    let kd5 = load(&a[40]);
-    let a5_8 = load(&a[149]);
-    let a5_9 = load(&a[150]);
-    let a5_10 = load(&a[151]);
-    let s5 = load(&a[244]);
-    let f5_6_2 = load(&a[631]);
-    let f5_7_0 = load(&a[634]);
-    let f5_7_2 = load(&a[641]);
-    let f5_8_4 = load(&a[644]);
-    let f5_8_0 = load(&a[646]);
-    let f5_8_2 = load(&a[647]);
-    let f5_8_3 = load(&a[648]);
-    let f5_8_5 = load(&a[649]);
-    let f5_9_5 = load(&a[650]);
-    let f5_9_0 = load(&a[651]);
-    let f5_9_1 = load(&a[652]);
-    let f5_9_4 = load(&a[653]);
-    let f5_10_1 = load(&a[654]);
-    let f5_10_5 = load(&a[655]);
-    let n2633 = load(&a[797]);
-    let n2677 = load(&a[803]);
-    let n2678 = load(&a[804]);
-    let n2679 = load(&a[805]);
-    let n2680 = load(&a[806]);
-    let n2681 = load(&a[807]);
-    let n2682 = load(&a[808]);
-    let F5_0 = n2678 + a5_8 * f5_8_0 + a5_9 * f5_9_0;
-    let F5_2 = n2680 + a5_8 * f5_8_2 - a5_9 * f5_7_0;
-    let F5_1 = n2679 + a5_9 * f5_9_1 + a5_10 * f5_10_1;
-    let F5_3 = n2681 + a5_8 * f5_8_3 + a5_9 * f5_6_2 + a5_10 * f5_9_1;
-    let F5_4 = n2682 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_7_2;
-    let F5_5 = n2633 + n2677 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_10_5;
-    let tau5 = F5_2 - kd5 * s5;
-    store(&a[809], F5_0);
-    store(&a[810], F5_2);
-    store(&a[811], F5_1);
-    store(&a[812], F5_3);
-    store(&a[813], F5_4);
-    store(&a[814], F5_5);
-    store(&a[166], tau5);
+/// Task 28 `f_3^2,4..5,7,4^8+wd_4..5`: 25 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr5 = load(&a[237]);
+    let wd2_0 = load(&a[249]);
+    let wd3_0 = load(&a[328]);
+    let wd3_3 = load(&a[330]);
+    let wd3_5 = load(&a[331]);
+    let f3_1_t8 = load(&a[341]);
+    let f3_1_t9 = load(&a[342]);
+    let sin_q4 = load(&a[386]);
+    let X4_20 = load(&a[387]);
+    let wd4_t1 = load(&a[406]);
+    let n1158 = load(&a[408]);
+    let wd4_2 = load(&a[414]);
+    let X5_01 = load(&a[493]);
+    let X5_00 = load(&a[494]);
+    let v5_t1 = load(&a[498]);
+    let v5_t2 = load(&a[499]);
+    let f3_2_0 = f3_1_t8 - f3_1_t9;
+    let f3_4_1 = wd3_0 + 2.0 * f3_1_t9;
+    let f3_5_2 = wd3_0 + 2.0 * f3_1_t8;
+    let f3_7_t3 = 0.425 * wd2_0;
+    let wd4_t3 = wd3_3 * sin_q4 + 0.39225 * n1158 + wd3_5 * X4_20;
+    let wd4_4 = -0.39225 * wd3_0 - f3_7_t3;
+    let wd4_3 = wd4_t1 - wd4_t3;
+    let n1454 = wd4_t3 - wd4_t1;
+    let n1654 = wd4_3 * X5_00;
+    let wd5_4 = qdr5 * (v5_t1 - v5_t2)
+        + (0.093 * (wd4_2 * X5_01) - wd4_3 * X5_01 + wd4_4 * X5_00);
+    store(&a[354], f3_2_0);
+    store(&a[360], f3_4_1);
+    store(&a[364], f3_5_2);
+    store(&a[370], f3_7_t3);
+    store(&a[409], wd4_4);
+    store(&a[415], wd4_3);
+    store(&a[474], n1454);
+    store(&a[521], n1654);
+    store(&a[527], wd5_4);
 }
-/// Task 56 `down_4.1`: 34 operations (estimate).
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = load(&a[9]);
-    let a4_1 = load(&a[132]);
-    let a4_2 = load(&a[133]);
-    let a4_3 = load(&a[134]);
-    let qdr4 = load(&a[239]);
-    let f4_1_1 = load(&a[487]);
-    let f4_2_2 = load(&a[488]);
-    let f4_1_0 = load(&a[489]);
-    let f4_3_0 = load(&a[491]);
-    let f4_2_1 = load(&a[492]);
-    let f4_3_1 = load(&a[494]);
-    let f4_3_2 = load(&a[495]);
-    let X5_01 = load(&a[542]);
-    let X5_00 = load(&a[543]);
-    let F5_0 = load(&a[809]);
-    let F5_2 = load(&a[810]);
-    let F5_1 = load(&a[811]);
-    let F5_3 = load(&a[812]);
-    let F5_4 = load(&a[813]);
-    let F5_5 = load(&a[814]);
-    let s4 = qd4 - qdr4;
-    let F4_t1 = X5_00 * F5_3;
-    let F4_t2 = X5_01 * F5_4;
-    let n2734 = F4_t1 - F4_t2;
-    let n2737 = X5_01 * F5_3 + X5_00 * F5_4;
-    let n2749 = X5_00 * F5_0 - X5_01 * F5_1 + 0.093 * F5_5 + a4_1 * f4_1_0
-        - a4_2 * f4_3_0;
-    let n2750 = X5_01 * F5_0 + X5_00 * F5_1 + a4_1 * f4_1_1 + a4_2 * f4_2_1;
-    let n2751 = F5_2 - 0.093 * F4_t1 + 0.093 * F4_t2 - a4_1 * f4_2_2 + a4_2 * f4_2_2;
-    let n2752 = a4_3 * f4_3_0;
-    let n2753 = a4_3 * f4_3_1;
-    let n2754 = a4_3 * f4_3_2;
-    store(&a[241], s4);
-    store(&a[815], n2734);
-    store(&a[816], n2737);
-    store(&a[817], n2749);
-    store(&a[818], n2750);
-    store(&a[819], n2751);
-    store(&a[820], n2752);
-    store(&a[821], n2753);
-    store(&a[822], n2754);
+/// Task 29 `f_3^1,7..10,4^9+F_3`: 45 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_8 = load(&a[129]);
+    let a3_9 = load(&a[130]);
+    let a3_10 = load(&a[131]);
+    let v3_3 = load(&a[307]);
+    let w3_0 = load(&a[314]);
+    let w3_t5 = load(&a[317]);
+    let w3_1 = load(&a[321]);
+    let wd3_t1 = load(&a[322]);
+    let wd3_t6 = load(&a[325]);
+    let wd3_0 = load(&a[328]);
+    let wd3_3 = load(&a[330]);
+    let wd3_5 = load(&a[331]);
+    let f3_1_t5 = load(&a[338]);
+    let f3_1_t6 = load(&a[339]);
+    let f3_1_t7 = load(&a[340]);
+    let n733 = load(&a[343]);
+    let f3_1_t15 = load(&a[348]);
+    let f3_1_t16 = load(&a[349]);
+    let f3_7_t3 = load(&a[370]);
+    let n2840 = load(&a[769]);
+    let f3_1_t4 = 0.5 * v3_3;
+    let f3_1_t14 = w3_t5 * f3_1_t5;
+    let f3_1_0 = wd3_0 + n733;
+    let f3_7_t1 = 2.0 * (w3_1 * f3_1_t4);
+    let f3_7_t2 = 2.0 * (w3_t5 * f3_1_t4);
+    let f3_7_1 = f3_1_t5 * f3_1_t7 + (f3_7_t1 - f3_1_t16) - wd3_5;
+    let f3_7_2 = f3_1_t15 - f3_7_t2 - w3_0 * f3_1_t6 - f3_7_t3;
+    let f3_9_2 = w3_0 * f3_1_t4 + f3_1_t4 * f3_1_t7;
+    let f3_8_t1 = 2.0 * (w3_1 * f3_1_t6);
+    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 - f3_7_t1);
+    let f3_8_2 = -2.0 * f3_1_t14 - f3_8_t1 + (wd3_t1 - wd3_t6);
+    let f3_9_t1 = 2.0 * f3_1_t15;
+    let f3_9_0 = f3_7_t3 + (f3_7_t2 - f3_9_t1);
+    let f3_9_1 = wd3_3 + (2.0 * f3_1_t14 + f3_8_t1);
+    let f3_10_4 = f3_9_t1 - f3_7_t2 - f3_7_t3;
+    let n1511 = f3_7_t3 + 0.39225 * wd3_0;
+    let n2856 = a3_9 * f3_9_1;
+    let n2862 = a3_10 * f3_9_1;
+    let n2863 = a3_10 * f3_10_4;
+    let n2864 = a3_10 * f3_8_0;
+    let n2888 = a3_9 * f3_9_0 + (n2840 + a3_8 * f3_8_0);
+    store(&a[352], f3_1_0);
+    store(&a[369], f3_7_1);
+    store(&a[371], f3_7_2);
+    store(&a[374], f3_9_2);
+    store(&a[377], f3_8_0);
+    store(&a[378], f3_8_2);
+    store(&a[382], f3_9_0);
+    store(&a[383], f3_9_1);
+    store(&a[385], f3_10_4);
+    store(&a[482], n1511);
+    store(&a[773], n2856);
+    store(&a[775], n2862);
+    store(&a[776], n2863);
+    store(&a[777], n2864);
+    store(&a[784], n2888);
 }
-/// Task 57 `down_4.2`: 34 operations (estimate).
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_4 = load(&a[135]);
-    let a4_5 = load(&a[136]);
-    let a4_6 = load(&a[137]);
-    let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
-    let f4_4_2 = load(&a[500]);
-    let f4_4_0 = load(&a[501]);
-    let f4_4_1 = load(&a[502]);
-    let f4_5_1 = load(&a[505]);
-    let f4_5_0 = load(&a[506]);
-    let f4_9_4 = load(&a[507]);
-    let f4_6_0 = load(&a[509]);
-    let f4_6_1 = load(&a[512]);
-    let f4_6_2 = load(&a[513]);
-    let f4_7_3 = load(&a[516]);
-    let f4_7_1 = load(&a[520]);
-    let f4_7_2 = load(&a[521]);
-    let f4_7_4 = load(&a[522]);
-    let f4_7_5 = load(&a[523]);
-    let f4_9_2 = load(&a[526]);
-    let f4_8_0 = load(&a[530]);
-    let f4_8_2 = load(&a[531]);
-    let F5_5 = load(&a[814]);
-    let n2734 = load(&a[815]);
-    let n2737 = load(&a[816]);
-    let n2749 = load(&a[817]);
-    let n2750 = load(&a[818]);
-    let n2751 = load(&a[819]);
-    let n2752 = load(&a[820]);
-    let n2753 = load(&a[821]);
-    let n2754 = load(&a[822]);
-    let n2774 = n2749 + n2752 + a4_4 * f4_4_0 + a4_5 * f4_5_0 + a4_6 * f4_6_0;
-    let n2782 = n2750 + n2753 + a4_4 * f4_4_1 + a4_5 * f4_5_1 + a4_6 * f4_6_1
-        + a4_7 * f4_7_1;
-    let n2783 = n2751 + n2754 + a4_4 * f4_4_2 - a4_5 * f4_9_4 + a4_6 * f4_6_2
-        + a4_7 * f4_7_2;
-    let n2784 = n2734 + a4_7 * f4_7_3;
-    let n2785 = n2737 + a4_7 * f4_7_4;
-    let n2786 = F5_5 + a4_7 * f4_7_5;
-    let n2787 = a4_8 * f4_8_0;
-    let n2788 = a4_8 * f4_9_2;
-    let n2790 = a4_8 * f4_8_2;
-    store(&a[823], n2774);
-    store(&a[824], n2782);
-    store(&a[825], n2783);
-    store(&a[826], n2784);
-    store(&a[827], n2785);
-    store(&a[828], n2786);
-    store(&a[829], n2787);
-    store(&a[830], n2788);
-    store(&a[831], n2790);
-}
-/// Task 58 `down_4.3`: 33 operations (estimate).
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
-    let kd4 = load(&a[39]);
-    let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
-    let a4_10 = load(&a[141]);
-    let s4 = load(&a[241]);
-    let f4_4_1 = load(&a[502]);
-    let f4_9_4 = load(&a[507]);
-    let f4_9_2 = load(&a[526]);
-    let f4_8_4 = load(&a[527]);
-    let f4_8_0 = load(&a[530]);
-    let f4_8_3 = load(&a[532]);
-    let f4_9_5 = load(&a[533]);
-    let f4_9_0 = load(&a[535]);
-    let f4_9_1 = load(&a[536]);
-    let f4_9_3 = load(&a[537]);
-    let f4_10_0 = load(&a[538]);
-    let f4_10_2 = load(&a[539]);
-    let f4_10_3 = load(&a[540]);
-    let f4_10_4 = load(&a[541]);
-    let n2774 = load(&a[823]);
-    let n2782 = load(&a[824]);
-    let n2783 = load(&a[825]);
-    let n2784 = load(&a[826]);
-    let n2785 = load(&a[827]);
-    let n2786 = load(&a[828]);
-    let n2787 = load(&a[829]);
-    let n2788 = load(&a[830]);
-    let n2790 = load(&a[831]);
-    let F4_1 = n2782 - n2788 + a4_9 * f4_9_1;
-    let F4_0 = n2774 + n2787 + a4_9 * f4_9_0 + a4_10 * f4_10_0;
-    let F4_2 = n2783 + n2790 + a4_9 * f4_9_2 + a4_10 * f4_10_2;
-    let F4_3 = n2784 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_10_3;
-    let F4_4 = n2785 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
-    let F4_5 = n2786 + a4_8 * f4_4_1 + a4_9 * f4_9_5 + a4_10 * f4_8_0;
-    let tau4 = F4_1 - kd4 * s4;
-    store(&a[832], F4_1);
-    store(&a[833], F4_0);
-    store(&a[834], F4_2);
-    store(&a[835], F4_3);
-    store(&a[836], F4_4);
-    store(&a[837], F4_5);
-    store(&a[165], tau4);
-}
-/// Task 59 `down_3.1`: 33 operations (estimate).
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = load(&a[8]);
+/// Task 30 `f_3^1,3,5..8+adot_3^1,3..6+F_3`: 45 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_5 = load(&a[66]);
     let a3_1 = load(&a[122]);
     let a3_2 = load(&a[123]);
-    let a3_3 = load(&a[124]);
-    let qdr3 = load(&a[236]);
-    let f3_1_1 = load(&a[376]);
-    let f3_2_2 = load(&a[377]);
-    let f3_1_0 = load(&a[378]);
-    let f3_2_0 = load(&a[380]);
-    let f3_2_1 = load(&a[381]);
-    let f3_3_0 = load(&a[382]);
-    let f3_3_1 = load(&a[383]);
-    let sin_q4 = load(&a[422]);
-    let X4_20 = load(&a[423]);
-    let F4_1 = load(&a[832]);
-    let F4_0 = load(&a[833]);
-    let F4_2 = load(&a[834]);
-    let F4_3 = load(&a[835]);
-    let F4_4 = load(&a[836]);
-    let F4_5 = load(&a[837]);
-    let s3 = qd3 - qdr3;
-    let F3_t1 = sin_q4 * F4_3;
-    let F3_t2 = X4_20 * F4_5;
-    let n2845 = F3_t2 - F3_t1;
-    let n2850 = X4_20 * F4_3 + sin_q4 * F4_5;
-    let n2863 = X4_20 * F4_2 - sin_q4 * F4_0 - 0.39225 * F4_4 + a3_1 * f3_1_0
-        + a3_2 * f3_2_0;
-    let n2864 = F4_1 - 0.39225 * F3_t1 + 0.39225 * F3_t2 + a3_1 * f3_1_1 + a3_2 * f3_2_1;
-    let n2865 = a3_2 * f3_2_2 - (X4_20 * F4_0 + sin_q4 * F4_2 + a3_1 * f3_2_2);
-    let n2866 = a3_3 * f3_3_0;
-    let n2867 = a3_3 * f3_3_1;
-    store(&a[238], s3);
-    store(&a[838], n2845);
-    store(&a[839], n2850);
-    store(&a[840], n2863);
-    store(&a[841], n2864);
-    store(&a[842], n2865);
-    store(&a[843], n2866);
-    store(&a[844], n2867);
-}
-/// Task 60 `down_3.2`: 33 operations (estimate).
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     let a3_3 = load(&a[124]);
     let a3_4 = load(&a[125]);
     let a3_5 = load(&a[126]);
     let a3_6 = load(&a[127]);
     let a3_7 = load(&a[128]);
     let a3_8 = load(&a[129]);
-    let f3_3_2 = load(&a[384]);
-    let f3_4_2 = load(&a[388]);
-    let f3_4_0 = load(&a[389]);
-    let f3_4_1 = load(&a[390]);
-    let f3_5_1 = load(&a[393]);
-    let f3_5_0 = load(&a[394]);
-    let f3_5_2 = load(&a[395]);
-    let f3_6_0 = load(&a[397]);
-    let f3_6_1 = load(&a[400]);
-    let f3_6_2 = load(&a[401]);
-    let f3_7_3 = load(&a[402]);
-    let f3_7_1 = load(&a[405]);
-    let f3_7_2 = load(&a[407]);
-    let f3_7_4 = load(&a[408]);
-    let f3_7_5 = load(&a[409]);
-    let f3_8_0 = load(&a[413]);
-    let F4_4 = load(&a[836]);
-    let n2845 = load(&a[838]);
-    let n2850 = load(&a[839]);
-    let n2863 = load(&a[840]);
-    let n2864 = load(&a[841]);
-    let n2865 = load(&a[842]);
-    let n2866 = load(&a[843]);
-    let n2867 = load(&a[844]);
-    let n2887 = n2863 + n2866 + a3_4 * f3_4_0 + a3_5 * f3_5_0 + a3_6 * f3_6_0;
-    let n2895 = n2864 + n2867 + a3_4 * f3_4_1 + a3_5 * f3_5_1 + a3_6 * f3_6_1
-        + a3_7 * f3_7_1;
-    let n2896 = n2865 + a3_3 * f3_3_2 + a3_4 * f3_4_2 + a3_5 * f3_5_2 + a3_6 * f3_6_2
-        + a3_7 * f3_7_2;
-    let n2897 = n2845 + a3_7 * f3_7_3;
-    let n2898 = F4_4 + a3_7 * f3_7_4;
-    let n2899 = a3_7 * f3_7_5 - n2850;
-    let n2900 = a3_8 * f3_8_0;
-    store(&a[845], n2887);
-    store(&a[846], n2895);
-    store(&a[847], n2896);
-    store(&a[848], n2897);
-    store(&a[849], n2898);
-    store(&a[850], n2899);
-    store(&a[851], n2900);
+    let a3_9 = load(&a[130]);
+    let w3_1 = load(&a[321]);
+    let wd3_2 = load(&a[329]);
+    let e3_0 = load(&a[332]);
+    let e3_1 = load(&a[333]);
+    let e3_2 = load(&a[334]);
+    let f3_1_t1 = load(&a[336]);
+    let f3_1_t2 = load(&a[337]);
+    let f3_1_t7 = load(&a[340]);
+    let f3_1_t13 = load(&a[347]);
+    let f3_4_2 = load(&a[358]);
+    let f3_4_1 = load(&a[360]);
+    let n833 = load(&a[363]);
+    let f3_5_2 = load(&a[364]);
+    let n2845 = load(&a[771]);
+    let f3_1_t12 = w3_1 * f3_1_t1;
+    let f3_2_2 = f3_1_t12 + f3_1_t13;
+    let adot3_1_t1 = e3_2 * f3_2_2;
+    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
+    let n800 = e3_2 * f3_3_2;
+    let n821 = e3_2 * f3_4_2;
+    let f3_5_t1 = f3_1_t1 * f3_1_t7;
+    let f3_5_1 = f3_5_t1 - n833;
+    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
+    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
+    let f3_6_t1 = f3_1_t2 * f3_1_t7;
+    let f3_6_t2 = 2.0 * f3_1_t12;
+    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
+    let n862 = e3_1 * f3_6_1;
+    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
+    let f3_8_3 = f3_6_t2 - wd3_2;
+    let n2837 = a3_5 * f3_5_0;
+    let n2841 = a3_6 * f3_6_1;
+    let n2846 = a3_7 * f3_7_4;
+    let n2859 = a3_9 * f3_5_2;
+    let n2872 = a3_4 * f3_4_1 + a3_5 * f3_5_1;
+    let n2876 = a3_3 * f3_3_2 + (a3_2 * f3_2_2 - a3_1 * f3_2_2)
+        + (a3_4 * f3_4_2 + a3_5 * f3_5_2);
+    let n2882 = n2845 + a3_8 * f3_8_3;
+    store(&a[353], adot3_1_t1);
+    store(&a[357], n800);
+    store(&a[361], n821);
+    store(&a[362], f3_5_t1);
+    store(&a[367], n862);
+    store(&a[372], f3_7_4);
+    store(&a[379], f3_8_3);
+    store(&a[768], n2837);
+    store(&a[770], n2841);
+    store(&a[772], n2846);
+    store(&a[774], n2859);
+    store(&a[779], n2872);
+    store(&a[780], n2876);
+    store(&a[782], n2882);
+    store(&a[192], adot3_5);
 }
-/// Task 61 `down_3.3`: 31 operations (estimate).
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
-    let kd3 = load(&a[38]);
+/// Task 31 `f_3^3..4,6..9+F_3`: 22 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_7 = load(&a[128]);
     let a3_8 = load(&a[129]);
     let a3_9 = load(&a[130]);
-    let a3_10 = load(&a[131]);
-    let s3 = load(&a[238]);
-    let f3_4_1 = load(&a[390]);
-    let f3_5_2 = load(&a[395]);
-    let f3_9_2 = load(&a[410]);
-    let f3_8_4 = load(&a[411]);
-    let f3_8_0 = load(&a[413]);
-    let f3_8_2 = load(&a[414]);
-    let f3_8_3 = load(&a[415]);
-    let f3_9_5 = load(&a[416]);
-    let f3_9_0 = load(&a[418]);
-    let f3_9_1 = load(&a[419]);
-    let f3_9_3 = load(&a[420]);
-    let f3_10_4 = load(&a[421]);
-    let n2887 = load(&a[845]);
-    let n2895 = load(&a[846]);
-    let n2896 = load(&a[847]);
-    let n2897 = load(&a[848]);
-    let n2898 = load(&a[849]);
-    let n2899 = load(&a[850]);
-    let n2900 = load(&a[851]);
-    let F3_0 = n2887 + n2900 + a3_9 * f3_9_0;
-    let F3_1 = n2895 - a3_8 * f3_9_2 + a3_9 * f3_9_1;
-    let F3_2 = n2896 + a3_8 * f3_8_2 + a3_9 * f3_9_2;
-    let F3_3 = n2897 + a3_8 * f3_8_3 + a3_9 * f3_9_3 + a3_10 * f3_9_1;
-    let F3_4 = n2898 + a3_8 * f3_8_4 - a3_9 * f3_5_2 + a3_10 * f3_10_4;
-    let F3_5 = n2899 + a3_8 * f3_4_1 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
-    let tau3 = F3_1 - kd3 * s3;
-    store(&a[852], F3_0);
-    store(&a[853], F3_1);
-    store(&a[854], F3_2);
-    store(&a[855], F3_3);
-    store(&a[856], F3_4);
-    store(&a[857], F3_5);
-    store(&a[164], tau3);
+    let wd3_1 = load(&a[327]);
+    let f3_1_t10 = load(&a[344]);
+    let f3_1_t11 = load(&a[345]);
+    let f3_1_t17 = load(&a[350]);
+    let f3_4_1 = load(&a[360]);
+    let f3_5_t1 = load(&a[362]);
+    let n958 = load(&a[375]);
+    let n1004 = load(&a[380]);
+    let n2846 = load(&a[772]);
+    let n2862 = load(&a[775]);
+    let n2864 = load(&a[777]);
+    let n2882 = load(&a[782]);
+    let f3_3_1 = f3_1_t10 + f3_1_t11;
+    let n814 = f3_1_t11 - f3_1_t17;
+    let f3_6_t3 = 2.0 * f3_1_t10;
+    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 - f3_6_t3));
+    let f3_7_5 = f3_1_t17 - f3_1_t11 - wd3_1;
+    let f3_8_4 = f3_5_t1 + n958;
+    let f3_9_5 = f3_5_t1 + n1004;
+    let f3_9_3 = wd3_1 - f3_6_t3;
+    let n2883 = n2846 + a3_8 * f3_8_4;
+    let n2891 = n2882 + (a3_9 * f3_9_3 + n2862);
+    let n2893 = a3_7 * f3_7_5 + a3_8 * f3_4_1 + (a3_9 * f3_9_5 + n2864);
+    store(&a[355], f3_3_1);
+    store(&a[359], n814);
+    store(&a[365], f3_6_2);
+    store(&a[373], f3_7_5);
+    store(&a[376], f3_8_4);
+    store(&a[381], f3_9_5);
+    store(&a[384], f3_9_3);
+    store(&a[783], n2883);
+    store(&a[785], n2891);
+    store(&a[786], n2893);
 }
-/// Task 62 `down_2.1`: 31 operations (estimate).
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_1 = load(&a[112]);
-    let f2_3_1 = load(&a[280]);
-    let f2_1_2 = load(&a[281]);
-    let f2_1_0 = load(&a[282]);
-    let X3_20 = load(&a[318]);
-    let X3_00 = load(&a[319]);
-    let F3_0 = load(&a[852]);
-    let F3_1 = load(&a[853]);
-    let F3_2 = load(&a[854]);
-    let F3_3 = load(&a[855]);
-    let F3_4 = load(&a[856]);
-    let F3_5 = load(&a[857]);
+/// Task 32 `adot_3^1,6..10+…`: 57 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_1 = load(&a[62]);
+    let p3_6 = load(&a[67]);
+    let p3_7 = load(&a[68]);
+    let p3_8 = load(&a[69]);
+    let p3_9 = load(&a[70]);
+    let p3_10 = load(&a[71]);
+    let v3_3 = load(&a[307]);
+    let v3_4 = load(&a[308]);
+    let w3_3 = load(&a[318]);
+    let w3_4 = load(&a[319]);
+    let e3_0 = load(&a[332]);
+    let e3_1 = load(&a[333]);
+    let e3_2 = load(&a[334]);
+    let e3_5 = load(&a[335]);
+    let f3_1_1 = load(&a[351]);
+    let f3_1_0 = load(&a[352]);
+    let adot3_1_t1 = load(&a[353]);
+    let f3_4_1 = load(&a[360]);
+    let f3_5_2 = load(&a[364]);
+    let f3_6_2 = load(&a[365]);
+    let n861 = load(&a[366]);
+    let n862 = load(&a[367]);
+    let f3_7_3 = load(&a[368]);
+    let f3_7_1 = load(&a[369]);
+    let f3_7_2 = load(&a[371]);
+    let f3_7_4 = load(&a[372]);
+    let f3_7_5 = load(&a[373]);
+    let f3_9_2 = load(&a[374]);
+    let f3_8_4 = load(&a[376]);
+    let f3_8_0 = load(&a[377]);
+    let f3_8_2 = load(&a[378]);
+    let f3_8_3 = load(&a[379]);
+    let f3_9_5 = load(&a[381]);
+    let f3_9_0 = load(&a[382]);
+    let f3_9_1 = load(&a[383]);
+    let f3_9_3 = load(&a[384]);
+    let f3_10_4 = load(&a[385]);
+    let e3_3 = v3_3 - w3_3;
+    let e3_4 = v3_4 - w3_4;
+    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + e3_1 * f3_1_1 - adot3_1_t1));
+    let adot3_6 = -(p3_6 * (n861 + n862 + e3_2 * f3_6_2));
+    let adot3_7 = -(p3_7
+        * (e3_1 * f3_7_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_7_4
+            + e3_5 * f3_7_5));
+    let adot3_8 = -(p3_8
+        * (e3_0 * f3_8_0 - e3_1 * f3_9_2 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4
+            + e3_5 * f3_4_1));
+    let adot3_9 = -(p3_9
+        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_2 * f3_9_2 + e3_3 * f3_9_3 - e3_4 * f3_5_2
+            + e3_5 * f3_9_5));
+    let adot3_10 = -(p3_10 * (e3_3 * f3_9_1 + e3_4 * f3_10_4 + e3_5 * f3_8_0));
+    store(&a[188], adot3_1);
+    store(&a[193], adot3_6);
+    store(&a[194], adot3_7);
+    store(&a[195], adot3_8);
+    store(&a[196], adot3_9);
+    store(&a[197], adot3_10);
+}
+/// Task 33 `adot_3^2..4+F_3+…`: 43 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_2 = load(&a[63]);
+    let p3_3 = load(&a[64]);
+    let p3_4 = load(&a[65]);
+    let a3_1 = load(&a[122]);
+    let a3_2 = load(&a[123]);
+    let a3_3 = load(&a[124]);
+    let a3_4 = load(&a[125]);
+    let a3_6 = load(&a[127]);
+    let a3_7 = load(&a[128]);
+    let a3_8 = load(&a[129]);
+    let a3_9 = load(&a[130]);
+    let wd3_1 = load(&a[327]);
+    let e3_0 = load(&a[332]);
+    let e3_1 = load(&a[333]);
+    let n737 = load(&a[346]);
+    let f3_1_0 = load(&a[352]);
+    let adot3_1_t1 = load(&a[353]);
+    let f3_2_0 = load(&a[354]);
+    let f3_3_1 = load(&a[355]);
+    let n797 = load(&a[356]);
+    let n800 = load(&a[357]);
+    let n814 = load(&a[359]);
+    let f3_4_1 = load(&a[360]);
+    let n821 = load(&a[361]);
+    let f3_6_2 = load(&a[365]);
+    let f3_7_1 = load(&a[369]);
+    let f3_7_2 = load(&a[371]);
+    let f3_9_2 = load(&a[374]);
+    let f3_8_2 = load(&a[378]);
+    let n2825 = load(&a[766]);
+    let n2831 = load(&a[767]);
+    let n2837 = load(&a[768]);
+    let n2841 = load(&a[770]);
+    let n2876 = load(&a[780]);
+    let n2888 = load(&a[784]);
+    let f3_2_1 = wd3_1 + n737;
+    let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_0 * f3_2_0 + e3_1 * f3_2_1)));
+    let adot3_3 = -(p3_3 * (n797 + e3_1 * f3_3_1 + n800));
+    let f3_4_0 = wd3_1 + n814;
+    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + n821));
+    let n2869 = a3_3 * f3_3_1 + (n2825 + a3_2 * f3_2_1);
+    let n2880 = n2841 + a3_7 * f3_7_1 - a3_8 * f3_9_2;
+    let n2894 = n2831 + (a3_1 * f3_1_0 + a3_2 * f3_2_0) + (a3_4 * f3_4_0 + n2837)
+        + n2888;
+    let n2896 = n2876
+        + (a3_9 * f3_9_2 + (a3_8 * f3_8_2 + (a3_6 * f3_6_2 + a3_7 * f3_7_2)));
+    store(&a[778], n2869);
+    store(&a[781], n2880);
+    store(&a[787], n2894);
+    store(&a[788], n2896);
+    store(&a[189], adot3_2);
+    store(&a[190], adot3_3);
+    store(&a[191], adot3_4);
+}
+/// Task 34 `f_4^1,4..5,7..10+…`: 29 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    let w3_4 = load(&a[319]);
+    let v4_2 = load(&a[389]);
+    let v4_t1 = load(&a[390]);
+    let v4_4 = load(&a[392]);
+    let v4_5 = load(&a[393]);
+    let w4_2 = load(&a[396]);
+    let w4_t4 = load(&a[399]);
+    let w4_4 = load(&a[400]);
+    let w4_t5 = load(&a[402]);
+    let w4_t6 = load(&a[403]);
+    let w4_5 = load(&a[404]);
+    let w4_1 = load(&a[405]);
+    let f4_1_t1 = load(&a[422]);
+    let f4_1_t2 = load(&a[423]);
+    let f4_4_t2 = load(&a[445]);
+    let v4_3 = -v4_t1;
+    let f4_1_t3 = 0.5 * v4_2;
+    let f4_1_t4 = 0.5 * v4_3;
+    let f4_1_t5 = 0.5 * v4_4;
+    let f4_1_t6 = 0.5 * v4_5;
+    let f4_1_t8 = w4_t6 - w4_t5;
+    let f4_1_t9 = w4_t4 - w3_4;
+    let f4_1_t16 = f4_1_t2 * f4_1_t8;
+    let n1221 = w4_2 * f4_1_t5;
+    let n1224 = w4_1 * f4_1_t6;
+    let f4_1_t19 = f4_1_t1 * f4_1_t9;
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t3 = 2.0 * f4_4_t1;
+    let f4_4_t4 = -2.0 * f4_4_t1;
+    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
+    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
+    let n1303 = f4_5_t2 - f4_4_t2;
+    let f4_7_t1 = w4_4 * f4_1_t1;
+    let f4_7_3 = f4_4_t4 - f4_5_t2;
+    let f4_7_t3 = 2.0 * (w4_1 * f4_1_t4);
+    let f4_8_t2 = f4_1_t3 * f4_1_t9;
+    let n1437 = f4_4_t2 + f4_5_t2;
+    let n1495 = f4_4_t4 - f4_4_t2;
+    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t8;
+    store(&a[424], f4_1_t3);
+    store(&a[425], f4_1_t4);
+    store(&a[426], f4_1_t5);
+    store(&a[427], f4_1_t6);
+    store(&a[429], f4_1_t8);
+    store(&a[430], f4_1_t9);
+    store(&a[436], f4_1_t16);
+    store(&a[437], n1221);
+    store(&a[438], n1224);
+    store(&a[439], f4_1_t19);
+    store(&a[446], f4_4_t3);
+    store(&a[447], f4_4_2);
+    store(&a[449], f4_5_t2);
+    store(&a[450], n1303);
+    store(&a[460], f4_7_t1);
+    store(&a[461], f4_7_3);
+    store(&a[462], f4_7_t3);
+    store(&a[471], f4_8_t2);
+    store(&a[473], n1437);
+    store(&a[480], n1495);
+    store(&a[488], f4_10_0);
+}
+/// Task 35 `f_4^1,3,6..8+…`: 15 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    let v4_2 = load(&a[389]);
+    let w4_0 = load(&a[395]);
+    let w4_2 = load(&a[396]);
+    let w4_1 = load(&a[405]);
+    let wd4_2 = load(&a[414]);
+    let f4_1_t1 = load(&a[422]);
+    let f4_1_t2 = load(&a[423]);
+    let f4_1_t3 = load(&a[424]);
+    let f4_1_t7 = load(&a[428]);
+    let e4_2 = v4_2 - w4_2;
+    let f4_1_t12 = w4_2 * f4_1_t1;
+    let f4_1_t13 = f4_1_t3 * f4_1_t7;
+    let f4_1_t14 = w4_1 * f4_1_t1;
+    let f4_1_t15 = w4_0 * f4_1_t2;
+    let f4_1_t21 = w4_0 * f4_1_t3;
+    let f4_3_2 = wd4_2 + (f4_1_t15 - f4_1_t14);
+    let f4_6_t1 = f4_1_t2 * f4_1_t7;
+    let f4_6_t2 = 2.0 * f4_1_t14;
+    let f4_6_t3 = 2.0 * f4_1_t12;
+    let n1388 = f4_1_t21 - f4_1_t13;
+    let f4_7_4 = wd4_2 + (f4_1_t15 - f4_6_t1);
+    let f4_8_3 = f4_6_t2 - wd4_2;
+    store(&a[419], e4_2);
+    store(&a[432], f4_1_t12);
+    store(&a[433], f4_1_t13);
+    store(&a[434], f4_1_t14);
+    store(&a[435], f4_1_t15);
+    store(&a[440], f4_1_t21);
+    store(&a[444], f4_3_2);
+    store(&a[454], f4_6_t1);
+    store(&a[455], f4_6_t2);
+    store(&a[456], f4_6_t3);
+    store(&a[463], n1388);
+    store(&a[466], f4_7_4);
+    store(&a[477], f4_8_3);
+}
+/// Task 36 `f_4^1..6+adot_4^1..4,6+F_4+…`: 59 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_3 = load(&a[74]);
+    let p4_4 = load(&a[75]);
+    let a4_1 = load(&a[132]);
+    let a4_2 = load(&a[133]);
+    let a4_3 = load(&a[134]);
+    let a4_4 = load(&a[135]);
+    let a4_5 = load(&a[136]);
+    let a4_6 = load(&a[137]);
+    let a4_8 = load(&a[139]);
+    let v4_0 = load(&a[388]);
+    let v4_1 = load(&a[394]);
+    let w4_0 = load(&a[395]);
+    let w4_1 = load(&a[405]);
+    let wd4_1 = load(&a[412]);
+    let wd4_t5 = load(&a[413]);
+    let wd4_2 = load(&a[414]);
+    let e4_2 = load(&a[419]);
+    let f4_1_t3 = load(&a[424]);
+    let f4_1_t10 = load(&a[431]);
+    let f4_1_t12 = load(&a[432]);
+    let f4_1_t13 = load(&a[433]);
+    let f4_1_t15 = load(&a[435]);
+    let f4_1_t21 = load(&a[440]);
+    let f4_3_2 = load(&a[444]);
+    let f4_4_t3 = load(&a[446]);
+    let f4_4_2 = load(&a[447]);
+    let f4_5_t2 = load(&a[449]);
+    let f4_6_t1 = load(&a[454]);
+    let f4_6_t2 = load(&a[455]);
+    let e4_0 = v4_0 - w4_0;
+    let e4_1 = v4_1 - w4_1;
+    let f4_1_t11 = w4_1 * f4_1_t3;
+    let f4_1_1 = f4_1_t12 + f4_1_t21;
+    let f4_1_0 = f4_1_t11 - f4_1_t10 - wd4_t5;
+    let n1250 = e4_0 * f4_1_0 + e4_1 * f4_1_1;
+    let f4_3_0 = f4_1_t10 + f4_1_t11;
+    let f4_2_1 = wd4_1 + (f4_1_t12 + f4_1_t13);
+    let adot4_2_t1 = e4_0 * f4_3_0;
+    let n1263 = e4_1 * f4_2_1 - adot4_2_t1;
+    let f4_3_1 = f4_1_t13 - f4_1_t12;
+    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + e4_2 * f4_3_2));
+    let f4_4_0 = wd4_1 + (f4_1_t13 - f4_1_t21);
+    let f4_4_1 = 2.0 * f4_1_t11 - wd4_t5;
+    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
+    let f4_5_0 = wd4_2 + 2.0 * f4_1_t15;
+    let f4_6_0 = f4_4_t3 - f4_5_t2;
+    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t15 - f4_6_t2));
+    let n1335 = e4_0 * f4_6_0 + e4_1 * f4_6_1;
+    let n2729 = a4_4 * f4_4_1;
+    let n2735 = a4_6 * f4_6_0;
+    let n2749 = a4_8 * f4_4_1;
+    let n2765 = a4_3 * f4_3_1 + (a4_1 * f4_1_1 + a4_2 * f4_2_1);
+    let n2770 = a4_3 * f4_3_0 + (a4_1 * f4_1_0 - a4_2 * f4_3_0)
+        + (a4_4 * f4_4_0 + a4_5 * f4_5_0);
+    store(&a[417], e4_0);
+    store(&a[418], e4_1);
+    store(&a[441], n1250);
+    store(&a[443], n1263);
+    store(&a[448], f4_4_1);
+    store(&a[452], f4_5_0);
+    store(&a[457], f4_6_1);
+    store(&a[458], n1335);
+    store(&a[745], n2729);
+    store(&a[746], n2735);
+    store(&a[748], n2749);
+    store(&a[749], n2765);
+    store(&a[750], n2770);
+    store(&a[200], adot4_3);
+    store(&a[201], adot4_4);
+}
+/// Task 37 `f_4^1,5,7..10+adot_4^7..10+F_4+…`: 60 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
+    let a4_10 = load(&a[141]);
+    let v4_t1 = load(&a[390]);
+    let v4_5 = load(&a[393]);
+    let w4_0 = load(&a[395]);
+    let w4_t3 = load(&a[398]);
+    let w4_4 = load(&a[400]);
+    let w4_5 = load(&a[404]);
+    let wd4_1 = load(&a[412]);
+    let wd4_3 = load(&a[415]);
+    let wd4_5 = load(&a[416]);
+    let e4_4 = load(&a[420]);
+    let f4_1_t1 = load(&a[422]);
+    let f4_1_t2 = load(&a[423]);
+    let f4_1_t3 = load(&a[424]);
+    let f4_1_t5 = load(&a[426]);
+    let f4_1_t7 = load(&a[428]);
+    let f4_1_t16 = load(&a[436]);
+    let n1221 = load(&a[437]);
+    let n1224 = load(&a[438]);
+    let f4_1_t19 = load(&a[439]);
+    let n1303 = load(&a[450]);
+    let f4_6_t3 = load(&a[456]);
+    let f4_7_t1 = load(&a[460]);
+    let f4_7_3 = load(&a[461]);
+    let f4_7_t3 = load(&a[462]);
+    let n1388 = load(&a[463]);
+    let n1389 = load(&a[464]);
+    let f4_7_4 = load(&a[466]);
+    let f4_8_t2 = load(&a[471]);
+    let n1437 = load(&a[473]);
+    let n1454 = load(&a[474]);
+    let f4_8_3 = load(&a[477]);
+    let n1495 = load(&a[480]);
+    let e4_3 = w4_t3 - v4_t1;
+    let e4_5 = v4_5 - w4_5;
+    let f4_1_t17 = f4_1_t16 + w4_4 * f4_1_t3;
+    let f4_1_t20 = w4_0 * f4_1_t5;
+    let f4_5_t1 = f4_1_t1 * f4_1_t7;
+    let f4_5_1 = f4_5_t1 + n1303;
+    let f4_7_1 = f4_1_t5 * f4_1_t7 + (f4_7_t3 - f4_1_t19 - f4_1_t20 - f4_7_t1) + n1389;
+    let f4_7_5 = n1388 - wd4_1;
+    let n1398 = e4_3 * f4_7_3;
+    let n1402 = e4_5 * f4_7_5;
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_8_4 = f4_5_t1 - n1437;
+    let f4_8_t3 = 2.0 * n1221;
+    let f4_8_t4 = 2.0 * n1224;
+    let f4_8_0 = wd4_5 + (f4_7_t1 + (f4_1_t19 - f4_7_t3 + 2.0 * f4_1_t20));
+    let f4_8_2 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1 - f4_8_t2 + n1454;
+    let n1465 = e4_3 * f4_8_3;
+    let n1467 = e4_4 * f4_8_4;
+    let f4_9_5 = f4_5_t1 + n1495;
+    let f4_9_1 = wd4_3 + (f4_8_t2 + (f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3))));
+    let f4_9_3 = wd4_1 + f4_6_t3;
+    let n1520 = e4_3 * f4_9_3;
+    let n1524 = e4_5 * f4_9_5;
+    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t4 + (f4_1_t16 - f4_8_t3)));
+    let n1567 = e4_3 * f4_10_3;
+    let n1571 = e4_5 * f4_8_0;
+    let n2779 = a4_7 * f4_7_4 + a4_8 * f4_8_4;
+    let n2785 = a4_9 * f4_9_5 + a4_10 * f4_8_0;
+    let n2789 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + (a4_9 * f4_9_3 + a4_10 * f4_10_3);
+    store(&a[421], e4_5);
+    store(&a[451], f4_5_1);
+    store(&a[465], f4_7_1);
+    store(&a[467], f4_7_5);
+    store(&a[469], n1398);
+    store(&a[470], n1402);
+    store(&a[475], f4_8_0);
+    store(&a[476], f4_8_2);
+    store(&a[478], n1465);
+    store(&a[479], n1467);
+    store(&a[483], f4_9_1);
+    store(&a[485], n1520);
+    store(&a[487], n1524);
+    store(&a[490], n1567);
+    store(&a[492], n1571);
+    store(&a[753], n2779);
+    store(&a[756], n2785);
+    store(&a[758], n2789);
+}
+/// Task 38 `f_4^1,5..10+adot_4^1,6..7,9..10+F_4`: 53 operations (estimate).
+pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_1 = load(&a[132]);
+    let a4_2 = load(&a[133]);
+    let a4_3 = load(&a[134]);
+    let a4_4 = load(&a[135]);
+    let a4_5 = load(&a[136]);
+    let a4_6 = load(&a[137]);
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
+    let a4_10 = load(&a[141]);
+    let w4_0 = load(&a[395]);
+    let w4_2 = load(&a[396]);
+    let w4_4 = load(&a[400]);
+    let w4_5 = load(&a[404]);
+    let wd4_4 = load(&a[409]);
+    let wd4_1 = load(&a[412]);
+    let wd4_t5 = load(&a[413]);
+    let e4_2 = load(&a[419]);
+    let e4_4 = load(&a[420]);
+    let f4_1_t1 = load(&a[422]);
+    let f4_1_t4 = load(&a[425]);
+    let f4_1_t6 = load(&a[427]);
+    let f4_1_t7 = load(&a[428]);
+    let f4_1_t8 = load(&a[429]);
+    let f4_1_t9 = load(&a[430]);
+    let f4_1_t10 = load(&a[431]);
+    let f4_1_t13 = load(&a[433]);
+    let f4_1_t14 = load(&a[434]);
+    let f4_1_t15 = load(&a[435]);
+    let f4_1_t21 = load(&a[440]);
+    let f4_3_2 = load(&a[444]);
+    let f4_4_2 = load(&a[447]);
+    let f4_6_t3 = load(&a[456]);
+    let f4_1_t18 = f4_1_t6 * f4_1_t7;
+    let f4_2_2 = f4_1_t14 + f4_1_t15;
+    let adot4_1_t1 = e4_2 * f4_2_2;
+    let f4_9_4 = wd4_t5 + 2.0 * f4_1_t10;
+    let f4_6_2 = wd4_1 + (f4_1_t21 + (f4_1_t13 + f4_6_t3));
+    let n1336 = e4_2 * f4_6_2;
+    let f4_7_t2 = f4_1_t1 * f4_1_t8;
+    let f4_7_t4 = 2.0 * (w4_2 * f4_1_t4);
+    let f4_7_t5 = w4_5 * f4_1_t1 + f4_7_t4;
+    let f4_7_2 = wd4_4 + (f4_7_t2 + (f4_1_t18 + f4_7_t5) - w4_0 * f4_1_t6);
+    let n1396 = e4_2 * f4_7_2;
+    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t7;
+    let f4_9_t1 = 2.0 * f4_1_t18;
+    let n1504 = f4_7_t2 + (f4_7_t5 + f4_9_t1);
+    let n1522 = e4_4 * f4_9_4;
+    let f4_10_2 = w4_4 * f4_1_t4 + f4_1_t4 * f4_1_t9;
+    let f4_10_4 = wd4_4 + (f4_7_t4 + f4_9_t1);
+    let n1565 = e4_2 * f4_10_2;
+    let n1569 = e4_4 * f4_10_4;
+    let n2744 = a4_8 * f4_9_2;
+    let n2772 = a4_3 * f4_3_2 + (a4_2 * f4_2_2 - a4_1 * f4_2_2)
+        + (a4_4 * f4_4_2 - a4_5 * f4_9_4);
+    let n2774 = a4_6 * f4_6_2 + a4_7 * f4_7_2;
+    let n2782 = a4_9 * f4_9_2 + a4_10 * f4_10_2;
+    let n2784 = a4_9 * f4_9_4 + a4_10 * f4_10_4;
+    store(&a[442], adot4_1_t1);
+    store(&a[453], f4_9_4);
+    store(&a[459], n1336);
+    store(&a[468], n1396);
+    store(&a[472], f4_9_2);
+    store(&a[481], n1504);
+    store(&a[486], n1522);
+    store(&a[489], n1565);
+    store(&a[491], n1569);
+    store(&a[747], n2744);
+    store(&a[751], n2772);
+    store(&a[752], n2774);
+    store(&a[754], n2782);
+    store(&a[755], n2784);
+}
+/// Task 39 `adot_4^6..7,9..10+F_4+…`: 35 operations (estimate).
+pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_6 = load(&a[77]);
+    let p4_7 = load(&a[78]);
+    let p4_10 = load(&a[81]);
+    let a4_6 = load(&a[137]);
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
+    let a4_10 = load(&a[141]);
+    let e4_0 = load(&a[417]);
+    let e4_1 = load(&a[418]);
+    let e4_4 = load(&a[420]);
+    let f4_6_1 = load(&a[457]);
+    let n1335 = load(&a[458]);
+    let n1336 = load(&a[459]);
+    let f4_7_1 = load(&a[465]);
+    let f4_7_4 = load(&a[466]);
+    let n1396 = load(&a[468]);
+    let n1398 = load(&a[469]);
+    let n1402 = load(&a[470]);
+    let f4_8_0 = load(&a[475]);
+    let n1504 = load(&a[481]);
+    let n1511 = load(&a[482]);
+    let f4_9_1 = load(&a[483]);
+    let f4_10_0 = load(&a[488]);
+    let n1565 = load(&a[489]);
+    let n1567 = load(&a[490]);
+    let n1569 = load(&a[491]);
+    let n1571 = load(&a[492]);
+    let n2735 = load(&a[746]);
+    let n2744 = load(&a[747]);
+    let n2770 = load(&a[750]);
+    let adot4_6 = -(p4_6 * (n1335 + n1336));
+    let adot4_7 = -(p4_7 * (e4_1 * f4_7_1 + n1396 + n1398 + e4_4 * f4_7_4 + n1402));
+    let f4_9_0 = n1511 - n1504;
+    let n1517 = e4_0 * f4_9_0 + e4_1 * f4_9_1;
+    let adot4_10 = -(p4_10 * (e4_0 * f4_10_0 + n1565 + n1567 + n1569 + n1571));
+    let n2787 = a4_9 * f4_9_1 + (a4_6 * f4_6_1 + a4_7 * f4_7_1 - n2744);
+    let n2792 = n2770 + (n2735 + a4_8 * f4_8_0 + (a4_9 * f4_9_0 + a4_10 * f4_10_0));
+    store(&a[484], n1517);
+    store(&a[757], n2787);
+    store(&a[759], n2792);
+    store(&a[203], adot4_6);
+    store(&a[204], adot4_7);
+    store(&a[207], adot4_10);
+}
+/// Task 40 `adot_4^1..2,5,8..9`: 31 operations (estimate).
+pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_1 = load(&a[72]);
+    let p4_2 = load(&a[73]);
+    let p4_5 = load(&a[76]);
+    let p4_8 = load(&a[79]);
+    let p4_9 = load(&a[80]);
+    let e4_0 = load(&a[417]);
+    let e4_1 = load(&a[418]);
+    let e4_2 = load(&a[419]);
+    let e4_5 = load(&a[421]);
+    let n1250 = load(&a[441]);
+    let adot4_1_t1 = load(&a[442]);
+    let n1263 = load(&a[443]);
+    let f4_4_1 = load(&a[448]);
+    let f4_5_1 = load(&a[451]);
+    let f4_5_0 = load(&a[452]);
+    let f4_9_4 = load(&a[453]);
+    let f4_9_2 = load(&a[472]);
+    let f4_8_0 = load(&a[475]);
+    let f4_8_2 = load(&a[476]);
+    let n1465 = load(&a[478]);
+    let n1467 = load(&a[479]);
+    let n1517 = load(&a[484]);
+    let n1520 = load(&a[485]);
+    let n1522 = load(&a[486]);
+    let n1524 = load(&a[487]);
+    let adot4_1 = -(p4_1 * (n1250 - adot4_1_t1));
+    let adot4_2 = -(p4_2 * (adot4_1_t1 + n1263));
+    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 - e4_2 * f4_9_4));
+    let adot4_8 = -(p4_8
+        * (e4_0 * f4_8_0 - e4_1 * f4_9_2 + e4_2 * f4_8_2 + n1465 + n1467
+            + e4_5 * f4_4_1));
+    let adot4_9 = -(p4_9 * (n1517 + e4_2 * f4_9_2 + n1520 + n1522 + n1524));
+    store(&a[198], adot4_1);
+    store(&a[199], adot4_2);
+    store(&a[202], adot4_5);
+    store(&a[205], adot4_8);
+    store(&a[206], adot4_9);
+}
+/// Task 41 `v_5..6+w_5..6+f_6^1+…`: 13 operations (estimate).
+pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+    let v4_t1 = load(&a[390]);
+    let v4_4 = load(&a[392]);
+    let w4_t3 = load(&a[398]);
+    let w4_4 = load(&a[400]);
+    let X5_01 = load(&a[493]);
+    let X5_00 = load(&a[494]);
+    let n1601 = load(&a[501]);
+    let n1626 = load(&a[514]);
+    let n2070 = load(&a[611]);
+    let w6_t5 = load(&a[618]);
+    let v5_4 = n1601 + v4_t1 * X5_01 + v4_4 * X5_00;
+    let w5_4 = n1626 + w4_t3 * X5_01 + w4_4 * X5_00;
+    let e5_4 = v5_4 - w5_4;
+    let v6_4 = v5_4 - n2070;
+    let w6_4 = w5_4 - w6_t5;
+    let f6_1_t5 = 0.5 * v6_4;
+    let f6_1_t9 = w6_t5 - w5_4;
+    store(&a[502], v5_4);
+    store(&a[532], e5_4);
+    store(&a[612], v6_4);
+    store(&a[619], w6_4);
+    store(&a[637], f6_1_t5);
+    store(&a[640], f6_1_t9);
+}
+/// Task 42 `f_5^1,4..5,7,9..10+…`: 20 operations (estimate).
+pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_9 = load(&a[150]);
+    let v5_1 = load(&a[496]);
+    let v5_3 = load(&a[500]);
+    let v5_4 = load(&a[502]);
+    let w5_0 = load(&a[506]);
+    let w5_t1 = load(&a[507]);
+    let w5_t2 = load(&a[508]);
+    let w5_1 = load(&a[509]);
+    let w5_t3 = load(&a[511]);
+    let w5_t4 = load(&a[512]);
+    let w5_3 = load(&a[513]);
+    let w5_2 = load(&a[516]);
+    let f5_1_t1 = load(&a[534]);
+    let f5_1_t3 = load(&a[536]);
+    let e5_3 = v5_3 - w5_3;
+    let f5_1_t2 = 0.5 * v5_1;
+    let f5_1_t4 = 0.5 * v5_3;
+    let f5_1_t5 = 0.5 * v5_4;
+    let f5_1_t7 = w5_t1 - w5_t2;
+    let f5_1_t8 = w5_t3 - w5_t4;
+    let f5_1_t17 = f5_1_t4 * f5_1_t7;
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_t3 = f5_1_t2 * f5_1_t7;
+    let f5_4_t4 = 2.0 * f5_4_t2;
+    let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
+    let f5_7_t3 = 2.0 * f5_1_t17;
+    let f5_7_t4 = 2.0 * (w5_0 * f5_1_t5);
+    let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
+    let n2035 = f5_7_t3 + f5_7_t4;
+    let n2650 = a5_9 * f5_9_5;
+    store(&a[531], e5_3);
+    store(&a[535], f5_1_t2);
+    store(&a[537], f5_1_t4);
+    store(&a[538], f5_1_t5);
+    store(&a[540], f5_1_t7);
+    store(&a[541], f5_1_t8);
+    store(&a[549], f5_1_t17);
+    store(&a[558], f5_4_t1);
+    store(&a[559], f5_4_t2);
+    store(&a[560], f5_4_t3);
+    store(&a[561], f5_4_t4);
+    store(&a[567], f5_5_t2);
+    store(&a[578], f5_7_t3);
+    store(&a[579], f5_7_t4);
+    store(&a[594], f5_9_5);
+    store(&a[601], n2035);
+    store(&a[730], n2650);
+}
+/// Task 43 `f_5^1..2,4..9+adot_5^1,5,7,9+F_5+…`: 40 operations (estimate).
+pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_1 = load(&a[142]);
+    let a5_2 = load(&a[143]);
+    let a5_3 = load(&a[144]);
+    let a5_4 = load(&a[145]);
+    let a5_5 = load(&a[146]);
+    let a5_6 = load(&a[147]);
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a5_9 = load(&a[150]);
+    let v5_0 = load(&a[495]);
+    let v5_2 = load(&a[504]);
+    let w5_0 = load(&a[506]);
+    let w5_1 = load(&a[509]);
+    let w5_2 = load(&a[516]);
+    let wd5_0 = load(&a[524]);
+    let e5_4 = load(&a[532]);
+    let f5_1_t2 = load(&a[535]);
+    let f5_1_t3 = load(&a[536]);
+    let f5_1_t5 = load(&a[538]);
+    let f5_1_t7 = load(&a[540]);
+    let f5_1_t10 = load(&a[542]);
+    let f5_4_t1 = load(&a[558]);
+    let f5_4_t3 = load(&a[560]);
+    let f5_4_t4 = load(&a[561]);
+    let f5_5_t2 = load(&a[567]);
+    let e5_0 = v5_0 - w5_0;
+    let e5_2 = v5_2 - w5_2;
+    let f5_1_t9 = w5_2 * f5_1_t2;
+    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
+    let n1738 = e5_0 * f5_1_0;
+    let f5_3_0 = f5_1_t9 + f5_1_t10;
+    let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
+    let f5_5_t1 = f5_1_t3 * f5_1_t7;
+    let f5_5_t4 = 2.0 * f5_1_t9;
+    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
+    let n1809 = e5_2 * f5_5_2;
+    let f5_6_0 = 2.0 * f5_4_t1 - f5_5_t2;
+    let f5_7_0 = f5_1_t5 * f5_1_t7 + w5_1 * f5_1_t5;
+    let n1889 = e5_0 * f5_7_0;
+    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
+    let f5_9_4 = f5_5_t4 - wd5_0;
+    let n1996 = e5_2 * f5_7_0;
+    let n2001 = e5_4 * f5_9_4;
+    let n2643 = a5_8 * f5_8_5;
+    let n2646 = a5_9 * f5_7_0;
+    let n2649 = a5_9 * f5_9_4;
+    let n2658 = a5_3 * f5_3_0 + (a5_1 * f5_1_0 - a5_2 * f5_3_0);
+    let n2663 = a5_4 * f5_4_2 + a5_5 * f5_5_2;
+    let n2667 = a5_6 * f5_6_0 + a5_7 * f5_7_0;
+    store(&a[528], e5_0);
+    store(&a[530], e5_2);
+    store(&a[552], n1738);
+    store(&a[554], f5_3_0);
+    store(&a[562], f5_4_2);
+    store(&a[572], n1809);
+    store(&a[573], f5_6_0);
+    store(&a[586], n1889);
+    store(&a[592], f5_8_5);
+    store(&a[598], n1996);
+    store(&a[599], n2001);
+    store(&a[725], n2643);
+    store(&a[727], n2646);
+    store(&a[729], n2649);
+    store(&a[731], n2658);
+    store(&a[733], n2663);
+    store(&a[734], n2667);
+}
+/// Task 44 `f_5^1..2,4..10+F_5+…`: 48 operations (estimate).
+pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a5_9 = load(&a[150]);
+    let v5_5 = load(&a[503]);
+    let w5_0 = load(&a[506]);
+    let w5_1 = load(&a[509]);
+    let w5_3 = load(&a[513]);
+    let w5_5 = load(&a[515]);
+    let w5_2 = load(&a[516]);
+    let wd5_t1 = load(&a[517]);
+    let wd5_t2 = load(&a[519]);
+    let wd5_2 = load(&a[523]);
+    let wd5_1 = load(&a[525]);
+    let wd5_4 = load(&a[527]);
+    let e5_4 = load(&a[532]);
+    let f5_1_t1 = load(&a[534]);
+    let f5_1_t2 = load(&a[535]);
+    let f5_1_t3 = load(&a[536]);
+    let f5_1_t4 = load(&a[537]);
+    let f5_1_t5 = load(&a[538]);
+    let f5_1_t7 = load(&a[540]);
+    let f5_1_t8 = load(&a[541]);
+    let f5_4_t1 = load(&a[558]);
+    let f5_4_t2 = load(&a[559]);
+    let f5_4_t3 = load(&a[560]);
+    let f5_5_t2 = load(&a[567]);
+    let e5_5 = v5_5 - w5_5;
+    let f5_1_t6 = 0.5 * v5_5;
+    let f5_1_t11 = w5_2 * f5_1_t1;
+    let f5_1_t12 = w5_0 * f5_1_t3;
+    let f5_1_t13 = f5_1_t1 * f5_1_t7;
+    let f5_1_t14 = w5_0 * f5_1_t2;
+    let f5_1_t15 = w5_1 * f5_1_t6;
+    let f5_1_1 = f5_1_t11 + f5_1_t12;
+    let f5_2_t1 = w5_1 * f5_1_t1;
+    let f5_4_t5 = 2.0 * f5_1_t12;
+    let f5_5_t3 = 2.0 * f5_1_t14;
+    let n1798 = f5_1_t13 + f5_5_t3;
+    let f5_6_2 = wd5_1 + 2.0 * f5_1_t11;
+    let f5_7_t2 = w5_3 * f5_1_t3;
+    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
+    let f5_7_t5 = f5_1_t3 * f5_1_t8 + 2.0 * (w5_2 * f5_1_t4);
+    let f5_7_t6 = 2.0 * (w5_0 * f5_1_t6);
+    let n1882 = f5_7_t2 + (f5_7_t5 - f5_7_t6);
+    let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t2);
+    let f5_8_4 = -2.0 * f5_4_t2 - f5_5_t2;
+    let f5_8_t1 = 2.0 * (w5_2 * f5_1_t5);
+    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
+    let n1947 = e5_4 * f5_8_4;
+    let n1987 = 2.0 * f5_1_t15 - f5_8_t1;
+    let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
+    let f5_10_1 = w5_3 * f5_1_t6 + f5_1_t6 * f5_1_t8;
+    let n2638 = a5_7 * f5_7_5;
+    let n2644 = a5_9 * f5_9_0;
+    let n2648 = a5_9 * f5_6_2;
+    let n2672 = a5_7 * f5_7_3 + a5_8 * f5_8_3;
+    store(&a[533], e5_5);
+    store(&a[539], f5_1_t6);
+    store(&a[543], f5_1_t11);
+    store(&a[544], f5_1_t12);
+    store(&a[545], f5_1_t13);
+    store(&a[546], f5_1_t14);
+    store(&a[547], f5_1_t15);
+    store(&a[550], f5_1_1);
+    store(&a[553], f5_2_t1);
+    store(&a[563], f5_4_t5);
+    store(&a[569], f5_5_t3);
+    store(&a[570], n1798);
+    store(&a[575], f5_6_2);
+    store(&a[577], f5_7_3);
+    store(&a[580], n1882);
+    store(&a[585], f5_7_5);
+    store(&a[587], f5_8_4);
+    store(&a[588], f5_8_t1);
+    store(&a[591], f5_8_3);
+    store(&a[593], n1947);
+    store(&a[595], n1987);
+    store(&a[596], f5_9_0);
+    store(&a[600], f5_10_1);
+    store(&a[723], n2638);
+    store(&a[726], n2644);
+    store(&a[728], n2648);
+    store(&a[735], n2672);
+}
+/// Task 45 `v_6+w_6+f_6^1,7..8,10+…`: 33 operations (estimate).
+pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_10 = load(&a[161]);
+    let qdr6 = load(&a[238]);
+    let v5_1 = load(&a[496]);
+    let v5_3 = load(&a[500]);
+    let v5_5 = load(&a[503]);
+    let w5_1 = load(&a[509]);
+    let w5_3 = load(&a[513]);
+    let w5_5 = load(&a[515]);
+    let X6_20 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let n2063 = load(&a[609]);
+    let w6_0 = load(&a[615]);
+    let w6_2 = load(&a[616]);
+    let w6_1 = load(&a[622]);
+    let f6_1_t2 = load(&a[634]);
+    let f6_1_t7 = load(&a[638]);
+    let v6_3 = n2063 + v5_3 * X6_00 - v5_5 * X6_20;
+    let v6_5 = 0.09465 * (v5_1 * X6_20) + v5_3 * X6_20 + v5_5 * X6_00;
+    let w6_t3 = 0.09465 * (w5_1 * X6_00) + w5_3 * X6_00;
+    let w6_t4 = w5_5 * X6_20;
+    let w6_3 = w6_t3 - w6_t4;
+    let wd6_t2 = qdr6 * v6_5;
+    let n2114 = qdr6 * v6_3;
+    let f6_1_t4 = 0.5 * v6_3;
+    let f6_1_t6 = 0.5 * v6_5;
+    let f6_1_t8 = w6_t4 - w6_t3;
+    let n2190 = w6_2 * f6_1_t4;
+    let f6_1_t17 = f6_1_t6 * f6_1_t7;
+    let n2195 = w6_3 * f6_1_t2;
+    let n2197 = w6_1 * f6_1_t4;
+    let f6_7_t2 = f6_1_t2 * f6_1_t8;
+    let n2323 = w6_0 * f6_1_t6;
+    let f6_8_t4 = 2.0 * (w6_1 * f6_1_t6);
+    let f6_10_1 = w6_3 * f6_1_t6 + f6_1_t6 * f6_1_t8;
+    let n2572 = a6_10 * f6_10_1;
+    store(&a[610], v6_3);
+    store(&a[613], v6_5);
+    store(&a[617], w6_3);
+    store(&a[623], wd6_t2);
+    store(&a[624], n2114);
+    store(&a[636], f6_1_t4);
+    store(&a[639], f6_1_t8);
+    store(&a[644], n2190);
+    store(&a[645], f6_1_t17);
+    store(&a[646], n2195);
+    store(&a[647], n2197);
+    store(&a[668], f6_7_t2);
+    store(&a[669], n2323);
+    store(&a[679], f6_8_t4);
+    store(&a[689], f6_10_1);
+    store(&a[709], n2572);
+}
+/// Task 46 `f_6^1,4..9+F_6`: 24 operations (estimate).
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_6 = load(&a[157]);
+    let a6_7 = load(&a[158]);
+    let a6_8 = load(&a[159]);
+    let a6_9 = load(&a[160]);
+    let v6_2 = load(&a[608]);
+    let w6_0 = load(&a[615]);
+    let w6_2 = load(&a[616]);
+    let w6_1 = load(&a[622]);
+    let f6_1_t1 = load(&a[633]);
+    let f6_1_t2 = load(&a[634]);
+    let f6_1_t7 = load(&a[638]);
+    let f6_1_t3 = 0.5 * v6_2;
+    let f6_1_t11 = w6_1 * f6_1_t3;
+    let f6_1_t13 = f6_1_t3 * f6_1_t7;
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t3 = 2.0 * f6_4_t1;
+    let f6_4_t4 = -2.0 * f6_4_t1;
+    let f6_4_2 = 2.0 * f6_4_t2 - f6_4_t3;
+    let f6_5_t1 = f6_1_t1 * f6_1_t7;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
+    let f6_6_0 = f6_4_t3 - f6_5_t2;
+    let f6_7_3 = f6_4_t4 - f6_5_t2;
+    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
+    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
+    let n2551 = a6_6 * f6_6_0;
+    let n2556 = a6_7 * f6_7_3;
+    let n2564 = a6_8 * f6_8_4;
+    let n2571 = a6_9 * f6_9_5;
+    store(&a[635], f6_1_t3);
+    store(&a[641], f6_1_t11);
+    store(&a[642], f6_1_t13);
+    store(&a[655], f6_4_2);
+    store(&a[659], f6_5_1);
+    store(&a[664], f6_6_0);
+    store(&a[670], f6_7_3);
+    store(&a[677], f6_8_4);
+    store(&a[683], f6_9_5);
+    store(&a[697], n2551);
+    store(&a[700], n2556);
+    store(&a[704], n2564);
+    store(&a[708], n2571);
+}
+/// Task 47 `f_6^1..4,6..10+F_6+…`: 47 operations (estimate).
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[11]);
+    let qd_d6 = load(&a[23]);
+    let qdd_d6 = load(&a[29]);
+    let lambda6 = load(&a[35]);
+    let a6_1 = load(&a[152]);
+    let a6_2 = load(&a[153]);
+    let a6_3 = load(&a[154]);
+    let a6_4 = load(&a[155]);
+    let a6_6 = load(&a[157]);
+    let a6_7 = load(&a[158]);
+    let a6_9 = load(&a[160]);
+    let wd5_1 = load(&a[525]);
+    let w6_0 = load(&a[615]);
+    let w6_2 = load(&a[616]);
+    let w6_4 = load(&a[619]);
+    let e6_1 = load(&a[630]);
+    let f6_1_t1 = load(&a[633]);
+    let f6_1_t3 = load(&a[635]);
+    let f6_1_t5 = load(&a[637]);
+    let f6_1_t9 = load(&a[640]);
+    let f6_1_t13 = load(&a[642]);
+    let n2195 = load(&a[646]);
+    let n2197 = load(&a[647]);
+    let f6_7_t2 = load(&a[668]);
+    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let wd6_1 = qddr6 + wd5_1;
+    let f6_1_t12 = w6_2 * f6_1_t1;
+    let f6_1_t18 = f6_1_t1 * f6_1_t9;
+    let f6_1_t19 = f6_1_t18 + n2195;
+    let f6_1_t20 = w6_0 * f6_1_t5;
+    let f6_1_t21 = w6_0 * f6_1_t3;
+    let f6_1_1 = f6_1_t12 + f6_1_t21;
+    let n2209 = e6_1 * f6_1_1;
+    let f6_2_1 = wd6_1 + (f6_1_t12 + f6_1_t13);
+    let n2222 = e6_1 * f6_2_1;
+    let f6_3_1 = f6_1_t13 - f6_1_t12;
+    let n2230 = e6_1 * f6_3_1;
+    let f6_4_0 = wd6_1 + (f6_1_t13 - f6_1_t21);
+    let f6_6_t3 = 2.0 * f6_1_t12;
+    let f6_6_2 = wd6_1 + (f6_1_t21 + (f6_1_t13 + f6_6_t3));
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    let f6_7_t4 = 2.0 * n2197;
+    let n2339 = f6_7_t4 - f6_1_t19 - f6_1_t20 - f6_7_t1;
+    let f6_7_5 = f6_1_t21 - f6_1_t13 - wd6_1;
+    let f6_8_t2 = 2.0 * f6_1_t20;
+    let n2403 = f6_7_t2 + (f6_7_t1 + (f6_1_t19 - f6_7_t4 + f6_8_t2));
+    let f6_9_3 = wd6_1 + f6_6_t3;
+    let n2519 = f6_7_t1 + (f6_8_t2 + (f6_1_t18 - f6_7_t4));
+    let n2545 = a6_4 * f6_4_0;
+    let n2553 = a6_6 * f6_6_2;
+    let n2558 = a6_7 * f6_7_5;
+    let n2569 = a6_9 * f6_9_3;
+    let n2581 = a6_3 * f6_3_1 + (a6_1 * f6_1_1 + a6_2 * f6_2_1);
+    store(&a[650], n2209);
+    store(&a[652], n2222);
+    store(&a[654], n2230);
+    store(&a[656], f6_4_0);
+    store(&a[666], f6_6_2);
+    store(&a[671], n2339);
+    store(&a[675], f6_7_5);
+    store(&a[678], n2403);
+    store(&a[687], f6_9_3);
+    store(&a[691], n2519);
+    store(&a[695], n2545);
+    store(&a[699], n2553);
+    store(&a[701], n2558);
+    store(&a[707], n2569);
+    store(&a[712], n2581);
+}
+/// Task 48 `wd_5..6+f_5^1,7..8,6^1,8..10+F_5..6`: 48 operations (estimate).
+pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_8 = load(&a[149]);
+    let a6_8 = load(&a[159]);
+    let a6_9 = load(&a[160]);
+    let a6_10 = load(&a[161]);
+    let qdr5 = load(&a[237]);
+    let wd4_4 = load(&a[409]);
+    let X5_01 = load(&a[493]);
+    let v5_4 = load(&a[502]);
+    let w5_1 = load(&a[509]);
+    let w5_3 = load(&a[513]);
+    let n1652 = load(&a[520]);
+    let n1654 = load(&a[521]);
+    let wd5_5 = load(&a[522]);
+    let wd5_1 = load(&a[525]);
+    let f5_1_t2 = load(&a[535]);
+    let f5_1_t4 = load(&a[537]);
+    let f5_1_t8 = load(&a[541]);
+    let f5_1_t17 = load(&a[549]);
+    let f5_7_t4 = load(&a[579]);
+    let X6_20 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let w6_2 = load(&a[616]);
+    let w6_4 = load(&a[619]);
+    let wd6_t2 = load(&a[623]);
+    let n2114 = load(&a[624]);
+    let f6_1_t3 = load(&a[635]);
+    let f6_1_t5 = load(&a[637]);
+    let f6_1_t9 = load(&a[640]);
+    let f6_8_t4 = load(&a[679]);
+    let n2572 = load(&a[709]);
+    let wd5_3 = qdr5 * v5_4 + (n1654 - 0.093 * n1652 + wd4_4 * X5_01);
+    let f5_1_t16 = w5_3 * f5_1_t2;
+    let f5_7_t1 = f5_1_t2 * f5_1_t8;
+    let f5_8_0 = wd5_5 + (f5_7_t1 + (f5_7_t4 + (f5_1_t16 + f5_1_t17)) - w5_1 * f5_1_t4);
+    let wd6_t4 = 0.09465 * (wd5_1 * X6_00) + wd5_3 * X6_00 - wd5_5 * X6_20;
+    let wd6_3 = wd6_t4 - wd6_t2;
+    let wd6_5 = n2114 + (0.09465 * (wd5_1 * X6_20) + wd5_3 * X6_20 + wd5_5 * X6_00);
+    let f6_1_t16 = w6_4 * f6_1_t3;
+    let f6_8_t1 = f6_1_t3 * f6_1_t9;
+    let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
+    let f6_8_2 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1 + (wd6_t2 - wd6_t4);
+    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t4 + (f6_1_t16 - f6_8_t3)));
+    let f6_10_3 = wd6_3 + (f6_8_t4 - f6_8_t3);
+    let n2562 = a6_8 * f6_8_2;
+    let n2574 = a6_10 * f6_10_3;
+    let n2597 = a6_9 * f6_9_1 + n2572;
+    let n2639 = a5_8 * f5_8_0;
+    store(&a[526], wd5_3);
+    store(&a[548], f5_1_t16);
+    store(&a[576], f5_7_t1);
+    store(&a[589], f5_8_0);
+    store(&a[628], wd6_5);
+    store(&a[681], f6_8_2);
+    store(&a[686], f6_9_1);
+    store(&a[692], f6_10_3);
+    store(&a[703], n2562);
+    store(&a[710], n2574);
+    store(&a[717], n2597);
+    store(&a[724], n2639);
+}
+/// Task 49 `f_5^1..6+F_5+…`: 25 operations (estimate).
+pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_1 = load(&a[142]);
+    let a5_2 = load(&a[143]);
+    let a5_3 = load(&a[144]);
+    let a5_4 = load(&a[145]);
+    let a5_5 = load(&a[146]);
+    let v5_1 = load(&a[496]);
+    let w5_1 = load(&a[509]);
+    let wd5_2 = load(&a[523]);
+    let wd5_1 = load(&a[525]);
+    let f5_1_t11 = load(&a[543]);
+    let f5_1_t12 = load(&a[544]);
+    let f5_1_t13 = load(&a[545]);
+    let f5_1_t14 = load(&a[546]);
+    let f5_1_1 = load(&a[550]);
+    let f5_2_t1 = load(&a[553]);
+    let f5_4_t4 = load(&a[561]);
+    let f5_4_t5 = load(&a[563]);
+    let f5_5_t2 = load(&a[567]);
+    let n1798 = load(&a[570]);
+    let n2639 = load(&a[724]);
+    let n2644 = load(&a[726]);
+    let n2658 = load(&a[731]);
+    let n2667 = load(&a[734]);
+    let e5_1 = v5_1 - w5_1;
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    let f5_2_2 = f5_1_t14 + f5_2_t1;
+    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
+    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let f5_4_0 = wd5_1 - f5_4_t5;
+    let f5_5_1 = f5_5_t2 - f5_4_t4;
+    let f5_5_0 = wd5_2 + (f5_2_t1 + n1798);
+    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
+    let n2659 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1;
+    let n2685 = n2658 + (a5_4 * f5_4_0 + a5_5 * f5_5_0) + (n2644 + (n2639 + n2667));
+    store(&a[529], e5_1);
+    store(&a[551], f5_1_2);
+    store(&a[555], f5_2_2);
+    store(&a[556], f5_2_1);
+    store(&a[557], f5_3_2);
+    store(&a[565], f5_4_0);
+    store(&a[568], f5_5_1);
+    store(&a[571], f5_5_0);
+    store(&a[574], f5_6_1);
+    store(&a[732], n2659);
+    store(&a[737], n2685);
+}
+/// Task 50 `wd_6+f_6^1..2,4..5,9+adot_6^1..2,4..5+F_6`: 31 operations (estimate).
+pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_1 = load(&a[152]);
+    let a6_2 = load(&a[153]);
+    let a6_3 = load(&a[154]);
+    let a6_4 = load(&a[155]);
+    let a6_5 = load(&a[156]);
+    let a6_8 = load(&a[159]);
+    let qdr6 = load(&a[238]);
+    let wd5_2 = load(&a[523]);
+    let wd5_0 = load(&a[524]);
+    let X6_20 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let v6_2 = load(&a[608]);
+    let w6_2 = load(&a[616]);
+    let e6_0 = load(&a[629]);
+    let e6_1 = load(&a[630]);
+    let f6_1_t2 = load(&a[634]);
+    let f6_1_t11 = load(&a[641]);
+    let f6_4_2 = load(&a[655]);
+    let f6_5_1 = load(&a[659]);
+    let wd6_t1 = qdr6 * v6_2;
+    let wd6_t3 = wd5_0 * X6_00 - wd5_2 * X6_20;
+    let wd6_0 = wd6_t3 - wd6_t1;
+    let f6_1_t10 = w6_2 * f6_1_t2;
+    let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
+    let n2208 = e6_0 * f6_1_0;
+    let f6_3_0 = f6_1_t10 + f6_1_t11;
+    let adot6_2_t1 = e6_0 * f6_3_0;
+    let f6_4_1 = wd6_0 + 2.0 * f6_1_t11;
+    let n2251 = e6_1 * f6_4_1;
+    let f6_5_t3 = 2.0 * f6_1_t10;
+    let f6_5_2 = wd6_0 - f6_5_t3;
+    let n2271 = e6_1 * f6_5_1;
+    let f6_9_4 = f6_5_t3 + (wd6_t1 - wd6_t3);
+    let n2565 = a6_8 * f6_4_1;
+    let n2580 = a6_3 * f6_3_0 + (a6_1 * f6_1_0 - a6_2 * f6_3_0);
+    let n2584 = a6_4 * f6_4_1 + a6_5 * f6_5_1;
+    let n2585 = a6_4 * f6_4_2 + a6_5 * f6_5_2;
+    store(&a[649], n2208);
+    store(&a[651], adot6_2_t1);
+    store(&a[657], f6_4_1);
+    store(&a[658], n2251);
+    store(&a[661], f6_5_2);
+    store(&a[662], n2271);
+    store(&a[688], f6_9_4);
+    store(&a[705], n2565);
+    store(&a[711], n2580);
+    store(&a[714], n2584);
+    store(&a[715], n2585);
+}
+/// Task 51 `f_6^1,3,5..10+F_6+…`: 48 operations (estimate).
+pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_1 = load(&a[152]);
+    let a6_2 = load(&a[153]);
+    let a6_3 = load(&a[154]);
+    let a6_5 = load(&a[156]);
+    let a6_6 = load(&a[157]);
+    let a6_8 = load(&a[159]);
+    let a6_9 = load(&a[160]);
+    let a6_10 = load(&a[161]);
+    let wd5_4 = load(&a[527]);
+    let w6_0 = load(&a[615]);
+    let w6_3 = load(&a[617]);
+    let w6_4 = load(&a[619]);
+    let w6_1 = load(&a[622]);
+    let wd6_t5 = load(&a[625]);
+    let wd6_2 = load(&a[627]);
+    let f6_1_t1 = load(&a[633]);
+    let f6_1_t2 = load(&a[634]);
+    let f6_1_t3 = load(&a[635]);
+    let f6_1_t4 = load(&a[636]);
+    let f6_1_t5 = load(&a[637]);
+    let f6_1_t7 = load(&a[638]);
+    let f6_1_t8 = load(&a[639]);
+    let f6_1_t9 = load(&a[640]);
+    let n2190 = load(&a[644]);
+    let f6_1_t17 = load(&a[645]);
+    let n2323 = load(&a[669]);
+    let n2556 = load(&a[700]);
+    let wd6_4 = wd5_4 - wd6_t5;
+    let f6_1_t14 = w6_1 * f6_1_t1;
+    let f6_1_t15 = w6_0 * f6_1_t2;
+    let f6_2_2 = f6_1_t14 + f6_1_t15;
+    let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
+    let f6_5_0 = wd6_2 + 2.0 * f6_1_t15;
+    let f6_6_t1 = f6_1_t2 * f6_1_t7;
+    let f6_6_t2 = 2.0 * f6_1_t14;
+    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
+    let n2319 = f6_1_t5 * f6_1_t7;
+    let f6_7_t3 = w6_3 * f6_1_t3;
+    let f6_7_t5 = f6_1_t3 * f6_1_t8 + 2.0 * n2190;
+    let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_1_t17 + f6_7_t5 - n2323));
+    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t7;
+    let f6_8_3 = f6_6_t2 - wd6_2;
+    let f6_9_t1 = f6_7_t3 + (f6_7_t5 + 2.0 * f6_1_t17);
+    let f6_9_0 = wd6_t5 - wd5_4 - f6_9_t1;
+    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t9;
+    let n2548 = a6_5 * f6_5_0;
+    let n2552 = a6_6 * f6_6_1;
+    let n2560 = a6_8 * f6_9_2;
+    let n2566 = a6_9 * f6_9_0;
+    let n2582 = a6_3 * f6_3_2 + (a6_2 * f6_2_2 - a6_1 * f6_2_2);
+    let n2594 = n2556 + a6_8 * f6_8_3;
+    let n2598 = a6_9 * f6_9_2 + a6_10 * f6_10_2;
+    store(&a[626], wd6_4);
+    store(&a[643], f6_1_t15);
+    store(&a[648], f6_2_2);
+    store(&a[653], f6_3_2);
+    store(&a[660], f6_5_0);
+    store(&a[663], f6_6_t1);
+    store(&a[665], f6_6_1);
+    store(&a[667], n2319);
+    store(&a[673], f6_7_2);
+    store(&a[676], f6_9_2);
+    store(&a[682], f6_8_3);
+    store(&a[684], f6_9_t1);
+    store(&a[685], f6_9_0);
+    store(&a[690], f6_10_2);
+    store(&a[696], n2548);
+    store(&a[698], n2552);
+    store(&a[702], n2560);
+    store(&a[706], n2566);
+    store(&a[713], n2582);
+    store(&a[716], n2594);
+    store(&a[718], n2598);
+}
+/// Task 52 `f_5^7,6^7,10+F_4..6+…`: 23 operations (estimate).
+pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a5_10 = load(&a[151]);
+    let a6_7 = load(&a[158]);
+    let a6_9 = load(&a[160]);
+    let a6_10 = load(&a[161]);
+    let X5_01 = load(&a[493]);
+    let X5_00 = load(&a[494]);
+    let wd5_2 = load(&a[523]);
+    let wd5_4 = load(&a[527]);
+    let f5_5_t3 = load(&a[569]);
+    let n1882 = load(&a[580]);
+    let f5_8_4 = load(&a[587]);
+    let v6_4 = load(&a[612]);
+    let w6_4 = load(&a[619]);
+    let wd6_4 = load(&a[626]);
+    let wd6_2 = load(&a[627]);
+    let f6_1_t15 = load(&a[643]);
+    let f6_6_t1 = load(&a[663]);
+    let f6_9_t1 = load(&a[684]);
+    let f6_9_4 = load(&a[688]);
+    let n2564 = load(&a[704]);
+    let n2649 = load(&a[729]);
+    let f5_7_2 = wd5_4 + n1882;
+    let f5_7_4 = wd5_2 + f5_5_t3;
+    let e6_4 = v6_4 - w6_4;
+    let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
+    let f6_10_4 = wd6_4 + f6_9_t1;
+    let n2528 = e6_4 * f6_10_4;
+    let F6_4 = a6_7 * f6_7_4 + n2564 + (a6_9 * f6_9_4 + a6_10 * f6_10_4);
+    let n2692 = 0.09465 * F6_4;
+    let F5_4 = F6_4 + (a5_7 * f5_7_4 + a5_8 * f5_8_4 + (n2649 + a5_10 * f5_7_2));
+    let F4_t2 = X5_01 * F5_4;
+    let n2814 = X5_00 * F5_4;
+    store(&a[583], f5_7_2);
+    store(&a[584], f5_7_4);
+    store(&a[632], e6_4);
+    store(&a[674], f6_7_4);
+    store(&a[694], n2528);
+    store(&a[738], n2692);
+    store(&a[764], F4_t2);
+    store(&a[765], n2814);
+}
+/// Task 53 `w_6+F_5..6+…`: 22 operations (estimate).
+pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_10 = load(&a[151]);
+    let a6_7 = load(&a[158]);
+    let a6_10 = load(&a[161]);
+    let w5_1 = load(&a[509]);
+    let w5_3 = load(&a[513]);
+    let w5_5 = load(&a[515]);
+    let wd5_3 = load(&a[526]);
+    let n1987 = load(&a[595]);
+    let X6_20 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let wd6_5 = load(&a[628]);
+    let f6_7_2 = load(&a[673]);
+    let n2519 = load(&a[691]);
+    let n2553 = load(&a[699]);
+    let n2558 = load(&a[701]);
+    let n2562 = load(&a[703]);
+    let n2565 = load(&a[705]);
+    let n2571 = load(&a[708]);
+    let n2582 = load(&a[713]);
+    let n2585 = load(&a[715]);
+    let n2598 = load(&a[718]);
+    let n2648 = load(&a[728]);
+    let n2672 = load(&a[735]);
+    let f5_9_1 = wd5_3 + n1987;
+    let n2099 = 0.09465 * (w5_1 * X6_20) + w5_3 * X6_20;
+    let n2100 = w5_5 * X6_00;
+    let f6_10_5 = wd6_5 + n2519;
+    let F6_5 = n2558 + n2565 + (n2571 + a6_10 * f6_10_5);
+    let F6_2 = n2582 + n2585 + (n2562 + (n2553 + a6_7 * f6_7_2) + n2598);
+    let n2682 = n2672 + (n2648 + a5_10 * f5_9_1);
+    let F5_t2 = X6_20 * F6_5;
+    let n2707 = X6_00 * F6_5;
+    store(&a[597], f5_9_1);
+    store(&a[620], n2099);
+    store(&a[621], n2100);
+    store(&a[693], f6_10_5);
+    store(&a[721], F6_2);
+    store(&a[736], n2682);
+    store(&a[740], F5_t2);
+    store(&a[742], n2707);
+}
+/// Task 54 `adot_5^1..6,9`: 49 operations (estimate).
+pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_1 = load(&a[82]);
+    let p5_2 = load(&a[83]);
+    let p5_3 = load(&a[84]);
+    let p5_4 = load(&a[85]);
+    let p5_5 = load(&a[86]);
+    let p5_6 = load(&a[87]);
+    let p5_9 = load(&a[90]);
+    let e5_0 = load(&a[528]);
+    let e5_1 = load(&a[529]);
+    let e5_2 = load(&a[530]);
+    let e5_3 = load(&a[531]);
+    let e5_5 = load(&a[533]);
+    let f5_1_1 = load(&a[550]);
+    let f5_1_2 = load(&a[551]);
+    let n1738 = load(&a[552]);
+    let f5_3_0 = load(&a[554]);
+    let f5_2_2 = load(&a[555]);
+    let f5_2_1 = load(&a[556]);
+    let f5_3_2 = load(&a[557]);
+    let f5_4_2 = load(&a[562]);
+    let f5_4_0 = load(&a[565]);
+    let f5_4_1 = load(&a[566]);
+    let f5_5_1 = load(&a[568]);
+    let f5_5_0 = load(&a[571]);
+    let n1809 = load(&a[572]);
+    let f5_6_0 = load(&a[573]);
+    let f5_6_1 = load(&a[574]);
+    let f5_6_2 = load(&a[575]);
+    let f5_9_5 = load(&a[594]);
+    let f5_9_0 = load(&a[596]);
+    let f5_9_1 = load(&a[597]);
+    let n1996 = load(&a[598]);
+    let n2001 = load(&a[599]);
+    let adot5_1_t1 = e5_1 * f5_1_1;
+    let adot5_1 = -(p5_1 * (n1738 + adot5_1_t1 + e5_2 * f5_1_2));
+    let adot5_2_t1 = e5_0 * f5_3_0;
+    let adot5_2 = -(p5_2 * (e5_1 * f5_2_1 - adot5_2_t1 + e5_2 * f5_2_2));
+    let adot5_3 = -(p5_3 * (adot5_2_t1 - adot5_1_t1 + e5_2 * f5_3_2));
+    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
+    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + n1809));
+    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
+    let adot5_9 = -(p5_9
+        * (e5_0 * f5_9_0 + e5_1 * f5_9_1 - n1996 + e5_3 * f5_6_2 + n2001
+            + e5_5 * f5_9_5));
+    store(&a[208], adot5_1);
+    store(&a[209], adot5_2);
+    store(&a[210], adot5_3);
+    store(&a[211], adot5_4);
+    store(&a[212], adot5_5);
+    store(&a[213], adot5_6);
+    store(&a[216], adot5_9);
+}
+/// Task 55 `adot_6^1..6+…`: 34 operations (estimate).
+pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_1 = load(&a[92]);
+    let p6_2 = load(&a[93]);
+    let p6_3 = load(&a[94]);
+    let p6_4 = load(&a[95]);
+    let p6_5 = load(&a[96]);
+    let p6_6 = load(&a[97]);
+    let v6_2 = load(&a[608]);
+    let w6_2 = load(&a[616]);
+    let e6_0 = load(&a[629]);
+    let e6_1 = load(&a[630]);
+    let f6_2_2 = load(&a[648]);
+    let n2208 = load(&a[649]);
+    let n2209 = load(&a[650]);
+    let adot6_2_t1 = load(&a[651]);
+    let n2222 = load(&a[652]);
+    let f6_3_2 = load(&a[653]);
+    let n2230 = load(&a[654]);
+    let f6_4_2 = load(&a[655]);
+    let f6_4_0 = load(&a[656]);
+    let n2251 = load(&a[658]);
+    let f6_5_0 = load(&a[660]);
+    let f6_5_2 = load(&a[661]);
+    let n2271 = load(&a[662]);
+    let f6_6_0 = load(&a[664]);
+    let f6_6_1 = load(&a[665]);
+    let f6_6_2 = load(&a[666]);
+    let e6_2 = v6_2 - w6_2;
+    let adot6_1_t1 = e6_2 * f6_2_2;
+    let adot6_1 = -(p6_1 * (n2208 + n2209 - adot6_1_t1));
+    let adot6_2 = -(p6_2 * (adot6_1_t1 + (n2222 - adot6_2_t1)));
+    let adot6_3 = -(p6_3 * (adot6_2_t1 + n2230 + e6_2 * f6_3_2));
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + n2251 + e6_2 * f6_4_2));
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + n2271 + e6_2 * f6_5_2));
+    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
+    store(&a[631], e6_2);
+    store(&a[218], adot6_1);
+    store(&a[219], adot6_2);
+    store(&a[220], adot6_3);
+    store(&a[221], adot6_4);
+    store(&a[222], adot6_5);
+    store(&a[223], adot6_6);
+}
+/// Task 56 `f_6^7..8+F_5..6+…`: 22 operations (estimate).
+pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+    let kd6 = load(&a[41]);
+    let a6_7 = load(&a[158]);
+    let a6_8 = load(&a[159]);
+    let s6 = load(&a[239]);
+    let X6_20 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let wd6_5 = load(&a[628]);
+    let n2319 = load(&a[667]);
+    let f6_7_t2 = load(&a[668]);
+    let n2339 = load(&a[671]);
+    let n2403 = load(&a[678]);
+    let n2545 = load(&a[695]);
+    let n2548 = load(&a[696]);
+    let n2551 = load(&a[697]);
+    let n2552 = load(&a[698]);
+    let n2560 = load(&a[702]);
+    let n2566 = load(&a[706]);
+    let n2569 = load(&a[707]);
+    let n2574 = load(&a[710]);
+    let n2580 = load(&a[711]);
+    let n2581 = load(&a[712]);
+    let n2584 = load(&a[714]);
+    let n2594 = load(&a[716]);
+    let n2597 = load(&a[717]);
+    let f6_7_1 = n2319 + n2339 - f6_7_t2 - wd6_5;
+    let f6_8_0 = wd6_5 + n2403;
+    let F6_3 = n2594 + (n2569 + n2574);
+    let F6_0 = n2580 + (n2545 + n2548) + (n2566 + (n2551 + a6_8 * f6_8_0));
+    let F6_1 = n2581 + n2584 + (n2552 + a6_7 * f6_7_1 - n2560 + n2597);
+    let tau6 = F6_1 - kd6 * s6;
+    let F5_t1 = X6_00 * F6_3;
+    let n2705 = X6_20 * F6_3;
+    store(&a[672], f6_7_1);
+    store(&a[680], f6_8_0);
+    store(&a[719], F6_0);
+    store(&a[720], F6_1);
+    store(&a[739], F5_t1);
+    store(&a[741], n2705);
+    store(&a[167], tau6);
+}
+/// Task 57 `adot_6^7..10+…`: 50 operations (estimate).
+pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_7 = load(&a[98]);
+    let p6_8 = load(&a[99]);
+    let p6_9 = load(&a[100]);
+    let p6_10 = load(&a[101]);
+    let v6_3 = load(&a[610]);
+    let v6_5 = load(&a[613]);
+    let w6_3 = load(&a[617]);
+    let n2099 = load(&a[620]);
+    let n2100 = load(&a[621]);
+    let e6_0 = load(&a[629]);
+    let e6_1 = load(&a[630]);
+    let e6_2 = load(&a[631]);
+    let e6_4 = load(&a[632]);
+    let f6_4_1 = load(&a[657]);
+    let f6_7_3 = load(&a[670]);
+    let f6_7_1 = load(&a[672]);
+    let f6_7_2 = load(&a[673]);
+    let f6_7_4 = load(&a[674]);
+    let f6_7_5 = load(&a[675]);
+    let f6_9_2 = load(&a[676]);
+    let f6_8_4 = load(&a[677]);
+    let f6_8_0 = load(&a[680]);
+    let f6_8_2 = load(&a[681]);
+    let f6_8_3 = load(&a[682]);
+    let f6_9_5 = load(&a[683]);
+    let f6_9_0 = load(&a[685]);
+    let f6_9_1 = load(&a[686]);
+    let f6_9_3 = load(&a[687]);
+    let f6_9_4 = load(&a[688]);
+    let f6_10_1 = load(&a[689]);
+    let f6_10_2 = load(&a[690]);
+    let f6_10_3 = load(&a[692]);
+    let f6_10_5 = load(&a[693]);
+    let n2528 = load(&a[694]);
+    let w6_5 = n2099 + n2100;
+    let e6_3 = v6_3 - w6_3;
+    let e6_5 = v6_5 - w6_5;
+    let adot6_7 = -(p6_7
+        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
+            + e6_5 * f6_7_5));
+    let adot6_8 = -(p6_8
+        * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
+            + e6_5 * f6_4_1));
+    let adot6_9 = -(p6_9
+        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e6_4 * f6_9_4
+            + e6_5 * f6_9_5));
+    let adot6_10 = -(p6_10
+        * (e6_1 * f6_10_1 + e6_2 * f6_10_2 + e6_3 * f6_10_3 + n2528 + e6_5 * f6_10_5));
+    store(&a[224], adot6_7);
+    store(&a[225], adot6_8);
+    store(&a[226], adot6_9);
+    store(&a[227], adot6_10);
+}
+/// Task 58 `F_4..5`: 3 operations (estimate).
+pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    let X5_00 = load(&a[494]);
+    let n2682 = load(&a[736]);
+    let F5_t1 = load(&a[739]);
+    let F5_t2 = load(&a[740]);
+    let F5_3 = n2682 + (F5_t1 + F5_t2);
+    let F4_t1 = X5_00 * F5_3;
+    store(&a[744], F5_3);
+    store(&a[763], F4_t1);
+}
+/// Task 59 `f_5^8+F_3..5+…`: 35 operations (estimate).
+pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+    let qd5 = load(&a[10]);
+    let kd5 = load(&a[40]);
+    let a4_8 = load(&a[139]);
+    let a5_1 = load(&a[142]);
+    let a5_2 = load(&a[143]);
+    let a5_3 = load(&a[144]);
+    let a5_6 = load(&a[147]);
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let qdr5 = load(&a[237]);
+    let sin_q4 = load(&a[386]);
+    let X4_20 = load(&a[387]);
+    let f4_8_2 = load(&a[476]);
+    let wd5_3 = load(&a[526]);
+    let f5_1_t6 = load(&a[539]);
+    let f5_1_t7 = load(&a[540]);
+    let f5_1_t15 = load(&a[547]);
+    let f5_1_2 = load(&a[551]);
+    let f5_2_2 = load(&a[555]);
+    let f5_3_2 = load(&a[557]);
+    let f5_6_2 = load(&a[575]);
+    let f5_7_2 = load(&a[583]);
+    let f5_8_t1 = load(&a[588]);
+    let X6_20 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let F6_0 = load(&a[719]);
+    let F6_2 = load(&a[721]);
+    let n2646 = load(&a[727]);
+    let n2663 = load(&a[733]);
+    let n2772 = load(&a[751]);
+    let n2774 = load(&a[752]);
+    let n2782 = load(&a[754]);
+    let F4_t1 = load(&a[763]);
+    let F4_t2 = load(&a[764]);
+    let s5 = qd5 - qdr5;
+    let f5_8_2 = f5_1_t6 * f5_1_t7 + (f5_8_t1 - f5_1_t15) - wd5_3;
+    let F5_2 = a5_3 * f5_3_2 + (a5_1 * f5_1_2 + a5_2 * f5_2_2) + n2663
+        + (a5_8 * f5_8_2 + (a5_6 * f5_6_2 + a5_7 * f5_7_2) - n2646)
+        + (X6_00 * F6_2 - X6_20 * F6_0);
+    let tau5 = F5_2 - kd5 * s5;
+    let F4_2 = n2772 + (a4_8 * f4_8_2 + n2774 + n2782)
+        + (F5_2 - 0.093 * F4_t1 + 0.093 * F4_t2);
+    let n2899 = X4_20 * F4_2;
+    let n2913 = sin_q4 * F4_2;
+    store(&a[590], f5_8_2);
+    store(&a[789], n2899);
+    store(&a[793], n2913);
+    store(&a[166], tau5);
+}
+/// Task 60 `f_5^7+F_2..5`: 38 operations (estimate).
+pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_5 = load(&a[146]);
+    let a5_6 = load(&a[147]);
+    let a5_7 = load(&a[148]);
+    let a5_9 = load(&a[150]);
+    let a5_10 = load(&a[151]);
+    let X5_01 = load(&a[493]);
+    let X5_00 = load(&a[494]);
+    let f5_1_t16 = load(&a[548]);
+    let f5_5_1 = load(&a[568]);
+    let f5_6_1 = load(&a[574]);
+    let f5_7_t1 = load(&a[576]);
+    let f5_7_t3 = load(&a[578]);
+    let f5_7_t4 = load(&a[579]);
+    let n1883 = load(&a[581]);
+    let f5_9_1 = load(&a[597]);
+    let f5_10_1 = load(&a[600]);
+    let X6_20 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let F6_0 = load(&a[719]);
+    let F6_1 = load(&a[720]);
+    let F6_2 = load(&a[721]);
+    let n2625 = load(&a[722]);
+    let n2659 = load(&a[732]);
+    let n2685 = load(&a[737]);
+    let n2692 = load(&a[738]);
+    let F5_t1 = load(&a[739]);
+    let F5_t2 = load(&a[740]);
+    let F5_3 = load(&a[744]);
+    let n2779 = load(&a[753]);
+    let n2784 = load(&a[755]);
+    let n2814 = load(&a[765]);
+    let n2859 = load(&a[774]);
+    let n2863 = load(&a[776]);
+    let n2883 = load(&a[783]);
+    let f5_7_1 = n1883 - (f5_7_t1 + (f5_1_t16 + f5_7_t3 + f5_7_t4));
+    let F5_0 = n2685 + (X6_00 * F6_0 + X6_20 * F6_2 - n2692);
+    let F5_1 = n2659 + (n2625 + a5_5 * f5_5_1)
+        + (a5_6 * f5_6_1 + a5_7 * f5_7_1 + (a5_9 * f5_9_1 + a5_10 * f5_10_1))
+        + (F6_1 + 0.09465 * F5_t1 + 0.09465 * F5_t2);
+    let n2798 = X5_00 * F5_0 - X5_01 * F5_1;
+    let n2802 = X5_00 * F5_1;
+    let F4_4 = n2779 + n2784 + (X5_01 * F5_3 + n2814);
+    let n2902 = 0.39225 * F4_4;
+    let F3_4 = F4_4 + (n2883 + (n2863 - n2859));
+    let n3009 = 0.425 * F3_4;
+    store(&a[582], f5_7_1);
+    store(&a[743], F5_0);
+    store(&a[760], n2798);
+    store(&a[762], n2802);
+    store(&a[790], n2902);
+    store(&a[805], n3009);
+}
+/// Task 61 `F_1..5+…`: 38 operations (estimate).
+pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_7 = load(&a[138]);
+    let a5_10 = load(&a[151]);
+    let sin_q2 = load(&a[240]);
+    let X2_20 = load(&a[241]);
+    let X3_20 = load(&a[298]);
+    let X3_00 = load(&a[299]);
+    let sin_q4 = load(&a[386]);
+    let X4_20 = load(&a[387]);
+    let f4_7_5 = load(&a[467]);
+    let wd5_5 = load(&a[522]);
+    let n2035 = load(&a[601]);
+    let n2638 = load(&a[723]);
+    let n2643 = load(&a[725]);
+    let n2650 = load(&a[730]);
+    let n2705 = load(&a[741]);
+    let n2707 = load(&a[742]);
+    let n2749 = load(&a[748]);
+    let n2785 = load(&a[756]);
+    let n2789 = load(&a[758]);
+    let F4_t1 = load(&a[763]);
+    let F4_t2 = load(&a[764]);
+    let n2891 = load(&a[785]);
+    let n2893 = load(&a[786]);
+    let n2996 = load(&a[800]);
+    let n2998 = load(&a[801]);
+    let f5_10_5 = wd5_5 + n2035;
+    let F5_5 = n2638 + n2643 + (n2650 + a5_10 * f5_10_5) + (n2707 - n2705);
+    let n2799 = 0.093 * F5_5;
+    let F4_3 = n2789 + (F4_t1 - F4_t2);
+    let F4_5 = F5_5 + (a4_7 * f4_7_5 + n2749 + n2785);
+    let F3_t1 = sin_q4 * F4_3;
+    let F3_t2 = X4_20 * F4_5;
+    let F3_3 = n2891 + (F3_t2 - F3_t1);
+    let F3_5 = n2893 - (X4_20 * F4_3 + sin_q4 * F4_5);
     let F2_t1 = X3_20 * F3_3;
+    let n3006 = 0.1197 * F2_t1;
     let F2_t2 = X3_00 * F3_5;
+    let n3013 = 0.1197 * F2_t2;
     let F2_t3 = X3_00 * F3_3;
     let F2_t4 = X3_20 * F3_5;
-    let n2960 = X3_00 * F3_2 - X3_20 * F3_0 + 0.1197 * F2_t3 + 0.1197 * F2_t4;
-    let n2961 = F2_t3 + F2_t4;
-    let n2963 = F2_t2 - F2_t1;
-    let n2967 = a2_1 * f2_1_2;
-    let n2968 = X3_00 * F3_0 + X3_20 * F3_2 + 0.1197 * F2_t1 - 0.425 * F3_4
-        - 0.1197 * F2_t2 + a2_1 * f2_1_0;
-    let n2969 = F3_1 + 0.425 * F2_t3 + 0.425 * F2_t4 - a2_1 * f2_3_1;
-    store(&a[858], n2960);
-    store(&a[859], n2961);
-    store(&a[860], n2963);
-    store(&a[861], n2967);
-    store(&a[862], n2968);
-    store(&a[863], n2969);
+    let n3025 = 0.1197 * F2_t3;
+    let n3027 = 0.1197 * F2_t4;
+    let F2_3 = n2996 + (F2_t3 + F2_t4);
+    let F2_5 = n2998 + (F2_t2 - F2_t1);
+    let n3079 = 0.13585 * (sin_q2 * F2_3);
+    let n3083 = 0.13585 * (X2_20 * F2_5);
+    store(&a[602], f5_10_5);
+    store(&a[761], n2799);
+    store(&a[791], F3_t1);
+    store(&a[792], F3_t2);
+    store(&a[804], n3006);
+    store(&a[806], n3013);
+    store(&a[807], F2_t3);
+    store(&a[808], F2_t4);
+    store(&a[809], n3025);
+    store(&a[810], n3027);
+    store(&a[811], n3079);
+    store(&a[812], n3083);
 }
-/// Task 63 `down_2.2`: 31 operations (estimate).
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_2 = load(&a[113]);
-    let a2_3 = load(&a[114]);
-    let a2_4 = load(&a[115]);
-    let a2_5 = load(&a[116]);
-    let a2_6 = load(&a[117]);
-    let f2_3_1 = load(&a[280]);
-    let f2_2_0 = load(&a[285]);
-    let f2_2_2 = load(&a[286]);
-    let f2_2_1 = load(&a[287]);
-    let f2_3_0 = load(&a[288]);
-    let f2_3_2 = load(&a[289]);
-    let f2_4_2 = load(&a[293]);
-    let f2_4_0 = load(&a[295]);
-    let f2_4_1 = load(&a[296]);
-    let f2_5_1 = load(&a[299]);
-    let f2_5_0 = load(&a[300]);
-    let f2_5_2 = load(&a[301]);
-    let f2_6_0 = load(&a[302]);
-    let f2_6_1 = load(&a[303]);
-    let f2_6_2 = load(&a[304]);
-    let n2960 = load(&a[858]);
-    let n2967 = load(&a[861]);
-    let n2968 = load(&a[862]);
-    let n2969 = load(&a[863]);
-    let n2998 = n2968 + a2_2 * f2_2_0 + a2_3 * f2_3_0 + a2_4 * f2_4_0 + a2_5 * f2_5_0
-        + a2_6 * f2_6_0;
-    let n2999 = n2969 + a2_2 * f2_2_1 + a2_3 * f2_3_1 + a2_4 * f2_4_1 + a2_5 * f2_5_1
-        + a2_6 * f2_6_1;
-    let n3000 = n2960 + n2967 + a2_2 * f2_2_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2
-        + a2_5 * f2_5_2 + a2_6 * f2_6_2;
-    store(&a[864], n2998);
-    store(&a[865], n2999);
-    store(&a[866], n3000);
-}
-/// Task 64 `down_2.3`: 30 operations (estimate).
-pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 62 `F_2..4+tau_2..4+…`: 31 operations (estimate).
+pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+    let qd3 = load(&a[8]);
+    let qd4 = load(&a[9]);
     let kd2 = load(&a[37]);
-    let a2_7 = load(&a[118]);
-    let a2_8 = load(&a[119]);
-    let a2_9 = load(&a[120]);
-    let a2_10 = load(&a[121]);
-    let s2 = load(&a[235]);
-    let f2_6_2 = load(&a[304]);
-    let f2_7_3 = load(&a[305]);
-    let f2_7_2 = load(&a[308]);
-    let f2_10_5 = load(&a[309]);
-    let f2_7_5 = load(&a[310]);
-    let f2_8_0 = load(&a[311]);
-    let f2_8_2 = load(&a[312]);
-    let f2_8_3 = load(&a[313]);
-    let f2_8_5 = load(&a[314]);
-    let f2_9_5 = load(&a[315]);
-    let f2_9_0 = load(&a[316]);
-    let f2_9_1 = load(&a[317]);
-    let n2961 = load(&a[859]);
-    let n2963 = load(&a[860]);
-    let n2998 = load(&a[864]);
-    let n2999 = load(&a[865]);
-    let n3000 = load(&a[866]);
-    let F2_2 = n3000 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
-    let F2_0 = n2998 + a2_8 * f2_8_0 + a2_9 * f2_9_0;
-    let F2_1 = n2999 - a2_7 * f2_10_5 + a2_9 * f2_9_1;
-    let F2_3 = n2961 + a2_7 * f2_7_3 + a2_8 * f2_8_3 + a2_9 * f2_6_2 + a2_10 * f2_9_1;
-    let F2_5 = n2963 + a2_7 * f2_7_5 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_10_5;
+    let kd3 = load(&a[38]);
+    let kd4 = load(&a[39]);
+    let a4_5 = load(&a[136]);
+    let s2 = load(&a[234]);
+    let qdr3 = load(&a[235]);
+    let qdr4 = load(&a[236]);
+    let f4_5_1 = load(&a[451]);
+    let X5_01 = load(&a[493]);
+    let F5_0 = load(&a[743]);
+    let n2729 = load(&a[745]);
+    let n2765 = load(&a[749]);
+    let n2787 = load(&a[757]);
+    let n2802 = load(&a[762]);
+    let n2856 = load(&a[773]);
+    let n2869 = load(&a[778]);
+    let n2872 = load(&a[779]);
+    let n2880 = load(&a[781]);
+    let F3_t1 = load(&a[791]);
+    let F3_t2 = load(&a[792]);
+    let n2965 = load(&a[795]);
+    let n2976 = load(&a[796]);
+    let n2979 = load(&a[797]);
+    let n2984 = load(&a[798]);
+    let F2_t3 = load(&a[807]);
+    let F2_t4 = load(&a[808]);
+    let s3 = qd3 - qdr3;
+    let s4 = qd4 - qdr4;
+    let F4_1 = n2765 + (n2729 + a4_5 * f4_5_1) + n2787 + (X5_01 * F5_0 + n2802);
+    let tau4 = F4_1 - kd4 * s4;
+    let F3_1 = n2869 + n2872 + (n2856 + n2880)
+        + (F4_1 - 0.39225 * F3_t1 + 0.39225 * F3_t2);
+    let tau3 = F3_1 - kd3 * s3;
+    let F2_1 = n2976 + n2979 + (n2965 + n2984) + (F3_1 + 0.425 * F2_t3 + 0.425 * F2_t4);
     let tau2 = F2_1 - kd2 * s2;
-    store(&a[867], F2_2);
-    store(&a[868], F2_0);
-    store(&a[869], F2_3);
-    store(&a[870], F2_5);
     store(&a[163], tau2);
+    store(&a[164], tau3);
+    store(&a[165], tau4);
 }
-/// Task 65 `down_1`: 13 operations (estimate).
-pub fn task_65(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 63 `adot_5^7..8,10`: 31 operations (estimate).
+pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_7 = load(&a[88]);
+    let p5_8 = load(&a[89]);
+    let p5_10 = load(&a[91]);
+    let e5_0 = load(&a[528]);
+    let e5_1 = load(&a[529]);
+    let e5_2 = load(&a[530]);
+    let e5_3 = load(&a[531]);
+    let e5_4 = load(&a[532]);
+    let e5_5 = load(&a[533]);
+    let f5_7_3 = load(&a[577]);
+    let f5_7_1 = load(&a[582]);
+    let f5_7_2 = load(&a[583]);
+    let f5_7_4 = load(&a[584]);
+    let f5_7_5 = load(&a[585]);
+    let n1889 = load(&a[586]);
+    let f5_8_0 = load(&a[589]);
+    let f5_8_2 = load(&a[590]);
+    let f5_8_3 = load(&a[591]);
+    let f5_8_5 = load(&a[592]);
+    let n1947 = load(&a[593]);
+    let f5_9_1 = load(&a[597]);
+    let f5_10_1 = load(&a[600]);
+    let f5_10_5 = load(&a[602]);
+    let adot5_7 = -(p5_7
+        * (n1889 + e5_1 * f5_7_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_7_4
+            + e5_5 * f5_7_5));
+    let adot5_8 = -(p5_8
+        * (e5_0 * f5_8_0 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + n1947 + e5_5 * f5_8_5));
+    let adot5_10 = -(p5_10
+        * (e5_1 * f5_10_1 + e5_3 * f5_9_1 + e5_4 * f5_7_2 + e5_5 * f5_10_5));
+    store(&a[214], adot5_7);
+    store(&a[215], adot5_8);
+    store(&a[217], adot5_10);
+}
+/// Task 64 `F_1..4+…`: 31 operations (estimate).
+pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[36]);
     let a1_3 = load(&a[104]);
     let qddr1 = load(&a[229]);
     let s1 = load(&a[230]);
-    let sin_q2 = load(&a[248]);
-    let X2_20 = load(&a[249]);
-    let F2_2 = load(&a[867]);
-    let F2_0 = load(&a[868]);
-    let F2_3 = load(&a[869]);
-    let F2_5 = load(&a[870]);
-    let F1_2 = 0.13585 * (sin_q2 * F2_3) - (X2_20 * F2_0 + sin_q2 * F2_2)
-        - 0.13585 * (X2_20 * F2_5) + a1_3 * qddr1;
+    let sin_q2 = load(&a[240]);
+    let X2_20 = load(&a[241]);
+    let X3_20 = load(&a[298]);
+    let X3_00 = load(&a[299]);
+    let sin_q4 = load(&a[386]);
+    let X4_20 = load(&a[387]);
+    let n2792 = load(&a[759]);
+    let n2798 = load(&a[760]);
+    let n2799 = load(&a[761]);
+    let n2894 = load(&a[787]);
+    let n2896 = load(&a[788]);
+    let n2899 = load(&a[789]);
+    let n2902 = load(&a[790]);
+    let n2913 = load(&a[793]);
+    let n2999 = load(&a[802]);
+    let n3001 = load(&a[803]);
+    let n3006 = load(&a[804]);
+    let n3009 = load(&a[805]);
+    let n3013 = load(&a[806]);
+    let n3025 = load(&a[809]);
+    let n3027 = load(&a[810]);
+    let n3079 = load(&a[811]);
+    let n3083 = load(&a[812]);
+    let F4_0 = n2792 + (n2798 + n2799);
+    let F3_0 = n2894 + (n2899 - sin_q4 * F4_0 - n2902);
+    let F3_2 = n2896 - (X4_20 * F4_0 + n2913);
+    let F2_0 = n2999 + (X3_00 * F3_0 + X3_20 * F3_2 + n3006 - n3009 - n3013);
+    let F2_2 = n3001 + (X3_00 * F3_2 - X3_20 * F3_0 + n3025 + n3027);
+    let F1_2 = a1_3 * qddr1 + (n3079 - (X2_20 * F2_0 + sin_q2 * F2_2) - n3083);
     let tau1 = F1_2 - kd1 * s1;
     store(&a[162], tau1);
 }
@@ -3045,405 +2956,674 @@ pub fn task_65(a: &[AtomicU64; ARENA_LEN]) {
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "ur5",
     preset: "fine",
-    grain_ops: 34,
+    grain_tasks: 65,
+    op_critical_path: 59,
     dof: 6,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "up_1+up_2.1",
-            cost: 34,
+            name: "qdr_1+qddr_1+s_1+adot_1^3",
+            cost: 10,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_1+f_1^1..10",
-            cost: 3,
-            preds: &[(0, 2)],
+            name: "X_2+v_2+wd_2",
+            cost: 10,
+            preds: &[],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_2.2",
-            cost: 26,
-            preds: &[(0, 7)],
+            name: "X_3+v_3.1",
+            cost: 10,
+            preds: &[],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_3.1",
-            cost: 27,
-            preds: &[(0, 2), (2, 2)],
+            name: "X_3+v_3.2",
+            cost: 10,
+            preds: &[],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_2",
-            cost: 36,
-            preds: &[(0, 6), (2, 6)],
+            name: "X_2+v_2..3+w_2..3",
+            cost: 19,
+            preds: &[(0, 1), (1, 2), (2, 1), (3, 1)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..3",
-            cost: 29,
-            preds: &[(0, 2), (2, 3), (3, 1), (4, 8)],
+            name: "X_4.1",
+            cost: 8,
+            preds: &[],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^4..6",
-            cost: 40,
-            preds: &[(0, 2), (2, 3), (3, 1), (4, 13)],
+            name: "X_4.2",
+            cost: 8,
+            preds: &[],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^7..8",
-            cost: 32,
-            preds: &[(0, 3), (2, 7), (3, 1), (4, 15)],
+            name: "X_5.1",
+            cost: 8,
+            preds: &[],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^9..10",
-            cost: 17,
-            preds: &[(0, 1), (2, 3), (4, 8)],
+            name: "qdr_2..4+wd_2+v_3..4+w_3..5+…",
+            cost: 19,
+            preds: &[(1, 1), (7, 1)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_3.2",
-            cost: 27,
-            preds: &[(0, 3), (2, 2), (3, 5)],
+            name: "qddr_2..4+wd_3..5+…",
+            cost: 17,
+            preds: &[(2, 1), (3, 1), (7, 1)],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_4.1",
-            cost: 33,
-            preds: &[(2, 1), (3, 1), (9, 3)],
+            name: "wd_2..3+w_3+…",
+            cost: 22,
+            preds: &[(0, 1), (1, 3), (2, 1), (3, 1), (4, 5), (8, 3)],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_3.3",
-            cost: 27,
-            preds: &[(0, 2), (2, 3), (3, 5), (9, 8)],
+            name: "e_2+f_2^1..6,8..9+…",
+            cost: 46,
+            preds: &[(1, 1), (4, 3), (8, 2), (9, 1), (10, 2)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_3.4",
-            cost: 24,
-            preds: &[(0, 1), (2, 2), (3, 4), (9, 7), (11, 14)],
+            name: "f_2^1..9+…",
+            cost: 44,
+            preds: &[(4, 2), (8, 2), (10, 1), (11, 8)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_5.1",
-            cost: 27,
-            preds: &[(10, 4), (12, 2)],
+            name: "adot_2^4..6+F_2+…",
+            cost: 42,
+            preds: &[(11, 7), (12, 13)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_3",
-            cost: 48,
-            preds: &[(3, 1), (9, 9), (11, 1), (12, 4)],
+            name: "f_2^7..9+adot_2^7..10+F_2",
+            cost: 51,
+            preds: &[(8, 1), (9, 1), (10, 1), (11, 8), (12, 11)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..4",
-            cost: 40,
-            preds: &[(12, 6), (14, 11)],
+            name: "adot_2^1..3+F_2+…",
+            cost: 37,
+            preds: &[(8, 1), (9, 1), (11, 8), (12, 4), (14, 1)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^9..10",
-            cost: 28,
-            preds: &[(10, 1), (12, 7), (14, 10)],
+            name: "X_5.2",
+            cost: 8,
+            preds: &[],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^5..6",
-            cost: 25,
-            preds: &[(12, 5), (14, 11)],
+            name: "v_3..5+w_3..4",
+            cost: 22,
+            preds: &[(2, 2), (3, 1), (4, 6), (5, 1), (6, 1), (8, 2), (16, 1)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^7..8",
-            cost: 44,
-            preds: &[(9, 1), (10, 1), (11, 1), (12, 10), (14, 21)],
+            name: "w_3..5+wd_4+…",
+            cost: 22,
+            preds: &[(4, 4), (5, 1), (6, 1), (7, 1), (8, 2), (9, 1), (16, 1)],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_4.2",
-            cost: 33,
-            preds: &[(3, 1), (9, 6), (10, 4), (11, 4)],
+            name: "X_6.1",
+            cost: 8,
+            preds: &[],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_4.3",
-            cost: 31,
-            preds: &[(10, 7), (12, 5), (19, 12)],
+            name: "v_3..6+…",
+            cost: 22,
+            preds: &[(4, 4), (5, 1), (6, 1), (7, 1), (8, 2), (16, 1), (19, 1)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_4.1",
-            cost: 32,
-            preds: &[(10, 2), (11, 1), (19, 14), (20, 2)],
+            name: "f_3^1,3..9+…",
+            cost: 41,
+            preds: &[(4, 2), (8, 2), (10, 1), (17, 2), (18, 2), (20, 2)],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_4.2",
-            cost: 31,
-            preds: &[(13, 1), (19, 4), (20, 1), (21, 20)],
+            name: "wd_3..5+…",
+            cost: 41,
+            preds: &[
+                (2, 1),
+                (3, 1),
+                (5, 1),
+                (6, 1),
+                (8, 2),
+                (9, 2),
+                (10, 5),
+                (16, 1),
+                (17, 3),
+                (18, 1),
+                (20, 3),
+            ],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..4",
-            cost: 36,
-            preds: &[(13, 1), (20, 5), (21, 9), (22, 3)],
+            name: "v_4+w_4..5+e_4",
+            cost: 4,
+            preds: &[(10, 2), (18, 2), (20, 2)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^5..6",
-            cost: 25,
-            preds: &[(20, 5), (21, 3), (22, 8)],
+            name: "X_6.2",
+            cost: 8,
+            preds: &[],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^7",
-            cost: 28,
-            preds: &[(19, 1), (20, 10), (21, 9), (22, 7)],
+            name: "f_4^1,4,5^1,4,6^1+v_5..6+w_5..6+…",
+            cost: 33,
+            preds: &[
+                (7, 1),
+                (8, 1),
+                (16, 1),
+                (17, 1),
+                (18, 2),
+                (19, 1),
+                (20, 6),
+                (23, 2),
+                (24, 1),
+            ],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^8",
-            cost: 22,
-            preds: &[(20, 9), (21, 1), (22, 11)],
+            name: "v_4..6+w_4..6+…",
+            cost: 33,
+            preds: &[
+                (5, 1),
+                (6, 1),
+                (7, 1),
+                (8, 2),
+                (10, 1),
+                (16, 1),
+                (17, 4),
+                (18, 4),
+                (20, 3),
+                (23, 2),
+                (24, 1),
+            ],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^9",
-            cost: 26,
-            preds: &[(10, 1), (12, 1), (20, 8), (21, 1), (22, 13)],
+            name: "qddr_5+wd_4..6+…",
+            cost: 29,
+            preds: &[
+                (5, 1),
+                (6, 1),
+                (7, 1),
+                (8, 1),
+                (9, 2),
+                (16, 1),
+                (19, 1),
+                (20, 2),
+                (22, 5),
+                (24, 1),
+                (25, 4),
+                (26, 1),
+            ],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^10",
-            cost: 23,
-            preds: &[(19, 2), (20, 7), (21, 5), (22, 6)],
+            name: "f_3^2,4..5,7,4^8+wd_4..5",
+            cost: 25,
+            preds: &[
+                (5, 1),
+                (6, 1),
+                (7, 1),
+                (10, 1),
+                (16, 1),
+                (18, 1),
+                (21, 2),
+                (22, 4),
+                (25, 3),
+                (26, 1),
+            ],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_5.2",
-            cost: 27,
-            preds: &[(10, 2), (13, 2), (19, 6)],
+            name: "f_3^1,7..10,4^9+F_3",
+            cost: 45,
+            preds: &[(8, 1), (17, 1), (18, 2), (21, 7), (22, 5), (28, 1)],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_6.1",
-            cost: 33,
-            preds: &[(29, 5)],
+            name: "f_3^1,3,5..8+adot_3^1,3..6+F_3",
+            cost: 45,
+            preds: &[(8, 2), (21, 9), (22, 1), (28, 2)],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_5.3",
-            cost: 27,
-            preds: &[(13, 4), (19, 5), (20, 2), (29, 5)],
+            name: "f_3^3..4,6..9+F_3",
+            cost: 22,
+            preds: &[(9, 1), (21, 5), (28, 1), (29, 2), (30, 3)],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_5.4",
-            cost: 24,
-            preds: &[(13, 4), (20, 4), (29, 8), (31, 11)],
+            name: "adot_3^1,6..10+…",
+            cost: 57,
+            preds: &[
+                (8, 1),
+                (10, 3),
+                (17, 1),
+                (21, 6),
+                (28, 2),
+                (29, 9),
+                (30, 4),
+                (31, 5),
+            ],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_5.1",
-            cost: 28,
-            preds: &[(29, 10), (31, 4), (32, 2)],
+            name: "adot_3^2..4+F_3+…",
+            cost: 43,
+            preds: &[(8, 1), (9, 1), (21, 5), (28, 2), (29, 6), (30, 6), (31, 3)],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_5.2",
-            cost: 28,
-            preds: &[(29, 2), (31, 2), (32, 3), (33, 17)],
+            name: "f_4^1,4..5,7..10+…",
+            cost: 29,
+            preds: &[
+                (8, 2),
+                (10, 1),
+                (17, 2),
+                (18, 2),
+                (20, 1),
+                (23, 2),
+                (25, 2),
+                (26, 3),
+            ],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..4",
-            cost: 37,
-            preds: &[(32, 6), (33, 10), (34, 3)],
+            name: "f_4^1,3,6..8+…",
+            cost: 15,
+            preds: &[(8, 2), (18, 3), (20, 1), (22, 1), (25, 1), (34, 1)],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^8",
-            cost: 27,
-            preds: &[(29, 1), (32, 9), (33, 9), (34, 6)],
+            name: "f_4^1..6+adot_4^1..4,6+F_4+…",
+            cost: 59,
+            preds: &[
+                (8, 2),
+                (9, 1),
+                (18, 2),
+                (20, 1),
+                (22, 1),
+                (27, 1),
+                (34, 4),
+                (35, 8),
+            ],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^5..6",
-            cost: 25,
-            preds: &[(32, 5), (33, 4), (34, 6)],
+            name: "f_4^1,5,7..10+adot_4^7..10+F_4+…",
+            cost: 60,
+            preds: &[
+                (8, 1),
+                (9, 1),
+                (17, 1),
+                (18, 2),
+                (22, 1),
+                (23, 2),
+                (25, 1),
+                (26, 3),
+                (27, 1),
+                (28, 2),
+                (34, 13),
+                (35, 4),
+            ],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^7",
-            cost: 23,
-            preds: &[(20, 1), (31, 2), (32, 8), (33, 2), (34, 9)],
+            name: "f_4^1,5..10+adot_4^1,6..7,9..10+F_4",
+            cost: 53,
+            preds: &[
+                (9, 1),
+                (18, 4),
+                (23, 2),
+                (25, 1),
+                (26, 1),
+                (27, 1),
+                (28, 1),
+                (34, 5),
+                (35, 7),
+            ],
             run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^9..10",
-            cost: 33,
-            preds: &[(31, 1), (32, 9), (33, 3), (34, 12)],
+            name: "adot_4^6..7,9..10+F_4+…",
+            cost: 35,
+            preds: &[(23, 1), (29, 1), (34, 1), (35, 1), (36, 6), (37, 7), (38, 6)],
             run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_6.2",
-            cost: 33,
-            preds: &[(29, 7), (30, 7), (31, 4)],
+            name: "adot_4^1..2,5,8..9",
+            cost: 31,
+            preds: &[(35, 1), (36, 6), (37, 8), (38, 4), (39, 1)],
             run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "up_6.3",
-            cost: 33,
-            preds: &[(30, 6), (32, 6), (40, 12)],
+            name: "v_5..6+w_5..6+f_6^1+…",
+            cost: 13,
+            preds: &[
+                (7, 1),
+                (16, 1),
+                (17, 1),
+                (18, 1),
+                (20, 1),
+                (23, 2),
+                (25, 2),
+                (26, 1),
+            ],
             run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_6.1",
-            cost: 30,
-            preds: &[(30, 2), (31, 1), (40, 14), (41, 1)],
+            name: "f_5^1,4..5,7,9..10+…",
+            cost: 20,
+            preds: &[(18, 1), (20, 2), (23, 1), (25, 5), (26, 3), (41, 1)],
             run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "fshared_6.2",
-            cost: 30,
-            preds: &[(40, 5), (41, 2), (42, 19)],
+            name: "f_5^1..2,4..9+adot_5^1,5,7,9+F_5+…",
+            cost: 40,
+            preds: &[(20, 2), (23, 1), (25, 4), (27, 1), (41, 1), (42, 7)],
             run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..4",
-            cost: 36,
-            preds: &[(41, 6), (42, 8), (43, 4)],
+            name: "f_5^1..2,4..10+F_5+…",
+            cost: 48,
+            preds: &[(23, 1), (25, 5), (26, 3), (27, 3), (28, 1), (41, 1), (42, 9)],
             run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^5..6",
-            cost: 26,
-            preds: &[(41, 6), (42, 3), (43, 8)],
+            name: "v_6+w_6+f_6^1,7..8,10+…",
+            cost: 33,
+            preds: &[(19, 1), (20, 1), (23, 1), (24, 1), (25, 4), (26, 7)],
             run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_6.1",
-            cost: 26,
-            preds: &[(30, 1), (42, 2), (43, 1), (44, 7), (45, 3)],
+            name: "f_6^1,4..9+F_6",
+            cost: 24,
+            preds: &[(25, 5), (26, 2)],
             run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^7",
-            cost: 28,
-            preds: &[(40, 1), (41, 9), (42, 9), (43, 8)],
+            name: "f_6^1..4,6..10+F_6+…",
+            cost: 47,
+            preds: &[(25, 3), (26, 1), (27, 1), (41, 3), (45, 3), (46, 2)],
             run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^8",
-            cost: 26,
-            preds: &[(41, 10), (42, 2), (43, 13)],
+            name: "wd_5..6+f_5^1,7..8,6^1,8..10+F_5..6",
+            cost: 48,
+            preds: &[
+                (7, 1),
+                (19, 1),
+                (22, 1),
+                (23, 1),
+                (24, 1),
+                (25, 2),
+                (26, 1),
+                (27, 2),
+                (28, 2),
+                (41, 4),
+                (42, 5),
+                (45, 4),
+                (46, 1),
+            ],
             run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^9",
-            cost: 24,
-            preds: &[(32, 1), (40, 1), (41, 10), (42, 1), (43, 10)],
+            name: "f_5^1..6+F_5+…",
+            cost: 25,
+            preds: &[(20, 1), (23, 1), (27, 2), (42, 2), (43, 2), (44, 9), (48, 1)],
             run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^10",
-            cost: 24,
-            preds: &[(40, 2), (41, 8), (42, 5), (43, 6)],
+            name: "wd_6+f_6^1..2,4..5,9+adot_6^1..2,4..5+F_6",
+            cost: 31,
+            preds: &[(19, 1), (24, 1), (25, 3), (26, 3), (27, 2), (46, 3)],
             run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_6.2",
-            cost: 26,
-            preds: &[(43, 2), (45, 3), (46, 5), (47, 5), (48, 4)],
+            name: "f_6^1,3,5..10+F_6+…",
+            cost: 48,
+            preds: &[(25, 3), (26, 2), (27, 2), (28, 1), (41, 3), (45, 6), (46, 2)],
             run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_6.3",
-            cost: 25,
-            preds: &[(43, 1), (46, 1), (49, 5), (50, 5), (51, 7)],
+            name: "f_5^7,6^7,10+F_4..6+…",
+            cost: 23,
+            preds: &[
+                (7, 1),
+                (16, 1),
+                (27, 2),
+                (28, 1),
+                (41, 2),
+                (43, 1),
+                (44, 3),
+                (46, 1),
+                (50, 1),
+                (51, 4),
+            ],
             run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_5.1",
-            cost: 33,
-            preds: &[(13, 1), (30, 2), (33, 2), (35, 4), (52, 6)],
+            name: "w_6+F_5..6+…",
+            cost: 22,
+            preds: &[
+                (19, 1),
+                (23, 1),
+                (24, 1),
+                (26, 2),
+                (44, 3),
+                (46, 1),
+                (47, 3),
+                (48, 3),
+                (50, 2),
+                (51, 3),
+            ],
             run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_5.2",
-            cost: 33,
-            preds: &[(34, 3), (35, 4), (37, 5), (38, 4), (52, 1), (53, 6)],
+            name: "adot_5^1..6,9",
+            cost: 49,
+            preds: &[(27, 1), (42, 2), (43, 9), (44, 4), (49, 9), (53, 1)],
             run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_5.3",
-            cost: 33,
-            preds: &[(34, 4), (36, 5), (39, 5), (53, 2), (54, 6)],
+            name: "adot_6^1..6+…",
+            cost: 34,
+            preds: &[(25, 3), (26, 1), (46, 2), (47, 5), (50, 5), (51, 4)],
             run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_4.1",
-            cost: 34,
-            preds: &[(10, 1), (13, 2), (21, 2), (23, 5), (55, 6)],
+            name: "f_6^7..8+F_5..6+…",
+            cost: 22,
+            preds: &[
+                (19, 1),
+                (24, 1),
+                (26, 1),
+                (45, 1),
+                (46, 1),
+                (47, 5),
+                (48, 3),
+                (50, 2),
+                (51, 6),
+            ],
             run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_4.2",
-            cost: 34,
-            preds: &[(22, 4), (23, 2), (24, 5), (25, 5), (26, 1), (55, 1), (56, 8)],
+            name: "adot_6^7..10+…",
+            cost: 50,
+            preds: &[
+                (25, 1),
+                (26, 1),
+                (45, 4),
+                (46, 3),
+                (47, 2),
+                (48, 3),
+                (50, 2),
+                (51, 5),
+                (52, 3),
+                (53, 3),
+                (55, 1),
+                (56, 2),
+            ],
             run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_4.3",
-            cost: 33,
-            preds: &[(22, 4), (26, 2), (27, 4), (28, 4), (56, 1), (57, 9)],
+            name: "F_4..5",
+            cost: 3,
+            preds: &[(16, 1), (53, 2), (56, 1)],
             run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_3.1",
-            cost: 33,
-            preds: &[(3, 1), (10, 2), (14, 1), (15, 6), (58, 6)],
+            name: "f_5^8+F_3..5+…",
+            cost: 35,
+            preds: &[
+                (5, 1),
+                (6, 1),
+                (19, 1),
+                (24, 1),
+                (25, 1),
+                (37, 1),
+                (38, 3),
+                (42, 1),
+                (43, 2),
+                (44, 4),
+                (48, 1),
+                (49, 3),
+                (52, 2),
+                (53, 1),
+                (56, 1),
+                (58, 1),
+            ],
             run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_3.2",
-            cost: 33,
-            preds: &[(14, 3), (15, 3), (17, 5), (18, 5), (58, 1), (59, 7)],
+            name: "f_5^7+F_2..5",
+            cost: 38,
+            preds: &[
+                (7, 1),
+                (16, 1),
+                (19, 1),
+                (24, 1),
+                (27, 2),
+                (29, 1),
+                (30, 1),
+                (31, 1),
+                (37, 1),
+                (38, 1),
+                (42, 2),
+                (44, 1),
+                (48, 2),
+                (49, 4),
+                (52, 2),
+                (53, 3),
+                (56, 3),
+                (58, 1),
+            ],
             run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_3.3",
-            cost: 31,
-            preds: &[(14, 5), (16, 4), (18, 3), (59, 1), (60, 7)],
+            name: "F_1..5+…",
+            cost: 38,
+            preds: &[
+                (1, 1),
+                (2, 1),
+                (3, 1),
+                (4, 1),
+                (5, 1),
+                (6, 1),
+                (13, 1),
+                (14, 1),
+                (27, 1),
+                (31, 2),
+                (36, 1),
+                (37, 3),
+                (42, 2),
+                (43, 1),
+                (44, 1),
+                (52, 1),
+                (53, 1),
+                (56, 1),
+                (58, 1),
+            ],
             run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_2.1",
+            name: "F_2..4+tau_2..4+…",
             cost: 31,
-            preds: &[(3, 2), (4, 1), (5, 2), (61, 6)],
+            preds: &[
+                (7, 1),
+                (8, 3),
+                (12, 1),
+                (13, 1),
+                (14, 1),
+                (15, 1),
+                (29, 1),
+                (30, 1),
+                (33, 2),
+                (36, 2),
+                (37, 1),
+                (39, 1),
+                (60, 2),
+                (61, 4),
+            ],
             run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_2.2",
+            name: "adot_5^7..8,10",
             cost: 31,
-            preds: &[(4, 2), (5, 5), (6, 8), (62, 4)],
+            preds: &[
+                (41, 1),
+                (42, 1),
+                (43, 4),
+                (44, 6),
+                (48, 1),
+                (49, 1),
+                (52, 2),
+                (53, 1),
+                (59, 1),
+                (60, 1),
+                (61, 1),
+            ],
             run: |a| task_63(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "down_2.3",
-            cost: 30,
-            preds: &[(0, 1), (4, 4), (7, 6), (8, 2), (62, 2), (63, 3)],
+            name: "F_1..4+…",
+            cost: 31,
+            preds: &[
+                (0, 2),
+                (1, 1),
+                (2, 1),
+                (3, 1),
+                (4, 1),
+                (5, 1),
+                (6, 1),
+                (13, 1),
+                (15, 1),
+                (33, 2),
+                (39, 1),
+                (59, 2),
+                (60, 3),
+                (61, 7),
+            ],
             run: |a| task_64(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "down_1",
-            cost: 13,
-            preds: &[(0, 4), (64, 4)],
-            run: |a| task_65(a.try_into().expect("arena sized by GRAPH")),
         },
     ],
     constant_outputs: &[

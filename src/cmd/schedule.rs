@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use arcgen::RobotArg;
 use arcgen_codegen::kernel::SymbolicLaw;
-use arcgen_codegen::partition::{Grain, Partition};
+use arcgen_codegen::partition::{Grain, Partition, law_dag};
 use arcgen_controller::atomic_file;
 use arcgen_controller::executor::Calibration;
 use arcgen_controller::schedule::{
@@ -24,9 +24,8 @@ pub struct Args {
     /// Built-in robot whose task graph is scheduled.
     #[arg(long, default_value = "puma560")]
     robot: RobotArg,
-    /// Grain: `coarse`, `fine`, or an average number of operations per task (`--grain-ops N`
-    /// is the same option).
-    #[arg(long, alias = "grain-ops", default_value = "coarse")]
+    /// Grain: `coarse` (38 tasks), `fine` (65 tasks), or a number of tasks to cut the law into.
+    #[arg(long, default_value = "coarse")]
     grain: String,
     /// Number of processors (1 to 65 536; those beyond the task count stay idle and cost nothing).
     #[arg(long, default_value_t = 2)]
@@ -75,47 +74,105 @@ fn parse_comm(s: &str) -> Result<CommModel, String> {
     Ok(CommModel { latency: num(l, "latency")?, per_scalar: num(p, "per-scalar cost")? })
 }
 
-/// The task graph to schedule, a description of where it came from, and the measured
-/// communication model when `--costs` gave one.
-fn graph(args: &Args) -> Result<(TaskGraph, String, Option<CommModel>), Box<dyn std::error::Error>> {
+/// Most tasks `--grain N` cuts a law into.
+pub const MAX_TASKS: usize = 100_000;
+
+/// The original work's task graphs of the PUMA 560 (Ziauddin & Zalzal): tasks, critical path
+/// in ms and parallelism (total work 16.6 ms over the critical path), as published.
+const ORIGINAL: [(usize, f64, f64); 2] = [(38, 6.27, 2.65), (65, 3.84, 4.34)];
+
+/// The task graph to schedule and what is known about where it came from.
+struct Input {
+    graph: TaskGraph,
+    source: String,
+    /// The measured communication model, when `--costs` gave one.
+    comm: Option<CommModel>,
+    /// For a robot's law: the operation-level figures and the cut.
+    law: Option<LawFigures>,
+}
+
+/// A robot's cut law next to its operation-level DAG (costs are operation estimates).
+struct LawFigures {
+    robot: &'static str,
+    total_ops: u64,
+    task_cp_ops: u64,
+    op_cp: u64,
+    cut_scalars: u64,
+}
+
+impl LawFigures {
+    /// `(critical path in ms, parallelism)` of the original work's graph with this task count
+    /// (PUMA 560 only).
+    fn original(&self, tasks: usize) -> Option<(f64, f64)> {
+        ORIGINAL.iter().find(|o| o.0 == tasks && self.robot == "puma560").map(|o| (o.1, o.2))
+    }
+}
+
+fn ratio(a: u64, b: u64) -> f64 {
+    if b == 0 { 0.0 } else { a as f64 / b as f64 }
+}
+
+fn graph(args: &Args) -> Result<Input, Box<dyn std::error::Error>> {
     if let Some(path) = &args.stg {
         if args.costs.is_some() {
             return Err("--costs applies to a robot's generated task graph, not to --stg".into());
         }
-        return Ok((read_stg(path)?, path.display().to_string(), None));
+        return Ok(Input { graph: read_stg(path)?, source: path.display().to_string(), comm: None, law: None });
     }
     let built = args.robot.built()?;
     if let Some(g) = built.graph(&args.grain) {
+        let est = g.task_graph();
+        let law = Some(LawFigures {
+            robot: built.name,
+            total_ops: g.total_cost(),
+            task_cp_ops: critical_path(&est),
+            op_cp: g.op_critical_path,
+            cut_scalars: g.cut_scalars(),
+        });
         if let Some(file) = &args.costs {
             let cal = Calibration::read(file)?;
             let ps = cal.task_costs_ps(g)?;
             let graph = g.task_graph_with(|i| ps[i])?;
             let source = format!("{} {} (measured costs in ps from {})", built.name, g.preset, file.display());
-            return Ok((graph, source, Some(cal.comm_model_ps())));
+            return Ok(Input { graph, source, comm: Some(cal.comm_model_ps()), law });
         }
-        return Ok((g.task_graph(), format!("{} {} (generated)", built.name, g.preset), None));
+        return Ok(Input { graph: est, source: format!("{} {} (generated)", built.name, g.preset), comm: None, law });
     }
     if args.costs.is_some() {
         return Err("--costs needs a generated grain (`coarse` or `fine`): only their tasks were timed".into());
     }
-    let ops: u64 = args.grain.parse().map_err(|_| {
-        format!("--grain `{}`: expected `coarse`, `fine` or a positive number of operations per task", args.grain)
-    })?;
-    if ops == 0 {
-        return Err("--grain: operations per task must be positive".into());
+    let tasks: usize = args
+        .grain
+        .parse()
+        .map_err(|_| format!("--grain `{}`: expected `coarse`, `fine` or a positive number of tasks", args.grain))?;
+    if !(1..=MAX_TASKS).contains(&tasks) {
+        return Err(format!("--grain: the number of tasks must be between 1 and {MAX_TASKS}, not {tasks}").into());
     }
     let law = SymbolicLaw::trace(&built.robot()?);
-    let part = Partition::new(&law, Grain { name: "custom", ops });
-    let tasks = part
-        .tasks
-        .iter()
-        .map(|t| Task {
-            name: t.name.clone(),
-            cost: t.cost,
-            preds: t.preds.iter().map(|&(p, v)| Edge { from: p, volume: v }).collect(),
-        })
-        .collect();
-    Ok((TaskGraph::new(tasks)?, format!("{} at {ops} ops/task", built.name), None))
+    let part = Partition::new(&law, Grain { name: "custom", tasks });
+    let graph = TaskGraph::new(
+        part.tasks
+            .iter()
+            .map(|t| Task {
+                name: t.name.clone(),
+                cost: t.cost,
+                preds: t.preds.iter().map(|&(p, v)| Edge { from: p, volume: v }).collect(),
+            })
+            .collect(),
+    )?;
+    let figures = LawFigures {
+        robot: built.name,
+        total_ops: part.total_cost(),
+        task_cp_ops: part.critical_path(),
+        op_cp: law_dag(&law).0.critical_path(),
+        cut_scalars: part.cut_scalars(),
+    };
+    let source = if part.tasks.len() < tasks {
+        format!("{} cut into {} tasks (one per operation: {tasks} asked)", built.name, part.tasks.len())
+    } else {
+        format!("{} cut into {tasks} tasks", built.name)
+    };
+    Ok(Input { graph, source, comm: None, law: Some(figures) })
 }
 
 /// Schedules and reports.
@@ -126,7 +183,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
     if let Some(path) = &args.gantt {
         atomic_file::prepare(path).map_err(|e| format!("{}: cannot write the Gantt chart: {e}", path.display()))?;
     }
-    let (graph, source, measured_comm) = graph(&args)?;
+    let Input { graph, source, comm: measured_comm, law } = graph(&args)?;
     let comm = args.comm.or(measured_comm).unwrap_or_else(CommModel::none);
     // Processors beyond the task count stay idle: they change nothing and cost nothing.
     let m = args.procs.min(graph.len().max(1));
@@ -175,6 +232,11 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
             "tasks": graph.len(),
             "total": total,
             "cp": cp,
+            "parallelism": ratio(total, cp),
+            "op_cp": law.as_ref().map(|l| l.op_cp),
+            "op_parallelism": law.as_ref().map(|l| ratio(l.total_ops, l.op_cp)),
+            "cut_scalars": law.as_ref().map(|l| l.cut_scalars),
+            "original_parallelism": law.as_ref().and_then(|l| l.original(graph.len())).map(|o| o.1),
             "simple_lower_bound": simple,
             "lower_bound": lower_bound,
             "length": schedule.length,
@@ -188,7 +250,28 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
         println!("{v}");
         return Ok(ExitCode::SUCCESS);
     }
-    println!("{source}: {} tasks, total work {total}, critical path {cp}", graph.len());
+    println!(
+        "{source}: {} tasks, total work {total}, critical path {cp} (parallelism {:.2})",
+        graph.len(),
+        ratio(total, cp)
+    );
+    if let Some(l) = &law {
+        println!(
+            "operation level: critical path {} of {} operations (parallelism {:.2}); this cut: critical path {} operations ({:.2}x the operation level), {} scalars handed between tasks per cycle",
+            l.op_cp,
+            l.total_ops,
+            ratio(l.total_ops, l.op_cp),
+            l.task_cp_ops,
+            ratio(l.task_cp_ops, l.op_cp),
+            l.cut_scalars
+        );
+        if let Some((cp_ms, p)) = l.original(graph.len()) {
+            println!(
+                "the original work's {}-task graph of the PUMA 560: critical path {cp_ms} ms, parallelism {p:.2}",
+                graph.len()
+            );
+        }
+    }
     if !comm.is_free() {
         println!("communication: latency {} + {} per scalar", comm.latency, comm.per_scalar);
     }

@@ -1,0 +1,110 @@
+//! The partitioner on the real robots: every computed node in exactly one task, the asked task
+//! count, costs that add up, an acyclic task graph in topological order, tasks within twice
+//! the average, and a critical path never above the previous partitioner's at the same count.
+
+use arcgen_codegen::expr::Node;
+use arcgen_codegen::kernel::SymbolicLaw;
+use arcgen_codegen::partition::{Grain, PRESETS, Partition, law_dag, units};
+use arcgen_controller::model::Robot;
+
+fn law(name: &str) -> SymbolicLaw {
+    let robot = Robot::from_file(format!("{}/../robots/{name}.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    SymbolicLaw::trace(&robot)
+}
+
+/// The properties every partition of `law` must have; returns its critical path.
+fn check(law: &SymbolicLaw, part: &Partition, asked: usize, what: &str) -> u64 {
+    let (dag, ids) = law_dag(law);
+    assert_eq!(part.tasks.len(), asked.min(dag.len()), "{what}: task count");
+    let mut count = vec![0u32; law.graph.len()];
+    for (t, task) in part.tasks.iter().enumerate() {
+        assert!(!task.nodes.is_empty(), "{what}: task {t} is empty");
+        assert!(task.nodes.windows(2).all(|w| w[0] < w[1]), "{what}: task {t}'s nodes not ascending");
+        for &id in &task.nodes {
+            count[id as usize] += 1;
+            assert_eq!(part.owner[id as usize], Some(t), "{what}: owner of node {id}");
+        }
+        for &(p, v) in &task.preds {
+            assert!(p < t, "{what}: task {t} reads task {p}, which comes later: not topological");
+            assert!(v > 0, "{what}: an edge without scalars");
+        }
+        let cost: u64 = task.nodes.iter().map(|&id| dag.cost[ids.binary_search(&id).unwrap()]).sum();
+        assert_eq!(task.cost, cost, "{what}: task {t}'s cost");
+    }
+    for id in 0..law.graph.len() {
+        let computed = law.live[id] && !matches!(law.graph.node(id as u32), Node::Const(_) | Node::Input(_));
+        assert_eq!(count[id], u32::from(computed), "{what}: node {id} is in {} tasks", count[id]);
+    }
+    assert_eq!(part.total_cost(), dag.total(), "{what}: costs add up to the law's");
+    let k = asked.min(dag.len()) as u64;
+    let cap = (2 * dag.total()).div_ceil(k).max(dag.cost.iter().copied().max().unwrap());
+    let biggest = part.tasks.iter().map(|t| t.cost).max().unwrap();
+    assert!(biggest <= cap + cap / 2, "{what}: a task of {biggest} against an average of {}", dag.total() / k);
+    let cp = part.critical_path();
+    assert!(cp >= dag.critical_path(), "{what}: critical path below the operation level's");
+    cp
+}
+
+#[test]
+fn presets_on_every_robot() {
+    for name in ["puma560", "stanford", "planar2", "ur5", "panda", "xarm7", "arm12"] {
+        let law = law(name);
+        for grain in PRESETS {
+            let part = Partition::new(&law, grain);
+            let cp = check(&law, &part, grain.tasks, &format!("{name} {}", grain.name));
+            // The previous partitioner at its own preset grains cut into about as many tasks
+            // or more (more tasks can only shorten a critical path) and its path is longer.
+            let old = units::structural(&law, if grain.name == "coarse" { 57 } else { 34 });
+            assert!(
+                cp <= old.critical_path(),
+                "{name} {}: critical path {cp} above the structural cut's {} ({} tasks)",
+                grain.name,
+                old.critical_path(),
+                old.tasks.len()
+            );
+        }
+    }
+}
+
+#[test]
+fn never_above_the_structural_cut_at_its_task_count() {
+    for (name, ops) in [("puma560", 57), ("puma560", 34), ("stanford", 45), ("ur5", 80), ("panda", 120)] {
+        let law = law(name);
+        let old = units::structural(&law, ops);
+        let k = old.tasks.len();
+        let part = Partition::new(&law, Grain { name: "custom", tasks: k });
+        let cp = check(&law, &part, k, &format!("{name} at {k} tasks"));
+        assert!(cp <= old.critical_path(), "{name} at {k} tasks: {cp} against {}", old.critical_path());
+        assert!(
+            part.cut_scalars() <= old.cut_scalars() * 5 / 4,
+            "{name} at {k} tasks: {} scalars cut against {}",
+            part.cut_scalars(),
+            old.cut_scalars()
+        );
+    }
+}
+
+#[test]
+fn the_puma_560_presets_keep_the_laws_parallelism() {
+    // The original work's graphs: 38 tasks at parallelism 2.65, 65 tasks at 4.34.
+    let law = law("puma560");
+    for (grain, original) in PRESETS.into_iter().zip([2.65, 4.34]) {
+        let part = Partition::new(&law, grain);
+        let parallelism = part.total_cost() as f64 / part.critical_path() as f64;
+        assert!(
+            parallelism >= original,
+            "{}: parallelism {parallelism:.2} below the original's {original}",
+            grain.name
+        );
+    }
+}
+
+#[test]
+fn small_and_odd_task_counts() {
+    let law = law("planar2");
+    let nodes = law_dag(&law).0.len();
+    for k in [1, 2, 3, 7, nodes - 1, nodes, nodes + 10] {
+        let part = Partition::new(&law, Grain { name: "custom", tasks: k });
+        check(&law, &part, k, &format!("planar2 at {k} tasks"));
+    }
+}
