@@ -225,7 +225,8 @@ fn non_finite_input_gives_gravity_hold_and_keeps_estimates() {
     // A time step that is not positive and finite is rejected the same way.
     for dt in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
         let err = ctl.step(&q, &desired.qd, &desired, dt).unwrap_err();
-        assert_eq!(err, StepError::TimeStep(dt));
+        // Compared by bits: the derived `==` never holds for NaN.
+        assert!(matches!(err, StepError::TimeStep(x) if x.to_bits() == dt.to_bits()), "{err:?} for dt = {dt}");
         assert_eq!(bits(ctl.estimates()), before, "estimates changed on {err}");
     }
 
