@@ -222,9 +222,12 @@ pub fn trace_law<S: Scalar>(robot: &Robot, input: &[S], observe: &mut dyn FnMut(
 
     let mut big_f: V6<S> = [S::zero(); 6];
     for k in (0..n).rev() {
-        let terms: Vec<V6<S>> =
-            fs[k].iter().enumerate().map(|(i, f)| scale(f, get(AHat, PARAMS_PER_LINK * k + i))).collect();
-        let local = pairwise_sum(&terms);
+        // The local force sum Σ_i f_k^i â_k^i on its own, then one addition onto the downward
+        // chain: the columns' work stays off the chain (DEVELOPERS.md, "Generated code").
+        let mut local: V6<S> = [S::zero(); 6];
+        for (i, f) in fs[k].iter().enumerate() {
+            local = add(&local, &scale(f, get(AHat, PARAMS_PER_LINK * k + i)));
+        }
         big_f = if k + 1 < n { add(&mat_t_vec(&xs[k + 1], &big_f), &local) } else { local };
         observe(Quantity::BigF(k), &big_f);
         let link = &robot.links[k];
@@ -234,13 +237,4 @@ pub fn trace_law<S: Scalar>(robot: &Robot, input: &[S], observe: &mut dyn FnMut(
         observe(Quantity::Tau(k), &out[k..=k]);
     }
     out
-}
-
-/// `Σ terms` as a balanced tree of additions: `(t1 + t2) + (t3 + t4)`, …
-fn pairwise_sum<S: Scalar>(terms: &[V6<S>]) -> V6<S> {
-    match terms.len() {
-        0 => [S::zero(); 6],
-        1 => terms[0],
-        n => add(&pairwise_sum(&terms[..n.div_ceil(2)]), &pairwise_sum(&terms[n.div_ceil(2)..])),
-    }
 }

@@ -4,7 +4,7 @@
 
 use arcgen_codegen::expr::Node;
 use arcgen_codegen::kernel::SymbolicLaw;
-use arcgen_codegen::partition::{Grain, PRESETS, Partition, law_dag, units};
+use arcgen_codegen::partition::{Grain, PRESETS, Partition, law_dag, node_cost, units};
 use arcgen_controller::model::Robot;
 
 fn law(name: &str) -> SymbolicLaw {
@@ -14,7 +14,7 @@ fn law(name: &str) -> SymbolicLaw {
 
 /// The properties every partition of `law` must have; returns its critical path.
 fn check(law: &SymbolicLaw, part: &Partition, asked: usize, what: &str) -> u64 {
-    let (dag, ids) = law_dag(law);
+    let (dag, _) = law_dag(law);
     assert_eq!(part.tasks.len(), asked.min(dag.len()), "{what}: task count");
     let mut count = vec![0u32; law.graph.len()];
     for (t, task) in part.tasks.iter().enumerate() {
@@ -28,7 +28,7 @@ fn check(law: &SymbolicLaw, part: &Partition, asked: usize, what: &str) -> u64 {
             assert!(p < t, "{what}: task {t} reads task {p}, which comes later: not topological");
             assert!(v > 0, "{what}: an edge without scalars");
         }
-        let cost: u64 = task.nodes.iter().map(|&id| dag.cost[ids.binary_search(&id).unwrap()]).sum();
+        let cost: u64 = task.nodes.iter().map(|&id| node_cost(law.graph.node(id))).sum();
         assert_eq!(task.cost, cost, "{what}: task {t}'s cost");
     }
     for id in 0..law.graph.len() {
@@ -36,6 +36,16 @@ fn check(law: &SymbolicLaw, part: &Partition, asked: usize, what: &str) -> u64 {
         assert_eq!(count[id], u32::from(computed), "{what}: node {id} is in {} tasks", count[id]);
     }
     assert_eq!(part.total_cost(), dag.total(), "{what}: costs add up to the law's");
+    // One `sin_cos` per angle and task: an angle's sine and cosine are never split.
+    for id in 0..law.graph.len() as u32 {
+        if let Node::Sin(x) = law.graph.node(id)
+            && let Some(cos) = (0..law.graph.len() as u32).find(|&c| law.graph.node(c) == Node::Cos(x))
+            && law.live[id as usize]
+            && law.live[cos as usize]
+        {
+            assert_eq!(part.owner[id as usize], part.owner[cos as usize], "{what}: sin and cos of node {x} split");
+        }
+    }
     let k = asked.min(dag.len()) as u64;
     let cap = (2 * dag.total()).div_ceil(k).max(dag.cost.iter().copied().max().unwrap());
     let biggest = part.tasks.iter().map(|t| t.cost).max().unwrap();

@@ -4,39 +4,40 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 1364;
-/// Task 0 `qdr_1..3,5+X_2..4+v_2..4+w_2..3+…`: 102 operations (estimate).
+pub const ARENA_LEN: usize = 1456;
+/// Task 0 `qdr_1..3+X_2..4+v_2..4+w_2..4+…`: 87 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
     let q4 = load(&a[3]);
-    let q5 = load(&a[4]);
     let qd1 = load(&a[12]);
     let qd2 = load(&a[13]);
     let qd3 = load(&a[14]);
     let q_d1 = load(&a[24]);
     let q_d2 = load(&a[25]);
     let q_d3 = load(&a[26]);
-    let q_d5 = load(&a[28]);
     let qd_d1 = load(&a[36]);
     let qd_d2 = load(&a[37]);
     let qd_d3 = load(&a[38]);
-    let qd_d5 = load(&a[40]);
+    let qdd_d1 = load(&a[48]);
     let lambda1 = load(&a[60]);
     let lambda2 = load(&a[61]);
     let lambda3 = load(&a[62]);
-    let lambda5 = load(&a[64]);
+    let p1_2 = load(&a[85]);
     let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
+    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
+    let s1 = qd1 - qdr1;
     let qdr2_t1 = lambda2 * (q2 - q_d2);
     let qdr2 = qd_d2 - qdr2_t1;
     let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
-    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
+    let adot1_2 = -(p1_2 * (qddr1 * s1));
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
     let v2_0 = qd1 * X2_01;
     let v2_1 = qd1 * X2_00;
+    let v2_4 = 0.4318 * qd2;
     let w2_0 = qdr1 * X2_01;
     let w2_1 = qdr1 * X2_00;
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
@@ -49,106 +50,198 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let v3_t4 = v2_0 * X3_01;
     let v3_t5 = v2_1 * X3_00;
     let v3_2 = v3_t5 - v3_t4;
-    let v3_5 = -0.15005 * v3_t2 - 0.15005 * v3_t3 + 0.0203 * v3_t1
-        + 0.4318 * (qd2 * X3_00);
     let w3_t1 = qdr2 + qdr3;
     let w3_t2 = w2_0 * X3_00;
     let w3_t3 = w2_1 * X3_01;
+    let w3_0 = w3_t2 + w3_t3;
     let w3_t4 = w2_0 * X3_01;
     let w3_t5 = w2_1 * X3_00;
     let w3_2 = w3_t5 - w3_t4;
-    let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + 0.0203 * w3_t1
-        + 0.4318 * (qdr2 * X3_00);
-    let e3_1 = w3_t1 - v3_t1;
-    let e3_2 = v3_2 - w3_2;
-    let e3_5 = v3_5 - w3_5;
-    let f3_1_t6 = 0.5 * v3_5;
-    let f3_1_t7 = w3_t4 - w3_t5;
-    let f3_8_t2 = 2.0 * (w3_t1 * f3_1_t6);
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
     let X4_01 = sincos_q4.0;
     let X4_00 = sincos_q4.1;
-    let v4_t3 = v3_0 * X4_01;
+    let v4_t2 = v3_t1 * X4_01;
     let v4_t4 = v3_t1 * X4_00;
-    store(&a[456], qdr1);
-    store(&a[457], qdr2_t1);
-    store(&a[458], qdr2);
-    store(&a[460], qdr3);
-    store(&a[462], qdr5);
-    store(&a[471], X2_01);
-    store(&a[472], X2_00);
-    store(&a[473], v2_0);
-    store(&a[474], v2_1);
-    store(&a[475], w2_0);
-    store(&a[476], w2_1);
-    store(&a[488], X3_01);
-    store(&a[489], X3_00);
-    store(&a[490], v3_t1);
-    store(&a[491], v3_0);
-    store(&a[492], v3_t4);
-    store(&a[493], v3_t5);
-    store(&a[494], v3_2);
-    store(&a[497], v3_5);
-    store(&a[498], w3_t1);
-    store(&a[499], w3_t2);
-    store(&a[500], w3_t3);
-    store(&a[502], w3_t4);
-    store(&a[503], w3_t5);
-    store(&a[504], w3_2);
-    store(&a[507], w3_5);
-    store(&a[514], e3_1);
-    store(&a[515], e3_2);
-    store(&a[518], e3_5);
-    store(&a[519], f3_1_t6);
-    store(&a[520], f3_1_t7);
-    store(&a[527], f3_8_t2);
-    store(&a[534], X4_01);
-    store(&a[535], X4_00);
-    store(&a[540], v4_t3);
-    store(&a[541], v4_t4);
+    let w4_t2 = w3_t1 * X4_01;
+    let w4_t4 = w3_t1 * X4_00;
+    store(&a[456], qddr1);
+    store(&a[457], s1);
+    store(&a[458], qdr2_t1);
+    store(&a[459], qdr2);
+    store(&a[462], qdr3);
+    store(&a[472], X2_01);
+    store(&a[473], X2_00);
+    store(&a[474], v2_0);
+    store(&a[475], v2_1);
+    store(&a[476], v2_4);
+    store(&a[477], w2_0);
+    store(&a[478], w2_1);
+    store(&a[491], X3_01);
+    store(&a[492], X3_00);
+    store(&a[493], v3_t1);
+    store(&a[494], v3_t2);
+    store(&a[495], v3_t3);
+    store(&a[496], v3_0);
+    store(&a[497], v3_t4);
+    store(&a[498], v3_t5);
+    store(&a[499], v3_2);
+    store(&a[503], w3_t1);
+    store(&a[504], w3_t2);
+    store(&a[505], w3_t3);
+    store(&a[506], w3_0);
+    store(&a[507], w3_t4);
+    store(&a[508], w3_t5);
+    store(&a[509], w3_2);
+    store(&a[558], X4_01);
+    store(&a[559], X4_00);
+    store(&a[562], v4_t2);
+    store(&a[565], v4_t4);
+    store(&a[572], w4_t2);
+    store(&a[575], w4_t4);
+    store(&a[337], adot1_2);
 }
-/// Task 1 `v_2..4+wd_2..3,5+w_3+…`: 99 operations (estimate).
+/// Task 1 `qdr_4..5+v_4..5+w_4..5+X_5+…`: 40 operations (estimate).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    let q4 = load(&a[3]);
+    let q5 = load(&a[4]);
+    let qd2 = load(&a[13]);
+    let qd4 = load(&a[15]);
+    let qd5 = load(&a[16]);
+    let q_d4 = load(&a[27]);
+    let q_d5 = load(&a[28]);
+    let qd_d4 = load(&a[39]);
+    let qd_d5 = load(&a[40]);
+    let lambda4 = load(&a[63]);
+    let lambda5 = load(&a[64]);
+    let v3_0 = load(&a[496]);
+    let v3_2 = load(&a[499]);
+    let w3_0 = load(&a[506]);
+    let w3_2 = load(&a[509]);
+    let X4_01 = load(&a[558]);
+    let X4_00 = load(&a[559]);
+    let v4_t2 = load(&a[562]);
+    let v4_t4 = load(&a[565]);
+    let w4_t2 = load(&a[572]);
+    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
+    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
+    let f2_1_t3 = 0.5 * qd2;
+    let v4_1 = qd4 + v3_2;
+    let v4_t1 = v3_0 * X4_00;
+    let v4_0 = v4_t1 - v4_t2;
+    let v4_t3 = v3_0 * X4_01;
+    let v4_2 = v4_t3 + v4_t4;
+    let w4_1 = qdr4 + w3_2;
+    let w4_t1 = w3_0 * X4_00;
+    let w4_0 = w4_t1 - w4_t2;
+    let w4_t3 = w3_0 * X4_01;
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_01 = sincos_q5.0;
+    let X5_00 = sincos_q5.1;
+    let v5_t1 = qd5 + v4_2;
+    let v5_t2 = v4_0 * X5_00;
+    let v5_t3 = v4_1 * X5_01;
+    let v5_0 = v5_t2 + v5_t3;
+    let v5_t4 = v4_0 * X5_01;
+    let v5_t5 = v4_1 * X5_00;
+    let w5_t2 = w4_0 * X5_00;
+    let w5_t3 = w4_1 * X5_01;
+    store(&a[463], qdr4);
+    store(&a[464], qdr5);
+    store(&a[489], f2_1_t3);
+    store(&a[560], v4_1);
+    store(&a[561], v4_t1);
+    store(&a[563], v4_0);
+    store(&a[564], v4_t3);
+    store(&a[566], v4_2);
+    store(&a[570], w4_1);
+    store(&a[571], w4_t1);
+    store(&a[573], w4_0);
+    store(&a[574], w4_t3);
+    store(&a[652], X5_01);
+    store(&a[653], X5_00);
+    store(&a[654], v5_t1);
+    store(&a[655], v5_t2);
+    store(&a[656], v5_t3);
+    store(&a[657], v5_0);
+    store(&a[658], v5_t4);
+    store(&a[659], v5_t5);
+    store(&a[665], w5_t2);
+    store(&a[666], w5_t3);
+}
+/// Task 2 `wd_2..6+v_3..5+w_3..6+…`: 165 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
     let qd1 = load(&a[12]);
     let qd2 = load(&a[13]);
     let qd3 = load(&a[14]);
-    let qd_d1 = load(&a[36]);
+    let qd4 = load(&a[15]);
+    let qd5 = load(&a[16]);
+    let q_d6 = load(&a[29]);
     let qd_d2 = load(&a[37]);
     let qd_d3 = load(&a[38]);
-    let qdd_d1 = load(&a[48]);
+    let qd_d4 = load(&a[39]);
+    let qd_d5 = load(&a[40]);
+    let qd_d6 = load(&a[41]);
     let qdd_d2 = load(&a[49]);
     let qdd_d3 = load(&a[50]);
-    let lambda1 = load(&a[60]);
+    let qdd_d4 = load(&a[51]);
+    let qdd_d5 = load(&a[52]);
     let lambda2 = load(&a[61]);
     let lambda3 = load(&a[62]);
-    let kd1 = load(&a[72]);
-    let p1_2 = load(&a[85]);
-    let a1_2 = load(&a[205]);
-    let qdr1 = load(&a[456]);
-    let qdr2 = load(&a[458]);
-    let qdr3 = load(&a[460]);
-    let qdr5 = load(&a[462]);
-    let X2_01 = load(&a[471]);
-    let X2_00 = load(&a[472]);
-    let v2_0 = load(&a[473]);
-    let v2_1 = load(&a[474]);
-    let w2_1 = load(&a[476]);
-    let X3_01 = load(&a[488]);
-    let X3_00 = load(&a[489]);
-    let v3_t4 = load(&a[492]);
-    let v3_t5 = load(&a[493]);
-    let w3_t4 = load(&a[502]);
-    let w3_t5 = load(&a[503]);
-    let X4_01 = load(&a[534]);
-    let X4_00 = load(&a[535]);
-    let v4_t3 = load(&a[540]);
-    let v4_t4 = load(&a[541]);
-    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
-    let s1 = qd1 - qdr1;
+    let lambda4 = load(&a[63]);
+    let lambda5 = load(&a[64]);
+    let lambda6 = load(&a[65]);
+    let qddr1 = load(&a[456]);
+    let qdr2 = load(&a[459]);
+    let qdr3 = load(&a[462]);
+    let qdr4 = load(&a[463]);
+    let qdr5 = load(&a[464]);
+    let X2_01 = load(&a[472]);
+    let X2_00 = load(&a[473]);
+    let v2_0 = load(&a[474]);
+    let v2_1 = load(&a[475]);
+    let w2_1 = load(&a[478]);
+    let X3_01 = load(&a[491]);
+    let X3_00 = load(&a[492]);
+    let v3_t1 = load(&a[493]);
+    let v3_t2 = load(&a[494]);
+    let v3_t3 = load(&a[495]);
+    let v3_0 = load(&a[496]);
+    let v3_t4 = load(&a[497]);
+    let v3_t5 = load(&a[498]);
+    let w3_t1 = load(&a[503]);
+    let w3_t2 = load(&a[504]);
+    let w3_t3 = load(&a[505]);
+    let w3_t4 = load(&a[507]);
+    let w3_t5 = load(&a[508]);
+    let X4_01 = load(&a[558]);
+    let X4_00 = load(&a[559]);
+    let v4_1 = load(&a[560]);
+    let v4_t1 = load(&a[561]);
+    let v4_t2 = load(&a[562]);
+    let v4_t3 = load(&a[564]);
+    let v4_t4 = load(&a[565]);
+    let w4_1 = load(&a[570]);
+    let w4_t1 = load(&a[571]);
+    let w4_t2 = load(&a[572]);
+    let w4_0 = load(&a[573]);
+    let w4_t3 = load(&a[574]);
+    let w4_t4 = load(&a[575]);
+    let X5_01 = load(&a[652]);
+    let X5_00 = load(&a[653]);
+    let v5_t1 = load(&a[654]);
+    let v5_t2 = load(&a[655]);
+    let v5_t3 = load(&a[656]);
+    let v5_0 = load(&a[657]);
+    let v5_t4 = load(&a[658]);
+    let v5_t5 = load(&a[659]);
+    let w5_t2 = load(&a[665]);
+    let w5_t3 = load(&a[666]);
     let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
     let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
-    let adot1_2 = -(p1_2 * (qddr1 * s1));
-    let v2_5 = -0.4318 * v2_1;
+    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
+    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
     let wd2_t1 = qd1 * qdr2;
     let wd2_0 = X2_00 * wd2_t1 + qddr1 * X2_01;
     let wd2_t2 = X2_01 * wd2_t1;
@@ -160,68 +253,125 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let wd2_t5 = 0.4318 * wd2_t3;
     let e2_t1 = 0.4318 * w2_1;
     let e2_t2 = 0.4318 * v2_1;
-    let e2_5 = e2_t1 - e2_t2;
-    let f2_1_t5 = 0.5 * v2_5;
     let f2_7_t3 = wd2_t5 - wd2_t4;
     let v3_3 = 0.15005 * v3_t5 - 0.15005 * v3_t4 + 0.4318 * (qd2 * X3_01);
     let v3_4 = e2_t2 + (0.0203 * v3_t5 - 0.0203 * v3_t4);
+    let v3_5 = -0.15005 * v3_t2 - 0.15005 * v3_t3 + 0.0203 * v3_t1
+        + 0.4318 * (qd2 * X3_00);
     let w3_3 = 0.15005 * w3_t5 - 0.15005 * w3_t4 + 0.4318 * (qdr2 * X3_01);
     let w3_4 = e2_t1 + (0.0203 * w3_t5 - 0.0203 * w3_t4);
+    let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + 0.0203 * w3_t1
+        + 0.4318 * (qdr2 * X3_00);
     let wd3_t1 = qddr2 + qddr3;
     let wd3_t2 = wd2_0 + qdr3 * v2_1;
     let wd3_t3 = wd2_1 - qdr3 * v2_0;
-    let wd3_t4 = wd2_3 + 0.4318 * (qd2 * qdr3);
     let wd3_t5 = X3_00 * wd3_t2;
     let wd3_t6 = X3_01 * wd3_t3;
     let wd3_0 = wd3_t5 + wd3_t6;
     let wd3_t7 = X3_01 * wd3_t2;
     let wd3_t8 = X3_00 * wd3_t3;
     let wd3_2 = wd3_t8 - wd3_t7;
-    let wd3_3 = 0.15005 * wd3_t8 - 0.15005 * wd3_t7 + X3_00 * wd3_t4 + wd2_4 * X3_01;
-    let wd3_4 = f2_7_t3 + (0.0203 * wd3_t8 - 0.0203 * wd3_t7);
-    let wd3_5 = -0.15005 * wd3_t5 - 0.15005 * wd3_t6 + 0.0203 * wd3_t1 - X3_01 * wd3_t4
-        + wd2_4 * X3_00;
-    let e3_4 = v3_4 - w3_4;
-    let n1144 = wd3_t7 - wd3_t8;
     let v4_3 = -0.4318 * v4_t3 - 0.4318 * v4_t4 + v3_3 * X4_00 + v3_4 * X4_01;
-    let wd5_t5 = wd3_5 - qdr5 * v4_3;
-    let n6648 = a1_2 * qddr1;
-    let n6697 = kd1 * s1;
-    store(&a[459], qddr2);
-    store(&a[477], wd2_0);
-    store(&a[478], wd2_t2);
-    store(&a[479], wd2_t3);
-    store(&a[480], wd2_1);
-    store(&a[481], wd2_3);
-    store(&a[482], wd2_4);
-    store(&a[483], wd2_t4);
-    store(&a[484], wd2_t5);
-    store(&a[485], e2_5);
-    store(&a[486], f2_1_t5);
-    store(&a[487], f2_7_t3);
-    store(&a[495], v3_3);
-    store(&a[496], v3_4);
-    store(&a[505], w3_3);
-    store(&a[506], w3_4);
-    store(&a[508], wd3_t1);
-    store(&a[509], wd3_0);
-    store(&a[510], wd3_2);
-    store(&a[511], wd3_3);
-    store(&a[512], wd3_4);
-    store(&a[513], wd3_5);
-    store(&a[517], e3_4);
-    store(&a[528], n1144);
-    store(&a[543], v4_3);
-    store(&a[614], wd5_t5);
-    store(&a[1362], n6648);
-    store(&a[1363], n6697);
-    store(&a[337], adot1_2);
+    let v4_t5 = 0.4318 * v4_t1 - 0.4318 * v4_t2 + v3_3 * X4_01;
+    let v4_t6 = v3_4 * X4_00;
+    let w4_3 = -0.4318 * w4_t3 - 0.4318 * w4_t4 + w3_3 * X4_00 + w3_4 * X4_01;
+    let w4_t5 = 0.4318 * w4_t1 - 0.4318 * w4_t2 + w3_3 * X4_01;
+    let w4_t6 = w3_4 * X4_00;
+    let wd4_1 = qddr4 + wd3_2;
+    let wd4_t1 = wd3_0 - qdr4 * v3_t1;
+    let wd4_t2 = wd3_t1 + qdr4 * v3_0;
+    let wd4_t5 = X4_00 * wd4_t1;
+    let wd4_t6 = X4_01 * wd4_t2;
+    let wd4_0 = wd4_t5 - wd4_t6;
+    let wd4_t7 = X4_01 * wd4_t1;
+    let wd4_t8 = X4_00 * wd4_t2;
+    let wd4_2 = wd4_t7 + wd4_t8;
+    let w5_4 = w4_t6 - w4_t5;
+    let v5_3 = 0.1 * v5_t5 - 0.1 * v5_t4 + v4_3 * X5_00 + v3_5 * X5_01;
+    let v5_4 = v4_t6 - v4_t5;
+    let v5_5 = -0.1 * v5_t2 - 0.1 * v5_t3 - v4_3 * X5_01 + v3_5 * X5_00;
+    let w5_t4 = w4_0 * X5_01;
+    let w5_t5 = w4_1 * X5_00;
+    let w5_2 = w5_t5 - w5_t4;
+    let w5_3 = 0.1 * w5_t5 - 0.1 * w5_t4 + w4_3 * X5_00 + w3_5 * X5_01;
+    let w5_5 = -0.1 * w5_t2 - 0.1 * w5_t3 - w4_3 * X5_01 + w3_5 * X5_00;
+    let wd5_t1 = qddr5 + wd4_2;
+    let wd5_t2 = wd4_0 + qdr5 * v4_1;
+    let wd5_t3 = wd4_1 + qdr5 * (v4_t2 - v4_t1);
+    let wd5_t6 = X5_00 * wd5_t2;
+    let wd5_t7 = X5_01 * wd5_t3;
+    let wd5_0 = wd5_t6 + wd5_t7;
+    let e5_5 = v5_5 - w5_5;
+    let w6_1 = qdr6 + w5_2;
+    let n2248 = qdr6 * v5_4;
+    let n2249 = qdr6 * v5_3;
+    let wd6_t1 = wd5_0 - qdr6 * v5_t1;
+    let wd6_t2 = wd5_t1 + qdr6 * v5_0;
+    store(&a[460], qddr2);
+    store(&a[465], qdr6);
+    store(&a[479], wd2_0);
+    store(&a[480], wd2_t2);
+    store(&a[481], wd2_t3);
+    store(&a[482], wd2_1);
+    store(&a[483], wd2_3);
+    store(&a[484], wd2_4);
+    store(&a[485], wd2_t4);
+    store(&a[486], wd2_t5);
+    store(&a[487], e2_t1);
+    store(&a[488], e2_t2);
+    store(&a[490], f2_7_t3);
+    store(&a[500], v3_3);
+    store(&a[501], v3_4);
+    store(&a[502], v3_5);
+    store(&a[510], w3_3);
+    store(&a[511], w3_4);
+    store(&a[512], w3_5);
+    store(&a[513], wd3_t1);
+    store(&a[514], wd3_t5);
+    store(&a[515], wd3_t6);
+    store(&a[516], wd3_0);
+    store(&a[517], wd3_t7);
+    store(&a[518], wd3_t8);
+    store(&a[519], wd3_2);
+    store(&a[567], v4_3);
+    store(&a[568], v4_t5);
+    store(&a[569], v4_t6);
+    store(&a[577], w4_3);
+    store(&a[578], w4_t5);
+    store(&a[579], w4_t6);
+    store(&a[581], wd4_1);
+    store(&a[582], wd4_t5);
+    store(&a[583], wd4_t6);
+    store(&a[584], wd4_0);
+    store(&a[585], wd4_t7);
+    store(&a[586], wd4_t8);
+    store(&a[587], wd4_2);
+    store(&a[597], w5_4);
+    store(&a[661], v5_3);
+    store(&a[662], v5_4);
+    store(&a[663], v5_5);
+    store(&a[668], w5_t4);
+    store(&a[669], w5_t5);
+    store(&a[670], w5_2);
+    store(&a[671], w5_3);
+    store(&a[672], w5_5);
+    store(&a[673], wd5_t1);
+    store(&a[674], wd5_t2);
+    store(&a[675], wd5_t3);
+    store(&a[676], wd5_t6);
+    store(&a[677], wd5_t7);
+    store(&a[678], wd5_0);
+    store(&a[688], e5_5);
+    store(&a[726], w6_1);
+    store(&a[735], n2248);
+    store(&a[736], n2249);
+    store(&a[738], wd6_t1);
+    store(&a[739], wd6_t2);
 }
-/// Task 2 `f_2^1..9+adot_2^1..10+F_2+…`: 227 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 3 `f_2^1..9+adot_2^1..10+F_2+…`: 227 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[13]);
     let qd_d2 = load(&a[37]);
-    let kd2 = load(&a[73]);
     let p2_1 = load(&a[94]);
     let p2_2 = load(&a[95]);
     let p2_3 = load(&a[96]);
@@ -242,35 +392,38 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let a2_8 = load(&a[221]);
     let a2_9 = load(&a[222]);
     let a2_10 = load(&a[223]);
-    let qdr2_t1 = load(&a[457]);
-    let qdr2 = load(&a[458]);
-    let qddr2 = load(&a[459]);
-    let v2_0 = load(&a[473]);
-    let v2_1 = load(&a[474]);
-    let w2_0 = load(&a[475]);
-    let w2_1 = load(&a[476]);
-    let wd2_0 = load(&a[477]);
-    let wd2_t2 = load(&a[478]);
-    let wd2_t3 = load(&a[479]);
-    let wd2_1 = load(&a[480]);
-    let wd2_3 = load(&a[481]);
-    let wd2_4 = load(&a[482]);
-    let wd2_t4 = load(&a[483]);
-    let wd2_t5 = load(&a[484]);
-    let e2_5 = load(&a[485]);
-    let f2_1_t5 = load(&a[486]);
-    let f2_7_t3 = load(&a[487]);
+    let qdr2_t1 = load(&a[458]);
+    let qdr2 = load(&a[459]);
+    let qddr2 = load(&a[460]);
+    let v2_0 = load(&a[474]);
+    let v2_1 = load(&a[475]);
+    let v2_4 = load(&a[476]);
+    let w2_0 = load(&a[477]);
+    let w2_1 = load(&a[478]);
+    let wd2_0 = load(&a[479]);
+    let wd2_t2 = load(&a[480]);
+    let wd2_t3 = load(&a[481]);
+    let wd2_1 = load(&a[482]);
+    let wd2_3 = load(&a[483]);
+    let wd2_4 = load(&a[484]);
+    let wd2_t4 = load(&a[485]);
+    let wd2_t5 = load(&a[486]);
+    let e2_t1 = load(&a[487]);
+    let e2_t2 = load(&a[488]);
+    let f2_1_t3 = load(&a[489]);
+    let f2_7_t3 = load(&a[490]);
     let s2 = qd2 - qdr2;
-    let v2_4 = 0.4318 * qd2;
+    let v2_5 = -0.4318 * v2_1;
     let w2_4 = 0.4318 * qdr2;
     let wd2_5 = wd2_t4 - wd2_t5;
     let e2_0 = v2_0 - w2_0;
     let e2_1 = v2_1 - w2_1;
     let e2_4 = v2_4 - w2_4;
+    let e2_5 = e2_t1 - e2_t2;
     let f2_1_t1 = 0.5 * v2_0;
     let f2_1_t2 = 0.5 * v2_1;
-    let f2_1_t3 = 0.5 * qd2;
     let f2_1_t4 = 0.5 * v2_4;
+    let f2_1_t5 = 0.5 * v2_5;
     let f2_1_t6 = qdr2_t1 - qd_d2;
     let f2_1_t7 = f2_1_t2 * f2_1_t6;
     let f2_1_t8 = w2_1 * f2_1_t3;
@@ -333,24 +486,20 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let adot2_9 = -(p2_9
         * (e2_0 * f2_9_0 + e2_1 * f2_9_1 + e2_4 * f2_9_4 + e2_5 * f2_9_5));
     let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
-    let n6612 = a2_7 * f2_5_0 + a2_8 * f2_8_4 + (a2_9 * f2_9_4 + a2_10 * f2_7_2);
-    let n6613 = a2_7 * f2_7_5 + a2_8 * f2_8_5 + (a2_9 * f2_9_5 + a2_10 * f2_8_0);
-    let n6614 = a2_3 * f2_3_0 + (a2_1 * f2_1_0 + a2_2 * f2_2_0)
-        + (a2_4 * f2_4_0 + a2_5 * f2_5_0)
-        + (a2_9 * f2_9_0 + (a2_8 * f2_8_0 + (a2_6 * f2_6_0 - a2_7 * f2_8_1)));
-    let n6615 = a2_1 * f2_1_1 + a2_2 * f2_2_1 - a2_3 * f2_1_1
-        + (a2_4 * f2_4_1 + a2_5 * f2_5_1)
-        + (a2_9 * f2_9_1 + (a2_8 * f2_8_1 + (a2_6 * f2_6_1 + a2_7 * f2_7_1)));
-    let n6616 = a2_3 * f2_3_2 + (a2_2 * f2_2_2 - a2_1 * f2_2_2)
-        + (a2_4 * f2_4_2 + a2_5 * f2_5_2)
-        + (a2_8 * f2_8_2 + (a2_6 * f2_6_2 + a2_7 * f2_7_2));
-    let n6646 = kd2 * s2;
-    store(&a[1354], n6612);
-    store(&a[1355], n6613);
-    store(&a[1356], n6614);
-    store(&a[1357], n6615);
-    store(&a[1358], n6616);
-    store(&a[1361], n6646);
+    let n6597 = a2_2 * f2_2_2 - a2_1 * f2_2_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2
+        + a2_5 * f2_5_2 + a2_6 * f2_6_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
+    let n6606 = a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0 + a2_4 * f2_4_0
+        + a2_5 * f2_5_0 + a2_6 * f2_6_0 - a2_7 * f2_8_1 + a2_8 * f2_8_0 + a2_9 * f2_9_0;
+    let n6607 = a2_1 * f2_1_1 + a2_2 * f2_2_1 - a2_3 * f2_1_1 + a2_4 * f2_4_1
+        + a2_5 * f2_5_1 + a2_6 * f2_6_1 + a2_7 * f2_7_1 + a2_8 * f2_8_1 + a2_9 * f2_9_1;
+    let n6615 = a2_7 * f2_5_0 + a2_8 * f2_8_4 + a2_9 * f2_9_4 + a2_10 * f2_7_2;
+    let n6616 = a2_7 * f2_7_5 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_8_0;
+    store(&a[461], s2);
+    store(&a[1449], n6597);
+    store(&a[1450], n6606);
+    store(&a[1451], n6607);
+    store(&a[1452], n6615);
+    store(&a[1453], n6616);
     store(&a[346], adot2_1);
     store(&a[347], adot2_2);
     store(&a[348], adot2_3);
@@ -362,68 +511,40 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[354], adot2_9);
     store(&a[355], adot2_10);
 }
-/// Task 3 `w_3..6+v_4..7+X_5..7+…`: 96 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let q5 = load(&a[4]);
+/// Task 4 `w_4..8+v_5..11+X_6..10+…`: 165 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let q7 = load(&a[6]);
-    let qd4 = load(&a[15]);
-    let qd5 = load(&a[16]);
+    let q8 = load(&a[7]);
+    let q9 = load(&a[8]);
+    let q10 = load(&a[9]);
     let qd6 = load(&a[17]);
-    let q_d4 = load(&a[27]);
-    let q_d6 = load(&a[29]);
-    let qd_d4 = load(&a[39]);
-    let qd_d6 = load(&a[41]);
-    let lambda4 = load(&a[63]);
-    let lambda6 = load(&a[65]);
-    let kd4 = load(&a[75]);
-    let kd6 = load(&a[77]);
-    let qdr5 = load(&a[462]);
-    let v3_t1 = load(&a[490]);
-    let v3_0 = load(&a[491]);
-    let v3_2 = load(&a[494]);
-    let w3_t1 = load(&a[498]);
-    let w3_t2 = load(&a[499]);
-    let w3_t3 = load(&a[500]);
-    let w3_2 = load(&a[504]);
-    let X4_01 = load(&a[534]);
-    let X4_00 = load(&a[535]);
-    let v4_t3 = load(&a[540]);
-    let v4_t4 = load(&a[541]);
-    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
-    let s4 = qd4 - qdr4;
-    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let s6 = qd6 - qdr6;
-    let w3_0 = w3_t2 + w3_t3;
-    let v4_1 = qd4 + v3_2;
-    let v4_t1 = v3_0 * X4_00;
-    let v4_t2 = v3_t1 * X4_01;
-    let v4_0 = v4_t1 - v4_t2;
-    let v4_2 = v4_t3 + v4_t4;
-    let w4_1 = qdr4 + w3_2;
-    let w4_t1 = w3_0 * X4_00;
-    let w4_t2 = w3_t1 * X4_01;
-    let w4_0 = w4_t1 - w4_t2;
-    let w4_t3 = w3_0 * X4_01;
-    let w4_t4 = w3_t1 * X4_00;
+    let qd7 = load(&a[18]);
+    let qd8 = load(&a[19]);
+    let qd9 = load(&a[20]);
+    let qd10 = load(&a[21]);
+    let qd11 = load(&a[22]);
+    let q_d7 = load(&a[30]);
+    let q_d9 = load(&a[32]);
+    let qd_d7 = load(&a[42]);
+    let qd_d9 = load(&a[44]);
+    let lambda7 = load(&a[66]);
+    let lambda9 = load(&a[68]);
+    let qdr5 = load(&a[464]);
+    let w4_t3 = load(&a[574]);
+    let w4_t4 = load(&a[575]);
+    let v5_t1 = load(&a[654]);
+    let v5_0 = load(&a[657]);
+    let v5_t4 = load(&a[658]);
+    let v5_t5 = load(&a[659]);
+    let w5_t2 = load(&a[665]);
+    let w5_t3 = load(&a[666]);
+    let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
+    let qdr9 = qd_d9 - lambda9 * (q9 - q_d9);
     let w4_2 = w4_t3 + w4_t4;
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let X5_01 = sincos_q5.0;
-    let X5_00 = sincos_q5.1;
-    let v5_t1 = qd5 + v4_2;
-    let v5_t2 = v4_0 * X5_00;
-    let v5_t3 = v4_1 * X5_01;
-    let v5_0 = v5_t2 + v5_t3;
-    let v5_t4 = v4_0 * X5_01;
-    let v5_t5 = v4_1 * X5_00;
     let v5_2 = v5_t5 - v5_t4;
     let w5_t1 = qdr5 + w4_2;
-    let w5_t2 = w4_0 * X5_00;
-    let w5_t3 = w4_1 * X5_01;
     let w5_0 = w5_t2 + w5_t3;
-    let w5_t4 = w4_0 * X5_01;
-    let w5_t5 = w4_1 * X5_00;
     let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
     let X6_01 = sincos_q6.0;
     let X6_00 = sincos_q6.1;
@@ -433,412 +554,1050 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let v6_0 = v6_t1 - v6_t2;
     let v6_t3 = v5_0 * X6_01;
     let v6_t4 = v5_t1 * X6_00;
+    let v6_2 = v6_t3 + v6_t4;
+    let n2201 = -0.1 * v6_t3 - 0.1 * v6_t4;
     let w6_t1 = w5_0 * X6_00;
     let w6_t2 = w5_t1 * X6_01;
+    let w6_0 = w6_t1 - w6_t2;
     let w6_t3 = w5_0 * X6_01;
     let w6_t4 = w5_t1 * X6_00;
+    let w6_2 = w6_t3 + w6_t4;
+    let e6_0 = v6_0 - w6_0;
+    let f6_1_t2 = 0.5 * v6_1;
     let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
     let X7_01 = sincos_q7.0;
     let X7_00 = sincos_q7.1;
-    let v7_t3 = v6_0 * X7_01;
-    let v7_t4 = v6_1 * X7_00;
-    let n6208 = kd6 * s6;
-    let n6426 = kd4 * s4;
-    store(&a[461], qdr4);
-    store(&a[463], qdr6);
-    store(&a[501], w3_0);
-    store(&a[536], v4_1);
-    store(&a[537], v4_t1);
-    store(&a[538], v4_t2);
-    store(&a[539], v4_0);
-    store(&a[542], v4_2);
-    store(&a[545], w4_1);
-    store(&a[546], w4_t1);
-    store(&a[547], w4_t2);
-    store(&a[548], w4_0);
-    store(&a[549], w4_t3);
-    store(&a[550], w4_t4);
-    store(&a[551], w4_2);
-    store(&a[591], X5_01);
-    store(&a[592], X5_00);
-    store(&a[593], v5_t1);
-    store(&a[594], v5_t2);
-    store(&a[595], v5_t3);
-    store(&a[596], v5_0);
-    store(&a[597], v5_t4);
-    store(&a[598], v5_t5);
-    store(&a[599], v5_2);
-    store(&a[603], w5_t1);
-    store(&a[604], w5_t2);
-    store(&a[605], w5_t3);
-    store(&a[606], w5_0);
-    store(&a[607], w5_t4);
-    store(&a[608], w5_t5);
-    store(&a[651], X6_01);
-    store(&a[652], X6_00);
-    store(&a[653], v6_1);
-    store(&a[654], v6_t1);
-    store(&a[655], v6_t2);
-    store(&a[656], v6_0);
-    store(&a[657], v6_t3);
-    store(&a[658], v6_t4);
-    store(&a[663], w6_t1);
-    store(&a[664], w6_t2);
-    store(&a[666], w6_t3);
-    store(&a[667], w6_t4);
-    store(&a[719], X7_01);
-    store(&a[720], X7_00);
-    store(&a[721], v7_t3);
-    store(&a[722], v7_t4);
-    store(&a[1313], n6208);
-    store(&a[1334], n6426);
-}
-/// Task 4 `v_4..7+w_4..6+wd_4..6+…`: 141 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = load(&a[15]);
-    let qd5 = load(&a[16]);
-    let qd_d4 = load(&a[39]);
-    let qd_d5 = load(&a[40]);
-    let qdd_d4 = load(&a[51]);
-    let qdd_d5 = load(&a[52]);
-    let lambda4 = load(&a[63]);
-    let lambda5 = load(&a[64]);
-    let qdr4 = load(&a[461]);
-    let qdr5 = load(&a[462]);
-    let qdr6 = load(&a[463]);
-    let v3_t1 = load(&a[490]);
-    let v3_0 = load(&a[491]);
-    let v3_3 = load(&a[495]);
-    let v3_4 = load(&a[496]);
-    let v3_5 = load(&a[497]);
-    let w3_3 = load(&a[505]);
-    let w3_4 = load(&a[506]);
-    let w3_5 = load(&a[507]);
-    let wd3_t1 = load(&a[508]);
-    let wd3_0 = load(&a[509]);
-    let wd3_2 = load(&a[510]);
-    let wd3_3 = load(&a[511]);
-    let wd3_4 = load(&a[512]);
-    let X4_01 = load(&a[534]);
-    let X4_00 = load(&a[535]);
-    let v4_1 = load(&a[536]);
-    let v4_t1 = load(&a[537]);
-    let v4_t2 = load(&a[538]);
-    let v4_3 = load(&a[543]);
-    let w4_t1 = load(&a[546]);
-    let w4_t2 = load(&a[547]);
-    let w4_t3 = load(&a[549]);
-    let w4_t4 = load(&a[550]);
-    let X5_01 = load(&a[591]);
-    let X5_00 = load(&a[592]);
-    let v5_t1 = load(&a[593]);
-    let v5_t2 = load(&a[594]);
-    let v5_t3 = load(&a[595]);
-    let v5_0 = load(&a[596]);
-    let v5_t4 = load(&a[597]);
-    let v5_t5 = load(&a[598]);
-    let w5_t2 = load(&a[604]);
-    let w5_t3 = load(&a[605]);
-    let w5_t4 = load(&a[607]);
-    let w5_t5 = load(&a[608]);
-    let X6_01 = load(&a[651]);
-    let X6_00 = load(&a[652]);
-    let v6_t1 = load(&a[654]);
-    let v6_t2 = load(&a[655]);
-    let v6_t3 = load(&a[657]);
-    let v6_t4 = load(&a[658]);
-    let w6_t1 = load(&a[663]);
-    let w6_t2 = load(&a[664]);
-    let w6_t3 = load(&a[666]);
-    let w6_t4 = load(&a[667]);
-    let X7_01 = load(&a[719]);
-    let X7_00 = load(&a[720]);
-    let v7_t3 = load(&a[721]);
-    let v7_t4 = load(&a[722]);
-    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
-    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
-    let v4_t5 = 0.4318 * v4_t1 - 0.4318 * v4_t2 + v3_3 * X4_01;
-    let v4_t6 = v3_4 * X4_00;
-    let v4_5 = v4_t5 - v4_t6;
-    let w4_3 = -0.4318 * w4_t3 - 0.4318 * w4_t4 + w3_3 * X4_00 + w3_4 * X4_01;
-    let w4_t5 = 0.4318 * w4_t1 - 0.4318 * w4_t2 + w3_3 * X4_01;
-    let w4_t6 = w3_4 * X4_00;
-    let w4_5 = w4_t5 - w4_t6;
-    let wd4_1 = qddr4 + wd3_2;
-    let wd4_t1 = wd3_0 - qdr4 * v3_t1;
-    let wd4_t2 = wd3_t1 + qdr4 * v3_0;
-    let wd4_t3 = wd3_3 + qdr4 * v3_4;
-    let wd4_t4 = wd3_4 - qdr4 * v3_3;
-    let wd4_t5 = X4_00 * wd4_t1;
-    let wd4_t6 = X4_01 * wd4_t2;
-    let wd4_0 = wd4_t5 - wd4_t6;
-    let wd4_t7 = X4_01 * wd4_t1;
-    let wd4_t8 = X4_00 * wd4_t2;
-    let wd4_2 = wd4_t7 + wd4_t8;
-    let wd4_3 = -0.4318 * wd4_t7 - 0.4318 * wd4_t8 + X4_00 * wd4_t3 + X4_01 * wd4_t4;
-    let e4_3 = v4_3 - w4_3;
-    let e4_5 = v4_5 - w4_5;
-    let w5_4 = w4_t6 - w4_t5;
-    let n1653 = wd4_t6 - wd4_t5;
-    let v5_3 = 0.1 * v5_t5 - 0.1 * v5_t4 + v4_3 * X5_00 + v3_5 * X5_01;
-    let v5_4 = v4_t6 - v4_t5;
-    let v5_5 = -0.1 * v5_t2 - 0.1 * v5_t3 - v4_3 * X5_01 + v3_5 * X5_00;
-    let w5_3 = 0.1 * w5_t5 - 0.1 * w5_t4 + w4_3 * X5_00 + w3_5 * X5_01;
-    let w5_5 = -0.1 * w5_t2 - 0.1 * w5_t3 - w4_3 * X5_01 + w3_5 * X5_00;
-    let wd5_t1 = qddr5 + wd4_2;
-    let wd5_t2 = wd4_0 + qdr5 * v4_1;
-    let wd5_t3 = wd4_1 + qdr5 * (v4_t2 - v4_t1);
-    let wd5_t4 = wd4_3 + qdr5 * v3_5;
-    let wd5_t6 = X5_00 * wd5_t2;
-    let wd5_t7 = X5_01 * wd5_t3;
-    let wd5_0 = wd5_t6 + wd5_t7;
-    let wd5_t8 = X5_01 * wd5_t2;
-    let wd5_t9 = X5_00 * wd5_t3;
-    let f5_1_t4 = 0.5 * v5_3;
-    let v6_3 = -0.1 * v6_t3 - 0.1 * v6_t4 + v5_3 * X6_00 + v5_4 * X6_01;
-    let v6_5 = 0.1 * v6_t1 - 0.1 * v6_t2 + v5_3 * X6_01 - v5_4 * X6_00;
-    let w6_3 = -0.1 * w6_t3 - 0.1 * w6_t4 + w5_3 * X6_00 + w5_4 * X6_01;
-    let w6_t5 = 0.1 * w6_t1 - 0.1 * w6_t2 + w5_3 * X6_01;
-    let w6_t6 = w5_4 * X6_00;
-    let w6_5 = w6_t5 - w6_t6;
-    let wd6_t1 = wd5_0 - qdr6 * v5_t1;
-    let wd6_t2 = wd5_t1 + qdr6 * v5_0;
-    let wd6_t5 = X6_00 * wd6_t1;
-    let wd6_t6 = X6_01 * wd6_t2;
-    let wd6_t7 = X6_01 * wd6_t1;
-    let wd6_t8 = X6_00 * wd6_t2;
-    let wd6_2 = wd6_t7 + wd6_t8;
-    let n2264 = -0.1 * wd6_t7;
-    let v7_3 = 0.2 * v7_t4 - 0.2 * v7_t3 + v6_3 * X7_00 + v5_5 * X7_01;
-    store(&a[544], v4_5);
-    store(&a[552], w4_5);
-    store(&a[553], wd4_1);
-    store(&a[554], wd4_t3);
-    store(&a[555], wd4_t4);
-    store(&a[556], wd4_t5);
-    store(&a[557], wd4_t6);
-    store(&a[558], wd4_0);
-    store(&a[559], wd4_2);
-    store(&a[560], wd4_3);
-    store(&a[562], e4_3);
-    store(&a[563], e4_5);
-    store(&a[567], w5_4);
-    store(&a[586], n1653);
-    store(&a[600], v5_3);
-    store(&a[601], v5_4);
-    store(&a[602], v5_5);
-    store(&a[610], w5_3);
-    store(&a[611], w5_5);
-    store(&a[612], wd5_t1);
-    store(&a[613], wd5_t4);
-    store(&a[615], wd5_t6);
-    store(&a[616], wd5_t7);
-    store(&a[617], wd5_0);
-    store(&a[618], wd5_t8);
-    store(&a[619], wd5_t9);
-    store(&a[628], f5_1_t4);
-    store(&a[660], v6_3);
-    store(&a[661], v6_5);
-    store(&a[669], w6_3);
-    store(&a[670], w6_t5);
-    store(&a[671], w6_t6);
-    store(&a[672], w6_5);
-    store(&a[674], wd6_t5);
-    store(&a[675], wd6_t6);
-    store(&a[677], wd6_t8);
-    store(&a[678], wd6_2);
-    store(&a[679], n2264);
-    store(&a[724], v7_3);
-}
-/// Task 5 `w_5..9+v_6..11+X_8..9,11+…`: 144 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let q7 = load(&a[6]);
-    let q8 = load(&a[7]);
-    let q9 = load(&a[8]);
-    let q11 = load(&a[10]);
-    let qd7 = load(&a[18]);
-    let qd8 = load(&a[19]);
-    let qd10 = load(&a[21]);
-    let q_d7 = load(&a[30]);
-    let q_d8 = load(&a[31]);
-    let qd_d7 = load(&a[42]);
-    let qd_d8 = load(&a[43]);
-    let lambda7 = load(&a[66]);
-    let lambda8 = load(&a[67]);
-    let kd7 = load(&a[78]);
-    let kd8 = load(&a[79]);
-    let a7_4 = load(&a[267]);
-    let a7_9 = load(&a[272]);
-    let qdr6 = load(&a[463]);
-    let w5_t4 = load(&a[607]);
-    let w5_t5 = load(&a[608]);
-    let v6_1 = load(&a[653]);
-    let v6_0 = load(&a[656]);
-    let v6_t3 = load(&a[657]);
-    let v6_t4 = load(&a[658]);
-    let w6_t1 = load(&a[663]);
-    let w6_t2 = load(&a[664]);
-    let w6_t3 = load(&a[666]);
-    let w6_t4 = load(&a[667]);
-    let X7_01 = load(&a[719]);
-    let X7_00 = load(&a[720]);
-    let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
-    let s7 = qd7 - qdr7;
-    let qdr8 = qd_d8 - lambda8 * (q8 - q_d8);
-    let s8 = qd8 - qdr8;
-    let w5_2 = w5_t5 - w5_t4;
-    let v6_2 = v6_t3 + v6_t4;
-    let w6_1 = qdr6 + w5_2;
-    let w6_0 = w6_t1 - w6_t2;
-    let w6_2 = w6_t3 + w6_t4;
     let v7_1 = qd7 + v6_2;
     let v7_t1 = v6_0 * X7_00;
     let v7_t2 = v6_1 * X7_01;
     let v7_0 = v7_t1 + v7_t2;
+    let v7_t3 = v6_0 * X7_01;
+    let v7_t4 = v6_1 * X7_00;
+    let v7_2 = v7_t3 - v7_t4;
     let n2675 = 0.2 * v7_t1 + 0.2 * v7_t2;
     let w7_1 = qdr7 + w6_2;
     let w7_t1 = w6_0 * X7_00;
-    let w7_t2 = w6_1 * X7_01;
-    let w7_0 = w7_t1 + w7_t2;
     let w7_t3 = w6_0 * X7_01;
-    let w7_t4 = w6_1 * X7_00;
-    let w7_2 = w7_t3 - w7_t4;
-    let e7_0 = v7_0 - w7_0;
-    let e7_1 = v7_1 - w7_1;
-    let f7_1_t1 = 0.5 * v7_0;
-    let f7_1_t2 = 0.5 * v7_1;
-    let f7_1_t6 = w7_t4 - w7_t3;
-    let f7_4_t1 = w7_1 * f7_1_t2;
-    let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t3 = f7_1_t1 * f7_1_t6;
-    let f7_4_t4 = 2.0 * f7_4_t1;
-    let f7_4_t5 = -2.0 * f7_4_t1;
-    let f7_4_t6 = 2.0 * f7_4_t2;
-    let f7_4_2 = f7_4_t6 - f7_4_t4;
-    let n2861 = -2.0 * f7_4_t2;
-    let f7_9_5 = f7_4_t5 - f7_4_t6;
+    let n2691 = 0.2 * w7_t3;
+    let n2697 = 0.2 * w7_t1;
+    let n2706 = v6_t2 - v6_t1;
     let sincos_q8 = arcgen_controller::spatial::sin_cos(q8);
     let X8_01 = sincos_q8.0;
     let X8_00 = sincos_q8.1;
+    let v8_2 = qd8 + v7_2;
     let v8_0 = v7_0 * X8_00 + v7_1 * X8_01;
     let v8_t1 = v7_0 * X8_01;
     let v8_t2 = v7_1 * X8_00;
     let v8_1 = v8_t2 - v8_t1;
     let n3166 = 0.4318 * v8_t1 - 0.4318 * v8_t2;
-    let w8_2 = qdr8 + w7_2;
-    let w8_0 = w7_0 * X8_00 + w7_1 * X8_01;
-    let w8_t1 = w7_0 * X8_01;
+    let n3170 = w7_1 * X8_01;
     let w8_t2 = w7_1 * X8_00;
-    let w8_1 = w8_t2 - w8_t1;
-    let n3179 = 0.4318 * w8_2;
-    let n3188 = 0.4318 * w8_t1 - 0.4318 * w8_t2;
-    let n3195 = qdr8 * v7_1;
-    let n3196 = qdr8 * v7_0;
-    let f8_1_t7 = w8_t1 - w8_t2;
+    let n3187 = 0.4318 * w8_t2;
+    let f8_1_t2 = 0.5 * v8_1;
+    let f8_1_t3 = 0.5 * v8_2;
     let sincos_q9 = arcgen_controller::spatial::sin_cos(q9);
     let X9_01 = sincos_q9.0;
     let X9_00 = sincos_q9.1;
+    let v9_t1 = qd9 + v8_2;
     let v9_t2 = v8_0 * X9_00;
     let v9_t3 = v8_1 * X9_01;
     let v9_0 = v9_t2 + v9_t3;
+    let v9_1 = -v9_t1;
     let v9_t4 = v8_0 * X9_01;
     let v9_t5 = v8_1 * X9_00;
     let v9_2 = v9_t5 - v9_t4;
-    let n3611 = 0.15005 * v9_t5 - 0.15005 * v9_t4;
     let n3619 = 0.0203 * v9_t5 - 0.0203 * v9_t4;
     let n3625 = -0.15005 * v9_t2 - 0.15005 * v9_t3;
+    let n3626 = 0.0203 * v9_t1;
+    let sincos_q10 = arcgen_controller::spatial::sin_cos(q10);
+    let X10_01 = sincos_q10.0;
+    let X10_00 = sincos_q10.1;
+    let v10_1 = qd10 + v9_2;
+    let v10_t1 = v9_0 * X10_00;
+    let v10_t2 = v9_t1 * X10_01;
+    let v10_0 = v10_t1 - v10_t2;
+    let v10_t3 = v9_0 * X10_01;
+    let v10_t4 = v9_t1 * X10_00;
+    let v10_2 = v10_t3 + v10_t4;
+    let n4101 = -0.4318 * v10_t3;
+    let n4102 = 0.4318 * v10_t4;
+    let v11_t1 = qd11 + v10_2;
+    let n4614 = v10_t2 - v10_t1;
+    store(&a[466], qdr7);
+    store(&a[468], qdr9);
+    store(&a[576], w4_2);
+    store(&a[660], v5_2);
+    store(&a[664], w5_t1);
+    store(&a[667], w5_0);
+    store(&a[717], X6_01);
+    store(&a[718], X6_00);
+    store(&a[719], v6_1);
+    store(&a[720], v6_t1);
+    store(&a[721], v6_t2);
+    store(&a[722], v6_0);
+    store(&a[723], v6_2);
+    store(&a[724], n2201);
+    store(&a[727], w6_t1);
+    store(&a[728], w6_t2);
+    store(&a[729], w6_0);
+    store(&a[730], w6_t3);
+    store(&a[731], w6_t4);
+    store(&a[732], w6_2);
+    store(&a[751], e6_0);
+    store(&a[755], f6_1_t2);
+    store(&a[792], X7_01);
+    store(&a[793], X7_00);
+    store(&a[794], v7_1);
+    store(&a[795], v7_0);
+    store(&a[796], v7_t3);
+    store(&a[797], v7_t4);
+    store(&a[798], v7_2);
+    store(&a[800], n2675);
+    store(&a[802], w7_1);
+    store(&a[803], w7_t1);
+    store(&a[806], w7_t3);
+    store(&a[809], n2691);
+    store(&a[811], n2697);
+    store(&a[815], n2706);
+    store(&a[866], X8_01);
+    store(&a[867], X8_00);
+    store(&a[868], v8_2);
+    store(&a[869], v8_0);
+    store(&a[870], v8_1);
+    store(&a[873], n3166);
+    store(&a[876], n3170);
+    store(&a[879], w8_t2);
+    store(&a[885], n3187);
+    store(&a[904], f8_1_t2);
+    store(&a[905], f8_1_t3);
+    store(&a[938], X9_01);
+    store(&a[939], X9_00);
+    store(&a[940], v9_t1);
+    store(&a[941], v9_0);
+    store(&a[942], v9_1);
+    store(&a[943], v9_t4);
+    store(&a[944], v9_t5);
+    store(&a[945], v9_2);
+    store(&a[947], n3619);
+    store(&a[949], n3625);
+    store(&a[950], n3626);
+    store(&a[1040], X10_01);
+    store(&a[1041], X10_00);
+    store(&a[1042], v10_1);
+    store(&a[1043], v10_t1);
+    store(&a[1044], v10_t2);
+    store(&a[1045], v10_0);
+    store(&a[1046], v10_2);
+    store(&a[1047], n4101);
+    store(&a[1048], n4102);
+    store(&a[1136], v11_t1);
+    store(&a[1155], n4614);
+}
+/// Task 5 `qdr_8,10+v_6+w_7`: 12 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    let q8 = load(&a[7]);
+    let q10 = load(&a[9]);
+    let q_d8 = load(&a[31]);
+    let q_d10 = load(&a[33]);
+    let qd_d8 = load(&a[43]);
+    let qd_d10 = load(&a[45]);
+    let lambda8 = load(&a[67]);
+    let lambda10 = load(&a[69]);
+    let v5_3 = load(&a[661]);
+    let v5_4 = load(&a[662]);
+    let X6_01 = load(&a[717]);
+    let X6_00 = load(&a[718]);
+    let n2201 = load(&a[724]);
+    let w6_1 = load(&a[726]);
+    let X7_01 = load(&a[792]);
+    let w7_t1 = load(&a[803]);
+    let qdr8 = qd_d8 - lambda8 * (q8 - q_d8);
+    let qdr10 = qd_d10 - lambda10 * (q10 - q_d10);
+    let v6_3 = n2201 + v5_3 * X6_00 + v5_4 * X6_01;
+    let w7_t2 = w6_1 * X7_01;
+    let w7_0 = w7_t1 + w7_t2;
+    store(&a[467], qdr8);
+    store(&a[469], qdr10);
+    store(&a[725], v6_3);
+    store(&a[804], w7_t2);
+    store(&a[805], w7_0);
+}
+/// Task 6 `wd_5..7+w_6..10+…`: 77 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[17]);
+    let qd_d6 = load(&a[41]);
+    let qdd_d6 = load(&a[53]);
+    let lambda6 = load(&a[65]);
+    let qdr7 = load(&a[466]);
+    let qdr8 = load(&a[467]);
+    let qdr9 = load(&a[468]);
+    let w5_4 = load(&a[597]);
+    let X5_01 = load(&a[652]);
+    let X5_00 = load(&a[653]);
+    let v5_5 = load(&a[663]);
+    let w5_3 = load(&a[671]);
+    let wd5_t2 = load(&a[674]);
+    let wd5_t3 = load(&a[675]);
+    let X6_01 = load(&a[717]);
+    let X6_00 = load(&a[718]);
+    let v6_1 = load(&a[719]);
+    let v6_3 = load(&a[725]);
+    let w6_1 = load(&a[726]);
+    let w6_t3 = load(&a[730]);
+    let w6_t4 = load(&a[731]);
+    let wd6_t1 = load(&a[738]);
+    let wd6_t2 = load(&a[739]);
+    let X7_01 = load(&a[792]);
+    let X7_00 = load(&a[793]);
+    let n2675 = load(&a[800]);
+    let w7_t2 = load(&a[804]);
+    let w7_0 = load(&a[805]);
+    let w7_t3 = load(&a[806]);
+    let n2697 = load(&a[811]);
+    let n2706 = load(&a[815]);
+    let X8_01 = load(&a[866]);
+    let X8_00 = load(&a[867]);
+    let n3166 = load(&a[873]);
+    let n3170 = load(&a[876]);
+    let w8_t2 = load(&a[879]);
+    let f8_1_t2 = load(&a[904]);
+    let X9_01 = load(&a[938]);
+    let X9_00 = load(&a[939]);
+    let n3619 = load(&a[947]);
+    let X10_01 = load(&a[1040]);
+    let X10_00 = load(&a[1041]);
+    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let wd5_t8 = X5_01 * wd5_t2;
+    let wd5_t9 = X5_00 * wd5_t3;
+    let wd5_2 = wd5_t9 - wd5_t8;
+    let n1799 = 0.1 * wd5_t9 - 0.1 * wd5_t8;
+    let n2078 = wd5_t8 - wd5_t9;
+    let w6_3 = -0.1 * w6_t3 - 0.1 * w6_t4 + w5_3 * X6_00 + w5_4 * X6_01;
+    let wd6_1 = qddr6 + wd5_2;
+    let wd6_t5 = X6_00 * wd6_t1;
+    let wd6_t6 = X6_01 * wd6_t2;
+    let wd6_0 = wd6_t5 - wd6_t6;
+    let n2275 = 0.1 * wd6_t5 - 0.1 * wd6_t6;
+    let v7_5 = n2675 + v6_3 * X7_01 - v5_5 * X7_00;
+    let w7_t4 = w6_1 * X7_00;
+    let w7_2 = w7_t3 - w7_t4;
+    let w7_t5 = n2697 + 0.2 * w7_t2 + w6_3 * X7_01;
+    let n2712 = qdr7 * v5_5;
+    let wd7_t1 = wd6_0 + qdr7 * v6_1;
+    let wd7_t2 = wd6_1 + qdr7 * n2706;
+    let wd7_t5 = X7_00 * wd7_t1;
+    let wd7_t6 = X7_01 * wd7_t2;
+    let wd7_0 = wd7_t5 + wd7_t6;
+    let wd7_t7 = X7_01 * wd7_t1;
+    let wd7_t8 = X7_00 * wd7_t2;
+    let wd7_2 = wd7_t7 - wd7_t8;
+    let n2730 = 0.2 * wd7_t8 - 0.2 * wd7_t7;
+    let n2737 = 0.2 * wd7_t5 + 0.2 * wd7_t6;
+    let f7_1_t6 = w7_t4 - w7_t3;
+    let v8_5 = v7_5 + n3166;
+    let w8_2 = qdr8 + w7_2;
+    let w8_0 = w7_0 * X8_00 + n3170;
+    let w8_t1 = w7_0 * X8_01;
+    let w8_1 = w8_t2 - w8_t1;
+    let f8_1_t7 = w8_t1 - w8_t2;
+    let f8_1_t13 = w8_0 * f8_1_t2;
+    let v9_4 = n3619 - v8_5;
+    let w9_t1 = qdr9 + w8_2;
     let w9_t2 = w8_0 * X9_00;
+    let w9_t3 = w8_1 * X9_01;
+    let w9_0 = w9_t2 + w9_t3;
     let w9_t4 = w8_0 * X9_01;
     let w9_t5 = w8_1 * X9_00;
+    let w9_2 = w9_t5 - w9_t4;
     let n3645 = 0.15005 * w9_t5 - 0.15005 * w9_t4;
-    let n3655 = -0.15005 * w9_t2;
-    let v10_1 = qd10 + v9_2;
-    let f10_1_t2 = 0.5 * v10_1;
-    let sincos_q11 = arcgen_controller::spatial::sin_cos(q11);
-    let X11_01 = sincos_q11.0;
-    let X11_00 = sincos_q11.1;
-    let v11_t3 = v10_1 * X11_01;
-    let v11_t5 = v10_1 * X11_00;
-    let n4570 = 0.1 * v11_t5;
-    let n4580 = 0.1 * v11_t3;
-    let n5992 = kd8 * s8;
-    let n6007 = a7_4 * f7_4_2;
-    let n6032 = a7_9 * f7_9_5;
-    let n6101 = kd7 * s7;
-    store(&a[464], qdr7);
-    store(&a[465], qdr8);
-    store(&a[609], w5_2);
-    store(&a[659], v6_2);
-    store(&a[662], w6_1);
-    store(&a[665], w6_0);
-    store(&a[668], w6_2);
-    store(&a[725], n2675);
-    store(&a[727], w7_1);
-    store(&a[728], w7_t1);
-    store(&a[729], w7_t2);
-    store(&a[730], w7_0);
-    store(&a[731], w7_t3);
-    store(&a[732], w7_t4);
-    store(&a[733], w7_2);
-    store(&a[752], e7_0);
-    store(&a[753], e7_1);
-    store(&a[757], f7_1_t1);
-    store(&a[758], f7_1_t2);
-    store(&a[762], f7_1_t6);
-    store(&a[770], f7_4_t3);
-    store(&a[771], f7_4_t4);
-    store(&a[772], f7_4_t5);
-    store(&a[773], f7_4_t6);
-    store(&a[774], f7_4_2);
-    store(&a[778], n2861);
-    store(&a[791], f7_9_5);
-    store(&a[798], X8_01);
-    store(&a[799], X8_00);
-    store(&a[801], v8_0);
-    store(&a[802], v8_1);
-    store(&a[806], n3166);
-    store(&a[807], w8_2);
-    store(&a[808], w8_0);
-    store(&a[809], w8_1);
-    store(&a[811], n3179);
-    store(&a[813], n3188);
-    store(&a[815], n3195);
-    store(&a[816], n3196);
-    store(&a[837], f8_1_t7);
-    store(&a[850], X9_01);
-    store(&a[851], X9_00);
-    store(&a[853], v9_0);
-    store(&a[854], v9_2);
-    store(&a[855], n3611);
-    store(&a[857], n3619);
-    store(&a[859], n3625);
-    store(&a[863], w9_t2);
-    store(&a[866], w9_t4);
-    store(&a[867], w9_t5);
-    store(&a[869], n3645);
-    store(&a[873], n3655);
-    store(&a[936], v10_1);
-    store(&a[974], f10_1_t2);
-    store(&a[1025], X11_01);
-    store(&a[1026], X11_00);
-    store(&a[1028], v11_t3);
-    store(&a[1030], v11_t5);
-    store(&a[1032], n4570);
-    store(&a[1035], n4580);
-    store(&a[1285], n5992);
-    store(&a[1286], n6007);
-    store(&a[1290], n6032);
-    store(&a[1302], n6101);
+    let w9_t6 = 0.0203 * w9_t5 - 0.0203 * w9_t4;
+    let v10_t6 = v9_4 * X10_00;
+    let w10_t2 = w9_t1 * X10_01;
+    let w10_t4 = w9_t1 * X10_00;
+    store(&a[679], wd5_2);
+    store(&a[680], n1799);
+    store(&a[714], n2078);
+    store(&a[733], w6_3);
+    store(&a[737], wd6_1);
+    store(&a[741], wd6_t5);
+    store(&a[742], wd6_t6);
+    store(&a[743], wd6_0);
+    store(&a[748], n2275);
+    store(&a[801], v7_5);
+    store(&a[807], w7_t4);
+    store(&a[808], w7_2);
+    store(&a[812], w7_t5);
+    store(&a[816], n2712);
+    store(&a[820], wd7_0);
+    store(&a[821], wd7_t7);
+    store(&a[822], wd7_t8);
+    store(&a[823], wd7_2);
+    store(&a[824], n2730);
+    store(&a[826], n2737);
+    store(&a[835], f7_1_t6);
+    store(&a[874], v8_5);
+    store(&a[875], w8_2);
+    store(&a[877], w8_0);
+    store(&a[878], w8_t1);
+    store(&a[880], w8_1);
+    store(&a[906], f8_1_t7);
+    store(&a[910], f8_1_t13);
+    store(&a[948], v9_4);
+    store(&a[952], w9_t1);
+    store(&a[953], w9_t2);
+    store(&a[954], w9_t3);
+    store(&a[955], w9_0);
+    store(&a[956], w9_t4);
+    store(&a[957], w9_t5);
+    store(&a[958], w9_2);
+    store(&a[959], n3645);
+    store(&a[961], w9_t6);
+    store(&a[1051], v10_t6);
+    store(&a[1054], w10_t2);
+    store(&a[1056], w10_t4);
 }
-/// Task 6 `f_3^1..10+adot_3^1..10+F_3+…`: 227 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 7 `v_6..9+w_6,8+wd_6..8+f_6^1,4..5,7^1,4+…`: 77 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let qd7 = load(&a[18]);
+    let qd_d7 = load(&a[42]);
+    let qdd_d7 = load(&a[54]);
+    let lambda7 = load(&a[66]);
+    let qdr8 = load(&a[467]);
+    let w5_4 = load(&a[597]);
+    let v5_3 = load(&a[661]);
+    let v5_4 = load(&a[662]);
+    let v5_5 = load(&a[663]);
+    let w5_3 = load(&a[671]);
+    let X6_01 = load(&a[717]);
+    let X6_00 = load(&a[718]);
+    let v6_t1 = load(&a[720]);
+    let v6_t2 = load(&a[721]);
+    let v6_0 = load(&a[722]);
+    let v6_2 = load(&a[723]);
+    let v6_3 = load(&a[725]);
+    let w6_1 = load(&a[726]);
+    let w6_t1 = load(&a[727]);
+    let w6_t2 = load(&a[728]);
+    let w6_0 = load(&a[729]);
+    let w6_2 = load(&a[732]);
+    let wd6_t1 = load(&a[738]);
+    let wd6_t2 = load(&a[739]);
+    let f6_1_t2 = load(&a[755]);
+    let X7_01 = load(&a[792]);
+    let X7_00 = load(&a[793]);
+    let v7_1 = load(&a[794]);
+    let v7_0 = load(&a[795]);
+    let v7_t3 = load(&a[796]);
+    let v7_t4 = load(&a[797]);
+    let v7_2 = load(&a[798]);
+    let w7_0 = load(&a[805]);
+    let X8_01 = load(&a[866]);
+    let X8_00 = load(&a[867]);
+    let v8_2 = load(&a[868]);
+    let X9_01 = load(&a[938]);
+    let X9_00 = load(&a[939]);
+    let v9_t4 = load(&a[943]);
+    let v9_t5 = load(&a[944]);
+    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
+    let v6_5 = 0.1 * v6_t1 - 0.1 * v6_t2 + v5_3 * X6_01 - v5_4 * X6_00;
+    let w6_t5 = 0.1 * w6_t1 - 0.1 * w6_t2 + w5_3 * X6_01;
+    let w6_t6 = w5_4 * X6_00;
+    let w6_5 = w6_t5 - w6_t6;
+    let wd6_t7 = X6_01 * wd6_t1;
+    let wd6_t8 = X6_00 * wd6_t2;
+    let wd6_2 = wd6_t7 + wd6_t8;
+    let e6_5 = v6_5 - w6_5;
+    let f6_1_t1 = 0.5 * v6_0;
+    let f6_1_t3 = 0.5 * v6_2;
+    let f6_1_t5 = 0.5 * v6_5;
+    let f6_1_t6 = w6_t2 - w6_t1;
+    let f6_1_t7 = w6_t6 - w6_t5;
+    let f6_1_t8 = w6_2 * f6_1_t2;
+    let f6_1_t9 = w6_1 * f6_1_t3;
+    let f6_1_t10 = w6_2 * f6_1_t1;
+    let f6_1_t11 = f6_1_t3 * f6_1_t6;
+    let f6_1_t14 = f6_1_t2 * f6_1_t7;
+    let n2318 = w6_1 * f6_1_t5;
+    let n2320 = w6_5 * f6_1_t1;
+    let f6_1_t15 = f6_1_t5 * f6_1_t6;
+    let f6_1_t17 = w6_0 * f6_1_t3;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let v7_3 = 0.2 * v7_t4 - 0.2 * v7_t3 + v6_3 * X7_00 + v5_5 * X7_01;
+    let wd7_1 = qddr7 + wd6_2;
+    let f7_1_t1 = 0.5 * v7_0;
+    let f7_1_t3 = 0.5 * v7_2;
+    let f7_1_t11 = w7_0 * f7_1_t3;
+    let n2775 = w6_5 * f7_1_t3;
+    let f7_1_t19 = f6_1_t7 * f7_1_t1;
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    let v8_3 = v7_3 * X8_00 + v6_5 * X8_01;
+    let v8_4 = 0.4318 * v8_2 - v7_3 * X8_01 + v6_5 * X8_00;
+    let n3177 = w6_5 * X8_01;
+    let n3183 = w6_5 * X8_00;
+    let n3195 = qdr8 * v7_1;
+    let n3198 = qdr8 * v6_5;
+    let n3199 = qdr8 * v7_3;
+    let wd8_t2 = wd7_1 - qdr8 * v7_0;
+    let n3207 = X8_01 * wd8_t2;
+    let wd8_t6 = X8_00 * wd8_t2;
+    let n3224 = 0.4318 * wd8_t6;
+    let v9_3 = 0.15005 * v9_t5 - 0.15005 * v9_t4 + v8_3 * X9_00 + v8_4 * X9_01;
+    store(&a[734], w6_5);
+    store(&a[744], wd6_t7);
+    store(&a[745], wd6_t8);
+    store(&a[746], wd6_2);
+    store(&a[753], e6_5);
+    store(&a[754], f6_1_t1);
+    store(&a[756], f6_1_t5);
+    store(&a[757], f6_1_t6);
+    store(&a[758], f6_1_t7);
+    store(&a[759], f6_1_t8);
+    store(&a[760], f6_1_t9);
+    store(&a[761], f6_1_t10);
+    store(&a[762], f6_1_t11);
+    store(&a[763], f6_1_t14);
+    store(&a[765], n2318);
+    store(&a[766], n2320);
+    store(&a[767], f6_1_t15);
+    store(&a[768], f6_1_t17);
+    store(&a[769], f6_4_t2);
+    store(&a[774], f6_5_t2);
+    store(&a[799], v7_3);
+    store(&a[817], wd7_1);
+    store(&a[833], f7_1_t1);
+    store(&a[834], f7_1_t3);
+    store(&a[836], f7_1_t11);
+    store(&a[837], n2775);
+    store(&a[838], f7_1_t19);
+    store(&a[840], f7_4_t2);
+    store(&a[871], v8_3);
+    store(&a[872], v8_4);
+    store(&a[881], n3177);
+    store(&a[883], n3183);
+    store(&a[887], n3195);
+    store(&a[888], n3198);
+    store(&a[889], n3199);
+    store(&a[892], n3207);
+    store(&a[895], wd8_t6);
+    store(&a[899], n3224);
+    store(&a[946], v9_3);
+}
+/// Task 8 `wd_3..10+…`: 126 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    let q11 = load(&a[10]);
+    let qd2 = load(&a[13]);
+    let qd8 = load(&a[19]);
+    let qd9 = load(&a[20]);
+    let qd10 = load(&a[21]);
+    let qd11 = load(&a[22]);
+    let q_d11 = load(&a[34]);
+    let qd_d8 = load(&a[43]);
+    let qd_d9 = load(&a[44]);
+    let qd_d10 = load(&a[45]);
+    let qd_d11 = load(&a[46]);
+    let qdd_d8 = load(&a[55]);
+    let qdd_d9 = load(&a[56]);
+    let qdd_d10 = load(&a[57]);
+    let lambda8 = load(&a[67]);
+    let lambda9 = load(&a[68]);
+    let lambda10 = load(&a[69]);
+    let lambda11 = load(&a[70]);
+    let kd11 = load(&a[82]);
+    let qdr3 = load(&a[462]);
+    let qdr4 = load(&a[463]);
+    let qdr5 = load(&a[464]);
+    let qdr7 = load(&a[466]);
+    let qdr9 = load(&a[468]);
+    let qdr10 = load(&a[469]);
+    let wd2_3 = load(&a[483]);
+    let wd2_4 = load(&a[484]);
+    let f2_7_t3 = load(&a[490]);
+    let X3_01 = load(&a[491]);
+    let X3_00 = load(&a[492]);
+    let v3_3 = load(&a[500]);
+    let v3_4 = load(&a[501]);
+    let v3_5 = load(&a[502]);
+    let wd3_t1 = load(&a[513]);
+    let wd3_t5 = load(&a[514]);
+    let wd3_t6 = load(&a[515]);
+    let wd3_t7 = load(&a[517]);
+    let wd3_t8 = load(&a[518]);
+    let X4_01 = load(&a[558]);
+    let X4_00 = load(&a[559]);
+    let v4_3 = load(&a[567]);
+    let wd4_t5 = load(&a[582]);
+    let wd4_t6 = load(&a[583]);
+    let wd4_t7 = load(&a[585]);
+    let wd4_t8 = load(&a[586]);
+    let X5_01 = load(&a[652]);
+    let X5_00 = load(&a[653]);
+    let w5_5 = load(&a[672]);
+    let wd5_t6 = load(&a[676]);
+    let wd5_t7 = load(&a[677]);
+    let n1799 = load(&a[680]);
+    let X6_01 = load(&a[717]);
+    let X6_00 = load(&a[718]);
+    let v6_3 = load(&a[725]);
+    let n2248 = load(&a[735]);
+    let n2249 = load(&a[736]);
+    let wd6_t7 = load(&a[744]);
+    let wd6_t8 = load(&a[745]);
+    let n2275 = load(&a[748]);
+    let X7_01 = load(&a[792]);
+    let X7_00 = load(&a[793]);
+    let w7_t5 = load(&a[812]);
+    let n2712 = load(&a[816]);
+    let wd7_0 = load(&a[820]);
+    let wd7_2 = load(&a[823]);
+    let n2730 = load(&a[824]);
+    let X8_01 = load(&a[866]);
+    let X8_00 = load(&a[867]);
+    let v8_0 = load(&a[869]);
+    let v8_1 = load(&a[870]);
+    let w8_t1 = load(&a[878]);
+    let n3187 = load(&a[885]);
+    let n3195 = load(&a[887]);
+    let n3198 = load(&a[888]);
+    let n3207 = load(&a[892]);
+    let wd8_t6 = load(&a[895]);
+    let X9_01 = load(&a[938]);
+    let X9_00 = load(&a[939]);
+    let v9_t1 = load(&a[940]);
+    let v9_0 = load(&a[941]);
+    let v9_3 = load(&a[946]);
+    let w9_t6 = load(&a[961]);
+    let X10_01 = load(&a[1040]);
+    let X10_00 = load(&a[1041]);
+    let v10_t1 = load(&a[1043]);
+    let v10_t2 = load(&a[1044]);
+    let v10_t6 = load(&a[1051]);
+    let qddr8 = qdd_d8 - lambda8 * (qd8 - qd_d8);
+    let qddr9 = qdd_d9 - lambda9 * (qd9 - qd_d9);
+    let qddr10 = qdd_d10 - lambda10 * (qd10 - qd_d10);
+    let qdr11 = qd_d11 - lambda11 * (q11 - q_d11);
+    let s11 = qd11 - qdr11;
+    let wd3_t4 = wd2_3 + 0.4318 * (qd2 * qdr3);
+    let wd3_3 = 0.15005 * wd3_t8 - 0.15005 * wd3_t7 + X3_00 * wd3_t4 + wd2_4 * X3_01;
+    let wd3_4 = f2_7_t3 + (0.0203 * wd3_t8 - 0.0203 * wd3_t7);
+    let wd3_5 = -0.15005 * wd3_t5 - 0.15005 * wd3_t6 + 0.0203 * wd3_t1 - X3_01 * wd3_t4
+        + wd2_4 * X3_00;
+    let wd4_t3 = wd3_3 + qdr4 * v3_4;
+    let wd4_t4 = wd3_4 - qdr4 * v3_3;
+    let wd4_3 = -0.4318 * wd4_t7 - 0.4318 * wd4_t8 + X4_00 * wd4_t3 + X4_01 * wd4_t4;
+    let wd4_t9 = 0.4318 * wd4_t5 - 0.4318 * wd4_t6 + X4_01 * wd4_t3;
+    let wd4_t10 = X4_00 * wd4_t4;
+    let wd4_5 = wd4_t9 - wd4_t10;
+    let wd5_4 = wd4_t10 - wd4_t9;
+    let wd5_t4 = wd4_3 + qdr5 * v3_5;
+    let wd5_t5 = wd3_5 - qdr5 * v4_3;
+    let wd5_3 = n1799 + X5_00 * wd5_t4 + X5_01 * wd5_t5;
+    let wd5_5 = -0.1 * wd5_t6 - 0.1 * wd5_t7 - X5_01 * wd5_t4 + X5_00 * wd5_t5;
+    let wd6_t3 = wd5_3 + n2248;
+    let wd6_t4 = wd5_4 - n2249;
+    let wd6_3 = -0.1 * wd6_t7 - 0.1 * wd6_t8 + X6_00 * wd6_t3 + X6_01 * wd6_t4;
+    let wd6_t9 = n2275 + X6_01 * wd6_t3;
+    let w7_t6 = w5_5 * X7_00;
+    let w7_5 = w7_t5 - w7_t6;
+    let wd7_t3 = wd6_3 + n2712;
+    let wd7_t4 = wd5_5 - qdr7 * v6_3;
+    let wd7_3 = n2730 + X7_00 * wd7_t3 + X7_01 * wd7_t4;
+    let w8_5 = w7_5 + (0.4318 * w8_t1 - n3187);
+    let wd8_2 = qddr8 + wd7_2;
+    let wd8_t1 = wd7_0 + n3195;
+    let wd8_t3 = wd7_3 + n3198;
+    let wd8_0 = X8_00 * wd8_t1 + n3207;
+    let wd8_t5 = X8_01 * wd8_t1;
+    let wd8_1 = wd8_t6 - wd8_t5;
+    let w9_4 = w9_t6 - w8_5;
+    let wd9_t1 = qddr9 + wd8_2;
+    let wd9_t2 = wd8_0 + qdr9 * v8_1;
+    let wd9_t3 = wd8_1 - qdr9 * v8_0;
+    let wd9_t6 = X9_00 * wd9_t2;
+    let wd9_t7 = X9_01 * wd9_t3;
+    let wd9_0 = wd9_t6 + wd9_t7;
+    let wd9_t8 = X9_01 * wd9_t2;
+    let wd9_t9 = X9_00 * wd9_t3;
+    let wd9_2 = wd9_t9 - wd9_t8;
+    let v10_t5 = 0.4318 * v10_t1 - 0.4318 * v10_t2 + v9_3 * X10_01;
+    let wd10_1 = qddr10 + wd9_2;
+    let wd10_t1 = wd9_0 - qdr10 * v9_t1;
+    let wd10_t2 = wd9_t1 + qdr10 * v9_0;
+    let wd10_t7 = X10_01 * wd10_t1;
+    let wd10_t8 = X10_00 * wd10_t2;
+    let v11_4 = v10_t6 - v10_t5;
+    let n5661 = kd11 * s11;
+    store(&a[470], qdr11);
+    store(&a[520], wd3_3);
+    store(&a[521], wd3_4);
+    store(&a[522], wd3_5);
+    store(&a[588], wd4_3);
+    store(&a[589], wd4_5);
+    store(&a[632], wd5_4);
+    store(&a[681], wd5_3);
+    store(&a[682], wd5_5);
+    store(&a[740], wd6_t4);
+    store(&a[747], wd6_3);
+    store(&a[749], wd6_t9);
+    store(&a[813], w7_t6);
+    store(&a[814], w7_5);
+    store(&a[818], wd7_t3);
+    store(&a[819], wd7_t4);
+    store(&a[825], wd7_3);
+    store(&a[886], w8_5);
+    store(&a[890], wd8_2);
+    store(&a[891], wd8_t3);
+    store(&a[893], wd8_0);
+    store(&a[894], wd8_t5);
+    store(&a[896], wd8_1);
+    store(&a[962], w9_4);
+    store(&a[964], wd9_t1);
+    store(&a[967], wd9_t6);
+    store(&a[968], wd9_t7);
+    store(&a[969], wd9_0);
+    store(&a[970], wd9_t8);
+    store(&a[971], wd9_t9);
+    store(&a[972], wd9_2);
+    store(&a[1050], v10_t5);
+    store(&a[1064], wd10_1);
+    store(&a[1065], wd10_t1);
+    store(&a[1066], wd10_t2);
+    store(&a[1070], wd10_t7);
+    store(&a[1071], wd10_t8);
+    store(&a[1144], v11_4);
+    store(&a[1325], n5661);
+}
+/// Task 9 `f_3^1..5,7..10,4^1..10,5^1..7,9..10,6^1+…`: 182 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_2 = load(&a[235]);
+    let a4_3 = load(&a[236]);
+    let v3_t1 = load(&a[493]);
+    let v3_0 = load(&a[496]);
+    let v3_2 = load(&a[499]);
+    let v3_3 = load(&a[500]);
+    let v3_4 = load(&a[501]);
+    let v3_5 = load(&a[502]);
+    let w3_t1 = load(&a[503]);
+    let w3_0 = load(&a[506]);
+    let w3_t4 = load(&a[507]);
+    let w3_t5 = load(&a[508]);
+    let w3_2 = load(&a[509]);
+    let w3_3 = load(&a[510]);
+    let w3_4 = load(&a[511]);
+    let wd3_0 = load(&a[516]);
+    let v4_1 = load(&a[560]);
+    let v4_0 = load(&a[563]);
+    let v4_2 = load(&a[566]);
+    let v4_3 = load(&a[567]);
+    let v4_t5 = load(&a[568]);
+    let v4_t6 = load(&a[569]);
+    let w4_1 = load(&a[570]);
+    let w4_t1 = load(&a[571]);
+    let w4_t2 = load(&a[572]);
+    let w4_0 = load(&a[573]);
+    let w4_2 = load(&a[576]);
+    let w4_3 = load(&a[577]);
+    let w4_t5 = load(&a[578]);
+    let w4_t6 = load(&a[579]);
+    let wd4_1 = load(&a[581]);
+    let w5_4 = load(&a[597]);
+    let v5_t1 = load(&a[654]);
+    let v5_0 = load(&a[657]);
+    let v5_2 = load(&a[660]);
+    let v5_3 = load(&a[661]);
+    let v5_4 = load(&a[662]);
+    let v5_5 = load(&a[663]);
+    let w5_t1 = load(&a[664]);
+    let w5_0 = load(&a[667]);
+    let w5_t4 = load(&a[668]);
+    let w5_t5 = load(&a[669]);
+    let w5_2 = load(&a[670]);
+    let w5_3 = load(&a[671]);
+    let w6_2 = load(&a[732]);
+    let v3_1 = -v3_t1;
+    let e3_0 = v3_0 - w3_0;
+    let e3_1 = w3_t1 - v3_t1;
+    let e3_2 = v3_2 - w3_2;
+    let e3_3 = v3_3 - w3_3;
+    let e3_4 = v3_4 - w3_4;
+    let f3_1_t1 = 0.5 * v3_0;
+    let f3_1_t2 = 0.5 * v3_1;
+    let f3_1_t3 = 0.5 * v3_2;
+    let f3_1_t4 = 0.5 * v3_3;
+    let f3_1_t5 = 0.5 * v3_4;
+    let f3_1_t6 = 0.5 * v3_5;
+    let f3_1_t7 = w3_t4 - w3_t5;
+    let f3_1_t8 = f3_1_t2 * f3_1_t7;
+    let f3_1_t9 = w3_t1 * f3_1_t3;
+    let f3_1_t10 = w3_2 * f3_1_t1;
+    let f3_1_t11 = w3_0 * f3_1_t3;
+    let n921 = f3_1_t10 - f3_1_t11;
+    let f3_1_t12 = w3_t1 * f3_1_t1;
+    let f3_1_t13 = w3_0 * f3_1_t2;
+    let f3_1_t14 = f3_1_t5 * f3_1_t7;
+    let f3_1_t15 = w3_2 * f3_1_t4;
+    let f3_1_t16 = w3_t1 * f3_1_t4;
+    let n949 = w3_0 * f3_1_t5;
+    let f3_1_1 = f3_1_t10 + f3_1_t11;
+    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
+    let f3_2_0 = f3_1_t8 + f3_1_t9;
+    let f3_3_t1 = w3_2 * f3_1_t2;
+    let f3_3_0 = f3_3_t1 - f3_1_t9;
+    let f3_4_t1 = w3_t1 * f3_1_t2;
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_t6 = 2.0 * f3_1_t11;
+    let f3_4_t7 = 2.0 * f3_1_t9;
+    let n998 = f3_3_t1 + (f3_1_t8 - f3_4_t7);
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
+    let f3_8_1 = w3_2 * f3_1_t6 + f3_1_t6 * f3_1_t7;
+    let f3_7_t2 = 2.0 * (w3_0 * f3_1_t6);
+    let n1090 = 2.0 * f3_1_t15 - f3_7_t2;
+    let f3_8_t1 = 2.0 * f3_1_t14;
+    let f3_8_t2 = 2.0 * (w3_t1 * f3_1_t6);
+    let n1140 = f3_8_t2 - f3_8_t1;
+    let f3_8_5 = wd3_0 - f3_4_t7;
+    let n1186 = f3_1_t4 * f3_1_t7 + (f3_7_t2 - f3_1_t15);
+    let n1188 = f3_1_t14 - f3_8_t2 - w3_2 * f3_1_t5;
+    let n1190 = f3_3_t1 - f3_1_t8;
+    let n1235 = f3_8_t1 - f3_8_t2;
+    let v4_5 = v4_t5 - v4_t6;
+    let w4_5 = w4_t5 - w4_t6;
+    let e4_0 = v4_0 - w4_0;
+    let e4_1 = v4_1 - w4_1;
+    let e4_3 = v4_3 - w4_3;
+    let e4_5 = v4_5 - w4_5;
+    let f4_1_t1 = 0.5 * v4_0;
+    let f4_1_t2 = 0.5 * v4_1;
+    let f4_1_t3 = 0.5 * v4_2;
+    let f4_1_t4 = 0.5 * v4_3;
+    let f4_1_t5 = 0.5 * v4_5;
+    let f4_1_t6 = w4_t2 - w4_t1;
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    let n1367 = f4_1_t8 - f4_1_t7;
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    let f4_1_t10 = f4_1_t3 * f4_1_t6;
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    let f4_1_t13 = f4_1_t2 * w5_4;
+    let n1381 = w4_1 * f4_1_t5;
+    let n1383 = w4_5 * f4_1_t1;
+    let n1387 = w4_2 * f4_1_t4;
+    let f4_1_t14 = f4_1_t5 * f4_1_t6;
+    let n1395 = w4_1 * f4_1_t4;
+    let f4_1_t15 = f3_1_t6 * w4_0;
+    let f4_1_t16 = w4_0 * f4_1_t3;
+    let f4_1_1 = f4_1_t9 + f4_1_t16;
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
+    let adot4_2_t1 = e4_0 * f4_3_0;
+    let f4_3_1 = f4_1_t10 - f4_1_t9;
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t3 = 2.0 * f4_4_t1;
+    let f4_4_t4 = -2.0 * f4_4_t1;
+    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
+    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
+    let f4_5_t1 = f4_1_t1 * f4_1_t6;
+    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
+    let n1461 = f4_5_t2 - f4_4_t2;
+    let f4_6_0 = f4_4_t3 - f4_5_t2;
+    let f4_6_t3 = 2.0 * f4_1_t9;
+    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
+    let f4_7_t1 = f4_1_t1 * w5_4;
+    let n1517 = w4_0 * f4_1_t5;
+    let f4_7_3 = f4_4_t4 - f4_5_t2;
+    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
+    let n1547 = e4_3 * f4_7_3;
+    let n1551 = e4_5 * f4_7_5;
+    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t6;
+    let n1584 = f4_4_t2 + f4_5_t2;
+    let f4_8_t2 = 2.0 * (f3_1_t6 * w4_2);
+    let n1594 = f4_8_t2 - f4_1_t13;
+    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
+    let n1650 = f4_1_t13 - f4_8_t2;
+    let f4_9_3 = wd4_1 + f4_6_t3;
+    let f4_10_0 = f3_1_t6 * w4_5 + f3_1_t6 * w5_4;
+    let v5_1 = -v5_t1;
+    let e5_0 = v5_0 - w5_0;
+    let e5_1 = w5_t1 - v5_t1;
+    let e5_2 = v5_2 - w5_2;
+    let e5_3 = v5_3 - w5_3;
+    let e5_4 = v5_4 - w5_4;
+    let f5_1_t1 = 0.5 * v5_0;
+    let f5_1_t2 = 0.5 * v5_1;
+    let f5_1_t3 = 0.5 * v5_2;
+    let f5_1_t4 = 0.5 * v5_3;
+    let f5_1_t5 = 0.5 * v5_4;
+    let f5_1_t6 = 0.5 * v5_5;
+    let f5_1_t7 = w5_t4 - w5_t5;
+    let f5_1_t8 = f5_1_t2 * f5_1_t7;
+    let f5_1_t9 = w5_t1 * f5_1_t3;
+    let f5_1_t10 = w5_2 * f5_1_t1;
+    let f5_1_t11 = w5_0 * f5_1_t3;
+    let f5_1_t12 = w5_t1 * f5_1_t1;
+    let f5_1_t13 = w5_0 * f5_1_t2;
+    let f5_1_t14 = w5_4 * f5_1_t3;
+    let n1852 = w5_t1 * f5_1_t6;
+    let f5_1_t16 = w5_2 * f5_1_t4;
+    let f5_2_2 = f5_1_t13 - f5_1_t12;
+    let f5_3_t1 = w5_2 * f5_1_t2;
+    let f5_3_0 = f5_3_t1 - f5_1_t9;
+    let f5_4_t1 = w5_t1 * f5_1_t2;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_t4 = 2.0 * f5_4_t1;
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_6_t2 = 2.0 * f5_1_t12;
+    let n2013 = w5_4 * f5_1_t1
+        + (w4_5 * f5_1_t1 + 2.0 * (w5_t1 * f5_1_t4) + 2.0 * (w5_0 * f5_1_t5));
+    let f5_7_t1 = 2.0 * (w5_0 * f5_1_t6);
+    let n2017 = 2.0 * f5_1_t16 - f5_7_t1;
+    let n2120 = f5_1_t4 * f5_1_t7 + (f5_7_t1 - f5_1_t16);
+    let f5_10_2 = w5_4 * f5_1_t4 + w4_5 * f5_1_t4;
+    let n2315 = f5_1_t6 * w6_2;
+    let n6325 = a4_2 * f4_3_0;
+    let n6332 = a4_3 * f4_3_0;
+    store(&a[523], e3_0);
+    store(&a[524], e3_1);
+    store(&a[525], e3_2);
+    store(&a[526], e3_3);
+    store(&a[527], e3_4);
+    store(&a[529], f3_1_t1);
+    store(&a[530], f3_1_t3);
+    store(&a[531], f3_1_t6);
+    store(&a[532], f3_1_t7);
+    store(&a[533], f3_1_t10);
+    store(&a[534], n921);
+    store(&a[535], f3_1_t12);
+    store(&a[536], f3_1_t13);
+    store(&a[537], f3_1_t16);
+    store(&a[538], n949);
+    store(&a[539], f3_1_1);
+    store(&a[540], f3_1_0);
+    store(&a[541], f3_2_0);
+    store(&a[542], f3_3_0);
+    store(&a[543], f3_4_t1);
+    store(&a[544], f3_4_t2);
+    store(&a[545], f3_4_t6);
+    store(&a[546], n998);
+    store(&a[547], f3_5_t1);
+    store(&a[548], f3_5_2);
+    store(&a[549], f3_8_1);
+    store(&a[550], n1090);
+    store(&a[551], n1140);
+    store(&a[552], f3_8_5);
+    store(&a[554], n1186);
+    store(&a[555], n1188);
+    store(&a[556], n1190);
+    store(&a[557], n1235);
+    store(&a[580], w4_5);
+    store(&a[590], e4_0);
+    store(&a[591], e4_1);
+    store(&a[593], e4_3);
+    store(&a[594], e4_5);
+    store(&a[595], f4_1_t2);
+    store(&a[596], f4_1_t6);
+    store(&a[598], f4_1_t7);
+    store(&a[599], f4_1_t8);
+    store(&a[600], n1367);
+    store(&a[601], f4_1_t11);
+    store(&a[602], f4_1_t12);
+    store(&a[604], n1381);
+    store(&a[605], n1383);
+    store(&a[606], n1387);
+    store(&a[607], f4_1_t14);
+    store(&a[608], n1395);
+    store(&a[609], f4_1_t15);
+    store(&a[610], f4_1_1);
+    store(&a[613], f4_2_1);
+    store(&a[614], adot4_2_t1);
+    store(&a[615], f4_3_1);
+    store(&a[616], f4_4_2);
+    store(&a[617], f4_4_0);
+    store(&a[620], f4_5_t1);
+    store(&a[621], n1461);
+    store(&a[625], f4_6_0);
+    store(&a[628], f4_6_2);
+    store(&a[629], f4_7_t1);
+    store(&a[630], n1517);
+    store(&a[631], f4_7_3);
+    store(&a[635], f4_7_5);
+    store(&a[636], n1547);
+    store(&a[637], n1551);
+    store(&a[638], f4_9_2);
+    store(&a[639], n1584);
+    store(&a[641], n1594);
+    store(&a[644], f4_9_5);
+    store(&a[645], n1650);
+    store(&a[648], f4_9_3);
+    store(&a[650], f4_10_0);
+    store(&a[683], e5_0);
+    store(&a[684], e5_1);
+    store(&a[685], e5_2);
+    store(&a[686], e5_3);
+    store(&a[687], e5_4);
+    store(&a[689], f5_1_t1);
+    store(&a[690], f5_1_t3);
+    store(&a[691], f5_1_t5);
+    store(&a[692], f5_1_t6);
+    store(&a[693], f5_1_t7);
+    store(&a[694], f5_1_t8);
+    store(&a[695], f5_1_t9);
+    store(&a[696], f5_1_t10);
+    store(&a[697], f5_1_t11);
+    store(&a[698], f5_1_t12);
+    store(&a[699], f5_1_t13);
+    store(&a[700], f5_1_t14);
+    store(&a[701], n1852);
+    store(&a[702], f5_2_2);
+    store(&a[703], f5_3_t1);
+    store(&a[704], f5_3_0);
+    store(&a[705], f5_4_t1);
+    store(&a[706], f5_4_t2);
+    store(&a[707], f5_4_t4);
+    store(&a[709], f5_5_t1);
+    store(&a[711], f5_6_t2);
+    store(&a[712], n2013);
+    store(&a[713], n2017);
+    store(&a[715], n2120);
+    store(&a[716], f5_10_2);
+    store(&a[764], n2315);
+    store(&a[1422], n6325);
+    store(&a[1423], n6332);
+}
+/// Task 10 `adot_3^8,4^4..5,7..9+f_4^1,4..10,5^4..5+F_3..4+…`: 80 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_5 = load(&a[118]);
+    let p4_7 = load(&a[120]);
+    let a3_8 = load(&a[231]);
+    let a4_4 = load(&a[237]);
+    let a4_7 = load(&a[240]);
+    let a4_8 = load(&a[241]);
+    let a4_9 = load(&a[242]);
+    let a4_10 = load(&a[243]);
+    let v3_5 = load(&a[502]);
+    let w3_5 = load(&a[512]);
+    let wd3_5 = load(&a[522]);
+    let f3_1_t6 = load(&a[531]);
+    let f3_8_5 = load(&a[552]);
+    let v4_2 = load(&a[566]);
+    let w4_2 = load(&a[576]);
+    let w4_5 = load(&a[580]);
+    let wd4_t5 = load(&a[582]);
+    let wd4_t6 = load(&a[583]);
+    let wd4_0 = load(&a[584]);
+    let wd4_2 = load(&a[587]);
+    let e4_0 = load(&a[590]);
+    let e4_1 = load(&a[591]);
+    let f4_1_t2 = load(&a[595]);
+    let f4_1_t6 = load(&a[596]);
+    let f4_1_t7 = load(&a[598]);
+    let f4_1_t8 = load(&a[599]);
+    let n1367 = load(&a[600]);
+    let f4_1_t11 = load(&a[601]);
+    let f4_1_t12 = load(&a[602]);
+    let n1381 = load(&a[604]);
+    let n1383 = load(&a[605]);
+    let n1387 = load(&a[606]);
+    let f4_1_t14 = load(&a[607]);
+    let n1395 = load(&a[608]);
+    let f4_1_t15 = load(&a[609]);
+    let f4_4_0 = load(&a[617]);
+    let f4_5_t1 = load(&a[620]);
+    let n1461 = load(&a[621]);
+    let f4_7_t1 = load(&a[629]);
+    let n1517 = load(&a[630]);
+    let wd5_4 = load(&a[632]);
+    let n1547 = load(&a[636]);
+    let n1551 = load(&a[637]);
+    let n1584 = load(&a[639]);
+    let n1594 = load(&a[641]);
+    let n1650 = load(&a[645]);
+    let f5_4_t2 = load(&a[706]);
+    let e3_5 = v3_5 - w3_5;
+    let n1158 = e3_5 * f3_8_5;
+    let e4_2 = v4_2 - w4_2;
+    let n1374 = f4_1_t12 - f4_1_t11;
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    let f4_1_0 = wd4_0 + n1367;
+    let f4_4_1 = wd4_0 + 2.0 * f4_1_t8;
+    let n1450 = e4_0 * f4_4_0 + e4_1 * f4_4_1;
+    let f4_5_1 = f4_5_t1 + n1461;
+    let f4_5_t3 = 2.0 * f4_1_t7;
+    let f4_5_0 = wd4_2 + 2.0 * f4_1_t12;
+    let f4_5_2 = wd4_0 - f4_5_t3;
+    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
+    let f4_6_t1 = f4_1_t2 * f4_1_t6;
+    let f4_6_t2 = 2.0 * f4_1_t11;
+    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
+    let f4_7_t2 = 2.0 * n1395;
+    let f4_7_t3 = 2.0 * n1387;
+    let f4_7_t4 = n1383 + f4_7_t3;
+    let f4_7_1 = f3_1_t6 * f4_1_t6 + (f4_7_t2 - f4_1_t15) + wd5_4;
+    let f4_7_2 = wd3_5 + (f4_7_t1 + (f4_1_t14 + f4_7_t4) - n1517);
+    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
+    let adot4_7 = -(p4_7
+        * (e4_1 * f4_7_1 + e4_2 * f4_7_2 + n1547 + e3_5 * f4_7_4 + n1551));
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_8_4 = f4_5_t1 - n1584;
+    let n1591 = 2.0 * f4_1_t15 - f4_7_t2;
+    let f4_8_t3 = 2.0 * n1381;
+    let n1597 = n1594 - f4_8_t3 - f4_8_t1;
+    let n1611 = e3_5 * f4_8_4;
+    let f4_9_t1 = 2.0 * f4_1_t14;
+    let n1652 = f4_8_t1 + (f4_8_t3 + n1650);
+    let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
+    let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
+    let n1667 = e3_5 * f4_9_4;
+    let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
+    let f5_4_t5 = 2.0 * f5_4_t2;
+    let n1932 = -2.0 * f5_4_t2;
+    let n6338 = a4_4 * f4_4_0;
+    let n6395 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
+    let n6477 = a3_8 * f3_8_5;
+    store(&a[528], e3_5);
+    store(&a[553], n1158);
+    store(&a[592], e4_2);
+    store(&a[603], n1374);
+    store(&a[611], f4_2_2);
+    store(&a[612], f4_1_0);
+    store(&a[618], f4_4_1);
+    store(&a[619], n1450);
+    store(&a[622], f4_5_1);
+    store(&a[623], f4_5_0);
+    store(&a[624], f4_5_2);
+    store(&a[626], f4_6_t2);
+    store(&a[627], f4_6_1);
+    store(&a[633], f4_7_1);
+    store(&a[634], f4_7_2);
+    store(&a[640], n1591);
+    store(&a[642], n1597);
+    store(&a[643], n1611);
+    store(&a[646], n1652);
+    store(&a[647], f4_9_t2);
+    store(&a[649], n1667);
+    store(&a[651], f4_10_4);
+    store(&a[708], f5_4_t5);
+    store(&a[710], n1932);
+    store(&a[1424], n6338);
+    store(&a[1429], n6395);
+    store(&a[1435], n6477);
+    store(&a[370], adot4_5);
+    store(&a[372], adot4_7);
+}
+/// Task 11 `f_3^1..10+adot_3^1..10+F_3`: 202 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[104]);
     let p3_2 = load(&a[105]);
     let p3_3 = load(&a[106]);
     let p3_4 = load(&a[107]);
     let p3_5 = load(&a[108]);
     let p3_6 = load(&a[109]);
+    let p3_7 = load(&a[110]);
+    let p3_8 = load(&a[111]);
     let p3_9 = load(&a[112]);
+    let p3_10 = load(&a[113]);
     let a3_1 = load(&a[224]);
     let a3_2 = load(&a[225]);
     let a3_3 = load(&a[226]);
@@ -849,74 +1608,65 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let a3_8 = load(&a[231]);
     let a3_9 = load(&a[232]);
     let a3_10 = load(&a[233]);
-    let v3_t1 = load(&a[490]);
-    let v3_0 = load(&a[491]);
-    let v3_2 = load(&a[494]);
-    let v3_3 = load(&a[495]);
-    let v3_4 = load(&a[496]);
-    let w3_t1 = load(&a[498]);
-    let w3_0 = load(&a[501]);
-    let w3_2 = load(&a[504]);
-    let w3_3 = load(&a[505]);
-    let wd3_t1 = load(&a[508]);
-    let wd3_0 = load(&a[509]);
-    let wd3_2 = load(&a[510]);
-    let wd3_3 = load(&a[511]);
-    let wd3_4 = load(&a[512]);
-    let wd3_5 = load(&a[513]);
-    let e3_1 = load(&a[514]);
-    let e3_2 = load(&a[515]);
-    let e3_4 = load(&a[517]);
-    let e3_5 = load(&a[518]);
-    let f3_1_t6 = load(&a[519]);
-    let f3_1_t7 = load(&a[520]);
-    let f3_8_t2 = load(&a[527]);
-    let n1144 = load(&a[528]);
-    let v3_1 = -v3_t1;
-    let e3_0 = v3_0 - w3_0;
-    let e3_3 = v3_3 - w3_3;
-    let f3_1_t1 = 0.5 * v3_0;
-    let f3_1_t2 = 0.5 * v3_1;
-    let f3_1_t3 = 0.5 * v3_2;
-    let f3_1_t4 = 0.5 * v3_3;
-    let f3_1_t5 = 0.5 * v3_4;
-    let f3_1_t8 = f3_1_t2 * f3_1_t7;
-    let f3_1_t9 = w3_t1 * f3_1_t3;
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    let f3_1_t11 = w3_0 * f3_1_t3;
-    let f3_1_t12 = w3_t1 * f3_1_t1;
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t14 = f3_1_t5 * f3_1_t7;
-    let f3_1_t15 = w3_2 * f3_1_t4;
-    let f3_1_t16 = w3_t1 * f3_1_t4;
-    let f3_1_1 = f3_1_t10 + f3_1_t11;
+    let wd3_t1 = load(&a[513]);
+    let wd3_0 = load(&a[516]);
+    let wd3_t7 = load(&a[517]);
+    let wd3_t8 = load(&a[518]);
+    let wd3_2 = load(&a[519]);
+    let wd3_3 = load(&a[520]);
+    let wd3_4 = load(&a[521]);
+    let wd3_5 = load(&a[522]);
+    let e3_0 = load(&a[523]);
+    let e3_1 = load(&a[524]);
+    let e3_2 = load(&a[525]);
+    let e3_3 = load(&a[526]);
+    let e3_4 = load(&a[527]);
+    let e3_5 = load(&a[528]);
+    let f3_1_t1 = load(&a[529]);
+    let f3_1_t3 = load(&a[530]);
+    let f3_1_t7 = load(&a[532]);
+    let f3_1_t10 = load(&a[533]);
+    let n921 = load(&a[534]);
+    let f3_1_t12 = load(&a[535]);
+    let f3_1_t13 = load(&a[536]);
+    let f3_1_t16 = load(&a[537]);
+    let n949 = load(&a[538]);
+    let f3_1_1 = load(&a[539]);
+    let f3_1_0 = load(&a[540]);
+    let f3_2_0 = load(&a[541]);
+    let f3_3_0 = load(&a[542]);
+    let f3_4_t1 = load(&a[543]);
+    let f3_4_t2 = load(&a[544]);
+    let f3_4_t6 = load(&a[545]);
+    let n998 = load(&a[546]);
+    let f3_5_t1 = load(&a[547]);
+    let f3_5_2 = load(&a[548]);
+    let f3_8_1 = load(&a[549]);
+    let n1090 = load(&a[550]);
+    let n1140 = load(&a[551]);
+    let n1158 = load(&a[553]);
+    let n1186 = load(&a[554]);
+    let n1188 = load(&a[555]);
+    let n1190 = load(&a[556]);
+    let n1235 = load(&a[557]);
+    let n6477 = load(&a[1435]);
     let f3_1_2 = f3_1_t12 - f3_1_t13;
-    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
     let adot3_1_t1 = e3_1 * f3_1_1;
     let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + e3_2 * f3_1_2));
-    let f3_2_0 = f3_1_t8 + f3_1_t9;
     let f3_2_2 = f3_1_t13 - f3_1_t12;
-    let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
+    let f3_2_1 = n921 - wd3_t1;
     let adot3_2 = -(p3_2 * (e3_0 * f3_2_0 + e3_1 * f3_2_1 + e3_2 * f3_2_2));
-    let f3_3_t1 = w3_2 * f3_1_t2;
-    let f3_3_0 = f3_3_t1 - f3_1_t9;
     let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
     let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 - adot3_1_t1 + e3_2 * f3_3_2));
-    let f3_4_t1 = w3_t1 * f3_1_t2;
-    let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = f3_1_t1 * f3_1_t7;
     let f3_4_t4 = 2.0 * f3_4_t1;
     let f3_4_t5 = 2.0 * f3_4_t2;
     let f3_4_2 = f3_4_t4 + f3_4_t5;
-    let f3_4_t6 = 2.0 * f3_1_t11;
-    let f3_4_t7 = 2.0 * f3_1_t9;
     let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
-    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
+    let f3_4_1 = wd3_0 + n998;
     let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
-    let f3_5_t1 = w3_2 * f3_1_t3;
     let f3_5_1 = 2.0 * f3_5_t1 - f3_4_t5;
     let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
-    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
     let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
     let f3_6_t1 = f3_1_t3 * f3_1_t7;
     let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
@@ -924,1016 +1674,67 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let f3_6_1 = wd3_2 + f3_6_t2;
     let f3_6_2 = 2.0 * f3_1_t10 - wd3_t1;
     let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
-    let f3_8_1 = w3_2 * f3_1_t6 + f3_1_t6 * f3_1_t7;
     let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
-    let f3_7_t1 = 2.0 * (w3_0 * f3_1_t5);
-    let f3_7_t2 = 2.0 * (w3_0 * f3_1_t6);
+    let f3_7_t1 = 2.0 * n949;
     let f3_7_1 = -2.0 * f3_1_t16 - f3_7_t1 - wd3_5;
-    let f3_7_2 = wd3_4 + (2.0 * f3_1_t15 - f3_7_t2);
-    let n1100 = e3_1 * f3_7_1 - e3_0 * f3_8_1 + e3_2 * f3_7_2;
+    let f3_7_2 = wd3_4 + n1090;
+    let f3_7_5 = wd3_t1 + f3_4_t6;
+    let adot3_7 = -(p3_7
+        * (e3_1 * f3_7_1 - e3_0 * f3_8_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_5_0
+            + e3_5 * f3_7_5));
     let f3_8_4 = f3_6_t1 + (-2.0 * f3_4_t2 - f3_5_t1);
-    let f3_8_t1 = 2.0 * f3_1_t14;
     let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 + f3_7_t1);
-    let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
-    let f3_8_3 = n1144 - f3_6_t2;
-    let f3_8_5 = wd3_0 - f3_4_t7;
-    let n1155 = e3_0 * f3_8_0 + e3_1 * f3_8_1 + e3_2 * f3_8_2 + e3_3 * f3_8_3;
-    let n1158 = e3_5 * f3_8_5;
+    let f3_8_2 = n1140 - wd3_3;
+    let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
+    let adot3_8 = -(p3_8
+        * (e3_0 * f3_8_0 + e3_1 * f3_8_1 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4
+            + n1158));
     let f3_9_5 = f3_4_t4 - f3_4_t5;
-    let f3_9_0 = f3_1_t4 * f3_1_t7 + (f3_7_t2 - f3_1_t15) - wd3_4;
-    let f3_9_1 = wd3_3 + (f3_1_t14 - f3_8_t2 - w3_2 * f3_1_t5);
+    let f3_9_0 = n1186 - wd3_4;
+    let f3_9_1 = wd3_3 + n1188;
     let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
-    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
+    let f3_9_4 = n1190 - wd3_0;
     let adot3_9 = -(p3_9
         * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_9_3 + e3_4 * f3_9_4
             + e3_5 * f3_9_5));
-    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
-    let n1237 = e3_3 * f3_10_3;
-    let n1240 = e3_5 * f3_8_0;
-    let n6459 = a3_8 * f3_8_5;
-    let n6471 = a3_3 * f3_3_0 + (a3_1 * f3_1_0 + a3_2 * f3_2_0);
-    let n6474 = a3_4 * f3_4_0 + a3_5 * f3_5_0;
-    let n6478 = a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1
-        + (a3_4 * f3_4_1 + a3_5 * f3_5_1);
-    let n6483 = a3_8 * f3_8_0 + (a3_6 * f3_6_0 - a3_7 * f3_8_1);
-    let n6487 = a3_7 * f3_5_0 + a3_8 * f3_8_4;
-    let n6490 = a3_9 * f3_9_4 + a3_10 * f3_7_2;
-    let n6491 = a3_9 * f3_9_5 + a3_10 * f3_8_0;
-    let n6493 = a3_9 * f3_9_1 + (a3_8 * f3_8_1 + (a3_6 * f3_6_1 + a3_7 * f3_7_1));
-    let n6494 = a3_7 * f3_7_3 + a3_8 * f3_8_3 + (a3_9 * f3_9_3 + a3_10 * f3_10_3);
-    let n6499 = a3_3 * f3_3_2 + (a3_1 * f3_1_2 + a3_2 * f3_2_2)
-        + (a3_4 * f3_4_2 + a3_5 * f3_5_2)
-        + (a3_8 * f3_8_2 + (a3_6 * f3_6_2 + a3_7 * f3_7_2));
-    store(&a[516], e3_3);
-    store(&a[521], f3_4_t6);
-    store(&a[522], f3_5_0);
-    store(&a[523], f3_7_3);
-    store(&a[524], f3_7_2);
-    store(&a[525], n1100);
-    store(&a[526], f3_8_4);
-    store(&a[529], n1155);
-    store(&a[530], n1158);
-    store(&a[531], f3_9_0);
-    store(&a[532], n1237);
-    store(&a[533], n1240);
-    store(&a[1335], n6459);
-    store(&a[1336], n6471);
-    store(&a[1337], n6474);
-    store(&a[1338], n6478);
-    store(&a[1339], n6483);
-    store(&a[1340], n6487);
-    store(&a[1341], n6490);
-    store(&a[1342], n6491);
-    store(&a[1343], n6493);
-    store(&a[1344], n6494);
-    store(&a[1346], n6499);
+    let f3_10_3 = wd3_3 + n1235;
+    let adot3_10 = -(p3_10 * (e3_3 * f3_10_3 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
+    let n6480 = a3_1 * f3_1_2 + a3_2 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2
+        + a3_5 * f3_5_2 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2;
+    let n6489 = a3_1 * f3_1_0 + a3_2 * f3_2_0 + a3_3 * f3_3_0 + a3_4 * f3_4_0
+        + a3_5 * f3_5_0 + a3_6 * f3_6_0 - a3_7 * f3_8_1 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
+    let n6490 = a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1 + a3_4 * f3_4_1
+        + a3_5 * f3_5_1 + a3_6 * f3_6_1 + a3_7 * f3_7_1 + a3_8 * f3_8_1 + a3_9 * f3_9_1;
+    let n6497 = a3_7 * f3_7_3 + a3_8 * f3_8_3 + a3_9 * f3_9_3 + a3_10 * f3_10_3;
+    let n6498 = a3_7 * f3_5_0 + a3_8 * f3_8_4 + a3_9 * f3_9_4 + a3_10 * f3_7_2;
+    let n6499 = a3_7 * f3_7_5 + n6477 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
+    store(&a[1436], n6480);
+    store(&a[1437], n6489);
+    store(&a[1438], n6490);
+    store(&a[1439], n6497);
+    store(&a[1440], n6498);
+    store(&a[1441], n6499);
     store(&a[356], adot3_1);
     store(&a[357], adot3_2);
     store(&a[358], adot3_3);
     store(&a[359], adot3_4);
     store(&a[360], adot3_5);
     store(&a[361], adot3_6);
+    store(&a[362], adot3_7);
+    store(&a[363], adot3_8);
     store(&a[364], adot3_9);
+    store(&a[365], adot3_10);
 }
-/// Task 7 `wd_4..6,8+f_4^7,5^1,6^1,4..8+…`: 63 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr6 = load(&a[463]);
-    let qdr8 = load(&a[465]);
-    let X4_01 = load(&a[534]);
-    let X4_00 = load(&a[535]);
-    let wd4_t3 = load(&a[554]);
-    let wd4_t4 = load(&a[555]);
-    let wd4_t5 = load(&a[556]);
-    let wd4_t6 = load(&a[557]);
-    let X5_01 = load(&a[591]);
-    let X5_00 = load(&a[592]);
-    let v5_3 = load(&a[600]);
-    let v5_4 = load(&a[601]);
-    let v5_5 = load(&a[602]);
-    let w5_5 = load(&a[611]);
-    let wd5_t4 = load(&a[613]);
-    let wd5_t5 = load(&a[614]);
-    let wd5_t8 = load(&a[618]);
-    let wd5_t9 = load(&a[619]);
-    let X6_01 = load(&a[651]);
-    let X6_00 = load(&a[652]);
-    let v6_1 = load(&a[653]);
-    let v6_0 = load(&a[656]);
-    let v6_2 = load(&a[659]);
-    let v6_3 = load(&a[660]);
-    let v6_5 = load(&a[661]);
-    let w6_1 = load(&a[662]);
-    let w6_t1 = load(&a[663]);
-    let w6_t2 = load(&a[664]);
-    let w6_0 = load(&a[665]);
-    let w6_2 = load(&a[668]);
-    let w6_3 = load(&a[669]);
-    let w6_5 = load(&a[672]);
-    let wd6_t5 = load(&a[674]);
-    let wd6_t6 = load(&a[675]);
-    let v7_3 = load(&a[724]);
-    let wd4_t9 = 0.4318 * wd4_t5 - 0.4318 * wd4_t6 + X4_01 * wd4_t3;
-    let wd4_t10 = X4_00 * wd4_t4;
-    let wd4_5 = wd4_t9 - wd4_t10;
-    let wd5_4 = wd4_t10 - wd4_t9;
-    let wd5_3 = 0.1 * wd5_t9 - 0.1 * wd5_t8 + X5_00 * wd5_t4 + X5_01 * wd5_t5;
-    let e5_5 = v5_5 - w5_5;
-    let f5_1_t6 = 0.5 * v5_5;
-    let wd6_t3 = wd5_3 + qdr6 * v5_4;
-    let wd6_t4 = wd5_4 - qdr6 * v5_3;
-    let n2268 = X6_00 * wd6_t3;
-    let n2270 = X6_01 * wd6_t4;
-    let wd6_t9 = 0.1 * wd6_t5 - 0.1 * wd6_t6 + X6_01 * wd6_t3;
-    let wd6_t10 = X6_00 * wd6_t4;
-    let wd6_5 = wd6_t9 - wd6_t10;
-    let e6_0 = v6_0 - w6_0;
-    let e6_1 = v6_1 - w6_1;
-    let e6_3 = v6_3 - w6_3;
-    let e6_5 = v6_5 - w6_5;
-    let f6_1_t1 = 0.5 * v6_0;
-    let f6_1_t2 = 0.5 * v6_1;
-    let f6_1_t3 = 0.5 * v6_2;
-    let f6_1_t4 = 0.5 * v6_3;
-    let f6_1_t5 = 0.5 * v6_5;
-    let f6_1_t6 = w6_t2 - w6_t1;
-    let f6_1_t9 = w6_1 * f6_1_t3;
-    let f6_1_t11 = f6_1_t3 * f6_1_t6;
-    let f6_1_t12 = w6_1 * f6_1_t1;
-    let f6_1_t13 = w6_0 * f6_1_t2;
-    let n2318 = w6_1 * f6_1_t5;
-    let n2332 = w6_1 * f6_1_t4;
-    let f6_1_t16 = f5_1_t6 * w6_0;
-    let f6_1_t17 = w6_0 * f6_1_t3;
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = 2.0 * f6_4_t1;
-    let f6_4_t4 = -2.0 * f6_4_t1;
-    let f6_4_2 = 2.0 * f6_4_t2 - f6_4_t3;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
-    let f6_6_0 = f6_4_t3 - f6_5_t2;
-    let f6_7_t5 = wd6_t10 - wd6_t9;
-    let f6_8_t2 = 2.0 * (f5_1_t6 * w6_2);
-    let n3198 = qdr8 * v6_5;
-    let wd8_t4 = wd6_5 - qdr8 * v7_3;
-    store(&a[561], wd4_5);
-    store(&a[580], wd5_4);
-    store(&a[621], wd5_3);
-    store(&a[624], e5_5);
-    store(&a[630], f5_1_t6);
-    store(&a[680], n2268);
-    store(&a[681], n2270);
-    store(&a[683], wd6_5);
-    store(&a[684], e6_0);
-    store(&a[685], e6_1);
-    store(&a[686], e6_3);
-    store(&a[687], e6_5);
-    store(&a[688], f6_1_t1);
-    store(&a[689], f6_1_t2);
-    store(&a[690], f6_1_t4);
-    store(&a[691], f6_1_t5);
-    store(&a[692], f6_1_t6);
-    store(&a[694], f6_1_t9);
-    store(&a[695], f6_1_t11);
-    store(&a[696], f6_1_t12);
-    store(&a[697], f6_1_t13);
-    store(&a[698], n2318);
-    store(&a[699], n2332);
-    store(&a[700], f6_1_t16);
-    store(&a[701], f6_1_t17);
-    store(&a[704], f6_4_t2);
-    store(&a[705], f6_4_t4);
-    store(&a[706], f6_4_2);
-    store(&a[707], f6_5_t2);
-    store(&a[709], f6_6_0);
-    store(&a[712], f6_7_t5);
-    store(&a[715], f6_8_t2);
-    store(&a[817], n3198);
-    store(&a[819], wd8_t4);
-}
-/// Task 8 `v_7..10+X_10+…`: 27 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
-    let q10 = load(&a[9]);
-    let qd8 = load(&a[19]);
-    let qd9 = load(&a[20]);
-    let v7_t3 = load(&a[721]);
-    let v7_t4 = load(&a[722]);
-    let v7_2 = v7_t3 - v7_t4;
-    let f7_1_t3 = 0.5 * v7_2;
-    let v8_2 = qd8 + v7_2;
-    let n3157 = 0.4318 * v8_2;
-    let f8_1_t3 = 0.5 * v8_2;
-    let v9_t1 = qd9 + v8_2;
-    let n3626 = 0.0203 * v9_t1;
-    let sincos_q10 = arcgen_controller::spatial::sin_cos(q10);
-    let X10_01 = sincos_q10.0;
-    let X10_00 = sincos_q10.1;
-    let v10_t2 = v9_t1 * X10_01;
-    let v10_t4 = v9_t1 * X10_00;
-    let n4102 = 0.4318 * v10_t4;
-    let n4110 = 0.4318 * v10_t2;
-    store(&a[723], v7_2);
-    store(&a[759], f7_1_t3);
-    store(&a[800], v8_2);
-    store(&a[804], n3157);
-    store(&a[833], f8_1_t3);
-    store(&a[852], v9_t1);
-    store(&a[860], n3626);
-    store(&a[934], X10_01);
-    store(&a[935], X10_00);
-    store(&a[938], v10_t2);
-    store(&a[940], v10_t4);
-    store(&a[942], n4102);
-    store(&a[946], n4110);
-}
-/// Task 9 `qddr_6,8..9+wd_5..9+v_7..10+w_7..10+…`: 63 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[17]);
-    let qd8 = load(&a[19]);
-    let qd9 = load(&a[20]);
-    let qd_d6 = load(&a[41]);
-    let qd_d8 = load(&a[43]);
-    let qd_d9 = load(&a[44]);
-    let qdd_d6 = load(&a[53]);
-    let qdd_d8 = load(&a[55]);
-    let qdd_d9 = load(&a[56]);
-    let lambda6 = load(&a[65]);
-    let lambda8 = load(&a[67]);
-    let lambda9 = load(&a[68]);
-    let qdr7 = load(&a[464]);
-    let X5_01 = load(&a[591]);
-    let X5_00 = load(&a[592]);
-    let v5_5 = load(&a[602]);
-    let w5_5 = load(&a[611]);
-    let wd5_t4 = load(&a[613]);
-    let wd5_t5 = load(&a[614]);
-    let wd5_t6 = load(&a[615]);
-    let wd5_t7 = load(&a[616]);
-    let wd5_t8 = load(&a[618]);
-    let wd5_t9 = load(&a[619]);
-    let v6_1 = load(&a[653]);
-    let v6_t1 = load(&a[654]);
-    let v6_t2 = load(&a[655]);
-    let v6_3 = load(&a[660]);
-    let w6_3 = load(&a[669]);
-    let wd6_t5 = load(&a[674]);
-    let wd6_t6 = load(&a[675]);
-    let X7_01 = load(&a[719]);
-    let X7_00 = load(&a[720]);
-    let n2675 = load(&a[725]);
-    let w7_t1 = load(&a[728]);
-    let w7_t2 = load(&a[729]);
-    let n3166 = load(&a[806]);
-    let n3188 = load(&a[813]);
-    let n3619 = load(&a[857]);
-    let w9_t4 = load(&a[866]);
-    let w9_t5 = load(&a[867]);
-    let X10_01 = load(&a[934]);
-    let X10_00 = load(&a[935]);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let qddr8 = qdd_d8 - lambda8 * (qd8 - qd_d8);
-    let qddr9 = qdd_d9 - lambda9 * (qd9 - qd_d9);
-    let wd5_2 = wd5_t9 - wd5_t8;
-    let wd5_5 = -0.1 * wd5_t6 - 0.1 * wd5_t7 - X5_01 * wd5_t4 + X5_00 * wd5_t5;
-    let wd6_1 = qddr6 + wd5_2;
-    let wd6_0 = wd6_t5 - wd6_t6;
-    let v7_5 = n2675 + v6_3 * X7_01 - v5_5 * X7_00;
-    let w7_t5 = 0.2 * w7_t1 + 0.2 * w7_t2 + w6_3 * X7_01;
-    let w7_t6 = w5_5 * X7_00;
-    let w7_5 = w7_t5 - w7_t6;
-    let n2712 = qdr7 * v5_5;
-    let wd7_t1 = wd6_0 + qdr7 * v6_1;
-    let wd7_t2 = wd6_1 + qdr7 * (v6_t2 - v6_t1);
-    let wd7_t4 = wd5_5 - qdr7 * v6_3;
-    let wd7_t5 = X7_00 * wd7_t1;
-    let wd7_t6 = X7_01 * wd7_t2;
-    let wd7_0 = wd7_t5 + wd7_t6;
-    let wd7_t7 = X7_01 * wd7_t1;
-    let wd7_t8 = X7_00 * wd7_t2;
-    let wd7_2 = wd7_t7 - wd7_t8;
-    let n2730 = 0.2 * wd7_t8 - 0.2 * wd7_t7;
-    let v8_5 = v7_5 + n3166;
-    let w8_5 = w7_5 + n3188;
-    let wd8_2 = qddr8 + wd7_2;
-    let n3216 = 0.4318 * wd8_2;
-    let e8_5 = v8_5 - w8_5;
-    let f8_1_t6 = 0.5 * v8_5;
-    let v9_4 = n3619 - v8_5;
-    let w9_t6 = 0.0203 * w9_t5 - 0.0203 * w9_t4;
-    let w9_4 = w9_t6 - w8_5;
-    let wd9_t1 = qddr9 + wd8_2;
-    let n4107 = v9_4 * X10_01;
-    let v10_t6 = v9_4 * X10_00;
-    let n4132 = w9_4 * X10_01;
-    let w10_t6 = w9_4 * X10_00;
-    store(&a[620], wd5_2);
-    store(&a[622], wd5_5);
-    store(&a[673], wd6_1);
-    store(&a[676], wd6_0);
-    store(&a[726], v7_5);
-    store(&a[735], w7_t5);
-    store(&a[736], w7_t6);
-    store(&a[737], w7_5);
-    store(&a[738], n2712);
-    store(&a[740], wd7_t4);
-    store(&a[741], wd7_t5);
-    store(&a[742], wd7_t6);
-    store(&a[743], wd7_0);
-    store(&a[744], wd7_t7);
-    store(&a[745], wd7_t8);
-    store(&a[746], wd7_2);
-    store(&a[747], n2730);
-    store(&a[814], w8_5);
-    store(&a[818], wd8_2);
-    store(&a[823], n3216);
-    store(&a[830], e8_5);
-    store(&a[836], f8_1_t6);
-    store(&a[858], v9_4);
-    store(&a[871], w9_t6);
-    store(&a[872], w9_4);
-    store(&a[878], wd9_t1);
-    store(&a[944], n4107);
-    store(&a[949], v10_t6);
-    store(&a[957], n4132);
-    store(&a[960], w10_t6);
-}
-/// Task 10 `w_7..11+v_8,10+…`: 63 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
-    let q9 = load(&a[8]);
-    let q10 = load(&a[9]);
-    let qd9 = load(&a[20]);
-    let qd10 = load(&a[21]);
-    let q_d9 = load(&a[32]);
-    let q_d10 = load(&a[33]);
-    let qd_d9 = load(&a[44]);
-    let qd_d10 = load(&a[45]);
-    let lambda9 = load(&a[68]);
-    let lambda10 = load(&a[69]);
-    let kd9 = load(&a[80]);
-    let kd10 = load(&a[81]);
-    let a7_7 = load(&a[270]);
-    let a7_8 = load(&a[271]);
-    let w5_5 = load(&a[611]);
-    let v6_5 = load(&a[661]);
-    let w6_3 = load(&a[669]);
-    let w6_5 = load(&a[672]);
-    let X7_01 = load(&a[719]);
-    let X7_00 = load(&a[720]);
-    let v7_3 = load(&a[724]);
-    let w7_t3 = load(&a[731]);
-    let w7_t4 = load(&a[732]);
-    let w7_2 = load(&a[733]);
-    let f7_1_t3 = load(&a[759]);
-    let f7_1_t6 = load(&a[762]);
-    let f7_4_t5 = load(&a[772]);
-    let n2861 = load(&a[778]);
-    let X8_01 = load(&a[798]);
-    let X8_00 = load(&a[799]);
-    let n3157 = load(&a[804]);
-    let w8_2 = load(&a[807]);
-    let w8_1 = load(&a[809]);
-    let n3179 = load(&a[811]);
-    let X9_01 = load(&a[850]);
-    let X9_00 = load(&a[851]);
-    let v9_0 = load(&a[853]);
-    let w9_t2 = load(&a[863]);
-    let w9_t4 = load(&a[866]);
-    let w9_t5 = load(&a[867]);
-    let X10_01 = load(&a[934]);
-    let X10_00 = load(&a[935]);
-    let v10_t4 = load(&a[940]);
-    let n4102 = load(&a[942]);
-    let n4110 = load(&a[946]);
-    let X11_00 = load(&a[1026]);
-    let qdr9 = qd_d9 - lambda9 * (q9 - q_d9);
-    let s9 = qd9 - qdr9;
-    let qdr10 = qd_d10 - lambda10 * (q10 - q_d10);
-    let s10 = qd10 - qdr10;
-    let w7_3 = 0.2 * w7_t4 - 0.2 * w7_t3 + w6_3 * X7_00 + w5_5 * X7_01;
-    let f7_5_t1 = w7_2 * f7_1_t3;
-    let f7_6_t1 = f7_1_t3 * f7_1_t6;
-    let f7_7_3 = f7_6_t1 + (f7_4_t5 - f7_5_t1);
-    let f7_8_4 = f7_6_t1 + (n2861 - f7_5_t1);
-    let v8_3 = v7_3 * X8_00 + v6_5 * X8_01;
-    let v8_4 = n3157 - v7_3 * X8_01 + v6_5 * X8_00;
-    let w8_3 = w7_3 * X8_00 + w6_5 * X8_01;
-    let w8_4 = n3179 - w7_3 * X8_01 + w6_5 * X8_00;
-    let w9_t1 = qdr9 + w8_2;
-    let w9_t3 = w8_1 * X9_01;
-    let w9_0 = w9_t2 + w9_t3;
-    let w9_2 = w9_t5 - w9_t4;
-    let n3659 = 0.0203 * w9_t1;
-    let n3661 = w8_3 * X9_01;
-    let n3664 = w8_4 * X9_00;
-    let v10_t1 = v9_0 * X10_00;
-    let v10_t3 = v9_0 * X10_01;
-    let v10_2 = v10_t3 + v10_t4;
-    let n4104 = -0.4318 * v10_t3 - n4102;
-    let n4112 = 0.4318 * v10_t1 - n4110;
-    let w10_1 = qdr10 + w9_2;
-    let w10_t1 = w9_0 * X10_00;
-    let w10_t2 = w9_t1 * X10_01;
-    let w10_0 = w10_t1 - w10_t2;
-    let w10_t3 = w9_0 * X10_01;
-    let w10_t4 = w9_t1 * X10_00;
-    let w10_2 = w10_t3 + w10_t4;
-    let n4127 = 0.4318 * w10_t4;
-    let n4150 = qdr10 * v9_0;
-    let w11_t5 = w10_1 * X11_00;
-    let n5769 = kd10 * s10;
-    let n5888 = kd9 * s9;
-    let n6018 = a7_7 * f7_7_3;
-    let n6026 = a7_8 * f7_8_4;
-    store(&a[466], qdr9);
-    store(&a[467], qdr10);
-    store(&a[734], w7_3);
-    store(&a[777], f7_5_t1);
-    store(&a[780], f7_6_t1);
-    store(&a[783], f7_7_3);
-    store(&a[789], f7_8_4);
-    store(&a[803], v8_3);
-    store(&a[805], v8_4);
-    store(&a[810], w8_3);
-    store(&a[812], w8_4);
-    store(&a[862], w9_t1);
-    store(&a[864], w9_t3);
-    store(&a[865], w9_0);
-    store(&a[868], w9_2);
-    store(&a[874], n3659);
-    store(&a[875], n3661);
-    store(&a[876], n3664);
-    store(&a[937], v10_t1);
-    store(&a[941], v10_2);
-    store(&a[943], n4104);
-    store(&a[947], n4112);
-    store(&a[950], w10_1);
-    store(&a[951], w10_t1);
-    store(&a[952], w10_t2);
-    store(&a[953], w10_0);
-    store(&a[954], w10_t3);
-    store(&a[955], w10_2);
-    store(&a[956], n4127);
-    store(&a[962], n4150);
-    store(&a[1043], w11_t5);
-    store(&a[1252], n5769);
-    store(&a[1273], n5888);
-    store(&a[1287], n6018);
-    store(&a[1288], n6026);
-}
-/// Task 11 `wd_6..9+f_8^1..2,4,7..8+…`: 94 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = load(&a[18]);
-    let qd_d7 = load(&a[42]);
-    let qdd_d7 = load(&a[54]);
-    let lambda7 = load(&a[66]);
-    let qdr9 = load(&a[466]);
-    let wd6_t8 = load(&a[677]);
-    let wd6_2 = load(&a[678]);
-    let n2264 = load(&a[679]);
-    let n2268 = load(&a[680]);
-    let n2270 = load(&a[681]);
-    let X7_01 = load(&a[719]);
-    let X7_00 = load(&a[720]);
-    let n2712 = load(&a[738]);
-    let wd7_t4 = load(&a[740]);
-    let wd7_t5 = load(&a[741]);
-    let wd7_t6 = load(&a[742]);
-    let wd7_0 = load(&a[743]);
-    let n2730 = load(&a[747]);
-    let X8_01 = load(&a[798]);
-    let X8_00 = load(&a[799]);
-    let v8_2 = load(&a[800]);
-    let v8_0 = load(&a[801]);
-    let v8_1 = load(&a[802]);
-    let v8_3 = load(&a[803]);
-    let v8_4 = load(&a[805]);
-    let w8_2 = load(&a[807]);
-    let w8_0 = load(&a[808]);
-    let w8_1 = load(&a[809]);
-    let n3195 = load(&a[815]);
-    let n3196 = load(&a[816]);
-    let n3198 = load(&a[817]);
-    let wd8_t4 = load(&a[819]);
-    let n3216 = load(&a[823]);
-    let f8_1_t6 = load(&a[836]);
-    let f8_1_t7 = load(&a[837]);
-    let X9_01 = load(&a[850]);
-    let X9_00 = load(&a[851]);
-    let wd9_t1 = load(&a[878]);
-    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
-    let wd6_3 = n2264 - 0.1 * wd6_t8 + n2268 + n2270;
-    let wd7_1 = qddr7 + wd6_2;
-    let wd7_t3 = wd6_3 + n2712;
-    let wd7_3 = n2730 + X7_00 * wd7_t3 + X7_01 * wd7_t4;
-    let wd7_t9 = 0.2 * wd7_t5 + 0.2 * wd7_t6 + X7_01 * wd7_t3;
-    let wd7_t10 = X7_00 * wd7_t4;
-    let wd7_5 = wd7_t9 - wd7_t10;
-    let wd8_t1 = wd7_0 + n3195;
-    let wd8_t2 = wd7_1 - n3196;
-    let wd8_t3 = wd7_3 + n3198;
-    let wd8_0 = X8_00 * wd8_t1 + X8_01 * wd8_t2;
-    let wd8_t5 = X8_01 * wd8_t1;
-    let wd8_t6 = X8_00 * wd8_t2;
-    let wd8_1 = wd8_t6 - wd8_t5;
-    let wd8_3 = X8_00 * wd8_t3 + X8_01 * wd8_t4;
-    let wd8_4 = n3216 - X8_01 * wd8_t3 + X8_00 * wd8_t4;
-    let wd8_5 = wd7_5 + (0.4318 * wd8_t5 - 0.4318 * wd8_t6);
-    let e8_0 = v8_0 - w8_0;
-    let e8_1 = v8_1 - w8_1;
-    let e8_2 = v8_2 - w8_2;
-    let f8_1_t1 = 0.5 * v8_0;
-    let f8_1_t2 = 0.5 * v8_1;
-    let f8_1_t4 = 0.5 * v8_3;
-    let f8_1_t5 = 0.5 * v8_4;
-    let f8_1_t12 = f8_1_t1 * f8_1_t7;
-    let f8_1_t15 = f8_1_t4 * f8_1_t7;
-    let f8_2_t1 = w8_1 * f8_1_t1;
-    let f8_4_t2 = w8_0 * f8_1_t1;
-    let f8_7_t1 = 2.0 * (w8_0 * f8_1_t5);
-    let f8_7_t3 = 2.0 * (w8_0 * f8_1_t6);
-    let n3426 = wd8_t5 - wd8_t6;
-    let f8_7_1 = -2.0 * f8_1_t15 - f8_7_t1 - wd8_5;
-    let n3476 = f8_2_t1 - f8_1_t12;
-    let wd9_t2 = wd8_0 + qdr9 * v8_1;
-    let wd9_t3 = wd8_1 - qdr9 * v8_0;
-    let wd9_t4 = wd8_3 + qdr9 * v8_4;
-    let wd9_t5 = wd8_4 - qdr9 * v8_3;
-    let wd9_t6 = X9_00 * wd9_t2;
-    let wd9_t7 = X9_01 * wd9_t3;
-    let wd9_0 = wd9_t6 + wd9_t7;
-    let wd9_t8 = X9_01 * wd9_t2;
-    let wd9_t9 = X9_00 * wd9_t3;
-    let wd9_2 = wd9_t9 - wd9_t8;
-    let wd9_3 = 0.15005 * wd9_t9 - 0.15005 * wd9_t8 + X9_00 * wd9_t4 + X9_01 * wd9_t5;
-    let wd9_t10 = 0.0203 * wd9_t9 - 0.0203 * wd9_t8;
-    let wd9_4 = wd9_t10 - wd8_5;
-    let wd9_5 = -0.15005 * wd9_t6 - 0.15005 * wd9_t7 + 0.0203 * wd9_t1 - X9_01 * wd9_t4
-        + X9_00 * wd9_t5;
-    store(&a[682], wd6_3);
-    store(&a[739], wd7_1);
-    store(&a[748], wd7_3);
-    store(&a[749], wd7_t9);
-    store(&a[750], wd7_t10);
-    store(&a[751], wd7_5);
-    store(&a[820], wd8_0);
-    store(&a[821], wd8_1);
-    store(&a[822], wd8_3);
-    store(&a[824], wd8_4);
-    store(&a[825], wd8_5);
-    store(&a[826], e8_0);
-    store(&a[827], e8_1);
-    store(&a[828], e8_2);
-    store(&a[831], f8_1_t1);
-    store(&a[832], f8_1_t2);
-    store(&a[834], f8_1_t4);
-    store(&a[835], f8_1_t5);
-    store(&a[838], f8_1_t12);
-    store(&a[839], f8_1_t15);
-    store(&a[840], f8_2_t1);
-    store(&a[841], f8_4_t2);
-    store(&a[842], f8_7_t1);
-    store(&a[843], f8_7_t3);
-    store(&a[844], n3426);
-    store(&a[845], f8_7_1);
-    store(&a[847], n3476);
-    store(&a[879], wd9_0);
-    store(&a[880], wd9_t8);
-    store(&a[881], wd9_t9);
-    store(&a[882], wd9_2);
-    store(&a[883], wd9_3);
-    store(&a[884], wd9_t10);
-    store(&a[885], wd9_4);
-    store(&a[886], wd9_5);
-}
-/// Task 12 `v_9..12+w_9..12+X_12+…`: 94 operations (estimate).
+/// Task 12 `adot_4^1..4,6,8..10+F_4+…`: 129 operations (estimate).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let q11 = load(&a[10]);
-    let q12 = load(&a[11]);
-    let qd11 = load(&a[22]);
-    let qd12 = load(&a[23]);
-    let q_d11 = load(&a[34]);
-    let q_d12 = load(&a[35]);
-    let qd_d11 = load(&a[46]);
-    let qd_d12 = load(&a[47]);
-    let lambda11 = load(&a[70]);
-    let lambda12 = load(&a[71]);
-    let kd11 = load(&a[82]);
-    let v8_3 = load(&a[803]);
-    let v8_4 = load(&a[805]);
-    let w8_3 = load(&a[810]);
-    let w8_4 = load(&a[812]);
-    let X9_01 = load(&a[850]);
-    let X9_00 = load(&a[851]);
-    let n3611 = load(&a[855]);
-    let n3625 = load(&a[859]);
-    let n3626 = load(&a[860]);
-    let n3645 = load(&a[869]);
-    let X10_01 = load(&a[934]);
-    let X10_00 = load(&a[935]);
-    let v10_t1 = load(&a[937]);
-    let v10_t2 = load(&a[938]);
-    let v10_2 = load(&a[941]);
-    let n4104 = load(&a[943]);
-    let n4107 = load(&a[944]);
-    let n4112 = load(&a[947]);
-    let v10_t6 = load(&a[949]);
-    let w10_1 = load(&a[950]);
-    let w10_t1 = load(&a[951]);
-    let w10_t2 = load(&a[952]);
-    let w10_0 = load(&a[953]);
-    let w10_2 = load(&a[955]);
-    let w10_t6 = load(&a[960]);
-    let X11_01 = load(&a[1025]);
-    let X11_00 = load(&a[1026]);
-    let v11_t3 = load(&a[1028]);
-    let v11_t5 = load(&a[1030]);
-    let n4570 = load(&a[1032]);
-    let n4580 = load(&a[1035]);
-    let w11_t5 = load(&a[1043]);
-    let qdr11 = qd_d11 - lambda11 * (q11 - q_d11);
-    let s11 = qd11 - qdr11;
-    let qdr12 = qd_d12 - lambda12 * (q12 - q_d12);
-    let s12 = qd12 - qdr12;
-    let v9_3 = n3611 + v8_3 * X9_00 + v8_4 * X9_01;
-    let v9_5 = n3625 + n3626 - v8_3 * X9_01 + v8_4 * X9_00;
-    let w9_3 = n3645 + w8_3 * X9_00 + w8_4 * X9_01;
-    let f9_1_t6 = 0.5 * v9_5;
-    let v10_0 = v10_t1 - v10_t2;
-    let v10_3 = n4104 + v9_3 * X10_00 + n4107;
-    let v10_t5 = n4112 + v9_3 * X10_01;
-    let w10_t5 = 0.4318 * w10_t1 - 0.4318 * w10_t2 + w9_3 * X10_01;
-    let w11_4 = w10_t6 - w10_t5;
-    let v11_t1 = qd11 + v10_2;
-    let v11_t2 = v10_0 * X11_00;
-    let v11_0 = v11_t2 + v11_t3;
-    let v11_t4 = v10_0 * X11_01;
-    let v11_2 = v11_t5 - v11_t4;
-    let v11_3 = n4570 - 0.1 * v11_t4 + v10_3 * X11_00 + v9_5 * X11_01;
-    let v11_4 = v10_t6 - v10_t5;
-    let n4584 = -0.1 * v11_t2 - n4580 - v10_3 * X11_01;
-    let w11_t1 = qdr11 + w10_2;
-    let w11_t2 = w10_0 * X11_00;
-    let w11_t3 = w10_1 * X11_01;
-    let w11_0 = w11_t2 + w11_t3;
-    let w11_t4 = w10_0 * X11_01;
-    let w11_2 = w11_t5 - w11_t4;
-    let sincos_q12 = arcgen_controller::spatial::sin_cos(q12);
-    let X12_01 = sincos_q12.0;
-    let X12_00 = sincos_q12.1;
-    let v12_2 = qd12 + v11_2;
-    let v12_0 = v11_0 * X12_00 - v11_t1 * X12_01;
-    let v12_t1 = v11_0 * X12_01 + v11_t1 * X12_00;
-    let v12_1 = -v12_t1;
-    let v12_3 = v11_3 * X12_00 + v11_4 * X12_01;
-    let n5040 = v11_4 * X12_00;
-    let w12_2 = qdr12 + w11_2;
-    let w12_t1 = w11_0 * X12_00;
-    let w12_t3 = w11_0 * X12_01 + w11_t1 * X12_00;
-    let w12_t5 = w11_4 * X12_00;
-    let f12_1_t2 = 0.5 * v12_1;
-    let f12_1_t3 = 0.5 * v12_2;
-    let f12_1_t4 = 0.5 * v12_3;
-    let n5661 = kd11 * s11;
-    store(&a[468], qdr11);
-    store(&a[469], qdr12);
-    store(&a[470], s12);
-    store(&a[856], v9_3);
-    store(&a[861], v9_5);
-    store(&a[870], w9_3);
-    store(&a[898], f9_1_t6);
-    store(&a[939], v10_0);
-    store(&a[945], v10_3);
-    store(&a[948], v10_t5);
-    store(&a[959], w10_t5);
-    store(&a[977], w11_4);
-    store(&a[1027], v11_t1);
-    store(&a[1029], v11_0);
-    store(&a[1031], v11_2);
-    store(&a[1033], v11_3);
-    store(&a[1034], v11_4);
-    store(&a[1036], n4584);
-    store(&a[1038], w11_t1);
-    store(&a[1039], w11_t2);
-    store(&a[1040], w11_t3);
-    store(&a[1041], w11_0);
-    store(&a[1042], w11_t4);
-    store(&a[1044], w11_2);
-    store(&a[1106], X12_01);
-    store(&a[1107], X12_00);
-    store(&a[1108], v12_2);
-    store(&a[1109], v12_0);
-    store(&a[1110], v12_t1);
-    store(&a[1111], v12_3);
-    store(&a[1112], n5040);
-    store(&a[1114], w12_2);
-    store(&a[1115], w12_t1);
-    store(&a[1117], w12_t3);
-    store(&a[1118], w12_t5);
-    store(&a[1128], f12_1_t2);
-    store(&a[1129], f12_1_t3);
-    store(&a[1130], f12_1_t4);
-    store(&a[1227], n5661);
-}
-/// Task 13 `wd_10..11+f_10^1..7,9,11^8+…`: 88 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let qd10 = load(&a[21]);
-    let qd11 = load(&a[22]);
-    let qd_d10 = load(&a[45]);
-    let qd_d11 = load(&a[46]);
-    let qdd_d10 = load(&a[57]);
-    let qdd_d11 = load(&a[58]);
-    let lambda10 = load(&a[69]);
-    let lambda11 = load(&a[70]);
-    let a10_1 = load(&a[294]);
-    let a10_2 = load(&a[295]);
-    let a10_3 = load(&a[296]);
-    let a10_4 = load(&a[297]);
-    let a10_5 = load(&a[298]);
-    let qdr10 = load(&a[467]);
-    let qdr11 = load(&a[468]);
-    let v9_t1 = load(&a[852]);
-    let v9_3 = load(&a[856]);
-    let v9_4 = load(&a[858]);
-    let v9_5 = load(&a[861]);
-    let wd9_t1 = load(&a[878]);
-    let wd9_0 = load(&a[879]);
-    let wd9_2 = load(&a[882]);
-    let wd9_3 = load(&a[883]);
-    let wd9_4 = load(&a[885]);
-    let wd9_5 = load(&a[886]);
-    let X10_01 = load(&a[934]);
-    let X10_00 = load(&a[935]);
-    let v10_1 = load(&a[936]);
-    let v10_t1 = load(&a[937]);
-    let v10_t2 = load(&a[938]);
-    let v10_0 = load(&a[939]);
-    let v10_2 = load(&a[941]);
-    let v10_3 = load(&a[945]);
-    let w10_1 = load(&a[950]);
-    let w10_t1 = load(&a[951]);
-    let w10_t2 = load(&a[952]);
-    let w10_0 = load(&a[953]);
-    let w10_2 = load(&a[955]);
-    let n4150 = load(&a[962]);
-    let f10_1_t2 = load(&a[974]);
-    let X11_01 = load(&a[1025]);
-    let X11_00 = load(&a[1026]);
-    let qddr10 = qdd_d10 - lambda10 * (qd10 - qd_d10);
-    let qddr11 = qdd_d11 - lambda11 * (qd11 - qd_d11);
-    let wd10_1 = qddr10 + wd9_2;
-    let wd10_t1 = wd9_0 - qdr10 * v9_t1;
-    let wd10_t2 = wd9_t1 + n4150;
-    let wd10_t3 = wd9_3 + qdr10 * v9_4;
-    let wd10_t4 = wd9_4 - qdr10 * v9_3;
-    let wd10_t5 = X10_00 * wd10_t1;
-    let wd10_t6 = X10_01 * wd10_t2;
-    let wd10_0 = wd10_t5 - wd10_t6;
-    let wd10_t7 = X10_01 * wd10_t1;
-    let wd10_t8 = X10_00 * wd10_t2;
-    let wd10_2 = wd10_t7 + wd10_t8;
-    let wd10_3 = -0.4318 * wd10_t7 - 0.4318 * wd10_t8 + X10_00 * wd10_t3
-        + X10_01 * wd10_t4;
-    let wd10_t9 = 0.4318 * wd10_t5 - 0.4318 * wd10_t6 + X10_01 * wd10_t3;
-    let wd10_t10 = X10_00 * wd10_t4;
-    let wd10_5 = wd10_t9 - wd10_t10;
-    let e10_0 = v10_0 - w10_0;
-    let e10_1 = v10_1 - w10_1;
-    let f10_1_t1 = 0.5 * v10_0;
-    let f10_1_t3 = 0.5 * v10_2;
-    let f10_1_t6 = w10_t2 - w10_t1;
-    let f10_1_t8 = w10_1 * f10_1_t3;
-    let f10_1_t9 = w10_2 * f10_1_t1;
-    let f10_1_t10 = f10_1_t3 * f10_1_t6;
-    let f10_1_t12 = w10_0 * f10_1_t2;
-    let f10_1_t16 = w10_0 * f10_1_t3;
-    let f10_1_1 = f10_1_t9 + f10_1_t16;
-    let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
-    let f10_3_1 = f10_1_t10 - f10_1_t9;
-    let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
-    let f10_5_0 = wd10_2 + 2.0 * f10_1_t12;
-    let f10_6_t3 = 2.0 * f10_1_t9;
-    let wd11_4 = wd10_t10 - wd10_t9;
-    let n4494 = wd10_t6 - wd10_t5;
-    let wd11_t1 = qddr11 + wd10_2;
-    let wd11_t2 = wd10_0 + qdr11 * v10_1;
-    let wd11_t3 = wd10_1 + qdr11 * (v10_t2 - v10_t1);
-    let wd11_t4 = wd10_3 + qdr11 * v9_5;
-    let wd11_t5 = wd9_5 - qdr11 * v10_3;
-    let wd11_t6 = X11_00 * wd11_t2;
-    let wd11_t7 = X11_01 * wd11_t3;
-    let wd11_0 = wd11_t6 + wd11_t7;
-    let wd11_t8 = X11_01 * wd11_t2;
-    let wd11_t9 = X11_00 * wd11_t3;
-    let wd11_3 = 0.1 * wd11_t9 - 0.1 * wd11_t8 + X11_00 * wd11_t4 + X11_01 * wd11_t5;
-    let n4643 = -0.1 * wd11_t6;
-    let n4645 = 0.1 * wd11_t7;
-    let n4647 = X11_01 * wd11_t4;
-    let n4917 = wd11_t8 - wd11_t9;
-    let n5673 = a10_3 * f10_3_1;
-    let n5708 = a10_1 * f10_1_1 + a10_2 * f10_2_1;
-    let n5713 = a10_4 * f10_4_0 + a10_5 * f10_5_0;
-    store(&a[963], wd10_1);
-    store(&a[964], wd10_0);
-    store(&a[965], wd10_2);
-    store(&a[966], wd10_3);
-    store(&a[967], wd10_5);
-    store(&a[968], e10_0);
-    store(&a[969], e10_1);
-    store(&a[973], f10_1_t1);
-    store(&a[975], f10_1_t3);
-    store(&a[976], f10_1_t6);
-    store(&a[979], f10_1_t8);
-    store(&a[980], f10_1_t10);
-    store(&a[981], f10_1_t12);
-    store(&a[982], f10_1_t16);
-    store(&a[983], f10_1_1);
-    store(&a[985], f10_2_1);
-    store(&a[987], f10_3_1);
-    store(&a[993], f10_4_0);
-    store(&a[997], f10_5_0);
-    store(&a[1000], f10_6_t3);
-    store(&a[1004], wd11_4);
-    store(&a[1017], n4494);
-    store(&a[1046], wd11_t1);
-    store(&a[1047], wd11_t5);
-    store(&a[1048], wd11_0);
-    store(&a[1049], wd11_t8);
-    store(&a[1050], wd11_t9);
-    store(&a[1051], wd11_3);
-    store(&a[1052], n4643);
-    store(&a[1053], n4645);
-    store(&a[1054], n4647);
-    store(&a[1094], n4917);
-    store(&a[1228], n5673);
-    store(&a[1235], n5708);
-    store(&a[1236], n5713);
-}
-/// Task 14 `f_4^1,4..10,5^1..2,4..7,9..10+…`: 115 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let wd3_5 = load(&a[513]);
-    let f3_1_t6 = load(&a[519]);
-    let v4_1 = load(&a[536]);
-    let v4_0 = load(&a[539]);
-    let v4_2 = load(&a[542]);
-    let v4_3 = load(&a[543]);
-    let v4_5 = load(&a[544]);
-    let w4_1 = load(&a[545]);
-    let w4_t1 = load(&a[546]);
-    let w4_t2 = load(&a[547]);
-    let w4_0 = load(&a[548]);
-    let w4_2 = load(&a[551]);
-    let w4_5 = load(&a[552]);
-    let wd4_3 = load(&a[560]);
-    let w5_4 = load(&a[567]);
-    let wd5_4 = load(&a[580]);
-    let v5_t1 = load(&a[593]);
-    let v5_0 = load(&a[596]);
-    let v5_2 = load(&a[599]);
-    let v5_4 = load(&a[601]);
-    let w5_t1 = load(&a[603]);
-    let w5_0 = load(&a[606]);
-    let w5_t4 = load(&a[607]);
-    let w5_t5 = load(&a[608]);
-    let w5_2 = load(&a[609]);
-    let wd5_t1 = load(&a[612]);
-    let wd5_5 = load(&a[622]);
-    let f5_1_t4 = load(&a[628]);
-    let f4_1_t1 = 0.5 * v4_0;
-    let f4_1_t2 = 0.5 * v4_1;
-    let f4_1_t3 = 0.5 * v4_2;
-    let f4_1_t4 = 0.5 * v4_3;
-    let f4_1_t5 = 0.5 * v4_5;
-    let f4_1_t6 = w4_t2 - w4_t1;
-    let f4_1_t9 = w4_2 * f4_1_t1;
-    let f4_1_t10 = f4_1_t3 * f4_1_t6;
-    let f4_1_t11 = w4_1 * f4_1_t1;
-    let f4_1_t12 = w4_0 * f4_1_t2;
-    let f4_1_t13 = f4_1_t2 * w5_4;
-    let f4_1_t14 = f4_1_t5 * f4_1_t6;
-    let f4_1_t15 = f3_1_t6 * w4_0;
-    let f4_1_t16 = w4_0 * f4_1_t3;
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_4_t3 = 2.0 * f4_4_t1;
-    let f4_4_t4 = -2.0 * f4_4_t1;
-    let f4_5_t1 = f4_1_t1 * f4_1_t6;
-    let f4_6_t1 = f4_1_t2 * f4_1_t6;
-    let f4_6_t2 = 2.0 * f4_1_t11;
-    let n1483 = f4_6_t1 + (f4_1_t12 - f4_6_t2);
-    let f4_7_t1 = f4_1_t1 * w5_4;
-    let f4_7_t2 = 2.0 * (w4_1 * f4_1_t4);
-    let f4_7_t3 = 2.0 * (w4_2 * f4_1_t4);
-    let f4_7_t4 = w4_5 * f4_1_t1 + f4_7_t3;
-    let n1535 = f4_1_t12 - f4_6_t1;
-    let n1537 = f4_1_t16 - f4_1_t10;
-    let f4_7_1 = f3_1_t6 * f4_1_t6 + (f4_7_t2 - f4_1_t15) + wd5_4;
-    let f4_7_2 = wd3_5 + (f4_7_t1 + (f4_1_t14 + f4_7_t4) - w4_0 * f4_1_t5);
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t6;
-    let n1591 = 2.0 * f4_1_t15 - f4_7_t2;
-    let f4_8_t2 = 2.0 * (f3_1_t6 * w4_2);
-    let f4_8_t3 = 2.0 * (w4_1 * f4_1_t5);
-    let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
-    let f4_9_t1 = 2.0 * f4_1_t14;
-    let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
-    let f4_10_0 = f3_1_t6 * w4_5 + f3_1_t6 * w5_4;
-    let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
-    let v5_1 = -v5_t1;
-    let e5_1 = w5_t1 - v5_t1;
-    let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t2 = 0.5 * v5_1;
-    let f5_1_t3 = 0.5 * v5_2;
-    let f5_1_t5 = 0.5 * v5_4;
-    let f5_1_t7 = w5_t4 - w5_t5;
-    let f5_1_t10 = w5_2 * f5_1_t1;
-    let f5_1_t11 = w5_0 * f5_1_t3;
-    let f5_1_1 = f5_1_t10 + f5_1_t11;
-    let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
-    let f5_4_t1 = w5_t1 * f5_1_t2;
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = f5_1_t1 * f5_1_t7;
-    let f5_4_t4 = 2.0 * f5_4_t1;
-    let f5_4_t5 = 2.0 * f5_4_t2;
-    let f5_4_2 = f5_4_t4 + f5_4_t5;
-    let f5_4_t6 = 2.0 * f5_1_t11;
-    let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    let n1932 = -2.0 * f5_4_t2;
-    let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t5;
-    let f5_6_t1 = f5_1_t3 * f5_1_t7;
-    let f5_6_0 = f5_6_t1 + (-2.0 * f5_4_t1 - f5_5_t1);
-    let f5_6_2 = 2.0 * f5_1_t10 - wd5_t1;
-    let f5_8_0 = wd5_5
-        + (w5_4 * f5_1_t1
-            + (w4_5 * f5_1_t1 + 2.0 * (w5_t1 * f5_1_t4) + 2.0 * (w5_0 * f5_1_t5)));
-    let f5_7_5 = wd5_t1 + f5_4_t6;
-    let f5_9_5 = f5_4_t4 - f5_4_t5;
-    let f5_9_3 = f5_1_t10 - f5_4_t3 - wd5_t1;
-    let n2153 = w5_4 * f5_1_t4;
-    let n2162 = w4_5 * f5_1_t4;
-    store(&a[564], f4_1_t1);
-    store(&a[565], f4_1_t2);
-    store(&a[566], f4_1_t3);
-    store(&a[568], f4_1_t9);
-    store(&a[569], f4_1_t10);
-    store(&a[570], f4_1_t11);
-    store(&a[571], f4_1_t12);
-    store(&a[572], f4_1_t16);
-    store(&a[573], f4_4_t3);
-    store(&a[574], f4_4_t4);
-    store(&a[575], f4_5_t1);
-    store(&a[576], f4_6_t2);
-    store(&a[577], n1483);
-    store(&a[578], n1535);
-    store(&a[579], n1537);
-    store(&a[581], f4_7_1);
-    store(&a[582], f4_7_2);
-    store(&a[583], f4_9_2);
-    store(&a[584], n1591);
-    store(&a[585], f4_8_2);
-    store(&a[587], f4_9_t2);
-    store(&a[588], f4_9_1);
-    store(&a[589], f4_10_0);
-    store(&a[590], f4_10_4);
-    store(&a[623], e5_1);
-    store(&a[625], f5_1_t1);
-    store(&a[626], f5_1_t2);
-    store(&a[627], f5_1_t3);
-    store(&a[629], f5_1_t5);
-    store(&a[631], f5_1_t7);
-    store(&a[632], f5_1_1);
-    store(&a[633], f5_2_1);
-    store(&a[634], f5_4_t4);
-    store(&a[635], f5_4_2);
-    store(&a[636], f5_4_0);
-    store(&a[637], f5_5_t1);
-    store(&a[638], n1932);
-    store(&a[639], f5_5_1);
-    store(&a[640], f5_6_t1);
-    store(&a[641], f5_6_0);
-    store(&a[642], f5_6_2);
-    store(&a[644], f5_8_0);
-    store(&a[645], f5_7_5);
-    store(&a[646], f5_9_5);
-    store(&a[648], f5_9_3);
-    store(&a[649], n2153);
-    store(&a[650], n2162);
-}
-/// Task 15 `f_3^7,4^1..9+adot_3^7..8,10,4^1..10+F_3..4+…`: 227 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_7 = load(&a[110]);
-    let p3_8 = load(&a[111]);
-    let p3_10 = load(&a[113]);
     let p4_1 = load(&a[114]);
     let p4_2 = load(&a[115]);
     let p4_3 = load(&a[116]);
     let p4_4 = load(&a[117]);
-    let p4_5 = load(&a[118]);
     let p4_6 = load(&a[119]);
-    let p4_7 = load(&a[120]);
     let p4_8 = load(&a[121]);
     let p4_9 = load(&a[122]);
     let p4_10 = load(&a[123]);
-    let a3_7 = load(&a[230]);
     let a4_1 = load(&a[234]);
     let a4_2 = load(&a[235]);
     let a4_3 = load(&a[236]);
@@ -1944,263 +1745,93 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let a4_8 = load(&a[241]);
     let a4_9 = load(&a[242]);
     let a4_10 = load(&a[243]);
-    let wd3_t1 = load(&a[508]);
-    let e3_3 = load(&a[516]);
-    let e3_4 = load(&a[517]);
-    let e3_5 = load(&a[518]);
-    let f3_4_t6 = load(&a[521]);
-    let f3_5_0 = load(&a[522]);
-    let f3_7_3 = load(&a[523]);
-    let f3_7_2 = load(&a[524]);
-    let n1100 = load(&a[525]);
-    let f3_8_4 = load(&a[526]);
-    let n1155 = load(&a[529]);
-    let n1158 = load(&a[530]);
-    let n1237 = load(&a[532]);
-    let n1240 = load(&a[533]);
-    let v4_1 = load(&a[536]);
-    let v4_0 = load(&a[539]);
-    let v4_2 = load(&a[542]);
-    let w4_1 = load(&a[545]);
-    let w4_0 = load(&a[548]);
-    let w4_2 = load(&a[551]);
-    let wd4_1 = load(&a[553]);
-    let wd4_0 = load(&a[558]);
-    let wd4_2 = load(&a[559]);
-    let wd4_5 = load(&a[561]);
-    let e4_3 = load(&a[562]);
-    let e4_5 = load(&a[563]);
-    let f4_1_t1 = load(&a[564]);
-    let f4_1_t2 = load(&a[565]);
-    let f4_1_t3 = load(&a[566]);
-    let f4_1_t9 = load(&a[568]);
-    let f4_1_t10 = load(&a[569]);
-    let f4_1_t11 = load(&a[570]);
-    let f4_1_t12 = load(&a[571]);
-    let f4_1_t16 = load(&a[572]);
-    let f4_4_t3 = load(&a[573]);
-    let f4_4_t4 = load(&a[574]);
-    let f4_5_t1 = load(&a[575]);
-    let f4_6_t2 = load(&a[576]);
-    let n1483 = load(&a[577]);
-    let n1535 = load(&a[578]);
-    let n1537 = load(&a[579]);
-    let f4_7_1 = load(&a[581]);
-    let f4_7_2 = load(&a[582]);
-    let f4_9_2 = load(&a[583]);
-    let n1591 = load(&a[584]);
-    let f4_8_2 = load(&a[585]);
-    let n1653 = load(&a[586]);
-    let f4_9_t2 = load(&a[587]);
-    let f4_9_1 = load(&a[588]);
-    let f4_10_0 = load(&a[589]);
-    let f4_10_4 = load(&a[590]);
-    let n6459 = load(&a[1335]);
-    let n6491 = load(&a[1342]);
-    let f3_7_5 = wd3_t1 + f3_4_t6;
-    let adot3_7 = -(p3_7 * (n1100 + e3_3 * f3_7_3 + e3_4 * f3_5_0 + e3_5 * f3_7_5));
-    let adot3_8 = -(p3_8 * (n1155 + e3_4 * f3_8_4 + n1158));
-    let adot3_10 = -(p3_10 * (n1237 + e3_4 * f3_7_2 + n1240));
-    let e4_0 = v4_0 - w4_0;
-    let e4_1 = v4_1 - w4_1;
-    let e4_2 = v4_2 - w4_2;
-    let f4_1_t7 = w4_2 * f4_1_t2;
-    let f4_1_t8 = w4_1 * f4_1_t3;
-    let f4_1_1 = f4_1_t9 + f4_1_t16;
-    let f4_2_2 = f4_1_t11 + f4_1_t12;
-    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
+    let e3_5 = load(&a[528]);
+    let wd4_2 = load(&a[587]);
+    let wd4_3 = load(&a[588]);
+    let wd4_5 = load(&a[589]);
+    let e4_0 = load(&a[590]);
+    let e4_1 = load(&a[591]);
+    let e4_2 = load(&a[592]);
+    let e4_3 = load(&a[593]);
+    let e4_5 = load(&a[594]);
+    let n1374 = load(&a[603]);
+    let f4_1_1 = load(&a[610]);
+    let f4_2_2 = load(&a[611]);
+    let f4_1_0 = load(&a[612]);
+    let f4_2_1 = load(&a[613]);
+    let adot4_2_t1 = load(&a[614]);
+    let f4_3_1 = load(&a[615]);
+    let f4_4_2 = load(&a[616]);
+    let f4_4_1 = load(&a[618]);
+    let n1450 = load(&a[619]);
+    let f4_5_1 = load(&a[622]);
+    let f4_5_0 = load(&a[623]);
+    let f4_5_2 = load(&a[624]);
+    let f4_6_0 = load(&a[625]);
+    let f4_6_t2 = load(&a[626]);
+    let f4_6_1 = load(&a[627]);
+    let f4_6_2 = load(&a[628]);
+    let f4_7_3 = load(&a[631]);
+    let f4_7_1 = load(&a[633]);
+    let f4_7_2 = load(&a[634]);
+    let f4_7_5 = load(&a[635]);
+    let f4_9_2 = load(&a[638]);
+    let n1591 = load(&a[640]);
+    let n1597 = load(&a[642]);
+    let n1611 = load(&a[643]);
+    let f4_9_5 = load(&a[644]);
+    let n1652 = load(&a[646]);
+    let f4_9_t2 = load(&a[647]);
+    let f4_9_3 = load(&a[648]);
+    let n1667 = load(&a[649]);
+    let f4_10_0 = load(&a[650]);
+    let f4_10_4 = load(&a[651]);
+    let n6325 = load(&a[1422]);
+    let n6332 = load(&a[1423]);
+    let n6338 = load(&a[1424]);
     let adot4_1_t1 = e4_2 * f4_2_2;
     let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + e4_1 * f4_1_1 - adot4_1_t1));
-    let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
-    let adot4_2_t1 = e4_0 * f4_3_0;
     let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1 * f4_2_1 - adot4_2_t1)));
-    let f4_3_1 = f4_1_t10 - f4_1_t9;
-    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
+    let f4_3_2 = wd4_2 + n1374;
     let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + e4_2 * f4_3_2));
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
-    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
-    let f4_4_1 = wd4_0 + 2.0 * f4_1_t8;
-    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
-    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    let f4_5_t3 = 2.0 * f4_1_t7;
-    let f4_5_0 = wd4_2 + 2.0 * f4_1_t12;
-    let f4_5_2 = wd4_0 - f4_5_t3;
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    let f4_6_t3 = 2.0 * f4_1_t9;
-    let f4_6_1 = wd4_2 + n1483;
-    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
+    let adot4_4 = -(p4_4 * (n1450 + e4_2 * f4_4_2));
     let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    let f4_7_4 = wd4_2 + n1535;
-    let f4_7_5 = n1537 - wd4_1;
-    let adot4_7 = -(p4_7
-        * (e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e3_5 * f4_7_4
-            + e4_5 * f4_7_5));
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
     let f4_8_0 = wd4_5 + n1591;
+    let f4_8_2 = n1597 - wd4_3;
     let f4_8_3 = f4_6_t2 - wd4_2;
     let adot4_8 = -(p4_8
-        * (e4_0 * f4_8_0 - e4_1 * f4_9_2 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + e3_5 * f4_8_4
+        * (e4_0 * f4_8_0 - e4_1 * f4_9_2 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + n1611
             + e4_5 * f4_4_1));
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    let f4_9_4 = f4_5_t3 + n1653;
+    let f4_9_1 = wd4_3 + n1652;
     let adot4_9 = -(p4_9
-        * (e4_1 * f4_9_1 - e4_0 * f4_9_t2 + e4_2 * f4_9_2 + e4_3 * f4_9_3 + e3_5 * f4_9_4
+        * (e4_1 * f4_9_1 - e4_0 * f4_9_t2 + e4_2 * f4_9_2 + e4_3 * f4_9_3 + n1667
             + e4_5 * f4_9_5));
     let adot4_10 = -(p4_10
         * (e4_0 * f4_10_0 + e4_3 * f4_9_1 + e3_5 * f4_10_4 + e4_5 * f4_8_0));
-    let n6391 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + (a4_9 * f4_9_3 + a4_10 * f4_9_1);
-    let n6392 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + (a4_9 * f4_9_4 + a4_10 * f4_10_4);
-    let n6393 = a4_7 * f4_7_5 + a4_8 * f4_4_1 + (a4_9 * f4_9_5 + a4_10 * f4_8_0);
-    let n6394 = a4_3 * f4_3_0 + (a4_1 * f4_1_0 - a4_2 * f4_3_0)
-        + (a4_4 * f4_4_0 + a4_5 * f4_5_0)
-        + (a4_6 * f4_6_0 + a4_8 * f4_8_0 + (a4_10 * f4_10_0 - a4_9 * f4_9_t2));
-    let n6395 = a4_3 * f4_3_1 + (a4_1 * f4_1_1 + a4_2 * f4_2_1)
-        + (a4_4 * f4_4_1 + a4_5 * f4_5_1)
-        + (a4_9 * f4_9_1 + (a4_6 * f4_6_1 + a4_7 * f4_7_1 - a4_8 * f4_9_2));
-    let n6396 = a4_3 * f4_3_2 + (a4_2 * f4_2_2 - a4_1 * f4_2_2)
-        + (a4_4 * f4_4_2 + a4_5 * f4_5_2)
-        + (a4_9 * f4_9_2 + (a4_8 * f4_8_2 + (a4_6 * f4_6_2 + a4_7 * f4_7_2)));
-    let n6496 = a3_7 * f3_7_5 + n6459 + n6491;
-    store(&a[1324], n6391);
-    store(&a[1325], n6392);
-    store(&a[1326], n6393);
-    store(&a[1327], n6394);
-    store(&a[1328], n6395);
-    store(&a[1329], n6396);
-    store(&a[1345], n6496);
-    store(&a[362], adot3_7);
-    store(&a[363], adot3_8);
-    store(&a[365], adot3_10);
+    let n6384 = a4_1 * f4_1_1 + a4_2 * f4_2_1 + a4_3 * f4_3_1 + a4_4 * f4_4_1
+        + a4_5 * f4_5_1 + a4_6 * f4_6_1 + a4_7 * f4_7_1 - a4_8 * f4_9_2 + a4_9 * f4_9_1;
+    let n6385 = a4_2 * f4_2_2 - a4_1 * f4_2_2 + a4_3 * f4_3_2 + a4_4 * f4_4_2
+        + a4_5 * f4_5_2 + a4_6 * f4_6_2 + a4_7 * f4_7_2 + a4_8 * f4_8_2 + a4_9 * f4_9_2;
+    let n6393 = a4_1 * f4_1_0 - n6325 + n6332 + n6338 + a4_5 * f4_5_0 + a4_6 * f4_6_0
+        + a4_8 * f4_8_0 - a4_9 * f4_9_t2 + a4_10 * f4_10_0;
+    let n6394 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_9_1;
+    let n6396 = a4_7 * f4_7_5 + a4_8 * f4_4_1 + a4_9 * f4_9_5 + a4_10 * f4_8_0;
+    store(&a[1425], n6384);
+    store(&a[1426], n6385);
+    store(&a[1427], n6393);
+    store(&a[1428], n6394);
+    store(&a[1430], n6396);
     store(&a[366], adot4_1);
     store(&a[367], adot4_2);
     store(&a[368], adot4_3);
     store(&a[369], adot4_4);
-    store(&a[370], adot4_5);
     store(&a[371], adot4_6);
-    store(&a[372], adot4_7);
     store(&a[373], adot4_8);
     store(&a[374], adot4_9);
     store(&a[375], adot4_10);
 }
-/// Task 16 `f_5^1,7,9,6^1,3,5..8,10,7^1,3..9+…`: 65 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_5 = load(&a[561]);
-    let w5_0 = load(&a[606]);
-    let w5_2 = load(&a[609]);
-    let f5_1_t4 = load(&a[628]);
-    let f5_1_t6 = load(&a[630]);
-    let f5_1_t7 = load(&a[631]);
-    let w6_t5 = load(&a[670]);
-    let w6_t6 = load(&a[671]);
-    let w6_5 = load(&a[672]);
-    let wd6_2 = load(&a[678]);
-    let f6_1_t2 = load(&a[689]);
-    let f6_1_t5 = load(&a[691]);
-    let f6_1_t6 = load(&a[692]);
-    let f6_1_t12 = load(&a[696]);
-    let f6_1_t13 = load(&a[697]);
-    let n2332 = load(&a[699]);
-    let f6_1_t16 = load(&a[700]);
-    let f6_7_t5 = load(&a[712]);
-    let v7_3 = load(&a[724]);
-    let v7_5 = load(&a[726]);
-    let w7_1 = load(&a[727]);
-    let w7_0 = load(&a[730]);
-    let w7_2 = load(&a[733]);
-    let w7_5 = load(&a[737]);
-    let wd7_1 = load(&a[739]);
-    let f7_1_t1 = load(&a[757]);
-    let f7_1_t2 = load(&a[758]);
-    let f7_1_t3 = load(&a[759]);
-    let f7_1_t6 = load(&a[762]);
-    let f7_4_t3 = load(&a[770]);
-    let f7_4_t4 = load(&a[771]);
-    let f7_5_t1 = load(&a[777]);
-    let f7_6_t1 = load(&a[780]);
-    let f5_1_t16 = w5_2 * f5_1_t4;
-    let f5_7_t1 = 2.0 * (w5_0 * f5_1_t6);
-    let n2017 = 2.0 * f5_1_t16 - f5_7_t1;
-    let f5_9_0 = wd4_5 + (f5_1_t4 * f5_1_t7 + (f5_7_t1 - f5_1_t16));
-    let f6_1_t7 = w6_t6 - w6_t5;
-    let f6_2_2 = f6_1_t12 + f6_1_t13;
-    let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
-    let f6_5_0 = wd6_2 + 2.0 * f6_1_t13;
-    let f6_6_t1 = f6_1_t2 * f6_1_t6;
-    let f6_6_t2 = 2.0 * f6_1_t12;
-    let n2420 = f6_6_t1 + (f6_1_t13 - f6_6_t2);
-    let f6_7_t2 = 2.0 * n2332;
-    let n2472 = f6_1_t13 - f6_6_t1;
-    let f6_7_1 = f5_1_t6 * f6_1_t6 + (f6_7_t2 - f6_1_t16) + f6_7_t5;
-    let n2528 = 2.0 * f6_1_t16 - f6_7_t2;
-    let f6_8_3 = f6_6_t2 - wd6_2;
-    let f6_10_0 = f5_1_t6 * w6_5 + f5_1_t6 * f6_1_t7;
-    let e7_5 = v7_5 - w7_5;
-    let f7_1_t4 = 0.5 * v7_3;
-    let f7_1_t5 = 0.5 * v7_5;
-    let f7_1_t9 = w7_1 * f7_1_t3;
-    let f7_1_t10 = w7_2 * f7_1_t1;
-    let f7_1_t11 = w7_0 * f7_1_t3;
-    let f7_1_t17 = w7_5 * f7_1_t1;
-    let f7_1_t18 = w7_2 * f7_1_t4;
-    let f7_1_t19 = f6_1_t7 * f7_1_t1;
-    let f7_1_1 = f7_1_t10 + f7_1_t11;
-    let f7_3_t1 = w7_2 * f7_1_t2;
-    let f7_4_t7 = 2.0 * f7_1_t11;
-    let n2844 = f7_4_t3 + (f7_1_t10 - f7_4_t7);
-    let n2862 = 2.0 * f7_5_t1;
-    let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
-    let f7_8_1 = w7_2 * f7_1_t5 + f7_1_t5 * f7_1_t6;
-    let f7_7_t3 = 2.0 * (w7_1 * f7_1_t4);
-    let f7_7_t4 = 2.0 * (f6_1_t5 * w7_0);
-    let n2933 = f7_7_t3 - f7_1_t19 - f7_7_t4;
-    let f7_7_t5 = 2.0 * f7_1_t18;
-    let f7_7_t6 = 2.0 * (w7_0 * f7_1_t5);
-    let n2938 = f7_1_t17 + f7_7_t5 - f7_7_t6;
-    let n2996 = f7_1_t19 - f7_7_t3;
-    let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
-    store(&a[643], n2017);
-    store(&a[647], f5_9_0);
-    store(&a[693], f6_1_t7);
-    store(&a[702], f6_2_2);
-    store(&a[703], f6_3_2);
-    store(&a[708], f6_5_0);
-    store(&a[710], n2420);
-    store(&a[711], n2472);
-    store(&a[713], f6_7_1);
-    store(&a[714], n2528);
-    store(&a[716], f6_8_3);
-    store(&a[717], f6_10_0);
-    store(&a[756], e7_5);
-    store(&a[760], f7_1_t4);
-    store(&a[761], f7_1_t5);
-    store(&a[763], f7_1_t9);
-    store(&a[764], f7_1_t10);
-    store(&a[765], f7_1_t11);
-    store(&a[766], f7_1_t17);
-    store(&a[767], f7_1_t18);
-    store(&a[768], f7_1_1);
-    store(&a[769], f7_3_t1);
-    store(&a[775], f7_4_t7);
-    store(&a[776], n2844);
-    store(&a[779], n2862);
-    store(&a[781], f7_6_0);
-    store(&a[782], f7_8_1);
-    store(&a[784], f7_7_t4);
-    store(&a[785], n2933);
-    store(&a[786], f7_7_t5);
-    store(&a[787], f7_7_t6);
-    store(&a[788], n2938);
-    store(&a[790], n2996);
-    store(&a[792], f7_9_3);
-}
-/// Task 17 `f_5^1..10+adot_5^1..10+F_5+…`: 218 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 13 `f_5^1..10+adot_5^1..10+F_5`: 225 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[124]);
     let p5_2 = load(&a[125]);
     let p5_3 = load(&a[126]);
@@ -2221,122 +1852,120 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let a5_8 = load(&a[251]);
     let a5_9 = load(&a[252]);
     let a5_10 = load(&a[253]);
-    let w4_5 = load(&a[552]);
-    let w5_4 = load(&a[567]);
-    let wd5_4 = load(&a[580]);
-    let v5_0 = load(&a[596]);
-    let v5_2 = load(&a[599]);
-    let v5_3 = load(&a[600]);
-    let v5_4 = load(&a[601]);
-    let w5_t1 = load(&a[603]);
-    let w5_0 = load(&a[606]);
-    let w5_2 = load(&a[609]);
-    let w5_3 = load(&a[610]);
-    let wd5_0 = load(&a[617]);
-    let wd5_t8 = load(&a[618]);
-    let wd5_t9 = load(&a[619]);
-    let wd5_2 = load(&a[620]);
-    let wd5_3 = load(&a[621]);
-    let e5_1 = load(&a[623]);
-    let e5_5 = load(&a[624]);
-    let f5_1_t1 = load(&a[625]);
-    let f5_1_t2 = load(&a[626]);
-    let f5_1_t3 = load(&a[627]);
-    let f5_1_t5 = load(&a[629]);
-    let f5_1_t6 = load(&a[630]);
-    let f5_1_t7 = load(&a[631]);
-    let f5_1_1 = load(&a[632]);
-    let f5_2_1 = load(&a[633]);
-    let f5_4_t4 = load(&a[634]);
-    let f5_4_2 = load(&a[635]);
-    let f5_4_0 = load(&a[636]);
-    let f5_5_t1 = load(&a[637]);
-    let n1932 = load(&a[638]);
-    let f5_5_1 = load(&a[639]);
-    let f5_6_t1 = load(&a[640]);
-    let f5_6_0 = load(&a[641]);
-    let f5_6_2 = load(&a[642]);
-    let n2017 = load(&a[643]);
-    let f5_8_0 = load(&a[644]);
-    let f5_7_5 = load(&a[645]);
-    let f5_9_5 = load(&a[646]);
-    let f5_9_0 = load(&a[647]);
-    let f5_9_3 = load(&a[648]);
-    let n2153 = load(&a[649]);
-    let n2162 = load(&a[650]);
-    let e5_0 = v5_0 - w5_0;
-    let e5_2 = v5_2 - w5_2;
-    let e5_3 = v5_3 - w5_3;
-    let e5_4 = v5_4 - w5_4;
-    let f5_1_t8 = f5_1_t2 * f5_1_t7;
-    let f5_1_t9 = w5_t1 * f5_1_t3;
-    let f5_1_t12 = w5_t1 * f5_1_t1;
-    let f5_1_t13 = w5_0 * f5_1_t2;
-    let f5_1_t14 = w5_4 * f5_1_t3;
+    let w4_5 = load(&a[580]);
+    let wd4_5 = load(&a[589]);
+    let wd5_4 = load(&a[632]);
+    let w5_2 = load(&a[670]);
+    let wd5_t1 = load(&a[673]);
+    let wd5_0 = load(&a[678]);
+    let wd5_2 = load(&a[679]);
+    let wd5_3 = load(&a[681]);
+    let wd5_5 = load(&a[682]);
+    let e5_0 = load(&a[683]);
+    let e5_1 = load(&a[684]);
+    let e5_2 = load(&a[685]);
+    let e5_3 = load(&a[686]);
+    let e5_4 = load(&a[687]);
+    let e5_5 = load(&a[688]);
+    let f5_1_t1 = load(&a[689]);
+    let f5_1_t3 = load(&a[690]);
+    let f5_1_t5 = load(&a[691]);
+    let f5_1_t6 = load(&a[692]);
+    let f5_1_t7 = load(&a[693]);
+    let f5_1_t8 = load(&a[694]);
+    let f5_1_t9 = load(&a[695]);
+    let f5_1_t10 = load(&a[696]);
+    let f5_1_t11 = load(&a[697]);
+    let f5_1_t12 = load(&a[698]);
+    let f5_1_t13 = load(&a[699]);
+    let f5_1_t14 = load(&a[700]);
+    let n1852 = load(&a[701]);
+    let f5_2_2 = load(&a[702]);
+    let f5_3_t1 = load(&a[703]);
+    let f5_3_0 = load(&a[704]);
+    let f5_4_t1 = load(&a[705]);
+    let f5_4_t4 = load(&a[707]);
+    let f5_4_t5 = load(&a[708]);
+    let f5_5_t1 = load(&a[709]);
+    let n1932 = load(&a[710]);
+    let f5_6_t2 = load(&a[711]);
+    let n2013 = load(&a[712]);
+    let n2017 = load(&a[713]);
+    let n2078 = load(&a[714]);
+    let n2120 = load(&a[715]);
+    let f5_10_2 = load(&a[716]);
     let f5_1_t15 = f5_1_t5 * f5_1_t7;
+    let f5_1_1 = f5_1_t10 + f5_1_t11;
     let f5_1_2 = f5_1_t12 - f5_1_t13;
     let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t9);
     let adot5_1_t1 = e5_1 * f5_1_1;
     let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
     let f5_2_0 = f5_1_t8 + f5_1_t9;
-    let f5_2_2 = f5_1_t13 - f5_1_t12;
+    let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
     let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
-    let f5_3_t1 = w5_2 * f5_1_t2;
-    let f5_3_0 = f5_3_t1 - f5_1_t9;
     let f5_3_2 = wd5_2 + (f5_1_t12 + f5_1_t13);
     let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 - adot5_1_t1 + e5_2 * f5_3_2));
+    let f5_4_t3 = f5_1_t1 * f5_1_t7;
+    let f5_4_2 = f5_4_t4 + f5_4_t5;
+    let f5_4_t6 = 2.0 * f5_1_t11;
     let f5_4_t7 = 2.0 * f5_1_t9;
+    let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
     let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
     let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
+    let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t5;
     let f5_5_0 = wd5_2 + 2.0 * f5_1_t13;
     let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
     let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
-    let f5_6_t2 = 2.0 * f5_1_t12;
+    let f5_6_t1 = f5_1_t3 * f5_1_t7;
+    let f5_6_0 = f5_6_t1 + (-2.0 * f5_4_t1 - f5_5_t1);
     let f5_6_1 = wd5_2 + f5_6_t2;
+    let f5_6_2 = 2.0 * f5_1_t10 - wd5_t1;
     let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
     let f5_8_1 = w5_2 * f5_1_t6 + f5_1_t6 * f5_1_t7;
     let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
+    let f5_8_0 = wd5_5 + n2013;
     let f5_7_2 = wd5_4 + n2017;
+    let f5_7_5 = wd5_t1 + f5_4_t6;
     let adot5_7 = -(p5_7
         * (e5_2 * f5_7_2 - (e5_0 * f5_8_1 + e5_1 * f5_8_0) + e5_3 * f5_7_3
             + e5_4 * f5_5_0 + e5_5 * f5_7_5));
     let f5_8_t1 = w4_5 * f5_1_t3;
     let f5_8_4 = f5_6_t1 + (n1932 - f5_5_t1);
     let f5_8_t2 = 2.0 * f5_1_t15;
-    let f5_8_t3 = 2.0 * (w5_t1 * f5_1_t6);
+    let f5_8_t3 = 2.0 * n1852;
     let f5_8_2 = f5_8_t3 - (f5_1_t14 + f5_8_t2) - f5_8_t1 - wd5_3;
-    let f5_8_3 = wd5_t8 - wd5_t9 - f5_6_t2;
+    let f5_8_3 = n2078 - f5_6_t2;
     let f5_8_5 = wd5_0 - f5_4_t7;
     let adot5_8 = -(p5_8
         * (e5_0 * f5_8_0 + e5_1 * f5_8_1 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
             + e5_5 * f5_8_5));
+    let f5_9_5 = f5_4_t4 - f5_4_t5;
+    let f5_9_0 = wd4_5 + n2120;
     let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_1_t15 - f5_8_t3) - w5_2 * f5_1_t5);
+    let f5_9_3 = f5_1_t10 - f5_4_t3 - wd5_t1;
     let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
     let adot5_9 = -(p5_9
         * (e5_0 * f5_9_0 + e5_1 * f5_9_1 + e5_3 * f5_9_3 + e5_4 * f5_9_4
             + e5_5 * f5_9_5));
-    let f5_10_2 = n2153 + n2162;
     let f5_10_3 = wd5_3 + (f5_8_t2 - f5_8_t3);
     let adot5_10 = -(p5_10
         * (e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_7_2 + e5_5 * f5_8_0));
-    let n6279 = a5_7 * f5_7_3 + a5_8 * f5_8_3 + (a5_9 * f5_9_3 + a5_10 * f5_10_3);
-    let n6280 = a5_7 * f5_5_0 + a5_8 * f5_8_4 + (a5_9 * f5_9_4 + a5_10 * f5_7_2);
-    let n6281 = a5_7 * f5_7_5 + a5_8 * f5_8_5 + (a5_9 * f5_9_5 + a5_10 * f5_8_0);
-    let n6282 = a5_3 * f5_3_0 + (a5_1 * f5_1_0 + a5_2 * f5_2_0)
-        + (a5_4 * f5_4_0 + a5_5 * f5_5_0)
-        + (a5_9 * f5_9_0 + (a5_8 * f5_8_0 + (a5_6 * f5_6_0 - a5_7 * f5_8_1)));
-    let n6283 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1
-        + (a5_4 * f5_4_1 + a5_5 * f5_5_1)
-        + (a5_9 * f5_9_1 + (a5_8 * f5_8_1 + (a5_6 * f5_6_1 - a5_7 * f5_8_0)));
-    let n6284 = a5_3 * f5_3_2 + (a5_1 * f5_1_2 + a5_2 * f5_2_2)
-        + (a5_4 * f5_4_2 + a5_5 * f5_5_2)
-        + (a5_10 * f5_10_2 + (a5_8 * f5_8_2 + (a5_6 * f5_6_2 + a5_7 * f5_7_2)));
-    store(&a[1314], n6279);
-    store(&a[1315], n6280);
-    store(&a[1316], n6281);
-    store(&a[1317], n6282);
-    store(&a[1318], n6283);
-    store(&a[1319], n6284);
+    let n6272 = a5_1 * f5_1_0 + a5_2 * f5_2_0 + a5_3 * f5_3_0 + a5_4 * f5_4_0
+        + a5_5 * f5_5_0 + a5_6 * f5_6_0 - a5_7 * f5_8_1 + a5_8 * f5_8_0 + a5_9 * f5_9_0;
+    let n6273 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1 + a5_4 * f5_4_1
+        + a5_5 * f5_5_1 + a5_6 * f5_6_1 - a5_7 * f5_8_0 + a5_8 * f5_8_1 + a5_9 * f5_9_1;
+    let n6281 = a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2
+        + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2 + a5_8 * f5_8_2
+        + a5_10 * f5_10_2;
+    let n6282 = a5_7 * f5_7_3 + a5_8 * f5_8_3 + a5_9 * f5_9_3 + a5_10 * f5_10_3;
+    let n6283 = a5_7 * f5_5_0 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_7_2;
+    let n6284 = a5_7 * f5_7_5 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_8_0;
+    store(&a[1410], n6272);
+    store(&a[1411], n6273);
+    store(&a[1412], n6281);
+    store(&a[1413], n6282);
+    store(&a[1414], n6283);
+    store(&a[1415], n6284);
     store(&a[376], adot5_1);
     store(&a[377], adot5_2);
     store(&a[378], adot5_3);
@@ -2348,174 +1977,172 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[384], adot5_9);
     store(&a[385], adot5_10);
 }
-/// Task 18 `f_6^1..10,7^10+adot_6^1..10,7^10+F_6..7+…`: 227 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_1 = load(&a[134]);
-    let p6_2 = load(&a[135]);
-    let p6_3 = load(&a[136]);
-    let p6_4 = load(&a[137]);
-    let p6_5 = load(&a[138]);
-    let p6_6 = load(&a[139]);
-    let p6_7 = load(&a[140]);
-    let p6_8 = load(&a[141]);
-    let p6_9 = load(&a[142]);
-    let a6_1 = load(&a[254]);
-    let a6_2 = load(&a[255]);
-    let a6_3 = load(&a[256]);
-    let a6_4 = load(&a[257]);
-    let a6_5 = load(&a[258]);
-    let a6_6 = load(&a[259]);
-    let a6_7 = load(&a[260]);
-    let a6_8 = load(&a[261]);
-    let a6_9 = load(&a[262]);
-    let a6_10 = load(&a[263]);
-    let a7_10 = load(&a[273]);
-    let wd5_5 = load(&a[622]);
-    let e5_5 = load(&a[624]);
-    let v6_2 = load(&a[659]);
-    let w6_0 = load(&a[665]);
-    let w6_2 = load(&a[668]);
-    let w6_5 = load(&a[672]);
-    let wd6_1 = load(&a[673]);
-    let wd6_t5 = load(&a[674]);
-    let wd6_t6 = load(&a[675]);
-    let wd6_0 = load(&a[676]);
-    let wd6_2 = load(&a[678]);
-    let wd6_3 = load(&a[682]);
-    let wd6_5 = load(&a[683]);
-    let e6_0 = load(&a[684]);
-    let e6_1 = load(&a[685]);
-    let e6_3 = load(&a[686]);
-    let e6_5 = load(&a[687]);
-    let f6_1_t1 = load(&a[688]);
-    let f6_1_t2 = load(&a[689]);
-    let f6_1_t4 = load(&a[690]);
-    let f6_1_t5 = load(&a[691]);
-    let f6_1_t6 = load(&a[692]);
-    let f6_1_t7 = load(&a[693]);
-    let f6_1_t9 = load(&a[694]);
-    let f6_1_t11 = load(&a[695]);
-    let n2318 = load(&a[698]);
-    let f6_1_t17 = load(&a[701]);
-    let f6_2_2 = load(&a[702]);
-    let f6_3_2 = load(&a[703]);
-    let f6_4_t2 = load(&a[704]);
-    let f6_4_t4 = load(&a[705]);
-    let f6_4_2 = load(&a[706]);
-    let f6_5_t2 = load(&a[707]);
-    let f6_5_0 = load(&a[708]);
-    let f6_6_0 = load(&a[709]);
-    let n2420 = load(&a[710]);
-    let n2472 = load(&a[711]);
-    let f6_7_1 = load(&a[713]);
-    let n2528 = load(&a[714]);
-    let f6_8_t2 = load(&a[715]);
-    let f6_8_3 = load(&a[716]);
-    let f6_10_0 = load(&a[717]);
-    let f7_7_t5 = load(&a[786]);
-    let f7_7_t6 = load(&a[787]);
-    let e6_2 = v6_2 - w6_2;
-    let f6_1_t8 = w6_2 * f6_1_t2;
-    let f6_1_t10 = w6_2 * f6_1_t1;
-    let f6_1_t14 = f6_1_t2 * f6_1_t7;
-    let f6_1_t15 = f6_1_t5 * f6_1_t6;
-    let f6_1_1 = f6_1_t10 + f6_1_t17;
-    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    let adot6_1_t1 = e6_2 * f6_2_2;
-    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + e6_1 * f6_1_1 - adot6_1_t1));
-    let f6_3_0 = f6_1_t8 + f6_1_t9;
-    let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
-    let adot6_2_t1 = e6_0 * f6_3_0;
-    let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1 * f6_2_1 - adot6_2_t1)));
-    let f6_3_1 = f6_1_t11 - f6_1_t10;
-    let adot6_3 = -(p6_3 * (adot6_2_t1 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
-    let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
-    let f6_4_1 = wd6_0 + 2.0 * f6_1_t9;
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
-    let f6_5_t1 = f6_1_t1 * f6_1_t6;
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    let f6_5_t3 = 2.0 * f6_1_t8;
-    let f6_5_2 = wd6_0 - f6_5_t3;
-    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
-    let f6_6_t3 = 2.0 * f6_1_t10;
-    let f6_6_1 = wd6_2 + n2420;
-    let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
-    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    let f6_7_t1 = f6_1_t1 * f6_1_t7;
-    let f6_7_3 = f6_4_t4 - f6_5_t2;
-    let f6_7_t3 = 2.0 * (w6_2 * f6_1_t4);
-    let f6_7_t4 = w6_5 * f6_1_t1 + f6_7_t3;
-    let f6_7_2 = wd5_5 + (f6_7_t1 + (f6_1_t15 + f6_7_t4) - w6_0 * f6_1_t5);
-    let f6_7_4 = wd6_2 + n2472;
-    let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
-    let adot6_7 = -(p6_7
-        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e5_5 * f6_7_4
-            + e6_5 * f6_7_5));
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t6;
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let f6_8_t3 = 2.0 * n2318;
-    let f6_8_0 = wd6_5 + n2528;
-    let f6_8_2 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1 - wd6_3;
-    let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e5_5 * f6_8_4
-            + e6_5 * f6_4_1));
-    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    let f6_9_t1 = 2.0 * f6_1_t15;
-    let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t3 + (f6_1_t14 - f6_8_t2)));
-    let f6_9_3 = wd6_1 + f6_6_t3;
-    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
-    let adot6_9 = -(p6_9
-        * (e6_1 * f6_9_1 - e6_0 * f6_9_t2 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e5_5 * f6_9_4
-            + e6_5 * f6_9_5));
-    let f6_10_4 = wd5_5 + (f6_7_t3 + f6_9_t1);
-    let n2646 = e6_0 * f6_10_0 + e6_3 * f6_9_1 + e5_5 * f6_10_4 + e6_5 * f6_8_0;
-    let f7_10_4 = wd6_5 + (f7_7_t5 - f7_7_t6);
-    let n3125 = e6_5 * f7_10_4;
-    let n6036 = a7_10 * f7_10_4;
-    let n6173 = a6_7 * f6_7_3 + a6_8 * f6_8_3 + (a6_9 * f6_9_3 + a6_10 * f6_9_1);
-    let n6174 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + (a6_9 * f6_9_4 + a6_10 * f6_10_4);
-    let n6175 = a6_7 * f6_7_5 + a6_8 * f6_4_1 + (a6_9 * f6_9_5 + a6_10 * f6_8_0);
-    let n6176 = a6_3 * f6_3_0 + (a6_1 * f6_1_0 - a6_2 * f6_3_0)
-        + (a6_4 * f6_4_0 + a6_5 * f6_5_0)
-        + (a6_6 * f6_6_0 + a6_8 * f6_8_0 + (a6_10 * f6_10_0 - a6_9 * f6_9_t2));
-    let n6177 = a6_3 * f6_3_1 + (a6_1 * f6_1_1 + a6_2 * f6_2_1)
-        + (a6_4 * f6_4_1 + a6_5 * f6_5_1)
-        + (a6_9 * f6_9_1 + (a6_6 * f6_6_1 + a6_7 * f6_7_1 - a6_8 * f6_9_2));
-    let n6178 = a6_3 * f6_3_2 + (a6_2 * f6_2_2 - a6_1 * f6_2_2)
-        + (a6_4 * f6_4_2 + a6_5 * f6_5_2)
-        + (a6_9 * f6_9_2 + (a6_8 * f6_8_2 + (a6_6 * f6_6_2 + a6_7 * f6_7_2)));
-    store(&a[718], n2646);
-    store(&a[796], n3125);
-    store(&a[1291], n6036);
-    store(&a[1303], n6173);
-    store(&a[1304], n6174);
-    store(&a[1305], n6175);
-    store(&a[1306], n6176);
-    store(&a[1307], n6177);
-    store(&a[1308], n6178);
-    store(&a[386], adot6_1);
-    store(&a[387], adot6_2);
-    store(&a[388], adot6_3);
-    store(&a[389], adot6_4);
-    store(&a[390], adot6_5);
-    store(&a[391], adot6_6);
-    store(&a[392], adot6_7);
-    store(&a[393], adot6_8);
-    store(&a[394], adot6_9);
+/// Task 14 `w_7..11+v_9..11+f_9^1..4,10^1,7,11^1+X_11..12+…`: 126 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    let q11 = load(&a[10]);
+    let q12 = load(&a[11]);
+    let qdr10 = load(&a[469]);
+    let w5_5 = load(&a[672]);
+    let w6_3 = load(&a[733]);
+    let X7_01 = load(&a[792]);
+    let X7_00 = load(&a[793]);
+    let w7_t4 = load(&a[807]);
+    let n2691 = load(&a[809]);
+    let X8_01 = load(&a[866]);
+    let X8_00 = load(&a[867]);
+    let v8_3 = load(&a[871]);
+    let v8_4 = load(&a[872]);
+    let w8_2 = load(&a[875]);
+    let n3177 = load(&a[881]);
+    let n3183 = load(&a[883]);
+    let X9_01 = load(&a[938]);
+    let X9_00 = load(&a[939]);
+    let v9_0 = load(&a[941]);
+    let v9_1 = load(&a[942]);
+    let v9_2 = load(&a[945]);
+    let v9_3 = load(&a[946]);
+    let v9_4 = load(&a[948]);
+    let n3625 = load(&a[949]);
+    let n3626 = load(&a[950]);
+    let w9_t1 = load(&a[952]);
+    let w9_t2 = load(&a[953]);
+    let w9_t3 = load(&a[954]);
+    let w9_0 = load(&a[955]);
+    let w9_t4 = load(&a[956]);
+    let w9_t5 = load(&a[957]);
+    let w9_2 = load(&a[958]);
+    let n3645 = load(&a[959]);
+    let X10_01 = load(&a[1040]);
+    let X10_00 = load(&a[1041]);
+    let v10_1 = load(&a[1042]);
+    let v10_0 = load(&a[1045]);
+    let v10_2 = load(&a[1046]);
+    let n4101 = load(&a[1047]);
+    let n4102 = load(&a[1048]);
+    let w10_t2 = load(&a[1054]);
+    let w10_t4 = load(&a[1056]);
+    let w7_3 = 0.2 * w7_t4 - n2691 + w6_3 * X7_00 + w5_5 * X7_01;
+    let w8_3 = w7_3 * X8_00 + n3177;
+    let w8_4 = 0.4318 * w8_2 - w7_3 * X8_01 + n3183;
+    let v9_5 = n3625 + n3626 - v8_3 * X9_01 + v8_4 * X9_00;
+    let w9_3 = n3645 + w8_3 * X9_00 + w8_4 * X9_01;
+    let w9_5 = -0.15005 * w9_t2 - 0.15005 * w9_t3 + 0.0203 * w9_t1 - w8_3 * X9_01
+        + w8_4 * X9_00;
+    let f9_1_t1 = 0.5 * v9_0;
+    let f9_1_t2 = 0.5 * v9_1;
+    let f9_1_t3 = 0.5 * v9_2;
+    let f9_1_t6 = 0.5 * v9_5;
+    let f9_1_t7 = w9_t4 - w9_t5;
+    let f9_1_t9 = f9_1_t2 * f9_1_t7;
+    let f9_1_t10 = w9_t1 * f9_1_t3;
+    let n3763 = w9_0 * f9_1_t6;
+    let f9_2_0 = f9_1_t9 + f9_1_t10;
+    let f9_3_t1 = w9_2 * f9_1_t2;
+    let f9_3_0 = f9_3_t1 - f9_1_t10;
+    let f9_4_t1 = w9_t1 * f9_1_t2;
+    let f9_4_t2 = w9_0 * f9_1_t1;
+    let f9_4_t4 = 2.0 * f9_4_t1;
+    let f9_4_t7 = 2.0 * f9_1_t10;
+    let n3819 = f9_1_t9 - f9_4_t7;
+    let v10_3 = n4101 - n4102 + v9_3 * X10_00 + v9_4 * X10_01;
+    let w10_1 = qdr10 + w9_2;
+    let w10_t1 = w9_0 * X10_00;
+    let w10_0 = w10_t1 - w10_t2;
+    let w10_t3 = w9_0 * X10_01;
+    let w10_2 = w10_t3 + w10_t4;
+    let n4131 = -0.4318 * w10_t3 - 0.4318 * w10_t4 + w9_3 * X10_00;
+    let w10_t5 = 0.4318 * w10_t1 - 0.4318 * w10_t2 + w9_3 * X10_01;
+    let n4152 = qdr10 * v9_4;
+    let e10_0 = v10_0 - w10_0;
+    let e10_1 = v10_1 - w10_1;
+    let e10_2 = v10_2 - w10_2;
+    let f10_1_t4 = 0.5 * v10_3;
+    let f10_1_t6 = w10_t2 - w10_t1;
+    let n4228 = w10_2 * f10_1_t4;
+    let n4236 = w10_1 * f10_1_t4;
+    let f10_1_t15 = f9_1_t6 * w10_0;
+    let n4356 = f9_1_t6 * f10_1_t6;
+    let sincos_q11 = arcgen_controller::spatial::sin_cos(q11);
+    let X11_01 = sincos_q11.0;
+    let X11_00 = sincos_q11.1;
+    let v11_t2 = v10_0 * X11_00;
+    let v11_t3 = v10_1 * X11_01;
+    let v11_0 = v11_t2 + v11_t3;
+    let v11_t4 = v10_0 * X11_01;
+    let v11_t5 = v10_1 * X11_00;
+    let v11_3 = 0.1 * v11_t5 - 0.1 * v11_t4 + v10_3 * X11_00 + v9_5 * X11_01;
+    let w11_t2 = w10_0 * X11_00;
+    let w11_t3 = w10_1 * X11_01;
+    let w11_0 = w11_t2 + w11_t3;
+    let e11_0 = v11_0 - w11_0;
+    let f11_1_t1 = 0.5 * v11_0;
+    let f11_1_t4 = 0.5 * v11_3;
+    let sincos_q12 = arcgen_controller::spatial::sin_cos(q12);
+    let X12_01 = sincos_q12.0;
+    let X12_00 = sincos_q12.1;
+    store(&a[810], w7_3);
+    store(&a[882], w8_3);
+    store(&a[884], w8_4);
+    store(&a[951], v9_5);
+    store(&a[960], w9_3);
+    store(&a[963], w9_5);
+    store(&a[983], f9_1_t1);
+    store(&a[984], f9_1_t2);
+    store(&a[985], f9_1_t3);
+    store(&a[986], f9_1_t6);
+    store(&a[987], f9_1_t7);
+    store(&a[988], f9_1_t9);
+    store(&a[989], f9_1_t10);
+    store(&a[993], n3763);
+    store(&a[998], f9_2_0);
+    store(&a[1000], f9_3_t1);
+    store(&a[1001], f9_3_0);
+    store(&a[1003], f9_4_t1);
+    store(&a[1004], f9_4_t2);
+    store(&a[1006], f9_4_t4);
+    store(&a[1009], f9_4_t7);
+    store(&a[1010], n3819);
+    store(&a[1049], v10_3);
+    store(&a[1053], w10_1);
+    store(&a[1055], w10_0);
+    store(&a[1057], w10_2);
+    store(&a[1058], n4131);
+    store(&a[1060], w10_t5);
+    store(&a[1063], n4152);
+    store(&a[1075], e10_0);
+    store(&a[1076], e10_1);
+    store(&a[1077], e10_2);
+    store(&a[1081], f10_1_t4);
+    store(&a[1083], f10_1_t6);
+    store(&a[1089], n4228);
+    store(&a[1090], n4236);
+    store(&a[1091], f10_1_t15);
+    store(&a[1114], n4356);
+    store(&a[1134], X11_01);
+    store(&a[1135], X11_00);
+    store(&a[1137], v11_t2);
+    store(&a[1138], v11_t3);
+    store(&a[1139], v11_0);
+    store(&a[1140], v11_t4);
+    store(&a[1141], v11_t5);
+    store(&a[1143], v11_3);
+    store(&a[1147], w11_t2);
+    store(&a[1148], w11_t3);
+    store(&a[1149], w11_0);
+    store(&a[1165], e11_0);
+    store(&a[1168], f11_1_t1);
+    store(&a[1170], f11_1_t4);
+    store(&a[1219], X12_01);
+    store(&a[1220], X12_00);
 }
-/// Task 19 `f_7^1..10+adot_7^1..10+F_7+…`: 227 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 15 `f_6^10,7^1..10+adot_7^1..10+F_7+…`: 207 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let p7_1 = load(&a[144]);
     let p7_2 = load(&a[145]);
     let p7_3 = load(&a[146]);
     let p7_4 = load(&a[147]);
     let p7_5 = load(&a[148]);
     let p7_6 = load(&a[149]);
-    let p7_7 = load(&a[150]);
-    let p7_8 = load(&a[151]);
-    let p7_9 = load(&a[152]);
     let a7_1 = load(&a[264]);
     let a7_2 = load(&a[265]);
     let a7_3 = load(&a[266]);
@@ -2526,75 +2153,54 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let a7_8 = load(&a[271]);
     let a7_9 = load(&a[272]);
     let a7_10 = load(&a[273]);
-    let w6_5 = load(&a[672]);
-    let wd6_5 = load(&a[683]);
-    let e6_5 = load(&a[687]);
-    let f6_1_t5 = load(&a[691]);
-    let f6_1_t7 = load(&a[693]);
-    let f6_7_t5 = load(&a[712]);
-    let v7_2 = load(&a[723]);
-    let v7_3 = load(&a[724]);
-    let w7_1 = load(&a[727]);
-    let w7_0 = load(&a[730]);
-    let w7_2 = load(&a[733]);
-    let w7_3 = load(&a[734]);
-    let w7_t5 = load(&a[735]);
-    let w7_t6 = load(&a[736]);
-    let w7_5 = load(&a[737]);
-    let wd7_1 = load(&a[739]);
-    let wd7_0 = load(&a[743]);
-    let wd7_t7 = load(&a[744]);
-    let wd7_t8 = load(&a[745]);
-    let wd7_2 = load(&a[746]);
-    let wd7_3 = load(&a[748]);
-    let wd7_t9 = load(&a[749]);
-    let wd7_t10 = load(&a[750]);
-    let wd7_5 = load(&a[751]);
-    let e7_0 = load(&a[752]);
-    let e7_1 = load(&a[753]);
-    let e7_5 = load(&a[756]);
-    let f7_1_t1 = load(&a[757]);
-    let f7_1_t2 = load(&a[758]);
-    let f7_1_t3 = load(&a[759]);
-    let f7_1_t4 = load(&a[760]);
-    let f7_1_t5 = load(&a[761]);
-    let f7_1_t6 = load(&a[762]);
-    let f7_1_t9 = load(&a[763]);
-    let f7_1_t10 = load(&a[764]);
-    let f7_1_t11 = load(&a[765]);
-    let f7_1_t17 = load(&a[766]);
-    let f7_1_t18 = load(&a[767]);
-    let f7_1_1 = load(&a[768]);
-    let f7_3_t1 = load(&a[769]);
-    let f7_4_t6 = load(&a[773]);
-    let f7_4_2 = load(&a[774]);
-    let f7_4_t7 = load(&a[775]);
-    let n2844 = load(&a[776]);
-    let n2862 = load(&a[779]);
-    let f7_6_0 = load(&a[781]);
-    let f7_8_1 = load(&a[782]);
-    let f7_7_3 = load(&a[783]);
-    let f7_7_t4 = load(&a[784]);
-    let n2933 = load(&a[785]);
-    let f7_7_t6 = load(&a[787]);
-    let n2938 = load(&a[788]);
-    let f7_8_4 = load(&a[789]);
-    let n2996 = load(&a[790]);
-    let f7_9_5 = load(&a[791]);
-    let f7_9_3 = load(&a[792]);
-    let n6007 = load(&a[1286]);
-    let n6018 = load(&a[1287]);
-    let n6026 = load(&a[1288]);
-    let n6032 = load(&a[1290]);
+    let f5_1_t6 = load(&a[692]);
+    let w6_5 = load(&a[734]);
+    let f6_1_t5 = load(&a[756]);
+    let f6_1_t7 = load(&a[758]);
+    let v7_1 = load(&a[794]);
+    let v7_0 = load(&a[795]);
+    let v7_2 = load(&a[798]);
+    let v7_3 = load(&a[799]);
+    let v7_5 = load(&a[801]);
+    let w7_1 = load(&a[802]);
+    let w7_0 = load(&a[805]);
+    let w7_2 = load(&a[808]);
+    let w7_3 = load(&a[810]);
+    let w7_t5 = load(&a[812]);
+    let w7_t6 = load(&a[813]);
+    let w7_5 = load(&a[814]);
+    let wd7_1 = load(&a[817]);
+    let wd7_0 = load(&a[820]);
+    let wd7_2 = load(&a[823]);
+    let wd7_3 = load(&a[825]);
+    let f7_1_t1 = load(&a[833]);
+    let f7_1_t3 = load(&a[834]);
+    let f7_1_t6 = load(&a[835]);
+    let f7_1_t11 = load(&a[836]);
+    let n2775 = load(&a[837]);
+    let f7_4_t2 = load(&a[840]);
+    let f6_10_0 = f5_1_t6 * w6_5 + f5_1_t6 * f6_1_t7;
+    let e7_0 = v7_0 - w7_0;
+    let e7_1 = v7_1 - w7_1;
     let e7_2 = v7_2 - w7_2;
     let e7_3 = v7_3 - w7_3;
+    let e7_5 = v7_5 - w7_5;
+    let f7_1_t2 = 0.5 * v7_1;
+    let f7_1_t4 = 0.5 * v7_3;
+    let f7_1_t5 = 0.5 * v7_5;
     let f7_1_t7 = w7_t6 - w7_t5;
     let f7_1_t8 = f7_1_t2 * f7_1_t6;
+    let f7_1_t9 = w7_1 * f7_1_t3;
+    let f7_1_t10 = w7_2 * f7_1_t1;
     let f7_1_t12 = w7_1 * f7_1_t1;
     let f7_1_t13 = w7_0 * f7_1_t2;
     let f7_1_t14 = f7_1_t2 * f7_1_t7;
-    let f7_1_t15 = f7_1_t14 + w6_5 * f7_1_t3;
+    let f7_1_t15 = f7_1_t14 + n2775;
     let f7_1_t16 = f6_1_t5 * f7_1_t6;
+    let f7_1_t17 = w7_5 * f7_1_t1;
+    let f7_1_t18 = w7_2 * f7_1_t4;
+    let n2796 = f6_1_t5 * w7_0;
+    let f7_1_1 = f7_1_t10 + f7_1_t11;
     let f7_2_2 = f7_1_t12 + f7_1_t13;
     let f7_1_0 = wd7_0 + (f7_1_t8 + f7_1_t9);
     let adot7_1_t1 = e7_1 * f7_1_1;
@@ -2603,109 +2209,921 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let f7_2_0 = f7_1_t8 - f7_1_t9;
     let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
     let adot7_2 = -(p7_2 * (adot7_1_t2 + (e7_0 * f7_2_0 + e7_1 * f7_2_1)));
+    let f7_3_t1 = w7_2 * f7_1_t2;
     let f7_3_0 = f7_1_t9 + f7_3_t1;
     let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
     let adot7_3 = -(p7_3 * (e7_0 * f7_3_0 - adot7_1_t1 + e7_2 * f7_3_2));
+    let f7_4_t1 = w7_1 * f7_1_t2;
+    let f7_4_t3 = f7_1_t1 * f7_1_t6;
+    let f7_4_t4 = 2.0 * f7_4_t1;
+    let f7_4_t5 = -2.0 * f7_4_t1;
+    let f7_4_t6 = 2.0 * f7_4_t2;
+    let f7_4_2 = f7_4_t6 - f7_4_t4;
+    let f7_4_t7 = 2.0 * f7_1_t11;
     let f7_4_t8 = 2.0 * f7_1_t9;
-    let f7_4_0 = wd7_1 + n2844;
+    let f7_4_0 = wd7_1 + (f7_4_t3 + (f7_1_t10 - f7_4_t7));
     let f7_4_1 = wd7_0 + (f7_3_t1 + (f7_1_t8 + f7_4_t8));
     let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + e7_2 * f7_4_2));
-    let f7_5_1 = n2862 - f7_4_t6;
+    let f7_5_t1 = w7_2 * f7_1_t3;
+    let f7_5_1 = 2.0 * f7_5_t1 - f7_4_t6;
     let f7_5_0 = wd7_2 + 2.0 * f7_1_t13;
     let f7_5_2 = wd7_0 + (f7_1_t8 - f7_3_t1);
     let adot7_5 = -(p7_5 * (e7_0 * f7_5_0 + e7_1 * f7_5_1 + e7_2 * f7_5_2));
+    let f7_6_t1 = f7_1_t3 * f7_1_t6;
+    let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
     let f7_6_t2 = 2.0 * f7_1_t12;
     let f7_6_1 = wd7_2 - f7_6_t2;
     let f7_6_2 = wd7_1 + 2.0 * f7_1_t10;
     let adot7_6 = -(p7_6 * (e7_0 * f7_6_0 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
     let f7_7_t1 = w6_5 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t7;
-    let f7_7_1 = n2933 - f7_7_t1 + (wd7_t10 - wd7_t9);
-    let f7_7_2 = wd6_5 + (f7_7_t2 + n2938);
+    let f7_8_1 = w7_2 * f7_1_t5 + f7_1_t5 * f7_1_t6;
+    let f7_7_3 = f7_6_t1 + (f7_4_t5 - f7_5_t1);
+    let f7_7_t3 = 2.0 * (w7_1 * f7_1_t4);
+    let f7_7_t5 = 2.0 * f7_1_t18;
+    let f7_7_t6 = 2.0 * (w7_0 * f7_1_t5);
+    let n2939 = f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6);
     let f7_7_5 = f7_4_t7 - wd7_1;
-    let adot7_7 = -(p7_7
-        * (e7_1 * f7_7_1 - e7_0 * f7_8_1 + e7_2 * f7_7_2 + e7_3 * f7_7_3 + e6_5 * f7_5_0
-            + e7_5 * f7_7_5));
+    let n2945 = e7_0 * f7_8_1;
+    let n2951 = e7_3 * f7_7_3;
+    let n2955 = e7_5 * f7_7_5;
     let f7_8_t1 = w7_5 * f7_1_t2;
     let f7_8_t2 = f6_1_t7 * f7_1_t3;
+    let f7_8_4 = f7_6_t1 + (-2.0 * f7_4_t2 - f7_5_t1);
     let f7_8_t3 = 2.0 * f7_1_t16;
     let f7_8_t4 = 2.0 * (w7_1 * f7_1_t5);
-    let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_7_t4 + n2996));
     let f7_8_t5 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_8_t3 + f7_8_t4)));
-    let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
     let f7_8_5 = wd7_0 + f7_4_t8;
-    let adot7_8 = -(p7_8
-        * (e7_0 * f7_8_0 + e7_1 * f7_8_1 - e7_2 * f7_8_t5 + e7_3 * f7_8_3 + e6_5 * f7_8_4
-            + e7_5 * f7_8_5));
-    let f7_9_0 = f6_7_t5
-        + (f7_1_t4 * f7_1_t6 + (f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2));
+    let n3021 = e7_2 * f7_8_t5;
+    let n3028 = e7_5 * f7_8_5;
+    let f7_9_5 = f7_4_t5 - f7_4_t6;
+    let n3061 = f7_1_t4 * f7_1_t6 + (f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2);
     let f7_9_1 = wd7_3
         + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_1_t16 + f7_8_t4)) - f6_1_t5 * w7_2);
+    let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
     let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
-    let adot7_9 = -(p7_9
-        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 + e7_3 * f7_9_3 + e6_5 * f7_9_4
-            + e7_5 * f7_9_5));
+    let n3080 = e7_5 * f7_9_5;
     let f7_10_0 = f6_1_t5 * w7_5 + f6_1_t5 * f7_1_t7;
     let f7_10_2 = w6_5 * f7_1_t4 + f6_1_t7 * f7_1_t4;
+    let n3117 = f7_7_t5 - f7_7_t6;
     let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 + f7_8_t3)));
-    let n3127 = e7_5 * f7_8_0;
-    let n6031 = a7_9 * f7_9_4;
-    let n6057 = a7_7 * f7_5_0 + n6026;
-    let n6066 = n6018 + a7_8 * f7_8_3 + (a7_9 * f7_9_3 + a7_10 * f7_10_3);
-    let n6068 = a7_7 * f7_7_5 + a7_8 * f7_8_5 + (n6032 + a7_10 * f7_8_0);
-    let n6069 = a7_3 * f7_3_0 + (a7_1 * f7_1_0 + a7_2 * f7_2_0)
-        + (a7_4 * f7_4_0 + a7_5 * f7_5_0)
-        + (a7_8 * f7_8_0 + (a7_6 * f7_6_0 - a7_7 * f7_8_1)
-            + (a7_9 * f7_9_0 + a7_10 * f7_10_0));
-    let n6070 = a7_1 * f7_1_1 + a7_2 * f7_2_1 - a7_3 * f7_1_1
-        + (a7_4 * f7_4_1 + a7_5 * f7_5_1)
-        + (a7_9 * f7_9_1 + (a7_8 * f7_8_1 + (a7_6 * f7_6_1 + a7_7 * f7_7_1)));
-    let n6071 = a7_3 * f7_3_2 + (a7_2 * f7_2_2 - a7_1 * f7_2_2) + (n6007 + a7_5 * f7_5_2)
-        + (a7_10 * f7_10_2 + (a7_6 * f7_6_2 + a7_7 * f7_7_2 - a7_8 * f7_8_t5));
-    store(&a[754], e7_2);
-    store(&a[755], e7_3);
-    store(&a[793], f7_10_0);
-    store(&a[794], f7_10_2);
-    store(&a[795], f7_10_3);
-    store(&a[797], n3127);
-    store(&a[1289], n6031);
-    store(&a[1292], n6057);
-    store(&a[1293], n6066);
-    store(&a[1294], n6068);
-    store(&a[1295], n6069);
-    store(&a[1296], n6070);
-    store(&a[1297], n6071);
+    let n3121 = e7_2 * f7_10_2;
+    let n6026 = a7_1 * f7_1_0 + a7_2 * f7_2_0 + a7_3 * f7_3_0 + a7_4 * f7_4_0
+        + a7_5 * f7_5_0 + a7_6 * f7_6_0;
+    let n6027 = a7_1 * f7_1_1 + a7_2 * f7_2_1 - a7_3 * f7_1_1 + a7_4 * f7_4_1
+        + a7_5 * f7_5_1 + a7_6 * f7_6_1;
+    let n6028 = a7_2 * f7_2_2 - a7_1 * f7_2_2 + a7_3 * f7_3_2 + a7_4 * f7_4_2
+        + a7_5 * f7_5_2 + a7_6 * f7_6_2;
+    let n6041 = a7_8 * f7_8_t5;
+    let n6061 = a7_7 * f7_7_5 + a7_8 * f7_8_5 + a7_9 * f7_9_5;
+    let n6063 = a7_10 * f7_10_2;
+    store(&a[790], f6_10_0);
+    store(&a[828], e7_0);
+    store(&a[829], e7_1);
+    store(&a[830], e7_2);
+    store(&a[831], e7_3);
+    store(&a[832], e7_5);
+    store(&a[839], n2796);
+    store(&a[841], f7_5_0);
+    store(&a[842], f7_6_t2);
+    store(&a[843], f7_7_t1);
+    store(&a[844], f7_8_1);
+    store(&a[845], f7_7_3);
+    store(&a[846], f7_7_t3);
+    store(&a[847], n2939);
+    store(&a[849], n2945);
+    store(&a[852], n2951);
+    store(&a[853], n2955);
+    store(&a[854], f7_8_4);
+    store(&a[855], n3021);
+    store(&a[856], n3028);
+    store(&a[857], n3061);
+    store(&a[858], f7_9_1);
+    store(&a[859], f7_9_3);
+    store(&a[860], f7_9_4);
+    store(&a[861], n3080);
+    store(&a[862], f7_10_0);
+    store(&a[863], n3117);
+    store(&a[864], f7_10_3);
+    store(&a[865], n3121);
+    store(&a[1376], n6026);
+    store(&a[1377], n6027);
+    store(&a[1378], n6028);
+    store(&a[1379], n6041);
+    store(&a[1381], n6061);
+    store(&a[1382], n6063);
     store(&a[396], adot7_1);
     store(&a[397], adot7_2);
     store(&a[398], adot7_3);
     store(&a[399], adot7_4);
     store(&a[400], adot7_5);
     store(&a[401], adot7_6);
-    store(&a[402], adot7_7);
+}
+/// Task 16 `f_8^1..2,4..10+F_8+…`: 75 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let a8_1 = load(&a[274]);
+    let a8_2 = load(&a[275]);
+    let a8_3 = load(&a[276]);
+    let a8_4 = load(&a[277]);
+    let a8_8 = load(&a[281]);
+    let v8_0 = load(&a[869]);
+    let v8_1 = load(&a[870]);
+    let v8_3 = load(&a[871]);
+    let v8_4 = load(&a[872]);
+    let v8_5 = load(&a[874]);
+    let w8_2 = load(&a[875]);
+    let w8_0 = load(&a[877]);
+    let w8_1 = load(&a[880]);
+    let w8_4 = load(&a[884]);
+    let wd8_0 = load(&a[893]);
+    let wd8_1 = load(&a[896]);
+    let f8_1_t2 = load(&a[904]);
+    let f8_1_t3 = load(&a[905]);
+    let f8_1_t7 = load(&a[906]);
+    let e8_0 = v8_0 - w8_0;
+    let e8_1 = v8_1 - w8_1;
+    let e8_4 = v8_4 - w8_4;
+    let f8_1_t1 = 0.5 * v8_0;
+    let f8_1_t4 = 0.5 * v8_3;
+    let f8_1_t5 = 0.5 * v8_4;
+    let f8_1_t6 = 0.5 * v8_5;
+    let f8_1_t8 = w8_2 * f8_1_t2;
+    let f8_1_t9 = w8_1 * f8_1_t3;
+    let f8_1_t10 = w8_2 * f8_1_t1;
+    let f8_1_t11 = w8_0 * f8_1_t3;
+    let n3258 = f8_1_t10 - f8_1_t11;
+    let f8_1_t12 = f8_1_t1 * f8_1_t7;
+    let n3266 = w8_2 * f8_1_t5;
+    let f8_1_t14 = w8_1 * f8_1_t6;
+    let f8_1_t15 = f8_1_t4 * f8_1_t7;
+    let f8_1_1 = f8_1_t10 + f8_1_t11;
+    let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
+    let adot8_1_t1 = e8_1 * f8_1_1;
+    let n3294 = e8_0 * f8_1_0 + adot8_1_t1;
+    let f8_2_t1 = w8_1 * f8_1_t1;
+    let f8_3_0 = f8_1_t8 + f8_1_t9;
+    let f8_4_t1 = w8_1 * f8_1_t2;
+    let f8_4_t2 = w8_0 * f8_1_t1;
+    let f8_4_t3 = f8_1_t2 * f8_1_t7;
+    let f8_4_t4 = 2.0 * f8_4_t2;
+    let n3329 = f8_4_t4 - f8_4_t1;
+    let f8_4_t5 = 2.0 * f8_1_t11;
+    let f8_4_0 = wd8_1 - f8_4_t5;
+    let f8_4_1 = wd8_0 + 2.0 * f8_1_t9;
+    let f8_5_t1 = f8_1_t3 * f8_1_t7;
+    let f8_5_t2 = 2.0 * (w8_2 * f8_1_t3);
+    let f8_5_1 = f8_5_t2 - f8_4_t4;
+    let f8_5_t4 = 2.0 * f8_1_t8;
+    let n3357 = f8_5_t1 + (f8_1_t9 - f8_5_t4);
+    let f8_6_0 = 2.0 * f8_4_t1 - f8_5_t2;
+    let f8_7_0 = f8_1_t5 * f8_1_t7 + w8_1 * f8_1_t5;
+    let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
+    let f8_7_t1 = 2.0 * (w8_0 * f8_1_t5);
+    let n3421 = -2.0 * f8_1_t15 - f8_7_t1;
+    let f8_7_t2 = 2.0 * (w8_2 * f8_1_t4);
+    let f8_7_t3 = 2.0 * (w8_0 * f8_1_t6);
+    let n3462 = f8_1_t6 * f8_1_t7;
+    let f8_8_4 = -2.0 * f8_4_t2 - f8_5_t2;
+    let n3472 = f8_1_t15 + f8_7_t1 - w8_1 * f8_1_t4;
+    let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
+    let n3489 = e8_4 * f8_8_4;
+    let n3515 = f8_4_t1 + f8_4_t4;
+    let n3571 = 2.0 * f8_1_t15 + f8_7_t1;
+    let n5910 = a8_1 * f8_1_0 - a8_2 * f8_3_0 + a8_3 * f8_3_0 + a8_4 * f8_4_0;
+    let n5937 = a8_8 * f8_8_4;
+    store(&a[901], e8_0);
+    store(&a[902], e8_1);
+    store(&a[903], e8_4);
+    store(&a[907], f8_1_t10);
+    store(&a[908], n3258);
+    store(&a[909], f8_1_t12);
+    store(&a[911], n3266);
+    store(&a[912], f8_1_t14);
+    store(&a[913], f8_1_1);
+    store(&a[914], adot8_1_t1);
+    store(&a[915], n3294);
+    store(&a[916], f8_2_t1);
+    store(&a[917], f8_3_0);
+    store(&a[918], f8_4_t3);
+    store(&a[919], n3329);
+    store(&a[920], f8_4_t5);
+    store(&a[921], f8_4_0);
+    store(&a[922], f8_4_1);
+    store(&a[923], f8_5_1);
+    store(&a[924], f8_5_t4);
+    store(&a[925], n3357);
+    store(&a[926], f8_6_0);
+    store(&a[927], f8_7_0);
+    store(&a[928], f8_7_3);
+    store(&a[929], n3421);
+    store(&a[930], f8_7_t2);
+    store(&a[931], f8_7_t3);
+    store(&a[932], n3462);
+    store(&a[933], n3472);
+    store(&a[934], f8_8_5);
+    store(&a[935], n3489);
+    store(&a[936], n3515);
+    store(&a[937], n3571);
+    store(&a[1363], n5910);
+    store(&a[1364], n5937);
+}
+/// Task 17 `w_10+f_10^1`: 6 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let w9_4 = load(&a[962]);
+    let X10_01 = load(&a[1040]);
+    let X10_00 = load(&a[1041]);
+    let v10_1 = load(&a[1042]);
+    let v10_2 = load(&a[1046]);
+    let n4131 = load(&a[1058]);
+    let w10_t5 = load(&a[1060]);
+    let w10_3 = n4131 + w9_4 * X10_01;
+    let w10_t6 = w9_4 * X10_00;
+    let w10_5 = w10_t5 - w10_t6;
+    let f10_1_t2 = 0.5 * v10_1;
+    let f10_1_t3 = 0.5 * v10_2;
+    store(&a[1059], w10_3);
+    store(&a[1061], w10_t6);
+    store(&a[1062], w10_5);
+    store(&a[1079], f10_1_t2);
+    store(&a[1080], f10_1_t3);
+}
+/// Task 18 `v_10..12+f_10^1,4..6,8,12^1,8+w_11..12+…`: 63 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let q12 = load(&a[11]);
+    let qd11 = load(&a[22]);
+    let qd12 = load(&a[23]);
+    let q_d12 = load(&a[35]);
+    let qd_d11 = load(&a[46]);
+    let qd_d12 = load(&a[47]);
+    let qdd_d11 = load(&a[58]);
+    let lambda11 = load(&a[70]);
+    let lambda12 = load(&a[71]);
+    let a10_4 = load(&a[297]);
+    let a10_8 = load(&a[301]);
+    let qdr11 = load(&a[470]);
+    let w9_5 = load(&a[963]);
+    let v10_0 = load(&a[1045]);
+    let v10_t5 = load(&a[1050]);
+    let v10_t6 = load(&a[1051]);
+    let w10_1 = load(&a[1053]);
+    let w10_0 = load(&a[1055]);
+    let w10_2 = load(&a[1057]);
+    let w10_3 = load(&a[1059]);
+    let w10_t5 = load(&a[1060]);
+    let w10_t6 = load(&a[1061]);
+    let wd10_1 = load(&a[1064]);
+    let wd10_t7 = load(&a[1070]);
+    let wd10_t8 = load(&a[1071]);
+    let f10_1_t2 = load(&a[1079]);
+    let f10_1_t3 = load(&a[1080]);
+    let f10_1_t6 = load(&a[1083]);
+    let X11_01 = load(&a[1134]);
+    let X11_00 = load(&a[1135]);
+    let v11_t1 = load(&a[1136]);
+    let v11_0 = load(&a[1139]);
+    let v11_t4 = load(&a[1140]);
+    let v11_t5 = load(&a[1141]);
+    let v11_3 = load(&a[1143]);
+    let v11_4 = load(&a[1144]);
+    let w11_0 = load(&a[1149]);
+    let X12_01 = load(&a[1219]);
+    let X12_00 = load(&a[1220]);
+    let qddr11 = qdd_d11 - lambda11 * (qd11 - qd_d11);
+    let qdr12 = qd_d12 - lambda12 * (q12 - q_d12);
+    let v10_5 = v10_t5 - v10_t6;
+    let wd10_2 = wd10_t7 + wd10_t8;
+    let f10_1_t1 = 0.5 * v10_0;
+    let f10_1_t5 = 0.5 * v10_5;
+    let w11_4 = w10_t6 - w10_t5;
+    let f10_1_t10 = f10_1_t3 * f10_1_t6;
+    let f10_1_t11 = w10_1 * f10_1_t1;
+    let f10_1_t16 = w10_0 * f10_1_t3;
+    let f10_4_t1 = w10_1 * f10_1_t2;
+    let f10_4_t3 = 2.0 * f10_4_t1;
+    let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
+    let f10_5_t2 = 2.0 * (w10_2 * f10_1_t3);
+    let f10_6_0 = f10_4_t3 - f10_5_t2;
+    let f10_6_t2 = 2.0 * f10_1_t11;
+    let f10_8_3 = f10_6_t2 - wd10_2;
+    let v11_2 = v11_t5 - v11_t4;
+    let w11_t1 = qdr11 + w10_2;
+    let w11_t4 = w10_0 * X11_01;
+    let w11_t5 = w10_1 * X11_00;
+    let w11_2 = w11_t5 - w11_t4;
+    let w11_3 = 0.1 * w11_t5 - 0.1 * w11_t4 + w10_3 * X11_00 + w9_5 * X11_01;
+    let wd11_t1 = qddr11 + wd10_2;
+    let v12_2 = qd12 + v11_2;
+    let v12_t1 = v11_0 * X12_01 + v11_t1 * X12_00;
+    let v12_1 = -v12_t1;
+    let v12_4 = v11_4 * X12_00 - v11_3 * X12_01;
+    let w12_2 = qdr12 + w11_2;
+    let w12_t1 = w11_0 * X12_00;
+    let w12_t2 = w11_t1 * X12_01;
+    let w12_t3 = w11_0 * X12_01 + w11_t1 * X12_00;
+    let w12_t4 = w11_3 * X12_01;
+    let w12_t5 = w11_4 * X12_00;
+    let w12_4 = w12_t5 - w12_t4;
+    let f12_1_t2 = 0.5 * v12_1;
+    let f12_1_t3 = 0.5 * v12_2;
+    let f12_1_t5 = 0.5 * v12_4;
+    let f12_1_t6 = w12_t2 - w12_t1;
+    let f12_1_t7 = w12_t4 - w12_t5;
+    let f12_1_t14 = w12_4 * f12_1_t3;
+    let f12_1_t15 = w12_2 * f12_1_t5;
+    let f12_8_t2 = 2.0 * f12_1_t15;
+    let n5681 = a10_4 * f10_4_0;
+    let n5710 = a10_8 * f10_8_3;
+    store(&a[471], qdr12);
+    store(&a[1052], v10_5);
+    store(&a[1072], wd10_2);
+    store(&a[1078], f10_1_t1);
+    store(&a[1082], f10_1_t5);
+    store(&a[1084], w11_4);
+    store(&a[1087], f10_1_t10);
+    store(&a[1088], f10_1_t11);
+    store(&a[1092], f10_1_t16);
+    store(&a[1100], f10_4_t1);
+    store(&a[1101], f10_4_t3);
+    store(&a[1103], f10_4_0);
+    store(&a[1105], f10_5_t2);
+    store(&a[1110], f10_6_0);
+    store(&a[1111], f10_6_t2);
+    store(&a[1126], f10_8_3);
+    store(&a[1142], v11_2);
+    store(&a[1146], w11_t1);
+    store(&a[1150], w11_t4);
+    store(&a[1151], w11_t5);
+    store(&a[1152], w11_2);
+    store(&a[1153], w11_3);
+    store(&a[1156], wd11_t1);
+    store(&a[1221], v12_2);
+    store(&a[1222], v12_t1);
+    store(&a[1223], v12_4);
+    store(&a[1224], w12_2);
+    store(&a[1225], w12_t1);
+    store(&a[1226], w12_t2);
+    store(&a[1228], w12_t3);
+    store(&a[1229], w12_4);
+    store(&a[1235], f12_1_t2);
+    store(&a[1236], f12_1_t3);
+    store(&a[1238], f12_1_t5);
+    store(&a[1239], f12_1_t6);
+    store(&a[1240], f12_1_t7);
+    store(&a[1241], f12_1_t14);
+    store(&a[1242], f12_1_t15);
+    store(&a[1271], f12_8_t2);
+    store(&a[1326], n5681);
+    store(&a[1333], n5710);
+}
+/// Task 19 `wd_6..11+f_6^7,7^7,10^1,4..5,11^8+w_11+…`: 63 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let a10_8 = load(&a[301]);
+    let qdr9 = load(&a[468]);
+    let qdr11 = load(&a[470]);
+    let X6_00 = load(&a[718]);
+    let wd6_t4 = load(&a[740]);
+    let wd6_t9 = load(&a[749]);
+    let X7_01 = load(&a[792]);
+    let X7_00 = load(&a[793]);
+    let wd7_t3 = load(&a[818]);
+    let wd7_t4 = load(&a[819]);
+    let n2737 = load(&a[826]);
+    let X8_01 = load(&a[866]);
+    let X8_00 = load(&a[867]);
+    let v8_3 = load(&a[871]);
+    let v8_4 = load(&a[872]);
+    let n3199 = load(&a[889]);
+    let wd8_2 = load(&a[890]);
+    let wd8_t3 = load(&a[891]);
+    let wd8_t5 = load(&a[894]);
+    let n3224 = load(&a[899]);
+    let X9_01 = load(&a[938]);
+    let X9_00 = load(&a[939]);
+    let w9_5 = load(&a[963]);
+    let wd9_t8 = load(&a[970]);
+    let wd9_t9 = load(&a[971]);
+    let X10_01 = load(&a[1040]);
+    let X10_00 = load(&a[1041]);
+    let v10_1 = load(&a[1042]);
+    let w10_1 = load(&a[1053]);
+    let w10_2 = load(&a[1057]);
+    let w10_3 = load(&a[1059]);
+    let wd10_1 = load(&a[1064]);
+    let wd10_t1 = load(&a[1065]);
+    let wd10_t2 = load(&a[1066]);
+    let f10_1_t2 = load(&a[1079]);
+    let f10_1_t3 = load(&a[1080]);
+    let X11_01 = load(&a[1134]);
+    let X11_00 = load(&a[1135]);
+    let w11_t2 = load(&a[1147]);
+    let w11_t3 = load(&a[1148]);
+    let n4614 = load(&a[1155]);
+    let wd6_t10 = X6_00 * wd6_t4;
+    let wd6_5 = wd6_t9 - wd6_t10;
+    let f6_7_t5 = wd6_t10 - wd6_t9;
+    let wd7_t9 = n2737 + X7_01 * wd7_t3;
+    let wd7_t10 = X7_00 * wd7_t4;
+    let wd7_5 = wd7_t9 - wd7_t10;
+    let n2940 = wd7_t10 - wd7_t9;
+    let wd8_t4 = wd6_5 - n3199;
+    let wd8_3 = X8_00 * wd8_t3 + X8_01 * wd8_t4;
+    let wd8_4 = 0.4318 * wd8_2 - X8_01 * wd8_t3 + X8_00 * wd8_t4;
+    let wd8_5 = wd7_5 + (0.4318 * wd8_t5 - n3224);
+    let wd9_t4 = wd8_3 + qdr9 * v8_4;
+    let wd9_t5 = wd8_4 - qdr9 * v8_3;
+    let wd9_3 = 0.15005 * wd9_t9 - 0.15005 * wd9_t8 + X9_00 * wd9_t4 + X9_01 * wd9_t5;
+    let wd9_t10 = 0.0203 * wd9_t9 - 0.0203 * wd9_t8;
+    let wd9_4 = wd9_t10 - wd8_5;
+    let wd10_t5 = X10_00 * wd10_t1;
+    let wd10_t6 = X10_01 * wd10_t2;
+    let wd10_0 = wd10_t5 - wd10_t6;
+    let f10_1_t7 = w10_2 * f10_1_t2;
+    let f10_1_t8 = w10_1 * f10_1_t3;
+    let f10_4_1 = wd10_0 + 2.0 * f10_1_t8;
+    let f10_5_t3 = 2.0 * f10_1_t7;
+    let f10_5_2 = wd10_0 - f10_5_t3;
+    let w11_5 = -0.1 * w11_t2 - 0.1 * w11_t3 - w10_3 * X11_01 + w9_5 * X11_00;
+    let wd11_t2 = wd10_0 + qdr11 * v10_1;
+    let wd11_t3 = wd10_1 + qdr11 * n4614;
+    let wd11_t6 = X11_00 * wd11_t2;
+    let wd11_t7 = X11_01 * wd11_t3;
+    let wd11_0 = wd11_t6 + wd11_t7;
+    let wd11_t8 = X11_01 * wd11_t2;
+    let wd11_t9 = X11_00 * wd11_t3;
+    let wd11_2 = wd11_t9 - wd11_t8;
+    let n4917 = wd11_t8 - wd11_t9;
+    let n5712 = a10_8 * f10_4_1;
+    store(&a[750], wd6_5);
+    store(&a[777], f6_7_t5);
+    store(&a[827], wd7_5);
+    store(&a[848], n2940);
+    store(&a[897], wd8_3);
+    store(&a[898], wd8_4);
+    store(&a[900], wd8_5);
+    store(&a[965], wd9_t4);
+    store(&a[966], wd9_t5);
+    store(&a[973], wd9_3);
+    store(&a[974], wd9_t10);
+    store(&a[975], wd9_4);
+    store(&a[1067], wd10_t5);
+    store(&a[1068], wd10_t6);
+    store(&a[1069], wd10_0);
+    store(&a[1085], f10_1_t7);
+    store(&a[1086], f10_1_t8);
+    store(&a[1104], f10_4_1);
+    store(&a[1107], f10_5_t3);
+    store(&a[1109], f10_5_2);
+    store(&a[1154], w11_5);
+    store(&a[1157], wd11_t6);
+    store(&a[1158], wd11_t7);
+    store(&a[1159], wd11_0);
+    store(&a[1160], wd11_t8);
+    store(&a[1161], wd11_t9);
+    store(&a[1162], wd11_2);
+    store(&a[1204], n4917);
+    store(&a[1334], n5712);
+}
+/// Task 20 `f_12^1..9+F_12+…`: 134 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    let qd12 = load(&a[23]);
+    let qd_d12 = load(&a[47]);
+    let qdd_d12 = load(&a[59]);
+    let lambda12 = load(&a[71]);
+    let a12_1 = load(&a[314]);
+    let a12_2 = load(&a[315]);
+    let a12_3 = load(&a[316]);
+    let a12_4 = load(&a[317]);
+    let a12_5 = load(&a[318]);
+    let a12_6 = load(&a[319]);
+    let a12_7 = load(&a[320]);
+    let a12_8 = load(&a[321]);
+    let a12_9 = load(&a[322]);
+    let qdr12 = load(&a[471]);
+    let v11_t1 = load(&a[1136]);
+    let v11_0 = load(&a[1139]);
+    let wd11_t1 = load(&a[1156]);
+    let wd11_0 = load(&a[1159]);
+    let wd11_2 = load(&a[1162]);
+    let X12_01 = load(&a[1219]);
+    let X12_00 = load(&a[1220]);
+    let w12_2 = load(&a[1224]);
+    let w12_t1 = load(&a[1225]);
+    let w12_t2 = load(&a[1226]);
+    let w12_t3 = load(&a[1228]);
+    let f12_1_t2 = load(&a[1235]);
+    let f12_1_t3 = load(&a[1236]);
+    let f12_1_t5 = load(&a[1238]);
+    let f12_1_t6 = load(&a[1239]);
+    let qddr12 = qdd_d12 - lambda12 * (qd12 - qd_d12);
+    let v12_0 = v11_0 * X12_00 - v11_t1 * X12_01;
+    let w12_0 = w12_t1 - w12_t2;
+    let wd12_2 = qddr12 + wd11_2;
+    let wd12_t1 = wd11_0 - qdr12 * v11_t1;
+    let wd12_t2 = wd11_t1 + qdr12 * v11_0;
+    let wd12_t5 = X12_00 * wd12_t1;
+    let wd12_t6 = X12_01 * wd12_t2;
+    let wd12_0 = wd12_t5 - wd12_t6;
+    let wd12_t7 = X12_01 * wd12_t1 + X12_00 * wd12_t2;
+    let e12_0 = v12_0 - w12_0;
+    let f12_1_t1 = 0.5 * v12_0;
+    let f12_1_t8 = w12_2 * f12_1_t2;
+    let f12_1_t9 = w12_t3 * f12_1_t3;
+    let f12_1_t10 = w12_2 * f12_1_t1;
+    let f12_1_t11 = f12_1_t3 * f12_1_t6;
+    let f12_1_t12 = w12_t3 * f12_1_t1;
+    let f12_1_t13 = w12_0 * f12_1_t2;
+    let f12_1_t18 = w12_0 * f12_1_t5;
+    let f12_1_t19 = w12_0 * f12_1_t3;
+    let f12_1_1 = f12_1_t10 + f12_1_t19;
+    let f12_1_2 = f12_1_t12 - f12_1_t13;
+    let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
+    let n5155 = e12_0 * f12_1_0;
+    let f12_2_0 = f12_1_t9 - f12_1_t8;
+    let f12_2_2 = f12_1_t13 - f12_1_t12;
+    let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
+    let n5166 = e12_0 * f12_2_0;
+    let f12_3_0 = f12_1_t8 - f12_1_t9;
+    let f12_3_1 = f12_1_t11 - f12_1_t10;
+    let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
+    let n5177 = e12_0 * f12_3_0;
+    let f12_4_t1 = w12_t3 * f12_1_t2;
+    let f12_4_t2 = w12_0 * f12_1_t1;
+    let f12_4_t3 = 2.0 * f12_4_t1;
+    let f12_4_2 = f12_4_t3 + 2.0 * f12_4_t2;
+    let f12_4_0 = f12_1_t11 - f12_1_t19 - wd12_t7;
+    let f12_4_1 = wd12_0 - 2.0 * f12_1_t9;
+    let f12_5_t1 = f12_1_t1 * f12_1_t6;
+    let f12_5_t2 = 2.0 * (w12_2 * f12_1_t3);
+    let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
+    let f12_5_t3 = 2.0 * f12_1_t8;
+    let f12_5_0 = wd12_2 + 2.0 * f12_1_t13;
+    let f12_5_2 = wd12_0 - f12_5_t3;
+    let n5217 = e12_0 * f12_5_0;
+    let f12_6_t1 = f12_1_t2 * f12_1_t6;
+    let f12_6_0 = -2.0 * f12_4_t1 - f12_5_t2;
+    let f12_6_t2 = 2.0 * f12_1_t12;
+    let f12_6_t3 = 2.0 * f12_1_t10;
+    let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
+    let f12_6_2 = f12_1_t19 + (f12_1_t11 + f12_6_t3) - wd12_t7;
+    let f12_7_3 = f12_4_t3 - f12_5_t2;
+    let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
+    let f12_7_5 = wd12_t7 + (f12_1_t19 - f12_1_t11);
+    let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
+    let f12_8_t4 = wd12_2 + f12_6_t2;
+    let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
+    let f12_9_3 = f12_6_t3 - wd12_t7;
+    let f12_9_4 = f12_5_t3 + (wd12_t6 - wd12_t5);
+    let n5493 = a12_1 * f12_1_0 + a12_2 * f12_2_0 + a12_3 * f12_3_0 + a12_4 * f12_4_0
+        + a12_5 * f12_5_0 + a12_6 * f12_6_0;
+    let n5494 = a12_1 * f12_1_1 + a12_2 * f12_2_1 + a12_3 * f12_3_1 + a12_4 * f12_4_1
+        + a12_5 * f12_5_1 + a12_6 * f12_6_1;
+    let n5495 = a12_1 * f12_1_2 + a12_2 * f12_2_2 + a12_3 * f12_3_2 + a12_4 * f12_4_2
+        + a12_5 * f12_5_2 + a12_6 * f12_6_2;
+    let n5526 = a12_7 * f12_7_3 - a12_8 * f12_8_t4 + a12_9 * f12_9_3;
+    let n5527 = a12_7 * f12_7_4 + a12_8 * f12_8_4 + a12_9 * f12_9_4;
+    let n5528 = a12_7 * f12_7_5 + a12_8 * f12_4_1 + a12_9 * f12_9_5;
+    store(&a[1227], w12_0);
+    store(&a[1232], e12_0);
+    store(&a[1234], f12_1_t1);
+    store(&a[1244], f12_1_t18);
+    store(&a[1245], f12_1_1);
+    store(&a[1246], f12_1_2);
+    store(&a[1247], n5155);
+    store(&a[1248], f12_2_2);
+    store(&a[1249], f12_2_1);
+    store(&a[1250], n5166);
+    store(&a[1251], f12_3_1);
+    store(&a[1252], f12_3_2);
+    store(&a[1253], n5177);
+    store(&a[1254], f12_4_2);
+    store(&a[1255], f12_4_0);
+    store(&a[1256], f12_4_1);
+    store(&a[1257], f12_5_1);
+    store(&a[1258], f12_5_2);
+    store(&a[1259], n5217);
+    store(&a[1260], f12_6_0);
+    store(&a[1261], f12_6_1);
+    store(&a[1262], f12_6_2);
+    store(&a[1263], f12_7_3);
+    store(&a[1267], f12_7_4);
+    store(&a[1268], f12_7_5);
+    store(&a[1270], f12_8_4);
+    store(&a[1275], f12_8_t4);
+    store(&a[1276], f12_9_5);
+    store(&a[1283], f12_9_3);
+    store(&a[1284], f12_9_4);
+    store(&a[1291], n5493);
+    store(&a[1292], n5494);
+    store(&a[1293], n5495);
+    store(&a[1298], n5526);
+    store(&a[1299], n5527);
+    store(&a[1300], n5528);
+}
+/// Task 21 `f_6^1..10+adot_6^1..9+F_6+…`: 179 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_1 = load(&a[134]);
+    let p6_2 = load(&a[135]);
+    let p6_3 = load(&a[136]);
+    let p6_4 = load(&a[137]);
+    let p6_5 = load(&a[138]);
+    let a6_1 = load(&a[254]);
+    let a6_2 = load(&a[255]);
+    let a6_3 = load(&a[256]);
+    let a6_4 = load(&a[257]);
+    let a6_5 = load(&a[258]);
+    let a6_6 = load(&a[259]);
+    let a6_7 = load(&a[260]);
+    let a6_8 = load(&a[261]);
+    let a6_9 = load(&a[262]);
+    let wd5_5 = load(&a[682]);
+    let f5_1_t6 = load(&a[692]);
+    let v6_1 = load(&a[719]);
+    let v6_2 = load(&a[723]);
+    let v6_3 = load(&a[725]);
+    let w6_1 = load(&a[726]);
+    let w6_0 = load(&a[729]);
+    let w6_2 = load(&a[732]);
+    let w6_3 = load(&a[733]);
+    let w6_5 = load(&a[734]);
+    let wd6_1 = load(&a[737]);
+    let wd6_t5 = load(&a[741]);
+    let wd6_t6 = load(&a[742]);
+    let wd6_0 = load(&a[743]);
+    let wd6_2 = load(&a[746]);
+    let wd6_3 = load(&a[747]);
+    let e6_0 = load(&a[751]);
+    let f6_1_t1 = load(&a[754]);
+    let f6_1_t2 = load(&a[755]);
+    let f6_1_t5 = load(&a[756]);
+    let f6_1_t6 = load(&a[757]);
+    let f6_1_t7 = load(&a[758]);
+    let f6_1_t8 = load(&a[759]);
+    let f6_1_t9 = load(&a[760]);
+    let f6_1_t10 = load(&a[761]);
+    let f6_1_t11 = load(&a[762]);
+    let f6_1_t14 = load(&a[763]);
+    let n2315 = load(&a[764]);
+    let n2318 = load(&a[765]);
+    let n2320 = load(&a[766]);
+    let f6_1_t15 = load(&a[767]);
+    let f6_1_t17 = load(&a[768]);
+    let f6_4_t2 = load(&a[769]);
+    let f6_5_t2 = load(&a[774]);
+    let f6_7_t5 = load(&a[777]);
+    let e6_1 = v6_1 - w6_1;
+    let e6_2 = v6_2 - w6_2;
+    let e6_3 = v6_3 - w6_3;
+    let f6_1_t4 = 0.5 * v6_3;
+    let f6_1_t12 = w6_1 * f6_1_t1;
+    let f6_1_t13 = w6_0 * f6_1_t2;
+    let f6_1_t16 = f5_1_t6 * w6_0;
+    let f6_1_1 = f6_1_t10 + f6_1_t17;
+    let f6_2_2 = f6_1_t12 + f6_1_t13;
+    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
+    let adot6_1_t1 = e6_2 * f6_2_2;
+    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + e6_1 * f6_1_1 - adot6_1_t1));
+    let f6_3_0 = f6_1_t8 + f6_1_t9;
+    let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
+    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1 * f6_2_1 - adot6_2_t1)));
+    let f6_3_1 = f6_1_t11 - f6_1_t10;
+    let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
+    let adot6_3 = -(p6_3 * (adot6_2_t1 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let f6_4_t3 = 2.0 * f6_4_t1;
+    let f6_4_t4 = -2.0 * f6_4_t1;
+    let f6_4_2 = 2.0 * f6_4_t2 - f6_4_t3;
+    let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
+    let f6_4_1 = wd6_0 + 2.0 * f6_1_t9;
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    let f6_5_t1 = f6_1_t1 * f6_1_t6;
+    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
+    let f6_5_t3 = 2.0 * f6_1_t8;
+    let f6_5_0 = wd6_2 + 2.0 * f6_1_t13;
+    let f6_5_2 = wd6_0 - f6_5_t3;
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
+    let f6_6_t1 = f6_1_t2 * f6_1_t6;
+    let f6_6_t2 = 2.0 * f6_1_t12;
+    let f6_6_t3 = 2.0 * f6_1_t10;
+    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 - f6_6_t2));
+    let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
+    let n2427 = e6_1 * f6_6_1;
+    let n2429 = e6_2 * f6_6_2;
+    let f6_7_t1 = f6_1_t1 * f6_1_t7;
+    let f6_7_t2 = 2.0 * (w6_1 * f6_1_t4);
+    let f6_7_t3 = 2.0 * (w6_2 * f6_1_t4);
+    let f6_7_t4 = n2320 + f6_7_t3;
+    let f6_7_1 = f5_1_t6 * f6_1_t6 + (f6_7_t2 - f6_1_t16) + f6_7_t5;
+    let f6_7_2 = wd5_5 + (f6_7_t1 + (f6_1_t15 + f6_7_t4) - w6_0 * f6_1_t5);
+    let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
+    let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
+    let n2483 = e6_1 * f6_7_1 + e6_2 * f6_7_2;
+    let f6_8_t1 = w6_5 * f6_1_t2;
+    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t6;
+    let n2528 = 2.0 * f6_1_t16 - f6_7_t2;
+    let f6_8_t2 = 2.0 * n2315;
+    let f6_8_t3 = 2.0 * n2318;
+    let f6_8_2 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1 - wd6_3;
+    let f6_8_3 = f6_6_t2 - wd6_2;
+    let n2541 = e6_1 * f6_9_2;
+    let n2544 = e6_2 * f6_8_2;
+    let n2546 = e6_3 * f6_8_3;
+    let f6_9_t1 = 2.0 * f6_1_t15;
+    let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
+    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t3 + (f6_1_t14 - f6_8_t2)));
+    let f6_9_3 = wd6_1 + f6_6_t3;
+    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
+    let n2603 = e6_1 * f6_9_1 - e6_0 * f6_9_t2 + e6_2 * f6_9_2 + e6_3 * f6_9_3;
+    let f6_10_4 = wd5_5 + (f6_7_t3 + f6_9_t1);
+    let n6129 = a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0
+        + a6_5 * f6_5_0;
+    let n6149 = a6_8 * f6_8_3;
+    let n6166 = a6_1 * f6_1_1 + a6_2 * f6_2_1 + a6_3 * f6_3_1 + a6_4 * f6_4_1
+        + a6_5 * f6_5_1 + a6_6 * f6_6_1 + a6_7 * f6_7_1 - a6_8 * f6_9_2 + a6_9 * f6_9_1;
+    let n6167 = a6_2 * f6_2_2 - a6_1 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2
+        + a6_5 * f6_5_2 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2 + a6_9 * f6_9_2;
+    store(&a[752], e6_3);
+    store(&a[770], f6_4_t3);
+    store(&a[771], f6_4_t4);
+    store(&a[772], f6_4_1);
+    store(&a[773], f6_5_t1);
+    store(&a[775], n2427);
+    store(&a[776], n2429);
+    store(&a[778], f6_7_4);
+    store(&a[779], f6_7_5);
+    store(&a[780], n2483);
+    store(&a[781], n2528);
+    store(&a[782], n2541);
+    store(&a[783], n2544);
+    store(&a[784], n2546);
+    store(&a[785], f6_9_t2);
+    store(&a[786], f6_9_1);
+    store(&a[787], f6_9_3);
+    store(&a[788], f6_9_4);
+    store(&a[789], n2603);
+    store(&a[791], f6_10_4);
+    store(&a[1396], n6129);
+    store(&a[1397], n6149);
+    store(&a[1398], n6166);
+    store(&a[1399], n6167);
+    store(&a[386], adot6_1);
+    store(&a[387], adot6_2);
+    store(&a[388], adot6_3);
+    store(&a[389], adot6_4);
+    store(&a[390], adot6_5);
+}
+/// Task 22 `f_6^6..9,7^7+adot_6^6..10,7^7+F_6..7`: 79 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_6 = load(&a[139]);
+    let p6_7 = load(&a[140]);
+    let p6_8 = load(&a[141]);
+    let p6_9 = load(&a[142]);
+    let p6_10 = load(&a[143]);
+    let a6_6 = load(&a[259]);
+    let a6_7 = load(&a[260]);
+    let a6_8 = load(&a[261]);
+    let a6_9 = load(&a[262]);
+    let a6_10 = load(&a[263]);
+    let a7_7 = load(&a[270]);
+    let e5_5 = load(&a[688]);
+    let wd6_5 = load(&a[750]);
+    let e6_0 = load(&a[751]);
+    let e6_3 = load(&a[752]);
+    let e6_5 = load(&a[753]);
+    let f6_4_t2 = load(&a[769]);
+    let f6_4_t3 = load(&a[770]);
+    let f6_4_t4 = load(&a[771]);
+    let f6_4_1 = load(&a[772]);
+    let f6_5_t1 = load(&a[773]);
+    let f6_5_t2 = load(&a[774]);
+    let n2427 = load(&a[775]);
+    let n2429 = load(&a[776]);
+    let f6_7_4 = load(&a[778]);
+    let f6_7_5 = load(&a[779]);
+    let n2483 = load(&a[780]);
+    let n2528 = load(&a[781]);
+    let n2541 = load(&a[782]);
+    let n2544 = load(&a[783]);
+    let n2546 = load(&a[784]);
+    let f6_9_t2 = load(&a[785]);
+    let f6_9_1 = load(&a[786]);
+    let f6_9_3 = load(&a[787]);
+    let f6_9_4 = load(&a[788]);
+    let n2603 = load(&a[789]);
+    let f6_10_0 = load(&a[790]);
+    let f6_10_4 = load(&a[791]);
+    let e7_2 = load(&a[830]);
+    let n2939 = load(&a[847]);
+    let n6028 = load(&a[1378]);
+    let n6041 = load(&a[1379]);
+    let n6063 = load(&a[1382]);
+    let n6129 = load(&a[1396]);
+    let n6149 = load(&a[1397]);
+    let f6_6_0 = f6_4_t3 - f6_5_t2;
+    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + n2427 + n2429));
+    let f6_7_3 = f6_4_t4 - f6_5_t2;
+    let adot6_7 = -(p6_7 * (n2483 + e6_3 * f6_7_3 + e5_5 * f6_7_4 + e6_5 * f6_7_5));
+    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
+    let f6_8_0 = wd6_5 + n2528;
+    let adot6_8 = -(p6_8
+        * (e6_0 * f6_8_0 - n2541 + n2544 + n2546 + e5_5 * f6_8_4 + e6_5 * f6_4_1));
+    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
+    let adot6_9 = -(p6_9 * (n2603 + e5_5 * f6_9_4 + e6_5 * f6_9_5));
+    let adot6_10 = -(p6_10
+        * (e6_0 * f6_10_0 + e6_3 * f6_9_1 + e5_5 * f6_10_4 + e6_5 * f6_8_0));
+    let f7_7_2 = wd6_5 + n2939;
+    let n2949 = e7_2 * f7_7_2;
+    let n6068 = n6028 + a7_7 * f7_7_2 - n6041 + n6063;
+    let n6175 = n6129 + a6_6 * f6_6_0 + a6_8 * f6_8_0 - a6_9 * f6_9_t2 + a6_10 * f6_10_0;
+    let n6176 = a6_7 * f6_7_3 + n6149 + a6_9 * f6_9_3 + a6_10 * f6_9_1;
+    let n6177 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
+    let n6178 = a6_7 * f6_7_5 + a6_8 * f6_4_1 + a6_9 * f6_9_5 + a6_10 * f6_8_0;
+    store(&a[851], n2949);
+    store(&a[1384], n6068);
+    store(&a[1400], n6175);
+    store(&a[1401], n6176);
+    store(&a[1402], n6177);
+    store(&a[1403], n6178);
+    store(&a[391], adot6_6);
+    store(&a[392], adot6_7);
+    store(&a[393], adot6_8);
+    store(&a[394], adot6_9);
+    store(&a[395], adot6_10);
+}
+/// Task 23 `f_7^7..10+adot_7^7..10+F_7`: 75 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let p7_8 = load(&a[151]);
+    let p7_9 = load(&a[152]);
+    let p7_10 = load(&a[153]);
+    let a7_7 = load(&a[270]);
+    let a7_8 = load(&a[271]);
+    let a7_9 = load(&a[272]);
+    let a7_10 = load(&a[273]);
+    let wd6_5 = load(&a[750]);
+    let e6_5 = load(&a[753]);
+    let f6_7_t5 = load(&a[777]);
+    let wd7_t7 = load(&a[821]);
+    let wd7_t8 = load(&a[822]);
+    let wd7_5 = load(&a[827]);
+    let e7_0 = load(&a[828]);
+    let e7_1 = load(&a[829]);
+    let e7_3 = load(&a[831]);
+    let e7_5 = load(&a[832]);
+    let f7_1_t19 = load(&a[838]);
+    let n2796 = load(&a[839]);
+    let f7_5_0 = load(&a[841]);
+    let f7_6_t2 = load(&a[842]);
+    let f7_7_t1 = load(&a[843]);
+    let f7_8_1 = load(&a[844]);
+    let f7_7_3 = load(&a[845]);
+    let f7_7_t3 = load(&a[846]);
+    let n2940 = load(&a[848]);
+    let f7_8_4 = load(&a[854]);
+    let n3021 = load(&a[855]);
+    let n3028 = load(&a[856]);
+    let n3061 = load(&a[857]);
+    let f7_9_1 = load(&a[858]);
+    let f7_9_3 = load(&a[859]);
+    let f7_9_4 = load(&a[860]);
+    let n3080 = load(&a[861]);
+    let f7_10_0 = load(&a[862]);
+    let n3117 = load(&a[863]);
+    let f7_10_3 = load(&a[864]);
+    let n3121 = load(&a[865]);
+    let n6026 = load(&a[1376]);
+    let n6027 = load(&a[1377]);
+    let n6061 = load(&a[1381]);
+    let f7_7_t4 = 2.0 * n2796;
+    let f7_7_1 = f7_7_t3 - f7_1_t19 - f7_7_t4 - f7_7_t1 + n2940;
+    let n2947 = e7_1 * f7_7_1;
+    let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_7_t4 + (f7_1_t19 - f7_7_t3)));
+    let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
+    let adot7_8 = -(p7_8
+        * (e7_0 * f7_8_0 + e7_1 * f7_8_1 - n3021 + e7_3 * f7_8_3 + e6_5 * f7_8_4
+            + n3028));
+    let f7_9_0 = f6_7_t5 + n3061;
+    let adot7_9 = -(p7_9
+        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 + e7_3 * f7_9_3 + e6_5 * f7_9_4 + n3080));
+    let f7_10_4 = wd6_5 + n3117;
+    let adot7_10 = -(p7_10
+        * (e7_0 * f7_10_0 + n3121 + e7_3 * f7_10_3 + e6_5 * f7_10_4 + e7_5 * f7_8_0));
+    let n6058 = n6027 + a7_7 * f7_7_1 + a7_8 * f7_8_1 + a7_9 * f7_9_1;
+    let n6067 = n6026 - a7_7 * f7_8_1 + a7_8 * f7_8_0 + a7_9 * f7_9_0 + a7_10 * f7_10_0;
+    let n6069 = a7_7 * f7_7_3 + a7_8 * f7_8_3 + a7_9 * f7_9_3 + a7_10 * f7_10_3;
+    let n6070 = a7_7 * f7_5_0 + a7_8 * f7_8_4 + a7_9 * f7_9_4 + a7_10 * f7_10_4;
+    let n6071 = n6061 + a7_10 * f7_8_0;
+    store(&a[850], n2947);
+    store(&a[1380], n6058);
+    store(&a[1383], n6067);
+    store(&a[1385], n6069);
+    store(&a[1386], n6070);
+    store(&a[1387], n6071);
     store(&a[403], adot7_8);
     store(&a[404], adot7_9);
-}
-/// Task 20 `adot_6^10,7^10`: 11 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_10 = load(&a[143]);
-    let p7_10 = load(&a[153]);
-    let n2646 = load(&a[718]);
-    let e7_0 = load(&a[752]);
-    let e7_2 = load(&a[754]);
-    let e7_3 = load(&a[755]);
-    let f7_10_0 = load(&a[793]);
-    let f7_10_2 = load(&a[794]);
-    let f7_10_3 = load(&a[795]);
-    let n3125 = load(&a[796]);
-    let n3127 = load(&a[797]);
-    let adot6_10 = -(p6_10 * n2646);
-    let adot7_10 = -(p7_10
-        * (e7_0 * f7_10_0 + e7_2 * f7_10_2 + e7_3 * f7_10_3 + n3125 + n3127));
-    store(&a[395], adot6_10);
     store(&a[405], adot7_10);
 }
-/// Task 21 `f_8^1..10+adot_8^1..10+F_8+…`: 227 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 24 `f_8^1..10+adot_8^1..10+F_8+…`: 181 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let p8_1 = load(&a[154]);
     let p8_2 = load(&a[155]);
     let p8_3 = load(&a[156]);
@@ -2713,6 +3131,7 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let p8_5 = load(&a[158]);
     let p8_6 = load(&a[159]);
     let p8_7 = load(&a[160]);
+    let p8_8 = load(&a[161]);
     let p8_9 = load(&a[162]);
     let p8_10 = load(&a[163]);
     let a8_1 = load(&a[274]);
@@ -2725,128 +3144,113 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let a8_8 = load(&a[281]);
     let a8_9 = load(&a[282]);
     let a8_10 = load(&a[283]);
-    let v8_3 = load(&a[803]);
-    let v8_4 = load(&a[805]);
-    let w8_2 = load(&a[807]);
-    let w8_0 = load(&a[808]);
-    let w8_1 = load(&a[809]);
-    let w8_3 = load(&a[810]);
-    let w8_4 = load(&a[812]);
-    let wd8_2 = load(&a[818]);
-    let wd8_0 = load(&a[820]);
-    let wd8_1 = load(&a[821]);
-    let wd8_3 = load(&a[822]);
-    let wd8_4 = load(&a[824]);
-    let wd8_5 = load(&a[825]);
-    let e8_0 = load(&a[826]);
-    let e8_1 = load(&a[827]);
-    let e8_2 = load(&a[828]);
-    let e8_5 = load(&a[830]);
-    let f8_1_t1 = load(&a[831]);
-    let f8_1_t2 = load(&a[832]);
-    let f8_1_t3 = load(&a[833]);
-    let f8_1_t4 = load(&a[834]);
-    let f8_1_t5 = load(&a[835]);
-    let f8_1_t6 = load(&a[836]);
-    let f8_1_t7 = load(&a[837]);
-    let f8_1_t12 = load(&a[838]);
-    let f8_1_t15 = load(&a[839]);
-    let f8_2_t1 = load(&a[840]);
-    let f8_4_t2 = load(&a[841]);
-    let f8_7_t1 = load(&a[842]);
-    let f8_7_t3 = load(&a[843]);
-    let n3426 = load(&a[844]);
-    let f8_7_1 = load(&a[845]);
-    let n3476 = load(&a[847]);
+    let v8_2 = load(&a[868]);
+    let v8_3 = load(&a[871]);
+    let v8_5 = load(&a[874]);
+    let w8_2 = load(&a[875]);
+    let w8_3 = load(&a[882]);
+    let w8_5 = load(&a[886]);
+    let wd8_2 = load(&a[890]);
+    let wd8_0 = load(&a[893]);
+    let wd8_t5 = load(&a[894]);
+    let wd8_t6 = load(&a[895]);
+    let wd8_1 = load(&a[896]);
+    let wd8_3 = load(&a[897]);
+    let wd8_4 = load(&a[898]);
+    let wd8_5 = load(&a[900]);
+    let e8_0 = load(&a[901]);
+    let e8_1 = load(&a[902]);
+    let e8_4 = load(&a[903]);
+    let f8_1_t10 = load(&a[907]);
+    let n3258 = load(&a[908]);
+    let f8_1_t12 = load(&a[909]);
+    let f8_1_t13 = load(&a[910]);
+    let n3266 = load(&a[911]);
+    let f8_1_t14 = load(&a[912]);
+    let f8_1_1 = load(&a[913]);
+    let adot8_1_t1 = load(&a[914]);
+    let n3294 = load(&a[915]);
+    let f8_2_t1 = load(&a[916]);
+    let f8_3_0 = load(&a[917]);
+    let f8_4_t3 = load(&a[918]);
+    let n3329 = load(&a[919]);
+    let f8_4_t5 = load(&a[920]);
+    let f8_4_0 = load(&a[921]);
+    let f8_4_1 = load(&a[922]);
+    let f8_5_1 = load(&a[923]);
+    let f8_5_t4 = load(&a[924]);
+    let n3357 = load(&a[925]);
+    let f8_6_0 = load(&a[926]);
+    let f8_7_0 = load(&a[927]);
+    let f8_7_3 = load(&a[928]);
+    let n3421 = load(&a[929]);
+    let f8_7_t2 = load(&a[930]);
+    let f8_7_t3 = load(&a[931]);
+    let n3462 = load(&a[932]);
+    let n3472 = load(&a[933]);
+    let f8_8_5 = load(&a[934]);
+    let n3489 = load(&a[935]);
+    let n3515 = load(&a[936]);
+    let n3571 = load(&a[937]);
+    let n5910 = load(&a[1363]);
+    let n5937 = load(&a[1364]);
+    let e8_2 = v8_2 - w8_2;
     let e8_3 = v8_3 - w8_3;
-    let e8_4 = v8_4 - w8_4;
-    let f8_1_t8 = w8_2 * f8_1_t2;
-    let f8_1_t9 = w8_1 * f8_1_t3;
-    let f8_1_t10 = w8_2 * f8_1_t1;
-    let f8_1_t11 = w8_0 * f8_1_t3;
-    let f8_1_t13 = w8_0 * f8_1_t2;
-    let f8_1_t14 = w8_1 * f8_1_t6;
-    let f8_1_1 = f8_1_t10 + f8_1_t11;
+    let e8_5 = v8_5 - w8_5;
     let f8_1_2 = f8_1_t12 - f8_1_t13;
-    let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
-    let adot8_1_t1 = e8_1 * f8_1_1;
-    let adot8_1 = -(p8_1 * (e8_0 * f8_1_0 + adot8_1_t1 + e8_2 * f8_1_2));
-    let f8_3_0 = f8_1_t8 + f8_1_t9;
+    let adot8_1 = -(p8_1 * (n3294 + e8_2 * f8_1_2));
     let f8_2_2 = f8_1_t13 + f8_2_t1;
-    let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
+    let f8_2_1 = wd8_1 + n3258;
     let adot8_2_t1 = e8_0 * f8_3_0;
     let adot8_2 = -(p8_2 * (e8_1 * f8_2_1 - adot8_2_t1 + e8_2 * f8_2_2));
     let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
     let adot8_3 = -(p8_3 * (adot8_2_t1 - adot8_1_t1 + e8_2 * f8_3_2));
-    let f8_4_t1 = w8_1 * f8_1_t2;
-    let f8_4_t3 = f8_1_t2 * f8_1_t7;
-    let f8_4_t4 = 2.0 * f8_4_t2;
-    let f8_4_2 = f8_4_t3 + (f8_4_t4 - f8_4_t1);
-    let f8_4_t5 = 2.0 * f8_1_t11;
-    let f8_4_0 = wd8_1 - f8_4_t5;
-    let f8_4_1 = wd8_0 + 2.0 * f8_1_t9;
+    let f8_4_2 = f8_4_t3 + n3329;
     let adot8_4 = -(p8_4 * (e8_0 * f8_4_0 + e8_1 * f8_4_1 + e8_2 * f8_4_2));
-    let f8_5_t1 = f8_1_t3 * f8_1_t7;
-    let f8_5_t2 = 2.0 * (w8_2 * f8_1_t3);
-    let f8_5_1 = f8_5_t2 - f8_4_t4;
     let f8_5_t3 = 2.0 * f8_1_t13;
-    let f8_5_t4 = 2.0 * f8_1_t8;
     let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
-    let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
+    let f8_5_2 = wd8_0 + n3357;
     let adot8_5 = -(p8_5 * (e8_0 * f8_5_0 + e8_1 * f8_5_1 + e8_2 * f8_5_2));
-    let f8_6_0 = 2.0 * f8_4_t1 - f8_5_t2;
     let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
     let f8_6_2 = wd8_1 + 2.0 * f8_1_t10;
     let adot8_6 = -(p8_6 * (e8_0 * f8_6_0 + e8_1 * f8_6_1 + e8_2 * f8_6_2));
-    let f8_7_0 = f8_1_t5 * f8_1_t7 + w8_1 * f8_1_t5;
-    let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
-    let f8_7_t2 = 2.0 * (w8_2 * f8_1_t4);
+    let f8_7_1 = n3421 - wd8_5;
     let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
     let f8_7_4 = wd8_2 + f8_5_t3;
-    let f8_7_5 = f8_4_t5 + n3426;
+    let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
     let adot8_7 = -(p8_7
         * (e8_0 * f8_7_0 + e8_1 * f8_7_1 + e8_2 * f8_7_2 + e8_3 * f8_7_3 + e8_4 * f8_7_4
             + e8_5 * f8_7_5));
-    let f8_8_4 = -2.0 * f8_4_t2 - f8_5_t2;
-    let f8_8_t1 = 2.0 * (w8_2 * f8_1_t5);
-    let f8_8_0 = wd8_5 + (f8_1_t15 + f8_7_t1 - w8_1 * f8_1_t4);
-    let f8_8_2 = f8_1_t6 * f8_1_t7 + (f8_8_t1 - f8_1_t14) - wd8_3;
-    let f8_8_3 = n3476 - wd8_2;
-    let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
-    let n3488 = e8_0 * f8_8_0 + e8_2 * f8_8_2 + e8_3 * f8_8_3;
-    let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
+    let f8_8_t1 = 2.0 * n3266;
+    let f8_8_0 = wd8_5 + n3472;
+    let f8_8_2 = n3462 + (f8_8_t1 - f8_1_t14) - wd8_3;
+    let f8_8_3 = f8_2_t1 - f8_1_t12 - wd8_2;
+    let adot8_8 = -(p8_8
+        * (e8_0 * f8_8_0 + e8_2 * f8_8_2 + e8_3 * f8_8_3 + n3489 + e8_5 * f8_8_5));
+    let f8_9_5 = f8_4_t3 - n3515;
     let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
     let f8_9_1 = wd8_3 + (2.0 * f8_1_t14 - f8_8_t1);
     let f8_9_4 = f8_5_t4 - wd8_0;
     let adot8_9 = -(p8_9
         * (e8_0 * f8_9_0 + e8_1 * f8_9_1 - e8_2 * f8_7_0 + e8_3 * f8_6_2 + e8_4 * f8_9_4
             + e8_5 * f8_9_5));
-    let f8_10_5 = wd8_5 + (2.0 * f8_1_t15 + f8_7_t1);
+    let f8_10_5 = wd8_5 + n3571;
     let adot8_10 = -(p8_10 * (e8_3 * f8_9_1 + e8_4 * f8_7_2 + e8_5 * f8_10_5));
-    let n5915 = a8_7 * f8_7_5;
-    let n5953 = a8_9 * f8_9_5 + a8_10 * f8_10_5;
-    let n5957 = a8_7 * f8_7_3 + a8_8 * f8_8_3 + (a8_9 * f8_6_2 + a8_10 * f8_9_1);
-    let n5958 = a8_7 * f8_7_4 + a8_8 * f8_8_4 + (a8_9 * f8_9_4 + a8_10 * f8_7_2);
-    let n5960 = a8_3 * f8_3_0 + (a8_1 * f8_1_0 - a8_2 * f8_3_0)
-        + (a8_4 * f8_4_0 + a8_5 * f8_5_0)
-        + (a8_9 * f8_9_0 + (a8_8 * f8_8_0 + (a8_6 * f8_6_0 + a8_7 * f8_7_0)));
-    let n5961 = a8_1 * f8_1_1 + a8_2 * f8_2_1 - a8_3 * f8_1_1
-        + (a8_4 * f8_4_1 + a8_5 * f8_5_1)
-        + (a8_9 * f8_9_1 + (a8_6 * f8_6_1 + a8_7 * f8_7_1));
-    let n5962 = a8_3 * f8_3_2 + (a8_1 * f8_1_2 + a8_2 * f8_2_2)
-        + (a8_4 * f8_4_2 + a8_5 * f8_5_2)
-        + (a8_8 * f8_8_2 + (a8_6 * f8_6_2 + a8_7 * f8_7_2) - a8_9 * f8_7_0);
-    store(&a[829], e8_4);
-    store(&a[846], f8_8_4);
-    store(&a[848], f8_8_5);
-    store(&a[849], n3488);
-    store(&a[1274], n5915);
-    store(&a[1275], n5953);
-    store(&a[1276], n5957);
-    store(&a[1277], n5958);
-    store(&a[1278], n5960);
-    store(&a[1279], n5961);
-    store(&a[1280], n5962);
+    let n5951 = n5910 + a8_5 * f8_5_0 + a8_6 * f8_6_0 + a8_7 * f8_7_0 + a8_8 * f8_8_0
+        + a8_9 * f8_9_0;
+    let n5952 = a8_1 * f8_1_1 + a8_2 * f8_2_1 - a8_3 * f8_1_1 + a8_4 * f8_4_1
+        + a8_5 * f8_5_1 + a8_6 * f8_6_1 + a8_7 * f8_7_1 + a8_9 * f8_9_1;
+    let n5953 = a8_1 * f8_1_2 + a8_2 * f8_2_2 + a8_3 * f8_3_2 + a8_4 * f8_4_2
+        + a8_5 * f8_5_2 + a8_6 * f8_6_2 + a8_7 * f8_7_2 + a8_8 * f8_8_2 - a8_9 * f8_7_0;
+    let n5960 = a8_7 * f8_7_3 + a8_8 * f8_8_3 + a8_9 * f8_6_2 + a8_10 * f8_9_1;
+    let n5961 = a8_7 * f8_7_4 + n5937 + a8_9 * f8_9_4 + a8_10 * f8_7_2;
+    let n5962 = a8_7 * f8_7_5 + a8_8 * f8_8_5 + a8_9 * f8_9_5 + a8_10 * f8_10_5;
+    store(&a[1365], n5951);
+    store(&a[1366], n5952);
+    store(&a[1367], n5953);
+    store(&a[1368], n5960);
+    store(&a[1369], n5961);
+    store(&a[1370], n5962);
     store(&a[406], adot8_1);
     store(&a[407], adot8_2);
     store(&a[408], adot8_3);
@@ -2854,332 +3258,104 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[410], adot8_5);
     store(&a[411], adot8_6);
     store(&a[412], adot8_7);
+    store(&a[413], adot8_8);
     store(&a[414], adot8_9);
     store(&a[415], adot8_10);
 }
-/// Task 22 `f_9^1..2,4..10+F_9+…`: 64 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let a9_2 = load(&a[285]);
-    let a9_5 = load(&a[288]);
-    let a9_6 = load(&a[289]);
-    let a9_7 = load(&a[290]);
-    let a9_8 = load(&a[291]);
-    let a9_9 = load(&a[292]);
-    let a9_10 = load(&a[293]);
-    let w8_5 = load(&a[814]);
-    let v9_t1 = load(&a[852]);
-    let v9_0 = load(&a[853]);
-    let v9_2 = load(&a[854]);
-    let v9_3 = load(&a[856]);
-    let v9_4 = load(&a[858]);
-    let w9_t1 = load(&a[862]);
-    let w9_0 = load(&a[865]);
-    let w9_t4 = load(&a[866]);
-    let w9_t5 = load(&a[867]);
-    let w9_2 = load(&a[868]);
-    let w9_3 = load(&a[870]);
-    let w9_t6 = load(&a[871]);
-    let w9_4 = load(&a[872]);
-    let wd9_t8 = load(&a[880]);
-    let wd9_t9 = load(&a[881]);
-    let wd9_2 = load(&a[882]);
-    let wd9_5 = load(&a[886]);
-    let v9_1 = -v9_t1;
-    let e9_1 = w9_t1 - v9_t1;
-    let e9_2 = v9_2 - w9_2;
-    let e9_3 = v9_3 - w9_3;
-    let e9_4 = v9_4 - w9_4;
-    let f9_1_t1 = 0.5 * v9_0;
-    let f9_1_t2 = 0.5 * v9_1;
-    let f9_1_t3 = 0.5 * v9_2;
-    let f9_1_t4 = 0.5 * v9_3;
-    let f9_1_t5 = 0.5 * v9_4;
-    let f9_1_t7 = w9_t4 - w9_t5;
-    let f9_1_t8 = w8_5 - w9_t6;
-    let f9_1_t13 = w9_t1 * f9_1_t1;
-    let f9_1_t14 = w9_0 * f9_1_t2;
-    let f9_1_t15 = w9_4 * f9_1_t3;
-    let f9_2_2 = f9_1_t14 - f9_1_t13;
-    let n3791 = e9_2 * f9_2_2;
-    let f9_4_t1 = w9_t1 * f9_1_t2;
-    let f9_4_t2 = w9_0 * f9_1_t1;
-    let f9_4_t4 = 2.0 * f9_4_t1;
-    let f9_4_t5 = 2.0 * f9_4_t2;
-    let f9_4_2 = f9_4_t4 + f9_4_t5;
-    let f9_5_t1 = w9_2 * f9_1_t3;
-    let f9_5_1 = 2.0 * f9_5_t1 - f9_4_t5;
-    let n3843 = e9_1 * f9_5_1;
-    let f9_6_t1 = f9_1_t3 * f9_1_t7;
-    let f9_6_0 = f9_6_t1 + (-2.0 * f9_4_t1 - f9_5_t1);
-    let f9_6_t2 = 2.0 * f9_1_t13;
-    let f9_6_1 = wd9_2 + f9_6_t2;
-    let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
-    let f9_8_0 = wd9_5
-        + (w9_4 * f9_1_t1
-            + (f9_1_t1 * f9_1_t8 + 2.0 * (w9_t1 * f9_1_t4) + 2.0 * (w9_0 * f9_1_t5)));
-    let f9_8_4 = f9_6_t1 + (-2.0 * f9_4_t2 - f9_5_t1);
-    let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
-    let n3989 = e9_3 * f9_8_3;
-    let f9_9_5 = f9_4_t4 - f9_4_t5;
-    let f9_10_2 = w9_4 * f9_1_t4 + f9_1_t4 * f9_1_t8;
-    let n4076 = e9_2 * f9_10_2;
-    let n5776 = a9_2 * f9_2_2;
-    let n5785 = a9_5 * f9_5_1;
-    let n5787 = a9_6 * f9_6_0;
-    let n5831 = a9_7 * f9_7_3 + a9_8 * f9_8_3;
-    let n5836 = a9_9 * f9_9_5 + a9_10 * f9_8_0;
-    store(&a[888], e9_1);
-    store(&a[889], e9_2);
-    store(&a[890], e9_3);
-    store(&a[891], e9_4);
-    store(&a[893], f9_1_t1);
-    store(&a[894], f9_1_t2);
-    store(&a[895], f9_1_t3);
-    store(&a[896], f9_1_t4);
-    store(&a[897], f9_1_t5);
-    store(&a[899], f9_1_t7);
-    store(&a[900], f9_1_t8);
-    store(&a[901], f9_1_t13);
-    store(&a[902], f9_1_t14);
-    store(&a[903], f9_1_t15);
-    store(&a[904], n3791);
-    store(&a[905], f9_4_2);
-    store(&a[907], n3843);
-    store(&a[910], f9_6_0);
-    store(&a[911], f9_6_1);
-    store(&a[914], f9_7_3);
-    store(&a[915], f9_8_0);
-    store(&a[919], f9_8_4);
-    store(&a[922], n3989);
-    store(&a[924], f9_9_5);
-    store(&a[930], f9_10_2);
-    store(&a[932], n4076);
-    store(&a[1253], n5776);
-    store(&a[1254], n5785);
-    store(&a[1255], n5787);
-    store(&a[1258], n5831);
-    store(&a[1259], n5836);
-}
-/// Task 23 `w_9..12+f_11^1,4..9,12^1,3..8,10+…`: 88 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let a11_6 = load(&a[309]);
+/// Task 25 `wd_9..12+f_10^7,11^1,7,9,12^9+…`: 72 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let a11_7 = load(&a[310]);
     let a11_8 = load(&a[311]);
-    let a12_1 = load(&a[314]);
-    let a12_3 = load(&a[316]);
-    let a12_6 = load(&a[319]);
-    let a12_10 = load(&a[323]);
-    let v9_5 = load(&a[861]);
-    let w9_t3 = load(&a[864]);
-    let w9_3 = load(&a[870]);
-    let n3655 = load(&a[873]);
-    let n3659 = load(&a[874]);
-    let n3661 = load(&a[875]);
-    let n3664 = load(&a[876]);
-    let X10_00 = load(&a[935]);
-    let w10_t3 = load(&a[954]);
-    let n4127 = load(&a[956]);
-    let n4132 = load(&a[957]);
-    let w10_t5 = load(&a[959]);
-    let w10_t6 = load(&a[960]);
-    let w11_4 = load(&a[977]);
-    let X11_01 = load(&a[1025]);
-    let X11_00 = load(&a[1026]);
-    let v11_t1 = load(&a[1027]);
-    let v11_2 = load(&a[1031]);
-    let v11_3 = load(&a[1033]);
-    let v11_4 = load(&a[1034]);
-    let n4584 = load(&a[1036]);
-    let w11_t1 = load(&a[1038]);
-    let w11_0 = load(&a[1041]);
-    let w11_t4 = load(&a[1042]);
-    let w11_t5 = load(&a[1043]);
-    let w11_2 = load(&a[1044]);
-    let X12_01 = load(&a[1106]);
-    let v12_0 = load(&a[1109]);
-    let n5040 = load(&a[1112]);
-    let w12_2 = load(&a[1114]);
-    let w12_t1 = load(&a[1115]);
-    let w12_t3 = load(&a[1117]);
-    let w12_t5 = load(&a[1118]);
-    let f12_1_t2 = load(&a[1128]);
-    let f12_1_t3 = load(&a[1129]);
-    let f12_1_t4 = load(&a[1130]);
-    let w9_5 = n3655 - 0.15005 * w9_t3 + n3659 - n3661 + n3664;
-    let w10_3 = -0.4318 * w10_t3 - n4127 + w9_3 * X10_00 + n4132;
-    let w10_5 = w10_t5 - w10_t6;
-    let v11_1 = -v11_t1;
-    let v11_5 = n4584 + v9_5 * X11_00;
-    let w11_3 = 0.1 * w11_t5 - 0.1 * w11_t4 + w10_3 * X11_00 + w9_5 * X11_01;
-    let f11_1_t2 = 0.5 * v11_1;
-    let f11_1_t3 = 0.5 * v11_2;
+    let a11_10 = load(&a[313]);
+    let qdr10 = load(&a[469]);
+    let qdr11 = load(&a[470]);
+    let qdr12 = load(&a[471]);
+    let X9_01 = load(&a[938]);
+    let X9_00 = load(&a[939]);
+    let v9_3 = load(&a[946]);
+    let v9_5 = load(&a[951]);
+    let wd9_t1 = load(&a[964]);
+    let wd9_t4 = load(&a[965]);
+    let wd9_t5 = load(&a[966]);
+    let wd9_t6 = load(&a[967]);
+    let wd9_t7 = load(&a[968]);
+    let wd9_3 = load(&a[973]);
+    let wd9_4 = load(&a[975]);
+    let X10_01 = load(&a[1040]);
+    let X10_00 = load(&a[1041]);
+    let v10_3 = load(&a[1049]);
+    let w10_5 = load(&a[1062]);
+    let n4152 = load(&a[1063]);
+    let wd10_t5 = load(&a[1067]);
+    let wd10_t6 = load(&a[1068]);
+    let wd10_t7 = load(&a[1070]);
+    let wd10_t8 = load(&a[1071]);
+    let w11_4 = load(&a[1084]);
+    let X11_01 = load(&a[1134]);
+    let X11_00 = load(&a[1135]);
+    let v11_3 = load(&a[1143]);
+    let v11_4 = load(&a[1144]);
+    let w11_t1 = load(&a[1146]);
+    let w11_0 = load(&a[1149]);
+    let w11_2 = load(&a[1152]);
+    let wd11_t6 = load(&a[1157]);
+    let wd11_t7 = load(&a[1158]);
+    let wd11_t8 = load(&a[1160]);
+    let wd11_t9 = load(&a[1161]);
+    let e11_0 = load(&a[1165]);
+    let f11_1_t1 = load(&a[1168]);
+    let f11_1_t4 = load(&a[1170]);
+    let X12_01 = load(&a[1219]);
+    let X12_00 = load(&a[1220]);
+    let wd9_5 = -0.15005 * wd9_t6 - 0.15005 * wd9_t7 + 0.0203 * wd9_t1 - X9_01 * wd9_t4
+        + X9_00 * wd9_t5;
+    let wd10_t3 = wd9_3 + n4152;
+    let wd10_t4 = wd9_4 - qdr10 * v9_3;
+    let wd10_3 = -0.4318 * wd10_t7 - 0.4318 * wd10_t8 + X10_00 * wd10_t3
+        + X10_01 * wd10_t4;
+    let wd10_t9 = 0.4318 * wd10_t5 - 0.4318 * wd10_t6 + X10_01 * wd10_t3;
+    let wd10_t10 = X10_00 * wd10_t4;
+    let wd10_5 = wd10_t9 - wd10_t10;
+    let wd11_4 = wd10_t10 - wd10_t9;
+    let wd11_t4 = wd10_3 + qdr11 * v9_5;
+    let wd11_t5 = wd9_5 - qdr11 * v10_3;
+    let wd11_3 = 0.1 * wd11_t9 - 0.1 * wd11_t8 + X11_00 * wd11_t4 + X11_01 * wd11_t5;
+    let wd11_5 = -0.1 * wd11_t6 - 0.1 * wd11_t7 - X11_01 * wd11_t4 + X11_00 * wd11_t5;
     let f11_1_t5 = 0.5 * v11_4;
-    let f11_1_t6 = 0.5 * v11_5;
-    let f11_1_t7 = w11_t4 - w11_t5;
-    let f11_1_t9 = w11_t1 * f11_1_t3;
-    let f11_1_t11 = w11_0 * f11_1_t3;
-    let f11_1_t14 = w11_4 * f11_1_t3;
-    let f11_1_t15 = f11_1_t5 * f11_1_t7;
-    let f11_4_t1 = w11_t1 * f11_1_t2;
-    let f11_4_t6 = 2.0 * f11_1_t11;
-    let f11_4_t7 = 2.0 * f11_1_t9;
-    let f11_5_t1 = w11_2 * f11_1_t3;
-    let f11_6_t1 = f11_1_t3 * f11_1_t7;
-    let f11_6_0 = f11_6_t1 + (-2.0 * f11_4_t1 - f11_5_t1);
-    let f11_8_1 = w11_2 * f11_1_t6 + f11_1_t6 * f11_1_t7;
-    let f11_8_t1 = w10_5 * f11_1_t3;
-    let f11_8_t3 = 2.0 * (w11_t1 * f11_1_t6);
-    let n4963 = f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3) - w11_2 * f11_1_t5;
-    let v12_4 = n5040 - v11_3 * X12_01;
-    let w12_t2 = w11_t1 * X12_01;
-    let w12_0 = w12_t1 - w12_t2;
-    let w12_t4 = w11_3 * X12_01;
-    let w12_4 = w12_t5 - w12_t4;
-    let f12_1_t1 = 0.5 * v12_0;
-    let f12_1_t5 = 0.5 * v12_4;
-    let f12_1_t6 = w12_t2 - w12_t1;
-    let f12_1_t7 = w12_t4 - w12_t5;
-    let f12_1_t10 = w12_2 * f12_1_t1;
-    let f12_1_t11 = f12_1_t3 * f12_1_t6;
-    let f12_1_t18 = w12_0 * f12_1_t5;
-    let f12_1_t19 = w12_0 * f12_1_t3;
-    let f12_1_1 = f12_1_t10 + f12_1_t19;
-    let f12_3_1 = f12_1_t11 - f12_1_t10;
-    let f12_4_t1 = w12_t3 * f12_1_t2;
-    let f12_5_t2 = 2.0 * (w12_2 * f12_1_t3);
-    let f12_6_0 = -2.0 * f12_4_t1 - f12_5_t2;
-    let f12_7_t1 = w12_4 * f12_1_t1;
-    let f12_7_t2 = f12_1_t1 * f12_1_t7 + 2.0 * (w12_t3 * f12_1_t4);
-    let n5342 = f12_7_t2 + 2.0 * f12_1_t18;
-    let f12_10_2 = w12_4 * f12_1_t4 + f12_1_t4 * f12_1_t7;
-    let n5464 = a12_1 * f12_1_1;
-    let n5470 = a12_3 * f12_3_1;
-    let n5478 = a12_6 * f12_6_0;
-    let n5500 = a12_10 * f12_10_2;
-    let n5581 = a11_8 * f11_8_1;
-    let n5607 = a11_6 * f11_6_0 - a11_7 * f11_8_1;
-    store(&a[877], w9_5);
-    store(&a[958], w10_3);
-    store(&a[961], w10_5);
-    store(&a[1037], v11_5);
-    store(&a[1045], w11_3);
-    store(&a[1056], f11_1_t2);
-    store(&a[1057], f11_1_t5);
-    store(&a[1058], f11_1_t6);
-    store(&a[1059], f11_1_t7);
-    store(&a[1060], f11_1_t9);
-    store(&a[1061], f11_1_t11);
-    store(&a[1062], f11_1_t14);
-    store(&a[1063], f11_1_t15);
-    store(&a[1072], f11_4_t1);
-    store(&a[1074], f11_4_t6);
-    store(&a[1075], f11_4_t7);
-    store(&a[1078], f11_5_t1);
-    store(&a[1082], f11_6_t1);
-    store(&a[1083], f11_6_0);
-    store(&a[1086], f11_8_1);
-    store(&a[1091], f11_8_t1);
-    store(&a[1093], f11_8_t3);
-    store(&a[1099], n4963);
-    store(&a[1113], v12_4);
-    store(&a[1116], w12_0);
-    store(&a[1119], w12_4);
-    store(&a[1127], f12_1_t1);
-    store(&a[1131], f12_1_t5);
-    store(&a[1132], f12_1_t6);
-    store(&a[1133], f12_1_t7);
-    store(&a[1134], f12_1_t10);
-    store(&a[1135], f12_1_t11);
-    store(&a[1137], f12_1_t18);
-    store(&a[1138], f12_1_t19);
-    store(&a[1139], f12_1_1);
-    store(&a[1145], f12_3_1);
-    store(&a[1147], f12_4_t1);
-    store(&a[1151], f12_5_t2);
-    store(&a[1155], f12_6_0);
-    store(&a[1159], f12_7_t1);
-    store(&a[1161], f12_7_t2);
-    store(&a[1168], n5342);
-    store(&a[1179], f12_10_2);
-    store(&a[1182], n5464);
-    store(&a[1183], n5470);
-    store(&a[1186], n5478);
-    store(&a[1194], n5500);
-    store(&a[1205], n5581);
-    store(&a[1209], n5607);
+    let f11_8_0 = wd11_5
+        + (w11_4 * f11_1_t1
+            + (w10_5 * f11_1_t1 + 2.0 * (w11_t1 * f11_1_t4) + 2.0 * (w11_0 * f11_1_t5)));
+    let n4921 = e11_0 * f11_8_0;
+    let n4944 = w11_2 * f11_1_t5;
+    let wd12_t3 = wd11_3 + qdr12 * v11_4;
+    let wd12_t4 = wd11_4 - qdr12 * v11_3;
+    let wd12_3 = X12_00 * wd12_t3 + X12_01 * wd12_t4;
+    let wd12_t8 = X12_01 * wd12_t3;
+    let wd12_t9 = X12_00 * wd12_t4;
+    let wd12_4 = wd12_t9 - wd12_t8;
+    let n5401 = wd12_t8 - wd12_t9;
+    let n5589 = a11_7 * f11_8_0;
+    let n5598 = a11_8 * f11_8_0;
+    let n5623 = a11_10 * f11_8_0;
+    store(&a[976], wd9_5);
+    store(&a[1073], wd10_3);
+    store(&a[1074], wd10_5);
+    store(&a[1116], wd11_4);
+    store(&a[1163], wd11_3);
+    store(&a[1164], wd11_5);
+    store(&a[1171], f11_1_t5);
+    store(&a[1200], f11_8_0);
+    store(&a[1207], n4921);
+    store(&a[1210], n4944);
+    store(&a[1230], wd12_3);
+    store(&a[1231], wd12_4);
+    store(&a[1280], n5401);
+    store(&a[1305], n5589);
+    store(&a[1308], n5598);
+    store(&a[1316], n5623);
 }
-/// Task 24 `f_11^1..3,5..6,8,12^1..3,5..6,8+F_11..12+…`: 35 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let qd12 = load(&a[23]);
-    let qd_d12 = load(&a[47]);
-    let qdd_d12 = load(&a[59]);
-    let lambda12 = load(&a[71]);
-    let a11_1 = load(&a[304]);
-    let a11_2 = load(&a[305]);
-    let a11_3 = load(&a[306]);
-    let a11_8 = load(&a[311]);
-    let a12_5 = load(&a[318]);
-    let v11_0 = load(&a[1029]);
-    let w11_t1 = load(&a[1038]);
-    let w11_0 = load(&a[1041]);
-    let wd11_t8 = load(&a[1049]);
-    let wd11_t9 = load(&a[1050]);
-    let f11_1_t2 = load(&a[1056]);
-    let n4917 = load(&a[1094]);
-    let w12_0 = load(&a[1116]);
-    let w12_t3 = load(&a[1117]);
-    let f12_1_t1 = load(&a[1127]);
-    let f12_1_t2 = load(&a[1128]);
-    let qddr12 = qdd_d12 - lambda12 * (qd12 - qd_d12);
-    let wd11_2 = wd11_t9 - wd11_t8;
-    let f11_1_t1 = 0.5 * v11_0;
-    let f11_1_t12 = w11_t1 * f11_1_t1;
-    let f11_1_t13 = w11_0 * f11_1_t2;
-    let f11_1_2 = f11_1_t12 - f11_1_t13;
-    let f11_2_2 = f11_1_t13 - f11_1_t12;
-    let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
-    let f11_5_0 = wd11_2 + 2.0 * f11_1_t13;
-    let f11_6_t2 = 2.0 * f11_1_t12;
-    let f11_6_1 = wd11_2 + f11_6_t2;
-    let f11_8_3 = n4917 - f11_6_t2;
-    let wd12_2 = qddr12 + wd11_2;
-    let f12_1_t12 = w12_t3 * f12_1_t1;
-    let f12_1_t13 = w12_0 * f12_1_t2;
-    let f12_1_2 = f12_1_t12 - f12_1_t13;
-    let f12_2_2 = f12_1_t13 - f12_1_t12;
-    let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
-    let f12_5_0 = wd12_2 + 2.0 * f12_1_t13;
-    let f12_6_t2 = 2.0 * f12_1_t12;
-    let n5233 = f12_1_t13 + f12_6_t2;
-    let f12_8_t4 = wd12_2 + f12_6_t2;
-    let n5475 = a12_5 * f12_5_0;
-    let n5583 = a11_8 * f11_8_3;
-    let n5600 = a11_3 * f11_3_2 + (a11_1 * f11_1_2 + a11_2 * f11_2_2);
-    store(&a[1055], f11_1_t1);
-    store(&a[1065], f11_1_2);
-    store(&a[1068], f11_2_2);
-    store(&a[1071], f11_3_2);
-    store(&a[1080], f11_5_0);
-    store(&a[1084], f11_6_1);
-    store(&a[1096], f11_8_3);
-    store(&a[1120], wd12_2);
-    store(&a[1136], f12_1_t13);
-    store(&a[1140], f12_1_2);
-    store(&a[1142], f12_2_2);
-    store(&a[1146], f12_3_2);
-    store(&a[1153], f12_5_0);
-    store(&a[1156], n5233);
-    store(&a[1171], f12_8_t4);
-    store(&a[1185], n5475);
-    store(&a[1206], n5583);
-    store(&a[1207], n5600);
-}
-/// Task 25 `f_9^1..10+adot_9^1..5,7..10+F_9+…`: 149 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
-    let p9_1 = load(&a[164]);
-    let p9_2 = load(&a[165]);
-    let p9_3 = load(&a[166]);
-    let p9_4 = load(&a[167]);
+/// Task 26 `f_9^1..10,10^1..2,8..10+F_9..10+…`: 131 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let a9_1 = load(&a[284]);
     let a9_2 = load(&a[285]);
     let a9_3 = load(&a[286]);
@@ -3190,125 +3366,471 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let a9_8 = load(&a[291]);
     let a9_9 = load(&a[292]);
     let a9_10 = load(&a[293]);
-    let wd8_5 = load(&a[825]);
-    let v9_0 = load(&a[853]);
-    let w9_t1 = load(&a[862]);
-    let w9_0 = load(&a[865]);
-    let w9_2 = load(&a[868]);
-    let wd9_t1 = load(&a[878]);
-    let wd9_0 = load(&a[879]);
-    let wd9_2 = load(&a[882]);
-    let wd9_3 = load(&a[883]);
-    let wd9_t10 = load(&a[884]);
-    let wd9_4 = load(&a[885]);
-    let e9_1 = load(&a[888]);
-    let e9_2 = load(&a[889]);
-    let e9_4 = load(&a[891]);
-    let f9_1_t1 = load(&a[893]);
-    let f9_1_t2 = load(&a[894]);
-    let f9_1_t3 = load(&a[895]);
-    let f9_1_t4 = load(&a[896]);
-    let f9_1_t5 = load(&a[897]);
-    let f9_1_t6 = load(&a[898]);
-    let f9_1_t7 = load(&a[899]);
-    let f9_1_t8 = load(&a[900]);
-    let f9_1_t13 = load(&a[901]);
-    let f9_1_t14 = load(&a[902]);
-    let f9_1_t15 = load(&a[903]);
-    let n3791 = load(&a[904]);
-    let f9_4_2 = load(&a[905]);
-    let n3843 = load(&a[907]);
-    let f9_8_4 = load(&a[919]);
-    let f9_10_2 = load(&a[930]);
-    let n5776 = load(&a[1253]);
-    let n5785 = load(&a[1254]);
-    let n5831 = load(&a[1258]);
-    let n5836 = load(&a[1259]);
+    let a10_1 = load(&a[294]);
+    let a10_2 = load(&a[295]);
+    let a10_3 = load(&a[296]);
+    let a10_9 = load(&a[302]);
+    let a10_10 = load(&a[303]);
+    let w8_5 = load(&a[886]);
+    let wd8_5 = load(&a[900]);
+    let v9_0 = load(&a[941]);
+    let v9_2 = load(&a[945]);
+    let v9_3 = load(&a[946]);
+    let v9_4 = load(&a[948]);
+    let v9_5 = load(&a[951]);
+    let w9_t1 = load(&a[952]);
+    let w9_0 = load(&a[955]);
+    let w9_2 = load(&a[958]);
+    let w9_3 = load(&a[960]);
+    let w9_t6 = load(&a[961]);
+    let w9_4 = load(&a[962]);
+    let w9_5 = load(&a[963]);
+    let wd9_t1 = load(&a[964]);
+    let wd9_0 = load(&a[969]);
+    let wd9_t8 = load(&a[970]);
+    let wd9_t9 = load(&a[971]);
+    let wd9_2 = load(&a[972]);
+    let wd9_3 = load(&a[973]);
+    let wd9_t10 = load(&a[974]);
+    let wd9_4 = load(&a[975]);
+    let f9_1_t1 = load(&a[983]);
+    let f9_1_t2 = load(&a[984]);
+    let f9_1_t3 = load(&a[985]);
+    let f9_1_t6 = load(&a[986]);
+    let f9_1_t7 = load(&a[987]);
+    let f9_1_t9 = load(&a[988]);
+    let n3763 = load(&a[993]);
+    let f9_3_t1 = load(&a[1000]);
+    let f9_4_t2 = load(&a[1004]);
+    let f9_4_t4 = load(&a[1006]);
+    let f9_4_t7 = load(&a[1009]);
+    let n3819 = load(&a[1010]);
+    let w10_2 = load(&a[1057]);
+    let w10_5 = load(&a[1062]);
+    let wd10_t5 = load(&a[1067]);
+    let wd10_t6 = load(&a[1068]);
+    let wd10_0 = load(&a[1069]);
+    let w11_4 = load(&a[1084]);
+    let f10_1_t7 = load(&a[1085]);
+    let f10_1_t8 = load(&a[1086]);
+    let f10_5_t3 = load(&a[1107]);
+    let n5681 = load(&a[1326]);
     let e9_0 = v9_0 - w9_0;
-    let f9_1_t9 = f9_1_t2 * f9_1_t7;
-    let f9_1_t10 = w9_t1 * f9_1_t3;
+    let e9_2 = v9_2 - w9_2;
+    let e9_3 = v9_3 - w9_3;
+    let e9_4 = v9_4 - w9_4;
+    let e9_5 = v9_5 - w9_5;
+    let f9_1_t4 = 0.5 * v9_3;
+    let f9_1_t5 = 0.5 * v9_4;
+    let f9_1_t8 = w8_5 - w9_t6;
     let f9_1_t11 = w9_2 * f9_1_t1;
     let f9_1_t12 = w9_0 * f9_1_t3;
+    let n3744 = f9_1_t11 - f9_1_t12;
+    let f9_1_t13 = w9_t1 * f9_1_t1;
+    let f9_1_t14 = w9_0 * f9_1_t2;
+    let f9_1_t15 = w9_4 * f9_1_t3;
     let f9_1_t16 = f9_1_t5 * f9_1_t7;
     let f9_1_t17 = w9_2 * f9_1_t4;
-    let f9_1_1 = f9_1_t11 + f9_1_t12;
+    let n3771 = w9_0 * f9_1_t5;
     let f9_1_2 = f9_1_t13 - f9_1_t14;
-    let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
-    let adot9_1_t1 = e9_1 * f9_1_1;
-    let adot9_1 = -(p9_1 * (e9_0 * f9_1_0 + adot9_1_t1 + e9_2 * f9_1_2));
-    let f9_2_0 = f9_1_t9 + f9_1_t10;
-    let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
-    let adot9_2 = -(p9_2 * (e9_0 * f9_2_0 + e9_1 * f9_2_1 + n3791));
-    let f9_3_t1 = w9_2 * f9_1_t2;
-    let f9_3_0 = f9_3_t1 - f9_1_t10;
+    let f9_2_2 = f9_1_t14 - f9_1_t13;
     let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
-    let adot9_3 = -(p9_3 * (e9_0 * f9_3_0 - adot9_1_t1 + e9_2 * f9_3_2));
     let f9_4_t3 = f9_1_t1 * f9_1_t7;
+    let f9_4_t5 = 2.0 * f9_4_t2;
+    let f9_4_2 = f9_4_t4 + f9_4_t5;
     let f9_4_t6 = 2.0 * f9_1_t12;
-    let f9_4_t7 = 2.0 * f9_1_t10;
-    let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
-    let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
-    let adot9_4 = -(p9_4 * (e9_0 * f9_4_0 + e9_1 * f9_4_1 + e9_2 * f9_4_2));
+    let n3820 = f9_3_t1 + n3819;
+    let f9_5_t1 = w9_2 * f9_1_t3;
+    let n3834 = -2.0 * f9_4_t2;
+    let f9_5_1 = 2.0 * f9_5_t1 - f9_4_t5;
     let f9_5_0 = wd9_2 + 2.0 * f9_1_t14;
     let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
-    let n3844 = e9_0 * f9_5_0 + n3843;
-    let n3845 = e9_2 * f9_5_2;
+    let f9_6_t1 = f9_1_t3 * f9_1_t7;
+    let f9_6_t2 = 2.0 * f9_1_t13;
+    let f9_6_1 = wd9_2 + f9_6_t2;
     let f9_6_2 = 2.0 * f9_1_t11 - wd9_t1;
     let f9_8_1 = w9_2 * f9_1_t6 + f9_1_t6 * f9_1_t7;
-    let f9_7_t1 = 2.0 * (w9_0 * f9_1_t6);
+    let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
+    let n3910 = f9_1_t1 * f9_1_t8 + 2.0 * (w9_t1 * f9_1_t4);
+    let f9_7_t1 = 2.0 * n3763;
     let f9_7_2 = wd9_4 + (2.0 * f9_1_t17 - f9_7_t1);
     let f9_7_5 = wd9_t1 + f9_4_t6;
-    let n3931 = e9_2 * f9_7_2;
     let f9_8_t1 = f9_1_t3 * f9_1_t8;
     let f9_8_t2 = 2.0 * f9_1_t16;
     let f9_8_t3 = 2.0 * (w9_t1 * f9_1_t6);
     let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
+    let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
     let f9_8_5 = wd9_0 - f9_4_t7;
     let n3987 = e9_2 * f9_8_2;
+    let n3989 = e9_3 * f9_8_3;
+    let n3993 = e9_5 * f9_8_5;
+    let f9_9_5 = f9_4_t4 - f9_4_t5;
+    let n4028 = f9_3_t1 - f9_1_t9;
     let f9_9_0 = f9_1_t4 * f9_1_t7 + (f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
     let f9_9_1 = wd9_3 + (f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3) - w9_2 * f9_1_t5);
     let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
-    let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
-    let n4040 = e9_4 * f9_9_4;
+    let n4035 = e9_0 * f9_9_0;
+    let f9_10_2 = w9_4 * f9_1_t4 + f9_1_t4 * f9_1_t8;
     let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
-    let n4079 = e9_4 * f9_7_2;
-    let n5822 = a9_3 * f9_3_0 + (a9_1 * f9_1_0 + a9_2 * f9_2_0)
-        + (a9_4 * f9_4_0 + a9_5 * f9_5_0);
-    let n5823 = a9_1 * f9_1_1 + a9_2 * f9_2_1 - a9_3 * f9_1_1 + (a9_4 * f9_4_1 + n5785);
-    let n5840 = n5831 + (a9_9 * f9_9_3 + a9_10 * f9_10_3);
-    let n5841 = a9_7 * f9_5_0 + a9_8 * f9_8_4 + (a9_9 * f9_9_4 + a9_10 * f9_7_2);
-    let n5842 = a9_7 * f9_7_5 + a9_8 * f9_8_5 + n5836;
-    let n5845 = a9_3 * f9_3_2 + (a9_1 * f9_1_2 + n5776) + (a9_4 * f9_4_2 + a9_5 * f9_5_2)
-        + (a9_10 * f9_10_2 + (a9_8 * f9_8_2 + (a9_6 * f9_6_2 + a9_7 * f9_7_2)));
-    store(&a[887], e9_0);
-    store(&a[906], f9_5_0);
-    store(&a[908], n3844);
-    store(&a[909], n3845);
-    store(&a[912], f9_6_2);
-    store(&a[913], f9_8_1);
-    store(&a[916], f9_7_5);
-    store(&a[917], n3931);
-    store(&a[920], f9_8_5);
-    store(&a[921], n3987);
-    store(&a[925], f9_9_0);
-    store(&a[926], f9_9_1);
-    store(&a[927], f9_9_3);
-    store(&a[928], n4040);
-    store(&a[931], f9_10_3);
-    store(&a[933], n4079);
-    store(&a[1256], n5822);
-    store(&a[1257], n5823);
-    store(&a[1260], n5840);
-    store(&a[1261], n5841);
-    store(&a[1262], n5842);
-    store(&a[1263], n5845);
-    store(&a[416], adot9_1);
+    let n4076 = e9_2 * f9_10_2;
+    let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
+    let f10_3_0 = f10_1_t7 + f10_1_t8;
+    let f10_8_t2 = 2.0 * (f9_1_t6 * w10_2);
+    let f10_9_4 = f10_5_t3 + (wd10_t6 - wd10_t5);
+    let f10_10_0 = f9_1_t6 * w10_5 + f9_1_t6 * w11_4;
+    let n5684 = a10_1 * f10_1_0 - a10_2 * f10_3_0 + a10_3 * f10_3_0 + n5681;
+    let n5724 = a10_9 * f10_9_4;
+    let n5732 = a10_10 * f10_10_0;
+    let n5842 = a9_1 * f9_1_2 + a9_2 * f9_2_2 + a9_3 * f9_3_2 + a9_4 * f9_4_2
+        + a9_5 * f9_5_2 + a9_6 * f9_6_2 + a9_7 * f9_7_2 + a9_8 * f9_8_2
+        + a9_10 * f9_10_2;
+    let n5843 = a9_7 * f9_7_3 + a9_8 * f9_8_3 + a9_9 * f9_9_3 + a9_10 * f9_10_3;
+    store(&a[977], e9_0);
+    store(&a[979], e9_2);
+    store(&a[980], e9_3);
+    store(&a[981], e9_4);
+    store(&a[982], e9_5);
+    store(&a[990], f9_1_t11);
+    store(&a[991], f9_1_t12);
+    store(&a[992], n3744);
+    store(&a[994], n3771);
+    store(&a[995], f9_1_2);
+    store(&a[999], f9_2_2);
+    store(&a[1002], f9_3_2);
+    store(&a[1005], f9_4_t3);
+    store(&a[1007], f9_4_2);
+    store(&a[1008], f9_4_t6);
+    store(&a[1011], n3820);
+    store(&a[1012], f9_5_t1);
+    store(&a[1013], n3834);
+    store(&a[1014], f9_5_1);
+    store(&a[1015], f9_5_0);
+    store(&a[1016], f9_5_2);
+    store(&a[1017], f9_6_t1);
+    store(&a[1018], f9_6_1);
+    store(&a[1019], f9_6_2);
+    store(&a[1020], f9_8_1);
+    store(&a[1021], f9_7_3);
+    store(&a[1022], n3910);
+    store(&a[1024], f9_7_2);
+    store(&a[1025], f9_7_5);
+    store(&a[1027], f9_8_5);
+    store(&a[1028], n3987);
+    store(&a[1029], n3989);
+    store(&a[1030], n3993);
+    store(&a[1031], f9_9_5);
+    store(&a[1032], n4028);
+    store(&a[1033], f9_9_0);
+    store(&a[1034], f9_9_1);
+    store(&a[1035], f9_9_3);
+    store(&a[1037], n4035);
+    store(&a[1038], f9_10_3);
+    store(&a[1039], n4076);
+    store(&a[1095], f10_1_0);
+    store(&a[1096], f10_3_0);
+    store(&a[1123], f10_8_t2);
+    store(&a[1131], f10_9_4);
+    store(&a[1132], f10_10_0);
+    store(&a[1327], n5684);
+    store(&a[1337], n5724);
+    store(&a[1340], n5732);
+    store(&a[1350], n5842);
+    store(&a[1351], n5843);
+}
+/// Task 27 `f_9^1..2,4,6..9,10^1,7,9..10+adot_9^1..4,6+F_9..10+…`: 116 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let p9_2 = load(&a[165]);
+    let p9_3 = load(&a[166]);
+    let p9_4 = load(&a[167]);
+    let p9_6 = load(&a[169]);
+    let a9_1 = load(&a[284]);
+    let a9_2 = load(&a[285]);
+    let a9_3 = load(&a[286]);
+    let a9_4 = load(&a[287]);
+    let a9_5 = load(&a[288]);
+    let a9_6 = load(&a[289]);
+    let a9_7 = load(&a[290]);
+    let a9_8 = load(&a[291]);
+    let a9_9 = load(&a[292]);
+    let a9_10 = load(&a[293]);
+    let a10_7 = load(&a[300]);
+    let a10_9 = load(&a[302]);
+    let a10_10 = load(&a[303]);
+    let v9_t1 = load(&a[940]);
+    let w9_t1 = load(&a[952]);
+    let w9_4 = load(&a[962]);
+    let wd9_t1 = load(&a[964]);
+    let wd9_0 = load(&a[969]);
+    let wd9_5 = load(&a[976]);
+    let e9_0 = load(&a[977]);
+    let e9_2 = load(&a[979]);
+    let f9_1_t1 = load(&a[983]);
+    let f9_1_t9 = load(&a[988]);
+    let f9_1_t10 = load(&a[989]);
+    let f9_1_t11 = load(&a[990]);
+    let f9_1_t12 = load(&a[991]);
+    let n3744 = load(&a[992]);
+    let n3771 = load(&a[994]);
+    let f9_2_0 = load(&a[998]);
+    let f9_2_2 = load(&a[999]);
+    let f9_3_0 = load(&a[1001]);
+    let f9_3_2 = load(&a[1002]);
+    let f9_4_t1 = load(&a[1003]);
+    let f9_4_t3 = load(&a[1005]);
+    let f9_4_2 = load(&a[1007]);
+    let f9_4_t6 = load(&a[1008]);
+    let n3820 = load(&a[1011]);
+    let f9_5_t1 = load(&a[1012]);
+    let n3834 = load(&a[1013]);
+    let f9_5_1 = load(&a[1014]);
+    let f9_5_0 = load(&a[1015]);
+    let f9_6_t1 = load(&a[1017]);
+    let f9_6_1 = load(&a[1018]);
+    let f9_6_2 = load(&a[1019]);
+    let f9_8_1 = load(&a[1020]);
+    let n3910 = load(&a[1022]);
+    let f9_7_2 = load(&a[1024]);
+    let f9_7_5 = load(&a[1025]);
+    let f9_8_5 = load(&a[1027]);
+    let f9_9_5 = load(&a[1031]);
+    let n4028 = load(&a[1032]);
+    let f9_9_0 = load(&a[1033]);
+    let f9_9_1 = load(&a[1034]);
+    let w10_0 = load(&a[1055]);
+    let w10_5 = load(&a[1062]);
+    let f10_1_t1 = load(&a[1078]);
+    let f10_1_t5 = load(&a[1082]);
+    let f10_1_t6 = load(&a[1083]);
+    let w11_4 = load(&a[1084]);
+    let n4228 = load(&a[1089]);
+    let e9_1 = w9_t1 - v9_t1;
+    let f9_1_1 = f9_1_t11 + f9_1_t12;
+    let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
+    let n3777 = e9_0 * f9_1_0;
+    let adot9_1_t1 = e9_1 * f9_1_1;
+    let f9_2_1 = n3744 - wd9_t1;
+    let adot9_2 = -(p9_2 * (e9_0 * f9_2_0 + e9_1 * f9_2_1 + e9_2 * f9_2_2));
+    let adot9_3 = -(p9_3 * (e9_0 * f9_3_0 - adot9_1_t1 + e9_2 * f9_3_2));
+    let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
+    let f9_4_1 = wd9_0 + n3820;
+    let adot9_4 = -(p9_4 * (e9_0 * f9_4_0 + e9_1 * f9_4_1 + e9_2 * f9_4_2));
+    let f9_6_0 = f9_6_t1 + (-2.0 * f9_4_t1 - f9_5_t1);
+    let adot9_6 = -(p9_6 * (e9_0 * f9_6_0 + e9_1 * f9_6_1 + e9_2 * f9_6_2));
+    let f9_8_0 = wd9_5 + (w9_4 * f9_1_t1 + (n3910 + 2.0 * n3771));
+    let f9_8_4 = f9_6_t1 + (n3834 - f9_5_t1);
+    let f9_9_4 = n4028 - wd9_0;
+    let f10_1_t14 = f10_1_t5 * f10_1_t6;
+    let f10_7_t1 = f10_1_t1 * w11_4;
+    let f10_7_t3 = 2.0 * n4228;
+    let f10_7_t4 = w10_5 * f10_1_t1 + f10_7_t3;
+    let f10_7_2 = wd9_5 + (f10_7_t1 + (f10_1_t14 + f10_7_t4) - w10_0 * f10_1_t5);
+    let f10_9_t1 = 2.0 * f10_1_t14;
+    let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
+    let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
+    let n5700 = a10_7 * f10_7_2;
+    let n5719 = a10_9 * f10_9_t2;
+    let n5734 = a10_10 * f10_10_4;
+    let n5833 = a9_1 * f9_1_0 + a9_2 * f9_2_0 + a9_3 * f9_3_0 + a9_4 * f9_4_0
+        + a9_5 * f9_5_0 + a9_6 * f9_6_0 - a9_7 * f9_8_1 + a9_8 * f9_8_0 + a9_9 * f9_9_0;
+    let n5834 = a9_1 * f9_1_1 + a9_2 * f9_2_1 - a9_3 * f9_1_1 + a9_4 * f9_4_1
+        + a9_5 * f9_5_1 + a9_6 * f9_6_1 - a9_7 * f9_8_0 + a9_8 * f9_8_1 + a9_9 * f9_9_1;
+    let n5844 = a9_7 * f9_5_0 + a9_8 * f9_8_4 + a9_9 * f9_9_4 + a9_10 * f9_7_2;
+    let n5845 = a9_7 * f9_7_5 + a9_8 * f9_8_5 + a9_9 * f9_9_5 + a9_10 * f9_8_0;
+    store(&a[978], e9_1);
+    store(&a[996], n3777);
+    store(&a[997], adot9_1_t1);
+    store(&a[1023], f9_8_0);
+    store(&a[1026], f9_8_4);
+    store(&a[1036], f9_9_4);
+    store(&a[1118], f10_7_2);
+    store(&a[1128], f10_9_t2);
+    store(&a[1133], f10_10_4);
+    store(&a[1330], n5700);
+    store(&a[1336], n5719);
+    store(&a[1342], n5734);
+    store(&a[1348], n5833);
+    store(&a[1349], n5834);
+    store(&a[1352], n5844);
+    store(&a[1353], n5845);
     store(&a[417], adot9_2);
     store(&a[418], adot9_3);
     store(&a[419], adot9_4);
+    store(&a[421], adot9_6);
 }
-/// Task 26 `f_10^1,3..10+F_10+…`: 133 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 28 `f_11^1..9,12^1,7..10+F_11+…`: 134 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let a11_1 = load(&a[304]);
+    let a11_2 = load(&a[305]);
+    let a11_3 = load(&a[306]);
+    let a11_4 = load(&a[307]);
+    let a11_5 = load(&a[308]);
+    let a11_6 = load(&a[309]);
+    let a11_7 = load(&a[310]);
+    let a11_8 = load(&a[311]);
+    let a11_9 = load(&a[312]);
+    let v9_5 = load(&a[951]);
+    let v10_3 = load(&a[1049]);
+    let w11_4 = load(&a[1084]);
+    let X11_01 = load(&a[1134]);
+    let X11_00 = load(&a[1135]);
+    let v11_t1 = load(&a[1136]);
+    let v11_t2 = load(&a[1137]);
+    let v11_t3 = load(&a[1138]);
+    let v11_2 = load(&a[1142]);
+    let v11_3 = load(&a[1143]);
+    let v11_4 = load(&a[1144]);
+    let w11_t1 = load(&a[1146]);
+    let w11_0 = load(&a[1149]);
+    let w11_t4 = load(&a[1150]);
+    let w11_t5 = load(&a[1151]);
+    let w11_2 = load(&a[1152]);
+    let w11_3 = load(&a[1153]);
+    let wd11_t1 = load(&a[1156]);
+    let wd11_0 = load(&a[1159]);
+    let wd11_2 = load(&a[1162]);
+    let e11_0 = load(&a[1165]);
+    let f11_1_t1 = load(&a[1168]);
+    let f11_1_t4 = load(&a[1170]);
+    let n4917 = load(&a[1204]);
+    let X12_01 = load(&a[1219]);
+    let X12_00 = load(&a[1220]);
+    let w12_2 = load(&a[1224]);
+    let w12_t3 = load(&a[1228]);
+    let w12_4 = load(&a[1229]);
+    let f12_1_t6 = load(&a[1239]);
+    let f12_1_t14 = load(&a[1241]);
+    let f12_1_t15 = load(&a[1242]);
+    let f12_8_t2 = load(&a[1271]);
+    let v11_1 = -v11_t1;
+    let v11_5 = -0.1 * v11_t2 - 0.1 * v11_t3 - v10_3 * X11_01 + v9_5 * X11_00;
+    let e11_1 = w11_t1 - v11_t1;
+    let f11_1_t2 = 0.5 * v11_1;
+    let f11_1_t3 = 0.5 * v11_2;
+    let f11_1_t6 = 0.5 * v11_5;
+    let f11_1_t7 = w11_t4 - w11_t5;
+    let f11_1_t8 = f11_1_t2 * f11_1_t7;
+    let f11_1_t9 = w11_t1 * f11_1_t3;
+    let f11_1_t10 = w11_2 * f11_1_t1;
+    let f11_1_t11 = w11_0 * f11_1_t3;
+    let f11_1_t12 = w11_t1 * f11_1_t1;
+    let f11_1_t13 = w11_0 * f11_1_t2;
+    let f11_1_t16 = w11_2 * f11_1_t4;
+    let f11_1_1 = f11_1_t10 + f11_1_t11;
+    let f11_1_2 = f11_1_t12 - f11_1_t13;
+    let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
+    let f11_2_0 = f11_1_t8 + f11_1_t9;
+    let f11_2_2 = f11_1_t13 - f11_1_t12;
+    let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
+    let n4725 = e11_0 * f11_2_0;
+    let n4726 = e11_1 * f11_2_1;
+    let f11_3_t1 = w11_2 * f11_1_t2;
+    let f11_3_0 = f11_3_t1 - f11_1_t9;
+    let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
+    let f11_4_t1 = w11_t1 * f11_1_t2;
+    let f11_4_t2 = w11_0 * f11_1_t1;
+    let f11_4_t3 = f11_1_t1 * f11_1_t7;
+    let f11_4_t4 = 2.0 * f11_4_t1;
+    let f11_4_t5 = 2.0 * f11_4_t2;
+    let f11_4_2 = f11_4_t4 + f11_4_t5;
+    let f11_4_t6 = 2.0 * f11_1_t11;
+    let f11_4_t7 = 2.0 * f11_1_t9;
+    let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
+    let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
+    let f11_5_t1 = w11_2 * f11_1_t3;
+    let f11_5_1 = 2.0 * f11_5_t1 - f11_4_t5;
+    let f11_5_0 = wd11_2 + 2.0 * f11_1_t13;
+    let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
+    let f11_6_t1 = f11_1_t3 * f11_1_t7;
+    let f11_6_0 = f11_6_t1 + (-2.0 * f11_4_t1 - f11_5_t1);
+    let f11_6_t2 = 2.0 * f11_1_t12;
+    let f11_6_1 = wd11_2 + f11_6_t2;
+    let f11_6_2 = 2.0 * f11_1_t10 - wd11_t1;
+    let f11_8_1 = w11_2 * f11_1_t6 + f11_1_t6 * f11_1_t7;
+    let f11_7_t1 = 2.0 * (w11_0 * f11_1_t6);
+    let n4856 = 2.0 * f11_1_t16 - f11_7_t1;
+    let f11_8_4 = f11_6_t1 + (-2.0 * f11_4_t2 - f11_5_t1);
+    let f11_8_3 = n4917 - f11_6_t2;
+    let n4942 = f11_1_t4 * f11_1_t7;
+    let n4958 = f11_7_t1 - f11_1_t16;
+    let f11_9_3 = f11_1_t10 - f11_4_t3 - wd11_t1;
+    let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
+    let v12_3 = v11_3 * X12_00 + v11_4 * X12_01;
+    let w12_3 = w11_3 * X12_00 + w11_4 * X12_01;
+    let e12_3 = v12_3 - w12_3;
+    let f12_1_t4 = 0.5 * v12_3;
+    let f12_1_t16 = w12_2 * f12_1_t4;
+    let f12_1_t17 = f11_1_t6 * f12_1_t6;
+    let f12_7_t3 = 2.0 * f12_1_t16;
+    let f12_8_t3 = 2.0 * (f11_1_t6 * w12_t3);
+    let n5348 = f12_8_t2 - f12_1_t14 + f12_8_t3;
+    let n5395 = -2.0 * f12_1_t16;
+    let f12_9_t1 = 2.0 * f12_1_t17;
+    let n5399 = f12_1_t14 - f12_8_t2 - f12_8_t3;
+    let n5430 = w12_4 * f12_1_t4;
+    let n5450 = -2.0 * f12_1_t15 - f12_8_t3;
+    let n5451 = f12_7_t3 + f12_9_t1;
+    let n5585 = a11_1 * f11_1_1 + a11_2 * f11_2_1 - a11_3 * f11_1_1 + a11_4 * f11_4_1
+        + a11_5 * f11_5_1 + a11_6 * f11_6_1;
+    let n5595 = a11_1 * f11_1_0 + a11_2 * f11_2_0 + a11_3 * f11_3_0 + a11_4 * f11_4_0
+        + a11_5 * f11_5_0 + a11_6 * f11_6_0 - a11_7 * f11_8_1;
+    let n5599 = a11_8 * f11_8_1;
+    let n5601 = a11_8 * f11_8_3;
+    let n5618 = a11_7 * f11_5_0 + a11_8 * f11_8_4 + a11_9 * f11_9_4;
+    store(&a[1145], v11_5);
+    store(&a[1166], e11_1);
+    store(&a[1169], f11_1_t3);
+    store(&a[1172], f11_1_t6);
+    store(&a[1173], f11_1_t7);
+    store(&a[1174], f11_1_1);
+    store(&a[1175], f11_1_2);
+    store(&a[1176], f11_1_0);
+    store(&a[1177], f11_2_2);
+    store(&a[1178], n4725);
+    store(&a[1179], n4726);
+    store(&a[1180], f11_3_0);
+    store(&a[1181], f11_3_2);
+    store(&a[1182], f11_4_t4);
+    store(&a[1183], f11_4_t5);
+    store(&a[1184], f11_4_2);
+    store(&a[1185], f11_4_t6);
+    store(&a[1186], f11_4_t7);
+    store(&a[1187], f11_4_0);
+    store(&a[1188], f11_4_1);
+    store(&a[1189], f11_5_t1);
+    store(&a[1190], f11_5_1);
+    store(&a[1191], f11_5_0);
+    store(&a[1192], f11_5_2);
+    store(&a[1193], f11_6_t1);
+    store(&a[1194], f11_6_0);
+    store(&a[1195], f11_6_1);
+    store(&a[1196], f11_6_2);
+    store(&a[1197], f11_8_1);
+    store(&a[1199], n4856);
+    store(&a[1203], f11_8_4);
+    store(&a[1206], f11_8_3);
+    store(&a[1209], n4942);
+    store(&a[1211], n4958);
+    store(&a[1213], f11_9_3);
+    store(&a[1214], f11_9_4);
+    store(&a[1233], e12_3);
+    store(&a[1237], f12_1_t4);
+    store(&a[1243], f12_1_t17);
+    store(&a[1264], f12_7_t3);
+    store(&a[1272], n5348);
+    store(&a[1277], n5395);
+    store(&a[1278], f12_9_t1);
+    store(&a[1279], n5399);
+    store(&a[1285], n5430);
+    store(&a[1287], n5450);
+    store(&a[1288], n5451);
+    store(&a[1303], n5585);
+    store(&a[1307], n5595);
+    store(&a[1309], n5599);
+    store(&a[1311], n5601);
+    store(&a[1314], n5618);
+}
+/// Task 29 `f_10^1..9,11^7+F_10..11`: 116 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let a10_1 = load(&a[294]);
     let a10_2 = load(&a[295]);
     let a10_3 = load(&a[296]);
@@ -3319,239 +3841,142 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let a10_8 = load(&a[301]);
     let a10_9 = load(&a[302]);
     let a10_10 = load(&a[303]);
-    let wd9_5 = load(&a[886]);
-    let f9_1_t6 = load(&a[898]);
-    let v10_3 = load(&a[945]);
-    let v10_t5 = load(&a[948]);
-    let v10_t6 = load(&a[949]);
-    let w10_1 = load(&a[950]);
-    let w10_0 = load(&a[953]);
-    let w10_2 = load(&a[955]);
-    let w10_3 = load(&a[958]);
-    let w10_5 = load(&a[961]);
-    let wd10_1 = load(&a[963]);
-    let wd10_0 = load(&a[964]);
-    let wd10_2 = load(&a[965]);
-    let wd10_3 = load(&a[966]);
-    let wd10_5 = load(&a[967]);
-    let e10_1 = load(&a[969]);
-    let f10_1_t1 = load(&a[973]);
-    let f10_1_t2 = load(&a[974]);
-    let f10_1_t3 = load(&a[975]);
-    let f10_1_t6 = load(&a[976]);
-    let w11_4 = load(&a[977]);
-    let f10_1_t10 = load(&a[980]);
-    let f10_1_t12 = load(&a[981]);
-    let f10_1_t16 = load(&a[982]);
-    let f10_6_t3 = load(&a[1000]);
-    let wd11_4 = load(&a[1004]);
-    let n4494 = load(&a[1017]);
-    let v10_5 = v10_t5 - v10_t6;
-    let e10_3 = v10_3 - w10_3;
-    let e10_5 = v10_5 - w10_5;
-    let f10_1_t4 = 0.5 * v10_3;
-    let f10_1_t5 = 0.5 * v10_5;
-    let f10_1_t7 = w10_2 * f10_1_t2;
-    let f10_1_t11 = w10_1 * f10_1_t1;
+    let a11_1 = load(&a[304]);
+    let a11_2 = load(&a[305]);
+    let a11_3 = load(&a[306]);
+    let a11_4 = load(&a[307]);
+    let a11_5 = load(&a[308]);
+    let a11_6 = load(&a[309]);
+    let a11_7 = load(&a[310]);
+    let w10_1 = load(&a[1053]);
+    let w10_0 = load(&a[1055]);
+    let w10_2 = load(&a[1057]);
+    let w10_5 = load(&a[1062]);
+    let wd10_1 = load(&a[1064]);
+    let wd10_2 = load(&a[1072]);
+    let wd10_3 = load(&a[1073]);
+    let wd10_5 = load(&a[1074]);
+    let f10_1_t1 = load(&a[1078]);
+    let f10_1_t2 = load(&a[1079]);
+    let f10_1_t4 = load(&a[1081]);
+    let f10_1_t5 = load(&a[1082]);
+    let f10_1_t6 = load(&a[1083]);
+    let w11_4 = load(&a[1084]);
+    let f10_1_t10 = load(&a[1087]);
+    let f10_1_t11 = load(&a[1088]);
+    let n4236 = load(&a[1090]);
+    let f10_1_t15 = load(&a[1091]);
+    let f10_1_t16 = load(&a[1092]);
+    let f10_4_t1 = load(&a[1100]);
+    let f10_4_t3 = load(&a[1101]);
+    let f10_4_1 = load(&a[1104]);
+    let f10_5_t2 = load(&a[1105]);
+    let f10_5_2 = load(&a[1109]);
+    let f10_6_t2 = load(&a[1111]);
+    let n4356 = load(&a[1114]);
+    let wd11_4 = load(&a[1116]);
+    let f10_8_t2 = load(&a[1123]);
+    let f11_1_2 = load(&a[1175]);
+    let f11_2_2 = load(&a[1177]);
+    let f11_3_2 = load(&a[1181]);
+    let f11_4_2 = load(&a[1184]);
+    let f11_5_2 = load(&a[1192]);
+    let f11_6_2 = load(&a[1196]);
+    let n4856 = load(&a[1199]);
+    let n5710 = load(&a[1333]);
+    let n5712 = load(&a[1334]);
+    let f10_1_t9 = w10_2 * f10_1_t1;
+    let f10_1_t12 = w10_0 * f10_1_t2;
     let f10_1_t13 = f10_1_t2 * w11_4;
-    let f10_1_t14 = f10_1_t5 * f10_1_t6;
-    let f10_1_t15 = f9_1_t6 * w10_0;
+    let f10_1_1 = f10_1_t9 + f10_1_t16;
     let f10_2_2 = f10_1_t11 + f10_1_t12;
+    let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
+    let f10_3_1 = f10_1_t10 - f10_1_t9;
     let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
-    let f10_4_t1 = w10_1 * f10_1_t2;
     let f10_4_t2 = w10_0 * f10_1_t1;
-    let f10_4_t3 = 2.0 * f10_4_t1;
     let f10_4_t4 = -2.0 * f10_4_t1;
     let f10_4_2 = 2.0 * f10_4_t2 - f10_4_t3;
     let f10_5_t1 = f10_1_t1 * f10_1_t6;
-    let f10_5_t2 = 2.0 * (w10_2 * f10_1_t3);
     let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
-    let f10_5_t3 = 2.0 * f10_1_t7;
-    let f10_5_2 = wd10_0 - f10_5_t3;
-    let n4310 = e10_1 * f10_5_1;
+    let f10_5_0 = wd10_2 + 2.0 * f10_1_t12;
     let f10_6_t1 = f10_1_t2 * f10_1_t6;
-    let f10_6_t2 = 2.0 * f10_1_t11;
+    let f10_6_t3 = 2.0 * f10_1_t9;
     let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
     let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
-    let n4331 = e10_1 * f10_6_1;
-    let f10_7_t1 = f10_1_t1 * w11_4;
-    let f10_7_t2 = 2.0 * (w10_1 * f10_1_t4);
-    let f10_7_t3 = 2.0 * (w10_2 * f10_1_t4);
-    let f10_7_t4 = w10_5 * f10_1_t1 + f10_7_t3;
-    let f10_7_1 = f9_1_t6 * f10_1_t6 + (f10_7_t2 - f10_1_t15) + wd11_4;
-    let f10_7_2 = wd9_5 + (f10_7_t1 + (f10_1_t14 + f10_7_t4) - w10_0 * f10_1_t5);
+    let f10_7_3 = f10_4_t4 - f10_5_t2;
+    let f10_7_t2 = 2.0 * n4236;
+    let f10_7_1 = n4356 + (f10_7_t2 - f10_1_t15) + wd11_4;
     let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
     let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
-    let n4385 = e10_1 * f10_7_1;
-    let n4392 = e10_5 * f10_7_5;
     let f10_8_t1 = w10_5 * f10_1_t2;
     let f10_9_2 = w10_0 * f10_1_t4 + f10_1_t4 * f10_1_t6;
-    let n4425 = f10_4_t2 + f10_5_t2;
-    let f10_8_t2 = 2.0 * (f9_1_t6 * w10_2);
+    let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
     let f10_8_t3 = 2.0 * (w10_1 * f10_1_t5);
     let f10_8_0 = wd10_5 + (2.0 * f10_1_t15 - f10_7_t2);
     let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
-    let f10_8_3 = f10_6_t2 - wd10_2;
-    let n4450 = e10_3 * f10_8_3;
-    let f10_9_t1 = 2.0 * f10_1_t14;
-    let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
+    let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
     let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
     let f10_9_3 = wd10_1 + f10_6_t3;
-    let f10_9_4 = f10_5_t3 + n4494;
-    let n4502 = e10_1 * f10_9_1;
-    let n4506 = e10_3 * f10_9_3;
-    let f10_10_0 = f9_1_t6 * w10_5 + f9_1_t6 * w11_4;
-    let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
-    let n4545 = e10_3 * f10_9_1;
-    let n5679 = a10_5 * f10_5_1;
-    let n5687 = a10_7 * f10_7_4;
-    let n5688 = a10_7 * f10_7_5;
-    let n5689 = a10_8 * f10_8_0;
-    let n5693 = a10_8 * f10_8_3;
-    let n5706 = a10_10 * f10_8_0;
-    let n5727 = a10_10 * f10_10_0 - a10_9 * f10_9_t2;
-    let n5728 = a10_9 * f10_9_3 + a10_10 * f10_9_1;
-    let n5729 = a10_9 * f10_9_4 + a10_10 * f10_10_4;
-    let n5732 = a10_9 * f10_9_1 + (a10_6 * f10_6_1 + a10_7 * f10_7_1 - a10_8 * f10_9_2);
-    let n5739 = a10_3 * f10_3_2 + (a10_2 * f10_2_2 - a10_1 * f10_2_2)
-        + (a10_4 * f10_4_2 + a10_5 * f10_5_2)
-        + (a10_9 * f10_9_2 + (a10_8 * f10_8_2 + (a10_6 * f10_6_2 + a10_7 * f10_7_2)));
-    store(&a[971], e10_3);
-    store(&a[972], e10_5);
-    store(&a[978], f10_1_t7);
-    store(&a[984], f10_2_2);
-    store(&a[988], f10_3_2);
-    store(&a[989], f10_4_t2);
-    store(&a[990], f10_4_t3);
-    store(&a[991], f10_4_t4);
-    store(&a[992], f10_4_2);
-    store(&a[995], f10_5_t1);
-    store(&a[996], f10_5_t2);
-    store(&a[998], f10_5_2);
-    store(&a[999], n4310);
-    store(&a[1001], f10_6_2);
-    store(&a[1003], n4331);
-    store(&a[1005], f10_7_2);
-    store(&a[1006], f10_7_4);
-    store(&a[1007], n4385);
-    store(&a[1009], n4392);
-    store(&a[1010], f10_9_2);
-    store(&a[1011], n4425);
-    store(&a[1012], f10_8_0);
-    store(&a[1013], f10_8_2);
-    store(&a[1014], n4450);
-    store(&a[1018], f10_9_t2);
-    store(&a[1019], f10_9_4);
-    store(&a[1020], n4502);
-    store(&a[1021], n4506);
-    store(&a[1022], f10_10_0);
-    store(&a[1023], f10_10_4);
-    store(&a[1024], n4545);
-    store(&a[1229], n5679);
-    store(&a[1230], n5687);
-    store(&a[1231], n5688);
-    store(&a[1232], n5689);
-    store(&a[1233], n5693);
-    store(&a[1234], n5706);
-    store(&a[1237], n5727);
-    store(&a[1238], n5728);
-    store(&a[1239], n5729);
-    store(&a[1240], n5732);
-    store(&a[1246], n5739);
+    let f11_7_2 = wd11_4 + n4856;
+    let n5586 = a11_1 * f11_1_2 + a11_2 * f11_2_2 + a11_3 * f11_3_2 + a11_4 * f11_4_2
+        + a11_5 * f11_5_2 + a11_6 * f11_6_2;
+    let n5591 = a11_7 * f11_7_2;
+    let n5687 = a10_5 * f10_5_0;
+    let n5698 = a10_2 * f10_2_2 - a10_1 * f10_2_2 + a10_3 * f10_3_2 + a10_4 * f10_4_2
+        + a10_5 * f10_5_2 + a10_6 * f10_6_2;
+    let n5706 = a10_8 * f10_8_0;
+    let n5709 = a10_8 * f10_8_2;
+    let n5717 = a10_7 * f10_7_4 + a10_8 * f10_8_4;
+    let n5727 = a10_1 * f10_1_1 + a10_2 * f10_2_1 + a10_3 * f10_3_1 + a10_4 * f10_4_1
+        + a10_5 * f10_5_1 + a10_6 * f10_6_1 + a10_7 * f10_7_1 - a10_8 * f10_9_2
+        + a10_9 * f10_9_1;
+    let n5729 = a10_7 * f10_7_3 + n5710 + a10_9 * f10_9_3;
+    let n5733 = a10_10 * f10_9_1;
+    let n5739 = a10_7 * f10_7_5 + n5712 + a10_9 * f10_9_5 + a10_10 * f10_8_0;
+    store(&a[1093], f10_1_1);
+    store(&a[1094], f10_2_2);
+    store(&a[1097], f10_2_1);
+    store(&a[1098], f10_3_1);
+    store(&a[1099], f10_3_2);
+    store(&a[1102], f10_4_2);
+    store(&a[1106], f10_5_1);
+    store(&a[1108], f10_5_0);
+    store(&a[1112], f10_6_1);
+    store(&a[1113], f10_6_2);
+    store(&a[1115], f10_7_3);
+    store(&a[1117], f10_7_1);
+    store(&a[1119], f10_7_4);
+    store(&a[1120], f10_7_5);
+    store(&a[1121], f10_9_2);
+    store(&a[1122], f10_8_4);
+    store(&a[1124], f10_8_0);
+    store(&a[1125], f10_8_2);
+    store(&a[1127], f10_9_5);
+    store(&a[1129], f10_9_1);
+    store(&a[1130], f10_9_3);
+    store(&a[1201], f11_7_2);
+    store(&a[1304], n5586);
+    store(&a[1306], n5591);
+    store(&a[1328], n5687);
+    store(&a[1329], n5698);
+    store(&a[1331], n5706);
+    store(&a[1332], n5709);
+    store(&a[1335], n5717);
+    store(&a[1338], n5727);
+    store(&a[1339], n5729);
+    store(&a[1341], n5733);
+    store(&a[1343], n5739);
 }
-/// Task 27 `adot_9^7..9,10^1..2,6..8+f_10^1..2,4,6..9+F_10+…`: 57 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 30 `adot_9^1,5,7..10,10^1..10+…`: 141 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let p9_1 = load(&a[164]);
+    let p9_5 = load(&a[168]);
+    let p9_7 = load(&a[170]);
+    let p9_8 = load(&a[171]);
+    let p9_9 = load(&a[172]);
+    let p9_10 = load(&a[173]);
     let p10_1 = load(&a[174]);
     let p10_2 = load(&a[175]);
-    let a10_1 = load(&a[294]);
-    let a10_2 = load(&a[295]);
-    let a10_3 = load(&a[296]);
-    let a10_4 = load(&a[297]);
-    let a10_6 = load(&a[299]);
-    let a10_7 = load(&a[300]);
-    let a10_8 = load(&a[301]);
-    let a10_9 = load(&a[302]);
-    let v9_5 = load(&a[861]);
-    let w9_5 = load(&a[877]);
-    let f9_7_5 = load(&a[916]);
-    let f9_8_5 = load(&a[920]);
-    let f9_9_5 = load(&a[924]);
-    let v10_2 = load(&a[941]);
-    let w10_2 = load(&a[955]);
-    let wd10_0 = load(&a[964]);
-    let e10_0 = load(&a[968]);
-    let e10_1 = load(&a[969]);
-    let e10_3 = load(&a[971]);
-    let f10_1_t7 = load(&a[978]);
-    let f10_1_t8 = load(&a[979]);
-    let f10_1_1 = load(&a[983]);
-    let f10_2_2 = load(&a[984]);
-    let f10_2_1 = load(&a[985]);
-    let f10_4_t2 = load(&a[989]);
-    let f10_4_t3 = load(&a[990]);
-    let f10_4_t4 = load(&a[991]);
-    let f10_5_t1 = load(&a[995]);
-    let f10_5_t2 = load(&a[996]);
-    let n4425 = load(&a[1011]);
-    let n5673 = load(&a[1228]);
-    let n5679 = load(&a[1229]);
-    let n5687 = load(&a[1230]);
-    let n5688 = load(&a[1231]);
-    let n5689 = load(&a[1232]);
-    let n5693 = load(&a[1233]);
-    let n5706 = load(&a[1234]);
-    let n5708 = load(&a[1235]);
-    let n5713 = load(&a[1236]);
-    let n5727 = load(&a[1237]);
-    let n5728 = load(&a[1238]);
-    let n5729 = load(&a[1239]);
-    let n5732 = load(&a[1240]);
-    let e9_5 = v9_5 - w9_5;
-    let n3937 = e9_5 * f9_7_5;
-    let n3993 = e9_5 * f9_8_5;
-    let n4042 = e9_5 * f9_9_5;
-    let e10_2 = v10_2 - w10_2;
-    let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
-    let adot10_1_t1 = e10_2 * f10_2_2;
-    let adot10_1 = -(p10_1 * (e10_0 * f10_1_0 + e10_1 * f10_1_1 - adot10_1_t1));
-    let f10_3_0 = f10_1_t7 + f10_1_t8;
-    let adot10_2_t1 = e10_0 * f10_3_0;
-    let adot10_2 = -(p10_2 * (adot10_1_t1 + (e10_1 * f10_2_1 - adot10_2_t1)));
-    let f10_4_1 = wd10_0 + 2.0 * f10_1_t8;
-    let f10_6_0 = f10_4_t3 - f10_5_t2;
-    let n4330 = e10_0 * f10_6_0;
-    let f10_7_3 = f10_4_t4 - f10_5_t2;
-    let n4388 = e10_3 * f10_7_3;
-    let f10_8_4 = f10_5_t1 - n4425;
-    let n4452 = e9_5 * f10_8_4;
-    let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
-    let n5734 = a10_7 * f10_7_3 + n5693 + n5728;
-    let n5735 = n5687 + a10_8 * f10_8_4 + n5729;
-    let n5736 = n5688 + a10_8 * f10_4_1 + (a10_9 * f10_9_5 + n5706);
-    let n5737 = a10_3 * f10_3_0 + (a10_1 * f10_1_0 - a10_2 * f10_3_0) + n5713
-        + (a10_6 * f10_6_0 + n5689 + n5727);
-    let n5738 = n5673 + n5708 + (a10_4 * f10_4_1 + n5679) + n5732;
-    store(&a[892], e9_5);
-    store(&a[918], n3937);
-    store(&a[923], n3993);
-    store(&a[929], n4042);
-    store(&a[970], e10_2);
-    store(&a[986], adot10_2_t1);
-    store(&a[994], f10_4_1);
-    store(&a[1002], n4330);
-    store(&a[1008], n4388);
-    store(&a[1015], n4452);
-    store(&a[1016], f10_9_5);
-    store(&a[1241], n5734);
-    store(&a[1242], n5735);
-    store(&a[1243], n5736);
-    store(&a[1244], n5737);
-    store(&a[1245], n5738);
-    store(&a[426], adot10_1);
-    store(&a[427], adot10_2);
-}
-/// Task 28 `adot_10^3..10`: 62 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let p10_3 = load(&a[176]);
     let p10_4 = load(&a[177]);
     let p10_5 = load(&a[178]);
@@ -3560,54 +3985,113 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let p10_8 = load(&a[181]);
     let p10_9 = load(&a[182]);
     let p10_10 = load(&a[183]);
-    let e9_5 = load(&a[892]);
-    let e10_0 = load(&a[968]);
-    let e10_1 = load(&a[969]);
-    let e10_2 = load(&a[970]);
-    let e10_5 = load(&a[972]);
-    let adot10_2_t1 = load(&a[986]);
-    let f10_3_1 = load(&a[987]);
-    let f10_3_2 = load(&a[988]);
-    let f10_4_2 = load(&a[992]);
-    let f10_4_0 = load(&a[993]);
-    let f10_4_1 = load(&a[994]);
-    let f10_5_0 = load(&a[997]);
-    let f10_5_2 = load(&a[998]);
-    let n4310 = load(&a[999]);
-    let f10_6_2 = load(&a[1001]);
-    let n4330 = load(&a[1002]);
-    let n4331 = load(&a[1003]);
-    let f10_7_2 = load(&a[1005]);
-    let f10_7_4 = load(&a[1006]);
-    let n4385 = load(&a[1007]);
-    let n4388 = load(&a[1008]);
-    let n4392 = load(&a[1009]);
-    let f10_9_2 = load(&a[1010]);
-    let f10_8_0 = load(&a[1012]);
-    let f10_8_2 = load(&a[1013]);
-    let n4450 = load(&a[1014]);
-    let n4452 = load(&a[1015]);
-    let f10_9_5 = load(&a[1016]);
-    let f10_9_t2 = load(&a[1018]);
-    let f10_9_4 = load(&a[1019]);
-    let n4502 = load(&a[1020]);
-    let n4506 = load(&a[1021]);
-    let f10_10_0 = load(&a[1022]);
-    let f10_10_4 = load(&a[1023]);
-    let n4545 = load(&a[1024]);
+    let e9_0 = load(&a[977]);
+    let e9_1 = load(&a[978]);
+    let e9_2 = load(&a[979]);
+    let e9_3 = load(&a[980]);
+    let e9_4 = load(&a[981]);
+    let e9_5 = load(&a[982]);
+    let f9_1_2 = load(&a[995]);
+    let n3777 = load(&a[996]);
+    let adot9_1_t1 = load(&a[997]);
+    let f9_5_1 = load(&a[1014]);
+    let f9_5_0 = load(&a[1015]);
+    let f9_5_2 = load(&a[1016]);
+    let f9_8_1 = load(&a[1020]);
+    let f9_7_3 = load(&a[1021]);
+    let f9_8_0 = load(&a[1023]);
+    let f9_7_2 = load(&a[1024]);
+    let f9_7_5 = load(&a[1025]);
+    let f9_8_4 = load(&a[1026]);
+    let n3987 = load(&a[1028]);
+    let n3989 = load(&a[1029]);
+    let n3993 = load(&a[1030]);
+    let f9_9_5 = load(&a[1031]);
+    let f9_9_1 = load(&a[1034]);
+    let f9_9_3 = load(&a[1035]);
+    let f9_9_4 = load(&a[1036]);
+    let n4035 = load(&a[1037]);
+    let f9_10_3 = load(&a[1038]);
+    let n4076 = load(&a[1039]);
+    let v10_3 = load(&a[1049]);
+    let v10_5 = load(&a[1052]);
+    let w10_3 = load(&a[1059]);
+    let w10_5 = load(&a[1062]);
+    let e10_0 = load(&a[1075]);
+    let e10_1 = load(&a[1076]);
+    let e10_2 = load(&a[1077]);
+    let f10_1_1 = load(&a[1093]);
+    let f10_2_2 = load(&a[1094]);
+    let f10_1_0 = load(&a[1095]);
+    let f10_3_0 = load(&a[1096]);
+    let f10_2_1 = load(&a[1097]);
+    let f10_3_1 = load(&a[1098]);
+    let f10_3_2 = load(&a[1099]);
+    let f10_4_2 = load(&a[1102]);
+    let f10_4_0 = load(&a[1103]);
+    let f10_4_1 = load(&a[1104]);
+    let f10_5_1 = load(&a[1106]);
+    let f10_5_0 = load(&a[1108]);
+    let f10_5_2 = load(&a[1109]);
+    let f10_6_0 = load(&a[1110]);
+    let f10_6_1 = load(&a[1112]);
+    let f10_6_2 = load(&a[1113]);
+    let f10_7_3 = load(&a[1115]);
+    let f10_7_1 = load(&a[1117]);
+    let f10_7_2 = load(&a[1118]);
+    let f10_7_4 = load(&a[1119]);
+    let f10_7_5 = load(&a[1120]);
+    let f10_9_2 = load(&a[1121]);
+    let f10_8_4 = load(&a[1122]);
+    let f10_8_0 = load(&a[1124]);
+    let f10_8_2 = load(&a[1125]);
+    let f10_8_3 = load(&a[1126]);
+    let f10_9_5 = load(&a[1127]);
+    let f10_9_t2 = load(&a[1128]);
+    let f10_9_1 = load(&a[1129]);
+    let f10_9_3 = load(&a[1130]);
+    let f10_9_4 = load(&a[1131]);
+    let f10_10_0 = load(&a[1132]);
+    let f10_10_4 = load(&a[1133]);
+    let adot9_1 = -(p9_1 * (n3777 + adot9_1_t1 + e9_2 * f9_1_2));
+    let adot9_5 = -(p9_5 * (e9_0 * f9_5_0 + e9_1 * f9_5_1 + e9_2 * f9_5_2));
+    let adot9_7 = -(p9_7
+        * (e9_2 * f9_7_2 - (e9_0 * f9_8_1 + e9_1 * f9_8_0) + e9_3 * f9_7_3
+            + e9_4 * f9_5_0 + e9_5 * f9_7_5));
+    let adot9_8 = -(p9_8
+        * (e9_0 * f9_8_0 + e9_1 * f9_8_1 + n3987 + n3989 + e9_4 * f9_8_4 + n3993));
+    let adot9_9 = -(p9_9
+        * (n4035 + e9_1 * f9_9_1 + e9_3 * f9_9_3 + e9_4 * f9_9_4 + e9_5 * f9_9_5));
+    let adot9_10 = -(p9_10 * (n4076 + e9_3 * f9_10_3 + e9_4 * f9_7_2 + e9_5 * f9_8_0));
+    let e10_3 = v10_3 - w10_3;
+    let e10_5 = v10_5 - w10_5;
+    let adot10_1_t1 = e10_2 * f10_2_2;
+    let adot10_1 = -(p10_1 * (e10_0 * f10_1_0 + e10_1 * f10_1_1 - adot10_1_t1));
+    let adot10_2_t1 = e10_0 * f10_3_0;
+    let adot10_2 = -(p10_2 * (adot10_1_t1 + (e10_1 * f10_2_1 - adot10_2_t1)));
     let adot10_3 = -(p10_3 * (adot10_2_t1 + e10_1 * f10_3_1 + e10_2 * f10_3_2));
     let adot10_4 = -(p10_4 * (e10_0 * f10_4_0 + e10_1 * f10_4_1 + e10_2 * f10_4_2));
-    let adot10_5 = -(p10_5 * (e10_0 * f10_5_0 + n4310 + e10_2 * f10_5_2));
-    let adot10_6 = -(p10_6 * (n4330 + n4331 + e10_2 * f10_6_2));
-    let adot10_7 = -(p10_7 * (n4385 + e10_2 * f10_7_2 + n4388 + e9_5 * f10_7_4 + n4392));
+    let adot10_5 = -(p10_5 * (e10_0 * f10_5_0 + e10_1 * f10_5_1 + e10_2 * f10_5_2));
+    let adot10_6 = -(p10_6 * (e10_0 * f10_6_0 + e10_1 * f10_6_1 + e10_2 * f10_6_2));
+    let adot10_7 = -(p10_7
+        * (e10_1 * f10_7_1 + e10_2 * f10_7_2 + e10_3 * f10_7_3 + e9_5 * f10_7_4
+            + e10_5 * f10_7_5));
     let adot10_8 = -(p10_8
-        * (e10_0 * f10_8_0 - e10_1 * f10_9_2 + e10_2 * f10_8_2 + n4450 + n4452
-            + e10_5 * f10_4_1));
+        * (e10_0 * f10_8_0 - e10_1 * f10_9_2 + e10_2 * f10_8_2 + e10_3 * f10_8_3
+            + e9_5 * f10_8_4 + e10_5 * f10_4_1));
     let adot10_9 = -(p10_9
-        * (n4502 - e10_0 * f10_9_t2 + e10_2 * f10_9_2 + n4506 + e9_5 * f10_9_4
-            + e10_5 * f10_9_5));
+        * (e10_1 * f10_9_1 - e10_0 * f10_9_t2 + e10_2 * f10_9_2 + e10_3 * f10_9_3
+            + e9_5 * f10_9_4 + e10_5 * f10_9_5));
     let adot10_10 = -(p10_10
-        * (e10_0 * f10_10_0 + n4545 + e9_5 * f10_10_4 + e10_5 * f10_8_0));
+        * (e10_0 * f10_10_0 + e10_3 * f10_9_1 + e9_5 * f10_10_4 + e10_5 * f10_8_0));
+    store(&a[416], adot9_1);
+    store(&a[420], adot9_5);
+    store(&a[422], adot9_7);
+    store(&a[423], adot9_8);
+    store(&a[424], adot9_9);
+    store(&a[425], adot9_10);
+    store(&a[426], adot10_1);
+    store(&a[427], adot10_2);
     store(&a[428], adot10_3);
     store(&a[429], adot10_4);
     store(&a[430], adot10_5);
@@ -3617,880 +4101,230 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[434], adot10_9);
     store(&a[435], adot10_10);
 }
-/// Task 29 `f_11^1..10,12^7..8+F_11..12+…`: 138 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let a11_1 = load(&a[304]);
-    let a11_2 = load(&a[305]);
-    let a11_3 = load(&a[306]);
-    let a11_4 = load(&a[307]);
-    let a11_5 = load(&a[308]);
-    let a11_6 = load(&a[309]);
+/// Task 31 `f_11^1,7..10,12^1,7..10+F_11..12+tau_11..12+…`: 116 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let a11_7 = load(&a[310]);
     let a11_8 = load(&a[311]);
     let a11_9 = load(&a[312]);
     let a11_10 = load(&a[313]);
     let a12_7 = load(&a[320]);
     let a12_8 = load(&a[321]);
-    let a12_10 = load(&a[323]);
-    let w10_5 = load(&a[961]);
-    let wd10_5 = load(&a[967]);
-    let w11_4 = load(&a[977]);
-    let wd11_4 = load(&a[1004]);
-    let X11_00 = load(&a[1026]);
-    let v11_3 = load(&a[1033]);
-    let w11_t1 = load(&a[1038]);
-    let w11_0 = load(&a[1041]);
-    let w11_2 = load(&a[1044]);
-    let wd11_t1 = load(&a[1046]);
-    let wd11_t5 = load(&a[1047]);
-    let wd11_0 = load(&a[1048]);
-    let wd11_3 = load(&a[1051]);
-    let n4643 = load(&a[1052]);
-    let n4645 = load(&a[1053]);
-    let n4647 = load(&a[1054]);
-    let f11_1_t1 = load(&a[1055]);
-    let f11_1_t2 = load(&a[1056]);
-    let f11_1_t5 = load(&a[1057]);
-    let f11_1_t6 = load(&a[1058]);
-    let f11_1_t7 = load(&a[1059]);
-    let f11_1_t9 = load(&a[1060]);
-    let f11_1_t11 = load(&a[1061]);
-    let f11_1_t14 = load(&a[1062]);
-    let f11_1_t15 = load(&a[1063]);
-    let f11_4_t1 = load(&a[1072]);
-    let f11_4_t6 = load(&a[1074]);
-    let f11_4_t7 = load(&a[1075]);
-    let f11_5_t1 = load(&a[1078]);
-    let f11_5_0 = load(&a[1080]);
-    let f11_6_t1 = load(&a[1082]);
-    let f11_6_1 = load(&a[1084]);
-    let f11_8_t1 = load(&a[1091]);
-    let f11_8_t3 = load(&a[1093]);
-    let f12_1_t5 = load(&a[1131]);
-    let f12_1_t6 = load(&a[1132]);
-    let f12_1_t18 = load(&a[1137]);
-    let f12_7_t1 = load(&a[1159]);
-    let f12_7_t2 = load(&a[1161]);
-    let n5342 = load(&a[1168]);
-    let n5478 = load(&a[1186]);
-    let n5581 = load(&a[1205]);
-    let n5583 = load(&a[1206]);
-    let n5600 = load(&a[1207]);
-    let n5607 = load(&a[1209]);
-    let wd11_5 = n4643 - n4645 - n4647 + X11_00 * wd11_t5;
-    let f11_1_t4 = 0.5 * v11_3;
-    let f11_1_t8 = f11_1_t2 * f11_1_t7;
-    let f11_1_t10 = w11_2 * f11_1_t1;
-    let f11_1_t16 = w11_2 * f11_1_t4;
-    let f11_1_1 = f11_1_t10 + f11_1_t11;
-    let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
-    let f11_2_0 = f11_1_t8 + f11_1_t9;
-    let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
-    let f11_3_t1 = w11_2 * f11_1_t2;
-    let f11_3_0 = f11_3_t1 - f11_1_t9;
-    let f11_4_t2 = w11_0 * f11_1_t1;
-    let f11_4_t3 = f11_1_t1 * f11_1_t7;
-    let f11_4_t4 = 2.0 * f11_4_t1;
-    let f11_4_t5 = 2.0 * f11_4_t2;
-    let f11_4_2 = f11_4_t4 + f11_4_t5;
-    let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
-    let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
-    let f11_5_1 = 2.0 * f11_5_t1 - f11_4_t5;
-    let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
-    let f11_6_2 = 2.0 * f11_1_t10 - wd11_t1;
-    let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
-    let f11_7_t1 = 2.0 * (w11_0 * f11_1_t6);
-    let f11_8_0 = wd11_5
-        + (w11_4 * f11_1_t1
-            + (w10_5 * f11_1_t1 + 2.0 * (w11_t1 * f11_1_t4) + 2.0 * (w11_0 * f11_1_t5)));
-    let f11_7_2 = wd11_4 + (2.0 * f11_1_t16 - f11_7_t1);
-    let f11_8_4 = f11_6_t1 + (-2.0 * f11_4_t2 - f11_5_t1);
-    let f11_8_t2 = 2.0 * f11_1_t15;
-    let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
-    let f11_9_5 = f11_4_t4 - f11_4_t5;
-    let f11_9_0 = wd10_5 + (f11_1_t4 * f11_1_t7 + (f11_7_t1 - f11_1_t16));
-    let f11_9_3 = f11_1_t10 - f11_4_t3 - wd11_t1;
-    let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
-    let f11_10_2 = w11_4 * f11_1_t4 + w10_5 * f11_1_t4;
-    let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
-    let f12_7_1 = f12_1_t5 * f12_1_t6 - (f12_7_t1 + (f12_1_t18 + f12_7_t2)) - wd11_5;
-    let f12_8_0 = wd11_5 + (f12_7_t1 + n5342);
-    let n5481 = a12_7 * f12_7_1;
-    let n5503 = a12_10 * f12_8_0;
-    let n5518 = n5478 + a12_8 * f12_8_0;
-    let n5605 = a11_1 * f11_1_1 + a11_2 * f11_2_1 - a11_3 * f11_1_1
-        + (a11_4 * f11_4_1 + a11_5 * f11_5_1);
-    let n5611 = n5581 + (a11_6 * f11_6_1 - a11_7 * f11_8_0);
-    let n5618 = a11_9 * f11_9_5 + a11_10 * f11_8_0;
-    let n5622 = a11_7 * f11_7_3 + n5583 + (a11_9 * f11_9_3 + a11_10 * f11_10_3);
-    let n5623 = a11_7 * f11_5_0 + a11_8 * f11_8_4 + (a11_9 * f11_9_4 + a11_10 * f11_7_2);
-    let n5625 = a11_3 * f11_3_0 + (a11_1 * f11_1_0 + a11_2 * f11_2_0)
-        + (a11_4 * f11_4_0 + a11_5 * f11_5_0)
-        + (a11_9 * f11_9_0 + (a11_8 * f11_8_0 + n5607));
-    let n5627 = n5600 + (a11_4 * f11_4_2 + a11_5 * f11_5_2)
-        + (a11_10 * f11_10_2 + (a11_8 * f11_8_2 + (a11_6 * f11_6_2 + a11_7 * f11_7_2)));
-    store(&a[1064], f11_1_1);
-    store(&a[1066], f11_1_0);
-    store(&a[1067], f11_2_0);
-    store(&a[1069], f11_2_1);
-    store(&a[1070], f11_3_0);
-    store(&a[1073], f11_4_2);
-    store(&a[1076], f11_4_0);
-    store(&a[1077], f11_4_1);
-    store(&a[1079], f11_5_1);
-    store(&a[1081], f11_5_2);
-    store(&a[1085], f11_6_2);
-    store(&a[1087], f11_7_3);
-    store(&a[1088], f11_8_0);
-    store(&a[1089], f11_7_2);
-    store(&a[1092], f11_8_4);
-    store(&a[1095], f11_8_2);
-    store(&a[1098], f11_9_5);
-    store(&a[1100], f11_9_0);
-    store(&a[1102], f11_9_3);
-    store(&a[1103], f11_9_4);
-    store(&a[1104], f11_10_2);
-    store(&a[1105], f11_10_3);
-    store(&a[1162], f12_7_1);
-    store(&a[1169], f12_8_0);
-    store(&a[1188], n5481);
-    store(&a[1195], n5503);
-    store(&a[1199], n5518);
-    store(&a[1208], n5605);
-    store(&a[1210], n5611);
-    store(&a[1212], n5618);
-    store(&a[1213], n5622);
-    store(&a[1214], n5623);
-    store(&a[1215], n5625);
-    store(&a[1216], n5627);
-}
-/// Task 30 `f_11^7..8,12^1..2,4,6..7,9+wd_12+F_11..12`: 43 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let a11_7 = load(&a[310]);
-    let a11_8 = load(&a[311]);
-    let a12_2 = load(&a[315]);
-    let a12_4 = load(&a[317]);
-    let a12_7 = load(&a[320]);
-    let qdr12 = load(&a[469]);
-    let wd11_4 = load(&a[1004]);
-    let v11_t1 = load(&a[1027]);
-    let v11_0 = load(&a[1029]);
-    let v11_3 = load(&a[1033]);
-    let v11_4 = load(&a[1034]);
-    let wd11_t1 = load(&a[1046]);
-    let wd11_0 = load(&a[1048]);
-    let wd11_3 = load(&a[1051]);
-    let f11_4_t6 = load(&a[1074]);
-    let f11_4_t7 = load(&a[1075]);
-    let X12_01 = load(&a[1106]);
-    let X12_00 = load(&a[1107]);
-    let f12_1_t10 = load(&a[1134]);
-    let f12_1_t11 = load(&a[1135]);
-    let f12_1_t19 = load(&a[1138]);
-    let n5464 = load(&a[1182]);
-    let n5470 = load(&a[1183]);
-    let f11_7_5 = wd11_t1 + f11_4_t6;
-    let f11_8_5 = wd11_0 - f11_4_t7;
-    let wd12_t1 = wd11_0 - qdr12 * v11_t1;
-    let wd12_t2 = wd11_t1 + qdr12 * v11_0;
-    let wd12_t3 = wd11_3 + qdr12 * v11_4;
-    let wd12_t4 = wd11_4 - qdr12 * v11_3;
-    let wd12_t5 = X12_00 * wd12_t1;
-    let wd12_t6 = X12_01 * wd12_t2;
-    let wd12_0 = wd12_t5 - wd12_t6;
-    let wd12_t7 = X12_01 * wd12_t1 + X12_00 * wd12_t2;
-    let wd12_3 = X12_00 * wd12_t3 + X12_01 * wd12_t4;
-    let wd12_t8 = X12_01 * wd12_t3;
-    let wd12_t9 = X12_00 * wd12_t4;
-    let wd12_4 = wd12_t9 - wd12_t8;
-    let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
-    let f12_4_0 = f12_1_t11 - f12_1_t19 - wd12_t7;
-    let f12_6_t3 = 2.0 * f12_1_t10;
-    let f12_6_2 = f12_1_t19 + (f12_1_t11 + f12_6_t3) - wd12_t7;
-    let f12_7_5 = wd12_t7 + (f12_1_t19 - f12_1_t11);
-    let n5401 = wd12_t8 - wd12_t9;
-    let n5402 = wd12_t6 - wd12_t5;
-    let f12_9_3 = f12_6_t3 - wd12_t7;
-    let n5472 = a12_4 * f12_4_0;
-    let n5485 = a12_7 * f12_7_5;
-    let n5508 = n5470 + (n5464 + a12_2 * f12_2_1);
-    let n5615 = a11_7 * f11_7_5 + a11_8 * f11_8_5;
-    store(&a[1090], f11_7_5);
-    store(&a[1097], f11_8_5);
-    store(&a[1121], wd12_0);
-    store(&a[1122], wd12_3);
-    store(&a[1123], wd12_4);
-    store(&a[1143], f12_2_1);
-    store(&a[1149], f12_4_0);
-    store(&a[1158], f12_6_2);
-    store(&a[1165], f12_7_5);
-    store(&a[1173], n5401);
-    store(&a[1174], n5402);
-    store(&a[1177], f12_9_3);
-    store(&a[1184], n5472);
-    store(&a[1189], n5485);
-    store(&a[1196], n5508);
-    store(&a[1211], n5615);
-}
-/// Task 31 `f_12^1..10+F_12+…`: 129 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let kd12 = load(&a[83]);
-    let p12_1 = load(&a[194]);
-    let a12_1 = load(&a[314]);
-    let a12_2 = load(&a[315]);
-    let a12_3 = load(&a[316]);
-    let a12_4 = load(&a[317]);
-    let a12_5 = load(&a[318]);
-    let a12_6 = load(&a[319]);
-    let a12_7 = load(&a[320]);
-    let a12_8 = load(&a[321]);
     let a12_9 = load(&a[322]);
     let a12_10 = load(&a[323]);
-    let s12 = load(&a[470]);
-    let f11_1_t6 = load(&a[1058]);
-    let X12_01 = load(&a[1106]);
-    let X12_00 = load(&a[1107]);
-    let v12_2 = load(&a[1108]);
-    let v12_0 = load(&a[1109]);
-    let v12_t1 = load(&a[1110]);
-    let w12_2 = load(&a[1114]);
-    let w12_0 = load(&a[1116]);
-    let w12_t3 = load(&a[1117]);
-    let w12_4 = load(&a[1119]);
-    let wd12_2 = load(&a[1120]);
-    let wd12_0 = load(&a[1121]);
-    let wd12_3 = load(&a[1122]);
-    let wd12_4 = load(&a[1123]);
-    let f12_1_t1 = load(&a[1127]);
-    let f12_1_t2 = load(&a[1128]);
-    let f12_1_t3 = load(&a[1129]);
-    let f12_1_t4 = load(&a[1130]);
-    let f12_1_t5 = load(&a[1131]);
-    let f12_1_t6 = load(&a[1132]);
-    let f12_1_t7 = load(&a[1133]);
-    let f12_1_t13 = load(&a[1136]);
-    let f12_1_1 = load(&a[1139]);
-    let f12_1_2 = load(&a[1140]);
-    let f12_2_2 = load(&a[1142]);
-    let f12_3_2 = load(&a[1146]);
-    let f12_4_t1 = load(&a[1147]);
-    let f12_5_t2 = load(&a[1151]);
-    let n5233 = load(&a[1156]);
-    let f12_6_2 = load(&a[1158]);
-    let f12_8_t4 = load(&a[1171]);
-    let n5401 = load(&a[1173]);
-    let n5402 = load(&a[1174]);
-    let f12_9_3 = load(&a[1177]);
-    let n5472 = load(&a[1184]);
-    let n5475 = load(&a[1185]);
-    let n5485 = load(&a[1189]);
-    let n5500 = load(&a[1194]);
-    let n5508 = load(&a[1196]);
-    let e12_0 = v12_0 - w12_0;
-    let e12_1 = w12_t3 - v12_t1;
-    let e12_2 = v12_2 - w12_2;
-    let f12_1_t8 = w12_2 * f12_1_t2;
-    let f12_1_t9 = w12_t3 * f12_1_t3;
-    let f12_1_t14 = w12_4 * f12_1_t3;
-    let f12_1_t15 = w12_2 * f12_1_t5;
-    let f12_1_t16 = w12_2 * f12_1_t4;
-    let f12_1_t17 = f11_1_t6 * f12_1_t6;
-    let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
-    let adot12_1 = -(p12_1 * (e12_0 * f12_1_0 + e12_1 * f12_1_1 + e12_2 * f12_1_2));
-    let f12_2_0 = f12_1_t9 - f12_1_t8;
-    let f12_3_0 = f12_1_t8 - f12_1_t9;
-    let f12_4_t2 = w12_0 * f12_1_t1;
-    let f12_4_t3 = 2.0 * f12_4_t1;
-    let f12_4_2 = f12_4_t3 + 2.0 * f12_4_t2;
-    let f12_4_1 = wd12_0 - 2.0 * f12_1_t9;
-    let f12_5_t1 = f12_1_t1 * f12_1_t6;
-    let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
-    let f12_5_t3 = 2.0 * f12_1_t8;
-    let f12_5_2 = wd12_0 - f12_5_t3;
-    let f12_6_t1 = f12_1_t2 * f12_1_t6;
-    let f12_6_1 = wd12_2 + (f12_6_t1 + n5233);
-    let f12_7_3 = f12_4_t3 - f12_5_t2;
-    let f12_7_t3 = 2.0 * f12_1_t16;
+    let w10_5 = load(&a[1062]);
+    let w11_4 = load(&a[1084]);
+    let X11_01 = load(&a[1134]);
+    let X11_00 = load(&a[1135]);
+    let v11_5 = load(&a[1145]);
+    let w11_t1 = load(&a[1146]);
+    let w11_5 = load(&a[1154]);
+    let wd11_t1 = load(&a[1156]);
+    let wd11_0 = load(&a[1159]);
+    let wd11_3 = load(&a[1163]);
+    let wd11_5 = load(&a[1164]);
+    let e11_1 = load(&a[1166]);
+    let f11_1_t3 = load(&a[1169]);
+    let f11_1_t4 = load(&a[1170]);
+    let f11_1_t5 = load(&a[1171]);
+    let f11_1_t6 = load(&a[1172]);
+    let f11_1_t7 = load(&a[1173]);
+    let f11_4_t4 = load(&a[1182]);
+    let f11_4_t5 = load(&a[1183]);
+    let f11_4_t6 = load(&a[1185]);
+    let f11_4_t7 = load(&a[1186]);
+    let f11_5_t1 = load(&a[1189]);
+    let f11_6_t1 = load(&a[1193]);
+    let n4944 = load(&a[1210]);
+    let f11_9_3 = load(&a[1213]);
+    let X12_01 = load(&a[1219]);
+    let X12_00 = load(&a[1220]);
+    let w12_0 = load(&a[1227]);
+    let w12_t3 = load(&a[1228]);
+    let w12_4 = load(&a[1229]);
+    let wd12_3 = load(&a[1230]);
+    let wd12_4 = load(&a[1231]);
+    let f12_1_t1 = load(&a[1234]);
+    let f12_1_t3 = load(&a[1236]);
+    let f12_1_t4 = load(&a[1237]);
+    let f12_1_t5 = load(&a[1238]);
+    let f12_1_t6 = load(&a[1239]);
+    let f12_1_t7 = load(&a[1240]);
+    let f12_1_t17 = load(&a[1243]);
+    let f12_1_t18 = load(&a[1244]);
+    let f12_7_t3 = load(&a[1264]);
+    let n5348 = load(&a[1272]);
+    let n5399 = load(&a[1279]);
+    let n5430 = load(&a[1285]);
+    let n5450 = load(&a[1287]);
+    let n5451 = load(&a[1288]);
+    let n5494 = load(&a[1292]);
+    let n5495 = load(&a[1293]);
+    let n5526 = load(&a[1298]);
+    let n5527 = load(&a[1299]);
+    let n5528 = load(&a[1300]);
+    let n5585 = load(&a[1303]);
+    let n5589 = load(&a[1305]);
+    let n5595 = load(&a[1307]);
+    let n5598 = load(&a[1308]);
+    let n5599 = load(&a[1309]);
+    let n5601 = load(&a[1311]);
+    let n5623 = load(&a[1316]);
+    let e11_5 = v11_5 - w11_5;
+    let f11_1_t14 = w11_4 * f11_1_t3;
+    let f11_1_t15 = f11_1_t5 * f11_1_t7;
+    let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
+    let f11_7_5 = wd11_t1 + f11_4_t6;
+    let n4874 = e11_5 * f11_7_5;
+    let f11_8_t1 = w10_5 * f11_1_t3;
+    let f11_8_t2 = 2.0 * f11_1_t15;
+    let f11_8_t3 = 2.0 * (w11_t1 * f11_1_t6);
+    let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
+    let f11_8_5 = wd11_0 - f11_4_t7;
+    let n4930 = e11_5 * f11_8_5;
+    let f11_9_5 = f11_4_t4 - f11_4_t5;
+    let f11_9_1 = wd11_3 + (f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3) - n4944);
+    let n4972 = e11_1 * f11_9_1;
+    let n4978 = e11_5 * f11_9_5;
+    let f11_10_2 = w11_4 * f11_1_t4 + w10_5 * f11_1_t4;
+    let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
+    let f12_7_t1 = w12_4 * f12_1_t1;
+    let f12_7_t2 = f12_1_t1 * f12_1_t7 + 2.0 * (w12_t3 * f12_1_t4);
+    let f12_7_1 = f12_1_t5 * f12_1_t6 - (f12_7_t1 + (f12_1_t18 + f12_7_t2)) - wd11_5;
     let f12_7_2 = wd12_4 + (f12_1_t17 + f12_7_t3 - f11_1_t6 * w12_0);
-    let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
     let f12_8_t1 = f12_1_t3 * f12_1_t7;
     let f12_9_2 = w12_0 * f12_1_t4 + f12_1_t4 * f12_1_t6;
-    let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
-    let f12_8_t2 = 2.0 * f12_1_t15;
-    let f12_8_t3 = 2.0 * (f11_1_t6 * w12_t3);
-    let f12_8_2 = f12_8_t2 - f12_1_t14 + f12_8_t3 - f12_8_t1 - wd12_3;
-    let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
-    let f12_9_t1 = 2.0 * f12_1_t17;
-    let f12_9_0 = -2.0 * f12_1_t16 - f12_9_t1 + n5401;
-    let f12_9_1 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t2 - f12_8_t3));
-    let f12_9_4 = f12_5_t3 + n5402;
-    let f12_10_3 = wd12_3 + (-2.0 * f12_1_t15 - f12_8_t3);
-    let f12_10_4 = wd12_4 + (f12_7_t3 + f12_9_t1);
-    let n5479 = a12_6 * f12_6_1;
-    let n5487 = a12_8 * f12_9_2;
-    let n5494 = a12_9 * f12_9_0;
-    let n5495 = a12_9 * f12_9_1;
-    let n5499 = a12_9 * f12_9_5;
-    let n5513 = a12_3 * f12_3_0 + (a12_1 * f12_1_0 + a12_2 * f12_2_0) + (n5472 + n5475);
-    let n5514 = n5508 + (a12_4 * f12_4_1 + a12_5 * f12_5_1);
-    let n5523 = n5485 + a12_8 * f12_4_1;
-    let F12_3 = a12_7 * f12_7_3 - a12_8 * f12_8_t4
-        + (a12_9 * f12_9_3 + a12_10 * f12_10_3);
-    let F12_4 = a12_7 * f12_7_4 + a12_8 * f12_8_4
-        + (a12_9 * f12_9_4 + a12_10 * f12_10_4);
-    let F12_2 = a12_3 * f12_3_2 + (a12_1 * f12_1_2 + a12_2 * f12_2_2)
-        + (a12_4 * f12_4_2 + a12_5 * f12_5_2)
-        + (a12_8 * f12_8_2 + (a12_6 * f12_6_2 + a12_7 * f12_7_2)
-            + (a12_9 * f12_9_2 + n5500));
-    let n5547 = X12_00 * F12_3 - X12_01 * F12_4;
+    let f12_8_0 = wd11_5 + (f12_7_t1 + (f12_7_t2 + 2.0 * f12_1_t18));
+    let f12_8_2 = n5348 - f12_8_t1 - wd12_3;
+    let f12_9_1 = wd12_3 + (f12_8_t1 + n5399);
+    let f12_10_2 = n5430 + f12_1_t4 * f12_1_t7;
+    let f12_10_3 = wd12_3 + n5450;
+    let f12_10_4 = wd12_4 + n5451;
+    let n5503 = a12_8 * f12_8_0;
+    let n5513 = n5495 + a12_7 * f12_7_2 + a12_8 * f12_8_2;
+    let n5519 = a12_9 * f12_9_2;
+    let F12_1 = n5494 + a12_7 * f12_7_1 - a12_8 * f12_9_2 + a12_9 * f12_9_1;
+    let n5529 = a12_10 * f12_10_2;
+    let F12_3 = n5526 + a12_10 * f12_10_3;
+    let F12_4 = n5527 + a12_10 * f12_10_4;
+    let F12_5 = n5528 + a12_10 * f12_8_0;
     let n5550 = X12_01 * F12_3 + X12_00 * F12_4;
-    let tau12 = F12_2 - kd12 * s12;
-    store(&a[1124], e12_0);
-    store(&a[1125], e12_1);
-    store(&a[1126], e12_2);
-    store(&a[1141], f12_2_0);
-    store(&a[1144], f12_3_0);
-    store(&a[1148], f12_4_2);
-    store(&a[1150], f12_4_1);
-    store(&a[1152], f12_5_1);
-    store(&a[1154], f12_5_2);
-    store(&a[1157], f12_6_1);
-    store(&a[1160], f12_7_3);
-    store(&a[1163], f12_7_2);
-    store(&a[1164], f12_7_4);
-    store(&a[1166], f12_9_2);
-    store(&a[1167], f12_8_4);
-    store(&a[1170], f12_8_2);
-    store(&a[1172], f12_9_5);
-    store(&a[1175], f12_9_0);
-    store(&a[1176], f12_9_1);
-    store(&a[1178], f12_9_4);
-    store(&a[1180], f12_10_3);
-    store(&a[1181], f12_10_4);
-    store(&a[1187], n5479);
-    store(&a[1190], n5487);
-    store(&a[1191], n5494);
-    store(&a[1192], n5495);
-    store(&a[1193], n5499);
-    store(&a[1197], n5513);
-    store(&a[1198], n5514);
-    store(&a[1200], n5523);
-    store(&a[1201], F12_2);
-    store(&a[1203], n5547);
-    store(&a[1204], n5550);
-    store(&a[335], tau12);
-    store(&a[446], adot12_1);
-}
-/// Task 32 `F_11..12+tau_11..12`: 30 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let X11_01 = load(&a[1025]);
-    let X11_00 = load(&a[1026]);
-    let X12_01 = load(&a[1106]);
-    let X12_00 = load(&a[1107]);
-    let n5479 = load(&a[1187]);
-    let n5481 = load(&a[1188]);
-    let n5487 = load(&a[1190]);
-    let n5494 = load(&a[1191]);
-    let n5495 = load(&a[1192]);
-    let n5499 = load(&a[1193]);
-    let n5503 = load(&a[1195]);
-    let n5513 = load(&a[1197]);
-    let n5514 = load(&a[1198]);
-    let n5518 = load(&a[1199]);
-    let n5523 = load(&a[1200]);
-    let n5547 = load(&a[1203]);
-    let n5615 = load(&a[1211]);
-    let n5618 = load(&a[1212]);
-    let n5622 = load(&a[1213]);
-    let n5625 = load(&a[1215]);
-    let F12_5 = n5523 + (n5499 + n5503);
-    let F12_0 = n5513 + (n5494 + n5518);
-    let F12_1 = n5514 + (n5495 + (n5479 + n5481 - n5487));
-    let n5543 = X12_01 * F12_0 + X12_00 * F12_1;
-    let F11_0 = X12_00 * F12_0 - X12_01 * F12_1 + n5625;
-    let F11_3 = n5547 + n5622;
-    let F11_5 = F12_5 + (n5615 + n5618);
-    let n5634 = X11_00 * F11_0;
+    let n5600 = a11_8 * f11_8_2;
+    let n5604 = n5595 + n5598;
+    let n5616 = n5585 - n5589 + n5599 + a11_9 * f11_9_1;
+    let n5620 = a11_10 * f11_10_2;
+    let F11_3 = X12_00 * F12_3 - X12_01 * F12_4
+        + (a11_7 * f11_7_3 + n5601 + a11_9 * f11_9_3 + a11_10 * f11_10_3);
+    let F11_5 = F12_5 + (a11_7 * f11_7_5 + a11_8 * f11_8_5 + a11_9 * f11_9_5 + n5623);
     let tau11_t1 = X11_01 * F11_3;
     let n5640 = 0.1 * tau11_t1;
     let tau11_t2 = X11_00 * F11_5;
     let n5644 = 0.1 * tau11_t2;
-    let n5646 = X11_01 * F11_0;
     let tau11_t3 = X11_00 * F11_3;
     let n5650 = 0.1 * tau11_t3;
     let tau11_t4 = X11_01 * F11_5;
     let n5654 = 0.1 * tau11_t4;
     let n5658 = tau11_t3 - tau11_t4;
     let n5659 = tau11_t1 + tau11_t2;
-    store(&a[1202], n5543);
-    store(&a[1219], n5634);
-    store(&a[1220], n5640);
-    store(&a[1221], n5644);
-    store(&a[1222], n5646);
-    store(&a[1223], n5650);
-    store(&a[1224], n5654);
-    store(&a[1225], n5658);
-    store(&a[1226], n5659);
+    store(&a[1167], e11_5);
+    store(&a[1198], f11_7_3);
+    store(&a[1202], n4874);
+    store(&a[1205], f11_8_2);
+    store(&a[1208], n4930);
+    store(&a[1215], n4972);
+    store(&a[1216], n4978);
+    store(&a[1217], f11_10_2);
+    store(&a[1218], f11_10_3);
+    store(&a[1265], f12_7_1);
+    store(&a[1266], f12_7_2);
+    store(&a[1269], f12_9_2);
+    store(&a[1273], f12_8_0);
+    store(&a[1274], f12_8_2);
+    store(&a[1282], f12_9_1);
+    store(&a[1286], f12_10_2);
+    store(&a[1289], f12_10_3);
+    store(&a[1290], f12_10_4);
+    store(&a[1294], n5503);
+    store(&a[1295], n5513);
+    store(&a[1296], n5519);
+    store(&a[1297], F12_1);
+    store(&a[1301], n5529);
+    store(&a[1302], n5550);
+    store(&a[1310], n5600);
+    store(&a[1312], n5604);
+    store(&a[1313], n5616);
+    store(&a[1315], n5620);
+    store(&a[1318], n5640);
+    store(&a[1319], n5644);
+    store(&a[1321], n5650);
+    store(&a[1322], n5654);
+    store(&a[1323], n5658);
+    store(&a[1324], n5659);
 }
-/// Task 33 `F_8..11+tau_8..11+…`: 35 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let a8_8 = load(&a[281]);
+/// Task 32 `F_9..12+tau_9..12+…`: 42 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let qd10 = load(&a[21]);
+    let qd12 = load(&a[23]);
+    let kd10 = load(&a[81]);
+    let kd12 = load(&a[83]);
     let a11_9 = load(&a[312]);
-    let X8_01 = load(&a[798]);
-    let X8_00 = load(&a[799]);
-    let f8_8_5 = load(&a[848]);
-    let X9_01 = load(&a[850]);
-    let X9_00 = load(&a[851]);
-    let X10_01 = load(&a[934]);
-    let X10_00 = load(&a[935]);
-    let X11_00 = load(&a[1026]);
-    let wd11_3 = load(&a[1051]);
-    let n4963 = load(&a[1099]);
-    let F12_2 = load(&a[1201]);
-    let n5543 = load(&a[1202]);
-    let n5550 = load(&a[1204]);
-    let n5605 = load(&a[1208]);
-    let n5611 = load(&a[1210]);
-    let n5623 = load(&a[1214]);
-    let n5627 = load(&a[1216]);
-    let n5646 = load(&a[1222]);
-    let n5650 = load(&a[1223]);
-    let n5654 = load(&a[1224]);
-    let n5658 = load(&a[1225]);
-    let n5661 = load(&a[1227]);
-    let n5734 = load(&a[1241]);
-    let n5736 = load(&a[1243]);
-    let n5738 = load(&a[1245]);
-    let n5769 = load(&a[1252]);
-    let n5840 = load(&a[1260]);
-    let n5841 = load(&a[1261]);
-    let n5915 = load(&a[1274]);
-    let n5953 = load(&a[1275]);
-    let f11_9_1 = wd11_3 + n4963;
-    let F11_1 = n5543 + (n5605 + (a11_9 * f11_9_1 + n5611));
-    let F11_2 = F12_2 + n5627;
-    let F11_4 = n5550 + n5623;
-    let tau11 = -(F11_1 + n5661);
-    let F10_1 = n5646 + X11_00 * F11_2 + n5650 - n5654 + n5738;
-    let F10_3 = n5658 + n5734;
-    let F10_5 = n5736 - F11_4;
-    let tau10_t1 = X10_01 * F10_3;
-    let tau10_t2 = X10_00 * F10_5;
-    let tau10_t3 = X10_00 * F10_3;
-    let tau10_t4 = X10_01 * F10_5;
-    let tau10 = F10_1 - n5769;
-    let F9_3 = tau10_t3 + tau10_t4 + n5840;
-    let F9_4 = tau10_t1 - tau10_t2 + n5841;
-    let tau9_t1 = X9_01 * F9_3;
-    let tau9_t3 = X9_00 * F9_3;
-    let F8_5 = n5915 + a8_8 * f8_8_5 + n5953 - F9_4;
-    let n5974 = 0.4318 * (X8_01 * F8_5);
-    let n5981 = 0.4318 * (X8_00 * F8_5);
-    store(&a[1101], f11_9_1);
-    store(&a[1217], F11_1);
-    store(&a[1218], F11_2);
-    store(&a[1247], F10_1);
-    store(&a[1248], tau10_t1);
-    store(&a[1249], tau10_t2);
-    store(&a[1250], tau10_t3);
-    store(&a[1251], tau10_t4);
-    store(&a[1265], F9_4);
-    store(&a[1266], tau9_t1);
-    store(&a[1269], tau9_t3);
-    store(&a[1281], F8_5);
-    store(&a[1282], n5974);
-    store(&a[1283], n5981);
+    let a12_9 = load(&a[322]);
+    let qdr10 = load(&a[469]);
+    let qdr12 = load(&a[471]);
+    let X9_00 = load(&a[939]);
+    let wd10_5 = load(&a[1074]);
+    let X11_01 = load(&a[1134]);
+    let X11_00 = load(&a[1135]);
+    let n4942 = load(&a[1209]);
+    let n4958 = load(&a[1211]);
+    let X12_01 = load(&a[1219]);
+    let X12_00 = load(&a[1220]);
+    let n5395 = load(&a[1277]);
+    let f12_9_t1 = load(&a[1278]);
+    let n5401 = load(&a[1280]);
+    let n5493 = load(&a[1291]);
+    let n5503 = load(&a[1294]);
+    let n5513 = load(&a[1295]);
+    let n5519 = load(&a[1296]);
+    let F12_1 = load(&a[1297]);
+    let n5529 = load(&a[1301]);
+    let n5586 = load(&a[1304]);
+    let n5591 = load(&a[1306]);
+    let n5600 = load(&a[1310]);
+    let n5604 = load(&a[1312]);
+    let n5616 = load(&a[1313]);
+    let n5620 = load(&a[1315]);
+    let n5640 = load(&a[1318]);
+    let n5644 = load(&a[1319]);
+    let n5650 = load(&a[1321]);
+    let n5654 = load(&a[1322]);
+    let n5727 = load(&a[1338]);
+    let n5842 = load(&a[1350]);
+    let s10 = qd10 - qdr10;
+    let s12 = qd12 - qdr12;
+    let f11_9_0 = wd10_5 + (n4942 + n4958);
+    let f12_9_0 = n5395 - f12_9_t1 + n5401;
+    let F12_0 = n5493 + n5503 + a12_9 * f12_9_0;
+    let F12_2 = n5513 + n5519 + n5529;
+    let tau12 = F12_2 - kd12 * s12;
+    let F11_0 = X12_00 * F12_0 - X12_01 * F12_1 + (n5604 + a11_9 * f11_9_0);
+    let F11_1 = X12_01 * F12_0 + X12_00 * F12_1 + n5616;
+    let F11_2 = F12_2 + (n5586 + n5591 + n5600 + n5620);
+    let n5645 = X11_00 * F11_0 - X11_01 * F11_2 - n5640 - n5644;
+    let F10_1 = X11_01 * F11_0 + X11_00 * F11_2 + n5650 - n5654 + n5727;
+    let tau10 = F10_1 - kd10 * s10;
+    let F9_2 = F10_1 + n5842;
+    let n5869 = X9_00 * F9_2;
+    store(&a[1212], f11_9_0);
+    store(&a[1281], f12_9_0);
+    store(&a[1317], F11_1);
+    store(&a[1320], n5645);
+    store(&a[1354], F9_2);
+    store(&a[1358], n5869);
     store(&a[333], tau10);
-    store(&a[334], tau11);
+    store(&a[335], tau12);
 }
-/// Task 34 `F_2..10+tau_2..9+…`: 101 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let p8_8 = load(&a[161]);
-    let X2_00 = load(&a[472]);
-    let X3_01 = load(&a[488]);
-    let X3_00 = load(&a[489]);
-    let X4_01 = load(&a[534]);
-    let X4_00 = load(&a[535]);
-    let X5_01 = load(&a[591]);
-    let X5_00 = load(&a[592]);
-    let X6_01 = load(&a[651]);
-    let X6_00 = load(&a[652]);
-    let X7_01 = load(&a[719]);
-    let X7_00 = load(&a[720]);
-    let X8_01 = load(&a[798]);
-    let X8_00 = load(&a[799]);
-    let e8_4 = load(&a[829]);
-    let e8_5 = load(&a[830]);
-    let f8_8_4 = load(&a[846]);
-    let f8_8_5 = load(&a[848]);
-    let n3488 = load(&a[849]);
-    let X9_01 = load(&a[850]);
-    let X9_00 = load(&a[851]);
-    let n5659 = load(&a[1226]);
-    let n5735 = load(&a[1242]);
-    let n5842 = load(&a[1262]);
-    let tau9_t1 = load(&a[1266]);
-    let tau9_t3 = load(&a[1269]);
-    let n5957 = load(&a[1276]);
-    let n5958 = load(&a[1277]);
-    let F8_5 = load(&a[1281]);
-    let n6031 = load(&a[1289]);
-    let n6036 = load(&a[1291]);
-    let n6057 = load(&a[1292]);
-    let n6066 = load(&a[1293]);
-    let n6068 = load(&a[1294]);
-    let n6173 = load(&a[1303]);
-    let n6174 = load(&a[1304]);
-    let n6175 = load(&a[1305]);
-    let n6279 = load(&a[1314]);
-    let n6280 = load(&a[1315]);
-    let n6281 = load(&a[1316]);
-    let n6391 = load(&a[1324]);
-    let n6392 = load(&a[1325]);
-    let n6393 = load(&a[1326]);
-    let n6487 = load(&a[1340]);
-    let n6490 = load(&a[1341]);
-    let n6494 = load(&a[1344]);
-    let n6496 = load(&a[1345]);
-    let n6612 = load(&a[1354]);
-    let n6613 = load(&a[1355]);
-    let adot8_8 = -(p8_8 * (n3488 + e8_4 * f8_8_4 + e8_5 * f8_8_5));
-    let F10_4 = n5659 + n5735;
-    let F9_5 = F10_4 + n5842;
-    let tau9_t2 = X9_00 * F9_5;
-    let n5866 = 0.15005 * tau9_t2;
-    let tau9_t4 = X9_01 * F9_5;
-    let n5879 = 0.15005 * tau9_t4;
-    let n5882 = 0.0203 * F9_5;
-    let F8_3 = tau9_t3 - tau9_t4 + n5957;
-    let F8_4 = tau9_t1 + tau9_t2 + n5958;
-    let n5983 = 0.4318 * F8_4;
-    let F7_3 = X8_00 * F8_3 - X8_01 * F8_4 + n6066;
-    let F7_4 = X8_01 * F8_3 + X8_00 * F8_4 + (n6057 + (n6031 + n6036));
-    let F7_5 = F8_5 + n6068;
-    let tau7_t1 = X7_01 * F7_3;
-    let n6083 = 0.2 * tau7_t1;
-    let tau7_t2 = X7_00 * F7_5;
-    let n6086 = 0.2 * tau7_t2;
-    let tau7_t3 = X7_00 * F7_3;
-    let n6093 = 0.2 * tau7_t3;
-    let tau7_t4 = X7_01 * F7_5;
-    let n6096 = 0.2 * tau7_t4;
-    let F6_3 = tau7_t3 + tau7_t4 + n6173;
-    let F6_4 = tau7_t1 - tau7_t2 + n6174;
-    let F6_5 = F7_4 + n6175;
-    let tau6_t1 = X6_01 * F6_3;
-    let n6190 = 0.1 * tau6_t1;
-    let tau6_t2 = X6_00 * F6_5;
-    let n6193 = 0.1 * tau6_t2;
-    let tau6_t3 = X6_00 * F6_3;
-    let n6200 = 0.1 * tau6_t3;
-    let tau6_t4 = X6_01 * F6_5;
-    let n6203 = 0.1 * tau6_t4;
-    let F5_3 = tau6_t3 + tau6_t4 + n6279;
-    let F5_4 = tau6_t1 - tau6_t2 + n6280;
-    let F5_5 = F6_4 + n6281;
-    let tau5_t1 = X5_01 * F5_3;
-    let n6297 = 0.1 * tau5_t1;
-    let tau5_t2 = X5_00 * F5_5;
-    let n6301 = 0.1 * tau5_t2;
-    let tau5_t3 = X5_00 * F5_3;
-    let n6307 = 0.1 * tau5_t3;
-    let tau5_t4 = X5_01 * F5_5;
-    let n6311 = 0.1 * tau5_t4;
-    let F4_3 = tau5_t3 - tau5_t4 + n6391;
-    let F4_4 = tau5_t1 + tau5_t2 + n6392;
-    let F4_5 = n6393 - F5_4;
-    let tau4_t1 = X4_01 * F4_3;
-    let n6408 = 0.4318 * tau4_t1;
-    let tau4_t2 = X4_00 * F4_5;
-    let n6411 = 0.4318 * tau4_t2;
-    let tau4_t3 = X4_00 * F4_3;
-    let n6418 = 0.4318 * tau4_t3;
-    let tau4_t4 = X4_01 * F4_5;
-    let n6421 = 0.4318 * tau4_t4;
-    let F3_3 = tau4_t3 + tau4_t4 + n6494;
-    let F3_4 = tau4_t1 - tau4_t2 + (n6487 + n6490);
-    let F3_5 = F4_4 + n6496;
-    let tau3_t1 = X3_01 * F3_3;
-    let n6512 = 0.15005 * tau3_t1;
-    let n6516 = 0.0203 * (X3_01 * F3_4);
-    let tau3_t2 = X3_00 * F3_5;
-    let n6520 = 0.15005 * tau3_t2;
-    let n6526 = 0.15005 * (X3_00 * F3_3);
-    let n6529 = 0.0203 * (X3_00 * F3_4);
-    let n6533 = 0.15005 * (X3_01 * F3_5);
-    let n6536 = 0.0203 * F3_5;
-    let F2_4 = tau3_t1 + tau3_t2 + n6612;
-    let F2_5 = n6613 - F3_4;
-    let n6635 = 0.4318 * (X2_00 * F2_5);
-    let n6637 = 0.4318 * F2_4;
-    store(&a[1268], n5866);
-    store(&a[1271], n5879);
-    store(&a[1272], n5882);
-    store(&a[1284], n5983);
-    store(&a[1298], n6083);
-    store(&a[1299], n6086);
-    store(&a[1300], n6093);
-    store(&a[1301], n6096);
-    store(&a[1309], n6190);
-    store(&a[1310], n6193);
-    store(&a[1311], n6200);
-    store(&a[1312], n6203);
-    store(&a[1320], n6297);
-    store(&a[1321], n6301);
-    store(&a[1322], n6307);
-    store(&a[1323], n6311);
-    store(&a[1330], n6408);
-    store(&a[1331], n6411);
-    store(&a[1332], n6418);
-    store(&a[1333], n6421);
-    store(&a[1347], n6512);
-    store(&a[1348], n6516);
-    store(&a[1349], n6520);
-    store(&a[1350], n6526);
-    store(&a[1351], n6529);
-    store(&a[1352], n6533);
-    store(&a[1353], n6536);
-    store(&a[1359], n6635);
-    store(&a[1360], n6637);
-    store(&a[413], adot8_8);
-}
-/// Task 35 `adot_9^5..10+tau_9..11+F_9..10`: 101 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let p9_5 = load(&a[168]);
-    let p9_6 = load(&a[169]);
-    let p9_7 = load(&a[170]);
-    let p9_8 = load(&a[171]);
-    let p9_9 = load(&a[172]);
-    let p9_10 = load(&a[173]);
-    let a9_6 = load(&a[289]);
-    let a9_7 = load(&a[290]);
-    let a9_8 = load(&a[291]);
-    let a9_9 = load(&a[292]);
-    let X9_01 = load(&a[850]);
-    let X9_00 = load(&a[851]);
-    let e9_0 = load(&a[887]);
-    let e9_1 = load(&a[888]);
-    let e9_2 = load(&a[889]);
-    let e9_3 = load(&a[890]);
-    let e9_4 = load(&a[891]);
-    let e9_5 = load(&a[892]);
-    let f9_5_0 = load(&a[906]);
-    let n3844 = load(&a[908]);
-    let n3845 = load(&a[909]);
-    let f9_6_0 = load(&a[910]);
-    let f9_6_1 = load(&a[911]);
-    let f9_6_2 = load(&a[912]);
-    let f9_8_1 = load(&a[913]);
-    let f9_7_3 = load(&a[914]);
-    let f9_8_0 = load(&a[915]);
-    let n3931 = load(&a[917]);
-    let n3937 = load(&a[918]);
-    let f9_8_4 = load(&a[919]);
-    let n3987 = load(&a[921]);
-    let n3989 = load(&a[922]);
-    let n3993 = load(&a[923]);
-    let f9_9_0 = load(&a[925]);
-    let f9_9_1 = load(&a[926]);
-    let f9_9_3 = load(&a[927]);
-    let n4040 = load(&a[928]);
-    let n4042 = load(&a[929]);
-    let f9_10_3 = load(&a[931]);
-    let n4076 = load(&a[932]);
-    let n4079 = load(&a[933]);
-    let X10_01 = load(&a[934]);
-    let X10_00 = load(&a[935]);
-    let X11_01 = load(&a[1025]);
-    let F11_1 = load(&a[1217]);
-    let F11_2 = load(&a[1218]);
-    let n5634 = load(&a[1219]);
-    let n5640 = load(&a[1220]);
-    let n5644 = load(&a[1221]);
-    let n5737 = load(&a[1244]);
-    let n5739 = load(&a[1246]);
-    let F10_1 = load(&a[1247]);
-    let tau10_t1 = load(&a[1248]);
-    let tau10_t2 = load(&a[1249]);
-    let tau10_t3 = load(&a[1250]);
-    let tau10_t4 = load(&a[1251]);
-    let n5787 = load(&a[1255]);
-    let n5822 = load(&a[1256]);
-    let n5823 = load(&a[1257]);
-    let n5845 = load(&a[1263]);
-    let F9_4 = load(&a[1265]);
-    let tau9_t1 = load(&a[1266]);
-    let tau9_t3 = load(&a[1269]);
-    let adot9_5 = -(p9_5 * (n3844 + n3845));
-    let adot9_6 = -(p9_6 * (e9_0 * f9_6_0 + e9_1 * f9_6_1 + e9_2 * f9_6_2));
-    let adot9_7 = -(p9_7
-        * (n3931 - (e9_0 * f9_8_1 + e9_1 * f9_8_0) + e9_3 * f9_7_3 + e9_4 * f9_5_0
-            + n3937));
-    let adot9_8 = -(p9_8
-        * (e9_0 * f9_8_0 + e9_1 * f9_8_1 + n3987 + n3989 + e9_4 * f9_8_4 + n3993));
-    let adot9_9 = -(p9_9
-        * (e9_0 * f9_9_0 + e9_1 * f9_9_1 + e9_3 * f9_9_3 + n4040 + n4042));
-    let adot9_10 = -(p9_10 * (n4076 + e9_3 * f9_10_3 + n4079 + e9_5 * f9_8_0));
-    let F10_0 = n5634 - X11_01 * F11_2 - n5640 - n5644 + n5737;
-    let F10_2 = n5739 - F11_1;
-    let F9_0 = X10_00 * F10_0 + X10_01 * F10_2 - 0.4318 * tau10_t1 + 0.4318 * tau10_t2
-        + (n5822 + (a9_9 * f9_9_0 + (a9_8 * f9_8_0 + (n5787 - a9_7 * f9_8_1))));
-    let F9_1 = X10_01 * F10_0 - X10_00 * F10_2 + 0.4318 * tau10_t3 + 0.4318 * tau10_t4
-        + (n5823 + (a9_9 * f9_9_1 + (a9_8 * f9_8_1 + (a9_6 * f9_6_1 - a9_7 * f9_8_0))));
-    let F9_2 = F10_1 + n5845;
-    let n5863 = X9_00 * F9_0 - X9_01 * F9_2 - 0.15005 * tau9_t1
-        - 0.0203 * (X9_01 * F9_4);
-    let n5876 = X9_01 * F9_0 + X9_00 * F9_2 + 0.15005 * tau9_t3
-        + 0.0203 * (X9_00 * F9_4);
-    store(&a[1264], F9_1);
-    store(&a[1267], n5863);
-    store(&a[1270], n5876);
-    store(&a[420], adot9_5);
-    store(&a[421], adot9_6);
-    store(&a[422], adot9_7);
-    store(&a[423], adot9_8);
-    store(&a[424], adot9_9);
-    store(&a[425], adot9_10);
-}
-/// Task 36 `tau_1..9+F_1..8+…`: 111 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = load(&a[14]);
-    let qd5 = load(&a[16]);
-    let kd3 = load(&a[74]);
-    let kd5 = load(&a[76]);
-    let a3_9 = load(&a[232]);
-    let qdr3 = load(&a[460]);
-    let qdr5 = load(&a[462]);
-    let X2_01 = load(&a[471]);
-    let X2_00 = load(&a[472]);
-    let X3_01 = load(&a[488]);
-    let X3_00 = load(&a[489]);
-    let f3_9_0 = load(&a[531]);
-    let X4_01 = load(&a[534]);
-    let X4_00 = load(&a[535]);
-    let X5_01 = load(&a[591]);
-    let X5_00 = load(&a[592]);
-    let X6_01 = load(&a[651]);
-    let X6_00 = load(&a[652]);
-    let X7_01 = load(&a[719]);
-    let X7_00 = load(&a[720]);
-    let X8_01 = load(&a[798]);
-    let X8_00 = load(&a[799]);
-    let F9_1 = load(&a[1264]);
-    let n5863 = load(&a[1267]);
-    let n5866 = load(&a[1268]);
-    let n5876 = load(&a[1270]);
-    let n5879 = load(&a[1271]);
-    let n5882 = load(&a[1272]);
-    let n5888 = load(&a[1273]);
-    let n5960 = load(&a[1278]);
-    let n5961 = load(&a[1279]);
-    let n5962 = load(&a[1280]);
-    let n5974 = load(&a[1282]);
-    let n5981 = load(&a[1283]);
-    let n5983 = load(&a[1284]);
-    let n5992 = load(&a[1285]);
-    let n6069 = load(&a[1295]);
-    let n6070 = load(&a[1296]);
-    let n6071 = load(&a[1297]);
-    let n6083 = load(&a[1298]);
-    let n6086 = load(&a[1299]);
-    let n6093 = load(&a[1300]);
-    let n6096 = load(&a[1301]);
-    let n6101 = load(&a[1302]);
-    let n6176 = load(&a[1306]);
-    let n6177 = load(&a[1307]);
-    let n6178 = load(&a[1308]);
-    let n6190 = load(&a[1309]);
-    let n6193 = load(&a[1310]);
-    let n6200 = load(&a[1311]);
-    let n6203 = load(&a[1312]);
-    let n6208 = load(&a[1313]);
-    let n6282 = load(&a[1317]);
-    let n6283 = load(&a[1318]);
-    let n6284 = load(&a[1319]);
-    let n6297 = load(&a[1320]);
-    let n6301 = load(&a[1321]);
-    let n6307 = load(&a[1322]);
-    let n6311 = load(&a[1323]);
-    let n6394 = load(&a[1327]);
-    let n6395 = load(&a[1328]);
-    let n6396 = load(&a[1329]);
-    let n6408 = load(&a[1330]);
-    let n6411 = load(&a[1331]);
-    let n6418 = load(&a[1332]);
-    let n6421 = load(&a[1333]);
-    let n6426 = load(&a[1334]);
-    let n6471 = load(&a[1336]);
-    let n6474 = load(&a[1337]);
-    let n6478 = load(&a[1338]);
-    let n6483 = load(&a[1339]);
-    let n6493 = load(&a[1343]);
-    let n6499 = load(&a[1346]);
-    let n6512 = load(&a[1347]);
-    let n6516 = load(&a[1348]);
-    let n6520 = load(&a[1349]);
-    let n6526 = load(&a[1350]);
-    let n6529 = load(&a[1351]);
-    let n6533 = load(&a[1352]);
-    let n6536 = load(&a[1353]);
-    let n6614 = load(&a[1356]);
-    let n6615 = load(&a[1357]);
-    let n6616 = load(&a[1358]);
-    let n6635 = load(&a[1359]);
-    let n6637 = load(&a[1360]);
-    let n6646 = load(&a[1361]);
-    let n6648 = load(&a[1362]);
-    let n6697 = load(&a[1363]);
-    let s3 = qd3 - qdr3;
-    let s5 = qd5 - qdr5;
-    let tau9_t5 = n5882 - F9_1;
-    let tau9 = tau9_t5 - n5888;
-    let F8_0 = n5863 - n5866 + n5960;
-    let F8_1 = n5876 - n5879 + n5961;
-    let F8_2 = tau9_t5 + n5962;
-    let tau8_t1 = F8_2 + n5983;
-    let tau8 = tau8_t1 - n5992;
-    let F7_0 = X8_00 * F8_0 - X8_01 * F8_1 + n5974 + n6069;
-    let F7_1 = X8_01 * F8_0 + X8_00 * F8_1 - n5981 + n6070;
-    let F7_2 = tau8_t1 + n6071;
-    let tau7 = F7_1 - n6101;
-    let F6_0 = X7_00 * F7_0 + X7_01 * F7_2 - n6083 + n6086 + n6176;
-    let F6_1 = X7_01 * F7_0 - X7_00 * F7_2 + n6093 + n6096 + n6177;
-    let F6_2 = F7_1 + n6178;
-    let tau6 = F6_1 - n6208;
-    let F5_0 = X6_00 * F6_0 + X6_01 * F6_2 - n6190 + n6193 + n6282;
-    let F5_1 = X6_01 * F6_0 - X6_00 * F6_2 + n6200 + n6203 + n6283;
-    let F5_2 = F6_1 + n6284;
-    let tau5 = -(F5_1 + kd5 * s5);
-    let F4_0 = X5_00 * F5_0 - X5_01 * F5_2 - n6297 - n6301 + n6394;
-    let F4_1 = X5_01 * F5_0 + X5_00 * F5_2 + n6307 - n6311 + n6395;
-    let F4_2 = n6396 - F5_1;
-    let tau4 = F4_1 - n6426;
-    let F3_0 = X4_00 * F4_0 + X4_01 * F4_2 - n6408 + n6411
-        + (n6471 + n6474 + (a3_9 * f3_9_0 + n6483));
-    let F3_1 = X4_01 * F4_0 - X4_00 * F4_2 + n6418 + n6421 + (n6478 + n6493);
-    let F3_2 = F4_1 + n6499;
-    let tau3_t3 = n6536 - F3_1;
-    let tau3 = tau3_t3 - kd3 * s3;
-    let F2_0 = X3_00 * F3_0 - X3_01 * F3_2 - n6512 - n6516 - n6520 + n6614;
-    let F2_1 = X3_01 * F3_0 + X3_00 * F3_2 + n6526 + n6529 - n6533 + n6615;
-    let F2_2 = tau3_t3 + n6616;
-    let tau2 = F2_2 + n6637 - n6646;
-    let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - n6635 + n6648;
-    let tau1 = F1_1 - n6697;
-    store(&a[324], tau1);
-    store(&a[325], tau2);
-    store(&a[326], tau3);
-    store(&a[327], tau4);
-    store(&a[328], tau5);
-    store(&a[329], tau6);
-    store(&a[330], tau7);
-    store(&a[331], tau8);
-    store(&a[332], tau9);
-}
-/// Task 37 `adot_11^1..10,12^2..10+…`: 186 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 33 `adot_11^1..10,12^1..10+…`: 170 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let p11_1 = load(&a[184]);
     let p11_2 = load(&a[185]);
     let p11_3 = load(&a[186]);
@@ -4501,6 +4335,7 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     let p11_8 = load(&a[191]);
     let p11_9 = load(&a[192]);
     let p11_10 = load(&a[193]);
+    let p12_1 = load(&a[194]);
     let p12_2 = load(&a[195]);
     let p12_3 = load(&a[196]);
     let p12_4 = load(&a[197]);
@@ -4510,129 +4345,121 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     let p12_8 = load(&a[201]);
     let p12_9 = load(&a[202]);
     let p12_10 = load(&a[203]);
-    let w9_5 = load(&a[877]);
-    let w10_3 = load(&a[958]);
-    let w11_4 = load(&a[977]);
-    let X11_01 = load(&a[1025]);
-    let X11_00 = load(&a[1026]);
-    let v11_t1 = load(&a[1027]);
-    let v11_0 = load(&a[1029]);
-    let v11_2 = load(&a[1031]);
-    let v11_3 = load(&a[1033]);
-    let v11_4 = load(&a[1034]);
-    let v11_5 = load(&a[1037]);
-    let w11_t1 = load(&a[1038]);
-    let w11_t2 = load(&a[1039]);
-    let w11_t3 = load(&a[1040]);
-    let w11_0 = load(&a[1041]);
-    let w11_2 = load(&a[1044]);
-    let w11_3 = load(&a[1045]);
-    let f11_1_1 = load(&a[1064]);
-    let f11_1_2 = load(&a[1065]);
-    let f11_1_0 = load(&a[1066]);
-    let f11_2_0 = load(&a[1067]);
-    let f11_2_2 = load(&a[1068]);
-    let f11_2_1 = load(&a[1069]);
-    let f11_3_0 = load(&a[1070]);
-    let f11_3_2 = load(&a[1071]);
-    let f11_4_2 = load(&a[1073]);
-    let f11_4_0 = load(&a[1076]);
-    let f11_4_1 = load(&a[1077]);
-    let f11_5_1 = load(&a[1079]);
-    let f11_5_0 = load(&a[1080]);
-    let f11_5_2 = load(&a[1081]);
-    let f11_6_0 = load(&a[1083]);
-    let f11_6_1 = load(&a[1084]);
-    let f11_6_2 = load(&a[1085]);
-    let f11_8_1 = load(&a[1086]);
-    let f11_7_3 = load(&a[1087]);
-    let f11_8_0 = load(&a[1088]);
-    let f11_7_2 = load(&a[1089]);
-    let f11_7_5 = load(&a[1090]);
-    let f11_8_4 = load(&a[1092]);
-    let f11_8_2 = load(&a[1095]);
-    let f11_8_3 = load(&a[1096]);
-    let f11_8_5 = load(&a[1097]);
-    let f11_9_5 = load(&a[1098]);
-    let f11_9_0 = load(&a[1100]);
-    let f11_9_1 = load(&a[1101]);
-    let f11_9_3 = load(&a[1102]);
-    let f11_9_4 = load(&a[1103]);
-    let f11_10_2 = load(&a[1104]);
-    let f11_10_3 = load(&a[1105]);
-    let X12_01 = load(&a[1106]);
-    let X12_00 = load(&a[1107]);
-    let v12_3 = load(&a[1111]);
-    let v12_4 = load(&a[1113]);
-    let w12_4 = load(&a[1119]);
-    let e12_0 = load(&a[1124]);
-    let e12_1 = load(&a[1125]);
-    let e12_2 = load(&a[1126]);
-    let f12_2_0 = load(&a[1141]);
-    let f12_2_2 = load(&a[1142]);
-    let f12_2_1 = load(&a[1143]);
-    let f12_3_0 = load(&a[1144]);
-    let f12_3_1 = load(&a[1145]);
-    let f12_3_2 = load(&a[1146]);
-    let f12_4_2 = load(&a[1148]);
-    let f12_4_0 = load(&a[1149]);
-    let f12_4_1 = load(&a[1150]);
-    let f12_5_1 = load(&a[1152]);
-    let f12_5_0 = load(&a[1153]);
-    let f12_5_2 = load(&a[1154]);
-    let f12_6_0 = load(&a[1155]);
-    let f12_6_1 = load(&a[1157]);
-    let f12_6_2 = load(&a[1158]);
-    let f12_7_3 = load(&a[1160]);
-    let f12_7_1 = load(&a[1162]);
-    let f12_7_2 = load(&a[1163]);
-    let f12_7_4 = load(&a[1164]);
-    let f12_7_5 = load(&a[1165]);
-    let f12_9_2 = load(&a[1166]);
-    let f12_8_4 = load(&a[1167]);
-    let f12_8_0 = load(&a[1169]);
-    let f12_8_2 = load(&a[1170]);
-    let f12_8_t4 = load(&a[1171]);
-    let f12_9_5 = load(&a[1172]);
-    let f12_9_0 = load(&a[1175]);
-    let f12_9_1 = load(&a[1176]);
-    let f12_9_3 = load(&a[1177]);
-    let f12_9_4 = load(&a[1178]);
-    let f12_10_2 = load(&a[1179]);
-    let f12_10_3 = load(&a[1180]);
-    let f12_10_4 = load(&a[1181]);
-    let w11_5 = -0.1 * w11_t2 - 0.1 * w11_t3 - w10_3 * X11_01 + w9_5 * X11_00;
-    let e11_0 = v11_0 - w11_0;
-    let e11_1 = w11_t1 - v11_t1;
+    let w11_4 = load(&a[1084]);
+    let v11_2 = load(&a[1142]);
+    let v11_3 = load(&a[1143]);
+    let v11_4 = load(&a[1144]);
+    let w11_2 = load(&a[1152]);
+    let w11_3 = load(&a[1153]);
+    let e11_0 = load(&a[1165]);
+    let e11_1 = load(&a[1166]);
+    let e11_5 = load(&a[1167]);
+    let f11_1_1 = load(&a[1174]);
+    let f11_1_2 = load(&a[1175]);
+    let f11_1_0 = load(&a[1176]);
+    let f11_2_2 = load(&a[1177]);
+    let n4725 = load(&a[1178]);
+    let n4726 = load(&a[1179]);
+    let f11_3_0 = load(&a[1180]);
+    let f11_3_2 = load(&a[1181]);
+    let f11_4_2 = load(&a[1184]);
+    let f11_4_0 = load(&a[1187]);
+    let f11_4_1 = load(&a[1188]);
+    let f11_5_1 = load(&a[1190]);
+    let f11_5_0 = load(&a[1191]);
+    let f11_5_2 = load(&a[1192]);
+    let f11_6_0 = load(&a[1194]);
+    let f11_6_1 = load(&a[1195]);
+    let f11_6_2 = load(&a[1196]);
+    let f11_8_1 = load(&a[1197]);
+    let f11_7_3 = load(&a[1198]);
+    let f11_8_0 = load(&a[1200]);
+    let f11_7_2 = load(&a[1201]);
+    let n4874 = load(&a[1202]);
+    let f11_8_4 = load(&a[1203]);
+    let f11_8_2 = load(&a[1205]);
+    let f11_8_3 = load(&a[1206]);
+    let n4921 = load(&a[1207]);
+    let n4930 = load(&a[1208]);
+    let f11_9_0 = load(&a[1212]);
+    let f11_9_3 = load(&a[1213]);
+    let f11_9_4 = load(&a[1214]);
+    let n4972 = load(&a[1215]);
+    let n4978 = load(&a[1216]);
+    let f11_10_2 = load(&a[1217]);
+    let f11_10_3 = load(&a[1218]);
+    let v12_2 = load(&a[1221]);
+    let v12_t1 = load(&a[1222]);
+    let v12_4 = load(&a[1223]);
+    let w12_2 = load(&a[1224]);
+    let w12_t3 = load(&a[1228]);
+    let w12_4 = load(&a[1229]);
+    let e12_0 = load(&a[1232]);
+    let e12_3 = load(&a[1233]);
+    let f12_1_1 = load(&a[1245]);
+    let f12_1_2 = load(&a[1246]);
+    let n5155 = load(&a[1247]);
+    let f12_2_2 = load(&a[1248]);
+    let f12_2_1 = load(&a[1249]);
+    let n5166 = load(&a[1250]);
+    let f12_3_1 = load(&a[1251]);
+    let f12_3_2 = load(&a[1252]);
+    let n5177 = load(&a[1253]);
+    let f12_4_2 = load(&a[1254]);
+    let f12_4_0 = load(&a[1255]);
+    let f12_4_1 = load(&a[1256]);
+    let f12_5_1 = load(&a[1257]);
+    let f12_5_2 = load(&a[1258]);
+    let n5217 = load(&a[1259]);
+    let f12_6_0 = load(&a[1260]);
+    let f12_6_1 = load(&a[1261]);
+    let f12_6_2 = load(&a[1262]);
+    let f12_7_3 = load(&a[1263]);
+    let f12_7_1 = load(&a[1265]);
+    let f12_7_2 = load(&a[1266]);
+    let f12_7_4 = load(&a[1267]);
+    let f12_7_5 = load(&a[1268]);
+    let f12_9_2 = load(&a[1269]);
+    let f12_8_4 = load(&a[1270]);
+    let f12_8_0 = load(&a[1273]);
+    let f12_8_2 = load(&a[1274]);
+    let f12_8_t4 = load(&a[1275]);
+    let f12_9_5 = load(&a[1276]);
+    let f12_9_0 = load(&a[1281]);
+    let f12_9_1 = load(&a[1282]);
+    let f12_9_3 = load(&a[1283]);
+    let f12_9_4 = load(&a[1284]);
+    let f12_10_2 = load(&a[1286]);
+    let f12_10_3 = load(&a[1289]);
+    let f12_10_4 = load(&a[1290]);
     let e11_2 = v11_2 - w11_2;
     let e11_3 = v11_3 - w11_3;
     let e11_4 = v11_4 - w11_4;
-    let e11_5 = v11_5 - w11_5;
     let adot11_1_t1 = e11_1 * f11_1_1;
     let adot11_1 = -(p11_1 * (e11_0 * f11_1_0 + adot11_1_t1 + e11_2 * f11_1_2));
-    let adot11_2 = -(p11_2 * (e11_0 * f11_2_0 + e11_1 * f11_2_1 + e11_2 * f11_2_2));
+    let adot11_2 = -(p11_2 * (n4725 + n4726 + e11_2 * f11_2_2));
     let adot11_3 = -(p11_3 * (e11_0 * f11_3_0 - adot11_1_t1 + e11_2 * f11_3_2));
     let adot11_4 = -(p11_4 * (e11_0 * f11_4_0 + e11_1 * f11_4_1 + e11_2 * f11_4_2));
     let adot11_5 = -(p11_5 * (e11_0 * f11_5_0 + e11_1 * f11_5_1 + e11_2 * f11_5_2));
     let adot11_6 = -(p11_6 * (e11_0 * f11_6_0 + e11_1 * f11_6_1 + e11_2 * f11_6_2));
     let adot11_7 = -(p11_7
         * (e11_2 * f11_7_2 - (e11_0 * f11_8_1 + e11_1 * f11_8_0) + e11_3 * f11_7_3
-            + e11_4 * f11_5_0 + e11_5 * f11_7_5));
+            + e11_4 * f11_5_0 + n4874));
     let adot11_8 = -(p11_8
-        * (e11_0 * f11_8_0 + e11_1 * f11_8_1 + e11_2 * f11_8_2 + e11_3 * f11_8_3
-            + e11_4 * f11_8_4 + e11_5 * f11_8_5));
+        * (n4921 + e11_1 * f11_8_1 + e11_2 * f11_8_2 + e11_3 * f11_8_3 + e11_4 * f11_8_4
+            + n4930));
     let adot11_9 = -(p11_9
-        * (e11_0 * f11_9_0 + e11_1 * f11_9_1 + e11_3 * f11_9_3 + e11_4 * f11_9_4
-            + e11_5 * f11_9_5));
+        * (e11_0 * f11_9_0 + n4972 + e11_3 * f11_9_3 + e11_4 * f11_9_4 + n4978));
     let adot11_10 = -(p11_10
         * (e11_2 * f11_10_2 + e11_3 * f11_10_3 + e11_4 * f11_7_2 + e11_5 * f11_8_0));
-    let w12_3 = w11_3 * X12_00 + w11_4 * X12_01;
-    let e12_3 = v12_3 - w12_3;
+    let e12_1 = w12_t3 - v12_t1;
+    let e12_2 = v12_2 - w12_2;
     let e12_4 = v12_4 - w12_4;
-    let adot12_2 = -(p12_2 * (e12_0 * f12_2_0 + e12_1 * f12_2_1 + e12_2 * f12_2_2));
-    let adot12_3 = -(p12_3 * (e12_0 * f12_3_0 + e12_1 * f12_3_1 + e12_2 * f12_3_2));
+    let adot12_1 = -(p12_1 * (n5155 + e12_1 * f12_1_1 + e12_2 * f12_1_2));
+    let adot12_2 = -(p12_2 * (n5166 + e12_1 * f12_2_1 + e12_2 * f12_2_2));
+    let adot12_3 = -(p12_3 * (n5177 + e12_1 * f12_3_1 + e12_2 * f12_3_2));
     let adot12_4 = -(p12_4 * (e12_0 * f12_4_0 + e12_1 * f12_4_1 + e12_2 * f12_4_2));
-    let adot12_5 = -(p12_5 * (e12_0 * f12_5_0 + e12_1 * f12_5_1 + e12_2 * f12_5_2));
+    let adot12_5 = -(p12_5 * (n5217 + e12_1 * f12_5_1 + e12_2 * f12_5_2));
     let adot12_6 = -(p12_6 * (e12_0 * f12_6_0 + e12_1 * f12_6_1 + e12_2 * f12_6_2));
     let adot12_7 = -(p12_7
         * (e12_1 * f12_7_1 + e12_2 * f12_7_2 + e12_3 * f12_7_3 + e12_4 * f12_7_4
@@ -4655,6 +4482,7 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[443], adot11_8);
     store(&a[444], adot11_9);
     store(&a[445], adot11_10);
+    store(&a[446], adot12_1);
     store(&a[447], adot12_2);
     store(&a[448], adot12_3);
     store(&a[449], adot12_4);
@@ -4665,323 +4493,760 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[454], adot12_9);
     store(&a[455], adot12_10);
 }
+/// Task 34 `F_7..11+tau_7..10`: 58 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    let a11_10 = load(&a[313]);
+    let X7_01 = load(&a[792]);
+    let X7_00 = load(&a[793]);
+    let X8_01 = load(&a[866]);
+    let X8_00 = load(&a[867]);
+    let X9_01 = load(&a[938]);
+    let X9_00 = load(&a[939]);
+    let X10_01 = load(&a[1040]);
+    let X10_00 = load(&a[1041]);
+    let f11_7_2 = load(&a[1201]);
+    let n5550 = load(&a[1302]);
+    let n5618 = load(&a[1314]);
+    let n5658 = load(&a[1323]);
+    let n5659 = load(&a[1324]);
+    let n5717 = load(&a[1335]);
+    let n5724 = load(&a[1337]);
+    let n5729 = load(&a[1339]);
+    let n5733 = load(&a[1341]);
+    let n5734 = load(&a[1342]);
+    let n5739 = load(&a[1343]);
+    let n5843 = load(&a[1351]);
+    let n5844 = load(&a[1352]);
+    let n5845 = load(&a[1353]);
+    let n5960 = load(&a[1368]);
+    let n5961 = load(&a[1369]);
+    let n5962 = load(&a[1370]);
+    let n6069 = load(&a[1385]);
+    let n6071 = load(&a[1387]);
+    let F11_4 = n5550 + (n5618 + a11_10 * f11_7_2);
+    let F10_3 = n5658 + (n5729 + n5733);
+    let F10_4 = n5659 + (n5717 + n5724 + n5734);
+    let F10_5 = n5739 - F11_4;
+    let tau10_t1 = X10_01 * F10_3;
+    let n5751 = 0.4318 * tau10_t1;
+    let tau10_t2 = X10_00 * F10_5;
+    let n5754 = 0.4318 * tau10_t2;
+    let tau10_t3 = X10_00 * F10_3;
+    let n5761 = 0.4318 * tau10_t3;
+    let tau10_t4 = X10_01 * F10_5;
+    let n5764 = 0.4318 * tau10_t4;
+    let F9_3 = tau10_t3 + tau10_t4 + n5843;
+    let F9_4 = tau10_t1 - tau10_t2 + n5844;
+    let F9_5 = F10_4 + n5845;
+    let tau9_t1 = X9_01 * F9_3;
+    let n5858 = 0.15005 * tau9_t1;
+    let n5862 = 0.0203 * (X9_01 * F9_4);
+    let tau9_t2 = X9_00 * F9_5;
+    let n5866 = 0.15005 * tau9_t2;
+    let tau9_t3 = X9_00 * F9_3;
+    let n5872 = 0.15005 * tau9_t3;
+    let n5875 = 0.0203 * (X9_00 * F9_4);
+    let tau9_t4 = X9_01 * F9_5;
+    let n5879 = 0.15005 * tau9_t4;
+    let n5882 = 0.0203 * F9_5;
+    let F8_3 = tau9_t3 - tau9_t4 + n5960;
+    let F8_4 = tau9_t1 + tau9_t2 + n5961;
+    let F8_5 = n5962 - F9_4;
+    let n5974 = 0.4318 * (X8_01 * F8_5);
+    let n5981 = 0.4318 * (X8_00 * F8_5);
+    let n5983 = 0.4318 * F8_4;
+    let F7_3 = X8_00 * F8_3 - X8_01 * F8_4 + n6069;
+    let F7_5 = F8_5 + n6071;
+    let tau7_t1 = X7_01 * F7_3;
+    let n6083 = 0.2 * tau7_t1;
+    let tau7_t2 = X7_00 * F7_5;
+    let n6086 = 0.2 * tau7_t2;
+    let tau7_t3 = X7_00 * F7_3;
+    let n6093 = 0.2 * tau7_t3;
+    let tau7_t4 = X7_01 * F7_5;
+    let n6096 = 0.2 * tau7_t4;
+    store(&a[1344], n5751);
+    store(&a[1345], n5754);
+    store(&a[1346], n5761);
+    store(&a[1347], n5764);
+    store(&a[1355], n5858);
+    store(&a[1356], n5862);
+    store(&a[1357], n5866);
+    store(&a[1359], n5872);
+    store(&a[1360], n5875);
+    store(&a[1361], n5879);
+    store(&a[1362], n5882);
+    store(&a[1371], F8_3);
+    store(&a[1372], F8_4);
+    store(&a[1373], n5974);
+    store(&a[1374], n5981);
+    store(&a[1375], n5983);
+    store(&a[1388], tau7_t1);
+    store(&a[1389], n6083);
+    store(&a[1390], tau7_t2);
+    store(&a[1391], n6086);
+    store(&a[1392], tau7_t3);
+    store(&a[1393], n6093);
+    store(&a[1394], tau7_t4);
+    store(&a[1395], n6096);
+}
+/// Task 35 `tau_5..11+F_5..10+…`: 87 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[17]);
+    let qd7 = load(&a[18]);
+    let qd8 = load(&a[19]);
+    let qd9 = load(&a[20]);
+    let kd6 = load(&a[77]);
+    let kd7 = load(&a[78]);
+    let kd8 = load(&a[79]);
+    let kd9 = load(&a[80]);
+    let a10_6 = load(&a[299]);
+    let a10_9 = load(&a[302]);
+    let qdr6 = load(&a[465]);
+    let qdr7 = load(&a[466]);
+    let qdr8 = load(&a[467]);
+    let qdr9 = load(&a[468]);
+    let X5_01 = load(&a[652]);
+    let X5_00 = load(&a[653]);
+    let X6_01 = load(&a[717]);
+    let X6_00 = load(&a[718]);
+    let X7_01 = load(&a[792]);
+    let X7_00 = load(&a[793]);
+    let X8_01 = load(&a[866]);
+    let X8_00 = load(&a[867]);
+    let X9_01 = load(&a[938]);
+    let X9_00 = load(&a[939]);
+    let X10_01 = load(&a[1040]);
+    let X10_00 = load(&a[1041]);
+    let f10_6_0 = load(&a[1110]);
+    let f10_9_2 = load(&a[1121]);
+    let F11_1 = load(&a[1317]);
+    let n5645 = load(&a[1320]);
+    let n5661 = load(&a[1325]);
+    let n5684 = load(&a[1327]);
+    let n5687 = load(&a[1328]);
+    let n5698 = load(&a[1329]);
+    let n5700 = load(&a[1330]);
+    let n5706 = load(&a[1331]);
+    let n5709 = load(&a[1332]);
+    let n5719 = load(&a[1336]);
+    let n5732 = load(&a[1340]);
+    let n5751 = load(&a[1344]);
+    let n5754 = load(&a[1345]);
+    let n5761 = load(&a[1346]);
+    let n5764 = load(&a[1347]);
+    let n5833 = load(&a[1348]);
+    let n5834 = load(&a[1349]);
+    let F9_2 = load(&a[1354]);
+    let n5858 = load(&a[1355]);
+    let n5862 = load(&a[1356]);
+    let n5866 = load(&a[1357]);
+    let n5869 = load(&a[1358]);
+    let n5872 = load(&a[1359]);
+    let n5875 = load(&a[1360]);
+    let n5879 = load(&a[1361]);
+    let n5882 = load(&a[1362]);
+    let n5951 = load(&a[1365]);
+    let n5952 = load(&a[1366]);
+    let n5953 = load(&a[1367]);
+    let n5974 = load(&a[1373]);
+    let n5981 = load(&a[1374]);
+    let n5983 = load(&a[1375]);
+    let n6058 = load(&a[1380]);
+    let n6067 = load(&a[1383]);
+    let n6068 = load(&a[1384]);
+    let n6083 = load(&a[1389]);
+    let n6086 = load(&a[1391]);
+    let n6093 = load(&a[1393]);
+    let n6096 = load(&a[1395]);
+    let n6166 = load(&a[1398]);
+    let n6167 = load(&a[1399]);
+    let n6175 = load(&a[1400]);
+    let n6281 = load(&a[1412]);
+    let s6 = qd6 - qdr6;
+    let s7 = qd7 - qdr7;
+    let s8 = qd8 - qdr8;
+    let s9 = qd9 - qdr9;
+    let tau11 = -(F11_1 + n5661);
+    let F10_0 = n5645 + (n5684 + n5687 + a10_6 * f10_6_0 + n5706 - n5719 + n5732);
+    let F10_2 = n5698 + n5700 + n5709 + a10_9 * f10_9_2 - F11_1;
+    let F9_0 = X10_00 * F10_0 + X10_01 * F10_2 - n5751 + n5754 + n5833;
+    let F9_1 = X10_01 * F10_0 - X10_00 * F10_2 + n5761 + n5764 + n5834;
+    let tau9_t5 = n5882 - F9_1;
+    let tau9 = tau9_t5 - kd9 * s9;
+    let F8_0 = X9_00 * F9_0 - X9_01 * F9_2 - n5858 - n5862 - n5866 + n5951;
+    let F8_1 = X9_01 * F9_0 + n5869 + n5872 + n5875 - n5879 + n5952;
+    let F8_2 = tau9_t5 + n5953;
+    let tau8_t1 = F8_2 + n5983;
+    let tau8 = tau8_t1 - kd8 * s8;
+    let F7_0 = X8_00 * F8_0 - X8_01 * F8_1 + n5974 + n6067;
+    let F7_1 = X8_01 * F8_0 + X8_00 * F8_1 - n5981 + n6058;
+    let F7_2 = tau8_t1 + n6068;
+    let tau7 = F7_1 - kd7 * s7;
+    let F6_0 = X7_00 * F7_0 + X7_01 * F7_2 - n6083 + n6086 + n6175;
+    let F6_1 = X7_01 * F7_0 - X7_00 * F7_2 + n6093 + n6096 + n6166;
+    let F6_2 = F7_1 + n6167;
+    let n6187 = X6_00 * F6_0 + X6_01 * F6_2;
+    let n6198 = X6_01 * F6_0 - X6_00 * F6_2;
+    let tau6 = F6_1 - kd6 * s6;
+    let F5_2 = F6_1 + n6281;
+    let n6292 = X5_01 * F5_2;
+    let n6304 = X5_00 * F5_2;
+    store(&a[1404], n6187);
+    store(&a[1407], n6198);
+    store(&a[1416], n6292);
+    store(&a[1419], n6304);
+    store(&a[329], tau6);
+    store(&a[330], tau7);
+    store(&a[331], tau8);
+    store(&a[332], tau9);
+    store(&a[334], tau11);
+}
+/// Task 36 `adot_7^7+tau_2..8+F_2..7`: 75 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    let p7_7 = load(&a[150]);
+    let X2_00 = load(&a[473]);
+    let X3_01 = load(&a[491]);
+    let X3_00 = load(&a[492]);
+    let X4_01 = load(&a[558]);
+    let X4_00 = load(&a[559]);
+    let X5_01 = load(&a[652]);
+    let X5_00 = load(&a[653]);
+    let X6_01 = load(&a[717]);
+    let X6_00 = load(&a[718]);
+    let e6_5 = load(&a[753]);
+    let f7_5_0 = load(&a[841]);
+    let n2945 = load(&a[849]);
+    let n2947 = load(&a[850]);
+    let n2949 = load(&a[851]);
+    let n2951 = load(&a[852]);
+    let n2955 = load(&a[853]);
+    let X8_01 = load(&a[866]);
+    let X8_00 = load(&a[867]);
+    let F8_3 = load(&a[1371]);
+    let F8_4 = load(&a[1372]);
+    let n6070 = load(&a[1386]);
+    let tau7_t1 = load(&a[1388]);
+    let tau7_t2 = load(&a[1390]);
+    let tau7_t3 = load(&a[1392]);
+    let tau7_t4 = load(&a[1394]);
+    let n6176 = load(&a[1401]);
+    let n6177 = load(&a[1402]);
+    let n6178 = load(&a[1403]);
+    let n6282 = load(&a[1413]);
+    let n6283 = load(&a[1414]);
+    let n6284 = load(&a[1415]);
+    let n6394 = load(&a[1428]);
+    let n6395 = load(&a[1429]);
+    let n6396 = load(&a[1430]);
+    let n6497 = load(&a[1439]);
+    let n6498 = load(&a[1440]);
+    let n6499 = load(&a[1441]);
+    let n6615 = load(&a[1452]);
+    let n6616 = load(&a[1453]);
+    let adot7_7 = -(p7_7 * (n2947 - n2945 + n2949 + n2951 + e6_5 * f7_5_0 + n2955));
+    let F7_4 = X8_01 * F8_3 + X8_00 * F8_4 + n6070;
+    let F6_3 = tau7_t3 + tau7_t4 + n6176;
+    let F6_4 = tau7_t1 - tau7_t2 + n6177;
+    let F6_5 = F7_4 + n6178;
+    let tau6_t1 = X6_01 * F6_3;
+    let n6190 = 0.1 * tau6_t1;
+    let tau6_t2 = X6_00 * F6_5;
+    let n6193 = 0.1 * tau6_t2;
+    let tau6_t3 = X6_00 * F6_3;
+    let n6200 = 0.1 * tau6_t3;
+    let tau6_t4 = X6_01 * F6_5;
+    let n6203 = 0.1 * tau6_t4;
+    let F5_3 = tau6_t3 + tau6_t4 + n6282;
+    let F5_4 = tau6_t1 - tau6_t2 + n6283;
+    let F5_5 = F6_4 + n6284;
+    let tau5_t1 = X5_01 * F5_3;
+    let n6297 = 0.1 * tau5_t1;
+    let tau5_t2 = X5_00 * F5_5;
+    let n6301 = 0.1 * tau5_t2;
+    let tau5_t3 = X5_00 * F5_3;
+    let n6307 = 0.1 * tau5_t3;
+    let tau5_t4 = X5_01 * F5_5;
+    let n6311 = 0.1 * tau5_t4;
+    let F4_3 = tau5_t3 - tau5_t4 + n6394;
+    let F4_4 = tau5_t1 + tau5_t2 + n6395;
+    let F4_5 = n6396 - F5_4;
+    let tau4_t1 = X4_01 * F4_3;
+    let n6408 = 0.4318 * tau4_t1;
+    let tau4_t2 = X4_00 * F4_5;
+    let n6411 = 0.4318 * tau4_t2;
+    let tau4_t3 = X4_00 * F4_3;
+    let n6418 = 0.4318 * tau4_t3;
+    let tau4_t4 = X4_01 * F4_5;
+    let n6421 = 0.4318 * tau4_t4;
+    let F3_3 = tau4_t3 + tau4_t4 + n6497;
+    let F3_4 = tau4_t1 - tau4_t2 + n6498;
+    let F3_5 = F4_4 + n6499;
+    let tau3_t1 = X3_01 * F3_3;
+    let n6512 = 0.15005 * tau3_t1;
+    let n6516 = 0.0203 * (X3_01 * F3_4);
+    let tau3_t2 = X3_00 * F3_5;
+    let n6520 = 0.15005 * tau3_t2;
+    let n6526 = 0.15005 * (X3_00 * F3_3);
+    let n6529 = 0.0203 * (X3_00 * F3_4);
+    let n6533 = 0.15005 * (X3_01 * F3_5);
+    let n6536 = 0.0203 * F3_5;
+    let F2_4 = tau3_t1 + tau3_t2 + n6615;
+    let F2_5 = n6616 - F3_4;
+    let n6635 = 0.4318 * (X2_00 * F2_5);
+    let n6637 = 0.4318 * F2_4;
+    store(&a[1405], n6190);
+    store(&a[1406], n6193);
+    store(&a[1408], n6200);
+    store(&a[1409], n6203);
+    store(&a[1417], n6297);
+    store(&a[1418], n6301);
+    store(&a[1420], n6307);
+    store(&a[1421], n6311);
+    store(&a[1431], n6408);
+    store(&a[1432], n6411);
+    store(&a[1433], n6418);
+    store(&a[1434], n6421);
+    store(&a[1442], n6512);
+    store(&a[1443], n6516);
+    store(&a[1444], n6520);
+    store(&a[1445], n6526);
+    store(&a[1446], n6529);
+    store(&a[1447], n6533);
+    store(&a[1448], n6536);
+    store(&a[1454], n6635);
+    store(&a[1455], n6637);
+    store(&a[402], adot7_7);
+}
+/// Task 37 `tau_1..6+F_1..5+…`: 67 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    let qd3 = load(&a[14]);
+    let qd4 = load(&a[15]);
+    let qd5 = load(&a[16]);
+    let kd1 = load(&a[72]);
+    let kd2 = load(&a[73]);
+    let kd3 = load(&a[74]);
+    let kd4 = load(&a[75]);
+    let kd5 = load(&a[76]);
+    let a1_2 = load(&a[205]);
+    let qddr1 = load(&a[456]);
+    let s1 = load(&a[457]);
+    let s2 = load(&a[461]);
+    let qdr3 = load(&a[462]);
+    let qdr4 = load(&a[463]);
+    let qdr5 = load(&a[464]);
+    let X2_01 = load(&a[472]);
+    let X2_00 = load(&a[473]);
+    let X3_01 = load(&a[491]);
+    let X3_00 = load(&a[492]);
+    let X4_01 = load(&a[558]);
+    let X4_00 = load(&a[559]);
+    let X5_01 = load(&a[652]);
+    let X5_00 = load(&a[653]);
+    let n6187 = load(&a[1404]);
+    let n6190 = load(&a[1405]);
+    let n6193 = load(&a[1406]);
+    let n6198 = load(&a[1407]);
+    let n6200 = load(&a[1408]);
+    let n6203 = load(&a[1409]);
+    let n6272 = load(&a[1410]);
+    let n6273 = load(&a[1411]);
+    let n6292 = load(&a[1416]);
+    let n6297 = load(&a[1417]);
+    let n6301 = load(&a[1418]);
+    let n6304 = load(&a[1419]);
+    let n6307 = load(&a[1420]);
+    let n6311 = load(&a[1421]);
+    let n6384 = load(&a[1425]);
+    let n6385 = load(&a[1426]);
+    let n6393 = load(&a[1427]);
+    let n6408 = load(&a[1431]);
+    let n6411 = load(&a[1432]);
+    let n6418 = load(&a[1433]);
+    let n6421 = load(&a[1434]);
+    let n6480 = load(&a[1436]);
+    let n6489 = load(&a[1437]);
+    let n6490 = load(&a[1438]);
+    let n6512 = load(&a[1442]);
+    let n6516 = load(&a[1443]);
+    let n6520 = load(&a[1444]);
+    let n6526 = load(&a[1445]);
+    let n6529 = load(&a[1446]);
+    let n6533 = load(&a[1447]);
+    let n6536 = load(&a[1448]);
+    let n6597 = load(&a[1449]);
+    let n6606 = load(&a[1450]);
+    let n6607 = load(&a[1451]);
+    let n6635 = load(&a[1454]);
+    let n6637 = load(&a[1455]);
+    let s3 = qd3 - qdr3;
+    let s4 = qd4 - qdr4;
+    let s5 = qd5 - qdr5;
+    let F5_0 = n6187 - n6190 + n6193 + n6272;
+    let F5_1 = n6198 + n6200 + n6203 + n6273;
+    let tau5 = -(F5_1 + kd5 * s5);
+    let F4_0 = X5_00 * F5_0 - n6292 - n6297 - n6301 + n6393;
+    let F4_1 = X5_01 * F5_0 + n6304 + n6307 - n6311 + n6384;
+    let F4_2 = n6385 - F5_1;
+    let tau4 = F4_1 - kd4 * s4;
+    let F3_0 = X4_00 * F4_0 + X4_01 * F4_2 - n6408 + n6411 + n6489;
+    let F3_1 = X4_01 * F4_0 - X4_00 * F4_2 + n6418 + n6421 + n6490;
+    let F3_2 = F4_1 + n6480;
+    let tau3_t3 = n6536 - F3_1;
+    let tau3 = tau3_t3 - kd3 * s3;
+    let F2_0 = X3_00 * F3_0 - X3_01 * F3_2 - n6512 - n6516 - n6520 + n6606;
+    let F2_1 = X3_01 * F3_0 + X3_00 * F3_2 + n6526 + n6529 - n6533 + n6607;
+    let F2_2 = tau3_t3 + n6597;
+    let tau2 = F2_2 + n6637 - kd2 * s2;
+    let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - n6635 + a1_2 * qddr1;
+    let tau1 = F1_1 - kd1 * s1;
+    store(&a[324], tau1);
+    store(&a[325], tau2);
+    store(&a[326], tau3);
+    store(&a[327], tau4);
+    store(&a[328], tau5);
+}
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "arm12",
     preset: "coarse",
     grain_tasks: 38,
-    op_critical_path: 108,
+    op_critical_path: 116,
     dof: 12,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "qdr_1..3,5+X_2..4+v_2..4+w_2..3+…",
-            cost: 102,
+            name: "qdr_1..3+X_2..4+v_2..4+w_2..4+…",
+            cost: 87,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_2..4+wd_2..3,5+w_3+…",
-            cost: 99,
-            preds: &[(0, 19)],
+            name: "qdr_4..5+v_4..5+w_4..5+X_5+…",
+            cost: 40,
+            preds: &[(0, 9)],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "wd_2..6+v_3..5+w_3..6+…",
+            cost: 165,
+            preds: &[(0, 27), (1, 19)],
+            run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_2^1..9+adot_2^1..10+F_2+…",
             cost: 227,
-            preds: &[(0, 6), (1, 12)],
-            run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "w_3..6+v_4..7+X_5..7+…",
-            cost: 96,
-            preds: &[(0, 12)],
+            preds: &[(0, 7), (1, 1), (2, 12)],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_4..7+w_4..6+wd_4..6+…",
-            cost: 141,
-            preds: &[(0, 7), (1, 10), (3, 35)],
+            name: "w_4..8+v_5..11+X_6..10+…",
+            cost: 165,
+            preds: &[(0, 1), (1, 8)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_5..9+v_6..11+X_8..9,11+…",
-            cost: 144,
-            preds: &[(3, 13)],
+            name: "qdr_8,10+v_6+w_7",
+            cost: 12,
+            preds: &[(2, 3), (4, 5)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..10+adot_3^1..10+F_3+…",
-            cost: 227,
-            preds: &[(0, 11), (1, 11), (3, 1)],
+            name: "wd_5..7+w_6..10+…",
+            cost: 77,
+            preds: &[(1, 2), (2, 8), (4, 24), (5, 4)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_4..6,8+f_4^7,5^1,6^1,4..8+…",
-            cost: 63,
-            preds: &[(0, 2), (1, 1), (3, 9), (4, 18), (5, 5)],
+            name: "v_6..9+w_6,8+wd_6..8+f_6^1,4..5,7^1,4+…",
+            cost: 77,
+            preds: &[(2, 8), (4, 25), (5, 3)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_7..10+X_10+…",
-            cost: 27,
-            preds: &[(3, 2)],
+            name: "wd_3..10+…",
+            cost: 126,
+            preds: &[(0, 5), (1, 4), (2, 21), (4, 19), (5, 2), (6, 10), (7, 7)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_6,8..9+wd_5..9+v_7..10+w_7..10+…",
-            cost: 63,
-            preds: &[(1, 1), (3, 7), (4, 11), (5, 9), (8, 2)],
+            name: "f_3^1..5,7..10,4^1..10,5^1..7,9..10,6^1+…",
+            cost: 182,
+            preds: &[(0, 9), (1, 8), (2, 21), (4, 5)],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_7..11+v_8,10+…",
-            cost: 63,
-            preds: &[(3, 2), (4, 5), (5, 18), (8, 7)],
+            name: "adot_3^8,4^4..5,7..9+f_4^1,4..10,5^4..5+F_3..4+…",
+            cost: 80,
+            preds: &[(1, 1), (2, 6), (4, 1), (8, 2), (9, 29)],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_6..9+f_8^1..2,4,7..8+…",
-            cost: 94,
-            preds: &[(3, 2), (4, 3), (5, 12), (7, 4), (8, 1), (9, 9), (10, 3)],
+            name: "f_3^1..10+adot_3^1..10+F_3",
+            cost: 202,
+            preds: &[(2, 5), (8, 3), (9, 31), (10, 3)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_9..12+w_9..12+X_12+…",
-            cost: 94,
-            preds: &[(5, 11), (8, 4), (9, 3), (10, 14)],
+            name: "adot_4^1..4,6,8..10+F_4+…",
+            cost: 129,
+            preds: &[(2, 1), (8, 2), (9, 19), (10, 22)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_10..11+f_10^1..7,9,11^8+…",
-            cost: 88,
-            preds: &[(5, 4), (8, 4), (9, 2), (10, 9), (11, 5), (12, 5)],
+            name: "f_5^1..10+adot_5^1..10+F_5",
+            cost: 225,
+            preds: &[(2, 4), (6, 2), (8, 4), (9, 30), (10, 2)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1,4..10,5^1..2,4..7,9..10+…",
-            cost: 115,
-            preds: &[(0, 1), (1, 2), (3, 15), (4, 7), (5, 1), (7, 1), (9, 1)],
+            name: "w_7..11+v_9..11+f_9^1..4,10^1,7,11^1+X_11..12+…",
+            cost: 126,
+            preds: &[(2, 1), (4, 19), (5, 1), (6, 14), (7, 5)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^7,4^1..9+adot_3^7..8,10,4^1..10+F_3..4+…",
-            cost: 227,
-            preds: &[(0, 1), (1, 2), (3, 6), (4, 6), (6, 13), (7, 1), (14, 24)],
+            name: "f_6^10,7^1..10+adot_7^1..10+F_7+…",
+            cost: 207,
+            preds: &[(4, 4), (5, 1), (6, 6), (7, 10), (8, 3), (9, 1), (14, 1)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,7,9,6^1,3,5..8,10,7^1,3..9+…",
-            cost: 65,
-            preds: &[
-                (3, 1),
-                (4, 6),
-                (5, 9),
-                (7, 10),
-                (8, 1),
-                (9, 2),
-                (10, 2),
-                (11, 1),
-                (14, 1),
-            ],
+            name: "f_8^1..2,4..10+F_8+…",
+            cost: 75,
+            preds: &[(4, 4), (6, 5), (7, 2), (8, 2), (14, 1)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..10+adot_5^1..10+F_5+…",
-            cost: 218,
-            preds: &[(3, 4), (4, 8), (5, 1), (7, 4), (9, 1), (14, 23), (16, 2)],
+            name: "w_10+f_10^1",
+            cost: 6,
+            preds: &[(4, 4), (8, 1), (14, 2)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..10,7^10+adot_6^1..10,7^10+F_6..7+…",
-            cost: 227,
-            preds: &[(4, 4), (5, 3), (7, 21), (9, 3), (11, 1), (16, 12)],
+            name: "v_10..12+f_10^1,4..6,8,12^1,8+w_11..12+…",
+            cost: 63,
+            preds: &[(4, 2), (6, 1), (8, 6), (14, 15), (17, 4)],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^1..10+adot_7^1..10+F_7+…",
-            cost: 227,
-            preds: &[
-                (4, 2),
-                (5, 13),
-                (7, 4),
-                (8, 2),
-                (9, 7),
-                (10, 5),
-                (11, 5),
-                (16, 22),
-            ],
+            name: "wd_6..11+f_6^7,7^7,10^1,4..5,11^8+w_11+…",
+            cost: 63,
+            preds: &[(4, 12), (6, 1), (7, 4), (8, 13), (14, 7), (17, 3)],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_6^10,7^10",
-            cost: 11,
-            preds: &[(5, 1), (18, 2), (19, 6)],
+            name: "f_12^1..9+F_12+…",
+            cost: 134,
+            preds: &[(4, 1), (14, 3), (18, 10), (19, 2)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_8^1..10+adot_8^1..10+F_8+…",
-            cost: 227,
-            preds: &[(5, 4), (8, 1), (9, 3), (10, 4), (11, 21)],
+            name: "f_6^1..10+adot_6^1..9+F_6+…",
+            cost: 179,
+            preds: &[(2, 1), (4, 6), (5, 1), (6, 5), (7, 17), (8, 2), (9, 2), (19, 1)],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_9^1..2,4..10+F_9+…",
-            cost: 64,
-            preds: &[(5, 4), (8, 1), (9, 4), (10, 3), (11, 4), (12, 2)],
+            name: "f_6^6..9,7^7+adot_6^6..10,7^7+F_6..7",
+            cost: 79,
+            preds: &[(2, 1), (4, 1), (7, 3), (15, 6), (19, 1), (21, 22)],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_9..12+f_11^1,4..9,12^1,3..8,10+…",
-            cost: 88,
-            preds: &[(5, 3), (8, 1), (9, 2), (10, 7), (12, 23)],
+            name: "f_7^7..10+adot_7^7..10+F_7",
+            cost: 75,
+            preds: &[(6, 2), (7, 2), (15, 26), (19, 4)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_11^1..3,5..6,8,12^1..3,5..6,8+F_11..12+…",
-            cost: 35,
-            preds: &[(12, 5), (13, 3), (23, 3)],
+            name: "f_8^1..10+adot_8^1..10+F_8+…",
+            cost: 181,
+            preds: &[(4, 1), (6, 3), (7, 2), (8, 5), (14, 1), (16, 35), (19, 3)],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_9^1..10+adot_9^1..5,7..10+F_9+…",
-            cost: 149,
-            preds: &[(5, 1), (9, 1), (10, 3), (11, 6), (12, 1), (22, 22)],
+            name: "wd_9..12+f_10^7,11^1,7,9,12^9+…",
+            cost: 72,
+            preds: &[
+                (4, 4),
+                (5, 1),
+                (7, 1),
+                (8, 7),
+                (14, 12),
+                (17, 1),
+                (18, 4),
+                (19, 10),
+            ],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_10^1,3..10+F_10+…",
-            cost: 133,
-            preds: &[(5, 1), (9, 1), (10, 3), (11, 1), (12, 4), (13, 15), (23, 2)],
+            name: "f_9^1..10,10^1..2,8..10+F_9..10+…",
+            cost: 131,
+            preds: &[
+                (4, 2),
+                (6, 5),
+                (7, 1),
+                (8, 7),
+                (14, 16),
+                (17, 1),
+                (18, 2),
+                (19, 10),
+            ],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_9^7..9,10^1..2,6..8+f_10^1..2,4,6..9+F_10+…",
-            cost: 57,
-            preds: &[(10, 2), (12, 1), (13, 9), (22, 1), (23, 1), (25, 2), (26, 19)],
+            name: "f_9^1..2,4,6..9,10^1,7,9..10+adot_9^1..4,6+F_9..10+…",
+            cost: 116,
+            preds: &[
+                (4, 1),
+                (6, 1),
+                (8, 3),
+                (14, 9),
+                (17, 1),
+                (18, 3),
+                (25, 1),
+                (26, 28),
+            ],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_10^3..10",
-            cost: 62,
-            preds: &[(13, 5), (26, 22), (27, 8)],
+            name: "f_11^1..9,12^1,7..10+F_11+…",
+            cost: 134,
+            preds: &[(4, 1), (8, 1), (14, 13), (18, 15), (19, 3)],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_11^1..10,12^7..8+F_11..12+…",
-            cost: 138,
-            preds: &[(5, 1), (12, 5), (13, 9), (23, 25), (24, 5)],
+            name: "f_10^1..9,11^7+F_10..11",
+            cost: 116,
+            preds: &[
+                (8, 1),
+                (14, 8),
+                (17, 2),
+                (18, 12),
+                (19, 3),
+                (25, 3),
+                (26, 1),
+                (28, 7),
+            ],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_11^7..8,12^1..2,4,6..7,9+wd_12+F_11..12",
-            cost: 43,
-            preds: &[(12, 7), (13, 4), (23, 7)],
+            name: "adot_9^1,5,7..10,10^1..10+…",
+            cost: 141,
+            preds: &[(14, 4), (17, 2), (18, 4), (19, 2), (26, 26), (27, 9), (29, 21)],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_12^1..10+F_12+…",
-            cost: 129,
-            preds: &[(12, 11), (23, 11), (24, 8), (30, 10)],
+            name: "f_11^1,7..10,12^1,7..10+F_11..12+tau_11..12+…",
+            cost: 116,
+            preds: &[(14, 5), (17, 1), (18, 9), (19, 2), (20, 8), (25, 9), (28, 24)],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_11..12+tau_11..12",
-            cost: 30,
-            preds: &[(5, 2), (12, 2), (29, 6), (30, 1), (31, 9)],
+            name: "F_9..12+tau_9..12+…",
+            cost: 42,
+            preds: &[
+                (4, 1),
+                (5, 1),
+                (14, 4),
+                (18, 1),
+                (20, 1),
+                (25, 2),
+                (26, 1),
+                (28, 4),
+                (29, 3),
+                (31, 13),
+            ],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_8..11+tau_8..11+…",
-            cost: 35,
+            name: "adot_11^1..10,12^1..10+…",
+            cost: 170,
             preds: &[
-                (5, 5),
-                (8, 2),
-                (10, 1),
-                (12, 1),
-                (13, 1),
-                (21, 3),
-                (23, 1),
+                (8, 1),
+                (14, 2),
+                (18, 10),
+                (20, 27),
                 (25, 2),
-                (27, 3),
-                (29, 4),
-                (31, 2),
-                (32, 5),
+                (28, 24),
+                (29, 1),
+                (31, 18),
+                (32, 2),
             ],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_2..10+tau_2..9+…",
-            cost: 101,
+            name: "F_7..11+tau_7..10",
+            cost: 58,
             preds: &[
-                (0, 5),
-                (2, 2),
-                (3, 6),
-                (5, 4),
-                (6, 3),
-                (9, 1),
-                (15, 4),
-                (17, 3),
-                (18, 4),
-                (19, 4),
-                (21, 6),
-                (25, 1),
-                (27, 1),
-                (32, 1),
-                (33, 3),
+                (4, 8),
+                (23, 2),
+                (24, 3),
+                (26, 2),
+                (27, 3),
+                (28, 1),
+                (29, 5),
+                (31, 3),
             ],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_9^5..10+tau_9..11+F_9..10",
-            cost: 101,
+            name: "tau_5..11+F_5..10+…",
+            cost: 87,
             preds: &[
-                (5, 3),
-                (8, 2),
-                (22, 12),
-                (25, 17),
-                (26, 1),
-                (27, 5),
-                (32, 3),
-                (33, 10),
+                (1, 2),
+                (2, 1),
+                (4, 12),
+                (5, 1),
+                (8, 1),
+                (13, 1),
+                (18, 1),
+                (21, 2),
+                (22, 2),
+                (23, 2),
+                (24, 3),
+                (26, 2),
+                (27, 4),
+                (29, 5),
+                (32, 4),
+                (34, 18),
             ],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_1..9+F_1..8+…",
-            cost: 111,
+            name: "adot_7^7+tau_2..8+F_2..7",
+            cost: 75,
             preds: &[
-                (0, 8),
+                (0, 5),
                 (1, 2),
-                (2, 4),
-                (3, 8),
-                (5, 4),
-                (6, 7),
+                (3, 2),
+                (4, 4),
+                (7, 1),
                 (10, 1),
-                (15, 3),
-                (17, 3),
-                (18, 3),
-                (19, 3),
-                (21, 3),
-                (33, 2),
-                (34, 29),
-                (35, 3),
+                (11, 3),
+                (12, 2),
+                (13, 3),
+                (15, 4),
+                (22, 4),
+                (23, 2),
+                (34, 6),
             ],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_11^1..10,12^2..10+…",
-            cost: 186,
+            name: "tau_1..6+F_1..5+…",
+            cost: 67,
             preds: &[
-                (5, 2),
-                (12, 14),
-                (23, 11),
-                (24, 10),
-                (29, 24),
-                (30, 7),
-                (31, 22),
-                (33, 1),
+                (0, 9),
+                (1, 4),
+                (3, 4),
+                (11, 3),
+                (12, 3),
+                (13, 2),
+                (35, 4),
+                (36, 21),
             ],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },

@@ -4,313 +4,655 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 1643;
-/// Task 0 `qdr_1..4+X_2..3+v_2..3+…`: 58 operations (estimate).
+pub const ARENA_LEN: usize = 1725;
+/// Task 0 `X_2..3+v_2..4+…`: 61 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
-    let q4 = load(&a[3]);
     let qd1 = load(&a[12]);
-    let qd2 = load(&a[13]);
-    let qd3 = load(&a[14]);
+    let qd4 = load(&a[15]);
     let q_d1 = load(&a[24]);
-    let q_d2 = load(&a[25]);
-    let q_d3 = load(&a[26]);
-    let q_d4 = load(&a[27]);
     let qd_d1 = load(&a[36]);
-    let qd_d2 = load(&a[37]);
-    let qd_d3 = load(&a[38]);
-    let qd_d4 = load(&a[39]);
+    let qdd_d1 = load(&a[48]);
     let lambda1 = load(&a[60]);
-    let lambda2 = load(&a[61]);
-    let lambda3 = load(&a[62]);
-    let lambda4 = load(&a[63]);
+    let p1_2 = load(&a[85]);
     let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    let qdr2 = qd_d2 - qdr2_t1;
-    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
-    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
+    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
+    let s1 = qd1 - qdr1;
+    let adot1_2 = -(p1_2 * (qddr1 * s1));
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
     let v2_0 = qd1 * X2_01;
     let v2_1 = qd1 * X2_00;
+    let w2_0 = qdr1 * X2_01;
     let w2_1 = qdr1 * X2_00;
     let e2_t2 = 0.4318 * v2_1;
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
     let X3_01 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
-    let v3_t1 = qd2 + qd3;
     let v3_t2 = v2_0 * X3_00;
     let v3_t3 = v2_1 * X3_01;
     let v3_0 = v3_t2 + v3_t3;
     let v3_t4 = v2_0 * X3_01;
     let v3_t5 = v2_1 * X3_00;
+    let v3_2 = v3_t5 - v3_t4;
     let v3_4 = e2_t2 + (0.0203 * v3_t5 - 0.0203 * v3_t4);
-    store(&a[456], qdr1);
-    store(&a[458], qdr2_t1);
-    store(&a[459], qdr2);
-    store(&a[462], qdr3);
-    store(&a[463], qdr4);
-    store(&a[473], X2_01);
-    store(&a[474], X2_00);
-    store(&a[475], v2_0);
-    store(&a[476], v2_1);
-    store(&a[478], w2_1);
-    store(&a[489], e2_t2);
-    store(&a[507], X3_01);
-    store(&a[508], X3_00);
-    store(&a[509], v3_t1);
-    store(&a[510], v3_t2);
-    store(&a[511], v3_t3);
-    store(&a[512], v3_0);
-    store(&a[513], v3_t4);
-    store(&a[514], v3_t5);
-    store(&a[517], v3_4);
+    let w3_t2 = w2_0 * X3_00;
+    let w3_t3 = w2_1 * X3_01;
+    let w3_0 = w3_t2 + w3_t3;
+    let v4_1 = qd4 + v3_2;
+    store(&a[456], qddr1);
+    store(&a[457], s1);
+    store(&a[474], X2_01);
+    store(&a[475], X2_00);
+    store(&a[476], v2_0);
+    store(&a[477], v2_1);
+    store(&a[478], w2_0);
+    store(&a[479], w2_1);
+    store(&a[492], e2_t2);
+    store(&a[519], X3_01);
+    store(&a[520], X3_00);
+    store(&a[522], v3_t2);
+    store(&a[523], v3_t3);
+    store(&a[524], v3_0);
+    store(&a[525], v3_t4);
+    store(&a[526], v3_t5);
+    store(&a[527], v3_2);
+    store(&a[529], v3_4);
+    store(&a[533], w3_t2);
+    store(&a[534], w3_t3);
+    store(&a[535], w3_0);
+    store(&a[607], v4_1);
+    store(&a[337], adot1_2);
 }
-/// Task 1 `qddr_1..3+wd_2..4+v_3+…`: 59 operations (estimate).
+/// Task 1 `qdr_2..3+wd_2..3+w_3+…`: 13 operations (estimate).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let q3 = load(&a[2]);
     let qd1 = load(&a[12]);
     let qd2 = load(&a[13]);
     let qd3 = load(&a[14]);
-    let qd_d1 = load(&a[36]);
+    let q_d2 = load(&a[25]);
+    let q_d3 = load(&a[26]);
     let qd_d2 = load(&a[37]);
     let qd_d3 = load(&a[38]);
-    let qdd_d1 = load(&a[48]);
-    let qdd_d2 = load(&a[49]);
-    let qdd_d3 = load(&a[50]);
-    let lambda1 = load(&a[60]);
     let lambda2 = load(&a[61]);
     let lambda3 = load(&a[62]);
-    let p1_2 = load(&a[85]);
-    let a1_2 = load(&a[205]);
-    let qdr1 = load(&a[456]);
+    let kd3 = load(&a[74]);
+    let qdr2_t1 = lambda2 * (q2 - q_d2);
+    let qdr2 = qd_d2 - qdr2_t1;
+    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
+    let s3 = qd3 - qdr3;
+    let wd2_t1 = qd1 * qdr2;
+    let w3_t1 = qdr2 + qdr3;
+    let n841 = 0.0203 * w3_t1;
+    let n854 = 0.4318 * (qd2 * qdr3);
+    let n6542 = kd3 * s3;
+    store(&a[458], qdr2_t1);
+    store(&a[459], qdr2);
+    store(&a[462], qdr3);
+    store(&a[480], wd2_t1);
+    store(&a[532], w3_t1);
+    store(&a[538], n841);
+    store(&a[540], n854);
+    store(&a[1713], n6542);
+}
+/// Task 2 `v_3..4+X_4+w_4+…`: 32 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    let q4 = load(&a[3]);
+    let qd2 = load(&a[13]);
+    let qd3 = load(&a[14]);
+    let qd4 = load(&a[15]);
+    let q_d4 = load(&a[27]);
+    let qd_d4 = load(&a[39]);
+    let lambda4 = load(&a[63]);
+    let kd4 = load(&a[75]);
+    let w3_t1 = load(&a[532]);
+    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
+    let s4 = qd4 - qdr4;
+    let v3_t1 = qd2 + qd3;
+    let n811 = 0.0203 * v3_t1;
+    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let X4_01 = sincos_q4.0;
+    let X4_00 = sincos_q4.1;
+    let v4_t2 = v3_t1 * X4_01;
+    let v4_t4 = v3_t1 * X4_00;
+    let n1261 = 0.4318 * v4_t4;
+    let n1269 = 0.4318 * v4_t2;
+    let w4_t2 = w3_t1 * X4_01;
+    let w4_t4 = w3_t1 * X4_00;
+    let n1286 = 0.4318 * w4_t4;
+    let n1294 = 0.4318 * w4_t2;
+    let n1307 = qdr4 * v3_t1;
+    let n6426 = kd4 * s4;
+    store(&a[463], qdr4);
+    store(&a[521], v3_t1);
+    store(&a[530], n811);
+    store(&a[605], X4_01);
+    store(&a[606], X4_00);
+    store(&a[609], v4_t2);
+    store(&a[611], v4_t4);
+    store(&a[614], n1261);
+    store(&a[618], n1269);
+    store(&a[624], w4_t2);
+    store(&a[626], w4_t4);
+    store(&a[628], n1286);
+    store(&a[633], n1294);
+    store(&a[638], n1307);
+    store(&a[1695], n6426);
+}
+/// Task 3 `qdr_5..6+X_6+…`: 26 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let q6 = load(&a[5]);
+    let qd5 = load(&a[16]);
+    let qd6 = load(&a[17]);
+    let q_d5 = load(&a[28]);
+    let q_d6 = load(&a[29]);
+    let qd_d5 = load(&a[40]);
+    let qd_d6 = load(&a[41]);
+    let lambda5 = load(&a[64]);
+    let lambda6 = load(&a[65]);
+    let kd5 = load(&a[76]);
+    let kd6 = load(&a[77]);
+    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
+    let s5 = qd5 - qdr5;
+    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
+    let s6 = qd6 - qdr6;
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_01 = sincos_q6.0;
+    let X6_00 = sincos_q6.1;
+    let n6208 = kd6 * s6;
+    let n6318 = kd5 * s5;
+    store(&a[464], qdr5);
+    store(&a[465], qdr6);
+    store(&a[811], X6_01);
+    store(&a[812], X6_00);
+    store(&a[1663], n6208);
+    store(&a[1682], n6318);
+}
+/// Task 4 `v_3..4+w_3..4+…`: 33 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[13]);
+    let qdr2 = load(&a[459]);
+    let qdr4 = load(&a[463]);
+    let w2_0 = load(&a[478]);
+    let w2_1 = load(&a[479]);
+    let e2_t2 = load(&a[492]);
+    let X3_01 = load(&a[519]);
+    let X3_00 = load(&a[520]);
+    let v3_t4 = load(&a[525]);
+    let v3_t5 = load(&a[526]);
+    let X4_01 = load(&a[605]);
+    let X4_00 = load(&a[606]);
+    let e2_t1 = 0.4318 * w2_1;
+    let e2_5 = e2_t1 - e2_t2;
+    let f2_1_t3 = 0.5 * qd2;
+    let f2_1_t8 = w2_1 * f2_1_t3;
+    let v3_3 = 0.15005 * v3_t5 - 0.15005 * v3_t4 + 0.4318 * (qd2 * X3_01);
+    let w3_t4 = w2_0 * X3_01;
+    let w3_t5 = w2_1 * X3_00;
+    let w3_2 = w3_t5 - w3_t4;
+    let w3_3 = 0.15005 * w3_t5 - 0.15005 * w3_t4 + 0.4318 * (qdr2 * X3_01);
+    let w3_4 = e2_t1 + (0.0203 * w3_t5 - 0.0203 * w3_t4);
+    let e3_3 = v3_3 - w3_3;
+    let f3_1_t7 = w3_t4 - w3_t5;
+    let n1264 = v3_3 * X4_00;
+    let n1272 = v3_3 * X4_01;
+    let w4_1 = qdr4 + w3_2;
+    let n1289 = w3_3 * X4_00;
+    let n1291 = w3_4 * X4_01;
+    let n1297 = w3_3 * X4_01;
+    let w4_t6 = w3_4 * X4_00;
+    let n1312 = qdr4 * v3_3;
+    store(&a[493], e2_5);
+    store(&a[494], f2_1_t3);
+    store(&a[496], f2_1_t8);
+    store(&a[528], v3_3);
+    store(&a[536], w3_2);
+    store(&a[537], w3_4);
+    store(&a[559], e3_3);
+    store(&a[565], f3_1_t7);
+    store(&a[615], n1264);
+    store(&a[619], n1272);
+    store(&a[622], w4_1);
+    store(&a[630], n1289);
+    store(&a[631], n1291);
+    store(&a[634], n1297);
+    store(&a[636], w4_t6);
+    store(&a[639], n1312);
+}
+/// Task 5 `v_4..5+w_4..5+X_5`: 33 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let v3_0 = load(&a[524]);
+    let v3_4 = load(&a[529]);
+    let w3_0 = load(&a[535]);
+    let X4_01 = load(&a[605]);
+    let X4_00 = load(&a[606]);
+    let v4_1 = load(&a[607]);
+    let v4_t2 = load(&a[609]);
+    let v4_t4 = load(&a[611]);
+    let w4_t2 = load(&a[624]);
+    let w4_t4 = load(&a[626]);
+    let n1286 = load(&a[628]);
+    let v4_t1 = v3_0 * X4_00;
+    let v4_0 = v4_t1 - v4_t2;
+    let v4_t3 = v3_0 * X4_01;
+    let v4_2 = v4_t3 + v4_t4;
+    let n1260 = -0.4318 * v4_t3;
+    let n1266 = v3_4 * X4_01;
+    let w4_t1 = w3_0 * X4_00;
+    let w4_0 = w4_t1 - w4_t2;
+    let w4_t3 = w3_0 * X4_01;
+    let w4_2 = w4_t3 + w4_t4;
+    let n1288 = -0.4318 * w4_t3 - n1286;
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_01 = sincos_q5.0;
+    let X5_00 = sincos_q5.1;
+    let v5_t2 = v4_0 * X5_00;
+    let v5_t3 = v4_1 * X5_01;
+    let v5_t4 = v4_0 * X5_01;
+    let v5_t5 = v4_1 * X5_00;
+    let w5_t2 = w4_0 * X5_00;
+    store(&a[608], v4_t1);
+    store(&a[610], v4_0);
+    store(&a[612], v4_2);
+    store(&a[613], n1260);
+    store(&a[616], n1266);
+    store(&a[623], w4_t1);
+    store(&a[625], w4_0);
+    store(&a[627], w4_2);
+    store(&a[629], n1288);
+    store(&a[714], X5_01);
+    store(&a[715], X5_00);
+    store(&a[717], v5_t2);
+    store(&a[718], v5_t3);
+    store(&a[720], v5_t4);
+    store(&a[721], v5_t5);
+    store(&a[729], w5_t2);
+}
+/// Task 6 `wd_2..5+v_3..6+w_3..5+…`: 69 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[13]);
+    let qd4 = load(&a[15]);
+    let qd_d4 = load(&a[39]);
+    let qdd_d4 = load(&a[51]);
+    let lambda4 = load(&a[63]);
+    let qddr1 = load(&a[456]);
     let qdr2 = load(&a[459]);
     let qdr3 = load(&a[462]);
-    let qdr4 = load(&a[463]);
-    let X2_01 = load(&a[473]);
-    let X2_00 = load(&a[474]);
-    let v2_0 = load(&a[475]);
-    let v2_1 = load(&a[476]);
-    let X3_01 = load(&a[507]);
-    let X3_00 = load(&a[508]);
-    let v3_t1 = load(&a[509]);
-    let v3_t2 = load(&a[510]);
-    let v3_t3 = load(&a[511]);
-    let v3_0 = load(&a[512]);
-    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
-    let s1 = qd1 - qdr1;
-    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
-    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
-    let adot1_2 = -(p1_2 * (qddr1 * s1));
-    let wd2_t1 = qd1 * qdr2;
+    let qdr5 = load(&a[464]);
+    let X2_01 = load(&a[474]);
+    let X2_00 = load(&a[475]);
+    let v2_0 = load(&a[476]);
+    let v2_1 = load(&a[477]);
+    let wd2_t1 = load(&a[480]);
+    let X3_01 = load(&a[519]);
+    let X3_00 = load(&a[520]);
+    let v3_t2 = load(&a[522]);
+    let v3_t3 = load(&a[523]);
+    let v3_4 = load(&a[529]);
+    let n811 = load(&a[530]);
+    let w3_t2 = load(&a[533]);
+    let w3_t3 = load(&a[534]);
+    let n841 = load(&a[538]);
+    let X4_00 = load(&a[606]);
+    let v4_t1 = load(&a[608]);
+    let v4_t2 = load(&a[609]);
+    let n1260 = load(&a[613]);
+    let n1261 = load(&a[614]);
+    let n1264 = load(&a[615]);
+    let n1266 = load(&a[616]);
+    let n1269 = load(&a[618]);
+    let n1272 = load(&a[619]);
+    let w4_1 = load(&a[622]);
+    let w4_t1 = load(&a[623]);
+    let w4_0 = load(&a[625]);
+    let n1288 = load(&a[629]);
+    let n1289 = load(&a[630]);
+    let n1291 = load(&a[631]);
+    let n1294 = load(&a[633]);
+    let n1297 = load(&a[634]);
+    let w4_t6 = load(&a[636]);
+    let X5_01 = load(&a[714]);
+    let X5_00 = load(&a[715]);
+    let v5_t4 = load(&a[720]);
+    let v5_t5 = load(&a[721]);
+    let X6_00 = load(&a[812]);
+    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
     let wd2_0 = X2_00 * wd2_t1 + qddr1 * X2_01;
     let wd2_t2 = X2_01 * wd2_t1;
     let wd2_t3 = qddr1 * X2_00;
     let wd2_1 = wd2_t3 - wd2_t2;
-    let wd2_3 = 9.81 * X2_01;
-    let wd2_4 = 0.4318 * qddr2 + 9.81 * X2_00;
-    let v3_5 = -0.15005 * v3_t2 - 0.15005 * v3_t3 + 0.0203 * v3_t1
-        + 0.4318 * (qd2 * X3_00);
-    let n844 = 0.4318 * (qdr2 * X3_00);
-    let wd3_t1 = qddr2 + qddr3;
+    let wd2_t4 = 0.4318 * wd2_t2;
+    let wd2_t5 = 0.4318 * wd2_t3;
+    let f2_7_t3 = wd2_t5 - wd2_t4;
+    let v3_5 = -0.15005 * v3_t2 - 0.15005 * v3_t3 + n811 + 0.4318 * (qd2 * X3_00);
+    let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + n841 + 0.4318 * (qdr2 * X3_00);
     let wd3_t2 = wd2_0 + qdr3 * v2_1;
     let wd3_t3 = wd2_1 - qdr3 * v2_0;
-    let wd3_t4 = wd2_3 + 0.4318 * (qd2 * qdr3);
-    let wd3_t5 = X3_00 * wd3_t2;
-    let wd3_t6 = X3_01 * wd3_t3;
     let wd3_t7 = X3_01 * wd3_t2;
     let wd3_t8 = X3_00 * wd3_t3;
     let wd3_2 = wd3_t8 - wd3_t7;
-    let n869 = 0.15005 * wd3_t7;
+    let f3_1_t6 = 0.5 * v3_5;
+    let v4_3 = n1260 - n1261 + n1264 + n1266;
+    let v4_t5 = 0.4318 * v4_t1 - n1269 + n1272;
+    let v4_t6 = v3_4 * X4_00;
+    let w4_3 = n1288 + n1289 + n1291;
+    let w4_t5 = 0.4318 * w4_t1 - n1294 + n1297;
+    let wd4_1 = qddr4 + wd3_2;
+    let w5_4 = w4_t6 - w4_t5;
+    let n1735 = 0.1 * v5_t5 - 0.1 * v5_t4 + v4_3 * X5_00;
+    let n1736 = v3_5 * X5_01;
+    let v5_4 = v4_t6 - v4_t5;
+    let w5_t4 = w4_0 * X5_01;
+    let w5_t5 = w4_1 * X5_00;
+    let w5_3 = 0.1 * w5_t5 - 0.1 * w5_t4 + w4_3 * X5_00 + w3_5 * X5_01;
+    let n1779 = qdr5 * (v4_t2 - v4_t1);
+    let n1780 = qdr5 * v3_5;
+    let n1781 = qdr5 * v4_3;
+    let n2212 = v5_4 * X6_00;
+    store(&a[481], wd2_0);
+    store(&a[482], wd2_t2);
+    store(&a[483], wd2_t3);
+    store(&a[484], wd2_1);
+    store(&a[487], wd2_t4);
+    store(&a[488], wd2_t5);
+    store(&a[509], f2_7_t3);
+    store(&a[531], v3_5);
+    store(&a[539], w3_5);
+    store(&a[542], wd3_t2);
+    store(&a[543], wd3_t3);
+    store(&a[545], wd3_t7);
+    store(&a[546], wd3_t8);
+    store(&a[547], wd3_2);
+    store(&a[564], f3_1_t6);
+    store(&a[617], v4_3);
+    store(&a[620], v4_t5);
+    store(&a[621], v4_t6);
+    store(&a[632], w4_3);
+    store(&a[635], w4_t5);
+    store(&a[640], wd4_1);
+    store(&a[658], w5_4);
+    store(&a[723], n1735);
+    store(&a[724], n1736);
+    store(&a[726], v5_4);
+    store(&a[732], w5_t4);
+    store(&a[733], w5_t5);
+    store(&a[735], w5_3);
+    store(&a[737], n1779);
+    store(&a[738], n1780);
+    store(&a[739], n1781);
+    store(&a[821], n2212);
+}
+/// Task 7 `v_5..8+w_5..8+X_7..8+…`: 68 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let q7 = load(&a[6]);
+    let q8 = load(&a[7]);
+    let qd5 = load(&a[16]);
+    let qd6 = load(&a[17]);
+    let qd7 = load(&a[18]);
+    let q_d7 = load(&a[30]);
+    let qd_d7 = load(&a[42]);
+    let lambda7 = load(&a[66]);
+    let kd7 = load(&a[78]);
+    let qdr5 = load(&a[464]);
+    let v4_2 = load(&a[612]);
+    let w4_1 = load(&a[622]);
+    let w4_2 = load(&a[627]);
+    let X5_01 = load(&a[714]);
+    let v5_t2 = load(&a[717]);
+    let v5_t3 = load(&a[718]);
+    let v5_t4 = load(&a[720]);
+    let v5_t5 = load(&a[721]);
+    let w5_t2 = load(&a[729]);
+    let X6_01 = load(&a[811]);
+    let X6_00 = load(&a[812]);
+    let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
+    let s7 = qd7 - qdr7;
+    let v5_t1 = qd5 + v4_2;
+    let v5_0 = v5_t2 + v5_t3;
+    let v5_2 = v5_t5 - v5_t4;
+    let w5_t1 = qdr5 + w4_2;
+    let w5_t3 = w4_1 * X5_01;
+    let w5_0 = w5_t2 + w5_t3;
+    let v6_1 = qd6 + v5_2;
+    let v6_t1 = v5_0 * X6_00;
+    let v6_t2 = v5_t1 * X6_01;
+    let v6_0 = v6_t1 - v6_t2;
+    let v6_t3 = v5_0 * X6_01;
+    let v6_t4 = v5_t1 * X6_00;
+    let v6_2 = v6_t3 + v6_t4;
+    let n2198 = -0.1 * v6_t3;
+    let n2199 = 0.1 * v6_t4;
+    let w6_t3 = w5_0 * X6_01;
+    let w6_t4 = w5_t1 * X6_00;
+    let w6_2 = w6_t3 + w6_t4;
+    let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
+    let X7_01 = sincos_q7.0;
+    let X7_00 = sincos_q7.1;
+    let v7_1 = qd7 + v6_2;
+    let v7_t1 = v6_0 * X7_00;
+    let v7_t2 = v6_1 * X7_01;
+    let v7_0 = v7_t1 + v7_t2;
+    let v7_t3 = v6_0 * X7_01;
+    let v7_t4 = v6_1 * X7_00;
+    let v7_2 = v7_t3 - v7_t4;
+    let w7_1 = qdr7 + w6_2;
+    let n2711 = qdr7 * (v6_t2 - v6_t1);
+    let sincos_q8 = arcgen_controller::spatial::sin_cos(q8);
+    let X8_01 = sincos_q8.0;
+    let X8_00 = sincos_q8.1;
+    let n3148 = v7_1 * X8_01;
+    let v8_t2 = v7_1 * X8_00;
+    let w8_t2 = w7_1 * X8_00;
+    let n6101 = kd7 * s7;
+    store(&a[466], qdr7);
+    store(&a[716], v5_t1);
+    store(&a[719], v5_0);
+    store(&a[722], v5_2);
+    store(&a[728], w5_t1);
+    store(&a[730], w5_t3);
+    store(&a[731], w5_0);
+    store(&a[813], v6_1);
+    store(&a[814], v6_t1);
+    store(&a[815], v6_t2);
+    store(&a[816], v6_0);
+    store(&a[817], v6_2);
+    store(&a[818], n2198);
+    store(&a[819], n2199);
+    store(&a[824], w6_t3);
+    store(&a[825], w6_t4);
+    store(&a[826], w6_2);
+    store(&a[896], X7_01);
+    store(&a[897], X7_00);
+    store(&a[898], v7_1);
+    store(&a[899], v7_t1);
+    store(&a[900], v7_t2);
+    store(&a[901], v7_0);
+    store(&a[902], v7_t3);
+    store(&a[903], v7_t4);
+    store(&a[904], v7_2);
+    store(&a[910], w7_1);
+    store(&a[920], n2711);
+    store(&a[998], X8_01);
+    store(&a[999], X8_00);
+    store(&a[1001], n3148);
+    store(&a[1003], v8_t2);
+    store(&a[1014], w8_t2);
+    store(&a[1646], n6101);
+}
+/// Task 8 `qddr_2..3,5+wd_2..6`: 58 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[13]);
+    let qd3 = load(&a[14]);
+    let qd5 = load(&a[16]);
+    let qd_d2 = load(&a[37]);
+    let qd_d3 = load(&a[38]);
+    let qd_d5 = load(&a[40]);
+    let qdd_d2 = load(&a[49]);
+    let qdd_d3 = load(&a[50]);
+    let qdd_d5 = load(&a[52]);
+    let lambda2 = load(&a[61]);
+    let lambda3 = load(&a[62]);
+    let lambda5 = load(&a[64]);
+    let qdr4 = load(&a[463]);
+    let qdr5 = load(&a[464]);
+    let qdr6 = load(&a[465]);
+    let X2_01 = load(&a[474]);
+    let X2_00 = load(&a[475]);
+    let X3_01 = load(&a[519]);
+    let X3_00 = load(&a[520]);
+    let v3_0 = load(&a[524]);
+    let n854 = load(&a[540]);
+    let wd3_t2 = load(&a[542]);
+    let wd3_t3 = load(&a[543]);
+    let wd3_t7 = load(&a[545]);
+    let wd3_t8 = load(&a[546]);
+    let X4_01 = load(&a[605]);
+    let X4_00 = load(&a[606]);
+    let v4_1 = load(&a[607]);
+    let n1307 = load(&a[638]);
+    let wd4_1 = load(&a[640]);
+    let X5_01 = load(&a[714]);
+    let X5_00 = load(&a[715]);
+    let v5_t1 = load(&a[716]);
+    let v5_0 = load(&a[719]);
+    let n1779 = load(&a[737]);
+    let X6_01 = load(&a[811]);
+    let X6_00 = load(&a[812]);
+    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
+    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
+    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let wd2_3 = 9.81 * X2_01;
+    let wd2_4 = 0.4318 * qddr2 + 9.81 * X2_00;
+    let wd3_t1 = qddr2 + qddr3;
+    let wd3_t4 = wd2_3 + n854;
+    let wd3_t5 = X3_00 * wd3_t2;
+    let wd3_t6 = X3_01 * wd3_t3;
+    let wd3_0 = wd3_t5 + wd3_t6;
+    let n870 = 0.15005 * wd3_t8 - 0.15005 * wd3_t7;
     let n871 = X3_00 * wd3_t4;
     let n873 = wd2_4 * X3_01;
-    let n878 = 0.0203 * wd3_t8 - 0.0203 * wd3_t7;
-    let n886 = X3_01 * wd3_t4;
+    let n888 = -0.15005 * wd3_t5 - 0.15005 * wd3_t6 + 0.0203 * wd3_t1 - X3_01 * wd3_t4;
     let n889 = wd2_4 * X3_00;
-    let n1144 = wd3_t7 - wd3_t8;
+    let wd4_t1 = wd3_0 - n1307;
     let wd4_t2 = wd3_t1 + qdr4 * v3_0;
-    let n6648 = a1_2 * qddr1;
-    store(&a[457], s1);
+    let wd4_t5 = X4_00 * wd4_t1;
+    let wd4_t6 = X4_01 * wd4_t2;
+    let wd4_0 = wd4_t5 - wd4_t6;
+    let wd4_t7 = X4_01 * wd4_t1;
+    let wd4_t8 = X4_00 * wd4_t2;
+    let wd4_2 = wd4_t7 + wd4_t8;
+    let wd5_t1 = qddr5 + wd4_2;
+    let wd5_t2 = wd4_0 + qdr5 * v4_1;
+    let wd5_t3 = wd4_1 + n1779;
+    let wd5_t6 = X5_00 * wd5_t2;
+    let wd5_t7 = X5_01 * wd5_t3;
+    let wd5_0 = wd5_t6 + wd5_t7;
+    let wd5_t8 = X5_01 * wd5_t2;
+    let n1798 = 0.1 * wd5_t8;
+    let wd6_t1 = wd5_0 - qdr6 * v5_t1;
+    let wd6_t2 = wd5_t1 + qdr6 * v5_0;
+    let wd6_t7 = X6_01 * wd6_t1;
+    let wd6_t8 = X6_00 * wd6_t2;
+    let n2267 = -0.1 * wd6_t7 - 0.1 * wd6_t8;
     store(&a[460], qddr2);
-    store(&a[479], wd2_0);
-    store(&a[480], wd2_t2);
-    store(&a[481], wd2_t3);
-    store(&a[482], wd2_1);
-    store(&a[483], wd2_3);
-    store(&a[484], wd2_4);
-    store(&a[518], v3_5);
-    store(&a[527], n844);
-    store(&a[529], wd3_t1);
-    store(&a[530], wd3_t5);
-    store(&a[531], wd3_t6);
-    store(&a[533], wd3_t8);
-    store(&a[534], wd3_2);
-    store(&a[535], n869);
-    store(&a[536], n871);
-    store(&a[537], n873);
-    store(&a[539], n878);
-    store(&a[541], n886);
-    store(&a[542], n889);
-    store(&a[586], n1144);
-    store(&a[625], wd4_t2);
-    store(&a[1642], n6648);
-    store(&a[337], adot1_2);
+    store(&a[485], wd2_3);
+    store(&a[486], wd2_4);
+    store(&a[541], wd3_t1);
+    store(&a[544], wd3_0);
+    store(&a[548], n870);
+    store(&a[549], n871);
+    store(&a[550], n873);
+    store(&a[553], n888);
+    store(&a[554], n889);
+    store(&a[641], wd4_t5);
+    store(&a[642], wd4_t6);
+    store(&a[643], wd4_0);
+    store(&a[644], wd4_t7);
+    store(&a[645], wd4_t8);
+    store(&a[646], wd4_2);
+    store(&a[740], wd5_t1);
+    store(&a[741], wd5_t3);
+    store(&a[742], wd5_t6);
+    store(&a[743], wd5_t7);
+    store(&a[744], wd5_0);
+    store(&a[745], wd5_t8);
+    store(&a[748], n1798);
+    store(&a[832], wd6_t1);
+    store(&a[833], wd6_t2);
+    store(&a[839], wd6_t7);
+    store(&a[840], wd6_t8);
+    store(&a[842], n2267);
 }
-/// Task 2 `X_4.1`: 8 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
-    let X4_01 = sincos_q4.0;
-    store(&a[598], X4_01);
-}
-/// Task 3 `X_4.2`: 8 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
-    let X4_00 = sincos_q4.1;
-    store(&a[599], X4_00);
-}
-/// Task 4 `w_2..4+v_3..6+X_5..6`: 59 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let q6 = load(&a[5]);
-    let qd4 = load(&a[15]);
-    let qd5 = load(&a[16]);
-    let qdr1 = load(&a[456]);
-    let qdr2 = load(&a[459]);
-    let qdr3 = load(&a[462]);
-    let qdr4 = load(&a[463]);
-    let X2_01 = load(&a[473]);
-    let w2_1 = load(&a[478]);
-    let X3_01 = load(&a[507]);
-    let X3_00 = load(&a[508]);
-    let v3_t1 = load(&a[509]);
-    let v3_0 = load(&a[512]);
-    let v3_t4 = load(&a[513]);
-    let v3_t5 = load(&a[514]);
-    let X4_01 = load(&a[598]);
-    let X4_00 = load(&a[599]);
-    let w2_0 = qdr1 * X2_01;
-    let v3_2 = v3_t5 - v3_t4;
-    let w3_t1 = qdr2 + qdr3;
-    let w3_t2 = w2_0 * X3_00;
-    let w3_t3 = w2_1 * X3_01;
-    let w3_0 = w3_t2 + w3_t3;
-    let w3_t4 = w2_0 * X3_01;
-    let w3_t5 = w2_1 * X3_00;
-    let w3_2 = w3_t5 - w3_t4;
-    let v4_1 = qd4 + v3_2;
-    let v4_t1 = v3_0 * X4_00;
-    let v4_t2 = v3_t1 * X4_01;
-    let v4_0 = v4_t1 - v4_t2;
-    let v4_t3 = v3_0 * X4_01;
-    let v4_t4 = v3_t1 * X4_00;
-    let v4_2 = v4_t3 + v4_t4;
-    let w4_1 = qdr4 + w3_2;
-    let w4_t1 = w3_0 * X4_00;
-    let w4_t2 = w3_t1 * X4_01;
-    let w4_0 = w4_t1 - w4_t2;
-    let w4_t3 = w3_0 * X4_01;
-    let w4_t4 = w3_t1 * X4_00;
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let X5_01 = sincos_q5.0;
-    let X5_00 = sincos_q5.1;
-    let v5_t1 = qd5 + v4_2;
-    let v5_t2 = v4_0 * X5_00;
-    let v5_t3 = v4_1 * X5_01;
-    let v5_0 = v5_t2 + v5_t3;
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let X6_01 = sincos_q6.0;
-    let X6_00 = sincos_q6.1;
-    let v6_t2 = v5_t1 * X6_01;
-    store(&a[477], w2_0);
-    store(&a[515], v3_2);
-    store(&a[519], w3_t1);
-    store(&a[520], w3_t2);
-    store(&a[521], w3_t3);
-    store(&a[522], w3_0);
-    store(&a[523], w3_t4);
-    store(&a[524], w3_t5);
-    store(&a[525], w3_2);
-    store(&a[600], v4_1);
-    store(&a[601], v4_t1);
-    store(&a[602], v4_t2);
-    store(&a[603], v4_0);
-    store(&a[604], v4_t3);
-    store(&a[605], v4_t4);
-    store(&a[606], v4_2);
-    store(&a[611], w4_1);
-    store(&a[612], w4_t1);
-    store(&a[613], w4_t2);
-    store(&a[614], w4_0);
-    store(&a[615], w4_t3);
-    store(&a[616], w4_t4);
-    store(&a[679], X5_01);
-    store(&a[680], X5_00);
-    store(&a[681], v5_t1);
-    store(&a[682], v5_t2);
-    store(&a[683], v5_t3);
-    store(&a[684], v5_0);
-    store(&a[759], X6_01);
-    store(&a[760], X6_00);
-    store(&a[763], v6_t2);
-}
-/// Task 5 `f_2^1..9+adot_2^1..5+F_2+…`: 120 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 9 `f_2^1..9+adot_2^2..9+F_2+…`: 132 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[13]);
     let qd_d2 = load(&a[37]);
-    let p2_1 = load(&a[94]);
-    let p2_2 = load(&a[95]);
-    let p2_3 = load(&a[96]);
+    let kd2 = load(&a[73]);
     let p2_4 = load(&a[97]);
-    let p2_5 = load(&a[98]);
+    let p2_6 = load(&a[99]);
     let a2_1 = load(&a[214]);
     let a2_2 = load(&a[215]);
     let a2_3 = load(&a[216]);
     let a2_4 = load(&a[217]);
     let a2_5 = load(&a[218]);
+    let a2_6 = load(&a[219]);
+    let a2_7 = load(&a[220]);
+    let a2_8 = load(&a[221]);
+    let a2_9 = load(&a[222]);
+    let a2_10 = load(&a[223]);
     let qdr2_t1 = load(&a[458]);
     let qdr2 = load(&a[459]);
     let qddr2 = load(&a[460]);
-    let v2_0 = load(&a[475]);
-    let v2_1 = load(&a[476]);
-    let w2_0 = load(&a[477]);
-    let w2_1 = load(&a[478]);
-    let wd2_0 = load(&a[479]);
-    let wd2_1 = load(&a[482]);
+    let v2_0 = load(&a[476]);
+    let v2_1 = load(&a[477]);
+    let w2_0 = load(&a[478]);
+    let w2_1 = load(&a[479]);
+    let wd2_0 = load(&a[481]);
+    let wd2_t2 = load(&a[482]);
+    let wd2_t3 = load(&a[483]);
+    let wd2_1 = load(&a[484]);
+    let wd2_3 = load(&a[485]);
+    let wd2_4 = load(&a[486]);
+    let wd2_t4 = load(&a[487]);
+    let wd2_t5 = load(&a[488]);
+    let e2_5 = load(&a[493]);
+    let f2_1_t3 = load(&a[494]);
+    let f2_1_t8 = load(&a[496]);
+    let f2_7_t3 = load(&a[509]);
     let s2 = qd2 - qdr2;
+    let v2_4 = 0.4318 * qd2;
     let v2_5 = -0.4318 * v2_1;
+    let w2_4 = 0.4318 * qdr2;
+    let wd2_5 = wd2_t4 - wd2_t5;
     let e2_0 = v2_0 - w2_0;
     let e2_1 = v2_1 - w2_1;
+    let e2_4 = v2_4 - w2_4;
     let f2_1_t1 = 0.5 * v2_0;
     let f2_1_t2 = 0.5 * v2_1;
-    let f2_1_t3 = 0.5 * qd2;
+    let f2_1_t4 = 0.5 * v2_4;
     let f2_1_t5 = 0.5 * v2_5;
     let f2_1_t6 = qdr2_t1 - qd_d2;
     let f2_1_t7 = f2_1_t2 * f2_1_t6;
-    let f2_1_t8 = w2_1 * f2_1_t3;
     let f2_1_t9 = qdr2 * f2_1_t1;
     let f2_1_t10 = w2_0 * f2_1_t3;
     let f2_1_t11 = w2_1 * f2_1_t1;
     let f2_1_t12 = w2_0 * f2_1_t2;
     let f2_1_t13 = w2_1 * f2_1_t2;
     let f2_1_t14 = qdr2 * f2_1_t3;
-    let n517 = w2_1 * f2_1_t5;
+    let f2_1_t15 = f2_1_t4 * f2_1_t6;
     let f2_1_1 = f2_1_t9 + f2_1_t10;
     let f2_2_2 = f2_1_t11 + f2_1_t12;
-    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let adot2_1_t1 = e2_1 * f2_1_1;
-    let adot2_1_t2 = s2 * f2_2_2;
-    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + adot2_1_t1 - adot2_1_t2));
-    let f2_2_0 = f2_1_t7 - f2_1_t8;
     let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
-    let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_0 * f2_2_0 + e2_1 * f2_2_1)));
+    let n546 = e2_1 * f2_2_1;
     let f2_3_t1 = qdr2 * f2_1_t2;
-    let f2_3_0 = f2_1_t8 + f2_3_t1;
     let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
-    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 - adot2_1_t1 + s2 * f2_3_2));
+    let n559 = s2 * f2_3_2;
     let f2_4_t1 = 2.0 * f2_1_t13;
     let f2_4_t2 = 2.0 * (w2_0 * f2_1_t1);
     let f2_4_2 = f2_4_t2 - f2_4_t1;
@@ -321,494 +663,312 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + s2 * f2_4_2));
     let f2_5_1 = 2.0 * f2_1_t14 - f2_4_t2;
     let f2_5_0 = qddr2 + 2.0 * f2_1_t12;
-    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + s2 * f2_5_2));
-    let n609 = f2_4_t1 - f2_1_t14;
+    let n599 = e2_1 * f2_5_1;
+    let f2_6_t1 = f2_1_t3 * f2_1_t6;
+    let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
     let f2_6_1 = qddr2 - 2.0 * f2_1_t11;
     let f2_6_2 = wd2_1 + 2.0 * f2_1_t9;
+    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
     let f2_8_1 = qdr2 * f2_1_t5 + f2_1_t5 * f2_1_t6;
-    let n686 = f2_1_t14 + f2_4_t2;
+    let f2_7_t1 = 2.0 * (w2_0 * f2_1_t4);
+    let f2_7_t2 = 2.0 * (w2_0 * f2_1_t5);
+    let f2_7_1 = f2_7_t3 - f2_7_t1;
+    let f2_7_2 = wd2_4 - f2_7_t2;
+    let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
+    let n663 = e2_1 * f2_7_1;
+    let n669 = e2_5 * f2_7_5;
+    let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
+    let f2_8_t1 = 2.0 * (w2_1 * f2_1_t5);
+    let f2_8_0 = wd2_5 + f2_7_t1;
+    let f2_8_2 = -2.0 * f2_1_t15 - f2_8_t1 - wd2_3;
+    let f2_8_5 = wd2_0 + f2_4_t4;
+    let n707 = e2_4 * f2_8_4;
+    let n709 = e2_5 * f2_8_5;
     let f2_9_5 = -2.0 * f2_1_t13 - f2_4_t2;
-    let n731 = f2_3_t1 - f2_1_t7;
-    let n6594 = a2_3 * f2_3_0 + (a2_1 * f2_1_0 + a2_2 * f2_2_0)
-        + (a2_4 * f2_4_0 + a2_5 * f2_5_0);
-    let n6595 = a2_1 * f2_1_1 + a2_2 * f2_2_1 - a2_3 * f2_1_1
-        + (a2_4 * f2_4_1 + a2_5 * f2_5_1);
-    let n6596 = a2_3 * f2_3_2 + (a2_2 * f2_2_2 - a2_1 * f2_2_2)
-        + (a2_4 * f2_4_2 + a2_5 * f2_5_2);
+    let f2_9_0 = f2_7_t2 - wd2_4;
+    let f2_9_1 = wd2_3 + (f2_1_t15 + f2_8_t1 - qdr2 * f2_1_t4);
+    let n740 = e2_0 * f2_9_0 + e2_1 * f2_9_1;
+    let n743 = e2_5 * f2_9_5;
+    let n6557 = a2_3 * f2_3_2;
+    let n6593 = a2_8 * f2_8_4;
+    let n6601 = a2_9 * f2_9_0;
+    let n6607 = a2_1 * f2_1_1 + a2_2 * f2_2_1 - a2_3 * f2_1_1 + a2_4 * f2_4_1
+        + a2_5 * f2_5_1 + a2_6 * f2_6_1 + a2_7 * f2_7_1 + a2_8 * f2_8_1 + a2_9 * f2_9_1;
+    let n6616 = a2_7 * f2_7_5 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_8_0;
+    let n6646 = kd2 * s2;
     store(&a[461], s2);
-    store(&a[486], e2_0);
-    store(&a[487], e2_1);
-    store(&a[490], f2_1_t3);
-    store(&a[491], f2_1_t5);
-    store(&a[492], f2_1_t6);
-    store(&a[493], n517);
-    store(&a[494], f2_4_t3);
-    store(&a[495], f2_4_t4);
-    store(&a[496], f2_5_0);
-    store(&a[497], n609);
-    store(&a[498], f2_6_1);
-    store(&a[499], f2_6_2);
-    store(&a[500], f2_8_1);
-    store(&a[503], n686);
-    store(&a[504], f2_9_5);
-    store(&a[505], n731);
-    store(&a[1633], n6594);
-    store(&a[1634], n6595);
-    store(&a[1635], n6596);
-    store(&a[346], adot2_1);
-    store(&a[347], adot2_2);
-    store(&a[348], adot2_3);
+    store(&a[489], e2_0);
+    store(&a[490], e2_1);
+    store(&a[491], e2_4);
+    store(&a[495], f2_1_t7);
+    store(&a[497], f2_1_1);
+    store(&a[498], f2_2_2);
+    store(&a[499], n546);
+    store(&a[500], f2_3_t1);
+    store(&a[501], n559);
+    store(&a[502], f2_4_2);
+    store(&a[503], f2_4_0);
+    store(&a[504], f2_5_0);
+    store(&a[505], n599);
+    store(&a[506], f2_6_0);
+    store(&a[507], f2_6_2);
+    store(&a[508], f2_8_1);
+    store(&a[510], f2_7_2);
+    store(&a[511], n663);
+    store(&a[512], n669);
+    store(&a[513], f2_8_0);
+    store(&a[514], f2_8_2);
+    store(&a[515], n707);
+    store(&a[516], n709);
+    store(&a[517], n740);
+    store(&a[518], n743);
+    store(&a[1714], n6557);
+    store(&a[1715], n6593);
+    store(&a[1717], n6601);
+    store(&a[1719], n6607);
+    store(&a[1721], n6616);
+    store(&a[1724], n6646);
     store(&a[349], adot2_4);
-    store(&a[350], adot2_5);
+    store(&a[351], adot2_6);
 }
-/// Task 6 `v_5..10+w_5..7+X_7,10+…`: 56 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let q7 = load(&a[6]);
-    let q10 = load(&a[9]);
-    let qd6 = load(&a[17]);
+/// Task 10 `w_5..8+f_5^1,6^1,7^1,8^1+…`: 38 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let q8 = load(&a[7]);
     let qd8 = load(&a[19]);
-    let qd9 = load(&a[20]);
-    let q_d6 = load(&a[29]);
-    let qd_d6 = load(&a[41]);
-    let lambda6 = load(&a[65]);
-    let kd6 = load(&a[77]);
-    let v4_1 = load(&a[600]);
-    let v4_0 = load(&a[603]);
-    let w4_1 = load(&a[611]);
-    let w4_0 = load(&a[614]);
-    let X5_01 = load(&a[679]);
-    let X5_00 = load(&a[680]);
-    let v5_0 = load(&a[684]);
-    let X6_00 = load(&a[760]);
-    let v6_t2 = load(&a[763]);
-    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let s6 = qd6 - qdr6;
-    let v5_t4 = v4_0 * X5_01;
-    let v5_t5 = v4_1 * X5_00;
-    let v5_2 = v5_t5 - v5_t4;
-    let n1731 = 0.1 * v5_t5;
-    let w5_t4 = w4_0 * X5_01;
-    let w5_t5 = w4_1 * X5_00;
+    let q_d8 = load(&a[31]);
+    let qd_d8 = load(&a[43]);
+    let lambda8 = load(&a[67]);
+    let kd8 = load(&a[79]);
+    let qdr6 = load(&a[465]);
+    let v5_4 = load(&a[726]);
+    let w5_t1 = load(&a[728]);
+    let w5_0 = load(&a[731]);
+    let w5_t4 = load(&a[732]);
+    let w5_t5 = load(&a[733]);
+    let w5_3 = load(&a[735]);
+    let X6_01 = load(&a[811]);
+    let X6_00 = load(&a[812]);
+    let v6_0 = load(&a[816]);
+    let X7_01 = load(&a[896]);
+    let X7_00 = load(&a[897]);
+    let v7_0 = load(&a[901]);
+    let X8_01 = load(&a[998]);
+    let X8_00 = load(&a[999]);
+    let w8_t2 = load(&a[1014]);
+    let qdr8 = qd_d8 - lambda8 * (q8 - q_d8);
+    let s8 = qd8 - qdr8;
     let w5_2 = w5_t5 - w5_t4;
-    let e5_2 = v5_2 - w5_2;
     let f5_1_t7 = w5_t4 - w5_t5;
-    let v6_1 = qd6 + v5_2;
-    let v6_t1 = v5_0 * X6_00;
-    let v6_0 = v6_t1 - v6_t2;
     let w6_1 = qdr6 + w5_2;
-    let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
-    let X7_01 = sincos_q7.0;
-    let X7_00 = sincos_q7.1;
-    let v7_t1 = v6_0 * X7_00;
-    let v7_t2 = v6_1 * X7_01;
-    let v7_0 = v7_t1 + v7_t2;
-    let v7_t3 = v6_0 * X7_01;
-    let v7_t4 = v6_1 * X7_00;
-    let v7_2 = v7_t3 - v7_t4;
-    let w7_t2 = w6_1 * X7_01;
-    let w7_t4 = w6_1 * X7_00;
-    let n2706 = v6_t2 - v6_t1;
-    let v8_2 = qd8 + v7_2;
-    let v9_t1 = qd9 + v8_2;
-    let n3626 = 0.0203 * v9_t1;
-    let sincos_q10 = arcgen_controller::spatial::sin_cos(q10);
-    let X10_01 = sincos_q10.0;
-    let v10_t2 = v9_t1 * X10_01;
-    let n4110 = 0.4318 * v10_t2;
-    let n6208 = kd6 * s6;
-    store(&a[465], qdr6);
-    store(&a[685], v5_t4);
-    store(&a[686], v5_2);
-    store(&a[687], n1731);
-    store(&a[694], w5_t4);
-    store(&a[695], w5_t5);
-    store(&a[696], w5_2);
-    store(&a[718], e5_2);
-    store(&a[725], f5_1_t7);
-    store(&a[761], v6_1);
-    store(&a[762], v6_t1);
-    store(&a[764], v6_0);
-    store(&a[773], w6_1);
-    store(&a[864], X7_01);
-    store(&a[865], X7_00);
-    store(&a[867], v7_t1);
-    store(&a[868], v7_t2);
-    store(&a[869], v7_0);
-    store(&a[870], v7_t3);
-    store(&a[871], v7_t4);
-    store(&a[872], v7_2);
-    store(&a[880], w7_t2);
-    store(&a[882], w7_t4);
-    store(&a[890], n2706);
-    store(&a[967], v8_2);
-    store(&a[1031], v9_t1);
-    store(&a[1040], n3626);
-    store(&a[1117], X10_01);
-    store(&a[1121], v10_t2);
-    store(&a[1130], n4110);
-    store(&a[1571], n6208);
-}
-/// Task 7 `w_3..4,6+wd_3..4+…`: 56 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = load(&a[18]);
-    let qdr2 = load(&a[459]);
-    let qdr4 = load(&a[463]);
-    let w2_1 = load(&a[478]);
-    let X3_01 = load(&a[507]);
-    let v3_t1 = load(&a[509]);
-    let v3_0 = load(&a[512]);
-    let v3_4 = load(&a[517]);
-    let w3_0 = load(&a[522]);
-    let w3_t4 = load(&a[523]);
-    let w3_t5 = load(&a[524]);
-    let wd3_t1 = load(&a[529]);
-    let wd3_t5 = load(&a[530]);
-    let wd3_t6 = load(&a[531]);
-    let wd3_t8 = load(&a[533]);
-    let n869 = load(&a[535]);
-    let n871 = load(&a[536]);
-    let n873 = load(&a[537]);
-    let n886 = load(&a[541]);
-    let n889 = load(&a[542]);
-    let X4_01 = load(&a[598]);
-    let X4_00 = load(&a[599]);
-    let w4_t1 = load(&a[612]);
-    let w4_t2 = load(&a[613]);
-    let w4_t3 = load(&a[615]);
-    let w4_t4 = load(&a[616]);
-    let wd4_t2 = load(&a[625]);
-    let v5_t1 = load(&a[681]);
-    let v5_0 = load(&a[684]);
-    let X6_01 = load(&a[759]);
-    let X6_00 = load(&a[760]);
-    let e2_t1 = 0.4318 * w2_1;
-    let w3_3 = 0.15005 * w3_t5 - 0.15005 * w3_t4 + 0.4318 * (qdr2 * X3_01);
-    let w3_4 = e2_t1 + (0.0203 * w3_t5 - 0.0203 * w3_t4);
-    let wd3_0 = wd3_t5 + wd3_t6;
-    let wd3_3 = 0.15005 * wd3_t8 - n869 + n871 + n873;
-    let wd3_5 = -0.15005 * wd3_t5 - 0.15005 * wd3_t6 + 0.0203 * wd3_t1 - n886 + n889;
-    let e3_0 = v3_0 - w3_0;
-    let e3_4 = v3_4 - w3_4;
-    let f3_1_t1 = 0.5 * v3_0;
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t5 = 2.0 * f3_4_t2;
-    let n1012 = -2.0 * f3_4_t2;
-    let n1290 = -0.4318 * w4_t3 - 0.4318 * w4_t4 + w3_3 * X4_00;
-    let n1291 = w3_4 * X4_01;
-    let w4_t5 = 0.4318 * w4_t1 - 0.4318 * w4_t2 + w3_3 * X4_01;
-    let w4_t6 = w3_4 * X4_00;
-    let w4_5 = w4_t5 - w4_t6;
-    let wd4_t1 = wd3_0 - qdr4 * v3_t1;
-    let wd4_t3 = wd3_3 + qdr4 * v3_4;
-    let wd4_t6 = X4_01 * wd4_t2;
-    let n1331 = X4_00 * wd4_t3;
-    let n1339 = X4_01 * wd4_t3;
-    let w5_4 = w4_t6 - w4_t5;
-    let v6_t3 = v5_0 * X6_01;
-    let v6_t4 = v5_t1 * X6_00;
-    let v6_2 = v6_t3 + v6_t4;
-    let n2198 = -0.1 * v6_t3;
-    let w6_t6 = w5_4 * X6_00;
-    let v7_1 = qd7 + v6_2;
-    store(&a[488], e2_t1);
-    store(&a[526], w3_3);
-    store(&a[532], wd3_0);
-    store(&a[538], wd3_3);
-    store(&a[543], wd3_5);
-    store(&a[544], e3_0);
-    store(&a[548], e3_4);
-    store(&a[550], f3_1_t1);
-    store(&a[566], f3_4_t5);
-    store(&a[571], n1012);
-    store(&a[618], n1290);
-    store(&a[619], n1291);
-    store(&a[621], w4_5);
-    store(&a[624], wd4_t1);
-    store(&a[626], wd4_t6);
-    store(&a[629], n1331);
-    store(&a[631], n1339);
-    store(&a[639], w5_4);
-    store(&a[765], v6_t4);
-    store(&a[766], v6_2);
-    store(&a[767], n2198);
-    store(&a[781], w6_t6);
-    store(&a[866], v7_1);
-}
-/// Task 8 `v_3..4+wd_4`: 9 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[13]);
-    let qdr4 = load(&a[463]);
-    let X3_01 = load(&a[507]);
-    let v3_t4 = load(&a[513]);
-    let v3_t5 = load(&a[514]);
-    let X4_01 = load(&a[598]);
-    let X4_00 = load(&a[599]);
-    let v3_3 = 0.15005 * v3_t5 - 0.15005 * v3_t4 + 0.4318 * (qd2 * X3_01);
-    let n1264 = v3_3 * X4_00;
-    let n1272 = v3_3 * X4_01;
-    let n1312 = qdr4 * v3_3;
-    store(&a[516], v3_3);
-    store(&a[607], n1264);
-    store(&a[609], n1272);
-    store(&a[622], n1312);
-}
-/// Task 9 `w_3..6+v_4..6+wd_4..5+…`: 56 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let qd4 = load(&a[15]);
-    let qd5 = load(&a[16]);
-    let q_d5 = load(&a[28]);
-    let qd_d4 = load(&a[39]);
-    let qd_d5 = load(&a[40]);
-    let qdd_d4 = load(&a[51]);
-    let lambda4 = load(&a[63]);
-    let lambda5 = load(&a[64]);
-    let kd5 = load(&a[76]);
-    let v3_4 = load(&a[517]);
-    let v3_5 = load(&a[518]);
-    let w3_t1 = load(&a[519]);
-    let w3_t2 = load(&a[520]);
-    let w3_t3 = load(&a[521]);
-    let n844 = load(&a[527]);
-    let wd3_2 = load(&a[534]);
-    let X4_01 = load(&a[598]);
-    let X4_00 = load(&a[599]);
-    let v4_t1 = load(&a[601]);
-    let v4_t2 = load(&a[602]);
-    let v4_t3 = load(&a[604]);
-    let v4_t4 = load(&a[605]);
-    let n1264 = load(&a[607]);
-    let n1272 = load(&a[609]);
-    let w4_1 = load(&a[611]);
-    let w4_0 = load(&a[614]);
-    let w4_t3 = load(&a[615]);
-    let w4_t4 = load(&a[616]);
-    let X5_01 = load(&a[679]);
-    let X5_00 = load(&a[680]);
-    let X6_01 = load(&a[759]);
-    let X6_00 = load(&a[760]);
-    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
-    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let s5 = qd5 - qdr5;
-    let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + 0.0203 * w3_t1 + n844;
-    let v4_3 = -0.4318 * v4_t3 - 0.4318 * v4_t4 + n1264 + v3_4 * X4_01;
-    let v4_t5 = 0.4318 * v4_t1 - 0.4318 * v4_t2 + n1272;
-    let v4_t6 = v3_4 * X4_00;
-    let v4_5 = v4_t5 - v4_t6;
-    let w4_2 = w4_t3 + w4_t4;
-    let wd4_1 = qddr4 + wd3_2;
-    let n1734 = v4_3 * X5_00;
-    let v5_4 = v4_t6 - v4_t5;
-    let w5_t1 = qdr5 + w4_2;
-    let w5_t2 = w4_0 * X5_00;
-    let w5_t3 = w4_1 * X5_01;
-    let w5_0 = w5_t2 + w5_t3;
-    let n1763 = w3_5 * X5_01;
-    let n1768 = -0.1 * w5_t2 - 0.1 * w5_t3;
-    let n1772 = w3_5 * X5_00;
-    let n1780 = qdr5 * v3_5;
-    let wd5_t3 = wd4_1 + qdr5 * (v4_t2 - v4_t1);
-    let wd5_t9 = X5_00 * wd5_t3;
-    let n1797 = 0.1 * wd5_t9;
-    let n2204 = v5_4 * X6_01;
-    let n2212 = v5_4 * X6_00;
     let w6_t1 = w5_0 * X6_00;
     let w6_t2 = w5_t1 * X6_01;
     let w6_0 = w6_t1 - w6_t2;
-    let w6_t3 = w5_0 * X6_01;
-    let w6_t4 = w5_t1 * X6_00;
-    let w6_2 = w6_t3 + w6_t4;
-    let n2226 = -0.1 * w6_t3 - 0.1 * w6_t4;
-    let n6318 = kd5 * s5;
-    store(&a[464], qdr5);
-    store(&a[528], w3_5);
-    store(&a[608], v4_3);
-    store(&a[610], v4_5);
-    store(&a[617], w4_2);
-    store(&a[623], wd4_1);
-    store(&a[688], n1734);
-    store(&a[690], v5_4);
-    store(&a[692], w5_t1);
-    store(&a[693], w5_0);
-    store(&a[697], n1763);
-    store(&a[699], n1768);
-    store(&a[700], n1772);
-    store(&a[702], n1780);
-    store(&a[704], wd5_t3);
-    store(&a[709], wd5_t9);
-    store(&a[711], n1797);
-    store(&a[769], n2204);
-    store(&a[771], n2212);
-    store(&a[774], w6_t1);
-    store(&a[775], w6_t2);
-    store(&a[776], w6_0);
-    store(&a[777], w6_2);
-    store(&a[778], n2226);
-    store(&a[1591], n6318);
-}
-/// Task 10 `X_8..9+v_8..9+…`: 47 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
-    let q7 = load(&a[6]);
-    let q8 = load(&a[7]);
-    let q9 = load(&a[8]);
-    let q_d7 = load(&a[30]);
-    let qd_d7 = load(&a[42]);
-    let lambda7 = load(&a[66]);
-    let w6_0 = load(&a[776]);
-    let X7_00 = load(&a[865]);
-    let v7_1 = load(&a[866]);
-    let v7_0 = load(&a[869]);
-    let w7_t2 = load(&a[880]);
-    let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
+    let w6_t5 = 0.1 * w6_t1 - 0.1 * w6_t2 + w5_3 * X6_01;
+    let n2248 = qdr6 * v5_4;
+    let e6_0 = v6_0 - w6_0;
+    let f6_1_t6 = w6_t2 - w6_t1;
     let w7_t1 = w6_0 * X7_00;
+    let w7_t2 = w6_1 * X7_01;
     let w7_0 = w7_t1 + w7_t2;
-    let sincos_q8 = arcgen_controller::spatial::sin_cos(q8);
-    let X8_01 = sincos_q8.0;
-    let X8_00 = sincos_q8.1;
-    let v8_0 = v7_0 * X8_00 + v7_1 * X8_01;
+    let w7_t3 = w6_0 * X7_01;
+    let w7_t4 = w6_1 * X7_00;
+    let w7_2 = w7_t3 - w7_t4;
+    let n2692 = 0.2 * w7_t4 - 0.2 * w7_t3;
+    let n2699 = 0.2 * w7_t1 + 0.2 * w7_t2;
+    let e7_0 = v7_0 - w7_0;
+    let f7_1_t6 = w7_t4 - w7_t3;
+    let w8_2 = qdr8 + w7_2;
+    let n3169 = w7_0 * X8_00;
+    let w8_t1 = w7_0 * X8_01;
+    let n3179 = 0.4318 * w8_2;
+    let f8_1_t7 = w8_t1 - w8_t2;
+    let n5992 = kd8 * s8;
+    store(&a[467], qdr8);
+    store(&a[734], w5_2);
+    store(&a[760], f5_1_t7);
+    store(&a[822], w6_1);
+    store(&a[823], w6_0);
+    store(&a[828], w6_t5);
+    store(&a[830], n2248);
+    store(&a[845], e6_0);
+    store(&a[853], f6_1_t6);
+    store(&a[911], w7_0);
+    store(&a[912], w7_2);
+    store(&a[913], n2692);
+    store(&a[916], n2699);
+    store(&a[936], e7_0);
+    store(&a[945], f7_1_t6);
+    store(&a[1010], w8_2);
+    store(&a[1011], n3169);
+    store(&a[1013], w8_t1);
+    store(&a[1018], n3179);
+    store(&a[1044], f8_1_t7);
+    store(&a[1623], n5992);
+}
+/// Task 11 `v_8..9+X_9+…`: 38 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let q9 = load(&a[8]);
+    let qd9 = load(&a[20]);
+    let q_d9 = load(&a[32]);
+    let qd_d9 = load(&a[44]);
+    let lambda9 = load(&a[68]);
+    let kd9 = load(&a[80]);
+    let v7_0 = load(&a[901]);
+    let X8_01 = load(&a[998]);
+    let X8_00 = load(&a[999]);
+    let n3148 = load(&a[1001]);
+    let v8_t2 = load(&a[1003]);
+    let qdr9 = qd_d9 - lambda9 * (q9 - q_d9);
+    let s9 = qd9 - qdr9;
+    let v8_0 = v7_0 * X8_00 + n3148;
     let v8_t1 = v7_0 * X8_01;
-    let v8_t2 = v7_1 * X8_00;
     let v8_1 = v8_t2 - v8_t1;
+    let n3163 = 0.4318 * v8_t1;
+    let n3165 = 0.4318 * v8_t2;
+    let f8_1_t2 = 0.5 * v8_1;
     let sincos_q9 = arcgen_controller::spatial::sin_cos(q9);
     let X9_01 = sincos_q9.0;
     let X9_00 = sincos_q9.1;
     let v9_t2 = v8_0 * X9_00;
     let v9_t3 = v8_1 * X9_01;
+    let v9_0 = v9_t2 + v9_t3;
     let v9_t4 = v8_0 * X9_01;
     let v9_t5 = v8_1 * X9_00;
-    store(&a[466], qdr7);
-    store(&a[879], w7_t1);
-    store(&a[881], w7_0);
-    store(&a[965], X8_01);
-    store(&a[966], X8_00);
-    store(&a[968], v8_0);
-    store(&a[969], v8_t1);
-    store(&a[970], v8_t2);
-    store(&a[971], v8_1);
-    store(&a[1029], X9_01);
-    store(&a[1030], X9_00);
-    store(&a[1032], v9_t2);
-    store(&a[1033], v9_t3);
-    store(&a[1035], v9_t4);
-    store(&a[1036], v9_t5);
-}
-/// Task 11 `qdr_8..9+w_7..10+X_10+…`: 40 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    let q8 = load(&a[7]);
-    let q9 = load(&a[8]);
-    let q10 = load(&a[9]);
-    let qd8 = load(&a[19]);
-    let q_d8 = load(&a[31]);
-    let q_d9 = load(&a[32]);
-    let qd_d8 = load(&a[43]);
-    let qd_d9 = load(&a[44]);
-    let lambda8 = load(&a[67]);
-    let lambda9 = load(&a[68]);
-    let kd8 = load(&a[79]);
-    let qdr7 = load(&a[466]);
-    let w6_0 = load(&a[776]);
-    let w6_2 = load(&a[777]);
-    let X7_01 = load(&a[864]);
-    let v7_0 = load(&a[869]);
-    let w7_0 = load(&a[881]);
-    let w7_t4 = load(&a[882]);
-    let X8_01 = load(&a[965]);
-    let X8_00 = load(&a[966]);
-    let X9_01 = load(&a[1029]);
-    let X9_00 = load(&a[1030]);
-    let qdr8 = qd_d8 - lambda8 * (q8 - q_d8);
-    let s8 = qd8 - qdr8;
-    let qdr9 = qd_d9 - lambda9 * (q9 - q_d9);
-    let w7_1 = qdr7 + w6_2;
-    let w7_t3 = w6_0 * X7_01;
-    let w7_2 = w7_t3 - w7_t4;
-    let n2690 = 0.2 * w7_t4;
-    let n2691 = 0.2 * w7_t3;
-    let e7_0 = v7_0 - w7_0;
-    let f7_1_t1 = 0.5 * v7_0;
-    let f7_1_t6 = w7_t4 - w7_t3;
-    let f7_4_t2 = w7_0 * f7_1_t1;
-    let w8_2 = qdr8 + w7_2;
-    let w8_0 = w7_0 * X8_00 + w7_1 * X8_01;
-    let w8_t1 = w7_0 * X8_01;
-    let w8_t2 = w7_1 * X8_00;
-    let w8_1 = w8_t2 - w8_t1;
-    let n3185 = 0.4318 * w8_t1;
-    let w9_t1 = qdr9 + w8_2;
-    let w9_t4 = w8_0 * X9_01;
-    let w9_t5 = w8_1 * X9_00;
-    let n3644 = 0.15005 * w9_t4;
-    let n3652 = 0.0203 * w9_t4;
-    let n3659 = 0.0203 * w9_t1;
-    let sincos_q10 = arcgen_controller::spatial::sin_cos(q10);
-    let X10_00 = sincos_q10.1;
-    let w10_t4 = w9_t1 * X10_00;
-    let n5992 = kd8 * s8;
-    store(&a[467], qdr8);
+    let n3610 = 0.15005 * v9_t4;
+    let n3617 = 0.0203 * v9_t5;
+    let n3618 = 0.0203 * v9_t4;
+    let n3671 = qdr9 * v8_1;
+    let n3672 = qdr9 * v8_0;
+    let n5888 = kd9 * s9;
     store(&a[468], qdr9);
-    store(&a[878], w7_1);
-    store(&a[883], w7_2);
-    store(&a[884], n2690);
-    store(&a[885], n2691);
-    store(&a[903], e7_0);
-    store(&a[908], f7_1_t1);
-    store(&a[911], f7_1_t6);
-    store(&a[926], f7_4_t2);
-    store(&a[975], w8_2);
-    store(&a[976], w8_0);
-    store(&a[977], w8_t1);
-    store(&a[978], w8_t2);
-    store(&a[979], w8_1);
-    store(&a[980], n3185);
-    store(&a[1045], w9_t1);
-    store(&a[1047], w9_t4);
-    store(&a[1048], w9_t5);
-    store(&a[1050], n3644);
-    store(&a[1052], n3652);
-    store(&a[1055], n3659);
-    store(&a[1118], X10_00);
-    store(&a[1139], w10_t4);
-    store(&a[1524], n5992);
+    store(&a[1002], v8_0);
+    store(&a[1004], v8_1);
+    store(&a[1007], n3163);
+    store(&a[1008], n3165);
+    store(&a[1042], f8_1_t2);
+    store(&a[1093], X9_01);
+    store(&a[1094], X9_00);
+    store(&a[1096], v9_t2);
+    store(&a[1097], v9_t3);
+    store(&a[1098], v9_0);
+    store(&a[1099], v9_t4);
+    store(&a[1100], v9_t5);
+    store(&a[1102], n3610);
+    store(&a[1104], n3617);
+    store(&a[1105], n3618);
+    store(&a[1120], n3671);
+    store(&a[1121], n3672);
+    store(&a[1605], n5888);
 }
-/// Task 12 `f_3^1..9+F_3+…`: 99 operations (estimate).
+/// Task 12 `adot_2^1..3,5,7..10+F_2+…`: 95 operations (estimate).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let a3_4 = load(&a[227]);
-    let a3_5 = load(&a[228]);
-    let a3_6 = load(&a[229]);
-    let a3_7 = load(&a[230]);
-    let a3_8 = load(&a[231]);
-    let a3_9 = load(&a[232]);
-    let a3_10 = load(&a[233]);
-    let v3_t1 = load(&a[509]);
-    let v3_2 = load(&a[515]);
-    let v3_3 = load(&a[516]);
-    let v3_4 = load(&a[517]);
-    let v3_5 = load(&a[518]);
-    let w3_t1 = load(&a[519]);
-    let w3_0 = load(&a[522]);
-    let w3_t4 = load(&a[523]);
-    let w3_t5 = load(&a[524]);
-    let w3_2 = load(&a[525]);
-    let w3_3 = load(&a[526]);
-    let w3_5 = load(&a[528]);
-    let wd3_0 = load(&a[532]);
-    let wd3_2 = load(&a[534]);
-    let wd3_5 = load(&a[543]);
-    let f3_1_t1 = load(&a[550]);
-    let f3_4_t5 = load(&a[566]);
-    let n1012 = load(&a[571]);
+    let p2_1 = load(&a[94]);
+    let p2_2 = load(&a[95]);
+    let p2_3 = load(&a[96]);
+    let p2_5 = load(&a[98]);
+    let p2_7 = load(&a[100]);
+    let p2_8 = load(&a[101]);
+    let p2_9 = load(&a[102]);
+    let p2_10 = load(&a[103]);
+    let a2_1 = load(&a[214]);
+    let a2_2 = load(&a[215]);
+    let a2_3 = load(&a[216]);
+    let a2_4 = load(&a[217]);
+    let a2_5 = load(&a[218]);
+    let a2_6 = load(&a[219]);
+    let a2_7 = load(&a[220]);
+    let a2_8 = load(&a[221]);
+    let a2_9 = load(&a[222]);
+    let a2_10 = load(&a[223]);
+    let s2 = load(&a[461]);
+    let wd2_0 = load(&a[481]);
+    let e2_0 = load(&a[489]);
+    let e2_1 = load(&a[490]);
+    let e2_4 = load(&a[491]);
+    let e2_5 = load(&a[493]);
+    let f2_1_t7 = load(&a[495]);
+    let f2_1_t8 = load(&a[496]);
+    let f2_1_1 = load(&a[497]);
+    let f2_2_2 = load(&a[498]);
+    let n546 = load(&a[499]);
+    let f2_3_t1 = load(&a[500]);
+    let n559 = load(&a[501]);
+    let f2_4_2 = load(&a[502]);
+    let f2_4_0 = load(&a[503]);
+    let f2_5_0 = load(&a[504]);
+    let n599 = load(&a[505]);
+    let f2_6_0 = load(&a[506]);
+    let f2_6_2 = load(&a[507]);
+    let f2_8_1 = load(&a[508]);
+    let f2_7_2 = load(&a[510]);
+    let n663 = load(&a[511]);
+    let n669 = load(&a[512]);
+    let f2_8_0 = load(&a[513]);
+    let f2_8_2 = load(&a[514]);
+    let n707 = load(&a[515]);
+    let n709 = load(&a[516]);
+    let n740 = load(&a[517]);
+    let n743 = load(&a[518]);
+    let n6557 = load(&a[1714]);
+    let n6593 = load(&a[1715]);
+    let n6601 = load(&a[1717]);
+    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
+    let adot2_1_t1 = e2_1 * f2_1_1;
+    let adot2_1_t2 = s2 * f2_2_2;
+    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + adot2_1_t1 - adot2_1_t2));
+    let f2_2_0 = f2_1_t7 - f2_1_t8;
+    let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_0 * f2_2_0 + n546)));
+    let f2_3_0 = f2_1_t8 + f2_3_t1;
+    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 - adot2_1_t1 + n559));
+    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
+    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + n599 + s2 * f2_5_2));
+    let adot2_7 = -(p2_7 * (n663 - e2_0 * f2_8_1 + s2 * f2_7_2 + e2_4 * f2_5_0 + n669));
+    let adot2_8 = -(p2_8 * (e2_0 * f2_8_0 + e2_1 * f2_8_1 + s2 * f2_8_2 + n707 + n709));
+    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
+    let adot2_9 = -(p2_9 * (n740 + e2_4 * f2_9_4 + n743));
+    let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
+    let n6597 = a2_2 * f2_2_2 - a2_1 * f2_2_2 + n6557 + a2_4 * f2_4_2 + a2_5 * f2_5_2
+        + a2_6 * f2_6_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
+    let n6606 = a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0 + a2_4 * f2_4_0
+        + a2_5 * f2_5_0 + a2_6 * f2_6_0 - a2_7 * f2_8_1 + a2_8 * f2_8_0 + n6601;
+    let n6615 = a2_7 * f2_5_0 + n6593 + a2_9 * f2_9_4 + a2_10 * f2_7_2;
+    store(&a[1716], n6597);
+    store(&a[1718], n6606);
+    store(&a[1720], n6615);
+    store(&a[346], adot2_1);
+    store(&a[347], adot2_2);
+    store(&a[348], adot2_3);
+    store(&a[350], adot2_5);
+    store(&a[352], adot2_7);
+    store(&a[353], adot2_8);
+    store(&a[354], adot2_9);
+    store(&a[355], adot2_10);
+}
+/// Task 13 `f_3^1..5,7..10+…`: 62 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_2 = load(&a[225]);
+    let v3_t1 = load(&a[521]);
+    let v3_0 = load(&a[524]);
+    let v3_2 = load(&a[527]);
+    let v3_3 = load(&a[528]);
+    let v3_4 = load(&a[529]);
+    let w3_t1 = load(&a[532]);
+    let w3_0 = load(&a[535]);
+    let w3_2 = load(&a[536]);
+    let w3_4 = load(&a[537]);
+    let wd3_0 = load(&a[544]);
+    let f3_1_t6 = load(&a[564]);
+    let f3_1_t7 = load(&a[565]);
     let v3_1 = -v3_t1;
+    let e3_0 = v3_0 - w3_0;
+    let e3_1 = w3_t1 - v3_t1;
     let e3_2 = v3_2 - w3_2;
-    let e3_3 = v3_3 - w3_3;
-    let e3_5 = v3_5 - w3_5;
+    let e3_4 = v3_4 - w3_4;
+    let f3_1_t1 = 0.5 * v3_0;
     let f3_1_t2 = 0.5 * v3_1;
     let f3_1_t3 = 0.5 * v3_2;
     let f3_1_t4 = 0.5 * v3_3;
     let f3_1_t5 = 0.5 * v3_4;
-    let f3_1_t6 = 0.5 * v3_5;
-    let f3_1_t7 = w3_t4 - w3_t5;
     let f3_1_t8 = f3_1_t2 * f3_1_t7;
     let f3_1_t9 = w3_t1 * f3_1_t3;
     let f3_1_t10 = w3_2 * f3_1_t1;
@@ -819,464 +979,418 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let f3_1_t14 = f3_1_t5 * f3_1_t7;
     let f3_1_t15 = w3_2 * f3_1_t4;
     let f3_1_t16 = w3_t1 * f3_1_t4;
+    let n949 = w3_0 * f3_1_t5;
     let f3_1_1 = f3_1_t10 + f3_1_t11;
-    let f3_1_2 = f3_1_t12 - f3_1_t13;
     let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
-    let n958 = e3_2 * f3_1_2;
+    let adot3_1_t1 = e3_1 * f3_1_1;
     let f3_2_0 = f3_1_t8 + f3_1_t9;
-    let f3_2_2 = f3_1_t13 - f3_1_t12;
     let f3_3_t1 = w3_2 * f3_1_t2;
     let f3_3_0 = f3_3_t1 - f3_1_t9;
-    let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
-    let n981 = e3_2 * f3_3_2;
     let f3_4_t1 = w3_t1 * f3_1_t2;
-    let f3_4_t3 = f3_1_t1 * f3_1_t7;
-    let f3_4_t4 = 2.0 * f3_4_t1;
-    let f3_4_2 = f3_4_t4 + f3_4_t5;
+    let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t6 = 2.0 * f3_1_t11;
-    let n995 = f3_4_t3 + (f3_1_t10 - f3_4_t6);
+    let n994 = f3_1_t10 - f3_4_t6;
     let f3_4_t7 = 2.0 * f3_1_t9;
     let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
     let f3_5_t1 = w3_2 * f3_1_t3;
-    let f3_5_1 = 2.0 * f3_5_t1 - f3_4_t5;
-    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
     let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
     let n1023 = e3_2 * f3_5_2;
-    let f3_6_t1 = f3_1_t3 * f3_1_t7;
-    let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
-    let f3_6_t2 = 2.0 * f3_1_t12;
-    let f3_6_1 = wd3_2 + f3_6_t2;
     let f3_8_1 = w3_2 * f3_1_t6 + f3_1_t6 * f3_1_t7;
-    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
-    let f3_7_t1 = 2.0 * (w3_0 * f3_1_t5);
     let f3_7_t2 = 2.0 * (w3_0 * f3_1_t6);
     let n1090 = 2.0 * f3_1_t15 - f3_7_t2;
-    let f3_7_1 = -2.0 * f3_1_t16 - f3_7_t1 - wd3_5;
-    let f3_8_4 = f3_6_t1 + (n1012 - f3_5_t1);
+    let f3_8_t1 = 2.0 * f3_1_t14;
     let f3_8_t2 = 2.0 * (w3_t1 * f3_1_t6);
-    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 + f3_7_t1);
+    let n1140 = f3_8_t2 - f3_8_t1;
     let f3_8_5 = wd3_0 - f3_4_t7;
-    let n1171 = w3_2 * f3_1_t5;
-    let f3_9_5 = f3_4_t4 - f3_4_t5;
     let n1186 = f3_1_t4 * f3_1_t7 + (f3_7_t2 - f3_1_t15);
+    let n1188 = f3_1_t14 - f3_8_t2 - w3_2 * f3_1_t5;
     let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
-    let n1204 = e3_5 * f3_9_5;
-    let n1240 = e3_5 * f3_8_0;
-    let n6476 = a3_4 * f3_4_2 + a3_5 * f3_5_2;
-    let n6483 = a3_8 * f3_8_0 + (a3_6 * f3_6_0 - a3_7 * f3_8_1);
-    let n6491 = a3_9 * f3_9_5 + a3_10 * f3_8_0;
-    store(&a[546], e3_2);
-    store(&a[547], e3_3);
-    store(&a[549], e3_5);
-    store(&a[551], f3_1_t6);
-    store(&a[552], f3_1_t10);
-    store(&a[553], n921);
-    store(&a[554], f3_1_t14);
-    store(&a[555], f3_1_1);
-    store(&a[556], f3_1_2);
-    store(&a[557], f3_1_0);
-    store(&a[558], n958);
-    store(&a[559], f3_2_0);
-    store(&a[560], f3_2_2);
-    store(&a[562], f3_3_0);
-    store(&a[563], f3_3_2);
-    store(&a[564], n981);
-    store(&a[565], f3_4_t3);
-    store(&a[567], f3_4_2);
-    store(&a[568], f3_4_t6);
-    store(&a[569], n995);
-    store(&a[570], f3_4_1);
-    store(&a[572], f3_5_1);
-    store(&a[573], f3_5_0);
-    store(&a[574], n1023);
-    store(&a[575], f3_6_0);
-    store(&a[576], f3_6_t2);
-    store(&a[577], f3_6_1);
-    store(&a[578], f3_8_1);
-    store(&a[579], f3_7_3);
-    store(&a[580], n1090);
-    store(&a[581], f3_7_1);
-    store(&a[584], f3_8_4);
-    store(&a[585], f3_8_t2);
-    store(&a[587], f3_8_0);
-    store(&a[588], f3_8_5);
-    store(&a[591], n1171);
-    store(&a[592], n1186);
-    store(&a[593], f3_9_4);
-    store(&a[596], n1204);
-    store(&a[597], n1240);
-    store(&a[1610], n6476);
-    store(&a[1613], n6483);
-    store(&a[1616], n6491);
+    let n1235 = f3_8_t1 - f3_8_t2;
+    let n6431 = a3_2 * f3_2_0;
+    store(&a[556], e3_0);
+    store(&a[557], e3_1);
+    store(&a[558], e3_2);
+    store(&a[560], e3_4);
+    store(&a[562], f3_1_t1);
+    store(&a[563], f3_1_t3);
+    store(&a[566], f3_1_t10);
+    store(&a[567], n921);
+    store(&a[568], f3_1_t12);
+    store(&a[569], f3_1_t13);
+    store(&a[570], f3_1_t16);
+    store(&a[571], n949);
+    store(&a[572], f3_1_1);
+    store(&a[573], f3_1_0);
+    store(&a[574], adot3_1_t1);
+    store(&a[575], f3_2_0);
+    store(&a[576], f3_3_0);
+    store(&a[577], f3_4_t1);
+    store(&a[578], f3_4_t2);
+    store(&a[580], f3_4_t6);
+    store(&a[581], n994);
+    store(&a[582], f3_4_1);
+    store(&a[583], f3_5_t1);
+    store(&a[585], f3_5_2);
+    store(&a[586], n1023);
+    store(&a[588], f3_8_1);
+    store(&a[589], n1090);
+    store(&a[593], n1140);
+    store(&a[595], f3_8_5);
+    store(&a[600], n1186);
+    store(&a[601], n1188);
+    store(&a[602], f3_9_4);
+    store(&a[604], n1235);
+    store(&a[1696], n6431);
 }
-/// Task 13 `w_4..6+wd_4..6+v_5..6+…`: 47 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr5 = load(&a[464]);
-    let qdr6 = load(&a[465]);
-    let v3_5 = load(&a[518]);
-    let wd3_5 = load(&a[543]);
-    let X4_00 = load(&a[599]);
-    let v4_1 = load(&a[600]);
-    let v4_3 = load(&a[608]);
-    let n1290 = load(&a[618]);
-    let n1291 = load(&a[619]);
-    let wd4_t1 = load(&a[624]);
-    let wd4_t6 = load(&a[626]);
-    let n1339 = load(&a[631]);
-    let X5_01 = load(&a[679]);
-    let X5_00 = load(&a[680]);
-    let v5_t1 = load(&a[681]);
-    let v5_t2 = load(&a[682]);
-    let v5_t3 = load(&a[683]);
-    let v5_t4 = load(&a[685]);
-    let n1731 = load(&a[687]);
-    let n1734 = load(&a[688]);
-    let w5_t4 = load(&a[694]);
-    let w5_t5 = load(&a[695]);
-    let n1763 = load(&a[697]);
-    let wd5_t3 = load(&a[704]);
-    let X6_00 = load(&a[760]);
-    let v6_t4 = load(&a[765]);
-    let n2198 = load(&a[767]);
-    let w4_3 = n1290 + n1291;
-    let wd4_t5 = X4_00 * wd4_t1;
-    let wd4_0 = wd4_t5 - wd4_t6;
-    let wd4_t9 = 0.4318 * wd4_t5 - 0.4318 * wd4_t6 + n1339;
-    let n1653 = wd4_t6 - wd4_t5;
-    let v5_3 = n1731 - 0.1 * v5_t4 + n1734 + v3_5 * X5_01;
-    let v5_5 = -0.1 * v5_t2 - 0.1 * v5_t3 - v4_3 * X5_01 + v3_5 * X5_00;
-    let w5_3 = 0.1 * w5_t5 - 0.1 * w5_t4 + w4_3 * X5_00 + n1763;
-    let wd5_t2 = wd4_0 + qdr5 * v4_1;
-    let wd5_t5 = wd3_5 - qdr5 * v4_3;
-    let wd5_t6 = X5_00 * wd5_t2;
-    let wd5_t7 = X5_01 * wd5_t3;
-    let wd5_0 = wd5_t6 + wd5_t7;
-    let wd5_t8 = X5_01 * wd5_t2;
-    let n1802 = X5_01 * wd5_t5;
-    let n1807 = -0.1 * wd5_t6 - 0.1 * wd5_t7;
-    let n2203 = n2198 - 0.1 * v6_t4 + v5_3 * X6_00;
-    let n2227 = w5_3 * X6_00;
-    let n2249 = qdr6 * v5_3;
-    let wd6_t1 = wd5_0 - qdr6 * v5_t1;
-    let wd6_t5 = X6_00 * wd6_t1;
-    store(&a[620], w4_3);
-    store(&a[627], wd4_0);
-    store(&a[632], wd4_t9);
-    store(&a[672], n1653);
-    store(&a[689], v5_3);
-    store(&a[691], v5_5);
-    store(&a[698], w5_3);
-    store(&a[706], wd5_t5);
-    store(&a[707], wd5_0);
-    store(&a[708], wd5_t8);
-    store(&a[712], n1802);
-    store(&a[714], n1807);
-    store(&a[768], n2203);
-    store(&a[779], n2227);
-    store(&a[783], n2249);
-    store(&a[785], wd6_t1);
-    store(&a[787], wd6_t5);
-}
-/// Task 14 `wd_2..6+f_2^7,6^1+v_6+w_6+…`: 40 operations (estimate).
+/// Task 14 `v_5..9+w_5,7+…`: 38 operations (estimate).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[16]);
-    let qd_d5 = load(&a[40]);
-    let qdd_d5 = load(&a[52]);
-    let lambda5 = load(&a[64]);
-    let qdr6 = load(&a[465]);
-    let wd2_t2 = load(&a[480]);
-    let wd2_t3 = load(&a[481]);
-    let n878 = load(&a[539]);
-    let X4_01 = load(&a[598]);
-    let X4_00 = load(&a[599]);
-    let n1312 = load(&a[622]);
-    let wd4_t1 = load(&a[624]);
-    let wd4_t2 = load(&a[625]);
-    let n1331 = load(&a[629]);
-    let v5_0 = load(&a[684]);
-    let v5_3 = load(&a[689]);
-    let w5_3 = load(&a[698]);
-    let n1780 = load(&a[702]);
-    let X6_01 = load(&a[759]);
-    let X6_00 = load(&a[760]);
-    let v6_t1 = load(&a[762]);
-    let v6_t2 = load(&a[763]);
-    let n2212 = load(&a[771]);
-    let w6_t1 = load(&a[774]);
-    let w6_t2 = load(&a[775]);
-    let w6_t6 = load(&a[781]);
-    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
-    let wd2_t4 = 0.4318 * wd2_t2;
-    let wd2_t5 = 0.4318 * wd2_t3;
-    let wd2_5 = wd2_t4 - wd2_t5;
-    let f2_7_t3 = wd2_t5 - wd2_t4;
-    let n657 = wd2_t2 - wd2_t3;
-    let wd3_4 = f2_7_t3 + n878;
-    let wd4_t4 = wd3_4 - n1312;
-    let wd4_t7 = X4_01 * wd4_t1;
-    let wd4_t8 = X4_00 * wd4_t2;
-    let wd4_2 = wd4_t7 + wd4_t8;
-    let wd4_3 = -0.4318 * wd4_t7 - 0.4318 * wd4_t8 + n1331 + X4_01 * wd4_t4;
-    let wd4_t10 = X4_00 * wd4_t4;
-    let wd5_t1 = qddr5 + wd4_2;
-    let wd5_t4 = wd4_3 + n1780;
-    let v6_5 = 0.1 * v6_t1 - 0.1 * v6_t2 + v5_3 * X6_01 - n2212;
-    let w6_t5 = 0.1 * w6_t1 - 0.1 * w6_t2 + w5_3 * X6_01;
-    let w6_5 = w6_t5 - w6_t6;
-    let wd6_t2 = wd5_t1 + qdr6 * v5_0;
-    let wd6_t6 = X6_01 * wd6_t2;
-    let wd6_t8 = X6_00 * wd6_t2;
-    let f6_1_t5 = 0.5 * v6_5;
-    let f6_1_t7 = w6_t6 - w6_t5;
-    store(&a[485], wd2_5);
-    store(&a[501], f2_7_t3);
-    store(&a[502], n657);
-    store(&a[540], wd3_4);
-    store(&a[628], wd4_2);
-    store(&a[630], wd4_3);
-    store(&a[633], wd4_t10);
-    store(&a[703], wd5_t1);
-    store(&a[705], wd5_t4);
-    store(&a[772], v6_5);
-    store(&a[782], w6_5);
-    store(&a[788], wd6_t6);
-    store(&a[791], wd6_t8);
-    store(&a[806], f6_1_t5);
-    store(&a[808], f6_1_t7);
+    let qd8 = load(&a[19]);
+    let qd9 = load(&a[20]);
+    let qdr7 = load(&a[466]);
+    let v3_5 = load(&a[531]);
+    let w3_5 = load(&a[539]);
+    let v4_3 = load(&a[617]);
+    let w4_3 = load(&a[632]);
+    let X5_01 = load(&a[714]);
+    let X5_00 = load(&a[715]);
+    let v5_t2 = load(&a[717]);
+    let v5_t3 = load(&a[718]);
+    let n1735 = load(&a[723]);
+    let n1736 = load(&a[724]);
+    let v5_4 = load(&a[726]);
+    let w5_t2 = load(&a[729]);
+    let w5_t3 = load(&a[730]);
+    let X6_01 = load(&a[811]);
+    let X6_00 = load(&a[812]);
+    let n2198 = load(&a[818]);
+    let n2199 = load(&a[819]);
+    let X7_01 = load(&a[896]);
+    let X7_00 = load(&a[897]);
+    let v7_t1 = load(&a[899]);
+    let v7_t2 = load(&a[900]);
+    let v7_t3 = load(&a[902]);
+    let v7_t4 = load(&a[903]);
+    let v7_2 = load(&a[904]);
+    let v5_3 = n1735 + n1736;
+    let v5_5 = -0.1 * v5_t2 - 0.1 * v5_t3 - v4_3 * X5_01 + v3_5 * X5_00;
+    let w5_5 = -0.1 * w5_t2 - 0.1 * w5_t3 - w4_3 * X5_01 + w3_5 * X5_00;
+    let e5_5 = v5_5 - w5_5;
+    let f5_1_t6 = 0.5 * v5_5;
+    let v6_3 = n2198 - n2199 + v5_3 * X6_00 + v5_4 * X6_01;
+    let n2670 = 0.2 * v7_t4 - 0.2 * v7_t3 + v6_3 * X7_00;
+    let n2671 = v5_5 * X7_01;
+    let n2677 = 0.2 * v7_t1 + 0.2 * v7_t2 + v6_3 * X7_01;
+    let n2695 = w5_5 * X7_01;
+    let n2712 = qdr7 * v5_5;
+    let n2713 = qdr7 * v6_3;
+    let v8_2 = qd8 + v7_2;
+    let v9_t1 = qd9 + v8_2;
+    store(&a[725], v5_3);
+    store(&a[727], v5_5);
+    store(&a[736], w5_5);
+    store(&a[756], e5_5);
+    store(&a[759], f5_1_t6);
+    store(&a[820], v6_3);
+    store(&a[905], n2670);
+    store(&a[906], n2671);
+    store(&a[908], n2677);
+    store(&a[914], n2695);
+    store(&a[921], n2712);
+    store(&a[922], n2713);
+    store(&a[1000], v8_2);
+    store(&a[1095], v9_t1);
 }
-/// Task 15 `w_5..7+wd_5..7+v_6..8+…`: 40 operations (estimate).
+/// Task 15 `qddr_6+wd_5..7+w_6..7+…`: 26 operations (estimate).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[17]);
     let qd_d6 = load(&a[41]);
     let qdd_d6 = load(&a[53]);
     let lambda6 = load(&a[65]);
     let qdr7 = load(&a[466]);
-    let w4_3 = load(&a[620]);
-    let w5_4 = load(&a[639]);
-    let X5_01 = load(&a[679]);
-    let v5_5 = load(&a[691]);
-    let n1768 = load(&a[699]);
-    let n1772 = load(&a[700]);
-    let wd5_t8 = load(&a[708]);
-    let wd5_t9 = load(&a[709]);
-    let X6_01 = load(&a[759]);
-    let n2203 = load(&a[768]);
-    let n2204 = load(&a[769]);
-    let n2226 = load(&a[778]);
-    let n2227 = load(&a[779]);
-    let X7_01 = load(&a[864]);
-    let X7_00 = load(&a[865]);
-    let v7_t1 = load(&a[867]);
-    let v7_t2 = load(&a[868]);
-    let v7_t3 = load(&a[870]);
-    let v7_t4 = load(&a[871]);
-    let w7_t1 = load(&a[879]);
-    let w7_t2 = load(&a[880]);
-    let n2706 = load(&a[890]);
-    let v8_t1 = load(&a[969]);
-    let v8_t2 = load(&a[970]);
+    let w5_4 = load(&a[658]);
+    let X5_00 = load(&a[715]);
+    let w5_3 = load(&a[735]);
+    let wd5_t3 = load(&a[741]);
+    let wd5_t8 = load(&a[745]);
+    let X6_01 = load(&a[811]);
+    let X6_00 = load(&a[812]);
+    let v6_1 = load(&a[813]);
+    let w6_t3 = load(&a[824]);
+    let w6_t4 = load(&a[825]);
+    let wd6_t1 = load(&a[832]);
+    let wd6_t2 = load(&a[833]);
+    let X7_01 = load(&a[896]);
+    let X7_00 = load(&a[897]);
+    let n2692 = load(&a[913]);
+    let n2695 = load(&a[914]);
+    let n2711 = load(&a[920]);
     let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let w5_5 = n1768 - w4_3 * X5_01 + n1772;
+    let wd5_t9 = X5_00 * wd5_t3;
     let wd5_2 = wd5_t9 - wd5_t8;
+    let n1797 = 0.1 * wd5_t9;
     let n2078 = wd5_t8 - wd5_t9;
-    let v6_3 = n2203 + n2204;
-    let w6_3 = n2226 + n2227 + w5_4 * X6_01;
+    let w6_3 = -0.1 * w6_t3 - 0.1 * w6_t4 + w5_3 * X6_00 + w5_4 * X6_01;
     let wd6_1 = qddr6 + wd5_2;
-    let n2668 = 0.2 * v7_t4 - 0.2 * v7_t3;
-    let n2669 = v6_3 * X7_00;
-    let n2671 = v5_5 * X7_01;
-    let v7_5 = 0.2 * v7_t1 + 0.2 * v7_t2 + v6_3 * X7_01 - v5_5 * X7_00;
-    let n2693 = w6_3 * X7_00;
-    let w7_t5 = 0.2 * w7_t1 + 0.2 * w7_t2 + w6_3 * X7_01;
-    let w7_t6 = w5_5 * X7_00;
-    let w7_5 = w7_t5 - w7_t6;
-    let wd7_t2 = wd6_1 + qdr7 * n2706;
-    let wd7_t8 = X7_00 * wd7_t2;
-    let v8_5 = v7_5 + (0.4318 * v8_t1 - 0.4318 * v8_t2);
-    store(&a[701], w5_5);
-    store(&a[710], wd5_2);
-    store(&a[747], n2078);
-    store(&a[770], v6_3);
-    store(&a[780], w6_3);
-    store(&a[784], wd6_1);
-    store(&a[873], n2668);
-    store(&a[874], n2669);
-    store(&a[875], n2671);
-    store(&a[877], v7_5);
-    store(&a[886], n2693);
-    store(&a[887], w7_t5);
-    store(&a[888], w7_t6);
-    store(&a[889], w7_5);
-    store(&a[892], wd7_t2);
-    store(&a[895], wd7_t8);
-    store(&a[974], v8_5);
-}
-/// Task 16 `qddr_7..9+wd_4..8+f_4^7,6^1,4,7,9,7^8+…`: 63 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = load(&a[18]);
-    let qd8 = load(&a[19]);
-    let qd9 = load(&a[20]);
-    let qd_d7 = load(&a[42]);
-    let qd_d8 = load(&a[43]);
-    let qd_d9 = load(&a[44]);
-    let qdd_d7 = load(&a[54]);
-    let qdd_d8 = load(&a[55]);
-    let qdd_d9 = load(&a[56]);
-    let lambda7 = load(&a[66]);
-    let lambda8 = load(&a[67]);
-    let lambda9 = load(&a[68]);
-    let qdr6 = load(&a[465]);
-    let qdr7 = load(&a[466]);
-    let qdr8 = load(&a[467]);
-    let wd4_t9 = load(&a[632]);
-    let wd4_t10 = load(&a[633]);
-    let X5_01 = load(&a[679]);
-    let X5_00 = load(&a[680]);
-    let v5_4 = load(&a[690]);
-    let wd5_t4 = load(&a[705]);
-    let wd5_t5 = load(&a[706]);
-    let wd5_t8 = load(&a[708]);
-    let n1797 = load(&a[711]);
-    let n1802 = load(&a[712]);
-    let n1807 = load(&a[714]);
-    let X6_01 = load(&a[759]);
-    let X6_00 = load(&a[760]);
-    let v6_1 = load(&a[761]);
-    let v6_0 = load(&a[764]);
-    let v6_2 = load(&a[766]);
-    let v6_3 = load(&a[770]);
-    let w6_1 = load(&a[773]);
-    let n2249 = load(&a[783]);
-    let wd6_t1 = load(&a[785]);
-    let wd6_t5 = load(&a[787]);
-    let wd6_t6 = load(&a[788]);
-    let wd6_t8 = load(&a[791]);
-    let f6_1_t5 = load(&a[806]);
-    let X7_01 = load(&a[864]);
-    let X7_00 = load(&a[865]);
-    let v7_1 = load(&a[866]);
-    let v7_0 = load(&a[869]);
-    let wd7_t2 = load(&a[892]);
-    let wd7_t8 = load(&a[895]);
-    let X8_01 = load(&a[965]);
-    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
-    let qddr8 = qdd_d8 - lambda8 * (qd8 - qd_d8);
-    let qddr9 = qdd_d9 - lambda9 * (qd9 - qd_d9);
-    let wd4_5 = wd4_t9 - wd4_t10;
-    let wd5_4 = wd4_t10 - wd4_t9;
-    let wd5_3 = n1797 - 0.1 * wd5_t8 + X5_00 * wd5_t4 + n1802;
-    let wd5_5 = n1807 - X5_01 * wd5_t4 + X5_00 * wd5_t5;
-    let wd6_t3 = wd5_3 + qdr6 * v5_4;
-    let wd6_t4 = wd5_4 - n2249;
+    let wd6_t5 = X6_00 * wd6_t1;
+    let wd6_t6 = X6_01 * wd6_t2;
     let wd6_0 = wd6_t5 - wd6_t6;
-    let wd6_t7 = X6_01 * wd6_t1;
-    let wd6_2 = wd6_t7 + wd6_t8;
-    let n2270 = X6_01 * wd6_t4;
-    let wd6_t10 = X6_00 * wd6_t4;
-    let e6_1 = v6_1 - w6_1;
-    let f6_1_t1 = 0.5 * v6_0;
-    let f6_1_t2 = 0.5 * v6_1;
-    let f6_1_t3 = 0.5 * v6_2;
-    let f6_1_t4 = 0.5 * v6_3;
-    let f6_1_t9 = w6_1 * f6_1_t3;
-    let f6_1_t12 = w6_1 * f6_1_t1;
-    let n2318 = w6_1 * f6_1_t5;
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    let f6_7_t2 = 2.0 * (w6_1 * f6_1_t4);
-    let n2590 = wd6_t6 - wd6_t5;
-    let wd7_1 = qddr7 + wd6_2;
+    let w7_3 = n2692 + w6_3 * X7_00 + n2695;
     let wd7_t1 = wd6_0 + qdr7 * v6_1;
-    let wd7_t4 = wd5_5 - qdr7 * v6_3;
-    let wd7_t5 = X7_00 * wd7_t1;
-    let wd7_t6 = X7_01 * wd7_t2;
-    let wd7_0 = wd7_t5 + wd7_t6;
+    let wd7_t2 = wd6_1 + n2711;
     let wd7_t7 = X7_01 * wd7_t1;
-    let wd7_2 = wd7_t7 - wd7_t8;
-    let n2729 = 0.2 * wd7_t7;
-    let n2733 = X7_01 * wd7_t4;
-    let n2737 = 0.2 * wd7_t5 + 0.2 * wd7_t6;
-    let n3012 = wd7_t8 - wd7_t7;
-    let wd8_2 = qddr8 + wd7_2;
-    let wd8_t1 = wd7_0 + qdr8 * v7_1;
-    let wd8_t2 = wd7_1 - qdr8 * v7_0;
-    let n3207 = X8_01 * wd8_t2;
-    let wd8_t5 = X8_01 * wd8_t1;
-    store(&a[469], qddr9);
-    store(&a[634], wd4_5);
-    store(&a[660], wd5_4);
-    store(&a[713], wd5_3);
-    store(&a[715], wd5_5);
-    store(&a[786], wd6_t3);
-    store(&a[789], wd6_0);
-    store(&a[790], wd6_t7);
-    store(&a[792], wd6_2);
-    store(&a[793], n2270);
-    store(&a[795], wd6_t10);
-    store(&a[798], e6_1);
-    store(&a[802], f6_1_t1);
-    store(&a[803], f6_1_t2);
-    store(&a[804], f6_1_t3);
-    store(&a[805], f6_1_t4);
-    store(&a[810], f6_1_t9);
-    store(&a[813], f6_1_t12);
-    store(&a[815], n2318);
-    store(&a[820], f6_4_t1);
-    store(&a[837], f6_7_t2);
-    store(&a[855], n2590);
-    store(&a[891], wd7_1);
-    store(&a[893], wd7_t4);
-    store(&a[894], wd7_0);
-    store(&a[896], wd7_2);
-    store(&a[897], n2729);
-    store(&a[898], n2733);
-    store(&a[900], n2737);
-    store(&a[951], n3012);
-    store(&a[982], wd8_2);
-    store(&a[983], wd8_t1);
-    store(&a[984], wd8_t2);
-    store(&a[985], n3207);
-    store(&a[987], wd8_t5);
+    let wd7_t8 = X7_00 * wd7_t2;
+    store(&a[746], wd5_2);
+    store(&a[747], n1797);
+    store(&a[799], n2078);
+    store(&a[827], w6_3);
+    store(&a[831], wd6_1);
+    store(&a[836], wd6_t5);
+    store(&a[837], wd6_t6);
+    store(&a[838], wd6_0);
+    store(&a[915], w7_3);
+    store(&a[924], wd7_t1);
+    store(&a[925], wd7_t2);
+    store(&a[929], wd7_t7);
+    store(&a[930], wd7_t8);
 }
-/// Task 17 `w_8..11+v_9..12+X_11+…`: 62 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 16 `qdr_10+v_9+wd_10+…`: 12 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let q10 = load(&a[9]);
-    let q11 = load(&a[10]);
     let qd10 = load(&a[21]);
-    let qd12 = load(&a[23]);
     let q_d10 = load(&a[33]);
     let qd_d10 = load(&a[45]);
     let lambda10 = load(&a[69]);
-    let w7_5 = load(&a[889]);
-    let v8_5 = load(&a[974]);
-    let w8_t2 = load(&a[978]);
-    let n3185 = load(&a[980]);
-    let v9_t2 = load(&a[1032]);
-    let v9_t3 = load(&a[1033]);
-    let v9_t4 = load(&a[1035]);
-    let v9_t5 = load(&a[1036]);
-    let n3626 = load(&a[1040]);
-    let w9_t4 = load(&a[1047]);
-    let w9_t5 = load(&a[1048]);
-    let n3652 = load(&a[1052]);
-    let X10_01 = load(&a[1117]);
-    let X10_00 = load(&a[1118]);
-    let v10_t2 = load(&a[1121]);
-    let n4110 = load(&a[1130]);
+    let kd10 = load(&a[81]);
+    let v9_t1 = load(&a[1095]);
+    let v9_t2 = load(&a[1096]);
+    let v9_t3 = load(&a[1097]);
+    let v9_0 = load(&a[1098]);
     let qdr10 = qd_d10 - lambda10 * (q10 - q_d10);
-    let w8_5 = w7_5 + (n3185 - 0.4318 * w8_t2);
-    let v9_0 = v9_t2 + v9_t3;
+    let s10 = qd10 - qdr10;
+    let n3627 = -0.15005 * v9_t2 - 0.15005 * v9_t3 + 0.0203 * v9_t1;
+    let n4148 = qdr10 * v9_t1;
+    let n4150 = qdr10 * v9_0;
+    let n5769 = kd10 * s10;
+    store(&a[469], qdr10);
+    store(&a[1107], n3627);
+    store(&a[1229], n4148);
+    store(&a[1230], n4150);
+    store(&a[1577], n5769);
+}
+/// Task 17 `f_4^1,3..10,5^1,3..10+…`: 108 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let f3_1_t6 = load(&a[564]);
+    let v4_1 = load(&a[607]);
+    let v4_0 = load(&a[610]);
+    let v4_2 = load(&a[612]);
+    let v4_3 = load(&a[617]);
+    let v4_t5 = load(&a[620]);
+    let v4_t6 = load(&a[621]);
+    let w4_1 = load(&a[622]);
+    let w4_t1 = load(&a[623]);
+    let w4_t2 = load(&a[624]);
+    let w4_0 = load(&a[625]);
+    let w4_2 = load(&a[627]);
+    let w4_3 = load(&a[632]);
+    let w4_t5 = load(&a[635]);
+    let w4_t6 = load(&a[636]);
+    let wd4_1 = load(&a[640]);
+    let w5_4 = load(&a[658]);
+    let v5_t1 = load(&a[716]);
+    let v5_0 = load(&a[719]);
+    let v5_2 = load(&a[722]);
+    let v5_3 = load(&a[725]);
+    let v5_4 = load(&a[726]);
+    let w5_t1 = load(&a[728]);
+    let w5_0 = load(&a[731]);
+    let w5_2 = load(&a[734]);
+    let w5_3 = load(&a[735]);
+    let f5_1_t6 = load(&a[759]);
+    let f5_1_t7 = load(&a[760]);
+    let v4_5 = v4_t5 - v4_t6;
+    let w4_5 = w4_t5 - w4_t6;
+    let e4_0 = v4_0 - w4_0;
+    let e4_1 = v4_1 - w4_1;
+    let e4_3 = v4_3 - w4_3;
+    let e4_5 = v4_5 - w4_5;
+    let f4_1_t1 = 0.5 * v4_0;
+    let f4_1_t2 = 0.5 * v4_1;
+    let f4_1_t3 = 0.5 * v4_2;
+    let f4_1_t4 = 0.5 * v4_3;
+    let f4_1_t5 = 0.5 * v4_5;
+    let f4_1_t6 = w4_t2 - w4_t1;
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    let f4_1_t10 = f4_1_t3 * f4_1_t6;
+    let n1370 = f4_1_t9 + f4_1_t10;
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    let f4_1_t13 = f4_1_t2 * w5_4;
+    let n1381 = w4_1 * f4_1_t5;
+    let n1383 = w4_5 * f4_1_t1;
+    let n1387 = w4_2 * f4_1_t4;
+    let f4_1_t14 = f4_1_t5 * f4_1_t6;
+    let n1395 = w4_1 * f4_1_t4;
+    let f4_1_t15 = f3_1_t6 * w4_0;
+    let f4_1_t16 = w4_0 * f4_1_t3;
+    let f4_1_1 = f4_1_t9 + f4_1_t16;
+    let f4_3_1 = f4_1_t10 - f4_1_t9;
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t3 = 2.0 * f4_4_t1;
+    let f4_4_t4 = -2.0 * f4_4_t1;
+    let n1444 = f4_1_t10 - f4_1_t16;
+    let f4_5_t1 = f4_1_t1 * f4_1_t6;
+    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
+    let n1461 = f4_5_t2 - f4_4_t2;
+    let f4_6_t3 = 2.0 * f4_1_t9;
+    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
+    let f4_7_t1 = f4_1_t1 * w5_4;
+    let n1517 = w4_0 * f4_1_t5;
+    let f4_7_3 = f4_4_t4 - f4_5_t2;
+    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
+    let n1547 = e4_3 * f4_7_3;
+    let n1551 = e4_5 * f4_7_5;
+    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t6;
+    let n1584 = f4_4_t2 + f4_5_t2;
+    let f4_8_t2 = 2.0 * (f3_1_t6 * w4_2);
+    let n1594 = f4_8_t2 - f4_1_t13;
+    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
+    let n1650 = f4_1_t13 - f4_8_t2;
+    let f4_9_3 = wd4_1 + f4_6_t3;
+    let f4_10_0 = f3_1_t6 * w4_5 + f3_1_t6 * w5_4;
+    let v5_1 = -v5_t1;
+    let e5_0 = v5_0 - w5_0;
+    let e5_1 = w5_t1 - v5_t1;
+    let e5_2 = v5_2 - w5_2;
+    let e5_3 = v5_3 - w5_3;
+    let e5_4 = v5_4 - w5_4;
+    let f5_1_t1 = 0.5 * v5_0;
+    let f5_1_t2 = 0.5 * v5_1;
+    let f5_1_t3 = 0.5 * v5_2;
+    let f5_1_t4 = 0.5 * v5_3;
+    let f5_1_t5 = 0.5 * v5_4;
+    let f5_1_t8 = f5_1_t2 * f5_1_t7;
+    let f5_1_t9 = w5_t1 * f5_1_t3;
+    let f5_1_t11 = w5_0 * f5_1_t3;
+    let f5_1_t12 = w5_t1 * f5_1_t1;
+    let f5_1_t13 = w5_0 * f5_1_t2;
+    let f5_1_t14 = w5_4 * f5_1_t3;
+    let n1852 = w5_t1 * f5_1_t6;
+    let f5_1_t16 = w5_2 * f5_1_t4;
+    let f5_3_t1 = w5_2 * f5_1_t2;
+    let f5_3_0 = f5_3_t1 - f5_1_t9;
+    let f5_4_t1 = w5_t1 * f5_1_t2;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_t4 = 2.0 * f5_4_t1;
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_6_t1 = f5_1_t3 * f5_1_t7;
+    let n2013 = w5_4 * f5_1_t1
+        + (w4_5 * f5_1_t1 + 2.0 * (w5_t1 * f5_1_t4) + 2.0 * (w5_0 * f5_1_t5));
+    let f5_7_t1 = 2.0 * (w5_0 * f5_1_t6);
+    let n2017 = 2.0 * f5_1_t16 - f5_7_t1;
+    let f5_8_t1 = w4_5 * f5_1_t3;
+    let n2120 = f5_1_t4 * f5_1_t7 + (f5_7_t1 - f5_1_t16);
+    let f5_10_2 = w5_4 * f5_1_t4 + w4_5 * f5_1_t4;
+    store(&a[637], w4_5);
+    store(&a[651], e4_0);
+    store(&a[652], e4_1);
+    store(&a[654], e4_3);
+    store(&a[655], e4_5);
+    store(&a[656], f4_1_t2);
+    store(&a[657], f4_1_t6);
+    store(&a[659], f4_1_t8);
+    store(&a[660], n1370);
+    store(&a[661], f4_1_t11);
+    store(&a[662], f4_1_t12);
+    store(&a[664], n1381);
+    store(&a[665], n1383);
+    store(&a[666], n1387);
+    store(&a[667], f4_1_t14);
+    store(&a[668], n1395);
+    store(&a[669], f4_1_t15);
+    store(&a[670], f4_1_1);
+    store(&a[676], f4_3_1);
+    store(&a[677], f4_4_t2);
+    store(&a[678], f4_4_t3);
+    store(&a[679], n1444);
+    store(&a[682], f4_5_t1);
+    store(&a[683], f4_5_t2);
+    store(&a[684], n1461);
+    store(&a[690], f4_6_2);
+    store(&a[691], f4_7_t1);
+    store(&a[692], n1517);
+    store(&a[693], f4_7_3);
+    store(&a[697], f4_7_5);
+    store(&a[698], n1547);
+    store(&a[699], n1551);
+    store(&a[700], f4_9_2);
+    store(&a[701], n1584);
+    store(&a[703], n1594);
+    store(&a[706], f4_9_5);
+    store(&a[707], n1650);
+    store(&a[710], f4_9_3);
+    store(&a[712], f4_10_0);
+    store(&a[751], e5_0);
+    store(&a[752], e5_1);
+    store(&a[753], e5_2);
+    store(&a[754], e5_3);
+    store(&a[755], e5_4);
+    store(&a[757], f5_1_t1);
+    store(&a[758], f5_1_t5);
+    store(&a[761], f5_1_t8);
+    store(&a[762], f5_1_t9);
+    store(&a[764], f5_1_t11);
+    store(&a[765], f5_1_t12);
+    store(&a[766], f5_1_t13);
+    store(&a[767], f5_1_t14);
+    store(&a[768], n1852);
+    store(&a[772], f5_3_t1);
+    store(&a[773], f5_3_0);
+    store(&a[774], f5_4_t1);
+    store(&a[775], f5_4_t2);
+    store(&a[777], f5_4_t4);
+    store(&a[782], f5_5_t1);
+    store(&a[788], f5_6_t1);
+    store(&a[793], n2013);
+    store(&a[794], n2017);
+    store(&a[798], f5_8_t1);
+    store(&a[803], n2120);
+    store(&a[808], f5_10_2);
+}
+/// Task 18 `X_10`: 16 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let q10 = load(&a[9]);
+    let sincos_q10 = arcgen_controller::spatial::sin_cos(q10);
+    let X10_01 = sincos_q10.0;
+    let X10_00 = sincos_q10.1;
+    store(&a[1206], X10_01);
+    store(&a[1207], X10_00);
+}
+/// Task 19 `v_9..12+X_11+…`: 46 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let q11 = load(&a[10]);
+    let qd10 = load(&a[21]);
+    let qd11 = load(&a[22]);
+    let qd12 = load(&a[23]);
+    let q_d11 = load(&a[34]);
+    let qd_d11 = load(&a[46]);
+    let lambda11 = load(&a[70]);
+    let kd11 = load(&a[82]);
+    let v9_t1 = load(&a[1095]);
+    let v9_0 = load(&a[1098]);
+    let v9_t4 = load(&a[1099]);
+    let v9_t5 = load(&a[1100]);
+    let X10_01 = load(&a[1206]);
+    let X10_00 = load(&a[1207]);
+    let qdr11 = qd_d11 - lambda11 * (q11 - q_d11);
+    let s11 = qd11 - qdr11;
     let v9_2 = v9_t5 - v9_t4;
-    let v9_4 = 0.0203 * v9_t5 - 0.0203 * v9_t4 - v8_5;
-    let n3627 = -0.15005 * v9_t2 - 0.15005 * v9_t3 + n3626;
-    let w9_2 = w9_t5 - w9_t4;
-    let w9_t6 = 0.0203 * w9_t5 - n3652;
     let v10_1 = qd10 + v9_2;
     let v10_t1 = v9_0 * X10_00;
+    let v10_t2 = v9_t1 * X10_01;
     let v10_0 = v10_t1 - v10_t2;
-    let v10_t3 = v9_0 * X10_01;
-    let n4107 = v9_4 * X10_01;
-    let n4112 = 0.4318 * v10_t1 - n4110;
-    let w10_1 = qdr10 + w9_2;
+    let n4112 = 0.4318 * v10_t1 - 0.4318 * v10_t2;
     let f10_1_t2 = 0.5 * v10_1;
     let sincos_q11 = arcgen_controller::spatial::sin_cos(q11);
     let X11_01 = sincos_q11.0;
@@ -1288,141 +1402,357 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let v11_t5 = v10_1 * X11_00;
     let v11_2 = v11_t5 - v11_t4;
     let n4572 = 0.1 * v11_t5 - 0.1 * v11_t4;
-    let n4581 = -0.1 * v11_t2 - 0.1 * v11_t3;
-    let w11_t3 = w10_1 * X11_01;
-    let w11_t5 = w10_1 * X11_00;
-    let n4597 = 0.1 * w11_t5;
+    let n4578 = -0.1 * v11_t2;
+    let n4580 = 0.1 * v11_t3;
+    let n4617 = qdr11 * v10_1;
     let f11_1_t1 = 0.5 * v11_0;
     let f11_1_t3 = 0.5 * v11_2;
     let v12_2 = qd12 + v11_2;
-    store(&a[470], qdr10);
-    store(&a[981], w8_5);
-    store(&a[1034], v9_0);
-    store(&a[1037], v9_2);
-    store(&a[1039], v9_4);
-    store(&a[1041], n3627);
-    store(&a[1049], w9_2);
-    store(&a[1053], w9_t6);
-    store(&a[1119], v10_1);
-    store(&a[1120], v10_t1);
-    store(&a[1122], v10_0);
-    store(&a[1123], v10_t3);
-    store(&a[1128], n4107);
-    store(&a[1131], n4112);
-    store(&a[1135], w10_1);
-    store(&a[1165], f10_1_t2);
-    store(&a[1217], X11_01);
-    store(&a[1218], X11_00);
-    store(&a[1220], v11_0);
-    store(&a[1221], v11_2);
-    store(&a[1222], n4572);
-    store(&a[1226], n4581);
-    store(&a[1230], w11_t3);
-    store(&a[1233], w11_t5);
-    store(&a[1235], n4597);
-    store(&a[1259], f11_1_t1);
-    store(&a[1260], f11_1_t3);
-    store(&a[1328], v12_2);
+    let f12_1_t3 = 0.5 * v12_2;
+    let n5661 = kd11 * s11;
+    store(&a[470], qdr11);
+    store(&a[1101], v9_2);
+    store(&a[1208], v10_1);
+    store(&a[1209], v10_t1);
+    store(&a[1210], v10_t2);
+    store(&a[1211], v10_0);
+    store(&a[1217], n4112);
+    store(&a[1248], f10_1_t2);
+    store(&a[1317], X11_01);
+    store(&a[1318], X11_00);
+    store(&a[1320], v11_0);
+    store(&a[1321], v11_2);
+    store(&a[1322], n4572);
+    store(&a[1325], n4578);
+    store(&a[1326], n4580);
+    store(&a[1336], n4617);
+    store(&a[1352], f11_1_t1);
+    store(&a[1354], f11_1_t3);
+    store(&a[1407], v12_2);
+    store(&a[1435], f12_1_t3);
+    store(&a[1547], n5661);
 }
-/// Task 18 `f_2^1,6..9+adot_2^6..10+F_2+…`: 104 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[13]);
-    let p2_6 = load(&a[99]);
-    let p2_7 = load(&a[100]);
-    let p2_8 = load(&a[101]);
-    let p2_9 = load(&a[102]);
-    let p2_10 = load(&a[103]);
-    let a2_6 = load(&a[219]);
-    let a2_7 = load(&a[220]);
-    let a2_8 = load(&a[221]);
-    let a2_9 = load(&a[222]);
-    let a2_10 = load(&a[223]);
-    let qdr2 = load(&a[459]);
-    let s2 = load(&a[461]);
-    let w2_0 = load(&a[477]);
-    let wd2_0 = load(&a[479]);
-    let wd2_3 = load(&a[483]);
-    let wd2_4 = load(&a[484]);
-    let wd2_5 = load(&a[485]);
-    let e2_0 = load(&a[486]);
-    let e2_1 = load(&a[487]);
-    let e2_t1 = load(&a[488]);
-    let e2_t2 = load(&a[489]);
-    let f2_1_t3 = load(&a[490]);
-    let f2_1_t5 = load(&a[491]);
-    let f2_1_t6 = load(&a[492]);
-    let n517 = load(&a[493]);
-    let f2_4_t3 = load(&a[494]);
-    let f2_4_t4 = load(&a[495]);
-    let f2_5_0 = load(&a[496]);
-    let n609 = load(&a[497]);
-    let f2_6_1 = load(&a[498]);
-    let f2_6_2 = load(&a[499]);
-    let f2_8_1 = load(&a[500]);
-    let f2_7_t3 = load(&a[501]);
-    let n657 = load(&a[502]);
-    let n686 = load(&a[503]);
-    let f2_9_5 = load(&a[504]);
-    let n731 = load(&a[505]);
-    let n6594 = load(&a[1633]);
-    let n6595 = load(&a[1634]);
-    let n6596 = load(&a[1635]);
-    let v2_4 = 0.4318 * qd2;
-    let w2_4 = 0.4318 * qdr2;
-    let e2_4 = v2_4 - w2_4;
-    let e2_5 = e2_t1 - e2_t2;
-    let f2_1_t4 = 0.5 * v2_4;
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    let f2_6_t1 = f2_1_t3 * f2_1_t6;
-    let f2_6_0 = f2_6_t1 + n609;
-    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
-    let f2_7_t1 = 2.0 * (w2_0 * f2_1_t4);
-    let f2_7_t2 = 2.0 * (w2_0 * f2_1_t5);
-    let f2_7_1 = f2_7_t3 - f2_7_t1;
-    let f2_7_2 = wd2_4 - f2_7_t2;
-    let f2_7_5 = f2_4_t3 + n657;
-    let adot2_7 = -(p2_7
-        * (e2_1 * f2_7_1 - e2_0 * f2_8_1 + s2 * f2_7_2 + e2_4 * f2_5_0 + e2_5 * f2_7_5));
-    let f2_8_4 = f2_6_t1 - n686;
-    let f2_8_t1 = 2.0 * n517;
-    let f2_8_0 = wd2_5 + f2_7_t1;
-    let f2_8_2 = -2.0 * f2_1_t15 - f2_8_t1 - wd2_3;
-    let f2_8_5 = wd2_0 + f2_4_t4;
-    let adot2_8 = -(p2_8
-        * (e2_0 * f2_8_0 + e2_1 * f2_8_1 + s2 * f2_8_2 + e2_4 * f2_8_4 + e2_5 * f2_8_5));
-    let f2_9_0 = f2_7_t2 - wd2_4;
-    let f2_9_1 = wd2_3 + (f2_1_t15 + f2_8_t1 - qdr2 * f2_1_t4);
-    let f2_9_4 = n731 - wd2_0;
-    let adot2_9 = -(p2_9
-        * (e2_0 * f2_9_0 + e2_1 * f2_9_1 + e2_4 * f2_9_4 + e2_5 * f2_9_5));
-    let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
-    let n6583 = a2_10 * f2_7_2;
-    let n6604 = a2_7 * f2_5_0 + a2_8 * f2_8_4;
-    let n6613 = a2_7 * f2_7_5 + a2_8 * f2_8_5 + (a2_9 * f2_9_5 + a2_10 * f2_8_0);
-    let n6614 = n6594
-        + (a2_9 * f2_9_0 + (a2_8 * f2_8_0 + (a2_6 * f2_6_0 - a2_7 * f2_8_1)));
-    let n6615 = n6595
-        + (a2_9 * f2_9_1 + (a2_8 * f2_8_1 + (a2_6 * f2_6_1 + a2_7 * f2_7_1)));
-    let n6616 = n6596 + (a2_8 * f2_8_2 + (a2_6 * f2_6_2 + a2_7 * f2_7_2));
-    store(&a[506], f2_9_4);
-    store(&a[1632], n6583);
-    store(&a[1636], n6604);
-    store(&a[1637], n6613);
-    store(&a[1638], n6614);
-    store(&a[1639], n6615);
-    store(&a[1640], n6616);
-    store(&a[351], adot2_6);
-    store(&a[352], adot2_7);
-    store(&a[353], adot2_8);
-    store(&a[354], adot2_9);
-    store(&a[355], adot2_10);
+/// Task 20 `v_6..10+f_6^1,4..5,7^1+wd_8..9+…`: 46 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr8 = load(&a[467]);
+    let qdr9 = load(&a[468]);
+    let w5_4 = load(&a[658]);
+    let v5_3 = load(&a[725]);
+    let X6_01 = load(&a[811]);
+    let X6_00 = load(&a[812]);
+    let v6_t1 = load(&a[814]);
+    let v6_t2 = load(&a[815]);
+    let v6_0 = load(&a[816]);
+    let v6_2 = load(&a[817]);
+    let n2212 = load(&a[821]);
+    let w6_1 = load(&a[822]);
+    let w6_0 = load(&a[823]);
+    let w6_2 = load(&a[826]);
+    let w6_t5 = load(&a[828]);
+    let v7_1 = load(&a[898]);
+    let v7_0 = load(&a[901]);
+    let v7_2 = load(&a[904]);
+    let n2670 = load(&a[905]);
+    let n2671 = load(&a[906]);
+    let X8_01 = load(&a[998]);
+    let X8_00 = load(&a[999]);
+    let v8_2 = load(&a[1000]);
+    let X9_01 = load(&a[1093]);
+    let X9_00 = load(&a[1094]);
+    let v9_t5 = load(&a[1100]);
+    let n3610 = load(&a[1102]);
+    let X10_00 = load(&a[1207]);
+    let v6_5 = 0.1 * v6_t1 - 0.1 * v6_t2 + v5_3 * X6_01 - n2212;
+    let w6_t6 = w5_4 * X6_00;
+    let w6_5 = w6_t5 - w6_t6;
+    let e6_5 = v6_5 - w6_5;
+    let f6_1_t1 = 0.5 * v6_0;
+    let f6_1_t3 = 0.5 * v6_2;
+    let f6_1_t5 = 0.5 * v6_5;
+    let f6_1_t7 = w6_t6 - w6_t5;
+    let n2318 = w6_1 * f6_1_t5;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let v7_3 = n2670 + n2671;
+    let f7_1_t1 = 0.5 * v7_0;
+    let f7_1_t3 = 0.5 * v7_2;
+    let f7_1_t19 = f6_1_t7 * f7_1_t1;
+    let v8_3 = v7_3 * X8_00 + v6_5 * X8_01;
+    let v8_4 = 0.4318 * v8_2 - v7_3 * X8_01 + v6_5 * X8_00;
+    let n3177 = w6_5 * X8_01;
+    let n3183 = w6_5 * X8_00;
+    let n3195 = qdr8 * v7_1;
+    let n3196 = qdr8 * v7_0;
+    let n3198 = qdr8 * v6_5;
+    let n3199 = qdr8 * v7_3;
+    let v9_3 = 0.15005 * v9_t5 - n3610 + v8_3 * X9_00 + v8_4 * X9_01;
+    let n3628 = v8_3 * X9_01;
+    let n3631 = v8_4 * X9_00;
+    let n3674 = qdr9 * v8_4;
+    let n3675 = qdr9 * v8_3;
+    let n4105 = v9_3 * X10_00;
+    store(&a[829], w6_5);
+    store(&a[849], e6_5);
+    store(&a[850], f6_1_t1);
+    store(&a[851], f6_1_t3);
+    store(&a[852], f6_1_t5);
+    store(&a[854], f6_1_t7);
+    store(&a[859], n2318);
+    store(&a[865], f6_4_t2);
+    store(&a[868], f6_5_t2);
+    store(&a[907], v7_3);
+    store(&a[941], f7_1_t1);
+    store(&a[942], f7_1_t3);
+    store(&a[951], f7_1_t19);
+    store(&a[1005], v8_3);
+    store(&a[1006], v8_4);
+    store(&a[1016], n3177);
+    store(&a[1019], n3183);
+    store(&a[1022], n3195);
+    store(&a[1023], n3196);
+    store(&a[1024], n3198);
+    store(&a[1025], n3199);
+    store(&a[1103], v9_3);
+    store(&a[1108], n3628);
+    store(&a[1109], n3631);
+    store(&a[1122], n3674);
+    store(&a[1123], n3675);
+    store(&a[1214], n4105);
 }
-/// Task 19 `f_3^2,4,6..10+adot_3^2,4,6..10+F_3+…`: 99 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 21 `wd_3..8+…`: 55 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr4 = load(&a[463]);
+    let qdr6 = load(&a[465]);
+    let f2_7_t3 = load(&a[509]);
+    let v3_4 = load(&a[529]);
+    let wd3_t7 = load(&a[545]);
+    let wd3_t8 = load(&a[546]);
+    let n870 = load(&a[548]);
+    let n871 = load(&a[549]);
+    let n873 = load(&a[550]);
+    let n888 = load(&a[553]);
+    let n889 = load(&a[554]);
+    let X4_01 = load(&a[605]);
+    let X4_00 = load(&a[606]);
+    let n1312 = load(&a[639]);
+    let wd4_t5 = load(&a[641]);
+    let wd4_t6 = load(&a[642]);
+    let wd4_t7 = load(&a[644]);
+    let wd4_t8 = load(&a[645]);
+    let X5_01 = load(&a[714]);
+    let X5_00 = load(&a[715]);
+    let v5_3 = load(&a[725]);
+    let n1780 = load(&a[738]);
+    let n1781 = load(&a[739]);
+    let wd5_t6 = load(&a[742]);
+    let wd5_t7 = load(&a[743]);
+    let n1797 = load(&a[747]);
+    let n1798 = load(&a[748]);
+    let X6_01 = load(&a[811]);
+    let X6_00 = load(&a[812]);
+    let n2248 = load(&a[830]);
+    let n2267 = load(&a[842]);
+    let X7_01 = load(&a[896]);
+    let X7_00 = load(&a[897]);
+    let n2712 = load(&a[921]);
+    let n2713 = load(&a[922]);
+    let wd7_t7 = load(&a[929]);
+    let wd7_t8 = load(&a[930]);
+    let n3198 = load(&a[1024]);
+    let wd3_3 = n870 + n871 + n873;
+    let wd3_4 = f2_7_t3 + (0.0203 * wd3_t8 - 0.0203 * wd3_t7);
+    let wd3_5 = n888 + n889;
+    let wd4_t3 = wd3_3 + qdr4 * v3_4;
+    let wd4_t4 = wd3_4 - n1312;
+    let wd4_3 = -0.4318 * wd4_t7 - 0.4318 * wd4_t8 + X4_00 * wd4_t3 + X4_01 * wd4_t4;
+    let wd4_t9 = 0.4318 * wd4_t5 - 0.4318 * wd4_t6 + X4_01 * wd4_t3;
+    let wd4_t10 = X4_00 * wd4_t4;
+    let wd5_4 = wd4_t10 - wd4_t9;
+    let wd5_t4 = wd4_3 + n1780;
+    let wd5_t5 = wd3_5 - n1781;
+    let wd5_3 = n1797 - n1798 + X5_00 * wd5_t4 + X5_01 * wd5_t5;
+    let wd5_5 = -0.1 * wd5_t6 - 0.1 * wd5_t7 - X5_01 * wd5_t4 + X5_00 * wd5_t5;
+    let wd6_t3 = wd5_3 + n2248;
+    let wd6_t4 = wd5_4 - qdr6 * v5_3;
+    let wd6_3 = n2267 + X6_00 * wd6_t3 + X6_01 * wd6_t4;
+    let wd7_t3 = wd6_3 + n2712;
+    let wd7_t4 = wd5_5 - n2713;
+    let wd7_3 = 0.2 * wd7_t8 - 0.2 * wd7_t7 + X7_00 * wd7_t3 + X7_01 * wd7_t4;
+    let wd8_t3 = wd7_3 + n3198;
+    store(&a[551], wd3_3);
+    store(&a[552], wd3_4);
+    store(&a[555], wd3_5);
+    store(&a[647], wd4_3);
+    store(&a[648], wd4_t9);
+    store(&a[649], wd4_t10);
+    store(&a[694], wd5_4);
+    store(&a[749], wd5_3);
+    store(&a[750], wd5_5);
+    store(&a[834], wd6_t3);
+    store(&a[835], wd6_t4);
+    store(&a[843], wd6_3);
+    store(&a[926], wd7_t3);
+    store(&a[927], wd7_t4);
+    store(&a[932], wd7_3);
+    store(&a[1027], wd8_t3);
+}
+/// Task 22 `adot_3^8,4^2,4..5,7..9,5^5..6+f_4^1..2,4..10,5^4..6,9+F_3..4+…`: 97 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_5 = load(&a[118]);
+    let p4_7 = load(&a[120]);
+    let a3_8 = load(&a[231]);
+    let a4_2 = load(&a[235]);
+    let a4_4 = load(&a[237]);
+    let a4_7 = load(&a[240]);
+    let a4_8 = load(&a[241]);
+    let a4_9 = load(&a[242]);
+    let a4_10 = load(&a[243]);
+    let v3_5 = load(&a[531]);
+    let w3_5 = load(&a[539]);
+    let wd3_5 = load(&a[555]);
+    let f3_1_t6 = load(&a[564]);
+    let f3_8_5 = load(&a[595]);
+    let v4_2 = load(&a[612]);
+    let w4_2 = load(&a[627]);
+    let w4_5 = load(&a[637]);
+    let wd4_1 = load(&a[640]);
+    let wd4_t5 = load(&a[641]);
+    let wd4_t6 = load(&a[642]);
+    let wd4_0 = load(&a[643]);
+    let wd4_2 = load(&a[646]);
+    let e4_0 = load(&a[651]);
+    let e4_1 = load(&a[652]);
+    let f4_1_t2 = load(&a[656]);
+    let f4_1_t6 = load(&a[657]);
+    let f4_1_t8 = load(&a[659]);
+    let n1370 = load(&a[660]);
+    let f4_1_t11 = load(&a[661]);
+    let f4_1_t12 = load(&a[662]);
+    let n1381 = load(&a[664]);
+    let n1383 = load(&a[665]);
+    let n1387 = load(&a[666]);
+    let f4_1_t14 = load(&a[667]);
+    let n1395 = load(&a[668]);
+    let f4_1_t15 = load(&a[669]);
+    let n1444 = load(&a[679]);
+    let f4_5_t1 = load(&a[682]);
+    let n1461 = load(&a[684]);
+    let f4_7_t1 = load(&a[691]);
+    let n1517 = load(&a[692]);
+    let wd5_4 = load(&a[694]);
+    let n1547 = load(&a[698]);
+    let n1551 = load(&a[699]);
+    let n1584 = load(&a[701]);
+    let n1594 = load(&a[703]);
+    let n1650 = load(&a[707]);
+    let wd5_2 = load(&a[746]);
+    let e5_1 = load(&a[752]);
+    let f5_1_t12 = load(&a[765]);
+    let f5_4_t2 = load(&a[775]);
+    let f5_4_t4 = load(&a[777]);
+    let f5_5_t1 = load(&a[782]);
+    let e3_5 = v3_5 - w3_5;
+    let n1158 = e3_5 * f3_8_5;
+    let e4_2 = v4_2 - w4_2;
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let n1374 = f4_1_t12 - f4_1_t11;
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    let f4_2_1 = wd4_1 + n1370;
+    let adot4_2_t1 = e4_0 * f4_3_0;
+    let n1421 = e4_1 * f4_2_1 - adot4_2_t1;
+    let f4_4_0 = wd4_1 + n1444;
+    let f4_4_1 = wd4_0 + 2.0 * f4_1_t8;
+    let n1450 = e4_0 * f4_4_0 + e4_1 * f4_4_1;
+    let f4_5_1 = f4_5_t1 + n1461;
+    let f4_5_t3 = 2.0 * f4_1_t7;
+    let f4_5_0 = wd4_2 + 2.0 * f4_1_t12;
+    let f4_5_2 = wd4_0 - f4_5_t3;
+    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
+    let f4_6_t1 = f4_1_t2 * f4_1_t6;
+    let f4_6_t2 = 2.0 * f4_1_t11;
+    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
+    let f4_7_t2 = 2.0 * n1395;
+    let f4_7_t3 = 2.0 * n1387;
+    let f4_7_t4 = n1383 + f4_7_t3;
+    let f4_7_1 = f3_1_t6 * f4_1_t6 + (f4_7_t2 - f4_1_t15) + wd5_4;
+    let f4_7_2 = wd3_5 + (f4_7_t1 + (f4_1_t14 + f4_7_t4) - n1517);
+    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
+    let adot4_7 = -(p4_7
+        * (e4_1 * f4_7_1 + e4_2 * f4_7_2 + n1547 + e3_5 * f4_7_4 + n1551));
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_8_4 = f4_5_t1 - n1584;
+    let n1591 = 2.0 * f4_1_t15 - f4_7_t2;
+    let f4_8_t3 = 2.0 * n1381;
+    let n1597 = n1594 - f4_8_t3 - f4_8_t1;
+    let n1611 = e3_5 * f4_8_4;
+    let f4_9_t1 = 2.0 * f4_1_t14;
+    let n1652 = f4_8_t1 + (f4_8_t3 + n1650);
+    let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
+    let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
+    let n1667 = e3_5 * f4_9_4;
+    let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
+    let f5_4_t5 = 2.0 * f5_4_t2;
+    let f5_4_2 = f5_4_t4 + f5_4_t5;
+    let n1932 = -2.0 * f5_4_t2;
+    let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t5;
+    let n1941 = e5_1 * f5_5_1;
+    let f5_6_t2 = 2.0 * f5_1_t12;
+    let f5_6_1 = wd5_2 + f5_6_t2;
+    let n1961 = e5_1 * f5_6_1;
+    let f5_9_5 = f5_4_t4 - f5_4_t5;
+    let n6327 = a4_2 * f4_2_1;
+    let n6338 = a4_4 * f4_4_0;
+    let n6395 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_10_4;
+    let n6477 = a3_8 * f3_8_5;
+    store(&a[561], e3_5);
+    store(&a[598], n1158);
+    store(&a[653], e4_2);
+    store(&a[663], n1374);
+    store(&a[671], f4_2_2);
+    store(&a[672], f4_1_0);
+    store(&a[673], f4_3_0);
+    store(&a[674], adot4_2_t1);
+    store(&a[675], n1421);
+    store(&a[680], f4_4_1);
+    store(&a[681], n1450);
+    store(&a[685], f4_5_1);
+    store(&a[686], f4_5_0);
+    store(&a[687], f4_5_2);
+    store(&a[688], f4_6_t2);
+    store(&a[689], f4_6_1);
+    store(&a[695], f4_7_1);
+    store(&a[696], f4_7_2);
+    store(&a[702], n1591);
+    store(&a[704], n1597);
+    store(&a[705], n1611);
+    store(&a[708], n1652);
+    store(&a[709], f4_9_t2);
+    store(&a[711], n1667);
+    store(&a[713], f4_10_4);
+    store(&a[778], f5_4_2);
+    store(&a[783], n1932);
+    store(&a[784], f5_5_1);
+    store(&a[786], n1941);
+    store(&a[789], f5_6_t2);
+    store(&a[790], f5_6_1);
+    store(&a[791], n1961);
+    store(&a[802], f5_9_5);
+    store(&a[1683], n6327);
+    store(&a[1684], n6338);
+    store(&a[1689], n6395);
+    store(&a[1698], n6477);
+    store(&a[370], adot4_5);
+    store(&a[372], adot4_7);
+}
+/// Task 23 `f_3^1..9+adot_3^1..9+F_3`: 131 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_1 = load(&a[104]);
     let p3_2 = load(&a[105]);
+    let p3_3 = load(&a[106]);
     let p3_4 = load(&a[107]);
-    let p3_6 = load(&a[109]);
-    let p3_10 = load(&a[113]);
+    let p3_5 = load(&a[108]);
     let a3_1 = load(&a[224]);
     let a3_2 = load(&a[225]);
     let a3_3 = load(&a[226]);
@@ -1432,250 +1762,277 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let a3_7 = load(&a[230]);
     let a3_8 = load(&a[231]);
     let a3_9 = load(&a[232]);
-    let a3_10 = load(&a[233]);
-    let v3_t1 = load(&a[509]);
-    let w3_t1 = load(&a[519]);
-    let wd3_t1 = load(&a[529]);
-    let wd3_3 = load(&a[538]);
-    let wd3_4 = load(&a[540]);
-    let e3_0 = load(&a[544]);
-    let e3_2 = load(&a[546]);
-    let e3_3 = load(&a[547]);
-    let e3_4 = load(&a[548]);
-    let f3_1_t10 = load(&a[552]);
-    let n921 = load(&a[553]);
-    let f3_1_t14 = load(&a[554]);
-    let f3_1_2 = load(&a[556]);
-    let f3_1_0 = load(&a[557]);
-    let f3_2_0 = load(&a[559]);
-    let f3_2_2 = load(&a[560]);
-    let f3_3_0 = load(&a[562]);
-    let f3_3_2 = load(&a[563]);
-    let f3_4_t3 = load(&a[565]);
-    let f3_4_2 = load(&a[567]);
-    let n995 = load(&a[569]);
-    let f3_4_1 = load(&a[570]);
-    let f3_5_0 = load(&a[573]);
-    let f3_6_0 = load(&a[575]);
-    let f3_6_t2 = load(&a[576]);
-    let f3_6_1 = load(&a[577]);
-    let f3_8_1 = load(&a[578]);
-    let f3_7_3 = load(&a[579]);
-    let n1090 = load(&a[580]);
-    let f3_7_1 = load(&a[581]);
-    let f3_8_t2 = load(&a[585]);
-    let n1144 = load(&a[586]);
-    let f3_8_0 = load(&a[587]);
-    let n1171 = load(&a[591]);
-    let f3_9_4 = load(&a[593]);
-    let n1240 = load(&a[597]);
-    let n6476 = load(&a[1610]);
-    let e3_1 = w3_t1 - v3_t1;
+    let wd3_t1 = load(&a[541]);
+    let wd3_t7 = load(&a[545]);
+    let wd3_t8 = load(&a[546]);
+    let wd3_2 = load(&a[547]);
+    let wd3_3 = load(&a[551]);
+    let wd3_4 = load(&a[552]);
+    let wd3_5 = load(&a[555]);
+    let e3_0 = load(&a[556]);
+    let e3_1 = load(&a[557]);
+    let e3_2 = load(&a[558]);
+    let e3_3 = load(&a[559]);
+    let f3_1_t1 = load(&a[562]);
+    let f3_1_t3 = load(&a[563]);
+    let f3_1_t7 = load(&a[565]);
+    let n921 = load(&a[567]);
+    let f3_1_t12 = load(&a[568]);
+    let f3_1_t13 = load(&a[569]);
+    let f3_1_t16 = load(&a[570]);
+    let n949 = load(&a[571]);
+    let f3_1_1 = load(&a[572]);
+    let f3_1_0 = load(&a[573]);
+    let adot3_1_t1 = load(&a[574]);
+    let f3_2_0 = load(&a[575]);
+    let f3_3_0 = load(&a[576]);
+    let f3_4_t1 = load(&a[577]);
+    let f3_4_t2 = load(&a[578]);
+    let n994 = load(&a[581]);
+    let f3_4_1 = load(&a[582]);
+    let f3_5_t1 = load(&a[583]);
+    let n1023 = load(&a[586]);
+    let f3_8_1 = load(&a[588]);
+    let n1090 = load(&a[589]);
+    let n1186 = load(&a[600]);
+    let n1188 = load(&a[601]);
+    let n6431 = load(&a[1696]);
+    let f3_1_2 = f3_1_t12 - f3_1_t13;
+    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + e3_2 * f3_1_2));
+    let f3_2_2 = f3_1_t13 - f3_1_t12;
     let f3_2_1 = n921 - wd3_t1;
     let adot3_2 = -(p3_2 * (e3_0 * f3_2_0 + e3_1 * f3_2_1 + e3_2 * f3_2_2));
-    let f3_4_0 = n995 - wd3_t1;
+    let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
+    let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 - adot3_1_t1 + e3_2 * f3_3_2));
+    let f3_4_t3 = f3_1_t1 * f3_1_t7;
+    let f3_4_t4 = 2.0 * f3_4_t1;
+    let f3_4_t5 = 2.0 * f3_4_t2;
+    let f3_4_2 = f3_4_t4 + f3_4_t5;
+    let f3_4_0 = f3_4_t3 + n994 - wd3_t1;
     let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
-    let f3_6_2 = 2.0 * f3_1_t10 - wd3_t1;
-    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
+    let f3_5_1 = 2.0 * f3_5_t1 - f3_4_t5;
+    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
+    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + n1023));
+    let f3_6_t1 = f3_1_t3 * f3_1_t7;
+    let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
+    let f3_6_t2 = 2.0 * f3_1_t12;
+    let f3_6_1 = wd3_2 + f3_6_t2;
+    let n1042 = e3_0 * f3_6_0 + e3_1 * f3_6_1;
+    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
+    let f3_7_t1 = 2.0 * n949;
+    let f3_7_1 = -2.0 * f3_1_t16 - f3_7_t1 - wd3_5;
     let f3_7_2 = wd3_4 + n1090;
     let n1102 = e3_1 * f3_7_1 - e3_0 * f3_8_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3;
-    let f3_8_t1 = 2.0 * f3_1_t14;
-    let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
-    let f3_8_3 = n1144 - f3_6_t2;
-    let n1155 = e3_0 * f3_8_0 + e3_1 * f3_8_1 + e3_2 * f3_8_2 + e3_3 * f3_8_3;
-    let f3_9_1 = wd3_3 + (f3_1_t14 - f3_8_t2 - n1171);
-    let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
-    let n1198 = e3_1 * f3_9_1;
-    let n1200 = e3_3 * f3_9_3;
-    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
-    let adot3_10 = -(p3_10 * (e3_3 * f3_10_3 + e3_4 * f3_7_2 + n1240));
-    let n6452 = a3_7 * f3_5_0;
-    let n6477 = a3_3 * f3_3_0 + (a3_1 * f3_1_0 + a3_2 * f3_2_0)
-        + (a3_4 * f3_4_0 + a3_5 * f3_5_0);
-    let n6490 = a3_9 * f3_9_4 + a3_10 * f3_7_2;
-    let n6493 = a3_9 * f3_9_1 + (a3_8 * f3_8_1 + (a3_6 * f3_6_1 + a3_7 * f3_7_1));
-    let n6494 = a3_7 * f3_7_3 + a3_8 * f3_8_3 + (a3_9 * f3_9_3 + a3_10 * f3_10_3);
-    let n6499 = a3_3 * f3_3_2 + (a3_1 * f3_1_2 + a3_2 * f3_2_2) + n6476
-        + (a3_8 * f3_8_2 + (a3_6 * f3_6_2 + a3_7 * f3_7_2));
-    store(&a[545], e3_1);
-    store(&a[561], f3_2_1);
-    store(&a[583], n1102);
-    store(&a[589], n1155);
-    store(&a[594], n1198);
-    store(&a[595], n1200);
-    store(&a[1608], n6452);
-    store(&a[1611], n6477);
-    store(&a[1615], n6490);
-    store(&a[1617], n6493);
-    store(&a[1618], n6494);
-    store(&a[1620], n6499);
+    let f3_8_4 = f3_6_t1 + (-2.0 * f3_4_t2 - f3_5_t1);
+    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 + f3_7_t1);
+    let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
+    let n1151 = e3_0 * f3_8_0 + e3_1 * f3_8_1;
+    let n1154 = e3_3 * f3_8_3;
+    let f3_9_5 = f3_4_t4 - f3_4_t5;
+    let f3_9_0 = n1186 - wd3_4;
+    let f3_9_1 = wd3_3 + n1188;
+    let n1199 = e3_0 * f3_9_0 + e3_1 * f3_9_1;
+    let n6449 = a3_1 * f3_1_2 + a3_2 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2;
+    let n6481 = a3_7 * f3_7_3 + a3_8 * f3_8_3;
+    let n6489 = a3_1 * f3_1_0 + n6431 + a3_3 * f3_3_0 + a3_4 * f3_4_0 + a3_5 * f3_5_0
+        + a3_6 * f3_6_0 - a3_7 * f3_8_1 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
+    let n6490 = a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1 + a3_4 * f3_4_1
+        + a3_5 * f3_5_1 + a3_6 * f3_6_1 + a3_7 * f3_7_1 + a3_8 * f3_8_1 + a3_9 * f3_9_1;
+    store(&a[579], f3_4_t3);
+    store(&a[584], f3_5_0);
+    store(&a[587], n1042);
+    store(&a[590], f3_7_2);
+    store(&a[591], n1102);
+    store(&a[592], f3_8_4);
+    store(&a[594], f3_8_0);
+    store(&a[596], n1151);
+    store(&a[597], n1154);
+    store(&a[599], f3_9_5);
+    store(&a[603], n1199);
+    store(&a[1697], n6449);
+    store(&a[1700], n6481);
+    store(&a[1701], n6489);
+    store(&a[1702], n6490);
+    store(&a[356], adot3_1);
     store(&a[357], adot3_2);
+    store(&a[358], adot3_3);
     store(&a[359], adot3_4);
+    store(&a[360], adot3_5);
+}
+/// Task 24 `f_3^6..10+adot_3^6..10+F_3`: 65 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_6 = load(&a[109]);
+    let p3_7 = load(&a[110]);
+    let p3_8 = load(&a[111]);
+    let p3_9 = load(&a[112]);
+    let p3_10 = load(&a[113]);
+    let a3_5 = load(&a[228]);
+    let a3_6 = load(&a[229]);
+    let a3_7 = load(&a[230]);
+    let a3_8 = load(&a[231]);
+    let a3_9 = load(&a[232]);
+    let a3_10 = load(&a[233]);
+    let wd3_t1 = load(&a[541]);
+    let wd3_3 = load(&a[551]);
+    let e3_2 = load(&a[558]);
+    let e3_3 = load(&a[559]);
+    let e3_4 = load(&a[560]);
+    let e3_5 = load(&a[561]);
+    let f3_1_t10 = load(&a[566]);
+    let f3_4_t3 = load(&a[579]);
+    let f3_4_t6 = load(&a[580]);
+    let f3_5_0 = load(&a[584]);
+    let f3_5_2 = load(&a[585]);
+    let n1042 = load(&a[587]);
+    let f3_7_2 = load(&a[590]);
+    let n1102 = load(&a[591]);
+    let f3_8_4 = load(&a[592]);
+    let n1140 = load(&a[593]);
+    let f3_8_0 = load(&a[594]);
+    let n1151 = load(&a[596]);
+    let n1154 = load(&a[597]);
+    let n1158 = load(&a[598]);
+    let f3_9_5 = load(&a[599]);
+    let f3_9_4 = load(&a[602]);
+    let n1199 = load(&a[603]);
+    let n1235 = load(&a[604]);
+    let n6449 = load(&a[1697]);
+    let n6477 = load(&a[1698]);
+    let n6481 = load(&a[1700]);
+    let f3_6_2 = 2.0 * f3_1_t10 - wd3_t1;
+    let adot3_6 = -(p3_6 * (n1042 + e3_2 * f3_6_2));
+    let f3_7_5 = wd3_t1 + f3_4_t6;
+    let adot3_7 = -(p3_7 * (n1102 + e3_4 * f3_5_0 + e3_5 * f3_7_5));
+    let f3_8_2 = n1140 - wd3_3;
+    let adot3_8 = -(p3_8 * (n1151 + e3_2 * f3_8_2 + n1154 + e3_4 * f3_8_4 + n1158));
+    let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
+    let adot3_9 = -(p3_9 * (n1199 + e3_3 * f3_9_3 + e3_4 * f3_9_4 + e3_5 * f3_9_5));
+    let f3_10_3 = wd3_3 + n1235;
+    let adot3_10 = -(p3_10 * (e3_3 * f3_10_3 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
+    let n6480 = n6449 + a3_5 * f3_5_2 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2;
+    let n6497 = n6481 + a3_9 * f3_9_3 + a3_10 * f3_10_3;
+    let n6498 = a3_7 * f3_5_0 + a3_8 * f3_8_4 + a3_9 * f3_9_4 + a3_10 * f3_7_2;
+    let n6499 = a3_7 * f3_7_5 + n6477 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
+    store(&a[1699], n6480);
+    store(&a[1703], n6497);
+    store(&a[1704], n6498);
+    store(&a[1705], n6499);
     store(&a[361], adot3_6);
+    store(&a[362], adot3_7);
+    store(&a[363], adot3_8);
+    store(&a[364], adot3_9);
     store(&a[365], adot3_10);
 }
-/// Task 20 `f_4^1..10+F_4+…`: 133 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_1 = load(&a[234]);
-    let a4_2 = load(&a[235]);
-    let a4_3 = load(&a[236]);
-    let a4_4 = load(&a[237]);
-    let a4_5 = load(&a[238]);
-    let a4_7 = load(&a[240]);
-    let a4_8 = load(&a[241]);
-    let a4_9 = load(&a[242]);
-    let a4_10 = load(&a[243]);
-    let wd3_5 = load(&a[543]);
-    let f3_1_t6 = load(&a[551]);
-    let v4_1 = load(&a[600]);
-    let v4_0 = load(&a[603]);
-    let v4_2 = load(&a[606]);
-    let v4_3 = load(&a[608]);
-    let v4_5 = load(&a[610]);
-    let w4_1 = load(&a[611]);
-    let w4_t1 = load(&a[612]);
-    let w4_t2 = load(&a[613]);
-    let w4_0 = load(&a[614]);
-    let w4_2 = load(&a[617]);
-    let w4_3 = load(&a[620]);
-    let w4_5 = load(&a[621]);
-    let wd4_1 = load(&a[623]);
-    let wd4_0 = load(&a[627]);
-    let wd4_2 = load(&a[628]);
-    let wd4_3 = load(&a[630]);
-    let w5_4 = load(&a[639]);
-    let e4_0 = v4_0 - w4_0;
-    let e4_1 = v4_1 - w4_1;
-    let e4_3 = v4_3 - w4_3;
-    let e4_5 = v4_5 - w4_5;
-    let f4_1_t1 = 0.5 * v4_0;
-    let f4_1_t2 = 0.5 * v4_1;
-    let f4_1_t3 = 0.5 * v4_2;
-    let f4_1_t4 = 0.5 * v4_3;
-    let f4_1_t5 = 0.5 * v4_5;
-    let f4_1_t6 = w4_t2 - w4_t1;
-    let f4_1_t7 = w4_2 * f4_1_t2;
-    let f4_1_t8 = w4_1 * f4_1_t3;
-    let f4_1_t9 = w4_2 * f4_1_t1;
-    let f4_1_t10 = f4_1_t3 * f4_1_t6;
-    let f4_1_t11 = w4_1 * f4_1_t1;
-    let f4_1_t12 = w4_0 * f4_1_t2;
-    let f4_1_t13 = f4_1_t2 * w5_4;
-    let f4_1_t14 = f4_1_t5 * f4_1_t6;
-    let f4_1_t15 = f3_1_t6 * w4_0;
-    let f4_1_t16 = w4_0 * f4_1_t3;
-    let f4_1_1 = f4_1_t9 + f4_1_t16;
-    let f4_2_2 = f4_1_t11 + f4_1_t12;
-    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
-    let adot4_2_t1 = e4_0 * f4_3_0;
-    let n1421 = e4_1 * f4_2_1 - adot4_2_t1;
-    let f4_3_1 = f4_1_t10 - f4_1_t9;
-    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    let n1429 = adot4_2_t1 + e4_1 * f4_3_1;
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = 2.0 * f4_4_t1;
-    let f4_4_t4 = -2.0 * f4_4_t1;
-    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
-    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
-    let f4_4_1 = wd4_0 + 2.0 * f4_1_t8;
-    let f4_5_t1 = f4_1_t1 * f4_1_t6;
-    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    let f4_5_t3 = 2.0 * f4_1_t7;
-    let f4_5_0 = wd4_2 + 2.0 * f4_1_t12;
-    let f4_5_2 = wd4_0 - f4_5_t3;
-    let f4_6_t1 = f4_1_t2 * f4_1_t6;
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    let f4_6_t2 = 2.0 * f4_1_t11;
-    let f4_6_t3 = 2.0 * f4_1_t9;
-    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
-    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
-    let f4_7_t1 = f4_1_t1 * w5_4;
-    let n1515 = f3_1_t6 * f4_1_t6;
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    let f4_7_t2 = 2.0 * (w4_1 * f4_1_t4);
-    let f4_7_t3 = 2.0 * (w4_2 * f4_1_t4);
-    let f4_7_t4 = w4_5 * f4_1_t1 + f4_7_t3;
-    let f4_7_2 = wd3_5 + (f4_7_t1 + (f4_1_t14 + f4_7_t4) - w4_0 * f4_1_t5);
-    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
-    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
-    let n1547 = e4_3 * f4_7_3;
-    let n1551 = e4_5 * f4_7_5;
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t6;
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    let f4_8_t2 = 2.0 * (f3_1_t6 * w4_2);
-    let f4_8_t3 = 2.0 * (w4_1 * f4_1_t5);
-    let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
-    let f4_8_3 = f4_6_t2 - wd4_2;
-    let n1609 = e4_3 * f4_8_3;
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    let f4_9_t1 = 2.0 * f4_1_t14;
-    let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    let n1665 = e4_3 * f4_9_3;
-    let f4_10_0 = f3_1_t6 * w4_5 + f3_1_t6 * w5_4;
-    let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
-    let n6374 = a4_3 * f4_3_1 + (a4_1 * f4_1_1 + a4_2 * f4_2_1)
-        + (a4_4 * f4_4_1 + a4_5 * f4_5_1);
-    let n6391 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + (a4_9 * f4_9_3 + a4_10 * f4_9_1);
-    store(&a[635], e4_0);
-    store(&a[636], e4_1);
-    store(&a[637], e4_3);
-    store(&a[638], e4_5);
-    store(&a[640], f4_1_t15);
-    store(&a[641], f4_1_1);
-    store(&a[642], f4_2_2);
-    store(&a[643], f4_1_0);
-    store(&a[644], f4_3_0);
-    store(&a[645], n1421);
-    store(&a[646], f4_3_2);
-    store(&a[647], n1429);
-    store(&a[648], f4_4_2);
-    store(&a[649], f4_4_0);
-    store(&a[650], f4_4_1);
-    store(&a[651], f4_5_1);
-    store(&a[652], f4_5_t3);
-    store(&a[653], f4_5_0);
-    store(&a[654], f4_5_2);
-    store(&a[655], f4_6_0);
-    store(&a[656], f4_6_1);
-    store(&a[657], f4_6_2);
-    store(&a[658], n1515);
-    store(&a[659], f4_7_t2);
-    store(&a[661], f4_7_2);
-    store(&a[662], f4_7_4);
-    store(&a[663], f4_7_5);
-    store(&a[665], n1547);
-    store(&a[666], n1551);
-    store(&a[667], f4_9_2);
-    store(&a[668], f4_8_4);
-    store(&a[669], f4_8_2);
-    store(&a[670], n1609);
-    store(&a[671], f4_9_5);
-    store(&a[673], f4_9_t2);
-    store(&a[674], f4_9_1);
-    store(&a[676], n1665);
-    store(&a[677], f4_10_0);
-    store(&a[678], f4_10_4);
-    store(&a[1593], n6374);
-    store(&a[1594], n6391);
+/// Task 25 `f_5^1..2,4..5,7..10+adot_5^1..2,4..5,7..10+F_5+…`: 75 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_1 = load(&a[244]);
+    let a5_2 = load(&a[245]);
+    let a5_3 = load(&a[246]);
+    let a5_4 = load(&a[247]);
+    let a5_7 = load(&a[250]);
+    let a5_8 = load(&a[251]);
+    let wd4_t9 = load(&a[648]);
+    let wd4_t10 = load(&a[649]);
+    let wd5_4 = load(&a[694]);
+    let w5_2 = load(&a[734]);
+    let wd5_t1 = load(&a[740]);
+    let wd5_0 = load(&a[744]);
+    let wd5_3 = load(&a[749]);
+    let wd5_5 = load(&a[750]);
+    let e5_0 = load(&a[751]);
+    let e5_1 = load(&a[752]);
+    let e5_2 = load(&a[753]);
+    let e5_4 = load(&a[755]);
+    let e5_5 = load(&a[756]);
+    let f5_1_t1 = load(&a[757]);
+    let f5_1_t5 = load(&a[758]);
+    let f5_1_t6 = load(&a[759]);
+    let f5_1_t7 = load(&a[760]);
+    let f5_1_t8 = load(&a[761]);
+    let f5_1_t9 = load(&a[762]);
+    let f5_1_t11 = load(&a[764]);
+    let f5_1_t14 = load(&a[767]);
+    let n1852 = load(&a[768]);
+    let f5_3_t1 = load(&a[772]);
+    let n2013 = load(&a[793]);
+    let n2017 = load(&a[794]);
+    let f5_8_t1 = load(&a[798]);
+    let n2120 = load(&a[803]);
+    let wd4_5 = wd4_t9 - wd4_t10;
+    let f5_1_t10 = w5_2 * f5_1_t1;
+    let f5_1_t15 = f5_1_t5 * f5_1_t7;
+    let f5_1_1 = f5_1_t10 + f5_1_t11;
+    let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t9);
+    let adot5_1_t1 = e5_1 * f5_1_1;
+    let n1877 = e5_0 * f5_1_0 + adot5_1_t1;
+    let f5_2_0 = f5_1_t8 + f5_1_t9;
+    let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
+    let n1888 = e5_0 * f5_2_0 + e5_1 * f5_2_1;
+    let f5_4_t3 = f5_1_t1 * f5_1_t7;
+    let f5_4_t6 = 2.0 * f5_1_t11;
+    let f5_4_t7 = 2.0 * f5_1_t9;
+    let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
+    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
+    let n1923 = e5_0 * f5_4_0 + e5_1 * f5_4_1;
+    let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
+    let n1943 = e5_2 * f5_5_2;
+    let f5_8_1 = w5_2 * f5_1_t6 + f5_1_t6 * f5_1_t7;
+    let f5_8_0 = wd5_5 + n2013;
+    let f5_7_2 = wd5_4 + n2017;
+    let n2030 = e5_2 * f5_7_2 - (e5_0 * f5_8_1 + e5_1 * f5_8_0);
+    let f5_8_t2 = 2.0 * f5_1_t15;
+    let f5_8_t3 = 2.0 * n1852;
+    let f5_8_2 = f5_8_t3 - (f5_1_t14 + f5_8_t2) - f5_8_t1 - wd5_3;
+    let f5_8_5 = wd5_0 - f5_4_t7;
+    let n2091 = e5_5 * f5_8_5;
+    let f5_9_0 = wd4_5 + n2120;
+    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_1_t15 - f5_8_t3) - w5_2 * f5_1_t5);
+    let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
+    let n2134 = e5_0 * f5_9_0 + e5_1 * f5_9_1;
+    let f5_10_3 = wd5_3 + (f5_8_t2 - f5_8_t3);
+    let n2176 = e5_4 * f5_7_2;
+    let n6216 = a5_1 * f5_1_0 + a5_2 * f5_2_0;
+    let n6230 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1 + a5_4 * f5_4_1;
+    let n6248 = a5_7 * f5_7_2;
+    let n6260 = a5_8 * f5_8_5;
+    store(&a[650], wd4_5);
+    store(&a[763], f5_1_t10);
+    store(&a[769], adot5_1_t1);
+    store(&a[770], n1877);
+    store(&a[771], n1888);
+    store(&a[776], f5_4_t3);
+    store(&a[779], f5_4_t6);
+    store(&a[780], f5_4_0);
+    store(&a[781], n1923);
+    store(&a[785], f5_5_2);
+    store(&a[787], n1943);
+    store(&a[792], f5_8_1);
+    store(&a[795], f5_8_0);
+    store(&a[796], f5_7_2);
+    store(&a[797], n2030);
+    store(&a[800], f5_8_2);
+    store(&a[801], n2091);
+    store(&a[804], f5_9_0);
+    store(&a[805], f5_9_1);
+    store(&a[806], f5_9_4);
+    store(&a[807], n2134);
+    store(&a[809], f5_10_3);
+    store(&a[810], n2176);
+    store(&a[1664], n6216);
+    store(&a[1665], n6230);
+    store(&a[1666], n6248);
+    store(&a[1667], n6260);
 }
-/// Task 21 `adot_3^8,4^1..10+F_3..4+…`: 123 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 26 `adot_4^1..4,6,8..10+F_4+…`: 131 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[114]);
     let p4_2 = load(&a[115]);
     let p4_3 = load(&a[116]);
     let p4_4 = load(&a[117]);
-    let p4_5 = load(&a[118]);
     let p4_6 = load(&a[119]);
     let p4_8 = load(&a[121]);
+    let p4_9 = load(&a[122]);
     let p4_10 = load(&a[123]);
-    let a3_8 = load(&a[231]);
     let a4_1 = load(&a[234]);
     let a4_2 = load(&a[235]);
     let a4_3 = load(&a[236]);
@@ -1686,523 +2043,719 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let a4_8 = load(&a[241]);
     let a4_9 = load(&a[242]);
     let a4_10 = load(&a[243]);
-    let e3_5 = load(&a[549]);
-    let f3_8_5 = load(&a[588]);
-    let v4_2 = load(&a[606]);
-    let w4_2 = load(&a[617]);
-    let wd4_5 = load(&a[634]);
-    let e4_0 = load(&a[635]);
-    let e4_1 = load(&a[636]);
-    let e4_3 = load(&a[637]);
-    let e4_5 = load(&a[638]);
-    let f4_1_t15 = load(&a[640]);
-    let f4_1_1 = load(&a[641]);
-    let f4_2_2 = load(&a[642]);
-    let f4_1_0 = load(&a[643]);
-    let f4_3_0 = load(&a[644]);
-    let n1421 = load(&a[645]);
-    let f4_3_2 = load(&a[646]);
-    let n1429 = load(&a[647]);
-    let f4_4_2 = load(&a[648]);
-    let f4_4_0 = load(&a[649]);
-    let f4_4_1 = load(&a[650]);
-    let f4_5_1 = load(&a[651]);
-    let f4_5_0 = load(&a[653]);
-    let f4_5_2 = load(&a[654]);
-    let f4_6_0 = load(&a[655]);
-    let f4_6_1 = load(&a[656]);
-    let f4_6_2 = load(&a[657]);
-    let n1515 = load(&a[658]);
-    let f4_7_t2 = load(&a[659]);
-    let wd5_4 = load(&a[660]);
-    let f4_7_2 = load(&a[661]);
-    let f4_7_5 = load(&a[663]);
-    let f4_9_2 = load(&a[667]);
-    let f4_8_4 = load(&a[668]);
-    let f4_8_2 = load(&a[669]);
-    let n1609 = load(&a[670]);
-    let f4_9_5 = load(&a[671]);
-    let f4_9_t2 = load(&a[673]);
-    let f4_9_1 = load(&a[674]);
-    let f4_10_0 = load(&a[677]);
-    let f4_10_4 = load(&a[678]);
-    let n6374 = load(&a[1593]);
-    let n1158 = e3_5 * f3_8_5;
-    let e4_2 = v4_2 - w4_2;
+    let e3_5 = load(&a[561]);
+    let wd4_2 = load(&a[646]);
+    let wd4_3 = load(&a[647]);
+    let wd4_5 = load(&a[650]);
+    let e4_0 = load(&a[651]);
+    let e4_1 = load(&a[652]);
+    let e4_2 = load(&a[653]);
+    let e4_3 = load(&a[654]);
+    let e4_5 = load(&a[655]);
+    let n1374 = load(&a[663]);
+    let f4_1_1 = load(&a[670]);
+    let f4_2_2 = load(&a[671]);
+    let f4_1_0 = load(&a[672]);
+    let f4_3_0 = load(&a[673]);
+    let adot4_2_t1 = load(&a[674]);
+    let n1421 = load(&a[675]);
+    let f4_3_1 = load(&a[676]);
+    let f4_4_t2 = load(&a[677]);
+    let f4_4_t3 = load(&a[678]);
+    let f4_4_1 = load(&a[680]);
+    let n1450 = load(&a[681]);
+    let f4_5_t2 = load(&a[683]);
+    let f4_5_1 = load(&a[685]);
+    let f4_5_0 = load(&a[686]);
+    let f4_5_2 = load(&a[687]);
+    let f4_6_t2 = load(&a[688]);
+    let f4_6_1 = load(&a[689]);
+    let f4_6_2 = load(&a[690]);
+    let f4_7_3 = load(&a[693]);
+    let f4_7_1 = load(&a[695]);
+    let f4_7_2 = load(&a[696]);
+    let f4_7_5 = load(&a[697]);
+    let f4_9_2 = load(&a[700]);
+    let n1591 = load(&a[702]);
+    let n1597 = load(&a[704]);
+    let n1611 = load(&a[705]);
+    let f4_9_5 = load(&a[706]);
+    let n1652 = load(&a[708]);
+    let f4_9_t2 = load(&a[709]);
+    let f4_9_3 = load(&a[710]);
+    let n1667 = load(&a[711]);
+    let f4_10_0 = load(&a[712]);
+    let f4_10_4 = load(&a[713]);
+    let n6327 = load(&a[1683]);
+    let n6338 = load(&a[1684]);
     let adot4_1_t1 = e4_2 * f4_2_2;
     let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + e4_1 * f4_1_1 - adot4_1_t1));
     let adot4_2 = -(p4_2 * (adot4_1_t1 + n1421));
-    let adot4_3 = -(p4_3 * (n1429 + e4_2 * f4_3_2));
-    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
+    let f4_3_2 = wd4_2 + n1374;
+    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + e4_2 * f4_3_2));
+    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
+    let adot4_4 = -(p4_4 * (n1450 + e4_2 * f4_4_2));
+    let f4_6_0 = f4_4_t3 - f4_5_t2;
     let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    let f4_7_1 = n1515 + (f4_7_t2 - f4_1_t15) + wd5_4;
-    let n1546 = e4_1 * f4_7_1 + e4_2 * f4_7_2;
-    let f4_8_0 = wd4_5 + (2.0 * f4_1_t15 - f4_7_t2);
+    let f4_8_0 = wd4_5 + n1591;
+    let f4_8_2 = n1597 - wd4_3;
+    let f4_8_3 = f4_6_t2 - wd4_2;
     let adot4_8 = -(p4_8
-        * (e4_0 * f4_8_0 - e4_1 * f4_9_2 + e4_2 * f4_8_2 + n1609 + e3_5 * f4_8_4
+        * (e4_0 * f4_8_0 - e4_1 * f4_9_2 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + n1611
             + e4_5 * f4_4_1));
-    let n1664 = e4_1 * f4_9_1 - e4_0 * f4_9_t2 + e4_2 * f4_9_2;
+    let f4_9_1 = wd4_3 + n1652;
+    let adot4_9 = -(p4_9
+        * (e4_1 * f4_9_1 - e4_0 * f4_9_t2 + e4_2 * f4_9_2 + e4_3 * f4_9_3 + n1667
+            + e4_5 * f4_9_5));
     let adot4_10 = -(p4_10
         * (e4_0 * f4_10_0 + e4_3 * f4_9_1 + e3_5 * f4_10_4 + e4_5 * f4_8_0));
-    let n6362 = a4_10 * f4_10_4;
-    let n6393 = a4_7 * f4_7_5 + a4_8 * f4_4_1 + (a4_9 * f4_9_5 + a4_10 * f4_8_0);
-    let n6394 = a4_3 * f4_3_0 + (a4_1 * f4_1_0 - a4_2 * f4_3_0)
-        + (a4_4 * f4_4_0 + a4_5 * f4_5_0)
-        + (a4_6 * f4_6_0 + a4_8 * f4_8_0 + (a4_10 * f4_10_0 - a4_9 * f4_9_t2));
-    let n6395 = n6374
-        + (a4_9 * f4_9_1 + (a4_6 * f4_6_1 + a4_7 * f4_7_1 - a4_8 * f4_9_2));
-    let n6396 = a4_3 * f4_3_2 + (a4_2 * f4_2_2 - a4_1 * f4_2_2)
-        + (a4_4 * f4_4_2 + a4_5 * f4_5_2)
-        + (a4_9 * f4_9_2 + (a4_8 * f4_8_2 + (a4_6 * f4_6_2 + a4_7 * f4_7_2)));
-    let n6459 = a3_8 * f3_8_5;
-    store(&a[590], n1158);
-    store(&a[664], n1546);
-    store(&a[675], n1664);
-    store(&a[1592], n6362);
-    store(&a[1596], n6393);
-    store(&a[1597], n6394);
-    store(&a[1598], n6395);
-    store(&a[1599], n6396);
-    store(&a[1609], n6459);
+    let n6384 = a4_1 * f4_1_1 + n6327 + a4_3 * f4_3_1 + a4_4 * f4_4_1 + a4_5 * f4_5_1
+        + a4_6 * f4_6_1 + a4_7 * f4_7_1 - a4_8 * f4_9_2 + a4_9 * f4_9_1;
+    let n6385 = a4_2 * f4_2_2 - a4_1 * f4_2_2 + a4_3 * f4_3_2 + a4_4 * f4_4_2
+        + a4_5 * f4_5_2 + a4_6 * f4_6_2 + a4_7 * f4_7_2 + a4_8 * f4_8_2 + a4_9 * f4_9_2;
+    let n6393 = a4_1 * f4_1_0 - a4_2 * f4_3_0 + a4_3 * f4_3_0 + n6338 + a4_5 * f4_5_0
+        + a4_6 * f4_6_0 + a4_8 * f4_8_0 - a4_9 * f4_9_t2 + a4_10 * f4_10_0;
+    let n6394 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_9_1;
+    let n6396 = a4_7 * f4_7_5 + a4_8 * f4_4_1 + a4_9 * f4_9_5 + a4_10 * f4_8_0;
+    store(&a[1685], n6384);
+    store(&a[1686], n6385);
+    store(&a[1687], n6393);
+    store(&a[1688], n6394);
+    store(&a[1690], n6396);
     store(&a[366], adot4_1);
     store(&a[367], adot4_2);
     store(&a[368], adot4_3);
     store(&a[369], adot4_4);
-    store(&a[370], adot4_5);
     store(&a[371], adot4_6);
     store(&a[373], adot4_8);
+    store(&a[374], adot4_9);
     store(&a[375], adot4_10);
 }
-/// Task 22 `adot_3^1,3,5,7..9,4^7,9+F_3..4+…`: 72 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_1 = load(&a[104]);
-    let p3_3 = load(&a[106]);
-    let p3_5 = load(&a[108]);
-    let p3_7 = load(&a[110]);
-    let p3_8 = load(&a[111]);
-    let p3_9 = load(&a[112]);
-    let p4_7 = load(&a[120]);
-    let p4_9 = load(&a[122]);
-    let a3_1 = load(&a[224]);
-    let a3_2 = load(&a[225]);
-    let a3_3 = load(&a[226]);
-    let a3_4 = load(&a[227]);
-    let a3_5 = load(&a[228]);
-    let a3_8 = load(&a[231]);
-    let a3_9 = load(&a[232]);
-    let a4_7 = load(&a[240]);
-    let a4_8 = load(&a[241]);
-    let a4_9 = load(&a[242]);
-    let wd3_t1 = load(&a[529]);
-    let wd3_4 = load(&a[540]);
-    let e3_0 = load(&a[544]);
-    let e3_1 = load(&a[545]);
-    let e3_4 = load(&a[548]);
-    let e3_5 = load(&a[549]);
-    let f3_1_1 = load(&a[555]);
-    let f3_1_0 = load(&a[557]);
-    let n958 = load(&a[558]);
-    let f3_2_1 = load(&a[561]);
-    let f3_3_0 = load(&a[562]);
-    let n981 = load(&a[564]);
-    let f3_4_t6 = load(&a[568]);
-    let f3_4_1 = load(&a[570]);
-    let f3_5_1 = load(&a[572]);
-    let f3_5_0 = load(&a[573]);
-    let n1023 = load(&a[574]);
-    let n1102 = load(&a[583]);
-    let f3_8_4 = load(&a[584]);
-    let n1155 = load(&a[589]);
-    let n1158 = load(&a[590]);
-    let n1186 = load(&a[592]);
-    let f3_9_4 = load(&a[593]);
-    let n1198 = load(&a[594]);
-    let n1200 = load(&a[595]);
-    let n1204 = load(&a[596]);
-    let e4_5 = load(&a[638]);
-    let f4_5_t3 = load(&a[652]);
-    let f4_7_4 = load(&a[662]);
-    let n1546 = load(&a[664]);
-    let n1547 = load(&a[665]);
-    let n1551 = load(&a[666]);
-    let f4_8_4 = load(&a[668]);
-    let f4_9_5 = load(&a[671]);
-    let n1653 = load(&a[672]);
-    let n1664 = load(&a[675]);
-    let n1665 = load(&a[676]);
-    let n6362 = load(&a[1592]);
-    let n6452 = load(&a[1608]);
-    let n6477 = load(&a[1611]);
-    let n6483 = load(&a[1613]);
-    let adot3_1_t1 = e3_1 * f3_1_1;
-    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + n958));
-    let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 - adot3_1_t1 + n981));
-    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + n1023));
-    let f3_7_5 = wd3_t1 + f3_4_t6;
-    let adot3_7 = -(p3_7 * (n1102 + e3_4 * f3_5_0 + e3_5 * f3_7_5));
-    let adot3_8 = -(p3_8 * (n1155 + e3_4 * f3_8_4 + n1158));
-    let f3_9_0 = n1186 - wd3_4;
-    let adot3_9 = -(p3_9 * (e3_0 * f3_9_0 + n1198 + n1200 + e3_4 * f3_9_4 + n1204));
-    let adot4_7 = -(p4_7 * (n1546 + n1547 + e3_5 * f4_7_4 + n1551));
-    let f4_9_4 = f4_5_t3 + n1653;
-    let adot4_9 = -(p4_9 * (n1664 + n1665 + e3_5 * f4_9_4 + e4_5 * f4_9_5));
-    let n6392 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + (a4_9 * f4_9_4 + n6362);
-    let n6478 = a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1
-        + (a3_4 * f3_4_1 + a3_5 * f3_5_1);
-    let n6487 = n6452 + a3_8 * f3_8_4;
-    let n6497 = n6477 + (a3_9 * f3_9_0 + n6483);
-    store(&a[582], f3_7_5);
-    store(&a[1595], n6392);
-    store(&a[1612], n6478);
-    store(&a[1614], n6487);
-    store(&a[1619], n6497);
-    store(&a[356], adot3_1);
-    store(&a[358], adot3_3);
-    store(&a[360], adot3_5);
-    store(&a[362], adot3_7);
-    store(&a[363], adot3_8);
-    store(&a[364], adot3_9);
-    store(&a[372], adot4_7);
-    store(&a[374], adot4_9);
-}
-/// Task 23 `f_5^1..10+adot_5^1..5,7..10+F_5+…`: 133 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 27 `f_5^1..3,5..9+adot_5^1..10+F_5`: 132 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_1 = load(&a[124]);
     let p5_2 = load(&a[125]);
     let p5_3 = load(&a[126]);
     let p5_4 = load(&a[127]);
     let p5_5 = load(&a[128]);
+    let p5_6 = load(&a[129]);
+    let p5_7 = load(&a[130]);
+    let p5_8 = load(&a[131]);
+    let p5_9 = load(&a[132]);
+    let p5_10 = load(&a[133]);
     let a5_1 = load(&a[244]);
     let a5_2 = load(&a[245]);
     let a5_3 = load(&a[246]);
     let a5_4 = load(&a[247]);
     let a5_5 = load(&a[248]);
+    let a5_6 = load(&a[249]);
     let a5_7 = load(&a[250]);
     let a5_8 = load(&a[251]);
     let a5_9 = load(&a[252]);
     let a5_10 = load(&a[253]);
-    let w4_5 = load(&a[621]);
-    let w5_4 = load(&a[639]);
-    let v5_t1 = load(&a[681]);
-    let v5_0 = load(&a[684]);
-    let v5_2 = load(&a[686]);
-    let v5_3 = load(&a[689]);
-    let v5_4 = load(&a[690]);
-    let v5_5 = load(&a[691]);
-    let w5_t1 = load(&a[692]);
-    let w5_0 = load(&a[693]);
-    let w5_2 = load(&a[696]);
-    let w5_5 = load(&a[701]);
-    let wd5_t1 = load(&a[703]);
-    let wd5_0 = load(&a[707]);
-    let wd5_2 = load(&a[710]);
-    let wd5_5 = load(&a[715]);
-    let e5_2 = load(&a[718]);
-    let f5_1_t7 = load(&a[725]);
-    let n2078 = load(&a[747]);
-    let v5_1 = -v5_t1;
-    let e5_0 = v5_0 - w5_0;
-    let e5_1 = w5_t1 - v5_t1;
-    let e5_4 = v5_4 - w5_4;
-    let e5_5 = v5_5 - w5_5;
-    let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t2 = 0.5 * v5_1;
-    let f5_1_t3 = 0.5 * v5_2;
-    let f5_1_t4 = 0.5 * v5_3;
-    let f5_1_t5 = 0.5 * v5_4;
-    let f5_1_t6 = 0.5 * v5_5;
-    let f5_1_t8 = f5_1_t2 * f5_1_t7;
-    let f5_1_t9 = w5_t1 * f5_1_t3;
-    let f5_1_t10 = w5_2 * f5_1_t1;
-    let f5_1_t11 = w5_0 * f5_1_t3;
-    let f5_1_t12 = w5_t1 * f5_1_t1;
-    let f5_1_t13 = w5_0 * f5_1_t2;
-    let f5_1_t14 = w5_4 * f5_1_t3;
-    let f5_1_1 = f5_1_t10 + f5_1_t11;
+    let wd5_t1 = load(&a[740]);
+    let wd5_2 = load(&a[746]);
+    let e5_0 = load(&a[751]);
+    let e5_1 = load(&a[752]);
+    let e5_2 = load(&a[753]);
+    let e5_3 = load(&a[754]);
+    let e5_4 = load(&a[755]);
+    let e5_5 = load(&a[756]);
+    let f5_1_t10 = load(&a[763]);
+    let f5_1_t12 = load(&a[765]);
+    let f5_1_t13 = load(&a[766]);
+    let adot5_1_t1 = load(&a[769]);
+    let n1877 = load(&a[770]);
+    let n1888 = load(&a[771]);
+    let f5_3_0 = load(&a[773]);
+    let f5_4_t1 = load(&a[774]);
+    let f5_4_t3 = load(&a[776]);
+    let f5_4_t4 = load(&a[777]);
+    let f5_4_2 = load(&a[778]);
+    let f5_4_t6 = load(&a[779]);
+    let f5_4_0 = load(&a[780]);
+    let n1923 = load(&a[781]);
+    let f5_5_t1 = load(&a[782]);
+    let n1932 = load(&a[783]);
+    let f5_5_2 = load(&a[785]);
+    let n1941 = load(&a[786]);
+    let n1943 = load(&a[787]);
+    let f5_6_t1 = load(&a[788]);
+    let f5_6_t2 = load(&a[789]);
+    let n1961 = load(&a[791]);
+    let f5_8_1 = load(&a[792]);
+    let f5_8_0 = load(&a[795]);
+    let n2030 = load(&a[797]);
+    let n2078 = load(&a[799]);
+    let f5_8_2 = load(&a[800]);
+    let n2091 = load(&a[801]);
+    let f5_9_5 = load(&a[802]);
+    let f5_9_0 = load(&a[804]);
+    let f5_9_4 = load(&a[806]);
+    let n2134 = load(&a[807]);
+    let f5_10_2 = load(&a[808]);
+    let f5_10_3 = load(&a[809]);
+    let n2176 = load(&a[810]);
+    let n6216 = load(&a[1664]);
+    let n6248 = load(&a[1666]);
+    let n6260 = load(&a[1667]);
     let f5_1_2 = f5_1_t12 - f5_1_t13;
-    let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t9);
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let n1879 = e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2;
-    let f5_2_0 = f5_1_t8 + f5_1_t9;
+    let adot5_1 = -(p5_1 * (n1877 + e5_2 * f5_1_2));
     let f5_2_2 = f5_1_t13 - f5_1_t12;
-    let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
-    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
-    let f5_3_t1 = w5_2 * f5_1_t2;
-    let f5_3_0 = f5_3_t1 - f5_1_t9;
+    let adot5_2 = -(p5_2 * (n1888 + e5_2 * f5_2_2));
     let f5_3_2 = wd5_2 + (f5_1_t12 + f5_1_t13);
     let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 - adot5_1_t1 + e5_2 * f5_3_2));
-    let f5_4_t1 = w5_t1 * f5_1_t2;
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = f5_1_t1 * f5_1_t7;
-    let f5_4_t4 = 2.0 * f5_4_t1;
-    let f5_4_t5 = 2.0 * f5_4_t2;
-    let f5_4_2 = f5_4_t4 + f5_4_t5;
-    let f5_4_t6 = 2.0 * f5_1_t11;
-    let f5_4_t7 = 2.0 * f5_1_t9;
-    let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
-    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
-    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    let n1932 = -2.0 * f5_4_t2;
-    let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t5;
+    let adot5_4 = -(p5_4 * (n1923 + e5_2 * f5_4_2));
     let f5_5_0 = wd5_2 + 2.0 * f5_1_t13;
-    let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
-    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
-    let n1954 = -2.0 * f5_4_t1 - f5_5_t1;
-    let f5_6_t2 = 2.0 * f5_1_t12;
-    let f5_6_1 = wd5_2 + f5_6_t2;
+    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + n1941 + n1943));
+    let f5_6_0 = f5_6_t1 + (-2.0 * f5_4_t1 - f5_5_t1);
     let f5_6_2 = 2.0 * f5_1_t10 - wd5_t1;
-    let f5_8_0 = wd5_5
-        + (w5_4 * f5_1_t1
-            + (w4_5 * f5_1_t1 + 2.0 * (w5_t1 * f5_1_t4) + 2.0 * (w5_0 * f5_1_t5)));
+    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + n1961 + e5_2 * f5_6_2));
+    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
     let f5_7_5 = wd5_t1 + f5_4_t6;
-    let n2025 = e5_1 * f5_8_0;
+    let adot5_7 = -(p5_7 * (n2030 + e5_3 * f5_7_3 + e5_4 * f5_5_0 + e5_5 * f5_7_5));
+    let f5_8_4 = f5_6_t1 + (n1932 - f5_5_t1);
     let f5_8_3 = n2078 - f5_6_t2;
-    let n2082 = e5_0 * f5_8_0;
-    let f5_9_5 = f5_4_t4 - f5_4_t5;
-    let n2126 = f5_3_t1 - f5_1_t8;
+    let adot5_8 = -(p5_8
+        * (e5_0 * f5_8_0 + e5_1 * f5_8_1 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
+            + n2091));
     let f5_9_3 = f5_1_t10 - f5_4_t3 - wd5_t1;
-    let n2139 = e5_5 * f5_9_5;
-    let f5_10_2 = w5_4 * f5_1_t4 + w4_5 * f5_1_t4;
-    let n2178 = e5_5 * f5_8_0;
-    let n6231 = a5_7 * f5_8_0;
-    let n6237 = a5_8 * f5_8_0;
-    let n6252 = a5_1 * f5_1_0 + a5_2 * f5_2_0;
-    let n6259 = a5_4 * f5_4_1 + a5_5 * f5_5_1;
-    let n6263 = a5_3 * f5_3_2 + (a5_1 * f5_1_2 + a5_2 * f5_2_2)
-        + (a5_4 * f5_4_2 + a5_5 * f5_5_2);
-    let n6275 = a5_9 * f5_9_5 + a5_10 * f5_8_0;
-    store(&a[716], e5_0);
-    store(&a[717], e5_1);
-    store(&a[719], e5_4);
-    store(&a[720], e5_5);
-    store(&a[721], f5_1_t3);
-    store(&a[722], f5_1_t4);
-    store(&a[723], f5_1_t5);
-    store(&a[724], f5_1_t6);
-    store(&a[726], f5_1_t14);
-    store(&a[727], f5_1_1);
-    store(&a[728], n1879);
-    store(&a[729], f5_2_1);
-    store(&a[730], f5_3_0);
-    store(&a[731], f5_4_t4);
-    store(&a[732], f5_4_t7);
-    store(&a[733], f5_4_0);
-    store(&a[734], f5_5_t1);
-    store(&a[735], n1932);
-    store(&a[736], f5_5_0);
-    store(&a[737], n1954);
-    store(&a[738], f5_6_1);
-    store(&a[739], f5_6_2);
-    store(&a[743], f5_7_5);
-    store(&a[744], n2025);
-    store(&a[749], f5_8_3);
-    store(&a[750], n2082);
-    store(&a[752], n2126);
-    store(&a[753], f5_9_3);
-    store(&a[755], n2139);
-    store(&a[756], f5_10_2);
-    store(&a[758], n2178);
-    store(&a[1572], n6231);
-    store(&a[1573], n6237);
-    store(&a[1574], n6252);
-    store(&a[1575], n6259);
-    store(&a[1576], n6263);
-    store(&a[1577], n6275);
+    let adot5_9 = -(p5_9 * (n2134 + e5_3 * f5_9_3 + e5_4 * f5_9_4 + e5_5 * f5_9_5));
+    let adot5_10 = -(p5_10 * (e5_2 * f5_10_2 + e5_3 * f5_10_3 + n2176 + e5_5 * f5_8_0));
+    let n6272 = n6216 + a5_3 * f5_3_0 + a5_4 * f5_4_0 + a5_5 * f5_5_0 + a5_6 * f5_6_0
+        - a5_7 * f5_8_1 + a5_8 * f5_8_0 + a5_9 * f5_9_0;
+    let n6275 = a5_7 * f5_5_0 + a5_8 * f5_8_4 + a5_9 * f5_9_4;
+    let n6281 = a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2
+        + a5_5 * f5_5_2 + a5_6 * f5_6_2 + n6248 + a5_8 * f5_8_2 + a5_10 * f5_10_2;
+    let n6282 = a5_7 * f5_7_3 + a5_8 * f5_8_3 + a5_9 * f5_9_3 + a5_10 * f5_10_3;
+    let n6284 = a5_7 * f5_7_5 + n6260 + a5_9 * f5_9_5 + a5_10 * f5_8_0;
+    store(&a[1668], n6272);
+    store(&a[1670], n6275);
+    store(&a[1671], n6281);
+    store(&a[1672], n6282);
+    store(&a[1673], n6284);
+    store(&a[376], adot5_1);
     store(&a[377], adot5_2);
     store(&a[378], adot5_3);
     store(&a[379], adot5_4);
     store(&a[380], adot5_5);
+    store(&a[381], adot5_6);
+    store(&a[382], adot5_7);
+    store(&a[383], adot5_8);
+    store(&a[384], adot5_9);
+    store(&a[385], adot5_10);
 }
-/// Task 24 `wd_6..7`: 15 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr7 = load(&a[466]);
-    let v5_5 = load(&a[691]);
-    let X6_00 = load(&a[760]);
-    let wd6_t3 = load(&a[786]);
-    let wd6_t7 = load(&a[790]);
-    let wd6_t8 = load(&a[791]);
-    let n2270 = load(&a[793]);
-    let X7_01 = load(&a[864]);
-    let X7_00 = load(&a[865]);
-    let wd7_t8 = load(&a[895]);
-    let n2729 = load(&a[897]);
-    let n2733 = load(&a[898]);
-    let n2737 = load(&a[900]);
-    let wd6_3 = -0.1 * wd6_t7 - 0.1 * wd6_t8 + X6_00 * wd6_t3 + n2270;
-    let wd7_t3 = wd6_3 + qdr7 * v5_5;
-    let wd7_3 = 0.2 * wd7_t8 - n2729 + X7_00 * wd7_t3 + n2733;
-    let wd7_t9 = n2737 + X7_01 * wd7_t3;
-    store(&a[794], wd6_3);
-    store(&a[899], wd7_3);
-    store(&a[901], wd7_t9);
-}
-/// Task 25 `v_7..10+w_7..10+…`: 62 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
-    let w5_5 = load(&a[701]);
-    let v6_5 = load(&a[772]);
-    let w6_5 = load(&a[782]);
-    let X7_01 = load(&a[864]);
-    let n2668 = load(&a[873]);
-    let n2669 = load(&a[874]);
-    let n2671 = load(&a[875]);
-    let n2690 = load(&a[884]);
-    let n2691 = load(&a[885]);
-    let n2693 = load(&a[886]);
-    let X8_01 = load(&a[965]);
-    let X8_00 = load(&a[966]);
-    let v8_2 = load(&a[967]);
-    let w8_2 = load(&a[975]);
-    let w8_0 = load(&a[976]);
-    let w8_1 = load(&a[979]);
-    let X9_01 = load(&a[1029]);
-    let X9_00 = load(&a[1030]);
-    let v9_t1 = load(&a[1031]);
-    let v9_t4 = load(&a[1035]);
-    let v9_t5 = load(&a[1036]);
-    let w9_t5 = load(&a[1048]);
-    let n3644 = load(&a[1050]);
-    let n3659 = load(&a[1055]);
-    let X10_01 = load(&a[1117]);
-    let X10_00 = load(&a[1118]);
-    let w10_t4 = load(&a[1139]);
-    let v7_3 = n2668 + n2669 + n2671;
-    let w7_3 = n2690 - n2691 + n2693 + w5_5 * X7_01;
-    let e7_3 = v7_3 - w7_3;
-    let f7_1_t4 = 0.5 * v7_3;
-    let v8_3 = v7_3 * X8_00 + v6_5 * X8_01;
-    let v8_4 = 0.4318 * v8_2 - v7_3 * X8_01 + v6_5 * X8_00;
-    let w8_3 = w7_3 * X8_00 + w6_5 * X8_01;
-    let w8_4 = 0.4318 * w8_2 - w7_3 * X8_01 + w6_5 * X8_00;
-    let e8_3 = v8_3 - w8_3;
-    let e8_4 = v8_4 - w8_4;
-    let f8_1_t4 = 0.5 * v8_3;
-    let f8_1_t5 = 0.5 * v8_4;
-    let v9_3 = 0.15005 * v9_t5 - 0.15005 * v9_t4 + v8_3 * X9_00 + v8_4 * X9_01;
-    let n3628 = v8_3 * X9_01;
-    let n3631 = v8_4 * X9_00;
-    let w9_t2 = w8_0 * X9_00;
-    let w9_t3 = w8_1 * X9_01;
-    let w9_0 = w9_t2 + w9_t3;
-    let w9_3 = 0.15005 * w9_t5 - n3644 + w8_3 * X9_00 + w8_4 * X9_01;
-    let w9_5 = -0.15005 * w9_t2 - 0.15005 * w9_t3 + n3659 - w8_3 * X9_01 + w8_4 * X9_00;
-    let v10_t4 = v9_t1 * X10_00;
-    let n4102 = 0.4318 * v10_t4;
-    let n4105 = v9_3 * X10_00;
-    let n4113 = v9_3 * X10_01;
-    let w10_t1 = w9_0 * X10_00;
-    let w10_t3 = w9_0 * X10_01;
-    let w10_2 = w10_t3 + w10_t4;
-    let n4126 = -0.4318 * w10_t3;
-    store(&a[876], v7_3);
-    store(&a[906], e7_3);
-    store(&a[910], f7_1_t4);
-    store(&a[972], v8_3);
-    store(&a[973], v8_4);
-    store(&a[997], e8_3);
-    store(&a[998], e8_4);
-    store(&a[1000], f8_1_t4);
-    store(&a[1001], f8_1_t5);
-    store(&a[1038], v9_3);
-    store(&a[1042], n3628);
-    store(&a[1043], n3631);
-    store(&a[1046], w9_0);
-    store(&a[1051], w9_3);
-    store(&a[1056], w9_5);
-    store(&a[1124], v10_t4);
-    store(&a[1126], n4102);
-    store(&a[1127], n4105);
-    store(&a[1132], n4113);
-    store(&a[1136], w10_t1);
-    store(&a[1140], w10_2);
-    store(&a[1141], n4126);
-}
-/// Task 26 `f_6^1..9,7^1..10+adot_6^1..3,6,8,7^9+F_6..7+…`: 133 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 28 `f_6^1..4,6..10+adot_6^1..2,4,6..7+F_6+…`: 96 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_1 = load(&a[134]);
     let p6_2 = load(&a[135]);
-    let p6_3 = load(&a[136]);
     let a6_1 = load(&a[254]);
     let a6_2 = load(&a[255]);
     let a6_3 = load(&a[256]);
-    let a7_1 = load(&a[264]);
-    let a7_3 = load(&a[266]);
-    let a7_4 = load(&a[267]);
-    let v6_0 = load(&a[764]);
-    let v6_2 = load(&a[766]);
-    let v6_3 = load(&a[770]);
-    let v6_5 = load(&a[772]);
-    let w6_t1 = load(&a[774]);
-    let w6_t2 = load(&a[775]);
-    let w6_0 = load(&a[776]);
-    let w6_2 = load(&a[777]);
-    let w6_3 = load(&a[780]);
-    let w6_5 = load(&a[782]);
-    let wd6_1 = load(&a[784]);
-    let wd6_0 = load(&a[789]);
-    let wd6_2 = load(&a[792]);
-    let e6_1 = load(&a[798]);
-    let f6_1_t1 = load(&a[802]);
-    let f6_1_t2 = load(&a[803]);
-    let f6_1_t3 = load(&a[804]);
-    let f6_1_t4 = load(&a[805]);
-    let f6_1_t5 = load(&a[806]);
-    let f6_1_t7 = load(&a[808]);
-    let f6_1_t9 = load(&a[810]);
-    let f6_1_t12 = load(&a[813]);
-    let v7_1 = load(&a[866]);
-    let v7_2 = load(&a[872]);
-    let v7_5 = load(&a[877]);
-    let w7_1 = load(&a[878]);
-    let w7_0 = load(&a[881]);
-    let w7_2 = load(&a[883]);
-    let w7_t5 = load(&a[887]);
-    let w7_t6 = load(&a[888]);
-    let w7_5 = load(&a[889]);
-    let wd7_1 = load(&a[891]);
-    let wd7_0 = load(&a[894]);
-    let f7_1_t1 = load(&a[908]);
-    let f7_1_t4 = load(&a[910]);
-    let f7_1_t6 = load(&a[911]);
-    let e6_0 = v6_0 - w6_0;
+    let a6_4 = load(&a[257]);
+    let a6_7 = load(&a[260]);
+    let a6_8 = load(&a[261]);
+    let wd5_5 = load(&a[750]);
+    let f5_1_t6 = load(&a[759]);
+    let v6_1 = load(&a[813]);
+    let v6_2 = load(&a[817]);
+    let v6_3 = load(&a[820]);
+    let w6_1 = load(&a[822]);
+    let w6_0 = load(&a[823]);
+    let w6_2 = load(&a[826]);
+    let w6_3 = load(&a[827]);
+    let w6_5 = load(&a[829]);
+    let wd6_1 = load(&a[831]);
+    let wd6_0 = load(&a[838]);
+    let e6_0 = load(&a[845]);
+    let f6_1_t1 = load(&a[850]);
+    let f6_1_t3 = load(&a[851]);
+    let f6_1_t5 = load(&a[852]);
+    let f6_1_t6 = load(&a[853]);
+    let f6_1_t7 = load(&a[854]);
+    let e6_1 = v6_1 - w6_1;
     let e6_2 = v6_2 - w6_2;
     let e6_3 = v6_3 - w6_3;
-    let e6_5 = v6_5 - w6_5;
-    let f6_1_t6 = w6_t2 - w6_t1;
+    let f6_1_t2 = 0.5 * v6_1;
+    let f6_1_t4 = 0.5 * v6_3;
     let f6_1_t8 = w6_2 * f6_1_t2;
+    let f6_1_t9 = w6_1 * f6_1_t3;
     let f6_1_t10 = w6_2 * f6_1_t1;
     let f6_1_t11 = f6_1_t3 * f6_1_t6;
+    let f6_1_t12 = w6_1 * f6_1_t1;
     let f6_1_t13 = w6_0 * f6_1_t2;
+    let n2311 = f6_1_t13 - f6_1_t12;
     let f6_1_t14 = f6_1_t2 * f6_1_t7;
     let f6_1_t15 = f6_1_t5 * f6_1_t6;
+    let n2332 = w6_1 * f6_1_t4;
+    let f6_1_t16 = f5_1_t6 * w6_0;
+    let f6_1_t17 = w6_0 * f6_1_t3;
+    let f6_1_1 = f6_1_t10 + f6_1_t17;
     let f6_2_2 = f6_1_t12 + f6_1_t13;
     let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    let n2343 = e6_0 * f6_1_0;
     let adot6_1_t1 = e6_2 * f6_2_2;
+    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + e6_1 * f6_1_1 - adot6_1_t1));
     let f6_3_0 = f6_1_t8 + f6_1_t9;
     let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
     let adot6_2_t1 = e6_0 * f6_3_0;
     let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1 * f6_2_1 - adot6_2_t1)));
     let f6_3_1 = f6_1_t11 - f6_1_t10;
-    let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
-    let adot6_3 = -(p6_3 * (adot6_2_t1 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
     let f6_4_1 = wd6_0 + 2.0 * f6_1_t9;
-    let f6_5_0 = wd6_2 + 2.0 * f6_1_t13;
+    let n2385 = e6_0 * f6_4_0;
     let f6_6_t1 = f6_1_t2 * f6_1_t6;
     let f6_6_t2 = 2.0 * f6_1_t12;
+    let n2420 = f6_6_t1 + (f6_1_t13 - f6_6_t2);
     let f6_6_t3 = 2.0 * f6_1_t10;
-    let n2422 = f6_1_t11 + f6_6_t3;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 - f6_6_t2));
-    let n2427 = e6_1 * f6_6_1;
-    let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
+    let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
+    let n2429 = e6_2 * f6_6_2;
+    let f6_7_t1 = f6_1_t1 * f6_1_t7;
+    let f6_7_t3 = 2.0 * (w6_2 * f6_1_t4);
+    let f6_7_t4 = w6_5 * f6_1_t1 + f6_7_t3;
+    let n2472 = f6_1_t13 - f6_6_t1;
+    let f6_7_2 = wd5_5 + (f6_7_t1 + (f6_1_t15 + f6_7_t4) - w6_0 * f6_1_t5);
+    let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
+    let n2482 = e6_2 * f6_7_2;
+    let f6_8_t1 = w6_5 * f6_1_t2;
     let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t6;
-    let f6_8_3 = f6_6_t2 - wd6_2;
-    let n2546 = e6_3 * f6_8_3;
+    let f6_8_t2 = 2.0 * (f5_1_t6 * w6_2);
+    let f6_9_t1 = 2.0 * f6_1_t15;
+    let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
     let f6_9_3 = wd6_1 + f6_6_t3;
+    let f6_10_4 = wd5_5 + (f6_7_t3 + f6_9_t1);
+    let n6112 = a6_1 * f6_1_1 + a6_2 * f6_2_1;
+    let n6113 = a6_2 * f6_2_2 - a6_1 * f6_2_2;
+    let n6123 = a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0;
+    let n6157 = a6_7 * f6_7_5 + a6_8 * f6_4_1;
+    store(&a[846], e6_1);
+    store(&a[847], e6_2);
+    store(&a[848], e6_3);
+    store(&a[855], f6_1_t8);
+    store(&a[856], f6_1_t13);
+    store(&a[857], n2311);
+    store(&a[858], f6_1_t14);
+    store(&a[860], n2332);
+    store(&a[861], f6_1_t16);
+    store(&a[862], adot6_2_t1);
+    store(&a[863], f6_3_1);
+    store(&a[864], f6_4_t1);
+    store(&a[866], f6_4_1);
+    store(&a[867], n2385);
+    store(&a[869], f6_6_t2);
+    store(&a[870], n2420);
+    store(&a[871], f6_6_2);
+    store(&a[872], n2429);
+    store(&a[873], n2472);
+    store(&a[875], f6_7_2);
+    store(&a[876], f6_7_5);
+    store(&a[877], n2482);
+    store(&a[879], f6_8_t1);
+    store(&a[880], f6_9_2);
+    store(&a[882], f6_8_t2);
+    store(&a[889], f6_9_t2);
+    store(&a[890], f6_9_3);
+    store(&a[893], f6_10_4);
+    store(&a[1647], n6112);
+    store(&a[1648], n6113);
+    store(&a[1649], n6123);
+    store(&a[1652], n6157);
+    store(&a[386], adot6_1);
+    store(&a[387], adot6_2);
+}
+/// Task 29 `v_7..10+w_8..10+f_8^1,8,9^1,10^1+…`: 46 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr9 = load(&a[468]);
+    let v5_5 = load(&a[727]);
+    let X7_00 = load(&a[897]);
+    let n2677 = load(&a[908]);
+    let w7_1 = load(&a[910]);
+    let X8_01 = load(&a[998]);
+    let v8_2 = load(&a[1000]);
+    let n3163 = load(&a[1007]);
+    let n3165 = load(&a[1008]);
+    let w8_2 = load(&a[1010]);
+    let n3169 = load(&a[1011]);
+    let w8_t1 = load(&a[1013]);
+    let w8_t2 = load(&a[1014]);
+    let f8_1_t7 = load(&a[1044]);
+    let X9_01 = load(&a[1093]);
+    let X9_00 = load(&a[1094]);
+    let v9_t1 = load(&a[1095]);
+    let n3617 = load(&a[1104]);
+    let n3618 = load(&a[1105]);
+    let X10_01 = load(&a[1206]);
+    let X10_00 = load(&a[1207]);
+    let v7_5 = n2677 - v5_5 * X7_00;
+    let v8_5 = v7_5 + (n3163 - n3165);
+    let w8_0 = n3169 + w7_1 * X8_01;
+    let w8_1 = w8_t2 - w8_t1;
+    let e8_2 = v8_2 - w8_2;
+    let f8_1_t6 = 0.5 * v8_5;
+    let n3462 = f8_1_t6 * f8_1_t7;
+    let v9_1 = -v9_t1;
+    let v9_4 = n3617 - n3618 - v8_5;
+    let w9_t1 = qdr9 + w8_2;
+    let w9_t2 = w8_0 * X9_00;
+    let w9_t3 = w8_1 * X9_01;
+    let w9_0 = w9_t2 + w9_t3;
+    let w9_t4 = w8_0 * X9_01;
+    let w9_t5 = w8_1 * X9_00;
+    let w9_2 = w9_t5 - w9_t4;
+    let n3645 = 0.15005 * w9_t5 - 0.15005 * w9_t4;
+    let w9_t6 = 0.0203 * w9_t5 - 0.0203 * w9_t4;
+    let n3658 = -0.15005 * w9_t2 - 0.15005 * w9_t3;
+    let f9_1_t2 = 0.5 * v9_1;
+    let f9_1_t7 = w9_t4 - w9_t5;
+    let n4107 = v9_4 * X10_01;
+    let v10_t6 = v9_4 * X10_00;
+    let w10_t1 = w9_0 * X10_00;
+    let w10_t2 = w9_t1 * X10_01;
+    let w10_0 = w10_t1 - w10_t2;
+    let w10_t3 = w9_0 * X10_01;
+    let w10_t4 = w9_t1 * X10_00;
+    let w10_2 = w10_t3 + w10_t4;
+    let n4129 = -0.4318 * w10_t3 - 0.4318 * w10_t4;
+    let n4137 = 0.4318 * w10_t1 - 0.4318 * w10_t2;
+    let f10_1_t6 = w10_t2 - w10_t1;
+    store(&a[909], v7_5);
+    store(&a[1009], v8_5);
+    store(&a[1012], w8_0);
+    store(&a[1015], w8_1);
+    store(&a[1039], e8_2);
+    store(&a[1043], f8_1_t6);
+    store(&a[1081], n3462);
+    store(&a[1106], v9_4);
+    store(&a[1111], w9_t1);
+    store(&a[1112], w9_0);
+    store(&a[1113], w9_2);
+    store(&a[1114], n3645);
+    store(&a[1116], w9_t6);
+    store(&a[1118], n3658);
+    store(&a[1142], f9_1_t2);
+    store(&a[1147], f9_1_t7);
+    store(&a[1215], n4107);
+    store(&a[1219], v10_t6);
+    store(&a[1221], w10_0);
+    store(&a[1222], w10_2);
+    store(&a[1223], n4129);
+    store(&a[1226], n4137);
+    store(&a[1251], f10_1_t6);
+}
+/// Task 30 `qddr_8..9+w_7..10+wd_7..10+f_7^8,8^1,5,7`: 30 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let qd8 = load(&a[19]);
+    let qd9 = load(&a[20]);
+    let qd_d8 = load(&a[43]);
+    let qd_d9 = load(&a[44]);
+    let qdd_d8 = load(&a[55]);
+    let qdd_d9 = load(&a[56]);
+    let lambda8 = load(&a[67]);
+    let lambda9 = load(&a[68]);
+    let w5_5 = load(&a[736]);
+    let w6_3 = load(&a[827]);
+    let X7_01 = load(&a[896]);
+    let X7_00 = load(&a[897]);
+    let n2699 = load(&a[916]);
+    let wd7_t7 = load(&a[929]);
+    let wd7_t8 = load(&a[930]);
+    let w8_0 = load(&a[1012]);
+    let w8_t1 = load(&a[1013]);
+    let w8_t2 = load(&a[1014]);
+    let f8_1_t2 = load(&a[1042]);
+    let w9_t6 = load(&a[1116]);
+    let X10_01 = load(&a[1206]);
+    let X10_00 = load(&a[1207]);
+    let n4150 = load(&a[1230]);
+    let qddr8 = qdd_d8 - lambda8 * (qd8 - qd_d8);
+    let qddr9 = qdd_d9 - lambda9 * (qd9 - qd_d9);
+    let w7_t5 = n2699 + w6_3 * X7_01;
+    let w7_t6 = w5_5 * X7_00;
+    let w7_5 = w7_t5 - w7_t6;
+    let wd7_2 = wd7_t7 - wd7_t8;
+    let n3012 = wd7_t8 - wd7_t7;
+    let w8_5 = w7_5 + (0.4318 * w8_t1 - 0.4318 * w8_t2);
+    let wd8_2 = qddr8 + wd7_2;
+    let n3216 = 0.4318 * wd8_2;
+    let f8_1_t13 = w8_0 * f8_1_t2;
+    let f8_5_t3 = 2.0 * f8_1_t13;
+    let f8_7_4 = wd8_2 + f8_5_t3;
+    let w9_4 = w9_t6 - w8_5;
+    let wd9_t1 = qddr9 + wd8_2;
+    let n3707 = 0.0203 * wd9_t1;
+    let n4132 = w9_4 * X10_01;
+    let w10_t6 = w9_4 * X10_00;
+    let wd10_t2 = wd9_t1 + n4150;
+    let wd10_t6 = X10_01 * wd10_t2;
+    let wd10_t8 = X10_00 * wd10_t2;
+    let n4169 = 0.4318 * wd10_t8;
+    store(&a[917], w7_t5);
+    store(&a[918], w7_t6);
+    store(&a[919], w7_5);
+    store(&a[931], wd7_2);
+    store(&a[982], n3012);
+    store(&a[1021], w8_5);
+    store(&a[1026], wd8_2);
+    store(&a[1033], n3216);
+    store(&a[1048], f8_1_t13);
+    store(&a[1065], f8_5_t3);
+    store(&a[1078], f8_7_4);
+    store(&a[1117], w9_4);
+    store(&a[1124], wd9_t1);
+    store(&a[1133], n3707);
+    store(&a[1224], n4132);
+    store(&a[1227], w10_t6);
+    store(&a[1234], wd10_t6);
+    store(&a[1237], wd10_t8);
+    store(&a[1240], n4169);
+}
+/// Task 31 `v_10..12+X_12+…`: 28 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    let q12 = load(&a[11]);
+    let qd11 = load(&a[22]);
+    let v9_t1 = load(&a[1095]);
+    let v9_0 = load(&a[1098]);
+    let X10_01 = load(&a[1206]);
+    let X10_00 = load(&a[1207]);
+    let v10_t3 = v9_0 * X10_01;
+    let v10_t4 = v9_t1 * X10_00;
+    let v10_2 = v10_t3 + v10_t4;
+    let n4104 = -0.4318 * v10_t3 - 0.4318 * v10_t4;
+    let f10_1_t3 = 0.5 * v10_2;
+    let v11_t1 = qd11 + v10_2;
+    let v11_1 = -v11_t1;
+    let f11_1_t2 = 0.5 * v11_1;
+    let sincos_q12 = arcgen_controller::spatial::sin_cos(q12);
+    let X12_01 = sincos_q12.0;
+    let X12_00 = sincos_q12.1;
+    let n5026 = v11_t1 * X12_01;
+    let n5031 = v11_t1 * X12_00;
+    store(&a[1212], v10_2);
+    store(&a[1213], n4104);
+    store(&a[1249], f10_1_t3);
+    store(&a[1319], v11_t1);
+    store(&a[1353], f11_1_t2);
+    store(&a[1405], X12_01);
+    store(&a[1406], X12_00);
+    store(&a[1408], n5026);
+    store(&a[1411], n5031);
+}
+/// Task 32 `qddr_7,10+wd_6..11+…`: 55 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let qd7 = load(&a[18]);
+    let qd10 = load(&a[21]);
+    let qd_d7 = load(&a[42]);
+    let qd_d10 = load(&a[45]);
+    let qdd_d7 = load(&a[54]);
+    let qdd_d10 = load(&a[57]);
+    let lambda7 = load(&a[66]);
+    let lambda10 = load(&a[69]);
+    let qdr10 = load(&a[469]);
+    let qdr11 = load(&a[470]);
+    let wd6_t7 = load(&a[839]);
+    let wd6_t8 = load(&a[840]);
+    let X7_01 = load(&a[896]);
+    let X7_00 = load(&a[897]);
+    let wd7_t1 = load(&a[924]);
+    let wd7_t2 = load(&a[925]);
+    let X8_01 = load(&a[998]);
+    let X8_00 = load(&a[999]);
+    let n3195 = load(&a[1022]);
+    let n3196 = load(&a[1023]);
+    let X9_01 = load(&a[1093]);
+    let X9_00 = load(&a[1094]);
+    let v9_3 = load(&a[1103]);
+    let n3671 = load(&a[1120]);
+    let n3672 = load(&a[1121]);
+    let X10_01 = load(&a[1206]);
+    let X10_00 = load(&a[1207]);
+    let v10_t1 = load(&a[1209]);
+    let v10_t2 = load(&a[1210]);
+    let n4112 = load(&a[1217]);
+    let v10_t6 = load(&a[1219]);
+    let n4148 = load(&a[1229]);
+    let X11_01 = load(&a[1317]);
+    let X11_00 = load(&a[1318]);
+    let X12_00 = load(&a[1406]);
+    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
+    let qddr10 = qdd_d10 - lambda10 * (qd10 - qd_d10);
+    let wd6_2 = wd6_t7 + wd6_t8;
+    let wd7_1 = qddr7 + wd6_2;
+    let wd7_t5 = X7_00 * wd7_t1;
+    let wd7_t6 = X7_01 * wd7_t2;
+    let wd7_0 = wd7_t5 + wd7_t6;
+    let n2735 = 0.2 * wd7_t5;
+    let n2736 = 0.2 * wd7_t6;
+    let wd8_t1 = wd7_0 + n3195;
+    let wd8_t2 = wd7_1 - n3196;
+    let wd8_0 = X8_00 * wd8_t1 + X8_01 * wd8_t2;
+    let wd8_t5 = X8_01 * wd8_t1;
+    let wd8_t6 = X8_00 * wd8_t2;
+    let wd8_1 = wd8_t6 - wd8_t5;
+    let n3222 = 0.4318 * wd8_t5;
+    let wd9_t2 = wd8_0 + n3671;
+    let wd9_t3 = wd8_1 - n3672;
+    let wd9_t6 = X9_00 * wd9_t2;
+    let wd9_t7 = X9_01 * wd9_t3;
+    let wd9_0 = wd9_t6 + wd9_t7;
+    let wd9_t8 = X9_01 * wd9_t2;
+    let wd9_t9 = X9_00 * wd9_t3;
+    let wd9_2 = wd9_t9 - wd9_t8;
+    let n3691 = 0.15005 * wd9_t9;
+    let n3692 = 0.15005 * wd9_t8;
+    let wd9_t10 = 0.0203 * wd9_t9 - 0.0203 * wd9_t8;
+    let n3706 = -0.15005 * wd9_t6 - 0.15005 * wd9_t7;
+    let n3980 = wd9_t8 - wd9_t9;
+    let v10_t5 = n4112 + v9_3 * X10_01;
+    let n4153 = qdr10 * v9_3;
+    let wd10_1 = qddr10 + wd9_2;
+    let wd10_t1 = wd9_0 - n4148;
+    let wd10_t5 = X10_00 * wd10_t1;
+    let wd10_t7 = X10_01 * wd10_t1;
+    let n4168 = -0.4318 * wd10_t7;
+    let v11_4 = v10_t6 - v10_t5;
+    let wd11_t3 = wd10_1 + qdr11 * (v10_t2 - v10_t1);
+    let wd11_t7 = X11_01 * wd11_t3;
+    let wd11_t9 = X11_00 * wd11_t3;
+    let f11_1_t5 = 0.5 * v11_4;
+    let n5040 = v11_4 * X12_00;
+    store(&a[841], wd6_2);
+    store(&a[923], wd7_1);
+    store(&a[928], wd7_0);
+    store(&a[933], n2735);
+    store(&a[934], n2736);
+    store(&a[1028], wd8_0);
+    store(&a[1029], wd8_t5);
+    store(&a[1030], wd8_t6);
+    store(&a[1031], wd8_1);
+    store(&a[1035], n3222);
+    store(&a[1125], wd9_0);
+    store(&a[1126], wd9_2);
+    store(&a[1127], n3691);
+    store(&a[1128], n3692);
+    store(&a[1130], wd9_t10);
+    store(&a[1132], n3706);
+    store(&a[1192], n3980);
+    store(&a[1218], v10_t5);
+    store(&a[1231], n4153);
+    store(&a[1232], wd10_1);
+    store(&a[1233], wd10_t5);
+    store(&a[1236], wd10_t7);
+    store(&a[1239], n4168);
+    store(&a[1324], v11_4);
+    store(&a[1340], wd11_t7);
+    store(&a[1342], wd11_t9);
+    store(&a[1356], f11_1_t5);
+    store(&a[1414], n5040);
+}
+/// Task 33 `qdr_12+w_8,10..11+v_9..12+f_10^1,11^1,12^1+…`: 30 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    let q12 = load(&a[11]);
+    let qd12 = load(&a[23]);
+    let q_d12 = load(&a[35]);
+    let qd_d12 = load(&a[47]);
+    let lambda12 = load(&a[71]);
+    let qdr10 = load(&a[469]);
+    let qdr11 = load(&a[470]);
+    let w7_3 = load(&a[915]);
+    let X8_01 = load(&a[998]);
+    let X8_00 = load(&a[999]);
+    let n3177 = load(&a[1016]);
+    let n3179 = load(&a[1018]);
+    let n3183 = load(&a[1019]);
+    let n3627 = load(&a[1107]);
+    let n3628 = load(&a[1108]);
+    let n3631 = load(&a[1109]);
+    let w9_2 = load(&a[1113]);
+    let n4104 = load(&a[1213]);
+    let n4105 = load(&a[1214]);
+    let n4107 = load(&a[1215]);
+    let w10_0 = load(&a[1221]);
+    let w10_2 = load(&a[1222]);
+    let X11_01 = load(&a[1317]);
+    let X11_00 = load(&a[1318]);
+    let v11_t1 = load(&a[1319]);
+    let v11_0 = load(&a[1320]);
+    let n4572 = load(&a[1322]);
+    let X12_01 = load(&a[1405]);
+    let X12_00 = load(&a[1406]);
+    let n5026 = load(&a[1408]);
+    let qdr12 = qd_d12 - lambda12 * (q12 - q_d12);
+    let s12 = qd12 - qdr12;
+    let w8_3 = w7_3 * X8_00 + n3177;
+    let w8_4 = n3179 - w7_3 * X8_01 + n3183;
+    let v9_5 = n3627 - n3628 + n3631;
+    let v10_3 = n4104 + n4105 + n4107;
+    let w10_1 = qdr10 + w9_2;
+    let f10_1_t4 = 0.5 * v10_3;
+    let v11_3 = n4572 + v10_3 * X11_00 + v9_5 * X11_01;
+    let w11_t1 = qdr11 + w10_2;
+    let w11_t2 = w10_0 * X11_00;
+    let w11_t3 = w10_1 * X11_01;
+    let w11_0 = w11_t2 + w11_t3;
+    let f11_1_t4 = 0.5 * v11_3;
+    let v12_0 = v11_0 * X12_00 - n5026;
+    let n5029 = v11_0 * X12_01;
+    let n5064 = qdr12 * v11_t1;
+    let n5066 = qdr12 * v11_0;
+    let f12_1_t1 = 0.5 * v12_0;
+    store(&a[471], qdr12);
+    store(&a[473], s12);
+    store(&a[1017], w8_3);
+    store(&a[1020], w8_4);
+    store(&a[1110], v9_5);
+    store(&a[1216], v10_3);
+    store(&a[1220], w10_1);
+    store(&a[1250], f10_1_t4);
+    store(&a[1323], v11_3);
+    store(&a[1327], w11_t1);
+    store(&a[1328], w11_t2);
+    store(&a[1329], w11_t3);
+    store(&a[1330], w11_0);
+    store(&a[1355], f11_1_t4);
+    store(&a[1409], v12_0);
+    store(&a[1410], n5029);
+    store(&a[1422], n5064);
+    store(&a[1423], n5066);
+    store(&a[1434], f12_1_t1);
+}
+/// Task 34 `f_6^10,7^1..10+…`: 106 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_2 = load(&a[265]);
+    let a7_3 = load(&a[266]);
+    let a7_4 = load(&a[267]);
+    let a7_6 = load(&a[269]);
+    let a7_8 = load(&a[271]);
+    let a7_10 = load(&a[273]);
+    let f5_1_t6 = load(&a[759]);
+    let w6_5 = load(&a[829]);
+    let e6_0 = load(&a[845]);
+    let f6_1_t5 = load(&a[852]);
+    let f6_1_t7 = load(&a[854]);
+    let v7_1 = load(&a[898]);
+    let v7_2 = load(&a[904]);
+    let v7_3 = load(&a[907]);
+    let v7_5 = load(&a[909]);
+    let w7_1 = load(&a[910]);
+    let w7_0 = load(&a[911]);
+    let w7_2 = load(&a[912]);
+    let w7_3 = load(&a[915]);
+    let w7_t5 = load(&a[917]);
+    let w7_t6 = load(&a[918]);
+    let w7_5 = load(&a[919]);
+    let wd7_1 = load(&a[923]);
+    let wd7_3 = load(&a[932]);
+    let e7_0 = load(&a[936]);
+    let f7_1_t1 = load(&a[941]);
+    let f7_1_t3 = load(&a[942]);
+    let f7_1_t6 = load(&a[945]);
+    let f6_10_0 = f5_1_t6 * w6_5 + f5_1_t6 * f6_1_t7;
+    let n2640 = e6_0 * f6_10_0;
     let e7_1 = v7_1 - w7_1;
     let e7_2 = v7_2 - w7_2;
-    let e7_5 = v7_5 - w7_5;
+    let e7_3 = v7_3 - w7_3;
     let f7_1_t2 = 0.5 * v7_1;
-    let f7_1_t3 = 0.5 * v7_2;
+    let f7_1_t4 = 0.5 * v7_3;
     let f7_1_t5 = 0.5 * v7_5;
     let f7_1_t7 = w7_t6 - w7_t5;
     let f7_1_t8 = f7_1_t2 * f7_1_t6;
@@ -2210,984 +2763,405 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let n2765 = f7_1_t8 + f7_1_t9;
     let f7_1_t10 = w7_2 * f7_1_t1;
     let f7_1_t11 = w7_0 * f7_1_t3;
-    let n2769 = f7_1_t10 - f7_1_t11;
     let f7_1_t12 = w7_1 * f7_1_t1;
     let f7_1_t13 = w7_0 * f7_1_t2;
     let f7_1_t14 = f7_1_t2 * f7_1_t7;
     let f7_1_t15 = f7_1_t14 + w6_5 * f7_1_t3;
-    let n2779 = w7_1 * f7_1_t5;
+    let f7_1_t16 = f6_1_t5 * f7_1_t6;
     let f7_1_t17 = w7_5 * f7_1_t1;
     let f7_1_t18 = w7_2 * f7_1_t4;
-    let n2787 = w7_0 * f7_1_t5;
-    let f7_1_t19 = f6_1_t7 * f7_1_t1;
+    let n2796 = f6_1_t5 * w7_0;
     let f7_1_1 = f7_1_t10 + f7_1_t11;
     let f7_2_0 = f7_1_t8 - f7_1_t9;
+    let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
+    let n2816 = e7_0 * f7_2_0 + e7_1 * f7_2_1;
     let f7_3_t1 = w7_2 * f7_1_t2;
     let f7_3_0 = f7_1_t9 + f7_3_t1;
     let f7_4_t1 = w7_1 * f7_1_t2;
+    let f7_4_t2 = w7_0 * f7_1_t1;
     let f7_4_t3 = f7_1_t1 * f7_1_t6;
+    let f7_4_t4 = 2.0 * f7_4_t1;
+    let f7_4_t5 = -2.0 * f7_4_t1;
     let f7_4_t7 = 2.0 * f7_1_t11;
-    let n2844 = f7_4_t3 + (f7_1_t10 - f7_4_t7);
     let f7_4_t8 = 2.0 * f7_1_t9;
-    let f7_4_1 = wd7_0 + (f7_3_t1 + (f7_1_t8 + f7_4_t8));
+    let f7_4_0 = wd7_1 + (f7_4_t3 + (f7_1_t10 - f7_4_t7));
+    let n2850 = e7_0 * f7_4_0;
     let f7_5_t1 = w7_2 * f7_1_t3;
-    let n2866 = f7_1_t8 - f7_3_t1;
+    let n2862 = 2.0 * f7_5_t1;
+    let f7_6_t1 = f7_1_t3 * f7_1_t6;
+    let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
     let f7_6_2 = wd7_1 + 2.0 * f7_1_t10;
+    let n2887 = e7_0 * f7_6_0;
     let f7_7_t1 = w6_5 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t7;
-    let f7_8_1 = w7_2 * f7_1_t5 + f7_1_t5 * f7_1_t6;
+    let f7_7_3 = f7_6_t1 + (f7_4_t5 - f7_5_t1);
     let f7_7_t3 = 2.0 * (w7_1 * f7_1_t4);
-    let f7_7_t4 = 2.0 * (f6_1_t5 * w7_0);
-    let n2934 = f7_7_t3 - f7_1_t19 - f7_7_t4 - f7_7_t1;
+    let f7_7_t5 = 2.0 * f7_1_t18;
+    let f7_7_t6 = 2.0 * (w7_0 * f7_1_t5);
+    let n2939 = f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6);
+    let n2951 = e7_3 * f7_7_3;
     let f7_8_t1 = w7_5 * f7_1_t2;
-    let n2998 = f7_7_t1 + (f7_7_t4 + (f7_1_t19 - f7_7_t3));
+    let f7_8_t2 = f6_1_t7 * f7_1_t3;
+    let f7_8_4 = f7_6_t1 + (-2.0 * f7_4_t2 - f7_5_t1);
+    let f7_8_t3 = 2.0 * f7_1_t16;
+    let f7_8_t4 = 2.0 * (w7_1 * f7_1_t5);
+    let f7_8_t5 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_8_t3 + f7_8_t4)));
+    let n3060 = f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2;
+    let f7_9_1 = wd7_3
+        + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_1_t16 + f7_8_t4)) - f6_1_t5 * w7_2);
     let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
-    let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
-    let n3078 = e6_5 * f7_9_4;
-    let f7_10_0 = f6_1_t5 * w7_5 + f6_1_t5 * f7_1_t7;
-    let n5995 = a7_1 * f7_1_1;
-    let n6002 = a7_3 * f7_1_1;
-    let n6006 = a7_4 * f7_4_1;
-    let n6109 = a6_2 * f6_2_1;
-    let n6112 = a6_3 * f6_3_1;
-    let n6149 = a6_3 * f6_3_0 + (a6_1 * f6_1_0 - a6_2 * f6_3_0);
-    let n6151 = a6_3 * f6_3_2 + (a6_2 * f6_2_2 - a6_1 * f6_2_2);
-    store(&a[797], e6_0);
-    store(&a[799], e6_2);
-    store(&a[800], e6_3);
-    store(&a[801], e6_5);
-    store(&a[807], f6_1_t6);
-    store(&a[809], f6_1_t8);
-    store(&a[811], f6_1_t10);
-    store(&a[812], f6_1_t11);
-    store(&a[814], f6_1_t14);
-    store(&a[816], f6_1_t15);
-    store(&a[818], n2343);
-    store(&a[819], adot6_1_t1);
-    store(&a[825], f6_4_1);
-    store(&a[829], f6_5_0);
-    store(&a[833], n2422);
-    store(&a[834], f6_6_1);
-    store(&a[836], n2427);
-    store(&a[840], f6_7_4);
-    store(&a[845], f6_9_2);
-    store(&a[851], f6_8_3);
-    store(&a[853], n2546);
-    store(&a[858], f6_9_3);
-    store(&a[904], e7_1);
-    store(&a[905], e7_2);
-    store(&a[907], e7_5);
-    store(&a[909], f7_1_t3);
-    store(&a[912], n2765);
-    store(&a[913], n2769);
-    store(&a[914], f7_1_t12);
-    store(&a[915], f7_1_t13);
-    store(&a[916], f7_1_t14);
-    store(&a[917], f7_1_t15);
-    store(&a[918], n2779);
-    store(&a[919], f7_1_t17);
-    store(&a[920], f7_1_t18);
-    store(&a[921], n2787);
-    store(&a[922], f7_1_1);
-    store(&a[923], f7_2_0);
-    store(&a[924], f7_3_0);
-    store(&a[925], f7_4_t1);
-    store(&a[928], f7_4_t7);
-    store(&a[929], n2844);
-    store(&a[930], f7_4_t8);
-    store(&a[931], f7_4_1);
-    store(&a[932], f7_5_t1);
-    store(&a[934], n2866);
-    store(&a[938], f7_6_2);
-    store(&a[939], f7_7_t2);
-    store(&a[940], f7_8_1);
-    store(&a[942], n2934);
-    store(&a[948], f7_8_t1);
-    store(&a[950], n2998);
-    store(&a[960], f7_9_3);
-    store(&a[961], f7_9_4);
-    store(&a[962], n3078);
-    store(&a[963], f7_10_0);
-    store(&a[1525], n5995);
-    store(&a[1526], n6002);
-    store(&a[1527], n6006);
-    store(&a[1547], n6109);
-    store(&a[1548], n6112);
-    store(&a[1552], n6149);
-    store(&a[1553], n6151);
-    store(&a[387], adot6_2);
-    store(&a[388], adot6_3);
+    let f7_10_2 = w6_5 * f7_1_t4 + f6_1_t7 * f7_1_t4;
+    let n3115 = f7_8_t4 + (f7_1_t14 + f7_8_t3);
+    let n3117 = f7_7_t5 - f7_7_t6;
+    let n3121 = e7_2 * f7_10_2;
+    let n5998 = a7_2 * f7_2_0;
+    let n6004 = a7_3 * f7_3_0;
+    let n6011 = a7_4 * f7_4_0;
+    let n6023 = a7_6 * f7_6_0;
+    let n6025 = a7_6 * f7_6_2;
+    let n6041 = a7_8 * f7_8_t5;
+    let n6044 = a7_8 * f7_8_4;
+    let n6063 = a7_10 * f7_10_2;
+    store(&a[892], f6_10_0);
+    store(&a[894], n2640);
+    store(&a[937], e7_1);
+    store(&a[938], e7_2);
+    store(&a[939], e7_3);
+    store(&a[943], f7_1_t4);
+    store(&a[944], f7_1_t5);
+    store(&a[946], f7_1_t7);
+    store(&a[947], f7_1_t8);
+    store(&a[948], n2765);
+    store(&a[949], f7_1_t12);
+    store(&a[950], f7_1_t13);
+    store(&a[952], n2796);
+    store(&a[953], f7_1_1);
+    store(&a[956], f7_2_1);
+    store(&a[957], n2816);
+    store(&a[958], f7_3_t1);
+    store(&a[959], f7_3_0);
+    store(&a[960], f7_4_t2);
+    store(&a[961], f7_4_t4);
+    store(&a[962], f7_4_t5);
+    store(&a[963], f7_4_t7);
+    store(&a[964], f7_4_t8);
+    store(&a[965], n2850);
+    store(&a[966], n2862);
+    store(&a[969], f7_6_2);
+    store(&a[970], n2887);
+    store(&a[971], f7_7_t1);
+    store(&a[973], f7_7_3);
+    store(&a[974], f7_7_t3);
+    store(&a[975], n2939);
+    store(&a[978], n2951);
+    store(&a[980], f7_8_t1);
+    store(&a[981], f7_8_4);
+    store(&a[984], f7_8_t5);
+    store(&a[988], n3060);
+    store(&a[990], f7_9_1);
+    store(&a[991], f7_9_3);
+    store(&a[994], n3115);
+    store(&a[995], n3117);
+    store(&a[996], n3121);
+    store(&a[1624], n5998);
+    store(&a[1625], n6004);
+    store(&a[1626], n6011);
+    store(&a[1629], n6023);
+    store(&a[1630], n6025);
+    store(&a[1631], n6041);
+    store(&a[1632], n6044);
+    store(&a[1635], n6063);
 }
-/// Task 27 `f_6^1,4..10+adot_6^1,4..5+F_6`: 65 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_1 = load(&a[134]);
-    let a6_1 = load(&a[254]);
-    let a6_4 = load(&a[257]);
-    let a6_5 = load(&a[258]);
-    let a6_7 = load(&a[260]);
-    let a6_8 = load(&a[261]);
-    let a6_9 = load(&a[262]);
-    let a6_10 = load(&a[263]);
-    let wd5_5 = load(&a[715]);
-    let f5_1_t6 = load(&a[724]);
-    let w6_0 = load(&a[776]);
-    let w6_2 = load(&a[777]);
-    let w6_5 = load(&a[782]);
-    let wd6_1 = load(&a[784]);
-    let wd6_0 = load(&a[789]);
-    let e6_0 = load(&a[797]);
-    let e6_1 = load(&a[798]);
-    let f6_1_t1 = load(&a[802]);
-    let f6_1_t3 = load(&a[804]);
-    let f6_1_t4 = load(&a[805]);
-    let f6_1_t5 = load(&a[806]);
-    let f6_1_t6 = load(&a[807]);
-    let f6_1_t7 = load(&a[808]);
-    let f6_1_t8 = load(&a[809]);
-    let f6_1_t10 = load(&a[811]);
-    let f6_1_t11 = load(&a[812]);
-    let f6_1_t15 = load(&a[816]);
-    let n2343 = load(&a[818]);
-    let adot6_1_t1 = load(&a[819]);
-    let f6_4_t1 = load(&a[820]);
-    let f6_4_1 = load(&a[825]);
-    let n2422 = load(&a[833]);
-    let n6109 = load(&a[1547]);
-    let n6112 = load(&a[1548]);
-    let f6_1_t16 = f5_1_t6 * w6_0;
-    let f6_1_t17 = w6_0 * f6_1_t3;
-    let f6_1_1 = f6_1_t10 + f6_1_t17;
-    let adot6_1 = -(p6_1 * (n2343 + e6_1 * f6_1_1 - adot6_1_t1));
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = 2.0 * f6_4_t1;
-    let f6_4_t4 = -2.0 * f6_4_t1;
-    let f6_4_2 = 2.0 * f6_4_t2 - f6_4_t3;
-    let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
-    let n2385 = e6_0 * f6_4_0;
-    let f6_5_t1 = f6_1_t1 * f6_1_t6;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    let f6_5_t3 = 2.0 * f6_1_t8;
-    let f6_5_2 = wd6_0 - f6_5_t3;
-    let n2406 = e6_1 * f6_5_1;
-    let f6_6_2 = wd6_1 + (f6_1_t17 + n2422);
-    let f6_7_t1 = f6_1_t1 * f6_1_t7;
-    let f6_7_t3 = 2.0 * (w6_2 * f6_1_t4);
-    let f6_7_t4 = w6_5 * f6_1_t1 + f6_7_t3;
-    let f6_7_2 = wd5_5 + (f6_7_t1 + (f6_1_t15 + f6_7_t4) - w6_0 * f6_1_t5);
-    let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let f6_8_t2 = 2.0 * (f5_1_t6 * w6_2);
-    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    let f6_9_t1 = 2.0 * f6_1_t15;
-    let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
-    let f6_10_4 = wd5_5 + (f6_7_t3 + f6_9_t1);
-    let n6141 = a6_9 * f6_9_5;
-    let n6144 = a6_10 * f6_10_4;
-    let n6154 = a6_4 * f6_4_2 + a6_5 * f6_5_2;
-    let n6156 = n6112 + (a6_1 * f6_1_1 + n6109) + (a6_4 * f6_4_1 + a6_5 * f6_5_1);
-    let n6165 = a6_7 * f6_7_5 + a6_8 * f6_4_1;
-    store(&a[817], f6_1_t16);
-    store(&a[821], f6_4_t3);
-    store(&a[822], f6_4_t4);
-    store(&a[823], f6_4_2);
-    store(&a[824], f6_4_0);
-    store(&a[826], n2385);
-    store(&a[827], f6_5_t2);
-    store(&a[828], f6_5_t3);
-    store(&a[830], f6_5_2);
-    store(&a[831], n2406);
-    store(&a[835], f6_6_2);
-    store(&a[839], f6_7_2);
-    store(&a[841], f6_7_5);
-    store(&a[846], f6_8_4);
-    store(&a[848], f6_8_t2);
-    store(&a[854], f6_9_5);
-    store(&a[856], f6_9_t2);
-    store(&a[862], f6_10_4);
-    store(&a[1549], n6141);
-    store(&a[1551], n6144);
-    store(&a[1554], n6154);
-    store(&a[1555], n6156);
-    store(&a[1557], n6165);
-    store(&a[386], adot6_1);
-}
-/// Task 28 `w_10+e_10`: 3 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let w9_t1 = load(&a[1045]);
-    let X10_01 = load(&a[1117]);
-    let v10_0 = load(&a[1122]);
-    let w10_t1 = load(&a[1136]);
-    let w10_t2 = w9_t1 * X10_01;
-    let w10_0 = w10_t1 - w10_t2;
-    let e10_0 = v10_0 - w10_0;
-    store(&a[1137], w10_t2);
-    store(&a[1138], w10_0);
-    store(&a[1159], e10_0);
-}
-/// Task 29 `qdr_11..12+v_10..12+w_11..12+X_12+…`: 43 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let q11 = load(&a[10]);
-    let q12 = load(&a[11]);
-    let qd11 = load(&a[22]);
-    let qd12 = load(&a[23]);
-    let q_d11 = load(&a[34]);
-    let q_d12 = load(&a[35]);
-    let qd_d11 = load(&a[46]);
-    let qd_d12 = load(&a[47]);
-    let lambda11 = load(&a[70]);
-    let lambda12 = load(&a[71]);
-    let kd11 = load(&a[82]);
-    let kd12 = load(&a[83]);
-    let v10_t3 = load(&a[1123]);
-    let v10_t4 = load(&a[1124]);
-    let n4102 = load(&a[1126]);
-    let n4105 = load(&a[1127]);
-    let n4107 = load(&a[1128]);
-    let w10_0 = load(&a[1138]);
-    let w10_2 = load(&a[1140]);
-    let X11_01 = load(&a[1217]);
-    let X11_00 = load(&a[1218]);
-    let v11_0 = load(&a[1220]);
-    let n4572 = load(&a[1222]);
-    let w11_t3 = load(&a[1230]);
-    let w11_t5 = load(&a[1233]);
-    let qdr11 = qd_d11 - lambda11 * (q11 - q_d11);
-    let s11 = qd11 - qdr11;
-    let qdr12 = qd_d12 - lambda12 * (q12 - q_d12);
-    let s12 = qd12 - qdr12;
-    let v10_2 = v10_t3 + v10_t4;
-    let v10_3 = -0.4318 * v10_t3 - n4102 + n4105 + n4107;
-    let v11_t1 = qd11 + v10_2;
-    let n4574 = n4572 + v10_3 * X11_00;
-    let w11_t1 = qdr11 + w10_2;
-    let w11_t2 = w10_0 * X11_00;
-    let w11_0 = w11_t2 + w11_t3;
-    let w11_t4 = w10_0 * X11_01;
-    let w11_2 = w11_t5 - w11_t4;
-    let sincos_q12 = arcgen_controller::spatial::sin_cos(q12);
-    let X12_01 = sincos_q12.0;
-    let X12_00 = sincos_q12.1;
-    let v12_0 = v11_0 * X12_00 - v11_t1 * X12_01;
-    let w12_2 = qdr12 + w11_2;
-    let n5551 = kd12 * s12;
-    let n5661 = kd11 * s11;
-    store(&a[471], qdr11);
-    store(&a[472], qdr12);
-    store(&a[1125], v10_2);
-    store(&a[1129], v10_3);
-    store(&a[1219], v11_t1);
-    store(&a[1223], n4574);
-    store(&a[1228], w11_t1);
-    store(&a[1229], w11_t2);
-    store(&a[1231], w11_0);
-    store(&a[1232], w11_t4);
-    store(&a[1234], w11_2);
-    store(&a[1326], X12_01);
-    store(&a[1327], X12_00);
-    store(&a[1329], v12_0);
-    store(&a[1333], w12_2);
-    store(&a[1430], n5551);
-    store(&a[1452], n5661);
-}
-/// Task 30 `wd_8..10+w_9..11+…`: 43 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr9 = load(&a[468]);
-    let qddr9 = load(&a[469]);
-    let qdr10 = load(&a[470]);
-    let X8_00 = load(&a[966]);
-    let v8_0 = load(&a[968]);
-    let v8_1 = load(&a[971]);
-    let w8_5 = load(&a[981]);
-    let wd8_2 = load(&a[982]);
-    let wd8_t1 = load(&a[983]);
-    let wd8_t2 = load(&a[984]);
-    let n3207 = load(&a[985]);
-    let wd8_t5 = load(&a[987]);
-    let X9_01 = load(&a[1029]);
-    let X9_00 = load(&a[1030]);
-    let v9_t1 = load(&a[1031]);
-    let v9_0 = load(&a[1034]);
-    let v9_3 = load(&a[1038]);
-    let v9_4 = load(&a[1039]);
-    let w9_3 = load(&a[1051]);
-    let w9_t6 = load(&a[1053]);
-    let X10_01 = load(&a[1117]);
-    let X10_00 = load(&a[1118]);
-    let w10_t1 = load(&a[1136]);
-    let w10_t2 = load(&a[1137]);
-    let w10_t4 = load(&a[1139]);
-    let n4126 = load(&a[1141]);
-    let X11_00 = load(&a[1218]);
-    let f11_1_t1 = load(&a[1259]);
-    let f11_1_t3 = load(&a[1260]);
-    let wd8_0 = X8_00 * wd8_t1 + n3207;
-    let wd8_t6 = X8_00 * wd8_t2;
-    let wd8_1 = wd8_t6 - wd8_t5;
-    let n3225 = 0.4318 * wd8_t5 - 0.4318 * wd8_t6;
-    let w9_4 = w9_t6 - w8_5;
-    let wd9_t1 = qddr9 + wd8_2;
-    let wd9_t2 = wd8_0 + qdr9 * v8_1;
-    let wd9_t3 = wd8_1 - qdr9 * v8_0;
-    let wd9_t6 = X9_00 * wd9_t2;
-    let wd9_t7 = X9_01 * wd9_t3;
-    let wd9_0 = wd9_t6 + wd9_t7;
-    let e9_3 = v9_3 - w9_3;
-    let v10_t6 = v9_4 * X10_00;
-    let w10_3 = n4126 - 0.4318 * w10_t4 + w9_3 * X10_00 + w9_4 * X10_01;
-    let w10_t5 = 0.4318 * w10_t1 - 0.4318 * w10_t2 + w9_3 * X10_01;
-    let w10_t6 = w9_4 * X10_00;
-    let w10_5 = w10_t5 - w10_t6;
-    let n4152 = qdr10 * v9_4;
-    let n4153 = qdr10 * v9_3;
-    let wd10_t1 = wd9_0 - qdr10 * v9_t1;
-    let wd10_t2 = wd9_t1 + qdr10 * v9_0;
-    let wd10_t7 = X10_01 * wd10_t1;
-    let wd10_t8 = X10_00 * wd10_t2;
-    let w11_4 = w10_t6 - w10_t5;
-    let n4600 = w10_3 * X11_00;
-    let n4814 = w11_4 * f11_1_t1;
-    let f11_8_t1 = w10_5 * f11_1_t3;
-    store(&a[986], wd8_0);
-    store(&a[988], wd8_t6);
-    store(&a[989], wd8_1);
-    store(&a[992], n3225);
-    store(&a[1054], w9_4);
-    store(&a[1057], wd9_t1);
-    store(&a[1058], wd9_t2);
-    store(&a[1059], wd9_t3);
-    store(&a[1060], wd9_t6);
-    store(&a[1061], wd9_t7);
-    store(&a[1062], wd9_0);
-    store(&a[1076], e9_3);
-    store(&a[1134], v10_t6);
-    store(&a[1142], w10_3);
-    store(&a[1143], w10_5);
-    store(&a[1144], n4152);
-    store(&a[1145], n4153);
-    store(&a[1147], wd10_t1);
-    store(&a[1148], wd10_t2);
-    store(&a[1150], wd10_t7);
-    store(&a[1151], wd10_t8);
-    store(&a[1170], w11_4);
-    store(&a[1236], n4600);
-    store(&a[1300], n4814);
-    store(&a[1309], f11_8_t1);
-}
-/// Task 31 `wd_6,8..11+…`: 51 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr8 = load(&a[467]);
-    let qdr9 = load(&a[468]);
-    let qdr11 = load(&a[471]);
-    let X6_01 = load(&a[759]);
-    let v6_5 = load(&a[772]);
-    let wd6_t3 = load(&a[786]);
-    let wd6_t5 = load(&a[787]);
-    let wd6_t6 = load(&a[788]);
-    let wd6_t10 = load(&a[795]);
-    let v7_3 = load(&a[876]);
-    let wd7_3 = load(&a[899]);
-    let X8_01 = load(&a[965]);
-    let X8_00 = load(&a[966]);
-    let v8_3 = load(&a[972]);
-    let v8_4 = load(&a[973]);
-    let wd8_2 = load(&a[982]);
-    let X9_01 = load(&a[1029]);
-    let X9_00 = load(&a[1030]);
-    let wd9_t1 = load(&a[1057]);
-    let wd9_t6 = load(&a[1060]);
-    let wd9_t7 = load(&a[1061]);
-    let X10_01 = load(&a[1117]);
-    let X10_00 = load(&a[1118]);
-    let v10_1 = load(&a[1119]);
-    let v10_3 = load(&a[1129]);
-    let wd10_t1 = load(&a[1147]);
-    let wd10_t2 = load(&a[1148]);
-    let X11_01 = load(&a[1217]);
-    let X11_00 = load(&a[1218]);
-    let wd6_t9 = 0.1 * wd6_t5 - 0.1 * wd6_t6 + X6_01 * wd6_t3;
-    let wd6_5 = wd6_t9 - wd6_t10;
-    let f6_7_t5 = wd6_t10 - wd6_t9;
-    let wd8_t3 = wd7_3 + qdr8 * v6_5;
-    let wd8_t4 = wd6_5 - qdr8 * v7_3;
-    let wd8_3 = X8_00 * wd8_t3 + X8_01 * wd8_t4;
-    let wd8_4 = 0.4318 * wd8_2 - X8_01 * wd8_t3 + X8_00 * wd8_t4;
-    let wd9_t4 = wd8_3 + qdr9 * v8_4;
-    let wd9_t5 = wd8_4 - qdr9 * v8_3;
-    let n3694 = X9_00 * wd9_t4;
-    let n3696 = X9_01 * wd9_t5;
-    let wd9_5 = -0.15005 * wd9_t6 - 0.15005 * wd9_t7 + 0.0203 * wd9_t1 - X9_01 * wd9_t4
-        + X9_00 * wd9_t5;
-    let wd10_t5 = X10_00 * wd10_t1;
-    let wd10_t6 = X10_01 * wd10_t2;
-    let wd10_0 = wd10_t5 - wd10_t6;
-    let n4179 = 0.4318 * wd10_t5 - 0.4318 * wd10_t6;
-    let n4494 = wd10_t6 - wd10_t5;
-    let wd11_t2 = wd10_0 + qdr11 * v10_1;
-    let wd11_t5 = wd9_5 - qdr11 * v10_3;
-    let wd11_t6 = X11_00 * wd11_t2;
-    let wd11_t8 = X11_01 * wd11_t2;
-    let n4637 = 0.1 * wd11_t8;
-    let n4641 = X11_01 * wd11_t5;
-    let n4643 = -0.1 * wd11_t6;
-    let n4650 = X11_00 * wd11_t5;
-    store(&a[796], wd6_5);
-    store(&a[838], f6_7_t5);
-    store(&a[990], wd8_3);
-    store(&a[991], wd8_4);
-    store(&a[1067], n3694);
-    store(&a[1068], n3696);
-    store(&a[1072], wd9_5);
-    store(&a[1149], wd10_0);
-    store(&a[1156], n4179);
-    store(&a[1209], n4494);
-    store(&a[1242], wd11_t6);
-    store(&a[1245], wd11_t8);
-    store(&a[1249], n4637);
-    store(&a[1250], n4641);
-    store(&a[1252], n4643);
-    store(&a[1254], n4650);
-}
-/// Task 32 `f_5^1,6..10,6^7..9+adot_5^6..9,6^7,9+F_5..6`: 85 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_1 = load(&a[244]);
-    let a5_2 = load(&a[245]);
-    let a5_3 = load(&a[246]);
-    let a5_6 = load(&a[249]);
-    let a5_7 = load(&a[250]);
-    let a5_8 = load(&a[251]);
-    let a5_9 = load(&a[252]);
-    let a6_6 = load(&a[259]);
-    let a6_7 = load(&a[260]);
-    let w4_5 = load(&a[621]);
-    let wd4_5 = load(&a[634]);
-    let w5_t1 = load(&a[692]);
-    let w5_0 = load(&a[693]);
-    let w5_2 = load(&a[696]);
-    let wd5_3 = load(&a[713]);
-    let e5_0 = load(&a[716]);
-    let e5_1 = load(&a[717]);
-    let f5_1_t3 = load(&a[721]);
-    let f5_1_t4 = load(&a[722]);
-    let f5_1_t5 = load(&a[723]);
-    let f5_1_t6 = load(&a[724]);
-    let f5_1_t7 = load(&a[725]);
-    let f5_1_t14 = load(&a[726]);
-    let f5_1_1 = load(&a[727]);
-    let f5_2_1 = load(&a[729]);
-    let f5_4_t4 = load(&a[731]);
-    let f5_5_t1 = load(&a[734]);
-    let n1932 = load(&a[735]);
-    let n1954 = load(&a[737]);
-    let f5_6_1 = load(&a[738]);
-    let n2025 = load(&a[744]);
-    let n2082 = load(&a[750]);
-    let w6_5 = load(&a[782]);
-    let wd6_3 = load(&a[794]);
-    let e6_1 = load(&a[798]);
-    let f6_1_t2 = load(&a[803]);
-    let f6_1_t6 = load(&a[807]);
-    let f6_1_t14 = load(&a[814]);
-    let n2318 = load(&a[815]);
-    let f6_1_t16 = load(&a[817]);
-    let f6_6_1 = load(&a[834]);
-    let f6_7_t2 = load(&a[837]);
-    let f6_7_t5 = load(&a[838]);
-    let f6_8_t2 = load(&a[848]);
-    let n6231 = load(&a[1572]);
-    let n6237 = load(&a[1573]);
-    let n6259 = load(&a[1575]);
-    let f5_1_t15 = f5_1_t5 * f5_1_t7;
-    let f5_1_t16 = w5_2 * f5_1_t4;
-    let f5_6_t1 = f5_1_t3 * f5_1_t7;
-    let f5_6_0 = f5_6_t1 + n1954;
-    let n1962 = e5_0 * f5_6_0 + e5_1 * f5_6_1;
-    let f5_8_1 = w5_2 * f5_1_t6 + f5_1_t6 * f5_1_t7;
-    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    let f5_7_t1 = 2.0 * (w5_0 * f5_1_t6);
-    let n2017 = 2.0 * f5_1_t16 - f5_7_t1;
-    let n2027 = e5_0 * f5_8_1 + n2025;
-    let f5_8_t1 = w4_5 * f5_1_t3;
-    let f5_8_4 = f5_6_t1 + (n1932 - f5_5_t1);
-    let f5_8_t2 = 2.0 * f5_1_t15;
-    let f5_8_t3 = 2.0 * (w5_t1 * f5_1_t6);
-    let f5_8_2 = f5_8_t3 - (f5_1_t14 + f5_8_t2) - f5_8_t1 - wd5_3;
-    let n2084 = n2082 + e5_1 * f5_8_1;
-    let f5_9_0 = wd4_5 + (f5_1_t4 * f5_1_t7 + (f5_7_t1 - f5_1_t16));
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_1_t15 - f5_8_t3) - w5_2 * f5_1_t5);
-    let n2134 = e5_0 * f5_9_0 + e5_1 * f5_9_1;
-    let f5_10_3 = wd5_3 + (f5_8_t2 - f5_8_t3);
-    let f6_7_1 = f5_1_t6 * f6_1_t6 + (f6_7_t2 - f6_1_t16) + f6_7_t5;
-    let n2481 = e6_1 * f6_7_1;
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    let n2528 = 2.0 * f6_1_t16 - f6_7_t2;
-    let f6_8_t3 = 2.0 * n2318;
-    let f6_8_2 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1 - wd6_3;
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t3 + (f6_1_t14 - f6_8_t2)));
-    let n2598 = e6_1 * f6_9_1;
-    let n6158 = a6_6 * f6_6_1 + a6_7 * f6_7_1;
-    let n6276 = a5_9 * f5_9_0 + (n6237 + (a5_6 * f5_6_0 - a5_7 * f5_8_1));
-    let n6283 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1 + n6259
-        + (a5_9 * f5_9_1 + (a5_8 * f5_8_1 + (a5_6 * f5_6_1 - n6231)));
-    store(&a[740], n1962);
-    store(&a[741], f5_7_3);
-    store(&a[742], n2017);
-    store(&a[745], n2027);
-    store(&a[746], f5_8_4);
-    store(&a[748], f5_8_2);
-    store(&a[751], n2084);
-    store(&a[754], n2134);
-    store(&a[757], f5_10_3);
-    store(&a[842], n2481);
-    store(&a[847], n2528);
-    store(&a[850], f6_8_2);
-    store(&a[857], f6_9_1);
-    store(&a[859], n2598);
-    store(&a[1556], n6158);
-    store(&a[1578], n6276);
-    store(&a[1583], n6283);
-}
-/// Task 33 `adot_5^1,6..10+F_5+…`: 78 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_1 = load(&a[124]);
-    let p5_6 = load(&a[129]);
-    let p5_7 = load(&a[130]);
-    let p5_8 = load(&a[131]);
-    let p5_9 = load(&a[132]);
-    let p5_10 = load(&a[133]);
-    let a5_3 = load(&a[246]);
-    let a5_4 = load(&a[247]);
-    let a5_5 = load(&a[248]);
-    let a5_6 = load(&a[249]);
-    let a5_7 = load(&a[250]);
-    let a5_8 = load(&a[251]);
-    let a5_9 = load(&a[252]);
-    let a5_10 = load(&a[253]);
-    let wd5_4 = load(&a[660]);
-    let v5_3 = load(&a[689]);
-    let w5_3 = load(&a[698]);
-    let wd5_0 = load(&a[707]);
-    let e5_2 = load(&a[718]);
-    let e5_4 = load(&a[719]);
-    let e5_5 = load(&a[720]);
-    let n1879 = load(&a[728]);
-    let f5_3_0 = load(&a[730]);
-    let f5_4_t7 = load(&a[732]);
-    let f5_4_0 = load(&a[733]);
-    let f5_5_0 = load(&a[736]);
-    let f5_6_2 = load(&a[739]);
-    let n1962 = load(&a[740]);
-    let f5_7_3 = load(&a[741]);
-    let n2017 = load(&a[742]);
-    let f5_7_5 = load(&a[743]);
-    let n2027 = load(&a[745]);
-    let f5_8_4 = load(&a[746]);
-    let f5_8_2 = load(&a[748]);
-    let f5_8_3 = load(&a[749]);
-    let n2084 = load(&a[751]);
-    let n2126 = load(&a[752]);
-    let f5_9_3 = load(&a[753]);
-    let n2134 = load(&a[754]);
-    let n2139 = load(&a[755]);
-    let f5_10_2 = load(&a[756]);
-    let f5_10_3 = load(&a[757]);
-    let n2178 = load(&a[758]);
-    let n6252 = load(&a[1574]);
-    let n6263 = load(&a[1576]);
-    let n6275 = load(&a[1577]);
-    let n6276 = load(&a[1578]);
-    let e5_3 = v5_3 - w5_3;
-    let adot5_1 = -(p5_1 * n1879);
-    let adot5_6 = -(p5_6 * (n1962 + e5_2 * f5_6_2));
-    let f5_7_2 = wd5_4 + n2017;
-    let adot5_7 = -(p5_7
-        * (e5_2 * f5_7_2 - n2027 + e5_3 * f5_7_3 + e5_4 * f5_5_0 + e5_5 * f5_7_5));
-    let f5_8_5 = wd5_0 - f5_4_t7;
-    let adot5_8 = -(p5_8
-        * (n2084 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4 + e5_5 * f5_8_5));
-    let f5_9_4 = n2126 - wd5_0;
-    let adot5_9 = -(p5_9 * (n2134 + e5_3 * f5_9_3 + e5_4 * f5_9_4 + n2139));
-    let adot5_10 = -(p5_10 * (e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_7_2 + n2178));
-    let n6279 = a5_7 * f5_7_3 + a5_8 * f5_8_3 + (a5_9 * f5_9_3 + a5_10 * f5_10_3);
-    let n6280 = a5_7 * f5_5_0 + a5_8 * f5_8_4 + (a5_9 * f5_9_4 + a5_10 * f5_7_2);
-    let n6281 = a5_7 * f5_7_5 + a5_8 * f5_8_5 + n6275;
-    let n6282 = a5_3 * f5_3_0 + n6252 + (a5_4 * f5_4_0 + a5_5 * f5_5_0) + n6276;
-    let n6284 = n6263
-        + (a5_10 * f5_10_2 + (a5_8 * f5_8_2 + (a5_6 * f5_6_2 + a5_7 * f5_7_2)));
-    store(&a[1579], n6279);
-    store(&a[1580], n6280);
-    store(&a[1581], n6281);
-    store(&a[1582], n6282);
-    store(&a[1584], n6284);
-    store(&a[376], adot5_1);
-    store(&a[381], adot5_6);
-    store(&a[382], adot5_7);
-    store(&a[383], adot5_8);
-    store(&a[384], adot5_9);
-    store(&a[385], adot5_10);
-}
-/// Task 34 `f_8^1..9+adot_8^1..6+F_8+…`: 121 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let p8_2 = load(&a[155]);
-    let p8_3 = load(&a[156]);
-    let p8_4 = load(&a[157]);
+/// Task 35 `f_8^1..2,4..10+F_8+…`: 75 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let a8_1 = load(&a[274]);
     let a8_2 = load(&a[275]);
     let a8_3 = load(&a[276]);
     let a8_4 = load(&a[277]);
-    let a8_5 = load(&a[278]);
-    let a8_9 = load(&a[282]);
-    let v8_2 = load(&a[967]);
-    let v8_0 = load(&a[968]);
-    let v8_1 = load(&a[971]);
-    let v8_5 = load(&a[974]);
-    let w8_2 = load(&a[975]);
-    let w8_0 = load(&a[976]);
-    let w8_t1 = load(&a[977]);
-    let w8_t2 = load(&a[978]);
-    let w8_1 = load(&a[979]);
-    let wd8_2 = load(&a[982]);
-    let wd8_0 = load(&a[986]);
-    let wd8_1 = load(&a[989]);
-    let f8_1_t4 = load(&a[1000]);
+    let a8_8 = load(&a[281]);
+    let v8_2 = load(&a[1000]);
+    let v8_0 = load(&a[1002]);
+    let v8_1 = load(&a[1004]);
+    let v8_3 = load(&a[1005]);
+    let v8_4 = load(&a[1006]);
+    let w8_2 = load(&a[1010]);
+    let w8_0 = load(&a[1012]);
+    let w8_1 = load(&a[1015]);
+    let w8_3 = load(&a[1017]);
+    let w8_4 = load(&a[1020]);
+    let wd8_0 = load(&a[1028]);
+    let wd8_1 = load(&a[1031]);
+    let f8_1_t2 = load(&a[1042]);
+    let f8_1_t6 = load(&a[1043]);
+    let f8_1_t7 = load(&a[1044]);
     let e8_0 = v8_0 - w8_0;
     let e8_1 = v8_1 - w8_1;
-    let e8_2 = v8_2 - w8_2;
+    let e8_3 = v8_3 - w8_3;
+    let e8_4 = v8_4 - w8_4;
     let f8_1_t1 = 0.5 * v8_0;
-    let f8_1_t2 = 0.5 * v8_1;
     let f8_1_t3 = 0.5 * v8_2;
-    let f8_1_t6 = 0.5 * v8_5;
-    let f8_1_t7 = w8_t1 - w8_t2;
+    let f8_1_t4 = 0.5 * v8_3;
+    let f8_1_t5 = 0.5 * v8_4;
     let f8_1_t8 = w8_2 * f8_1_t2;
     let f8_1_t9 = w8_1 * f8_1_t3;
     let f8_1_t10 = w8_2 * f8_1_t1;
     let f8_1_t11 = w8_0 * f8_1_t3;
+    let n3258 = f8_1_t10 - f8_1_t11;
     let f8_1_t12 = f8_1_t1 * f8_1_t7;
-    let f8_1_t13 = w8_0 * f8_1_t2;
+    let n3266 = w8_2 * f8_1_t5;
     let f8_1_t14 = w8_1 * f8_1_t6;
+    let f8_1_t15 = f8_1_t4 * f8_1_t7;
     let f8_1_1 = f8_1_t10 + f8_1_t11;
-    let f8_1_2 = f8_1_t12 - f8_1_t13;
     let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
     let adot8_1_t1 = e8_1 * f8_1_1;
     let n3294 = e8_0 * f8_1_0 + adot8_1_t1;
     let f8_2_t1 = w8_1 * f8_1_t1;
     let f8_3_0 = f8_1_t8 + f8_1_t9;
-    let f8_2_2 = f8_1_t13 + f8_2_t1;
-    let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
-    let adot8_2_t1 = e8_0 * f8_3_0;
-    let adot8_2 = -(p8_2 * (e8_1 * f8_2_1 - adot8_2_t1 + e8_2 * f8_2_2));
-    let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
-    let adot8_3 = -(p8_3 * (adot8_2_t1 - adot8_1_t1 + e8_2 * f8_3_2));
     let f8_4_t1 = w8_1 * f8_1_t2;
     let f8_4_t2 = w8_0 * f8_1_t1;
     let f8_4_t3 = f8_1_t2 * f8_1_t7;
     let f8_4_t4 = 2.0 * f8_4_t2;
-    let f8_4_2 = f8_4_t3 + (f8_4_t4 - f8_4_t1);
+    let n3329 = f8_4_t4 - f8_4_t1;
     let f8_4_t5 = 2.0 * f8_1_t11;
     let f8_4_0 = wd8_1 - f8_4_t5;
     let f8_4_1 = wd8_0 + 2.0 * f8_1_t9;
-    let adot8_4 = -(p8_4 * (e8_0 * f8_4_0 + e8_1 * f8_4_1 + e8_2 * f8_4_2));
     let f8_5_t1 = f8_1_t3 * f8_1_t7;
     let f8_5_t2 = 2.0 * (w8_2 * f8_1_t3);
     let f8_5_1 = f8_5_t2 - f8_4_t4;
-    let f8_5_t3 = 2.0 * f8_1_t13;
-    let n3353 = f8_2_t1 + (f8_1_t12 + f8_5_t3);
     let f8_5_t4 = 2.0 * f8_1_t8;
-    let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
-    let n3361 = e8_1 * f8_5_1;
-    let n3363 = e8_2 * f8_5_2;
+    let n3357 = f8_5_t1 + (f8_1_t9 - f8_5_t4);
     let f8_6_0 = 2.0 * f8_4_t1 - f8_5_t2;
-    let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
-    let f8_6_2 = wd8_1 + 2.0 * f8_1_t10;
-    let n3379 = e8_0 * f8_6_0 + e8_1 * f8_6_1;
+    let f8_7_0 = f8_1_t5 * f8_1_t7 + w8_1 * f8_1_t5;
     let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
+    let f8_7_t1 = 2.0 * (w8_0 * f8_1_t5);
+    let n3421 = -2.0 * f8_1_t15 - f8_7_t1;
     let f8_7_t2 = 2.0 * (w8_2 * f8_1_t4);
     let f8_7_t3 = 2.0 * (w8_0 * f8_1_t6);
-    let n3424 = f8_7_t2 - f8_7_t3;
-    let n3462 = f8_1_t6 * f8_1_t7;
     let f8_8_4 = -2.0 * f8_4_t2 - f8_5_t2;
-    let n3476 = f8_2_t1 - f8_1_t12;
+    let n3472 = f8_1_t15 + f8_7_t1 - w8_1 * f8_1_t4;
     let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
-    let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
-    let n3521 = f8_7_t3 - f8_7_t2;
-    let f8_9_4 = f8_5_t4 - wd8_0;
-    let n5927 = a8_9 * f8_9_5;
-    let n5934 = a8_3 * f8_3_0 + (a8_1 * f8_1_0 - a8_2 * f8_3_0);
-    let n5941 = a8_1 * f8_1_1 + a8_2 * f8_2_1 - a8_3 * f8_1_1
-        + (a8_4 * f8_4_1 + a8_5 * f8_5_1);
-    let n5942 = a8_3 * f8_3_2 + (a8_1 * f8_1_2 + a8_2 * f8_2_2)
-        + (a8_4 * f8_4_2 + a8_5 * f8_5_2);
-    store(&a[994], e8_0);
-    store(&a[995], e8_1);
-    store(&a[996], e8_2);
-    store(&a[1002], f8_1_t7);
-    store(&a[1003], f8_1_t14);
-    store(&a[1004], f8_1_2);
-    store(&a[1005], n3294);
-    store(&a[1006], f8_4_t5);
-    store(&a[1007], f8_4_0);
-    store(&a[1008], f8_5_t3);
-    store(&a[1009], n3353);
-    store(&a[1010], n3361);
-    store(&a[1011], n3363);
-    store(&a[1012], f8_6_0);
-    store(&a[1013], f8_6_1);
-    store(&a[1014], f8_6_2);
-    store(&a[1015], n3379);
-    store(&a[1016], f8_7_3);
-    store(&a[1017], n3424);
-    store(&a[1018], n3462);
-    store(&a[1019], f8_8_4);
-    store(&a[1020], n3476);
-    store(&a[1021], f8_8_5);
-    store(&a[1024], f8_9_5);
-    store(&a[1025], n3521);
-    store(&a[1026], f8_9_4);
-    store(&a[1508], n5927);
-    store(&a[1509], n5934);
-    store(&a[1510], n5941);
-    store(&a[1511], n5942);
-    store(&a[407], adot8_2);
-    store(&a[408], adot8_3);
-    store(&a[409], adot8_4);
+    let n3489 = e8_4 * f8_8_4;
+    let n3515 = f8_4_t1 + f8_4_t4;
+    let n3571 = 2.0 * f8_1_t15 + f8_7_t1;
+    let n5910 = a8_1 * f8_1_0 - a8_2 * f8_3_0 + a8_3 * f8_3_0 + a8_4 * f8_4_0;
+    let n5937 = a8_8 * f8_8_4;
+    store(&a[1037], e8_0);
+    store(&a[1038], e8_1);
+    store(&a[1040], e8_3);
+    store(&a[1041], e8_4);
+    store(&a[1045], f8_1_t10);
+    store(&a[1046], n3258);
+    store(&a[1047], f8_1_t12);
+    store(&a[1049], n3266);
+    store(&a[1050], f8_1_t14);
+    store(&a[1051], f8_1_1);
+    store(&a[1052], adot8_1_t1);
+    store(&a[1053], n3294);
+    store(&a[1054], f8_2_t1);
+    store(&a[1055], f8_3_0);
+    store(&a[1059], f8_4_t3);
+    store(&a[1060], n3329);
+    store(&a[1061], f8_4_t5);
+    store(&a[1062], f8_4_0);
+    store(&a[1063], f8_4_1);
+    store(&a[1064], f8_5_1);
+    store(&a[1066], f8_5_t4);
+    store(&a[1067], n3357);
+    store(&a[1069], f8_6_0);
+    store(&a[1072], f8_7_0);
+    store(&a[1073], f8_7_3);
+    store(&a[1074], n3421);
+    store(&a[1075], f8_7_t2);
+    store(&a[1076], f8_7_t3);
+    store(&a[1082], n3472);
+    store(&a[1083], f8_8_5);
+    store(&a[1084], n3489);
+    store(&a[1085], n3515);
+    store(&a[1090], n3571);
+    store(&a[1606], n5910);
+    store(&a[1609], n5937);
 }
-/// Task 35 `v_9..11`: 6 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let n3627 = load(&a[1041]);
-    let n3628 = load(&a[1042]);
-    let n3631 = load(&a[1043]);
-    let n4112 = load(&a[1131]);
-    let n4113 = load(&a[1132]);
-    let v10_t6 = load(&a[1134]);
-    let X11_01 = load(&a[1217]);
-    let n4574 = load(&a[1223]);
-    let v9_5 = n3627 - n3628 + n3631;
-    let v10_t5 = n4112 + n4113;
-    let v11_3 = n4574 + v9_5 * X11_01;
-    let v11_4 = v10_t6 - v10_t5;
-    store(&a[1044], v9_5);
-    store(&a[1133], v10_t5);
-    store(&a[1224], v11_3);
-    store(&a[1225], v11_4);
-}
-/// Task 36 `qddr_10..11+wd_7..12+f_7^7,12^1,4,7..9+…`: 55 operations (estimate).
+/// Task 36 `w_9..11+f_10^1,5,11^1`: 25 operations (estimate).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let qd10 = load(&a[21]);
-    let qd11 = load(&a[22]);
-    let qd_d10 = load(&a[45]);
-    let qd_d11 = load(&a[46]);
-    let qdd_d10 = load(&a[57]);
-    let qdd_d11 = load(&a[58]);
-    let lambda10 = load(&a[69]);
-    let lambda11 = load(&a[70]);
-    let qdr11 = load(&a[471]);
-    let qdr12 = load(&a[472]);
-    let X7_00 = load(&a[865]);
-    let wd7_t4 = load(&a[893]);
-    let wd7_t9 = load(&a[901]);
-    let n3225 = load(&a[992]);
-    let X9_01 = load(&a[1029]);
-    let X9_00 = load(&a[1030]);
-    let v9_5 = load(&a[1044]);
-    let wd9_t2 = load(&a[1058]);
-    let wd9_t3 = load(&a[1059]);
-    let X10_01 = load(&a[1117]);
-    let X10_00 = load(&a[1118]);
-    let v10_t1 = load(&a[1120]);
-    let v10_t2 = load(&a[1121]);
-    let n4153 = load(&a[1145]);
-    let wd10_t7 = load(&a[1150]);
-    let wd10_t8 = load(&a[1151]);
-    let X11_01 = load(&a[1217]);
-    let X11_00 = load(&a[1218]);
-    let v11_0 = load(&a[1220]);
-    let v11_3 = load(&a[1224]);
-    let v11_4 = load(&a[1225]);
-    let w11_t1 = load(&a[1228]);
-    let w11_0 = load(&a[1231]);
-    let X12_01 = load(&a[1326]);
-    let X12_00 = load(&a[1327]);
-    let v12_0 = load(&a[1329]);
-    let w12_2 = load(&a[1333]);
-    let qddr10 = qdd_d10 - lambda10 * (qd10 - qd_d10);
-    let qddr11 = qdd_d11 - lambda11 * (qd11 - qd_d11);
+    let w8_3 = load(&a[1017]);
+    let w8_4 = load(&a[1020]);
+    let X9_01 = load(&a[1093]);
+    let X9_00 = load(&a[1094]);
+    let n3645 = load(&a[1114]);
+    let X10_01 = load(&a[1206]);
+    let X10_00 = load(&a[1207]);
+    let w10_1 = load(&a[1220]);
+    let w10_0 = load(&a[1221]);
+    let w10_2 = load(&a[1222]);
+    let n4129 = load(&a[1223]);
+    let n4132 = load(&a[1224]);
+    let n4137 = load(&a[1226]);
+    let w10_t6 = load(&a[1227]);
+    let f10_1_t2 = load(&a[1248]);
+    let f10_1_t3 = load(&a[1249]);
+    let X11_01 = load(&a[1317]);
+    let X11_00 = load(&a[1318]);
+    let f11_1_t1 = load(&a[1352]);
+    let w9_3 = n3645 + w8_3 * X9_00 + w8_4 * X9_01;
+    let w10_3 = n4129 + w9_3 * X10_00 + n4132;
+    let w10_t5 = n4137 + w9_3 * X10_01;
+    let w10_5 = w10_t5 - w10_t6;
+    let w11_4 = w10_t6 - w10_t5;
+    let f10_1_t7 = w10_2 * f10_1_t2;
+    let f10_1_t8 = w10_1 * f10_1_t3;
+    let f10_5_t3 = 2.0 * f10_1_t7;
+    let w11_t4 = w10_0 * X11_01;
+    let w11_t5 = w10_1 * X11_00;
+    let w11_2 = w11_t5 - w11_t4;
+    let n4601 = 0.1 * w11_t5 - 0.1 * w11_t4 + w10_3 * X11_00;
+    let n4608 = w10_3 * X11_01;
+    let f11_1_t7 = w11_t4 - w11_t5;
+    let f11_1_t10 = w11_2 * f11_1_t1;
+    store(&a[1115], w9_3);
+    store(&a[1225], w10_3);
+    store(&a[1228], w10_5);
+    store(&a[1252], w11_4);
+    store(&a[1253], f10_1_t7);
+    store(&a[1254], f10_1_t8);
+    store(&a[1272], f10_5_t3);
+    store(&a[1331], w11_2);
+    store(&a[1332], n4601);
+    store(&a[1335], n4608);
+    store(&a[1357], f11_1_t7);
+    store(&a[1358], f11_1_t10);
+}
+/// Task 37 `wd_6..12+f_6^7,7^7,10^4..5,7,9,11^8+…`: 76 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    let qd12 = load(&a[23]);
+    let qd_d12 = load(&a[47]);
+    let lambda12 = load(&a[71]);
+    let a10_8 = load(&a[301]);
+    let qdr10 = load(&a[469]);
+    let qdr11 = load(&a[470]);
+    let X6_01 = load(&a[811]);
+    let X6_00 = load(&a[812]);
+    let wd6_t3 = load(&a[834]);
+    let wd6_t4 = load(&a[835]);
+    let wd6_t5 = load(&a[836]);
+    let wd6_t6 = load(&a[837]);
+    let X7_01 = load(&a[896]);
+    let X7_00 = load(&a[897]);
+    let wd7_t3 = load(&a[926]);
+    let wd7_t4 = load(&a[927]);
+    let n2735 = load(&a[933]);
+    let n2736 = load(&a[934]);
+    let X8_01 = load(&a[998]);
+    let X8_00 = load(&a[999]);
+    let n3199 = load(&a[1025]);
+    let wd8_t3 = load(&a[1027]);
+    let wd8_t6 = load(&a[1030]);
+    let n3216 = load(&a[1033]);
+    let n3222 = load(&a[1035]);
+    let X9_01 = load(&a[1093]);
+    let X9_00 = load(&a[1094]);
+    let v9_4 = load(&a[1106]);
+    let n3674 = load(&a[1122]);
+    let n3675 = load(&a[1123]);
+    let n3691 = load(&a[1127]);
+    let n3692 = load(&a[1128]);
+    let wd9_t10 = load(&a[1130]);
+    let n3706 = load(&a[1132]);
+    let n3707 = load(&a[1133]);
+    let X10_01 = load(&a[1206]);
+    let X10_00 = load(&a[1207]);
+    let v10_3 = load(&a[1216]);
+    let n4153 = load(&a[1231]);
+    let wd10_t5 = load(&a[1233]);
+    let wd10_t6 = load(&a[1234]);
+    let n4168 = load(&a[1239]);
+    let n4169 = load(&a[1240]);
+    let f10_1_t8 = load(&a[1254]);
+    let f10_5_t3 = load(&a[1272]);
+    let X11_01 = load(&a[1317]);
+    let X11_00 = load(&a[1318]);
+    let n4617 = load(&a[1336]);
+    let wd11_t7 = load(&a[1340]);
+    let wd11_t9 = load(&a[1342]);
+    let X12_01 = load(&a[1405]);
+    let n5064 = load(&a[1422]);
+    let n405 = lambda12 * (qd12 - qd_d12);
+    let wd6_t9 = 0.1 * wd6_t5 - 0.1 * wd6_t6 + X6_01 * wd6_t3;
+    let wd6_t10 = X6_00 * wd6_t4;
+    let wd6_5 = wd6_t9 - wd6_t10;
+    let f6_7_t5 = wd6_t10 - wd6_t9;
+    let wd7_t9 = n2735 + n2736 + X7_01 * wd7_t3;
     let wd7_t10 = X7_00 * wd7_t4;
     let wd7_5 = wd7_t9 - wd7_t10;
     let n2940 = wd7_t10 - wd7_t9;
-    let wd8_5 = wd7_5 + n3225;
-    let wd9_t8 = X9_01 * wd9_t2;
-    let wd9_t9 = X9_00 * wd9_t3;
-    let wd9_2 = wd9_t9 - wd9_t8;
-    let n3693 = 0.15005 * wd9_t9 - 0.15005 * wd9_t8;
-    let wd9_t10 = 0.0203 * wd9_t9 - 0.0203 * wd9_t8;
+    let wd8_t4 = wd6_5 - n3199;
+    let wd8_3 = X8_00 * wd8_t3 + X8_01 * wd8_t4;
+    let wd8_4 = n3216 - X8_01 * wd8_t3 + X8_00 * wd8_t4;
+    let wd8_5 = wd7_5 + (n3222 - 0.4318 * wd8_t6);
+    let wd9_t4 = wd8_3 + n3674;
+    let wd9_t5 = wd8_4 - n3675;
+    let wd9_3 = n3691 - n3692 + X9_00 * wd9_t4 + X9_01 * wd9_t5;
     let wd9_4 = wd9_t10 - wd8_5;
-    let wd10_1 = qddr10 + wd9_2;
+    let wd9_5 = n3706 + n3707 - X9_01 * wd9_t4 + X9_00 * wd9_t5;
+    let wd10_t3 = wd9_3 + qdr10 * v9_4;
     let wd10_t4 = wd9_4 - n4153;
-    let wd10_2 = wd10_t7 + wd10_t8;
-    let n4171 = -0.4318 * wd10_t7 - 0.4318 * wd10_t8;
-    let n4174 = X10_01 * wd10_t4;
+    let wd10_0 = wd10_t5 - wd10_t6;
+    let wd10_3 = n4168 - n4169 + X10_00 * wd10_t3 + X10_01 * wd10_t4;
+    let wd10_t9 = 0.4318 * wd10_t5 - 0.4318 * wd10_t6 + X10_01 * wd10_t3;
     let wd10_t10 = X10_00 * wd10_t4;
-    let n4619 = qdr11 * v9_5;
-    let wd11_t1 = qddr11 + wd10_2;
-    let wd11_t3 = wd10_1 + qdr11 * (v10_t2 - v10_t1);
-    let wd11_t7 = X11_01 * wd11_t3;
-    let wd11_t9 = X11_00 * wd11_t3;
-    let n4636 = 0.1 * wd11_t9;
-    let n4645 = 0.1 * wd11_t7;
-    let v12_3 = v11_3 * X12_00 + v11_4 * X12_01;
-    let w12_t1 = w11_0 * X12_00;
-    let w12_t2 = w11_t1 * X12_01;
-    let w12_0 = w12_t1 - w12_t2;
-    let wd12_t2 = wd11_t1 + qdr12 * v11_0;
-    let wd12_t6 = X12_01 * wd12_t2;
-    let f12_1_t1 = 0.5 * v12_0;
-    let f12_1_t4 = 0.5 * v12_3;
-    let f12_1_t6 = w12_t2 - w12_t1;
-    let f12_1_t10 = w12_2 * f12_1_t1;
-    let f12_1_t16 = w12_2 * f12_1_t4;
-    let f12_4_t2 = w12_0 * f12_1_t1;
-    let f12_7_t3 = 2.0 * f12_1_t16;
-    let n5316 = w12_0 * f12_1_t4;
-    let n5395 = -2.0 * f12_1_t16;
-    store(&a[902], wd7_5);
-    store(&a[943], n2940);
-    store(&a[993], wd8_5);
-    store(&a[1063], wd9_t8);
-    store(&a[1064], wd9_t9);
-    store(&a[1065], wd9_2);
-    store(&a[1066], n3693);
-    store(&a[1070], wd9_t10);
-    store(&a[1071], wd9_4);
-    store(&a[1146], wd10_1);
-    store(&a[1152], wd10_2);
-    store(&a[1153], n4171);
-    store(&a[1154], n4174);
-    store(&a[1158], wd10_t10);
-    store(&a[1239], n4619);
-    store(&a[1240], wd11_t1);
-    store(&a[1243], wd11_t7);
-    store(&a[1246], wd11_t9);
-    store(&a[1248], n4636);
-    store(&a[1253], n4645);
-    store(&a[1331], v12_3);
-    store(&a[1334], w12_0);
-    store(&a[1340], wd12_t2);
-    store(&a[1343], wd12_t6);
-    store(&a[1352], f12_1_t1);
-    store(&a[1354], f12_1_t4);
-    store(&a[1355], f12_1_t6);
-    store(&a[1358], f12_1_t10);
-    store(&a[1372], f12_4_t2);
-    store(&a[1386], f12_7_t3);
-    store(&a[1392], n5316);
-    store(&a[1402], n5395);
+    let wd10_5 = wd10_t9 - wd10_t10;
+    let f10_4_1 = wd10_0 + 2.0 * f10_1_t8;
+    let f10_5_2 = wd10_0 - f10_5_t3;
+    let wd11_4 = wd10_t10 - wd10_t9;
+    let n4494 = wd10_t6 - wd10_t5;
+    let wd11_t2 = wd10_0 + n4617;
+    let wd11_t5 = wd9_5 - qdr11 * v10_3;
+    let wd11_t6 = X11_00 * wd11_t2;
+    let wd11_0 = wd11_t6 + wd11_t7;
+    let wd11_t8 = X11_01 * wd11_t2;
+    let wd11_2 = wd11_t9 - wd11_t8;
+    let n4638 = 0.1 * wd11_t9 - 0.1 * wd11_t8;
+    let n4641 = X11_01 * wd11_t5;
+    let n4917 = wd11_t8 - wd11_t9;
+    let wd12_t1 = wd11_0 - n5064;
+    let n5081 = X12_01 * wd12_t1;
+    let n5712 = a10_8 * f10_4_1;
+    store(&a[472], n405);
+    store(&a[844], wd6_5);
+    store(&a[874], f6_7_t5);
+    store(&a[935], wd7_5);
+    store(&a[976], n2940);
+    store(&a[1032], wd8_3);
+    store(&a[1034], wd8_4);
+    store(&a[1036], wd8_5);
+    store(&a[1129], wd9_3);
+    store(&a[1131], wd9_4);
+    store(&a[1134], wd9_5);
+    store(&a[1235], wd10_0);
+    store(&a[1241], wd10_3);
+    store(&a[1242], wd10_5);
+    store(&a[1269], f10_4_1);
+    store(&a[1274], f10_5_2);
+    store(&a[1289], wd11_4);
+    store(&a[1309], n4494);
+    store(&a[1338], wd11_t5);
+    store(&a[1339], wd11_t6);
+    store(&a[1341], wd11_0);
+    store(&a[1343], wd11_2);
+    store(&a[1344], n4638);
+    store(&a[1345], n4641);
+    store(&a[1392], n4917);
+    store(&a[1427], wd12_t1);
+    store(&a[1429], n5081);
+    store(&a[1561], n5712);
 }
-/// Task 37 `f_6^10,7^1,4..10+adot_7^7..8,10+F_6..7`: 92 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_10 = load(&a[153]);
-    let a6_10 = load(&a[263]);
-    let a7_6 = load(&a[269]);
-    let a7_7 = load(&a[270]);
-    let a7_8 = load(&a[271]);
-    let a7_9 = load(&a[272]);
-    let a7_10 = load(&a[273]);
-    let f5_1_t6 = load(&a[724]);
-    let w6_5 = load(&a[782]);
-    let wd6_5 = load(&a[796]);
-    let e6_5 = load(&a[801]);
-    let f6_1_t5 = load(&a[806]);
-    let f6_1_t7 = load(&a[808]);
-    let f6_7_t5 = load(&a[838]);
-    let w7_2 = load(&a[883]);
-    let wd7_3 = load(&a[899]);
-    let wd7_5 = load(&a[902]);
-    let e7_0 = load(&a[903]);
-    let e7_2 = load(&a[905]);
-    let e7_3 = load(&a[906]);
-    let e7_5 = load(&a[907]);
-    let f7_1_t3 = load(&a[909]);
-    let f7_1_t4 = load(&a[910]);
-    let f7_1_t6 = load(&a[911]);
-    let f7_1_t14 = load(&a[916]);
-    let f7_1_t15 = load(&a[917]);
-    let n2779 = load(&a[918]);
-    let f7_1_t17 = load(&a[919]);
-    let f7_1_t18 = load(&a[920]);
-    let n2787 = load(&a[921]);
-    let f7_4_t1 = load(&a[925]);
-    let f7_4_t2 = load(&a[926]);
-    let f7_5_t1 = load(&a[932]);
-    let f7_6_2 = load(&a[938]);
-    let f7_7_t2 = load(&a[939]);
-    let f7_8_1 = load(&a[940]);
-    let f7_8_t1 = load(&a[948]);
-    let n2998 = load(&a[950]);
-    let f7_10_0 = load(&a[963]);
-    let f6_10_0 = f5_1_t6 * w6_5 + f5_1_t6 * f6_1_t7;
-    let f7_1_t16 = f6_1_t5 * f7_1_t6;
-    let f7_4_t4 = 2.0 * f7_4_t1;
-    let f7_4_t5 = -2.0 * f7_4_t1;
-    let f7_4_t6 = 2.0 * f7_4_t2;
-    let f7_4_2 = f7_4_t6 - f7_4_t4;
-    let f7_5_1 = 2.0 * f7_5_t1 - f7_4_t6;
-    let f7_6_t1 = f7_1_t3 * f7_1_t6;
-    let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
-    let f7_7_3 = f7_6_t1 + (f7_4_t5 - f7_5_t1);
-    let f7_7_t5 = 2.0 * f7_1_t18;
-    let f7_7_t6 = 2.0 * n2787;
-    let f7_7_2 = wd6_5 + (f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6));
-    let n2951 = e7_3 * f7_7_3;
-    let f7_8_t2 = f6_1_t7 * f7_1_t3;
-    let f7_8_4 = f7_6_t1 + (-2.0 * f7_4_t2 - f7_5_t1);
-    let f7_8_t3 = 2.0 * f7_1_t16;
-    let f7_8_t4 = 2.0 * n2779;
-    let f7_8_0 = wd7_5 + n2998;
-    let f7_8_t5 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_8_t3 + f7_8_t4)));
-    let n3018 = e7_0 * f7_8_0;
-    let n3021 = e7_2 * f7_8_t5;
-    let f7_9_5 = f7_4_t5 - f7_4_t6;
-    let f7_9_0 = f6_7_t5
-        + (f7_1_t4 * f7_1_t6 + (f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2));
-    let f7_9_1 = wd7_3
-        + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_1_t16 + f7_8_t4)) - f6_1_t5 * w7_2);
-    let f7_10_2 = w6_5 * f7_1_t4 + f6_1_t7 * f7_1_t4;
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 + f7_8_t3)));
-    let f7_10_4 = wd6_5 + (f7_7_t5 - f7_7_t6);
-    let adot7_10 = -(p7_10
-        * (e7_0 * f7_10_0 + e7_2 * f7_10_2 + e7_3 * f7_10_3 + e6_5 * f7_10_4
-            + e7_5 * f7_8_0));
-    let n6026 = a7_8 * f7_8_4;
-    let n6036 = a7_10 * f7_10_4;
-    let n6062 = a7_9 * f7_9_5 + a7_10 * f7_8_0;
-    let n6063 = a7_8 * f7_8_0 + (a7_6 * f7_6_0 - a7_7 * f7_8_1)
-        + (a7_9 * f7_9_0 + a7_10 * f7_10_0);
-    let n6065 = a7_10 * f7_10_2 + (a7_6 * f7_6_2 + a7_7 * f7_7_2 - a7_8 * f7_8_t5);
-    let n6142 = a6_10 * f6_10_0;
-    store(&a[861], f6_10_0);
-    store(&a[927], f7_4_2);
-    store(&a[933], f7_5_1);
-    store(&a[936], f7_6_0);
-    store(&a[941], f7_7_3);
-    store(&a[944], f7_7_2);
-    store(&a[946], n2951);
-    store(&a[949], f7_8_4);
-    store(&a[952], n3018);
-    store(&a[954], n3021);
-    store(&a[957], f7_9_5);
-    store(&a[958], f7_9_0);
-    store(&a[959], f7_9_1);
-    store(&a[964], f7_10_3);
-    store(&a[1528], n6026);
-    store(&a[1529], n6036);
-    store(&a[1531], n6062);
-    store(&a[1532], n6063);
-    store(&a[1533], n6065);
-    store(&a[1550], n6142);
-    store(&a[405], adot7_10);
-}
-/// Task 38 `adot_6^5..10+F_6+…`: 67 operations (estimate).
+/// Task 38 `f_6^3..9+adot_6^3..10+F_6`: 133 operations (estimate).
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_3 = load(&a[136]);
+    let p6_4 = load(&a[137]);
+    let p6_5 = load(&a[138]);
     let p6_6 = load(&a[139]);
+    let p6_9 = load(&a[142]);
+    let a6_3 = load(&a[256]);
     let a6_4 = load(&a[257]);
     let a6_5 = load(&a[258]);
     let a6_6 = load(&a[259]);
@@ -3195,80 +3169,117 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let a6_8 = load(&a[261]);
     let a6_9 = load(&a[262]);
     let a6_10 = load(&a[263]);
-    let e5_5 = load(&a[720]);
-    let wd6_5 = load(&a[796]);
-    let e6_0 = load(&a[797]);
-    let e6_2 = load(&a[799]);
-    let e6_3 = load(&a[800]);
-    let f6_4_t3 = load(&a[821]);
-    let f6_4_t4 = load(&a[822]);
-    let f6_4_0 = load(&a[824]);
-    let f6_5_t2 = load(&a[827]);
-    let f6_5_t3 = load(&a[828]);
-    let f6_5_0 = load(&a[829]);
-    let n2406 = load(&a[831]);
-    let f6_6_2 = load(&a[835]);
-    let n2427 = load(&a[836]);
-    let f6_7_2 = load(&a[839]);
-    let f6_7_4 = load(&a[840]);
-    let f6_9_2 = load(&a[845]);
-    let f6_8_4 = load(&a[846]);
-    let n2528 = load(&a[847]);
-    let f6_8_2 = load(&a[850]);
-    let f6_8_3 = load(&a[851]);
-    let n2590 = load(&a[855]);
-    let f6_9_t2 = load(&a[856]);
-    let f6_9_1 = load(&a[857]);
-    let f6_9_3 = load(&a[858]);
-    let n2598 = load(&a[859]);
-    let f6_10_0 = load(&a[861]);
-    let n6141 = load(&a[1549]);
-    let n6142 = load(&a[1550]);
-    let n6144 = load(&a[1551]);
-    let n6149 = load(&a[1552]);
-    let n6151 = load(&a[1553]);
-    let n6154 = load(&a[1554]);
-    let n6156 = load(&a[1555]);
-    let n6158 = load(&a[1556]);
-    let n6165 = load(&a[1557]);
-    let n2407 = e6_0 * f6_5_0 + n2406;
+    let e5_5 = load(&a[756]);
+    let f5_1_t6 = load(&a[759]);
+    let wd6_t5 = load(&a[836]);
+    let wd6_t6 = load(&a[837]);
+    let wd6_0 = load(&a[838]);
+    let wd6_2 = load(&a[841]);
+    let wd6_3 = load(&a[843]);
+    let e6_0 = load(&a[845]);
+    let e6_1 = load(&a[846]);
+    let e6_2 = load(&a[847]);
+    let e6_3 = load(&a[848]);
+    let e6_5 = load(&a[849]);
+    let f6_1_t1 = load(&a[850]);
+    let f6_1_t6 = load(&a[853]);
+    let f6_1_t8 = load(&a[855]);
+    let f6_1_t13 = load(&a[856]);
+    let n2311 = load(&a[857]);
+    let f6_1_t14 = load(&a[858]);
+    let n2318 = load(&a[859]);
+    let n2332 = load(&a[860]);
+    let f6_1_t16 = load(&a[861]);
+    let adot6_2_t1 = load(&a[862]);
+    let f6_3_1 = load(&a[863]);
+    let f6_4_t1 = load(&a[864]);
+    let f6_4_t2 = load(&a[865]);
+    let f6_4_1 = load(&a[866]);
+    let n2385 = load(&a[867]);
+    let f6_5_t2 = load(&a[868]);
+    let f6_6_t2 = load(&a[869]);
+    let n2420 = load(&a[870]);
+    let f6_6_2 = load(&a[871]);
+    let n2429 = load(&a[872]);
+    let n2472 = load(&a[873]);
+    let f6_7_t5 = load(&a[874]);
+    let f6_7_2 = load(&a[875]);
+    let n2482 = load(&a[877]);
+    let f6_8_t1 = load(&a[879]);
+    let f6_9_2 = load(&a[880]);
+    let f6_8_t2 = load(&a[882]);
+    let f6_9_t2 = load(&a[889]);
+    let f6_9_3 = load(&a[890]);
+    let f6_10_4 = load(&a[893]);
+    let n2640 = load(&a[894]);
+    let n6112 = load(&a[1647]);
+    let n6113 = load(&a[1648]);
+    let n6123 = load(&a[1649]);
+    let f6_3_2 = wd6_2 + n2311;
+    let adot6_3 = -(p6_3 * (adot6_2_t1 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
+    let f6_4_t3 = 2.0 * f6_4_t1;
+    let f6_4_t4 = -2.0 * f6_4_t1;
+    let f6_4_2 = 2.0 * f6_4_t2 - f6_4_t3;
+    let adot6_4 = -(p6_4 * (n2385 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    let f6_5_t1 = f6_1_t1 * f6_1_t6;
+    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
+    let f6_5_t3 = 2.0 * f6_1_t8;
+    let f6_5_0 = wd6_2 + 2.0 * f6_1_t13;
+    let f6_5_2 = wd6_0 - f6_5_t3;
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
     let f6_6_0 = f6_4_t3 - f6_5_t2;
-    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + n2427 + e6_2 * f6_6_2));
+    let f6_6_1 = wd6_2 + n2420;
+    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + n2429));
     let f6_7_3 = f6_4_t4 - f6_5_t2;
-    let n2482 = e6_2 * f6_7_2;
-    let n2484 = e6_3 * f6_7_3;
-    let f6_8_0 = wd6_5 + n2528;
-    let n2540 = e6_0 * f6_8_0;
-    let f6_9_4 = f6_5_t3 + n2590;
-    let n2605 = n2598 - e6_0 * f6_9_t2 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e5_5 * f6_9_4;
-    let n2642 = e6_0 * f6_10_0 + e6_3 * f6_9_1;
-    let n6173 = a6_7 * f6_7_3 + a6_8 * f6_8_3 + (a6_9 * f6_9_3 + a6_10 * f6_9_1);
-    let n6174 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + (a6_9 * f6_9_4 + n6144);
-    let n6175 = n6165 + (n6141 + a6_10 * f6_8_0);
-    let n6176 = n6149 + (a6_4 * f6_4_0 + a6_5 * f6_5_0)
-        + (a6_6 * f6_6_0 + a6_8 * f6_8_0 + (n6142 - a6_9 * f6_9_t2));
-    let n6177 = n6156 + (a6_9 * f6_9_1 + (n6158 - a6_8 * f6_9_2));
-    let n6178 = n6151 + n6154
-        + (a6_9 * f6_9_2 + (a6_8 * f6_8_2 + (a6_6 * f6_6_2 + a6_7 * f6_7_2)));
-    store(&a[832], n2407);
-    store(&a[843], n2482);
-    store(&a[844], n2484);
-    store(&a[849], f6_8_0);
-    store(&a[852], n2540);
-    store(&a[860], n2605);
-    store(&a[863], n2642);
-    store(&a[1558], n6173);
-    store(&a[1559], n6174);
-    store(&a[1560], n6175);
-    store(&a[1561], n6176);
-    store(&a[1562], n6177);
-    store(&a[1563], n6178);
+    let f6_7_t2 = 2.0 * n2332;
+    let f6_7_1 = f5_1_t6 * f6_1_t6 + (f6_7_t2 - f6_1_t16) + f6_7_t5;
+    let f6_7_4 = wd6_2 + n2472;
+    let n2487 = e6_1 * f6_7_1 + n2482 + e6_3 * f6_7_3 + e5_5 * f6_7_4;
+    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
+    let n2528 = 2.0 * f6_1_t16 - f6_7_t2;
+    let f6_8_t3 = 2.0 * n2318;
+    let f6_8_2 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1 - wd6_3;
+    let f6_8_3 = f6_6_t2 - wd6_2;
+    let n2541 = e6_1 * f6_9_2;
+    let n2544 = e6_2 * f6_8_2;
+    let n2546 = e6_3 * f6_8_3;
+    let n2548 = e5_5 * f6_8_4;
+    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
+    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t3 + (f6_1_t14 - f6_8_t2)));
+    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
+    let adot6_9 = -(p6_9
+        * (e6_1 * f6_9_1 - e6_0 * f6_9_t2 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e5_5 * f6_9_4
+            + e6_5 * f6_9_5));
+    let n2644 = n2640 + e6_3 * f6_9_1 + e5_5 * f6_10_4;
+    let n6135 = n6123 + a6_5 * f6_5_0 + a6_6 * f6_6_0;
+    let n6156 = a6_7 * f6_7_4 + a6_8 * f6_8_4;
+    let n6166 = n6112 + a6_3 * f6_3_1 + a6_4 * f6_4_1 + a6_5 * f6_5_1 + a6_6 * f6_6_1
+        + a6_7 * f6_7_1 - a6_8 * f6_9_2 + a6_9 * f6_9_1;
+    let n6167 = n6113 + a6_3 * f6_3_2 + a6_4 * f6_4_2 + a6_5 * f6_5_2 + a6_6 * f6_6_2
+        + a6_7 * f6_7_2 + a6_8 * f6_8_2 + a6_9 * f6_9_2;
+    let n6176 = a6_7 * f6_7_3 + a6_8 * f6_8_3 + a6_9 * f6_9_3 + a6_10 * f6_9_1;
+    store(&a[878], n2487);
+    store(&a[881], n2528);
+    store(&a[884], n2541);
+    store(&a[885], n2544);
+    store(&a[886], n2546);
+    store(&a[887], n2548);
+    store(&a[888], f6_9_5);
+    store(&a[891], f6_9_4);
+    store(&a[895], n2644);
+    store(&a[1650], n6135);
+    store(&a[1651], n6156);
+    store(&a[1653], n6166);
+    store(&a[1654], n6167);
+    store(&a[1656], n6176);
+    store(&a[388], adot6_3);
+    store(&a[389], adot6_4);
+    store(&a[390], adot6_5);
     store(&a[391], adot6_6);
+    store(&a[394], adot6_9);
 }
-/// Task 39 `f_7^1..8+adot_7^1..5,7..9+F_7`: 114 operations (estimate).
+/// Task 39 `f_7^1,3..10+adot_7^1,3..5,7..10+F_7+…`: 133 operations (estimate).
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
-    let p7_1 = load(&a[144]);
-    let p7_2 = load(&a[145]);
     let p7_3 = load(&a[146]);
     let p7_4 = load(&a[147]);
     let p7_5 = load(&a[148]);
@@ -3283,181 +3294,241 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let a7_8 = load(&a[271]);
     let a7_9 = load(&a[272]);
     let a7_10 = load(&a[273]);
-    let wd7_1 = load(&a[891]);
-    let wd7_0 = load(&a[894]);
-    let wd7_2 = load(&a[896]);
-    let e7_0 = load(&a[903]);
-    let e7_1 = load(&a[904]);
-    let e7_2 = load(&a[905]);
-    let e7_3 = load(&a[906]);
-    let e7_5 = load(&a[907]);
-    let n2765 = load(&a[912]);
-    let n2769 = load(&a[913]);
-    let f7_1_t12 = load(&a[914]);
-    let f7_1_t13 = load(&a[915]);
-    let f7_1_1 = load(&a[922]);
-    let f7_2_0 = load(&a[923]);
-    let f7_3_0 = load(&a[924]);
-    let f7_4_2 = load(&a[927]);
-    let f7_4_t7 = load(&a[928]);
-    let n2844 = load(&a[929]);
-    let f7_4_t8 = load(&a[930]);
-    let f7_4_1 = load(&a[931]);
-    let f7_5_1 = load(&a[933]);
-    let n2866 = load(&a[934]);
-    let f7_8_1 = load(&a[940]);
-    let f7_7_3 = load(&a[941]);
-    let n2934 = load(&a[942]);
-    let n2940 = load(&a[943]);
-    let n3012 = load(&a[951]);
-    let f7_9_5 = load(&a[957]);
-    let f7_9_0 = load(&a[958]);
-    let f7_9_1 = load(&a[959]);
-    let f7_9_3 = load(&a[960]);
-    let f7_9_4 = load(&a[961]);
-    let n3078 = load(&a[962]);
-    let f7_10_3 = load(&a[964]);
-    let n5995 = load(&a[1525]);
-    let n6002 = load(&a[1526]);
-    let n6006 = load(&a[1527]);
-    let n6026 = load(&a[1528]);
-    let n6036 = load(&a[1529]);
-    let n6063 = load(&a[1532]);
-    let n6065 = load(&a[1533]);
+    let e6_5 = load(&a[849]);
+    let f6_1_t5 = load(&a[852]);
+    let f6_7_t5 = load(&a[874]);
+    let v7_5 = load(&a[909]);
+    let w7_2 = load(&a[912]);
+    let w7_5 = load(&a[919]);
+    let wd7_1 = load(&a[923]);
+    let wd7_0 = load(&a[928]);
+    let wd7_2 = load(&a[931]);
+    let wd7_3 = load(&a[932]);
+    let wd7_5 = load(&a[935]);
+    let e7_0 = load(&a[936]);
+    let e7_1 = load(&a[937]);
+    let e7_2 = load(&a[938]);
+    let e7_3 = load(&a[939]);
+    let f7_1_t4 = load(&a[943]);
+    let f7_1_t5 = load(&a[944]);
+    let f7_1_t6 = load(&a[945]);
+    let f7_1_t7 = load(&a[946]);
+    let f7_1_t8 = load(&a[947]);
+    let n2765 = load(&a[948]);
+    let f7_1_t12 = load(&a[949]);
+    let f7_1_t13 = load(&a[950]);
+    let f7_1_t19 = load(&a[951]);
+    let n2796 = load(&a[952]);
+    let f7_1_1 = load(&a[953]);
+    let f7_2_1 = load(&a[956]);
+    let f7_3_t1 = load(&a[958]);
+    let f7_3_0 = load(&a[959]);
+    let f7_4_t2 = load(&a[960]);
+    let f7_4_t4 = load(&a[961]);
+    let f7_4_t5 = load(&a[962]);
+    let f7_4_t7 = load(&a[963]);
+    let f7_4_t8 = load(&a[964]);
+    let n2850 = load(&a[965]);
+    let n2862 = load(&a[966]);
+    let f7_7_t1 = load(&a[971]);
+    let f7_7_3 = load(&a[973]);
+    let f7_7_t3 = load(&a[974]);
+    let n2940 = load(&a[976]);
+    let f7_8_t1 = load(&a[980]);
+    let n3012 = load(&a[982]);
+    let n3060 = load(&a[988]);
+    let f7_9_1 = load(&a[990]);
+    let f7_9_3 = load(&a[991]);
+    let n3115 = load(&a[994]);
+    let n3121 = load(&a[996]);
+    let n5998 = load(&a[1624]);
+    let n6004 = load(&a[1625]);
+    let n6011 = load(&a[1626]);
+    let n6044 = load(&a[1632]);
+    let e7_5 = v7_5 - w7_5;
     let f7_2_2 = f7_1_t12 + f7_1_t13;
     let f7_1_0 = wd7_0 + n2765;
     let adot7_1_t1 = e7_1 * f7_1_1;
-    let adot7_1_t2 = e7_2 * f7_2_2;
-    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + adot7_1_t1 - adot7_1_t2));
-    let f7_2_1 = wd7_1 + n2769;
-    let adot7_2 = -(p7_2 * (adot7_1_t2 + (e7_0 * f7_2_0 + e7_1 * f7_2_1)));
+    let n2805 = e7_0 * f7_1_0 + adot7_1_t1;
     let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
     let adot7_3 = -(p7_3 * (e7_0 * f7_3_0 - adot7_1_t1 + e7_2 * f7_3_2));
-    let f7_4_0 = wd7_1 + n2844;
-    let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + e7_2 * f7_4_2));
+    let f7_4_t6 = 2.0 * f7_4_t2;
+    let f7_4_2 = f7_4_t6 - f7_4_t4;
+    let f7_4_1 = wd7_0 + (f7_3_t1 + (f7_1_t8 + f7_4_t8));
+    let adot7_4 = -(p7_4 * (n2850 + e7_1 * f7_4_1 + e7_2 * f7_4_2));
+    let f7_5_1 = n2862 - f7_4_t6;
     let f7_5_0 = wd7_2 + 2.0 * f7_1_t13;
-    let f7_5_2 = wd7_0 + n2866;
+    let f7_5_2 = wd7_0 + (f7_1_t8 - f7_3_t1);
     let adot7_5 = -(p7_5 * (e7_0 * f7_5_0 + e7_1 * f7_5_1 + e7_2 * f7_5_2));
     let f7_6_t2 = 2.0 * f7_1_t12;
     let f7_6_1 = wd7_2 - f7_6_t2;
-    let f7_7_1 = n2934 + n2940;
+    let f7_8_1 = w7_2 * f7_1_t5 + f7_1_t5 * f7_1_t6;
+    let f7_7_t4 = 2.0 * n2796;
+    let f7_7_1 = f7_7_t3 - f7_1_t19 - f7_7_t4 - f7_7_t1 + n2940;
     let f7_7_5 = f7_4_t7 - wd7_1;
     let n2948 = e7_1 * f7_7_1 - e7_0 * f7_8_1;
     let n2955 = e7_5 * f7_7_5;
+    let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_7_t4 + (f7_1_t19 - f7_7_t3)));
     let f7_8_3 = f7_6_t2 + n3012;
     let f7_8_5 = wd7_0 + f7_4_t8;
-    let n3019 = e7_1 * f7_8_1;
+    let n3018 = e7_0 * f7_8_0;
     let n3024 = e7_3 * f7_8_3;
     let n3028 = e7_5 * f7_8_5;
+    let f7_9_5 = f7_4_t5 - f7_4_t6;
+    let f7_9_0 = f6_7_t5 + (f7_1_t4 * f7_1_t6 + n3060);
+    let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
     let adot7_9 = -(p7_9
-        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 + e7_3 * f7_9_3 + n3078 + e7_5 * f7_9_5));
-    let n6058 = a7_7 * f7_7_5 + a7_8 * f7_8_5;
-    let n6066 = a7_7 * f7_7_3 + a7_8 * f7_8_3 + (a7_9 * f7_9_3 + a7_10 * f7_10_3);
-    let n6067 = a7_7 * f7_5_0 + n6026 + (a7_9 * f7_9_4 + n6036);
-    let n6069 = a7_3 * f7_3_0 + (a7_1 * f7_1_0 + a7_2 * f7_2_0)
-        + (a7_4 * f7_4_0 + a7_5 * f7_5_0) + n6063;
-    let n6070 = n5995 + a7_2 * f7_2_1 - n6002 + (n6006 + a7_5 * f7_5_1)
-        + (a7_9 * f7_9_1 + (a7_8 * f7_8_1 + (a7_6 * f7_6_1 + a7_7 * f7_7_1)));
-    let n6071 = a7_3 * f7_3_2 + (a7_2 * f7_2_2 - a7_1 * f7_2_2)
-        + (a7_4 * f7_4_2 + a7_5 * f7_5_2) + n6065;
-    store(&a[935], f7_5_0);
-    store(&a[937], f7_6_1);
-    store(&a[945], n2948);
-    store(&a[947], n2955);
-    store(&a[953], n3019);
-    store(&a[955], n3024);
-    store(&a[956], n3028);
-    store(&a[1530], n6058);
-    store(&a[1534], n6066);
-    store(&a[1535], n6067);
-    store(&a[1536], n6069);
-    store(&a[1537], n6070);
-    store(&a[1538], n6071);
-    store(&a[396], adot7_1);
-    store(&a[397], adot7_2);
+        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 + e7_3 * f7_9_3 + e6_5 * f7_9_4
+            + e7_5 * f7_9_5));
+    let f7_10_0 = f6_1_t5 * w7_5 + f6_1_t5 * f7_1_t7;
+    let f7_10_3 = wd7_3 + (f7_8_t1 + n3115);
+    let n3124 = e7_0 * f7_10_0 + n3121 + e7_3 * f7_10_3;
+    let n6014 = a7_1 * f7_1_0 + n5998 + n6004 + n6011;
+    let n6022 = a7_2 * f7_2_2 - a7_1 * f7_2_2 + a7_3 * f7_3_2 + a7_4 * f7_4_2
+        + a7_5 * f7_5_2;
+    let n6050 = a7_7 * f7_5_0 + n6044;
+    let n6058 = a7_1 * f7_1_1 + a7_2 * f7_2_1 - a7_3 * f7_1_1 + a7_4 * f7_4_1
+        + a7_5 * f7_5_1 + a7_6 * f7_6_1 + a7_7 * f7_7_1 + a7_8 * f7_8_1 + a7_9 * f7_9_1;
+    let n6069 = a7_7 * f7_7_3 + a7_8 * f7_8_3 + a7_9 * f7_9_3 + a7_10 * f7_10_3;
+    let n6071 = a7_7 * f7_7_5 + a7_8 * f7_8_5 + a7_9 * f7_9_5 + a7_10 * f7_8_0;
+    store(&a[940], e7_5);
+    store(&a[954], f7_2_2);
+    store(&a[955], n2805);
+    store(&a[967], f7_5_0);
+    store(&a[968], f7_6_1);
+    store(&a[972], f7_8_1);
+    store(&a[977], n2948);
+    store(&a[979], n2955);
+    store(&a[983], f7_8_0);
+    store(&a[985], n3018);
+    store(&a[986], n3024);
+    store(&a[987], n3028);
+    store(&a[989], f7_9_0);
+    store(&a[992], f7_9_4);
+    store(&a[993], f7_10_0);
+    store(&a[997], n3124);
+    store(&a[1627], n6014);
+    store(&a[1628], n6022);
+    store(&a[1633], n6050);
+    store(&a[1634], n6058);
+    store(&a[1638], n6069);
+    store(&a[1640], n6071);
     store(&a[398], adot7_3);
     store(&a[399], adot7_4);
     store(&a[400], adot7_5);
     store(&a[404], adot7_9);
 }
-/// Task 40 `adot_6^4..5,7..10,7^6..8`: 62 operations (estimate).
+/// Task 40 `adot_6^7..8,10,7^1..2,6..8,10+F_6..7+…`: 83 operations (estimate).
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_4 = load(&a[137]);
-    let p6_5 = load(&a[138]);
     let p6_7 = load(&a[140]);
     let p6_8 = load(&a[141]);
-    let p6_9 = load(&a[142]);
     let p6_10 = load(&a[143]);
+    let p7_1 = load(&a[144]);
+    let p7_2 = load(&a[145]);
     let p7_6 = load(&a[149]);
     let p7_7 = load(&a[150]);
     let p7_8 = load(&a[151]);
-    let e5_5 = load(&a[720]);
-    let e6_1 = load(&a[798]);
-    let e6_2 = load(&a[799]);
-    let e6_5 = load(&a[801]);
-    let f6_4_2 = load(&a[823]);
-    let f6_4_1 = load(&a[825]);
-    let n2385 = load(&a[826]);
-    let f6_5_2 = load(&a[830]);
-    let n2407 = load(&a[832]);
-    let f6_7_4 = load(&a[840]);
-    let f6_7_5 = load(&a[841]);
-    let n2481 = load(&a[842]);
-    let n2482 = load(&a[843]);
-    let n2484 = load(&a[844]);
-    let f6_9_2 = load(&a[845]);
-    let f6_8_4 = load(&a[846]);
-    let f6_8_0 = load(&a[849]);
-    let f6_8_2 = load(&a[850]);
-    let n2540 = load(&a[852]);
-    let n2546 = load(&a[853]);
-    let f6_9_5 = load(&a[854]);
-    let n2605 = load(&a[860]);
-    let f6_10_4 = load(&a[862]);
-    let n2642 = load(&a[863]);
-    let e7_0 = load(&a[903]);
-    let e7_1 = load(&a[904]);
-    let e7_2 = load(&a[905]);
-    let f7_5_0 = load(&a[935]);
-    let f7_6_0 = load(&a[936]);
-    let f7_6_1 = load(&a[937]);
-    let f7_6_2 = load(&a[938]);
-    let f7_7_2 = load(&a[944]);
-    let n2948 = load(&a[945]);
-    let n2951 = load(&a[946]);
-    let n2955 = load(&a[947]);
-    let f7_8_4 = load(&a[949]);
-    let n3018 = load(&a[952]);
-    let n3019 = load(&a[953]);
-    let n3021 = load(&a[954]);
-    let n3024 = load(&a[955]);
-    let n3028 = load(&a[956]);
-    let adot6_4 = -(p6_4 * (n2385 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
-    let adot6_5 = -(p6_5 * (n2407 + e6_2 * f6_5_2));
-    let adot6_7 = -(p6_7 * (n2481 + n2482 + n2484 + e5_5 * f6_7_4 + e6_5 * f6_7_5));
+    let p7_10 = load(&a[153]);
+    let a6_8 = load(&a[261]);
+    let a6_9 = load(&a[262]);
+    let a6_10 = load(&a[263]);
+    let a7_5 = load(&a[268]);
+    let a7_7 = load(&a[270]);
+    let a7_8 = load(&a[271]);
+    let a7_9 = load(&a[272]);
+    let a7_10 = load(&a[273]);
+    let wd6_5 = load(&a[844]);
+    let e6_0 = load(&a[845]);
+    let e6_5 = load(&a[849]);
+    let f6_4_1 = load(&a[866]);
+    let f6_7_5 = load(&a[876]);
+    let n2487 = load(&a[878]);
+    let n2528 = load(&a[881]);
+    let n2541 = load(&a[884]);
+    let n2544 = load(&a[885]);
+    let n2546 = load(&a[886]);
+    let n2548 = load(&a[887]);
+    let f6_9_t2 = load(&a[889]);
+    let f6_10_0 = load(&a[892]);
+    let n2644 = load(&a[895]);
+    let e7_1 = load(&a[937]);
+    let e7_2 = load(&a[938]);
+    let e7_5 = load(&a[940]);
+    let f7_2_2 = load(&a[954]);
+    let n2805 = load(&a[955]);
+    let n2816 = load(&a[957]);
+    let f7_5_0 = load(&a[967]);
+    let f7_6_1 = load(&a[968]);
+    let f7_6_2 = load(&a[969]);
+    let n2887 = load(&a[970]);
+    let f7_8_1 = load(&a[972]);
+    let n2939 = load(&a[975]);
+    let n2948 = load(&a[977]);
+    let n2951 = load(&a[978]);
+    let n2955 = load(&a[979]);
+    let f7_8_4 = load(&a[981]);
+    let f7_8_0 = load(&a[983]);
+    let f7_8_t5 = load(&a[984]);
+    let n3018 = load(&a[985]);
+    let n3024 = load(&a[986]);
+    let n3028 = load(&a[987]);
+    let f7_9_0 = load(&a[989]);
+    let f7_9_4 = load(&a[992]);
+    let f7_10_0 = load(&a[993]);
+    let n3117 = load(&a[995]);
+    let n3124 = load(&a[997]);
+    let n6014 = load(&a[1627]);
+    let n6022 = load(&a[1628]);
+    let n6023 = load(&a[1629]);
+    let n6025 = load(&a[1630]);
+    let n6041 = load(&a[1631]);
+    let n6050 = load(&a[1633]);
+    let n6063 = load(&a[1635]);
+    let n6135 = load(&a[1650]);
+    let adot6_7 = -(p6_7 * (n2487 + e6_5 * f6_7_5));
+    let f6_8_0 = wd6_5 + n2528;
     let adot6_8 = -(p6_8
-        * (n2540 - e6_1 * f6_9_2 + e6_2 * f6_8_2 + n2546 + e5_5 * f6_8_4
-            + e6_5 * f6_4_1));
-    let adot6_9 = -(p6_9 * (n2605 + e6_5 * f6_9_5));
-    let adot6_10 = -(p6_10 * (n2642 + e5_5 * f6_10_4 + e6_5 * f6_8_0));
-    let adot7_6 = -(p7_6 * (e7_0 * f7_6_0 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
+        * (e6_0 * f6_8_0 - n2541 + n2544 + n2546 + n2548 + e6_5 * f6_4_1));
+    let adot6_10 = -(p6_10 * (n2644 + e6_5 * f6_8_0));
+    let adot7_1_t2 = e7_2 * f7_2_2;
+    let adot7_1 = -(p7_1 * (n2805 - adot7_1_t2));
+    let adot7_2 = -(p7_2 * (adot7_1_t2 + n2816));
+    let adot7_6 = -(p7_6 * (n2887 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
+    let f7_7_2 = wd6_5 + n2939;
     let adot7_7 = -(p7_7 * (n2948 + e7_2 * f7_7_2 + n2951 + e6_5 * f7_5_0 + n2955));
-    let adot7_8 = -(p7_8 * (n3018 + n3019 - n3021 + n3024 + e6_5 * f7_8_4 + n3028));
-    store(&a[389], adot6_4);
-    store(&a[390], adot6_5);
+    let adot7_8 = -(p7_8
+        * (n3018 + e7_1 * f7_8_1 - e7_2 * f7_8_t5 + n3024 + e6_5 * f7_8_4 + n3028));
+    let f7_10_4 = wd6_5 + n3117;
+    let adot7_10 = -(p7_10 * (n3124 + e6_5 * f7_10_4 + e7_5 * f7_8_0));
+    let n6067 = n6014 + a7_5 * f7_5_0 + n6023 - a7_7 * f7_8_1 + a7_8 * f7_8_0
+        + a7_9 * f7_9_0 + a7_10 * f7_10_0;
+    let n6068 = n6022 + n6025 + a7_7 * f7_7_2 - n6041 + n6063;
+    let n6070 = n6050 + a7_9 * f7_9_4 + a7_10 * f7_10_4;
+    let n6175 = n6135 + a6_8 * f6_8_0 - a6_9 * f6_9_t2 + a6_10 * f6_10_0;
+    store(&a[883], f6_8_0);
+    store(&a[1636], n6067);
+    store(&a[1637], n6068);
+    store(&a[1639], n6070);
+    store(&a[1655], n6175);
     store(&a[392], adot6_7);
     store(&a[393], adot6_8);
-    store(&a[394], adot6_9);
     store(&a[395], adot6_10);
+    store(&a[396], adot7_1);
+    store(&a[397], adot7_2);
     store(&a[401], adot7_6);
     store(&a[402], adot7_7);
     store(&a[403], adot7_8);
+    store(&a[405], adot7_10);
 }
-/// Task 41 `f_8^1,5,7..10+adot_8^5,7..10+F_8+…`: 112 operations (estimate).
+/// Task 41 `f_8^1..10+adot_8^1..5,7..10+F_8+…`: 121 operations (estimate).
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+    let p8_1 = load(&a[154]);
+    let p8_4 = load(&a[157]);
     let p8_5 = load(&a[158]);
-    let p8_7 = load(&a[160]);
-    let p8_10 = load(&a[163]);
+    let p8_8 = load(&a[161]);
+    let a8_1 = load(&a[274]);
+    let a8_2 = load(&a[275]);
+    let a8_3 = load(&a[276]);
     let a8_4 = load(&a[277]);
     let a8_5 = load(&a[278]);
     let a8_6 = load(&a[279]);
@@ -3465,1114 +3536,398 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     let a8_8 = load(&a[281]);
     let a8_9 = load(&a[282]);
     let a8_10 = load(&a[283]);
-    let v8_5 = load(&a[974]);
-    let w8_2 = load(&a[975]);
-    let w8_0 = load(&a[976]);
-    let w8_1 = load(&a[979]);
-    let w8_5 = load(&a[981]);
-    let wd8_2 = load(&a[982]);
-    let wd8_t5 = load(&a[987]);
-    let wd8_t6 = load(&a[988]);
-    let wd8_3 = load(&a[990]);
-    let wd8_4 = load(&a[991]);
-    let wd8_5 = load(&a[993]);
-    let e8_0 = load(&a[994]);
-    let e8_1 = load(&a[995]);
-    let e8_2 = load(&a[996]);
-    let e8_3 = load(&a[997]);
-    let e8_4 = load(&a[998]);
-    let f8_1_t4 = load(&a[1000]);
-    let f8_1_t5 = load(&a[1001]);
-    let f8_1_t7 = load(&a[1002]);
-    let f8_1_t14 = load(&a[1003]);
-    let f8_4_t5 = load(&a[1006]);
-    let f8_4_0 = load(&a[1007]);
-    let f8_5_t3 = load(&a[1008]);
-    let n3353 = load(&a[1009]);
-    let n3361 = load(&a[1010]);
-    let n3363 = load(&a[1011]);
-    let f8_6_0 = load(&a[1012]);
-    let f8_6_1 = load(&a[1013]);
-    let f8_6_2 = load(&a[1014]);
-    let f8_7_3 = load(&a[1016]);
-    let n3424 = load(&a[1017]);
-    let n3462 = load(&a[1018]);
-    let f8_8_4 = load(&a[1019]);
-    let n3476 = load(&a[1020]);
-    let n3521 = load(&a[1025]);
-    let f8_9_4 = load(&a[1026]);
-    let n5927 = load(&a[1508]);
-    let n5934 = load(&a[1509]);
-    let n5941 = load(&a[1510]);
-    let n5942 = load(&a[1511]);
+    let v8_5 = load(&a[1009]);
+    let w8_5 = load(&a[1021]);
+    let wd8_2 = load(&a[1026]);
+    let wd8_0 = load(&a[1028]);
+    let wd8_t5 = load(&a[1029]);
+    let wd8_t6 = load(&a[1030]);
+    let wd8_1 = load(&a[1031]);
+    let wd8_3 = load(&a[1032]);
+    let wd8_4 = load(&a[1034]);
+    let wd8_5 = load(&a[1036]);
+    let e8_0 = load(&a[1037]);
+    let e8_1 = load(&a[1038]);
+    let e8_2 = load(&a[1039]);
+    let e8_3 = load(&a[1040]);
+    let e8_4 = load(&a[1041]);
+    let f8_1_t10 = load(&a[1045]);
+    let n3258 = load(&a[1046]);
+    let f8_1_t12 = load(&a[1047]);
+    let f8_1_t13 = load(&a[1048]);
+    let n3266 = load(&a[1049]);
+    let f8_1_t14 = load(&a[1050]);
+    let f8_1_1 = load(&a[1051]);
+    let n3294 = load(&a[1053]);
+    let f8_2_t1 = load(&a[1054]);
+    let f8_4_t3 = load(&a[1059]);
+    let n3329 = load(&a[1060]);
+    let f8_4_t5 = load(&a[1061]);
+    let f8_4_0 = load(&a[1062]);
+    let f8_4_1 = load(&a[1063]);
+    let f8_5_1 = load(&a[1064]);
+    let f8_5_t3 = load(&a[1065]);
+    let f8_5_t4 = load(&a[1066]);
+    let n3357 = load(&a[1067]);
+    let f8_7_0 = load(&a[1072]);
+    let f8_7_3 = load(&a[1073]);
+    let n3421 = load(&a[1074]);
+    let f8_7_t2 = load(&a[1075]);
+    let f8_7_t3 = load(&a[1076]);
+    let f8_7_4 = load(&a[1078]);
+    let n3462 = load(&a[1081]);
+    let n3472 = load(&a[1082]);
+    let f8_8_5 = load(&a[1083]);
+    let n3489 = load(&a[1084]);
+    let n3515 = load(&a[1085]);
+    let n3571 = load(&a[1090]);
+    let n5937 = load(&a[1609]);
     let e8_5 = v8_5 - w8_5;
-    let f8_1_t15 = f8_1_t4 * f8_1_t7;
-    let f8_5_0 = wd8_2 + n3353;
-    let adot8_5 = -(p8_5 * (e8_0 * f8_5_0 + n3361 + n3363));
-    let f8_7_0 = f8_1_t5 * f8_1_t7 + w8_1 * f8_1_t5;
-    let f8_7_t1 = 2.0 * (w8_0 * f8_1_t5);
-    let f8_7_1 = -2.0 * f8_1_t15 - f8_7_t1 - wd8_5;
-    let f8_7_2 = wd8_4 + n3424;
-    let f8_7_4 = wd8_2 + f8_5_t3;
+    let f8_1_2 = f8_1_t12 - f8_1_t13;
+    let adot8_1 = -(p8_1 * (n3294 + e8_2 * f8_1_2));
+    let f8_2_2 = f8_1_t13 + f8_2_t1;
+    let f8_2_1 = wd8_1 + n3258;
+    let n3307 = e8_1 * f8_2_1;
+    let n3309 = e8_2 * f8_2_2;
+    let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
+    let n3318 = e8_2 * f8_3_2;
+    let f8_4_2 = f8_4_t3 + n3329;
+    let adot8_4 = -(p8_4 * (e8_0 * f8_4_0 + e8_1 * f8_4_1 + e8_2 * f8_4_2));
+    let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
+    let f8_5_2 = wd8_0 + n3357;
+    let adot8_5 = -(p8_5 * (e8_0 * f8_5_0 + e8_1 * f8_5_1 + e8_2 * f8_5_2));
+    let n3373 = f8_1_t12 - f8_2_t1;
+    let f8_6_2 = wd8_1 + 2.0 * f8_1_t10;
+    let f8_7_1 = n3421 - wd8_5;
+    let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
     let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
-    let adot8_7 = -(p8_7
-        * (e8_0 * f8_7_0 + e8_1 * f8_7_1 + e8_2 * f8_7_2 + e8_3 * f8_7_3 + e8_4 * f8_7_4
-            + e8_5 * f8_7_5));
-    let f8_8_t1 = 2.0 * (w8_2 * f8_1_t5);
-    let f8_8_0 = wd8_5 + (f8_1_t15 + f8_7_t1 - w8_1 * f8_1_t4);
+    let n3435 = e8_0 * f8_7_0 + e8_1 * f8_7_1 + e8_2 * f8_7_2;
+    let n3440 = e8_5 * f8_7_5;
+    let f8_8_t1 = 2.0 * n3266;
+    let f8_8_0 = wd8_5 + n3472;
     let f8_8_2 = n3462 + (f8_8_t1 - f8_1_t14) - wd8_3;
-    let f8_8_3 = n3476 - wd8_2;
-    let n3488 = e8_0 * f8_8_0 + e8_2 * f8_8_2 + e8_3 * f8_8_3;
-    let n3489 = e8_4 * f8_8_4;
-    let f8_9_0 = n3521 - wd8_4;
+    let f8_8_3 = f8_2_t1 - f8_1_t12 - wd8_2;
+    let adot8_8 = -(p8_8
+        * (e8_0 * f8_8_0 + e8_2 * f8_8_2 + e8_3 * f8_8_3 + n3489 + e8_5 * f8_8_5));
+    let f8_9_5 = f8_4_t3 - n3515;
+    let n3521 = f8_7_t3 - f8_7_t2;
     let f8_9_1 = wd8_3 + (2.0 * f8_1_t14 - f8_8_t1);
-    let n3535 = e8_0 * f8_9_0 + e8_1 * f8_9_1 - e8_2 * f8_7_0;
+    let f8_9_4 = f8_5_t4 - wd8_0;
     let n3538 = e8_4 * f8_9_4;
-    let f8_10_5 = wd8_5 + (2.0 * f8_1_t15 + f8_7_t1);
-    let adot8_10 = -(p8_10 * (e8_3 * f8_9_1 + e8_4 * f8_7_2 + e8_5 * f8_10_5));
-    let n5915 = a8_7 * f8_7_5;
-    let n5953 = n5927 + a8_10 * f8_10_5;
-    let n5957 = a8_7 * f8_7_3 + a8_8 * f8_8_3 + (a8_9 * f8_6_2 + a8_10 * f8_9_1);
-    let n5958 = a8_7 * f8_7_4 + a8_8 * f8_8_4 + (a8_9 * f8_9_4 + a8_10 * f8_7_2);
-    let n5960 = n5934 + (a8_4 * f8_4_0 + a8_5 * f8_5_0)
-        + (a8_9 * f8_9_0 + (a8_8 * f8_8_0 + (a8_6 * f8_6_0 + a8_7 * f8_7_0)));
-    let n5961 = n5941 + (a8_9 * f8_9_1 + (a8_6 * f8_6_1 + a8_7 * f8_7_1));
-    let n5962 = n5942
-        + (a8_8 * f8_8_2 + (a8_6 * f8_6_2 + a8_7 * f8_7_2) - a8_9 * f8_7_0);
-    store(&a[999], e8_5);
-    store(&a[1022], n3488);
-    store(&a[1023], n3489);
-    store(&a[1027], n3535);
-    store(&a[1028], n3538);
-    store(&a[1507], n5915);
-    store(&a[1512], n5953);
-    store(&a[1513], n5957);
-    store(&a[1514], n5958);
-    store(&a[1515], n5960);
-    store(&a[1516], n5961);
-    store(&a[1517], n5962);
+    let n3540 = e8_5 * f8_9_5;
+    let f8_10_5 = wd8_5 + n3571;
+    let n3574 = e8_4 * f8_7_2;
+    let n3576 = e8_5 * f8_10_5;
+    let n5917 = a8_1 * f8_1_1 + a8_2 * f8_2_1 - a8_3 * f8_1_1 + a8_4 * f8_4_1
+        + a8_5 * f8_5_1;
+    let n5934 = a8_8 * f8_8_0;
+    let n5953 = a8_1 * f8_1_2 + a8_2 * f8_2_2 + a8_3 * f8_3_2 + a8_4 * f8_4_2
+        + a8_5 * f8_5_2 + a8_6 * f8_6_2 + a8_7 * f8_7_2 + a8_8 * f8_8_2 - a8_9 * f8_7_0;
+    let n5960 = a8_7 * f8_7_3 + a8_8 * f8_8_3 + a8_9 * f8_6_2 + a8_10 * f8_9_1;
+    let n5961 = a8_7 * f8_7_4 + n5937 + a8_9 * f8_9_4 + a8_10 * f8_7_2;
+    let n5962 = a8_7 * f8_7_5 + a8_8 * f8_8_5 + a8_9 * f8_9_5 + a8_10 * f8_10_5;
+    store(&a[1056], n3307);
+    store(&a[1057], n3309);
+    store(&a[1058], n3318);
+    store(&a[1068], f8_5_0);
+    store(&a[1070], n3373);
+    store(&a[1071], f8_6_2);
+    store(&a[1077], f8_7_1);
+    store(&a[1079], n3435);
+    store(&a[1080], n3440);
+    store(&a[1086], n3521);
+    store(&a[1087], f8_9_1);
+    store(&a[1088], n3538);
+    store(&a[1089], n3540);
+    store(&a[1091], n3574);
+    store(&a[1092], n3576);
+    store(&a[1607], n5917);
+    store(&a[1608], n5934);
+    store(&a[1612], n5953);
+    store(&a[1613], n5960);
+    store(&a[1614], n5961);
+    store(&a[1615], n5962);
+    store(&a[406], adot8_1);
+    store(&a[409], adot8_4);
     store(&a[410], adot8_5);
+    store(&a[413], adot8_8);
+}
+/// Task 42 `adot_8^2..3,6..7,9..10+F_8+…`: 56 operations (estimate).
+pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    let p8_2 = load(&a[155]);
+    let p8_3 = load(&a[156]);
+    let p8_6 = load(&a[159]);
+    let p8_7 = load(&a[160]);
+    let p8_9 = load(&a[162]);
+    let p8_10 = load(&a[163]);
+    let a8_5 = load(&a[278]);
+    let a8_6 = load(&a[279]);
+    let a8_7 = load(&a[280]);
+    let a8_9 = load(&a[282]);
+    let wd8_2 = load(&a[1026]);
+    let wd8_4 = load(&a[1034]);
+    let e8_0 = load(&a[1037]);
+    let e8_1 = load(&a[1038]);
+    let e8_2 = load(&a[1039]);
+    let e8_3 = load(&a[1040]);
+    let e8_4 = load(&a[1041]);
+    let adot8_1_t1 = load(&a[1052]);
+    let f8_3_0 = load(&a[1055]);
+    let n3307 = load(&a[1056]);
+    let n3309 = load(&a[1057]);
+    let n3318 = load(&a[1058]);
+    let f8_5_0 = load(&a[1068]);
+    let f8_6_0 = load(&a[1069]);
+    let n3373 = load(&a[1070]);
+    let f8_6_2 = load(&a[1071]);
+    let f8_7_0 = load(&a[1072]);
+    let f8_7_3 = load(&a[1073]);
+    let f8_7_1 = load(&a[1077]);
+    let f8_7_4 = load(&a[1078]);
+    let n3435 = load(&a[1079]);
+    let n3440 = load(&a[1080]);
+    let n3521 = load(&a[1086]);
+    let f8_9_1 = load(&a[1087]);
+    let n3538 = load(&a[1088]);
+    let n3540 = load(&a[1089]);
+    let n3574 = load(&a[1091]);
+    let n3576 = load(&a[1092]);
+    let n5910 = load(&a[1606]);
+    let n5917 = load(&a[1607]);
+    let n5934 = load(&a[1608]);
+    let adot8_2_t1 = e8_0 * f8_3_0;
+    let adot8_2 = -(p8_2 * (n3307 - adot8_2_t1 + n3309));
+    let adot8_3 = -(p8_3 * (adot8_2_t1 - adot8_1_t1 + n3318));
+    let f8_6_1 = wd8_2 + n3373;
+    let adot8_6 = -(p8_6 * (e8_0 * f8_6_0 + e8_1 * f8_6_1 + e8_2 * f8_6_2));
+    let adot8_7 = -(p8_7 * (n3435 + e8_3 * f8_7_3 + e8_4 * f8_7_4 + n3440));
+    let f8_9_0 = n3521 - wd8_4;
+    let adot8_9 = -(p8_9
+        * (e8_0 * f8_9_0 + e8_1 * f8_9_1 - e8_2 * f8_7_0 + e8_3 * f8_6_2 + n3538
+            + n3540));
+    let adot8_10 = -(p8_10 * (e8_3 * f8_9_1 + n3574 + n3576));
+    let n5951 = n5910 + a8_5 * f8_5_0 + a8_6 * f8_6_0 + a8_7 * f8_7_0 + n5934
+        + a8_9 * f8_9_0;
+    let n5952 = n5917 + a8_6 * f8_6_1 + a8_7 * f8_7_1 + a8_9 * f8_9_1;
+    store(&a[1610], n5951);
+    store(&a[1611], n5952);
+    store(&a[407], adot8_2);
+    store(&a[408], adot8_3);
+    store(&a[411], adot8_6);
     store(&a[412], adot8_7);
+    store(&a[414], adot8_9);
     store(&a[415], adot8_10);
 }
-/// Task 42 `f_9^1..4,6..9,10^1,4,10+adot_9^1..3,7..8,10^1+F_9+…`: 109 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
-    let a9_1 = load(&a[284]);
+/// Task 43 `w_9,11+f_9^1..4,10^1,7+…`: 25 operations (estimate).
+pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     let a9_2 = load(&a[285]);
-    let a9_3 = load(&a[286]);
-    let a9_4 = load(&a[287]);
-    let a9_7 = load(&a[290]);
-    let a9_8 = load(&a[291]);
-    let a9_9 = load(&a[292]);
-    let w8_5 = load(&a[981]);
-    let v9_t1 = load(&a[1031]);
-    let v9_0 = load(&a[1034]);
-    let v9_2 = load(&a[1037]);
-    let v9_3 = load(&a[1038]);
-    let v9_4 = load(&a[1039]);
-    let v9_5 = load(&a[1044]);
-    let w9_t1 = load(&a[1045]);
-    let w9_0 = load(&a[1046]);
-    let w9_t4 = load(&a[1047]);
-    let w9_t5 = load(&a[1048]);
-    let w9_2 = load(&a[1049]);
-    let w9_t6 = load(&a[1053]);
-    let w9_4 = load(&a[1054]);
-    let w9_5 = load(&a[1056]);
-    let wd9_t1 = load(&a[1057]);
-    let wd9_0 = load(&a[1062]);
-    let v10_1 = load(&a[1119]);
-    let v10_0 = load(&a[1122]);
-    let v10_2 = load(&a[1125]);
-    let v10_3 = load(&a[1129]);
-    let v10_t5 = load(&a[1133]);
-    let v10_t6 = load(&a[1134]);
-    let w10_1 = load(&a[1135]);
-    let w10_t1 = load(&a[1136]);
-    let w10_t2 = load(&a[1137]);
-    let w10_0 = load(&a[1138]);
-    let w10_2 = load(&a[1140]);
-    let w10_3 = load(&a[1142]);
-    let w10_5 = load(&a[1143]);
-    let f10_1_t2 = load(&a[1165]);
-    let w11_4 = load(&a[1170]);
-    let X11_01 = load(&a[1217]);
-    let X11_00 = load(&a[1218]);
-    let w11_t2 = load(&a[1229]);
-    let w11_t3 = load(&a[1230]);
-    let v9_1 = -v9_t1;
+    let w8_3 = load(&a[1017]);
+    let w8_4 = load(&a[1020]);
+    let X9_01 = load(&a[1093]);
+    let X9_00 = load(&a[1094]);
+    let v9_0 = load(&a[1098]);
+    let v9_2 = load(&a[1101]);
+    let v9_5 = load(&a[1110]);
+    let w9_t1 = load(&a[1111]);
+    let w9_0 = load(&a[1112]);
+    let w9_2 = load(&a[1113]);
+    let n3658 = load(&a[1118]);
+    let f9_1_t2 = load(&a[1142]);
+    let f9_1_t7 = load(&a[1147]);
+    let w10_0 = load(&a[1221]);
+    let f10_1_t6 = load(&a[1251]);
+    let X11_01 = load(&a[1317]);
+    let w9_5 = n3658 + 0.0203 * w9_t1 - w8_3 * X9_01 + w8_4 * X9_00;
     let e9_0 = v9_0 - w9_0;
-    let e9_1 = w9_t1 - v9_t1;
     let e9_5 = v9_5 - w9_5;
     let f9_1_t1 = 0.5 * v9_0;
-    let f9_1_t2 = 0.5 * v9_1;
     let f9_1_t3 = 0.5 * v9_2;
-    let f9_1_t4 = 0.5 * v9_3;
-    let f9_1_t5 = 0.5 * v9_4;
     let f9_1_t6 = 0.5 * v9_5;
-    let f9_1_t7 = w9_t4 - w9_t5;
-    let f9_1_t8 = w8_5 - w9_t6;
     let f9_1_t9 = f9_1_t2 * f9_1_t7;
     let f9_1_t10 = w9_t1 * f9_1_t3;
-    let f9_1_t11 = w9_2 * f9_1_t1;
-    let f9_1_t12 = w9_0 * f9_1_t3;
-    let f9_1_1 = f9_1_t11 + f9_1_t12;
-    let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
-    let adot9_1_t1 = e9_1 * f9_1_1;
-    let n3779 = e9_0 * f9_1_0 + adot9_1_t1;
+    let n3740 = f9_1_t9 - f9_1_t10;
+    let n3763 = w9_0 * f9_1_t6;
     let f9_2_0 = f9_1_t9 + f9_1_t10;
-    let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
-    let n3790 = e9_0 * f9_2_0 + e9_1 * f9_2_1;
     let f9_3_t1 = w9_2 * f9_1_t2;
     let f9_3_0 = f9_3_t1 - f9_1_t10;
-    let n3802 = e9_0 * f9_3_0 - adot9_1_t1;
-    let f9_4_t3 = f9_1_t1 * f9_1_t7;
-    let f9_4_t6 = 2.0 * f9_1_t12;
     let f9_4_t7 = 2.0 * f9_1_t10;
-    let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
-    let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
-    let f9_6_2 = 2.0 * f9_1_t11 - wd9_t1;
-    let f9_8_1 = w9_2 * f9_1_t6 + f9_1_t6 * f9_1_t7;
-    let n3915 = w9_4 * f9_1_t1
-        + (f9_1_t1 * f9_1_t8 + 2.0 * (w9_t1 * f9_1_t4) + 2.0 * (w9_0 * f9_1_t5));
-    let f9_7_5 = wd9_t1 + f9_4_t6;
-    let n3937 = e9_5 * f9_7_5;
-    let f9_8_5 = wd9_0 - f9_4_t7;
-    let n3993 = e9_5 * f9_8_5;
-    let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
-    let v10_5 = v10_t5 - v10_t6;
-    let e10_1 = v10_1 - w10_1;
-    let e10_3 = v10_3 - w10_3;
-    let e10_5 = v10_5 - w10_5;
-    let f10_1_t1 = 0.5 * v10_0;
-    let f10_1_t3 = 0.5 * v10_2;
-    let f10_1_t4 = 0.5 * v10_3;
-    let f10_1_t5 = 0.5 * v10_5;
-    let f10_1_t6 = w10_t2 - w10_t1;
-    let f10_1_t8 = w10_1 * f10_1_t3;
-    let f10_1_t9 = w10_2 * f10_1_t1;
-    let f10_1_t10 = f10_1_t3 * f10_1_t6;
-    let n4219 = f9_1_t6 * w10_2;
-    let n4222 = w10_1 * f10_1_t5;
-    let n4224 = w10_5 * f10_1_t1;
-    let f10_1_t16 = w10_0 * f10_1_t3;
-    let f10_1_1 = f10_1_t9 + f10_1_t16;
-    let n4248 = e10_1 * f10_1_1;
-    let f10_4_t1 = w10_1 * f10_1_t2;
-    let f10_4_t3 = 2.0 * f10_4_t1;
-    let f10_4_t4 = -2.0 * f10_4_t1;
-    let f10_10_0 = f9_1_t6 * w10_5 + f9_1_t6 * w11_4;
-    let w11_5 = -0.1 * w11_t2 - 0.1 * w11_t3 - w10_3 * X11_01 + w9_5 * X11_00;
-    let n5781 = a9_4 * f9_4_0;
-    let n5790 = a9_7 * f9_8_1;
-    let n5799 = a9_8 * f9_8_1;
-    let n5806 = a9_9 * f9_9_3;
-    let n5816 = a9_3 * f9_3_0 + (a9_1 * f9_1_0 + a9_2 * f9_2_0);
-    let n5817 = a9_1 * f9_1_1 + a9_2 * f9_2_1 - a9_3 * f9_1_1;
-    let n5833 = a9_7 * f9_7_5 + a9_8 * f9_8_5;
-    store(&a[1073], e9_0);
-    store(&a[1074], e9_1);
-    store(&a[1078], e9_5);
-    store(&a[1079], f9_1_t1);
-    store(&a[1080], f9_1_t2);
-    store(&a[1081], f9_1_t3);
-    store(&a[1082], f9_1_t4);
-    store(&a[1083], f9_1_t5);
-    store(&a[1084], f9_1_t6);
-    store(&a[1085], f9_1_t7);
-    store(&a[1086], f9_1_t8);
-    store(&a[1087], f9_1_t9);
-    store(&a[1088], n3779);
-    store(&a[1090], n3790);
-    store(&a[1091], f9_3_t1);
-    store(&a[1092], n3802);
-    store(&a[1094], f9_4_0);
-    store(&a[1095], f9_4_1);
-    store(&a[1103], f9_6_2);
-    store(&a[1104], f9_8_1);
-    store(&a[1106], n3915);
-    store(&a[1109], n3937);
-    store(&a[1113], n3993);
-    store(&a[1115], f9_9_3);
-    store(&a[1160], e10_1);
-    store(&a[1162], e10_3);
-    store(&a[1163], e10_5);
-    store(&a[1164], f10_1_t1);
-    store(&a[1166], f10_1_t3);
-    store(&a[1167], f10_1_t4);
-    store(&a[1168], f10_1_t5);
-    store(&a[1169], f10_1_t6);
-    store(&a[1172], f10_1_t8);
-    store(&a[1173], f10_1_t9);
-    store(&a[1174], f10_1_t10);
-    store(&a[1175], n4219);
-    store(&a[1176], n4222);
-    store(&a[1177], n4224);
-    store(&a[1178], f10_1_t16);
-    store(&a[1179], f10_1_1);
-    store(&a[1182], n4248);
-    store(&a[1186], f10_4_t3);
-    store(&a[1187], f10_4_t4);
-    store(&a[1214], f10_10_0);
-    store(&a[1238], w11_5);
-    store(&a[1477], n5781);
-    store(&a[1478], n5790);
-    store(&a[1481], n5799);
-    store(&a[1483], n5806);
-    store(&a[1486], n5816);
-    store(&a[1487], n5817);
-    store(&a[1489], n5833);
+    let n3820 = f9_3_t1 + (f9_1_t9 - f9_4_t7);
+    let f10_1_t15 = f9_1_t6 * w10_0;
+    let n4356 = f9_1_t6 * f10_1_t6;
+    let n4602 = w9_5 * X11_01;
+    let n5774 = a9_2 * f9_2_0;
+    store(&a[1119], w9_5);
+    store(&a[1135], e9_0);
+    store(&a[1140], e9_5);
+    store(&a[1141], f9_1_t1);
+    store(&a[1143], f9_1_t3);
+    store(&a[1146], f9_1_t6);
+    store(&a[1149], f9_1_t9);
+    store(&a[1150], n3740);
+    store(&a[1160], n3763);
+    store(&a[1165], f9_2_0);
+    store(&a[1168], f9_3_t1);
+    store(&a[1169], f9_3_0);
+    store(&a[1174], f9_4_t7);
+    store(&a[1175], n3820);
+    store(&a[1260], f10_1_t15);
+    store(&a[1284], n4356);
+    store(&a[1333], n4602);
+    store(&a[1579], n5774);
 }
-/// Task 43 `f_10^1,11^1..7,9+v_11..12+w_11..12+…`: 55 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
-    let a11_7 = load(&a[310]);
-    let a11_8 = load(&a[311]);
-    let v9_5 = load(&a[1044]);
-    let w9_5 = load(&a[1056]);
-    let v10_3 = load(&a[1129]);
-    let w10_2 = load(&a[1140]);
-    let w10_5 = load(&a[1143]);
-    let f10_1_t2 = load(&a[1165]);
-    let w11_4 = load(&a[1170]);
-    let X11_01 = load(&a[1217]);
-    let X11_00 = load(&a[1218]);
-    let v11_t1 = load(&a[1219]);
-    let v11_3 = load(&a[1224]);
-    let v11_4 = load(&a[1225]);
-    let n4581 = load(&a[1226]);
-    let w11_t1 = load(&a[1228]);
-    let w11_0 = load(&a[1231]);
-    let w11_t4 = load(&a[1232]);
-    let w11_t5 = load(&a[1233]);
-    let w11_2 = load(&a[1234]);
-    let n4597 = load(&a[1235]);
-    let n4600 = load(&a[1236]);
-    let f11_1_t1 = load(&a[1259]);
-    let f11_1_t3 = load(&a[1260]);
-    let X12_01 = load(&a[1326]);
-    let X12_00 = load(&a[1327]);
-    let f10_1_t7 = w10_2 * f10_1_t2;
-    let v11_1 = -v11_t1;
-    let v11_5 = n4581 - v10_3 * X11_01 + v9_5 * X11_00;
-    let w11_3 = n4597 - 0.1 * w11_t4 + n4600 + w9_5 * X11_01;
-    let f11_1_t2 = 0.5 * v11_1;
-    let f11_1_t4 = 0.5 * v11_3;
-    let f11_1_t5 = 0.5 * v11_4;
-    let f11_1_t6 = 0.5 * v11_5;
-    let f11_1_t7 = w11_t4 - w11_t5;
-    let f11_1_t8 = f11_1_t2 * f11_1_t7;
-    let f11_1_t9 = w11_t1 * f11_1_t3;
-    let f11_1_t10 = w11_2 * f11_1_t1;
+/// Task 44 `w_11..12+f_11^1,4..5,7,9..10,12^1..2,4..9+…`: 76 operations (estimate).
+pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+    let qd11 = load(&a[22]);
+    let qd_d11 = load(&a[46]);
+    let qdd_d11 = load(&a[58]);
+    let lambda11 = load(&a[70]);
+    let a12_2 = load(&a[315]);
+    let qdr12 = load(&a[471]);
+    let w10_5 = load(&a[1228]);
+    let wd10_t7 = load(&a[1236]);
+    let wd10_t8 = load(&a[1237]);
+    let w11_4 = load(&a[1252]);
+    let v11_3 = load(&a[1323]);
+    let v11_4 = load(&a[1324]);
+    let w11_t1 = load(&a[1327]);
+    let w11_0 = load(&a[1330]);
+    let w11_2 = load(&a[1331]);
+    let n4601 = load(&a[1332]);
+    let n4602 = load(&a[1333]);
+    let f11_1_t1 = load(&a[1352]);
+    let f11_1_t3 = load(&a[1354]);
+    let f11_1_t4 = load(&a[1355]);
+    let f11_1_t5 = load(&a[1356]);
+    let f11_1_t7 = load(&a[1357]);
+    let X12_01 = load(&a[1405]);
+    let X12_00 = load(&a[1406]);
+    let n5029 = load(&a[1410]);
+    let n5031 = load(&a[1411]);
+    let n5040 = load(&a[1414]);
+    let n5066 = load(&a[1423]);
+    let f12_1_t1 = load(&a[1434]);
+    let f12_1_t3 = load(&a[1435]);
+    let qddr11 = qdd_d11 - lambda11 * (qd11 - qd_d11);
+    let wd10_2 = wd10_t7 + wd10_t8;
+    let w11_3 = n4601 + n4602;
+    let wd11_t1 = qddr11 + wd10_2;
     let f11_1_t11 = w11_0 * f11_1_t3;
-    let n4681 = f11_1_t10 - f11_1_t11;
     let f11_1_t12 = w11_t1 * f11_1_t1;
-    let f11_1_t13 = w11_0 * f11_1_t2;
-    let n4684 = f11_1_t12 + f11_1_t13;
     let f11_1_t14 = w11_4 * f11_1_t3;
     let f11_1_t15 = f11_1_t5 * f11_1_t7;
-    let f11_1_t16 = w11_2 * f11_1_t4;
-    let n4703 = w10_5 * f11_1_t1;
-    let n4706 = w11_t1 * f11_1_t4;
-    let f11_2_0 = f11_1_t8 + f11_1_t9;
-    let f11_3_t1 = w11_2 * f11_1_t2;
-    let f11_3_0 = f11_3_t1 - f11_1_t9;
-    let f11_4_t1 = w11_t1 * f11_1_t2;
-    let f11_4_t4 = 2.0 * f11_4_t1;
-    let f11_4_t7 = 2.0 * f11_1_t9;
-    let f11_5_t1 = w11_2 * f11_1_t3;
-    let f11_6_t1 = f11_1_t3 * f11_1_t7;
-    let f11_8_1 = w11_2 * f11_1_t6 + f11_1_t6 * f11_1_t7;
+    let f11_4_t2 = w11_0 * f11_1_t1;
+    let f11_4_t3 = f11_1_t1 * f11_1_t7;
+    let f11_4_t5 = 2.0 * f11_4_t2;
+    let n4771 = -2.0 * f11_4_t2;
+    let n4814 = w11_4 * f11_1_t1;
+    let n4847 = w10_5 * f11_1_t1 + 2.0 * (w11_t1 * f11_1_t4);
     let n4849 = 2.0 * (w11_0 * f11_1_t5);
-    let f11_7_t1 = 2.0 * (w11_0 * f11_1_t6);
-    let n4944 = w11_2 * f11_1_t5;
-    let n4959 = f11_1_t4 * f11_1_t7 + (f11_7_t1 - f11_1_t16);
-    let v12_4 = v11_4 * X12_00 - v11_3 * X12_01;
+    let n4942 = f11_1_t4 * f11_1_t7;
+    let n4992 = w11_4 * f11_1_t4;
+    let v12_t1 = n5029 + n5031;
+    let v12_1 = -v12_t1;
+    let v12_3 = v11_3 * X12_00 + v11_4 * X12_01;
+    let v12_4 = n5040 - v11_3 * X12_01;
+    let w12_2 = qdr12 + w11_2;
+    let w12_t1 = w11_0 * X12_00;
+    let w12_t2 = w11_t1 * X12_01;
+    let w12_0 = w12_t1 - w12_t2;
+    let w12_t3 = w11_0 * X12_01 + w11_t1 * X12_00;
     let w12_t4 = w11_3 * X12_01;
     let w12_t5 = w11_4 * X12_00;
-    let n5572 = a11_7 * f11_8_1;
-    let n5581 = a11_8 * f11_8_1;
-    store(&a[1171], f10_1_t7);
-    store(&a[1227], v11_5);
-    store(&a[1237], w11_3);
-    store(&a[1261], f11_1_t4);
-    store(&a[1262], f11_1_t6);
-    store(&a[1263], f11_1_t7);
-    store(&a[1264], f11_1_t8);
-    store(&a[1265], f11_1_t9);
-    store(&a[1266], f11_1_t10);
-    store(&a[1267], f11_1_t11);
-    store(&a[1268], n4681);
-    store(&a[1269], f11_1_t12);
-    store(&a[1270], f11_1_t13);
-    store(&a[1271], n4684);
-    store(&a[1272], f11_1_t14);
-    store(&a[1273], f11_1_t15);
-    store(&a[1274], f11_1_t16);
-    store(&a[1275], n4703);
-    store(&a[1276], n4706);
-    store(&a[1280], f11_2_0);
-    store(&a[1281], f11_3_t1);
-    store(&a[1282], f11_3_0);
-    store(&a[1284], f11_4_t1);
-    store(&a[1286], f11_4_t4);
-    store(&a[1289], f11_4_t7);
-    store(&a[1292], f11_5_t1);
-    store(&a[1296], f11_6_t1);
-    store(&a[1301], f11_8_1);
-    store(&a[1303], n4849);
-    store(&a[1305], f11_7_t1);
-    store(&a[1316], n4944);
-    store(&a[1318], n4959);
-    store(&a[1332], v12_4);
-    store(&a[1336], w12_t4);
-    store(&a[1337], w12_t5);
-    store(&a[1431], n5572);
-    store(&a[1432], n5581);
-}
-/// Task 44 `wd_9..12+f_10^7,11^1,4..10+…`: 60 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
-    let qd12 = load(&a[23]);
-    let qd_d12 = load(&a[47]);
-    let qdd_d12 = load(&a[59]);
-    let lambda12 = load(&a[71]);
-    let a11_6 = load(&a[309]);
-    let a11_10 = load(&a[313]);
-    let qdr12 = load(&a[472]);
-    let n3693 = load(&a[1066]);
-    let n3694 = load(&a[1067]);
-    let n3696 = load(&a[1068]);
-    let X10_01 = load(&a[1117]);
-    let X10_00 = load(&a[1118]);
-    let w10_5 = load(&a[1143]);
-    let n4152 = load(&a[1144]);
-    let n4171 = load(&a[1153]);
-    let n4174 = load(&a[1154]);
-    let n4179 = load(&a[1156]);
-    let wd10_t10 = load(&a[1158]);
-    let w11_4 = load(&a[1170]);
-    let X11_00 = load(&a[1218]);
-    let v11_t1 = load(&a[1219]);
-    let v11_3 = load(&a[1224]);
-    let v11_4 = load(&a[1225]);
-    let w11_0 = load(&a[1231]);
-    let n4619 = load(&a[1239]);
-    let wd11_t6 = load(&a[1242]);
-    let wd11_t7 = load(&a[1243]);
-    let wd11_t8 = load(&a[1245]);
-    let wd11_t9 = load(&a[1246]);
-    let n4636 = load(&a[1248]);
-    let n4637 = load(&a[1249]);
-    let n4641 = load(&a[1250]);
-    let f11_1_t1 = load(&a[1259]);
-    let f11_1_t4 = load(&a[1261]);
-    let f11_1_t8 = load(&a[1264]);
-    let f11_1_t9 = load(&a[1265]);
-    let f11_1_t13 = load(&a[1270]);
-    let f11_1_t16 = load(&a[1274]);
-    let n4703 = load(&a[1275]);
-    let n4706 = load(&a[1276]);
-    let f11_3_t1 = load(&a[1281]);
-    let f11_4_t1 = load(&a[1284]);
-    let f11_5_t1 = load(&a[1292]);
-    let f11_6_t1 = load(&a[1296]);
-    let n4814 = load(&a[1300]);
-    let n4849 = load(&a[1303]);
-    let f11_7_t1 = load(&a[1305]);
-    let X12_01 = load(&a[1326]);
-    let X12_00 = load(&a[1327]);
-    let wd12_t6 = load(&a[1343]);
-    let n5572 = load(&a[1431]);
-    let qddr12 = qdd_d12 - lambda12 * (qd12 - qd_d12);
-    let wd9_3 = n3693 + n3694 + n3696;
-    let wd10_t3 = wd9_3 + n4152;
-    let wd10_3 = n4171 + X10_00 * wd10_t3 + n4174;
-    let wd10_t9 = n4179 + X10_01 * wd10_t3;
-    let wd11_4 = wd10_t10 - wd10_t9;
-    let wd11_t4 = wd10_3 + n4619;
-    let wd11_0 = wd11_t6 + wd11_t7;
-    let wd11_2 = wd11_t9 - wd11_t8;
-    let wd11_3 = n4636 - n4637 + X11_00 * wd11_t4 + n4641;
-    let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
-    let f11_4_t2 = w11_0 * f11_1_t1;
-    let f11_4_t5 = 2.0 * f11_4_t2;
-    let f11_5_1 = 2.0 * f11_5_t1 - f11_4_t5;
-    let f11_5_0 = wd11_2 + 2.0 * f11_1_t13;
-    let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
-    let f11_6_0 = f11_6_t1 + (-2.0 * f11_4_t1 - f11_5_t1);
-    let n4852 = n4814 + (n4703 + 2.0 * n4706 + n4849);
-    let f11_7_2 = wd11_4 + (2.0 * f11_1_t16 - f11_7_t1);
-    let n4917 = wd11_t8 - wd11_t9;
-    let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
-    let f11_10_2 = w11_4 * f11_1_t4 + w10_5 * f11_1_t4;
-    let wd12_2 = qddr12 + wd11_2;
-    let wd12_t1 = wd11_0 - qdr12 * v11_t1;
-    let wd12_t3 = wd11_3 + qdr12 * v11_4;
-    let wd12_t4 = wd11_4 - qdr12 * v11_3;
-    let wd12_t5 = X12_00 * wd12_t1;
-    let wd12_0 = wd12_t5 - wd12_t6;
-    let n5081 = X12_01 * wd12_t1;
-    let n5088 = X12_01 * wd12_t4;
-    let wd12_t9 = X12_00 * wd12_t4;
-    let n5591 = a11_10 * f11_10_2;
-    let n5607 = a11_6 * f11_6_0 - n5572;
-    store(&a[1069], wd9_3);
-    store(&a[1155], wd10_3);
-    store(&a[1157], wd10_t9);
-    store(&a[1197], wd11_4);
-    store(&a[1241], wd11_t4);
-    store(&a[1244], wd11_0);
-    store(&a[1247], wd11_2);
-    store(&a[1251], wd11_3);
-    store(&a[1279], f11_1_0);
-    store(&a[1285], f11_4_t2);
-    store(&a[1287], f11_4_t5);
-    store(&a[1293], f11_5_1);
-    store(&a[1294], f11_5_0);
-    store(&a[1295], f11_5_2);
-    store(&a[1297], f11_6_0);
-    store(&a[1304], n4852);
-    store(&a[1307], f11_7_2);
-    store(&a[1312], n4917);
-    store(&a[1323], f11_9_4);
-    store(&a[1324], f11_10_2);
-    store(&a[1339], wd12_2);
-    store(&a[1341], wd12_t3);
-    store(&a[1342], wd12_t5);
-    store(&a[1344], wd12_0);
-    store(&a[1345], n5081);
-    store(&a[1346], n5088);
-    store(&a[1347], wd12_t9);
-    store(&a[1434], n5591);
-    store(&a[1436], n5607);
-}
-/// Task 45 `f_9^1..10+adot_9^1,3,5..6,8..10+F_9+…`: 133 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
-    let p9_1 = load(&a[164]);
-    let p9_3 = load(&a[166]);
-    let p9_6 = load(&a[169]);
-    let p9_9 = load(&a[172]);
-    let a9_1 = load(&a[284]);
-    let a9_2 = load(&a[285]);
-    let a9_3 = load(&a[286]);
-    let a9_4 = load(&a[287]);
-    let a9_5 = load(&a[288]);
-    let a9_6 = load(&a[289]);
-    let a9_7 = load(&a[290]);
-    let a9_8 = load(&a[291]);
-    let a9_9 = load(&a[292]);
-    let a9_10 = load(&a[293]);
-    let wd8_5 = load(&a[993]);
-    let v9_2 = load(&a[1037]);
-    let v9_4 = load(&a[1039]);
-    let w9_t1 = load(&a[1045]);
-    let w9_0 = load(&a[1046]);
-    let w9_2 = load(&a[1049]);
-    let w9_4 = load(&a[1054]);
-    let wd9_0 = load(&a[1062]);
-    let wd9_t8 = load(&a[1063]);
-    let wd9_t9 = load(&a[1064]);
-    let wd9_2 = load(&a[1065]);
-    let wd9_3 = load(&a[1069]);
-    let wd9_t10 = load(&a[1070]);
-    let wd9_4 = load(&a[1071]);
-    let e9_0 = load(&a[1073]);
-    let e9_1 = load(&a[1074]);
-    let e9_3 = load(&a[1076]);
-    let e9_5 = load(&a[1078]);
-    let f9_1_t1 = load(&a[1079]);
-    let f9_1_t2 = load(&a[1080]);
-    let f9_1_t3 = load(&a[1081]);
-    let f9_1_t4 = load(&a[1082]);
-    let f9_1_t5 = load(&a[1083]);
-    let f9_1_t6 = load(&a[1084]);
-    let f9_1_t7 = load(&a[1085]);
-    let f9_1_t8 = load(&a[1086]);
-    let f9_1_t9 = load(&a[1087]);
-    let n3779 = load(&a[1088]);
-    let f9_3_t1 = load(&a[1091]);
-    let n3802 = load(&a[1092]);
-    let f9_6_2 = load(&a[1103]);
-    let f9_9_3 = load(&a[1115]);
-    let n5781 = load(&a[1477]);
-    let n5806 = load(&a[1483]);
-    let e9_2 = v9_2 - w9_2;
-    let e9_4 = v9_4 - w9_4;
-    let f9_1_t13 = w9_t1 * f9_1_t1;
-    let f9_1_t14 = w9_0 * f9_1_t2;
-    let f9_1_t15 = w9_4 * f9_1_t3;
-    let f9_1_t16 = f9_1_t5 * f9_1_t7;
-    let f9_1_t17 = w9_2 * f9_1_t4;
-    let f9_1_2 = f9_1_t13 - f9_1_t14;
-    let adot9_1 = -(p9_1 * (n3779 + e9_2 * f9_1_2));
-    let f9_2_2 = f9_1_t14 - f9_1_t13;
-    let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
-    let adot9_3 = -(p9_3 * (n3802 + e9_2 * f9_3_2));
-    let f9_4_t1 = w9_t1 * f9_1_t2;
-    let f9_4_t2 = w9_0 * f9_1_t1;
-    let f9_4_t4 = 2.0 * f9_4_t1;
-    let f9_4_t5 = 2.0 * f9_4_t2;
-    let f9_4_2 = f9_4_t4 + f9_4_t5;
-    let f9_5_t1 = w9_2 * f9_1_t3;
-    let f9_5_1 = 2.0 * f9_5_t1 - f9_4_t5;
-    let f9_5_0 = wd9_2 + 2.0 * f9_1_t14;
-    let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
-    let n3845 = e9_2 * f9_5_2;
-    let f9_6_t1 = f9_1_t3 * f9_1_t7;
-    let f9_6_0 = f9_6_t1 + (-2.0 * f9_4_t1 - f9_5_t1);
-    let f9_6_t2 = 2.0 * f9_1_t13;
-    let f9_6_1 = wd9_2 + f9_6_t2;
-    let adot9_6 = -(p9_6 * (e9_0 * f9_6_0 + e9_1 * f9_6_1 + e9_2 * f9_6_2));
-    let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
-    let f9_7_t1 = 2.0 * (w9_0 * f9_1_t6);
-    let f9_7_2 = wd9_4 + (2.0 * f9_1_t17 - f9_7_t1);
-    let f9_8_t1 = f9_1_t3 * f9_1_t8;
-    let f9_8_4 = f9_6_t1 + (-2.0 * f9_4_t2 - f9_5_t1);
-    let f9_8_t2 = 2.0 * f9_1_t16;
-    let f9_8_t3 = 2.0 * (w9_t1 * f9_1_t6);
-    let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
-    let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
-    let n3987 = e9_2 * f9_8_2;
-    let f9_9_5 = f9_4_t4 - f9_4_t5;
-    let f9_9_0 = f9_1_t4 * f9_1_t7 + (f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
-    let f9_9_1 = wd9_3 + (f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3) - w9_2 * f9_1_t5);
-    let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
-    let adot9_9 = -(p9_9
-        * (e9_0 * f9_9_0 + e9_1 * f9_9_1 + e9_3 * f9_9_3 + e9_4 * f9_9_4
-            + e9_5 * f9_9_5));
-    let f9_10_2 = w9_4 * f9_1_t4 + f9_1_t4 * f9_1_t8;
-    let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
-    let n4078 = e9_2 * f9_10_2 + e9_3 * f9_10_3;
-    let n5804 = a9_9 * f9_9_0;
-    let n5808 = a9_9 * f9_9_5;
-    let n5819 = n5781 + a9_5 * f9_5_0;
-    let n5840 = a9_7 * f9_7_3 + a9_8 * f9_8_3 + (n5806 + a9_10 * f9_10_3);
-    let n5841 = a9_7 * f9_5_0 + a9_8 * f9_8_4 + (a9_9 * f9_9_4 + a9_10 * f9_7_2);
-    let n5845 = a9_3 * f9_3_2 + (a9_1 * f9_1_2 + a9_2 * f9_2_2)
-        + (a9_4 * f9_4_2 + a9_5 * f9_5_2)
-        + (a9_10 * f9_10_2 + (a9_8 * f9_8_2 + (a9_6 * f9_6_2 + a9_7 * f9_7_2)));
-    store(&a[1075], e9_2);
-    store(&a[1077], e9_4);
-    store(&a[1089], f9_2_2);
-    store(&a[1093], f9_4_2);
-    store(&a[1097], f9_5_1);
-    store(&a[1098], f9_5_0);
-    store(&a[1100], n3845);
-    store(&a[1101], f9_6_0);
-    store(&a[1102], f9_6_1);
-    store(&a[1105], f9_7_3);
-    store(&a[1108], f9_7_2);
-    store(&a[1110], f9_8_4);
-    store(&a[1111], f9_8_3);
-    store(&a[1112], n3987);
-    store(&a[1114], f9_9_1);
-    store(&a[1116], n4078);
-    store(&a[1482], n5804);
-    store(&a[1484], n5808);
-    store(&a[1488], n5819);
-    store(&a[1490], n5840);
-    store(&a[1491], n5841);
-    store(&a[1492], n5845);
-    store(&a[416], adot9_1);
-    store(&a[418], adot9_3);
-    store(&a[421], adot9_6);
-    store(&a[424], adot9_9);
-}
-/// Task 46 `f_9^7,10^1,3..10,11^9+F_9..11+…`: 116 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
-    let a9_7 = load(&a[290]);
-    let a9_8 = load(&a[291]);
-    let a9_10 = load(&a[293]);
-    let a10_1 = load(&a[294]);
-    let a10_2 = load(&a[295]);
-    let a10_3 = load(&a[296]);
-    let a10_4 = load(&a[297]);
-    let a10_5 = load(&a[298]);
-    let a10_6 = load(&a[299]);
-    let a10_7 = load(&a[300]);
-    let a10_8 = load(&a[301]);
-    let a10_9 = load(&a[302]);
-    let a10_10 = load(&a[303]);
-    let a11_9 = load(&a[312]);
-    let wd9_5 = load(&a[1072]);
-    let e9_5 = load(&a[1078]);
-    let f9_1_t6 = load(&a[1084]);
-    let n3915 = load(&a[1106]);
-    let w10_1 = load(&a[1135]);
-    let w10_0 = load(&a[1138]);
-    let w10_2 = load(&a[1140]);
-    let wd10_0 = load(&a[1149]);
-    let wd10_2 = load(&a[1152]);
-    let wd10_t9 = load(&a[1157]);
-    let wd10_t10 = load(&a[1158]);
-    let e10_0 = load(&a[1159]);
-    let e10_1 = load(&a[1160]);
-    let e10_3 = load(&a[1162]);
-    let f10_1_t1 = load(&a[1164]);
-    let f10_1_t2 = load(&a[1165]);
-    let f10_1_t3 = load(&a[1166]);
-    let f10_1_t4 = load(&a[1167]);
-    let f10_1_t5 = load(&a[1168]);
-    let f10_1_t6 = load(&a[1169]);
-    let w11_4 = load(&a[1170]);
-    let f10_1_t7 = load(&a[1171]);
-    let n4224 = load(&a[1177]);
-    let f10_4_t3 = load(&a[1186]);
-    let f10_4_t4 = load(&a[1187]);
-    let wd11_4 = load(&a[1197]);
-    let n4494 = load(&a[1209]);
-    let f10_10_0 = load(&a[1214]);
-    let n4959 = load(&a[1318]);
-    let f9_8_0 = wd9_5 + n3915;
-    let wd10_5 = wd10_t9 - wd10_t10;
-    let f10_1_t11 = w10_1 * f10_1_t1;
-    let f10_1_t12 = w10_0 * f10_1_t2;
-    let f10_1_t14 = f10_1_t5 * f10_1_t6;
-    let f10_1_t15 = f9_1_t6 * w10_0;
-    let f10_2_2 = f10_1_t11 + f10_1_t12;
-    let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
-    let f10_4_t2 = w10_0 * f10_1_t1;
-    let f10_4_2 = 2.0 * f10_4_t2 - f10_4_t3;
-    let f10_5_t1 = f10_1_t1 * f10_1_t6;
-    let f10_5_t2 = 2.0 * (w10_2 * f10_1_t3);
-    let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
-    let f10_5_t3 = 2.0 * f10_1_t7;
-    let f10_5_0 = wd10_2 + 2.0 * f10_1_t12;
-    let f10_5_2 = wd10_0 - f10_5_t3;
-    let n4311 = e10_0 * f10_5_0 + e10_1 * f10_5_1;
-    let f10_6_t1 = f10_1_t2 * f10_1_t6;
-    let f10_6_0 = f10_4_t3 - f10_5_t2;
-    let f10_6_t2 = 2.0 * f10_1_t11;
-    let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
-    let n4332 = e10_0 * f10_6_0 + e10_1 * f10_6_1;
-    let f10_7_t1 = f10_1_t1 * w11_4;
-    let f10_7_3 = f10_4_t4 - f10_5_t2;
-    let f10_7_t2 = 2.0 * (w10_1 * f10_1_t4);
-    let f10_7_t3 = 2.0 * (w10_2 * f10_1_t4);
-    let f10_7_t4 = n4224 + f10_7_t3;
-    let f10_7_1 = f9_1_t6 * f10_1_t6 + (f10_7_t2 - f10_1_t15) + wd11_4;
-    let f10_7_2 = wd9_5 + (f10_7_t1 + (f10_1_t14 + f10_7_t4) - w10_0 * f10_1_t5);
-    let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
-    let n4385 = e10_1 * f10_7_1;
-    let n4388 = e10_3 * f10_7_3;
-    let f10_9_2 = w10_0 * f10_1_t4 + f10_1_t4 * f10_1_t6;
-    let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
-    let f10_8_0 = wd10_5 + (2.0 * f10_1_t15 - f10_7_t2);
-    let f10_8_3 = f10_6_t2 - wd10_2;
-    let n4450 = e10_3 * f10_8_3;
-    let n4452 = e9_5 * f10_8_4;
-    let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
-    let f10_9_t1 = 2.0 * f10_1_t14;
-    let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
-    let f10_9_4 = f10_5_t3 + n4494;
-    let n4508 = e9_5 * f10_9_4;
-    let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
-    let f11_9_0 = wd10_5 + n4959;
-    let n5586 = a11_9 * f11_9_0;
-    let n5679 = a10_5 * f10_5_1;
-    let n5685 = a10_7 * f10_7_2;
-    let n5699 = a10_9 * f10_9_2;
-    let n5718 = a10_3 * f10_3_2 + (a10_2 * f10_2_2 - a10_1 * f10_2_2)
-        + (a10_4 * f10_4_2 + a10_5 * f10_5_2);
-    let n5722 = a10_6 * f10_6_1 + a10_7 * f10_7_1 - a10_8 * f10_9_2;
-    let n5724 = a10_7 * f10_7_3 + a10_8 * f10_8_3;
-    let n5730 = a10_9 * f10_9_5 + a10_10 * f10_8_0;
-    let n5731 = a10_6 * f10_6_0 + a10_8 * f10_8_0
-        + (a10_10 * f10_10_0 - a10_9 * f10_9_t2);
-    let n5735 = a10_7 * f10_7_4 + a10_8 * f10_8_4
-        + (a10_9 * f10_9_4 + a10_10 * f10_10_4);
-    let n5792 = a9_7 * f9_8_0;
-    let n5798 = a9_8 * f9_8_0;
-    let n5812 = a9_10 * f9_8_0;
-    store(&a[1107], f9_8_0);
-    store(&a[1180], f10_2_2);
-    store(&a[1184], f10_3_2);
-    store(&a[1188], f10_4_2);
-    store(&a[1192], f10_5_0);
-    store(&a[1193], f10_5_2);
-    store(&a[1194], n4311);
-    store(&a[1196], n4332);
-    store(&a[1198], f10_7_2);
-    store(&a[1199], f10_7_4);
-    store(&a[1201], n4385);
-    store(&a[1202], n4388);
-    store(&a[1203], f10_9_2);
-    store(&a[1204], f10_8_0);
-    store(&a[1206], n4450);
-    store(&a[1207], n4452);
-    store(&a[1208], f10_9_5);
-    store(&a[1210], f10_9_t2);
-    store(&a[1213], n4508);
-    store(&a[1215], f10_10_4);
-    store(&a[1320], f11_9_0);
-    store(&a[1433], n5586);
-    store(&a[1454], n5679);
-    store(&a[1456], n5685);
-    store(&a[1459], n5699);
-    store(&a[1462], n5718);
-    store(&a[1463], n5722);
-    store(&a[1464], n5724);
-    store(&a[1467], n5730);
-    store(&a[1468], n5731);
-    store(&a[1469], n5735);
-    store(&a[1479], n5792);
-    store(&a[1480], n5798);
-    store(&a[1485], n5812);
-}
-/// Task 47 `f_10^1..4,6..9+adot_10^1..4,8..10+F_10+…`: 63 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
-    let a10_1 = load(&a[294]);
-    let a10_2 = load(&a[295]);
-    let a10_3 = load(&a[296]);
-    let a10_4 = load(&a[297]);
-    let a10_6 = load(&a[299]);
-    let a10_7 = load(&a[300]);
-    let a10_8 = load(&a[301]);
-    let a10_9 = load(&a[302]);
-    let a10_10 = load(&a[303]);
-    let v10_2 = load(&a[1125]);
-    let w10_2 = load(&a[1140]);
-    let w10_5 = load(&a[1143]);
-    let wd10_1 = load(&a[1146]);
-    let wd10_0 = load(&a[1149]);
-    let wd10_3 = load(&a[1155]);
-    let e10_0 = load(&a[1159]);
-    let e10_1 = load(&a[1160]);
-    let e10_3 = load(&a[1162]);
-    let f10_1_t2 = load(&a[1165]);
-    let w11_4 = load(&a[1170]);
-    let f10_1_t7 = load(&a[1171]);
-    let f10_1_t8 = load(&a[1172]);
-    let f10_1_t9 = load(&a[1173]);
-    let f10_1_t10 = load(&a[1174]);
-    let n4219 = load(&a[1175]);
-    let n4222 = load(&a[1176]);
-    let f10_1_t16 = load(&a[1178]);
-    let f10_1_1 = load(&a[1179]);
-    let f10_10_0 = load(&a[1214]);
-    let e10_2 = v10_2 - w10_2;
-    let f10_1_t13 = f10_1_t2 * w11_4;
-    let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
-    let n4247 = e10_0 * f10_1_0;
-    let f10_3_0 = f10_1_t7 + f10_1_t8;
-    let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
-    let adot10_2_t1 = e10_0 * f10_3_0;
-    let n4262 = e10_1 * f10_2_1 - adot10_2_t1;
-    let f10_3_1 = f10_1_t10 - f10_1_t9;
-    let n4270 = adot10_2_t1 + e10_1 * f10_3_1;
-    let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
-    let f10_4_1 = wd10_0 + 2.0 * f10_1_t8;
-    let n4289 = e10_0 * f10_4_0;
-    let f10_6_t3 = 2.0 * f10_1_t9;
-    let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
-    let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
-    let f10_8_t1 = w10_5 * f10_1_t2;
-    let f10_8_t2 = 2.0 * n4219;
-    let f10_8_t3 = 2.0 * n4222;
-    let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
-    let n4448 = e10_2 * f10_8_2;
-    let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
-    let f10_9_3 = wd10_1 + f10_6_t3;
-    let n4502 = e10_1 * f10_9_1;
-    let n4506 = e10_3 * f10_9_3;
-    let n4546 = e10_0 * f10_10_0 + e10_3 * f10_9_1;
-    let n5676 = a10_4 * f10_4_1;
-    let n5683 = a10_6 * f10_6_2;
-    let n5692 = a10_8 * f10_8_2;
-    let n5698 = a10_9 * f10_9_1;
-    let n5710 = a10_3 * f10_3_0 + (a10_1 * f10_1_0 - a10_2 * f10_3_0);
-    let n5711 = a10_3 * f10_3_1 + (a10_1 * f10_1_1 + a10_2 * f10_2_1);
-    let n5726 = a10_7 * f10_7_5 + a10_8 * f10_4_1;
-    let n5728 = a10_9 * f10_9_3 + a10_10 * f10_9_1;
-    store(&a[1161], e10_2);
-    store(&a[1181], n4247);
-    store(&a[1183], n4262);
-    store(&a[1185], n4270);
-    store(&a[1189], f10_4_0);
-    store(&a[1190], f10_4_1);
-    store(&a[1191], n4289);
-    store(&a[1195], f10_6_2);
-    store(&a[1200], f10_7_5);
-    store(&a[1205], n4448);
-    store(&a[1211], n4502);
-    store(&a[1212], n4506);
-    store(&a[1216], n4546);
-    store(&a[1453], n5676);
-    store(&a[1455], n5683);
-    store(&a[1457], n5692);
-    store(&a[1458], n5698);
-    store(&a[1460], n5710);
-    store(&a[1461], n5711);
-    store(&a[1465], n5726);
-    store(&a[1466], n5728);
-}
-/// Task 48 `f_11^1,8..9,12^1,3..10+…`: 73 operations (estimate).
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
-    let a12_3 = load(&a[316]);
-    let a12_4 = load(&a[317]);
-    let a12_8 = load(&a[321]);
-    let a12_9 = load(&a[322]);
-    let a12_10 = load(&a[323]);
-    let v11_t1 = load(&a[1219]);
-    let v11_0 = load(&a[1220]);
-    let w11_t1 = load(&a[1228]);
-    let w11_0 = load(&a[1231]);
-    let f11_1_t6 = load(&a[1262]);
-    let f11_1_t14 = load(&a[1272]);
-    let f11_1_t15 = load(&a[1273]);
-    let X12_01 = load(&a[1326]);
-    let X12_00 = load(&a[1327]);
-    let v12_2 = load(&a[1328]);
-    let v12_4 = load(&a[1332]);
-    let w12_2 = load(&a[1333]);
-    let w12_0 = load(&a[1334]);
-    let w12_t4 = load(&a[1336]);
-    let w12_t5 = load(&a[1337]);
-    let f12_1_t1 = load(&a[1352]);
-    let f12_1_t4 = load(&a[1354]);
-    let f12_1_t6 = load(&a[1355]);
-    let f12_4_t2 = load(&a[1372]);
-    let f12_7_t3 = load(&a[1386]);
-    let n5316 = load(&a[1392]);
-    let f11_8_t3 = 2.0 * (w11_t1 * f11_1_t6);
-    let n4961 = f11_1_t14 + f11_1_t15 - f11_8_t3;
-    let v12_t1 = v11_0 * X12_01 + v11_t1 * X12_00;
-    let v12_1 = -v12_t1;
-    let w12_t3 = w11_0 * X12_01 + w11_t1 * X12_00;
     let w12_4 = w12_t5 - w12_t4;
+    let n5068 = qdr12 * v11_4;
+    let n5069 = qdr12 * v11_3;
+    let wd12_t2 = wd11_t1 + n5066;
+    let wd12_t6 = X12_01 * wd12_t2;
+    let n5083 = X12_00 * wd12_t2;
     let f12_1_t2 = 0.5 * v12_1;
-    let f12_1_t3 = 0.5 * v12_2;
+    let f12_1_t4 = 0.5 * v12_3;
     let f12_1_t5 = 0.5 * v12_4;
-    let f12_1_t7 = w12_t4 - w12_t5;
+    let f12_1_t6 = w12_t2 - w12_t1;
     let f12_1_t8 = w12_2 * f12_1_t2;
     let f12_1_t9 = w12_t3 * f12_1_t3;
+    let n5117 = f12_1_t8 + f12_1_t9;
+    let f12_1_t10 = w12_2 * f12_1_t1;
+    let f12_1_t11 = f12_1_t3 * f12_1_t6;
     let f12_1_t12 = w12_t3 * f12_1_t1;
     let f12_1_t13 = w12_0 * f12_1_t2;
+    let n5124 = f12_1_t12 + f12_1_t13;
+    let f12_1_t14 = w12_4 * f12_1_t3;
     let f12_1_t15 = w12_2 * f12_1_t5;
-    let f12_1_t17 = f11_1_t6 * f12_1_t6;
+    let f12_1_t16 = w12_2 * f12_1_t4;
     let f12_1_t18 = w12_0 * f12_1_t5;
-    let f12_3_0 = f12_1_t8 - f12_1_t9;
+    let f12_1_2 = f12_1_t12 - f12_1_t13;
+    let f12_2_2 = f12_1_t13 - f12_1_t12;
     let f12_4_t1 = w12_t3 * f12_1_t2;
-    let f12_4_t3 = 2.0 * f12_4_t1;
-    let f12_4_2 = f12_4_t3 + 2.0 * f12_4_t2;
+    let f12_4_t2 = w12_0 * f12_1_t1;
     let f12_5_t1 = f12_1_t1 * f12_1_t6;
     let f12_5_t2 = 2.0 * (w12_2 * f12_1_t3);
-    let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
     let f12_6_t1 = f12_1_t2 * f12_1_t6;
-    let f12_6_0 = -2.0 * f12_4_t1 - f12_5_t2;
-    let f12_7_t1 = w12_4 * f12_1_t1;
-    let n5271 = f11_1_t6 * w12_0;
-    let f12_7_3 = f12_4_t3 - f12_5_t2;
-    let f12_7_t2 = f12_1_t1 * f12_1_t7 + 2.0 * (w12_t3 * f12_1_t4);
-    let n5289 = f12_1_t5 * f12_1_t6 - (f12_7_t1 + (f12_1_t18 + f12_7_t2));
-    let f12_8_t1 = f12_1_t3 * f12_1_t7;
-    let f12_9_2 = n5316 + f12_1_t4 * f12_1_t6;
-    let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
-    let n5343 = f12_7_t1 + (f12_7_t2 + 2.0 * f12_1_t18);
-    let f12_8_t3 = 2.0 * (f11_1_t6 * w12_t3);
-    let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
-    let f12_9_t1 = 2.0 * f12_1_t17;
-    let f12_10_2 = w12_4 * f12_1_t4 + f12_1_t4 * f12_1_t7;
-    let n5450 = -2.0 * f12_1_t15 - f12_8_t3;
-    let n5451 = f12_7_t3 + f12_9_t1;
-    let n5469 = a12_3 * f12_3_0;
-    let n5474 = a12_4 * f12_4_2;
-    let n5487 = a12_8 * f12_9_2;
-    let n5492 = a12_8 * f12_8_4;
-    let n5524 = a12_9 * f12_9_2 + a12_10 * f12_10_2;
-    store(&a[1311], f11_8_t3);
-    store(&a[1319], n4961);
-    store(&a[1330], v12_t1);
-    store(&a[1335], w12_t3);
-    store(&a[1338], w12_4);
-    store(&a[1353], f12_1_t3);
-    store(&a[1356], f12_1_t8);
-    store(&a[1357], f12_1_t9);
-    store(&a[1359], f12_1_t12);
-    store(&a[1360], f12_1_t13);
-    store(&a[1361], f12_1_t15);
-    store(&a[1362], f12_1_t17);
-    store(&a[1369], f12_3_0);
-    store(&a[1373], f12_4_2);
-    store(&a[1376], f12_5_1);
-    store(&a[1379], f12_6_t1);
-    store(&a[1380], f12_6_0);
-    store(&a[1383], n5271);
-    store(&a[1384], f12_7_3);
-    store(&a[1385], n5289);
-    store(&a[1393], f12_8_t1);
-    store(&a[1394], f12_9_2);
-    store(&a[1395], f12_8_4);
-    store(&a[1396], n5343);
-    store(&a[1397], f12_8_t3);
-    store(&a[1401], f12_9_5);
-    store(&a[1403], f12_9_t1);
-    store(&a[1408], f12_10_2);
-    store(&a[1409], n5450);
-    store(&a[1410], n5451);
-    store(&a[1413], n5469);
-    store(&a[1414], n5474);
-    store(&a[1417], n5487);
-    store(&a[1418], n5492);
-    store(&a[1425], n5524);
+    let f12_6_t2 = 2.0 * f12_1_t12;
+    let n5233 = f12_1_t13 + f12_6_t2;
+    let n5269 = f12_1_t5 * f12_1_t6;
+    let f12_8_t2 = 2.0 * f12_1_t15;
+    let n5346 = f12_8_t2 - f12_1_t14;
+    let n5398 = f12_1_t14 - f12_8_t2;
+    let n5468 = a12_2 * f12_2_2;
+    store(&a[1238], wd10_2);
+    store(&a[1334], w11_3);
+    store(&a[1337], wd11_t1);
+    store(&a[1359], f11_1_t11);
+    store(&a[1360], f11_1_t12);
+    store(&a[1361], f11_1_t14);
+    store(&a[1362], f11_1_t15);
+    store(&a[1371], f11_4_t3);
+    store(&a[1372], f11_4_t5);
+    store(&a[1377], n4771);
+    store(&a[1381], n4814);
+    store(&a[1384], n4847);
+    store(&a[1385], n4849);
+    store(&a[1396], n4942);
+    store(&a[1402], n4992);
+    store(&a[1412], v12_t1);
+    store(&a[1413], v12_3);
+    store(&a[1415], v12_4);
+    store(&a[1416], w12_2);
+    store(&a[1417], w12_0);
+    store(&a[1418], w12_t3);
+    store(&a[1419], w12_t4);
+    store(&a[1420], w12_t5);
+    store(&a[1421], w12_4);
+    store(&a[1424], n5068);
+    store(&a[1425], n5069);
+    store(&a[1428], wd12_t6);
+    store(&a[1430], n5083);
+    store(&a[1436], f12_1_t4);
+    store(&a[1437], f12_1_t6);
+    store(&a[1438], f12_1_t8);
+    store(&a[1439], f12_1_t9);
+    store(&a[1440], n5117);
+    store(&a[1441], f12_1_t10);
+    store(&a[1442], f12_1_t11);
+    store(&a[1443], f12_1_t13);
+    store(&a[1444], n5124);
+    store(&a[1445], f12_1_t15);
+    store(&a[1446], f12_1_t16);
+    store(&a[1447], f12_1_t18);
+    store(&a[1449], f12_1_2);
+    store(&a[1452], f12_2_2);
+    store(&a[1457], f12_4_t1);
+    store(&a[1458], f12_4_t2);
+    store(&a[1462], f12_5_t1);
+    store(&a[1463], f12_5_t2);
+    store(&a[1467], f12_6_t1);
+    store(&a[1469], f12_6_t2);
+    store(&a[1470], n5233);
+    store(&a[1473], n5269);
+    store(&a[1485], n5346);
+    store(&a[1493], n5398);
+    store(&a[1505], n5468);
 }
-/// Task 49 `f_11^1..10,12^7..8+F_11..12+…`: 127 operations (estimate).
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
-    let p11_2 = load(&a[185]);
-    let a11_1 = load(&a[304]);
-    let a11_2 = load(&a[305]);
-    let a11_3 = load(&a[306]);
-    let a11_4 = load(&a[307]);
-    let a11_5 = load(&a[308]);
-    let a11_6 = load(&a[309]);
-    let a11_7 = load(&a[310]);
-    let a11_8 = load(&a[311]);
-    let a11_9 = load(&a[312]);
-    let a11_10 = load(&a[313]);
-    let a12_6 = load(&a[319]);
-    let a12_7 = load(&a[320]);
-    let a12_8 = load(&a[321]);
-    let a12_9 = load(&a[322]);
-    let a12_10 = load(&a[323]);
-    let X11_01 = load(&a[1217]);
-    let v11_t1 = load(&a[1219]);
-    let v11_0 = load(&a[1220]);
-    let v11_2 = load(&a[1221]);
-    let w11_t1 = load(&a[1228]);
-    let w11_0 = load(&a[1231]);
-    let w11_2 = load(&a[1234]);
-    let wd11_t1 = load(&a[1240]);
-    let wd11_t4 = load(&a[1241]);
-    let wd11_0 = load(&a[1244]);
-    let wd11_2 = load(&a[1247]);
-    let wd11_3 = load(&a[1251]);
-    let n4643 = load(&a[1252]);
-    let n4645 = load(&a[1253]);
-    let n4650 = load(&a[1254]);
-    let f11_1_t1 = load(&a[1259]);
-    let f11_1_t7 = load(&a[1263]);
-    let f11_1_t8 = load(&a[1264]);
-    let f11_1_t10 = load(&a[1266]);
-    let f11_1_t11 = load(&a[1267]);
-    let n4681 = load(&a[1268]);
-    let f11_1_t12 = load(&a[1269]);
-    let f11_1_t13 = load(&a[1270]);
-    let n4684 = load(&a[1271]);
-    let f11_1_t14 = load(&a[1272]);
-    let f11_1_t15 = load(&a[1273]);
-    let f11_1_0 = load(&a[1279]);
-    let f11_2_0 = load(&a[1280]);
-    let f11_3_t1 = load(&a[1281]);
-    let f11_3_0 = load(&a[1282]);
-    let f11_4_t2 = load(&a[1285]);
-    let f11_4_t4 = load(&a[1286]);
-    let f11_4_t5 = load(&a[1287]);
-    let f11_4_t7 = load(&a[1289]);
-    let f11_5_t1 = load(&a[1292]);
-    let f11_5_1 = load(&a[1293]);
-    let f11_5_0 = load(&a[1294]);
-    let f11_5_2 = load(&a[1295]);
-    let f11_6_t1 = load(&a[1296]);
-    let n4852 = load(&a[1304]);
-    let f11_7_2 = load(&a[1307]);
-    let f11_8_t1 = load(&a[1309]);
-    let f11_8_t3 = load(&a[1311]);
-    let n4917 = load(&a[1312]);
-    let n4944 = load(&a[1316]);
-    let n4961 = load(&a[1319]);
-    let f11_9_4 = load(&a[1323]);
-    let f12_6_0 = load(&a[1380]);
-    let n5289 = load(&a[1385]);
-    let n5343 = load(&a[1396]);
-    let f12_9_5 = load(&a[1401]);
-    let n5581 = load(&a[1432]);
-    let n5591 = load(&a[1434]);
-    let n5607 = load(&a[1436]);
-    let wd11_5 = n4643 - n4645 - X11_01 * wd11_t4 + n4650;
-    let e11_0 = v11_0 - w11_0;
-    let e11_1 = w11_t1 - v11_t1;
-    let e11_2 = v11_2 - w11_2;
-    let f11_1_1 = f11_1_t10 + f11_1_t11;
-    let f11_1_2 = f11_1_t12 - f11_1_t13;
-    let f11_2_2 = f11_1_t13 - f11_1_t12;
-    let f11_2_1 = n4681 - wd11_t1;
-    let adot11_2 = -(p11_2 * (e11_0 * f11_2_0 + e11_1 * f11_2_1 + e11_2 * f11_2_2));
-    let f11_3_2 = wd11_2 + n4684;
-    let f11_4_t3 = f11_1_t1 * f11_1_t7;
-    let f11_4_2 = f11_4_t4 + f11_4_t5;
-    let f11_4_t6 = 2.0 * f11_1_t11;
-    let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
-    let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
-    let f11_6_t2 = 2.0 * f11_1_t12;
-    let f11_6_1 = wd11_2 + f11_6_t2;
-    let f11_6_2 = 2.0 * f11_1_t10 - wd11_t1;
-    let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
-    let f11_8_0 = wd11_5 + n4852;
-    let f11_7_5 = wd11_t1 + f11_4_t6;
-    let f11_8_4 = f11_6_t1 + (-2.0 * f11_4_t2 - f11_5_t1);
-    let f11_8_t2 = 2.0 * f11_1_t15;
-    let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
-    let f11_8_3 = n4917 - f11_6_t2;
-    let f11_8_5 = wd11_0 - f11_4_t7;
-    let f11_9_5 = f11_4_t4 - f11_4_t5;
-    let f11_9_1 = wd11_3 + (f11_8_t1 + n4961 - n4944);
-    let f11_9_3 = f11_1_t10 - f11_4_t3 - wd11_t1;
-    let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
-    let f12_7_1 = n5289 - wd11_5;
-    let f12_8_0 = wd11_5 + n5343;
-    let n5481 = a12_7 * f12_7_1;
-    let n5518 = a12_6 * f12_6_0 + a12_8 * f12_8_0;
-    let n5527 = a12_9 * f12_9_5 + a12_10 * f12_8_0;
-    let n5604 = a11_3 * f11_3_0 + (a11_1 * f11_1_0 + a11_2 * f11_2_0)
-        + (a11_4 * f11_4_0 + a11_5 * f11_5_0);
-    let n5610 = a11_8 * f11_8_0 + n5607;
-    let n5622 = a11_7 * f11_7_3 + a11_8 * f11_8_3
-        + (a11_9 * f11_9_3 + a11_10 * f11_10_3);
-    let n5623 = a11_7 * f11_5_0 + a11_8 * f11_8_4 + (a11_9 * f11_9_4 + a11_10 * f11_7_2);
-    let n5624 = a11_7 * f11_7_5 + a11_8 * f11_8_5 + (a11_9 * f11_9_5 + a11_10 * f11_8_0);
-    let n5626 = a11_1 * f11_1_1 + a11_2 * f11_2_1 - a11_3 * f11_1_1
-        + (a11_4 * f11_4_1 + a11_5 * f11_5_1)
-        + (a11_9 * f11_9_1 + (n5581 + (a11_6 * f11_6_1 - a11_7 * f11_8_0)));
-    let n5627 = a11_3 * f11_3_2 + (a11_1 * f11_1_2 + a11_2 * f11_2_2)
-        + (a11_4 * f11_4_2 + a11_5 * f11_5_2)
-        + (n5591 + (a11_8 * f11_8_2 + (a11_6 * f11_6_2 + a11_7 * f11_7_2)));
-    store(&a[1255], e11_0);
-    store(&a[1256], e11_1);
-    store(&a[1257], e11_2);
-    store(&a[1277], f11_1_1);
-    store(&a[1278], f11_1_2);
-    store(&a[1283], f11_3_2);
-    store(&a[1288], f11_4_2);
-    store(&a[1290], f11_4_0);
-    store(&a[1291], f11_4_1);
-    store(&a[1298], f11_6_1);
-    store(&a[1299], f11_6_2);
-    store(&a[1302], f11_7_3);
-    store(&a[1306], f11_8_0);
-    store(&a[1308], f11_7_5);
-    store(&a[1310], f11_8_4);
-    store(&a[1313], f11_8_2);
-    store(&a[1314], f11_8_3);
-    store(&a[1315], f11_8_5);
-    store(&a[1317], f11_9_5);
-    store(&a[1321], f11_9_1);
-    store(&a[1322], f11_9_3);
-    store(&a[1325], f11_10_3);
-    store(&a[1387], f12_7_1);
-    store(&a[1398], f12_8_0);
-    store(&a[1416], n5481);
-    store(&a[1423], n5518);
-    store(&a[1426], n5527);
-    store(&a[1435], n5604);
-    store(&a[1437], n5610);
-    store(&a[1438], n5622);
-    store(&a[1439], n5623);
-    store(&a[1440], n5624);
-    store(&a[1441], n5626);
-    store(&a[1442], n5627);
-    store(&a[437], adot11_2);
-}
-/// Task 50 `f_12^1..10+F_12+…`: 127 operations (estimate).
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 45 `f_12^1..9+F_12+…`: 92 operations (estimate).
+pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    let qdd_d12 = load(&a[59]);
     let a12_1 = load(&a[314]);
     let a12_2 = load(&a[315]);
     let a12_3 = load(&a[316]);
@@ -4582,598 +3937,1154 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     let a12_7 = load(&a[320]);
     let a12_8 = load(&a[321]);
     let a12_9 = load(&a[322]);
-    let a12_10 = load(&a[323]);
-    let w11_4 = load(&a[1170]);
-    let w11_3 = load(&a[1237]);
-    let X12_01 = load(&a[1326]);
-    let X12_00 = load(&a[1327]);
-    let v12_3 = load(&a[1331]);
-    let v12_4 = load(&a[1332]);
-    let w12_0 = load(&a[1334]);
-    let w12_4 = load(&a[1338]);
-    let wd12_2 = load(&a[1339]);
-    let wd12_t2 = load(&a[1340]);
-    let wd12_t3 = load(&a[1341]);
-    let wd12_t5 = load(&a[1342]);
-    let wd12_t6 = load(&a[1343]);
-    let wd12_0 = load(&a[1344]);
-    let n5081 = load(&a[1345]);
-    let n5088 = load(&a[1346]);
-    let wd12_t9 = load(&a[1347]);
-    let f12_1_t3 = load(&a[1353]);
-    let f12_1_t6 = load(&a[1355]);
-    let f12_1_t8 = load(&a[1356]);
-    let f12_1_t9 = load(&a[1357]);
-    let f12_1_t10 = load(&a[1358]);
-    let f12_1_t12 = load(&a[1359]);
-    let f12_1_t13 = load(&a[1360]);
-    let f12_1_t15 = load(&a[1361]);
-    let f12_1_t17 = load(&a[1362]);
-    let f12_5_1 = load(&a[1376]);
-    let f12_6_t1 = load(&a[1379]);
-    let n5271 = load(&a[1383]);
-    let f12_7_3 = load(&a[1384]);
-    let f12_7_t3 = load(&a[1386]);
-    let f12_8_t1 = load(&a[1393]);
-    let f12_8_t3 = load(&a[1397]);
-    let n5395 = load(&a[1402]);
-    let f12_9_t1 = load(&a[1403]);
-    let n5450 = load(&a[1409]);
-    let n5451 = load(&a[1410]);
-    let n5469 = load(&a[1413]);
-    let n5474 = load(&a[1414]);
-    let n5492 = load(&a[1418]);
-    let n5524 = load(&a[1425]);
-    let n5551 = load(&a[1430]);
-    let w12_3 = w11_3 * X12_00 + w11_4 * X12_01;
-    let wd12_t7 = n5081 + X12_00 * wd12_t2;
-    let wd12_3 = X12_00 * wd12_t3 + n5088;
-    let wd12_t8 = X12_01 * wd12_t3;
-    let wd12_4 = wd12_t9 - wd12_t8;
-    let e12_3 = v12_3 - w12_3;
-    let e12_4 = v12_4 - w12_4;
-    let f12_1_t11 = f12_1_t3 * f12_1_t6;
-    let f12_1_t14 = w12_4 * f12_1_t3;
+    let n405 = load(&a[472]);
+    let wd11_2 = load(&a[1343]);
+    let X12_00 = load(&a[1406]);
+    let v12_0 = load(&a[1409]);
+    let w12_0 = load(&a[1417]);
+    let wd12_t1 = load(&a[1427]);
+    let wd12_t6 = load(&a[1428]);
+    let n5081 = load(&a[1429]);
+    let n5083 = load(&a[1430]);
+    let f12_1_t3 = load(&a[1435]);
+    let f12_1_t8 = load(&a[1438]);
+    let f12_1_t9 = load(&a[1439]);
+    let n5117 = load(&a[1440]);
+    let f12_1_t10 = load(&a[1441]);
+    let f12_1_t11 = load(&a[1442]);
+    let f12_1_t13 = load(&a[1443]);
+    let n5124 = load(&a[1444]);
+    let f12_1_2 = load(&a[1449]);
+    let f12_4_t1 = load(&a[1457]);
+    let f12_4_t2 = load(&a[1458]);
+    let f12_5_t1 = load(&a[1462]);
+    let f12_5_t2 = load(&a[1463]);
+    let f12_6_t1 = load(&a[1467]);
+    let n5233 = load(&a[1470]);
+    let n5468 = load(&a[1505]);
+    let qddr12 = qdd_d12 - n405;
+    let wd12_2 = qddr12 + wd11_2;
+    let wd12_t5 = X12_00 * wd12_t1;
+    let wd12_0 = wd12_t5 - wd12_t6;
+    let wd12_t7 = n5081 + n5083;
+    let e12_0 = v12_0 - w12_0;
     let f12_1_t19 = w12_0 * f12_1_t3;
     let f12_1_1 = f12_1_t10 + f12_1_t19;
-    let f12_1_2 = f12_1_t12 - f12_1_t13;
-    let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
+    let f12_1_0 = wd12_0 - n5117;
     let f12_2_0 = f12_1_t9 - f12_1_t8;
-    let f12_2_2 = f12_1_t13 - f12_1_t12;
     let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
+    let f12_3_0 = f12_1_t8 - f12_1_t9;
     let f12_3_1 = f12_1_t11 - f12_1_t10;
-    let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
+    let f12_3_2 = wd12_2 + n5124;
+    let n5177 = e12_0 * f12_3_0;
+    let f12_4_t3 = 2.0 * f12_4_t1;
+    let f12_4_2 = f12_4_t3 + 2.0 * f12_4_t2;
     let f12_4_0 = f12_1_t11 - f12_1_t19 - wd12_t7;
     let f12_4_1 = wd12_0 - 2.0 * f12_1_t9;
+    let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
     let f12_5_t3 = 2.0 * f12_1_t8;
     let f12_5_0 = wd12_2 + 2.0 * f12_1_t13;
     let f12_5_2 = wd12_0 - f12_5_t3;
-    let f12_6_t2 = 2.0 * f12_1_t12;
+    let n5217 = e12_0 * f12_5_0;
+    let f12_6_0 = -2.0 * f12_4_t1 - f12_5_t2;
     let f12_6_t3 = 2.0 * f12_1_t10;
-    let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
+    let f12_6_1 = wd12_2 + (f12_6_t1 + n5233);
     let f12_6_2 = f12_1_t19 + (f12_1_t11 + f12_6_t3) - wd12_t7;
-    let f12_7_2 = wd12_4 + (f12_1_t17 + f12_7_t3 - n5271);
+    let f12_7_3 = f12_4_t3 - f12_5_t2;
     let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
     let f12_7_5 = wd12_t7 + (f12_1_t19 - f12_1_t11);
-    let n5303 = e12_3 * f12_7_3;
-    let n5305 = e12_4 * f12_7_4;
-    let f12_8_t2 = 2.0 * f12_1_t15;
-    let f12_8_2 = f12_8_t2 - f12_1_t14 + f12_8_t3 - f12_8_t1 - wd12_3;
-    let f12_8_t4 = wd12_2 + f12_6_t2;
-    let f12_9_0 = n5395 - f12_9_t1 + (wd12_t8 - wd12_t9);
-    let f12_9_1 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t2 - f12_8_t3));
+    let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
+    let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
     let f12_9_3 = f12_6_t3 - wd12_t7;
     let f12_9_4 = f12_5_t3 + (wd12_t6 - wd12_t5);
-    let f12_10_3 = wd12_3 + n5450;
-    let f12_10_4 = wd12_4 + n5451;
-    let n5457 = e12_4 * f12_10_4;
-    let n5479 = a12_6 * f12_6_1;
-    let n5494 = a12_9 * f12_9_0;
-    let n5495 = a12_9 * f12_9_1;
-    let n5513 = n5469 + (a12_1 * f12_1_0 + a12_2 * f12_2_0)
-        + (a12_4 * f12_4_0 + a12_5 * f12_5_0);
-    let n5514 = a12_3 * f12_3_1 + (a12_1 * f12_1_1 + a12_2 * f12_2_1)
-        + (a12_4 * f12_4_1 + a12_5 * f12_5_1);
-    let n5523 = a12_7 * f12_7_5 + a12_8 * f12_4_1;
-    let F12_3 = a12_7 * f12_7_3 - a12_8 * f12_8_t4
-        + (a12_9 * f12_9_3 + a12_10 * f12_10_3);
-    let F12_4 = a12_7 * f12_7_4 + n5492 + (a12_9 * f12_9_4 + a12_10 * f12_10_4);
-    let F12_2 = a12_3 * f12_3_2 + (a12_1 * f12_1_2 + a12_2 * f12_2_2)
-        + (n5474 + a12_5 * f12_5_2)
-        + (a12_8 * f12_8_2 + (a12_6 * f12_6_2 + a12_7 * f12_7_2) + n5524);
-    let n5547 = X12_00 * F12_3 - X12_01 * F12_4;
-    let n5550 = X12_01 * F12_3 + X12_00 * F12_4;
-    let tau12 = F12_2 - n5551;
-    store(&a[1350], e12_3);
-    store(&a[1351], e12_4);
-    store(&a[1363], f12_1_1);
-    store(&a[1364], f12_1_2);
-    store(&a[1365], f12_1_0);
-    store(&a[1366], f12_2_0);
-    store(&a[1367], f12_2_2);
-    store(&a[1368], f12_2_1);
-    store(&a[1370], f12_3_1);
-    store(&a[1371], f12_3_2);
-    store(&a[1374], f12_4_0);
-    store(&a[1375], f12_4_1);
-    store(&a[1377], f12_5_0);
-    store(&a[1378], f12_5_2);
-    store(&a[1381], f12_6_1);
-    store(&a[1382], f12_6_2);
-    store(&a[1388], f12_7_2);
-    store(&a[1389], f12_7_5);
-    store(&a[1390], n5303);
-    store(&a[1391], n5305);
-    store(&a[1399], f12_8_2);
-    store(&a[1400], f12_8_t4);
-    store(&a[1404], f12_9_0);
-    store(&a[1405], f12_9_1);
-    store(&a[1406], f12_9_3);
-    store(&a[1407], f12_9_4);
-    store(&a[1411], f12_10_3);
-    store(&a[1412], n5457);
-    store(&a[1415], n5479);
-    store(&a[1419], n5494);
-    store(&a[1420], n5495);
-    store(&a[1421], n5513);
-    store(&a[1422], n5514);
-    store(&a[1424], n5523);
-    store(&a[1427], F12_2);
-    store(&a[1428], n5547);
-    store(&a[1429], n5550);
-    store(&a[335], tau12);
+    let n5493 = a12_1 * f12_1_0 + a12_2 * f12_2_0 + a12_3 * f12_3_0 + a12_4 * f12_4_0
+        + a12_5 * f12_5_0 + a12_6 * f12_6_0;
+    let n5494 = a12_1 * f12_1_1 + a12_2 * f12_2_1 + a12_3 * f12_3_1 + a12_4 * f12_4_1
+        + a12_5 * f12_5_1 + a12_6 * f12_6_1;
+    let n5495 = a12_1 * f12_1_2 + n5468 + a12_3 * f12_3_2 + a12_4 * f12_4_2
+        + a12_5 * f12_5_2 + a12_6 * f12_6_2;
+    let n5527 = a12_7 * f12_7_4 + a12_8 * f12_8_4 + a12_9 * f12_9_4;
+    let n5528 = a12_7 * f12_7_5 + a12_8 * f12_4_1 + a12_9 * f12_9_5;
+    store(&a[1426], wd12_2);
+    store(&a[1433], e12_0);
+    store(&a[1448], f12_1_1);
+    store(&a[1450], f12_1_0);
+    store(&a[1451], f12_2_0);
+    store(&a[1453], f12_2_1);
+    store(&a[1454], f12_3_1);
+    store(&a[1455], f12_3_2);
+    store(&a[1456], n5177);
+    store(&a[1459], f12_4_2);
+    store(&a[1460], f12_4_0);
+    store(&a[1461], f12_4_1);
+    store(&a[1464], f12_5_1);
+    store(&a[1465], f12_5_2);
+    store(&a[1466], n5217);
+    store(&a[1468], f12_6_0);
+    store(&a[1471], f12_6_1);
+    store(&a[1472], f12_6_2);
+    store(&a[1475], f12_7_3);
+    store(&a[1479], f12_7_4);
+    store(&a[1480], f12_7_5);
+    store(&a[1484], f12_8_4);
+    store(&a[1491], f12_9_5);
+    store(&a[1497], f12_9_3);
+    store(&a[1498], f12_9_4);
+    store(&a[1506], n5493);
+    store(&a[1507], n5494);
+    store(&a[1508], n5495);
+    store(&a[1515], n5527);
+    store(&a[1516], n5528);
 }
-/// Task 51 `adot_11^1,3..10,12^7+…`: 94 operations (estimate).
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
-    let p11_1 = load(&a[184]);
-    let p11_3 = load(&a[186]);
-    let p11_4 = load(&a[187]);
-    let p11_5 = load(&a[188]);
-    let p11_6 = load(&a[189]);
-    let p11_7 = load(&a[190]);
-    let p11_8 = load(&a[191]);
-    let p11_9 = load(&a[192]);
-    let p11_10 = load(&a[193]);
-    let p12_7 = load(&a[200]);
-    let w11_4 = load(&a[1170]);
-    let v11_3 = load(&a[1224]);
-    let v11_4 = load(&a[1225]);
-    let v11_5 = load(&a[1227]);
-    let w11_3 = load(&a[1237]);
-    let w11_5 = load(&a[1238]);
-    let e11_0 = load(&a[1255]);
-    let e11_1 = load(&a[1256]);
-    let e11_2 = load(&a[1257]);
-    let f11_1_1 = load(&a[1277]);
-    let f11_1_2 = load(&a[1278]);
-    let f11_1_0 = load(&a[1279]);
-    let f11_3_0 = load(&a[1282]);
-    let f11_3_2 = load(&a[1283]);
-    let f11_4_2 = load(&a[1288]);
-    let f11_4_0 = load(&a[1290]);
-    let f11_4_1 = load(&a[1291]);
-    let f11_5_1 = load(&a[1293]);
-    let f11_5_0 = load(&a[1294]);
-    let f11_5_2 = load(&a[1295]);
-    let f11_6_0 = load(&a[1297]);
-    let f11_6_1 = load(&a[1298]);
-    let f11_6_2 = load(&a[1299]);
-    let f11_8_1 = load(&a[1301]);
-    let f11_7_3 = load(&a[1302]);
-    let f11_8_0 = load(&a[1306]);
-    let f11_7_2 = load(&a[1307]);
-    let f11_7_5 = load(&a[1308]);
-    let f11_8_4 = load(&a[1310]);
-    let f11_8_2 = load(&a[1313]);
-    let f11_8_3 = load(&a[1314]);
-    let f11_8_5 = load(&a[1315]);
-    let f11_9_5 = load(&a[1317]);
-    let f11_9_0 = load(&a[1320]);
-    let f11_9_1 = load(&a[1321]);
-    let f11_9_3 = load(&a[1322]);
-    let f11_9_4 = load(&a[1323]);
-    let f11_10_2 = load(&a[1324]);
-    let f11_10_3 = load(&a[1325]);
-    let v12_2 = load(&a[1328]);
-    let v12_t1 = load(&a[1330]);
-    let w12_2 = load(&a[1333]);
-    let w12_t3 = load(&a[1335]);
-    let f12_7_1 = load(&a[1387]);
-    let f12_7_2 = load(&a[1388]);
-    let f12_7_5 = load(&a[1389]);
-    let n5303 = load(&a[1390]);
-    let n5305 = load(&a[1391]);
-    let e11_3 = v11_3 - w11_3;
-    let e11_4 = v11_4 - w11_4;
+/// Task 46 `f_9^1,4..9,10^1,7..8+F_9+…`: 68 operations (estimate).
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    let a9_1 = load(&a[284]);
+    let a9_4 = load(&a[287]);
+    let a9_5 = load(&a[288]);
+    let a9_6 = load(&a[289]);
+    let a9_7 = load(&a[290]);
+    let a9_8 = load(&a[291]);
+    let a9_9 = load(&a[292]);
+    let w8_5 = load(&a[1021]);
+    let v9_t1 = load(&a[1095]);
+    let v9_2 = load(&a[1101]);
+    let v9_3 = load(&a[1103]);
+    let v9_4 = load(&a[1106]);
+    let w9_t1 = load(&a[1111]);
+    let w9_0 = load(&a[1112]);
+    let w9_2 = load(&a[1113]);
+    let w9_3 = load(&a[1115]);
+    let w9_t6 = load(&a[1116]);
+    let w9_4 = load(&a[1117]);
+    let wd9_0 = load(&a[1125]);
+    let wd9_2 = load(&a[1126]);
+    let f9_1_t1 = load(&a[1141]);
+    let f9_1_t2 = load(&a[1142]);
+    let f9_1_t3 = load(&a[1143]);
+    let f9_1_t6 = load(&a[1146]);
+    let f9_1_t7 = load(&a[1147]);
+    let n3820 = load(&a[1175]);
+    let w10_2 = load(&a[1222]);
+    let f10_1_t4 = load(&a[1250]);
+    let e9_1 = w9_t1 - v9_t1;
+    let e9_2 = v9_2 - w9_2;
+    let e9_3 = v9_3 - w9_3;
+    let e9_4 = v9_4 - w9_4;
+    let f9_1_t4 = 0.5 * v9_3;
+    let f9_1_t5 = 0.5 * v9_4;
+    let f9_1_t8 = w8_5 - w9_t6;
+    let f9_1_t11 = w9_2 * f9_1_t1;
+    let f9_1_t12 = w9_0 * f9_1_t3;
+    let n3744 = f9_1_t11 - f9_1_t12;
+    let f9_1_t13 = w9_t1 * f9_1_t1;
+    let f9_1_t14 = w9_0 * f9_1_t2;
+    let f9_1_t15 = w9_4 * f9_1_t3;
+    let f9_1_t16 = f9_1_t5 * f9_1_t7;
+    let n3754 = w9_t1 * f9_1_t6;
+    let f9_1_t17 = w9_2 * f9_1_t4;
+    let f9_1_1 = f9_1_t11 + f9_1_t12;
+    let f9_4_t1 = w9_t1 * f9_1_t2;
+    let f9_4_t2 = w9_0 * f9_1_t1;
+    let f9_4_t3 = f9_1_t1 * f9_1_t7;
+    let f9_4_t4 = 2.0 * f9_4_t1;
+    let f9_4_t5 = 2.0 * f9_4_t2;
+    let f9_4_2 = f9_4_t4 + f9_4_t5;
+    let f9_4_1 = wd9_0 + n3820;
+    let n3824 = e9_1 * f9_4_1;
+    let f9_5_t1 = w9_2 * f9_1_t3;
+    let f9_5_1 = 2.0 * f9_5_t1 - f9_4_t5;
+    let f9_5_0 = wd9_2 + 2.0 * f9_1_t14;
+    let n3843 = e9_1 * f9_5_1;
+    let f9_6_t1 = f9_1_t3 * f9_1_t7;
+    let f9_6_0 = f9_6_t1 + (-2.0 * f9_4_t1 - f9_5_t1);
+    let f9_6_t2 = 2.0 * f9_1_t13;
+    let f9_6_1 = wd9_2 + f9_6_t2;
+    let n3863 = e9_1 * f9_6_1;
+    let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
+    let n3915 = w9_4 * f9_1_t1
+        + (f9_1_t1 * f9_1_t8 + 2.0 * (w9_t1 * f9_1_t4) + 2.0 * (w9_0 * f9_1_t5));
+    let f9_8_4 = f9_6_t1 + (-2.0 * f9_4_t2 - f9_5_t1);
+    let f9_9_5 = f9_4_t4 - f9_4_t5;
+    let f10_7_t3 = 2.0 * (w10_2 * f10_1_t4);
+    let f10_8_t2 = 2.0 * (f9_1_t6 * w10_2);
+    let n5772 = a9_1 * f9_1_1;
+    let n5788 = a9_4 * f9_4_1;
+    let n5789 = a9_4 * f9_4_2;
+    let n5793 = a9_5 * f9_5_0;
+    let n5794 = a9_5 * f9_5_1;
+    let n5799 = a9_6 * f9_6_0;
+    let n5800 = a9_6 * f9_6_1;
+    let n5826 = a9_7 * f9_5_0 + a9_8 * f9_8_4;
+    let n5832 = a9_9 * f9_9_5;
+    store(&a[1136], e9_1);
+    store(&a[1137], e9_2);
+    store(&a[1138], e9_3);
+    store(&a[1139], e9_4);
+    store(&a[1144], f9_1_t4);
+    store(&a[1145], f9_1_t5);
+    store(&a[1148], f9_1_t8);
+    store(&a[1151], f9_1_t11);
+    store(&a[1152], f9_1_t12);
+    store(&a[1153], n3744);
+    store(&a[1154], f9_1_t13);
+    store(&a[1155], f9_1_t14);
+    store(&a[1156], f9_1_t15);
+    store(&a[1157], f9_1_t16);
+    store(&a[1158], n3754);
+    store(&a[1159], f9_1_t17);
+    store(&a[1161], f9_1_1);
+    store(&a[1171], f9_4_t3);
+    store(&a[1172], f9_4_2);
+    store(&a[1177], n3824);
+    store(&a[1178], f9_5_0);
+    store(&a[1179], n3843);
+    store(&a[1181], f9_6_0);
+    store(&a[1182], f9_6_t2);
+    store(&a[1184], n3863);
+    store(&a[1186], f9_7_3);
+    store(&a[1187], n3915);
+    store(&a[1191], f9_8_4);
+    store(&a[1196], f9_9_5);
+    store(&a[1288], f10_7_t3);
+    store(&a[1299], f10_8_t2);
+    store(&a[1578], n5772);
+    store(&a[1581], n5788);
+    store(&a[1582], n5789);
+    store(&a[1583], n5793);
+    store(&a[1584], n5794);
+    store(&a[1585], n5799);
+    store(&a[1586], n5800);
+    store(&a[1587], n5826);
+    store(&a[1588], n5832);
+}
+/// Task 47 `f_10^1..9+adot_10^1..2,4..7,9+F_10+…`: 78 operations (estimate).
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    let a10_1 = load(&a[294]);
+    let a10_2 = load(&a[295]);
+    let a10_3 = load(&a[296]);
+    let a10_4 = load(&a[297]);
+    let a10_5 = load(&a[298]);
+    let a10_6 = load(&a[299]);
+    let a10_7 = load(&a[300]);
+    let a10_8 = load(&a[301]);
+    let a10_9 = load(&a[302]);
+    let v10_1 = load(&a[1208]);
+    let v10_0 = load(&a[1211]);
+    let v10_3 = load(&a[1216]);
+    let v10_t5 = load(&a[1218]);
+    let v10_t6 = load(&a[1219]);
+    let w10_1 = load(&a[1220]);
+    let w10_0 = load(&a[1221]);
+    let w10_2 = load(&a[1222]);
+    let w10_3 = load(&a[1225]);
+    let w10_5 = load(&a[1228]);
+    let wd10_1 = load(&a[1232]);
+    let f10_1_t2 = load(&a[1248]);
+    let f10_1_t3 = load(&a[1249]);
+    let f10_1_t4 = load(&a[1250]);
+    let f10_1_t6 = load(&a[1251]);
+    let w11_4 = load(&a[1252]);
+    let f10_1_t15 = load(&a[1260]);
+    let v10_5 = v10_t5 - v10_t6;
+    let e10_0 = v10_0 - w10_0;
+    let e10_1 = v10_1 - w10_1;
+    let e10_3 = v10_3 - w10_3;
+    let e10_5 = v10_5 - w10_5;
+    let f10_1_t1 = 0.5 * v10_0;
+    let f10_1_t5 = 0.5 * v10_5;
+    let f10_1_t9 = w10_2 * f10_1_t1;
+    let f10_1_t10 = f10_1_t3 * f10_1_t6;
+    let f10_1_t11 = w10_1 * f10_1_t1;
+    let f10_1_t12 = w10_0 * f10_1_t2;
+    let n4215 = f10_1_t12 - f10_1_t11;
+    let f10_1_t13 = f10_1_t2 * w11_4;
+    let n4224 = w10_5 * f10_1_t1;
+    let f10_1_t14 = f10_1_t5 * f10_1_t6;
+    let f10_1_t16 = w10_0 * f10_1_t3;
+    let f10_1_1 = f10_1_t9 + f10_1_t16;
+    let f10_2_2 = f10_1_t11 + f10_1_t12;
+    let n4248 = e10_1 * f10_1_1;
+    let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
+    let n4261 = e10_1 * f10_2_1;
+    let f10_3_1 = f10_1_t10 - f10_1_t9;
+    let f10_4_t1 = w10_1 * f10_1_t2;
+    let f10_4_t2 = w10_0 * f10_1_t1;
+    let f10_4_t3 = 2.0 * f10_4_t1;
+    let f10_4_t4 = -2.0 * f10_4_t1;
+    let f10_4_2 = 2.0 * f10_4_t2 - f10_4_t3;
+    let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
+    let n4289 = e10_0 * f10_4_0;
+    let f10_5_t1 = f10_1_t1 * f10_1_t6;
+    let f10_5_t2 = 2.0 * (w10_2 * f10_1_t3);
+    let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
+    let n4304 = 2.0 * f10_1_t12;
+    let n4310 = e10_1 * f10_5_1;
+    let f10_6_0 = f10_4_t3 - f10_5_t2;
+    let f10_6_t2 = 2.0 * f10_1_t11;
+    let n4323 = f10_1_t12 - f10_6_t2;
+    let f10_6_t3 = 2.0 * f10_1_t9;
+    let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
+    let n4330 = e10_0 * f10_6_0;
+    let f10_7_t1 = f10_1_t1 * w11_4;
+    let n4358 = w10_0 * f10_1_t5;
+    let f10_7_3 = f10_4_t4 - f10_5_t2;
+    let f10_7_t2 = 2.0 * (w10_1 * f10_1_t4);
+    let n4369 = f10_7_t2 - f10_1_t15;
+    let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
+    let n4388 = e10_3 * f10_7_3;
+    let n4392 = e10_5 * f10_7_5;
+    let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
+    let f10_8_t3 = 2.0 * (w10_1 * f10_1_t5);
+    let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
+    let f10_9_t1 = 2.0 * f10_1_t14;
+    let f10_9_3 = wd10_1 + f10_6_t3;
+    let n4506 = e10_3 * f10_9_3;
+    let n5679 = a10_1 * f10_1_1 + a10_2 * f10_2_1 + a10_3 * f10_3_1;
+    let n5681 = a10_4 * f10_4_0;
+    let n5688 = a10_5 * f10_5_1;
+    let n5693 = a10_6 * f10_6_0;
+    let n5695 = a10_6 * f10_6_2;
+    let n5701 = a10_7 * f10_7_3;
+    let n5711 = a10_8 * f10_8_4;
+    let n5723 = a10_9 * f10_9_3;
+    store(&a[1243], e10_0);
+    store(&a[1244], e10_1);
+    store(&a[1246], e10_3);
+    store(&a[1247], e10_5);
+    store(&a[1255], f10_1_t12);
+    store(&a[1256], n4215);
+    store(&a[1257], f10_1_t13);
+    store(&a[1258], n4224);
+    store(&a[1259], f10_1_t14);
+    store(&a[1261], f10_2_2);
+    store(&a[1263], n4248);
+    store(&a[1265], n4261);
+    store(&a[1266], f10_3_1);
+    store(&a[1268], f10_4_2);
+    store(&a[1270], n4289);
+    store(&a[1271], n4304);
+    store(&a[1275], n4310);
+    store(&a[1277], f10_6_t2);
+    store(&a[1278], n4323);
+    store(&a[1280], f10_6_2);
+    store(&a[1281], n4330);
+    store(&a[1283], f10_7_t1);
+    store(&a[1285], n4358);
+    store(&a[1286], f10_7_t2);
+    store(&a[1287], n4369);
+    store(&a[1293], f10_7_5);
+    store(&a[1295], n4388);
+    store(&a[1296], n4392);
+    store(&a[1298], f10_8_4);
+    store(&a[1300], f10_8_t3);
+    store(&a[1307], f10_9_5);
+    store(&a[1308], f10_9_t1);
+    store(&a[1313], n4506);
+    store(&a[1548], n5679);
+    store(&a[1549], n5681);
+    store(&a[1551], n5688);
+    store(&a[1553], n5693);
+    store(&a[1554], n5695);
+    store(&a[1557], n5701);
+    store(&a[1560], n5711);
+    store(&a[1566], n5723);
+}
+/// Task 48 `f_9^1..10,10^1..2,9..10+adot_9^1..3,5,7..10,10^1,9..10+F_9..10`: 115 operations (estimate).
+pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+    let a9_1 = load(&a[284]);
+    let a9_2 = load(&a[285]);
+    let a9_3 = load(&a[286]);
+    let a9_5 = load(&a[288]);
+    let a9_6 = load(&a[289]);
+    let a9_7 = load(&a[290]);
+    let a9_8 = load(&a[291]);
+    let a9_9 = load(&a[292]);
+    let a9_10 = load(&a[293]);
+    let a10_1 = load(&a[294]);
+    let a10_2 = load(&a[295]);
+    let a10_3 = load(&a[296]);
+    let a10_9 = load(&a[302]);
+    let a10_10 = load(&a[303]);
+    let wd8_5 = load(&a[1036]);
+    let w9_2 = load(&a[1113]);
+    let w9_4 = load(&a[1117]);
+    let wd9_t1 = load(&a[1124]);
+    let wd9_0 = load(&a[1125]);
+    let wd9_2 = load(&a[1126]);
+    let wd9_3 = load(&a[1129]);
+    let wd9_t10 = load(&a[1130]);
+    let wd9_4 = load(&a[1131]);
+    let e9_0 = load(&a[1135]);
+    let e9_1 = load(&a[1136]);
+    let e9_2 = load(&a[1137]);
+    let e9_4 = load(&a[1139]);
+    let e9_5 = load(&a[1140]);
+    let f9_1_t3 = load(&a[1143]);
+    let f9_1_t4 = load(&a[1144]);
+    let f9_1_t5 = load(&a[1145]);
+    let f9_1_t6 = load(&a[1146]);
+    let f9_1_t7 = load(&a[1147]);
+    let f9_1_t8 = load(&a[1148]);
+    let f9_1_t9 = load(&a[1149]);
+    let n3740 = load(&a[1150]);
+    let f9_1_t11 = load(&a[1151]);
+    let f9_1_t12 = load(&a[1152]);
+    let f9_1_t13 = load(&a[1154]);
+    let f9_1_t14 = load(&a[1155]);
+    let f9_1_t15 = load(&a[1156]);
+    let f9_1_t16 = load(&a[1157]);
+    let n3754 = load(&a[1158]);
+    let f9_1_t17 = load(&a[1159]);
+    let n3763 = load(&a[1160]);
+    let f9_3_t1 = load(&a[1168]);
+    let f9_3_0 = load(&a[1169]);
+    let f9_4_t3 = load(&a[1171]);
+    let f9_4_t7 = load(&a[1174]);
+    let f9_6_t2 = load(&a[1182]);
+    let f9_7_3 = load(&a[1186]);
+    let n3980 = load(&a[1192]);
+    let w10_5 = load(&a[1228]);
+    let wd10_0 = load(&a[1235]);
+    let e10_0 = load(&a[1243]);
+    let w11_4 = load(&a[1252]);
+    let f10_1_t7 = load(&a[1253]);
+    let f10_1_t8 = load(&a[1254]);
+    let f10_5_t3 = load(&a[1272]);
+    let n4494 = load(&a[1309]);
+    let n5681 = load(&a[1549]);
+    let n5774 = load(&a[1579]);
+    let n5789 = load(&a[1582]);
+    let n5826 = load(&a[1587]);
+    let n5832 = load(&a[1588]);
+    let f9_1_2 = f9_1_t13 - f9_1_t14;
+    let f9_1_0 = wd9_0 + n3740;
+    let n3777 = e9_0 * f9_1_0;
+    let f9_2_2 = f9_1_t14 - f9_1_t13;
+    let n3791 = e9_2 * f9_2_2;
+    let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
+    let n3803 = e9_2 * f9_3_2;
+    let f9_4_t6 = 2.0 * f9_1_t12;
+    let n3817 = f9_4_t3 + (f9_1_t11 - f9_4_t6);
+    let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
+    let n3845 = e9_2 * f9_5_2;
+    let f9_6_2 = 2.0 * f9_1_t11 - wd9_t1;
+    let f9_8_1 = w9_2 * f9_1_t6 + f9_1_t6 * f9_1_t7;
+    let f9_7_t1 = 2.0 * n3763;
+    let f9_7_2 = wd9_4 + (2.0 * f9_1_t17 - f9_7_t1);
+    let f9_7_5 = wd9_t1 + f9_4_t6;
+    let n3931 = e9_2 * f9_7_2;
+    let n3937 = e9_5 * f9_7_5;
+    let f9_8_t1 = f9_1_t3 * f9_1_t8;
+    let f9_8_t2 = 2.0 * f9_1_t16;
+    let f9_8_t3 = 2.0 * n3754;
+    let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
+    let f9_8_3 = n3980 - f9_6_t2;
+    let f9_8_5 = wd9_0 - f9_4_t7;
+    let n3987 = e9_2 * f9_8_2;
+    let n3993 = e9_5 * f9_8_5;
+    let f9_9_0 = f9_1_t4 * f9_1_t7 + (f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
+    let f9_9_1 = wd9_3 + (f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3) - w9_2 * f9_1_t5);
+    let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
+    let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
+    let n4035 = e9_0 * f9_9_0;
+    let n4036 = e9_1 * f9_9_1;
+    let n4040 = e9_4 * f9_9_4;
+    let f9_10_2 = w9_4 * f9_1_t4 + f9_1_t4 * f9_1_t8;
+    let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
+    let n4076 = e9_2 * f9_10_2;
+    let n4079 = e9_4 * f9_7_2;
+    let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
+    let n4247 = e10_0 * f10_1_0;
+    let f10_3_0 = f10_1_t7 + f10_1_t8;
+    let f10_9_4 = f10_5_t3 + n4494;
+    let n4508 = e9_5 * f10_9_4;
+    let f10_10_0 = f9_1_t6 * w10_5 + f9_1_t6 * w11_4;
+    let n4544 = e10_0 * f10_10_0;
+    let n5684 = a10_1 * f10_1_0 - a10_2 * f10_3_0 + a10_3 * f10_3_0 + n5681;
+    let n5724 = a10_9 * f10_9_4;
+    let n5732 = a10_10 * f10_10_0;
+    let n5784 = a9_1 * f9_1_0 + n5774 + a9_3 * f9_3_0;
+    let n5837 = a9_7 * f9_7_5 + a9_8 * f9_8_5 + n5832;
+    let n5842 = a9_1 * f9_1_2 + a9_2 * f9_2_2 + a9_3 * f9_3_2 + n5789 + a9_5 * f9_5_2
+        + a9_6 * f9_6_2 + a9_7 * f9_7_2 + a9_8 * f9_8_2 + a9_10 * f9_10_2;
+    let n5843 = a9_7 * f9_7_3 + a9_8 * f9_8_3 + a9_9 * f9_9_3 + a9_10 * f9_10_3;
+    let n5844 = n5826 + a9_9 * f9_9_4 + a9_10 * f9_7_2;
+    store(&a[1162], f9_1_2);
+    store(&a[1163], n3777);
+    store(&a[1167], n3791);
+    store(&a[1170], n3803);
+    store(&a[1173], n3817);
+    store(&a[1180], n3845);
+    store(&a[1183], f9_6_2);
+    store(&a[1185], f9_8_1);
+    store(&a[1189], n3931);
+    store(&a[1190], n3937);
+    store(&a[1193], f9_8_3);
+    store(&a[1194], n3987);
+    store(&a[1195], n3993);
+    store(&a[1197], f9_9_0);
+    store(&a[1198], f9_9_1);
+    store(&a[1199], f9_9_3);
+    store(&a[1200], n4035);
+    store(&a[1201], n4036);
+    store(&a[1202], n4040);
+    store(&a[1203], f9_10_3);
+    store(&a[1204], n4076);
+    store(&a[1205], n4079);
+    store(&a[1262], n4247);
+    store(&a[1264], f10_3_0);
+    store(&a[1314], n4508);
+    store(&a[1316], n4544);
+    store(&a[1550], n5684);
+    store(&a[1567], n5724);
+    store(&a[1568], n5732);
+    store(&a[1580], n5784);
+    store(&a[1591], n5837);
+    store(&a[1592], n5842);
+    store(&a[1593], n5843);
+    store(&a[1594], n5844);
+}
+/// Task 49 `f_9^2,4,7,10^7,9..10+F_9..10+…`: 43 operations (estimate).
+pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    let a9_2 = load(&a[285]);
+    let a9_3 = load(&a[286]);
+    let a9_4 = load(&a[287]);
+    let a9_7 = load(&a[290]);
+    let a9_8 = load(&a[291]);
+    let a9_9 = load(&a[292]);
+    let a9_10 = load(&a[293]);
+    let a10_7 = load(&a[300]);
+    let a10_9 = load(&a[302]);
+    let a10_10 = load(&a[303]);
+    let wd9_t1 = load(&a[1124]);
+    let wd9_5 = load(&a[1134]);
+    let e9_1 = load(&a[1136]);
+    let n3744 = load(&a[1153]);
+    let f9_1_1 = load(&a[1161]);
+    let n3817 = load(&a[1173]);
+    let f9_8_1 = load(&a[1185]);
+    let n3915 = load(&a[1187]);
+    let f9_9_0 = load(&a[1197]);
+    let f9_9_1 = load(&a[1198]);
+    let n4224 = load(&a[1258]);
+    let f10_1_t14 = load(&a[1259]);
+    let f10_7_t1 = load(&a[1283]);
+    let n4358 = load(&a[1285]);
+    let f10_7_t3 = load(&a[1288]);
+    let f10_9_t1 = load(&a[1308]);
+    let n5772 = load(&a[1578]);
+    let n5784 = load(&a[1580]);
+    let n5788 = load(&a[1581]);
+    let n5793 = load(&a[1583]);
+    let n5794 = load(&a[1584]);
+    let n5799 = load(&a[1585]);
+    let n5800 = load(&a[1586]);
+    let n5837 = load(&a[1591]);
+    let adot9_1_t1 = e9_1 * f9_1_1;
+    let f9_2_1 = n3744 - wd9_t1;
+    let n3789 = e9_1 * f9_2_1;
+    let f9_4_0 = n3817 - wd9_t1;
+    let f9_8_0 = wd9_5 + n3915;
+    let f10_7_t4 = n4224 + f10_7_t3;
+    let f10_7_2 = wd9_5 + (f10_7_t1 + (f10_1_t14 + f10_7_t4) - n4358);
+    let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
+    let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
+    let n5700 = a10_7 * f10_7_2;
+    let n5719 = a10_9 * f10_9_t2;
+    let n5734 = a10_10 * f10_10_4;
+    let n5833 = n5784 + a9_4 * f9_4_0 + n5793 + n5799 - a9_7 * f9_8_1 + a9_8 * f9_8_0
+        + a9_9 * f9_9_0;
+    let n5834 = n5772 + a9_2 * f9_2_1 - a9_3 * f9_1_1 + n5788 + n5794 + n5800
+        - a9_7 * f9_8_0 + a9_8 * f9_8_1 + a9_9 * f9_9_1;
+    let n5845 = n5837 + a9_10 * f9_8_0;
+    store(&a[1164], adot9_1_t1);
+    store(&a[1166], n3789);
+    store(&a[1176], f9_4_0);
+    store(&a[1188], f9_8_0);
+    store(&a[1291], f10_7_2);
+    store(&a[1310], f10_9_t2);
+    store(&a[1315], f10_10_4);
+    store(&a[1556], n5700);
+    store(&a[1563], n5719);
+    store(&a[1570], n5734);
+    store(&a[1589], n5833);
+    store(&a[1590], n5834);
+    store(&a[1595], n5845);
+}
+/// Task 50 `wd_11..12+f_11^1,4,7..8,12^1,7..10+…`: 92 operations (estimate).
+pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+    let a11_4 = load(&a[307]);
+    let a11_7 = load(&a[310]);
+    let a11_8 = load(&a[311]);
+    let a12_7 = load(&a[320]);
+    let a12_8 = load(&a[321]);
+    let a12_9 = load(&a[322]);
+    let a12_10 = load(&a[323]);
+    let qdr11 = load(&a[470]);
+    let v9_5 = load(&a[1110]);
+    let w9_5 = load(&a[1119]);
+    let v10_3 = load(&a[1216]);
+    let wd10_3 = load(&a[1241]);
+    let wd11_4 = load(&a[1289]);
+    let X11_01 = load(&a[1317]);
+    let X11_00 = load(&a[1318]);
+    let n4578 = load(&a[1325]);
+    let n4580 = load(&a[1326]);
+    let w11_t1 = load(&a[1327]);
+    let w11_t2 = load(&a[1328]);
+    let w11_t3 = load(&a[1329]);
+    let w11_0 = load(&a[1330]);
+    let w11_2 = load(&a[1331]);
+    let n4608 = load(&a[1335]);
+    let wd11_t1 = load(&a[1337]);
+    let wd11_t5 = load(&a[1338]);
+    let wd11_t6 = load(&a[1339]);
+    let wd11_t7 = load(&a[1340]);
+    let n4638 = load(&a[1344]);
+    let n4641 = load(&a[1345]);
+    let f11_1_t7 = load(&a[1357]);
+    let f11_1_t10 = load(&a[1358]);
+    let f11_1_t11 = load(&a[1359]);
+    let f11_4_t3 = load(&a[1371]);
+    let n4814 = load(&a[1381]);
+    let n4847 = load(&a[1384]);
+    let n4849 = load(&a[1385]);
+    let X12_01 = load(&a[1405]);
+    let X12_00 = load(&a[1406]);
+    let w12_0 = load(&a[1417]);
+    let w12_t3 = load(&a[1418]);
+    let w12_t4 = load(&a[1419]);
+    let w12_t5 = load(&a[1420]);
+    let w12_4 = load(&a[1421]);
+    let n5068 = load(&a[1424]);
+    let n5069 = load(&a[1425]);
+    let f12_1_t1 = load(&a[1434]);
+    let f12_1_t3 = load(&a[1435]);
+    let f12_1_t4 = load(&a[1436]);
+    let f12_1_t6 = load(&a[1437]);
+    let f12_1_t15 = load(&a[1445]);
+    let f12_1_t16 = load(&a[1446]);
+    let f12_1_t18 = load(&a[1447]);
+    let n5269 = load(&a[1473]);
+    let v11_5 = n4578 - n4580 - v10_3 * X11_01 + v9_5 * X11_00;
+    let w11_5 = -0.1 * w11_t2 - 0.1 * w11_t3 - n4608 + w9_5 * X11_00;
+    let wd11_t4 = wd10_3 + qdr11 * v9_5;
+    let wd11_3 = n4638 + X11_00 * wd11_t4 + n4641;
+    let wd11_5 = -0.1 * wd11_t6 - 0.1 * wd11_t7 - X11_01 * wd11_t4 + X11_00 * wd11_t5;
     let e11_5 = v11_5 - w11_5;
-    let adot11_1_t1 = e11_1 * f11_1_1;
-    let adot11_1 = -(p11_1 * (e11_0 * f11_1_0 + adot11_1_t1 + e11_2 * f11_1_2));
-    let adot11_3 = -(p11_3 * (e11_0 * f11_3_0 - adot11_1_t1 + e11_2 * f11_3_2));
-    let adot11_4 = -(p11_4 * (e11_0 * f11_4_0 + e11_1 * f11_4_1 + e11_2 * f11_4_2));
-    let adot11_5 = -(p11_5 * (e11_0 * f11_5_0 + e11_1 * f11_5_1 + e11_2 * f11_5_2));
+    let f11_1_t6 = 0.5 * v11_5;
+    let n4700 = w11_0 * f11_1_t6;
+    let f11_1_1 = f11_1_t10 + f11_1_t11;
+    let f11_4_t6 = 2.0 * f11_1_t11;
+    let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
+    let f11_8_1 = w11_2 * f11_1_t6 + f11_1_t6 * f11_1_t7;
+    let f11_8_0 = wd11_5 + (n4814 + (n4847 + n4849));
+    let f11_7_5 = wd11_t1 + f11_4_t6;
+    let n4874 = e11_5 * f11_7_5;
+    let f11_8_t3 = 2.0 * (w11_t1 * f11_1_t6);
+    let wd12_t3 = wd11_3 + n5068;
+    let wd12_t4 = wd11_4 - n5069;
+    let wd12_3 = X12_00 * wd12_t3 + X12_01 * wd12_t4;
+    let wd12_t8 = X12_01 * wd12_t3;
+    let wd12_t9 = X12_00 * wd12_t4;
+    let wd12_4 = wd12_t9 - wd12_t8;
+    let f12_1_t7 = w12_t4 - w12_t5;
+    let f12_1_t17 = f11_1_t6 * f12_1_t6;
+    let f12_7_t1 = w12_4 * f12_1_t1;
+    let n5271 = f11_1_t6 * w12_0;
+    let f12_7_t2 = f12_1_t1 * f12_1_t7 + 2.0 * (w12_t3 * f12_1_t4);
+    let f12_7_t3 = 2.0 * f12_1_t16;
+    let n5291 = f12_1_t17 + f12_7_t3;
+    let f12_7_1 = n5269 - (f12_7_t1 + (f12_1_t18 + f12_7_t2)) - wd11_5;
+    let f12_8_t1 = f12_1_t3 * f12_1_t7;
+    let f12_9_2 = w12_0 * f12_1_t4 + f12_1_t4 * f12_1_t6;
+    let f12_8_t3 = 2.0 * (f11_1_t6 * w12_t3);
+    let f12_8_0 = wd11_5 + (f12_7_t1 + (f12_7_t2 + 2.0 * f12_1_t18));
+    let f12_9_t1 = 2.0 * f12_1_t17;
+    let n5397 = -2.0 * f12_1_t16 - f12_9_t1;
+    let n5401 = wd12_t8 - wd12_t9;
+    let f12_10_2 = w12_4 * f12_1_t4 + f12_1_t4 * f12_1_t7;
+    let n5451 = f12_7_t3 + f12_9_t1;
+    let f12_10_3 = wd12_3 + (-2.0 * f12_1_t15 - f12_8_t3);
+    let n5496 = a12_7 * f12_7_1;
+    let n5503 = a12_8 * f12_8_0;
+    let n5504 = a12_8 * f12_9_2;
+    let n5519 = a12_9 * f12_9_2;
+    let n5529 = a12_10 * f12_10_2;
+    let n5569 = a11_4 * f11_4_0;
+    let n5587 = a11_7 * f11_8_1;
+    let n5599 = a11_8 * f11_8_1;
+    store(&a[1346], wd11_3);
+    store(&a[1351], e11_5);
+    store(&a[1364], n4700);
+    store(&a[1365], f11_1_1);
+    store(&a[1375], f11_4_0);
+    store(&a[1382], f11_8_1);
+    store(&a[1386], f11_8_0);
+    store(&a[1388], f11_7_5);
+    store(&a[1389], n4874);
+    store(&a[1391], f11_8_t3);
+    store(&a[1431], wd12_3);
+    store(&a[1432], wd12_4);
+    store(&a[1474], n5271);
+    store(&a[1476], n5291);
+    store(&a[1477], f12_7_1);
+    store(&a[1482], f12_8_t1);
+    store(&a[1483], f12_9_2);
+    store(&a[1486], f12_8_t3);
+    store(&a[1487], f12_8_0);
+    store(&a[1492], n5397);
+    store(&a[1494], n5401);
+    store(&a[1500], f12_10_2);
+    store(&a[1501], n5451);
+    store(&a[1502], f12_10_3);
+    store(&a[1509], n5496);
+    store(&a[1510], n5503);
+    store(&a[1511], n5504);
+    store(&a[1512], n5519);
+    store(&a[1517], n5529);
+    store(&a[1520], n5569);
+    store(&a[1527], n5587);
+    store(&a[1531], n5599);
+}
+/// Task 51 `f_11^1..9+adot_11^1..3,6+F_11+…`: 92 operations (estimate).
+pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+    let p11_2 = load(&a[185]);
+    let p11_6 = load(&a[189]);
+    let a11_1 = load(&a[304]);
+    let a11_2 = load(&a[305]);
+    let a11_3 = load(&a[306]);
+    let a11_4 = load(&a[307]);
+    let a11_5 = load(&a[308]);
+    let a11_6 = load(&a[309]);
+    let a11_7 = load(&a[310]);
+    let a11_8 = load(&a[311]);
+    let a11_9 = load(&a[312]);
+    let w11_4 = load(&a[1252]);
+    let v11_t1 = load(&a[1319]);
+    let v11_0 = load(&a[1320]);
+    let v11_2 = load(&a[1321]);
+    let v11_4 = load(&a[1324]);
+    let w11_t1 = load(&a[1327]);
+    let w11_0 = load(&a[1330]);
+    let w11_2 = load(&a[1331]);
+    let wd11_t1 = load(&a[1337]);
+    let wd11_0 = load(&a[1341]);
+    let wd11_2 = load(&a[1343]);
+    let f11_1_t2 = load(&a[1353]);
+    let f11_1_t3 = load(&a[1354]);
+    let f11_1_t4 = load(&a[1355]);
+    let f11_1_t7 = load(&a[1357]);
+    let f11_1_t10 = load(&a[1358]);
+    let f11_1_t11 = load(&a[1359]);
+    let f11_1_t12 = load(&a[1360]);
+    let f11_4_t3 = load(&a[1371]);
+    let f11_4_t5 = load(&a[1372]);
+    let n4771 = load(&a[1377]);
+    let n4917 = load(&a[1392]);
+    let e11_0 = v11_0 - w11_0;
+    let e11_1 = w11_t1 - v11_t1;
+    let e11_2 = v11_2 - w11_2;
+    let e11_4 = v11_4 - w11_4;
+    let f11_1_t8 = f11_1_t2 * f11_1_t7;
+    let f11_1_t9 = w11_t1 * f11_1_t3;
+    let f11_1_t13 = w11_0 * f11_1_t2;
+    let f11_1_t16 = w11_2 * f11_1_t4;
+    let f11_1_2 = f11_1_t12 - f11_1_t13;
+    let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
+    let n4714 = e11_0 * f11_1_0;
+    let f11_2_0 = f11_1_t8 + f11_1_t9;
+    let f11_2_2 = f11_1_t13 - f11_1_t12;
+    let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
+    let adot11_2 = -(p11_2 * (e11_0 * f11_2_0 + e11_1 * f11_2_1 + e11_2 * f11_2_2));
+    let f11_3_t1 = w11_2 * f11_1_t2;
+    let f11_3_0 = f11_3_t1 - f11_1_t9;
+    let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
+    let n4737 = e11_0 * f11_3_0;
+    let f11_4_t1 = w11_t1 * f11_1_t2;
+    let f11_4_t4 = 2.0 * f11_4_t1;
+    let f11_4_2 = f11_4_t4 + f11_4_t5;
+    let f11_4_t7 = 2.0 * f11_1_t9;
+    let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
+    let f11_5_t1 = w11_2 * f11_1_t3;
+    let f11_5_1 = 2.0 * f11_5_t1 - f11_4_t5;
+    let f11_5_0 = wd11_2 + 2.0 * f11_1_t13;
+    let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
+    let f11_6_t1 = f11_1_t3 * f11_1_t7;
+    let f11_6_0 = f11_6_t1 + (-2.0 * f11_4_t1 - f11_5_t1);
+    let f11_6_t2 = 2.0 * f11_1_t12;
+    let f11_6_1 = wd11_2 + f11_6_t2;
+    let f11_6_2 = 2.0 * f11_1_t10 - wd11_t1;
     let adot11_6 = -(p11_6 * (e11_0 * f11_6_0 + e11_1 * f11_6_1 + e11_2 * f11_6_2));
-    let adot11_7 = -(p11_7
-        * (e11_2 * f11_7_2 - (e11_0 * f11_8_1 + e11_1 * f11_8_0) + e11_3 * f11_7_3
-            + e11_4 * f11_5_0 + e11_5 * f11_7_5));
-    let adot11_8 = -(p11_8
-        * (e11_0 * f11_8_0 + e11_1 * f11_8_1 + e11_2 * f11_8_2 + e11_3 * f11_8_3
-            + e11_4 * f11_8_4 + e11_5 * f11_8_5));
-    let adot11_9 = -(p11_9
-        * (e11_0 * f11_9_0 + e11_1 * f11_9_1 + e11_3 * f11_9_3 + e11_4 * f11_9_4
-            + e11_5 * f11_9_5));
-    let adot11_10 = -(p11_10
-        * (e11_2 * f11_10_2 + e11_3 * f11_10_3 + e11_4 * f11_7_2 + e11_5 * f11_8_0));
-    let e12_1 = w12_t3 - v12_t1;
-    let e12_2 = v12_2 - w12_2;
-    let adot12_7 = -(p12_7
-        * (e12_1 * f12_7_1 + e12_2 * f12_7_2 + n5303 + n5305 + e11_5 * f12_7_5));
-    store(&a[1258], e11_5);
-    store(&a[1348], e12_1);
-    store(&a[1349], e12_2);
-    store(&a[436], adot11_1);
-    store(&a[438], adot11_3);
-    store(&a[439], adot11_4);
-    store(&a[440], adot11_5);
+    let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
+    let f11_8_4 = f11_6_t1 + (n4771 - f11_5_t1);
+    let f11_8_3 = n4917 - f11_6_t2;
+    let f11_9_5 = f11_4_t4 - f11_4_t5;
+    let f11_9_3 = f11_1_t10 - f11_4_t3 - wd11_t1;
+    let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
+    let n5566 = a11_1 * f11_1_0 + a11_2 * f11_2_0 + a11_3 * f11_3_0;
+    let n5570 = a11_4 * f11_4_1;
+    let n5581 = a11_6 * f11_6_0;
+    let n5582 = a11_6 * f11_6_1;
+    let n5586 = a11_1 * f11_1_2 + a11_2 * f11_2_2 + a11_3 * f11_3_2 + a11_4 * f11_4_2
+        + a11_5 * f11_5_2 + a11_6 * f11_6_2;
+    let n5613 = a11_9 * f11_9_4;
+    let n5617 = a11_7 * f11_7_3 + a11_8 * f11_8_3 + a11_9 * f11_9_3;
+    store(&a[1347], e11_0);
+    store(&a[1348], e11_1);
+    store(&a[1349], e11_2);
+    store(&a[1350], e11_4);
+    store(&a[1363], f11_1_t16);
+    store(&a[1366], f11_1_2);
+    store(&a[1367], n4714);
+    store(&a[1368], f11_2_1);
+    store(&a[1369], f11_3_2);
+    store(&a[1370], n4737);
+    store(&a[1373], f11_4_2);
+    store(&a[1374], f11_4_t7);
+    store(&a[1376], f11_4_1);
+    store(&a[1378], f11_5_1);
+    store(&a[1379], f11_5_0);
+    store(&a[1380], f11_5_2);
+    store(&a[1383], f11_7_3);
+    store(&a[1390], f11_8_4);
+    store(&a[1393], f11_8_3);
+    store(&a[1397], f11_9_5);
+    store(&a[1400], f11_9_3);
+    store(&a[1401], f11_9_4);
+    store(&a[1519], n5566);
+    store(&a[1521], n5570);
+    store(&a[1524], n5581);
+    store(&a[1525], n5582);
+    store(&a[1526], n5586);
+    store(&a[1536], n5613);
+    store(&a[1537], n5617);
+    store(&a[437], adot11_2);
     store(&a[441], adot11_6);
-    store(&a[442], adot11_7);
-    store(&a[443], adot11_8);
-    store(&a[444], adot11_9);
-    store(&a[445], adot11_10);
-    store(&a[452], adot12_7);
 }
-/// Task 52 `adot_12^1..6,8..10+…`: 77 operations (estimate).
+/// Task 52 `f_10^3,5..9,11^7,9+adot_10^3,5..9+F_10..11+…`: 70 operations (estimate).
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
-    let p12_1 = load(&a[194]);
-    let p12_2 = load(&a[195]);
-    let p12_3 = load(&a[196]);
-    let p12_4 = load(&a[197]);
-    let p12_5 = load(&a[198]);
-    let p12_6 = load(&a[199]);
-    let p12_8 = load(&a[201]);
-    let p12_9 = load(&a[202]);
-    let p12_10 = load(&a[203]);
-    let e11_5 = load(&a[1258]);
-    let v12_0 = load(&a[1329]);
-    let w12_0 = load(&a[1334]);
-    let e12_1 = load(&a[1348]);
-    let e12_2 = load(&a[1349]);
-    let e12_3 = load(&a[1350]);
-    let e12_4 = load(&a[1351]);
-    let f12_1_1 = load(&a[1363]);
-    let f12_1_2 = load(&a[1364]);
-    let f12_1_0 = load(&a[1365]);
-    let f12_2_0 = load(&a[1366]);
-    let f12_2_2 = load(&a[1367]);
-    let f12_2_1 = load(&a[1368]);
-    let f12_3_0 = load(&a[1369]);
-    let f12_3_1 = load(&a[1370]);
-    let f12_3_2 = load(&a[1371]);
-    let f12_4_2 = load(&a[1373]);
-    let f12_4_0 = load(&a[1374]);
-    let f12_4_1 = load(&a[1375]);
-    let f12_5_1 = load(&a[1376]);
-    let f12_5_0 = load(&a[1377]);
-    let f12_5_2 = load(&a[1378]);
-    let f12_6_0 = load(&a[1380]);
-    let f12_6_1 = load(&a[1381]);
-    let f12_6_2 = load(&a[1382]);
-    let f12_9_2 = load(&a[1394]);
-    let f12_8_4 = load(&a[1395]);
-    let f12_8_0 = load(&a[1398]);
-    let f12_8_2 = load(&a[1399]);
-    let f12_8_t4 = load(&a[1400]);
-    let f12_9_5 = load(&a[1401]);
-    let f12_9_0 = load(&a[1404]);
-    let f12_9_1 = load(&a[1405]);
-    let f12_9_3 = load(&a[1406]);
-    let f12_9_4 = load(&a[1407]);
-    let f12_10_2 = load(&a[1408]);
-    let f12_10_3 = load(&a[1411]);
-    let n5457 = load(&a[1412]);
-    let e12_0 = v12_0 - w12_0;
-    let adot12_1 = -(p12_1 * (e12_0 * f12_1_0 + e12_1 * f12_1_1 + e12_2 * f12_1_2));
-    let adot12_2 = -(p12_2 * (e12_0 * f12_2_0 + e12_1 * f12_2_1 + e12_2 * f12_2_2));
-    let adot12_3 = -(p12_3 * (e12_0 * f12_3_0 + e12_1 * f12_3_1 + e12_2 * f12_3_2));
-    let adot12_4 = -(p12_4 * (e12_0 * f12_4_0 + e12_1 * f12_4_1 + e12_2 * f12_4_2));
-    let adot12_5 = -(p12_5 * (e12_0 * f12_5_0 + e12_1 * f12_5_1 + e12_2 * f12_5_2));
-    let adot12_6 = -(p12_6 * (e12_0 * f12_6_0 + e12_1 * f12_6_1 + e12_2 * f12_6_2));
-    let adot12_8 = -(p12_8
-        * (e12_0 * f12_8_0 - e12_1 * f12_9_2 + e12_2 * f12_8_2 - e12_3 * f12_8_t4
-            + e12_4 * f12_8_4 + e11_5 * f12_4_1));
-    let adot12_9 = -(p12_9
-        * (e12_0 * f12_9_0 + e12_1 * f12_9_1 + e12_2 * f12_9_2 + e12_3 * f12_9_3
-            + e12_4 * f12_9_4 + e11_5 * f12_9_5));
-    let adot12_10 = -(p12_10
-        * (e12_2 * f12_10_2 + e12_3 * f12_10_3 + n5457 + e11_5 * f12_8_0));
-    store(&a[446], adot12_1);
-    store(&a[447], adot12_2);
-    store(&a[448], adot12_3);
-    store(&a[449], adot12_4);
-    store(&a[450], adot12_5);
-    store(&a[451], adot12_6);
-    store(&a[453], adot12_8);
-    store(&a[454], adot12_9);
-    store(&a[455], adot12_10);
+    let a10_1 = load(&a[294]);
+    let a10_2 = load(&a[295]);
+    let a10_3 = load(&a[296]);
+    let a10_4 = load(&a[297]);
+    let a10_5 = load(&a[298]);
+    let a10_7 = load(&a[300]);
+    let a10_8 = load(&a[301]);
+    let a10_9 = load(&a[302]);
+    let a10_10 = load(&a[303]);
+    let a11_7 = load(&a[310]);
+    let a11_9 = load(&a[312]);
+    let e9_5 = load(&a[1140]);
+    let v10_2 = load(&a[1212]);
+    let w10_0 = load(&a[1221]);
+    let w10_2 = load(&a[1222]);
+    let w10_5 = load(&a[1228]);
+    let wd10_2 = load(&a[1238]);
+    let wd10_3 = load(&a[1241]);
+    let wd10_5 = load(&a[1242]);
+    let e10_0 = load(&a[1243]);
+    let e10_1 = load(&a[1244]);
+    let f10_1_t2 = load(&a[1248]);
+    let f10_1_t4 = load(&a[1250]);
+    let f10_1_t6 = load(&a[1251]);
+    let f10_1_t12 = load(&a[1255]);
+    let n4215 = load(&a[1256]);
+    let f10_1_t13 = load(&a[1257]);
+    let f10_1_t15 = load(&a[1260]);
+    let f10_2_2 = load(&a[1261]);
+    let f10_4_2 = load(&a[1268]);
+    let f10_4_1 = load(&a[1269]);
+    let n4304 = load(&a[1271]);
+    let f10_5_2 = load(&a[1274]);
+    let n4310 = load(&a[1275]);
+    let n4323 = load(&a[1278]);
+    let n4356 = load(&a[1284]);
+    let f10_7_t2 = load(&a[1286]);
+    let n4369 = load(&a[1287]);
+    let wd11_4 = load(&a[1289]);
+    let f10_7_5 = load(&a[1293]);
+    let f10_8_4 = load(&a[1298]);
+    let f10_8_t2 = load(&a[1299]);
+    let f10_8_t3 = load(&a[1300]);
+    let f10_9_5 = load(&a[1307]);
+    let f11_1_t16 = load(&a[1363]);
+    let n4700 = load(&a[1364]);
+    let n4942 = load(&a[1396]);
+    let n5679 = load(&a[1548]);
+    let n5688 = load(&a[1551]);
+    let n5695 = load(&a[1554]);
+    let n5711 = load(&a[1560]);
+    let n5712 = load(&a[1561]);
+    let e10_2 = v10_2 - w10_2;
+    let f10_3_2 = wd10_2 + n4215;
+    let n4271 = e10_2 * f10_3_2;
+    let f10_5_0 = wd10_2 + n4304;
+    let n4311 = e10_0 * f10_5_0 + n4310;
+    let f10_6_t1 = f10_1_t2 * f10_1_t6;
+    let f10_6_1 = wd10_2 + (f10_6_t1 + n4323);
+    let n4331 = e10_1 * f10_6_1;
+    let f10_7_1 = n4356 + n4369 + wd11_4;
+    let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
+    let n4385 = e10_1 * f10_7_1;
+    let f10_8_t1 = w10_5 * f10_1_t2;
+    let f10_9_2 = w10_0 * f10_1_t4 + f10_1_t4 * f10_1_t6;
+    let f10_8_0 = wd10_5 + (2.0 * f10_1_t15 - f10_7_t2);
+    let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
+    let n4444 = e10_0 * f10_8_0;
+    let n4445 = e10_1 * f10_9_2;
+    let n4448 = e10_2 * f10_8_2;
+    let n4452 = e9_5 * f10_8_4;
+    let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
+    let n4502 = e10_1 * f10_9_1;
+    let f11_7_t1 = 2.0 * n4700;
+    let f11_7_2 = wd11_4 + (2.0 * f11_1_t16 - f11_7_t1);
+    let f11_9_0 = wd10_5 + (n4942 + (f11_7_t1 - f11_1_t16));
+    let n5591 = a11_7 * f11_7_2;
+    let n5610 = a11_9 * f11_9_0;
+    let n5691 = n5679 + a10_4 * f10_4_1 + n5688;
+    let n5698 = a10_2 * f10_2_2 - a10_1 * f10_2_2 + a10_3 * f10_3_2 + a10_4 * f10_4_2
+        + a10_5 * f10_5_2 + n5695;
+    let n5706 = a10_8 * f10_8_0;
+    let n5709 = a10_8 * f10_8_2;
+    let n5717 = a10_7 * f10_7_4 + n5711;
+    let n5721 = a10_9 * f10_9_1;
+    let n5722 = a10_9 * f10_9_2;
+    let n5733 = a10_10 * f10_9_1;
+    let n5739 = a10_7 * f10_7_5 + n5712 + a10_9 * f10_9_5 + a10_10 * f10_8_0;
+    store(&a[1245], e10_2);
+    store(&a[1267], n4271);
+    store(&a[1273], f10_5_0);
+    store(&a[1276], n4311);
+    store(&a[1279], f10_6_1);
+    store(&a[1282], n4331);
+    store(&a[1290], f10_7_1);
+    store(&a[1292], f10_7_4);
+    store(&a[1294], n4385);
+    store(&a[1297], f10_9_2);
+    store(&a[1301], f10_8_0);
+    store(&a[1302], n4444);
+    store(&a[1303], n4445);
+    store(&a[1304], n4448);
+    store(&a[1306], n4452);
+    store(&a[1311], f10_9_1);
+    store(&a[1312], n4502);
+    store(&a[1387], f11_7_2);
+    store(&a[1398], f11_9_0);
+    store(&a[1529], n5591);
+    store(&a[1534], n5610);
+    store(&a[1552], n5691);
+    store(&a[1555], n5698);
+    store(&a[1558], n5706);
+    store(&a[1559], n5709);
+    store(&a[1562], n5717);
+    store(&a[1564], n5721);
+    store(&a[1565], n5722);
+    store(&a[1569], n5733);
+    store(&a[1571], n5739);
 }
-/// Task 53 `F_10..12+tau_10..12`: 40 operations (estimate).
+/// Task 53 `f_11^8..10,12^8,10+F_11..12+tau_11..12+…`: 70 operations (estimate).
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
-    let X10_01 = load(&a[1117]);
-    let X10_00 = load(&a[1118]);
-    let X11_01 = load(&a[1217]);
-    let X11_00 = load(&a[1218]);
-    let X12_01 = load(&a[1326]);
-    let X12_00 = load(&a[1327]);
-    let n5479 = load(&a[1415]);
-    let n5481 = load(&a[1416]);
-    let n5487 = load(&a[1417]);
-    let n5494 = load(&a[1419]);
-    let n5495 = load(&a[1420]);
-    let n5513 = load(&a[1421]);
-    let n5514 = load(&a[1422]);
-    let n5518 = load(&a[1423]);
-    let n5523 = load(&a[1424]);
-    let n5527 = load(&a[1426]);
-    let F12_2 = load(&a[1427]);
-    let n5547 = load(&a[1428]);
-    let n5550 = load(&a[1429]);
-    let n5586 = load(&a[1433]);
-    let n5604 = load(&a[1435]);
-    let n5610 = load(&a[1437]);
-    let n5622 = load(&a[1438]);
-    let n5623 = load(&a[1439]);
-    let n5624 = load(&a[1440]);
-    let n5626 = load(&a[1441]);
-    let n5627 = load(&a[1442]);
-    let n5661 = load(&a[1452]);
-    let n5724 = load(&a[1464]);
-    let n5726 = load(&a[1465]);
-    let n5728 = load(&a[1466]);
-    let n5730 = load(&a[1467]);
-    let F12_5 = n5523 + n5527;
-    let F12_0 = n5513 + (n5494 + n5518);
-    let F12_1 = n5514 + (n5495 + (n5479 + n5481 - n5487));
-    let F11_0 = X12_00 * F12_0 - X12_01 * F12_1 + (n5604 + (n5586 + n5610));
-    let F11_1 = X12_01 * F12_0 + X12_00 * F12_1 + n5626;
-    let F11_2 = F12_2 + n5627;
-    let F11_3 = n5547 + n5622;
-    let F11_4 = n5550 + n5623;
-    let F11_5 = F12_5 + n5624;
+    let a11_5 = load(&a[308]);
+    let a11_7 = load(&a[310]);
+    let a11_8 = load(&a[311]);
+    let a11_9 = load(&a[312]);
+    let a11_10 = load(&a[313]);
+    let a12_7 = load(&a[320]);
+    let a12_8 = load(&a[321]);
+    let a12_9 = load(&a[322]);
+    let a12_10 = load(&a[323]);
+    let w10_5 = load(&a[1228]);
+    let X11_01 = load(&a[1317]);
+    let X11_00 = load(&a[1318]);
+    let w11_2 = load(&a[1331]);
+    let wd11_0 = load(&a[1341]);
+    let wd11_3 = load(&a[1346]);
+    let e11_2 = load(&a[1349]);
+    let e11_5 = load(&a[1351]);
+    let f11_1_t3 = load(&a[1354]);
+    let f11_1_t4 = load(&a[1355]);
+    let f11_1_t5 = load(&a[1356]);
+    let f11_1_t14 = load(&a[1361]);
+    let f11_1_t15 = load(&a[1362]);
+    let f11_4_t7 = load(&a[1374]);
+    let f11_5_0 = load(&a[1379]);
+    let f11_8_0 = load(&a[1386]);
+    let f11_7_5 = load(&a[1388]);
+    let f11_8_t3 = load(&a[1391]);
+    let f11_9_5 = load(&a[1397]);
+    let n4992 = load(&a[1402]);
+    let X12_01 = load(&a[1405]);
+    let X12_00 = load(&a[1406]);
+    let wd12_2 = load(&a[1426]);
+    let wd12_4 = load(&a[1432]);
+    let f12_6_t2 = load(&a[1469]);
+    let f12_7_3 = load(&a[1475]);
+    let f12_8_0 = load(&a[1487]);
+    let f12_9_3 = load(&a[1497]);
+    let n5451 = load(&a[1501]);
+    let f12_10_3 = load(&a[1502]);
+    let n5527 = load(&a[1515]);
+    let n5528 = load(&a[1516]);
+    let n5566 = load(&a[1519]);
+    let n5569 = load(&a[1520]);
+    let n5581 = load(&a[1524]);
+    let n5587 = load(&a[1527]);
+    let n5617 = load(&a[1537]);
+    let f11_8_t1 = w10_5 * f11_1_t3;
+    let f11_8_t2 = 2.0 * f11_1_t15;
+    let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
+    let f11_8_5 = wd11_0 - f11_4_t7;
+    let n4924 = e11_2 * f11_8_2;
+    let n4930 = e11_5 * f11_8_5;
+    let f11_9_1 = wd11_3
+        + (f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3) - w11_2 * f11_1_t5);
+    let f11_10_2 = n4992 + w10_5 * f11_1_t4;
+    let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
+    let f12_8_t4 = wd12_2 + f12_6_t2;
+    let f12_10_4 = wd12_4 + n5451;
+    let F12_3 = a12_7 * f12_7_3 - a12_8 * f12_8_t4 + a12_9 * f12_9_3 + a12_10 * f12_10_3;
+    let F12_4 = n5527 + a12_10 * f12_10_4;
+    let F12_5 = n5528 + a12_10 * f12_8_0;
+    let n5550 = X12_01 * F12_3 + X12_00 * F12_4;
+    let n5589 = a11_7 * f11_8_0;
+    let n5593 = a11_7 * f11_5_0;
+    let n5600 = a11_8 * f11_8_2;
+    let n5604 = n5566 + n5569 + a11_5 * f11_5_0 + n5581 - n5587 + a11_8 * f11_8_0;
+    let n5611 = a11_9 * f11_9_1;
+    let n5620 = a11_10 * f11_10_2;
+    let F11_3 = X12_00 * F12_3 - X12_01 * F12_4 + (n5617 + a11_10 * f11_10_3);
+    let F11_5 = F12_5
+        + (a11_7 * f11_7_5 + a11_8 * f11_8_5 + a11_9 * f11_9_5 + a11_10 * f11_8_0);
     let tau11_t1 = X11_01 * F11_3;
+    let n5640 = 0.1 * tau11_t1;
     let tau11_t2 = X11_00 * F11_5;
-    let n5646 = X11_01 * F11_0;
+    let n5644 = 0.1 * tau11_t2;
     let tau11_t3 = X11_00 * F11_3;
+    let n5650 = 0.1 * tau11_t3;
     let tau11_t4 = X11_01 * F11_5;
+    let n5658 = tau11_t3 - tau11_t4;
     let n5659 = tau11_t1 + tau11_t2;
-    let tau11 = -(F11_1 + n5661);
-    let F10_3 = tau11_t3 - tau11_t4 + (n5724 + n5728);
-    let F10_5 = n5726 + n5730 - F11_4;
+    store(&a[1394], n4924);
+    store(&a[1395], n4930);
+    store(&a[1399], f11_9_1);
+    store(&a[1403], f11_10_2);
+    store(&a[1404], f11_10_3);
+    store(&a[1489], f12_8_t4);
+    store(&a[1503], f12_10_4);
+    store(&a[1518], n5550);
+    store(&a[1528], n5589);
+    store(&a[1530], n5593);
+    store(&a[1532], n5600);
+    store(&a[1533], n5604);
+    store(&a[1535], n5611);
+    store(&a[1538], n5620);
+    store(&a[1541], n5640);
+    store(&a[1542], n5644);
+    store(&a[1543], n5650);
+    store(&a[1544], tau11_t4);
+    store(&a[1545], n5658);
+    store(&a[1546], n5659);
+}
+/// Task 54 `F_8..11+tau_8..10+…`: 49 operations (estimate).
+pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+    let a10_8 = load(&a[301]);
+    let a11_1 = load(&a[304]);
+    let a11_2 = load(&a[305]);
+    let a11_3 = load(&a[306]);
+    let a11_5 = load(&a[308]);
+    let a11_8 = load(&a[311]);
+    let a11_10 = load(&a[313]);
+    let X8_01 = load(&a[998]);
+    let X8_00 = load(&a[999]);
+    let X9_01 = load(&a[1093]);
+    let X9_00 = load(&a[1094]);
+    let X10_01 = load(&a[1206]);
+    let X10_00 = load(&a[1207]);
+    let wd10_2 = load(&a[1238]);
+    let e10_3 = load(&a[1246]);
+    let f10_6_t2 = load(&a[1277]);
+    let f11_1_1 = load(&a[1365]);
+    let f11_2_1 = load(&a[1368]);
+    let f11_5_1 = load(&a[1378]);
+    let f11_7_2 = load(&a[1387]);
+    let f11_8_4 = load(&a[1390]);
+    let n5550 = load(&a[1518]);
+    let n5570 = load(&a[1521]);
+    let n5593 = load(&a[1530]);
+    let n5613 = load(&a[1536]);
+    let n5658 = load(&a[1545]);
+    let n5659 = load(&a[1546]);
+    let n5701 = load(&a[1557]);
+    let n5717 = load(&a[1562]);
+    let n5723 = load(&a[1566]);
+    let n5724 = load(&a[1567]);
+    let n5733 = load(&a[1569]);
+    let n5734 = load(&a[1570]);
+    let n5739 = load(&a[1571]);
+    let n5843 = load(&a[1593]);
+    let n5844 = load(&a[1594]);
+    let n5845 = load(&a[1595]);
+    let n5961 = load(&a[1614]);
+    let n5962 = load(&a[1615]);
+    let f10_8_3 = f10_6_t2 - wd10_2;
+    let n4450 = e10_3 * f10_8_3;
+    let n5573 = a11_1 * f11_1_1 + a11_2 * f11_2_1 - a11_3 * f11_1_1 + n5570;
+    let n5576 = a11_5 * f11_5_1;
+    let F11_4 = n5550 + (n5593 + a11_8 * f11_8_4 + n5613 + a11_10 * f11_7_2);
+    let F10_3 = n5658 + (n5701 + a10_8 * f10_8_3 + n5723 + n5733);
+    let F10_4 = n5659 + (n5717 + n5724 + n5734);
+    let F10_5 = n5739 - F11_4;
     let tau10_t1 = X10_01 * F10_3;
     let tau10_t2 = X10_00 * F10_5;
     let tau10_t3 = X10_00 * F10_3;
     let tau10_t4 = X10_01 * F10_5;
-    let n5766 = tau10_t3 + tau10_t4;
-    let n5768 = tau10_t1 - tau10_t2;
-    store(&a[1443], F11_0);
-    store(&a[1444], F11_1);
-    store(&a[1445], F11_2);
-    store(&a[1446], tau11_t1);
-    store(&a[1447], tau11_t2);
-    store(&a[1448], n5646);
-    store(&a[1449], tau11_t3);
-    store(&a[1450], tau11_t4);
-    store(&a[1451], n5659);
-    store(&a[1470], tau10_t1);
-    store(&a[1471], tau10_t2);
-    store(&a[1473], tau10_t3);
-    store(&a[1474], tau10_t4);
-    store(&a[1475], n5766);
-    store(&a[1476], n5768);
-    store(&a[334], tau11);
-}
-/// Task 54 `tau_9..11+F_9..10+…`: 37 operations (estimate).
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
-    let qd10 = load(&a[21]);
-    let kd10 = load(&a[81]);
-    let qdr10 = load(&a[470]);
-    let X9_01 = load(&a[1029]);
-    let X9_00 = load(&a[1030]);
-    let X11_00 = load(&a[1218]);
-    let F11_2 = load(&a[1445]);
-    let n5646 = load(&a[1448]);
-    let tau11_t3 = load(&a[1449]);
-    let tau11_t4 = load(&a[1450]);
-    let n5659 = load(&a[1451]);
-    let n5676 = load(&a[1453]);
-    let n5679 = load(&a[1454]);
-    let n5698 = load(&a[1458]);
-    let n5711 = load(&a[1461]);
-    let n5722 = load(&a[1463]);
-    let n5735 = load(&a[1469]);
-    let n5766 = load(&a[1475]);
-    let n5768 = load(&a[1476]);
-    let n5808 = load(&a[1484]);
-    let n5812 = load(&a[1485]);
-    let n5833 = load(&a[1489]);
-    let n5840 = load(&a[1490]);
-    let n5841 = load(&a[1491]);
-    let n5845 = load(&a[1492]);
-    let s10 = qd10 - qdr10;
-    let F10_1 = n5646 + X11_00 * F11_2 + 0.1 * tau11_t3 - 0.1 * tau11_t4
-        + (n5711 + (n5676 + n5679) + (n5698 + n5722));
-    let F10_4 = n5659 + n5735;
-    let tau10 = F10_1 - kd10 * s10;
-    let F9_2 = F10_1 + n5845;
-    let F9_3 = n5766 + n5840;
-    let F9_4 = n5768 + n5841;
-    let F9_5 = F10_4 + (n5833 + (n5808 + n5812));
-    let n5853 = X9_01 * F9_2;
+    let n5764 = 0.4318 * tau10_t4;
+    let F9_3 = tau10_t3 + tau10_t4 + n5843;
+    let F9_4 = tau10_t1 - tau10_t2 + n5844;
+    let F9_5 = F10_4 + n5845;
     let tau9_t1 = X9_01 * F9_3;
-    let n5858 = 0.15005 * tau9_t1;
     let n5862 = 0.0203 * (X9_01 * F9_4);
     let tau9_t2 = X9_00 * F9_5;
     let n5866 = 0.15005 * tau9_t2;
-    let n5869 = X9_00 * F9_2;
     let tau9_t3 = X9_00 * F9_3;
-    let n5872 = 0.15005 * tau9_t3;
-    let n5875 = 0.0203 * (X9_00 * F9_4);
     let tau9_t4 = X9_01 * F9_5;
-    let n5879 = 0.15005 * tau9_t4;
-    let n5885 = tau9_t3 - tau9_t4;
-    let n5886 = tau9_t1 + tau9_t2;
-    store(&a[1493], F9_4);
-    store(&a[1494], F9_5);
-    store(&a[1496], n5853);
-    store(&a[1497], n5858);
-    store(&a[1498], n5862);
-    store(&a[1499], n5866);
-    store(&a[1501], n5869);
-    store(&a[1502], n5872);
-    store(&a[1503], n5875);
-    store(&a[1504], n5879);
-    store(&a[1505], n5885);
-    store(&a[1506], n5886);
-    store(&a[333], tau10);
-}
-/// Task 55 `adot_8^1,6,8..9+F_7..8+tau_7..8`: 34 operations (estimate).
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
-    let p8_1 = load(&a[154]);
-    let p8_6 = load(&a[159]);
-    let p8_8 = load(&a[161]);
-    let p8_9 = load(&a[162]);
-    let a8_8 = load(&a[281]);
-    let X7_01 = load(&a[864]);
-    let X7_00 = load(&a[865]);
-    let X8_01 = load(&a[965]);
-    let X8_00 = load(&a[966]);
-    let e8_2 = load(&a[996]);
-    let e8_3 = load(&a[997]);
-    let e8_5 = load(&a[999]);
-    let f8_1_2 = load(&a[1004]);
-    let n3294 = load(&a[1005]);
-    let f8_6_2 = load(&a[1014]);
-    let n3379 = load(&a[1015]);
-    let f8_8_5 = load(&a[1021]);
-    let n3488 = load(&a[1022]);
-    let n3489 = load(&a[1023]);
-    let f8_9_5 = load(&a[1024]);
-    let n3535 = load(&a[1027]);
-    let n3538 = load(&a[1028]);
-    let F9_4 = load(&a[1493]);
-    let n5915 = load(&a[1507]);
-    let n5953 = load(&a[1512]);
-    let n6058 = load(&a[1530]);
-    let n6062 = load(&a[1531]);
-    let adot8_1 = -(p8_1 * (n3294 + e8_2 * f8_1_2));
-    let adot8_6 = -(p8_6 * (n3379 + e8_2 * f8_6_2));
-    let adot8_8 = -(p8_8 * (n3488 + n3489 + e8_5 * f8_8_5));
-    let adot8_9 = -(p8_9 * (n3535 + e8_3 * f8_6_2 + n3538 + e8_5 * f8_9_5));
-    let F8_5 = n5915 + a8_8 * f8_8_5 + n5953 - F9_4;
+    let F8_4 = tau9_t1 + tau9_t2 + n5961;
+    let F8_5 = n5962 - F9_4;
     let n5974 = 0.4318 * (X8_01 * F8_5);
     let n5981 = 0.4318 * (X8_00 * F8_5);
-    let F7_5 = F8_5 + (n6058 + n6062);
-    let tau7_t2 = X7_00 * F7_5;
-    let n6086 = 0.2 * tau7_t2;
-    let tau7_t4 = X7_01 * F7_5;
-    let n6096 = 0.2 * tau7_t4;
-    store(&a[1520], n5974);
-    store(&a[1522], n5981);
-    store(&a[1541], tau7_t2);
-    store(&a[1542], n6086);
-    store(&a[1545], tau7_t4);
-    store(&a[1546], n6096);
-    store(&a[406], adot8_1);
-    store(&a[411], adot8_6);
-    store(&a[413], adot8_8);
-    store(&a[414], adot8_9);
+    let n5983 = 0.4318 * F8_4;
+    store(&a[1305], n4450);
+    store(&a[1522], n5573);
+    store(&a[1523], n5576);
+    store(&a[1573], tau10_t1);
+    store(&a[1574], tau10_t2);
+    store(&a[1575], tau10_t3);
+    store(&a[1576], n5764);
+    store(&a[1596], F9_4);
+    store(&a[1597], F9_5);
+    store(&a[1598], tau9_t1);
+    store(&a[1599], n5862);
+    store(&a[1600], n5866);
+    store(&a[1602], tau9_t3);
+    store(&a[1603], tau9_t4);
+    store(&a[1616], F8_4);
+    store(&a[1617], F8_5);
+    store(&a[1618], n5974);
+    store(&a[1619], n5981);
+    store(&a[1620], n5983);
 }
-/// Task 56 `tau_9..11+F_9..10`: 37 operations (estimate).
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
-    let a9_6 = load(&a[289]);
-    let a10_4 = load(&a[297]);
-    let a10_5 = load(&a[298]);
-    let X9_01 = load(&a[1029]);
-    let X9_00 = load(&a[1030]);
-    let f9_6_0 = load(&a[1101]);
-    let X10_01 = load(&a[1117]);
-    let X10_00 = load(&a[1118]);
-    let f10_4_0 = load(&a[1189]);
-    let f10_5_0 = load(&a[1192]);
-    let X11_01 = load(&a[1217]);
-    let X11_00 = load(&a[1218]);
-    let F11_0 = load(&a[1443]);
-    let F11_1 = load(&a[1444]);
-    let F11_2 = load(&a[1445]);
-    let tau11_t1 = load(&a[1446]);
-    let tau11_t2 = load(&a[1447]);
-    let n5683 = load(&a[1455]);
-    let n5685 = load(&a[1456]);
-    let n5692 = load(&a[1457]);
-    let n5699 = load(&a[1459]);
-    let n5710 = load(&a[1460]);
-    let n5718 = load(&a[1462]);
-    let n5731 = load(&a[1468]);
-    let tau10_t1 = load(&a[1470]);
-    let tau10_t2 = load(&a[1471]);
-    let n5790 = load(&a[1478]);
-    let n5798 = load(&a[1480]);
-    let n5804 = load(&a[1482]);
-    let n5816 = load(&a[1486]);
-    let n5819 = load(&a[1488]);
-    let F10_0 = X11_00 * F11_0 - X11_01 * F11_2 - 0.1 * tau11_t1 - 0.1 * tau11_t2
-        + (n5710 + (a10_4 * f10_4_0 + a10_5 * f10_5_0) + n5731);
-    let F10_2 = n5718 + (n5699 + (n5692 + (n5683 + n5685))) - F11_1;
-    let n5759 = X10_01 * F10_0 - X10_00 * F10_2;
-    let F9_0 = X10_00 * F10_0 + X10_01 * F10_2 - 0.4318 * tau10_t1 + 0.4318 * tau10_t2
-        + (n5816 + n5819 + (n5804 + (n5798 + (a9_6 * f9_6_0 - n5790))));
-    let n5852 = X9_00 * F9_0;
-    let n5868 = X9_01 * F9_0;
-    store(&a[1472], n5759);
-    store(&a[1495], n5852);
-    store(&a[1500], n5868);
-}
-/// Task 57 `tau_9..10+F_8..9+…`: 23 operations (estimate).
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
-    let qd9 = load(&a[20]);
-    let kd9 = load(&a[80]);
-    let a9_4 = load(&a[287]);
-    let a9_5 = load(&a[288]);
-    let a9_6 = load(&a[289]);
-    let a9_9 = load(&a[292]);
-    let qdr9 = load(&a[468]);
-    let e9_1 = load(&a[1074]);
-    let f9_4_1 = load(&a[1095]);
-    let f9_5_1 = load(&a[1097]);
-    let f9_6_1 = load(&a[1102]);
-    let f9_9_1 = load(&a[1114]);
-    let n5759 = load(&a[1472]);
-    let tau10_t3 = load(&a[1473]);
-    let tau10_t4 = load(&a[1474]);
-    let n5792 = load(&a[1479]);
-    let n5799 = load(&a[1481]);
-    let n5817 = load(&a[1487]);
-    let F9_5 = load(&a[1494]);
-    let n5962 = load(&a[1517]);
-    let s9 = qd9 - qdr9;
-    let n3824 = e9_1 * f9_4_1;
-    let n3843 = e9_1 * f9_5_1;
-    let F9_1 = n5759 + 0.4318 * tau10_t3 + 0.4318 * tau10_t4
-        + (n5817 + (a9_4 * f9_4_1 + a9_5 * f9_5_1)
-            + (a9_9 * f9_9_1 + (n5799 + (a9_6 * f9_6_1 - n5792))));
-    let tau9_t5 = 0.0203 * F9_5 - F9_1;
-    let tau9 = tau9_t5 - kd9 * s9;
-    let F8_2 = tau9_t5 + n5962;
-    store(&a[1096], n3824);
-    store(&a[1099], n3843);
-    store(&a[1518], F8_2);
-    store(&a[332], tau9);
-}
-/// Task 58 `adot_9^2,4..5,7..8,10,10^1..10`: 105 operations (estimate).
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 55 `adot_9^1..10,10^1..10`: 133 operations (estimate).
+pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+    let p9_1 = load(&a[164]);
     let p9_2 = load(&a[165]);
+    let p9_3 = load(&a[166]);
     let p9_4 = load(&a[167]);
     let p9_5 = load(&a[168]);
+    let p9_6 = load(&a[169]);
     let p9_7 = load(&a[170]);
     let p9_8 = load(&a[171]);
+    let p9_9 = load(&a[172]);
     let p9_10 = load(&a[173]);
     let p10_1 = load(&a[174]);
     let p10_2 = load(&a[175]);
@@ -5185,94 +5096,124 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     let p10_8 = load(&a[181]);
     let p10_9 = load(&a[182]);
     let p10_10 = load(&a[183]);
-    let e9_0 = load(&a[1073]);
-    let e9_1 = load(&a[1074]);
-    let e9_2 = load(&a[1075]);
-    let e9_3 = load(&a[1076]);
-    let e9_4 = load(&a[1077]);
-    let e9_5 = load(&a[1078]);
-    let f9_2_2 = load(&a[1089]);
-    let n3790 = load(&a[1090]);
-    let f9_4_2 = load(&a[1093]);
-    let f9_4_0 = load(&a[1094]);
-    let n3824 = load(&a[1096]);
-    let f9_5_0 = load(&a[1098]);
-    let n3843 = load(&a[1099]);
-    let n3845 = load(&a[1100]);
-    let f9_8_1 = load(&a[1104]);
-    let f9_7_3 = load(&a[1105]);
-    let f9_8_0 = load(&a[1107]);
-    let f9_7_2 = load(&a[1108]);
-    let n3937 = load(&a[1109]);
-    let f9_8_4 = load(&a[1110]);
-    let f9_8_3 = load(&a[1111]);
-    let n3987 = load(&a[1112]);
-    let n3993 = load(&a[1113]);
-    let n4078 = load(&a[1116]);
-    let e10_0 = load(&a[1159]);
-    let e10_1 = load(&a[1160]);
-    let e10_2 = load(&a[1161]);
-    let e10_5 = load(&a[1163]);
-    let f10_2_2 = load(&a[1180]);
-    let n4247 = load(&a[1181]);
-    let n4248 = load(&a[1182]);
-    let n4262 = load(&a[1183]);
-    let f10_3_2 = load(&a[1184]);
-    let n4270 = load(&a[1185]);
-    let f10_4_2 = load(&a[1188]);
-    let f10_4_1 = load(&a[1190]);
-    let n4289 = load(&a[1191]);
-    let f10_5_2 = load(&a[1193]);
-    let n4311 = load(&a[1194]);
-    let f10_6_2 = load(&a[1195]);
-    let n4332 = load(&a[1196]);
-    let f10_7_2 = load(&a[1198]);
-    let f10_7_4 = load(&a[1199]);
-    let f10_7_5 = load(&a[1200]);
-    let n4385 = load(&a[1201]);
-    let n4388 = load(&a[1202]);
-    let f10_9_2 = load(&a[1203]);
-    let f10_8_0 = load(&a[1204]);
-    let n4448 = load(&a[1205]);
-    let n4450 = load(&a[1206]);
-    let n4452 = load(&a[1207]);
-    let f10_9_5 = load(&a[1208]);
-    let f10_9_t2 = load(&a[1210]);
-    let n4502 = load(&a[1211]);
-    let n4506 = load(&a[1212]);
-    let n4508 = load(&a[1213]);
-    let f10_10_4 = load(&a[1215]);
-    let n4546 = load(&a[1216]);
-    let adot9_2 = -(p9_2 * (n3790 + e9_2 * f9_2_2));
+    let e9_0 = load(&a[1135]);
+    let e9_1 = load(&a[1136]);
+    let e9_2 = load(&a[1137]);
+    let e9_3 = load(&a[1138]);
+    let e9_4 = load(&a[1139]);
+    let e9_5 = load(&a[1140]);
+    let f9_1_2 = load(&a[1162]);
+    let n3777 = load(&a[1163]);
+    let adot9_1_t1 = load(&a[1164]);
+    let f9_2_0 = load(&a[1165]);
+    let n3789 = load(&a[1166]);
+    let n3791 = load(&a[1167]);
+    let f9_3_0 = load(&a[1169]);
+    let n3803 = load(&a[1170]);
+    let f9_4_2 = load(&a[1172]);
+    let f9_4_0 = load(&a[1176]);
+    let n3824 = load(&a[1177]);
+    let f9_5_0 = load(&a[1178]);
+    let n3843 = load(&a[1179]);
+    let n3845 = load(&a[1180]);
+    let f9_6_0 = load(&a[1181]);
+    let f9_6_2 = load(&a[1183]);
+    let n3863 = load(&a[1184]);
+    let f9_8_1 = load(&a[1185]);
+    let f9_7_3 = load(&a[1186]);
+    let f9_8_0 = load(&a[1188]);
+    let n3931 = load(&a[1189]);
+    let n3937 = load(&a[1190]);
+    let f9_8_4 = load(&a[1191]);
+    let f9_8_3 = load(&a[1193]);
+    let n3987 = load(&a[1194]);
+    let n3993 = load(&a[1195]);
+    let f9_9_5 = load(&a[1196]);
+    let f9_9_3 = load(&a[1199]);
+    let n4035 = load(&a[1200]);
+    let n4036 = load(&a[1201]);
+    let n4040 = load(&a[1202]);
+    let f9_10_3 = load(&a[1203]);
+    let n4076 = load(&a[1204]);
+    let n4079 = load(&a[1205]);
+    let e10_0 = load(&a[1243]);
+    let e10_1 = load(&a[1244]);
+    let e10_2 = load(&a[1245]);
+    let e10_3 = load(&a[1246]);
+    let e10_5 = load(&a[1247]);
+    let f10_2_2 = load(&a[1261]);
+    let n4247 = load(&a[1262]);
+    let n4248 = load(&a[1263]);
+    let f10_3_0 = load(&a[1264]);
+    let n4261 = load(&a[1265]);
+    let f10_3_1 = load(&a[1266]);
+    let n4271 = load(&a[1267]);
+    let f10_4_2 = load(&a[1268]);
+    let f10_4_1 = load(&a[1269]);
+    let n4289 = load(&a[1270]);
+    let f10_5_2 = load(&a[1274]);
+    let n4311 = load(&a[1276]);
+    let f10_6_2 = load(&a[1280]);
+    let n4330 = load(&a[1281]);
+    let n4331 = load(&a[1282]);
+    let f10_7_2 = load(&a[1291]);
+    let f10_7_4 = load(&a[1292]);
+    let n4385 = load(&a[1294]);
+    let n4388 = load(&a[1295]);
+    let n4392 = load(&a[1296]);
+    let f10_9_2 = load(&a[1297]);
+    let f10_8_0 = load(&a[1301]);
+    let n4444 = load(&a[1302]);
+    let n4445 = load(&a[1303]);
+    let n4448 = load(&a[1304]);
+    let n4450 = load(&a[1305]);
+    let n4452 = load(&a[1306]);
+    let f10_9_5 = load(&a[1307]);
+    let f10_9_t2 = load(&a[1310]);
+    let f10_9_1 = load(&a[1311]);
+    let n4502 = load(&a[1312]);
+    let n4506 = load(&a[1313]);
+    let n4508 = load(&a[1314]);
+    let f10_10_4 = load(&a[1315]);
+    let n4544 = load(&a[1316]);
+    let adot9_1 = -(p9_1 * (n3777 + adot9_1_t1 + e9_2 * f9_1_2));
+    let adot9_2 = -(p9_2 * (e9_0 * f9_2_0 + n3789 + n3791));
+    let adot9_3 = -(p9_3 * (e9_0 * f9_3_0 - adot9_1_t1 + n3803));
     let adot9_4 = -(p9_4 * (e9_0 * f9_4_0 + n3824 + e9_2 * f9_4_2));
     let adot9_5 = -(p9_5 * (e9_0 * f9_5_0 + n3843 + n3845));
+    let adot9_6 = -(p9_6 * (e9_0 * f9_6_0 + n3863 + e9_2 * f9_6_2));
     let adot9_7 = -(p9_7
-        * (e9_2 * f9_7_2 - (e9_0 * f9_8_1 + e9_1 * f9_8_0) + e9_3 * f9_7_3
-            + e9_4 * f9_5_0 + n3937));
+        * (n3931 - (e9_0 * f9_8_1 + e9_1 * f9_8_0) + e9_3 * f9_7_3 + e9_4 * f9_5_0
+            + n3937));
     let adot9_8 = -(p9_8
         * (e9_0 * f9_8_0 + e9_1 * f9_8_1 + n3987 + e9_3 * f9_8_3 + e9_4 * f9_8_4
             + n3993));
-    let adot9_10 = -(p9_10 * (n4078 + e9_4 * f9_7_2 + e9_5 * f9_8_0));
+    let adot9_9 = -(p9_9 * (n4035 + n4036 + e9_3 * f9_9_3 + n4040 + e9_5 * f9_9_5));
+    let adot9_10 = -(p9_10 * (n4076 + e9_3 * f9_10_3 + n4079 + e9_5 * f9_8_0));
     let adot10_1_t1 = e10_2 * f10_2_2;
     let adot10_1 = -(p10_1 * (n4247 + n4248 - adot10_1_t1));
-    let adot10_2 = -(p10_2 * (adot10_1_t1 + n4262));
-    let adot10_3 = -(p10_3 * (n4270 + e10_2 * f10_3_2));
+    let adot10_2_t1 = e10_0 * f10_3_0;
+    let adot10_2 = -(p10_2 * (adot10_1_t1 + (n4261 - adot10_2_t1)));
+    let adot10_3 = -(p10_3 * (adot10_2_t1 + e10_1 * f10_3_1 + n4271));
     let adot10_4 = -(p10_4 * (n4289 + e10_1 * f10_4_1 + e10_2 * f10_4_2));
     let adot10_5 = -(p10_5 * (n4311 + e10_2 * f10_5_2));
-    let adot10_6 = -(p10_6 * (n4332 + e10_2 * f10_6_2));
-    let adot10_7 = -(p10_7
-        * (n4385 + e10_2 * f10_7_2 + n4388 + e9_5 * f10_7_4 + e10_5 * f10_7_5));
-    let adot10_8 = -(p10_8
-        * (e10_0 * f10_8_0 - e10_1 * f10_9_2 + n4448 + n4450 + n4452 + e10_5 * f10_4_1));
+    let adot10_6 = -(p10_6 * (n4330 + n4331 + e10_2 * f10_6_2));
+    let adot10_7 = -(p10_7 * (n4385 + e10_2 * f10_7_2 + n4388 + e9_5 * f10_7_4 + n4392));
+    let adot10_8 = -(p10_8 * (n4444 - n4445 + n4448 + n4450 + n4452 + e10_5 * f10_4_1));
     let adot10_9 = -(p10_9
         * (n4502 - e10_0 * f10_9_t2 + e10_2 * f10_9_2 + n4506 + n4508
             + e10_5 * f10_9_5));
-    let adot10_10 = -(p10_10 * (n4546 + e9_5 * f10_10_4 + e10_5 * f10_8_0));
+    let adot10_10 = -(p10_10
+        * (n4544 + e10_3 * f10_9_1 + e9_5 * f10_10_4 + e10_5 * f10_8_0));
+    store(&a[416], adot9_1);
     store(&a[417], adot9_2);
+    store(&a[418], adot9_3);
     store(&a[419], adot9_4);
     store(&a[420], adot9_5);
+    store(&a[421], adot9_6);
     store(&a[422], adot9_7);
     store(&a[423], adot9_8);
+    store(&a[424], adot9_9);
     store(&a[425], adot9_10);
     store(&a[426], adot10_1);
     store(&a[427], adot10_2);
@@ -5285,317 +5226,620 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[434], adot10_9);
     store(&a[435], adot10_10);
 }
-/// Task 59 `tau_6..9+F_6..8`: 36 operations (estimate).
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
-    let X6_01 = load(&a[759]);
-    let X6_00 = load(&a[760]);
-    let X7_01 = load(&a[864]);
-    let X7_00 = load(&a[865]);
-    let X8_01 = load(&a[965]);
-    let X8_00 = load(&a[966]);
-    let n5852 = load(&a[1495]);
-    let n5853 = load(&a[1496]);
-    let n5858 = load(&a[1497]);
-    let n5862 = load(&a[1498]);
-    let n5866 = load(&a[1499]);
-    let n5868 = load(&a[1500]);
-    let n5869 = load(&a[1501]);
-    let n5872 = load(&a[1502]);
-    let n5875 = load(&a[1503]);
-    let n5879 = load(&a[1504]);
-    let n5885 = load(&a[1505]);
-    let n5886 = load(&a[1506]);
-    let n5957 = load(&a[1513]);
-    let n5958 = load(&a[1514]);
-    let n5960 = load(&a[1515]);
-    let n5961 = load(&a[1516]);
-    let n6066 = load(&a[1534]);
-    let n6067 = load(&a[1535]);
-    let n6175 = load(&a[1560]);
-    let F8_0 = n5852 - n5853 - n5858 - n5862 - n5866 + n5960;
-    let F8_1 = n5868 + n5869 + n5872 + n5875 - n5879 + n5961;
-    let F8_3 = n5885 + n5957;
-    let F8_4 = n5886 + n5958;
-    let n5972 = X8_00 * F8_0 - X8_01 * F8_1;
-    let n5978 = X8_01 * F8_0 + X8_00 * F8_1;
-    let n5983 = 0.4318 * F8_4;
-    let F7_3 = X8_00 * F8_3 - X8_01 * F8_4 + n6066;
-    let F7_4 = X8_01 * F8_3 + X8_00 * F8_4 + n6067;
-    let tau7_t1 = X7_01 * F7_3;
-    let n6083 = 0.2 * tau7_t1;
-    let tau7_t3 = X7_00 * F7_3;
-    let n6093 = 0.2 * tau7_t3;
-    let F6_5 = F7_4 + n6175;
-    let tau6_t2 = X6_00 * F6_5;
-    let n6193 = 0.1 * tau6_t2;
-    let tau6_t4 = X6_01 * F6_5;
-    let n6203 = 0.1 * tau6_t4;
-    store(&a[1519], n5972);
-    store(&a[1521], n5978);
-    store(&a[1523], n5983);
-    store(&a[1539], tau7_t1);
-    store(&a[1540], n6083);
-    store(&a[1543], tau7_t3);
-    store(&a[1544], n6093);
-    store(&a[1566], tau6_t2);
-    store(&a[1567], n6193);
-    store(&a[1569], tau6_t4);
-    store(&a[1570], n6203);
+/// Task 56 `f_12^7..9+F_10..12+tau_10..12`: 49 operations (estimate).
+pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+    let kd12 = load(&a[83]);
+    let a10_6 = load(&a[299]);
+    let a10_7 = load(&a[300]);
+    let a10_8 = load(&a[301]);
+    let a12_7 = load(&a[320]);
+    let a12_8 = load(&a[321]);
+    let a12_9 = load(&a[322]);
+    let s12 = load(&a[473]);
+    let f10_6_1 = load(&a[1279]);
+    let f10_7_1 = load(&a[1290]);
+    let f10_9_2 = load(&a[1297]);
+    let X11_01 = load(&a[1317]);
+    let X11_00 = load(&a[1318]);
+    let X12_01 = load(&a[1405]);
+    let X12_00 = load(&a[1406]);
+    let wd12_3 = load(&a[1431]);
+    let wd12_4 = load(&a[1432]);
+    let n5271 = load(&a[1474]);
+    let n5291 = load(&a[1476]);
+    let f12_8_t1 = load(&a[1482]);
+    let n5346 = load(&a[1485]);
+    let f12_8_t3 = load(&a[1486]);
+    let n5397 = load(&a[1492]);
+    let n5398 = load(&a[1493]);
+    let n5401 = load(&a[1494]);
+    let n5493 = load(&a[1506]);
+    let n5494 = load(&a[1507]);
+    let n5495 = load(&a[1508]);
+    let n5496 = load(&a[1509]);
+    let n5503 = load(&a[1510]);
+    let n5504 = load(&a[1511]);
+    let n5519 = load(&a[1512]);
+    let n5529 = load(&a[1517]);
+    let n5586 = load(&a[1526]);
+    let n5591 = load(&a[1529]);
+    let n5600 = load(&a[1532]);
+    let n5604 = load(&a[1533]);
+    let n5610 = load(&a[1534]);
+    let n5620 = load(&a[1538]);
+    let n5650 = load(&a[1543]);
+    let tau11_t4 = load(&a[1544]);
+    let n5691 = load(&a[1552]);
+    let n5721 = load(&a[1564]);
+    let n5769 = load(&a[1577]);
+    let f12_7_2 = wd12_4 + (n5291 - n5271);
+    let f12_8_2 = n5346 + f12_8_t3 - f12_8_t1 - wd12_3;
+    let f12_9_0 = n5397 + n5401;
+    let f12_9_1 = wd12_3 + (f12_8_t1 + (n5398 - f12_8_t3));
+    let F12_0 = n5493 + n5503 + a12_9 * f12_9_0;
+    let F12_1 = n5494 + n5496 - n5504 + a12_9 * f12_9_1;
+    let F12_2 = n5495 + a12_7 * f12_7_2 + a12_8 * f12_8_2 + n5519 + n5529;
+    let tau12 = F12_2 - kd12 * s12;
+    let F11_0 = X12_00 * F12_0 - X12_01 * F12_1 + (n5604 + n5610);
+    let F11_2 = F12_2 + (n5586 + n5591 + n5600 + n5620);
+    let n5635 = X11_01 * F11_2;
+    let F10_1 = X11_01 * F11_0 + X11_00 * F11_2 + n5650 - 0.1 * tau11_t4
+        + (n5691 + a10_6 * f10_6_1 + a10_7 * f10_7_1 - a10_8 * f10_9_2 + n5721);
+    let tau10 = F10_1 - n5769;
+    store(&a[1478], f12_7_2);
+    store(&a[1488], f12_8_2);
+    store(&a[1495], f12_9_0);
+    store(&a[1496], f12_9_1);
+    store(&a[1513], F12_0);
+    store(&a[1514], F12_1);
+    store(&a[1539], F11_0);
+    store(&a[1540], n5635);
+    store(&a[1572], F10_1);
+    store(&a[333], tau10);
+    store(&a[335], tau12);
 }
-/// Task 60 `tau_4..8+F_4..7+…`: 52 operations (estimate).
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = load(&a[18]);
-    let kd7 = load(&a[78]);
-    let qdr7 = load(&a[466]);
-    let X4_01 = load(&a[598]);
-    let X4_00 = load(&a[599]);
-    let X5_01 = load(&a[679]);
-    let X5_00 = load(&a[680]);
-    let X6_01 = load(&a[759]);
-    let X6_00 = load(&a[760]);
-    let X7_01 = load(&a[864]);
-    let X7_00 = load(&a[865]);
-    let F8_2 = load(&a[1518]);
-    let n5972 = load(&a[1519]);
-    let n5974 = load(&a[1520]);
-    let n5978 = load(&a[1521]);
-    let n5981 = load(&a[1522]);
-    let n5983 = load(&a[1523]);
-    let n5992 = load(&a[1524]);
-    let n6069 = load(&a[1536]);
-    let n6070 = load(&a[1537]);
-    let n6071 = load(&a[1538]);
-    let tau7_t1 = load(&a[1539]);
-    let n6083 = load(&a[1540]);
-    let tau7_t2 = load(&a[1541]);
-    let n6086 = load(&a[1542]);
-    let tau7_t3 = load(&a[1543]);
-    let n6093 = load(&a[1544]);
-    let tau7_t4 = load(&a[1545]);
-    let n6096 = load(&a[1546]);
-    let n6173 = load(&a[1558]);
-    let n6174 = load(&a[1559]);
-    let n6176 = load(&a[1561]);
-    let n6177 = load(&a[1562]);
-    let n6178 = load(&a[1563]);
-    let tau6_t2 = load(&a[1566]);
-    let n6193 = load(&a[1567]);
-    let tau6_t4 = load(&a[1569]);
-    let n6208 = load(&a[1571]);
-    let n6279 = load(&a[1579]);
-    let n6280 = load(&a[1580]);
-    let n6281 = load(&a[1581]);
-    let n6282 = load(&a[1582]);
-    let n6284 = load(&a[1584]);
-    let n6391 = load(&a[1594]);
-    let n6393 = load(&a[1596]);
-    let s7 = qd7 - qdr7;
+/// Task 57 `adot_12^1..10+…`: 68 operations (estimate).
+pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    let p12_1 = load(&a[194]);
+    let p12_2 = load(&a[195]);
+    let p12_3 = load(&a[196]);
+    let p12_4 = load(&a[197]);
+    let p12_5 = load(&a[198]);
+    let p12_6 = load(&a[199]);
+    let w11_4 = load(&a[1252]);
+    let w11_3 = load(&a[1334]);
+    let X12_01 = load(&a[1405]);
+    let X12_00 = load(&a[1406]);
+    let v12_2 = load(&a[1407]);
+    let v12_t1 = load(&a[1412]);
+    let v12_3 = load(&a[1413]);
+    let w12_2 = load(&a[1416]);
+    let w12_t3 = load(&a[1418]);
+    let e12_0 = load(&a[1433]);
+    let f12_1_1 = load(&a[1448]);
+    let f12_1_2 = load(&a[1449]);
+    let f12_1_0 = load(&a[1450]);
+    let f12_2_0 = load(&a[1451]);
+    let f12_2_2 = load(&a[1452]);
+    let f12_2_1 = load(&a[1453]);
+    let f12_3_1 = load(&a[1454]);
+    let f12_3_2 = load(&a[1455]);
+    let n5177 = load(&a[1456]);
+    let f12_4_2 = load(&a[1459]);
+    let f12_4_0 = load(&a[1460]);
+    let f12_4_1 = load(&a[1461]);
+    let f12_5_1 = load(&a[1464]);
+    let f12_5_2 = load(&a[1465]);
+    let n5217 = load(&a[1466]);
+    let f12_6_0 = load(&a[1468]);
+    let f12_6_1 = load(&a[1471]);
+    let f12_6_2 = load(&a[1472]);
+    let f12_7_3 = load(&a[1475]);
+    let f12_7_1 = load(&a[1477]);
+    let f12_7_2 = load(&a[1478]);
+    let f12_9_2 = load(&a[1483]);
+    let f12_8_0 = load(&a[1487]);
+    let f12_8_2 = load(&a[1488]);
+    let f12_8_t4 = load(&a[1489]);
+    let f12_9_0 = load(&a[1495]);
+    let f12_9_1 = load(&a[1496]);
+    let f12_9_3 = load(&a[1497]);
+    let f12_10_2 = load(&a[1500]);
+    let f12_10_3 = load(&a[1502]);
+    let w12_3 = w11_3 * X12_00 + w11_4 * X12_01;
+    let e12_1 = w12_t3 - v12_t1;
+    let e12_2 = v12_2 - w12_2;
+    let e12_3 = v12_3 - w12_3;
+    let adot12_1 = -(p12_1 * (e12_0 * f12_1_0 + e12_1 * f12_1_1 + e12_2 * f12_1_2));
+    let adot12_2 = -(p12_2 * (e12_0 * f12_2_0 + e12_1 * f12_2_1 + e12_2 * f12_2_2));
+    let adot12_3 = -(p12_3 * (n5177 + e12_1 * f12_3_1 + e12_2 * f12_3_2));
+    let adot12_4 = -(p12_4 * (e12_0 * f12_4_0 + e12_1 * f12_4_1 + e12_2 * f12_4_2));
+    let adot12_5 = -(p12_5 * (n5217 + e12_1 * f12_5_1 + e12_2 * f12_5_2));
+    let adot12_6 = -(p12_6 * (e12_0 * f12_6_0 + e12_1 * f12_6_1 + e12_2 * f12_6_2));
+    let n5304 = e12_1 * f12_7_1 + e12_2 * f12_7_2 + e12_3 * f12_7_3;
+    let n5365 = e12_0 * f12_8_0 - e12_1 * f12_9_2 + e12_2 * f12_8_2 - e12_3 * f12_8_t4;
+    let n5413 = e12_0 * f12_9_0 + e12_1 * f12_9_1 + e12_2 * f12_9_2 + e12_3 * f12_9_3;
+    let n5456 = e12_2 * f12_10_2 + e12_3 * f12_10_3;
+    store(&a[1481], n5304);
+    store(&a[1490], n5365);
+    store(&a[1499], n5413);
+    store(&a[1504], n5456);
+    store(&a[446], adot12_1);
+    store(&a[447], adot12_2);
+    store(&a[448], adot12_3);
+    store(&a[449], adot12_4);
+    store(&a[450], adot12_5);
+    store(&a[451], adot12_6);
+}
+/// Task 58 `adot_11^1,3..5,7..10,12^7..10+…`: 94 operations (estimate).
+pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    let p11_1 = load(&a[184]);
+    let p11_3 = load(&a[186]);
+    let p11_4 = load(&a[187]);
+    let p11_5 = load(&a[188]);
+    let p11_7 = load(&a[190]);
+    let p11_8 = load(&a[191]);
+    let p11_9 = load(&a[192]);
+    let p11_10 = load(&a[193]);
+    let p12_7 = load(&a[200]);
+    let p12_8 = load(&a[201]);
+    let p12_9 = load(&a[202]);
+    let p12_10 = load(&a[203]);
+    let v11_3 = load(&a[1323]);
+    let w11_3 = load(&a[1334]);
+    let e11_0 = load(&a[1347]);
+    let e11_1 = load(&a[1348]);
+    let e11_2 = load(&a[1349]);
+    let e11_4 = load(&a[1350]);
+    let e11_5 = load(&a[1351]);
+    let f11_1_1 = load(&a[1365]);
+    let f11_1_2 = load(&a[1366]);
+    let n4714 = load(&a[1367]);
+    let f11_3_2 = load(&a[1369]);
+    let n4737 = load(&a[1370]);
+    let f11_4_2 = load(&a[1373]);
+    let f11_4_0 = load(&a[1375]);
+    let f11_4_1 = load(&a[1376]);
+    let f11_5_1 = load(&a[1378]);
+    let f11_5_0 = load(&a[1379]);
+    let f11_5_2 = load(&a[1380]);
+    let f11_8_1 = load(&a[1382]);
+    let f11_7_3 = load(&a[1383]);
+    let f11_8_0 = load(&a[1386]);
+    let f11_7_2 = load(&a[1387]);
+    let n4874 = load(&a[1389]);
+    let f11_8_4 = load(&a[1390]);
+    let f11_8_3 = load(&a[1393]);
+    let n4924 = load(&a[1394]);
+    let n4930 = load(&a[1395]);
+    let f11_9_5 = load(&a[1397]);
+    let f11_9_0 = load(&a[1398]);
+    let f11_9_1 = load(&a[1399]);
+    let f11_9_3 = load(&a[1400]);
+    let f11_9_4 = load(&a[1401]);
+    let f11_10_2 = load(&a[1403]);
+    let f11_10_3 = load(&a[1404]);
+    let v12_4 = load(&a[1415]);
+    let w12_4 = load(&a[1421]);
+    let f12_4_1 = load(&a[1461]);
+    let f12_7_4 = load(&a[1479]);
+    let f12_7_5 = load(&a[1480]);
+    let n5304 = load(&a[1481]);
+    let f12_8_4 = load(&a[1484]);
+    let f12_8_0 = load(&a[1487]);
+    let n5365 = load(&a[1490]);
+    let f12_9_5 = load(&a[1491]);
+    let f12_9_4 = load(&a[1498]);
+    let n5413 = load(&a[1499]);
+    let f12_10_4 = load(&a[1503]);
+    let n5456 = load(&a[1504]);
+    let e11_3 = v11_3 - w11_3;
+    let adot11_1_t1 = e11_1 * f11_1_1;
+    let adot11_1 = -(p11_1 * (n4714 + adot11_1_t1 + e11_2 * f11_1_2));
+    let adot11_3 = -(p11_3 * (n4737 - adot11_1_t1 + e11_2 * f11_3_2));
+    let adot11_4 = -(p11_4 * (e11_0 * f11_4_0 + e11_1 * f11_4_1 + e11_2 * f11_4_2));
+    let adot11_5 = -(p11_5 * (e11_0 * f11_5_0 + e11_1 * f11_5_1 + e11_2 * f11_5_2));
+    let adot11_7 = -(p11_7
+        * (e11_2 * f11_7_2 - (e11_0 * f11_8_1 + e11_1 * f11_8_0) + e11_3 * f11_7_3
+            + e11_4 * f11_5_0 + n4874));
+    let adot11_8 = -(p11_8
+        * (e11_0 * f11_8_0 + e11_1 * f11_8_1 + n4924 + e11_3 * f11_8_3 + e11_4 * f11_8_4
+            + n4930));
+    let adot11_9 = -(p11_9
+        * (e11_0 * f11_9_0 + e11_1 * f11_9_1 + e11_3 * f11_9_3 + e11_4 * f11_9_4
+            + e11_5 * f11_9_5));
+    let adot11_10 = -(p11_10
+        * (e11_2 * f11_10_2 + e11_3 * f11_10_3 + e11_4 * f11_7_2 + e11_5 * f11_8_0));
+    let e12_4 = v12_4 - w12_4;
+    let adot12_7 = -(p12_7 * (n5304 + e12_4 * f12_7_4 + e11_5 * f12_7_5));
+    let adot12_8 = -(p12_8 * (n5365 + e12_4 * f12_8_4 + e11_5 * f12_4_1));
+    let adot12_9 = -(p12_9 * (n5413 + e12_4 * f12_9_4 + e11_5 * f12_9_5));
+    let adot12_10 = -(p12_10 * (n5456 + e12_4 * f12_10_4 + e11_5 * f12_8_0));
+    store(&a[436], adot11_1);
+    store(&a[438], adot11_3);
+    store(&a[439], adot11_4);
+    store(&a[440], adot11_5);
+    store(&a[442], adot11_7);
+    store(&a[443], adot11_8);
+    store(&a[444], adot11_9);
+    store(&a[445], adot11_10);
+    store(&a[452], adot12_7);
+    store(&a[453], adot12_8);
+    store(&a[454], adot12_9);
+    store(&a[455], adot12_10);
+}
+/// Task 59 `tau_8..12+F_8..11`: 65 operations (estimate).
+pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+    let a10_5 = load(&a[298]);
+    let X9_01 = load(&a[1093]);
+    let X9_00 = load(&a[1094]);
+    let X10_01 = load(&a[1206]);
+    let X10_00 = load(&a[1207]);
+    let f10_5_0 = load(&a[1273]);
+    let X11_00 = load(&a[1318]);
+    let X12_01 = load(&a[1405]);
+    let X12_00 = load(&a[1406]);
+    let F12_0 = load(&a[1513]);
+    let F12_1 = load(&a[1514]);
+    let n5573 = load(&a[1522]);
+    let n5576 = load(&a[1523]);
+    let n5582 = load(&a[1525]);
+    let n5589 = load(&a[1528]);
+    let n5599 = load(&a[1531]);
+    let n5611 = load(&a[1535]);
+    let F11_0 = load(&a[1539]);
+    let n5635 = load(&a[1540]);
+    let n5640 = load(&a[1541]);
+    let n5644 = load(&a[1542]);
+    let n5661 = load(&a[1547]);
+    let n5684 = load(&a[1550]);
+    let n5693 = load(&a[1553]);
+    let n5698 = load(&a[1555]);
+    let n5700 = load(&a[1556]);
+    let n5706 = load(&a[1558]);
+    let n5709 = load(&a[1559]);
+    let n5719 = load(&a[1563]);
+    let n5722 = load(&a[1565]);
+    let n5732 = load(&a[1568]);
+    let F10_1 = load(&a[1572]);
+    let tau10_t1 = load(&a[1573]);
+    let tau10_t2 = load(&a[1574]);
+    let tau10_t3 = load(&a[1575]);
+    let n5764 = load(&a[1576]);
+    let n5833 = load(&a[1589]);
+    let n5834 = load(&a[1590]);
+    let n5842 = load(&a[1592]);
+    let F9_4 = load(&a[1596]);
+    let F9_5 = load(&a[1597]);
+    let tau9_t1 = load(&a[1598]);
+    let n5862 = load(&a[1599]);
+    let n5866 = load(&a[1600]);
+    let tau9_t3 = load(&a[1602]);
+    let tau9_t4 = load(&a[1603]);
+    let n5888 = load(&a[1605]);
+    let n5953 = load(&a[1612]);
+    let n5983 = load(&a[1620]);
+    let n5992 = load(&a[1623]);
+    let F11_1 = X12_01 * F12_0 + X12_00 * F12_1
+        + (n5573 + n5576 + n5582 - n5589 + n5599 + n5611);
+    let tau11 = -(F11_1 + n5661);
+    let F10_0 = X11_00 * F11_0 - n5635 - n5640 - n5644
+        + (n5684 + a10_5 * f10_5_0 + n5693 + n5706 - n5719 + n5732);
+    let F10_2 = n5698 + n5700 + n5709 + n5722 - F11_1;
+    let F9_0 = X10_00 * F10_0 + X10_01 * F10_2 - 0.4318 * tau10_t1 + 0.4318 * tau10_t2
+        + n5833;
+    let F9_1 = X10_01 * F10_0 - X10_00 * F10_2 + 0.4318 * tau10_t3 + n5764 + n5834;
+    let F9_2 = F10_1 + n5842;
+    let n5867 = X9_00 * F9_0 - X9_01 * F9_2 - 0.15005 * tau9_t1 - n5862 - n5866;
+    let n5880 = X9_01 * F9_0 + X9_00 * F9_2 + 0.15005 * tau9_t3 + 0.0203 * (X9_00 * F9_4)
+        - 0.15005 * tau9_t4;
+    let tau9_t5 = 0.0203 * F9_5 - F9_1;
+    let tau9 = tau9_t5 - n5888;
+    let F8_2 = tau9_t5 + n5953;
     let tau8_t1 = F8_2 + n5983;
     let tau8 = tau8_t1 - n5992;
-    let F7_0 = n5972 + n5974 + n6069;
-    let F7_1 = n5978 - n5981 + n6070;
-    let F7_2 = tau8_t1 + n6071;
-    let tau7 = F7_1 - kd7 * s7;
-    let F6_0 = X7_00 * F7_0 + X7_01 * F7_2 - n6083 + n6086 + n6176;
-    let F6_1 = X7_01 * F7_0 - X7_00 * F7_2 + n6093 + n6096 + n6177;
-    let F6_2 = F7_1 + n6178;
-    let F6_3 = tau7_t3 + tau7_t4 + n6173;
-    let F6_4 = tau7_t1 - tau7_t2 + n6174;
-    let tau6_t1 = X6_01 * F6_3;
-    let tau6_t3 = X6_00 * F6_3;
-    let tau6 = F6_1 - n6208;
-    let F5_0 = X6_00 * F6_0 + X6_01 * F6_2 - 0.1 * tau6_t1 + n6193 + n6282;
-    let F5_2 = F6_1 + n6284;
-    let F5_3 = tau6_t3 + tau6_t4 + n6279;
-    let F5_4 = tau6_t1 - tau6_t2 + n6280;
-    let F5_5 = F6_4 + n6281;
-    let tau5_t1 = X5_01 * F5_3;
+    store(&a[1601], n5867);
+    store(&a[1604], n5880);
+    store(&a[1621], tau8_t1);
+    store(&a[331], tau8);
+    store(&a[332], tau9);
+    store(&a[334], tau11);
+}
+/// Task 60 `tau_5,7..9+F_5..8`: 29 operations (estimate).
+pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_9 = load(&a[262]);
+    let a6_10 = load(&a[263]);
+    let X5_01 = load(&a[714]);
+    let X5_00 = load(&a[715]);
+    let f6_9_4 = load(&a[891]);
+    let f6_10_4 = load(&a[893]);
+    let X7_01 = load(&a[896]);
+    let X7_00 = load(&a[897]);
+    let X8_01 = load(&a[998]);
+    let X8_00 = load(&a[999]);
+    let tau9_t3 = load(&a[1602]);
+    let tau9_t4 = load(&a[1603]);
+    let n5960 = load(&a[1613]);
+    let F8_4 = load(&a[1616]);
+    let F8_5 = load(&a[1617]);
+    let n6069 = load(&a[1638]);
+    let n6071 = load(&a[1640]);
+    let n6156 = load(&a[1651]);
+    let n6284 = load(&a[1673]);
+    let F8_3 = tau9_t3 - tau9_t4 + n5960;
+    let n5991 = X8_01 * F8_3 + X8_00 * F8_4;
+    let F7_3 = X8_00 * F8_3 - X8_01 * F8_4 + n6069;
+    let F7_5 = F8_5 + n6071;
+    let tau7_t1 = X7_01 * F7_3;
+    let n6083 = 0.2 * tau7_t1;
+    let tau7_t2 = X7_00 * F7_5;
+    let n6086 = 0.2 * tau7_t2;
+    let tau7_t3 = X7_00 * F7_3;
+    let n6093 = 0.2 * tau7_t3;
+    let tau7_t4 = X7_01 * F7_5;
+    let n6096 = 0.2 * tau7_t4;
+    let n6098 = tau7_t3 + tau7_t4;
+    let F6_4 = tau7_t1 - tau7_t2 + (n6156 + a6_9 * f6_9_4 + a6_10 * f6_10_4);
+    let F5_5 = F6_4 + n6284;
     let tau5_t2 = X5_00 * F5_5;
-    let tau5_t3 = X5_00 * F5_3;
     let tau5_t4 = X5_01 * F5_5;
-    let F4_3 = tau5_t3 - tau5_t4 + n6391;
-    let F4_5 = n6393 - F5_4;
-    let tau4_t1 = X4_01 * F4_3;
-    let tau4_t2 = X4_00 * F4_5;
-    store(&a[1564], F6_0);
-    store(&a[1565], F6_2);
-    store(&a[1568], tau6_t3);
-    store(&a[1585], F5_0);
-    store(&a[1586], F5_2);
-    store(&a[1587], tau5_t1);
-    store(&a[1588], tau5_t2);
-    store(&a[1589], tau5_t3);
-    store(&a[1590], tau5_t4);
-    store(&a[1600], F4_3);
-    store(&a[1601], F4_5);
-    store(&a[1602], tau4_t1);
-    store(&a[1603], tau4_t2);
+    let n6311 = 0.1 * tau5_t4;
+    store(&a[1622], n5991);
+    store(&a[1641], n6083);
+    store(&a[1642], n6086);
+    store(&a[1643], n6093);
+    store(&a[1644], n6096);
+    store(&a[1645], n6098);
+    store(&a[1676], tau5_t2);
+    store(&a[1680], tau5_t4);
+    store(&a[1681], n6311);
+}
+/// Task 61 `F_5..8+tau_5..8`: 37 operations (estimate).
+pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+    let X5_01 = load(&a[714]);
+    let X5_00 = load(&a[715]);
+    let X6_01 = load(&a[811]);
+    let X6_00 = load(&a[812]);
+    let X7_01 = load(&a[896]);
+    let X7_00 = load(&a[897]);
+    let X8_01 = load(&a[998]);
+    let X8_00 = load(&a[999]);
+    let n5867 = load(&a[1601]);
+    let n5880 = load(&a[1604]);
+    let n5951 = load(&a[1610]);
+    let n5952 = load(&a[1611]);
+    let n5974 = load(&a[1618]);
+    let n5981 = load(&a[1619]);
+    let tau8_t1 = load(&a[1621]);
+    let n6058 = load(&a[1634]);
+    let n6067 = load(&a[1636]);
+    let n6068 = load(&a[1637]);
+    let n6083 = load(&a[1641]);
+    let n6086 = load(&a[1642]);
+    let n6093 = load(&a[1643]);
+    let n6096 = load(&a[1644]);
+    let n6101 = load(&a[1646]);
+    let n6166 = load(&a[1653]);
+    let n6167 = load(&a[1654]);
+    let n6175 = load(&a[1655]);
+    let n6208 = load(&a[1663]);
+    let n6281 = load(&a[1671]);
+    let F8_0 = n5867 + n5951;
+    let F8_1 = n5880 + n5952;
+    let F7_0 = X8_00 * F8_0 - X8_01 * F8_1 + n5974 + n6067;
+    let F7_1 = X8_01 * F8_0 + X8_00 * F8_1 - n5981 + n6058;
+    let F7_2 = tau8_t1 + n6068;
+    let tau7 = F7_1 - n6101;
+    let F6_0 = X7_00 * F7_0 + X7_01 * F7_2 - n6083 + n6086 + n6175;
+    let F6_1 = X7_01 * F7_0 - X7_00 * F7_2 + n6093 + n6096 + n6166;
+    let F6_2 = F7_1 + n6167;
+    let n6187 = X6_00 * F6_0 + X6_01 * F6_2;
+    let n6198 = X6_01 * F6_0 - X6_00 * F6_2;
+    let tau6 = F6_1 - n6208;
+    let F5_2 = F6_1 + n6281;
+    let n6292 = X5_01 * F5_2;
+    let n6304 = X5_00 * F5_2;
+    store(&a[1657], n6187);
+    store(&a[1660], n6198);
+    store(&a[1674], n6292);
+    store(&a[1678], n6304);
     store(&a[329], tau6);
     store(&a[330], tau7);
-    store(&a[331], tau8);
 }
-/// Task 61 `tau_2..5+F_2..4+…`: 34 operations (estimate).
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = load(&a[15]);
-    let kd4 = load(&a[75]);
-    let a3_7 = load(&a[230]);
-    let qdr4 = load(&a[463]);
-    let X2_00 = load(&a[474]);
-    let X3_01 = load(&a[507]);
-    let X3_00 = load(&a[508]);
-    let f3_7_5 = load(&a[582]);
-    let X5_01 = load(&a[679]);
-    let X5_00 = load(&a[680]);
-    let F5_0 = load(&a[1585]);
-    let F5_2 = load(&a[1586]);
-    let tau5_t1 = load(&a[1587]);
-    let tau5_t2 = load(&a[1588]);
-    let tau5_t3 = load(&a[1589]);
-    let tau5_t4 = load(&a[1590]);
-    let n6392 = load(&a[1595]);
-    let n6395 = load(&a[1598]);
-    let tau4_t1 = load(&a[1602]);
-    let tau4_t2 = load(&a[1603]);
-    let n6459 = load(&a[1609]);
-    let n6487 = load(&a[1614]);
-    let n6490 = load(&a[1615]);
-    let n6491 = load(&a[1616]);
-    let n6499 = load(&a[1620]);
-    let n6613 = load(&a[1637]);
-    let s4 = qd4 - qdr4;
-    let F4_1 = X5_01 * F5_0 + X5_00 * F5_2 + 0.1 * tau5_t3 - 0.1 * tau5_t4 + n6395;
-    let F4_4 = tau5_t1 + tau5_t2 + n6392;
-    let tau4 = F4_1 - kd4 * s4;
-    let F3_2 = F4_1 + n6499;
-    let F3_4 = tau4_t1 - tau4_t2 + (n6487 + n6490);
-    let F3_5 = F4_4 + (a3_7 * f3_7_5 + n6459 + n6491);
-    let n6507 = X3_01 * F3_2;
-    let n6516 = 0.0203 * (X3_01 * F3_4);
-    let tau3_t2 = X3_00 * F3_5;
-    let n6520 = 0.15005 * tau3_t2;
-    let n6523 = X3_00 * F3_2;
-    let n6529 = 0.0203 * (X3_00 * F3_4);
-    let n6533 = 0.15005 * (X3_01 * F3_5);
-    let F2_5 = n6613 - F3_4;
-    let n6635 = 0.4318 * (X2_00 * F2_5);
-    store(&a[1621], F3_5);
-    store(&a[1622], n6507);
-    store(&a[1625], n6516);
-    store(&a[1626], tau3_t2);
-    store(&a[1627], n6520);
-    store(&a[1628], n6523);
-    store(&a[1630], n6529);
-    store(&a[1631], n6533);
-    store(&a[1641], n6635);
-    store(&a[327], tau4);
-}
-/// Task 62 `tau_3..6+F_3..5`: 37 operations (estimate).
+/// Task 62 `F_2..7+tau_2..6`: 63 operations (estimate).
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
-    let X3_01 = load(&a[507]);
-    let X3_00 = load(&a[508]);
-    let X4_01 = load(&a[598]);
-    let X4_00 = load(&a[599]);
-    let X5_01 = load(&a[679]);
-    let X5_00 = load(&a[680]);
-    let X6_01 = load(&a[759]);
-    let X6_00 = load(&a[760]);
-    let F6_0 = load(&a[1564]);
-    let F6_2 = load(&a[1565]);
-    let tau6_t3 = load(&a[1568]);
-    let n6203 = load(&a[1570]);
-    let n6283 = load(&a[1583]);
-    let F5_0 = load(&a[1585]);
-    let F5_2 = load(&a[1586]);
-    let tau5_t1 = load(&a[1587]);
-    let tau5_t2 = load(&a[1588]);
-    let n6318 = load(&a[1591]);
-    let n6394 = load(&a[1597]);
-    let n6396 = load(&a[1599]);
-    let F4_3 = load(&a[1600]);
-    let F4_5 = load(&a[1601]);
-    let tau4_t1 = load(&a[1602]);
-    let tau4_t2 = load(&a[1603]);
-    let n6494 = load(&a[1618]);
-    let F5_1 = X6_01 * F6_0 - X6_00 * F6_2 + 0.1 * tau6_t3 + n6203 + n6283;
-    let tau5 = -(F5_1 + n6318);
-    let F4_0 = X5_00 * F5_0 - X5_01 * F5_2 - 0.1 * tau5_t1 - 0.1 * tau5_t2 + n6394;
-    let F4_2 = n6396 - F5_1;
-    let n6412 = X4_00 * F4_0 + X4_01 * F4_2 - 0.4318 * tau4_t1 + 0.4318 * tau4_t2;
-    let n6416 = X4_01 * F4_0 - X4_00 * F4_2;
+    let a5_10 = load(&a[253]);
+    let a6_9 = load(&a[262]);
+    let a6_10 = load(&a[263]);
+    let X2_00 = load(&a[475]);
+    let X3_01 = load(&a[519]);
+    let X3_00 = load(&a[520]);
+    let X4_01 = load(&a[605]);
+    let X4_00 = load(&a[606]);
+    let X5_01 = load(&a[714]);
+    let X5_00 = load(&a[715]);
+    let f5_7_2 = load(&a[796]);
+    let X6_01 = load(&a[811]);
+    let X6_00 = load(&a[812]);
+    let f6_8_0 = load(&a[883]);
+    let f6_9_5 = load(&a[888]);
+    let n5991 = load(&a[1622]);
+    let n6070 = load(&a[1639]);
+    let n6098 = load(&a[1645]);
+    let n6157 = load(&a[1652]);
+    let n6176 = load(&a[1656]);
+    let n6275 = load(&a[1670]);
+    let n6282 = load(&a[1672]);
+    let tau5_t2 = load(&a[1676]);
+    let tau5_t4 = load(&a[1680]);
+    let n6394 = load(&a[1688]);
+    let n6395 = load(&a[1689]);
+    let n6396 = load(&a[1690]);
+    let n6497 = load(&a[1703]);
+    let n6498 = load(&a[1704]);
+    let n6499 = load(&a[1705]);
+    let n6615 = load(&a[1720]);
+    let n6616 = load(&a[1721]);
+    let F7_4 = n5991 + n6070;
+    let F6_3 = n6098 + n6176;
+    let F6_5 = F7_4 + (n6157 + a6_9 * f6_9_5 + a6_10 * f6_8_0);
+    let tau6_t1 = X6_01 * F6_3;
+    let n6190 = 0.1 * tau6_t1;
+    let tau6_t2 = X6_00 * F6_5;
+    let n6193 = 0.1 * tau6_t2;
+    let tau6_t3 = X6_00 * F6_3;
+    let n6200 = 0.1 * tau6_t3;
+    let tau6_t4 = X6_01 * F6_5;
+    let n6203 = 0.1 * tau6_t4;
+    let F5_3 = tau6_t3 + tau6_t4 + n6282;
+    let F5_4 = tau6_t1 - tau6_t2 + (n6275 + a5_10 * f5_7_2);
+    let tau5_t1 = X5_01 * F5_3;
+    let n6297 = 0.1 * tau5_t1;
+    let n6301 = 0.1 * tau5_t2;
+    let tau5_t3 = X5_00 * F5_3;
+    let n6307 = 0.1 * tau5_t3;
+    let F4_3 = tau5_t3 - tau5_t4 + n6394;
+    let F4_4 = tau5_t1 + tau5_t2 + n6395;
+    let F4_5 = n6396 - F5_4;
+    let tau4_t1 = X4_01 * F4_3;
+    let n6408 = 0.4318 * tau4_t1;
+    let tau4_t2 = X4_00 * F4_5;
+    let n6411 = 0.4318 * tau4_t2;
     let tau4_t3 = X4_00 * F4_3;
     let n6418 = 0.4318 * tau4_t3;
     let tau4_t4 = X4_01 * F4_5;
-    let F3_3 = tau4_t3 + tau4_t4 + n6494;
+    let n6421 = 0.4318 * tau4_t4;
+    let F3_3 = tau4_t3 + tau4_t4 + n6497;
+    let F3_4 = tau4_t1 - tau4_t2 + n6498;
+    let F3_5 = F4_4 + n6499;
     let tau3_t1 = X3_01 * F3_3;
     let n6512 = 0.15005 * tau3_t1;
+    let n6516 = 0.0203 * (X3_01 * F3_4);
+    let tau3_t2 = X3_00 * F3_5;
+    let n6520 = 0.15005 * tau3_t2;
     let n6526 = 0.15005 * (X3_00 * F3_3);
-    store(&a[1604], n6412);
-    store(&a[1605], n6416);
-    store(&a[1606], n6418);
-    store(&a[1607], tau4_t4);
-    store(&a[1623], tau3_t1);
-    store(&a[1624], n6512);
-    store(&a[1629], n6526);
-    store(&a[328], tau5);
+    let n6529 = 0.0203 * (X3_00 * F3_4);
+    let n6533 = 0.15005 * (X3_01 * F3_5);
+    let n6536 = 0.0203 * F3_5;
+    let F2_4 = tau3_t1 + tau3_t2 + n6615;
+    let F2_5 = n6616 - F3_4;
+    let n6635 = 0.4318 * (X2_00 * F2_5);
+    let n6637 = 0.4318 * F2_4;
+    store(&a[1658], n6190);
+    store(&a[1659], n6193);
+    store(&a[1661], n6200);
+    store(&a[1662], n6203);
+    store(&a[1675], n6297);
+    store(&a[1677], n6301);
+    store(&a[1679], n6307);
+    store(&a[1691], n6408);
+    store(&a[1692], n6411);
+    store(&a[1693], n6418);
+    store(&a[1694], n6421);
+    store(&a[1706], n6512);
+    store(&a[1707], n6516);
+    store(&a[1708], n6520);
+    store(&a[1709], n6526);
+    store(&a[1710], n6529);
+    store(&a[1711], n6533);
+    store(&a[1712], n6536);
+    store(&a[1722], n6635);
+    store(&a[1723], n6637);
 }
-/// Task 63 `tau_2..4+F_2..3+…`: 20 operations (estimate).
+/// Task 63 `F_5`: 10 operations (estimate).
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = load(&a[14]);
-    let kd2 = load(&a[73]);
-    let kd3 = load(&a[74]);
-    let a2_9 = load(&a[222]);
-    let s2 = load(&a[461]);
-    let qdr3 = load(&a[462]);
-    let f2_9_4 = load(&a[506]);
-    let n6416 = load(&a[1605]);
-    let n6418 = load(&a[1606]);
-    let tau4_t4 = load(&a[1607]);
-    let n6478 = load(&a[1612]);
-    let n6493 = load(&a[1617]);
-    let F3_5 = load(&a[1621]);
-    let tau3_t1 = load(&a[1623]);
-    let tau3_t2 = load(&a[1626]);
-    let n6583 = load(&a[1632]);
-    let n6604 = load(&a[1636]);
-    let n6616 = load(&a[1640]);
-    let s3 = qd3 - qdr3;
-    let F3_1 = n6416 + n6418 + 0.4318 * tau4_t4 + (n6478 + n6493);
-    let tau3_t3 = 0.0203 * F3_5 - F3_1;
-    let tau3 = tau3_t3 - kd3 * s3;
-    let F2_2 = tau3_t3 + n6616;
-    let F2_4 = tau3_t1 + tau3_t2 + (n6604 + (a2_9 * f2_9_4 + n6583));
-    let tau2 = F2_2 + 0.4318 * F2_4 - kd2 * s2;
-    store(&a[325], tau2);
-    store(&a[326], tau3);
+    let a5_5 = load(&a[248]);
+    let a5_6 = load(&a[249]);
+    let a5_7 = load(&a[250]);
+    let a5_8 = load(&a[251]);
+    let a5_9 = load(&a[252]);
+    let f5_5_1 = load(&a[784]);
+    let f5_6_1 = load(&a[790]);
+    let f5_8_1 = load(&a[792]);
+    let f5_8_0 = load(&a[795]);
+    let f5_9_1 = load(&a[805]);
+    let n6230 = load(&a[1665]);
+    let n6273 = n6230 + a5_5 * f5_5_1 + a5_6 * f5_6_1 - a5_7 * f5_8_0 + a5_8 * f5_8_1
+        + a5_9 * f5_9_1;
+    store(&a[1669], n6273);
 }
-/// Task 64 `F_1..3+tau_1..3`: 20 operations (estimate).
+/// Task 64 `tau_1..6+F_1..5`: 60 operations (estimate).
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[72]);
+    let a1_2 = load(&a[205]);
+    let qddr1 = load(&a[456]);
     let s1 = load(&a[457]);
-    let X2_01 = load(&a[473]);
-    let X2_00 = load(&a[474]);
-    let X3_01 = load(&a[507]);
-    let X3_00 = load(&a[508]);
-    let n6412 = load(&a[1604]);
-    let n6497 = load(&a[1619]);
-    let n6507 = load(&a[1622]);
-    let n6512 = load(&a[1624]);
-    let n6516 = load(&a[1625]);
-    let n6520 = load(&a[1627]);
-    let n6523 = load(&a[1628]);
-    let n6526 = load(&a[1629]);
-    let n6529 = load(&a[1630]);
-    let n6533 = load(&a[1631]);
-    let n6614 = load(&a[1638]);
-    let n6615 = load(&a[1639]);
-    let n6635 = load(&a[1641]);
-    let n6648 = load(&a[1642]);
-    let F3_0 = n6412 + n6497;
-    let F2_0 = X3_00 * F3_0 - n6507 - n6512 - n6516 - n6520 + n6614;
-    let F2_1 = X3_01 * F3_0 + n6523 + n6526 + n6529 - n6533 + n6615;
-    let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - n6635 + n6648;
+    let X2_01 = load(&a[474]);
+    let X2_00 = load(&a[475]);
+    let X3_01 = load(&a[519]);
+    let X3_00 = load(&a[520]);
+    let X4_01 = load(&a[605]);
+    let X4_00 = load(&a[606]);
+    let X5_01 = load(&a[714]);
+    let X5_00 = load(&a[715]);
+    let n6187 = load(&a[1657]);
+    let n6190 = load(&a[1658]);
+    let n6193 = load(&a[1659]);
+    let n6198 = load(&a[1660]);
+    let n6200 = load(&a[1661]);
+    let n6203 = load(&a[1662]);
+    let n6272 = load(&a[1668]);
+    let n6273 = load(&a[1669]);
+    let n6292 = load(&a[1674]);
+    let n6297 = load(&a[1675]);
+    let n6301 = load(&a[1677]);
+    let n6304 = load(&a[1678]);
+    let n6307 = load(&a[1679]);
+    let n6311 = load(&a[1681]);
+    let n6318 = load(&a[1682]);
+    let n6384 = load(&a[1685]);
+    let n6385 = load(&a[1686]);
+    let n6393 = load(&a[1687]);
+    let n6408 = load(&a[1691]);
+    let n6411 = load(&a[1692]);
+    let n6418 = load(&a[1693]);
+    let n6421 = load(&a[1694]);
+    let n6426 = load(&a[1695]);
+    let n6480 = load(&a[1699]);
+    let n6489 = load(&a[1701]);
+    let n6490 = load(&a[1702]);
+    let n6512 = load(&a[1706]);
+    let n6516 = load(&a[1707]);
+    let n6520 = load(&a[1708]);
+    let n6526 = load(&a[1709]);
+    let n6529 = load(&a[1710]);
+    let n6533 = load(&a[1711]);
+    let n6536 = load(&a[1712]);
+    let n6542 = load(&a[1713]);
+    let n6597 = load(&a[1716]);
+    let n6606 = load(&a[1718]);
+    let n6607 = load(&a[1719]);
+    let n6635 = load(&a[1722]);
+    let n6637 = load(&a[1723]);
+    let n6646 = load(&a[1724]);
+    let F5_0 = n6187 - n6190 + n6193 + n6272;
+    let F5_1 = n6198 + n6200 + n6203 + n6273;
+    let tau5 = -(F5_1 + n6318);
+    let F4_0 = X5_00 * F5_0 - n6292 - n6297 - n6301 + n6393;
+    let F4_1 = X5_01 * F5_0 + n6304 + n6307 - n6311 + n6384;
+    let F4_2 = n6385 - F5_1;
+    let tau4 = F4_1 - n6426;
+    let F3_0 = X4_00 * F4_0 + X4_01 * F4_2 - n6408 + n6411 + n6489;
+    let F3_1 = X4_01 * F4_0 - X4_00 * F4_2 + n6418 + n6421 + n6490;
+    let F3_2 = F4_1 + n6480;
+    let tau3_t3 = n6536 - F3_1;
+    let tau3 = tau3_t3 - n6542;
+    let F2_0 = X3_00 * F3_0 - X3_01 * F3_2 - n6512 - n6516 - n6520 + n6606;
+    let F2_1 = X3_01 * F3_0 + X3_00 * F3_2 + n6526 + n6529 - n6533 + n6607;
+    let F2_2 = tau3_t3 + n6597;
+    let tau2 = F2_2 + n6637 - n6646;
+    let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - n6635 + a1_2 * qddr1;
     let tau1 = F1_1 - kd1 * s1;
     store(&a[324], tau1);
+    store(&a[325], tau2);
+    store(&a[326], tau3);
+    store(&a[327], tau4);
+    store(&a[328], tau5);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -5603,643 +5847,657 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "arm12",
     preset: "fine",
     grain_tasks: 65,
-    op_critical_path: 108,
+    op_critical_path: 116,
     dof: 12,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "qdr_1..4+X_2..3+v_2..3+…",
-            cost: 58,
+            name: "X_2..3+v_2..4+…",
+            cost: 61,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_1..3+wd_2..4+v_3+…",
-            cost: 59,
-            preds: &[(0, 14)],
+            name: "qdr_2..3+wd_2..3+w_3+…",
+            cost: 13,
+            preds: &[],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_4.1",
-            cost: 8,
-            preds: &[],
+            name: "v_3..4+X_4+w_4+…",
+            cost: 32,
+            preds: &[(1, 1)],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_4.2",
-            cost: 8,
+            name: "qdr_5..6+X_6+…",
+            cost: 26,
             preds: &[],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_2..4+v_3..6+X_5..6",
-            cost: 59,
-            preds: &[(0, 12), (2, 1), (3, 1)],
+            name: "v_3..4+w_3..4+…",
+            cost: 33,
+            preds: &[(0, 7), (1, 1), (2, 3)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..9+adot_2^1..5+F_2+…",
-            cost: 120,
-            preds: &[(0, 5), (1, 3), (4, 1)],
+            name: "v_4..5+w_4..5+X_5",
+            cost: 33,
+            preds: &[(0, 4), (2, 7)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_5..10+w_5..7+X_7,10+…",
-            cost: 56,
-            preds: &[(4, 9)],
+            name: "wd_2..5+v_3..6+w_3..5+…",
+            cost: 69,
+            preds: &[(0, 12), (1, 4), (2, 6), (3, 2), (4, 7), (5, 10)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_3..4,6+wd_3..4+…",
-            cost: 56,
-            preds: &[(0, 7), (1, 10), (2, 1), (3, 1), (4, 11)],
+            name: "v_5..8+w_5..8+X_7..8+…",
+            cost: 68,
+            preds: &[(3, 3), (4, 1), (5, 8)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_3..4+wd_4",
-            cost: 9,
-            preds: &[(0, 4), (2, 1), (3, 1)],
+            name: "qddr_2..3,5+wd_2..6",
+            cost: 58,
+            preds: &[(0, 6), (1, 1), (2, 4), (3, 4), (5, 2), (6, 6), (7, 2)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_3..6+v_4..6+wd_4..5+…",
-            cost: 56,
-            preds: &[(0, 1), (1, 3), (2, 1), (3, 1), (4, 15), (8, 2)],
+            name: "f_2^1..9+adot_2^2..9+F_2+…",
+            cost: 132,
+            preds: &[(0, 4), (1, 2), (4, 3), (6, 7), (8, 3)],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_8..9+v_8..9+…",
-            cost: 47,
-            preds: &[(6, 3), (7, 1), (9, 1)],
+            name: "w_5..8+f_5^1,6^1,7^1,8^1+…",
+            cost: 38,
+            preds: &[(3, 3), (6, 4), (7, 9)],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_8..9+w_7..10+X_10+…",
-            cost: 40,
-            preds: &[(6, 3), (9, 2), (10, 6)],
+            name: "v_8..9+X_9+…",
+            cost: 38,
+            preds: &[(7, 5)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..9+F_3+…",
-            cost: 99,
-            preds: &[(0, 2), (1, 2), (4, 6), (7, 6), (8, 1), (9, 1)],
+            name: "adot_2^1..3,5,7..10+F_2+…",
+            cost: 95,
+            preds: &[(4, 2), (6, 1), (9, 29)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_4..6+wd_4..6+v_5..6+…",
-            cost: 47,
-            preds: &[(1, 1), (3, 1), (4, 7), (6, 5), (7, 8), (9, 5)],
+            name: "f_3^1..5,7..10+…",
+            cost: 62,
+            preds: &[(0, 4), (1, 1), (2, 1), (4, 4), (6, 1), (8, 1)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_2..6+f_2^7,6^1+v_6+w_6+…",
-            cost: 40,
-            preds: &[
-                (1, 4),
-                (2, 1),
-                (3, 1),
-                (4, 4),
-                (6, 2),
-                (7, 3),
-                (8, 1),
-                (9, 4),
-                (13, 2),
-            ],
+            name: "v_5..9+w_5,7+…",
+            cost: 38,
+            preds: &[(3, 2), (5, 5), (6, 7), (7, 11)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_5..7+wd_5..7+v_6..8+…",
-            cost: 40,
-            preds: &[(4, 2), (6, 8), (7, 1), (9, 5), (10, 4), (13, 5)],
+            name: "qddr_6+wd_5..7+w_6..7+…",
+            cost: 26,
+            preds: &[(3, 2), (5, 1), (6, 2), (7, 7), (8, 4), (10, 1), (14, 1)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_7..9+wd_4..8+f_4^7,6^1,4,7,9,7^8+…",
-            cost: 63,
-            preds: &[
-                (4, 4),
-                (6, 7),
-                (7, 2),
-                (9, 2),
-                (10, 2),
-                (11, 1),
-                (13, 8),
-                (14, 5),
-                (15, 3),
-            ],
+            name: "qdr_10+v_9+wd_10+…",
+            cost: 12,
+            preds: &[(11, 3), (14, 1)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_8..11+v_9..12+X_11+…",
-            cost: 62,
-            preds: &[(6, 4), (10, 4), (11, 6), (15, 2)],
+            name: "f_4^1,3..10,5^1,3..10+…",
+            cost: 108,
+            preds: &[(0, 1), (2, 1), (4, 2), (5, 5), (6, 10), (7, 5), (10, 2), (14, 2)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1,6..9+adot_2^6..10+F_2+…",
-            cost: 104,
-            preds: &[(0, 2), (1, 3), (4, 1), (5, 20), (7, 1), (14, 3)],
+            name: "X_10",
+            cost: 16,
+            preds: &[],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^2,4,6..10+adot_3^2,4,6..10+F_3+…",
-            cost: 99,
-            preds: &[(0, 1), (1, 2), (4, 1), (7, 3), (12, 29), (14, 1)],
+            name: "v_9..12+X_11+…",
+            cost: 46,
+            preds: &[(11, 3), (14, 1), (18, 2)],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..10+F_4+…",
-            cost: 133,
-            preds: &[(4, 7), (7, 3), (9, 4), (12, 1), (13, 2), (14, 2)],
+            name: "v_6..10+f_6^1,4..5,7^1+wd_8..9+…",
+            cost: 46,
+            preds: &[(3, 2), (6, 2), (7, 10), (10, 4), (11, 5), (14, 4), (18, 1)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_3^8,4^1..10+F_3..4+…",
-            cost: 123,
-            preds: &[(4, 1), (9, 1), (12, 2), (16, 2), (20, 35)],
+            name: "wd_3..8+…",
+            cost: 55,
+            preds: &[
+                (0, 1),
+                (2, 3),
+                (3, 3),
+                (4, 1),
+                (5, 2),
+                (6, 5),
+                (7, 2),
+                (8, 13),
+                (10, 1),
+                (14, 3),
+                (15, 3),
+                (20, 1),
+            ],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_3^1,3,5,7..9,4^7,9+F_3..4+…",
-            cost: 72,
-            preds: &[
-                (1, 1),
-                (7, 2),
-                (12, 16),
-                (13, 1),
-                (14, 1),
-                (19, 8),
-                (20, 8),
-                (21, 4),
-            ],
+            name: "adot_3^8,4^2,4..5,7..9,5^5..6+f_4^1..2,4..10,5^4..6,9+F_3..4+…",
+            cost: 97,
+            preds: &[(5, 2), (6, 4), (8, 4), (13, 1), (15, 1), (17, 30), (21, 2)],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..10+adot_5^1..5,7..10+F_5+…",
-            cost: 133,
-            preds: &[(4, 2), (6, 4), (7, 2), (9, 3), (13, 3), (14, 1), (15, 3), (16, 1)],
+            name: "f_3^1..9+adot_3^1..9+F_3",
+            cost: 131,
+            preds: &[(4, 2), (6, 3), (8, 1), (13, 26), (21, 3)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_6..7",
-            cost: 15,
-            preds: &[(4, 1), (6, 2), (10, 1), (13, 1), (14, 1), (15, 1), (16, 6)],
+            name: "f_3^6..10+adot_3^6..10+F_3",
+            cost: 65,
+            preds: &[(4, 1), (8, 1), (13, 8), (21, 1), (22, 3), (23, 13)],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_7..10+w_7..10+…",
-            cost: 62,
-            preds: &[(6, 4), (10, 6), (11, 10), (14, 2), (15, 5)],
+            name: "f_5^1..2,4..5,7..10+adot_5^1..2,4..5,7..10+F_5+…",
+            cost: 75,
+            preds: &[(8, 2), (10, 2), (14, 2), (17, 16), (21, 5)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..9,7^1..10+adot_6^1..3,6,8,7^9+F_6..7+…",
-            cost: 133,
-            preds: &[
-                (6, 2),
-                (7, 2),
-                (9, 4),
-                (10, 1),
-                (11, 4),
-                (14, 4),
-                (15, 7),
-                (16, 11),
-                (25, 1),
-            ],
+            name: "adot_4^1..4,6,8..10+F_4+…",
+            cost: 131,
+            preds: &[(8, 1), (17, 16), (21, 1), (22, 26), (25, 1)],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1,4..10+adot_6^1,4..5+F_6",
-            cost: 65,
-            preds: &[(9, 2), (14, 3), (15, 1), (16, 7), (23, 1), (26, 12)],
+            name: "f_5^1..3,5..9+adot_5^1..10+F_5",
+            cost: 132,
+            preds: &[(8, 1), (14, 1), (15, 2), (17, 13), (22, 6), (25, 23)],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_10+e_10",
-            cost: 3,
-            preds: &[(6, 1), (11, 1), (17, 1), (25, 1)],
+            name: "f_6^1..4,6..10+adot_6^1..2,4,6..7+F_6+…",
+            cost: 96,
+            preds: &[(7, 3), (10, 4), (14, 2), (15, 3), (20, 5), (21, 1)],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_11..12+v_10..12+w_11..12+X_12+…",
-            cost: 43,
-            preds: &[(17, 8), (25, 4), (28, 1)],
+            name: "v_7..10+w_8..10+f_8^1,8,9^1,10^1+…",
+            cost: 46,
+            preds: &[(7, 4), (10, 4), (11, 7), (14, 4), (18, 2)],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_8..10+w_9..11+…",
-            cost: 43,
-            preds: &[(6, 2), (10, 5), (11, 3), (16, 6), (17, 8), (25, 4), (28, 1)],
+            name: "qddr_8..9+w_7..10+wd_7..10+f_7^8,8^1,5,7",
+            cost: 30,
+            preds: &[
+                (7, 3),
+                (10, 2),
+                (11, 1),
+                (14, 1),
+                (15, 3),
+                (16, 1),
+                (18, 2),
+                (29, 2),
+            ],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_6,8..11+…",
-            cost: 51,
-            preds: &[
-                (4, 1),
-                (6, 1),
-                (10, 4),
-                (11, 3),
-                (13, 1),
-                (14, 2),
-                (16, 3),
-                (17, 3),
-                (24, 1),
-                (25, 3),
-                (29, 2),
-                (30, 5),
-            ],
+            name: "v_10..12+X_12+…",
+            cost: 28,
+            preds: &[(11, 1), (14, 1), (18, 2)],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,6..10,6^7..9+adot_5^6..9,6^7,9+F_5..6",
-            cost: 85,
+            name: "qddr_7,10+wd_6..11+…",
+            cost: 55,
             preds: &[
-                (6, 2),
-                (7, 1),
-                (9, 2),
-                (14, 1),
-                (16, 6),
-                (23, 19),
-                (24, 1),
-                (26, 3),
-                (27, 2),
+                (7, 4),
+                (8, 2),
+                (11, 4),
+                (15, 2),
+                (16, 2),
+                (18, 2),
+                (19, 6),
+                (20, 3),
+                (29, 1),
                 (31, 1),
             ],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_5^1,6..10+F_5+…",
-            cost: 78,
-            preds: &[(6, 1), (13, 3), (16, 1), (23, 18), (32, 10)],
+            name: "qdr_12+w_8,10..11+v_9..12+f_10^1,11^1,12^1+…",
+            cost: 30,
+            preds: &[
+                (7, 2),
+                (10, 1),
+                (15, 1),
+                (16, 2),
+                (19, 5),
+                (20, 5),
+                (29, 4),
+                (31, 5),
+            ],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_8^1..9+adot_8^1..6+F_8+…",
-            cost: 121,
-            preds: &[(6, 1), (10, 2), (11, 5), (15, 1), (16, 1), (25, 1), (30, 2)],
+            name: "f_6^10,7^1..10+…",
+            cost: 106,
+            preds: &[
+                (7, 3),
+                (10, 5),
+                (14, 1),
+                (15, 1),
+                (20, 6),
+                (21, 1),
+                (29, 1),
+                (30, 3),
+                (32, 1),
+            ],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_9..11",
-            cost: 6,
-            preds: &[(17, 3), (25, 3), (29, 1), (30, 1)],
+            name: "f_8^1..2,4..10+F_8+…",
+            cost: 75,
+            preds: &[(10, 2), (11, 3), (14, 1), (20, 2), (29, 3), (32, 2), (33, 2)],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_10..11+wd_7..12+f_7^7,12^1,4,7..9+…",
-            cost: 55,
-            preds: &[
-                (6, 3),
-                (10, 2),
-                (11, 1),
-                (16, 1),
-                (17, 4),
-                (24, 1),
-                (29, 8),
-                (30, 6),
-                (35, 3),
-            ],
+            name: "w_9..11+f_10^1,5,11^1",
+            cost: 25,
+            preds: &[(11, 2), (18, 2), (19, 4), (29, 5), (30, 2), (31, 1), (33, 3)],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^10,7^1,4..10+adot_7^7..8,10+F_6..7",
-            cost: 92,
+            name: "wd_6..12+f_6^7,7^7,10^4..5,7,9,11^8+…",
+            cost: 76,
             preds: &[
-                (11, 4),
-                (14, 3),
-                (23, 1),
-                (24, 1),
-                (25, 2),
-                (26, 18),
-                (31, 2),
-                (36, 1),
+                (3, 2),
+                (7, 4),
+                (11, 2),
+                (15, 2),
+                (16, 1),
+                (18, 2),
+                (19, 4),
+                (20, 3),
+                (21, 5),
+                (29, 1),
+                (30, 4),
+                (31, 1),
+                (32, 13),
+                (33, 2),
+                (36, 2),
             ],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_6^5..10+F_6+…",
-            cost: 67,
-            preds: &[(16, 1), (23, 1), (26, 11), (27, 15), (31, 1), (32, 5), (37, 2)],
+            name: "f_6^3..9+adot_6^3..10+F_6",
+            cost: 133,
+            preds: &[
+                (10, 2),
+                (14, 2),
+                (15, 3),
+                (20, 5),
+                (21, 1),
+                (28, 30),
+                (32, 1),
+                (34, 1),
+                (37, 1),
+            ],
             run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^1..8+adot_7^1..5,7..9+F_7",
-            cost: 114,
-            preds: &[(11, 1), (16, 4), (25, 1), (26, 23), (36, 1), (37, 11)],
+            name: "f_7^1,3..10+adot_7^1,3..5,7..10+F_7+…",
+            cost: 133,
+            preds: &[
+                (10, 3),
+                (20, 3),
+                (21, 1),
+                (29, 1),
+                (30, 3),
+                (32, 2),
+                (34, 35),
+                (37, 3),
+            ],
             run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_6^4..5,7..10,7^6..8",
-            cost: 62,
-            preds: &[
-                (11, 1),
-                (16, 1),
-                (23, 1),
-                (26, 9),
-                (27, 7),
-                (32, 2),
-                (37, 6),
-                (38, 7),
-                (39, 7),
-            ],
+            name: "adot_6^7..8,10,7^1..2,6..8,10+F_6..7+…",
+            cost: 83,
+            preds: &[(10, 1), (20, 1), (28, 3), (34, 15), (37, 1), (38, 8), (39, 19)],
             run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_8^1,5,7..10+adot_8^5,7..10+F_8+…",
-            cost: 112,
-            preds: &[
-                (11, 3),
-                (15, 1),
-                (16, 2),
-                (17, 1),
-                (25, 4),
-                (30, 1),
-                (31, 2),
-                (34, 25),
-                (36, 1),
-            ],
+            name: "f_8^1..10+adot_8^1..5,7..10+F_8+…",
+            cost: 121,
+            preds: &[(29, 3), (30, 5), (32, 4), (35, 31), (37, 3)],
             run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_9^1..4,6..9,10^1,4,10+adot_9^1..3,7..8,10^1+F_9+…",
-            cost: 109,
-            preds: &[
-                (6, 1),
-                (11, 3),
-                (17, 13),
-                (25, 5),
-                (28, 2),
-                (29, 3),
-                (30, 7),
-                (35, 2),
-            ],
+            name: "adot_8^2..3,6..7,9..10+F_8+…",
+            cost: 56,
+            preds: &[(29, 1), (30, 2), (35, 10), (37, 1), (41, 17)],
             run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_10^1,11^1..7,9+v_11..12+w_11..12+…",
-            cost: 55,
-            preds: &[(17, 8), (25, 2), (29, 8), (30, 3), (35, 3)],
+            name: "w_9,11+f_9^1..4,10^1,7+…",
+            cost: 25,
+            preds: &[(11, 3), (19, 2), (29, 8), (33, 3)],
             run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_9..12+f_10^7,11^1,4..10+…",
-            cost: 60,
-            preds: &[
-                (6, 1),
-                (11, 1),
-                (17, 2),
-                (29, 5),
-                (30, 4),
-                (31, 7),
-                (35, 2),
-                (36, 9),
-                (43, 14),
-            ],
+            name: "w_11..12+f_11^1,4..5,7,9..10,12^1..2,4..9+…",
+            cost: 76,
+            preds: &[(19, 3), (30, 1), (31, 3), (32, 4), (33, 8), (36, 5), (43, 1)],
             run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_9^1..10+adot_9^1,3,5..6,8..10+F_9+…",
-            cost: 133,
-            preds: &[(11, 1), (17, 3), (25, 1), (30, 3), (36, 6), (42, 19), (44, 1)],
+            name: "f_12^1..9+F_12+…",
+            cost: 92,
+            preds: &[(19, 1), (31, 1), (33, 1), (37, 4), (44, 18)],
             run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_9^7,10^1,3..10,11^9+F_9..11+…",
-            cost: 116,
+            name: "f_9^1,4..9,10^1,7..8+F_9+…",
+            cost: 68,
             preds: &[
-                (17, 2),
-                (25, 1),
-                (28, 2),
-                (30, 1),
-                (31, 3),
-                (36, 2),
-                (42, 14),
-                (43, 2),
-                (44, 2),
+                (14, 1),
+                (19, 1),
+                (20, 1),
+                (29, 8),
+                (30, 2),
+                (32, 2),
+                (33, 1),
+                (36, 1),
+                (43, 4),
             ],
             run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_10^1..4,6..9+adot_10^1..4,8..10+F_10+…",
-            cost: 63,
-            preds: &[
-                (17, 1),
-                (25, 1),
-                (28, 1),
-                (29, 1),
-                (30, 2),
-                (31, 1),
-                (36, 1),
-                (42, 10),
-                (43, 1),
-                (44, 1),
-            ],
+            name: "f_10^1..9+adot_10^1..2,4..7,9+F_10+…",
+            cost: 78,
+            preds: &[(19, 3), (29, 4), (31, 1), (32, 2), (33, 3), (36, 3), (43, 1)],
             run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_11^1,8..9,12^1,3..10+…",
-            cost: 73,
-            preds: &[(17, 2), (29, 6), (36, 7), (43, 6)],
+            name: "f_9^1..10,10^1..2,9..10+adot_9^1..3,5,7..10,10^1,9..10+F_9..10",
+            cost: 115,
+            preds: &[
+                (29, 2),
+                (30, 2),
+                (32, 4),
+                (36, 5),
+                (37, 5),
+                (43, 11),
+                (46, 20),
+                (47, 2),
+            ],
             run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_11^1..10,12^7..8+F_11..12+…",
-            cost: 127,
-            preds: &[
-                (17, 4),
-                (29, 4),
-                (30, 1),
-                (31, 2),
-                (36, 2),
-                (43, 19),
-                (44, 16),
-                (48, 6),
-            ],
+            name: "f_9^2,4,7,10^7,9..10+F_9..10+…",
+            cost: 43,
+            preds: &[(30, 1), (37, 1), (46, 11), (47, 5), (48, 6)],
             run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_12^1..10+F_12+…",
-            cost: 127,
-            preds: &[(29, 3), (30, 1), (36, 8), (43, 2), (44, 7), (48, 21)],
+            name: "wd_11..12+f_11^1,4,7..8,12^1,7..10+…",
+            cost: 92,
+            preds: &[
+                (19, 6),
+                (31, 2),
+                (32, 1),
+                (33, 7),
+                (36, 4),
+                (37, 6),
+                (43, 1),
+                (44, 19),
+            ],
             run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_11^1,3..10,12^7+…",
-            cost: 94,
-            preds: &[
-                (17, 1),
-                (29, 1),
-                (30, 1),
-                (35, 2),
-                (42, 1),
-                (43, 4),
-                (44, 8),
-                (46, 1),
-                (48, 2),
-                (49, 23),
-                (50, 4),
-            ],
+            name: "f_11^1..9+adot_11^1..3,6+F_11+…",
+            cost: 92,
+            preds: &[(19, 3), (31, 2), (32, 1), (33, 3), (36, 4), (37, 3), (44, 6)],
             run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_12^1..6,8..10+…",
-            cost: 77,
-            preds: &[(29, 1), (36, 1), (48, 8), (49, 1), (50, 24), (51, 3)],
+            name: "f_10^3,5..9,11^7,9+adot_10^3,5..9+F_10..11+…",
+            cost: 70,
+            preds: &[
+                (19, 1),
+                (29, 3),
+                (31, 1),
+                (33, 1),
+                (36, 1),
+                (37, 6),
+                (43, 3),
+                (44, 2),
+                (46, 1),
+                (47, 20),
+                (50, 1),
+                (51, 1),
+            ],
             run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_10..12+tau_10..12",
-            cost: 40,
+            name: "f_11^8..10,12^8,10+F_11..12+tau_11..12+…",
+            cost: 70,
             preds: &[
-                (6, 1),
-                (11, 1),
-                (17, 2),
-                (29, 3),
-                (46, 3),
-                (47, 2),
-                (48, 1),
-                (49, 10),
-                (50, 9),
+                (19, 3),
+                (31, 2),
+                (32, 1),
+                (33, 1),
+                (36, 2),
+                (37, 1),
+                (44, 4),
+                (45, 5),
+                (50, 11),
+                (51, 7),
             ],
             run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_9..11+F_9..10+…",
-            cost: 37,
-            preds: &[(10, 2), (17, 2), (42, 1), (45, 4), (46, 4), (47, 3), (53, 7)],
+            name: "F_8..11+tau_8..10+…",
+            cost: 49,
+            preds: &[
+                (7, 2),
+                (11, 2),
+                (18, 2),
+                (41, 2),
+                (44, 1),
+                (47, 4),
+                (48, 3),
+                (49, 2),
+                (50, 1),
+                (51, 5),
+                (52, 4),
+                (53, 4),
+            ],
             run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_8^1,6,8..9+F_7..8+tau_7..8",
-            cost: 34,
+            name: "adot_9^1..10,10^1..10",
+            cost: 133,
             preds: &[
-                (6, 2),
-                (10, 2),
-                (25, 1),
-                (34, 7),
-                (37, 1),
-                (39, 1),
-                (41, 7),
+                (37, 2),
+                (43, 4),
+                (46, 13),
+                (47, 16),
+                (48, 23),
+                (49, 7),
+                (52, 14),
                 (54, 1),
             ],
             run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_9..11+F_9..10",
-            cost: 37,
+            name: "f_12^7..9+F_10..12+tau_10..12",
+            cost: 49,
             preds: &[
-                (6, 1),
-                (10, 2),
-                (11, 1),
-                (17, 2),
-                (42, 2),
+                (16, 1),
+                (19, 2),
+                (31, 2),
+                (33, 1),
+                (44, 2),
                 (45, 3),
-                (46, 6),
-                (47, 4),
-                (53, 7),
+                (50, 13),
+                (51, 1),
+                (52, 7),
+                (53, 5),
             ],
             run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_9..10+F_8..9+…",
-            cost: 23,
+            name: "adot_12^1..10+…",
+            cost: 68,
             preds: &[
-                (11, 1),
-                (41, 1),
-                (42, 4),
-                (45, 3),
-                (46, 1),
-                (53, 2),
-                (54, 1),
-                (56, 1),
+                (19, 1),
+                (31, 2),
+                (36, 1),
+                (44, 7),
+                (45, 19),
+                (50, 5),
+                (53, 1),
+                (56, 4),
             ],
             run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_9^2,4..5,7..8,10,10^1..10",
-            cost: 105,
-            preds: &[(28, 1), (30, 1), (42, 11), (45, 12), (46, 19), (47, 12), (57, 2)],
+            name: "adot_11^1,3..5,7..10,12^7..10+…",
+            cost: 94,
+            preds: &[
+                (33, 1),
+                (44, 3),
+                (45, 6),
+                (50, 7),
+                (51, 19),
+                (52, 2),
+                (53, 6),
+                (57, 4),
+            ],
             run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_6..9+F_6..8",
-            cost: 36,
+            name: "tau_8..12+F_8..11",
+            cost: 65,
             preds: &[
-                (4, 2),
-                (6, 2),
-                (10, 2),
-                (38, 1),
-                (39, 2),
-                (41, 4),
-                (54, 10),
-                (56, 2),
+                (10, 1),
+                (11, 3),
+                (18, 2),
+                (19, 2),
+                (31, 2),
+                (41, 1),
+                (47, 1),
+                (48, 3),
+                (49, 4),
+                (50, 1),
+                (51, 1),
+                (52, 5),
+                (53, 4),
+                (54, 14),
+                (56, 5),
             ],
             run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_4..8+F_4..7+…",
-            cost: 52,
+            name: "tau_5,7..9+F_5..8",
+            cost: 29,
             preds: &[
-                (2, 1),
-                (3, 1),
-                (4, 4),
-                (6, 3),
-                (10, 1),
-                (11, 1),
-                (20, 1),
-                (21, 1),
-                (33, 5),
-                (38, 5),
-                (39, 3),
-                (55, 6),
-                (57, 1),
-                (59, 10),
+                (5, 2),
+                (7, 4),
+                (27, 1),
+                (28, 1),
+                (38, 2),
+                (39, 2),
+                (41, 1),
+                (54, 4),
             ],
             run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_2..5+F_2..4+…",
-            cost: 34,
+            name: "F_5..8+tau_5..8",
+            cost: 37,
             preds: &[
-                (0, 4),
-                (4, 2),
-                (12, 1),
-                (18, 1),
-                (19, 2),
-                (21, 2),
-                (22, 3),
-                (60, 8),
+                (3, 3),
+                (5, 2),
+                (7, 5),
+                (27, 1),
+                (38, 2),
+                (39, 1),
+                (40, 3),
+                (42, 2),
+                (54, 2),
+                (59, 3),
+                (60, 4),
             ],
             run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_3..6+F_3..5",
-            cost: 37,
+            name: "F_2..7+tau_2..6",
+            cost: 63,
             preds: &[
-                (0, 2),
-                (2, 1),
-                (3, 1),
-                (4, 4),
+                (0, 3),
+                (2, 2),
+                (3, 2),
+                (5, 2),
                 (9, 1),
-                (19, 1),
-                (21, 2),
-                (32, 1),
-                (59, 1),
-                (60, 11),
+                (12, 1),
+                (22, 1),
+                (24, 3),
+                (25, 1),
+                (26, 2),
+                (27, 2),
+                (28, 1),
+                (38, 2),
+                (40, 2),
+                (60, 4),
             ],
             run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_2..4+F_2..3+…",
-            cost: 20,
-            preds: &[(0, 1), (5, 1), (18, 4), (19, 1), (22, 1), (61, 2), (62, 4)],
+            name: "F_5",
+            cost: 10,
+            preds: &[(22, 2), (25, 4)],
             run: |a| task_63(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_1..3+tau_1..3",
-            cost: 20,
-            preds: &[(0, 4), (1, 2), (18, 2), (22, 1), (61, 7), (62, 3)],
+            name: "tau_1..6+F_1..5",
+            cost: 60,
+            preds: &[
+                (0, 6),
+                (1, 1),
+                (2, 3),
+                (3, 1),
+                (5, 2),
+                (9, 2),
+                (12, 2),
+                (23, 2),
+                (24, 1),
+                (26, 3),
+                (27, 1),
+                (60, 1),
+                (61, 4),
+                (62, 20),
+                (63, 1),
+            ],
             run: |a| task_64(a.try_into().expect("arena sized by GRAPH")),
         },
     ],

@@ -4,8 +4,8 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 948;
-/// Task 0 `X_2..4+v_2..4+…`: 62 operations (estimate).
+pub const ARENA_LEN: usize = 930;
+/// Task 0 `qdr_1..3+X_2..4+…`: 73 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
@@ -15,587 +15,556 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[8]);
     let q_d1 = load(&a[14]);
     let q_d2 = load(&a[15]);
+    let q_d3 = load(&a[16]);
     let qd_d1 = load(&a[21]);
     let qd_d2 = load(&a[22]);
+    let qd_d3 = load(&a[23]);
     let qdd_d1 = load(&a[28]);
     let lambda1 = load(&a[35]);
     let lambda2 = load(&a[36]);
+    let lambda3 = load(&a[37]);
     let p1_3 = load(&a[51]);
     let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
     let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
     let s1 = qd1 - qdr1;
     let qdr2_t1 = lambda2 * (q2 - q_d2);
     let qdr2 = qd_d2 - qdr2_t1;
+    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
     let adot1_3 = -(p1_3 * (qddr1 * s1));
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let sin_q2 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
     let v2_t1 = qd1 * sin_q2;
     let v2_t2 = qd1 * X2_00;
-    let wd2_t1 = qdr2 * v2_t1;
-    let wd2_t2 = qddr1 * X2_00;
+    let w2_t1 = qdr1 * sin_q2;
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
     let X3_02 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
-    let v3_t1 = v2_t1 * X3_00;
-    let v3_t2 = qd2 * X3_02;
-    let v3_0 = v3_t2 - v3_t1;
     let v3_t3 = v2_t1 * X3_02;
+    let v3_t4 = qd2 * X3_00;
+    let v3_1 = v3_t3 + v3_t4;
+    let w3_t3 = w2_t1 * X3_02;
+    let w3_t4 = qdr2 * X3_00;
+    let w3_1 = w3_t3 + w3_t4;
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let X4_02 = sincos_q4.0;
     let X4_00 = sincos_q4.1;
-    let n848 = v3_0 * X4_00;
     store(&a[266], qdr1);
     store(&a[267], qddr1);
     store(&a[268], s1);
     store(&a[269], qdr2_t1);
     store(&a[270], qdr2);
-    store(&a[279], sin_q2);
-    store(&a[280], X2_00);
-    store(&a[281], v2_t1);
-    store(&a[282], v2_t2);
-    store(&a[285], wd2_t1);
-    store(&a[286], wd2_t2);
-    store(&a[310], X3_02);
-    store(&a[311], X3_00);
-    store(&a[312], v3_t1);
-    store(&a[313], v3_t2);
-    store(&a[314], v3_0);
-    store(&a[315], v3_t3);
-    store(&a[385], X4_00);
-    store(&a[386], n848);
+    store(&a[273], qdr3);
+    store(&a[280], sin_q2);
+    store(&a[281], X2_00);
+    store(&a[282], v2_t1);
+    store(&a[283], v2_t2);
+    store(&a[284], w2_t1);
+    store(&a[311], X3_02);
+    store(&a[312], X3_00);
+    store(&a[316], v3_t3);
+    store(&a[317], v3_t4);
+    store(&a[318], v3_1);
+    store(&a[327], w3_t3);
+    store(&a[328], w3_t4);
+    store(&a[329], w3_1);
+    store(&a[398], X4_02);
+    store(&a[399], X4_00);
     store(&a[198], adot1_3);
 }
-/// Task 1 `v_3..5+X_4..5+…`: 35 operations (estimate).
+/// Task 1 `wd_2..4+v_3..4+w_3..4+…`: 70 operations (estimate).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let q4 = load(&a[3]);
-    let q5 = load(&a[4]);
     let qd2 = load(&a[8]);
     let qd3 = load(&a[9]);
-    let qd4 = load(&a[10]);
-    let q_d3 = load(&a[16]);
-    let qd_d3 = load(&a[23]);
-    let lambda3 = load(&a[37]);
-    let v2_t2 = load(&a[282]);
-    let X3_00 = load(&a[311]);
-    let v3_t3 = load(&a[315]);
-    let n848 = load(&a[386]);
-    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
-    let v3_t4 = qd2 * X3_00;
-    let v3_1 = v3_t3 + v3_t4;
-    let v3_2 = qd3 + v2_t2;
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
-    let X4_02 = sincos_q4.0;
-    let v4_0 = n848 + v3_2 * X4_02;
-    let v4_2 = qd4 - v3_1;
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let sin_q5 = sincos_q5.0;
-    let X5_00 = sincos_q5.1;
-    let v5_t1 = v4_0 * X5_00;
-    let v5_t2 = v4_2 * sin_q5;
-    store(&a[273], qdr3);
-    store(&a[316], v3_t4);
-    store(&a[317], v3_1);
-    store(&a[320], v3_2);
-    store(&a[384], X4_02);
-    store(&a[387], v4_0);
-    store(&a[394], v4_2);
-    store(&a[500], sin_q5);
-    store(&a[501], X5_00);
-    store(&a[502], v5_t1);
-    store(&a[503], v5_t2);
-}
-/// Task 2 `qddr_2,4+wd_2..3+v_3..5+…`: 46 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[8]);
-    let qd4 = load(&a[10]);
     let qd_d2 = load(&a[22]);
-    let qd_d4 = load(&a[24]);
+    let qd_d3 = load(&a[23]);
     let qdd_d2 = load(&a[29]);
-    let qdd_d4 = load(&a[31]);
+    let qdd_d3 = load(&a[30]);
     let lambda2 = load(&a[36]);
-    let lambda4 = load(&a[38]);
+    let lambda3 = load(&a[37]);
+    let kd2 = load(&a[43]);
+    let p2_7 = load(&a[65]);
     let p2_8 = load(&a[66]);
     let qddr1 = load(&a[267]);
     let qdr2 = load(&a[270]);
     let qdr3 = load(&a[273]);
-    let sin_q2 = load(&a[279]);
-    let v2_t2 = load(&a[282]);
-    let X3_02 = load(&a[310]);
-    let X3_00 = load(&a[311]);
-    let v3_t1 = load(&a[312]);
-    let v3_t2 = load(&a[313]);
-    let v3_1 = load(&a[317]);
-    let v3_2 = load(&a[320]);
-    let X5_00 = load(&a[501]);
+    let sin_q2 = load(&a[280]);
+    let X2_00 = load(&a[281]);
+    let v2_t1 = load(&a[282]);
+    let v2_t2 = load(&a[283]);
+    let X3_02 = load(&a[311]);
+    let X3_00 = load(&a[312]);
+    let v3_t3 = load(&a[316]);
+    let v3_t4 = load(&a[317]);
+    let v3_1 = load(&a[318]);
+    let w3_t3 = load(&a[327]);
+    let w3_t4 = load(&a[328]);
+    let w3_1 = load(&a[329]);
+    let X4_02 = load(&a[398]);
+    let X4_00 = load(&a[399]);
     let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
     let s2 = qd2 - qdr2;
-    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
+    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
+    let wd2_t1 = qdr2 * v2_t1;
+    let wd2_t2 = qddr1 * X2_00;
     let wd2_t3 = qdr2 * v2_t2 + qddr1 * sin_q2;
+    let adot2_7 = 9.81 * (p2_7 * (s2 * X2_00));
     let adot2_8 = -9.81 * (p2_8 * (s2 * sin_q2));
-    let v3_t5 = 0.316 * v3_t1;
-    let v3_t6 = 0.316 * v3_t2;
-    let v3_4 = v3_t5 - v3_t6;
+    let v3_3 = 0.316 * v3_t3 + 0.316 * v3_t4;
+    let w3_3 = 0.316 * w3_t3 + 0.316 * w3_t4;
+    let wd3_t1 = qdr3 * v3_3;
     let wd3_t2 = wd2_t3 * X3_00;
     let wd3_t3 = qddr2 * X3_02;
     let wd3_t4 = wd2_t3 * X3_02;
-    let wd3_t5 = qddr2 * X3_00;
-    let n531 = 0.316 * wd3_t2 - 0.316 * wd3_t3;
-    let n534 = 9.81 * (sin_q2 * X3_02);
+    let n520 = 0.316 * wd3_t4;
+    let wd3_t6 = 0.316 * wd3_t2 - 0.316 * wd3_t3 + 9.81 * (sin_q2 * X3_02);
+    let wd3_2 = qddr3 + (wd2_t2 - wd2_t1);
     let wd3_0 = qdr3 * v3_1 + (wd3_t3 - wd3_t2);
-    let wd3_1 = qdr3 * (v3_t1 - v3_t2) + (wd3_t4 + wd3_t5);
-    let wd3_3 = qdr3 * v3_4
-        + (0.316 * wd3_t4 + 0.316 * wd3_t5 - 9.81 * (sin_q2 * X3_00));
-    let f3_1_t5 = 0.5 * v3_4;
-    let v4_5 = v3_t6 - v3_t5 - 0.0825 * v3_2;
-    let n1226 = wd3_1 - qddr4;
-    let v5_t9 = v4_5 * X5_00;
+    let wd3_4 = wd3_t6 - wd3_t1;
+    let f3_1_t2 = 0.5 * v3_1;
+    let v4_t2 = 0.0825 * (v3_1 * X4_02);
+    let v4_t3 = v3_3 * X4_02 + 0.0825 * (v3_1 * X4_00);
+    let w4_t3 = w3_3 * X4_00;
+    let w4_t4 = 0.0825 * (w3_1 * X4_02);
+    let w4_3 = w4_t3 - w4_t4;
+    let w4_t5 = w3_3 * X4_02 + 0.0825 * (w3_1 * X4_00);
+    let n907 = wd3_0 * X4_00 + wd3_2 * X4_02;
+    let wd4_t3 = wd3_2 * X4_00 - wd3_0 * X4_02;
+    let n918 = 9.81 * (X2_00 * X4_02);
+    let n928 = 9.81 * (X2_00 * X4_00);
+    let wd4_t5 = 0.0825 * wd3_2;
+    let e4_4 = w4_t5 - v4_t3;
+    let f4_1_t10 = w4_t4 - w4_t3;
+    let n3499 = kd2 * s2;
     store(&a[271], qddr2);
     store(&a[272], s2);
-    store(&a[275], qddr4);
-    store(&a[288], wd2_t3);
-    store(&a[319], v3_4);
-    store(&a[331], n531);
-    store(&a[332], n534);
-    store(&a[335], wd3_0);
-    store(&a[336], wd3_1);
-    store(&a[337], wd3_3);
-    store(&a[343], f3_1_t5);
-    store(&a[393], v4_5);
-    store(&a[476], n1226);
-    store(&a[514], v5_t9);
+    store(&a[286], wd2_t1);
+    store(&a[287], wd2_t2);
+    store(&a[289], wd2_t3);
+    store(&a[319], v3_3);
+    store(&a[330], w3_3);
+    store(&a[335], wd3_t1);
+    store(&a[336], wd3_t4);
+    store(&a[337], n520);
+    store(&a[338], wd3_t6);
+    store(&a[339], wd3_2);
+    store(&a[340], wd3_0);
+    store(&a[343], wd3_4);
+    store(&a[350], f3_1_t2);
+    store(&a[402], v4_t2);
+    store(&a[404], v4_t3);
+    store(&a[412], w4_3);
+    store(&a[413], w4_t5);
+    store(&a[420], n907);
+    store(&a[421], wd4_t3);
+    store(&a[423], n918);
+    store(&a[427], n928);
+    store(&a[428], wd4_t5);
+    store(&a[439], e4_4);
+    store(&a[449], f4_1_t10);
+    store(&a[929], n3499);
+    store(&a[212], adot2_7);
     store(&a[213], adot2_8);
 }
-/// Task 3 `w_2..5+v_3..6+…`: 46 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 2 `w_2..5+v_3..5+X_5..6+…`: 70 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
+    let q5 = load(&a[4]);
+    let q6 = load(&a[5]);
+    let qd2 = load(&a[8]);
+    let qd3 = load(&a[9]);
     let qd4 = load(&a[10]);
-    let qd6 = load(&a[12]);
     let q_d4 = load(&a[17]);
     let qd_d4 = load(&a[24]);
     let lambda4 = load(&a[38]);
-    let kd4 = load(&a[45]);
     let qdr1 = load(&a[266]);
     let qdr2 = load(&a[270]);
     let qdr3 = load(&a[273]);
-    let sin_q2 = load(&a[279]);
-    let X2_00 = load(&a[280]);
-    let X3_02 = load(&a[310]);
-    let X3_00 = load(&a[311]);
-    let v3_0 = load(&a[314]);
-    let v3_t3 = load(&a[315]);
-    let v3_t4 = load(&a[316]);
-    let v3_2 = load(&a[320]);
-    let X4_02 = load(&a[384]);
-    let X4_00 = load(&a[385]);
-    let v4_0 = load(&a[387]);
-    let v4_2 = load(&a[394]);
-    let sin_q5 = load(&a[500]);
-    let X5_00 = load(&a[501]);
+    let X2_00 = load(&a[281]);
+    let v2_t1 = load(&a[282]);
+    let v2_t2 = load(&a[283]);
+    let w2_t1 = load(&a[284]);
+    let X3_02 = load(&a[311]);
+    let X3_00 = load(&a[312]);
+    let v3_1 = load(&a[318]);
+    let w3_1 = load(&a[329]);
+    let X4_02 = load(&a[398]);
+    let X4_00 = load(&a[399]);
     let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
-    let s4 = qd4 - qdr4;
-    let w2_t1 = qdr1 * sin_q2;
     let w2_t2 = qdr1 * X2_00;
-    let v3_3 = 0.316 * v3_t3 + 0.316 * v3_t4;
+    let v3_t1 = v2_t1 * X3_00;
+    let v3_t2 = qd2 * X3_02;
+    let v3_0 = v3_t2 - v3_t1;
+    let v3_t5 = 0.316 * v3_t1;
+    let v3_t6 = 0.316 * v3_t2;
+    let v3_4 = v3_t5 - v3_t6;
+    let v3_2 = qd3 + v2_t2;
     let w3_t1 = w2_t1 * X3_00;
     let w3_t2 = qdr2 * X3_02;
     let w3_0 = w3_t2 - w3_t1;
-    let w3_t3 = w2_t1 * X3_02;
-    let w3_t4 = qdr2 * X3_00;
-    let w3_1 = w3_t3 + w3_t4;
-    let w3_3 = 0.316 * w3_t3 + 0.316 * w3_t4;
     let w3_t5 = 0.316 * w3_t1;
     let w3_t6 = 0.316 * w3_t2;
-    let w3_4 = w3_t5 - w3_t6;
     let w3_2 = qdr3 + w2_t2;
-    let e3_3 = v3_3 - w3_3;
+    let f3_1_t7 = w3_t6 - w3_t5;
+    let v4_0 = v3_0 * X4_00 + v3_2 * X4_02;
     let v4_1 = v3_2 * X4_00 - v3_0 * X4_02;
+    let v4_2 = qd4 - v3_1;
     let w4_0 = w3_0 * X4_00 + w3_2 * X4_02;
     let w4_t1 = w3_0 * X4_02;
     let w4_t2 = w3_2 * X4_00;
     let w4_1 = w4_t2 - w4_t1;
+    let w4_t6 = 0.0825 * w3_2;
     let w4_2 = qdr4 - w3_1;
-    let v5_t3 = v4_0 * sin_q5;
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let sin_q5 = sincos_q5.0;
+    let X5_00 = sincos_q5.1;
     let v5_t4 = v4_2 * X5_00;
-    let v5_t5 = v5_t3 + v5_t4;
+    let w5_t1 = w4_0 * X5_00;
     let w5_t3 = w4_0 * sin_q5;
     let w5_t4 = w4_2 * X5_00;
-    let n1432 = -0.384 * w5_t3 - 0.0825 * (w4_1 * sin_q5) - 0.384 * w5_t4;
-    let v6_2 = qd6 + v5_t5;
-    let n3282 = kd4 * s4;
-    store(&a[274], qdr4);
-    store(&a[283], w2_t1);
-    store(&a[284], w2_t2);
-    store(&a[318], v3_3);
-    store(&a[321], w3_t1);
-    store(&a[322], w3_t2);
-    store(&a[323], w3_0);
-    store(&a[324], w3_1);
-    store(&a[325], w3_3);
-    store(&a[326], w3_t5);
-    store(&a[327], w3_t6);
-    store(&a[328], w3_4);
-    store(&a[329], w3_2);
-    store(&a[341], e3_3);
-    store(&a[388], v4_1);
-    store(&a[395], w4_0);
-    store(&a[396], w4_t1);
-    store(&a[397], w4_t2);
-    store(&a[398], w4_1);
-    store(&a[406], w4_2);
-    store(&a[505], v5_t3);
-    store(&a[506], v5_t4);
-    store(&a[507], v5_t5);
-    store(&a[521], w5_t3);
-    store(&a[522], w5_t4);
-    store(&a[524], n1432);
-    store(&a[633], v6_2);
-    store(&a[924], n3282);
-}
-/// Task 4 `wd_3..5+v_4..5+w_4..5+…`: 54 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = load(&a[9]);
-    let qd_d3 = load(&a[23]);
-    let qdd_d3 = load(&a[30]);
-    let lambda3 = load(&a[37]);
-    let qdr3 = load(&a[273]);
-    let qdr4 = load(&a[274]);
-    let qddr4 = load(&a[275]);
-    let wd2_t1 = load(&a[285]);
-    let wd2_t2 = load(&a[286]);
-    let v3_1 = load(&a[317]);
-    let v3_3 = load(&a[318]);
-    let w3_1 = load(&a[324]);
-    let w3_3 = load(&a[325]);
-    let w3_t5 = load(&a[326]);
-    let w3_t6 = load(&a[327]);
-    let w3_2 = load(&a[329]);
-    let n531 = load(&a[331]);
-    let n534 = load(&a[332]);
-    let wd3_0 = load(&a[335]);
-    let wd3_1 = load(&a[336]);
-    let X4_02 = load(&a[384]);
-    let X4_00 = load(&a[385]);
-    let v4_0 = load(&a[387]);
-    let v4_1 = load(&a[388]);
-    let sin_q5 = load(&a[500]);
-    let X5_00 = load(&a[501]);
-    let v5_t1 = load(&a[502]);
-    let v5_t2 = load(&a[503]);
-    let n1432 = load(&a[524]);
-    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
-    let wd3_t1 = qdr3 * v3_3;
-    let wd3_t6 = n531 + n534;
-    let wd3_2 = qddr3 + (wd2_t2 - wd2_t1);
-    let f3_1_t7 = w3_t6 - w3_t5;
-    let f3_9_t1 = wd3_t1 - wd3_t6;
-    let v4_t1 = v3_3 * X4_00;
-    let v4_t2 = 0.0825 * (v3_1 * X4_02);
-    let v4_3 = v4_t1 - v4_t2;
-    let w4_t3 = w3_3 * X4_00;
-    let w4_t4 = 0.0825 * (w3_1 * X4_02);
-    let w4_3 = w4_t3 - w4_t4;
-    let w4_t6 = 0.0825 * w3_2;
-    let w4_5 = f3_1_t7 - w4_t6;
-    let wd4_t1 = qdr4 * v4_0;
-    let wd4_t3 = wd3_2 * X4_00 - wd3_0 * X4_02;
-    let wd4_t5 = 0.0825 * wd3_2;
-    let wd4_5 = f3_9_t1 - wd4_t5;
-    let wd4_2 = qddr4 - wd3_1;
-    let wd4_0 = qdr4 * v4_1 + (wd3_0 * X4_00 + wd3_2 * X4_02);
-    let wd4_1 = wd4_t3 - wd4_t1;
-    let v5_t8 = -0.384 * v5_t1 - 0.0825 * (v4_1 * X5_00) + 0.384 * v5_t2 - v4_3 * sin_q5;
-    let w5_t6 = n1432 + w4_3 * X5_00;
-    let w5_t7 = w4_5 * sin_q5;
-    let w5_3 = w5_t6 - w5_t7;
-    let wd5_t4 = wd4_2 * sin_q5;
-    let wd5_t6 = wd4_0 * sin_q5;
-    let wd5_t7 = wd4_2 * X5_00;
-    let n1478 = 0.0825 * (wd4_1 * sin_q5);
-    let n1481 = 0.384 * wd5_t7;
-    let n1485 = wd4_5 * sin_q5;
-    let n1493 = 0.384 * wd5_t4;
-    let n1498 = wd4_5 * X5_00;
-    let wd5_t9 = 0.0825 * wd4_2;
-    store(&a[330], wd3_t1);
-    store(&a[333], wd3_t6);
-    store(&a[334], wd3_2);
-    store(&a[344], f3_1_t7);
-    store(&a[375], f3_9_t1);
-    store(&a[389], v4_t1);
-    store(&a[390], v4_t2);
-    store(&a[391], v4_3);
-    store(&a[399], w4_t3);
-    store(&a[400], w4_t4);
-    store(&a[401], w4_3);
-    store(&a[404], w4_t6);
-    store(&a[405], w4_5);
-    store(&a[407], wd4_t1);
-    store(&a[408], wd4_t3);
-    store(&a[409], wd4_t5);
-    store(&a[410], wd4_5);
-    store(&a[411], wd4_2);
-    store(&a[412], wd4_0);
-    store(&a[413], wd4_1);
-    store(&a[513], v5_t8);
-    store(&a[525], w5_t6);
-    store(&a[526], w5_t7);
-    store(&a[527], w5_3);
-    store(&a[533], wd5_t4);
-    store(&a[534], wd5_t6);
-    store(&a[535], wd5_t7);
-    store(&a[536], n1478);
-    store(&a[537], n1481);
-    store(&a[538], n1485);
-    store(&a[539], n1493);
-    store(&a[541], n1498);
-    store(&a[542], wd5_t9);
-}
-/// Task 5 `v_4..6+w_4..6+f_4^1,4,5^1+X_6+…`: 54 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let q6 = load(&a[5]);
-    let qd5 = load(&a[11]);
-    let q_d5 = load(&a[18]);
-    let qd_d5 = load(&a[25]);
-    let lambda5 = load(&a[39]);
-    let kd5 = load(&a[46]);
-    let v3_1 = load(&a[317]);
-    let v3_3 = load(&a[318]);
-    let w3_1 = load(&a[324]);
-    let w3_3 = load(&a[325]);
-    let X4_02 = load(&a[384]);
-    let X4_00 = load(&a[385]);
-    let v4_0 = load(&a[387]);
-    let v4_1 = load(&a[388]);
-    let v4_2 = load(&a[394]);
-    let w4_0 = load(&a[395]);
-    let w4_1 = load(&a[398]);
-    let w4_2 = load(&a[406]);
-    let sin_q5 = load(&a[500]);
-    let X5_00 = load(&a[501]);
-    let v5_t1 = load(&a[502]);
-    let v5_t2 = load(&a[503]);
-    let v5_t3 = load(&a[505]);
-    let v5_t4 = load(&a[506]);
-    let v5_t5 = load(&a[507]);
-    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let s5 = qd5 - qdr5;
-    let v4_t3 = v3_3 * X4_02 + 0.0825 * (v3_1 * X4_00);
-    let v4_4 = -v4_t3;
-    let n885 = w3_3 * X4_02;
-    let n887 = 0.0825 * (w3_1 * X4_00);
-    let f4_1_t1 = 0.5 * v4_0;
-    let f4_1_t3 = 0.5 * v4_2;
-    let f4_1_t5 = 0.5 * v4_4;
-    let f4_1_t12 = w4_1 * f4_1_t3;
-    let f4_1_t14 = w4_2 * f4_1_t1;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let v5_0 = v5_t1 - v5_t2;
-    let v5_1 = -v5_t5;
-    let n1384 = -0.384 * v5_t3;
-    let n1387 = 0.0825 * (v4_1 * sin_q5);
-    let n1390 = 0.384 * v5_t4;
-    let v5_2 = qd5 + v4_1;
-    let w5_t1 = w4_0 * X5_00;
-    let w5_t2 = w4_2 * sin_q5;
-    let w5_0 = w5_t1 - w5_t2;
-    let n1452 = 0.0825 * w4_2;
-    let w5_2 = qdr5 + w4_1;
-    let e5_2 = v5_2 - w5_2;
-    let f5_1_t2 = 0.5 * v5_1;
+    let w5_t5 = w5_t3 + w5_t4;
     let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
     let X6_02 = sincos_q6.0;
     let X6_00 = sincos_q6.1;
-    let v6_t1 = v5_0 * X6_02;
-    let v6_t2 = v5_2 * X6_00;
-    let w6_t1 = w5_0 * X6_02;
-    let w6_t2 = w5_2 * X6_00;
-    let n1950 = v6_t1 - v6_t2;
-    let n3155 = kd5 * s5;
-    store(&a[276], qdr5);
-    store(&a[392], v4_t3);
-    store(&a[402], n885);
-    store(&a[403], n887);
-    store(&a[422], f4_1_t1);
-    store(&a[424], f4_1_t3);
-    store(&a[426], f4_1_t5);
-    store(&a[431], f4_1_t12);
-    store(&a[433], f4_1_t14);
-    store(&a[449], f4_4_t2);
-    store(&a[504], v5_0);
-    store(&a[508], n1384);
-    store(&a[509], n1387);
-    store(&a[510], n1390);
-    store(&a[517], v5_2);
-    store(&a[518], w5_t1);
-    store(&a[519], w5_t2);
-    store(&a[520], w5_0);
-    store(&a[529], n1452);
-    store(&a[531], w5_2);
-    store(&a[551], e5_2);
-    store(&a[555], f5_1_t2);
-    store(&a[625], X6_02);
-    store(&a[626], X6_00);
-    store(&a[628], v6_t1);
-    store(&a[629], v6_t2);
-    store(&a[635], w6_t1);
-    store(&a[636], w6_t2);
-    store(&a[641], n1950);
-    store(&a[901], n3155);
+    store(&a[274], qdr4);
+    store(&a[285], w2_t2);
+    store(&a[313], v3_t1);
+    store(&a[314], v3_t2);
+    store(&a[315], v3_0);
+    store(&a[320], v3_t5);
+    store(&a[321], v3_t6);
+    store(&a[322], v3_4);
+    store(&a[323], v3_2);
+    store(&a[324], w3_t1);
+    store(&a[325], w3_t2);
+    store(&a[326], w3_0);
+    store(&a[331], w3_t5);
+    store(&a[332], w3_t6);
+    store(&a[334], w3_2);
+    store(&a[355], f3_1_t7);
+    store(&a[400], v4_0);
+    store(&a[401], v4_1);
+    store(&a[407], v4_2);
+    store(&a[408], w4_0);
+    store(&a[409], w4_t1);
+    store(&a[410], w4_t2);
+    store(&a[411], w4_1);
+    store(&a[414], w4_t6);
+    store(&a[416], w4_2);
+    store(&a[514], sin_q5);
+    store(&a[515], X5_00);
+    store(&a[519], v5_t4);
+    store(&a[532], w5_t1);
+    store(&a[535], w5_t3);
+    store(&a[536], w5_t4);
+    store(&a[537], w5_t5);
+    store(&a[635], X6_02);
+    store(&a[636], X6_00);
 }
-/// Task 6 `qdr_6+w_4..7+f_5^1,7,6^1+…`: 20 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let q_d6 = load(&a[19]);
-    let qd_d6 = load(&a[26]);
-    let lambda6 = load(&a[40]);
-    let v4_t3 = load(&a[392]);
-    let n885 = load(&a[402]);
-    let n887 = load(&a[403]);
-    let v5_0 = load(&a[504]);
-    let v5_2 = load(&a[517]);
-    let w5_t1 = load(&a[518]);
-    let w5_t2 = load(&a[519]);
-    let w5_t3 = load(&a[521]);
-    let w5_t4 = load(&a[522]);
-    let w5_3 = load(&a[527]);
-    let n1452 = load(&a[529]);
-    let X6_02 = load(&a[625]);
-    let X6_00 = load(&a[626]);
-    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let w4_t5 = n885 + n887;
-    let e4_4 = w4_t5 - v4_t3;
-    let w5_t5 = w5_t3 + w5_t4;
-    let w5_t10 = w4_t5 + n1452;
-    let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t3 = 0.5 * v5_2;
-    let f5_1_t7 = w5_t2 - w5_t1;
-    let f5_7_t3 = w5_3 * f5_1_t3;
+/// Task 3 `wd_3..5+w_4..6+…`: 45 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    let qd4 = load(&a[10]);
+    let qd_d4 = load(&a[24]);
+    let qdd_d4 = load(&a[31]);
+    let lambda4 = load(&a[38]);
+    let qddr2 = load(&a[271]);
+    let qdr3 = load(&a[273]);
+    let qdr4 = load(&a[274]);
+    let sin_q2 = load(&a[280]);
+    let X3_00 = load(&a[312]);
+    let v3_t1 = load(&a[313]);
+    let v3_t2 = load(&a[314]);
+    let v3_4 = load(&a[322]);
+    let wd3_t1 = load(&a[335]);
+    let wd3_t4 = load(&a[336]);
+    let n520 = load(&a[337]);
+    let wd3_t6 = load(&a[338]);
+    let f3_1_t7 = load(&a[355]);
+    let X4_02 = load(&a[398]);
+    let X4_00 = load(&a[399]);
+    let v4_1 = load(&a[401]);
+    let w4_1 = load(&a[411]);
+    let w4_3 = load(&a[412]);
+    let w4_t6 = load(&a[414]);
+    let n907 = load(&a[420]);
+    let wd4_t5 = load(&a[428]);
+    let sin_q5 = load(&a[514]);
+    let X5_00 = load(&a[515]);
+    let w5_t3 = load(&a[535]);
+    let w5_t4 = load(&a[536]);
+    let X6_02 = load(&a[635]);
+    let X6_00 = load(&a[636]);
+    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
+    let wd3_t5 = qddr2 * X3_00;
+    let wd3_1 = qdr3 * (v3_t1 - v3_t2) + (wd3_t4 + wd3_t5);
+    let wd3_3 = qdr3 * v3_4 + (n520 + 0.316 * wd3_t5 - 9.81 * (sin_q2 * X3_00));
+    let f3_9_t1 = wd3_t1 - wd3_t6;
+    let w4_5 = f3_1_t7 - w4_t6;
+    let n916 = wd3_3 * X4_00 - 0.0825 * (wd3_1 * X4_02);
+    let n922 = wd3_3 * X4_02;
+    let n924 = 0.0825 * (wd3_1 * X4_00);
+    let wd4_5 = f3_9_t1 - wd4_t5;
+    let wd4_2 = qddr4 - wd3_1;
+    let wd4_0 = qdr4 * v4_1 + n907;
+    let w5_t6 = -0.384 * w5_t3 - 0.0825 * (w4_1 * sin_q5) - 0.384 * w5_t4 + w4_3 * X5_00;
+    let w5_t7 = w4_5 * sin_q5;
+    let w5_3 = w5_t6 - w5_t7;
+    let n1445 = w4_3 * sin_q5;
+    let wd5_t3 = wd4_0 * X5_00;
+    let wd5_t4 = wd4_2 * sin_q5;
+    let wd5_t6 = wd4_0 * sin_q5;
+    let wd5_t7 = wd4_2 * X5_00;
     let w6_t3 = w5_3 * X6_00;
-    let w6_t4 = w5_t10 * X6_02;
-    let w6_3 = w6_t3 - w6_t4;
-    let w6_t5 = w5_3 * X6_02 + w5_t10 * X6_00;
-    let w6_2 = qdr6 + w5_t5;
-    let f6_1_t8 = w6_t4 - w6_t3;
-    let w7_t5 = 0.088 * w6_2;
-    store(&a[277], qdr6);
-    store(&a[420], e4_4);
-    store(&a[523], w5_t5);
-    store(&a[530], w5_t10);
-    store(&a[554], f5_1_t1);
-    store(&a[556], f5_1_t3);
-    store(&a[559], f5_1_t7);
-    store(&a[591], f5_7_t3);
-    store(&a[638], w6_3);
-    store(&a[639], w6_t5);
-    store(&a[640], w6_2);
-    store(&a[661], f6_1_t8);
-    store(&a[737], w7_t5);
+    let n1941 = w5_3 * X6_02;
+    store(&a[275], qddr4);
+    store(&a[341], wd3_1);
+    store(&a[342], wd3_3);
+    store(&a[394], f3_9_t1);
+    store(&a[415], w4_5);
+    store(&a[422], n916);
+    store(&a[425], n922);
+    store(&a[426], n924);
+    store(&a[429], wd4_5);
+    store(&a[430], wd4_2);
+    store(&a[431], wd4_0);
+    store(&a[538], w5_t6);
+    store(&a[539], w5_t7);
+    store(&a[540], w5_3);
+    store(&a[542], n1445);
+    store(&a[550], wd5_t3);
+    store(&a[551], wd5_t4);
+    store(&a[553], wd5_t6);
+    store(&a[554], wd5_t7);
+    store(&a[649], w6_t3);
+    store(&a[652], n1941);
 }
-/// Task 7 `w_5..7+wd_5..6+v_6..7+X_7+…`: 60 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 4 `qdr_5..6+v_5..7+X_7+…`: 46 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let q6 = load(&a[5]);
     let q7 = load(&a[6]);
-    let qd6 = load(&a[12]);
+    let qd5 = load(&a[11]);
+    let q_d5 = load(&a[18]);
+    let q_d6 = load(&a[19]);
+    let qd_d5 = load(&a[25]);
     let qd_d6 = load(&a[26]);
-    let qdd_d6 = load(&a[33]);
+    let lambda5 = load(&a[39]);
     let lambda6 = load(&a[40]);
-    let qdr5 = load(&a[276]);
-    let w4_1 = load(&a[398]);
-    let w4_3 = load(&a[401]);
-    let w4_5 = load(&a[405]);
-    let sin_q5 = load(&a[500]);
-    let X5_00 = load(&a[501]);
-    let v5_t1 = load(&a[502]);
-    let v5_t2 = load(&a[503]);
-    let v5_0 = load(&a[504]);
-    let v5_t8 = load(&a[513]);
-    let v5_t9 = load(&a[514]);
-    let v5_2 = load(&a[517]);
-    let w5_t1 = load(&a[518]);
-    let w5_t2 = load(&a[519]);
-    let wd5_t6 = load(&a[534]);
-    let wd5_t7 = load(&a[535]);
-    let X6_02 = load(&a[625]);
-    let X6_00 = load(&a[626]);
-    let v6_t1 = load(&a[628]);
-    let v6_t2 = load(&a[629]);
-    let v6_2 = load(&a[633]);
-    let w6_t1 = load(&a[635]);
-    let w6_t2 = load(&a[636]);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let w5_t8 = -0.384 * w5_t1 - 0.0825 * (w4_1 * X5_00) + 0.384 * w5_t2 - w4_3 * sin_q5;
-    let w5_t9 = w4_5 * X5_00;
-    let w5_4 = w5_t8 - w5_t9;
-    let v6_5 = v5_t9 - v5_t8;
-    let wd5_t2 = qdr5 * (v5_t2 - v5_t1);
-    let wd5_t8 = wd5_t6 + wd5_t7;
-    let wd5_1 = wd5_t2 - wd5_t8;
-    let w6_5 = w5_t9 - w5_t8;
-    let f5_7_t7 = wd5_t8 - wd5_t2;
+    let kd5 = load(&a[46]);
+    let qdr4 = load(&a[274]);
+    let w3_1 = load(&a[329]);
+    let v4_0 = load(&a[400]);
+    let v4_1 = load(&a[401]);
+    let v4_2 = load(&a[407]);
+    let w4_1 = load(&a[411]);
+    let sin_q5 = load(&a[514]);
+    let X5_00 = load(&a[515]);
+    let X6_02 = load(&a[635]);
+    let X6_00 = load(&a[636]);
+    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
+    let s5 = qd5 - qdr5;
+    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
+    let f4_1_t2 = 0.5 * v4_1;
+    let f4_1_t7 = w3_1 - qdr4;
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let v5_t1 = v4_0 * X5_00;
+    let v5_t2 = v4_2 * sin_q5;
+    let v5_0 = v5_t1 - v5_t2;
+    let n1403 = -0.384 * v5_t1 - 0.0825 * (v4_1 * X5_00) + 0.384 * v5_t2;
+    let v5_2 = qd5 + v4_1;
+    let w5_2 = qdr5 + w4_1;
     let v6_0 = v5_0 * X6_00 + v5_2 * X6_02;
-    let v6_1 = v6_t2 - v6_t1;
-    let w6_1 = w6_t2 - w6_t1;
-    let wd6_2 = qddr6 + f5_7_t7;
-    let e6_1 = v6_1 - w6_1;
-    let f6_1_t2 = 0.5 * v6_1;
-    let f6_1_t3 = 0.5 * v6_2;
-    let f6_1_t7 = w6_t1 - w6_t2;
-    let f6_1_t10 = w6_1 * f6_1_t3;
+    let v6_t1 = v5_0 * X6_02;
+    let n1931 = w5_2 * X6_02;
+    let w6_t2 = w5_2 * X6_00;
+    let wd6_t1 = qdr6 * v6_0;
     let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
     let X7_02 = sincos_q7.0;
     let X7_00 = sincos_q7.1;
-    let v7_0 = v6_0 * X7_00 + v6_2 * X7_02;
-    let v7_1 = v6_2 * X7_00 - v6_0 * X7_02;
-    let n2384 = 0.088 * (v6_1 * X7_02);
-    let n2392 = 0.088 * (v6_1 * X7_00);
-    let n2419 = 0.088 * (w6_1 * X7_00);
-    let w7_t4 = w6_5 * X7_00;
-    store(&a[528], w5_4);
-    store(&a[532], v6_5);
-    store(&a[546], wd5_1);
-    store(&a[561], w6_5);
-    store(&a[597], f5_7_t7);
-    store(&a[627], v6_0);
-    store(&a[630], v6_1);
-    store(&a[637], w6_1);
-    store(&a[645], wd6_2);
-    store(&a[651], e6_1);
-    store(&a[656], f6_1_t2);
-    store(&a[657], f6_1_t3);
-    store(&a[660], f6_1_t7);
-    store(&a[663], f6_1_t10);
-    store(&a[724], X7_02);
-    store(&a[725], X7_00);
-    store(&a[726], v7_0);
-    store(&a[727], v7_1);
-    store(&a[728], n2384);
-    store(&a[730], n2392);
-    store(&a[734], n2419);
-    store(&a[735], w7_t4);
+    let n2377 = v6_0 * X7_02;
+    let n3155 = kd5 * s5;
+    store(&a[276], qdr5);
+    store(&a[277], qdr6);
+    store(&a[441], f4_1_t2);
+    store(&a[446], f4_1_t7);
+    store(&a[463], f4_4_t1);
+    store(&a[516], v5_t1);
+    store(&a[517], v5_t2);
+    store(&a[518], v5_0);
+    store(&a[525], n1403);
+    store(&a[531], v5_2);
+    store(&a[546], w5_2);
+    store(&a[637], v6_0);
+    store(&a[638], v6_t1);
+    store(&a[644], n1931);
+    store(&a[647], w6_t2);
+    store(&a[657], wd6_t1);
+    store(&a[729], X7_02);
+    store(&a[730], X7_00);
+    store(&a[732], n2377);
+    store(&a[887], n3155);
 }
-/// Task 8 `f_2^1..6+adot_2^1..2,7,9+…`: 68 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 5 `f_3^1..9+adot_3^1,4+F_3+…`: 87 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_4 = load(&a[72]);
+    let a3_1 = load(&a[139]);
+    let a3_2 = load(&a[140]);
+    let a3_3 = load(&a[141]);
+    let a3_4 = load(&a[142]);
+    let a3_5 = load(&a[143]);
+    let a3_7 = load(&a[145]);
+    let a3_8 = load(&a[146]);
+    let a3_9 = load(&a[147]);
+    let a3_10 = load(&a[148]);
+    let v3_0 = load(&a[315]);
+    let v3_1 = load(&a[318]);
+    let v3_3 = load(&a[319]);
+    let v3_4 = load(&a[322]);
+    let v3_2 = load(&a[323]);
+    let w3_t1 = load(&a[324]);
+    let w3_t2 = load(&a[325]);
+    let w3_0 = load(&a[326]);
+    let w3_1 = load(&a[329]);
+    let w3_t5 = load(&a[331]);
+    let w3_t6 = load(&a[332]);
+    let w3_2 = load(&a[334]);
+    let wd3_2 = load(&a[339]);
+    let wd3_0 = load(&a[340]);
+    let wd3_1 = load(&a[341]);
+    let wd3_4 = load(&a[343]);
+    let f3_1_t2 = load(&a[350]);
+    let f3_9_t1 = load(&a[394]);
+    let w3_4 = w3_t5 - w3_t6;
+    let e3_0 = v3_0 - w3_0;
+    let e3_1 = v3_1 - w3_1;
+    let e3_2 = v3_2 - w3_2;
+    let e3_4 = v3_4 - w3_4;
+    let f3_1_t1 = 0.5 * v3_0;
+    let f3_1_t3 = 0.5 * v3_2;
+    let f3_1_t4 = 0.5 * v3_3;
+    let f3_1_t5 = 0.5 * v3_4;
+    let f3_1_t6 = w3_t1 - w3_t2;
+    let f3_1_t8 = w3_2 * f3_1_t2;
+    let f3_1_t9 = w3_1 * f3_1_t3;
+    let f3_1_t10 = w3_2 * f3_1_t1;
+    let f3_1_t11 = f3_1_t3 * f3_1_t6;
+    let f3_1_t12 = w3_1 * f3_1_t1;
+    let f3_1_t13 = w3_0 * f3_1_t2;
+    let n573 = w3_2 * f3_1_t5;
+    let f3_1_t17 = w3_0 * f3_1_t3;
+    let f3_1_1 = f3_1_t10 + f3_1_t17;
+    let f3_2_2 = f3_1_t12 + f3_1_t13;
+    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
+    let n594 = e3_0 * f3_1_0;
+    let n595 = e3_1 * f3_1_1;
+    let f3_3_0 = f3_1_t8 + f3_1_t9;
+    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
+    let f3_4_t1 = w3_1 * f3_1_t2;
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_t3 = 2.0 * f3_4_t1;
+    let n629 = -2.0 * f3_4_t1;
+    let f3_4_2 = 2.0 * f3_4_t2 - f3_4_t3;
+    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
+    let f3_4_1 = wd3_0 + 2.0 * f3_1_t9;
+    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
+    let f3_5_t1 = f3_1_t1 * f3_1_t6;
+    let f3_5_t2 = 2.0 * (w3_2 * f3_1_t3);
+    let f3_5_1 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
+    let f3_5_t3 = 2.0 * f3_1_t8;
+    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
+    let f3_5_2 = wd3_0 - f3_5_t3;
+    let f3_6_t1 = f3_1_t2 * f3_1_t6;
+    let f3_6_0 = f3_4_t3 - f3_5_t2;
+    let f3_6_t2 = 2.0 * f3_1_t12;
+    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
+    let f3_7_t2 = 2.0 * (w3_1 * f3_1_t4);
+    let f3_7_t3 = 2.0 * (w3_2 * f3_1_t4);
+    let f3_7_2 = wd3_4 + f3_7_t3;
+    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
+    let f3_8_4 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
+    let f3_8_3 = f3_6_t2 - wd3_2;
+    let f3_9_0 = f3_9_t1 - f3_7_t3;
+    let f3_9_4 = f3_5_t3 - wd3_0;
+    let n3310 = a3_1 * f3_1_0 - a3_2 * f3_3_0 + a3_3 * f3_3_0 + a3_4 * f3_4_0
+        + a3_5 * f3_5_0;
+    let n3357 = a3_7 * f3_7_4 + a3_8 * f3_8_4 + a3_9 * f3_9_4 + a3_10 * f3_7_2;
+    store(&a[333], w3_4);
+    store(&a[344], e3_0);
+    store(&a[345], e3_1);
+    store(&a[346], e3_2);
+    store(&a[348], e3_4);
+    store(&a[349], f3_1_t1);
+    store(&a[351], f3_1_t3);
+    store(&a[352], f3_1_t4);
+    store(&a[353], f3_1_t5);
+    store(&a[354], f3_1_t6);
+    store(&a[356], f3_1_t10);
+    store(&a[357], f3_1_t11);
+    store(&a[358], n573);
+    store(&a[359], f3_1_t17);
+    store(&a[360], f3_1_1);
+    store(&a[361], f3_2_2);
+    store(&a[362], n594);
+    store(&a[363], n595);
+    store(&a[364], f3_3_0);
+    store(&a[367], f3_3_2);
+    store(&a[368], n629);
+    store(&a[369], f3_4_2);
+    store(&a[370], f3_4_1);
+    store(&a[371], f3_5_t2);
+    store(&a[372], f3_5_1);
+    store(&a[373], f3_5_0);
+    store(&a[374], f3_5_2);
+    store(&a[375], f3_6_0);
+    store(&a[378], f3_6_1);
+    store(&a[380], f3_7_t2);
+    store(&a[382], f3_7_2);
+    store(&a[383], f3_7_4);
+    store(&a[386], f3_8_4);
+    store(&a[391], f3_8_3);
+    store(&a[395], f3_9_0);
+    store(&a[396], f3_9_4);
+    store(&a[911], n3310);
+    store(&a[918], n3357);
+    store(&a[219], adot3_4);
+}
+/// Task 6 `f_2^1..5,3^1..3,6..10+…`: 82 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[8]);
     let qd_d2 = load(&a[22]);
-    let p2_1 = load(&a[59]);
-    let p2_2 = load(&a[60]);
-    let p2_7 = load(&a[65]);
-    let p2_9 = load(&a[67]);
     let a2_2 = load(&a[130]);
+    let a3_1 = load(&a[139]);
+    let a3_2 = load(&a[140]);
+    let a3_3 = load(&a[141]);
+    let a3_8 = load(&a[146]);
+    let a3_10 = load(&a[148]);
     let qdr2_t1 = load(&a[269]);
     let qdr2 = load(&a[270]);
-    let qddr2 = load(&a[271]);
-    let s2 = load(&a[272]);
-    let sin_q2 = load(&a[279]);
-    let X2_00 = load(&a[280]);
-    let v2_t1 = load(&a[281]);
-    let v2_t2 = load(&a[282]);
-    let w2_t1 = load(&a[283]);
-    let w2_t2 = load(&a[284]);
-    let wd2_t1 = load(&a[285]);
-    let wd2_t2 = load(&a[286]);
-    let wd2_t3 = load(&a[288]);
+    let X2_00 = load(&a[281]);
+    let v2_t1 = load(&a[282]);
+    let v2_t2 = load(&a[283]);
+    let w2_t1 = load(&a[284]);
+    let w2_t2 = load(&a[285]);
+    let wd2_t1 = load(&a[286]);
+    let wd2_t2 = load(&a[287]);
+    let wd2_t3 = load(&a[289]);
+    let v3_3 = load(&a[319]);
+    let w3_0 = load(&a[326]);
+    let w3_3 = load(&a[330]);
+    let w3_4 = load(&a[333]);
+    let wd3_1 = load(&a[341]);
+    let f3_1_t1 = load(&a[349]);
+    let f3_1_t3 = load(&a[351]);
+    let f3_1_t4 = load(&a[352]);
+    let f3_1_t5 = load(&a[353]);
+    let f3_1_t6 = load(&a[354]);
+    let f3_1_t7 = load(&a[355]);
+    let f3_1_t10 = load(&a[356]);
+    let f3_1_t11 = load(&a[357]);
+    let n573 = load(&a[358]);
+    let f3_1_1 = load(&a[360]);
+    let f3_7_t2 = load(&a[380]);
+    let f3_8_3 = load(&a[391]);
     let v2_0 = -v2_t1;
     let v2_1 = -v2_t2;
     let f2_9_0 = 9.81 * X2_00;
@@ -608,70 +577,101 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let f2_1_t4 = qdr2_t1 - qd_d2;
     let f2_1_t5 = f2_1_t2 * f2_1_t4;
     let f2_1_t6 = w2_t2 * f2_1_t3;
+    let n306 = f2_1_t5 - f2_1_t6;
     let f2_1_t7 = qdr2 * f2_1_t1;
     let f2_1_t8 = w2_t1 * f2_1_t3;
     let f2_1_t9 = w2_t2 * f2_1_t1;
     let f2_1_t10 = w2_t1 * f2_1_t2;
-    let n313 = f2_1_t9 - f2_1_t10;
     let f2_1_1 = f2_1_t7 - f2_1_t8;
-    let f2_1_2 = f2_1_t9 + f2_1_t10;
-    let f2_1_0 = f2_1_t5 - f2_1_t6 - wd2_t3;
-    let adot2_1_t1 = s2 * f2_1_2;
-    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + e2_1 * f2_1_1 + adot2_1_t1));
     let f2_2_0 = f2_1_t5 + f2_1_t6;
     let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t8);
-    let adot2_2 = -(p2_2 * (e2_0 * f2_2_0 + e2_1 * f2_2_1 - adot2_1_t1));
+    let n330 = e2_1 * f2_2_1;
     let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_3_t1 - f2_1_t6;
+    let f2_3_1 = f2_1_t8 - f2_1_t7;
     let f2_4_t1 = w2_t2 * f2_1_t2;
-    let n352 = f2_1_t1 * f2_1_t4;
     let f2_4_t2 = 2.0 * (w2_t1 * f2_1_t1);
     let f2_4_2 = 2.0 * f2_4_t1 - f2_4_t2;
-    let n361 = f2_1_t5 - 2.0 * f2_1_t6;
+    let f2_4_0 = wd2_1 + (f2_1_t1 * f2_1_t4 + (f2_1_t7 + 2.0 * f2_1_t8));
+    let f2_4_1 = f2_3_t1 + (f2_1_t5 - 2.0 * f2_1_t6) - wd2_t3;
     let f2_5_t1 = qdr2 * f2_1_t3;
     let f2_5_1 = f2_4_t2 + 2.0 * f2_5_t1;
-    let f2_5_0 = qddr2 - 2.0 * f2_1_t10;
-    let n398 = -2.0 * f2_4_t1 - f2_5_t1;
-    let f2_6_1 = qddr2 + 2.0 * f2_1_t9;
-    let adot2_7 = 9.81 * (p2_7 * (s2 * X2_00));
-    let adot2_9 = -(p2_9 * (9.81 * (X2_00 * e2_0) - 9.81 * (sin_q2 * e2_1)));
-    let n3397 = a2_2 * f2_2_0;
+    let f2_5_2 = f2_1_t5 - f2_3_t1 - wd2_t3;
+    let e3_3 = v3_3 - w3_3;
+    let f3_1_t14 = w3_4 * f3_1_t3;
+    let f3_1_t15 = f3_1_t1 * f3_1_t7;
+    let f3_1_t16 = w3_0 * f3_1_t5;
+    let f3_2_1 = wd3_1 + (f3_1_t10 + f3_1_t11);
+    let f3_3_1 = f3_1_t11 - f3_1_t10;
+    let f3_6_t3 = 2.0 * f3_1_t10;
+    let n673 = f3_1_t11 + f3_6_t3;
+    let f3_7_t1 = w3_4 * f3_1_t1;
+    let f3_7_1 = f3_1_t5 * f3_1_t6 + (f3_7_t2 - f3_1_t15 - f3_1_t16 - f3_7_t1) - f2_9_0;
+    let f3_8_t1 = f3_1_t3 * f3_1_t7;
+    let f3_9_2 = w3_0 * f3_1_t4 + f3_1_t4 * f3_1_t6;
+    let n754 = f3_1_t15 - f3_7_t2;
+    let n755 = 2.0 * f3_1_t16;
+    let f3_8_t2 = 2.0 * n573;
+    let n761 = f3_8_t2 - f3_1_t14 - f3_8_t1;
+    let n773 = e3_3 * f3_8_3;
+    let n799 = f3_1_t14 - f3_8_t2;
+    let f3_10_2 = w3_4 * f3_1_t4 + f3_1_t4 * f3_1_t7;
+    let n3299 = a3_1 * f3_1_1 + a3_2 * f3_2_1 + a3_3 * f3_3_1;
+    let n3330 = a3_8 * f3_8_3;
+    let n3351 = a3_10 * f3_10_2;
     let n3398 = a2_2 * f2_2_1;
-    store(&a[287], f2_9_0);
-    store(&a[289], wd2_1);
-    store(&a[290], e2_0);
-    store(&a[291], e2_1);
-    store(&a[292], f2_1_t3);
-    store(&a[293], f2_1_t4);
-    store(&a[294], f2_1_t5);
-    store(&a[295], f2_1_t7);
-    store(&a[296], f2_1_t8);
-    store(&a[297], n313);
-    store(&a[298], f2_1_1);
-    store(&a[299], f2_1_2);
-    store(&a[300], f2_1_0);
-    store(&a[301], f2_3_t1);
+    store(&a[288], f2_9_0);
+    store(&a[290], wd2_1);
+    store(&a[291], e2_0);
+    store(&a[292], e2_1);
+    store(&a[293], f2_1_t3);
+    store(&a[294], f2_1_t4);
+    store(&a[295], n306);
+    store(&a[296], f2_1_t7);
+    store(&a[297], f2_1_t9);
+    store(&a[298], f2_1_t10);
+    store(&a[299], f2_1_1);
+    store(&a[300], f2_2_0);
+    store(&a[301], n330);
     store(&a[302], f2_3_0);
-    store(&a[303], n352);
-    store(&a[304], f2_4_2);
-    store(&a[305], n361);
-    store(&a[306], f2_5_1);
-    store(&a[307], f2_5_0);
-    store(&a[308], n398);
-    store(&a[309], f2_6_1);
-    store(&a[941], n3397);
-    store(&a[942], n3398);
-    store(&a[206], adot2_1);
-    store(&a[207], adot2_2);
-    store(&a[212], adot2_7);
-    store(&a[214], adot2_9);
+    store(&a[303], f2_3_1);
+    store(&a[304], f2_4_t1);
+    store(&a[305], f2_4_2);
+    store(&a[306], f2_4_0);
+    store(&a[307], f2_4_1);
+    store(&a[308], f2_5_t1);
+    store(&a[309], f2_5_1);
+    store(&a[310], f2_5_2);
+    store(&a[347], e3_3);
+    store(&a[365], f3_2_1);
+    store(&a[366], f3_3_1);
+    store(&a[376], f3_6_t3);
+    store(&a[377], n673);
+    store(&a[379], f3_7_t1);
+    store(&a[381], f3_7_1);
+    store(&a[384], f3_8_t1);
+    store(&a[385], f3_9_2);
+    store(&a[387], n754);
+    store(&a[388], n755);
+    store(&a[389], f3_8_t2);
+    store(&a[390], n761);
+    store(&a[392], n773);
+    store(&a[393], n799);
+    store(&a[397], f3_10_2);
+    store(&a[910], n3299);
+    store(&a[912], n3330);
+    store(&a[915], n3351);
+    store(&a[923], n3398);
 }
-/// Task 9 `f_2^3..6+adot_2^3..6+F_2`: 85 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 7 `f_2^1,3,5..6+adot_2^1..6,9+F_2`: 105 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_1 = load(&a[59]);
+    let p2_2 = load(&a[60]);
     let p2_3 = load(&a[61]);
     let p2_4 = load(&a[62]);
     let p2_5 = load(&a[63]);
     let p2_6 = load(&a[64]);
+    let p2_9 = load(&a[67]);
     let a2_1 = load(&a[129]);
     let a2_2 = load(&a[130]);
     let a2_3 = load(&a[131]);
@@ -683,230 +683,150 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let a2_9 = load(&a[137]);
     let qddr2 = load(&a[271]);
     let s2 = load(&a[272]);
-    let sin_q2 = load(&a[279]);
-    let X2_00 = load(&a[280]);
-    let wd2_t3 = load(&a[288]);
-    let wd2_1 = load(&a[289]);
-    let e2_0 = load(&a[290]);
-    let e2_1 = load(&a[291]);
-    let f2_1_t3 = load(&a[292]);
-    let f2_1_t4 = load(&a[293]);
-    let f2_1_t5 = load(&a[294]);
-    let f2_1_t7 = load(&a[295]);
-    let f2_1_t8 = load(&a[296]);
-    let n313 = load(&a[297]);
-    let f2_1_1 = load(&a[298]);
-    let f2_1_2 = load(&a[299]);
-    let f2_1_0 = load(&a[300]);
-    let f2_3_t1 = load(&a[301]);
+    let sin_q2 = load(&a[280]);
+    let X2_00 = load(&a[281]);
+    let wd2_t3 = load(&a[289]);
+    let wd2_1 = load(&a[290]);
+    let e2_0 = load(&a[291]);
+    let e2_1 = load(&a[292]);
+    let f2_1_t3 = load(&a[293]);
+    let f2_1_t4 = load(&a[294]);
+    let n306 = load(&a[295]);
+    let f2_1_t7 = load(&a[296]);
+    let f2_1_t9 = load(&a[297]);
+    let f2_1_t10 = load(&a[298]);
+    let f2_1_1 = load(&a[299]);
+    let f2_2_0 = load(&a[300]);
+    let n330 = load(&a[301]);
     let f2_3_0 = load(&a[302]);
-    let n352 = load(&a[303]);
-    let f2_4_2 = load(&a[304]);
-    let n361 = load(&a[305]);
-    let f2_5_1 = load(&a[306]);
-    let f2_5_0 = load(&a[307]);
-    let n398 = load(&a[308]);
-    let f2_6_1 = load(&a[309]);
-    let n3397 = load(&a[941]);
-    let n3398 = load(&a[942]);
-    let f2_3_1 = f2_1_t8 - f2_1_t7;
-    let f2_3_2 = qddr2 + n313;
+    let f2_3_1 = load(&a[303]);
+    let f2_4_t1 = load(&a[304]);
+    let f2_4_2 = load(&a[305]);
+    let f2_4_0 = load(&a[306]);
+    let f2_4_1 = load(&a[307]);
+    let f2_5_t1 = load(&a[308]);
+    let f2_5_1 = load(&a[309]);
+    let f2_5_2 = load(&a[310]);
+    let n3398 = load(&a[923]);
+    let f2_1_2 = f2_1_t9 + f2_1_t10;
+    let f2_1_0 = n306 - wd2_t3;
+    let adot2_1_t1 = s2 * f2_1_2;
+    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + e2_1 * f2_1_1 + adot2_1_t1));
+    let adot2_2 = -(p2_2 * (e2_0 * f2_2_0 + n330 - adot2_1_t1));
+    let f2_3_2 = qddr2 + (f2_1_t9 - f2_1_t10);
     let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 + e2_1 * f2_3_1 + s2 * f2_3_2));
-    let f2_4_0 = wd2_1 + (n352 + (f2_1_t7 + 2.0 * f2_1_t8));
-    let f2_4_1 = f2_3_t1 + n361 - wd2_t3;
     let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + s2 * f2_4_2));
-    let f2_5_2 = f2_1_t5 - f2_3_t1 - wd2_t3;
+    let f2_5_0 = qddr2 - 2.0 * f2_1_t10;
     let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + s2 * f2_5_2));
-    let f2_6_0 = f2_1_t3 * f2_1_t4 + n398;
+    let f2_6_0 = f2_1_t3 * f2_1_t4 + (-2.0 * f2_4_t1 - f2_5_t1);
+    let f2_6_1 = qddr2 + 2.0 * f2_1_t9;
     let f2_6_2 = wd2_1 + 2.0 * f2_1_t7;
     let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
-    let n3463 = a2_3 * f2_3_0 + (a2_1 * f2_1_0 + n3397) + (a2_4 * f2_4_0 + a2_5 * f2_5_0)
-        + (a2_6 * f2_6_0 + 9.81 * (a2_9 * X2_00));
-    let n3464 = a2_3 * f2_3_1 + (a2_1 * f2_1_1 + n3398) + (a2_4 * f2_4_1 + a2_5 * f2_5_1)
-        + (a2_6 * f2_6_1 - 9.81 * (a2_9 * sin_q2));
-    let n3465 = a2_3 * f2_3_2 + (a2_1 * f2_1_2 - a2_2 * f2_1_2)
-        + (a2_4 * f2_4_2 + a2_5 * f2_5_2)
-        + (9.81 * (a2_8 * sin_q2) + (a2_6 * f2_6_2 - 9.81 * (a2_7 * X2_00)));
-    store(&a[943], n3463);
-    store(&a[944], n3464);
-    store(&a[945], n3465);
+    let adot2_9 = -(p2_9 * (9.81 * (X2_00 * e2_0) - 9.81 * (sin_q2 * e2_1)));
+    let n3441 = a2_1 * f2_1_2 - a2_2 * f2_1_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2
+        + a2_5 * f2_5_2 + a2_6 * f2_6_2 - 9.81 * (a2_7 * X2_00) + 9.81 * (a2_8 * sin_q2);
+    let n3452 = a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0 + a2_4 * f2_4_0
+        + a2_5 * f2_5_0 + a2_6 * f2_6_0 + 9.81 * (a2_9 * X2_00);
+    let n3454 = a2_1 * f2_1_1 + n3398 + a2_3 * f2_3_1 + a2_4 * f2_4_1 + a2_5 * f2_5_1
+        + a2_6 * f2_6_1 - 9.81 * (a2_9 * sin_q2);
+    store(&a[924], n3441);
+    store(&a[925], n3452);
+    store(&a[926], n3454);
+    store(&a[206], adot2_1);
+    store(&a[207], adot2_2);
     store(&a[208], adot2_3);
     store(&a[209], adot2_4);
     store(&a[210], adot2_5);
     store(&a[211], adot2_6);
+    store(&a[214], adot2_9);
 }
-/// Task 10 `f_3^1..10+adot_3^1..3,6..10+F_3+…`: 121 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
-    let a3_1 = load(&a[139]);
-    let a3_2 = load(&a[140]);
-    let a3_3 = load(&a[141]);
-    let a3_5 = load(&a[143]);
-    let a3_6 = load(&a[144]);
-    let a3_7 = load(&a[145]);
-    let a3_8 = load(&a[146]);
-    let a3_9 = load(&a[147]);
-    let a3_10 = load(&a[148]);
-    let v3_0 = load(&a[314]);
-    let v3_1 = load(&a[317]);
-    let v3_3 = load(&a[318]);
-    let v3_4 = load(&a[319]);
-    let v3_2 = load(&a[320]);
-    let w3_t1 = load(&a[321]);
-    let w3_t2 = load(&a[322]);
-    let w3_0 = load(&a[323]);
-    let w3_1 = load(&a[324]);
-    let w3_4 = load(&a[328]);
-    let w3_2 = load(&a[329]);
-    let wd3_t1 = load(&a[330]);
-    let wd3_t6 = load(&a[333]);
-    let wd3_2 = load(&a[334]);
-    let wd3_0 = load(&a[335]);
-    let wd3_1 = load(&a[336]);
-    let wd3_3 = load(&a[337]);
-    let e3_3 = load(&a[341]);
-    let f3_1_t5 = load(&a[343]);
-    let f3_1_t7 = load(&a[344]);
-    let f3_9_t1 = load(&a[375]);
-    let wd3_4 = wd3_t6 - wd3_t1;
-    let e3_0 = v3_0 - w3_0;
-    let e3_1 = v3_1 - w3_1;
-    let e3_2 = v3_2 - w3_2;
-    let e3_4 = v3_4 - w3_4;
-    let f3_1_t1 = 0.5 * v3_0;
-    let f3_1_t2 = 0.5 * v3_1;
-    let f3_1_t3 = 0.5 * v3_2;
-    let f3_1_t4 = 0.5 * v3_3;
-    let f3_1_t6 = w3_t1 - w3_t2;
-    let f3_1_t8 = w3_2 * f3_1_t2;
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    let f3_1_t11 = f3_1_t3 * f3_1_t6;
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let n571 = f3_1_t13 - f3_1_t12;
-    let f3_1_t14 = w3_4 * f3_1_t3;
-    let f3_1_t15 = f3_1_t1 * f3_1_t7;
-    let f3_1_t16 = w3_0 * f3_1_t5;
-    let f3_1_t17 = w3_0 * f3_1_t3;
-    let f3_1_1 = f3_1_t10 + f3_1_t17;
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
-    let n596 = e3_0 * f3_1_0 + e3_1 * f3_1_1;
-    let f3_3_0 = f3_1_t8 + f3_1_t9;
-    let f3_2_1 = wd3_1 + (f3_1_t10 + f3_1_t11);
-    let adot3_2_t1 = e3_0 * f3_3_0;
-    let n609 = e3_1 * f3_2_1 - adot3_2_t1;
-    let f3_3_1 = f3_1_t11 - f3_1_t10;
-    let n617 = adot3_2_t1 + e3_1 * f3_3_1;
-    let f3_4_t1 = w3_1 * f3_1_t2;
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = 2.0 * f3_4_t1;
-    let f3_4_2 = 2.0 * f3_4_t2 - f3_4_t3;
-    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
-    let f3_4_1 = wd3_0 + 2.0 * f3_1_t9;
-    let f3_5_t1 = f3_1_t1 * f3_1_t6;
-    let f3_5_t2 = 2.0 * (w3_2 * f3_1_t3);
-    let f3_5_1 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
-    let f3_5_t3 = 2.0 * f3_1_t8;
-    let f3_5_2 = wd3_0 - f3_5_t3;
-    let f3_6_t1 = f3_1_t2 * f3_1_t6;
-    let f3_6_0 = f3_4_t3 - f3_5_t2;
-    let f3_6_t2 = 2.0 * f3_1_t12;
-    let f3_6_t3 = 2.0 * f3_1_t10;
-    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 + f3_6_t3));
-    let n678 = e3_1 * f3_6_1;
-    let f3_7_t1 = w3_4 * f3_1_t1;
-    let f3_7_3 = -2.0 * f3_4_t1 - f3_5_t2;
-    let f3_7_t2 = 2.0 * (w3_1 * f3_1_t4);
-    let n709 = f3_1_t5 * f3_1_t6 + (f3_7_t2 - f3_1_t15 - f3_1_t16 - f3_7_t1);
-    let f3_7_t3 = 2.0 * (w3_2 * f3_1_t4);
-    let f3_7_2 = wd3_4 + f3_7_t3;
-    let n722 = e3_3 * f3_7_3;
-    let f3_8_t1 = f3_1_t3 * f3_1_t7;
-    let f3_9_2 = w3_0 * f3_1_t4 + f3_1_t4 * f3_1_t6;
-    let f3_8_4 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
-    let n756 = f3_1_t15 - f3_7_t2 + 2.0 * f3_1_t16;
-    let f3_8_t2 = 2.0 * (w3_2 * f3_1_t5);
-    let n761 = f3_8_t2 - f3_1_t14 - f3_8_t1;
-    let n768 = e3_1 * f3_9_2;
-    let n799 = f3_1_t14 - f3_8_t2;
-    let f3_9_0 = f3_9_t1 - f3_7_t3;
-    let f3_9_4 = f3_5_t3 - wd3_0;
-    let n807 = e3_0 * f3_9_0;
-    let n814 = e3_4 * f3_9_4;
-    let f3_10_2 = w3_4 * f3_1_t4 + f3_1_t4 * f3_1_t7;
-    let f3_10_3 = wd3_3 - f3_8_t2;
-    let n832 = e3_2 * f3_10_2;
-    let n835 = e3_4 * f3_7_2;
-    let n3292 = a3_3 * f3_3_0;
-    let n3300 = a3_5 * f3_5_2;
-    let n3314 = a3_8 * f3_8_4;
-    let n3323 = a3_10 * f3_10_3;
-    let n3326 = a3_1 * f3_1_0 - a3_2 * f3_3_0;
-    let n3330 = a3_3 * f3_3_1 + (a3_1 * f3_1_1 + a3_2 * f3_2_1);
-    let n3339 = a3_6 * f3_6_2 + a3_7 * f3_7_2;
-    let n3348 = a3_9 * f3_9_4 + a3_10 * f3_7_2;
-    store(&a[338], e3_0);
-    store(&a[339], e3_1);
-    store(&a[340], e3_2);
-    store(&a[342], e3_4);
-    store(&a[345], f3_1_t13);
-    store(&a[346], n571);
-    store(&a[347], f3_2_2);
-    store(&a[348], n596);
-    store(&a[349], n609);
-    store(&a[350], n617);
-    store(&a[351], f3_4_2);
-    store(&a[352], f3_4_0);
-    store(&a[353], f3_4_1);
-    store(&a[354], f3_5_1);
-    store(&a[355], f3_5_2);
-    store(&a[356], f3_6_t1);
-    store(&a[357], f3_6_0);
-    store(&a[358], f3_6_t2);
-    store(&a[359], f3_6_t3);
-    store(&a[360], f3_6_1);
-    store(&a[361], f3_6_2);
-    store(&a[362], n678);
-    store(&a[363], f3_7_t1);
-    store(&a[364], f3_7_3);
-    store(&a[365], n709);
-    store(&a[366], f3_7_2);
-    store(&a[367], n722);
-    store(&a[368], f3_8_t1);
-    store(&a[369], f3_9_2);
-    store(&a[370], f3_8_4);
-    store(&a[371], n756);
-    store(&a[372], n761);
-    store(&a[373], n768);
-    store(&a[374], n799);
-    store(&a[376], f3_9_0);
-    store(&a[377], n807);
-    store(&a[379], n814);
-    store(&a[380], f3_10_2);
-    store(&a[381], f3_10_3);
-    store(&a[382], n832);
-    store(&a[383], n835);
-    store(&a[925], n3292);
-    store(&a[926], n3300);
-    store(&a[927], n3314);
-    store(&a[928], n3323);
-    store(&a[929], n3326);
-    store(&a[930], n3330);
-    store(&a[931], n3339);
-    store(&a[933], n3348);
+/// Task 8 `wd_3..4,6+v_4..6+w_5..6+…`: 46 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[12]);
+    let qdr4 = load(&a[274]);
+    let v3_3 = load(&a[319]);
+    let v3_t5 = load(&a[320]);
+    let v3_t6 = load(&a[321]);
+    let v3_2 = load(&a[323]);
+    let X4_00 = load(&a[399]);
+    let v4_0 = load(&a[400]);
+    let v4_1 = load(&a[401]);
+    let v4_t2 = load(&a[402]);
+    let v4_t3 = load(&a[404]);
+    let v4_2 = load(&a[407]);
+    let w4_1 = load(&a[411]);
+    let w4_t5 = load(&a[413]);
+    let w4_2 = load(&a[416]);
+    let sin_q5 = load(&a[514]);
+    let X5_00 = load(&a[515]);
+    let v5_t4 = load(&a[519]);
+    let w5_t1 = load(&a[532]);
+    let X6_02 = load(&a[635]);
+    let X6_00 = load(&a[636]);
+    let v4_t1 = v3_3 * X4_00;
+    let v4_3 = v4_t1 - v4_t2;
+    let v4_4 = -v4_t3;
+    let v4_5 = v3_t6 - v3_t5 - 0.0825 * v3_2;
+    let wd4_t2 = qdr4 * v4_t3;
+    let n904 = qdr4 * (v4_t2 - v4_t1);
+    let v5_t3 = v4_0 * sin_q5;
+    let v5_t5 = v5_t3 + v5_t4;
+    let v5_1 = -v5_t5;
+    let v5_t6 = -0.384 * v5_t3 - 0.0825 * (v4_1 * sin_q5) - 0.384 * v5_t4 + v4_3 * X5_00;
+    let v5_t7 = v4_5 * sin_q5;
+    let v5_3 = v5_t6 - v5_t7;
+    let n1404 = v4_3 * sin_q5;
+    let v5_t9 = v4_5 * X5_00;
+    let v5_t10 = v4_t3 + 0.0825 * v4_2;
+    let w5_t2 = w4_2 * sin_q5;
+    let w5_0 = w5_t1 - w5_t2;
+    let n1444 = -0.384 * w5_t1 - 0.0825 * (w4_1 * X5_00) + 0.384 * w5_t2;
+    let w5_t10 = w4_t5 + 0.0825 * w4_2;
+    let e5_5 = w5_t10 - v5_t10;
+    let v6_t3 = v5_3 * X6_00;
+    let v6_t4 = v5_t10 * X6_02;
+    let v6_3 = v6_t3 - v6_t4;
+    let v6_2 = qd6 + v5_t5;
+    let n1930 = w5_0 * X6_00;
+    let w6_t1 = w5_0 * X6_02;
+    let w6_t4 = w5_t10 * X6_02;
+    let n1943 = w5_t10 * X6_00;
+    let n1951 = v6_t4 - v6_t3;
+    store(&a[403], v4_3);
+    store(&a[405], v4_4);
+    store(&a[406], v4_5);
+    store(&a[418], wd4_t2);
+    store(&a[419], n904);
+    store(&a[520], v5_t5);
+    store(&a[521], v5_1);
+    store(&a[522], v5_t6);
+    store(&a[523], v5_t7);
+    store(&a[524], v5_3);
+    store(&a[526], n1404);
+    store(&a[528], v5_t9);
+    store(&a[530], v5_t10);
+    store(&a[533], w5_t2);
+    store(&a[534], w5_0);
+    store(&a[541], n1444);
+    store(&a[567], e5_5);
+    store(&a[640], v6_3);
+    store(&a[642], v6_2);
+    store(&a[643], n1930);
+    store(&a[646], w6_t1);
+    store(&a[650], w6_t4);
+    store(&a[653], n1943);
+    store(&a[656], n1951);
 }
-/// Task 11 `adot_3^1..10+f_3^3,5,7..9+F_3`: 114 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 9 `adot_3^1..3,5..10+F_3+…`: 121 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[69]);
     let p3_2 = load(&a[70]);
     let p3_3 = load(&a[71]);
-    let p3_4 = load(&a[72]);
     let p3_5 = load(&a[73]);
     let p3_6 = load(&a[74]);
     let p3_7 = load(&a[75]);
     let p3_8 = load(&a[76]);
+    let p3_9 = load(&a[77]);
     let p3_10 = load(&a[78]);
     let a3_1 = load(&a[139]);
     let a3_2 = load(&a[140]);
@@ -918,659 +838,782 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let a3_8 = load(&a[146]);
     let a3_9 = load(&a[147]);
     let a3_10 = load(&a[148]);
-    let f2_9_0 = load(&a[287]);
-    let wd3_2 = load(&a[334]);
-    let wd3_3 = load(&a[337]);
-    let e3_0 = load(&a[338]);
-    let e3_1 = load(&a[339]);
-    let e3_2 = load(&a[340]);
-    let e3_3 = load(&a[341]);
-    let e3_4 = load(&a[342]);
-    let f3_1_t13 = load(&a[345]);
-    let n571 = load(&a[346]);
-    let f3_2_2 = load(&a[347]);
-    let n596 = load(&a[348]);
-    let n609 = load(&a[349]);
-    let n617 = load(&a[350]);
-    let f3_4_2 = load(&a[351]);
-    let f3_4_0 = load(&a[352]);
-    let f3_4_1 = load(&a[353]);
-    let f3_5_1 = load(&a[354]);
-    let f3_5_2 = load(&a[355]);
-    let f3_6_t1 = load(&a[356]);
-    let f3_6_0 = load(&a[357]);
-    let f3_6_t2 = load(&a[358]);
-    let f3_6_1 = load(&a[360]);
-    let f3_6_2 = load(&a[361]);
-    let n678 = load(&a[362]);
-    let f3_7_t1 = load(&a[363]);
-    let f3_7_3 = load(&a[364]);
-    let n709 = load(&a[365]);
-    let f3_7_2 = load(&a[366]);
-    let n722 = load(&a[367]);
-    let f3_8_t1 = load(&a[368]);
-    let f3_9_2 = load(&a[369]);
-    let f3_8_4 = load(&a[370]);
-    let n756 = load(&a[371]);
-    let n761 = load(&a[372]);
-    let n768 = load(&a[373]);
-    let n799 = load(&a[374]);
-    let f3_9_0 = load(&a[376]);
-    let n807 = load(&a[377]);
-    let f3_10_2 = load(&a[380]);
-    let f3_10_3 = load(&a[381]);
-    let n832 = load(&a[382]);
-    let n835 = load(&a[383]);
-    let n3292 = load(&a[925]);
-    let n3300 = load(&a[926]);
-    let n3314 = load(&a[927]);
-    let n3326 = load(&a[929]);
-    let n3330 = load(&a[930]);
-    let n3339 = load(&a[931]);
-    let n3348 = load(&a[933]);
+    let f2_9_0 = load(&a[288]);
+    let wd3_1 = load(&a[341]);
+    let wd3_3 = load(&a[342]);
+    let e3_0 = load(&a[344]);
+    let e3_1 = load(&a[345]);
+    let e3_2 = load(&a[346]);
+    let e3_3 = load(&a[347]);
+    let e3_4 = load(&a[348]);
+    let f3_1_t17 = load(&a[359]);
+    let f3_2_2 = load(&a[361]);
+    let n594 = load(&a[362]);
+    let n595 = load(&a[363]);
+    let f3_3_0 = load(&a[364]);
+    let f3_2_1 = load(&a[365]);
+    let f3_3_1 = load(&a[366]);
+    let f3_3_2 = load(&a[367]);
+    let n629 = load(&a[368]);
+    let f3_4_2 = load(&a[369]);
+    let f3_4_1 = load(&a[370]);
+    let f3_5_t2 = load(&a[371]);
+    let f3_5_1 = load(&a[372]);
+    let f3_5_0 = load(&a[373]);
+    let f3_5_2 = load(&a[374]);
+    let f3_6_0 = load(&a[375]);
+    let f3_6_t3 = load(&a[376]);
+    let n673 = load(&a[377]);
+    let f3_6_1 = load(&a[378]);
+    let f3_7_t1 = load(&a[379]);
+    let f3_7_1 = load(&a[381]);
+    let f3_7_2 = load(&a[382]);
+    let f3_7_4 = load(&a[383]);
+    let f3_8_t1 = load(&a[384]);
+    let f3_9_2 = load(&a[385]);
+    let f3_8_4 = load(&a[386]);
+    let n754 = load(&a[387]);
+    let n755 = load(&a[388]);
+    let f3_8_t2 = load(&a[389]);
+    let n761 = load(&a[390]);
+    let n773 = load(&a[392]);
+    let n799 = load(&a[393]);
+    let f3_9_0 = load(&a[395]);
+    let f3_9_4 = load(&a[396]);
+    let f3_10_2 = load(&a[397]);
+    let n3299 = load(&a[910]);
+    let n3310 = load(&a[911]);
+    let n3330 = load(&a[912]);
+    let n3351 = load(&a[915]);
     let adot3_1_t1 = e3_2 * f3_2_2;
-    let adot3_1 = -(p3_1 * (n596 - adot3_1_t1));
-    let adot3_2 = -(p3_2 * (adot3_1_t1 + n609));
-    let f3_3_2 = wd3_2 + n571;
-    let adot3_3 = -(p3_3 * (n617 + e3_2 * f3_3_2));
-    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
-    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
+    let adot3_1 = -(p3_1 * (n594 + n595 - adot3_1_t1));
+    let adot3_2_t1 = e3_0 * f3_3_0;
+    let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_1 * f3_2_1 - adot3_2_t1)));
+    let adot3_3 = -(p3_3 * (adot3_2_t1 + e3_1 * f3_3_1 + e3_2 * f3_3_2));
     let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
-    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + n678 + e3_2 * f3_6_2));
-    let f3_7_1 = n709 - f2_9_0;
-    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    let adot3_7 = -(p3_7 * (e3_1 * f3_7_1 + e3_2 * f3_7_2 + n722 + e3_4 * f3_7_4));
-    let f3_8_0 = f2_9_0 + (f3_7_t1 + n756);
+    let f3_6_2 = wd3_1 + (f3_1_t17 + n673);
+    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
+    let f3_7_3 = n629 - f3_5_t2;
+    let adot3_7 = -(p3_7
+        * (e3_1 * f3_7_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_7_4));
+    let f3_8_0 = f2_9_0 + (f3_7_t1 + (n754 + n755));
     let f3_8_2 = n761 - wd3_3;
-    let f3_8_3 = f3_6_t2 - wd3_2;
     let adot3_8 = -(p3_8
-        * (e3_0 * f3_8_0 - n768 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4));
+        * (e3_0 * f3_8_0 - e3_1 * f3_9_2 + e3_2 * f3_8_2 + n773 + e3_4 * f3_8_4));
     let f3_9_1 = wd3_3 + (f3_8_t1 + n799);
-    let n811 = n807 + e3_1 * f3_9_1 + e3_2 * f3_9_2;
-    let adot3_10 = -(p3_10 * (n832 + e3_3 * f3_10_3 + n835));
-    let n3343 = a3_7 * f3_7_3 + a3_8 * f3_8_3;
-    let n3354 = a3_7 * f3_7_4 + n3314 + n3348;
-    let n3356 = n3292 + n3326 + (a3_4 * f3_4_0 + a3_5 * f3_5_0)
-        + (a3_9 * f3_9_0 + (a3_6 * f3_6_0 + a3_8 * f3_8_0));
-    let n3357 = n3330 + (a3_4 * f3_4_1 + a3_5 * f3_5_1)
-        + (a3_9 * f3_9_1 + (a3_6 * f3_6_1 + a3_7 * f3_7_1 - a3_8 * f3_9_2));
-    let n3358 = a3_3 * f3_3_2 + (a3_2 * f3_2_2 - a3_1 * f3_2_2) + (a3_4 * f3_4_2 + n3300)
-        + (a3_8 * f3_8_2 + n3339 + (a3_9 * f3_9_2 + a3_10 * f3_10_2));
-    store(&a[378], n811);
-    store(&a[932], n3343);
-    store(&a[934], n3354);
-    store(&a[935], n3356);
-    store(&a[936], n3357);
-    store(&a[937], n3358);
+    let f3_9_3 = wd3_1 + f3_6_t3;
+    let adot3_9 = -(p3_9
+        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_2 * f3_9_2 + e3_3 * f3_9_3
+            + e3_4 * f3_9_4));
+    let f3_10_3 = wd3_3 - f3_8_t2;
+    let adot3_10 = -(p3_10 * (e3_2 * f3_10_2 + e3_3 * f3_10_3 + e3_4 * f3_7_2));
+    let n3345 = n3310 + a3_6 * f3_6_0 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
+    let n3346 = n3299 + a3_4 * f3_4_1 + a3_5 * f3_5_1 + a3_6 * f3_6_1 + a3_7 * f3_7_1
+        - a3_8 * f3_9_2 + a3_9 * f3_9_1;
+    let n3355 = a3_2 * f3_2_2 - a3_1 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2
+        + a3_5 * f3_5_2 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2 + a3_9 * f3_9_2
+        + n3351;
+    let n3356 = a3_7 * f3_7_3 + n3330 + a3_9 * f3_9_3 + a3_10 * f3_10_3;
+    store(&a[913], n3345);
+    store(&a[914], n3346);
+    store(&a[916], n3355);
+    store(&a[917], n3356);
     store(&a[216], adot3_1);
     store(&a[217], adot3_2);
     store(&a[218], adot3_3);
-    store(&a[219], adot3_4);
     store(&a[220], adot3_5);
     store(&a[221], adot3_6);
     store(&a[222], adot3_7);
     store(&a[223], adot3_8);
+    store(&a[224], adot3_9);
     store(&a[225], adot3_10);
 }
-/// Task 12 `wd_4..6+v_5..7+…`: 60 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = load(&a[274]);
-    let qdr5 = load(&a[276]);
-    let X2_00 = load(&a[280]);
-    let wd3_1 = load(&a[336]);
-    let wd3_3 = load(&a[337]);
-    let X4_02 = load(&a[384]);
-    let X4_00 = load(&a[385]);
-    let v4_t1 = load(&a[389]);
-    let v4_t2 = load(&a[390]);
-    let v4_3 = load(&a[391]);
-    let v4_t3 = load(&a[392]);
-    let v4_5 = load(&a[393]);
-    let v4_2 = load(&a[394]);
-    let sin_q5 = load(&a[500]);
-    let X5_00 = load(&a[501]);
-    let n1384 = load(&a[508]);
-    let n1387 = load(&a[509]);
-    let n1390 = load(&a[510]);
-    let v5_t8 = load(&a[513]);
-    let v5_t9 = load(&a[514]);
-    let w5_0 = load(&a[520]);
-    let w5_3 = load(&a[527]);
-    let w5_2 = load(&a[531]);
-    let wd5_t6 = load(&a[534]);
-    let n1478 = load(&a[536]);
-    let n1481 = load(&a[537]);
-    let n1485 = load(&a[538]);
-    let wd5_t9 = load(&a[542]);
-    let X6_02 = load(&a[625]);
-    let X6_00 = load(&a[626]);
-    let v6_2 = load(&a[633]);
-    let wd4_t2 = qdr4 * v4_t3;
-    let wd4_t4 = wd3_3 * X4_00 - 0.0825 * (wd3_1 * X4_02) + 9.81 * (X2_00 * X4_02);
-    let wd4_3 = wd4_t4 - wd4_t2;
-    let wd4_4 = qdr4 * (v4_t2 - v4_t1)
-        + (9.81 * (X2_00 * X4_00) - (wd3_3 * X4_02 + 0.0825 * (wd3_1 * X4_00)));
-    let n1225 = wd4_t2 - wd4_t4;
-    let v5_t6 = n1384 - n1387 - n1390 + v4_3 * X5_00;
-    let v5_t7 = v4_5 * sin_q5;
-    let v5_3 = v5_t6 - v5_t7;
-    let v5_4 = v5_t8 - v5_t9;
-    let v5_t10 = v4_t3 + 0.0825 * v4_2;
-    let n1495 = wd4_3 * sin_q5;
-    let wd5_5 = wd4_4 - wd5_t9;
-    let wd5_3 = qdr5 * v5_4 + (-0.384 * wd5_t6 - n1478 - n1481 + wd4_3 * X5_00 - n1485);
-    let e5_3 = v5_3 - w5_3;
-    let f5_1_t4 = 0.5 * v5_3;
-    let n1719 = wd5_t9 - wd4_4;
-    let v6_t3 = v5_3 * X6_00;
-    let v6_t4 = v5_t10 * X6_02;
-    let v6_3 = v6_t3 - v6_t4;
-    let v6_t5 = v5_3 * X6_02 + v5_t10 * X6_00;
-    let w6_0 = w5_0 * X6_00 + w5_2 * X6_02;
-    let n1951 = v6_t4 - v6_t3;
-    let wd6_t4 = wd5_3 * X6_00 + wd5_5 * X6_02;
-    let n1971 = wd5_5 * X6_00 - wd5_3 * X6_02;
-    let v7_5 = v6_t5 - 0.088 * v6_2;
-    store(&a[414], wd4_3);
-    store(&a[415], wd4_4);
-    store(&a[475], n1225);
-    store(&a[511], v5_t6);
-    store(&a[512], v5_t7);
-    store(&a[515], v5_4);
-    store(&a[516], v5_t10);
-    store(&a[540], n1495);
-    store(&a[543], wd5_5);
-    store(&a[547], wd5_3);
-    store(&a[552], e5_3);
-    store(&a[557], f5_1_t4);
-    store(&a[596], n1719);
-    store(&a[631], v6_3);
-    store(&a[632], v6_t5);
-    store(&a[634], w6_0);
-    store(&a[642], n1951);
-    store(&a[643], wd6_t4);
-    store(&a[644], n1971);
-    store(&a[731], v7_5);
+/// Task 10 `f_4^1..5,7..9+…`: 54 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let f3_1_t7 = load(&a[355]);
+    let v4_0 = load(&a[400]);
+    let v4_3 = load(&a[403]);
+    let v4_4 = load(&a[405]);
+    let v4_5 = load(&a[406]);
+    let v4_2 = load(&a[407]);
+    let w4_0 = load(&a[408]);
+    let w4_t1 = load(&a[409]);
+    let w4_t2 = load(&a[410]);
+    let w4_1 = load(&a[411]);
+    let w4_3 = load(&a[412]);
+    let w4_t6 = load(&a[414]);
+    let w4_2 = load(&a[416]);
+    let wd4_2 = load(&a[430]);
+    let wd4_0 = load(&a[431]);
+    let f4_1_t2 = load(&a[441]);
+    let f4_1_t7 = load(&a[446]);
+    let f4_4_t1 = load(&a[463]);
+    let e4_0 = v4_0 - w4_0;
+    let f4_1_t1 = 0.5 * v4_0;
+    let f4_1_t3 = 0.5 * v4_2;
+    let f4_1_t4 = 0.5 * v4_3;
+    let f4_1_t5 = 0.5 * v4_4;
+    let f4_1_t6 = 0.5 * v4_5;
+    let f4_1_t8 = w4_t1 - w4_t2;
+    let f4_1_t9 = w4_t6 - f3_1_t7;
+    let f4_1_t11 = f4_1_t2 * f4_1_t7;
+    let f4_1_t12 = w4_1 * f4_1_t3;
+    let f4_1_t13 = f4_1_t11 + f4_1_t12;
+    let f4_1_t14 = w4_2 * f4_1_t1;
+    let f4_1_t15 = w4_0 * f4_1_t3;
+    let f4_1_t16 = f4_1_t1 * f4_1_t8;
+    let f4_1_t17 = w4_0 * f4_1_t2;
+    let f4_1_t24 = w4_3 * f4_1_t2;
+    let f4_1_t25 = f4_1_t4 * f4_1_t8;
+    let f4_1_2 = f4_1_t16 - f4_1_t17;
+    let f4_1_0 = wd4_0 + f4_1_t13;
+    let n998 = e4_0 * f4_1_0;
+    let f4_2_t1 = w4_1 * f4_1_t1;
+    let f4_2_0 = f4_1_t11 - f4_1_t12;
+    let f4_2_2 = f4_1_t17 + f4_2_t1;
+    let n1010 = e4_0 * f4_2_0;
+    let f4_3_t1 = w4_2 * f4_1_t2;
+    let f4_3_0 = f4_1_t12 + f4_3_t1;
+    let f4_3_2 = wd4_2 + (f4_1_t16 + f4_1_t17);
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t4 = f4_1_t2 * f4_1_t8;
+    let f4_4_t5 = 2.0 * f4_4_t2;
+    let n1038 = f4_4_t5 - f4_4_t1;
+    let f4_4_t6 = 2.0 * f4_1_t15;
+    let n1041 = f4_1_t14 - f4_4_t6;
+    let f4_4_1 = wd4_0 + (f4_3_t1 + (f4_1_t11 + 2.0 * f4_1_t12));
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    let f4_5_t2 = f4_1_t3 * f4_1_t8;
+    let n1060 = -2.0 * f4_4_t2;
+    let f4_5_1 = 2.0 * f4_5_t1 - f4_4_t5;
+    let f4_5_t3 = 2.0 * f4_1_t17;
+    let n1065 = f4_1_t16 + f4_5_t3;
+    let n1067 = f4_1_t13 + (f4_5_t2 - f4_3_t1);
+    let f4_7_t8 = 2.0 * f4_1_t25;
+    let n1140 = f4_1_t24 + f4_7_t8;
+    let n1210 = f4_1_t24 + f4_1_t25;
+    let n1257 = w4_2 * f4_1_t5;
+    let n1272 = f4_4_t1 + f4_4_t5;
+    let f4_9_4 = f4_3_t1 - f4_1_t11 - wd4_0;
+    store(&a[435], e4_0);
+    store(&a[440], f4_1_t1);
+    store(&a[442], f4_1_t3);
+    store(&a[443], f4_1_t4);
+    store(&a[444], f4_1_t5);
+    store(&a[445], f4_1_t6);
+    store(&a[447], f4_1_t8);
+    store(&a[448], f4_1_t9);
+    store(&a[450], f4_1_t12);
+    store(&a[451], f4_1_t14);
+    store(&a[452], f4_1_t15);
+    store(&a[453], f4_1_t16);
+    store(&a[454], f4_1_2);
+    store(&a[455], f4_1_0);
+    store(&a[456], n998);
+    store(&a[457], f4_2_t1);
+    store(&a[458], f4_2_0);
+    store(&a[459], f4_2_2);
+    store(&a[460], n1010);
+    store(&a[461], f4_3_0);
+    store(&a[462], f4_3_2);
+    store(&a[464], f4_4_t4);
+    store(&a[465], n1038);
+    store(&a[466], f4_4_t6);
+    store(&a[467], n1041);
+    store(&a[468], f4_4_1);
+    store(&a[470], f4_5_t1);
+    store(&a[471], f4_5_t2);
+    store(&a[472], n1060);
+    store(&a[473], f4_5_1);
+    store(&a[474], f4_5_t3);
+    store(&a[475], n1065);
+    store(&a[476], n1067);
+    store(&a[485], f4_7_t8);
+    store(&a[486], n1140);
+    store(&a[494], n1210);
+    store(&a[501], n1257);
+    store(&a[503], n1272);
+    store(&a[507], f4_9_4);
 }
-/// Task 13 `wd_5..7+f_5^1..2,5..9,6^4,7+…`: 70 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 11 `v_5`: 1 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let n1403 = load(&a[525]);
+    let n1404 = load(&a[526]);
+    let v5_t8 = n1403 - n1404;
+    store(&a[527], v5_t8);
+}
+/// Task 12 `f_5^1..3,5..8+…`: 52 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[11]);
-    let qd7 = load(&a[13]);
     let qd_d5 = load(&a[25]);
-    let qd_d7 = load(&a[27]);
     let qdd_d5 = load(&a[32]);
-    let qdd_d7 = load(&a[34]);
     let lambda5 = load(&a[39]);
-    let lambda7 = load(&a[41]);
     let a5_1 = load(&a[159]);
     let a5_2 = load(&a[160]);
-    let a5_6 = load(&a[164]);
     let a5_8 = load(&a[166]);
+    let qdr4 = load(&a[274]);
     let qdr5 = load(&a[276]);
-    let qdr6 = load(&a[277]);
-    let wd4_0 = load(&a[412]);
-    let wd4_1 = load(&a[413]);
-    let X5_00 = load(&a[501]);
-    let v5_t5 = load(&a[507]);
-    let v5_t6 = load(&a[511]);
-    let v5_t7 = load(&a[512]);
-    let v5_t10 = load(&a[516]);
-    let w5_0 = load(&a[520]);
-    let w5_t5 = load(&a[523]);
-    let wd5_t4 = load(&a[533]);
-    let n1493 = load(&a[539]);
-    let n1495 = load(&a[540]);
-    let n1498 = load(&a[541]);
-    let e5_2 = load(&a[551]);
-    let e5_3 = load(&a[552]);
-    let f5_1_t1 = load(&a[554]);
-    let f5_1_t2 = load(&a[555]);
-    let f5_1_t7 = load(&a[559]);
-    let X6_02 = load(&a[625]);
-    let X6_00 = load(&a[626]);
-    let v6_0 = load(&a[627]);
-    let v6_1 = load(&a[630]);
-    let wd6_2 = load(&a[645]);
-    let f6_1_t10 = load(&a[663]);
-    let X7_02 = load(&a[724]);
-    let X7_00 = load(&a[725]);
+    let v4_0 = load(&a[400]);
+    let wd4_t3 = load(&a[421]);
+    let v5_0 = load(&a[518]);
+    let v5_1 = load(&a[521]);
+    let v5_3 = load(&a[524]);
+    let v5_t8 = load(&a[527]);
+    let v5_t9 = load(&a[528]);
+    let v5_t10 = load(&a[530]);
+    let v5_2 = load(&a[531]);
+    let w5_t1 = load(&a[532]);
+    let w5_t2 = load(&a[533]);
+    let w5_0 = load(&a[534]);
+    let w5_t5 = load(&a[537]);
+    let w5_3 = load(&a[540]);
+    let w5_2 = load(&a[546]);
+    let X6_02 = load(&a[635]);
+    let X6_00 = load(&a[636]);
     let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
-    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
+    let wd4_t1 = qdr4 * v4_0;
+    let wd4_1 = wd4_t3 - wd4_t1;
+    let v5_4 = v5_t8 - v5_t9;
     let v5_5 = -v5_t10;
-    let wd5_t1 = qdr5 * v5_t5;
-    let wd5_t3 = wd4_0 * X5_00;
-    let wd5_t5 = wd5_t3 - wd5_t4;
+    let n1463 = qdr5 * v5_4;
     let wd5_2 = qddr5 + wd4_1;
-    let wd5_0 = wd5_t5 - wd5_t1;
-    let wd5_4 = qdr5 * (v5_t7 - v5_t6)
-        + (-0.384 * wd5_t3 - 0.0825 * (wd4_1 * X5_00) + n1493 - n1495 - n1498);
+    let e5_0 = v5_0 - w5_0;
+    let e5_2 = v5_2 - w5_2;
+    let e5_3 = v5_3 - w5_3;
+    let f5_1_t1 = 0.5 * v5_0;
+    let f5_1_t2 = 0.5 * v5_1;
+    let f5_1_t3 = 0.5 * v5_2;
+    let f5_1_t4 = 0.5 * v5_3;
+    let f5_1_t5 = 0.5 * v5_4;
     let f5_1_t6 = 0.5 * v5_5;
+    let f5_1_t7 = w5_t2 - w5_t1;
+    let f5_1_t9 = w5_2 * f5_1_t2;
+    let f5_1_t10 = w5_t5 * f5_1_t3;
     let f5_1_t13 = w5_t5 * f5_1_t1;
     let f5_1_t14 = w5_0 * f5_1_t2;
-    let n1542 = f5_1_t13 + f5_1_t14;
-    let f5_1_t17 = f5_1_t6 * f5_1_t7;
+    let f5_1_t16 = w5_2 * f5_1_t5;
+    let n1549 = w5_t5 * f5_1_t6;
+    let n1556 = w5_2 * f5_1_t4;
     let f5_1_2 = f5_1_t13 - f5_1_t14;
     let n1575 = e5_2 * f5_1_2;
     let f5_2_2 = f5_1_t14 - f5_1_t13;
     let n1586 = e5_2 * f5_2_2;
-    let f5_5_t1 = f5_1_t1 * f5_1_t7;
-    let n1629 = 2.0 * f5_1_t14;
+    let f5_3_0 = f5_1_t9 - f5_1_t10;
+    let f5_5_0 = wd5_2 + 2.0 * f5_1_t14;
     let f5_6_t1 = f5_1_t2 * f5_1_t7;
     let f5_6_t2 = 2.0 * f5_1_t13;
     let f5_6_1 = wd5_2 + (f5_6_t1 + (f5_1_t14 + f5_6_t2));
-    let n1689 = w5_0 * f5_1_t6;
-    let n1716 = f5_1_t14 - f5_6_t1;
+    let f5_7_t4 = 2.0 * (w5_t5 * f5_1_t4);
+    let n1743 = w5_0 * f5_1_t4;
+    let n1750 = f5_1_t4 * f5_1_t7;
     let f5_8_t5 = wd5_2 + f5_6_t2;
     let n1791 = e5_3 * f5_8_t5;
-    let n1839 = wd5_t1 - wd5_t5;
-    let wd6_t1 = qdr6 * v6_0;
-    let wd6_t3 = wd5_2 * X6_00 - wd5_0 * X6_02;
-    let wd6_0 = qdr6 * v6_1 + (wd5_0 * X6_00 + wd5_2 * X6_02);
-    let wd6_1 = wd6_t3 - wd6_t1;
-    let f6_4_1 = wd6_0 + 2.0 * f6_1_t10;
-    let f6_7_t9 = wd6_t1 - wd6_t3;
-    let n2442 = wd6_0 * X7_00 + wd6_2 * X7_02;
-    let wd7_t2 = wd6_2 * X7_00 - wd6_0 * X7_02;
-    let n2447 = wd6_1 * X7_02;
-    let n2462 = wd5_4 * X7_00;
-    let wd7_2 = qddr7 + f6_7_t9;
-    let n3072 = a5_6 * f5_6_1;
-    let n3083 = a5_8 * f5_8_t5;
-    let n3101 = a5_1 * f5_1_2 + a5_2 * f5_2_2;
-    store(&a[544], wd5_2);
-    store(&a[545], wd5_0);
-    store(&a[548], wd5_4);
-    store(&a[558], f5_1_t6);
-    store(&a[565], n1542);
-    store(&a[567], f5_1_t17);
-    store(&a[570], n1575);
-    store(&a[573], n1586);
-    store(&a[580], f5_5_t1);
-    store(&a[583], n1629);
-    store(&a[588], f5_6_1);
-    store(&a[590], n1689);
-    store(&a[594], n1716);
-    store(&a[610], n1791);
-    store(&a[614], n1839);
-    store(&a[646], wd6_0);
-    store(&a[647], wd6_1);
-    store(&a[685], f6_4_1);
-    store(&a[700], f6_7_t9);
-    store(&a[742], n2442);
-    store(&a[743], wd7_t2);
-    store(&a[744], n2447);
-    store(&a[745], n2462);
-    store(&a[747], wd7_2);
-    store(&a[876], n3072);
-    store(&a[879], n3083);
-    store(&a[883], n3101);
+    let v6_t5 = v5_3 * X6_02 + v5_t10 * X6_00;
+    let n1963 = wd5_2 * X6_00;
+    let n3064 = a5_1 * f5_1_2 + a5_2 * f5_2_2;
+    let n3100 = a5_8 * f5_8_t5;
+    store(&a[417], wd4_t1);
+    store(&a[432], wd4_1);
+    store(&a[529], v5_4);
+    store(&a[549], n1463);
+    store(&a[557], wd5_2);
+    store(&a[562], e5_0);
+    store(&a[564], e5_2);
+    store(&a[565], e5_3);
+    store(&a[568], f5_1_t1);
+    store(&a[569], f5_1_t2);
+    store(&a[570], f5_1_t3);
+    store(&a[571], f5_1_t4);
+    store(&a[572], f5_1_t5);
+    store(&a[573], f5_1_t6);
+    store(&a[574], f5_1_t7);
+    store(&a[576], f5_1_t9);
+    store(&a[577], f5_1_t10);
+    store(&a[580], f5_1_t13);
+    store(&a[581], f5_1_t14);
+    store(&a[583], f5_1_t16);
+    store(&a[584], n1549);
+    store(&a[585], n1556);
+    store(&a[588], n1575);
+    store(&a[589], n1586);
+    store(&a[590], f5_3_0);
+    store(&a[601], f5_5_0);
+    store(&a[602], f5_6_t1);
+    store(&a[604], f5_6_1);
+    store(&a[606], f5_7_t4);
+    store(&a[615], n1743);
+    store(&a[616], n1750);
+    store(&a[623], n1791);
+    store(&a[641], v6_t5);
+    store(&a[659], n1963);
+    store(&a[868], n3064);
+    store(&a[873], n3100);
 }
-/// Task 14 `v_7+w_7+f_7^1..2,4..8,10+…`: 80 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 13 `wd_4..6+w_5..7+f_5^1,6^1,7^1+v_6..7+…`: 49 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let q7 = load(&a[6]);
     let qd7 = load(&a[13]);
     let q_d7 = load(&a[20]);
     let qd_d7 = load(&a[27]);
     let lambda7 = load(&a[41]);
-    let a7_2 = load(&a[180]);
-    let a7_3 = load(&a[181]);
-    let a7_7 = load(&a[185]);
-    let a7_9 = load(&a[187]);
-    let v6_5 = load(&a[532]);
-    let v6_3 = load(&a[631]);
-    let w6_0 = load(&a[634]);
-    let w6_3 = load(&a[638]);
-    let w6_t5 = load(&a[639]);
-    let w6_2 = load(&a[640]);
-    let n1950 = load(&a[641]);
-    let f6_1_t7 = load(&a[660]);
-    let X7_02 = load(&a[724]);
-    let X7_00 = load(&a[725]);
-    let v7_0 = load(&a[726]);
-    let v7_1 = load(&a[727]);
-    let n2384 = load(&a[728]);
-    let n2392 = load(&a[730]);
-    let v7_5 = load(&a[731]);
-    let n2419 = load(&a[734]);
-    let w7_t4 = load(&a[735]);
-    let w7_t5 = load(&a[737]);
+    let qdr5 = load(&a[276]);
+    let qdr6 = load(&a[277]);
+    let w4_5 = load(&a[415]);
+    let wd4_t2 = load(&a[418]);
+    let n916 = load(&a[422]);
+    let n918 = load(&a[423]);
+    let X5_00 = load(&a[515]);
+    let v5_t5 = load(&a[520]);
+    let v5_t8 = load(&a[527]);
+    let v5_t9 = load(&a[528]);
+    let v5_2 = load(&a[531]);
+    let w5_t5 = load(&a[537]);
+    let n1444 = load(&a[541]);
+    let n1445 = load(&a[542]);
+    let wd5_t3 = load(&a[550]);
+    let wd5_t4 = load(&a[551]);
+    let X6_00 = load(&a[636]);
+    let v6_0 = load(&a[637]);
+    let v6_t1 = load(&a[638]);
+    let v6_2 = load(&a[642]);
+    let n1930 = load(&a[643]);
+    let n1931 = load(&a[644]);
+    let w6_t1 = load(&a[646]);
+    let w6_t2 = load(&a[647]);
+    let w6_t3 = load(&a[649]);
+    let w6_t4 = load(&a[650]);
+    let n1941 = load(&a[652]);
+    let n1943 = load(&a[653]);
+    let X7_02 = load(&a[729]);
+    let X7_00 = load(&a[730]);
+    let n2377 = load(&a[732]);
     let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
-    let v7_3 = v6_3 * X7_00 - n2384 + v6_5 * X7_02;
-    let v7_4 = v6_5 * X7_00 - (v6_3 * X7_02 + n2392);
-    let v7_2 = qd7 + n1950;
+    let s7 = qd7 - qdr7;
+    let wd4_t4 = n916 + n918;
+    let wd4_3 = wd4_t4 - wd4_t2;
+    let w5_t8 = n1444 - n1445;
+    let w5_t9 = w4_5 * X5_00;
+    let v6_5 = v5_t9 - v5_t8;
+    let wd5_t1 = qdr5 * v5_t5;
+    let wd5_t5 = wd5_t3 - wd5_t4;
+    let wd5_0 = wd5_t5 - wd5_t1;
+    let w6_5 = w5_t9 - w5_t8;
+    let v6_t2 = v5_2 * X6_00;
+    let v6_1 = v6_t2 - v6_t1;
+    let w6_0 = n1930 + n1931;
+    let w6_1 = w6_t2 - w6_t1;
+    let w6_3 = w6_t3 - w6_t4;
+    let w6_t5 = n1941 + n1943;
+    let w6_2 = qdr6 + w5_t5;
+    let f6_1_t1 = 0.5 * v6_0;
+    let f6_1_t3 = 0.5 * v6_2;
+    let f6_1_t6 = 0.5 * v6_5;
+    let f6_1_t7 = w6_t1 - w6_t2;
+    let f6_1_t12 = w6_0 * f6_1_t3;
+    let n2019 = w6_5 * f6_1_t1;
+    let v7_0 = v6_0 * X7_00 + v6_2 * X7_02;
+    let v7_1 = v6_2 * X7_00 - n2377;
+    let v7_2 = qd7 + (v6_t1 - v6_t2);
     let w7_0 = w6_0 * X7_00 + w6_2 * X7_02;
     let w7_t1 = w6_0 * X7_02;
     let w7_t2 = w6_2 * X7_00;
-    let w7_1 = w7_t2 - w7_t1;
-    let w7_t3 = w6_3 * X7_02 + n2419;
-    let w7_4 = w7_t4 - w7_t3;
+    let w7_t3 = w6_3 * X7_02 + 0.088 * (w6_1 * X7_00);
+    let w7_t4 = w6_5 * X7_00;
+    let w7_t5 = 0.088 * w6_2;
     let w7_5 = w6_t5 - w7_t5;
     let w7_2 = qdr7 + f6_1_t7;
-    let n2434 = qdr7 * v7_1;
-    let wd7_t1 = qdr7 * v7_0;
-    let n2437 = qdr7 * v7_4;
-    let e7_0 = v7_0 - w7_0;
-    let e7_1 = v7_1 - w7_1;
-    let e7_2 = v7_2 - w7_2;
-    let e7_4 = v7_4 - w7_4;
-    let e7_5 = v7_5 - w7_5;
-    let f7_1_t1 = 0.5 * v7_0;
     let f7_1_t2 = 0.5 * v7_1;
     let f7_1_t3 = 0.5 * v7_2;
-    let f7_1_t4 = 0.5 * v7_3;
-    let f7_1_t5 = 0.5 * v7_4;
-    let f7_1_t6 = 0.5 * v7_5;
-    let f7_1_t7 = w7_t1 - w7_t2;
-    let f7_1_t8 = w7_t5 - w6_t5;
     let f7_1_t9 = w7_t3 - w7_t4;
-    let f7_1_t10 = w7_2 * f7_1_t2;
-    let f7_1_t11 = w7_1 * f7_1_t3;
-    let n2503 = f7_1_t11 - f7_1_t10;
-    let f7_1_t15 = w7_0 * f7_1_t2;
-    let f7_1_t16 = f7_1_t2 * f7_1_t8;
-    let f7_1_t17 = f7_1_t16 + w7_4 * f7_1_t3;
-    let f7_1_t18 = w7_1 * f7_1_t6;
-    let f7_1_t20 = f7_1_t4 * f7_1_t7;
-    let f7_3_0 = f7_1_t10 + f7_1_t11;
-    let f7_4_t1 = w7_1 * f7_1_t2;
-    let f7_4_t3 = f7_1_t2 * f7_1_t7;
-    let f7_5_t1 = f7_1_t3 * f7_1_t7;
-    let f7_5_t4 = 2.0 * f7_1_t10;
-    let n2604 = f7_5_t1 + (f7_1_t11 - f7_5_t4);
-    let n2617 = 2.0 * f7_4_t1;
-    let f7_7_t1 = w7_4 * f7_1_t1;
-    let f7_7_t2 = f7_1_t1 * f7_1_t8;
-    let f7_7_0 = f7_1_t5 * f7_1_t7 + w7_1 * f7_1_t5;
-    let n2662 = f7_4_t3 - f7_4_t1;
-    let f7_7_t3 = 2.0 * (w7_0 * f7_1_t5);
-    let f7_7_t5 = 2.0 * (w7_2 * f7_1_t4);
-    let f7_7_t6 = w7_5 * f7_1_t1 + f7_7_t5;
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    let f7_8_t3 = 2.0 * (w7_2 * f7_1_t5);
-    let n2745 = f7_1_t11 - f7_5_t1;
-    let f7_10_0 = w7_5 * f7_1_t5 + f7_1_t5 * f7_1_t8;
-    let n2868 = a7_2 * f7_3_0;
-    let n2872 = a7_3 * f7_3_0;
-    let n2885 = a7_7 * f7_7_0;
-    let n2898 = a7_9 * f7_7_0;
     store(&a[278], qdr7);
-    store(&a[729], v7_3);
-    store(&a[732], w7_0);
-    store(&a[733], w7_1);
-    store(&a[736], w7_4);
-    store(&a[738], w7_2);
-    store(&a[739], n2434);
-    store(&a[740], wd7_t1);
-    store(&a[741], n2437);
-    store(&a[750], e7_0);
-    store(&a[751], e7_1);
-    store(&a[752], e7_2);
-    store(&a[753], e7_4);
-    store(&a[754], e7_5);
-    store(&a[755], f7_1_t1);
-    store(&a[756], f7_1_t3);
-    store(&a[757], f7_1_t4);
-    store(&a[758], f7_1_t6);
-    store(&a[759], f7_1_t7);
-    store(&a[760], f7_1_t9);
-    store(&a[761], f7_1_t11);
-    store(&a[762], n2503);
-    store(&a[763], f7_1_t15);
-    store(&a[765], f7_1_t16);
-    store(&a[766], f7_1_t17);
-    store(&a[767], f7_1_t18);
-    store(&a[769], f7_1_t20);
-    store(&a[774], f7_3_0);
-    store(&a[778], f7_4_t1);
-    store(&a[780], f7_4_t3);
-    store(&a[790], f7_5_t4);
-    store(&a[791], n2604);
-    store(&a[794], n2617);
-    store(&a[799], f7_7_t1);
-    store(&a[800], f7_7_t2);
-    store(&a[801], f7_7_0);
-    store(&a[802], n2662);
-    store(&a[804], f7_7_t3);
-    store(&a[805], f7_7_t5);
-    store(&a[806], f7_7_t6);
-    store(&a[813], f7_8_t1);
-    store(&a[817], f7_8_t3);
-    store(&a[819], n2745);
-    store(&a[828], f7_10_0);
-    store(&a[833], n2868);
-    store(&a[834], n2872);
-    store(&a[840], n2885);
-    store(&a[845], n2898);
+    store(&a[279], s7);
+    store(&a[424], wd4_t4);
+    store(&a[433], wd4_3);
+    store(&a[543], w5_t8);
+    store(&a[544], w5_t9);
+    store(&a[547], v6_5);
+    store(&a[548], wd5_t1);
+    store(&a[552], wd5_t5);
+    store(&a[558], wd5_0);
+    store(&a[575], w6_5);
+    store(&a[639], v6_1);
+    store(&a[645], w6_0);
+    store(&a[648], w6_1);
+    store(&a[651], w6_3);
+    store(&a[654], w6_t5);
+    store(&a[655], w6_2);
+    store(&a[668], f6_1_t1);
+    store(&a[670], f6_1_t3);
+    store(&a[672], f6_1_t6);
+    store(&a[673], f6_1_t7);
+    store(&a[678], f6_1_t12);
+    store(&a[681], n2019);
+    store(&a[731], v7_0);
+    store(&a[733], v7_1);
+    store(&a[737], v7_2);
+    store(&a[738], w7_0);
+    store(&a[739], w7_t1);
+    store(&a[740], w7_t2);
+    store(&a[742], w7_t3);
+    store(&a[743], w7_t4);
+    store(&a[745], w7_t5);
+    store(&a[746], w7_5);
+    store(&a[747], w7_2);
+    store(&a[758], f7_1_t2);
+    store(&a[759], f7_1_t3);
+    store(&a[763], f7_1_t9);
 }
-/// Task 15 `f_4^1..10+…`: 74 operations (estimate).
+/// Task 14 `wd_5..7+…`: 39 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[12]);
+    let qd_d6 = load(&a[26]);
+    let qdd_d6 = load(&a[33]);
+    let lambda6 = load(&a[40]);
+    let qdr5 = load(&a[276]);
+    let qdr6 = load(&a[277]);
+    let qdr7 = load(&a[278]);
+    let wd4_5 = load(&a[429]);
+    let wd4_1 = load(&a[432]);
+    let wd4_3 = load(&a[433]);
+    let sin_q5 = load(&a[514]);
+    let X5_00 = load(&a[515]);
+    let v5_t1 = load(&a[516]);
+    let v5_t2 = load(&a[517]);
+    let v5_t6 = load(&a[522]);
+    let v5_t7 = load(&a[523]);
+    let wd5_t3 = load(&a[550]);
+    let wd5_t4 = load(&a[551]);
+    let wd5_t6 = load(&a[553]);
+    let wd5_t7 = load(&a[554]);
+    let wd5_2 = load(&a[557]);
+    let wd5_0 = load(&a[558]);
+    let X6_02 = load(&a[635]);
+    let X6_00 = load(&a[636]);
+    let v6_1 = load(&a[639]);
+    let X7_02 = load(&a[729]);
+    let X7_00 = load(&a[730]);
+    let v7_0 = load(&a[731]);
+    let v7_1 = load(&a[733]);
+    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let wd5_t2 = qdr5 * (v5_t2 - v5_t1);
+    let wd5_t8 = wd5_t6 + wd5_t7;
+    let wd5_1 = wd5_t2 - wd5_t8;
+    let wd5_4 = qdr5 * (v5_t7 - v5_t6)
+        + (-0.384 * wd5_t3 - 0.0825 * (wd4_1 * X5_00) + 0.384 * wd5_t4 - wd4_3 * sin_q5
+            - wd4_5 * X5_00);
+    let f5_7_t7 = wd5_t8 - wd5_t2;
+    let wd6_2 = qddr6 + f5_7_t7;
+    let wd6_0 = qdr6 * v6_1 + (wd5_0 * X6_00 + wd5_2 * X6_02);
+    let wd7_t1 = qdr7 * v7_0;
+    let wd7_t2 = wd6_2 * X7_00 - wd6_0 * X7_02;
+    let n2452 = wd5_4 * X7_02;
+    let n2462 = wd5_4 * X7_00;
+    let n2467 = 0.088 * wd6_2;
+    let wd7_0 = qdr7 * v7_1 + (wd6_0 * X7_00 + wd6_2 * X7_02);
+    store(&a[559], wd5_1);
+    store(&a[561], wd5_4);
+    store(&a[607], f5_7_t7);
+    store(&a[661], wd6_2);
+    store(&a[662], wd6_0);
+    store(&a[748], wd7_t1);
+    store(&a[749], wd7_t2);
+    store(&a[751], n2452);
+    store(&a[752], n2462);
+    store(&a[753], n2467);
+    store(&a[755], wd7_0);
+}
+/// Task 15 `wd_4..7+f_4^1,7,9..10,6^7+…`: 52 operations (estimate).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_7 = load(&a[155]);
+    let a4_9 = load(&a[157]);
     let a4_10 = load(&a[158]);
-    let qdr4 = load(&a[274]);
-    let w3_1 = load(&a[324]);
-    let f3_1_t7 = load(&a[344]);
-    let v4_0 = load(&a[387]);
-    let v4_1 = load(&a[388]);
-    let v4_3 = load(&a[391]);
-    let v4_5 = load(&a[393]);
-    let w4_0 = load(&a[395]);
-    let w4_t1 = load(&a[396]);
-    let w4_t2 = load(&a[397]);
-    let w4_1 = load(&a[398]);
-    let w4_t3 = load(&a[399]);
-    let w4_t4 = load(&a[400]);
-    let w4_3 = load(&a[401]);
-    let w4_t6 = load(&a[404]);
-    let w4_5 = load(&a[405]);
-    let w4_2 = load(&a[406]);
-    let wd4_0 = load(&a[412]);
-    let wd4_1 = load(&a[413]);
-    let f4_1_t1 = load(&a[422]);
-    let f4_1_t3 = load(&a[424]);
-    let f4_1_t5 = load(&a[426]);
-    let f4_1_t12 = load(&a[431]);
-    let f4_1_t14 = load(&a[433]);
-    let f4_4_t2 = load(&a[449]);
-    let e4_0 = v4_0 - w4_0;
-    let e4_3 = v4_3 - w4_3;
-    let e4_5 = v4_5 - w4_5;
-    let f4_1_t2 = 0.5 * v4_1;
-    let f4_1_t4 = 0.5 * v4_3;
-    let f4_1_t6 = 0.5 * v4_5;
-    let f4_1_t7 = w3_1 - qdr4;
-    let f4_1_t8 = w4_t1 - w4_t2;
-    let f4_1_t9 = w4_t6 - f3_1_t7;
-    let f4_1_t10 = w4_t4 - w4_t3;
-    let f4_1_t11 = f4_1_t2 * f4_1_t7;
-    let f4_1_t13 = f4_1_t11 + f4_1_t12;
-    let f4_1_t15 = w4_0 * f4_1_t3;
-    let n967 = f4_1_t14 - f4_1_t15;
-    let f4_1_t17 = w4_0 * f4_1_t2;
+    let w4_0 = load(&a[408]);
+    let w4_3 = load(&a[412]);
+    let w4_5 = load(&a[415]);
+    let w4_2 = load(&a[416]);
+    let n904 = load(&a[419]);
+    let n922 = load(&a[425]);
+    let n924 = load(&a[426]);
+    let n928 = load(&a[427]);
+    let wd4_5 = load(&a[429]);
+    let wd4_2 = load(&a[430]);
+    let wd4_1 = load(&a[432]);
+    let wd4_3 = load(&a[433]);
+    let f4_1_t1 = load(&a[440]);
+    let f4_1_t3 = load(&a[442]);
+    let f4_1_t4 = load(&a[443]);
+    let f4_1_t6 = load(&a[445]);
+    let f4_1_t7 = load(&a[446]);
+    let f4_1_t9 = load(&a[448]);
+    let f4_1_t10 = load(&a[449]);
+    let sin_q5 = load(&a[514]);
+    let X5_00 = load(&a[515]);
+    let n1463 = load(&a[549]);
+    let wd5_t6 = load(&a[553]);
+    let wd5_t7 = load(&a[554]);
+    let wd5_0 = load(&a[558]);
+    let X6_02 = load(&a[635]);
+    let X6_00 = load(&a[636]);
+    let wd6_t1 = load(&a[657]);
+    let n1963 = load(&a[659]);
+    let X7_02 = load(&a[729]);
+    let wd4_4 = n904 + (n928 - (n922 + n924));
+    let f4_1_t21 = f4_1_t3 * f4_1_t10;
+    let f4_1_t22 = w4_5 * f4_1_t1 + f4_1_t21;
+    let f4_1_t23 = w4_2 * f4_1_t4;
+    let f4_7_t3 = f4_1_t1 * f4_1_t9;
+    let f4_7_t7 = w4_3 * f4_1_t3;
+    let f4_7_t10 = 2.0 * f4_1_t23;
+    let f4_7_t11 = 2.0 * (w4_0 * f4_1_t6);
+    let f4_7_2 = wd4_4 + (f4_7_t7 + (f4_7_t3 + (f4_1_t22 + f4_7_t10 - f4_7_t11)));
+    let f4_9_0 = f4_1_t4 * f4_1_t7
+        + (f4_7_t11 - (f4_1_t22 + f4_1_t23) - f4_7_t3 - f4_7_t7) - wd4_4;
+    let f4_10_4 = wd4_4 + (f4_7_t7 + (f4_1_t21 + f4_7_t10 - f4_7_t11));
+    let wd5_t9 = 0.0825 * wd4_2;
+    let wd5_5 = wd4_4 - wd5_t9;
+    let wd5_3 = n1463
+        + (-0.384 * wd5_t6 - 0.0825 * (wd4_1 * sin_q5) - 0.384 * wd5_t7 + wd4_3 * X5_00
+            - wd4_5 * sin_q5);
+    let wd6_t3 = n1963 - wd5_0 * X6_02;
+    let wd6_t4 = wd5_3 * X6_00 + wd5_5 * X6_02;
+    let wd6_1 = wd6_t3 - wd6_t1;
+    let f6_7_t9 = wd6_t1 - wd6_t3;
+    let n2447 = wd6_1 * X7_02;
+    let n3193 = a4_7 * f4_7_2;
+    let n3212 = a4_9 * f4_9_0;
+    let n3228 = a4_10 * f4_10_4;
+    store(&a[434], wd4_4);
+    store(&a[488], f4_7_2);
+    store(&a[504], f4_9_0);
+    store(&a[511], f4_10_4);
+    store(&a[555], wd5_t9);
+    store(&a[556], wd5_5);
+    store(&a[560], wd5_3);
+    store(&a[660], wd6_t4);
+    store(&a[663], wd6_1);
+    store(&a[709], f6_7_t9);
+    store(&a[750], n2447);
+    store(&a[891], n3193);
+    store(&a[892], n3212);
+    store(&a[896], n3228);
+}
+/// Task 16 `f_4^1..2,4..10+adot_4^1..4,7..8,10+F_4+…`: 112 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_1 = load(&a[79]);
+    let p4_2 = load(&a[80]);
+    let p4_3 = load(&a[81]);
+    let a4_1 = load(&a[149]);
+    let a4_2 = load(&a[150]);
+    let a4_3 = load(&a[151]);
+    let a4_4 = load(&a[152]);
+    let a4_5 = load(&a[153]);
+    let qddr4 = load(&a[275]);
+    let wd3_1 = load(&a[341]);
+    let f3_9_t1 = load(&a[394]);
+    let v4_1 = load(&a[401]);
+    let v4_2 = load(&a[407]);
+    let w4_0 = load(&a[408]);
+    let w4_1 = load(&a[411]);
+    let w4_3 = load(&a[412]);
+    let w4_5 = load(&a[415]);
+    let w4_2 = load(&a[416]);
+    let wd4_t2 = load(&a[418]);
+    let wd4_t4 = load(&a[424]);
+    let wd4_t5 = load(&a[428]);
+    let wd4_5 = load(&a[429]);
+    let wd4_2 = load(&a[430]);
+    let wd4_0 = load(&a[431]);
+    let wd4_1 = load(&a[432]);
+    let wd4_3 = load(&a[433]);
+    let e4_0 = load(&a[435]);
+    let f4_1_t1 = load(&a[440]);
+    let f4_1_t2 = load(&a[441]);
+    let f4_1_t3 = load(&a[442]);
+    let f4_1_t4 = load(&a[443]);
+    let f4_1_t5 = load(&a[444]);
+    let f4_1_t6 = load(&a[445]);
+    let f4_1_t7 = load(&a[446]);
+    let f4_1_t8 = load(&a[447]);
+    let f4_1_t9 = load(&a[448]);
+    let f4_1_t10 = load(&a[449]);
+    let f4_1_t12 = load(&a[450]);
+    let f4_1_t14 = load(&a[451]);
+    let f4_1_t15 = load(&a[452]);
+    let f4_1_t16 = load(&a[453]);
+    let f4_1_2 = load(&a[454]);
+    let f4_1_0 = load(&a[455]);
+    let n998 = load(&a[456]);
+    let f4_2_t1 = load(&a[457]);
+    let f4_2_0 = load(&a[458]);
+    let f4_2_2 = load(&a[459]);
+    let n1010 = load(&a[460]);
+    let f4_3_0 = load(&a[461]);
+    let f4_3_2 = load(&a[462]);
+    let n1041 = load(&a[467]);
+    let f4_5_t2 = load(&a[471]);
+    let f4_5_t3 = load(&a[474]);
+    let n1065 = load(&a[475]);
+    let n1067 = load(&a[476]);
+    let f4_7_t8 = load(&a[485]);
+    let n1140 = load(&a[486]);
+    let n1210 = load(&a[494]);
+    let n1257 = load(&a[501]);
+    let e4_1 = v4_1 - w4_1;
+    let e4_2 = v4_2 - w4_2;
+    let f4_1_t18 = f4_1_t2 * f4_1_t9;
     let f4_1_t19 = f4_1_t5 * f4_1_t7;
-    let n984 = w4_0 * f4_1_t6;
-    let n992 = w4_0 * f4_1_t5;
+    let f4_1_t20 = w4_1 * f4_1_t6;
     let f4_1_1 = f4_1_t14 + f4_1_t15;
-    let f4_2_0 = f4_1_t11 - f4_1_t12;
-    let f4_3_t1 = w4_2 * f4_1_t2;
-    let f4_3_0 = f4_1_t12 + f4_3_t1;
-    let f4_4_t1 = w4_1 * f4_1_t2;
+    let adot4_1_t1 = e4_1 * f4_1_1;
+    let adot4_1 = -(p4_1 * (n998 + adot4_1_t1 + e4_2 * f4_1_2));
+    let f4_2_1 = wd4_1 + (f4_1_t14 - f4_1_t15);
+    let adot4_2 = -(p4_2 * (n1010 + e4_1 * f4_2_1 + e4_2 * f4_2_2));
+    let adot4_3 = -(p4_3 * (e4_0 * f4_3_0 - adot4_1_t1 + e4_2 * f4_3_2));
     let f4_4_t3 = f4_1_t1 * f4_1_t7;
-    let f4_4_t4 = f4_1_t2 * f4_1_t8;
-    let f4_4_t5 = 2.0 * f4_4_t2;
-    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
-    let f4_4_t6 = 2.0 * f4_1_t15;
-    let n1042 = f4_4_t3 + (f4_1_t14 - f4_4_t6);
-    let f4_4_1 = wd4_0 + (f4_3_t1 + (f4_1_t11 + 2.0 * f4_1_t12));
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    let f4_5_t2 = f4_1_t3 * f4_1_t8;
-    let f4_5_1 = 2.0 * f4_5_t1 - f4_4_t5;
-    let n1063 = f4_5_t2 - f4_3_t1;
+    let f4_4_0 = wd4_1 + (f4_4_t3 + n1041);
+    let n1048 = e4_0 * f4_4_0;
+    let f4_5_0 = wd4_2 + (f4_2_t1 + n1065);
+    let f4_5_2 = wd4_0 + n1067;
     let f4_6_t1 = f4_1_t3 * f4_1_t7;
-    let f4_6_0 = f4_6_t1 + (2.0 * f4_4_t1 - f4_5_t1);
+    let f4_6_1 = wd4_2 + (f4_1_t16 - f4_2_t1);
     let f4_6_2 = wd4_1 + 2.0 * f4_1_t14;
     let f4_7_t1 = w4_2 * f4_1_t6;
     let f4_7_t2 = f4_1_t5 * f4_1_t8;
     let f4_7_t4 = f4_1_t6 * f4_1_t7;
     let f4_7_t5 = w4_1 * f4_1_t5;
-    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
-    let f4_8_4 = f4_6_t1 + (-2.0 * f4_4_t2 - f4_5_t1);
-    let n1224 = f4_1_t12 - f4_5_t2;
-    let n1254 = f4_1_t4 * f4_1_t7;
-    let n1257 = w4_2 * f4_1_t5;
-    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
+    let f4_7_t6 = f4_1_t2 * f4_1_t10;
+    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
+    let f4_7_t9 = 2.0 * (w4_0 * f4_1_t5);
+    let f4_7_1 = wd4_t5 - f3_9_t1 - (f4_7_t6 + (n1140 + f4_7_t9));
+    let f4_7_4 = wd4_2 + f4_5_t3;
+    let n1159 = e4_0 * f4_7_0;
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_8_1 = f4_7_t1 + f4_7_t4;
+    let f4_8_t2 = f4_1_t18 + 2.0 * f4_1_t19;
+    let f4_8_0 = wd4_5 + (f4_7_t6 + (f4_7_t9 + n1210) - w4_1 * f4_1_t4);
+    let f4_8_2 = f4_1_t6 * f4_1_t8 - (f4_8_t1 + (f4_1_t20 + f4_8_t2))
+        + (wd4_t2 - wd4_t4);
+    let f4_8_3 = f4_2_t1 - f4_1_t16 + (wd3_1 - qddr4);
+    let f4_8_5 = wd4_0 + (f4_1_t12 - f4_5_t2);
+    let n1231 = e4_0 * f4_8_0;
+    let f4_9_t1 = f4_7_t2 + f4_7_t5;
+    let f4_9_t2 = 2.0 * f4_1_t20;
+    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t18 + f4_1_t19 + f4_9_t2) - n1257);
     let f4_9_3 = wd4_1 + (f4_1_t14 - f4_4_t3);
-    let f4_9_4 = f4_3_t1 - f4_1_t11 - wd4_0;
-    let n1307 = e4_5 * f4_9_5;
-    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t9;
     let f4_10_1 = w4_3 * f4_1_t6 + f4_1_t6 * f4_1_t10;
-    let n1349 = e4_0 * f4_10_0;
-    let n3195 = a4_10 * f4_10_0;
-    store(&a[416], e4_0);
-    store(&a[419], e4_3);
-    store(&a[421], e4_5);
-    store(&a[423], f4_1_t2);
-    store(&a[425], f4_1_t4);
-    store(&a[427], f4_1_t6);
-    store(&a[428], f4_1_t8);
-    store(&a[429], f4_1_t9);
-    store(&a[430], f4_1_t10);
-    store(&a[432], f4_1_t13);
-    store(&a[434], n967);
-    store(&a[435], f4_1_t17);
-    store(&a[436], f4_1_t19);
-    store(&a[437], n984);
-    store(&a[438], n992);
-    store(&a[439], f4_1_1);
-    store(&a[442], f4_2_0);
-    store(&a[446], f4_3_0);
-    store(&a[450], f4_4_2);
-    store(&a[451], f4_4_t6);
-    store(&a[452], n1042);
-    store(&a[453], f4_4_1);
-    store(&a[455], f4_5_1);
-    store(&a[456], n1063);
-    store(&a[458], f4_6_0);
-    store(&a[460], f4_6_2);
-    store(&a[461], f4_7_t1);
-    store(&a[462], f4_7_t2);
-    store(&a[463], f4_7_t4);
-    store(&a[464], f4_7_t5);
-    store(&a[466], f4_7_3);
-    store(&a[473], f4_8_4);
-    store(&a[474], n1224);
-    store(&a[483], n1254);
-    store(&a[484], n1257);
-    store(&a[486], f4_9_5);
-    store(&a[489], f4_9_3);
-    store(&a[490], f4_9_4);
-    store(&a[492], n1307);
-    store(&a[493], f4_10_1);
-    store(&a[497], n1349);
-    store(&a[904], n3195);
+    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
+    let f4_10_5 = wd4_5 + (f4_7_t8 + f4_7_t9);
+    let n1350 = e4_1 * f4_10_1;
+    let n3171 = a4_1 * f4_1_1 + a4_2 * f4_2_1 - a4_3 * f4_1_1;
+    let n3172 = a4_1 * f4_1_2 + a4_2 * f4_2_2 + a4_3 * f4_3_2;
+    let n3182 = a4_1 * f4_1_0 + a4_2 * f4_2_0 + a4_3 * f4_3_0 + a4_4 * f4_4_0
+        + a4_5 * f4_5_0;
+    store(&a[436], e4_1);
+    store(&a[437], e4_2);
+    store(&a[469], n1048);
+    store(&a[477], f4_5_0);
+    store(&a[478], f4_5_2);
+    store(&a[479], f4_6_t1);
+    store(&a[481], f4_6_1);
+    store(&a[482], f4_6_2);
+    store(&a[483], f4_7_0);
+    store(&a[487], f4_7_1);
+    store(&a[489], f4_7_4);
+    store(&a[490], n1159);
+    store(&a[492], f4_8_1);
+    store(&a[495], f4_8_0);
+    store(&a[496], f4_8_2);
+    store(&a[497], f4_8_3);
+    store(&a[498], f4_8_5);
+    store(&a[499], n1231);
+    store(&a[502], f4_9_t1);
+    store(&a[505], f4_9_1);
+    store(&a[506], f4_9_3);
+    store(&a[509], f4_10_1);
+    store(&a[510], f4_10_3);
+    store(&a[512], f4_10_5);
+    store(&a[513], n1350);
+    store(&a[888], n3171);
+    store(&a[889], n3172);
+    store(&a[890], n3182);
+    store(&a[226], adot4_1);
+    store(&a[227], adot4_2);
+    store(&a[228], adot4_3);
 }
-/// Task 16 `f_4^1..3,5..10+adot_4^6..8+…`: 80 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_6 = load(&a[84]);
+/// Task 17 `f_4^6..10+adot_4^7..10+F_4+…`: 45 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_10 = load(&a[88]);
     let a4_6 = load(&a[154]);
     let a4_7 = load(&a[155]);
     let a4_8 = load(&a[156]);
-    let v4_1 = load(&a[388]);
-    let v4_2 = load(&a[394]);
-    let w4_1 = load(&a[398]);
-    let w4_3 = load(&a[401]);
-    let w4_5 = load(&a[405]);
-    let w4_2 = load(&a[406]);
-    let wd4_5 = load(&a[410]);
-    let wd4_2 = load(&a[411]);
-    let wd4_4 = load(&a[415]);
-    let e4_0 = load(&a[416]);
-    let f4_1_t1 = load(&a[422]);
-    let f4_1_t2 = load(&a[423]);
-    let f4_1_t3 = load(&a[424]);
-    let f4_1_t4 = load(&a[425]);
-    let f4_1_t6 = load(&a[427]);
-    let f4_1_t8 = load(&a[428]);
-    let f4_1_t9 = load(&a[429]);
-    let f4_1_t10 = load(&a[430]);
-    let f4_1_t17 = load(&a[435]);
-    let f4_1_t19 = load(&a[436]);
-    let n984 = load(&a[437]);
-    let n992 = load(&a[438]);
-    let f4_6_0 = load(&a[458]);
-    let f4_6_2 = load(&a[460]);
-    let n1225 = load(&a[475]);
-    let n1226 = load(&a[476]);
-    let e4_1 = v4_1 - w4_1;
-    let e4_2 = v4_2 - w4_2;
-    let f4_1_t16 = f4_1_t1 * f4_1_t8;
-    let f4_1_t18 = f4_1_t2 * f4_1_t9;
-    let f4_1_t20 = w4_1 * f4_1_t6;
-    let f4_1_t21 = f4_1_t3 * f4_1_t10;
-    let f4_1_t22 = w4_5 * f4_1_t1 + f4_1_t21;
-    let f4_1_t23 = w4_2 * f4_1_t4;
-    let f4_1_t24 = w4_3 * f4_1_t2;
-    let f4_1_t25 = f4_1_t4 * f4_1_t8;
-    let f4_1_2 = f4_1_t16 - f4_1_t17;
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_2_2 = f4_1_t17 + f4_2_t1;
-    let f4_3_2 = wd4_2 + (f4_1_t16 + f4_1_t17);
-    let f4_5_t3 = 2.0 * f4_1_t17;
-    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t16 + f4_5_t3));
-    let f4_6_1 = wd4_2 + (f4_1_t16 - f4_2_t1);
-    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    let f4_7_t3 = f4_1_t1 * f4_1_t9;
-    let f4_7_t6 = f4_1_t2 * f4_1_t10;
-    let f4_7_t7 = w4_3 * f4_1_t3;
-    let f4_7_t8 = 2.0 * f4_1_t25;
-    let f4_7_t9 = 2.0 * n992;
-    let n1145 = f4_7_t6 + (f4_1_t24 + f4_7_t8 + f4_7_t9);
-    let f4_7_t10 = 2.0 * f4_1_t23;
-    let f4_7_t11 = 2.0 * n984;
-    let f4_7_2 = wd4_4 + (f4_7_t7 + (f4_7_t3 + (f4_1_t22 + f4_7_t10 - f4_7_t11)));
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    let n1162 = e4_2 * f4_7_2;
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = f4_1_t18 + 2.0 * f4_1_t19;
-    let f4_8_0 = wd4_5 + (f4_7_t6 + (f4_7_t9 + (f4_1_t24 + f4_1_t25)) - w4_1 * f4_1_t4);
-    let f4_8_2 = f4_1_t6 * f4_1_t8 - (f4_8_t1 + (f4_1_t20 + f4_8_t2)) + n1225;
-    let f4_8_3 = f4_2_t1 - f4_1_t16 + n1226;
-    let n1231 = e4_0 * f4_8_0;
-    let n1281 = f4_7_t11 - (f4_1_t22 + f4_1_t23) - f4_7_t3;
-    let f4_9_t2 = 2.0 * f4_1_t20;
-    let n1287 = f4_8_t1 + (f4_1_t18 + f4_1_t19 + f4_9_t2);
-    let n1341 = f4_8_t1 + (f4_8_t2 + f4_9_t2);
-    let n1343 = f4_1_t21 + f4_7_t10 - f4_7_t11;
-    let f4_10_5 = wd4_5 + (f4_7_t8 + f4_7_t9);
-    let n3182 = a4_8 * f4_8_0;
-    let n3214 = a4_6 * f4_6_2 + a4_7 * f4_7_2;
-    store(&a[417], e4_1);
-    store(&a[418], e4_2);
-    store(&a[440], f4_1_2);
-    store(&a[443], f4_2_2);
-    store(&a[447], f4_3_2);
-    store(&a[457], f4_5_0);
-    store(&a[459], f4_6_1);
-    store(&a[465], f4_7_t7);
-    store(&a[467], n1145);
-    store(&a[468], f4_7_4);
-    store(&a[471], n1162);
-    store(&a[477], f4_8_2);
-    store(&a[478], f4_8_3);
-    store(&a[480], n1231);
-    store(&a[487], n1281);
-    store(&a[488], n1287);
-    store(&a[494], n1341);
-    store(&a[495], n1343);
-    store(&a[496], f4_10_5);
-    store(&a[903], n3182);
-    store(&a[906], n3214);
-    store(&a[231], adot4_6);
+    let a4_9 = load(&a[157]);
+    let a4_10 = load(&a[158]);
+    let v4_3 = load(&a[403]);
+    let v4_5 = load(&a[406]);
+    let w4_3 = load(&a[412]);
+    let w4_5 = load(&a[415]);
+    let wd4_t1 = load(&a[417]);
+    let wd4_t3 = load(&a[421]);
+    let e4_0 = load(&a[435]);
+    let e4_4 = load(&a[439]);
+    let f4_1_t5 = load(&a[444]);
+    let f4_1_t9 = load(&a[448]);
+    let f4_4_t1 = load(&a[463]);
+    let f4_4_t4 = load(&a[464]);
+    let f4_4_t6 = load(&a[466]);
+    let f4_5_t1 = load(&a[470]);
+    let n1060 = load(&a[472]);
+    let f4_6_t1 = load(&a[479]);
+    let f4_7_0 = load(&a[483]);
+    let f4_8_0 = load(&a[495]);
+    let f4_8_5 = load(&a[498]);
+    let n1272 = load(&a[503]);
+    let f4_9_4 = load(&a[507]);
+    let f4_10_3 = load(&a[510]);
+    let f4_10_4 = load(&a[511]);
+    let f4_10_5 = load(&a[512]);
+    let n1350 = load(&a[513]);
+    let n3182 = load(&a[890]);
+    let n3212 = load(&a[892]);
+    let e4_3 = v4_3 - w4_3;
+    let e4_5 = v4_5 - w4_5;
+    let f4_6_0 = f4_6_t1 + (2.0 * f4_4_t1 - f4_5_t1);
+    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
+    let f4_7_5 = f4_4_t6 + (wd4_t1 - wd4_t3);
+    let n1168 = e4_5 * f4_7_5;
+    let f4_8_4 = f4_6_t1 + (n1060 - f4_5_t1);
+    let n1240 = e4_5 * f4_8_5;
+    let f4_9_5 = f4_4_t4 - n1272;
+    let n1307 = e4_5 * f4_9_5;
+    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t9;
+    let adot4_10 = -(p4_10
+        * (e4_0 * f4_10_0 + n1350 + e4_3 * f4_10_3 + e4_4 * f4_10_4 + e4_5 * f4_10_5));
+    let n3217 = a4_9 * f4_9_4;
+    let n3224 = a4_7 * f4_7_5 + a4_8 * f4_8_5 + a4_9 * f4_9_5;
+    let n3229 = a4_10 * f4_10_5;
+    let n3230 = n3182 + a4_6 * f4_6_0 + a4_7 * f4_7_0 + a4_8 * f4_8_0 + n3212
+        + a4_10 * f4_10_0;
+    store(&a[438], e4_3);
+    store(&a[480], f4_6_0);
+    store(&a[484], f4_7_3);
+    store(&a[491], n1168);
+    store(&a[493], f4_8_4);
+    store(&a[500], n1240);
+    store(&a[508], n1307);
+    store(&a[893], n3217);
+    store(&a[895], n3224);
+    store(&a[897], n3229);
+    store(&a[898], n3230);
+    store(&a[235], adot4_10);
 }
-/// Task 17 `f_4^1..2,4..5,7..9+adot_4^1..5,7..10+F_4`: 67 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 18 `adot_4^4..9+F_4+…`: 80 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_4 = load(&a[82]);
     let p4_5 = load(&a[83]);
-    let a4_1 = load(&a[149]);
-    let a4_2 = load(&a[150]);
-    let a4_3 = load(&a[151]);
+    let p4_6 = load(&a[84]);
+    let p4_7 = load(&a[85]);
+    let p4_8 = load(&a[86]);
+    let p4_9 = load(&a[87]);
     let a4_4 = load(&a[152]);
     let a4_5 = load(&a[153]);
     let a4_6 = load(&a[154]);
@@ -1578,384 +1621,279 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let a4_8 = load(&a[156]);
     let a4_9 = load(&a[157]);
     let a4_10 = load(&a[158]);
-    let f3_9_t1 = load(&a[375]);
-    let wd4_t1 = load(&a[407]);
-    let wd4_t3 = load(&a[408]);
-    let wd4_t5 = load(&a[409]);
-    let wd4_0 = load(&a[412]);
-    let wd4_1 = load(&a[413]);
-    let wd4_3 = load(&a[414]);
-    let e4_0 = load(&a[416]);
-    let e4_1 = load(&a[417]);
-    let e4_2 = load(&a[418]);
-    let e4_5 = load(&a[421]);
-    let f4_1_t13 = load(&a[432]);
-    let n967 = load(&a[434]);
-    let f4_1_1 = load(&a[439]);
-    let f4_2_0 = load(&a[442]);
-    let f4_3_0 = load(&a[446]);
-    let f4_4_t6 = load(&a[451]);
-    let n1042 = load(&a[452]);
-    let f4_4_1 = load(&a[453]);
-    let f4_5_1 = load(&a[455]);
-    let n1063 = load(&a[456]);
-    let f4_5_0 = load(&a[457]);
-    let f4_6_0 = load(&a[458]);
-    let f4_6_1 = load(&a[459]);
-    let f4_7_t1 = load(&a[461]);
-    let f4_7_t2 = load(&a[462]);
-    let f4_7_t4 = load(&a[463]);
-    let f4_7_t5 = load(&a[464]);
-    let n1145 = load(&a[467]);
-    let n1224 = load(&a[474]);
-    let n1257 = load(&a[484]);
-    let n1287 = load(&a[488]);
-    let f4_10_1 = load(&a[493]);
-    let f4_10_5 = load(&a[496]);
-    let n3182 = load(&a[903]);
-    let f4_1_0 = wd4_0 + f4_1_t13;
-    let adot4_1_t1 = e4_1 * f4_1_1;
-    let n1000 = e4_0 * f4_1_0 + adot4_1_t1;
-    let f4_2_1 = wd4_1 + n967;
-    let n1012 = e4_0 * f4_2_0 + e4_1 * f4_2_1;
-    let n1024 = e4_0 * f4_3_0 - adot4_1_t1;
-    let f4_4_0 = wd4_1 + n1042;
-    let n1050 = e4_0 * f4_4_0 + e4_1 * f4_4_1;
-    let f4_5_2 = wd4_0 + (f4_1_t13 + n1063);
+    let e4_0 = load(&a[435]);
+    let e4_1 = load(&a[436]);
+    let e4_2 = load(&a[437]);
+    let e4_3 = load(&a[438]);
+    let e4_4 = load(&a[439]);
+    let f4_4_t4 = load(&a[464]);
+    let n1038 = load(&a[465]);
+    let f4_4_1 = load(&a[468]);
+    let n1048 = load(&a[469]);
+    let f4_5_1 = load(&a[473]);
+    let f4_5_0 = load(&a[477]);
+    let f4_5_2 = load(&a[478]);
+    let f4_6_0 = load(&a[480]);
+    let f4_6_1 = load(&a[481]);
+    let f4_6_2 = load(&a[482]);
+    let f4_7_3 = load(&a[484]);
+    let f4_7_1 = load(&a[487]);
+    let f4_7_2 = load(&a[488]);
+    let f4_7_4 = load(&a[489]);
+    let n1159 = load(&a[490]);
+    let n1168 = load(&a[491]);
+    let f4_8_1 = load(&a[492]);
+    let f4_8_4 = load(&a[493]);
+    let f4_8_2 = load(&a[496]);
+    let f4_8_3 = load(&a[497]);
+    let n1231 = load(&a[499]);
+    let n1240 = load(&a[500]);
+    let f4_9_t1 = load(&a[502]);
+    let f4_9_0 = load(&a[504]);
+    let f4_9_1 = load(&a[505]);
+    let f4_9_3 = load(&a[506]);
+    let f4_9_4 = load(&a[507]);
+    let n1307 = load(&a[508]);
+    let f4_10_1 = load(&a[509]);
+    let n3171 = load(&a[888]);
+    let n3172 = load(&a[889]);
+    let n3193 = load(&a[891]);
+    let f4_4_2 = f4_4_t4 + n1038;
+    let adot4_4 = -(p4_4 * (n1048 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
     let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
-    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
-    let f4_7_1 = wd4_t5 - f3_9_t1 - n1145;
-    let f4_7_5 = f4_4_t6 + (wd4_t1 - wd4_t3);
-    let n1161 = e4_0 * f4_7_0 + e4_1 * f4_7_1;
-    let n1168 = e4_5 * f4_7_5;
-    let f4_8_1 = f4_7_t1 + f4_7_t4;
-    let f4_8_5 = wd4_0 + n1224;
-    let n1232 = e4_1 * f4_8_1;
-    let n1240 = e4_5 * f4_8_5;
-    let f4_9_t1 = f4_7_t2 + f4_7_t5;
-    let f4_9_1 = wd4_3 + (n1287 - n1257);
-    let n1298 = e4_1 * f4_9_1;
-    let n1350 = e4_1 * f4_10_1;
-    let n1356 = e4_5 * f4_10_5;
-    let n3172 = a4_5 * f4_5_2;
-    let n3209 = a4_3 * f4_3_0 + (a4_1 * f4_1_0 + a4_2 * f4_2_0)
-        + (a4_4 * f4_4_0 + a4_5 * f4_5_0);
-    let n3215 = n3182 + (a4_6 * f4_6_0 + a4_7 * f4_7_0);
-    let n3227 = a4_8 * f4_8_1 + (a4_6 * f4_6_1 + a4_7 * f4_7_1)
-        + (a4_9 * f4_9_1 + a4_10 * f4_10_1);
-    store(&a[441], n1000);
-    store(&a[444], f4_2_1);
-    store(&a[445], n1012);
-    store(&a[448], n1024);
-    store(&a[454], n1050);
-    store(&a[469], f4_7_5);
-    store(&a[470], n1161);
-    store(&a[472], n1168);
-    store(&a[479], f4_8_5);
-    store(&a[481], n1232);
-    store(&a[482], n1240);
-    store(&a[485], f4_9_t1);
-    store(&a[491], n1298);
-    store(&a[498], n1350);
-    store(&a[499], n1356);
-    store(&a[902], n3172);
-    store(&a[905], n3209);
-    store(&a[907], n3215);
-    store(&a[908], n3227);
-    store(&a[230], adot4_5);
-}
-/// Task 18 `adot_4^1..4,7..10+F_4+…`: 90 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_1 = load(&a[79]);
-    let p4_2 = load(&a[80]);
-    let p4_3 = load(&a[81]);
-    let p4_4 = load(&a[82]);
-    let p4_7 = load(&a[85]);
-    let p4_8 = load(&a[86]);
-    let p4_9 = load(&a[87]);
-    let p4_10 = load(&a[88]);
-    let a4_1 = load(&a[149]);
-    let a4_2 = load(&a[150]);
-    let a4_3 = load(&a[151]);
-    let a4_4 = load(&a[152]);
-    let a4_7 = load(&a[155]);
-    let a4_8 = load(&a[156]);
-    let a4_9 = load(&a[157]);
-    let a4_10 = load(&a[158]);
-    let wd4_3 = load(&a[414]);
-    let wd4_4 = load(&a[415]);
-    let e4_0 = load(&a[416]);
-    let e4_2 = load(&a[418]);
-    let e4_3 = load(&a[419]);
-    let e4_4 = load(&a[420]);
-    let f4_1_2 = load(&a[440]);
-    let n1000 = load(&a[441]);
-    let f4_2_2 = load(&a[443]);
-    let n1012 = load(&a[445]);
-    let f4_3_2 = load(&a[447]);
-    let n1024 = load(&a[448]);
-    let f4_4_2 = load(&a[450]);
-    let n1050 = load(&a[454]);
-    let f4_7_t7 = load(&a[465]);
-    let f4_7_3 = load(&a[466]);
-    let f4_7_4 = load(&a[468]);
-    let n1161 = load(&a[470]);
-    let n1162 = load(&a[471]);
-    let n1168 = load(&a[472]);
-    let f4_8_4 = load(&a[473]);
-    let f4_8_2 = load(&a[477]);
-    let f4_8_3 = load(&a[478]);
-    let n1231 = load(&a[480]);
-    let n1232 = load(&a[481]);
-    let n1240 = load(&a[482]);
-    let n1254 = load(&a[483]);
-    let f4_9_t1 = load(&a[485]);
-    let n1281 = load(&a[487]);
-    let f4_9_3 = load(&a[489]);
-    let f4_9_4 = load(&a[490]);
-    let n1298 = load(&a[491]);
-    let n1307 = load(&a[492]);
-    let n1341 = load(&a[494]);
-    let n1343 = load(&a[495]);
-    let n1349 = load(&a[497]);
-    let n1350 = load(&a[498]);
-    let n1356 = load(&a[499]);
-    let n3172 = load(&a[902]);
-    let n3195 = load(&a[904]);
-    let n3209 = load(&a[905]);
-    let n3214 = load(&a[906]);
-    let n3215 = load(&a[907]);
-    let adot4_1 = -(p4_1 * (n1000 + e4_2 * f4_1_2));
-    let adot4_2 = -(p4_2 * (n1012 + e4_2 * f4_2_2));
-    let adot4_3 = -(p4_3 * (n1024 + e4_2 * f4_3_2));
-    let adot4_4 = -(p4_4 * (n1050 + e4_2 * f4_4_2));
-    let adot4_7 = -(p4_7 * (n1161 + n1162 + e4_3 * f4_7_3 + e4_4 * f4_7_4 + n1168));
+    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
+    let adot4_7 = -(p4_7
+        * (n1159 + e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e4_4 * f4_7_4
+            + n1168));
     let adot4_8 = -(p4_8
-        * (n1231 + n1232 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + e4_4 * f4_8_4 + n1240));
-    let f4_9_0 = n1254 + (n1281 - f4_7_t7) - wd4_4;
+        * (n1231 + e4_1 * f4_8_1 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + e4_4 * f4_8_4
+            + n1240));
     let adot4_9 = -(p4_9
-        * (e4_0 * f4_9_0 + n1298 - e4_2 * f4_9_t1 + e4_3 * f4_9_3 + e4_4 * f4_9_4
+        * (e4_0 * f4_9_0 + e4_1 * f4_9_1 - e4_2 * f4_9_t1 + e4_3 * f4_9_3 + e4_4 * f4_9_4
             + n1307));
-    let f4_10_3 = wd4_3 + n1341;
-    let f4_10_4 = wd4_4 + (f4_7_t7 + n1343);
-    let adot4_10 = -(p4_10 * (n1349 + n1350 + e4_3 * f4_10_3 + e4_4 * f4_10_4 + n1356));
-    let n3229 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + (a4_9 * f4_9_3 + a4_10 * f4_10_3);
-    let n3230 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + (a4_9 * f4_9_4 + a4_10 * f4_10_4);
-    let n3232 = n3209 + (n3215 + (a4_9 * f4_9_0 + n3195));
-    let n3234 = a4_3 * f4_3_2 + (a4_1 * f4_1_2 + a4_2 * f4_2_2) + (a4_4 * f4_4_2 + n3172)
-        + (a4_8 * f4_8_2 + n3214 - a4_9 * f4_9_t1);
-    store(&a[909], n3229);
-    store(&a[910], n3230);
-    store(&a[911], n3232);
-    store(&a[912], n3234);
-    store(&a[226], adot4_1);
-    store(&a[227], adot4_2);
-    store(&a[228], adot4_3);
+    let n3221 = n3172 + a4_4 * f4_4_2 + a4_5 * f4_5_2 + a4_6 * f4_6_2 + n3193
+        + a4_8 * f4_8_2 - a4_9 * f4_9_t1;
+    let n3231 = n3171 + a4_4 * f4_4_1 + a4_5 * f4_5_1 + a4_6 * f4_6_1 + a4_7 * f4_7_1
+        + a4_8 * f4_8_1 + a4_9 * f4_9_1 + a4_10 * f4_10_1;
+    store(&a[894], n3221);
+    store(&a[899], n3231);
     store(&a[229], adot4_4);
+    store(&a[230], adot4_5);
+    store(&a[231], adot4_6);
     store(&a[232], adot4_7);
     store(&a[233], adot4_8);
     store(&a[234], adot4_9);
-    store(&a[235], adot4_10);
 }
-/// Task 19 `f_5^1,4..10+…`: 56 operations (estimate).
+/// Task 19 `f_5^1,3..5,7,10,6^1..2,4..5,7..8+adot_5^3,7+…`: 52 operations (estimate).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_7 = load(&a[165]);
-    let a5_8 = load(&a[166]);
-    let a5_9 = load(&a[167]);
+    let p5_3 = load(&a[91]);
     let a5_10 = load(&a[168]);
-    let v5_4 = load(&a[515]);
-    let w5_0 = load(&a[520]);
-    let w5_t5 = load(&a[523]);
-    let w5_t6 = load(&a[525]);
-    let w5_t7 = load(&a[526]);
-    let w5_3 = load(&a[527]);
-    let w5_4 = load(&a[528]);
-    let w5_2 = load(&a[531]);
-    let e5_2 = load(&a[551]);
-    let e5_3 = load(&a[552]);
-    let f5_1_t1 = load(&a[554]);
-    let f5_1_t2 = load(&a[555]);
-    let f5_1_t3 = load(&a[556]);
-    let f5_1_t4 = load(&a[557]);
-    let f5_1_t7 = load(&a[559]);
-    let w6_5 = load(&a[561]);
+    let qdr6 = load(&a[277]);
+    let v5_t5 = load(&a[520]);
+    let v5_4 = load(&a[529]);
+    let w5_0 = load(&a[534]);
+    let w5_t5 = load(&a[537]);
+    let w5_t8 = load(&a[543]);
+    let w5_t9 = load(&a[544]);
+    let w5_2 = load(&a[546]);
+    let wd5_2 = load(&a[557]);
+    let e5_0 = load(&a[562]);
+    let e5_2 = load(&a[564]);
+    let f5_1_t1 = load(&a[568]);
+    let f5_1_t2 = load(&a[569]);
+    let f5_1_t3 = load(&a[570]);
+    let f5_1_t4 = load(&a[571]);
+    let f5_1_t7 = load(&a[574]);
+    let w6_5 = load(&a[575]);
+    let f5_1_t13 = load(&a[580]);
+    let f5_1_t14 = load(&a[581]);
+    let f5_3_0 = load(&a[590]);
+    let f5_6_t1 = load(&a[602]);
+    let v6_1 = load(&a[639]);
+    let v6_t5 = load(&a[641]);
+    let w6_0 = load(&a[645]);
+    let w6_1 = load(&a[648]);
+    let w6_t3 = load(&a[649]);
+    let w6_t4 = load(&a[650]);
+    let w6_2 = load(&a[655]);
+    let f6_1_t1 = load(&a[668]);
+    let f6_1_t3 = load(&a[670]);
+    let f6_1_t6 = load(&a[672]);
+    let f6_1_t7 = load(&a[673]);
+    let w5_4 = w5_t8 - w5_t9;
+    let e5_1 = w5_t5 - v5_t5;
     let e5_4 = v5_4 - w5_4;
-    let f5_1_t5 = 0.5 * v5_4;
-    let f5_1_t8 = w5_t7 - w5_t6;
-    let f5_1_t16 = w5_2 * f5_1_t5;
+    let f5_1_t11 = w5_2 * f5_1_t1;
+    let f5_1_t12 = f5_1_t3 * f5_1_t7;
+    let f5_1_t15 = w5_4 * f5_1_t3;
     let f5_1_t18 = f5_1_t1 * w6_5;
-    let f5_1_t19 = w5_0 * f5_1_t5;
+    let f5_1_t20 = w5_0 * f5_1_t3;
+    let f5_3_1 = f5_1_t12 - f5_1_t11;
+    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 + e5_1 * f5_3_1 + e5_2 * f5_3_2));
     let f5_4_t1 = w5_t5 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = 2.0 * f5_4_t1;
-    let f5_4_2 = f5_4_t3 + 2.0 * f5_4_t2;
-    let n1617 = e5_2 * f5_4_2;
+    let f5_5_t1 = f5_1_t1 * f5_1_t7;
     let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
-    let n1627 = f5_5_t2 - f5_4_t2;
-    let f5_6_0 = -2.0 * f5_4_t1 - f5_5_t2;
     let f5_7_t1 = w5_4 * f5_1_t1;
-    let f5_7_t2 = f5_1_t2 * f5_1_t8;
-    let f5_7_3 = f5_4_t3 - f5_5_t2;
-    let f5_7_t4 = 2.0 * (w5_t5 * f5_1_t4);
-    let f5_7_t5 = f5_1_t18 + w5_3 * f5_1_t2 + f5_7_t4;
-    let n1710 = f5_1_t5 * f5_1_t7 - (f5_7_t1 + (f5_1_t19 + f5_7_t5)) - f5_7_t2;
-    let f5_7_t6 = f5_1_t3 * f5_1_t8 + 2.0 * (w5_2 * f5_1_t4);
-    let n1728 = e5_3 * f5_7_3;
-    let f5_9_2 = w5_0 * f5_1_t4 + f5_1_t4 * f5_1_t7;
-    let n1763 = f5_4_t2 + f5_5_t2;
-    let f5_8_t2 = 2.0 * f5_1_t19;
-    let n1771 = f5_7_t2 + (f5_7_t1 + (f5_7_t5 + f5_8_t2));
-    let n1825 = f5_4_t3 - f5_4_t2;
+    let f5_7_4 = wd5_2 + (f5_1_t14 - f5_6_t1);
+    let n1730 = e5_4 * f5_7_4;
     let f5_10_2 = w5_4 * f5_1_t4 + f5_1_t4 * w6_5;
-    let n1895 = f5_7_t1 + (f5_8_t2 + (f5_1_t18 + f5_7_t4));
-    let n1899 = e5_2 * f5_10_2;
-    let n3076 = a5_7 * f5_7_3;
-    let n3080 = a5_8 * f5_9_2;
-    let n3120 = a5_9 * f5_9_2 + a5_10 * f5_10_2;
-    store(&a[553], e5_4);
-    store(&a[560], f5_1_t8);
-    store(&a[566], f5_1_t16);
-    store(&a[577], f5_4_2);
-    store(&a[579], n1617);
-    store(&a[581], n1627);
-    store(&a[586], f5_6_0);
-    store(&a[592], n1710);
-    store(&a[593], f5_7_t6);
-    store(&a[601], n1728);
-    store(&a[604], f5_9_2);
-    store(&a[605], n1763);
-    store(&a[606], n1771);
-    store(&a[613], n1825);
-    store(&a[620], n1895);
-    store(&a[621], n1899);
-    store(&a[877], n3076);
-    store(&a[878], n3080);
-    store(&a[889], n3120);
-}
-/// Task 20 `f_5^1,7,6^1..10+…`: 69 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr6 = load(&a[277]);
-    let w5_0 = load(&a[520]);
-    let w5_4 = load(&a[528]);
-    let v6_5 = load(&a[532]);
-    let f5_1_t3 = load(&a[556]);
-    let f5_1_t7 = load(&a[559]);
-    let w6_5 = load(&a[561]);
-    let v6_0 = load(&a[627]);
-    let v6_3 = load(&a[631]);
-    let v6_t5 = load(&a[632]);
-    let w6_0 = load(&a[634]);
-    let w6_1 = load(&a[637]);
-    let w6_3 = load(&a[638]);
-    let w6_t5 = load(&a[639]);
-    let w6_2 = load(&a[640]);
-    let n1951 = load(&a[642]);
-    let wd6_t4 = load(&a[643]);
-    let n1971 = load(&a[644]);
-    let wd6_2 = load(&a[645]);
-    let f6_1_t2 = load(&a[656]);
-    let f6_1_t3 = load(&a[657]);
-    let f6_1_t7 = load(&a[660]);
-    let f6_1_t8 = load(&a[661]);
-    let f6_1_t10 = load(&a[663]);
-    let f5_1_t12 = f5_1_t3 * f5_1_t7;
-    let f5_1_t20 = w5_0 * f5_1_t3;
-    let n1718 = f5_1_t20 - f5_1_t12;
     let v6_4 = -v6_t5;
     let wd6_t2 = qdr6 * v6_t5;
-    let wd6_3 = wd6_t4 - wd6_t2;
-    let wd6_4 = qdr6 * n1951 + n1971;
-    let e6_3 = v6_3 - w6_3;
-    let e6_4 = w6_t5 - v6_t5;
-    let e6_5 = v6_5 - w6_5;
-    let f6_1_t1 = 0.5 * v6_0;
-    let f6_1_t4 = 0.5 * v6_3;
+    let f6_1_t2 = 0.5 * v6_1;
     let f6_1_t5 = 0.5 * v6_4;
-    let f6_1_t6 = 0.5 * v6_5;
+    let f6_1_t8 = w6_t4 - w6_t3;
     let f6_1_t9 = w6_2 * f6_1_t2;
-    let n2002 = f6_1_t10 - f6_1_t9;
+    let f6_1_t10 = w6_1 * f6_1_t3;
     let f6_1_t11 = w6_2 * f6_1_t1;
-    let f6_1_t12 = w6_0 * f6_1_t3;
-    let n2006 = f6_1_t11 - f6_1_t12;
     let f6_1_t13 = f6_1_t1 * f6_1_t7;
     let f6_1_t14 = w6_0 * f6_1_t2;
-    let f6_1_t16 = w6_1 * f6_1_t6;
     let f6_1_t17 = f6_1_t3 * f6_1_t8;
-    let f6_1_t18 = w6_3 * f6_1_t2;
     let n2032 = w6_0 * f6_1_t5;
-    let f6_1_1 = f6_1_t11 + f6_1_t12;
-    let f6_1_2 = f6_1_t13 - f6_1_t14;
     let f6_2_t1 = w6_1 * f6_1_t1;
-    let f6_2_2 = f6_1_t14 + f6_2_t1;
-    let f6_3_2 = wd6_2 + (f6_1_t13 + f6_1_t14);
-    let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_t4 = 2.0 * f6_4_t2;
+    let n2089 = w6_2 * f6_1_t3;
+    let f6_5_t1 = f6_1_t3 * f6_1_t7;
     let n2093 = -2.0 * f6_4_t2;
-    let f6_5_t3 = 2.0 * f6_1_t14;
-    let n2099 = f6_2_t1 + (f6_1_t13 + f6_5_t3);
-    let n2119 = f6_1_t13 - f6_2_t1;
-    let f6_7_t1 = w5_4 * f6_1_t1;
-    let f6_7_t3 = w6_3 * f6_1_t3;
-    let f6_7_t6 = 2.0 * (w6_2 * f6_1_t4);
-    let f6_7_t7 = w6_5 * f6_1_t1 + f6_1_t17 + f6_7_t6;
     let f6_7_t8 = 2.0 * (w6_0 * f6_1_t6);
-    let n2182 = f6_7_t1 + (f6_7_t7 - f6_7_t8);
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    let n2196 = e6_4 * f6_7_4;
-    let n2224 = f6_1_t6 * f6_1_t7;
-    let n2245 = wd6_t2 - wd6_t4;
-    let f6_8_3 = f6_2_t1 - f6_1_t13 - wd6_2;
-    let n2294 = f6_7_t8 - f6_7_t7 - f6_7_t1;
-    let f6_10_1 = w6_3 * f6_1_t6 + f6_1_t6 * f6_1_t8;
-    let f6_10_4 = wd6_4 + (f6_7_t3 + (f6_1_t17 + f6_7_t6 - f6_7_t8));
-    let n2359 = e6_4 * f6_10_4;
-    let wd7_t3 = wd6_4 + 0.088 * wd6_2;
-    store(&a[564], f5_1_t12);
-    store(&a[568], f5_1_t20);
-    store(&a[595], n1718);
-    store(&a[648], wd6_3);
-    store(&a[649], wd6_4);
-    store(&a[653], e6_3);
-    store(&a[654], e6_4);
-    store(&a[655], e6_5);
-    store(&a[658], f6_1_t4);
-    store(&a[659], f6_1_t5);
-    store(&a[662], f6_1_t9);
-    store(&a[664], n2002);
-    store(&a[665], f6_1_t11);
-    store(&a[666], f6_1_t12);
-    store(&a[667], n2006);
-    store(&a[668], f6_1_t16);
-    store(&a[669], f6_1_t18);
-    store(&a[670], n2032);
-    store(&a[671], f6_1_1);
-    store(&a[672], f6_1_2);
-    store(&a[675], f6_2_2);
-    store(&a[678], f6_3_2);
-    store(&a[679], f6_4_t1);
-    store(&a[681], f6_4_t4);
-    store(&a[686], n2093);
-    store(&a[689], n2099);
-    store(&a[693], n2119);
-    store(&a[696], f6_7_t3);
-    store(&a[699], n2182);
-    store(&a[702], f6_7_4);
-    store(&a[705], n2196);
-    store(&a[706], n2224);
-    store(&a[707], n2245);
-    store(&a[710], f6_8_3);
-    store(&a[715], n2294);
-    store(&a[719], f6_10_1);
-    store(&a[720], f6_10_4);
-    store(&a[723], n2359);
-    store(&a[746], wd7_t3);
+    let f6_8_t1 = w6_5 * f6_1_t2;
+    let n3124 = a5_10 * f5_10_2;
+    store(&a[545], w5_4);
+    store(&a[563], e5_1);
+    store(&a[566], e5_4);
+    store(&a[578], f5_1_t11);
+    store(&a[579], f5_1_t12);
+    store(&a[582], f5_1_t15);
+    store(&a[586], f5_1_t18);
+    store(&a[587], f5_1_t20);
+    store(&a[591], f5_3_1);
+    store(&a[592], f5_3_2);
+    store(&a[593], f5_4_t1);
+    store(&a[594], f5_4_t2);
+    store(&a[598], f5_5_t1);
+    store(&a[599], f5_5_t2);
+    store(&a[605], f5_7_t1);
+    store(&a[609], f5_7_4);
+    store(&a[613], n1730);
+    store(&a[631], f5_10_2);
+    store(&a[658], wd6_t2);
+    store(&a[669], f6_1_t2);
+    store(&a[671], f6_1_t5);
+    store(&a[674], f6_1_t8);
+    store(&a[675], f6_1_t9);
+    store(&a[676], f6_1_t10);
+    store(&a[677], f6_1_t11);
+    store(&a[679], f6_1_t13);
+    store(&a[680], f6_1_t14);
+    store(&a[682], f6_1_t17);
+    store(&a[683], n2032);
+    store(&a[687], f6_2_t1);
+    store(&a[692], f6_4_t4);
+    store(&a[695], n2089);
+    store(&a[696], f6_5_t1);
+    store(&a[697], n2093);
+    store(&a[708], f6_7_t8);
+    store(&a[714], f6_8_t1);
+    store(&a[880], n3124);
+    store(&a[238], adot5_3);
 }
-/// Task 21 `f_5^1..10+adot_5^1,4,7..10+F_5+…`: 100 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_4 = load(&a[92]);
+/// Task 20 `f_5^1..2,4,7..10+adot_5^1..2,4,7..8,10+F_5`: 80 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_1 = load(&a[89]);
+    let p5_2 = load(&a[90]);
     let a5_1 = load(&a[159]);
     let a5_2 = load(&a[160]);
+    let a5_3 = load(&a[161]);
+    let a5_4 = load(&a[162]);
+    let a5_7 = load(&a[165]);
+    let a5_10 = load(&a[168]);
+    let wd4_4 = load(&a[434]);
+    let w5_0 = load(&a[534]);
+    let w5_t6 = load(&a[538]);
+    let w5_t7 = load(&a[539]);
+    let w5_3 = load(&a[540]);
+    let wd5_t9 = load(&a[555]);
+    let wd5_5 = load(&a[556]);
+    let wd5_0 = load(&a[558]);
+    let wd5_1 = load(&a[559]);
+    let wd5_4 = load(&a[561]);
+    let e5_0 = load(&a[562]);
+    let e5_1 = load(&a[563]);
+    let e5_2 = load(&a[564]);
+    let e5_5 = load(&a[567]);
+    let f5_1_t2 = load(&a[569]);
+    let f5_1_t3 = load(&a[570]);
+    let f5_1_t5 = load(&a[572]);
+    let f5_1_t6 = load(&a[573]);
+    let f5_1_t7 = load(&a[574]);
+    let f5_1_t9 = load(&a[576]);
+    let f5_1_t10 = load(&a[577]);
+    let f5_1_t11 = load(&a[578]);
+    let f5_1_t12 = load(&a[579]);
+    let n1556 = load(&a[585]);
+    let f5_1_t18 = load(&a[586]);
+    let f5_1_t20 = load(&a[587]);
+    let n1575 = load(&a[588]);
+    let n1586 = load(&a[589]);
+    let f5_3_0 = load(&a[590]);
+    let f5_7_t1 = load(&a[605]);
+    let f5_7_t4 = load(&a[606]);
+    let f5_7_t7 = load(&a[607]);
+    let f5_1_t8 = w5_t7 - w5_t6;
+    let f5_1_t17 = f5_1_t6 * f5_1_t7;
+    let f5_1_t19 = w5_0 * f5_1_t5;
+    let f5_1_1 = f5_1_t11 + f5_1_t20;
+    let f5_1_0 = wd5_0 - (f5_1_t9 + f5_1_t10);
+    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + e5_1 * f5_1_1 + n1575));
+    let f5_2_0 = f5_1_t10 - f5_1_t9;
+    let f5_2_1 = wd5_1 + (f5_1_t11 + f5_1_t12);
+    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + n1586));
+    let f5_4_0 = wd5_1 + (f5_1_t12 - f5_1_t20);
+    let n1614 = e5_0 * f5_4_0;
+    let f5_7_t2 = f5_1_t2 * f5_1_t8;
+    let f5_7_t3 = w5_3 * f5_1_t3;
+    let f5_7_t5 = f5_1_t18 + w5_3 * f5_1_t2 + f5_7_t4;
+    let f5_7_t6 = f5_1_t3 * f5_1_t8 + 2.0 * n1556;
+    let f5_7_1 = f5_1_t5 * f5_1_t7 - (f5_7_t1 + (f5_1_t19 + f5_7_t5)) - f5_7_t2
+        + (wd5_t9 - wd4_4);
+    let f5_7_2 = wd5_4 + (f5_7_t3 + (f5_1_t17 + f5_7_t6 - w5_0 * f5_1_t6));
+    let f5_7_5 = f5_1_t20 - f5_1_t12 + f5_7_t7;
+    let n1727 = e5_1 * f5_7_1 + e5_2 * f5_7_2;
+    let n1732 = e5_5 * f5_7_5;
+    let f5_8_t2 = 2.0 * f5_1_t19;
+    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + f5_8_t2)));
+    let n1785 = e5_0 * f5_8_0;
+    let f5_10_4 = wd5_4 + (f5_7_t3 + (f5_7_t6 + 2.0 * f5_1_t17));
+    let f5_10_1 = w5_3 * f5_1_t6 + f5_1_t6 * f5_1_t8;
+    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_8_t2 + (f5_1_t18 + f5_7_t4)));
+    let n1898 = e5_1 * f5_10_1;
+    let n3063 = a5_1 * f5_1_1 + a5_2 * f5_2_1;
+    let n3074 = a5_1 * f5_1_0 + a5_2 * f5_2_0 + a5_3 * f5_3_0 + a5_4 * f5_4_0;
+    let n3089 = a5_7 * f5_7_1;
+    let n3123 = a5_10 * f5_10_1;
+    store(&a[597], n1614);
+    store(&a[608], f5_7_2);
+    store(&a[610], f5_7_5);
+    store(&a[611], n1727);
+    store(&a[614], n1732);
+    store(&a[618], f5_8_0);
+    store(&a[620], n1785);
+    store(&a[627], f5_10_4);
+    store(&a[632], f5_10_5);
+    store(&a[633], n1898);
+    store(&a[867], n3063);
+    store(&a[869], n3074);
+    store(&a[872], n3089);
+    store(&a[879], n3123);
+    store(&a[236], adot5_1);
+    store(&a[237], adot5_2);
+}
+/// Task 21 `f_5^4..10+adot_5^5..10+F_5`: 80 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_5 = load(&a[93]);
+    let p5_6 = load(&a[94]);
     let a5_3 = load(&a[161]);
     let a5_4 = load(&a[162]);
     let a5_5 = load(&a[163]);
@@ -1964,137 +1902,258 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let a5_8 = load(&a[166]);
     let a5_9 = load(&a[167]);
     let a5_10 = load(&a[168]);
-    let v5_0 = load(&a[504]);
-    let v5_t5 = load(&a[507]);
-    let v5_t10 = load(&a[516]);
-    let w5_0 = load(&a[520]);
-    let w5_t5 = load(&a[523]);
-    let w5_3 = load(&a[527]);
-    let w5_4 = load(&a[528]);
-    let w5_t10 = load(&a[530]);
-    let w5_2 = load(&a[531]);
-    let wd5_5 = load(&a[543]);
-    let wd5_2 = load(&a[544]);
-    let wd5_0 = load(&a[545]);
-    let wd5_1 = load(&a[546]);
-    let wd5_3 = load(&a[547]);
-    let e5_3 = load(&a[552]);
-    let e5_4 = load(&a[553]);
-    let f5_1_t1 = load(&a[554]);
-    let f5_1_t2 = load(&a[555]);
-    let f5_1_t3 = load(&a[556]);
-    let f5_1_t6 = load(&a[558]);
-    let f5_1_t8 = load(&a[560]);
-    let w6_5 = load(&a[561]);
-    let f5_1_t12 = load(&a[564]);
-    let f5_1_t16 = load(&a[566]);
-    let f5_1_t20 = load(&a[568]);
-    let f5_4_2 = load(&a[577]);
-    let n1617 = load(&a[579]);
-    let f5_5_t1 = load(&a[580]);
-    let n1627 = load(&a[581]);
-    let f5_6_0 = load(&a[586]);
-    let n1716 = load(&a[594]);
-    let n1718 = load(&a[595]);
-    let f5_7_t7 = load(&a[597]);
-    let n1763 = load(&a[605]);
-    let n1771 = load(&a[606]);
-    let n1825 = load(&a[613]);
-    let n1839 = load(&a[614]);
-    let n1895 = load(&a[620]);
-    let n1899 = load(&a[621]);
-    let n3076 = load(&a[877]);
-    let n3083 = load(&a[879]);
-    let e5_0 = v5_0 - w5_0;
-    let e5_1 = w5_t5 - v5_t5;
-    let e5_5 = w5_t10 - v5_t10;
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    let f5_1_t10 = w5_t5 * f5_1_t3;
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    let f5_1_t15 = w5_4 * f5_1_t3;
-    let f5_1_1 = f5_1_t11 + f5_1_t20;
-    let n1573 = e5_1 * f5_1_1;
-    let f5_2_0 = f5_1_t10 - f5_1_t9;
-    let f5_2_1 = wd5_1 + (f5_1_t11 + f5_1_t12);
-    let f5_3_1 = f5_1_t12 - f5_1_t11;
-    let f5_4_0 = wd5_1 + (f5_1_t12 - f5_1_t20);
+    let wd5_t1 = load(&a[548]);
+    let wd5_t5 = load(&a[552]);
+    let wd5_0 = load(&a[558]);
+    let wd5_1 = load(&a[559]);
+    let wd5_3 = load(&a[560]);
+    let e5_0 = load(&a[562]);
+    let e5_1 = load(&a[563]);
+    let e5_2 = load(&a[564]);
+    let e5_3 = load(&a[565]);
+    let e5_4 = load(&a[566]);
+    let e5_5 = load(&a[567]);
+    let f5_1_t3 = load(&a[570]);
+    let w6_5 = load(&a[575]);
+    let f5_1_t9 = load(&a[576]);
+    let f5_1_t10 = load(&a[577]);
+    let f5_1_t11 = load(&a[578]);
+    let f5_1_t12 = load(&a[579]);
+    let f5_1_t15 = load(&a[582]);
+    let f5_1_t16 = load(&a[583]);
+    let n1549 = load(&a[584]);
+    let f5_1_t20 = load(&a[587]);
+    let f5_3_2 = load(&a[592]);
+    let f5_4_t1 = load(&a[593]);
+    let f5_4_t2 = load(&a[594]);
+    let f5_5_t1 = load(&a[598]);
+    let f5_5_t2 = load(&a[599]);
+    let f5_5_0 = load(&a[601]);
+    let f5_6_1 = load(&a[604]);
+    let f5_7_4 = load(&a[609]);
+    let n3064 = load(&a[868]);
+    let n3100 = load(&a[873]);
+    let f5_4_t3 = 2.0 * f5_4_t1;
+    let f5_4_2 = f5_4_t3 + 2.0 * f5_4_t2;
     let f5_4_1 = wd5_0 - 2.0 * f5_1_t10;
-    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + n1617));
-    let f5_5_1 = f5_5_t1 + n1627;
+    let f5_5_1 = f5_5_t1 + (f5_5_t2 - f5_4_t2);
     let f5_5_t3 = 2.0 * f5_1_t9;
     let f5_5_2 = wd5_0 - f5_5_t3;
+    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
+    let f5_6_0 = -2.0 * f5_4_t1 - f5_5_t2;
     let f5_6_t3 = 2.0 * f5_1_t11;
-    let f5_7_4 = wd5_2 + n1716;
-    let f5_7_5 = n1718 + f5_7_t7;
-    let n1730 = e5_4 * f5_7_4;
-    let n1732 = e5_5 * f5_7_5;
+    let f5_6_2 = wd5_1 + (f5_1_t20 + (f5_1_t12 + f5_6_t3));
+    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
+    let f5_7_3 = f5_4_t3 - f5_5_t2;
+    let n1728 = e5_3 * f5_7_3;
     let f5_8_t1 = f5_1_t3 * w6_5;
-    let f5_8_4 = f5_5_t1 - n1763;
+    let f5_8_4 = f5_5_t1 - (f5_4_t2 + f5_5_t2);
     let f5_8_t3 = 2.0 * f5_1_t16;
-    let f5_8_t4 = 2.0 * (w5_t5 * f5_1_t6);
-    let f5_8_0 = wd5_5 + n1771;
+    let f5_8_t4 = 2.0 * n1549;
     let f5_8_2 = f5_8_t3 - f5_1_t15 + f5_8_t4 - f5_8_t1 - wd5_3;
+    let n1789 = e5_2 * f5_8_2;
     let n1794 = e5_4 * f5_8_4;
     let n1796 = e5_5 * f5_4_1;
-    let f5_9_5 = f5_5_t1 + n1825;
+    let f5_9_5 = f5_5_t1 + (f5_4_t3 - f5_4_t2);
     let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t15 - f5_8_t3 - f5_8_t4));
     let f5_9_3 = wd5_1 + f5_6_t3;
-    let f5_9_4 = f5_5_t3 + n1839;
+    let f5_9_4 = f5_5_t3 + (wd5_t1 - wd5_t5);
+    let n1847 = e5_1 * f5_9_1;
     let n1851 = e5_3 * f5_9_3;
-    let n1853 = e5_4 * f5_9_4;
-    let n1855 = e5_5 * f5_9_5;
-    let f5_10_1 = w5_3 * f5_1_t6 + f5_1_t6 * f5_1_t8;
     let f5_10_3 = wd5_3 + (-2.0 * f5_1_t16 - f5_8_t4);
-    let f5_10_5 = wd5_5 + n1895;
-    let n1902 = e5_1 * f5_10_1 + n1899 + e5_3 * f5_10_3;
-    let n1905 = e5_5 * f5_10_5;
-    let n3059 = a5_2 * f5_2_0;
-    let n3092 = a5_9 * f5_9_4;
-    let n3107 = a5_4 * f5_4_2 + a5_5 * f5_5_2;
-    let n3109 = a5_3 * f5_3_1 + (a5_1 * f5_1_1 + a5_2 * f5_2_1)
-        + (a5_4 * f5_4_1 + a5_5 * f5_5_1);
-    let n3113 = a5_6 * f5_6_0 + a5_8 * f5_8_0;
-    let n3117 = a5_7 * f5_7_4 + a5_8 * f5_8_4;
-    let n3119 = a5_9 * f5_9_1 + a5_10 * f5_10_1;
-    let n3127 = n3076 - n3083 + (a5_9 * f5_9_3 + a5_10 * f5_10_3);
-    let n3129 = a5_7 * f5_7_5 + a5_8 * f5_4_1 + (a5_9 * f5_9_5 + a5_10 * f5_10_5);
-    store(&a[549], e5_0);
-    store(&a[550], e5_1);
-    store(&a[562], f5_1_t9);
-    store(&a[563], f5_1_t10);
-    store(&a[569], n1573);
-    store(&a[571], f5_2_0);
-    store(&a[572], f5_2_1);
-    store(&a[574], f5_3_1);
-    store(&a[578], f5_4_0);
-    store(&a[582], f5_5_1);
-    store(&a[584], f5_5_2);
-    store(&a[587], f5_6_t3);
-    store(&a[602], n1730);
-    store(&a[603], n1732);
-    store(&a[607], f5_8_0);
-    store(&a[608], f5_8_2);
-    store(&a[611], n1794);
-    store(&a[612], n1796);
-    store(&a[616], f5_9_1);
-    store(&a[617], n1851);
-    store(&a[618], n1853);
-    store(&a[619], n1855);
-    store(&a[622], n1902);
-    store(&a[624], n1905);
-    store(&a[875], n3059);
-    store(&a[881], n3092);
-    store(&a[884], n3107);
-    store(&a[885], n3109);
-    store(&a[886], n3113);
-    store(&a[887], n3117);
-    store(&a[888], n3119);
-    store(&a[890], n3127);
-    store(&a[891], n3129);
-    store(&a[239], adot5_4);
+    let n1901 = e5_3 * f5_10_3;
+    let n3084 = a5_6 * f5_6_1;
+    let n3088 = n3064 + a5_3 * f5_3_2 + a5_4 * f5_4_2 + a5_5 * f5_5_2 + a5_6 * f5_6_2;
+    let n3103 = a5_8 * f5_4_1;
+    let n3112 = a5_9 * f5_9_1;
+    let n3121 = a5_7 * f5_7_4 + a5_8 * f5_8_4 + a5_9 * f5_9_4;
+    let n3130 = a5_7 * f5_7_3 - n3100 + a5_9 * f5_9_3 + a5_10 * f5_10_3;
+    store(&a[595], f5_4_2);
+    store(&a[596], f5_4_1);
+    store(&a[600], f5_5_1);
+    store(&a[603], f5_6_0);
+    store(&a[612], n1728);
+    store(&a[619], f5_8_2);
+    store(&a[622], n1789);
+    store(&a[624], n1794);
+    store(&a[625], n1796);
+    store(&a[626], f5_9_5);
+    store(&a[628], f5_9_4);
+    store(&a[629], n1847);
+    store(&a[630], n1851);
+    store(&a[634], n1901);
+    store(&a[870], n3084);
+    store(&a[871], n3088);
+    store(&a[874], n3103);
+    store(&a[875], n3112);
+    store(&a[878], n3121);
+    store(&a[882], n3130);
+    store(&a[240], adot5_5);
+    store(&a[241], adot5_6);
 }
-/// Task 22 `f_6^1..2,4..9+F_6+…`: 43 operations (estimate).
+/// Task 22 `f_5^8,6^1,4..10+F_5..6+…`: 72 operations (estimate).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_9 = load(&a[167]);
+    let a6_4 = load(&a[172]);
+    let a6_5 = load(&a[173]);
+    let a6_6 = load(&a[174]);
+    let a6_7 = load(&a[175]);
+    let a6_9 = load(&a[177]);
+    let a6_10 = load(&a[178]);
+    let qdr6 = load(&a[277]);
+    let w5_4 = load(&a[545]);
+    let wd5_5 = load(&a[556]);
+    let wd5_3 = load(&a[560]);
+    let wd5_4 = load(&a[561]);
+    let e5_1 = load(&a[563]);
+    let w6_5 = load(&a[575]);
+    let n1743 = load(&a[615]);
+    let n1750 = load(&a[616]);
+    let X6_02 = load(&a[635]);
+    let X6_00 = load(&a[636]);
+    let v6_3 = load(&a[640]);
+    let w6_1 = load(&a[648]);
+    let w6_3 = load(&a[651]);
+    let w6_2 = load(&a[655]);
+    let n1951 = load(&a[656]);
+    let f6_1_t1 = load(&a[668]);
+    let f6_1_t2 = load(&a[669]);
+    let f6_1_t3 = load(&a[670]);
+    let f6_1_t5 = load(&a[671]);
+    let f6_1_t7 = load(&a[673]);
+    let f6_1_t8 = load(&a[674]);
+    let n2019 = load(&a[681]);
+    let f6_1_t17 = load(&a[682]);
+    let n2032 = load(&a[683]);
+    let f6_4_t4 = load(&a[692]);
+    let n2089 = load(&a[695]);
+    let n2093 = load(&a[697]);
+    let f6_7_t8 = load(&a[708]);
+    let n2467 = load(&a[753]);
+    let f5_9_2 = n1743 + n1750;
+    let n1786 = e5_1 * f5_9_2;
+    let wd6_4 = qdr6 * n1951 + (wd5_5 * X6_00 - wd5_3 * X6_02);
+    let f6_1_t4 = 0.5 * v6_3;
+    let f6_1_t18 = w6_3 * f6_1_t2;
+    let f6_1_t19 = f6_1_t4 * f6_1_t7;
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let f6_4_t3 = f6_1_t2 * f6_1_t7;
+    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
+    let f6_5_t2 = 2.0 * n2089;
+    let f6_5_1 = f6_5_t2 - f6_4_t4;
+    let f6_6_0 = 2.0 * f6_4_t1 - f6_5_t2;
+    let f6_7_t1 = w5_4 * f6_1_t1;
+    let f6_7_t2 = f6_1_t2 * f6_1_t8;
+    let f6_7_t3 = w6_3 * f6_1_t3;
+    let f6_7_0 = f6_1_t5 * f6_1_t7 + w6_1 * f6_1_t5;
+    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
+    let f6_7_t4 = 2.0 * f6_1_t19;
+    let f6_7_t5 = 2.0 * n2032;
+    let n2174 = f6_1_t18 + f6_7_t4 + f6_7_t5;
+    let f6_7_t6 = 2.0 * (w6_2 * f6_1_t4);
+    let f6_7_t7 = n2019 + f6_1_t17 + f6_7_t6;
+    let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_7_t1 + (f6_7_t7 - f6_7_t8)));
+    let f6_8_4 = n2093 - f6_5_t2;
+    let n2236 = f6_7_t2 + (f6_7_t5 + (f6_1_t18 + f6_1_t19)) - w6_1 * f6_1_t4;
+    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
+    let f6_9_0 = f6_7_t8 - f6_7_t7 - f6_7_t1 - f6_7_t3 - wd6_4;
+    let f6_10_0 = w6_5 * f6_1_t5 + w5_4 * f6_1_t5;
+    let f6_10_4 = wd6_4 + (f6_7_t3 + (f6_1_t17 + f6_7_t6 - f6_7_t8));
+    let f6_10_5 = f6_7_t4 + f6_7_t5 - wd5_4;
+    let wd7_t3 = wd6_4 + n2467;
+    let n2963 = a6_4 * f6_4_2;
+    let n2968 = a6_5 * f6_5_1;
+    let n2973 = a6_6 * f6_6_0;
+    let n2979 = a6_7 * f6_7_0;
+    let n2981 = a6_7 * f6_7_2;
+    let n2982 = a6_7 * f6_7_3;
+    let n2998 = a6_9 * f6_9_0;
+    let n3000 = a6_9 * f6_7_0;
+    let n3004 = a6_9 * f6_9_5;
+    let n3011 = a6_10 * f6_10_0;
+    let n3015 = a6_10 * f6_10_5;
+    let n3113 = a5_9 * f5_9_2;
+    store(&a[617], f5_9_2);
+    store(&a[621], n1786);
+    store(&a[693], f6_4_2);
+    store(&a[698], f6_5_1);
+    store(&a[701], f6_6_0);
+    store(&a[704], f6_7_t2);
+    store(&a[705], f6_7_0);
+    store(&a[706], f6_7_3);
+    store(&a[707], n2174);
+    store(&a[711], f6_7_2);
+    store(&a[715], f6_8_4);
+    store(&a[716], n2236);
+    store(&a[721], f6_9_5);
+    store(&a[722], f6_9_0);
+    store(&a[725], f6_10_0);
+    store(&a[727], f6_10_4);
+    store(&a[728], f6_10_5);
+    store(&a[754], wd7_t3);
+    store(&a[835], n2963);
+    store(&a[836], n2968);
+    store(&a[839], n2973);
+    store(&a[842], n2979);
+    store(&a[843], n2981);
+    store(&a[844], n2982);
+    store(&a[849], n2998);
+    store(&a[850], n3000);
+    store(&a[852], n3004);
+    store(&a[854], n3011);
+    store(&a[856], n3015);
+    store(&a[876], n3113);
+}
+/// Task 23 `adot_5^7..8+F_5`: 34 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_7 = load(&a[95]);
+    let p5_8 = load(&a[96]);
+    let a5_5 = load(&a[163]);
+    let a5_6 = load(&a[164]);
+    let a5_7 = load(&a[165]);
+    let a5_8 = load(&a[166]);
+    let a5_9 = load(&a[167]);
+    let a5_10 = load(&a[168]);
+    let f5_5_0 = load(&a[601]);
+    let f5_6_0 = load(&a[603]);
+    let f5_7_2 = load(&a[608]);
+    let f5_7_5 = load(&a[610]);
+    let n1727 = load(&a[611]);
+    let n1728 = load(&a[612]);
+    let n1730 = load(&a[613]);
+    let n1732 = load(&a[614]);
+    let f5_8_0 = load(&a[618]);
+    let f5_8_2 = load(&a[619]);
+    let n1785 = load(&a[620]);
+    let n1786 = load(&a[621]);
+    let n1789 = load(&a[622]);
+    let n1791 = load(&a[623]);
+    let n1794 = load(&a[624]);
+    let n1796 = load(&a[625]);
+    let f5_9_5 = load(&a[626]);
+    let f5_10_4 = load(&a[627]);
+    let f5_10_5 = load(&a[632]);
+    let n3074 = load(&a[869]);
+    let n3088 = load(&a[871]);
+    let n3103 = load(&a[874]);
+    let n3113 = load(&a[876]);
+    let n3121 = load(&a[878]);
+    let n3124 = load(&a[880]);
+    let adot5_7 = -(p5_7 * (n1727 + n1728 + n1730 + n1732));
+    let adot5_8 = -(p5_8 * (n1785 - n1786 + n1789 - n1791 + n1794 + n1796));
+    let n3117 = n3074 + a5_5 * f5_5_0 + a5_6 * f5_6_0 + a5_8 * f5_8_0 - a5_9 * f5_10_4;
+    let n3129 = n3088 + a5_7 * f5_7_2 + a5_8 * f5_8_2 + n3113 + n3124;
+    let n3131 = n3121 + a5_10 * f5_10_4;
+    let n3132 = a5_7 * f5_7_5 + n3103 + a5_9 * f5_9_5 + a5_10 * f5_10_5;
+    store(&a[877], n3117);
+    store(&a[881], n3129);
+    store(&a[883], n3131);
+    store(&a[884], n3132);
+    store(&a[242], adot5_7);
+    store(&a[243], adot5_8);
+}
+/// Task 24 `f_6^1..9+adot_6^1..4,6+F_6+…`: 72 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[169]);
     let a6_2 = load(&a[170]);
     let a6_3 = load(&a[171]);
@@ -2104,337 +2163,371 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let a6_7 = load(&a[175]);
     let a6_8 = load(&a[176]);
     let a6_9 = load(&a[177]);
-    let a6_10 = load(&a[178]);
-    let w6_2 = load(&a[640]);
-    let wd6_0 = load(&a[646]);
-    let wd6_1 = load(&a[647]);
-    let e6_4 = load(&a[654]);
-    let f6_1_t2 = load(&a[656]);
-    let f6_1_t3 = load(&a[657]);
-    let f6_1_t7 = load(&a[660]);
-    let f6_1_t9 = load(&a[662]);
-    let f6_1_t10 = load(&a[663]);
-    let n2002 = load(&a[664]);
-    let f6_1_t11 = load(&a[665]);
-    let f6_1_t12 = load(&a[666]);
-    let f6_4_t1 = load(&a[679]);
-    let f6_4_t4 = load(&a[681]);
-    let n2093 = load(&a[686]);
-    let f6_7_t9 = load(&a[700]);
-    let f6_7_4 = load(&a[702]);
-    let f6_10_4 = load(&a[720]);
-    let f6_1_0 = wd6_0 + n2002;
-    let f6_3_0 = f6_1_t9 + f6_1_t10;
-    let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    let f6_4_t5 = 2.0 * f6_1_t12;
-    let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    let f6_5_t4 = 2.0 * f6_1_t9;
-    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t10 - f6_5_t4));
-    let f6_6_2 = wd6_1 + 2.0 * f6_1_t11;
-    let f6_7_5 = f6_4_t5 + f6_7_t9;
-    let f6_8_4 = n2093 - f6_5_t2;
-    let f6_8_5 = wd6_0 + (f6_1_t10 - f6_5_t1);
-    let n2256 = e6_4 * f6_8_4;
-    let n2285 = f6_4_t1 + f6_4_t4;
-    let f6_9_4 = f6_5_t4 - wd6_0;
-    let n2313 = e6_4 * f6_9_4;
-    let n2963 = a6_6 * f6_6_2;
-    let n2979 = a6_9 * f6_6_2;
-    let n2990 = a6_3 * f6_3_0 + (a6_1 * f6_1_0 - a6_2 * f6_3_0);
-    let n2995 = a6_4 * f6_4_2 + a6_5 * f6_5_2;
-    let n3005 = a6_7 * f6_7_4 + a6_8 * f6_8_4;
-    let n3006 = a6_7 * f6_7_5 + a6_8 * f6_8_5;
-    let n3010 = a6_9 * f6_9_4 + a6_10 * f6_10_4;
-    store(&a[673], f6_1_0);
-    store(&a[674], f6_3_0);
-    store(&a[680], f6_4_t3);
-    store(&a[682], f6_4_2);
-    store(&a[683], f6_4_t5);
-    store(&a[687], f6_5_t2);
-    store(&a[688], f6_5_1);
-    store(&a[691], f6_5_2);
-    store(&a[694], f6_6_2);
-    store(&a[703], f6_7_5);
-    store(&a[711], f6_8_5);
-    store(&a[712], n2256);
-    store(&a[713], n2285);
-    store(&a[718], n2313);
-    store(&a[853], n2963);
-    store(&a[855], n2979);
-    store(&a[856], n2990);
-    store(&a[857], n2995);
-    store(&a[862], n3005);
-    store(&a[863], n3006);
-    store(&a[866], n3010);
-}
-/// Task 23 `f_5^7,9,6^1,4..10+F_5..6+…`: 55 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_9 = load(&a[167]);
-    let a5_10 = load(&a[168]);
-    let a6_4 = load(&a[172]);
-    let a6_5 = load(&a[173]);
-    let a6_6 = load(&a[174]);
-    let a6_7 = load(&a[175]);
-    let a6_8 = load(&a[176]);
-    let a6_9 = load(&a[177]);
-    let a6_10 = load(&a[178]);
-    let wd5_4 = load(&a[548]);
-    let e5_4 = load(&a[553]);
-    let f5_1_t17 = load(&a[567]);
-    let n1689 = load(&a[590]);
-    let f5_7_t3 = load(&a[591]);
-    let f5_7_t6 = load(&a[593]);
-    let w6_1 = load(&a[637]);
-    let wd6_2 = load(&a[645]);
-    let wd6_1 = load(&a[647]);
-    let e6_1 = load(&a[651]);
-    let f6_1_t2 = load(&a[656]);
-    let f6_1_t4 = load(&a[658]);
-    let f6_1_t5 = load(&a[659]);
-    let f6_1_t7 = load(&a[660]);
-    let f6_1_t8 = load(&a[661]);
-    let f6_1_t18 = load(&a[669]);
-    let n2032 = load(&a[670]);
-    let f6_4_t1 = load(&a[679]);
-    let f6_4_t3 = load(&a[680]);
-    let f6_4_t5 = load(&a[683]);
-    let f6_5_t2 = load(&a[687]);
-    let n2099 = load(&a[689]);
-    let n2119 = load(&a[693]);
-    let n2285 = load(&a[713]);
-    let n2990 = load(&a[856]);
-    let n3006 = load(&a[863]);
-    let f5_7_2 = wd5_4 + (f5_7_t3 + (f5_1_t17 + f5_7_t6 - n1689));
-    let f5_10_4 = wd5_4 + (f5_7_t3 + (f5_7_t6 + 2.0 * f5_1_t17));
-    let n1903 = e5_4 * f5_10_4;
-    let f6_1_t19 = f6_1_t4 * f6_1_t7;
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    let f6_5_0 = wd6_2 + n2099;
-    let f6_6_0 = 2.0 * f6_4_t1 - f6_5_t2;
-    let f6_6_1 = wd6_2 + n2119;
-    let n2124 = e6_1 * f6_6_1;
-    let f6_7_t2 = f6_1_t2 * f6_1_t8;
-    let f6_7_0 = f6_1_t5 * f6_1_t7 + w6_1 * f6_1_t5;
-    let f6_7_t4 = 2.0 * f6_1_t19;
-    let f6_7_t5 = 2.0 * n2032;
-    let f6_7_1 = wd5_4 - (f6_7_t2 + (f6_1_t18 + f6_7_t4 + f6_7_t5));
-    let n2190 = e6_1 * f6_7_1;
-    let f6_8_0 = f6_7_t2 + (f6_7_t5 + (f6_1_t18 + f6_1_t19)) - w6_1 * f6_1_t4 - wd5_4;
-    let f6_9_5 = f6_4_t3 - n2285;
-    let f6_10_5 = f6_7_t4 + f6_7_t5 - wd5_4;
-    let n2977 = a6_9 * f6_7_0;
-    let n2996 = n2990 + (a6_4 * f6_4_0 + a6_5 * f6_5_0);
-    let n3000 = a6_6 * f6_6_1 + a6_7 * f6_7_1;
-    let n3002 = a6_8 * f6_8_0 + (a6_6 * f6_6_0 + a6_7 * f6_7_0);
-    let n3017 = n3006 + (a6_9 * f6_9_5 + a6_10 * f6_10_5);
-    let n3087 = a5_9 * f5_10_4;
-    let n3097 = a5_10 * f5_10_4;
-    store(&a[598], f5_7_2);
-    store(&a[615], f5_10_4);
-    store(&a[623], n1903);
-    store(&a[684], f6_4_0);
-    store(&a[690], f6_5_0);
-    store(&a[692], f6_6_0);
-    store(&a[695], n2124);
-    store(&a[697], f6_7_0);
-    store(&a[704], n2190);
-    store(&a[708], f6_8_0);
-    store(&a[714], f6_9_5);
-    store(&a[721], f6_10_5);
-    store(&a[854], n2977);
-    store(&a[858], n2996);
-    store(&a[859], n3000);
-    store(&a[860], n3002);
-    store(&a[868], n3017);
-    store(&a[880], n3087);
-    store(&a[882], n3097);
-}
-/// Task 24 `f_5^1,3,5..6+adot_5^1,3,5,7..8+F_5`: 38 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_1 = load(&a[89]);
-    let a5_1 = load(&a[159]);
-    let a5_3 = load(&a[161]);
-    let a5_4 = load(&a[162]);
-    let a5_5 = load(&a[163]);
-    let a5_6 = load(&a[164]);
-    let a5_7 = load(&a[165]);
-    let a5_8 = load(&a[166]);
-    let wd5_2 = load(&a[544]);
-    let wd5_0 = load(&a[545]);
-    let wd5_1 = load(&a[546]);
-    let e5_0 = load(&a[549]);
-    let e5_2 = load(&a[551]);
-    let f5_1_t9 = load(&a[562]);
-    let f5_1_t10 = load(&a[563]);
-    let f5_1_t12 = load(&a[564]);
-    let n1542 = load(&a[565]);
-    let f5_1_t20 = load(&a[568]);
-    let n1573 = load(&a[569]);
-    let n1575 = load(&a[570]);
-    let f5_4_0 = load(&a[578]);
-    let n1629 = load(&a[583]);
-    let f5_6_t3 = load(&a[587]);
-    let f5_7_2 = load(&a[598]);
-    let f5_8_2 = load(&a[608]);
-    let n3059 = load(&a[875]);
-    let n3087 = load(&a[880]);
-    let n3101 = load(&a[883]);
-    let n3107 = load(&a[884]);
-    let n3113 = load(&a[886]);
-    let n3120 = load(&a[889]);
-    let f5_1_0 = wd5_0 - (f5_1_t9 + f5_1_t10);
-    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + n1573 + n1575));
-    let f5_3_0 = f5_1_t9 - f5_1_t10;
-    let f5_3_2 = wd5_2 + n1542;
-    let n1594 = e5_0 * f5_3_0;
-    let n1597 = e5_2 * f5_3_2;
-    let f5_5_0 = wd5_2 + n1629;
-    let n1634 = e5_0 * f5_5_0;
-    let f5_6_2 = wd5_1 + (f5_1_t20 + (f5_1_t12 + f5_6_t3));
-    let n1726 = e5_2 * f5_7_2;
-    let n1789 = e5_2 * f5_8_2;
-    let n3130 = a5_3 * f5_3_0 + (a5_1 * f5_1_0 + n3059) + (a5_4 * f5_4_0 + a5_5 * f5_5_0)
-        + (n3113 - n3087);
-    let n3132 = a5_3 * f5_3_2 + n3101 + n3107
-        + (a5_8 * f5_8_2 + (a5_6 * f5_6_2 + a5_7 * f5_7_2) + n3120);
-    store(&a[575], n1594);
-    store(&a[576], n1597);
-    store(&a[585], n1634);
-    store(&a[589], f5_6_2);
-    store(&a[600], n1726);
-    store(&a[609], n1789);
-    store(&a[892], n3130);
-    store(&a[893], n3132);
-    store(&a[236], adot5_1);
-}
-/// Task 25 `adot_5^2..3,5..6,8..9`: 43 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_2 = load(&a[90]);
-    let p5_3 = load(&a[91]);
-    let p5_5 = load(&a[93]);
-    let p5_6 = load(&a[94]);
-    let p5_8 = load(&a[96]);
-    let p5_9 = load(&a[97]);
-    let e5_0 = load(&a[549]);
-    let e5_1 = load(&a[550]);
-    let e5_2 = load(&a[551]);
-    let f5_2_0 = load(&a[571]);
-    let f5_2_1 = load(&a[572]);
-    let n1586 = load(&a[573]);
-    let f5_3_1 = load(&a[574]);
-    let n1594 = load(&a[575]);
-    let n1597 = load(&a[576]);
-    let f5_5_1 = load(&a[582]);
-    let f5_5_2 = load(&a[584]);
-    let n1634 = load(&a[585]);
-    let f5_6_0 = load(&a[586]);
-    let f5_6_1 = load(&a[588]);
-    let f5_6_2 = load(&a[589]);
-    let f5_9_2 = load(&a[604]);
-    let f5_8_0 = load(&a[607]);
-    let n1789 = load(&a[609]);
-    let n1791 = load(&a[610]);
-    let n1794 = load(&a[611]);
-    let n1796 = load(&a[612]);
-    let f5_10_4 = load(&a[615]);
-    let f5_9_1 = load(&a[616]);
-    let n1851 = load(&a[617]);
-    let n1853 = load(&a[618]);
-    let n1855 = load(&a[619]);
-    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + n1586));
-    let adot5_3 = -(p5_3 * (n1594 + e5_1 * f5_3_1 + n1597));
-    let adot5_5 = -(p5_5 * (n1634 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
-    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
-    let adot5_8 = -(p5_8
-        * (e5_0 * f5_8_0 - e5_1 * f5_9_2 + n1789 - n1791 + n1794 + n1796));
-    let adot5_9 = -(p5_9
-        * (e5_1 * f5_9_1 - e5_0 * f5_10_4 + e5_2 * f5_9_2 + n1851 + n1853 + n1855));
-    store(&a[237], adot5_2);
-    store(&a[238], adot5_3);
-    store(&a[240], adot5_5);
-    store(&a[241], adot5_6);
-    store(&a[243], adot5_8);
-    store(&a[244], adot5_9);
-}
-/// Task 26 `f_6^1..2,7..10+adot_6^2,10+F_6+…`: 53 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_2 = load(&a[100]);
-    let a6_2 = load(&a[170]);
-    let a6_7 = load(&a[175]);
-    let a6_8 = load(&a[176]);
-    let a6_9 = load(&a[177]);
-    let a6_10 = load(&a[178]);
-    let w5_4 = load(&a[528]);
-    let w6_5 = load(&a[561]);
-    let v6_0 = load(&a[627]);
-    let v6_2 = load(&a[633]);
-    let w6_0 = load(&a[634]);
-    let w6_2 = load(&a[640]);
-    let wd6_1 = load(&a[647]);
-    let wd6_3 = load(&a[648]);
-    let wd6_4 = load(&a[649]);
-    let e6_1 = load(&a[651]);
-    let f6_1_t2 = load(&a[656]);
-    let f6_1_t5 = load(&a[659]);
-    let n2006 = load(&a[667]);
-    let f6_1_t16 = load(&a[668]);
-    let f6_3_0 = load(&a[674]);
-    let f6_2_2 = load(&a[675]);
-    let f6_4_t1 = load(&a[679]);
-    let f6_4_t3 = load(&a[680]);
-    let f6_5_t2 = load(&a[687]);
-    let f6_7_t3 = load(&a[696]);
-    let n2182 = load(&a[699]);
-    let n2224 = load(&a[706]);
-    let n2245 = load(&a[707]);
-    let f6_8_3 = load(&a[710]);
-    let n2294 = load(&a[715]);
-    let f6_10_1 = load(&a[719]);
-    let n2963 = load(&a[853]);
-    let n2979 = load(&a[855]);
+    let v6_0 = load(&a[637]);
+    let v6_1 = load(&a[639]);
+    let v6_2 = load(&a[642]);
+    let w6_0 = load(&a[645]);
+    let w6_1 = load(&a[648]);
+    let w6_2 = load(&a[655]);
+    let wd6_2 = load(&a[661]);
+    let wd6_0 = load(&a[662]);
+    let wd6_1 = load(&a[663]);
+    let f6_1_t9 = load(&a[675]);
+    let f6_1_t10 = load(&a[676]);
+    let f6_1_t11 = load(&a[677]);
+    let f6_1_t12 = load(&a[678]);
+    let f6_1_t13 = load(&a[679]);
+    let f6_1_t14 = load(&a[680]);
+    let f6_2_t1 = load(&a[687]);
+    let f6_5_t1 = load(&a[696]);
+    let f6_7_t9 = load(&a[709]);
     let e6_0 = v6_0 - w6_0;
+    let e6_1 = v6_1 - w6_1;
     let e6_2 = v6_2 - w6_2;
-    let f6_1_t15 = w5_4 * f6_1_t2;
-    let f6_2_1 = wd6_1 + n2006;
-    let adot6_2_t1 = e6_0 * f6_3_0;
-    let adot6_2 = -(p6_2 * (e6_1 * f6_2_1 - adot6_2_t1 + e6_2 * f6_2_2));
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    let f6_7_2 = wd6_4 + (f6_7_t3 + n2182);
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_8_t2 = 2.0 * (w6_2 * f6_1_t5);
-    let f6_8_2 = n2224 + (f6_8_t2 - f6_1_t15 - f6_1_t16 - f6_8_t1) + n2245;
-    let f6_9_0 = n2294 - f6_7_t3 - wd6_4;
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t15 - f6_8_t2 + 2.0 * f6_1_t16));
-    let f6_10_0 = w6_5 * f6_1_t5 + w5_4 * f6_1_t5;
-    let n2356 = e6_0 * f6_10_0 + e6_1 * f6_10_1;
-    let n2950 = a6_2 * f6_2_2;
-    let n3003 = a6_8 * f6_8_2 + (n2963 + a6_7 * f6_7_2);
-    let n3007 = a6_9 * f6_9_0 + a6_10 * f6_10_0;
-    let n3008 = a6_9 * f6_9_1 + a6_10 * f6_10_1;
-    let n3015 = a6_7 * f6_7_3 + a6_8 * f6_8_3 + (n2979 + a6_10 * f6_9_1);
-    store(&a[650], e6_0);
-    store(&a[652], e6_2);
-    store(&a[676], f6_2_1);
-    store(&a[677], adot6_2_t1);
-    store(&a[698], f6_7_3);
-    store(&a[701], f6_7_2);
-    store(&a[709], f6_8_2);
-    store(&a[716], f6_9_0);
-    store(&a[717], f6_9_1);
-    store(&a[722], n2356);
-    store(&a[852], n2950);
-    store(&a[861], n3003);
-    store(&a[864], n3007);
-    store(&a[865], n3008);
-    store(&a[867], n3015);
-    store(&a[247], adot6_2);
+    let f6_1_1 = f6_1_t11 + f6_1_t12;
+    let f6_1_2 = f6_1_t13 - f6_1_t14;
+    let f6_1_0 = wd6_0 + (f6_1_t10 - f6_1_t9);
+    let n2038 = e6_0 * f6_1_0;
+    let f6_3_0 = f6_1_t9 + f6_1_t10;
+    let f6_2_2 = f6_1_t14 + f6_2_t1;
+    let f6_2_1 = wd6_1 + (f6_1_t11 - f6_1_t12);
+    let n2053 = e6_1 * f6_2_1;
+    let n2055 = e6_2 * f6_2_2;
+    let f6_3_2 = wd6_2 + (f6_1_t13 + f6_1_t14);
+    let n2064 = e6_2 * f6_3_2;
+    let f6_4_t5 = 2.0 * f6_1_t12;
+    let f6_4_0 = wd6_1 - f6_4_t5;
+    let f6_4_1 = wd6_0 + 2.0 * f6_1_t10;
+    let n2084 = e6_0 * f6_4_0 + e6_1 * f6_4_1;
+    let f6_5_t3 = 2.0 * f6_1_t14;
+    let f6_5_t4 = 2.0 * f6_1_t9;
+    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t13 + f6_5_t3));
+    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t10 - f6_5_t4));
+    let f6_6_1 = wd6_2 + (f6_1_t13 - f6_2_t1);
+    let f6_6_2 = wd6_1 + 2.0 * f6_1_t11;
+    let n2124 = e6_1 * f6_6_1;
+    let f6_7_4 = wd6_2 + f6_5_t3;
+    let f6_7_5 = f6_4_t5 + f6_7_t9;
+    let f6_8_3 = f6_2_t1 - f6_1_t13 - wd6_2;
+    let f6_8_5 = wd6_0 + (f6_1_t10 - f6_5_t1);
+    let f6_9_4 = f6_5_t4 - wd6_0;
+    let n2952 = a6_1 * f6_1_1 + a6_2 * f6_2_1;
+    let n2955 = a6_3 * f6_1_1;
+    let n2960 = a6_1 * f6_1_2 + a6_2 * f6_2_2 + a6_3 * f6_3_2;
+    let n2962 = a6_4 * f6_4_1;
+    let n2969 = a6_5 * f6_5_2;
+    let n2970 = a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0
+        + a6_5 * f6_5_0;
+    let n2974 = a6_6 * f6_6_1;
+    let n2975 = a6_6 * f6_6_2;
+    let n2983 = a6_7 * f6_7_4;
+    let n2990 = a6_8 * f6_8_3;
+    let n2997 = a6_7 * f6_7_5 + a6_8 * f6_8_5;
+    let n3002 = a6_9 * f6_6_2;
+    store(&a[665], e6_0);
+    store(&a[666], e6_1);
+    store(&a[667], e6_2);
+    store(&a[684], f6_1_1);
+    store(&a[685], f6_1_2);
+    store(&a[686], n2038);
+    store(&a[688], f6_3_0);
+    store(&a[689], n2053);
+    store(&a[690], n2055);
+    store(&a[691], n2064);
+    store(&a[694], n2084);
+    store(&a[699], f6_5_0);
+    store(&a[700], f6_5_2);
+    store(&a[702], f6_6_2);
+    store(&a[703], n2124);
+    store(&a[712], f6_7_4);
+    store(&a[713], f6_7_5);
+    store(&a[719], f6_8_3);
+    store(&a[720], f6_8_5);
+    store(&a[724], f6_9_4);
+    store(&a[831], n2952);
+    store(&a[832], n2955);
+    store(&a[833], n2960);
+    store(&a[834], n2962);
+    store(&a[837], n2969);
+    store(&a[838], n2970);
+    store(&a[840], n2974);
+    store(&a[841], n2975);
+    store(&a[845], n2983);
+    store(&a[847], n2990);
+    store(&a[848], n2997);
+    store(&a[851], n3002);
 }
-/// Task 27 `adot_6^1,3..10`: 72 operations (estimate).
+/// Task 25 `v_7+f_7^1,4..9+F_7+…`: 56 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_1 = load(&a[179]);
+    let a7_3 = load(&a[181]);
+    let a7_4 = load(&a[182]);
+    let a7_6 = load(&a[184]);
+    let a7_7 = load(&a[185]);
+    let a7_8 = load(&a[186]);
+    let a7_9 = load(&a[187]);
+    let v6_5 = load(&a[547]);
+    let v6_1 = load(&a[639]);
+    let v6_3 = load(&a[640]);
+    let X7_02 = load(&a[729]);
+    let X7_00 = load(&a[730]);
+    let v7_0 = load(&a[731]);
+    let w7_0 = load(&a[738]);
+    let w7_t1 = load(&a[739]);
+    let w7_t2 = load(&a[740]);
+    let w7_2 = load(&a[747]);
+    let f7_1_t2 = load(&a[758]);
+    let f7_1_t3 = load(&a[759]);
+    let f7_1_t9 = load(&a[763]);
+    let v7_3 = v6_3 * X7_00 - 0.088 * (v6_1 * X7_02) + v6_5 * X7_02;
+    let v7_4 = v6_5 * X7_00 - (v6_3 * X7_02 + 0.088 * (v6_1 * X7_00));
+    let w7_1 = w7_t2 - w7_t1;
+    let f7_1_t1 = 0.5 * v7_0;
+    let f7_1_t4 = 0.5 * v7_3;
+    let f7_1_t5 = 0.5 * v7_4;
+    let f7_1_t7 = w7_t1 - w7_t2;
+    let f7_1_t12 = w7_2 * f7_1_t1;
+    let f7_1_t13 = w7_0 * f7_1_t3;
+    let f7_1_t19 = f7_1_t1 * f7_1_t9;
+    let f7_1_t20 = f7_1_t4 * f7_1_t7;
+    let f7_1_1 = f7_1_t12 + f7_1_t13;
+    let f7_4_t1 = w7_1 * f7_1_t2;
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    let f7_4_t3 = f7_1_t2 * f7_1_t7;
+    let f7_4_t4 = 2.0 * f7_4_t2;
+    let f7_4_2 = f7_4_t3 + (f7_4_t4 - f7_4_t1);
+    let f7_5_t2 = 2.0 * (w7_2 * f7_1_t3);
+    let f7_5_1 = f7_5_t2 - f7_4_t4;
+    let f7_6_0 = 2.0 * f7_4_t1 - f7_5_t2;
+    let f7_7_0 = f7_1_t5 * f7_1_t7 + w7_1 * f7_1_t5;
+    let f7_7_3 = f7_4_t3 - f7_4_t1 - f7_5_t2;
+    let f7_7_t3 = 2.0 * (w7_0 * f7_1_t5);
+    let n2672 = f7_1_t19 + 2.0 * f7_1_t20 + f7_7_t3;
+    let f7_8_4 = -2.0 * f7_4_t2 - f7_5_t2;
+    let n2732 = f7_1_t19 + f7_1_t20;
+    let f7_9_5 = f7_4_t3 - (f7_4_t1 + f7_4_t4);
+    let n2866 = a7_1 * f7_1_1;
+    let n2876 = a7_3 * f7_1_1;
+    let n2884 = a7_4 * f7_4_2;
+    let n2894 = a7_6 * f7_6_0;
+    let n2900 = a7_7 * f7_7_0;
+    let n2903 = a7_7 * f7_7_3;
+    let n2912 = a7_8 * f7_8_4;
+    let n2921 = a7_9 * f7_7_0;
+    store(&a[734], v7_3);
+    store(&a[735], v7_4);
+    store(&a[741], w7_1);
+    store(&a[757], f7_1_t1);
+    store(&a[760], f7_1_t4);
+    store(&a[761], f7_1_t5);
+    store(&a[762], f7_1_t7);
+    store(&a[764], f7_1_t12);
+    store(&a[765], f7_1_t13);
+    store(&a[766], f7_1_1);
+    store(&a[773], f7_4_2);
+    store(&a[776], f7_5_1);
+    store(&a[779], f7_6_0);
+    store(&a[783], f7_7_0);
+    store(&a[784], f7_7_3);
+    store(&a[785], f7_7_t3);
+    store(&a[786], n2672);
+    store(&a[793], f7_8_4);
+    store(&a[794], n2732);
+    store(&a[799], f7_9_5);
+    store(&a[809], n2866);
+    store(&a[810], n2876);
+    store(&a[815], n2884);
+    store(&a[818], n2894);
+    store(&a[821], n2900);
+    store(&a[822], n2903);
+    store(&a[824], n2912);
+    store(&a[826], n2921);
+}
+/// Task 26 `qddr_7+f_7^1..3,5..8+F_7+…`: 28 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    let qd7 = load(&a[13]);
+    let qd_d7 = load(&a[27]);
+    let qdd_d7 = load(&a[34]);
+    let lambda7 = load(&a[41]);
+    let a7_1 = load(&a[179]);
+    let a7_2 = load(&a[180]);
+    let a7_3 = load(&a[181]);
+    let a7_5 = load(&a[183]);
+    let a7_6 = load(&a[184]);
+    let a7_8 = load(&a[186]);
+    let f6_7_t9 = load(&a[709]);
+    let w7_0 = load(&a[738]);
+    let w7_1 = load(&a[741]);
+    let f7_1_t1 = load(&a[757]);
+    let f7_1_t2 = load(&a[758]);
+    let f7_1_t7 = load(&a[762]);
+    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
+    let wd7_2 = qddr7 + f6_7_t9;
+    let f7_1_t14 = f7_1_t1 * f7_1_t7;
+    let f7_1_t15 = w7_0 * f7_1_t2;
+    let f7_1_2 = f7_1_t14 - f7_1_t15;
+    let f7_2_t1 = w7_1 * f7_1_t1;
+    let f7_2_2 = f7_1_t15 + f7_2_t1;
+    let f7_3_2 = wd7_2 + (f7_1_t14 + f7_1_t15);
+    let f7_5_t3 = 2.0 * f7_1_t15;
+    let f7_5_0 = wd7_2 + (f7_2_t1 + (f7_1_t14 + f7_5_t3));
+    let f7_6_1 = wd7_2 + (f7_1_t14 - f7_2_t1);
+    let f7_7_4 = wd7_2 + f7_5_t3;
+    let f7_8_3 = f7_2_t1 - f7_1_t14 - wd7_2;
+    let n2881 = a7_1 * f7_1_2 + a7_2 * f7_2_2 + a7_3 * f7_3_2;
+    let n2888 = a7_5 * f7_5_0;
+    let n2895 = a7_6 * f7_6_1;
+    let n2911 = a7_8 * f7_8_3;
+    store(&a[767], f7_1_2);
+    store(&a[770], f7_2_2);
+    store(&a[772], f7_3_2);
+    store(&a[777], f7_5_0);
+    store(&a[780], f7_6_1);
+    store(&a[790], f7_7_4);
+    store(&a[797], f7_8_3);
+    store(&a[813], n2881);
+    store(&a[816], n2888);
+    store(&a[819], n2895);
+    store(&a[823], n2911);
+}
+/// Task 27 `wd_6..7+f_7^1,7..10+…`: 68 operations (estimate).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_10 = load(&a[188]);
+    let qdr7 = load(&a[278]);
+    let v6_t5 = load(&a[641]);
+    let v6_2 = load(&a[642]);
+    let w6_t5 = load(&a[654]);
+    let wd6_t2 = load(&a[658]);
+    let wd6_t4 = load(&a[660]);
+    let wd6_1 = load(&a[663]);
+    let X7_02 = load(&a[729]);
+    let X7_00 = load(&a[730]);
+    let v7_3 = load(&a[734]);
+    let v7_4 = load(&a[735]);
+    let w7_0 = load(&a[738]);
+    let w7_1 = load(&a[741]);
+    let w7_t3 = load(&a[742]);
+    let w7_t4 = load(&a[743]);
+    let w7_t5 = load(&a[745]);
+    let w7_5 = load(&a[746]);
+    let w7_2 = load(&a[747]);
+    let n2447 = load(&a[750]);
+    let n2452 = load(&a[751]);
+    let n2462 = load(&a[752]);
+    let f7_1_t1 = load(&a[757]);
+    let f7_1_t2 = load(&a[758]);
+    let f7_1_t3 = load(&a[759]);
+    let f7_1_t4 = load(&a[760]);
+    let f7_1_t5 = load(&a[761]);
+    let f7_1_t7 = load(&a[762]);
+    let f7_1_t9 = load(&a[763]);
+    let n2672 = load(&a[786]);
+    let wd6_3 = wd6_t4 - wd6_t2;
+    let v7_5 = v6_t5 - 0.088 * v6_2;
+    let w7_4 = w7_t4 - w7_t3;
+    let wd7_3 = qdr7 * v7_4 + (wd6_3 * X7_00 - 0.088 * n2447 - n2452);
+    let wd7_t4 = qdr7 * v7_3 + (wd6_3 * X7_02 + 0.088 * (wd6_1 * X7_00) + n2462);
+    let f7_1_t6 = 0.5 * v7_5;
+    let f7_1_t8 = w7_t5 - w6_t5;
+    let f7_1_t16 = f7_1_t2 * f7_1_t8;
+    let f7_1_t17 = f7_1_t16 + w7_4 * f7_1_t3;
+    let f7_1_t18 = w7_1 * f7_1_t6;
+    let f7_7_t1 = w7_4 * f7_1_t1;
+    let f7_7_t2 = f7_1_t1 * f7_1_t8;
+    let f7_7_t4 = f7_7_t1 + n2672;
+    let f7_7_t5 = 2.0 * (w7_2 * f7_1_t4);
+    let f7_7_t6 = w7_5 * f7_1_t1 + f7_7_t5;
+    let f7_7_t7 = 2.0 * (w7_0 * f7_1_t6);
+    let f7_7_2 = f7_7_t2 + (f7_7_t6 - f7_7_t7) - wd7_t4;
+    let f7_8_t1 = w7_5 * f7_1_t2;
+    let f7_8_t2 = f7_1_t3 * f7_1_t9;
+    let f7_8_t3 = 2.0 * (w7_2 * f7_1_t5);
+    let f7_8_2 = f7_1_t6 * f7_1_t7 + (f7_8_t3 - f7_1_t17 - f7_1_t18 - f7_8_t1) - f7_8_t2
+        - wd7_3;
+    let f7_9_t1 = 2.0 * f7_1_t18;
+    let f7_9_0 = wd7_t4 + (f7_7_t7 - f7_7_t6 - f7_7_t2);
+    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t17 - f7_8_t3 + f7_9_t1)));
+    let f7_10_0 = w7_5 * f7_1_t5 + f7_1_t5 * f7_1_t8;
+    let f7_10_2 = w7_4 * f7_1_t4 + f7_1_t4 * f7_1_t9;
+    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_9_t1 + (f7_1_t16 - f7_8_t3)));
+    let f7_10_4 = f7_7_t5 - f7_7_t7 - wd7_t4;
+    let n2933 = a7_10 * f7_10_2;
+    store(&a[664], wd6_3);
+    store(&a[736], v7_5);
+    store(&a[744], w7_4);
+    store(&a[782], f7_7_t1);
+    store(&a[787], f7_7_t4);
+    store(&a[789], f7_7_2);
+    store(&a[796], f7_8_2);
+    store(&a[800], f7_9_0);
+    store(&a[801], f7_9_1);
+    store(&a[804], f7_10_0);
+    store(&a[805], f7_10_2);
+    store(&a[806], f7_10_3);
+    store(&a[807], f7_10_4);
+    store(&a[828], n2933);
+}
+/// Task 28 `f_6^1,7..10+F_6`: 40 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_7 = load(&a[175]);
+    let a6_8 = load(&a[176]);
+    let a6_9 = load(&a[177]);
+    let a6_10 = load(&a[178]);
+    let w5_4 = load(&a[545]);
+    let wd5_4 = load(&a[561]);
+    let w6_1 = load(&a[648]);
+    let w6_3 = load(&a[651]);
+    let w6_2 = load(&a[655]);
+    let wd6_t2 = load(&a[658]);
+    let wd6_t4 = load(&a[660]);
+    let wd6_3 = load(&a[664]);
+    let f6_1_t2 = load(&a[669]);
+    let f6_1_t5 = load(&a[671]);
+    let f6_1_t6 = load(&a[672]);
+    let f6_1_t7 = load(&a[673]);
+    let f6_1_t8 = load(&a[674]);
+    let f6_7_t2 = load(&a[704]);
+    let n2174 = load(&a[707]);
+    let f6_8_t1 = load(&a[714]);
+    let n2236 = load(&a[716]);
+    let n2952 = load(&a[831]);
+    let n2955 = load(&a[832]);
+    let n2962 = load(&a[834]);
+    let n2968 = load(&a[836]);
+    let n2970 = load(&a[838]);
+    let n2973 = load(&a[839]);
+    let n2974 = load(&a[840]);
+    let n2979 = load(&a[842]);
+    let n2998 = load(&a[849]);
+    let n3011 = load(&a[854]);
+    let f6_1_t15 = w5_4 * f6_1_t2;
+    let f6_1_t16 = w6_1 * f6_1_t6;
+    let f6_7_1 = wd5_4 - (f6_7_t2 + n2174);
+    let f6_8_t2 = 2.0 * (w6_2 * f6_1_t5);
+    let f6_8_0 = n2236 - wd5_4;
+    let f6_8_2 = f6_1_t6 * f6_1_t7 + (f6_8_t2 - f6_1_t15 - f6_1_t16 - f6_8_t1)
+        + (wd6_t2 - wd6_t4);
+    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t15 - f6_8_t2 + 2.0 * f6_1_t16));
+    let f6_10_1 = w6_3 * f6_1_t6 + f6_1_t6 * f6_1_t8;
+    let n2989 = a6_8 * f6_8_2;
+    let n3013 = a6_10 * f6_9_1;
+    let n3016 = n2970 + n2973 + n2979 + a6_8 * f6_8_0 + n2998 + n3011;
+    let n3017 = n2952 - n2955 + n2962 + n2968 + n2974 + a6_7 * f6_7_1 + a6_9 * f6_9_1
+        + a6_10 * f6_10_1;
+    store(&a[710], f6_7_1);
+    store(&a[717], f6_8_0);
+    store(&a[718], f6_8_2);
+    store(&a[723], f6_9_1);
+    store(&a[726], f6_10_1);
+    store(&a[846], n2989);
+    store(&a[855], n3013);
+    store(&a[857], n3016);
+    store(&a[858], n3017);
+}
+/// Task 29 `adot_6^1..10+…`: 83 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[99]);
+    let p6_2 = load(&a[100]);
     let p6_3 = load(&a[101]);
     let p6_4 = load(&a[102]);
     let p6_5 = load(&a[103]);
@@ -2443,59 +2536,74 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     let p6_8 = load(&a[106]);
     let p6_9 = load(&a[107]);
     let p6_10 = load(&a[108]);
-    let e6_0 = load(&a[650]);
-    let e6_1 = load(&a[651]);
-    let e6_2 = load(&a[652]);
-    let e6_3 = load(&a[653]);
-    let e6_5 = load(&a[655]);
-    let f6_1_1 = load(&a[671]);
-    let f6_1_2 = load(&a[672]);
-    let f6_1_0 = load(&a[673]);
-    let adot6_2_t1 = load(&a[677]);
-    let f6_3_2 = load(&a[678]);
-    let f6_4_2 = load(&a[682]);
-    let f6_4_0 = load(&a[684]);
-    let f6_4_1 = load(&a[685]);
-    let f6_5_1 = load(&a[688]);
-    let f6_5_0 = load(&a[690]);
-    let f6_5_2 = load(&a[691]);
-    let f6_6_0 = load(&a[692]);
-    let f6_6_2 = load(&a[694]);
-    let n2124 = load(&a[695]);
-    let f6_7_0 = load(&a[697]);
-    let f6_7_3 = load(&a[698]);
-    let f6_7_2 = load(&a[701]);
-    let f6_7_5 = load(&a[703]);
-    let n2190 = load(&a[704]);
-    let n2196 = load(&a[705]);
-    let f6_8_0 = load(&a[708]);
-    let f6_8_2 = load(&a[709]);
-    let f6_8_3 = load(&a[710]);
-    let f6_8_5 = load(&a[711]);
-    let n2256 = load(&a[712]);
-    let f6_9_5 = load(&a[714]);
-    let f6_9_0 = load(&a[716]);
-    let f6_9_1 = load(&a[717]);
-    let n2313 = load(&a[718]);
-    let f6_10_5 = load(&a[721]);
-    let n2356 = load(&a[722]);
-    let n2359 = load(&a[723]);
+    let v6_5 = load(&a[547]);
+    let w6_5 = load(&a[575]);
+    let v6_3 = load(&a[640]);
+    let v6_t5 = load(&a[641]);
+    let w6_3 = load(&a[651]);
+    let w6_t5 = load(&a[654]);
+    let e6_0 = load(&a[665]);
+    let e6_1 = load(&a[666]);
+    let e6_2 = load(&a[667]);
+    let f6_1_1 = load(&a[684]);
+    let f6_1_2 = load(&a[685]);
+    let n2038 = load(&a[686]);
+    let f6_3_0 = load(&a[688]);
+    let n2053 = load(&a[689]);
+    let n2055 = load(&a[690]);
+    let n2064 = load(&a[691]);
+    let f6_4_2 = load(&a[693]);
+    let n2084 = load(&a[694]);
+    let f6_5_1 = load(&a[698]);
+    let f6_5_0 = load(&a[699]);
+    let f6_5_2 = load(&a[700]);
+    let f6_6_0 = load(&a[701]);
+    let f6_6_2 = load(&a[702]);
+    let n2124 = load(&a[703]);
+    let f6_7_0 = load(&a[705]);
+    let f6_7_3 = load(&a[706]);
+    let f6_7_1 = load(&a[710]);
+    let f6_7_2 = load(&a[711]);
+    let f6_7_4 = load(&a[712]);
+    let f6_7_5 = load(&a[713]);
+    let f6_8_4 = load(&a[715]);
+    let f6_8_0 = load(&a[717]);
+    let f6_8_2 = load(&a[718]);
+    let f6_8_3 = load(&a[719]);
+    let f6_8_5 = load(&a[720]);
+    let f6_9_5 = load(&a[721]);
+    let f6_9_0 = load(&a[722]);
+    let f6_9_1 = load(&a[723]);
+    let f6_9_4 = load(&a[724]);
+    let f6_10_0 = load(&a[725]);
+    let f6_10_1 = load(&a[726]);
+    let f6_10_4 = load(&a[727]);
+    let f6_10_5 = load(&a[728]);
+    let e6_3 = v6_3 - w6_3;
+    let e6_4 = w6_t5 - v6_t5;
+    let e6_5 = v6_5 - w6_5;
     let adot6_1_t1 = e6_1 * f6_1_1;
-    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + adot6_1_t1 + e6_2 * f6_1_2));
-    let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + e6_2 * f6_3_2));
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    let adot6_1 = -(p6_1 * (n2038 + adot6_1_t1 + e6_2 * f6_1_2));
+    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_2 = -(p6_2 * (n2053 - adot6_2_t1 + n2055));
+    let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + n2064));
+    let adot6_4 = -(p6_4 * (n2084 + e6_2 * f6_4_2));
     let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
     let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + n2124 + e6_2 * f6_6_2));
     let adot6_7 = -(p6_7
-        * (e6_0 * f6_7_0 + n2190 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + n2196
+        * (e6_0 * f6_7_0 + e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
             + e6_5 * f6_7_5));
     let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + n2256 + e6_5 * f6_8_5));
+        * (e6_0 * f6_8_0 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
+            + e6_5 * f6_8_5));
     let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + e6_3 * f6_6_2 + n2313
+        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + e6_3 * f6_6_2 + e6_4 * f6_9_4
             + e6_5 * f6_9_5));
-    let adot6_10 = -(p6_10 * (n2356 + e6_3 * f6_9_1 + n2359 + e6_5 * f6_10_5));
+    let adot6_10 = -(p6_10
+        * (e6_0 * f6_10_0 + e6_1 * f6_10_1 + e6_3 * f6_9_1 + e6_4 * f6_10_4
+            + e6_5 * f6_10_5));
     store(&a[246], adot6_1);
+    store(&a[247], adot6_2);
     store(&a[248], adot6_3);
     store(&a[249], adot6_4);
     store(&a[250], adot6_5);
@@ -2505,394 +2613,272 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[254], adot6_9);
     store(&a[255], adot6_10);
 }
-/// Task 28 `f_7^1..2,4..8+F_7+…`: 36 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let a7_1 = load(&a[179]);
-    let a7_2 = load(&a[180]);
-    let a7_3 = load(&a[181]);
-    let a7_6 = load(&a[184]);
-    let w7_0 = load(&a[732]);
-    let w7_1 = load(&a[733]);
-    let w7_2 = load(&a[738]);
-    let n2434 = load(&a[739]);
-    let wd7_t1 = load(&a[740]);
-    let n2442 = load(&a[742]);
-    let wd7_t2 = load(&a[743]);
-    let f7_1_t1 = load(&a[755]);
-    let f7_1_t3 = load(&a[756]);
-    let f7_1_t6 = load(&a[758]);
-    let f7_1_t7 = load(&a[759]);
-    let f7_1_t9 = load(&a[760]);
-    let n2503 = load(&a[762]);
-    let f7_1_t15 = load(&a[763]);
-    let wd7_0 = n2434 + n2442;
-    let wd7_1 = wd7_t2 - wd7_t1;
-    let f7_1_t12 = w7_2 * f7_1_t1;
-    let f7_1_t13 = w7_0 * f7_1_t3;
-    let f7_1_t14 = f7_1_t1 * f7_1_t7;
-    let n2510 = f7_1_t14 + f7_1_t15;
-    let f7_1_t19 = f7_1_t1 * f7_1_t9;
-    let f7_1_1 = f7_1_t12 + f7_1_t13;
-    let f7_1_2 = f7_1_t14 - f7_1_t15;
-    let f7_1_0 = wd7_0 + n2503;
-    let f7_2_t1 = w7_1 * f7_1_t1;
-    let f7_2_2 = f7_1_t15 + f7_2_t1;
-    let f7_2_1 = wd7_1 + (f7_1_t12 - f7_1_t13);
-    let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t4 = 2.0 * f7_4_t2;
-    let f7_4_t5 = 2.0 * f7_1_t13;
-    let f7_5_t2 = 2.0 * (w7_2 * f7_1_t3);
-    let f7_5_t3 = 2.0 * f7_1_t15;
-    let n2599 = f7_1_t14 + f7_5_t3;
-    let n2620 = f7_1_t14 - f7_2_t1;
-    let f7_6_2 = wd7_1 + 2.0 * f7_1_t12;
-    let f7_7_t7 = 2.0 * (w7_0 * f7_1_t6);
-    let n2681 = wd7_t1 - wd7_t2;
-    let n2721 = f7_1_t6 * f7_1_t7;
-    let f7_8_t2 = f7_1_t3 * f7_1_t9;
-    let n2744 = f7_2_t1 - f7_1_t14;
-    let n2884 = a7_6 * f7_6_2;
-    let n2912 = a7_1 * f7_1_1 + a7_2 * f7_2_1 - a7_3 * f7_1_1;
-    store(&a[748], wd7_0);
-    store(&a[749], wd7_1);
-    store(&a[764], n2510);
-    store(&a[768], f7_1_t19);
-    store(&a[770], f7_1_1);
-    store(&a[771], f7_1_2);
-    store(&a[772], f7_1_0);
-    store(&a[773], f7_2_t1);
-    store(&a[775], f7_2_2);
-    store(&a[776], f7_2_1);
-    store(&a[779], f7_4_t2);
-    store(&a[781], f7_4_t4);
-    store(&a[783], f7_4_t5);
-    store(&a[786], f7_5_t2);
-    store(&a[788], f7_5_t3);
-    store(&a[789], n2599);
-    store(&a[796], n2620);
-    store(&a[798], f7_6_2);
-    store(&a[807], f7_7_t7);
-    store(&a[808], n2681);
-    store(&a[814], n2721);
-    store(&a[815], f7_8_t2);
-    store(&a[818], n2744);
-    store(&a[839], n2884);
-    store(&a[846], n2912);
-}
-/// Task 29 `wd_7+f_7^3..10+F_6..7`: 46 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let a7_3 = load(&a[181]);
-    let a7_4 = load(&a[182]);
-    let a7_5 = load(&a[183]);
-    let a7_6 = load(&a[184]);
-    let a7_7 = load(&a[185]);
-    let a7_8 = load(&a[186]);
-    let a7_9 = load(&a[187]);
-    let a7_10 = load(&a[188]);
-    let qdr7 = load(&a[278]);
-    let wd6_1 = load(&a[647]);
-    let wd6_3 = load(&a[648]);
-    let X7_02 = load(&a[724]);
-    let X7_00 = load(&a[725]);
-    let v7_3 = load(&a[729]);
-    let n2462 = load(&a[745]);
-    let wd7_2 = load(&a[747]);
-    let wd7_0 = load(&a[748]);
-    let f7_1_t11 = load(&a[761]);
-    let n2510 = load(&a[764]);
-    let f7_4_t2 = load(&a[779]);
-    let f7_4_t4 = load(&a[781]);
-    let f7_5_t2 = load(&a[786]);
-    let f7_5_t3 = load(&a[788]);
-    let f7_5_t4 = load(&a[790]);
-    let n2604 = load(&a[791]);
-    let n2617 = load(&a[794]);
-    let n2620 = load(&a[796]);
-    let f7_7_t2 = load(&a[800]);
-    let f7_7_t5 = load(&a[805]);
-    let f7_7_t6 = load(&a[806]);
-    let f7_7_t7 = load(&a[807]);
-    let f7_10_0 = load(&a[828]);
-    let n2885 = load(&a[840]);
-    let wd7_t4 = qdr7 * v7_3 + (wd6_3 * X7_02 + 0.088 * (wd6_1 * X7_00) + n2462);
-    let f7_3_2 = wd7_2 + n2510;
-    let f7_4_1 = wd7_0 + 2.0 * f7_1_t11;
-    let f7_5_1 = f7_5_t2 - f7_4_t4;
-    let f7_5_2 = wd7_0 + n2604;
-    let f7_6_0 = n2617 - f7_5_t2;
-    let f7_6_1 = wd7_2 + n2620;
-    let f7_7_2 = f7_7_t2 + (f7_7_t6 - f7_7_t7) - wd7_t4;
-    let f7_7_4 = wd7_2 + f7_5_t3;
-    let f7_8_4 = -2.0 * f7_4_t2 - f7_5_t2;
-    let f7_9_0 = wd7_t4 + (f7_7_t7 - f7_7_t6 - f7_7_t2);
-    let f7_9_4 = f7_5_t4 - wd7_0;
-    let f7_10_4 = f7_7_t5 - f7_7_t7 - wd7_t4;
-    let n2875 = a7_3 * f7_3_2;
-    let n2881 = a7_5 * f7_5_2;
-    let n2883 = a7_6 * f7_6_1;
-    let n2915 = a7_4 * f7_4_1 + a7_5 * f7_5_1;
-    let n2920 = a7_6 * f7_6_0 + n2885;
-    let n2928 = a7_9 * f7_9_0 + a7_10 * f7_10_0;
-    let F7_4 = a7_7 * f7_7_4 + a7_8 * f7_8_4 + (a7_9 * f7_9_4 + a7_10 * f7_10_4);
-    let F6_t2 = X7_00 * F7_4;
-    let n3043 = X7_02 * F7_4;
-    store(&a[777], f7_3_2);
-    store(&a[785], f7_4_1);
-    store(&a[787], f7_5_1);
-    store(&a[793], f7_5_2);
-    store(&a[795], f7_6_0);
-    store(&a[797], f7_6_1);
-    store(&a[810], f7_7_2);
-    store(&a[811], f7_7_4);
-    store(&a[816], f7_8_4);
-    store(&a[824], f7_9_0);
-    store(&a[826], f7_9_4);
-    store(&a[831], f7_10_4);
-    store(&a[835], n2875);
-    store(&a[837], n2881);
-    store(&a[838], n2883);
-    store(&a[847], n2915);
-    store(&a[849], n2920);
-    store(&a[850], n2928);
-    store(&a[870], F6_t2);
-    store(&a[873], n3043);
-}
-/// Task 30 `wd_7+f_7^4..5,7..10+F_6..7`: 45 operations (estimate).
+/// Task 30 `f_7^1..2,4,6..7+F_7+…`: 14 operations (estimate).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_2 = load(&a[180]);
+    let a7_6 = load(&a[184]);
+    let a7_9 = load(&a[187]);
+    let wd7_t1 = load(&a[748]);
+    let wd7_t2 = load(&a[749]);
+    let f7_1_t12 = load(&a[764]);
+    let f7_1_t13 = load(&a[765]);
+    let n2866 = load(&a[809]);
+    let n2876 = load(&a[810]);
+    let wd7_1 = wd7_t2 - wd7_t1;
+    let f7_2_1 = wd7_1 + (f7_1_t12 - f7_1_t13);
+    let f7_4_t5 = 2.0 * f7_1_t13;
+    let f7_4_0 = wd7_1 - f7_4_t5;
+    let f7_6_2 = wd7_1 + 2.0 * f7_1_t12;
+    let f7_7_5 = f7_4_t5 + (wd7_t1 - wd7_t2);
+    let n2880 = n2866 + a7_2 * f7_2_1 - n2876;
+    let n2896 = a7_6 * f7_6_2;
+    let n2923 = a7_9 * f7_6_2;
+    store(&a[771], f7_2_1);
+    store(&a[774], f7_4_0);
+    store(&a[781], f7_6_2);
+    store(&a[791], f7_7_5);
+    store(&a[812], n2880);
+    store(&a[820], n2896);
+    store(&a[827], n2923);
+}
+/// Task 31 `f_7^1..2,4..5,8..9+F_7`: 23 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let a7_1 = load(&a[179]);
+    let a7_2 = load(&a[180]);
+    let a7_3 = load(&a[181]);
     let a7_4 = load(&a[182]);
+    let a7_5 = load(&a[183]);
+    let a7_8 = load(&a[186]);
+    let w7_1 = load(&a[741]);
+    let w7_2 = load(&a[747]);
+    let wd7_0 = load(&a[755]);
+    let f7_1_t2 = load(&a[758]);
+    let f7_1_t3 = load(&a[759]);
+    let f7_1_t7 = load(&a[762]);
+    let f7_1_t10 = w7_2 * f7_1_t2;
+    let f7_1_t11 = w7_1 * f7_1_t3;
+    let f7_1_0 = wd7_0 + (f7_1_t11 - f7_1_t10);
+    let f7_3_0 = f7_1_t10 + f7_1_t11;
+    let f7_4_1 = wd7_0 + 2.0 * f7_1_t11;
+    let f7_5_t1 = f7_1_t3 * f7_1_t7;
+    let f7_5_t4 = 2.0 * f7_1_t10;
+    let f7_5_2 = wd7_0 + (f7_5_t1 + (f7_1_t11 - f7_5_t4));
+    let f7_8_5 = wd7_0 + (f7_1_t11 - f7_5_t1);
+    let f7_9_4 = f7_5_t4 - wd7_0;
+    let n2879 = a7_1 * f7_1_0 - a7_2 * f7_3_0 + a7_3 * f7_3_0;
+    let n2883 = a7_4 * f7_4_1;
+    let n2890 = a7_5 * f7_5_2;
+    let n2913 = a7_8 * f7_8_5;
+    store(&a[768], f7_1_0);
+    store(&a[769], f7_3_0);
+    store(&a[775], f7_4_1);
+    store(&a[778], f7_5_2);
+    store(&a[798], f7_8_5);
+    store(&a[802], f7_9_4);
+    store(&a[811], n2879);
+    store(&a[814], n2883);
+    store(&a[817], n2890);
+    store(&a[825], n2913);
+}
+/// Task 32 `f_7^8+F_6..7+…`: 42 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_4 = load(&a[182]);
+    let a7_7 = load(&a[185]);
+    let a7_8 = load(&a[186]);
+    let a7_9 = load(&a[187]);
+    let a7_10 = load(&a[188]);
+    let X7_02 = load(&a[729]);
+    let X7_00 = load(&a[730]);
+    let v7_4 = load(&a[735]);
+    let w7_1 = load(&a[741]);
+    let w7_4 = load(&a[744]);
+    let wd7_t3 = load(&a[754]);
+    let f7_1_t4 = load(&a[760]);
+    let f7_4_0 = load(&a[774]);
+    let f7_7_t1 = load(&a[782]);
+    let f7_7_t3 = load(&a[785]);
+    let f7_7_4 = load(&a[790]);
+    let n2732 = load(&a[794]);
+    let f7_9_0 = load(&a[800]);
+    let f7_9_4 = load(&a[802]);
+    let f7_10_0 = load(&a[804]);
+    let f7_10_3 = load(&a[806]);
+    let f7_10_4 = load(&a[807]);
+    let n2879 = load(&a[811]);
+    let n2888 = load(&a[816]);
+    let n2894 = load(&a[818]);
+    let n2900 = load(&a[821]);
+    let n2903 = load(&a[822]);
+    let n2911 = load(&a[823]);
+    let n2912 = load(&a[824]);
+    let n2923 = load(&a[827]);
+    let n2997 = load(&a[848]);
+    let n3004 = load(&a[852]);
+    let n3015 = load(&a[856]);
+    let e7_4 = v7_4 - w7_4;
+    let n2693 = e7_4 * f7_7_4;
+    let f7_8_0 = f7_7_t1 + (f7_7_t3 + n2732) - w7_1 * f7_1_t4 - wd7_t3;
+    let n2811 = e7_4 * f7_9_4;
+    let F7_0 = n2879 + a7_4 * f7_4_0 + n2888 + n2894 + n2900 + a7_8 * f7_8_0
+        + a7_9 * f7_9_0 + a7_10 * f7_10_0;
+    let F7_3 = n2903 + n2911 + n2923 + a7_10 * f7_10_3;
+    let F7_4 = a7_7 * f7_7_4 + n2912 + a7_9 * f7_9_4 + a7_10 * f7_10_4;
+    let n3021 = X7_00 * F7_0;
+    let F6_t1 = X7_02 * F7_3;
+    let n3028 = 0.088 * F6_t1;
+    let F6_t2 = X7_00 * F7_4;
+    let n3033 = 0.088 * F6_t2;
+    let n3036 = X7_02 * F7_0;
+    let n3045 = X7_00 * F7_3 - X7_02 * F7_4;
+    let F6_5 = n2997 + n3004 + n3015 + (F6_t1 + F6_t2);
+    store(&a[756], e7_4);
+    store(&a[792], n2693);
+    store(&a[795], f7_8_0);
+    store(&a[803], n2811);
+    store(&a[859], n3021);
+    store(&a[861], n3028);
+    store(&a[862], n3033);
+    store(&a[863], n3036);
+    store(&a[865], n3045);
+    store(&a[866], F6_5);
+}
+/// Task 33 `F_5..7+…`: 40 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    let kd7 = load(&a[48]);
+    let a6_8 = load(&a[176]);
+    let a6_9 = load(&a[177]);
+    let a6_10 = load(&a[178]);
     let a7_5 = load(&a[183]);
     let a7_7 = load(&a[185]);
     let a7_8 = load(&a[186]);
     let a7_9 = load(&a[187]);
     let a7_10 = load(&a[188]);
-    let wd5_4 = load(&a[548]);
-    let wd6_3 = load(&a[648]);
-    let X7_02 = load(&a[724]);
-    let X7_00 = load(&a[725]);
-    let n2437 = load(&a[741]);
-    let n2447 = load(&a[744]);
-    let wd7_2 = load(&a[747]);
-    let wd7_1 = load(&a[749]);
-    let f7_1_t16 = load(&a[765]);
-    let f7_1_t17 = load(&a[766]);
-    let f7_1_t18 = load(&a[767]);
-    let f7_1_0 = load(&a[772]);
-    let f7_2_t1 = load(&a[773]);
-    let f7_4_t5 = load(&a[783]);
-    let f7_5_t2 = load(&a[786]);
-    let n2599 = load(&a[789]);
-    let f7_6_2 = load(&a[798]);
-    let n2662 = load(&a[802]);
-    let f7_8_t1 = load(&a[813]);
-    let n2721 = load(&a[814]);
-    let f7_8_t2 = load(&a[815]);
-    let f7_8_t3 = load(&a[817]);
-    let n2744 = load(&a[818]);
-    let n2868 = load(&a[833]);
-    let n2872 = load(&a[834]);
-    let wd7_3 = n2437 + (wd6_3 * X7_00 - 0.088 * n2447 - wd5_4 * X7_02);
-    let f7_4_0 = wd7_1 - f7_4_t5;
-    let f7_5_0 = wd7_2 + (f7_2_t1 + n2599);
-    let f7_7_3 = n2662 - f7_5_t2;
-    let f7_8_2 = n2721 + (f7_8_t3 - f7_1_t17 - f7_1_t18 - f7_8_t1) - f7_8_t2 - wd7_3;
-    let f7_8_3 = n2744 - wd7_2;
-    let f7_9_t1 = 2.0 * f7_1_t18;
-    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t17 - f7_8_t3 + f7_9_t1)));
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_9_t1 + (f7_1_t16 - f7_8_t3)));
-    let n2892 = a7_8 * f7_8_2;
-    let n2897 = a7_9 * f7_9_1;
-    let n2917 = n2872 + (a7_1 * f7_1_0 - n2868) + (a7_4 * f7_4_0 + a7_5 * f7_5_0);
-    let F7_3 = a7_7 * f7_7_3 + a7_8 * f7_8_3 + (a7_9 * f7_6_2 + a7_10 * f7_10_3);
-    let F6_t1 = X7_02 * F7_3;
-    let n3042 = X7_00 * F7_3;
-    store(&a[784], f7_4_0);
-    store(&a[792], f7_5_0);
-    store(&a[803], f7_7_3);
-    store(&a[821], f7_8_2);
-    store(&a[822], f7_8_3);
-    store(&a[825], f7_9_1);
-    store(&a[830], f7_10_3);
-    store(&a[843], n2892);
-    store(&a[844], n2897);
-    store(&a[848], n2917);
-    store(&a[869], F6_t1);
-    store(&a[872], n3042);
-}
-/// Task 31 `f_7^4,7..10+F_5..7+…`: 39 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let a7_4 = load(&a[182]);
-    let a7_7 = load(&a[185]);
-    let a7_8 = load(&a[186]);
-    let a7_9 = load(&a[187]);
-    let a7_10 = load(&a[188]);
-    let X6_02 = load(&a[625]);
-    let w7_1 = load(&a[733]);
-    let w7_4 = load(&a[736]);
-    let wd7_t3 = load(&a[746]);
-    let wd7_0 = load(&a[748]);
-    let e7_5 = load(&a[754]);
-    let f7_1_t4 = load(&a[757]);
-    let f7_1_t9 = load(&a[760]);
-    let f7_1_t19 = load(&a[768]);
-    let f7_1_t20 = load(&a[769]);
-    let f7_4_t1 = load(&a[778]);
-    let f7_4_t3 = load(&a[780]);
-    let f7_4_t4 = load(&a[781]);
-    let f7_4_t5 = load(&a[783]);
-    let f7_7_t1 = load(&a[799]);
-    let f7_7_t3 = load(&a[804]);
-    let n2681 = load(&a[808]);
-    let n2745 = load(&a[819]);
-    let n2898 = load(&a[845]);
-    let n3005 = load(&a[862]);
-    let n3010 = load(&a[866]);
-    let f7_4_2 = f7_4_t3 + (f7_4_t4 - f7_4_t1);
-    let f7_7_t4 = f7_7_t1 + (f7_1_t19 + 2.0 * f7_1_t20 + f7_7_t3);
+    let s7 = load(&a[279]);
+    let X6_02 = load(&a[635]);
+    let X6_00 = load(&a[636]);
+    let f6_8_4 = load(&a[715]);
+    let f6_9_4 = load(&a[724]);
+    let f6_10_4 = load(&a[727]);
+    let X7_02 = load(&a[729]);
+    let X7_00 = load(&a[730]);
+    let wd7_t3 = load(&a[754]);
+    let f7_5_1 = load(&a[776]);
+    let f7_7_t4 = load(&a[787]);
+    let f7_7_2 = load(&a[789]);
+    let f7_7_5 = load(&a[791]);
+    let f7_8_2 = load(&a[796]);
+    let f7_9_5 = load(&a[799]);
+    let f7_9_1 = load(&a[801]);
+    let n2880 = load(&a[812]);
+    let n2881 = load(&a[813]);
+    let n2883 = load(&a[814]);
+    let n2884 = load(&a[815]);
+    let n2890 = load(&a[817]);
+    let n2895 = load(&a[819]);
+    let n2896 = load(&a[820]);
+    let n2913 = load(&a[825]);
+    let n2921 = load(&a[826]);
+    let n2933 = load(&a[828]);
+    let n2982 = load(&a[844]);
+    let n2983 = load(&a[845]);
+    let n2990 = load(&a[847]);
+    let n3002 = load(&a[851]);
     let f7_7_1 = wd7_t3 - f7_7_t4;
-    let f7_7_5 = f7_4_t5 + n2681;
-    let n2695 = e7_5 * f7_7_5;
-    let f7_8_0 = f7_7_t1 + (f7_7_t3 + (f7_1_t19 + f7_1_t20)) - w7_1 * f7_1_t4 - wd7_t3;
-    let f7_8_5 = wd7_0 + n2745;
-    let f7_9_5 = f7_4_t3 - (f7_4_t1 + f7_4_t4);
-    let n2813 = e7_5 * f7_9_5;
-    let f7_10_2 = w7_4 * f7_1_t4 + f7_1_t4 * f7_1_t9;
     let f7_10_5 = f7_7_t4 - wd7_t3;
-    let n2878 = a7_4 * f7_4_2;
-    let n2886 = a7_7 * f7_7_1;
-    let n2891 = a7_8 * f7_8_0;
-    let n2929 = a7_10 * f7_10_2 - n2898;
-    let F7_5 = a7_7 * f7_7_5 + a7_8 * f7_8_5 + (a7_9 * f7_9_5 + a7_10 * f7_10_5);
-    let n3040 = 0.088 * F7_5;
-    let F6_4 = n3005 + n3010 - F7_5;
-    let n3142 = X6_02 * F6_4;
-    store(&a[782], f7_4_2);
-    store(&a[809], f7_7_1);
-    store(&a[812], n2695);
-    store(&a[820], f7_8_0);
-    store(&a[823], f7_8_5);
-    store(&a[827], n2813);
-    store(&a[829], f7_10_2);
-    store(&a[832], f7_10_5);
-    store(&a[836], n2878);
-    store(&a[841], n2886);
-    store(&a[842], n2891);
-    store(&a[851], n2929);
-    store(&a[871], n3040);
-    store(&a[874], F6_4);
-    store(&a[898], n3142);
-}
-/// Task 32 `F_4..7+…`: 40 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[12]);
-    let kd6 = load(&a[47]);
-    let a5_7 = load(&a[165]);
-    let a6_1 = load(&a[169]);
-    let a6_3 = load(&a[171]);
-    let qdr6 = load(&a[277]);
-    let sin_q5 = load(&a[500]);
-    let X5_00 = load(&a[501]);
-    let e5_1 = load(&a[550]);
-    let n1710 = load(&a[592]);
-    let n1719 = load(&a[596]);
-    let X6_02 = load(&a[625]);
-    let X6_00 = load(&a[626]);
-    let f6_1_2 = load(&a[672]);
-    let f6_3_2 = load(&a[678]);
-    let X7_02 = load(&a[724]);
-    let X7_00 = load(&a[725]);
-    let n2883 = load(&a[838]);
-    let n2886 = load(&a[841]);
-    let n2891 = load(&a[842]);
-    let n2897 = load(&a[844]);
-    let n2912 = load(&a[846]);
-    let n2915 = load(&a[847]);
-    let n2917 = load(&a[848]);
-    let n2920 = load(&a[849]);
-    let n2928 = load(&a[850]);
-    let n2950 = load(&a[852]);
-    let n2977 = load(&a[854]);
-    let n2995 = load(&a[857]);
-    let n2996 = load(&a[858]);
-    let n3002 = load(&a[860]);
-    let n3003 = load(&a[861]);
-    let n3007 = load(&a[864]);
-    let n3040 = load(&a[871]);
-    let n3072 = load(&a[876]);
-    let n3080 = load(&a[878]);
-    let n3109 = load(&a[885]);
-    let n3119 = load(&a[888]);
-    let s6 = qd6 - qdr6;
-    let f5_7_1 = n1710 + n1719;
-    let n1725 = e5_1 * f5_7_1;
-    let F7_0 = n2917 + (n2891 + n2920 + n2928);
-    let F7_1 = n2912 + n2915 + (n2897 + (n2883 + n2886));
-    let F6_0 = n2996 + (n3002 + n3007) + (X7_00 * F7_0 - X7_02 * F7_1);
-    let F6_2 = a6_3 * f6_3_2 + (a6_1 * f6_1_2 + n2950) + n2995 + (n3003 - n2977)
-        + (X7_02 * F7_0 + X7_00 * F7_1 - n3040);
-    let tau6 = F6_2 - kd6 * s6;
-    let n3133 = X6_00 * F6_0;
-    let n3138 = X6_02 * F6_0;
-    let F5_1 = n3109 + (n3072 + a5_7 * f5_7_1 - n3080 + n3119) - F6_2;
-    let n3236 = sin_q5 * F5_1;
-    let n3255 = X5_00 * F5_1;
-    store(&a[599], n1725);
-    store(&a[894], n3133);
-    store(&a[896], n3138);
-    store(&a[913], n3236);
-    store(&a[919], n3255);
-    store(&a[194], tau6);
-}
-/// Task 33 `F_5..7+…`: 33 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = load(&a[13]);
-    let kd7 = load(&a[48]);
-    let a6_1 = load(&a[169]);
-    let a6_2 = load(&a[170]);
-    let a6_3 = load(&a[171]);
-    let a6_4 = load(&a[172]);
-    let a6_5 = load(&a[173]);
-    let a7_1 = load(&a[179]);
-    let a7_2 = load(&a[180]);
-    let a7_7 = load(&a[185]);
-    let qdr7 = load(&a[278]);
-    let X6_02 = load(&a[625]);
-    let X6_00 = load(&a[626]);
-    let f6_1_1 = load(&a[671]);
-    let f6_2_1 = load(&a[676]);
-    let f6_4_1 = load(&a[685]);
-    let f6_5_1 = load(&a[688]);
-    let f7_1_2 = load(&a[771]);
-    let f7_2_2 = load(&a[775]);
-    let f7_7_2 = load(&a[810]);
-    let n2875 = load(&a[835]);
-    let n2878 = load(&a[836]);
-    let n2881 = load(&a[837]);
-    let n2884 = load(&a[839]);
-    let n2892 = load(&a[843]);
-    let n2929 = load(&a[851]);
-    let n3000 = load(&a[859]);
-    let n3008 = load(&a[865]);
-    let F6_t1 = load(&a[869]);
-    let F6_t2 = load(&a[870]);
-    let F6_4 = load(&a[874]);
-    let s7 = qd7 - qdr7;
-    let F7_2 = n2875 + (a7_1 * f7_1_2 + a7_2 * f7_2_2) + (n2878 + n2881)
-        + (n2892 + (n2884 + a7_7 * f7_7_2) + n2929);
+    let F7_1 = n2880 + n2883 + a7_5 * f7_5_1 + n2895 + a7_7 * f7_7_1 + a7_9 * f7_9_1;
+    let F7_2 = n2881 + n2884 + n2890 + n2896 + a7_7 * f7_7_2 + a7_8 * f7_8_2 - n2921
+        + n2933;
+    let F7_5 = a7_7 * f7_7_5 + n2913 + a7_9 * f7_9_5 + a7_10 * f7_10_5;
     let tau7 = F7_2 - kd7 * s7;
-    let F6_1 = a6_1 * f6_1_1 + a6_2 * f6_2_1 - a6_3 * f6_1_1
-        + (a6_4 * f6_4_1 + a6_5 * f6_5_1) + (n3000 + n3008)
-        - (F7_2 + 0.088 * F6_t1 + 0.088 * F6_t2);
-    let n3134 = X6_02 * F6_1;
-    let n3139 = X6_00 * F6_1;
+    let n3008 = n2982 + n2990 + n3002;
+    let n3022 = X7_02 * F7_1;
+    let n3037 = X7_00 * F7_1;
+    let F6_4 = n2983 + a6_8 * f6_8_4 + a6_9 * f6_9_4 + a6_10 * f6_10_4 - F7_5;
+    let n3142 = X6_02 * F6_4;
     let n3147 = X6_00 * F6_4;
-    store(&a[895], n3134);
-    store(&a[897], n3139);
-    store(&a[900], n3147);
+    store(&a[788], f7_7_1);
+    store(&a[808], f7_10_5);
+    store(&a[829], F7_2);
+    store(&a[830], F7_5);
+    store(&a[853], n3008);
+    store(&a[860], n3022);
+    store(&a[864], n3037);
+    store(&a[885], n3142);
+    store(&a[886], n3147);
     store(&a[195], tau7);
 }
-/// Task 34 `adot_7^1..10+…`: 93 operations (estimate).
+/// Task 34 `adot_5^4,9..10+F_4..6+…`: 54 operations (estimate).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[12]);
+    let kd6 = load(&a[47]);
+    let p5_4 = load(&a[92]);
+    let p5_9 = load(&a[97]);
+    let p5_10 = load(&a[98]);
+    let a5_3 = load(&a[161]);
+    let a5_4 = load(&a[162]);
+    let a5_5 = load(&a[163]);
+    let a5_8 = load(&a[166]);
+    let qdr6 = load(&a[277]);
+    let sin_q5 = load(&a[514]);
+    let X5_00 = load(&a[515]);
+    let e5_0 = load(&a[562]);
+    let e5_1 = load(&a[563]);
+    let e5_2 = load(&a[564]);
+    let e5_4 = load(&a[566]);
+    let e5_5 = load(&a[567]);
+    let f5_3_1 = load(&a[591]);
+    let f5_4_2 = load(&a[595]);
+    let f5_4_1 = load(&a[596]);
+    let n1614 = load(&a[597]);
+    let f5_5_1 = load(&a[600]);
+    let f5_9_2 = load(&a[617]);
+    let f5_9_5 = load(&a[626]);
+    let f5_10_4 = load(&a[627]);
+    let f5_9_4 = load(&a[628]);
+    let n1847 = load(&a[629]);
+    let n1851 = load(&a[630]);
+    let f5_10_2 = load(&a[631]);
+    let f5_10_5 = load(&a[632]);
+    let n1898 = load(&a[633]);
+    let n1901 = load(&a[634]);
+    let F7_5 = load(&a[830]);
+    let n2960 = load(&a[833]);
+    let n2963 = load(&a[835]);
+    let n2969 = load(&a[837]);
+    let n2975 = load(&a[841]);
+    let n2981 = load(&a[843]);
+    let n2989 = load(&a[846]);
+    let n3000 = load(&a[850]);
+    let n3036 = load(&a[863]);
+    let n3037 = load(&a[864]);
+    let n3063 = load(&a[867]);
+    let n3084 = load(&a[870]);
+    let n3089 = load(&a[872]);
+    let n3112 = load(&a[875]);
+    let n3123 = load(&a[879]);
+    let s6 = qd6 - qdr6;
+    let adot5_4 = -(p5_4 * (n1614 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
+    let adot5_9 = -(p5_9
+        * (n1847 - e5_0 * f5_10_4 + e5_2 * f5_9_2 + n1851 + e5_4 * f5_9_4
+            + e5_5 * f5_9_5));
+    let adot5_10 = -(p5_10
+        * (n1898 + e5_2 * f5_10_2 + n1901 + e5_4 * f5_10_4 + e5_5 * f5_10_5));
+    let F6_2 = n2960 + n2963 + n2969 + n2975 + n2981 + n2989 - n3000
+        + (n3036 + n3037 - 0.088 * F7_5);
+    let tau6 = F6_2 - kd6 * s6;
+    let F5_1 = n3063 + a5_3 * f5_3_1 + a5_4 * f5_4_1 + a5_5 * f5_5_1 + n3084 + n3089
+        - a5_8 * f5_9_2 + n3112 + n3123 - F6_2;
+    let n3236 = sin_q5 * F5_1;
+    let n3255 = X5_00 * F5_1;
+    store(&a[901], n3236);
+    store(&a[906], n3255);
+    store(&a[194], tau6);
+    store(&a[239], adot5_4);
+    store(&a[244], adot5_9);
+    store(&a[245], adot5_10);
+}
+/// Task 35 `adot_7^1..10+…`: 97 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let p7_1 = load(&a[109]);
     let p7_2 = load(&a[110]);
     let p7_3 = load(&a[111]);
@@ -2903,55 +2889,63 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let p7_8 = load(&a[116]);
     let p7_9 = load(&a[117]);
     let p7_10 = load(&a[118]);
-    let w6_5 = load(&a[561]);
-    let w6_1 = load(&a[637]);
-    let w6_3 = load(&a[638]);
-    let X7_02 = load(&a[724]);
-    let X7_00 = load(&a[725]);
-    let v7_3 = load(&a[729]);
-    let e7_0 = load(&a[750]);
-    let e7_1 = load(&a[751]);
-    let e7_2 = load(&a[752]);
-    let e7_4 = load(&a[753]);
-    let e7_5 = load(&a[754]);
-    let f7_1_1 = load(&a[770]);
-    let f7_1_2 = load(&a[771]);
-    let f7_1_0 = load(&a[772]);
-    let f7_3_0 = load(&a[774]);
-    let f7_2_2 = load(&a[775]);
-    let f7_2_1 = load(&a[776]);
-    let f7_3_2 = load(&a[777]);
-    let f7_4_2 = load(&a[782]);
-    let f7_4_0 = load(&a[784]);
-    let f7_4_1 = load(&a[785]);
-    let f7_5_1 = load(&a[787]);
-    let f7_5_0 = load(&a[792]);
-    let f7_5_2 = load(&a[793]);
-    let f7_6_0 = load(&a[795]);
-    let f7_6_1 = load(&a[797]);
-    let f7_6_2 = load(&a[798]);
-    let f7_7_0 = load(&a[801]);
-    let f7_7_3 = load(&a[803]);
-    let f7_7_1 = load(&a[809]);
-    let f7_7_2 = load(&a[810]);
-    let f7_7_4 = load(&a[811]);
-    let n2695 = load(&a[812]);
-    let f7_8_4 = load(&a[816]);
-    let f7_8_0 = load(&a[820]);
-    let f7_8_2 = load(&a[821]);
-    let f7_8_3 = load(&a[822]);
-    let f7_8_5 = load(&a[823]);
-    let f7_9_0 = load(&a[824]);
-    let f7_9_1 = load(&a[825]);
-    let f7_9_4 = load(&a[826]);
-    let n2813 = load(&a[827]);
-    let f7_10_0 = load(&a[828]);
-    let f7_10_2 = load(&a[829]);
-    let f7_10_3 = load(&a[830]);
-    let f7_10_4 = load(&a[831]);
-    let f7_10_5 = load(&a[832]);
+    let w6_5 = load(&a[575]);
+    let w6_1 = load(&a[648]);
+    let w6_3 = load(&a[651]);
+    let X7_02 = load(&a[729]);
+    let X7_00 = load(&a[730]);
+    let v7_0 = load(&a[731]);
+    let v7_1 = load(&a[733]);
+    let v7_3 = load(&a[734]);
+    let v7_5 = load(&a[736]);
+    let v7_2 = load(&a[737]);
+    let w7_0 = load(&a[738]);
+    let w7_1 = load(&a[741]);
+    let w7_5 = load(&a[746]);
+    let w7_2 = load(&a[747]);
+    let e7_4 = load(&a[756]);
+    let f7_1_1 = load(&a[766]);
+    let f7_1_2 = load(&a[767]);
+    let f7_1_0 = load(&a[768]);
+    let f7_3_0 = load(&a[769]);
+    let f7_2_2 = load(&a[770]);
+    let f7_2_1 = load(&a[771]);
+    let f7_3_2 = load(&a[772]);
+    let f7_4_2 = load(&a[773]);
+    let f7_4_0 = load(&a[774]);
+    let f7_4_1 = load(&a[775]);
+    let f7_5_1 = load(&a[776]);
+    let f7_5_0 = load(&a[777]);
+    let f7_5_2 = load(&a[778]);
+    let f7_6_0 = load(&a[779]);
+    let f7_6_1 = load(&a[780]);
+    let f7_6_2 = load(&a[781]);
+    let f7_7_0 = load(&a[783]);
+    let f7_7_3 = load(&a[784]);
+    let f7_7_1 = load(&a[788]);
+    let f7_7_2 = load(&a[789]);
+    let f7_7_5 = load(&a[791]);
+    let n2693 = load(&a[792]);
+    let f7_8_4 = load(&a[793]);
+    let f7_8_0 = load(&a[795]);
+    let f7_8_2 = load(&a[796]);
+    let f7_8_3 = load(&a[797]);
+    let f7_8_5 = load(&a[798]);
+    let f7_9_5 = load(&a[799]);
+    let f7_9_0 = load(&a[800]);
+    let f7_9_1 = load(&a[801]);
+    let n2811 = load(&a[803]);
+    let f7_10_0 = load(&a[804]);
+    let f7_10_2 = load(&a[805]);
+    let f7_10_3 = load(&a[806]);
+    let f7_10_4 = load(&a[807]);
+    let f7_10_5 = load(&a[808]);
     let w7_3 = w6_3 * X7_00 - 0.088 * (w6_1 * X7_02) + w6_5 * X7_02;
+    let e7_0 = v7_0 - w7_0;
+    let e7_1 = v7_1 - w7_1;
+    let e7_2 = v7_2 - w7_2;
     let e7_3 = v7_3 - w7_3;
+    let e7_5 = v7_5 - w7_5;
     let adot7_1_t1 = e7_1 * f7_1_1;
     let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + adot7_1_t1 + e7_2 * f7_1_2));
     let adot7_2_t1 = e7_0 * f7_3_0;
@@ -2961,14 +2955,14 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let adot7_5 = -(p7_5 * (e7_0 * f7_5_0 + e7_1 * f7_5_1 + e7_2 * f7_5_2));
     let adot7_6 = -(p7_6 * (e7_0 * f7_6_0 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
     let adot7_7 = -(p7_7
-        * (e7_0 * f7_7_0 + e7_1 * f7_7_1 + e7_2 * f7_7_2 + e7_3 * f7_7_3 + e7_4 * f7_7_4
-            + n2695));
+        * (e7_0 * f7_7_0 + e7_1 * f7_7_1 + e7_2 * f7_7_2 + e7_3 * f7_7_3 + n2693
+            + e7_5 * f7_7_5));
     let adot7_8 = -(p7_8
         * (e7_0 * f7_8_0 + e7_2 * f7_8_2 + e7_3 * f7_8_3 + e7_4 * f7_8_4
             + e7_5 * f7_8_5));
     let adot7_9 = -(p7_9
-        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 - e7_2 * f7_7_0 + e7_3 * f7_6_2 + e7_4 * f7_9_4
-            + n2813));
+        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 - e7_2 * f7_7_0 + e7_3 * f7_6_2 + n2811
+            + e7_5 * f7_9_5));
     let adot7_10 = -(p7_10
         * (e7_0 * f7_10_0 + e7_2 * f7_10_2 + e7_3 * f7_10_3 + e7_4 * f7_10_4
             + e7_5 * f7_10_5));
@@ -2983,202 +2977,166 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[264], adot7_9);
     store(&a[265], adot7_10);
 }
-/// Task 35 `F_2..6`: 38 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 36 `F_2..6+…`: 70 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let a4_7 = load(&a[155]);
     let a4_8 = load(&a[156]);
     let a4_9 = load(&a[157]);
     let a4_10 = load(&a[158]);
-    let X3_02 = load(&a[310]);
-    let X3_00 = load(&a[311]);
-    let f4_7_5 = load(&a[469]);
-    let f4_8_5 = load(&a[479]);
-    let f4_9_5 = load(&a[486]);
-    let f4_10_5 = load(&a[496]);
-    let sin_q5 = load(&a[500]);
-    let X5_00 = load(&a[501]);
-    let X6_02 = load(&a[625]);
-    let X6_00 = load(&a[626]);
-    let n3015 = load(&a[867]);
-    let n3017 = load(&a[868]);
-    let F6_t1 = load(&a[869]);
-    let F6_t2 = load(&a[870]);
-    let n3042 = load(&a[872]);
-    let n3043 = load(&a[873]);
-    let n3092 = load(&a[881]);
-    let n3097 = load(&a[882]);
-    let n3117 = load(&a[887]);
-    let n3127 = load(&a[890]);
-    let n3142 = load(&a[898]);
-    let n3354 = load(&a[934]);
-    let F6_3 = n3015 + (n3042 - n3043);
-    let F6_5 = n3017 + (F6_t1 + F6_t2);
-    let n3146 = X6_02 * F6_3;
-    let F5_3 = n3127 + (X6_00 * F6_3 - n3142);
-    let F5_4 = n3117 + (n3092 + n3097) - F6_5;
-    let F4_t1 = a4_7 * f4_7_5 + a4_8 * f4_8_5 + (a4_9 * f4_9_5 + a4_10 * f4_10_5);
+    let X3_02 = load(&a[311]);
+    let X3_00 = load(&a[312]);
+    let X4_02 = load(&a[398]);
+    let X4_00 = load(&a[399]);
+    let f4_7_3 = load(&a[484]);
+    let f4_7_4 = load(&a[489]);
+    let f4_8_4 = load(&a[493]);
+    let f4_8_3 = load(&a[497]);
+    let f4_9_3 = load(&a[506]);
+    let f4_10_3 = load(&a[510]);
+    let sin_q5 = load(&a[514]);
+    let X5_00 = load(&a[515]);
+    let X6_02 = load(&a[635]);
+    let X6_00 = load(&a[636]);
+    let F7_2 = load(&a[829]);
+    let n3008 = load(&a[853]);
+    let n3013 = load(&a[855]);
+    let n3016 = load(&a[857]);
+    let n3017 = load(&a[858]);
+    let n3021 = load(&a[859]);
+    let n3022 = load(&a[860]);
+    let n3028 = load(&a[861]);
+    let n3033 = load(&a[862]);
+    let n3045 = load(&a[865]);
+    let F6_5 = load(&a[866]);
+    let n3117 = load(&a[877]);
+    let n3129 = load(&a[881]);
+    let n3130 = load(&a[882]);
+    let n3131 = load(&a[883]);
+    let n3132 = load(&a[884]);
+    let n3142 = load(&a[885]);
+    let n3147 = load(&a[886]);
+    let n3155 = load(&a[887]);
+    let n3217 = load(&a[893]);
+    let n3224 = load(&a[895]);
+    let n3228 = load(&a[896]);
+    let n3229 = load(&a[897]);
+    let n3357 = load(&a[918]);
+    let F6_0 = n3016 + (n3021 - n3022);
+    let F6_1 = n3017 - (F7_2 + n3028 + n3033);
+    let F6_3 = n3008 + n3013 + n3045;
+    let F5_0 = n3117 + (X6_00 * F6_0 - X6_02 * F6_1);
+    let F5_2 = n3129 + (X6_02 * F6_0 + X6_00 * F6_1);
+    let F5_3 = n3130 + (X6_00 * F6_3 - n3142);
+    let F5_4 = n3131 - F6_5;
+    let F5_5 = n3132 + (X6_02 * F6_3 + n3147);
+    let tau5 = F5_2 - n3155;
+    let F4_t1 = n3224 + n3229;
+    let n3235 = X5_00 * F5_0;
     let F4_t2 = sin_q5 * F5_3;
     let n3241 = 0.384 * F4_t2;
     let F4_t3 = X5_00 * F5_4;
     let n3245 = 0.384 * F4_t3;
-    let n3248 = 0.0825 * F4_t2;
-    let n3251 = 0.0825 * F4_t3;
+    let n3252 = F5_2 - 0.0825 * F4_t2 - 0.0825 * F4_t3;
+    let n3253 = sin_q5 * F5_0;
     let F4_t4 = X5_00 * F5_3;
     let n3261 = 0.384 * F4_t4;
     let F4_t5 = sin_q5 * F5_4;
     let n3265 = 0.384 * F4_t5;
-    let n3271 = F4_t4 - F4_t5;
+    let n3268 = 0.0825 * F5_5;
     let F4_t6 = F4_t2 + F4_t3;
+    let F4_3 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_10_3
+        + (F4_t4 - F4_t5);
+    let F4_4 = F5_5 + (a4_7 * f4_7_4 + a4_8 * f4_8_4 + n3217 + n3228);
     let F4_5 = F4_t1 - F4_t6;
+    let n3366 = 0.0825 * (X4_02 * F4_3);
+    let n3371 = 0.0825 * (X4_00 * F4_4);
     let n3378 = 0.0825 * F4_5;
-    let F3_4 = n3354 + (F4_t6 - F4_t1);
+    let n3383 = X4_00 * F4_3 - X4_02 * F4_4;
+    let F3_4 = n3357 + (F4_t6 - F4_t1);
     let n3476 = 0.316 * (X3_00 * F3_4);
     let n3487 = 0.316 * (X3_02 * F3_4);
-    store(&a[899], n3146);
-    store(&a[914], n3241);
-    store(&a[915], n3245);
-    store(&a[917], n3248);
-    store(&a[918], n3251);
-    store(&a[920], n3261);
-    store(&a[921], n3265);
-    store(&a[923], n3271);
-    store(&a[940], n3378);
-    store(&a[946], n3476);
-    store(&a[947], n3487);
-}
-/// Task 36 `adot_5^7,10+F_3..5+…`: 38 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_7 = load(&a[95]);
-    let p5_10 = load(&a[98]);
-    let a4_1 = load(&a[149]);
-    let a4_2 = load(&a[150]);
-    let a4_3 = load(&a[151]);
-    let a4_4 = load(&a[152]);
-    let a4_5 = load(&a[153]);
-    let X4_02 = load(&a[384]);
-    let X4_00 = load(&a[385]);
-    let f4_1_1 = load(&a[439]);
-    let f4_2_1 = load(&a[444]);
-    let f4_4_1 = load(&a[453]);
-    let f4_5_1 = load(&a[455]);
-    let sin_q5 = load(&a[500]);
-    let X5_00 = load(&a[501]);
-    let n1725 = load(&a[599]);
-    let n1726 = load(&a[600]);
-    let n1728 = load(&a[601]);
-    let n1730 = load(&a[602]);
-    let n1732 = load(&a[603]);
-    let n1902 = load(&a[622]);
-    let n1903 = load(&a[623]);
-    let n1905 = load(&a[624]);
-    let n3130 = load(&a[892]);
-    let n3132 = load(&a[893]);
-    let n3133 = load(&a[894]);
-    let n3134 = load(&a[895]);
-    let n3138 = load(&a[896]);
-    let n3139 = load(&a[897]);
-    let n3155 = load(&a[901]);
-    let n3227 = load(&a[908]);
-    let n3236 = load(&a[913]);
-    let n3241 = load(&a[914]);
-    let n3245 = load(&a[915]);
-    let n3248 = load(&a[917]);
-    let n3251 = load(&a[918]);
-    let n3255 = load(&a[919]);
-    let n3261 = load(&a[920]);
-    let n3265 = load(&a[921]);
-    let adot5_7 = -(p5_7 * (n1725 + n1726 + n1728 + n1730 + n1732));
-    let adot5_10 = -(p5_10 * (n1902 + n1903 + n1905));
-    let F5_0 = n3130 + (n3133 - n3134);
-    let F5_2 = n3132 + (n3138 + n3139);
-    let tau5 = F5_2 - n3155;
-    let n3246 = X5_00 * F5_0 - n3236 - n3241 - n3245;
-    let n3266 = n3265 - (sin_q5 * F5_0 + n3255 + n3261);
-    let F4_1 = a4_1 * f4_1_1 + a4_2 * f4_2_1 - a4_3 * f4_1_1
-        + (a4_4 * f4_4_1 + a4_5 * f4_5_1) + n3227 + (F5_2 - n3248 - n3251);
-    let n3360 = X4_02 * F4_1;
-    let n3375 = X4_00 * F4_1;
-    store(&a[916], n3246);
-    store(&a[922], n3266);
-    store(&a[938], n3360);
-    store(&a[939], n3375);
+    store(&a[900], n3235);
+    store(&a[902], n3241);
+    store(&a[903], n3245);
+    store(&a[904], n3252);
+    store(&a[905], n3253);
+    store(&a[907], n3261);
+    store(&a[908], n3265);
+    store(&a[909], n3268);
+    store(&a[919], n3366);
+    store(&a[920], n3371);
+    store(&a[921], n3378);
+    store(&a[922], n3383);
+    store(&a[927], n3476);
+    store(&a[928], n3487);
     store(&a[193], tau5);
-    store(&a[242], adot5_7);
-    store(&a[245], adot5_10);
 }
-/// Task 37 `F_1..5+tau_1..4+…`: 65 operations (estimate).
+/// Task 37 `F_1..4+tau_1..4+…`: 54 operations (estimate).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[9]);
+    let qd4 = load(&a[10]);
     let kd1 = load(&a[42]);
-    let kd2 = load(&a[43]);
     let kd3 = load(&a[44]);
-    let p3_9 = load(&a[77]);
+    let kd4 = load(&a[45]);
     let a1_3 = load(&a[121]);
-    let a3_9 = load(&a[147]);
     let qddr1 = load(&a[267]);
     let s1 = load(&a[268]);
-    let s2 = load(&a[272]);
     let qdr3 = load(&a[273]);
-    let sin_q2 = load(&a[279]);
-    let X2_00 = load(&a[280]);
-    let X3_02 = load(&a[310]);
-    let X3_00 = load(&a[311]);
-    let wd3_1 = load(&a[336]);
-    let e3_3 = load(&a[341]);
-    let f3_6_t3 = load(&a[359]);
-    let n811 = load(&a[378]);
-    let n814 = load(&a[379]);
-    let X4_02 = load(&a[384]);
-    let X4_00 = load(&a[385]);
-    let n3129 = load(&a[891]);
-    let n3146 = load(&a[899]);
-    let n3147 = load(&a[900]);
-    let n3229 = load(&a[909]);
-    let n3230 = load(&a[910]);
-    let n3232 = load(&a[911]);
-    let n3234 = load(&a[912]);
-    let n3246 = load(&a[916]);
-    let n3266 = load(&a[922]);
-    let n3271 = load(&a[923]);
-    let n3282 = load(&a[924]);
-    let n3323 = load(&a[928]);
-    let n3343 = load(&a[932]);
-    let n3356 = load(&a[935]);
-    let n3357 = load(&a[936]);
-    let n3358 = load(&a[937]);
-    let n3360 = load(&a[938]);
-    let n3375 = load(&a[939]);
-    let n3378 = load(&a[940]);
-    let n3463 = load(&a[943]);
-    let n3464 = load(&a[944]);
-    let n3465 = load(&a[945]);
-    let n3476 = load(&a[946]);
-    let n3487 = load(&a[947]);
+    let qdr4 = load(&a[274]);
+    let sin_q2 = load(&a[280]);
+    let X2_00 = load(&a[281]);
+    let X3_02 = load(&a[311]);
+    let X3_00 = load(&a[312]);
+    let X4_02 = load(&a[398]);
+    let X4_00 = load(&a[399]);
+    let n3221 = load(&a[894]);
+    let n3230 = load(&a[898]);
+    let n3231 = load(&a[899]);
+    let n3235 = load(&a[900]);
+    let n3236 = load(&a[901]);
+    let n3241 = load(&a[902]);
+    let n3245 = load(&a[903]);
+    let n3252 = load(&a[904]);
+    let n3253 = load(&a[905]);
+    let n3255 = load(&a[906]);
+    let n3261 = load(&a[907]);
+    let n3265 = load(&a[908]);
+    let n3268 = load(&a[909]);
+    let n3345 = load(&a[913]);
+    let n3346 = load(&a[914]);
+    let n3355 = load(&a[916]);
+    let n3356 = load(&a[917]);
+    let n3366 = load(&a[919]);
+    let n3371 = load(&a[920]);
+    let n3378 = load(&a[921]);
+    let n3383 = load(&a[922]);
+    let n3441 = load(&a[924]);
+    let n3452 = load(&a[925]);
+    let n3454 = load(&a[926]);
+    let n3476 = load(&a[927]);
+    let n3487 = load(&a[928]);
+    let n3499 = load(&a[929]);
     let s3 = qd3 - qdr3;
-    let f3_9_3 = wd3_1 + f3_6_t3;
-    let adot3_9 = -(p3_9 * (n811 + e3_3 * f3_9_3 + n814));
-    let F5_5 = n3129 + (n3146 + n3147);
-    let F4_0 = n3232 + n3246;
-    let F4_2 = n3234 + (n3266 - 0.0825 * F5_5);
-    let F4_3 = n3229 + n3271;
-    let F4_4 = F5_5 + n3230;
-    let tau4 = F4_2 - n3282;
-    let F3_0 = n3356 + (X4_00 * F4_0 - n3360);
-    let F3_1 = n3357 - (F4_2 + 0.0825 * (X4_02 * F4_3) + 0.0825 * (X4_00 * F4_4));
-    let F3_2 = n3358 + (X4_02 * F4_0 + n3375 - n3378);
-    let F3_3 = n3343 + (a3_9 * f3_9_3 + n3323) + (X4_00 * F4_3 - X4_02 * F4_4);
+    let s4 = qd4 - qdr4;
+    let F4_0 = n3230 + (n3235 - n3236 - n3241 - n3245);
+    let F4_1 = n3231 + n3252;
+    let F4_2 = n3221 + (n3265 - (n3253 + n3255 + n3261) - n3268);
+    let tau4 = F4_2 - kd4 * s4;
+    let F3_0 = n3345 + (X4_00 * F4_0 - X4_02 * F4_1);
+    let F3_1 = n3346 - (F4_2 + n3366 + n3371);
+    let F3_2 = n3355 + (X4_02 * F4_0 + X4_00 * F4_1 - n3378);
+    let F3_3 = n3356 + n3383;
     let tau3 = F3_2 - kd3 * s3;
-    let F2_0 = n3463 + (X3_00 * F3_0 - X3_02 * F3_1 - 0.316 * (X3_02 * F3_3) - n3476);
-    let F2_1 = n3464 - F3_2;
-    let F2_2 = n3465 + (X3_02 * F3_0 + X3_00 * F3_1 + 0.316 * (X3_00 * F3_3) - n3487);
-    let tau2 = F2_2 - kd2 * s2;
+    let F2_0 = n3452 + (X3_00 * F3_0 - X3_02 * F3_1 - 0.316 * (X3_02 * F3_3) - n3476);
+    let F2_1 = n3454 - F3_2;
+    let F2_2 = n3441 + (X3_02 * F3_0 + X3_00 * F3_1 + 0.316 * (X3_00 * F3_3) - n3487);
+    let tau2 = F2_2 - n3499;
     let F1_2 = a1_3 * qddr1 - (sin_q2 * F2_0 + X2_00 * F2_1);
     let tau1 = F1_2 - kd1 * s1;
     store(&a[189], tau1);
     store(&a[190], tau2);
     store(&a[191], tau3);
     store(&a[192], tau4);
-    store(&a[224], adot3_9);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -3186,314 +3144,319 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "panda",
     preset: "coarse",
     grain_tasks: 38,
-    op_critical_path: 61,
+    op_critical_path: 69,
     dof: 7,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "X_2..4+v_2..4+…",
-            cost: 62,
+            name: "qdr_1..3+X_2..4+…",
+            cost: 73,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_3..5+X_4..5+…",
-            cost: 35,
-            preds: &[(0, 4)],
+            name: "wd_2..4+v_3..4+w_3..4+…",
+            cost: 70,
+            preds: &[(0, 17)],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_2,4+wd_2..3+v_3..5+…",
-            cost: 46,
-            preds: &[(0, 8), (1, 4)],
+            name: "w_2..5+v_3..5+X_5..6+…",
+            cost: 70,
+            preds: &[(0, 13)],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_2..5+v_3..6+…",
-            cost: 46,
-            preds: &[(0, 9), (1, 8)],
+            name: "wd_3..5+w_4..6+…",
+            cost: 45,
+            preds: &[(0, 5), (1, 8), (2, 14)],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_3..5+v_4..5+w_4..5+…",
-            cost: 54,
-            preds: &[(0, 3), (1, 8), (2, 5), (3, 9)],
+            name: "qdr_5..6+v_5..7+X_7+…",
+            cost: 46,
+            preds: &[(0, 1), (2, 9)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_4..6+w_4..6+f_4^1,4,5^1+X_6+…",
-            cost: 54,
-            preds: &[(0, 1), (1, 8), (3, 10)],
+            name: "f_3^1..9+adot_3^1,4+F_3+…",
+            cost: 87,
+            preds: &[(0, 2), (1, 5), (2, 9), (3, 2)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_6+w_4..7+f_5^1,7,6^1+…",
-            cost: 20,
-            preds: &[(3, 2), (4, 1), (5, 10)],
+            name: "f_2^1..5,3^1..3,6..10+…",
+            cost: 82,
+            preds: &[(0, 6), (1, 5), (2, 3), (3, 1), (5, 12)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_5..7+wd_5..6+v_6..7+X_7+…",
-            cost: 60,
-            preds: &[(1, 4), (2, 1), (3, 2), (4, 5), (5, 11)],
+            name: "f_2^1,3,5..6+adot_2^1..6,9+F_2",
+            cost: 105,
+            preds: &[(0, 2), (1, 3), (6, 22)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..6+adot_2^1..2,7,9+…",
-            cost: 68,
-            preds: &[(0, 8), (2, 3), (3, 2)],
+            name: "wd_3..4,6+v_4..6+w_5..6+…",
+            cost: 46,
+            preds: &[(0, 1), (1, 4), (2, 15)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^3..6+adot_2^3..6+F_2",
-            cost: 85,
-            preds: &[(0, 2), (2, 3), (8, 23)],
+            name: "adot_3^1..3,5..10+F_3+…",
+            cost: 121,
+            preds: &[(3, 2), (5, 25), (6, 20)],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..10+adot_3^1..3,6..10+F_3+…",
-            cost: 121,
-            preds: &[(0, 1), (1, 2), (2, 5), (3, 8), (4, 5)],
+            name: "f_4^1..5,7..9+…",
+            cost: 54,
+            preds: &[(1, 1), (2, 9), (3, 2), (4, 3), (8, 3)],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_3^1..10+f_3^3,5,7..9+F_3",
-            cost: 114,
-            preds: &[(2, 1), (3, 1), (4, 1), (8, 1), (10, 46)],
+            name: "v_5",
+            cost: 1,
+            preds: &[(4, 1), (8, 1)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_4..6+v_5..7+…",
-            cost: 60,
-            preds: &[(0, 2), (1, 4), (2, 4), (3, 2), (4, 10), (5, 9)],
+            name: "f_5^1..3,5..8+…",
+            cost: 52,
+            preds: &[(1, 1), (2, 6), (3, 1), (4, 4), (8, 6), (11, 1)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_5..7+f_5^1..2,5..9,6^4,7+…",
-            cost: 70,
-            preds: &[(1, 1), (3, 1), (4, 5), (5, 6), (6, 4), (7, 6), (12, 5)],
+            name: "wd_4..6+w_5..7+f_5^1,6^1,7^1+v_6..7+…",
+            cost: 49,
+            preds: &[(1, 1), (2, 3), (3, 7), (4, 10), (8, 9), (11, 1)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_7+w_7+f_7^1..2,4..8,10+…",
-            cost: 80,
-            preds: &[(5, 1), (6, 4), (7, 10), (12, 3)],
+            name: "wd_5..7+…",
+            cost: 39,
+            preds: &[(2, 4), (3, 5), (4, 6), (8, 2), (12, 2), (13, 6)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..10+…",
-            cost: 74,
-            preds: &[(1, 1), (2, 1), (3, 8), (4, 9), (5, 6)],
+            name: "wd_4..7+f_4^1,7,9..10,6^7+…",
+            cost: 52,
+            preds: &[(1, 3), (2, 6), (3, 7), (4, 3), (8, 1), (10, 5), (12, 3), (13, 2)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..3,5..10+adot_4^6..8+…",
-            cost: 80,
-            preds: &[(1, 1), (2, 1), (3, 3), (4, 4), (5, 2), (12, 2), (15, 13)],
+            name: "f_4^1..2,4..10+adot_4^1..4,7..8,10+F_4+…",
+            cost: 112,
+            preds: &[(1, 3), (2, 5), (3, 7), (4, 2), (8, 1), (10, 30), (12, 1), (13, 2)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..2,4..5,7..9+adot_4^1..5,7..10+F_4",
-            cost: 67,
-            preds: &[(4, 6), (12, 1), (15, 20), (16, 8)],
+            name: "f_4^6..10+adot_4^7..10+F_4+…",
+            cost: 45,
+            preds: &[(1, 3), (3, 1), (4, 1), (8, 2), (10, 9), (12, 1), (15, 2), (16, 8)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_4^1..4,7..10+F_4+…",
-            cost: 90,
-            preds: &[(6, 1), (12, 2), (15, 11), (16, 14), (17, 15)],
+            name: "adot_4^4..9+F_4+…",
+            cost: 80,
+            preds: &[(1, 1), (10, 6), (15, 3), (16, 20), (17, 7)],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,4..10+…",
-            cost: 56,
-            preds: &[(4, 3), (5, 4), (6, 4), (7, 2), (12, 3)],
+            name: "f_5^1,3..5,7,10,6^1..2,4..5,7..8+adot_5^3,7+…",
+            cost: 52,
+            preds: &[(2, 1), (3, 1), (4, 2), (8, 3), (12, 14), (13, 11)],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,7,6^1..10+…",
-            cost: 69,
-            preds: &[(5, 1), (6, 7), (7, 10), (12, 6)],
+            name: "f_5^1..2,4,7..10+adot_5^1..2,4,7..8,10+F_5",
+            cost: 80,
+            preds: &[(3, 3), (8, 2), (12, 14), (13, 1), (14, 3), (15, 3), (19, 6)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..10+adot_5^1,4,7..10+F_5+…",
-            cost: 100,
-            preds: &[
-                (3, 1),
-                (4, 1),
-                (5, 4),
-                (6, 4),
-                (7, 4),
-                (12, 4),
-                (13, 7),
-                (19, 13),
-                (20, 3),
-            ],
+            name: "f_5^4..10+adot_5^5..10+F_5",
+            cost: 80,
+            preds: &[(8, 1), (12, 12), (13, 4), (14, 1), (15, 1), (19, 12)],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..2,4..9+F_6+…",
-            cost: 43,
-            preds: &[(6, 1), (7, 4), (13, 3), (20, 10)],
+            name: "f_5^8,6^1,4..10+F_5..6+…",
+            cost: 72,
+            preds: &[
+                (2, 2),
+                (4, 1),
+                (8, 2),
+                (12, 2),
+                (13, 8),
+                (14, 2),
+                (15, 2),
+                (19, 11),
+            ],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^7,9,6^1,4..10+F_5..6+…",
-            cost: 55,
-            preds: &[(6, 2), (7, 5), (13, 4), (19, 2), (20, 7), (22, 6)],
+            name: "adot_5^7..8+F_5",
+            cost: 34,
+            preds: &[(12, 2), (19, 2), (20, 9), (21, 10), (22, 2)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,3,5..6+adot_5^1,3,5,7..8+F_5",
-            cost: 38,
-            preds: &[(5, 1), (7, 1), (13, 6), (19, 1), (20, 2), (21, 10), (23, 2)],
+            name: "f_6^1..9+adot_6^1..4,6+F_6+…",
+            cost: 72,
+            preds: &[(4, 1), (8, 1), (13, 5), (14, 2), (15, 2), (19, 7)],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_5^2..3,5..6,8..9",
-            cost: 43,
-            preds: &[(5, 1), (13, 3), (19, 2), (21, 14), (23, 1), (24, 5)],
+            name: "v_7+f_7^1,4..9+F_7+…",
+            cost: 56,
+            preds: &[(4, 2), (8, 1), (13, 10)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..2,7..10+adot_6^2,10+F_6+…",
-            cost: 53,
-            preds: &[(3, 1), (6, 1), (7, 5), (12, 1), (13, 1), (20, 14), (22, 5)],
+            name: "qddr_7+f_7^1..3,5..8+F_7+…",
+            cost: 28,
+            preds: &[(13, 2), (15, 1), (25, 3)],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_6^1,3..10",
-            cost: 72,
-            preds: &[(7, 1), (13, 1), (20, 8), (22, 9), (23, 9), (26, 9)],
+            name: "wd_6..7+f_7^1,7..10+…",
+            cost: 68,
+            preds: &[
+                (4, 2),
+                (8, 1),
+                (12, 1),
+                (13, 11),
+                (14, 2),
+                (15, 3),
+                (19, 1),
+                (25, 8),
+            ],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^1..2,4..8+F_7+…",
-            cost: 36,
-            preds: &[(13, 2), (14, 12)],
+            name: "f_6^1,7..10+F_6",
+            cost: 40,
+            preds: &[(13, 5), (14, 1), (15, 1), (19, 6), (22, 8), (24, 5), (27, 1)],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_7+f_7^3..10+F_6..7",
-            cost: 46,
-            preds: &[(7, 2), (13, 3), (14, 11), (20, 1), (28, 8)],
+            name: "adot_6^1..10+…",
+            cost: 83,
+            preds: &[(8, 1), (12, 1), (13, 4), (22, 12), (24, 20), (28, 5)],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_7+f_7^4..5,7..10+F_6..7",
-            cost: 45,
-            preds: &[(7, 2), (13, 3), (14, 9), (20, 1), (28, 10)],
+            name: "f_7^1..2,4,6..7+F_7+…",
+            cost: 14,
+            preds: &[(14, 2), (25, 4)],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^4,7..10+F_5..7+…",
-            cost: 39,
-            preds: &[(5, 1), (14, 12), (20, 1), (22, 2), (28, 5)],
+            name: "f_7^1..2,4..5,8..9+F_7",
+            cost: 23,
+            preds: &[(13, 3), (14, 1), (25, 2)],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_4..7+…",
-            cost: 40,
+            name: "f_7^8+F_6..7+…",
+            cost: 42,
             preds: &[
-                (1, 2),
-                (5, 2),
-                (6, 1),
-                (7, 2),
-                (12, 1),
-                (13, 1),
-                (19, 2),
-                (20, 2),
-                (21, 3),
-                (22, 1),
-                (23, 3),
+                (4, 2),
+                (22, 3),
+                (24, 1),
+                (25, 9),
                 (26, 3),
-                (28, 1),
-                (29, 4),
+                (27, 6),
                 (30, 2),
-                (31, 3),
+                (31, 2),
             ],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "F_5..7+…",
-            cost: 33,
+            cost: 40,
             preds: &[
-                (5, 2),
+                (2, 2),
+                (4, 2),
                 (13, 1),
-                (14, 1),
-                (20, 1),
-                (22, 1),
-                (23, 1),
+                (22, 4),
+                (24, 4),
+                (25, 4),
                 (26, 2),
-                (28, 3),
-                (29, 4),
-                (30, 2),
+                (27, 5),
+                (30, 3),
                 (31, 3),
             ],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_7^1..10+…",
-            cost: 93,
-            preds: &[(6, 1), (7, 4), (14, 9), (28, 6), (29, 12), (30, 7), (31, 8)],
+            name: "adot_5^4,9..10+F_4..6+…",
+            cost: 54,
+            preds: &[
+                (2, 2),
+                (4, 1),
+                (8, 1),
+                (12, 2),
+                (19, 4),
+                (20, 7),
+                (21, 10),
+                (22, 4),
+                (24, 3),
+                (28, 1),
+                (32, 1),
+                (33, 2),
+            ],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_2..6",
-            cost: 38,
+            name: "adot_7^1..10+…",
+            cost: 97,
             preds: &[
-                (0, 2),
-                (1, 2),
-                (5, 2),
-                (11, 1),
-                (15, 1),
-                (16, 1),
-                (17, 2),
-                (21, 3),
-                (23, 2),
-                (26, 1),
-                (29, 2),
-                (30, 2),
-                (31, 1),
+                (4, 2),
+                (13, 9),
+                (25, 10),
+                (26, 6),
+                (27, 9),
+                (30, 4),
+                (31, 5),
+                (32, 4),
+                (33, 2),
             ],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_5^7,10+F_3..5+…",
-            cost: 38,
+            name: "F_2..6+…",
+            cost: 70,
             preds: &[
-                (0, 1),
-                (1, 3),
+                (0, 4),
+                (2, 4),
+                (4, 1),
                 (5, 1),
-                (15, 3),
-                (17, 2),
-                (19, 1),
-                (21, 4),
-                (23, 1),
-                (24, 3),
+                (15, 1),
+                (16, 4),
+                (17, 5),
+                (21, 1),
+                (23, 4),
+                (28, 3),
                 (32, 5),
-                (33, 2),
-                (35, 6),
+                (33, 5),
             ],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_1..5+tau_1..4+…",
-            cost: 65,
+            name: "F_1..4+tau_1..4+…",
+            cost: 54,
             preds: &[
-                (0, 7),
-                (1, 2),
-                (2, 2),
-                (3, 2),
-                (9, 3),
-                (10, 3),
-                (11, 5),
-                (18, 4),
-                (21, 1),
-                (33, 1),
-                (35, 5),
-                (36, 4),
+                (0, 9),
+                (1, 1),
+                (2, 1),
+                (7, 3),
+                (9, 4),
+                (17, 1),
+                (18, 2),
+                (34, 2),
+                (36, 14),
             ],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },

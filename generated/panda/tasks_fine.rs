@@ -4,121 +4,190 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 978;
-/// Task 0 `qdr_1..2+X_2..3+…`: 37 operations (estimate).
+pub const ARENA_LEN: usize = 976;
+/// Task 0 `qdr_1+qddr_1+adot_1^3+…`: 12 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
-    let q2 = load(&a[1]);
-    let q3 = load(&a[2]);
     let qd1 = load(&a[7]);
-    let qd2 = load(&a[8]);
     let q_d1 = load(&a[14]);
-    let q_d2 = load(&a[15]);
     let qd_d1 = load(&a[21]);
-    let qd_d2 = load(&a[22]);
+    let qdd_d1 = load(&a[28]);
     let lambda1 = load(&a[35]);
-    let lambda2 = load(&a[36]);
     let kd1 = load(&a[42]);
-    let kd2 = load(&a[43]);
+    let p1_3 = load(&a[51]);
+    let a1_3 = load(&a[121]);
     let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
+    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
     let s1 = qd1 - qdr1;
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    let qdr2 = qd_d2 - qdr2_t1;
-    let s2 = qd2 - qdr2;
+    let adot1_3 = -(p1_3 * (qddr1 * s1));
+    let n3501 = a1_3 * qddr1;
+    let n3547 = kd1 * s1;
+    store(&a[266], qdr1);
+    store(&a[267], qddr1);
+    store(&a[974], n3501);
+    store(&a[975], n3547);
+    store(&a[198], adot1_3);
+}
+/// Task 1 `qdr_6+s_6`: 4 operations (estimate).
+pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
+    let qd6 = load(&a[12]);
+    let q_d6 = load(&a[19]);
+    let qd_d6 = load(&a[26]);
+    let lambda6 = load(&a[40]);
+    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
+    let s6 = qd6 - qdr6;
+    store(&a[276], qdr6);
+    store(&a[277], s6);
+}
+/// Task 2 `X_2+v_2..4`: 20 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let qd1 = load(&a[7]);
+    let qd3 = load(&a[9]);
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let sin_q2 = sincos_q2.0;
+    let X2_00 = sincos_q2.1;
     let v2_t1 = qd1 * sin_q2;
-    let w2_t1 = qdr1 * sin_q2;
+    let v2_t2 = qd1 * X2_00;
+    let v3_2 = qd3 + v2_t2;
+    let n868 = 0.0825 * v3_2;
+    store(&a[279], sin_q2);
+    store(&a[280], X2_00);
+    store(&a[281], v2_t1);
+    store(&a[282], v2_t2);
+    store(&a[322], v3_2);
+    store(&a[403], n868);
+}
+/// Task 3 `X_3+v_3`: 20 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    let q3 = load(&a[2]);
+    let qd2 = load(&a[8]);
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
     let X3_02 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
-    let v3_t3 = v2_t1 * X3_02;
-    let n3499 = kd2 * s2;
-    let n3547 = kd1 * s1;
-    store(&a[266], qdr1);
-    store(&a[267], s1);
-    store(&a[268], qdr2_t1);
-    store(&a[269], qdr2);
-    store(&a[271], s2);
-    store(&a[279], sin_q2);
-    store(&a[281], v2_t1);
-    store(&a[283], w2_t1);
+    let v3_t2 = qd2 * X3_02;
+    let v3_t4 = qd2 * X3_00;
+    let n477 = 0.316 * v3_t4;
+    let v3_t6 = 0.316 * v3_t2;
     store(&a[310], X3_02);
     store(&a[311], X3_00);
-    store(&a[313], v3_t3);
-    store(&a[975], n3499);
-    store(&a[977], n3547);
+    store(&a[313], v3_t2);
+    store(&a[316], v3_t4);
+    store(&a[318], n477);
+    store(&a[320], v3_t6);
 }
-/// Task 1 `qdr_3+s_3+tau_3`: 5 operations (estimate).
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 4 `qdr_2+w_2+v_3`: 6 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let q_d2 = load(&a[15]);
+    let qd_d2 = load(&a[22]);
+    let lambda2 = load(&a[36]);
+    let qdr1 = load(&a[266]);
+    let sin_q2 = load(&a[279]);
+    let v2_t1 = load(&a[281]);
+    let X3_00 = load(&a[311]);
+    let v3_t2 = load(&a[313]);
+    let qdr2_t1 = lambda2 * (q2 - q_d2);
+    let qdr2 = qd_d2 - qdr2_t1;
+    let w2_t1 = qdr1 * sin_q2;
+    let v3_t1 = v2_t1 * X3_00;
+    let v3_0 = v3_t2 - v3_t1;
+    store(&a[268], qdr2_t1);
+    store(&a[269], qdr2);
+    store(&a[283], w2_t1);
+    store(&a[312], v3_t1);
+    store(&a[314], v3_0);
+}
+/// Task 5 `X_4`: 16 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    let q4 = load(&a[3]);
+    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let X4_02 = sincos_q4.0;
+    let X4_00 = sincos_q4.1;
+    store(&a[394], X4_02);
+    store(&a[395], X4_00);
+}
+/// Task 6 `X_5`: 16 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let sin_q5 = sincos_q5.0;
+    let X5_00 = sincos_q5.1;
+    store(&a[501], sin_q5);
+    store(&a[502], X5_00);
+}
+/// Task 7 `qddr_2+wd_2..3+v_3..5+…`: 26 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[8]);
+    let qd_d2 = load(&a[22]);
+    let qdd_d2 = load(&a[29]);
+    let lambda2 = load(&a[36]);
+    let qddr1 = load(&a[267]);
+    let qdr2 = load(&a[269]);
+    let sin_q2 = load(&a[279]);
+    let v2_t2 = load(&a[282]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let v3_t1 = load(&a[312]);
+    let v3_t6 = load(&a[320]);
+    let n868 = load(&a[403]);
+    let sin_q5 = load(&a[501]);
+    let X5_00 = load(&a[502]);
+    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
+    let wd2_t3 = qdr2 * v2_t2 + qddr1 * sin_q2;
+    let v3_t5 = 0.316 * v3_t1;
+    let v3_4 = v3_t5 - v3_t6;
+    let wd3_t2 = wd2_t3 * X3_00;
+    let wd3_t3 = qddr2 * X3_02;
+    let n515 = wd3_t3 - wd3_t2;
+    let wd3_t4 = wd2_t3 * X3_02;
+    let wd3_t5 = qddr2 * X3_00;
+    let n518 = wd3_t4 + wd3_t5;
+    let n522 = 0.316 * wd3_t4 + 0.316 * wd3_t5;
+    let n531 = 0.316 * wd3_t2 - 0.316 * wd3_t3;
+    let f3_1_t5 = 0.5 * v3_4;
+    let v4_5 = v3_t6 - v3_t5 - n868;
+    let f4_1_t6 = 0.5 * v4_5;
+    let v5_t7 = v4_5 * sin_q5;
+    let v5_t9 = v4_5 * X5_00;
+    store(&a[270], qddr2);
+    store(&a[286], wd2_t3);
+    store(&a[321], v3_4);
+    store(&a[333], n515);
+    store(&a[334], n518);
+    store(&a[335], n522);
+    store(&a[336], n531);
+    store(&a[350], f3_1_t5);
+    store(&a[404], v4_5);
+    store(&a[435], f4_1_t6);
+    store(&a[511], v5_t7);
+    store(&a[514], v5_t9);
+}
+/// Task 8 `qdr_3+w_2..5+v_4..5+…`: 28 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd3 = load(&a[9]);
     let q_d3 = load(&a[16]);
     let qd_d3 = load(&a[23]);
     let lambda3 = load(&a[37]);
-    let kd3 = load(&a[44]);
-    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
-    let s3 = qd3 - qdr3;
-    let n3392 = kd3 * s3;
-    store(&a[272], qdr3);
-    store(&a[963], n3392);
-}
-/// Task 2 `X_4.1`: 8 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
-    let X4_02 = sincos_q4.0;
-    store(&a[390], X4_02);
-}
-/// Task 3 `X_2+wd_4`: 10 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let X4_02 = load(&a[390]);
-    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
-    let X2_00 = sincos_q2.1;
-    let n918 = 9.81 * (X2_00 * X4_02);
-    store(&a[280], X2_00);
-    store(&a[407], n918);
-}
-/// Task 4 `X_4.2`: 8 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
-    let X4_00 = sincos_q4.1;
-    store(&a[391], X4_00);
-}
-/// Task 5 `X_5.1`: 8 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let sin_q5 = sincos_q5.0;
-    store(&a[510], sin_q5);
-}
-/// Task 6 `qddr_1+adot_1^3+w_2..5+f_3^1,4^1+…`: 28 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = load(&a[7]);
-    let qd_d1 = load(&a[21]);
-    let qdd_d1 = load(&a[28]);
-    let lambda1 = load(&a[35]);
-    let p1_3 = load(&a[51]);
-    let a1_3 = load(&a[121]);
     let qdr1 = load(&a[266]);
-    let s1 = load(&a[267]);
     let qdr2 = load(&a[269]);
-    let qdr3 = load(&a[272]);
-    let sin_q2 = load(&a[279]);
     let X2_00 = load(&a[280]);
     let w2_t1 = load(&a[283]);
     let X3_02 = load(&a[310]);
     let X3_00 = load(&a[311]);
-    let X4_02 = load(&a[390]);
-    let X4_00 = load(&a[391]);
-    let sin_q5 = load(&a[510]);
-    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
-    let adot1_3 = -(p1_3 * (qddr1 * s1));
+    let v3_t1 = load(&a[312]);
+    let v3_t2 = load(&a[313]);
+    let v3_0 = load(&a[314]);
+    let v3_2 = load(&a[322]);
+    let X4_02 = load(&a[394]);
+    let X4_00 = load(&a[395]);
+    let sin_q5 = load(&a[501]);
+    let X5_00 = load(&a[502]);
+    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
+    let s3 = qd3 - qdr3;
     let w2_t2 = qdr1 * X2_00;
-    let n283 = qddr1 * sin_q2;
-    let wd2_t2 = qddr1 * X2_00;
     let w3_t1 = w2_t1 * X3_00;
     let w3_t2 = qdr2 * X3_02;
     let w3_0 = w3_t2 - w3_t1;
@@ -126,375 +195,52 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let w3_t6 = 0.316 * w3_t2;
     let w3_4 = w3_t5 - w3_t6;
     let w3_2 = qdr3 + w2_t2;
-    let f3_1_t6 = w3_t1 - w3_t2;
+    let n508 = qdr3 * (v3_t1 - v3_t2);
     let f3_1_t7 = w3_t6 - w3_t5;
-    let n871 = w3_0 * X4_00;
+    let v4_1 = v3_2 * X4_00 - v3_0 * X4_02;
+    let w4_0 = w3_0 * X4_00 + w3_2 * X4_02;
     let w4_t1 = w3_0 * X4_02;
     let w4_t2 = w3_2 * X4_00;
     let w4_1 = w4_t2 - w4_t1;
-    let w4_t6 = 0.0825 * w3_2;
-    let w4_5 = f3_1_t7 - w4_t6;
-    let f4_1_t8 = w4_t1 - w4_t2;
-    let f4_1_t9 = w4_t6 - f3_1_t7;
-    let w5_t7 = w4_5 * sin_q5;
-    let n3501 = a1_3 * qddr1;
-    store(&a[284], w2_t2);
-    store(&a[287], n283);
-    store(&a[288], wd2_t2);
-    store(&a[318], w3_0);
-    store(&a[321], w3_4);
-    store(&a[322], w3_2);
-    store(&a[343], f3_1_t6);
-    store(&a[344], f3_1_t7);
-    store(&a[400], n871);
-    store(&a[402], w4_1);
-    store(&a[405], w4_5);
-    store(&a[429], f4_1_t8);
-    store(&a[430], f4_1_t9);
-    store(&a[537], w5_t7);
-    store(&a[976], n3501);
-    store(&a[198], adot1_3);
-}
-/// Task 7 `X_5.2`: 8 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let X5_00 = sincos_q5.1;
-    store(&a[511], X5_00);
-}
-/// Task 8 `qddr_2+v_3..5+wd_3+…`: 28 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[8]);
-    let qd4 = load(&a[10]);
-    let qd_d2 = load(&a[22]);
-    let qdd_d2 = load(&a[29]);
-    let lambda2 = load(&a[36]);
-    let qdr3 = load(&a[272]);
-    let sin_q2 = load(&a[279]);
-    let X3_02 = load(&a[310]);
-    let X3_00 = load(&a[311]);
-    let v3_t3 = load(&a[313]);
-    let X4_02 = load(&a[390]);
-    let X4_00 = load(&a[391]);
-    let sin_q5 = load(&a[510]);
-    let X5_00 = load(&a[511]);
-    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
-    let v3_t4 = qd2 * X3_00;
-    let v3_1 = v3_t3 + v3_t4;
-    let v3_3 = 0.316 * v3_t3 + 0.316 * v3_t4;
-    let wd3_t1 = qdr3 * v3_3;
-    let wd3_t3 = qddr2 * X3_02;
-    let wd3_t5 = qddr2 * X3_00;
-    let n530 = 0.316 * wd3_t3;
-    let n534 = 9.81 * (sin_q2 * X3_02);
-    let f3_1_t2 = 0.5 * v3_1;
-    let v4_t1 = v3_3 * X4_00;
-    let v4_t2 = 0.0825 * (v3_1 * X4_02);
-    let v4_3 = v4_t1 - v4_t2;
-    let v4_t3 = v3_3 * X4_02 + 0.0825 * (v3_1 * X4_00);
-    let v4_2 = qd4 - v3_1;
-    let f4_1_t3 = 0.5 * v4_2;
-    let v5_t2 = v4_2 * sin_q5;
-    let v5_t4 = v4_2 * X5_00;
-    let n1392 = v4_3 * X5_00;
-    store(&a[270], qddr2);
-    store(&a[314], v3_1);
-    store(&a[315], v3_3);
-    store(&a[325], wd3_t1);
-    store(&a[326], wd3_t3);
-    store(&a[327], wd3_t5);
-    store(&a[329], n530);
-    store(&a[330], n534);
-    store(&a[340], f3_1_t2);
-    store(&a[394], v4_t1);
-    store(&a[395], v4_t2);
-    store(&a[396], v4_3);
-    store(&a[397], v4_t3);
-    store(&a[399], v4_2);
-    store(&a[424], f4_1_t3);
-    store(&a[513], v5_t2);
-    store(&a[515], v5_t4);
-    store(&a[518], n1392);
-}
-/// Task 9 `qdr_4+w_3..5+…`: 28 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let qd4 = load(&a[10]);
-    let q_d4 = load(&a[17]);
-    let qd_d4 = load(&a[24]);
-    let lambda4 = load(&a[38]);
-    let kd4 = load(&a[45]);
-    let qdr2 = load(&a[269]);
-    let w2_t1 = load(&a[283]);
-    let X3_02 = load(&a[310]);
-    let X3_00 = load(&a[311]);
-    let X4_02 = load(&a[390]);
-    let X4_00 = load(&a[391]);
-    let sin_q5 = load(&a[510]);
-    let X5_00 = load(&a[511]);
-    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
-    let s4 = qd4 - qdr4;
-    let w3_t3 = w2_t1 * X3_02;
-    let w3_t4 = qdr2 * X3_00;
-    let w3_1 = w3_t3 + w3_t4;
-    let w3_3 = 0.316 * w3_t3 + 0.316 * w3_t4;
-    let w4_t3 = w3_3 * X4_00;
-    let w4_t4 = 0.0825 * (w3_1 * X4_02);
-    let w4_3 = w4_t3 - w4_t4;
-    let w4_t5 = w3_3 * X4_02 + 0.0825 * (w3_1 * X4_00);
-    let w4_2 = qdr4 - w3_1;
-    let f4_1_t7 = w3_1 - qdr4;
-    let f4_1_t10 = w4_t4 - w4_t3;
-    let w5_t2 = w4_2 * sin_q5;
-    let w5_t4 = w4_2 * X5_00;
-    let n1431 = 0.384 * w5_t4;
-    let n1433 = w4_3 * X5_00;
-    let n1443 = 0.384 * w5_t2;
-    let n1452 = 0.0825 * w4_2;
-    let n3282 = kd4 * s4;
-    store(&a[273], qdr4);
-    store(&a[319], w3_1);
-    store(&a[320], w3_3);
-    store(&a[403], w4_3);
-    store(&a[404], w4_t5);
-    store(&a[406], w4_2);
-    store(&a[428], f4_1_t7);
-    store(&a[431], f4_1_t10);
-    store(&a[528], w5_t2);
-    store(&a[530], w5_t4);
-    store(&a[534], n1431);
-    store(&a[535], n1433);
-    store(&a[540], n1443);
-    store(&a[544], n1452);
-    store(&a[942], n3282);
-}
-/// Task 10 `v_2..5+wd_2..3+f_4^1,5^1`: 28 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = load(&a[7]);
-    let qd2 = load(&a[8]);
-    let qd3 = load(&a[9]);
-    let qd5 = load(&a[11]);
-    let qdr2 = load(&a[269]);
-    let qdr3 = load(&a[272]);
-    let X2_00 = load(&a[280]);
-    let v2_t1 = load(&a[281]);
-    let X3_02 = load(&a[310]);
-    let X3_00 = load(&a[311]);
-    let X4_02 = load(&a[390]);
-    let X4_00 = load(&a[391]);
-    let sin_q5 = load(&a[510]);
-    let X5_00 = load(&a[511]);
-    let v2_t2 = qd1 * X2_00;
-    let n280 = qdr2 * v2_t2;
-    let v3_t1 = v2_t1 * X3_00;
-    let v3_t2 = qd2 * X3_02;
-    let v3_0 = v3_t2 - v3_t1;
-    let v3_t5 = 0.316 * v3_t1;
-    let v3_t6 = 0.316 * v3_t2;
-    let v3_4 = v3_t5 - v3_t6;
-    let v3_2 = qd3 + v2_t2;
-    let n508 = qdr3 * (v3_t1 - v3_t2);
-    let n509 = qdr3 * v3_4;
-    let v4_0 = v3_0 * X4_00 + v3_2 * X4_02;
-    let v4_1 = v3_2 * X4_00 - v3_0 * X4_02;
-    let v4_5 = v3_t6 - v3_t5 - 0.0825 * v3_2;
-    let f4_1_t1 = 0.5 * v4_0;
-    let f4_1_t2 = 0.5 * v4_1;
-    let v5_t1 = v4_0 * X5_00;
     let n1385 = v4_1 * sin_q5;
-    let v5_t7 = v4_5 * sin_q5;
-    let v5_2 = qd5 + v4_1;
-    let f5_1_t3 = 0.5 * v5_2;
-    store(&a[282], v2_t2);
-    store(&a[285], n280);
-    store(&a[312], v3_0);
-    store(&a[316], v3_4);
-    store(&a[317], v3_2);
-    store(&a[323], n508);
-    store(&a[324], n509);
-    store(&a[392], v4_0);
-    store(&a[393], v4_1);
-    store(&a[398], v4_5);
-    store(&a[422], f4_1_t1);
-    store(&a[423], f4_1_t2);
-    store(&a[512], v5_t1);
-    store(&a[517], n1385);
-    store(&a[520], v5_t7);
-    store(&a[527], v5_2);
-    store(&a[567], f5_1_t3);
-}
-/// Task 11 `qddr_4+wd_2..4+adot_2^8+…`: 19 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = load(&a[10]);
-    let qd_d4 = load(&a[24]);
-    let qdd_d4 = load(&a[31]);
-    let lambda4 = load(&a[38]);
-    let p2_8 = load(&a[66]);
-    let s2 = load(&a[271]);
-    let sin_q2 = load(&a[279]);
-    let n280 = load(&a[285]);
-    let n283 = load(&a[287]);
-    let X3_02 = load(&a[310]);
-    let X3_00 = load(&a[311]);
-    let v3_3 = load(&a[315]);
-    let n508 = load(&a[323]);
-    let n509 = load(&a[324]);
-    let wd3_t5 = load(&a[327]);
-    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
-    let wd2_t3 = n280 + n283;
-    let adot2_8 = -9.81 * (p2_8 * (s2 * sin_q2));
-    let wd3_t4 = wd2_t3 * X3_02;
-    let wd3_1 = n508 + (wd3_t4 + wd3_t5);
-    let wd3_3 = n509 + (0.316 * wd3_t4 + 0.316 * wd3_t5 - 9.81 * (sin_q2 * X3_00));
-    let f3_1_t4 = 0.5 * v3_3;
-    let wd4_2 = qddr4 - wd3_1;
-    store(&a[274], qddr4);
-    store(&a[290], wd2_t3);
-    store(&a[334], wd3_1);
-    store(&a[335], wd3_3);
-    store(&a[341], f3_1_t4);
-    store(&a[411], wd4_2);
-    store(&a[213], adot2_8);
-}
-/// Task 12 `qddr_3,5+wd_2..5+…`: 33 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = load(&a[9]);
-    let qd5 = load(&a[11]);
-    let qd_d3 = load(&a[23]);
-    let qd_d5 = load(&a[25]);
-    let qdd_d3 = load(&a[30]);
-    let qdd_d5 = load(&a[32]);
-    let lambda3 = load(&a[37]);
-    let lambda5 = load(&a[39]);
-    let qdr2 = load(&a[269]);
-    let qdr3 = load(&a[272]);
-    let qdr4 = load(&a[273]);
-    let v2_t1 = load(&a[281]);
-    let wd2_t2 = load(&a[288]);
-    let wd2_t3 = load(&a[290]);
-    let X3_00 = load(&a[311]);
-    let v3_1 = load(&a[314]);
-    let wd3_t3 = load(&a[326]);
-    let wd3_1 = load(&a[334]);
-    let wd3_3 = load(&a[335]);
-    let X4_02 = load(&a[390]);
-    let X4_00 = load(&a[391]);
-    let v4_0 = load(&a[392]);
-    let v4_1 = load(&a[393]);
-    let n918 = load(&a[407]);
-    let sin_q5 = load(&a[510]);
-    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
-    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
-    let wd2_t1 = qdr2 * v2_t1;
-    let wd3_t2 = wd2_t3 * X3_00;
-    let n528 = 0.316 * wd3_t2;
-    let wd3_2 = qddr3 + (wd2_t2 - wd2_t1);
-    let wd3_0 = qdr3 * v3_1 + (wd3_t3 - wd3_t2);
-    let wd4_t1 = qdr4 * v4_0;
-    let wd4_t3 = wd3_2 * X4_00 - wd3_0 * X4_02;
-    let wd4_t4 = wd3_3 * X4_00 - 0.0825 * (wd3_1 * X4_02) + n918;
-    let wd4_t5 = 0.0825 * wd3_2;
-    let wd4_0 = qdr4 * v4_1 + (wd3_0 * X4_00 + wd3_2 * X4_02);
-    let wd4_1 = wd4_t3 - wd4_t1;
-    let n1154 = wd4_t1 - wd4_t3;
-    let wd5_t6 = wd4_0 * sin_q5;
-    let wd5_2 = qddr5 + wd4_1;
-    store(&a[286], wd2_t1);
-    store(&a[328], n528);
-    store(&a[332], wd3_2);
-    store(&a[333], wd3_0);
-    store(&a[408], wd4_t4);
-    store(&a[409], wd4_t5);
-    store(&a[412], wd4_0);
-    store(&a[413], wd4_1);
-    store(&a[478], n1154);
-    store(&a[553], wd5_t6);
-    store(&a[558], wd5_2);
-}
-/// Task 13 `w_4..6+f_4^1,4..5,5^1+v_5+…`: 32 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let q_d6 = load(&a[19]);
-    let qd_d6 = load(&a[26]);
-    let lambda6 = load(&a[40]);
-    let w3_2 = load(&a[322]);
-    let X4_02 = load(&a[390]);
-    let v4_0 = load(&a[392]);
-    let n871 = load(&a[400]);
-    let f4_1_t1 = load(&a[422]);
-    let f4_1_t2 = load(&a[423]);
-    let f4_1_t3 = load(&a[424]);
-    let sin_q5 = load(&a[510]);
-    let X5_00 = load(&a[511]);
-    let v5_t4 = load(&a[515]);
-    let n1385 = load(&a[517]);
-    let n1392 = load(&a[518]);
-    let v5_t7 = load(&a[520]);
-    let w5_t2 = load(&a[528]);
-    let w5_t4 = load(&a[530]);
-    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let w4_0 = n871 + w3_2 * X4_02;
-    let e4_0 = v4_0 - w4_0;
-    let f4_1_t15 = w4_0 * f4_1_t3;
-    let f4_1_t17 = w4_0 * f4_1_t2;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t5 = 2.0 * f4_4_t2;
-    let n1060 = -2.0 * f4_4_t2;
-    let v5_t3 = v4_0 * sin_q5;
-    let v5_t5 = v5_t3 + v5_t4;
-    let v5_1 = -v5_t5;
-    let v5_t6 = -0.384 * v5_t3 - 0.0825 * n1385 - 0.384 * v5_t4 + n1392;
-    let v5_3 = v5_t6 - v5_t7;
     let w5_t1 = w4_0 * X5_00;
-    let w5_0 = w5_t1 - w5_t2;
     let w5_t3 = w4_0 * sin_q5;
-    let w5_t5 = w5_t3 + w5_t4;
-    let n1425 = -0.384 * w5_t3;
-    let n1438 = -0.384 * w5_t1;
-    let f5_1_t2 = 0.5 * v5_1;
-    let f5_1_t4 = 0.5 * v5_3;
-    let f5_1_t7 = w5_t2 - w5_t1;
-    let n1563 = w5_t5 * f5_1_t4;
-    let w6_2 = qdr6 + w5_t5;
-    store(&a[277], qdr6);
-    store(&a[401], w4_0);
-    store(&a[416], e4_0);
-    store(&a[435], f4_1_t15);
-    store(&a[437], f4_1_t17);
-    store(&a[455], f4_4_t5);
-    store(&a[461], n1060);
-    store(&a[516], v5_t5);
-    store(&a[519], v5_t6);
-    store(&a[521], v5_3);
-    store(&a[529], w5_0);
-    store(&a[531], w5_t5);
-    store(&a[532], n1425);
-    store(&a[539], n1438);
-    store(&a[566], f5_1_t2);
-    store(&a[568], f5_1_t4);
-    store(&a[571], f5_1_t7);
-    store(&a[586], n1563);
-    store(&a[658], w6_2);
+    let n1439 = w4_1 * X5_00;
+    store(&a[272], qdr3);
+    store(&a[273], s3);
+    store(&a[284], w2_t2);
+    store(&a[323], w3_t1);
+    store(&a[324], w3_t2);
+    store(&a[325], w3_0);
+    store(&a[330], w3_4);
+    store(&a[331], w3_2);
+    store(&a[332], n508);
+    store(&a[352], f3_1_t7);
+    store(&a[397], v4_1);
+    store(&a[406], w4_0);
+    store(&a[407], w4_t1);
+    store(&a[408], w4_t2);
+    store(&a[409], w4_1);
+    store(&a[508], n1385);
+    store(&a[518], w5_t1);
+    store(&a[521], w5_t3);
+    store(&a[527], n1439);
 }
-/// Task 14 `f_2^1,3..6+adot_2^3,5..7,9+F_2+…`: 63 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 9 `f_2^1..6+adot_2^4..5,9+…`: 52 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[8]);
     let qd_d2 = load(&a[22]);
-    let p2_7 = load(&a[65]);
     let p2_9 = load(&a[67]);
-    let a2_5 = load(&a[133]);
-    let a2_6 = load(&a[134]);
-    let a2_9 = load(&a[137]);
     let qdr2_t1 = load(&a[268]);
     let qdr2 = load(&a[269]);
     let qddr2 = load(&a[270]);
-    let s2 = load(&a[271]);
     let sin_q2 = load(&a[279]);
     let X2_00 = load(&a[280]);
     let v2_t1 = load(&a[281]);
     let v2_t2 = load(&a[282]);
     let w2_t1 = load(&a[283]);
     let w2_t2 = load(&a[284]);
+    let wd2_t3 = load(&a[286]);
     let v2_0 = -v2_t1;
     let v2_1 = -v2_t2;
     let f2_9_0 = 9.81 * X2_00;
@@ -510,107 +256,387 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let f2_1_t8 = w2_t1 * f2_1_t3;
     let f2_1_t9 = w2_t2 * f2_1_t1;
     let f2_1_t10 = w2_t1 * f2_1_t2;
-    let f2_1_2 = f2_1_t9 + f2_1_t10;
+    let f2_1_0 = f2_1_t5 - f2_1_t6 - wd2_t3;
+    let f2_2_0 = f2_1_t5 + f2_1_t6;
     let f2_3_t1 = qdr2 * f2_1_t2;
-    let f2_3_2 = qddr2 + (f2_1_t9 - f2_1_t10);
-    let n344 = s2 * f2_3_2;
+    let f2_3_0 = f2_3_t1 - f2_1_t6;
     let f2_4_t1 = w2_t2 * f2_1_t2;
     let n352 = f2_1_t1 * f2_1_t4;
     let f2_4_t2 = 2.0 * (w2_t1 * f2_1_t1);
     let f2_4_2 = 2.0 * f2_4_t1 - f2_4_t2;
+    let f2_4_1 = f2_3_t1 + (f2_1_t5 - 2.0 * f2_1_t6) - wd2_t3;
+    let n366 = e2_1 * f2_4_1;
     let f2_5_t1 = qdr2 * f2_1_t3;
     let f2_5_1 = f2_4_t2 + 2.0 * f2_5_t1;
     let f2_5_0 = qddr2 - 2.0 * f2_1_t10;
+    let f2_5_2 = f2_1_t5 - f2_3_t1 - wd2_t3;
     let n386 = e2_0 * f2_5_0 + e2_1 * f2_5_1;
     let f2_6_0 = f2_1_t3 * f2_1_t4 + (-2.0 * f2_4_t1 - f2_5_t1);
-    let f2_6_1 = qddr2 + 2.0 * f2_1_t9;
-    let n406 = e2_0 * f2_6_0 + e2_1 * f2_6_1;
-    let adot2_7 = 9.81 * (p2_7 * (s2 * X2_00));
     let adot2_9 = -(p2_9 * (9.81 * (X2_00 * e2_0) - 9.81 * (sin_q2 * e2_1)));
-    let n3407 = a2_5 * f2_5_0;
-    let n3408 = a2_5 * f2_5_1;
-    let n3457 = a2_6 * f2_6_0 + 9.81 * (a2_9 * X2_00);
-    let n3459 = a2_6 * f2_6_1 - 9.81 * (a2_9 * sin_q2);
-    store(&a[289], f2_9_0);
-    store(&a[291], e2_0);
-    store(&a[292], e2_1);
-    store(&a[293], f2_1_t5);
-    store(&a[294], f2_1_t6);
-    store(&a[295], f2_1_t7);
-    store(&a[296], f2_1_t8);
-    store(&a[297], f2_1_2);
-    store(&a[300], f2_3_t1);
-    store(&a[301], f2_3_2);
-    store(&a[302], n344);
-    store(&a[303], n352);
-    store(&a[304], f2_4_2);
+    store(&a[285], f2_9_0);
+    store(&a[288], e2_0);
+    store(&a[289], e2_1);
+    store(&a[290], f2_1_t7);
+    store(&a[291], f2_1_t8);
+    store(&a[292], f2_1_t9);
+    store(&a[293], f2_1_t10);
+    store(&a[295], f2_1_0);
+    store(&a[296], f2_2_0);
+    store(&a[297], f2_3_0);
+    store(&a[299], n352);
+    store(&a[300], f2_4_2);
+    store(&a[301], f2_4_1);
+    store(&a[303], n366);
+    store(&a[304], f2_5_1);
+    store(&a[305], f2_5_0);
+    store(&a[306], f2_5_2);
     store(&a[307], n386);
-    store(&a[309], n406);
-    store(&a[964], n3407);
-    store(&a[965], n3408);
-    store(&a[966], n3457);
-    store(&a[967], n3459);
-    store(&a[212], adot2_7);
+    store(&a[308], f2_6_0);
     store(&a[214], adot2_9);
 }
-/// Task 15 `f_2^1..6+adot_2^1..4+F_2+…`: 54 operations (estimate).
+/// Task 10 `X_6`: 16 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_02 = sincos_q6.0;
+    let X6_00 = sincos_q6.1;
+    store(&a[622], X6_02);
+    store(&a[623], X6_00);
+}
+/// Task 11 `qdr_4+v_3..6+w_3..5+…`: 28 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let q4 = load(&a[3]);
+    let qd4 = load(&a[10]);
+    let q_d4 = load(&a[17]);
+    let qd_d4 = load(&a[24]);
+    let lambda4 = load(&a[38]);
+    let qdr2 = load(&a[269]);
+    let v2_t1 = load(&a[281]);
+    let w2_t1 = load(&a[283]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let v3_0 = load(&a[314]);
+    let v3_t4 = load(&a[316]);
+    let v3_2 = load(&a[322]);
+    let X4_02 = load(&a[394]);
+    let X4_00 = load(&a[395]);
+    let sin_q5 = load(&a[501]);
+    let X5_00 = load(&a[502]);
+    let X6_02 = load(&a[622]);
+    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
+    let v3_t3 = v2_t1 * X3_02;
+    let v3_1 = v3_t3 + v3_t4;
+    let w3_t3 = w2_t1 * X3_02;
+    let w3_t4 = qdr2 * X3_00;
+    let w3_1 = w3_t3 + w3_t4;
+    let v4_0 = v3_0 * X4_00 + v3_2 * X4_02;
+    let v4_t2 = 0.0825 * (v3_1 * X4_02);
+    let n860 = v3_1 * X4_00;
+    let v4_2 = qd4 - v3_1;
+    let w4_2 = qdr4 - w3_1;
+    let v5_t1 = v4_0 * X5_00;
+    let v5_t2 = v4_2 * sin_q5;
+    let v5_0 = v5_t1 - v5_t2;
+    let v5_t3 = v4_0 * sin_q5;
+    let v5_t4 = v4_2 * X5_00;
+    let v5_t5 = v5_t3 + v5_t4;
+    let n1384 = -0.384 * v5_t3;
+    let n1390 = 0.384 * v5_t4;
+    let w5_t2 = w4_2 * sin_q5;
+    let w5_t4 = w4_2 * X5_00;
+    let n1457 = v5_t2 - v5_t1;
+    let v6_t1 = v5_0 * X6_02;
+    store(&a[274], qdr4);
+    store(&a[315], v3_t3);
+    store(&a[317], v3_1);
+    store(&a[326], w3_t3);
+    store(&a[327], w3_t4);
+    store(&a[328], w3_1);
+    store(&a[396], v4_0);
+    store(&a[399], v4_t2);
+    store(&a[401], n860);
+    store(&a[405], v4_2);
+    store(&a[414], w4_2);
+    store(&a[503], v5_t1);
+    store(&a[504], v5_t2);
+    store(&a[505], v5_0);
+    store(&a[506], v5_t5);
+    store(&a[507], n1384);
+    store(&a[509], n1390);
+    store(&a[519], w5_t2);
+    store(&a[522], w5_t4);
+    store(&a[535], n1457);
+    store(&a[625], v6_t1);
+}
+/// Task 12 `adot_2^7..8+w_3..5+wd_3..4+…`: 42 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[8]);
+    let p2_7 = load(&a[65]);
+    let p2_8 = load(&a[66]);
+    let a2_9 = load(&a[137]);
+    let qdr2 = load(&a[269]);
+    let qdr3 = load(&a[272]);
+    let sin_q2 = load(&a[279]);
+    let X2_00 = load(&a[280]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let v3_4 = load(&a[321]);
+    let w3_t3 = load(&a[326]);
+    let w3_t4 = load(&a[327]);
+    let w3_1 = load(&a[328]);
+    let n522 = load(&a[335]);
+    let X4_02 = load(&a[394]);
+    let X4_00 = load(&a[395]);
+    let w4_1 = load(&a[409]);
+    let sin_q5 = load(&a[501]);
+    let X5_00 = load(&a[502]);
+    let w5_t3 = load(&a[521]);
+    let w5_t4 = load(&a[522]);
+    let s2 = qd2 - qdr2;
+    let adot2_7 = 9.81 * (p2_7 * (s2 * X2_00));
+    let adot2_8 = -9.81 * (p2_8 * (s2 * sin_q2));
+    let w3_3 = 0.316 * w3_t3 + 0.316 * w3_t4;
+    let n534 = 9.81 * (sin_q2 * X3_02);
+    let wd3_3 = qdr3 * v3_4 + (n522 - 9.81 * (sin_q2 * X3_00));
+    let w4_t3 = w3_3 * X4_00;
+    let w4_t4 = 0.0825 * (w3_1 * X4_02);
+    let w4_3 = w4_t3 - w4_t4;
+    let w4_t5 = w3_3 * X4_02 + 0.0825 * (w3_1 * X4_00);
+    let n917 = X2_00 * X4_02;
+    let n928 = 9.81 * (X2_00 * X4_00);
+    let f4_1_t10 = w4_t4 - w4_t3;
+    let w5_t6 = -0.384 * w5_t3 - 0.0825 * (w4_1 * sin_q5) - 0.384 * w5_t4 + w4_3 * X5_00;
+    let n1445 = w4_3 * sin_q5;
+    let n3446 = 9.81 * (a2_9 * X2_00);
+    let n3453 = 9.81 * (a2_9 * sin_q2);
+    store(&a[271], s2);
+    store(&a[329], w3_3);
+    store(&a[337], n534);
+    store(&a[341], wd3_3);
+    store(&a[410], w4_3);
+    store(&a[411], w4_t5);
+    store(&a[415], n917);
+    store(&a[416], n928);
+    store(&a[439], f4_1_t10);
+    store(&a[524], w5_t6);
+    store(&a[530], n1445);
+    store(&a[963], n3446);
+    store(&a[965], n3453);
+    store(&a[212], adot2_7);
+    store(&a[213], adot2_8);
+}
+/// Task 13 `wd_2..5+f_2^7,4^1..2,7+…`: 42 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    let qd3 = load(&a[9]);
+    let qd_d3 = load(&a[23]);
+    let qdd_d3 = load(&a[30]);
+    let lambda3 = load(&a[37]);
+    let a4_1 = load(&a[149]);
+    let qddr1 = load(&a[267]);
+    let qdr2 = load(&a[269]);
+    let qdr3 = load(&a[272]);
+    let qdr4 = load(&a[274]);
+    let X2_00 = load(&a[280]);
+    let v2_t1 = load(&a[281]);
+    let v3_1 = load(&a[317]);
+    let n515 = load(&a[333]);
+    let X4_02 = load(&a[394]);
+    let X4_00 = load(&a[395]);
+    let v4_0 = load(&a[396]);
+    let v4_1 = load(&a[397]);
+    let w4_0 = load(&a[406]);
+    let w4_t1 = load(&a[407]);
+    let w4_t2 = load(&a[408]);
+    let w4_1 = load(&a[409]);
+    let sin_q5 = load(&a[501]);
+    let X5_00 = load(&a[502]);
+    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
+    let wd2_t1 = qdr2 * v2_t1;
+    let wd2_t2 = qddr1 * X2_00;
+    let wd2_1 = wd2_t1 - wd2_t2;
+    let wd3_2 = qddr3 + (wd2_t2 - wd2_t1);
+    let wd3_0 = qdr3 * v3_1 + n515;
+    let wd4_t1 = qdr4 * v4_0;
+    let wd4_t3 = wd3_2 * X4_00 - wd3_0 * X4_02;
+    let wd4_t5 = 0.0825 * wd3_2;
+    let wd4_0 = qdr4 * v4_1 + (wd3_0 * X4_00 + wd3_2 * X4_02);
+    let wd4_1 = wd4_t3 - wd4_t1;
+    let e4_0 = v4_0 - w4_0;
+    let f4_1_t1 = 0.5 * v4_0;
+    let f4_1_t2 = 0.5 * v4_1;
+    let f4_1_t8 = w4_t1 - w4_t2;
+    let f4_1_t16 = f4_1_t1 * f4_1_t8;
+    let f4_1_t17 = w4_0 * f4_1_t2;
+    let n970 = f4_1_t16 + f4_1_t17;
+    let f4_1_2 = f4_1_t16 - f4_1_t17;
+    let f4_2_t1 = w4_1 * f4_1_t1;
+    let n1154 = wd4_t1 - wd4_t3;
+    let wd5_t3 = wd4_0 * X5_00;
+    let wd5_t6 = wd4_0 * sin_q5;
+    let n1479 = -0.384 * wd5_t6 - 0.0825 * (wd4_1 * sin_q5);
+    let n1492 = -0.384 * wd5_t3 - 0.0825 * (wd4_1 * X5_00);
+    let n3159 = a4_1 * f4_1_2;
+    store(&a[287], wd2_1);
+    store(&a[338], wd3_2);
+    store(&a[339], wd3_0);
+    store(&a[417], wd4_t5);
+    store(&a[420], wd4_0);
+    store(&a[421], wd4_1);
+    store(&a[424], e4_0);
+    store(&a[430], f4_1_t1);
+    store(&a[431], f4_1_t2);
+    store(&a[437], f4_1_t8);
+    store(&a[440], f4_1_t16);
+    store(&a[441], f4_1_t17);
+    store(&a[442], n970);
+    store(&a[444], f4_1_2);
+    store(&a[447], f4_2_t1);
+    store(&a[470], n1154);
+    store(&a[537], wd5_t3);
+    store(&a[539], wd5_t6);
+    store(&a[541], n1479);
+    store(&a[542], n1492);
+    store(&a[897], n3159);
+}
+/// Task 14 `v_3..6+…`: 42 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    let qd4 = load(&a[10]);
+    let qd_d4 = load(&a[24]);
+    let qdd_d4 = load(&a[31]);
+    let lambda4 = load(&a[38]);
+    let v3_t3 = load(&a[315]);
+    let n477 = load(&a[318]);
+    let w3_2 = load(&a[331]);
+    let n508 = load(&a[332]);
+    let n518 = load(&a[334]);
+    let f3_1_t7 = load(&a[352]);
+    let X4_02 = load(&a[394]);
+    let X4_00 = load(&a[395]);
+    let v4_1 = load(&a[397]);
+    let v4_t2 = load(&a[399]);
+    let n860 = load(&a[401]);
+    let v4_2 = load(&a[405]);
+    let sin_q5 = load(&a[501]);
+    let X5_00 = load(&a[502]);
+    let v5_t1 = load(&a[503]);
+    let v5_t2 = load(&a[504]);
+    let n1384 = load(&a[507]);
+    let n1385 = load(&a[508]);
+    let n1390 = load(&a[509]);
+    let v5_t7 = load(&a[511]);
+    let v5_t9 = load(&a[514]);
+    let X6_02 = load(&a[622]);
+    let X6_00 = load(&a[623]);
+    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
+    let v3_3 = 0.316 * v3_t3 + n477;
+    let wd3_1 = n508 + n518;
+    let v4_t1 = v3_3 * X4_00;
+    let v4_3 = v4_t1 - v4_t2;
+    let v4_t3 = v3_3 * X4_02 + 0.0825 * n860;
+    let w4_t6 = 0.0825 * w3_2;
+    let w4_5 = f3_1_t7 - w4_t6;
+    let wd4_2 = qddr4 - wd3_1;
+    let n1226 = wd3_1 - qddr4;
+    let v5_t6 = n1384 - 0.0825 * n1385 - n1390 + v4_3 * X5_00;
+    let v5_3 = v5_t6 - v5_t7;
+    let v5_t8 = -0.384 * v5_t1 - 0.0825 * (v4_1 * X5_00) + 0.384 * v5_t2 - v4_3 * sin_q5;
+    let v5_4 = v5_t8 - v5_t9;
+    let v5_t10 = v4_t3 + 0.0825 * v4_2;
+    let w5_t7 = w4_5 * sin_q5;
+    let w5_t9 = w4_5 * X5_00;
+    let wd5_t4 = wd4_2 * sin_q5;
+    let wd5_t7 = wd4_2 * X5_00;
+    let v6_t3 = v5_3 * X6_00;
+    let v6_t4 = v5_t10 * X6_02;
+    let v6_3 = v6_t3 - v6_t4;
+    let v6_t5 = v5_3 * X6_02 + v5_t10 * X6_00;
+    store(&a[319], v3_3);
+    store(&a[340], wd3_1);
+    store(&a[398], v4_t1);
+    store(&a[400], v4_3);
+    store(&a[402], v4_t3);
+    store(&a[412], w4_t6);
+    store(&a[413], w4_5);
+    store(&a[419], wd4_2);
+    store(&a[481], n1226);
+    store(&a[510], v5_t6);
+    store(&a[512], v5_3);
+    store(&a[513], v5_t8);
+    store(&a[515], v5_4);
+    store(&a[516], v5_t10);
+    store(&a[525], w5_t7);
+    store(&a[531], w5_t9);
+    store(&a[538], wd5_t4);
+    store(&a[540], wd5_t7);
+    store(&a[627], v6_t3);
+    store(&a[628], v6_t4);
+    store(&a[629], v6_3);
+    store(&a[630], v6_t5);
+}
+/// Task 15 `f_2^1..4,6+adot_2^1..4,6+F_2`: 67 operations (estimate).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_1 = load(&a[59]);
+    let p2_2 = load(&a[60]);
     let p2_3 = load(&a[61]);
+    let p2_6 = load(&a[64]);
     let a2_1 = load(&a[129]);
     let a2_2 = load(&a[130]);
     let a2_3 = load(&a[131]);
     let a2_4 = load(&a[132]);
-    let wd2_t1 = load(&a[286]);
-    let wd2_t2 = load(&a[288]);
-    let wd2_t3 = load(&a[290]);
-    let e2_0 = load(&a[291]);
-    let e2_1 = load(&a[292]);
-    let f2_1_t5 = load(&a[293]);
-    let f2_1_t6 = load(&a[294]);
-    let f2_1_t7 = load(&a[295]);
-    let f2_1_t8 = load(&a[296]);
-    let f2_3_t1 = load(&a[300]);
-    let n344 = load(&a[302]);
-    let n352 = load(&a[303]);
-    let n3407 = load(&a[964]);
-    let n3408 = load(&a[965]);
-    let n3457 = load(&a[966]);
-    let n3459 = load(&a[967]);
-    let wd2_1 = wd2_t1 - wd2_t2;
+    let a2_5 = load(&a[133]);
+    let a2_6 = load(&a[134]);
+    let qddr2 = load(&a[270]);
+    let s2 = load(&a[271]);
+    let wd2_1 = load(&a[287]);
+    let e2_0 = load(&a[288]);
+    let e2_1 = load(&a[289]);
+    let f2_1_t7 = load(&a[290]);
+    let f2_1_t8 = load(&a[291]);
+    let f2_1_t9 = load(&a[292]);
+    let f2_1_t10 = load(&a[293]);
+    let f2_1_0 = load(&a[295]);
+    let f2_2_0 = load(&a[296]);
+    let f2_3_0 = load(&a[297]);
+    let n352 = load(&a[299]);
+    let f2_4_1 = load(&a[301]);
+    let f2_5_1 = load(&a[304]);
+    let f2_5_0 = load(&a[305]);
+    let f2_6_0 = load(&a[308]);
+    let n3446 = load(&a[963]);
+    let n3453 = load(&a[965]);
     let f2_1_1 = f2_1_t7 - f2_1_t8;
-    let f2_1_0 = f2_1_t5 - f2_1_t6 - wd2_t3;
-    let n320 = e2_0 * f2_1_0 + e2_1 * f2_1_1;
-    let f2_2_0 = f2_1_t5 + f2_1_t6;
+    let f2_1_2 = f2_1_t9 + f2_1_t10;
+    let adot2_1_t1 = s2 * f2_1_2;
+    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + e2_1 * f2_1_1 + adot2_1_t1));
     let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t8);
-    let n331 = e2_0 * f2_2_0 + e2_1 * f2_2_1;
-    let f2_3_0 = f2_3_t1 - f2_1_t6;
+    let adot2_2 = -(p2_2 * (e2_0 * f2_2_0 + e2_1 * f2_2_1 - adot2_1_t1));
     let f2_3_1 = f2_1_t8 - f2_1_t7;
-    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 + e2_1 * f2_3_1 + n344));
+    let f2_3_2 = qddr2 + (f2_1_t9 - f2_1_t10);
+    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 + e2_1 * f2_3_1 + s2 * f2_3_2));
     let f2_4_0 = wd2_1 + (n352 + (f2_1_t7 + 2.0 * f2_1_t8));
-    let f2_4_1 = f2_3_t1 + (f2_1_t5 - 2.0 * f2_1_t6) - wd2_t3;
-    let n367 = e2_0 * f2_4_0 + e2_1 * f2_4_1;
-    let f2_5_2 = f2_1_t5 - f2_3_t1 - wd2_t3;
+    let n365 = e2_0 * f2_4_0;
+    let f2_6_1 = qddr2 + 2.0 * f2_1_t9;
     let f2_6_2 = wd2_1 + 2.0 * f2_1_t7;
-    let n3463 = a2_3 * f2_3_0 + (a2_1 * f2_1_0 + a2_2 * f2_2_0) + (a2_4 * f2_4_0 + n3407)
-        + n3457;
-    let n3464 = a2_3 * f2_3_1 + (a2_1 * f2_1_1 + a2_2 * f2_2_1) + (a2_4 * f2_4_1 + n3408)
-        + n3459;
-    store(&a[298], n320);
-    store(&a[299], n331);
-    store(&a[305], n367);
-    store(&a[306], f2_5_2);
-    store(&a[308], f2_6_2);
-    store(&a[968], n3463);
-    store(&a[969], n3464);
+    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
+    let n3452 = a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0 + a2_4 * f2_4_0
+        + a2_5 * f2_5_0 + a2_6 * f2_6_0 + n3446;
+    let n3454 = a2_1 * f2_1_1 + a2_2 * f2_2_1 + a2_3 * f2_3_1 + a2_4 * f2_4_1
+        + a2_5 * f2_5_1 + a2_6 * f2_6_1 - n3453;
+    store(&a[294], f2_1_2);
+    store(&a[298], f2_3_2);
+    store(&a[302], n365);
+    store(&a[309], f2_6_2);
+    store(&a[964], n3452);
+    store(&a[966], n3454);
+    store(&a[206], adot2_1);
+    store(&a[207], adot2_2);
     store(&a[208], adot2_3);
+    store(&a[211], adot2_6);
 }
-/// Task 16 `adot_2^1..2,4..6+F_2`: 36 operations (estimate).
+/// Task 16 `adot_2^4..5+F_2`: 26 operations (estimate).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_1 = load(&a[59]);
-    let p2_2 = load(&a[60]);
     let p2_4 = load(&a[62]);
     let p2_5 = load(&a[63]);
-    let p2_6 = load(&a[64]);
     let a2_1 = load(&a[129]);
     let a2_2 = load(&a[130]);
     let a2_3 = load(&a[131]);
@@ -622,256 +648,404 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let s2 = load(&a[271]);
     let sin_q2 = load(&a[279]);
     let X2_00 = load(&a[280]);
-    let f2_1_2 = load(&a[297]);
-    let n320 = load(&a[298]);
-    let n331 = load(&a[299]);
-    let f2_3_2 = load(&a[301]);
-    let f2_4_2 = load(&a[304]);
-    let n367 = load(&a[305]);
+    let f2_1_2 = load(&a[294]);
+    let f2_3_2 = load(&a[298]);
+    let f2_4_2 = load(&a[300]);
+    let n365 = load(&a[302]);
+    let n366 = load(&a[303]);
     let f2_5_2 = load(&a[306]);
     let n386 = load(&a[307]);
-    let f2_6_2 = load(&a[308]);
-    let n406 = load(&a[309]);
-    let adot2_1_t1 = s2 * f2_1_2;
-    let adot2_1 = -(p2_1 * (n320 + adot2_1_t1));
-    let adot2_2 = -(p2_2 * (n331 - adot2_1_t1));
-    let adot2_4 = -(p2_4 * (n367 + s2 * f2_4_2));
+    let f2_6_2 = load(&a[309]);
+    let adot2_4 = -(p2_4 * (n365 + n366 + s2 * f2_4_2));
     let adot2_5 = -(p2_5 * (n386 + s2 * f2_5_2));
-    let adot2_6 = -(p2_6 * (n406 + s2 * f2_6_2));
-    let n3465 = a2_3 * f2_3_2 + (a2_1 * f2_1_2 - a2_2 * f2_1_2)
-        + (a2_4 * f2_4_2 + a2_5 * f2_5_2)
-        + (9.81 * (a2_8 * sin_q2) + (a2_6 * f2_6_2 - 9.81 * (a2_7 * X2_00)));
-    store(&a[970], n3465);
-    store(&a[206], adot2_1);
-    store(&a[207], adot2_2);
+    let n3441 = a2_1 * f2_1_2 - a2_2 * f2_1_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2
+        + a2_5 * f2_5_2 + a2_6 * f2_6_2 - 9.81 * (a2_7 * X2_00) + 9.81 * (a2_8 * sin_q2);
+    store(&a[962], n3441);
     store(&a[209], adot2_4);
     store(&a[210], adot2_5);
-    store(&a[211], adot2_6);
 }
-/// Task 17 `f_3^1..10+F_3+…`: 71 operations (estimate).
+/// Task 17 `f_3^1..9+F_3+…`: 71 operations (estimate).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let a3_1 = load(&a[139]);
     let a3_2 = load(&a[140]);
     let a3_3 = load(&a[141]);
-    let a3_8 = load(&a[146]);
-    let a3_9 = load(&a[147]);
-    let a3_10 = load(&a[148]);
-    let v3_0 = load(&a[312]);
-    let v3_1 = load(&a[314]);
-    let v3_4 = load(&a[316]);
-    let v3_2 = load(&a[317]);
-    let w3_0 = load(&a[318]);
-    let w3_1 = load(&a[319]);
-    let w3_4 = load(&a[321]);
-    let w3_2 = load(&a[322]);
-    let wd3_1 = load(&a[334]);
-    let wd3_3 = load(&a[335]);
-    let f3_1_t2 = load(&a[340]);
-    let f3_1_t4 = load(&a[341]);
-    let f3_1_t6 = load(&a[343]);
-    let f3_1_t7 = load(&a[344]);
+    let a3_4 = load(&a[142]);
+    let a3_5 = load(&a[143]);
+    let v3_0 = load(&a[314]);
+    let v3_1 = load(&a[317]);
+    let v3_3 = load(&a[319]);
+    let v3_2 = load(&a[322]);
+    let w3_t1 = load(&a[323]);
+    let w3_t2 = load(&a[324]);
+    let w3_0 = load(&a[325]);
+    let w3_1 = load(&a[328]);
+    let w3_2 = load(&a[331]);
+    let wd3_2 = load(&a[338]);
+    let wd3_0 = load(&a[339]);
+    let wd3_1 = load(&a[340]);
+    let f3_1_t5 = load(&a[350]);
+    let f3_1_t7 = load(&a[352]);
+    let e3_0 = v3_0 - w3_0;
     let e3_1 = v3_1 - w3_1;
+    let e3_2 = v3_2 - w3_2;
     let f3_1_t1 = 0.5 * v3_0;
+    let f3_1_t2 = 0.5 * v3_1;
     let f3_1_t3 = 0.5 * v3_2;
-    let f3_1_t5 = 0.5 * v3_4;
+    let f3_1_t4 = 0.5 * v3_3;
+    let f3_1_t6 = w3_t1 - w3_t2;
+    let f3_1_t8 = w3_2 * f3_1_t2;
     let f3_1_t9 = w3_1 * f3_1_t3;
     let f3_1_t10 = w3_2 * f3_1_t1;
     let f3_1_t11 = f3_1_t3 * f3_1_t6;
     let f3_1_t12 = w3_1 * f3_1_t1;
     let f3_1_t13 = w3_0 * f3_1_t2;
-    let n571 = f3_1_t13 - f3_1_t12;
-    let f3_1_t14 = w3_4 * f3_1_t3;
+    let n573 = w3_2 * f3_1_t5;
+    let n578 = w3_2 * f3_1_t4;
     let f3_1_t15 = f3_1_t1 * f3_1_t7;
-    let f3_1_t17 = w3_0 * f3_1_t3;
-    let f3_1_1 = f3_1_t10 + f3_1_t17;
+    let f3_1_t16 = w3_0 * f3_1_t5;
     let f3_2_2 = f3_1_t12 + f3_1_t13;
     let f3_2_1 = wd3_1 + (f3_1_t10 + f3_1_t11);
     let n608 = e3_1 * f3_2_1;
     let f3_3_1 = f3_1_t11 - f3_1_t10;
+    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
+    let n618 = e3_2 * f3_3_2;
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = 2.0 * f3_4_t1;
     let f3_4_2 = 2.0 * f3_4_t2 - f3_4_t3;
-    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
-    let f3_5_t1 = f3_1_t1 * f3_1_t6;
+    let f3_4_1 = wd3_0 + 2.0 * f3_1_t9;
+    let n637 = e3_1 * f3_4_1;
     let f3_5_t2 = 2.0 * (w3_2 * f3_1_t3);
-    let f3_5_1 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
+    let n649 = f3_5_t2 - f3_4_t2;
+    let f3_5_t3 = 2.0 * f3_1_t8;
+    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
+    let f3_5_2 = wd3_0 - f3_5_t3;
     let f3_6_t1 = f3_1_t2 * f3_1_t6;
     let f3_6_0 = f3_4_t3 - f3_5_t2;
     let f3_6_t2 = 2.0 * f3_1_t12;
-    let n671 = f3_6_t1 + (f3_1_t13 - f3_6_t2);
     let f3_6_t3 = 2.0 * f3_1_t10;
-    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 + f3_6_t3));
-    let f3_7_t1 = w3_4 * f3_1_t1;
+    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
+    let n678 = e3_1 * f3_6_1;
     let n695 = f3_1_t5 * f3_1_t6;
     let f3_7_3 = -2.0 * f3_4_t1 - f3_5_t2;
     let f3_7_t2 = 2.0 * (w3_1 * f3_1_t4);
-    let f3_8_t1 = f3_1_t3 * f3_1_t7;
+    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
     let f3_9_2 = w3_0 * f3_1_t4 + f3_1_t4 * f3_1_t6;
-    let f3_8_4 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
-    let f3_8_t2 = 2.0 * (w3_2 * f3_1_t5);
-    let f3_9_3 = wd3_1 + f3_6_t3;
-    let f3_10_2 = w3_4 * f3_1_t4 + f3_1_t4 * f3_1_t7;
-    let f3_10_3 = wd3_3 - f3_8_t2;
-    let n3310 = a3_8 * f3_9_2;
-    let n3330 = a3_3 * f3_3_1 + (a3_1 * f3_1_1 + a3_2 * f3_2_1);
-    let n3346 = a3_9 * f3_9_2 + a3_10 * f3_10_2;
-    let n3347 = a3_9 * f3_9_3 + a3_10 * f3_10_3;
-    store(&a[337], e3_1);
-    store(&a[342], f3_1_t5);
-    store(&a[345], f3_1_t9);
-    store(&a[346], f3_1_t13);
-    store(&a[347], n571);
-    store(&a[348], f3_1_t14);
-    store(&a[349], f3_1_t15);
-    store(&a[350], f3_1_1);
-    store(&a[351], f3_2_2);
-    store(&a[354], n608);
-    store(&a[355], f3_3_1);
-    store(&a[356], f3_4_2);
-    store(&a[357], f3_4_0);
-    store(&a[359], f3_5_1);
-    store(&a[362], f3_6_t1);
-    store(&a[363], f3_6_0);
-    store(&a[364], f3_6_t2);
-    store(&a[365], n671);
-    store(&a[366], f3_6_2);
-    store(&a[368], f3_7_t1);
-    store(&a[369], n695);
-    store(&a[370], f3_7_3);
-    store(&a[371], f3_7_t2);
-    store(&a[376], f3_8_t1);
-    store(&a[377], f3_9_2);
-    store(&a[378], f3_8_4);
-    store(&a[379], f3_8_t2);
-    store(&a[385], f3_9_3);
-    store(&a[388], f3_10_2);
-    store(&a[389], f3_10_3);
-    store(&a[943], n3310);
-    store(&a[945], n3330);
-    store(&a[948], n3346);
-    store(&a[949], n3347);
+    let n749 = f3_4_t2 + f3_5_t2;
+    let f3_8_3 = f3_6_t2 - wd3_2;
+    let f3_9_4 = f3_5_t3 - wd3_0;
+    let n3290 = a3_2 * f3_2_1;
+    let n3296 = a3_3 * f3_3_1;
+    let n3300 = a3_2 * f3_2_2 - a3_1 * f3_2_2 + a3_3 * f3_3_2;
+    let n3302 = a3_4 * f3_4_1;
+    let n3307 = a3_5 * f3_5_0;
+    store(&a[343], e3_0);
+    store(&a[344], e3_1);
+    store(&a[345], e3_2);
+    store(&a[347], f3_1_t1);
+    store(&a[348], f3_1_t3);
+    store(&a[349], f3_1_t4);
+    store(&a[351], f3_1_t6);
+    store(&a[353], f3_1_t8);
+    store(&a[354], f3_1_t9);
+    store(&a[355], f3_1_t10);
+    store(&a[356], f3_1_t11);
+    store(&a[357], n573);
+    store(&a[358], n578);
+    store(&a[359], f3_1_t15);
+    store(&a[360], f3_1_t16);
+    store(&a[362], f3_2_2);
+    store(&a[365], n608);
+    store(&a[366], f3_3_1);
+    store(&a[367], n618);
+    store(&a[368], f3_4_2);
+    store(&a[370], n637);
+    store(&a[371], n649);
+    store(&a[372], f3_5_0);
+    store(&a[373], f3_5_2);
+    store(&a[375], f3_6_0);
+    store(&a[376], f3_6_t3);
+    store(&a[377], f3_6_1);
+    store(&a[379], n678);
+    store(&a[380], n695);
+    store(&a[381], f3_7_3);
+    store(&a[382], f3_7_t2);
+    store(&a[384], f3_7_4);
+    store(&a[387], f3_9_2);
+    store(&a[388], n749);
+    store(&a[389], f3_8_3);
+    store(&a[393], f3_9_4);
+    store(&a[940], n3290);
+    store(&a[941], n3296);
+    store(&a[942], n3300);
+    store(&a[944], n3302);
+    store(&a[945], n3307);
 }
-/// Task 18 `w_5`: 2 operations (estimate).
+/// Task 18 `f_4^1,4..10+…`: 59 operations (estimate).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let w4_1 = load(&a[402]);
-    let sin_q5 = load(&a[510]);
-    let n1428 = 0.0825 * (w4_1 * sin_q5);
-    store(&a[533], n1428);
+    let a4_5 = load(&a[153]);
+    let a4_6 = load(&a[154]);
+    let a4_10 = load(&a[158]);
+    let qdr4 = load(&a[274]);
+    let w3_1 = load(&a[328]);
+    let f3_1_t7 = load(&a[352]);
+    let v4_3 = load(&a[400]);
+    let v4_t3 = load(&a[402]);
+    let v4_5 = load(&a[404]);
+    let v4_2 = load(&a[405]);
+    let w4_0 = load(&a[406]);
+    let w4_1 = load(&a[409]);
+    let w4_3 = load(&a[410]);
+    let w4_t6 = load(&a[412]);
+    let w4_5 = load(&a[413]);
+    let w4_2 = load(&a[414]);
+    let f4_1_t1 = load(&a[430]);
+    let f4_1_t2 = load(&a[431]);
+    let f4_1_t6 = load(&a[435]);
+    let f4_1_t8 = load(&a[437]);
+    let f4_1_t10 = load(&a[439]);
+    let v4_4 = -v4_t3;
+    let e4_2 = v4_2 - w4_2;
+    let e4_3 = v4_3 - w4_3;
+    let e4_5 = v4_5 - w4_5;
+    let f4_1_t3 = 0.5 * v4_2;
+    let f4_1_t4 = 0.5 * v4_3;
+    let f4_1_t5 = 0.5 * v4_4;
+    let f4_1_t7 = w3_1 - qdr4;
+    let f4_1_t9 = w4_t6 - f3_1_t7;
+    let n984 = w4_0 * f4_1_t6;
+    let f4_1_t24 = w4_3 * f4_1_t2;
+    let f4_1_t25 = f4_1_t4 * f4_1_t8;
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t4 = f4_1_t2 * f4_1_t8;
+    let f4_4_t5 = 2.0 * f4_4_t2;
+    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    let f4_5_t2 = f4_1_t3 * f4_1_t8;
+    let f4_5_1 = 2.0 * f4_5_t1 - f4_4_t5;
+    let f4_6_t1 = f4_1_t3 * f4_1_t7;
+    let f4_6_0 = f4_6_t1 + (2.0 * f4_4_t1 - f4_5_t1);
+    let f4_7_t1 = w4_2 * f4_1_t6;
+    let f4_7_t2 = f4_1_t5 * f4_1_t8;
+    let f4_7_t4 = f4_1_t6 * f4_1_t7;
+    let f4_7_t6 = f4_1_t2 * f4_1_t10;
+    let f4_7_t7 = w4_3 * f4_1_t3;
+    let n1130 = f4_7_t2 - f4_7_t1 - f4_7_t4;
+    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
+    let f4_7_t8 = 2.0 * f4_1_t25;
+    let f4_7_t9 = 2.0 * (w4_0 * f4_1_t5);
+    let n1145 = f4_7_t6 + (f4_1_t24 + f4_7_t8 + f4_7_t9);
+    let n1164 = e4_3 * f4_7_3;
+    let f4_8_1 = f4_7_t1 + f4_7_t4;
+    let f4_8_4 = f4_6_t1 + (-2.0 * f4_4_t2 - f4_5_t1);
+    let n1212 = f4_7_t6 + (f4_7_t9 + (f4_1_t24 + f4_1_t25));
+    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
+    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t9;
+    let n1345 = f4_7_t8 + f4_7_t9;
+    let n3180 = a4_5 * f4_5_1;
+    let n3185 = a4_6 * f4_6_0;
+    let n3225 = a4_10 * f4_10_0;
+    store(&a[426], e4_2);
+    store(&a[427], e4_3);
+    store(&a[429], e4_5);
+    store(&a[432], f4_1_t3);
+    store(&a[433], f4_1_t4);
+    store(&a[434], f4_1_t5);
+    store(&a[436], f4_1_t7);
+    store(&a[438], f4_1_t9);
+    store(&a[443], n984);
+    store(&a[453], f4_4_2);
+    store(&a[456], f4_5_t2);
+    store(&a[457], f4_5_1);
+    store(&a[461], f4_6_0);
+    store(&a[464], f4_7_t2);
+    store(&a[465], f4_7_t7);
+    store(&a[466], n1130);
+    store(&a[467], f4_7_3);
+    store(&a[468], n1145);
+    store(&a[475], n1164);
+    store(&a[477], f4_8_1);
+    store(&a[478], f4_8_4);
+    store(&a[479], n1212);
+    store(&a[487], f4_9_5);
+    store(&a[494], f4_10_0);
+    store(&a[495], n1345);
+    store(&a[903], n3180);
+    store(&a[906], n3185);
+    store(&a[920], n3225);
 }
-/// Task 19 `X_6`: 8 operations (estimate).
+/// Task 19 `X_7`: 16 operations (estimate).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let X6_02 = sincos_q6.0;
-    store(&a[638], X6_02);
+    let q7 = load(&a[6]);
+    let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
+    let X7_02 = sincos_q7.0;
+    let X7_00 = sincos_q7.1;
+    store(&a[718], X7_02);
+    store(&a[719], X7_00);
 }
-/// Task 20 `v_4..6+X_6+…`: 32 operations (estimate).
+/// Task 20 `qdr_5,7+v_5..7+w_5..7+…`: 42 operations (estimate).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
-    let q6 = load(&a[5]);
+    let q7 = load(&a[6]);
     let qd5 = load(&a[11]);
+    let qd6 = load(&a[12]);
+    let qd7 = load(&a[13]);
     let q_d5 = load(&a[18]);
+    let q_d7 = load(&a[20]);
     let qd_d5 = load(&a[25]);
+    let qd_d7 = load(&a[27]);
     let lambda5 = load(&a[39]);
-    let v4_1 = load(&a[393]);
-    let v4_t3 = load(&a[397]);
-    let v4_5 = load(&a[398]);
-    let v4_2 = load(&a[399]);
-    let w4_1 = load(&a[402]);
-    let f4_1_t8 = load(&a[429]);
-    let X5_00 = load(&a[511]);
-    let v5_t1 = load(&a[512]);
-    let v5_t2 = load(&a[513]);
-    let v5_2 = load(&a[527]);
-    let X6_02 = load(&a[638]);
+    let lambda7 = load(&a[41]);
+    let qdr6 = load(&a[276]);
+    let v4_1 = load(&a[397]);
+    let w4_1 = load(&a[409]);
+    let v5_0 = load(&a[505]);
+    let v5_t5 = load(&a[506]);
+    let w5_t1 = load(&a[518]);
+    let w5_t2 = load(&a[519]);
+    let w5_t3 = load(&a[521]);
+    let w5_t4 = load(&a[522]);
+    let n1439 = load(&a[527]);
+    let X6_02 = load(&a[622]);
+    let X6_00 = load(&a[623]);
+    let v6_t1 = load(&a[625]);
+    let X7_02 = load(&a[718]);
+    let X7_00 = load(&a[719]);
     let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let s5 = qd5 - qdr5;
-    let v4_4 = -v4_t3;
-    let f4_1_t5 = 0.5 * v4_4;
-    let f4_7_t2 = f4_1_t5 * f4_1_t8;
-    let f4_7_t5 = w4_1 * f4_1_t5;
-    let v5_0 = v5_t1 - v5_t2;
-    let n1400 = 0.0825 * (v4_1 * X5_00);
-    let v5_t9 = v4_5 * X5_00;
-    let v5_t10 = v4_t3 + 0.0825 * v4_2;
+    let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
+    let v5_2 = qd5 + v4_1;
+    let w5_0 = w5_t1 - w5_t2;
+    let w5_t5 = w5_t3 + w5_t4;
+    let n1441 = 0.0825 * n1439;
+    let n1443 = 0.384 * w5_t2;
     let w5_2 = qdr5 + w4_1;
-    let e5_2 = v5_2 - w5_2;
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let X6_00 = sincos_q6.1;
+    let f5_1_t1 = 0.5 * v5_0;
     let v6_0 = v5_0 * X6_00 + v5_2 * X6_02;
-    let v6_t1 = v5_0 * X6_02;
     let v6_t2 = v5_2 * X6_00;
     let v6_1 = v6_t2 - v6_t1;
-    let v6_t4 = v5_t10 * X6_02;
-    let n1925 = v5_t10 * X6_00;
+    let v6_2 = qd6 + v5_t5;
+    let w6_0 = w5_0 * X6_00 + w5_2 * X6_02;
+    let w6_t1 = w5_0 * X6_02;
+    let w6_t2 = w5_2 * X6_00;
+    let w6_1 = w6_t2 - w6_t1;
+    let w6_2 = qdr6 + w5_t5;
+    let f6_1_t2 = 0.5 * v6_1;
+    let f6_1_t7 = w6_t1 - w6_t2;
+    let n2374 = v6_0 * X7_00;
+    let n2377 = v6_0 * X7_02;
+    let n2384 = 0.088 * (v6_1 * X7_02);
+    let n2392 = 0.088 * (v6_1 * X7_00);
+    let v7_2 = qd7 + (v6_t1 - v6_t2);
+    let n2402 = w6_2 * X7_02;
+    let w7_t2 = w6_2 * X7_00;
+    let n2419 = 0.088 * (w6_1 * X7_00);
+    let w7_2 = qdr7 + f6_1_t7;
+    let f7_1_t3 = 0.5 * v7_2;
     store(&a[275], qdr5);
-    store(&a[276], s5);
-    store(&a[426], f4_1_t5);
-    store(&a[470], f4_7_t2);
-    store(&a[471], f4_7_t5);
-    store(&a[514], v5_0);
-    store(&a[522], n1400);
-    store(&a[524], v5_t9);
-    store(&a[526], v5_t10);
-    store(&a[546], w5_2);
-    store(&a[565], e5_2);
-    store(&a[639], X6_00);
-    store(&a[640], v6_0);
-    store(&a[641], v6_t1);
-    store(&a[642], v6_t2);
-    store(&a[643], v6_1);
-    store(&a[645], v6_t4);
-    store(&a[647], n1925);
+    store(&a[278], qdr7);
+    store(&a[517], v5_2);
+    store(&a[520], w5_0);
+    store(&a[523], w5_t5);
+    store(&a[528], n1441);
+    store(&a[529], n1443);
+    store(&a[534], w5_2);
+    store(&a[554], f5_1_t1);
+    store(&a[624], v6_0);
+    store(&a[626], v6_1);
+    store(&a[631], v6_2);
+    store(&a[632], w6_0);
+    store(&a[633], w6_1);
+    store(&a[636], w6_2);
+    store(&a[651], f6_1_t2);
+    store(&a[655], f6_1_t7);
+    store(&a[720], n2374);
+    store(&a[722], n2377);
+    store(&a[724], n2384);
+    store(&a[727], n2392);
+    store(&a[731], v7_2);
+    store(&a[733], n2402);
+    store(&a[736], w7_t2);
+    store(&a[739], n2419);
+    store(&a[742], w7_2);
+    store(&a[755], f7_1_t3);
 }
-/// Task 21 `wd_3..5+f_3^9,4^7..8`: 14 operations (estimate).
+/// Task 21 `wd_3..6+…`: 55 operations (estimate).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = load(&a[273]);
+    let qdr3 = load(&a[272]);
+    let qdr4 = load(&a[274]);
     let qdr5 = load(&a[275]);
-    let wd3_t1 = load(&a[325]);
-    let n528 = load(&a[328]);
-    let n530 = load(&a[329]);
-    let n534 = load(&a[330]);
-    let v4_t3 = load(&a[397]);
-    let wd4_t4 = load(&a[408]);
-    let wd4_t5 = load(&a[409]);
-    let wd4_2 = load(&a[411]);
-    let wd4_0 = load(&a[412]);
-    let wd4_1 = load(&a[413]);
-    let sin_q5 = load(&a[510]);
-    let X5_00 = load(&a[511]);
-    let v5_t5 = load(&a[516]);
-    let wd3_t6 = n528 - n530 + n534;
+    let qdr6 = load(&a[276]);
+    let v3_3 = load(&a[319]);
+    let n531 = load(&a[336]);
+    let n534 = load(&a[337]);
+    let wd3_1 = load(&a[340]);
+    let wd3_3 = load(&a[341]);
+    let X4_02 = load(&a[394]);
+    let X4_00 = load(&a[395]);
+    let v4_t1 = load(&a[398]);
+    let v4_t2 = load(&a[399]);
+    let v4_t3 = load(&a[402]);
+    let n917 = load(&a[415]);
+    let n928 = load(&a[416]);
+    let wd4_t5 = load(&a[417]);
+    let wd4_2 = load(&a[419]);
+    let sin_q5 = load(&a[501]);
+    let X5_00 = load(&a[502]);
+    let v5_t6 = load(&a[510]);
+    let v5_t7 = load(&a[511]);
+    let v5_4 = load(&a[515]);
+    let wd5_t4 = load(&a[538]);
+    let wd5_t7 = load(&a[540]);
+    let n1479 = load(&a[541]);
+    let n1492 = load(&a[542]);
+    let X6_02 = load(&a[622]);
+    let X6_00 = load(&a[623]);
+    let v6_t3 = load(&a[627]);
+    let v6_t4 = load(&a[628]);
+    let v6_t5 = load(&a[630]);
+    let wd3_t1 = qdr3 * v3_3;
+    let wd3_t6 = n531 + n534;
+    let wd3_4 = wd3_t6 - wd3_t1;
     let f3_9_t1 = wd3_t1 - wd3_t6;
     let wd4_t2 = qdr4 * v4_t3;
+    let wd4_t4 = wd3_3 * X4_00 - 0.0825 * (wd3_1 * X4_02) + 9.81 * n917;
     let wd4_5 = f3_9_t1 - wd4_t5;
     let wd4_3 = wd4_t4 - wd4_t2;
+    let wd4_4 = qdr4 * (v4_t2 - v4_t1)
+        + (n928 - (wd3_3 * X4_02 + 0.0825 * (wd3_1 * X4_00)));
     let n1153 = wd4_t5 - f3_9_t1;
     let n1225 = wd4_t2 - wd4_t4;
-    let wd5_t1 = qdr5 * v5_t5;
-    let wd5_t3 = wd4_0 * X5_00;
-    let wd5_t4 = wd4_2 * sin_q5;
-    let wd5_t5 = wd5_t3 - wd5_t4;
-    let n1489 = wd4_1 * X5_00;
-    let wd5_0 = wd5_t5 - wd5_t1;
-    store(&a[331], wd3_t6);
-    store(&a[383], f3_9_t1);
-    store(&a[410], wd4_5);
-    store(&a[414], wd4_3);
-    store(&a[477], n1153);
-    store(&a[486], n1225);
-    store(&a[548], wd5_t1);
-    store(&a[550], wd5_t3);
-    store(&a[551], wd5_t4);
-    store(&a[552], wd5_t5);
-    store(&a[556], n1489);
-    store(&a[559], wd5_0);
+    let wd5_t9 = 0.0825 * wd4_2;
+    let wd5_5 = wd4_4 - wd5_t9;
+    let wd5_3 = qdr5 * v5_4 + (n1479 - 0.384 * wd5_t7 + wd4_3 * X5_00 - wd4_5 * sin_q5);
+    let wd5_4 = qdr5 * (v5_t7 - v5_t6)
+        + (n1492 + 0.384 * wd5_t4 - wd4_3 * sin_q5 - wd4_5 * X5_00);
+    let n1719 = wd5_t9 - wd4_4;
+    let wd6_t2 = qdr6 * v6_t5;
+    let wd6_t4 = wd5_3 * X6_00 + wd5_5 * X6_02;
+    let wd6_3 = wd6_t4 - wd6_t2;
+    let wd6_4 = qdr6 * (v6_t4 - v6_t3) + (wd5_5 * X6_00 - wd5_3 * X6_02);
+    let n2245 = wd6_t2 - wd6_t4;
+    store(&a[342], wd3_4);
+    store(&a[392], f3_9_t1);
+    store(&a[418], wd4_5);
+    store(&a[422], wd4_3);
+    store(&a[423], wd4_4);
+    store(&a[469], n1153);
+    store(&a[480], n1225);
+    store(&a[543], wd5_5);
+    store(&a[547], wd5_3);
+    store(&a[548], wd5_4);
+    store(&a[593], n1719);
+    store(&a[642], wd6_3);
+    store(&a[643], wd6_4);
+    store(&a[699], n2245);
 }
-/// Task 22 `f_3^1..2,4..9+F_3+…`: 68 operations (estimate).
+/// Task 22 `f_3^1,4,6..10+adot_3^7..10+F_3+…`: 71 operations (estimate).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let a3_1 = load(&a[139]);
-    let a3_2 = load(&a[140]);
-    let a3_3 = load(&a[141]);
+    let p3_9 = load(&a[77]);
+    let p3_10 = load(&a[78]);
     let a3_4 = load(&a[142]);
     let a3_5 = load(&a[143]);
     let a3_6 = load(&a[144]);
@@ -879,369 +1053,293 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let a3_8 = load(&a[146]);
     let a3_9 = load(&a[147]);
     let a3_10 = load(&a[148]);
-    let f2_9_0 = load(&a[289]);
-    let v3_0 = load(&a[312]);
-    let w3_0 = load(&a[318]);
-    let w3_2 = load(&a[322]);
-    let wd3_t1 = load(&a[325]);
-    let wd3_t6 = load(&a[331]);
-    let wd3_2 = load(&a[332]);
-    let wd3_0 = load(&a[333]);
-    let wd3_3 = load(&a[335]);
-    let e3_1 = load(&a[337]);
-    let f3_1_t2 = load(&a[340]);
-    let f3_1_t4 = load(&a[341]);
-    let f3_1_t5 = load(&a[342]);
-    let f3_1_t9 = load(&a[345]);
-    let f3_1_t14 = load(&a[348]);
-    let f3_1_t15 = load(&a[349]);
-    let f3_5_1 = load(&a[359]);
-    let f3_6_0 = load(&a[363]);
-    let n671 = load(&a[365]);
-    let f3_6_2 = load(&a[366]);
-    let f3_7_t1 = load(&a[368]);
-    let n695 = load(&a[369]);
-    let f3_7_t2 = load(&a[371]);
-    let f3_8_t1 = load(&a[376]);
-    let f3_8_t2 = load(&a[379]);
-    let f3_9_t1 = load(&a[383]);
-    let n3310 = load(&a[943]);
-    let n3330 = load(&a[945]);
-    let wd3_4 = wd3_t6 - wd3_t1;
-    let e3_0 = v3_0 - w3_0;
-    let f3_1_t8 = w3_2 * f3_1_t2;
-    let f3_1_t16 = w3_0 * f3_1_t5;
-    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
-    let n594 = e3_0 * f3_1_0;
-    let f3_3_0 = f3_1_t8 + f3_1_t9;
-    let f3_4_1 = wd3_0 + 2.0 * f3_1_t9;
-    let n637 = e3_1 * f3_4_1;
-    let f3_5_t3 = 2.0 * f3_1_t8;
-    let f3_5_2 = wd3_0 - f3_5_t3;
-    let n657 = e3_1 * f3_5_1;
-    let f3_6_1 = wd3_2 + n671;
-    let n678 = e3_1 * f3_6_1;
-    let f3_7_t3 = 2.0 * (w3_2 * f3_1_t4);
-    let f3_7_1 = n695 + (f3_7_t2 - f3_1_t15 - f3_1_t16 - f3_7_t1) - f2_9_0;
+    let v3_3 = load(&a[319]);
+    let v3_4 = load(&a[321]);
+    let w3_0 = load(&a[325]);
+    let w3_3 = load(&a[329]);
+    let w3_4 = load(&a[330]);
+    let wd3_1 = load(&a[340]);
+    let wd3_3 = load(&a[341]);
+    let wd3_4 = load(&a[342]);
+    let e3_0 = load(&a[343]);
+    let e3_1 = load(&a[344]);
+    let e3_2 = load(&a[345]);
+    let f3_1_t3 = load(&a[348]);
+    let f3_1_t4 = load(&a[349]);
+    let f3_1_t7 = load(&a[352]);
+    let f3_1_t10 = load(&a[355]);
+    let f3_1_t11 = load(&a[356]);
+    let n573 = load(&a[357]);
+    let n578 = load(&a[358]);
+    let f3_4_2 = load(&a[368]);
+    let f3_5_2 = load(&a[373]);
+    let f3_6_t3 = load(&a[376]);
+    let f3_7_3 = load(&a[381]);
+    let f3_9_2 = load(&a[387]);
+    let f3_8_3 = load(&a[389]);
+    let f3_9_t1 = load(&a[392]);
+    let f3_9_4 = load(&a[393]);
+    let n3300 = load(&a[942]);
+    let e3_3 = v3_3 - w3_3;
+    let e3_4 = v3_4 - w3_4;
+    let f3_1_t14 = w3_4 * f3_1_t3;
+    let f3_1_t17 = w3_0 * f3_1_t3;
+    let f3_1_1 = f3_1_t10 + f3_1_t17;
+    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
+    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 + f3_6_t3));
+    let f3_7_t3 = 2.0 * n578;
     let f3_7_2 = wd3_4 + f3_7_t3;
-    let f3_8_0 = f2_9_0 + (f3_7_t1 + (f3_1_t15 - f3_7_t2 + 2.0 * f3_1_t16));
+    let n720 = e3_2 * f3_7_2;
+    let n722 = e3_3 * f3_7_3;
+    let f3_8_t1 = f3_1_t3 * f3_1_t7;
+    let f3_8_t2 = 2.0 * n573;
     let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t1 - wd3_3;
-    let n767 = e3_0 * f3_8_0;
+    let n771 = e3_2 * f3_8_2;
+    let n773 = e3_3 * f3_8_3;
     let f3_9_0 = f3_9_t1 - f3_7_t3;
     let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_1_t14 - f3_8_t2));
-    let f3_9_4 = f3_5_t3 - wd3_0;
-    let n807 = e3_0 * f3_9_0;
-    let n3329 = a3_3 * f3_3_0 + (a3_1 * f3_1_0 - a3_2 * f3_3_0);
-    let n3342 = a3_8 * f3_8_2 + (a3_6 * f3_6_2 + a3_7 * f3_7_2);
-    let n3348 = a3_9 * f3_9_4 + a3_10 * f3_7_2;
-    let n3350 = a3_9 * f3_9_0 + (a3_6 * f3_6_0 + a3_8 * f3_8_0);
-    let n3357 = n3330 + (a3_4 * f3_4_1 + a3_5 * f3_5_1)
-        + (a3_9 * f3_9_1 + (a3_6 * f3_6_1 + a3_7 * f3_7_1 - n3310));
-    store(&a[336], e3_0);
-    store(&a[352], n594);
-    store(&a[353], f3_3_0);
-    store(&a[358], n637);
-    store(&a[360], f3_5_2);
-    store(&a[361], n657);
-    store(&a[367], n678);
-    store(&a[372], f3_7_1);
-    store(&a[373], f3_7_2);
-    store(&a[380], f3_8_2);
-    store(&a[381], n767);
-    store(&a[384], f3_9_1);
-    store(&a[386], f3_9_4);
-    store(&a[387], n807);
-    store(&a[944], n3329);
-    store(&a[946], n3342);
-    store(&a[950], n3348);
-    store(&a[951], n3350);
-    store(&a[954], n3357);
-}
-/// Task 23 `adot_3^1..5,7..8+F_3+…`: 62 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_1 = load(&a[69]);
-    let p3_2 = load(&a[70]);
-    let p3_3 = load(&a[71]);
-    let p3_4 = load(&a[72]);
-    let p3_5 = load(&a[73]);
-    let a3_1 = load(&a[139]);
-    let a3_2 = load(&a[140]);
-    let a3_3 = load(&a[141]);
-    let a3_4 = load(&a[142]);
-    let a3_5 = load(&a[143]);
-    let a3_7 = load(&a[145]);
-    let a3_8 = load(&a[146]);
-    let v3_3 = load(&a[315]);
-    let v3_2 = load(&a[317]);
-    let w3_3 = load(&a[320]);
-    let w3_2 = load(&a[322]);
-    let wd3_2 = load(&a[332]);
-    let e3_0 = load(&a[336]);
-    let e3_1 = load(&a[337]);
-    let f3_1_t13 = load(&a[346]);
-    let n571 = load(&a[347]);
-    let f3_1_1 = load(&a[350]);
-    let f3_2_2 = load(&a[351]);
-    let n594 = load(&a[352]);
-    let f3_3_0 = load(&a[353]);
-    let n608 = load(&a[354]);
-    let f3_3_1 = load(&a[355]);
-    let f3_4_2 = load(&a[356]);
-    let f3_4_0 = load(&a[357]);
-    let n637 = load(&a[358]);
-    let f3_5_2 = load(&a[360]);
-    let n657 = load(&a[361]);
-    let f3_6_t1 = load(&a[362]);
-    let f3_6_t2 = load(&a[364]);
-    let f3_7_3 = load(&a[370]);
-    let f3_8_4 = load(&a[378]);
-    let n3329 = load(&a[944]);
-    let n3342 = load(&a[946]);
-    let n3346 = load(&a[948]);
-    let n3347 = load(&a[949]);
-    let n3350 = load(&a[951]);
-    let e3_2 = v3_2 - w3_2;
-    let e3_3 = v3_3 - w3_3;
-    let adot3_1_t1 = e3_2 * f3_2_2;
-    let adot3_1 = -(p3_1 * (n594 + e3_1 * f3_1_1 - adot3_1_t1));
-    let adot3_2_t1 = e3_0 * f3_3_0;
-    let adot3_2 = -(p3_2 * (adot3_1_t1 + (n608 - adot3_2_t1)));
-    let f3_3_2 = wd3_2 + n571;
-    let adot3_3 = -(p3_3 * (adot3_2_t1 + e3_1 * f3_3_1 + e3_2 * f3_3_2));
-    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + n637 + e3_2 * f3_4_2));
-    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
-    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + n657 + e3_2 * f3_5_2));
-    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    let n722 = e3_3 * f3_7_3;
-    let f3_8_3 = f3_6_t2 - wd3_2;
-    let n773 = e3_3 * f3_8_3;
-    let n3344 = a3_7 * f3_7_4 + a3_8 * f3_8_4;
-    let n3353 = a3_7 * f3_7_3 + a3_8 * f3_8_3 + n3347;
-    let n3356 = n3329 + (a3_4 * f3_4_0 + a3_5 * f3_5_0) + n3350;
-    let n3358 = a3_3 * f3_3_2 + (a3_2 * f3_2_2 - a3_1 * f3_2_2)
-        + (a3_4 * f3_4_2 + a3_5 * f3_5_2) + (n3342 + n3346);
-    store(&a[338], e3_2);
-    store(&a[339], e3_3);
-    store(&a[374], f3_7_4);
-    store(&a[375], n722);
-    store(&a[382], n773);
-    store(&a[947], n3344);
-    store(&a[952], n3353);
-    store(&a[953], n3356);
-    store(&a[955], n3358);
-    store(&a[216], adot3_1);
-    store(&a[217], adot3_2);
-    store(&a[218], adot3_3);
-    store(&a[219], adot3_4);
-    store(&a[220], adot3_5);
-}
-/// Task 24 `adot_3^6..10+…`: 41 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_6 = load(&a[74]);
-    let p3_7 = load(&a[75]);
-    let p3_8 = load(&a[76]);
-    let p3_9 = load(&a[77]);
-    let p3_10 = load(&a[78]);
-    let v3_4 = load(&a[316]);
-    let w3_4 = load(&a[321]);
-    let e3_0 = load(&a[336]);
-    let e3_1 = load(&a[337]);
-    let e3_2 = load(&a[338]);
-    let e3_3 = load(&a[339]);
-    let f3_6_0 = load(&a[363]);
-    let f3_6_2 = load(&a[366]);
-    let n678 = load(&a[367]);
-    let f3_7_1 = load(&a[372]);
-    let f3_7_2 = load(&a[373]);
-    let f3_7_4 = load(&a[374]);
-    let n722 = load(&a[375]);
-    let f3_9_2 = load(&a[377]);
-    let f3_8_4 = load(&a[378]);
-    let f3_8_2 = load(&a[380]);
-    let n767 = load(&a[381]);
-    let n773 = load(&a[382]);
-    let f3_9_1 = load(&a[384]);
-    let f3_9_3 = load(&a[385]);
-    let f3_9_4 = load(&a[386]);
-    let n807 = load(&a[387]);
-    let f3_10_2 = load(&a[388]);
-    let f3_10_3 = load(&a[389]);
-    let e3_4 = v3_4 - w3_4;
-    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + n678 + e3_2 * f3_6_2));
-    let adot3_7 = -(p3_7 * (e3_1 * f3_7_1 + e3_2 * f3_7_2 + n722 + e3_4 * f3_7_4));
-    let adot3_8 = -(p3_8
-        * (n767 - e3_1 * f3_9_2 + e3_2 * f3_8_2 + n773 + e3_4 * f3_8_4));
+    let f3_9_3 = wd3_1 + f3_6_t3;
     let adot3_9 = -(p3_9
-        * (n807 + e3_1 * f3_9_1 + e3_2 * f3_9_2 + e3_3 * f3_9_3 + e3_4 * f3_9_4));
+        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_2 * f3_9_2 + e3_3 * f3_9_3
+            + e3_4 * f3_9_4));
+    let f3_10_2 = w3_4 * f3_1_t4 + f3_1_t4 * f3_1_t7;
+    let f3_10_3 = wd3_3 - f3_8_t2;
     let adot3_10 = -(p3_10 * (e3_2 * f3_10_2 + e3_3 * f3_10_3 + e3_4 * f3_7_2));
-    store(&a[221], adot3_6);
-    store(&a[222], adot3_7);
-    store(&a[223], adot3_8);
+    let n3301 = a3_4 * f3_4_0;
+    let n3339 = a3_9 * f3_9_0;
+    let n3340 = a3_9 * f3_9_1;
+    let n3347 = n3300 + a3_4 * f3_4_2 + a3_5 * f3_5_2 + a3_6 * f3_6_2 + a3_7 * f3_7_2
+        + a3_8 * f3_8_2 + a3_9 * f3_9_2;
+    let n3351 = a3_10 * f3_10_2;
+    let n3356 = a3_7 * f3_7_3 + a3_8 * f3_8_3 + a3_9 * f3_9_3 + a3_10 * f3_10_3;
+    store(&a[346], e3_4);
+    store(&a[361], f3_1_1);
+    store(&a[369], f3_4_0);
+    store(&a[378], f3_6_2);
+    store(&a[383], f3_7_2);
+    store(&a[385], n720);
+    store(&a[386], n722);
+    store(&a[390], n771);
+    store(&a[391], n773);
+    store(&a[943], n3301);
+    store(&a[948], n3339);
+    store(&a[949], n3340);
+    store(&a[953], n3347);
+    store(&a[954], n3351);
+    store(&a[955], n3356);
     store(&a[224], adot3_9);
     store(&a[225], adot3_10);
 }
-/// Task 25 `f_4^1,4..5,5^1+v_5+w_5`: 28 operations (estimate).
+/// Task 23 `f_3^1..2,5,7..8+adot_3^1..3,5,7..8+F_3`: 71 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_3 = load(&a[71]);
+    let p3_7 = load(&a[75]);
+    let p3_8 = load(&a[76]);
+    let a3_1 = load(&a[139]);
+    let a3_2 = load(&a[140]);
+    let a3_3 = load(&a[141]);
+    let a3_5 = load(&a[143]);
+    let a3_6 = load(&a[144]);
+    let a3_7 = load(&a[145]);
+    let a3_8 = load(&a[146]);
+    let a3_9 = load(&a[147]);
+    let f2_9_0 = load(&a[285]);
+    let w3_4 = load(&a[330]);
+    let wd3_0 = load(&a[339]);
+    let e3_0 = load(&a[343]);
+    let e3_1 = load(&a[344]);
+    let e3_4 = load(&a[346]);
+    let f3_1_t1 = load(&a[347]);
+    let f3_1_t6 = load(&a[351]);
+    let f3_1_t8 = load(&a[353]);
+    let f3_1_t9 = load(&a[354]);
+    let f3_1_t15 = load(&a[359]);
+    let f3_1_t16 = load(&a[360]);
+    let f3_1_1 = load(&a[361]);
+    let f3_3_1 = load(&a[366]);
+    let n618 = load(&a[367]);
+    let n649 = load(&a[371]);
+    let f3_6_0 = load(&a[375]);
+    let f3_6_1 = load(&a[377]);
+    let n695 = load(&a[380]);
+    let f3_7_t2 = load(&a[382]);
+    let f3_7_4 = load(&a[384]);
+    let n720 = load(&a[385]);
+    let n722 = load(&a[386]);
+    let f3_9_2 = load(&a[387]);
+    let n749 = load(&a[388]);
+    let n771 = load(&a[390]);
+    let n773 = load(&a[391]);
+    let f3_9_4 = load(&a[393]);
+    let n3290 = load(&a[940]);
+    let n3296 = load(&a[941]);
+    let n3301 = load(&a[943]);
+    let n3302 = load(&a[944]);
+    let n3307 = load(&a[945]);
+    let n3339 = load(&a[948]);
+    let n3340 = load(&a[949]);
+    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
+    let n596 = e3_0 * f3_1_0 + e3_1 * f3_1_1;
+    let f3_3_0 = f3_1_t8 + f3_1_t9;
+    let adot3_2_t1 = e3_0 * f3_3_0;
+    let adot3_3 = -(p3_3 * (adot3_2_t1 + e3_1 * f3_3_1 + n618));
+    let f3_5_t1 = f3_1_t1 * f3_1_t6;
+    let f3_5_1 = f3_5_t1 + n649;
+    let n657 = e3_1 * f3_5_1;
+    let f3_7_t1 = w3_4 * f3_1_t1;
+    let f3_7_1 = n695 + (f3_7_t2 - f3_1_t15 - f3_1_t16 - f3_7_t1) - f2_9_0;
+    let adot3_7 = -(p3_7 * (e3_1 * f3_7_1 + n720 + n722 + e3_4 * f3_7_4));
+    let f3_8_4 = f3_5_t1 - n749;
+    let f3_8_0 = f2_9_0 + (f3_7_t1 + (f3_1_t15 - f3_7_t2 + 2.0 * f3_1_t16));
+    let adot3_8 = -(p3_8
+        * (e3_0 * f3_8_0 - e3_1 * f3_9_2 + n771 + n773 + e3_4 * f3_8_4));
+    let n3322 = a3_7 * f3_7_4;
+    let n3331 = a3_8 * f3_8_4;
+    let n3343 = a3_9 * f3_9_4;
+    let n3345 = a3_1 * f3_1_0 - a3_2 * f3_3_0 + a3_3 * f3_3_0 + n3301 + n3307
+        + a3_6 * f3_6_0 + a3_8 * f3_8_0 + n3339;
+    let n3346 = a3_1 * f3_1_1 + n3290 + n3296 + n3302 + a3_5 * f3_5_1 + a3_6 * f3_6_1
+        + a3_7 * f3_7_1 - a3_8 * f3_9_2 + n3340;
+    store(&a[363], n596);
+    store(&a[364], adot3_2_t1);
+    store(&a[374], n657);
+    store(&a[946], n3322);
+    store(&a[947], n3331);
+    store(&a[950], n3343);
+    store(&a[951], n3345);
+    store(&a[952], n3346);
+    store(&a[218], adot3_3);
+    store(&a[222], adot3_7);
+    store(&a[223], adot3_8);
+}
+/// Task 24 `adot_3^1..2,4..6`: 26 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_1 = load(&a[69]);
+    let p3_2 = load(&a[70]);
+    let p3_4 = load(&a[72]);
+    let p3_5 = load(&a[73]);
+    let p3_6 = load(&a[74]);
+    let e3_0 = load(&a[343]);
+    let e3_2 = load(&a[345]);
+    let f3_2_2 = load(&a[362]);
+    let n596 = load(&a[363]);
+    let adot3_2_t1 = load(&a[364]);
+    let n608 = load(&a[365]);
+    let f3_4_2 = load(&a[368]);
+    let f3_4_0 = load(&a[369]);
+    let n637 = load(&a[370]);
+    let f3_5_0 = load(&a[372]);
+    let f3_5_2 = load(&a[373]);
+    let n657 = load(&a[374]);
+    let f3_6_0 = load(&a[375]);
+    let f3_6_2 = load(&a[378]);
+    let n678 = load(&a[379]);
+    let adot3_1_t1 = e3_2 * f3_2_2;
+    let adot3_1 = -(p3_1 * (n596 - adot3_1_t1));
+    let adot3_2 = -(p3_2 * (adot3_1_t1 + (n608 - adot3_2_t1)));
+    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + n637 + e3_2 * f3_4_2));
+    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + n657 + e3_2 * f3_5_2));
+    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + n678 + e3_2 * f3_6_2));
+    store(&a[216], adot3_1);
+    store(&a[217], adot3_2);
+    store(&a[219], adot3_4);
+    store(&a[220], adot3_5);
+    store(&a[221], adot3_6);
+}
+/// Task 25 `f_4^1..2,4,6..10+adot_4^1..2,4..6,9..10+F_4+…`: 60 operations (estimate).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
-    let v4_3 = load(&a[396]);
-    let v4_5 = load(&a[398]);
-    let w4_0 = load(&a[401]);
-    let w4_1 = load(&a[402]);
-    let w4_3 = load(&a[403]);
-    let w4_5 = load(&a[405]);
-    let w4_2 = load(&a[406]);
-    let f4_1_t1 = load(&a[422]);
-    let f4_1_t2 = load(&a[423]);
-    let f4_1_t3 = load(&a[424]);
-    let f4_1_t5 = load(&a[426]);
-    let f4_1_t10 = load(&a[431]);
-    let f4_1_t15 = load(&a[435]);
-    let sin_q5 = load(&a[510]);
-    let X5_00 = load(&a[511]);
-    let v5_t1 = load(&a[512]);
-    let v5_t2 = load(&a[513]);
-    let n1400 = load(&a[522]);
-    let n1438 = load(&a[539]);
-    let n1443 = load(&a[540]);
-    let f4_1_t4 = 0.5 * v4_3;
-    let f4_1_t6 = 0.5 * v4_5;
-    let f4_1_t14 = w4_2 * f4_1_t1;
-    let n967 = f4_1_t14 - f4_1_t15;
-    let f4_1_t21 = f4_1_t3 * f4_1_t10;
-    let f4_1_t22 = w4_5 * f4_1_t1 + f4_1_t21;
-    let f4_1_t23 = w4_2 * f4_1_t4;
-    let n984 = w4_0 * f4_1_t6;
-    let f4_1_t24 = w4_3 * f4_1_t2;
-    let n992 = w4_0 * f4_1_t5;
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    let n1061 = 2.0 * f4_5_t1;
-    let v5_t8 = -0.384 * v5_t1 - n1400 + 0.384 * v5_t2 - v4_3 * sin_q5;
-    let w5_t8 = n1438 - 0.0825 * (w4_1 * X5_00) + n1443 - w4_3 * sin_q5;
-    let w5_t9 = w4_5 * X5_00;
-    let w6_5 = w5_t9 - w5_t8;
-    store(&a[425], f4_1_t4);
-    store(&a[427], f4_1_t6);
-    store(&a[434], f4_1_t14);
-    store(&a[436], n967);
-    store(&a[438], f4_1_t21);
-    store(&a[439], f4_1_t22);
-    store(&a[440], f4_1_t23);
-    store(&a[441], n984);
-    store(&a[442], f4_1_t24);
-    store(&a[443], n992);
-    store(&a[453], f4_4_t1);
-    store(&a[460], f4_5_t1);
-    store(&a[462], n1061);
-    store(&a[523], v5_t8);
-    store(&a[541], w5_t8);
-    store(&a[542], w5_t9);
-    store(&a[573], w6_5);
-}
-/// Task 26 `f_4^1,4,6..10+…`: 71 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[149]);
+    let a4_2 = load(&a[150]);
+    let a4_3 = load(&a[151]);
+    let a4_4 = load(&a[152]);
+    let a4_6 = load(&a[154]);
+    let a4_7 = load(&a[155]);
+    let a4_8 = load(&a[156]);
+    let a4_9 = load(&a[157]);
     let a4_10 = load(&a[158]);
-    let v4_1 = load(&a[393]);
-    let v4_2 = load(&a[399]);
-    let w4_1 = load(&a[402]);
-    let w4_3 = load(&a[403]);
-    let w4_5 = load(&a[405]);
-    let w4_2 = load(&a[406]);
-    let wd4_1 = load(&a[413]);
-    let e4_0 = load(&a[416]);
-    let f4_1_t1 = load(&a[422]);
-    let f4_1_t2 = load(&a[423]);
-    let f4_1_t3 = load(&a[424]);
-    let f4_1_t4 = load(&a[425]);
-    let f4_1_t5 = load(&a[426]);
-    let f4_1_t6 = load(&a[427]);
-    let f4_1_t7 = load(&a[428]);
-    let f4_1_t8 = load(&a[429]);
-    let f4_1_t9 = load(&a[430]);
-    let f4_1_t10 = load(&a[431]);
-    let f4_1_t14 = load(&a[434]);
-    let f4_1_t15 = load(&a[435]);
-    let f4_1_t21 = load(&a[438]);
-    let f4_1_t22 = load(&a[439]);
-    let f4_1_t23 = load(&a[440]);
-    let n984 = load(&a[441]);
-    let f4_1_t24 = load(&a[442]);
-    let n992 = load(&a[443]);
-    let f4_4_t1 = load(&a[453]);
-    let f4_4_t5 = load(&a[455]);
-    let f4_5_t1 = load(&a[460]);
-    let f4_7_t2 = load(&a[470]);
-    let n1154 = load(&a[478]);
+    let v4_1 = load(&a[397]);
+    let w4_0 = load(&a[406]);
+    let w4_1 = load(&a[409]);
+    let w4_3 = load(&a[410]);
+    let w4_5 = load(&a[413]);
+    let w4_2 = load(&a[414]);
+    let wd4_1 = load(&a[421]);
+    let wd4_3 = load(&a[422]);
+    let e4_0 = load(&a[424]);
+    let e4_2 = load(&a[426]);
+    let f4_1_t1 = load(&a[430]);
+    let f4_1_t2 = load(&a[431]);
+    let f4_1_t3 = load(&a[432]);
+    let f4_1_t5 = load(&a[434]);
+    let f4_1_t6 = load(&a[435]);
+    let f4_1_t7 = load(&a[436]);
+    let f4_1_t8 = load(&a[437]);
+    let f4_1_t9 = load(&a[438]);
+    let f4_1_t10 = load(&a[439]);
+    let f4_5_1 = load(&a[457]);
+    let n1154 = load(&a[470]);
+    let n1225 = load(&a[480]);
     let e4_1 = v4_1 - w4_1;
-    let e4_2 = v4_2 - w4_2;
-    let f4_1_t25 = f4_1_t4 * f4_1_t8;
+    let f4_1_t14 = w4_2 * f4_1_t1;
+    let f4_1_t15 = w4_0 * f4_1_t3;
+    let f4_1_t18 = f4_1_t2 * f4_1_t9;
+    let f4_1_t19 = f4_1_t5 * f4_1_t7;
+    let f4_1_t20 = w4_1 * f4_1_t6;
     let f4_1_1 = f4_1_t14 + f4_1_t15;
+    let adot4_1_t1 = e4_1 * f4_1_1;
+    let f4_2_1 = wd4_1 + (f4_1_t14 - f4_1_t15);
+    let n1011 = e4_1 * f4_2_1;
     let f4_4_t3 = f4_1_t1 * f4_1_t7;
-    let f4_4_t4 = f4_1_t2 * f4_1_t8;
-    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
     let f4_4_t6 = 2.0 * f4_1_t15;
-    let n1042 = f4_4_t3 + (f4_1_t14 - f4_4_t6);
-    let n1051 = e4_2 * f4_4_2;
-    let f4_6_t1 = f4_1_t3 * f4_1_t7;
-    let f4_6_0 = f4_6_t1 + (2.0 * f4_4_t1 - f4_5_t1);
+    let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t14 - f4_4_t6));
+    let n1048 = e4_0 * f4_4_0;
+    let n1071 = e4_1 * f4_5_1;
     let f4_6_2 = wd4_1 + 2.0 * f4_1_t14;
-    let f4_7_t1 = w4_2 * f4_1_t6;
-    let f4_7_t3 = f4_1_t1 * f4_1_t9;
-    let f4_7_t4 = f4_1_t6 * f4_1_t7;
-    let f4_7_t6 = f4_1_t2 * f4_1_t10;
-    let f4_7_t7 = w4_3 * f4_1_t3;
-    let n1130 = f4_7_t2 - f4_7_t1 - f4_7_t4;
-    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
-    let f4_7_t8 = 2.0 * f4_1_t25;
-    let f4_7_t9 = 2.0 * n992;
-    let n1145 = f4_7_t6 + (f4_1_t24 + f4_7_t8 + f4_7_t9);
-    let f4_7_t10 = 2.0 * f4_1_t23;
-    let f4_7_t11 = 2.0 * n984;
-    let n1152 = f4_7_t7 + (f4_7_t3 + (f4_1_t22 + f4_7_t10 - f4_7_t11));
+    let n1093 = e4_2 * f4_6_2;
     let f4_7_5 = f4_4_t6 + n1154;
-    let f4_8_1 = f4_7_t1 + f4_7_t4;
-    let n1213 = f4_7_t6 + (f4_7_t9 + (f4_1_t24 + f4_1_t25)) - w4_1 * f4_1_t4;
-    let n1272 = f4_4_t1 + f4_4_t5;
-    let n1283 = f4_1_t4 * f4_1_t7
-        + (f4_7_t11 - (f4_1_t22 + f4_1_t23) - f4_7_t3 - f4_7_t7);
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_8_t2 = f4_1_t18 + 2.0 * f4_1_t19;
+    let f4_8_2 = f4_1_t6 * f4_1_t8 - (f4_8_t1 + (f4_1_t20 + f4_8_t2)) + n1225;
+    let f4_9_t2 = 2.0 * f4_1_t20;
+    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t18 + f4_1_t19 + f4_9_t2) - w4_2 * f4_1_t5);
     let f4_9_3 = wd4_1 + (f4_1_t14 - f4_4_t3);
-    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t9;
+    let n1298 = e4_1 * f4_9_1;
     let f4_10_1 = w4_3 * f4_1_t6 + f4_1_t6 * f4_1_t10;
-    let n1344 = f4_7_t7 + (f4_1_t21 + f4_7_t10 - f4_7_t11);
-    let n1345 = f4_7_t8 + f4_7_t9;
-    let n1351 = e4_0 * f4_10_0 + e4_1 * f4_10_1;
-    let n3158 = a4_1 * f4_1_1;
-    let n3195 = a4_10 * f4_10_0;
-    let n3196 = a4_10 * f4_10_1;
-    store(&a[417], e4_1);
-    store(&a[418], e4_2);
-    store(&a[444], f4_1_1);
-    store(&a[454], f4_4_t4);
-    store(&a[456], f4_4_2);
-    store(&a[457], n1042);
-    store(&a[459], n1051);
-    store(&a[466], f4_6_t1);
-    store(&a[467], f4_6_0);
-    store(&a[469], f4_6_2);
-    store(&a[472], n1130);
-    store(&a[474], f4_7_3);
-    store(&a[475], n1145);
-    store(&a[476], n1152);
-    store(&a[482], f4_7_5);
-    store(&a[483], f4_8_1);
-    store(&a[485], n1213);
-    store(&a[494], n1272);
-    store(&a[495], n1283);
-    store(&a[497], f4_9_3);
-    store(&a[503], n1344);
-    store(&a[504], n1345);
-    store(&a[508], n1351);
-    store(&a[906], n3158);
-    store(&a[918], n3195);
-    store(&a[919], n3196);
+    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
+    let n1350 = e4_1 * f4_10_1;
+    let n3171 = a4_1 * f4_1_1 + a4_2 * f4_2_1 - a4_3 * f4_1_1;
+    let n3173 = a4_4 * f4_4_0;
+    let n3187 = a4_6 * f4_6_2;
+    let n3196 = a4_7 * f4_7_5;
+    let n3202 = a4_8 * f4_8_2;
+    let n3213 = a4_9 * f4_9_1;
+    let n3216 = a4_9 * f4_9_3;
+    let n3226 = a4_10 * f4_10_1;
+    let n3227 = a4_10 * f4_10_3;
+    store(&a[425], e4_1);
+    store(&a[446], adot4_1_t1);
+    store(&a[450], n1011);
+    store(&a[455], n1048);
+    store(&a[460], n1071);
+    store(&a[463], n1093);
+    store(&a[473], f4_7_5);
+    store(&a[482], f4_8_2);
+    store(&a[489], f4_9_3);
+    store(&a[491], n1298);
+    store(&a[496], f4_10_3);
+    store(&a[498], n1350);
+    store(&a[899], n3171);
+    store(&a[900], n3173);
+    store(&a[908], n3187);
+    store(&a[911], n3196);
+    store(&a[914], n3202);
+    store(&a[917], n3213);
+    store(&a[919], n3216);
+    store(&a[921], n3226);
+    store(&a[922], n3227);
 }
-/// Task 27 `f_4^1..10+F_4+…`: 71 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 26 `f_4^1..10+F_4+…`: 71 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[149]);
     let a4_2 = load(&a[150]);
     let a4_3 = load(&a[151]);
@@ -1250,903 +1348,816 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     let a4_6 = load(&a[154]);
     let a4_7 = load(&a[155]);
     let a4_8 = load(&a[156]);
-    let a4_9 = load(&a[157]);
-    let a4_10 = load(&a[158]);
-    let qddr4 = load(&a[274]);
-    let wd3_1 = load(&a[334]);
-    let w4_1 = load(&a[402]);
-    let w4_5 = load(&a[405]);
-    let w4_2 = load(&a[406]);
-    let wd4_2 = load(&a[411]);
-    let wd4_0 = load(&a[412]);
-    let wd4_3 = load(&a[414]);
-    let e4_0 = load(&a[416]);
-    let f4_1_t1 = load(&a[422]);
-    let f4_1_t2 = load(&a[423]);
-    let f4_1_t3 = load(&a[424]);
-    let f4_1_t5 = load(&a[426]);
-    let f4_1_t6 = load(&a[427]);
-    let f4_1_t7 = load(&a[428]);
-    let f4_1_t8 = load(&a[429]);
-    let f4_1_t9 = load(&a[430]);
-    let f4_1_t17 = load(&a[437]);
-    let f4_4_t5 = load(&a[455]);
-    let n1061 = load(&a[462]);
-    let n1225 = load(&a[486]);
+    let v4_t3 = load(&a[402]);
+    let w4_1 = load(&a[409]);
+    let w4_t5 = load(&a[411]);
+    let w4_5 = load(&a[413]);
+    let w4_2 = load(&a[414]);
+    let wd4_2 = load(&a[419]);
+    let wd4_0 = load(&a[420]);
+    let wd4_4 = load(&a[423]);
+    let e4_0 = load(&a[424]);
+    let f4_1_t1 = load(&a[430]);
+    let f4_1_t2 = load(&a[431]);
+    let f4_1_t3 = load(&a[432]);
+    let f4_1_t4 = load(&a[433]);
+    let f4_1_t7 = load(&a[436]);
+    let f4_1_t9 = load(&a[438]);
+    let f4_1_t10 = load(&a[439]);
+    let f4_1_t16 = load(&a[440]);
+    let f4_1_t17 = load(&a[441]);
+    let n970 = load(&a[442]);
+    let n984 = load(&a[443]);
+    let f4_2_t1 = load(&a[447]);
+    let f4_4_2 = load(&a[453]);
+    let f4_5_t2 = load(&a[456]);
+    let f4_7_t7 = load(&a[465]);
+    let n1226 = load(&a[481]);
+    let n3159 = load(&a[897]);
+    let e4_4 = w4_t5 - v4_t3;
     let f4_1_t11 = f4_1_t2 * f4_1_t7;
     let f4_1_t12 = w4_1 * f4_1_t3;
     let f4_1_t13 = f4_1_t11 + f4_1_t12;
-    let f4_1_t16 = f4_1_t1 * f4_1_t8;
-    let f4_1_t18 = f4_1_t2 * f4_1_t9;
-    let f4_1_t19 = f4_1_t5 * f4_1_t7;
-    let f4_1_t20 = w4_1 * f4_1_t6;
-    let f4_1_2 = f4_1_t16 - f4_1_t17;
+    let f4_1_t21 = f4_1_t3 * f4_1_t10;
+    let f4_1_t22 = w4_5 * f4_1_t1 + f4_1_t21;
+    let f4_1_t23 = w4_2 * f4_1_t4;
     let f4_1_0 = wd4_0 + f4_1_t13;
     let n998 = e4_0 * f4_1_0;
-    let f4_2_t1 = w4_1 * f4_1_t1;
     let f4_2_0 = f4_1_t11 - f4_1_t12;
     let f4_2_2 = f4_1_t17 + f4_2_t1;
-    let n1010 = e4_0 * f4_2_0;
     let f4_3_t1 = w4_2 * f4_1_t2;
     let f4_3_0 = f4_1_t12 + f4_3_t1;
-    let f4_3_2 = wd4_2 + (f4_1_t16 + f4_1_t17);
+    let f4_3_2 = wd4_2 + n970;
     let f4_4_1 = wd4_0 + (f4_3_t1 + (f4_1_t11 + 2.0 * f4_1_t12));
-    let f4_5_1 = n1061 - f4_4_t5;
     let f4_5_t3 = 2.0 * f4_1_t17;
     let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t16 + f4_5_t3));
+    let f4_5_2 = wd4_0 + (f4_1_t13 + (f4_5_t2 - f4_3_t1));
     let f4_6_1 = wd4_2 + (f4_1_t16 - f4_2_t1);
+    let f4_7_t3 = f4_1_t1 * f4_1_t9;
+    let f4_7_t10 = 2.0 * f4_1_t23;
+    let f4_7_t11 = 2.0 * n984;
+    let f4_7_2 = wd4_4 + (f4_7_t7 + (f4_7_t3 + (f4_1_t22 + f4_7_t10 - f4_7_t11)));
     let f4_7_4 = wd4_2 + f4_5_t3;
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = f4_1_t18 + 2.0 * f4_1_t19;
-    let f4_8_2 = f4_1_t6 * f4_1_t8 - (f4_8_t1 + (f4_1_t20 + f4_8_t2)) + n1225;
-    let f4_8_3 = f4_2_t1 - f4_1_t16 + (wd3_1 - qddr4);
-    let f4_9_t2 = 2.0 * f4_1_t20;
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t18 + f4_1_t19 + f4_9_t2) - w4_2 * f4_1_t5);
+    let n1166 = e4_4 * f4_7_4;
+    let f4_8_3 = f4_2_t1 - f4_1_t16 + n1226;
+    let f4_8_5 = wd4_0 + (f4_1_t12 - f4_5_t2);
+    let n1282 = f4_7_t11 - (f4_1_t22 + f4_1_t23) - f4_7_t3 - f4_7_t7;
     let f4_9_4 = f4_3_t1 - f4_1_t11 - wd4_0;
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
-    let n3157 = a4_1 * f4_1_0;
-    let n3160 = a4_2 * f4_2_0;
-    let n3163 = a4_3 * f4_3_0;
-    let n3174 = a4_6 * f4_6_1;
-    let n3180 = a4_7 * f4_7_4;
-    let n3184 = a4_8 * f4_8_2;
-    let n3185 = a4_8 * f4_8_3;
-    let n3189 = a4_9 * f4_9_1;
-    let n3193 = a4_9 * f4_9_4;
-    let n3197 = a4_10 * f4_10_3;
-    let n3205 = a4_3 * f4_3_2 + (a4_1 * f4_1_2 + a4_2 * f4_2_2);
-    let n3207 = a4_4 * f4_4_1 + a4_5 * f4_5_1;
-    store(&a[432], f4_1_t12);
-    store(&a[433], f4_1_t13);
-    store(&a[445], f4_1_2);
-    store(&a[446], n998);
-    store(&a[448], f4_2_2);
-    store(&a[449], n1010);
-    store(&a[450], f4_3_t1);
+    let f4_10_4 = wd4_4 + (f4_7_t7 + (f4_1_t21 + f4_7_t10 - f4_7_t11));
+    let n1354 = e4_4 * f4_10_4;
+    let n3170 = a4_1 * f4_1_0 + a4_2 * f4_2_0 + a4_3 * f4_3_0;
+    let n3174 = a4_4 * f4_4_1;
+    let n3179 = a4_5 * f4_5_0;
+    let n3184 = n3159 + a4_2 * f4_2_2 + a4_3 * f4_3_2 + a4_4 * f4_4_2 + a4_5 * f4_5_2;
+    let n3186 = a4_6 * f4_6_1;
+    let n3193 = a4_7 * f4_7_2;
+    let n3205 = a4_8 * f4_8_5;
+    store(&a[428], e4_4);
+    store(&a[445], n998);
+    store(&a[448], f4_2_0);
+    store(&a[449], f4_2_2);
     store(&a[451], f4_3_0);
     store(&a[452], f4_3_2);
-    store(&a[458], f4_4_1);
-    store(&a[463], f4_5_1);
-    store(&a[464], f4_5_0);
-    store(&a[468], f4_6_1);
-    store(&a[481], f4_7_4);
-    store(&a[487], f4_8_2);
-    store(&a[488], f4_8_3);
-    store(&a[496], f4_9_1);
-    store(&a[498], f4_9_4);
-    store(&a[505], f4_10_3);
-    store(&a[905], n3157);
-    store(&a[907], n3160);
-    store(&a[908], n3163);
-    store(&a[910], n3174);
-    store(&a[911], n3180);
-    store(&a[913], n3184);
-    store(&a[914], n3185);
-    store(&a[916], n3189);
-    store(&a[917], n3193);
-    store(&a[920], n3197);
-    store(&a[921], n3205);
-    store(&a[922], n3207);
+    store(&a[454], f4_4_1);
+    store(&a[458], f4_5_0);
+    store(&a[459], f4_5_2);
+    store(&a[462], f4_6_1);
+    store(&a[471], f4_7_2);
+    store(&a[472], f4_7_4);
+    store(&a[476], n1166);
+    store(&a[483], f4_8_3);
+    store(&a[484], f4_8_5);
+    store(&a[488], n1282);
+    store(&a[490], f4_9_4);
+    store(&a[497], f4_10_4);
+    store(&a[499], n1354);
+    store(&a[898], n3170);
+    store(&a[901], n3174);
+    store(&a[902], n3179);
+    store(&a[905], n3184);
+    store(&a[907], n3186);
+    store(&a[910], n3193);
+    store(&a[915], n3205);
 }
-/// Task 28 `f_5^1,3..8,10+…`: 32 operations (estimate).
+/// Task 27 `adot_4^4..9+f_4^7..9+F_4`: 57 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_4 = load(&a[82]);
+    let p4_5 = load(&a[83]);
+    let p4_6 = load(&a[84]);
+    let a4_7 = load(&a[155]);
+    let a4_8 = load(&a[156]);
+    let a4_9 = load(&a[157]);
+    let w4_1 = load(&a[409]);
+    let wd4_5 = load(&a[418]);
+    let wd4_4 = load(&a[423]);
+    let e4_0 = load(&a[424]);
+    let e4_1 = load(&a[425]);
+    let e4_2 = load(&a[426]);
+    let f4_1_t4 = load(&a[433]);
+    let f4_1_t5 = load(&a[434]);
+    let f4_1_t7 = load(&a[436]);
+    let f4_4_2 = load(&a[453]);
+    let f4_4_1 = load(&a[454]);
+    let n1048 = load(&a[455]);
+    let f4_5_0 = load(&a[458]);
+    let f4_5_2 = load(&a[459]);
+    let n1071 = load(&a[460]);
+    let f4_6_0 = load(&a[461]);
+    let f4_6_1 = load(&a[462]);
+    let n1093 = load(&a[463]);
+    let f4_7_t2 = load(&a[464]);
+    let n1130 = load(&a[466]);
+    let n1145 = load(&a[468]);
+    let n1153 = load(&a[469]);
+    let f4_7_2 = load(&a[471]);
+    let f4_8_1 = load(&a[477]);
+    let n1212 = load(&a[479]);
+    let n1282 = load(&a[488]);
+    let n1298 = load(&a[491]);
+    let n3170 = load(&a[898]);
+    let n3171 = load(&a[899]);
+    let n3173 = load(&a[900]);
+    let n3174 = load(&a[901]);
+    let n3179 = load(&a[902]);
+    let n3180 = load(&a[903]);
+    let n3184 = load(&a[905]);
+    let n3186 = load(&a[907]);
+    let n3187 = load(&a[908]);
+    let n3193 = load(&a[910]);
+    let n3213 = load(&a[917]);
+    let n3226 = load(&a[921]);
+    let adot4_4 = -(p4_4 * (n1048 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
+    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + n1071 + e4_2 * f4_5_2));
+    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + n1093));
+    let f4_7_t5 = w4_1 * f4_1_t5;
+    let f4_7_0 = f4_7_t5 + n1130;
+    let f4_7_1 = n1153 - n1145;
+    let n1163 = e4_0 * f4_7_0 + e4_1 * f4_7_1 + e4_2 * f4_7_2;
+    let f4_8_0 = wd4_5 + (n1212 - w4_1 * f4_1_t4);
+    let n1233 = e4_0 * f4_8_0 + e4_1 * f4_8_1;
+    let f4_9_t1 = f4_7_t2 + f4_7_t5;
+    let f4_9_0 = f4_1_t4 * f4_1_t7 + n1282 - wd4_4;
+    let n1302 = e4_0 * f4_9_0 + n1298 - e4_2 * f4_9_t1;
+    let n3182 = n3170 + n3173 + n3179;
+    let n3191 = a4_7 * f4_7_0;
+    let n3199 = n3184 + n3187 + n3193;
+    let n3200 = a4_8 * f4_8_0;
+    let n3212 = a4_9 * f4_9_0;
+    let n3214 = a4_9 * f4_9_t1;
+    let n3231 = n3171 + n3174 + n3180 + n3186 + a4_7 * f4_7_1 + a4_8 * f4_8_1 + n3213
+        + n3226;
+    store(&a[474], n1163);
+    store(&a[485], n1233);
+    store(&a[492], n1302);
+    store(&a[904], n3182);
+    store(&a[909], n3191);
+    store(&a[912], n3199);
+    store(&a[913], n3200);
+    store(&a[916], n3212);
+    store(&a[918], n3214);
+    store(&a[923], n3231);
+    store(&a[229], adot4_4);
+    store(&a[230], adot4_5);
+    store(&a[231], adot4_6);
+}
+/// Task 28 `adot_4^7..10+F_4+…`: 15 operations (estimate).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_8 = load(&a[166]);
-    let v5_0 = load(&a[514]);
-    let v5_t8 = load(&a[523]);
-    let v5_t9 = load(&a[524]);
-    let v5_t10 = load(&a[526]);
-    let w5_0 = load(&a[529]);
-    let w5_t5 = load(&a[531]);
-    let w5_t8 = load(&a[541]);
-    let w5_t9 = load(&a[542]);
-    let w5_2 = load(&a[546]);
-    let f5_1_t3 = load(&a[567]);
-    let f5_1_t4 = load(&a[568]);
-    let f5_1_t7 = load(&a[571]);
-    let w6_5 = load(&a[573]);
-    let v5_4 = v5_t8 - v5_t9;
-    let v5_5 = -v5_t10;
-    let w5_4 = w5_t8 - w5_t9;
-    let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t5 = 0.5 * v5_4;
-    let f5_1_t6 = 0.5 * v5_5;
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    let f5_1_t12 = f5_1_t3 * f5_1_t7;
-    let f5_1_t13 = w5_t5 * f5_1_t1;
-    let f5_1_t16 = w5_2 * f5_1_t5;
-    let n1549 = w5_t5 * f5_1_t6;
-    let n1556 = w5_2 * f5_1_t4;
-    let f5_1_t17 = f5_1_t6 * f5_1_t7;
-    let f5_1_t18 = f5_1_t1 * w6_5;
-    let f5_1_t19 = w5_0 * f5_1_t5;
-    let f5_3_1 = f5_1_t12 - f5_1_t11;
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_5_t1 = f5_1_t1 * f5_1_t7;
-    let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
-    let f5_5_1 = f5_5_t1 + (f5_5_t2 - f5_4_t2);
-    let f5_6_t2 = 2.0 * f5_1_t13;
-    let f5_6_t3 = 2.0 * f5_1_t11;
-    let f5_7_t1 = w5_4 * f5_1_t1;
-    let f5_9_2 = w5_0 * f5_1_t4 + f5_1_t4 * f5_1_t7;
-    let f5_10_2 = w5_4 * f5_1_t4 + f5_1_t4 * w6_5;
-    let n3080 = a5_8 * f5_9_2;
-    store(&a[525], v5_4);
-    store(&a[543], w5_4);
-    store(&a[569], f5_1_t5);
-    store(&a[570], f5_1_t6);
-    store(&a[576], f5_1_t11);
-    store(&a[577], f5_1_t12);
-    store(&a[578], f5_1_t13);
-    store(&a[581], f5_1_t16);
-    store(&a[582], n1549);
-    store(&a[583], n1556);
-    store(&a[584], f5_1_t17);
-    store(&a[585], f5_1_t18);
-    store(&a[587], f5_1_t19);
-    store(&a[592], f5_3_1);
-    store(&a[593], f5_4_t2);
-    store(&a[596], f5_5_t1);
-    store(&a[597], f5_5_t2);
-    store(&a[598], f5_5_1);
-    store(&a[602], f5_6_t2);
-    store(&a[603], f5_6_t3);
-    store(&a[607], f5_7_t1);
-    store(&a[620], f5_9_2);
-    store(&a[634], f5_10_2);
-    store(&a[885], n3080);
+    let p4_7 = load(&a[85]);
+    let a4_9 = load(&a[157]);
+    let a4_10 = load(&a[158]);
+    let wd4_5 = load(&a[418]);
+    let e4_5 = load(&a[429]);
+    let f4_7_5 = load(&a[473]);
+    let n1163 = load(&a[474]);
+    let n1164 = load(&a[475]);
+    let n1166 = load(&a[476]);
+    let f4_8_5 = load(&a[484]);
+    let f4_9_5 = load(&a[487]);
+    let n1345 = load(&a[495]);
+    let n3196 = load(&a[911]);
+    let n3205 = load(&a[915]);
+    let adot4_7 = -(p4_7 * (n1163 + n1164 + n1166 + e4_5 * f4_7_5));
+    let n1240 = e4_5 * f4_8_5;
+    let n1307 = e4_5 * f4_9_5;
+    let f4_10_5 = wd4_5 + n1345;
+    let n1356 = e4_5 * f4_10_5;
+    let F4_t1 = n3196 + n3205 + a4_9 * f4_9_5 + a4_10 * f4_10_5;
+    store(&a[486], n1240);
+    store(&a[493], n1307);
+    store(&a[500], n1356);
+    store(&a[924], F4_t1);
+    store(&a[232], adot4_7);
 }
-/// Task 29 `w_5..7+f_5^1,6^1,7^1+v_6..7+…`: 28 operations (estimate).
+/// Task 29 `adot_4^1..3,8..10`: 41 operations (estimate).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[12]);
-    let w4_t5 = load(&a[404]);
-    let v5_t5 = load(&a[516]);
-    let v5_3 = load(&a[521]);
-    let w5_0 = load(&a[529]);
-    let n1425 = load(&a[532]);
-    let n1428 = load(&a[533]);
-    let n1431 = load(&a[534]);
-    let n1433 = load(&a[535]);
-    let w5_t7 = load(&a[537]);
-    let n1452 = load(&a[544]);
-    let w5_2 = load(&a[546]);
-    let f5_1_t2 = load(&a[566]);
-    let X6_02 = load(&a[638]);
-    let X6_00 = load(&a[639]);
-    let v6_t4 = load(&a[645]);
-    let n1925 = load(&a[647]);
-    let w6_2 = load(&a[658]);
-    let w5_t6 = n1425 - n1428 - n1431 + n1433;
+    let p4_1 = load(&a[79]);
+    let p4_2 = load(&a[80]);
+    let p4_3 = load(&a[81]);
+    let p4_8 = load(&a[86]);
+    let p4_9 = load(&a[87]);
+    let p4_10 = load(&a[88]);
+    let e4_0 = load(&a[424]);
+    let e4_2 = load(&a[426]);
+    let e4_3 = load(&a[427]);
+    let e4_4 = load(&a[428]);
+    let f4_1_2 = load(&a[444]);
+    let n998 = load(&a[445]);
+    let adot4_1_t1 = load(&a[446]);
+    let f4_2_0 = load(&a[448]);
+    let f4_2_2 = load(&a[449]);
+    let n1011 = load(&a[450]);
+    let f4_3_0 = load(&a[451]);
+    let f4_3_2 = load(&a[452]);
+    let f4_8_4 = load(&a[478]);
+    let f4_8_2 = load(&a[482]);
+    let f4_8_3 = load(&a[483]);
+    let n1233 = load(&a[485]);
+    let n1240 = load(&a[486]);
+    let f4_9_3 = load(&a[489]);
+    let f4_9_4 = load(&a[490]);
+    let n1302 = load(&a[492]);
+    let n1307 = load(&a[493]);
+    let f4_10_0 = load(&a[494]);
+    let f4_10_3 = load(&a[496]);
+    let n1350 = load(&a[498]);
+    let n1354 = load(&a[499]);
+    let n1356 = load(&a[500]);
+    let adot4_1 = -(p4_1 * (n998 + adot4_1_t1 + e4_2 * f4_1_2));
+    let adot4_2 = -(p4_2 * (e4_0 * f4_2_0 + n1011 + e4_2 * f4_2_2));
+    let adot4_3 = -(p4_3 * (e4_0 * f4_3_0 - adot4_1_t1 + e4_2 * f4_3_2));
+    let adot4_8 = -(p4_8
+        * (n1233 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + e4_4 * f4_8_4 + n1240));
+    let adot4_9 = -(p4_9 * (n1302 + e4_3 * f4_9_3 + e4_4 * f4_9_4 + n1307));
+    let adot4_10 = -(p4_10 * (e4_0 * f4_10_0 + n1350 + e4_3 * f4_10_3 + n1354 + n1356));
+    store(&a[226], adot4_1);
+    store(&a[227], adot4_2);
+    store(&a[228], adot4_3);
+    store(&a[233], adot4_8);
+    store(&a[234], adot4_9);
+    store(&a[235], adot4_10);
+}
+/// Task 30 `w_5..7+f_6^1`: 15 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let w4_t5 = load(&a[411]);
+    let w4_2 = load(&a[414]);
+    let w5_t6 = load(&a[524]);
+    let w5_t7 = load(&a[525]);
+    let X6_02 = load(&a[622]);
+    let X6_00 = load(&a[623]);
+    let v6_0 = load(&a[624]);
+    let v6_2 = load(&a[631]);
+    let w6_0 = load(&a[632]);
+    let X7_02 = load(&a[718]);
+    let X7_00 = load(&a[719]);
     let w5_3 = w5_t6 - w5_t7;
-    let w5_t10 = w4_t5 + n1452;
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    let v6_t3 = v5_3 * X6_00;
-    let v6_3 = v6_t3 - v6_t4;
-    let v6_t5 = v5_3 * X6_02 + n1925;
-    let v6_4 = -v6_t5;
-    let v6_2 = qd6 + v5_t5;
-    let w6_t1 = w5_0 * X6_02;
-    let w6_t2 = w5_2 * X6_00;
+    let w5_t10 = w4_t5 + 0.0825 * w4_2;
     let w6_t3 = w5_3 * X6_00;
     let w6_t4 = w5_t10 * X6_02;
     let w6_3 = w6_t3 - w6_t4;
     let w6_t5 = w5_3 * X6_02 + w5_t10 * X6_00;
-    let e6_2 = v6_2 - w6_2;
+    let f6_1_t1 = 0.5 * v6_0;
     let f6_1_t3 = 0.5 * v6_2;
-    let f6_1_t5 = 0.5 * v6_4;
-    let v7_5 = v6_t5 - 0.088 * v6_2;
-    let w7_t5 = 0.088 * w6_2;
-    let f7_1_t6 = 0.5 * v7_5;
-    let f7_1_t8 = w7_t5 - w6_t5;
-    store(&a[536], w5_t6);
-    store(&a[538], w5_3);
-    store(&a[545], w5_t10);
-    store(&a[574], f5_1_t9);
-    store(&a[644], v6_t3);
-    store(&a[646], v6_3);
-    store(&a[648], v6_t5);
-    store(&a[649], v6_2);
-    store(&a[651], w6_t1);
-    store(&a[652], w6_t2);
-    store(&a[654], w6_t3);
-    store(&a[655], w6_t4);
-    store(&a[656], w6_3);
-    store(&a[657], w6_t5);
-    store(&a[668], e6_2);
-    store(&a[673], f6_1_t3);
-    store(&a[675], f6_1_t5);
-    store(&a[747], v7_5);
-    store(&a[751], w7_t5);
-    store(&a[774], f7_1_t6);
-    store(&a[776], f7_1_t8);
+    let f6_1_t8 = w6_t4 - w6_t3;
+    let n2401 = w6_0 * X7_00;
+    let w7_t1 = w6_0 * X7_02;
+    let n2417 = w6_3 * X7_02;
+    store(&a[526], w5_3);
+    store(&a[533], w5_t10);
+    store(&a[634], w6_3);
+    store(&a[635], w6_t5);
+    store(&a[650], f6_1_t1);
+    store(&a[652], f6_1_t3);
+    store(&a[656], f6_1_t8);
+    store(&a[732], n2401);
+    store(&a[735], w7_t1);
+    store(&a[738], n2417);
 }
-/// Task 30 `X_7.1`: 8 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let q7 = load(&a[6]);
-    let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
-    let X7_02 = sincos_q7.0;
-    store(&a[741], X7_02);
-}
-/// Task 31 `X_7.2`: 8 operations (estimate).
+/// Task 31 `f_5^1,5..10+…`: 42 operations (estimate).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let q7 = load(&a[6]);
-    let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
-    let X7_00 = sincos_q7.1;
-    store(&a[742], X7_00);
+    let v5_t5 = load(&a[506]);
+    let v5_3 = load(&a[512]);
+    let v5_4 = load(&a[515]);
+    let v5_t10 = load(&a[516]);
+    let v5_2 = load(&a[517]);
+    let w5_t1 = load(&a[518]);
+    let w5_t2 = load(&a[519]);
+    let w5_0 = load(&a[520]);
+    let w5_t5 = load(&a[523]);
+    let w5_t6 = load(&a[524]);
+    let w5_t7 = load(&a[525]);
+    let w5_3 = load(&a[526]);
+    let w5_t10 = load(&a[533]);
+    let w5_2 = load(&a[534]);
+    let f5_1_t1 = load(&a[554]);
+    let v5_1 = -v5_t5;
+    let v5_5 = -v5_t10;
+    let e5_5 = w5_t10 - v5_t10;
+    let f5_1_t2 = 0.5 * v5_1;
+    let f5_1_t3 = 0.5 * v5_2;
+    let f5_1_t4 = 0.5 * v5_3;
+    let f5_1_t5 = 0.5 * v5_4;
+    let f5_1_t6 = 0.5 * v5_5;
+    let f5_1_t7 = w5_t2 - w5_t1;
+    let f5_1_t8 = w5_t7 - w5_t6;
+    let f5_1_t9 = w5_2 * f5_1_t2;
+    let f5_1_t11 = w5_2 * f5_1_t1;
+    let f5_1_t12 = f5_1_t3 * f5_1_t7;
+    let f5_1_t13 = w5_t5 * f5_1_t1;
+    let f5_1_t14 = w5_0 * f5_1_t2;
+    let f5_1_t16 = w5_2 * f5_1_t5;
+    let f5_1_t17 = f5_1_t6 * f5_1_t7;
+    let f5_1_t20 = w5_0 * f5_1_t3;
+    let f5_1_1 = f5_1_t11 + f5_1_t20;
+    let f5_5_t1 = f5_1_t1 * f5_1_t7;
+    let f5_6_t3 = 2.0 * f5_1_t11;
+    let f5_7_t3 = w5_3 * f5_1_t3;
+    let f5_7_t4 = 2.0 * (w5_t5 * f5_1_t4);
+    let f5_7_t6 = f5_1_t3 * f5_1_t8 + 2.0 * (w5_2 * f5_1_t4);
+    let n1715 = f5_7_t3 + (f5_1_t17 + f5_7_t6 - w5_0 * f5_1_t6);
+    let f5_9_2 = w5_0 * f5_1_t4 + f5_1_t4 * f5_1_t7;
+    let f5_8_t3 = 2.0 * f5_1_t16;
+    let f5_8_t4 = 2.0 * (w5_t5 * f5_1_t6);
+    let n1833 = f5_7_t3 + (f5_7_t6 + 2.0 * f5_1_t17);
+    let n1877 = f5_1_t6 * f5_1_t8;
+    store(&a[553], e5_5);
+    store(&a[555], f5_1_t2);
+    store(&a[556], f5_1_t3);
+    store(&a[557], f5_1_t4);
+    store(&a[558], f5_1_t5);
+    store(&a[559], f5_1_t6);
+    store(&a[560], f5_1_t7);
+    store(&a[561], f5_1_t8);
+    store(&a[563], f5_1_t9);
+    store(&a[564], f5_1_t11);
+    store(&a[565], f5_1_t12);
+    store(&a[566], f5_1_t13);
+    store(&a[567], f5_1_t14);
+    store(&a[568], f5_1_t16);
+    store(&a[569], f5_1_t20);
+    store(&a[570], f5_1_1);
+    store(&a[582], f5_5_t1);
+    store(&a[587], f5_6_t3);
+    store(&a[591], f5_7_t4);
+    store(&a[592], n1715);
+    store(&a[600], f5_9_2);
+    store(&a[603], f5_8_t3);
+    store(&a[604], f5_8_t4);
+    store(&a[610], n1833);
+    store(&a[617], n1877);
 }
-/// Task 32 `wd_5..7+f_5^7,7^1+w_6..7+v_7+…`: 33 operations (estimate).
+/// Task 32 `w_5+f_5^1,7^1+v_7+…`: 15 operations (estimate).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let v5_t8 = load(&a[513]);
+    let v5_t9 = load(&a[514]);
+    let w5_t1 = load(&a[518]);
+    let n1441 = load(&a[528]);
+    let n1443 = load(&a[529]);
+    let n1445 = load(&a[530]);
+    let w5_t9 = load(&a[531]);
+    let v6_2 = load(&a[631]);
+    let X7_02 = load(&a[718]);
+    let X7_00 = load(&a[719]);
+    let n2374 = load(&a[720]);
+    let n2377 = load(&a[722]);
+    let w5_t8 = -0.384 * w5_t1 - n1441 + n1443 - n1445;
+    let w5_4 = w5_t8 - w5_t9;
+    let v6_5 = v5_t9 - v5_t8;
+    let w6_5 = w5_t9 - w5_t8;
+    let v7_0 = n2374 + v6_2 * X7_02;
+    let v7_1 = v6_2 * X7_00 - n2377;
+    let n2386 = v6_5 * X7_02;
+    let n2395 = v6_5 * X7_00;
+    let f7_1_t1 = 0.5 * v7_0;
+    let f7_1_t2 = 0.5 * v7_1;
+    store(&a[532], w5_4);
+    store(&a[536], v6_5);
+    store(&a[562], w6_5);
+    store(&a[721], v7_0);
+    store(&a[723], v7_1);
+    store(&a[725], n2386);
+    store(&a[728], n2395);
+    store(&a[753], f7_1_t1);
+    store(&a[754], f7_1_t2);
+}
+/// Task 33 `qddr_5,7+wd_5..7+f_5^9,6^1..2,4..5,7,10+…`: 42 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    let qd5 = load(&a[11]);
+    let qd7 = load(&a[13]);
+    let qd_d5 = load(&a[25]);
+    let qd_d7 = load(&a[27]);
+    let qdd_d5 = load(&a[32]);
+    let qdd_d7 = load(&a[34]);
+    let lambda5 = load(&a[39]);
+    let lambda7 = load(&a[41]);
+    let qdr5 = load(&a[275]);
+    let qdr6 = load(&a[276]);
+    let wd4_1 = load(&a[421]);
+    let v5_t5 = load(&a[506]);
+    let v6_5 = load(&a[536]);
+    let wd5_t3 = load(&a[537]);
+    let wd5_t4 = load(&a[538]);
+    let w6_5 = load(&a[562]);
+    let X6_02 = load(&a[622]);
+    let X6_00 = load(&a[623]);
+    let v6_0 = load(&a[624]);
+    let v6_1 = load(&a[626]);
+    let v6_3 = load(&a[629]);
+    let w6_0 = load(&a[632]);
+    let w6_1 = load(&a[633]);
+    let w6_3 = load(&a[634]);
+    let w6_2 = load(&a[636]);
+    let f6_1_t1 = load(&a[650]);
+    let f6_1_t2 = load(&a[651]);
+    let f6_1_t3 = load(&a[652]);
+    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
+    let wd5_t1 = qdr5 * v5_t5;
+    let wd5_t5 = wd5_t3 - wd5_t4;
+    let wd5_2 = qddr5 + wd4_1;
+    let wd5_0 = wd5_t5 - wd5_t1;
+    let n1839 = wd5_t1 - wd5_t5;
+    let n1952 = qdr6 * v6_1;
+    let wd6_t1 = qdr6 * v6_0;
+    let n1960 = wd5_0 * X6_00 + wd5_2 * X6_02;
+    let wd6_t3 = wd5_2 * X6_00 - wd5_0 * X6_02;
+    let wd6_1 = wd6_t3 - wd6_t1;
+    let e6_3 = v6_3 - w6_3;
+    let e6_5 = v6_5 - w6_5;
+    let f6_1_t6 = 0.5 * v6_5;
+    let f6_1_t11 = w6_2 * f6_1_t1;
+    let f6_1_t12 = w6_0 * f6_1_t3;
+    let f6_1_t14 = w6_0 * f6_1_t2;
+    let f6_1_t16 = w6_1 * f6_1_t6;
+    let f6_1_t18 = w6_3 * f6_1_t2;
+    let f6_1_1 = f6_1_t11 + f6_1_t12;
+    let f6_2_t1 = w6_1 * f6_1_t1;
+    let f6_2_2 = f6_1_t14 + f6_2_t1;
+    let f6_2_1 = wd6_1 + (f6_1_t11 - f6_1_t12);
+    let f6_4_t5 = 2.0 * f6_1_t12;
+    let f6_5_t3 = 2.0 * f6_1_t14;
+    let f6_7_t3 = w6_3 * f6_1_t3;
+    let f6_7_t8 = 2.0 * (w6_0 * f6_1_t6);
+    let f6_7_t9 = wd6_t1 - wd6_t3;
+    let f6_7_5 = f6_4_t5 + f6_7_t9;
+    let n2322 = w6_3 * f6_1_t6;
+    let wd7_2 = qddr7 + f6_7_t9;
+    store(&a[544], wd5_2);
+    store(&a[545], wd5_0);
+    store(&a[611], n1839);
+    store(&a[637], n1952);
+    store(&a[638], n1960);
+    store(&a[641], wd6_1);
+    store(&a[647], e6_3);
+    store(&a[649], e6_5);
+    store(&a[654], f6_1_t6);
+    store(&a[658], f6_1_t11);
+    store(&a[660], f6_1_t14);
+    store(&a[661], f6_1_t16);
+    store(&a[662], f6_1_t18);
+    store(&a[664], f6_1_1);
+    store(&a[667], f6_2_t1);
+    store(&a[669], f6_2_2);
+    store(&a[670], f6_2_1);
+    store(&a[673], f6_4_t5);
+    store(&a[679], f6_5_t3);
+    store(&a[685], f6_7_t3);
+    store(&a[690], f6_7_t8);
+    store(&a[692], f6_7_5);
+    store(&a[711], n2322);
+    store(&a[744], wd7_2);
+}
+/// Task 34 `f_5^7,7^1..2,4..5,7..8+v_7+w_7+…`: 42 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[12]);
     let qd_d6 = load(&a[26]);
     let qdd_d6 = load(&a[33]);
     let lambda6 = load(&a[40]);
-    let qdr5 = load(&a[275]);
-    let wd4_2 = load(&a[411]);
-    let X5_00 = load(&a[511]);
-    let v5_t1 = load(&a[512]);
-    let v5_t2 = load(&a[513]);
-    let v5_t8 = load(&a[523]);
-    let v5_t9 = load(&a[524]);
-    let wd5_t6 = load(&a[553]);
-    let w6_5 = load(&a[573]);
-    let v6_1 = load(&a[643]);
-    let v6_3 = load(&a[646]);
-    let w6_t1 = load(&a[651]);
-    let w6_t2 = load(&a[652]);
-    let w6_3 = load(&a[656]);
-    let X7_02 = load(&a[741]);
-    let X7_00 = load(&a[742]);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let v6_5 = v5_t9 - v5_t8;
-    let wd5_t2 = qdr5 * (v5_t2 - v5_t1);
-    let wd5_t7 = wd4_2 * X5_00;
-    let wd5_t8 = wd5_t6 + wd5_t7;
-    let f5_7_t7 = wd5_t8 - wd5_t2;
-    let w6_1 = w6_t2 - w6_t1;
-    let wd6_2 = qddr6 + f5_7_t7;
-    let v7_3 = v6_3 * X7_00 - 0.088 * (v6_1 * X7_02) + v6_5 * X7_02;
-    let v7_4 = v6_5 * X7_00 - (v6_3 * X7_02 + 0.088 * (v6_1 * X7_00));
-    let w7_t3 = w6_3 * X7_02 + 0.088 * (w6_1 * X7_00);
-    let w7_t4 = w6_5 * X7_00;
-    let w7_4 = w7_t4 - w7_t3;
-    let n2467 = 0.088 * wd6_2;
-    let f7_1_t4 = 0.5 * v7_3;
-    let f7_1_t5 = 0.5 * v7_4;
-    let f7_1_t9 = w7_t3 - w7_t4;
-    store(&a[547], v6_5);
-    store(&a[549], wd5_t2);
-    store(&a[554], wd5_t7);
-    store(&a[555], wd5_t8);
-    store(&a[614], f5_7_t7);
-    store(&a[653], w6_1);
-    store(&a[662], wd6_2);
-    store(&a[745], v7_3);
-    store(&a[746], v7_4);
-    store(&a[750], w7_4);
-    store(&a[760], n2467);
-    store(&a[772], f7_1_t4);
-    store(&a[773], f7_1_t5);
-    store(&a[777], f7_1_t9);
-}
-/// Task 33 `w_6..7+f_6^1,4,7^1+v_7+…`: 33 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let q7 = load(&a[6]);
-    let qd7 = load(&a[13]);
-    let q_d7 = load(&a[20]);
-    let qd_d7 = load(&a[27]);
-    let lambda7 = load(&a[41]);
-    let w5_0 = load(&a[529]);
-    let w5_2 = load(&a[546]);
-    let X6_02 = load(&a[638]);
-    let X6_00 = load(&a[639]);
-    let v6_0 = load(&a[640]);
-    let v6_t1 = load(&a[641]);
-    let v6_t2 = load(&a[642]);
-    let v6_1 = load(&a[643]);
-    let v6_2 = load(&a[649]);
-    let w6_t1 = load(&a[651]);
-    let w6_t2 = load(&a[652]);
-    let w6_2 = load(&a[658]);
-    let X7_02 = load(&a[741]);
-    let X7_00 = load(&a[742]);
-    let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
-    let w6_0 = w5_0 * X6_00 + w5_2 * X6_02;
-    let f6_1_t1 = 0.5 * v6_0;
-    let f6_1_t2 = 0.5 * v6_1;
-    let f6_1_t7 = w6_t1 - w6_t2;
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t4 = 2.0 * f6_4_t2;
-    let v7_0 = v6_0 * X7_00 + v6_2 * X7_02;
-    let v7_1 = v6_2 * X7_00 - v6_0 * X7_02;
-    let v7_2 = qd7 + (v6_t1 - v6_t2);
-    let w7_0 = w6_0 * X7_00 + w6_2 * X7_02;
-    let w7_t1 = w6_0 * X7_02;
-    let w7_t2 = w6_2 * X7_00;
-    let w7_1 = w7_t2 - w7_t1;
-    let w7_2 = qdr7 + f6_1_t7;
-    let e7_0 = v7_0 - w7_0;
-    let e7_2 = v7_2 - w7_2;
-    let f7_1_t1 = 0.5 * v7_0;
-    let f7_1_t2 = 0.5 * v7_1;
-    let f7_1_t3 = 0.5 * v7_2;
-    let f7_1_t7 = w7_t1 - w7_t2;
-    let f7_1_t10 = w7_2 * f7_1_t2;
-    store(&a[278], qdr7);
-    store(&a[650], w6_0);
-    store(&a[671], f6_1_t1);
-    store(&a[672], f6_1_t2);
-    store(&a[676], f6_1_t7);
-    store(&a[693], f6_4_t2);
-    store(&a[695], f6_4_t4);
-    store(&a[743], v7_0);
-    store(&a[744], v7_1);
-    store(&a[748], w7_0);
-    store(&a[749], w7_1);
-    store(&a[753], w7_2);
-    store(&a[766], e7_0);
-    store(&a[768], e7_2);
-    store(&a[769], f7_1_t1);
-    store(&a[770], f7_1_t2);
-    store(&a[771], f7_1_t3);
-    store(&a[775], f7_1_t7);
-    store(&a[778], f7_1_t10);
-}
-/// Task 34 `wd_4..7+f_5^4..9,6^7+…`: 45 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = load(&a[13]);
-    let qd_d7 = load(&a[27]);
-    let qdd_d7 = load(&a[34]);
-    let lambda7 = load(&a[41]);
-    let a5_6 = load(&a[164]);
-    let a5_7 = load(&a[165]);
-    let a5_8 = load(&a[166]);
-    let a5_9 = load(&a[167]);
-    let qdr4 = load(&a[273]);
-    let qdr6 = load(&a[277]);
-    let X2_00 = load(&a[280]);
-    let wd3_1 = load(&a[334]);
-    let wd3_3 = load(&a[335]);
-    let X4_02 = load(&a[390]);
-    let X4_00 = load(&a[391]);
-    let v4_t1 = load(&a[394]);
-    let v4_t2 = load(&a[395]);
-    let wd4_2 = load(&a[411]);
-    let w5_t5 = load(&a[531]);
-    let wd5_2 = load(&a[558]);
-    let wd5_0 = load(&a[559]);
-    let f5_1_t2 = load(&a[566]);
-    let f5_1_t9 = load(&a[574]);
-    let f5_4_t2 = load(&a[593]);
-    let f5_5_t1 = load(&a[596]);
-    let f5_5_t2 = load(&a[597]);
-    let X6_02 = load(&a[638]);
-    let X6_00 = load(&a[639]);
-    let v6_0 = load(&a[640]);
-    let X7_02 = load(&a[741]);
-    let X7_00 = load(&a[742]);
-    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
-    let wd4_4 = qdr4 * (v4_t2 - v4_t1)
-        + (9.81 * (X2_00 * X4_00) - (wd3_3 * X4_02 + 0.0825 * (wd3_1 * X4_00)));
-    let wd5_t9 = 0.0825 * wd4_2;
-    let wd5_5 = wd4_4 - wd5_t9;
-    let f5_4_t1 = w5_t5 * f5_1_t2;
-    let f5_4_t3 = 2.0 * f5_4_t1;
-    let f5_4_2 = f5_4_t3 + 2.0 * f5_4_t2;
-    let f5_5_t3 = 2.0 * f5_1_t9;
-    let f5_5_2 = wd5_0 - f5_5_t3;
-    let f5_6_0 = -2.0 * f5_4_t1 - f5_5_t2;
-    let f5_7_3 = f5_4_t3 - f5_5_t2;
-    let n1719 = wd5_t9 - wd4_4;
-    let f5_8_4 = f5_5_t1 - (f5_4_t2 + f5_5_t2);
-    let f5_9_5 = f5_5_t1 + (f5_4_t3 - f5_4_t2);
-    let wd6_t1 = qdr6 * v6_0;
-    let wd6_t3 = wd5_2 * X6_00 - wd5_0 * X6_02;
-    let n1966 = wd5_5 * X6_02;
-    let wd6_1 = wd6_t3 - wd6_t1;
-    let f6_7_t9 = wd6_t1 - wd6_t3;
-    let n2450 = 0.088 * (wd6_1 * X7_02);
-    let n2459 = 0.088 * (wd6_1 * X7_00);
-    let wd7_2 = qddr7 + f6_7_t9;
-    let n3071 = a5_6 * f5_6_0;
-    let n3076 = a5_7 * f5_7_3;
-    let n3085 = a5_8 * f5_8_4;
-    let n3093 = a5_9 * f5_9_5;
-    store(&a[415], wd4_4);
-    store(&a[557], wd5_5);
-    store(&a[594], f5_4_2);
-    store(&a[599], f5_5_t3);
-    store(&a[600], f5_5_2);
-    store(&a[601], f5_6_0);
-    store(&a[609], f5_7_3);
-    store(&a[613], n1719);
-    store(&a[621], f5_8_4);
-    store(&a[628], f5_9_5);
-    store(&a[660], n1966);
-    store(&a[664], wd6_1);
-    store(&a[717], f6_7_t9);
-    store(&a[756], n2450);
-    store(&a[758], n2459);
-    store(&a[762], wd7_2);
-    store(&a[882], n3071);
-    store(&a[884], n3076);
-    store(&a[886], n3085);
-    store(&a[888], n3093);
-}
-/// Task 35 `f_4^5,7..10+adot_4^8..10+F_4+…`: 44 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_4 = load(&a[152]);
-    let a4_5 = load(&a[153]);
-    let a4_6 = load(&a[154]);
-    let a4_7 = load(&a[155]);
-    let a4_8 = load(&a[156]);
-    let a4_9 = load(&a[157]);
-    let a4_10 = load(&a[158]);
-    let v4_3 = load(&a[396]);
-    let v4_t3 = load(&a[397]);
-    let v4_5 = load(&a[398]);
-    let w4_3 = load(&a[403]);
-    let w4_t5 = load(&a[404]);
-    let w4_5 = load(&a[405]);
-    let wd4_5 = load(&a[410]);
-    let wd4_0 = load(&a[412]);
-    let wd4_4 = load(&a[415]);
-    let e4_0 = load(&a[416]);
-    let e4_2 = load(&a[418]);
-    let f4_1_t3 = load(&a[424]);
-    let f4_1_t8 = load(&a[429]);
-    let f4_1_t12 = load(&a[432]);
-    let f4_1_t13 = load(&a[433]);
-    let f4_3_t1 = load(&a[450]);
-    let f4_4_t4 = load(&a[454]);
-    let f4_4_2 = load(&a[456]);
-    let f4_5_t1 = load(&a[460]);
-    let n1060 = load(&a[461]);
-    let f4_6_t1 = load(&a[466]);
-    let f4_6_0 = load(&a[467]);
-    let f4_7_t2 = load(&a[470]);
-    let f4_7_t5 = load(&a[471]);
-    let n1130 = load(&a[472]);
-    let f4_7_3 = load(&a[474]);
-    let f4_7_5 = load(&a[482]);
-    let n1213 = load(&a[485]);
-    let f4_8_3 = load(&a[488]);
-    let n1272 = load(&a[494]);
-    let n1283 = load(&a[495]);
-    let f4_9_3 = load(&a[497]);
-    let n1344 = load(&a[503]);
-    let n1345 = load(&a[504]);
-    let n3185 = load(&a[914]);
-    let n3195 = load(&a[918]);
-    let n3197 = load(&a[920]);
-    let e4_3 = v4_3 - w4_3;
-    let e4_4 = w4_t5 - v4_t3;
-    let e4_5 = v4_5 - w4_5;
-    let f4_5_t2 = f4_1_t3 * f4_1_t8;
-    let f4_5_2 = wd4_0 + (f4_1_t13 + (f4_5_t2 - f4_3_t1));
-    let f4_7_0 = f4_7_t5 + n1130;
-    let f4_8_4 = f4_6_t1 + (n1060 - f4_5_t1);
-    let f4_8_0 = wd4_5 + n1213;
-    let f4_8_5 = wd4_0 + (f4_1_t12 - f4_5_t2);
-    let n1231 = e4_0 * f4_8_0;
-    let n1236 = e4_3 * f4_8_3;
-    let f4_9_t1 = f4_7_t2 + f4_7_t5;
-    let f4_9_5 = f4_4_t4 - n1272;
-    let f4_9_0 = n1283 - wd4_4;
-    let n1297 = e4_0 * f4_9_0;
-    let n1300 = e4_2 * f4_9_t1;
-    let n1307 = e4_5 * f4_9_5;
-    let f4_10_4 = wd4_4 + n1344;
-    let f4_10_5 = wd4_5 + n1345;
-    let n1354 = e4_4 * f4_10_4;
-    let n3181 = a4_7 * f4_7_5;
-    let n3187 = a4_8 * f4_8_5;
-    let n3208 = a4_4 * f4_4_2 + a4_5 * f4_5_2;
-    let n3218 = a4_7 * f4_7_3 + n3185;
-    let n3223 = a4_9 * f4_9_3 + n3197;
-    let n3225 = a4_9 * f4_9_5 + a4_10 * f4_10_5;
-    let n3226 = a4_8 * f4_8_0 + (a4_6 * f4_6_0 + a4_7 * f4_7_0)
-        + (a4_9 * f4_9_0 + n3195);
-    store(&a[419], e4_3);
-    store(&a[420], e4_4);
-    store(&a[421], e4_5);
-    store(&a[465], f4_5_2);
-    store(&a[473], f4_7_0);
-    store(&a[484], f4_8_4);
-    store(&a[489], f4_8_5);
-    store(&a[490], n1231);
-    store(&a[492], n1236);
-    store(&a[493], f4_9_t1);
-    store(&a[499], n1297);
-    store(&a[501], n1300);
-    store(&a[502], n1307);
-    store(&a[506], f4_10_4);
-    store(&a[507], f4_10_5);
-    store(&a[509], n1354);
-    store(&a[912], n3181);
-    store(&a[915], n3187);
-    store(&a[923], n3208);
-    store(&a[925], n3218);
-    store(&a[926], n3223);
-    store(&a[927], n3225);
-    store(&a[928], n3226);
-}
-/// Task 36 `adot_4^1..2,4,8..9+F_4+…`: 47 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_1 = load(&a[79]);
-    let p4_2 = load(&a[80]);
-    let p4_4 = load(&a[82]);
-    let a4_2 = load(&a[150]);
-    let a4_3 = load(&a[151]);
-    let a4_4 = load(&a[152]);
-    let a4_6 = load(&a[154]);
-    let a4_7 = load(&a[155]);
-    let a4_8 = load(&a[156]);
-    let a4_9 = load(&a[157]);
-    let wd4_1 = load(&a[413]);
-    let wd4_4 = load(&a[415]);
-    let e4_0 = load(&a[416]);
-    let e4_1 = load(&a[417]);
-    let e4_2 = load(&a[418]);
-    let n967 = load(&a[436]);
-    let f4_1_1 = load(&a[444]);
-    let f4_1_2 = load(&a[445]);
-    let n998 = load(&a[446]);
-    let f4_2_2 = load(&a[448]);
-    let n1010 = load(&a[449]);
-    let n1042 = load(&a[457]);
-    let f4_4_1 = load(&a[458]);
-    let n1051 = load(&a[459]);
-    let f4_6_2 = load(&a[469]);
-    let n1145 = load(&a[475]);
-    let n1152 = load(&a[476]);
-    let n1153 = load(&a[477]);
-    let f4_8_1 = load(&a[483]);
-    let f4_8_2 = load(&a[487]);
-    let n1231 = load(&a[490]);
-    let f4_9_t1 = load(&a[493]);
-    let f4_9_1 = load(&a[496]);
-    let n3158 = load(&a[906]);
-    let n3174 = load(&a[910]);
-    let n3184 = load(&a[913]);
-    let n3189 = load(&a[916]);
-    let n3196 = load(&a[919]);
-    let n3205 = load(&a[921]);
-    let n3207 = load(&a[922]);
-    let n3208 = load(&a[923]);
-    let adot4_1_t1 = e4_1 * f4_1_1;
-    let adot4_1 = -(p4_1 * (n998 + adot4_1_t1 + e4_2 * f4_1_2));
-    let f4_2_1 = wd4_1 + n967;
-    let adot4_2 = -(p4_2 * (n1010 + e4_1 * f4_2_1 + e4_2 * f4_2_2));
-    let f4_4_0 = wd4_1 + n1042;
-    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + n1051));
-    let f4_7_1 = n1153 - n1145;
-    let f4_7_2 = wd4_4 + n1152;
-    let n1235 = n1231 + e4_1 * f4_8_1 + e4_2 * f4_8_2;
-    let n1298 = e4_1 * f4_9_1;
-    let n3167 = a4_4 * f4_4_0;
-    let n3210 = n3158 + a4_2 * f4_2_1 - a4_3 * f4_1_1 + n3207;
-    let n3227 = a4_8 * f4_8_1 + (n3174 + a4_7 * f4_7_1) + (n3189 + n3196);
-    let n3234 = n3205 + n3208
-        + (n3184 + (a4_6 * f4_6_2 + a4_7 * f4_7_2) - a4_9 * f4_9_t1);
-    store(&a[447], adot4_1_t1);
-    store(&a[479], f4_7_1);
-    store(&a[480], f4_7_2);
-    store(&a[491], n1235);
-    store(&a[500], n1298);
-    store(&a[909], n3167);
-    store(&a[924], n3210);
-    store(&a[929], n3227);
-    store(&a[930], n3234);
-    store(&a[226], adot4_1);
-    store(&a[227], adot4_2);
-    store(&a[229], adot4_4);
-}
-/// Task 37 `adot_4^3,5..7`: 33 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_3 = load(&a[81]);
-    let p4_5 = load(&a[83]);
-    let p4_6 = load(&a[84]);
-    let p4_7 = load(&a[85]);
-    let e4_0 = load(&a[416]);
-    let e4_1 = load(&a[417]);
-    let e4_2 = load(&a[418]);
-    let e4_3 = load(&a[419]);
-    let e4_4 = load(&a[420]);
-    let e4_5 = load(&a[421]);
-    let adot4_1_t1 = load(&a[447]);
-    let f4_3_0 = load(&a[451]);
-    let f4_3_2 = load(&a[452]);
-    let f4_5_1 = load(&a[463]);
-    let f4_5_0 = load(&a[464]);
-    let f4_5_2 = load(&a[465]);
-    let f4_6_0 = load(&a[467]);
-    let f4_6_1 = load(&a[468]);
-    let f4_6_2 = load(&a[469]);
-    let f4_7_0 = load(&a[473]);
-    let f4_7_3 = load(&a[474]);
-    let f4_7_1 = load(&a[479]);
-    let f4_7_2 = load(&a[480]);
-    let f4_7_4 = load(&a[481]);
-    let f4_7_5 = load(&a[482]);
-    let adot4_3 = -(p4_3 * (e4_0 * f4_3_0 - adot4_1_t1 + e4_2 * f4_3_2));
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
-    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    let adot4_7 = -(p4_7
-        * (e4_0 * f4_7_0 + e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e4_4 * f4_7_4
-            + e4_5 * f4_7_5));
-    store(&a[228], adot4_3);
-    store(&a[230], adot4_5);
-    store(&a[231], adot4_6);
-    store(&a[232], adot4_7);
-}
-/// Task 38 `wd_5,7+f_6^1,5,7..10+…`: 46 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_9 = load(&a[177]);
-    let a6_10 = load(&a[178]);
-    let qdr5 = load(&a[275]);
-    let wd4_5 = load(&a[410]);
-    let wd4_3 = load(&a[414]);
-    let sin_q5 = load(&a[510]);
-    let X5_00 = load(&a[511]);
-    let v5_t6 = load(&a[519]);
-    let v5_t7 = load(&a[520]);
-    let w5_4 = load(&a[543]);
-    let v6_5 = load(&a[547]);
-    let wd5_t3 = load(&a[550]);
-    let wd5_t4 = load(&a[551]);
-    let n1489 = load(&a[556]);
-    let w6_5 = load(&a[573]);
-    let v6_0 = load(&a[640]);
-    let v6_3 = load(&a[646]);
-    let w6_0 = load(&a[650]);
-    let w6_1 = load(&a[653]);
-    let w6_t3 = load(&a[654]);
-    let w6_t4 = load(&a[655]);
-    let w6_3 = load(&a[656]);
-    let w6_2 = load(&a[658]);
-    let f6_1_t2 = load(&a[672]);
-    let f6_1_t3 = load(&a[673]);
-    let f6_1_t5 = load(&a[675]);
-    let f6_1_t7 = load(&a[676]);
-    let f6_4_t4 = load(&a[695]);
-    let X7_02 = load(&a[741]);
-    let X7_00 = load(&a[742]);
-    let wd5_4 = qdr5 * (v5_t7 - v5_t6)
-        + (-0.384 * wd5_t3 - 0.0825 * n1489 + 0.384 * wd5_t4 - wd4_3 * sin_q5
-            - wd4_5 * X5_00);
-    let e6_0 = v6_0 - w6_0;
-    let f6_1_t4 = 0.5 * v6_3;
-    let f6_1_t6 = 0.5 * v6_5;
-    let f6_1_t8 = w6_t4 - w6_t3;
-    let f6_1_t16 = w6_1 * f6_1_t6;
-    let f6_1_t17 = f6_1_t3 * f6_1_t8;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    let f6_7_t3 = w6_3 * f6_1_t3;
-    let f6_7_0 = f6_1_t5 * f6_1_t7 + w6_1 * f6_1_t5;
-    let f6_7_t6 = 2.0 * (w6_2 * f6_1_t4);
-    let f6_7_t8 = 2.0 * (w6_0 * f6_1_t6);
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    let n2224 = f6_1_t6 * f6_1_t7;
-    let n2297 = 2.0 * f6_1_t16;
-    let f6_10_0 = w6_5 * f6_1_t5 + w5_4 * f6_1_t5;
-    let f6_10_1 = w6_3 * f6_1_t6 + f6_1_t6 * f6_1_t8;
-    let n2350 = f6_7_t3 + (f6_1_t17 + f6_7_t6 - f6_7_t8);
-    let n2452 = wd5_4 * X7_02;
-    let n2462 = wd5_4 * X7_00;
-    let n2977 = a6_9 * f6_7_0;
-    let n2982 = a6_10 * f6_10_0;
-    let n2983 = a6_10 * f6_10_1;
-    store(&a[562], wd5_4);
-    store(&a[666], e6_0);
-    store(&a[674], f6_1_t4);
-    store(&a[677], f6_1_t8);
-    store(&a[681], f6_1_t16);
-    store(&a[683], f6_1_t17);
-    store(&a[700], f6_5_t2);
-    store(&a[701], f6_5_1);
-    store(&a[712], f6_7_t3);
-    store(&a[713], f6_7_0);
-    store(&a[715], f6_7_t6);
-    store(&a[716], f6_7_t8);
-    store(&a[722], f6_8_t1);
-    store(&a[723], n2224);
-    store(&a[732], n2297);
-    store(&a[736], f6_10_0);
-    store(&a[737], f6_10_1);
-    store(&a[738], n2350);
-    store(&a[757], n2452);
-    store(&a[759], n2462);
-    store(&a[863], n2977);
-    store(&a[865], n2982);
-    store(&a[866], n2983);
-}
-/// Task 39 `wd_5..7+f_6^1,4,7^1..2,4..5+F_6..7+…`: 44 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_4 = load(&a[172]);
-    let a7_1 = load(&a[179]);
     let a7_2 = load(&a[180]);
     let a7_3 = load(&a[181]);
     let qdr5 = load(&a[275]);
-    let qdr6 = load(&a[277]);
-    let qdr7 = load(&a[278]);
-    let wd4_5 = load(&a[410]);
-    let wd4_1 = load(&a[413]);
-    let wd4_3 = load(&a[414]);
-    let sin_q5 = load(&a[510]);
-    let X5_00 = load(&a[511]);
-    let v5_4 = load(&a[525]);
-    let wd5_t6 = load(&a[553]);
-    let wd5_t7 = load(&a[554]);
-    let wd5_2 = load(&a[558]);
-    let wd5_0 = load(&a[559]);
-    let X6_02 = load(&a[638]);
-    let X6_00 = load(&a[639]);
-    let v6_1 = load(&a[643]);
-    let w6_1 = load(&a[653]);
-    let wd6_2 = load(&a[662]);
-    let f6_1_t3 = load(&a[673]);
-    let X7_02 = load(&a[741]);
-    let X7_00 = load(&a[742]);
-    let v7_1 = load(&a[744]);
-    let v7_3 = load(&a[745]);
-    let v7_4 = load(&a[746]);
-    let w7_0 = load(&a[748]);
-    let w7_1 = load(&a[749]);
-    let f7_1_t1 = load(&a[769]);
-    let f7_1_t3 = load(&a[771]);
-    let f7_1_t10 = load(&a[778]);
-    let wd5_3 = qdr5 * v5_4
-        + (-0.384 * wd5_t6 - 0.0825 * (wd4_1 * sin_q5) - 0.384 * wd5_t7 + wd4_3 * X5_00
-            - wd4_5 * sin_q5);
-    let n1965 = wd5_3 * X6_00;
-    let n1968 = wd5_3 * X6_02;
-    let wd6_0 = qdr6 * v6_1 + (wd5_0 * X6_00 + wd5_2 * X6_02);
-    let f6_1_t10 = w6_1 * f6_1_t3;
-    let f6_4_1 = wd6_0 + 2.0 * f6_1_t10;
-    let n2437 = qdr7 * v7_4;
-    let n2438 = qdr7 * v7_3;
-    let wd7_0 = qdr7 * v7_1 + (wd6_0 * X7_00 + wd6_2 * X7_02);
-    let e7_1 = v7_1 - w7_1;
-    let f7_1_t11 = w7_1 * f7_1_t3;
-    let f7_1_0 = wd7_0 + (f7_1_t11 - f7_1_t10);
-    let f7_2_t1 = w7_1 * f7_1_t1;
-    let f7_3_0 = f7_1_t10 + f7_1_t11;
-    let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t4 = 2.0 * f7_4_t2;
-    let n2594 = -2.0 * f7_4_t2;
-    let n2911 = a7_3 * f7_3_0 + (a7_1 * f7_1_0 - a7_2 * f7_3_0);
-    let n2956 = a6_4 * f6_4_1;
-    store(&a[561], wd5_3);
-    store(&a[659], n1965);
-    store(&a[661], n1968);
-    store(&a[663], wd6_0);
-    store(&a[679], f6_1_t10);
-    store(&a[699], f6_4_1);
-    store(&a[754], n2437);
-    store(&a[755], n2438);
-    store(&a[763], wd7_0);
-    store(&a[767], e7_1);
-    store(&a[779], f7_1_t11);
-    store(&a[782], f7_1_0);
-    store(&a[783], f7_2_t1);
-    store(&a[784], f7_3_0);
-    store(&a[790], f7_4_t4);
-    store(&a[794], n2594);
-    store(&a[845], n2911);
-    store(&a[857], n2956);
-}
-/// Task 40 `f_5^1..2,4,6..10+adot_5^1+…`: 46 operations (estimate).
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_1 = load(&a[89]);
-    let a5_1 = load(&a[159]);
-    let v5_0 = load(&a[514]);
-    let v5_t5 = load(&a[516]);
-    let w5_0 = load(&a[529]);
-    let w5_t5 = load(&a[531]);
-    let w5_t6 = load(&a[536]);
-    let w5_t7 = load(&a[537]);
-    let w5_3 = load(&a[538]);
-    let w5_4 = load(&a[543]);
-    let wd5_t2 = load(&a[549]);
-    let wd5_t8 = load(&a[555]);
-    let wd5_0 = load(&a[559]);
-    let e5_2 = load(&a[565]);
-    let f5_1_t2 = load(&a[566]);
-    let f5_1_t3 = load(&a[567]);
-    let f5_1_t6 = load(&a[570]);
-    let w6_5 = load(&a[573]);
-    let f5_1_t9 = load(&a[574]);
-    let f5_1_t11 = load(&a[576]);
-    let f5_1_t12 = load(&a[577]);
-    let f5_1_t13 = load(&a[578]);
-    let f5_1_t16 = load(&a[581]);
-    let n1549 = load(&a[582]);
-    let n1556 = load(&a[583]);
-    let f5_1_t17 = load(&a[584]);
-    let f5_6_t3 = load(&a[603]);
+    let n1457 = load(&a[535]);
+    let wd5_t6 = load(&a[539]);
+    let wd5_t7 = load(&a[540]);
+    let w6_5 = load(&a[562]);
+    let v6_3 = load(&a[629]);
+    let X7_02 = load(&a[718]);
+    let X7_00 = load(&a[719]);
+    let n2384 = load(&a[724]);
+    let n2386 = load(&a[725]);
+    let n2392 = load(&a[727]);
+    let n2395 = load(&a[728]);
+    let n2401 = load(&a[732]);
+    let n2402 = load(&a[733]);
+    let w7_t1 = load(&a[735]);
+    let w7_t2 = load(&a[736]);
+    let n2417 = load(&a[738]);
+    let n2419 = load(&a[739]);
+    let w7_2 = load(&a[742]);
+    let f7_1_t1 = load(&a[753]);
+    let f7_1_t2 = load(&a[754]);
+    let f7_1_t3 = load(&a[755]);
+    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let wd5_t2 = qdr5 * n1457;
+    let wd5_t8 = wd5_t6 + wd5_t7;
     let wd5_1 = wd5_t2 - wd5_t8;
-    let e5_0 = v5_0 - w5_0;
-    let e5_1 = w5_t5 - v5_t5;
-    let f5_1_t8 = w5_t7 - w5_t6;
-    let f5_1_t10 = w5_t5 * f5_1_t3;
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let f5_1_t15 = w5_4 * f5_1_t3;
-    let f5_1_t20 = w5_0 * f5_1_t3;
-    let f5_1_1 = f5_1_t11 + f5_1_t20;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let f5_1_0 = wd5_0 - (f5_1_t9 + f5_1_t10);
-    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + e5_1 * f5_1_1 + e5_2 * f5_1_2));
-    let f5_2_1 = wd5_1 + (f5_1_t11 + f5_1_t12);
-    let f5_4_1 = wd5_0 - 2.0 * f5_1_t10;
-    let n1653 = f5_1_t12 + f5_6_t3;
-    let f5_7_t3 = w5_3 * f5_1_t3;
-    let f5_7_t6 = f5_1_t3 * f5_1_t8 + 2.0 * n1556;
-    let n1715 = f5_7_t3 + (f5_1_t17 + f5_7_t6 - w5_0 * f5_1_t6);
-    let n1718 = f5_1_t20 - f5_1_t12;
-    let f5_8_t1 = f5_1_t3 * w6_5;
-    let f5_8_t3 = 2.0 * f5_1_t16;
-    let f5_8_t4 = 2.0 * n1549;
-    let n1777 = f5_8_t3 - f5_1_t15 + f5_8_t4 - f5_8_t1;
-    let f5_9_3 = wd5_1 + f5_6_t3;
-    let f5_10_1 = w5_3 * f5_1_t6 + f5_1_t6 * f5_1_t8;
-    let n1892 = -2.0 * f5_1_t16 - f5_8_t4;
-    let n3057 = a5_1 * f5_1_1;
-    store(&a[560], wd5_1);
-    store(&a[563], e5_0);
-    store(&a[564], e5_1);
-    store(&a[572], f5_1_t8);
-    store(&a[575], f5_1_t10);
-    store(&a[579], f5_1_t14);
-    store(&a[580], f5_1_t15);
-    store(&a[588], f5_1_t20);
-    store(&a[589], f5_1_2);
-    store(&a[590], f5_1_0);
-    store(&a[591], f5_2_1);
-    store(&a[595], f5_4_1);
-    store(&a[604], n1653);
-    store(&a[608], f5_7_t3);
-    store(&a[610], f5_7_t6);
-    store(&a[611], n1715);
-    store(&a[612], n1718);
-    store(&a[619], f5_8_t1);
-    store(&a[622], f5_8_t3);
-    store(&a[623], f5_8_t4);
-    store(&a[624], n1777);
-    store(&a[631], f5_9_3);
-    store(&a[633], f5_10_1);
-    store(&a[635], n1892);
-    store(&a[881], n3057);
-    store(&a[236], adot5_1);
+    let f5_7_t7 = wd5_t8 - wd5_t2;
+    let wd6_2 = qddr6 + f5_7_t7;
+    let v7_3 = v6_3 * X7_00 - n2384 + n2386;
+    let v7_4 = n2395 - (v6_3 * X7_02 + n2392);
+    let w7_0 = n2401 + n2402;
+    let w7_1 = w7_t2 - w7_t1;
+    let w7_t3 = n2417 + n2419;
+    let w7_t4 = w6_5 * X7_00;
+    let w7_4 = w7_t4 - w7_t3;
+    let f7_1_t4 = 0.5 * v7_3;
+    let f7_1_t5 = 0.5 * v7_4;
+    let f7_1_t7 = w7_t1 - w7_t2;
+    let f7_1_t9 = w7_t3 - w7_t4;
+    let f7_1_t10 = w7_2 * f7_1_t2;
+    let f7_1_t11 = w7_1 * f7_1_t3;
+    let f7_1_t14 = f7_1_t1 * f7_1_t7;
+    let f7_1_t19 = f7_1_t1 * f7_1_t9;
+    let f7_3_0 = f7_1_t10 + f7_1_t11;
+    let n2580 = 2.0 * f7_1_t11;
+    let n2590 = w7_2 * f7_1_t3;
+    let f7_5_t1 = f7_1_t3 * f7_1_t7;
+    let f7_5_t4 = 2.0 * f7_1_t10;
+    let n2604 = f7_5_t1 + (f7_1_t11 - f7_5_t4);
+    let f7_7_t5 = 2.0 * (w7_2 * f7_1_t4);
+    let n2713 = w7_1 * f7_1_t4;
+    let f7_8_t2 = f7_1_t3 * f7_1_t9;
+    let f7_8_t3 = 2.0 * (w7_2 * f7_1_t5);
+    let n2868 = a7_2 * f7_3_0;
+    let n2875 = a7_3 * f7_3_0;
+    store(&a[546], wd5_1);
+    store(&a[594], f5_7_t7);
+    store(&a[639], wd6_2);
+    store(&a[726], v7_3);
+    store(&a[729], v7_4);
+    store(&a[734], w7_0);
+    store(&a[737], w7_1);
+    store(&a[740], w7_4);
+    store(&a[756], f7_1_t4);
+    store(&a[757], f7_1_t5);
+    store(&a[758], f7_1_t7);
+    store(&a[759], f7_1_t9);
+    store(&a[760], f7_1_t10);
+    store(&a[761], f7_1_t11);
+    store(&a[762], f7_1_t14);
+    store(&a[764], f7_1_t19);
+    store(&a[768], f7_3_0);
+    store(&a[777], n2580);
+    store(&a[780], n2590);
+    store(&a[781], f7_5_t1);
+    store(&a[784], f7_5_t4);
+    store(&a[785], n2604);
+    store(&a[797], f7_7_t5);
+    store(&a[803], n2713);
+    store(&a[804], f7_8_t2);
+    store(&a[807], f7_8_t3);
+    store(&a[826], n2868);
+    store(&a[827], n2875);
 }
-/// Task 41 `f_5^1..8+adot_5^2..5,7..8+F_5`: 71 operations (estimate).
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 35 `f_5^1..10+F_5+…`: 67 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_1 = load(&a[159]);
+    let a5_2 = load(&a[160]);
+    let a5_3 = load(&a[161]);
+    let a5_4 = load(&a[162]);
+    let a5_5 = load(&a[163]);
+    let a5_7 = load(&a[165]);
+    let a5_8 = load(&a[166]);
+    let v5_0 = load(&a[505]);
+    let v5_3 = load(&a[512]);
+    let w5_0 = load(&a[520]);
+    let w5_t5 = load(&a[523]);
+    let w5_3 = load(&a[526]);
+    let w5_4 = load(&a[532]);
+    let wd5_2 = load(&a[544]);
+    let wd5_0 = load(&a[545]);
+    let wd5_1 = load(&a[546]);
+    let e5_5 = load(&a[553]);
+    let f5_1_t1 = load(&a[554]);
+    let f5_1_t2 = load(&a[555]);
+    let f5_1_t3 = load(&a[556]);
+    let f5_1_t5 = load(&a[558]);
+    let f5_1_t7 = load(&a[560]);
+    let f5_1_t8 = load(&a[561]);
+    let w6_5 = load(&a[562]);
+    let f5_1_t9 = load(&a[563]);
+    let f5_1_t12 = load(&a[565]);
+    let f5_1_t13 = load(&a[566]);
+    let f5_1_t14 = load(&a[567]);
+    let f5_1_t20 = load(&a[569]);
+    let f5_6_t3 = load(&a[587]);
+    let f5_7_t4 = load(&a[591]);
+    let n1719 = load(&a[593]);
+    let f5_7_t7 = load(&a[594]);
+    let n1839 = load(&a[611]);
+    let e5_0 = v5_0 - w5_0;
+    let e5_3 = v5_3 - w5_3;
+    let f5_1_t10 = w5_t5 * f5_1_t3;
+    let f5_1_t18 = f5_1_t1 * w6_5;
+    let f5_1_t19 = w5_0 * f5_1_t5;
+    let f5_1_0 = wd5_0 - (f5_1_t9 + f5_1_t10);
+    let f5_2_0 = f5_1_t10 - f5_1_t9;
+    let f5_3_0 = f5_1_t9 - f5_1_t10;
+    let f5_4_0 = wd5_1 + (f5_1_t12 - f5_1_t20);
+    let f5_4_1 = wd5_0 - 2.0 * f5_1_t10;
+    let n1614 = e5_0 * f5_4_0;
+    let f5_5_t3 = 2.0 * f5_1_t9;
+    let f5_5_0 = wd5_2 + 2.0 * f5_1_t14;
+    let f5_5_2 = wd5_0 - f5_5_t3;
+    let n1634 = e5_0 * f5_5_0;
+    let f5_6_t1 = f5_1_t2 * f5_1_t7;
+    let f5_6_t2 = 2.0 * f5_1_t13;
+    let f5_6_1 = wd5_2 + (f5_6_t1 + (f5_1_t14 + f5_6_t2));
+    let f5_6_2 = wd5_1 + (f5_1_t20 + (f5_1_t12 + f5_6_t3));
+    let f5_7_t1 = w5_4 * f5_1_t1;
+    let f5_7_t2 = f5_1_t2 * f5_1_t8;
+    let f5_7_t5 = f5_1_t18 + w5_3 * f5_1_t2 + f5_7_t4;
+    let f5_7_1 = f5_1_t5 * f5_1_t7 - (f5_7_t1 + (f5_1_t19 + f5_7_t5)) - f5_7_t2 + n1719;
+    let f5_7_4 = wd5_2 + (f5_1_t14 - f5_6_t1);
+    let f5_7_5 = f5_1_t20 - f5_1_t12 + f5_7_t7;
+    let n1732 = e5_5 * f5_7_5;
+    let f5_8_t2 = 2.0 * f5_1_t19;
+    let n1771 = f5_7_t2 + (f5_7_t1 + (f5_7_t5 + f5_8_t2));
+    let f5_8_t5 = wd5_2 + f5_6_t2;
+    let n1791 = e5_3 * f5_8_t5;
+    let n1796 = e5_5 * f5_4_1;
+    let f5_9_3 = wd5_1 + f5_6_t3;
+    let f5_9_4 = f5_5_t3 + n1839;
+    let n1851 = e5_3 * f5_9_3;
+    let n1895 = f5_7_t1 + (f5_8_t2 + (f5_1_t18 + f5_7_t4));
+    let n3080 = a5_1 * f5_1_0 + a5_2 * f5_2_0 + a5_3 * f5_3_0 + a5_4 * f5_4_0
+        + a5_5 * f5_5_0;
+    let n3089 = a5_7 * f5_7_1;
+    let n3100 = a5_8 * f5_8_t5;
+    store(&a[549], e5_0);
+    store(&a[552], e5_3);
+    store(&a[571], f5_1_0);
+    store(&a[573], f5_2_0);
+    store(&a[576], f5_3_0);
+    store(&a[579], f5_4_1);
+    store(&a[580], n1614);
+    store(&a[583], f5_5_2);
+    store(&a[584], n1634);
+    store(&a[588], f5_6_1);
+    store(&a[589], f5_6_2);
+    store(&a[595], f5_7_1);
+    store(&a[597], f5_7_4);
+    store(&a[598], f5_7_5);
+    store(&a[599], n1732);
+    store(&a[602], n1771);
+    store(&a[607], n1791);
+    store(&a[608], n1796);
+    store(&a[613], f5_9_3);
+    store(&a[614], f5_9_4);
+    store(&a[616], n1851);
+    store(&a[618], n1895);
+    store(&a[884], n3080);
+    store(&a[885], n3089);
+    store(&a[886], n3100);
+}
+/// Task 36 `f_5^1..10+adot_5^1..5,9..10+F_5+…`: 67 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_1 = load(&a[159]);
+    let a5_2 = load(&a[160]);
+    let a5_3 = load(&a[161]);
+    let a5_4 = load(&a[162]);
+    let a5_5 = load(&a[163]);
+    let a5_9 = load(&a[167]);
+    let a5_10 = load(&a[168]);
+    let v5_t5 = load(&a[506]);
+    let v5_2 = load(&a[517]);
+    let w5_0 = load(&a[520]);
+    let w5_t5 = load(&a[523]);
+    let w5_3 = load(&a[526]);
+    let w5_4 = load(&a[532]);
+    let w5_2 = load(&a[534]);
+    let wd5_2 = load(&a[544]);
+    let wd5_1 = load(&a[546]);
+    let wd5_3 = load(&a[547]);
+    let f5_1_t1 = load(&a[554]);
+    let f5_1_t2 = load(&a[555]);
+    let f5_1_t3 = load(&a[556]);
+    let f5_1_t4 = load(&a[557]);
+    let f5_1_t6 = load(&a[559]);
+    let w6_5 = load(&a[562]);
+    let f5_1_t11 = load(&a[564]);
+    let f5_1_t12 = load(&a[565]);
+    let f5_1_t13 = load(&a[566]);
+    let f5_1_t14 = load(&a[567]);
+    let f5_1_1 = load(&a[570]);
+    let f5_5_t1 = load(&a[582]);
+    let f5_8_t3 = load(&a[603]);
+    let f5_8_t4 = load(&a[604]);
+    let n1877 = load(&a[617]);
+    let e5_1 = w5_t5 - v5_t5;
+    let e5_2 = v5_2 - w5_2;
+    let f5_1_t15 = w5_4 * f5_1_t3;
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    let n1575 = e5_2 * f5_1_2;
+    let f5_2_2 = f5_1_t14 - f5_1_t13;
+    let f5_2_1 = wd5_1 + (f5_1_t11 + f5_1_t12);
+    let n1584 = e5_1 * f5_2_1;
+    let n1586 = e5_2 * f5_2_2;
+    let f5_3_1 = f5_1_t12 - f5_1_t11;
+    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let n1595 = e5_1 * f5_3_1;
+    let n1597 = e5_2 * f5_3_2;
+    let f5_4_t1 = w5_t5 * f5_1_t2;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_t3 = 2.0 * f5_4_t1;
+    let f5_4_2 = f5_4_t3 + 2.0 * f5_4_t2;
+    let n1617 = e5_2 * f5_4_2;
+    let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
+    let f5_5_1 = f5_5_t1 + (f5_5_t2 - f5_4_t2);
+    let n1635 = e5_1 * f5_5_1;
+    let f5_6_0 = -2.0 * f5_4_t1 - f5_5_t2;
+    let f5_7_3 = f5_4_t3 - f5_5_t2;
+    let f5_8_t1 = f5_1_t3 * w6_5;
+    let f5_8_4 = f5_5_t1 - (f5_4_t2 + f5_5_t2);
+    let f5_8_2 = f5_8_t3 - f5_1_t15 + f5_8_t4 - f5_8_t1 - wd5_3;
+    let f5_9_5 = f5_5_t1 + (f5_4_t3 - f5_4_t2);
+    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t15 - f5_8_t3 - f5_8_t4));
+    let n1847 = e5_1 * f5_9_1;
+    let f5_10_1 = w5_3 * f5_1_t6 + n1877;
+    let f5_10_2 = w5_4 * f5_1_t4 + f5_1_t4 * w6_5;
+    let n1900 = e5_1 * f5_10_1 + e5_2 * f5_10_2;
+    let n3069 = a5_1 * f5_1_1 + a5_2 * f5_2_1 + a5_3 * f5_3_1;
+    let n3076 = a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2;
+    let n3078 = a5_5 * f5_5_1;
+    let n3112 = a5_9 * f5_9_1;
+    let n3123 = a5_10 * f5_10_1;
+    let n3124 = a5_10 * f5_10_2;
+    store(&a[550], e5_1);
+    store(&a[551], e5_2);
+    store(&a[572], n1575);
+    store(&a[574], n1584);
+    store(&a[575], n1586);
+    store(&a[577], n1595);
+    store(&a[578], n1597);
+    store(&a[581], n1617);
+    store(&a[585], n1635);
+    store(&a[586], f5_6_0);
+    store(&a[590], f5_7_3);
+    store(&a[601], f5_8_4);
+    store(&a[606], f5_8_2);
+    store(&a[609], f5_9_5);
+    store(&a[615], n1847);
+    store(&a[621], n1900);
+    store(&a[881], n3069);
+    store(&a[882], n3076);
+    store(&a[883], n3078);
+    store(&a[887], n3112);
+    store(&a[889], n3123);
+    store(&a[890], n3124);
+}
+/// Task 37 `adot_5^1..6`: 33 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_1 = load(&a[89]);
     let p5_2 = load(&a[90]);
     let p5_3 = load(&a[91]);
     let p5_4 = load(&a[92]);
     let p5_5 = load(&a[93]);
-    let a5_1 = load(&a[159]);
-    let a5_2 = load(&a[160]);
-    let a5_3 = load(&a[161]);
+    let p5_6 = load(&a[94]);
+    let e5_0 = load(&a[549]);
+    let e5_1 = load(&a[550]);
+    let e5_2 = load(&a[551]);
+    let f5_1_1 = load(&a[570]);
+    let f5_1_0 = load(&a[571]);
+    let n1575 = load(&a[572]);
+    let f5_2_0 = load(&a[573]);
+    let n1584 = load(&a[574]);
+    let n1586 = load(&a[575]);
+    let f5_3_0 = load(&a[576]);
+    let n1595 = load(&a[577]);
+    let n1597 = load(&a[578]);
+    let f5_4_1 = load(&a[579]);
+    let n1614 = load(&a[580]);
+    let n1617 = load(&a[581]);
+    let f5_5_2 = load(&a[583]);
+    let n1634 = load(&a[584]);
+    let n1635 = load(&a[585]);
+    let f5_6_0 = load(&a[586]);
+    let f5_6_1 = load(&a[588]);
+    let f5_6_2 = load(&a[589]);
+    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + e5_1 * f5_1_1 + n1575));
+    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + n1584 + n1586));
+    let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 + n1595 + n1597));
+    let adot5_4 = -(p5_4 * (n1614 + e5_1 * f5_4_1 + n1617));
+    let adot5_5 = -(p5_5 * (n1634 + n1635 + e5_2 * f5_5_2));
+    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
+    store(&a[236], adot5_1);
+    store(&a[237], adot5_2);
+    store(&a[238], adot5_3);
+    store(&a[239], adot5_4);
+    store(&a[240], adot5_5);
+    store(&a[241], adot5_6);
+}
+/// Task 38 `F_5+…`: 30 operations (estimate).
+pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let a5_4 = load(&a[162]);
     let a5_5 = load(&a[163]);
     let a5_6 = load(&a[164]);
@@ -2154,838 +2165,732 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     let a5_8 = load(&a[166]);
     let a5_9 = load(&a[167]);
     let a5_10 = load(&a[168]);
-    let wd5_2 = load(&a[558]);
-    let wd5_1 = load(&a[560]);
-    let wd5_3 = load(&a[561]);
-    let wd5_4 = load(&a[562]);
-    let e5_0 = load(&a[563]);
-    let e5_1 = load(&a[564]);
-    let e5_2 = load(&a[565]);
-    let f5_1_t9 = load(&a[574]);
-    let f5_1_t10 = load(&a[575]);
-    let f5_1_t12 = load(&a[577]);
-    let f5_1_t13 = load(&a[578]);
-    let f5_1_t14 = load(&a[579]);
-    let f5_1_t20 = load(&a[588]);
-    let f5_1_2 = load(&a[589]);
-    let f5_1_0 = load(&a[590]);
-    let f5_2_1 = load(&a[591]);
-    let f5_3_1 = load(&a[592]);
-    let f5_4_2 = load(&a[594]);
-    let f5_4_1 = load(&a[595]);
-    let f5_5_1 = load(&a[598]);
-    let f5_5_2 = load(&a[600]);
-    let n1653 = load(&a[604]);
-    let n1715 = load(&a[611]);
-    let f5_9_2 = load(&a[620]);
-    let n1777 = load(&a[624]);
-    let f5_10_2 = load(&a[634]);
-    let f5_2_0 = f5_1_t10 - f5_1_t9;
-    let f5_2_2 = f5_1_t14 - f5_1_t13;
-    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
-    let f5_3_0 = f5_1_t9 - f5_1_t10;
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 + e5_1 * f5_3_1 + e5_2 * f5_3_2));
-    let f5_4_0 = wd5_1 + (f5_1_t12 - f5_1_t20);
-    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
-    let f5_5_0 = wd5_2 + 2.0 * f5_1_t14;
-    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
-    let f5_6_2 = wd5_1 + (f5_1_t20 + n1653);
+    let wd5_5 = load(&a[543]);
+    let wd5_4 = load(&a[548]);
+    let f5_4_1 = load(&a[579]);
+    let f5_5_2 = load(&a[583]);
+    let f5_6_1 = load(&a[588]);
+    let f5_6_2 = load(&a[589]);
+    let n1715 = load(&a[592]);
+    let f5_7_5 = load(&a[598]);
+    let f5_9_2 = load(&a[600]);
+    let f5_8_2 = load(&a[606]);
+    let f5_9_5 = load(&a[609]);
+    let n1895 = load(&a[618]);
+    let n3069 = load(&a[881]);
+    let n3076 = load(&a[882]);
+    let n3078 = load(&a[883]);
+    let n3089 = load(&a[885]);
+    let n3112 = load(&a[887]);
+    let n3123 = load(&a[889]);
+    let n3124 = load(&a[890]);
     let f5_7_2 = wd5_4 + n1715;
-    let n1726 = e5_2 * f5_7_2;
-    let f5_8_2 = n1777 - wd5_3;
-    let n1789 = e5_2 * f5_8_2;
-    let n3108 = a5_3 * f5_3_0 + (a5_1 * f5_1_0 + a5_2 * f5_2_0)
-        + (a5_4 * f5_4_0 + a5_5 * f5_5_0);
-    let n3132 = a5_3 * f5_3_2 + (a5_1 * f5_1_2 + a5_2 * f5_2_2)
-        + (a5_4 * f5_4_2 + a5_5 * f5_5_2)
-        + (a5_8 * f5_8_2 + (a5_6 * f5_6_2 + a5_7 * f5_7_2)
-            + (a5_9 * f5_9_2 + a5_10 * f5_10_2));
-    store(&a[606], f5_6_2);
-    store(&a[618], n1726);
-    store(&a[627], n1789);
-    store(&a[889], n3108);
-    store(&a[897], n3132);
-    store(&a[237], adot5_2);
-    store(&a[238], adot5_3);
-    store(&a[239], adot5_4);
-    store(&a[240], adot5_5);
+    let f5_10_5 = wd5_5 + n1895;
+    let n3128 = n3069 + a5_4 * f5_4_1 + n3078 + a5_6 * f5_6_1 + n3089 - a5_8 * f5_9_2
+        + n3112 + n3123;
+    let n3129 = n3076 + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2 + a5_8 * f5_8_2
+        + a5_9 * f5_9_2 + n3124;
+    let n3132 = a5_7 * f5_7_5 + a5_8 * f5_4_1 + a5_9 * f5_9_5 + a5_10 * f5_10_5;
+    store(&a[596], f5_7_2);
+    store(&a[620], f5_10_5);
+    store(&a[891], n3128);
+    store(&a[892], n3129);
+    store(&a[893], n3132);
 }
-/// Task 42 `f_5^1,6..10+F_5`: 61 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_2 = load(&a[160]);
-    let a5_3 = load(&a[161]);
-    let a5_4 = load(&a[162]);
-    let a5_5 = load(&a[163]);
-    let a5_7 = load(&a[165]);
-    let a5_8 = load(&a[166]);
-    let a5_9 = load(&a[167]);
-    let a5_10 = load(&a[168]);
-    let w5_3 = load(&a[538]);
-    let wd5_5 = load(&a[557]);
-    let wd5_2 = load(&a[558]);
-    let wd5_3 = load(&a[561]);
-    let f5_1_t2 = load(&a[566]);
-    let f5_1_t5 = load(&a[569]);
-    let f5_1_t7 = load(&a[571]);
-    let f5_1_t8 = load(&a[572]);
-    let f5_1_t14 = load(&a[579]);
-    let f5_1_t15 = load(&a[580]);
-    let f5_1_t18 = load(&a[585]);
-    let n1563 = load(&a[586]);
-    let f5_1_t19 = load(&a[587]);
-    let f5_2_1 = load(&a[591]);
-    let f5_3_1 = load(&a[592]);
-    let f5_4_1 = load(&a[595]);
-    let f5_5_1 = load(&a[598]);
-    let f5_6_t2 = load(&a[602]);
-    let f5_7_t1 = load(&a[607]);
-    let n1718 = load(&a[612]);
-    let n1719 = load(&a[613]);
-    let f5_7_t7 = load(&a[614]);
-    let f5_8_t1 = load(&a[619]);
-    let f5_8_t3 = load(&a[622]);
-    let f5_8_t4 = load(&a[623]);
-    let f5_9_3 = load(&a[631]);
-    let f5_10_1 = load(&a[633]);
-    let n1892 = load(&a[635]);
-    let n3057 = load(&a[881]);
-    let n3071 = load(&a[882]);
-    let n3076 = load(&a[884]);
-    let n3085 = load(&a[886]);
-    let n3093 = load(&a[888]);
-    let f5_6_t1 = f5_1_t2 * f5_1_t7;
-    let f5_6_1 = wd5_2 + (f5_6_t1 + (f5_1_t14 + f5_6_t2));
-    let f5_7_t2 = f5_1_t2 * f5_1_t8;
-    let f5_7_t4 = 2.0 * n1563;
-    let f5_7_t5 = f5_1_t18 + w5_3 * f5_1_t2 + f5_7_t4;
-    let f5_7_1 = f5_1_t5 * f5_1_t7 - (f5_7_t1 + (f5_1_t19 + f5_7_t5)) - f5_7_t2 + n1719;
-    let f5_7_4 = wd5_2 + (f5_1_t14 - f5_6_t1);
-    let f5_7_5 = n1718 + f5_7_t7;
-    let f5_8_t2 = 2.0 * f5_1_t19;
-    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + f5_8_t2)));
-    let f5_8_t5 = wd5_2 + f5_6_t2;
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t15 - f5_8_t3 - f5_8_t4));
-    let f5_10_3 = wd5_3 + n1892;
-    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_8_t2 + (f5_1_t18 + f5_7_t4)));
-    let n3074 = a5_7 * f5_7_1;
-    let n3109 = a5_3 * f5_3_1 + (n3057 + a5_2 * f5_2_1)
-        + (a5_4 * f5_4_1 + a5_5 * f5_5_1);
-    let n3113 = n3071 + a5_8 * f5_8_0;
-    let n3117 = a5_7 * f5_7_4 + n3085;
-    let n3119 = a5_9 * f5_9_1 + a5_10 * f5_10_1;
-    let n3127 = n3076 - a5_8 * f5_8_t5 + (a5_9 * f5_9_3 + a5_10 * f5_10_3);
-    let n3129 = a5_7 * f5_7_5 + a5_8 * f5_4_1 + (n3093 + a5_10 * f5_10_5);
-    store(&a[605], f5_6_1);
-    store(&a[615], f5_7_1);
-    store(&a[616], f5_7_4);
-    store(&a[617], f5_7_5);
-    store(&a[625], f5_8_0);
-    store(&a[626], f5_8_t5);
-    store(&a[630], f5_9_1);
-    store(&a[636], f5_10_3);
-    store(&a[637], f5_10_5);
-    store(&a[883], n3074);
-    store(&a[890], n3109);
-    store(&a[891], n3113);
-    store(&a[892], n3117);
-    store(&a[893], n3119);
-    store(&a[895], n3127);
-    store(&a[896], n3129);
-}
-/// Task 43 `f_6^1..6,8..9+F_6+…`: 46 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_1 = load(&a[169]);
-    let a6_2 = load(&a[170]);
-    let a6_3 = load(&a[171]);
+/// Task 39 `f_6^1,4..10+…`: 42 operations (estimate).
+pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let a6_4 = load(&a[172]);
-    let w5_4 = load(&a[543]);
-    let v6_5 = load(&a[547]);
-    let w6_5 = load(&a[573]);
-    let v6_1 = load(&a[643]);
-    let w6_0 = load(&a[650]);
-    let w6_1 = load(&a[653]);
-    let w6_2 = load(&a[658]);
-    let wd6_2 = load(&a[662]);
-    let f6_1_t1 = load(&a[671]);
-    let f6_1_t2 = load(&a[672]);
-    let f6_1_t3 = load(&a[673]);
-    let f6_1_t5 = load(&a[675]);
-    let f6_1_t7 = load(&a[676]);
-    let f6_4_t4 = load(&a[695]);
-    let e6_1 = v6_1 - w6_1;
-    let e6_5 = v6_5 - w6_5;
-    let f6_1_t9 = w6_2 * f6_1_t2;
-    let f6_1_t11 = w6_2 * f6_1_t1;
-    let f6_1_t12 = w6_0 * f6_1_t3;
-    let n2006 = f6_1_t11 - f6_1_t12;
-    let f6_1_t13 = f6_1_t1 * f6_1_t7;
-    let f6_1_t14 = w6_0 * f6_1_t2;
-    let f6_1_t15 = w5_4 * f6_1_t2;
-    let n2019 = w6_5 * f6_1_t1;
-    let f6_1_1 = f6_1_t11 + f6_1_t12;
-    let f6_1_2 = f6_1_t13 - f6_1_t14;
-    let adot6_1_t1 = e6_1 * f6_1_1;
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    let f6_2_2 = f6_1_t14 + f6_2_t1;
-    let f6_3_2 = wd6_2 + (f6_1_t13 + f6_1_t14);
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    let f6_4_t5 = 2.0 * f6_1_t12;
-    let f6_5_t3 = 2.0 * f6_1_t14;
-    let f6_5_t4 = 2.0 * f6_1_t9;
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t13 + f6_5_t3));
-    let n2116 = 2.0 * f6_4_t1;
-    let n2120 = 2.0 * f6_1_t11;
-    let f6_6_1 = wd6_2 + (f6_1_t13 - f6_2_t1);
-    let n2124 = e6_1 * f6_6_1;
-    let f6_8_t2 = 2.0 * (w6_2 * f6_1_t5);
-    let n2239 = f6_8_t2 - f6_1_t15;
-    let f6_8_3 = f6_2_t1 - f6_1_t13 - wd6_2;
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    let n2296 = f6_1_t15 - f6_8_t2;
-    let n2957 = a6_4 * f6_4_2;
-    let n2992 = a6_3 * f6_3_2 + (a6_1 * f6_1_2 + a6_2 * f6_2_2);
-    store(&a[667], e6_1);
-    store(&a[670], e6_5);
-    store(&a[678], f6_1_t9);
-    store(&a[680], n2006);
-    store(&a[682], n2019);
-    store(&a[684], f6_1_1);
-    store(&a[685], f6_1_2);
-    store(&a[687], adot6_1_t1);
-    store(&a[689], f6_2_2);
-    store(&a[691], f6_3_2);
-    store(&a[692], f6_4_t1);
-    store(&a[694], f6_4_t3);
-    store(&a[696], f6_4_2);
-    store(&a[697], f6_4_t5);
-    store(&a[702], f6_5_t3);
-    store(&a[703], f6_5_t4);
-    store(&a[704], f6_5_0);
-    store(&a[706], n2116);
-    store(&a[708], n2120);
-    store(&a[709], f6_6_1);
-    store(&a[711], n2124);
-    store(&a[725], n2239);
-    store(&a[728], f6_8_3);
-    store(&a[730], f6_9_5);
-    store(&a[731], n2296);
-    store(&a[858], n2957);
-    store(&a[869], n2992);
-}
-/// Task 44 `f_5^9,6^1,7..8,10+F_5..6+…`: 36 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_9 = load(&a[167]);
-    let a5_10 = load(&a[168]);
+    let a6_5 = load(&a[173]);
     let a6_6 = load(&a[174]);
+    let w6_5 = load(&a[562]);
+    let v6_0 = load(&a[624]);
+    let v6_1 = load(&a[626]);
+    let v6_3 = load(&a[629]);
+    let v6_t5 = load(&a[630]);
+    let v6_2 = load(&a[631]);
+    let w6_0 = load(&a[632]);
+    let w6_1 = load(&a[633]);
+    let w6_2 = load(&a[636]);
+    let f6_1_t1 = load(&a[650]);
+    let f6_1_t2 = load(&a[651]);
+    let f6_1_t3 = load(&a[652]);
+    let f6_1_t7 = load(&a[655]);
+    let f6_1_t8 = load(&a[656]);
+    let v6_4 = -v6_t5;
+    let e6_0 = v6_0 - w6_0;
+    let e6_1 = v6_1 - w6_1;
+    let f6_1_t4 = 0.5 * v6_3;
+    let f6_1_t5 = 0.5 * v6_4;
+    let f6_1_t13 = f6_1_t1 * f6_1_t7;
+    let f6_1_t17 = f6_1_t3 * f6_1_t8;
+    let f6_1_t19 = f6_1_t4 * f6_1_t7;
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t3 = f6_1_t2 * f6_1_t7;
+    let f6_4_t4 = 2.0 * f6_4_t2;
+    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
+    let f6_5_t1 = f6_1_t3 * f6_1_t7;
+    let n2093 = -2.0 * f6_4_t2;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let f6_5_1 = f6_5_t2 - f6_4_t4;
+    let n2107 = e6_1 * f6_5_1;
+    let f6_6_0 = 2.0 * f6_4_t1 - f6_5_t2;
+    let n2123 = e6_0 * f6_6_0;
+    let f6_7_0 = f6_1_t5 * f6_1_t7 + w6_1 * f6_1_t5;
+    let n2164 = f6_4_t3 - f6_4_t1;
+    let f6_7_t6 = 2.0 * (w6_2 * f6_1_t4);
+    let f6_7_t7 = w6_5 * f6_1_t1 + f6_1_t17 + f6_7_t6;
+    let n2215 = w6_1 * f6_1_t4;
+    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
+    let n2348 = f6_1_t17 + f6_7_t6;
+    let v7_5 = v6_t5 - 0.088 * v6_2;
+    let w7_t5 = 0.088 * w6_2;
+    let n2963 = a6_4 * f6_4_2;
+    let n2968 = a6_5 * f6_5_1;
+    let n2973 = a6_6 * f6_6_0;
+    store(&a[644], e6_0);
+    store(&a[645], e6_1);
+    store(&a[653], f6_1_t5);
+    store(&a[659], f6_1_t13);
+    store(&a[663], f6_1_t19);
+    store(&a[672], f6_4_2);
+    store(&a[676], f6_5_t1);
+    store(&a[677], n2093);
+    store(&a[678], f6_5_t2);
+    store(&a[682], n2107);
+    store(&a[684], n2123);
+    store(&a[686], f6_7_0);
+    store(&a[687], n2164);
+    store(&a[689], f6_7_t7);
+    store(&a[696], n2215);
+    store(&a[705], f6_9_5);
+    store(&a[713], n2348);
+    store(&a[730], v7_5);
+    store(&a[741], w7_t5);
+    store(&a[851], n2963);
+    store(&a[854], n2968);
+    store(&a[856], n2973);
+}
+/// Task 40 `f_5^10,6^1,7..10+…`: 34 operations (estimate).
+pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     let a6_7 = load(&a[175]);
     let a6_8 = load(&a[176]);
-    let a6_9 = load(&a[177]);
-    let a6_10 = load(&a[178]);
-    let wd5_t1 = load(&a[548]);
-    let wd5_t5 = load(&a[552]);
-    let wd5_4 = load(&a[562]);
-    let f5_1_t17 = load(&a[584]);
-    let f5_5_t3 = load(&a[599]);
-    let f5_7_t3 = load(&a[608]);
-    let f5_7_t6 = load(&a[610]);
-    let v6_3 = load(&a[646]);
-    let w6_0 = load(&a[650]);
-    let w6_1 = load(&a[653]);
-    let w6_3 = load(&a[656]);
-    let f6_1_t2 = load(&a[672]);
-    let f6_1_t4 = load(&a[674]);
-    let f6_1_t5 = load(&a[675]);
-    let f6_1_t7 = load(&a[676]);
-    let f6_1_t8 = load(&a[677]);
-    let f6_6_1 = load(&a[709]);
-    let f6_9_5 = load(&a[730]);
-    let f5_10_4 = wd5_4 + (f5_7_t3 + (f5_7_t6 + 2.0 * f5_1_t17));
-    let f5_9_4 = f5_5_t3 + (wd5_t1 - wd5_t5);
-    let e6_3 = v6_3 - w6_3;
-    let f6_1_t18 = w6_3 * f6_1_t2;
-    let f6_1_t19 = f6_1_t4 * f6_1_t7;
+    let w5_4 = load(&a[532]);
+    let wd5_3 = load(&a[547]);
+    let wd5_4 = load(&a[548]);
+    let w6_5 = load(&a[562]);
+    let f5_1_t16 = load(&a[568]);
+    let f5_8_t4 = load(&a[604]);
+    let w6_0 = load(&a[632]);
+    let w6_2 = load(&a[636]);
+    let f6_1_t2 = load(&a[651]);
+    let f6_1_t5 = load(&a[653]);
+    let f6_1_t8 = load(&a[656]);
+    let f6_1_t16 = load(&a[661]);
+    let f6_1_t18 = load(&a[662]);
+    let f6_1_t19 = load(&a[663]);
+    let n2215 = load(&a[696]);
+    let f5_10_3 = wd5_3 + (-2.0 * f5_1_t16 - f5_8_t4);
+    let f6_1_t15 = w5_4 * f6_1_t2;
     let f6_7_t2 = f6_1_t2 * f6_1_t8;
     let f6_7_t4 = 2.0 * f6_1_t19;
     let f6_7_t5 = 2.0 * (w6_0 * f6_1_t5);
     let f6_7_1 = wd5_4 - (f6_7_t2 + (f6_1_t18 + f6_7_t4 + f6_7_t5));
-    let f6_8_0 = f6_7_t2 + (f6_7_t5 + (f6_1_t18 + f6_1_t19)) - w6_1 * f6_1_t4 - wd5_4;
+    let f6_8_t1 = w6_5 * f6_1_t2;
+    let f6_8_t2 = 2.0 * (w6_2 * f6_1_t5);
+    let n2241 = f6_8_t2 - f6_1_t15 - f6_1_t16 - f6_8_t1;
+    let f6_8_0 = f6_7_t2 + (f6_7_t5 + (f6_1_t18 + f6_1_t19)) - n2215 - wd5_4;
+    let n2299 = f6_8_t1 + (f6_1_t15 - f6_8_t2 + 2.0 * f6_1_t16);
+    let f6_10_0 = w6_5 * f6_1_t5 + w5_4 * f6_1_t5;
     let f6_10_5 = f6_7_t4 + f6_7_t5 - wd5_4;
-    let n2970 = a6_8 * f6_8_0;
-    let n3000 = a6_6 * f6_6_1 + a6_7 * f6_7_1;
-    let n3011 = a6_9 * f6_9_5 + a6_10 * f6_10_5;
-    let n3087 = a5_9 * f5_10_4;
-    let n3122 = a5_9 * f5_9_4 + a5_10 * f5_10_4;
-    store(&a[629], f5_10_4);
-    store(&a[632], f5_9_4);
-    store(&a[669], e6_3);
-    store(&a[718], f6_7_1);
-    store(&a[726], f6_8_0);
-    store(&a[740], f6_10_5);
-    store(&a[861], n2970);
-    store(&a[871], n3000);
-    store(&a[874], n3011);
-    store(&a[887], n3087);
-    store(&a[894], n3122);
+    let n2980 = a6_7 * f6_7_1;
+    let n2988 = a6_8 * f6_8_0;
+    store(&a[619], f5_10_3);
+    store(&a[691], f6_7_1);
+    store(&a[698], n2241);
+    store(&a[700], f6_8_0);
+    store(&a[706], n2299);
+    store(&a[712], f6_10_0);
+    store(&a[714], f6_10_5);
+    store(&a[860], n2980);
+    store(&a[863], n2988);
 }
-/// Task 45 `adot_5^6..10+…`: 56 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_6 = load(&a[94]);
-    let p5_7 = load(&a[95]);
-    let p5_8 = load(&a[96]);
-    let p5_9 = load(&a[97]);
-    let p5_10 = load(&a[98]);
-    let v5_3 = load(&a[521]);
-    let v5_4 = load(&a[525]);
-    let v5_t10 = load(&a[526]);
-    let w5_3 = load(&a[538]);
-    let w5_4 = load(&a[543]);
-    let w5_t10 = load(&a[545]);
-    let e5_0 = load(&a[563]);
-    let e5_1 = load(&a[564]);
-    let e5_2 = load(&a[565]);
-    let f5_4_1 = load(&a[595]);
-    let f5_6_0 = load(&a[601]);
-    let f5_6_1 = load(&a[605]);
-    let f5_6_2 = load(&a[606]);
-    let f5_7_3 = load(&a[609]);
-    let f5_7_1 = load(&a[615]);
-    let f5_7_4 = load(&a[616]);
-    let f5_7_5 = load(&a[617]);
-    let n1726 = load(&a[618]);
-    let f5_9_2 = load(&a[620]);
-    let f5_8_4 = load(&a[621]);
-    let f5_8_0 = load(&a[625]);
-    let f5_8_t5 = load(&a[626]);
-    let n1789 = load(&a[627]);
-    let f5_9_5 = load(&a[628]);
-    let f5_10_4 = load(&a[629]);
-    let f5_9_1 = load(&a[630]);
-    let f5_9_3 = load(&a[631]);
-    let f5_9_4 = load(&a[632]);
-    let f5_10_1 = load(&a[633]);
-    let f5_10_2 = load(&a[634]);
-    let f5_10_3 = load(&a[636]);
-    let f5_10_5 = load(&a[637]);
-    let e5_3 = v5_3 - w5_3;
-    let e5_4 = v5_4 - w5_4;
-    let e5_5 = w5_t10 - v5_t10;
-    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
-    let adot5_7 = -(p5_7
-        * (e5_1 * f5_7_1 + n1726 + e5_3 * f5_7_3 + e5_4 * f5_7_4 + e5_5 * f5_7_5));
-    let adot5_8 = -(p5_8
-        * (e5_0 * f5_8_0 - e5_1 * f5_9_2 + n1789 - e5_3 * f5_8_t5 + e5_4 * f5_8_4
-            + e5_5 * f5_4_1));
-    let adot5_9 = -(p5_9
-        * (e5_1 * f5_9_1 - e5_0 * f5_10_4 + e5_2 * f5_9_2 + e5_3 * f5_9_3 + e5_4 * f5_9_4
-            + e5_5 * f5_9_5));
-    let adot5_10 = -(p5_10
-        * (e5_1 * f5_10_1 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_10_4
-            + e5_5 * f5_10_5));
-    store(&a[241], adot5_6);
-    store(&a[242], adot5_7);
-    store(&a[243], adot5_8);
-    store(&a[244], adot5_9);
-    store(&a[245], adot5_10);
+/// Task 41 `wd_6..7+f_6^1,4,8,7^1..2,4..8+F_7`: 42 operations (estimate).
+pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_1 = load(&a[179]);
+    let a7_2 = load(&a[180]);
+    let a7_3 = load(&a[181]);
+    let a7_4 = load(&a[182]);
+    let a7_6 = load(&a[184]);
+    let a7_8 = load(&a[186]);
+    let a7_9 = load(&a[187]);
+    let qdr7 = load(&a[278]);
+    let w6_1 = load(&a[633]);
+    let n1952 = load(&a[637]);
+    let n1960 = load(&a[638]);
+    let wd6_2 = load(&a[639]);
+    let f6_1_t3 = load(&a[652]);
+    let f6_5_t1 = load(&a[676]);
+    let X7_02 = load(&a[718]);
+    let X7_00 = load(&a[719]);
+    let v7_0 = load(&a[721]);
+    let v7_1 = load(&a[723]);
+    let w7_0 = load(&a[734]);
+    let w7_2 = load(&a[742]);
+    let f7_1_t1 = load(&a[753]);
+    let f7_1_t3 = load(&a[755]);
+    let f7_1_t10 = load(&a[760]);
+    let f7_1_t11 = load(&a[761]);
+    let n2580 = load(&a[777]);
+    let f7_5_t1 = load(&a[781]);
+    let n2604 = load(&a[785]);
+    let wd6_0 = n1952 + n1960;
+    let f6_1_t10 = w6_1 * f6_1_t3;
+    let f6_4_1 = wd6_0 + 2.0 * f6_1_t10;
+    let f6_8_5 = wd6_0 + (f6_1_t10 - f6_5_t1);
+    let wd7_t1 = qdr7 * v7_0;
+    let wd7_t2 = wd6_2 * X7_00 - wd6_0 * X7_02;
+    let wd7_0 = qdr7 * v7_1 + (wd6_0 * X7_00 + wd6_2 * X7_02);
+    let wd7_1 = wd7_t2 - wd7_t1;
+    let f7_1_t12 = w7_2 * f7_1_t1;
+    let f7_1_t13 = w7_0 * f7_1_t3;
+    let f7_1_1 = f7_1_t12 + f7_1_t13;
+    let f7_1_0 = wd7_0 + (f7_1_t11 - f7_1_t10);
+    let f7_2_1 = wd7_1 + (f7_1_t12 - f7_1_t13);
+    let f7_4_t5 = 2.0 * f7_1_t13;
+    let f7_4_0 = wd7_1 - f7_4_t5;
+    let f7_4_1 = wd7_0 + n2580;
+    let f7_5_2 = wd7_0 + n2604;
+    let f7_6_2 = wd7_1 + 2.0 * f7_1_t12;
+    let f7_7_5 = f7_4_t5 + (wd7_t1 - wd7_t2);
+    let f7_8_5 = wd7_0 + (f7_1_t11 - f7_5_t1);
+    let n2880 = a7_1 * f7_1_1 + a7_2 * f7_2_1 - a7_3 * f7_1_1;
+    let n2882 = a7_4 * f7_4_0;
+    let n2896 = a7_6 * f7_6_2;
+    let n2913 = a7_8 * f7_8_5;
+    let n2923 = a7_9 * f7_6_2;
+    store(&a[640], wd6_0);
+    store(&a[657], f6_1_t10);
+    store(&a[675], f6_4_1);
+    store(&a[703], f6_8_5);
+    store(&a[745], wd7_0);
+    store(&a[765], f7_1_1);
+    store(&a[767], f7_1_0);
+    store(&a[770], f7_2_1);
+    store(&a[778], f7_4_0);
+    store(&a[779], f7_4_1);
+    store(&a[787], f7_5_2);
+    store(&a[790], f7_6_2);
+    store(&a[802], f7_7_5);
+    store(&a[812], f7_8_5);
+    store(&a[828], n2880);
+    store(&a[829], n2882);
+    store(&a[833], n2896);
+    store(&a[840], n2913);
+    store(&a[843], n2923);
 }
-/// Task 46 `f_7^1,4,7..10+…`: 45 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
-    let a7_10 = load(&a[188]);
-    let w6_t5 = load(&a[657]);
-    let w7_0 = load(&a[748]);
-    let w7_1 = load(&a[749]);
-    let w7_4 = load(&a[750]);
-    let w7_t5 = load(&a[751]);
-    let w7_2 = load(&a[753]);
-    let f7_1_t1 = load(&a[769]);
-    let f7_1_t2 = load(&a[770]);
-    let f7_1_t3 = load(&a[771]);
-    let f7_1_t4 = load(&a[772]);
-    let f7_1_t5 = load(&a[773]);
-    let f7_1_t6 = load(&a[774]);
-    let f7_1_t7 = load(&a[775]);
-    let f7_1_t8 = load(&a[776]);
-    let f7_1_t9 = load(&a[777]);
+/// Task 42 `f_6^4,6+wd_7+F_6`: 29 operations (estimate).
+pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_1 = load(&a[169]);
+    let a6_2 = load(&a[170]);
+    let a6_3 = load(&a[171]);
+    let a6_4 = load(&a[172]);
+    let a6_6 = load(&a[174]);
+    let a6_7 = load(&a[175]);
+    let a6_9 = load(&a[177]);
+    let qdr7 = load(&a[278]);
+    let wd5_4 = load(&a[548]);
+    let wd6_1 = load(&a[641]);
+    let wd6_3 = load(&a[642]);
+    let f6_1_t11 = load(&a[658]);
+    let f6_1_1 = load(&a[664]);
+    let f6_2_1 = load(&a[670]);
+    let f6_4_t5 = load(&a[673]);
+    let f6_7_0 = load(&a[686]);
+    let X7_02 = load(&a[718]);
+    let X7_00 = load(&a[719]);
+    let v7_3 = load(&a[726]);
+    let v7_4 = load(&a[729]);
+    let f6_4_0 = wd6_1 - f6_4_t5;
+    let f6_6_2 = wd6_1 + 2.0 * f6_1_t11;
+    let wd7_3 = qdr7 * v7_4 + (wd6_3 * X7_00 - 0.088 * (wd6_1 * X7_02) - wd5_4 * X7_02);
+    let wd7_t4 = qdr7 * v7_3 + (wd6_3 * X7_02 + 0.088 * (wd6_1 * X7_00) + wd5_4 * X7_00);
+    let n2959 = a6_1 * f6_1_1 + a6_2 * f6_2_1 - a6_3 * f6_1_1;
+    let n2961 = a6_4 * f6_4_0;
+    let n2975 = a6_6 * f6_6_2;
+    let n2979 = a6_7 * f6_7_0;
+    let n3000 = a6_9 * f6_7_0;
+    let n3002 = a6_9 * f6_6_2;
+    store(&a[674], f6_4_0);
+    store(&a[683], f6_6_2);
+    store(&a[746], wd7_3);
+    store(&a[747], wd7_t4);
+    store(&a[849], n2959);
+    store(&a[850], n2961);
+    store(&a[857], n2975);
+    store(&a[859], n2979);
+    store(&a[866], n3000);
+    store(&a[867], n3002);
+}
+/// Task 43 `f_6^1,3,6..10+adot_6^6..10+F_6+…`: 56 operations (estimate).
+pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_6 = load(&a[104]);
+    let a6_1 = load(&a[169]);
+    let a6_2 = load(&a[170]);
+    let a6_3 = load(&a[171]);
+    let a6_4 = load(&a[172]);
+    let a6_6 = load(&a[174]);
+    let a6_7 = load(&a[175]);
+    let a6_8 = load(&a[176]);
+    let a6_9 = load(&a[177]);
+    let a6_10 = load(&a[178]);
+    let w5_4 = load(&a[532]);
+    let v6_2 = load(&a[631]);
+    let w6_2 = load(&a[636]);
+    let wd6_2 = load(&a[639]);
+    let wd6_4 = load(&a[643]);
+    let e6_0 = load(&a[644]);
+    let e6_1 = load(&a[645]);
+    let e6_5 = load(&a[649]);
+    let f6_1_t1 = load(&a[650]);
+    let f6_1_t6 = load(&a[654]);
+    let f6_1_t7 = load(&a[655]);
+    let f6_1_t8 = load(&a[656]);
+    let f6_1_t13 = load(&a[659]);
+    let f6_1_t14 = load(&a[660]);
+    let f6_2_t1 = load(&a[667]);
+    let f6_2_2 = load(&a[669]);
+    let f6_4_1 = load(&a[675]);
+    let f6_6_2 = load(&a[683]);
+    let n2123 = load(&a[684]);
+    let f6_7_t3 = load(&a[685]);
+    let f6_7_t7 = load(&a[689]);
+    let f6_7_t8 = load(&a[690]);
+    let f6_7_5 = load(&a[692]);
+    let n2241 = load(&a[698]);
+    let n2245 = load(&a[699]);
+    let f6_8_5 = load(&a[703]);
+    let f6_9_5 = load(&a[705]);
+    let n2322 = load(&a[711]);
+    let f6_10_0 = load(&a[712]);
+    let f6_10_5 = load(&a[714]);
+    let n2959 = load(&a[849]);
+    let n2963 = load(&a[851]);
+    let n2968 = load(&a[854]);
+    let e6_2 = v6_2 - w6_2;
+    let f6_1_2 = f6_1_t13 - f6_1_t14;
+    let f6_3_2 = wd6_2 + (f6_1_t13 + f6_1_t14);
+    let f6_6_1 = wd6_2 + (f6_1_t13 - f6_2_t1);
+    let adot6_6 = -(p6_6 * (n2123 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
+    let f6_7_t1 = w5_4 * f6_1_t1;
+    let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_7_t1 + (f6_7_t7 - f6_7_t8)));
+    let n2192 = e6_2 * f6_7_2;
+    let n2198 = e6_5 * f6_7_5;
+    let f6_8_2 = f6_1_t6 * f6_1_t7 + n2241 + n2245;
+    let n2258 = e6_5 * f6_8_5;
+    let f6_9_0 = f6_7_t8 - f6_7_t7 - f6_7_t1 - f6_7_t3 - wd6_4;
+    let n2315 = e6_5 * f6_9_5;
+    let f6_10_1 = n2322 + f6_1_t6 * f6_1_t8;
+    let n2356 = e6_0 * f6_10_0 + e6_1 * f6_10_1;
+    let n2361 = e6_5 * f6_10_5;
+    let n2966 = a6_1 * f6_1_2 + a6_2 * f6_2_2 + a6_3 * f6_3_2 + n2963;
+    let n2977 = n2959 + a6_4 * f6_4_1 + n2968 + a6_6 * f6_6_1;
+    let n2981 = a6_7 * f6_7_2;
+    let n2989 = a6_8 * f6_8_2;
+    let n3011 = a6_10 * f6_10_0;
+    let n3012 = a6_10 * f6_10_1;
+    let n3020 = a6_7 * f6_7_5 + a6_8 * f6_8_5 + a6_9 * f6_9_5 + a6_10 * f6_10_5;
+    store(&a[646], e6_2);
+    store(&a[665], f6_1_2);
+    store(&a[671], f6_3_2);
+    store(&a[693], n2192);
+    store(&a[695], n2198);
+    store(&a[701], f6_8_2);
+    store(&a[704], n2258);
+    store(&a[707], f6_9_0);
+    store(&a[710], n2315);
+    store(&a[715], n2356);
+    store(&a[717], n2361);
+    store(&a[852], n2966);
+    store(&a[858], n2977);
+    store(&a[861], n2981);
+    store(&a[864], n2989);
+    store(&a[869], n3011);
+    store(&a[870], n3012);
+    store(&a[873], n3020);
+    store(&a[251], adot6_6);
+}
+/// Task 44 `f_7^1,7..10+…`: 39 operations (estimate).
+pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_7 = load(&a[185]);
+    let a7_9 = load(&a[187]);
+    let w6_t5 = load(&a[635]);
+    let v7_0 = load(&a[721]);
+    let v7_1 = load(&a[723]);
+    let v7_5 = load(&a[730]);
+    let w7_0 = load(&a[734]);
+    let w7_1 = load(&a[737]);
+    let w7_4 = load(&a[740]);
+    let w7_t5 = load(&a[741]);
+    let f7_1_t1 = load(&a[753]);
+    let f7_1_t2 = load(&a[754]);
+    let f7_1_t3 = load(&a[755]);
+    let f7_1_t5 = load(&a[757]);
+    let f7_1_t7 = load(&a[758]);
+    let f7_8_t2 = load(&a[804]);
+    let f7_8_t3 = load(&a[807]);
     let w7_5 = w6_t5 - w7_t5;
+    let e7_0 = v7_0 - w7_0;
+    let e7_1 = v7_1 - w7_1;
+    let e7_5 = v7_5 - w7_5;
+    let f7_1_t6 = 0.5 * v7_5;
+    let f7_1_t8 = w7_t5 - w6_t5;
     let f7_1_t16 = f7_1_t2 * f7_1_t8;
     let f7_1_t17 = f7_1_t16 + w7_4 * f7_1_t3;
     let f7_1_t18 = w7_1 * f7_1_t6;
-    let f7_4_t1 = w7_1 * f7_1_t2;
-    let f7_4_t3 = f7_1_t2 * f7_1_t7;
-    let f7_7_t1 = w7_4 * f7_1_t1;
+    let n2519 = w7_5 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t8;
     let f7_7_0 = f7_1_t5 * f7_1_t7 + w7_1 * f7_1_t5;
     let f7_7_t3 = 2.0 * (w7_0 * f7_1_t5);
-    let f7_7_t5 = 2.0 * (w7_2 * f7_1_t4);
-    let f7_7_t6 = w7_5 * f7_1_t1 + f7_7_t5;
     let f7_7_t7 = 2.0 * (w7_0 * f7_1_t6);
-    let n2680 = f7_7_t2 + (f7_7_t6 - f7_7_t7);
     let f7_8_t1 = w7_5 * f7_1_t2;
-    let f7_8_t2 = f7_1_t3 * f7_1_t9;
-    let f7_8_t3 = 2.0 * (w7_2 * f7_1_t5);
-    let n2742 = f7_1_t6 * f7_1_t7 + (f7_8_t3 - f7_1_t17 - f7_1_t18 - f7_8_t1);
-    let n2793 = f7_7_t7 - f7_7_t6 - f7_7_t2;
+    let n2743 = f7_1_t6 * f7_1_t7 + (f7_8_t3 - f7_1_t17 - f7_1_t18 - f7_8_t1) - f7_8_t2;
     let f7_9_t1 = 2.0 * f7_1_t18;
     let n2798 = f7_8_t2 + (f7_8_t1 + (f7_1_t17 - f7_8_t3 + f7_9_t1));
     let f7_10_0 = w7_5 * f7_1_t5 + f7_1_t5 * f7_1_t8;
-    let n2848 = f7_9_t1 + (f7_1_t16 - f7_8_t3);
-    let n2850 = f7_7_t5 - f7_7_t7;
-    let n2903 = a7_10 * f7_10_0;
-    store(&a[752], w7_5);
-    store(&a[788], f7_4_t1);
-    store(&a[789], f7_4_t3);
-    store(&a[801], f7_7_t1);
-    store(&a[802], f7_7_0);
-    store(&a[804], f7_7_t3);
-    store(&a[806], n2680);
-    store(&a[811], f7_8_t1);
-    store(&a[812], f7_8_t2);
-    store(&a[814], n2742);
-    store(&a[820], n2793);
-    store(&a[821], n2798);
-    store(&a[825], f7_10_0);
-    store(&a[827], n2848);
-    store(&a[828], n2850);
-    store(&a[844], n2903);
+    let n2849 = f7_8_t1 + (f7_9_t1 + (f7_1_t16 - f7_8_t3));
+    let n2900 = a7_7 * f7_7_0;
+    let n2921 = a7_9 * f7_7_0;
+    store(&a[748], e7_0);
+    store(&a[749], e7_1);
+    store(&a[752], e7_5);
+    store(&a[763], n2519);
+    store(&a[792], f7_7_t2);
+    store(&a[793], f7_7_0);
+    store(&a[796], f7_7_t3);
+    store(&a[798], f7_7_t7);
+    store(&a[808], n2743);
+    store(&a[815], n2798);
+    store(&a[819], f7_10_0);
+    store(&a[821], n2849);
+    store(&a[835], n2900);
+    store(&a[842], n2921);
 }
-/// Task 47 `wd_6..7+f_6^6..7,10,7^1,4,7..8,10+F_6..7`: 39 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_6 = load(&a[174]);
-    let a6_7 = load(&a[175]);
-    let a6_8 = load(&a[176]);
-    let a7_7 = load(&a[185]);
-    let a7_8 = load(&a[186]);
-    let a7_9 = load(&a[187]);
-    let a7_10 = load(&a[188]);
-    let qdr6 = load(&a[277]);
-    let wd5_5 = load(&a[557]);
-    let X6_00 = load(&a[639]);
-    let v6_t3 = load(&a[644]);
-    let v6_t4 = load(&a[645]);
-    let n1968 = load(&a[661]);
-    let f6_4_t1 = load(&a[692]);
-    let f6_4_t3 = load(&a[694]);
-    let f6_5_t2 = load(&a[700]);
-    let n2116 = load(&a[706]);
-    let f6_7_0 = load(&a[713]);
-    let f6_8_3 = load(&a[728]);
-    let n2350 = load(&a[738]);
-    let w7_1 = load(&a[749]);
-    let w7_4 = load(&a[750]);
-    let n2467 = load(&a[760]);
-    let f7_1_t1 = load(&a[769]);
-    let f7_1_t4 = load(&a[772]);
-    let f7_1_t7 = load(&a[775]);
-    let f7_1_t9 = load(&a[777]);
-    let f7_4_t1 = load(&a[788]);
-    let f7_4_t3 = load(&a[789]);
-    let f7_4_t4 = load(&a[790]);
-    let f7_7_t1 = load(&a[801]);
-    let f7_7_0 = load(&a[802]);
-    let f7_7_t3 = load(&a[804]);
-    let wd6_4 = qdr6 * (v6_t4 - v6_t3) + (wd5_5 * X6_00 - n1968);
-    let f6_6_0 = n2116 - f6_5_t2;
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    let f6_10_4 = wd6_4 + n2350;
-    let wd7_t3 = wd6_4 + n2467;
-    let f7_1_t19 = f7_1_t1 * f7_1_t9;
-    let f7_1_t20 = f7_1_t4 * f7_1_t7;
-    let f7_4_2 = f7_4_t3 + (f7_4_t4 - f7_4_t1);
-    let f7_7_t4 = f7_7_t1 + (f7_1_t19 + 2.0 * f7_1_t20 + f7_7_t3);
-    let f7_7_1 = wd7_t3 - f7_7_t4;
-    let f7_8_0 = f7_7_t1 + (f7_7_t3 + (f7_1_t19 + f7_1_t20)) - w7_1 * f7_1_t4 - wd7_t3;
-    let f7_10_2 = w7_4 * f7_1_t4 + f7_1_t4 * f7_1_t9;
-    let n2886 = a7_7 * f7_7_1;
-    let n2891 = a7_8 * f7_8_0;
-    let n2929 = a7_10 * f7_10_2 - a7_9 * f7_7_0;
-    let n2999 = a6_6 * f6_6_0 + a6_7 * f6_7_0;
-    let n3004 = a6_7 * f6_7_3 + a6_8 * f6_8_3;
-    store(&a[665], wd6_4);
-    store(&a[707], f6_6_0);
-    store(&a[714], f6_7_3);
-    store(&a[739], f6_10_4);
-    store(&a[761], wd7_t3);
-    store(&a[791], f7_4_2);
-    store(&a[805], f7_7_t4);
-    store(&a[807], f7_7_1);
-    store(&a[815], f7_8_0);
-    store(&a[826], f7_10_2);
-    store(&a[839], n2886);
-    store(&a[840], n2891);
-    store(&a[854], n2929);
-    store(&a[870], n2999);
-    store(&a[872], n3004);
-}
-/// Task 48 `wd_6..7+f_6^1..2,5..9,7^7+F_6`: 39 operations (estimate).
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_1 = load(&a[169]);
-    let a6_2 = load(&a[170]);
-    let a6_5 = load(&a[173]);
-    let a6_6 = load(&a[174]);
-    let a6_9 = load(&a[177]);
-    let a6_10 = load(&a[178]);
-    let qdr6 = load(&a[277]);
-    let v6_t5 = load(&a[648]);
-    let n1965 = load(&a[659]);
-    let n1966 = load(&a[660]);
-    let wd6_0 = load(&a[663]);
-    let wd6_1 = load(&a[664]);
-    let f6_1_t3 = load(&a[673]);
-    let f6_1_t7 = load(&a[676]);
-    let f6_1_t9 = load(&a[678]);
-    let f6_1_t10 = load(&a[679]);
-    let f6_1_t16 = load(&a[681]);
-    let f6_4_t5 = load(&a[697]);
-    let f6_5_t4 = load(&a[703]);
-    let n2120 = load(&a[708]);
-    let f6_7_t9 = load(&a[717]);
-    let f6_8_t1 = load(&a[722]);
-    let n2224 = load(&a[723]);
-    let n2239 = load(&a[725]);
-    let n2296 = load(&a[731]);
-    let n2297 = load(&a[732]);
-    let X7_02 = load(&a[741]);
-    let X7_00 = load(&a[742]);
-    let n2437 = load(&a[754]);
-    let n2438 = load(&a[755]);
-    let n2450 = load(&a[756]);
-    let n2452 = load(&a[757]);
-    let n2459 = load(&a[758]);
-    let n2462 = load(&a[759]);
-    let n2680 = load(&a[806]);
-    let wd6_t2 = qdr6 * v6_t5;
-    let wd6_t4 = n1965 + n1966;
-    let wd6_3 = wd6_t4 - wd6_t2;
-    let f6_1_0 = wd6_0 + (f6_1_t10 - f6_1_t9);
-    let f6_3_0 = f6_1_t9 + f6_1_t10;
-    let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t10 - f6_5_t4));
-    let f6_6_2 = wd6_1 + n2120;
-    let f6_7_5 = f6_4_t5 + f6_7_t9;
-    let f6_8_2 = n2224 + (n2239 - f6_1_t16 - f6_8_t1) + (wd6_t2 - wd6_t4);
-    let f6_8_5 = wd6_0 + (f6_1_t10 - f6_5_t1);
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (n2296 + n2297));
-    let wd7_3 = n2437 + (wd6_3 * X7_00 - n2450 - n2452);
-    let wd7_t4 = n2438 + (wd6_3 * X7_02 + n2459 + n2462);
-    let f7_7_2 = n2680 - wd7_t4;
-    let n2960 = a6_5 * f6_5_2;
-    let n2963 = a6_6 * f6_6_2;
-    let n2976 = a6_9 * f6_9_1;
-    let n2979 = a6_9 * f6_6_2;
-    let n2984 = a6_10 * f6_9_1;
-    let n2987 = a6_1 * f6_1_0 - a6_2 * f6_3_0;
-    store(&a[686], f6_1_0);
-    store(&a[688], f6_3_0);
-    store(&a[705], f6_5_2);
-    store(&a[710], f6_6_2);
-    store(&a[721], f6_7_5);
-    store(&a[727], f6_8_2);
-    store(&a[729], f6_8_5);
-    store(&a[734], f6_9_1);
-    store(&a[764], wd7_3);
-    store(&a[765], wd7_t4);
-    store(&a[808], f7_7_2);
-    store(&a[859], n2960);
-    store(&a[860], n2963);
-    store(&a[862], n2976);
-    store(&a[864], n2979);
-    store(&a[867], n2984);
-    store(&a[868], n2987);
-}
-/// Task 49 `f_6^1,4,7,9+F_6`: 22 operations (estimate).
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_7 = load(&a[175]);
-    let a6_8 = load(&a[176]);
-    let a6_9 = load(&a[177]);
-    let w5_4 = load(&a[543]);
-    let wd6_1 = load(&a[664]);
-    let wd6_4 = load(&a[665]);
-    let f6_1_t1 = load(&a[671]);
-    let n2019 = load(&a[682]);
-    let f6_1_t17 = load(&a[683]);
-    let f6_4_t5 = load(&a[697]);
-    let f6_7_t3 = load(&a[712]);
-    let f6_7_t6 = load(&a[715]);
-    let f6_7_t8 = load(&a[716]);
-    let f6_8_2 = load(&a[727]);
-    let n2957 = load(&a[858]);
-    let n2960 = load(&a[859]);
-    let n2963 = load(&a[860]);
-    let n2977 = load(&a[863]);
-    let n2982 = load(&a[865]);
-    let n2992 = load(&a[869]);
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    let f6_7_t1 = w5_4 * f6_1_t1;
-    let f6_7_t7 = n2019 + f6_1_t17 + f6_7_t6;
-    let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_7_t1 + (f6_7_t7 - f6_7_t8)));
-    let f6_9_0 = f6_7_t8 - f6_7_t7 - f6_7_t1 - f6_7_t3 - wd6_4;
-    let n3007 = a6_9 * f6_9_0 + n2982;
-    let n3020 = n2992 + (n2957 + n2960)
-        + (a6_8 * f6_8_2 + (n2963 + a6_7 * f6_7_2) - n2977);
-    store(&a[698], f6_4_0);
-    store(&a[719], f6_7_2);
-    store(&a[733], f6_9_0);
-    store(&a[873], n3007);
-    store(&a[875], n3020);
-}
-/// Task 50 `wd_7+f_7^1..2,4..9+F_7`: 40 operations (estimate).
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 45 `f_7^1..10+F_7`: 43 operations (estimate).
+pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     let a7_1 = load(&a[179]);
     let a7_2 = load(&a[180]);
     let a7_3 = load(&a[181]);
     let a7_4 = load(&a[182]);
     let a7_5 = load(&a[183]);
     let a7_6 = load(&a[184]);
-    let a7_7 = load(&a[185]);
     let a7_8 = load(&a[186]);
-    let a7_9 = load(&a[187]);
-    let qdr7 = load(&a[278]);
-    let wd6_2 = load(&a[662]);
-    let wd6_0 = load(&a[663]);
-    let X7_02 = load(&a[741]);
-    let X7_00 = load(&a[742]);
-    let v7_0 = load(&a[743]);
-    let w7_0 = load(&a[748]);
-    let w7_2 = load(&a[753]);
-    let wd7_0 = load(&a[763]);
-    let f7_1_t1 = load(&a[769]);
-    let f7_1_t3 = load(&a[771]);
-    let f7_1_t7 = load(&a[775]);
-    let f7_1_t10 = load(&a[778]);
-    let f7_1_t11 = load(&a[779]);
-    let wd7_t1 = qdr7 * v7_0;
-    let wd7_t2 = wd6_2 * X7_00 - wd6_0 * X7_02;
-    let wd7_1 = wd7_t2 - wd7_t1;
-    let f7_1_t12 = w7_2 * f7_1_t1;
-    let f7_1_t13 = w7_0 * f7_1_t3;
-    let f7_1_1 = f7_1_t12 + f7_1_t13;
-    let f7_2_1 = wd7_1 + (f7_1_t12 - f7_1_t13);
-    let f7_4_t5 = 2.0 * f7_1_t13;
-    let f7_4_0 = wd7_1 - f7_4_t5;
-    let f7_4_1 = wd7_0 + 2.0 * f7_1_t11;
-    let f7_5_t1 = f7_1_t3 * f7_1_t7;
-    let f7_5_t4 = 2.0 * f7_1_t10;
-    let f7_5_2 = wd7_0 + (f7_5_t1 + (f7_1_t11 - f7_5_t4));
-    let f7_6_2 = wd7_1 + 2.0 * f7_1_t12;
-    let f7_7_5 = f7_4_t5 + (wd7_t1 - wd7_t2);
-    let f7_8_5 = wd7_0 + (f7_1_t11 - f7_5_t1);
-    let f7_9_4 = f7_5_t4 - wd7_0;
-    let n2876 = a7_4 * f7_4_0;
-    let n2877 = a7_4 * f7_4_1;
-    let n2881 = a7_5 * f7_5_2;
-    let n2884 = a7_6 * f7_6_2;
-    let n2900 = a7_9 * f7_6_2;
-    let n2901 = a7_9 * f7_9_4;
-    let n2912 = a7_1 * f7_1_1 + a7_2 * f7_2_1 - a7_3 * f7_1_1;
-    let n2927 = a7_7 * f7_7_5 + a7_8 * f7_8_5;
-    store(&a[780], f7_1_1);
-    store(&a[786], f7_2_1);
-    store(&a[792], f7_4_0);
-    store(&a[793], f7_4_1);
-    store(&a[797], f7_5_2);
-    store(&a[800], f7_6_2);
-    store(&a[810], f7_7_5);
-    store(&a[818], f7_8_5);
-    store(&a[824], f7_9_4);
-    store(&a[832], n2876);
-    store(&a[833], n2877);
-    store(&a[836], n2881);
-    store(&a[838], n2884);
-    store(&a[842], n2900);
-    store(&a[843], n2901);
-    store(&a[846], n2912);
-    store(&a[852], n2927);
-}
-/// Task 51 `f_6^5,7..9,7^9..10+F_5..7`: 22 operations (estimate).
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_7 = load(&a[175]);
-    let a6_8 = load(&a[176]);
-    let a6_9 = load(&a[177]);
-    let a6_10 = load(&a[178]);
-    let a7_9 = load(&a[187]);
-    let a7_10 = load(&a[188]);
-    let X6_02 = load(&a[638]);
-    let X6_00 = load(&a[639]);
-    let wd6_2 = load(&a[662]);
-    let wd6_0 = load(&a[663]);
-    let f6_4_t2 = load(&a[693]);
-    let f6_5_t2 = load(&a[700]);
-    let f6_5_t3 = load(&a[702]);
-    let f6_5_t4 = load(&a[703]);
-    let f6_10_4 = load(&a[739]);
-    let wd7_t3 = load(&a[761]);
-    let f7_4_t1 = load(&a[788]);
-    let f7_4_t3 = load(&a[789]);
-    let f7_4_t4 = load(&a[790]);
-    let f7_7_t4 = load(&a[805]);
-    let n2927 = load(&a[852]);
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    let f6_8_4 = -2.0 * f6_4_t2 - f6_5_t2;
-    let f6_9_4 = f6_5_t4 - wd6_0;
-    let f7_9_5 = f7_4_t3 - (f7_4_t1 + f7_4_t4);
-    let f7_10_5 = f7_7_t4 - wd7_t3;
-    let F7_5 = n2927 + (a7_9 * f7_9_5 + a7_10 * f7_10_5);
-    let n3040 = 0.088 * F7_5;
-    let F6_4 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + (a6_9 * f6_9_4 + a6_10 * f6_10_4) - F7_5;
-    let n3142 = X6_02 * F6_4;
-    let n3147 = X6_00 * F6_4;
-    store(&a[720], f6_7_4);
-    store(&a[724], f6_8_4);
-    store(&a[735], f6_9_4);
-    store(&a[819], f7_9_5);
-    store(&a[831], f7_10_5);
-    store(&a[880], n3040);
-    store(&a[902], n3142);
-    store(&a[904], n3147);
-}
-/// Task 52 `adot_6^6..10+…`: 55 operations (estimate).
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_6 = load(&a[104]);
-    let p6_7 = load(&a[105]);
-    let p6_8 = load(&a[106]);
-    let p6_9 = load(&a[107]);
-    let p6_10 = load(&a[108]);
-    let v6_t5 = load(&a[648]);
-    let w6_t5 = load(&a[657]);
-    let e6_0 = load(&a[666]);
-    let e6_1 = load(&a[667]);
-    let e6_2 = load(&a[668]);
-    let e6_3 = load(&a[669]);
-    let e6_5 = load(&a[670]);
-    let f6_6_0 = load(&a[707]);
-    let f6_6_2 = load(&a[710]);
-    let n2124 = load(&a[711]);
-    let f6_7_0 = load(&a[713]);
-    let f6_7_3 = load(&a[714]);
-    let f6_7_1 = load(&a[718]);
-    let f6_7_2 = load(&a[719]);
-    let f6_7_4 = load(&a[720]);
-    let f6_7_5 = load(&a[721]);
-    let f6_8_4 = load(&a[724]);
-    let f6_8_0 = load(&a[726]);
-    let f6_8_2 = load(&a[727]);
-    let f6_8_3 = load(&a[728]);
-    let f6_8_5 = load(&a[729]);
-    let f6_9_5 = load(&a[730]);
-    let f6_9_0 = load(&a[733]);
-    let f6_9_1 = load(&a[734]);
-    let f6_9_4 = load(&a[735]);
-    let f6_10_0 = load(&a[736]);
-    let f6_10_1 = load(&a[737]);
-    let f6_10_4 = load(&a[739]);
-    let f6_10_5 = load(&a[740]);
-    let e6_4 = w6_t5 - v6_t5;
-    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + n2124 + e6_2 * f6_6_2));
-    let adot6_7 = -(p6_7
-        * (e6_0 * f6_7_0 + e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
-            + e6_5 * f6_7_5));
-    let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
-            + e6_5 * f6_8_5));
-    let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + e6_3 * f6_6_2 + e6_4 * f6_9_4
-            + e6_5 * f6_9_5));
-    let adot6_10 = -(p6_10
-        * (e6_0 * f6_10_0 + e6_1 * f6_10_1 + e6_3 * f6_9_1 + e6_4 * f6_10_4
-            + e6_5 * f6_10_5));
-    store(&a[251], adot6_6);
-    store(&a[252], adot6_7);
-    store(&a[253], adot6_8);
-    store(&a[254], adot6_9);
-    store(&a[255], adot6_10);
-}
-/// Task 53 `f_7^1..3,5..8+F_7`: 40 operations (estimate).
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
-    let a7_1 = load(&a[179]);
-    let a7_2 = load(&a[180]);
-    let a7_3 = load(&a[181]);
-    let a7_5 = load(&a[183]);
-    let a7_6 = load(&a[184]);
-    let a7_7 = load(&a[185]);
-    let a7_8 = load(&a[186]);
-    let w7_0 = load(&a[748]);
-    let w7_2 = load(&a[753]);
-    let wd7_2 = load(&a[762]);
-    let f7_1_t1 = load(&a[769]);
-    let f7_1_t2 = load(&a[770]);
-    let f7_1_t3 = load(&a[771]);
-    let f7_1_t7 = load(&a[775]);
-    let f7_2_t1 = load(&a[783]);
-    let f7_4_t1 = load(&a[788]);
-    let f7_4_t3 = load(&a[789]);
-    let f7_4_t4 = load(&a[790]);
-    let n2594 = load(&a[794]);
-    let f7_7_0 = load(&a[802]);
-    let f7_1_t14 = f7_1_t1 * f7_1_t7;
+    let w7_0 = load(&a[734]);
+    let w7_1 = load(&a[737]);
+    let w7_4 = load(&a[740]);
+    let wd7_2 = load(&a[744]);
+    let f7_1_t1 = load(&a[753]);
+    let f7_1_t2 = load(&a[754]);
+    let f7_1_t4 = load(&a[756]);
+    let f7_1_t7 = load(&a[758]);
+    let f7_1_t9 = load(&a[759]);
+    let f7_1_t14 = load(&a[762]);
+    let f7_1_t19 = load(&a[764]);
+    let n2590 = load(&a[780]);
     let f7_1_t15 = w7_0 * f7_1_t2;
+    let f7_1_t20 = f7_1_t4 * f7_1_t7;
     let f7_1_2 = f7_1_t14 - f7_1_t15;
+    let f7_2_t1 = w7_1 * f7_1_t1;
     let f7_2_2 = f7_1_t15 + f7_2_t1;
     let f7_3_2 = wd7_2 + (f7_1_t14 + f7_1_t15);
-    let f7_5_t2 = 2.0 * (w7_2 * f7_1_t3);
-    let f7_5_1 = f7_5_t2 - f7_4_t4;
+    let f7_4_t1 = w7_1 * f7_1_t2;
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    let f7_4_t3 = f7_1_t2 * f7_1_t7;
+    let f7_4_t4 = 2.0 * f7_4_t2;
+    let f7_4_2 = f7_4_t3 + (f7_4_t4 - f7_4_t1);
+    let f7_5_t2 = 2.0 * n2590;
     let f7_5_t3 = 2.0 * f7_1_t15;
     let f7_5_0 = wd7_2 + (f7_2_t1 + (f7_1_t14 + f7_5_t3));
     let f7_6_0 = 2.0 * f7_4_t1 - f7_5_t2;
     let f7_6_1 = wd7_2 + (f7_1_t14 - f7_2_t1);
-    let f7_7_3 = f7_4_t3 - f7_4_t1 - f7_5_t2;
+    let f7_7_t1 = w7_4 * f7_1_t1;
+    let n2669 = f7_1_t19 + 2.0 * f7_1_t20;
     let f7_7_4 = wd7_2 + f7_5_t3;
-    let f7_8_4 = n2594 - f7_5_t2;
+    let n2732 = f7_1_t19 + f7_1_t20;
     let f7_8_3 = f7_2_t1 - f7_1_t14 - wd7_2;
-    let n2879 = a7_5 * f7_5_0;
-    let n2880 = a7_5 * f7_5_1;
-    let n2883 = a7_6 * f7_6_1;
-    let n2913 = a7_3 * f7_3_2 + (a7_1 * f7_1_2 + a7_2 * f7_2_2);
-    let n2920 = a7_6 * f7_6_0 + a7_7 * f7_7_0;
-    let n2925 = a7_7 * f7_7_3 + a7_8 * f7_8_3;
-    let n2926 = a7_7 * f7_7_4 + a7_8 * f7_8_4;
-    store(&a[781], f7_1_2);
-    store(&a[785], f7_2_2);
-    store(&a[787], f7_3_2);
-    store(&a[795], f7_5_1);
-    store(&a[796], f7_5_0);
-    store(&a[798], f7_6_0);
-    store(&a[799], f7_6_1);
-    store(&a[803], f7_7_3);
-    store(&a[809], f7_7_4);
-    store(&a[813], f7_8_4);
-    store(&a[817], f7_8_3);
-    store(&a[834], n2879);
-    store(&a[835], n2880);
-    store(&a[837], n2883);
-    store(&a[847], n2913);
-    store(&a[848], n2920);
-    store(&a[850], n2925);
-    store(&a[851], n2926);
+    let n2785 = f7_4_t1 + f7_4_t4;
+    let f7_10_2 = w7_4 * f7_1_t4 + f7_1_t4 * f7_1_t9;
+    let n2887 = a7_1 * f7_1_2 + a7_2 * f7_2_2 + a7_3 * f7_3_2 + a7_4 * f7_4_2;
+    let n2888 = a7_5 * f7_5_0;
+    let n2895 = a7_6 * f7_6_1;
+    let n2911 = a7_8 * f7_8_3;
+    store(&a[766], f7_1_2);
+    store(&a[769], f7_2_2);
+    store(&a[771], f7_3_2);
+    store(&a[772], f7_4_t1);
+    store(&a[773], f7_4_t2);
+    store(&a[774], f7_4_t3);
+    store(&a[775], f7_4_t4);
+    store(&a[776], f7_4_2);
+    store(&a[782], f7_5_t2);
+    store(&a[786], f7_5_0);
+    store(&a[788], f7_6_0);
+    store(&a[789], f7_6_1);
+    store(&a[791], f7_7_t1);
+    store(&a[795], n2669);
+    store(&a[801], f7_7_4);
+    store(&a[806], n2732);
+    store(&a[811], f7_8_3);
+    store(&a[813], n2785);
+    store(&a[820], f7_10_2);
+    store(&a[830], n2887);
+    store(&a[831], n2888);
+    store(&a[832], n2895);
+    store(&a[839], n2911);
 }
-/// Task 54 `adot_7^1..6`: 40 operations (estimate).
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 46 `f_6^5,7..10,7^8+F_6+…`: 32 operations (estimate).
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_5 = load(&a[173]);
+    let a6_7 = load(&a[175]);
+    let a6_8 = load(&a[176]);
+    let a6_10 = load(&a[178]);
+    let v6_t5 = load(&a[630]);
+    let w6_t5 = load(&a[635]);
+    let wd6_2 = load(&a[639]);
+    let wd6_3 = load(&a[642]);
+    let wd6_4 = load(&a[643]);
+    let f6_1_t13 = load(&a[659]);
+    let f6_2_t1 = load(&a[667]);
+    let n2093 = load(&a[677]);
+    let f6_5_t2 = load(&a[678]);
+    let f6_5_t3 = load(&a[679]);
+    let f6_7_t3 = load(&a[685]);
+    let n2164 = load(&a[687]);
+    let f6_7_t8 = load(&a[690]);
+    let n2299 = load(&a[706]);
+    let n2348 = load(&a[713]);
+    let f7_7_t1 = load(&a[791]);
+    let f7_7_t3 = load(&a[796]);
+    let n2713 = load(&a[803]);
+    let n2732 = load(&a[806]);
+    let n3002 = load(&a[867]);
+    let e6_4 = w6_t5 - v6_t5;
+    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t13 + f6_5_t3));
+    let f6_7_3 = n2164 - f6_5_t2;
+    let f6_7_4 = wd6_2 + f6_5_t3;
+    let n2196 = e6_4 * f6_7_4;
+    let f6_8_4 = n2093 - f6_5_t2;
+    let f6_8_3 = f6_2_t1 - f6_1_t13 - wd6_2;
+    let f6_9_1 = wd6_3 + n2299;
+    let f6_10_4 = wd6_4 + (f6_7_t3 + (n2348 - f6_7_t8));
+    let n2359 = e6_4 * f6_10_4;
+    let wd7_t3 = wd6_4 + 0.088 * wd6_2;
+    let f7_8_0 = f7_7_t1 + (f7_7_t3 + n2732) - n2713 - wd7_t3;
+    let n2967 = a6_5 * f6_5_0;
+    let n2996 = a6_7 * f6_7_4 + a6_8 * f6_8_4;
+    let n3014 = a6_10 * f6_10_4;
+    let n3018 = a6_7 * f6_7_3 + a6_8 * f6_8_3 + n3002 + a6_10 * f6_9_1;
+    store(&a[648], e6_4);
+    store(&a[680], f6_5_0);
+    store(&a[688], f6_7_3);
+    store(&a[694], n2196);
+    store(&a[697], f6_8_4);
+    store(&a[702], f6_8_3);
+    store(&a[708], f6_9_1);
+    store(&a[716], n2359);
+    store(&a[743], wd7_t3);
+    store(&a[809], f7_8_0);
+    store(&a[853], n2967);
+    store(&a[865], n2996);
+    store(&a[871], n3014);
+    store(&a[872], n3018);
+}
+/// Task 47 `f_6^1..2,5,9+F_6`: 20 operations (estimate).
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_1 = load(&a[169]);
+    let a6_2 = load(&a[170]);
+    let a6_3 = load(&a[171]);
+    let a6_5 = load(&a[173]);
+    let a6_9 = load(&a[177]);
+    let w6_2 = load(&a[636]);
+    let wd6_0 = load(&a[640]);
+    let f6_1_t2 = load(&a[651]);
+    let f6_1_t10 = load(&a[657]);
+    let f6_5_t1 = load(&a[676]);
+    let n2961 = load(&a[850]);
+    let n2967 = load(&a[853]);
+    let n2973 = load(&a[856]);
+    let n2979 = load(&a[859]);
+    let f6_1_t9 = w6_2 * f6_1_t2;
+    let f6_1_0 = wd6_0 + (f6_1_t10 - f6_1_t9);
+    let f6_3_0 = f6_1_t9 + f6_1_t10;
+    let f6_5_t4 = 2.0 * f6_1_t9;
+    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t10 - f6_5_t4));
+    let f6_9_4 = f6_5_t4 - wd6_0;
+    let n2969 = a6_5 * f6_5_2;
+    let n2985 = a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0 + n2961 + n2967 + n2973
+        + n2979;
+    let n3003 = a6_9 * f6_9_4;
+    store(&a[666], f6_1_0);
+    store(&a[668], f6_3_0);
+    store(&a[681], f6_5_2);
+    store(&a[709], f6_9_4);
+    store(&a[855], n2969);
+    store(&a[862], n2985);
+    store(&a[868], n3003);
+}
+/// Task 48 `adot_6^1..5,7..9`: 64 operations (estimate).
+pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_1 = load(&a[99]);
+    let p6_2 = load(&a[100]);
+    let p6_3 = load(&a[101]);
+    let p6_4 = load(&a[102]);
+    let p6_5 = load(&a[103]);
+    let p6_7 = load(&a[105]);
+    let p6_8 = load(&a[106]);
+    let p6_9 = load(&a[107]);
+    let e6_0 = load(&a[644]);
+    let e6_1 = load(&a[645]);
+    let e6_2 = load(&a[646]);
+    let e6_3 = load(&a[647]);
+    let e6_4 = load(&a[648]);
+    let f6_1_1 = load(&a[664]);
+    let f6_1_2 = load(&a[665]);
+    let f6_1_0 = load(&a[666]);
+    let f6_3_0 = load(&a[668]);
+    let f6_2_2 = load(&a[669]);
+    let f6_2_1 = load(&a[670]);
+    let f6_3_2 = load(&a[671]);
+    let f6_4_2 = load(&a[672]);
+    let f6_4_0 = load(&a[674]);
+    let f6_4_1 = load(&a[675]);
+    let f6_5_0 = load(&a[680]);
+    let f6_5_2 = load(&a[681]);
+    let n2107 = load(&a[682]);
+    let f6_6_2 = load(&a[683]);
+    let f6_7_0 = load(&a[686]);
+    let f6_7_3 = load(&a[688]);
+    let f6_7_1 = load(&a[691]);
+    let n2192 = load(&a[693]);
+    let n2196 = load(&a[694]);
+    let n2198 = load(&a[695]);
+    let f6_8_4 = load(&a[697]);
+    let f6_8_0 = load(&a[700]);
+    let f6_8_2 = load(&a[701]);
+    let f6_8_3 = load(&a[702]);
+    let n2258 = load(&a[704]);
+    let f6_9_0 = load(&a[707]);
+    let f6_9_1 = load(&a[708]);
+    let f6_9_4 = load(&a[709]);
+    let n2315 = load(&a[710]);
+    let adot6_1_t1 = e6_1 * f6_1_1;
+    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + adot6_1_t1 + e6_2 * f6_1_2));
+    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_2 = -(p6_2 * (e6_1 * f6_2_1 - adot6_2_t1 + e6_2 * f6_2_2));
+    let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + e6_2 * f6_3_2));
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + n2107 + e6_2 * f6_5_2));
+    let adot6_7 = -(p6_7
+        * (e6_0 * f6_7_0 + e6_1 * f6_7_1 + n2192 + e6_3 * f6_7_3 + n2196 + n2198));
+    let adot6_8 = -(p6_8
+        * (e6_0 * f6_8_0 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4 + n2258));
+    let adot6_9 = -(p6_9
+        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + e6_3 * f6_6_2 + e6_4 * f6_9_4
+            + n2315));
+    store(&a[246], adot6_1);
+    store(&a[247], adot6_2);
+    store(&a[248], adot6_3);
+    store(&a[249], adot6_4);
+    store(&a[250], adot6_5);
+    store(&a[252], adot6_7);
+    store(&a[253], adot6_8);
+    store(&a[254], adot6_9);
+}
+/// Task 49 `f_7^5,7,9+F_7+…`: 33 operations (estimate).
+pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_1 = load(&a[179]);
+    let a7_4 = load(&a[182]);
+    let a7_5 = load(&a[183]);
+    let a7_6 = load(&a[184]);
+    let a7_7 = load(&a[185]);
+    let a7_9 = load(&a[187]);
+    let a7_10 = load(&a[188]);
+    let v7_2 = load(&a[731]);
+    let w7_2 = load(&a[742]);
+    let wd7_t4 = load(&a[747]);
+    let e7_0 = load(&a[748]);
+    let n2519 = load(&a[763]);
+    let f7_1_0 = load(&a[767]);
+    let f7_4_t4 = load(&a[775]);
+    let f7_4_1 = load(&a[779]);
+    let f7_5_t2 = load(&a[782]);
+    let f7_5_2 = load(&a[787]);
+    let f7_6_0 = load(&a[788]);
+    let f7_7_t2 = load(&a[792]);
+    let f7_7_t5 = load(&a[797]);
+    let f7_7_t7 = load(&a[798]);
+    let f7_10_0 = load(&a[819]);
+    let f7_10_2 = load(&a[820]);
+    let n2868 = load(&a[826]);
+    let n2875 = load(&a[827]);
+    let n2880 = load(&a[828]);
+    let n2882 = load(&a[829]);
+    let n2887 = load(&a[830]);
+    let n2888 = load(&a[831]);
+    let n2895 = load(&a[832]);
+    let n2896 = load(&a[833]);
+    let n2900 = load(&a[835]);
+    let e7_2 = v7_2 - w7_2;
+    let f7_5_1 = f7_5_t2 - f7_4_t4;
+    let f7_7_t6 = n2519 + f7_7_t5;
+    let f7_7_2 = f7_7_t2 + (f7_7_t6 - f7_7_t7) - wd7_t4;
+    let f7_9_0 = wd7_t4 + (f7_7_t7 - f7_7_t6 - f7_7_t2);
+    let n2856 = e7_0 * f7_10_0 + e7_2 * f7_10_2;
+    let n2898 = n2880 + a7_4 * f7_4_1 + a7_5 * f7_5_1 + n2895;
+    let n2906 = a7_1 * f7_1_0 - n2868 + n2875 + n2882 + n2888 + a7_6 * f7_6_0 + n2900;
+    let n2908 = n2887 + a7_5 * f7_5_2 + n2896 + a7_7 * f7_7_2;
+    let n2919 = a7_9 * f7_9_0;
+    let n2932 = a7_10 * f7_10_0;
+    let n2933 = a7_10 * f7_10_2;
+    store(&a[750], e7_2);
+    store(&a[783], f7_5_1);
+    store(&a[800], f7_7_2);
+    store(&a[816], f7_9_0);
+    store(&a[825], n2856);
+    store(&a[834], n2898);
+    store(&a[836], n2906);
+    store(&a[837], n2908);
+    store(&a[841], n2919);
+    store(&a[845], n2932);
+    store(&a[846], n2933);
+}
+/// Task 50 `adot_7^1..6`: 40 operations (estimate).
+pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     let p7_1 = load(&a[109]);
     let p7_2 = load(&a[110]);
     let p7_3 = load(&a[111]);
     let p7_4 = load(&a[112]);
     let p7_5 = load(&a[113]);
     let p7_6 = load(&a[114]);
-    let e7_0 = load(&a[766]);
-    let e7_1 = load(&a[767]);
-    let e7_2 = load(&a[768]);
-    let f7_1_1 = load(&a[780]);
-    let f7_1_2 = load(&a[781]);
-    let f7_1_0 = load(&a[782]);
-    let f7_3_0 = load(&a[784]);
-    let f7_2_2 = load(&a[785]);
-    let f7_2_1 = load(&a[786]);
-    let f7_3_2 = load(&a[787]);
-    let f7_4_2 = load(&a[791]);
-    let f7_4_0 = load(&a[792]);
-    let f7_4_1 = load(&a[793]);
-    let f7_5_1 = load(&a[795]);
-    let f7_5_0 = load(&a[796]);
-    let f7_5_2 = load(&a[797]);
-    let f7_6_0 = load(&a[798]);
-    let f7_6_1 = load(&a[799]);
-    let f7_6_2 = load(&a[800]);
+    let e7_0 = load(&a[748]);
+    let e7_1 = load(&a[749]);
+    let e7_2 = load(&a[750]);
+    let f7_1_1 = load(&a[765]);
+    let f7_1_2 = load(&a[766]);
+    let f7_1_0 = load(&a[767]);
+    let f7_3_0 = load(&a[768]);
+    let f7_2_2 = load(&a[769]);
+    let f7_2_1 = load(&a[770]);
+    let f7_3_2 = load(&a[771]);
+    let f7_4_2 = load(&a[776]);
+    let f7_4_0 = load(&a[778]);
+    let f7_4_1 = load(&a[779]);
+    let f7_5_1 = load(&a[783]);
+    let f7_5_0 = load(&a[786]);
+    let f7_5_2 = load(&a[787]);
+    let f7_6_0 = load(&a[788]);
+    let f7_6_1 = load(&a[789]);
+    let f7_6_2 = load(&a[790]);
     let adot7_1_t1 = e7_1 * f7_1_1;
     let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + adot7_1_t1 + e7_2 * f7_1_2));
     let adot7_2_t1 = e7_0 * f7_3_0;
@@ -3001,174 +2906,279 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[260], adot7_5);
     store(&a[261], adot7_6);
 }
-/// Task 55 `f_7^8..10+F_6..7`: 22 operations (estimate).
+/// Task 51 `f_7^10+F_7`: 3 operations (estimate).
+pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_10 = load(&a[188]);
+    let wd7_t4 = load(&a[747]);
+    let f7_7_t5 = load(&a[797]);
+    let f7_7_t7 = load(&a[798]);
+    let f7_10_4 = f7_7_t5 - f7_7_t7 - wd7_t4;
+    let n2935 = a7_10 * f7_10_4;
+    store(&a[823], f7_10_4);
+    store(&a[847], n2935);
+}
+/// Task 52 `f_7^5,7..10+F_6..7+…`: 31 operations (estimate).
+pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_7 = load(&a[185]);
+    let a7_8 = load(&a[186]);
+    let a7_9 = load(&a[187]);
+    let a7_10 = load(&a[188]);
+    let X7_02 = load(&a[718]);
+    let X7_00 = load(&a[719]);
+    let v7_4 = load(&a[729]);
+    let w7_4 = load(&a[740]);
+    let wd7_0 = load(&a[745]);
+    let wd7_3 = load(&a[746]);
+    let f7_4_t1 = load(&a[772]);
+    let f7_4_t2 = load(&a[773]);
+    let f7_4_t3 = load(&a[774]);
+    let f7_5_t2 = load(&a[782]);
+    let f7_5_t4 = load(&a[784]);
+    let f7_7_4 = load(&a[801]);
+    let f7_7_5 = load(&a[802]);
+    let n2785 = load(&a[813]);
+    let n2849 = load(&a[821]);
+    let n2911 = load(&a[839]);
+    let n2913 = load(&a[840]);
+    let n2923 = load(&a[843]);
+    let n2935 = load(&a[847]);
+    let e7_4 = v7_4 - w7_4;
+    let f7_7_3 = f7_4_t3 - f7_4_t1 - f7_5_t2;
+    let f7_8_4 = -2.0 * f7_4_t2 - f7_5_t2;
+    let f7_9_5 = f7_4_t3 - n2785;
+    let f7_9_4 = f7_5_t4 - wd7_0;
+    let n2811 = e7_4 * f7_9_4;
+    let f7_10_3 = wd7_3 + n2849;
+    let n2931 = a7_7 * f7_7_5 + n2913 + a7_9 * f7_9_5;
+    let F7_3 = a7_7 * f7_7_3 + n2911 + n2923 + a7_10 * f7_10_3;
+    let F7_4 = a7_7 * f7_7_4 + a7_8 * f7_8_4 + a7_9 * f7_9_4 + n2935;
+    let F6_t1 = X7_02 * F7_3;
+    let F6_t2 = X7_00 * F7_4;
+    let n3033 = 0.088 * F6_t2;
+    let n3045 = X7_00 * F7_3 - X7_02 * F7_4;
+    let n3047 = F6_t1 + F6_t2;
+    store(&a[751], e7_4);
+    store(&a[794], f7_7_3);
+    store(&a[805], f7_8_4);
+    store(&a[814], f7_9_5);
+    store(&a[818], n2811);
+    store(&a[822], f7_10_3);
+    store(&a[844], n2931);
+    store(&a[876], F6_t1);
+    store(&a[877], n3033);
+    store(&a[879], n3045);
+    store(&a[880], n3047);
+}
+/// Task 53 `F_4..6+….1`: 22 operations (estimate).
+pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_6 = load(&a[164]);
+    let a5_7 = load(&a[165]);
+    let a5_8 = load(&a[166]);
+    let a5_9 = load(&a[167]);
+    let a5_10 = load(&a[168]);
+    let sin_q5 = load(&a[501]);
+    let X5_00 = load(&a[502]);
+    let wd5_5 = load(&a[543]);
+    let wd5_4 = load(&a[548]);
+    let f5_6_0 = load(&a[586]);
+    let f5_7_4 = load(&a[597]);
+    let f5_8_4 = load(&a[601]);
+    let n1771 = load(&a[602]);
+    let n1833 = load(&a[610]);
+    let f5_9_4 = load(&a[614]);
+    let n3020 = load(&a[873]);
+    let n3047 = load(&a[880]);
+    let n3080 = load(&a[884]);
+    let f5_8_0 = wd5_5 + n1771;
+    let f5_10_4 = wd5_4 + n1833;
+    let F6_5 = n3020 + n3047;
+    let n3117 = n3080 + a5_6 * f5_6_0 + a5_8 * f5_8_0 - a5_9 * f5_10_4;
+    let F5_4 = a5_7 * f5_7_4 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_10_4 - F6_5;
+    let F4_t3 = X5_00 * F5_4;
+    let n3245 = 0.384 * F4_t3;
+    let n3251 = 0.0825 * F4_t3;
+    let F4_t5 = sin_q5 * F5_4;
+    let n3265 = 0.384 * F4_t5;
+    store(&a[605], f5_8_0);
+    store(&a[612], f5_10_4);
+    store(&a[888], n3117);
+    store(&a[928], F4_t3);
+    store(&a[929], n3245);
+    store(&a[931], n3251);
+    store(&a[935], F4_t5);
+    store(&a[936], n3265);
+}
+/// Task 54 `adot_5^7..10+…`: 41 operations (estimate).
+pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_7 = load(&a[95]);
+    let p5_8 = load(&a[96]);
+    let p5_9 = load(&a[97]);
+    let p5_10 = load(&a[98]);
+    let v5_4 = load(&a[515]);
+    let w5_4 = load(&a[532]);
+    let e5_0 = load(&a[549]);
+    let e5_1 = load(&a[550]);
+    let e5_2 = load(&a[551]);
+    let e5_3 = load(&a[552]);
+    let e5_5 = load(&a[553]);
+    let f5_7_3 = load(&a[590]);
+    let f5_7_1 = load(&a[595]);
+    let f5_7_2 = load(&a[596]);
+    let f5_7_4 = load(&a[597]);
+    let n1732 = load(&a[599]);
+    let f5_9_2 = load(&a[600]);
+    let f5_8_4 = load(&a[601]);
+    let f5_8_0 = load(&a[605]);
+    let f5_8_2 = load(&a[606]);
+    let n1791 = load(&a[607]);
+    let n1796 = load(&a[608]);
+    let f5_9_5 = load(&a[609]);
+    let f5_10_4 = load(&a[612]);
+    let f5_9_4 = load(&a[614]);
+    let n1847 = load(&a[615]);
+    let n1851 = load(&a[616]);
+    let f5_10_3 = load(&a[619]);
+    let f5_10_5 = load(&a[620]);
+    let n1900 = load(&a[621]);
+    let e5_4 = v5_4 - w5_4;
+    let adot5_7 = -(p5_7
+        * (e5_1 * f5_7_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_7_4 + n1732));
+    let adot5_8 = -(p5_8
+        * (e5_0 * f5_8_0 - e5_1 * f5_9_2 + e5_2 * f5_8_2 - n1791 + e5_4 * f5_8_4
+            + n1796));
+    let adot5_9 = -(p5_9
+        * (n1847 - e5_0 * f5_10_4 + e5_2 * f5_9_2 + n1851 + e5_4 * f5_9_4
+            + e5_5 * f5_9_5));
+    let adot5_10 = -(p5_10 * (n1900 + e5_3 * f5_10_3 + e5_4 * f5_10_4 + e5_5 * f5_10_5));
+    store(&a[242], adot5_7);
+    store(&a[243], adot5_8);
+    store(&a[244], adot5_9);
+    store(&a[245], adot5_10);
+}
+/// Task 55 `f_7^7..10+F_6..7`: 22 operations (estimate).
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     let a7_7 = load(&a[185]);
     let a7_8 = load(&a[186]);
     let a7_9 = load(&a[187]);
     let a7_10 = load(&a[188]);
-    let X7_02 = load(&a[741]);
-    let X7_00 = load(&a[742]);
-    let wd7_3 = load(&a[764]);
-    let wd7_t4 = load(&a[765]);
-    let f7_7_2 = load(&a[808]);
-    let f7_8_t1 = load(&a[811]);
-    let f7_8_t2 = load(&a[812]);
-    let n2742 = load(&a[814]);
-    let n2793 = load(&a[820]);
-    let n2798 = load(&a[821]);
-    let n2848 = load(&a[827]);
-    let n2850 = load(&a[828]);
-    let n2884 = load(&a[838]);
-    let n2900 = load(&a[842]);
-    let n2901 = load(&a[843]);
-    let n2903 = load(&a[844]);
-    let n2925 = load(&a[850]);
-    let n2926 = load(&a[851]);
-    let f7_8_2 = n2742 - f7_8_t2 - wd7_3;
-    let f7_9_0 = wd7_t4 + n2793;
+    let X7_02 = load(&a[718]);
+    let X7_00 = load(&a[719]);
+    let wd7_t3 = load(&a[743]);
+    let wd7_3 = load(&a[746]);
+    let f7_7_t1 = load(&a[791]);
+    let n2669 = load(&a[795]);
+    let f7_7_t3 = load(&a[796]);
+    let n2743 = load(&a[808]);
+    let f7_8_0 = load(&a[809]);
+    let n2798 = load(&a[815]);
+    let n2898 = load(&a[834]);
+    let n2906 = load(&a[836]);
+    let n2919 = load(&a[841]);
+    let n2931 = load(&a[844]);
+    let n2932 = load(&a[845]);
+    let f7_7_t4 = f7_7_t1 + (n2669 + f7_7_t3);
+    let f7_7_1 = wd7_t3 - f7_7_t4;
+    let f7_8_2 = n2743 - wd7_3;
     let f7_9_1 = wd7_3 + n2798;
-    let f7_10_3 = wd7_3 + (f7_8_t1 + n2848);
-    let f7_10_4 = n2850 - wd7_t4;
-    let n2897 = a7_9 * f7_9_1;
-    let n2924 = a7_8 * f7_8_2 + (n2884 + a7_7 * f7_7_2);
-    let n2928 = a7_9 * f7_9_0 + n2903;
-    let F7_3 = n2925 + (n2900 + a7_10 * f7_10_3);
-    let F7_4 = n2926 + (n2901 + a7_10 * f7_10_4);
-    let F6_t1 = X7_02 * F7_3;
-    let F6_t2 = X7_00 * F7_4;
-    store(&a[816], f7_8_2);
-    store(&a[822], f7_9_0);
-    store(&a[823], f7_9_1);
-    store(&a[829], f7_10_3);
-    store(&a[830], f7_10_4);
-    store(&a[841], n2897);
-    store(&a[849], n2924);
-    store(&a[853], n2928);
-    store(&a[855], F7_3);
-    store(&a[856], F7_4);
-    store(&a[876], F6_t1);
-    store(&a[877], F6_t2);
+    let f7_10_5 = f7_7_t4 - wd7_t3;
+    let n2910 = a7_8 * f7_8_2;
+    let F7_1 = n2898 + a7_7 * f7_7_1 + a7_9 * f7_9_1;
+    let F7_0 = n2906 + a7_8 * f7_8_0 + n2919 + n2932;
+    let F7_5 = n2931 + a7_10 * f7_10_5;
+    let n3021 = X7_00 * F7_0;
+    let n3022 = X7_02 * F7_1;
+    let n3038 = X7_02 * F7_0 + X7_00 * F7_1;
+    store(&a[799], f7_7_1);
+    store(&a[810], f7_8_2);
+    store(&a[817], f7_9_1);
+    store(&a[824], f7_10_5);
+    store(&a[838], n2910);
+    store(&a[848], F7_5);
+    store(&a[874], n3021);
+    store(&a[875], n3022);
+    store(&a[878], n3038);
 }
-/// Task 56 `F_5..7+…`: 27 operations (estimate).
+/// Task 56 `adot_6^10+F_5..7+…`: 32 operations (estimate).
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     let qd7 = load(&a[13]);
     let kd7 = load(&a[48]);
-    let a6_1 = load(&a[169]);
-    let a6_2 = load(&a[170]);
-    let a6_3 = load(&a[171]);
-    let a6_5 = load(&a[173]);
-    let a7_4 = load(&a[182]);
+    let p6_10 = load(&a[108]);
+    let a6_9 = load(&a[177]);
     let qdr7 = load(&a[278]);
-    let X6_02 = load(&a[638]);
-    let X6_00 = load(&a[639]);
-    let wd6_1 = load(&a[664]);
-    let n2006 = load(&a[680]);
-    let f6_1_1 = load(&a[684]);
-    let f6_5_1 = load(&a[701]);
-    let f7_4_2 = load(&a[791]);
-    let n2881 = load(&a[836]);
-    let n2913 = load(&a[847]);
-    let n2924 = load(&a[849]);
-    let n2929 = load(&a[854]);
-    let n2956 = load(&a[857]);
-    let n2976 = load(&a[862]);
-    let n2983 = load(&a[866]);
-    let n3000 = load(&a[871]);
+    let X6_02 = load(&a[622]);
+    let X6_00 = load(&a[623]);
+    let e6_3 = load(&a[647]);
+    let f6_9_0 = load(&a[707]);
+    let f6_9_1 = load(&a[708]);
+    let n2356 = load(&a[715]);
+    let n2359 = load(&a[716]);
+    let n2361 = load(&a[717]);
+    let n2908 = load(&a[837]);
+    let n2910 = load(&a[838]);
+    let n2921 = load(&a[842]);
+    let n2933 = load(&a[846]);
+    let n2977 = load(&a[858]);
+    let n2980 = load(&a[860]);
+    let n2985 = load(&a[862]);
+    let n2988 = load(&a[863]);
+    let n3011 = load(&a[869]);
+    let n3012 = load(&a[870]);
+    let n3021 = load(&a[874]);
+    let n3022 = load(&a[875]);
     let F6_t1 = load(&a[876]);
-    let F6_t2 = load(&a[877]);
+    let n3033 = load(&a[877]);
     let s7 = qd7 - qdr7;
-    let f6_2_1 = wd6_1 + n2006;
-    let F7_2 = n2913 + (a7_4 * f7_4_2 + n2881) + (n2924 + n2929);
+    let adot6_10 = -(p6_10 * (n2356 + e6_3 * f6_9_1 + n2359 + n2361));
+    let F7_2 = n2908 + n2910 - n2921 + n2933;
     let tau7 = F7_2 - kd7 * s7;
-    let F6_1 = a6_1 * f6_1_1 + a6_2 * f6_2_1 - a6_3 * f6_1_1 + (n2956 + a6_5 * f6_5_1)
-        + (n3000 + (n2976 + n2983)) - (F7_2 + 0.088 * F6_t1 + 0.088 * F6_t2);
-    let n3134 = X6_02 * F6_1;
-    let n3139 = X6_00 * F6_1;
-    store(&a[690], f6_2_1);
-    store(&a[899], n3134);
-    store(&a[901], n3139);
+    let F6_0 = n2985 + n2988 + a6_9 * f6_9_0 + n3011 + (n3021 - n3022);
+    let F6_1 = n2977 + n2980 + a6_9 * f6_9_1 + n3012 - (F7_2 + 0.088 * F6_t1 + n3033);
+    let n3136 = X6_00 * F6_0 - X6_02 * F6_1;
+    let n3140 = X6_02 * F6_0 + X6_00 * F6_1;
+    store(&a[894], n3136);
+    store(&a[895], n3140);
     store(&a[195], tau7);
+    store(&a[255], adot6_10);
 }
-/// Task 57 `adot_6^1..5`: 32 operations (estimate).
+/// Task 57 `w_7+adot_7^7..10+…`: 51 operations (estimate).
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_1 = load(&a[99]);
-    let p6_2 = load(&a[100]);
-    let p6_3 = load(&a[101]);
-    let p6_4 = load(&a[102]);
-    let p6_5 = load(&a[103]);
-    let e6_0 = load(&a[666]);
-    let e6_1 = load(&a[667]);
-    let e6_2 = load(&a[668]);
-    let f6_1_2 = load(&a[685]);
-    let f6_1_0 = load(&a[686]);
-    let adot6_1_t1 = load(&a[687]);
-    let f6_3_0 = load(&a[688]);
-    let f6_2_2 = load(&a[689]);
-    let f6_2_1 = load(&a[690]);
-    let f6_3_2 = load(&a[691]);
-    let f6_4_2 = load(&a[696]);
-    let f6_4_0 = load(&a[698]);
-    let f6_4_1 = load(&a[699]);
-    let f6_5_1 = load(&a[701]);
-    let f6_5_0 = load(&a[704]);
-    let f6_5_2 = load(&a[705]);
-    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + adot6_1_t1 + e6_2 * f6_1_2));
-    let adot6_2_t1 = e6_0 * f6_3_0;
-    let adot6_2 = -(p6_2 * (e6_1 * f6_2_1 - adot6_2_t1 + e6_2 * f6_2_2));
-    let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + e6_2 * f6_3_2));
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
-    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
-    store(&a[246], adot6_1);
-    store(&a[247], adot6_2);
-    store(&a[248], adot6_3);
-    store(&a[249], adot6_4);
-    store(&a[250], adot6_5);
-}
-/// Task 58 `w_7+adot_7^7..10+…`: 57 operations (estimate).
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     let p7_7 = load(&a[115]);
     let p7_8 = load(&a[116]);
     let p7_9 = load(&a[117]);
     let p7_10 = load(&a[118]);
-    let w6_5 = load(&a[573]);
-    let w6_1 = load(&a[653]);
-    let w6_3 = load(&a[656]);
-    let X7_02 = load(&a[741]);
-    let X7_00 = load(&a[742]);
-    let v7_3 = load(&a[745]);
-    let v7_4 = load(&a[746]);
-    let v7_5 = load(&a[747]);
-    let w7_4 = load(&a[750]);
-    let w7_5 = load(&a[752]);
-    let e7_0 = load(&a[766]);
-    let e7_1 = load(&a[767]);
-    let e7_2 = load(&a[768]);
-    let f7_6_2 = load(&a[800]);
-    let f7_7_0 = load(&a[802]);
-    let f7_7_3 = load(&a[803]);
-    let f7_7_1 = load(&a[807]);
-    let f7_7_2 = load(&a[808]);
-    let f7_7_4 = load(&a[809]);
-    let f7_7_5 = load(&a[810]);
-    let f7_8_4 = load(&a[813]);
-    let f7_8_0 = load(&a[815]);
-    let f7_8_2 = load(&a[816]);
-    let f7_8_3 = load(&a[817]);
-    let f7_8_5 = load(&a[818]);
-    let f7_9_5 = load(&a[819]);
-    let f7_9_0 = load(&a[822]);
-    let f7_9_1 = load(&a[823]);
-    let f7_9_4 = load(&a[824]);
-    let f7_10_0 = load(&a[825]);
-    let f7_10_2 = load(&a[826]);
-    let f7_10_3 = load(&a[829]);
-    let f7_10_4 = load(&a[830]);
-    let f7_10_5 = load(&a[831]);
+    let w6_5 = load(&a[562]);
+    let w6_1 = load(&a[633]);
+    let w6_3 = load(&a[634]);
+    let X7_02 = load(&a[718]);
+    let X7_00 = load(&a[719]);
+    let v7_3 = load(&a[726]);
+    let e7_0 = load(&a[748]);
+    let e7_1 = load(&a[749]);
+    let e7_2 = load(&a[750]);
+    let e7_4 = load(&a[751]);
+    let e7_5 = load(&a[752]);
+    let f7_6_2 = load(&a[790]);
+    let f7_7_0 = load(&a[793]);
+    let f7_7_3 = load(&a[794]);
+    let f7_7_1 = load(&a[799]);
+    let f7_7_2 = load(&a[800]);
+    let f7_7_4 = load(&a[801]);
+    let f7_7_5 = load(&a[802]);
+    let f7_8_4 = load(&a[805]);
+    let f7_8_0 = load(&a[809]);
+    let f7_8_2 = load(&a[810]);
+    let f7_8_3 = load(&a[811]);
+    let f7_8_5 = load(&a[812]);
+    let f7_9_5 = load(&a[814]);
+    let f7_9_0 = load(&a[816]);
+    let f7_9_1 = load(&a[817]);
+    let n2811 = load(&a[818]);
+    let f7_10_3 = load(&a[822]);
+    let f7_10_4 = load(&a[823]);
+    let f7_10_5 = load(&a[824]);
+    let n2856 = load(&a[825]);
     let w7_3 = w6_3 * X7_00 - 0.088 * (w6_1 * X7_02) + w6_5 * X7_02;
     let e7_3 = v7_3 - w7_3;
-    let e7_4 = v7_4 - w7_4;
-    let e7_5 = v7_5 - w7_5;
     let adot7_7 = -(p7_7
         * (e7_0 * f7_7_0 + e7_1 * f7_7_1 + e7_2 * f7_7_2 + e7_3 * f7_7_3 + e7_4 * f7_7_4
             + e7_5 * f7_7_5));
@@ -3176,304 +3186,244 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
         * (e7_0 * f7_8_0 + e7_2 * f7_8_2 + e7_3 * f7_8_3 + e7_4 * f7_8_4
             + e7_5 * f7_8_5));
     let adot7_9 = -(p7_9
-        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 - e7_2 * f7_7_0 + e7_3 * f7_6_2 + e7_4 * f7_9_4
+        * (e7_0 * f7_9_0 + e7_1 * f7_9_1 - e7_2 * f7_7_0 + e7_3 * f7_6_2 + n2811
             + e7_5 * f7_9_5));
-    let adot7_10 = -(p7_10
-        * (e7_0 * f7_10_0 + e7_2 * f7_10_2 + e7_3 * f7_10_3 + e7_4 * f7_10_4
-            + e7_5 * f7_10_5));
+    let adot7_10 = -(p7_10 * (n2856 + e7_3 * f7_10_3 + e7_4 * f7_10_4 + e7_5 * f7_10_5));
     store(&a[262], adot7_7);
     store(&a[263], adot7_8);
     store(&a[264], adot7_9);
     store(&a[265], adot7_10);
 }
-/// Task 59 `F_5..7`: 27 operations (estimate).
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_3 = load(&a[171]);
-    let a6_4 = load(&a[172]);
-    let a6_5 = load(&a[173]);
-    let X6_02 = load(&a[638]);
-    let X6_00 = load(&a[639]);
-    let f6_3_0 = load(&a[688]);
-    let f6_4_0 = load(&a[698]);
-    let f6_5_0 = load(&a[704]);
-    let X7_02 = load(&a[741]);
-    let X7_00 = load(&a[742]);
-    let n2876 = load(&a[832]);
-    let n2877 = load(&a[833]);
-    let n2879 = load(&a[834]);
-    let n2880 = load(&a[835]);
-    let n2883 = load(&a[837]);
-    let n2886 = load(&a[839]);
-    let n2891 = load(&a[840]);
-    let n2897 = load(&a[841]);
-    let n2911 = load(&a[845]);
-    let n2912 = load(&a[846]);
-    let n2920 = load(&a[848]);
-    let n2928 = load(&a[853]);
-    let n2970 = load(&a[861]);
-    let n2987 = load(&a[868]);
-    let n2999 = load(&a[870]);
-    let n3007 = load(&a[873]);
-    let F7_0 = n2911 + (n2876 + n2879) + (n2891 + n2920 + n2928);
-    let F7_1 = n2912 + (n2877 + n2880) + (n2897 + (n2883 + n2886));
-    let n3036 = X7_02 * F7_0;
-    let n3037 = X7_00 * F7_1;
-    let F6_0 = a6_3 * f6_3_0 + n2987 + (a6_4 * f6_4_0 + a6_5 * f6_5_0)
-        + (n2970 + n2999 + n3007) + (X7_00 * F7_0 - X7_02 * F7_1);
-    let n3133 = X6_00 * F6_0;
-    let n3138 = X6_02 * F6_0;
-    store(&a[878], n3036);
-    store(&a[879], n3037);
-    store(&a[898], n3133);
-    store(&a[900], n3138);
-}
-/// Task 60 `F_4..6`: 27 operations (estimate).
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_7 = load(&a[175]);
-    let a6_8 = load(&a[176]);
-    let sin_q5 = load(&a[510]);
-    let X5_00 = load(&a[511]);
-    let X6_02 = load(&a[638]);
-    let X6_00 = load(&a[639]);
-    let f6_7_5 = load(&a[721]);
-    let f6_8_5 = load(&a[729]);
-    let X7_02 = load(&a[741]);
-    let X7_00 = load(&a[742]);
-    let F7_3 = load(&a[855]);
-    let F7_4 = load(&a[856]);
-    let n2979 = load(&a[864]);
-    let n2984 = load(&a[867]);
-    let n3004 = load(&a[872]);
-    let n3011 = load(&a[874]);
-    let F6_t1 = load(&a[876]);
-    let F6_t2 = load(&a[877]);
-    let n3117 = load(&a[892]);
-    let n3122 = load(&a[894]);
-    let n3127 = load(&a[895]);
-    let n3142 = load(&a[902]);
-    let F6_3 = n3004 + (n2979 + n2984) + (X7_00 * F7_3 - X7_02 * F7_4);
-    let F6_5 = a6_7 * f6_7_5 + a6_8 * f6_8_5 + n3011 + (F6_t1 + F6_t2);
-    let n3146 = X6_02 * F6_3;
-    let F5_3 = n3127 + (X6_00 * F6_3 - n3142);
-    let F5_4 = n3117 + n3122 - F6_5;
+/// Task 58 `F_4..6+….2`: 35 operations (estimate).
+pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    let kd6 = load(&a[47]);
+    let a5_7 = load(&a[165]);
+    let a5_9 = load(&a[167]);
+    let a5_10 = load(&a[168]);
+    let s6 = load(&a[277]);
+    let sin_q5 = load(&a[501]);
+    let X5_00 = load(&a[502]);
+    let f5_7_3 = load(&a[590]);
+    let f5_9_3 = load(&a[613]);
+    let f5_10_3 = load(&a[619]);
+    let X6_02 = load(&a[622]);
+    let X6_00 = load(&a[623]);
+    let F7_5 = load(&a[848]);
+    let n2966 = load(&a[852]);
+    let n2969 = load(&a[855]);
+    let n2975 = load(&a[857]);
+    let n2981 = load(&a[861]);
+    let n2989 = load(&a[864]);
+    let n2996 = load(&a[865]);
+    let n3000 = load(&a[866]);
+    let n3003 = load(&a[868]);
+    let n3014 = load(&a[871]);
+    let n3018 = load(&a[872]);
+    let n3038 = load(&a[878]);
+    let n3045 = load(&a[879]);
+    let n3100 = load(&a[886]);
+    let n3128 = load(&a[891]);
+    let F6_2 = n2966 + n2969 + n2975 + n2981 + n2989 - n3000 + (n3038 - 0.088 * F7_5);
+    let F6_3 = n3018 + n3045;
+    let F6_4 = n2996 + n3003 + n3014 - F7_5;
+    let tau6 = F6_2 - kd6 * s6;
+    let n3148 = X6_02 * F6_3 + X6_00 * F6_4;
+    let F5_1 = n3128 - F6_2;
+    let F5_3 = a5_7 * f5_7_3 - n3100 + a5_9 * f5_9_3 + a5_10 * f5_10_3
+        + (X6_00 * F6_3 - X6_02 * F6_4);
+    let n3236 = sin_q5 * F5_1;
     let F4_t2 = sin_q5 * F5_3;
     let n3241 = 0.384 * F4_t2;
-    let F4_t3 = X5_00 * F5_4;
-    let n3245 = 0.384 * F4_t3;
-    let n3251 = 0.0825 * F4_t3;
+    let n3248 = 0.0825 * F4_t2;
+    let n3255 = X5_00 * F5_1;
     let F4_t4 = X5_00 * F5_3;
     let n3261 = 0.384 * F4_t4;
-    let F4_t5 = sin_q5 * F5_4;
-    let n3265 = 0.384 * F4_t5;
-    store(&a[903], n3146);
-    store(&a[931], F4_t2);
-    store(&a[932], n3241);
-    store(&a[933], F4_t3);
-    store(&a[934], n3245);
-    store(&a[935], n3251);
-    store(&a[936], F4_t4);
-    store(&a[937], n3261);
-    store(&a[938], F4_t5);
-    store(&a[939], n3265);
-}
-/// Task 61 `F_3..6+…`: 35 operations (estimate).
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[12]);
-    let kd6 = load(&a[47]);
-    let a4_5 = load(&a[153]);
-    let a5_6 = load(&a[164]);
-    let qdr6 = load(&a[277]);
-    let X4_02 = load(&a[390]);
-    let X4_00 = load(&a[391]);
-    let f4_5_0 = load(&a[464]);
-    let sin_q5 = load(&a[510]);
-    let X5_00 = load(&a[511]);
-    let f5_6_1 = load(&a[605]);
-    let n3020 = load(&a[875]);
-    let n3036 = load(&a[878]);
-    let n3037 = load(&a[879]);
-    let n3040 = load(&a[880]);
-    let n3074 = load(&a[883]);
-    let n3080 = load(&a[885]);
-    let n3087 = load(&a[887]);
-    let n3108 = load(&a[889]);
-    let n3109 = load(&a[890]);
-    let n3113 = load(&a[891]);
-    let n3119 = load(&a[893]);
-    let n3133 = load(&a[898]);
-    let n3134 = load(&a[899]);
-    let n3157 = load(&a[905]);
-    let n3160 = load(&a[907]);
-    let n3163 = load(&a[908]);
-    let n3167 = load(&a[909]);
-    let n3226 = load(&a[928]);
-    let n3241 = load(&a[932]);
-    let n3245 = load(&a[934]);
-    let n3261 = load(&a[937]);
-    let n3265 = load(&a[939]);
-    let s6 = qd6 - qdr6;
-    let F6_2 = n3020 + (n3036 + n3037 - n3040);
-    let tau6 = F6_2 - kd6 * s6;
-    let F5_0 = n3108 + (n3113 - n3087) + (n3133 - n3134);
-    let F5_1 = n3109 + (a5_6 * f5_6_1 + n3074 - n3080 + n3119) - F6_2;
-    let n3266 = n3265 - (sin_q5 * F5_0 + X5_00 * F5_1 + n3261);
-    let F4_0 = n3163 + (n3157 + n3160) + (n3167 + a4_5 * f4_5_0) + n3226
-        + (X5_00 * F5_0 - sin_q5 * F5_1 - n3241 - n3245);
-    let n3359 = X4_00 * F4_0;
-    let n3374 = X4_02 * F4_0;
-    store(&a[940], n3266);
-    store(&a[956], n3359);
-    store(&a[960], n3374);
+    store(&a[896], n3148);
+    store(&a[925], n3236);
+    store(&a[926], F4_t2);
+    store(&a[927], n3241);
+    store(&a[930], n3248);
+    store(&a[932], n3255);
+    store(&a[933], F4_t4);
+    store(&a[934], n3261);
     store(&a[194], tau6);
 }
-/// Task 62 `adot_4^8..10+F_2..4`: 35 operations (estimate).
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_8 = load(&a[86]);
-    let p4_9 = load(&a[87]);
-    let p4_10 = load(&a[88]);
-    let X3_02 = load(&a[310]);
-    let X3_00 = load(&a[311]);
-    let e4_3 = load(&a[419]);
-    let e4_4 = load(&a[420]);
-    let e4_5 = load(&a[421]);
-    let f4_8_4 = load(&a[484]);
-    let f4_8_5 = load(&a[489]);
-    let n1235 = load(&a[491]);
-    let n1236 = load(&a[492]);
-    let f4_9_3 = load(&a[497]);
-    let f4_9_4 = load(&a[498]);
-    let n1297 = load(&a[499]);
-    let n1298 = load(&a[500]);
-    let n1300 = load(&a[501]);
-    let n1307 = load(&a[502]);
-    let f4_10_3 = load(&a[505]);
-    let f4_10_5 = load(&a[507]);
-    let n1351 = load(&a[508]);
-    let n1354 = load(&a[509]);
-    let n3181 = load(&a[912]);
-    let n3187 = load(&a[915]);
-    let n3225 = load(&a[927]);
-    let F4_t2 = load(&a[931]);
-    let F4_t3 = load(&a[933]);
-    let n3344 = load(&a[947]);
-    let n3348 = load(&a[950]);
-    let adot4_8 = -(p4_8 * (n1235 + n1236 + e4_4 * f4_8_4 + e4_5 * f4_8_5));
-    let adot4_9 = -(p4_9
-        * (n1297 + n1298 - n1300 + e4_3 * f4_9_3 + e4_4 * f4_9_4 + n1307));
-    let adot4_10 = -(p4_10 * (n1351 + e4_3 * f4_10_3 + n1354 + e4_5 * f4_10_5));
-    let F4_t1 = n3181 + n3187 + n3225;
-    let F4_t6 = F4_t2 + F4_t3;
-    let F4_5 = F4_t1 - F4_t6;
-    let n3378 = 0.0825 * F4_5;
-    let F3_4 = n3344 + n3348 + (F4_t6 - F4_t1);
-    let n3476 = 0.316 * (X3_00 * F3_4);
-    let n3487 = 0.316 * (X3_02 * F3_4);
-    store(&a[962], n3378);
-    store(&a[972], n3476);
-    store(&a[974], n3487);
-    store(&a[233], adot4_8);
-    store(&a[234], adot4_9);
-    store(&a[235], adot4_10);
-}
-/// Task 63 `F_2..5+…`: 35 operations (estimate).
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 59 `F_3..5+…`: 26 operations (estimate).
+pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+    let qd5 = load(&a[11]);
     let kd5 = load(&a[46]);
-    let a4_8 = load(&a[156]);
-    let a4_10 = load(&a[158]);
-    let s5 = load(&a[276]);
-    let X3_02 = load(&a[310]);
-    let X3_00 = load(&a[311]);
-    let X4_02 = load(&a[390]);
-    let X4_00 = load(&a[391]);
-    let f4_8_4 = load(&a[484]);
-    let f4_10_4 = load(&a[506]);
-    let n3129 = load(&a[896]);
-    let n3132 = load(&a[897]);
-    let n3138 = load(&a[900]);
-    let n3139 = load(&a[901]);
-    let n3146 = load(&a[903]);
-    let n3147 = load(&a[904]);
-    let n3180 = load(&a[911]);
-    let n3193 = load(&a[917]);
-    let n3210 = load(&a[924]);
-    let n3218 = load(&a[925]);
-    let n3223 = load(&a[926]);
-    let n3227 = load(&a[929]);
-    let F4_t2 = load(&a[931]);
-    let n3251 = load(&a[935]);
-    let F4_t4 = load(&a[936]);
-    let F4_t5 = load(&a[938]);
-    let n3353 = load(&a[952]);
-    let F5_2 = n3132 + (n3138 + n3139);
-    let F5_5 = n3129 + (n3146 + n3147);
+    let qdr5 = load(&a[275]);
+    let X4_02 = load(&a[394]);
+    let X4_00 = load(&a[395]);
+    let sin_q5 = load(&a[501]);
+    let X5_00 = load(&a[502]);
+    let n3117 = load(&a[888]);
+    let n3129 = load(&a[892]);
+    let n3136 = load(&a[894]);
+    let n3140 = load(&a[895]);
+    let n3182 = load(&a[904]);
+    let n3185 = load(&a[906]);
+    let n3191 = load(&a[909]);
+    let n3200 = load(&a[913]);
+    let n3212 = load(&a[916]);
+    let n3225 = load(&a[920]);
+    let n3231 = load(&a[923]);
+    let n3236 = load(&a[925]);
+    let n3241 = load(&a[927]);
+    let n3245 = load(&a[929]);
+    let n3248 = load(&a[930]);
+    let n3251 = load(&a[931]);
+    let n3255 = load(&a[932]);
+    let n3261 = load(&a[934]);
+    let n3265 = load(&a[936]);
+    let s5 = qd5 - qdr5;
+    let F5_0 = n3117 + n3136;
+    let F5_2 = n3129 + n3140;
     let tau5 = F5_2 - kd5 * s5;
-    let n3268 = 0.0825 * F5_5;
-    let F4_1 = n3210 + n3227 + (F5_2 - 0.0825 * F4_t2 - n3251);
-    let F4_3 = n3218 + n3223 + (F4_t4 - F4_t5);
-    let F4_4 = F5_5 + (n3180 + a4_8 * f4_8_4 + (n3193 + a4_10 * f4_10_4));
+    let n3266 = n3265 - (sin_q5 * F5_0 + n3255 + n3261);
+    let F4_0 = n3182 + n3185 + n3191 + n3200 + n3212 + n3225
+        + (X5_00 * F5_0 - n3236 - n3241 - n3245);
+    let F4_1 = n3231 + (F5_2 - n3248 - n3251);
     let n3360 = X4_02 * F4_1;
-    let n3366 = 0.0825 * (X4_02 * F4_3);
-    let n3371 = 0.0825 * (X4_00 * F4_4);
-    let n3375 = X4_00 * F4_1;
-    let F3_3 = n3353 + (X4_00 * F4_3 - X4_02 * F4_4);
-    let n3472 = 0.316 * (X3_02 * F3_3);
-    let n3483 = 0.316 * (X3_00 * F3_3);
-    store(&a[941], n3268);
-    store(&a[957], n3360);
-    store(&a[958], n3366);
-    store(&a[959], n3371);
-    store(&a[961], n3375);
-    store(&a[971], n3472);
-    store(&a[973], n3483);
+    let n3376 = X4_02 * F4_0 + X4_00 * F4_1;
+    store(&a[937], n3266);
+    store(&a[939], F4_0);
+    store(&a[956], n3360);
+    store(&a[959], n3376);
     store(&a[193], tau5);
 }
-/// Task 64 `F_1..4+tau_1..4`: 31 operations (estimate).
-pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q2 = load(&a[279]);
-    let X2_00 = load(&a[280]);
+/// Task 60 `F_2..5`: 29 operations (estimate).
+pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_7 = load(&a[155]);
+    let a4_8 = load(&a[156]);
+    let a4_9 = load(&a[157]);
+    let a4_10 = load(&a[158]);
     let X3_02 = load(&a[310]);
     let X3_00 = load(&a[311]);
-    let n3234 = load(&a[930]);
-    let n3266 = load(&a[940]);
-    let n3268 = load(&a[941]);
-    let n3282 = load(&a[942]);
-    let n3356 = load(&a[953]);
-    let n3357 = load(&a[954]);
-    let n3358 = load(&a[955]);
-    let n3359 = load(&a[956]);
-    let n3360 = load(&a[957]);
-    let n3366 = load(&a[958]);
-    let n3371 = load(&a[959]);
-    let n3374 = load(&a[960]);
-    let n3375 = load(&a[961]);
-    let n3378 = load(&a[962]);
-    let n3392 = load(&a[963]);
-    let n3463 = load(&a[968]);
-    let n3464 = load(&a[969]);
-    let n3465 = load(&a[970]);
-    let n3472 = load(&a[971]);
-    let n3476 = load(&a[972]);
-    let n3483 = load(&a[973]);
-    let n3487 = load(&a[974]);
-    let n3499 = load(&a[975]);
-    let n3501 = load(&a[976]);
-    let n3547 = load(&a[977]);
-    let F4_2 = n3234 + (n3266 - n3268);
-    let tau4 = F4_2 - n3282;
-    let F3_0 = n3356 + (n3359 - n3360);
-    let F3_1 = n3357 - (F4_2 + n3366 + n3371);
-    let F3_2 = n3358 + (n3374 + n3375 - n3378);
-    let tau3 = F3_2 - n3392;
-    let F2_0 = n3463 + (X3_00 * F3_0 - X3_02 * F3_1 - n3472 - n3476);
-    let F2_1 = n3464 - F3_2;
-    let F2_2 = n3465 + (X3_02 * F3_0 + X3_00 * F3_1 + n3483 - n3487);
-    let tau2 = F2_2 - n3499;
+    let X4_02 = load(&a[394]);
+    let X4_00 = load(&a[395]);
+    let f4_7_3 = load(&a[467]);
+    let f4_7_4 = load(&a[472]);
+    let f4_8_4 = load(&a[478]);
+    let f4_8_3 = load(&a[483]);
+    let f4_9_4 = load(&a[490]);
+    let f4_10_4 = load(&a[497]);
+    let n3132 = load(&a[893]);
+    let n3148 = load(&a[896]);
+    let n3216 = load(&a[919]);
+    let n3227 = load(&a[922]);
+    let F4_t4 = load(&a[933]);
+    let F4_t5 = load(&a[935]);
+    let n3356 = load(&a[955]);
+    let F5_5 = n3132 + n3148;
+    let n3268 = 0.0825 * F5_5;
+    let F4_3 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + n3216 + n3227 + (F4_t4 - F4_t5);
+    let F4_4 = F5_5 + (a4_7 * f4_7_4 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_10_4);
+    let n3366 = 0.0825 * (X4_02 * F4_3);
+    let n3371 = 0.0825 * (X4_00 * F4_4);
+    let F3_3 = n3356 + (X4_00 * F4_3 - X4_02 * F4_4);
+    let n3472 = 0.316 * (X3_02 * F3_3);
+    let n3483 = 0.316 * (X3_00 * F3_3);
+    store(&a[938], n3268);
+    store(&a[957], n3366);
+    store(&a[958], n3371);
+    store(&a[969], n3472);
+    store(&a[971], n3483);
+}
+/// Task 61 `F_2..4+tau_4+…`: 15 operations (estimate).
+pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+    let qd4 = load(&a[10]);
+    let kd4 = load(&a[45]);
+    let qdr4 = load(&a[274]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let X4_00 = load(&a[395]);
+    let n3199 = load(&a[912]);
+    let n3202 = load(&a[914]);
+    let n3214 = load(&a[918]);
+    let n3266 = load(&a[937]);
+    let n3268 = load(&a[938]);
+    let F4_0 = load(&a[939]);
+    let n3345 = load(&a[951]);
+    let n3346 = load(&a[952]);
+    let n3360 = load(&a[956]);
+    let n3366 = load(&a[957]);
+    let n3371 = load(&a[958]);
+    let s4 = qd4 - qdr4;
+    let F4_2 = n3199 + n3202 - n3214 + (n3266 - n3268);
+    let tau4 = F4_2 - kd4 * s4;
+    let F3_0 = n3345 + (X4_00 * F4_0 - n3360);
+    let F3_1 = n3346 - (F4_2 + n3366 + n3371);
+    let n3466 = X3_00 * F3_0;
+    let n3467 = X3_02 * F3_1;
+    store(&a[960], F3_0);
+    store(&a[961], F3_1);
+    store(&a[967], n3466);
+    store(&a[968], n3467);
+    store(&a[192], tau4);
+}
+/// Task 62 `F_2..4+tau_3`: 18 operations (estimate).
+pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+    let kd3 = load(&a[44]);
+    let a3_10 = load(&a[148]);
+    let s3 = load(&a[273]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let f3_7_2 = load(&a[383]);
+    let F4_t1 = load(&a[924]);
+    let F4_t2 = load(&a[926]);
+    let F4_t3 = load(&a[928]);
+    let n3322 = load(&a[946]);
+    let n3331 = load(&a[947]);
+    let n3343 = load(&a[950]);
+    let n3347 = load(&a[953]);
+    let n3351 = load(&a[954]);
+    let n3376 = load(&a[959]);
+    let n3454 = load(&a[966]);
+    let F4_t6 = F4_t2 + F4_t3;
+    let F4_5 = F4_t1 - F4_t6;
+    let F3_2 = n3347 + n3351 + (n3376 - 0.0825 * F4_5);
+    let F3_4 = n3322 + n3331 + n3343 + a3_10 * f3_7_2 + (F4_t6 - F4_t1);
+    let tau3 = F3_2 - kd3 * s3;
+    let n3476 = 0.316 * (X3_00 * F3_4);
+    let n3485 = X3_02 * F3_4;
+    let F2_1 = n3454 - F3_2;
+    store(&a[970], n3476);
+    store(&a[972], n3485);
+    store(&a[973], F2_1);
+    store(&a[191], tau3);
+}
+/// Task 63 `F_1..2+tau_1`: 9 operations (estimate).
+pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+    let sin_q2 = load(&a[279]);
+    let X2_00 = load(&a[280]);
+    let n3452 = load(&a[964]);
+    let n3466 = load(&a[967]);
+    let n3467 = load(&a[968]);
+    let n3472 = load(&a[969]);
+    let n3476 = load(&a[970]);
+    let F2_1 = load(&a[973]);
+    let n3501 = load(&a[974]);
+    let n3547 = load(&a[975]);
+    let F2_0 = n3452 + (n3466 - n3467 - n3472 - n3476);
     let F1_2 = n3501 - (sin_q2 * F2_0 + X2_00 * F2_1);
     let tau1 = F1_2 - n3547;
     store(&a[189], tau1);
+}
+/// Task 64 `F_2+tau_2`: 9 operations (estimate).
+pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+    let kd2 = load(&a[43]);
+    let s2 = load(&a[271]);
+    let X3_02 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let F3_0 = load(&a[960]);
+    let F3_1 = load(&a[961]);
+    let n3441 = load(&a[962]);
+    let n3483 = load(&a[971]);
+    let n3485 = load(&a[972]);
+    let F2_2 = n3441 + (X3_02 * F3_0 + X3_00 * F3_1 + n3483 - 0.316 * n3485);
+    let tau2 = F2_2 - kd2 * s2;
     store(&a[190], tau2);
-    store(&a[191], tau3);
-    store(&a[192], tau4);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -3481,718 +3431,566 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "panda",
     preset: "fine",
     grain_tasks: 65,
-    op_critical_path: 61,
+    op_critical_path: 69,
     dof: 7,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "qdr_1..2+X_2..3+…",
-            cost: 37,
+            name: "qdr_1+qddr_1+adot_1^3+…",
+            cost: 12,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_3+s_3+tau_3",
-            cost: 5,
+            name: "qdr_6+s_6",
+            cost: 4,
             preds: &[],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_4.1",
-            cost: 8,
+            name: "X_2+v_2..4",
+            cost: 20,
             preds: &[],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_2+wd_4",
-            cost: 10,
-            preds: &[(2, 1)],
+            name: "X_3+v_3",
+            cost: 20,
+            preds: &[],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_4.2",
-            cost: 8,
-            preds: &[],
+            name: "qdr_2+w_2+v_3",
+            cost: 6,
+            preds: &[(0, 1), (2, 2), (3, 2)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_5.1",
-            cost: 8,
+            name: "X_4",
+            cost: 16,
             preds: &[],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_1+adot_1^3+w_2..5+f_3^1,4^1+…",
-            cost: 28,
-            preds: &[(0, 7), (1, 1), (2, 1), (3, 1), (4, 1), (5, 1)],
+            name: "X_5",
+            cost: 16,
+            preds: &[],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_5.2",
-            cost: 8,
-            preds: &[],
+            name: "qddr_2+wd_2..3+v_3..5+…",
+            cost: 26,
+            preds: &[(0, 1), (2, 3), (3, 3), (4, 2), (6, 2)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_2+v_3..5+wd_3+…",
+            name: "qdr_3+w_2..5+v_4..5+…",
             cost: 28,
-            preds: &[(0, 4), (1, 1), (2, 1), (4, 1), (5, 1), (7, 1)],
+            preds: &[(0, 1), (2, 2), (3, 3), (4, 4), (5, 2), (6, 2)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_4+w_3..5+…",
-            cost: 28,
-            preds: &[(0, 4), (2, 1), (4, 1), (5, 1), (7, 1)],
+            name: "f_2^1..6+adot_2^4..5,9+…",
+            cost: 52,
+            preds: &[(2, 4), (4, 3), (7, 2), (8, 1)],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_2..5+wd_2..3+f_4^1,5^1",
-            cost: 28,
-            preds: &[(0, 4), (1, 1), (2, 1), (3, 1), (4, 1), (5, 1), (7, 1)],
+            name: "X_6",
+            cost: 16,
+            preds: &[],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_4+wd_2..4+adot_2^8+…",
-            cost: 19,
-            preds: &[(0, 4), (6, 1), (8, 2), (10, 3)],
+            name: "qdr_4+v_3..6+w_3..5+…",
+            cost: 28,
+            preds: &[(2, 2), (3, 3), (4, 3), (5, 2), (6, 2), (10, 1)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_3,5+wd_2..5+…",
-            cost: 33,
-            preds: &[
-                (0, 3),
-                (1, 1),
-                (2, 1),
-                (3, 1),
-                (4, 1),
-                (5, 1),
-                (6, 1),
-                (8, 2),
-                (9, 1),
-                (10, 2),
-                (11, 3),
-            ],
+            name: "adot_2^7..8+w_3..5+wd_3..4+…",
+            cost: 42,
+            preds: &[(2, 2), (3, 2), (4, 1), (5, 2), (6, 2), (7, 2), (8, 3), (11, 4)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_4..6+f_4^1,4..5,5^1+v_5+…",
-            cost: 32,
-            preds: &[(2, 1), (5, 1), (6, 2), (7, 1), (8, 3), (9, 2), (10, 5)],
+            name: "wd_2..5+f_2^7,4^1..2,7+…",
+            cost: 42,
+            preds: &[(0, 1), (2, 2), (4, 1), (5, 2), (6, 2), (7, 1), (8, 6), (11, 3)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1,3..6+adot_2^3,5..7,9+F_2+…",
-            cost: 63,
-            preds: &[(0, 6), (3, 1), (6, 1), (8, 1), (10, 1)],
+            name: "v_3..6+…",
+            cost: 42,
+            preds: &[(3, 1), (5, 2), (6, 2), (7, 3), (8, 5), (10, 2), (11, 8)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..6+adot_2^1..4+F_2+…",
-            cost: 54,
-            preds: &[(6, 1), (11, 1), (12, 1), (14, 13)],
+            name: "f_2^1..4,6+adot_2^1..4,6+F_2",
+            cost: 67,
+            preds: &[(7, 1), (9, 14), (12, 3), (13, 1)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_2^1..2,4..6+F_2",
-            cost: 36,
-            preds: &[(0, 2), (3, 1), (14, 5), (15, 5)],
+            name: "adot_2^4..5+F_2",
+            cost: 26,
+            preds: &[(2, 2), (9, 4), (12, 1), (15, 4)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..10+F_3+…",
+            name: "f_3^1..9+F_3+…",
             cost: 71,
-            preds: &[(6, 5), (8, 2), (9, 1), (10, 3), (11, 3)],
+            preds: &[(2, 1), (4, 1), (7, 1), (8, 5), (11, 2), (13, 2), (14, 2)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_5",
-            cost: 2,
-            preds: &[(5, 1), (6, 1)],
+            name: "f_4^1,4..10+…",
+            cost: 59,
+            preds: &[(7, 2), (8, 3), (11, 4), (12, 2), (13, 3), (14, 4)],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_6",
-            cost: 8,
+            name: "X_7",
+            cost: 16,
             preds: &[],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_4..6+X_6+…",
-            cost: 32,
-            preds: &[(6, 2), (7, 1), (8, 3), (10, 4), (19, 1)],
+            name: "qdr_5,7+v_5..7+w_5..7+…",
+            cost: 42,
+            preds: &[(1, 1), (8, 5), (10, 2), (11, 5), (19, 2)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_3..5+f_3^9,4^7..8",
-            cost: 14,
-            preds: &[(5, 1), (7, 1), (8, 4), (9, 1), (11, 1), (12, 5), (13, 1), (20, 1)],
+            name: "wd_3..6+…",
+            cost: 55,
+            preds: &[
+                (1, 1),
+                (5, 2),
+                (6, 2),
+                (7, 2),
+                (8, 1),
+                (10, 2),
+                (11, 2),
+                (12, 4),
+                (13, 3),
+                (14, 12),
+                (20, 1),
+            ],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..2,4..9+F_3+…",
-            cost: 68,
-            preds: &[
-                (6, 2),
-                (8, 2),
-                (10, 1),
-                (11, 2),
-                (12, 2),
-                (14, 1),
-                (17, 16),
-                (21, 2),
-            ],
+            name: "f_3^1,4,6..10+adot_3^7..10+F_3+…",
+            cost: 71,
+            preds: &[(7, 1), (8, 3), (12, 2), (14, 2), (17, 17), (21, 2)],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_3^1..5,7..8+F_3+…",
-            cost: 62,
-            preds: &[(6, 1), (8, 1), (9, 1), (10, 1), (12, 1), (17, 15), (22, 9)],
+            name: "f_3^1..2,5,7..8+adot_3^1..3,5,7..8+F_3",
+            cost: 71,
+            preds: &[(8, 1), (9, 1), (13, 1), (17, 23), (22, 9)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_3^6..10+…",
-            cost: 41,
-            preds: &[(6, 1), (10, 1), (17, 8), (22, 9), (23, 5)],
+            name: "adot_3^1..2,4..6",
+            cost: 26,
+            preds: &[(17, 10), (22, 2), (23, 3)],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1,4..5,5^1+v_5+w_5",
-            cost: 28,
-            preds: &[(5, 1), (6, 2), (7, 1), (8, 3), (9, 4), (10, 4), (13, 3), (20, 2)],
-            run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_4^1,4,6..10+…",
-            cost: 71,
+            name: "f_4^1..2,4,6..10+adot_4^1..2,4..6,9..10+F_4+…",
+            cost: 60,
             preds: &[
-                (6, 4),
-                (8, 2),
-                (9, 4),
-                (10, 3),
+                (7, 1),
+                (8, 3),
+                (11, 1),
                 (12, 2),
-                (13, 3),
-                (20, 2),
-                (25, 11),
+                (13, 6),
+                (14, 1),
+                (18, 6),
+                (21, 2),
             ],
-            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
+            run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_4^1..10+F_4+…",
             cost: 71,
-            preds: &[
-                (6, 4),
-                (8, 1),
-                (9, 2),
-                (10, 2),
-                (11, 3),
-                (12, 1),
-                (13, 3),
-                (20, 1),
-                (21, 2),
-                (25, 2),
-            ],
+            preds: &[(8, 1), (11, 1), (12, 2), (13, 9), (14, 4), (18, 8), (21, 1)],
+            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "adot_4^4..9+f_4^7..9+F_4",
+            cost: 57,
+            preds: &[(8, 1), (13, 1), (18, 12), (21, 3), (25, 10), (26, 12)],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,3..8,10+…",
-            cost: 32,
-            preds: &[(10, 1), (13, 4), (20, 4), (25, 4)],
+            name: "adot_4^7..10+F_4+…",
+            cost: 15,
+            preds: &[(18, 4), (21, 1), (25, 2), (26, 3), (27, 1)],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_5..7+f_5^1,6^1,7^1+v_6..7+…",
-            cost: 28,
-            preds: &[(6, 1), (9, 4), (13, 6), (18, 1), (19, 1), (20, 4)],
+            name: "adot_4^1..3,8..10",
+            cost: 41,
+            preds: &[(13, 2), (18, 4), (25, 6), (26, 9), (27, 2), (28, 3)],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_7.1",
-            cost: 8,
-            preds: &[],
+            name: "w_5..7+f_6^1",
+            cost: 15,
+            preds: &[(10, 2), (11, 1), (12, 2), (14, 1), (19, 2), (20, 3)],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_7.2",
-            cost: 8,
-            preds: &[],
+            name: "f_5^1,5..10+…",
+            cost: 42,
+            preds: &[(8, 1), (11, 2), (12, 1), (14, 4), (20, 5), (30, 2)],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_5..7+f_5^7,7^1+w_6..7+v_7+…",
-            cost: 33,
-            preds: &[
-                (7, 1),
-                (8, 1),
-                (10, 1),
-                (11, 1),
-                (12, 1),
-                (20, 3),
-                (25, 2),
-                (29, 4),
-                (30, 1),
-                (31, 1),
-            ],
+            name: "w_5+f_5^1,7^1+v_7+…",
+            cost: 15,
+            preds: &[(7, 1), (8, 1), (12, 1), (14, 2), (19, 2), (20, 5)],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_6..7+f_6^1,4,7^1+v_7+…",
-            cost: 33,
-            preds: &[(13, 2), (19, 1), (20, 6), (29, 3), (30, 1), (31, 1)],
+            name: "qddr_5,7+wd_5..7+f_5^9,6^1..2,4..5,7,10+…",
+            cost: 42,
+            preds: &[
+                (1, 1),
+                (10, 2),
+                (11, 1),
+                (13, 2),
+                (14, 2),
+                (20, 7),
+                (30, 3),
+                (32, 2),
+            ],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_4..7+f_5^4..9,6^7+…",
-            cost: 45,
-            preds: &[
-                (2, 1),
-                (3, 1),
-                (4, 1),
-                (8, 2),
-                (9, 1),
-                (11, 3),
-                (12, 1),
-                (13, 3),
-                (19, 1),
-                (20, 2),
-                (21, 1),
-                (28, 3),
-                (29, 1),
-                (30, 1),
-                (31, 1),
-            ],
+            name: "f_5^7,7^1..2,4..5,7..8+v_7+w_7+…",
+            cost: 42,
+            preds: &[(11, 1), (13, 1), (14, 2), (19, 2), (20, 8), (30, 3), (32, 5)],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^5,7..10+adot_4^8..10+F_4+…",
-            cost: 44,
+            name: "f_5^1..10+F_5+…",
+            cost: 67,
             preds: &[
-                (6, 2),
-                (8, 3),
-                (9, 2),
-                (10, 1),
-                (12, 1),
-                (13, 2),
-                (20, 2),
+                (11, 1),
+                (14, 1),
+                (20, 3),
                 (21, 1),
-                (25, 1),
-                (26, 15),
-                (27, 6),
-                (34, 1),
+                (30, 1),
+                (31, 13),
+                (32, 2),
+                (33, 3),
+                (34, 2),
             ],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_4^1..2,4,8..9+F_4+…",
-            cost: 47,
+            name: "f_5^1..10+adot_5^1..5,9..10+F_5+…",
+            cost: 67,
             preds: &[
-                (12, 1),
-                (13, 1),
+                (11, 1),
+                (20, 5),
                 (21, 1),
-                (25, 1),
-                (26, 11),
-                (27, 12),
+                (30, 1),
+                (31, 13),
+                (32, 2),
+                (33, 1),
                 (34, 1),
-                (35, 3),
             ],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_4^3,5..7",
+            name: "adot_5^1..6",
             cost: 33,
-            preds: &[(13, 1), (26, 6), (27, 6), (35, 5), (36, 3)],
+            preds: &[(31, 1), (35, 10), (36, 10)],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_5,7+f_6^1,5,7..10+…",
-            cost: 46,
-            preds: &[
-                (5, 1),
-                (7, 1),
-                (10, 1),
-                (13, 2),
-                (20, 2),
-                (21, 5),
-                (25, 1),
-                (28, 1),
-                (29, 6),
-                (30, 1),
-                (31, 1),
-                (32, 2),
-                (33, 4),
-            ],
+            name: "F_5+…",
+            cost: 30,
+            preds: &[(21, 2), (31, 2), (35, 7), (36, 8)],
             run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_5..7+f_6^1,4,7^1..2,4..5+F_6..7+…",
-            cost: 44,
-            preds: &[
-                (5, 1),
-                (7, 1),
-                (12, 3),
-                (13, 1),
-                (19, 1),
-                (20, 3),
-                (21, 3),
-                (28, 1),
-                (29, 1),
-                (30, 1),
-                (31, 1),
-                (32, 5),
-                (33, 7),
-            ],
+            name: "f_6^1,4..10+…",
+            cost: 42,
+            preds: &[(14, 2), (20, 8), (30, 3), (32, 1)],
             run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..2,4,6..10+adot_5^1+…",
-            cost: 46,
-            preds: &[
-                (6, 1),
-                (10, 1),
-                (13, 4),
-                (20, 2),
-                (21, 1),
-                (25, 1),
-                (28, 10),
-                (29, 3),
-                (32, 2),
-            ],
+            name: "f_5^10,6^1,7..10+…",
+            cost: 34,
+            preds: &[(20, 3), (21, 2), (30, 1), (31, 2), (32, 2), (33, 2), (39, 3)],
             run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..8+adot_5^2..5,7..8+F_5",
-            cost: 71,
-            preds: &[
-                (12, 1),
-                (20, 1),
-                (28, 6),
-                (29, 1),
-                (34, 2),
-                (38, 1),
-                (39, 1),
-                (40, 13),
-            ],
+            name: "wd_6..7+f_6^1,4,8,7^1..2,4..8+F_7",
+            cost: 42,
+            preds: &[(19, 2), (20, 4), (30, 1), (32, 3), (33, 2), (34, 7), (39, 1)],
             run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,6..10+F_5",
-            cost: 61,
-            preds: &[
-                (12, 1),
-                (13, 3),
-                (28, 7),
-                (29, 1),
-                (32, 1),
-                (34, 6),
-                (39, 1),
-                (40, 13),
-            ],
+            name: "f_6^4,6+wd_7+F_6",
+            cost: 29,
+            preds: &[(19, 2), (20, 1), (21, 2), (33, 5), (34, 2), (39, 1)],
             run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..6,8..9+F_6+…",
-            cost: 46,
-            preds: &[(13, 1), (20, 1), (25, 1), (28, 1), (29, 2), (32, 3), (33, 5)],
+            name: "f_6^1,3,6..10+adot_6^6..10+F_6+…",
+            cost: 56,
+            preds: &[
+                (20, 3),
+                (21, 2),
+                (30, 2),
+                (32, 1),
+                (33, 9),
+                (34, 1),
+                (39, 8),
+                (40, 3),
+                (41, 2),
+                (42, 2),
+            ],
             run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^9,6^1,7..8,10+F_5..6+…",
-            cost: 36,
-            preds: &[
-                (21, 2),
-                (28, 1),
-                (29, 3),
-                (32, 1),
-                (33, 3),
-                (34, 1),
-                (38, 3),
-                (40, 2),
-                (43, 2),
-            ],
+            name: "f_7^1,7..10+…",
+            cost: 39,
+            preds: &[(20, 1), (30, 1), (32, 4), (34, 7), (39, 2)],
             run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_5^6..10+…",
-            cost: 56,
-            preds: &[
-                (13, 1),
-                (20, 2),
-                (28, 4),
-                (29, 2),
-                (34, 4),
-                (40, 5),
-                (41, 3),
-                (42, 9),
-                (44, 2),
-            ],
+            name: "f_7^1..10+F_7",
+            cost: 43,
+            preds: &[(32, 2), (33, 1), (34, 9)],
             run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^1,4,7..10+…",
-            cost: 45,
-            preds: &[(29, 4), (32, 4), (33, 7)],
+            name: "f_6^5,7..10,7^8+F_6+…",
+            cost: 32,
+            preds: &[
+                (14, 1),
+                (21, 2),
+                (30, 1),
+                (33, 4),
+                (34, 2),
+                (39, 5),
+                (40, 1),
+                (42, 1),
+                (44, 1),
+                (45, 2),
+            ],
             run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_6..7+f_6^6..7,10,7^1,4,7..8,10+F_6..7",
-            cost: 39,
-            preds: &[
-                (13, 1),
-                (20, 2),
-                (29, 1),
-                (32, 4),
-                (33, 3),
-                (34, 1),
-                (38, 3),
-                (39, 2),
-                (43, 4),
-                (46, 5),
-            ],
+            name: "f_6^1..2,5,9+F_6",
+            cost: 20,
+            preds: &[(20, 2), (39, 2), (41, 2), (42, 2), (46, 1)],
             run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_6..7+f_6^1..2,5..9,7^7+F_6",
-            cost: 39,
+            name: "adot_6^1..5,7..9",
+            cost: 64,
             preds: &[
-                (13, 1),
-                (29, 2),
-                (30, 1),
-                (31, 1),
-                (33, 1),
-                (34, 5),
-                (38, 6),
+                (33, 4),
                 (39, 5),
-                (43, 6),
-                (46, 1),
+                (40, 2),
+                (41, 1),
+                (42, 2),
+                (43, 9),
+                (46, 7),
+                (47, 4),
             ],
             run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1,4,7,9+F_6",
-            cost: 22,
-            preds: &[(28, 1), (33, 1), (34, 1), (38, 6), (43, 4), (47, 1), (48, 3)],
+            name: "f_7^5,7,9+F_7+…",
+            cost: 33,
+            preds: &[(20, 2), (34, 3), (41, 6), (42, 1), (44, 6), (45, 7)],
             run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "wd_7+f_7^1..2,4..9+F_7",
-            cost: 40,
-            preds: &[(30, 1), (31, 1), (32, 1), (33, 8), (39, 3)],
-            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_6^5,7..9,7^9..10+F_5..7",
-            cost: 22,
-            preds: &[
-                (19, 1),
-                (20, 1),
-                (32, 1),
-                (33, 1),
-                (38, 1),
-                (39, 2),
-                (43, 2),
-                (46, 2),
-                (47, 3),
-                (50, 1),
-            ],
-            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "adot_6^6..10+…",
-            cost: 55,
-            preds: &[
-                (29, 3),
-                (38, 4),
-                (43, 5),
-                (44, 4),
-                (47, 3),
-                (48, 5),
-                (49, 2),
-                (51, 3),
-            ],
-            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_7^1..3,5..8+F_7",
-            cost: 40,
-            preds: &[(33, 6), (34, 1), (39, 3), (46, 3)],
-            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "adot_7^1..6",
             cost: 40,
-            preds: &[(33, 2), (39, 3), (47, 1), (50, 6), (53, 7)],
+            preds: &[(34, 1), (41, 7), (44, 2), (45, 7), (49, 2)],
+            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_7^10+F_7",
+            cost: 3,
+            preds: &[(34, 1), (42, 1), (44, 1)],
+            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_7^5,7..10+F_6..7+…",
+            cost: 31,
+            preds: &[(19, 2), (34, 3), (41, 4), (42, 1), (44, 1), (45, 7), (51, 1)],
+            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "F_4..6+….1",
+            cost: 22,
+            preds: &[(6, 2), (21, 2), (31, 1), (35, 4), (36, 2), (43, 1), (52, 1)],
+            run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "adot_5^7..10+…",
+            cost: 41,
+            preds: &[
+                (14, 1),
+                (31, 2),
+                (32, 1),
+                (35, 9),
+                (36, 8),
+                (38, 2),
+                (40, 1),
+                (53, 2),
+            ],
             run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^8..10+F_6..7",
+            name: "f_7^7..10+F_6..7",
             cost: 22,
-            preds: &[(30, 1), (31, 1), (46, 8), (48, 3), (50, 3), (53, 2)],
+            preds: &[(19, 2), (42, 1), (44, 3), (45, 2), (46, 2), (49, 4), (52, 1)],
             run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_5..7+…",
-            cost: 27,
+            name: "adot_6^10+F_5..7+…",
+            cost: 32,
             preds: &[
-                (19, 1),
+                (10, 2),
                 (20, 1),
                 (33, 1),
-                (34, 1),
-                (38, 2),
-                (39, 1),
-                (43, 2),
+                (40, 2),
+                (43, 6),
                 (44, 1),
-                (47, 2),
-                (48, 1),
-                (50, 1),
-                (53, 1),
+                (46, 2),
+                (47, 1),
+                (49, 2),
+                (52, 2),
                 (55, 3),
             ],
             run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_6^1..5",
-            cost: 32,
-            preds: &[(29, 1), (38, 2), (39, 1), (43, 7), (48, 3), (49, 1), (56, 1)],
+            name: "w_7+adot_7^7..10+…",
+            cost: 51,
+            preds: &[
+                (19, 2),
+                (20, 1),
+                (30, 1),
+                (32, 1),
+                (34, 1),
+                (41, 3),
+                (44, 4),
+                (45, 2),
+                (46, 1),
+                (49, 4),
+                (51, 1),
+                (52, 6),
+                (55, 4),
+            ],
             run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_7+adot_7^7..10+…",
-            cost: 57,
+            name: "F_4..6+….2",
+            cost: 35,
             preds: &[
-                (25, 1),
-                (29, 2),
-                (30, 1),
-                (31, 1),
-                (32, 4),
-                (33, 2),
-                (39, 1),
+                (1, 1),
+                (6, 2),
+                (10, 2),
+                (35, 2),
+                (36, 1),
+                (38, 1),
+                (40, 1),
+                (42, 2),
+                (43, 3),
                 (46, 3),
-                (47, 3),
-                (48, 1),
-                (50, 4),
-                (51, 2),
-                (53, 4),
-                (55, 5),
+                (47, 2),
+                (52, 1),
+                (55, 2),
             ],
             run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_5..7",
-            cost: 27,
+            name: "F_3..5+…",
+            cost: 26,
             preds: &[
-                (19, 1),
+                (5, 2),
+                (6, 2),
+                (18, 2),
                 (20, 1),
-                (30, 1),
-                (31, 1),
-                (39, 1),
-                (43, 1),
-                (44, 1),
-                (47, 3),
-                (48, 2),
-                (49, 2),
-                (50, 3),
+                (27, 5),
+                (38, 1),
                 (53, 4),
-                (55, 2),
+                (56, 2),
+                (58, 5),
             ],
             run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_4..6",
-            cost: 27,
+            name: "F_2..5",
+            cost: 29,
             preds: &[
-                (5, 1),
-                (7, 1),
-                (19, 1),
-                (20, 1),
-                (30, 1),
-                (31, 1),
-                (42, 2),
-                (44, 2),
-                (47, 1),
-                (48, 4),
-                (51, 1),
-                (55, 4),
+                (3, 2),
+                (5, 2),
+                (18, 2),
+                (22, 1),
+                (25, 2),
+                (26, 4),
+                (38, 1),
+                (53, 1),
+                (58, 2),
             ],
             run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_3..6+…",
-            cost: 35,
+            name: "F_2..4+tau_4+…",
+            cost: 15,
             preds: &[
-                (2, 1),
-                (4, 1),
+                (3, 2),
                 (5, 1),
-                (7, 1),
-                (13, 1),
-                (27, 4),
-                (28, 1),
-                (35, 1),
-                (36, 1),
-                (41, 1),
-                (42, 5),
-                (44, 1),
-                (49, 1),
-                (51, 1),
-                (56, 1),
+                (11, 1),
+                (23, 2),
+                (25, 1),
+                (27, 2),
                 (59, 3),
-                (60, 4),
+                (60, 3),
             ],
             run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_4^8..10+F_2..4",
-            cost: 35,
+            name: "F_2..4+tau_3",
+            cost: 18,
             preds: &[
-                (0, 2),
-                (22, 1),
-                (23, 1),
-                (26, 2),
-                (27, 2),
-                (35, 14),
-                (36, 2),
-                (60, 2),
+                (3, 2),
+                (8, 1),
+                (15, 1),
+                (22, 3),
+                (23, 3),
+                (28, 1),
+                (53, 1),
+                (58, 1),
+                (59, 1),
             ],
             run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_2..5+…",
-            cost: 35,
-            preds: &[
-                (0, 2),
-                (2, 1),
-                (4, 1),
-                (20, 1),
-                (23, 1),
-                (27, 2),
-                (35, 4),
-                (36, 2),
-                (41, 1),
-                (42, 1),
-                (51, 1),
-                (56, 1),
-                (59, 1),
-                (60, 5),
-            ],
+            name: "F_1..2+tau_1",
+            cost: 9,
+            preds: &[(0, 2), (2, 2), (15, 1), (60, 1), (61, 2), (62, 2)],
             run: |a| task_63(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_1..4+tau_1..4",
-            cost: 31,
-            preds: &[
-                (0, 5),
-                (1, 1),
-                (3, 1),
-                (6, 1),
-                (9, 1),
-                (15, 2),
-                (16, 1),
-                (22, 1),
-                (23, 2),
-                (36, 1),
-                (61, 3),
-                (62, 3),
-                (63, 7),
-            ],
+            name: "F_2+tau_2",
+            cost: 9,
+            preds: &[(3, 2), (12, 1), (16, 1), (60, 1), (61, 2), (62, 1)],
             run: |a| task_64(a.try_into().expect("arena sized by GRAPH")),
         },
     ],

@@ -10,7 +10,7 @@ pub const OUTPUT_LEN: usize = 22;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
 pub const OPS: [u64; 4] = [75, 54, 8, 4];
 /// Operations of the naive dense 6×6 formulation of the same law.
-pub const NAIVE_OPS: [u64; 4] = [5238, 4720, 240, 4];
+pub const NAIVE_OPS: [u64; 4] = [5238, 4732, 240, 4];
 /// One cycle of the Slotine–Li adaptive law specialised to `planar2`: reads the flat input (layout `arcgen_controller::law::Layout { n: 2 }`) and writes `τ` then `ȧ`. Compiled twice on x86-64, for the baseline and for AVX2 (three-operand instructions, a third fewer of them), and dispatched at run time by CPU feature detection; the two give the same bits, as Rust never fuses a multiply and an add.
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -112,15 +112,15 @@ fn step_body(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     let f2_9_1 = wd2_3 - f2_8_t1;
     let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_4 * f2_7_2));
     // link 2, downward pass
+    let F2_2 = a2_3 * wd2_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
     let F2_3 = a2_10 * f2_9_1 - (a2_8 * wd2_2 + 2.0 * (a2_7 * f2_5_t1));
-    let F2_4 = a2_10 * f2_7_2 + (a2_7 * wd2_2 - 2.0 * (a2_8 * f2_5_t1));
-    let F2_2 = a2_3 * wd2_2 + (a2_7 * f2_7_2 + a2_8 * f2_8_2);
+    let F2_4 = a2_7 * wd2_2 - 2.0 * (a2_8 * f2_5_t1) + a2_10 * f2_7_2;
     let tau2_t1 = F2_2 + 0.8 * F2_4;
     let tau2 = tau2_t1 - kd2 * s2;
     // link 1, downward pass
-    let F1_2 = tau2_t1 + (a1_3 * qddr1 + (a1_7 * wd1_4 - a1_8 * f1_8_t1));
+    let F1_2 = tau2_t1 + (a1_3 * qddr1 + a1_7 * wd1_4 - a1_8 * f1_8_t1);
     let F1_4 = X2_01 * F2_3 + X2_00 * F2_4
-        + (a1_10 * wd1_4 + (a1_7 * qddr1 + a1_8 * f1_6_0));
+        + (a1_7 * qddr1 + a1_8 * f1_6_0 + a1_10 * wd1_4);
     let tau1 = F1_2 + F1_4 - kd1 * s1;
     out[0] = tau1;
     out[1] = tau2;

@@ -4,32 +4,42 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 132;
-/// Task 0 `qdr_1+s_1`: 4 operations (estimate).
+pub const ARENA_LEN: usize = 134;
+/// Task 0 `qdr_1+s_1+tau_1`: 5 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let qd1 = load(&a[2]);
     let q_d1 = load(&a[4]);
     let qd_d1 = load(&a[6]);
     let lambda1 = load(&a[10]);
+    let kd1 = load(&a[12]);
     let qdr1_t1 = lambda1 * (q1 - q_d1);
     let qdr1 = qd_d1 - qdr1_t1;
     let s1 = qd1 - qdr1;
+    let n344 = kd1 * s1;
     store(&a[76], qdr1_t1);
     store(&a[77], qdr1);
     store(&a[79], s1);
+    store(&a[133], n344);
 }
-/// Task 1 `qddr_1+F_1`: 4 operations (estimate).
+/// Task 1 `qddr_1..2+wd_2+F_2`: 8 operations (estimate).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
+    let qd2 = load(&a[3]);
     let qd_d1 = load(&a[6]);
+    let qd_d2 = load(&a[7]);
     let qdd_d1 = load(&a[8]);
+    let qdd_d2 = load(&a[9]);
     let lambda1 = load(&a[10]);
-    let a1_3 = load(&a[36]);
+    let lambda2 = load(&a[11]);
+    let a2_3 = load(&a[46]);
     let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
-    let n297 = a1_3 * qddr1;
+    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
+    let wd2_2 = qddr1 + qddr2;
+    let n243 = a2_3 * wd2_2;
     store(&a[78], qddr1);
-    store(&a[126], n297);
+    store(&a[97], wd2_2);
+    store(&a[116], n243);
 }
 /// Task 2 `qdr_2+s_2+wd_2`: 5 operations (estimate).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -43,36 +53,29 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let s2 = qd2 - qdr2;
     let n155 = qd1 * qdr2;
     store(&a[80], qdr2);
-    store(&a[82], s2);
-    store(&a[98], n155);
+    store(&a[81], s2);
+    store(&a[96], n155);
 }
-/// Task 3 `qddr_2`: 3 operations (estimate).
+/// Task 3 `X_1`: 16 operations (estimate).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[3]);
-    let qd_d2 = load(&a[7]);
-    let qdd_d2 = load(&a[9]);
-    let lambda2 = load(&a[11]);
-    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
-    store(&a[81], qddr2);
-}
-/// Task 4 `X_1+wd_1.1`: 9 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
     let X1_01 = sincos_q1.0;
-    let wd1_3 = 9.81 * X1_01;
-    store(&a[83], wd1_3);
-}
-/// Task 5 `X_1+wd_1.2`: 9 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let q1 = load(&a[0]);
-    let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
     let X1_00 = sincos_q1.1;
-    let n83 = 9.81 * X1_00;
-    store(&a[84], n83);
+    store(&a[82], X1_01);
+    store(&a[83], X1_00);
 }
-/// Task 6 `f_1^1,6,8`: 7 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 4 `wd_1..2.1`: 2 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let X1_01 = load(&a[82]);
+    let n155 = load(&a[96]);
+    let wd1_3 = 9.81 * X1_01;
+    let wd2_t1 = wd1_3 + n155;
+    store(&a[84], wd1_3);
+    store(&a[98], wd2_t1);
+}
+/// Task 5 `f_1^1,6,8`: 7 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd_d1 = load(&a[6]);
     let qdr1_t1 = load(&a[76]);
@@ -82,336 +85,331 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
     let f1_6_0 = f1_1_t3 - f1_1_t2;
     let n110 = f1_1_t2 + 3.0 * f1_1_t3;
-    store(&a[87], f1_6_0);
-    store(&a[88], n110);
+    store(&a[86], f1_6_0);
+    store(&a[87], n110);
 }
-/// Task 7 `adot_1^3+wd_2`: 3 operations (estimate).
+/// Task 6 `f_1^8+F_1`: 2 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    let a1_8 = load(&a[41]);
+    let wd1_3 = load(&a[84]);
+    let n110 = load(&a[87]);
+    let f1_8_t1 = wd1_3 + n110;
+    let n308 = a1_8 * f1_8_t1;
+    store(&a[88], f1_8_t1);
+    store(&a[127], n308);
+}
+/// Task 7 `adot_1^8`: 5 operations (estimate).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = load(&a[78]);
+    let p1_8 = load(&a[21]);
     let s1 = load(&a[79]);
-    let qddr2 = load(&a[81]);
-    let adot1_3_t1 = qddr1 * s1;
-    let wd2_2 = qddr1 + qddr2;
-    let n161 = 0.8 * wd2_2;
-    store(&a[86], adot1_3_t1);
-    store(&a[99], wd2_2);
-    store(&a[102], n161);
+    let f1_6_0 = load(&a[86]);
+    let f1_8_t1 = load(&a[88]);
+    let adot1_8 = -(p1_8 * (s1 * f1_6_0 - s1 * f1_8_t1));
+    store(&a[63], adot1_8);
 }
-/// Task 8 `X_2+v_2.1`: 9 operations (estimate).
+/// Task 8 `X_2`: 16 operations (estimate).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
-    let qd1 = load(&a[2]);
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
-    let v2_3 = qd1 * X2_01;
-    store(&a[90], X2_01);
-    store(&a[93], v2_3);
-}
-/// Task 9 `X_2+v_2.2`: 9 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let qd1 = load(&a[2]);
-    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_00 = sincos_q2.1;
-    let n147 = qd1 * X2_00;
-    store(&a[91], X2_00);
-    store(&a[95], n147);
+    store(&a[89], X2_01);
+    store(&a[90], X2_00);
 }
-/// Task 10 `wd_1..2`: 3 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 9 `wd_1..2.2`: 3 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = load(&a[78]);
-    let n83 = load(&a[84]);
-    let X2_01 = load(&a[90]);
-    let X2_00 = load(&a[91]);
-    let wd1_4 = qddr1 + n83;
-    let n159 = wd1_4 * X2_01;
+    let X1_00 = load(&a[83]);
+    let X2_00 = load(&a[90]);
+    let wd1_4 = qddr1 + 9.81 * X1_00;
     let n165 = wd1_4 * X2_00;
     store(&a[85], wd1_4);
-    store(&a[101], n159);
-    store(&a[104], n165);
+    store(&a[102], n165);
 }
-/// Task 11 `adot_1^3,7,10+tau_1`: 9 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    let kd1 = load(&a[12]);
+/// Task 10 `adot_1^3,7,10`: 9 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let p1_3 = load(&a[16]);
     let p1_7 = load(&a[20]);
     let p1_10 = load(&a[23]);
+    let qddr1 = load(&a[78]);
     let s1 = load(&a[79]);
     let wd1_4 = load(&a[85]);
-    let adot1_3_t1 = load(&a[86]);
+    let adot1_3_t1 = qddr1 * s1;
     let adot1_3 = -(p1_3 * adot1_3_t1);
     let adot1_7_t1 = s1 * wd1_4;
     let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
     let adot1_10 = -(p1_10 * adot1_7_t1);
-    let n345 = kd1 * s1;
-    store(&a[131], n345);
     store(&a[58], adot1_3);
     store(&a[62], adot1_7);
     store(&a[65], adot1_10);
 }
-/// Task 12 `f_1^8+F_1`: 5 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let a1_7 = load(&a[40]);
-    let a1_8 = load(&a[41]);
-    let wd1_3 = load(&a[83]);
-    let wd1_4 = load(&a[85]);
-    let n110 = load(&a[88]);
-    let n297 = load(&a[126]);
-    let f1_8_t1 = wd1_3 + n110;
-    let n324 = n297 + (a1_7 * wd1_4 - a1_8 * f1_8_t1);
-    store(&a[89], f1_8_t1);
-    store(&a[128], n324);
-}
-/// Task 13 `adot_1^8`: 5 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let p1_8 = load(&a[21]);
-    let s1 = load(&a[79]);
-    let f1_6_0 = load(&a[87]);
-    let f1_8_t1 = load(&a[89]);
-    let adot1_8 = -(p1_8 * (s1 * f1_6_0 - s1 * f1_8_t1));
-    store(&a[63], adot1_8);
-}
-/// Task 14 `v_2+f_2^1`: 3 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 11 `v_2+w_2+e_2+f_2^1,5`: 7 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd2 = load(&a[3]);
-    let v2_2 = qd1 + qd2;
-    let n146 = 0.8 * v2_2;
-    let n170 = 0.5 * v2_2;
-    store(&a[92], v2_2);
-    store(&a[94], n146);
-    store(&a[108], n170);
-}
-/// Task 15 `w_2+f_2^5`: 2 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[77]);
     let qdr2 = load(&a[80]);
-    let n170 = load(&a[108]);
+    let v2_2 = qd1 + qd2;
+    let n146 = 0.8 * v2_2;
     let w2_2 = qdr1 + qdr2;
-    let f2_5_t1 = w2_2 * n170;
-    store(&a[97], w2_2);
-    store(&a[109], f2_5_t1);
+    let n151 = 0.8 * w2_2;
+    let e2_2 = v2_2 - w2_2;
+    let f2_5_t1 = w2_2 * 0.5 * v2_2;
+    store(&a[92], n146);
+    store(&a[94], w2_2);
+    store(&a[95], n151);
+    store(&a[103], e2_2);
+    store(&a[106], f2_5_t1);
 }
-/// Task 16 `v_2+f_2^1,8`: 4 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let n146 = load(&a[94]);
-    let n147 = load(&a[95]);
-    let w2_2 = load(&a[97]);
-    let v2_4 = n146 + n147;
-    let f2_8_t1 = 2.0 * (w2_2 * 0.5 * v2_4);
-    store(&a[96], v2_4);
-    store(&a[113], f2_8_t1);
+/// Task 12 `v_2+f_2^1,7`: 4 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    let qd1 = load(&a[2]);
+    let X2_01 = load(&a[89]);
+    let w2_2 = load(&a[94]);
+    let v2_3 = qd1 * X2_01;
+    let n195 = 2.0 * (w2_2 * 0.5 * v2_3);
+    store(&a[91], v2_3);
+    store(&a[107], n195);
 }
-/// Task 17 `w_2+e_2+adot_2^7..8`: 5 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 13 `v_2`: 2 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    let qd1 = load(&a[2]);
+    let X2_00 = load(&a[90]);
+    let n146 = load(&a[92]);
+    let v2_4 = n146 + qd1 * X2_00;
+    store(&a[93], v2_4);
+}
+/// Task 14 `w_2+e_2+adot_2^7`: 4 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[77]);
-    let X2_01 = load(&a[90]);
-    let v2_3 = load(&a[93]);
-    let wd2_2 = load(&a[99]);
-    let f2_5_t1 = load(&a[109]);
+    let X2_01 = load(&a[89]);
+    let v2_3 = load(&a[91]);
+    let f2_5_t1 = load(&a[106]);
     let w2_3 = qdr1 * X2_01;
     let e2_3 = v2_3 - w2_3;
     let n200 = 2.0 * (e2_3 * f2_5_t1);
-    let n213 = wd2_2 * e2_3;
-    store(&a[106], e2_3);
-    store(&a[112], n200);
-    store(&a[115], n213);
+    store(&a[104], e2_3);
+    store(&a[109], n200);
 }
-/// Task 18 `w_2+e_2`: 4 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 15 `w_2+e_2+adot_2^7..8`: 6 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[77]);
-    let X2_00 = load(&a[91]);
-    let v2_4 = load(&a[96]);
-    let w2_2 = load(&a[97]);
-    let w2_4 = 0.8 * w2_2 + qdr1 * X2_00;
+    let X2_00 = load(&a[90]);
+    let v2_4 = load(&a[93]);
+    let n151 = load(&a[95]);
+    let wd2_2 = load(&a[97]);
+    let f2_5_t1 = load(&a[106]);
+    let w2_4 = n151 + qdr1 * X2_00;
     let e2_4 = v2_4 - w2_4;
-    store(&a[107], e2_4);
+    let n202 = wd2_2 * e2_4;
+    let n218 = 2.0 * (e2_4 * f2_5_t1);
+    store(&a[105], e2_4);
+    store(&a[110], n202);
+    store(&a[113], n218);
 }
-/// Task 19 `wd_2`: 3 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let wd1_3 = load(&a[83]);
-    let X2_01 = load(&a[90]);
-    let X2_00 = load(&a[91]);
-    let n155 = load(&a[98]);
-    let wd2_t1 = wd1_3 + n155;
-    let n158 = X2_00 * wd2_t1;
-    let n162 = X2_01 * wd2_t1;
-    store(&a[100], n158);
-    store(&a[103], n162);
+/// Task 16 `wd_2.1`: 3 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let wd1_4 = load(&a[85]);
+    let X2_01 = load(&a[89]);
+    let X2_00 = load(&a[90]);
+    let wd2_t1 = load(&a[98]);
+    let wd2_3 = X2_00 * wd2_t1 + wd1_4 * X2_01;
+    store(&a[99], wd2_3);
 }
-/// Task 20 `wd_2+f_2^8..9`: 3 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let n158 = load(&a[100]);
-    let n159 = load(&a[101]);
-    let f2_8_t1 = load(&a[113]);
-    let wd2_3 = n158 + n159;
-    let f2_8_2 = f2_8_t1 - wd2_3;
-    let f2_9_1 = wd2_3 - f2_8_t1;
-    store(&a[114], f2_8_2);
-    store(&a[116], f2_9_1);
-}
-/// Task 21 `e_2+adot_2^3`: 4 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 17 `wd_2+adot_2^3`: 4 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let p2_3 = load(&a[26]);
-    let v2_2 = load(&a[92]);
-    let w2_2 = load(&a[97]);
-    let wd2_2 = load(&a[99]);
-    let e2_2 = v2_2 - w2_2;
+    let wd2_2 = load(&a[97]);
+    let e2_2 = load(&a[103]);
+    let n161 = 0.8 * wd2_2;
     let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
-    store(&a[105], e2_2);
+    store(&a[100], n161);
     store(&a[68], adot2_3);
 }
-/// Task 22 `f_2^1,7`: 3 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let v2_3 = load(&a[93]);
-    let w2_2 = load(&a[97]);
-    let n195 = 2.0 * (w2_2 * 0.5 * v2_3);
-    store(&a[110], n195);
+/// Task 18 `wd_2.2`: 2 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let X2_01 = load(&a[89]);
+    let wd2_t1 = load(&a[98]);
+    let n161 = load(&a[100]);
+    let n164 = n161 - X2_01 * wd2_t1;
+    store(&a[101], n164);
 }
-/// Task 23 `wd_2+f_2^7`: 3 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let n161 = load(&a[102]);
-    let n162 = load(&a[103]);
-    let n165 = load(&a[104]);
-    let n195 = load(&a[110]);
-    let wd2_4 = n161 - n162 + n165;
+/// Task 19 `wd_2+f_2^7`: 2 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let n164 = load(&a[101]);
+    let n165 = load(&a[102]);
+    let n195 = load(&a[107]);
+    let wd2_4 = n164 + n165;
     let f2_7_2 = wd2_4 + n195;
-    store(&a[111], f2_7_2);
+    store(&a[108], f2_7_2);
 }
-/// Task 24 `adot_2^7`: 6 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 20 `f_2^1,8`: 3 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    let v2_4 = load(&a[93]);
+    let w2_2 = load(&a[94]);
+    let f2_8_t1 = 2.0 * (w2_2 * 0.5 * v2_4);
+    store(&a[111], f2_8_t1);
+}
+/// Task 21 `adot_2^7`: 5 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let p2_7 = load(&a[30]);
-    let wd2_2 = load(&a[99]);
-    let e2_2 = load(&a[105]);
-    let e2_4 = load(&a[107]);
-    let f2_7_2 = load(&a[111]);
-    let n200 = load(&a[112]);
-    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - n200 + wd2_2 * e2_4));
+    let e2_2 = load(&a[103]);
+    let f2_7_2 = load(&a[108]);
+    let n200 = load(&a[109]);
+    let n202 = load(&a[110]);
+    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - n200 + n202));
     store(&a[72], adot2_7);
 }
-/// Task 25 `adot_2^8`: 7 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 22 `f_2^8+adot_2^8+F_2`: 3 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let a2_8 = load(&a[51]);
+    let wd2_3 = load(&a[99]);
+    let e2_2 = load(&a[103]);
+    let f2_8_t1 = load(&a[111]);
+    let f2_8_2 = f2_8_t1 - wd2_3;
+    let n212 = e2_2 * f2_8_2;
+    let n258 = a2_8 * f2_8_2;
+    store(&a[112], n212);
+    store(&a[118], n258);
+}
+/// Task 23 `adot_2^8`: 5 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     let p2_8 = load(&a[31]);
-    let e2_2 = load(&a[105]);
-    let e2_4 = load(&a[107]);
-    let f2_5_t1 = load(&a[109]);
-    let f2_8_2 = load(&a[114]);
-    let n213 = load(&a[115]);
-    let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - n213 - 2.0 * (e2_4 * f2_5_t1)));
+    let wd2_2 = load(&a[97]);
+    let e2_3 = load(&a[104]);
+    let n212 = load(&a[112]);
+    let n218 = load(&a[113]);
+    let adot2_8 = -(p2_8 * (n212 - wd2_2 * e2_3 - n218));
     store(&a[73], adot2_8);
 }
-/// Task 26 `adot_2^10.1`: 1 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    let e2_3 = load(&a[106]);
-    let f2_9_1 = load(&a[116]);
-    let n238 = e2_3 * f2_9_1;
-    store(&a[117], n238);
+/// Task 24 `adot_2^10.2`: 1 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    let e2_4 = load(&a[105]);
+    let f2_7_2 = load(&a[108]);
+    let n239 = e2_4 * f2_7_2;
+    store(&a[115], n239);
 }
-/// Task 27 `adot_2^10.2`: 4 operations (estimate).
+/// Task 25 `F_2.1`: 2 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    let a2_7 = load(&a[50]);
+    let f2_7_2 = load(&a[108]);
+    let n243 = load(&a[116]);
+    let n257 = n243 + a2_7 * f2_7_2;
+    store(&a[117], n257);
+}
+/// Task 26 `F_2.2`: 8 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    let a2_7 = load(&a[50]);
+    let a2_8 = load(&a[51]);
+    let wd2_2 = load(&a[97]);
+    let f2_5_t1 = load(&a[106]);
+    let n265 = a2_8 * wd2_2 + 2.0 * (a2_7 * f2_5_t1);
+    let n268 = a2_7 * wd2_2 - 2.0 * (a2_8 * f2_5_t1);
+    store(&a[120], n265);
+    store(&a[121], n268);
+}
+/// Task 27 `f_2^9+F_2+tau_2`: 4 operations (estimate).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let a2_10 = load(&a[53]);
+    let X2_01 = load(&a[89]);
+    let wd2_3 = load(&a[99]);
+    let f2_8_t1 = load(&a[111]);
+    let n265 = load(&a[120]);
+    let f2_9_1 = wd2_3 - f2_8_t1;
+    let F2_3 = a2_10 * f2_9_1 - n265;
+    let n291 = X2_01 * F2_3;
+    store(&a[114], f2_9_1);
+    store(&a[124], n291);
+}
+/// Task 28 `adot_2^10.1`: 4 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let p2_10 = load(&a[33]);
-    let e2_4 = load(&a[107]);
-    let f2_7_2 = load(&a[111]);
-    let n238 = load(&a[117]);
-    let adot2_10 = -(p2_10 * (n238 + e2_4 * f2_7_2));
+    let e2_3 = load(&a[104]);
+    let f2_9_1 = load(&a[114]);
+    let n239 = load(&a[115]);
+    let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + n239));
     store(&a[75], adot2_10);
 }
-/// Task 28 `F_2.1`: 5 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_3 = load(&a[46]);
-    let a2_7 = load(&a[50]);
-    let a2_8 = load(&a[51]);
-    let wd2_2 = load(&a[99]);
-    let f2_5_t1 = load(&a[109]);
-    let n243 = a2_3 * wd2_2;
-    let n269 = a2_7 * wd2_2 - 2.0 * (a2_8 * f2_5_t1);
-    store(&a[118], n243);
-    store(&a[120], n269);
-}
-/// Task 29 `F_2.2`: 4 operations (estimate).
+/// Task 29 `F_2.3`: 1 operations (estimate).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_7 = load(&a[50]);
-    let a2_8 = load(&a[51]);
-    let f2_7_2 = load(&a[111]);
-    let f2_8_2 = load(&a[114]);
-    let n243 = load(&a[118]);
-    let F2_2 = n243 + (a2_7 * f2_7_2 + a2_8 * f2_8_2);
-    store(&a[121], F2_2);
+    let n257 = load(&a[117]);
+    let n258 = load(&a[118]);
+    let F2_2 = n257 + n258;
+    store(&a[119], F2_2);
 }
-/// Task 30 `F_2.3`: 4 operations (estimate).
+/// Task 30 `F_2+tau_2`: 4 operations (estimate).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_7 = load(&a[50]);
-    let a2_8 = load(&a[51]);
-    let wd2_2 = load(&a[99]);
-    let f2_5_t1 = load(&a[109]);
-    let n266 = a2_8 * wd2_2 + 2.0 * (a2_7 * f2_5_t1);
-    store(&a[119], n266);
+    let a2_10 = load(&a[53]);
+    let X2_00 = load(&a[90]);
+    let f2_7_2 = load(&a[108]);
+    let n268 = load(&a[121]);
+    let F2_4 = n268 + a2_10 * f2_7_2;
+    let n285 = 0.8 * F2_4;
+    let n292 = X2_00 * F2_4;
+    store(&a[122], n285);
+    store(&a[125], n292);
 }
-/// Task 31 `F_2+tau_2.1`: 3 operations (estimate).
+/// Task 31 `F_1.1`: 4 operations (estimate).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_10 = load(&a[53]);
-    let X2_01 = load(&a[90]);
-    let f2_9_1 = load(&a[116]);
-    let n266 = load(&a[119]);
-    let F2_3 = a2_10 * f2_9_1 - n266;
-    let n292 = X2_01 * F2_3;
-    store(&a[124], n292);
+    let a1_3 = load(&a[36]);
+    let a1_7 = load(&a[40]);
+    let a1_8 = load(&a[41]);
+    let qddr1 = load(&a[78]);
+    let f1_6_0 = load(&a[86]);
+    let n296 = a1_3 * qddr1;
+    let n314 = a1_7 * qddr1 + a1_8 * f1_6_0;
+    store(&a[126], n296);
+    store(&a[129], n314);
 }
-/// Task 32 `F_2+tau_2.2`: 4 operations (estimate).
+/// Task 32 `F_1.2`: 3 operations (estimate).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_10 = load(&a[53]);
-    let X2_00 = load(&a[91]);
-    let f2_7_2 = load(&a[111]);
-    let n269 = load(&a[120]);
-    let F2_4 = a2_10 * f2_7_2 + n269;
-    let n286 = 0.8 * F2_4;
-    let n293 = X2_00 * F2_4;
-    store(&a[122], n286);
-    store(&a[125], n293);
+    let a1_7 = load(&a[40]);
+    let wd1_4 = load(&a[85]);
+    let n296 = load(&a[126]);
+    let n308 = load(&a[127]);
+    let n312 = n296 + a1_7 * wd1_4 - n308;
+    store(&a[128], n312);
 }
 /// Task 33 `tau_2+F_1.1`: 2 operations (estimate).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let F2_2 = load(&a[121]);
-    let n286 = load(&a[122]);
-    let n324 = load(&a[128]);
-    let tau2_t1 = F2_2 + n286;
-    let F1_2 = tau2_t1 + n324;
+    let F2_2 = load(&a[119]);
+    let n285 = load(&a[122]);
+    let n312 = load(&a[128]);
+    let tau2_t1 = F2_2 + n285;
+    let F1_2 = tau2_t1 + n312;
     store(&a[123], tau2_t1);
-    store(&a[129], F1_2);
+    store(&a[131], F1_2);
 }
 /// Task 34 `tau_2`: 2 operations (estimate).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let kd2 = load(&a[13]);
-    let s2 = load(&a[82]);
+    let s2 = load(&a[81]);
     let tau2_t1 = load(&a[123]);
     let tau2 = tau2_t1 - kd2 * s2;
     store(&a[55], tau2);
 }
-/// Task 35 `F_1`: 5 operations (estimate).
+/// Task 35 `F_1.3`: 2 operations (estimate).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let a1_7 = load(&a[40]);
-    let a1_8 = load(&a[41]);
     let a1_10 = load(&a[43]);
-    let qddr1 = load(&a[78]);
     let wd1_4 = load(&a[85]);
-    let f1_6_0 = load(&a[87]);
-    let n321 = a1_10 * wd1_4 + (a1_7 * qddr1 + a1_8 * f1_6_0);
-    store(&a[127], n321);
+    let n314 = load(&a[129]);
+    let n323 = n314 + a1_10 * wd1_4;
+    store(&a[130], n323);
 }
 /// Task 36 `tau_2+F_1.2`: 2 operations (estimate).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let n292 = load(&a[124]);
-    let n293 = load(&a[125]);
-    let n321 = load(&a[127]);
-    let F1_4 = n292 + n293 + n321;
-    store(&a[130], F1_4);
+    let n291 = load(&a[124]);
+    let n292 = load(&a[125]);
+    let n323 = load(&a[130]);
+    let F1_4 = n291 + n292 + n323;
+    store(&a[132], F1_4);
 }
 /// Task 37 `tau_1`: 2 operations (estimate).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
-    let F1_2 = load(&a[129]);
-    let F1_4 = load(&a[130]);
-    let n345 = load(&a[131]);
-    let tau1 = F1_2 + F1_4 - n345;
+    let F1_2 = load(&a[131]);
+    let F1_4 = load(&a[132]);
+    let n344 = load(&a[133]);
+    let tau1 = F1_2 + F1_4 - n344;
     store(&a[54], tau1);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
@@ -420,19 +418,19 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "planar2",
     preset: "coarse",
     grain_tasks: 38,
-    op_critical_path: 21,
+    op_critical_path: 29,
     dof: 2,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "qdr_1+s_1",
-            cost: 4,
+            name: "qdr_1+s_1+tau_1",
+            cost: 5,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_1+F_1",
-            cost: 4,
+            name: "qddr_1..2+wd_2+F_2",
+            cost: 8,
             preds: &[],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
@@ -443,189 +441,189 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_2",
-            cost: 3,
+            name: "X_1",
+            cost: 16,
             preds: &[],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_1+wd_1.1",
-            cost: 9,
-            preds: &[],
+            name: "wd_1..2.1",
+            cost: 2,
+            preds: &[(2, 1), (3, 1)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "X_1+wd_1.2",
-            cost: 9,
-            preds: &[],
-            run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_1^1,6,8",
             cost: 7,
             preds: &[(0, 2)],
-            run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "adot_1^3+wd_2",
-            cost: 3,
-            preds: &[(0, 1), (1, 1), (3, 1)],
-            run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "X_2+v_2.1",
-            cost: 9,
-            preds: &[],
-            run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "X_2+v_2.2",
-            cost: 9,
-            preds: &[],
-            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "wd_1..2",
-            cost: 3,
-            preds: &[(1, 1), (5, 1), (8, 1), (9, 1)],
-            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "adot_1^3,7,10+tau_1",
-            cost: 9,
-            preds: &[(0, 1), (7, 1), (10, 1)],
-            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
+            run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_1^8+F_1",
-            cost: 5,
-            preds: &[(1, 1), (4, 1), (6, 1), (10, 1)],
-            run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
+            cost: 2,
+            preds: &[(4, 1), (5, 1)],
+            run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "adot_1^8",
             cost: 5,
-            preds: &[(0, 1), (6, 1), (12, 1)],
+            preds: &[(0, 1), (5, 1), (6, 1)],
+            run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "X_2",
+            cost: 16,
+            preds: &[],
+            run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "wd_1..2.2",
+            cost: 3,
+            preds: &[(1, 1), (3, 1), (8, 1)],
+            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "adot_1^3,7,10",
+            cost: 9,
+            preds: &[(0, 1), (1, 1), (9, 1)],
+            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "v_2+w_2+e_2+f_2^1,5",
+            cost: 7,
+            preds: &[(0, 1), (2, 1)],
+            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "v_2+f_2^1,7",
+            cost: 4,
+            preds: &[(8, 1), (11, 1)],
+            run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "v_2",
+            cost: 2,
+            preds: &[(8, 1), (11, 1)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_2+f_2^1",
-            cost: 3,
-            preds: &[],
+            name: "w_2+e_2+adot_2^7",
+            cost: 4,
+            preds: &[(0, 1), (8, 1), (11, 1), (12, 1)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_2+f_2^5",
-            cost: 2,
-            preds: &[(0, 1), (2, 1), (14, 1)],
+            name: "w_2+e_2+adot_2^7..8",
+            cost: 6,
+            preds: &[(0, 1), (1, 1), (8, 1), (11, 2), (13, 1)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_2+f_2^1,8",
-            cost: 4,
-            preds: &[(9, 1), (14, 1), (15, 1)],
+            name: "wd_2.1",
+            cost: 3,
+            preds: &[(4, 1), (8, 2), (9, 1)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_2+e_2+adot_2^7..8",
-            cost: 5,
-            preds: &[(0, 1), (7, 1), (8, 2), (15, 1)],
+            name: "wd_2+adot_2^3",
+            cost: 4,
+            preds: &[(1, 1), (11, 1)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_2+e_2",
-            cost: 4,
-            preds: &[(0, 1), (9, 1), (15, 1), (16, 1)],
+            name: "wd_2.2",
+            cost: 2,
+            preds: &[(4, 1), (8, 1), (17, 1)],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_2",
-            cost: 3,
-            preds: &[(2, 1), (4, 1), (8, 1), (9, 1)],
+            name: "wd_2+f_2^7",
+            cost: 2,
+            preds: &[(9, 1), (12, 1), (18, 1)],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_2+f_2^8..9",
+            name: "f_2^1,8",
             cost: 3,
-            preds: &[(10, 1), (16, 1), (19, 1)],
+            preds: &[(11, 1), (13, 1)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "e_2+adot_2^3",
-            cost: 4,
-            preds: &[(7, 1), (14, 1), (15, 1)],
+            name: "adot_2^7",
+            cost: 5,
+            preds: &[(11, 1), (14, 1), (15, 1), (19, 1)],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1,7",
+            name: "f_2^8+adot_2^8+F_2",
             cost: 3,
-            preds: &[(8, 1), (15, 1)],
+            preds: &[(11, 1), (16, 1), (20, 1)],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_2+f_2^7",
-            cost: 3,
-            preds: &[(7, 1), (10, 1), (19, 1), (22, 1)],
+            name: "adot_2^8",
+            cost: 5,
+            preds: &[(1, 1), (14, 1), (15, 1), (22, 1)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_2^7",
-            cost: 6,
-            preds: &[(7, 1), (17, 1), (18, 1), (21, 1), (23, 1)],
+            name: "adot_2^10.2",
+            cost: 1,
+            preds: &[(15, 1), (19, 1)],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_2^8",
-            cost: 7,
-            preds: &[(15, 1), (17, 1), (18, 1), (20, 1), (21, 1)],
+            name: "F_2.1",
+            cost: 2,
+            preds: &[(1, 1), (19, 1)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_2^10.1",
-            cost: 1,
-            preds: &[(17, 1), (20, 1)],
+            name: "F_2.2",
+            cost: 8,
+            preds: &[(1, 1), (11, 1)],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_2^10.2",
+            name: "f_2^9+F_2+tau_2",
             cost: 4,
-            preds: &[(18, 1), (23, 1), (26, 1)],
+            preds: &[(8, 1), (16, 1), (20, 1), (26, 1)],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_2.1",
-            cost: 5,
-            preds: &[(7, 1), (15, 1)],
+            name: "adot_2^10.1",
+            cost: 4,
+            preds: &[(14, 1), (24, 1), (27, 1)],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_2.2",
-            cost: 4,
-            preds: &[(20, 1), (23, 1), (28, 1)],
+            name: "F_2.3",
+            cost: 1,
+            preds: &[(22, 1), (25, 1)],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_2.3",
+            name: "F_2+tau_2",
             cost: 4,
-            preds: &[(7, 1), (15, 1)],
+            preds: &[(8, 1), (19, 1), (26, 1)],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_2+tau_2.1",
-            cost: 3,
-            preds: &[(8, 1), (20, 1), (30, 1)],
+            name: "F_1.1",
+            cost: 4,
+            preds: &[(1, 1), (5, 1)],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_2+tau_2.2",
-            cost: 4,
-            preds: &[(9, 1), (23, 1), (28, 1)],
+            name: "F_1.2",
+            cost: 3,
+            preds: &[(6, 1), (9, 1), (31, 1)],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "tau_2+F_1.1",
             cost: 2,
-            preds: &[(12, 1), (29, 1), (32, 1)],
+            preds: &[(29, 1), (30, 1), (32, 1)],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
@@ -635,21 +633,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_1",
-            cost: 5,
-            preds: &[(1, 1), (6, 1), (10, 1)],
+            name: "F_1.3",
+            cost: 2,
+            preds: &[(9, 1), (31, 1)],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "tau_2+F_1.2",
             cost: 2,
-            preds: &[(31, 1), (32, 1), (35, 1)],
+            preds: &[(27, 1), (30, 1), (35, 1)],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "tau_1",
             cost: 2,
-            preds: &[(11, 1), (33, 1), (36, 1)],
+            preds: &[(0, 1), (33, 1), (36, 1)],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
     ],

@@ -4,20 +4,30 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 151;
-/// Task 0 `qdr_1`: 3 operations (estimate).
+pub const ARENA_LEN: usize = 157;
+/// Task 0 `qdr_1`: 2 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q_d1 = load(&a[4]);
-    let qd_d1 = load(&a[6]);
     let lambda1 = load(&a[10]);
     let qdr1_t1 = lambda1 * (q1 - q_d1);
-    let qdr1 = qd_d1 - qdr1_t1;
     store(&a[76], qdr1_t1);
-    store(&a[77], qdr1);
 }
-/// Task 1 `qddr_1`: 3 operations (estimate).
+/// Task 1 `qdr_1+s_1+tau_1`: 3 operations (estimate).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    let qd1 = load(&a[2]);
+    let qd_d1 = load(&a[6]);
+    let kd1 = load(&a[12]);
+    let qdr1_t1 = load(&a[76]);
+    let qdr1 = qd_d1 - qdr1_t1;
+    let s1 = qd1 - qdr1;
+    let n344 = kd1 * s1;
+    store(&a[77], qdr1);
+    store(&a[79], s1);
+    store(&a[156], n344);
+}
+/// Task 2 `qddr_1`: 3 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd_d1 = load(&a[6]);
     let qdd_d1 = load(&a[8]);
@@ -25,533 +35,532 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
     store(&a[78], qddr1);
 }
-/// Task 2 `qdr_2+wd_2`: 4 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let qd1 = load(&a[2]);
-    let q_d2 = load(&a[5]);
-    let qd_d2 = load(&a[7]);
-    let lambda2 = load(&a[11]);
-    let qdr2 = qd_d2 - lambda2 * (q2 - q_d2);
-    let n155 = qd1 * qdr2;
-    store(&a[80], qdr2);
-    store(&a[101], n155);
-}
-/// Task 3 `qddr_2`: 3 operations (estimate).
+/// Task 3 `qdr_2`: 2 operations (estimate).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let q_d2 = load(&a[5]);
+    let lambda2 = load(&a[11]);
+    let n62 = lambda2 * (q2 - q_d2);
+    store(&a[80], n62);
+}
+/// Task 4 `qdr_2+s_2+wd_2`: 3 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let qd1 = load(&a[2]);
+    let qd2 = load(&a[3]);
+    let qd_d2 = load(&a[7]);
+    let n62 = load(&a[80]);
+    let qdr2 = qd_d2 - n62;
+    let s2 = qd2 - qdr2;
+    let n155 = qd1 * qdr2;
+    store(&a[81], qdr2);
+    store(&a[82], s2);
+    store(&a[107], n155);
+}
+/// Task 5 `qddr_2+wd_2`: 4 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[3]);
     let qd_d2 = load(&a[7]);
     let qdd_d2 = load(&a[9]);
     let lambda2 = load(&a[11]);
-    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
-    store(&a[81], qddr2);
-}
-/// Task 4 `s_1+adot_1^3+wd_2`: 4 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = load(&a[2]);
-    let qdr1 = load(&a[77]);
     let qddr1 = load(&a[78]);
-    let qddr2 = load(&a[81]);
-    let s1 = qd1 - qdr1;
-    let adot1_3_t1 = qddr1 * s1;
+    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
     let wd2_2 = qddr1 + qddr2;
-    let n161 = 0.8 * wd2_2;
-    store(&a[79], s1);
-    store(&a[86], adot1_3_t1);
-    store(&a[102], wd2_2);
-    store(&a[105], n161);
+    store(&a[108], wd2_2);
 }
-/// Task 5 `s_2+tau_2`: 2 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[3]);
-    let kd2 = load(&a[13]);
-    let qdr2 = load(&a[80]);
-    let s2 = qd2 - qdr2;
-    let n295 = kd2 * s2;
-    store(&a[141], n295);
-}
-/// Task 6 `X_1.1`: 8 operations (estimate).
+/// Task 6 `X_1`: 16 operations (estimate).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
     let X1_01 = sincos_q1.0;
-    store(&a[82], X1_01);
-}
-/// Task 7 `X_1.2`: 8 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let q1 = load(&a[0]);
-    let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
     let X1_00 = sincos_q1.1;
-    store(&a[83], X1_00);
+    store(&a[83], X1_01);
+    store(&a[84], X1_00);
 }
-/// Task 8 `wd_1..2`: 2 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
-    let X1_01 = load(&a[82]);
-    let n155 = load(&a[101]);
+/// Task 7 `wd_1..2`: 2 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let X1_01 = load(&a[83]);
+    let n155 = load(&a[107]);
     let wd1_3 = 9.81 * X1_01;
     let wd2_t1 = wd1_3 + n155;
-    store(&a[84], wd1_3);
-    store(&a[103], wd2_t1);
+    store(&a[85], wd1_3);
+    store(&a[109], wd2_t1);
 }
-/// Task 9 `wd_1`: 2 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 8 `wd_1`: 2 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = load(&a[78]);
-    let X1_00 = load(&a[83]);
+    let X1_00 = load(&a[84]);
     let wd1_4 = qddr1 + 9.81 * X1_00;
-    store(&a[85], wd1_4);
+    store(&a[86], wd1_4);
 }
-/// Task 10 `f_1^1,6,8`: 7 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 9 `f_1^1.1`: 2 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
-    let qd_d1 = load(&a[6]);
-    let qdr1_t1 = load(&a[76]);
     let qdr1 = load(&a[77]);
     let f1_1_t1 = 0.5 * qd1;
     let f1_1_t2 = qdr1 * f1_1_t1;
-    let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
-    let f1_6_0 = f1_1_t3 - f1_1_t2;
-    let n110 = f1_1_t2 + 3.0 * f1_1_t3;
-    store(&a[87], f1_6_0);
-    store(&a[90], n110);
+    store(&a[87], f1_1_t1);
+    store(&a[88], f1_1_t2);
 }
-/// Task 11 `adot_1^3`: 2 operations (estimate).
+/// Task 10 `f_1^1.2`: 2 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let qd_d1 = load(&a[6]);
+    let qdr1_t1 = load(&a[76]);
+    let f1_1_t1 = load(&a[87]);
+    let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
+    store(&a[89], f1_1_t3);
+}
+/// Task 11 `adot_1^3,7`: 3 operations (estimate).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let qddr1 = load(&a[78]);
+    let s1 = load(&a[79]);
+    let wd1_4 = load(&a[86]);
+    let adot1_3_t1 = qddr1 * s1;
+    let adot1_7_t1 = s1 * wd1_4;
+    let n100 = adot1_3_t1 + adot1_7_t1;
+    store(&a[90], adot1_3_t1);
+    store(&a[92], adot1_7_t1);
+    store(&a[93], n100);
+}
+/// Task 12 `adot_1^3`: 2 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let p1_3 = load(&a[16]);
-    let adot1_3_t1 = load(&a[86]);
+    let adot1_3_t1 = load(&a[90]);
     let adot1_3 = -(p1_3 * adot1_3_t1);
     store(&a[58], adot1_3);
 }
-/// Task 12 `adot_1^7+tau_1`: 3 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let kd1 = load(&a[12]);
-    let s1 = load(&a[79]);
-    let wd1_4 = load(&a[85]);
-    let adot1_3_t1 = load(&a[86]);
-    let adot1_7_t1 = s1 * wd1_4;
-    let n100 = adot1_3_t1 + adot1_7_t1;
-    let n345 = kd1 * s1;
-    store(&a[88], adot1_7_t1);
-    store(&a[89], n100);
-    store(&a[150], n345);
-}
-/// Task 13 `adot_1^7`: 2 operations (estimate).
+/// Task 13 `f_1^6,8+adot_1^8`: 4 operations (estimate).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    let s1 = load(&a[79]);
+    let f1_1_t2 = load(&a[88]);
+    let f1_1_t3 = load(&a[89]);
+    let f1_6_0 = f1_1_t3 - f1_1_t2;
+    let n110 = f1_1_t2 + 3.0 * f1_1_t3;
+    let n119 = s1 * f1_6_0;
+    store(&a[91], f1_6_0);
+    store(&a[94], n110);
+    store(&a[96], n119);
+}
+/// Task 14 `adot_1^7`: 2 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let p1_7 = load(&a[20]);
-    let n100 = load(&a[89]);
+    let n100 = load(&a[93]);
     let adot1_7 = -(p1_7 * n100);
     store(&a[62], adot1_7);
 }
-/// Task 14 `f_1^8`: 1 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let wd1_3 = load(&a[84]);
-    let n110 = load(&a[90]);
-    let f1_8_t1 = wd1_3 + n110;
-    store(&a[91], f1_8_t1);
-}
-/// Task 15 `adot_1^8`: 5 operations (estimate).
+/// Task 15 `f_1^8+adot_1^8`: 3 operations (estimate).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let p1_8 = load(&a[21]);
     let s1 = load(&a[79]);
-    let f1_6_0 = load(&a[87]);
-    let f1_8_t1 = load(&a[91]);
-    let adot1_8 = -(p1_8 * (s1 * f1_6_0 - s1 * f1_8_t1));
+    let wd1_3 = load(&a[85]);
+    let n110 = load(&a[94]);
+    let n119 = load(&a[96]);
+    let f1_8_t1 = wd1_3 + n110;
+    let n120 = n119 - s1 * f1_8_t1;
+    store(&a[95], f1_8_t1);
+    store(&a[97], n120);
+}
+/// Task 16 `adot_1^8`: 2 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let p1_8 = load(&a[21]);
+    let n120 = load(&a[97]);
+    let adot1_8 = -(p1_8 * n120);
     store(&a[63], adot1_8);
 }
-/// Task 16 `adot_1^10`: 2 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 17 `adot_1^10`: 2 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let p1_10 = load(&a[23]);
-    let adot1_7_t1 = load(&a[88]);
+    let adot1_7_t1 = load(&a[92]);
     let adot1_10 = -(p1_10 * adot1_7_t1);
     store(&a[65], adot1_10);
 }
-/// Task 17 `X_2.1`: 8 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
-    let X2_01 = sincos_q2.0;
-    store(&a[92], X2_01);
-}
-/// Task 18 `X_2.2`: 8 operations (estimate).
+/// Task 18 `X_2`: 16 operations (estimate).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
+    let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
-    store(&a[93], X2_00);
+    store(&a[98], X2_01);
+    store(&a[99], X2_00);
 }
-/// Task 19 `v_2+f_2^1`: 3 operations (estimate).
+/// Task 19 `v_2.1`: 2 operations (estimate).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd2 = load(&a[3]);
     let v2_2 = qd1 + qd2;
     let n146 = 0.8 * v2_2;
-    let n170 = 0.5 * v2_2;
-    store(&a[94], v2_2);
-    store(&a[96], n146);
-    store(&a[112], n170);
+    store(&a[100], v2_2);
+    store(&a[102], n146);
 }
-/// Task 20 `v_2.1`: 1 operations (estimate).
+/// Task 20 `v_2.2`: 1 operations (estimate).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
-    let X2_01 = load(&a[92]);
+    let X2_01 = load(&a[98]);
     let v2_3 = qd1 * X2_01;
-    store(&a[95], v2_3);
+    store(&a[101], v2_3);
 }
-/// Task 21 `v_2.2`: 2 operations (estimate).
+/// Task 21 `v_2.3`: 2 operations (estimate).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
-    let X2_00 = load(&a[93]);
-    let n146 = load(&a[96]);
+    let X2_00 = load(&a[99]);
+    let n146 = load(&a[102]);
     let v2_4 = n146 + qd1 * X2_00;
-    store(&a[97], v2_4);
+    store(&a[103], v2_4);
 }
-/// Task 22 `w_2.1`: 1 operations (estimate).
+/// Task 22 `w_2.1`: 2 operations (estimate).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[77]);
-    let qdr2 = load(&a[80]);
+    let qdr2 = load(&a[81]);
     let w2_2 = qdr1 + qdr2;
-    store(&a[98], w2_2);
+    let n151 = 0.8 * w2_2;
+    store(&a[104], w2_2);
+    store(&a[105], n151);
 }
 /// Task 23 `w_2.2`: 1 operations (estimate).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let w2_2 = load(&a[98]);
-    let n151 = 0.8 * w2_2;
-    store(&a[99], n151);
-}
-/// Task 24 `w_2.3`: 2 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[77]);
-    let X2_00 = load(&a[93]);
-    let n151 = load(&a[99]);
-    let w2_4 = n151 + qdr1 * X2_00;
-    store(&a[100], w2_4);
+    let X2_00 = load(&a[99]);
+    let n152 = qdr1 * X2_00;
+    store(&a[106], n152);
 }
-/// Task 25 `wd_2.1`: 3 operations (estimate).
+/// Task 24 `w_2+e_2+adot_2^7`: 3 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    let v2_4 = load(&a[103]);
+    let n151 = load(&a[105]);
+    let n152 = load(&a[106]);
+    let wd2_2 = load(&a[108]);
+    let w2_4 = n151 + n152;
+    let e2_4 = v2_4 - w2_4;
+    let n202 = wd2_2 * e2_4;
+    store(&a[117], e2_4);
+    store(&a[123], n202);
+}
+/// Task 25 `wd_2.1`: 1 operations (estimate).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
-    let wd1_4 = load(&a[85]);
-    let X2_01 = load(&a[92]);
-    let X2_00 = load(&a[93]);
-    let wd2_t1 = load(&a[103]);
-    let wd2_3 = X2_00 * wd2_t1 + wd1_4 * X2_01;
-    store(&a[104], wd2_3);
+    let X2_00 = load(&a[99]);
+    let wd2_t1 = load(&a[109]);
+    let n158 = X2_00 * wd2_t1;
+    store(&a[110], n158);
 }
 /// Task 26 `wd_2.2`: 2 operations (estimate).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    let X2_01 = load(&a[92]);
-    let wd2_t1 = load(&a[103]);
-    let n161 = load(&a[105]);
-    let n164 = n161 - X2_01 * wd2_t1;
-    store(&a[106], n164);
+    let wd1_4 = load(&a[86]);
+    let X2_01 = load(&a[98]);
+    let n158 = load(&a[110]);
+    let wd2_3 = n158 + wd1_4 * X2_01;
+    store(&a[111], wd2_3);
 }
-/// Task 27 `wd_2+F_1`: 2 operations (estimate).
+/// Task 27 `wd_2.4`: 1 operations (estimate).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let a1_7 = load(&a[40]);
-    let wd1_4 = load(&a[85]);
-    let X2_00 = load(&a[93]);
+    let wd1_4 = load(&a[86]);
+    let X2_00 = load(&a[99]);
     let n165 = wd1_4 * X2_00;
-    let n303 = a1_7 * wd1_4;
-    store(&a[107], n165);
-    store(&a[143], n303);
+    store(&a[114], n165);
 }
-/// Task 28 `wd_2.3`: 1 operations (estimate).
+/// Task 28 `e_2+f_2^1,5`: 3 operations (estimate).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let n164 = load(&a[106]);
-    let n165 = load(&a[107]);
-    let wd2_4 = n164 + n165;
-    store(&a[108], wd2_4);
-}
-/// Task 29 `e_2+adot_2^3`: 2 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let v2_2 = load(&a[94]);
-    let w2_2 = load(&a[98]);
-    let wd2_2 = load(&a[102]);
+    let v2_2 = load(&a[100]);
+    let w2_2 = load(&a[104]);
     let e2_2 = v2_2 - w2_2;
-    let n187 = wd2_2 * e2_2;
-    store(&a[109], e2_2);
-    store(&a[113], n187);
+    let f2_5_t1 = w2_2 * 0.5 * v2_2;
+    store(&a[115], e2_2);
+    store(&a[119], f2_5_t1);
 }
-/// Task 30 `e_2+adot_2^7`: 2 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let v2_4 = load(&a[97]);
-    let w2_4 = load(&a[100]);
-    let wd2_2 = load(&a[102]);
-    let e2_4 = v2_4 - w2_4;
-    let n202 = wd2_2 * e2_4;
-    store(&a[111], e2_4);
-    store(&a[119], n202);
-}
-/// Task 31 `f_2^1,7`: 3 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let v2_3 = load(&a[95]);
-    let w2_2 = load(&a[98]);
-    let n195 = 2.0 * (w2_2 * 0.5 * v2_3);
-    store(&a[115], n195);
-}
-/// Task 32 `f_2^1,8`: 3 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let v2_4 = load(&a[97]);
-    let w2_2 = load(&a[98]);
-    let f2_8_t1 = 2.0 * (w2_2 * 0.5 * v2_4);
-    store(&a[120], f2_8_t1);
-}
-/// Task 33 `adot_2^3`: 2 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_3 = load(&a[26]);
-    let n187 = load(&a[113]);
-    let adot2_3 = -(p2_3 * n187);
-    store(&a[68], adot2_3);
-}
-/// Task 34 `f_2^5+F_2`: 3 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_7 = load(&a[50]);
-    let w2_2 = load(&a[98]);
-    let n170 = load(&a[112]);
-    let f2_5_t1 = w2_2 * n170;
-    let n265 = 2.0 * (a2_7 * f2_5_t1);
-    store(&a[114], f2_5_t1);
-    store(&a[132], n265);
-}
-/// Task 35 `w_2+e_2+adot_2^7..8`: 5 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 29 `w_2+e_2+adot_2^7..8`: 5 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[77]);
-    let X2_01 = load(&a[92]);
-    let v2_3 = load(&a[95]);
-    let wd2_2 = load(&a[102]);
-    let f2_5_t1 = load(&a[114]);
+    let X2_01 = load(&a[98]);
+    let v2_3 = load(&a[101]);
+    let wd2_2 = load(&a[108]);
+    let f2_5_t1 = load(&a[119]);
     let w2_3 = qdr1 * X2_01;
     let e2_3 = v2_3 - w2_3;
     let n200 = 2.0 * (e2_3 * f2_5_t1);
     let n213 = wd2_2 * e2_3;
-    store(&a[110], e2_3);
-    store(&a[117], n200);
-    store(&a[122], n213);
+    store(&a[116], e2_3);
+    store(&a[122], n200);
+    store(&a[127], n213);
 }
-/// Task 36 `f_2^7`: 1 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_4 = load(&a[108]);
-    let n195 = load(&a[115]);
+/// Task 30 `wd_2+adot_2^3`: 2 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let wd2_2 = load(&a[108]);
+    let e2_2 = load(&a[115]);
+    let n161 = 0.8 * wd2_2;
+    let n187 = wd2_2 * e2_2;
+    store(&a[112], n161);
+    store(&a[118], n187);
+}
+/// Task 31 `wd_2.3`: 2 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    let X2_01 = load(&a[98]);
+    let wd2_t1 = load(&a[109]);
+    let n161 = load(&a[112]);
+    let n164 = n161 - X2_01 * wd2_t1;
+    store(&a[113], n164);
+}
+/// Task 32 `f_2^1,7`: 3 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let v2_3 = load(&a[101]);
+    let w2_2 = load(&a[104]);
+    let n195 = 2.0 * (w2_2 * 0.5 * v2_3);
+    store(&a[120], n195);
+}
+/// Task 33 `wd_2+f_2^7`: 2 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    let n164 = load(&a[113]);
+    let n165 = load(&a[114]);
+    let n195 = load(&a[120]);
+    let wd2_4 = n164 + n165;
     let f2_7_2 = wd2_4 + n195;
-    store(&a[116], f2_7_2);
+    store(&a[121], f2_7_2);
 }
-/// Task 37 `adot_2^7.1`: 2 operations (estimate).
+/// Task 34 `f_2^1,8`: 3 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    let v2_4 = load(&a[103]);
+    let w2_2 = load(&a[104]);
+    let f2_8_t1 = 2.0 * (w2_2 * 0.5 * v2_4);
+    store(&a[125], f2_8_t1);
+}
+/// Task 35 `adot_2^3`: 2 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_3 = load(&a[26]);
+    let n187 = load(&a[118]);
+    let adot2_3 = -(p2_3 * n187);
+    store(&a[68], adot2_3);
+}
+/// Task 36 `adot_2^7.1`: 3 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    let e2_2 = load(&a[115]);
+    let f2_7_2 = load(&a[121]);
+    let n200 = load(&a[122]);
+    let n202 = load(&a[123]);
+    let n203 = e2_2 * f2_7_2 - n200 + n202;
+    store(&a[124], n203);
+}
+/// Task 37 `adot_2^7.2`: 2 operations (estimate).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
-    let e2_2 = load(&a[109]);
-    let f2_7_2 = load(&a[116]);
-    let n200 = load(&a[117]);
-    let n201 = e2_2 * f2_7_2 - n200;
-    store(&a[118], n201);
-}
-/// Task 38 `adot_2^7.2`: 3 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let p2_7 = load(&a[30]);
-    let n201 = load(&a[118]);
-    let n202 = load(&a[119]);
-    let adot2_7 = -(p2_7 * (n201 + n202));
+    let n203 = load(&a[124]);
+    let adot2_7 = -(p2_7 * n203);
     store(&a[72], adot2_7);
 }
-/// Task 39 `f_2^8+F_2`: 2 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 38 `f_2^8+F_2`: 2 operations (estimate).
+pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let a2_8 = load(&a[51]);
-    let wd2_3 = load(&a[104]);
-    let f2_8_t1 = load(&a[120]);
+    let wd2_3 = load(&a[111]);
+    let f2_8_t1 = load(&a[125]);
     let f2_8_2 = f2_8_t1 - wd2_3;
-    let n254 = a2_8 * f2_8_2;
-    store(&a[121], f2_8_2);
-    store(&a[131], n254);
+    let n258 = a2_8 * f2_8_2;
+    store(&a[126], f2_8_2);
+    store(&a[136], n258);
 }
-/// Task 40 `adot_2^8.1`: 2 operations (estimate).
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
-    let e2_2 = load(&a[109]);
-    let f2_8_2 = load(&a[121]);
-    let n213 = load(&a[122]);
+/// Task 39 `adot_2^8.1`: 2 operations (estimate).
+pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+    let e2_2 = load(&a[115]);
+    let f2_8_2 = load(&a[126]);
+    let n213 = load(&a[127]);
     let n215 = e2_2 * f2_8_2 - n213;
-    store(&a[123], n215);
+    store(&a[128], n215);
 }
-/// Task 41 `adot_2^8.2`: 2 operations (estimate).
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
-    let e2_4 = load(&a[111]);
-    let f2_5_t1 = load(&a[114]);
+/// Task 40 `adot_2^8.2`: 2 operations (estimate).
+pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+    let e2_4 = load(&a[117]);
+    let f2_5_t1 = load(&a[119]);
     let n218 = 2.0 * (e2_4 * f2_5_t1);
-    store(&a[124], n218);
+    store(&a[129], n218);
 }
-/// Task 42 `adot_2^8.3`: 3 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 41 `adot_2^8.3`: 3 operations (estimate).
+pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     let p2_8 = load(&a[31]);
-    let n215 = load(&a[123]);
-    let n218 = load(&a[124]);
+    let n215 = load(&a[128]);
+    let n218 = load(&a[129]);
     let adot2_8 = -(p2_8 * (n215 - n218));
     store(&a[73], adot2_8);
 }
-/// Task 43 `f_2^9`: 1 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_3 = load(&a[104]);
-    let f2_8_t1 = load(&a[120]);
+/// Task 42 `f_2^9+F_2`: 2 operations (estimate).
+pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    let a2_10 = load(&a[53]);
+    let wd2_3 = load(&a[111]);
+    let f2_8_t1 = load(&a[125]);
     let f2_9_1 = wd2_3 - f2_8_t1;
-    store(&a[125], f2_9_1);
+    let n274 = a2_10 * f2_9_1;
+    store(&a[130], f2_9_1);
+    store(&a[142], n274);
 }
-/// Task 44 `adot_2^10.1`: 1 operations (estimate).
+/// Task 43 `adot_2^10.2`: 1 operations (estimate).
+pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    let e2_4 = load(&a[117]);
+    let f2_7_2 = load(&a[121]);
+    let n239 = e2_4 * f2_7_2;
+    store(&a[131], n239);
+}
+/// Task 44 `adot_2^10.1`: 2 operations (estimate).
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
-    let e2_3 = load(&a[110]);
-    let f2_9_1 = load(&a[125]);
-    let n238 = e2_3 * f2_9_1;
-    store(&a[126], n238);
+    let e2_3 = load(&a[116]);
+    let f2_9_1 = load(&a[130]);
+    let n239 = load(&a[131]);
+    let n240 = e2_3 * f2_9_1 + n239;
+    store(&a[132], n240);
 }
-/// Task 45 `adot_2^10.2`: 2 operations (estimate).
+/// Task 45 `adot_2^10.3`: 2 operations (estimate).
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
-    let e2_4 = load(&a[111]);
-    let f2_7_2 = load(&a[116]);
-    let n238 = load(&a[126]);
-    let n240 = n238 + e2_4 * f2_7_2;
-    store(&a[127], n240);
-}
-/// Task 46 `adot_2^10.3`: 2 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     let p2_10 = load(&a[33]);
-    let n240 = load(&a[127]);
+    let n240 = load(&a[132]);
     let adot2_10 = -(p2_10 * n240);
     store(&a[75], adot2_10);
 }
-/// Task 47 `F_2.1`: 2 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 46 `F_2.1`: 2 operations (estimate).
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     let a2_3 = load(&a[46]);
     let a2_7 = load(&a[50]);
-    let wd2_2 = load(&a[102]);
+    let wd2_2 = load(&a[108]);
     let n243 = a2_3 * wd2_2;
-    let n253 = a2_7 * wd2_2;
-    store(&a[128], n243);
-    store(&a[130], n253);
+    let n256 = a2_7 * wd2_2;
+    store(&a[133], n243);
+    store(&a[134], n256);
 }
-/// Task 48 `F_2.2`: 1 operations (estimate).
+/// Task 47 `F_2.2`: 2 operations (estimate).
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    let a2_7 = load(&a[50]);
+    let f2_7_2 = load(&a[121]);
+    let n243 = load(&a[133]);
+    let n257 = n243 + a2_7 * f2_7_2;
+    store(&a[135], n257);
+}
+/// Task 48 `F_2.3`: 3 operations (estimate).
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     let a2_7 = load(&a[50]);
-    let f2_7_2 = load(&a[116]);
-    let n250 = a2_7 * f2_7_2;
-    store(&a[129], n250);
+    let a2_8 = load(&a[51]);
+    let f2_5_t1 = load(&a[119]);
+    let n261 = a2_8 * f2_5_t1;
+    let n264 = 2.0 * (a2_7 * f2_5_t1);
+    store(&a[137], n261);
+    store(&a[139], n264);
 }
-/// Task 49 `F_2.3`: 2 operations (estimate).
+/// Task 49 `F_2.4`: 2 operations (estimate).
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     let a2_8 = load(&a[51]);
-    let wd2_2 = load(&a[102]);
-    let n265 = load(&a[132]);
-    let n266 = a2_8 * wd2_2 + n265;
-    store(&a[133], n266);
+    let wd2_2 = load(&a[108]);
+    let n264 = load(&a[139]);
+    let n265 = a2_8 * wd2_2 + n264;
+    store(&a[140], n265);
 }
-/// Task 50 `F_2.4`: 3 operations (estimate).
+/// Task 50 `F_2.5`: 1 operations (estimate).
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_8 = load(&a[51]);
-    let f2_5_t1 = load(&a[114]);
-    let n253 = load(&a[130]);
-    let n269 = n253 - 2.0 * (a2_8 * f2_5_t1);
-    store(&a[134], n269);
+    let n257 = load(&a[135]);
+    let n258 = load(&a[136]);
+    let F2_2 = n257 + n258;
+    store(&a[138], F2_2);
 }
-/// Task 51 `F_2+tau_2`: 3 operations (estimate).
+/// Task 51 `F_2.6`: 2 operations (estimate).
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_10 = load(&a[53]);
-    let X2_01 = load(&a[92]);
-    let f2_9_1 = load(&a[125]);
-    let n266 = load(&a[133]);
-    let F2_3 = a2_10 * f2_9_1 - n266;
-    let n292 = X2_01 * F2_3;
-    store(&a[139], n292);
+    let n256 = load(&a[134]);
+    let n261 = load(&a[137]);
+    let n268 = n256 - 2.0 * n261;
+    store(&a[141], n268);
 }
-/// Task 52 `F_2.5`: 2 operations (estimate).
+/// Task 52 `F_2.7`: 2 operations (estimate).
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     let a2_10 = load(&a[53]);
-    let f2_7_2 = load(&a[116]);
-    let n269 = load(&a[134]);
-    let F2_4 = a2_10 * f2_7_2 + n269;
-    store(&a[135], F2_4);
+    let f2_7_2 = load(&a[121]);
+    let n268 = load(&a[141]);
+    let F2_4 = n268 + a2_10 * f2_7_2;
+    store(&a[143], F2_4);
 }
-/// Task 53 `F_2.6`: 2 operations (estimate).
+/// Task 53 `F_2+tau_2`: 2 operations (estimate).
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
-    let n243 = load(&a[128]);
-    let n250 = load(&a[129]);
-    let n254 = load(&a[131]);
-    let F2_2 = n243 + (n250 + n254);
-    store(&a[136], F2_2);
+    let X2_01 = load(&a[98]);
+    let n265 = load(&a[140]);
+    let n274 = load(&a[142]);
+    let F2_3 = n274 - n265;
+    let n291 = X2_01 * F2_3;
+    store(&a[146], n291);
 }
 /// Task 54 `tau_2.1`: 1 operations (estimate).
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
-    let F2_4 = load(&a[135]);
-    let n286 = 0.8 * F2_4;
-    store(&a[137], n286);
+    let F2_4 = load(&a[143]);
+    let n285 = 0.8 * F2_4;
+    store(&a[144], n285);
 }
 /// Task 55 `tau_2.2`: 1 operations (estimate).
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
-    let F2_2 = load(&a[136]);
-    let n286 = load(&a[137]);
-    let tau2_t1 = F2_2 + n286;
-    store(&a[138], tau2_t1);
+    let X2_00 = load(&a[99]);
+    let F2_4 = load(&a[143]);
+    let n292 = X2_00 * F2_4;
+    store(&a[147], n292);
 }
-/// Task 56 `tau_2.3`: 1 operations (estimate).
+/// Task 56 `F_1.1`: 2 operations (estimate).
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
-    let X2_00 = load(&a[93]);
-    let F2_4 = load(&a[135]);
-    let n293 = X2_00 * F2_4;
-    store(&a[140], n293);
-}
-/// Task 57 `tau_2.4`: 1 operations (estimate).
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
-    let tau2_t1 = load(&a[138]);
-    let n295 = load(&a[141]);
-    let tau2 = tau2_t1 - n295;
-    store(&a[55], tau2);
-}
-/// Task 58 `F_1.1`: 2 operations (estimate).
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     let a1_3 = load(&a[36]);
     let a1_7 = load(&a[40]);
     let qddr1 = load(&a[78]);
-    let n297 = a1_3 * qddr1;
-    let n305 = a1_7 * qddr1;
-    store(&a[142], n297);
-    store(&a[144], n305);
+    let n296 = a1_3 * qddr1;
+    let n306 = a1_7 * qddr1;
+    store(&a[148], n296);
+    store(&a[149], n306);
 }
-/// Task 59 `F_1.2`: 3 operations (estimate).
+/// Task 57 `F_1.2`: 2 operations (estimate).
+pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    let a1_7 = load(&a[40]);
+    let wd1_4 = load(&a[86]);
+    let n296 = load(&a[148]);
+    let n307 = n296 + a1_7 * wd1_4;
+    store(&a[150], n307);
+}
+/// Task 58 `F_1.3`: 2 operations (estimate).
+pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    let a1_8 = load(&a[41]);
+    let f1_8_t1 = load(&a[95]);
+    let n307 = load(&a[150]);
+    let n312 = n307 - a1_8 * f1_8_t1;
+    store(&a[151], n312);
+}
+/// Task 59 `tau_2+F_1.1`: 2 operations (estimate).
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
-    let a1_8 = load(&a[41]);
-    let f1_8_t1 = load(&a[91]);
-    let n297 = load(&a[142]);
-    let n303 = load(&a[143]);
-    let n324 = n297 + (n303 - a1_8 * f1_8_t1);
-    store(&a[147], n324);
+    let F2_2 = load(&a[138]);
+    let n285 = load(&a[144]);
+    let n312 = load(&a[151]);
+    let tau2_t1 = F2_2 + n285;
+    let F1_2 = tau2_t1 + n312;
+    store(&a[145], tau2_t1);
+    store(&a[154], F1_2);
 }
-/// Task 60 `F_1.3`: 2 operations (estimate).
+/// Task 60 `tau_2.3`: 2 operations (estimate).
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
-    let a1_8 = load(&a[41]);
-    let f1_6_0 = load(&a[87]);
-    let n305 = load(&a[144]);
-    let n317 = n305 + a1_8 * f1_6_0;
-    store(&a[145], n317);
+    let kd2 = load(&a[13]);
+    let s2 = load(&a[82]);
+    let tau2_t1 = load(&a[145]);
+    let tau2 = tau2_t1 - kd2 * s2;
+    store(&a[55], tau2);
 }
 /// Task 61 `F_1.4`: 2 operations (estimate).
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
-    let a1_10 = load(&a[43]);
-    let wd1_4 = load(&a[85]);
-    let n317 = load(&a[145]);
-    let n321 = a1_10 * wd1_4 + n317;
-    store(&a[146], n321);
+    let a1_8 = load(&a[41]);
+    let f1_6_0 = load(&a[91]);
+    let n306 = load(&a[149]);
+    let n314 = n306 + a1_8 * f1_6_0;
+    store(&a[152], n314);
 }
-/// Task 62 `tau_2+F_1`: 2 operations (estimate).
+/// Task 62 `F_1.5`: 2 operations (estimate).
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
-    let n292 = load(&a[139]);
-    let n293 = load(&a[140]);
-    let n321 = load(&a[146]);
-    let F1_4 = n292 + n293 + n321;
-    store(&a[149], F1_4);
+    let a1_10 = load(&a[43]);
+    let wd1_4 = load(&a[86]);
+    let n314 = load(&a[152]);
+    let n323 = n314 + a1_10 * wd1_4;
+    store(&a[153], n323);
 }
-/// Task 63 `F_1.5`: 1 operations (estimate).
+/// Task 63 `tau_2+F_1.2`: 2 operations (estimate).
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
-    let tau2_t1 = load(&a[138]);
-    let n324 = load(&a[147]);
-    let F1_2 = tau2_t1 + n324;
-    store(&a[148], F1_2);
+    let n291 = load(&a[146]);
+    let n292 = load(&a[147]);
+    let n323 = load(&a[153]);
+    let F1_4 = n291 + n292 + n323;
+    store(&a[155], F1_4);
 }
 /// Task 64 `tau_1`: 2 operations (estimate).
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
-    let F1_2 = load(&a[148]);
-    let F1_4 = load(&a[149]);
-    let n345 = load(&a[150]);
-    let tau1 = F1_2 + F1_4 - n345;
+    let F1_2 = load(&a[154]);
+    let F1_4 = load(&a[155]);
+    let n344 = load(&a[156]);
+    let tau1 = F1_2 + F1_4 - n344;
     store(&a[54], tau1);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
@@ -560,332 +569,332 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "planar2",
     preset: "fine",
     grain_tasks: 65,
-    op_critical_path: 21,
+    op_critical_path: 29,
     dof: 2,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
             name: "qdr_1",
-            cost: 3,
+            cost: 2,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "qdr_1+s_1+tau_1",
+            cost: 3,
+            preds: &[(0, 1)],
+            run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "qddr_1",
             cost: 3,
             preds: &[],
-            run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "qdr_2+wd_2",
-            cost: 4,
-            preds: &[],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_2",
-            cost: 3,
+            name: "qdr_2",
+            cost: 2,
             preds: &[],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "s_1+adot_1^3+wd_2",
-            cost: 4,
-            preds: &[(0, 1), (1, 1), (3, 1)],
+            name: "qdr_2+s_2+wd_2",
+            cost: 3,
+            preds: &[(3, 1)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "s_2+tau_2",
-            cost: 2,
+            name: "qddr_2+wd_2",
+            cost: 4,
             preds: &[(2, 1)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_1.1",
-            cost: 8,
+            name: "X_1",
+            cost: 16,
             preds: &[],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_1.2",
-            cost: 8,
-            preds: &[],
+            name: "wd_1..2",
+            cost: 2,
+            preds: &[(4, 1), (6, 1)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_1..2",
+            name: "wd_1",
             cost: 2,
             preds: &[(2, 1), (6, 1)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_1",
+            name: "f_1^1.1",
             cost: 2,
-            preds: &[(1, 1), (7, 1)],
+            preds: &[(1, 1)],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_1^1,6,8",
-            cost: 7,
-            preds: &[(0, 2)],
+            name: "f_1^1.2",
+            cost: 2,
+            preds: &[(0, 1), (9, 1)],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "adot_1^3,7",
+            cost: 3,
+            preds: &[(1, 1), (2, 1), (8, 1)],
+            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "adot_1^3",
             cost: 2,
-            preds: &[(4, 1)],
-            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(11, 1)],
+            run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_1^7+tau_1",
-            cost: 3,
-            preds: &[(4, 2), (9, 1)],
-            run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
+            name: "f_1^6,8+adot_1^8",
+            cost: 4,
+            preds: &[(1, 1), (9, 1), (10, 1)],
+            run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "adot_1^7",
             cost: 2,
-            preds: &[(12, 1)],
-            run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_1^8",
-            cost: 1,
-            preds: &[(8, 1), (10, 1)],
+            preds: &[(11, 1)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_1^8",
-            cost: 5,
-            preds: &[(4, 1), (10, 1), (14, 1)],
+            name: "f_1^8+adot_1^8",
+            cost: 3,
+            preds: &[(1, 1), (7, 1), (13, 2)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "adot_1^8",
+            cost: 2,
+            preds: &[(15, 1)],
+            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "adot_1^10",
             cost: 2,
-            preds: &[(12, 1)],
-            run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "X_2.1",
-            cost: 8,
-            preds: &[],
+            preds: &[(11, 1)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_2.2",
-            cost: 8,
+            name: "X_2",
+            cost: 16,
             preds: &[],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_2+f_2^1",
-            cost: 3,
+            name: "v_2.1",
+            cost: 2,
             preds: &[],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_2.1",
+            name: "v_2.2",
             cost: 1,
-            preds: &[(17, 1)],
+            preds: &[(18, 1)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_2.2",
+            name: "v_2.3",
             cost: 2,
             preds: &[(18, 1), (19, 1)],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "w_2.1",
-            cost: 1,
-            preds: &[(0, 1), (2, 1)],
+            cost: 2,
+            preds: &[(1, 1), (4, 1)],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "w_2.2",
             cost: 1,
-            preds: &[(22, 1)],
+            preds: &[(1, 1), (18, 1)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_2.3",
-            cost: 2,
-            preds: &[(0, 1), (18, 1), (23, 1)],
+            name: "w_2+e_2+adot_2^7",
+            cost: 3,
+            preds: &[(5, 1), (21, 1), (22, 1), (23, 1)],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "wd_2.1",
-            cost: 3,
-            preds: &[(8, 1), (9, 1), (17, 1), (18, 1)],
+            cost: 1,
+            preds: &[(7, 1), (18, 1)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "wd_2.2",
             cost: 2,
-            preds: &[(4, 1), (8, 1), (17, 1)],
+            preds: &[(8, 1), (18, 1), (25, 1)],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_2+F_1",
-            cost: 2,
-            preds: &[(9, 1), (18, 1)],
+            name: "wd_2.4",
+            cost: 1,
+            preds: &[(8, 1), (18, 1)],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_2.3",
-            cost: 1,
-            preds: &[(26, 1), (27, 1)],
+            name: "e_2+f_2^1,5",
+            cost: 3,
+            preds: &[(19, 1), (22, 1)],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "e_2+adot_2^3",
-            cost: 2,
-            preds: &[(4, 1), (19, 1), (22, 1)],
+            name: "w_2+e_2+adot_2^7..8",
+            cost: 5,
+            preds: &[(1, 1), (5, 1), (18, 1), (20, 1), (28, 1)],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "e_2+adot_2^7",
+            name: "wd_2+adot_2^3",
             cost: 2,
-            preds: &[(4, 1), (21, 1), (24, 1)],
+            preds: &[(5, 1), (28, 1)],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "wd_2.3",
+            cost: 2,
+            preds: &[(7, 1), (18, 1), (30, 1)],
+            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_2^1,7",
             cost: 3,
             preds: &[(20, 1), (22, 1)],
-            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
+            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "wd_2+f_2^7",
+            cost: 2,
+            preds: &[(27, 1), (31, 1), (32, 1)],
+            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_2^1,8",
             cost: 3,
             preds: &[(21, 1), (22, 1)],
-            run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
+            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "adot_2^3",
             cost: 2,
-            preds: &[(29, 1)],
-            run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_2^5+F_2",
-            cost: 3,
-            preds: &[(19, 1), (22, 1)],
-            run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "w_2+e_2+adot_2^7..8",
-            cost: 5,
-            preds: &[(0, 1), (4, 1), (17, 1), (20, 1), (34, 1)],
+            preds: &[(30, 1)],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^7",
-            cost: 1,
-            preds: &[(28, 1), (31, 1)],
+            name: "adot_2^7.1",
+            cost: 3,
+            preds: &[(24, 1), (28, 1), (29, 1), (33, 1)],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_2^7.1",
-            cost: 2,
-            preds: &[(29, 1), (35, 1), (36, 1)],
-            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
             name: "adot_2^7.2",
-            cost: 3,
-            preds: &[(30, 1), (37, 1)],
-            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
+            cost: 2,
+            preds: &[(36, 1)],
+            run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "f_2^8+F_2",
             cost: 2,
-            preds: &[(25, 1), (32, 1)],
-            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(26, 1), (34, 1)],
+            run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "adot_2^8.1",
             cost: 2,
-            preds: &[(29, 1), (35, 1), (39, 1)],
-            run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(28, 1), (29, 1), (38, 1)],
+            run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "adot_2^8.2",
             cost: 2,
-            preds: &[(30, 1), (34, 1)],
-            run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(24, 1), (28, 1)],
+            run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "adot_2^8.3",
             cost: 3,
-            preds: &[(40, 1), (41, 1)],
+            preds: &[(39, 1), (40, 1)],
+            run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_2^9+F_2",
+            cost: 2,
+            preds: &[(26, 1), (34, 1)],
             run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^9",
+            name: "adot_2^10.2",
             cost: 1,
-            preds: &[(25, 1), (32, 1)],
+            preds: &[(24, 1), (33, 1)],
             run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "adot_2^10.1",
-            cost: 1,
-            preds: &[(35, 1), (43, 1)],
-            run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "adot_2^10.2",
             cost: 2,
-            preds: &[(30, 1), (36, 1), (44, 1)],
-            run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(29, 1), (42, 1), (43, 1)],
+            run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "adot_2^10.3",
             cost: 2,
-            preds: &[(45, 1)],
-            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(44, 1)],
+            run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "F_2.1",
             cost: 2,
-            preds: &[(4, 1)],
-            run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(5, 1)],
+            run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "F_2.2",
-            cost: 1,
-            preds: &[(36, 1)],
-            run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
+            cost: 2,
+            preds: &[(33, 1), (46, 1)],
+            run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "F_2.3",
-            cost: 2,
-            preds: &[(4, 1), (34, 1)],
-            run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
+            cost: 3,
+            preds: &[(28, 1)],
+            run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "F_2.4",
-            cost: 3,
-            preds: &[(34, 1), (47, 1)],
-            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "F_2+tau_2",
-            cost: 3,
-            preds: &[(17, 1), (43, 1), (49, 1)],
-            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
+            cost: 2,
+            preds: &[(5, 1), (48, 1)],
+            run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "F_2.5",
-            cost: 2,
-            preds: &[(36, 1), (50, 1)],
-            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
+            cost: 1,
+            preds: &[(38, 1), (47, 1)],
+            run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "F_2.6",
             cost: 2,
-            preds: &[(39, 1), (47, 1), (48, 1)],
+            preds: &[(46, 1), (48, 1)],
+            run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "F_2.7",
+            cost: 2,
+            preds: &[(33, 1), (51, 1)],
+            run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "F_2+tau_2",
+            cost: 2,
+            preds: &[(18, 1), (42, 1), (49, 1)],
             run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
@@ -897,61 +906,61 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         TaskSpec {
             name: "tau_2.2",
             cost: 1,
-            preds: &[(53, 1), (54, 1)],
-            run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "tau_2.3",
-            cost: 1,
             preds: &[(18, 1), (52, 1)],
-            run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "tau_2.4",
-            cost: 1,
-            preds: &[(5, 1), (55, 1)],
-            run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
+            run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "F_1.1",
             cost: 2,
-            preds: &[(1, 1)],
-            run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
+            preds: &[(2, 1)],
+            run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "F_1.2",
-            cost: 3,
-            preds: &[(14, 1), (27, 1), (58, 1)],
-            run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
+            cost: 2,
+            preds: &[(8, 1), (56, 1)],
+            run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "F_1.3",
             cost: 2,
-            preds: &[(10, 1), (58, 1)],
+            preds: &[(15, 1), (57, 1)],
+            run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "tau_2+F_1.1",
+            cost: 2,
+            preds: &[(50, 1), (54, 1), (58, 1)],
+            run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "tau_2.3",
+            cost: 2,
+            preds: &[(4, 1), (59, 1)],
             run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "F_1.4",
             cost: 2,
-            preds: &[(9, 1), (60, 1)],
+            preds: &[(13, 1), (56, 1)],
             run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_2+F_1",
+            name: "F_1.5",
             cost: 2,
-            preds: &[(51, 1), (56, 1), (61, 1)],
+            preds: &[(8, 1), (61, 1)],
             run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_1.5",
-            cost: 1,
-            preds: &[(55, 1), (59, 1)],
+            name: "tau_2+F_1.2",
+            cost: 2,
+            preds: &[(53, 1), (55, 1), (62, 1)],
             run: |a| task_63(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "tau_1",
             cost: 2,
-            preds: &[(12, 1), (62, 1), (63, 1)],
+            preds: &[(1, 1), (59, 1), (63, 1)],
             run: |a| task_64(a.try_into().expect("arena sized by GRAPH")),
         },
     ],

@@ -4,204 +4,148 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 750;
-/// Task 0 `X_2+v_2+wd_2.1`: 10 operations (estimate).
+pub const ARENA_LEN: usize = 774;
+/// Task 0 `X_2+…`: 34 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    let q1 = load(&a[0]);
     let q2 = load(&a[1]);
     let qd1 = load(&a[6]);
+    let q_d1 = load(&a[12]);
+    let qd_d1 = load(&a[18]);
+    let qdd_d1 = load(&a[24]);
+    let lambda1 = load(&a[30]);
+    let p1_2 = load(&a[43]);
+    let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
+    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
+    let s1 = qd1 - qdr1;
+    let adot1_2 = -(p1_2 * (qddr1 * s1));
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
+    let X2_00 = sincos_q2.1;
     let v2_0 = qd1 * X2_01;
-    let wd2_3 = 9.81 * X2_01;
-    store(&a[238], X2_01);
-    store(&a[240], v2_0);
-    store(&a[248], wd2_3);
+    let v2_1 = qd1 * X2_00;
+    let w2_1 = qdr1 * X2_00;
+    let n261 = qddr1 * X2_01;
+    let e2_t1 = 0.4318 * w2_1;
+    let e2_t2 = 0.4318 * v2_1;
+    let e2_5 = e2_t1 - e2_t2;
+    let f2_1_t2 = 0.5 * v2_1;
+    store(&a[228], qdr1);
+    store(&a[229], qddr1);
+    store(&a[230], s1);
+    store(&a[240], X2_01);
+    store(&a[241], X2_00);
+    store(&a[242], v2_0);
+    store(&a[243], v2_1);
+    store(&a[246], w2_1);
+    store(&a[247], n261);
+    store(&a[259], e2_t1);
+    store(&a[260], e2_t2);
+    store(&a[261], e2_5);
+    store(&a[262], f2_1_t2);
+    store(&a[169], adot1_2);
 }
-/// Task 1 `X_2+v_2+wd_2.2`: 10 operations (estimate).
+/// Task 1 `qdr_2..3+v_2..4+X_4+…`: 34 operations (estimate).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
-    let qd1 = load(&a[6]);
-    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
-    let X2_00 = sincos_q2.1;
-    let v2_1 = qd1 * X2_00;
-    let n269 = 9.81 * X2_00;
-    store(&a[239], X2_00);
-    store(&a[241], v2_1);
-    store(&a[249], n269);
+    let q3 = load(&a[2]);
+    let q4 = load(&a[3]);
+    let qd2 = load(&a[7]);
+    let qd3 = load(&a[8]);
+    let q_d2 = load(&a[13]);
+    let q_d3 = load(&a[14]);
+    let qd_d2 = load(&a[19]);
+    let qd_d3 = load(&a[20]);
+    let lambda2 = load(&a[31]);
+    let lambda3 = load(&a[32]);
+    let kd3 = load(&a[38]);
+    let qdr2_t1 = lambda2 * (q2 - q_d2);
+    let qdr2 = qd_d2 - qdr2_t1;
+    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
+    let s3 = qd3 - qdr3;
+    let v2_4 = 0.4318 * qd2;
+    let f2_1_t4 = 0.5 * v2_4;
+    let f2_1_t6 = qdr2_t1 - qd_d2;
+    let v3_t1 = qd2 + qd3;
+    let w3_t1 = qdr2 + qdr3;
+    let e3_1 = w3_t1 - v3_t1;
+    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let X4_01 = sincos_q4.0;
+    let X4_00 = sincos_q4.1;
+    let v4_t2 = v3_t1 * X4_01;
+    let v4_t4 = v3_t1 * X4_00;
+    let n1057 = 0.4318 * v4_t4;
+    let n1065 = 0.4318 * v4_t2;
+    let n2832 = kd3 * s3;
+    store(&a[231], qdr2);
+    store(&a[234], qdr3);
+    store(&a[244], v2_4);
+    store(&a[264], f2_1_t4);
+    store(&a[265], f2_1_t6);
+    store(&a[305], v3_t1);
+    store(&a[313], w3_t1);
+    store(&a[330], e3_1);
+    store(&a[374], X4_01);
+    store(&a[375], X4_00);
+    store(&a[378], v4_t2);
+    store(&a[380], v4_t4);
+    store(&a[382], n1057);
+    store(&a[387], n1065);
+    store(&a[760], n2832);
 }
-/// Task 2 `X_3+v_3.1`: 10 operations (estimate).
+/// Task 2 `X_3+v_3`: 20 operations (estimate).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd2 = load(&a[7]);
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
     let X3_01 = sincos_q3.0;
-    let n596 = 0.4318 * (qd2 * X3_01);
-    store(&a[295], X3_01);
-    store(&a[300], n596);
-}
-/// Task 3 `X_3+v_3.2`: 10 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let qd2 = load(&a[7]);
-    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
     let X3_00 = sincos_q3.1;
+    let n596 = 0.4318 * (qd2 * X3_01);
     let n610 = 0.4318 * (qd2 * X3_00);
-    store(&a[296], X3_00);
-    store(&a[304], n610);
+    store(&a[303], X3_01);
+    store(&a[304], X3_00);
+    store(&a[308], n596);
+    store(&a[311], n610);
 }
-/// Task 4 `qdr_1,3..4+qddr_1..3+adot_1^2+w_2..3+…`: 28 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
-    let q1 = load(&a[0]);
-    let q3 = load(&a[2]);
-    let q4 = load(&a[3]);
+/// Task 3 `qddr_2..4+wd_2..4+…`: 57 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[6]);
     let qd2 = load(&a[7]);
     let qd3 = load(&a[8]);
-    let q_d1 = load(&a[12]);
-    let q_d3 = load(&a[14]);
-    let q_d4 = load(&a[15]);
-    let qd_d1 = load(&a[18]);
+    let qd4 = load(&a[9]);
     let qd_d2 = load(&a[19]);
     let qd_d3 = load(&a[20]);
     let qd_d4 = load(&a[21]);
-    let qdd_d1 = load(&a[24]);
     let qdd_d2 = load(&a[25]);
     let qdd_d3 = load(&a[26]);
-    let lambda1 = load(&a[30]);
+    let qdd_d4 = load(&a[27]);
     let lambda2 = load(&a[31]);
     let lambda3 = load(&a[32]);
     let lambda4 = load(&a[33]);
-    let p1_2 = load(&a[43]);
-    let X2_01 = load(&a[238]);
-    let X2_00 = load(&a[239]);
-    let X3_01 = load(&a[295]);
-    let X3_00 = load(&a[296]);
-    let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
-    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
-    let s1 = qd1 - qdr1;
-    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
-    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
-    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
-    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
-    let adot1_2 = -(p1_2 * (qddr1 * s1));
-    let w2_0 = qdr1 * X2_01;
-    let w2_1 = qdr1 * X2_00;
-    let v3_t1 = qd2 + qd3;
-    let w3_t4 = w2_0 * X3_01;
-    let w3_t5 = w2_1 * X3_00;
-    let wd3_t1 = qddr2 + qddr3;
-    store(&a[228], qddr1);
-    store(&a[229], s1);
-    store(&a[232], qddr2);
-    store(&a[234], qdr3);
-    store(&a[235], qdr4);
-    store(&a[243], w2_0);
-    store(&a[244], w2_1);
-    store(&a[297], v3_t1);
-    store(&a[308], w3_t4);
-    store(&a[309], w3_t5);
-    store(&a[316], wd3_t1);
-    store(&a[169], adot1_2);
-}
-/// Task 5 `qdr_2+w_2..3+…`: 12 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let qd1 = load(&a[6]);
-    let qd2 = load(&a[7]);
-    let q_d2 = load(&a[13]);
-    let qd_d2 = load(&a[19]);
-    let lambda2 = load(&a[31]);
-    let X3_01 = load(&a[295]);
-    let X3_00 = load(&a[296]);
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    let qdr2 = qd_d2 - qdr2_t1;
-    let s2 = qd2 - qdr2;
-    let v2_4 = 0.4318 * qd2;
-    let w2_4 = 0.4318 * qdr2;
-    let wd2_t1 = qd1 * qdr2;
-    let e2_4 = v2_4 - w2_4;
-    let n626 = 0.4318 * (qdr2 * X3_01);
-    let n640 = 0.4318 * (qdr2 * X3_00);
-    store(&a[230], qdr2_t1);
-    store(&a[231], qdr2);
-    store(&a[233], s2);
-    store(&a[242], v2_4);
-    store(&a[245], wd2_t1);
-    store(&a[254], e2_4);
-    store(&a[311], n626);
-    store(&a[314], n640);
-}
-/// Task 6 `X_4.1`: 8 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
-    let X4_01 = sincos_q4.0;
-    store(&a[381], X4_01);
-}
-/// Task 7 `X_4.2`: 8 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
-    let X4_00 = sincos_q4.1;
-    store(&a[382], X4_00);
-}
-/// Task 8 `wd_2..4+f_2^1,7+…`: 78 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[7]);
-    let qd4 = load(&a[9]);
-    let qd_d2 = load(&a[19]);
-    let qd_d4 = load(&a[21]);
-    let qdd_d4 = load(&a[27]);
-    let lambda4 = load(&a[33]);
-    let qddr1 = load(&a[228]);
-    let qdr2_t1 = load(&a[230]);
-    let qddr2 = load(&a[232]);
+    let qddr1 = load(&a[229]);
+    let qdr2 = load(&a[231]);
     let qdr3 = load(&a[234]);
-    let qdr4 = load(&a[235]);
-    let X2_01 = load(&a[238]);
-    let X2_00 = load(&a[239]);
-    let v2_0 = load(&a[240]);
-    let v2_1 = load(&a[241]);
-    let v2_4 = load(&a[242]);
-    let w2_0 = load(&a[243]);
-    let w2_1 = load(&a[244]);
-    let wd2_t1 = load(&a[245]);
-    let wd2_3 = load(&a[248]);
-    let n269 = load(&a[249]);
-    let X3_01 = load(&a[295]);
-    let X3_00 = load(&a[296]);
-    let v3_t1 = load(&a[297]);
-    let w3_t4 = load(&a[308]);
-    let w3_t5 = load(&a[309]);
-    let wd3_t1 = load(&a[316]);
-    let X4_01 = load(&a[381]);
-    let X4_00 = load(&a[382]);
+    let X2_01 = load(&a[240]);
+    let X2_00 = load(&a[241]);
+    let v2_0 = load(&a[242]);
+    let v2_1 = load(&a[243]);
+    let n261 = load(&a[247]);
+    let X3_01 = load(&a[303]);
+    let X3_00 = load(&a[304]);
+    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
+    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
     let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
-    let v2_5 = -0.4318 * v2_1;
-    let wd2_0 = X2_00 * wd2_t1 + qddr1 * X2_01;
+    let wd2_t1 = qd1 * qdr2;
+    let wd2_0 = X2_00 * wd2_t1 + n261;
     let wd2_t2 = X2_01 * wd2_t1;
     let wd2_t3 = qddr1 * X2_00;
     let wd2_1 = wd2_t3 - wd2_t2;
-    let wd2_4 = 0.4318 * qddr2 + n269;
+    let wd2_3 = 9.81 * X2_01;
+    let wd2_4 = 0.4318 * qddr2 + 9.81 * X2_00;
     let wd2_t4 = 0.4318 * wd2_t2;
     let wd2_t5 = 0.4318 * wd2_t3;
-    let wd2_5 = wd2_t4 - wd2_t5;
-    let e2_1 = v2_1 - w2_1;
-    let e2_t1 = 0.4318 * w2_1;
-    let e2_t2 = 0.4318 * v2_1;
-    let e2_5 = e2_t1 - e2_t2;
-    let f2_1_t2 = 0.5 * v2_1;
-    let f2_1_t4 = 0.5 * v2_4;
-    let f2_1_t5 = 0.5 * v2_5;
-    let f2_1_t6 = qdr2_t1 - qd_d2;
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    let n313 = w2_1 * f2_1_t5;
-    let f2_7_t1 = 2.0 * (w2_0 * f2_1_t4);
-    let f2_7_t2 = 2.0 * (w2_0 * f2_1_t5);
     let f2_7_t3 = wd2_t5 - wd2_t4;
-    let n453 = wd2_t2 - wd2_t3;
-    let f2_7_1 = f2_7_t3 - f2_7_t1;
-    let w3_4 = e2_t1 + (0.0203 * w3_t5 - 0.0203 * w3_t4);
+    let wd3_t1 = qddr2 + qddr3;
     let wd3_t2 = wd2_0 + qdr3 * v2_1;
     let wd3_t3 = wd2_1 - qdr3 * v2_0;
     let wd3_t4 = wd2_3 + 0.4318 * (qd2 * qdr3);
@@ -215,218 +159,297 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let wd3_4 = f2_7_t3 + (0.0203 * wd3_t8 - 0.0203 * wd3_t7);
     let wd3_5 = -0.15005 * wd3_t5 - 0.15005 * wd3_t6 + 0.0203 * wd3_t1 - X3_01 * wd3_t4
         + wd2_4 * X3_00;
-    let n1087 = w3_4 * X4_01;
-    let w4_t6 = w3_4 * X4_00;
     let wd4_1 = qddr4 + wd3_2;
-    let wd4_t1 = wd3_0 - qdr4 * v3_t1;
-    let wd4_t5 = X4_00 * wd4_t1;
-    let wd4_t7 = X4_01 * wd4_t1;
-    let n1123 = -0.4318 * wd4_t7;
-    let n1131 = 0.4318 * wd4_t5;
-    store(&a[246], wd2_0);
-    store(&a[247], wd2_1);
-    store(&a[250], wd2_4);
-    store(&a[251], wd2_5);
-    store(&a[253], e2_1);
-    store(&a[255], e2_t2);
-    store(&a[256], e2_5);
-    store(&a[257], f2_1_t2);
-    store(&a[258], f2_1_t4);
-    store(&a[259], f2_1_t5);
-    store(&a[260], f2_1_t6);
-    store(&a[266], f2_1_t15);
-    store(&a[267], n313);
-    store(&a[282], f2_7_t1);
-    store(&a[283], f2_7_t2);
-    store(&a[284], n453);
-    store(&a[285], f2_7_1);
-    store(&a[313], w3_4);
-    store(&a[317], wd3_0);
-    store(&a[318], wd3_t7);
-    store(&a[319], wd3_t8);
-    store(&a[320], wd3_2);
-    store(&a[321], wd3_3);
-    store(&a[322], wd3_4);
-    store(&a[323], wd3_5);
-    store(&a[399], n1087);
-    store(&a[401], w4_t6);
-    store(&a[403], wd4_1);
-    store(&a[407], wd4_t5);
-    store(&a[409], wd4_t7);
-    store(&a[412], n1123);
-    store(&a[414], n1131);
+    store(&a[232], qddr2);
+    store(&a[248], wd2_0);
+    store(&a[249], wd2_t2);
+    store(&a[250], wd2_t3);
+    store(&a[251], wd2_1);
+    store(&a[252], wd2_3);
+    store(&a[253], wd2_4);
+    store(&a[254], wd2_t4);
+    store(&a[255], wd2_t5);
+    store(&a[292], f2_7_t3);
+    store(&a[321], wd3_t1);
+    store(&a[322], wd3_0);
+    store(&a[323], wd3_t7);
+    store(&a[324], wd3_t8);
+    store(&a[325], wd3_2);
+    store(&a[326], wd3_3);
+    store(&a[327], wd3_4);
+    store(&a[328], wd3_5);
+    store(&a[402], wd4_1);
 }
-/// Task 9 `f_2^1..9+adot_2^4..9+F_2+…`: 77 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 4 `X_5`: 16 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_01 = sincos_q5.0;
+    let X5_00 = sincos_q5.1;
+    store(&a[474], X5_01);
+    store(&a[475], X5_00);
+}
+/// Task 5 `qdr_4,6+w_2..6+…`: 54 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    let q4 = load(&a[3]);
+    let q6 = load(&a[5]);
+    let qd4 = load(&a[9]);
+    let qd6 = load(&a[11]);
+    let q_d4 = load(&a[15]);
+    let q_d6 = load(&a[17]);
+    let qd_d4 = load(&a[21]);
+    let qd_d6 = load(&a[23]);
+    let lambda4 = load(&a[33]);
+    let lambda6 = load(&a[35]);
+    let kd6 = load(&a[41]);
+    let qdr1 = load(&a[228]);
+    let X2_01 = load(&a[240]);
+    let w2_1 = load(&a[246]);
+    let e2_t1 = load(&a[259]);
+    let X3_01 = load(&a[303]);
+    let X3_00 = load(&a[304]);
+    let v3_t1 = load(&a[305]);
+    let w3_t1 = load(&a[313]);
+    let X4_01 = load(&a[374]);
+    let X4_00 = load(&a[375]);
+    let X5_01 = load(&a[474]);
+    let X5_00 = load(&a[475]);
+    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
+    let s4 = qd4 - qdr4;
+    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
+    let s6 = qd6 - qdr6;
+    let w2_0 = qdr1 * X2_01;
+    let w3_t2 = w2_0 * X3_00;
+    let w3_t3 = w2_1 * X3_01;
+    let w3_0 = w3_t2 + w3_t3;
+    let w3_t4 = w2_0 * X3_01;
+    let w3_t5 = w2_1 * X3_00;
+    let w3_2 = w3_t5 - w3_t4;
+    let n624 = 0.15005 * w3_t5 - 0.15005 * w3_t4;
+    let w3_4 = e2_t1 + (0.0203 * w3_t5 - 0.0203 * w3_t4);
+    let n638 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + 0.0203 * w3_t1;
+    let f3_1_t7 = w3_t4 - w3_t5;
+    let w4_1 = qdr4 + w3_2;
+    let w4_t1 = w3_0 * X4_00;
+    let w4_t2 = w3_t1 * X4_01;
+    let w4_0 = w4_t1 - w4_t2;
+    let w4_t3 = w3_0 * X4_01;
+    let w4_t4 = w3_t1 * X4_00;
+    let w4_2 = w4_t3 + w4_t4;
+    let n1084 = -0.4318 * w4_t3 - 0.4318 * w4_t4;
+    let n1087 = w3_4 * X4_01;
+    let n1092 = 0.4318 * w4_t1 - 0.4318 * w4_t2;
+    let w4_t6 = w3_4 * X4_00;
+    let n1103 = qdr4 * v3_t1;
+    let f4_1_t6 = w4_t2 - w4_t1;
+    let w5_0 = w4_0 * X5_00 + w4_1 * X5_01;
+    let w5_t2 = w4_0 * X5_01;
+    let w5_t3 = w4_1 * X5_00;
+    let w5_2 = w5_t3 - w5_t2;
+    let f5_1_t7 = w5_t2 - w5_t3;
+    let w6_2 = qdr6 + w5_2;
+    let n2508 = kd6 * s6;
+    store(&a[235], qdr4);
+    store(&a[236], s4);
+    store(&a[239], qdr6);
+    store(&a[245], w2_0);
+    store(&a[314], w3_0);
+    store(&a[315], w3_2);
+    store(&a[316], n624);
+    store(&a[318], w3_4);
+    store(&a[319], n638);
+    store(&a[339], f3_1_t7);
+    store(&a[392], w4_1);
+    store(&a[393], w4_0);
+    store(&a[394], w4_2);
+    store(&a[395], n1084);
+    store(&a[396], n1087);
+    store(&a[398], n1092);
+    store(&a[399], w4_t6);
+    store(&a[401], n1103);
+    store(&a[421], f4_1_t6);
+    store(&a[486], w5_0);
+    store(&a[487], w5_2);
+    store(&a[510], f5_1_t7);
+    store(&a[575], w6_2);
+    store(&a[694], n2508);
+}
+/// Task 6 `f_2^1..4,6..9+…`: 38 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
-    let p2_4 = load(&a[55]);
-    let p2_6 = load(&a[57]);
-    let a2_4 = load(&a[115]);
-    let a2_5 = load(&a[116]);
-    let a2_6 = load(&a[117]);
-    let a2_7 = load(&a[118]);
-    let a2_8 = load(&a[119]);
-    let a2_9 = load(&a[120]);
+    let a2_2 = load(&a[113]);
     let qdr2 = load(&a[231]);
-    let qddr2 = load(&a[232]);
-    let s2 = load(&a[233]);
-    let v2_0 = load(&a[240]);
-    let w2_0 = load(&a[243]);
-    let w2_1 = load(&a[244]);
-    let wd2_0 = load(&a[246]);
-    let wd2_1 = load(&a[247]);
-    let e2_1 = load(&a[253]);
-    let e2_5 = load(&a[256]);
-    let f2_1_t2 = load(&a[257]);
-    let f2_1_t5 = load(&a[259]);
-    let f2_1_t6 = load(&a[260]);
-    let f2_7_1 = load(&a[285]);
+    let v2_0 = load(&a[242]);
+    let v2_1 = load(&a[243]);
+    let w2_0 = load(&a[245]);
+    let w2_1 = load(&a[246]);
+    let wd2_3 = load(&a[252]);
+    let wd2_4 = load(&a[253]);
+    let f2_1_t2 = load(&a[262]);
+    let f2_1_t4 = load(&a[264]);
+    let f2_1_t6 = load(&a[265]);
+    let v2_5 = -0.4318 * v2_1;
     let e2_0 = v2_0 - w2_0;
+    let e2_1 = v2_1 - w2_1;
     let f2_1_t1 = 0.5 * v2_0;
     let f2_1_t3 = 0.5 * qd2;
+    let f2_1_t5 = 0.5 * v2_5;
     let f2_1_t7 = f2_1_t2 * f2_1_t6;
     let f2_1_t8 = w2_1 * f2_1_t3;
-    let n297 = f2_1_t7 + f2_1_t8;
     let f2_1_t9 = qdr2 * f2_1_t1;
     let f2_1_t10 = w2_0 * f2_1_t3;
     let f2_1_t11 = w2_1 * f2_1_t1;
     let f2_1_t12 = w2_0 * f2_1_t2;
     let f2_1_t13 = w2_1 * f2_1_t2;
-    let f2_1_t14 = qdr2 * f2_1_t3;
-    let f2_1_1 = f2_1_t9 + f2_1_t10;
+    let f2_1_t15 = f2_1_t4 * f2_1_t6;
+    let n322 = w2_0 * f2_1_t4;
     let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
+    let n341 = e2_0 * f2_2_0;
     let f2_3_t1 = qdr2 * f2_1_t2;
-    let f2_3_0 = f2_1_t8 + f2_3_t1;
-    let f2_4_t1 = 2.0 * f2_1_t13;
-    let f2_4_t2 = 2.0 * (w2_0 * f2_1_t1);
-    let f2_4_2 = f2_4_t2 - f2_4_t1;
-    let f2_4_t3 = 2.0 * f2_1_t10;
-    let f2_4_t4 = 2.0 * f2_1_t8;
-    let f2_4_0 = wd2_1 + (f2_1_t1 * f2_1_t6 + (f2_1_t9 - f2_4_t3));
-    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
-    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + s2 * f2_4_2));
-    let f2_5_1 = 2.0 * f2_1_t14 - f2_4_t2;
-    let n395 = e2_1 * f2_5_1;
+    let n360 = w2_0 * f2_1_t1;
+    let n362 = f2_1_t1 * f2_1_t6;
     let f2_6_t1 = f2_1_t3 * f2_1_t6;
-    let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
-    let f2_6_1 = qddr2 - 2.0 * f2_1_t11;
-    let f2_6_2 = wd2_1 + 2.0 * f2_1_t9;
-    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
     let f2_8_1 = qdr2 * f2_1_t5 + f2_1_t5 * f2_1_t6;
-    let n459 = e2_1 * f2_7_1;
-    let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
-    let f2_8_5 = wd2_0 + f2_4_t4;
-    let n505 = e2_5 * f2_8_5;
-    let f2_9_5 = -2.0 * f2_1_t13 - f2_4_t2;
-    let n539 = e2_5 * f2_9_5;
-    let n2866 = a2_8 * f2_8_5;
-    let n2871 = a2_9 * f2_9_5;
-    let n2882 = a2_4 * f2_4_1 + a2_5 * f2_5_1;
-    let n2887 = a2_6 * f2_6_0 - a2_7 * f2_8_1;
-    let n2888 = a2_6 * f2_6_1 + a2_7 * f2_7_1;
-    store(&a[252], e2_0);
-    store(&a[261], f2_1_t7);
-    store(&a[262], n297);
-    store(&a[263], f2_1_t11);
-    store(&a[264], f2_1_t12);
-    store(&a[268], f2_1_1);
-    store(&a[271], f2_2_0);
-    store(&a[272], f2_2_1);
-    store(&a[273], f2_3_t1);
-    store(&a[274], f2_3_0);
-    store(&a[275], f2_4_2);
-    store(&a[276], f2_4_t3);
-    store(&a[277], f2_4_0);
-    store(&a[278], n395);
-    store(&a[280], f2_6_2);
-    store(&a[281], f2_8_1);
-    store(&a[287], n459);
-    store(&a[288], f2_8_4);
-    store(&a[290], n505);
-    store(&a[294], n539);
-    store(&a[735], n2866);
-    store(&a[736], n2871);
-    store(&a[739], n2882);
-    store(&a[741], n2887);
-    store(&a[742], n2888);
-    store(&a[181], adot2_4);
-    store(&a[183], adot2_6);
-}
-/// Task 10 `f_2^1,5,7..9+adot_2^1..2,5+F_2`: 42 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_1 = load(&a[52]);
-    let p2_2 = load(&a[53]);
-    let a2_1 = load(&a[112]);
-    let a2_2 = load(&a[113]);
-    let a2_3 = load(&a[114]);
-    let a2_4 = load(&a[115]);
-    let a2_5 = load(&a[116]);
-    let qdr2 = load(&a[231]);
-    let s2 = load(&a[233]);
-    let wd2_0 = load(&a[246]);
-    let wd2_3 = load(&a[248]);
-    let wd2_4 = load(&a[250]);
-    let e2_0 = load(&a[252]);
-    let e2_1 = load(&a[253]);
-    let f2_1_t4 = load(&a[258]);
-    let f2_1_t7 = load(&a[261]);
-    let n297 = load(&a[262]);
-    let f2_1_t11 = load(&a[263]);
-    let f2_1_t12 = load(&a[264]);
-    let f2_1_t15 = load(&a[266]);
-    let n313 = load(&a[267]);
-    let f2_1_1 = load(&a[268]);
-    let f2_2_0 = load(&a[271]);
-    let f2_2_1 = load(&a[272]);
-    let f2_3_t1 = load(&a[273]);
-    let f2_4_2 = load(&a[275]);
-    let f2_7_t2 = load(&a[283]);
-    let n305 = f2_1_t12 - f2_1_t11;
-    let f2_2_2 = f2_1_t11 + f2_1_t12;
-    let f2_1_0 = wd2_0 + n297;
-    let adot2_1_t1 = e2_1 * f2_1_1;
-    let adot2_1_t2 = s2 * f2_2_2;
-    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + adot2_1_t1 - adot2_1_t2));
-    let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_0 * f2_2_0 + e2_1 * f2_2_1)));
-    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
-    let n397 = s2 * f2_5_2;
+    let f2_7_t2 = 2.0 * (w2_0 * f2_1_t5);
     let f2_7_2 = wd2_4 - f2_7_t2;
-    let f2_8_t1 = 2.0 * n313;
+    let f2_8_t1 = 2.0 * (w2_1 * f2_1_t5);
     let f2_8_2 = -2.0 * f2_1_t15 - f2_8_t1 - wd2_3;
     let f2_9_0 = f2_7_t2 - wd2_4;
     let f2_9_1 = wd2_3 + (f2_1_t15 + f2_8_t1 - qdr2 * f2_1_t4);
-    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
-    let n2875 = a2_1 * f2_1_0 + a2_2 * f2_2_0;
-    let n2879 = a2_1 * f2_1_1 + a2_2 * f2_2_1 - a2_3 * f2_1_1;
-    let n2883 = a2_4 * f2_4_2 + a2_5 * f2_5_2;
-    store(&a[265], n305);
-    store(&a[269], f2_2_2);
-    store(&a[270], adot2_1_t1);
-    store(&a[279], n397);
-    store(&a[286], f2_7_2);
-    store(&a[289], f2_8_2);
-    store(&a[291], f2_9_0);
-    store(&a[292], f2_9_1);
-    store(&a[293], f2_9_4);
-    store(&a[737], n2875);
-    store(&a[738], n2879);
-    store(&a[740], n2883);
-    store(&a[178], adot2_1);
-    store(&a[179], adot2_2);
+    let n2838 = a2_2 * f2_2_0;
+    store(&a[256], e2_0);
+    store(&a[257], e2_1);
+    store(&a[263], f2_1_t3);
+    store(&a[266], f2_1_t7);
+    store(&a[267], f2_1_t8);
+    store(&a[268], f2_1_t9);
+    store(&a[269], f2_1_t10);
+    store(&a[270], f2_1_t11);
+    store(&a[271], f2_1_t12);
+    store(&a[272], f2_1_t13);
+    store(&a[273], n322);
+    store(&a[276], n341);
+    store(&a[278], f2_3_t1);
+    store(&a[280], n360);
+    store(&a[281], n362);
+    store(&a[287], f2_6_t1);
+    store(&a[291], f2_8_1);
+    store(&a[294], f2_7_2);
+    store(&a[296], f2_8_2);
+    store(&a[300], f2_9_0);
+    store(&a[301], f2_9_1);
+    store(&a[761], n2838);
 }
-/// Task 11 `adot_2^3,5,7..10+F_2+…`: 90 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_3 = load(&a[54]);
-    let p2_5 = load(&a[56]);
-    let p2_7 = load(&a[58]);
-    let p2_8 = load(&a[59]);
-    let p2_9 = load(&a[60]);
+/// Task 7 `f_2^1..9+adot_2^1..5,8,10+F_2+…`: 74 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[7]);
+    let kd2 = load(&a[37]);
+    let p2_4 = load(&a[55]);
     let p2_10 = load(&a[61]);
     let a2_1 = load(&a[112]);
     let a2_2 = load(&a[113]);
     let a2_3 = load(&a[114]);
     let a2_4 = load(&a[115]);
+    let a2_8 = load(&a[119]);
+    let a2_10 = load(&a[121]);
+    let qdr2 = load(&a[231]);
+    let v2_4 = load(&a[244]);
+    let wd2_0 = load(&a[248]);
+    let wd2_1 = load(&a[251]);
+    let wd2_t4 = load(&a[254]);
+    let wd2_t5 = load(&a[255]);
+    let e2_0 = load(&a[256]);
+    let e2_1 = load(&a[257]);
+    let e2_5 = load(&a[261]);
+    let f2_1_t3 = load(&a[263]);
+    let f2_1_t7 = load(&a[266]);
+    let f2_1_t8 = load(&a[267]);
+    let f2_1_t9 = load(&a[268]);
+    let f2_1_t10 = load(&a[269]);
+    let f2_1_t13 = load(&a[272]);
+    let n322 = load(&a[273]);
+    let f2_3_t1 = load(&a[278]);
+    let n360 = load(&a[280]);
+    let n362 = load(&a[281]);
+    let f2_7_t3 = load(&a[292]);
+    let f2_7_2 = load(&a[294]);
+    let n2838 = load(&a[761]);
+    let s2 = qd2 - qdr2;
+    let w2_4 = 0.4318 * qdr2;
+    let wd2_5 = wd2_t4 - wd2_t5;
+    let e2_4 = v2_4 - w2_4;
+    let f2_1_t14 = qdr2 * f2_1_t3;
+    let f2_1_1 = f2_1_t9 + f2_1_t10;
+    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
+    let n330 = e2_0 * f2_1_0;
+    let adot2_1_t1 = e2_1 * f2_1_1;
+    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
+    let n342 = e2_1 * f2_2_1;
+    let f2_3_0 = f2_1_t8 + f2_3_t1;
+    let n352 = e2_0 * f2_3_0;
+    let f2_4_t1 = 2.0 * f2_1_t13;
+    let f2_4_t2 = 2.0 * n360;
+    let f2_4_2 = f2_4_t2 - f2_4_t1;
+    let f2_4_t3 = 2.0 * f2_1_t10;
+    let f2_4_t4 = 2.0 * f2_1_t8;
+    let f2_4_0 = wd2_1 + (n362 + (f2_1_t9 - f2_4_t3));
+    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
+    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + s2 * f2_4_2));
+    let f2_5_1 = 2.0 * f2_1_t14 - f2_4_t2;
+    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
+    let n397 = s2 * f2_5_2;
+    let n405 = f2_4_t1 - f2_1_t14;
+    let f2_6_2 = wd2_1 + 2.0 * f2_1_t9;
+    let f2_7_t1 = 2.0 * n322;
+    let f2_7_1 = f2_7_t3 - f2_7_t1;
+    let n482 = f2_1_t14 + f2_4_t2;
+    let f2_8_0 = wd2_5 + f2_7_t1;
+    let f2_8_5 = wd2_0 + f2_4_t4;
+    let n498 = e2_0 * f2_8_0;
+    let n505 = e2_5 * f2_8_5;
+    let f2_9_5 = -2.0 * f2_1_t13 - f2_4_t2;
+    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
+    let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
+    let n2854 = a2_1 * f2_1_0 + n2838 + a2_3 * f2_3_0 + a2_4 * f2_4_0;
+    let n2855 = a2_1 * f2_1_1 + a2_2 * f2_2_1 - a2_3 * f2_1_1 + a2_4 * f2_4_1;
+    let n2879 = a2_8 * f2_8_0;
+    let n2884 = a2_8 * f2_8_5;
+    let n2903 = a2_10 * f2_8_0;
+    let n2936 = kd2 * s2;
+    store(&a[233], s2);
+    store(&a[258], e2_4);
+    store(&a[274], n330);
+    store(&a[275], adot2_1_t1);
+    store(&a[277], n342);
+    store(&a[279], n352);
+    store(&a[282], f2_4_2);
+    store(&a[283], f2_4_t3);
+    store(&a[284], f2_5_1);
+    store(&a[285], f2_5_2);
+    store(&a[286], n397);
+    store(&a[288], n405);
+    store(&a[289], f2_6_2);
+    store(&a[293], f2_7_1);
+    store(&a[295], n482);
+    store(&a[297], n498);
+    store(&a[298], n505);
+    store(&a[299], f2_9_5);
+    store(&a[302], f2_9_4);
+    store(&a[762], n2854);
+    store(&a[763], n2855);
+    store(&a[764], n2879);
+    store(&a[765], n2884);
+    store(&a[769], n2903);
+    store(&a[773], n2936);
+    store(&a[181], adot2_4);
+    store(&a[187], adot2_10);
+}
+/// Task 8 `f_2^5..8+adot_2^5..9+F_2`: 77 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_5 = load(&a[56]);
+    let p2_7 = load(&a[58]);
+    let p2_8 = load(&a[59]);
+    let p2_9 = load(&a[60]);
     let a2_5 = load(&a[116]);
     let a2_6 = load(&a[117]);
     let a2_7 = load(&a[118]);
@@ -435,1869 +458,1881 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let a2_10 = load(&a[121]);
     let qddr2 = load(&a[232]);
     let s2 = load(&a[233]);
-    let wd2_5 = load(&a[251]);
-    let e2_0 = load(&a[252]);
-    let e2_1 = load(&a[253]);
-    let e2_4 = load(&a[254]);
-    let e2_5 = load(&a[256]);
-    let f2_1_t12 = load(&a[264]);
-    let n305 = load(&a[265]);
-    let f2_2_2 = load(&a[269]);
-    let adot2_1_t1 = load(&a[270]);
-    let f2_3_0 = load(&a[274]);
-    let f2_4_t3 = load(&a[276]);
-    let f2_4_0 = load(&a[277]);
-    let n395 = load(&a[278]);
-    let n397 = load(&a[279]);
-    let f2_6_2 = load(&a[280]);
-    let f2_8_1 = load(&a[281]);
-    let f2_7_t1 = load(&a[282]);
-    let n453 = load(&a[284]);
-    let f2_7_2 = load(&a[286]);
-    let n459 = load(&a[287]);
-    let f2_8_4 = load(&a[288]);
-    let f2_8_2 = load(&a[289]);
-    let n505 = load(&a[290]);
-    let f2_9_0 = load(&a[291]);
-    let f2_9_1 = load(&a[292]);
-    let f2_9_4 = load(&a[293]);
-    let n539 = load(&a[294]);
-    let n2866 = load(&a[735]);
-    let n2871 = load(&a[736]);
-    let n2875 = load(&a[737]);
-    let n2879 = load(&a[738]);
-    let n2882 = load(&a[739]);
-    let n2883 = load(&a[740]);
-    let n2887 = load(&a[741]);
-    let n2888 = load(&a[742]);
-    let f2_3_2 = qddr2 + n305;
-    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 - adot2_1_t1 + s2 * f2_3_2));
+    let wd2_t2 = load(&a[249]);
+    let wd2_t3 = load(&a[250]);
+    let e2_0 = load(&a[256]);
+    let e2_1 = load(&a[257]);
+    let e2_4 = load(&a[258]);
+    let e2_5 = load(&a[261]);
+    let f2_1_t11 = load(&a[270]);
+    let f2_1_t12 = load(&a[271]);
+    let f2_4_t3 = load(&a[283]);
+    let f2_5_1 = load(&a[284]);
+    let n397 = load(&a[286]);
+    let f2_6_t1 = load(&a[287]);
+    let n405 = load(&a[288]);
+    let f2_8_1 = load(&a[291]);
+    let f2_7_1 = load(&a[293]);
+    let f2_7_2 = load(&a[294]);
+    let n482 = load(&a[295]);
+    let f2_8_2 = load(&a[296]);
+    let n498 = load(&a[297]);
+    let n505 = load(&a[298]);
+    let f2_9_5 = load(&a[299]);
+    let f2_9_0 = load(&a[300]);
+    let f2_9_1 = load(&a[301]);
+    let f2_9_4 = load(&a[302]);
+    let n2854 = load(&a[762]);
+    let n2855 = load(&a[763]);
+    let n2879 = load(&a[764]);
+    let n2884 = load(&a[765]);
+    let n2903 = load(&a[769]);
     let f2_5_0 = qddr2 + 2.0 * f2_1_t12;
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + n395 + n397));
-    let f2_7_5 = f2_4_t3 + n453;
+    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + n397));
+    let f2_6_0 = f2_6_t1 + n405;
+    let f2_6_1 = qddr2 - 2.0 * f2_1_t11;
+    let n414 = e2_0 * f2_6_0 + e2_1 * f2_6_1;
+    let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
     let adot2_7 = -(p2_7
-        * (n459 - e2_0 * f2_8_1 + s2 * f2_7_2 + e2_4 * f2_5_0 + e2_5 * f2_7_5));
-    let f2_8_0 = wd2_5 + f2_7_t1;
-    let adot2_8 = -(p2_8
-        * (e2_0 * f2_8_0 + e2_1 * f2_8_1 + s2 * f2_8_2 + e2_4 * f2_8_4 + n505));
-    let adot2_9 = -(p2_9 * (e2_0 * f2_9_0 + e2_1 * f2_9_1 + e2_4 * f2_9_4 + n539));
-    let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
-    let n2902 = a2_7 * f2_5_0 + a2_8 * f2_8_4 + (a2_9 * f2_9_4 + a2_10 * f2_7_2);
-    let n2903 = a2_7 * f2_7_5 + n2866 + (n2871 + a2_10 * f2_8_0);
-    let n2904 = a2_3 * f2_3_0 + n2875 + (a2_4 * f2_4_0 + a2_5 * f2_5_0)
-        + (a2_9 * f2_9_0 + (a2_8 * f2_8_0 + n2887));
-    let n2905 = n2879 + n2882 + (a2_9 * f2_9_1 + (a2_8 * f2_8_1 + n2888));
-    let n2906 = a2_3 * f2_3_2 + (a2_2 * f2_2_2 - a2_1 * f2_2_2) + n2883
-        + (a2_8 * f2_8_2 + (a2_6 * f2_6_2 + a2_7 * f2_7_2));
-    store(&a[743], n2902);
-    store(&a[744], n2903);
-    store(&a[745], n2904);
-    store(&a[746], n2905);
-    store(&a[747], n2906);
-    store(&a[180], adot2_3);
+        * (e2_1 * f2_7_1 - e2_0 * f2_8_1 + s2 * f2_7_2 + e2_4 * f2_5_0 + e2_5 * f2_7_5));
+    let f2_8_4 = f2_6_t1 - n482;
+    let adot2_8 = -(p2_8 * (n498 + e2_1 * f2_8_1 + s2 * f2_8_2 + e2_4 * f2_8_4 + n505));
+    let adot2_9 = -(p2_9
+        * (e2_0 * f2_9_0 + e2_1 * f2_9_1 + e2_4 * f2_9_4 + e2_5 * f2_9_5));
+    let n2896 = n2854 + a2_5 * f2_5_0 + a2_6 * f2_6_0 - a2_7 * f2_8_1 + n2879
+        + a2_9 * f2_9_0;
+    let n2897 = n2855 + a2_5 * f2_5_1 + a2_6 * f2_6_1 + a2_7 * f2_7_1 + a2_8 * f2_8_1
+        + a2_9 * f2_9_1;
+    let n2905 = a2_7 * f2_5_0 + a2_8 * f2_8_4 + a2_9 * f2_9_4 + a2_10 * f2_7_2;
+    let n2906 = a2_7 * f2_7_5 + n2884 + a2_9 * f2_9_5 + n2903;
+    store(&a[290], n414);
+    store(&a[767], n2896);
+    store(&a[768], n2897);
+    store(&a[770], n2905);
+    store(&a[771], n2906);
     store(&a[182], adot2_5);
     store(&a[184], adot2_7);
     store(&a[185], adot2_8);
     store(&a[186], adot2_9);
-    store(&a[187], adot2_10);
 }
-/// Task 12 `v_3..4+w_3..4+X_5+…`: 81 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
+/// Task 9 `adot_2^1..3,6+F_2+…`: 36 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_1 = load(&a[52]);
+    let p2_2 = load(&a[53]);
+    let p2_3 = load(&a[54]);
+    let p2_6 = load(&a[57]);
+    let a2_1 = load(&a[112]);
+    let a2_2 = load(&a[113]);
+    let a2_3 = load(&a[114]);
+    let a2_4 = load(&a[115]);
+    let a2_5 = load(&a[116]);
+    let a2_6 = load(&a[117]);
+    let a2_7 = load(&a[118]);
+    let a2_8 = load(&a[119]);
+    let qddr2 = load(&a[232]);
+    let s2 = load(&a[233]);
+    let f2_1_t11 = load(&a[270]);
+    let f2_1_t12 = load(&a[271]);
+    let n330 = load(&a[274]);
+    let adot2_1_t1 = load(&a[275]);
+    let n341 = load(&a[276]);
+    let n342 = load(&a[277]);
+    let n352 = load(&a[279]);
+    let f2_4_2 = load(&a[282]);
+    let f2_5_2 = load(&a[285]);
+    let f2_6_2 = load(&a[289]);
+    let n414 = load(&a[290]);
+    let f2_7_2 = load(&a[294]);
+    let f2_8_2 = load(&a[296]);
+    let f2_2_2 = f2_1_t11 + f2_1_t12;
+    let adot2_1_t2 = s2 * f2_2_2;
+    let adot2_1 = -(p2_1 * (n330 + adot2_1_t1 - adot2_1_t2));
+    let adot2_2 = -(p2_2 * (adot2_1_t2 + (n341 + n342)));
+    let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
+    let adot2_3 = -(p2_3 * (n352 - adot2_1_t1 + s2 * f2_3_2));
+    let adot2_6 = -(p2_6 * (n414 + s2 * f2_6_2));
+    let n2887 = a2_2 * f2_2_2 - a2_1 * f2_2_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2
+        + a2_5 * f2_5_2 + a2_6 * f2_6_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
+    store(&a[766], n2887);
+    store(&a[178], adot2_1);
+    store(&a[179], adot2_2);
+    store(&a[180], adot2_3);
+    store(&a[183], adot2_6);
+}
+/// Task 10 `v_3..6+X_6+…`: 54 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
     let qd4 = load(&a[9]);
-    let qdr2 = load(&a[231]);
-    let qdr3 = load(&a[234]);
-    let qdr4 = load(&a[235]);
-    let v2_0 = load(&a[240]);
-    let v2_1 = load(&a[241]);
-    let w2_0 = load(&a[243]);
-    let w2_1 = load(&a[244]);
-    let X3_01 = load(&a[295]);
-    let X3_00 = load(&a[296]);
-    let v3_t1 = load(&a[297]);
-    let n596 = load(&a[300]);
-    let n610 = load(&a[304]);
-    let w3_t4 = load(&a[308]);
-    let w3_t5 = load(&a[309]);
-    let n626 = load(&a[311]);
-    let n640 = load(&a[314]);
-    let wd3_t1 = load(&a[316]);
-    let X4_01 = load(&a[381]);
-    let X4_00 = load(&a[382]);
+    let qd5 = load(&a[10]);
+    let v2_0 = load(&a[242]);
+    let v2_1 = load(&a[243]);
+    let e2_t2 = load(&a[260]);
+    let X3_01 = load(&a[303]);
+    let X3_00 = load(&a[304]);
+    let v3_t1 = load(&a[305]);
+    let n596 = load(&a[308]);
+    let n610 = load(&a[311]);
+    let X4_01 = load(&a[374]);
+    let X4_00 = load(&a[375]);
+    let v4_t4 = load(&a[380]);
+    let n1057 = load(&a[382]);
+    let X5_01 = load(&a[474]);
+    let X5_00 = load(&a[475]);
     let v3_t2 = v2_0 * X3_00;
     let v3_t3 = v2_1 * X3_01;
     let v3_0 = v3_t2 + v3_t3;
-    let v3_1 = -v3_t1;
     let v3_t4 = v2_0 * X3_01;
     let v3_t5 = v2_1 * X3_00;
     let v3_2 = v3_t5 - v3_t4;
     let v3_3 = 0.15005 * v3_t5 - 0.15005 * v3_t4 + n596;
-    let n601 = 0.0203 * v3_t5 - 0.0203 * v3_t4;
+    let v3_4 = e2_t2 + (0.0203 * v3_t5 - 0.0203 * v3_t4);
     let v3_5 = -0.15005 * v3_t2 - 0.15005 * v3_t3 + 0.0203 * v3_t1 + n610;
-    let w3_t1 = qdr2 + qdr3;
-    let w3_t2 = w2_0 * X3_00;
-    let w3_t3 = w2_1 * X3_01;
-    let w3_0 = w3_t2 + w3_t3;
-    let w3_2 = w3_t5 - w3_t4;
-    let w3_3 = 0.15005 * w3_t5 - 0.15005 * w3_t4 + n626;
-    let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + 0.0203 * w3_t1 + n640;
-    let e3_5 = v3_5 - w3_5;
-    let f3_1_t1 = 0.5 * v3_0;
-    let f3_1_t2 = 0.5 * v3_1;
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_4_t1 = w3_t1 * f3_1_t2;
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t4 = 2.0 * f3_4_t1;
-    let f3_4_t5 = 2.0 * f3_4_t2;
     let v4_1 = qd4 + v3_2;
     let v4_t1 = v3_0 * X4_00;
-    let v4_t2 = v3_t1 * X4_01;
     let v4_t3 = v3_0 * X4_01;
-    let v4_t4 = v3_t1 * X4_00;
     let v4_2 = v4_t3 + v4_t4;
-    let n1061 = -0.4318 * v4_t3 - 0.4318 * v4_t4 + v3_3 * X4_00;
-    let w4_1 = qdr4 + w3_2;
-    let w4_t3 = w3_0 * X4_01;
-    let w4_t4 = w3_t1 * X4_00;
-    let w4_2 = w4_t3 + w4_t4;
-    let n1086 = -0.4318 * w4_t3 - 0.4318 * w4_t4 + w3_3 * X4_00;
-    let wd4_t2 = wd3_t1 + qdr4 * v3_0;
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let X5_01 = sincos_q5.0;
-    let X5_00 = sincos_q5.1;
-    store(&a[298], v3_0);
-    store(&a[299], v3_2);
-    store(&a[301], v3_3);
-    store(&a[302], n601);
-    store(&a[305], v3_5);
-    store(&a[306], w3_t1);
-    store(&a[307], w3_0);
-    store(&a[310], w3_2);
-    store(&a[312], w3_3);
-    store(&a[315], w3_5);
-    store(&a[328], e3_5);
-    store(&a[329], f3_1_t1);
-    store(&a[330], f3_1_t2);
-    store(&a[338], f3_1_t13);
-    store(&a[345], f3_4_t1);
-    store(&a[346], f3_4_t2);
-    store(&a[347], f3_4_t4);
-    store(&a[348], f3_4_t5);
-    store(&a[383], v4_1);
-    store(&a[384], v4_t1);
-    store(&a[385], v4_t2);
-    store(&a[387], v4_2);
-    store(&a[388], n1061);
-    store(&a[393], w4_1);
-    store(&a[397], w4_2);
-    store(&a[398], n1086);
-    store(&a[404], wd4_t2);
-    store(&a[485], X5_01);
-    store(&a[486], X5_00);
-}
-/// Task 13 `v_3..4+w_4`: 4 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let e2_t2 = load(&a[255]);
-    let n601 = load(&a[302]);
-    let X4_01 = load(&a[381]);
-    let n1061 = load(&a[388]);
-    let n1086 = load(&a[398]);
-    let n1087 = load(&a[399]);
-    let v3_4 = e2_t2 + n601;
-    let v4_3 = n1061 + v3_4 * X4_01;
-    let w4_3 = n1086 + n1087;
-    store(&a[303], v3_4);
-    store(&a[389], v4_3);
-    store(&a[400], w4_3);
-}
-/// Task 14 `f_3^1,4,7,4^1..2,4..5,7,9+wd_4..6+…`: 59 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let qd6 = load(&a[11]);
-    let q_d5 = load(&a[16]);
-    let qd_d5 = load(&a[22]);
-    let qd_d6 = load(&a[23]);
-    let qdd_d6 = load(&a[29]);
-    let lambda5 = load(&a[34]);
-    let lambda6 = load(&a[35]);
-    let a4_2 = load(&a[133]);
-    let a4_3 = load(&a[134]);
-    let qdr4 = load(&a[235]);
-    let v3_2 = load(&a[299]);
-    let v3_3 = load(&a[301]);
-    let v3_4 = load(&a[303]);
-    let v3_5 = load(&a[305]);
-    let w3_t1 = load(&a[306]);
-    let w3_0 = load(&a[307]);
-    let wd3_t1 = load(&a[316]);
-    let wd3_3 = load(&a[321]);
-    let wd3_4 = load(&a[322]);
-    let X4_01 = load(&a[381]);
-    let X4_00 = load(&a[382]);
-    let v4_1 = load(&a[383]);
-    let v4_t1 = load(&a[384]);
-    let v4_t2 = load(&a[385]);
-    let v4_2 = load(&a[387]);
-    let v4_3 = load(&a[389]);
-    let w4_1 = load(&a[393]);
-    let w4_2 = load(&a[397]);
-    let w4_3 = load(&a[400]);
-    let wd4_1 = load(&a[403]);
-    let wd4_t2 = load(&a[404]);
-    let wd4_t5 = load(&a[407]);
-    let n1131 = load(&a[414]);
-    let X5_01 = load(&a[485]);
-    let X5_00 = load(&a[486]);
-    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let f3_1_t3 = 0.5 * v3_2;
-    let f3_1_t4 = 0.5 * v3_3;
-    let f3_1_t5 = 0.5 * v3_4;
-    let f3_1_t6 = 0.5 * v3_5;
-    let f3_1_t11 = w3_0 * f3_1_t3;
-    let f3_1_t16 = w3_t1 * f3_1_t4;
-    let f3_4_t6 = 2.0 * f3_1_t11;
-    let n880 = 2.0 * f3_1_t16;
-    let f3_7_t1 = 2.0 * (w3_0 * f3_1_t5);
-    let f3_7_5 = wd3_t1 + f3_4_t6;
-    let wd4_t3 = wd3_3 + qdr4 * v3_4;
-    let wd4_t4 = wd3_4 - qdr4 * v3_3;
-    let wd4_t6 = X4_01 * wd4_t2;
-    let wd4_0 = wd4_t5 - wd4_t6;
-    let wd4_t9 = n1131 - 0.4318 * wd4_t6 + X4_01 * wd4_t3;
-    let wd4_t10 = X4_00 * wd4_t4;
-    let wd4_5 = wd4_t9 - wd4_t10;
-    let e4_3 = v4_3 - w4_3;
-    let f4_1_t2 = 0.5 * v4_1;
-    let f4_1_t3 = 0.5 * v4_2;
-    let f4_1_t4 = 0.5 * v4_3;
-    let f4_1_t7 = w4_2 * f4_1_t2;
-    let f4_1_t8 = w4_1 * f4_1_t3;
-    let n1191 = w4_1 * f4_1_t4;
-    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_4_t3 = 2.0 * f4_4_t1;
-    let f4_4_t4 = -2.0 * f4_4_t1;
-    let n1241 = 2.0 * f4_1_t8;
-    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
-    let wd5_4 = wd4_t10 - wd4_t9;
-    let n1449 = wd4_t6 - wd4_t5;
-    let wd5_t2 = wd4_0 + qdr5 * v4_1;
-    let wd5_t3 = wd4_1 + qdr5 * (v4_t2 - v4_t1);
-    let n1559 = X5_01 * wd5_t3;
-    let wd5_t6 = X5_01 * wd5_t2;
-    let wd5_t7 = X5_00 * wd5_t3;
-    let wd5_2 = wd5_t7 - wd5_t6;
-    let wd6_2 = qddr6 + wd5_2;
-    let n2615 = a4_2 * f4_3_0;
-    let n2619 = a4_3 * f4_3_0;
-    store(&a[236], qdr5);
-    store(&a[331], f3_1_t3);
-    store(&a[332], f3_1_t4);
-    store(&a[333], f3_1_t5);
-    store(&a[334], f3_1_t6);
-    store(&a[337], f3_1_t11);
-    store(&a[339], f3_1_t16);
-    store(&a[350], f3_4_t6);
-    store(&a[364], n880);
-    store(&a[365], f3_7_t1);
-    store(&a[367], f3_7_5);
-    store(&a[405], wd4_t3);
-    store(&a[406], wd4_t4);
-    store(&a[408], wd4_0);
-    store(&a[415], wd4_5);
-    store(&a[419], e4_3);
-    store(&a[421], f4_1_t2);
-    store(&a[422], f4_1_t3);
-    store(&a[423], f4_1_t4);
-    store(&a[427], f4_1_t7);
-    store(&a[431], n1191);
-    store(&a[434], f4_1_0);
-    store(&a[436], f4_3_0);
-    store(&a[443], f4_4_t3);
-    store(&a[444], f4_4_t4);
-    store(&a[446], n1241);
-    store(&a[450], f4_5_t2);
-    store(&a[462], wd5_4);
-    store(&a[475], n1449);
-    store(&a[501], wd5_t2);
-    store(&a[502], n1559);
-    store(&a[504], wd5_t6);
-    store(&a[505], wd5_t7);
-    store(&a[506], wd5_2);
-    store(&a[582], wd6_2);
-    store(&a[691], n2615);
-    store(&a[692], n2619);
-}
-/// Task 15 `v_4..5+w_4..6+X_6+…`: 59 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let qd5 = load(&a[10]);
-    let q_d6 = load(&a[17]);
-    let qd_d6 = load(&a[23]);
-    let lambda6 = load(&a[35]);
-    let v3_3 = load(&a[301]);
-    let v3_4 = load(&a[303]);
-    let v3_5 = load(&a[305]);
-    let w3_t1 = load(&a[306]);
-    let w3_0 = load(&a[307]);
-    let w3_3 = load(&a[312]);
-    let w3_5 = load(&a[315]);
-    let X4_01 = load(&a[381]);
-    let X4_00 = load(&a[382]);
-    let v4_1 = load(&a[383]);
-    let v4_t1 = load(&a[384]);
-    let v4_t2 = load(&a[385]);
-    let v4_2 = load(&a[387]);
-    let v4_3 = load(&a[389]);
-    let w4_1 = load(&a[393]);
-    let w4_3 = load(&a[400]);
-    let w4_t6 = load(&a[401]);
-    let wd4_t2 = load(&a[404]);
-    let X5_01 = load(&a[485]);
-    let X5_00 = load(&a[486]);
-    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let v4_0 = v4_t1 - v4_t2;
-    let v4_t5 = 0.4318 * v4_t1 - 0.4318 * v4_t2 + v3_3 * X4_01;
+    let n1059 = -0.4318 * v4_t3 - n1057;
+    let n1060 = v3_3 * X4_00;
+    let n1062 = v3_4 * X4_01;
+    let n1068 = v3_3 * X4_01;
     let v4_t6 = v3_4 * X4_00;
-    let v4_5 = v4_t5 - v4_t6;
-    let w4_t1 = w3_0 * X4_00;
-    let w4_t2 = w3_t1 * X4_01;
-    let w4_0 = w4_t1 - w4_t2;
-    let w4_t5 = 0.4318 * w4_t1 - 0.4318 * w4_t2 + w3_3 * X4_01;
-    let w4_5 = w4_t5 - w4_t6;
-    let wd4_t8 = X4_00 * wd4_t2;
-    let w5_4 = w4_t6 - w4_t5;
+    let f4_1_t3 = 0.5 * v4_2;
     let v5_t1 = qd5 + v4_2;
-    let v5_0 = v4_0 * X5_00 + v4_1 * X5_01;
-    let v5_3 = v4_3 * X5_00 + v3_5 * X5_01;
-    let w5_0 = w4_0 * X5_00 + w4_1 * X5_01;
-    let w5_t2 = w4_0 * X5_01;
-    let w5_t3 = w4_1 * X5_00;
-    let w5_2 = w5_t3 - w5_t2;
-    let w5_3 = w4_3 * X5_00 + w3_5 * X5_01;
-    let w5_t4 = w4_3 * X5_01;
-    let w5_t5 = w3_5 * X5_00;
-    let w5_5 = w5_t5 - w5_t4;
-    let f5_1_t8 = w5_t4 - w5_t5;
+    let n1513 = v4_1 * X5_01;
+    let n1518 = v4_1 * X5_00;
+    let n1521 = v3_5 * X5_01;
+    let n1526 = v3_5 * X5_00;
     let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
     let X6_01 = sincos_q6.0;
     let X6_00 = sincos_q6.1;
-    let w6_2 = qdr6 + w5_2;
-    store(&a[237], qdr6);
-    store(&a[386], v4_0);
-    store(&a[390], v4_t5);
-    store(&a[391], v4_t6);
-    store(&a[392], v4_5);
-    store(&a[394], w4_t1);
-    store(&a[395], w4_t2);
-    store(&a[396], w4_0);
-    store(&a[402], w4_5);
-    store(&a[410], wd4_t8);
-    store(&a[426], w5_4);
-    store(&a[487], v5_t1);
-    store(&a[488], v5_0);
-    store(&a[490], v5_3);
-    store(&a[494], w5_0);
-    store(&a[495], w5_t2);
-    store(&a[496], w5_t3);
-    store(&a[497], w5_2);
-    store(&a[498], w5_3);
-    store(&a[499], w5_5);
-    store(&a[517], f5_1_t8);
-    store(&a[570], X6_01);
-    store(&a[571], X6_00);
-    store(&a[577], w6_2);
+    let n1962 = v5_t1 * X6_01;
+    let n1967 = v5_t1 * X6_00;
+    store(&a[306], v3_0);
+    store(&a[307], v3_2);
+    store(&a[309], v3_3);
+    store(&a[310], v3_4);
+    store(&a[312], v3_5);
+    store(&a[376], v4_1);
+    store(&a[377], v4_t1);
+    store(&a[381], v4_2);
+    store(&a[383], n1059);
+    store(&a[384], n1060);
+    store(&a[385], n1062);
+    store(&a[388], n1068);
+    store(&a[390], v4_t6);
+    store(&a[419], f4_1_t3);
+    store(&a[476], v5_t1);
+    store(&a[477], n1513);
+    store(&a[479], n1518);
+    store(&a[481], n1521);
+    store(&a[484], n1526);
+    store(&a[565], X6_01);
+    store(&a[566], X6_00);
+    store(&a[568], n1962);
+    store(&a[569], n1967);
 }
-/// Task 16 `wd_4..6+f_4^1,4,6..8,10+v_5..6+…`: 32 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 11 `qdr_5+v_4..6+w_5..6+…`: 20 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
     let qd5 = load(&a[10]);
+    let q_d5 = load(&a[16]);
     let qd_d5 = load(&a[22]);
-    let qdd_d5 = load(&a[28]);
     let lambda5 = load(&a[34]);
-    let qdr6 = load(&a[237]);
-    let f3_1_t6 = load(&a[334]);
-    let v4_0 = load(&a[386]);
-    let v4_t5 = load(&a[390]);
-    let v4_t6 = load(&a[391]);
-    let v4_5 = load(&a[392]);
-    let w4_1 = load(&a[393]);
-    let w4_t1 = load(&a[394]);
-    let w4_t2 = load(&a[395]);
-    let w4_0 = load(&a[396]);
-    let w4_2 = load(&a[397]);
-    let w4_5 = load(&a[402]);
-    let wd4_t7 = load(&a[409]);
-    let wd4_t8 = load(&a[410]);
-    let f4_1_t3 = load(&a[422]);
-    let f4_1_t4 = load(&a[423]);
-    let w5_4 = load(&a[426]);
-    let X5_00 = load(&a[486]);
-    let v5_t1 = load(&a[487]);
-    let v5_0 = load(&a[488]);
-    let v5_3 = load(&a[490]);
-    let wd5_t2 = load(&a[501]);
-    let n1559 = load(&a[502]);
-    let X6_01 = load(&a[570]);
-    let X6_00 = load(&a[571]);
-    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
-    let wd4_2 = wd4_t7 + wd4_t8;
-    let f4_1_t1 = 0.5 * v4_0;
-    let f4_1_t5 = 0.5 * v4_5;
-    let f4_1_t6 = w4_t2 - w4_t1;
-    let f4_1_t10 = f4_1_t3 * f4_1_t6;
-    let f4_1_t11 = w4_1 * f4_1_t1;
-    let n1177 = w4_1 * f4_1_t5;
-    let f4_1_t16 = w4_0 * f4_1_t3;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_6_t2 = 2.0 * f4_1_t11;
-    let f4_7_t3 = 2.0 * (w4_2 * f4_1_t4);
-    let f4_7_t4 = w4_5 * f4_1_t1 + f4_7_t3;
-    let f4_8_3 = f4_6_t2 - wd4_2;
-    let f4_10_0 = f3_1_t6 * w4_5 + f3_1_t6 * w5_4;
+    let v4_1 = load(&a[376]);
+    let v4_t1 = load(&a[377]);
+    let n1059 = load(&a[383]);
+    let n1060 = load(&a[384]);
+    let n1062 = load(&a[385]);
+    let n1065 = load(&a[387]);
+    let n1068 = load(&a[388]);
+    let v4_t6 = load(&a[390]);
+    let w4_2 = load(&a[394]);
+    let X5_00 = load(&a[475]);
+    let n1521 = load(&a[481]);
+    let w5_0 = load(&a[486]);
+    let X6_01 = load(&a[565]);
+    let X6_00 = load(&a[566]);
+    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
+    let s5 = qd5 - qdr5;
+    let v4_3 = n1059 + n1060 + n1062;
+    let v4_t5 = 0.4318 * v4_t1 - n1065 + n1068;
+    let f4_1_t2 = 0.5 * v4_1;
+    let v5_3 = v4_3 * X5_00 + n1521;
     let v5_4 = v4_t6 - v4_t5;
-    let wd5_t1 = qddr5 + wd4_2;
-    let wd5_0 = X5_00 * wd5_t2 + n1559;
-    let v6_4 = v5_4 * X6_00 - v5_3 * X6_01;
-    let wd6_t1 = wd5_0 - qdr6 * v5_t1;
-    let wd6_t2 = wd5_t1 + qdr6 * v5_0;
-    store(&a[411], wd4_2);
-    store(&a[420], f4_1_t1);
-    store(&a[424], f4_1_t5);
-    store(&a[425], f4_1_t6);
-    store(&a[428], f4_1_t10);
-    store(&a[429], f4_1_t11);
-    store(&a[430], n1177);
-    store(&a[432], f4_1_t16);
-    store(&a[442], f4_4_t2);
-    store(&a[455], f4_6_t2);
-    store(&a[460], f4_7_t3);
-    store(&a[461], f4_7_t4);
-    store(&a[471], f4_8_3);
-    store(&a[481], f4_10_0);
-    store(&a[491], v5_4);
-    store(&a[500], wd5_t1);
-    store(&a[503], wd5_0);
-    store(&a[576], v6_4);
-    store(&a[583], wd6_t1);
-    store(&a[584], wd6_t2);
-}
-/// Task 17 `f_3^1..10+F_3+…`: 100 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    let a3_1 = load(&a[122]);
-    let a3_2 = load(&a[123]);
-    let a3_3 = load(&a[124]);
-    let a3_4 = load(&a[125]);
-    let a3_5 = load(&a[126]);
-    let a3_6 = load(&a[127]);
-    let a3_7 = load(&a[128]);
-    let a3_8 = load(&a[129]);
-    let a3_9 = load(&a[130]);
-    let a3_10 = load(&a[131]);
-    let v3_0 = load(&a[298]);
-    let v3_2 = load(&a[299]);
-    let v3_3 = load(&a[301]);
-    let v3_4 = load(&a[303]);
-    let w3_t1 = load(&a[306]);
-    let w3_0 = load(&a[307]);
-    let w3_t4 = load(&a[308]);
-    let w3_t5 = load(&a[309]);
-    let w3_2 = load(&a[310]);
-    let w3_3 = load(&a[312]);
-    let w3_4 = load(&a[313]);
-    let wd3_0 = load(&a[317]);
-    let wd3_t7 = load(&a[318]);
-    let wd3_t8 = load(&a[319]);
-    let wd3_2 = load(&a[320]);
-    let wd3_3 = load(&a[321]);
-    let wd3_4 = load(&a[322]);
-    let f3_1_t1 = load(&a[329]);
-    let f3_1_t2 = load(&a[330]);
-    let f3_1_t3 = load(&a[331]);
-    let f3_1_t4 = load(&a[332]);
-    let f3_1_t5 = load(&a[333]);
-    let f3_1_t6 = load(&a[334]);
-    let f3_1_t13 = load(&a[338]);
-    let f3_4_t1 = load(&a[345]);
-    let f3_4_t2 = load(&a[346]);
-    let f3_4_t4 = load(&a[347]);
-    let f3_4_t5 = load(&a[348]);
-    let f3_7_5 = load(&a[367]);
-    let e3_0 = v3_0 - w3_0;
-    let e3_2 = v3_2 - w3_2;
-    let e3_3 = v3_3 - w3_3;
-    let e3_4 = v3_4 - w3_4;
-    let f3_1_t7 = w3_t4 - w3_t5;
-    let f3_1_t8 = f3_1_t2 * f3_1_t7;
-    let f3_1_t9 = w3_t1 * f3_1_t3;
-    let n713 = f3_1_t8 - f3_1_t9;
-    let f3_1_t12 = w3_t1 * f3_1_t1;
-    let f3_1_t14 = f3_1_t5 * f3_1_t7;
-    let f3_1_t15 = w3_2 * f3_1_t4;
-    let f3_1_2 = f3_1_t12 - f3_1_t13;
-    let f3_2_0 = f3_1_t8 + f3_1_t9;
-    let f3_2_2 = f3_1_t13 - f3_1_t12;
-    let n765 = e3_2 * f3_2_2;
-    let f3_3_t1 = w3_2 * f3_1_t2;
-    let f3_3_0 = f3_3_t1 - f3_1_t9;
-    let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
-    let f3_4_2 = f3_4_t4 + f3_4_t5;
-    let f3_4_t7 = 2.0 * f3_1_t9;
-    let n794 = f3_3_t1 + (f3_1_t8 - f3_4_t7);
-    let f3_5_t1 = w3_2 * f3_1_t3;
-    let f3_5_1 = 2.0 * f3_5_t1 - f3_4_t5;
-    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
-    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
-    let n819 = e3_2 * f3_5_2;
-    let f3_6_t1 = f3_1_t3 * f3_1_t7;
-    let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
-    let f3_6_t2 = 2.0 * f3_1_t12;
-    let f3_6_1 = wd3_2 + f3_6_t2;
-    let f3_8_1 = w3_2 * f3_1_t6 + f3_1_t6 * f3_1_t7;
-    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
-    let f3_7_t2 = 2.0 * (w3_0 * f3_1_t6);
-    let f3_7_2 = wd3_4 + (2.0 * f3_1_t15 - f3_7_t2);
-    let n891 = e3_0 * f3_8_1;
-    let f3_8_4 = f3_6_t1 + (-2.0 * f3_4_t2 - f3_5_t1);
-    let f3_8_t1 = 2.0 * f3_1_t14;
-    let f3_8_t2 = 2.0 * (w3_t1 * f3_1_t6);
-    let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
-    let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
-    let f3_8_5 = wd3_0 - f3_4_t7;
-    let n948 = e3_2 * f3_8_2;
-    let n950 = e3_3 * f3_8_3;
-    let f3_9_0 = f3_1_t4 * f3_1_t7 + (f3_7_t2 - f3_1_t15) - wd3_4;
-    let f3_9_1 = wd3_3 + (f3_1_t14 - f3_8_t2 - w3_2 * f3_1_t5);
-    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
-    let n998 = e3_4 * f3_9_4;
-    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
-    let n2755 = a3_10 * f3_10_3;
-    let n2769 = a3_3 * f3_3_2 + (a3_1 * f3_1_2 + a3_2 * f3_2_2)
-        + (a3_4 * f3_4_2 + a3_5 * f3_5_2);
-    let n2770 = a3_6 * f3_6_0 - a3_7 * f3_8_1;
-    let n2776 = a3_7 * f3_7_3 + a3_8 * f3_8_3;
-    let n2778 = a3_7 * f3_7_5 + a3_8 * f3_8_5;
-    let n2785 = a3_7 * f3_5_0 + a3_8 * f3_8_4 + (a3_9 * f3_9_4 + a3_10 * f3_7_2);
-    store(&a[324], e3_0);
-    store(&a[325], e3_2);
-    store(&a[326], e3_3);
-    store(&a[327], e3_4);
-    store(&a[335], f3_1_t7);
-    store(&a[336], n713);
-    store(&a[340], f3_1_2);
-    store(&a[341], f3_2_0);
-    store(&a[342], n765);
-    store(&a[343], f3_3_0);
-    store(&a[344], f3_3_2);
-    store(&a[349], f3_4_2);
-    store(&a[351], n794);
-    store(&a[354], f3_5_1);
-    store(&a[355], f3_5_0);
-    store(&a[357], n819);
-    store(&a[358], f3_6_0);
-    store(&a[359], f3_6_1);
-    store(&a[362], f3_8_1);
-    store(&a[363], f3_7_3);
-    store(&a[366], f3_7_2);
-    store(&a[368], n891);
-    store(&a[370], f3_8_4);
-    store(&a[372], f3_8_2);
-    store(&a[373], f3_8_5);
-    store(&a[375], n948);
-    store(&a[376], n950);
-    store(&a[377], f3_9_0);
-    store(&a[378], f3_9_1);
-    store(&a[379], n998);
-    store(&a[380], f3_10_3);
-    store(&a[714], n2755);
-    store(&a[716], n2769);
-    store(&a[717], n2770);
-    store(&a[718], n2776);
-    store(&a[719], n2778);
-    store(&a[722], n2785);
-}
-/// Task 18 `f_3^1..2,4,6..9+adot_3^1..9+F_3+…`: 100 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_1 = load(&a[62]);
-    let p3_2 = load(&a[63]);
-    let p3_3 = load(&a[64]);
-    let p3_9 = load(&a[70]);
-    let a3_1 = load(&a[122]);
-    let a3_2 = load(&a[123]);
-    let a3_3 = load(&a[124]);
-    let a3_4 = load(&a[125]);
-    let a3_5 = load(&a[126]);
-    let a3_6 = load(&a[127]);
-    let a3_7 = load(&a[128]);
-    let a3_8 = load(&a[129]);
-    let a3_9 = load(&a[130]);
-    let a3_10 = load(&a[131]);
-    let v3_t1 = load(&a[297]);
-    let w3_t1 = load(&a[306]);
-    let w3_2 = load(&a[310]);
-    let wd3_t1 = load(&a[316]);
-    let wd3_0 = load(&a[317]);
-    let wd3_5 = load(&a[323]);
-    let e3_0 = load(&a[324]);
-    let e3_2 = load(&a[325]);
-    let e3_3 = load(&a[326]);
-    let e3_5 = load(&a[328]);
-    let f3_1_t1 = load(&a[329]);
-    let f3_1_t7 = load(&a[335]);
-    let n713 = load(&a[336]);
-    let f3_1_t11 = load(&a[337]);
-    let f3_1_t16 = load(&a[339]);
-    let f3_1_2 = load(&a[340]);
-    let f3_2_0 = load(&a[341]);
-    let n765 = load(&a[342]);
-    let f3_3_0 = load(&a[343]);
-    let f3_3_2 = load(&a[344]);
-    let f3_4_t4 = load(&a[347]);
-    let f3_4_t5 = load(&a[348]);
-    let f3_4_t6 = load(&a[350]);
-    let n794 = load(&a[351]);
-    let f3_5_1 = load(&a[354]);
-    let f3_5_0 = load(&a[355]);
-    let f3_6_1 = load(&a[359]);
-    let f3_8_1 = load(&a[362]);
-    let n880 = load(&a[364]);
-    let f3_7_t1 = load(&a[365]);
-    let f3_7_2 = load(&a[366]);
-    let f3_8_2 = load(&a[372]);
-    let f3_9_0 = load(&a[377]);
-    let f3_9_1 = load(&a[378]);
-    let n998 = load(&a[379]);
-    let n2755 = load(&a[714]);
-    let n2769 = load(&a[716]);
-    let n2770 = load(&a[717]);
-    let n2776 = load(&a[718]);
-    let n2778 = load(&a[719]);
-    let e3_1 = w3_t1 - v3_t1;
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    let f3_1_1 = f3_1_t10 + f3_1_t11;
-    let f3_1_0 = wd3_0 + n713;
-    let adot3_1_t1 = e3_1 * f3_1_1;
-    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + e3_2 * f3_1_2));
-    let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
-    let adot3_2 = -(p3_2 * (e3_0 * f3_2_0 + e3_1 * f3_2_1 + n765));
-    let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 - adot3_1_t1 + e3_2 * f3_3_2));
-    let f3_4_t3 = f3_1_t1 * f3_1_t7;
-    let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
-    let f3_4_1 = wd3_0 + n794;
-    let n798 = e3_1 * f3_4_1;
-    let n817 = e3_1 * f3_5_1;
-    let f3_6_2 = 2.0 * f3_1_t10 - wd3_t1;
-    let n837 = e3_1 * f3_6_1;
-    let f3_7_1 = -2.0 * f3_1_t16 - f3_7_t1 - wd3_5;
-    let n893 = e3_1 * f3_7_1;
-    let f3_8_0 = wd3_5 + (n880 + f3_7_t1);
-    let n947 = e3_0 * f3_8_0 + e3_1 * f3_8_1;
-    let f3_9_5 = f3_4_t4 - f3_4_t5;
-    let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
-    let adot3_9 = -(p3_9
-        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_9_3 + n998 + e3_5 * f3_9_5));
-    let n2768 = a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1
-        + (a3_4 * f3_4_1 + a3_5 * f3_5_1);
-    let n2783 = a3_9 * f3_9_1 + (a3_8 * f3_8_1 + (a3_6 * f3_6_1 + a3_7 * f3_7_1));
-    let n2784 = n2776 + (a3_9 * f3_9_3 + n2755);
-    let n2786 = n2778 + (a3_9 * f3_9_5 + a3_10 * f3_8_0);
-    let n2787 = a3_3 * f3_3_0 + (a3_1 * f3_1_0 + a3_2 * f3_2_0)
-        + (a3_4 * f3_4_0 + a3_5 * f3_5_0) + (a3_9 * f3_9_0 + (a3_8 * f3_8_0 + n2770));
-    let n2789 = n2769 + (a3_8 * f3_8_2 + (a3_6 * f3_6_2 + a3_7 * f3_7_2));
-    store(&a[352], f3_4_0);
-    store(&a[353], n798);
-    store(&a[356], n817);
-    store(&a[360], f3_6_2);
-    store(&a[361], n837);
-    store(&a[369], n893);
-    store(&a[371], f3_8_0);
-    store(&a[374], n947);
-    store(&a[715], n2768);
-    store(&a[720], n2783);
-    store(&a[721], n2784);
-    store(&a[723], n2786);
-    store(&a[724], n2787);
-    store(&a[725], n2789);
-    store(&a[188], adot3_1);
-    store(&a[189], adot3_2);
-    store(&a[190], adot3_3);
-    store(&a[196], adot3_9);
-}
-/// Task 19 `adot_3^4..8,10`: 43 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_4 = load(&a[65]);
-    let p3_5 = load(&a[66]);
-    let p3_6 = load(&a[67]);
-    let p3_7 = load(&a[68]);
-    let p3_8 = load(&a[69]);
-    let p3_10 = load(&a[71]);
-    let e3_0 = load(&a[324]);
-    let e3_2 = load(&a[325]);
-    let e3_3 = load(&a[326]);
-    let e3_4 = load(&a[327]);
-    let e3_5 = load(&a[328]);
-    let f3_4_2 = load(&a[349]);
-    let f3_4_0 = load(&a[352]);
-    let n798 = load(&a[353]);
-    let f3_5_0 = load(&a[355]);
-    let n817 = load(&a[356]);
-    let n819 = load(&a[357]);
-    let f3_6_0 = load(&a[358]);
-    let f3_6_2 = load(&a[360]);
-    let n837 = load(&a[361]);
-    let f3_7_3 = load(&a[363]);
-    let f3_7_2 = load(&a[366]);
-    let f3_7_5 = load(&a[367]);
-    let n891 = load(&a[368]);
-    let n893 = load(&a[369]);
-    let f3_8_4 = load(&a[370]);
-    let f3_8_0 = load(&a[371]);
-    let f3_8_5 = load(&a[373]);
-    let n947 = load(&a[374]);
-    let n948 = load(&a[375]);
-    let n950 = load(&a[376]);
-    let f3_10_3 = load(&a[380]);
-    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + n798 + e3_2 * f3_4_2));
-    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + n817 + n819));
-    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + n837 + e3_2 * f3_6_2));
-    let adot3_7 = -(p3_7
-        * (n893 - n891 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_5_0 + e3_5 * f3_7_5));
-    let adot3_8 = -(p3_8 * (n947 + n948 + n950 + e3_4 * f3_8_4 + e3_5 * f3_8_5));
-    let adot3_10 = -(p3_10 * (e3_3 * f3_10_3 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
-    store(&a[191], adot3_4);
-    store(&a[192], adot3_5);
-    store(&a[193], adot3_6);
-    store(&a[194], adot3_7);
-    store(&a[195], adot3_8);
-    store(&a[197], adot3_10);
-}
-/// Task 20 `f_4^1..10+adot_4^1..4,6..10+F_4+…`: 100 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_1 = load(&a[72]);
-    let a4_1 = load(&a[132]);
-    let a4_2 = load(&a[133]);
-    let a4_3 = load(&a[134]);
-    let a4_4 = load(&a[135]);
-    let a4_5 = load(&a[136]);
-    let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
-    let a4_10 = load(&a[141]);
-    let wd3_5 = load(&a[323]);
-    let f3_1_t6 = load(&a[334]);
-    let v4_1 = load(&a[383]);
-    let v4_0 = load(&a[386]);
-    let v4_2 = load(&a[387]);
-    let w4_1 = load(&a[393]);
-    let w4_0 = load(&a[396]);
-    let w4_2 = load(&a[397]);
-    let wd4_1 = load(&a[403]);
-    let wd4_0 = load(&a[408]);
-    let wd4_2 = load(&a[411]);
-    let wd4_5 = load(&a[415]);
-    let e4_3 = load(&a[419]);
-    let f4_1_t1 = load(&a[420]);
-    let f4_1_t2 = load(&a[421]);
-    let f4_1_t4 = load(&a[423]);
-    let f4_1_t5 = load(&a[424]);
-    let f4_1_t6 = load(&a[425]);
-    let w5_4 = load(&a[426]);
-    let f4_1_t7 = load(&a[427]);
-    let f4_1_t10 = load(&a[428]);
-    let f4_1_t11 = load(&a[429]);
-    let n1191 = load(&a[431]);
-    let f4_1_t16 = load(&a[432]);
-    let f4_1_0 = load(&a[434]);
-    let f4_3_0 = load(&a[436]);
-    let f4_4_t2 = load(&a[442]);
-    let f4_4_t3 = load(&a[443]);
-    let f4_4_t4 = load(&a[444]);
-    let n1241 = load(&a[446]);
-    let f4_5_t2 = load(&a[450]);
-    let f4_6_t2 = load(&a[455]);
-    let f4_7_t3 = load(&a[460]);
-    let f4_7_t4 = load(&a[461]);
-    let wd5_4 = load(&a[462]);
-    let f4_10_0 = load(&a[481]);
-    let n2615 = load(&a[691]);
-    let n2619 = load(&a[692]);
-    let e4_0 = v4_0 - w4_0;
-    let e4_1 = v4_1 - w4_1;
-    let e4_2 = v4_2 - w4_2;
-    let f4_1_t9 = w4_2 * f4_1_t1;
-    let f4_1_t12 = w4_0 * f4_1_t2;
-    let f4_1_t14 = f4_1_t5 * f4_1_t6;
-    let f4_1_t15 = f3_1_t6 * w4_0;
-    let f4_1_1 = f4_1_t9 + f4_1_t16;
-    let f4_2_2 = f4_1_t11 + f4_1_t12;
-    let adot4_1_t1 = e4_2 * f4_2_2;
-    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + e4_1 * f4_1_1 - adot4_1_t1));
-    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
-    let adot4_2_t1 = e4_0 * f4_3_0;
-    let n1216 = e4_1 * f4_2_1;
-    let f4_3_1 = f4_1_t10 - f4_1_t9;
-    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    let n1226 = e4_2 * f4_3_2;
-    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
-    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
-    let f4_4_1 = wd4_0 + n1241;
-    let n1244 = e4_0 * f4_4_0;
-    let f4_5_t1 = f4_1_t1 * f4_1_t6;
-    let f4_5_t3 = 2.0 * f4_1_t7;
-    let f4_5_0 = wd4_2 + 2.0 * f4_1_t12;
-    let f4_5_2 = wd4_0 - f4_5_t3;
-    let f4_6_t1 = f4_1_t2 * f4_1_t6;
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    let f4_6_t3 = 2.0 * f4_1_t9;
-    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
-    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
-    let n1285 = e4_0 * f4_6_0;
-    let f4_7_t1 = f4_1_t1 * w5_4;
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    let f4_7_t2 = 2.0 * n1191;
-    let f4_7_1 = f3_1_t6 * f4_1_t6 + (f4_7_t2 - f4_1_t15) + wd5_4;
-    let f4_7_2 = wd3_5 + (f4_7_t1 + (f4_1_t14 + f4_7_t4) - w4_0 * f4_1_t5);
-    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
-    let n1344 = e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3;
-    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t6;
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    let f4_8_0 = wd4_5 + (2.0 * f4_1_t15 - f4_7_t2);
-    let n1399 = e4_0 * f4_8_0;
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    let f4_9_t1 = 2.0 * f4_1_t14;
-    let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    let n1461 = e4_3 * f4_9_3;
-    let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
-    let n1499 = e4_0 * f4_10_0;
-    let n2620 = a4_3 * f4_3_1;
-    let n2631 = a4_7 * f4_7_1;
-    let n2636 = a4_8 * f4_8_0;
-    let n2655 = a4_1 * f4_1_1 + a4_2 * f4_2_1;
-    let n2663 = n2619 + (a4_1 * f4_1_0 - n2615) + (a4_4 * f4_4_0 + a4_5 * f4_5_0);
-    let n2674 = a4_10 * f4_10_0 - a4_9 * f4_9_t2;
-    store(&a[416], e4_0);
-    store(&a[417], e4_1);
-    store(&a[418], e4_2);
-    store(&a[433], f4_2_2);
-    store(&a[435], adot4_1_t1);
-    store(&a[437], adot4_2_t1);
-    store(&a[438], n1216);
-    store(&a[439], f4_3_1);
-    store(&a[440], f4_3_2);
-    store(&a[441], n1226);
-    store(&a[445], f4_4_2);
-    store(&a[447], f4_4_1);
-    store(&a[448], n1244);
-    store(&a[449], f4_5_t1);
-    store(&a[451], f4_5_t3);
-    store(&a[452], f4_5_0);
-    store(&a[453], f4_5_2);
-    store(&a[454], f4_6_0);
-    store(&a[456], f4_6_1);
-    store(&a[457], f4_6_2);
-    store(&a[458], n1285);
-    store(&a[459], f4_7_3);
-    store(&a[463], f4_7_2);
-    store(&a[464], f4_7_4);
-    store(&a[465], n1344);
-    store(&a[467], f4_9_2);
-    store(&a[468], f4_8_4);
-    store(&a[469], f4_8_0);
-    store(&a[472], n1399);
-    store(&a[474], f4_9_5);
-    store(&a[476], f4_9_t2);
-    store(&a[478], f4_9_3);
-    store(&a[479], n1461);
-    store(&a[482], f4_10_4);
-    store(&a[483], n1499);
-    store(&a[693], n2620);
-    store(&a[694], n2631);
-    store(&a[695], n2636);
-    store(&a[699], n2655);
-    store(&a[701], n2663);
-    store(&a[703], n2674);
-    store(&a[198], adot4_1);
-}
-/// Task 21 `v_5..6+w_5..6+f_5^1,6^1,6`: 32 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[11]);
-    let qdr5 = load(&a[236]);
-    let v3_5 = load(&a[305]);
-    let v4_1 = load(&a[383]);
-    let v4_0 = load(&a[386]);
-    let v4_3 = load(&a[389]);
-    let w4_2 = load(&a[397]);
-    let X5_01 = load(&a[485]);
-    let X5_00 = load(&a[486]);
-    let v5_t1 = load(&a[487]);
-    let v5_0 = load(&a[488]);
-    let v5_3 = load(&a[490]);
-    let w5_0 = load(&a[494]);
-    let X6_01 = load(&a[570]);
-    let X6_00 = load(&a[571]);
-    let v5_2 = v4_1 * X5_00 - v4_0 * X5_01;
-    let v5_5 = v3_5 * X5_00 - v4_3 * X5_01;
     let w5_t1 = qdr5 + w4_2;
-    let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t4 = 0.5 * v5_3;
-    let f5_1_t6 = 0.5 * v5_5;
-    let v6_2 = qd6 + v5_2;
-    let v6_0 = v5_0 * X6_00 - v5_t1 * X6_01;
-    let v6_t1 = v5_0 * X6_01 + v5_t1 * X6_00;
-    let v6_1 = -v6_t1;
+    let n1972 = v5_4 * X6_01;
+    let n1976 = v5_4 * X6_00;
     let w6_t1 = w5_0 * X6_00;
     let w6_t2 = w5_t1 * X6_01;
-    let w6_0 = w6_t1 - w6_t2;
-    let w6_t3 = w5_0 * X6_01 + w5_t1 * X6_00;
-    let f6_1_t1 = 0.5 * v6_0;
-    let f6_1_t2 = 0.5 * v6_1;
-    let f6_1_t3 = 0.5 * v6_2;
-    let f6_1_t6 = w6_t2 - w6_t1;
-    let f6_1_t12 = w6_t3 * f6_1_t1;
-    let f6_1_t13 = w6_0 * f6_1_t2;
-    let f6_6_t1 = f6_1_t2 * f6_1_t6;
-    let f6_6_t2 = 2.0 * f6_1_t12;
-    store(&a[489], v5_2);
-    store(&a[492], v5_5);
-    store(&a[493], w5_t1);
-    store(&a[511], f5_1_t1);
-    store(&a[513], f5_1_t4);
-    store(&a[515], f5_1_t6);
-    store(&a[572], v6_2);
-    store(&a[573], v6_0);
-    store(&a[574], v6_t1);
-    store(&a[578], w6_0);
-    store(&a[579], w6_t3);
-    store(&a[591], f6_1_t1);
-    store(&a[592], f6_1_t2);
-    store(&a[593], f6_1_t3);
-    store(&a[595], f6_1_t6);
-    store(&a[597], f6_1_t12);
-    store(&a[598], f6_1_t13);
-    store(&a[617], f6_6_t1);
-    store(&a[619], f6_6_t2);
+    let n1983 = w5_0 * X6_01;
+    let n1985 = w5_t1 * X6_00;
+    store(&a[237], qdr5);
+    store(&a[238], s5);
+    store(&a[386], v4_3);
+    store(&a[389], v4_t5);
+    store(&a[418], f4_1_t2);
+    store(&a[482], v5_3);
+    store(&a[483], v5_4);
+    store(&a[485], w5_t1);
+    store(&a[571], n1972);
+    store(&a[573], n1976);
+    store(&a[576], w6_t1);
+    store(&a[577], w6_t2);
+    store(&a[579], n1983);
+    store(&a[580], n1985);
 }
-/// Task 22 `wd_4..6+f_5^1,7..8,6^1..4,6..7,9+F_5..6+…`: 82 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_8 = load(&a[149]);
-    let a5_10 = load(&a[151]);
-    let a6_1 = load(&a[152]);
-    let a6_2 = load(&a[153]);
-    let a6_3 = load(&a[154]);
-    let a6_4 = load(&a[155]);
-    let a6_6 = load(&a[157]);
-    let a6_7 = load(&a[158]);
-    let a6_9 = load(&a[160]);
-    let qdr5 = load(&a[236]);
-    let qdr6 = load(&a[237]);
-    let v3_5 = load(&a[305]);
-    let wd3_5 = load(&a[323]);
-    let X4_01 = load(&a[381]);
-    let X4_00 = load(&a[382]);
-    let v4_3 = load(&a[389]);
-    let w4_5 = load(&a[402]);
-    let wd4_t3 = load(&a[405]);
-    let wd4_t4 = load(&a[406]);
-    let wd4_t8 = load(&a[410]);
-    let n1123 = load(&a[412]);
-    let w5_4 = load(&a[426]);
-    let wd5_4 = load(&a[462]);
-    let X5_01 = load(&a[485]);
-    let X5_00 = load(&a[486]);
-    let v5_0 = load(&a[488]);
-    let v5_3 = load(&a[490]);
-    let v5_4 = load(&a[491]);
-    let v5_5 = load(&a[492]);
-    let w5_t1 = load(&a[493]);
-    let w5_0 = load(&a[494]);
-    let w5_3 = load(&a[498]);
-    let w5_5 = load(&a[499]);
-    let f5_1_t1 = load(&a[511]);
-    let f5_1_t4 = load(&a[513]);
-    let X6_01 = load(&a[570]);
-    let X6_00 = load(&a[571]);
-    let v6_t1 = load(&a[574]);
-    let w6_2 = load(&a[577]);
-    let w6_0 = load(&a[578]);
-    let w6_t3 = load(&a[579]);
-    let wd6_t1 = load(&a[583]);
-    let wd6_t2 = load(&a[584]);
-    let f6_1_t1 = load(&a[591]);
-    let f6_1_t3 = load(&a[593]);
-    let f6_1_t6 = load(&a[595]);
-    let wd4_3 = n1123 - 0.4318 * wd4_t8 + X4_00 * wd4_t3 + X4_01 * wd4_t4;
+/// Task 12 `wd_4..6+…`: 47 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[11]);
+    let qd_d6 = load(&a[23]);
+    let qdd_d6 = load(&a[29]);
+    let lambda6 = load(&a[35]);
+    let qdr4 = load(&a[235]);
+    let qdr5 = load(&a[237]);
+    let v3_t1 = load(&a[305]);
+    let v3_0 = load(&a[306]);
+    let v3_2 = load(&a[307]);
+    let v3_3 = load(&a[309]);
+    let v3_4 = load(&a[310]);
+    let v3_5 = load(&a[312]);
+    let w3_0 = load(&a[314]);
+    let wd3_t1 = load(&a[321]);
+    let wd3_0 = load(&a[322]);
+    let wd3_3 = load(&a[326]);
+    let wd3_4 = load(&a[327]);
+    let wd3_5 = load(&a[328]);
+    let X4_01 = load(&a[374]);
+    let X4_00 = load(&a[375]);
+    let v4_1 = load(&a[376]);
+    let v4_t1 = load(&a[377]);
+    let v4_t2 = load(&a[378]);
+    let v4_3 = load(&a[386]);
+    let n1103 = load(&a[401]);
+    let wd4_1 = load(&a[402]);
+    let X5_01 = load(&a[474]);
+    let X5_00 = load(&a[475]);
+    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let v3_1 = -v3_t1;
+    let e3_0 = v3_0 - w3_0;
+    let f3_1_t1 = 0.5 * v3_0;
+    let f3_1_t2 = 0.5 * v3_1;
+    let f3_1_t3 = 0.5 * v3_2;
+    let wd4_t1 = wd3_0 - n1103;
+    let wd4_t2 = wd3_t1 + qdr4 * v3_0;
+    let wd4_t3 = wd3_3 + qdr4 * v3_4;
+    let wd4_t4 = wd3_4 - qdr4 * v3_3;
+    let wd4_t5 = X4_00 * wd4_t1;
+    let wd4_t6 = X4_01 * wd4_t2;
+    let wd4_0 = wd4_t5 - wd4_t6;
+    let wd4_t7 = X4_01 * wd4_t1;
+    let wd4_t8 = X4_00 * wd4_t2;
+    let wd4_3 = -0.4318 * wd4_t7 - 0.4318 * wd4_t8 + X4_00 * wd4_t3 + X4_01 * wd4_t4;
+    let wd5_t2 = wd4_0 + qdr5 * v4_1;
+    let wd5_t3 = wd4_1 + qdr5 * (v4_t2 - v4_t1);
     let wd5_t4 = wd4_3 + qdr5 * v3_5;
     let wd5_t5 = wd3_5 - qdr5 * v4_3;
+    let wd5_t6 = X5_01 * wd5_t2;
+    let wd5_t7 = X5_00 * wd5_t3;
+    let wd5_2 = wd5_t7 - wd5_t6;
     let wd5_3 = X5_00 * wd5_t4 + X5_01 * wd5_t5;
     let wd5_t8 = X5_01 * wd5_t4;
     let wd5_t9 = X5_00 * wd5_t5;
     let wd5_5 = wd5_t9 - wd5_t8;
-    let e5_0 = v5_0 - w5_0;
+    let f5_7_t5 = wd5_t8 - wd5_t9;
+    let wd6_2 = qddr6 + wd5_2;
+    store(&a[329], e3_0);
+    store(&a[335], f3_1_t1);
+    store(&a[336], f3_1_t2);
+    store(&a[337], f3_1_t3);
+    store(&a[403], wd4_t3);
+    store(&a[404], wd4_t4);
+    store(&a[405], wd4_t5);
+    store(&a[406], wd4_t6);
+    store(&a[407], wd4_0);
+    store(&a[408], wd4_t7);
+    store(&a[409], wd4_t8);
+    store(&a[411], wd4_3);
+    store(&a[491], wd5_t2);
+    store(&a[492], wd5_t3);
+    store(&a[494], wd5_t6);
+    store(&a[495], wd5_t7);
+    store(&a[496], wd5_2);
+    store(&a[497], wd5_3);
+    store(&a[498], wd5_5);
+    store(&a[545], f5_7_t5);
+    store(&a[590], wd6_2);
+}
+/// Task 13 `w_3..4+v_4..6+f_4^1`: 20 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[11]);
+    let qdr2 = load(&a[231]);
+    let X3_01 = load(&a[303]);
+    let X3_00 = load(&a[304]);
+    let n624 = load(&a[316]);
+    let n638 = load(&a[319]);
+    let X4_01 = load(&a[374]);
+    let X4_00 = load(&a[375]);
+    let v4_t1 = load(&a[377]);
+    let v4_t2 = load(&a[378]);
+    let n1084 = load(&a[395]);
+    let n1087 = load(&a[396]);
+    let n1092 = load(&a[398]);
+    let w4_t6 = load(&a[399]);
+    let X5_01 = load(&a[474]);
+    let X5_00 = load(&a[475]);
+    let n1513 = load(&a[477]);
+    let n1518 = load(&a[479]);
+    let w3_3 = n624 + 0.4318 * (qdr2 * X3_01);
+    let w3_5 = n638 + 0.4318 * (qdr2 * X3_00);
+    let v4_0 = v4_t1 - v4_t2;
+    let w4_3 = n1084 + w3_3 * X4_00 + n1087;
+    let w4_t5 = n1092 + w3_3 * X4_01;
+    let w4_5 = w4_t5 - w4_t6;
+    let f4_1_t1 = 0.5 * v4_0;
+    let w5_4 = w4_t6 - w4_t5;
+    let v5_0 = v4_0 * X5_00 + n1513;
+    let v5_2 = n1518 - v4_0 * X5_01;
+    let v6_2 = qd6 + v5_2;
+    store(&a[317], w3_3);
+    store(&a[320], w3_5);
+    store(&a[379], v4_0);
+    store(&a[397], w4_3);
+    store(&a[400], w4_5);
+    store(&a[417], f4_1_t1);
+    store(&a[422], w5_4);
+    store(&a[478], v5_0);
+    store(&a[480], v5_2);
+    store(&a[567], v6_2);
+}
+/// Task 14 `f_3^1,4^1,6,5^1,6^1,5,8+v_4..6+w_5..6+…`: 42 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr6 = load(&a[239]);
+    let v3_5 = load(&a[312]);
+    let w3_5 = load(&a[320]);
+    let v4_3 = load(&a[386]);
+    let v4_t5 = load(&a[389]);
+    let v4_t6 = load(&a[390]);
+    let w4_1 = load(&a[392]);
+    let w4_0 = load(&a[393]);
+    let w4_3 = load(&a[397]);
+    let f4_1_t1 = load(&a[417]);
+    let f4_1_t2 = load(&a[418]);
+    let f4_1_t3 = load(&a[419]);
+    let f4_1_t6 = load(&a[421]);
+    let w5_4 = load(&a[422]);
+    let X5_01 = load(&a[474]);
+    let X5_00 = load(&a[475]);
+    let v5_3 = load(&a[482]);
+    let v5_4 = load(&a[483]);
+    let n1526 = load(&a[484]);
+    let X6_01 = load(&a[565]);
+    let X6_00 = load(&a[566]);
+    let v6_2 = load(&a[567]);
+    let n1972 = load(&a[571]);
+    let n1976 = load(&a[573]);
+    let w6_2 = load(&a[575]);
+    let w6_t1 = load(&a[576]);
+    let w6_t2 = load(&a[577]);
+    let f3_1_t6 = 0.5 * v3_5;
+    let v4_5 = v4_t5 - v4_t6;
+    let f4_1_t5 = 0.5 * v4_5;
+    let f4_1_t10 = f4_1_t3 * f4_1_t6;
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    let n1170 = f4_1_t12 - f4_1_t11;
+    let f4_1_t13 = f4_1_t2 * w5_4;
+    let n1177 = w4_1 * f4_1_t5;
+    let f4_1_t15 = f3_1_t6 * w4_0;
+    let f4_1_t16 = w4_0 * f4_1_t3;
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    let f4_6_t2 = 2.0 * f4_1_t11;
+    let v5_5 = n1526 - v4_3 * X5_01;
+    let w5_t4 = w4_3 * X5_01;
+    let w5_t5 = w3_5 * X5_00;
+    let w5_5 = w5_t5 - w5_t4;
+    let e5_4 = v5_4 - w5_4;
     let e5_5 = v5_5 - w5_5;
     let f5_1_t5 = 0.5 * v5_4;
-    let f5_7_t2 = w5_4 * f5_1_t1
-        + (w4_5 * f5_1_t1 + 2.0 * (w5_t1 * f5_1_t4) + 2.0 * (w5_0 * f5_1_t5));
-    let f5_7_t5 = wd5_t8 - wd5_t9;
-    let f5_7_1 = f5_7_t5 - f5_7_t2;
-    let f5_8_0 = wd5_5 + f5_7_t2;
-    let n1845 = e5_0 * f5_8_0;
-    let n1953 = e5_5 * f5_8_0;
-    let w6_3 = w5_3 * X6_00 + w5_4 * X6_01;
-    let wd6_t3 = wd5_3 + qdr6 * v5_4;
-    let wd6_t4 = wd5_4 - qdr6 * v5_3;
-    let wd6_t7 = X6_01 * wd6_t1 + X6_00 * wd6_t2;
+    let f5_1_t6 = 0.5 * v5_5;
+    let f5_1_t8 = w5_t4 - w5_t5;
+    let v6_3 = v5_3 * X6_00 + n1972;
+    let v6_4 = n1976 - v5_3 * X6_01;
+    let n1990 = w5_4 * X6_01;
+    let w6_t5 = w5_4 * X6_00;
+    let n2004 = qdr6 * v5_4;
+    let n2005 = qdr6 * v5_3;
+    let e6_2 = v6_2 - w6_2;
+    let f6_1_t3 = 0.5 * v6_2;
+    let f6_1_t4 = 0.5 * v6_3;
+    let f6_1_t5 = 0.5 * v6_4;
+    let f6_1_t6 = w6_t2 - w6_t1;
+    let n2074 = w6_2 * f6_1_t4;
+    let f6_1_t16 = f5_1_t6 * f6_1_t6;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
+    store(&a[338], f3_1_t6);
+    store(&a[391], v4_5);
+    store(&a[420], f4_1_t5);
+    store(&a[424], f4_1_t10);
+    store(&a[425], f4_1_t12);
+    store(&a[426], n1170);
+    store(&a[427], f4_1_t13);
+    store(&a[428], n1177);
+    store(&a[429], f4_1_t15);
+    store(&a[430], f4_1_t16);
+    store(&a[432], f4_2_2);
+    store(&a[445], f4_6_t2);
+    store(&a[489], w5_5);
+    store(&a[503], e5_4);
+    store(&a[504], e5_5);
+    store(&a[508], f5_1_t5);
+    store(&a[509], f5_1_t6);
+    store(&a[511], f5_1_t8);
+    store(&a[572], v6_3);
+    store(&a[574], v6_4);
+    store(&a[582], n1990);
+    store(&a[584], w6_t5);
+    store(&a[588], n2004);
+    store(&a[589], n2005);
+    store(&a[594], e6_2);
+    store(&a[597], f6_1_t3);
+    store(&a[598], f6_1_t4);
+    store(&a[599], f6_1_t5);
+    store(&a[600], f6_1_t6);
+    store(&a[605], n2074);
+    store(&a[606], f6_1_t16);
+    store(&a[623], f6_5_t2);
+    store(&a[643], f6_8_t3);
+}
+/// Task 15 `wd_4..6+f_4^3,5,7..8,6^9+F_4+…`: 36 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    let qd5 = load(&a[10]);
+    let qd_d5 = load(&a[22]);
+    let qdd_d5 = load(&a[28]);
+    let lambda5 = load(&a[34]);
+    let a4_1 = load(&a[132]);
+    let a4_2 = load(&a[133]);
+    let a4_3 = load(&a[134]);
+    let a4_5 = load(&a[136]);
+    let X4_01 = load(&a[374]);
+    let X4_00 = load(&a[375]);
+    let v4_0 = load(&a[379]);
+    let w4_0 = load(&a[393]);
+    let wd4_t3 = load(&a[403]);
+    let wd4_t4 = load(&a[404]);
+    let wd4_t5 = load(&a[405]);
+    let wd4_t6 = load(&a[406]);
+    let wd4_t7 = load(&a[408]);
+    let wd4_t8 = load(&a[409]);
+    let f4_1_t12 = load(&a[425]);
+    let n1170 = load(&a[426]);
+    let f4_2_2 = load(&a[432]);
+    let f4_6_t2 = load(&a[445]);
+    let X5_01 = load(&a[474]);
+    let X5_00 = load(&a[475]);
+    let wd5_t2 = load(&a[491]);
+    let wd5_t3 = load(&a[492]);
+    let wd5_3 = load(&a[497]);
+    let X6_01 = load(&a[565]);
+    let X6_00 = load(&a[566]);
+    let n2004 = load(&a[588]);
+    let n2005 = load(&a[589]);
+    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let wd4_2 = wd4_t7 + wd4_t8;
+    let wd4_t9 = 0.4318 * wd4_t5 - 0.4318 * wd4_t6 + X4_01 * wd4_t3;
+    let wd4_t10 = X4_00 * wd4_t4;
+    let wd4_5 = wd4_t9 - wd4_t10;
+    let e4_0 = v4_0 - w4_0;
+    let f4_3_2 = wd4_2 + n1170;
+    let f4_5_0 = wd4_2 + 2.0 * f4_1_t12;
+    let wd5_4 = wd4_t10 - wd4_t9;
+    let f4_8_3 = f4_6_t2 - wd4_2;
+    let wd5_t1 = qddr5 + wd4_2;
+    let wd5_0 = X5_00 * wd5_t2 + X5_01 * wd5_t3;
+    let wd6_t3 = wd5_3 + n2004;
+    let wd6_t4 = wd5_4 - n2005;
     let wd6_3 = X6_00 * wd6_t3 + X6_01 * wd6_t4;
     let wd6_t8 = X6_01 * wd6_t3;
     let wd6_t9 = X6_00 * wd6_t4;
     let wd6_4 = wd6_t9 - wd6_t8;
-    let e6_1 = w6_t3 - v6_t1;
-    let f6_1_t10 = w6_2 * f6_1_t1;
-    let f6_1_t11 = f6_1_t3 * f6_1_t6;
-    let f6_1_t18 = w6_0 * f6_1_t3;
-    let f6_1_1 = f6_1_t10 + f6_1_t18;
-    let n2091 = e6_1 * f6_1_1;
-    let f6_2_1 = f6_1_t10 + f6_1_t11 - wd6_t7;
-    let n2102 = e6_1 * f6_2_1;
-    let f6_3_1 = f6_1_t11 - f6_1_t10;
-    let n2113 = e6_1 * f6_3_1;
-    let f6_4_0 = f6_1_t11 - f6_1_t18 - wd6_t7;
-    let f6_6_t3 = 2.0 * f6_1_t10;
-    let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
-    let f6_7_5 = wd6_t7 + (f6_1_t18 - f6_1_t11);
-    let n2244 = e5_5 * f6_7_5;
     let n2351 = wd6_t8 - wd6_t9;
-    let f6_9_3 = f6_6_t3 - wd6_t7;
-    let n2427 = a6_4 * f6_4_0;
-    let n2435 = a6_6 * f6_6_2;
-    let n2440 = a6_7 * f6_7_5;
-    let n2452 = a6_9 * f6_9_3;
-    let n2464 = a6_3 * f6_3_1 + (a6_1 * f6_1_1 + a6_2 * f6_2_1);
-    let n2536 = a5_8 * f5_8_0;
-    let n2551 = a5_10 * f5_8_0;
-    store(&a[413], wd4_3);
-    store(&a[507], wd5_3);
-    store(&a[508], wd5_5);
-    store(&a[509], e5_0);
-    store(&a[510], e5_5);
-    store(&a[514], f5_1_t5);
-    store(&a[545], f5_7_t5);
-    store(&a[546], f5_7_1);
-    store(&a[555], n1845);
-    store(&a[569], n1953);
-    store(&a[580], w6_3);
-    store(&a[586], wd6_3);
-    store(&a[587], wd6_4);
-    store(&a[588], e6_1);
-    store(&a[601], n2091);
-    store(&a[604], n2102);
-    store(&a[606], n2113);
-    store(&a[611], f6_4_0);
-    store(&a[621], f6_6_2);
-    store(&a[631], n2244);
-    store(&a[642], n2351);
-    store(&a[645], f6_9_3);
-    store(&a[653], n2427);
-    store(&a[655], n2435);
-    store(&a[656], n2440);
-    store(&a[658], n2452);
-    store(&a[662], n2464);
-    store(&a[677], n2536);
-    store(&a[679], n2551);
+    let n2627 = a4_2 * f4_2_2 - a4_1 * f4_2_2 + a4_3 * f4_3_2;
+    let n2634 = a4_5 * f4_5_0;
+    store(&a[410], wd4_2);
+    store(&a[412], wd4_5);
+    store(&a[413], e4_0);
+    store(&a[437], f4_3_2);
+    store(&a[441], f4_5_0);
+    store(&a[450], wd5_4);
+    store(&a[460], f4_8_3);
+    store(&a[490], wd5_t1);
+    store(&a[493], wd5_0);
+    store(&a[591], wd6_3);
+    store(&a[592], wd6_4);
+    store(&a[651], n2351);
+    store(&a[714], n2627);
+    store(&a[716], n2634);
 }
-/// Task 23 `f_4^1,5,8..9+adot_4^4..10+F_4`: 58 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_4 = load(&a[75]);
-    let p4_5 = load(&a[76]);
-    let p4_6 = load(&a[77]);
-    let a4_4 = load(&a[135]);
-    let a4_5 = load(&a[136]);
-    let a4_6 = load(&a[137]);
-    let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
-    let e3_5 = load(&a[328]);
-    let f3_1_t6 = load(&a[334]);
-    let w4_2 = load(&a[397]);
-    let w4_5 = load(&a[402]);
-    let wd4_3 = load(&a[413]);
-    let e4_0 = load(&a[416]);
-    let e4_1 = load(&a[417]);
-    let e4_2 = load(&a[418]);
-    let e4_3 = load(&a[419]);
-    let f4_1_t2 = load(&a[421]);
-    let w5_4 = load(&a[426]);
-    let n1177 = load(&a[430]);
-    let f4_4_t2 = load(&a[442]);
-    let f4_4_2 = load(&a[445]);
-    let f4_4_1 = load(&a[447]);
-    let n1244 = load(&a[448]);
-    let f4_5_t1 = load(&a[449]);
-    let f4_5_t2 = load(&a[450]);
-    let f4_5_0 = load(&a[452]);
-    let f4_5_2 = load(&a[453]);
-    let f4_6_1 = load(&a[456]);
-    let f4_6_2 = load(&a[457]);
-    let n1285 = load(&a[458]);
-    let f4_7_4 = load(&a[464]);
-    let n1344 = load(&a[465]);
-    let f4_9_2 = load(&a[467]);
-    let f4_8_3 = load(&a[471]);
-    let n1399 = load(&a[472]);
-    let f4_9_t2 = load(&a[476]);
-    let n1461 = load(&a[479]);
-    let n1499 = load(&a[483]);
-    let n2631 = load(&a[694]);
-    let f4_1_t13 = f4_1_t2 * w5_4;
-    let adot4_4 = -(p4_4 * (n1244 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
-    let adot4_6 = -(p4_6 * (n1285 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    let n1346 = n1344 + e3_5 * f4_7_4;
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = 2.0 * (f3_1_t6 * w4_2);
-    let f4_8_t3 = 2.0 * n1177;
-    let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
-    let n1406 = n1399 - e4_1 * f4_9_2 + e4_2 * f4_8_2 + e4_3 * f4_8_3;
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
-    let n1462 = e4_1 * f4_9_1 - e4_0 * f4_9_t2 + e4_2 * f4_9_2 + n1461;
-    let n1501 = n1499 + e4_3 * f4_9_1;
-    let n2645 = a4_9 * f4_9_1;
-    let n2661 = a4_4 * f4_4_1 + a4_5 * f4_5_1;
-    let n2669 = a4_6 * f4_6_1 + n2631 - a4_8 * f4_9_2;
-    store(&a[466], n1346);
-    store(&a[470], f4_8_2);
-    store(&a[473], n1406);
-    store(&a[477], f4_9_1);
-    store(&a[480], n1462);
-    store(&a[484], n1501);
-    store(&a[696], n2645);
-    store(&a[700], n2661);
-    store(&a[702], n2669);
-    store(&a[201], adot4_4);
-    store(&a[202], adot4_5);
-    store(&a[203], adot4_6);
+/// Task 16 `f_3^1..10+adot_3^2..3,6..7,9+F_3+…`: 80 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_1 = load(&a[122]);
+    let a3_2 = load(&a[123]);
+    let a3_3 = load(&a[124]);
+    let a3_4 = load(&a[125]);
+    let a3_6 = load(&a[127]);
+    let a3_9 = load(&a[130]);
+    let v3_2 = load(&a[307]);
+    let v3_3 = load(&a[309]);
+    let v3_4 = load(&a[310]);
+    let w3_t1 = load(&a[313]);
+    let w3_0 = load(&a[314]);
+    let w3_2 = load(&a[315]);
+    let wd3_2 = load(&a[325]);
+    let wd3_3 = load(&a[326]);
+    let wd3_4 = load(&a[327]);
+    let wd3_5 = load(&a[328]);
+    let e3_0 = load(&a[329]);
+    let e3_1 = load(&a[330]);
+    let f3_1_t1 = load(&a[335]);
+    let f3_1_t2 = load(&a[336]);
+    let f3_1_t3 = load(&a[337]);
+    let f3_1_t6 = load(&a[338]);
+    let f3_1_t7 = load(&a[339]);
+    let e3_2 = v3_2 - w3_2;
+    let f3_1_t4 = 0.5 * v3_3;
+    let f3_1_t5 = 0.5 * v3_4;
+    let f3_1_t12 = w3_t1 * f3_1_t1;
+    let f3_1_t13 = w3_0 * f3_1_t2;
+    let f3_1_t14 = f3_1_t5 * f3_1_t7;
+    let f3_1_t15 = w3_2 * f3_1_t4;
+    let f3_1_t16 = w3_t1 * f3_1_t4;
+    let f3_1_2 = f3_1_t12 - f3_1_t13;
+    let f3_2_2 = f3_1_t13 - f3_1_t12;
+    let n765 = e3_2 * f3_2_2;
+    let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
+    let n777 = e3_2 * f3_3_2;
+    let f3_4_t1 = w3_t1 * f3_1_t2;
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_t4 = 2.0 * f3_4_t1;
+    let f3_4_t5 = 2.0 * f3_4_t2;
+    let f3_4_2 = f3_4_t4 + f3_4_t5;
+    let f3_5_t1 = w3_2 * f3_1_t3;
+    let f3_5_1 = 2.0 * f3_5_t1 - f3_4_t5;
+    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
+    let f3_6_t1 = f3_1_t3 * f3_1_t7;
+    let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
+    let f3_6_t2 = 2.0 * f3_1_t12;
+    let f3_6_1 = wd3_2 + f3_6_t2;
+    let n838 = e3_0 * f3_6_0 + e3_1 * f3_6_1;
+    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
+    let f3_7_t1 = 2.0 * (w3_0 * f3_1_t5);
+    let f3_7_t2 = 2.0 * (w3_0 * f3_1_t6);
+    let f3_7_1 = -2.0 * f3_1_t16 - f3_7_t1 - wd3_5;
+    let f3_7_2 = wd3_4 + (2.0 * f3_1_t15 - f3_7_t2);
+    let n893 = e3_1 * f3_7_1;
+    let f3_8_4 = f3_6_t1 + (-2.0 * f3_4_t2 - f3_5_t1);
+    let f3_8_t1 = 2.0 * f3_1_t14;
+    let f3_8_t2 = 2.0 * (w3_t1 * f3_1_t6);
+    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 + f3_7_t1);
+    let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
+    let f3_9_5 = f3_4_t4 - f3_4_t5;
+    let f3_9_0 = f3_1_t4 * f3_1_t7 + (f3_7_t2 - f3_1_t15) - wd3_4;
+    let f3_9_1 = wd3_3 + (f3_1_t14 - f3_8_t2 - w3_2 * f3_1_t5);
+    let n995 = e3_0 * f3_9_0 + e3_1 * f3_9_1;
+    let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
+    let n2739 = a3_1 * f3_1_2 + a3_2 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2;
+    let n2747 = a3_6 * f3_6_1;
+    let n2775 = a3_9 * f3_9_1;
+    store(&a[331], e3_2);
+    store(&a[341], f3_1_2);
+    store(&a[344], n765);
+    store(&a[346], n777);
+    store(&a[347], f3_4_2);
+    store(&a[349], f3_5_1);
+    store(&a[350], f3_5_0);
+    store(&a[352], f3_6_0);
+    store(&a[353], f3_6_t2);
+    store(&a[355], n838);
+    store(&a[357], f3_7_3);
+    store(&a[358], f3_7_1);
+    store(&a[359], f3_7_2);
+    store(&a[360], n893);
+    store(&a[362], f3_8_4);
+    store(&a[363], f3_8_0);
+    store(&a[364], f3_8_2);
+    store(&a[368], f3_9_5);
+    store(&a[369], f3_9_0);
+    store(&a[372], n995);
+    store(&a[373], f3_10_3);
+    store(&a[741], n2739);
+    store(&a[742], n2747);
+    store(&a[744], n2775);
 }
-/// Task 24 `f_5^1..10+F_5+…`: 99 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_1 = load(&a[142]);
-    let a5_2 = load(&a[143]);
-    let a5_4 = load(&a[145]);
-    let a5_5 = load(&a[146]);
+/// Task 17 `v_5..6+w_5..6+f_5^1,4..7,6^1+…`: 42 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let a5_6 = load(&a[147]);
-    let a5_7 = load(&a[148]);
-    let a5_8 = load(&a[149]);
-    let a5_10 = load(&a[151]);
-    let w4_5 = load(&a[402]);
-    let w5_4 = load(&a[426]);
-    let wd5_4 = load(&a[462]);
-    let v5_t1 = load(&a[487]);
-    let v5_2 = load(&a[489]);
-    let w5_t1 = load(&a[493]);
-    let w5_0 = load(&a[494]);
-    let w5_t2 = load(&a[495]);
-    let w5_t3 = load(&a[496]);
-    let w5_2 = load(&a[497]);
-    let w5_5 = load(&a[499]);
-    let wd5_t1 = load(&a[500]);
-    let wd5_0 = load(&a[503]);
-    let wd5_t6 = load(&a[504]);
-    let wd5_t7 = load(&a[505]);
-    let wd5_2 = load(&a[506]);
-    let f5_1_t1 = load(&a[511]);
-    let f5_1_t4 = load(&a[513]);
-    let f5_1_t6 = load(&a[515]);
-    let f5_1_t8 = load(&a[517]);
+    let qdr6 = load(&a[239]);
+    let w3_5 = load(&a[320]);
+    let w4_3 = load(&a[397]);
+    let w5_4 = load(&a[422]);
+    let X5_01 = load(&a[474]);
+    let X5_00 = load(&a[475]);
+    let v5_t1 = load(&a[476]);
+    let v5_0 = load(&a[478]);
+    let v5_2 = load(&a[480]);
+    let w5_t1 = load(&a[485]);
+    let w5_0 = load(&a[486]);
+    let w5_2 = load(&a[487]);
+    let f5_1_t7 = load(&a[510]);
+    let X6_01 = load(&a[565]);
+    let X6_00 = load(&a[566]);
+    let n1962 = load(&a[568]);
+    let n1967 = load(&a[569]);
+    let w6_2 = load(&a[575]);
+    let w6_t1 = load(&a[576]);
+    let w6_t2 = load(&a[577]);
+    let n1983 = load(&a[579]);
+    let n1985 = load(&a[580]);
     let v5_1 = -v5_t1;
+    let w5_3 = w4_3 * X5_00 + w3_5 * X5_01;
+    let e5_0 = v5_0 - w5_0;
+    let e5_1 = w5_t1 - v5_t1;
+    let e5_2 = v5_2 - w5_2;
+    let f5_1_t1 = 0.5 * v5_0;
     let f5_1_t2 = 0.5 * v5_1;
     let f5_1_t3 = 0.5 * v5_2;
-    let f5_1_t7 = w5_t2 - w5_t3;
     let f5_1_t9 = f5_1_t2 * f5_1_t7;
     let f5_1_t10 = w5_t1 * f5_1_t3;
     let f5_1_t11 = w5_2 * f5_1_t1;
     let f5_1_t12 = w5_0 * f5_1_t3;
-    let n1602 = f5_1_t11 - f5_1_t12;
+    let n1607 = w5_4 * f5_1_t3;
+    let f5_4_t1 = w5_t1 * f5_1_t2;
+    let f5_4_t4 = 2.0 * f5_4_t1;
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let n1692 = 2.0 * f5_5_t1;
+    let f5_6_t1 = f5_1_t3 * f5_1_t7;
+    let f5_6_0 = f5_6_t1 + (-2.0 * f5_4_t1 - f5_5_t1);
+    let n1735 = w5_4 * f5_1_t1;
+    let v6_0 = v5_0 * X6_00 - n1962;
+    let v6_t1 = v5_0 * X6_01 + n1967;
+    let v6_1 = -v6_t1;
+    let w6_0 = w6_t1 - w6_t2;
+    let w6_t3 = n1983 + n1985;
+    let w6_t4 = w5_3 * X6_01;
+    let n2000 = qdr6 * v5_t1;
+    let n2002 = qdr6 * v5_0;
+    let e6_0 = v6_0 - w6_0;
+    let f6_1_t1 = 0.5 * v6_0;
+    let f6_1_t2 = 0.5 * v6_1;
+    let f6_1_t8 = w6_2 * f6_1_t2;
+    let f6_1_t10 = w6_2 * f6_1_t1;
+    let f6_1_t12 = w6_t3 * f6_1_t1;
+    let f6_1_t13 = w6_0 * f6_1_t2;
+    let n2538 = a5_6 * f5_6_0;
+    store(&a[488], w5_3);
+    store(&a[499], e5_0);
+    store(&a[500], e5_1);
+    store(&a[501], e5_2);
+    store(&a[505], f5_1_t1);
+    store(&a[506], f5_1_t2);
+    store(&a[507], f5_1_t3);
+    store(&a[512], f5_1_t9);
+    store(&a[513], f5_1_t10);
+    store(&a[514], f5_1_t11);
+    store(&a[515], f5_1_t12);
+    store(&a[518], n1607);
+    store(&a[527], f5_4_t4);
+    store(&a[530], f5_5_t1);
+    store(&a[531], n1692);
+    store(&a[535], f5_6_t1);
+    store(&a[536], f5_6_0);
+    store(&a[539], n1735);
+    store(&a[570], v6_t1);
+    store(&a[578], w6_0);
+    store(&a[581], w6_t3);
+    store(&a[583], w6_t4);
+    store(&a[586], n2000);
+    store(&a[587], n2002);
+    store(&a[593], e6_0);
+    store(&a[595], f6_1_t1);
+    store(&a[596], f6_1_t2);
+    store(&a[601], f6_1_t8);
+    store(&a[602], f6_1_t10);
+    store(&a[603], f6_1_t12);
+    store(&a[604], f6_1_t13);
+    store(&a[695], n2538);
+}
+/// Task 18 `f_4^1,6..7,9,5^1,3..5,7..10+…`: 41 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_7 = load(&a[138]);
+    let w4_2 = load(&a[394]);
+    let w4_5 = load(&a[400]);
+    let wd4_1 = load(&a[402]);
+    let f4_1_t1 = load(&a[417]);
+    let w5_4 = load(&a[422]);
+    let f4_1_t10 = load(&a[424]);
+    let f4_1_t16 = load(&a[430]);
+    let v5_3 = load(&a[482]);
+    let w5_t1 = load(&a[485]);
+    let w5_0 = load(&a[486]);
+    let w5_2 = load(&a[487]);
+    let w5_5 = load(&a[489]);
+    let f5_1_t1 = load(&a[505]);
+    let f5_1_t2 = load(&a[506]);
+    let f5_1_t5 = load(&a[508]);
+    let f5_1_t6 = load(&a[509]);
+    let f5_1_t7 = load(&a[510]);
+    let f5_1_t8 = load(&a[511]);
+    let f5_4_t4 = load(&a[527]);
+    let f5_5_t1 = load(&a[530]);
+    let n1692 = load(&a[531]);
+    let f5_6_t1 = load(&a[535]);
+    let n1735 = load(&a[539]);
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    let f4_6_t3 = 2.0 * f4_1_t9;
+    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
+    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
+    let f4_9_3 = wd4_1 + f4_6_t3;
+    let f5_1_t4 = 0.5 * v5_3;
     let f5_1_t13 = w5_t1 * f5_1_t1;
     let f5_1_t14 = w5_0 * f5_1_t2;
-    let n1607 = w5_4 * f5_1_t3;
     let f5_1_t18 = w5_5 * f5_1_t1;
     let f5_1_t19 = w5_2 * f5_1_t4;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
-    let f5_2_0 = f5_1_t9 + f5_1_t10;
-    let f5_2_2 = f5_1_t14 - f5_1_t13;
     let f5_3_t1 = w5_2 * f5_1_t2;
-    let f5_3_0 = f5_3_t1 - f5_1_t10;
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    let f5_4_t1 = w5_t1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = f5_1_t1 * f5_1_t7;
-    let f5_4_t4 = 2.0 * f5_4_t1;
     let f5_4_t5 = 2.0 * f5_4_t2;
     let f5_4_2 = f5_4_t4 + f5_4_t5;
-    let f5_4_t6 = 2.0 * f5_1_t12;
-    let f5_4_t7 = 2.0 * f5_1_t10;
-    let f5_4_0 = f5_4_t3 + (f5_1_t11 - f5_4_t6) - wd5_t1;
-    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t9 - f5_4_t7));
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t5;
-    let f5_5_0 = wd5_2 + 2.0 * f5_1_t14;
-    let f5_5_2 = wd5_0 + (f5_1_t9 - f5_3_t1);
-    let f5_6_t1 = f5_1_t3 * f5_1_t7;
-    let f5_6_t2 = 2.0 * f5_1_t13;
-    let f5_6_1 = wd5_2 + f5_6_t2;
-    let f5_6_2 = 2.0 * f5_1_t11 - wd5_t1;
+    let f5_5_1 = n1692 - f5_4_t5;
     let f5_7_t1 = f5_1_t1 * f5_1_t8;
-    let f5_8_1 = w5_2 * f5_1_t6 + f5_1_t6 * f5_1_t7;
-    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    let f5_7_t3 = 2.0 * f5_1_t19;
+    let f5_7_t2 = n1735
+        + (w4_5 * f5_1_t1 + 2.0 * (w5_t1 * f5_1_t4) + 2.0 * (w5_0 * f5_1_t5));
     let f5_7_t4 = 2.0 * (w5_0 * f5_1_t6);
-    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_1_t18 + f5_7_t3 - f5_7_t4));
-    let f5_7_5 = wd5_t1 + f5_4_t6;
-    let f5_8_t2 = w4_5 * f5_1_t3;
     let f5_8_4 = f5_6_t1 + (-2.0 * f5_4_t2 - f5_5_t1);
-    let f5_8_3 = wd5_t6 - wd5_t7 - f5_6_t2;
-    let f5_8_5 = wd5_0 - f5_4_t7;
-    let f5_9_5 = f5_4_t4 - f5_4_t5;
     let n1887 = f5_1_t4 * f5_1_t7 + (f5_7_t4 - (f5_1_t18 + f5_1_t19) - f5_7_t1);
-    let f5_9_4 = f5_3_t1 - f5_1_t9 - wd5_0;
     let f5_10_2 = w5_4 * f5_1_t4 + w4_5 * f5_1_t4;
-    let n1943 = f5_7_t3 - f5_7_t4;
-    let n2510 = a5_1 * f5_1_0;
-    let n2513 = a5_2 * f5_2_0;
-    let n2529 = a5_7 * f5_8_1;
-    let n2534 = a5_7 * f5_5_0;
-    let n2548 = a5_10 * f5_10_2;
-    let n2559 = a5_4 * f5_4_1 + a5_5 * f5_5_1;
-    let n2560 = a5_4 * f5_4_2 + a5_5 * f5_5_2;
-    let n2566 = a5_6 * f5_6_2 + a5_7 * f5_7_2;
-    let n2570 = a5_7 * f5_7_3 + a5_8 * f5_8_3;
-    store(&a[512], f5_1_t2);
-    store(&a[516], f5_1_t7);
-    store(&a[518], f5_1_t11);
-    store(&a[519], f5_1_t12);
-    store(&a[520], n1602);
-    store(&a[521], n1607);
-    store(&a[523], f5_1_2);
-    store(&a[524], f5_1_0);
-    store(&a[525], f5_2_0);
-    store(&a[526], f5_2_2);
-    store(&a[528], f5_3_0);
-    store(&a[529], f5_3_2);
-    store(&a[530], f5_4_t1);
-    store(&a[531], f5_4_t3);
-    store(&a[532], f5_4_2);
-    store(&a[533], f5_4_0);
-    store(&a[534], f5_4_1);
-    store(&a[535], f5_5_t1);
-    store(&a[536], f5_5_1);
-    store(&a[537], f5_5_0);
-    store(&a[538], f5_5_2);
-    store(&a[539], f5_6_t1);
-    store(&a[540], f5_6_1);
-    store(&a[541], f5_6_2);
-    store(&a[543], f5_8_1);
-    store(&a[544], f5_7_3);
-    store(&a[547], f5_7_2);
-    store(&a[548], f5_7_5);
-    store(&a[550], f5_8_t2);
-    store(&a[551], f5_8_4);
-    store(&a[553], f5_8_3);
-    store(&a[554], f5_8_5);
-    store(&a[557], f5_9_5);
-    store(&a[558], n1887);
-    store(&a[561], f5_9_4);
-    store(&a[565], f5_10_2);
-    store(&a[566], n1943);
-    store(&a[671], n2510);
-    store(&a[673], n2513);
-    store(&a[675], n2529);
-    store(&a[676], n2534);
-    store(&a[678], n2548);
-    store(&a[680], n2559);
-    store(&a[681], n2560);
-    store(&a[682], n2566);
-    store(&a[683], n2570);
+    let n2650 = a4_7 * f4_7_5;
+    store(&a[423], f4_1_t9);
+    store(&a[447], f4_6_2);
+    store(&a[454], f4_7_5);
+    store(&a[466], f4_9_3);
+    store(&a[516], f5_1_t13);
+    store(&a[517], f5_1_t14);
+    store(&a[519], f5_1_t18);
+    store(&a[520], f5_1_t19);
+    store(&a[524], f5_3_t1);
+    store(&a[528], f5_4_t5);
+    store(&a[529], f5_4_2);
+    store(&a[532], f5_5_1);
+    store(&a[540], f5_7_t1);
+    store(&a[543], f5_7_t2);
+    store(&a[544], f5_7_t4);
+    store(&a[549], f5_8_4);
+    store(&a[556], n1887);
+    store(&a[562], f5_10_2);
+    store(&a[718], n2650);
 }
-/// Task 25 `f_5^1..2,6,8..10+F_5+…`: 58 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_1 = load(&a[142]);
-    let a5_2 = load(&a[143]);
-    let a5_3 = load(&a[144]);
-    let a5_6 = load(&a[147]);
-    let a5_8 = load(&a[149]);
-    let a5_9 = load(&a[150]);
-    let a5_10 = load(&a[151]);
-    let wd4_5 = load(&a[415]);
-    let w5_t1 = load(&a[493]);
-    let w5_2 = load(&a[497]);
-    let w5_5 = load(&a[499]);
-    let wd5_t1 = load(&a[500]);
-    let wd5_3 = load(&a[507]);
-    let e5_0 = load(&a[509]);
-    let f5_1_t2 = load(&a[512]);
-    let f5_1_t5 = load(&a[514]);
-    let f5_1_t6 = load(&a[515]);
-    let f5_1_t7 = load(&a[516]);
-    let f5_1_t8 = load(&a[517]);
-    let f5_1_t11 = load(&a[518]);
-    let f5_1_t12 = load(&a[519]);
-    let n1602 = load(&a[520]);
-    let n1607 = load(&a[521]);
-    let f5_1_2 = load(&a[523]);
-    let f5_2_2 = load(&a[526]);
-    let f5_3_2 = load(&a[529]);
-    let f5_4_t1 = load(&a[530]);
-    let f5_4_t3 = load(&a[531]);
-    let f5_5_t1 = load(&a[535]);
-    let f5_6_t1 = load(&a[539]);
-    let f5_8_t2 = load(&a[550]);
-    let n1887 = load(&a[558]);
-    let n2529 = load(&a[675]);
-    let n2536 = load(&a[677]);
-    let n2548 = load(&a[678]);
-    let n2560 = load(&a[681]);
-    let n2566 = load(&a[682]);
-    let f5_1_t15 = f5_1_t2 * f5_1_t8;
-    let f5_1_t16 = f5_1_t15 + n1607;
-    let f5_1_t17 = f5_1_t5 * f5_1_t7;
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    let f5_2_1 = n1602 - wd5_t1;
-    let f5_6_0 = f5_6_t1 + (-2.0 * f5_4_t1 - f5_5_t1);
-    let n1719 = e5_0 * f5_6_0;
-    let f5_8_t1 = w5_5 * f5_1_t2;
-    let f5_8_t3 = 2.0 * f5_1_t17;
-    let f5_8_t4 = 2.0 * (w5_t1 * f5_1_t6);
-    let f5_8_2 = f5_8_t4 - (f5_1_t16 + f5_8_t3) - f5_8_t1 - f5_8_t2 - wd5_3;
-    let f5_9_0 = wd4_5 + n1887;
-    let f5_9_1 = wd5_3
-        + (f5_8_t2 + (f5_8_t1 + (f5_1_t16 + f5_1_t17 - f5_8_t4)) - w5_2 * f5_1_t5);
-    let f5_9_3 = f5_1_t11 - f5_4_t3 - wd5_t1;
-    let n1899 = e5_0 * f5_9_0;
-    let f5_10_0 = w5_5 * f5_1_t5 + f5_1_t5 * f5_1_t8;
-    let f5_10_3 = wd5_3 + (f5_8_t1 + (f5_1_t15 + f5_8_t3 - f5_8_t4));
-    let n2511 = a5_1 * f5_1_1;
-    let n2514 = a5_2 * f5_2_1;
-    let n2574 = a5_9 * f5_9_3 + a5_10 * f5_10_3;
-    let n2577 = n2536 + (a5_6 * f5_6_0 - n2529) + (a5_9 * f5_9_0 + a5_10 * f5_10_0);
-    let n2585 = a5_3 * f5_3_2 + (a5_1 * f5_1_2 + a5_2 * f5_2_2) + n2560
-        + (n2548 + (a5_8 * f5_8_2 + n2566));
-    store(&a[522], f5_1_1);
-    store(&a[527], f5_2_1);
-    store(&a[542], n1719);
-    store(&a[552], f5_8_2);
-    store(&a[559], f5_9_1);
-    store(&a[560], f5_9_3);
-    store(&a[562], n1899);
-    store(&a[564], f5_10_0);
-    store(&a[567], f5_10_3);
-    store(&a[672], n2511);
-    store(&a[674], n2514);
-    store(&a[684], n2574);
-    store(&a[685], n2577);
-    store(&a[687], n2585);
+/// Task 19 `f_3^1..9,4^1..2,4..5,9+adot_3^1..2,4,7..8,4^1..2,9+F_3..4+…`: 83 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_1 = load(&a[122]);
+    let a3_2 = load(&a[123]);
+    let a3_3 = load(&a[124]);
+    let a3_4 = load(&a[125]);
+    let a3_7 = load(&a[128]);
+    let a3_8 = load(&a[129]);
+    let a4_1 = load(&a[132]);
+    let a4_2 = load(&a[133]);
+    let a4_3 = load(&a[134]);
+    let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
+    let v3_5 = load(&a[312]);
+    let w3_t1 = load(&a[313]);
+    let w3_0 = load(&a[314]);
+    let w3_2 = load(&a[315]);
+    let w3_5 = load(&a[320]);
+    let wd3_t1 = load(&a[321]);
+    let wd3_0 = load(&a[322]);
+    let e3_0 = load(&a[329]);
+    let e3_1 = load(&a[330]);
+    let f3_1_t1 = load(&a[335]);
+    let f3_1_t2 = load(&a[336]);
+    let f3_1_t3 = load(&a[337]);
+    let f3_1_t6 = load(&a[338]);
+    let f3_1_t7 = load(&a[339]);
+    let w4_1 = load(&a[392]);
+    let w4_2 = load(&a[394]);
+    let wd4_t5 = load(&a[405]);
+    let wd4_t6 = load(&a[406]);
+    let wd4_0 = load(&a[407]);
+    let e4_0 = load(&a[413]);
+    let f4_1_t2 = load(&a[418]);
+    let f4_1_t3 = load(&a[419]);
+    let n2650 = load(&a[718]);
+    let e3_5 = v3_5 - w3_5;
+    let f3_1_t8 = f3_1_t2 * f3_1_t7;
+    let f3_1_t9 = w3_t1 * f3_1_t3;
+    let f3_1_t10 = w3_2 * f3_1_t1;
+    let f3_1_t11 = w3_0 * f3_1_t3;
+    let f3_1_1 = f3_1_t10 + f3_1_t11;
+    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
+    let n751 = e3_0 * f3_1_0;
+    let f3_2_0 = f3_1_t8 + f3_1_t9;
+    let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
+    let n764 = e3_0 * f3_2_0 + e3_1 * f3_2_1;
+    let f3_3_t1 = w3_2 * f3_1_t2;
+    let f3_3_0 = f3_3_t1 - f3_1_t9;
+    let f3_4_t3 = f3_1_t1 * f3_1_t7;
+    let f3_4_t6 = 2.0 * f3_1_t11;
+    let f3_4_t7 = 2.0 * f3_1_t9;
+    let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
+    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
+    let n799 = e3_0 * f3_4_0 + e3_1 * f3_4_1;
+    let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
+    let f3_6_2 = 2.0 * f3_1_t10 - wd3_t1;
+    let f3_8_1 = w3_2 * f3_1_t6 + f3_1_t6 * f3_1_t7;
+    let f3_7_5 = wd3_t1 + f3_4_t6;
+    let n901 = e3_5 * f3_7_5;
+    let f3_8_5 = wd3_0 - f3_4_t7;
+    let n954 = e3_5 * f3_8_5;
+    let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
+    let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
+    let n1202 = e4_0 * f4_1_0;
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    let adot4_2_t1 = e4_0 * f4_3_0;
+    let f4_4_1 = wd4_0 + 2.0 * f4_1_t8;
+    let f4_5_t3 = 2.0 * f4_1_t7;
+    let f4_5_2 = wd4_0 - f4_5_t3;
+    let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
+    let n1463 = e3_5 * f4_9_4;
+    let n2625 = a4_1 * f4_1_0 - a4_2 * f4_3_0 + a4_3 * f4_3_0;
+    let n2665 = n2650 + a4_8 * f4_4_1;
+    let n2671 = a4_9 * f4_9_4;
+    let n2737 = a3_1 * f3_1_0 + a3_2 * f3_2_0 + a3_3 * f3_3_0 + a3_4 * f3_4_0;
+    let n2738 = a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1 + a3_4 * f3_4_1;
+    let n2773 = a3_7 * f3_7_5 + a3_8 * f3_8_5;
+    store(&a[334], e3_5);
+    store(&a[340], f3_1_1);
+    store(&a[342], n751);
+    store(&a[343], n764);
+    store(&a[345], f3_3_0);
+    store(&a[348], n799);
+    store(&a[351], f3_5_2);
+    store(&a[354], f3_6_2);
+    store(&a[356], f3_8_1);
+    store(&a[361], n901);
+    store(&a[367], n954);
+    store(&a[370], f3_9_3);
+    store(&a[371], f3_9_4);
+    store(&a[433], n1202);
+    store(&a[435], adot4_2_t1);
+    store(&a[439], f4_4_1);
+    store(&a[442], f4_5_2);
+    store(&a[470], n1463);
+    store(&a[713], n2625);
+    store(&a[721], n2665);
+    store(&a[723], n2671);
+    store(&a[739], n2737);
+    store(&a[740], n2738);
+    store(&a[743], n2773);
 }
-/// Task 26 `f_6^1..10+F_6+…`: 99 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_1 = load(&a[152]);
-    let a6_2 = load(&a[153]);
-    let a6_3 = load(&a[154]);
-    let a6_4 = load(&a[155]);
-    let a6_5 = load(&a[156]);
-    let a6_8 = load(&a[159]);
-    let a6_9 = load(&a[160]);
-    let a6_10 = load(&a[161]);
-    let w5_4 = load(&a[426]);
-    let v5_3 = load(&a[490]);
-    let v5_4 = load(&a[491]);
-    let w5_3 = load(&a[498]);
-    let w5_5 = load(&a[499]);
-    let f5_1_t6 = load(&a[515]);
-    let f5_1_t8 = load(&a[517]);
-    let X6_01 = load(&a[570]);
-    let X6_00 = load(&a[571]);
-    let v6_4 = load(&a[576]);
-    let w6_2 = load(&a[577]);
-    let w6_0 = load(&a[578]);
-    let w6_t3 = load(&a[579]);
-    let wd6_t1 = load(&a[583]);
-    let wd6_t2 = load(&a[584]);
-    let f6_1_t1 = load(&a[591]);
-    let f6_1_t2 = load(&a[592]);
-    let f6_1_t3 = load(&a[593]);
-    let f6_1_t6 = load(&a[595]);
-    let v6_3 = v5_3 * X6_00 + v5_4 * X6_01;
-    let w6_t4 = w5_3 * X6_01;
-    let w6_t5 = w5_4 * X6_00;
-    let w6_4 = w6_t5 - w6_t4;
-    let wd6_t5 = X6_00 * wd6_t1;
-    let wd6_t6 = X6_01 * wd6_t2;
-    let wd6_0 = wd6_t5 - wd6_t6;
-    let f6_1_t4 = 0.5 * v6_3;
-    let f6_1_t5 = 0.5 * v6_4;
-    let f6_1_t7 = w6_t4 - w6_t5;
-    let f6_1_t8 = w6_2 * f6_1_t2;
-    let f6_1_t9 = w6_t3 * f6_1_t3;
-    let f6_1_t14 = f5_1_t8 * f6_1_t2;
-    let f6_1_t15 = f6_1_t14 + w6_4 * f6_1_t3;
-    let f6_1_t16 = f5_1_t6 * f6_1_t6;
-    let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
-    let f6_2_0 = f6_1_t9 - f6_1_t8;
-    let f6_3_0 = f6_1_t8 - f6_1_t9;
-    let f6_4_t1 = w6_t3 * f6_1_t2;
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = 2.0 * f6_4_t1;
-    let f6_4_2 = f6_4_t3 + 2.0 * f6_4_t2;
-    let n2128 = 2.0 * f6_1_t9;
-    let f6_5_t1 = f6_1_t1 * f6_1_t6;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    let f6_5_t3 = 2.0 * f6_1_t8;
-    let f6_5_2 = wd6_0 - f6_5_t3;
-    let f6_6_0 = -2.0 * f6_4_t1 - f6_5_t2;
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t2 = f5_1_t8 * f6_1_t1;
-    let n2204 = f6_1_t5 * f6_1_t6;
-    let n2206 = f5_1_t6 * w6_0;
-    let n2217 = 2.0 * (w6_t3 * f6_1_t4);
-    let f6_7_t4 = 2.0 * (w6_2 * f6_1_t4);
-    let f6_7_t5 = w5_5 * f6_1_t1 + f6_7_t4;
-    let n2228 = f6_7_t2 + (f6_1_t16 + f6_7_t5);
-    let f6_8_t1 = w5_5 * f6_1_t2;
-    let f6_8_t2 = f6_1_t3 * f6_1_t7;
-    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t6;
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
-    let f6_8_t4 = 2.0 * (f5_1_t6 * w6_t3);
-    let n2292 = f6_8_t3 - f6_1_t15 + f6_8_t4 - f6_8_t1 - f6_8_t2;
-    let f6_9_5 = f6_5_t1 + (f6_4_t3 - f6_4_t2);
-    let f6_9_t1 = 2.0 * f6_1_t16;
-    let n2345 = f6_7_t2 + (f6_7_t5 + f6_9_t1);
-    let n2350 = f6_8_t2 + (f6_8_t1 + (f6_1_t15 - f6_8_t3 - f6_8_t4));
-    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
-    let f6_10_0 = w5_5 * f6_1_t5 + f5_1_t8 * f6_1_t5;
-    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t7;
-    let n2402 = f6_1_t14 - f6_8_t3 - f6_8_t4;
-    let n2404 = f6_7_t4 + f6_9_t1;
-    let n2431 = a6_5 * f6_5_1;
-    let n2442 = a6_8 * f6_9_2;
-    let n2453 = a6_9 * f6_9_4;
-    let n2455 = a6_10 * f6_10_0;
-    let n2463 = a6_3 * f6_3_0 + (a6_1 * f6_1_0 + a6_2 * f6_2_0);
-    let n2468 = a6_4 * f6_4_2 + a6_5 * f6_5_2;
-    let n2481 = a6_9 * f6_9_2 + a6_10 * f6_10_2;
-    store(&a[575], v6_3);
-    store(&a[581], w6_4);
-    store(&a[585], wd6_0);
-    store(&a[594], f6_1_t5);
-    store(&a[596], f6_1_t7);
-    store(&a[600], f6_1_0);
-    store(&a[602], f6_2_0);
-    store(&a[605], f6_3_0);
-    store(&a[608], f6_4_t3);
-    store(&a[609], f6_4_2);
-    store(&a[610], n2128);
-    store(&a[613], f6_5_t2);
-    store(&a[614], f6_5_1);
-    store(&a[616], f6_5_2);
-    store(&a[618], f6_6_0);
-    store(&a[622], f6_7_t1);
-    store(&a[623], n2204);
-    store(&a[624], n2206);
-    store(&a[626], n2217);
-    store(&a[627], n2228);
-    store(&a[632], f6_8_t1);
-    store(&a[633], f6_9_2);
-    store(&a[634], f6_8_4);
-    store(&a[635], n2292);
-    store(&a[639], f6_9_5);
-    store(&a[640], n2345);
-    store(&a[641], n2350);
-    store(&a[646], f6_9_4);
-    store(&a[647], f6_10_0);
-    store(&a[648], f6_10_2);
-    store(&a[649], n2402);
-    store(&a[650], n2404);
-    store(&a[654], n2431);
-    store(&a[657], n2442);
-    store(&a[659], n2453);
-    store(&a[660], n2455);
-    store(&a[661], n2463);
-    store(&a[663], n2468);
-    store(&a[664], n2481);
+/// Task 20 `adot_3^7..8+F_3+…`: 51 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_7 = load(&a[68]);
+    let a3_5 = load(&a[126]);
+    let a3_6 = load(&a[127]);
+    let a3_7 = load(&a[128]);
+    let a3_8 = load(&a[129]);
+    let a3_9 = load(&a[130]);
+    let a3_10 = load(&a[131]);
+    let v3_3 = load(&a[309]);
+    let v3_4 = load(&a[310]);
+    let w3_3 = load(&a[317]);
+    let w3_4 = load(&a[318]);
+    let wd3_t7 = load(&a[323]);
+    let wd3_t8 = load(&a[324]);
+    let e3_0 = load(&a[329]);
+    let e3_1 = load(&a[330]);
+    let e3_2 = load(&a[331]);
+    let f3_5_0 = load(&a[350]);
+    let f3_6_0 = load(&a[352]);
+    let f3_6_t2 = load(&a[353]);
+    let f3_8_1 = load(&a[356]);
+    let f3_7_3 = load(&a[357]);
+    let f3_7_2 = load(&a[359]);
+    let n893 = load(&a[360]);
+    let n901 = load(&a[361]);
+    let f3_8_4 = load(&a[362]);
+    let f3_8_0 = load(&a[363]);
+    let f3_8_2 = load(&a[364]);
+    let f3_9_5 = load(&a[368]);
+    let f3_9_0 = load(&a[369]);
+    let f3_9_3 = load(&a[370]);
+    let f3_9_4 = load(&a[371]);
+    let f3_10_3 = load(&a[373]);
+    let n2737 = load(&a[739]);
+    let n2773 = load(&a[743]);
+    let e3_3 = v3_3 - w3_3;
+    let e3_4 = v3_4 - w3_4;
+    let adot3_7 = -(p3_7
+        * (n893 - e3_0 * f3_8_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_5_0 + n901));
+    let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
+    let n951 = e3_0 * f3_8_0 + e3_1 * f3_8_1 + e3_2 * f3_8_2 + e3_3 * f3_8_3;
+    let n952 = e3_4 * f3_8_4;
+    let n2779 = n2737 + a3_5 * f3_5_0 + a3_6 * f3_6_0 - a3_7 * f3_8_1 + a3_8 * f3_8_0
+        + a3_9 * f3_9_0;
+    let n2787 = a3_7 * f3_7_3 + a3_8 * f3_8_3 + a3_9 * f3_9_3 + a3_10 * f3_10_3;
+    let n2788 = a3_7 * f3_5_0 + a3_8 * f3_8_4 + a3_9 * f3_9_4 + a3_10 * f3_7_2;
+    let n2789 = n2773 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
+    store(&a[332], e3_3);
+    store(&a[333], e3_4);
+    store(&a[365], n951);
+    store(&a[366], n952);
+    store(&a[745], n2779);
+    store(&a[747], n2787);
+    store(&a[748], n2788);
+    store(&a[749], n2789);
+    store(&a[194], adot3_7);
 }
-/// Task 27 `f_5^10,6^1..3,7..8,10+F_5..6+tau_6+…`: 58 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[11]);
-    let kd6 = load(&a[41]);
-    let a5_8 = load(&a[149]);
-    let a5_9 = load(&a[150]);
-    let a5_10 = load(&a[151]);
-    let a6_1 = load(&a[152]);
-    let a6_2 = load(&a[153]);
-    let a6_3 = load(&a[154]);
-    let a6_7 = load(&a[158]);
-    let a6_8 = load(&a[159]);
-    let a6_10 = load(&a[161]);
-    let qdr6 = load(&a[237]);
-    let wd5_4 = load(&a[462]);
-    let f5_8_4 = load(&a[551]);
-    let f5_9_4 = load(&a[561]);
-    let n1943 = load(&a[566]);
-    let X6_01 = load(&a[570]);
-    let X6_00 = load(&a[571]);
-    let v6_2 = load(&a[572]);
-    let v6_4 = load(&a[576]);
-    let w6_2 = load(&a[577]);
-    let w6_4 = load(&a[581]);
-    let wd6_2 = load(&a[582]);
-    let wd6_3 = load(&a[586]);
-    let wd6_4 = load(&a[587]);
-    let f6_1_t12 = load(&a[597]);
-    let f6_1_t13 = load(&a[598]);
-    let f6_4_t3 = load(&a[608]);
-    let f6_5_t2 = load(&a[613]);
-    let f6_6_t1 = load(&a[617]);
-    let f6_6_t2 = load(&a[619]);
-    let n2206 = load(&a[624]);
-    let n2228 = load(&a[627]);
-    let f6_8_t1 = load(&a[632]);
-    let f6_8_4 = load(&a[634]);
-    let n2292 = load(&a[635]);
-    let n2402 = load(&a[649]);
-    let n2404 = load(&a[650]);
-    let n2435 = load(&a[655]);
-    let n2452 = load(&a[658]);
-    let n2453 = load(&a[659]);
-    let n2468 = load(&a[663]);
-    let n2481 = load(&a[664]);
-    let n2534 = load(&a[676]);
-    let s6 = qd6 - qdr6;
-    let f5_10_4 = wd5_4 + n1943;
-    let e6_2 = v6_2 - w6_2;
-    let e6_4 = v6_4 - w6_4;
-    let f6_1_2 = f6_1_t12 - f6_1_t13;
-    let f6_2_2 = f6_1_t13 - f6_1_t12;
-    let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
-    let n2115 = e6_2 * f6_3_2;
-    let f6_7_3 = f6_4_t3 - f6_5_t2;
-    let f6_7_2 = wd6_4 + (n2228 - n2206);
-    let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
-    let n2242 = e6_4 * f6_7_4;
-    let f6_8_2 = n2292 - wd6_3;
-    let f6_8_t5 = wd6_2 + f6_6_t2;
-    let f6_10_3 = wd6_3 + (f6_8_t1 + n2402);
-    let f6_10_4 = wd6_4 + n2404;
-    let F6_3 = a6_7 * f6_7_3 - a6_8 * f6_8_t5 + (n2452 + a6_10 * f6_10_3);
-    let F6_4 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + (n2453 + a6_10 * f6_10_4);
-    let F6_2 = a6_3 * f6_3_2 + (a6_1 * f6_1_2 + a6_2 * f6_2_2) + n2468
-        + (a6_8 * f6_8_2 + (n2435 + a6_7 * f6_7_2) + n2481);
-    let n2504 = X6_00 * F6_3 - X6_01 * F6_4;
-    let n2507 = X6_01 * F6_3 + X6_00 * F6_4;
-    let tau6 = F6_2 - kd6 * s6;
-    let n2581 = n2534 + a5_8 * f5_8_4 + (a5_9 * f5_9_4 + a5_10 * f5_10_4);
-    store(&a[568], f5_10_4);
-    store(&a[589], e6_2);
-    store(&a[590], e6_4);
-    store(&a[599], f6_1_2);
-    store(&a[603], f6_2_2);
-    store(&a[607], n2115);
-    store(&a[625], f6_7_3);
-    store(&a[629], f6_7_2);
-    store(&a[630], n2242);
-    store(&a[637], f6_8_2);
-    store(&a[638], f6_8_t5);
-    store(&a[651], f6_10_3);
-    store(&a[652], f6_10_4);
-    store(&a[667], F6_2);
-    store(&a[669], n2504);
-    store(&a[670], n2507);
-    store(&a[686], n2581);
-    store(&a[167], tau6);
+/// Task 21 `adot_3^1..6+F_3`: 37 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_1 = load(&a[62]);
+    let p3_2 = load(&a[63]);
+    let p3_3 = load(&a[64]);
+    let p3_4 = load(&a[65]);
+    let p3_5 = load(&a[66]);
+    let p3_6 = load(&a[67]);
+    let a3_5 = load(&a[126]);
+    let a3_7 = load(&a[128]);
+    let a3_8 = load(&a[129]);
+    let e3_0 = load(&a[329]);
+    let e3_1 = load(&a[330]);
+    let e3_2 = load(&a[331]);
+    let f3_1_1 = load(&a[340]);
+    let f3_1_2 = load(&a[341]);
+    let n751 = load(&a[342]);
+    let n764 = load(&a[343]);
+    let n765 = load(&a[344]);
+    let f3_3_0 = load(&a[345]);
+    let n777 = load(&a[346]);
+    let f3_4_2 = load(&a[347]);
+    let n799 = load(&a[348]);
+    let f3_5_1 = load(&a[349]);
+    let f3_5_0 = load(&a[350]);
+    let f3_5_2 = load(&a[351]);
+    let f3_6_2 = load(&a[354]);
+    let n838 = load(&a[355]);
+    let f3_8_1 = load(&a[356]);
+    let f3_7_1 = load(&a[358]);
+    let n2738 = load(&a[740]);
+    let n2747 = load(&a[742]);
+    let n2775 = load(&a[744]);
+    let adot3_1_t1 = e3_1 * f3_1_1;
+    let adot3_1 = -(p3_1 * (n751 + adot3_1_t1 + e3_2 * f3_1_2));
+    let adot3_2 = -(p3_2 * (n764 + n765));
+    let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 - adot3_1_t1 + n777));
+    let adot3_4 = -(p3_4 * (n799 + e3_2 * f3_4_2));
+    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
+    let adot3_6 = -(p3_6 * (n838 + e3_2 * f3_6_2));
+    let n2780 = n2738 + a3_5 * f3_5_1 + n2747 + a3_7 * f3_7_1 + a3_8 * f3_8_1 + n2775;
+    store(&a[746], n2780);
+    store(&a[188], adot3_1);
+    store(&a[189], adot3_2);
+    store(&a[190], adot3_3);
+    store(&a[191], adot3_4);
+    store(&a[192], adot3_5);
+    store(&a[193], adot3_6);
 }
-/// Task 28 `adot_4^7..10+F_4..5+…`: 40 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_7 = load(&a[78]);
-    let p4_8 = load(&a[79]);
-    let p4_9 = load(&a[80]);
-    let p4_10 = load(&a[81]);
+/// Task 22 `f_4^1,4..10,5^7,9..10+adot_4^5..10+F_4+…`: 99 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_4 = load(&a[135]);
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
     let a4_9 = load(&a[140]);
     let a4_10 = load(&a[141]);
-    let e3_5 = load(&a[328]);
-    let X4_01 = load(&a[381]);
-    let X4_00 = load(&a[382]);
-    let v4_5 = load(&a[392]);
-    let w4_5 = load(&a[402]);
-    let wd4_1 = load(&a[403]);
-    let f4_1_t10 = load(&a[428]);
-    let f4_1_t16 = load(&a[432]);
-    let f4_4_1 = load(&a[447]);
-    let f4_5_t3 = load(&a[451]);
-    let n1346 = load(&a[466]);
-    let f4_8_4 = load(&a[468]);
-    let f4_8_0 = load(&a[469]);
-    let n1406 = load(&a[473]);
-    let f4_9_5 = load(&a[474]);
-    let n1449 = load(&a[475]);
-    let n1462 = load(&a[480]);
-    let f4_10_4 = load(&a[482]);
-    let n1501 = load(&a[484]);
-    let n2507 = load(&a[670]);
-    let n2581 = load(&a[686]);
+    let wd3_5 = load(&a[328]);
+    let f3_1_t6 = load(&a[338]);
+    let v4_1 = load(&a[376]);
+    let v4_2 = load(&a[381]);
+    let v4_3 = load(&a[386]);
+    let w4_1 = load(&a[392]);
+    let w4_0 = load(&a[393]);
+    let w4_2 = load(&a[394]);
+    let w4_3 = load(&a[397]);
+    let w4_5 = load(&a[400]);
+    let wd4_2 = load(&a[410]);
+    let wd4_3 = load(&a[411]);
+    let wd4_5 = load(&a[412]);
+    let e4_0 = load(&a[413]);
+    let f4_1_t1 = load(&a[417]);
+    let f4_1_t2 = load(&a[418]);
+    let f4_1_t3 = load(&a[419]);
+    let f4_1_t5 = load(&a[420]);
+    let f4_1_t6 = load(&a[421]);
+    let w5_4 = load(&a[422]);
+    let f4_1_t12 = load(&a[425]);
+    let f4_1_t13 = load(&a[427]);
+    let n1177 = load(&a[428]);
+    let f4_1_t15 = load(&a[429]);
+    let f4_5_0 = load(&a[441]);
+    let f4_6_t2 = load(&a[445]);
+    let wd5_4 = load(&a[450]);
+    let f5_1_t18 = load(&a[519]);
+    let f5_1_t19 = load(&a[520]);
+    let f5_7_t1 = load(&a[540]);
+    let f5_7_t4 = load(&a[544]);
+    let n1887 = load(&a[556]);
+    let e4_1 = v4_1 - w4_1;
+    let e4_2 = v4_2 - w4_2;
+    let e4_3 = v4_3 - w4_3;
+    let f4_1_t4 = 0.5 * v4_3;
+    let f4_1_t14 = f4_1_t5 * f4_1_t6;
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t3 = 2.0 * f4_4_t1;
+    let f4_4_t4 = -2.0 * f4_4_t1;
+    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
+    let f4_5_t1 = f4_1_t1 * f4_1_t6;
+    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
+    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
+    let n1266 = e4_0 * f4_5_0 + e4_1 * f4_5_1;
+    let f4_6_t1 = f4_1_t2 * f4_1_t6;
+    let f4_6_0 = f4_4_t3 - f4_5_t2;
+    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
+    let n1285 = e4_0 * f4_6_0;
+    let f4_7_t1 = f4_1_t1 * w5_4;
+    let f4_7_3 = f4_4_t4 - f4_5_t2;
+    let f4_7_t2 = 2.0 * (w4_1 * f4_1_t4);
+    let f4_7_t3 = 2.0 * (w4_2 * f4_1_t4);
+    let f4_7_t4 = w4_5 * f4_1_t1 + f4_7_t3;
+    let f4_7_1 = f3_1_t6 * f4_1_t6 + (f4_7_t2 - f4_1_t15) + wd5_4;
+    let f4_7_2 = wd3_5 + (f4_7_t1 + (f4_1_t14 + f4_7_t4) - w4_0 * f4_1_t5);
+    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
+    let n1343 = e4_3 * f4_7_3;
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t6;
+    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
+    let f4_8_t2 = 2.0 * (f3_1_t6 * w4_2);
+    let f4_8_t3 = 2.0 * n1177;
+    let f4_8_0 = wd4_5 + (2.0 * f4_1_t15 - f4_7_t2);
+    let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
+    let n1400 = e4_1 * f4_9_2;
+    let n1403 = e4_2 * f4_8_2;
+    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
+    let f4_9_t1 = 2.0 * f4_1_t14;
+    let n1444 = f4_7_t1 + (f4_7_t4 + f4_9_t1);
+    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
+    let n1457 = e4_1 * f4_9_1;
+    let n1459 = e4_2 * f4_9_2;
+    let f4_10_0 = f3_1_t6 * w4_5 + f3_1_t6 * w5_4;
+    let n1497 = f4_7_t3 + f4_9_t1;
+    let n1501 = e4_0 * f4_10_0 + e4_3 * f4_9_1;
+    let f5_7_t3 = 2.0 * f5_1_t19;
+    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_1_t18 + f5_7_t3 - f5_7_t4));
+    let f5_9_0 = wd4_5 + n1887;
+    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t4);
+    let n2630 = a4_4 * f4_4_2;
+    let n2647 = a4_7 * f4_7_2;
+    let n2653 = a4_8 * f4_8_0;
+    let n2664 = a4_7 * f4_7_4 + a4_8 * f4_8_4;
+    let n2669 = a4_9 * f4_9_2;
+    let n2672 = a4_9 * f4_9_5;
+    let n2679 = a4_10 * f4_10_0;
+    let n2682 = a4_10 * f4_8_0;
+    store(&a[414], e4_1);
+    store(&a[415], e4_2);
+    store(&a[416], e4_3);
+    store(&a[438], f4_4_2);
+    store(&a[440], f4_5_1);
+    store(&a[443], n1266);
+    store(&a[444], f4_6_0);
+    store(&a[446], f4_6_1);
+    store(&a[448], n1285);
+    store(&a[449], f4_7_3);
+    store(&a[451], f4_7_1);
+    store(&a[452], f4_7_2);
+    store(&a[453], f4_7_4);
+    store(&a[455], n1343);
+    store(&a[456], f4_9_2);
+    store(&a[457], f4_8_4);
+    store(&a[458], f4_8_0);
+    store(&a[459], f4_8_2);
+    store(&a[461], n1400);
+    store(&a[462], n1403);
+    store(&a[463], f4_9_5);
+    store(&a[464], n1444);
+    store(&a[465], f4_9_1);
+    store(&a[468], n1457);
+    store(&a[469], n1459);
+    store(&a[471], n1497);
+    store(&a[473], n1501);
+    store(&a[547], f5_7_2);
+    store(&a[557], f5_9_0);
+    store(&a[564], f5_10_4);
+    store(&a[715], n2630);
+    store(&a[717], n2647);
+    store(&a[719], n2653);
+    store(&a[720], n2664);
+    store(&a[722], n2669);
+    store(&a[724], n2672);
+    store(&a[725], n2679);
+    store(&a[726], n2682);
+}
+/// Task 23 `f_4^1..4,9..10+adot_4^1..5,9+F_4`: 49 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_1 = load(&a[72]);
+    let p4_2 = load(&a[73]);
+    let p4_3 = load(&a[74]);
+    let p4_4 = load(&a[75]);
+    let p4_5 = load(&a[76]);
+    let a4_4 = load(&a[135]);
+    let a4_6 = load(&a[137]);
+    let a4_9 = load(&a[140]);
+    let a4_10 = load(&a[141]);
+    let wd3_5 = load(&a[328]);
+    let wd4_1 = load(&a[402]);
+    let e4_0 = load(&a[413]);
+    let e4_1 = load(&a[414]);
+    let e4_2 = load(&a[415]);
+    let f4_1_t9 = load(&a[423]);
+    let f4_1_t10 = load(&a[424]);
+    let f4_1_t16 = load(&a[430]);
+    let f4_2_2 = load(&a[432]);
+    let n1202 = load(&a[433]);
+    let adot4_2_t1 = load(&a[435]);
+    let f4_3_2 = load(&a[437]);
+    let f4_4_2 = load(&a[438]);
+    let f4_4_1 = load(&a[439]);
+    let f4_5_2 = load(&a[442]);
+    let n1266 = load(&a[443]);
+    let f4_6_0 = load(&a[444]);
+    let n1444 = load(&a[464]);
+    let n1497 = load(&a[471]);
+    let n2625 = load(&a[713]);
+    let n2634 = load(&a[716]);
+    let n2653 = load(&a[719]);
+    let n2664 = load(&a[720]);
+    let n2671 = load(&a[723]);
+    let n2679 = load(&a[725]);
+    let f4_1_1 = f4_1_t9 + f4_1_t16;
+    let adot4_1_t1 = e4_2 * f4_2_2;
+    let adot4_1 = -(p4_1 * (n1202 + e4_1 * f4_1_1 - adot4_1_t1));
+    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
+    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1 * f4_2_1 - adot4_2_t1)));
+    let f4_3_1 = f4_1_t10 - f4_1_t9;
+    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + e4_2 * f4_3_2));
+    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
+    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
+    let adot4_5 = -(p4_5 * (n1266 + e4_2 * f4_5_2));
+    let f4_9_t2 = wd3_5 + n1444;
+    let n1455 = e4_0 * f4_9_t2;
+    let f4_10_4 = wd3_5 + n1497;
+    let n2683 = n2625 + a4_4 * f4_4_0 + n2634 + a4_6 * f4_6_0 + n2653 - a4_9 * f4_9_t2
+        + n2679;
+    let n2685 = n2664 + n2671 + a4_10 * f4_10_4;
+    store(&a[431], f4_1_1);
+    store(&a[434], f4_2_1);
+    store(&a[436], f4_3_1);
+    store(&a[467], n1455);
+    store(&a[472], f4_10_4);
+    store(&a[727], n2683);
+    store(&a[728], n2685);
+    store(&a[198], adot4_1);
+    store(&a[199], adot4_2);
+    store(&a[200], adot4_3);
+    store(&a[201], adot4_4);
+    store(&a[202], adot4_5);
+}
+/// Task 24 `adot_3^8..10,4^6..10+…`: 62 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_8 = load(&a[69]);
+    let p3_9 = load(&a[70]);
+    let p3_10 = load(&a[71]);
+    let p4_6 = load(&a[77]);
+    let p4_7 = load(&a[78]);
+    let p4_8 = load(&a[79]);
+    let p4_9 = load(&a[80]);
+    let p4_10 = load(&a[81]);
+    let e3_3 = load(&a[332]);
+    let e3_4 = load(&a[333]);
+    let e3_5 = load(&a[334]);
+    let f3_7_2 = load(&a[359]);
+    let f3_8_0 = load(&a[363]);
+    let n951 = load(&a[365]);
+    let n952 = load(&a[366]);
+    let n954 = load(&a[367]);
+    let f3_9_5 = load(&a[368]);
+    let f3_9_3 = load(&a[370]);
+    let f3_9_4 = load(&a[371]);
+    let n995 = load(&a[372]);
+    let f3_10_3 = load(&a[373]);
+    let v4_5 = load(&a[391]);
+    let w4_5 = load(&a[400]);
+    let e4_0 = load(&a[413]);
+    let e4_1 = load(&a[414]);
+    let e4_2 = load(&a[415]);
+    let e4_3 = load(&a[416]);
+    let f4_4_1 = load(&a[439]);
+    let f4_6_1 = load(&a[446]);
+    let f4_6_2 = load(&a[447]);
+    let n1285 = load(&a[448]);
+    let f4_7_1 = load(&a[451]);
+    let f4_7_2 = load(&a[452]);
+    let f4_7_4 = load(&a[453]);
+    let f4_7_5 = load(&a[454]);
+    let n1343 = load(&a[455]);
+    let f4_8_4 = load(&a[457]);
+    let f4_8_0 = load(&a[458]);
+    let f4_8_3 = load(&a[460]);
+    let n1400 = load(&a[461]);
+    let n1403 = load(&a[462]);
+    let f4_9_5 = load(&a[463]);
+    let f4_9_3 = load(&a[466]);
+    let n1455 = load(&a[467]);
+    let n1457 = load(&a[468]);
+    let n1459 = load(&a[469]);
+    let n1463 = load(&a[470]);
+    let f4_10_4 = load(&a[472]);
+    let n1501 = load(&a[473]);
+    let adot3_8 = -(p3_8 * (n951 + n952 + n954));
+    let adot3_9 = -(p3_9 * (n995 + e3_3 * f3_9_3 + e3_4 * f3_9_4 + e3_5 * f3_9_5));
+    let adot3_10 = -(p3_10 * (e3_3 * f3_10_3 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
     let e4_5 = v4_5 - w4_5;
-    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
-    let adot4_7 = -(p4_7 * (n1346 + e4_5 * f4_7_5));
-    let adot4_8 = -(p4_8 * (n1406 + e3_5 * f4_8_4 + e4_5 * f4_4_1));
-    let f4_9_4 = f4_5_t3 + n1449;
-    let adot4_9 = -(p4_9 * (n1462 + e3_5 * f4_9_4 + e4_5 * f4_9_5));
+    let adot4_6 = -(p4_6 * (n1285 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
+    let adot4_7 = -(p4_7
+        * (e4_1 * f4_7_1 + e4_2 * f4_7_2 + n1343 + e3_5 * f4_7_4 + e4_5 * f4_7_5));
+    let adot4_8 = -(p4_8
+        * (e4_0 * f4_8_0 - n1400 + n1403 + e4_3 * f4_8_3 + e3_5 * f4_8_4
+            + e4_5 * f4_4_1));
+    let adot4_9 = -(p4_9
+        * (n1457 - n1455 + n1459 + e4_3 * f4_9_3 + n1463 + e4_5 * f4_9_5));
     let adot4_10 = -(p4_10 * (n1501 + e3_5 * f4_10_4 + e4_5 * f4_8_0));
-    let F5_4 = n2507 + n2581;
-    let n2648 = a4_9 * f4_9_4;
-    let n2652 = a4_10 * f4_10_4;
-    let F4_5 = a4_7 * f4_7_5 + a4_8 * f4_4_1 + (a4_9 * f4_9_5 + a4_10 * f4_8_0) - F5_4;
-    let tau4_t2 = X4_00 * F4_5;
-    let n2701 = 0.4318 * tau4_t2;
-    let tau4_t4 = X4_01 * F4_5;
-    store(&a[697], n2648);
-    store(&a[698], n2652);
-    store(&a[708], tau4_t2);
-    store(&a[709], n2701);
-    store(&a[713], tau4_t4);
+    store(&a[195], adot3_8);
+    store(&a[196], adot3_9);
+    store(&a[197], adot3_10);
+    store(&a[203], adot4_6);
     store(&a[204], adot4_7);
     store(&a[205], adot4_8);
     store(&a[206], adot4_9);
     store(&a[207], adot4_10);
 }
-/// Task 29 `f_6^1,4..9+F_5..6+…`: 58 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 25 `f_5^1..9+adot_5^2,4,7..8+F_5+…`: 100 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_2 = load(&a[83]);
+    let p5_4 = load(&a[85]);
+    let a5_1 = load(&a[142]);
+    let a5_2 = load(&a[143]);
+    let a5_3 = load(&a[144]);
+    let a5_4 = load(&a[145]);
+    let a5_5 = load(&a[146]);
+    let a5_6 = load(&a[147]);
     let a5_7 = load(&a[148]);
     let a5_8 = load(&a[149]);
     let a5_9 = load(&a[150]);
+    let v5_3 = load(&a[482]);
+    let w5_3 = load(&a[488]);
+    let wd5_t1 = load(&a[490]);
+    let wd5_0 = load(&a[493]);
+    let wd5_t6 = load(&a[494]);
+    let wd5_t7 = load(&a[495]);
+    let wd5_2 = load(&a[496]);
+    let e5_0 = load(&a[499]);
+    let e5_1 = load(&a[500]);
+    let e5_2 = load(&a[501]);
+    let e5_5 = load(&a[504]);
+    let f5_1_t1 = load(&a[505]);
+    let f5_1_t7 = load(&a[510]);
+    let f5_1_t9 = load(&a[512]);
+    let f5_1_t10 = load(&a[513]);
+    let f5_1_t11 = load(&a[514]);
+    let f5_1_t12 = load(&a[515]);
+    let f5_1_t13 = load(&a[516]);
+    let f5_1_t14 = load(&a[517]);
+    let f5_3_t1 = load(&a[524]);
+    let f5_4_t4 = load(&a[527]);
+    let f5_4_t5 = load(&a[528]);
+    let f5_4_2 = load(&a[529]);
+    let f5_5_t1 = load(&a[530]);
+    let f5_5_1 = load(&a[532]);
+    let f5_6_t1 = load(&a[535]);
+    let n2538 = load(&a[695]);
+    let e5_3 = v5_3 - w5_3;
+    let f5_1_1 = f5_1_t11 + f5_1_t12;
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
+    let f5_2_0 = f5_1_t9 + f5_1_t10;
+    let f5_2_2 = f5_1_t14 - f5_1_t13;
+    let f5_2_1 = f5_1_t11 - f5_1_t12 - wd5_t1;
+    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
+    let f5_3_0 = f5_3_t1 - f5_1_t10;
+    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let f5_4_t3 = f5_1_t1 * f5_1_t7;
+    let f5_4_t6 = 2.0 * f5_1_t12;
+    let f5_4_t7 = 2.0 * f5_1_t10;
+    let f5_4_0 = f5_4_t3 + (f5_1_t11 - f5_4_t6) - wd5_t1;
+    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t9 - f5_4_t7));
+    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
+    let f5_5_0 = wd5_2 + 2.0 * f5_1_t14;
+    let f5_5_2 = wd5_0 + (f5_1_t9 - f5_3_t1);
+    let f5_6_t2 = 2.0 * f5_1_t13;
+    let f5_6_1 = wd5_2 + f5_6_t2;
+    let f5_6_2 = 2.0 * f5_1_t11 - wd5_t1;
+    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
+    let f5_7_5 = wd5_t1 + f5_4_t6;
+    let n1791 = e5_5 * f5_7_5;
+    let f5_8_3 = wd5_t6 - wd5_t7 - f5_6_t2;
+    let f5_8_5 = wd5_0 - f5_4_t7;
+    let n1850 = e5_3 * f5_8_3;
+    let n1854 = e5_5 * f5_8_5;
+    let f5_9_5 = f5_4_t4 - f5_4_t5;
+    let f5_9_3 = f5_1_t11 - f5_4_t3 - wd5_t1;
+    let f5_9_4 = f5_3_t1 - f5_1_t9 - wd5_0;
+    let n2541 = a5_1 * f5_1_0 + a5_2 * f5_2_0 + a5_3 * f5_3_0 + a5_4 * f5_4_0
+        + a5_5 * f5_5_0 + n2538;
+    let n2542 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1 + a5_4 * f5_4_1
+        + a5_5 * f5_5_1 + a5_6 * f5_6_1;
+    let n2543 = a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2
+        + a5_5 * f5_5_2 + a5_6 * f5_6_2;
+    let n2549 = a5_7 * f5_5_0;
+    let n2573 = a5_7 * f5_7_3 + a5_8 * f5_8_3 + a5_9 * f5_9_3;
+    let n2575 = a5_7 * f5_7_5 + a5_8 * f5_8_5 + a5_9 * f5_9_5;
+    store(&a[502], e5_3);
+    store(&a[521], f5_1_1);
+    store(&a[522], f5_1_2);
+    store(&a[523], f5_1_0);
+    store(&a[525], f5_3_0);
+    store(&a[526], f5_3_2);
+    store(&a[533], f5_5_0);
+    store(&a[534], f5_5_2);
+    store(&a[537], f5_6_1);
+    store(&a[538], f5_6_2);
+    store(&a[542], f5_7_3);
+    store(&a[548], n1791);
+    store(&a[553], n1850);
+    store(&a[554], n1854);
+    store(&a[555], f5_9_5);
+    store(&a[559], f5_9_3);
+    store(&a[560], f5_9_4);
+    store(&a[696], n2541);
+    store(&a[697], n2542);
+    store(&a[698], n2543);
+    store(&a[701], n2549);
+    store(&a[705], n2573);
+    store(&a[706], n2575);
+    store(&a[209], adot5_2);
+    store(&a[211], adot5_4);
+}
+/// Task 26 `f_5^1,7..10+F_5+…`: 34 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a5_9 = load(&a[150]);
+    let a5_10 = load(&a[151]);
+    let w4_5 = load(&a[400]);
+    let w5_t1 = load(&a[485]);
+    let w5_2 = load(&a[487]);
+    let w5_5 = load(&a[489]);
+    let wd5_3 = load(&a[497]);
+    let e5_1 = load(&a[500]);
+    let e5_2 = load(&a[501]);
+    let f5_1_t2 = load(&a[506]);
+    let f5_1_t3 = load(&a[507]);
+    let f5_1_t5 = load(&a[508]);
+    let f5_1_t6 = load(&a[509]);
+    let f5_1_t7 = load(&a[510]);
+    let f5_1_t8 = load(&a[511]);
+    let n1607 = load(&a[518]);
+    let f5_1_t15 = f5_1_t2 * f5_1_t8;
+    let f5_1_t16 = f5_1_t15 + n1607;
+    let f5_1_t17 = f5_1_t5 * f5_1_t7;
+    let f5_8_1 = w5_2 * f5_1_t6 + f5_1_t6 * f5_1_t7;
+    let f5_8_t1 = w5_5 * f5_1_t2;
+    let f5_8_t2 = w4_5 * f5_1_t3;
+    let f5_8_t3 = 2.0 * f5_1_t17;
+    let f5_8_t4 = 2.0 * (w5_t1 * f5_1_t6);
+    let f5_8_2 = f5_8_t4 - (f5_1_t16 + f5_8_t3) - f5_8_t1 - f5_8_t2 - wd5_3;
+    let n1846 = e5_1 * f5_8_1;
+    let n1848 = e5_2 * f5_8_2;
+    let f5_9_1 = wd5_3
+        + (f5_8_t2 + (f5_8_t1 + (f5_1_t16 + f5_1_t17 - f5_8_t4)) - w5_2 * f5_1_t5);
+    let f5_10_3 = wd5_3 + (f5_8_t1 + (f5_1_t15 + f5_8_t3 - f5_8_t4));
+    let n2544 = a5_7 * f5_8_1;
+    let n2555 = a5_8 * f5_8_1;
+    let n2556 = a5_8 * f5_8_2;
+    let n2567 = a5_9 * f5_9_1;
+    let n2578 = a5_10 * f5_10_3;
+    store(&a[541], f5_8_1);
+    store(&a[551], n1846);
+    store(&a[552], n1848);
+    store(&a[558], f5_9_1);
+    store(&a[563], f5_10_3);
+    store(&a[699], n2544);
+    store(&a[702], n2555);
+    store(&a[703], n2556);
+    store(&a[704], n2567);
+    store(&a[708], n2578);
+}
+/// Task 27 `f_6^1,4..8,10+F_6`: 37 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_4 = load(&a[155]);
+    let a6_6 = load(&a[157]);
+    let a6_7 = load(&a[158]);
+    let a6_8 = load(&a[159]);
+    let a6_9 = load(&a[160]);
+    let a6_10 = load(&a[161]);
+    let w5_5 = load(&a[489]);
+    let f5_1_t6 = load(&a[509]);
+    let f5_1_t8 = load(&a[511]);
+    let w6_0 = load(&a[578]);
+    let w6_t3 = load(&a[581]);
+    let f6_1_t1 = load(&a[595]);
+    let f6_1_t2 = load(&a[596]);
+    let f6_1_t4 = load(&a[598]);
+    let f6_1_t5 = load(&a[599]);
+    let f6_1_t6 = load(&a[600]);
+    let n2074 = load(&a[605]);
+    let f6_1_t16 = load(&a[606]);
+    let f6_5_t2 = load(&a[623]);
+    let f6_1_t17 = w6_0 * f6_1_t5;
+    let f6_4_t1 = w6_t3 * f6_1_t2;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t3 = 2.0 * f6_4_t1;
+    let f6_4_2 = f6_4_t3 + 2.0 * f6_4_t2;
+    let f6_5_t1 = f6_1_t1 * f6_1_t6;
+    let f6_6_t1 = f6_1_t2 * f6_1_t6;
+    let f6_6_0 = -2.0 * f6_4_t1 - f6_5_t2;
+    let f6_7_t2 = f5_1_t8 * f6_1_t1;
+    let n2204 = f6_1_t5 * f6_1_t6;
+    let f6_7_3 = f6_4_t3 - f6_5_t2;
+    let f6_7_t4 = 2.0 * n2074;
+    let f6_7_t5 = w5_5 * f6_1_t1 + f6_7_t4;
+    let n2229 = f6_7_t2 + (f6_1_t16 + f6_7_t5) - f5_1_t6 * w6_0;
+    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t6;
+    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
+    let f6_8_t4 = 2.0 * (f5_1_t6 * w6_t3);
+    let f6_10_0 = w5_5 * f6_1_t5 + f5_1_t8 * f6_1_t5;
+    let n2435 = a6_4 * f6_4_2;
+    let n2445 = a6_6 * f6_6_0;
+    let n2453 = a6_7 * f6_7_3;
+    let n2459 = a6_8 * f6_9_2;
+    let n2464 = a6_8 * f6_8_4;
+    let n2474 = a6_9 * f6_9_2;
+    let n2484 = a6_10 * f6_10_0;
+    store(&a[607], f6_1_t17);
+    store(&a[617], f6_4_t2);
+    store(&a[618], f6_4_t3);
+    store(&a[619], f6_4_2);
+    store(&a[622], f6_5_t1);
+    store(&a[627], f6_6_t1);
+    store(&a[628], f6_6_0);
+    store(&a[631], f6_7_t2);
+    store(&a[632], n2204);
+    store(&a[633], f6_7_3);
+    store(&a[634], f6_7_t4);
+    store(&a[635], f6_7_t5);
+    store(&a[636], n2229);
+    store(&a[641], f6_9_2);
+    store(&a[642], f6_8_4);
+    store(&a[644], f6_8_t4);
+    store(&a[656], f6_10_0);
+    store(&a[661], n2435);
+    store(&a[667], n2445);
+    store(&a[673], n2453);
+    store(&a[675], n2459);
+    store(&a[677], n2464);
+    store(&a[680], n2474);
+    store(&a[685], n2484);
+}
+/// Task 28 `f_5^10,6^1..3,5..10+F_5..6+…`: 67 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_10 = load(&a[151]);
+    let a6_1 = load(&a[152]);
+    let a6_2 = load(&a[153]);
+    let a6_3 = load(&a[154]);
+    let a6_5 = load(&a[156]);
+    let a6_6 = load(&a[157]);
+    let a6_7 = load(&a[158]);
+    let a6_8 = load(&a[159]);
+    let a6_10 = load(&a[161]);
+    let w5_5 = load(&a[489]);
+    let wd5_5 = load(&a[498]);
+    let f5_1_t5 = load(&a[508]);
+    let f5_1_t8 = load(&a[511]);
+    let f5_7_t5 = load(&a[545]);
+    let w6_t3 = load(&a[581]);
+    let w6_t4 = load(&a[583]);
+    let w6_t5 = load(&a[584]);
+    let wd6_2 = load(&a[590]);
+    let f6_1_t1 = load(&a[595]);
+    let f6_1_t2 = load(&a[596]);
+    let f6_1_t3 = load(&a[597]);
+    let f6_1_t4 = load(&a[598]);
+    let f6_1_t12 = load(&a[603]);
+    let f6_1_t13 = load(&a[604]);
+    let f6_1_t17 = load(&a[607]);
+    let f6_6_t1 = load(&a[627]);
+    let n2204 = load(&a[632]);
+    let f6_8_t3 = load(&a[643]);
+    let f6_8_t4 = load(&a[644]);
+    let n2435 = load(&a[661]);
+    let n2453 = load(&a[673]);
+    let n2464 = load(&a[677]);
+    let f5_10_0 = w5_5 * f5_1_t5 + f5_1_t5 * f5_1_t8;
+    let w6_4 = w6_t5 - w6_t4;
+    let f6_1_t7 = w6_t4 - w6_t5;
+    let f6_1_t14 = f5_1_t8 * f6_1_t2;
+    let f6_1_t15 = f6_1_t14 + w6_4 * f6_1_t3;
+    let f6_1_2 = f6_1_t12 - f6_1_t13;
+    let f6_2_2 = f6_1_t13 - f6_1_t12;
+    let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
+    let f6_5_0 = wd6_2 + 2.0 * f6_1_t13;
+    let f6_6_t2 = 2.0 * f6_1_t12;
+    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    let f6_7_t3 = f6_1_t1 * f6_1_t7 + 2.0 * (w6_t3 * f6_1_t4);
+    let f6_7_1 = f5_7_t5 + (n2204 - (f6_7_t1 + (f6_1_t17 + f6_7_t3)));
+    let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
+    let f6_8_t1 = w5_5 * f6_1_t2;
+    let f6_8_t2 = f6_1_t3 * f6_1_t7;
+    let n2292 = f6_8_t3 - f6_1_t15 + f6_8_t4 - f6_8_t1 - f6_8_t2;
+    let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t3 + 2.0 * f6_1_t17));
+    let f6_8_t5 = wd6_2 + f6_6_t2;
+    let n2350 = f6_8_t2 + (f6_8_t1 + (f6_1_t15 - f6_8_t3 - f6_8_t4));
+    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t7;
+    let n2403 = f6_8_t1 + (f6_1_t14 - f6_8_t3 - f6_8_t4);
+    let n2438 = a6_1 * f6_1_2 + a6_2 * f6_2_2 + a6_3 * f6_3_2 + n2435;
+    let n2439 = a6_5 * f6_5_0;
+    let n2446 = a6_6 * f6_6_1;
+    let n2451 = a6_7 * f6_7_1;
+    let n2458 = a6_8 * f6_8_0;
+    let n2469 = n2453 - a6_8 * f6_8_t5;
+    let n2470 = a6_7 * f6_7_4 + n2464;
+    let n2485 = a6_10 * f6_10_2;
+    let n2488 = a6_10 * f6_8_0;
+    let n2576 = a5_10 * f5_10_0;
+    store(&a[561], f5_10_0);
+    store(&a[585], w6_4);
+    store(&a[609], f6_1_2);
+    store(&a[612], f6_2_2);
+    store(&a[616], f6_3_2);
+    store(&a[625], f6_5_0);
+    store(&a[629], f6_6_1);
+    store(&a[637], f6_7_1);
+    store(&a[639], f6_7_4);
+    store(&a[645], n2292);
+    store(&a[646], f6_8_0);
+    store(&a[648], f6_8_t5);
+    store(&a[650], n2350);
+    store(&a[657], f6_10_2);
+    store(&a[658], n2403);
+    store(&a[663], n2438);
+    store(&a[664], n2439);
+    store(&a[668], n2446);
+    store(&a[671], n2451);
+    store(&a[674], n2458);
+    store(&a[678], n2469);
+    store(&a[679], n2470);
+    store(&a[686], n2485);
+    store(&a[687], n2488);
+    store(&a[707], n2576);
+}
+/// Task 29 `wd_6+f_6^1..7,9+F_6`: 63 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_1 = load(&a[152]);
+    let a6_2 = load(&a[153]);
+    let a6_3 = load(&a[154]);
     let a6_4 = load(&a[155]);
     let a6_5 = load(&a[156]);
     let a6_6 = load(&a[157]);
     let a6_7 = load(&a[158]);
     let a6_8 = load(&a[159]);
     let a6_9 = load(&a[160]);
-    let a6_10 = load(&a[161]);
-    let wd5_5 = load(&a[508]);
-    let e5_5 = load(&a[510]);
-    let f5_7_t5 = load(&a[545]);
-    let f5_7_5 = load(&a[548]);
-    let f5_8_5 = load(&a[554]);
-    let f5_9_5 = load(&a[557]);
-    let X6_01 = load(&a[570]);
-    let X6_00 = load(&a[571]);
+    let wd5_t1 = load(&a[490]);
+    let wd5_0 = load(&a[493]);
+    let X6_01 = load(&a[565]);
+    let X6_00 = load(&a[566]);
     let w6_0 = load(&a[578]);
-    let wd6_2 = load(&a[582]);
-    let wd6_0 = load(&a[585]);
-    let wd6_3 = load(&a[586]);
-    let f6_1_t1 = load(&a[591]);
-    let f6_1_t5 = load(&a[594]);
-    let f6_1_t7 = load(&a[596]);
-    let f6_1_t13 = load(&a[598]);
-    let n2128 = load(&a[610]);
-    let f6_6_t1 = load(&a[617]);
-    let f6_6_0 = load(&a[618]);
-    let f6_6_t2 = load(&a[619]);
-    let f6_7_t1 = load(&a[622]);
-    let n2204 = load(&a[623]);
-    let n2217 = load(&a[626]);
-    let f6_9_5 = load(&a[639]);
-    let n2345 = load(&a[640]);
-    let n2350 = load(&a[641]);
-    let n2351 = load(&a[642]);
-    let n2427 = load(&a[653]);
-    let n2431 = load(&a[654]);
-    let n2440 = load(&a[656]);
-    let n2442 = load(&a[657]);
-    let n2455 = load(&a[660]);
-    let n2463 = load(&a[661]);
-    let n2464 = load(&a[662]);
-    let n2551 = load(&a[679]);
-    let n1791 = e5_5 * f5_7_5;
-    let n1854 = e5_5 * f5_8_5;
-    let n1906 = e5_5 * f5_9_5;
-    let f6_1_t17 = w6_0 * f6_1_t5;
-    let f6_4_1 = wd6_0 - n2128;
-    let f6_5_0 = wd6_2 + 2.0 * f6_1_t13;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
-    let f6_7_t3 = f6_1_t1 * f6_1_t7 + n2217;
-    let f6_7_1 = f5_7_t5 + (n2204 - (f6_7_t1 + (f6_1_t17 + f6_7_t3)));
-    let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t3 + 2.0 * f6_1_t17));
-    let f6_9_0 = n2351 - n2345;
-    let f6_9_1 = wd6_3 + n2350;
-    let F6_5 = n2440 + a6_8 * f6_4_1 + (a6_9 * f6_9_5 + a6_10 * f6_8_0);
-    let F6_0 = n2463 + (n2427 + a6_5 * f6_5_0)
-        + (a6_6 * f6_6_0 + a6_8 * f6_8_0 + (a6_9 * f6_9_0 + n2455));
-    let F6_1 = n2464 + (a6_4 * f6_4_1 + n2431)
-        + (a6_9 * f6_9_1 + (a6_6 * f6_6_1 + a6_7 * f6_7_1 - n2442));
-    let n2497 = X6_00 * F6_0 - X6_01 * F6_1;
-    let F5_5 = F6_5 + (a5_7 * f5_7_5 + a5_8 * f5_8_5 + (a5_9 * f5_9_5 + n2551));
-    store(&a[549], n1791);
-    store(&a[556], n1854);
-    store(&a[563], n1906);
-    store(&a[612], f6_4_1);
-    store(&a[615], f6_5_0);
-    store(&a[620], f6_6_1);
-    store(&a[628], f6_7_1);
-    store(&a[636], f6_8_0);
-    store(&a[643], f6_9_0);
-    store(&a[644], f6_9_1);
-    store(&a[665], F6_0);
-    store(&a[666], F6_1);
-    store(&a[668], n2497);
-    store(&a[688], F5_5);
+    let w6_t3 = load(&a[581]);
+    let n2000 = load(&a[586]);
+    let n2002 = load(&a[587]);
+    let f6_1_t3 = load(&a[597]);
+    let f6_1_t6 = load(&a[600]);
+    let f6_1_t8 = load(&a[601]);
+    let f6_1_t10 = load(&a[602]);
+    let f6_4_t2 = load(&a[617]);
+    let f6_4_t3 = load(&a[618]);
+    let f6_5_t1 = load(&a[622]);
+    let f6_5_t2 = load(&a[623]);
+    let wd6_t1 = wd5_0 - n2000;
+    let wd6_t2 = wd5_t1 + n2002;
+    let wd6_t5 = X6_00 * wd6_t1;
+    let wd6_t6 = X6_01 * wd6_t2;
+    let wd6_0 = wd6_t5 - wd6_t6;
+    let wd6_t7 = X6_01 * wd6_t1 + X6_00 * wd6_t2;
+    let f6_1_t9 = w6_t3 * f6_1_t3;
+    let f6_1_t11 = f6_1_t3 * f6_1_t6;
+    let f6_1_t18 = w6_0 * f6_1_t3;
+    let f6_1_1 = f6_1_t10 + f6_1_t18;
+    let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
+    let f6_2_0 = f6_1_t9 - f6_1_t8;
+    let f6_2_1 = f6_1_t10 + f6_1_t11 - wd6_t7;
+    let f6_3_0 = f6_1_t8 - f6_1_t9;
+    let f6_3_1 = f6_1_t11 - f6_1_t10;
+    let f6_4_0 = f6_1_t11 - f6_1_t18 - wd6_t7;
+    let f6_4_1 = wd6_0 - 2.0 * f6_1_t9;
+    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
+    let f6_5_t3 = 2.0 * f6_1_t8;
+    let f6_5_2 = wd6_0 - f6_5_t3;
+    let f6_6_t3 = 2.0 * f6_1_t10;
+    let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
+    let f6_7_5 = wd6_t7 + (f6_1_t18 - f6_1_t11);
+    let f6_9_5 = f6_5_t1 + (f6_4_t3 - f6_4_t2);
+    let f6_9_3 = f6_6_t3 - wd6_t7;
+    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
+    let n2436 = a6_1 * f6_1_0 + a6_2 * f6_2_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0;
+    let n2441 = a6_5 * f6_5_2;
+    let n2443 = a6_1 * f6_1_1 + a6_2 * f6_2_1 + a6_3 * f6_3_1 + a6_4 * f6_4_1
+        + a6_5 * f6_5_1;
+    let n2447 = a6_6 * f6_6_2;
+    let n2475 = a6_9 * f6_9_3;
+    let n2476 = a6_9 * f6_9_4;
+    let n2483 = a6_7 * f6_7_5 + a6_8 * f6_4_1 + a6_9 * f6_9_5;
+    store(&a[608], f6_1_1);
+    store(&a[610], f6_1_0);
+    store(&a[611], f6_2_0);
+    store(&a[613], f6_2_1);
+    store(&a[614], f6_3_0);
+    store(&a[615], f6_3_1);
+    store(&a[620], f6_4_0);
+    store(&a[621], f6_4_1);
+    store(&a[624], f6_5_1);
+    store(&a[626], f6_5_2);
+    store(&a[630], f6_6_2);
+    store(&a[640], f6_7_5);
+    store(&a[649], f6_9_5);
+    store(&a[654], f6_9_3);
+    store(&a[655], f6_9_4);
+    store(&a[662], n2436);
+    store(&a[665], n2441);
+    store(&a[666], n2443);
+    store(&a[669], n2447);
+    store(&a[681], n2475);
+    store(&a[682], n2476);
+    store(&a[684], n2483);
 }
-/// Task 30 `tau_4..6+F_4..5+…`: 40 operations (estimate).
+/// Task 30 `f_5^7..8,6^7..10+F_5..6+…`: 37 operations (estimate).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[10]);
-    let kd5 = load(&a[40]);
-    let a4_1 = load(&a[132]);
-    let a4_2 = load(&a[133]);
-    let a4_3 = load(&a[134]);
-    let a4_4 = load(&a[135]);
-    let a4_5 = load(&a[136]);
-    let a4_6 = load(&a[137]);
-    let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
-    let a5_3 = load(&a[144]);
-    let a5_6 = load(&a[147]);
     let a5_7 = load(&a[148]);
-    let a5_8 = load(&a[149]);
-    let a5_9 = load(&a[150]);
-    let qdr5 = load(&a[236]);
-    let X4_01 = load(&a[381]);
-    let X4_00 = load(&a[382]);
-    let f4_2_2 = load(&a[433]);
-    let f4_3_2 = load(&a[440]);
-    let f4_4_2 = load(&a[445]);
-    let f4_5_2 = load(&a[453]);
-    let f4_6_2 = load(&a[457]);
-    let f4_7_2 = load(&a[463]);
-    let f4_9_2 = load(&a[467]);
-    let f4_8_2 = load(&a[470]);
-    let f5_1_1 = load(&a[522]);
-    let f5_6_1 = load(&a[540]);
-    let f5_8_1 = load(&a[543]);
-    let f5_7_1 = load(&a[546]);
-    let f5_9_1 = load(&a[559]);
-    let X6_01 = load(&a[570]);
-    let X6_00 = load(&a[571]);
-    let F6_0 = load(&a[665]);
-    let F6_1 = load(&a[666]);
-    let n2511 = load(&a[672]);
-    let n2514 = load(&a[674]);
-    let n2559 = load(&a[680]);
-    let s5 = qd5 - qdr5;
-    let F5_1 = X6_01 * F6_0 + X6_00 * F6_1
-        + (n2511 + n2514 - a5_3 * f5_1_1 + n2559
-            + (a5_9 * f5_9_1 + (a5_8 * f5_8_1 + (a5_6 * f5_6_1 + a5_7 * f5_7_1))));
-    let tau5 = -(F5_1 + kd5 * s5);
-    let F4_2 = a4_3 * f4_3_2 + (a4_2 * f4_2_2 - a4_1 * f4_2_2)
-        + (a4_4 * f4_4_2 + a4_5 * f4_5_2)
-        + (a4_9 * f4_9_2 + (a4_8 * f4_8_2 + (a4_6 * f4_6_2 + a4_7 * f4_7_2))) - F5_1;
-    let n2694 = X4_01 * F4_2;
-    let n2704 = X4_00 * F4_2;
-    store(&a[705], n2694);
-    store(&a[711], n2704);
-    store(&a[166], tau5);
+    let a6_7 = load(&a[158]);
+    let a6_8 = load(&a[159]);
+    let a6_9 = load(&a[160]);
+    let a6_10 = load(&a[161]);
+    let wd5_5 = load(&a[498]);
+    let f5_7_t2 = load(&a[543]);
+    let f5_7_t5 = load(&a[545]);
+    let X6_01 = load(&a[565]);
+    let X6_00 = load(&a[566]);
+    let wd6_3 = load(&a[591]);
+    let wd6_4 = load(&a[592]);
+    let f6_1_t16 = load(&a[606]);
+    let f6_7_t2 = load(&a[631]);
+    let f6_7_t4 = load(&a[634]);
+    let f6_7_t5 = load(&a[635]);
+    let n2229 = load(&a[636]);
+    let n2292 = load(&a[645]);
+    let n2350 = load(&a[650]);
+    let n2351 = load(&a[651]);
+    let n2403 = load(&a[658]);
+    let n2436 = load(&a[662]);
+    let n2438 = load(&a[663]);
+    let n2439 = load(&a[664]);
+    let n2441 = load(&a[665]);
+    let n2443 = load(&a[666]);
+    let n2445 = load(&a[667]);
+    let n2446 = load(&a[668]);
+    let n2447 = load(&a[669]);
+    let n2451 = load(&a[671]);
+    let n2458 = load(&a[674]);
+    let n2459 = load(&a[675]);
+    let n2469 = load(&a[678]);
+    let n2470 = load(&a[679]);
+    let n2475 = load(&a[681]);
+    let n2476 = load(&a[682]);
+    let n2484 = load(&a[685]);
+    let f5_7_1 = f5_7_t5 - f5_7_t2;
+    let f5_8_0 = wd5_5 + f5_7_t2;
+    let f6_7_2 = wd6_4 + n2229;
+    let f6_8_2 = n2292 - wd6_3;
+    let f6_9_t1 = 2.0 * f6_1_t16;
+    let f6_9_0 = n2351 - (f6_7_t2 + (f6_7_t5 + f6_9_t1));
+    let f6_9_1 = wd6_3 + n2350;
+    let f6_10_3 = wd6_3 + n2403;
+    let f6_10_4 = wd6_4 + (f6_7_t4 + f6_9_t1);
+    let n2450 = n2438 + n2441 + n2447;
+    let n2452 = a6_7 * f6_7_2;
+    let n2461 = a6_8 * f6_8_2;
+    let F6_1 = n2443 + n2446 + n2451 - n2459 + a6_9 * f6_9_1;
+    let F6_0 = n2436 + n2439 + n2445 + n2458 + a6_9 * f6_9_0 + n2484;
+    let F6_3 = n2469 + n2475 + a6_10 * f6_10_3;
+    let F6_4 = n2470 + n2476 + a6_10 * f6_10_4;
+    let n2495 = X6_01 * F6_1;
+    let n2501 = X6_00 * F6_3;
+    let n2502 = X6_01 * F6_4;
+    let n2546 = a5_7 * f5_7_1;
+    store(&a[546], f5_7_1);
+    store(&a[550], f5_8_0);
+    store(&a[638], f6_7_2);
+    store(&a[647], f6_8_2);
+    store(&a[652], f6_9_0);
+    store(&a[653], f6_9_1);
+    store(&a[659], f6_10_3);
+    store(&a[660], f6_10_4);
+    store(&a[670], n2450);
+    store(&a[672], n2452);
+    store(&a[676], n2461);
+    store(&a[683], F6_1);
+    store(&a[688], F6_0);
+    store(&a[689], F6_3);
+    store(&a[690], F6_4);
+    store(&a[691], n2495);
+    store(&a[692], n2501);
+    store(&a[693], n2502);
+    store(&a[700], n2546);
 }
-/// Task 31 `adot_5^1..10+…`: 86 operations (estimate).
+/// Task 31 `adot_5^1,3,5..7,9..10`: 61 operations (estimate).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[82]);
-    let p5_2 = load(&a[83]);
     let p5_3 = load(&a[84]);
-    let p5_4 = load(&a[85]);
     let p5_5 = load(&a[86]);
     let p5_6 = load(&a[87]);
     let p5_7 = load(&a[88]);
-    let p5_8 = load(&a[89]);
     let p5_9 = load(&a[90]);
     let p5_10 = load(&a[91]);
-    let w5_4 = load(&a[426]);
-    let v5_t1 = load(&a[487]);
-    let v5_2 = load(&a[489]);
-    let v5_3 = load(&a[490]);
-    let v5_4 = load(&a[491]);
-    let w5_t1 = load(&a[493]);
-    let w5_2 = load(&a[497]);
-    let w5_3 = load(&a[498]);
-    let e5_0 = load(&a[509]);
-    let f5_1_1 = load(&a[522]);
-    let f5_1_2 = load(&a[523]);
-    let f5_1_0 = load(&a[524]);
-    let f5_2_0 = load(&a[525]);
-    let f5_2_2 = load(&a[526]);
-    let f5_2_1 = load(&a[527]);
-    let f5_3_0 = load(&a[528]);
-    let f5_3_2 = load(&a[529]);
-    let f5_4_2 = load(&a[532]);
-    let f5_4_0 = load(&a[533]);
-    let f5_4_1 = load(&a[534]);
-    let f5_5_1 = load(&a[536]);
-    let f5_5_0 = load(&a[537]);
-    let f5_5_2 = load(&a[538]);
-    let f5_6_1 = load(&a[540]);
-    let f5_6_2 = load(&a[541]);
-    let n1719 = load(&a[542]);
-    let f5_8_1 = load(&a[543]);
-    let f5_7_3 = load(&a[544]);
+    let e5_0 = load(&a[499]);
+    let e5_1 = load(&a[500]);
+    let e5_2 = load(&a[501]);
+    let e5_3 = load(&a[502]);
+    let e5_4 = load(&a[503]);
+    let e5_5 = load(&a[504]);
+    let f5_1_1 = load(&a[521]);
+    let f5_1_2 = load(&a[522]);
+    let f5_1_0 = load(&a[523]);
+    let f5_3_0 = load(&a[525]);
+    let f5_3_2 = load(&a[526]);
+    let f5_5_1 = load(&a[532]);
+    let f5_5_0 = load(&a[533]);
+    let f5_5_2 = load(&a[534]);
+    let f5_6_0 = load(&a[536]);
+    let f5_6_1 = load(&a[537]);
+    let f5_6_2 = load(&a[538]);
+    let f5_8_1 = load(&a[541]);
+    let f5_7_3 = load(&a[542]);
     let f5_7_1 = load(&a[546]);
     let f5_7_2 = load(&a[547]);
-    let n1791 = load(&a[549]);
-    let f5_8_4 = load(&a[551]);
-    let f5_8_2 = load(&a[552]);
-    let f5_8_3 = load(&a[553]);
-    let n1845 = load(&a[555]);
-    let n1854 = load(&a[556]);
-    let f5_9_1 = load(&a[559]);
-    let f5_9_3 = load(&a[560]);
-    let f5_9_4 = load(&a[561]);
-    let n1899 = load(&a[562]);
-    let n1906 = load(&a[563]);
-    let f5_10_0 = load(&a[564]);
-    let f5_10_2 = load(&a[565]);
-    let f5_10_3 = load(&a[567]);
-    let f5_10_4 = load(&a[568]);
-    let n1953 = load(&a[569]);
-    let e5_1 = w5_t1 - v5_t1;
-    let e5_2 = v5_2 - w5_2;
-    let e5_3 = v5_3 - w5_3;
-    let e5_4 = v5_4 - w5_4;
+    let n1791 = load(&a[548]);
+    let f5_8_0 = load(&a[550]);
+    let f5_9_5 = load(&a[555]);
+    let f5_9_0 = load(&a[557]);
+    let f5_9_1 = load(&a[558]);
+    let f5_9_3 = load(&a[559]);
+    let f5_9_4 = load(&a[560]);
+    let f5_10_0 = load(&a[561]);
+    let f5_10_2 = load(&a[562]);
+    let f5_10_3 = load(&a[563]);
+    let f5_10_4 = load(&a[564]);
     let adot5_1_t1 = e5_1 * f5_1_1;
     let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
-    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
     let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 - adot5_1_t1 + e5_2 * f5_3_2));
-    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
     let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
-    let adot5_6 = -(p5_6 * (n1719 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
+    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
     let adot5_7 = -(p5_7
         * (e5_1 * f5_7_1 - e5_0 * f5_8_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_5_0
             + n1791));
-    let adot5_8 = -(p5_8
-        * (n1845 + e5_1 * f5_8_1 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
-            + n1854));
     let adot5_9 = -(p5_9
-        * (n1899 + e5_1 * f5_9_1 + e5_3 * f5_9_3 + e5_4 * f5_9_4 + n1906));
+        * (e5_0 * f5_9_0 + e5_1 * f5_9_1 + e5_3 * f5_9_3 + e5_4 * f5_9_4
+            + e5_5 * f5_9_5));
     let adot5_10 = -(p5_10
-        * (e5_0 * f5_10_0 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_10_4 + n1953));
+        * (e5_0 * f5_10_0 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_10_4
+            + e5_5 * f5_8_0));
     store(&a[208], adot5_1);
-    store(&a[209], adot5_2);
     store(&a[210], adot5_3);
-    store(&a[211], adot5_4);
     store(&a[212], adot5_5);
     store(&a[213], adot5_6);
     store(&a[214], adot5_7);
-    store(&a[215], adot5_8);
     store(&a[216], adot5_9);
     store(&a[217], adot5_10);
 }
-/// Task 32 `adot_6^1..10+…`: 86 operations (estimate).
+/// Task 32 `adot_5^8+tau_4..6+F_4..5`: 48 operations (estimate).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let kd5 = load(&a[40]);
+    let p5_8 = load(&a[89]);
+    let a4_5 = load(&a[136]);
+    let a4_6 = load(&a[137]);
+    let a4_8 = load(&a[139]);
+    let a5_8 = load(&a[149]);
+    let a5_9 = load(&a[150]);
+    let a5_10 = load(&a[151]);
+    let s5 = load(&a[238]);
+    let X4_01 = load(&a[374]);
+    let X4_00 = load(&a[375]);
+    let f4_5_2 = load(&a[442]);
+    let f4_6_2 = load(&a[447]);
+    let f4_8_2 = load(&a[459]);
+    let e5_0 = load(&a[499]);
+    let e5_4 = load(&a[503]);
+    let f5_8_4 = load(&a[549]);
+    let f5_8_0 = load(&a[550]);
+    let n1846 = load(&a[551]);
+    let n1848 = load(&a[552]);
+    let n1850 = load(&a[553]);
+    let n1854 = load(&a[554]);
+    let f5_9_4 = load(&a[560]);
+    let f5_10_4 = load(&a[564]);
+    let X6_01 = load(&a[565]);
+    let X6_00 = load(&a[566]);
+    let F6_1 = load(&a[683]);
+    let F6_0 = load(&a[688]);
+    let F6_3 = load(&a[689]);
+    let F6_4 = load(&a[690]);
+    let n2542 = load(&a[697]);
+    let n2546 = load(&a[700]);
+    let n2549 = load(&a[701]);
+    let n2555 = load(&a[702]);
+    let n2567 = load(&a[704]);
+    let n2627 = load(&a[714]);
+    let n2630 = load(&a[715]);
+    let n2647 = load(&a[717]);
+    let n2665 = load(&a[721]);
+    let n2669 = load(&a[722]);
+    let n2672 = load(&a[724]);
+    let n2682 = load(&a[726]);
+    let adot5_8 = -(p5_8
+        * (e5_0 * f5_8_0 + n1846 + n1848 + n1850 + e5_4 * f5_8_4 + n1854));
+    let F5_1 = X6_01 * F6_0 + X6_00 * F6_1 + (n2542 + n2546 + n2555 + n2567);
+    let F5_4 = X6_01 * F6_3 + X6_00 * F6_4
+        + (n2549 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_10_4);
+    let tau5 = -(F5_1 + kd5 * s5);
+    let F4_2 = n2627 + n2630 + a4_5 * f4_5_2 + a4_6 * f4_6_2 + n2647 + a4_8 * f4_8_2
+        + n2669 - F5_1;
+    let F4_5 = n2665 + n2672 + n2682 - F5_4;
+    let n2694 = X4_01 * F4_2;
+    let tau4_t2 = X4_00 * F4_5;
+    let n2701 = 0.4318 * tau4_t2;
+    let n2704 = X4_00 * F4_2;
+    let tau4_t4 = X4_01 * F4_5;
+    let n2711 = 0.4318 * tau4_t4;
+    store(&a[729], n2694);
+    store(&a[732], tau4_t2);
+    store(&a[733], n2701);
+    store(&a[734], n2704);
+    store(&a[737], tau4_t4);
+    store(&a[738], n2711);
+    store(&a[166], tau5);
+    store(&a[215], adot5_8);
+}
+/// Task 33 `adot_6^1..10+…`: 95 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
     let p6_3 = load(&a[94]);
@@ -2308,61 +2343,67 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let p6_8 = load(&a[99]);
     let p6_9 = load(&a[100]);
     let p6_10 = load(&a[101]);
-    let e5_5 = load(&a[510]);
-    let v6_0 = load(&a[573]);
-    let v6_3 = load(&a[575]);
-    let w6_0 = load(&a[578]);
-    let w6_3 = load(&a[580]);
-    let e6_1 = load(&a[588]);
-    let e6_2 = load(&a[589]);
-    let e6_4 = load(&a[590]);
-    let f6_1_2 = load(&a[599]);
-    let f6_1_0 = load(&a[600]);
-    let n2091 = load(&a[601]);
-    let f6_2_0 = load(&a[602]);
-    let f6_2_2 = load(&a[603]);
-    let n2102 = load(&a[604]);
-    let f6_3_0 = load(&a[605]);
-    let n2113 = load(&a[606]);
-    let n2115 = load(&a[607]);
-    let f6_4_2 = load(&a[609]);
-    let f6_4_0 = load(&a[611]);
-    let f6_4_1 = load(&a[612]);
-    let f6_5_1 = load(&a[614]);
-    let f6_5_0 = load(&a[615]);
-    let f6_5_2 = load(&a[616]);
-    let f6_6_0 = load(&a[618]);
-    let f6_6_1 = load(&a[620]);
-    let f6_6_2 = load(&a[621]);
-    let f6_7_3 = load(&a[625]);
-    let f6_7_1 = load(&a[628]);
-    let f6_7_2 = load(&a[629]);
-    let n2242 = load(&a[630]);
-    let n2244 = load(&a[631]);
-    let f6_9_2 = load(&a[633]);
-    let f6_8_4 = load(&a[634]);
-    let f6_8_0 = load(&a[636]);
-    let f6_8_2 = load(&a[637]);
-    let f6_8_t5 = load(&a[638]);
-    let f6_9_5 = load(&a[639]);
-    let f6_9_0 = load(&a[643]);
-    let f6_9_1 = load(&a[644]);
-    let f6_9_3 = load(&a[645]);
-    let f6_9_4 = load(&a[646]);
-    let f6_10_0 = load(&a[647]);
-    let f6_10_2 = load(&a[648]);
-    let f6_10_3 = load(&a[651]);
-    let f6_10_4 = load(&a[652]);
-    let e6_0 = v6_0 - w6_0;
+    let w5_3 = load(&a[488]);
+    let e5_5 = load(&a[504]);
+    let X6_00 = load(&a[566]);
+    let v6_t1 = load(&a[570]);
+    let v6_3 = load(&a[572]);
+    let v6_4 = load(&a[574]);
+    let w6_t3 = load(&a[581]);
+    let n1990 = load(&a[582]);
+    let w6_4 = load(&a[585]);
+    let e6_0 = load(&a[593]);
+    let e6_2 = load(&a[594]);
+    let f6_1_1 = load(&a[608]);
+    let f6_1_2 = load(&a[609]);
+    let f6_1_0 = load(&a[610]);
+    let f6_2_0 = load(&a[611]);
+    let f6_2_2 = load(&a[612]);
+    let f6_2_1 = load(&a[613]);
+    let f6_3_0 = load(&a[614]);
+    let f6_3_1 = load(&a[615]);
+    let f6_3_2 = load(&a[616]);
+    let f6_4_2 = load(&a[619]);
+    let f6_4_0 = load(&a[620]);
+    let f6_4_1 = load(&a[621]);
+    let f6_5_1 = load(&a[624]);
+    let f6_5_0 = load(&a[625]);
+    let f6_5_2 = load(&a[626]);
+    let f6_6_0 = load(&a[628]);
+    let f6_6_1 = load(&a[629]);
+    let f6_6_2 = load(&a[630]);
+    let f6_7_3 = load(&a[633]);
+    let f6_7_1 = load(&a[637]);
+    let f6_7_2 = load(&a[638]);
+    let f6_7_4 = load(&a[639]);
+    let f6_7_5 = load(&a[640]);
+    let f6_9_2 = load(&a[641]);
+    let f6_8_4 = load(&a[642]);
+    let f6_8_0 = load(&a[646]);
+    let f6_8_2 = load(&a[647]);
+    let f6_8_t5 = load(&a[648]);
+    let f6_9_5 = load(&a[649]);
+    let f6_9_0 = load(&a[652]);
+    let f6_9_1 = load(&a[653]);
+    let f6_9_3 = load(&a[654]);
+    let f6_9_4 = load(&a[655]);
+    let f6_10_0 = load(&a[656]);
+    let f6_10_2 = load(&a[657]);
+    let f6_10_3 = load(&a[659]);
+    let f6_10_4 = load(&a[660]);
+    let w6_3 = w5_3 * X6_00 + n1990;
+    let e6_1 = w6_t3 - v6_t1;
     let e6_3 = v6_3 - w6_3;
-    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + n2091 + e6_2 * f6_1_2));
-    let adot6_2 = -(p6_2 * (e6_0 * f6_2_0 + n2102 + e6_2 * f6_2_2));
-    let adot6_3 = -(p6_3 * (e6_0 * f6_3_0 + n2113 + n2115));
+    let e6_4 = v6_4 - w6_4;
+    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + e6_1 * f6_1_1 + e6_2 * f6_1_2));
+    let adot6_2 = -(p6_2 * (e6_0 * f6_2_0 + e6_1 * f6_2_1 + e6_2 * f6_2_2));
+    let adot6_3 = -(p6_3 * (e6_0 * f6_3_0 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
     let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
     let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
     let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
     let adot6_7 = -(p6_7
-        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + n2242 + n2244));
+        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
+            + e5_5 * f6_7_5));
     let adot6_8 = -(p6_8
         * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 - e6_3 * f6_8_t5 + e6_4 * f6_8_4
             + e5_5 * f6_4_1));
@@ -2383,199 +2424,214 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[226], adot6_9);
     store(&a[227], adot6_10);
 }
-/// Task 33 `F_4..5+tau_4..5`: 40 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 34 `F_4..6+tau_4..6`: 48 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
     let a4_9 = load(&a[140]);
     let a4_10 = load(&a[141]);
-    let a5_3 = load(&a[144]);
-    let a5_4 = load(&a[145]);
-    let a5_5 = load(&a[146]);
-    let X4_01 = load(&a[381]);
-    let X4_00 = load(&a[382]);
-    let f4_7_3 = load(&a[459]);
-    let f4_8_3 = load(&a[471]);
-    let f4_9_1 = load(&a[477]);
-    let f4_9_3 = load(&a[478]);
-    let X5_01 = load(&a[485]);
-    let X5_00 = load(&a[486]);
-    let f5_3_0 = load(&a[528]);
-    let f5_4_0 = load(&a[533]);
-    let f5_5_0 = load(&a[537]);
-    let F6_2 = load(&a[667]);
-    let n2497 = load(&a[668]);
-    let n2504 = load(&a[669]);
-    let n2510 = load(&a[671]);
-    let n2513 = load(&a[673]);
-    let n2570 = load(&a[683]);
-    let n2574 = load(&a[684]);
-    let n2577 = load(&a[685]);
-    let n2585 = load(&a[687]);
-    let F5_5 = load(&a[688]);
-    let n2620 = load(&a[693]);
-    let n2645 = load(&a[696]);
-    let n2655 = load(&a[699]);
-    let n2661 = load(&a[700]);
-    let n2669 = load(&a[702]);
-    let F5_0 = n2497
-        + (a5_3 * f5_3_0 + (n2510 + n2513) + (a5_4 * f5_4_0 + a5_5 * f5_5_0) + n2577);
-    let F5_2 = F6_2 + n2585;
-    let F5_3 = n2504 + (n2570 + n2574);
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a5_9 = load(&a[150]);
+    let a5_10 = load(&a[151]);
+    let X4_01 = load(&a[374]);
+    let X4_00 = load(&a[375]);
+    let f4_7_3 = load(&a[449]);
+    let f4_8_3 = load(&a[460]);
+    let f4_9_1 = load(&a[465]);
+    let f4_9_3 = load(&a[466]);
+    let X5_01 = load(&a[474]);
+    let X5_00 = load(&a[475]);
+    let f5_7_2 = load(&a[547]);
+    let f5_8_0 = load(&a[550]);
+    let f5_9_0 = load(&a[557]);
+    let f5_10_2 = load(&a[562]);
+    let X6_00 = load(&a[566]);
+    let n2450 = load(&a[670]);
+    let n2452 = load(&a[672]);
+    let n2461 = load(&a[676]);
+    let n2474 = load(&a[680]);
+    let n2483 = load(&a[684]);
+    let n2485 = load(&a[686]);
+    let n2488 = load(&a[687]);
+    let F6_0 = load(&a[688]);
+    let n2495 = load(&a[691]);
+    let n2501 = load(&a[692]);
+    let n2502 = load(&a[693]);
+    let n2508 = load(&a[694]);
+    let n2541 = load(&a[696]);
+    let n2543 = load(&a[698]);
+    let n2544 = load(&a[699]);
+    let n2556 = load(&a[703]);
+    let n2573 = load(&a[705]);
+    let n2575 = load(&a[706]);
+    let n2576 = load(&a[707]);
+    let n2578 = load(&a[708]);
+    let F6_2 = n2450 + n2452 + n2461 + n2474 + n2485;
+    let F6_5 = n2483 + n2488;
+    let tau6 = F6_2 - n2508;
+    let F5_0 = X6_00 * F6_0 - n2495
+        + (n2541 - n2544 + a5_8 * f5_8_0 + a5_9 * f5_9_0 + n2576);
+    let F5_2 = F6_2 + (n2543 + a5_7 * f5_7_2 + n2556 + a5_10 * f5_10_2);
+    let F5_3 = n2501 - n2502 + (n2573 + n2578);
+    let F5_5 = F6_5 + (n2575 + a5_10 * f5_8_0);
     let n2595 = X5_00 * F5_0 - X5_01 * F5_2;
     let n2606 = X5_01 * F5_3 + X5_00 * F5_5;
-    let F4_1 = X5_01 * F5_0 + X5_00 * F5_2 + (n2620 + n2655 + n2661 + (n2645 + n2669));
     let F4_3 = X5_00 * F5_3 - X5_01 * F5_5
-        + (a4_7 * f4_7_3 + a4_8 * f4_8_3 + (a4_9 * f4_9_3 + a4_10 * f4_9_1));
+        + (a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_9_1);
     let tau4_t1 = X4_01 * F4_3;
     let n2698 = 0.4318 * tau4_t1;
     let tau4_t3 = X4_00 * F4_3;
-    store(&a[689], n2595);
-    store(&a[690], n2606);
-    store(&a[704], F4_1);
-    store(&a[706], tau4_t1);
-    store(&a[707], n2698);
-    store(&a[712], tau4_t3);
+    let n2708 = 0.4318 * tau4_t3;
+    store(&a[709], F5_0);
+    store(&a[710], F5_2);
+    store(&a[711], n2595);
+    store(&a[712], n2606);
+    store(&a[730], tau4_t1);
+    store(&a[731], n2698);
+    store(&a[735], tau4_t3);
+    store(&a[736], n2708);
+    store(&a[167], tau6);
 }
-/// Task 34 `adot_4^2..3+F_3..4+tau_3..4+…`: 30 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = load(&a[9]);
-    let kd4 = load(&a[39]);
-    let p4_2 = load(&a[73]);
-    let p4_3 = load(&a[74]);
-    let a4_6 = load(&a[137]);
-    let qdr4 = load(&a[235]);
-    let X3_01 = load(&a[295]);
-    let X3_00 = load(&a[296]);
-    let X4_01 = load(&a[381]);
-    let X4_00 = load(&a[382]);
-    let e4_1 = load(&a[417]);
-    let adot4_1_t1 = load(&a[435]);
-    let adot4_2_t1 = load(&a[437]);
-    let n1216 = load(&a[438]);
-    let f4_3_1 = load(&a[439]);
-    let n1226 = load(&a[441]);
-    let f4_6_0 = load(&a[454]);
-    let n2595 = load(&a[689]);
-    let n2636 = load(&a[695]);
-    let n2663 = load(&a[701]);
-    let n2674 = load(&a[703]);
-    let F4_1 = load(&a[704]);
-    let n2694 = load(&a[705]);
-    let n2698 = load(&a[707]);
-    let n2701 = load(&a[709]);
-    let n2787 = load(&a[724]);
-    let n2789 = load(&a[725]);
-    let s4 = qd4 - qdr4;
-    let adot4_2 = -(p4_2 * (adot4_1_t1 + (n1216 - adot4_2_t1)));
-    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + n1226));
-    let F4_0 = n2595 + (n2663 + (a4_6 * f4_6_0 + n2636 + n2674));
-    let n2703 = X4_01 * F4_0;
-    let tau4 = F4_1 - kd4 * s4;
-    let F3_0 = X4_00 * F4_0 + n2694 - n2698 + n2701 + n2787;
-    let F3_2 = F4_1 + n2789;
-    let n2799 = X3_00 * F3_0 - X3_01 * F3_2;
-    let n2814 = X3_01 * F3_0 + X3_00 * F3_2;
-    store(&a[710], n2703);
-    store(&a[727], n2799);
-    store(&a[731], n2814);
-    store(&a[165], tau4);
-    store(&a[199], adot4_2);
-    store(&a[200], adot4_3);
-}
-/// Task 35 `F_2..4+tau_2..4`: 29 operations (estimate).
+/// Task 35 `tau_3..5+F_3..4`: 34 operations (estimate).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    let kd4 = load(&a[39]);
+    let a3_5 = load(&a[126]);
+    let a3_6 = load(&a[127]);
+    let a3_7 = load(&a[128]);
+    let a3_8 = load(&a[129]);
+    let a4_1 = load(&a[132]);
+    let a4_2 = load(&a[133]);
+    let a4_3 = load(&a[134]);
+    let a4_4 = load(&a[135]);
+    let a4_5 = load(&a[136]);
+    let a4_6 = load(&a[137]);
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
-    let X2_00 = load(&a[239]);
-    let X3_01 = load(&a[295]);
-    let X3_00 = load(&a[296]);
-    let f4_7_4 = load(&a[464]);
-    let f4_8_4 = load(&a[468]);
-    let n2606 = load(&a[690]);
-    let n2648 = load(&a[697]);
-    let n2652 = load(&a[698]);
-    let tau4_t1 = load(&a[706]);
-    let tau4_t2 = load(&a[708]);
-    let tau4_t3 = load(&a[712]);
-    let tau4_t4 = load(&a[713]);
-    let n2784 = load(&a[721]);
-    let n2785 = load(&a[722]);
-    let n2786 = load(&a[723]);
-    let n2902 = load(&a[743]);
-    let n2903 = load(&a[744]);
-    let F4_4 = n2606 + (a4_7 * f4_7_4 + a4_8 * f4_8_4 + (n2648 + n2652));
-    let F3_3 = tau4_t3 + tau4_t4 + n2784;
-    let F3_4 = tau4_t1 - tau4_t2 + n2785;
-    let F3_5 = F4_4 + n2786;
+    let a4_9 = load(&a[140]);
+    let s4 = load(&a[236]);
+    let X3_01 = load(&a[303]);
+    let X3_00 = load(&a[304]);
+    let f3_5_2 = load(&a[351]);
+    let f3_6_2 = load(&a[354]);
+    let f3_7_2 = load(&a[359]);
+    let f3_8_2 = load(&a[364]);
+    let f4_1_1 = load(&a[431]);
+    let f4_2_1 = load(&a[434]);
+    let f4_3_1 = load(&a[436]);
+    let f4_4_1 = load(&a[439]);
+    let f4_5_1 = load(&a[440]);
+    let f4_6_1 = load(&a[446]);
+    let f4_7_1 = load(&a[451]);
+    let f4_9_2 = load(&a[456]);
+    let f4_9_1 = load(&a[465]);
+    let X5_01 = load(&a[474]);
+    let X5_00 = load(&a[475]);
+    let F5_0 = load(&a[709]);
+    let F5_2 = load(&a[710]);
+    let n2739 = load(&a[741]);
+    let F4_1 = X5_01 * F5_0 + X5_00 * F5_2
+        + (a4_1 * f4_1_1 + a4_2 * f4_2_1 + a4_3 * f4_3_1 + a4_4 * f4_4_1 + a4_5 * f4_5_1
+            + a4_6 * f4_6_1 + a4_7 * f4_7_1 - a4_8 * f4_9_2 + a4_9 * f4_9_1);
+    let tau4 = F4_1 - kd4 * s4;
+    let F3_2 = F4_1
+        + (n2739 + a3_5 * f3_5_2 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2);
+    let n2797 = X3_01 * F3_2;
+    let n2813 = X3_00 * F3_2;
+    store(&a[751], n2797);
+    store(&a[756], n2813);
+    store(&a[165], tau4);
+}
+/// Task 36 `F_2..4+tau_2..4`: 43 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    let X2_00 = load(&a[241]);
+    let X3_01 = load(&a[303]);
+    let X3_00 = load(&a[304]);
+    let X4_01 = load(&a[374]);
+    let X4_00 = load(&a[375]);
+    let n2595 = load(&a[711]);
+    let n2606 = load(&a[712]);
+    let n2683 = load(&a[727]);
+    let n2685 = load(&a[728]);
+    let n2694 = load(&a[729]);
+    let tau4_t1 = load(&a[730]);
+    let n2698 = load(&a[731]);
+    let tau4_t2 = load(&a[732]);
+    let n2701 = load(&a[733]);
+    let n2704 = load(&a[734]);
+    let tau4_t3 = load(&a[735]);
+    let n2708 = load(&a[736]);
+    let tau4_t4 = load(&a[737]);
+    let n2711 = load(&a[738]);
+    let n2779 = load(&a[745]);
+    let n2780 = load(&a[746]);
+    let n2787 = load(&a[747]);
+    let n2788 = load(&a[748]);
+    let n2789 = load(&a[749]);
+    let n2832 = load(&a[760]);
+    let n2887 = load(&a[766]);
+    let n2905 = load(&a[770]);
+    let n2906 = load(&a[771]);
+    let n2936 = load(&a[773]);
+    let F4_0 = n2595 + n2683;
+    let F4_4 = n2606 + n2685;
+    let F3_0 = X4_00 * F4_0 + n2694 - n2698 + n2701 + n2779;
+    let F3_1 = X4_01 * F4_0 - n2704 + n2708 + n2711 + n2780;
+    let F3_3 = tau4_t3 + tau4_t4 + n2787;
+    let F3_4 = tau4_t1 - tau4_t2 + n2788;
+    let F3_5 = F4_4 + n2789;
+    let n2796 = X3_00 * F3_0;
     let tau3_t1 = X3_01 * F3_3;
     let n2802 = 0.15005 * tau3_t1;
     let n2806 = 0.0203 * (X3_01 * F3_4);
     let tau3_t2 = X3_00 * F3_5;
     let n2810 = 0.15005 * tau3_t2;
+    let n2812 = X3_01 * F3_0;
     let n2816 = 0.15005 * (X3_00 * F3_3);
     let n2819 = 0.0203 * (X3_00 * F3_4);
     let n2823 = 0.15005 * (X3_01 * F3_5);
-    let F2_4 = tau3_t1 + tau3_t2 + n2902;
-    let F2_5 = n2903 - F3_4;
-    let n2925 = 0.4318 * (X2_00 * F2_5);
-    let n2927 = 0.4318 * F2_4;
-    store(&a[726], F3_5);
-    store(&a[728], n2802);
-    store(&a[729], n2806);
-    store(&a[730], n2810);
-    store(&a[732], n2816);
-    store(&a[733], n2819);
-    store(&a[734], n2823);
-    store(&a[748], n2925);
-    store(&a[749], n2927);
-}
-/// Task 36 `tau_2..4+F_2..3+…`: 16 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = load(&a[8]);
-    let kd2 = load(&a[37]);
-    let kd3 = load(&a[38]);
-    let s2 = load(&a[233]);
-    let qdr3 = load(&a[234]);
-    let n2703 = load(&a[710]);
-    let n2704 = load(&a[711]);
-    let tau4_t3 = load(&a[712]);
-    let tau4_t4 = load(&a[713]);
-    let n2768 = load(&a[715]);
-    let n2783 = load(&a[720]);
-    let F3_5 = load(&a[726]);
-    let n2906 = load(&a[747]);
-    let n2927 = load(&a[749]);
-    let s3 = qd3 - qdr3;
-    let F3_1 = n2703 - n2704 + 0.4318 * tau4_t3 + 0.4318 * tau4_t4 + (n2768 + n2783);
     let tau3_t3 = 0.0203 * F3_5 - F3_1;
-    let tau3 = tau3_t3 - kd3 * s3;
-    let F2_2 = tau3_t3 + n2906;
-    let tau2 = F2_2 + n2927 - kd2 * s2;
+    let tau3 = tau3_t3 - n2832;
+    let F2_2 = tau3_t3 + n2887;
+    let F2_4 = tau3_t1 + tau3_t2 + n2905;
+    let F2_5 = n2906 - F3_4;
+    let n2925 = 0.4318 * (X2_00 * F2_5);
+    let tau2 = F2_2 + 0.4318 * F2_4 - n2936;
+    store(&a[750], n2796);
+    store(&a[752], n2802);
+    store(&a[753], n2806);
+    store(&a[754], n2810);
+    store(&a[755], n2812);
+    store(&a[757], n2816);
+    store(&a[758], n2819);
+    store(&a[759], n2823);
+    store(&a[772], n2925);
     store(&a[163], tau2);
     store(&a[164], tau3);
 }
-/// Task 37 `tau_1..3+F_1..2`: 16 operations (estimate).
+/// Task 37 `tau_1..3+F_1..2`: 18 operations (estimate).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[36]);
     let a1_2 = load(&a[103]);
-    let qddr1 = load(&a[228]);
-    let s1 = load(&a[229]);
-    let X2_01 = load(&a[238]);
-    let X2_00 = load(&a[239]);
-    let n2799 = load(&a[727]);
-    let n2802 = load(&a[728]);
-    let n2806 = load(&a[729]);
-    let n2810 = load(&a[730]);
-    let n2814 = load(&a[731]);
-    let n2816 = load(&a[732]);
-    let n2819 = load(&a[733]);
-    let n2823 = load(&a[734]);
-    let n2904 = load(&a[745]);
-    let n2905 = load(&a[746]);
-    let n2925 = load(&a[748]);
-    let F2_0 = n2799 - n2802 - n2806 - n2810 + n2904;
-    let F2_1 = n2814 + n2816 + n2819 - n2823 + n2905;
+    let qddr1 = load(&a[229]);
+    let s1 = load(&a[230]);
+    let X2_01 = load(&a[240]);
+    let X2_00 = load(&a[241]);
+    let n2796 = load(&a[750]);
+    let n2797 = load(&a[751]);
+    let n2802 = load(&a[752]);
+    let n2806 = load(&a[753]);
+    let n2810 = load(&a[754]);
+    let n2812 = load(&a[755]);
+    let n2813 = load(&a[756]);
+    let n2816 = load(&a[757]);
+    let n2819 = load(&a[758]);
+    let n2823 = load(&a[759]);
+    let n2896 = load(&a[767]);
+    let n2897 = load(&a[768]);
+    let n2925 = load(&a[772]);
+    let F2_0 = n2796 - n2797 - n2802 - n2806 - n2810 + n2896;
+    let F2_1 = n2812 + n2813 + n2816 + n2819 - n2823 + n2897;
     let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - n2925 + a1_2 * qddr1;
     let tau1 = F1_1 - kd1 * s1;
     store(&a[162], tau1);
@@ -2586,319 +2642,342 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "puma560",
     preset: "coarse",
     grain_tasks: 38,
-    op_critical_path: 55,
+    op_critical_path: 62,
     dof: 6,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "X_2+v_2+wd_2.1",
-            cost: 10,
+            name: "X_2+…",
+            cost: 34,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_2+v_2+wd_2.2",
-            cost: 10,
+            name: "qdr_2..3+v_2..4+X_4+…",
+            cost: 34,
             preds: &[],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_3+v_3.1",
-            cost: 10,
+            name: "X_3+v_3",
+            cost: 20,
             preds: &[],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_3+v_3.2",
-            cost: 10,
-            preds: &[],
+            name: "qddr_2..4+wd_2..4+…",
+            cost: 57,
+            preds: &[(0, 6), (1, 2), (2, 2)],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_1,3..4+qddr_1..3+adot_1^2+w_2..3+…",
-            cost: 28,
-            preds: &[(0, 1), (1, 1), (2, 1), (3, 1)],
+            name: "X_5",
+            cost: 16,
+            preds: &[],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_2+w_2..3+…",
-            cost: 12,
-            preds: &[(2, 1), (3, 1)],
+            name: "qdr_4,6+w_2..6+…",
+            cost: 54,
+            preds: &[(0, 4), (1, 4), (2, 2), (4, 2)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_4.1",
-            cost: 8,
-            preds: &[],
+            name: "f_2^1..4,6..9+…",
+            cost: 38,
+            preds: &[(0, 4), (1, 3), (3, 2), (5, 1)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_4.2",
-            cost: 8,
-            preds: &[],
+            name: "f_2^1..9+adot_2^1..5,8,10+F_2+…",
+            cost: 74,
+            preds: &[(0, 1), (1, 2), (3, 5), (6, 14)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_2..4+f_2^1,7+…",
-            cost: 78,
-            preds: &[(0, 3), (1, 3), (2, 1), (3, 1), (4, 10), (5, 3), (6, 1), (7, 1)],
+            name: "f_2^5..8+adot_2^5..9+F_2",
+            cost: 77,
+            preds: &[(0, 1), (3, 3), (6, 10), (7, 17)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..9+adot_2^4..9+F_2+…",
-            cost: 77,
-            preds: &[(0, 1), (4, 3), (5, 2), (8, 8)],
+            name: "adot_2^1..3,6+F_2+…",
+            cost: 36,
+            preds: &[(3, 1), (6, 5), (7, 8), (8, 1)],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1,5,7..9+adot_2^1..2,5+F_2",
-            cost: 42,
-            preds: &[(0, 1), (5, 2), (8, 7), (9, 10)],
+            name: "v_3..6+X_6+…",
+            cost: 54,
+            preds: &[(0, 3), (1, 5), (2, 4), (4, 2)],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_2^3,5,7..10+F_2+…",
-            cost: 90,
-            preds: &[(4, 1), (5, 2), (8, 5), (9, 17), (10, 12)],
+            name: "qdr_5+v_4..6+w_5..6+…",
+            cost: 20,
+            preds: &[(1, 1), (4, 1), (5, 2), (10, 10)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_3..4+w_3..4+X_5+…",
-            cost: 81,
-            preds: &[(0, 1), (1, 1), (2, 2), (3, 2), (4, 8), (5, 3), (6, 1), (7, 1)],
+            name: "wd_4..6+…",
+            cost: 47,
+            preds: &[(1, 4), (3, 6), (4, 2), (5, 3), (10, 7), (11, 2)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_3..4+w_4",
-            cost: 4,
-            preds: &[(6, 1), (8, 2), (12, 3)],
+            name: "w_3..4+v_4..6+f_4^1",
+            cost: 20,
+            preds: &[(1, 4), (2, 2), (4, 2), (5, 6), (10, 3)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1,4,7,4^1..2,4..5,7,9+wd_4..6+…",
-            cost: 59,
-            preds: &[(4, 2), (6, 1), (7, 1), (8, 5), (12, 14), (13, 3)],
+            name: "f_3^1,4^1,6,5^1,6^1,5,8+v_4..6+w_5..6+…",
+            cost: 42,
+            preds: &[(4, 2), (5, 5), (10, 6), (11, 9), (13, 5)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_4..5+w_4..6+X_6+…",
-            cost: 59,
-            preds: &[(6, 1), (7, 1), (8, 1), (12, 14), (13, 3)],
+            name: "wd_4..6+f_4^3,5,7..8,6^9+F_4+…",
+            cost: 36,
+            preds: &[(1, 2), (4, 2), (5, 1), (10, 2), (12, 9), (13, 1), (14, 6)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_4..6+f_4^1,4,6..8,10+v_5..6+…",
-            cost: 32,
-            preds: &[(8, 1), (12, 3), (14, 5), (15, 16)],
+            name: "f_3^1..10+adot_3^2..3,6..7,9+F_3+…",
+            cost: 80,
+            preds: &[(1, 2), (3, 4), (5, 3), (10, 3), (12, 4), (14, 1)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..10+F_3+…",
-            cost: 100,
-            preds: &[(4, 2), (8, 7), (12, 14), (13, 1), (14, 5)],
+            name: "v_5..6+w_5..6+f_5^1,4..7,6^1+…",
+            cost: 42,
+            preds: &[(4, 2), (5, 5), (10, 5), (11, 5), (13, 5)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..2,4,6..9+adot_3^1..9+F_3+…",
-            cost: 100,
-            preds: &[(4, 2), (8, 2), (12, 6), (14, 5), (17, 25)],
+            name: "f_4^1,6..7,9,5^1,3..5,7..10+…",
+            cost: 41,
+            preds: &[(3, 1), (5, 4), (11, 2), (13, 3), (14, 6), (17, 7)],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_3^4..8,10",
-            cost: 43,
-            preds: &[(12, 1), (14, 1), (17, 16), (18, 8)],
+            name: "f_3^1..9,4^1..2,4..5,9+adot_3^1..2,4,7..8,4^1..2,9+F_3..4+…",
+            cost: 83,
+            preds: &[
+                (1, 2),
+                (3, 2),
+                (5, 5),
+                (10, 2),
+                (11, 1),
+                (12, 7),
+                (13, 1),
+                (14, 1),
+                (15, 1),
+                (18, 1),
+            ],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..10+adot_4^1..4,6..10+F_4+…",
-            cost: 100,
-            preds: &[(8, 2), (12, 4), (14, 17), (15, 3), (16, 12)],
+            name: "adot_3^7..8+F_3+…",
+            cost: 51,
+            preds: &[
+                (1, 1),
+                (3, 2),
+                (5, 1),
+                (10, 2),
+                (12, 1),
+                (13, 1),
+                (16, 13),
+                (19, 6),
+            ],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_5..6+w_5..6+f_5^1,6^1,6",
-            cost: 32,
-            preds: &[(12, 5), (13, 1), (14, 1), (15, 7)],
+            name: "adot_3^1..6+F_3",
+            cost: 37,
+            preds: &[(1, 1), (12, 1), (16, 11), (19, 9)],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_4..6+f_5^1,7..8,6^1..4,6..7,9+F_5..6+…",
-            cost: 82,
+            name: "f_4^1,4..10,5^7,9..10+adot_4^5..10+F_4+…",
+            cost: 99,
             preds: &[
-                (6, 1),
-                (7, 1),
-                (8, 2),
-                (12, 3),
-                (13, 1),
-                (14, 4),
-                (15, 12),
-                (16, 3),
-                (21, 10),
+                (3, 1),
+                (5, 4),
+                (10, 3),
+                (11, 2),
+                (12, 1),
+                (13, 4),
+                (14, 7),
+                (15, 5),
+                (18, 5),
             ],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1,5,8..9+adot_4^4..10+F_4",
-            cost: 58,
-            preds: &[(12, 2), (14, 4), (15, 2), (16, 3), (20, 20), (22, 1)],
+            name: "f_4^1..4,9..10+adot_4^1..5,9+F_4",
+            cost: 49,
+            preds: &[(3, 2), (14, 3), (15, 3), (18, 1), (19, 6), (22, 10)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..10+F_5+…",
-            cost: 99,
-            preds: &[(14, 4), (15, 9), (16, 2), (21, 5)],
+            name: "adot_3^8..10,4^6..10+…",
+            cost: 62,
+            preds: &[
+                (13, 1),
+                (14, 1),
+                (15, 2),
+                (16, 5),
+                (18, 3),
+                (19, 6),
+                (20, 4),
+                (22, 17),
+                (23, 2),
+            ],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..2,6,8..10+F_5+…",
-            cost: 58,
-            preds: &[(14, 1), (15, 3), (16, 1), (21, 2), (22, 4), (24, 19)],
+            name: "f_5^1..9+adot_5^2,4,7..8+F_5+…",
+            cost: 100,
+            preds: &[(5, 1), (11, 1), (12, 3), (14, 1), (15, 2), (17, 13), (18, 6)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..10+F_6+…",
-            cost: 99,
-            preds: &[(15, 8), (16, 4), (21, 7)],
+            name: "f_5^1,7..10+F_5+…",
+            cost: 34,
+            preds: &[(5, 2), (11, 1), (12, 1), (13, 1), (14, 4), (17, 5)],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^10,6^1..3,7..8,10+F_5..6+tau_6+…",
-            cost: 58,
-            preds: &[(14, 2), (15, 4), (16, 1), (21, 5), (22, 4), (24, 4), (26, 13)],
+            name: "f_6^1,4..8,10+F_6",
+            cost: 37,
+            preds: &[(14, 9), (17, 4)],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_4^7..10+F_4..5+…",
-            cost: 40,
-            preds: &[
-                (6, 1),
-                (7, 1),
-                (8, 1),
-                (12, 1),
-                (14, 1),
-                (15, 2),
-                (16, 2),
-                (20, 6),
-                (23, 4),
-                (27, 2),
-            ],
+            name: "f_5^10,6^1..3,5..10+F_5..6+…",
+            cost: 67,
+            preds: &[(12, 3), (14, 7), (17, 6), (27, 7)],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1,4..9+F_5..6+…",
-            cost: 58,
-            preds: &[(14, 1), (15, 2), (21, 5), (22, 9), (24, 3), (26, 15)],
+            name: "wd_6+f_6^1..7,9+F_6",
+            cost: 63,
+            preds: &[(10, 2), (14, 3), (15, 2), (17, 6), (27, 3)],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_4..6+F_4..5+…",
-            cost: 40,
+            name: "f_5^7..8,6^7..10+F_5..6+…",
+            cost: 37,
             preds: &[
-                (6, 1),
-                (7, 1),
+                (10, 2),
+                (12, 2),
                 (14, 1),
-                (15, 2),
-                (20, 7),
-                (22, 1),
-                (23, 1),
-                (24, 3),
-                (25, 4),
-                (29, 2),
+                (15, 3),
+                (18, 1),
+                (27, 7),
+                (28, 10),
+                (29, 6),
             ],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_5^1..10+…",
-            cost: 86,
+            name: "adot_5^1,3,5..7,9..10",
+            cost: 61,
             preds: &[
-                (15, 5),
-                (16, 1),
-                (21, 2),
-                (22, 4),
-                (24, 21),
-                (25, 9),
-                (27, 1),
-                (29, 3),
+                (14, 2),
+                (17, 4),
+                (18, 2),
+                (22, 3),
+                (25, 15),
+                (26, 3),
+                (28, 1),
+                (30, 2),
             ],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_6^1..10+…",
-            cost: 86,
-            preds: &[(21, 2), (22, 10), (26, 14), (27, 12), (29, 7)],
+            name: "adot_5^8+tau_4..6+F_4..5",
+            cost: 48,
+            preds: &[
+                (1, 2),
+                (10, 2),
+                (11, 1),
+                (14, 1),
+                (15, 1),
+                (17, 1),
+                (18, 2),
+                (19, 2),
+                (22, 7),
+                (25, 5),
+                (26, 4),
+                (30, 6),
+            ],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_4..5+tau_4..5",
-            cost: 40,
-            preds: &[
-                (6, 1),
-                (7, 1),
-                (12, 2),
-                (16, 1),
-                (20, 4),
-                (23, 4),
-                (24, 6),
-                (25, 3),
-                (27, 2),
-                (29, 2),
-            ],
+            name: "adot_6^1..10+…",
+            cost: 95,
+            preds: &[(10, 1), (14, 5), (17, 4), (27, 6), (28, 11), (29, 15), (30, 6)],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_4^2..3+F_3..4+tau_3..4+…",
-            cost: 30,
+            name: "F_4..6+tau_4..6",
+            cost: 48,
             preds: &[
-                (2, 1),
-                (3, 1),
-                (4, 1),
-                (6, 1),
-                (7, 1),
+                (1, 2),
+                (4, 2),
+                (5, 1),
+                (10, 1),
+                (15, 1),
                 (18, 2),
-                (20, 10),
-                (28, 1),
-                (30, 1),
-                (33, 3),
+                (22, 4),
+                (25, 4),
+                (26, 3),
+                (27, 1),
+                (28, 3),
+                (29, 1),
+                (30, 8),
             ],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_2..4+tau_2..4",
-            cost: 29,
+            name: "tau_3..5+F_3..4",
+            cost: 34,
             preds: &[
-                (1, 1),
-                (2, 1),
-                (3, 1),
-                (11, 2),
-                (17, 1),
-                (18, 2),
-                (20, 2),
-                (28, 4),
-                (33, 3),
+                (2, 2),
+                (4, 2),
+                (5, 1),
+                (16, 3),
+                (19, 3),
+                (22, 5),
+                (23, 3),
+                (34, 2),
             ],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_2..4+F_2..3+…",
-            cost: 16,
+            name: "F_2..4+tau_2..4",
+            cost: 43,
             preds: &[
-                (4, 1),
-                (5, 1),
-                (11, 1),
-                (18, 2),
-                (28, 1),
-                (30, 1),
-                (33, 1),
-                (34, 1),
-                (35, 2),
+                (0, 1),
+                (1, 3),
+                (2, 2),
+                (7, 1),
+                (8, 2),
+                (9, 1),
+                (20, 4),
+                (21, 1),
+                (23, 2),
+                (32, 6),
+                (34, 6),
             ],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "tau_1..3+F_1..2",
-            cost: 16,
-            preds: &[(0, 1), (1, 1), (4, 2), (11, 2), (34, 2), (35, 7)],
+            cost: 18,
+            preds: &[(0, 4), (8, 2), (35, 2), (36, 9)],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
     ],

@@ -4,1020 +4,739 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 874;
-/// Task 0 `qdr_2+s_2+w_2+wd_2+…`: 7 operations (estimate).
+pub const ARENA_LEN: usize = 824;
+/// Task 0 `qdr_1+qddr_1+adot_1^2+…`: 12 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let qd1 = load(&a[6]);
-    let qd2 = load(&a[7]);
-    let q_d2 = load(&a[13]);
-    let qd_d2 = load(&a[19]);
-    let lambda2 = load(&a[31]);
-    let kd2 = load(&a[37]);
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    let qdr2 = qd_d2 - qdr2_t1;
-    let s2 = qd2 - qdr2;
-    let w2_4 = 0.4318 * qdr2;
-    let wd2_t1 = qd1 * qdr2;
-    let n2936 = kd2 * s2;
-    store(&a[230], qdr2_t1);
-    store(&a[231], qdr2);
-    store(&a[233], s2);
-    store(&a[247], w2_4);
-    store(&a[248], wd2_t1);
-    store(&a[873], n2936);
-}
-/// Task 1 `qdr_3+s_3`: 4 operations (estimate).
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let qd3 = load(&a[8]);
-    let q_d3 = load(&a[14]);
-    let qd_d3 = load(&a[20]);
-    let lambda3 = load(&a[32]);
-    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
-    let s3 = qd3 - qdr3;
-    store(&a[234], qdr3);
-    store(&a[235], s3);
-}
-/// Task 2 `X_2+v_2.1`: 9 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let qd1 = load(&a[6]);
-    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
-    let X2_01 = sincos_q2.0;
-    let v2_0 = qd1 * X2_01;
-    store(&a[241], X2_01);
-    store(&a[243], v2_0);
-}
-/// Task 3 `X_2+v_2.2`: 9 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let qd1 = load(&a[6]);
-    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
-    let X2_00 = sincos_q2.1;
-    let v2_1 = qd1 * X2_00;
-    store(&a[242], X2_00);
-    store(&a[244], v2_1);
-}
-/// Task 4 `X_3+v_3`: 9 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let qd2 = load(&a[7]);
-    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
-    let X3_01 = sincos_q3.0;
-    let n595 = qd2 * X3_01;
-    store(&a[312], X3_01);
-    store(&a[320], n595);
-}
-/// Task 5 `X_3`: 8 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
-    let X3_00 = sincos_q3.1;
-    store(&a[313], X3_00);
-}
-/// Task 6 `X_4`: 8 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
-    let X4_01 = sincos_q4.0;
-    store(&a[400], X4_01);
-}
-/// Task 7 `qdr_1+qddr_1+w_2..4+v_3..4+…`: 27 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let qd1 = load(&a[6]);
     let q_d1 = load(&a[12]);
     let qd_d1 = load(&a[18]);
     let qdd_d1 = load(&a[24]);
     let lambda1 = load(&a[30]);
+    let kd1 = load(&a[36]);
     let p1_2 = load(&a[43]);
-    let X2_01 = load(&a[241]);
-    let X2_00 = load(&a[242]);
-    let v2_0 = load(&a[243]);
-    let v2_1 = load(&a[244]);
-    let wd2_t1 = load(&a[248]);
-    let X3_01 = load(&a[312]);
-    let X3_00 = load(&a[313]);
-    let X4_01 = load(&a[400]);
+    let a1_2 = load(&a[103]);
     let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
     let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
     let s1 = qd1 - qdr1;
     let adot1_2 = -(p1_2 * (qddr1 * s1));
-    let w2_0 = qdr1 * X2_01;
-    let w2_1 = qdr1 * X2_00;
-    let wd2_0 = X2_00 * wd2_t1 + qddr1 * X2_01;
-    let v3_t2 = v2_0 * X3_00;
-    let v3_t3 = v2_1 * X3_01;
-    let v3_0 = v3_t2 + v3_t3;
-    let v3_t5 = v2_1 * X3_00;
-    let w3_t2 = w2_0 * X3_00;
-    let w3_t3 = w2_1 * X3_01;
-    let w3_0 = w3_t2 + w3_t3;
-    let w3_t4 = w2_0 * X3_01;
-    let w3_t5 = w2_1 * X3_00;
-    let w3_2 = w3_t5 - w3_t4;
-    let v4_t3 = v3_0 * X4_01;
-    let w4_t3 = w3_0 * X4_01;
-    store(&a[228], qddr1);
-    store(&a[229], s1);
-    store(&a[245], w2_0);
-    store(&a[246], w2_1);
-    store(&a[249], wd2_0);
-    store(&a[315], v3_t2);
-    store(&a[316], v3_t3);
-    store(&a[317], v3_0);
-    store(&a[318], v3_t5);
-    store(&a[325], w3_t2);
-    store(&a[326], w3_t3);
-    store(&a[327], w3_0);
-    store(&a[328], w3_t4);
-    store(&a[329], w3_t5);
-    store(&a[330], w3_2);
-    store(&a[405], v4_t3);
-    store(&a[419], w4_t3);
+    let n2938 = a1_2 * qddr1;
+    let n2987 = kd1 * s1;
+    store(&a[228], qdr1);
+    store(&a[229], qddr1);
+    store(&a[822], n2938);
+    store(&a[823], n2987);
     store(&a[169], adot1_2);
 }
-/// Task 8 `qddr_2..3+qdr_4+v_3..4+X_4+…`: 28 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 1 `qdr_2..4+s_2..4+w_2..3+wd_2,4+…`: 20 operations (estimate).
+pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let q3 = load(&a[2]);
     let q4 = load(&a[3]);
+    let qd1 = load(&a[6]);
     let qd2 = load(&a[7]);
     let qd3 = load(&a[8]);
     let qd4 = load(&a[9]);
+    let q_d2 = load(&a[13]);
+    let q_d3 = load(&a[14]);
     let q_d4 = load(&a[15]);
     let qd_d2 = load(&a[19]);
     let qd_d3 = load(&a[20]);
     let qd_d4 = load(&a[21]);
-    let qdd_d2 = load(&a[25]);
-    let qdd_d3 = load(&a[26]);
     let lambda2 = load(&a[31]);
     let lambda3 = load(&a[32]);
     let lambda4 = load(&a[33]);
     let kd4 = load(&a[39]);
-    let qdr2 = load(&a[231]);
-    let qdr3 = load(&a[234]);
-    let X4_01 = load(&a[400]);
-    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
-    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
+    let qdr2_t1 = lambda2 * (q2 - q_d2);
+    let qdr2 = qd_d2 - qdr2_t1;
+    let s2 = qd2 - qdr2;
+    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
+    let s3 = qd3 - qdr3;
     let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
     let s4 = qd4 - qdr4;
+    let w2_4 = 0.4318 * qdr2;
+    let wd2_t1 = qd1 * qdr2;
     let v3_t1 = qd2 + qd3;
+    let n607 = 0.0203 * v3_t1;
     let w3_t1 = qdr2 + qdr3;
-    let wd3_t1 = qddr2 + qddr3;
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
-    let X4_00 = sincos_q4.1;
-    let v4_t2 = v3_t1 * X4_01;
-    let v4_t4 = v3_t1 * X4_00;
-    let n1057 = 0.4318 * v4_t4;
-    let n1065 = 0.4318 * v4_t2;
-    let w4_t2 = w3_t1 * X4_01;
-    let w4_t4 = w3_t1 * X4_00;
+    let e3_1 = w3_t1 - v3_t1;
+    let n1103 = qdr4 * v3_t1;
     let n2716 = kd4 * s4;
-    store(&a[232], qddr2);
+    store(&a[230], qdr2_t1);
+    store(&a[231], qdr2);
+    store(&a[233], s2);
+    store(&a[234], qdr3);
+    store(&a[235], s3);
     store(&a[236], qdr4);
-    store(&a[314], v3_t1);
-    store(&a[324], w3_t1);
-    store(&a[334], wd3_t1);
-    store(&a[401], X4_00);
-    store(&a[403], v4_t2);
-    store(&a[406], v4_t4);
-    store(&a[407], n1057);
-    store(&a[411], n1065);
-    store(&a[417], w4_t2);
-    store(&a[420], w4_t4);
-    store(&a[814], n2716);
+    store(&a[248], w2_4);
+    store(&a[249], wd2_t1);
+    store(&a[312], v3_t1);
+    store(&a[324], n607);
+    store(&a[327], w3_t1);
+    store(&a[353], e3_1);
+    store(&a[438], n1103);
+    store(&a[790], n2716);
 }
-/// Task 9 `qdr_5+v_4..6+w_4..6+X_6+…`: 30 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let q6 = load(&a[5]);
-    let qd5 = load(&a[10]);
-    let q_d5 = load(&a[16]);
-    let qd_d5 = load(&a[22]);
-    let lambda5 = load(&a[34]);
-    let v4_t3 = load(&a[405]);
-    let v4_t4 = load(&a[406]);
-    let w4_t3 = load(&a[419]);
-    let w4_t4 = load(&a[420]);
-    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let v4_2 = v4_t3 + v4_t4;
-    let w4_2 = w4_t3 + w4_t4;
-    let e4_2 = v4_2 - w4_2;
-    let f4_1_t3 = 0.5 * v4_2;
-    let v5_t1 = qd5 + v4_2;
-    let v5_1 = -v5_t1;
-    let w5_t1 = qdr5 + w4_2;
-    let e5_1 = w5_t1 - v5_t1;
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let X6_01 = sincos_q6.0;
-    let X6_00 = sincos_q6.1;
-    let n1962 = v5_t1 * X6_01;
-    let n1967 = v5_t1 * X6_00;
-    let w6_t2 = w5_t1 * X6_01;
-    store(&a[238], qdr5);
-    store(&a[421], w4_2);
-    store(&a[443], e4_2);
-    store(&a[448], f4_1_t3);
-    store(&a[513], v5_t1);
-    store(&a[516], v5_1);
-    store(&a[522], w5_t1);
-    store(&a[547], e5_1);
-    store(&a[625], X6_01);
-    store(&a[626], X6_00);
-    store(&a[628], n1962);
-    store(&a[630], n1967);
-    store(&a[637], w6_t2);
+/// Task 2 `X_2+v_2+…`: 20 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let qd1 = load(&a[6]);
+    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
+    let X2_01 = sincos_q2.0;
+    let X2_00 = sincos_q2.1;
+    let v2_0 = qd1 * X2_01;
+    let v2_1 = qd1 * X2_00;
+    let wd2_3 = 9.81 * X2_01;
+    let e2_t2 = 0.4318 * v2_1;
+    store(&a[241], X2_01);
+    store(&a[242], X2_00);
+    store(&a[243], v2_0);
+    store(&a[244], v2_1);
+    store(&a[254], wd2_3);
+    store(&a[260], e2_t2);
 }
-/// Task 10 `wd_2..4+…`: 50 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 3 `X_3+v_3`: 20 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    let q3 = load(&a[2]);
     let qd2 = load(&a[7]);
-    let qddr1 = load(&a[228]);
-    let qddr2 = load(&a[232]);
+    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
+    let X3_01 = sincos_q3.0;
+    let X3_00 = sincos_q3.1;
+    let n596 = 0.4318 * (qd2 * X3_01);
+    let n610 = 0.4318 * (qd2 * X3_00);
+    store(&a[310], X3_01);
+    store(&a[311], X3_00);
+    store(&a[319], n596);
+    store(&a[325], n610);
+}
+/// Task 4 `qddr_2+wd_2..3`: 28 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[7]);
+    let qd_d2 = load(&a[19]);
+    let qdd_d2 = load(&a[25]);
+    let lambda2 = load(&a[31]);
+    let qddr1 = load(&a[229]);
     let qdr3 = load(&a[234]);
-    let qdr4 = load(&a[236]);
     let X2_01 = load(&a[241]);
     let X2_00 = load(&a[242]);
     let v2_0 = load(&a[243]);
     let v2_1 = load(&a[244]);
-    let wd2_t1 = load(&a[248]);
-    let wd2_0 = load(&a[249]);
-    let X3_01 = load(&a[312]);
-    let X3_00 = load(&a[313]);
-    let v3_t1 = load(&a[314]);
-    let wd3_t1 = load(&a[334]);
-    let X4_01 = load(&a[400]);
-    let X4_00 = load(&a[401]);
+    let wd2_t1 = load(&a[249]);
+    let wd2_3 = load(&a[254]);
+    let X3_01 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
+    let wd2_0 = X2_00 * wd2_t1 + qddr1 * X2_01;
     let wd2_t2 = X2_01 * wd2_t1;
     let wd2_t3 = qddr1 * X2_00;
     let wd2_1 = wd2_t3 - wd2_t2;
-    let wd2_3 = 9.81 * X2_01;
     let wd2_4 = 0.4318 * qddr2 + 9.81 * X2_00;
     let wd2_t4 = 0.4318 * wd2_t2;
     let wd2_t5 = 0.4318 * wd2_t3;
-    let f2_7_t3 = wd2_t5 - wd2_t4;
-    let n453 = wd2_t2 - wd2_t3;
     let wd3_t2 = wd2_0 + qdr3 * v2_1;
     let wd3_t3 = wd2_1 - qdr3 * v2_0;
     let wd3_t4 = wd2_3 + 0.4318 * (qd2 * qdr3);
     let wd3_t5 = X3_00 * wd3_t2;
     let wd3_t6 = X3_01 * wd3_t3;
-    let wd3_0 = wd3_t5 + wd3_t6;
     let wd3_t7 = X3_01 * wd3_t2;
     let wd3_t8 = X3_00 * wd3_t3;
-    let wd3_2 = wd3_t8 - wd3_t7;
-    let wd3_3 = 0.15005 * wd3_t8 - 0.15005 * wd3_t7 + X3_00 * wd3_t4 + wd2_4 * X3_01;
-    let wd3_4 = f2_7_t3 + (0.0203 * wd3_t8 - 0.0203 * wd3_t7);
-    let wd3_5 = -0.15005 * wd3_t5 - 0.15005 * wd3_t6 + 0.0203 * wd3_t1 - X3_01 * wd3_t4
-        + wd2_4 * X3_00;
-    let n940 = wd3_t7 - wd3_t8;
-    let wd4_t1 = wd3_0 - qdr4 * v3_t1;
-    let wd4_t5 = X4_00 * wd4_t1;
-    let wd4_t7 = X4_01 * wd4_t1;
-    let n1123 = -0.4318 * wd4_t7;
-    store(&a[250], wd2_1);
-    store(&a[251], wd2_3);
-    store(&a[252], wd2_4);
-    store(&a[253], wd2_t4);
-    store(&a[254], wd2_t5);
-    store(&a[297], f2_7_t3);
-    store(&a[298], n453);
-    store(&a[335], wd3_0);
-    store(&a[336], wd3_2);
-    store(&a[337], wd3_3);
-    store(&a[338], wd3_4);
-    store(&a[339], wd3_5);
-    store(&a[383], n940);
-    store(&a[431], wd4_t5);
-    store(&a[434], wd4_t7);
-    store(&a[437], n1123);
+    let n672 = 0.0203 * wd3_t8;
+    let n682 = X3_01 * wd3_t4;
+    let n685 = wd2_4 * X3_00;
+    store(&a[232], qddr2);
+    store(&a[250], wd2_0);
+    store(&a[251], wd2_t2);
+    store(&a[252], wd2_t3);
+    store(&a[253], wd2_1);
+    store(&a[255], wd2_4);
+    store(&a[256], wd2_t4);
+    store(&a[257], wd2_t5);
+    store(&a[339], wd3_t4);
+    store(&a[340], wd3_t5);
+    store(&a[341], wd3_t6);
+    store(&a[343], wd3_t7);
+    store(&a[344], wd3_t8);
+    store(&a[347], n672);
+    store(&a[349], n682);
+    store(&a[350], n685);
 }
-/// Task 11 `f_2^1,3..4+…`: 16 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[7]);
+/// Task 5 `f_2^1,3+v_3+w_3`: 8 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let qdr2 = load(&a[231]);
-    let v2_0 = load(&a[243]);
     let v2_1 = load(&a[244]);
-    let w2_0 = load(&a[245]);
-    let w2_1 = load(&a[246]);
-    let e2_0 = v2_0 - w2_0;
-    let f2_1_t1 = 0.5 * v2_0;
+    let X3_01 = load(&a[310]);
+    let X3_00 = load(&a[311]);
     let f2_1_t2 = 0.5 * v2_1;
-    let f2_1_t3 = 0.5 * qd2;
-    let f2_1_t8 = w2_1 * f2_1_t3;
-    let f2_1_t9 = qdr2 * f2_1_t1;
-    let f2_1_t10 = w2_0 * f2_1_t3;
-    let f2_1_t11 = w2_1 * f2_1_t1;
-    let f2_1_t12 = w2_0 * f2_1_t2;
-    let n305 = f2_1_t12 - f2_1_t11;
-    let f2_1_t14 = qdr2 * f2_1_t3;
-    let f2_2_2 = f2_1_t11 + f2_1_t12;
     let f2_3_t1 = qdr2 * f2_1_t2;
-    let f2_3_0 = f2_1_t8 + f2_3_t1;
-    let n352 = e2_0 * f2_3_0;
-    let n360 = w2_0 * f2_1_t1;
-    store(&a[255], e2_0);
-    store(&a[260], f2_1_t1);
-    store(&a[261], f2_1_t2);
-    store(&a[262], f2_1_t3);
-    store(&a[265], f2_1_t8);
-    store(&a[267], f2_1_t9);
-    store(&a[268], f2_1_t10);
-    store(&a[269], f2_1_t11);
-    store(&a[270], f2_1_t12);
-    store(&a[271], n305);
-    store(&a[272], f2_1_t14);
-    store(&a[274], f2_2_2);
-    store(&a[280], f2_3_t1);
-    store(&a[281], f2_3_0);
-    store(&a[282], n352);
-    store(&a[283], n360);
+    let v3_t3 = v2_1 * X3_01;
+    let v3_t5 = v2_1 * X3_00;
+    let n592 = 0.15005 * v3_t5;
+    let n599 = 0.0203 * v3_t5;
+    let n605 = 0.15005 * v3_t3;
+    let n625 = qdr2 * X3_01;
+    store(&a[262], f2_1_t2);
+    store(&a[276], f2_3_t1);
+    store(&a[314], v3_t3);
+    store(&a[316], v3_t5);
+    store(&a[318], n592);
+    store(&a[321], n599);
+    store(&a[323], n605);
+    store(&a[334], n625);
 }
-/// Task 12 `f_2^1..2,4..9+adot_2^5,9+…`: 47 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 6 `X_4`: 16 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    let q4 = load(&a[3]);
+    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let X4_01 = sincos_q4.0;
+    let X4_00 = sincos_q4.1;
+    store(&a[415], X4_01);
+    store(&a[416], X4_00);
+}
+/// Task 7 `w_2..4+e_2`: 8 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr1 = load(&a[228]);
+    let X2_01 = load(&a[241]);
+    let X2_00 = load(&a[242]);
+    let v2_0 = load(&a[243]);
+    let X3_01 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let X4_00 = load(&a[416]);
+    let w2_0 = qdr1 * X2_01;
+    let w2_1 = qdr1 * X2_00;
+    let e2_0 = v2_0 - w2_0;
+    let w3_t2 = w2_0 * X3_00;
+    let w3_t3 = w2_1 * X3_01;
+    let w3_0 = w3_t2 + w3_t3;
+    let w3_t4 = w2_0 * X3_01;
+    let w4_t1 = w3_0 * X4_00;
+    store(&a[246], w2_0);
+    store(&a[247], w2_1);
+    store(&a[258], e2_0);
+    store(&a[328], w3_t2);
+    store(&a[329], w3_t3);
+    store(&a[330], w3_0);
+    store(&a[331], w3_t4);
+    store(&a[429], w4_t1);
+}
+/// Task 8 `f_2^1,3..6,8..9+F_2+…`: 58 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qd_d2 = load(&a[19]);
-    let p2_5 = load(&a[56]);
-    let a2_5 = load(&a[116]);
+    let a2_1 = load(&a[112]);
+    let a2_2 = load(&a[113]);
+    let a2_3 = load(&a[114]);
+    let a2_4 = load(&a[115]);
     let qdr2_t1 = load(&a[230]);
     let qdr2 = load(&a[231]);
     let qddr2 = load(&a[232]);
     let s2 = load(&a[233]);
+    let v2_0 = load(&a[243]);
     let v2_1 = load(&a[244]);
-    let w2_0 = load(&a[245]);
-    let w2_1 = load(&a[246]);
-    let w2_4 = load(&a[247]);
-    let wd2_0 = load(&a[249]);
-    let e2_0 = load(&a[255]);
-    let f2_1_t2 = load(&a[261]);
-    let f2_1_t8 = load(&a[265]);
-    let f2_1_t12 = load(&a[270]);
-    let f2_1_t14 = load(&a[272]);
-    let f2_3_t1 = load(&a[280]);
-    let n360 = load(&a[283]);
+    let w2_0 = load(&a[246]);
+    let w2_1 = load(&a[247]);
+    let e2_0 = load(&a[258]);
+    let f2_1_t2 = load(&a[262]);
     let v2_4 = 0.4318 * qd2;
     let v2_5 = -0.4318 * v2_1;
     let e2_1 = v2_1 - w2_1;
-    let e2_4 = v2_4 - w2_4;
+    let f2_1_t1 = 0.5 * v2_0;
+    let f2_1_t3 = 0.5 * qd2;
     let f2_1_t4 = 0.5 * v2_4;
     let f2_1_t5 = 0.5 * v2_5;
     let f2_1_t6 = qdr2_t1 - qd_d2;
     let f2_1_t7 = f2_1_t2 * f2_1_t6;
-    let n297 = f2_1_t7 + f2_1_t8;
+    let f2_1_t8 = w2_1 * f2_1_t3;
+    let f2_1_t9 = qdr2 * f2_1_t1;
+    let f2_1_t10 = w2_0 * f2_1_t3;
+    let n301 = f2_1_t9 - f2_1_t10;
+    let f2_1_t11 = w2_1 * f2_1_t1;
+    let f2_1_t12 = w2_0 * f2_1_t2;
     let f2_1_t13 = w2_1 * f2_1_t2;
-    let n313 = w2_1 * f2_1_t5;
-    let f2_2_0 = f2_1_t7 - f2_1_t8;
+    let f2_1_t14 = qdr2 * f2_1_t3;
+    let f2_1_t15 = f2_1_t4 * f2_1_t6;
+    let f2_1_1 = f2_1_t9 + f2_1_t10;
+    let f2_2_2 = f2_1_t11 + f2_1_t12;
+    let adot2_1_t1 = e2_1 * f2_1_1;
+    let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
+    let n355 = s2 * f2_3_2;
     let f2_4_t1 = 2.0 * f2_1_t13;
-    let n366 = -2.0 * f2_1_t13;
-    let f2_4_t2 = 2.0 * n360;
+    let f2_4_t2 = 2.0 * (w2_0 * f2_1_t1);
     let f2_4_2 = f2_4_t2 - f2_4_t1;
-    let f2_4_t4 = 2.0 * f2_1_t8;
-    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
+    let f2_4_t3 = 2.0 * f2_1_t10;
+    let n371 = f2_1_t1 * f2_1_t6 + (f2_1_t9 - f2_4_t3);
     let f2_5_1 = 2.0 * f2_1_t14 - f2_4_t2;
     let f2_5_0 = qddr2 + 2.0 * f2_1_t12;
-    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + s2 * f2_5_2));
+    let n396 = e2_0 * f2_5_0 + e2_1 * f2_5_1;
     let n405 = f2_4_t1 - f2_1_t14;
+    let f2_6_1 = qddr2 - 2.0 * f2_1_t11;
+    let n482 = f2_1_t14 + f2_4_t2;
+    let f2_8_t1 = 2.0 * (w2_1 * f2_1_t5);
+    let n491 = -2.0 * f2_1_t15 - f2_8_t1;
+    let f2_9_5 = -2.0 * f2_1_t13 - f2_4_t2;
+    let n525 = f2_1_t15 + f2_8_t1 - qdr2 * f2_1_t4;
+    let n2850 = a2_2 * f2_2_2 - a2_1 * f2_2_2 + a2_3 * f2_3_2;
+    let n2853 = a2_4 * f2_4_2;
+    store(&a[245], v2_4);
+    store(&a[259], e2_1);
+    store(&a[263], f2_1_t3);
+    store(&a[264], f2_1_t4);
+    store(&a[265], f2_1_t5);
+    store(&a[266], f2_1_t6);
+    store(&a[267], f2_1_t7);
+    store(&a[268], f2_1_t8);
+    store(&a[269], f2_1_t9);
+    store(&a[270], n301);
+    store(&a[271], f2_1_1);
+    store(&a[272], f2_2_2);
+    store(&a[274], adot2_1_t1);
+    store(&a[278], n355);
+    store(&a[279], f2_4_2);
+    store(&a[280], f2_4_t3);
+    store(&a[281], n371);
+    store(&a[284], f2_5_1);
+    store(&a[285], f2_5_0);
+    store(&a[286], n396);
+    store(&a[288], n405);
+    store(&a[290], f2_6_1);
+    store(&a[298], n482);
+    store(&a[299], n491);
+    store(&a[303], f2_9_5);
+    store(&a[304], n525);
+    store(&a[813], n2850);
+    store(&a[814], n2853);
+}
+/// Task 9 `v_3..4+w_4+…`: 20 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    let qd4 = load(&a[9]);
+    let v2_0 = load(&a[243]);
+    let e2_t2 = load(&a[260]);
+    let X3_01 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let v3_t1 = load(&a[312]);
+    let v3_t3 = load(&a[314]);
+    let v3_t5 = load(&a[316]);
+    let n592 = load(&a[318]);
+    let n596 = load(&a[319]);
+    let n599 = load(&a[321]);
+    let w3_t1 = load(&a[327]);
+    let X4_01 = load(&a[415]);
+    let X4_00 = load(&a[416]);
+    let w4_t1 = load(&a[429]);
+    let v3_t2 = v2_0 * X3_00;
+    let v3_0 = v3_t2 + v3_t3;
+    let v3_t4 = v2_0 * X3_01;
+    let v3_2 = v3_t5 - v3_t4;
+    let v3_3 = n592 - 0.15005 * v3_t4 + n596;
+    let v3_4 = e2_t2 + (n599 - 0.0203 * v3_t4);
+    let v4_1 = qd4 + v3_2;
+    let v4_t1 = v3_0 * X4_00;
+    let v4_t2 = v3_t1 * X4_01;
+    let v4_0 = v4_t1 - v4_t2;
+    let v4_t3 = v3_0 * X4_01;
+    let v4_t4 = v3_t1 * X4_00;
+    let v4_2 = v4_t3 + v4_t4;
+    let w4_t2 = w3_t1 * X4_01;
+    let w4_0 = w4_t1 - w4_t2;
+    let e4_0 = v4_0 - w4_0;
+    store(&a[313], v3_t2);
+    store(&a[315], v3_0);
+    store(&a[317], v3_2);
+    store(&a[320], v3_3);
+    store(&a[322], v3_4);
+    store(&a[417], v4_1);
+    store(&a[418], v4_t1);
+    store(&a[419], v4_t2);
+    store(&a[420], v4_0);
+    store(&a[421], v4_t3);
+    store(&a[422], v4_t4);
+    store(&a[423], v4_2);
+    store(&a[430], w4_t2);
+    store(&a[431], w4_0);
+    store(&a[448], e4_0);
+}
+/// Task 10 `wd_3..4+…`: 42 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let qd3 = load(&a[8]);
+    let qd_d3 = load(&a[20]);
+    let qdd_d3 = load(&a[26]);
+    let lambda3 = load(&a[32]);
+    let qddr2 = load(&a[232]);
+    let qdr4 = load(&a[236]);
+    let wd2_4 = load(&a[255]);
+    let wd2_t4 = load(&a[256]);
+    let wd2_t5 = load(&a[257]);
+    let X3_01 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let v3_0 = load(&a[315]);
+    let v3_3 = load(&a[320]);
+    let v3_4 = load(&a[322]);
+    let wd3_t4 = load(&a[339]);
+    let wd3_t5 = load(&a[340]);
+    let wd3_t6 = load(&a[341]);
+    let wd3_t7 = load(&a[343]);
+    let wd3_t8 = load(&a[344]);
+    let n672 = load(&a[347]);
+    let X4_01 = load(&a[415]);
+    let X4_00 = load(&a[416]);
+    let n1103 = load(&a[438]);
+    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
+    let f2_7_t3 = wd2_t5 - wd2_t4;
+    let wd3_t1 = qddr2 + qddr3;
+    let wd3_0 = wd3_t5 + wd3_t6;
+    let wd3_3 = 0.15005 * wd3_t8 - 0.15005 * wd3_t7 + X3_00 * wd3_t4 + wd2_4 * X3_01;
+    let wd3_4 = f2_7_t3 + (n672 - 0.0203 * wd3_t7);
+    let wd4_t1 = wd3_0 - n1103;
+    let wd4_t2 = wd3_t1 + qdr4 * v3_0;
+    let wd4_t3 = wd3_3 + qdr4 * v3_4;
+    let wd4_t4 = wd3_4 - qdr4 * v3_3;
+    let wd4_t5 = X4_00 * wd4_t1;
+    let wd4_t6 = X4_01 * wd4_t2;
+    let wd4_t7 = X4_01 * wd4_t1;
+    let wd4_t8 = X4_00 * wd4_t2;
+    let wd4_2 = wd4_t7 + wd4_t8;
+    let wd4_3 = -0.4318 * wd4_t7 - 0.4318 * wd4_t8 + X4_00 * wd4_t3 + X4_01 * wd4_t4;
+    let wd4_t9 = 0.4318 * wd4_t5 - 0.4318 * wd4_t6 + X4_01 * wd4_t3;
+    let wd4_t10 = X4_00 * wd4_t4;
+    let wd5_4 = wd4_t10 - wd4_t9;
+    store(&a[293], f2_7_t3);
+    store(&a[338], wd3_t1);
+    store(&a[342], wd3_0);
+    store(&a[346], wd3_3);
+    store(&a[348], wd3_4);
+    store(&a[440], wd4_t5);
+    store(&a[441], wd4_t6);
+    store(&a[443], wd4_2);
+    store(&a[444], wd4_3);
+    store(&a[445], wd4_t9);
+    store(&a[446], wd4_t10);
+    store(&a[476], wd5_4);
+}
+/// Task 11 `X_5`: 16 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_01 = sincos_q5.0;
+    let X5_00 = sincos_q5.1;
+    store(&a[497], X5_01);
+    store(&a[498], X5_00);
+}
+/// Task 12 `w_3..5+f_3^1+…`: 20 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr2 = load(&a[231]);
+    let qdr4 = load(&a[236]);
+    let w2_1 = load(&a[247]);
+    let X3_00 = load(&a[311]);
+    let v3_t1 = load(&a[312]);
+    let w3_t1 = load(&a[327]);
+    let w3_t2 = load(&a[328]);
+    let w3_t3 = load(&a[329]);
+    let w3_0 = load(&a[330]);
+    let w3_t4 = load(&a[331]);
+    let X5_01 = load(&a[497]);
+    let X5_00 = load(&a[498]);
+    let v3_1 = -v3_t1;
+    let w3_t5 = w2_1 * X3_00;
+    let w3_2 = w3_t5 - w3_t4;
+    let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + 0.0203 * w3_t1
+        + 0.4318 * (qdr2 * X3_00);
+    let f3_1_t2 = 0.5 * v3_1;
+    let f3_1_t7 = w3_t4 - w3_t5;
+    let f3_1_t8 = f3_1_t2 * f3_1_t7;
+    let f3_1_t13 = w3_0 * f3_1_t2;
+    let w4_1 = qdr4 + w3_2;
+    let n1530 = w4_1 * X5_01;
+    let w5_t3 = w4_1 * X5_00;
+    let n1538 = w3_5 * X5_01;
+    let w5_t5 = w3_5 * X5_00;
+    store(&a[332], w3_t5);
+    store(&a[333], w3_2);
+    store(&a[337], w3_5);
+    store(&a[357], f3_1_t2);
+    store(&a[362], f3_1_t7);
+    store(&a[363], f3_1_t8);
+    store(&a[367], f3_1_t13);
+    store(&a[428], w4_1);
+    store(&a[508], n1530);
+    store(&a[510], w5_t3);
+    store(&a[512], n1538);
+    store(&a[513], w5_t5);
+}
+/// Task 13 `w_3..4+f_3^1,4^1+…`: 23 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    let w2_1 = load(&a[247]);
+    let e2_t2 = load(&a[260]);
+    let v3_0 = load(&a[315]);
+    let w3_t1 = load(&a[327]);
+    let w3_t4 = load(&a[331]);
+    let w3_t5 = load(&a[332]);
+    let n625 = load(&a[334]);
+    let X4_01 = load(&a[415]);
+    let X4_00 = load(&a[416]);
+    let w4_t1 = load(&a[429]);
+    let w4_t2 = load(&a[430]);
+    let e2_t1 = 0.4318 * w2_1;
+    let e2_5 = e2_t1 - e2_t2;
+    let w3_3 = 0.15005 * w3_t5 - 0.15005 * w3_t4 + 0.4318 * n625;
+    let w3_4 = e2_t1 + (0.0203 * w3_t5 - 0.0203 * w3_t4);
+    let f3_1_t1 = 0.5 * v3_0;
+    let f3_1_t12 = w3_t1 * f3_1_t1;
+    let n1085 = w3_3 * X4_00;
+    let n1087 = w3_4 * X4_01;
+    let w4_t5 = 0.4318 * w4_t1 - 0.4318 * w4_t2 + w3_3 * X4_01;
+    let w4_t6 = w3_4 * X4_00;
+    let w4_5 = w4_t5 - w4_t6;
+    let w5_4 = w4_t6 - w4_t5;
+    store(&a[261], e2_5);
+    store(&a[335], w3_3);
+    store(&a[336], w3_4);
+    store(&a[356], f3_1_t1);
+    store(&a[366], f3_1_t12);
+    store(&a[434], n1085);
+    store(&a[435], n1087);
+    store(&a[437], w4_5);
+    store(&a[458], w5_4);
+}
+/// Task 14 `f_2^1,6..9+adot_2^6..10+…`: 29 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    let a2_10 = load(&a[121]);
+    let qdr2 = load(&a[231]);
+    let w2_0 = load(&a[246]);
+    let wd2_3 = load(&a[254]);
+    let wd2_4 = load(&a[255]);
+    let wd2_t4 = load(&a[256]);
+    let wd2_t5 = load(&a[257]);
+    let e2_0 = load(&a[258]);
+    let e2_1 = load(&a[259]);
+    let e2_5 = load(&a[261]);
+    let f2_1_t3 = load(&a[263]);
+    let f2_1_t4 = load(&a[264]);
+    let f2_1_t5 = load(&a[265]);
+    let f2_1_t6 = load(&a[266]);
+    let n405 = load(&a[288]);
+    let f2_6_1 = load(&a[290]);
+    let f2_7_t3 = load(&a[293]);
+    let n525 = load(&a[304]);
+    let wd2_5 = wd2_t4 - wd2_t5;
+    let f2_6_t1 = f2_1_t3 * f2_1_t6;
+    let f2_6_0 = f2_6_t1 + n405;
+    let n414 = e2_0 * f2_6_0 + e2_1 * f2_6_1;
     let f2_8_1 = qdr2 * f2_1_t5 + f2_1_t5 * f2_1_t6;
     let f2_7_t1 = 2.0 * (w2_0 * f2_1_t4);
     let f2_7_t2 = 2.0 * (w2_0 * f2_1_t5);
-    let n482 = f2_1_t14 + f2_4_t2;
-    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
-    let n537 = e2_4 * f2_9_4;
-    let n2849 = a2_5 * f2_5_1;
-    let n2850 = a2_5 * f2_5_2;
-    store(&a[256], e2_1);
-    store(&a[257], e2_4);
-    store(&a[263], f2_1_t4);
-    store(&a[264], f2_1_t6);
-    store(&a[266], n297);
-    store(&a[273], n313);
-    store(&a[277], f2_2_0);
-    store(&a[284], n366);
-    store(&a[285], f2_4_t2);
-    store(&a[286], f2_4_2);
-    store(&a[288], f2_4_t4);
-    store(&a[289], f2_4_1);
-    store(&a[291], f2_5_0);
-    store(&a[293], n405);
-    store(&a[294], f2_8_1);
-    store(&a[295], f2_7_t1);
-    store(&a[296], f2_7_t2);
-    store(&a[301], n482);
-    store(&a[309], f2_9_4);
-    store(&a[311], n537);
-    store(&a[859], n2849);
-    store(&a[860], n2850);
-    store(&a[182], adot2_5);
+    let f2_7_1 = f2_7_t3 - f2_7_t1;
+    let f2_7_2 = wd2_4 - f2_7_t2;
+    let n460 = e2_1 * f2_7_1 - e2_0 * f2_8_1;
+    let f2_8_0 = wd2_5 + f2_7_t1;
+    let n500 = e2_0 * f2_8_0 + e2_1 * f2_8_1;
+    let f2_9_0 = f2_7_t2 - wd2_4;
+    let f2_9_1 = wd2_3 + n525;
+    let n536 = e2_0 * f2_9_0 + e2_1 * f2_9_1;
+    let n555 = e2_5 * f2_8_0;
+    let n2903 = a2_10 * f2_8_0;
+    store(&a[287], f2_6_t1);
+    store(&a[289], f2_6_0);
+    store(&a[291], n414);
+    store(&a[292], f2_8_1);
+    store(&a[294], f2_7_1);
+    store(&a[295], f2_7_2);
+    store(&a[296], n460);
+    store(&a[300], f2_8_0);
+    store(&a[301], n500);
+    store(&a[305], f2_9_0);
+    store(&a[306], f2_9_1);
+    store(&a[307], n536);
+    store(&a[309], n555);
+    store(&a[818], n2903);
 }
-/// Task 13 `f_2^6..9+adot_2^6..8+F_2+…`: 40 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 15 `f_2^1..4,7..8+adot_2^3,7..9+F_2`: 26 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_3 = load(&a[54]);
+    let a2_7 = load(&a[118]);
+    let a2_8 = load(&a[119]);
+    let a2_9 = load(&a[120]);
+    let wd2_0 = load(&a[250]);
+    let wd2_t2 = load(&a[251]);
+    let wd2_t3 = load(&a[252]);
+    let wd2_1 = load(&a[253]);
+    let e2_0 = load(&a[258]);
+    let e2_5 = load(&a[261]);
+    let f2_1_t7 = load(&a[267]);
+    let f2_1_t8 = load(&a[268]);
+    let n301 = load(&a[270]);
+    let adot2_1_t1 = load(&a[274]);
+    let f2_3_t1 = load(&a[276]);
+    let n355 = load(&a[278]);
+    let f2_4_t3 = load(&a[280]);
+    let n371 = load(&a[281]);
+    let f2_9_5 = load(&a[303]);
+    let n2903 = load(&a[818]);
+    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
+    let f2_2_1 = wd2_1 + n301;
+    let f2_3_0 = f2_1_t8 + f2_3_t1;
+    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 - adot2_1_t1 + n355));
+    let f2_4_t4 = 2.0 * f2_1_t8;
+    let f2_4_0 = wd2_1 + n371;
+    let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
+    let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
+    let n465 = e2_5 * f2_7_5;
+    let f2_8_5 = wd2_0 + f2_4_t4;
+    let n505 = e2_5 * f2_8_5;
+    let n539 = e2_5 * f2_9_5;
+    let n2906 = a2_7 * f2_7_5 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + n2903;
+    store(&a[273], f2_1_0);
+    store(&a[275], f2_2_1);
+    store(&a[277], f2_3_0);
+    store(&a[282], f2_4_0);
+    store(&a[283], f2_4_1);
+    store(&a[297], n465);
+    store(&a[302], n505);
+    store(&a[308], n539);
+    store(&a[820], n2906);
+    store(&a[180], adot2_3);
+}
+/// Task 16 `f_2^5..6,8..9+adot_2^5..10+F_2+…`: 56 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_5 = load(&a[56]);
     let p2_6 = load(&a[57]);
+    let p2_7 = load(&a[58]);
+    let p2_8 = load(&a[59]);
+    let p2_9 = load(&a[60]);
+    let p2_10 = load(&a[61]);
+    let a2_5 = load(&a[116]);
     let a2_6 = load(&a[117]);
     let a2_7 = load(&a[118]);
     let a2_8 = load(&a[119]);
     let a2_9 = load(&a[120]);
     let a2_10 = load(&a[121]);
-    let qddr2 = load(&a[232]);
     let s2 = load(&a[233]);
-    let wd2_1 = load(&a[250]);
-    let wd2_4 = load(&a[252]);
-    let wd2_t4 = load(&a[253]);
-    let wd2_t5 = load(&a[254]);
-    let e2_0 = load(&a[255]);
-    let e2_1 = load(&a[256]);
-    let f2_1_t3 = load(&a[262]);
-    let f2_1_t6 = load(&a[264]);
-    let f2_1_t9 = load(&a[267]);
-    let f2_1_t11 = load(&a[269]);
-    let n405 = load(&a[293]);
-    let f2_8_1 = load(&a[294]);
-    let f2_7_t1 = load(&a[295]);
-    let f2_7_t2 = load(&a[296]);
-    let f2_7_t3 = load(&a[297]);
-    let f2_9_4 = load(&a[309]);
-    let wd2_5 = wd2_t4 - wd2_t5;
-    let f2_6_t1 = f2_1_t3 * f2_1_t6;
-    let f2_6_0 = f2_6_t1 + n405;
-    let f2_6_1 = qddr2 - 2.0 * f2_1_t11;
+    let v2_4 = load(&a[245]);
+    let w2_4 = load(&a[248]);
+    let wd2_0 = load(&a[250]);
+    let wd2_1 = load(&a[253]);
+    let wd2_3 = load(&a[254]);
+    let f2_1_t7 = load(&a[267]);
+    let f2_1_t9 = load(&a[269]);
+    let f2_3_t1 = load(&a[276]);
+    let f2_5_0 = load(&a[285]);
+    let n396 = load(&a[286]);
+    let f2_6_t1 = load(&a[287]);
+    let n414 = load(&a[291]);
+    let f2_7_2 = load(&a[295]);
+    let n460 = load(&a[296]);
+    let n465 = load(&a[297]);
+    let n482 = load(&a[298]);
+    let n491 = load(&a[299]);
+    let n500 = load(&a[301]);
+    let n505 = load(&a[302]);
+    let n536 = load(&a[307]);
+    let n539 = load(&a[308]);
+    let n555 = load(&a[309]);
+    let n2850 = load(&a[813]);
+    let n2853 = load(&a[814]);
+    let e2_4 = v2_4 - w2_4;
+    let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
+    let adot2_5 = -(p2_5 * (n396 + s2 * f2_5_2));
     let f2_6_2 = wd2_1 + 2.0 * f2_1_t9;
-    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + s2 * f2_6_2));
-    let f2_7_1 = f2_7_t3 - f2_7_t1;
-    let f2_7_2 = wd2_4 - f2_7_t2;
-    let n462 = e2_1 * f2_7_1 - e2_0 * f2_8_1 + s2 * f2_7_2;
-    let f2_8_0 = wd2_5 + f2_7_t1;
-    let n500 = e2_0 * f2_8_0 + e2_1 * f2_8_1;
-    let f2_9_0 = f2_7_t2 - wd2_4;
-    let n2887 = a2_6 * f2_6_0 - a2_7 * f2_8_1;
-    let n2889 = a2_6 * f2_6_2 + a2_7 * f2_7_2;
-    let n2891 = a2_8 * f2_8_1 + (a2_6 * f2_6_1 + a2_7 * f2_7_1);
-    let n2897 = a2_9 * f2_9_4 + a2_10 * f2_7_2;
-    store(&a[292], f2_6_t1);
-    store(&a[299], f2_7_2);
-    store(&a[300], n462);
-    store(&a[302], f2_8_0);
-    store(&a[305], n500);
-    store(&a[307], f2_9_0);
-    store(&a[863], n2887);
-    store(&a[864], n2889);
-    store(&a[865], n2891);
-    store(&a[867], n2897);
-    store(&a[183], adot2_6);
-}
-/// Task 14 `f_2^1..2,4,8..9+adot_2^1..2,4,8..9+F_2`: 40 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_1 = load(&a[112]);
-    let a2_2 = load(&a[113]);
-    let a2_3 = load(&a[114]);
-    let a2_4 = load(&a[115]);
-    let a2_5 = load(&a[116]);
-    let a2_8 = load(&a[119]);
-    let qdr2 = load(&a[231]);
-    let s2 = load(&a[233]);
-    let wd2_0 = load(&a[249]);
-    let wd2_1 = load(&a[250]);
-    let wd2_3 = load(&a[251]);
-    let e2_0 = load(&a[255]);
-    let e2_1 = load(&a[256]);
-    let f2_1_t1 = load(&a[260]);
-    let f2_1_t4 = load(&a[263]);
-    let f2_1_t6 = load(&a[264]);
-    let n297 = load(&a[266]);
-    let f2_1_t9 = load(&a[267]);
-    let f2_1_t10 = load(&a[268]);
-    let n313 = load(&a[273]);
-    let f2_2_0 = load(&a[277]);
-    let f2_3_0 = load(&a[281]);
-    let f2_4_t4 = load(&a[288]);
-    let f2_5_0 = load(&a[291]);
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    let f2_1_1 = f2_1_t9 + f2_1_t10;
-    let f2_1_0 = wd2_0 + n297;
-    let adot2_1_t1 = e2_1 * f2_1_1;
-    let n332 = e2_0 * f2_1_0 + adot2_1_t1;
-    let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
-    let n343 = e2_0 * f2_2_0 + e2_1 * f2_2_1;
-    let f2_4_t3 = 2.0 * f2_1_t10;
-    let f2_4_0 = wd2_1 + (f2_1_t1 * f2_1_t6 + (f2_1_t9 - f2_4_t3));
-    let n377 = e2_0 * f2_4_0;
-    let f2_8_t1 = 2.0 * n313;
-    let f2_8_2 = -2.0 * f2_1_t15 - f2_8_t1 - wd2_3;
-    let f2_8_5 = wd2_0 + f2_4_t4;
-    let n501 = s2 * f2_8_2;
-    let f2_9_1 = wd2_3 + (f2_1_t15 + f2_8_t1 - qdr2 * f2_1_t4);
-    let n535 = e2_1 * f2_9_1;
-    let n2835 = a2_1 * f2_1_1;
-    let n2842 = a2_3 * f2_1_1;
-    let n2866 = a2_8 * f2_8_5;
-    let n2884 = a2_3 * f2_3_0 + (a2_1 * f2_1_0 + a2_2 * f2_2_0)
-        + (a2_4 * f2_4_0 + a2_5 * f2_5_0);
-    store(&a[275], adot2_1_t1);
-    store(&a[276], n332);
-    store(&a[278], f2_2_1);
-    store(&a[279], n343);
-    store(&a[287], f2_4_t3);
-    store(&a[290], n377);
-    store(&a[303], f2_8_2);
-    store(&a[304], f2_8_5);
-    store(&a[306], n501);
-    store(&a[308], f2_9_1);
-    store(&a[310], n535);
-    store(&a[857], n2835);
-    store(&a[858], n2842);
-    store(&a[861], n2866);
-    store(&a[862], n2884);
-}
-/// Task 15 `adot_2^1..4+F_2+…`: 39 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_1 = load(&a[52]);
-    let p2_2 = load(&a[53]);
-    let p2_3 = load(&a[54]);
-    let p2_4 = load(&a[55]);
-    let a2_1 = load(&a[112]);
-    let a2_2 = load(&a[113]);
-    let a2_3 = load(&a[114]);
-    let a2_4 = load(&a[115]);
-    let a2_8 = load(&a[119]);
-    let a2_9 = load(&a[120]);
-    let qddr2 = load(&a[232]);
-    let s2 = load(&a[233]);
-    let e2_1 = load(&a[256]);
-    let n305 = load(&a[271]);
-    let f2_2_2 = load(&a[274]);
-    let adot2_1_t1 = load(&a[275]);
-    let n332 = load(&a[276]);
-    let f2_2_1 = load(&a[278]);
-    let n343 = load(&a[279]);
-    let n352 = load(&a[282]);
-    let f2_4_2 = load(&a[286]);
-    let f2_4_1 = load(&a[289]);
-    let n377 = load(&a[290]);
-    let f2_8_2 = load(&a[303]);
-    let f2_9_1 = load(&a[308]);
-    let n2835 = load(&a[857]);
-    let n2842 = load(&a[858]);
-    let n2849 = load(&a[859]);
-    let n2850 = load(&a[860]);
-    let n2889 = load(&a[864]);
-    let n2891 = load(&a[865]);
-    let adot2_1_t2 = s2 * f2_2_2;
-    let adot2_1 = -(p2_1 * (n332 - adot2_1_t2));
-    let adot2_2 = -(p2_2 * (adot2_1_t2 + n343));
-    let f2_3_2 = qddr2 + n305;
-    let adot2_3 = -(p2_3 * (n352 - adot2_1_t1 + s2 * f2_3_2));
-    let adot2_4 = -(p2_4 * (n377 + e2_1 * f2_4_1 + s2 * f2_4_2));
-    let n2905 = n2835 + a2_2 * f2_2_1 - n2842 + (a2_4 * f2_4_1 + n2849)
-        + (a2_9 * f2_9_1 + n2891);
-    let n2906 = a2_3 * f2_3_2 + (a2_2 * f2_2_2 - a2_1 * f2_2_2) + (a2_4 * f2_4_2 + n2850)
-        + (a2_8 * f2_8_2 + n2889);
-    store(&a[870], n2905);
-    store(&a[871], n2906);
-    store(&a[178], adot2_1);
-    store(&a[179], adot2_2);
-    store(&a[180], adot2_3);
-    store(&a[181], adot2_4);
-}
-/// Task 16 `X_5`: 8 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let X5_01 = sincos_q5.0;
-    store(&a[511], X5_01);
-}
-/// Task 17 `w_3..5+X_5+…`: 30 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let qdr2 = load(&a[231]);
-    let w2_1 = load(&a[246]);
-    let X3_01 = load(&a[312]);
-    let w3_t4 = load(&a[328]);
-    let w3_t5 = load(&a[329]);
-    let X4_01 = load(&a[400]);
-    let X4_00 = load(&a[401]);
-    let w4_t3 = load(&a[419]);
-    let w4_t4 = load(&a[420]);
-    let X5_01 = load(&a[511]);
-    let e2_t1 = 0.4318 * w2_1;
-    let w3_3 = 0.15005 * w3_t5 - 0.15005 * w3_t4 + 0.4318 * (qdr2 * X3_01);
-    let w3_4 = e2_t1 + (0.0203 * w3_t5 - 0.0203 * w3_t4);
-    let w4_3 = -0.4318 * w4_t3 - 0.4318 * w4_t4 + w3_3 * X4_00 + w3_4 * X4_01;
-    let n1093 = w3_3 * X4_01;
-    let w4_t6 = w3_4 * X4_00;
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let X5_00 = sincos_q5.1;
-    let n1537 = w4_3 * X5_00;
-    let w5_t4 = w4_3 * X5_01;
-    store(&a[258], e2_t1);
-    store(&a[331], w3_3);
-    store(&a[332], w3_4);
-    store(&a[422], w4_3);
-    store(&a[424], n1093);
-    store(&a[425], w4_t6);
-    store(&a[512], X5_00);
-    store(&a[528], n1537);
-    store(&a[531], w5_t4);
-}
-/// Task 18 `v_3..5+w_4..5+…`: 30 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = load(&a[9]);
-    let qdr4 = load(&a[236]);
-    let v2_0 = load(&a[243]);
-    let v2_1 = load(&a[244]);
-    let X3_01 = load(&a[312]);
-    let v3_t5 = load(&a[318]);
-    let n595 = load(&a[320]);
-    let w3_0 = load(&a[327]);
-    let w3_2 = load(&a[330]);
-    let X4_01 = load(&a[400]);
-    let X4_00 = load(&a[401]);
-    let v4_t3 = load(&a[405]);
-    let n1057 = load(&a[407]);
-    let w4_t2 = load(&a[417]);
-    let X5_01 = load(&a[511]);
-    let e2_t2 = 0.4318 * v2_1;
-    let v3_t4 = v2_0 * X3_01;
-    let v3_2 = v3_t5 - v3_t4;
-    let v3_3 = 0.15005 * v3_t5 - 0.15005 * v3_t4 + 0.4318 * n595;
-    let v3_4 = e2_t2 + (0.0203 * v3_t5 - 0.0203 * v3_t4);
-    let e3_2 = v3_2 - w3_2;
-    let f3_1_t4 = 0.5 * v3_3;
-    let v4_1 = qd4 + v3_2;
-    let n1061 = -0.4318 * v4_t3 - n1057 + v3_3 * X4_00;
-    let n1062 = v3_4 * X4_01;
-    let n1068 = v3_3 * X4_01;
-    let v4_t6 = v3_4 * X4_00;
-    let w4_t1 = w3_0 * X4_00;
-    let w4_0 = w4_t1 - w4_t2;
-    let n1089 = 0.4318 * w4_t1;
-    let n1107 = qdr4 * v3_4;
-    let n1108 = qdr4 * v3_3;
-    let f4_1_t6 = w4_t2 - w4_t1;
-    let n1513 = v4_1 * X5_01;
-    let w5_t2 = w4_0 * X5_01;
-    store(&a[259], e2_t2);
-    store(&a[319], v3_2);
-    store(&a[321], v3_3);
-    store(&a[322], v3_4);
-    store(&a[342], e3_2);
-    store(&a[348], f3_1_t4);
-    store(&a[402], v4_1);
-    store(&a[408], n1061);
-    store(&a[409], n1062);
-    store(&a[413], n1068);
-    store(&a[415], v4_t6);
-    store(&a[418], w4_0);
-    store(&a[423], n1089);
-    store(&a[427], n1107);
-    store(&a[428], n1108);
-    store(&a[451], f4_1_t6);
-    store(&a[514], n1513);
-    store(&a[525], w5_t2);
-}
-/// Task 19 `adot_2^7..10+F_2+…`: 43 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_7 = load(&a[58]);
-    let p2_8 = load(&a[59]);
-    let p2_9 = load(&a[60]);
-    let p2_10 = load(&a[61]);
-    let a2_7 = load(&a[118]);
-    let a2_8 = load(&a[119]);
-    let a2_9 = load(&a[120]);
-    let a2_10 = load(&a[121]);
-    let e2_0 = load(&a[255]);
-    let e2_4 = load(&a[257]);
-    let e2_t1 = load(&a[258]);
-    let e2_t2 = load(&a[259]);
-    let n366 = load(&a[284]);
-    let f2_4_t2 = load(&a[285]);
-    let f2_4_t3 = load(&a[287]);
-    let f2_5_0 = load(&a[291]);
-    let f2_6_t1 = load(&a[292]);
-    let n453 = load(&a[298]);
-    let f2_7_2 = load(&a[299]);
-    let n462 = load(&a[300]);
-    let n482 = load(&a[301]);
-    let f2_8_0 = load(&a[302]);
-    let f2_8_5 = load(&a[304]);
-    let n500 = load(&a[305]);
-    let n501 = load(&a[306]);
-    let f2_9_0 = load(&a[307]);
-    let n535 = load(&a[310]);
-    let n537 = load(&a[311]);
-    let n2866 = load(&a[861]);
-    let n2884 = load(&a[862]);
-    let n2887 = load(&a[863]);
-    let e2_5 = e2_t1 - e2_t2;
-    let f2_7_5 = f2_4_t3 + n453;
-    let adot2_7 = -(p2_7 * (n462 + e2_4 * f2_5_0 + e2_5 * f2_7_5));
+    let adot2_6 = -(p2_6 * (n414 + s2 * f2_6_2));
+    let adot2_7 = -(p2_7 * (n460 + s2 * f2_7_2 + e2_4 * f2_5_0 + n465));
     let f2_8_4 = f2_6_t1 - n482;
-    let adot2_8 = -(p2_8 * (n500 + n501 + e2_4 * f2_8_4 + e2_5 * f2_8_5));
-    let f2_9_5 = n366 - f2_4_t2;
-    let adot2_9 = -(p2_9 * (e2_0 * f2_9_0 + n535 + n537 + e2_5 * f2_9_5));
-    let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + e2_5 * f2_8_0));
-    let n2894 = a2_7 * f2_5_0 + a2_8 * f2_8_4;
-    let n2903 = a2_7 * f2_7_5 + n2866 + (a2_9 * f2_9_5 + a2_10 * f2_8_0);
-    let n2904 = n2884 + (a2_9 * f2_9_0 + (a2_8 * f2_8_0 + n2887));
-    store(&a[866], n2894);
-    store(&a[868], n2903);
-    store(&a[869], n2904);
+    let f2_8_2 = n491 - wd2_3;
+    let adot2_8 = -(p2_8 * (n500 + s2 * f2_8_2 + e2_4 * f2_8_4 + n505));
+    let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
+    let adot2_9 = -(p2_9 * (n536 + e2_4 * f2_9_4 + n539));
+    let adot2_10 = -(p2_10 * (e2_4 * f2_7_2 + n555));
+    let n2887 = n2850 + n2853 + a2_5 * f2_5_2 + a2_6 * f2_6_2 + a2_7 * f2_7_2
+        + a2_8 * f2_8_2;
+    let n2905 = a2_7 * f2_5_0 + a2_8 * f2_8_4 + a2_9 * f2_9_4 + a2_10 * f2_7_2;
+    store(&a[815], n2887);
+    store(&a[819], n2905);
+    store(&a[182], adot2_5);
+    store(&a[183], adot2_6);
     store(&a[184], adot2_7);
     store(&a[185], adot2_8);
     store(&a[186], adot2_9);
     store(&a[187], adot2_10);
 }
-/// Task 20 `v_3..5+w_3..5+wd_4..5+…`: 30 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[7]);
-    let qdr2 = load(&a[231]);
-    let qdr4 = load(&a[236]);
-    let X3_00 = load(&a[313]);
-    let v3_t1 = load(&a[314]);
-    let v3_t2 = load(&a[315]);
-    let v3_t3 = load(&a[316]);
-    let v3_0 = load(&a[317]);
-    let w3_t1 = load(&a[324]);
-    let w3_t2 = load(&a[325]);
-    let w3_t3 = load(&a[326]);
-    let w3_2 = load(&a[330]);
-    let wd3_t1 = load(&a[334]);
-    let X4_00 = load(&a[401]);
-    let v4_t2 = load(&a[403]);
-    let n1065 = load(&a[411]);
-    let X5_01 = load(&a[511]);
-    let v3_5 = -0.15005 * v3_t2 - 0.15005 * v3_t3 + 0.0203 * v3_t1
-        + 0.4318 * (qd2 * X3_00);
-    let w3_5 = -0.15005 * w3_t2 - 0.15005 * w3_t3 + 0.0203 * w3_t1
-        + 0.4318 * (qdr2 * X3_00);
-    let e3_5 = v3_5 - w3_5;
-    let v4_t1 = v3_0 * X4_00;
-    let v4_0 = v4_t1 - v4_t2;
-    let n1067 = 0.4318 * v4_t1 - n1065;
-    let w4_1 = qdr4 + w3_2;
-    let wd4_t2 = wd3_t1 + qdr4 * v3_0;
-    let wd4_t8 = X4_00 * wd4_t2;
-    let n1124 = 0.4318 * wd4_t8;
-    let n1521 = v3_5 * X5_01;
-    let n1530 = w4_1 * X5_01;
-    let n1538 = w3_5 * X5_01;
-    let n1545 = v4_t2 - v4_t1;
-    store(&a[323], v3_5);
-    store(&a[333], w3_5);
-    store(&a[344], e3_5);
-    store(&a[404], v4_0);
-    store(&a[412], n1067);
-    store(&a[416], w4_1);
-    store(&a[430], wd4_t2);
-    store(&a[435], wd4_t8);
-    store(&a[438], n1124);
-    store(&a[518], n1521);
-    store(&a[523], n1530);
-    store(&a[529], n1538);
-    store(&a[533], n1545);
+/// Task 17 `adot_2^1..2,4+F_2+…`: 54 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_1 = load(&a[52]);
+    let p2_2 = load(&a[53]);
+    let p2_4 = load(&a[55]);
+    let a2_1 = load(&a[112]);
+    let a2_2 = load(&a[113]);
+    let a2_3 = load(&a[114]);
+    let a2_4 = load(&a[115]);
+    let a2_5 = load(&a[116]);
+    let a2_6 = load(&a[117]);
+    let a2_7 = load(&a[118]);
+    let a2_8 = load(&a[119]);
+    let a2_9 = load(&a[120]);
+    let s2 = load(&a[233]);
+    let e2_0 = load(&a[258]);
+    let e2_1 = load(&a[259]);
+    let f2_1_t7 = load(&a[267]);
+    let f2_1_t8 = load(&a[268]);
+    let f2_1_1 = load(&a[271]);
+    let f2_2_2 = load(&a[272]);
+    let f2_1_0 = load(&a[273]);
+    let adot2_1_t1 = load(&a[274]);
+    let f2_2_1 = load(&a[275]);
+    let f2_3_0 = load(&a[277]);
+    let f2_4_2 = load(&a[279]);
+    let f2_4_0 = load(&a[282]);
+    let f2_4_1 = load(&a[283]);
+    let f2_5_1 = load(&a[284]);
+    let f2_5_0 = load(&a[285]);
+    let f2_6_0 = load(&a[289]);
+    let f2_6_1 = load(&a[290]);
+    let f2_8_1 = load(&a[292]);
+    let f2_7_1 = load(&a[294]);
+    let f2_8_0 = load(&a[300]);
+    let f2_9_0 = load(&a[305]);
+    let f2_9_1 = load(&a[306]);
+    let adot2_1_t2 = s2 * f2_2_2;
+    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + adot2_1_t1 - adot2_1_t2));
+    let f2_2_0 = f2_1_t7 - f2_1_t8;
+    let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_0 * f2_2_0 + e2_1 * f2_2_1)));
+    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + s2 * f2_4_2));
+    let n2896 = a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0 + a2_4 * f2_4_0
+        + a2_5 * f2_5_0 + a2_6 * f2_6_0 - a2_7 * f2_8_1 + a2_8 * f2_8_0 + a2_9 * f2_9_0;
+    let n2897 = a2_1 * f2_1_1 + a2_2 * f2_2_1 - a2_3 * f2_1_1 + a2_4 * f2_4_1
+        + a2_5 * f2_5_1 + a2_6 * f2_6_1 + a2_7 * f2_7_1 + a2_8 * f2_8_1 + a2_9 * f2_9_1;
+    store(&a[816], n2896);
+    store(&a[817], n2897);
+    store(&a[178], adot2_1);
+    store(&a[179], adot2_2);
+    store(&a[181], adot2_4);
 }
-/// Task 21 `qdr_6+v_4..5+w_4..6+f_4^1,5^1+…`: 20 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let qd6 = load(&a[11]);
-    let q_d6 = load(&a[17]);
-    let qd_d6 = load(&a[23]);
-    let lambda6 = load(&a[35]);
-    let v4_0 = load(&a[404]);
-    let n1067 = load(&a[412]);
-    let n1068 = load(&a[413]);
-    let v4_t6 = load(&a[415]);
-    let w4_1 = load(&a[416]);
-    let w4_t2 = load(&a[417]);
-    let w4_0 = load(&a[418]);
-    let n1089 = load(&a[423]);
-    let n1093 = load(&a[424]);
-    let w4_t6 = load(&a[425]);
-    let X5_00 = load(&a[512]);
-    let n1513 = load(&a[514]);
-    let n1530 = load(&a[523]);
-    let w5_t2 = load(&a[525]);
-    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let s6 = qd6 - qdr6;
-    let v4_t5 = n1067 + n1068;
-    let w4_t5 = n1089 - 0.4318 * w4_t2 + n1093;
-    let w4_5 = w4_t5 - w4_t6;
-    let w5_4 = w4_t6 - w4_t5;
-    let v5_0 = v4_0 * X5_00 + n1513;
-    let v5_4 = v4_t6 - v4_t5;
-    let w5_0 = w4_0 * X5_00 + n1530;
-    let w5_t3 = w4_1 * X5_00;
-    let w5_2 = w5_t3 - w5_t2;
-    let f5_1_t5 = 0.5 * v5_4;
-    let w6_2 = qdr6 + w5_2;
-    let n2002 = qdr6 * v5_0;
-    store(&a[239], qdr6);
-    store(&a[240], s6);
-    store(&a[414], v4_t5);
-    store(&a[426], w4_5);
-    store(&a[452], w5_4);
-    store(&a[515], v5_0);
-    store(&a[520], v5_4);
-    store(&a[524], w5_0);
-    store(&a[526], w5_t3);
-    store(&a[527], w5_2);
-    store(&a[556], f5_1_t5);
-    store(&a[636], w6_2);
-    store(&a[643], n2002);
-}
-/// Task 22 `v_4..6+w_5..6+f_5^1,6^1`: 18 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[11]);
-    let v3_5 = load(&a[323]);
-    let v4_1 = load(&a[402]);
-    let v4_0 = load(&a[404]);
-    let n1061 = load(&a[408]);
-    let n1062 = load(&a[409]);
-    let X5_01 = load(&a[511]);
-    let X5_00 = load(&a[512]);
-    let n1521 = load(&a[518]);
-    let n1537 = load(&a[528]);
-    let n1538 = load(&a[529]);
-    let X6_01 = load(&a[625]);
-    let X6_00 = load(&a[626]);
-    let v4_3 = n1061 + n1062;
-    let v5_2 = v4_1 * X5_00 - v4_0 * X5_01;
-    let v5_3 = v4_3 * X5_00 + n1521;
-    let v5_5 = v3_5 * X5_00 - v4_3 * X5_01;
-    let w5_3 = n1537 + n1538;
-    let f5_1_t3 = 0.5 * v5_2;
-    let f5_1_t4 = 0.5 * v5_3;
-    let v6_2 = qd6 + v5_2;
-    let n1971 = v5_3 * X6_00;
-    let n1974 = v5_3 * X6_01;
-    let n1989 = w5_3 * X6_00;
-    let w6_t4 = w5_3 * X6_01;
-    let f6_1_t3 = 0.5 * v6_2;
-    store(&a[410], v4_3);
-    store(&a[517], v5_2);
-    store(&a[519], v5_3);
-    store(&a[521], v5_5);
-    store(&a[530], w5_3);
-    store(&a[554], f5_1_t3);
-    store(&a[555], f5_1_t4);
-    store(&a[627], v6_2);
-    store(&a[632], n1971);
-    store(&a[635], n1974);
-    store(&a[640], n1989);
-    store(&a[641], w6_t4);
-    store(&a[657], f6_1_t3);
-}
-/// Task 23 `qddr_4+f_3^1,4,4^1,5^1+…`: 24 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = load(&a[9]);
-    let qd_d4 = load(&a[21]);
-    let qdd_d4 = load(&a[27]);
-    let lambda4 = load(&a[33]);
-    let qdr5 = load(&a[238]);
-    let v3_t1 = load(&a[314]);
-    let v3_0 = load(&a[317]);
-    let v3_2 = load(&a[319]);
-    let v3_5 = load(&a[323]);
-    let w3_t1 = load(&a[324]);
-    let w3_t4 = load(&a[328]);
-    let w3_t5 = load(&a[329]);
-    let w3_5 = load(&a[333]);
-    let v4_3 = load(&a[410]);
-    let w4_1 = load(&a[416]);
-    let w4_2 = load(&a[421]);
-    let w4_3 = load(&a[422]);
-    let X5_00 = load(&a[512]);
-    let w5_t4 = load(&a[531]);
-    let n1545 = load(&a[533]);
-    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
-    let v3_1 = -v3_t1;
-    let f3_1_t1 = 0.5 * v3_0;
-    let f3_1_t2 = 0.5 * v3_1;
-    let f3_1_t3 = 0.5 * v3_2;
-    let f3_1_t6 = 0.5 * v3_5;
-    let f3_1_t7 = w3_t4 - w3_t5;
-    let f3_1_t8 = f3_1_t2 * f3_1_t7;
-    let f3_1_t9 = w3_t1 * f3_1_t3;
-    let n713 = f3_1_t8 - f3_1_t9;
-    let f3_1_t12 = w3_t1 * f3_1_t1;
-    let f3_4_t7 = 2.0 * f3_1_t9;
-    let n793 = f3_1_t8 - f3_4_t7;
-    let e4_3 = v4_3 - w4_3;
-    let f4_1_t4 = 0.5 * v4_3;
-    let n1174 = f3_1_t6 * w4_2;
-    let n1191 = w4_1 * f4_1_t4;
-    let w5_t5 = w3_5 * X5_00;
-    let w5_5 = w5_t5 - w5_t4;
-    let n1549 = qdr5 * n1545;
-    let n1551 = qdr5 * v4_3;
-    let f5_1_t8 = w5_t4 - w5_t5;
-    store(&a[237], qddr4);
-    store(&a[345], f3_1_t1);
-    store(&a[346], f3_1_t2);
-    store(&a[347], f3_1_t3);
-    store(&a[349], f3_1_t6);
-    store(&a[350], f3_1_t7);
-    store(&a[351], f3_1_t8);
-    store(&a[352], f3_1_t9);
-    store(&a[353], n713);
-    store(&a[354], f3_1_t12);
-    store(&a[364], f3_4_t7);
-    store(&a[365], n793);
-    store(&a[444], e4_3);
-    store(&a[449], f4_1_t4);
-    store(&a[459], n1174);
-    store(&a[462], n1191);
-    store(&a[532], w5_5);
-    store(&a[534], n1549);
-    store(&a[535], n1551);
-    store(&a[559], f5_1_t8);
-}
-/// Task 24 `qddr_5+wd_4..6+w_6+f_6^1+…`: 22 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[10]);
-    let qd_d5 = load(&a[22]);
-    let qdd_d5 = load(&a[28]);
-    let lambda5 = load(&a[34]);
-    let v4_1 = load(&a[402]);
-    let w4_1 = load(&a[416]);
-    let wd4_t7 = load(&a[434]);
-    let wd4_t8 = load(&a[435]);
-    let w5_4 = load(&a[452]);
-    let v5_4 = load(&a[520]);
-    let w5_0 = load(&a[524]);
-    let X6_01 = load(&a[625]);
-    let X6_00 = load(&a[626]);
-    let n1974 = load(&a[635]);
-    let w6_2 = load(&a[636]);
-    let w6_t2 = load(&a[637]);
-    let w6_t4 = load(&a[641]);
-    let n2002 = load(&a[643]);
-    let f6_1_t3 = load(&a[657]);
-    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
-    let wd4_2 = wd4_t7 + wd4_t8;
-    let e4_1 = v4_1 - w4_1;
-    let wd5_t1 = qddr5 + wd4_2;
-    let n1972 = v5_4 * X6_01;
-    let v6_4 = v5_4 * X6_00 - n1974;
-    let w6_t1 = w5_0 * X6_00;
-    let w6_0 = w6_t1 - w6_t2;
-    let w6_t5 = w5_4 * X6_00;
-    let w6_4 = w6_t5 - w6_t4;
-    let wd6_t2 = wd5_t1 + n2002;
-    let e6_4 = v6_4 - w6_4;
-    let f6_1_t5 = 0.5 * v6_4;
-    let f6_1_t6 = w6_t2 - w6_t1;
-    let f6_1_t7 = w6_t4 - w6_t5;
-    let f6_1_t11 = f6_1_t3 * f6_1_t6;
-    let n2062 = w6_4 * f6_1_t3;
-    let n2064 = w6_2 * f6_1_t5;
-    let f6_1_t18 = w6_0 * f6_1_t3;
-    store(&a[436], wd4_2);
-    store(&a[442], e4_1);
-    store(&a[536], wd5_t1);
-    store(&a[633], n1972);
-    store(&a[638], w6_0);
-    store(&a[642], w6_4);
-    store(&a[644], wd6_t2);
-    store(&a[654], e6_4);
-    store(&a[659], f6_1_t5);
-    store(&a[660], f6_1_t6);
-    store(&a[661], f6_1_t7);
-    store(&a[665], f6_1_t11);
-    store(&a[669], n2062);
-    store(&a[671], n2064);
-    store(&a[672], f6_1_t18);
-}
-/// Task 25 `f_3^1..2,4..9+adot_3^1..2,4..5,7+F_3+…`: 59 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
-    let a3_1 = load(&a[122]);
-    let a3_2 = load(&a[123]);
-    let a3_3 = load(&a[124]);
+/// Task 18 `f_3^1,3..6,9+F_3+…`: 37 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     let a3_4 = load(&a[125]);
     let a3_5 = load(&a[126]);
     let a3_6 = load(&a[127]);
-    let a3_7 = load(&a[128]);
-    let a3_8 = load(&a[129]);
     let a3_9 = load(&a[130]);
-    let v3_t1 = load(&a[314]);
-    let v3_0 = load(&a[317]);
-    let w3_t1 = load(&a[324]);
-    let w3_0 = load(&a[327]);
-    let w3_2 = load(&a[330]);
-    let wd3_t1 = load(&a[334]);
-    let e3_5 = load(&a[344]);
-    let f3_1_t1 = load(&a[345]);
-    let f3_1_t2 = load(&a[346]);
-    let f3_1_t3 = load(&a[347]);
-    let f3_1_t7 = load(&a[350]);
-    let f3_1_t8 = load(&a[351]);
-    let f3_1_t9 = load(&a[352]);
+    let v3_0 = load(&a[315]);
+    let v3_2 = load(&a[317]);
+    let v3_3 = load(&a[320]);
+    let w3_t1 = load(&a[327]);
+    let w3_0 = load(&a[330]);
+    let w3_2 = load(&a[333]);
+    let wd3_t1 = load(&a[338]);
+    let f3_1_t1 = load(&a[356]);
+    let f3_1_t2 = load(&a[357]);
+    let f3_1_t7 = load(&a[362]);
     let e3_0 = v3_0 - w3_0;
-    let e3_1 = w3_t1 - v3_t1;
+    let e3_2 = v3_2 - w3_2;
+    let f3_1_t3 = 0.5 * v3_2;
+    let f3_1_t4 = 0.5 * v3_3;
+    let f3_1_t9 = w3_t1 * f3_1_t3;
     let f3_1_t10 = w3_2 * f3_1_t1;
     let f3_1_t11 = w3_0 * f3_1_t3;
+    let n717 = f3_1_t10 - f3_1_t11;
+    let f3_1_t15 = w3_2 * f3_1_t4;
+    let f3_1_t16 = w3_t1 * f3_1_t4;
     let f3_1_1 = f3_1_t10 + f3_1_t11;
-    let adot3_1_t1 = e3_1 * f3_1_1;
-    let f3_2_0 = f3_1_t8 + f3_1_t9;
-    let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
-    let n764 = e3_0 * f3_2_0 + e3_1 * f3_2_1;
+    let f3_3_t1 = w3_2 * f3_1_t2;
     let f3_4_t1 = w3_t1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = f3_1_t1 * f3_1_t7;
@@ -1028,1168 +747,846 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
     let n797 = e3_0 * f3_4_0;
     let f3_5_t1 = w3_2 * f3_1_t3;
+    let n808 = -2.0 * f3_4_t2;
     let f3_5_1 = 2.0 * f3_5_t1 - f3_4_t5;
-    let n817 = e3_1 * f3_5_1;
-    let f3_6_t1 = f3_1_t3 * f3_1_t7;
-    let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
     let f3_6_2 = 2.0 * f3_1_t10 - wd3_t1;
-    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
-    let f3_7_5 = wd3_t1 + f3_4_t6;
-    let n901 = e3_5 * f3_7_5;
-    let f3_8_4 = f3_6_t1 + (-2.0 * f3_4_t2 - f3_5_t1);
     let f3_9_5 = f3_4_t4 - f3_4_t5;
     let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
-    let n2721 = a3_2 * f3_2_0;
-    let n2728 = a3_4 * f3_4_0;
-    let n2730 = a3_4 * f3_4_2;
-    let n2732 = a3_5 * f3_5_1;
-    let n2734 = a3_6 * f3_6_0;
-    let n2736 = a3_6 * f3_6_2;
-    let n2741 = a3_7 * f3_7_3;
-    let n2743 = a3_7 * f3_7_5;
-    let n2748 = a3_8 * f3_8_4;
-    let n2752 = a3_9 * f3_9_3;
-    let n2754 = a3_9 * f3_9_5;
-    let n2762 = a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1;
-    store(&a[340], e3_0);
-    store(&a[341], e3_1);
-    store(&a[356], adot3_1_t1);
-    store(&a[360], n764);
-    store(&a[363], f3_4_2);
-    store(&a[367], n797);
-    store(&a[369], n817);
-    store(&a[371], f3_6_0);
-    store(&a[372], f3_6_2);
-    store(&a[375], f3_7_3);
-    store(&a[381], n901);
-    store(&a[382], f3_8_4);
-    store(&a[389], f3_9_5);
-    store(&a[393], f3_9_3);
-    store(&a[815], n2721);
-    store(&a[816], n2728);
-    store(&a[818], n2730);
-    store(&a[819], n2732);
-    store(&a[821], n2734);
-    store(&a[822], n2736);
-    store(&a[824], n2741);
-    store(&a[825], n2743);
-    store(&a[827], n2748);
-    store(&a[829], n2752);
-    store(&a[830], n2754);
-    store(&a[832], n2762);
+    let n2734 = a3_4 * f3_4_0;
+    let n2736 = a3_4 * f3_4_2;
+    let n2741 = a3_5 * f3_5_1;
+    let n2748 = a3_6 * f3_6_2;
+    let n2776 = a3_9 * f3_9_3;
+    store(&a[352], e3_0);
+    store(&a[354], e3_2);
+    store(&a[358], f3_1_t3);
+    store(&a[359], f3_1_t4);
+    store(&a[364], f3_1_t9);
+    store(&a[365], n717);
+    store(&a[368], f3_1_t15);
+    store(&a[369], f3_1_t16);
+    store(&a[370], f3_1_1);
+    store(&a[376], f3_3_t1);
+    store(&a[379], f3_4_t1);
+    store(&a[380], f3_4_t4);
+    store(&a[381], f3_4_2);
+    store(&a[382], f3_4_t6);
+    store(&a[383], n797);
+    store(&a[385], f3_5_t1);
+    store(&a[386], n808);
+    store(&a[387], f3_5_1);
+    store(&a[393], f3_6_2);
+    store(&a[407], f3_9_5);
+    store(&a[410], f3_9_3);
+    store(&a[792], n2734);
+    store(&a[793], n2736);
+    store(&a[795], n2741);
+    store(&a[797], n2748);
+    store(&a[801], n2776);
 }
-/// Task 26 `f_3^1..5,7..10,4^10+F_3..4+…`: 59 operations (estimate).
+/// Task 19 `v_4..5+w_5`: 14 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let v3_3 = load(&a[320]);
+    let v3_4 = load(&a[322]);
+    let X4_01 = load(&a[415]);
+    let X4_00 = load(&a[416]);
+    let v4_1 = load(&a[417]);
+    let v4_t1 = load(&a[418]);
+    let v4_t2 = load(&a[419]);
+    let v4_0 = load(&a[420]);
+    let w4_0 = load(&a[431]);
+    let X5_01 = load(&a[497]);
+    let X5_00 = load(&a[498]);
+    let n1530 = load(&a[508]);
+    let v4_t5 = 0.4318 * v4_t1 - 0.4318 * v4_t2 + v3_3 * X4_01;
+    let v4_t6 = v3_4 * X4_00;
+    let n1512 = v4_0 * X5_00;
+    let n1513 = v4_1 * X5_01;
+    let v5_2 = v4_1 * X5_00 - v4_0 * X5_01;
+    let v5_4 = v4_t6 - v4_t5;
+    let w5_0 = w4_0 * X5_00 + n1530;
+    store(&a[425], v4_t5);
+    store(&a[426], v4_t6);
+    store(&a[500], n1512);
+    store(&a[501], n1513);
+    store(&a[503], v5_2);
+    store(&a[505], v5_4);
+    store(&a[509], w5_0);
+}
+/// Task 20 `X_6`: 16 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_01 = sincos_q6.0;
+    let X6_00 = sincos_q6.1;
+    store(&a[614], X6_01);
+    store(&a[615], X6_00);
+}
+/// Task 21 `qdr_5+w_4..6+e_4+wd_5+…`: 20 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let qd5 = load(&a[10]);
+    let q_d5 = load(&a[16]);
+    let qd_d5 = load(&a[22]);
+    let lambda5 = load(&a[34]);
+    let w3_t1 = load(&a[327]);
+    let w3_0 = load(&a[330]);
+    let X4_01 = load(&a[415]);
+    let X4_00 = load(&a[416]);
+    let v4_1 = load(&a[417]);
+    let v4_t1 = load(&a[418]);
+    let v4_t2 = load(&a[419]);
+    let v4_2 = load(&a[423]);
+    let w4_1 = load(&a[428]);
+    let X6_01 = load(&a[614]);
+    let X6_00 = load(&a[615]);
+    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
+    let s5 = qd5 - qdr5;
+    let w4_t3 = w3_0 * X4_01;
+    let w4_t4 = w3_t1 * X4_00;
+    let w4_2 = w4_t3 + w4_t4;
+    let n1084 = -0.4318 * w4_t3 - 0.4318 * w4_t4;
+    let e4_1 = v4_1 - w4_1;
+    let e4_2 = v4_2 - w4_2;
+    let f4_1_t2 = 0.5 * v4_1;
+    let f4_1_t7 = w4_2 * f4_1_t2;
+    let w5_t1 = qdr5 + w4_2;
+    let n1548 = qdr5 * v4_1;
+    let n1549 = qdr5 * (v4_t2 - v4_t1);
+    let w6_t2 = w5_t1 * X6_01;
+    let n1985 = w5_t1 * X6_00;
+    store(&a[237], qdr5);
+    store(&a[238], s5);
+    store(&a[432], w4_2);
+    store(&a[433], n1084);
+    store(&a[449], e4_1);
+    store(&a[450], e4_2);
+    store(&a[454], f4_1_t2);
+    store(&a[459], f4_1_t7);
+    store(&a[507], w5_t1);
+    store(&a[515], n1548);
+    store(&a[516], n1549);
+    store(&a[621], w6_t2);
+    store(&a[623], n1985);
+}
+/// Task 22 `qddr_4+wd_3..5+f_3^8,5^1,7+w_4..5+…`: 18 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let qd4 = load(&a[9]);
+    let qd_d4 = load(&a[21]);
+    let qdd_d4 = load(&a[27]);
+    let lambda4 = load(&a[33]);
+    let wd3_t7 = load(&a[343]);
+    let wd3_t8 = load(&a[344]);
+    let n1084 = load(&a[433]);
+    let n1085 = load(&a[434]);
+    let n1087 = load(&a[435]);
+    let X5_01 = load(&a[497]);
+    let X5_00 = load(&a[498]);
+    let n1512 = load(&a[500]);
+    let n1513 = load(&a[501]);
+    let w5_t5 = load(&a[513]);
+    let n1549 = load(&a[516]);
+    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
+    let wd3_2 = wd3_t8 - wd3_t7;
+    let n940 = wd3_t7 - wd3_t8;
+    let w4_3 = n1084 + n1085 + n1087;
+    let wd4_1 = qddr4 + wd3_2;
+    let v5_0 = n1512 + n1513;
+    let w5_t4 = w4_3 * X5_01;
+    let w5_5 = w5_t5 - w5_t4;
+    let wd5_t3 = wd4_1 + n1549;
+    let n1559 = X5_01 * wd5_t3;
+    let wd5_t7 = X5_00 * wd5_t3;
+    let f5_1_t1 = 0.5 * v5_0;
+    let f5_1_t8 = w5_t4 - w5_t5;
+    let f5_1_t18 = w5_5 * f5_1_t1;
+    let f5_7_t1 = f5_1_t1 * f5_1_t8;
+    store(&a[345], wd3_2);
+    store(&a[401], n940);
+    store(&a[436], w4_3);
+    store(&a[439], wd4_1);
+    store(&a[502], v5_0);
+    store(&a[514], w5_5);
+    store(&a[520], n1559);
+    store(&a[523], wd5_t7);
+    store(&a[533], f5_1_t1);
+    store(&a[540], f5_1_t8);
+    store(&a[549], f5_1_t18);
+    store(&a[579], f5_7_t1);
+}
+/// Task 23 `qdr_6+v_3..6+f_3^1,5^1,6^1+…`: 28 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
+    let qd5 = load(&a[10]);
+    let qd6 = load(&a[11]);
+    let q_d6 = load(&a[17]);
+    let qd_d6 = load(&a[23]);
+    let lambda6 = load(&a[35]);
+    let v3_t2 = load(&a[313]);
+    let v3_3 = load(&a[320]);
+    let v3_4 = load(&a[322]);
+    let n605 = load(&a[323]);
+    let n607 = load(&a[324]);
+    let n610 = load(&a[325]);
+    let w3_5 = load(&a[337]);
+    let X4_01 = load(&a[415]);
+    let X4_00 = load(&a[416]);
+    let v4_t3 = load(&a[421]);
+    let v4_t4 = load(&a[422]);
+    let v4_2 = load(&a[423]);
+    let w4_0 = load(&a[431]);
+    let X5_01 = load(&a[497]);
+    let X5_00 = load(&a[498]);
+    let v5_4 = load(&a[505]);
+    let w5_t3 = load(&a[510]);
+    let X6_01 = load(&a[614]);
+    let X6_00 = load(&a[615]);
+    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
+    let s6 = qd6 - qdr6;
+    let v3_5 = -0.15005 * v3_t2 - n605 + n607 + n610;
+    let e3_5 = v3_5 - w3_5;
+    let f3_1_t6 = 0.5 * v3_5;
+    let v4_3 = -0.4318 * v4_t3 - 0.4318 * v4_t4 + v3_3 * X4_00 + v3_4 * X4_01;
+    let v5_t1 = qd5 + v4_2;
+    let v5_3 = v4_3 * X5_00 + v3_5 * X5_01;
+    let w5_t2 = w4_0 * X5_01;
+    let w5_2 = w5_t3 - w5_t2;
+    let f5_1_t7 = w5_t2 - w5_t3;
+    let v6_3 = v5_3 * X6_00 + v5_4 * X6_01;
+    let f6_1_t4 = 0.5 * v6_3;
+    store(&a[239], qdr6);
+    store(&a[240], s6);
+    store(&a[326], v3_5);
+    store(&a[355], e3_5);
+    store(&a[361], f3_1_t6);
+    store(&a[424], v4_3);
+    store(&a[499], v5_t1);
+    store(&a[504], v5_3);
+    store(&a[511], w5_2);
+    store(&a[539], f5_1_t7);
+    store(&a[618], v6_3);
+    store(&a[643], f6_1_t4);
+}
+/// Task 24 `wd_3..6+…`: 37 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    let qd5 = load(&a[10]);
+    let qd_d5 = load(&a[22]);
+    let qdd_d5 = load(&a[28]);
+    let lambda5 = load(&a[34]);
+    let qdr5 = load(&a[237]);
+    let qdr6 = load(&a[239]);
+    let v3_5 = load(&a[326]);
+    let wd3_t1 = load(&a[338]);
+    let wd3_t5 = load(&a[340]);
+    let wd3_t6 = load(&a[341]);
+    let n682 = load(&a[349]);
+    let n685 = load(&a[350]);
+    let v4_3 = load(&a[424]);
+    let wd4_t5 = load(&a[440]);
+    let wd4_t6 = load(&a[441]);
+    let wd4_2 = load(&a[443]);
+    let wd4_3 = load(&a[444]);
+    let wd4_t9 = load(&a[445]);
+    let wd4_t10 = load(&a[446]);
+    let wd5_4 = load(&a[476]);
+    let X5_01 = load(&a[497]);
+    let X5_00 = load(&a[498]);
+    let v5_t1 = load(&a[499]);
+    let v5_0 = load(&a[502]);
+    let v5_3 = load(&a[504]);
+    let v5_4 = load(&a[505]);
+    let n1548 = load(&a[515]);
+    let n1559 = load(&a[520]);
+    let wd5_t7 = load(&a[523]);
+    let X6_01 = load(&a[614]);
+    let X6_00 = load(&a[615]);
+    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let wd3_5 = -0.15005 * wd3_t5 - 0.15005 * wd3_t6 + 0.0203 * wd3_t1 - n682 + n685;
+    let wd4_0 = wd4_t5 - wd4_t6;
+    let wd4_5 = wd4_t9 - wd4_t10;
+    let wd5_t1 = qddr5 + wd4_2;
+    let wd5_t2 = wd4_0 + n1548;
+    let wd5_t4 = wd4_3 + qdr5 * v3_5;
+    let wd5_t5 = wd3_5 - qdr5 * v4_3;
+    let wd5_0 = X5_00 * wd5_t2 + n1559;
+    let wd5_t6 = X5_01 * wd5_t2;
+    let wd5_2 = wd5_t7 - wd5_t6;
+    let wd5_3 = X5_00 * wd5_t4 + X5_01 * wd5_t5;
+    let wd6_t1 = wd5_0 - qdr6 * v5_t1;
+    let wd6_t2 = wd5_t1 + qdr6 * v5_0;
+    let wd6_t3 = wd5_3 + qdr6 * v5_4;
+    let wd6_t4 = wd5_4 - qdr6 * v5_3;
+    let n2019 = X6_00 * wd6_t2;
+    let wd6_3 = X6_00 * wd6_t3 + X6_01 * wd6_t4;
+    store(&a[351], wd3_5);
+    store(&a[442], wd4_0);
+    store(&a[447], wd4_5);
+    store(&a[517], wd5_t1);
+    store(&a[518], wd5_t4);
+    store(&a[519], wd5_t5);
+    store(&a[521], wd5_0);
+    store(&a[522], wd5_t6);
+    store(&a[524], wd5_2);
+    store(&a[525], wd5_3);
+    store(&a[629], wd6_t1);
+    store(&a[630], wd6_t2);
+    store(&a[631], wd6_t3);
+    store(&a[632], wd6_t4);
+    store(&a[633], n2019);
+    store(&a[635], wd6_3);
+}
+/// Task 25 `f_3^1,4^1,7..8,5^1,6^1,10+v_4,6+e_4..6+w_5..6`: 37 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    let v3_4 = load(&a[322]);
+    let f3_1_t6 = load(&a[361]);
+    let v4_0 = load(&a[420]);
+    let v4_2 = load(&a[423]);
+    let v4_3 = load(&a[424]);
+    let v4_t5 = load(&a[425]);
+    let v4_t6 = load(&a[426]);
+    let w4_1 = load(&a[428]);
+    let w4_t1 = load(&a[429]);
+    let w4_t2 = load(&a[430]);
+    let w4_0 = load(&a[431]);
+    let w4_2 = load(&a[432]);
+    let w4_3 = load(&a[436]);
+    let w4_5 = load(&a[437]);
+    let w5_4 = load(&a[458]);
+    let wd5_4 = load(&a[476]);
+    let X5_00 = load(&a[498]);
+    let v5_3 = load(&a[504]);
+    let v5_4 = load(&a[505]);
+    let w5_0 = load(&a[509]);
+    let n1538 = load(&a[512]);
+    let w5_5 = load(&a[514]);
+    let f5_1_t8 = load(&a[540]);
+    let X6_01 = load(&a[614]);
+    let X6_00 = load(&a[615]);
+    let v6_3 = load(&a[618]);
+    let f3_1_t5 = 0.5 * v3_4;
+    let v4_5 = v4_t5 - v4_t6;
+    let e4_3 = v4_3 - w4_3;
+    let e4_5 = v4_5 - w4_5;
+    let f4_1_t1 = 0.5 * v4_0;
+    let f4_1_t3 = 0.5 * v4_2;
+    let f4_1_t4 = 0.5 * v4_3;
+    let f4_1_t6 = w4_t2 - w4_t1;
+    let f4_1_t9 = w4_2 * f4_1_t1;
+    let f4_1_t15 = f3_1_t6 * w4_0;
+    let f4_7_t2 = 2.0 * (w4_1 * f4_1_t4);
+    let f4_7_1 = f3_1_t6 * f4_1_t6 + (f4_7_t2 - f4_1_t15) + wd5_4;
+    let n1387 = 2.0 * f4_1_t15 - f4_7_t2;
+    let w5_3 = w4_3 * X5_00 + n1538;
+    let e5_3 = v5_3 - w5_3;
+    let e5_4 = v5_4 - w5_4;
+    let f5_1_t4 = 0.5 * v5_3;
+    let f5_1_t5 = 0.5 * v5_4;
+    let n1628 = w5_0 * f5_1_t5;
+    let v6_4 = v5_4 * X6_00 - v5_3 * X6_01;
+    let w6_3 = w5_3 * X6_00 + w5_4 * X6_01;
+    let w6_t4 = w5_3 * X6_01;
+    let w6_t5 = w5_4 * X6_00;
+    let e6_3 = v6_3 - w6_3;
+    let f6_1_t5 = 0.5 * v6_4;
+    let n2372 = w5_5 * f6_1_t5;
+    let n2386 = f5_1_t8 * f6_1_t5;
+    store(&a[360], f3_1_t5);
+    store(&a[427], v4_5);
+    store(&a[451], e4_3);
+    store(&a[452], e4_5);
+    store(&a[453], f4_1_t1);
+    store(&a[455], f4_1_t3);
+    store(&a[456], f4_1_t4);
+    store(&a[457], f4_1_t6);
+    store(&a[460], f4_1_t9);
+    store(&a[477], f4_7_1);
+    store(&a[483], n1387);
+    store(&a[530], e5_3);
+    store(&a[531], e5_4);
+    store(&a[536], f5_1_t4);
+    store(&a[537], f5_1_t5);
+    store(&a[550], n1628);
+    store(&a[619], v6_4);
+    store(&a[625], w6_t4);
+    store(&a[626], w6_t5);
+    store(&a[639], e6_3);
+    store(&a[644], f6_1_t5);
+    store(&a[699], n2372);
+    store(&a[700], n2386);
+}
+/// Task 26 `f_3^1..4,7..8+adot_3^2,4,7..10+F_3`: 50 operations (estimate).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let a3_1 = load(&a[122]);
     let a3_2 = load(&a[123]);
     let a3_3 = load(&a[124]);
     let a3_4 = load(&a[125]);
-    let a3_5 = load(&a[126]);
     let a3_7 = load(&a[128]);
     let a3_8 = load(&a[129]);
     let a3_9 = load(&a[130]);
     let a3_10 = load(&a[131]);
-    let a4_10 = load(&a[141]);
-    let v3_4 = load(&a[322]);
-    let w3_t1 = load(&a[324]);
-    let w3_0 = load(&a[327]);
-    let w3_2 = load(&a[330]);
-    let w3_4 = load(&a[332]);
-    let wd3_0 = load(&a[335]);
-    let wd3_2 = load(&a[336]);
-    let wd3_3 = load(&a[337]);
-    let e3_2 = load(&a[342]);
-    let f3_1_t2 = load(&a[346]);
-    let f3_1_t4 = load(&a[348]);
-    let f3_1_t6 = load(&a[349]);
-    let f3_1_t7 = load(&a[350]);
-    let f3_1_t8 = load(&a[351]);
-    let f3_1_t12 = load(&a[354]);
-    let n793 = load(&a[365]);
-    let w4_5 = load(&a[426]);
-    let w5_4 = load(&a[452]);
-    let e3_4 = v3_4 - w3_4;
-    let f3_1_t5 = 0.5 * v3_4;
-    let f3_1_t13 = w3_0 * f3_1_t2;
+    let w3_0 = load(&a[330]);
+    let wd3_t1 = load(&a[338]);
+    let wd3_0 = load(&a[342]);
+    let wd3_5 = load(&a[351]);
+    let e3_1 = load(&a[353]);
+    let e3_5 = load(&a[355]);
+    let f3_1_t5 = load(&a[360]);
+    let f3_1_t8 = load(&a[363]);
+    let f3_1_t9 = load(&a[364]);
+    let n717 = load(&a[365]);
+    let f3_1_t16 = load(&a[369]);
+    let f3_1_1 = load(&a[370]);
+    let f3_3_t1 = load(&a[376]);
+    let f3_4_t6 = load(&a[382]);
+    let n797 = load(&a[383]);
+    let f3_9_5 = load(&a[407]);
+    let n2734 = load(&a[792]);
+    let n2741 = load(&a[795]);
+    let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
+    let f3_2_0 = f3_1_t8 + f3_1_t9;
+    let f3_2_1 = n717 - wd3_t1;
+    let n763 = e3_1 * f3_2_1;
+    let f3_3_0 = f3_3_t1 - f3_1_t9;
+    let f3_4_t7 = 2.0 * f3_1_t9;
+    let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
+    let n799 = n797 + e3_1 * f3_4_1;
+    let f3_7_t1 = 2.0 * (w3_0 * f3_1_t5);
+    let f3_7_1 = -2.0 * f3_1_t16 - f3_7_t1 - wd3_5;
+    let f3_7_5 = wd3_t1 + f3_4_t6;
+    let n893 = e3_1 * f3_7_1;
+    let n901 = e3_5 * f3_7_5;
+    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 + f3_7_t1);
+    let f3_8_5 = wd3_0 - f3_4_t7;
+    let n954 = e3_5 * f3_8_5;
+    let n1000 = e3_5 * f3_9_5;
+    let n1036 = e3_5 * f3_8_0;
+    let n2737 = a3_1 * f3_1_0 + a3_2 * f3_2_0 + a3_3 * f3_3_0 + n2734;
+    let n2744 = a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1 + a3_4 * f3_4_1 + n2741;
+    let n2754 = a3_7 * f3_7_1;
+    let n2762 = a3_8 * f3_8_0;
+    let n2789 = a3_7 * f3_7_5 + a3_8 * f3_8_5 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
+    store(&a[372], f3_1_0);
+    store(&a[373], f3_2_0);
+    store(&a[375], n763);
+    store(&a[377], f3_3_0);
+    store(&a[384], n799);
+    store(&a[397], n893);
+    store(&a[399], n901);
+    store(&a[402], f3_8_0);
+    store(&a[406], n954);
+    store(&a[412], n1000);
+    store(&a[414], n1036);
+    store(&a[794], n2737);
+    store(&a[796], n2744);
+    store(&a[798], n2754);
+    store(&a[799], n2762);
+    store(&a[805], n2789);
+}
+/// Task 27 `f_3^1..3,5..10+F_3+…`: 59 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_1 = load(&a[122]);
+    let a3_2 = load(&a[123]);
+    let a3_3 = load(&a[124]);
+    let a3_7 = load(&a[128]);
+    let a3_8 = load(&a[129]);
+    let a3_10 = load(&a[131]);
+    let w3_t1 = load(&a[327]);
+    let w3_0 = load(&a[330]);
+    let w3_2 = load(&a[333]);
+    let wd3_0 = load(&a[342]);
+    let wd3_2 = load(&a[345]);
+    let wd3_3 = load(&a[346]);
+    let wd3_4 = load(&a[348]);
+    let e3_2 = load(&a[354]);
+    let f3_1_t3 = load(&a[358]);
+    let f3_1_t4 = load(&a[359]);
+    let f3_1_t5 = load(&a[360]);
+    let f3_1_t6 = load(&a[361]);
+    let f3_1_t7 = load(&a[362]);
+    let f3_1_t8 = load(&a[363]);
+    let f3_1_t12 = load(&a[366]);
+    let f3_1_t13 = load(&a[367]);
+    let f3_1_t15 = load(&a[368]);
+    let f3_3_t1 = load(&a[376]);
+    let f3_4_t1 = load(&a[379]);
+    let f3_4_t4 = load(&a[380]);
+    let f3_5_t1 = load(&a[385]);
+    let n808 = load(&a[386]);
+    let n940 = load(&a[401]);
+    let n2776 = load(&a[801]);
     let f3_1_t14 = f3_1_t5 * f3_1_t7;
-    let f3_1_t15 = w3_2 * f3_1_t4;
-    let n745 = w3_0 * f3_1_t5;
     let f3_1_2 = f3_1_t12 - f3_1_t13;
-    let n754 = e3_2 * f3_1_2;
     let f3_2_2 = f3_1_t13 - f3_1_t12;
-    let f3_3_t1 = w3_2 * f3_1_t2;
     let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
-    let n777 = e3_2 * f3_3_2;
-    let f3_4_1 = wd3_0 + (f3_3_t1 + n793);
     let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
     let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
     let n819 = e3_2 * f3_5_2;
+    let f3_6_t1 = f3_1_t3 * f3_1_t7;
+    let f3_6_0 = f3_6_t1 + (-2.0 * f3_4_t1 - f3_5_t1);
+    let f3_6_t2 = 2.0 * f3_1_t12;
+    let f3_6_1 = wd3_2 + f3_6_t2;
     let f3_8_1 = w3_2 * f3_1_t6 + f3_1_t6 * f3_1_t7;
+    let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
     let f3_7_t2 = 2.0 * (w3_0 * f3_1_t6);
-    let n886 = 2.0 * f3_1_t15 - f3_7_t2;
+    let f3_7_2 = wd3_4 + (2.0 * f3_1_t15 - f3_7_t2);
+    let n895 = e3_2 * f3_7_2;
+    let f3_8_4 = f3_6_t1 + (n808 - f3_5_t1);
     let f3_8_t1 = 2.0 * f3_1_t14;
     let f3_8_t2 = 2.0 * (w3_t1 * f3_1_t6);
     let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
-    let n982 = f3_1_t4 * f3_1_t7 + (f3_7_t2 - f3_1_t15);
+    let f3_8_3 = n940 - f3_6_t2;
+    let n948 = e3_2 * f3_8_2;
+    let f3_9_0 = f3_1_t4 * f3_1_t7 + (f3_7_t2 - f3_1_t15) - wd3_4;
     let f3_9_1 = wd3_3 + (f3_1_t14 - f3_8_t2 - w3_2 * f3_1_t5);
     let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
-    let n998 = e3_4 * f3_9_4;
     let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
-    let f4_10_0 = f3_1_t6 * w4_5 + f3_1_t6 * w5_4;
-    let n2650 = a4_10 * f4_10_0;
-    let n2729 = a3_4 * f3_4_1;
-    let n2733 = a3_5 * f3_5_2;
-    let n2737 = a3_7 * f3_8_1;
-    let n2745 = a3_8 * f3_8_1;
-    let n2751 = a3_9 * f3_9_1;
-    let n2755 = a3_10 * f3_10_3;
-    let n2763 = a3_3 * f3_3_2 + (a3_1 * f3_1_2 + a3_2 * f3_2_2);
-    store(&a[343], e3_4);
-    store(&a[355], n745);
-    store(&a[358], n754);
-    store(&a[359], f3_2_2);
-    store(&a[361], f3_3_t1);
-    store(&a[362], n777);
-    store(&a[366], f3_4_1);
-    store(&a[368], f3_5_0);
-    store(&a[370], n819);
-    store(&a[374], f3_8_1);
-    store(&a[376], n886);
-    store(&a[385], f3_8_2);
-    store(&a[390], n982);
-    store(&a[392], f3_9_1);
-    store(&a[394], f3_9_4);
-    store(&a[397], n998);
-    store(&a[398], f3_10_3);
-    store(&a[508], f4_10_0);
-    store(&a[794], n2650);
-    store(&a[817], n2729);
-    store(&a[820], n2733);
-    store(&a[823], n2737);
-    store(&a[826], n2745);
-    store(&a[828], n2751);
-    store(&a[831], n2755);
-    store(&a[833], n2763);
+    let n2733 = a3_1 * f3_1_2 + a3_2 * f3_2_2 + a3_3 * f3_3_2;
+    let n2787 = a3_7 * f3_7_3 + a3_8 * f3_8_3 + n2776 + a3_10 * f3_10_3;
+    store(&a[371], f3_1_2);
+    store(&a[374], f3_2_2);
+    store(&a[378], f3_3_2);
+    store(&a[388], f3_5_0);
+    store(&a[389], f3_5_2);
+    store(&a[390], n819);
+    store(&a[391], f3_6_0);
+    store(&a[392], f3_6_1);
+    store(&a[394], f3_8_1);
+    store(&a[395], f3_7_3);
+    store(&a[396], f3_7_2);
+    store(&a[398], n895);
+    store(&a[400], f3_8_4);
+    store(&a[403], f3_8_2);
+    store(&a[404], f3_8_3);
+    store(&a[405], n948);
+    store(&a[408], f3_9_0);
+    store(&a[409], f3_9_1);
+    store(&a[411], f3_9_4);
+    store(&a[413], f3_10_3);
+    store(&a[791], n2733);
+    store(&a[803], n2787);
 }
-/// Task 27 `adot_3^2,7..9+F_3+…`: 26 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_2 = load(&a[63]);
-    let a3_5 = load(&a[126]);
-    let a3_7 = load(&a[128]);
-    let a3_8 = load(&a[129]);
-    let a3_9 = load(&a[130]);
-    let a3_10 = load(&a[131]);
-    let wd3_4 = load(&a[338]);
-    let e3_0 = load(&a[340]);
-    let e3_2 = load(&a[342]);
-    let f3_2_2 = load(&a[359]);
-    let n764 = load(&a[360]);
-    let f3_5_0 = load(&a[368]);
-    let n886 = load(&a[376]);
-    let f3_8_2 = load(&a[385]);
-    let n982 = load(&a[390]);
-    let f3_9_4 = load(&a[394]);
-    let n2728 = load(&a[816]);
-    let n2729 = load(&a[817]);
-    let n2730 = load(&a[818]);
-    let n2732 = load(&a[819]);
-    let n2733 = load(&a[820]);
-    let n2736 = load(&a[822]);
-    let n2748 = load(&a[827]);
-    let n2762 = load(&a[832]);
-    let n2763 = load(&a[833]);
-    let adot3_2 = -(p3_2 * (n764 + e3_2 * f3_2_2));
-    let f3_7_2 = wd3_4 + n886;
-    let n895 = e3_2 * f3_7_2;
-    let n948 = e3_2 * f3_8_2;
-    let f3_9_0 = n982 - wd3_4;
-    let n993 = e3_0 * f3_9_0;
-    let n2764 = n2728 + a3_5 * f3_5_0;
-    let n2768 = n2762 + (n2729 + n2732);
-    let n2785 = a3_7 * f3_5_0 + n2748 + (a3_9 * f3_9_4 + a3_10 * f3_7_2);
-    let n2789 = n2763 + (n2730 + n2733) + (a3_8 * f3_8_2 + (n2736 + a3_7 * f3_7_2));
-    store(&a[377], f3_7_2);
-    store(&a[379], n895);
-    store(&a[386], n948);
-    store(&a[391], f3_9_0);
-    store(&a[395], n993);
-    store(&a[834], n2764);
-    store(&a[836], n2768);
-    store(&a[842], n2785);
-    store(&a[843], n2789);
-    store(&a[189], adot3_2);
-}
-/// Task 28 `f_3^1,6..8+adot_3^6..10+F_3+…`: 35 operations (estimate).
+/// Task 28 `adot_3^7..10+…`: 39 operations (estimate).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let a3_6 = load(&a[127]);
-    let a3_7 = load(&a[128]);
-    let a3_8 = load(&a[129]);
-    let a3_10 = load(&a[131]);
-    let v3_3 = load(&a[321]);
-    let w3_t1 = load(&a[324]);
-    let w3_3 = load(&a[331]);
-    let wd3_2 = load(&a[336]);
-    let wd3_5 = load(&a[339]);
-    let e3_1 = load(&a[341]);
-    let f3_1_t4 = load(&a[348]);
-    let f3_1_t12 = load(&a[354]);
-    let n745 = load(&a[355]);
-    let f3_7_3 = load(&a[375]);
-    let n940 = load(&a[383]);
-    let f3_9_1 = load(&a[392]);
-    let f3_9_3 = load(&a[393]);
-    let n993 = load(&a[395]);
-    let f3_10_3 = load(&a[398]);
-    let n2734 = load(&a[821]);
-    let n2737 = load(&a[823]);
-    let n2741 = load(&a[824]);
-    let n2745 = load(&a[826]);
-    let n2751 = load(&a[828]);
-    let n2752 = load(&a[829]);
-    let n2754 = load(&a[830]);
-    let n2755 = load(&a[831]);
+    let p3_7 = load(&a[68]);
+    let p3_8 = load(&a[69]);
+    let p3_9 = load(&a[70]);
+    let p3_10 = load(&a[71]);
+    let v3_3 = load(&a[320]);
+    let v3_4 = load(&a[322]);
+    let w3_3 = load(&a[335]);
+    let w3_4 = load(&a[336]);
+    let e3_0 = load(&a[352]);
+    let e3_1 = load(&a[353]);
+    let f3_5_0 = load(&a[388]);
+    let f3_8_1 = load(&a[394]);
+    let f3_7_3 = load(&a[395]);
+    let f3_7_2 = load(&a[396]);
+    let n893 = load(&a[397]);
+    let n895 = load(&a[398]);
+    let n901 = load(&a[399]);
+    let f3_8_4 = load(&a[400]);
+    let f3_8_0 = load(&a[402]);
+    let f3_8_3 = load(&a[404]);
+    let n948 = load(&a[405]);
+    let n954 = load(&a[406]);
+    let f3_9_0 = load(&a[408]);
+    let f3_9_1 = load(&a[409]);
+    let f3_9_3 = load(&a[410]);
+    let f3_9_4 = load(&a[411]);
+    let n1000 = load(&a[412]);
+    let f3_10_3 = load(&a[413]);
+    let n1036 = load(&a[414]);
     let e3_3 = v3_3 - w3_3;
-    let f3_1_t16 = w3_t1 * f3_1_t4;
-    let f3_6_t2 = 2.0 * f3_1_t12;
-    let f3_6_1 = wd3_2 + f3_6_t2;
-    let n837 = e3_1 * f3_6_1;
-    let f3_7_t1 = 2.0 * n745;
-    let f3_7_1 = -2.0 * f3_1_t16 - f3_7_t1 - wd3_5;
-    let n893 = e3_1 * f3_7_1;
-    let n897 = e3_3 * f3_7_3;
-    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 + f3_7_t1);
-    let f3_8_3 = n940 - f3_6_t2;
-    let n950 = e3_3 * f3_8_3;
-    let n997 = n993 + e3_1 * f3_9_1 + e3_3 * f3_9_3;
-    let n1033 = e3_3 * f3_10_3;
-    let n2773 = a3_8 * f3_8_0 + (n2734 - n2737);
-    let n2781 = n2754 + a3_10 * f3_8_0;
-    let n2783 = n2751 + (n2745 + (a3_6 * f3_6_1 + a3_7 * f3_7_1));
-    let n2784 = n2741 + a3_8 * f3_8_3 + (n2752 + n2755);
-    store(&a[373], n837);
-    store(&a[378], n893);
-    store(&a[380], n897);
-    store(&a[384], f3_8_0);
-    store(&a[387], n950);
-    store(&a[396], n997);
-    store(&a[399], n1033);
-    store(&a[837], n2773);
-    store(&a[839], n2781);
-    store(&a[840], n2783);
-    store(&a[841], n2784);
+    let e3_4 = v3_4 - w3_4;
+    let adot3_7 = -(p3_7
+        * (n893 - e3_0 * f3_8_1 + n895 + e3_3 * f3_7_3 + e3_4 * f3_5_0 + n901));
+    let adot3_8 = -(p3_8
+        * (e3_0 * f3_8_0 + e3_1 * f3_8_1 + n948 + e3_3 * f3_8_3 + e3_4 * f3_8_4 + n954));
+    let adot3_9 = -(p3_9
+        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_9_3 + e3_4 * f3_9_4 + n1000));
+    let adot3_10 = -(p3_10 * (e3_3 * f3_10_3 + e3_4 * f3_7_2 + n1036));
+    store(&a[194], adot3_7);
+    store(&a[195], adot3_8);
+    store(&a[196], adot3_9);
+    store(&a[197], adot3_10);
 }
-/// Task 29 `f_4^1,4..7+…`: 30 operations (estimate).
+/// Task 29 `adot_3^1..6`: 36 operations (estimate).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let v4_1 = load(&a[402]);
-    let v4_0 = load(&a[404]);
-    let v4_t5 = load(&a[414]);
-    let v4_t6 = load(&a[415]);
-    let w4_1 = load(&a[416]);
-    let w4_0 = load(&a[418]);
-    let w4_2 = load(&a[421]);
-    let w4_5 = load(&a[426]);
-    let wd4_2 = load(&a[436]);
-    let f4_1_t3 = load(&a[448]);
-    let f4_1_t6 = load(&a[451]);
-    let v4_5 = v4_t5 - v4_t6;
-    let e4_0 = v4_0 - w4_0;
-    let e4_5 = v4_5 - w4_5;
-    let f4_1_t1 = 0.5 * v4_0;
-    let f4_1_t2 = 0.5 * v4_1;
-    let f4_1_t5 = 0.5 * v4_5;
-    let f4_1_t7 = w4_2 * f4_1_t2;
-    let f4_1_t8 = w4_1 * f4_1_t3;
-    let f4_1_t9 = w4_2 * f4_1_t1;
-    let f4_1_t10 = f4_1_t3 * f4_1_t6;
-    let f4_1_t11 = w4_1 * f4_1_t1;
-    let f4_1_t12 = w4_0 * f4_1_t2;
-    let n1177 = w4_1 * f4_1_t5;
-    let n1179 = w4_5 * f4_1_t1;
-    let f4_1_t16 = w4_0 * f4_1_t3;
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = 2.0 * f4_4_t1;
-    let f4_4_t4 = -2.0 * f4_4_t1;
-    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
-    let f4_5_0 = wd4_2 + 2.0 * f4_1_t12;
-    let f4_6_t1 = f4_1_t2 * f4_1_t6;
-    let f4_6_t2 = 2.0 * f4_1_t11;
-    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
-    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
-    store(&a[441], e4_0);
-    store(&a[445], e4_5);
-    store(&a[446], f4_1_t1);
-    store(&a[447], f4_1_t2);
-    store(&a[450], f4_1_t5);
-    store(&a[453], f4_1_t7);
-    store(&a[454], f4_1_t8);
-    store(&a[455], f4_1_t9);
-    store(&a[456], f4_1_t10);
-    store(&a[457], f4_1_t11);
-    store(&a[458], f4_1_t12);
-    store(&a[460], n1177);
-    store(&a[461], n1179);
-    store(&a[463], f4_1_t16);
-    store(&a[471], f4_4_t2);
-    store(&a[472], f4_4_t3);
-    store(&a[473], f4_4_t4);
-    store(&a[474], f4_4_2);
-    store(&a[480], f4_5_0);
-    store(&a[483], f4_6_t2);
-    store(&a[484], f4_6_1);
-    store(&a[490], f4_7_4);
+    let p3_1 = load(&a[62]);
+    let p3_2 = load(&a[63]);
+    let p3_3 = load(&a[64]);
+    let p3_4 = load(&a[65]);
+    let p3_5 = load(&a[66]);
+    let p3_6 = load(&a[67]);
+    let e3_0 = load(&a[352]);
+    let e3_1 = load(&a[353]);
+    let e3_2 = load(&a[354]);
+    let f3_1_1 = load(&a[370]);
+    let f3_1_2 = load(&a[371]);
+    let f3_1_0 = load(&a[372]);
+    let f3_2_0 = load(&a[373]);
+    let f3_2_2 = load(&a[374]);
+    let n763 = load(&a[375]);
+    let f3_3_0 = load(&a[377]);
+    let f3_3_2 = load(&a[378]);
+    let f3_4_2 = load(&a[381]);
+    let n799 = load(&a[384]);
+    let f3_5_1 = load(&a[387]);
+    let f3_5_0 = load(&a[388]);
+    let n819 = load(&a[390]);
+    let f3_6_0 = load(&a[391]);
+    let f3_6_1 = load(&a[392]);
+    let f3_6_2 = load(&a[393]);
+    let adot3_1_t1 = e3_1 * f3_1_1;
+    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 + e3_2 * f3_1_2));
+    let adot3_2 = -(p3_2 * (e3_0 * f3_2_0 + n763 + e3_2 * f3_2_2));
+    let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 - adot3_1_t1 + e3_2 * f3_3_2));
+    let adot3_4 = -(p3_4 * (n799 + e3_2 * f3_4_2));
+    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + n819));
+    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
+    store(&a[188], adot3_1);
+    store(&a[189], adot3_2);
+    store(&a[190], adot3_3);
+    store(&a[191], adot3_4);
+    store(&a[192], adot3_5);
+    store(&a[193], adot3_6);
 }
-/// Task 30 `wd_4..6+…`: 24 operations (estimate).
+/// Task 30 `f_4^1..9+adot_4^1..2,4,8..9+F_4`: 58 operations (estimate).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr5 = load(&a[238]);
-    let qdr6 = load(&a[239]);
-    let v3_5 = load(&a[323]);
-    let wd3_3 = load(&a[337]);
-    let wd3_4 = load(&a[338]);
-    let X4_01 = load(&a[400]);
-    let X4_00 = load(&a[401]);
-    let v4_1 = load(&a[402]);
-    let n1107 = load(&a[427]);
-    let n1108 = load(&a[428]);
-    let wd4_t2 = load(&a[430]);
-    let wd4_t5 = load(&a[431]);
-    let n1123 = load(&a[437]);
-    let n1124 = load(&a[438]);
-    let X5_00 = load(&a[512]);
-    let v5_3 = load(&a[519]);
-    let wd4_t3 = wd3_3 + n1107;
-    let wd4_t4 = wd3_4 - n1108;
-    let wd4_t6 = X4_01 * wd4_t2;
-    let wd4_0 = wd4_t5 - wd4_t6;
-    let wd4_3 = n1123 - n1124 + X4_00 * wd4_t3 + X4_01 * wd4_t4;
-    let wd4_t9 = 0.4318 * wd4_t5 - 0.4318 * wd4_t6 + X4_01 * wd4_t3;
-    let wd4_t10 = X4_00 * wd4_t4;
-    let wd4_5 = wd4_t9 - wd4_t10;
-    let wd5_4 = wd4_t10 - wd4_t9;
-    let wd5_t2 = wd4_0 + qdr5 * v4_1;
-    let wd5_t4 = wd4_3 + qdr5 * v3_5;
-    let n1566 = X5_00 * wd5_t4;
-    let wd6_t4 = wd5_4 - qdr6 * v5_3;
-    store(&a[432], wd4_t6);
-    store(&a[433], wd4_0);
-    store(&a[439], wd4_3);
-    store(&a[440], wd4_5);
-    store(&a[488], wd5_4);
-    store(&a[537], wd5_t2);
-    store(&a[538], wd5_t4);
-    store(&a[543], n1566);
-    store(&a[646], wd6_t4);
+    let a4_1 = load(&a[132]);
+    let a4_2 = load(&a[133]);
+    let a4_3 = load(&a[134]);
+    let a4_4 = load(&a[135]);
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
+    let a4_10 = load(&a[141]);
+    let e3_5 = load(&a[355]);
+    let w4_1 = load(&a[428]);
+    let w4_0 = load(&a[431]);
+    let wd4_1 = load(&a[439]);
+    let wd4_t5 = load(&a[440]);
+    let wd4_t6 = load(&a[441]);
+    let wd4_0 = load(&a[442]);
+    let wd4_5 = load(&a[447]);
+    let e4_0 = load(&a[448]);
+    let e4_1 = load(&a[449]);
+    let e4_3 = load(&a[451]);
+    let f4_1_t3 = load(&a[455]);
+    let f4_1_t4 = load(&a[456]);
+    let f4_1_t6 = load(&a[457]);
+    let f4_1_t7 = load(&a[459]);
+    let f4_1_t9 = load(&a[460]);
+    let n1387 = load(&a[483]);
+    let f4_1_t8 = w4_1 * f4_1_t3;
+    let f4_1_t10 = f4_1_t3 * f4_1_t6;
+    let f4_1_t16 = w4_0 * f4_1_t3;
+    let f4_1_1 = f4_1_t9 + f4_1_t16;
+    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
+    let n1204 = e4_0 * f4_1_0 + e4_1 * f4_1_1;
+    let f4_3_0 = f4_1_t7 + f4_1_t8;
+    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
+    let adot4_2_t1 = e4_0 * f4_3_0;
+    let f4_3_1 = f4_1_t10 - f4_1_t9;
+    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
+    let f4_4_1 = wd4_0 + 2.0 * f4_1_t8;
+    let n1246 = e4_0 * f4_4_0 + e4_1 * f4_4_1;
+    let f4_5_t3 = 2.0 * f4_1_t7;
+    let f4_5_2 = wd4_0 - f4_5_t3;
+    let f4_6_t3 = 2.0 * f4_1_t9;
+    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
+    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
+    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t6;
+    let f4_8_0 = wd4_5 + n1387;
+    let n1402 = e4_0 * f4_8_0 - e4_1 * f4_9_2;
+    let f4_9_3 = wd4_1 + f4_6_t3;
+    let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
+    let n1461 = e4_3 * f4_9_3;
+    let n1463 = e3_5 * f4_9_4;
+    let n2620 = a4_1 * f4_1_1 + a4_2 * f4_2_1;
+    let n2631 = a4_1 * f4_1_0 - a4_2 * f4_3_0 + a4_3 * f4_3_0 + a4_4 * f4_4_0;
+    let n2653 = a4_8 * f4_8_0;
+    let n2654 = a4_8 * f4_9_2;
+    let n2665 = a4_7 * f4_7_5 + a4_8 * f4_4_1;
+    let n2670 = a4_9 * f4_9_3;
+    let n2682 = a4_10 * f4_8_0;
+    store(&a[461], n1204);
+    store(&a[463], f4_2_1);
+    store(&a[464], adot4_2_t1);
+    store(&a[465], f4_3_1);
+    store(&a[468], f4_4_1);
+    store(&a[469], n1246);
+    store(&a[471], f4_5_2);
+    store(&a[474], f4_6_2);
+    store(&a[478], f4_7_5);
+    store(&a[482], f4_9_2);
+    store(&a[484], f4_8_0);
+    store(&a[485], n1402);
+    store(&a[490], f4_9_4);
+    store(&a[492], n1461);
+    store(&a[493], n1463);
+    store(&a[759], n2620);
+    store(&a[760], n2631);
+    store(&a[767], n2653);
+    store(&a[768], n2654);
+    store(&a[772], n2665);
+    store(&a[775], n2670);
+    store(&a[780], n2682);
 }
-/// Task 31 `f_5^1,4..5,9,6^1+v_6+w_6+…`: 24 operations (estimate).
+/// Task 31 `f_4^1,3..9+adot_4^1,3,5..8+F_4`: 58 operations (estimate).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_9 = load(&a[150]);
-    let v5_0 = load(&a[515]);
-    let v5_1 = load(&a[516]);
-    let w5_t1 = load(&a[522]);
-    let w5_0 = load(&a[524]);
-    let w5_t2 = load(&a[525]);
-    let w5_t3 = load(&a[526]);
-    let w5_2 = load(&a[527]);
-    let f5_1_t3 = load(&a[554]);
-    let X6_01 = load(&a[625]);
-    let X6_00 = load(&a[626]);
-    let n1962 = load(&a[628]);
-    let n1967 = load(&a[630]);
-    let w6_2 = load(&a[636]);
-    let f6_1_t3 = load(&a[657]);
-    let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t2 = 0.5 * v5_1;
-    let f5_1_t7 = w5_t2 - w5_t3;
-    let f5_4_t1 = w5_t1 * f5_1_t2;
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t4 = 2.0 * f5_4_t1;
-    let f5_4_t5 = 2.0 * f5_4_t2;
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t5;
-    let f5_9_5 = f5_4_t4 - f5_4_t5;
-    let v6_0 = v5_0 * X6_00 - n1962;
-    let v6_t1 = v5_0 * X6_01 + n1967;
-    let v6_1 = -v6_t1;
-    let w6_t3 = w5_0 * X6_01 + w5_t1 * X6_00;
-    let f6_1_t1 = 0.5 * v6_0;
-    let f6_1_t2 = 0.5 * v6_1;
-    let f6_1_t9 = w6_t3 * f6_1_t3;
-    let f6_1_t10 = w6_2 * f6_1_t1;
-    let n2546 = a5_9 * f5_9_5;
-    store(&a[552], f5_1_t1);
-    store(&a[553], f5_1_t2);
-    store(&a[558], f5_1_t7);
-    store(&a[576], f5_4_t1);
-    store(&a[577], f5_4_t2);
-    store(&a[579], f5_4_t4);
-    store(&a[580], f5_4_t5);
-    store(&a[584], f5_5_t1);
-    store(&a[585], f5_5_1);
-    store(&a[613], f5_9_5);
-    store(&a[629], v6_0);
-    store(&a[631], v6_t1);
-    store(&a[639], w6_t3);
-    store(&a[655], f6_1_t1);
-    store(&a[656], f6_1_t2);
-    store(&a[663], f6_1_t9);
-    store(&a[664], f6_1_t10);
-    store(&a[764], n2546);
-}
-/// Task 32 `wd_4..6+f_6^1,3..4,8..9+…`: 21 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_4 = load(&a[155]);
-    let qddr4 = load(&a[237]);
-    let qdr6 = load(&a[239]);
-    let wd3_2 = load(&a[336]);
-    let X5_01 = load(&a[511]);
-    let X5_00 = load(&a[512]);
-    let v5_t1 = load(&a[513]);
-    let n1549 = load(&a[534]);
-    let wd5_t2 = load(&a[537]);
-    let X6_01 = load(&a[625]);
-    let X6_00 = load(&a[626]);
-    let w6_2 = load(&a[636]);
-    let wd6_t2 = load(&a[644]);
-    let f6_1_t2 = load(&a[656]);
-    let f6_1_t9 = load(&a[663]);
-    let n2064 = load(&a[671]);
-    let wd4_1 = qddr4 + wd3_2;
-    let wd5_t3 = wd4_1 + n1549;
-    let wd5_0 = X5_00 * wd5_t2 + X5_01 * wd5_t3;
-    let wd5_t6 = X5_01 * wd5_t2;
-    let wd5_t7 = X5_00 * wd5_t3;
-    let wd5_2 = wd5_t7 - wd5_t6;
-    let wd6_t1 = wd5_0 - qdr6 * v5_t1;
-    let wd6_t5 = X6_00 * wd6_t1;
-    let wd6_t6 = X6_01 * wd6_t2;
-    let wd6_0 = wd6_t5 - wd6_t6;
-    let n2017 = X6_01 * wd6_t1;
-    let f6_1_t8 = w6_2 * f6_1_t2;
-    let f6_3_0 = f6_1_t8 - f6_1_t9;
-    let f6_4_1 = wd6_0 - 2.0 * f6_1_t9;
-    let f6_8_t3 = 2.0 * n2064;
-    let n2352 = wd6_t6 - wd6_t5;
-    let n2428 = a6_4 * f6_4_1;
-    store(&a[429], wd4_1);
-    store(&a[539], wd5_0);
-    store(&a[540], wd5_t6);
-    store(&a[541], wd5_t7);
-    store(&a[542], wd5_2);
-    store(&a[647], wd6_0);
-    store(&a[648], n2017);
-    store(&a[662], f6_1_t8);
-    store(&a[680], f6_3_0);
-    store(&a[689], f6_4_1);
-    store(&a[709], f6_8_t3);
-    store(&a[715], n2352);
-    store(&a[727], n2428);
-}
-/// Task 33 `f_4^1..5,7..9+adot_4^1,3..4,7..9+F_4`: 59 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_3 = load(&a[134]);
     let a4_4 = load(&a[135]);
     let a4_5 = load(&a[136]);
-    let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
-    let w4_5 = load(&a[426]);
-    let wd4_1 = load(&a[429]);
-    let wd4_0 = load(&a[433]);
-    let wd4_2 = load(&a[436]);
-    let wd4_3 = load(&a[439]);
-    let e4_0 = load(&a[441]);
-    let e4_1 = load(&a[442]);
-    let e4_2 = load(&a[443]);
-    let e4_5 = load(&a[445]);
-    let f4_1_t2 = load(&a[447]);
-    let w5_4 = load(&a[452]);
-    let f4_1_t7 = load(&a[453]);
-    let f4_1_t8 = load(&a[454]);
-    let f4_1_t9 = load(&a[455]);
-    let f4_1_t10 = load(&a[456]);
-    let f4_1_t11 = load(&a[457]);
-    let f4_1_t12 = load(&a[458]);
-    let n1174 = load(&a[459]);
-    let n1177 = load(&a[460]);
-    let f4_1_t16 = load(&a[463]);
-    let f4_4_2 = load(&a[474]);
-    let f4_1_t13 = f4_1_t2 * w5_4;
-    let f4_1_1 = f4_1_t9 + f4_1_t16;
-    let f4_2_2 = f4_1_t11 + f4_1_t12;
-    let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    let n1204 = e4_0 * f4_1_0 + e4_1 * f4_1_1;
-    let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    let n1226 = e4_2 * f4_3_2;
-    let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
-    let f4_4_1 = wd4_0 + 2.0 * f4_1_t8;
-    let n1248 = e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2;
-    let f4_5_t3 = 2.0 * f4_1_t7;
-    let f4_5_2 = wd4_0 - f4_5_t3;
-    let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
-    let n1347 = e4_5 * f4_7_5;
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = 2.0 * n1174;
-    let f4_8_t3 = 2.0 * n1177;
-    let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
-    let n1403 = e4_2 * f4_8_2;
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
-    let n1457 = e4_1 * f4_9_1;
-    let n2622 = a4_4 * f4_4_0;
-    let n2623 = a4_4 * f4_4_1;
-    let n2639 = a4_8 * f4_8_2;
-    let n2657 = a4_3 * f4_3_0 + (a4_1 * f4_1_0 - a4_2 * f4_3_0);
-    let n2665 = a4_3 * f4_3_2 + (a4_2 * f4_2_2 - a4_1 * f4_2_2)
-        + (a4_4 * f4_4_2 + a4_5 * f4_5_2);
-    let n2673 = a4_7 * f4_7_5 + a4_8 * f4_4_1;
-    store(&a[464], f4_1_1);
-    store(&a[465], f4_2_2);
-    store(&a[466], n1204);
-    store(&a[467], f4_3_0);
-    store(&a[470], n1226);
-    store(&a[475], f4_4_1);
-    store(&a[476], n1248);
-    store(&a[479], f4_5_t3);
-    store(&a[481], f4_5_2);
-    store(&a[493], n1347);
-    store(&a[498], n1403);
-    store(&a[503], f4_9_1);
-    store(&a[505], n1457);
-    store(&a[787], n2622);
-    store(&a[788], n2623);
-    store(&a[792], n2639);
-    store(&a[796], n2657);
-    store(&a[797], n2665);
-    store(&a[800], n2673);
-}
-/// Task 34 `f_4^1..3,5..9+F_4+…`: 59 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_2 = load(&a[133]);
     let a4_6 = load(&a[137]);
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
     let a4_9 = load(&a[140]);
-    let a4_10 = load(&a[141]);
-    let wd3_5 = load(&a[339]);
-    let f3_1_t6 = load(&a[349]);
-    let w4_0 = load(&a[418]);
-    let w4_2 = load(&a[421]);
-    let wd4_1 = load(&a[429]);
-    let wd4_5 = load(&a[440]);
-    let e4_1 = load(&a[442]);
-    let e4_3 = load(&a[444]);
-    let f4_1_t1 = load(&a[446]);
-    let f4_1_t3 = load(&a[448]);
-    let f4_1_t4 = load(&a[449]);
-    let f4_1_t5 = load(&a[450]);
-    let f4_1_t6 = load(&a[451]);
-    let w5_4 = load(&a[452]);
-    let f4_1_t9 = load(&a[455]);
-    let f4_1_t10 = load(&a[456]);
-    let n1179 = load(&a[461]);
-    let n1191 = load(&a[462]);
-    let f4_1_t16 = load(&a[463]);
-    let f4_4_t2 = load(&a[471]);
-    let f4_4_t3 = load(&a[472]);
-    let f4_4_t4 = load(&a[473]);
-    let f4_6_1 = load(&a[484]);
-    let wd5_4 = load(&a[488]);
-    let f4_1_t14 = f4_1_t5 * f4_1_t6;
-    let f4_1_t15 = f3_1_t6 * w4_0;
-    let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
-    let n1216 = e4_1 * f4_2_1;
-    let f4_3_1 = f4_1_t10 - f4_1_t9;
+    let e3_5 = load(&a[355]);
+    let w4_1 = load(&a[428]);
+    let w4_0 = load(&a[431]);
+    let w4_2 = load(&a[432]);
+    let wd4_2 = load(&a[443]);
+    let e4_1 = load(&a[449]);
+    let e4_2 = load(&a[450]);
+    let e4_3 = load(&a[451]);
+    let f4_1_t1 = load(&a[453]);
+    let f4_1_t2 = load(&a[454]);
+    let f4_1_t3 = load(&a[455]);
+    let f4_1_t6 = load(&a[457]);
+    let f4_1_t11 = w4_1 * f4_1_t1;
+    let f4_1_t12 = w4_0 * f4_1_t2;
+    let f4_2_2 = f4_1_t11 + f4_1_t12;
+    let adot4_1_t1 = e4_2 * f4_2_2;
+    let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
+    let n1226 = e4_2 * f4_3_2;
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t3 = 2.0 * f4_4_t1;
+    let f4_4_t4 = -2.0 * f4_4_t1;
+    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
     let f4_5_t1 = f4_1_t1 * f4_1_t6;
     let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
     let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
+    let f4_5_0 = wd4_2 + 2.0 * f4_1_t12;
+    let n1265 = e4_1 * f4_5_1;
+    let f4_6_t1 = f4_1_t2 * f4_1_t6;
     let f4_6_0 = f4_4_t3 - f4_5_t2;
-    let f4_6_t3 = 2.0 * f4_1_t9;
-    let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
-    let f4_7_t1 = f4_1_t1 * w5_4;
+    let f4_6_t2 = 2.0 * f4_1_t11;
+    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
+    let n1286 = e4_1 * f4_6_1;
     let f4_7_3 = f4_4_t4 - f4_5_t2;
-    let f4_7_t2 = 2.0 * n1191;
-    let f4_7_t3 = 2.0 * (w4_2 * f4_1_t4);
-    let f4_7_t4 = n1179 + f4_7_t3;
-    let f4_7_1 = f3_1_t6 * f4_1_t6 + (f4_7_t2 - f4_1_t15) + wd5_4;
-    let f4_7_2 = wd3_5 + (f4_7_t1 + (f4_1_t14 + f4_7_t4) - w4_0 * f4_1_t5);
-    let n1340 = e4_1 * f4_7_1;
+    let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
     let n1343 = e4_3 * f4_7_3;
-    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t6;
-    let n1380 = f4_4_t2 + f4_5_t2;
-    let f4_8_0 = wd4_5 + (2.0 * f4_1_t15 - f4_7_t2);
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    let f4_9_t1 = 2.0 * f4_1_t14;
-    let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    let n2617 = a4_2 * f4_2_1;
-    let n2630 = a4_6 * f4_6_2;
-    let n2632 = a4_7 * f4_7_2;
-    let n2637 = a4_8 * f4_9_2;
-    let n2646 = a4_9 * f4_9_2;
-    let n2653 = a4_10 * f4_8_0;
-    let n2666 = a4_6 * f4_6_1 + a4_7 * f4_7_1;
-    let n2668 = a4_6 * f4_6_0 + a4_8 * f4_8_0;
-    store(&a[468], n1216);
-    store(&a[469], f4_3_1);
-    store(&a[477], f4_5_t1);
-    store(&a[478], f4_5_1);
-    store(&a[482], f4_6_0);
-    store(&a[485], f4_6_2);
-    store(&a[486], f4_7_3);
-    store(&a[487], f4_7_t3);
-    store(&a[489], f4_7_2);
-    store(&a[491], n1340);
-    store(&a[492], n1343);
-    store(&a[494], f4_9_2);
-    store(&a[495], n1380);
-    store(&a[496], f4_8_0);
-    store(&a[500], f4_9_5);
-    store(&a[501], f4_9_t1);
-    store(&a[502], f4_9_t2);
-    store(&a[504], f4_9_3);
-    store(&a[786], n2617);
-    store(&a[789], n2630);
-    store(&a[790], n2632);
-    store(&a[791], n2637);
-    store(&a[793], n2646);
-    store(&a[795], n2653);
-    store(&a[798], n2666);
-    store(&a[799], n2668);
-}
-/// Task 35 `f_3^1,3,8,4^8..10+adot_3^1,3,8,4^8..10+F_3..4`: 33 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_3 = load(&a[64]);
-    let a3_1 = load(&a[122]);
-    let a3_3 = load(&a[124]);
-    let a3_8 = load(&a[129]);
-    let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
-    let a4_10 = load(&a[141]);
-    let wd3_0 = load(&a[335]);
-    let wd3_5 = load(&a[339]);
-    let e3_0 = load(&a[340]);
-    let e3_5 = load(&a[344]);
-    let f3_1_t9 = load(&a[352]);
-    let n713 = load(&a[353]);
-    let adot3_1_t1 = load(&a[356]);
-    let f3_3_t1 = load(&a[361]);
-    let n777 = load(&a[362]);
-    let f3_4_t7 = load(&a[364]);
-    let wd4_t5 = load(&a[431]);
-    let wd4_t6 = load(&a[432]);
-    let f4_5_t1 = load(&a[477]);
-    let f4_5_t3 = load(&a[479]);
-    let f4_7_t3 = load(&a[487]);
-    let f4_7_4 = load(&a[490]);
-    let n1380 = load(&a[495]);
-    let f4_9_t1 = load(&a[501]);
-    let n2721 = load(&a[815]);
-    let n2743 = load(&a[825]);
-    let n2764 = load(&a[834]);
-    let f3_1_0 = wd3_0 + n713;
-    let n753 = e3_0 * f3_1_0 + adot3_1_t1;
-    let f3_3_0 = f3_3_t1 - f3_1_t9;
-    let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 - adot3_1_t1 + n777));
-    let f3_8_5 = wd3_0 - f3_4_t7;
-    let n954 = e3_5 * f3_8_5;
-    let f4_8_4 = f4_5_t1 - n1380;
-    let n1407 = e3_5 * f4_8_4;
-    let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
-    let n1463 = e3_5 * f4_9_4;
-    let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
-    let n1502 = e3_5 * f4_10_4;
-    let n2682 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + (a4_9 * f4_9_4 + a4_10 * f4_10_4);
-    let n2767 = a3_3 * f3_3_0 + (a3_1 * f3_1_0 + n2721) + n2764;
-    let n2778 = n2743 + a3_8 * f3_8_5;
-    store(&a[357], n753);
-    store(&a[388], n954);
-    store(&a[499], n1407);
-    store(&a[507], n1463);
-    store(&a[510], n1502);
-    store(&a[802], n2682);
-    store(&a[835], n2767);
-    store(&a[838], n2778);
-    store(&a[190], adot3_3);
-}
-/// Task 36 `adot_3^1,4..8`: 39 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_1 = load(&a[62]);
-    let p3_4 = load(&a[65]);
-    let p3_5 = load(&a[66]);
-    let p3_6 = load(&a[67]);
-    let p3_7 = load(&a[68]);
-    let p3_8 = load(&a[69]);
-    let e3_0 = load(&a[340]);
-    let e3_1 = load(&a[341]);
-    let e3_2 = load(&a[342]);
-    let e3_4 = load(&a[343]);
-    let n753 = load(&a[357]);
-    let n754 = load(&a[358]);
-    let f3_4_2 = load(&a[363]);
-    let f3_4_1 = load(&a[366]);
-    let n797 = load(&a[367]);
-    let f3_5_0 = load(&a[368]);
-    let n817 = load(&a[369]);
-    let n819 = load(&a[370]);
-    let f3_6_0 = load(&a[371]);
-    let f3_6_2 = load(&a[372]);
-    let n837 = load(&a[373]);
-    let f3_8_1 = load(&a[374]);
-    let n893 = load(&a[378]);
-    let n895 = load(&a[379]);
-    let n897 = load(&a[380]);
-    let n901 = load(&a[381]);
-    let f3_8_4 = load(&a[382]);
-    let f3_8_0 = load(&a[384]);
-    let n948 = load(&a[386]);
-    let n950 = load(&a[387]);
-    let n954 = load(&a[388]);
-    let adot3_1 = -(p3_1 * (n753 + n754));
-    let adot3_4 = -(p3_4 * (n797 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
-    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + n817 + n819));
-    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + n837 + e3_2 * f3_6_2));
-    let adot3_7 = -(p3_7 * (n893 - e3_0 * f3_8_1 + n895 + n897 + e3_4 * f3_5_0 + n901));
-    let adot3_8 = -(p3_8
-        * (e3_0 * f3_8_0 + e3_1 * f3_8_1 + n948 + n950 + e3_4 * f3_8_4 + n954));
-    store(&a[188], adot3_1);
-    store(&a[191], adot3_4);
-    store(&a[192], adot3_5);
-    store(&a[193], adot3_6);
-    store(&a[194], adot3_7);
-    store(&a[195], adot3_8);
-}
-/// Task 37 `adot_4^1..7`: 38 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_1 = load(&a[72]);
-    let p4_2 = load(&a[73]);
-    let p4_3 = load(&a[74]);
-    let p4_4 = load(&a[75]);
-    let p4_5 = load(&a[76]);
-    let p4_6 = load(&a[77]);
-    let p4_7 = load(&a[78]);
-    let e3_5 = load(&a[344]);
-    let e4_0 = load(&a[441]);
-    let e4_1 = load(&a[442]);
-    let e4_2 = load(&a[443]);
-    let f4_2_2 = load(&a[465]);
-    let n1204 = load(&a[466]);
-    let f4_3_0 = load(&a[467]);
-    let n1216 = load(&a[468]);
-    let f4_3_1 = load(&a[469]);
-    let n1226 = load(&a[470]);
-    let n1248 = load(&a[476]);
-    let f4_5_1 = load(&a[478]);
-    let f4_5_0 = load(&a[480]);
-    let f4_5_2 = load(&a[481]);
-    let f4_6_0 = load(&a[482]);
-    let f4_6_1 = load(&a[484]);
-    let f4_6_2 = load(&a[485]);
-    let f4_7_2 = load(&a[489]);
-    let f4_7_4 = load(&a[490]);
-    let n1340 = load(&a[491]);
-    let n1343 = load(&a[492]);
-    let n1347 = load(&a[493]);
-    let adot4_1_t1 = e4_2 * f4_2_2;
-    let adot4_1 = -(p4_1 * (n1204 - adot4_1_t1));
-    let adot4_2_t1 = e4_0 * f4_3_0;
-    let adot4_2 = -(p4_2 * (adot4_1_t1 + (n1216 - adot4_2_t1)));
-    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + n1226));
-    let adot4_4 = -(p4_4 * n1248);
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
-    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    let adot4_7 = -(p4_7 * (n1340 + e4_2 * f4_7_2 + n1343 + e3_5 * f4_7_4 + n1347));
-    store(&a[198], adot4_1);
-    store(&a[199], adot4_2);
-    store(&a[200], adot4_3);
-    store(&a[201], adot4_4);
-    store(&a[202], adot4_5);
-    store(&a[203], adot4_6);
-    store(&a[204], adot4_7);
-}
-/// Task 38 `F_4+…`: 21 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_1 = load(&a[132]);
-    let a4_3 = load(&a[134]);
-    let a4_5 = load(&a[136]);
-    let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
-    let a4_10 = load(&a[141]);
-    let wd4_2 = load(&a[436]);
-    let e4_3 = load(&a[444]);
-    let f4_1_1 = load(&a[464]);
-    let f4_3_1 = load(&a[469]);
-    let f4_5_1 = load(&a[478]);
-    let f4_6_t2 = load(&a[483]);
-    let f4_7_3 = load(&a[486]);
-    let f4_9_1 = load(&a[503]);
-    let f4_9_3 = load(&a[504]);
-    let n2617 = load(&a[786]);
-    let n2623 = load(&a[788]);
-    let n2637 = load(&a[791]);
-    let n2666 = load(&a[798]);
+    let n1345 = e3_5 * f4_7_4;
+    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
     let f4_8_3 = f4_6_t2 - wd4_2;
-    let n1461 = e4_3 * f4_9_3;
-    let n1500 = e4_3 * f4_9_1;
-    let n2681 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + (a4_9 * f4_9_3 + a4_10 * f4_9_1);
-    let n2685 = a4_3 * f4_3_1 + (a4_1 * f4_1_1 + n2617) + (n2623 + a4_5 * f4_5_1)
-        + (a4_9 * f4_9_1 + (n2666 - n2637));
-    store(&a[497], f4_8_3);
-    store(&a[506], n1461);
-    store(&a[509], n1500);
-    store(&a[801], n2681);
-    store(&a[804], n2685);
+    let n1405 = e4_3 * f4_8_3;
+    let n1407 = e3_5 * f4_8_4;
+    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
+    let n2633 = a4_2 * f4_2_2 - a4_1 * f4_2_2 + a4_3 * f4_3_2 + a4_4 * f4_4_2;
+    let n2634 = a4_5 * f4_5_0;
+    let n2635 = a4_5 * f4_5_1;
+    let n2640 = a4_6 * f4_6_0;
+    let n2641 = a4_6 * f4_6_1;
+    let n2663 = a4_7 * f4_7_3 + a4_8 * f4_8_3;
+    let n2664 = a4_7 * f4_7_4 + a4_8 * f4_8_4;
+    let n2672 = a4_9 * f4_9_5;
+    store(&a[462], adot4_1_t1);
+    store(&a[466], n1226);
+    store(&a[467], f4_4_2);
+    store(&a[470], f4_5_0);
+    store(&a[472], n1265);
+    store(&a[473], f4_6_0);
+    store(&a[475], n1286);
+    store(&a[480], n1343);
+    store(&a[481], n1345);
+    store(&a[487], n1405);
+    store(&a[488], n1407);
+    store(&a[489], f4_9_5);
+    store(&a[761], n2633);
+    store(&a[762], n2634);
+    store(&a[763], n2635);
+    store(&a[764], n2640);
+    store(&a[765], n2641);
+    store(&a[770], n2663);
+    store(&a[771], n2664);
+    store(&a[776], n2672);
 }
-/// Task 39 `adot_3^9..10,4^8..10`: 39 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_9 = load(&a[70]);
-    let p3_10 = load(&a[71]);
-    let p4_8 = load(&a[79]);
-    let p4_9 = load(&a[80]);
-    let p4_10 = load(&a[81]);
-    let e3_4 = load(&a[343]);
-    let e3_5 = load(&a[344]);
-    let f3_7_2 = load(&a[377]);
-    let f3_8_0 = load(&a[384]);
-    let f3_9_5 = load(&a[389]);
-    let n997 = load(&a[396]);
-    let n998 = load(&a[397]);
-    let n1033 = load(&a[399]);
-    let e4_0 = load(&a[441]);
-    let e4_1 = load(&a[442]);
-    let e4_2 = load(&a[443]);
-    let e4_3 = load(&a[444]);
-    let e4_5 = load(&a[445]);
-    let f4_4_1 = load(&a[475]);
-    let f4_9_2 = load(&a[494]);
-    let f4_8_0 = load(&a[496]);
-    let f4_8_3 = load(&a[497]);
-    let n1403 = load(&a[498]);
-    let n1407 = load(&a[499]);
-    let f4_9_5 = load(&a[500]);
-    let f4_9_t2 = load(&a[502]);
-    let n1457 = load(&a[505]);
-    let n1461 = load(&a[506]);
-    let n1463 = load(&a[507]);
-    let f4_10_0 = load(&a[508]);
-    let n1500 = load(&a[509]);
-    let n1502 = load(&a[510]);
-    let adot3_9 = -(p3_9 * (n997 + n998 + e3_5 * f3_9_5));
-    let adot3_10 = -(p3_10 * (n1033 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
-    let adot4_8 = -(p4_8
-        * (e4_0 * f4_8_0 - e4_1 * f4_9_2 + n1403 + e4_3 * f4_8_3 + n1407
-            + e4_5 * f4_4_1));
-    let adot4_9 = -(p4_9
-        * (n1457 - e4_0 * f4_9_t2 + e4_2 * f4_9_2 + n1461 + n1463 + e4_5 * f4_9_5));
-    let adot4_10 = -(p4_10 * (e4_0 * f4_10_0 + n1500 + n1502 + e4_5 * f4_8_0));
-    store(&a[196], adot3_9);
-    store(&a[197], adot3_10);
-    store(&a[205], adot4_8);
-    store(&a[206], adot4_9);
-    store(&a[207], adot4_10);
-}
-/// Task 40 `wd_5..6+f_5^1,7..8,6^1,8+…`: 21 operations (estimate).
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 32 `f_4^10,5^1,7,6^1,3..4,6+v_5..6+w_6+…`: 37 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[11]);
+    let a4_10 = load(&a[141]);
     let qdr6 = load(&a[239]);
-    let wd3_5 = load(&a[339]);
-    let X5_01 = load(&a[511]);
-    let X5_00 = load(&a[512]);
-    let v5_4 = load(&a[520]);
-    let v5_5 = load(&a[521]);
-    let w5_t1 = load(&a[522]);
-    let w5_0 = load(&a[524]);
-    let w5_2 = load(&a[527]);
-    let w5_5 = load(&a[532]);
-    let n1551 = load(&a[535]);
-    let wd5_t4 = load(&a[538]);
-    let n1566 = load(&a[543]);
-    let e5_1 = load(&a[547]);
-    let f5_1_t7 = load(&a[558]);
-    let w6_t3 = load(&a[639]);
-    let wd5_t5 = wd3_5 - n1551;
-    let wd5_3 = n1566 + X5_01 * wd5_t5;
-    let wd5_t8 = X5_01 * wd5_t4;
-    let wd5_t9 = X5_00 * wd5_t5;
-    let wd5_5 = wd5_t9 - wd5_t8;
-    let e5_5 = v5_5 - w5_5;
+    let v3_5 = load(&a[326]);
+    let f3_1_t6 = load(&a[361]);
+    let v4_3 = load(&a[424]);
+    let w4_5 = load(&a[437]);
+    let w5_4 = load(&a[458]);
+    let X5_01 = load(&a[497]);
+    let X5_00 = load(&a[498]);
+    let v5_t1 = load(&a[499]);
+    let v5_0 = load(&a[502]);
+    let v5_2 = load(&a[503]);
+    let w5_0 = load(&a[509]);
+    let w5_2 = load(&a[511]);
+    let f5_1_t7 = load(&a[539]);
+    let X6_01 = load(&a[614]);
+    let X6_00 = load(&a[615]);
+    let w6_t2 = load(&a[621]);
+    let n1985 = load(&a[623]);
+    let f4_10_0 = f3_1_t6 * w4_5 + f3_1_t6 * w5_4;
+    let v5_5 = v3_5 * X5_00 - v4_3 * X5_01;
     let f5_1_t6 = 0.5 * v5_5;
     let f5_8_1 = w5_2 * f5_1_t6 + f5_1_t6 * f5_1_t7;
-    let f5_7_t4 = 2.0 * (w5_0 * f5_1_t6);
-    let f5_7_t5 = wd5_t8 - wd5_t9;
-    let f5_8_t4 = 2.0 * (w5_t1 * f5_1_t6);
-    let n1846 = e5_1 * f5_8_1;
-    let wd6_t3 = wd5_3 + qdr6 * v5_4;
-    let f6_8_t4 = 2.0 * (f5_1_t6 * w6_t3);
-    store(&a[544], wd5_3);
-    store(&a[545], wd5_5);
-    store(&a[551], e5_5);
-    store(&a[557], f5_1_t6);
-    store(&a[595], f5_8_1);
-    store(&a[599], f5_7_t4);
-    store(&a[600], f5_7_t5);
-    store(&a[606], f5_8_t4);
-    store(&a[609], n1846);
-    store(&a[645], wd6_t3);
-    store(&a[710], f6_8_t4);
-}
-/// Task 41 `f_5^1,3,6,9..10,6^4..5,8+…`: 21 operations (estimate).
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_10 = load(&a[151]);
-    let w5_2 = load(&a[527]);
-    let w5_5 = load(&a[532]);
-    let f5_1_t1 = load(&a[552]);
-    let f5_1_t2 = load(&a[553]);
-    let f5_1_t4 = load(&a[555]);
-    let f5_1_t5 = load(&a[556]);
-    let f5_1_t7 = load(&a[558]);
-    let f5_1_t8 = load(&a[559]);
-    let w6_2 = load(&a[636]);
-    let w6_0 = load(&a[638]);
-    let f6_1_t1 = load(&a[655]);
-    let f6_1_t3 = load(&a[657]);
-    let f6_1_t6 = load(&a[660]);
-    let f5_1_t9 = f5_1_t2 * f5_1_t7;
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    let f5_1_t18 = w5_5 * f5_1_t1;
-    let f5_1_t19 = w5_2 * f5_1_t4;
-    let f5_3_t1 = w5_2 * f5_1_t2;
-    let n1716 = 2.0 * f5_1_t11;
-    let n1883 = f5_1_t18 + f5_1_t19;
-    let n1893 = f5_3_t1 - f5_1_t9;
-    let f5_10_0 = w5_5 * f5_1_t5 + f5_1_t5 * f5_1_t8;
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let n2125 = 2.0 * f6_4_t2;
-    let f6_5_t1 = f6_1_t1 * f6_1_t6;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let n2547 = a5_10 * f5_10_0;
-    store(&a[560], f5_1_t9);
-    store(&a[561], f5_1_t11);
-    store(&a[564], f5_1_t18);
-    store(&a[565], f5_1_t19);
-    store(&a[573], f5_3_t1);
-    store(&a[590], n1716);
-    store(&a[614], n1883);
-    store(&a[615], n1893);
-    store(&a[620], f5_10_0);
-    store(&a[684], f6_4_t2);
-    store(&a[686], n2125);
-    store(&a[690], f6_5_t1);
-    store(&a[691], f6_5_t2);
-    store(&a[692], f6_5_1);
-    store(&a[708], f6_8_4);
-    store(&a[765], n2547);
-}
-/// Task 42 `f_5^1,7..10+…`: 18 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_10 = load(&a[151]);
-    let w4_5 = load(&a[426]);
-    let w5_4 = load(&a[452]);
-    let w5_0 = load(&a[524]);
-    let f5_1_t1 = load(&a[552]);
-    let f5_1_t2 = load(&a[553]);
-    let f5_1_t3 = load(&a[554]);
-    let f5_1_t4 = load(&a[555]);
-    let f5_1_t5 = load(&a[556]);
-    let f5_1_t7 = load(&a[558]);
-    let f5_1_t8 = load(&a[559]);
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let f5_1_t15 = f5_1_t2 * f5_1_t8;
-    let f5_1_t16 = f5_1_t15 + w5_4 * f5_1_t3;
-    let f5_1_t17 = f5_1_t5 * f5_1_t7;
-    let n1610 = f5_1_t16 + f5_1_t17;
-    let n1735 = w5_4 * f5_1_t1;
-    let f5_7_t1 = f5_1_t1 * f5_1_t8;
-    let n1767 = 2.0 * (w5_0 * f5_1_t5);
-    let f5_8_t3 = 2.0 * f5_1_t17;
-    let n1831 = f5_1_t16 + f5_8_t3;
-    let n1866 = f5_1_t4 * f5_1_t7;
-    let f5_10_2 = w5_4 * f5_1_t4 + w4_5 * f5_1_t4;
-    let n1940 = f5_1_t15 + f5_8_t3;
-    let n2548 = a5_10 * f5_10_2;
-    store(&a[562], f5_1_t14);
-    store(&a[563], n1610);
-    store(&a[593], n1735);
-    store(&a[594], f5_7_t1);
-    store(&a[597], n1767);
-    store(&a[605], n1831);
-    store(&a[612], n1866);
-    store(&a[621], f5_10_2);
-    store(&a[622], n1940);
-    store(&a[766], n2548);
-}
-/// Task 43 `f_5^1..3,5..6,8+F_5+…`: 23 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_1 = load(&a[142]);
-    let a5_2 = load(&a[143]);
-    let a5_3 = load(&a[144]);
-    let a5_5 = load(&a[146]);
-    let a5_6 = load(&a[147]);
-    let a5_7 = load(&a[148]);
-    let a5_8 = load(&a[149]);
-    let v5_3 = load(&a[519]);
-    let w5_t1 = load(&a[522]);
-    let w5_3 = load(&a[530]);
-    let wd5_t6 = load(&a[540]);
-    let wd5_t7 = load(&a[541]);
-    let wd5_2 = load(&a[542]);
-    let e5_1 = load(&a[547]);
-    let f5_1_t1 = load(&a[552]);
-    let f5_1_t14 = load(&a[562]);
-    let e5_3 = v5_3 - w5_3;
-    let f5_1_t13 = w5_t1 * f5_1_t1;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let f5_2_2 = f5_1_t14 - f5_1_t13;
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    let f5_5_0 = wd5_2 + 2.0 * f5_1_t14;
-    let f5_6_t2 = 2.0 * f5_1_t13;
-    let f5_6_1 = wd5_2 + f5_6_t2;
-    let n1720 = e5_1 * f5_6_1;
-    let f5_8_3 = wd5_t6 - wd5_t7 - f5_6_t2;
-    let n1850 = e5_3 * f5_8_3;
-    let n2523 = a5_5 * f5_5_0;
-    let n2527 = a5_6 * f5_6_1;
-    let n2534 = a5_7 * f5_5_0;
-    let n2539 = a5_8 * f5_8_3;
-    let n2557 = a5_3 * f5_3_2 + (a5_1 * f5_1_2 + a5_2 * f5_2_2);
-    store(&a[549], e5_3);
-    store(&a[567], f5_1_2);
-    store(&a[571], f5_2_2);
-    store(&a[575], f5_3_2);
-    store(&a[586], f5_5_0);
-    store(&a[592], n1720);
-    store(&a[610], n1850);
-    store(&a[756], n2523);
-    store(&a[757], n2527);
-    store(&a[758], n2534);
-    store(&a[761], n2539);
-    store(&a[771], n2557);
-}
-/// Task 44 `f_5^1..2,4,6..10+F_5`: 50 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_1 = load(&a[142]);
-    let a5_2 = load(&a[143]);
-    let a5_6 = load(&a[147]);
-    let a5_7 = load(&a[148]);
-    let a5_8 = load(&a[149]);
-    let a5_10 = load(&a[151]);
-    let w4_5 = load(&a[426]);
-    let w5_t1 = load(&a[522]);
-    let w5_0 = load(&a[524]);
-    let w5_2 = load(&a[527]);
-    let w5_5 = load(&a[532]);
-    let wd5_t1 = load(&a[536]);
-    let wd5_3 = load(&a[544]);
-    let wd5_5 = load(&a[545]);
-    let f5_1_t1 = load(&a[552]);
-    let f5_1_t2 = load(&a[553]);
-    let f5_1_t3 = load(&a[554]);
-    let f5_1_t4 = load(&a[555]);
-    let f5_1_t5 = load(&a[556]);
-    let f5_1_t7 = load(&a[558]);
-    let f5_1_t11 = load(&a[561]);
-    let n1610 = load(&a[563]);
-    let f5_4_t1 = load(&a[576]);
-    let f5_5_t1 = load(&a[584]);
-    let n1735 = load(&a[593]);
-    let f5_8_1 = load(&a[595]);
-    let n1767 = load(&a[597]);
-    let f5_7_t5 = load(&a[600]);
-    let n1831 = load(&a[605]);
-    let f5_8_t4 = load(&a[606]);
-    let n1940 = load(&a[622]);
-    let n2546 = load(&a[764]);
-    let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    let f5_2_1 = f5_1_t11 - f5_1_t12 - wd5_t1;
-    let f5_4_t3 = f5_1_t1 * f5_1_t7;
-    let f5_4_t6 = 2.0 * f5_1_t12;
-    let f5_4_0 = f5_4_t3 + (f5_1_t11 - f5_4_t6) - wd5_t1;
-    let f5_6_t1 = f5_1_t3 * f5_1_t7;
-    let f5_6_0 = f5_6_t1 + (-2.0 * f5_4_t1 - f5_5_t1);
-    let f5_7_t2 = n1735 + (w4_5 * f5_1_t1 + 2.0 * (w5_t1 * f5_1_t4) + n1767);
-    let f5_7_1 = f5_7_t5 - f5_7_t2;
-    let f5_7_5 = wd5_t1 + f5_4_t6;
-    let f5_8_t1 = w5_5 * f5_1_t2;
-    let f5_8_t2 = w4_5 * f5_1_t3;
-    let f5_8_0 = wd5_5 + f5_7_t2;
-    let f5_8_2 = f5_8_t4 - n1831 - f5_8_t1 - f5_8_t2 - wd5_3;
-    let f5_9_1 = wd5_3 + (f5_8_t2 + (f5_8_t1 + (n1610 - f5_8_t4)) - w5_2 * f5_1_t5);
-    let f5_10_3 = wd5_3 + (f5_8_t1 + (n1940 - f5_8_t4));
-    let n2535 = a5_7 * f5_7_5;
-    let n2538 = a5_8 * f5_8_2;
-    let n2549 = a5_10 * f5_10_3;
-    let n2553 = a5_1 * f5_1_1 + a5_2 * f5_2_1;
-    let n2567 = a5_8 * f5_8_0 + (a5_6 * f5_6_0 - a5_7 * f5_8_1);
-    let n2576 = n2546 + a5_10 * f5_8_0;
-    store(&a[566], f5_1_1);
-    store(&a[572], f5_2_1);
-    store(&a[578], f5_4_t3);
-    store(&a[582], f5_4_0);
-    store(&a[588], f5_6_t1);
-    store(&a[589], f5_6_0);
-    store(&a[601], f5_7_1);
-    store(&a[603], f5_7_5);
-    store(&a[607], f5_8_0);
-    store(&a[608], f5_8_2);
-    store(&a[617], f5_9_1);
-    store(&a[623], f5_10_3);
-    store(&a[759], n2535);
-    store(&a[760], n2538);
-    store(&a[767], n2549);
-    store(&a[769], n2553);
-    store(&a[774], n2567);
-    store(&a[776], n2576);
-}
-/// Task 45 `f_6^1..2,4,7..8,10+F_6+…`: 21 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_1 = load(&a[152]);
-    let a6_2 = load(&a[153]);
-    let f5_1_t8 = load(&a[559]);
-    let n1971 = load(&a[632]);
-    let n1972 = load(&a[633]);
-    let w6_0 = load(&a[638]);
-    let w6_t3 = load(&a[639]);
-    let w6_4 = load(&a[642]);
-    let f6_1_t1 = load(&a[655]);
-    let f6_1_t2 = load(&a[656]);
-    let f6_1_t3 = load(&a[657]);
-    let f6_1_t7 = load(&a[661]);
-    let n2062 = load(&a[669]);
-    let v6_3 = n1971 + n1972;
-    let f6_1_t4 = 0.5 * v6_3;
-    let f6_1_t12 = w6_t3 * f6_1_t1;
-    let f6_1_t13 = w6_0 * f6_1_t2;
-    let f6_1_t14 = f5_1_t8 * f6_1_t2;
-    let f6_1_t15 = f6_1_t14 + n2062;
-    let f6_1_2 = f6_1_t12 - f6_1_t13;
-    let f6_2_2 = f6_1_t13 - f6_1_t12;
+    let v6_2 = qd6 + v5_2;
+    let v6_0 = v5_0 * X6_00 - v5_t1 * X6_01;
+    let v6_t1 = v5_0 * X6_01 + v5_t1 * X6_00;
+    let v6_1 = -v6_t1;
+    let w6_2 = qdr6 + w5_2;
+    let w6_t1 = w5_0 * X6_00;
+    let w6_0 = w6_t1 - w6_t2;
+    let w6_t3 = w5_0 * X6_01 + n1985;
+    let e6_0 = v6_0 - w6_0;
+    let f6_1_t1 = 0.5 * v6_0;
+    let f6_1_t2 = 0.5 * v6_1;
+    let f6_1_t3 = 0.5 * v6_2;
+    let f6_1_t6 = w6_t2 - w6_t1;
+    let f6_1_t10 = w6_2 * f6_1_t1;
+    let f6_1_t11 = f6_1_t3 * f6_1_t6;
+    let f6_1_t18 = w6_0 * f6_1_t3;
+    let f6_3_1 = f6_1_t11 - f6_1_t10;
     let f6_4_t1 = w6_t3 * f6_1_t2;
-    let f6_4_t3 = 2.0 * f6_4_t1;
-    let f6_7_t3 = f6_1_t1 * f6_1_t7 + 2.0 * (w6_t3 * f6_1_t4);
-    let f6_8_t2 = f6_1_t3 * f6_1_t7;
-    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t7;
-    let n2462 = a6_1 * f6_1_2 + a6_2 * f6_2_2;
-    store(&a[634], v6_3);
-    store(&a[658], f6_1_t4);
-    store(&a[666], f6_1_t12);
-    store(&a[667], f6_1_t13);
-    store(&a[668], f6_1_t14);
-    store(&a[670], f6_1_t15);
-    store(&a[673], f6_1_2);
-    store(&a[678], f6_2_2);
-    store(&a[683], f6_4_t1);
-    store(&a[685], f6_4_t3);
-    store(&a[700], f6_7_t3);
-    store(&a[706], f6_8_t2);
-    store(&a[720], f6_10_2);
-    store(&a[743], n2462);
+    let f6_6_t3 = 2.0 * f6_1_t10;
+    let n2172 = f6_1_t18 + (f6_1_t11 + f6_6_t3);
+    let n2679 = a4_10 * f4_10_0;
+    store(&a[494], f4_10_0);
+    store(&a[506], v5_5);
+    store(&a[538], f5_1_t6);
+    store(&a[580], f5_8_1);
+    store(&a[616], v6_2);
+    store(&a[617], v6_t1);
+    store(&a[620], w6_2);
+    store(&a[622], w6_0);
+    store(&a[624], w6_t3);
+    store(&a[636], e6_0);
+    store(&a[640], f6_1_t1);
+    store(&a[641], f6_1_t2);
+    store(&a[642], f6_1_t3);
+    store(&a[645], f6_1_t6);
+    store(&a[647], f6_1_t10);
+    store(&a[648], f6_1_t11);
+    store(&a[651], f6_1_t18);
+    store(&a[659], f6_3_1);
+    store(&a[661], f6_4_t1);
+    store(&a[673], f6_6_t3);
+    store(&a[674], n2172);
+    store(&a[778], n2679);
 }
-/// Task 46 `f_6^1..3,5..8,10+adot_6^1,3,10+F_6+…`: 50 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 33 `f_6^1..8+F_6+…`: 44 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[11]);
     let qd_d6 = load(&a[23]);
     let qdd_d6 = load(&a[29]);
@@ -2197,331 +1594,873 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
     let a6_3 = load(&a[154]);
+    let a6_4 = load(&a[155]);
     let a6_5 = load(&a[156]);
     let a6_6 = load(&a[157]);
-    let a6_7 = load(&a[158]);
-    let a6_8 = load(&a[159]);
-    let a6_9 = load(&a[160]);
-    let a6_10 = load(&a[161]);
-    let w5_5 = load(&a[532]);
-    let wd5_2 = load(&a[542]);
-    let f5_1_t6 = load(&a[557]);
-    let f5_1_t8 = load(&a[559]);
-    let v6_2 = load(&a[627]);
-    let v6_0 = load(&a[629]);
-    let w6_2 = load(&a[636]);
-    let w6_0 = load(&a[638]);
-    let wd6_0 = load(&a[647]);
-    let f6_1_t2 = load(&a[656]);
-    let f6_1_t4 = load(&a[658]);
-    let f6_1_t5 = load(&a[659]);
-    let f6_1_t6 = load(&a[660]);
-    let f6_1_t8 = load(&a[662]);
-    let f6_1_t9 = load(&a[663]);
-    let f6_1_t12 = load(&a[666]);
-    let f6_1_t13 = load(&a[667]);
-    let f6_1_2 = load(&a[673]);
-    let f6_3_0 = load(&a[680]);
-    let f6_10_2 = load(&a[720]);
-    let n2462 = load(&a[743]);
+    let wd5_2 = load(&a[524]);
+    let w6_2 = load(&a[620]);
+    let w6_0 = load(&a[622]);
+    let w6_t3 = load(&a[624]);
+    let f6_1_t1 = load(&a[640]);
+    let f6_1_t2 = load(&a[641]);
+    let f6_1_t3 = load(&a[642]);
+    let f6_1_t6 = load(&a[645]);
+    let f6_4_t1 = load(&a[661]);
     let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
     let wd6_2 = qddr6 + wd5_2;
-    let e6_0 = v6_0 - w6_0;
-    let e6_2 = v6_2 - w6_2;
-    let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
-    let n2090 = e6_0 * f6_1_0;
-    let n2093 = e6_2 * f6_1_2;
-    let f6_2_0 = f6_1_t9 - f6_1_t8;
+    let f6_1_t12 = w6_t3 * f6_1_t1;
+    let f6_1_t13 = w6_0 * f6_1_t2;
+    let f6_1_2 = f6_1_t12 - f6_1_t13;
+    let f6_2_2 = f6_1_t13 - f6_1_t12;
     let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
-    let n2115 = e6_2 * f6_3_2;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t3 = 2.0 * f6_4_t1;
+    let f6_4_2 = f6_4_t3 + 2.0 * f6_4_t2;
+    let f6_5_t1 = f6_1_t1 * f6_1_t6;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
     let f6_5_0 = wd6_2 + 2.0 * f6_1_t13;
     let f6_6_t1 = f6_1_t2 * f6_1_t6;
+    let f6_6_0 = -2.0 * f6_4_t1 - f6_5_t2;
     let f6_6_t2 = 2.0 * f6_1_t12;
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
-    let n2206 = f5_1_t6 * w6_0;
+    let f6_7_3 = f6_4_t3 - f6_5_t2;
     let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
-    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t6;
-    let f6_8_t5 = wd6_2 + f6_6_t2;
-    let f6_10_0 = w5_5 * f6_1_t5 + f5_1_t8 * f6_1_t5;
-    let n2409 = e6_0 * f6_10_0 + e6_2 * f6_10_2;
-    let n2430 = a6_5 * f6_5_0;
-    let n2434 = a6_6 * f6_6_1;
-    let n2439 = a6_7 * f6_7_4;
-    let n2442 = a6_8 * f6_9_2;
-    let n2445 = a6_8 * f6_8_t5;
-    let n2455 = a6_10 * f6_10_0;
-    let n2463 = a6_3 * f6_3_0 + (a6_1 * f6_1_0 + a6_2 * f6_2_0);
-    let n2465 = a6_3 * f6_3_2 + n2462;
-    let n2481 = a6_9 * f6_9_2 + a6_10 * f6_10_2;
-    store(&a[650], e6_0);
-    store(&a[652], e6_2);
-    store(&a[674], n2090);
-    store(&a[676], n2093);
-    store(&a[677], f6_2_0);
-    store(&a[682], n2115);
-    store(&a[693], f6_5_0);
-    store(&a[696], f6_6_1);
-    store(&a[698], n2206);
-    store(&a[704], f6_7_4);
-    store(&a[707], f6_9_2);
-    store(&a[713], f6_8_t5);
-    store(&a[723], n2409);
-    store(&a[728], n2430);
-    store(&a[729], n2434);
-    store(&a[732], n2439);
-    store(&a[733], n2442);
-    store(&a[735], n2445);
-    store(&a[740], n2455);
-    store(&a[744], n2463);
-    store(&a[745], n2465);
-    store(&a[749], n2481);
+    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
+    let n2438 = a6_1 * f6_1_2 + a6_2 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2;
+    let n2439 = a6_5 * f6_5_0;
+    let n2440 = a6_5 * f6_5_1;
+    let n2445 = a6_6 * f6_6_0;
+    let n2446 = a6_6 * f6_6_1;
+    store(&a[628], wd6_2);
+    store(&a[653], f6_1_2);
+    store(&a[656], f6_2_2);
+    store(&a[660], f6_3_2);
+    store(&a[662], f6_4_t2);
+    store(&a[663], f6_4_t3);
+    store(&a[664], f6_4_2);
+    store(&a[667], f6_5_t1);
+    store(&a[668], f6_5_1);
+    store(&a[669], f6_5_0);
+    store(&a[671], f6_6_0);
+    store(&a[672], f6_6_t2);
+    store(&a[675], f6_6_1);
+    store(&a[678], f6_7_3);
+    store(&a[682], f6_7_4);
+    store(&a[687], f6_8_4);
+    store(&a[710], n2438);
+    store(&a[711], n2439);
+    store(&a[712], n2440);
+    store(&a[714], n2445);
+    store(&a[715], n2446);
 }
-/// Task 47 `f_5^1..5,7..10,6^4..5,9+F_5..6+…`: 50 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 34 `f_4^1,7..10+adot_4^7..10+F_4`: 49 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
+    let a4_10 = load(&a[141]);
+    let wd3_5 = load(&a[351]);
+    let e3_5 = load(&a[355]);
+    let f3_1_t6 = load(&a[361]);
+    let v4_5 = load(&a[427]);
+    let w4_1 = load(&a[428]);
+    let w4_0 = load(&a[431]);
+    let w4_2 = load(&a[432]);
+    let w4_5 = load(&a[437]);
+    let wd4_3 = load(&a[444]);
+    let e4_0 = load(&a[448]);
+    let e4_1 = load(&a[449]);
+    let e4_2 = load(&a[450]);
+    let e4_3 = load(&a[451]);
+    let f4_1_t1 = load(&a[453]);
+    let f4_1_t2 = load(&a[454]);
+    let f4_1_t4 = load(&a[456]);
+    let f4_1_t6 = load(&a[457]);
+    let w5_4 = load(&a[458]);
+    let f4_7_1 = load(&a[477]);
+    let f4_10_0 = load(&a[494]);
+    let f4_1_t5 = 0.5 * v4_5;
+    let f4_1_t13 = f4_1_t2 * w5_4;
+    let f4_1_t14 = f4_1_t5 * f4_1_t6;
+    let f4_7_t1 = f4_1_t1 * w5_4;
+    let f4_7_t3 = 2.0 * (w4_2 * f4_1_t4);
+    let f4_7_t4 = w4_5 * f4_1_t1 + f4_7_t3;
+    let f4_7_2 = wd3_5 + (f4_7_t1 + (f4_1_t14 + f4_7_t4) - w4_0 * f4_1_t5);
+    let n1342 = e4_1 * f4_7_1 + e4_2 * f4_7_2;
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_8_t2 = 2.0 * (f3_1_t6 * w4_2);
+    let f4_8_t3 = 2.0 * (w4_1 * f4_1_t5);
+    let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
+    let n1403 = e4_2 * f4_8_2;
+    let f4_9_t1 = 2.0 * f4_1_t14;
+    let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
+    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
+    let n1458 = e4_1 * f4_9_1 - e4_0 * f4_9_t2;
+    let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
+    let n1503 = e4_0 * f4_10_0 + e4_3 * f4_9_1 + e3_5 * f4_10_4;
+    let n2647 = a4_7 * f4_7_2;
+    let n2656 = a4_8 * f4_8_2;
+    let n2666 = a4_9 * f4_9_t2;
+    let n2668 = a4_9 * f4_9_1;
+    let n2680 = a4_10 * f4_9_1;
+    store(&a[479], n1342);
+    store(&a[486], n1403);
+    store(&a[491], n1458);
+    store(&a[495], f4_10_4);
+    store(&a[496], n1503);
+    store(&a[766], n2647);
+    store(&a[769], n2656);
+    store(&a[773], n2666);
+    store(&a[774], n2668);
+    store(&a[779], n2680);
+}
+/// Task 35 `adot_4^1..3+F_4`: 23 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_1 = load(&a[72]);
+    let p4_2 = load(&a[73]);
+    let p4_3 = load(&a[74]);
+    let a4_3 = load(&a[134]);
+    let a4_4 = load(&a[135]);
+    let a4_7 = load(&a[138]);
+    let e4_1 = load(&a[449]);
+    let n1204 = load(&a[461]);
+    let adot4_1_t1 = load(&a[462]);
+    let f4_2_1 = load(&a[463]);
+    let adot4_2_t1 = load(&a[464]);
+    let f4_3_1 = load(&a[465]);
+    let n1226 = load(&a[466]);
+    let f4_4_1 = load(&a[468]);
+    let f4_7_1 = load(&a[477]);
+    let n2620 = load(&a[759]);
+    let n2635 = load(&a[763]);
+    let n2641 = load(&a[765]);
+    let n2654 = load(&a[768]);
+    let n2668 = load(&a[774]);
+    let adot4_1 = -(p4_1 * (n1204 - adot4_1_t1));
+    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1 * f4_2_1 - adot4_2_t1)));
+    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + n1226));
+    let n2674 = n2620 + a4_3 * f4_3_1 + a4_4 * f4_4_1 + n2635 + n2641 + a4_7 * f4_7_1
+        - n2654 + n2668;
+    store(&a[777], n2674);
+    store(&a[198], adot4_1);
+    store(&a[199], adot4_2);
+    store(&a[200], adot4_3);
+}
+/// Task 36 `adot_4^4..10`: 41 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_4 = load(&a[75]);
+    let p4_5 = load(&a[76]);
+    let p4_6 = load(&a[77]);
+    let p4_7 = load(&a[78]);
+    let p4_8 = load(&a[79]);
+    let p4_9 = load(&a[80]);
+    let p4_10 = load(&a[81]);
+    let e4_0 = load(&a[448]);
+    let e4_2 = load(&a[450]);
+    let e4_5 = load(&a[452]);
+    let f4_4_2 = load(&a[467]);
+    let f4_4_1 = load(&a[468]);
+    let n1246 = load(&a[469]);
+    let f4_5_0 = load(&a[470]);
+    let f4_5_2 = load(&a[471]);
+    let n1265 = load(&a[472]);
+    let f4_6_0 = load(&a[473]);
+    let f4_6_2 = load(&a[474]);
+    let n1286 = load(&a[475]);
+    let f4_7_5 = load(&a[478]);
+    let n1342 = load(&a[479]);
+    let n1343 = load(&a[480]);
+    let n1345 = load(&a[481]);
+    let f4_9_2 = load(&a[482]);
+    let f4_8_0 = load(&a[484]);
+    let n1402 = load(&a[485]);
+    let n1403 = load(&a[486]);
+    let n1405 = load(&a[487]);
+    let n1407 = load(&a[488]);
+    let f4_9_5 = load(&a[489]);
+    let n1458 = load(&a[491]);
+    let n1461 = load(&a[492]);
+    let n1463 = load(&a[493]);
+    let n1503 = load(&a[496]);
+    let adot4_4 = -(p4_4 * (n1246 + e4_2 * f4_4_2));
+    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + n1265 + e4_2 * f4_5_2));
+    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + n1286 + e4_2 * f4_6_2));
+    let adot4_7 = -(p4_7 * (n1342 + n1343 + n1345 + e4_5 * f4_7_5));
+    let adot4_8 = -(p4_8 * (n1402 + n1403 + n1405 + n1407 + e4_5 * f4_4_1));
+    let adot4_9 = -(p4_9 * (n1458 + e4_2 * f4_9_2 + n1461 + n1463 + e4_5 * f4_9_5));
+    let adot4_10 = -(p4_10 * (n1503 + e4_5 * f4_8_0));
+    store(&a[201], adot4_4);
+    store(&a[202], adot4_5);
+    store(&a[203], adot4_6);
+    store(&a[204], adot4_7);
+    store(&a[205], adot4_8);
+    store(&a[206], adot4_9);
+    store(&a[207], adot4_10);
+}
+/// Task 37 `f_5^1..9+…`: 37 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_6 = load(&a[147]);
+    let a5_8 = load(&a[149]);
+    let w5_4 = load(&a[458]);
+    let v5_t1 = load(&a[499]);
+    let v5_0 = load(&a[502]);
+    let v5_2 = load(&a[503]);
+    let w5_t1 = load(&a[507]);
+    let w5_0 = load(&a[509]);
+    let w5_2 = load(&a[511]);
+    let f5_1_t1 = load(&a[533]);
+    let f5_1_t7 = load(&a[539]);
+    let f5_1_t8 = load(&a[540]);
+    let v5_1 = -v5_t1;
+    let e5_0 = v5_0 - w5_0;
+    let f5_1_t2 = 0.5 * v5_1;
+    let f5_1_t3 = 0.5 * v5_2;
+    let f5_1_t9 = f5_1_t2 * f5_1_t7;
+    let f5_1_t10 = w5_t1 * f5_1_t3;
+    let f5_1_t11 = w5_2 * f5_1_t1;
+    let f5_1_t12 = w5_0 * f5_1_t3;
+    let f5_1_t15 = f5_1_t2 * f5_1_t8;
+    let n1607 = w5_4 * f5_1_t3;
+    let f5_2_0 = f5_1_t9 + f5_1_t10;
+    let n1645 = e5_0 * f5_2_0;
+    let f5_3_t1 = w5_2 * f5_1_t2;
+    let f5_3_0 = f5_3_t1 - f5_1_t10;
+    let f5_4_t1 = w5_t1 * f5_1_t2;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_t3 = f5_1_t1 * f5_1_t7;
+    let f5_4_t4 = 2.0 * f5_4_t1;
+    let f5_4_t7 = 2.0 * f5_1_t10;
+    let n1677 = f5_3_t1 + (f5_1_t9 - f5_4_t7);
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let n1692 = 2.0 * f5_5_t1;
+    let n1696 = f5_1_t9 - f5_3_t1;
+    let f5_6_t1 = f5_1_t3 * f5_1_t7;
+    let f5_6_0 = f5_6_t1 + (-2.0 * f5_4_t1 - f5_5_t1);
+    let n1719 = e5_0 * f5_6_0;
+    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
+    let f5_8_4 = f5_6_t1 + (-2.0 * f5_4_t2 - f5_5_t1);
+    let n1893 = f5_3_t1 - f5_1_t9;
+    let n2538 = a5_6 * f5_6_0;
+    let n2558 = a5_8 * f5_8_4;
+    store(&a[527], e5_0);
+    store(&a[534], f5_1_t2);
+    store(&a[535], f5_1_t3);
+    store(&a[541], f5_1_t9);
+    store(&a[542], f5_1_t10);
+    store(&a[543], f5_1_t11);
+    store(&a[544], f5_1_t12);
+    store(&a[545], f5_1_t15);
+    store(&a[546], n1607);
+    store(&a[555], f5_2_0);
+    store(&a[558], n1645);
+    store(&a[559], f5_3_0);
+    store(&a[562], f5_4_t2);
+    store(&a[563], f5_4_t3);
+    store(&a[564], f5_4_t4);
+    store(&a[566], f5_4_t7);
+    store(&a[567], n1677);
+    store(&a[570], n1692);
+    store(&a[572], n1696);
+    store(&a[578], n1719);
+    store(&a[581], f5_7_3);
+    store(&a[591], f5_8_4);
+    store(&a[603], n1893);
+    store(&a[739], n2538);
+    store(&a[744], n2558);
+}
+/// Task 38 `wd_5+f_5^1,7..10+…`: 24 operations (estimate).
+pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let w4_5 = load(&a[437]);
+    let w5_4 = load(&a[458]);
+    let X5_01 = load(&a[497]);
+    let X5_00 = load(&a[498]);
+    let w5_t1 = load(&a[507]);
+    let w5_2 = load(&a[511]);
+    let wd5_t4 = load(&a[518]);
+    let wd5_t5 = load(&a[519]);
+    let f5_1_t1 = load(&a[533]);
+    let f5_1_t3 = load(&a[535]);
+    let f5_1_t4 = load(&a[536]);
+    let f5_1_t18 = load(&a[549]);
+    let n1628 = load(&a[550]);
+    let wd5_t8 = X5_01 * wd5_t4;
+    let wd5_t9 = X5_00 * wd5_t5;
+    let wd5_5 = wd5_t9 - wd5_t8;
+    let f5_1_t19 = w5_2 * f5_1_t4;
+    let f5_7_t2 = w5_4 * f5_1_t1
+        + (w4_5 * f5_1_t1 + 2.0 * (w5_t1 * f5_1_t4) + 2.0 * n1628);
+    let f5_7_t3 = 2.0 * f5_1_t19;
+    let n1773 = f5_1_t18 + f5_7_t3;
+    let f5_7_t5 = wd5_t8 - wd5_t9;
+    let f5_7_1 = f5_7_t5 - f5_7_t2;
+    let f5_8_t2 = w4_5 * f5_1_t3;
+    let f5_8_0 = wd5_5 + f5_7_t2;
+    let n1883 = f5_1_t18 + f5_1_t19;
+    let f5_10_2 = w5_4 * f5_1_t4 + w4_5 * f5_1_t4;
+    let n2546 = a5_7 * f5_7_1;
+    let n2554 = a5_8 * f5_8_0;
+    store(&a[526], wd5_5);
+    store(&a[582], f5_7_t3);
+    store(&a[583], n1773);
+    store(&a[584], f5_7_t5);
+    store(&a[585], f5_7_1);
+    store(&a[590], f5_8_t2);
+    store(&a[595], f5_8_0);
+    store(&a[602], n1883);
+    store(&a[609], f5_10_2);
+    store(&a[741], n2546);
+    store(&a[743], n2554);
+}
+/// Task 39 `f_5^1..2,4..7,9+F_5+…`: 37 operations (estimate).
+pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
     let a5_3 = load(&a[144]);
     let a5_4 = load(&a[145]);
     let a5_5 = load(&a[146]);
-    let a5_8 = load(&a[149]);
-    let a5_9 = load(&a[150]);
-    let a5_10 = load(&a[151]);
-    let a6_4 = load(&a[155]);
-    let a6_5 = load(&a[156]);
-    let a6_9 = load(&a[160]);
-    let wd4_5 = load(&a[440]);
-    let wd5_4 = load(&a[488]);
-    let w5_t1 = load(&a[522]);
-    let wd5_0 = load(&a[539]);
-    let e5_1 = load(&a[547]);
-    let e5_5 = load(&a[551]);
-    let f5_1_t3 = load(&a[554]);
-    let f5_1_t9 = load(&a[560]);
-    let f5_1_t19 = load(&a[565]);
-    let f5_3_t1 = load(&a[573]);
-    let f5_4_t4 = load(&a[579]);
-    let f5_4_t5 = load(&a[580]);
-    let f5_5_1 = load(&a[585]);
-    let f5_7_t1 = load(&a[594]);
-    let f5_7_t4 = load(&a[599]);
-    let n1866 = load(&a[612]);
-    let n1883 = load(&a[614]);
-    let n1893 = load(&a[615]);
-    let wd6_0 = load(&a[647]);
-    let f6_1_t8 = load(&a[662]);
-    let f6_4_t2 = load(&a[684]);
-    let f6_4_t3 = load(&a[685]);
-    let n2125 = load(&a[686]);
-    let f6_5_t1 = load(&a[690]);
-    let n2352 = load(&a[715]);
-    let n2547 = load(&a[765]);
-    let f5_1_t10 = w5_t1 * f5_1_t3;
-    let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
-    let f5_2_0 = f5_1_t9 + f5_1_t10;
-    let f5_3_0 = f5_3_t1 - f5_1_t10;
-    let f5_4_2 = f5_4_t4 + f5_4_t5;
-    let f5_4_t7 = 2.0 * f5_1_t10;
-    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t9 - f5_4_t7));
-    let n1681 = e5_1 * f5_4_1;
-    let f5_5_2 = wd5_0 + (f5_1_t9 - f5_3_t1);
-    let f5_7_t3 = 2.0 * f5_1_t19;
-    let f5_8_5 = wd5_0 - f5_4_t7;
-    let n1854 = e5_5 * f5_8_5;
-    let f5_9_0 = wd4_5 + (n1866 + (f5_7_t4 - n1883 - f5_7_t1));
-    let f5_9_4 = n1893 - wd5_0;
-    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t4);
-    let f6_4_2 = f6_4_t3 + n2125;
-    let f6_5_t3 = 2.0 * f6_1_t8;
-    let f6_5_2 = wd6_0 - f6_5_t3;
-    let f6_9_5 = f6_5_t1 + (f6_4_t3 - f6_4_t2);
-    let f6_9_4 = f6_5_t3 + n2352;
-    let n2453 = a6_9 * f6_9_4;
-    let n2454 = a6_9 * f6_9_5;
-    let n2468 = a6_4 * f6_4_2 + a6_5 * f6_5_2;
-    let n2541 = a5_8 * f5_8_5;
-    let n2545 = a5_9 * f5_9_4;
-    let n2550 = a5_10 * f5_10_4;
-    let n2555 = a5_3 * f5_3_0 + (a5_1 * f5_1_0 + a5_2 * f5_2_0);
-    let n2559 = a5_4 * f5_4_1 + a5_5 * f5_5_1;
-    let n2560 = a5_4 * f5_4_2 + a5_5 * f5_5_2;
-    let n2573 = a5_9 * f5_9_0 + n2547;
-    store(&a[568], f5_1_0);
-    store(&a[570], f5_2_0);
-    store(&a[574], f5_3_0);
-    store(&a[581], f5_4_2);
-    store(&a[583], n1681);
-    store(&a[587], f5_5_2);
-    store(&a[598], f5_7_t3);
-    store(&a[611], n1854);
-    store(&a[616], f5_9_0);
-    store(&a[619], f5_9_4);
-    store(&a[624], f5_10_4);
-    store(&a[687], f6_4_2);
-    store(&a[694], f6_5_2);
-    store(&a[714], f6_9_5);
-    store(&a[719], f6_9_4);
-    store(&a[738], n2453);
-    store(&a[739], n2454);
-    store(&a[746], n2468);
-    store(&a[762], n2541);
-    store(&a[763], n2545);
-    store(&a[768], n2550);
-    store(&a[770], n2555);
-    store(&a[772], n2559);
-    store(&a[773], n2560);
-    store(&a[775], n2573);
-}
-/// Task 48 `adot_5^1,8,10+f_5^5,7..9+F_5+…`: 37 operations (estimate).
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_8 = load(&a[89]);
-    let p5_10 = load(&a[91]);
     let a5_7 = load(&a[148]);
     let a5_9 = load(&a[150]);
-    let w5_4 = load(&a[452]);
-    let v5_0 = load(&a[515]);
-    let v5_2 = load(&a[517]);
-    let v5_4 = load(&a[520]);
-    let w5_0 = load(&a[524]);
-    let w5_2 = load(&a[527]);
-    let wd5_t1 = load(&a[536]);
-    let e5_3 = load(&a[549]);
-    let e5_5 = load(&a[551]);
-    let f5_1_t11 = load(&a[561]);
-    let f5_1_2 = load(&a[567]);
-    let f5_4_t2 = load(&a[577]);
-    let f5_4_t3 = load(&a[578]);
-    let f5_4_t4 = load(&a[579]);
-    let f5_5_t1 = load(&a[584]);
-    let f5_6_t1 = load(&a[588]);
-    let f5_8_0 = load(&a[607]);
-    let f5_8_2 = load(&a[608]);
-    let n1846 = load(&a[609]);
-    let n1850 = load(&a[610]);
-    let n1854 = load(&a[611]);
-    let f5_10_0 = load(&a[620]);
-    let f5_10_2 = load(&a[621]);
-    let f5_10_3 = load(&a[623]);
-    let f5_10_4 = load(&a[624]);
-    let n2539 = load(&a[761]);
-    let n2549 = load(&a[767]);
-    let e5_0 = v5_0 - w5_0;
-    let e5_2 = v5_2 - w5_2;
-    let e5_4 = v5_4 - w5_4;
-    let n1637 = e5_2 * f5_1_2;
-    let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    let f5_8_4 = f5_6_t1 + (-2.0 * f5_4_t2 - f5_5_t1);
-    let adot5_8 = -(p5_8
-        * (e5_0 * f5_8_0 + n1846 + e5_2 * f5_8_2 + n1850 + e5_4 * f5_8_4 + n1854));
-    let f5_9_3 = f5_1_t11 - f5_4_t3 - wd5_t1;
-    let adot5_10 = -(p5_10
-        * (e5_0 * f5_10_0 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e5_4 * f5_10_4
-            + e5_5 * f5_8_0));
-    let n2580 = a5_7 * f5_7_3 + n2539 + (a5_9 * f5_9_3 + n2549);
-    store(&a[546], e5_0);
-    store(&a[548], e5_2);
-    store(&a[550], e5_4);
-    store(&a[569], n1637);
-    store(&a[596], f5_7_3);
-    store(&a[604], f5_8_4);
-    store(&a[618], f5_9_3);
-    store(&a[777], n2580);
-    store(&a[215], adot5_8);
-    store(&a[217], adot5_10);
+    let wd5_t1 = load(&a[517]);
+    let wd5_0 = load(&a[521]);
+    let e5_0 = load(&a[527]);
+    let f5_1_t9 = load(&a[541]);
+    let f5_1_t10 = load(&a[542]);
+    let f5_1_t11 = load(&a[543]);
+    let f5_1_t12 = load(&a[544]);
+    let f5_2_0 = load(&a[555]);
+    let f5_3_0 = load(&a[559]);
+    let f5_4_t2 = load(&a[562]);
+    let f5_4_t3 = load(&a[563]);
+    let f5_4_t4 = load(&a[564]);
+    let n1677 = load(&a[567]);
+    let n1692 = load(&a[570]);
+    let f5_1_1 = f5_1_t11 + f5_1_t12;
+    let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
+    let n1634 = e5_0 * f5_1_0;
+    let f5_2_1 = f5_1_t11 - f5_1_t12 - wd5_t1;
+    let f5_4_t5 = 2.0 * f5_4_t2;
+    let f5_4_2 = f5_4_t4 + f5_4_t5;
+    let f5_4_t6 = 2.0 * f5_1_t12;
+    let f5_4_0 = f5_4_t3 + (f5_1_t11 - f5_4_t6) - wd5_t1;
+    let f5_4_1 = wd5_0 + n1677;
+    let n1680 = e5_0 * f5_4_0;
+    let f5_5_1 = n1692 - f5_4_t5;
+    let f5_6_2 = 2.0 * f5_1_t11 - wd5_t1;
+    let f5_7_5 = wd5_t1 + f5_4_t6;
+    let f5_9_5 = f5_4_t4 - f5_4_t5;
+    let n2529 = a5_1 * f5_1_0 + a5_2 * f5_2_0 + a5_3 * f5_3_0 + a5_4 * f5_4_0;
+    let n2536 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1 + a5_4 * f5_4_1
+        + a5_5 * f5_5_1;
+    let n2550 = a5_7 * f5_7_5;
+    let n2570 = a5_9 * f5_9_5;
+    store(&a[551], f5_1_1);
+    store(&a[553], n1634);
+    store(&a[557], f5_2_1);
+    store(&a[565], f5_4_2);
+    store(&a[568], f5_4_1);
+    store(&a[569], n1680);
+    store(&a[571], f5_5_1);
+    store(&a[577], f5_6_2);
+    store(&a[587], f5_7_5);
+    store(&a[601], f5_9_5);
+    store(&a[736], n2529);
+    store(&a[738], n2536);
+    store(&a[742], n2550);
+    store(&a[749], n2570);
 }
-/// Task 49 `wd_6+f_6^1..4,6..10+F_6+…`: 50 operations (estimate).
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_1 = load(&a[152]);
-    let a6_2 = load(&a[153]);
-    let a6_4 = load(&a[155]);
-    let a6_6 = load(&a[157]);
+/// Task 40 `f_5^1..3,5..6,8+F_5`: 24 operations (estimate).
+pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_1 = load(&a[142]);
+    let a5_2 = load(&a[143]);
+    let a5_3 = load(&a[144]);
+    let a5_5 = load(&a[146]);
+    let a5_6 = load(&a[147]);
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let w5_t1 = load(&a[507]);
+    let w5_0 = load(&a[509]);
+    let wd5_t6 = load(&a[522]);
+    let wd5_t7 = load(&a[523]);
+    let wd5_2 = load(&a[524]);
+    let f5_1_t1 = load(&a[533]);
+    let f5_1_t2 = load(&a[534]);
+    let f5_7_3 = load(&a[581]);
+    let n2558 = load(&a[744]);
+    let f5_1_t13 = w5_t1 * f5_1_t1;
+    let f5_1_t14 = w5_0 * f5_1_t2;
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    let f5_2_2 = f5_1_t14 - f5_1_t13;
+    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let f5_5_0 = wd5_2 + 2.0 * f5_1_t14;
+    let f5_6_t2 = 2.0 * f5_1_t13;
+    let f5_6_1 = wd5_2 + f5_6_t2;
+    let f5_8_3 = wd5_t6 - wd5_t7 - f5_6_t2;
+    let n2525 = a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2;
+    let n2532 = a5_5 * f5_5_0;
+    let n2539 = a5_6 * f5_6_1;
+    let n2563 = a5_7 * f5_7_3 + a5_8 * f5_8_3;
+    let n2564 = a5_7 * f5_5_0 + n2558;
+    store(&a[552], f5_1_2);
+    store(&a[556], f5_2_2);
+    store(&a[560], f5_3_2);
+    store(&a[573], f5_5_0);
+    store(&a[576], f5_6_1);
+    store(&a[597], f5_8_3);
+    store(&a[735], n2525);
+    store(&a[737], n2532);
+    store(&a[740], n2539);
+    store(&a[746], n2563);
+    store(&a[747], n2564);
+}
+/// Task 41 `f_5^1,8,10,6^1,7,10+…`: 24 operations (estimate).
+pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_10 = load(&a[151]);
+    let a6_10 = load(&a[161]);
+    let w5_5 = load(&a[514]);
+    let e5_0 = load(&a[527]);
+    let f5_1_t2 = load(&a[534]);
+    let f5_1_t5 = load(&a[537]);
+    let f5_1_t7 = load(&a[539]);
+    let f5_1_t8 = load(&a[540]);
+    let f5_1_t15 = load(&a[545]);
+    let n1607 = load(&a[546]);
+    let w6_t3 = load(&a[624]);
+    let w6_t4 = load(&a[625]);
+    let w6_t5 = load(&a[626]);
+    let f6_1_t1 = load(&a[640]);
+    let f6_1_t2 = load(&a[641]);
+    let f6_1_t3 = load(&a[642]);
+    let f6_1_t4 = load(&a[643]);
+    let f5_1_t16 = f5_1_t15 + n1607;
+    let f5_1_t17 = f5_1_t5 * f5_1_t7;
+    let f5_8_t1 = w5_5 * f5_1_t2;
+    let f5_8_t3 = 2.0 * f5_1_t17;
+    let n1831 = f5_1_t16 + f5_8_t3;
+    let f5_10_0 = w5_5 * f5_1_t5 + f5_1_t5 * f5_1_t8;
+    let n1946 = e5_0 * f5_10_0;
+    let w6_4 = w6_t5 - w6_t4;
+    let f6_1_t7 = w6_t4 - w6_t5;
+    let f6_1_t14 = f5_1_t8 * f6_1_t2;
+    let f6_1_t15 = f6_1_t14 + w6_4 * f6_1_t3;
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    let f6_7_t3 = f6_1_t1 * f6_1_t7 + 2.0 * (w6_t3 * f6_1_t4);
+    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t7;
+    let n2485 = a6_10 * f6_10_2;
+    let n2576 = a5_10 * f5_10_0;
+    store(&a[547], f5_1_t16);
+    store(&a[548], f5_1_t17);
+    store(&a[589], f5_8_t1);
+    store(&a[592], f5_8_t3);
+    store(&a[593], n1831);
+    store(&a[612], n1946);
+    store(&a[627], w6_4);
+    store(&a[646], f6_1_t7);
+    store(&a[649], f6_1_t14);
+    store(&a[650], f6_1_t15);
+    store(&a[677], f6_7_t1);
+    store(&a[679], f6_7_t3);
+    store(&a[702], f6_10_2);
+    store(&a[729], n2485);
+    store(&a[750], n2576);
+}
+/// Task 42 `f_5^5,8,6^1,7..8+adot_5^5,10+F_5..6+…`: 20 operations (estimate).
+pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_8 = load(&a[149]);
+    let a5_10 = load(&a[151]);
     let a6_7 = load(&a[158]);
     let a6_8 = load(&a[159]);
-    let a6_9 = load(&a[160]);
-    let a6_10 = load(&a[161]);
-    let w5_4 = load(&a[452]);
-    let w5_5 = load(&a[532]);
-    let X6_01 = load(&a[625]);
-    let X6_00 = load(&a[626]);
-    let v6_t1 = load(&a[631]);
-    let v6_3 = load(&a[634]);
-    let w6_t3 = load(&a[639]);
-    let n1989 = load(&a[640]);
-    let wd6_t2 = load(&a[644]);
-    let wd6_t3 = load(&a[645]);
-    let wd6_t4 = load(&a[646]);
-    let n2017 = load(&a[648]);
-    let f6_1_t2 = load(&a[656]);
-    let f6_1_t10 = load(&a[664]);
-    let f6_1_t11 = load(&a[665]);
-    let f6_1_t14 = load(&a[668]);
-    let f6_1_t15 = load(&a[670]);
-    let f6_1_t18 = load(&a[672]);
-    let f6_4_1 = load(&a[689]);
-    let f6_8_t2 = load(&a[706]);
-    let f6_8_t3 = load(&a[709]);
-    let f6_8_t4 = load(&a[710]);
-    let w6_3 = n1989 + w5_4 * X6_01;
-    let wd6_t7 = n2017 + X6_00 * wd6_t2;
-    let wd6_3 = X6_00 * wd6_t3 + X6_01 * wd6_t4;
-    let e6_1 = w6_t3 - v6_t1;
-    let e6_3 = v6_3 - w6_3;
-    let f6_1_1 = f6_1_t10 + f6_1_t18;
-    let n2091 = e6_1 * f6_1_1;
-    let f6_2_1 = f6_1_t10 + f6_1_t11 - wd6_t7;
-    let f6_3_1 = f6_1_t11 - f6_1_t10;
-    let f6_4_0 = f6_1_t11 - f6_1_t18 - wd6_t7;
-    let f6_6_t3 = 2.0 * f6_1_t10;
-    let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
-    let f6_7_5 = wd6_t7 + (f6_1_t18 - f6_1_t11);
-    let f6_8_t1 = w5_5 * f6_1_t2;
-    let f6_8_2 = f6_8_t3 - f6_1_t15 + f6_8_t4 - f6_8_t1 - f6_8_t2 - wd6_3;
-    let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_8_t1 + (f6_1_t15 - f6_8_t3 - f6_8_t4)));
-    let f6_9_3 = f6_6_t3 - wd6_t7;
-    let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t3 - f6_8_t4));
-    let n2419 = a6_1 * f6_1_1;
-    let n2422 = a6_2 * f6_2_1;
-    let n2427 = a6_4 * f6_4_0;
-    let n2435 = a6_6 * f6_6_2;
-    let n2444 = a6_8 * f6_8_2;
-    let n2450 = a6_9 * f6_9_1;
-    let n2479 = a6_7 * f6_7_5 + a6_8 * f6_4_1;
-    let n2482 = a6_9 * f6_9_3 + a6_10 * f6_10_3;
-    store(&a[651], e6_1);
-    store(&a[653], e6_3);
-    store(&a[675], n2091);
-    store(&a[679], f6_2_1);
-    store(&a[681], f6_3_1);
-    store(&a[688], f6_4_0);
-    store(&a[697], f6_6_2);
-    store(&a[705], f6_7_5);
-    store(&a[712], f6_8_2);
-    store(&a[717], f6_9_1);
-    store(&a[718], f6_9_3);
-    store(&a[721], f6_10_3);
-    store(&a[724], n2419);
-    store(&a[725], n2422);
-    store(&a[726], n2427);
-    store(&a[730], n2435);
-    store(&a[734], n2444);
-    store(&a[737], n2450);
-    store(&a[748], n2479);
-    store(&a[750], n2482);
+    let v5_2 = load(&a[503]);
+    let w5_2 = load(&a[511]);
+    let wd5_0 = load(&a[521]);
+    let wd5_5 = load(&a[526]);
+    let f5_4_t7 = load(&a[566]);
+    let n1696 = load(&a[572]);
+    let f5_7_t5 = load(&a[584]);
+    let f5_10_2 = load(&a[609]);
+    let n1946 = load(&a[612]);
+    let w6_0 = load(&a[622]);
+    let f6_1_t5 = load(&a[644]);
+    let f6_1_t6 = load(&a[645]);
+    let f6_7_t1 = load(&a[677]);
+    let f6_7_t3 = load(&a[679]);
+    let e5_2 = v5_2 - w5_2;
+    let f5_5_2 = wd5_0 + n1696;
+    let n1702 = e5_2 * f5_5_2;
+    let f5_8_5 = wd5_0 - f5_4_t7;
+    let n1948 = n1946 + e5_2 * f5_10_2;
+    let f6_1_t17 = w6_0 * f6_1_t5;
+    let f6_7_1 = f5_7_t5 + (f6_1_t5 * f6_1_t6 - (f6_7_t1 + (f6_1_t17 + f6_7_t3)));
+    let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t3 + 2.0 * f6_1_t17));
+    let n2451 = a6_7 * f6_7_1;
+    let n2458 = a6_8 * f6_8_0;
+    let n2559 = a5_8 * f5_8_5;
+    let n2577 = a5_10 * f5_10_2;
+    store(&a[529], e5_2);
+    store(&a[574], f5_5_2);
+    store(&a[575], n1702);
+    store(&a[598], f5_8_5);
+    store(&a[613], n1948);
+    store(&a[680], f6_7_1);
+    store(&a[689], f6_8_0);
+    store(&a[717], n2451);
+    store(&a[719], n2458);
+    store(&a[745], n2559);
+    store(&a[751], n2577);
 }
-/// Task 50 `wd_6+f_6^1,7,9..10+F_6`: 20 operations (estimate).
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 43 `f_5^1,8..10+F_5`: 19 operations (estimate).
+pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_9 = load(&a[150]);
+    let a5_10 = load(&a[151]);
+    let w5_t1 = load(&a[507]);
+    let w5_2 = load(&a[511]);
+    let wd5_t1 = load(&a[517]);
+    let wd5_3 = load(&a[525]);
+    let f5_1_t5 = load(&a[537]);
+    let f5_1_t6 = load(&a[538]);
+    let f5_1_t11 = load(&a[543]);
+    let f5_1_t15 = load(&a[545]);
+    let f5_1_t16 = load(&a[547]);
+    let f5_1_t17 = load(&a[548]);
+    let f5_4_t3 = load(&a[563]);
+    let f5_8_t1 = load(&a[589]);
+    let f5_8_t2 = load(&a[590]);
+    let f5_8_t3 = load(&a[592]);
+    let n2563 = load(&a[746]);
+    let f5_8_t4 = 2.0 * (w5_t1 * f5_1_t6);
+    let f5_9_1 = wd5_3
+        + (f5_8_t2 + (f5_8_t1 + (f5_1_t16 + f5_1_t17 - f5_8_t4)) - w5_2 * f5_1_t5);
+    let f5_9_3 = f5_1_t11 - f5_4_t3 - wd5_t1;
+    let f5_10_3 = wd5_3 + (f5_8_t1 + (f5_1_t15 + f5_8_t3 - f5_8_t4));
+    let n2583 = n2563 + a5_9 * f5_9_3 + a5_10 * f5_10_3;
+    store(&a[594], f5_8_t4);
+    store(&a[605], f5_9_1);
+    store(&a[606], f5_9_3);
+    store(&a[610], f5_10_3);
+    store(&a[753], n2583);
+}
+/// Task 44 `f_5^1,7,9..10+adot_5^8..9+F_5`: 20 operations (estimate).
+pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_9 = load(&a[150]);
+    let a5_10 = load(&a[151]);
+    let wd4_5 = load(&a[447]);
+    let wd5_4 = load(&a[476]);
+    let w5_0 = load(&a[509]);
+    let wd5_0 = load(&a[521]);
+    let e5_4 = load(&a[531]);
+    let f5_1_t4 = load(&a[536]);
+    let f5_1_t6 = load(&a[538]);
+    let f5_1_t7 = load(&a[539]);
+    let f5_7_t1 = load(&a[579]);
+    let f5_7_t3 = load(&a[582]);
+    let n1773 = load(&a[583]);
+    let f5_8_4 = load(&a[591]);
+    let n1883 = load(&a[602]);
+    let n1893 = load(&a[603]);
+    let n2564 = load(&a[747]);
+    let f5_7_t4 = 2.0 * (w5_0 * f5_1_t6);
+    let f5_7_2 = wd5_4 + (f5_7_t1 + (n1773 - f5_7_t4));
+    let n1852 = e5_4 * f5_8_4;
+    let f5_9_0 = wd4_5 + (f5_1_t4 * f5_1_t7 + (f5_7_t4 - n1883 - f5_7_t1));
+    let f5_9_4 = n1893 - wd5_0;
+    let n1904 = e5_4 * f5_9_4;
+    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t4);
+    let n2566 = a5_9 * f5_9_0;
+    let n2584 = n2564 + a5_9 * f5_9_4 + a5_10 * f5_10_4;
+    store(&a[586], f5_7_2);
+    store(&a[600], n1852);
+    store(&a[604], f5_9_0);
+    store(&a[608], n1904);
+    store(&a[611], f5_10_4);
+    store(&a[748], n2566);
+    store(&a[754], n2584);
+}
+/// Task 45 `adot_5^1,3,5,7..9+…`: 21 operations (estimate).
+pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_5 = load(&a[86]);
+    let v5_t1 = load(&a[499]);
+    let w5_t1 = load(&a[507]);
+    let e5_0 = load(&a[527]);
+    let e5_3 = load(&a[530]);
+    let f5_1_1 = load(&a[551]);
+    let f5_3_0 = load(&a[559]);
+    let f5_5_1 = load(&a[571]);
+    let f5_5_0 = load(&a[573]);
+    let n1702 = load(&a[575]);
+    let f5_8_1 = load(&a[580]);
+    let f5_7_1 = load(&a[585]);
+    let f5_8_0 = load(&a[595]);
+    let f5_9_0 = load(&a[604]);
+    let f5_9_1 = load(&a[605]);
+    let f5_9_3 = load(&a[606]);
+    let e5_1 = w5_t1 - v5_t1;
+    let adot5_1_t1 = e5_1 * f5_1_1;
+    let n1659 = e5_0 * f5_3_0 - adot5_1_t1;
+    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + n1702));
+    let n1784 = e5_1 * f5_7_1 - e5_0 * f5_8_1;
+    let n1847 = e5_0 * f5_8_0 + e5_1 * f5_8_1;
+    let n1903 = e5_0 * f5_9_0 + e5_1 * f5_9_1 + e5_3 * f5_9_3;
+    store(&a[528], e5_1);
+    store(&a[554], adot5_1_t1);
+    store(&a[561], n1659);
+    store(&a[588], n1784);
+    store(&a[599], n1847);
+    store(&a[607], n1903);
+    store(&a[212], adot5_5);
+}
+/// Task 46 `f_5^8+F_5`: 15 operations (estimate).
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_4 = load(&a[145]);
+    let a5_5 = load(&a[146]);
+    let a5_6 = load(&a[147]);
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let wd5_3 = load(&a[525]);
+    let f5_4_2 = load(&a[565]);
+    let f5_5_2 = load(&a[574]);
+    let f5_6_2 = load(&a[577]);
+    let f5_7_2 = load(&a[586]);
+    let f5_8_t1 = load(&a[589]);
+    let f5_8_t2 = load(&a[590]);
+    let n1831 = load(&a[593]);
+    let f5_8_t4 = load(&a[594]);
+    let n2525 = load(&a[735]);
+    let n2577 = load(&a[751]);
+    let f5_8_2 = f5_8_t4 - n1831 - f5_8_t1 - f5_8_t2 - wd5_3;
+    let n2582 = n2525 + a5_4 * f5_4_2 + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2
+        + a5_8 * f5_8_2 + n2577;
+    store(&a[596], f5_8_2);
+    store(&a[752], n2582);
+}
+/// Task 47 `wd_6+f_6^1..5,9+F_6`: 24 operations (estimate).
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_1 = load(&a[152]);
+    let a6_2 = load(&a[153]);
+    let a6_3 = load(&a[154]);
+    let a6_4 = load(&a[155]);
+    let a6_5 = load(&a[156]);
+    let a6_8 = load(&a[159]);
+    let a6_9 = load(&a[160]);
+    let X6_01 = load(&a[614]);
+    let X6_00 = load(&a[615]);
+    let w6_2 = load(&a[620]);
+    let w6_t3 = load(&a[624]);
+    let wd6_t1 = load(&a[629]);
+    let wd6_t2 = load(&a[630]);
+    let f6_1_t2 = load(&a[641]);
+    let f6_1_t3 = load(&a[642]);
+    let wd6_t5 = X6_00 * wd6_t1;
+    let wd6_t6 = X6_01 * wd6_t2;
+    let wd6_0 = wd6_t5 - wd6_t6;
+    let f6_1_t8 = w6_2 * f6_1_t2;
+    let f6_1_t9 = w6_t3 * f6_1_t3;
+    let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
+    let f6_2_0 = f6_1_t9 - f6_1_t8;
+    let f6_3_0 = f6_1_t8 - f6_1_t9;
+    let f6_4_1 = wd6_0 - 2.0 * f6_1_t9;
+    let f6_5_t3 = 2.0 * f6_1_t8;
+    let f6_5_2 = wd6_0 - f6_5_t3;
+    let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
+    let n2430 = a6_1 * f6_1_0 + a6_2 * f6_2_0 + a6_3 * f6_3_0;
+    let n2434 = a6_4 * f6_4_1;
+    let n2441 = a6_5 * f6_5_2;
+    let n2465 = a6_8 * f6_4_1;
+    let n2476 = a6_9 * f6_9_4;
+    store(&a[654], f6_1_0);
+    store(&a[655], f6_2_0);
+    store(&a[658], f6_3_0);
+    store(&a[666], f6_4_1);
+    store(&a[670], f6_5_2);
+    store(&a[696], f6_9_4);
+    store(&a[706], n2430);
+    store(&a[709], n2434);
+    store(&a[713], n2441);
+    store(&a[722], n2465);
+    store(&a[726], n2476);
+}
+/// Task 48 `f_6^1..2,4,6,8..10+F_6+…`: 24 operations (estimate).
+pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_1 = load(&a[152]);
+    let a6_2 = load(&a[153]);
+    let a6_3 = load(&a[154]);
+    let a6_4 = load(&a[155]);
+    let a6_6 = load(&a[157]);
+    let a6_10 = load(&a[161]);
+    let w5_5 = load(&a[514]);
+    let f5_1_t6 = load(&a[538]);
+    let X6_01 = load(&a[614]);
+    let w6_0 = load(&a[622]);
+    let w6_t3 = load(&a[624]);
+    let wd6_t1 = load(&a[629]);
+    let n2019 = load(&a[633]);
+    let f6_1_t2 = load(&a[641]);
+    let f6_1_t4 = load(&a[643]);
+    let f6_1_t6 = load(&a[645]);
+    let f6_1_t10 = load(&a[647]);
+    let f6_1_t11 = load(&a[648]);
+    let f6_1_t18 = load(&a[651]);
+    let f6_3_1 = load(&a[659]);
+    let f6_6_t3 = load(&a[673]);
+    let n2172 = load(&a[674]);
+    let n2372 = load(&a[699]);
+    let n2386 = load(&a[700]);
+    let wd6_t7 = X6_01 * wd6_t1 + n2019;
+    let f6_1_1 = f6_1_t10 + f6_1_t18;
+    let f6_2_1 = f6_1_t10 + f6_1_t11 - wd6_t7;
+    let f6_4_0 = f6_1_t11 - f6_1_t18 - wd6_t7;
+    let f6_6_2 = n2172 - wd6_t7;
+    let f6_8_t1 = w5_5 * f6_1_t2;
+    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t6;
+    let f6_8_t4 = 2.0 * (f5_1_t6 * w6_t3);
+    let f6_9_3 = f6_6_t3 - wd6_t7;
+    let f6_10_0 = n2372 + n2386;
+    let n2431 = a6_1 * f6_1_1 + a6_2 * f6_2_1 + a6_3 * f6_3_1;
+    let n2433 = a6_4 * f6_4_0;
+    let n2447 = a6_6 * f6_6_2;
+    let n2484 = a6_10 * f6_10_0;
+    store(&a[634], wd6_t7);
+    store(&a[652], f6_1_1);
+    store(&a[657], f6_2_1);
+    store(&a[665], f6_4_0);
+    store(&a[676], f6_6_2);
+    store(&a[685], f6_8_t1);
+    store(&a[686], f6_9_2);
+    store(&a[688], f6_8_t4);
+    store(&a[695], f6_9_3);
+    store(&a[701], f6_10_0);
+    store(&a[707], n2431);
+    store(&a[708], n2433);
+    store(&a[716], n2447);
+    store(&a[728], n2484);
+}
+/// Task 49 `e_5..6+f_6^7,9+adot_6^8..9+F_5..6+…`: 20 operations (estimate).
+pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_10 = load(&a[151]);
+    let a6_7 = load(&a[158]);
     let a6_9 = load(&a[160]);
     let a6_10 = load(&a[161]);
-    let w5_5 = load(&a[532]);
-    let f5_1_t6 = load(&a[557]);
-    let f5_1_t8 = load(&a[559]);
-    let X6_01 = load(&a[625]);
-    let X6_00 = load(&a[626]);
-    let w6_2 = load(&a[636]);
-    let wd6_t3 = load(&a[645]);
-    let wd6_t4 = load(&a[646]);
-    let f6_1_t1 = load(&a[655]);
-    let f6_1_t4 = load(&a[658]);
-    let f6_1_t6 = load(&a[660]);
+    let X5_01 = load(&a[497]);
+    let v5_5 = load(&a[506]);
+    let w5_5 = load(&a[514]);
+    let f5_8_0 = load(&a[595]);
+    let v6_t1 = load(&a[617]);
+    let w6_t3 = load(&a[624]);
+    let wd6_t7 = load(&a[634]);
+    let f6_1_t11 = load(&a[648]);
+    let f6_1_t18 = load(&a[651]);
+    let f6_4_t2 = load(&a[662]);
+    let f6_4_t3 = load(&a[663]);
+    let f6_4_1 = load(&a[666]);
+    let f6_5_t1 = load(&a[667]);
+    let f6_8_0 = load(&a[689]);
+    let n2465 = load(&a[722]);
+    let n2550 = load(&a[742]);
+    let n2559 = load(&a[745]);
+    let n2570 = load(&a[749]);
+    let e5_5 = v5_5 - w5_5;
+    let e6_1 = w6_t3 - v6_t1;
+    let f6_7_5 = wd6_t7 + (f6_1_t18 - f6_1_t11);
+    let n2311 = e5_5 * f6_4_1;
+    let f6_9_5 = f6_5_t1 + (f6_4_t3 - f6_4_t2);
+    let n2366 = e5_5 * f6_9_5;
+    let F6_5 = a6_7 * f6_7_5 + n2465 + a6_9 * f6_9_5 + a6_10 * f6_8_0;
+    let F5_5 = F6_5 + (n2550 + n2559 + n2570 + a5_10 * f5_8_0);
+    let n2601 = X5_01 * F5_5;
+    store(&a[532], e5_5);
+    store(&a[637], e6_1);
+    store(&a[683], f6_7_5);
+    store(&a[692], n2311);
+    store(&a[698], n2366);
+    store(&a[756], F5_5);
+    store(&a[758], n2601);
+}
+/// Task 50 `adot_5^1..4,6..10`: 59 operations (estimate).
+pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_1 = load(&a[82]);
+    let p5_2 = load(&a[83]);
+    let p5_3 = load(&a[84]);
+    let p5_4 = load(&a[85]);
+    let p5_6 = load(&a[87]);
+    let p5_7 = load(&a[88]);
+    let p5_8 = load(&a[89]);
+    let p5_9 = load(&a[90]);
+    let p5_10 = load(&a[91]);
+    let e5_1 = load(&a[528]);
+    let e5_2 = load(&a[529]);
+    let e5_3 = load(&a[530]);
+    let e5_4 = load(&a[531]);
+    let e5_5 = load(&a[532]);
+    let f5_1_2 = load(&a[552]);
+    let n1634 = load(&a[553]);
+    let adot5_1_t1 = load(&a[554]);
+    let f5_2_2 = load(&a[556]);
+    let f5_2_1 = load(&a[557]);
+    let n1645 = load(&a[558]);
+    let f5_3_2 = load(&a[560]);
+    let n1659 = load(&a[561]);
+    let f5_4_2 = load(&a[565]);
+    let f5_4_1 = load(&a[568]);
+    let n1680 = load(&a[569]);
+    let f5_5_0 = load(&a[573]);
+    let f5_6_1 = load(&a[576]);
+    let f5_6_2 = load(&a[577]);
+    let n1719 = load(&a[578]);
+    let f5_7_3 = load(&a[581]);
+    let f5_7_2 = load(&a[586]);
+    let f5_7_5 = load(&a[587]);
+    let n1784 = load(&a[588]);
+    let f5_8_0 = load(&a[595]);
+    let f5_8_2 = load(&a[596]);
+    let f5_8_3 = load(&a[597]);
+    let f5_8_5 = load(&a[598]);
+    let n1847 = load(&a[599]);
+    let n1852 = load(&a[600]);
+    let f5_9_5 = load(&a[601]);
+    let n1903 = load(&a[607]);
+    let n1904 = load(&a[608]);
+    let f5_10_3 = load(&a[610]);
+    let f5_10_4 = load(&a[611]);
+    let n1948 = load(&a[613]);
+    let adot5_1 = -(p5_1 * (n1634 + adot5_1_t1 + e5_2 * f5_1_2));
+    let adot5_2 = -(p5_2 * (n1645 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
+    let adot5_3 = -(p5_3 * (n1659 + e5_2 * f5_3_2));
+    let adot5_4 = -(p5_4 * (n1680 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
+    let adot5_6 = -(p5_6 * (n1719 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
+    let adot5_7 = -(p5_7
+        * (n1784 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_5_0 + e5_5 * f5_7_5));
+    let adot5_8 = -(p5_8
+        * (n1847 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + n1852 + e5_5 * f5_8_5));
+    let adot5_9 = -(p5_9 * (n1903 + n1904 + e5_5 * f5_9_5));
+    let adot5_10 = -(p5_10 * (n1948 + e5_3 * f5_10_3 + e5_4 * f5_10_4 + e5_5 * f5_8_0));
+    store(&a[208], adot5_1);
+    store(&a[209], adot5_2);
+    store(&a[210], adot5_3);
+    store(&a[211], adot5_4);
+    store(&a[213], adot5_6);
+    store(&a[214], adot5_7);
+    store(&a[215], adot5_8);
+    store(&a[216], adot5_9);
+    store(&a[217], adot5_10);
+}
+/// Task 51 `wd_6+f_6^1,7,9..10+F_6`: 24 operations (estimate).
+pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_7 = load(&a[158]);
+    let a6_9 = load(&a[160]);
+    let a6_10 = load(&a[161]);
+    let w5_5 = load(&a[514]);
+    let f5_1_t6 = load(&a[538]);
+    let f5_1_t8 = load(&a[540]);
+    let X6_01 = load(&a[614]);
+    let X6_00 = load(&a[615]);
+    let w6_2 = load(&a[620]);
+    let w6_0 = load(&a[622]);
+    let wd6_t3 = load(&a[631]);
+    let wd6_t4 = load(&a[632]);
+    let f6_1_t1 = load(&a[640]);
+    let f6_1_t4 = load(&a[643]);
+    let f6_1_t6 = load(&a[645]);
     let wd6_t8 = X6_01 * wd6_t3;
     let wd6_t9 = X6_00 * wd6_t4;
     let wd6_4 = wd6_t9 - wd6_t8;
@@ -2529,555 +2468,466 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     let f6_7_t2 = f5_1_t8 * f6_1_t1;
     let f6_7_t4 = 2.0 * (w6_2 * f6_1_t4);
     let f6_7_t5 = w5_5 * f6_1_t1 + f6_7_t4;
-    let n2228 = f6_7_t2 + (f6_1_t16 + f6_7_t5);
+    let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_1_t16 + f6_7_t5) - f5_1_t6 * w6_0);
     let f6_9_t1 = 2.0 * f6_1_t16;
     let f6_9_0 = wd6_t8 - wd6_t9 - (f6_7_t2 + (f6_7_t5 + f6_9_t1));
     let f6_10_4 = wd6_4 + (f6_7_t4 + f6_9_t1);
-    let n2449 = a6_9 * f6_9_0;
-    let n2458 = a6_10 * f6_10_4;
-    store(&a[649], wd6_4);
-    store(&a[701], n2228);
-    store(&a[716], f6_9_0);
-    store(&a[722], f6_10_4);
-    store(&a[736], n2449);
-    store(&a[741], n2458);
+    let n2452 = a6_7 * f6_7_2;
+    let n2472 = a6_9 * f6_9_0;
+    let n2487 = a6_10 * f6_10_4;
+    store(&a[681], f6_7_2);
+    store(&a[693], f6_9_0);
+    store(&a[705], f6_10_4);
+    store(&a[718], n2452);
+    store(&a[723], n2472);
+    store(&a[730], n2487);
 }
-/// Task 51 `f_6^1,6..8+F_6`: 18 operations (estimate).
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_6 = load(&a[157]);
+/// Task 52 `f_6^1,8..10+F_6`: 20 operations (estimate).
+pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_8 = load(&a[159]);
+    let a6_9 = load(&a[160]);
+    let w6_2 = load(&a[620]);
+    let wd6_3 = load(&a[635]);
+    let f6_1_t3 = load(&a[642]);
+    let f6_1_t5 = load(&a[644]);
+    let f6_1_t7 = load(&a[646]);
+    let f6_1_t14 = load(&a[649]);
+    let f6_1_t15 = load(&a[650]);
+    let f6_8_t1 = load(&a[685]);
+    let f6_9_2 = load(&a[686]);
+    let f6_8_t4 = load(&a[688]);
+    let f6_8_t2 = f6_1_t3 * f6_1_t7;
+    let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
+    let f6_8_2 = f6_8_t3 - f6_1_t15 + f6_8_t4 - f6_8_t1 - f6_8_t2 - wd6_3;
+    let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_8_t1 + (f6_1_t15 - f6_8_t3 - f6_8_t4)));
+    let n2403 = f6_8_t1 + (f6_1_t14 - f6_8_t3 - f6_8_t4);
+    let n2459 = a6_8 * f6_9_2;
+    let n2461 = a6_8 * f6_8_2;
+    let n2473 = a6_9 * f6_9_1;
+    let n2474 = a6_9 * f6_9_2;
+    store(&a[690], f6_8_2);
+    store(&a[694], f6_9_1);
+    store(&a[703], n2403);
+    store(&a[720], n2459);
+    store(&a[721], n2461);
+    store(&a[724], n2473);
+    store(&a[725], n2474);
+}
+/// Task 53 `F_6+tau_6+…`: 16 operations (estimate).
+pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+    let X6_01 = load(&a[614]);
+    let X6_00 = load(&a[615]);
+    let v6_2 = load(&a[616]);
+    let w6_2 = load(&a[620]);
+    let n2430 = load(&a[706]);
+    let n2431 = load(&a[707]);
+    let n2433 = load(&a[708]);
+    let n2434 = load(&a[709]);
+    let n2439 = load(&a[711]);
+    let n2440 = load(&a[712]);
+    let n2445 = load(&a[714]);
+    let n2446 = load(&a[715]);
+    let n2451 = load(&a[717]);
+    let n2458 = load(&a[719]);
+    let n2459 = load(&a[720]);
+    let n2472 = load(&a[723]);
+    let n2473 = load(&a[724]);
+    let n2484 = load(&a[728]);
+    let e6_2 = v6_2 - w6_2;
+    let F6_1 = n2431 + n2434 + n2440 + n2446 + n2451 - n2459 + n2473;
+    let F6_0 = n2430 + n2433 + n2439 + n2445 + n2458 + n2472 + n2484;
+    let n2497 = X6_00 * F6_0 - X6_01 * F6_1;
+    store(&a[638], e6_2);
+    store(&a[727], F6_1);
+    store(&a[731], F6_0);
+    store(&a[733], n2497);
+}
+/// Task 54 `adot_6^1..4`: 28 operations (estimate).
+pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_1 = load(&a[92]);
+    let p6_2 = load(&a[93]);
+    let p6_3 = load(&a[94]);
+    let p6_4 = load(&a[95]);
+    let e6_0 = load(&a[636]);
+    let e6_1 = load(&a[637]);
+    let e6_2 = load(&a[638]);
+    let f6_1_1 = load(&a[652]);
+    let f6_1_2 = load(&a[653]);
+    let f6_1_0 = load(&a[654]);
+    let f6_2_0 = load(&a[655]);
+    let f6_2_2 = load(&a[656]);
+    let f6_2_1 = load(&a[657]);
+    let f6_3_0 = load(&a[658]);
+    let f6_3_1 = load(&a[659]);
+    let f6_3_2 = load(&a[660]);
+    let f6_4_2 = load(&a[664]);
+    let f6_4_0 = load(&a[665]);
+    let f6_4_1 = load(&a[666]);
+    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + e6_1 * f6_1_1 + e6_2 * f6_1_2));
+    let adot6_2 = -(p6_2 * (e6_0 * f6_2_0 + e6_1 * f6_2_1 + e6_2 * f6_2_2));
+    let adot6_3 = -(p6_3 * (e6_0 * f6_3_0 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    store(&a[218], adot6_1);
+    store(&a[219], adot6_2);
+    store(&a[220], adot6_3);
+    store(&a[221], adot6_4);
+}
+/// Task 55 `F_5..6+tau_6+…`: 21 operations (estimate).
+pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     let a6_7 = load(&a[158]);
     let a6_8 = load(&a[159]);
+    let a6_9 = load(&a[160]);
     let a6_10 = load(&a[161]);
-    let wd5_5 = load(&a[545]);
-    let f5_7_t5 = load(&a[600]);
-    let w6_0 = load(&a[638]);
-    let w6_4 = load(&a[642]);
-    let f6_1_t1 = load(&a[655]);
-    let f6_1_t5 = load(&a[659]);
-    let f6_1_t6 = load(&a[660]);
-    let f6_4_t1 = load(&a[683]);
-    let f6_5_t2 = load(&a[691]);
-    let f6_7_t3 = load(&a[700]);
-    let f6_1_t17 = w6_0 * f6_1_t5;
-    let f6_6_0 = -2.0 * f6_4_t1 - f6_5_t2;
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_1 = f5_7_t5 + (f6_1_t5 * f6_1_t6 - (f6_7_t1 + (f6_1_t17 + f6_7_t3)));
-    let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t3 + 2.0 * f6_1_t17));
-    let n2436 = a6_7 * f6_7_1;
-    let n2459 = a6_10 * f6_8_0;
-    let n2474 = a6_6 * f6_6_0 + a6_8 * f6_8_0;
-    store(&a[695], f6_6_0);
-    store(&a[702], f6_7_1);
-    store(&a[711], f6_8_0);
-    store(&a[731], n2436);
-    store(&a[742], n2459);
-    store(&a[747], n2474);
+    let X6_01 = load(&a[614]);
+    let X6_00 = load(&a[615]);
+    let wd6_2 = load(&a[628]);
+    let wd6_3 = load(&a[635]);
+    let e6_3 = load(&a[639]);
+    let f6_6_t2 = load(&a[672]);
+    let f6_7_3 = load(&a[678]);
+    let f6_7_4 = load(&a[682]);
+    let f6_8_4 = load(&a[687]);
+    let f6_9_3 = load(&a[695]);
+    let n2403 = load(&a[703]);
+    let n2476 = load(&a[726]);
+    let n2487 = load(&a[730]);
+    let n2583 = load(&a[753]);
+    let n2240 = e6_3 * f6_7_3;
+    let f6_8_t5 = wd6_2 + f6_6_t2;
+    let n2362 = e6_3 * f6_9_3;
+    let f6_10_3 = wd6_3 + n2403;
+    let F6_3 = a6_7 * f6_7_3 - a6_8 * f6_8_t5 + a6_9 * f6_9_3 + a6_10 * f6_10_3;
+    let F6_4 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + n2476 + n2487;
+    let n2506 = X6_00 * F6_4;
+    let F5_3 = X6_00 * F6_3 - X6_01 * F6_4 + n2583;
+    store(&a[684], n2240);
+    store(&a[691], f6_8_t5);
+    store(&a[697], n2362);
+    store(&a[704], f6_10_3);
+    store(&a[732], F6_3);
+    store(&a[734], n2506);
+    store(&a[755], F5_3);
 }
-/// Task 52 `f_5^6..7,6^7+F_5..6+tau_5..6`: 37 operations (estimate).
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
-    let kd6 = load(&a[41]);
-    let a5_4 = load(&a[145]);
-    let a5_6 = load(&a[147]);
-    let a5_7 = load(&a[148]);
-    let a6_7 = load(&a[158]);
-    let s6 = load(&a[240]);
-    let wd5_4 = load(&a[488]);
-    let X5_01 = load(&a[511]);
-    let X5_00 = load(&a[512]);
-    let wd5_t1 = load(&a[536]);
-    let f5_1_t18 = load(&a[564]);
-    let f5_4_0 = load(&a[582]);
-    let n1716 = load(&a[590]);
-    let f5_7_t1 = load(&a[594]);
-    let f5_7_t3 = load(&a[598]);
-    let f5_7_t4 = load(&a[599]);
-    let wd6_4 = load(&a[649]);
-    let n2206 = load(&a[698]);
-    let n2228 = load(&a[701]);
-    let n2435 = load(&a[730]);
-    let n2444 = load(&a[734]);
-    let n2454 = load(&a[739]);
-    let n2459 = load(&a[742]);
-    let n2465 = load(&a[745]);
-    let n2468 = load(&a[746]);
-    let n2479 = load(&a[748]);
-    let n2481 = load(&a[749]);
-    let n2523 = load(&a[756]);
-    let n2535 = load(&a[759]);
-    let n2538 = load(&a[760]);
-    let n2541 = load(&a[762]);
-    let n2548 = load(&a[766]);
-    let n2555 = load(&a[770]);
-    let n2557 = load(&a[771]);
-    let n2560 = load(&a[773]);
-    let n2567 = load(&a[774]);
-    let n2573 = load(&a[775]);
-    let n2576 = load(&a[776]);
-    let f5_6_2 = n1716 - wd5_t1;
-    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_1_t18 + f5_7_t3 - f5_7_t4));
-    let f6_7_2 = wd6_4 + (n2228 - n2206);
-    let F6_5 = n2479 + (n2454 + n2459);
-    let F6_2 = n2465 + n2468 + (n2444 + (n2435 + a6_7 * f6_7_2) + n2481);
-    let tau6 = F6_2 - kd6 * s6;
-    let n2583 = n2555 + (a5_4 * f5_4_0 + n2523) + (n2567 + n2573);
-    let F5_2 = F6_2
-        + (n2557 + n2560 + (n2548 + (n2538 + (a5_6 * f5_6_2 + a5_7 * f5_7_2))));
-    let F5_5 = F6_5 + (n2535 + n2541 + n2576);
-    let n2593 = X5_01 * F5_2;
-    let n2597 = X5_00 * F5_2;
-    let n2601 = X5_01 * F5_5;
-    let n2605 = X5_00 * F5_5;
-    store(&a[591], f5_6_2);
-    store(&a[602], f5_7_2);
-    store(&a[703], f6_7_2);
-    store(&a[778], n2583);
-    store(&a[782], n2593);
-    store(&a[783], n2597);
-    store(&a[784], n2601);
-    store(&a[785], n2605);
-    store(&a[167], tau6);
-}
-/// Task 53 `adot_5^1..7`: 51 operations (estimate).
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_1 = load(&a[82]);
-    let p5_2 = load(&a[83]);
-    let p5_3 = load(&a[84]);
-    let p5_4 = load(&a[85]);
-    let p5_5 = load(&a[86]);
-    let p5_6 = load(&a[87]);
-    let p5_7 = load(&a[88]);
-    let e5_0 = load(&a[546]);
-    let e5_1 = load(&a[547]);
-    let e5_2 = load(&a[548]);
-    let e5_3 = load(&a[549]);
-    let e5_4 = load(&a[550]);
-    let e5_5 = load(&a[551]);
-    let f5_1_1 = load(&a[566]);
-    let f5_1_0 = load(&a[568]);
-    let n1637 = load(&a[569]);
-    let f5_2_0 = load(&a[570]);
-    let f5_2_2 = load(&a[571]);
-    let f5_2_1 = load(&a[572]);
-    let f5_3_0 = load(&a[574]);
-    let f5_3_2 = load(&a[575]);
-    let f5_4_2 = load(&a[581]);
-    let f5_4_0 = load(&a[582]);
-    let n1681 = load(&a[583]);
-    let f5_5_1 = load(&a[585]);
-    let f5_5_0 = load(&a[586]);
-    let f5_5_2 = load(&a[587]);
-    let f5_6_0 = load(&a[589]);
-    let f5_6_2 = load(&a[591]);
-    let n1720 = load(&a[592]);
-    let f5_8_1 = load(&a[595]);
-    let f5_7_3 = load(&a[596]);
-    let f5_7_1 = load(&a[601]);
-    let f5_7_2 = load(&a[602]);
-    let f5_7_5 = load(&a[603]);
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + n1637));
-    let adot5_2 = -(p5_2 * (e5_0 * f5_2_0 + e5_1 * f5_2_1 + e5_2 * f5_2_2));
-    let adot5_3 = -(p5_3 * (e5_0 * f5_3_0 - adot5_1_t1 + e5_2 * f5_3_2));
-    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + n1681 + e5_2 * f5_4_2));
-    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
-    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + n1720 + e5_2 * f5_6_2));
-    let adot5_7 = -(p5_7
-        * (e5_1 * f5_7_1 - e5_0 * f5_8_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_5_0
-            + e5_5 * f5_7_5));
-    store(&a[208], adot5_1);
-    store(&a[209], adot5_2);
-    store(&a[210], adot5_3);
-    store(&a[211], adot5_4);
-    store(&a[212], adot5_5);
-    store(&a[213], adot5_6);
-    store(&a[214], adot5_7);
-}
-/// Task 54 `adot_5^9,6^8..10`: 45 operations (estimate).
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_9 = load(&a[90]);
+/// Task 56 `adot_6^5..10+…`: 59 operations (estimate).
+pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_5 = load(&a[96]);
+    let p6_6 = load(&a[97]);
+    let p6_7 = load(&a[98]);
     let p6_8 = load(&a[99]);
     let p6_9 = load(&a[100]);
     let p6_10 = load(&a[101]);
-    let e5_0 = load(&a[546]);
-    let e5_1 = load(&a[547]);
-    let e5_3 = load(&a[549]);
-    let e5_4 = load(&a[550]);
-    let e5_5 = load(&a[551]);
-    let f5_9_5 = load(&a[613]);
-    let f5_9_0 = load(&a[616]);
-    let f5_9_1 = load(&a[617]);
-    let f5_9_3 = load(&a[618]);
-    let f5_9_4 = load(&a[619]);
-    let e6_0 = load(&a[650]);
-    let e6_1 = load(&a[651]);
-    let e6_2 = load(&a[652]);
-    let e6_3 = load(&a[653]);
-    let e6_4 = load(&a[654]);
-    let f6_4_1 = load(&a[689]);
-    let f6_9_2 = load(&a[707]);
-    let f6_8_4 = load(&a[708]);
-    let f6_8_0 = load(&a[711]);
-    let f6_8_2 = load(&a[712]);
-    let f6_8_t5 = load(&a[713]);
-    let f6_9_5 = load(&a[714]);
-    let f6_9_0 = load(&a[716]);
-    let f6_9_1 = load(&a[717]);
-    let f6_9_3 = load(&a[718]);
-    let f6_9_4 = load(&a[719]);
-    let f6_10_3 = load(&a[721]);
-    let f6_10_4 = load(&a[722]);
-    let n2409 = load(&a[723]);
-    let adot5_9 = -(p5_9
-        * (e5_0 * f5_9_0 + e5_1 * f5_9_1 + e5_3 * f5_9_3 + e5_4 * f5_9_4
-            + e5_5 * f5_9_5));
+    let e5_5 = load(&a[532]);
+    let v6_4 = load(&a[619]);
+    let w6_4 = load(&a[627]);
+    let e6_0 = load(&a[636]);
+    let e6_1 = load(&a[637]);
+    let e6_2 = load(&a[638]);
+    let e6_3 = load(&a[639]);
+    let f6_5_1 = load(&a[668]);
+    let f6_5_0 = load(&a[669]);
+    let f6_5_2 = load(&a[670]);
+    let f6_6_0 = load(&a[671]);
+    let f6_6_1 = load(&a[675]);
+    let f6_6_2 = load(&a[676]);
+    let f6_7_1 = load(&a[680]);
+    let f6_7_2 = load(&a[681]);
+    let f6_7_4 = load(&a[682]);
+    let f6_7_5 = load(&a[683]);
+    let n2240 = load(&a[684]);
+    let f6_9_2 = load(&a[686]);
+    let f6_8_4 = load(&a[687]);
+    let f6_8_0 = load(&a[689]);
+    let f6_8_2 = load(&a[690]);
+    let f6_8_t5 = load(&a[691]);
+    let n2311 = load(&a[692]);
+    let f6_9_0 = load(&a[693]);
+    let f6_9_1 = load(&a[694]);
+    let f6_9_4 = load(&a[696]);
+    let n2362 = load(&a[697]);
+    let n2366 = load(&a[698]);
+    let f6_10_0 = load(&a[701]);
+    let f6_10_2 = load(&a[702]);
+    let f6_10_3 = load(&a[704]);
+    let f6_10_4 = load(&a[705]);
+    let e6_4 = v6_4 - w6_4;
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
+    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
+    let adot6_7 = -(p6_7
+        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + n2240 + e6_4 * f6_7_4 + e5_5 * f6_7_5));
     let adot6_8 = -(p6_8
         * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 - e6_3 * f6_8_t5 + e6_4 * f6_8_4
-            + e5_5 * f6_4_1));
+            + n2311));
     let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e6_4 * f6_9_4
-            + e5_5 * f6_9_5));
-    let adot6_10 = -(p6_10 * (n2409 + e6_3 * f6_10_3 + e6_4 * f6_10_4 + e5_5 * f6_8_0));
-    store(&a[216], adot5_9);
+        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + e6_2 * f6_9_2 + n2362 + e6_4 * f6_9_4
+            + n2366));
+    let adot6_10 = -(p6_10
+        * (e6_0 * f6_10_0 + e6_2 * f6_10_2 + e6_3 * f6_10_3 + e6_4 * f6_10_4
+            + e5_5 * f6_8_0));
+    store(&a[222], adot6_5);
+    store(&a[223], adot6_6);
+    store(&a[224], adot6_7);
     store(&a[225], adot6_8);
     store(&a[226], adot6_9);
     store(&a[227], adot6_10);
 }
-/// Task 55 `adot_6^1+F_6+tau_6+…`: 36 operations (estimate).
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_1 = load(&a[92]);
-    let a6_3 = load(&a[154]);
-    let a6_5 = load(&a[156]);
-    let a6_7 = load(&a[158]);
-    let a6_8 = load(&a[159]);
-    let X6_01 = load(&a[625]);
-    let X6_00 = load(&a[626]);
-    let n2090 = load(&a[674]);
-    let n2091 = load(&a[675]);
-    let n2093 = load(&a[676]);
-    let f6_3_1 = load(&a[681]);
-    let f6_4_t3 = load(&a[685]);
-    let f6_5_t2 = load(&a[691]);
-    let f6_5_1 = load(&a[692]);
-    let f6_8_4 = load(&a[708]);
-    let n2419 = load(&a[724]);
-    let n2422 = load(&a[725]);
-    let n2427 = load(&a[726]);
-    let n2428 = load(&a[727]);
-    let n2430 = load(&a[728]);
-    let n2434 = load(&a[729]);
-    let n2436 = load(&a[731]);
-    let n2439 = load(&a[732]);
-    let n2442 = load(&a[733]);
-    let n2445 = load(&a[735]);
-    let n2449 = load(&a[736]);
-    let n2450 = load(&a[737]);
-    let n2453 = load(&a[738]);
-    let n2455 = load(&a[740]);
-    let n2458 = load(&a[741]);
-    let n2463 = load(&a[744]);
-    let n2474 = load(&a[747]);
-    let n2482 = load(&a[750]);
-    let adot6_1 = -(p6_1 * (n2090 + n2091 + n2093));
-    let f6_7_3 = f6_4_t3 - f6_5_t2;
-    let F6_3 = a6_7 * f6_7_3 - n2445 + n2482;
-    let F6_4 = n2439 + a6_8 * f6_8_4 + (n2453 + n2458);
-    let F6_0 = n2463 + (n2427 + n2430) + (n2474 + (n2449 + n2455));
-    let F6_1 = a6_3 * f6_3_1 + (n2419 + n2422) + (n2428 + a6_5 * f6_5_1)
-        + (n2450 + (n2434 + n2436 - n2442));
-    let n2497 = X6_00 * F6_0 - X6_01 * F6_1;
-    let n2500 = X6_01 * F6_0 + X6_00 * F6_1;
-    let n2504 = X6_00 * F6_3 - X6_01 * F6_4;
-    store(&a[699], f6_7_3);
-    store(&a[751], F6_3);
-    store(&a[752], F6_4);
-    store(&a[753], n2497);
-    store(&a[754], n2500);
-    store(&a[755], n2504);
-    store(&a[218], adot6_1);
-}
-/// Task 56 `F_4..5+tau_5+…`: 20 operations (estimate).
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[10]);
-    let kd5 = load(&a[40]);
-    let a5_3 = load(&a[144]);
+/// Task 57 `F_4..6+tau_4..6`: 30 operations (estimate).
+pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    let kd6 = load(&a[41]);
     let a5_7 = load(&a[148]);
+    let s6 = load(&a[240]);
+    let X4_00 = load(&a[416]);
+    let X5_01 = load(&a[497]);
+    let X5_00 = load(&a[498]);
+    let f5_8_1 = load(&a[580]);
+    let n2438 = load(&a[710]);
+    let n2441 = load(&a[713]);
+    let n2447 = load(&a[716]);
+    let n2452 = load(&a[718]);
+    let n2461 = load(&a[721]);
+    let n2474 = load(&a[725]);
+    let n2485 = load(&a[729]);
+    let n2497 = load(&a[733]);
+    let n2529 = load(&a[736]);
+    let n2532 = load(&a[737]);
+    let n2538 = load(&a[739]);
+    let n2554 = load(&a[743]);
+    let n2566 = load(&a[748]);
+    let n2576 = load(&a[750]);
+    let n2582 = load(&a[752]);
+    let n2631 = load(&a[760]);
+    let n2634 = load(&a[762]);
+    let n2640 = load(&a[764]);
+    let n2653 = load(&a[767]);
+    let n2666 = load(&a[773]);
+    let n2679 = load(&a[778]);
+    let F6_2 = n2438 + n2441 + n2447 + n2452 + n2461 + n2474 + n2485;
+    let tau6 = F6_2 - kd6 * s6;
+    let F5_0 = n2497 + (n2529 + n2532 + n2538 - a5_7 * f5_8_1 + n2554 + n2566 + n2576);
+    let F5_2 = F6_2 + n2582;
+    let n2598 = X5_01 * F5_0 + X5_00 * F5_2;
+    let F4_0 = X5_00 * F5_0 - X5_01 * F5_2
+        + (n2631 + n2634 + n2640 + n2653 - n2666 + n2679);
+    let n2693 = X4_00 * F4_0;
+    store(&a[757], n2598);
+    store(&a[781], F4_0);
+    store(&a[782], n2693);
+    store(&a[167], tau6);
+}
+/// Task 58 `tau_4..6+F_4..5`: 24 operations (estimate).
+pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    let kd5 = load(&a[40]);
+    let a4_5 = load(&a[136]);
+    let a4_6 = load(&a[137]);
+    let a4_9 = load(&a[140]);
     let a5_8 = load(&a[149]);
     let a5_9 = load(&a[150]);
-    let qdr5 = load(&a[238]);
-    let f5_1_1 = load(&a[566]);
-    let f5_8_1 = load(&a[595]);
-    let f5_7_1 = load(&a[601]);
-    let f5_9_1 = load(&a[617]);
-    let n2500 = load(&a[754]);
-    let n2527 = load(&a[757]);
-    let n2553 = load(&a[769]);
-    let n2559 = load(&a[772]);
-    let n2630 = load(&a[789]);
-    let n2632 = load(&a[790]);
-    let n2639 = load(&a[792]);
-    let n2646 = load(&a[793]);
-    let n2665 = load(&a[797]);
-    let s5 = qd5 - qdr5;
-    let F5_1 = n2500
-        + (n2553 - a5_3 * f5_1_1 + n2559
-            + (a5_9 * f5_9_1 + (a5_8 * f5_8_1 + (n2527 + a5_7 * f5_7_1))));
+    let s5 = load(&a[238]);
+    let X4_01 = load(&a[415]);
+    let X4_00 = load(&a[416]);
+    let f4_5_2 = load(&a[471]);
+    let f4_6_2 = load(&a[474]);
+    let f4_9_2 = load(&a[482]);
+    let f5_8_1 = load(&a[580]);
+    let f5_9_1 = load(&a[605]);
+    let X6_01 = load(&a[614]);
+    let X6_00 = load(&a[615]);
+    let F6_1 = load(&a[727]);
+    let F6_0 = load(&a[731]);
+    let n2536 = load(&a[738]);
+    let n2539 = load(&a[740]);
+    let n2546 = load(&a[741]);
+    let n2633 = load(&a[761]);
+    let n2647 = load(&a[766]);
+    let n2656 = load(&a[769]);
+    let F5_1 = X6_01 * F6_0 + X6_00 * F6_1
+        + (n2536 + n2539 + n2546 + a5_8 * f5_8_1 + a5_9 * f5_9_1);
     let tau5 = -(F5_1 + kd5 * s5);
-    let F4_2 = n2665 + (n2646 + (n2639 + (n2630 + n2632))) - F5_1;
-    store(&a[806], F4_2);
+    let F4_2 = n2633 + a4_5 * f4_5_2 + a4_6 * f4_6_2 + n2647 + n2656 + a4_9 * f4_9_2
+        - F5_1;
+    let n2694 = X4_01 * F4_2;
+    let n2704 = X4_00 * F4_2;
+    store(&a[783], n2694);
+    store(&a[786], n2704);
     store(&a[166], tau5);
 }
-/// Task 57 `adot_6^2..7`: 45 operations (estimate).
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_2 = load(&a[93]);
-    let p6_3 = load(&a[94]);
-    let p6_4 = load(&a[95]);
-    let p6_5 = load(&a[96]);
-    let p6_6 = load(&a[97]);
-    let p6_7 = load(&a[98]);
-    let e5_5 = load(&a[551]);
-    let e6_0 = load(&a[650]);
-    let e6_1 = load(&a[651]);
-    let e6_2 = load(&a[652]);
-    let e6_3 = load(&a[653]);
-    let e6_4 = load(&a[654]);
-    let f6_2_0 = load(&a[677]);
-    let f6_2_2 = load(&a[678]);
-    let f6_2_1 = load(&a[679]);
-    let f6_3_0 = load(&a[680]);
-    let f6_3_1 = load(&a[681]);
-    let n2115 = load(&a[682]);
-    let f6_4_2 = load(&a[687]);
-    let f6_4_0 = load(&a[688]);
-    let f6_4_1 = load(&a[689]);
-    let f6_5_1 = load(&a[692]);
-    let f6_5_0 = load(&a[693]);
-    let f6_5_2 = load(&a[694]);
-    let f6_6_0 = load(&a[695]);
-    let f6_6_1 = load(&a[696]);
-    let f6_6_2 = load(&a[697]);
-    let f6_7_3 = load(&a[699]);
-    let f6_7_1 = load(&a[702]);
-    let f6_7_2 = load(&a[703]);
-    let f6_7_4 = load(&a[704]);
-    let f6_7_5 = load(&a[705]);
-    let adot6_2 = -(p6_2 * (e6_0 * f6_2_0 + e6_1 * f6_2_1 + e6_2 * f6_2_2));
-    let adot6_3 = -(p6_3 * (e6_0 * f6_3_0 + e6_1 * f6_3_1 + n2115));
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
-    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
-    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    let adot6_7 = -(p6_7
-        * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
-            + e5_5 * f6_7_5));
-    store(&a[219], adot6_2);
-    store(&a[220], adot6_3);
-    store(&a[221], adot6_4);
-    store(&a[222], adot6_5);
-    store(&a[223], adot6_6);
-    store(&a[224], adot6_7);
-}
-/// Task 58 `tau_4,6+F_4..5`: 15 operations (estimate).
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_9 = load(&a[140]);
-    let a5_8 = load(&a[149]);
-    let X4_01 = load(&a[400]);
-    let X4_00 = load(&a[401]);
-    let f4_9_5 = load(&a[500]);
-    let f5_8_4 = load(&a[604]);
-    let X6_01 = load(&a[625]);
-    let X6_00 = load(&a[626]);
-    let F6_3 = load(&a[751]);
-    let F6_4 = load(&a[752]);
-    let n2534 = load(&a[758]);
-    let n2545 = load(&a[763]);
-    let n2550 = load(&a[768]);
-    let n2653 = load(&a[795]);
-    let n2673 = load(&a[800]);
-    let F5_4 = X6_01 * F6_3 + X6_00 * F6_4 + (n2534 + a5_8 * f5_8_4 + (n2545 + n2550));
-    let F4_5 = n2673 + (a4_9 * f4_9_5 + n2653) - F5_4;
-    let tau4_t2 = X4_00 * F4_5;
-    let n2701 = 0.4318 * tau4_t2;
-    let tau4_t4 = X4_01 * F4_5;
-    store(&a[809], tau4_t2);
-    store(&a[810], n2701);
-    store(&a[813], tau4_t4);
-}
-/// Task 59 `F_4..5+tau_4..5`: 17 operations (estimate).
+/// Task 59 `tau_3..6+F_3..5`: 24 operations (estimate).
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_5 = load(&a[136]);
-    let a4_9 = load(&a[140]);
-    let X4_01 = load(&a[400]);
-    let X4_00 = load(&a[401]);
-    let f4_5_0 = load(&a[480]);
-    let f4_9_t2 = load(&a[502]);
-    let X5_00 = load(&a[512]);
-    let n2497 = load(&a[753]);
-    let n2504 = load(&a[755]);
-    let n2580 = load(&a[777]);
-    let n2583 = load(&a[778]);
-    let n2601 = load(&a[784]);
-    let n2622 = load(&a[787]);
-    let n2650 = load(&a[794]);
-    let n2657 = load(&a[796]);
-    let n2668 = load(&a[799]);
-    let n2681 = load(&a[801]);
-    let F5_0 = n2497 + n2583;
-    let F5_3 = n2504 + n2580;
-    let n2592 = X5_00 * F5_0;
-    let n2684 = n2657 + (n2622 + a4_5 * f4_5_0) + (n2668 + (n2650 - a4_9 * f4_9_t2));
-    let F4_3 = X5_00 * F5_3 - n2601 + n2681;
+    let X3_01 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let X4_01 = load(&a[415]);
+    let X4_00 = load(&a[416]);
+    let X5_00 = load(&a[498]);
+    let X6_01 = load(&a[614]);
+    let F6_3 = load(&a[732]);
+    let n2506 = load(&a[734]);
+    let n2584 = load(&a[754]);
+    let F5_3 = load(&a[755]);
+    let n2601 = load(&a[758]);
+    let n2663 = load(&a[770]);
+    let n2665 = load(&a[772]);
+    let n2670 = load(&a[775]);
+    let n2672 = load(&a[776]);
+    let n2680 = load(&a[779]);
+    let n2682 = load(&a[780]);
+    let n2787 = load(&a[803]);
+    let F5_4 = X6_01 * F6_3 + n2506 + n2584;
+    let F4_3 = X5_00 * F5_3 - n2601 + (n2663 + n2670 + n2680);
+    let F4_5 = n2665 + n2672 + n2682 - F5_4;
     let tau4_t1 = X4_01 * F4_3;
     let n2698 = 0.4318 * tau4_t1;
+    let tau4_t2 = X4_00 * F4_5;
+    let n2701 = 0.4318 * tau4_t2;
     let tau4_t3 = X4_00 * F4_3;
-    let n2708 = 0.4318 * tau4_t3;
-    store(&a[779], F5_0);
-    store(&a[780], F5_3);
-    store(&a[781], n2592);
-    store(&a[803], n2684);
-    store(&a[807], tau4_t1);
-    store(&a[808], n2698);
-    store(&a[811], tau4_t3);
-    store(&a[812], n2708);
+    let tau4_t4 = X4_01 * F4_5;
+    let n2715 = tau4_t1 - tau4_t2;
+    let F3_3 = tau4_t3 + tau4_t4 + n2787;
+    let tau3_t1 = X3_01 * F3_3;
+    let n2802 = 0.15005 * tau3_t1;
+    let n2816 = 0.15005 * (X3_00 * F3_3);
+    store(&a[784], n2698);
+    store(&a[785], n2701);
+    store(&a[787], tau4_t3);
+    store(&a[788], tau4_t4);
+    store(&a[789], n2715);
+    store(&a[806], tau3_t1);
+    store(&a[807], n2802);
+    store(&a[810], n2816);
 }
-/// Task 60 `tau_3..5+F_3..4.1`: 13 operations (estimate).
+/// Task 60 `tau_3,5+F_3..4`: 14 operations (estimate).
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
-    let a3_9 = load(&a[130]);
-    let X3_01 = load(&a[312]);
-    let X3_00 = load(&a[313]);
-    let f3_9_0 = load(&a[391]);
-    let X4_01 = load(&a[400]);
-    let X4_00 = load(&a[401]);
-    let n2592 = load(&a[781]);
-    let n2593 = load(&a[782]);
-    let n2684 = load(&a[803]);
-    let F4_2 = load(&a[806]);
-    let n2698 = load(&a[808]);
-    let n2701 = load(&a[810]);
-    let n2767 = load(&a[835]);
-    let n2773 = load(&a[837]);
-    let F4_0 = n2592 - n2593 + n2684;
-    let F3_0 = X4_00 * F4_0 + X4_01 * F4_2 - n2698 + n2701
-        + (n2767 + (a3_9 * f3_9_0 + n2773));
-    let n2796 = X3_00 * F3_0;
-    let n2812 = X3_01 * F3_0;
-    store(&a[805], F4_0);
-    store(&a[846], n2796);
-    store(&a[853], n2812);
-}
-/// Task 61 `tau_3..5+F_3..4.2`: 15 operations (estimate).
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
-    let X3_01 = load(&a[312]);
-    let X3_00 = load(&a[313]);
-    let X5_01 = load(&a[511]);
-    let F5_0 = load(&a[779]);
-    let F5_3 = load(&a[780]);
-    let n2597 = load(&a[783]);
-    let n2605 = load(&a[785]);
-    let n2682 = load(&a[802]);
-    let n2685 = load(&a[804]);
-    let n2716 = load(&a[814]);
-    let n2778 = load(&a[838]);
-    let n2781 = load(&a[839]);
-    let n2789 = load(&a[843]);
-    let F4_1 = X5_01 * F5_0 + n2597 + n2685;
-    let F4_4 = X5_01 * F5_3 + n2605 + n2682;
-    let tau4 = F4_1 - n2716;
-    let F3_2 = F4_1 + n2789;
-    let F3_5 = F4_4 + (n2778 + n2781);
-    let n2797 = X3_01 * F3_2;
+    let a4_9 = load(&a[140]);
+    let a4_10 = load(&a[141]);
+    let X3_01 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let f4_9_4 = load(&a[490]);
+    let f4_10_4 = load(&a[495]);
+    let X5_01 = load(&a[497]);
+    let X5_00 = load(&a[498]);
+    let F5_3 = load(&a[755]);
+    let F5_5 = load(&a[756]);
+    let n2664 = load(&a[771]);
+    let n2789 = load(&a[805]);
+    let F4_4 = X5_01 * F5_3 + X5_00 * F5_5 + (n2664 + a4_9 * f4_9_4 + a4_10 * f4_10_4);
+    let F3_5 = F4_4 + n2789;
     let tau3_t2 = X3_00 * F3_5;
     let n2810 = 0.15005 * tau3_t2;
     let n2823 = 0.15005 * (X3_01 * F3_5);
-    store(&a[844], F3_2);
-    store(&a[845], F3_5);
-    store(&a[847], n2797);
-    store(&a[851], tau3_t2);
-    store(&a[852], n2810);
-    store(&a[856], n2823);
-    store(&a[165], tau4);
+    let n2826 = 0.0203 * F3_5;
+    store(&a[808], tau3_t2);
+    store(&a[809], n2810);
+    store(&a[811], n2823);
+    store(&a[812], n2826);
 }
-/// Task 62 `tau_2..4+F_2..3.2`: 15 operations (estimate).
+/// Task 61 `F_3`: 24 operations (estimate).
+pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_5 = load(&a[126]);
+    let a3_6 = load(&a[127]);
+    let a3_7 = load(&a[128]);
+    let a3_8 = load(&a[129]);
+    let a3_9 = load(&a[130]);
+    let a3_10 = load(&a[131]);
+    let f3_5_0 = load(&a[388]);
+    let f3_5_2 = load(&a[389]);
+    let f3_6_0 = load(&a[391]);
+    let f3_8_1 = load(&a[394]);
+    let f3_7_2 = load(&a[396]);
+    let f3_8_4 = load(&a[400]);
+    let f3_8_2 = load(&a[403]);
+    let f3_9_0 = load(&a[408]);
+    let f3_9_4 = load(&a[411]);
+    let n2733 = load(&a[791]);
+    let n2736 = load(&a[793]);
+    let n2737 = load(&a[794]);
+    let n2748 = load(&a[797]);
+    let n2762 = load(&a[799]);
+    let n2770 = n2733 + n2736 + a3_5 * f3_5_2 + n2748 + a3_7 * f3_7_2 + a3_8 * f3_8_2;
+    let n2779 = n2737 + a3_5 * f3_5_0 + a3_6 * f3_6_0 - a3_7 * f3_8_1 + n2762
+        + a3_9 * f3_9_0;
+    let n2788 = a3_7 * f3_5_0 + a3_8 * f3_8_4 + a3_9 * f3_9_4 + a3_10 * f3_7_2;
+    store(&a[800], n2770);
+    store(&a[802], n2779);
+    store(&a[804], n2788);
+}
+/// Task 62 `F_1..4+tau_1..4`: 35 operations (estimate).
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
-    let X2_00 = load(&a[242]);
-    let X3_01 = load(&a[312]);
-    let X3_00 = load(&a[313]);
-    let tau4_t1 = load(&a[807]);
-    let tau4_t2 = load(&a[809]);
-    let tau4_t3 = load(&a[811]);
-    let tau4_t4 = load(&a[813]);
-    let n2784 = load(&a[841]);
-    let n2785 = load(&a[842]);
-    let n2903 = load(&a[868]);
-    let F3_3 = tau4_t3 + tau4_t4 + n2784;
-    let F3_4 = tau4_t1 - tau4_t2 + n2785;
-    let tau3_t1 = X3_01 * F3_3;
-    let n2802 = 0.15005 * tau3_t1;
-    let n2806 = 0.0203 * (X3_01 * F3_4);
-    let n2816 = 0.15005 * (X3_00 * F3_3);
-    let n2819 = 0.0203 * (X3_00 * F3_4);
-    let F2_5 = n2903 - F3_4;
-    let n2925 = 0.4318 * (X2_00 * F2_5);
-    store(&a[848], tau3_t1);
-    store(&a[849], n2802);
-    store(&a[850], n2806);
-    store(&a[854], n2816);
-    store(&a[855], n2819);
-    store(&a[872], n2925);
-}
-/// Task 63 `tau_2..4+F_2..3.1`: 19 operations (estimate).
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
-    let kd3 = load(&a[38]);
-    let s3 = load(&a[235]);
-    let X4_01 = load(&a[400]);
-    let X4_00 = load(&a[401]);
-    let F4_0 = load(&a[805]);
-    let F4_2 = load(&a[806]);
-    let n2708 = load(&a[812]);
-    let tau4_t4 = load(&a[813]);
-    let n2768 = load(&a[836]);
-    let n2783 = load(&a[840]);
-    let F3_5 = load(&a[845]);
-    let tau3_t1 = load(&a[848]);
-    let tau3_t2 = load(&a[851]);
-    let n2894 = load(&a[866]);
-    let n2897 = load(&a[867]);
-    let n2906 = load(&a[871]);
-    let n2936 = load(&a[873]);
-    let F3_1 = X4_01 * F4_0 - X4_00 * F4_2 + n2708 + 0.4318 * tau4_t4 + (n2768 + n2783);
-    let tau3_t3 = 0.0203 * F3_5 - F3_1;
-    let tau3 = tau3_t3 - kd3 * s3;
-    let F2_2 = tau3_t3 + n2906;
-    let F2_4 = tau3_t1 + tau3_t2 + (n2894 + n2897);
-    let tau2 = F2_2 + 0.4318 * F2_4 - n2936;
-    store(&a[163], tau2);
-    store(&a[164], tau3);
-}
-/// Task 64 `tau_1..3+F_1..2`: 19 operations (estimate).
-pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
-    let kd1 = load(&a[36]);
-    let a1_2 = load(&a[103]);
-    let qddr1 = load(&a[228]);
-    let s1 = load(&a[229]);
     let X2_01 = load(&a[241]);
     let X2_00 = load(&a[242]);
-    let X3_00 = load(&a[313]);
-    let F3_2 = load(&a[844]);
-    let n2796 = load(&a[846]);
-    let n2797 = load(&a[847]);
-    let n2802 = load(&a[849]);
-    let n2806 = load(&a[850]);
-    let n2810 = load(&a[852]);
-    let n2812 = load(&a[853]);
-    let n2816 = load(&a[854]);
-    let n2819 = load(&a[855]);
-    let n2823 = load(&a[856]);
-    let n2904 = load(&a[869]);
-    let n2905 = load(&a[870]);
-    let n2925 = load(&a[872]);
-    let F2_0 = n2796 - n2797 - n2802 - n2806 - n2810 + n2904;
-    let F2_1 = n2812 + X3_00 * F3_2 + n2816 + n2819 - n2823 + n2905;
-    let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - n2925 + a1_2 * qddr1;
-    let tau1 = F1_1 - kd1 * s1;
+    let X3_01 = load(&a[310]);
+    let X3_00 = load(&a[311]);
+    let n2598 = load(&a[757]);
+    let n2674 = load(&a[777]);
+    let n2693 = load(&a[782]);
+    let n2694 = load(&a[783]);
+    let n2698 = load(&a[784]);
+    let n2701 = load(&a[785]);
+    let n2715 = load(&a[789]);
+    let n2716 = load(&a[790]);
+    let n2770 = load(&a[800]);
+    let n2779 = load(&a[802]);
+    let n2788 = load(&a[804]);
+    let n2802 = load(&a[807]);
+    let n2810 = load(&a[809]);
+    let n2816 = load(&a[810]);
+    let n2823 = load(&a[811]);
+    let n2896 = load(&a[816]);
+    let n2897 = load(&a[817]);
+    let n2906 = load(&a[820]);
+    let n2938 = load(&a[822]);
+    let n2987 = load(&a[823]);
+    let F4_1 = n2598 + n2674;
+    let tau4 = F4_1 - n2716;
+    let F3_0 = n2693 + n2694 - n2698 + n2701 + n2779;
+    let F3_2 = F4_1 + n2770;
+    let F3_4 = n2715 + n2788;
+    let F2_0 = X3_00 * F3_0 - X3_01 * F3_2 - n2802 - 0.0203 * (X3_01 * F3_4) - n2810
+        + n2896;
+    let F2_1 = X3_01 * F3_0 + X3_00 * F3_2 + n2816 + 0.0203 * (X3_00 * F3_4) - n2823
+        + n2897;
+    let F2_5 = n2906 - F3_4;
+    let F1_1 = X2_01 * F2_0 + X2_00 * F2_1 - 0.4318 * (X2_00 * F2_5) + n2938;
+    let tau1 = F1_1 - n2987;
     store(&a[162], tau1);
+    store(&a[165], tau4);
+}
+/// Task 63 `tau_2..3+F_2`: 3 operations (estimate).
+pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+    let tau3_t1 = load(&a[806]);
+    let tau3_t2 = load(&a[808]);
+    let n2905 = load(&a[819]);
+    let F2_4 = tau3_t1 + tau3_t2 + n2905;
+    let n2927 = 0.4318 * F2_4;
+    store(&a[821], n2927);
+}
+/// Task 64 `tau_2..4+F_2..3`: 21 operations (estimate).
+pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+    let kd2 = load(&a[37]);
+    let kd3 = load(&a[38]);
+    let a3_6 = load(&a[127]);
+    let a3_8 = load(&a[129]);
+    let a3_9 = load(&a[130]);
+    let s2 = load(&a[233]);
+    let s3 = load(&a[235]);
+    let f3_6_1 = load(&a[392]);
+    let f3_8_1 = load(&a[394]);
+    let f3_9_1 = load(&a[409]);
+    let X4_01 = load(&a[415]);
+    let F4_0 = load(&a[781]);
+    let n2704 = load(&a[786]);
+    let tau4_t3 = load(&a[787]);
+    let tau4_t4 = load(&a[788]);
+    let n2744 = load(&a[796]);
+    let n2754 = load(&a[798]);
+    let n2826 = load(&a[812]);
+    let n2887 = load(&a[815]);
+    let n2927 = load(&a[821]);
+    let F3_1 = X4_01 * F4_0 - n2704 + 0.4318 * tau4_t3 + 0.4318 * tau4_t4
+        + (n2744 + a3_6 * f3_6_1 + n2754 + a3_8 * f3_8_1 + a3_9 * f3_9_1);
+    let tau3_t3 = n2826 - F3_1;
+    let tau3 = tau3_t3 - kd3 * s3;
+    let F2_2 = tau3_t3 + n2887;
+    let tau2 = F2_2 + n2927 - kd2 * s2;
+    store(&a[163], tau2);
+    store(&a[164], tau3);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -3085,692 +2935,659 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "puma560",
     preset: "fine",
     grain_tasks: 65,
-    op_critical_path: 55,
+    op_critical_path: 62,
     dof: 6,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "qdr_2+s_2+w_2+wd_2+…",
-            cost: 7,
+            name: "qdr_1+qddr_1+adot_1^2+…",
+            cost: 12,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_3+s_3",
-            cost: 4,
+            name: "qdr_2..4+s_2..4+w_2..3+wd_2,4+…",
+            cost: 20,
             preds: &[],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_2+v_2.1",
-            cost: 9,
+            name: "X_2+v_2+…",
+            cost: 20,
             preds: &[],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_2+v_2.2",
-            cost: 9,
+            name: "X_3+v_3",
+            cost: 20,
             preds: &[],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_3+v_3",
-            cost: 9,
-            preds: &[],
+            name: "qddr_2+wd_2..3",
+            cost: 28,
+            preds: &[(0, 1), (1, 2), (2, 5), (3, 2)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_3",
+            name: "f_2^1,3+v_3+w_3",
             cost: 8,
-            preds: &[],
+            preds: &[(1, 1), (2, 1), (3, 2)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "X_4",
-            cost: 8,
+            cost: 16,
             preds: &[],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_1+qddr_1+w_2..4+v_3..4+…",
-            cost: 27,
-            preds: &[(0, 1), (2, 2), (3, 2), (4, 1), (5, 1), (6, 1)],
+            name: "w_2..4+e_2",
+            cost: 8,
+            preds: &[(0, 1), (2, 3), (3, 2), (6, 1)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_2..3+qdr_4+v_3..4+X_4+…",
-            cost: 28,
-            preds: &[(0, 1), (1, 1), (6, 1)],
+            name: "f_2^1,3..6,8..9+F_2+…",
+            cost: 58,
+            preds: &[(1, 3), (2, 2), (4, 1), (5, 1), (7, 3)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_5+v_4..6+w_4..6+X_6+…",
-            cost: 30,
-            preds: &[(7, 2), (8, 2)],
+            name: "v_3..4+w_4+…",
+            cost: 20,
+            preds: &[(1, 2), (2, 2), (3, 3), (5, 4), (6, 2), (7, 1)],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_2..4+…",
-            cost: 50,
-            preds: &[
-                (0, 1),
-                (1, 1),
-                (2, 2),
-                (3, 2),
-                (4, 1),
-                (5, 1),
-                (6, 1),
-                (7, 2),
-                (8, 5),
-            ],
+            name: "wd_3..4+…",
+            cost: 42,
+            preds: &[(1, 2), (3, 2), (4, 10), (6, 2), (9, 3)],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1,3..4+…",
+            name: "X_5",
             cost: 16,
-            preds: &[(0, 1), (2, 1), (3, 1), (7, 2)],
+            preds: &[],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..2,4..9+adot_2^5,9+…",
-            cost: 47,
-            preds: &[(0, 4), (3, 1), (7, 3), (8, 1), (11, 7)],
+            name: "w_3..5+f_3^1+…",
+            cost: 20,
+            preds: &[(1, 4), (3, 1), (7, 5), (11, 2)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^6..9+adot_2^6..8+F_2+…",
-            cost: 40,
-            preds: &[(0, 1), (8, 1), (10, 5), (11, 4), (12, 7)],
+            name: "w_3..4+f_3^1,4^1+…",
+            cost: 23,
+            preds: &[(1, 1), (2, 1), (5, 1), (6, 2), (7, 3), (9, 2), (12, 1)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..2,4,8..9+adot_2^1..2,4,8..9+F_2",
-            cost: 40,
-            preds: &[(0, 2), (7, 1), (10, 2), (11, 5), (12, 8)],
+            name: "f_2^1,6..9+adot_2^6..10+…",
+            cost: 29,
+            preds: &[(1, 1), (2, 1), (4, 3), (7, 2), (8, 8), (10, 1), (13, 1)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_2^1..4+F_2+…",
-            cost: 39,
-            preds: &[(0, 1), (8, 1), (11, 3), (12, 5), (13, 2), (14, 9)],
+            name: "f_2^1..4,7..8+adot_2^3,7..9+F_2",
+            cost: 26,
+            preds: &[(4, 4), (5, 1), (7, 1), (8, 8), (13, 1), (14, 1)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_5",
-            cost: 8,
-            preds: &[],
+            name: "f_2^5..6,8..9+adot_2^5..10+F_2+…",
+            cost: 56,
+            preds: &[(1, 2), (2, 1), (4, 2), (5, 1), (8, 9), (14, 7), (15, 3)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_3..5+X_5+…",
-            cost: 30,
-            preds: &[(0, 1), (4, 1), (6, 1), (7, 4), (8, 2), (16, 1)],
+            name: "adot_2^1..2,4+F_2+…",
+            cost: 54,
+            preds: &[(1, 1), (7, 1), (8, 10), (14, 6), (15, 5)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_3..5+w_4..5+…",
-            cost: 30,
-            preds: &[(2, 1), (3, 1), (4, 2), (6, 1), (7, 4), (8, 4), (16, 1)],
+            name: "f_3^1,3..6,9+F_3+…",
+            cost: 37,
+            preds: &[(1, 1), (7, 1), (9, 3), (10, 1), (12, 3), (13, 1)],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_2^7..10+F_2+…",
-            cost: 43,
-            preds: &[(10, 1), (11, 1), (12, 6), (13, 7), (14, 6), (17, 1), (18, 1)],
+            name: "v_4..5+w_5",
+            cost: 14,
+            preds: &[(6, 2), (9, 7), (11, 2), (12, 1)],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_3..5+w_3..5+wd_4..5+…",
-            cost: 30,
-            preds: &[(0, 1), (5, 1), (7, 6), (8, 7), (16, 1)],
+            name: "X_6",
+            cost: 16,
+            preds: &[],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_6+v_4..5+w_4..6+f_4^1,5^1+…",
+            name: "qdr_5+w_4..6+e_4+wd_5+…",
             cost: 20,
-            preds: &[(8, 1), (17, 3), (18, 6), (20, 4)],
+            preds: &[(1, 1), (6, 2), (7, 1), (9, 4), (12, 1), (20, 2)],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_4..6+w_5..6+f_5^1,6^1",
+            name: "qddr_4+wd_3..5+f_3^8,5^1,7+w_4..5+…",
             cost: 18,
-            preds: &[(9, 2), (16, 1), (17, 2), (18, 3), (20, 4)],
+            preds: &[(4, 2), (11, 2), (12, 1), (13, 2), (19, 2), (21, 2)],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_4+f_3^1,4,4^1,5^1+…",
-            cost: 24,
-            preds: &[(7, 3), (8, 2), (9, 2), (17, 3), (18, 1), (20, 4), (22, 1)],
+            name: "qdr_6+v_3..6+f_3^1,5^1,6^1+…",
+            cost: 28,
+            preds: &[
+                (1, 1),
+                (3, 1),
+                (5, 1),
+                (6, 2),
+                (9, 7),
+                (11, 2),
+                (12, 2),
+                (19, 1),
+                (20, 2),
+            ],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_5+wd_4..6+w_6+f_6^1+…",
-            cost: 22,
-            preds: &[(9, 3), (10, 1), (18, 1), (20, 2), (21, 5), (22, 3)],
+            name: "wd_3..6+…",
+            cost: 37,
+            preds: &[
+                (4, 4),
+                (10, 8),
+                (11, 2),
+                (19, 1),
+                (20, 2),
+                (21, 2),
+                (22, 3),
+                (23, 5),
+            ],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..2,4..9+adot_3^1..2,4..5,7+F_3+…",
-            cost: 59,
-            preds: &[(7, 3), (8, 3), (20, 1), (23, 6)],
+            name: "f_3^1,4^1,7..8,5^1,6^1,10+v_4,6+e_4..6+w_5..6",
+            cost: 37,
+            preds: &[
+                (7, 1),
+                (9, 5),
+                (10, 1),
+                (11, 1),
+                (12, 2),
+                (13, 2),
+                (19, 4),
+                (20, 2),
+                (21, 1),
+                (22, 3),
+                (23, 4),
+            ],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..5,7..10,4^10+F_3..4+…",
-            cost: 59,
-            preds: &[(7, 2), (8, 1), (10, 3), (17, 1), (18, 3), (21, 2), (23, 6)],
+            name: "f_3^1..4,7..8+adot_3^2,4,7..10+F_3",
+            cost: 50,
+            preds: &[
+                (1, 1),
+                (7, 1),
+                (10, 2),
+                (12, 1),
+                (18, 10),
+                (23, 1),
+                (24, 1),
+                (25, 1),
+            ],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_3^2,7..9+F_3+…",
-            cost: 26,
-            preds: &[(10, 1), (18, 1), (25, 8), (26, 9)],
+            name: "f_3^1..3,5..10+F_3+…",
+            cost: 59,
+            preds: &[
+                (1, 1),
+                (7, 1),
+                (10, 3),
+                (12, 4),
+                (13, 1),
+                (18, 10),
+                (22, 2),
+                (23, 1),
+                (25, 1),
+            ],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1,6..8+adot_3^6..10+F_3+…",
-            cost: 35,
-            preds: &[
-                (8, 1),
-                (10, 3),
-                (17, 1),
-                (18, 2),
-                (23, 1),
-                (25, 7),
-                (26, 7),
-                (27, 1),
-            ],
+            name: "adot_3^7..10+…",
+            cost: 39,
+            preds: &[(1, 1), (9, 2), (13, 2), (18, 2), (26, 6), (27, 12)],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1,4..7+…",
-            cost: 30,
-            preds: &[(9, 2), (18, 4), (20, 2), (21, 2), (24, 1)],
+            name: "adot_3^1..6",
+            cost: 36,
+            preds: &[(1, 1), (18, 6), (26, 5), (27, 7)],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_4..6+…",
-            cost: 24,
+            name: "f_4^1..9+adot_4^1..2,4,8..9+F_4",
+            cost: 58,
             preds: &[
-                (6, 1),
-                (8, 1),
-                (9, 1),
-                (10, 4),
-                (17, 1),
-                (18, 3),
-                (20, 3),
-                (21, 1),
+                (9, 2),
+                (10, 2),
+                (12, 1),
+                (21, 2),
                 (22, 1),
+                (23, 1),
+                (24, 2),
+                (25, 6),
             ],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,4..5,9,6^1+v_6+w_6+…",
-            cost: 24,
-            preds: &[(9, 6), (18, 1), (21, 5), (22, 2)],
+            name: "f_4^1,3..9+adot_4^1,3,5..8+F_4",
+            cost: 58,
+            preds: &[(9, 1), (10, 1), (12, 1), (21, 4), (23, 1), (25, 4)],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_4..6+f_6^1,3..4,8..9+…",
-            cost: 21,
-            preds: &[
-                (9, 3),
-                (10, 1),
-                (16, 1),
-                (17, 1),
-                (21, 2),
-                (23, 2),
-                (24, 2),
-                (30, 1),
-                (31, 2),
-            ],
+            name: "f_4^10,5^1,7,6^1,3..4,6+v_5..6+w_6+…",
+            cost: 37,
+            preds: &[(11, 2), (13, 2), (19, 2), (20, 2), (21, 2), (22, 1), (23, 7)],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..5,7..9+adot_4^1,3..4,7..9+F_4",
-            cost: 59,
-            preds: &[(9, 1), (21, 2), (23, 1), (24, 2), (29, 12), (30, 2), (32, 1)],
+            name: "f_6^1..8+F_6+…",
+            cost: 44,
+            preds: &[(24, 1), (32, 8)],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..3,5..9+F_4+…",
-            cost: 59,
+            name: "f_4^1,7..10+adot_4^7..10+F_4",
+            cost: 49,
             preds: &[
                 (9, 2),
                 (10, 1),
-                (18, 2),
-                (21, 1),
-                (23, 4),
+                (12, 1),
+                (13, 2),
+                (21, 4),
+                (23, 2),
                 (24, 1),
-                (29, 10),
-                (30, 2),
+                (25, 6),
                 (32, 1),
             ],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1,3,8,4^8..10+adot_3^1,3,8,4^8..10+F_3..4",
-            cost: 33,
-            preds: &[
-                (10, 3),
-                (20, 1),
-                (23, 3),
-                (25, 4),
-                (26, 2),
-                (27, 1),
-                (29, 1),
-                (30, 1),
-                (33, 1),
-                (34, 4),
-            ],
+            name: "adot_4^1..3+F_4",
+            cost: 23,
+            preds: &[(21, 1), (25, 1), (30, 7), (31, 4), (34, 1)],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_3^1,4..8",
-            cost: 39,
-            preds: &[(18, 1), (25, 9), (26, 6), (27, 2), (28, 5), (35, 2)],
+            name: "adot_4^4..10",
+            cost: 41,
+            preds: &[(9, 1), (21, 1), (25, 1), (30, 10), (31, 10), (34, 4)],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_4^1..7",
-            cost: 38,
-            preds: &[(9, 1), (20, 1), (24, 1), (29, 4), (33, 7), (34, 8)],
+            name: "f_5^1..9+…",
+            cost: 37,
+            preds: &[(13, 1), (19, 2), (21, 1), (22, 3), (23, 3)],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_4+…",
-            cost: 21,
-            preds: &[(23, 1), (24, 1), (29, 1), (33, 3), (34, 7)],
+            name: "wd_5+f_5^1,7..10+…",
+            cost: 24,
+            preds: &[
+                (11, 2),
+                (13, 2),
+                (21, 1),
+                (22, 2),
+                (23, 1),
+                (24, 2),
+                (25, 2),
+                (37, 1),
+            ],
             run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_3^9..10,4^8..10",
-            cost: 39,
-            preds: &[
-                (9, 1),
-                (20, 1),
-                (23, 1),
-                (24, 1),
-                (25, 1),
-                (26, 3),
-                (27, 1),
-                (28, 3),
-                (29, 2),
-                (33, 3),
-                (34, 4),
-                (35, 3),
-                (38, 3),
-            ],
+            name: "f_5^1..2,4..7,9+F_5+…",
+            cost: 37,
+            preds: &[(24, 2), (37, 12)],
             run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_5..6+f_5^1,7..8,6^1,8+…",
-            cost: 21,
-            preds: &[
-                (9, 2),
-                (10, 1),
-                (16, 1),
-                (17, 1),
-                (21, 4),
-                (22, 1),
-                (23, 2),
-                (30, 2),
-                (31, 2),
-            ],
+            name: "f_5^1..3,5..6,8+F_5",
+            cost: 24,
+            preds: &[(19, 1), (21, 1), (22, 2), (24, 2), (37, 3)],
             run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,3,6,9..10,6^4..5,8+…",
-            cost: 21,
-            preds: &[(21, 3), (22, 2), (23, 2), (24, 2), (31, 4)],
+            name: "f_5^1,8,10,6^1,7,10+…",
+            cost: 24,
+            preds: &[(22, 2), (23, 2), (25, 3), (32, 4), (37, 4)],
             run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,7..10+…",
-            cost: 18,
-            preds: &[(21, 4), (22, 2), (23, 1), (31, 3)],
+            name: "f_5^5,8,6^1,7..8+adot_5^5,10+F_5..6+…",
+            cost: 20,
+            preds: &[
+                (19, 1),
+                (23, 1),
+                (24, 1),
+                (25, 1),
+                (32, 2),
+                (37, 2),
+                (38, 3),
+                (41, 3),
+            ],
             run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..3,5..6,8+F_5+…",
-            cost: 23,
-            preds: &[(9, 2), (22, 2), (31, 1), (32, 3), (42, 1)],
+            name: "f_5^1,8..10+F_5",
+            cost: 19,
+            preds: &[
+                (21, 1),
+                (23, 1),
+                (24, 2),
+                (25, 1),
+                (32, 1),
+                (37, 3),
+                (38, 1),
+                (40, 1),
+                (41, 4),
+            ],
             run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..2,4,6..10+F_5",
-            cost: 50,
+            name: "f_5^1,7,9..10+adot_5^8..9+F_5",
+            cost: 20,
             preds: &[
-                (9, 1),
-                (21, 4),
-                (22, 2),
+                (10, 1),
+                (19, 1),
+                (22, 1),
                 (23, 1),
-                (24, 1),
-                (31, 6),
-                (40, 5),
-                (41, 1),
-                (42, 5),
+                (24, 2),
+                (25, 2),
+                (32, 1),
+                (37, 2),
+                (38, 3),
+                (40, 1),
             ],
             run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..2,4,7..8,10+F_6+…",
+            name: "adot_5^1,3,5,7..9+…",
             cost: 21,
-            preds: &[(22, 2), (23, 1), (24, 5), (31, 3)],
+            preds: &[
+                (21, 1),
+                (23, 1),
+                (25, 1),
+                (32, 1),
+                (37, 2),
+                (38, 2),
+                (39, 2),
+                (40, 1),
+                (42, 1),
+                (43, 2),
+                (44, 1),
+            ],
             run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..3,5..8,10+adot_6^1,3,10+F_6+…",
-            cost: 50,
+            name: "f_5^8+F_5",
+            cost: 15,
             preds: &[
-                (21, 1),
-                (22, 1),
-                (23, 2),
-                (24, 3),
-                (31, 3),
-                (32, 4),
+                (24, 1),
+                (38, 1),
+                (39, 2),
                 (40, 1),
-                (45, 6),
+                (41, 2),
+                (42, 2),
+                (43, 1),
+                (44, 1),
             ],
             run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..5,7..10,6^4..5,9+F_5..6+…",
-            cost: 50,
-            preds: &[
-                (9, 2),
-                (22, 1),
-                (30, 2),
-                (31, 3),
-                (32, 4),
-                (40, 2),
-                (41, 9),
-                (42, 2),
-                (45, 1),
-            ],
+            name: "wd_6+f_6^1..5,9+F_6",
+            cost: 24,
+            preds: &[(20, 2), (24, 2), (32, 4)],
             run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_5^1,8,10+f_5^5,7..9+F_5+…",
-            cost: 37,
-            preds: &[
-                (21, 5),
-                (22, 1),
-                (24, 1),
-                (31, 3),
-                (40, 2),
-                (41, 2),
-                (42, 1),
-                (43, 4),
-                (44, 6),
-                (47, 2),
-            ],
+            name: "f_6^1..2,4,6,8..10+F_6+…",
+            cost: 24,
+            preds: &[(20, 1), (22, 1), (23, 1), (24, 2), (25, 2), (32, 11)],
             run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_6+f_6^1..4,6..10+F_6+…",
-            cost: 50,
+            name: "e_5..6+f_6^7,9+adot_6^8..9+F_5..6+…",
+            cost: 20,
             preds: &[
-                (9, 2),
-                (21, 1),
+                (11, 1),
                 (22, 1),
-                (23, 1),
-                (24, 3),
-                (30, 1),
-                (31, 4),
-                (32, 3),
-                (40, 2),
-                (45, 4),
+                (32, 5),
+                (33, 3),
+                (38, 1),
+                (39, 2),
+                (42, 2),
+                (47, 2),
+                (48, 1),
             ],
             run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_6+f_6^1,7,9..10+F_6",
-            cost: 20,
+            name: "adot_5^1..4,6..10",
+            cost: 59,
             preds: &[
-                (9, 2),
-                (21, 1),
-                (23, 2),
-                (24, 1),
-                (30, 1),
-                (31, 1),
-                (40, 2),
-                (45, 1),
+                (25, 2),
+                (37, 3),
+                (38, 1),
+                (39, 8),
+                (40, 6),
+                (42, 3),
+                (43, 1),
+                (44, 4),
+                (45, 6),
+                (46, 1),
+                (49, 1),
             ],
             run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1,6..8+F_6",
-            cost: 18,
-            preds: &[(24, 4), (31, 1), (40, 2), (41, 1), (45, 2)],
+            name: "wd_6+f_6^1,7,9..10+F_6",
+            cost: 24,
+            preds: &[(20, 2), (22, 2), (23, 1), (24, 2), (32, 5)],
             run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^6..7,6^7+F_5..6+tau_5..6",
-            cost: 37,
-            preds: &[
-                (16, 1),
-                (17, 1),
-                (21, 1),
-                (24, 1),
-                (30, 1),
-                (40, 1),
-                (41, 2),
-                (42, 2),
-                (43, 2),
-                (44, 5),
-                (46, 3),
-                (47, 7),
-                (49, 3),
-                (50, 2),
-                (51, 1),
-            ],
+            name: "f_6^1,8..10+F_6",
+            cost: 20,
+            preds: &[(24, 1), (25, 1), (32, 2), (41, 3), (48, 3)],
             run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_5^1..7",
-            cost: 51,
+            name: "F_6+tau_6+…",
+            cost: 16,
             preds: &[
-                (9, 1),
-                (31, 1),
-                (40, 2),
-                (43, 5),
-                (44, 6),
-                (47, 6),
-                (48, 5),
+                (20, 2),
+                (32, 2),
+                (33, 4),
+                (42, 2),
+                (47, 2),
+                (48, 3),
+                (51, 1),
                 (52, 2),
             ],
             run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_5^9,6^8..10",
-            cost: 45,
-            preds: &[
-                (9, 1),
-                (24, 1),
-                (31, 1),
-                (32, 1),
-                (40, 1),
-                (41, 1),
-                (43, 1),
-                (44, 1),
-                (46, 5),
-                (47, 4),
-                (48, 3),
-                (49, 6),
-                (50, 2),
-                (51, 1),
-            ],
+            name: "adot_6^1..4",
+            cost: 28,
+            preds: &[(32, 2), (33, 4), (47, 4), (48, 3), (49, 1), (53, 1)],
             run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_6^1+F_6+tau_6+…",
-            cost: 36,
+            name: "F_5..6+tau_6+…",
+            cost: 21,
             preds: &[
-                (9, 2),
-                (32, 1),
-                (41, 3),
-                (45, 1),
-                (46, 9),
+                (20, 2),
+                (24, 1),
+                (25, 1),
+                (33, 5),
+                (43, 1),
                 (47, 1),
-                (49, 7),
-                (50, 2),
-                (51, 2),
+                (48, 1),
+                (51, 1),
+                (52, 1),
             ],
             run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_4..5+tau_5+…",
-            cost: 20,
+            name: "adot_6^5..10+…",
+            cost: 59,
             preds: &[
-                (9, 1),
-                (33, 2),
-                (34, 3),
-                (40, 1),
-                (43, 1),
-                (44, 4),
-                (47, 1),
-                (55, 1),
+                (25, 2),
+                (32, 1),
+                (33, 6),
+                (41, 2),
+                (42, 2),
+                (47, 2),
+                (48, 3),
+                (49, 5),
+                (51, 3),
+                (52, 2),
+                (53, 1),
+                (55, 4),
             ],
             run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_6^2..7",
-            cost: 45,
+            name: "F_4..6+tau_4..6",
+            cost: 30,
             preds: &[
-                (24, 1),
+                (6, 1),
+                (11, 2),
+                (23, 1),
+                (30, 2),
+                (31, 2),
                 (32, 2),
+                (33, 1),
+                (34, 1),
+                (37, 1),
+                (38, 1),
+                (39, 1),
                 (40, 1),
-                (41, 1),
-                (45, 1),
-                (46, 7),
-                (47, 2),
-                (49, 7),
-                (51, 2),
-                (52, 1),
-                (55, 1),
+                (41, 2),
+                (44, 1),
+                (46, 1),
+                (47, 1),
+                (48, 1),
+                (51, 1),
+                (52, 2),
+                (53, 1),
             ],
             run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_4,6+F_4..5",
-            cost: 15,
+            name: "tau_4..6+F_4..5",
+            cost: 24,
             preds: &[
-                (6, 1),
-                (8, 1),
-                (9, 2),
-                (33, 1),
+                (6, 2),
+                (20, 2),
+                (21, 1),
+                (30, 3),
+                (31, 1),
+                (32, 1),
                 (34, 2),
+                (38, 1),
+                (39, 1),
+                (40, 1),
                 (43, 1),
-                (47, 2),
-                (48, 1),
-                (55, 2),
+                (53, 2),
             ],
             run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_4..5+tau_4..5",
-            cost: 17,
+            name: "tau_3..6+F_3..5",
+            cost: 24,
             preds: &[
-                (6, 1),
-                (8, 1),
-                (17, 1),
-                (26, 1),
-                (29, 1),
-                (33, 2),
-                (34, 2),
-                (38, 1),
-                (48, 1),
-                (52, 2),
-                (55, 2),
+                (3, 2),
+                (6, 2),
+                (11, 1),
+                (20, 1),
+                (27, 1),
+                (30, 3),
+                (31, 2),
+                (34, 1),
+                (44, 1),
+                (49, 1),
+                (55, 3),
             ],
             run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_3..5+F_3..4.1",
-            cost: 13,
+            name: "tau_3,5+F_3..4",
+            cost: 14,
             preds: &[
-                (4, 1),
-                (5, 1),
-                (6, 1),
-                (8, 1),
-                (27, 1),
-                (28, 1),
-                (35, 1),
-                (52, 1),
-                (56, 1),
-                (58, 1),
-                (59, 3),
+                (3, 2),
+                (11, 2),
+                (26, 1),
+                (30, 1),
+                (31, 1),
+                (34, 1),
+                (49, 1),
+                (55, 1),
             ],
             run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_3..5+F_3..4.2",
-            cost: 15,
-            preds: &[
-                (4, 1),
-                (5, 1),
-                (8, 1),
-                (16, 1),
-                (27, 1),
-                (28, 1),
-                (35, 2),
-                (38, 1),
-                (52, 2),
-                (59, 2),
-            ],
+            name: "F_3",
+            cost: 24,
+            preds: &[(18, 2), (26, 2), (27, 10)],
             run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_2..4+F_2..3.2",
-            cost: 15,
+            name: "F_1..4+tau_1..4",
+            cost: 35,
             preds: &[
-                (3, 1),
-                (4, 1),
-                (5, 1),
-                (19, 1),
-                (27, 1),
-                (28, 1),
-                (58, 2),
-                (59, 2),
+                (0, 2),
+                (1, 1),
+                (2, 2),
+                (3, 2),
+                (15, 1),
+                (17, 2),
+                (35, 1),
+                (57, 2),
+                (58, 1),
+                (59, 5),
+                (60, 2),
+                (61, 3),
             ],
             run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_2..4+F_2..3.1",
-            cost: 19,
-            preds: &[
-                (0, 1),
-                (1, 1),
-                (6, 1),
-                (8, 1),
-                (13, 1),
-                (15, 1),
-                (19, 1),
-                (27, 1),
-                (28, 1),
-                (56, 1),
-                (58, 1),
-                (59, 1),
-                (60, 1),
-                (61, 2),
-                (62, 1),
-            ],
+            name: "tau_2..3+F_2",
+            cost: 3,
+            preds: &[(16, 1), (59, 1), (60, 1)],
             run: |a| task_63(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_1..3+F_1..2",
-            cost: 19,
+            name: "tau_2..4+F_2..3",
+            cost: 21,
             preds: &[
-                (2, 1),
-                (3, 1),
-                (5, 1),
-                (7, 2),
-                (15, 1),
-                (19, 1),
-                (60, 2),
-                (61, 4),
-                (62, 5),
+                (1, 2),
+                (6, 1),
+                (16, 1),
+                (26, 2),
+                (27, 3),
+                (57, 1),
+                (58, 1),
+                (59, 2),
+                (60, 1),
+                (63, 1),
             ],
             run: |a| task_64(a.try_into().expect("arena sized by GRAPH")),
         },

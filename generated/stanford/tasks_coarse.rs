@@ -4,610 +4,811 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 737;
-/// Task 0 `qdr_1..2+wd_1..2+X_2+…`: 36 operations (estimate).
+pub const ARENA_LEN: usize = 808;
+/// Task 0 `qdr_1+qddr_1+adot_1^2+…`: 13 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
-    let q2 = load(&a[1]);
     let qd1 = load(&a[6]);
     let q_d1 = load(&a[12]);
-    let q_d2 = load(&a[13]);
     let qd_d1 = load(&a[18]);
-    let qd_d2 = load(&a[19]);
     let qdd_d1 = load(&a[24]);
     let lambda1 = load(&a[30]);
-    let lambda2 = load(&a[31]);
+    let kd1 = load(&a[36]);
     let p1_2 = load(&a[43]);
+    let a1_2 = load(&a[103]);
     let qdr1_t1 = lambda1 * (q1 - q_d1);
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    let qdr2 = qd_d2 - qdr2_t1;
+    let qdr1 = qd_d1 - qdr1_t1;
+    let s1 = qd1 - qdr1;
     let w1_1 = qdr1_t1 - qd_d1;
     let wd1_1 = lambda1 * (qd1 - qd_d1) - qdd_d1;
     let adot1_2 = p1_2 * (wd1_1 * (qd1 + w1_1));
+    let n2821 = a1_2 * wd1_1;
+    let n2875 = kd1 * s1;
+    store(&a[237], w1_1);
+    store(&a[238], wd1_1);
+    store(&a[806], n2821);
+    store(&a[807], n2875);
+    store(&a[169], adot1_2);
+}
+/// Task 1 `qdr_2+X_2+v_2..3+…`: 25 operations (estimate).
+pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let q3 = load(&a[2]);
+    let qd1 = load(&a[6]);
+    let q_d2 = load(&a[13]);
+    let qd_d2 = load(&a[19]);
+    let lambda2 = load(&a[31]);
+    let qdr2_t1 = lambda2 * (q2 - q_d2);
+    let qdr2 = qd_d2 - qdr2_t1;
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
     let v2_t1 = qd1 * X2_01;
     let v2_2 = qd1 * X2_00;
-    let w2_0 = w1_1 * X2_01;
-    let w2_t1 = w1_1 * X2_00;
     let wd2_t1 = qd1 * qdr2;
-    let wd2_t2 = X2_00 * wd2_t1;
-    let wd2_t3 = wd1_1 * X2_01;
-    let wd2_0 = wd2_t3 - wd2_t2;
-    store(&a[228], qdr1_t1);
-    store(&a[229], qdr2_t1);
-    store(&a[230], qdr2);
-    store(&a[239], wd1_1);
-    store(&a[240], X2_01);
-    store(&a[241], X2_00);
-    store(&a[242], v2_t1);
-    store(&a[243], v2_2);
-    store(&a[246], w2_0);
-    store(&a[247], w2_t1);
-    store(&a[249], wd2_t1);
-    store(&a[250], wd2_t2);
-    store(&a[251], wd2_t3);
-    store(&a[252], wd2_0);
-    store(&a[169], adot1_2);
+    let w3_0 = qdr2_t1 - qd_d2;
+    let n576 = 0.13369999999999999 * v2_2;
+    let n586 = q3 * qdr2;
+    store(&a[228], qdr2);
+    store(&a[239], X2_01);
+    store(&a[240], X2_00);
+    store(&a[241], v2_t1);
+    store(&a[242], v2_2);
+    store(&a[245], wd2_t1);
+    store(&a[262], w3_0);
+    store(&a[320], n576);
+    store(&a[324], n586);
 }
-/// Task 1 `qdr_3..4+w_2..3,5+f_2^1,6..7+X_5+…`: 32 operations (estimate).
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
+/// Task 2 `qdr_4+s_4+wd_4+tau_4`: 6 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
-    let q5 = load(&a[4]);
     let qd2 = load(&a[7]);
     let qd4 = load(&a[9]);
-    let q_d3 = load(&a[14]);
     let q_d4 = load(&a[15]);
-    let qd_d2 = load(&a[19]);
-    let qd_d3 = load(&a[20]);
     let qd_d4 = load(&a[21]);
-    let qdd_d2 = load(&a[25]);
-    let lambda2 = load(&a[31]);
-    let lambda3 = load(&a[32]);
     let lambda4 = load(&a[33]);
-    let v2_t1 = load(&a[242]);
-    let v2_2 = load(&a[243]);
-    let w2_0 = load(&a[246]);
-    let w2_t1 = load(&a[247]);
-    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
-    let qddr2 = qdd_d2 - qddr2_t1;
-    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
+    let kd4 = load(&a[39]);
     let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
     let s4 = qd4 - qdr4;
-    let v2_0 = -v2_t1;
-    let v2_3 = -0.154 * v2_2;
-    let w2_3 = 0.154 * w2_t1;
-    let f2_1_t1 = 0.5 * v2_0;
-    let f2_1_t8 = w2_t1 * f2_1_t1;
-    let f2_1_t14 = w2_0 * f2_1_t1;
-    let f2_6_t1 = 2.0 * f2_1_t8;
-    let f2_6_2 = qddr2 - f2_6_t1;
-    let wd3_0 = qddr2_t1 - qdd_d2;
-    let v3_t2 = 0.13369999999999999 * v2_t1;
-    let w3_5 = qdr3 + 0.13369999999999999 * w2_0;
     let n998 = qd2 * qdr4;
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let X5_01 = sincos_q5.0;
-    let w5_t4 = w3_5 * X5_01;
-    store(&a[231], qddr2);
-    store(&a[233], qdr3);
-    store(&a[234], qdr4);
-    store(&a[236], s4);
-    store(&a[244], v2_3);
-    store(&a[248], w2_3);
-    store(&a[260], f2_1_t1);
-    store(&a[266], f2_1_t8);
-    store(&a[271], f2_1_t14);
-    store(&a[291], f2_6_t1);
-    store(&a[293], f2_6_2);
-    store(&a[295], wd3_0);
-    store(&a[303], v3_t2);
-    store(&a[306], w3_5);
-    store(&a[374], n998);
-    store(&a[459], X5_01);
-    store(&a[469], w5_t4);
+    let n2629 = kd4 * s4;
+    store(&a[232], qdr4);
+    store(&a[410], n998);
+    store(&a[774], n2629);
 }
-/// Task 2 `qdr_5+s_5+tau_5`: 5 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let qd5 = load(&a[10]);
-    let q_d5 = load(&a[16]);
-    let qd_d5 = load(&a[22]);
-    let lambda5 = load(&a[34]);
-    let kd5 = load(&a[40]);
-    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let s5 = qd5 - qdr5;
-    let n2529 = kd5 * s5;
-    store(&a[237], qdr5);
-    store(&a[689], n2529);
-}
-/// Task 3 `v_3..4+w_3..4+X_4+…`: 32 operations (estimate).
+/// Task 3 `X_4+v_4`: 18 operations (estimate).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
     let q4 = load(&a[3]);
     let qd2 = load(&a[7]);
-    let qd_d2 = load(&a[19]);
-    let qdr2_t1 = load(&a[229]);
-    let qdr2 = load(&a[230]);
-    let v2_t1 = load(&a[242]);
-    let v2_2 = load(&a[243]);
-    let w2_0 = load(&a[246]);
-    let w2_t1 = load(&a[247]);
-    let w3_0 = qdr2_t1 - qd_d2;
-    let v3_t1 = q3 * v2_t1;
-    let v3_4 = q3 * qd2 - 0.13369999999999999 * v2_2;
-    let w3_3 = q3 * w2_0;
-    let w3_4 = q3 * qdr2 + 0.13369999999999999 * w2_t1;
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
     let X4_01 = sincos_q4.0;
     let X4_00 = sincos_q4.1;
-    let v4_t2 = qd2 * X4_00 + v2_t1 * X4_01;
-    let n981 = w2_0 * X4_01;
-    let w4_3 = w3_3 * X4_00 + w3_4 * X4_01;
-    store(&a[263], w3_0);
-    store(&a[301], v3_t1);
-    store(&a[302], v3_4);
-    store(&a[304], w3_3);
-    store(&a[305], w3_4);
-    store(&a[358], X4_01);
-    store(&a[359], X4_00);
-    store(&a[361], v4_t2);
-    store(&a[366], n981);
-    store(&a[370], w4_3);
+    let n960 = qd2 * X4_00;
+    let n967 = qd2 * X4_01;
+    store(&a[383], X4_01);
+    store(&a[384], X4_00);
+    store(&a[386], n960);
+    store(&a[388], n967);
 }
-/// Task 4 `f_2^1,4..8,3^1..2,4..9+adot_2^4,3^1..2+…`: 64 operations (estimate).
+/// Task 4 `wd_2,4+v_3..4,6+X_6+…`: 44 operations (estimate).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let q3 = load(&a[2]);
+    let q6 = load(&a[5]);
     let qd2 = load(&a[7]);
-    let p2_4 = load(&a[55]);
-    let a3_7 = load(&a[128]);
-    let a3_9 = load(&a[130]);
-    let qdr2 = load(&a[230]);
-    let qddr2 = load(&a[231]);
-    let v2_t1 = load(&a[242]);
-    let v2_2 = load(&a[243]);
-    let w2_0 = load(&a[246]);
-    let w2_t1 = load(&a[247]);
-    let wd2_0 = load(&a[252]);
-    let w3_0 = load(&a[263]);
-    let f2_1_t8 = load(&a[266]);
-    let f2_1_t14 = load(&a[271]);
-    let wd3_0 = load(&a[295]);
-    let v3_t1 = load(&a[301]);
-    let v3_4 = load(&a[302]);
-    let w3_3 = load(&a[304]);
-    let s2 = qd2 - qdr2;
-    let v2_5 = -0.154 * v2_t1;
-    let e2_t1 = v2_t1 + w2_0;
-    let e2_2 = v2_2 + w2_t1;
-    let f2_1_t2 = 0.5 * qd2;
-    let f2_1_t3 = 0.5 * v2_2;
-    let f2_1_t5 = 0.5 * v2_5;
-    let f2_1_t6 = w2_t1 * f2_1_t2;
-    let f2_1_t7 = qdr2 * f2_1_t3;
-    let f2_1_t9 = w2_0 * f2_1_t3;
-    let f2_1_t10 = f2_1_t8 + f2_1_t9;
-    let f2_1_t15 = w2_t1 * f2_1_t3;
-    let f2_4_t1 = qdr2 * f2_1_t2;
-    let f2_4_t2 = f2_1_t2 * w3_0;
-    let f2_4_t3 = 2.0 * f2_1_t14;
-    let f2_4_2 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    let f2_4_t4 = 2.0 * f2_1_t9;
-    let f2_4_0 = qddr2 - f2_4_t4;
-    let f2_4_1 = wd2_0 + 2.0 * f2_1_t7;
-    let adot2_4 = -(p2_4 * (s2 * f2_4_1 - e2_t1 * f2_4_0 + e2_2 * f2_4_2));
-    let f2_5_t1 = f2_1_t3 * w3_0;
-    let f2_5_t2 = -2.0 * f2_1_t14;
-    let f2_5_t3 = 2.0 * f2_1_t15;
-    let f2_6_0 = f2_5_t3 + 2.0 * f2_4_t1;
-    let f2_7_5 = f2_4_t4 + wd3_0;
-    let f2_8_4 = f2_5_t3 - f2_4_t3;
-    let v3_0 = -qd2;
+    let qdr4 = load(&a[232]);
+    let wd1_1 = load(&a[238]);
+    let X2_01 = load(&a[239]);
+    let X2_00 = load(&a[240]);
+    let v2_t1 = load(&a[241]);
+    let wd2_t1 = load(&a[245]);
+    let w3_0 = load(&a[262]);
+    let n576 = load(&a[320]);
+    let X4_01 = load(&a[383]);
+    let X4_00 = load(&a[384]);
+    let n960 = load(&a[386]);
+    let n998 = load(&a[410]);
+    let wd2_t2 = X2_00 * wd2_t1;
+    let wd2_t3 = wd1_1 * X2_01;
+    let wd2_0 = wd2_t3 - wd2_t2;
+    let n280 = 0.154 * wd2_t3 - 0.154 * wd2_t2;
+    let v3_t1 = q3 * v2_t1;
     let v3_3 = -v3_t1;
-    let e3_t2 = v3_t1 + w3_3;
-    let f3_1_t1 = 0.5 * v3_0;
-    let f3_1_t2 = 0.5 * v3_3;
-    let f3_1_t3 = 0.5 * v3_4;
-    let f3_1_t5 = w2_t1 * f3_1_t1;
-    let f3_1_t6 = w2_0 * f3_1_t1;
-    let f3_1_t7 = w2_t1 * f3_1_t3;
-    let f3_1_1 = f2_5_t1 - f3_1_t5;
-    let f3_1_0 = f2_1_t10 + wd3_0;
-    let n674 = e2_t1 * f3_1_1;
-    let f3_2_1 = wd2_0 + (f2_1_t7 - f3_1_t5);
-    let n687 = e2_t1 * f3_2_1;
-    let f3_4_t1 = w3_0 * f3_1_t1;
-    let f3_5_t1 = qdr2 * f3_1_t1;
-    let n727 = -2.0 * f2_1_t15 - f3_4_t1;
-    let f3_6_t2 = 2.0 * f3_1_t5;
-    let f3_6_2 = wd2_0 + (f2_1_t7 + f2_5_t1 - f3_6_t2);
-    let n797 = f2_5_t1 - f2_1_t7;
-    let n851 = 2.0 * f3_1_t7;
-    let n852 = -2.0 * f3_1_t7;
-    let f3_9_3 = wd2_0 - f3_6_t2;
-    let n2653 = a3_7 * f2_8_4;
-    let n2666 = a3_9 * f3_9_3;
-    store(&a[232], s2);
-    store(&a[245], v2_5);
-    store(&a[258], e2_t1);
-    store(&a[259], e2_2);
-    store(&a[261], f2_1_t2);
-    store(&a[262], f2_1_t5);
-    store(&a[264], f2_1_t6);
-    store(&a[265], f2_1_t7);
-    store(&a[267], f2_1_t9);
-    store(&a[268], f2_1_t10);
-    store(&a[278], f2_4_t1);
-    store(&a[279], f2_4_t2);
-    store(&a[280], f2_4_t3);
-    store(&a[281], f2_4_2);
-    store(&a[282], f2_4_0);
-    store(&a[283], f2_4_1);
-    store(&a[284], f2_5_t1);
-    store(&a[285], f2_5_t2);
-    store(&a[286], f2_5_t3);
-    store(&a[290], f2_6_0);
-    store(&a[296], f2_7_5);
-    store(&a[297], f2_8_4);
-    store(&a[311], e3_t2);
-    store(&a[314], f3_1_t2);
-    store(&a[315], f3_1_t3);
-    store(&a[316], f3_1_t5);
-    store(&a[317], f3_1_t6);
-    store(&a[320], f3_1_1);
-    store(&a[322], f3_1_0);
-    store(&a[323], n674);
-    store(&a[324], f3_2_1);
-    store(&a[325], n687);
-    store(&a[326], f3_4_t1);
-    store(&a[328], f3_5_t1);
-    store(&a[329], n727);
-    store(&a[333], f3_6_2);
-    store(&a[337], n797);
-    store(&a[342], n851);
-    store(&a[343], n852);
-    store(&a[354], f3_9_3);
-    store(&a[716], n2653);
-    store(&a[718], n2666);
-    store(&a[181], adot2_4);
-}
-/// Task 5 `w_4..5+X_5+…`: 19 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let qd4 = load(&a[9]);
-    let qdr4 = load(&a[234]);
-    let v2_2 = load(&a[243]);
-    let w2_t1 = load(&a[247]);
-    let w3_0 = load(&a[263]);
-    let X4_00 = load(&a[359]);
-    let n981 = load(&a[366]);
-    let X5_01 = load(&a[459]);
-    let v4_t1 = qd4 + v2_2;
-    let w4_0 = w3_0 * X4_00 + n981;
-    let w4_1 = w2_t1 - qdr4;
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let X5_00 = sincos_q5.1;
-    let w5_0 = w4_0 * X5_00 + w4_1 * X5_01;
-    let w5_t1 = w4_0 * X5_01;
-    let w5_t2 = w4_1 * X5_00;
-    let w5_2 = w5_t1 - w5_t2;
-    let f5_1_t6 = w5_t2 - w5_t1;
-    store(&a[360], v4_t1);
-    store(&a[367], w4_0);
-    store(&a[368], w4_1);
-    store(&a[460], X5_00);
-    store(&a[466], w5_0);
-    store(&a[467], w5_2);
-    store(&a[492], f5_1_t6);
-}
-/// Task 6 `wd_2..3,5+v_3..5+f_3^1,7..9,5^1,7+…`: 45 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = load(&a[8]);
-    let qd_d3 = load(&a[20]);
-    let qdd_d3 = load(&a[26]);
-    let lambda3 = load(&a[32]);
-    let qdr2 = load(&a[230]);
-    let qdr5 = load(&a[237]);
-    let X2_00 = load(&a[241]);
-    let w2_0 = load(&a[246]);
-    let wd2_t2 = load(&a[250]);
-    let wd2_t3 = load(&a[251]);
-    let w3_0 = load(&a[263]);
-    let v3_t1 = load(&a[301]);
-    let v3_4 = load(&a[302]);
-    let v3_t2 = load(&a[303]);
-    let w3_5 = load(&a[306]);
-    let X4_01 = load(&a[358]);
-    let X4_00 = load(&a[359]);
-    let v4_t1 = load(&a[360]);
-    let X5_01 = load(&a[459]);
-    let X5_00 = load(&a[460]);
-    let w5_0 = load(&a[466]);
-    let w5_2 = load(&a[467]);
-    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
-    let wd2_t9 = 9.81 * X2_00;
-    let wd2_5 = 0.154 * wd2_t3 - 0.154 * wd2_t2 + wd2_t9;
-    let v3_5 = qd3 - v3_t2;
-    let wd3_5 = qddr3 + wd2_t9 - 0.13369999999999999 * wd2_t2
-        + 0.13369999999999999 * wd2_t3;
-    let e3_5 = v3_5 - w3_5;
-    let f3_1_t4 = 0.5 * v3_5;
-    let f3_1_t8 = qdr2 * f3_1_t4;
-    let n782 = w3_0 * f3_1_t4;
-    let f3_8_t1 = 2.0 * (w2_0 * f3_1_t4);
-    let f3_9_t1 = 2.0 * f3_1_t8;
+    let v3_4 = q3 * qd2 - n576;
+    let v4_t2 = n960 + v2_t1 * X4_01;
+    let n968 = v2_t1 * X4_00;
     let v4_t3 = v3_t1 * X4_00;
     let v4_t4 = v3_4 * X4_01;
     let v4_3 = v4_t4 - v4_t3;
-    let v4_4 = v3_t2 - qd3;
-    let e4_4 = w3_5 + v4_4;
-    let v5_3 = v4_3 * X5_00 + v4_4 * X5_01;
-    let v5_5 = v4_3 * X5_01 - v4_4 * X5_00;
-    let n1490 = qdr5 * v4_t1;
-    let n1493 = qdr5 * v4_4;
-    let wd5_t4 = qdr5 * (v4_t3 - v4_t4) - wd3_5;
-    let n1508 = X5_01 * wd5_t4;
-    let wd5_t8 = X5_00 * wd5_t4;
-    let f5_1_t4 = 0.5 * v5_3;
-    let f5_1_t5 = 0.5 * v5_5;
-    let f5_1_t17 = w5_2 * f5_1_t4;
-    let n1720 = 2.0 * f5_1_t17;
-    let f5_7_t6 = 2.0 * (w5_0 * f5_1_t5);
-    store(&a[257], wd2_5);
-    store(&a[309], wd3_5);
-    store(&a[313], e3_5);
-    store(&a[318], f3_1_t8);
-    store(&a[334], n782);
-    store(&a[344], f3_8_t1);
-    store(&a[351], f3_9_t1);
-    store(&a[362], v4_3);
-    store(&a[363], v4_4);
-    store(&a[392], e4_4);
-    store(&a[463], v5_3);
-    store(&a[464], v5_5);
-    store(&a[471], n1490);
-    store(&a[473], n1493);
-    store(&a[479], n1508);
-    store(&a[481], wd5_t8);
-    store(&a[490], f5_1_t4);
-    store(&a[491], f5_1_t5);
-    store(&a[498], f5_1_t17);
-    store(&a[524], n1720);
-    store(&a[525], f5_7_t6);
-}
-/// Task 7 `wd_2..5+w_4..5+…`: 45 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let qd2 = load(&a[7]);
-    let qd4 = load(&a[9]);
-    let qd_d4 = load(&a[21]);
-    let qdd_d4 = load(&a[27]);
-    let lambda4 = load(&a[33]);
-    let qddr2 = load(&a[231]);
-    let qdr3 = load(&a[233]);
-    let qdr4 = load(&a[234]);
-    let qdr5 = load(&a[237]);
-    let wd1_1 = load(&a[239]);
-    let X2_01 = load(&a[240]);
-    let X2_00 = load(&a[241]);
-    let v2_t1 = load(&a[242]);
-    let wd2_t1 = load(&a[249]);
-    let wd2_0 = load(&a[252]);
-    let wd3_0 = load(&a[295]);
-    let v3_t1 = load(&a[301]);
-    let v3_4 = load(&a[302]);
-    let w3_3 = load(&a[304]);
-    let w3_4 = load(&a[305]);
-    let X4_01 = load(&a[358]);
-    let X4_00 = load(&a[359]);
-    let v4_t2 = load(&a[361]);
-    let w4_0 = load(&a[367]);
-    let w4_3 = load(&a[370]);
-    let n998 = load(&a[374]);
-    let X5_00 = load(&a[460]);
-    let w5_t4 = load(&a[469]);
-    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
-    let wd2_t4 = X2_01 * wd2_t1;
-    let wd2_t5 = wd1_1 * X2_00;
-    let wd2_t6 = wd2_t4 + wd2_t5;
-    let wd2_t8 = 9.81 * X2_01;
-    let wd3_t1 = qdr3 * v2_t1;
-    let wd3_t2 = q3 * wd2_0;
-    let wd3_3 = wd3_t2 - wd3_t1;
-    let wd3_4 = q3 * qddr2
-        + (qd2 * qdr3
-            + (0.13369999999999999 * wd2_t4 - wd2_t8 + 0.13369999999999999 * wd2_t5));
-    let n855 = wd3_t1 - wd3_t2;
     let v4_5 = v3_t1 * X4_01 + v3_4 * X4_00;
+    let n980 = w3_0 * X4_00;
+    let w4_t2 = w3_0 * X4_01;
+    let n999 = qdr4 * v3_4;
+    let n1000 = qdr4 * v3_t1;
+    let wd4_t2 = wd2_0 + n998;
+    let n1007 = X4_01 * wd4_t2;
+    let wd4_t6 = X4_00 * wd4_t2;
+    let f4_1_t6 = 0.5 * v4_5;
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_01 = sincos_q6.0;
+    let X6_00 = sincos_q6.1;
+    let n1927 = v4_5 * X6_00;
+    store(&a[246], wd2_t2);
+    store(&a[247], wd2_t3);
+    store(&a[248], wd2_0);
+    store(&a[253], n280);
+    store(&a[318], v3_t1);
+    store(&a[319], v3_3);
+    store(&a[321], v3_4);
+    store(&a[387], v4_t2);
+    store(&a[389], n968);
+    store(&a[391], v4_t3);
+    store(&a[392], v4_t4);
+    store(&a[393], v4_3);
+    store(&a[395], v4_5);
+    store(&a[397], n980);
+    store(&a[401], w4_t2);
+    store(&a[411], n999);
+    store(&a[412], n1000);
+    store(&a[414], n1007);
+    store(&a[418], wd4_t6);
+    store(&a[432], f4_1_t6);
+    store(&a[600], X6_01);
+    store(&a[601], X6_00);
+    store(&a[603], n1927);
+}
+/// Task 5 `X_5`: 16 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_01 = sincos_q5.0;
+    let X5_00 = sincos_q5.1;
+    store(&a[503], X5_01);
+    store(&a[504], X5_00);
+}
+/// Task 6 `qdr_3,5+w_2..5+wd_2..5+v_3..5+…`: 44 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    let q3 = load(&a[2]);
+    let q5 = load(&a[4]);
+    let qd2 = load(&a[7]);
+    let qd3 = load(&a[8]);
+    let qd4 = load(&a[9]);
+    let q_d3 = load(&a[14]);
+    let q_d5 = load(&a[16]);
+    let qd_d2 = load(&a[19]);
+    let qd_d3 = load(&a[20]);
+    let qd_d5 = load(&a[22]);
+    let qdd_d2 = load(&a[25]);
+    let lambda2 = load(&a[31]);
+    let lambda3 = load(&a[32]);
+    let lambda5 = load(&a[34]);
+    let kd3 = load(&a[38]);
+    let qdr2 = load(&a[228]);
+    let qdr4 = load(&a[232]);
+    let w1_1 = load(&a[237]);
+    let wd1_1 = load(&a[238]);
+    let X2_01 = load(&a[239]);
+    let X2_00 = load(&a[240]);
+    let v2_t1 = load(&a[241]);
+    let v2_2 = load(&a[242]);
+    let n586 = load(&a[324]);
+    let X4_01 = load(&a[383]);
+    let X4_00 = load(&a[384]);
+    let X5_01 = load(&a[503]);
+    let X5_00 = load(&a[504]);
+    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
+    let qddr2 = qdd_d2 - qddr2_t1;
+    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
+    let s3 = qd3 - qdr3;
+    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
+    let w2_0 = w1_1 * X2_01;
+    let w2_t1 = w1_1 * X2_00;
+    let wd2_t5 = wd1_1 * X2_00;
+    let f2_1_t3 = 0.5 * v2_2;
+    let f2_1_t7 = qdr2 * f2_1_t3;
+    let f2_1_t9 = w2_0 * f2_1_t3;
+    let wd3_0 = qddr2_t1 - qdd_d2;
+    let v3_t2 = 0.13369999999999999 * v2_t1;
+    let v3_5 = qd3 - v3_t2;
+    let w3_3 = q3 * w2_0;
+    let w3_4 = n586 + 0.13369999999999999 * w2_t1;
+    let n596 = qd2 * qdr3;
+    let wd3_t1 = qdr3 * v2_t1;
+    let n603 = q3 * qddr2;
+    let n609 = 0.13369999999999999 * wd2_t5;
+    let v4_t1 = qd4 + v2_2;
+    let v4_4 = v3_t2 - qd3;
+    let n981 = w2_0 * X4_01;
+    let w4_1 = w2_t1 - qdr4;
+    let w4_t3 = w2_0 * X4_00;
+    let n988 = w3_3 * X4_00;
+    let n989 = w3_4 * X4_01;
     let w4_t4 = w3_3 * X4_01;
     let w4_t5 = w3_4 * X4_00;
-    let w4_5 = w4_t5 - w4_t4;
     let wd4_t1 = wd3_0 - qdr4 * v2_t1;
-    let wd4_t2 = wd2_0 + n998;
-    let wd4_t3 = wd3_3 + qdr4 * v3_4;
-    let wd4_t4 = wd3_4 + qdr4 * v3_t1;
     let n1006 = X4_00 * wd4_t1;
-    let n1007 = X4_01 * wd4_t2;
-    let wd4_1 = wd2_t6 - qddr4;
     let wd4_t5 = X4_01 * wd4_t1;
-    let wd4_t6 = X4_00 * wd4_t2;
-    let wd4_2 = wd4_t6 - wd4_t5;
-    let n1014 = X4_00 * wd4_t3;
-    let n1015 = X4_01 * wd4_t4;
-    let f4_1_t6 = 0.5 * v4_5;
-    let n1069 = w4_0 * f4_1_t6;
-    let w5_t3 = w4_3 * X5_00;
-    let w5_3 = w5_t3 - w5_t4;
-    let n1492 = qdr5 * v4_t2;
-    store(&a[235], qddr4);
-    store(&a[253], wd2_t4);
-    store(&a[254], wd2_t5);
-    store(&a[255], wd2_t6);
-    store(&a[256], wd2_t8);
-    store(&a[307], wd3_3);
-    store(&a[308], wd3_4);
-    store(&a[345], n855);
-    store(&a[364], v4_5);
-    store(&a[371], w4_t4);
-    store(&a[372], w4_t5);
-    store(&a[373], w4_5);
-    store(&a[375], wd4_t3);
-    store(&a[376], wd4_t4);
-    store(&a[377], n1006);
-    store(&a[378], n1007);
-    store(&a[380], wd4_1);
-    store(&a[381], wd4_t5);
-    store(&a[382], wd4_t6);
-    store(&a[383], wd4_2);
-    store(&a[384], n1014);
-    store(&a[385], n1015);
-    store(&a[399], f4_1_t6);
-    store(&a[406], n1069);
-    store(&a[468], w5_t3);
-    store(&a[470], w5_3);
-    store(&a[472], n1492);
+    let n1463 = v4_t1 * X5_00;
+    let n1469 = v4_4 * X5_00;
+    let n1474 = w4_1 * X5_01;
+    let n1490 = qdr5 * v4_t1;
+    let n2721 = kd3 * s3;
+    store(&a[229], qddr2);
+    store(&a[231], qdr3);
+    store(&a[234], qdr5);
+    store(&a[243], w2_0);
+    store(&a[244], w2_t1);
+    store(&a[250], wd2_t5);
+    store(&a[260], f2_1_t3);
+    store(&a[264], f2_1_t7);
+    store(&a[266], f2_1_t9);
+    store(&a[301], wd3_0);
+    store(&a[322], v3_5);
+    store(&a[323], w3_3);
+    store(&a[325], w3_4);
+    store(&a[327], n596);
+    store(&a[328], wd3_t1);
+    store(&a[330], n603);
+    store(&a[331], n609);
+    store(&a[385], v4_t1);
+    store(&a[394], v4_4);
+    store(&a[398], n981);
+    store(&a[400], w4_1);
+    store(&a[402], w4_t3);
+    store(&a[404], n988);
+    store(&a[405], n989);
+    store(&a[407], w4_t4);
+    store(&a[408], w4_t5);
+    store(&a[413], n1006);
+    store(&a[417], wd4_t5);
+    store(&a[507], n1463);
+    store(&a[510], n1469);
+    store(&a[512], n1474);
+    store(&a[520], n1490);
+    store(&a[795], n2721);
 }
-/// Task 8 `v_5..6+f_5^1,4..6,8..9,6^1,5+…`: 45 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 7 `qddr_4+qdr_6+wd_2,4..5+w_4..5+…`: 20 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
-    let qd6 = load(&a[11]);
+    let qd4 = load(&a[9]);
     let q_d6 = load(&a[17]);
+    let qd_d4 = load(&a[21]);
     let qd_d6 = load(&a[23]);
+    let qdd_d4 = load(&a[27]);
+    let lambda4 = load(&a[33]);
     let lambda6 = load(&a[35]);
-    let kd6 = load(&a[41]);
-    let a5_1 = load(&a[142]);
-    let a5_3 = load(&a[144]);
-    let a5_5 = load(&a[146]);
-    let a5_8 = load(&a[149]);
-    let v4_t1 = load(&a[360]);
-    let v4_t2 = load(&a[361]);
-    let X5_01 = load(&a[459]);
-    let X5_00 = load(&a[460]);
-    let w5_0 = load(&a[466]);
-    let w5_2 = load(&a[467]);
-    let f5_1_t6 = load(&a[492]);
+    let qdr5 = load(&a[234]);
+    let X2_01 = load(&a[239]);
+    let wd2_t1 = load(&a[245]);
+    let wd2_t5 = load(&a[250]);
+    let v4_t2 = load(&a[387]);
+    let n980 = load(&a[397]);
+    let n981 = load(&a[398]);
+    let w4_1 = load(&a[400]);
+    let X5_01 = load(&a[503]);
+    let X5_00 = load(&a[504]);
+    let n1463 = load(&a[507]);
+    let n1474 = load(&a[512]);
+    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
     let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let s6 = qd6 - qdr6;
-    let v5_t1 = v4_t2 * X5_00 + v4_t1 * X5_01;
-    let v5_0 = -v5_t1;
-    let v5_2 = v4_t1 * X5_00 - v4_t2 * X5_01;
-    let e5_2 = v5_2 - w5_2;
-    let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t3 = 0.5 * v5_2;
-    let f5_1_t10 = w5_2 * f5_1_t1;
-    let f5_1_t11 = w5_0 * f5_1_t3;
-    let n1541 = f5_1_t10 - f5_1_t11;
-    let f5_1_1 = f5_1_t10 + f5_1_t11;
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = f5_1_t1 * f5_1_t6;
-    let f5_4_t6 = 2.0 * f5_4_t2;
-    let f5_4_t7 = 2.0 * f5_1_t11;
-    let n1620 = f5_4_t3 + (f5_1_t10 - f5_4_t7);
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t6;
-    let f5_6_t1 = f5_1_t3 * f5_1_t6;
-    let n1662 = 2.0 * f5_1_t10;
-    let f5_8_4 = f5_6_t1 + (-2.0 * f5_4_t2 - f5_5_t1);
-    let n1845 = f5_1_t10 - f5_4_t3;
-    let v6_2 = qd6 + v5_2;
-    let w6_2 = qdr6 + w5_2;
-    let n1949 = qdr6 * v5_t1;
-    let e6_2 = v6_2 - w6_2;
-    let f6_1_t3 = 0.5 * v6_2;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
-    let n2429 = kd6 * s6;
-    let n2432 = a5_1 * f5_1_1;
-    let n2439 = a5_3 * f5_1_1;
-    let n2446 = a5_5 * f5_5_1;
-    let n2463 = a5_8 * f5_8_4;
-    store(&a[238], qdr6);
-    store(&a[462], v5_t1);
-    store(&a[485], e5_2);
-    store(&a[487], f5_1_t1);
-    store(&a[489], f5_1_t3);
-    store(&a[495], n1541);
-    store(&a[499], f5_1_1);
-    store(&a[509], f5_4_t6);
-    store(&a[511], f5_4_t7);
-    store(&a[512], n1620);
-    store(&a[515], f5_5_t1);
-    store(&a[516], f5_5_1);
-    store(&a[520], f5_6_t1);
-    store(&a[521], n1662);
-    store(&a[533], f5_8_4);
-    store(&a[541], n1845);
-    store(&a[555], w6_2);
-    store(&a[560], n1949);
-    store(&a[571], e6_2);
-    store(&a[576], f6_1_t3);
-    store(&a[600], f6_5_t2);
-    store(&a[659], n2429);
-    store(&a[660], n2432);
-    store(&a[661], n2439);
-    store(&a[663], n2446);
-    store(&a[670], n2463);
+    let wd2_t4 = X2_01 * wd2_t1;
+    let wd2_t6 = wd2_t4 + wd2_t5;
+    let w4_0 = n980 + n981;
+    let wd4_1 = wd2_t6 - qddr4;
+    let v5_2 = n1463 - v4_t2 * X5_01;
+    let w5_0 = w4_0 * X5_00 + n1474;
+    let w5_t1 = w4_0 * X5_01;
+    let w5_t2 = w4_1 * X5_00;
+    let w5_2 = w5_t1 - w5_t2;
+    let wd5_t2 = wd4_1 + qdr5 * v4_t2;
+    let n1501 = X5_01 * wd5_t2;
+    store(&a[233], qddr4);
+    store(&a[235], qdr6);
+    store(&a[249], wd2_t4);
+    store(&a[251], wd2_t6);
+    store(&a[399], w4_0);
+    store(&a[416], wd4_1);
+    store(&a[508], v5_2);
+    store(&a[513], w5_0);
+    store(&a[514], w5_t1);
+    store(&a[515], w5_t2);
+    store(&a[516], w5_2);
+    store(&a[522], wd5_t2);
+    store(&a[526], n1501);
 }
-/// Task 9 `f_2^1..2,6..9,3^1,5..8+…`: 31 operations (estimate).
+/// Task 8 `qddr_3,6+wd_2..5+…`: 43 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    let q3 = load(&a[2]);
+    let qd3 = load(&a[8]);
+    let qd6 = load(&a[11]);
+    let qd_d3 = load(&a[20]);
+    let qd_d6 = load(&a[23]);
+    let qdd_d3 = load(&a[26]);
+    let lambda3 = load(&a[32]);
+    let lambda6 = load(&a[35]);
+    let qdr5 = load(&a[234]);
+    let X2_01 = load(&a[239]);
+    let X2_00 = load(&a[240]);
+    let wd2_t2 = load(&a[246]);
+    let wd2_t3 = load(&a[247]);
+    let wd2_0 = load(&a[248]);
+    let wd2_t4 = load(&a[249]);
+    let n596 = load(&a[327]);
+    let wd3_t1 = load(&a[328]);
+    let n603 = load(&a[330]);
+    let n609 = load(&a[331]);
+    let X4_01 = load(&a[383]);
+    let X4_00 = load(&a[384]);
+    let v4_t3 = load(&a[391]);
+    let v4_t4 = load(&a[392]);
+    let v4_4 = load(&a[394]);
+    let n999 = load(&a[411]);
+    let n1000 = load(&a[412]);
+    let n1006 = load(&a[413]);
+    let n1007 = load(&a[414]);
+    let X5_01 = load(&a[503]);
+    let X5_00 = load(&a[504]);
+    let n1490 = load(&a[520]);
+    let wd5_t2 = load(&a[522]);
+    let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
+    let n201 = lambda6 * (qd6 - qd_d6);
+    let wd2_t8 = 9.81 * X2_01;
+    let wd2_t9 = 9.81 * X2_00;
+    let wd3_t2 = q3 * wd2_0;
+    let wd3_3 = wd3_t2 - wd3_t1;
+    let wd3_4 = n603 + (n596 + (0.13369999999999999 * wd2_t4 - wd2_t8 + n609));
+    let wd3_5 = qddr3 + wd2_t9 - 0.13369999999999999 * wd2_t2
+        + 0.13369999999999999 * wd2_t3;
+    let n855 = wd3_t1 - wd3_t2;
+    let wd4_t3 = wd3_3 + n999;
+    let wd4_t4 = wd3_4 + n1000;
+    let wd4_0 = n1006 + n1007;
+    let wd4_3 = X4_00 * wd4_t3 + X4_01 * wd4_t4;
+    let wd4_t7 = X4_01 * wd4_t3;
+    let wd4_t8 = X4_00 * wd4_t4;
+    let wd4_5 = wd4_t8 - wd4_t7;
+    let f4_7_t9 = wd4_t7 - wd4_t8;
+    let wd5_t1 = wd4_0 - n1490;
+    let wd5_t3 = wd4_3 + qdr5 * v4_4;
+    let wd5_t4 = qdr5 * (v4_t3 - v4_t4) - wd3_5;
+    let n1500 = X5_00 * wd5_t1;
+    let wd5_t5 = X5_01 * wd5_t1;
+    let wd5_t6 = X5_00 * wd5_t2;
+    let wd5_2 = wd5_t5 - wd5_t6;
+    let wd5_3 = X5_00 * wd5_t3 + X5_01 * wd5_t4;
+    store(&a[236], n201);
+    store(&a[252], wd2_t8);
+    store(&a[254], wd2_t9);
+    store(&a[329], wd3_3);
+    store(&a[332], wd3_4);
+    store(&a[333], wd3_5);
+    store(&a[371], n855);
+    store(&a[415], wd4_0);
+    store(&a[420], wd4_3);
+    store(&a[421], wd4_5);
+    store(&a[474], f4_7_t9);
+    store(&a[523], wd5_t3);
+    store(&a[524], wd5_t4);
+    store(&a[525], n1500);
+    store(&a[528], wd5_t5);
+    store(&a[529], wd5_t6);
+    store(&a[530], wd5_2);
+    store(&a[531], wd5_3);
+}
+/// Task 9 `f_2^1,3..9,3^1,4..9+…`: 63 operations (estimate).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    let a3_8 = load(&a[129]);
-    let qdr2 = load(&a[230]);
-    let v2_3 = load(&a[244]);
-    let w2_0 = load(&a[246]);
-    let w2_t1 = load(&a[247]);
-    let wd2_t6 = load(&a[255]);
-    let wd2_5 = load(&a[257]);
-    let f2_1_t1 = load(&a[260]);
-    let f2_1_t5 = load(&a[262]);
-    let w3_0 = load(&a[263]);
-    let wd3_5 = load(&a[309]);
-    let f3_1_t2 = load(&a[314]);
-    let f3_1_t3 = load(&a[315]);
-    let f3_1_t6 = load(&a[317]);
+    let qd2 = load(&a[7]);
+    let qdr2 = load(&a[228]);
+    let qddr2 = load(&a[229]);
+    let v2_t1 = load(&a[241]);
+    let v2_2 = load(&a[242]);
+    let w2_0 = load(&a[243]);
+    let w2_t1 = load(&a[244]);
+    let f2_1_t3 = load(&a[260]);
+    let w3_0 = load(&a[262]);
+    let f2_1_t7 = load(&a[264]);
+    let f2_1_t9 = load(&a[266]);
+    let v3_t1 = load(&a[318]);
+    let v3_3 = load(&a[319]);
+    let v3_4 = load(&a[321]);
+    let v3_5 = load(&a[322]);
+    let w3_3 = load(&a[323]);
+    let w3_4 = load(&a[325]);
+    let v2_0 = -v2_t1;
+    let v2_3 = -0.154 * v2_2;
+    let w2_3 = 0.154 * w2_t1;
+    let e2_t1 = v2_t1 + w2_0;
+    let e2_3 = v2_3 - w2_3;
+    let f2_1_t1 = 0.5 * v2_0;
+    let f2_1_t2 = 0.5 * qd2;
     let f2_1_t4 = 0.5 * v2_3;
-    let f2_1_t11 = f2_1_t1 * w3_0;
+    let f2_1_t6 = w2_t1 * f2_1_t2;
+    let f2_1_t8 = w2_t1 * f2_1_t1;
+    let f2_1_t12 = w2_0 * f2_1_t2;
+    let f2_1_t14 = w2_0 * f2_1_t1;
+    let f2_1_t15 = w2_t1 * f2_1_t3;
     let f2_1_t16 = w2_t1 * f2_1_t4;
-    let f2_1_t17 = f2_1_t4 * w3_0;
-    let f2_2_t1 = qdr2 * f2_1_t1;
-    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t6;
+    let f2_3_0 = f2_1_t7 - f2_1_t6;
+    let f2_4_t1 = qdr2 * f2_1_t2;
+    let f2_4_t2 = f2_1_t2 * w3_0;
+    let f2_4_t3 = 2.0 * f2_1_t14;
+    let n377 = f2_4_t3 - f2_4_t1;
+    let f2_4_t4 = 2.0 * f2_1_t9;
+    let f2_4_0 = qddr2 - f2_4_t4;
+    let f2_5_t1 = f2_1_t3 * w3_0;
+    let f2_5_t2 = -2.0 * f2_1_t14;
+    let f2_5_t3 = 2.0 * f2_1_t15;
+    let f2_5_1 = f2_5_t2 - f2_5_t3;
+    let f2_6_0 = f2_5_t3 + 2.0 * f2_4_t1;
+    let f2_6_t1 = 2.0 * f2_1_t8;
+    let f2_6_2 = qddr2 - f2_6_t1;
+    let f2_7_3 = f2_4_t2 + (f2_5_t3 - f2_4_t1);
+    let n473 = e2_3 * f2_7_3;
+    let f2_8_4 = f2_5_t3 - f2_4_t3;
+    let f2_9_5 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
+    let v3_0 = -qd2;
+    let e3_t2 = v3_t1 + w3_3;
+    let e3_4 = v3_4 - w3_4;
+    let f3_1_t1 = 0.5 * v3_0;
+    let f3_1_t2 = 0.5 * v3_3;
+    let f3_1_t3 = 0.5 * v3_4;
+    let f3_1_t4 = 0.5 * v3_5;
+    let f3_1_t7 = w2_t1 * f3_1_t3;
+    let n648 = w2_0 * f3_1_t4;
+    let n654 = w2_t1 * f3_1_t2;
+    let f3_4_t1 = w3_0 * f3_1_t1;
+    let f3_4_2 = 2.0 * f3_4_t1 - f2_4_t3;
+    let f3_5_t1 = qdr2 * f3_1_t1;
+    let f3_5_1 = f3_5_t1 + (-2.0 * f2_1_t15 - f3_4_t1);
+    let f3_6_0 = f2_4_t3 + f2_5_t3;
+    let f3_7_t1 = 2.0 * (w2_0 * f3_1_t2);
+    let n806 = f2_8_4 * e3_t2;
+    let f3_9_2 = w3_0 * f3_1_t2 + qdr2 * f3_1_t2;
+    let f3_8_4 = f3_5_t1 + (f2_5_t3 - f3_4_t1);
+    let f3_9_5 = f3_5_t1 + (f2_5_t2 - f3_4_t1);
+    store(&a[255], e2_t1);
+    store(&a[257], e2_3);
+    store(&a[259], f2_1_t1);
+    store(&a[261], f2_1_t4);
+    store(&a[263], f2_1_t6);
+    store(&a[265], f2_1_t8);
+    store(&a[269], f2_1_t12);
+    store(&a[271], f2_1_t16);
+    store(&a[281], f2_3_0);
+    store(&a[284], f2_4_t2);
+    store(&a[285], n377);
+    store(&a[286], f2_4_t4);
+    store(&a[287], f2_4_0);
+    store(&a[290], f2_5_t1);
+    store(&a[291], f2_5_1);
+    store(&a[295], f2_6_0);
+    store(&a[296], f2_6_t1);
+    store(&a[298], f2_6_2);
+    store(&a[299], f2_7_3);
+    store(&a[304], n473);
+    store(&a[306], f2_8_4);
+    store(&a[314], f2_9_5);
+    store(&a[335], e3_t2);
+    store(&a[336], e3_4);
+    store(&a[338], f3_1_t1);
+    store(&a[339], f3_1_t3);
+    store(&a[340], f3_1_t4);
+    store(&a[343], f3_1_t7);
+    store(&a[344], n648);
+    store(&a[345], n654);
+    store(&a[353], f3_4_2);
+    store(&a[354], f3_5_1);
+    store(&a[358], f3_6_0);
+    store(&a[364], f3_7_t1);
+    store(&a[367], n806);
+    store(&a[369], f3_9_2);
+    store(&a[370], f3_8_4);
+    store(&a[377], f3_9_5);
+}
+/// Task 10 `f_2^1..5,7..9,3^1..3,6..7+adot_2^1..2,7,9,3^1..2+…`: 61 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[7]);
+    let kd2 = load(&a[37]);
+    let a3_1 = load(&a[122]);
+    let a3_2 = load(&a[123]);
+    let a3_3 = load(&a[124]);
+    let qdr2 = load(&a[228]);
+    let qddr2 = load(&a[229]);
+    let v2_t1 = load(&a[241]);
+    let w2_0 = load(&a[243]);
+    let w2_t1 = load(&a[244]);
+    let wd2_0 = load(&a[248]);
+    let wd2_t4 = load(&a[249]);
+    let wd2_t5 = load(&a[250]);
+    let wd2_t8 = load(&a[252]);
+    let e2_t1 = load(&a[255]);
+    let w3_0 = load(&a[262]);
+    let f2_1_t6 = load(&a[263]);
+    let f2_1_t7 = load(&a[264]);
+    let f2_1_t8 = load(&a[265]);
+    let f2_1_t9 = load(&a[266]);
+    let f2_1_t16 = load(&a[271]);
+    let f2_4_t4 = load(&a[286]);
+    let f2_5_t1 = load(&a[290]);
+    let wd3_0 = load(&a[301]);
+    let f3_1_t1 = load(&a[338]);
+    let s2 = qd2 - qdr2;
+    let v2_5 = -0.154 * v2_t1;
+    let w2_5 = 0.154 * w2_0;
+    let wd2_t7 = 0.154 * wd2_t4 + 0.154 * wd2_t5;
+    let wd2_3 = wd2_t7 - wd2_t8;
+    let e2_5 = v2_5 - w2_5;
+    let f2_1_t5 = 0.5 * v2_5;
+    let f2_1_t10 = f2_1_t8 + f2_1_t9;
+    let f2_1_t13 = qdr2 * f2_1_t5;
+    let f2_1_1 = f2_1_t9 - f2_1_t8;
+    let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
+    let n341 = s2 * f2_1_1 - e2_t1 * f2_1_0;
+    let f2_2_0 = f2_1_t6 - f2_1_t7;
+    let f2_2_1 = qddr2 - f2_1_t10;
+    let n354 = s2 * f2_2_1 - e2_t1 * f2_2_0;
+    let f2_3_1 = f2_1_t8 - f2_1_t9;
+    let f2_4_1 = wd2_0 + 2.0 * f2_1_t7;
+    let f2_5_2 = wd2_0 + (f2_5_t1 + (f2_1_t7 + 2.0 * f2_1_t6));
     let f2_7_t1 = 2.0 * (w2_0 * f2_1_t5);
-    let f2_8_0 = wd2_5 + (f2_1_t17 - qdr2 * f2_1_t4);
+    let f2_7_2 = -2.0 * f2_1_t16 - f2_7_t1;
+    let f2_7_5 = f2_4_t4 + wd3_0;
+    let n475 = e2_5 * f2_7_5;
+    let n503 = f2_1_t5 * w3_0 - f2_1_t13;
+    let n505 = f2_1_t7 - f2_5_t1;
+    let n506 = wd2_t8 - wd2_t7;
     let f2_9_0 = 2.0 * f2_1_t16 + f2_7_t1;
+    let f2_9_1 = wd2_3 + 2.0 * f2_1_t13;
+    let n542 = s2 * f2_9_1 - e2_t1 * f2_9_0;
+    let f3_1_t5 = w2_t1 * f3_1_t1;
+    let f3_1_1 = f2_5_t1 - f3_1_t5;
+    let n674 = e2_t1 * f3_1_1;
+    let f3_2_1 = wd2_0 + (f2_1_t7 - f3_1_t5);
+    let n687 = e2_t1 * f3_2_1;
+    let f3_3_1 = f2_1_t7 + f3_1_t5;
+    let n747 = f2_1_t7 + f2_5_t1;
+    let n797 = f2_5_t1 - f2_1_t7;
+    let n2646 = a3_1 * f3_1_1 + a3_2 * f3_2_1 + a3_3 * f3_3_1;
+    let n2819 = kd2 * s2;
+    store(&a[230], s2);
+    store(&a[258], e2_5);
+    store(&a[267], f2_1_t10);
+    store(&a[272], f2_1_1);
+    store(&a[274], f2_1_0);
+    store(&a[275], n341);
+    store(&a[277], f2_2_0);
+    store(&a[279], f2_2_1);
+    store(&a[280], n354);
+    store(&a[282], f2_3_1);
+    store(&a[288], f2_4_1);
+    store(&a[294], f2_5_2);
+    store(&a[300], f2_7_2);
+    store(&a[303], f2_7_5);
+    store(&a[305], n475);
+    store(&a[307], n503);
+    store(&a[308], n505);
+    store(&a[309], n506);
+    store(&a[315], f2_9_0);
+    store(&a[316], f2_9_1);
+    store(&a[317], n542);
+    store(&a[341], f3_1_t5);
+    store(&a[349], n674);
+    store(&a[350], n687);
+    store(&a[352], f3_3_1);
+    store(&a[360], n747);
+    store(&a[365], n797);
+    store(&a[776], n2646);
+    store(&a[805], n2819);
+}
+/// Task 11 `f_2^1..2,5,7..8,3^1,6..10+adot_2^8,3^6..9+F_2..3+…`: 61 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[7]);
+    let a2_1 = load(&a[112]);
+    let a2_2 = load(&a[113]);
+    let a3_1 = load(&a[122]);
+    let a3_2 = load(&a[123]);
+    let a3_6 = load(&a[127]);
+    let a3_7 = load(&a[128]);
+    let a3_8 = load(&a[129]);
+    let a3_10 = load(&a[131]);
+    let qdr2 = load(&a[228]);
+    let v2_2 = load(&a[242]);
+    let w2_0 = load(&a[243]);
+    let w2_t1 = load(&a[244]);
+    let wd2_t6 = load(&a[251]);
+    let n280 = load(&a[253]);
+    let wd2_t9 = load(&a[254]);
+    let e2_t1 = load(&a[255]);
+    let f2_1_t1 = load(&a[259]);
+    let f2_1_t4 = load(&a[261]);
+    let w3_0 = load(&a[262]);
+    let f2_1_t12 = load(&a[269]);
+    let wd3_4 = load(&a[332]);
+    let wd3_5 = load(&a[333]);
+    let f3_1_t1 = load(&a[338]);
+    let f3_1_t3 = load(&a[339]);
+    let f3_1_t4 = load(&a[340]);
+    let n654 = load(&a[345]);
+    let f3_7_t1 = load(&a[364]);
+    let n806 = load(&a[367]);
+    let wd2_5 = n280 + wd2_t9;
+    let e2_2 = v2_2 + w2_t1;
+    let f2_1_t11 = f2_1_t1 * w3_0;
+    let n314 = f2_1_t11 + f2_1_t12;
+    let f2_1_t17 = f2_1_t4 * w3_0;
+    let f2_1_2 = f2_1_t11 - f2_1_t12;
+    let f2_2_t1 = qdr2 * f2_1_t1;
+    let f2_2_2 = f2_1_t12 + f2_2_t1;
+    let n403 = f2_1_t11 + 2.0 * f2_1_t12;
+    let f2_10_5 = wd2_5 + 2.0 * f2_1_t17;
+    let f2_8_0 = wd2_5 + (f2_1_t17 - qdr2 * f2_1_t4);
+    let n511 = e2_t1 * f2_8_0;
+    let e3_t1 = qd2 + w3_0;
+    let f3_1_t6 = w2_0 * f3_1_t1;
+    let n641 = f2_1_t11 - f3_1_t6;
+    let f3_1_t8 = qdr2 * f3_1_t4;
     let f3_1_t9 = w3_0 * f3_1_t3;
     let f3_2_2 = f2_1_t11 + f3_1_t6;
-    let f3_5_0 = 2.0 * f2_1_t11 - wd2_t6;
     let f3_6_t1 = 2.0 * f3_1_t6;
-    let f3_7_t1 = 2.0 * (w2_0 * f3_1_t2);
-    let f3_7_t2 = 2.0 * (w2_t1 * f3_1_t2);
-    let f3_9_2 = w3_0 * f3_1_t2 + qdr2 * f3_1_t2;
+    let f3_6_1 = f2_1_t11 + f2_2_t1 - f3_6_t1 - wd2_t6;
+    let n754 = e2_t1 * f3_6_1;
+    let f3_7_t2 = 2.0 * n654;
+    let f3_7_1 = qdr2 * f3_1_t3 + (f3_7_t1 - f3_1_t9) - wd3_5;
+    let f3_7_2 = wd3_4 + (f3_1_t8 - f3_7_t2 - w3_0 * f3_1_t4);
+    let n808 = e2_2 * f3_7_2 - e2_t1 * f3_7_1 - n806;
     let f3_8_0 = wd3_5 + (2.0 * f3_1_t9 - f3_7_t1);
-    let f3_8_3 = wd2_t6 + f3_6_t1;
-    let n2660 = a3_8 * f3_8_3;
-    store(&a[269], f2_1_t11);
-    store(&a[272], f2_1_t16);
-    store(&a[273], f2_1_t17);
-    store(&a[275], f2_2_t1);
-    store(&a[292], f2_6_1);
-    store(&a[294], f2_7_t1);
-    store(&a[298], f2_8_0);
-    store(&a[300], f2_9_0);
-    store(&a[319], f3_1_t9);
-    store(&a[321], f3_2_2);
-    store(&a[330], f3_5_0);
-    store(&a[332], f3_6_t1);
-    store(&a[335], f3_7_t1);
-    store(&a[336], f3_7_t2);
-    store(&a[341], f3_9_2);
-    store(&a[346], f3_8_0);
-    store(&a[348], f3_8_3);
-    store(&a[717], n2660);
+    let n859 = e3_t1 * f3_8_0;
+    let f3_9_t1 = 2.0 * f3_1_t8;
+    let f3_9_0 = f3_7_t2 - f3_9_t1 - wd3_4;
+    let n902 = e3_t1 * f3_9_0;
+    let f3_10_4 = wd3_4 + (f3_9_t1 - f3_7_t2);
+    let n2641 = a3_2 * f3_2_2 - a3_1 * f3_2_2;
+    let n2661 = a3_6 * f3_6_1;
+    let n2666 = a3_7 * f3_7_1;
+    let n2667 = a3_7 * f3_7_2;
+    let n2673 = a3_8 * f3_8_0;
+    let n2700 = a3_10 * f3_8_0;
+    let n2731 = a2_1 * f2_1_2 + a2_2 * f2_2_2;
+    store(&a[256], e2_2);
+    store(&a[268], f2_1_t11);
+    store(&a[270], n314);
+    store(&a[273], f2_1_2);
+    store(&a[276], f2_2_t1);
+    store(&a[278], f2_2_2);
+    store(&a[292], n403);
+    store(&a[302], f2_10_5);
+    store(&a[310], f2_8_0);
+    store(&a[312], n511);
+    store(&a[334], e3_t1);
+    store(&a[342], n641);
+    store(&a[346], f3_2_2);
+    store(&a[359], f3_6_t1);
+    store(&a[362], n754);
+    store(&a[368], n808);
+    store(&a[372], f3_8_0);
+    store(&a[374], n859);
+    store(&a[378], f3_9_0);
+    store(&a[380], n902);
+    store(&a[382], f3_10_4);
+    store(&a[775], n2641);
+    store(&a[779], n2661);
+    store(&a[780], n2666);
+    store(&a[781], n2667);
+    store(&a[782], n2673);
+    store(&a[787], n2700);
+    store(&a[796], n2731);
 }
-/// Task 10 `f_2^1,5,7..9+adot_2^5,7..10+F_2..3+…`: 93 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_7 = load(&a[58]);
-    let p2_8 = load(&a[59]);
+/// Task 12 `adot_2^1,3^1..6,8..9+f_2^8..9,3^1,3,5..9+F_2..3`: 74 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_1 = load(&a[52]);
+    let p3_3 = load(&a[64]);
+    let p3_4 = load(&a[65]);
+    let a2_7 = load(&a[118]);
+    let a3_3 = load(&a[124]);
+    let a3_4 = load(&a[125]);
+    let a3_5 = load(&a[126]);
+    let a3_7 = load(&a[128]);
+    let a3_8 = load(&a[129]);
+    let a3_9 = load(&a[130]);
+    let a3_10 = load(&a[131]);
+    let wd2_t2 = load(&a[246]);
+    let wd2_t3 = load(&a[247]);
+    let wd2_0 = load(&a[248]);
+    let wd2_t6 = load(&a[251]);
+    let e2_t1 = load(&a[255]);
+    let e2_2 = load(&a[256]);
+    let f2_1_t10 = load(&a[267]);
+    let f2_1_1 = load(&a[272]);
+    let f2_1_2 = load(&a[273]);
+    let n341 = load(&a[275]);
+    let f2_3_1 = load(&a[282]);
+    let f2_6_t1 = load(&a[296]);
+    let wd3_0 = load(&a[301]);
+    let f2_7_5 = load(&a[303]);
+    let f2_8_4 = load(&a[306]);
+    let n505 = load(&a[308]);
+    let wd3_3 = load(&a[329]);
+    let e3_t1 = load(&a[334]);
+    let e3_t2 = load(&a[335]);
+    let f3_1_t5 = load(&a[341]);
+    let n641 = load(&a[342]);
+    let f3_1_t7 = load(&a[343]);
+    let n648 = load(&a[344]);
+    let n687 = load(&a[350]);
+    let f3_3_1 = load(&a[352]);
+    let f3_4_2 = load(&a[353]);
+    let f3_5_1 = load(&a[354]);
+    let f3_6_t1 = load(&a[359]);
+    let n747 = load(&a[360]);
+    let n797 = load(&a[365]);
+    let f3_9_2 = load(&a[369]);
+    let n855 = load(&a[371]);
+    let f3_9_5 = load(&a[377]);
+    let n2641 = load(&a[775]);
+    let n2646 = load(&a[776]);
+    let n2661 = load(&a[779]);
+    let n2666 = load(&a[780]);
+    let n2700 = load(&a[787]);
+    let adot2_1 = -(p2_1 * (n341 + e2_2 * f2_1_2));
+    let f2_8_5 = wd2_0 + n505;
+    let f3_1_0 = f2_1_t10 + wd3_0;
+    let n672 = e3_t1 * f3_1_0;
+    let n689 = f2_3_1 * e3_t1 + n687;
+    let f3_3_2 = n641 - wd2_t6;
+    let adot3_3 = -(p3_3 * (e2_2 * f3_3_2 - (f2_1_1 * e3_t1 + e2_t1 * f3_3_1)));
+    let adot3_4 = -(p3_4 * (e2_2 * f3_4_2 - (f2_8_5 * e3_t1 + e2_t1 * f2_7_5)));
+    let f3_5_2 = f2_6_t1 + wd3_0;
+    let n734 = e2_t1 * f3_5_1;
+    let n738 = e2_2 * f3_5_2;
+    let f3_6_t2 = 2.0 * f3_1_t5;
+    let f3_6_2 = wd2_0 + (n747 - f3_6_t2);
+    let n758 = e2_2 * f3_6_2;
+    let f3_7_5 = wd2_t2 - wd2_t3 + n797;
+    let f3_8_t1 = 2.0 * n648;
+    let f3_8_2 = -2.0 * f3_1_t7 - f3_8_t1 + n855;
+    let f3_8_3 = wd2_t6 + f3_6_t1;
+    let n863 = e2_2 * f3_8_2;
+    let n865 = e3_t2 * f3_8_3;
+    let f3_9_1 = wd3_3 + (2.0 * f3_1_t7 + f3_8_t1);
+    let f3_9_3 = wd2_0 - f3_6_t2;
+    let n910 = e3_t2 * f3_9_3;
+    let n2659 = n2641 + a3_3 * f3_3_2 + a3_4 * f3_4_2 + a3_5 * f3_5_2;
+    let n2693 = n2646 + a3_4 * f2_7_5 + a3_5 * f3_5_1 + n2661 + n2666 - a3_8 * f3_9_2
+        + a3_9 * f3_9_1;
+    let n2695 = a3_7 * f2_8_4 + a3_8 * f3_8_3 + a3_9 * f3_9_3;
+    let n2698 = a3_10 * f3_9_1;
+    let n2703 = a3_7 * f3_7_5 + a3_8 * f2_7_5 + a3_9 * f3_9_5 + n2700;
+    let n2761 = a2_7 * f2_7_5;
+    store(&a[311], f2_8_5);
+    store(&a[347], f3_1_0);
+    store(&a[348], n672);
+    store(&a[351], n689);
+    store(&a[356], n734);
+    store(&a[357], n738);
+    store(&a[361], f3_6_2);
+    store(&a[363], n758);
+    store(&a[366], f3_7_5);
+    store(&a[373], f3_8_2);
+    store(&a[375], n863);
+    store(&a[376], n865);
+    store(&a[379], f3_9_1);
+    store(&a[381], n910);
+    store(&a[778], n2659);
+    store(&a[784], n2693);
+    store(&a[785], n2695);
+    store(&a[786], n2698);
+    store(&a[789], n2703);
+    store(&a[798], n2761);
+    store(&a[178], adot2_1);
+    store(&a[190], adot3_3);
+    store(&a[191], adot3_4);
+}
+/// Task 13 `f_2^3..6,8,3^5+adot_2^3..4,8..10,3^5+F_2..3`: 63 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let p2_9 = load(&a[60]);
     let p2_10 = load(&a[61]);
+    let a2_1 = load(&a[112]);
+    let a2_2 = load(&a[113]);
+    let a2_3 = load(&a[114]);
     let a2_4 = load(&a[115]);
     let a2_5 = load(&a[116]);
     let a2_6 = load(&a[117]);
@@ -615,1376 +816,893 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let a2_8 = load(&a[119]);
     let a2_9 = load(&a[120]);
     let a2_10 = load(&a[121]);
-    let a3_4 = load(&a[125]);
     let a3_5 = load(&a[126]);
-    let qdr2 = load(&a[230]);
-    let s2 = load(&a[232]);
-    let v2_3 = load(&a[244]);
-    let v2_5 = load(&a[245]);
-    let w2_0 = load(&a[246]);
-    let w2_3 = load(&a[248]);
-    let wd2_0 = load(&a[252]);
-    let wd2_t4 = load(&a[253]);
-    let wd2_t5 = load(&a[254]);
-    let wd2_t6 = load(&a[255]);
-    let wd2_t8 = load(&a[256]);
-    let wd2_5 = load(&a[257]);
-    let e2_t1 = load(&a[258]);
-    let e2_2 = load(&a[259]);
-    let f2_1_t5 = load(&a[262]);
-    let w3_0 = load(&a[263]);
-    let f2_1_t6 = load(&a[264]);
-    let f2_1_t7 = load(&a[265]);
-    let f2_1_t11 = load(&a[269]);
-    let f2_1_t16 = load(&a[272]);
-    let f2_1_t17 = load(&a[273]);
-    let f2_2_t1 = load(&a[275]);
-    let f2_4_t1 = load(&a[278]);
-    let f2_4_t2 = load(&a[279]);
-    let f2_4_2 = load(&a[281]);
-    let f2_5_t1 = load(&a[284]);
-    let f2_5_t2 = load(&a[285]);
-    let f2_5_t3 = load(&a[286]);
-    let f2_6_1 = load(&a[292]);
-    let f2_6_2 = load(&a[293]);
-    let f2_7_t1 = load(&a[294]);
-    let f2_7_5 = load(&a[296]);
-    let f2_8_0 = load(&a[298]);
-    let f2_9_0 = load(&a[300]);
-    let f3_5_0 = load(&a[330]);
-    let w2_5 = 0.154 * w2_0;
-    let wd2_t7 = 0.154 * wd2_t4 + 0.154 * wd2_t5;
-    let wd2_3 = wd2_t7 - wd2_t8;
-    let e2_3 = v2_3 - w2_3;
-    let e2_5 = v2_5 - w2_5;
-    let f2_1_t13 = qdr2 * f2_1_t5;
-    let f2_5_2 = wd2_0 + (f2_5_t1 + (f2_1_t7 + 2.0 * f2_1_t6));
-    let n414 = e2_2 * f2_5_2;
-    let f2_7_3 = f2_4_t2 + (f2_5_t3 - f2_4_t1);
-    let f2_7_2 = -2.0 * f2_1_t16 - f2_7_t1;
-    let f2_10_5 = wd2_5 + 2.0 * f2_1_t17;
-    let adot2_7 = -(p2_7
-        * (e2_2 * f2_7_2 - s2 * f2_10_5 + e2_3 * f2_7_3 + e2_5 * f2_7_5));
-    let f2_8_2 = f2_1_t5 * w3_0 - f2_1_t13 + (wd2_t8 - wd2_t7);
+    let a3_7 = load(&a[128]);
+    let a3_8 = load(&a[129]);
+    let a3_9 = load(&a[130]);
+    let a3_10 = load(&a[131]);
+    let wd2_t6 = load(&a[251]);
+    let e2_2 = load(&a[256]);
+    let e2_3 = load(&a[257]);
+    let e2_5 = load(&a[258]);
+    let f2_1_t11 = load(&a[268]);
+    let n314 = load(&a[270]);
+    let f2_1_0 = load(&a[274]);
+    let f2_2_t1 = load(&a[276]);
+    let f2_2_0 = load(&a[277]);
+    let f2_3_0 = load(&a[281]);
+    let f2_4_t2 = load(&a[284]);
+    let n377 = load(&a[285]);
+    let f2_4_0 = load(&a[287]);
+    let n403 = load(&a[292]);
+    let f2_5_2 = load(&a[294]);
+    let f2_6_0 = load(&a[295]);
+    let f2_6_2 = load(&a[298]);
+    let f2_7_3 = load(&a[299]);
+    let f2_10_5 = load(&a[302]);
+    let f2_8_0 = load(&a[310]);
+    let f2_9_5 = load(&a[314]);
+    let f2_9_0 = load(&a[315]);
+    let f2_9_1 = load(&a[316]);
+    let n542 = load(&a[317]);
+    let e3_t1 = load(&a[334]);
+    let f3_8_4 = load(&a[370]);
+    let f3_10_4 = load(&a[382]);
+    let n2731 = load(&a[796]);
+    let f2_3_2 = n314 - wd2_t6;
+    let n367 = e2_2 * f2_3_2;
+    let f2_4_2 = f2_4_t2 + n377;
+    let n389 = e2_2 * f2_4_2;
+    let f2_5_0 = f2_2_t1 + n403 - wd2_t6;
+    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t6;
     let f2_8_3 = wd2_t6 + (f2_2_t1 - f2_1_t11);
-    let f2_8_5 = wd2_0 + (f2_1_t7 - f2_5_t1);
-    let adot2_8 = -(p2_8
-        * (e2_2 * f2_8_2 - e2_t1 * f2_8_0 + e2_3 * f2_8_3 + e2_5 * f2_8_5));
-    let f2_9_5 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
-    let f2_9_1 = wd2_3 + 2.0 * f2_1_t13;
-    let adot2_9 = -(p2_9
-        * (s2 * f2_9_1 - e2_t1 * f2_9_0 + e2_3 * f2_6_2 + e2_5 * f2_9_5));
+    let n515 = e2_3 * f2_8_3;
+    let adot2_9 = -(p2_9 * (n542 + e2_3 * f2_6_2 + e2_5 * f2_9_5));
     let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_5 * f2_10_5));
-    let n2678 = a3_4 * f2_8_5 + a3_5 * f3_5_0;
-    let n2768 = a2_4 * f2_4_2 + a2_5 * f2_5_2;
-    let n2775 = a2_8 * f2_8_2 + (a2_6 * f2_6_2 + a2_7 * f2_7_2);
-    let n2783 = a2_9 * f2_9_1 + (a2_6 * f2_6_1 - a2_7 * f2_10_5);
-    let n2784 = a2_7 * f2_7_3 + a2_8 * f2_8_3 + (a2_9 * f2_6_2 + a2_10 * f2_9_1);
-    let n2786 = a2_7 * f2_7_5 + a2_8 * f2_8_5 + (a2_9 * f2_9_5 + a2_10 * f2_10_5);
-    store(&a[289], n414);
-    store(&a[299], f2_8_5);
-    store(&a[720], n2678);
-    store(&a[730], n2768);
-    store(&a[732], n2775);
-    store(&a[733], n2783);
-    store(&a[734], n2784);
-    store(&a[735], n2786);
-    store(&a[184], adot2_7);
-    store(&a[185], adot2_8);
+    let f3_5_0 = 2.0 * f2_1_t11 - wd2_t6;
+    let n732 = e3_t1 * f3_5_0;
+    let n2654 = a3_5 * f3_5_0;
+    let n2702 = a3_7 * f2_6_1 + a3_8 * f3_8_4 + a3_9 * f2_6_2 + a3_10 * f3_10_4;
+    let n2755 = n2731 + a2_3 * f2_3_2 + a2_4 * f2_4_2 + a2_5 * f2_5_2 + a2_6 * f2_6_2;
+    let n2779 = a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0 + a2_4 * f2_4_0
+        + a2_5 * f2_5_0 + a2_6 * f2_6_0 + a2_8 * f2_8_0 + a2_9 * f2_9_0;
+    let n2787 = a2_7 * f2_7_3 + a2_8 * f2_8_3 + a2_9 * f2_6_2 + a2_10 * f2_9_1;
+    store(&a[283], n367);
+    store(&a[289], n389);
+    store(&a[293], f2_5_0);
+    store(&a[297], f2_6_1);
+    store(&a[313], n515);
+    store(&a[355], n732);
+    store(&a[777], n2654);
+    store(&a[788], n2702);
+    store(&a[797], n2755);
+    store(&a[800], n2779);
+    store(&a[802], n2787);
     store(&a[186], adot2_9);
     store(&a[187], adot2_10);
 }
-/// Task 11 `f_2^1..3,5,3^8..10+adot_2^1..3,6,3^1..2,8..10+F_2..3+…`: 93 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[7]);
-    let p2_1 = load(&a[52]);
-    let p2_2 = load(&a[53]);
-    let p2_6 = load(&a[57]);
-    let p3_1 = load(&a[62]);
-    let p3_2 = load(&a[63]);
+/// Task 14 `adot_2^3..4,7..8+F_2+…`: 46 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_3 = load(&a[54]);
+    let p2_4 = load(&a[55]);
+    let p2_7 = load(&a[58]);
+    let p2_8 = load(&a[59]);
     let a2_1 = load(&a[112]);
     let a2_2 = load(&a[113]);
     let a2_3 = load(&a[114]);
     let a2_4 = load(&a[115]);
     let a2_5 = load(&a[116]);
     let a2_6 = load(&a[117]);
+    let a2_7 = load(&a[118]);
     let a2_8 = load(&a[119]);
     let a2_9 = load(&a[120]);
-    let a3_7 = load(&a[128]);
-    let a3_8 = load(&a[129]);
-    let a3_9 = load(&a[130]);
-    let a3_10 = load(&a[131]);
-    let qddr2 = load(&a[231]);
-    let s2 = load(&a[232]);
-    let w2_0 = load(&a[246]);
-    let wd2_0 = load(&a[252]);
-    let wd2_t6 = load(&a[255]);
-    let e2_t1 = load(&a[258]);
-    let e2_2 = load(&a[259]);
-    let f2_1_t2 = load(&a[261]);
-    let w3_0 = load(&a[263]);
-    let f2_1_t6 = load(&a[264]);
-    let f2_1_t7 = load(&a[265]);
-    let f2_1_t8 = load(&a[266]);
-    let f2_1_t9 = load(&a[267]);
-    let f2_1_t10 = load(&a[268]);
-    let f2_1_t11 = load(&a[269]);
-    let f2_2_t1 = load(&a[275]);
-    let f2_4_0 = load(&a[282]);
-    let f2_4_1 = load(&a[283]);
-    let f2_5_t2 = load(&a[285]);
-    let f2_5_t3 = load(&a[286]);
-    let f2_6_0 = load(&a[290]);
-    let f2_6_1 = load(&a[292]);
-    let f2_6_2 = load(&a[293]);
-    let f2_8_0 = load(&a[298]);
-    let f2_9_0 = load(&a[300]);
-    let v3_4 = load(&a[302]);
-    let w3_4 = load(&a[305]);
-    let wd3_4 = load(&a[308]);
-    let f3_2_2 = load(&a[321]);
-    let f3_1_0 = load(&a[322]);
-    let n674 = load(&a[323]);
-    let n687 = load(&a[325]);
-    let f3_4_t1 = load(&a[326]);
-    let f3_5_t1 = load(&a[328]);
-    let f3_7_t2 = load(&a[336]);
-    let f3_9_t1 = load(&a[351]);
-    let f2_1_t12 = w2_0 * f2_1_t2;
-    let f2_1_1 = f2_1_t9 - f2_1_t8;
-    let f2_1_2 = f2_1_t11 - f2_1_t12;
-    let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
-    let adot2_1 = -(p2_1 * (s2 * f2_1_1 - e2_t1 * f2_1_0 + e2_2 * f2_1_2));
-    let f2_2_0 = f2_1_t6 - f2_1_t7;
-    let f2_2_2 = f2_1_t12 + f2_2_t1;
-    let f2_2_1 = qddr2 - f2_1_t10;
-    let adot2_2 = -(p2_2 * (s2 * f2_2_1 - e2_t1 * f2_2_0 + e2_2 * f2_2_2));
-    let f2_3_0 = f2_1_t7 - f2_1_t6;
-    let f2_3_1 = f2_1_t8 - f2_1_t9;
-    let n366 = s2 * f2_3_1 - e2_t1 * f2_3_0;
-    let f2_5_1 = f2_5_t2 - f2_5_t3;
-    let f2_5_0 = f2_2_t1 + (f2_1_t11 + 2.0 * f2_1_t12) - wd2_t6;
+    let s2 = load(&a[230]);
+    let e2_t1 = load(&a[255]);
+    let e2_2 = load(&a[256]);
+    let e2_5 = load(&a[258]);
+    let f2_1_1 = load(&a[272]);
+    let f2_2_1 = load(&a[279]);
+    let f2_3_0 = load(&a[281]);
+    let f2_3_1 = load(&a[282]);
+    let n367 = load(&a[283]);
+    let f2_4_0 = load(&a[287]);
+    let f2_4_1 = load(&a[288]);
+    let n389 = load(&a[289]);
+    let f2_5_1 = load(&a[291]);
+    let f2_6_1 = load(&a[297]);
+    let f2_7_2 = load(&a[300]);
+    let f2_10_5 = load(&a[302]);
+    let n473 = load(&a[304]);
+    let n475 = load(&a[305]);
+    let n503 = load(&a[307]);
+    let n506 = load(&a[309]);
+    let f2_8_5 = load(&a[311]);
+    let n511 = load(&a[312]);
+    let n515 = load(&a[313]);
+    let f2_9_1 = load(&a[316]);
+    let n2755 = load(&a[797]);
+    let adot2_3 = -(p2_3 * (s2 * f2_3_1 - e2_t1 * f2_3_0 + n367));
+    let adot2_4 = -(p2_4 * (s2 * f2_4_1 - e2_t1 * f2_4_0 + n389));
+    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - s2 * f2_10_5 + n473 + n475));
+    let f2_8_2 = n503 + n506;
+    let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - n511 + n515 + e2_5 * f2_8_5));
+    let n2770 = n2755 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
+    let n2780 = a2_1 * f2_1_1 + a2_2 * f2_2_1 + a2_3 * f2_3_1 + a2_4 * f2_4_1
+        + a2_5 * f2_5_1 + a2_6 * f2_6_1 - a2_7 * f2_10_5 + a2_9 * f2_9_1;
+    store(&a[799], n2770);
+    store(&a[801], n2780);
+    store(&a[180], adot2_3);
+    store(&a[181], adot2_4);
+    store(&a[184], adot2_7);
+    store(&a[185], adot2_8);
+}
+/// Task 15 `w_3..6+v_4..5+f_5^1,4+…`: 20 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    let qd5 = load(&a[10]);
+    let qdr3 = load(&a[231]);
+    let qdr5 = load(&a[234]);
+    let w2_0 = load(&a[243]);
+    let v3_5 = load(&a[322]);
+    let v4_t1 = load(&a[385]);
+    let v4_t2 = load(&a[387]);
+    let n967 = load(&a[388]);
+    let n968 = load(&a[389]);
+    let w4_t2 = load(&a[401]);
+    let w4_t3 = load(&a[402]);
+    let n988 = load(&a[404]);
+    let n989 = load(&a[405]);
+    let w4_t4 = load(&a[407]);
+    let w4_t5 = load(&a[408]);
+    let X5_01 = load(&a[503]);
+    let X5_00 = load(&a[504]);
+    let X6_01 = load(&a[600]);
+    let X6_00 = load(&a[601]);
+    let w3_5 = qdr3 + 0.13369999999999999 * w2_0;
+    let e3_5 = v3_5 - w3_5;
+    let v4_2 = n967 - n968;
+    let w4_2 = w4_t3 - w4_t2;
+    let w4_3 = n988 + n989;
+    let w4_5 = w4_t5 - w4_t4;
+    let v5_1 = qd5 + v4_2;
+    let v5_t1 = v4_t2 * X5_00 + v4_t1 * X5_01;
+    let w5_1 = qdr5 + w4_2;
+    let w5_t3 = w4_3 * X5_00;
+    let w5_t4 = w3_5 * X5_01;
+    let w5_3 = w5_t3 - w5_t4;
+    let f5_1_t2 = 0.5 * v5_1;
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    let n1937 = w5_3 * X6_00;
+    let n1938 = w4_5 * X6_01;
+    let w6_t4 = w4_5 * X6_00;
+    store(&a[326], w3_5);
+    store(&a[337], e3_5);
+    store(&a[390], v4_2);
+    store(&a[403], w4_2);
+    store(&a[406], w4_3);
+    store(&a[409], w4_5);
+    store(&a[505], v5_1);
+    store(&a[506], v5_t1);
+    store(&a[511], w5_1);
+    store(&a[517], w5_t3);
+    store(&a[518], w5_t4);
+    store(&a[519], w5_3);
+    store(&a[538], f5_1_t2);
+    store(&a[557], f5_4_t1);
+    store(&a[608], n1937);
+    store(&a[609], n1938);
+    store(&a[610], w6_t4);
+}
+/// Task 16 `adot_2^2,5..6,3^1..2,7..10`: 59 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_2 = load(&a[53]);
+    let p2_5 = load(&a[56]);
+    let p2_6 = load(&a[57]);
+    let p3_1 = load(&a[62]);
+    let p3_2 = load(&a[63]);
+    let p3_7 = load(&a[68]);
+    let p3_8 = load(&a[69]);
+    let p3_9 = load(&a[70]);
+    let p3_10 = load(&a[71]);
+    let s2 = load(&a[230]);
+    let e2_t1 = load(&a[255]);
+    let e2_2 = load(&a[256]);
+    let f2_2_2 = load(&a[278]);
+    let n354 = load(&a[280]);
+    let f2_5_1 = load(&a[291]);
+    let f2_5_0 = load(&a[293]);
+    let f2_5_2 = load(&a[294]);
+    let f2_6_0 = load(&a[295]);
+    let f2_6_1 = load(&a[297]);
+    let f2_6_2 = load(&a[298]);
+    let f2_7_5 = load(&a[303]);
+    let e3_t2 = load(&a[335]);
+    let e3_4 = load(&a[336]);
+    let e3_5 = load(&a[337]);
+    let f3_2_2 = load(&a[346]);
+    let n672 = load(&a[348]);
+    let n674 = load(&a[349]);
+    let n689 = load(&a[351]);
+    let f3_7_5 = load(&a[366]);
+    let n808 = load(&a[368]);
+    let f3_9_2 = load(&a[369]);
+    let f3_8_4 = load(&a[370]);
+    let f3_8_0 = load(&a[372]);
+    let n859 = load(&a[374]);
+    let n863 = load(&a[375]);
+    let n865 = load(&a[376]);
+    let f3_9_5 = load(&a[377]);
+    let f3_9_1 = load(&a[379]);
+    let n902 = load(&a[380]);
+    let n910 = load(&a[381]);
+    let f3_10_4 = load(&a[382]);
+    let adot2_2 = -(p2_2 * (n354 + e2_2 * f2_2_2));
+    let adot2_5 = -(p2_5 * (s2 * f2_5_1 - e2_t1 * f2_5_0 + e2_2 * f2_5_2));
     let adot2_6 = -(p2_6 * (s2 * f2_6_1 - e2_t1 * f2_6_0 + e2_2 * f2_6_2));
-    let e3_t1 = qd2 + w3_0;
-    let e3_4 = v3_4 - w3_4;
     let adot3_1_t1 = e2_2 * f3_2_2;
-    let adot3_1 = p3_1 * (e3_t1 * f3_1_0 + n674 + adot3_1_t1);
-    let adot3_2 = -(p3_2 * (adot3_1_t1 - (f2_3_1 * e3_t1 + n687)));
-    let f3_8_4 = f3_5_t1 + (f2_5_t3 - f3_4_t1);
-    let n868 = e3_4 * f3_8_4;
-    let f3_9_5 = f3_5_t1 + (f2_5_t2 - f3_4_t1);
-    let n913 = f2_6_2 * e3_4;
-    let f3_10_4 = wd3_4 + (f3_9_t1 - f3_7_t2);
-    let n950 = e3_4 * f3_10_4;
-    let n2690 = a3_7 * f2_6_1 + a3_8 * f3_8_4;
-    let n2693 = a3_9 * f2_6_2 + a3_10 * f3_10_4;
-    let n2762 = a2_1 * f2_1_2 + a2_2 * f2_2_2;
-    let n2770 = a2_3 * f2_3_1 + (a2_1 * f2_1_1 + a2_2 * f2_2_1)
-        + (a2_4 * f2_4_1 + a2_5 * f2_5_1);
-    let n2787 = a2_3 * f2_3_0 + (a2_1 * f2_1_0 + a2_2 * f2_2_0)
-        + (a2_4 * f2_4_0 + a2_5 * f2_5_0)
-        + (a2_9 * f2_9_0 + (a2_6 * f2_6_0 + a2_8 * f2_8_0));
-    store(&a[270], f2_1_t12);
-    store(&a[274], f2_1_1);
-    store(&a[276], f2_3_1);
-    store(&a[277], n366);
-    store(&a[287], f2_5_1);
-    store(&a[288], f2_5_0);
-    store(&a[310], e3_t1);
-    store(&a[312], e3_4);
-    store(&a[349], n868);
-    store(&a[350], f3_9_5);
-    store(&a[356], n913);
-    store(&a[357], n950);
-    store(&a[721], n2690);
-    store(&a[722], n2693);
-    store(&a[729], n2762);
-    store(&a[731], n2770);
-    store(&a[736], n2787);
-    store(&a[178], adot2_1);
+    let adot3_1 = p3_1 * (n672 + n674 + adot3_1_t1);
+    let adot3_2 = -(p3_2 * (adot3_1_t1 - n689));
+    let adot3_7 = -(p3_7 * (n808 + f2_6_1 * e3_4 + e3_5 * f3_7_5));
+    let adot3_8 = -(p3_8
+        * (e2_t1 * f3_9_2 - n859 + n863 - n865 + e3_4 * f3_8_4 + f2_7_5 * e3_5));
+    let adot3_9 = -(p3_9
+        * (e2_2 * f3_9_2 - (n902 + e2_t1 * f3_9_1) - n910 + f2_6_2 * e3_4
+            + e3_5 * f3_9_5));
+    let adot3_10 = -(p3_10 * (e3_4 * f3_10_4 - e3_t2 * f3_9_1 + e3_5 * f3_8_0));
     store(&a[179], adot2_2);
+    store(&a[182], adot2_5);
     store(&a[183], adot2_6);
     store(&a[188], adot3_1);
     store(&a[189], adot3_2);
+    store(&a[194], adot3_7);
+    store(&a[195], adot3_8);
+    store(&a[196], adot3_9);
+    store(&a[197], adot3_10);
 }
-/// Task 12 `f_2^1,3,3^1,3..9+adot_2^3,3^3..6,9+F_2..3`: 93 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_3 = load(&a[54]);
-    let p3_3 = load(&a[64]);
-    let p3_5 = load(&a[66]);
-    let p3_6 = load(&a[67]);
-    let a2_3 = load(&a[114]);
-    let a3_1 = load(&a[122]);
-    let a3_2 = load(&a[123]);
-    let a3_3 = load(&a[124]);
-    let a3_4 = load(&a[125]);
-    let a3_5 = load(&a[126]);
-    let a3_6 = load(&a[127]);
-    let a3_7 = load(&a[128]);
-    let a3_8 = load(&a[129]);
-    let a3_9 = load(&a[130]);
-    let a3_10 = load(&a[131]);
-    let qdr2 = load(&a[230]);
-    let wd2_t6 = load(&a[255]);
-    let e2_t1 = load(&a[258]);
-    let e2_2 = load(&a[259]);
-    let f2_1_t7 = load(&a[265]);
-    let f2_1_t11 = load(&a[269]);
-    let f2_1_t12 = load(&a[270]);
-    let f2_1_1 = load(&a[274]);
-    let f2_2_t1 = load(&a[275]);
-    let n366 = load(&a[277]);
-    let f2_4_t3 = load(&a[280]);
-    let f2_5_t3 = load(&a[286]);
-    let f2_6_t1 = load(&a[291]);
-    let wd3_0 = load(&a[295]);
-    let f2_7_5 = load(&a[296]);
-    let wd3_3 = load(&a[307]);
-    let wd3_4 = load(&a[308]);
-    let wd3_5 = load(&a[309]);
-    let e3_t1 = load(&a[310]);
-    let f3_1_t3 = load(&a[315]);
-    let f3_1_t5 = load(&a[316]);
-    let f3_1_t6 = load(&a[317]);
-    let f3_1_t8 = load(&a[318]);
-    let f3_1_t9 = load(&a[319]);
-    let f3_1_1 = load(&a[320]);
-    let f3_2_2 = load(&a[321]);
-    let f3_2_1 = load(&a[324]);
-    let f3_4_t1 = load(&a[326]);
-    let f3_5_t1 = load(&a[328]);
-    let n727 = load(&a[329]);
-    let f3_5_0 = load(&a[330]);
-    let f3_6_t1 = load(&a[332]);
-    let f3_6_2 = load(&a[333]);
-    let n782 = load(&a[334]);
-    let f3_7_t1 = load(&a[335]);
-    let f3_7_t2 = load(&a[336]);
-    let f3_9_2 = load(&a[341]);
-    let n851 = load(&a[342]);
-    let n852 = load(&a[343]);
-    let f3_8_t1 = load(&a[344]);
-    let n855 = load(&a[345]);
-    let f3_9_t1 = load(&a[351]);
-    let f2_3_2 = f2_1_t11 + f2_1_t12 - wd2_t6;
-    let adot2_3 = -(p2_3 * (n366 + e2_2 * f2_3_2));
-    let f3_3_1 = f2_1_t7 + f3_1_t5;
-    let f3_3_2 = f2_1_t11 - f3_1_t6 - wd2_t6;
-    let adot3_3 = -(p3_3 * (e2_2 * f3_3_2 - (f2_1_1 * e3_t1 + e2_t1 * f3_3_1)));
-    let f3_4_2 = 2.0 * f3_4_t1 - f2_4_t3;
-    let n717 = e2_2 * f3_4_2;
-    let f3_5_1 = f3_5_t1 + n727;
-    let f3_5_2 = f2_6_t1 + wd3_0;
-    let adot3_5 = -(p3_5 * (e2_2 * f3_5_2 - (e3_t1 * f3_5_0 + e2_t1 * f3_5_1)));
-    let f3_6_0 = f2_4_t3 + f2_5_t3;
-    let f3_6_1 = f2_1_t11 + f2_2_t1 - f3_6_t1 - wd2_t6;
-    let adot3_6 = -(p3_6 * (e2_2 * f3_6_2 - (e3_t1 * f3_6_0 + e2_t1 * f3_6_1)));
-    let f3_7_1 = qdr2 * f3_1_t3 + (f3_7_t1 - f3_1_t9) - wd3_5;
-    let f3_7_2 = wd3_4 + (f3_1_t8 - f3_7_t2 - n782);
-    let f3_8_2 = n852 - f3_8_t1 + n855;
-    let f3_9_0 = f3_7_t2 - f3_9_t1 - wd3_4;
-    let f3_9_1 = wd3_3 + (n851 + f3_8_t1);
-    let n909 = e2_2 * f3_9_2 - (e3_t1 * f3_9_0 + e2_t1 * f3_9_1);
-    let n2669 = a3_10 * f3_9_1;
-    let n2702 = a3_3 * f3_3_1 + (a3_1 * f3_1_1 + a3_2 * f3_2_1)
-        + (a3_4 * f2_7_5 + a3_5 * f3_5_1)
-        + (a3_9 * f3_9_1 + (a3_6 * f3_6_1 + a3_7 * f3_7_1 - a3_8 * f3_9_2));
-    let n2703 = a3_3 * f3_3_2 + (a3_2 * f3_2_2 - a3_1 * f3_2_2)
-        + (a3_4 * f3_4_2 + a3_5 * f3_5_2)
-        + (a3_9 * f3_9_2 + (a3_8 * f3_8_2 + (a3_6 * f3_6_2 + a3_7 * f3_7_2)));
-    let n2731 = a2_3 * f2_3_2;
-    store(&a[327], n717);
-    store(&a[331], f3_6_0);
-    store(&a[338], f3_7_1);
-    store(&a[339], f3_7_2);
-    store(&a[347], f3_8_2);
-    store(&a[352], f3_9_0);
-    store(&a[353], f3_9_1);
-    store(&a[355], n909);
-    store(&a[719], n2669);
-    store(&a[723], n2702);
-    store(&a[724], n2703);
-    store(&a[728], n2731);
-    store(&a[180], adot2_3);
-    store(&a[190], adot3_3);
-    store(&a[192], adot3_5);
-    store(&a[193], adot3_6);
-}
-/// Task 13 `v_4..6+w_4..6+f_4^1,4,5^1,3..5,9+X_6+…`: 45 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let qd2 = load(&a[7]);
-    let qd5 = load(&a[10]);
-    let qdr5 = load(&a[237]);
-    let v2_t1 = load(&a[242]);
-    let w2_0 = load(&a[246]);
-    let w3_0 = load(&a[263]);
-    let X4_01 = load(&a[358]);
-    let X4_00 = load(&a[359]);
-    let w4_1 = load(&a[368]);
-    let w5_0 = load(&a[466]);
-    let w5_2 = load(&a[467]);
-    let f5_1_t6 = load(&a[492]);
-    let v4_2 = qd2 * X4_01 - v2_t1 * X4_00;
-    let w4_t2 = w3_0 * X4_01;
-    let w4_t3 = w2_0 * X4_00;
-    let w4_2 = w4_t3 - w4_t2;
-    let e4_2 = v4_2 - w4_2;
-    let f4_1_t3 = 0.5 * v4_2;
-    let f4_1_t7 = w4_t2 - w4_t3;
-    let f4_1_t10 = w4_1 * f4_1_t3;
-    let n1134 = 2.0 * f4_1_t10;
-    let v5_1 = qd5 + v4_2;
-    let w5_1 = qdr5 + w4_2;
-    let e5_1 = v5_1 - w5_1;
-    let f5_1_t2 = 0.5 * v5_1;
-    let f5_1_t8 = f5_1_t2 * f5_1_t6;
-    let f5_1_t13 = w5_0 * f5_1_t2;
-    let f5_3_t1 = w5_2 * f5_1_t2;
-    let f5_4_t1 = w5_1 * f5_1_t2;
-    let f5_4_t4 = 2.0 * f5_4_t1;
-    let f5_4_t5 = -2.0 * f5_4_t1;
-    let n1642 = 2.0 * f5_1_t13;
-    let n1846 = f5_3_t1 - f5_1_t8;
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let X6_01 = sincos_q6.0;
-    let X6_00 = sincos_q6.1;
-    let n1917 = v5_1 * X6_01;
-    let n1920 = v5_1 * X6_00;
-    let w6_0 = w5_0 * X6_00 + w5_1 * X6_01;
-    let w6_t1 = w5_0 * X6_01;
-    store(&a[369], w4_2);
-    store(&a[390], e4_2);
-    store(&a[396], f4_1_t3);
-    store(&a[400], f4_1_t7);
-    store(&a[403], f4_1_t10);
-    store(&a[416], n1134);
-    store(&a[461], v5_1);
-    store(&a[465], w5_1);
-    store(&a[484], e5_1);
-    store(&a[488], f5_1_t2);
-    store(&a[494], f5_1_t8);
-    store(&a[496], f5_1_t13);
-    store(&a[504], f5_3_t1);
-    store(&a[507], f5_4_t4);
-    store(&a[508], f5_4_t5);
-    store(&a[517], n1642);
-    store(&a[542], n1846);
-    store(&a[551], X6_01);
-    store(&a[552], X6_00);
-    store(&a[553], n1917);
-    store(&a[554], n1920);
-    store(&a[556], w6_0);
-    store(&a[557], w6_t1);
-}
-/// Task 14 `qddr_5+wd_4..6+f_4^1,7,5^1,7,9..10+adot_5^10+…`: 29 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[10]);
-    let qd_d5 = load(&a[22]);
-    let qdd_d5 = load(&a[28]);
-    let lambda5 = load(&a[34]);
-    let a5_7 = load(&a[148]);
-    let a5_9 = load(&a[150]);
-    let a5_10 = load(&a[151]);
-    let qdr6 = load(&a[238]);
-    let X4_01 = load(&a[358]);
-    let X4_00 = load(&a[359]);
-    let w4_t4 = load(&a[371]);
-    let w4_t5 = load(&a[372]);
-    let w4_5 = load(&a[373]);
-    let wd4_t3 = load(&a[375]);
-    let wd4_t4 = load(&a[376]);
-    let wd4_2 = load(&a[383]);
-    let v5_3 = load(&a[463]);
-    let w5_t3 = load(&a[468]);
-    let w5_t4 = load(&a[469]);
-    let w5_3 = load(&a[470]);
-    let e5_1 = load(&a[484]);
-    let e5_2 = load(&a[485]);
-    let f5_1_t3 = load(&a[489]);
-    let f5_1_t4 = load(&a[490]);
-    let f5_1_t5 = load(&a[491]);
-    let f5_4_t7 = load(&a[511]);
-    let n1845 = load(&a[541]);
-    let X6_01 = load(&a[551]);
-    let n1949 = load(&a[560]);
-    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
-    let wd4_t7 = X4_01 * wd4_t3;
-    let wd4_t8 = X4_00 * wd4_t4;
-    let wd4_5 = wd4_t8 - wd4_t7;
-    let f4_1_t8 = w4_t4 - w4_t5;
-    let f4_7_t9 = wd4_t7 - wd4_t8;
-    let wd5_1 = qddr5 + wd4_2;
-    let f5_1_t7 = w5_t4 - w5_t3;
-    let f5_1_t16 = f5_1_t3 * f5_1_t7;
-    let f5_7_5 = f5_4_t7 - wd5_1;
-    let f5_9_3 = wd5_1 + n1845;
-    let f5_10_1 = w5_3 * f5_1_t5 + f5_1_t5 * f5_1_t7;
-    let f5_10_2 = w4_5 * f5_1_t4 + f4_1_t8 * f5_1_t4;
-    let n1902 = e5_1 * f5_10_1 + e5_2 * f5_10_2;
-    let wd6_t2 = wd5_1 + n1949;
-    let wd6_t4 = wd4_5 - qdr6 * v5_3;
-    let n1959 = X6_01 * wd6_t2;
-    let n2457 = a5_7 * f5_7_5;
-    let n2467 = a5_9 * f5_9_3;
-    let n2471 = a5_10 * f5_10_2;
-    store(&a[387], wd4_5);
-    store(&a[401], f4_1_t8);
-    store(&a[431], f4_7_t9);
-    store(&a[474], wd5_1);
-    store(&a[493], f5_1_t7);
-    store(&a[497], f5_1_t16);
-    store(&a[528], f5_7_5);
-    store(&a[544], f5_9_3);
-    store(&a[547], f5_10_1);
-    store(&a[550], n1902);
-    store(&a[563], wd6_t2);
-    store(&a[565], wd6_t4);
-    store(&a[567], n1959);
-    store(&a[668], n2457);
-    store(&a[672], n2467);
-    store(&a[673], n2471);
-}
-/// Task 15 `f_4^1..2,4..9+…`: 41 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = load(&a[234]);
-    let w2_t1 = load(&a[247]);
-    let v4_t1 = load(&a[360]);
-    let v4_t2 = load(&a[361]);
-    let v4_3 = load(&a[362]);
-    let v4_4 = load(&a[363]);
-    let w4_0 = load(&a[367]);
-    let w4_1 = load(&a[368]);
-    let w4_2 = load(&a[369]);
-    let wd4_2 = load(&a[383]);
-    let f4_1_t3 = load(&a[396]);
-    let f4_1_t7 = load(&a[400]);
-    let f4_1_t10 = load(&a[403]);
+/// Task 17 `f_4^1..10+F_4+…`: 78 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_1 = load(&a[132]);
+    let a4_2 = load(&a[133]);
+    let a4_3 = load(&a[134]);
+    let a4_4 = load(&a[135]);
+    let a4_5 = load(&a[136]);
+    let a4_6 = load(&a[137]);
+    let a4_7 = load(&a[138]);
+    let a4_10 = load(&a[141]);
+    let qdr4 = load(&a[232]);
+    let qddr4 = load(&a[233]);
+    let w2_t1 = load(&a[244]);
+    let wd2_t6 = load(&a[251]);
+    let v4_t1 = load(&a[385]);
+    let v4_t2 = load(&a[387]);
+    let v4_2 = load(&a[390]);
+    let v4_3 = load(&a[393]);
+    let v4_4 = load(&a[394]);
+    let v4_5 = load(&a[395]);
+    let w4_0 = load(&a[399]);
+    let w4_1 = load(&a[400]);
+    let w4_t2 = load(&a[401]);
+    let w4_t3 = load(&a[402]);
+    let w4_2 = load(&a[403]);
+    let w4_t4 = load(&a[407]);
+    let w4_t5 = load(&a[408]);
+    let w4_5 = load(&a[409]);
+    let wd4_1 = load(&a[416]);
     let v4_0 = -v4_t2;
     let v4_1 = -v4_t1;
     let w4_t1 = qdr4 - w2_t1;
     let e4_t1 = v4_t2 + w4_0;
-    let e4_t2 = v4_t1 + w4_1;
+    let e4_5 = v4_5 - w4_5;
     let f4_1_t1 = 0.5 * v4_0;
     let f4_1_t2 = 0.5 * v4_1;
+    let f4_1_t3 = 0.5 * v4_2;
     let f4_1_t4 = 0.5 * v4_3;
     let f4_1_t5 = 0.5 * v4_4;
+    let f4_1_t7 = w4_t2 - w4_t3;
+    let f4_1_t8 = w4_t4 - w4_t5;
     let f4_1_t9 = f4_1_t2 * f4_1_t7;
+    let f4_1_t10 = w4_1 * f4_1_t3;
+    let f4_1_t11 = f4_1_t9 + f4_1_t10;
+    let f4_1_t12 = w4_2 * f4_1_t1;
+    let f4_1_t13 = w4_0 * f4_1_t3;
     let f4_1_t14 = w4_t1 * f4_1_t1;
     let f4_1_t15 = w4_0 * f4_1_t2;
+    let n1054 = f4_1_t14 + f4_1_t15;
+    let f4_1_t16 = f4_1_t2 * f4_1_t8;
+    let f4_1_t17 = f4_1_t5 * f4_1_t7;
+    let f4_1_t19 = w4_5 * f4_1_t1;
+    let f4_1_t21 = w4_t1 * f4_1_t4;
+    let f4_1_1 = f4_1_t12 + f4_1_t13;
     let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_2_0 = f4_1_t9 - f4_1_t10;
-    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_2_2 = f4_1_t15 + f4_2_t1;
+    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
+    let f4_3_t1 = w4_2 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
+    let f4_4_t3 = f4_1_t1 * f4_1_t7;
+    let f4_4_t4 = w4_t1 * f4_1_t2;
     let f4_4_t5 = 2.0 * f4_4_t2;
-    let n1129 = f4_4_t5 - f4_4_t1;
+    let f4_4_t6 = 2.0 * f4_1_t13;
+    let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t12 - f4_4_t6));
     let f4_5_t1 = w4_2 * f4_1_t3;
+    let n1154 = -2.0 * f4_4_t2;
+    let f4_5_1 = 2.0 * f4_5_t1 - f4_4_t5;
+    let f4_6_2 = wd4_1 + 2.0 * f4_1_t12;
+    let f4_7_t2 = w4_t1 * f4_1_t5;
+    let f4_7_t3 = f4_1_t1 * f4_1_t8;
+    let f4_7_t5 = w4_1 * f4_1_t5;
+    let f4_7_t6 = 2.0 * (w4_0 * f4_1_t5);
+    let n1237 = -2.0 * f4_1_t21 - f4_7_t6;
+    let f4_7_5 = qddr4 - wd2_t6 + f4_4_t6;
+    let n1260 = e4_5 * f4_7_5;
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let n1305 = f4_1_t21 + f4_7_t6 - w4_1 * f4_1_t4;
+    let f4_9_t1 = f4_7_t2 + f4_7_t5;
+    let f4_9_3 = wd4_1 + (f4_1_t12 - f4_4_t3);
+    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t8;
+    let n1436 = 2.0 * f4_1_t21 + f4_7_t6;
+    let n1440 = e4_t1 * f4_10_0;
+    let n2536 = a4_2 * f4_2_2;
+    let n2545 = a4_1 * f4_1_1 + a4_2 * f4_2_1 - a4_3 * f4_1_1;
+    let n2547 = a4_4 * f4_4_0;
+    let n2554 = a4_5 * f4_5_1;
+    let n2561 = a4_6 * f4_6_2;
+    let n2570 = a4_7 * f4_7_5;
+    let n2599 = a4_10 * f4_10_0;
+    store(&a[396], w4_t1);
+    store(&a[422], e4_t1);
+    store(&a[427], e4_5);
+    store(&a[428], f4_1_t2);
+    store(&a[429], f4_1_t3);
+    store(&a[430], f4_1_t4);
+    store(&a[431], f4_1_t5);
+    store(&a[433], f4_1_t7);
+    store(&a[434], f4_1_t8);
+    store(&a[435], f4_1_t9);
+    store(&a[436], f4_1_t10);
+    store(&a[437], f4_1_t11);
+    store(&a[438], f4_1_t14);
+    store(&a[439], f4_1_t15);
+    store(&a[440], n1054);
+    store(&a[441], f4_1_t16);
+    store(&a[442], f4_1_t17);
+    store(&a[443], f4_1_t19);
+    store(&a[444], f4_1_1);
+    store(&a[447], f4_2_t1);
+    store(&a[448], f4_2_2);
+    store(&a[449], f4_2_1);
+    store(&a[451], f4_3_t1);
+    store(&a[454], f4_4_t4);
+    store(&a[455], f4_4_t5);
+    store(&a[457], f4_4_0);
+    store(&a[460], f4_5_t1);
+    store(&a[461], n1154);
+    store(&a[462], f4_5_1);
+    store(&a[468], f4_6_2);
+    store(&a[469], f4_7_t2);
+    store(&a[470], f4_7_t3);
+    store(&a[471], f4_7_t5);
+    store(&a[473], n1237);
+    store(&a[480], n1260);
+    store(&a[481], f4_8_t1);
+    store(&a[482], n1305);
+    store(&a[490], f4_9_t1);
+    store(&a[494], f4_9_3);
+    store(&a[496], n1436);
+    store(&a[500], n1440);
+    store(&a[750], n2536);
+    store(&a[753], n2545);
+    store(&a[754], n2547);
+    store(&a[756], n2554);
+    store(&a[760], n2561);
+    store(&a[762], n2570);
+    store(&a[769], n2599);
+}
+/// Task 18 `v_5..6+f_5^1..5,9,6^1+…`: 43 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr6 = load(&a[235]);
+    let w3_5 = load(&a[326]);
+    let v4_3 = load(&a[393]);
+    let v4_4 = load(&a[394]);
+    let w4_3 = load(&a[406]);
+    let X5_01 = load(&a[503]);
+    let X5_00 = load(&a[504]);
+    let v5_t1 = load(&a[506]);
+    let v5_2 = load(&a[508]);
+    let n1469 = load(&a[510]);
+    let w5_1 = load(&a[511]);
+    let w5_0 = load(&a[513]);
+    let w5_t1 = load(&a[514]);
+    let w5_t2 = load(&a[515]);
+    let w5_2 = load(&a[516]);
+    let f5_1_t2 = load(&a[538]);
+    let X6_01 = load(&a[600]);
+    let n1927 = load(&a[603]);
+    let v5_0 = -v5_t1;
+    let v5_3 = v4_3 * X5_00 + v4_4 * X5_01;
+    let v5_5 = v4_3 * X5_01 - n1469;
+    let w5_5 = w4_3 * X5_01 + w3_5 * X5_00;
+    let e5_t1 = v5_t1 + w5_0;
+    let e5_5 = v5_5 - w5_5;
+    let f5_1_t1 = 0.5 * v5_0;
+    let f5_1_t3 = 0.5 * v5_2;
+    let f5_1_t4 = 0.5 * v5_3;
+    let f5_1_t5 = 0.5 * v5_5;
+    let f5_1_t6 = w5_t2 - w5_t1;
+    let f5_1_t8 = f5_1_t2 * f5_1_t6;
+    let f5_1_t9 = w5_1 * f5_1_t3;
+    let f5_1_t10 = w5_2 * f5_1_t1;
+    let f5_1_t11 = w5_0 * f5_1_t3;
+    let n1541 = f5_1_t10 - f5_1_t11;
+    let n1559 = w5_0 * f5_1_t5;
+    let f5_1_1 = f5_1_t10 + f5_1_t11;
+    let f5_2_0 = f5_1_t8 - f5_1_t9;
+    let f5_3_t1 = w5_2 * f5_1_t2;
+    let f5_3_0 = f5_1_t9 + f5_3_t1;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_t3 = f5_1_t1 * f5_1_t6;
+    let f5_4_t6 = 2.0 * f5_4_t2;
+    let f5_4_t7 = 2.0 * f5_1_t11;
+    let n1620 = f5_4_t3 + (f5_1_t10 - f5_4_t7);
+    let f5_4_t8 = 2.0 * f5_1_t9;
+    let n1623 = f5_3_t1 + (f5_1_t8 + f5_4_t8);
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let n1638 = -2.0 * f5_4_t2;
+    let n1639 = 2.0 * f5_5_t1;
+    let n1845 = f5_1_t10 - f5_4_t3;
+    let v6_4 = n1927 - v5_3 * X6_01;
+    let n1951 = qdr6 * v5_3;
+    let f6_1_t5 = 0.5 * v6_4;
+    store(&a[509], v5_3);
+    store(&a[532], e5_t1);
+    store(&a[536], e5_5);
+    store(&a[537], f5_1_t1);
+    store(&a[539], f5_1_t3);
+    store(&a[540], f5_1_t4);
+    store(&a[541], f5_1_t5);
+    store(&a[542], f5_1_t6);
+    store(&a[544], f5_1_t8);
+    store(&a[545], f5_1_t9);
+    store(&a[546], f5_1_t10);
+    store(&a[547], n1541);
+    store(&a[548], n1559);
+    store(&a[549], f5_1_1);
+    store(&a[552], f5_2_0);
+    store(&a[554], f5_3_t1);
+    store(&a[555], f5_3_0);
+    store(&a[559], f5_4_t6);
+    store(&a[561], f5_4_t7);
+    store(&a[562], n1620);
+    store(&a[563], f5_4_t8);
+    store(&a[564], n1623);
+    store(&a[567], f5_5_t1);
+    store(&a[568], n1638);
+    store(&a[569], n1639);
+    store(&a[589], n1845);
+    store(&a[604], v6_4);
+    store(&a[612], n1951);
+    store(&a[625], f6_1_t5);
+}
+/// Task 19 `v_6+w_6+f_6^1..2,4,6,8+…`: 43 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[11]);
+    let a6_1 = load(&a[152]);
+    let a6_2 = load(&a[153]);
+    let qdr6 = load(&a[235]);
+    let v5_1 = load(&a[505]);
+    let v5_t1 = load(&a[506]);
+    let v5_2 = load(&a[508]);
+    let w5_1 = load(&a[511]);
+    let w5_0 = load(&a[513]);
+    let w5_2 = load(&a[516]);
+    let X6_01 = load(&a[600]);
+    let X6_00 = load(&a[601]);
+    let v6_2 = qd6 + v5_2;
+    let v6_0 = v5_1 * X6_01 - v5_t1 * X6_00;
+    let v6_1 = v5_t1 * X6_01 + v5_1 * X6_00;
+    let w6_2 = qdr6 + w5_2;
+    let w6_0 = w5_0 * X6_00 + w5_1 * X6_01;
+    let w6_t1 = w5_0 * X6_01;
+    let w6_t2 = w5_1 * X6_00;
+    let w6_1 = w6_t2 - w6_t1;
+    let e6_0 = v6_0 - w6_0;
+    let e6_1 = v6_1 - w6_1;
+    let e6_2 = v6_2 - w6_2;
+    let f6_1_t1 = 0.5 * v6_0;
+    let f6_1_t2 = 0.5 * v6_1;
+    let f6_1_t3 = 0.5 * v6_2;
+    let f6_1_t6 = w6_t1 - w6_t2;
+    let f6_1_t8 = w6_2 * f6_1_t2;
+    let f6_1_t9 = w6_1 * f6_1_t3;
+    let f6_1_t10 = w6_2 * f6_1_t1;
+    let f6_1_t11 = w6_0 * f6_1_t3;
+    let n1999 = f6_1_t10 - f6_1_t11;
+    let f6_1_t12 = f6_1_t1 * f6_1_t6;
+    let f6_1_t13 = w6_0 * f6_1_t2;
+    let n2002 = f6_1_t12 + f6_1_t13;
+    let f6_1_1 = f6_1_t10 + f6_1_t11;
+    let f6_1_2 = f6_1_t12 - f6_1_t13;
+    let adot6_1_t1 = e6_1 * f6_1_1;
+    let n2035 = e6_2 * f6_1_2;
+    let f6_2_t1 = w6_1 * f6_1_t1;
+    let f6_2_2 = f6_1_t13 + f6_2_t1;
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let f6_4_t3 = f6_1_t2 * f6_1_t6;
+    let f6_4_t5 = 2.0 * f6_1_t11;
+    let n2113 = f6_1_t12 - f6_2_t1;
+    let n2114 = 2.0 * f6_1_t10;
+    let n2229 = f6_2_t1 - f6_1_t12;
+    let n2342 = a6_1 * f6_1_2;
+    let n2346 = a6_2 * f6_2_2;
+    store(&a[605], w6_2);
+    store(&a[606], w6_0);
+    store(&a[607], w6_1);
+    store(&a[618], e6_0);
+    store(&a[619], e6_1);
+    store(&a[620], e6_2);
+    store(&a[622], f6_1_t1);
+    store(&a[623], f6_1_t3);
+    store(&a[626], f6_1_t6);
+    store(&a[628], f6_1_t8);
+    store(&a[629], f6_1_t9);
+    store(&a[630], n1999);
+    store(&a[631], f6_1_t12);
+    store(&a[632], f6_1_t13);
+    store(&a[633], n2002);
+    store(&a[636], f6_1_1);
+    store(&a[638], adot6_1_t1);
+    store(&a[639], n2035);
+    store(&a[640], f6_2_t1);
+    store(&a[642], f6_2_2);
+    store(&a[645], f6_4_t1);
+    store(&a[647], f6_4_t3);
+    store(&a[650], f6_4_t5);
+    store(&a[661], n2113);
+    store(&a[662], n2114);
+    store(&a[679], n2229);
+    store(&a[694], n2342);
+    store(&a[696], n2346);
+}
+/// Task 20 `wd_4..6+f_5^1,4,6..9,6^2,4,6..7+F_5..6+…`: 48 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    let qd5 = load(&a[10]);
+    let qd_d5 = load(&a[22]);
+    let qdd_d5 = load(&a[28]);
+    let lambda5 = load(&a[34]);
+    let a5_1 = load(&a[142]);
+    let a5_2 = load(&a[143]);
+    let a5_3 = load(&a[144]);
+    let a5_4 = load(&a[145]);
+    let a5_6 = load(&a[147]);
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a5_9 = load(&a[150]);
+    let a6_2 = load(&a[153]);
+    let a6_3 = load(&a[154]);
+    let a6_4 = load(&a[155]);
+    let a6_6 = load(&a[157]);
+    let a6_7 = load(&a[158]);
+    let a6_9 = load(&a[160]);
+    let qdr6 = load(&a[235]);
+    let v4_5 = load(&a[395]);
+    let wd4_t5 = load(&a[417]);
+    let wd4_t6 = load(&a[418]);
+    let wd4_5 = load(&a[421]);
+    let v5_1 = load(&a[505]);
+    let v5_t1 = load(&a[506]);
+    let n1500 = load(&a[525]);
+    let n1501 = load(&a[526]);
+    let wd5_3 = load(&a[531]);
+    let f5_1_t8 = load(&a[544]);
+    let f5_1_t9 = load(&a[545]);
+    let f5_1_t10 = load(&a[546]);
+    let f5_2_0 = load(&a[552]);
+    let f5_3_0 = load(&a[555]);
+    let f5_4_t7 = load(&a[561]);
+    let n1620 = load(&a[562]);
+    let f5_4_t8 = load(&a[563]);
+    let n1623 = load(&a[564]);
+    let n1845 = load(&a[589]);
+    let X6_01 = load(&a[600]);
+    let X6_00 = load(&a[601]);
+    let n1951 = load(&a[612]);
+    let n1999 = load(&a[630]);
+    let f6_1_1 = load(&a[636]);
+    let f6_4_t5 = load(&a[650]);
+    let n2114 = load(&a[662]);
+    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let wd4_2 = wd4_t6 - wd4_t5;
+    let wd5_1 = qddr5 + wd4_2;
+    let wd5_0 = n1500 + n1501;
+    let f5_1_0 = wd5_0 + (f5_1_t8 + f5_1_t9);
+    let f5_4_0 = wd5_1 + n1620;
+    let f5_4_1 = wd5_0 + n1623;
+    let f5_6_2 = wd5_1 + 2.0 * f5_1_t10;
+    let f5_7_5 = f5_4_t7 - wd5_1;
+    let f5_8_5 = wd5_0 + f5_4_t8;
+    let f5_9_3 = wd5_1 + n1845;
+    let wd6_t1 = wd5_0 + qdr6 * v5_1;
+    let wd6_t2 = wd5_1 + qdr6 * v5_t1;
+    let wd6_t3 = wd5_3 + qdr6 * v4_5;
+    let wd6_t4 = wd4_5 - n1951;
+    let wd6_t5 = X6_01 * wd6_t1;
+    let wd6_t6 = X6_00 * wd6_t2;
+    let wd6_1 = wd6_t6 - wd6_t5;
+    let wd6_3 = X6_00 * wd6_t3 + X6_01 * wd6_t4;
+    let f6_2_1 = wd6_1 + n1999;
+    let f6_4_0 = wd6_1 - f6_4_t5;
+    let f6_6_2 = wd6_1 + n2114;
+    let f6_7_5 = f6_4_t5 + (wd6_t5 - wd6_t6);
+    let n2345 = a6_2 * f6_2_1;
+    let n2351 = a6_3 * f6_1_1;
+    let n2357 = a6_4 * f6_4_0;
+    let n2371 = a6_6 * f6_6_2;
+    let n2380 = a6_7 * f6_7_5;
+    let n2398 = a6_9 * f6_6_2;
+    let n2431 = a5_1 * f5_1_0;
+    let n2435 = a5_2 * f5_2_0;
+    let n2441 = a5_3 * f5_3_0;
+    let n2448 = a5_4 * f5_4_0;
+    let n2462 = a5_6 * f5_6_2;
+    let n2488 = a5_7 * f5_7_5 + a5_8 * f5_8_5;
+    let n2491 = a5_9 * f5_9_3;
+    store(&a[419], wd4_2);
+    store(&a[521], wd5_1);
+    store(&a[527], wd5_0);
+    store(&a[551], f5_1_0);
+    store(&a[565], f5_4_0);
+    store(&a[566], f5_4_1);
+    store(&a[575], f5_6_2);
+    store(&a[583], f5_7_5);
+    store(&a[588], f5_8_5);
+    store(&a[592], f5_9_3);
+    store(&a[613], wd6_t1);
+    store(&a[614], wd6_t2);
+    store(&a[615], wd6_t3);
+    store(&a[616], wd6_t4);
+    store(&a[617], wd6_3);
+    store(&a[643], f6_2_1);
+    store(&a[651], f6_4_0);
+    store(&a[663], f6_6_2);
+    store(&a[674], f6_7_5);
+    store(&a[695], n2345);
+    store(&a[697], n2351);
+    store(&a[699], n2357);
+    store(&a[702], n2371);
+    store(&a[709], n2380);
+    store(&a[715], n2398);
+    store(&a[726], n2431);
+    store(&a[727], n2435);
+    store(&a[728], n2441);
+    store(&a[729], n2448);
+    store(&a[732], n2462);
+    store(&a[740], n2488);
+    store(&a[742], n2491);
+}
+/// Task 21 `f_4^1,3..10+adot_4^4,7..8,10+F_4+…`: 87 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_3 = load(&a[134]);
+    let a4_5 = load(&a[136]);
+    let a4_6 = load(&a[137]);
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
+    let w3_5 = load(&a[326]);
+    let wd3_5 = load(&a[333]);
+    let v4_2 = load(&a[390]);
+    let v4_3 = load(&a[393]);
+    let v4_4 = load(&a[394]);
+    let w4_t1 = load(&a[396]);
+    let w4_0 = load(&a[399]);
+    let w4_1 = load(&a[400]);
+    let w4_2 = load(&a[403]);
+    let w4_3 = load(&a[406]);
+    let wd4_0 = load(&a[415]);
+    let wd4_t5 = load(&a[417]);
+    let wd4_t6 = load(&a[418]);
+    let wd4_2 = load(&a[419]);
+    let wd4_3 = load(&a[420]);
+    let f4_1_t2 = load(&a[428]);
+    let f4_1_t3 = load(&a[429]);
+    let f4_1_t4 = load(&a[430]);
+    let f4_1_t5 = load(&a[431]);
+    let f4_1_t6 = load(&a[432]);
+    let f4_1_t7 = load(&a[433]);
+    let f4_1_t10 = load(&a[436]);
+    let f4_1_t14 = load(&a[438]);
+    let f4_1_t15 = load(&a[439]);
+    let n1054 = load(&a[440]);
+    let f4_1_t16 = load(&a[441]);
+    let f4_1_t17 = load(&a[442]);
+    let f4_1_t19 = load(&a[443]);
+    let f4_2_t1 = load(&a[447]);
+    let f4_3_t1 = load(&a[451]);
+    let f4_4_t4 = load(&a[454]);
+    let f4_4_t5 = load(&a[455]);
+    let f4_5_t1 = load(&a[460]);
+    let n1154 = load(&a[461]);
+    let f4_7_t3 = load(&a[470]);
+    let f4_8_t1 = load(&a[481]);
+    let e4_2 = v4_2 - w4_2;
+    let e4_3 = v4_3 - w4_3;
+    let e4_4 = w3_5 + v4_4;
+    let f4_1_t18 = w4_1 * f4_1_t6;
+    let f4_1_t20 = w4_2 * f4_1_t4;
+    let f4_1_2 = f4_1_t14 - f4_1_t15;
+    let f4_3_0 = f4_1_t10 + f4_3_t1;
+    let f4_3_2 = wd4_2 + n1054;
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
+    let n1145 = e4_2 * f4_4_2;
     let f4_5_t2 = w4_t1 * f4_1_t3;
+    let n1157 = f4_5_t2 - f4_3_t1;
     let f4_5_t3 = 2.0 * f4_1_t15;
     let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
     let f4_6_t1 = f4_1_t3 * f4_1_t7;
     let f4_6_0 = f4_6_t1 + (2.0 * f4_4_t1 - f4_5_t1);
     let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    let f4_7_t2 = w4_t1 * f4_1_t5;
-    let f4_7_t5 = w4_1 * f4_1_t5;
-    let n1224 = f4_6_t1 - f4_4_t1;
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    let n1280 = w4_1 * f4_1_t4;
-    let f4_8_4 = f4_6_t1 + (-2.0 * f4_4_t2 - f4_5_t1);
-    let n1315 = f4_2_t1 - f4_1_t14;
-    let n1347 = f4_1_t4 * f4_1_t7;
-    let n1364 = f4_4_t1 + f4_4_t5;
-    store(&a[365], w4_t1);
-    store(&a[388], e4_t1);
-    store(&a[389], e4_t2);
-    store(&a[394], f4_1_t1);
-    store(&a[395], f4_1_t2);
-    store(&a[397], f4_1_t4);
-    store(&a[398], f4_1_t5);
-    store(&a[402], f4_1_t9);
-    store(&a[404], f4_1_t14);
-    store(&a[405], f4_1_t15);
-    store(&a[410], f4_2_t1);
-    store(&a[411], f4_2_0);
-    store(&a[414], f4_4_t5);
-    store(&a[415], n1129);
-    store(&a[420], f4_5_t1);
-    store(&a[421], f4_5_t2);
-    store(&a[422], f4_5_0);
-    store(&a[423], f4_6_0);
-    store(&a[424], f4_6_1);
-    store(&a[426], f4_7_t2);
-    store(&a[427], f4_7_t5);
-    store(&a[428], n1224);
-    store(&a[432], f4_7_4);
-    store(&a[437], n1280);
-    store(&a[439], f4_8_4);
-    store(&a[440], n1315);
-    store(&a[446], n1347);
-    store(&a[448], n1364);
-}
-/// Task 16 `wd_4..6+…`: 20 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr6 = load(&a[238]);
-    let v4_5 = load(&a[364]);
-    let n1006 = load(&a[377]);
-    let n1007 = load(&a[378]);
-    let wd4_1 = load(&a[380]);
-    let n1014 = load(&a[384]);
-    let n1015 = load(&a[385]);
-    let X5_01 = load(&a[459]);
-    let X5_00 = load(&a[460]);
-    let v5_1 = load(&a[461]);
-    let n1490 = load(&a[471]);
-    let n1492 = load(&a[472]);
-    let n1493 = load(&a[473]);
-    let n1508 = load(&a[479]);
-    let wd5_t8 = load(&a[481]);
-    let X6_00 = load(&a[552]);
-    let wd4_0 = n1006 + n1007;
-    let wd4_3 = n1014 + n1015;
-    let wd5_t1 = wd4_0 - n1490;
-    let wd5_t2 = wd4_1 + n1492;
-    let wd5_t3 = wd4_3 + n1493;
-    let wd5_0 = X5_00 * wd5_t1 + X5_01 * wd5_t2;
-    let wd5_t5 = X5_01 * wd5_t1;
-    let wd5_t6 = X5_00 * wd5_t2;
-    let wd5_3 = X5_00 * wd5_t3 + n1508;
-    let wd5_t7 = X5_01 * wd5_t3;
-    let wd5_5 = wd5_t7 - wd5_t8;
-    let f5_7_t7 = wd5_t8 - wd5_t7;
-    let wd6_t1 = wd5_0 + qdr6 * v5_1;
-    let wd6_t3 = wd5_3 + qdr6 * v4_5;
-    let n1958 = X6_00 * wd6_t1;
-    store(&a[379], wd4_0);
-    store(&a[386], wd4_3);
-    store(&a[475], wd5_0);
-    store(&a[476], wd5_t5);
-    store(&a[477], wd5_t6);
-    store(&a[480], wd5_3);
-    store(&a[482], wd5_5);
-    store(&a[526], f5_7_t7);
-    store(&a[562], wd6_t1);
-    store(&a[564], wd6_t3);
-    store(&a[566], n1958);
-}
-/// Task 17 `qddr_6+wd_5..6+f_5^5,8+F_5`: 9 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[11]);
-    let qd_d6 = load(&a[23]);
-    let qdd_d6 = load(&a[29]);
-    let lambda6 = load(&a[35]);
-    let a5_5 = load(&a[146]);
-    let a5_7 = load(&a[148]);
-    let wd5_t5 = load(&a[476]);
-    let wd5_t6 = load(&a[477]);
-    let n1642 = load(&a[517]);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let wd5_2 = wd5_t5 - wd5_t6;
-    let f5_5_0 = wd5_2 + n1642;
-    let n1788 = wd5_t6 - wd5_t5;
-    let wd6_2 = qddr6 + wd5_2;
-    let n2445 = a5_5 * f5_5_0;
-    let n2456 = a5_7 * f5_5_0;
-    store(&a[478], wd5_2);
-    store(&a[518], f5_5_0);
-    store(&a[534], n1788);
-    store(&a[561], wd6_2);
-    store(&a[662], n2445);
-    store(&a[667], n2456);
-}
-/// Task 18 `f_4^1..4,6..10+adot_4^1..2+F_4+…`: 70 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_2 = load(&a[73]);
-    let a4_1 = load(&a[132]);
-    let a4_2 = load(&a[133]);
-    let a4_3 = load(&a[134]);
-    let a4_4 = load(&a[135]);
-    let a4_5 = load(&a[136]);
-    let a4_6 = load(&a[137]);
-    let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
-    let a4_10 = load(&a[141]);
-    let qddr4 = load(&a[235]);
-    let wd2_t6 = load(&a[255]);
-    let w4_t1 = load(&a[365]);
-    let w4_0 = load(&a[367]);
-    let w4_1 = load(&a[368]);
-    let w4_2 = load(&a[369]);
-    let w4_5 = load(&a[373]);
-    let wd4_1 = load(&a[380]);
-    let wd4_2 = load(&a[383]);
-    let wd4_3 = load(&a[386]);
-    let e4_t1 = load(&a[388]);
-    let e4_t2 = load(&a[389]);
-    let e4_2 = load(&a[390]);
-    let f4_1_t1 = load(&a[394]);
-    let f4_1_t2 = load(&a[395]);
-    let f4_1_t3 = load(&a[396]);
-    let f4_1_t5 = load(&a[398]);
-    let f4_1_t6 = load(&a[399]);
-    let f4_1_t7 = load(&a[400]);
-    let f4_1_t8 = load(&a[401]);
-    let f4_1_t14 = load(&a[404]);
-    let f4_1_t15 = load(&a[405]);
-    let f4_2_t1 = load(&a[410]);
-    let f4_2_0 = load(&a[411]);
-    let f4_5_0 = load(&a[422]);
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    let f4_1_t13 = w4_0 * f4_1_t3;
-    let f4_1_t16 = f4_1_t2 * f4_1_t8;
-    let f4_1_t17 = f4_1_t5 * f4_1_t7;
-    let f4_1_t18 = w4_1 * f4_1_t6;
-    let f4_1_1 = f4_1_t12 + f4_1_t13;
-    let f4_1_2 = f4_1_t14 - f4_1_t15;
-    let adot4_1_t1 = e4_t2 * f4_1_1;
-    let n1089 = e4_2 * f4_1_2;
-    let f4_2_2 = f4_1_t15 + f4_2_t1;
-    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
-    let adot4_2 = -(p4_2 * (e4_2 * f4_2_2 - (e4_t1 * f4_2_0 + e4_t2 * f4_2_1)));
-    let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
-    let f4_4_t3 = f4_1_t1 * f4_1_t7;
-    let f4_4_t6 = 2.0 * f4_1_t13;
-    let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t12 - f4_4_t6));
-    let f4_6_2 = wd4_1 + 2.0 * f4_1_t12;
-    let f4_7_5 = qddr4 - wd2_t6 + f4_4_t6;
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = f4_1_t16 + 2.0 * f4_1_t17;
-    let f4_8_2 = w4_t1 * f4_1_t6 - (f4_8_t1 + (f4_1_t18 + f4_8_t2)) - wd4_3;
-    let f4_9_t2 = 2.0 * f4_1_t18;
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 + f4_1_t17 + f4_9_t2) - w4_2 * f4_1_t5);
-    let f4_9_3 = wd4_1 + (f4_1_t12 - f4_4_t3);
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
-    let n2549 = a4_6 * f4_6_2;
-    let n2555 = a4_7 * f4_7_5;
-    let n2558 = a4_8 * f4_8_2;
-    let n2563 = a4_9 * f4_9_1;
-    let n2577 = a4_1 * f4_1_1 + a4_2 * f4_2_1 - a4_3 * f4_1_1;
-    let n2578 = a4_3 * f4_3_2 + (a4_1 * f4_1_2 + a4_2 * f4_2_2);
-    let n2579 = a4_4 * f4_4_0 + a4_5 * f4_5_0;
-    let n2595 = a4_9 * f4_9_3 + a4_10 * f4_10_3;
-    store(&a[408], adot4_1_t1);
-    store(&a[409], n1089);
-    store(&a[412], f4_3_2);
-    store(&a[417], f4_4_0);
-    store(&a[425], f4_6_2);
-    store(&a[433], f4_7_5);
-    store(&a[442], f4_8_2);
-    store(&a[451], f4_9_1);
-    store(&a[452], f4_9_3);
-    store(&a[456], f4_10_3);
-    store(&a[690], n2549);
-    store(&a[691], n2555);
-    store(&a[693], n2558);
-    store(&a[694], n2563);
-    store(&a[696], n2577);
-    store(&a[697], n2578);
-    store(&a[698], n2579);
-    store(&a[702], n2595);
-    store(&a[199], adot4_2);
-}
-/// Task 19 `f_4^1,3..5,7..10+adot_4^1,3..5,7..10,5^7+F_4+…`: 93 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_5 = load(&a[76]);
-    let a4_1 = load(&a[132]);
-    let a4_2 = load(&a[133]);
-    let a4_3 = load(&a[134]);
-    let a4_4 = load(&a[135]);
-    let a4_5 = load(&a[136]);
-    let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
-    let a4_10 = load(&a[141]);
-    let wd3_5 = load(&a[309]);
-    let v4_3 = load(&a[362]);
-    let v4_5 = load(&a[364]);
-    let w4_t1 = load(&a[365]);
-    let w4_0 = load(&a[367]);
-    let w4_2 = load(&a[369]);
-    let w4_3 = load(&a[370]);
-    let w4_5 = load(&a[373]);
-    let wd4_0 = load(&a[379]);
-    let wd4_t5 = load(&a[381]);
-    let wd4_t6 = load(&a[382]);
-    let wd4_5 = load(&a[387]);
-    let e4_t1 = load(&a[388]);
-    let e4_t2 = load(&a[389]);
-    let e4_2 = load(&a[390]);
-    let e4_4 = load(&a[392]);
-    let f4_1_t1 = load(&a[394]);
-    let f4_1_t2 = load(&a[395]);
-    let f4_1_t4 = load(&a[397]);
-    let f4_1_t5 = load(&a[398]);
-    let f4_1_t8 = load(&a[401]);
-    let f4_1_t9 = load(&a[402]);
-    let f4_1_t10 = load(&a[403]);
-    let n1069 = load(&a[406]);
-    let f4_2_0 = load(&a[411]);
-    let f4_4_t5 = load(&a[414]);
-    let n1129 = load(&a[415]);
-    let n1134 = load(&a[416]);
-    let f4_5_t1 = load(&a[420]);
-    let f4_5_t2 = load(&a[421]);
-    let f4_5_0 = load(&a[422]);
-    let n1224 = load(&a[428]);
-    let f4_7_4 = load(&a[432]);
-    let n1280 = load(&a[437]);
-    let f4_8_4 = load(&a[439]);
-    let n1315 = load(&a[440]);
-    let n1364 = load(&a[448]);
-    let f5_5_0 = load(&a[518]);
-    let e4_3 = v4_3 - w4_3;
-    let e4_5 = v4_5 - w4_5;
-    let f4_1_t11 = f4_1_t9 + f4_1_t10;
-    let f4_1_t19 = w4_5 * f4_1_t1;
-    let f4_1_t20 = w4_2 * f4_1_t4;
-    let f4_1_t21 = w4_t1 * f4_1_t4;
-    let f4_1_0 = wd4_0 + f4_1_t11;
-    let n1083 = e4_t1 * f4_1_0;
-    let f4_3_t1 = w4_2 * f4_1_t2;
-    let f4_3_0 = f4_1_t10 + f4_3_t1;
-    let n1113 = e4_t1 * f4_3_0;
-    let f4_4_t4 = w4_t1 * f4_1_t2;
-    let f4_4_2 = f4_4_t4 + n1129;
-    let f4_4_1 = wd4_0 + (f4_3_t1 + (f4_1_t9 + n1134));
-    let n1141 = e4_t2 * f4_4_1;
-    let n1145 = e4_2 * f4_4_2;
-    let f4_5_1 = 2.0 * f4_5_t1 - f4_4_t5;
-    let f4_5_2 = wd4_0 + (f4_1_t11 + (f4_5_t2 - f4_3_t1));
-    let adot4_5 = -(p4_5 * (e4_2 * f4_5_2 - (e4_t1 * f4_5_0 + e4_t2 * f4_5_1)));
-    let f4_7_t3 = f4_1_t1 * f4_1_t8;
-    let f4_7_3 = f4_4_t4 - f4_5_t1 + n1224;
-    let f4_7_t6 = 2.0 * (w4_0 * f4_1_t5);
-    let n1237 = -2.0 * f4_1_t21 - f4_7_t6;
+    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
     let f4_7_t7 = 2.0 * f4_1_t20;
-    let f4_7_t8 = 2.0 * n1069;
-    let n1242 = f4_7_t3 + (f4_1_t19 + f4_7_t7 - f4_7_t8);
+    let f4_7_t8 = 2.0 * (w4_0 * f4_1_t6);
+    let f4_7_2 = f4_7_t3 + (f4_1_t19 + f4_7_t7 - f4_7_t8) - wd3_5;
+    let f4_7_4 = wd4_2 + f4_5_t3;
+    let n1254 = e4_2 * f4_7_2;
     let n1256 = e4_3 * f4_7_3;
     let n1258 = e4_4 * f4_7_4;
-    let f4_8_0 = wd4_5 + (f4_1_t21 + f4_7_t6 - n1280);
-    let f4_8_3 = n1315 + (wd4_t5 - wd4_t6);
+    let f4_8_4 = f4_6_t1 + (n1154 - f4_5_t1);
+    let f4_8_t2 = f4_1_t16 + 2.0 * f4_1_t17;
+    let f4_8_2 = w4_t1 * f4_1_t6 - (f4_8_t1 + (f4_1_t18 + f4_8_t2)) - wd4_3;
+    let f4_8_3 = f4_2_t1 - f4_1_t14 + (wd4_t5 - wd4_t6);
     let f4_8_5 = wd4_0 + (f4_1_t10 - f4_5_t2);
+    let n1329 = e4_2 * f4_8_2;
     let n1331 = e4_3 * f4_8_3;
     let n1333 = e4_4 * f4_8_4;
-    let f4_9_5 = f4_4_t4 - n1364;
-    let n1373 = f4_7_t8 - (f4_1_t19 + f4_1_t20) - f4_7_t3;
-    let f4_9_4 = f4_3_t1 - f4_1_t9 - wd4_0;
-    let n1399 = e4_4 * f4_9_4;
-    let n1401 = e4_5 * f4_9_5;
+    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
+    let f4_9_t2 = 2.0 * f4_1_t18;
+    let f4_9_0 = wd3_5
+        + (f4_1_t4 * f4_1_t7 + (f4_7_t8 - (f4_1_t19 + f4_1_t20) - f4_7_t3));
+    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 + f4_1_t17 + f4_9_t2) - w4_2 * f4_1_t5);
+    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
     let f4_10_4 = f4_7_t7 - f4_7_t8 - wd3_5;
-    let f4_10_5 = wd4_5 + (2.0 * f4_1_t21 + f4_7_t6);
-    let n1446 = e4_5 * f4_10_5;
-    let n1737 = e4_5 * f5_5_0;
-    let n2556 = a4_8 * f4_8_0;
-    let n2576 = a4_3 * f4_3_0 + (a4_1 * f4_1_0 + a4_2 * f4_2_0);
-    let n2580 = a4_4 * f4_4_1 + a4_5 * f4_5_1;
-    let n2581 = a4_4 * f4_4_2 + a4_5 * f4_5_2;
-    let n2591 = a4_7 * f4_7_3 + a4_8 * f4_8_3;
-    let n2597 = a4_9 * f4_9_5 + a4_10 * f4_10_5;
-    let n2602 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + (a4_9 * f4_9_4 + a4_10 * f4_10_4);
-    store(&a[391], e4_3);
-    store(&a[393], e4_5);
-    store(&a[407], n1083);
-    store(&a[413], n1113);
-    store(&a[418], n1141);
-    store(&a[419], n1145);
-    store(&a[429], n1237);
-    store(&a[430], n1242);
-    store(&a[435], n1256);
-    store(&a[436], n1258);
-    store(&a[441], f4_8_0);
-    store(&a[443], f4_8_5);
-    store(&a[444], n1331);
-    store(&a[445], n1333);
-    store(&a[449], n1373);
-    store(&a[453], n1399);
-    store(&a[454], n1401);
-    store(&a[457], f4_10_4);
-    store(&a[458], n1446);
-    store(&a[532], n1737);
-    store(&a[692], n2556);
-    store(&a[695], n2576);
-    store(&a[699], n2580);
-    store(&a[700], n2581);
-    store(&a[701], n2591);
-    store(&a[703], n2597);
-    store(&a[704], n2602);
-    store(&a[202], adot4_5);
+    let n1442 = e4_3 * f4_10_3;
+    let n1444 = e4_4 * f4_10_4;
+    let n2540 = a4_3 * f4_3_0;
+    let n2553 = a4_5 * f4_5_0;
+    let n2559 = a4_6 * f4_6_0;
+    let n2560 = a4_6 * f4_6_1;
+    let n2579 = a4_8 * f4_8_5;
+    let n2584 = a4_7 * f4_7_4 + a4_8 * f4_8_4;
+    let n2586 = a4_9 * f4_9_0;
+    let n2587 = a4_9 * f4_9_1;
+    store(&a[424], e4_2);
+    store(&a[425], e4_3);
+    store(&a[426], e4_4);
+    store(&a[445], f4_1_2);
+    store(&a[452], f4_3_0);
+    store(&a[453], f4_3_2);
+    store(&a[456], f4_4_2);
+    store(&a[459], n1145);
+    store(&a[463], n1157);
+    store(&a[464], f4_5_0);
+    store(&a[466], f4_6_0);
+    store(&a[467], f4_6_1);
+    store(&a[472], f4_7_3);
+    store(&a[475], f4_7_2);
+    store(&a[477], n1254);
+    store(&a[478], n1256);
+    store(&a[479], n1258);
+    store(&a[483], f4_8_2);
+    store(&a[484], f4_8_3);
+    store(&a[485], f4_8_5);
+    store(&a[487], n1329);
+    store(&a[488], n1331);
+    store(&a[489], n1333);
+    store(&a[491], f4_9_5);
+    store(&a[492], f4_9_0);
+    store(&a[493], f4_9_1);
+    store(&a[497], f4_10_3);
+    store(&a[498], f4_10_4);
+    store(&a[501], n1442);
+    store(&a[502], n1444);
+    store(&a[752], n2540);
+    store(&a[755], n2553);
+    store(&a[758], n2559);
+    store(&a[759], n2560);
+    store(&a[765], n2579);
+    store(&a[766], n2584);
+    store(&a[767], n2586);
+    store(&a[768], n2587);
 }
-/// Task 20 `adot_4^1,3..4,6..7+f_4^7..10+F_4`: 65 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_1 = load(&a[72]);
-    let p4_3 = load(&a[74]);
-    let p4_4 = load(&a[75]);
-    let p4_6 = load(&a[77]);
-    let a4_6 = load(&a[137]);
-    let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
-    let a4_10 = load(&a[141]);
-    let wd3_5 = load(&a[309]);
-    let w4_2 = load(&a[369]);
-    let w4_5 = load(&a[373]);
-    let e4_t1 = load(&a[388]);
-    let e4_t2 = load(&a[389]);
-    let e4_2 = load(&a[390]);
-    let f4_1_t5 = load(&a[398]);
-    let f4_1_t6 = load(&a[399]);
-    let f4_1_t7 = load(&a[400]);
-    let f4_1_t8 = load(&a[401]);
-    let n1083 = load(&a[407]);
-    let adot4_1_t1 = load(&a[408]);
-    let n1089 = load(&a[409]);
-    let f4_3_2 = load(&a[412]);
-    let n1113 = load(&a[413]);
-    let f4_4_0 = load(&a[417]);
-    let n1141 = load(&a[418]);
-    let n1145 = load(&a[419]);
-    let f4_6_0 = load(&a[423]);
-    let f4_6_1 = load(&a[424]);
-    let f4_6_2 = load(&a[425]);
-    let f4_7_t2 = load(&a[426]);
-    let f4_7_t5 = load(&a[427]);
-    let n1237 = load(&a[429]);
-    let n1242 = load(&a[430]);
-    let f4_7_t9 = load(&a[431]);
-    let n1347 = load(&a[446]);
-    let n1373 = load(&a[449]);
-    let n2549 = load(&a[690]);
-    let n2556 = load(&a[692]);
-    let n2558 = load(&a[693]);
-    let n2563 = load(&a[694]);
-    let n2576 = load(&a[695]);
-    let n2577 = load(&a[696]);
-    let n2578 = load(&a[697]);
-    let n2579 = load(&a[698]);
-    let n2580 = load(&a[699]);
-    let n2581 = load(&a[700]);
-    let adot4_1 = -(p4_1 * (n1089 - (n1083 + adot4_1_t1)));
-    let adot4_3 = -(p4_3 * (adot4_1_t1 - n1113 + e4_2 * f4_3_2));
-    let adot4_4 = -(p4_4 * (n1145 - (e4_t1 * f4_4_0 + n1141)));
-    let adot4_6 = -(p4_6 * (e4_2 * f4_6_2 - (e4_t1 * f4_6_0 + e4_t2 * f4_6_1)));
-    let f4_7_t1 = w4_2 * f4_1_t6;
-    let f4_7_t4 = f4_1_t6 * f4_1_t7;
-    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
-    let f4_7_1 = n1237 + f4_7_t9;
-    let f4_7_2 = n1242 - wd3_5;
-    let n1255 = e4_2 * f4_7_2 - (e4_t1 * f4_7_0 + e4_t2 * f4_7_1);
-    let f4_8_1 = f4_7_t1 + f4_7_t4;
-    let f4_9_t1 = f4_7_t2 + f4_7_t5;
-    let f4_9_0 = wd3_5 + (n1347 + n1373);
-    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t8;
-    let n2604 = n2576 + n2579
-        + (n2556 + (a4_6 * f4_6_0 + a4_7 * f4_7_0) + (a4_9 * f4_9_0 + a4_10 * f4_10_0));
-    let n2605 = n2577 + n2580
-        + (n2563 + (a4_8 * f4_8_1 + (a4_6 * f4_6_1 + a4_7 * f4_7_1)));
-    let n2606 = n2578 + n2581 + (n2558 + (n2549 + a4_7 * f4_7_2) - a4_9 * f4_9_t1);
-    store(&a[434], n1255);
-    store(&a[438], f4_8_1);
-    store(&a[447], f4_9_t1);
-    store(&a[450], f4_9_0);
-    store(&a[455], f4_10_0);
-    store(&a[705], n2604);
-    store(&a[706], n2605);
-    store(&a[707], n2606);
-    store(&a[198], adot4_1);
-    store(&a[200], adot4_3);
-    store(&a[201], adot4_4);
-    store(&a[203], adot4_6);
-}
-/// Task 21 `adot_4^7..10`: 36 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_7 = load(&a[78]);
-    let p4_8 = load(&a[79]);
-    let p4_9 = load(&a[80]);
-    let p4_10 = load(&a[81]);
-    let e4_t1 = load(&a[388]);
-    let e4_t2 = load(&a[389]);
-    let e4_2 = load(&a[390]);
-    let e4_3 = load(&a[391]);
-    let e4_4 = load(&a[392]);
-    let e4_5 = load(&a[393]);
-    let f4_7_5 = load(&a[433]);
-    let n1255 = load(&a[434]);
-    let n1256 = load(&a[435]);
-    let n1258 = load(&a[436]);
-    let f4_8_1 = load(&a[438]);
-    let f4_8_0 = load(&a[441]);
-    let f4_8_2 = load(&a[442]);
-    let f4_8_5 = load(&a[443]);
-    let n1331 = load(&a[444]);
-    let n1333 = load(&a[445]);
-    let f4_9_t1 = load(&a[447]);
-    let f4_9_0 = load(&a[450]);
-    let f4_9_1 = load(&a[451]);
-    let f4_9_3 = load(&a[452]);
-    let n1399 = load(&a[453]);
-    let n1401 = load(&a[454]);
-    let f4_10_0 = load(&a[455]);
-    let f4_10_3 = load(&a[456]);
-    let f4_10_4 = load(&a[457]);
-    let n1446 = load(&a[458]);
-    let adot4_7 = -(p4_7 * (n1255 + n1256 + n1258 + e4_5 * f4_7_5));
-    let adot4_8 = -(p4_8
-        * (e4_2 * f4_8_2 - (e4_t1 * f4_8_0 + e4_t2 * f4_8_1) + n1331 + n1333
-            + e4_5 * f4_8_5));
-    let adot4_9 = -(p4_9
-        * (e4_3 * f4_9_3 - (e4_t1 * f4_9_0 + e4_t2 * f4_9_1 + e4_2 * f4_9_t1) + n1399
-            + n1401));
-    let adot4_10 = -(p4_10
-        * (e4_3 * f4_10_3 - e4_t1 * f4_10_0 + e4_4 * f4_10_4 + n1446));
-    store(&a[204], adot4_7);
-    store(&a[205], adot4_8);
-    store(&a[206], adot4_9);
-    store(&a[207], adot4_10);
-}
-/// Task 22 `e_5..6+f_5^7,6^1..2,4..5,7+v_6+…`: 29 operations (estimate).
+/// Task 22 `f_5^1,4,7,10,6^1,4..10+…`: 48 operations (estimate).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_7 = load(&a[148]);
-    let v5_t1 = load(&a[462]);
-    let w5_1 = load(&a[465]);
-    let w5_0 = load(&a[466]);
-    let w5_2 = load(&a[467]);
-    let e5_1 = load(&a[484]);
-    let f5_1_t5 = load(&a[491]);
-    let f5_1_t6 = load(&a[492]);
-    let X6_01 = load(&a[551]);
-    let X6_00 = load(&a[552]);
-    let n1917 = load(&a[553]);
-    let n1920 = load(&a[554]);
-    let w6_2 = load(&a[555]);
-    let w6_0 = load(&a[556]);
-    let w6_t1 = load(&a[557]);
-    let f6_1_t3 = load(&a[576]);
-    let f6_5_t2 = load(&a[600]);
-    let e5_t1 = v5_t1 + w5_0;
-    let f5_8_1 = w5_2 * f5_1_t5 + f5_1_t5 * f5_1_t6;
-    let n1796 = e5_1 * f5_8_1;
-    let v6_0 = n1917 - v5_t1 * X6_00;
-    let v6_1 = v5_t1 * X6_01 + n1920;
-    let w6_t2 = w5_1 * X6_00;
-    let w6_1 = w6_t2 - w6_t1;
-    let e6_0 = v6_0 - w6_0;
-    let e6_1 = v6_1 - w6_1;
-    let f6_1_t1 = 0.5 * v6_0;
-    let f6_1_t2 = 0.5 * v6_1;
-    let f6_1_t6 = w6_t1 - w6_t2;
-    let f6_1_t9 = w6_1 * f6_1_t3;
-    let f6_1_t10 = w6_2 * f6_1_t1;
-    let f6_1_t11 = w6_0 * f6_1_t3;
-    let n1999 = f6_1_t10 - f6_1_t11;
-    let f6_1_1 = f6_1_t10 + f6_1_t11;
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    let f6_4_t3 = f6_1_t2 * f6_1_t6;
-    let f6_4_t5 = 2.0 * f6_1_t11;
-    let f6_5_t1 = f6_1_t3 * f6_1_t6;
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    let n2451 = a5_7 * f5_8_1;
-    store(&a[483], e5_t1);
-    store(&a[523], f5_8_1);
-    store(&a[536], n1796);
-    store(&a[558], w6_1);
-    store(&a[569], e6_0);
-    store(&a[570], e6_1);
-    store(&a[574], f6_1_t1);
-    store(&a[575], f6_1_t2);
-    store(&a[579], f6_1_t6);
-    store(&a[581], f6_1_t9);
-    store(&a[582], f6_1_t10);
-    store(&a[583], n1999);
-    store(&a[585], f6_1_1);
-    store(&a[588], f6_2_t1);
-    store(&a[593], f6_4_t1);
-    store(&a[594], f6_4_t3);
-    store(&a[595], f6_4_t5);
-    store(&a[599], f6_5_t1);
-    store(&a[608], f6_7_3);
-    store(&a[665], n2451);
-}
-/// Task 23 `f_5^1..10+F_5+…`: 83 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_1 = load(&a[142]);
-    let a5_2 = load(&a[143]);
-    let a5_3 = load(&a[144]);
-    let a5_4 = load(&a[145]);
-    let a5_5 = load(&a[146]);
-    let a5_6 = load(&a[147]);
-    let a5_7 = load(&a[148]);
-    let a5_8 = load(&a[149]);
-    let a5_9 = load(&a[150]);
-    let a5_10 = load(&a[151]);
-    let w4_5 = load(&a[373]);
-    let wd4_5 = load(&a[387]);
-    let f4_1_t6 = load(&a[399]);
-    let f4_1_t8 = load(&a[401]);
-    let f4_7_t9 = load(&a[431]);
-    let w5_1 = load(&a[465]);
-    let w5_2 = load(&a[467]);
-    let w5_3 = load(&a[470]);
-    let wd5_1 = load(&a[474]);
-    let wd5_0 = load(&a[475]);
-    let wd5_3 = load(&a[480]);
-    let e5_1 = load(&a[484]);
-    let e5_2 = load(&a[485]);
-    let f5_1_t3 = load(&a[489]);
-    let f5_1_t4 = load(&a[490]);
-    let f5_1_t5 = load(&a[491]);
-    let f5_1_t6 = load(&a[492]);
-    let f5_1_t8 = load(&a[494]);
-    let n1541 = load(&a[495]);
-    let f5_1_t16 = load(&a[497]);
-    let f5_1_t17 = load(&a[498]);
-    let f5_3_t1 = load(&a[504]);
-    let n1620 = load(&a[512]);
-    let n1662 = load(&a[521]);
-    let n1720 = load(&a[524]);
-    let f5_7_t6 = load(&a[525]);
-    let n1846 = load(&a[542]);
-    let f5_10_1 = load(&a[547]);
-    let n2432 = load(&a[660]);
-    let n2439 = load(&a[661]);
-    let n2445 = load(&a[662]);
-    let n2446 = load(&a[663]);
-    let n2456 = load(&a[667]);
-    let n2457 = load(&a[668]);
-    let n2463 = load(&a[670]);
-    let n2467 = load(&a[672]);
-    let n2471 = load(&a[673]);
-    let f5_1_t9 = w5_1 * f5_1_t3;
-    let f5_1_t14 = w4_5 * f5_1_t3;
-    let f5_1_t15 = f4_1_t6 * f5_1_t6;
-    let f5_1_0 = wd5_0 + (f5_1_t8 + f5_1_t9);
-    let f5_2_0 = f5_1_t8 - f5_1_t9;
-    let f5_2_1 = wd5_1 + n1541;
-    let f5_3_0 = f5_1_t9 + f5_3_t1;
-    let f5_4_t8 = 2.0 * f5_1_t9;
-    let f5_4_0 = wd5_1 + n1620;
-    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 + f5_4_t8));
-    let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
-    let f5_6_2 = wd5_1 + n1662;
-    let n1669 = e5_2 * f5_6_2;
+    let v4_5 = load(&a[395]);
+    let v5_3 = load(&a[509]);
+    let w5_2 = load(&a[516]);
+    let w5_t3 = load(&a[517]);
+    let w5_t4 = load(&a[518]);
+    let w5_3 = load(&a[519]);
+    let f5_1_t3 = load(&a[539]);
+    let f5_1_t5 = load(&a[541]);
+    let f5_1_t6 = load(&a[542]);
+    let n1559 = load(&a[548]);
+    let f5_4_t1 = load(&a[557]);
+    let f5_5_t1 = load(&a[567]);
+    let X6_01 = load(&a[600]);
+    let X6_00 = load(&a[601]);
+    let w6_2 = load(&a[605]);
+    let w6_0 = load(&a[606]);
+    let w6_1 = load(&a[607]);
+    let w6_t4 = load(&a[610]);
+    let f6_1_t1 = load(&a[622]);
+    let f6_1_t3 = load(&a[623]);
+    let f6_1_t5 = load(&a[625]);
+    let f6_1_t6 = load(&a[626]);
+    let f6_1_t13 = load(&a[632]);
+    let f6_4_t1 = load(&a[645]);
+    let f5_1_t7 = w5_t4 - w5_t3;
+    let f5_4_t5 = -2.0 * f5_4_t1;
     let f5_7_t3 = w5_3 * f5_1_t3;
-    let f5_7_2 = wd4_5 + (f5_7_t3 + (f5_1_t16 + n1720 - f5_7_t6));
-    let n1733 = e5_2 * f5_7_2;
-    let f5_8_t1 = f4_1_t8 * f5_1_t3;
-    let f5_8_t2 = 2.0 * f5_1_t15;
-    let f5_8_t3 = 2.0 * (w5_1 * f5_1_t5);
-    let f5_8_t4 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_8_t2 + f5_8_t3));
-    let f5_8_5 = wd5_0 + f5_4_t8;
-    let n1798 = e5_2 * f5_8_t4;
-    let f5_9_0 = f4_7_t9
-        + (f5_1_t4 * f5_1_t6 + (f5_7_t6 - (f5_1_t16 + f5_1_t17) - f5_7_t3));
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_8_t3 + (f5_1_t14 + f5_1_t15)) - f4_1_t6 * w5_2);
-    let f5_9_4 = n1846 - wd5_0;
-    let n1854 = e5_1 * f5_9_1;
-    let f5_10_3 = wd5_3 + (f5_8_t2 + f5_8_t3);
-    let n2447 = a5_5 * f5_5_2;
-    let n2465 = a5_9 * f5_9_0;
-    let n2484 = a5_3 * f5_3_0 + (a5_1 * f5_1_0 + a5_2 * f5_2_0)
-        + (a5_4 * f5_4_0 + n2445);
-    let n2485 = n2432 + a5_2 * f5_2_1 - n2439 + (a5_4 * f5_4_1 + n2446);
-    let n2495 = n2457 + a5_8 * f5_8_5;
-    let n2496 = a5_9 * f5_9_1 + a5_10 * f5_10_1;
-    let n2497 = n2467 + a5_10 * f5_10_3;
-    let n2502 = n2471 + (a5_6 * f5_6_2 + a5_7 * f5_7_2 - a5_8 * f5_8_t4);
-    let n2504 = n2456 + n2463 + (a5_9 * f5_9_4 + a5_10 * f5_7_2);
-    store(&a[501], f5_1_0);
-    store(&a[502], f5_2_0);
-    store(&a[503], f5_2_1);
-    store(&a[505], f5_3_0);
-    store(&a[513], f5_4_0);
-    store(&a[514], f5_4_1);
-    store(&a[519], f5_5_2);
-    store(&a[522], n1669);
-    store(&a[527], f5_7_2);
-    store(&a[530], n1733);
-    store(&a[535], f5_8_5);
-    store(&a[538], n1798);
-    store(&a[543], f5_9_0);
-    store(&a[545], f5_9_4);
-    store(&a[546], n1854);
-    store(&a[548], f5_10_3);
-    store(&a[664], n2447);
-    store(&a[671], n2465);
-    store(&a[675], n2484);
-    store(&a[676], n2485);
-    store(&a[678], n2495);
-    store(&a[679], n2496);
-    store(&a[680], n2497);
-    store(&a[681], n2502);
-    store(&a[683], n2504);
-}
-/// Task 24 `v_6+w_6+f_6^1,7..8,10+…`: 29 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_10 = load(&a[161]);
-    let v4_5 = load(&a[364]);
-    let w4_5 = load(&a[373]);
-    let v5_3 = load(&a[463]);
-    let w5_3 = load(&a[470]);
-    let X6_01 = load(&a[551]);
-    let X6_00 = load(&a[552]);
-    let w6_2 = load(&a[555]);
-    let w6_0 = load(&a[556]);
-    let f6_1_t3 = load(&a[576]);
+    let f5_8_1 = w5_2 * f5_1_t5 + f5_1_t5 * f5_1_t6;
+    let n1708 = f5_4_t5 - f5_5_t1;
+    let f5_7_t6 = 2.0 * n1559;
+    let n1882 = f5_1_t5 * f5_1_t7;
     let v6_3 = v5_3 * X6_00 + v4_5 * X6_01;
-    let v6_4 = v4_5 * X6_00 - v5_3 * X6_01;
-    let w6_3 = w5_3 * X6_00 + w4_5 * X6_01;
     let w6_t3 = w5_3 * X6_01;
-    let w6_t4 = w4_5 * X6_00;
     let w6_4 = w6_t4 - w6_t3;
-    let e6_3 = v6_3 - w6_3;
-    let e6_4 = v6_4 - w6_4;
     let f6_1_t4 = 0.5 * v6_3;
-    let f6_1_t5 = 0.5 * v6_4;
     let f6_1_t7 = w6_t3 - w6_t4;
     let f6_1_t14 = w6_4 * f6_1_t3;
-    let f6_7_t2 = 2.0 * (w6_0 * f6_1_t5);
-    let f6_7_t4 = 2.0 * (w6_2 * f6_1_t4);
-    let f6_8_t1 = f6_1_t3 * f6_1_t7;
-    let f6_8_t2 = 2.0 * (w6_2 * f6_1_t5);
-    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t7;
-    let n2378 = a6_10 * f6_10_2;
-    store(&a[559], w6_4);
-    store(&a[572], e6_3);
-    store(&a[573], e6_4);
-    store(&a[577], f6_1_t4);
-    store(&a[578], f6_1_t5);
-    store(&a[580], f6_1_t7);
-    store(&a[584], f6_1_t14);
-    store(&a[609], f6_7_t2);
-    store(&a[610], f6_7_t4);
-    store(&a[617], f6_8_t1);
-    store(&a[619], f6_8_t2);
-    store(&a[632], f6_10_2);
-    store(&a[646], n2378);
-}
-/// Task 25 `f_5^1,7..8,10,6^1,4..10+F_5..6+…`: 83 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_7 = load(&a[148]);
-    let a5_8 = load(&a[149]);
-    let a5_10 = load(&a[151]);
-    let a6_4 = load(&a[155]);
-    let a6_6 = load(&a[157]);
-    let a6_7 = load(&a[158]);
-    let a6_8 = load(&a[159]);
-    let a6_9 = load(&a[160]);
-    let a6_10 = load(&a[161]);
-    let w4_5 = load(&a[373]);
-    let f4_1_t6 = load(&a[399]);
-    let f4_1_t8 = load(&a[401]);
-    let w5_1 = load(&a[465]);
-    let w5_0 = load(&a[466]);
-    let w5_3 = load(&a[470]);
-    let wd5_5 = load(&a[482]);
-    let e5_t1 = load(&a[483]);
-    let e5_1 = load(&a[484]);
-    let f5_1_t1 = load(&a[487]);
-    let f5_1_t2 = load(&a[488]);
-    let f5_1_t4 = load(&a[490]);
-    let f5_1_t5 = load(&a[491]);
-    let f5_1_t7 = load(&a[493]);
-    let f5_8_1 = load(&a[523]);
-    let f5_7_t7 = load(&a[526]);
-    let n1796 = load(&a[536]);
-    let w6_0 = load(&a[556]);
-    let w6_1 = load(&a[558]);
-    let w6_4 = load(&a[559]);
-    let e6_0 = load(&a[569]);
-    let e6_2 = load(&a[571]);
-    let f6_1_t1 = load(&a[574]);
-    let f6_1_t4 = load(&a[577]);
-    let f6_1_t5 = load(&a[578]);
-    let f6_1_t6 = load(&a[579]);
-    let f6_1_t7 = load(&a[580]);
-    let f6_1_t14 = load(&a[584]);
-    let f6_4_t1 = load(&a[593]);
-    let f6_4_t3 = load(&a[594]);
-    let f6_5_t2 = load(&a[600]);
-    let f6_7_t2 = load(&a[609]);
-    let f6_8_t2 = load(&a[619]);
-    let n2378 = load(&a[646]);
-    let f5_1_t18 = f4_1_t8 * f5_1_t1;
-    let f5_1_t19 = f5_1_t18 + w5_3 * f5_1_t2;
-    let f5_7_t1 = w4_5 * f5_1_t1;
-    let f5_7_t2 = f5_1_t2 * f5_1_t7;
-    let f5_7_t4 = 2.0 * (w5_1 * f5_1_t4);
-    let f5_7_t5 = 2.0 * (f4_1_t6 * w5_0);
-    let f5_7_1 = f5_7_t4 - f5_1_t19 - f5_7_t5 - f5_7_t1 - f5_7_t2 + f5_7_t7;
-    let n1732 = e5_t1 * f5_8_1 + e5_1 * f5_7_1;
-    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + (f5_1_t19 - f5_7_t4))));
-    let n1797 = n1796 - e5_t1 * f5_8_0;
-    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_7_t5 + (f5_1_t18 - f5_7_t4)));
     let f6_1_t15 = f5_1_t5 * w6_1;
     let f6_1_t16 = f6_1_t1 * f6_1_t7;
     let f6_1_t17 = f6_1_t4 * f6_1_t6;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_t4 = 2.0 * f6_4_t2;
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    let n2079 = e6_2 * f6_4_2;
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    let f6_6_0 = 2.0 * f6_4_t1 - f6_5_t2;
+    let n2069 = f6_4_t4 - f6_4_t1;
+    let f6_5_t1 = f6_1_t3 * f6_1_t6;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let f6_5_t3 = 2.0 * f6_1_t13;
+    let n2110 = 2.0 * f6_4_t1;
+    let n2130 = f6_1_t5 * f6_1_t6;
     let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_0 = f6_1_t5 * f6_1_t6 + w6_1 * f6_1_t5;
-    let f6_7_t3 = f6_7_t1 + (f6_1_t16 + 2.0 * f6_1_t17 + f6_7_t2);
-    let f6_7_1 = f5_7_t7 - f6_7_t3;
-    let n2177 = e6_0 * f6_7_0;
-    let f6_8_4 = -2.0 * f6_4_t2 - f6_5_t2;
-    let n2227 = f5_1_t5 * f6_1_t6 + (f6_8_t2 - f6_1_t14 - f6_1_t15);
-    let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t2 + (f6_1_t16 + f6_1_t17)) - w6_1 * f6_1_t4);
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
+    let f6_7_t2 = 2.0 * (w6_0 * f6_1_t5);
+    let f6_7_t5 = 2.0 * (f5_1_t5 * w6_0);
+    let f6_8_t1 = f6_1_t3 * f6_1_t7;
+    let f6_8_t2 = 2.0 * (w6_2 * f6_1_t5);
+    let n2228 = f5_1_t5 * f6_1_t6 + (f6_8_t2 - f6_1_t14 - f6_1_t15) - f6_8_t1;
+    let n2269 = f6_4_t1 + f6_4_t4;
     let f6_9_t1 = 2.0 * f6_1_t15;
-    let n2278 = f6_1_t14 - f6_8_t2 + f6_9_t1;
+    let n2279 = f6_8_t1 + (f6_1_t14 - f6_8_t2 + f6_9_t1);
     let n2328 = f6_9_t1 - f6_8_t2;
-    let f6_10_5 = wd5_5 + f6_7_t3;
-    let n2353 = a6_4 * f6_4_2;
-    let n2361 = a6_7 * f6_7_1;
-    let n2397 = a6_8 * f6_8_0 + (a6_6 * f6_6_0 + a6_7 * f6_7_0);
-    let n2402 = n2378 - a6_9 * f6_7_0;
-    let n2405 = a6_9 * f6_9_5 + a6_10 * f6_10_5;
-    let n2453 = a5_7 * f5_7_1;
-    let n2458 = a5_8 * f5_8_0;
-    let n2474 = a5_10 * f5_10_5;
-    store(&a[529], n1732);
-    store(&a[537], n1797);
-    store(&a[549], f5_10_5);
-    store(&a[598], n2079);
-    store(&a[601], f6_5_1);
-    store(&a[604], f6_6_0);
-    store(&a[607], f6_7_0);
-    store(&a[611], f6_7_1);
-    store(&a[615], n2177);
-    store(&a[618], f6_8_4);
-    store(&a[620], n2227);
-    store(&a[621], f6_8_0);
-    store(&a[626], f6_9_5);
-    store(&a[627], n2278);
-    store(&a[633], n2328);
-    store(&a[635], f6_10_5);
-    store(&a[639], n2353);
-    store(&a[642], n2361);
-    store(&a[652], n2397);
-    store(&a[653], n2402);
-    store(&a[654], n2405);
-    store(&a[666], n2453);
-    store(&a[669], n2458);
-    store(&a[674], n2474);
+    store(&a[543], f5_1_t7);
+    store(&a[558], f5_4_t5);
+    store(&a[576], f5_7_t3);
+    store(&a[577], f5_8_1);
+    store(&a[578], n1708);
+    store(&a[580], f5_7_t6);
+    store(&a[595], n1882);
+    store(&a[602], v6_3);
+    store(&a[611], w6_4);
+    store(&a[624], f6_1_t4);
+    store(&a[627], f6_1_t7);
+    store(&a[634], f6_1_t16);
+    store(&a[635], f6_1_t17);
+    store(&a[646], f6_4_t2);
+    store(&a[648], f6_4_t4);
+    store(&a[649], n2069);
+    store(&a[654], f6_5_t1);
+    store(&a[655], f6_5_t2);
+    store(&a[656], f6_5_t3);
+    store(&a[660], n2110);
+    store(&a[666], n2130);
+    store(&a[667], f6_7_t1);
+    store(&a[670], f6_7_t2);
+    store(&a[671], f6_7_t5);
+    store(&a[678], n2228);
+    store(&a[684], n2269);
+    store(&a[685], n2279);
+    store(&a[691], n2328);
 }
-/// Task 26 `f_5^1,3..4,6..9+adot_5^6..8+F_5+…`: 52 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_6 = load(&a[87]);
-    let a5_1 = load(&a[142]);
-    let a5_2 = load(&a[143]);
-    let a5_3 = load(&a[144]);
-    let a5_4 = load(&a[145]);
-    let a5_6 = load(&a[147]);
-    let a5_7 = load(&a[148]);
-    let a5_8 = load(&a[149]);
-    let a5_9 = load(&a[150]);
-    let v5_3 = load(&a[463]);
-    let w5_1 = load(&a[465]);
-    let w5_3 = load(&a[470]);
-    let wd5_2 = load(&a[478]);
-    let e5_t1 = load(&a[483]);
-    let e5_1 = load(&a[484]);
-    let f5_1_t1 = load(&a[487]);
-    let f5_1_t13 = load(&a[496]);
-    let f5_4_t4 = load(&a[507]);
-    let f5_4_t5 = load(&a[508]);
-    let f5_4_t6 = load(&a[509]);
-    let f5_5_t1 = load(&a[515]);
-    let f5_6_t1 = load(&a[520]);
-    let n1669 = load(&a[522]);
-    let f5_8_1 = load(&a[523]);
-    let n1732 = load(&a[529]);
-    let n1733 = load(&a[530]);
-    let n1788 = load(&a[534]);
-    let n1797 = load(&a[537]);
-    let n1798 = load(&a[538]);
-    let n2447 = load(&a[664]);
-    let n2451 = load(&a[665]);
-    let n2453 = load(&a[666]);
-    let n2458 = load(&a[669]);
-    let n2465 = load(&a[671]);
-    let n2474 = load(&a[674]);
-    let n2484 = load(&a[675]);
-    let n2485 = load(&a[676]);
-    let n2495 = load(&a[678]);
-    let n2496 = load(&a[679]);
-    let n2497 = load(&a[680]);
-    let e5_3 = v5_3 - w5_3;
-    let f5_1_t12 = w5_1 * f5_1_t1;
-    let f5_2_2 = f5_1_t12 + f5_1_t13;
-    let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
-    let f5_4_2 = f5_4_t6 - f5_4_t4;
-    let f5_6_0 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    let f5_6_t2 = 2.0 * f5_1_t12;
-    let f5_6_1 = wd5_2 - f5_6_t2;
-    let adot5_6 = -(p5_6 * (e5_1 * f5_6_1 - e5_t1 * f5_6_0 + n1669));
-    let f5_7_3 = f5_6_t1 + (f5_4_t5 - f5_5_t1);
-    let n1736 = n1732 + n1733 + e5_3 * f5_7_3;
-    let f5_8_3 = f5_6_t2 + n1788;
-    let n1802 = n1797 - n1798 + e5_3 * f5_8_3;
-    let f5_9_5 = f5_4_t5 - f5_4_t6;
-    let n2486 = a5_3 * f5_3_2 + (a5_2 * f5_2_2 - a5_1 * f5_2_2)
-        + (a5_4 * f5_4_2 + n2447);
-    let n2503 = a5_7 * f5_7_3 + a5_8 * f5_8_3 + n2497;
-    let n2505 = n2495 + (a5_9 * f5_9_5 + n2474);
-    let n2506 = n2484 + (n2465 + (n2458 + (a5_6 * f5_6_0 - n2451)));
-    let n2507 = n2485 + (a5_8 * f5_8_1 + (a5_6 * f5_6_1 + n2453) + n2496);
-    store(&a[486], e5_3);
-    store(&a[500], f5_2_2);
-    store(&a[506], f5_3_2);
-    store(&a[510], f5_4_2);
-    store(&a[531], n1736);
-    store(&a[539], n1802);
-    store(&a[540], f5_9_5);
-    store(&a[677], n2486);
-    store(&a[682], n2503);
-    store(&a[684], n2505);
-    store(&a[685], n2506);
-    store(&a[686], n2507);
-    store(&a[213], adot5_6);
-}
-/// Task 27 `adot_5^1..5`: 33 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_1 = load(&a[82]);
-    let p5_2 = load(&a[83]);
-    let p5_3 = load(&a[84]);
-    let p5_4 = load(&a[85]);
-    let p5_5 = load(&a[86]);
-    let e5_t1 = load(&a[483]);
-    let e5_1 = load(&a[484]);
-    let e5_2 = load(&a[485]);
-    let f5_1_1 = load(&a[499]);
-    let f5_2_2 = load(&a[500]);
-    let f5_1_0 = load(&a[501]);
-    let f5_2_0 = load(&a[502]);
-    let f5_2_1 = load(&a[503]);
-    let f5_3_0 = load(&a[505]);
-    let f5_3_2 = load(&a[506]);
-    let f5_4_2 = load(&a[510]);
-    let f5_4_0 = load(&a[513]);
-    let f5_4_1 = load(&a[514]);
-    let f5_5_1 = load(&a[516]);
-    let f5_5_0 = load(&a[518]);
-    let f5_5_2 = load(&a[519]);
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let adot5_1_t2 = e5_2 * f5_2_2;
-    let adot5_1 = -(p5_1 * (adot5_1_t1 - e5_t1 * f5_1_0 - adot5_1_t2));
-    let adot5_2 = -(p5_2 * (adot5_1_t2 + (e5_1 * f5_2_1 - e5_t1 * f5_2_0)));
-    let adot5_3 = -(p5_3 * (e5_2 * f5_3_2 - (adot5_1_t1 + e5_t1 * f5_3_0)));
-    let adot5_4 = -(p5_4 * (e5_1 * f5_4_1 - e5_t1 * f5_4_0 + e5_2 * f5_4_2));
-    let adot5_5 = -(p5_5 * (e5_1 * f5_5_1 - e5_t1 * f5_5_0 + e5_2 * f5_5_2));
-    store(&a[208], adot5_1);
-    store(&a[209], adot5_2);
-    store(&a[210], adot5_3);
-    store(&a[211], adot5_4);
-    store(&a[212], adot5_5);
-}
-/// Task 28 `wd_6+f_6^1..9+F_6+…`: 83 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 23 `f_6^1..9+adot_6^1,4..7,9+F_6+…`: 67 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let qdd_d6 = load(&a[29]);
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
     let a6_3 = load(&a[154]);
@@ -1994,545 +1712,1021 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let a6_7 = load(&a[158]);
     let a6_8 = load(&a[159]);
     let a6_9 = load(&a[160]);
-    let a6_10 = load(&a[161]);
-    let f5_1_t5 = load(&a[491]);
-    let X6_01 = load(&a[551]);
-    let X6_00 = load(&a[552]);
-    let w6_2 = load(&a[555]);
-    let w6_0 = load(&a[556]);
-    let wd6_2 = load(&a[561]);
-    let wd6_t1 = load(&a[562]);
-    let wd6_t2 = load(&a[563]);
-    let wd6_t3 = load(&a[564]);
-    let wd6_t4 = load(&a[565]);
-    let n1958 = load(&a[566]);
-    let n1959 = load(&a[567]);
-    let e6_2 = load(&a[571]);
-    let f6_1_t1 = load(&a[574]);
-    let f6_1_t2 = load(&a[575]);
-    let f6_1_t6 = load(&a[579]);
-    let f6_1_t9 = load(&a[581]);
-    let f6_1_t10 = load(&a[582]);
-    let n1999 = load(&a[583]);
-    let f6_1_1 = load(&a[585]);
-    let f6_2_t1 = load(&a[588]);
-    let f6_4_t5 = load(&a[595]);
-    let f6_5_t1 = load(&a[599]);
-    let f6_7_t4 = load(&a[610]);
-    let f6_10_2 = load(&a[632]);
-    let wd6_0 = n1958 + n1959;
-    let wd6_t5 = X6_01 * wd6_t1;
-    let wd6_t6 = X6_00 * wd6_t2;
-    let wd6_1 = wd6_t6 - wd6_t5;
-    let wd6_3 = X6_00 * wd6_t3 + X6_01 * wd6_t4;
-    let wd6_t7 = X6_01 * wd6_t3;
-    let wd6_t8 = X6_00 * wd6_t4;
-    let wd6_4 = wd6_t8 - wd6_t7;
-    let f6_1_t8 = w6_2 * f6_1_t2;
-    let f6_1_t12 = f6_1_t1 * f6_1_t6;
-    let f6_1_t13 = w6_0 * f6_1_t2;
-    let f6_1_2 = f6_1_t12 - f6_1_t13;
+    let n201 = load(&a[236]);
+    let wd5_2 = load(&a[530]);
+    let X6_01 = load(&a[600]);
+    let X6_00 = load(&a[601]);
+    let v6_4 = load(&a[604]);
+    let w6_4 = load(&a[611]);
+    let wd6_t1 = load(&a[613]);
+    let wd6_t2 = load(&a[614]);
+    let e6_0 = load(&a[618]);
+    let e6_1 = load(&a[619]);
+    let f6_1_t8 = load(&a[628]);
+    let f6_1_t9 = load(&a[629]);
+    let f6_1_t12 = load(&a[631]);
+    let n2002 = load(&a[633]);
+    let f6_1_1 = load(&a[636]);
+    let f6_2_t1 = load(&a[640]);
+    let f6_4_t2 = load(&a[646]);
+    let f6_4_t4 = load(&a[648]);
+    let f6_5_t1 = load(&a[654]);
+    let f6_5_t2 = load(&a[655]);
+    let f6_5_t3 = load(&a[656]);
+    let n2110 = load(&a[660]);
+    let n2113 = load(&a[661]);
+    let n2229 = load(&a[679]);
+    let n2342 = load(&a[694]);
+    let n2345 = load(&a[695]);
+    let n2346 = load(&a[696]);
+    let n2351 = load(&a[697]);
+    let n2357 = load(&a[699]);
+    let n2380 = load(&a[709]);
+    let qddr6 = qdd_d6 - n201;
+    let wd6_2 = qddr6 + wd5_2;
+    let wd6_0 = X6_00 * wd6_t1 + X6_01 * wd6_t2;
+    let e6_4 = v6_4 - w6_4;
     let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
+    let n2032 = e6_0 * f6_1_0;
     let f6_3_0 = f6_1_t8 + f6_1_t9;
-    let f6_2_2 = f6_1_t13 + f6_2_t1;
-    let f6_2_1 = wd6_1 + n1999;
-    let n2049 = e6_2 * f6_2_2;
-    let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
-    let n2058 = e6_2 * f6_3_2;
-    let f6_4_0 = wd6_1 - f6_4_t5;
+    let f6_3_2 = wd6_2 + n2002;
     let f6_4_1 = wd6_0 + 2.0 * f6_1_t9;
-    let f6_5_t3 = 2.0 * f6_1_t13;
+    let n2077 = e6_1 * f6_4_1;
+    let f6_5_1 = f6_5_t2 - f6_4_t4;
     let f6_5_t4 = 2.0 * f6_1_t8;
     let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t12 + f6_5_t3));
     let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t9 - f6_5_t4));
-    let f6_6_1 = wd6_2 + (f6_1_t12 - f6_2_t1);
-    let f6_6_2 = wd6_1 + 2.0 * f6_1_t10;
-    let f6_7_t5 = 2.0 * (f5_1_t5 * w6_0);
-    let f6_7_2 = wd6_4 + (f6_7_t4 - f6_7_t5);
+    let n2101 = e6_1 * f6_5_1;
+    let f6_6_0 = n2110 - f6_5_t2;
+    let f6_6_1 = wd6_2 + n2113;
+    let n2117 = e6_0 * f6_6_0;
+    let n2118 = e6_1 * f6_6_1;
     let f6_7_4 = wd6_2 + f6_5_t3;
-    let f6_7_5 = f6_4_t5 + (wd6_t5 - wd6_t6);
-    let f6_8_3 = f6_2_t1 - f6_1_t12 - wd6_2;
+    let n2184 = e6_4 * f6_7_4;
+    let f6_8_4 = -2.0 * f6_4_t2 - f6_5_t2;
+    let f6_8_3 = n2229 - wd6_2;
     let f6_8_5 = wd6_0 + (f6_1_t9 - f6_5_t1);
-    let f6_9_0 = f6_7_t5 - f6_7_t4 + (wd6_t7 - wd6_t8);
     let f6_9_4 = f6_5_t4 - wd6_0;
-    let n2331 = e6_2 * f6_10_2;
-    let n2352 = a6_4 * f6_4_1;
-    let n2356 = a6_5 * f6_5_2;
-    let n2358 = a6_6 * f6_6_1;
-    let n2365 = a6_7 * f6_7_5;
-    let n2370 = a6_8 * f6_8_5;
-    let n2371 = a6_9 * f6_9_0;
-    let n2380 = a6_10 * f6_7_2;
-    let n2386 = a6_1 * f6_1_1 + a6_2 * f6_2_1 - a6_3 * f6_1_1;
-    let n2387 = a6_3 * f6_3_2 + (a6_1 * f6_1_2 + a6_2 * f6_2_2);
-    let n2391 = a6_3 * f6_3_0 + (a6_1 * f6_1_0 - a6_2 * f6_3_0)
-        + (a6_4 * f6_4_0 + a6_5 * f6_5_0);
-    let n2396 = a6_6 * f6_6_2 + a6_7 * f6_7_2;
-    store(&a[568], wd6_3);
-    store(&a[586], f6_1_2);
-    store(&a[587], f6_1_0);
-    store(&a[589], f6_3_0);
-    store(&a[590], f6_2_1);
-    store(&a[591], n2049);
-    store(&a[592], n2058);
-    store(&a[596], f6_4_0);
-    store(&a[597], f6_4_1);
-    store(&a[602], f6_5_0);
-    store(&a[603], f6_5_2);
-    store(&a[605], f6_6_1);
-    store(&a[606], f6_6_2);
-    store(&a[612], f6_7_2);
-    store(&a[613], f6_7_4);
-    store(&a[614], f6_7_5);
-    store(&a[623], f6_8_3);
-    store(&a[624], f6_8_5);
-    store(&a[628], f6_9_0);
-    store(&a[630], f6_9_4);
-    store(&a[636], n2331);
-    store(&a[638], n2352);
-    store(&a[640], n2356);
-    store(&a[641], n2358);
-    store(&a[643], n2365);
-    store(&a[644], n2370);
-    store(&a[645], n2371);
-    store(&a[647], n2380);
-    store(&a[648], n2386);
-    store(&a[649], n2387);
-    store(&a[650], n2391);
-    store(&a[651], n2396);
+    let n2293 = e6_4 * f6_9_4;
+    let n2356 = n2342 + n2346 + a6_3 * f6_3_2;
+    let n2365 = a6_5 * f6_5_2;
+    let n2372 = a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0 + n2357 + a6_5 * f6_5_0
+        + a6_6 * f6_6_0;
+    let n2373 = a6_1 * f6_1_1 + n2345 - n2351 + a6_4 * f6_4_1 + a6_5 * f6_5_1
+        + a6_6 * f6_6_1;
+    let n2386 = a6_8 * f6_8_3;
+    let n2393 = n2380 + a6_8 * f6_8_5;
+    let n2405 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + a6_9 * f6_9_4;
+    store(&a[621], e6_4);
+    store(&a[637], n2032);
+    store(&a[641], f6_3_0);
+    store(&a[644], f6_3_2);
+    store(&a[652], n2077);
+    store(&a[657], f6_5_0);
+    store(&a[658], f6_5_2);
+    store(&a[659], n2101);
+    store(&a[664], n2117);
+    store(&a[665], n2118);
+    store(&a[676], n2184);
+    store(&a[677], f6_8_4);
+    store(&a[682], f6_8_3);
+    store(&a[683], f6_8_5);
+    store(&a[688], n2293);
+    store(&a[698], n2356);
+    store(&a[701], n2365);
+    store(&a[703], n2372);
+    store(&a[704], n2373);
+    store(&a[711], n2386);
+    store(&a[712], n2393);
+    store(&a[719], n2405);
 }
-/// Task 29 `f_6^8..10+F_6+tau_6`: 26 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_5 = load(&a[156]);
+/// Task 24 `f_4^1..2,4,7..10,5^1,5,7..10+F_4..5+…`: 82 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_1 = load(&a[132]);
+    let a4_2 = load(&a[133]);
+    let a4_4 = load(&a[135]);
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a5_5 = load(&a[146]);
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a5_9 = load(&a[150]);
+    let a5_10 = load(&a[151]);
+    let v4_t1 = load(&a[385]);
+    let w4_1 = load(&a[400]);
+    let w4_2 = load(&a[403]);
+    let w4_5 = load(&a[409]);
+    let wd4_0 = load(&a[415]);
+    let wd4_5 = load(&a[421]);
+    let e4_t1 = load(&a[422]);
+    let f4_1_t6 = load(&a[432]);
+    let f4_1_t7 = load(&a[433]);
+    let f4_1_t8 = load(&a[434]);
+    let f4_1_t9 = load(&a[435]);
+    let f4_1_t10 = load(&a[436]);
+    let f4_1_t11 = load(&a[437]);
+    let f4_2_1 = load(&a[449]);
+    let f4_3_t1 = load(&a[451]);
+    let f4_5_1 = load(&a[462]);
+    let f4_7_t2 = load(&a[469]);
+    let f4_7_t5 = load(&a[471]);
+    let f4_7_t9 = load(&a[474]);
+    let n1305 = load(&a[482]);
+    let n1436 = load(&a[496]);
+    let v5_1 = load(&a[505]);
+    let v5_2 = load(&a[508]);
+    let w5_1 = load(&a[511]);
+    let w5_2 = load(&a[516]);
+    let w5_3 = load(&a[519]);
+    let wd5_0 = load(&a[527]);
+    let wd5_3 = load(&a[531]);
+    let f5_1_t3 = load(&a[539]);
+    let f5_1_t4 = load(&a[540]);
+    let f5_1_t5 = load(&a[541]);
+    let f5_1_t6 = load(&a[542]);
+    let f5_1_t7 = load(&a[543]);
+    let f5_1_t8 = load(&a[544]);
+    let f5_3_t1 = load(&a[554]);
+    let f5_7_t3 = load(&a[576]);
+    let f5_7_t6 = load(&a[580]);
+    let n1882 = load(&a[595]);
+    let n2545 = load(&a[753]);
+    let n2554 = load(&a[756]);
+    let e4_t2 = v4_t1 + w4_1;
+    let f4_1_0 = wd4_0 + f4_1_t11;
+    let f4_2_0 = f4_1_t9 - f4_1_t10;
+    let n1102 = e4_t1 * f4_2_0 + e4_t2 * f4_2_1;
+    let f4_4_1 = wd4_0 + (f4_3_t1 + (f4_1_t9 + 2.0 * f4_1_t10));
+    let n1166 = e4_t2 * f4_5_1;
+    let f4_7_t1 = w4_2 * f4_1_t6;
+    let f4_7_t4 = f4_1_t6 * f4_1_t7;
+    let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
+    let n1248 = e4_t1 * f4_7_0;
+    let f4_8_1 = f4_7_t1 + f4_7_t4;
+    let f4_8_0 = wd4_5 + n1305;
+    let n1327 = e4_t1 * f4_8_0 + e4_t2 * f4_8_1;
+    let f4_9_4 = f4_3_t1 - f4_1_t9 - wd4_0;
+    let f4_10_5 = wd4_5 + n1436;
+    let e5_1 = v5_1 - w5_1;
+    let e5_2 = v5_2 - w5_2;
+    let f5_1_t14 = w4_5 * f5_1_t3;
+    let f5_1_t15 = f4_1_t6 * f5_1_t6;
+    let f5_1_t16 = f5_1_t3 * f5_1_t7;
+    let f5_1_t17 = w5_2 * f5_1_t4;
+    let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
+    let f5_7_2 = wd4_5 + (f5_7_t3 + (f5_1_t16 + 2.0 * f5_1_t17 - f5_7_t6));
+    let f5_8_t1 = f4_1_t8 * f5_1_t3;
+    let f5_8_t2 = 2.0 * f5_1_t15;
+    let f5_8_t3 = 2.0 * (w5_1 * f5_1_t5);
+    let f5_8_t4 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_8_t2 + f5_8_t3));
+    let f5_9_0 = f4_7_t9
+        + (f5_1_t4 * f5_1_t6 + (f5_7_t6 - (f5_1_t16 + f5_1_t17) - f5_7_t3));
+    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_8_t3 + (f5_1_t14 + f5_1_t15)) - f4_1_t6 * w5_2);
+    let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
+    let f5_10_1 = w5_3 * f5_1_t5 + n1882;
+    let f5_10_2 = w4_5 * f5_1_t4 + f4_1_t8 * f5_1_t4;
+    let f5_10_3 = wd5_3 + (f5_8_t2 + f5_8_t3);
+    let n2456 = a5_5 * f5_5_2;
+    let n2469 = a5_7 * f5_7_2;
+    let n2478 = a5_8 * f5_8_t4;
+    let n2489 = a5_9 * f5_9_0;
+    let n2500 = a5_10 * f5_10_2;
+    let n2501 = a5_10 * f5_10_3;
+    let n2537 = a4_1 * f4_1_0 + a4_2 * f4_2_0;
+    let n2557 = n2545 + a4_4 * f4_4_1 + n2554;
+    let n2565 = a4_7 * f4_7_0;
+    let n2574 = a4_8 * f4_8_0;
+    let n2575 = a4_8 * f4_8_1;
+    store(&a[423], e4_t2);
+    store(&a[446], f4_1_0);
+    store(&a[450], n1102);
+    store(&a[458], f4_4_1);
+    store(&a[465], n1166);
+    store(&a[476], n1248);
+    store(&a[486], n1327);
+    store(&a[495], f4_9_4);
+    store(&a[499], f4_10_5);
+    store(&a[533], e5_1);
+    store(&a[534], e5_2);
+    store(&a[572], f5_5_2);
+    store(&a[582], f5_7_2);
+    store(&a[586], f5_8_t4);
+    store(&a[590], f5_9_0);
+    store(&a[591], f5_9_1);
+    store(&a[593], f5_9_4);
+    store(&a[596], f5_10_1);
+    store(&a[597], f5_10_2);
+    store(&a[598], f5_10_3);
+    store(&a[731], n2456);
+    store(&a[735], n2469);
+    store(&a[738], n2478);
+    store(&a[741], n2489);
+    store(&a[745], n2500);
+    store(&a[746], n2501);
+    store(&a[751], n2537);
+    store(&a[757], n2557);
+    store(&a[761], n2565);
+    store(&a[763], n2574);
+    store(&a[764], n2575);
+}
+/// Task 25 `adot_4^1..4,6,9`: 43 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_1 = load(&a[72]);
+    let p4_2 = load(&a[73]);
+    let p4_3 = load(&a[74]);
+    let p4_4 = load(&a[75]);
+    let p4_6 = load(&a[77]);
+    let p4_9 = load(&a[80]);
+    let e4_t1 = load(&a[422]);
+    let e4_t2 = load(&a[423]);
+    let e4_2 = load(&a[424]);
+    let e4_3 = load(&a[425]);
+    let e4_4 = load(&a[426]);
+    let e4_5 = load(&a[427]);
+    let f4_1_1 = load(&a[444]);
+    let f4_1_2 = load(&a[445]);
+    let f4_1_0 = load(&a[446]);
+    let f4_2_2 = load(&a[448]);
+    let n1102 = load(&a[450]);
+    let f4_3_0 = load(&a[452]);
+    let f4_3_2 = load(&a[453]);
+    let f4_4_0 = load(&a[457]);
+    let f4_4_1 = load(&a[458]);
+    let n1145 = load(&a[459]);
+    let f4_6_0 = load(&a[466]);
+    let f4_6_1 = load(&a[467]);
+    let f4_6_2 = load(&a[468]);
+    let f4_9_t1 = load(&a[490]);
+    let f4_9_5 = load(&a[491]);
+    let f4_9_0 = load(&a[492]);
+    let f4_9_1 = load(&a[493]);
+    let f4_9_3 = load(&a[494]);
+    let f4_9_4 = load(&a[495]);
+    let adot4_1_t1 = e4_t2 * f4_1_1;
+    let adot4_1 = -(p4_1 * (e4_2 * f4_1_2 - (e4_t1 * f4_1_0 + adot4_1_t1)));
+    let adot4_2 = -(p4_2 * (e4_2 * f4_2_2 - n1102));
+    let adot4_3 = -(p4_3 * (adot4_1_t1 - e4_t1 * f4_3_0 + e4_2 * f4_3_2));
+    let adot4_4 = -(p4_4 * (n1145 - (e4_t1 * f4_4_0 + e4_t2 * f4_4_1)));
+    let adot4_6 = -(p4_6 * (e4_2 * f4_6_2 - (e4_t1 * f4_6_0 + e4_t2 * f4_6_1)));
+    let adot4_9 = -(p4_9
+        * (e4_3 * f4_9_3 - (e4_t1 * f4_9_0 + e4_t2 * f4_9_1 + e4_2 * f4_9_t1)
+            + e4_4 * f4_9_4 + e4_5 * f4_9_5));
+    store(&a[198], adot4_1);
+    store(&a[199], adot4_2);
+    store(&a[200], adot4_3);
+    store(&a[201], adot4_4);
+    store(&a[203], adot4_6);
+    store(&a[206], adot4_9);
+}
+/// Task 26 `f_5^1,7..8,10,6^1,7..10+F_5..6+…`: 67 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a5_10 = load(&a[151]);
+    let a6_7 = load(&a[158]);
     let a6_8 = load(&a[159]);
     let a6_9 = load(&a[160]);
-    let X6_01 = load(&a[551]);
-    let X6_00 = load(&a[552]);
-    let wd6_3 = load(&a[568]);
-    let f6_5_1 = load(&a[601]);
-    let f6_8_t1 = load(&a[617]);
-    let n2227 = load(&a[620]);
-    let n2278 = load(&a[627]);
-    let n2328 = load(&a[633]);
-    let n2352 = load(&a[638]);
-    let n2353 = load(&a[639]);
-    let n2356 = load(&a[640]);
-    let n2358 = load(&a[641]);
-    let n2361 = load(&a[642]);
-    let n2371 = load(&a[645]);
-    let n2386 = load(&a[648]);
-    let n2387 = load(&a[649]);
-    let n2391 = load(&a[650]);
-    let n2396 = load(&a[651]);
-    let n2397 = load(&a[652]);
-    let n2402 = load(&a[653]);
-    let f6_8_2 = n2227 - f6_8_t1 - wd6_3;
-    let f6_9_1 = wd6_3 + (f6_8_t1 + n2278);
-    let f6_10_3 = wd6_3 + n2328;
-    let F6_0 = n2391 + (n2371 + n2397);
-    let F6_1 = n2386 + (n2352 + a6_5 * f6_5_1) + (a6_9 * f6_9_1 + (n2358 + n2361));
-    let F6_2 = n2387 + (n2353 + n2356) + (a6_8 * f6_8_2 + n2396 + n2402);
-    let n2418 = X6_00 * F6_0 - X6_01 * F6_1;
-    let n2421 = X6_01 * F6_0 + X6_00 * F6_1;
-    store(&a[622], f6_8_2);
-    store(&a[629], f6_9_1);
-    store(&a[634], f6_10_3);
-    store(&a[655], F6_2);
-    store(&a[656], n2418);
-    store(&a[657], n2421);
+    let a6_10 = load(&a[161]);
+    let w4_5 = load(&a[409]);
+    let f4_1_t6 = load(&a[432]);
+    let f4_1_t8 = load(&a[434]);
+    let X5_01 = load(&a[503]);
+    let X5_00 = load(&a[504]);
+    let w5_1 = load(&a[511]);
+    let w5_0 = load(&a[513]);
+    let w5_3 = load(&a[519]);
+    let wd5_t3 = load(&a[523]);
+    let wd5_t4 = load(&a[524]);
+    let f5_1_t1 = load(&a[537]);
+    let f5_1_t2 = load(&a[538]);
+    let f5_1_t4 = load(&a[540]);
+    let f5_1_t7 = load(&a[543]);
+    let X6_01 = load(&a[600]);
+    let X6_00 = load(&a[601]);
+    let w6_2 = load(&a[605]);
+    let w6_1 = load(&a[607]);
+    let w6_4 = load(&a[611]);
+    let wd6_t3 = load(&a[615]);
+    let wd6_t4 = load(&a[616]);
+    let e6_0 = load(&a[618]);
+    let f6_1_t4 = load(&a[624]);
+    let f6_1_t5 = load(&a[625]);
+    let f6_1_t7 = load(&a[627]);
+    let f6_1_t16 = load(&a[634]);
+    let f6_1_t17 = load(&a[635]);
+    let n2130 = load(&a[666]);
+    let f6_7_t1 = load(&a[667]);
+    let f6_7_t2 = load(&a[670]);
+    let f6_7_t5 = load(&a[671]);
+    let wd5_t7 = X5_01 * wd5_t3;
+    let wd5_t8 = X5_00 * wd5_t4;
+    let wd5_5 = wd5_t7 - wd5_t8;
+    let f5_1_t18 = f4_1_t8 * f5_1_t1;
+    let f5_1_t19 = f5_1_t18 + w5_3 * f5_1_t2;
+    let f5_7_t1 = w4_5 * f5_1_t1;
+    let f5_7_t2 = f5_1_t2 * f5_1_t7;
+    let f5_7_t4 = 2.0 * (w5_1 * f5_1_t4);
+    let f5_7_t5 = 2.0 * (f4_1_t6 * w5_0);
+    let f5_7_t7 = wd5_t8 - wd5_t7;
+    let f5_7_1 = f5_7_t4 - f5_1_t19 - f5_7_t5 - f5_7_t1 - f5_7_t2 + f5_7_t7;
+    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + (f5_1_t19 - f5_7_t4))));
+    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_7_t5 + (f5_1_t18 - f5_7_t4)));
+    let wd6_t7 = X6_01 * wd6_t3;
+    let wd6_t8 = X6_00 * wd6_t4;
+    let wd6_4 = wd6_t8 - wd6_t7;
+    let f6_7_0 = n2130 + w6_1 * f6_1_t5;
+    let f6_7_t3 = f6_7_t1 + (f6_1_t16 + 2.0 * f6_1_t17 + f6_7_t2);
+    let f6_7_t4 = 2.0 * (w6_2 * f6_1_t4);
+    let f6_7_1 = f5_7_t7 - f6_7_t3;
+    let f6_7_2 = wd6_4 + (f6_7_t4 - f6_7_t5);
+    let n2177 = e6_0 * f6_7_0;
+    let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t2 + (f6_1_t16 + f6_1_t17)) - w6_1 * f6_1_t4);
+    let f6_9_0 = f6_7_t5 - f6_7_t4 + (wd6_t7 - wd6_t8);
+    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t7;
+    let f6_10_5 = wd5_5 + f6_7_t3;
+    let n2375 = a6_7 * f6_7_0;
+    let n2376 = a6_7 * f6_7_1;
+    let n2377 = a6_7 * f6_7_2;
+    let n2384 = a6_8 * f6_8_0;
+    let n2394 = a6_9 * f6_9_0;
+    let n2396 = a6_9 * f6_7_0;
+    let n2407 = a6_10 * f6_10_2;
+    let n2409 = a6_10 * f6_7_2;
+    let n2410 = a6_10 * f6_10_5;
+    let n2468 = a5_7 * f5_7_1;
+    let n2476 = a5_8 * f5_8_0;
+    let n2503 = a5_10 * f5_10_5;
+    store(&a[581], f5_7_1);
+    store(&a[585], f5_8_0);
+    store(&a[599], f5_10_5);
+    store(&a[668], f6_7_0);
+    store(&a[672], f6_7_1);
+    store(&a[673], f6_7_2);
+    store(&a[675], n2177);
+    store(&a[680], f6_8_0);
+    store(&a[686], f6_9_0);
+    store(&a[690], f6_10_2);
+    store(&a[693], f6_10_5);
+    store(&a[705], n2375);
+    store(&a[706], n2376);
+    store(&a[707], n2377);
+    store(&a[710], n2384);
+    store(&a[713], n2394);
+    store(&a[714], n2396);
+    store(&a[720], n2407);
+    store(&a[721], n2409);
+    store(&a[722], n2410);
+    store(&a[734], n2468);
+    store(&a[737], n2476);
+    store(&a[747], n2503);
 }
-/// Task 30 `adot_6^1..10`: 65 operations (estimate).
+/// Task 27 `f_5^1..9,6^4,7,9+F_5..6+…`: 67 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_1 = load(&a[142]);
+    let a5_2 = load(&a[143]);
+    let a5_3 = load(&a[144]);
+    let a5_4 = load(&a[145]);
+    let a5_5 = load(&a[146]);
+    let a5_6 = load(&a[147]);
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a5_9 = load(&a[150]);
+    let a6_4 = load(&a[155]);
+    let a6_7 = load(&a[158]);
+    let a6_9 = load(&a[160]);
+    let v5_3 = load(&a[509]);
+    let w5_1 = load(&a[511]);
+    let w5_0 = load(&a[513]);
+    let w5_3 = load(&a[519]);
+    let wd5_1 = load(&a[521]);
+    let wd5_t5 = load(&a[528]);
+    let wd5_t6 = load(&a[529]);
+    let wd5_2 = load(&a[530]);
+    let e5_5 = load(&a[536]);
+    let f5_1_t1 = load(&a[537]);
+    let f5_1_t2 = load(&a[538]);
+    let f5_1_t3 = load(&a[539]);
+    let f5_1_t6 = load(&a[542]);
+    let n1541 = load(&a[547]);
+    let f5_1_1 = load(&a[549]);
+    let f5_4_t1 = load(&a[557]);
+    let f5_4_t5 = load(&a[558]);
+    let f5_4_t6 = load(&a[559]);
+    let f5_4_1 = load(&a[566]);
+    let f5_5_t1 = load(&a[567]);
+    let n1638 = load(&a[568]);
+    let n1639 = load(&a[569]);
+    let f5_8_1 = load(&a[577]);
+    let n1708 = load(&a[578]);
+    let e6_2 = load(&a[620]);
+    let f6_4_t1 = load(&a[645]);
+    let f6_4_t3 = load(&a[647]);
+    let n2069 = load(&a[649]);
+    let f6_5_t2 = load(&a[655]);
+    let n2269 = load(&a[684]);
+    let n2431 = load(&a[726]);
+    let n2435 = load(&a[727]);
+    let n2441 = load(&a[728]);
+    let n2448 = load(&a[729]);
+    let n2488 = load(&a[740]);
+    let n2491 = load(&a[742]);
+    let e5_3 = v5_3 - w5_3;
+    let f5_1_t12 = w5_1 * f5_1_t1;
+    let f5_1_t13 = w5_0 * f5_1_t2;
+    let f5_2_2 = f5_1_t12 + f5_1_t13;
+    let f5_2_1 = wd5_1 + n1541;
+    let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
+    let f5_4_t4 = 2.0 * f5_4_t1;
+    let f5_4_2 = f5_4_t6 - f5_4_t4;
+    let f5_5_1 = n1639 - f5_4_t6;
+    let f5_5_0 = wd5_2 + 2.0 * f5_1_t13;
+    let f5_6_t1 = f5_1_t3 * f5_1_t6;
+    let f5_6_0 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
+    let f5_6_t2 = 2.0 * f5_1_t12;
+    let f5_6_1 = wd5_2 - f5_6_t2;
+    let f5_7_3 = f5_6_t1 + n1708;
+    let f5_8_4 = f5_6_t1 + (n1638 - f5_5_t1);
+    let f5_8_3 = f5_6_t2 + (wd5_t6 - wd5_t5);
+    let f5_9_5 = f5_4_t5 - f5_4_t6;
+    let n1860 = e5_5 * f5_9_5;
+    let f6_4_2 = f6_4_t3 + n2069;
+    let n2079 = e6_2 * f6_4_2;
+    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
+    let f6_9_5 = f6_4_t3 - n2269;
+    let n2295 = e5_5 * f6_9_5;
+    let n2359 = a6_4 * f6_4_2;
+    let n2378 = a6_7 * f6_7_3;
+    let n2400 = a6_9 * f6_9_5;
+    let n2453 = a5_2 * f5_2_2 - a5_1 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2;
+    let n2464 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1 + a5_4 * f5_4_1
+        + a5_5 * f5_5_1 + a5_6 * f5_6_1;
+    let n2473 = n2431 + n2435 + n2441 + n2448 + a5_5 * f5_5_0 + a5_6 * f5_6_0
+        - a5_7 * f5_8_1;
+    let n2481 = a5_8 * f5_8_4;
+    let n2496 = a5_7 * f5_7_3 + a5_8 * f5_8_3 + n2491;
+    let n2498 = n2488 + a5_9 * f5_9_5;
+    store(&a[535], e5_3);
+    store(&a[550], f5_2_2);
+    store(&a[553], f5_2_1);
+    store(&a[556], f5_3_2);
+    store(&a[560], f5_4_2);
+    store(&a[570], f5_5_1);
+    store(&a[571], f5_5_0);
+    store(&a[573], f5_6_0);
+    store(&a[574], f5_6_1);
+    store(&a[579], f5_7_3);
+    store(&a[584], f5_8_4);
+    store(&a[587], f5_8_3);
+    store(&a[594], n1860);
+    store(&a[653], n2079);
+    store(&a[669], f6_7_3);
+    store(&a[689], n2295);
+    store(&a[700], n2359);
+    store(&a[708], n2378);
+    store(&a[716], n2400);
+    store(&a[730], n2453);
+    store(&a[733], n2464);
+    store(&a[736], n2473);
+    store(&a[739], n2481);
+    store(&a[743], n2496);
+    store(&a[744], n2498);
+}
+/// Task 28 `f_6^8..10+F_6+tau_6+…`: 20 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[11]);
+    let kd6 = load(&a[41]);
+    let a6_8 = load(&a[159]);
+    let a6_9 = load(&a[160]);
+    let qdr6 = load(&a[235]);
+    let wd6_3 = load(&a[617]);
+    let n2228 = load(&a[678]);
+    let n2279 = load(&a[685]);
+    let n2328 = load(&a[691]);
+    let n2356 = load(&a[698]);
+    let n2359 = load(&a[700]);
+    let n2365 = load(&a[701]);
+    let n2371 = load(&a[702]);
+    let n2372 = load(&a[703]);
+    let n2373 = load(&a[704]);
+    let n2375 = load(&a[705]);
+    let n2376 = load(&a[706]);
+    let n2377 = load(&a[707]);
+    let n2384 = load(&a[710]);
+    let n2394 = load(&a[713]);
+    let n2396 = load(&a[714]);
+    let n2407 = load(&a[720]);
+    let s6 = qd6 - qdr6;
+    let f6_8_2 = n2228 - wd6_3;
+    let f6_9_1 = wd6_3 + n2279;
+    let f6_10_3 = wd6_3 + n2328;
+    let F6_0 = n2372 + n2375 + n2384 + n2394;
+    let F6_1 = n2373 + n2376 + a6_9 * f6_9_1;
+    let F6_2 = n2356 + n2359 + n2365 + n2371 + n2377 + a6_8 * f6_8_2 - n2396 + n2407;
+    let tau6 = F6_2 - kd6 * s6;
+    store(&a[681], f6_8_2);
+    store(&a[687], f6_9_1);
+    store(&a[692], f6_10_3);
+    store(&a[717], F6_0);
+    store(&a[718], F6_1);
+    store(&a[723], F6_2);
+    store(&a[167], tau6);
+}
+/// Task 29 `adot_4^5+tau_4..6+F_4..5+…`: 40 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    let qd5 = load(&a[10]);
+    let kd5 = load(&a[40]);
+    let p4_5 = load(&a[76]);
+    let a4_1 = load(&a[132]);
+    let a4_3 = load(&a[134]);
+    let a4_4 = load(&a[135]);
+    let a4_5 = load(&a[136]);
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
+    let a5_8 = load(&a[149]);
+    let a5_9 = load(&a[150]);
+    let a5_10 = load(&a[151]);
+    let qdr5 = load(&a[234]);
+    let X4_01 = load(&a[383]);
+    let X4_00 = load(&a[384]);
+    let wd4_0 = load(&a[415]);
+    let e4_t1 = load(&a[422]);
+    let e4_2 = load(&a[424]);
+    let f4_1_t11 = load(&a[437]);
+    let f4_1_2 = load(&a[445]);
+    let f4_3_2 = load(&a[453]);
+    let f4_4_2 = load(&a[456]);
+    let n1157 = load(&a[463]);
+    let f4_5_0 = load(&a[464]);
+    let n1166 = load(&a[465]);
+    let f4_7_2 = load(&a[475]);
+    let f4_8_2 = load(&a[483]);
+    let f4_9_t1 = load(&a[490]);
+    let f5_8_1 = load(&a[577]);
+    let f5_9_1 = load(&a[591]);
+    let f5_10_1 = load(&a[596]);
+    let X6_01 = load(&a[600]);
+    let X6_00 = load(&a[601]);
+    let F6_0 = load(&a[717]);
+    let F6_1 = load(&a[718]);
+    let n2464 = load(&a[733]);
+    let n2468 = load(&a[734]);
+    let n2536 = load(&a[750]);
+    let n2561 = load(&a[760]);
+    let s5 = qd5 - qdr5;
+    let f4_5_2 = wd4_0 + (f4_1_t11 + n1157);
+    let adot4_5 = -(p4_5 * (e4_2 * f4_5_2 - (e4_t1 * f4_5_0 + n1166)));
+    let F5_1 = X6_01 * F6_0 + X6_00 * F6_1
+        + (n2464 + n2468 + a5_8 * f5_8_1 + a5_9 * f5_9_1 + a5_10 * f5_10_1);
+    let tau5 = F5_1 - kd5 * s5;
+    let F4_2 = F5_1
+        + (a4_1 * f4_1_2 + n2536 + a4_3 * f4_3_2 + a4_4 * f4_4_2 + a4_5 * f4_5_2 + n2561
+            + a4_7 * f4_7_2 + a4_8 * f4_8_2 - a4_9 * f4_9_t1);
+    let n2614 = X4_01 * F4_2;
+    let n2618 = X4_00 * F4_2;
+    store(&a[771], n2614);
+    store(&a[773], n2618);
+    store(&a[166], tau5);
+    store(&a[202], adot4_5);
+}
+/// Task 30 `adot_4^7+tau_4..6+F_3..5+…`: 54 operations (estimate).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_7 = load(&a[78]);
+    let a3_6 = load(&a[127]);
+    let a3_8 = load(&a[129]);
+    let a3_9 = load(&a[130]);
+    let a4_7 = load(&a[138]);
+    let f3_6_2 = load(&a[361]);
+    let f3_9_2 = load(&a[369]);
+    let f3_8_2 = load(&a[373]);
+    let X4_01 = load(&a[383]);
+    let X4_00 = load(&a[384]);
+    let e4_t2 = load(&a[423]);
+    let n1237 = load(&a[473]);
+    let f4_7_t9 = load(&a[474]);
+    let n1248 = load(&a[476]);
+    let n1254 = load(&a[477]);
+    let n1256 = load(&a[478]);
+    let n1258 = load(&a[479]);
+    let n1260 = load(&a[480]);
+    let X5_01 = load(&a[503]);
+    let X5_00 = load(&a[504]);
+    let X6_01 = load(&a[600]);
+    let X6_00 = load(&a[601]);
+    let F6_0 = load(&a[717]);
+    let F6_1 = load(&a[718]);
+    let F6_2 = load(&a[723]);
+    let n2453 = load(&a[730]);
+    let n2456 = load(&a[731]);
+    let n2462 = load(&a[732]);
+    let n2469 = load(&a[735]);
+    let n2473 = load(&a[736]);
+    let n2476 = load(&a[737]);
+    let n2478 = load(&a[738]);
+    let n2489 = load(&a[741]);
+    let n2500 = load(&a[745]);
+    let n2537 = load(&a[751]);
+    let n2540 = load(&a[752]);
+    let n2547 = load(&a[754]);
+    let n2553 = load(&a[755]);
+    let n2557 = load(&a[757]);
+    let n2559 = load(&a[758]);
+    let n2560 = load(&a[759]);
+    let n2565 = load(&a[761]);
+    let n2574 = load(&a[763]);
+    let n2575 = load(&a[764]);
+    let n2586 = load(&a[767]);
+    let n2587 = load(&a[768]);
+    let n2599 = load(&a[769]);
+    let n2629 = load(&a[774]);
+    let n2659 = load(&a[778]);
+    let n2667 = load(&a[781]);
+    let f4_7_1 = n1237 + f4_7_t9;
+    let adot4_7 = -(p4_7 * (n1254 - (n1248 + e4_t2 * f4_7_1) + n1256 + n1258 + n1260));
+    let F5_0 = X6_00 * F6_0 - X6_01 * F6_1 + (n2473 + n2476 + n2489);
+    let F5_2 = F6_2 + (n2453 + n2456 + n2462 + n2469 - n2478 + n2500);
+    let F4_0 = X5_00 * F5_0 + X5_01 * F5_2
+        + (n2537 + n2540 + n2547 + n2553 + n2559 + n2565 + n2574 + n2586 + n2599);
+    let F4_1 = X5_01 * F5_0 - X5_00 * F5_2
+        + (n2557 + n2560 + a4_7 * f4_7_1 + n2575 + n2587);
+    let n2613 = X4_00 * F4_0;
+    let n2617 = X4_01 * F4_0;
+    let tau4 = -(F4_1 + n2629);
+    let F3_2 = n2659 + a3_6 * f3_6_2 + n2667 + a3_8 * f3_8_2 + a3_9 * f3_9_2 - F4_1;
+    store(&a[770], n2613);
+    store(&a[772], n2617);
+    store(&a[790], F3_2);
+    store(&a[165], tau4);
+    store(&a[204], adot4_7);
+}
+/// Task 31 `adot_4^8,10,5^9..10`: 34 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_8 = load(&a[79]);
+    let p4_10 = load(&a[81]);
+    let p5_9 = load(&a[90]);
+    let p5_10 = load(&a[91]);
+    let e4_5 = load(&a[427]);
+    let f4_8_5 = load(&a[485]);
+    let n1327 = load(&a[486]);
+    let n1329 = load(&a[487]);
+    let n1331 = load(&a[488]);
+    let n1333 = load(&a[489]);
+    let f4_10_5 = load(&a[499]);
+    let n1440 = load(&a[500]);
+    let n1442 = load(&a[501]);
+    let n1444 = load(&a[502]);
+    let e5_t1 = load(&a[532]);
+    let e5_1 = load(&a[533]);
+    let e5_2 = load(&a[534]);
+    let e5_3 = load(&a[535]);
+    let e5_5 = load(&a[536]);
+    let f5_7_2 = load(&a[582]);
+    let f5_9_0 = load(&a[590]);
+    let f5_9_1 = load(&a[591]);
+    let f5_9_3 = load(&a[592]);
+    let f5_9_4 = load(&a[593]);
+    let n1860 = load(&a[594]);
+    let f5_10_1 = load(&a[596]);
+    let f5_10_2 = load(&a[597]);
+    let f5_10_3 = load(&a[598]);
+    let f5_10_5 = load(&a[599]);
+    let adot4_8 = -(p4_8 * (n1329 - n1327 + n1331 + n1333 + e4_5 * f4_8_5));
+    let adot4_10 = -(p4_10 * (n1442 - n1440 + n1444 + e4_5 * f4_10_5));
+    let adot5_9 = -(p5_9
+        * (e5_1 * f5_9_1 - e5_t1 * f5_9_0 + e5_3 * f5_9_3 + e4_5 * f5_9_4 + n1860));
+    let adot5_10 = -(p5_10
+        * (e5_1 * f5_10_1 + e5_2 * f5_10_2 + e5_3 * f5_10_3 + e4_5 * f5_7_2
+            + e5_5 * f5_10_5));
+    store(&a[205], adot4_8);
+    store(&a[207], adot4_10);
+    store(&a[216], adot5_9);
+    store(&a[217], adot5_10);
+}
+/// Task 32 `adot_5^1..8`: 66 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_1 = load(&a[82]);
+    let p5_2 = load(&a[83]);
+    let p5_3 = load(&a[84]);
+    let p5_4 = load(&a[85]);
+    let p5_5 = load(&a[86]);
+    let p5_6 = load(&a[87]);
+    let p5_7 = load(&a[88]);
+    let p5_8 = load(&a[89]);
+    let e4_5 = load(&a[427]);
+    let e5_t1 = load(&a[532]);
+    let e5_1 = load(&a[533]);
+    let e5_2 = load(&a[534]);
+    let e5_3 = load(&a[535]);
+    let e5_5 = load(&a[536]);
+    let f5_1_1 = load(&a[549]);
+    let f5_2_2 = load(&a[550]);
+    let f5_1_0 = load(&a[551]);
+    let f5_2_0 = load(&a[552]);
+    let f5_2_1 = load(&a[553]);
+    let f5_3_0 = load(&a[555]);
+    let f5_3_2 = load(&a[556]);
+    let f5_4_2 = load(&a[560]);
+    let f5_4_0 = load(&a[565]);
+    let f5_4_1 = load(&a[566]);
+    let f5_5_1 = load(&a[570]);
+    let f5_5_0 = load(&a[571]);
+    let f5_5_2 = load(&a[572]);
+    let f5_6_0 = load(&a[573]);
+    let f5_6_1 = load(&a[574]);
+    let f5_6_2 = load(&a[575]);
+    let f5_8_1 = load(&a[577]);
+    let f5_7_3 = load(&a[579]);
+    let f5_7_1 = load(&a[581]);
+    let f5_7_2 = load(&a[582]);
+    let f5_7_5 = load(&a[583]);
+    let f5_8_4 = load(&a[584]);
+    let f5_8_0 = load(&a[585]);
+    let f5_8_t4 = load(&a[586]);
+    let f5_8_3 = load(&a[587]);
+    let f5_8_5 = load(&a[588]);
+    let adot5_1_t1 = e5_1 * f5_1_1;
+    let adot5_1_t2 = e5_2 * f5_2_2;
+    let adot5_1 = -(p5_1 * (adot5_1_t1 - e5_t1 * f5_1_0 - adot5_1_t2));
+    let adot5_2 = -(p5_2 * (adot5_1_t2 + (e5_1 * f5_2_1 - e5_t1 * f5_2_0)));
+    let adot5_3 = -(p5_3 * (e5_2 * f5_3_2 - (adot5_1_t1 + e5_t1 * f5_3_0)));
+    let adot5_4 = -(p5_4 * (e5_1 * f5_4_1 - e5_t1 * f5_4_0 + e5_2 * f5_4_2));
+    let adot5_5 = -(p5_5 * (e5_1 * f5_5_1 - e5_t1 * f5_5_0 + e5_2 * f5_5_2));
+    let adot5_6 = -(p5_6 * (e5_1 * f5_6_1 - e5_t1 * f5_6_0 + e5_2 * f5_6_2));
+    let adot5_7 = -(p5_7
+        * (e5_t1 * f5_8_1 + e5_1 * f5_7_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e4_5 * f5_5_0
+            + e5_5 * f5_7_5));
+    let adot5_8 = -(p5_8
+        * (e5_1 * f5_8_1 - e5_t1 * f5_8_0 - e5_2 * f5_8_t4 + e5_3 * f5_8_3
+            + e4_5 * f5_8_4 + e5_5 * f5_8_5));
+    store(&a[208], adot5_1);
+    store(&a[209], adot5_2);
+    store(&a[210], adot5_3);
+    store(&a[211], adot5_4);
+    store(&a[212], adot5_5);
+    store(&a[213], adot5_6);
+    store(&a[214], adot5_7);
+    store(&a[215], adot5_8);
+}
+/// Task 33 `adot_6^1..10+…`: 76 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
     let p6_3 = load(&a[94]);
     let p6_4 = load(&a[95]);
     let p6_5 = load(&a[96]);
     let p6_6 = load(&a[97]);
-    let e6_0 = load(&a[569]);
-    let e6_1 = load(&a[570]);
-    let e6_2 = load(&a[571]);
-    let e6_3 = load(&a[572]);
-    let e6_4 = load(&a[573]);
-    let f6_1_1 = load(&a[585]);
-    let f6_1_2 = load(&a[586]);
-    let f6_1_0 = load(&a[587]);
-    let f6_3_0 = load(&a[589]);
-    let f6_2_1 = load(&a[590]);
-    let n2049 = load(&a[591]);
-    let n2058 = load(&a[592]);
-    let f6_4_0 = load(&a[596]);
-    let f6_4_1 = load(&a[597]);
-    let n2079 = load(&a[598]);
-    let f6_5_1 = load(&a[601]);
-    let f6_5_0 = load(&a[602]);
-    let f6_5_2 = load(&a[603]);
-    let f6_6_0 = load(&a[604]);
-    let f6_6_1 = load(&a[605]);
-    let f6_6_2 = load(&a[606]);
-    let f6_7_0 = load(&a[607]);
-    let f6_7_3 = load(&a[608]);
-    let f6_7_1 = load(&a[611]);
-    let f6_7_2 = load(&a[612]);
-    let f6_7_4 = load(&a[613]);
-    let n2177 = load(&a[615]);
-    let f6_8_4 = load(&a[618]);
-    let f6_8_0 = load(&a[621]);
-    let f6_8_2 = load(&a[622]);
-    let f6_8_3 = load(&a[623]);
-    let f6_9_0 = load(&a[628]);
-    let f6_9_1 = load(&a[629]);
-    let f6_9_4 = load(&a[630]);
-    let f6_10_3 = load(&a[634]);
-    let n2331 = load(&a[636]);
-    let adot6_1_t1 = e6_1 * f6_1_1;
-    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + adot6_1_t1 + e6_2 * f6_1_2));
+    let p6_7 = load(&a[98]);
+    let p6_8 = load(&a[99]);
+    let p6_9 = load(&a[100]);
+    let p6_10 = load(&a[101]);
+    let e5_5 = load(&a[536]);
+    let v6_3 = load(&a[602]);
+    let n1937 = load(&a[608]);
+    let n1938 = load(&a[609]);
+    let e6_0 = load(&a[618]);
+    let e6_1 = load(&a[619]);
+    let e6_2 = load(&a[620]);
+    let e6_4 = load(&a[621]);
+    let n2032 = load(&a[637]);
+    let adot6_1_t1 = load(&a[638]);
+    let n2035 = load(&a[639]);
+    let f6_3_0 = load(&a[641]);
+    let f6_2_2 = load(&a[642]);
+    let f6_2_1 = load(&a[643]);
+    let f6_3_2 = load(&a[644]);
+    let f6_4_0 = load(&a[651]);
+    let n2077 = load(&a[652]);
+    let n2079 = load(&a[653]);
+    let f6_5_0 = load(&a[657]);
+    let f6_5_2 = load(&a[658]);
+    let n2101 = load(&a[659]);
+    let f6_6_2 = load(&a[663]);
+    let n2117 = load(&a[664]);
+    let n2118 = load(&a[665]);
+    let f6_7_0 = load(&a[668]);
+    let f6_7_3 = load(&a[669]);
+    let f6_7_1 = load(&a[672]);
+    let f6_7_2 = load(&a[673]);
+    let f6_7_5 = load(&a[674]);
+    let n2177 = load(&a[675]);
+    let n2184 = load(&a[676]);
+    let f6_8_4 = load(&a[677]);
+    let f6_8_0 = load(&a[680]);
+    let f6_8_2 = load(&a[681]);
+    let f6_8_3 = load(&a[682]);
+    let f6_8_5 = load(&a[683]);
+    let f6_9_0 = load(&a[686]);
+    let f6_9_1 = load(&a[687]);
+    let n2293 = load(&a[688]);
+    let n2295 = load(&a[689]);
+    let f6_10_2 = load(&a[690]);
+    let f6_10_3 = load(&a[692]);
+    let f6_10_5 = load(&a[693]);
+    let w6_3 = n1937 + n1938;
+    let e6_3 = v6_3 - w6_3;
+    let adot6_1 = -(p6_1 * (n2032 + adot6_1_t1 + n2035));
     let adot6_2_t1 = e6_0 * f6_3_0;
-    let adot6_2 = -(p6_2 * (e6_1 * f6_2_1 - adot6_2_t1 + n2049));
-    let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + n2058));
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + n2079));
-    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
-    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    let n2185 = n2177 + e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4;
-    let n2243 = e6_0 * f6_8_0 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4;
-    let n2294 = e6_0 * f6_9_0 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + e6_3 * f6_6_2
-        + e6_4 * f6_9_4;
-    let n2335 = n2331 + e6_3 * f6_10_3 + e6_4 * f6_7_2;
-    store(&a[616], n2185);
-    store(&a[625], n2243);
-    store(&a[631], n2294);
-    store(&a[637], n2335);
+    let adot6_2 = -(p6_2 * (e6_1 * f6_2_1 - adot6_2_t1 + e6_2 * f6_2_2));
+    let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + e6_2 * f6_3_2));
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + n2077 + n2079));
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + n2101 + e6_2 * f6_5_2));
+    let adot6_6 = -(p6_6 * (n2117 + n2118 + e6_2 * f6_6_2));
+    let adot6_7 = -(p6_7
+        * (n2177 + e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + n2184
+            + e5_5 * f6_7_5));
+    let adot6_8 = -(p6_8
+        * (e6_0 * f6_8_0 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
+            + e5_5 * f6_8_5));
+    let adot6_9 = -(p6_9
+        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + e6_3 * f6_6_2 + n2293
+            + n2295));
+    let adot6_10 = -(p6_10
+        * (e6_2 * f6_10_2 + e6_3 * f6_10_3 + e6_4 * f6_7_2 + e5_5 * f6_10_5));
     store(&a[218], adot6_1);
     store(&a[219], adot6_2);
     store(&a[220], adot6_3);
     store(&a[221], adot6_4);
     store(&a[222], adot6_5);
     store(&a[223], adot6_6);
-}
-/// Task 31 `adot_5^7..10,6^7..10+…`: 49 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_7 = load(&a[88]);
-    let p5_8 = load(&a[89]);
-    let p5_9 = load(&a[90]);
-    let p5_10 = load(&a[91]);
-    let p6_7 = load(&a[98]);
-    let p6_8 = load(&a[99]);
-    let p6_9 = load(&a[100]);
-    let p6_10 = load(&a[101]);
-    let w3_5 = load(&a[306]);
-    let w4_3 = load(&a[370]);
-    let e4_5 = load(&a[393]);
-    let X5_01 = load(&a[459]);
-    let X5_00 = load(&a[460]);
-    let v5_5 = load(&a[464]);
-    let e5_t1 = load(&a[483]);
-    let e5_3 = load(&a[486]);
-    let f5_7_2 = load(&a[527]);
-    let f5_7_5 = load(&a[528]);
-    let n1736 = load(&a[531]);
-    let n1737 = load(&a[532]);
-    let f5_8_4 = load(&a[533]);
-    let f5_8_5 = load(&a[535]);
-    let n1802 = load(&a[539]);
-    let f5_9_5 = load(&a[540]);
-    let f5_9_0 = load(&a[543]);
-    let f5_9_3 = load(&a[544]);
-    let f5_9_4 = load(&a[545]);
-    let n1854 = load(&a[546]);
-    let f5_10_3 = load(&a[548]);
-    let f5_10_5 = load(&a[549]);
-    let n1902 = load(&a[550]);
-    let f6_7_5 = load(&a[614]);
-    let n2185 = load(&a[616]);
-    let f6_8_5 = load(&a[624]);
-    let n2243 = load(&a[625]);
-    let f6_9_5 = load(&a[626]);
-    let n2294 = load(&a[631]);
-    let f6_10_5 = load(&a[635]);
-    let n2335 = load(&a[637]);
-    let w5_5 = w4_3 * X5_01 + w3_5 * X5_00;
-    let e5_5 = v5_5 - w5_5;
-    let adot5_7 = -(p5_7 * (n1736 + n1737 + e5_5 * f5_7_5));
-    let adot5_8 = -(p5_8 * (n1802 + e4_5 * f5_8_4 + e5_5 * f5_8_5));
-    let adot5_9 = -(p5_9
-        * (n1854 - e5_t1 * f5_9_0 + e5_3 * f5_9_3 + e4_5 * f5_9_4 + e5_5 * f5_9_5));
-    let adot5_10 = -(p5_10 * (n1902 + e5_3 * f5_10_3 + e4_5 * f5_7_2 + e5_5 * f5_10_5));
-    let adot6_7 = -(p6_7 * (n2185 + e5_5 * f6_7_5));
-    let adot6_8 = -(p6_8 * (n2243 + e5_5 * f6_8_5));
-    let adot6_9 = -(p6_9 * (n2294 + e5_5 * f6_9_5));
-    let adot6_10 = -(p6_10 * (n2335 + e5_5 * f6_10_5));
-    store(&a[214], adot5_7);
-    store(&a[215], adot5_8);
-    store(&a[216], adot5_9);
-    store(&a[217], adot5_10);
     store(&a[224], adot6_7);
     store(&a[225], adot6_8);
     store(&a[226], adot6_9);
     store(&a[227], adot6_10);
 }
-/// Task 32 `F_4..6+tau_4,6`: 26 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_8 = load(&a[139]);
-    let a6_7 = load(&a[158]);
-    let a6_8 = load(&a[159]);
-    let a6_9 = load(&a[160]);
-    let a6_10 = load(&a[161]);
-    let X4_01 = load(&a[358]);
-    let X4_00 = load(&a[359]);
-    let f4_8_5 = load(&a[443]);
-    let X6_01 = load(&a[551]);
-    let X6_00 = load(&a[552]);
-    let f6_6_2 = load(&a[606]);
-    let f6_7_3 = load(&a[608]);
-    let f6_7_4 = load(&a[613]);
-    let f6_8_4 = load(&a[618]);
-    let f6_8_3 = load(&a[623]);
-    let f6_9_4 = load(&a[630]);
-    let f6_10_3 = load(&a[634]);
-    let n2380 = load(&a[647]);
-    let n2504 = load(&a[683]);
-    let n2555 = load(&a[691]);
-    let n2597 = load(&a[703]);
-    let F6_3 = a6_7 * f6_7_3 + a6_8 * f6_8_3 + (a6_9 * f6_6_2 + a6_10 * f6_10_3);
-    let F6_4 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + (a6_9 * f6_9_4 + n2380);
-    let n2425 = X6_00 * F6_3 - X6_01 * F6_4;
-    let F5_4 = X6_01 * F6_3 + X6_00 * F6_4 + n2504;
-    let F4_5 = F5_4 + (n2555 + a4_8 * f4_8_5 + n2597);
-    let n2622 = X4_01 * F4_5;
-    let n2626 = X4_00 * F4_5;
-    store(&a[658], n2425);
-    store(&a[713], n2622);
-    store(&a[715], n2626);
-}
-/// Task 33 `F_3..6+tau_3..6+…`: 38 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = load(&a[8]);
-    let kd3 = load(&a[38]);
-    let a3_7 = load(&a[128]);
-    let a3_8 = load(&a[129]);
-    let a3_9 = load(&a[130]);
-    let a3_10 = load(&a[131]);
-    let qdr3 = load(&a[233]);
-    let wd2_t2 = load(&a[250]);
-    let wd2_t3 = load(&a[251]);
-    let f2_7_5 = load(&a[296]);
-    let n797 = load(&a[337]);
-    let f3_8_0 = load(&a[346]);
-    let f3_9_5 = load(&a[350]);
-    let X4_01 = load(&a[358]);
-    let X4_00 = load(&a[359]);
-    let X5_01 = load(&a[459]);
-    let X5_00 = load(&a[460]);
-    let n2365 = load(&a[643]);
-    let n2370 = load(&a[644]);
-    let n2405 = load(&a[654]);
-    let F6_2 = load(&a[655]);
-    let n2425 = load(&a[658]);
-    let n2429 = load(&a[659]);
-    let n2486 = load(&a[677]);
-    let n2502 = load(&a[681]);
-    let n2503 = load(&a[682]);
-    let n2505 = load(&a[684]);
-    let n2591 = load(&a[701]);
-    let n2595 = load(&a[702]);
-    let n2602 = load(&a[704]);
-    let n2622 = load(&a[713]);
-    let n2626 = load(&a[715]);
-    let n2690 = load(&a[721]);
-    let n2693 = load(&a[722]);
-    let s3 = qd3 - qdr3;
-    let f3_7_5 = wd2_t2 - wd2_t3 + n797;
-    let F6_5 = n2365 + n2370 + n2405;
-    let tau6 = F6_2 - n2429;
-    let F5_2 = F6_2 + (n2486 + n2502);
-    let F5_3 = n2425 + n2503;
-    let F5_5 = F6_5 + n2505;
-    let n2516 = X5_01 * F5_2;
-    let n2519 = X5_00 * F5_2;
-    let F4_3 = X5_00 * F5_3 + X5_01 * F5_5 + (n2591 + n2595);
-    let F4_4 = X5_01 * F5_3 - X5_00 * F5_5 + n2602;
-    let n2624 = X4_00 * F4_3 - n2622;
-    let F3_4 = X4_01 * F4_3 + n2626 + (n2690 + n2693);
-    let F3_5 = a3_7 * f3_7_5 + a3_8 * f2_7_5 + (a3_9 * f3_9_5 + a3_10 * f3_8_0) - F4_4;
-    let n2713 = 0.0203 * F3_5;
-    let tau3 = F3_5 - kd3 * s3;
-    store(&a[340], f3_7_5);
-    store(&a[687], n2516);
-    store(&a[688], n2519);
-    store(&a[714], n2624);
-    store(&a[725], F3_4);
-    store(&a[726], F3_5);
-    store(&a[727], n2713);
-    store(&a[164], tau3);
-    store(&a[167], tau6);
-}
-/// Task 34 `adot_2^5,3^4,7..8`: 35 operations (estimate).
+/// Task 34 `F_5..6+tau_6`: 14 operations (estimate).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_5 = load(&a[56]);
-    let p3_4 = load(&a[65]);
-    let p3_7 = load(&a[68]);
-    let p3_8 = load(&a[69]);
-    let s2 = load(&a[232]);
-    let e2_t1 = load(&a[258]);
-    let e2_2 = load(&a[259]);
-    let f2_5_1 = load(&a[287]);
-    let f2_5_0 = load(&a[288]);
-    let n414 = load(&a[289]);
-    let f2_6_1 = load(&a[292]);
-    let f2_7_5 = load(&a[296]);
-    let f2_8_4 = load(&a[297]);
-    let f2_8_5 = load(&a[299]);
-    let e3_t1 = load(&a[310]);
-    let e3_t2 = load(&a[311]);
-    let e3_4 = load(&a[312]);
-    let e3_5 = load(&a[313]);
-    let n717 = load(&a[327]);
-    let f3_7_1 = load(&a[338]);
-    let f3_7_2 = load(&a[339]);
-    let f3_7_5 = load(&a[340]);
-    let f3_9_2 = load(&a[341]);
-    let f3_8_0 = load(&a[346]);
-    let f3_8_2 = load(&a[347]);
-    let f3_8_3 = load(&a[348]);
-    let n868 = load(&a[349]);
-    let adot2_5 = -(p2_5 * (s2 * f2_5_1 - e2_t1 * f2_5_0 + n414));
-    let adot3_4 = -(p3_4 * (n717 - (f2_8_5 * e3_t1 + e2_t1 * f2_7_5)));
-    let adot3_7 = -(p3_7
-        * (e2_2 * f3_7_2 - e2_t1 * f3_7_1 - f2_8_4 * e3_t2 + f2_6_1 * e3_4
-            + e3_5 * f3_7_5));
-    let adot3_8 = -(p3_8
-        * (e2_t1 * f3_9_2 - e3_t1 * f3_8_0 + e2_2 * f3_8_2 - e3_t2 * f3_8_3 + n868
-            + f2_7_5 * e3_5));
-    store(&a[182], adot2_5);
-    store(&a[191], adot3_4);
-    store(&a[194], adot3_7);
-    store(&a[195], adot3_8);
+    let a6_10 = load(&a[161]);
+    let X6_01 = load(&a[600]);
+    let X6_00 = load(&a[601]);
+    let f6_10_3 = load(&a[692]);
+    let n2378 = load(&a[708]);
+    let n2386 = load(&a[711]);
+    let n2393 = load(&a[712]);
+    let n2398 = load(&a[715]);
+    let n2400 = load(&a[716]);
+    let n2405 = load(&a[719]);
+    let n2409 = load(&a[721]);
+    let n2410 = load(&a[722]);
+    let n2496 = load(&a[743]);
+    let n2498 = load(&a[744]);
+    let n2501 = load(&a[746]);
+    let n2503 = load(&a[747]);
+    let F6_3 = n2378 + n2386 + n2398 + a6_10 * f6_10_3;
+    let F6_4 = n2405 + n2409;
+    let F6_5 = n2393 + n2400 + n2410;
+    let F5_3 = X6_00 * F6_3 - X6_01 * F6_4 + (n2496 + n2501);
+    let F5_5 = F6_5 + (n2498 + n2503);
+    store(&a[724], F6_3);
+    store(&a[725], F6_4);
+    store(&a[748], F5_3);
+    store(&a[749], F5_5);
 }
-/// Task 35 `F_4..5+tau_4..5`: 15 operations (estimate).
+/// Task 35 `adot_3^5..6+tau_2..3,5+F_2..4`: 42 operations (estimate).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let kd4 = load(&a[39]);
-    let s4 = load(&a[236]);
-    let X4_01 = load(&a[358]);
-    let X4_00 = load(&a[359]);
-    let X5_01 = load(&a[459]);
-    let X5_00 = load(&a[460]);
-    let n2418 = load(&a[656]);
-    let n2421 = load(&a[657]);
-    let n2506 = load(&a[685]);
-    let n2507 = load(&a[686]);
-    let n2516 = load(&a[687]);
-    let n2519 = load(&a[688]);
-    let n2529 = load(&a[689]);
-    let n2604 = load(&a[705]);
-    let n2605 = load(&a[706]);
-    let n2606 = load(&a[707]);
-    let F5_0 = n2418 + n2506;
-    let F5_1 = n2421 + n2507;
-    let tau5 = F5_1 - n2529;
-    let F4_0 = X5_00 * F5_0 + n2516 + n2604;
-    let F4_1 = X5_01 * F5_0 - n2519 + n2605;
-    let F4_2 = F5_1 + n2606;
-    let n2617 = X4_01 * F4_0;
-    let n2618 = X4_00 * F4_2;
-    let tau4 = -(F4_1 + kd4 * s4);
-    store(&a[708], F4_0);
-    store(&a[709], F4_1);
-    store(&a[710], F4_2);
-    store(&a[711], n2617);
-    store(&a[712], n2618);
-    store(&a[165], tau4);
-    store(&a[166], tau5);
-}
-/// Task 36 `tau_1..4+F_1..3+…`: 35 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let qd1 = load(&a[6]);
-    let qd_d1 = load(&a[18]);
-    let kd1 = load(&a[36]);
-    let a1_2 = load(&a[103]);
-    let qdr1_t1 = load(&a[228]);
-    let wd1_1 = load(&a[239]);
-    let X2_01 = load(&a[240]);
-    let X2_00 = load(&a[241]);
-    let F4_1 = load(&a[709]);
-    let n2617 = load(&a[711]);
-    let n2618 = load(&a[712]);
-    let n2624 = load(&a[714]);
-    let n2653 = load(&a[716]);
-    let n2660 = load(&a[717]);
-    let n2666 = load(&a[718]);
-    let n2669 = load(&a[719]);
-    let n2702 = load(&a[723]);
-    let n2703 = load(&a[724]);
-    let F3_4 = load(&a[725]);
-    let F3_5 = load(&a[726]);
-    let n2713 = load(&a[727]);
-    let n2731 = load(&a[728]);
-    let n2762 = load(&a[729]);
-    let n2768 = load(&a[730]);
-    let n2775 = load(&a[732]);
-    let n2784 = load(&a[734]);
-    let n2786 = load(&a[735]);
-    let n2787 = load(&a[736]);
-    let qdr1 = qd_d1 - qdr1_t1;
-    let s1 = qd1 - qdr1;
-    let F3_1 = n2617 + n2618 + n2702;
-    let F3_2 = n2703 - F4_1;
-    let F3_3 = n2624 + (n2653 + n2660 + (n2666 + n2669));
-    let F2_0 = F3_1 + q3 * F3_3 - n2713 + n2787;
-    let F2_2 = F3_2 + 0.0203 * F3_4 + (n2731 + n2762 + n2768 + n2775);
-    let F2_3 = F3_4 + n2784;
-    let F2_5 = F3_5 + n2786;
-    let F1_1 = X2_01 * F2_0 - X2_00 * F2_2 + 0.154 * (X2_00 * F2_3)
-        + 0.154 * (X2_01 * F2_5) + a1_2 * wd1_1;
-    let tau1 = -(F1_1 + kd1 * s1);
-    store(&a[162], tau1);
-}
-/// Task 37 `adot_3^9..10+tau_2..4+F_2..3`: 35 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let kd2 = load(&a[37]);
-    let p3_9 = load(&a[70]);
-    let p3_10 = load(&a[71]);
+    let p3_5 = load(&a[66]);
+    let p3_6 = load(&a[67]);
+    let a2_8 = load(&a[119]);
+    let a2_9 = load(&a[120]);
+    let a2_10 = load(&a[121]);
     let a3_1 = load(&a[122]);
     let a3_2 = load(&a[123]);
     let a3_3 = load(&a[124]);
+    let a3_4 = load(&a[125]);
     let a3_6 = load(&a[127]);
-    let a3_8 = load(&a[129]);
     let a3_9 = load(&a[130]);
-    let s2 = load(&a[232]);
-    let f2_1_1 = load(&a[274]);
-    let f2_3_1 = load(&a[276]);
-    let e3_t2 = load(&a[311]);
-    let e3_5 = load(&a[313]);
-    let f3_1_0 = load(&a[322]);
-    let f3_6_0 = load(&a[331]);
-    let f3_8_0 = load(&a[346]);
-    let f3_9_5 = load(&a[350]);
-    let f3_9_0 = load(&a[352]);
-    let f3_9_1 = load(&a[353]);
-    let f3_9_3 = load(&a[354]);
-    let n909 = load(&a[355]);
-    let n913 = load(&a[356]);
-    let n950 = load(&a[357]);
-    let X4_01 = load(&a[358]);
-    let X4_00 = load(&a[359]);
-    let F4_0 = load(&a[708]);
-    let F4_2 = load(&a[710]);
-    let n2678 = load(&a[720]);
-    let F3_4 = load(&a[725]);
-    let n2770 = load(&a[731]);
-    let n2783 = load(&a[733]);
-    let adot3_9 = -(p3_9 * (n909 - e3_t2 * f3_9_3 + n913 + e3_5 * f3_9_5));
-    let adot3_10 = -(p3_10 * (n950 - e3_t2 * f3_9_1 + e3_5 * f3_8_0));
-    let F3_0 = X4_00 * F4_0 - X4_01 * F4_2
-        + (a3_3 * f2_1_1 + (a3_1 * f3_1_0 + a3_2 * f2_3_1) + n2678
-            + (a3_9 * f3_9_0 + (a3_6 * f3_6_0 + a3_8 * f3_8_0)));
-    let F2_1 = q3 * F3_4 - F3_0 + (n2770 + n2783);
-    let tau2 = F2_1 - kd2 * s2;
+    let a4_9 = load(&a[140]);
+    let a4_10 = load(&a[141]);
+    let X2_01 = load(&a[239]);
+    let f2_1_1 = load(&a[272]);
+    let f2_3_1 = load(&a[282]);
+    let f2_10_5 = load(&a[302]);
+    let f2_8_5 = load(&a[311]);
+    let f2_9_5 = load(&a[314]);
+    let e3_t1 = load(&a[334]);
+    let f3_1_0 = load(&a[347]);
+    let n732 = load(&a[355]);
+    let n734 = load(&a[356]);
+    let n738 = load(&a[357]);
+    let f3_6_0 = load(&a[358]);
+    let n754 = load(&a[362]);
+    let n758 = load(&a[363]);
+    let f3_9_0 = load(&a[378]);
+    let f4_9_4 = load(&a[495]);
+    let f4_10_4 = load(&a[498]);
+    let X5_01 = load(&a[503]);
+    let X5_00 = load(&a[504]);
+    let F5_3 = load(&a[748]);
+    let F5_5 = load(&a[749]);
+    let n2584 = load(&a[766]);
+    let n2654 = load(&a[777]);
+    let n2673 = load(&a[782]);
+    let n2703 = load(&a[789]);
+    let n2721 = load(&a[795]);
+    let n2761 = load(&a[798]);
+    let adot3_5 = -(p3_5 * (n738 - (n732 + n734)));
+    let adot3_6 = -(p3_6 * (n758 - (e3_t1 * f3_6_0 + n754)));
+    let F4_4 = X5_01 * F5_3 - X5_00 * F5_5 + (n2584 + a4_9 * f4_9_4 + a4_10 * f4_10_4);
+    let n2692 = a3_1 * f3_1_0 + a3_2 * f2_3_1 + a3_3 * f2_1_1 + a3_4 * f2_8_5 + n2654
+        + a3_6 * f3_6_0 + n2673 + a3_9 * f3_9_0;
+    let F3_5 = n2703 - F4_4;
+    let n2713 = 0.0203 * F3_5;
+    let tau3 = F3_5 - n2721;
+    let F2_5 = F3_5 + (n2761 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_10_5);
+    let n2814 = 0.154 * (X2_01 * F2_5);
+    store(&a[783], n2692);
+    store(&a[792], n2713);
+    store(&a[804], n2814);
+    store(&a[164], tau3);
+    store(&a[192], adot3_5);
+    store(&a[193], adot3_6);
+}
+/// Task 36 `tau_2..6+F_2..5`: 42 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    let q3 = load(&a[2]);
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
+    let a4_10 = load(&a[141]);
+    let a5_7 = load(&a[148]);
+    let a5_9 = load(&a[150]);
+    let a5_10 = load(&a[151]);
+    let X2_00 = load(&a[240]);
+    let X4_01 = load(&a[383]);
+    let X4_00 = load(&a[384]);
+    let f4_7_3 = load(&a[472]);
+    let f4_8_3 = load(&a[484]);
+    let f4_9_5 = load(&a[491]);
+    let f4_9_3 = load(&a[494]);
+    let f4_10_3 = load(&a[497]);
+    let f4_10_5 = load(&a[499]);
+    let X5_01 = load(&a[503]);
+    let X5_00 = load(&a[504]);
+    let f5_5_0 = load(&a[571]);
+    let f5_7_2 = load(&a[582]);
+    let f5_9_4 = load(&a[593]);
+    let X6_01 = load(&a[600]);
+    let X6_00 = load(&a[601]);
+    let F6_3 = load(&a[724]);
+    let F6_4 = load(&a[725]);
+    let n2481 = load(&a[739]);
+    let F5_3 = load(&a[748]);
+    let F5_5 = load(&a[749]);
+    let n2570 = load(&a[762]);
+    let n2579 = load(&a[765]);
+    let n2695 = load(&a[785]);
+    let n2698 = load(&a[786]);
+    let n2702 = load(&a[788]);
+    let n2787 = load(&a[802]);
+    let F5_4 = X6_01 * F6_3 + X6_00 * F6_4
+        + (a5_7 * f5_5_0 + n2481 + a5_9 * f5_9_4 + a5_10 * f5_7_2);
+    let F4_3 = X5_00 * F5_3 + X5_01 * F5_5
+        + (a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_10_3);
+    let F4_5 = F5_4 + (n2570 + n2579 + a4_9 * f4_9_5 + a4_10 * f4_10_5);
+    let F3_3 = X4_00 * F4_3 - X4_01 * F4_5 + (n2695 + n2698);
+    let F3_4 = X4_01 * F4_3 + X4_00 * F4_5 + n2702;
+    let n2710 = q3 * F3_3;
+    let n2716 = q3 * F3_4;
+    let n2718 = 0.0203 * F3_4;
+    let F2_3 = F3_4 + n2787;
+    let n2811 = 0.154 * (X2_00 * F2_3);
+    store(&a[791], n2710);
+    store(&a[793], n2716);
+    store(&a[794], n2718);
+    store(&a[803], n2811);
+}
+/// Task 37 `tau_1..4+F_1..3`: 20 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    let X2_01 = load(&a[239]);
+    let X2_00 = load(&a[240]);
+    let n2613 = load(&a[770]);
+    let n2614 = load(&a[771]);
+    let n2617 = load(&a[772]);
+    let n2618 = load(&a[773]);
+    let n2692 = load(&a[783]);
+    let n2693 = load(&a[784]);
+    let F3_2 = load(&a[790]);
+    let n2710 = load(&a[791]);
+    let n2713 = load(&a[792]);
+    let n2716 = load(&a[793]);
+    let n2718 = load(&a[794]);
+    let n2770 = load(&a[799]);
+    let n2779 = load(&a[800]);
+    let n2780 = load(&a[801]);
+    let n2811 = load(&a[803]);
+    let n2814 = load(&a[804]);
+    let n2819 = load(&a[805]);
+    let n2821 = load(&a[806]);
+    let n2875 = load(&a[807]);
+    let F3_0 = n2613 - n2614 + n2692;
+    let F3_1 = n2617 + n2618 + n2693;
+    let F2_0 = F3_1 + n2710 - n2713 + n2779;
+    let F2_1 = n2716 - F3_0 + n2780;
+    let F2_2 = F3_2 + n2718 + n2770;
+    let tau2 = F2_1 - n2819;
+    let F1_1 = X2_01 * F2_0 - X2_00 * F2_2 + n2811 + n2814 + n2821;
+    let tau1 = -(F1_1 + n2875);
+    store(&a[162], tau1);
     store(&a[163], tau2);
-    store(&a[196], adot3_9);
-    store(&a[197], adot3_10);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -2540,333 +2734,329 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "stanford",
     preset: "coarse",
     grain_tasks: 38,
-    op_critical_path: 47,
+    op_critical_path: 56,
     dof: 6,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "qdr_1..2+wd_1..2+X_2+…",
-            cost: 36,
+            name: "qdr_1+qddr_1+adot_1^2+…",
+            cost: 13,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_3..4+w_2..3,5+f_2^1,6..7+X_5+…",
-            cost: 32,
-            preds: &[(0, 4)],
+            name: "qdr_2+X_2+v_2..3+…",
+            cost: 25,
+            preds: &[],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_5+s_5+tau_5",
-            cost: 5,
+            name: "qdr_4+s_4+wd_4+tau_4",
+            cost: 6,
             preds: &[],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_3..4+w_3..4+X_4+…",
-            cost: 32,
-            preds: &[(0, 6)],
+            name: "X_4+v_4",
+            cost: 18,
+            preds: &[],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1,4..8,3^1..2,4..9+adot_2^4,3^1..2+…",
-            cost: 64,
-            preds: &[(0, 6), (1, 4), (3, 4)],
+            name: "wd_2,4+v_3..4,6+X_6+…",
+            cost: 44,
+            preds: &[(0, 1), (1, 6), (2, 2), (3, 3)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_4..5+X_5+…",
-            cost: 19,
-            preds: &[(0, 2), (1, 2), (3, 3)],
+            name: "X_5",
+            cost: 16,
+            preds: &[],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_2..3,5+v_3..5+f_3^1,7..9,5^1,7+…",
-            cost: 45,
-            preds: &[(0, 5), (1, 3), (2, 1), (3, 5), (5, 4)],
+            name: "qdr_3,5+w_2..5+wd_2..5+v_3..5+…",
+            cost: 44,
+            preds: &[(0, 2), (1, 6), (2, 1), (3, 2), (5, 2)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_2..5+w_4..5+…",
-            cost: 45,
-            preds: &[(0, 6), (1, 6), (2, 1), (3, 8), (5, 2)],
+            name: "qddr_4+qdr_6+wd_2,4..5+w_4..5+…",
+            cost: 20,
+            preds: &[(1, 2), (4, 2), (5, 2), (6, 6)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_5..6+f_5^1,4..6,8..9,6^1,5+…",
-            cost: 45,
-            preds: &[(1, 1), (3, 1), (5, 5)],
+            name: "qddr_3,6+wd_2..5+…",
+            cost: 43,
+            preds: &[(1, 2), (3, 2), (4, 8), (5, 2), (6, 8), (7, 2)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..2,6..9,3^1,5..8+…",
-            cost: 31,
-            preds: &[(0, 3), (1, 2), (3, 1), (4, 4), (6, 2), (7, 1)],
+            name: "f_2^1,3..9,3^1,4..9+…",
+            cost: 63,
+            preds: &[(1, 4), (4, 3), (6, 9)],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1,5,7..9+adot_2^5,7..10+F_2..3+…",
-            cost: 93,
-            preds: &[(0, 3), (1, 3), (3, 1), (4, 14), (6, 1), (7, 4), (9, 9)],
+            name: "f_2^1..5,7..9,3^1..3,6..7+adot_2^1..2,7,9,3^1..2+…",
+            cost: 61,
+            preds: &[(1, 3), (4, 1), (6, 7), (7, 1), (8, 1), (9, 7)],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..3,5,3^8..10+adot_2^1..3,6,3^1..2,8..10+F_2..3+…",
-            cost: 93,
-            preds: &[(0, 2), (1, 3), (3, 3), (4, 18), (6, 1), (7, 2), (9, 7)],
+            name: "f_2^1..2,5,7..8,3^1,6..10+adot_2^8,3^6..9+F_2..3+…",
+            cost: 61,
+            preds: &[(1, 3), (4, 1), (6, 2), (7, 1), (8, 3), (9, 10)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1,3,3^1,3..9+adot_2^3,3^3..6,9+F_2..3",
-            cost: 93,
-            preds: &[(0, 1), (1, 2), (4, 17), (6, 5), (7, 4), (9, 9), (11, 4)],
+            name: "adot_2^1,3^1..6,8..9+f_2^8..9,3^1,3,5..9+F_2..3",
+            cost: 74,
+            preds: &[(4, 3), (6, 1), (7, 1), (8, 2), (9, 10), (10, 12), (11, 9)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_4..6+w_4..6+f_4^1,4,5^1,3..5,9+X_6+…",
-            cost: 45,
-            preds: &[(0, 2), (2, 1), (3, 3), (5, 4)],
+            name: "f_2^3..6,8,3^5+adot_2^3..4,8..10,3^5+F_2..3",
+            cost: 63,
+            preds: &[(7, 1), (9, 10), (10, 7), (11, 10)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_5+wd_4..6+f_4^1,7,5^1,7,9..10+adot_5^10+…",
-            cost: 29,
-            preds: &[(1, 1), (3, 2), (6, 3), (7, 8), (8, 6), (13, 2)],
+            name: "adot_2^3..4,7..8+F_2+…",
+            cost: 46,
+            preds: &[(9, 5), (10, 11), (11, 3), (12, 1), (13, 5)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..2,4..9+…",
-            cost: 41,
-            preds: &[(0, 1), (1, 1), (3, 1), (5, 3), (6, 2), (7, 1), (13, 4)],
+            name: "w_3..6+v_4..5+f_5^1,4+…",
+            cost: 20,
+            preds: &[(3, 1), (4, 5), (5, 2), (6, 10)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_4..6+…",
-            cost: 20,
-            preds: &[(1, 1), (5, 1), (6, 4), (7, 7), (8, 1), (13, 2)],
+            name: "adot_2^2,5..6,3^1..2,7..10",
+            cost: 59,
+            preds: &[(9, 9), (10, 5), (11, 8), (12, 7), (13, 2), (15, 1)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_6+wd_5..6+f_5^5,8+F_5",
-            cost: 9,
-            preds: &[(13, 1), (16, 2)],
+            name: "f_4^1..10+F_4+…",
+            cost: 78,
+            preds: &[(2, 1), (4, 4), (6, 7), (7, 4), (15, 3)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..4,6..10+adot_4^1..2+F_4+…",
-            cost: 70,
-            preds: &[(5, 2), (7, 6), (13, 4), (14, 1), (15, 11), (16, 1)],
+            name: "v_5..6+f_5^1..5,9,6^1+…",
+            cost: 43,
+            preds: &[(4, 3), (5, 2), (6, 2), (7, 6), (15, 5)],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1,3..5,7..10+adot_4^1,3..5,7..10,5^7+F_4+…",
-            cost: 93,
-            preds: &[
-                (3, 1),
-                (5, 1),
-                (6, 3),
-                (7, 5),
-                (13, 4),
-                (14, 2),
-                (15, 20),
-                (16, 1),
-                (17, 1),
-            ],
+            name: "v_6+w_6+f_6^1..2,4,6,8+…",
+            cost: 43,
+            preds: &[(4, 2), (7, 4), (15, 3)],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_4^1,3..4,6..7+f_4^7..10+F_4",
-            cost: 65,
-            preds: &[(6, 1), (7, 2), (13, 3), (14, 2), (15, 8), (18, 11), (19, 11)],
+            name: "wd_4..6+f_5^1,4,6..9,6^2,4,6..7+F_5..6+…",
+            cost: 48,
+            preds: &[(4, 4), (6, 1), (7, 2), (8, 3), (15, 2), (18, 11), (19, 4)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_4^7..10",
-            cost: 36,
-            preds: &[(6, 1), (13, 1), (15, 2), (18, 5), (19, 12), (20, 5)],
+            name: "f_4^1,3..10+adot_4^4,7..8,10+F_4+…",
+            cost: 87,
+            preds: &[(4, 3), (6, 3), (7, 1), (8, 3), (15, 4), (17, 21), (20, 1)],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "e_5..6+f_5^7,6^1..2,4..5,7+v_6+…",
-            cost: 29,
-            preds: &[(5, 3), (6, 1), (8, 4), (13, 8)],
+            name: "f_5^1,4,7,10,6^1,4..10+…",
+            cost: 48,
+            preds: &[(4, 3), (7, 1), (15, 5), (18, 7), (19, 8)],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..10+F_5+…",
-            cost: 83,
-            preds: &[(5, 2), (6, 5), (7, 3), (8, 9), (13, 5), (14, 9), (16, 2), (17, 2)],
+            name: "f_6^1..9+adot_6^1,4..7,9+F_6+…",
+            cost: 67,
+            preds: &[(4, 2), (8, 2), (18, 1), (19, 12), (20, 6), (22, 7)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_6+w_6+f_6^1,7..8,10+…",
-            cost: 29,
-            preds: &[(6, 1), (7, 3), (8, 2), (13, 3)],
+            name: "f_4^1..2,4,7..10,5^1,5,7..10+F_4..5+…",
+            cost: 82,
+            preds: &[
+                (4, 1),
+                (6, 2),
+                (7, 2),
+                (8, 4),
+                (15, 5),
+                (17, 15),
+                (18, 6),
+                (20, 1),
+                (22, 4),
+            ],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,7..8,10,6^1,4..10+F_5..6+…",
-            cost: 83,
-            preds: &[
-                (5, 1),
-                (6, 2),
-                (7, 3),
-                (8, 3),
-                (13, 4),
-                (14, 2),
-                (16, 2),
-                (22, 9),
-                (24, 8),
-            ],
+            name: "adot_4^1..4,6,9",
+            cost: 43,
+            preds: &[(17, 8), (21, 12), (24, 5)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,3..4,6..9+adot_5^6..8+F_5+…",
-            cost: 52,
+            name: "f_5^1,7..8,10,6^1,7..10+F_5..6+…",
+            cost: 67,
             preds: &[
-                (6, 1),
+                (4, 3),
+                (5, 2),
                 (7, 1),
-                (8, 4),
-                (13, 5),
-                (17, 2),
-                (22, 3),
-                (23, 10),
-                (25, 5),
+                (8, 2),
+                (15, 4),
+                (17, 1),
+                (18, 3),
+                (19, 3),
+                (20, 2),
+                (22, 10),
             ],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_5^1..5",
-            cost: 33,
-            preds: &[(8, 3), (13, 1), (17, 1), (22, 1), (23, 7), (26, 3)],
+            name: "f_5^1..9,6^4,7,9+F_5..6+…",
+            cost: 67,
+            preds: &[(7, 1), (8, 3), (15, 4), (18, 11), (19, 3), (20, 8), (22, 6)],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_6+f_6^1..9+F_6+…",
-            cost: 83,
-            preds: &[
-                (6, 1),
-                (8, 2),
-                (13, 3),
-                (14, 3),
-                (16, 3),
-                (17, 1),
-                (22, 10),
-                (24, 2),
-            ],
+            name: "f_6^8..10+F_6+tau_6+…",
+            cost: 20,
+            preds: &[(7, 1), (20, 2), (22, 3), (23, 4), (26, 7), (27, 1)],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^8..10+F_6+tau_6",
-            cost: 26,
-            preds: &[(13, 2), (24, 1), (25, 8), (28, 9)],
+            name: "adot_4^5+tau_4..6+F_4..5+…",
+            cost: 40,
+            preds: &[
+                (3, 2),
+                (4, 2),
+                (6, 1),
+                (8, 1),
+                (17, 5),
+                (21, 8),
+                (22, 1),
+                (24, 3),
+                (26, 1),
+                (27, 1),
+                (28, 2),
+            ],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_6^1..10",
-            cost: 65,
-            preds: &[(8, 1), (22, 4), (24, 2), (25, 8), (28, 18), (29, 3)],
+            name: "adot_4^7+tau_4..6+F_3..5+…",
+            cost: 54,
+            preds: &[
+                (2, 1),
+                (3, 2),
+                (4, 2),
+                (5, 2),
+                (8, 1),
+                (9, 1),
+                (11, 1),
+                (12, 3),
+                (17, 4),
+                (20, 1),
+                (21, 9),
+                (24, 12),
+                (26, 1),
+                (27, 2),
+                (28, 3),
+            ],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_5^7..10,6^7..10+…",
-            cost: 49,
-            preds: &[
-                (1, 2),
-                (3, 1),
-                (5, 1),
-                (6, 1),
-                (8, 1),
-                (14, 3),
-                (19, 2),
-                (22, 1),
-                (23, 6),
-                (25, 3),
-                (26, 4),
-                (28, 2),
-                (30, 4),
-            ],
+            name: "adot_4^8,10,5^9..10",
+            cost: 34,
+            preds: &[(17, 2), (18, 2), (20, 1), (21, 6), (24, 11), (26, 1), (27, 2)],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_4..6+tau_4,6",
-            cost: 26,
-            preds: &[
-                (3, 2),
-                (13, 2),
-                (18, 1),
-                (19, 2),
-                (22, 1),
-                (23, 1),
-                (25, 1),
-                (28, 5),
-                (29, 1),
-            ],
+            name: "adot_5^1..8",
+            cost: 66,
+            preds: &[(17, 1), (18, 5), (20, 6), (22, 1), (24, 5), (26, 2), (27, 12)],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_3..6+tau_3..6+…",
-            cost: 38,
+            name: "adot_6^1..10+…",
+            cost: 76,
             preds: &[
-                (0, 2),
-                (1, 2),
-                (3, 2),
-                (4, 2),
-                (5, 1),
-                (8, 1),
-                (9, 1),
-                (11, 3),
+                (15, 2),
                 (18, 1),
-                (19, 2),
-                (23, 1),
-                (25, 1),
-                (26, 3),
-                (28, 2),
-                (29, 1),
-                (32, 3),
+                (19, 6),
+                (20, 4),
+                (22, 1),
+                (23, 15),
+                (26, 8),
+                (27, 3),
+                (28, 3),
             ],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_2^5,3^4,7..8",
-            cost: 35,
-            preds: &[(4, 6), (6, 1), (9, 4), (10, 2), (11, 5), (12, 4), (33, 1)],
+            name: "F_5..6+tau_6",
+            cost: 14,
+            preds: &[(4, 2), (20, 1), (23, 3), (24, 1), (26, 3), (27, 4), (28, 1)],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_4..5+tau_4..5",
-            cost: 15,
-            preds: &[(1, 2), (2, 1), (3, 2), (5, 1), (20, 3), (26, 2), (29, 2), (33, 2)],
+            name: "adot_3^5..6+tau_2..3,5+F_2..4",
+            cost: 42,
+            preds: &[
+                (1, 1),
+                (5, 2),
+                (6, 1),
+                (9, 2),
+                (10, 2),
+                (11, 5),
+                (12, 7),
+                (13, 2),
+                (21, 2),
+                (24, 1),
+                (34, 2),
+            ],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_1..4+F_1..3+…",
-            cost: 35,
+            name: "tau_2..6+F_2..5",
+            cost: 42,
             preds: &[
-                (0, 4),
+                (1, 1),
+                (3, 2),
                 (4, 2),
-                (9, 1),
-                (10, 4),
-                (11, 2),
-                (12, 4),
-                (33, 4),
-                (35, 3),
+                (5, 2),
+                (12, 2),
+                (13, 2),
+                (17, 2),
+                (21, 5),
+                (24, 3),
+                (27, 2),
+                (34, 4),
             ],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_3^9..10+tau_2..4+F_2..3",
-            cost: 35,
+            name: "tau_1..4+F_1..3",
+            cost: 20,
             preds: &[
-                (3, 2),
-                (4, 4),
-                (6, 1),
-                (9, 1),
-                (10, 2),
-                (11, 6),
-                (12, 4),
-                (33, 1),
-                (35, 2),
+                (0, 2),
+                (1, 2),
+                (10, 1),
+                (12, 1),
+                (13, 1),
+                (14, 2),
+                (29, 2),
+                (30, 3),
+                (35, 3),
+                (36, 4),
             ],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },

@@ -4,71 +4,34 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 794;
-/// Task 0 `qdr_5+s_5+tau_5`: 5 operations (estimate).
+pub const ARENA_LEN: usize = 833;
+/// Task 0 `qdr_1+qddr_1+adot_1^2+…`: 13 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let qd5 = load(&a[10]);
-    let q_d5 = load(&a[16]);
-    let qd_d5 = load(&a[22]);
-    let lambda5 = load(&a[34]);
-    let kd5 = load(&a[40]);
-    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let s5 = qd5 - qdr5;
-    let n2529 = kd5 * s5;
-    store(&a[234], qdr5);
-    store(&a[726], n2529);
-}
-/// Task 1 `qdr_6+s_6+tau_6`: 5 operations (estimate).
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let qd6 = load(&a[11]);
-    let q_d6 = load(&a[17]);
-    let qd_d6 = load(&a[23]);
-    let lambda6 = load(&a[35]);
-    let kd6 = load(&a[41]);
-    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let s6 = qd6 - qdr6;
-    let n2429 = kd6 * s6;
-    store(&a[235], qdr6);
-    store(&a[701], n2429);
-}
-/// Task 2 `X_2`: 8 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
-    let X2_00 = sincos_q2.1;
-    store(&a[238], X2_00);
-}
-/// Task 3 `qdr_1+w_1..2+X_2+…`: 17 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
-    let q2 = load(&a[1]);
     let qd1 = load(&a[6]);
     let q_d1 = load(&a[12]);
     let qd_d1 = load(&a[18]);
+    let qdd_d1 = load(&a[24]);
     let lambda1 = load(&a[30]);
     let kd1 = load(&a[36]);
-    let X2_00 = load(&a[238]);
+    let p1_2 = load(&a[43]);
+    let a1_2 = load(&a[103]);
     let qdr1_t1 = lambda1 * (q1 - q_d1);
     let qdr1 = qd_d1 - qdr1_t1;
     let s1 = qd1 - qdr1;
     let w1_1 = qdr1_t1 - qd_d1;
-    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
-    let X2_01 = sincos_q2.0;
-    let v2_t1 = qd1 * X2_01;
-    let w2_0 = w1_1 * X2_01;
-    let w2_t1 = w1_1 * X2_00;
+    let wd1_1 = lambda1 * (qd1 - qd_d1) - qdd_d1;
+    let adot1_2 = p1_2 * (wd1_1 * (qd1 + w1_1));
+    let n2821 = a1_2 * wd1_1;
     let n2875 = kd1 * s1;
-    store(&a[236], w1_1);
-    store(&a[237], X2_01);
-    store(&a[239], v2_t1);
-    store(&a[243], w2_0);
-    store(&a[244], w2_t1);
-    store(&a[793], n2875);
+    store(&a[239], w1_1);
+    store(&a[240], wd1_1);
+    store(&a[831], n2821);
+    store(&a[832], n2875);
+    store(&a[169], adot1_2);
 }
-/// Task 4 `qdr_2+v_2..3+f_2^1,4,3^1,5+…`: 17 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 1 `qdr_2+f_2^1,4,3^1,4..5+…`: 17 operations (estimate).
+pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
     let qd1 = load(&a[6]);
@@ -77,2335 +40,2320 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let qd_d2 = load(&a[19]);
     let lambda2 = load(&a[31]);
     let kd2 = load(&a[37]);
-    let X2_00 = load(&a[238]);
     let qdr2_t1 = lambda2 * (q2 - q_d2);
     let qdr2 = qd_d2 - qdr2_t1;
     let s2 = qd2 - qdr2;
-    let v2_2 = qd1 * X2_00;
     let wd2_t1 = qd1 * qdr2;
     let f2_1_t2 = 0.5 * qd2;
     let w3_0 = qdr2_t1 - qd_d2;
     let f2_4_t1 = qdr2 * f2_1_t2;
     let f2_4_t2 = f2_1_t2 * w3_0;
     let v3_0 = -qd2;
-    let n576 = 0.13369999999999999 * v2_2;
     let n586 = q3 * qdr2;
     let e3_t1 = qd2 + w3_0;
     let f3_1_t1 = 0.5 * v3_0;
+    let f3_4_t1 = w3_0 * f3_1_t1;
+    let n709 = 2.0 * f3_4_t1;
     let f3_5_t1 = qdr2 * f3_1_t1;
     let n2819 = kd2 * s2;
     store(&a[228], qdr2);
     store(&a[230], s2);
-    store(&a[240], v2_2);
-    store(&a[245], wd2_t1);
-    store(&a[256], f2_1_t2);
-    store(&a[259], w3_0);
-    store(&a[271], f2_4_t1);
-    store(&a[272], f2_4_t2);
-    store(&a[302], n576);
-    store(&a[307], n586);
-    store(&a[317], e3_t1);
-    store(&a[321], f3_1_t1);
-    store(&a[332], f3_5_t1);
-    store(&a[791], n2819);
+    store(&a[248], wd2_t1);
+    store(&a[262], f2_1_t2);
+    store(&a[265], w3_0);
+    store(&a[282], f2_4_t1);
+    store(&a[283], f2_4_t2);
+    store(&a[324], n586);
+    store(&a[336], e3_t1);
+    store(&a[338], f3_1_t1);
+    store(&a[352], f3_4_t1);
+    store(&a[353], n709);
+    store(&a[356], f3_5_t1);
+    store(&a[830], n2819);
 }
-/// Task 5 `wd_1..3+…`: 28 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let qd1 = load(&a[6]);
-    let qd_d1 = load(&a[18]);
-    let qdd_d1 = load(&a[24]);
-    let lambda1 = load(&a[30]);
-    let p1_2 = load(&a[43]);
-    let a1_2 = load(&a[103]);
-    let w1_1 = load(&a[236]);
-    let X2_01 = load(&a[237]);
-    let X2_00 = load(&a[238]);
-    let wd2_t1 = load(&a[245]);
-    let wd1_1 = lambda1 * (qd1 - qd_d1) - qdd_d1;
-    let adot1_2 = p1_2 * (wd1_1 * (qd1 + w1_1));
-    let wd2_t2 = X2_00 * wd2_t1;
-    let wd2_t3 = wd1_1 * X2_01;
-    let wd2_0 = wd2_t3 - wd2_t2;
-    let wd2_t4 = X2_01 * wd2_t1;
-    let wd2_t5 = wd1_1 * X2_00;
-    let wd2_t6 = wd2_t4 + wd2_t5;
-    let wd2_t7 = 0.154 * wd2_t4 + 0.154 * wd2_t5;
-    let wd2_t8 = 9.81 * X2_01;
-    let n280 = 0.154 * wd2_t3 - 0.154 * wd2_t2;
-    let n536 = wd2_t2 - wd2_t3;
-    let wd3_t2 = q3 * wd2_0;
-    let n610 = 0.13369999999999999 * wd2_t4 - wd2_t8 + 0.13369999999999999 * wd2_t5;
-    let n615 = 0.13369999999999999 * wd2_t2;
-    let n617 = 0.13369999999999999 * wd2_t3;
-    let n2821 = a1_2 * wd1_1;
-    store(&a[246], wd2_0);
-    store(&a[247], wd2_t6);
-    store(&a[248], wd2_t7);
-    store(&a[249], wd2_t8);
-    store(&a[250], n280);
-    store(&a[299], n536);
-    store(&a[310], wd3_t2);
-    store(&a[312], n610);
-    store(&a[314], n615);
-    store(&a[315], n617);
-    store(&a[792], n2821);
-    store(&a[169], adot1_2);
-}
-/// Task 6 `qdr_3..4+v_2..5+f_2^1,6..7+X_5+…`: 37 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
+/// Task 2 `qdr_4+s_4+wd_4+tau_4`: 6 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
-    let q5 = load(&a[4]);
     let qd2 = load(&a[7]);
-    let qd3 = load(&a[8]);
     let qd4 = load(&a[9]);
-    let q_d3 = load(&a[14]);
     let q_d4 = load(&a[15]);
-    let qd_d2 = load(&a[19]);
-    let qd_d3 = load(&a[20]);
     let qd_d4 = load(&a[21]);
-    let qdd_d2 = load(&a[25]);
-    let lambda2 = load(&a[31]);
-    let lambda3 = load(&a[32]);
     let lambda4 = load(&a[33]);
-    let v2_t1 = load(&a[239]);
-    let v2_2 = load(&a[240]);
-    let w2_0 = load(&a[243]);
-    let w2_t1 = load(&a[244]);
-    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
-    let qddr2 = qdd_d2 - qddr2_t1;
-    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
+    let kd4 = load(&a[39]);
     let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
-    let v2_0 = -v2_t1;
-    let v2_3 = -0.154 * v2_2;
-    let f2_1_t1 = 0.5 * v2_0;
-    let f2_1_t4 = 0.5 * v2_3;
-    let f2_1_t8 = w2_t1 * f2_1_t1;
-    let f2_6_t1 = 2.0 * f2_1_t8;
-    let f2_6_2 = qddr2 - f2_6_t1;
-    let wd3_0 = qddr2_t1 - qdd_d2;
-    let v3_t2 = 0.13369999999999999 * v2_t1;
-    let w3_5 = qdr3 + 0.13369999999999999 * w2_0;
-    let v4_t1 = qd4 + v2_2;
-    let v4_4 = v3_t2 - qd3;
-    let w4_t1 = qdr4 - w2_t1;
-    let w4_1 = w2_t1 - qdr4;
+    let s4 = qd4 - qdr4;
     let n998 = qd2 * qdr4;
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let X5_01 = sincos_q5.0;
-    let n1457 = v4_t1 * X5_01;
-    let n1466 = v4_4 * X5_01;
-    let n1474 = w4_1 * X5_01;
-    let w5_t4 = w3_5 * X5_01;
-    store(&a[229], qddr2);
-    store(&a[231], qdr3);
-    store(&a[232], qdr4);
-    store(&a[241], v2_3);
-    store(&a[255], f2_1_t1);
-    store(&a[258], f2_1_t4);
-    store(&a[262], f2_1_t8);
-    store(&a[284], f2_6_t1);
-    store(&a[286], f2_6_2);
-    store(&a[289], wd3_0);
-    store(&a[304], v3_t2);
-    store(&a[309], w3_5);
-    store(&a[367], v4_t1);
-    store(&a[373], v4_4);
-    store(&a[375], w4_t1);
-    store(&a[377], w4_1);
-    store(&a[387], n998);
-    store(&a[473], X5_01);
-    store(&a[476], n1457);
-    store(&a[479], n1466);
-    store(&a[483], n1474);
-    store(&a[487], w5_t4);
+    let n2629 = kd4 * s4;
+    store(&a[233], qdr4);
+    store(&a[411], n998);
+    store(&a[797], n2629);
 }
-/// Task 7 `v_3..4+w_3..4+X_4`: 37 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
+/// Task 3 `X_2+…`: 17 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let qd1 = load(&a[6]);
+    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
+    let X2_01 = sincos_q2.0;
+    let X2_00 = sincos_q2.1;
+    let v2_t1 = qd1 * X2_01;
+    store(&a[241], X2_01);
+    store(&a[242], X2_00);
+    store(&a[243], v2_t1);
+}
+/// Task 4 `v_2`: 1 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let qd1 = load(&a[6]);
+    let X2_00 = load(&a[242]);
+    let v2_2 = qd1 * X2_00;
+    store(&a[244], v2_2);
+}
+/// Task 5 `X_4+…`: 17 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let qd2 = load(&a[7]);
-    let v2_t1 = load(&a[239]);
-    let w2_0 = load(&a[243]);
-    let w2_t1 = load(&a[244]);
-    let w3_0 = load(&a[259]);
-    let n576 = load(&a[302]);
-    let n586 = load(&a[307]);
-    let v3_t1 = q3 * v2_t1;
-    let v3_4 = q3 * qd2 - n576;
-    let w3_3 = q3 * w2_0;
-    let w3_4 = n586 + 0.13369999999999999 * w2_t1;
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
     let X4_01 = sincos_q4.0;
     let X4_00 = sincos_q4.1;
-    let v4_t2 = qd2 * X4_00 + v2_t1 * X4_01;
-    let v4_2 = qd2 * X4_01 - v2_t1 * X4_00;
-    let v4_t3 = v3_t1 * X4_00;
-    let v4_t4 = v3_4 * X4_01;
-    let w4_0 = w3_0 * X4_00 + w2_0 * X4_01;
-    let w4_t2 = w3_0 * X4_01;
-    let w4_t3 = w2_0 * X4_00;
-    let n988 = w3_3 * X4_00;
-    let n989 = w3_4 * X4_01;
-    store(&a[301], v3_t1);
-    store(&a[303], v3_4);
-    store(&a[306], w3_3);
-    store(&a[308], w3_4);
-    store(&a[365], X4_01);
-    store(&a[366], X4_00);
-    store(&a[368], v4_t2);
-    store(&a[369], v4_2);
-    store(&a[370], v4_t3);
-    store(&a[371], v4_t4);
-    store(&a[376], w4_0);
-    store(&a[378], w4_t2);
-    store(&a[379], w4_t3);
-    store(&a[381], n988);
-    store(&a[382], n989);
+    let n960 = qd2 * X4_00;
+    store(&a[388], X4_01);
+    store(&a[389], X4_00);
+    store(&a[391], n960);
 }
-/// Task 8 `f_2^1,4..5,7,3^1,4..5,8+…`: 22 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = load(&a[239]);
-    let v2_2 = load(&a[240]);
-    let w2_0 = load(&a[243]);
-    let w2_t1 = load(&a[244]);
-    let w3_0 = load(&a[259]);
-    let wd3_0 = load(&a[289]);
-    let v3_4 = load(&a[303]);
-    let f3_1_t1 = load(&a[321]);
-    let f3_5_t1 = load(&a[332]);
-    let v2_5 = -0.154 * v2_t1;
-    let w2_5 = 0.154 * w2_0;
-    let e2_t1 = v2_t1 + w2_0;
-    let e2_5 = v2_5 - w2_5;
-    let f2_1_t3 = 0.5 * v2_2;
-    let f2_1_t9 = w2_0 * f2_1_t3;
-    let f2_1_t15 = w2_t1 * f2_1_t3;
-    let f2_4_t4 = 2.0 * f2_1_t9;
-    let f2_5_t1 = f2_1_t3 * w3_0;
-    let f2_5_t3 = 2.0 * f2_1_t15;
-    let f2_7_5 = f2_4_t4 + wd3_0;
-    let n475 = e2_5 * f2_7_5;
-    let f3_1_t3 = 0.5 * v3_4;
-    let f3_1_t5 = w2_t1 * f3_1_t1;
-    let f3_1_t7 = w2_t1 * f3_1_t3;
-    let f3_4_t1 = w3_0 * f3_1_t1;
-    let f3_5_1 = f3_5_t1 + (-2.0 * f2_1_t15 - f3_4_t1);
-    let n734 = e2_t1 * f3_5_1;
-    let n851 = 2.0 * f3_1_t7;
-    let n852 = -2.0 * f3_1_t7;
-    store(&a[242], v2_5);
-    store(&a[252], e2_t1);
-    store(&a[254], e2_5);
-    store(&a[257], f2_1_t3);
-    store(&a[263], f2_1_t9);
-    store(&a[273], f2_4_t4);
-    store(&a[277], f2_5_t1);
-    store(&a[279], f2_5_t3);
-    store(&a[291], f2_7_5);
-    store(&a[292], n475);
-    store(&a[322], f3_1_t3);
-    store(&a[324], f3_1_t5);
-    store(&a[330], f3_4_t1);
-    store(&a[333], f3_5_1);
-    store(&a[335], n734);
-    store(&a[348], n851);
-    store(&a[349], n852);
-}
-/// Task 9 `f_2^1,3..5,7..9,3^1..4,6..7,9+F_2..3+…`: 54 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_4 = load(&a[115]);
-    let a2_5 = load(&a[116]);
-    let a2_7 = load(&a[118]);
-    let a2_8 = load(&a[119]);
-    let a3_1 = load(&a[122]);
-    let a3_2 = load(&a[123]);
-    let a3_3 = load(&a[124]);
-    let a3_4 = load(&a[125]);
-    let a3_5 = load(&a[126]);
-    let qdr2 = load(&a[228]);
-    let v2_2 = load(&a[240]);
-    let w2_0 = load(&a[243]);
-    let w2_t1 = load(&a[244]);
-    let wd2_0 = load(&a[246]);
-    let f2_1_t1 = load(&a[255]);
-    let f2_1_t2 = load(&a[256]);
-    let f2_1_t3 = load(&a[257]);
-    let f2_4_t1 = load(&a[271]);
-    let f2_4_t2 = load(&a[272]);
-    let f2_5_t1 = load(&a[277]);
-    let f2_5_t3 = load(&a[279]);
-    let f2_7_5 = load(&a[291]);
-    let v3_t1 = load(&a[301]);
-    let w3_3 = load(&a[306]);
-    let f3_1_t5 = load(&a[324]);
-    let f3_4_t1 = load(&a[330]);
-    let f3_5_1 = load(&a[333]);
-    let e2_2 = v2_2 + w2_t1;
-    let f2_1_t6 = w2_t1 * f2_1_t2;
-    let f2_1_t7 = qdr2 * f2_1_t3;
-    let f2_1_t14 = w2_0 * f2_1_t1;
-    let f2_3_0 = f2_1_t7 - f2_1_t6;
-    let f2_4_t3 = 2.0 * f2_1_t14;
-    let f2_4_2 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    let f2_4_1 = wd2_0 + 2.0 * f2_1_t7;
-    let n389 = e2_2 * f2_4_2;
-    let f2_5_t2 = -2.0 * f2_1_t14;
-    let f2_5_2 = wd2_0 + (f2_5_t1 + (f2_1_t7 + 2.0 * f2_1_t6));
-    let f2_7_3 = f2_4_t2 + (f2_5_t3 - f2_4_t1);
-    let f2_8_4 = f2_5_t3 - f2_4_t3;
-    let f2_8_5 = wd2_0 + (f2_1_t7 - f2_5_t1);
-    let f2_9_5 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
-    let e3_t2 = v3_t1 + w3_3;
-    let f3_1_1 = f2_5_t1 - f3_1_t5;
-    let f3_2_1 = wd2_0 + (f2_1_t7 - f3_1_t5);
-    let f3_3_1 = f2_1_t7 + f3_1_t5;
-    let f3_4_2 = 2.0 * f3_4_t1 - f2_4_t3;
-    let f3_6_0 = f2_4_t3 + f2_5_t3;
-    let f3_6_t2 = 2.0 * f3_1_t5;
-    let f3_6_2 = wd2_0 + (f2_1_t7 + f2_5_t1 - f3_6_t2);
-    let n758 = e2_2 * f3_6_2;
-    let n797 = f2_5_t1 - f2_1_t7;
-    let f3_9_3 = wd2_0 - f3_6_t2;
-    let n910 = e3_t2 * f3_9_3;
-    let n2642 = a3_4 * f2_8_5;
-    let n2676 = a3_3 * f3_3_1 + (a3_1 * f3_1_1 + a3_2 * f3_2_1);
-    let n2679 = a3_4 * f2_7_5 + a3_5 * f3_5_1;
-    let n2768 = a2_4 * f2_4_2 + a2_5 * f2_5_2;
-    let n2778 = a2_7 * f2_7_5 + a2_8 * f2_8_5;
-    store(&a[253], e2_2);
-    store(&a[260], f2_1_t6);
-    store(&a[261], f2_1_t7);
-    store(&a[268], f2_3_0);
-    store(&a[275], f2_4_1);
-    store(&a[276], n389);
-    store(&a[278], f2_5_t2);
-    store(&a[282], f2_5_2);
-    store(&a[287], f2_7_3);
-    store(&a[293], f2_8_4);
-    store(&a[296], f2_8_5);
-    store(&a[298], f2_9_5);
-    store(&a[318], e3_t2);
-    store(&a[325], f3_1_1);
-    store(&a[327], f3_2_1);
-    store(&a[328], f3_3_1);
-    store(&a[331], f3_4_2);
-    store(&a[337], f3_6_0);
-    store(&a[339], f3_6_2);
-    store(&a[340], n758);
-    store(&a[342], n797);
-    store(&a[359], f3_9_3);
-    store(&a[361], n910);
-    store(&a[755], n2642);
-    store(&a[761], n2676);
-    store(&a[763], n2679);
-    store(&a[782], n2768);
-    store(&a[784], n2778);
-}
-/// Task 10 `f_2^1..3,5..6,8,3^1,3,5..6,8+F_2..3+…`: 41 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_1 = load(&a[112]);
-    let a2_2 = load(&a[113]);
-    let a2_3 = load(&a[114]);
-    let a3_1 = load(&a[122]);
-    let a3_2 = load(&a[123]);
-    let a3_3 = load(&a[124]);
-    let a3_5 = load(&a[126]);
-    let a3_7 = load(&a[128]);
-    let a3_8 = load(&a[129]);
-    let qdr2 = load(&a[228]);
-    let w2_0 = load(&a[243]);
-    let wd2_t6 = load(&a[247]);
-    let f2_1_t1 = load(&a[255]);
-    let f2_1_t2 = load(&a[256]);
-    let w3_0 = load(&a[259]);
-    let v3_4 = load(&a[303]);
-    let w3_4 = load(&a[308]);
-    let f3_1_t1 = load(&a[321]);
-    let f2_1_t11 = f2_1_t1 * w3_0;
-    let f2_1_t12 = w2_0 * f2_1_t2;
-    let f2_1_2 = f2_1_t11 - f2_1_t12;
-    let f2_2_t1 = qdr2 * f2_1_t1;
-    let f2_2_2 = f2_1_t12 + f2_2_t1;
-    let f2_3_2 = f2_1_t11 + f2_1_t12 - wd2_t6;
-    let f2_5_0 = f2_2_t1 + (f2_1_t11 + 2.0 * f2_1_t12) - wd2_t6;
-    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t6;
-    let f2_8_3 = wd2_t6 + (f2_2_t1 - f2_1_t11);
-    let e3_4 = v3_4 - w3_4;
-    let f3_1_t6 = w2_0 * f3_1_t1;
-    let f3_2_2 = f2_1_t11 + f3_1_t6;
-    let f3_3_2 = f2_1_t11 - f3_1_t6 - wd2_t6;
-    let f3_5_0 = 2.0 * f2_1_t11 - wd2_t6;
-    let f3_6_t1 = 2.0 * f3_1_t6;
-    let f3_6_1 = f2_1_t11 + f2_2_t1 - f3_6_t1 - wd2_t6;
-    let n809 = f2_6_1 * e3_4;
-    let f3_8_3 = wd2_t6 + f3_6_t1;
-    let n2645 = a3_5 * f3_5_0;
-    let n2654 = a3_7 * f2_6_1;
-    let n2660 = a3_8 * f3_8_3;
-    let n2677 = a3_3 * f3_3_2 + (a3_2 * f3_2_2 - a3_1 * f3_2_2);
-    let n2765 = a2_3 * f2_3_2 + (a2_1 * f2_1_2 + a2_2 * f2_2_2);
-    store(&a[266], f2_1_2);
-    store(&a[267], f2_2_2);
-    store(&a[270], f2_3_2);
-    store(&a[281], f2_5_0);
-    store(&a[285], f2_6_1);
-    store(&a[295], f2_8_3);
-    store(&a[319], e3_4);
-    store(&a[326], f3_2_2);
-    store(&a[329], f3_3_2);
-    store(&a[334], f3_5_0);
-    store(&a[338], f3_6_1);
-    store(&a[346], n809);
-    store(&a[353], f3_8_3);
-    store(&a[756], n2645);
-    store(&a[757], n2654);
-    store(&a[759], n2660);
-    store(&a[762], n2677);
-    store(&a[780], n2765);
-}
-/// Task 11 `v_4..5+w_4+wd_4+f_4^1,5,5^1`: 16 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[10]);
-    let qdr4 = load(&a[232]);
-    let v2_t1 = load(&a[239]);
-    let wd2_0 = load(&a[246]);
-    let wd3_0 = load(&a[289]);
-    let v3_t1 = load(&a[301]);
-    let v3_4 = load(&a[303]);
-    let w3_3 = load(&a[306]);
-    let w3_4 = load(&a[308]);
-    let X4_01 = load(&a[365]);
-    let X4_00 = load(&a[366]);
-    let v4_2 = load(&a[369]);
-    let w4_t2 = load(&a[378]);
-    let w4_t3 = load(&a[379]);
-    let n998 = load(&a[387]);
-    let v4_5 = v3_t1 * X4_01 + v3_4 * X4_00;
-    let w4_2 = w4_t3 - w4_t2;
-    let w4_t4 = w3_3 * X4_01;
-    let w4_t5 = w3_4 * X4_00;
-    let wd4_t1 = wd3_0 - qdr4 * v2_t1;
-    let wd4_t2 = wd2_0 + n998;
-    let n1006 = X4_00 * wd4_t1;
-    let n1007 = X4_01 * wd4_t2;
-    let f4_1_t3 = 0.5 * v4_2;
-    let f4_1_t8 = w4_t4 - w4_t5;
-    let f4_5_t1 = w4_2 * f4_1_t3;
-    let v5_1 = qd5 + v4_2;
-    let f5_1_t2 = 0.5 * v5_1;
-    store(&a[374], v4_5);
-    store(&a[380], w4_2);
-    store(&a[384], w4_t4);
-    store(&a[385], w4_t5);
-    store(&a[388], wd4_t1);
-    store(&a[389], wd4_t2);
-    store(&a[390], n1006);
-    store(&a[391], n1007);
-    store(&a[405], f4_1_t3);
-    store(&a[410], f4_1_t8);
-    store(&a[428], f4_5_t1);
-    store(&a[475], v5_1);
-    store(&a[502], f5_1_t2);
-}
-/// Task 12 `qddr_5+wd_3..5+…`: 25 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 6 `qddr_2+qdr_3+wd_3..4+…`: 15 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd2 = load(&a[7]);
-    let qd5 = load(&a[10]);
-    let qd_d5 = load(&a[22]);
-    let qdd_d5 = load(&a[28]);
-    let lambda5 = load(&a[34]);
-    let qddr2 = load(&a[229]);
-    let qdr3 = load(&a[231]);
-    let qdr4 = load(&a[232]);
-    let v2_t1 = load(&a[239]);
-    let v3_t1 = load(&a[301]);
-    let v3_4 = load(&a[303]);
-    let wd3_t2 = load(&a[310]);
-    let n610 = load(&a[312]);
-    let X4_01 = load(&a[365]);
-    let X4_00 = load(&a[366]);
-    let wd4_t1 = load(&a[388]);
-    let wd4_t2 = load(&a[389]);
-    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let qd3 = load(&a[8]);
+    let q_d3 = load(&a[14]);
+    let qd_d2 = load(&a[19]);
+    let qd_d3 = load(&a[20]);
+    let qdd_d2 = load(&a[25]);
+    let lambda2 = load(&a[31]);
+    let lambda3 = load(&a[32]);
+    let qdr4 = load(&a[233]);
+    let v2_t1 = load(&a[243]);
+    let X4_01 = load(&a[388]);
+    let X4_00 = load(&a[389]);
+    let qddr2_t1 = lambda2 * (qd2 - qd_d2);
+    let qddr2 = qdd_d2 - qddr2_t1;
+    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
+    let s3 = qd3 - qdr3;
+    let wd3_0 = qddr2_t1 - qdd_d2;
+    let n596 = qd2 * qdr3;
     let wd3_t1 = qdr3 * v2_t1;
-    let wd3_3 = wd3_t2 - wd3_t1;
-    let wd3_4 = q3 * qddr2 + (qd2 * qdr3 + n610);
-    let n855 = wd3_t1 - wd3_t2;
-    let wd4_t3 = wd3_3 + qdr4 * v3_4;
-    let wd4_t4 = wd3_4 + qdr4 * v3_t1;
+    let n603 = q3 * qddr2;
+    let wd4_t1 = wd3_0 - qdr4 * v2_t1;
+    let n1006 = X4_00 * wd4_t1;
     let wd4_t5 = X4_01 * wd4_t1;
-    let wd4_t6 = X4_00 * wd4_t2;
-    let wd4_2 = wd4_t6 - wd4_t5;
-    let wd4_3 = X4_00 * wd4_t3 + X4_01 * wd4_t4;
-    let wd4_t7 = X4_01 * wd4_t3;
-    let wd4_t8 = X4_00 * wd4_t4;
-    let wd4_5 = wd4_t8 - wd4_t7;
-    let n1318 = wd4_t5 - wd4_t6;
-    let wd5_1 = qddr5 + wd4_2;
-    store(&a[311], wd3_3);
-    store(&a[313], wd3_4);
-    store(&a[351], n855);
-    store(&a[394], wd4_2);
-    store(&a[395], wd4_3);
-    store(&a[396], wd4_t7);
-    store(&a[397], wd4_t8);
-    store(&a[398], wd4_5);
-    store(&a[453], n1318);
-    store(&a[489], wd5_1);
+    store(&a[229], qddr2);
+    store(&a[231], qdr3);
+    store(&a[232], s3);
+    store(&a[302], wd3_0);
+    store(&a[327], n596);
+    store(&a[328], wd3_t1);
+    store(&a[331], n603);
+    store(&a[416], n1006);
+    store(&a[420], wd4_t5);
 }
-/// Task 13 `X_5`: 8 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 7 `w_2..4+wd_2..3`: 15 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let q3 = load(&a[2]);
+    let qdr4 = load(&a[233]);
+    let w1_1 = load(&a[239]);
+    let wd1_1 = load(&a[240]);
+    let X2_01 = load(&a[241]);
+    let X2_00 = load(&a[242]);
+    let wd2_t1 = load(&a[248]);
+    let n586 = load(&a[324]);
+    let X4_01 = load(&a[388]);
+    let X4_00 = load(&a[389]);
+    let w2_0 = w1_1 * X2_01;
+    let w2_t1 = w1_1 * X2_00;
+    let wd2_t4 = X2_01 * wd2_t1;
+    let wd2_t5 = wd1_1 * X2_00;
+    let wd2_t6 = wd2_t4 + wd2_t5;
+    let w3_3 = q3 * w2_0;
+    let w3_4 = n586 + 0.13369999999999999 * w2_t1;
+    let n607 = 0.13369999999999999 * wd2_t4;
+    let n609 = 0.13369999999999999 * wd2_t5;
+    let w4_t1 = qdr4 - w2_t1;
+    let n981 = w2_0 * X4_01;
+    let n989 = w3_4 * X4_01;
+    let w4_t4 = w3_3 * X4_01;
+    let w4_t5 = w3_4 * X4_00;
+    store(&a[246], w2_0);
+    store(&a[247], w2_t1);
+    store(&a[252], wd2_t4);
+    store(&a[253], wd2_t5);
+    store(&a[254], wd2_t6);
+    store(&a[323], w3_3);
+    store(&a[325], w3_4);
+    store(&a[332], n607);
+    store(&a[333], n609);
+    store(&a[400], w4_t1);
+    store(&a[401], n981);
+    store(&a[406], n989);
+    store(&a[408], w4_t4);
+    store(&a[409], w4_t5);
+}
+/// Task 8 `v_3..4+wd_4+…`: 14 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    let q3 = load(&a[2]);
+    let qd2 = load(&a[7]);
+    let qdr4 = load(&a[233]);
+    let v2_t1 = load(&a[243]);
+    let v2_2 = load(&a[244]);
+    let X4_01 = load(&a[388]);
+    let X4_00 = load(&a[389]);
+    let v3_t1 = q3 * v2_t1;
+    let v3_3 = -v3_t1;
+    let v3_4 = q3 * qd2 - 0.13369999999999999 * v2_2;
+    let v4_t3 = v3_t1 * X4_00;
+    let v4_t4 = v3_4 * X4_01;
+    let v4_3 = v4_t4 - v4_t3;
+    let v4_5 = v3_t1 * X4_01 + v3_4 * X4_00;
+    let n999 = qdr4 * v3_4;
+    let n1000 = qdr4 * v3_t1;
+    let f4_1_t6 = 0.5 * v4_5;
+    store(&a[319], v3_t1);
+    store(&a[320], v3_3);
+    store(&a[321], v3_4);
+    store(&a[395], v4_t3);
+    store(&a[396], v4_t4);
+    store(&a[397], v4_3);
+    store(&a[399], v4_5);
+    store(&a[412], n999);
+    store(&a[413], n1000);
+    store(&a[438], f4_1_t6);
+}
+/// Task 9 `X_5`: 16 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_01 = sincos_q5.0;
     let X5_00 = sincos_q5.1;
-    store(&a[474], X5_00);
+    store(&a[505], X5_01);
+    store(&a[506], X5_00);
 }
-/// Task 14 `X_6.1`: 8 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let X6_01 = sincos_q6.0;
-    store(&a[566], X6_01);
+/// Task 10 `qdr_5+f_2^1,4^1+v_3..5+…`: 14 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let qd3 = load(&a[8]);
+    let qd4 = load(&a[9]);
+    let q_d5 = load(&a[16]);
+    let qd_d5 = load(&a[22]);
+    let lambda5 = load(&a[34]);
+    let v2_t1 = load(&a[243]);
+    let v2_2 = load(&a[244]);
+    let X5_01 = load(&a[505]);
+    let X5_00 = load(&a[506]);
+    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
+    let f2_1_t3 = 0.5 * v2_2;
+    let v3_t2 = 0.13369999999999999 * v2_t1;
+    let v3_5 = qd3 - v3_t2;
+    let v4_t1 = qd4 + v2_2;
+    let v4_4 = v3_t2 - qd3;
+    let f4_1_t5 = 0.5 * v4_4;
+    let n1457 = v4_t1 * X5_01;
+    let n1463 = v4_t1 * X5_00;
+    let n1466 = v4_4 * X5_01;
+    let n1469 = v4_4 * X5_00;
+    let n1490 = qdr5 * v4_t1;
+    store(&a[235], qdr5);
+    store(&a[263], f2_1_t3);
+    store(&a[322], v3_5);
+    store(&a[390], v4_t1);
+    store(&a[398], v4_4);
+    store(&a[437], f4_1_t5);
+    store(&a[509], n1457);
+    store(&a[513], n1463);
+    store(&a[515], n1466);
+    store(&a[517], n1469);
+    store(&a[526], n1490);
 }
-/// Task 15 `qddr_4+w_4..6+wd_4..5+v_5..6+…`: 23 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 11 `f_2^1..6,3^1,5,7+…`: 35 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr2 = load(&a[228]);
+    let qddr2 = load(&a[229]);
+    let v2_t1 = load(&a[243]);
+    let v2_2 = load(&a[244]);
+    let w2_0 = load(&a[246]);
+    let w2_t1 = load(&a[247]);
+    let f2_1_t2 = load(&a[262]);
+    let f2_1_t3 = load(&a[263]);
+    let w3_0 = load(&a[265]);
+    let v3_3 = load(&a[320]);
+    let v3_4 = load(&a[321]);
+    let v3_5 = load(&a[322]);
+    let f3_1_t1 = load(&a[338]);
+    let f3_4_t1 = load(&a[352]);
+    let v2_0 = -v2_t1;
+    let v2_3 = -0.154 * v2_2;
+    let e2_t1 = v2_t1 + w2_0;
+    let f2_1_t1 = 0.5 * v2_0;
+    let f2_1_t4 = 0.5 * v2_3;
+    let f2_1_t6 = w2_t1 * f2_1_t2;
+    let f2_1_t7 = qdr2 * f2_1_t3;
+    let f2_1_t8 = w2_t1 * f2_1_t1;
+    let f2_1_t9 = w2_0 * f2_1_t3;
+    let f2_1_t15 = w2_t1 * f2_1_t3;
+    let f2_2_0 = f2_1_t6 - f2_1_t7;
+    let f2_3_0 = f2_1_t7 - f2_1_t6;
+    let f2_4_t4 = 2.0 * f2_1_t9;
+    let f2_4_0 = qddr2 - f2_4_t4;
+    let n385 = e2_t1 * f2_4_0;
+    let f2_5_t1 = f2_1_t3 * w3_0;
+    let f2_5_t3 = 2.0 * f2_1_t15;
+    let n406 = f2_1_t7 + 2.0 * f2_1_t6;
+    let f2_6_t1 = 2.0 * f2_1_t8;
+    let f2_6_2 = qddr2 - f2_6_t1;
+    let f3_1_t2 = 0.5 * v3_3;
+    let f3_1_t3 = 0.5 * v3_4;
+    let f3_1_t4 = 0.5 * v3_5;
+    let f3_1_t5 = w2_t1 * f3_1_t1;
+    let f3_1_t6 = w2_0 * f3_1_t1;
+    let f3_1_t7 = w2_t1 * f3_1_t3;
+    let n648 = w2_0 * f3_1_t4;
+    let n654 = w2_t1 * f3_1_t2;
+    let f3_1_t9 = w3_0 * f3_1_t3;
+    let n727 = -2.0 * f2_1_t15 - f3_4_t1;
+    let n780 = qdr2 * f3_1_t3;
+    let f3_7_t1 = 2.0 * (w2_0 * f3_1_t2);
+    store(&a[245], v2_3);
+    store(&a[258], e2_t1);
+    store(&a[261], f2_1_t1);
+    store(&a[264], f2_1_t4);
+    store(&a[266], f2_1_t6);
+    store(&a[267], f2_1_t7);
+    store(&a[268], f2_1_t8);
+    store(&a[269], f2_1_t9);
+    store(&a[277], f2_2_0);
+    store(&a[280], f2_3_0);
+    store(&a[285], f2_4_t4);
+    store(&a[286], f2_4_0);
+    store(&a[288], n385);
+    store(&a[290], f2_5_t1);
+    store(&a[291], f2_5_t3);
+    store(&a[293], n406);
+    store(&a[297], f2_6_t1);
+    store(&a[299], f2_6_2);
+    store(&a[339], f3_1_t2);
+    store(&a[340], f3_1_t4);
+    store(&a[341], f3_1_t5);
+    store(&a[342], f3_1_t6);
+    store(&a[343], f3_1_t7);
+    store(&a[344], n648);
+    store(&a[345], n654);
+    store(&a[346], f3_1_t9);
+    store(&a[357], n727);
+    store(&a[367], n780);
+    store(&a[368], f3_7_t1);
+}
+/// Task 12 `wd_2,4+v_4..5+…`: 15 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    let wd1_1 = load(&a[240]);
+    let X2_01 = load(&a[241]);
+    let X2_00 = load(&a[242]);
+    let v2_t1 = load(&a[243]);
+    let wd2_t1 = load(&a[248]);
+    let w3_0 = load(&a[265]);
+    let X4_01 = load(&a[388]);
+    let X4_00 = load(&a[389]);
+    let n960 = load(&a[391]);
+    let n998 = load(&a[411]);
+    let X5_01 = load(&a[505]);
+    let X5_00 = load(&a[506]);
+    let wd2_t2 = X2_00 * wd2_t1;
+    let wd2_t3 = wd1_1 * X2_01;
+    let wd2_0 = wd2_t3 - wd2_t2;
+    let n280 = 0.154 * wd2_t3 - 0.154 * wd2_t2;
+    let v4_t2 = n960 + v2_t1 * X4_01;
+    let n968 = v2_t1 * X4_00;
+    let w4_t2 = w3_0 * X4_01;
+    let wd4_t2 = wd2_0 + n998;
+    let n1007 = X4_01 * wd4_t2;
+    let wd4_t6 = X4_00 * wd4_t2;
+    let n1455 = v4_t2 * X5_00;
+    let n1461 = v4_t2 * X5_01;
+    store(&a[249], wd2_t2);
+    store(&a[250], wd2_t3);
+    store(&a[251], wd2_0);
+    store(&a[256], n280);
+    store(&a[392], v4_t2);
+    store(&a[393], n968);
+    store(&a[404], w4_t2);
+    store(&a[417], n1007);
+    store(&a[421], wd4_t6);
+    store(&a[508], n1455);
+    store(&a[512], n1461);
+}
+/// Task 13 `qddr_4+wd_4..5+v_5..6+…`: 14 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[9]);
     let qd6 = load(&a[11]);
     let qd_d4 = load(&a[21]);
     let qdd_d4 = load(&a[27]);
     let lambda4 = load(&a[33]);
-    let qdr5 = load(&a[234]);
-    let wd2_t6 = load(&a[247]);
-    let v4_t1 = load(&a[367]);
-    let v4_t2 = load(&a[368]);
-    let w4_0 = load(&a[376]);
-    let w4_1 = load(&a[377]);
-    let n988 = load(&a[381]);
-    let n989 = load(&a[382]);
-    let X5_01 = load(&a[473]);
-    let X5_00 = load(&a[474]);
-    let n1457 = load(&a[476]);
-    let w5_t4 = load(&a[487]);
-    let X6_01 = load(&a[566]);
+    let qdr5 = load(&a[235]);
+    let wd2_t6 = load(&a[254]);
+    let v4_t2 = load(&a[392]);
+    let n1006 = load(&a[416]);
+    let n1007 = load(&a[417]);
+    let X5_01 = load(&a[505]);
+    let X5_00 = load(&a[506]);
+    let n1461 = load(&a[512]);
+    let n1463 = load(&a[513]);
+    let n1490 = load(&a[526]);
     let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
-    let w4_3 = n988 + n989;
+    let wd4_0 = n1006 + n1007;
     let wd4_1 = wd2_t6 - qddr4;
-    let v5_t1 = v4_t2 * X5_00 + n1457;
-    let v5_2 = v4_t1 * X5_00 - v4_t2 * X5_01;
-    let w5_t1 = w4_0 * X5_01;
-    let w5_t2 = w4_1 * X5_00;
-    let w5_2 = w5_t1 - w5_t2;
-    let w5_t3 = w4_3 * X5_00;
-    let w5_3 = w5_t3 - w5_t4;
+    let v5_2 = n1463 - n1461;
+    let wd5_t1 = wd4_0 - n1490;
     let wd5_t2 = wd4_1 + qdr5 * v4_t2;
-    let n1501 = X5_01 * wd5_t2;
-    let f5_1_t3 = 0.5 * v5_2;
-    let f5_1_t6 = w5_t2 - w5_t1;
+    let wd5_0 = X5_00 * wd5_t1 + X5_01 * wd5_t2;
     let v6_2 = qd6 + v5_2;
-    let w6_t3 = w5_3 * X6_01;
     let f6_1_t3 = 0.5 * v6_2;
-    store(&a[233], qddr4);
-    store(&a[383], w4_3);
-    store(&a[393], wd4_1);
-    store(&a[477], v5_t1);
-    store(&a[478], v5_2);
-    store(&a[485], w5_2);
-    store(&a[486], w5_t3);
-    store(&a[488], w5_3);
-    store(&a[491], wd5_t2);
-    store(&a[492], n1501);
-    store(&a[503], f5_1_t3);
-    store(&a[506], f5_1_t6);
-    store(&a[568], v6_2);
-    store(&a[580], w6_t3);
-    store(&a[603], f6_1_t3);
+    store(&a[234], qddr4);
+    store(&a[418], wd4_0);
+    store(&a[419], wd4_1);
+    store(&a[514], v5_2);
+    store(&a[528], wd5_t1);
+    store(&a[529], wd5_t2);
+    store(&a[532], wd5_0);
+    store(&a[605], v6_2);
+    store(&a[634], f6_1_t3);
 }
-/// Task 16 `X_6.2`: 8 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let X6_00 = sincos_q6.1;
-    store(&a[567], X6_00);
-}
-/// Task 17 `qddr_3+wd_2..3+v_4..6+f_4^1,5^1`: 16 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 14 `qddr_3,6+wd_2..5`: 28 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    let q3 = load(&a[2]);
     let qd3 = load(&a[8]);
+    let qd6 = load(&a[11]);
     let qd_d3 = load(&a[20]);
+    let qd_d6 = load(&a[23]);
     let qdd_d3 = load(&a[26]);
+    let qdd_d6 = load(&a[29]);
     let lambda3 = load(&a[32]);
-    let X2_00 = load(&a[238]);
-    let n615 = load(&a[314]);
-    let n617 = load(&a[315]);
-    let v4_t3 = load(&a[370]);
-    let v4_t4 = load(&a[371]);
-    let v4_4 = load(&a[373]);
-    let X5_01 = load(&a[473]);
-    let X5_00 = load(&a[474]);
-    let n1466 = load(&a[479]);
-    let X6_00 = load(&a[567]);
+    let lambda6 = load(&a[35]);
+    let X2_01 = load(&a[241]);
+    let X2_00 = load(&a[242]);
+    let wd2_t2 = load(&a[249]);
+    let wd2_t3 = load(&a[250]);
+    let wd2_0 = load(&a[251]);
+    let n280 = load(&a[256]);
+    let n596 = load(&a[327]);
+    let wd3_t1 = load(&a[328]);
+    let n603 = load(&a[331]);
+    let n607 = load(&a[332]);
+    let n609 = load(&a[333]);
+    let X4_01 = load(&a[388]);
+    let X4_00 = load(&a[389]);
+    let n999 = load(&a[412]);
+    let n1000 = load(&a[413]);
+    let X5_01 = load(&a[505]);
+    let X5_00 = load(&a[506]);
+    let wd5_t1 = load(&a[528]);
+    let wd5_t2 = load(&a[529]);
     let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
+    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let wd2_t8 = 9.81 * X2_01;
     let wd2_t9 = 9.81 * X2_00;
-    let wd3_5 = qddr3 + wd2_t9 - n615 + n617;
-    let v4_3 = v4_t4 - v4_t3;
-    let f4_1_t5 = 0.5 * v4_4;
-    let v5_3 = v4_3 * X5_00 + n1466;
-    let v5_5 = v4_3 * X5_01 - v4_4 * X5_00;
-    let f5_1_t5 = 0.5 * v5_5;
-    let n1922 = v5_3 * X6_00;
-    store(&a[251], wd2_t9);
-    store(&a[316], wd3_5);
-    store(&a[372], v4_3);
-    store(&a[407], f4_1_t5);
-    store(&a[480], v5_3);
-    store(&a[481], v5_5);
-    store(&a[505], f5_1_t5);
-    store(&a[571], n1922);
-}
-/// Task 18 `f_2^1,6..9,3^1,7..10+F_2..3+…`: 54 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = load(&a[8]);
-    let a2_6 = load(&a[117]);
-    let a2_8 = load(&a[119]);
-    let a2_9 = load(&a[120]);
-    let a3_8 = load(&a[129]);
-    let qdr2 = load(&a[228]);
-    let v2_5 = load(&a[242]);
-    let w2_0 = load(&a[243]);
-    let w2_t1 = load(&a[244]);
-    let n280 = load(&a[250]);
-    let wd2_t9 = load(&a[251]);
-    let e2_t1 = load(&a[252]);
-    let f2_1_t4 = load(&a[258]);
-    let w3_0 = load(&a[259]);
-    let f2_4_t1 = load(&a[271]);
-    let f2_5_t3 = load(&a[279]);
-    let v3_t1 = load(&a[301]);
-    let v3_t2 = load(&a[304]);
-    let wd3_5 = load(&a[316]);
-    let f3_1_t3 = load(&a[322]);
     let wd2_5 = n280 + wd2_t9;
-    let f2_1_t5 = 0.5 * v2_5;
-    let f2_1_t13 = qdr2 * f2_1_t5;
-    let f2_1_t16 = w2_t1 * f2_1_t4;
-    let f2_1_t17 = f2_1_t4 * w3_0;
-    let f2_6_0 = f2_5_t3 + 2.0 * f2_4_t1;
-    let f2_7_t1 = 2.0 * (w2_0 * f2_1_t5);
-    let f2_7_2 = -2.0 * f2_1_t16 - f2_7_t1;
-    let f2_10_5 = wd2_5 + 2.0 * f2_1_t17;
-    let n503 = f2_1_t5 * w3_0 - f2_1_t13;
-    let f2_8_0 = wd2_5 + (f2_1_t17 - qdr2 * f2_1_t4);
-    let n511 = e2_t1 * f2_8_0;
-    let f2_9_0 = 2.0 * f2_1_t16 + f2_7_t1;
-    let n539 = e2_t1 * f2_9_0;
-    let v3_3 = -v3_t1;
-    let v3_5 = qd3 - v3_t2;
-    let f3_1_t2 = 0.5 * v3_3;
-    let f3_1_t4 = 0.5 * v3_5;
-    let f3_1_t8 = qdr2 * f3_1_t4;
-    let f3_1_t9 = w3_0 * f3_1_t3;
-    let f3_7_t1 = 2.0 * (w2_0 * f3_1_t2);
-    let f3_7_t2 = 2.0 * (w2_t1 * f3_1_t2);
-    let n796 = f3_1_t8 - f3_7_t2 - w3_0 * f3_1_t4;
-    let f3_7_1 = qdr2 * f3_1_t3 + (f3_7_t1 - f3_1_t9) - wd3_5;
-    let f3_9_2 = w3_0 * f3_1_t2 + qdr2 * f3_1_t2;
-    let f3_8_0 = wd3_5 + (2.0 * f3_1_t9 - f3_7_t1);
-    let f3_9_t1 = 2.0 * f3_1_t8;
-    let n895 = f3_7_t2 - f3_9_t1;
-    let n946 = f3_9_t1 - f3_7_t2;
-    let n2657 = a3_8 * f3_9_2;
-    let n2782 = a2_9 * f2_9_0 + (a2_6 * f2_6_0 + a2_8 * f2_8_0);
-    store(&a[264], f2_1_t13);
-    store(&a[283], f2_6_0);
-    store(&a[288], f2_7_2);
-    store(&a[290], f2_10_5);
-    store(&a[294], n503);
-    store(&a[297], n511);
-    store(&a[300], n539);
-    store(&a[305], v3_5);
-    store(&a[323], f3_1_t4);
-    store(&a[341], n796);
-    store(&a[343], f3_7_1);
-    store(&a[347], f3_9_2);
-    store(&a[352], f3_8_0);
-    store(&a[357], n895);
-    store(&a[363], n946);
-    store(&a[758], n2657);
-    store(&a[785], n2782);
+    let wd3_t2 = q3 * wd2_0;
+    let wd3_3 = wd3_t2 - wd3_t1;
+    let wd3_4 = n603 + (n596 + (n607 - wd2_t8 + n609));
+    let wd3_5 = qddr3 + wd2_t9 - 0.13369999999999999 * wd2_t2
+        + 0.13369999999999999 * wd2_t3;
+    let wd4_t3 = wd3_3 + n999;
+    let wd4_t4 = wd3_4 + n1000;
+    let wd4_3 = X4_00 * wd4_t3 + X4_01 * wd4_t4;
+    let wd5_t5 = X5_01 * wd5_t1;
+    let wd5_t6 = X5_00 * wd5_t2;
+    let wd5_2 = wd5_t5 - wd5_t6;
+    store(&a[237], qddr6);
+    store(&a[255], wd2_t8);
+    store(&a[257], wd2_5);
+    store(&a[329], wd3_t2);
+    store(&a[330], wd3_3);
+    store(&a[334], wd3_4);
+    store(&a[335], wd3_5);
+    store(&a[414], wd4_t3);
+    store(&a[415], wd4_t4);
+    store(&a[423], wd4_3);
+    store(&a[533], wd5_t5);
+    store(&a[534], wd5_t6);
+    store(&a[535], wd5_2);
 }
-/// Task 19 `adot_2^7..10+F_2+…`: 54 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_7 = load(&a[58]);
-    let p2_8 = load(&a[59]);
-    let p2_9 = load(&a[60]);
-    let p2_10 = load(&a[61]);
-    let a2_6 = load(&a[117]);
+/// Task 15 `wd_2+f_2^1,7..9,3^8+adot_2^7,9,3^4+F_2..3+…`: 39 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let a2_7 = load(&a[118]);
     let a2_8 = load(&a[119]);
     let a2_9 = load(&a[120]);
-    let a2_10 = load(&a[121]);
+    let a3_4 = load(&a[125]);
+    let a3_8 = load(&a[129]);
+    let a3_9 = load(&a[130]);
+    let qdr2 = load(&a[228]);
     let s2 = load(&a[230]);
-    let v2_3 = load(&a[241]);
-    let w2_t1 = load(&a[244]);
-    let wd2_t7 = load(&a[248]);
-    let wd2_t8 = load(&a[249]);
-    let e2_2 = load(&a[253]);
-    let e2_5 = load(&a[254]);
-    let f2_1_t13 = load(&a[264]);
-    let f2_6_2 = load(&a[286]);
-    let f2_7_3 = load(&a[287]);
-    let f2_7_2 = load(&a[288]);
-    let f2_10_5 = load(&a[290]);
-    let n475 = load(&a[292]);
-    let n503 = load(&a[294]);
-    let f2_8_3 = load(&a[295]);
-    let f2_8_5 = load(&a[296]);
-    let n511 = load(&a[297]);
-    let f2_9_5 = load(&a[298]);
-    let n539 = load(&a[300]);
-    let n2778 = load(&a[784]);
-    let w2_3 = 0.154 * w2_t1;
+    let v2_t1 = load(&a[243]);
+    let w2_0 = load(&a[246]);
+    let w2_t1 = load(&a[247]);
+    let wd2_t4 = load(&a[252]);
+    let wd2_t5 = load(&a[253]);
+    let wd2_t8 = load(&a[255]);
+    let e2_t1 = load(&a[258]);
+    let f2_1_t4 = load(&a[264]);
+    let w3_0 = load(&a[265]);
+    let f2_4_t4 = load(&a[285]);
+    let wd3_0 = load(&a[302]);
+    let f3_1_t2 = load(&a[339]);
+    let v2_5 = -0.154 * v2_t1;
+    let w2_5 = 0.154 * w2_0;
+    let wd2_t7 = 0.154 * wd2_t4 + 0.154 * wd2_t5;
     let wd2_3 = wd2_t7 - wd2_t8;
-    let e2_3 = v2_3 - w2_3;
-    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - s2 * f2_10_5 + e2_3 * f2_7_3 + n475));
-    let f2_8_2 = n503 + (wd2_t8 - wd2_t7);
-    let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - n511 + e2_3 * f2_8_3 + e2_5 * f2_8_5));
+    let e2_5 = v2_5 - w2_5;
+    let f2_1_t5 = 0.5 * v2_5;
+    let f2_1_t13 = qdr2 * f2_1_t5;
+    let f2_1_t16 = w2_t1 * f2_1_t4;
+    let f2_7_t1 = 2.0 * (w2_0 * f2_1_t5);
+    let f2_7_2 = -2.0 * f2_1_t16 - f2_7_t1;
+    let f2_7_5 = f2_4_t4 + wd3_0;
+    let n475 = e2_5 * f2_7_5;
+    let f2_8_2 = f2_1_t5 * w3_0 - f2_1_t13 + (wd2_t8 - wd2_t7);
+    let f2_9_0 = 2.0 * f2_1_t16 + f2_7_t1;
     let f2_9_1 = wd2_3 + 2.0 * f2_1_t13;
-    let adot2_9 = -(p2_9 * (s2 * f2_9_1 - n539 + e2_3 * f2_6_2 + e2_5 * f2_9_5));
-    let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_5 * f2_10_5));
-    let n2741 = a2_7 * f2_10_5;
-    let n2753 = a2_9 * f2_9_1;
-    let n2775 = a2_8 * f2_8_2 + (a2_6 * f2_6_2 + a2_7 * f2_7_2);
-    let n2784 = a2_7 * f2_7_3 + a2_8 * f2_8_3 + (a2_9 * f2_6_2 + a2_10 * f2_9_1);
-    let n2786 = n2778 + (a2_9 * f2_9_5 + a2_10 * f2_10_5);
-    store(&a[777], n2741);
-    store(&a[778], n2753);
-    store(&a[783], n2775);
-    store(&a[786], n2784);
-    store(&a[787], n2786);
-    store(&a[184], adot2_7);
-    store(&a[185], adot2_8);
-    store(&a[186], adot2_9);
-    store(&a[187], adot2_10);
+    let n542 = s2 * f2_9_1 - e2_t1 * f2_9_0;
+    let n713 = e2_t1 * f2_7_5;
+    let f3_9_2 = w3_0 * f3_1_t2 + qdr2 * f3_1_t2;
+    let n2649 = a3_4 * f2_7_5;
+    let n2674 = a3_8 * f3_9_2;
+    let n2679 = a3_8 * f2_7_5;
+    let n2688 = a3_9 * f3_9_2;
+    let n2758 = a2_7 * f2_7_2;
+    let n2761 = a2_7 * f2_7_5;
+    let n2765 = a2_8 * f2_8_2;
+    let n2774 = a2_9 * f2_9_0;
+    store(&a[260], e2_5);
+    store(&a[301], f2_7_2);
+    store(&a[304], f2_7_5);
+    store(&a[306], n475);
+    store(&a[310], f2_8_2);
+    store(&a[317], f2_9_1);
+    store(&a[318], n542);
+    store(&a[355], n713);
+    store(&a[374], f3_9_2);
+    store(&a[801], n2649);
+    store(&a[805], n2674);
+    store(&a[807], n2679);
+    store(&a[808], n2688);
+    store(&a[820], n2758);
+    store(&a[821], n2761);
+    store(&a[822], n2765);
+    store(&a[824], n2774);
 }
-/// Task 20 `f_2^1..4,3^1+adot_2^1..2,3^1..2+F_2..3`: 55 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_1 = load(&a[52]);
-    let p2_2 = load(&a[53]);
-    let p3_1 = load(&a[62]);
-    let p3_2 = load(&a[63]);
+/// Task 16 `f_2^1..5,8..9,3^1..3,6..7+adot_2^1..3,3^1..3+F_2..3`: 55 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let a2_1 = load(&a[112]);
     let a2_2 = load(&a[113]);
     let a2_3 = load(&a[114]);
     let a2_4 = load(&a[115]);
-    let a2_5 = load(&a[116]);
     let a3_1 = load(&a[122]);
     let a3_2 = load(&a[123]);
     let a3_3 = load(&a[124]);
     let qddr2 = load(&a[229]);
     let s2 = load(&a[230]);
-    let wd2_0 = load(&a[246]);
-    let e2_t1 = load(&a[252]);
-    let e2_2 = load(&a[253]);
-    let f2_1_t6 = load(&a[260]);
-    let f2_1_t7 = load(&a[261]);
-    let f2_1_t8 = load(&a[262]);
-    let f2_1_t9 = load(&a[263]);
-    let f2_1_2 = load(&a[266]);
-    let f2_2_2 = load(&a[267]);
-    let f2_3_0 = load(&a[268]);
-    let f2_4_t4 = load(&a[273]);
-    let f2_5_0 = load(&a[281]);
-    let wd3_0 = load(&a[289]);
-    let e3_t1 = load(&a[317]);
-    let f3_1_1 = load(&a[325]);
-    let f3_2_2 = load(&a[326]);
-    let f3_2_1 = load(&a[327]);
-    let n2782 = load(&a[785]);
+    let wd2_t2 = load(&a[249]);
+    let wd2_t3 = load(&a[250]);
+    let wd2_0 = load(&a[251]);
+    let e2_t1 = load(&a[258]);
+    let f2_1_t6 = load(&a[266]);
+    let f2_1_t7 = load(&a[267]);
+    let f2_1_t8 = load(&a[268]);
+    let f2_1_t9 = load(&a[269]);
+    let f2_2_0 = load(&a[277]);
+    let f2_3_0 = load(&a[280]);
+    let f2_5_t1 = load(&a[290]);
+    let n406 = load(&a[293]);
+    let e3_t1 = load(&a[336]);
+    let f3_1_t5 = load(&a[341]);
     let f2_1_t10 = f2_1_t8 + f2_1_t9;
     let f2_1_1 = f2_1_t9 - f2_1_t8;
     let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
-    let adot2_1 = -(p2_1 * (s2 * f2_1_1 - e2_t1 * f2_1_0 + e2_2 * f2_1_2));
-    let f2_2_0 = f2_1_t6 - f2_1_t7;
+    let n341 = s2 * f2_1_1 - e2_t1 * f2_1_0;
     let f2_2_1 = qddr2 - f2_1_t10;
-    let adot2_2 = -(p2_2 * (s2 * f2_2_1 - e2_t1 * f2_2_0 + e2_2 * f2_2_2));
+    let n354 = s2 * f2_2_1 - e2_t1 * f2_2_0;
     let f2_3_1 = f2_1_t8 - f2_1_t9;
-    let f2_4_0 = qddr2 - f2_4_t4;
-    let f3_1_0 = f2_1_t10 + wd3_0;
-    let adot3_1_t1 = e2_2 * f3_2_2;
-    let adot3_1 = p3_1 * (e3_t1 * f3_1_0 + e2_t1 * f3_1_1 + adot3_1_t1);
-    let adot3_2 = -(p3_2 * (adot3_1_t1 - (f2_3_1 * e3_t1 + e2_t1 * f3_2_1)));
-    let n2675 = a3_3 * f2_1_1 + (a3_1 * f3_1_0 + a3_2 * f2_3_1);
-    let n2764 = a2_3 * f2_3_1 + (a2_1 * f2_1_1 + a2_2 * f2_2_1);
-    let n2787 = a2_3 * f2_3_0 + (a2_1 * f2_1_0 + a2_2 * f2_2_0)
-        + (a2_4 * f2_4_0 + a2_5 * f2_5_0) + n2782;
-    store(&a[265], f2_1_1);
-    store(&a[269], f2_3_1);
-    store(&a[274], f2_4_0);
-    store(&a[760], n2675);
-    store(&a[779], n2764);
-    store(&a[788], n2787);
-    store(&a[178], adot2_1);
-    store(&a[179], adot2_2);
-    store(&a[188], adot3_1);
-    store(&a[189], adot3_2);
+    let n366 = s2 * f2_3_1 - e2_t1 * f2_3_0;
+    let f2_4_1 = wd2_0 + 2.0 * f2_1_t7;
+    let f2_5_2 = wd2_0 + (f2_5_t1 + n406);
+    let f2_8_5 = wd2_0 + (f2_1_t7 - f2_5_t1);
+    let f3_1_1 = f2_5_t1 - f3_1_t5;
+    let n674 = e2_t1 * f3_1_1;
+    let f3_2_1 = wd2_0 + (f2_1_t7 - f3_1_t5);
+    let n689 = f2_3_1 * e3_t1 + e2_t1 * f3_2_1;
+    let f3_3_1 = f2_1_t7 + f3_1_t5;
+    let n700 = f2_1_1 * e3_t1 + e2_t1 * f3_3_1;
+    let n747 = f2_1_t7 + f2_5_t1;
+    let f3_7_5 = wd2_t2 - wd2_t3 + (f2_5_t1 - f2_1_t7);
+    let n2636 = a3_2 * f2_3_1;
+    let n2642 = a3_3 * f2_1_1;
+    let n2646 = a3_1 * f3_1_1 + a3_2 * f3_2_1 + a3_3 * f3_3_1;
+    let n2735 = a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0;
+    let n2742 = a2_1 * f2_1_1 + a2_2 * f2_2_1 + a2_3 * f2_3_1 + a2_4 * f2_4_1;
+    store(&a[270], f2_1_t10);
+    store(&a[275], n341);
+    store(&a[279], n354);
+    store(&a[281], n366);
+    store(&a[287], f2_4_1);
+    store(&a[295], f2_5_2);
+    store(&a[312], f2_8_5);
+    store(&a[349], n674);
+    store(&a[350], n689);
+    store(&a[351], n700);
+    store(&a[363], n747);
+    store(&a[372], f3_7_5);
+    store(&a[798], n2636);
+    store(&a[799], n2642);
+    store(&a[800], n2646);
+    store(&a[818], n2735);
+    store(&a[819], n2742);
 }
-/// Task 21 `f_2^5,3^7..10+adot_3^8..10+F_2..3`: 29 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_4 = load(&a[115]);
-    let a2_5 = load(&a[116]);
-    let a3_6 = load(&a[127]);
+/// Task 17 `f_2^1..2,8,3^1,7,9..10`: 14 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr2 = load(&a[228]);
+    let w2_0 = load(&a[246]);
+    let f2_1_t1 = load(&a[261]);
+    let f2_1_t2 = load(&a[262]);
+    let f2_1_t4 = load(&a[264]);
+    let w3_0 = load(&a[265]);
+    let f3_1_t4 = load(&a[340]);
+    let n654 = load(&a[345]);
+    let f2_1_t11 = f2_1_t1 * w3_0;
+    let f2_1_t12 = w2_0 * f2_1_t2;
+    let f2_1_t17 = f2_1_t4 * w3_0;
+    let f2_1_2 = f2_1_t11 - f2_1_t12;
+    let f2_2_t1 = qdr2 * f2_1_t1;
+    let n487 = qdr2 * f2_1_t4;
+    let f3_1_t8 = qdr2 * f3_1_t4;
+    let f3_7_t2 = 2.0 * n654;
+    let n796 = f3_1_t8 - f3_7_t2 - w3_0 * f3_1_t4;
+    let f3_9_t1 = 2.0 * f3_1_t8;
+    let n895 = f3_7_t2 - f3_9_t1;
+    let n946 = f3_9_t1 - f3_7_t2;
+    store(&a[271], f2_1_t11);
+    store(&a[272], f2_1_t12);
+    store(&a[273], f2_1_t17);
+    store(&a[274], f2_1_2);
+    store(&a[276], f2_2_t1);
+    store(&a[307], n487);
+    store(&a[369], n796);
+    store(&a[381], n895);
+    store(&a[386], n946);
+}
+/// Task 18 `f_2^1,4..9,3^4,6..9+adot_2^8,3^6..9+…`: 46 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let v2_2 = load(&a[244]);
+    let w2_0 = load(&a[246]);
+    let w2_t1 = load(&a[247]);
+    let wd2_t6 = load(&a[254]);
+    let wd2_5 = load(&a[257]);
+    let e2_t1 = load(&a[258]);
+    let f2_1_t1 = load(&a[261]);
+    let f2_1_t11 = load(&a[271]);
+    let f2_1_t17 = load(&a[273]);
+    let f2_2_t1 = load(&a[276]);
+    let f2_4_t1 = load(&a[282]);
+    let f2_4_t2 = load(&a[283]);
+    let f2_5_t3 = load(&a[291]);
+    let n487 = load(&a[307]);
+    let v3_t1 = load(&a[319]);
+    let w3_3 = load(&a[323]);
+    let wd3_4 = load(&a[334]);
+    let wd3_5 = load(&a[335]);
+    let e3_t1 = load(&a[336]);
+    let f3_1_t6 = load(&a[342]);
+    let f3_1_t9 = load(&a[346]);
+    let f3_4_t1 = load(&a[352]);
+    let n709 = load(&a[353]);
+    let f3_5_t1 = load(&a[356]);
+    let n780 = load(&a[367]);
+    let f3_7_t1 = load(&a[368]);
+    let n796 = load(&a[369]);
+    let n895 = load(&a[381]);
+    let e2_2 = v2_2 + w2_t1;
+    let f2_1_t14 = w2_0 * f2_1_t1;
+    let f2_4_t3 = 2.0 * f2_1_t14;
+    let f2_5_t2 = -2.0 * f2_1_t14;
+    let f2_5_1 = f2_5_t2 - f2_5_t3;
+    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t6;
+    let f2_7_3 = f2_4_t2 + (f2_5_t3 - f2_4_t1);
+    let f2_10_5 = wd2_5 + 2.0 * f2_1_t17;
+    let f2_8_4 = f2_5_t3 - f2_4_t3;
+    let f2_8_0 = wd2_5 + (f2_1_t17 - n487);
+    let f2_8_3 = wd2_t6 + (f2_2_t1 - f2_1_t11);
+    let n511 = e2_t1 * f2_8_0;
+    let f2_9_5 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
+    let e3_t2 = v3_t1 + w3_3;
+    let f3_4_2 = n709 - f2_4_t3;
+    let f3_6_0 = f2_4_t3 + f2_5_t3;
+    let f3_6_t1 = 2.0 * f3_1_t6;
+    let f3_6_1 = f2_1_t11 + f2_2_t1 - f3_6_t1 - wd2_t6;
+    let n754 = e2_t1 * f3_6_1;
+    let f3_7_1 = n780 + (f3_7_t1 - f3_1_t9) - wd3_5;
+    let f3_7_2 = wd3_4 + n796;
+    let n808 = e2_2 * f3_7_2 - e2_t1 * f3_7_1 - f2_8_4 * e3_t2;
+    let f3_8_4 = f3_5_t1 + (f2_5_t3 - f3_4_t1);
+    let f3_8_0 = wd3_5 + (2.0 * f3_1_t9 - f3_7_t1);
+    let n859 = e3_t1 * f3_8_0;
+    let f3_9_5 = f3_5_t1 + (f2_5_t2 - f3_4_t1);
+    let f3_9_0 = n895 - wd3_4;
+    let n902 = e3_t1 * f3_9_0;
+    store(&a[259], e2_2);
+    store(&a[284], f2_4_t3);
+    store(&a[292], f2_5_1);
+    store(&a[298], f2_6_1);
+    store(&a[300], f2_7_3);
+    store(&a[303], f2_10_5);
+    store(&a[308], f2_8_4);
+    store(&a[309], f2_8_0);
+    store(&a[311], f2_8_3);
+    store(&a[313], n511);
+    store(&a[316], f2_9_5);
+    store(&a[337], e3_t2);
+    store(&a[354], f3_4_2);
+    store(&a[361], f3_6_0);
+    store(&a[362], f3_6_t1);
+    store(&a[364], f3_6_1);
+    store(&a[365], n754);
+    store(&a[370], f3_7_1);
+    store(&a[371], f3_7_2);
+    store(&a[373], n808);
+    store(&a[375], f3_8_4);
+    store(&a[376], f3_8_0);
+    store(&a[377], n859);
+    store(&a[380], f3_9_5);
+    store(&a[382], f3_9_0);
+    store(&a[384], n902);
+}
+/// Task 19 `adot_2^7..10+F_2..3+…`: 30 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_9 = load(&a[60]);
+    let p2_10 = load(&a[61]);
+    let a2_7 = load(&a[118]);
+    let a2_8 = load(&a[119]);
+    let a2_9 = load(&a[120]);
+    let a2_10 = load(&a[121]);
     let a3_7 = load(&a[128]);
     let a3_8 = load(&a[129]);
     let a3_9 = load(&a[130]);
     let a3_10 = load(&a[131]);
-    let f2_4_1 = load(&a[275]);
-    let f2_5_t2 = load(&a[278]);
-    let f2_5_t3 = load(&a[279]);
-    let f2_6_2 = load(&a[286]);
-    let f2_7_5 = load(&a[291]);
-    let n536 = load(&a[299]);
-    let wd3_4 = load(&a[313]);
-    let e3_4 = load(&a[319]);
-    let f3_4_t1 = load(&a[330]);
-    let f3_5_t1 = load(&a[332]);
-    let f3_6_0 = load(&a[337]);
-    let n797 = load(&a[342]);
-    let f3_8_0 = load(&a[352]);
-    let n946 = load(&a[363]);
-    let n2654 = load(&a[757]);
-    let f2_5_1 = f2_5_t2 - f2_5_t3;
-    let f3_7_5 = n536 + n797;
-    let f3_8_4 = f3_5_t1 + (f2_5_t3 - f3_4_t1);
-    let n868 = e3_4 * f3_8_4;
-    let f3_9_5 = f3_5_t1 + (f2_5_t2 - f3_4_t1);
-    let n913 = f2_6_2 * e3_4;
+    let v2_3 = load(&a[245]);
+    let w2_t1 = load(&a[247]);
+    let e2_5 = load(&a[260]);
+    let f2_6_1 = load(&a[298]);
+    let f2_6_2 = load(&a[299]);
+    let f2_7_3 = load(&a[300]);
+    let f2_10_5 = load(&a[303]);
+    let f2_8_3 = load(&a[311]);
+    let f2_9_5 = load(&a[316]);
+    let f2_9_1 = load(&a[317]);
+    let n542 = load(&a[318]);
+    let wd3_4 = load(&a[334]);
+    let f3_8_4 = load(&a[375]);
+    let n946 = load(&a[386]);
+    let w2_3 = 0.154 * w2_t1;
+    let e2_3 = v2_3 - w2_3;
+    let n473 = e2_3 * f2_7_3;
+    let n515 = e2_3 * f2_8_3;
+    let adot2_9 = -(p2_9 * (n542 + e2_3 * f2_6_2 + e2_5 * f2_9_5));
+    let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_5 * f2_10_5));
     let f3_10_4 = wd3_4 + n946;
-    let n950 = e3_4 * f3_10_4;
-    let n2686 = a3_6 * f3_6_0 + a3_8 * f3_8_0;
-    let n2699 = n2654 + a3_8 * f3_8_4 + (a3_9 * f2_6_2 + a3_10 * f3_10_4);
-    let n2700 = a3_7 * f3_7_5 + a3_8 * f2_7_5 + (a3_9 * f3_9_5 + a3_10 * f3_8_0);
-    let n2767 = a2_4 * f2_4_1 + a2_5 * f2_5_1;
-    store(&a[280], f2_5_1);
-    store(&a[344], f3_7_5);
-    store(&a[355], n868);
-    store(&a[356], f3_9_5);
-    store(&a[362], n913);
-    store(&a[364], n950);
-    store(&a[766], n2686);
-    store(&a[769], n2699);
-    store(&a[770], n2700);
-    store(&a[781], n2767);
+    let n2702 = a3_7 * f2_6_1 + a3_8 * f3_8_4 + a3_9 * f2_6_2 + a3_10 * f3_10_4;
+    let n2787 = a2_7 * f2_7_3 + a2_8 * f2_8_3 + a2_9 * f2_6_2 + a2_10 * f2_9_1;
+    store(&a[305], n473);
+    store(&a[314], n515);
+    store(&a[387], f3_10_4);
+    store(&a[812], n2702);
+    store(&a[827], n2787);
+    store(&a[186], adot2_9);
+    store(&a[187], adot2_10);
 }
-/// Task 22 `adot_2^3..6,3^3..4`: 41 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 20 `f_2^1..6,3^5+adot_2^3..4+F_2`: 40 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let p2_3 = load(&a[54]);
-    let p2_4 = load(&a[55]);
-    let p2_5 = load(&a[56]);
-    let p2_6 = load(&a[57]);
-    let p3_3 = load(&a[64]);
-    let p3_4 = load(&a[65]);
-    let s2 = load(&a[230]);
-    let e2_t1 = load(&a[252]);
-    let e2_2 = load(&a[253]);
-    let f2_1_1 = load(&a[265]);
-    let f2_3_0 = load(&a[268]);
-    let f2_3_1 = load(&a[269]);
-    let f2_3_2 = load(&a[270]);
-    let f2_4_0 = load(&a[274]);
-    let f2_4_1 = load(&a[275]);
-    let n389 = load(&a[276]);
-    let f2_5_1 = load(&a[280]);
-    let f2_5_0 = load(&a[281]);
-    let f2_5_2 = load(&a[282]);
-    let f2_6_0 = load(&a[283]);
-    let f2_6_1 = load(&a[285]);
-    let f2_6_2 = load(&a[286]);
-    let f2_7_5 = load(&a[291]);
-    let f2_8_5 = load(&a[296]);
-    let e3_t1 = load(&a[317]);
-    let f3_3_1 = load(&a[328]);
-    let f3_3_2 = load(&a[329]);
-    let f3_4_2 = load(&a[331]);
-    let adot2_3 = -(p2_3 * (s2 * f2_3_1 - e2_t1 * f2_3_0 + e2_2 * f2_3_2));
-    let adot2_4 = -(p2_4 * (s2 * f2_4_1 - e2_t1 * f2_4_0 + n389));
-    let adot2_5 = -(p2_5 * (s2 * f2_5_1 - e2_t1 * f2_5_0 + e2_2 * f2_5_2));
-    let adot2_6 = -(p2_6 * (s2 * f2_6_1 - e2_t1 * f2_6_0 + e2_2 * f2_6_2));
-    let adot3_3 = -(p3_3 * (e2_2 * f3_3_2 - (f2_1_1 * e3_t1 + e2_t1 * f3_3_1)));
-    let adot3_4 = -(p3_4 * (e2_2 * f3_4_2 - (f2_8_5 * e3_t1 + e2_t1 * f2_7_5)));
+    let a2_1 = load(&a[112]);
+    let a2_2 = load(&a[113]);
+    let a2_3 = load(&a[114]);
+    let a2_4 = load(&a[115]);
+    let a2_5 = load(&a[116]);
+    let a2_6 = load(&a[117]);
+    let a2_8 = load(&a[119]);
+    let wd2_t6 = load(&a[254]);
+    let e2_2 = load(&a[259]);
+    let f2_1_t11 = load(&a[271]);
+    let f2_1_t12 = load(&a[272]);
+    let f2_1_2 = load(&a[274]);
+    let f2_2_t1 = load(&a[276]);
+    let n366 = load(&a[281]);
+    let f2_4_t1 = load(&a[282]);
+    let f2_4_t2 = load(&a[283]);
+    let f2_4_t3 = load(&a[284]);
+    let f2_4_0 = load(&a[286]);
+    let f2_5_t3 = load(&a[291]);
+    let f2_5_2 = load(&a[295]);
+    let f2_6_2 = load(&a[299]);
+    let f2_8_0 = load(&a[309]);
+    let n2735 = load(&a[818]);
+    let n2758 = load(&a[820]);
+    let n2765 = load(&a[822]);
+    let n2774 = load(&a[824]);
+    let f2_2_2 = f2_1_t12 + f2_2_t1;
+    let f2_3_2 = f2_1_t11 + f2_1_t12 - wd2_t6;
+    let adot2_3 = -(p2_3 * (n366 + e2_2 * f2_3_2));
+    let f2_4_2 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
+    let n389 = e2_2 * f2_4_2;
+    let f2_5_0 = f2_2_t1 + (f2_1_t11 + 2.0 * f2_1_t12) - wd2_t6;
+    let f2_6_0 = f2_5_t3 + 2.0 * f2_4_t1;
+    let f3_5_0 = 2.0 * f2_1_t11 - wd2_t6;
+    let n2770 = a2_1 * f2_1_2 + a2_2 * f2_2_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2
+        + a2_5 * f2_5_2 + a2_6 * f2_6_2 + n2758 + n2765;
+    let n2779 = n2735 + a2_4 * f2_4_0 + a2_5 * f2_5_0 + a2_6 * f2_6_0 + a2_8 * f2_8_0
+        + n2774;
+    store(&a[278], f2_2_2);
+    store(&a[289], n389);
+    store(&a[294], f2_5_0);
+    store(&a[296], f2_6_0);
+    store(&a[358], f3_5_0);
+    store(&a[823], n2770);
+    store(&a[825], n2779);
     store(&a[180], adot2_3);
-    store(&a[181], adot2_4);
-    store(&a[182], adot2_5);
-    store(&a[183], adot2_6);
-    store(&a[190], adot3_3);
-    store(&a[191], adot3_4);
 }
-/// Task 23 `f_3^1,5,7..9+F_3+…`: 30 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let a3_4 = load(&a[125]);
+/// Task 21 `adot_2^1,3^5..6,8..9+f_3^5..6,8..9+F_3`: 42 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_1 = load(&a[52]);
     let a3_5 = load(&a[126]);
     let a3_6 = load(&a[127]);
     let a3_7 = load(&a[128]);
-    let a3_9 = load(&a[130]);
-    let a3_10 = load(&a[131]);
-    let w2_0 = load(&a[243]);
-    let e2_2 = load(&a[253]);
-    let f2_6_t1 = load(&a[284]);
-    let wd3_0 = load(&a[289]);
-    let f2_8_4 = load(&a[293]);
-    let wd3_3 = load(&a[311]);
-    let wd3_4 = load(&a[313]);
-    let f3_1_t4 = load(&a[323]);
-    let f3_4_2 = load(&a[331]);
-    let f3_6_1 = load(&a[338]);
-    let f3_6_2 = load(&a[339]);
-    let n796 = load(&a[341]);
-    let f3_7_1 = load(&a[343]);
-    let n851 = load(&a[348]);
-    let n852 = load(&a[349]);
-    let f3_9_3 = load(&a[359]);
-    let n2657 = load(&a[758]);
-    let n2660 = load(&a[759]);
-    let n2676 = load(&a[761]);
-    let n2677 = load(&a[762]);
-    let n2679 = load(&a[763]);
-    let f3_5_2 = f2_6_t1 + wd3_0;
-    let n738 = e2_2 * f3_5_2;
-    let f3_7_2 = wd3_4 + n796;
-    let n804 = e2_2 * f3_7_2;
-    let f3_8_t1 = 2.0 * (w2_0 * f3_1_t4);
-    let n854 = n852 - f3_8_t1;
-    let f3_9_1 = wd3_3 + (n851 + f3_8_t1);
-    let n2683 = n2677 + (a3_4 * f3_4_2 + a3_5 * f3_5_2);
-    let n2685 = a3_6 * f3_6_2 + a3_7 * f3_7_2;
-    let n2698 = a3_7 * f2_8_4 + n2660 + (a3_9 * f3_9_3 + a3_10 * f3_9_1);
-    let n2702 = n2676 + n2679
-        + (a3_9 * f3_9_1 + (a3_6 * f3_6_1 + a3_7 * f3_7_1 - n2657));
-    store(&a[336], n738);
-    store(&a[345], n804);
-    store(&a[350], n854);
-    store(&a[358], f3_9_1);
-    store(&a[764], n2683);
-    store(&a[765], n2685);
-    store(&a[768], n2698);
-    store(&a[771], n2702);
-}
-/// Task 24 `adot_3^5..10+F_3+…`: 48 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_5 = load(&a[66]);
-    let p3_6 = load(&a[67]);
-    let p3_7 = load(&a[68]);
-    let p3_10 = load(&a[71]);
     let a3_8 = load(&a[129]);
     let a3_9 = load(&a[130]);
-    let e2_t1 = load(&a[252]);
-    let e2_2 = load(&a[253]);
-    let f2_8_4 = load(&a[293]);
-    let v3_5 = load(&a[305]);
-    let w3_5 = load(&a[309]);
-    let wd3_4 = load(&a[313]);
-    let e3_t1 = load(&a[317]);
-    let e3_t2 = load(&a[318]);
-    let f3_5_0 = load(&a[334]);
-    let n734 = load(&a[335]);
-    let n738 = load(&a[336]);
-    let f3_6_0 = load(&a[337]);
-    let f3_6_1 = load(&a[338]);
-    let n758 = load(&a[340]);
-    let f3_7_1 = load(&a[343]);
-    let f3_7_5 = load(&a[344]);
-    let n804 = load(&a[345]);
-    let n809 = load(&a[346]);
-    let f3_9_2 = load(&a[347]);
-    let n854 = load(&a[350]);
-    let n855 = load(&a[351]);
-    let f3_8_0 = load(&a[352]);
-    let f3_8_3 = load(&a[353]);
-    let n895 = load(&a[357]);
-    let f3_9_1 = load(&a[358]);
-    let n950 = load(&a[364]);
-    let n2683 = load(&a[764]);
-    let n2685 = load(&a[765]);
-    let n2686 = load(&a[766]);
-    let e3_5 = v3_5 - w3_5;
+    let a3_10 = load(&a[131]);
+    let wd2_0 = load(&a[251]);
+    let wd2_t6 = load(&a[254]);
+    let e2_t1 = load(&a[258]);
+    let e2_2 = load(&a[259]);
+    let f2_1_2 = load(&a[274]);
+    let n341 = load(&a[275]);
+    let f2_8_4 = load(&a[308]);
+    let wd3_t1 = load(&a[328]);
+    let wd3_t2 = load(&a[329]);
+    let wd3_3 = load(&a[330]);
+    let e3_t2 = load(&a[337]);
+    let f3_1_t5 = load(&a[341]);
+    let f3_1_t7 = load(&a[343]);
+    let n648 = load(&a[344]);
+    let f3_5_t1 = load(&a[356]);
+    let n727 = load(&a[357]);
+    let f3_6_t1 = load(&a[362]);
+    let n747 = load(&a[363]);
+    let f3_6_1 = load(&a[364]);
+    let f3_7_1 = load(&a[370]);
+    let n2646 = load(&a[800]);
+    let n2649 = load(&a[801]);
+    let n2674 = load(&a[805]);
+    let adot2_1 = -(p2_1 * (n341 + e2_2 * f2_1_2));
+    let f3_5_1 = f3_5_t1 + n727;
+    let n734 = e2_t1 * f3_5_1;
+    let f3_6_t2 = 2.0 * f3_1_t5;
+    let f3_6_2 = wd2_0 + (n747 - f3_6_t2);
+    let n758 = e2_2 * f3_6_2;
+    let f3_8_t1 = 2.0 * n648;
+    let f3_8_2 = -2.0 * f3_1_t7 - f3_8_t1 + (wd3_t1 - wd3_t2);
+    let f3_8_3 = wd2_t6 + f3_6_t1;
+    let n863 = e2_2 * f3_8_2;
+    let n865 = e3_t2 * f3_8_3;
+    let f3_9_1 = wd3_3 + (2.0 * f3_1_t7 + f3_8_t1);
+    let f3_9_3 = wd2_0 - f3_6_t2;
+    let n910 = e3_t2 * f3_9_3;
+    let n2662 = a3_6 * f3_6_2;
+    let n2676 = a3_8 * f3_8_2;
+    let n2693 = n2646 + n2649 + a3_5 * f3_5_1 + a3_6 * f3_6_1 + a3_7 * f3_7_1 - n2674
+        + a3_9 * f3_9_1;
+    let n2701 = a3_7 * f2_8_4 + a3_8 * f3_8_3 + a3_9 * f3_9_3 + a3_10 * f3_9_1;
+    store(&a[359], n734);
+    store(&a[366], n758);
+    store(&a[378], n863);
+    store(&a[379], n865);
+    store(&a[383], f3_9_1);
+    store(&a[385], n910);
+    store(&a[804], n2662);
+    store(&a[806], n2676);
+    store(&a[810], n2693);
+    store(&a[811], n2701);
+    store(&a[178], adot2_1);
+}
+/// Task 22 `adot_2^8,3^1,3..5+f_3^1,3,5+F_3`: 32 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_3 = load(&a[64]);
+    let p3_4 = load(&a[65]);
+    let a3_1 = load(&a[122]);
+    let a3_2 = load(&a[123]);
+    let a3_3 = load(&a[124]);
+    let a3_4 = load(&a[125]);
+    let a3_5 = load(&a[126]);
+    let wd2_t6 = load(&a[254]);
+    let e2_2 = load(&a[259]);
+    let e2_5 = load(&a[260]);
+    let f2_1_t10 = load(&a[270]);
+    let f2_1_t11 = load(&a[271]);
+    let f2_6_t1 = load(&a[297]);
+    let wd3_0 = load(&a[302]);
+    let f2_8_5 = load(&a[312]);
+    let e3_t1 = load(&a[336]);
+    let f3_1_t6 = load(&a[342]);
+    let n700 = load(&a[351]);
+    let f3_4_2 = load(&a[354]);
+    let n713 = load(&a[355]);
+    let n2636 = load(&a[798]);
+    let n2642 = load(&a[799]);
+    let n517 = e2_5 * f2_8_5;
+    let f3_2_2 = f2_1_t11 + f3_1_t6;
+    let f3_1_0 = f2_1_t10 + wd3_0;
+    let n672 = e3_t1 * f3_1_0;
+    let f3_3_2 = f2_1_t11 - f3_1_t6 - wd2_t6;
+    let adot3_3 = -(p3_3 * (e2_2 * f3_3_2 - n700));
+    let adot3_4 = -(p3_4 * (e2_2 * f3_4_2 - (f2_8_5 * e3_t1 + n713)));
+    let f3_5_2 = f2_6_t1 + wd3_0;
+    let n738 = e2_2 * f3_5_2;
+    let n2651 = a3_1 * f3_1_0 + n2636 + n2642 + a3_4 * f2_8_5;
+    let n2659 = a3_2 * f3_2_2 - a3_1 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2
+        + a3_5 * f3_5_2;
+    store(&a[315], n517);
+    store(&a[347], f3_2_2);
+    store(&a[348], n672);
+    store(&a[360], n738);
+    store(&a[802], n2651);
+    store(&a[803], n2659);
+    store(&a[190], adot3_3);
+    store(&a[191], adot3_4);
+}
+/// Task 23 `adot_2^2,5..6,3^1..2`: 25 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_2 = load(&a[53]);
+    let p2_5 = load(&a[56]);
+    let p2_6 = load(&a[57]);
+    let p3_1 = load(&a[62]);
+    let p3_2 = load(&a[63]);
+    let s2 = load(&a[230]);
+    let e2_t1 = load(&a[258]);
+    let e2_2 = load(&a[259]);
+    let f2_2_2 = load(&a[278]);
+    let n354 = load(&a[279]);
+    let f2_5_1 = load(&a[292]);
+    let f2_5_0 = load(&a[294]);
+    let f2_5_2 = load(&a[295]);
+    let f2_6_0 = load(&a[296]);
+    let f2_6_1 = load(&a[298]);
+    let f2_6_2 = load(&a[299]);
+    let f3_2_2 = load(&a[347]);
+    let n672 = load(&a[348]);
+    let n674 = load(&a[349]);
+    let n689 = load(&a[350]);
+    let adot2_2 = -(p2_2 * (n354 + e2_2 * f2_2_2));
+    let adot2_5 = -(p2_5 * (s2 * f2_5_1 - e2_t1 * f2_5_0 + e2_2 * f2_5_2));
+    let adot2_6 = -(p2_6 * (s2 * f2_6_1 - e2_t1 * f2_6_0 + e2_2 * f2_6_2));
+    let adot3_1_t1 = e2_2 * f3_2_2;
+    let adot3_1 = p3_1 * (n672 + n674 + adot3_1_t1);
+    let adot3_2 = -(p3_2 * (adot3_1_t1 - n689));
+    store(&a[179], adot2_2);
+    store(&a[182], adot2_5);
+    store(&a[183], adot2_6);
+    store(&a[188], adot3_1);
+    store(&a[189], adot3_2);
+}
+/// Task 24 `adot_2^4,7..8+F_2`: 26 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_4 = load(&a[55]);
+    let p2_7 = load(&a[58]);
+    let p2_8 = load(&a[59]);
+    let a2_5 = load(&a[116]);
+    let a2_6 = load(&a[117]);
+    let a2_7 = load(&a[118]);
+    let a2_9 = load(&a[120]);
+    let s2 = load(&a[230]);
+    let e2_2 = load(&a[259]);
+    let f2_4_1 = load(&a[287]);
+    let n385 = load(&a[288]);
+    let n389 = load(&a[289]);
+    let f2_5_1 = load(&a[292]);
+    let f2_6_1 = load(&a[298]);
+    let f2_7_2 = load(&a[301]);
+    let f2_10_5 = load(&a[303]);
+    let n473 = load(&a[305]);
+    let n475 = load(&a[306]);
+    let f2_8_2 = load(&a[310]);
+    let n511 = load(&a[313]);
+    let n515 = load(&a[314]);
+    let n517 = load(&a[315]);
+    let f2_9_1 = load(&a[317]);
+    let n2742 = load(&a[819]);
+    let adot2_4 = -(p2_4 * (s2 * f2_4_1 - n385 + n389));
+    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - s2 * f2_10_5 + n473 + n475));
+    let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - n511 + n515 + n517));
+    let n2780 = n2742 + a2_5 * f2_5_1 + a2_6 * f2_6_1 - a2_7 * f2_10_5 + a2_9 * f2_9_1;
+    store(&a[826], n2780);
+    store(&a[181], adot2_4);
+    store(&a[184], adot2_7);
+    store(&a[185], adot2_8);
+}
+/// Task 25 `adot_3^5..6+F_3`: 18 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_5 = load(&a[66]);
+    let p3_6 = load(&a[67]);
+    let a3_5 = load(&a[126]);
+    let a3_6 = load(&a[127]);
+    let a3_8 = load(&a[129]);
+    let a3_9 = load(&a[130]);
+    let e3_t1 = load(&a[336]);
+    let f3_5_0 = load(&a[358]);
+    let n734 = load(&a[359]);
+    let n738 = load(&a[360]);
+    let f3_6_0 = load(&a[361]);
+    let n754 = load(&a[365]);
+    let n758 = load(&a[366]);
+    let f3_8_0 = load(&a[376]);
+    let f3_9_0 = load(&a[382]);
+    let n2651 = load(&a[802]);
     let adot3_5 = -(p3_5 * (n738 - (e3_t1 * f3_5_0 + n734)));
-    let adot3_6 = -(p3_6 * (n758 - (e3_t1 * f3_6_0 + e2_t1 * f3_6_1)));
-    let adot3_7 = -(p3_7
-        * (n804 - e2_t1 * f3_7_1 - f2_8_4 * e3_t2 + n809 + e3_5 * f3_7_5));
-    let f3_8_2 = n854 + n855;
-    let n867 = e2_t1 * f3_9_2 - e3_t1 * f3_8_0 + e2_2 * f3_8_2 - e3_t2 * f3_8_3;
-    let f3_9_0 = n895 - wd3_4;
-    let n909 = e2_2 * f3_9_2 - (e3_t1 * f3_9_0 + e2_t1 * f3_9_1);
-    let adot3_10 = -(p3_10 * (n950 - e3_t2 * f3_9_1 + e3_5 * f3_8_0));
-    let n2695 = a3_9 * f3_9_0 + n2686;
-    let n2703 = n2683 + (a3_9 * f3_9_2 + (a3_8 * f3_8_2 + n2685));
-    store(&a[320], e3_5);
-    store(&a[354], n867);
-    store(&a[360], n909);
-    store(&a[767], n2695);
-    store(&a[772], n2703);
+    let adot3_6 = -(p3_6 * (n758 - (e3_t1 * f3_6_0 + n754)));
+    let n2692 = n2651 + a3_5 * f3_5_0 + a3_6 * f3_6_0 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
+    store(&a[809], n2692);
     store(&a[192], adot3_5);
     store(&a[193], adot3_6);
+}
+/// Task 26 `X_6`: 16 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_01 = sincos_q6.0;
+    let X6_00 = sincos_q6.1;
+    store(&a[603], X6_01);
+    store(&a[604], X6_00);
+}
+/// Task 27 `qdr_6+w_4..6+…`: 16 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
+    let qd6 = load(&a[11]);
+    let q_d6 = load(&a[17]);
+    let qd_d6 = load(&a[23]);
+    let lambda6 = load(&a[35]);
+    let qdr4 = load(&a[233]);
+    let w2_t1 = load(&a[247]);
+    let w3_0 = load(&a[265]);
+    let X4_00 = load(&a[389]);
+    let v4_t2 = load(&a[392]);
+    let n981 = load(&a[401]);
+    let X5_01 = load(&a[505]);
+    let X5_00 = load(&a[506]);
+    let X6_01 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
+    let s6 = qd6 - qdr6;
+    let w4_0 = w3_0 * X4_00 + n981;
+    let w4_1 = w2_t1 - qdr4;
+    let e4_t1 = v4_t2 + w4_0;
+    let w5_0 = w4_0 * X5_00 + w4_1 * X5_01;
+    let w5_t1 = w4_0 * X5_01;
+    let w5_t2 = w4_1 * X5_00;
+    let w5_2 = w5_t1 - w5_t2;
+    let n1930 = w5_0 * X6_00;
+    let w6_t1 = w5_0 * X6_01;
+    store(&a[236], qdr6);
+    store(&a[238], s6);
+    store(&a[402], w4_0);
+    store(&a[403], w4_1);
+    store(&a[427], e4_t1);
+    store(&a[519], w5_0);
+    store(&a[520], w5_t1);
+    store(&a[521], w5_t2);
+    store(&a[522], w5_2);
+    store(&a[614], n1930);
+    store(&a[617], w6_t1);
+}
+/// Task 28 `w_3..5+v_5..6+…`: 14 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr3 = load(&a[231]);
+    let w2_0 = load(&a[246]);
+    let w3_3 = load(&a[323]);
+    let X4_00 = load(&a[389]);
+    let v4_3 = load(&a[397]);
+    let n989 = load(&a[406]);
+    let w4_t4 = load(&a[408]);
+    let w4_t5 = load(&a[409]);
+    let X5_01 = load(&a[505]);
+    let X5_00 = load(&a[506]);
+    let n1455 = load(&a[508]);
+    let n1457 = load(&a[509]);
+    let X6_01 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let w3_5 = qdr3 + 0.13369999999999999 * w2_0;
+    let w4_3 = w3_3 * X4_00 + n989;
+    let w4_5 = w4_t5 - w4_t4;
+    let e4_3 = v4_3 - w4_3;
+    let f4_1_t8 = w4_t4 - w4_t5;
+    let v5_t1 = n1455 + n1457;
+    let v5_0 = -v5_t1;
+    let w5_t3 = w4_3 * X5_00;
+    let w5_t4 = w3_5 * X5_01;
+    let w5_3 = w5_t3 - w5_t4;
+    let n1915 = v5_t1 * X6_00;
+    let n1919 = v5_t1 * X6_01;
+    store(&a[326], w3_5);
+    store(&a[407], w4_3);
+    store(&a[410], w4_5);
+    store(&a[430], e4_3);
+    store(&a[440], f4_1_t8);
+    store(&a[510], v5_t1);
+    store(&a[511], v5_0);
+    store(&a[523], w5_t3);
+    store(&a[524], w5_t4);
+    store(&a[525], w5_3);
+    store(&a[606], n1915);
+    store(&a[609], n1919);
+}
+/// Task 29 `adot_3^7..10+…`: 36 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_7 = load(&a[68]);
+    let p3_8 = load(&a[69]);
+    let p3_9 = load(&a[70]);
+    let p3_10 = load(&a[71]);
+    let e2_t1 = load(&a[258]);
+    let e2_2 = load(&a[259]);
+    let f2_6_1 = load(&a[298]);
+    let f2_6_2 = load(&a[299]);
+    let f2_7_5 = load(&a[304]);
+    let v3_4 = load(&a[321]);
+    let v3_5 = load(&a[322]);
+    let w3_4 = load(&a[325]);
+    let w3_5 = load(&a[326]);
+    let e3_t2 = load(&a[337]);
+    let f3_7_5 = load(&a[372]);
+    let n808 = load(&a[373]);
+    let f3_9_2 = load(&a[374]);
+    let f3_8_4 = load(&a[375]);
+    let f3_8_0 = load(&a[376]);
+    let n859 = load(&a[377]);
+    let n863 = load(&a[378]);
+    let n865 = load(&a[379]);
+    let f3_9_5 = load(&a[380]);
+    let f3_9_1 = load(&a[383]);
+    let n902 = load(&a[384]);
+    let n910 = load(&a[385]);
+    let f3_10_4 = load(&a[387]);
+    let e3_4 = v3_4 - w3_4;
+    let e3_5 = v3_5 - w3_5;
+    let adot3_7 = -(p3_7 * (n808 + f2_6_1 * e3_4 + e3_5 * f3_7_5));
+    let adot3_8 = -(p3_8
+        * (e2_t1 * f3_9_2 - n859 + n863 - n865 + e3_4 * f3_8_4 + f2_7_5 * e3_5));
+    let adot3_9 = -(p3_9
+        * (e2_2 * f3_9_2 - (n902 + e2_t1 * f3_9_1) - n910 + f2_6_2 * e3_4
+            + e3_5 * f3_9_5));
+    let adot3_10 = -(p3_10 * (e3_4 * f3_10_4 - e3_t2 * f3_9_1 + e3_5 * f3_8_0));
     store(&a[194], adot3_7);
+    store(&a[195], adot3_8);
+    store(&a[196], adot3_9);
     store(&a[197], adot3_10);
 }
-/// Task 25 `f_4^1..2,4..9+…`: 26 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t1 = load(&a[367]);
-    let v4_t2 = load(&a[368]);
-    let v4_3 = load(&a[372]);
-    let w4_t1 = load(&a[375]);
-    let w4_0 = load(&a[376]);
-    let w4_1 = load(&a[377]);
-    let w4_t2 = load(&a[378]);
-    let w4_t3 = load(&a[379]);
-    let f4_1_t3 = load(&a[405]);
-    let f4_1_t5 = load(&a[407]);
-    let f4_5_t1 = load(&a[428]);
+/// Task 30 `v_4..6+w_4..6+f_4^1,5,5^1,4`: 16 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[7]);
+    let qd5 = load(&a[10]);
+    let qdr5 = load(&a[235]);
+    let w2_0 = load(&a[246]);
+    let X4_01 = load(&a[388]);
+    let X4_00 = load(&a[389]);
+    let n968 = load(&a[393]);
+    let w4_t2 = load(&a[404]);
+    let X6_01 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let v4_2 = qd2 * X4_01 - n968;
+    let w4_t3 = w2_0 * X4_00;
+    let w4_2 = w4_t3 - w4_t2;
+    let f4_1_t3 = 0.5 * v4_2;
+    let f4_1_t7 = w4_t2 - w4_t3;
+    let f4_5_t1 = w4_2 * f4_1_t3;
+    let v5_1 = qd5 + v4_2;
+    let w5_1 = qdr5 + w4_2;
+    let f5_1_t2 = 0.5 * v5_1;
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    let f5_4_t5 = -2.0 * f5_4_t1;
+    let n1917 = v5_1 * X6_01;
+    let n1920 = v5_1 * X6_00;
+    let n1931 = w5_1 * X6_01;
+    let w6_t2 = w5_1 * X6_00;
+    store(&a[394], v4_2);
+    store(&a[405], w4_2);
+    store(&a[435], f4_1_t3);
+    store(&a[439], f4_1_t7);
+    store(&a[466], f4_5_t1);
+    store(&a[507], v5_1);
+    store(&a[518], w5_1);
+    store(&a[543], f5_1_t2);
+    store(&a[562], f5_4_t1);
+    store(&a[566], f5_4_t5);
+    store(&a[607], n1917);
+    store(&a[610], n1920);
+    store(&a[615], n1931);
+    store(&a[618], w6_t2);
+}
+/// Task 31 `f_4^1..5,7,9+…`: 25 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_2 = load(&a[133]);
+    let a4_9 = load(&a[140]);
+    let v4_t1 = load(&a[390]);
+    let v4_t2 = load(&a[392]);
+    let w4_t1 = load(&a[400]);
+    let w4_0 = load(&a[402]);
+    let w4_1 = load(&a[403]);
+    let w4_2 = load(&a[405]);
+    let f4_1_t3 = load(&a[435]);
+    let f4_1_t5 = load(&a[437]);
+    let f4_1_t7 = load(&a[439]);
     let v4_0 = -v4_t2;
     let v4_1 = -v4_t1;
-    let e4_t1 = v4_t2 + w4_0;
     let e4_t2 = v4_t1 + w4_1;
     let f4_1_t1 = 0.5 * v4_0;
     let f4_1_t2 = 0.5 * v4_1;
-    let f4_1_t4 = 0.5 * v4_3;
-    let f4_1_t7 = w4_t2 - w4_t3;
     let f4_1_t9 = f4_1_t2 * f4_1_t7;
     let f4_1_t10 = w4_1 * f4_1_t3;
-    let f4_2_0 = f4_1_t9 - f4_1_t10;
-    let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t5 = 2.0 * f4_4_t2;
-    let f4_6_t1 = f4_1_t3 * f4_1_t7;
-    let f4_6_0 = f4_6_t1 + (2.0 * f4_4_t1 - f4_5_t1);
-    let f4_7_t2 = w4_t1 * f4_1_t5;
-    let f4_7_t5 = w4_1 * f4_1_t5;
-    let n1224 = f4_6_t1 - f4_4_t1;
-    let f4_8_4 = f4_6_t1 + (-2.0 * f4_4_t2 - f4_5_t1);
-    let n1347 = f4_1_t4 * f4_1_t7;
-    let f4_9_t1 = f4_7_t2 + f4_7_t5;
-    store(&a[399], e4_t1);
-    store(&a[400], e4_t2);
-    store(&a[403], f4_1_t1);
-    store(&a[404], f4_1_t2);
-    store(&a[406], f4_1_t4);
-    store(&a[409], f4_1_t7);
-    store(&a[411], f4_1_t9);
-    store(&a[412], f4_1_t10);
-    store(&a[417], f4_2_0);
-    store(&a[422], f4_4_t1);
-    store(&a[423], f4_4_t5);
-    store(&a[432], f4_6_0);
-    store(&a[436], f4_7_t2);
-    store(&a[437], f4_7_t5);
-    store(&a[438], n1224);
-    store(&a[451], f4_8_4);
-    store(&a[459], n1347);
-    store(&a[460], f4_9_t1);
-}
-/// Task 26 `w_4..6`: 7 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr5 = load(&a[234]);
-    let w4_0 = load(&a[376]);
-    let w4_2 = load(&a[380]);
-    let w4_t4 = load(&a[384]);
-    let w4_t5 = load(&a[385]);
-    let X5_00 = load(&a[474]);
-    let n1474 = load(&a[483]);
-    let X6_00 = load(&a[567]);
-    let w4_5 = w4_t5 - w4_t4;
-    let w5_1 = qdr5 + w4_2;
-    let w5_0 = w4_0 * X5_00 + n1474;
-    let n1930 = w5_0 * X6_00;
-    let w6_t2 = w5_1 * X6_00;
-    let w6_t4 = w4_5 * X6_00;
-    store(&a[386], w4_5);
-    store(&a[482], w5_1);
-    store(&a[484], w5_0);
-    store(&a[576], n1930);
-    store(&a[578], w6_t2);
-    store(&a[581], w6_t4);
-}
-/// Task 27 `wd_4..6+v_6+w_6+f_6^1`: 18 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr5 = load(&a[234]);
-    let qdr6 = load(&a[235]);
-    let v4_t1 = load(&a[367]);
-    let v4_5 = load(&a[374]);
-    let n1006 = load(&a[390]);
-    let n1007 = load(&a[391]);
-    let X5_00 = load(&a[474]);
-    let v5_1 = load(&a[475]);
-    let v5_3 = load(&a[480]);
-    let w5_0 = load(&a[484]);
-    let w5_2 = load(&a[485]);
-    let n1501 = load(&a[492]);
-    let X6_01 = load(&a[566]);
-    let n1922 = load(&a[571]);
-    let w6_t2 = load(&a[578]);
-    let wd4_0 = n1006 + n1007;
-    let wd5_t1 = wd4_0 - qdr5 * v4_t1;
-    let wd5_0 = X5_00 * wd5_t1 + n1501;
-    let v6_3 = n1922 + v4_5 * X6_01;
-    let n1925 = v5_3 * X6_01;
-    let w6_2 = qdr6 + w5_2;
-    let w6_t1 = w5_0 * X6_01;
-    let w6_1 = w6_t2 - w6_t1;
-    let n1950 = qdr6 * v4_5;
-    let n1951 = qdr6 * v5_3;
-    let wd6_t1 = wd5_0 + qdr6 * v5_1;
-    let wd6_t5 = X6_01 * wd6_t1;
-    let f6_1_t4 = 0.5 * v6_3;
-    let f6_1_t6 = w6_t1 - w6_t2;
-    store(&a[392], wd4_0);
-    store(&a[490], wd5_t1);
-    store(&a[493], wd5_0);
-    store(&a[572], v6_3);
-    store(&a[573], n1925);
-    store(&a[575], w6_2);
-    store(&a[579], w6_1);
-    store(&a[584], n1950);
-    store(&a[585], n1951);
-    store(&a[587], wd6_t1);
-    store(&a[591], wd6_t5);
-    store(&a[604], f6_1_t4);
-    store(&a[605], f6_1_t6);
-}
-/// Task 28 `f_4^1..3,5..8+adot_4^3,5..6+F_4+…`: 25 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_1 = load(&a[132]);
-    let a4_2 = load(&a[133]);
-    let a4_3 = load(&a[134]);
-    let a4_5 = load(&a[136]);
-    let v4_2 = load(&a[369]);
-    let w4_t1 = load(&a[375]);
-    let w4_0 = load(&a[376]);
-    let w4_1 = load(&a[377]);
-    let w4_2 = load(&a[380]);
-    let wd4_2 = load(&a[394]);
-    let e4_t1 = load(&a[399]);
-    let e4_t2 = load(&a[400]);
-    let f4_1_t1 = load(&a[403]);
-    let f4_1_t2 = load(&a[404]);
-    let e4_2 = v4_2 - w4_2;
-    let f4_1_t14 = w4_t1 * f4_1_t1;
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    let f4_1_2 = f4_1_t14 - f4_1_t15;
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_2_2 = f4_1_t15 + f4_2_t1;
-    let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
-    let n1116 = e4_2 * f4_3_2;
-    let f4_5_t3 = 2.0 * f4_1_t15;
-    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
-    let n1164 = e4_t1 * f4_5_0;
-    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    let n1189 = e4_t2 * f4_6_1;
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    let n1315 = f4_2_t1 - f4_1_t14;
-    let n2544 = a4_5 * f4_5_0;
-    let n2578 = a4_3 * f4_3_2 + (a4_1 * f4_1_2 + a4_2 * f4_2_2);
-    store(&a[401], e4_2);
-    store(&a[414], f4_1_2);
-    store(&a[418], f4_2_2);
-    store(&a[421], n1116);
-    store(&a[431], n1164);
-    store(&a[433], f4_6_1);
-    store(&a[435], n1189);
-    store(&a[446], f4_7_4);
-    store(&a[452], n1315);
-    store(&a[729], n2544);
-    store(&a[738], n2578);
-}
-/// Task 29 `f_4^1,7..8,5^1,4..5,7..8+…`: 21 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let v4_5 = load(&a[374]);
-    let w4_t1 = load(&a[375]);
-    let w4_0 = load(&a[376]);
-    let w4_1 = load(&a[377]);
-    let w4_5 = load(&a[386]);
-    let f4_1_t8 = load(&a[410]);
-    let v5_t1 = load(&a[477]);
-    let w5_1 = load(&a[482]);
-    let w5_0 = load(&a[484]);
-    let w5_2 = load(&a[485]);
-    let f5_1_t6 = load(&a[506]);
-    let e4_5 = v4_5 - w4_5;
-    let f4_1_t6 = 0.5 * v4_5;
-    let f4_1_t18 = w4_1 * f4_1_t6;
-    let f4_7_t8 = 2.0 * (w4_0 * f4_1_t6);
-    let n1290 = w4_t1 * f4_1_t6;
-    let v5_0 = -v5_t1;
-    let e5_t1 = v5_t1 + w5_0;
-    let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t10 = w5_2 * f5_1_t1;
-    let f5_1_t12 = w5_1 * f5_1_t1;
-    let f5_1_t15 = f4_1_t6 * f5_1_t6;
-    let f5_1_t18 = f4_1_t8 * f5_1_t1;
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = f5_1_t1 * f5_1_t6;
-    let f5_4_t6 = 2.0 * f5_4_t2;
-    let n1638 = -2.0 * f5_4_t2;
-    let f5_7_t1 = w4_5 * f5_1_t1;
-    let f5_7_t5 = 2.0 * (f4_1_t6 * w5_0);
-    let f5_8_t2 = 2.0 * f5_1_t15;
-    store(&a[402], e4_5);
-    store(&a[408], f4_1_t6);
-    store(&a[413], f4_1_t18);
-    store(&a[442], f4_7_t8);
-    store(&a[449], n1290);
-    store(&a[497], e5_t1);
-    store(&a[510], f5_1_t10);
-    store(&a[512], f5_1_t12);
-    store(&a[514], f5_1_t15);
-    store(&a[515], f5_1_t18);
-    store(&a[525], f5_4_t3);
-    store(&a[526], f5_4_t6);
-    store(&a[531], n1638);
-    store(&a[538], f5_7_t1);
-    store(&a[542], f5_7_t5);
-    store(&a[549], f5_8_t2);
-}
-/// Task 30 `f_4^1..2,4,6..10+F_4+…`: 51 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_1 = load(&a[132]);
-    let a4_2 = load(&a[133]);
-    let a4_3 = load(&a[134]);
-    let a4_4 = load(&a[135]);
-    let a4_6 = load(&a[137]);
-    let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
-    let a4_10 = load(&a[141]);
-    let qddr4 = load(&a[233]);
-    let wd2_t6 = load(&a[247]);
-    let w4_0 = load(&a[376]);
-    let w4_2 = load(&a[380]);
-    let w4_5 = load(&a[386]);
-    let wd4_1 = load(&a[393]);
-    let wd4_3 = load(&a[395]);
-    let e4_t1 = load(&a[399]);
-    let e4_t2 = load(&a[400]);
-    let f4_1_t1 = load(&a[403]);
-    let f4_1_t2 = load(&a[404]);
-    let f4_1_t3 = load(&a[405]);
-    let f4_1_t5 = load(&a[407]);
-    let f4_1_t7 = load(&a[409]);
-    let f4_1_t8 = load(&a[410]);
-    let f4_1_t18 = load(&a[413]);
-    let f4_2_0 = load(&a[417]);
-    let n1290 = load(&a[449]);
     let f4_1_t12 = w4_2 * f4_1_t1;
     let f4_1_t13 = w4_0 * f4_1_t3;
-    let f4_1_t16 = f4_1_t2 * f4_1_t8;
-    let f4_1_t17 = f4_1_t5 * f4_1_t7;
-    let f4_1_1 = f4_1_t12 + f4_1_t13;
-    let adot4_1_t1 = e4_t2 * f4_1_1;
-    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
-    let n1102 = e4_t1 * f4_2_0 + e4_t2 * f4_2_1;
+    let f4_1_t15 = w4_0 * f4_1_t2;
+    let n1077 = w4_0 * f4_1_t5;
+    let f4_2_t1 = w4_1 * f4_1_t1;
+    let f4_2_2 = f4_1_t15 + f4_2_t1;
+    let f4_3_t1 = w4_2 * f4_1_t2;
+    let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = f4_1_t1 * f4_1_t7;
+    let f4_4_t5 = 2.0 * f4_4_t2;
+    let n1154 = -2.0 * f4_4_t2;
+    let f4_7_t2 = w4_t1 * f4_1_t5;
+    let f4_7_t5 = w4_1 * f4_1_t5;
+    let f4_9_t1 = f4_7_t2 + f4_7_t5;
+    let n1364 = f4_4_t1 + f4_4_t5;
+    let n2536 = a4_2 * f4_2_2;
+    let n2588 = a4_9 * f4_9_t1;
+    store(&a[428], e4_t2);
+    store(&a[433], f4_1_t1);
+    store(&a[434], f4_1_t2);
+    store(&a[441], f4_1_t9);
+    store(&a[442], f4_1_t10);
+    store(&a[444], f4_1_t12);
+    store(&a[445], f4_1_t13);
+    store(&a[446], f4_1_t15);
+    store(&a[448], n1077);
+    store(&a[453], f4_2_t1);
+    store(&a[454], f4_2_2);
+    store(&a[457], f4_3_t1);
+    store(&a[460], f4_4_t1);
+    store(&a[461], f4_4_t3);
+    store(&a[462], f4_4_t5);
+    store(&a[467], n1154);
+    store(&a[476], f4_7_t2);
+    store(&a[477], f4_7_t5);
+    store(&a[495], f4_9_t1);
+    store(&a[496], n1364);
+    store(&a[766], n2536);
+    store(&a[785], n2588);
+}
+/// Task 32 `f_4^1,5^1,6^1+v_5..6+w_5+…`: 16 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let w3_5 = load(&a[326]);
+    let v4_3 = load(&a[397]);
+    let v4_5 = load(&a[399]);
+    let w4_t1 = load(&a[400]);
+    let w4_3 = load(&a[407]);
+    let X5_01 = load(&a[505]);
+    let X5_00 = load(&a[506]);
+    let n1466 = load(&a[515]);
+    let n1469 = load(&a[517]);
+    let X6_01 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let f4_1_t4 = 0.5 * v4_3;
+    let f4_1_t21 = w4_t1 * f4_1_t4;
+    let v5_3 = v4_3 * X5_00 + n1466;
+    let v5_5 = v4_3 * X5_01 - n1469;
+    let w5_5 = w4_3 * X5_01 + w3_5 * X5_00;
+    let e5_5 = v5_5 - w5_5;
+    let f5_1_t4 = 0.5 * v5_3;
+    let f5_1_t5 = 0.5 * v5_5;
+    let v6_3 = v5_3 * X6_00 + v4_5 * X6_01;
+    let f6_1_t4 = 0.5 * v6_3;
+    store(&a[436], f4_1_t4);
+    store(&a[447], f4_1_t21);
+    store(&a[516], v5_3);
+    store(&a[541], e5_5);
+    store(&a[545], f5_1_t4);
+    store(&a[546], f5_1_t5);
+    store(&a[612], v6_3);
+    store(&a[635], f6_1_t4);
+}
+/// Task 33 `f_4^4,7..10+F_4+…`: 18 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_4 = load(&a[135]);
+    let a4_10 = load(&a[141]);
+    let qddr4 = load(&a[234]);
+    let wd2_t6 = load(&a[254]);
+    let v4_5 = load(&a[399]);
+    let w4_5 = load(&a[410]);
+    let wd4_1 = load(&a[419]);
+    let f4_1_t5 = load(&a[437]);
+    let f4_1_t8 = load(&a[440]);
+    let f4_1_t12 = load(&a[444]);
+    let f4_1_t13 = load(&a[445]);
+    let f4_1_t21 = load(&a[447]);
+    let n1077 = load(&a[448]);
+    let f4_4_t3 = load(&a[461]);
+    let e4_5 = v4_5 - w4_5;
     let f4_4_t6 = 2.0 * f4_1_t13;
     let f4_4_0 = wd4_1 + (f4_4_t3 + (f4_1_t12 - f4_4_t6));
-    let f4_6_2 = wd4_1 + 2.0 * f4_1_t12;
+    let n1235 = -2.0 * f4_1_t21;
+    let f4_7_t6 = 2.0 * n1077;
     let f4_7_5 = qddr4 - wd2_t6 + f4_4_t6;
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = f4_1_t16 + 2.0 * f4_1_t17;
-    let f4_8_2 = n1290 - (f4_8_t1 + (f4_1_t18 + f4_8_t2)) - wd4_3;
-    let f4_9_t2 = 2.0 * f4_1_t18;
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 + f4_1_t17 + f4_9_t2) - w4_2 * f4_1_t5);
+    let n1260 = e4_5 * f4_7_5;
+    let n1304 = f4_1_t21 + f4_7_t6;
     let f4_9_3 = wd4_1 + (f4_1_t12 - f4_4_t3);
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
-    let n2541 = a4_4 * f4_4_0;
-    let n2549 = a4_6 * f4_6_2;
-    let n2558 = a4_8 * f4_8_2;
-    let n2563 = a4_9 * f4_9_1;
-    let n2577 = a4_1 * f4_1_1 + a4_2 * f4_2_1 - a4_3 * f4_1_1;
-    let n2595 = a4_9 * f4_9_3 + a4_10 * f4_10_3;
-    store(&a[416], adot4_1_t1);
-    store(&a[419], n1102);
-    store(&a[424], f4_4_0);
-    store(&a[434], f4_6_2);
-    store(&a[447], f4_7_5);
-    store(&a[455], f4_8_2);
-    store(&a[462], f4_9_1);
-    store(&a[463], f4_9_3);
-    store(&a[470], f4_10_3);
-    store(&a[727], n2541);
-    store(&a[730], n2549);
-    store(&a[732], n2558);
-    store(&a[735], n2563);
-    store(&a[737], n2577);
-    store(&a[741], n2595);
+    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t8;
+    let n2547 = a4_4 * f4_4_0;
+    let n2599 = a4_10 * f4_10_0;
+    store(&a[432], e4_5);
+    store(&a[464], f4_4_0);
+    store(&a[479], n1235);
+    store(&a[480], f4_7_t6);
+    store(&a[483], f4_7_5);
+    store(&a[487], n1260);
+    store(&a[490], n1304);
+    store(&a[497], f4_9_3);
+    store(&a[501], f4_10_0);
+    store(&a[770], n2547);
+    store(&a[789], n2599);
 }
-/// Task 31 `f_4^1,3..5,8..9+F_4+…`: 25 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_1 = load(&a[132]);
-    let a4_2 = load(&a[133]);
-    let a4_3 = load(&a[134]);
-    let a4_4 = load(&a[135]);
-    let a4_8 = load(&a[139]);
-    let w4_t1 = load(&a[375]);
-    let w4_2 = load(&a[380]);
-    let wd4_0 = load(&a[392]);
-    let e4_t1 = load(&a[399]);
-    let f4_1_t2 = load(&a[404]);
-    let f4_1_t3 = load(&a[405]);
-    let f4_1_t9 = load(&a[411]);
-    let f4_1_t10 = load(&a[412]);
-    let f4_2_0 = load(&a[417]);
-    let f4_1_t11 = f4_1_t9 + f4_1_t10;
-    let f4_1_0 = wd4_0 + f4_1_t11;
-    let n1083 = e4_t1 * f4_1_0;
-    let f4_3_t1 = w4_2 * f4_1_t2;
-    let f4_3_0 = f4_1_t10 + f4_3_t1;
-    let n1113 = e4_t1 * f4_3_0;
-    let f4_4_1 = wd4_0 + (f4_3_t1 + (f4_1_t9 + 2.0 * f4_1_t10));
-    let f4_5_t2 = w4_t1 * f4_1_t3;
-    let f4_5_2 = wd4_0 + (f4_1_t11 + (f4_5_t2 - f4_3_t1));
-    let f4_8_5 = wd4_0 + (f4_1_t10 - f4_5_t2);
-    let f4_9_4 = f4_3_t1 - f4_1_t9 - wd4_0;
-    let n2542 = a4_4 * f4_4_1;
-    let n2561 = a4_8 * f4_8_5;
-    let n2576 = a4_3 * f4_3_0 + (a4_1 * f4_1_0 + a4_2 * f4_2_0);
-    store(&a[415], n1083);
-    store(&a[420], n1113);
-    store(&a[425], f4_4_1);
-    store(&a[430], f4_5_2);
-    store(&a[457], f4_8_5);
-    store(&a[464], f4_9_4);
-    store(&a[728], n2542);
-    store(&a[733], n2561);
-    store(&a[736], n2576);
-}
-/// Task 32 `f_4^1,7,9..10+adot_4^7..10+F_4+…`: 29 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
-    let a4_10 = load(&a[141]);
-    let w3_5 = load(&a[309]);
-    let wd3_5 = load(&a[316]);
-    let v4_4 = load(&a[373]);
-    let w4_2 = load(&a[380]);
-    let w4_5 = load(&a[386]);
-    let f4_1_t1 = load(&a[403]);
-    let f4_1_t4 = load(&a[406]);
-    let f4_1_t8 = load(&a[410]);
-    let f4_7_t8 = load(&a[442]);
-    let f4_7_4 = load(&a[446]);
-    let f4_8_4 = load(&a[451]);
-    let n1347 = load(&a[459]);
-    let f4_9_4 = load(&a[464]);
-    let e4_4 = w3_5 + v4_4;
-    let f4_1_t19 = w4_5 * f4_1_t1;
-    let f4_1_t20 = w4_2 * f4_1_t4;
-    let f4_7_t3 = f4_1_t1 * f4_1_t8;
-    let f4_7_t7 = 2.0 * f4_1_t20;
-    let f4_7_2 = f4_7_t3 + (f4_1_t19 + f4_7_t7 - f4_7_t8) - wd3_5;
-    let n1258 = e4_4 * f4_7_4;
-    let n1333 = e4_4 * f4_8_4;
-    let f4_9_0 = wd3_5 + (n1347 + (f4_7_t8 - (f4_1_t19 + f4_1_t20) - f4_7_t3));
-    let n1399 = e4_4 * f4_9_4;
-    let f4_10_4 = f4_7_t7 - f4_7_t8 - wd3_5;
-    let n1444 = e4_4 * f4_10_4;
-    let n2552 = a4_7 * f4_7_2;
-    let n2562 = a4_9 * f4_9_0;
-    let n2602 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + (a4_9 * f4_9_4 + a4_10 * f4_10_4);
-    store(&a[445], f4_7_2);
-    store(&a[448], n1258);
-    store(&a[458], n1333);
-    store(&a[461], f4_9_0);
-    store(&a[465], n1399);
-    store(&a[471], n1444);
-    store(&a[731], n2552);
-    store(&a[734], n2562);
-    store(&a[743], n2602);
-}
-/// Task 33 `f_4^1,4..5,7..10+adot_4^4..5,9..10+F_4`: 41 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_5 = load(&a[76]);
-    let a4_4 = load(&a[135]);
-    let a4_5 = load(&a[136]);
-    let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
-    let a4_10 = load(&a[141]);
-    let w4_t1 = load(&a[375]);
-    let w4_0 = load(&a[376]);
-    let w4_1 = load(&a[377]);
-    let wd4_5 = load(&a[398]);
-    let e4_t2 = load(&a[400]);
-    let e4_2 = load(&a[401]);
-    let e4_5 = load(&a[402]);
-    let f4_1_t2 = load(&a[404]);
-    let f4_1_t4 = load(&a[406]);
-    let f4_1_t5 = load(&a[407]);
-    let f4_4_t1 = load(&a[422]);
-    let f4_4_t5 = load(&a[423]);
-    let f4_4_1 = load(&a[425]);
-    let f4_5_t1 = load(&a[428]);
-    let f4_5_2 = load(&a[430]);
-    let n1164 = load(&a[431]);
-    let n1224 = load(&a[438]);
-    let n1315 = load(&a[452]);
-    let n1318 = load(&a[453]);
-    let f4_1_t21 = w4_t1 * f4_1_t4;
-    let f4_4_t4 = w4_t1 * f4_1_t2;
-    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
-    let n1141 = e4_t2 * f4_4_1;
-    let n1145 = e4_2 * f4_4_2;
-    let f4_5_1 = 2.0 * f4_5_t1 - f4_4_t5;
-    let adot4_5 = -(p4_5 * (e4_2 * f4_5_2 - (n1164 + e4_t2 * f4_5_1)));
-    let f4_7_3 = f4_4_t4 - f4_5_t1 + n1224;
-    let f4_7_t6 = 2.0 * (w4_0 * f4_1_t5);
-    let n1237 = -2.0 * f4_1_t21 - f4_7_t6;
-    let f4_8_0 = wd4_5 + (f4_1_t21 + f4_7_t6 - w4_1 * f4_1_t4);
-    let f4_8_3 = n1315 + n1318;
-    let f4_9_5 = f4_4_t4 - (f4_4_t1 + f4_4_t5);
-    let n1401 = e4_5 * f4_9_5;
-    let f4_10_5 = wd4_5 + (2.0 * f4_1_t21 + f4_7_t6);
-    let n1446 = e4_5 * f4_10_5;
-    let n2581 = a4_4 * f4_4_2 + a4_5 * f4_5_2;
-    let n2591 = a4_7 * f4_7_3 + a4_8 * f4_8_3;
-    let n2597 = a4_9 * f4_9_5 + a4_10 * f4_10_5;
-    store(&a[426], n1141);
-    store(&a[427], n1145);
-    store(&a[429], f4_5_1);
-    store(&a[440], f4_7_3);
-    store(&a[441], n1237);
-    store(&a[454], f4_8_0);
-    store(&a[456], f4_8_3);
-    store(&a[466], n1401);
-    store(&a[472], n1446);
-    store(&a[739], n2581);
-    store(&a[740], n2591);
-    store(&a[742], n2597);
-    store(&a[202], adot4_5);
-}
-/// Task 34 `adot_4^1..4,6+F_4`: 30 operations (estimate).
+/// Task 34 `wd_4..6`: 17 operations (estimate).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_1 = load(&a[72]);
-    let p4_2 = load(&a[73]);
-    let p4_3 = load(&a[74]);
-    let p4_4 = load(&a[75]);
-    let p4_6 = load(&a[77]);
-    let a4_9 = load(&a[140]);
-    let e4_t1 = load(&a[399]);
-    let e4_2 = load(&a[401]);
-    let f4_1_2 = load(&a[414]);
-    let n1083 = load(&a[415]);
-    let adot4_1_t1 = load(&a[416]);
-    let f4_2_2 = load(&a[418]);
-    let n1102 = load(&a[419]);
-    let n1113 = load(&a[420]);
-    let n1116 = load(&a[421]);
-    let f4_4_0 = load(&a[424]);
-    let n1141 = load(&a[426]);
-    let n1145 = load(&a[427]);
-    let f4_6_0 = load(&a[432]);
-    let f4_6_2 = load(&a[434]);
-    let n1189 = load(&a[435]);
-    let f4_9_t1 = load(&a[460]);
-    let n2549 = load(&a[730]);
-    let n2552 = load(&a[731]);
-    let n2558 = load(&a[732]);
-    let n2578 = load(&a[738]);
-    let n2581 = load(&a[739]);
-    let adot4_1 = -(p4_1 * (e4_2 * f4_1_2 - (n1083 + adot4_1_t1)));
-    let adot4_2 = -(p4_2 * (e4_2 * f4_2_2 - n1102));
-    let adot4_3 = -(p4_3 * (adot4_1_t1 - n1113 + n1116));
-    let adot4_4 = -(p4_4 * (n1145 - (e4_t1 * f4_4_0 + n1141)));
-    let adot4_6 = -(p4_6 * (e4_2 * f4_6_2 - (e4_t1 * f4_6_0 + n1189)));
-    let n2606 = n2578 + n2581 + (n2558 + (n2549 + n2552) - a4_9 * f4_9_t1);
-    store(&a[746], n2606);
-    store(&a[198], adot4_1);
-    store(&a[199], adot4_2);
-    store(&a[200], adot4_3);
-    store(&a[201], adot4_4);
-    store(&a[203], adot4_6);
-}
-/// Task 35 `wd_5..6+…`: 15 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr5 = load(&a[234]);
-    let wd3_5 = load(&a[316]);
-    let v4_t3 = load(&a[370]);
-    let v4_t4 = load(&a[371]);
-    let v4_4 = load(&a[373]);
-    let wd4_3 = load(&a[395]);
-    let X5_01 = load(&a[473]);
-    let X5_00 = load(&a[474]);
-    let X6_01 = load(&a[566]);
-    let X6_00 = load(&a[567]);
-    let n1950 = load(&a[584]);
+    let qdr5 = load(&a[235]);
+    let qdr6 = load(&a[236]);
+    let wd3_5 = load(&a[335]);
+    let X4_01 = load(&a[388]);
+    let X4_00 = load(&a[389]);
+    let v4_t3 = load(&a[395]);
+    let v4_t4 = load(&a[396]);
+    let v4_4 = load(&a[398]);
+    let v4_5 = load(&a[399]);
+    let wd4_t3 = load(&a[414]);
+    let wd4_t4 = load(&a[415]);
+    let wd4_3 = load(&a[423]);
+    let X5_01 = load(&a[505]);
+    let X5_00 = load(&a[506]);
+    let v5_3 = load(&a[516]);
+    let X6_01 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let wd4_t7 = X4_01 * wd4_t3;
+    let wd4_t8 = X4_00 * wd4_t4;
+    let wd4_5 = wd4_t8 - wd4_t7;
     let wd5_t3 = wd4_3 + qdr5 * v4_4;
     let wd5_t4 = qdr5 * (v4_t3 - v4_t4) - wd3_5;
     let wd5_3 = X5_00 * wd5_t3 + X5_01 * wd5_t4;
-    let wd5_t7 = X5_01 * wd5_t3;
-    let wd5_t8 = X5_00 * wd5_t4;
-    let wd5_5 = wd5_t7 - wd5_t8;
-    let f5_7_t7 = wd5_t8 - wd5_t7;
-    let wd6_t3 = wd5_3 + n1950;
-    let n1965 = X6_00 * wd6_t3;
+    let wd6_t3 = wd5_3 + qdr6 * v4_5;
+    let wd6_t4 = wd4_5 - qdr6 * v5_3;
     let wd6_t7 = X6_01 * wd6_t3;
-    store(&a[495], wd5_3);
-    store(&a[496], wd5_5);
-    store(&a[543], f5_7_t7);
-    store(&a[592], n1965);
-    store(&a[595], wd6_t7);
+    let wd6_t8 = X6_00 * wd6_t4;
+    store(&a[424], wd4_t7);
+    store(&a[425], wd4_t8);
+    store(&a[426], wd4_5);
+    store(&a[530], wd5_t3);
+    store(&a[531], wd5_t4);
+    store(&a[536], wd5_3);
+    store(&a[621], wd6_t3);
+    store(&a[622], wd6_t4);
+    store(&a[626], wd6_t7);
+    store(&a[627], wd6_t8);
 }
-/// Task 36 `f_5^1,6^1,7+v_6+w_6+…`: 18 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr6 = load(&a[235]);
-    let v5_1 = load(&a[475]);
-    let v5_t1 = load(&a[477]);
-    let w5_1 = load(&a[482]);
-    let w5_0 = load(&a[484]);
-    let w5_3 = load(&a[488]);
-    let f5_1_t2 = load(&a[502]);
-    let f5_1_t3 = load(&a[503]);
-    let f5_1_t5 = load(&a[505]);
-    let f5_1_t6 = load(&a[506]);
-    let X6_01 = load(&a[566]);
-    let X6_00 = load(&a[567]);
-    let n1930 = load(&a[576]);
-    let f5_1_t8 = f5_1_t2 * f5_1_t6;
-    let f5_1_t9 = w5_1 * f5_1_t3;
-    let f5_1_t11 = w5_0 * f5_1_t3;
-    let f5_1_t13 = w5_0 * f5_1_t2;
-    let n1563 = w5_3 * f5_1_t2;
-    let v6_0 = v5_1 * X6_01 - v5_t1 * X6_00;
-    let v6_1 = v5_t1 * X6_01 + v5_1 * X6_00;
-    let w6_0 = n1930 + w5_1 * X6_01;
-    let n1949 = qdr6 * v5_t1;
-    let f6_1_t1 = 0.5 * v6_0;
-    let f6_1_t2 = 0.5 * v6_1;
-    let f6_7_t5 = 2.0 * (f5_1_t5 * w6_0);
-    store(&a[508], f5_1_t8);
-    store(&a[509], f5_1_t9);
-    store(&a[511], f5_1_t11);
-    store(&a[513], f5_1_t13);
-    store(&a[516], n1563);
-    store(&a[569], v6_0);
-    store(&a[570], v6_1);
-    store(&a[577], w6_0);
-    store(&a[583], n1949);
-    store(&a[601], f6_1_t1);
-    store(&a[602], f6_1_t2);
-    store(&a[647], f6_7_t5);
-}
-/// Task 37 `qddr_6+wd_5..6+f_5^1,3,5,8+F_5`: 15 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[11]);
-    let qd_d6 = load(&a[23]);
-    let qdd_d6 = load(&a[29]);
-    let lambda6 = load(&a[35]);
-    let a5_3 = load(&a[144]);
-    let a5_5 = load(&a[146]);
-    let a5_7 = load(&a[148]);
-    let X5_01 = load(&a[473]);
-    let X5_00 = load(&a[474]);
-    let wd5_t1 = load(&a[490]);
-    let wd5_t2 = load(&a[491]);
-    let f5_1_t12 = load(&a[512]);
-    let f5_1_t13 = load(&a[513]);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let wd5_t5 = X5_01 * wd5_t1;
-    let wd5_t6 = X5_00 * wd5_t2;
-    let wd5_2 = wd5_t5 - wd5_t6;
-    let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
-    let f5_5_0 = wd5_2 + 2.0 * f5_1_t13;
-    let n1788 = wd5_t6 - wd5_t5;
-    let wd6_2 = qddr6 + wd5_2;
-    let n2441 = a5_3 * f5_3_2;
-    let n2445 = a5_5 * f5_5_0;
-    let n2456 = a5_7 * f5_5_0;
-    store(&a[494], wd5_2);
-    store(&a[524], f5_3_2);
-    store(&a[533], f5_5_0);
-    store(&a[551], n1788);
-    store(&a[586], wd6_2);
-    store(&a[702], n2441);
-    store(&a[703], n2445);
-    store(&a[706], n2456);
-}
-/// Task 38 `f_4^10,5^1,3,8,6^1..2,4..5,7..8+…`: 23 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_1 = load(&a[152]);
-    let w4_5 = load(&a[386]);
-    let f4_1_t5 = load(&a[407]);
-    let f4_1_t8 = load(&a[410]);
-    let w5_1 = load(&a[482]);
-    let w5_2 = load(&a[485]);
-    let f5_1_t2 = load(&a[502]);
-    let f5_1_t5 = load(&a[505]);
-    let w6_0 = load(&a[577]);
-    let w6_1 = load(&a[579]);
-    let f6_1_t1 = load(&a[601]);
-    let f6_1_t2 = load(&a[602]);
-    let f6_1_t3 = load(&a[603]);
-    let f6_1_t6 = load(&a[605]);
-    let n1406 = w4_5 * f4_1_t5;
-    let n1421 = f4_1_t5 * f4_1_t8;
-    let f5_3_t1 = w5_2 * f5_1_t2;
-    let f5_8_t3 = 2.0 * (w5_1 * f5_1_t5);
-    let f6_1_t9 = w6_1 * f6_1_t3;
-    let f6_1_t12 = f6_1_t1 * f6_1_t6;
-    let f6_1_t13 = w6_0 * f6_1_t2;
-    let n2002 = f6_1_t12 + f6_1_t13;
-    let f6_1_2 = f6_1_t12 - f6_1_t13;
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = f6_1_t2 * f6_1_t6;
-    let f6_4_t4 = 2.0 * f6_4_t2;
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    let n2073 = 2.0 * f6_1_t9;
-    let n2087 = -2.0 * f6_4_t2;
-    let f6_5_t3 = 2.0 * f6_1_t13;
-    let n2155 = f6_4_t3 - f6_4_t1;
-    let n2208 = f5_1_t5 * f6_1_t6;
-    let n2342 = a6_1 * f6_1_2;
-    store(&a[467], n1406);
-    store(&a[468], n1421);
-    store(&a[522], f5_3_t1);
-    store(&a[550], f5_8_t3);
-    store(&a[608], f6_1_t9);
-    store(&a[609], f6_1_t12);
-    store(&a[610], f6_1_t13);
-    store(&a[611], n2002);
-    store(&a[615], f6_1_2);
-    store(&a[617], f6_2_t1);
-    store(&a[622], f6_4_t1);
-    store(&a[623], f6_4_t3);
-    store(&a[624], f6_4_t4);
-    store(&a[625], f6_4_2);
-    store(&a[626], n2073);
-    store(&a[630], n2087);
-    store(&a[633], f6_5_t3);
-    store(&a[644], n2155);
-    store(&a[655], n2208);
-    store(&a[680], n2342);
-}
-/// Task 39 `e_5+f_5^1,7,10+wd_6+…`: 23 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_10 = load(&a[151]);
-    let w4_5 = load(&a[386]);
-    let wd4_5 = load(&a[398]);
-    let f4_1_t8 = load(&a[410]);
-    let v5_1 = load(&a[475]);
-    let v5_2 = load(&a[478]);
-    let v5_3 = load(&a[480]);
-    let w5_1 = load(&a[482]);
-    let w5_2 = load(&a[485]);
-    let w5_t3 = load(&a[486]);
-    let w5_t4 = load(&a[487]);
-    let w5_3 = load(&a[488]);
-    let wd5_1 = load(&a[489]);
-    let f5_1_t2 = load(&a[502]);
-    let f5_1_t5 = load(&a[505]);
-    let X6_01 = load(&a[566]);
-    let X6_00 = load(&a[567]);
-    let n1949 = load(&a[583]);
-    let n1951 = load(&a[585]);
-    let wd6_t1 = load(&a[587]);
-    let e5_1 = v5_1 - w5_1;
-    let e5_2 = v5_2 - w5_2;
-    let e5_3 = v5_3 - w5_3;
-    let f5_1_t4 = 0.5 * v5_3;
-    let f5_1_t7 = w5_t4 - w5_t3;
-    let f5_7_t2 = f5_1_t2 * f5_1_t7;
-    let f5_7_t4 = 2.0 * (w5_1 * f5_1_t4);
-    let f5_10_1 = w5_3 * f5_1_t5 + f5_1_t5 * f5_1_t7;
-    let f5_10_2 = w4_5 * f5_1_t4 + f4_1_t8 * f5_1_t4;
-    let n1900 = e5_1 * f5_10_1;
-    let n1901 = e5_2 * f5_10_2;
-    let wd6_t2 = wd5_1 + n1949;
-    let wd6_t4 = wd4_5 - n1951;
-    let wd6_0 = X6_00 * wd6_t1 + X6_01 * wd6_t2;
-    let n1966 = X6_01 * wd6_t4;
-    let n2471 = a5_10 * f5_10_2;
-    store(&a[498], e5_1);
-    store(&a[499], e5_2);
-    store(&a[500], e5_3);
-    store(&a[504], f5_1_t4);
-    store(&a[507], f5_1_t7);
-    store(&a[539], f5_7_t2);
-    store(&a[541], f5_7_t4);
-    store(&a[561], f5_10_1);
-    store(&a[564], n1900);
-    store(&a[565], n1901);
-    store(&a[588], wd6_t2);
-    store(&a[589], wd6_t4);
-    store(&a[590], wd6_0);
-    store(&a[593], n1966);
-    store(&a[713], n2471);
-}
-/// Task 40 `f_4^7,5^1,7..9+F_5`: 36 operations (estimate).
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_7 = load(&a[148]);
-    let a5_8 = load(&a[149]);
-    let a5_9 = load(&a[150]);
-    let a5_10 = load(&a[151]);
-    let w4_5 = load(&a[386]);
-    let wd4_t7 = load(&a[396]);
-    let wd4_t8 = load(&a[397]);
-    let wd4_5 = load(&a[398]);
-    let f4_1_t6 = load(&a[408]);
-    let f4_1_t8 = load(&a[410]);
-    let w5_0 = load(&a[484]);
-    let w5_2 = load(&a[485]);
-    let w5_3 = load(&a[488]);
-    let wd5_3 = load(&a[495]);
-    let f5_1_t3 = load(&a[503]);
-    let f5_1_t4 = load(&a[504]);
-    let f5_1_t5 = load(&a[505]);
-    let f5_1_t6 = load(&a[506]);
-    let f5_1_t7 = load(&a[507]);
-    let f5_1_t15 = load(&a[514]);
-    let f5_8_t2 = load(&a[549]);
-    let f5_8_t3 = load(&a[550]);
-    let f5_10_1 = load(&a[561]);
-    let f4_7_t9 = wd4_t7 - wd4_t8;
-    let f5_1_t14 = w4_5 * f5_1_t3;
-    let f5_1_t16 = f5_1_t3 * f5_1_t7;
-    let f5_1_t17 = w5_2 * f5_1_t4;
-    let f5_7_t3 = w5_3 * f5_1_t3;
-    let f5_7_t6 = 2.0 * (w5_0 * f5_1_t5);
-    let f5_7_2 = wd4_5 + (f5_7_t3 + (f5_1_t16 + 2.0 * f5_1_t17 - f5_7_t6));
-    let f5_8_t1 = f4_1_t8 * f5_1_t3;
-    let f5_8_t4 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_8_t2 + f5_8_t3));
-    let f5_9_0 = f4_7_t9
-        + (f5_1_t4 * f5_1_t6 + (f5_7_t6 - (f5_1_t16 + f5_1_t17) - f5_7_t3));
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_8_t3 + (f5_1_t14 + f5_1_t15)) - f4_1_t6 * w5_2);
-    let n2454 = a5_7 * f5_7_2;
-    let n2460 = a5_8 * f5_8_t4;
-    let n2465 = a5_9 * f5_9_0;
-    let n2473 = a5_10 * f5_7_2;
-    let n2496 = a5_9 * f5_9_1 + a5_10 * f5_10_1;
-    store(&a[443], f4_7_t9);
-    store(&a[545], f5_7_2);
-    store(&a[553], f5_8_t4);
-    store(&a[557], f5_9_0);
-    store(&a[558], f5_9_1);
-    store(&a[705], n2454);
-    store(&a[709], n2460);
-    store(&a[711], n2465);
-    store(&a[714], n2473);
-    store(&a[721], n2496);
-}
-/// Task 41 `f_4^7..8,10+F_4`: 29 operations (estimate).
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_5 = load(&a[136]);
-    let a4_6 = load(&a[137]);
+/// Task 35 `f_4^1,7..10+adot_4^2,7..9+…`: 53 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
     let a4_10 = load(&a[141]);
-    let w4_2 = load(&a[380]);
-    let f4_1_t6 = load(&a[408]);
-    let f4_1_t7 = load(&a[409]);
-    let f4_5_1 = load(&a[429]);
-    let f4_6_0 = load(&a[432]);
-    let f4_6_1 = load(&a[433]);
-    let f4_7_t2 = load(&a[436]);
-    let f4_7_t5 = load(&a[437]);
-    let n1237 = load(&a[441]);
-    let f4_7_t9 = load(&a[443]);
-    let f4_8_0 = load(&a[454]);
-    let n1406 = load(&a[467]);
-    let n1421 = load(&a[468]);
-    let n2541 = load(&a[727]);
-    let n2542 = load(&a[728]);
-    let n2544 = load(&a[729]);
-    let n2562 = load(&a[734]);
-    let n2563 = load(&a[735]);
-    let n2576 = load(&a[736]);
-    let n2577 = load(&a[737]);
+    let wd3_5 = load(&a[335]);
+    let v4_2 = load(&a[394]);
+    let w4_t1 = load(&a[400]);
+    let w4_0 = load(&a[402]);
+    let w4_1 = load(&a[403]);
+    let w4_2 = load(&a[405]);
+    let w4_5 = load(&a[410]);
+    let wd4_3 = load(&a[423]);
+    let e4_t1 = load(&a[427]);
+    let e4_t2 = load(&a[428]);
+    let f4_1_t1 = load(&a[433]);
+    let f4_1_t2 = load(&a[434]);
+    let f4_1_t4 = load(&a[436]);
+    let f4_1_t5 = load(&a[437]);
+    let f4_1_t6 = load(&a[438]);
+    let f4_1_t7 = load(&a[439]);
+    let f4_1_t8 = load(&a[440]);
+    let f4_2_2 = load(&a[454]);
+    let f4_9_t1 = load(&a[495]);
+    let e4_2 = v4_2 - w4_2;
+    let f4_1_t16 = f4_1_t2 * f4_1_t8;
+    let f4_1_t17 = f4_1_t5 * f4_1_t7;
+    let f4_1_t18 = w4_1 * f4_1_t6;
+    let f4_1_t19 = w4_5 * f4_1_t1;
+    let f4_1_t20 = w4_2 * f4_1_t4;
+    let n1104 = e4_2 * f4_2_2;
+    let f4_7_t3 = f4_1_t1 * f4_1_t8;
+    let f4_7_t7 = 2.0 * f4_1_t20;
+    let f4_7_t8 = 2.0 * (w4_0 * f4_1_t6);
+    let f4_7_2 = f4_7_t3 + (f4_1_t19 + f4_7_t7 - f4_7_t8) - wd3_5;
+    let n1254 = e4_2 * f4_7_2;
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    let f4_8_t2 = f4_1_t16 + 2.0 * f4_1_t17;
+    let f4_8_2 = w4_t1 * f4_1_t6 - (f4_8_t1 + (f4_1_t18 + f4_8_t2)) - wd4_3;
+    let n1329 = e4_2 * f4_8_2;
+    let f4_9_t2 = 2.0 * f4_1_t18;
+    let f4_9_0 = wd3_5
+        + (f4_1_t4 * f4_1_t7 + (f4_7_t8 - (f4_1_t19 + f4_1_t20) - f4_7_t3));
+    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 + f4_1_t17 + f4_9_t2) - w4_2 * f4_1_t5);
+    let n1395 = e4_t1 * f4_9_0 + e4_t2 * f4_9_1 + e4_2 * f4_9_t1;
+    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t2 + f4_9_t2));
+    let f4_10_4 = f4_7_t7 - f4_7_t8 - wd3_5;
+    let n2567 = a4_7 * f4_7_2;
+    let n2576 = a4_8 * f4_8_2;
+    let n2586 = a4_9 * f4_9_0;
+    let n2587 = a4_9 * f4_9_1;
+    let n2600 = a4_10 * f4_10_3;
+    store(&a[429], e4_2);
+    store(&a[456], n1104);
+    store(&a[484], n1254);
+    store(&a[494], n1329);
+    store(&a[499], n1395);
+    store(&a[502], f4_10_3);
+    store(&a[503], f4_10_4);
+    store(&a[777], n2567);
+    store(&a[781], n2576);
+    store(&a[783], n2586);
+    store(&a[784], n2587);
+    store(&a[790], n2600);
+}
+/// Task 36 `f_5^1,3..4,7+…`: 14 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_3 = load(&a[144]);
+    let f4_1_t6 = load(&a[438]);
+    let v5_t1 = load(&a[510]);
+    let v5_0 = load(&a[511]);
+    let v5_2 = load(&a[514]);
+    let w5_1 = load(&a[518]);
+    let w5_0 = load(&a[519]);
+    let w5_t1 = load(&a[520]);
+    let w5_t2 = load(&a[521]);
+    let w5_2 = load(&a[522]);
+    let f5_1_t2 = load(&a[543]);
+    let e5_t1 = v5_t1 + w5_0;
+    let f5_1_t1 = 0.5 * v5_0;
+    let f5_1_t3 = 0.5 * v5_2;
+    let f5_1_t6 = w5_t2 - w5_t1;
+    let f5_1_t8 = f5_1_t2 * f5_1_t6;
+    let f5_1_t9 = w5_1 * f5_1_t3;
+    let f5_1_t12 = w5_1 * f5_1_t1;
+    let f5_1_t13 = w5_0 * f5_1_t2;
+    let f5_3_t1 = w5_2 * f5_1_t2;
+    let f5_3_0 = f5_1_t9 + f5_3_t1;
+    let f5_4_t3 = f5_1_t1 * f5_1_t6;
+    let f5_7_t5 = 2.0 * (f4_1_t6 * w5_0);
+    let n2441 = a5_3 * f5_3_0;
+    store(&a[537], e5_t1);
+    store(&a[542], f5_1_t1);
+    store(&a[544], f5_1_t3);
+    store(&a[547], f5_1_t6);
+    store(&a[548], f5_1_t8);
+    store(&a[549], f5_1_t9);
+    store(&a[550], f5_1_t12);
+    store(&a[551], f5_1_t13);
+    store(&a[559], f5_3_t1);
+    store(&a[560], f5_3_0);
+    store(&a[564], f5_4_t3);
+    store(&a[581], f5_7_t5);
+    store(&a[732], n2441);
+}
+/// Task 37 `f_5^1,4,7..8,10+w_6+…`: 29 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_4 = load(&a[145]);
+    let w4_5 = load(&a[410]);
+    let f4_1_t8 = load(&a[440]);
+    let v5_3 = load(&a[516]);
+    let w5_1 = load(&a[518]);
+    let w5_0 = load(&a[519]);
+    let w5_t3 = load(&a[523]);
+    let w5_t4 = load(&a[524]);
+    let w5_3 = load(&a[525]);
+    let f5_1_t1 = load(&a[542]);
+    let f5_1_t2 = load(&a[543]);
+    let f5_1_t3 = load(&a[544]);
+    let f5_1_t4 = load(&a[545]);
+    let f5_1_t5 = load(&a[546]);
+    let f5_4_t1 = load(&a[562]);
+    let f5_7_t5 = load(&a[581]);
+    let X6_01 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let e5_3 = v5_3 - w5_3;
+    let f5_1_t7 = w5_t4 - w5_t3;
+    let f5_1_t16 = f5_1_t3 * f5_1_t7;
+    let n1559 = w5_0 * f5_1_t5;
+    let f5_1_t18 = f4_1_t8 * f5_1_t1;
+    let f5_1_t19 = f5_1_t18 + w5_3 * f5_1_t2;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_t4 = 2.0 * f5_4_t1;
+    let f5_4_t6 = 2.0 * f5_4_t2;
+    let f5_4_2 = f5_4_t6 - f5_4_t4;
+    let f5_7_t1 = w4_5 * f5_1_t1;
+    let f5_7_t2 = f5_1_t2 * f5_1_t7;
+    let f5_7_t3 = w5_3 * f5_1_t3;
+    let f5_7_t4 = 2.0 * (w5_1 * f5_1_t4);
+    let n1717 = f5_7_t4 - f5_1_t19 - f5_7_t5;
+    let n1776 = f5_7_t1 + (f5_7_t5 + (f5_1_t19 - f5_7_t4));
+    let n1882 = f5_1_t5 * f5_1_t7;
+    let n1897 = f5_7_t1 + (f5_7_t5 + (f5_1_t18 - f5_7_t4));
+    let w6_3 = w5_3 * X6_00 + w4_5 * X6_01;
+    let n2450 = a5_4 * f5_4_2;
+    store(&a[540], e5_3);
+    store(&a[552], f5_1_t16);
+    store(&a[553], n1559);
+    store(&a[563], f5_4_t2);
+    store(&a[565], f5_4_t4);
+    store(&a[567], f5_4_t6);
+    store(&a[568], f5_4_2);
+    store(&a[577], f5_7_t1);
+    store(&a[578], f5_7_t2);
+    store(&a[579], f5_7_t3);
+    store(&a[582], n1717);
+    store(&a[588], n1776);
+    store(&a[598], n1882);
+    store(&a[599], n1897);
+    store(&a[620], w6_3);
+    store(&a[733], n2450);
+}
+/// Task 38 `f_4^1..2,4,7..9,5^1,7,9+F_4..5+…`: 53 operations (estimate).
+pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_1 = load(&a[132]);
+    let a4_2 = load(&a[133]);
+    let a4_3 = load(&a[134]);
+    let a4_4 = load(&a[135]);
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
+    let a5_7 = load(&a[148]);
+    let a5_9 = load(&a[150]);
+    let a5_10 = load(&a[151]);
+    let w4_1 = load(&a[403]);
+    let w4_2 = load(&a[405]);
+    let wd4_0 = load(&a[418]);
+    let wd4_1 = load(&a[419]);
+    let wd4_t7 = load(&a[424]);
+    let wd4_t8 = load(&a[425]);
+    let wd4_5 = load(&a[426]);
+    let e4_t1 = load(&a[427]);
+    let e4_t2 = load(&a[428]);
+    let f4_1_t4 = load(&a[436]);
+    let f4_1_t6 = load(&a[438]);
+    let f4_1_t7 = load(&a[439]);
+    let f4_1_t9 = load(&a[441]);
+    let f4_1_t10 = load(&a[442]);
+    let f4_1_t12 = load(&a[444]);
+    let f4_1_t13 = load(&a[445]);
+    let f4_3_t1 = load(&a[457]);
+    let f4_7_t2 = load(&a[476]);
+    let f4_7_t5 = load(&a[477]);
+    let n1304 = load(&a[490]);
+    let w5_2 = load(&a[522]);
+    let f5_1_t4 = load(&a[545]);
+    let f5_1_t6 = load(&a[547]);
+    let f5_1_t16 = load(&a[552]);
+    let n1559 = load(&a[553]);
+    let f5_7_t3 = load(&a[579]);
+    let f4_1_t11 = f4_1_t9 + f4_1_t10;
+    let f4_1_1 = f4_1_t12 + f4_1_t13;
+    let f4_1_0 = wd4_0 + f4_1_t11;
+    let n1083 = e4_t1 * f4_1_0;
+    let f4_2_0 = f4_1_t9 - f4_1_t10;
+    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
+    let n1102 = e4_t1 * f4_2_0 + e4_t2 * f4_2_1;
+    let f4_4_1 = wd4_0 + (f4_3_t1 + (f4_1_t9 + 2.0 * f4_1_t10));
     let f4_7_t1 = w4_2 * f4_1_t6;
     let f4_7_t4 = f4_1_t6 * f4_1_t7;
     let f4_7_0 = f4_7_t5 + (f4_7_t2 - f4_7_t1 - f4_7_t4);
-    let f4_7_1 = n1237 + f4_7_t9;
+    let f4_7_t9 = wd4_t7 - wd4_t8;
     let f4_8_1 = f4_7_t1 + f4_7_t4;
-    let f4_10_0 = n1406 + n1421;
-    let n2604 = n2576 + (n2541 + n2544)
-        + (a4_8 * f4_8_0 + (a4_6 * f4_6_0 + a4_7 * f4_7_0) + (n2562 + a4_10 * f4_10_0));
-    let n2605 = n2577 + (n2542 + a4_5 * f4_5_1)
-        + (n2563 + (a4_8 * f4_8_1 + (a4_6 * f4_6_1 + a4_7 * f4_7_1)));
-    store(&a[439], f4_7_0);
-    store(&a[444], f4_7_1);
-    store(&a[450], f4_8_1);
-    store(&a[469], f4_10_0);
-    store(&a[744], n2604);
-    store(&a[745], n2605);
+    let f4_8_0 = wd4_5 + (n1304 - w4_1 * f4_1_t4);
+    let f4_9_4 = f4_3_t1 - f4_1_t9 - wd4_0;
+    let f5_1_t17 = w5_2 * f5_1_t4;
+    let f5_7_t6 = 2.0 * n1559;
+    let f5_7_2 = wd4_5 + (f5_7_t3 + (f5_1_t16 + 2.0 * f5_1_t17 - f5_7_t6));
+    let f5_9_0 = f4_7_t9
+        + (f5_1_t4 * f5_1_t6 + (f5_7_t6 - (f5_1_t16 + f5_1_t17) - f5_7_t3));
+    let n2469 = a5_7 * f5_7_2;
+    let n2489 = a5_9 * f5_9_0;
+    let n2502 = a5_10 * f5_7_2;
+    let n2534 = a4_2 * f4_2_0;
+    let n2545 = a4_1 * f4_1_1 + a4_2 * f4_2_1 - a4_3 * f4_1_1;
+    let n2548 = a4_4 * f4_4_1;
+    let n2565 = a4_7 * f4_7_0;
+    let n2574 = a4_8 * f4_8_0;
+    let n2575 = a4_8 * f4_8_1;
+    let n2591 = a4_9 * f4_9_4;
+    store(&a[443], f4_1_t11);
+    store(&a[449], f4_1_1);
+    store(&a[451], f4_1_0);
+    store(&a[452], n1083);
+    store(&a[455], n1102);
+    store(&a[465], f4_4_1);
+    store(&a[478], f4_7_0);
+    store(&a[481], f4_7_t9);
+    store(&a[488], f4_8_1);
+    store(&a[491], f4_8_0);
+    store(&a[498], f4_9_4);
+    store(&a[584], f5_7_2);
+    store(&a[594], f5_9_0);
+    store(&a[744], n2469);
+    store(&a[751], n2489);
+    store(&a[759], n2502);
+    store(&a[765], n2534);
+    store(&a[768], n2545);
+    store(&a[771], n2548);
+    store(&a[776], n2565);
+    store(&a[779], n2574);
+    store(&a[780], n2575);
+    store(&a[786], n2591);
 }
-/// Task 42 `adot_4^7..10+…`: 43 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_7 = load(&a[78]);
-    let p4_8 = load(&a[79]);
-    let p4_9 = load(&a[80]);
-    let p4_10 = load(&a[81]);
-    let v4_3 = load(&a[372]);
-    let w4_3 = load(&a[383]);
-    let e4_t1 = load(&a[399]);
-    let e4_t2 = load(&a[400]);
-    let e4_2 = load(&a[401]);
-    let e4_5 = load(&a[402]);
-    let f4_7_0 = load(&a[439]);
-    let f4_7_3 = load(&a[440]);
-    let f4_7_1 = load(&a[444]);
-    let f4_7_2 = load(&a[445]);
-    let f4_7_5 = load(&a[447]);
-    let n1258 = load(&a[448]);
-    let f4_8_1 = load(&a[450]);
-    let f4_8_0 = load(&a[454]);
-    let f4_8_2 = load(&a[455]);
-    let f4_8_3 = load(&a[456]);
-    let f4_8_5 = load(&a[457]);
-    let n1333 = load(&a[458]);
-    let f4_9_t1 = load(&a[460]);
-    let f4_9_0 = load(&a[461]);
-    let f4_9_1 = load(&a[462]);
-    let f4_9_3 = load(&a[463]);
-    let n1399 = load(&a[465]);
-    let n1401 = load(&a[466]);
-    let f4_10_0 = load(&a[469]);
-    let f4_10_3 = load(&a[470]);
-    let n1444 = load(&a[471]);
-    let n1446 = load(&a[472]);
-    let e4_3 = v4_3 - w4_3;
-    let adot4_7 = -(p4_7
-        * (e4_2 * f4_7_2 - (e4_t1 * f4_7_0 + e4_t2 * f4_7_1) + e4_3 * f4_7_3 + n1258
-            + e4_5 * f4_7_5));
-    let adot4_8 = -(p4_8
-        * (e4_2 * f4_8_2 - (e4_t1 * f4_8_0 + e4_t2 * f4_8_1) + e4_3 * f4_8_3 + n1333
-            + e4_5 * f4_8_5));
-    let adot4_9 = -(p4_9
-        * (e4_3 * f4_9_3 - (e4_t1 * f4_9_0 + e4_t2 * f4_9_1 + e4_2 * f4_9_t1) + n1399
-            + n1401));
-    let adot4_10 = -(p4_10 * (e4_3 * f4_10_3 - e4_t1 * f4_10_0 + n1444 + n1446));
-    store(&a[204], adot4_7);
-    store(&a[205], adot4_8);
-    store(&a[206], adot4_9);
-    store(&a[207], adot4_10);
-}
-/// Task 43 `f_5^1..4,6..7,9..10+F_5`: 36 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_1 = load(&a[142]);
-    let a5_2 = load(&a[143]);
-    let a5_3 = load(&a[144]);
-    let a5_4 = load(&a[145]);
-    let a5_6 = load(&a[147]);
-    let a5_7 = load(&a[148]);
+/// Task 39 `f_4^7,10,5^1,5,8..10+adot_4^10,5^8..10+F_4..5+…`: 47 operations (estimate).
+pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_10 = load(&a[141]);
+    let a5_5 = load(&a[146]);
+    let a5_8 = load(&a[149]);
     let a5_9 = load(&a[150]);
     let a5_10 = load(&a[151]);
-    let wd5_1 = load(&a[489]);
-    let wd5_0 = load(&a[493]);
-    let wd5_3 = load(&a[495]);
-    let f5_1_t8 = load(&a[508]);
-    let f5_1_t9 = load(&a[509]);
-    let f5_1_t10 = load(&a[510]);
-    let f5_1_t11 = load(&a[511]);
-    let f5_3_t1 = load(&a[522]);
-    let f5_4_t3 = load(&a[525]);
-    let f5_8_t2 = load(&a[549]);
-    let f5_8_t3 = load(&a[550]);
-    let n2445 = load(&a[703]);
-    let f5_1_1 = f5_1_t10 + f5_1_t11;
-    let f5_1_0 = wd5_0 + (f5_1_t8 + f5_1_t9);
-    let f5_2_0 = f5_1_t8 - f5_1_t9;
-    let f5_2_1 = wd5_1 + (f5_1_t10 - f5_1_t11);
-    let f5_3_0 = f5_1_t9 + f5_3_t1;
-    let f5_4_t7 = 2.0 * f5_1_t11;
-    let f5_4_0 = wd5_1 + (f5_4_t3 + (f5_1_t10 - f5_4_t7));
-    let f5_6_2 = wd5_1 + 2.0 * f5_1_t10;
-    let f5_7_5 = f5_4_t7 - wd5_1;
-    let f5_9_3 = wd5_1 + (f5_1_t10 - f5_4_t3);
-    let f5_10_3 = wd5_3 + (f5_8_t2 + f5_8_t3);
-    let n2450 = a5_6 * f5_6_2;
-    let n2457 = a5_7 * f5_7_5;
-    let n2479 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1;
-    let n2484 = a5_3 * f5_3_0 + (a5_1 * f5_1_0 + a5_2 * f5_2_0)
-        + (a5_4 * f5_4_0 + n2445);
-    let n2497 = a5_9 * f5_9_3 + a5_10 * f5_10_3;
-    store(&a[517], f5_1_1);
-    store(&a[519], f5_1_0);
-    store(&a[520], f5_2_0);
-    store(&a[521], f5_2_1);
-    store(&a[523], f5_3_0);
-    store(&a[529], f5_4_0);
-    store(&a[537], f5_6_2);
-    store(&a[546], f5_7_5);
-    store(&a[559], f5_9_3);
-    store(&a[562], f5_10_3);
-    store(&a[704], n2450);
-    store(&a[707], n2457);
-    store(&a[715], n2479);
-    store(&a[717], n2484);
-    store(&a[722], n2497);
-}
-/// Task 44 `f_5^4..9+F_5+…`: 42 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_4 = load(&a[145]);
-    let a5_5 = load(&a[146]);
-    let a5_6 = load(&a[147]);
-    let a5_7 = load(&a[148]);
-    let a5_8 = load(&a[149]);
-    let a5_9 = load(&a[150]);
-    let w5_1 = load(&a[482]);
-    let w5_2 = load(&a[485]);
-    let wd5_0 = load(&a[493]);
-    let wd5_2 = load(&a[494]);
-    let e5_3 = load(&a[500]);
-    let f5_1_t2 = load(&a[502]);
-    let f5_1_t3 = load(&a[503]);
-    let f5_1_t5 = load(&a[505]);
-    let f5_1_t6 = load(&a[506]);
-    let f5_1_t8 = load(&a[508]);
-    let f5_1_t9 = load(&a[509]);
-    let f5_1_t12 = load(&a[512]);
-    let f5_3_t1 = load(&a[522]);
-    let f5_4_t6 = load(&a[526]);
-    let n1638 = load(&a[531]);
-    let n1788 = load(&a[551]);
-    let n2456 = load(&a[706]);
-    let f5_4_t1 = w5_1 * f5_1_t2;
-    let f5_4_t4 = 2.0 * f5_4_t1;
-    let f5_4_t5 = -2.0 * f5_4_t1;
-    let f5_4_2 = f5_4_t6 - f5_4_t4;
-    let f5_4_t8 = 2.0 * f5_1_t9;
-    let f5_5_t1 = w5_2 * f5_1_t3;
-    let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t6;
+    let w4_5 = load(&a[410]);
+    let wd4_5 = load(&a[426]);
+    let e4_5 = load(&a[432]);
+    let f4_1_t6 = load(&a[438]);
+    let f4_1_t8 = load(&a[440]);
+    let f4_1_t21 = load(&a[447]);
+    let f4_7_t6 = load(&a[480]);
+    let v5_1 = load(&a[507]);
+    let v5_2 = load(&a[514]);
+    let w5_1 = load(&a[518]);
+    let w5_2 = load(&a[522]);
+    let w5_3 = load(&a[525]);
+    let wd5_0 = load(&a[532]);
+    let wd5_3 = load(&a[536]);
+    let f5_1_t3 = load(&a[544]);
+    let f5_1_t4 = load(&a[545]);
+    let f5_1_t5 = load(&a[546]);
+    let f5_1_t6 = load(&a[547]);
+    let f5_1_t8 = load(&a[548]);
+    let f5_3_t1 = load(&a[559]);
+    let n1882 = load(&a[598]);
+    let f4_10_5 = wd4_5 + (2.0 * f4_1_t21 + f4_7_t6);
+    let n1446 = e4_5 * f4_10_5;
+    let e5_1 = v5_1 - w5_1;
+    let e5_2 = v5_2 - w5_2;
+    let f5_1_t14 = w4_5 * f5_1_t3;
+    let f5_1_t15 = f4_1_t6 * f5_1_t6;
     let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
-    let f5_6_t1 = f5_1_t3 * f5_1_t6;
-    let f5_6_0 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    let f5_6_t2 = 2.0 * f5_1_t12;
-    let f5_6_1 = wd5_2 - f5_6_t2;
-    let f5_8_1 = w5_2 * f5_1_t5 + f5_1_t5 * f5_1_t6;
-    let f5_7_3 = f5_6_t1 + (f5_4_t5 - f5_5_t1);
-    let n1735 = e5_3 * f5_7_3;
-    let f5_8_4 = f5_6_t1 + (n1638 - f5_5_t1);
-    let f5_8_3 = f5_6_t2 + n1788;
-    let f5_8_5 = wd5_0 + f5_4_t8;
-    let n1801 = e5_3 * f5_8_3;
-    let f5_9_5 = f5_4_t5 - f5_4_t6;
+    let f5_8_t1 = f4_1_t8 * f5_1_t3;
+    let f5_8_t2 = 2.0 * f5_1_t15;
+    let f5_8_t3 = 2.0 * (w5_1 * f5_1_t5);
+    let f5_8_t4 = wd5_3 + (f5_8_t1 + (f5_1_t14 + f5_8_t2 + f5_8_t3));
+    let n1798 = e5_2 * f5_8_t4;
+    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_8_t3 + (f5_1_t14 + f5_1_t15)) - f4_1_t6 * w5_2);
     let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
-    let n2464 = a5_8 * f5_8_5;
-    let n2469 = a5_9 * f5_9_5;
-    let n2483 = a5_4 * f5_4_2 + a5_5 * f5_5_2;
-    let n2487 = a5_6 * f5_6_0 - a5_7 * f5_8_1;
-    let n2493 = a5_7 * f5_7_3 + a5_8 * f5_8_3;
-    let n2494 = n2456 + a5_8 * f5_8_4;
-    store(&a[527], f5_4_2);
-    store(&a[528], f5_4_t8);
-    store(&a[532], f5_5_1);
-    store(&a[534], f5_5_2);
-    store(&a[535], f5_6_0);
-    store(&a[536], f5_6_1);
-    store(&a[540], f5_8_1);
-    store(&a[547], n1735);
-    store(&a[548], f5_8_4);
-    store(&a[554], f5_8_5);
-    store(&a[555], n1801);
-    store(&a[556], f5_9_5);
-    store(&a[560], f5_9_4);
-    store(&a[710], n2464);
-    store(&a[712], n2469);
-    store(&a[716], n2483);
-    store(&a[718], n2487);
-    store(&a[719], n2493);
-    store(&a[720], n2494);
+    let n1854 = e5_1 * f5_9_1;
+    let n1858 = e4_5 * f5_9_4;
+    let f5_10_1 = w5_3 * f5_1_t5 + n1882;
+    let f5_10_2 = w4_5 * f5_1_t4 + f4_1_t8 * f5_1_t4;
+    let f5_10_3 = wd5_3 + (f5_8_t2 + f5_8_t3);
+    let n1902 = e5_1 * f5_10_1 + e5_2 * f5_10_2;
+    let n2456 = a5_5 * f5_5_2;
+    let n2478 = a5_8 * f5_8_t4;
+    let n2490 = a5_9 * f5_9_1;
+    let n2492 = a5_9 * f5_9_4;
+    let n2499 = a5_10 * f5_10_1;
+    let n2500 = a5_10 * f5_10_2;
+    let n2501 = a5_10 * f5_10_3;
+    let n2602 = a4_10 * f4_10_5;
+    store(&a[504], n1446);
+    store(&a[538], e5_1);
+    store(&a[539], e5_2);
+    store(&a[573], f5_5_2);
+    store(&a[590], n1798);
+    store(&a[596], n1854);
+    store(&a[597], n1858);
+    store(&a[600], f5_10_3);
+    store(&a[602], n1902);
+    store(&a[738], n2456);
+    store(&a[747], n2478);
+    store(&a[752], n2490);
+    store(&a[754], n2492);
+    store(&a[756], n2499);
+    store(&a[757], n2500);
+    store(&a[758], n2501);
+    store(&a[791], n2602);
 }
-/// Task 45 `f_6^1,5,7..8+…`: 25 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_7 = load(&a[158]);
-    let v4_5 = load(&a[374]);
-    let X6_00 = load(&a[567]);
-    let v6_2 = load(&a[568]);
-    let n1925 = load(&a[573]);
-    let w6_2 = load(&a[575]);
-    let w6_0 = load(&a[577]);
-    let w6_1 = load(&a[579]);
-    let w6_t3 = load(&a[580]);
-    let w6_t4 = load(&a[581]);
-    let f6_1_t1 = load(&a[601]);
-    let f6_1_t2 = load(&a[602]);
-    let f6_1_t3 = load(&a[603]);
-    let f6_1_t4 = load(&a[604]);
-    let f6_1_t6 = load(&a[605]);
-    let v6_4 = v4_5 * X6_00 - n1925;
-    let w6_4 = w6_t4 - w6_t3;
-    let e6_2 = v6_2 - w6_2;
-    let f6_1_t5 = 0.5 * v6_4;
-    let f6_1_t7 = w6_t3 - w6_t4;
+/// Task 40 `v_6+w_6+f_6^1`: 13 operations (estimate).
+pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr6 = load(&a[236]);
+    let w5_2 = load(&a[522]);
+    let n1915 = load(&a[606]);
+    let n1917 = load(&a[607]);
+    let n1919 = load(&a[609]);
+    let n1920 = load(&a[610]);
+    let n1930 = load(&a[614]);
+    let n1931 = load(&a[615]);
+    let w6_t1 = load(&a[617]);
+    let w6_t2 = load(&a[618]);
+    let f6_1_t3 = load(&a[634]);
+    let v6_0 = n1917 - n1915;
+    let v6_1 = n1919 + n1920;
+    let w6_2 = qdr6 + w5_2;
+    let w6_0 = n1930 + n1931;
+    let w6_1 = w6_t2 - w6_t1;
+    let f6_1_t1 = 0.5 * v6_0;
+    let f6_1_t2 = 0.5 * v6_1;
+    let f6_1_t6 = w6_t1 - w6_t2;
     let f6_1_t8 = w6_2 * f6_1_t2;
-    let f6_1_t16 = f6_1_t1 * f6_1_t7;
-    let f6_1_t17 = f6_1_t4 * f6_1_t6;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
-    let f6_5_t4 = 2.0 * f6_1_t8;
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_0 = f6_1_t5 * f6_1_t6 + w6_1 * f6_1_t5;
-    let f6_7_t2 = 2.0 * (w6_0 * f6_1_t5);
-    let n2165 = f6_1_t16 + 2.0 * f6_1_t17 + f6_7_t2;
-    let f6_8_t1 = f6_1_t3 * f6_1_t7;
-    let f6_8_t2 = 2.0 * (w6_2 * f6_1_t5);
-    let n2360 = a6_7 * f6_7_0;
-    store(&a[574], v6_4);
-    store(&a[582], w6_4);
-    store(&a[598], e6_2);
-    store(&a[606], f6_1_t7);
-    store(&a[607], f6_1_t8);
-    store(&a[612], f6_1_t16);
-    store(&a[613], f6_1_t17);
-    store(&a[631], f6_5_t2);
-    store(&a[634], f6_5_t4);
-    store(&a[642], f6_7_t1);
-    store(&a[643], f6_7_0);
-    store(&a[645], f6_7_t2);
-    store(&a[646], n2165);
-    store(&a[656], f6_8_t1);
-    store(&a[658], f6_8_t2);
-    store(&a[683], n2360);
+    let f6_1_t9 = w6_1 * f6_1_t3;
+    let n1995 = f6_1_t9 - f6_1_t8;
+    let f6_1_t10 = w6_2 * f6_1_t1;
+    let f6_1_t11 = w6_0 * f6_1_t3;
+    store(&a[608], v6_0);
+    store(&a[611], v6_1);
+    store(&a[613], w6_2);
+    store(&a[616], w6_0);
+    store(&a[619], w6_1);
+    store(&a[632], f6_1_t1);
+    store(&a[633], f6_1_t2);
+    store(&a[637], f6_1_t6);
+    store(&a[638], f6_1_t8);
+    store(&a[639], f6_1_t9);
+    store(&a[640], n1995);
+    store(&a[641], f6_1_t10);
+    store(&a[642], f6_1_t11);
 }
-/// Task 46 `f_5^1,7..8,10,6^1,6..10+F_5..6`: 38 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_8 = load(&a[149]);
-    let a6_6 = load(&a[157]);
-    let a6_9 = load(&a[160]);
-    let a6_10 = load(&a[161]);
-    let wd5_5 = load(&a[496]);
-    let f5_1_t5 = load(&a[505]);
-    let f5_1_t18 = load(&a[515]);
-    let n1563 = load(&a[516]);
-    let f5_7_t1 = load(&a[538]);
-    let f5_7_t2 = load(&a[539]);
-    let f5_7_t4 = load(&a[541]);
-    let f5_7_t5 = load(&a[542]);
-    let f5_7_t7 = load(&a[543]);
-    let w6_1 = load(&a[579]);
-    let w6_4 = load(&a[582]);
-    let f6_1_t3 = load(&a[603]);
-    let f6_4_t1 = load(&a[622]);
-    let f6_4_t3 = load(&a[623]);
-    let f6_4_t4 = load(&a[624]);
-    let n2087 = load(&a[630]);
-    let f6_5_t2 = load(&a[631]);
-    let f6_7_t1 = load(&a[642]);
-    let f6_7_0 = load(&a[643]);
-    let n2165 = load(&a[646]);
-    let f6_8_t2 = load(&a[658]);
-    let n2360 = load(&a[683]);
-    let f5_1_t19 = f5_1_t18 + n1563;
-    let f5_7_1 = f5_7_t4 - f5_1_t19 - f5_7_t5 - f5_7_t1 - f5_7_t2 + f5_7_t7;
-    let f5_8_0 = wd5_5 + (f5_7_t2 + (f5_7_t1 + (f5_7_t5 + (f5_1_t19 - f5_7_t4))));
-    let f5_10_5 = wd5_5 + (f5_7_t1 + (f5_7_t5 + (f5_1_t18 - f5_7_t4)));
-    let f6_1_t14 = w6_4 * f6_1_t3;
-    let f6_1_t15 = f5_1_t5 * w6_1;
-    let f6_6_0 = 2.0 * f6_4_t1 - f6_5_t2;
-    let f6_7_t3 = f6_7_t1 + n2165;
-    let f6_7_1 = f5_7_t7 - f6_7_t3;
-    let f6_8_4 = n2087 - f6_5_t2;
-    let n2226 = f6_8_t2 - f6_1_t14 - f6_1_t15;
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    let f6_9_t1 = 2.0 * f6_1_t15;
-    let n2278 = f6_1_t14 - f6_8_t2 + f6_9_t1;
-    let n2328 = f6_9_t1 - f6_8_t2;
-    let f6_10_5 = wd5_5 + f6_7_t3;
-    let n2373 = a6_9 * f6_7_0;
-    let n2394 = a6_6 * f6_6_0 + n2360;
-    let n2405 = a6_9 * f6_9_5 + a6_10 * f6_10_5;
-    let n2458 = a5_8 * f5_8_0;
-    store(&a[544], f5_7_1);
-    store(&a[552], f5_8_0);
-    store(&a[563], f5_10_5);
-    store(&a[638], f6_6_0);
-    store(&a[648], f6_7_1);
-    store(&a[657], f6_8_4);
-    store(&a[659], n2226);
-    store(&a[666], f6_9_5);
-    store(&a[667], n2278);
-    store(&a[675], n2328);
-    store(&a[677], f6_10_5);
-    store(&a[686], n2373);
-    store(&a[690], n2394);
-    store(&a[692], n2405);
-    store(&a[708], n2458);
-}
-/// Task 47 `adot_5^6..10+…`: 55 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_6 = load(&a[87]);
-    let p5_7 = load(&a[88]);
-    let p5_8 = load(&a[89]);
-    let p5_9 = load(&a[90]);
-    let p5_10 = load(&a[91]);
-    let w3_5 = load(&a[309]);
-    let w4_3 = load(&a[383]);
-    let e4_5 = load(&a[402]);
-    let X5_01 = load(&a[473]);
-    let X5_00 = load(&a[474]);
-    let v5_5 = load(&a[481]);
-    let e5_t1 = load(&a[497]);
-    let e5_1 = load(&a[498]);
-    let e5_2 = load(&a[499]);
-    let e5_3 = load(&a[500]);
-    let f5_5_0 = load(&a[533]);
-    let f5_6_0 = load(&a[535]);
-    let f5_6_1 = load(&a[536]);
-    let f5_6_2 = load(&a[537]);
-    let f5_8_1 = load(&a[540]);
-    let f5_7_1 = load(&a[544]);
-    let f5_7_2 = load(&a[545]);
-    let f5_7_5 = load(&a[546]);
-    let n1735 = load(&a[547]);
-    let f5_8_4 = load(&a[548]);
-    let f5_8_0 = load(&a[552]);
-    let f5_8_t4 = load(&a[553]);
-    let f5_8_5 = load(&a[554]);
-    let n1801 = load(&a[555]);
-    let f5_9_5 = load(&a[556]);
-    let f5_9_0 = load(&a[557]);
-    let f5_9_1 = load(&a[558]);
-    let f5_9_3 = load(&a[559]);
-    let f5_9_4 = load(&a[560]);
-    let f5_10_3 = load(&a[562]);
-    let f5_10_5 = load(&a[563]);
-    let n1900 = load(&a[564]);
-    let n1901 = load(&a[565]);
-    let w5_5 = w4_3 * X5_01 + w3_5 * X5_00;
-    let e5_5 = v5_5 - w5_5;
-    let adot5_6 = -(p5_6 * (e5_1 * f5_6_1 - e5_t1 * f5_6_0 + e5_2 * f5_6_2));
-    let adot5_7 = -(p5_7
-        * (e5_t1 * f5_8_1 + e5_1 * f5_7_1 + e5_2 * f5_7_2 + n1735 + e4_5 * f5_5_0
-            + e5_5 * f5_7_5));
-    let adot5_8 = -(p5_8
-        * (e5_1 * f5_8_1 - e5_t1 * f5_8_0 - e5_2 * f5_8_t4 + n1801 + e4_5 * f5_8_4
-            + e5_5 * f5_8_5));
-    let adot5_9 = -(p5_9
-        * (e5_1 * f5_9_1 - e5_t1 * f5_9_0 + e5_3 * f5_9_3 + e4_5 * f5_9_4
-            + e5_5 * f5_9_5));
-    let adot5_10 = -(p5_10
-        * (n1900 + n1901 + e5_3 * f5_10_3 + e4_5 * f5_7_2 + e5_5 * f5_10_5));
-    store(&a[501], e5_5);
-    store(&a[213], adot5_6);
-    store(&a[214], adot5_7);
-    store(&a[215], adot5_8);
-    store(&a[216], adot5_9);
-    store(&a[217], adot5_10);
-}
-/// Task 48 `f_5^4+F_5`: 14 operations (estimate).
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_4 = load(&a[145]);
-    let a5_5 = load(&a[146]);
-    let a5_6 = load(&a[147]);
-    let a5_7 = load(&a[148]);
-    let a5_8 = load(&a[149]);
-    let wd5_0 = load(&a[493]);
-    let f5_1_t8 = load(&a[508]);
-    let f5_3_t1 = load(&a[522]);
-    let f5_4_t8 = load(&a[528]);
-    let f5_5_1 = load(&a[532]);
-    let f5_6_1 = load(&a[536]);
-    let f5_8_1 = load(&a[540]);
-    let f5_7_1 = load(&a[544]);
-    let n2479 = load(&a[715]);
-    let n2496 = load(&a[721]);
-    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 + f5_4_t8));
-    let n2507 = n2479 + (a5_4 * f5_4_1 + a5_5 * f5_5_1)
-        + (a5_8 * f5_8_1 + (a5_6 * f5_6_1 + a5_7 * f5_7_1) + n2496);
-    store(&a[530], f5_4_1);
-    store(&a[723], n2507);
-}
-/// Task 49 `w_6+f_6^1..2,4,6..7+F_6+…`: 27 operations (estimate).
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 41 `wd_4..6+f_6^1..2,4,6+F_6+…`: 32 operations (estimate).
+pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+    let qd5 = load(&a[10]);
+    let qd_d5 = load(&a[22]);
+    let qdd_d5 = load(&a[28]);
+    let lambda5 = load(&a[34]);
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
     let a6_3 = load(&a[154]);
+    let a6_4 = load(&a[155]);
     let a6_6 = load(&a[157]);
-    let a6_7 = load(&a[158]);
-    let a6_9 = load(&a[160]);
-    let w4_5 = load(&a[386]);
-    let w5_3 = load(&a[488]);
-    let X6_01 = load(&a[566]);
-    let X6_00 = load(&a[567]);
-    let v6_3 = load(&a[572]);
-    let w6_2 = load(&a[575]);
-    let w6_0 = load(&a[577]);
-    let wd6_t2 = load(&a[588]);
-    let wd6_t5 = load(&a[591]);
-    let e6_2 = load(&a[598]);
-    let f6_1_t1 = load(&a[601]);
-    let f6_1_t3 = load(&a[603]);
-    let w6_3 = w5_3 * X6_00 + w4_5 * X6_01;
+    let qdr6 = load(&a[236]);
+    let wd4_t5 = load(&a[420]);
+    let wd4_t6 = load(&a[421]);
+    let v5_1 = load(&a[507]);
+    let v5_t1 = load(&a[510]);
+    let wd5_0 = load(&a[532]);
+    let X6_01 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let f6_1_t9 = load(&a[639]);
+    let f6_1_t10 = load(&a[641]);
+    let f6_1_t11 = load(&a[642]);
+    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let wd4_2 = wd4_t6 - wd4_t5;
+    let wd5_1 = qddr5 + wd4_2;
+    let wd6_t1 = wd5_0 + qdr6 * v5_1;
+    let wd6_t2 = wd5_1 + qdr6 * v5_t1;
+    let wd6_0 = X6_00 * wd6_t1 + X6_01 * wd6_t2;
+    let wd6_t5 = X6_01 * wd6_t1;
     let wd6_t6 = X6_00 * wd6_t2;
     let wd6_1 = wd6_t6 - wd6_t5;
-    let e6_3 = v6_3 - w6_3;
-    let f6_1_t10 = w6_2 * f6_1_t1;
-    let f6_1_t11 = w6_0 * f6_1_t3;
     let f6_1_1 = f6_1_t10 + f6_1_t11;
     let f6_2_1 = wd6_1 + (f6_1_t10 - f6_1_t11);
     let f6_4_t5 = 2.0 * f6_1_t11;
     let f6_4_0 = wd6_1 - f6_4_t5;
+    let f6_4_1 = wd6_0 + 2.0 * f6_1_t9;
     let f6_6_2 = wd6_1 + 2.0 * f6_1_t10;
-    let n2120 = e6_2 * f6_6_2;
-    let f6_7_5 = f6_4_t5 + (wd6_t5 - wd6_t6);
-    let n2291 = e6_3 * f6_6_2;
-    let n2359 = a6_6 * f6_6_2;
-    let n2365 = a6_7 * f6_7_5;
-    let n2375 = a6_9 * f6_6_2;
-    let n2386 = a6_1 * f6_1_1 + a6_2 * f6_2_1 - a6_3 * f6_1_1;
-    store(&a[599], e6_3);
-    store(&a[614], f6_1_1);
-    store(&a[619], f6_2_1);
-    store(&a[627], f6_4_0);
-    store(&a[641], n2120);
-    store(&a[650], f6_7_5);
-    store(&a[672], n2291);
-    store(&a[682], n2359);
-    store(&a[684], n2365);
-    store(&a[687], n2375);
-    store(&a[688], n2386);
+    let n2361 = a6_1 * f6_1_1 + a6_2 * f6_2_1 - a6_3 * f6_1_1 + a6_4 * f6_4_1;
+    let n2371 = a6_6 * f6_6_2;
+    store(&a[422], wd4_2);
+    store(&a[527], wd5_1);
+    store(&a[623], wd6_0);
+    store(&a[624], wd6_t5);
+    store(&a[625], wd6_t6);
+    store(&a[648], f6_1_1);
+    store(&a[653], f6_2_1);
+    store(&a[660], f6_4_t5);
+    store(&a[661], f6_4_0);
+    store(&a[662], f6_4_1);
+    store(&a[675], f6_6_2);
+    store(&a[706], n2361);
+    store(&a[708], n2371);
 }
-/// Task 50 `f_6^1..5,7..9+F_6+…`: 38 operations (estimate).
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 42 `f_4^1,3..9+F_4+…`: 52 operations (estimate).
+pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_1 = load(&a[132]);
+    let a4_3 = load(&a[134]);
+    let a4_4 = load(&a[135]);
+    let a4_5 = load(&a[136]);
+    let a4_6 = load(&a[137]);
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
+    let w3_5 = load(&a[326]);
+    let v4_4 = load(&a[398]);
+    let w4_t1 = load(&a[400]);
+    let wd4_0 = load(&a[418]);
+    let wd4_t5 = load(&a[420]);
+    let wd4_t6 = load(&a[421]);
+    let wd4_2 = load(&a[422]);
+    let e4_3 = load(&a[430]);
+    let e4_5 = load(&a[432]);
+    let f4_1_t1 = load(&a[433]);
+    let f4_1_t2 = load(&a[434]);
+    let f4_1_t3 = load(&a[435]);
+    let f4_1_t7 = load(&a[439]);
+    let f4_1_t10 = load(&a[442]);
+    let f4_1_t15 = load(&a[446]);
+    let f4_2_t1 = load(&a[453]);
+    let f4_3_t1 = load(&a[457]);
+    let f4_4_t1 = load(&a[460]);
+    let f4_4_t5 = load(&a[462]);
+    let f4_5_t1 = load(&a[466]);
+    let n1154 = load(&a[467]);
+    let f4_7_5 = load(&a[483]);
+    let n1364 = load(&a[496]);
+    let n2536 = load(&a[766]);
+    let e4_4 = w3_5 + v4_4;
+    let f4_1_t14 = w4_t1 * f4_1_t1;
+    let f4_1_2 = f4_1_t14 - f4_1_t15;
+    let f4_3_0 = f4_1_t10 + f4_3_t1;
+    let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
+    let f4_4_t4 = w4_t1 * f4_1_t2;
+    let f4_4_2 = f4_4_t4 + (f4_4_t5 - f4_4_t1);
+    let f4_5_t2 = w4_t1 * f4_1_t3;
+    let n1157 = f4_5_t2 - f4_3_t1;
+    let f4_5_t3 = 2.0 * f4_1_t15;
+    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
+    let f4_6_t1 = f4_1_t3 * f4_1_t7;
+    let f4_6_0 = f4_6_t1 + (2.0 * f4_4_t1 - f4_5_t1);
+    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
+    let f4_7_3 = f4_4_t4 - f4_5_t1 + (f4_6_t1 - f4_4_t1);
+    let f4_7_4 = wd4_2 + f4_5_t3;
+    let n1256 = e4_3 * f4_7_3;
+    let n1258 = e4_4 * f4_7_4;
+    let f4_8_4 = f4_6_t1 + (n1154 - f4_5_t1);
+    let f4_8_3 = f4_2_t1 - f4_1_t14 + (wd4_t5 - wd4_t6);
+    let f4_8_5 = wd4_0 + (f4_1_t10 - f4_5_t2);
+    let f4_9_5 = f4_4_t4 - n1364;
+    let n1401 = e4_5 * f4_9_5;
+    let n2540 = a4_3 * f4_3_0;
+    let n2546 = a4_1 * f4_1_2 + n2536 + a4_3 * f4_3_2;
+    let n2549 = a4_4 * f4_4_2;
+    let n2553 = a4_5 * f4_5_0;
+    let n2559 = a4_6 * f4_6_0;
+    let n2560 = a4_6 * f4_6_1;
+    let n2568 = a4_7 * f4_7_3;
+    let n2577 = a4_8 * f4_8_3;
+    let n2598 = a4_7 * f4_7_5 + a4_8 * f4_8_5 + a4_9 * f4_9_5;
+    store(&a[431], e4_4);
+    store(&a[450], f4_1_2);
+    store(&a[458], f4_3_0);
+    store(&a[459], f4_3_2);
+    store(&a[463], f4_4_2);
+    store(&a[469], n1157);
+    store(&a[470], f4_5_0);
+    store(&a[472], f4_6_0);
+    store(&a[473], f4_6_1);
+    store(&a[482], f4_7_4);
+    store(&a[485], n1256);
+    store(&a[486], n1258);
+    store(&a[489], f4_8_4);
+    store(&a[492], f4_8_3);
+    store(&a[493], f4_8_5);
+    store(&a[500], n1401);
+    store(&a[767], n2540);
+    store(&a[769], n2546);
+    store(&a[772], n2549);
+    store(&a[773], n2553);
+    store(&a[774], n2559);
+    store(&a[775], n2560);
+    store(&a[778], n2568);
+    store(&a[782], n2577);
+    store(&a[788], n2598);
+}
+/// Task 43 `f_4^5,7+adot_4^6..7+F_4`: 28 operations (estimate).
+pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_7 = load(&a[78]);
+    let a4_5 = load(&a[136]);
+    let a4_7 = load(&a[138]);
+    let a4_9 = load(&a[140]);
+    let e4_t1 = load(&a[427]);
+    let e4_t2 = load(&a[428]);
+    let f4_4_t5 = load(&a[462]);
+    let f4_5_t1 = load(&a[466]);
+    let f4_6_0 = load(&a[472]);
+    let f4_6_1 = load(&a[473]);
+    let f4_7_0 = load(&a[478]);
+    let n1235 = load(&a[479]);
+    let f4_7_t6 = load(&a[480]);
+    let f4_7_t9 = load(&a[481]);
+    let n1254 = load(&a[484]);
+    let n1256 = load(&a[485]);
+    let n1258 = load(&a[486]);
+    let n1260 = load(&a[487]);
+    let f4_9_3 = load(&a[497]);
+    let n2545 = load(&a[768]);
+    let n2548 = load(&a[771]);
+    let n2560 = load(&a[775]);
+    let n2568 = load(&a[778]);
+    let n2575 = load(&a[780]);
+    let n2577 = load(&a[782]);
+    let n2587 = load(&a[784]);
+    let n2600 = load(&a[790]);
+    let f4_5_1 = 2.0 * f4_5_t1 - f4_4_t5;
+    let n1191 = e4_t1 * f4_6_0 + e4_t2 * f4_6_1;
+    let f4_7_1 = n1235 - f4_7_t6 + f4_7_t9;
+    let adot4_7 = -(p4_7
+        * (n1254 - (e4_t1 * f4_7_0 + e4_t2 * f4_7_1) + n1256 + n1258 + n1260));
+    let n2594 = n2545 + n2548 + a4_5 * f4_5_1 + n2560 + a4_7 * f4_7_1 + n2575 + n2587;
+    let n2604 = n2568 + n2577 + a4_9 * f4_9_3 + n2600;
+    store(&a[468], f4_5_1);
+    store(&a[475], n1191);
+    store(&a[787], n2594);
+    store(&a[792], n2604);
+    store(&a[204], adot4_7);
+}
+/// Task 44 `f_5^1..2,4,6..9+F_5+…`: 42 operations (estimate).
+pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_1 = load(&a[142]);
+    let a5_2 = load(&a[143]);
+    let a5_3 = load(&a[144]);
+    let a5_4 = load(&a[145]);
+    let a5_6 = load(&a[147]);
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a5_9 = load(&a[150]);
+    let w5_0 = load(&a[519]);
+    let w5_2 = load(&a[522]);
+    let wd5_1 = load(&a[527]);
+    let wd5_0 = load(&a[532]);
+    let e5_5 = load(&a[541]);
+    let f5_1_t1 = load(&a[542]);
+    let f5_1_t3 = load(&a[544]);
+    let f5_1_t8 = load(&a[548]);
+    let f5_1_t9 = load(&a[549]);
+    let f5_3_t1 = load(&a[559]);
+    let f5_4_t3 = load(&a[564]);
+    let n2441 = load(&a[732]);
+    let f5_1_t10 = w5_2 * f5_1_t1;
+    let f5_1_t11 = w5_0 * f5_1_t3;
+    let f5_1_1 = f5_1_t10 + f5_1_t11;
+    let f5_1_0 = wd5_0 + (f5_1_t8 + f5_1_t9);
+    let f5_2_0 = f5_1_t8 - f5_1_t9;
+    let f5_2_1 = wd5_1 + (f5_1_t10 - f5_1_t11);
+    let f5_4_t7 = 2.0 * f5_1_t11;
+    let f5_4_t8 = 2.0 * f5_1_t9;
+    let f5_4_0 = wd5_1 + (f5_4_t3 + (f5_1_t10 - f5_4_t7));
+    let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 + f5_4_t8));
+    let f5_6_2 = wd5_1 + 2.0 * f5_1_t10;
+    let f5_7_5 = f5_4_t7 - wd5_1;
+    let n1739 = e5_5 * f5_7_5;
+    let f5_8_5 = wd5_0 + f5_4_t8;
+    let n1805 = e5_5 * f5_8_5;
+    let f5_9_3 = wd5_1 + (f5_1_t10 - f5_4_t3);
+    let n2451 = a5_1 * f5_1_0 + a5_2 * f5_2_0 + n2441 + a5_4 * f5_4_0;
+    let n2452 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1 + a5_4 * f5_4_1;
+    let n2462 = a5_6 * f5_6_2;
+    let n2488 = a5_7 * f5_7_5 + a5_8 * f5_8_5;
+    let n2491 = a5_9 * f5_9_3;
+    store(&a[554], f5_1_1);
+    store(&a[556], f5_1_0);
+    store(&a[557], f5_2_0);
+    store(&a[558], f5_2_1);
+    store(&a[569], f5_4_0);
+    store(&a[570], f5_4_1);
+    store(&a[576], f5_6_2);
+    store(&a[586], n1739);
+    store(&a[592], n1805);
+    store(&a[595], f5_9_3);
+    store(&a[734], n2451);
+    store(&a[735], n2452);
+    store(&a[741], n2462);
+    store(&a[750], n2488);
+    store(&a[753], n2491);
+}
+/// Task 45 `f_5^7,6^1..2,4..6,8..9+F_5..6+…`: 29 operations (estimate).
+pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
-    let a6_3 = load(&a[154]);
-    let a6_5 = load(&a[156]);
+    let w5_2 = load(&a[522]);
+    let f5_1_t5 = load(&a[546]);
+    let f5_1_t6 = load(&a[547]);
+    let v6_0 = load(&a[608]);
+    let v6_1 = load(&a[611]);
+    let w6_0 = load(&a[616]);
+    let w6_1 = load(&a[619]);
+    let f6_1_t1 = load(&a[632]);
+    let f6_1_t2 = load(&a[633]);
+    let f6_1_t6 = load(&a[637]);
+    let f5_8_1 = w5_2 * f5_1_t5 + f5_1_t5 * f5_1_t6;
+    let e6_0 = v6_0 - w6_0;
+    let e6_1 = v6_1 - w6_1;
+    let f6_1_t12 = f6_1_t1 * f6_1_t6;
+    let f6_1_t13 = w6_0 * f6_1_t2;
+    let n2002 = f6_1_t12 + f6_1_t13;
+    let f6_1_t15 = f5_1_t5 * w6_1;
+    let f6_1_2 = f6_1_t12 - f6_1_t13;
+    let f6_2_t1 = w6_1 * f6_1_t1;
+    let f6_2_2 = f6_1_t13 + f6_2_t1;
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t4 = 2.0 * f6_4_t2;
+    let n2069 = f6_4_t4 - f6_4_t1;
+    let n2087 = -2.0 * f6_4_t2;
+    let f6_5_t3 = 2.0 * f6_1_t13;
+    let n2093 = f6_2_t1 + (f6_1_t12 + f6_5_t3);
+    let n2110 = 2.0 * f6_4_t1;
+    let n2113 = f6_1_t12 - f6_2_t1;
+    let n2229 = f6_2_t1 - f6_1_t12;
+    let n2269 = f6_4_t1 + f6_4_t4;
+    let n2349 = a6_1 * f6_1_2 + a6_2 * f6_2_2;
+    let n2466 = a5_7 * f5_8_1;
+    let n2477 = a5_8 * f5_8_1;
+    store(&a[580], f5_8_1);
+    store(&a[628], e6_0);
+    store(&a[629], e6_1);
+    store(&a[643], n2002);
+    store(&a[645], f6_1_t15);
+    store(&a[649], f6_1_2);
+    store(&a[652], f6_2_2);
+    store(&a[655], f6_4_t1);
+    store(&a[657], f6_4_t4);
+    store(&a[658], n2069);
+    store(&a[664], n2087);
+    store(&a[667], f6_5_t3);
+    store(&a[668], n2093);
+    store(&a[671], n2110);
+    store(&a[673], n2113);
+    store(&a[690], n2229);
+    store(&a[695], n2269);
+    store(&a[703], n2349);
+    store(&a[742], n2466);
+    store(&a[746], n2477);
+}
+/// Task 46 `v_6+w_6+f_6^1,4..5,7..8,10+…`: 29 operations (estimate).
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_10 = load(&a[161]);
+    let v4_5 = load(&a[399]);
+    let w4_5 = load(&a[410]);
+    let v5_3 = load(&a[516]);
+    let w5_3 = load(&a[525]);
+    let f5_1_t5 = load(&a[546]);
+    let X6_01 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let w6_2 = load(&a[613]);
+    let w6_0 = load(&a[616]);
+    let f6_1_t1 = load(&a[632]);
+    let f6_1_t2 = load(&a[633]);
+    let f6_1_t3 = load(&a[634]);
+    let f6_1_t4 = load(&a[635]);
+    let f6_1_t6 = load(&a[637]);
+    let v6_4 = v4_5 * X6_00 - v5_3 * X6_01;
+    let w6_t3 = w5_3 * X6_01;
+    let w6_t4 = w4_5 * X6_00;
+    let w6_4 = w6_t4 - w6_t3;
+    let e6_4 = v6_4 - w6_4;
+    let f6_1_t5 = 0.5 * v6_4;
+    let f6_1_t7 = w6_t3 - w6_t4;
+    let f6_1_t14 = w6_4 * f6_1_t3;
+    let f6_1_t16 = f6_1_t1 * f6_1_t7;
+    let f6_1_t17 = f6_1_t4 * f6_1_t6;
+    let f6_4_t3 = f6_1_t2 * f6_1_t6;
+    let f6_5_t1 = f6_1_t3 * f6_1_t6;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    let f6_7_t2 = 2.0 * (w6_0 * f6_1_t5);
+    let f6_7_t5 = 2.0 * (f5_1_t5 * w6_0);
+    let n2208 = f5_1_t5 * f6_1_t6;
+    let f6_8_t1 = f6_1_t3 * f6_1_t7;
+    let f6_8_t2 = 2.0 * (w6_2 * f6_1_t5);
+    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t7;
+    let n2407 = a6_10 * f6_10_2;
+    store(&a[631], e6_4);
+    store(&a[636], f6_1_t5);
+    store(&a[644], f6_1_t14);
+    store(&a[646], f6_1_t16);
+    store(&a[647], f6_1_t17);
+    store(&a[656], f6_4_t3);
+    store(&a[663], f6_5_t1);
+    store(&a[665], f6_5_t2);
+    store(&a[676], f6_7_t1);
+    store(&a[679], f6_7_t2);
+    store(&a[680], f6_7_t5);
+    store(&a[686], n2208);
+    store(&a[687], f6_8_t1);
+    store(&a[689], f6_8_t2);
+    store(&a[700], f6_10_2);
+    store(&a[726], n2407);
+}
+/// Task 47 `f_5^7..8,10,6^1,7..10+F_5..6+…`: 45 operations (estimate).
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a6_7 = load(&a[158]);
     let a6_8 = load(&a[159]);
     let a6_9 = load(&a[160]);
     let a6_10 = load(&a[161]);
-    let X6_00 = load(&a[567]);
-    let w6_2 = load(&a[575]);
-    let wd6_2 = load(&a[586]);
-    let wd6_t4 = load(&a[589]);
-    let wd6_0 = load(&a[590]);
-    let n1965 = load(&a[592]);
-    let n1966 = load(&a[593]);
-    let wd6_t7 = load(&a[595]);
-    let e6_2 = load(&a[598]);
-    let f6_1_t3 = load(&a[603]);
-    let f6_1_t4 = load(&a[604]);
-    let f6_1_t6 = load(&a[605]);
-    let f6_1_t8 = load(&a[607]);
-    let f6_1_t9 = load(&a[608]);
-    let f6_1_t12 = load(&a[609]);
-    let f6_1_t13 = load(&a[610]);
-    let n2002 = load(&a[611]);
-    let f6_2_t1 = load(&a[617]);
-    let n2073 = load(&a[626]);
-    let f6_5_t3 = load(&a[633]);
-    let f6_5_t4 = load(&a[634]);
-    let f6_7_t5 = load(&a[647]);
-    let n2342 = load(&a[680]);
-    let wd6_3 = n1965 + n1966;
-    let wd6_t8 = X6_00 * wd6_t4;
+    let X5_01 = load(&a[505]);
+    let X5_00 = load(&a[506]);
+    let wd5_t3 = load(&a[530]);
+    let wd5_t4 = load(&a[531]);
+    let f5_7_t1 = load(&a[577]);
+    let f5_7_t2 = load(&a[578]);
+    let n1717 = load(&a[582]);
+    let n1776 = load(&a[588]);
+    let n1897 = load(&a[599]);
+    let v6_2 = load(&a[605]);
+    let w6_2 = load(&a[613]);
+    let w6_1 = load(&a[619]);
+    let wd6_t7 = load(&a[626]);
+    let wd6_t8 = load(&a[627]);
+    let e6_0 = load(&a[628]);
+    let f6_1_t4 = load(&a[635]);
+    let f6_1_t5 = load(&a[636]);
+    let f6_1_t6 = load(&a[637]);
+    let f6_1_t16 = load(&a[646]);
+    let f6_1_t17 = load(&a[647]);
+    let f6_7_t1 = load(&a[676]);
+    let f6_7_t2 = load(&a[679]);
+    let f6_7_t5 = load(&a[680]);
+    let wd5_t7 = X5_01 * wd5_t3;
+    let wd5_t8 = X5_00 * wd5_t4;
+    let wd5_5 = wd5_t7 - wd5_t8;
+    let f5_7_t7 = wd5_t8 - wd5_t7;
+    let f5_7_1 = n1717 - f5_7_t1 - f5_7_t2 + f5_7_t7;
+    let f5_8_0 = wd5_5 + (f5_7_t2 + n1776);
+    let f5_10_5 = wd5_5 + n1897;
     let wd6_4 = wd6_t8 - wd6_t7;
-    let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    let f6_3_0 = f6_1_t8 + f6_1_t9;
-    let f6_2_2 = f6_1_t13 + f6_2_t1;
-    let n2049 = e6_2 * f6_2_2;
-    let f6_3_2 = wd6_2 + n2002;
-    let n2058 = e6_2 * f6_3_2;
-    let f6_4_1 = wd6_0 + n2073;
-    let f6_5_t1 = f6_1_t3 * f6_1_t6;
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t12 + f6_5_t3));
-    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t9 - f6_5_t4));
-    let n2103 = e6_2 * f6_5_2;
+    let e6_2 = v6_2 - w6_2;
+    let f6_7_0 = f6_1_t5 * f6_1_t6 + w6_1 * f6_1_t5;
+    let f6_7_t3 = f6_7_t1 + (f6_1_t16 + 2.0 * f6_1_t17 + f6_7_t2);
     let f6_7_t4 = 2.0 * (w6_2 * f6_1_t4);
+    let f6_7_1 = f5_7_t7 - f6_7_t3;
     let f6_7_2 = wd6_4 + (f6_7_t4 - f6_7_t5);
-    let f6_8_3 = f6_2_t1 - f6_1_t12 - wd6_2;
+    let n2177 = e6_0 * f6_7_0;
+    let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t2 + (f6_1_t16 + f6_1_t17)) - w6_1 * f6_1_t4);
     let f6_9_0 = f6_7_t5 - f6_7_t4 + (wd6_t7 - wd6_t8);
-    let f6_9_4 = f6_5_t4 - wd6_0;
-    let n2356 = a6_5 * f6_5_2;
-    let n2368 = a6_8 * f6_8_3;
-    let n2387 = a6_3 * f6_3_2 + (n2342 + a6_2 * f6_2_2);
-    let n2404 = a6_9 * f6_9_4 + a6_10 * f6_7_2;
-    store(&a[594], wd6_3);
-    store(&a[616], f6_1_0);
-    store(&a[618], f6_3_0);
-    store(&a[620], n2049);
-    store(&a[621], n2058);
-    store(&a[628], f6_4_1);
-    store(&a[629], f6_5_t1);
-    store(&a[635], f6_5_0);
-    store(&a[637], n2103);
-    store(&a[649], f6_7_2);
-    store(&a[661], f6_8_3);
-    store(&a[668], f6_9_0);
-    store(&a[670], f6_9_4);
-    store(&a[681], n2356);
-    store(&a[685], n2368);
-    store(&a[689], n2387);
-    store(&a[691], n2404);
+    let f6_10_5 = wd5_5 + f6_7_t3;
+    let n2375 = a6_7 * f6_7_0;
+    let n2376 = a6_7 * f6_7_1;
+    let n2377 = a6_7 * f6_7_2;
+    let n2384 = a6_8 * f6_8_0;
+    let n2394 = a6_9 * f6_9_0;
+    let n2396 = a6_9 * f6_7_0;
+    let n2409 = a6_10 * f6_7_2;
+    let n2410 = a6_10 * f6_10_5;
+    let n2468 = a5_7 * f5_7_1;
+    let n2476 = a5_8 * f5_8_0;
+    store(&a[583], f5_7_1);
+    store(&a[589], f5_8_0);
+    store(&a[601], f5_10_5);
+    store(&a[630], e6_2);
+    store(&a[677], f6_7_0);
+    store(&a[681], f6_7_1);
+    store(&a[682], f6_7_2);
+    store(&a[684], n2177);
+    store(&a[691], f6_8_0);
+    store(&a[696], f6_9_0);
+    store(&a[702], f6_10_5);
+    store(&a[711], n2375);
+    store(&a[712], n2376);
+    store(&a[713], n2377);
+    store(&a[715], n2384);
+    store(&a[719], n2394);
+    store(&a[721], n2396);
+    store(&a[728], n2409);
+    store(&a[729], n2410);
+    store(&a[743], n2468);
+    store(&a[745], n2476);
 }
-/// Task 51 `f_5^1,6^8,10+F_5..6+…`: 31 operations (estimate).
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 48 `f_5^1,3,5..9,6^4,7,9+F_5..6+…`: 47 operations (estimate).
+pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
+    let a5_3 = load(&a[144]);
+    let a5_5 = load(&a[146]);
+    let a5_6 = load(&a[147]);
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a5_9 = load(&a[150]);
     let a6_4 = load(&a[155]);
     let a6_7 = load(&a[158]);
-    let a6_8 = load(&a[159]);
-    let a6_10 = load(&a[161]);
-    let f5_1_t12 = load(&a[512]);
-    let f5_1_t13 = load(&a[513]);
-    let w6_4 = load(&a[582]);
-    let wd6_3 = load(&a[594]);
-    let e6_2 = load(&a[598]);
-    let f6_1_t4 = load(&a[604]);
-    let f6_1_t7 = load(&a[606]);
-    let f6_4_2 = load(&a[625]);
-    let f6_7_2 = load(&a[649]);
-    let n2208 = load(&a[655]);
-    let f6_8_t1 = load(&a[656]);
-    let n2226 = load(&a[659]);
-    let n2356 = load(&a[681]);
-    let n2359 = load(&a[682]);
-    let n2373 = load(&a[686]);
-    let n2387 = load(&a[689]);
-    let n2429 = load(&a[701]);
-    let n2441 = load(&a[702]);
-    let n2450 = load(&a[704]);
-    let n2454 = load(&a[705]);
-    let n2460 = load(&a[709]);
-    let n2471 = load(&a[713]);
-    let n2483 = load(&a[716]);
+    let a6_9 = load(&a[160]);
+    let w5_2 = load(&a[522]);
+    let wd5_t5 = load(&a[533]);
+    let wd5_t6 = load(&a[534]);
+    let wd5_2 = load(&a[535]);
+    let e5_3 = load(&a[540]);
+    let e5_5 = load(&a[541]);
+    let f5_1_t3 = load(&a[544]);
+    let f5_1_t6 = load(&a[547]);
+    let f5_1_t12 = load(&a[550]);
+    let f5_1_t13 = load(&a[551]);
+    let f5_4_t2 = load(&a[563]);
+    let f5_4_t4 = load(&a[565]);
+    let f5_4_t5 = load(&a[566]);
+    let f5_4_t6 = load(&a[567]);
+    let f6_4_t1 = load(&a[655]);
+    let f6_4_t3 = load(&a[656]);
+    let n2069 = load(&a[658]);
+    let f6_5_t2 = load(&a[665]);
+    let n2269 = load(&a[695]);
+    let n2450 = load(&a[733]);
     let f5_2_2 = f5_1_t12 + f5_1_t13;
-    let f6_8_2 = n2208 + n2226 - f6_8_t1 - wd6_3;
-    let n2238 = e6_2 * f6_8_2;
-    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t7;
-    let n2331 = e6_2 * f6_10_2;
-    let F6_2 = n2387 + (a6_4 * f6_4_2 + n2356)
-        + (a6_8 * f6_8_2 + (n2359 + a6_7 * f6_7_2) + (a6_10 * f6_10_2 - n2373));
-    let tau6 = F6_2 - n2429;
-    let F5_2 = F6_2
-        + (n2441 + (a5_2 * f5_2_2 - a5_1 * f5_2_2) + n2483
-            + (n2471 + (n2450 + n2454 - n2460)));
-    store(&a[518], f5_2_2);
-    store(&a[663], n2238);
-    store(&a[678], n2331);
-    store(&a[724], F5_2);
-    store(&a[167], tau6);
+    let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
+    let f5_5_t1 = w5_2 * f5_1_t3;
+    let f5_5_1 = 2.0 * f5_5_t1 - f5_4_t6;
+    let f5_5_0 = wd5_2 + 2.0 * f5_1_t13;
+    let f5_6_t1 = f5_1_t3 * f5_1_t6;
+    let f5_6_0 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
+    let f5_6_t2 = 2.0 * f5_1_t12;
+    let f5_6_1 = wd5_2 - f5_6_t2;
+    let f5_7_3 = f5_6_t1 + (f5_4_t5 - f5_5_t1);
+    let n1735 = e5_3 * f5_7_3;
+    let f5_8_4 = f5_6_t1 + (-2.0 * f5_4_t2 - f5_5_t1);
+    let f5_8_3 = f5_6_t2 + (wd5_t6 - wd5_t5);
+    let n1801 = e5_3 * f5_8_3;
+    let f5_9_5 = f5_4_t5 - f5_4_t6;
+    let f6_4_2 = f6_4_t3 + n2069;
+    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
+    let f6_9_5 = f6_4_t3 - n2269;
+    let n2295 = e5_5 * f6_9_5;
+    let n2359 = a6_4 * f6_4_2;
+    let n2378 = a6_7 * f6_7_3;
+    let n2400 = a6_9 * f6_9_5;
+    let n2453 = a5_2 * f5_2_2 - a5_1 * f5_2_2 + a5_3 * f5_3_2 + n2450;
+    let n2454 = a5_5 * f5_5_0;
+    let n2460 = a5_6 * f5_6_0;
+    let n2461 = a5_6 * f5_6_1;
+    let n2486 = a5_7 * f5_7_3 + a5_8 * f5_8_3;
+    let n2487 = a5_7 * f5_5_0 + a5_8 * f5_8_4;
+    let n2493 = a5_9 * f5_9_5;
+    store(&a[555], f5_2_2);
+    store(&a[561], f5_3_2);
+    store(&a[571], f5_5_1);
+    store(&a[572], f5_5_0);
+    store(&a[574], f5_6_0);
+    store(&a[575], f5_6_1);
+    store(&a[585], n1735);
+    store(&a[587], f5_8_4);
+    store(&a[591], n1801);
+    store(&a[593], f5_9_5);
+    store(&a[659], f6_4_2);
+    store(&a[678], f6_7_3);
+    store(&a[699], n2295);
+    store(&a[705], n2359);
+    store(&a[714], n2378);
+    store(&a[722], n2400);
+    store(&a[736], n2453);
+    store(&a[737], n2454);
+    store(&a[739], n2460);
+    store(&a[740], n2461);
+    store(&a[748], n2486);
+    store(&a[749], n2487);
+    store(&a[755], n2493);
 }
-/// Task 52 `adot_5^1..5`: 33 operations (estimate).
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 49 `adot_4^8,10,5^9..10`: 37 operations (estimate).
+pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_8 = load(&a[79]);
+    let p4_10 = load(&a[81]);
+    let p5_9 = load(&a[90]);
+    let p5_10 = load(&a[91]);
+    let e4_t1 = load(&a[427]);
+    let e4_t2 = load(&a[428]);
+    let e4_3 = load(&a[430]);
+    let e4_4 = load(&a[431]);
+    let e4_5 = load(&a[432]);
+    let f4_8_1 = load(&a[488]);
+    let f4_8_4 = load(&a[489]);
+    let f4_8_0 = load(&a[491]);
+    let f4_8_3 = load(&a[492]);
+    let f4_8_5 = load(&a[493]);
+    let n1329 = load(&a[494]);
+    let f4_10_0 = load(&a[501]);
+    let f4_10_3 = load(&a[502]);
+    let f4_10_4 = load(&a[503]);
+    let n1446 = load(&a[504]);
+    let e5_t1 = load(&a[537]);
+    let e5_3 = load(&a[540]);
+    let e5_5 = load(&a[541]);
+    let f5_7_2 = load(&a[584]);
+    let f5_9_5 = load(&a[593]);
+    let f5_9_0 = load(&a[594]);
+    let f5_9_3 = load(&a[595]);
+    let n1854 = load(&a[596]);
+    let n1858 = load(&a[597]);
+    let f5_10_3 = load(&a[600]);
+    let f5_10_5 = load(&a[601]);
+    let n1902 = load(&a[602]);
+    let adot4_8 = -(p4_8
+        * (n1329 - (e4_t1 * f4_8_0 + e4_t2 * f4_8_1) + e4_3 * f4_8_3 + e4_4 * f4_8_4
+            + e4_5 * f4_8_5));
+    let adot4_10 = -(p4_10
+        * (e4_3 * f4_10_3 - e4_t1 * f4_10_0 + e4_4 * f4_10_4 + n1446));
+    let adot5_9 = -(p5_9
+        * (n1854 - e5_t1 * f5_9_0 + e5_3 * f5_9_3 + n1858 + e5_5 * f5_9_5));
+    let adot5_10 = -(p5_10 * (n1902 + e5_3 * f5_10_3 + e4_5 * f5_7_2 + e5_5 * f5_10_5));
+    store(&a[205], adot4_8);
+    store(&a[207], adot4_10);
+    store(&a[216], adot5_9);
+    store(&a[217], adot5_10);
+}
+/// Task 50 `adot_5^1..7`: 51 operations (estimate).
+pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[82]);
     let p5_2 = load(&a[83]);
     let p5_3 = load(&a[84]);
     let p5_4 = load(&a[85]);
     let p5_5 = load(&a[86]);
-    let e5_t1 = load(&a[497]);
-    let e5_1 = load(&a[498]);
-    let e5_2 = load(&a[499]);
-    let f5_1_1 = load(&a[517]);
-    let f5_2_2 = load(&a[518]);
-    let f5_1_0 = load(&a[519]);
-    let f5_2_0 = load(&a[520]);
-    let f5_2_1 = load(&a[521]);
-    let f5_3_0 = load(&a[523]);
-    let f5_3_2 = load(&a[524]);
-    let f5_4_2 = load(&a[527]);
-    let f5_4_0 = load(&a[529]);
-    let f5_4_1 = load(&a[530]);
-    let f5_5_1 = load(&a[532]);
-    let f5_5_0 = load(&a[533]);
-    let f5_5_2 = load(&a[534]);
+    let p5_6 = load(&a[87]);
+    let p5_7 = load(&a[88]);
+    let e4_5 = load(&a[432]);
+    let e5_t1 = load(&a[537]);
+    let e5_1 = load(&a[538]);
+    let e5_2 = load(&a[539]);
+    let f5_1_1 = load(&a[554]);
+    let f5_2_2 = load(&a[555]);
+    let f5_1_0 = load(&a[556]);
+    let f5_2_0 = load(&a[557]);
+    let f5_2_1 = load(&a[558]);
+    let f5_3_0 = load(&a[560]);
+    let f5_3_2 = load(&a[561]);
+    let f5_4_2 = load(&a[568]);
+    let f5_4_0 = load(&a[569]);
+    let f5_4_1 = load(&a[570]);
+    let f5_5_1 = load(&a[571]);
+    let f5_5_0 = load(&a[572]);
+    let f5_5_2 = load(&a[573]);
+    let f5_6_0 = load(&a[574]);
+    let f5_6_1 = load(&a[575]);
+    let f5_6_2 = load(&a[576]);
+    let f5_8_1 = load(&a[580]);
+    let f5_7_1 = load(&a[583]);
+    let f5_7_2 = load(&a[584]);
+    let n1735 = load(&a[585]);
+    let n1739 = load(&a[586]);
     let adot5_1_t1 = e5_1 * f5_1_1;
     let adot5_1_t2 = e5_2 * f5_2_2;
     let adot5_1 = -(p5_1 * (adot5_1_t1 - e5_t1 * f5_1_0 - adot5_1_t2));
@@ -2413,439 +2361,568 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     let adot5_3 = -(p5_3 * (e5_2 * f5_3_2 - (adot5_1_t1 + e5_t1 * f5_3_0)));
     let adot5_4 = -(p5_4 * (e5_1 * f5_4_1 - e5_t1 * f5_4_0 + e5_2 * f5_4_2));
     let adot5_5 = -(p5_5 * (e5_1 * f5_5_1 - e5_t1 * f5_5_0 + e5_2 * f5_5_2));
+    let adot5_6 = -(p5_6 * (e5_1 * f5_6_1 - e5_t1 * f5_6_0 + e5_2 * f5_6_2));
+    let adot5_7 = -(p5_7
+        * (e5_t1 * f5_8_1 + e5_1 * f5_7_1 + e5_2 * f5_7_2 + n1735 + e4_5 * f5_5_0
+            + n1739));
     store(&a[208], adot5_1);
     store(&a[209], adot5_2);
     store(&a[210], adot5_3);
     store(&a[211], adot5_4);
     store(&a[212], adot5_5);
+    store(&a[213], adot5_6);
+    store(&a[214], adot5_7);
 }
-/// Task 53 `adot_6^1..7,9+…`: 34 operations (estimate).
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_1 = load(&a[92]);
-    let p6_2 = load(&a[93]);
-    let p6_3 = load(&a[94]);
-    let p6_4 = load(&a[95]);
-    let v6_0 = load(&a[569]);
-    let v6_1 = load(&a[570]);
-    let w6_0 = load(&a[577]);
-    let w6_1 = load(&a[579]);
-    let e6_2 = load(&a[598]);
-    let f6_1_1 = load(&a[614]);
-    let f6_1_2 = load(&a[615]);
-    let f6_1_0 = load(&a[616]);
-    let f6_3_0 = load(&a[618]);
-    let f6_2_1 = load(&a[619]);
-    let n2049 = load(&a[620]);
-    let n2058 = load(&a[621]);
-    let f6_4_2 = load(&a[625]);
-    let f6_4_0 = load(&a[627]);
-    let f6_4_1 = load(&a[628]);
-    let f6_5_0 = load(&a[635]);
-    let f6_6_0 = load(&a[638]);
-    let f6_7_0 = load(&a[643]);
-    let f6_7_1 = load(&a[648]);
-    let f6_7_2 = load(&a[649]);
-    let f6_9_0 = load(&a[668]);
-    let e6_0 = v6_0 - w6_0;
-    let e6_1 = v6_1 - w6_1;
-    let adot6_1_t1 = e6_1 * f6_1_1;
-    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + adot6_1_t1 + e6_2 * f6_1_2));
-    let adot6_2_t1 = e6_0 * f6_3_0;
-    let adot6_2 = -(p6_2 * (e6_1 * f6_2_1 - adot6_2_t1 + n2049));
-    let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + n2058));
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
-    let n2100 = e6_0 * f6_5_0;
-    let n2117 = e6_0 * f6_6_0;
-    let n2181 = e6_0 * f6_7_0 + e6_1 * f6_7_1 + e6_2 * f6_7_2;
-    let n2285 = e6_0 * f6_9_0;
-    store(&a[596], e6_0);
-    store(&a[597], e6_1);
-    store(&a[636], n2100);
-    store(&a[640], n2117);
-    store(&a[651], n2181);
-    store(&a[671], n2285);
-    store(&a[218], adot6_1);
-    store(&a[219], adot6_2);
-    store(&a[220], adot6_3);
-    store(&a[221], adot6_4);
+/// Task 51 `adot_5^8`: 10 operations (estimate).
+pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_8 = load(&a[89]);
+    let e4_5 = load(&a[432]);
+    let e5_t1 = load(&a[537]);
+    let e5_1 = load(&a[538]);
+    let f5_8_1 = load(&a[580]);
+    let f5_8_4 = load(&a[587]);
+    let f5_8_0 = load(&a[589]);
+    let n1798 = load(&a[590]);
+    let n1801 = load(&a[591]);
+    let n1805 = load(&a[592]);
+    let adot5_8 = -(p5_8
+        * (e5_1 * f5_8_1 - e5_t1 * f5_8_0 - n1798 + n1801 + e4_5 * f5_8_4 + n1805));
+    store(&a[215], adot5_8);
 }
-/// Task 54 `f_6^6..7+adot_6^7..9+F_6+…`: 12 operations (estimate).
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_7 = load(&a[158]);
-    let a6_8 = load(&a[159]);
-    let X6_01 = load(&a[566]);
-    let v6_4 = load(&a[574]);
-    let w6_4 = load(&a[582]);
-    let wd6_2 = load(&a[586]);
-    let f6_1_t12 = load(&a[609]);
-    let f6_2_t1 = load(&a[617]);
-    let f6_5_t3 = load(&a[633]);
-    let f6_8_4 = load(&a[657]);
-    let f6_9_4 = load(&a[670]);
-    let n2404 = load(&a[691]);
-    let e6_4 = v6_4 - w6_4;
-    let f6_6_1 = wd6_2 + (f6_1_t12 - f6_2_t1);
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    let n2184 = e6_4 * f6_7_4;
-    let n2242 = e6_4 * f6_8_4;
-    let n2293 = e6_4 * f6_9_4;
-    let F6_4 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + n2404;
-    let n2423 = X6_01 * F6_4;
-    store(&a[600], e6_4);
-    store(&a[639], f6_6_1);
-    store(&a[653], n2184);
-    store(&a[664], n2242);
-    store(&a[673], n2293);
-    store(&a[694], F6_4);
-    store(&a[700], n2423);
-}
-/// Task 55 `f_6^5,7,9..10+F_6+…`: 12 operations (estimate).
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_7 = load(&a[158]);
-    let a6_10 = load(&a[161]);
-    let X6_00 = load(&a[567]);
-    let wd6_3 = load(&a[594]);
-    let e6_3 = load(&a[599]);
-    let f6_4_t4 = load(&a[624]);
-    let f6_5_t2 = load(&a[631]);
-    let n2155 = load(&a[644]);
-    let f6_8_t1 = load(&a[656]);
-    let n2278 = load(&a[667]);
-    let n2328 = load(&a[675]);
-    let n2368 = load(&a[685]);
-    let n2375 = load(&a[687]);
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    let f6_7_3 = n2155 - f6_5_t2;
-    let n2182 = e6_3 * f6_7_3;
-    let f6_9_1 = wd6_3 + (f6_8_t1 + n2278);
-    let f6_10_3 = wd6_3 + n2328;
-    let F6_3 = a6_7 * f6_7_3 + n2368 + (n2375 + a6_10 * f6_10_3);
-    let n2422 = X6_00 * F6_3;
-    store(&a[632], f6_5_1);
-    store(&a[652], n2182);
-    store(&a[669], f6_9_1);
-    store(&a[676], f6_10_3);
-    store(&a[693], F6_3);
-    store(&a[699], n2422);
-}
-/// Task 56 `F_3..6+tau_3,5..6+…`: 25 operations (estimate).
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = load(&a[8]);
-    let kd3 = load(&a[38]);
-    let a5_10 = load(&a[151]);
-    let a6_8 = load(&a[159]);
-    let qdr3 = load(&a[231]);
-    let X5_01 = load(&a[473]);
-    let X5_00 = load(&a[474]);
-    let f5_10_5 = load(&a[563]);
-    let wd6_0 = load(&a[590]);
-    let f6_1_t9 = load(&a[608]);
-    let f6_5_t1 = load(&a[629]);
-    let n2365 = load(&a[684]);
-    let n2405 = load(&a[692]);
-    let n2422 = load(&a[699]);
-    let n2423 = load(&a[700]);
-    let n2457 = load(&a[707]);
-    let n2464 = load(&a[710]);
-    let n2469 = load(&a[712]);
-    let n2493 = load(&a[719]);
-    let n2497 = load(&a[722]);
-    let n2602 = load(&a[743]);
-    let n2700 = load(&a[770]);
-    let s3 = qd3 - qdr3;
-    let f6_8_5 = wd6_0 + (f6_1_t9 - f6_5_t1);
-    let F6_5 = n2365 + a6_8 * f6_8_5 + n2405;
-    let F5_3 = n2422 - n2423 + (n2493 + n2497);
-    let F5_5 = F6_5 + (n2457 + n2464 + (n2469 + a5_10 * f5_10_5));
-    let n2524 = X5_00 * F5_3 + X5_01 * F5_5;
-    let F4_4 = X5_01 * F5_3 - X5_00 * F5_5 + n2602;
-    let F3_5 = n2700 - F4_4;
-    let n2713 = 0.0203 * F3_5;
-    let tau3 = F3_5 - kd3 * s3;
-    store(&a[662], f6_8_5);
-    store(&a[725], n2524);
-    store(&a[773], F3_5);
-    store(&a[774], n2713);
-    store(&a[164], tau3);
-}
-/// Task 57 `f_6^8+F_6+…`: 22 operations (estimate).
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 52 `f_6^1..3,5..9+F_6+…`: 45 operations (estimate).
+pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
     let a6_3 = load(&a[154]);
     let a6_4 = load(&a[155]);
     let a6_5 = load(&a[156]);
+    let a6_6 = load(&a[157]);
+    let a6_7 = load(&a[158]);
     let a6_8 = load(&a[159]);
     let a6_9 = load(&a[160]);
-    let wd5_5 = load(&a[496]);
-    let X6_01 = load(&a[566]);
-    let X6_00 = load(&a[567]);
-    let w6_1 = load(&a[579]);
-    let f6_1_t4 = load(&a[604]);
-    let f6_1_t16 = load(&a[612]);
-    let f6_1_t17 = load(&a[613]);
-    let f6_1_0 = load(&a[616]);
-    let f6_3_0 = load(&a[618]);
-    let f6_4_0 = load(&a[627]);
-    let f6_5_0 = load(&a[635]);
-    let f6_7_t1 = load(&a[642]);
-    let f6_7_t2 = load(&a[645]);
-    let f6_9_0 = load(&a[668]);
-    let n2394 = load(&a[690]);
-    let f6_8_0 = wd5_5 + (f6_7_t1 + (f6_7_t2 + (f6_1_t16 + f6_1_t17)) - w6_1 * f6_1_t4);
-    let F6_0 = a6_3 * f6_3_0 + (a6_1 * f6_1_0 - a6_2 * f6_3_0)
-        + (a6_4 * f6_4_0 + a6_5 * f6_5_0) + (a6_9 * f6_9_0 + (a6_8 * f6_8_0 + n2394));
-    let n2415 = X6_00 * F6_0;
-    let n2419 = X6_01 * F6_0;
-    store(&a[660], f6_8_0);
-    store(&a[695], n2415);
-    store(&a[697], n2419);
+    let qddr6 = load(&a[237]);
+    let wd5_2 = load(&a[535]);
+    let wd6_0 = load(&a[623]);
+    let e6_4 = load(&a[631]);
+    let f6_1_t8 = load(&a[638]);
+    let f6_1_t9 = load(&a[639]);
+    let n1995 = load(&a[640]);
+    let n2002 = load(&a[643]);
+    let f6_4_t4 = load(&a[657]);
+    let f6_4_0 = load(&a[661]);
+    let f6_5_t1 = load(&a[663]);
+    let n2087 = load(&a[664]);
+    let f6_5_t2 = load(&a[665]);
+    let f6_5_t3 = load(&a[667]);
+    let n2093 = load(&a[668]);
+    let n2110 = load(&a[671]);
+    let n2113 = load(&a[673]);
+    let n2229 = load(&a[690]);
+    let n2349 = load(&a[703]);
+    let n2361 = load(&a[706]);
+    let wd6_2 = qddr6 + wd5_2;
+    let f6_1_0 = wd6_0 + n1995;
+    let f6_3_0 = f6_1_t8 + f6_1_t9;
+    let f6_3_2 = wd6_2 + n2002;
+    let f6_5_1 = f6_5_t2 - f6_4_t4;
+    let f6_5_t4 = 2.0 * f6_1_t8;
+    let f6_5_0 = wd6_2 + n2093;
+    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t9 - f6_5_t4));
+    let f6_6_0 = n2110 - f6_5_t2;
+    let f6_6_1 = wd6_2 + n2113;
+    let f6_7_4 = wd6_2 + f6_5_t3;
+    let n2184 = e6_4 * f6_7_4;
+    let f6_8_4 = n2087 - f6_5_t2;
+    let f6_8_3 = n2229 - wd6_2;
+    let f6_8_5 = wd6_0 + (f6_1_t9 - f6_5_t1);
+    let f6_9_4 = f6_5_t4 - wd6_0;
+    let n2293 = e6_4 * f6_9_4;
+    let n2356 = n2349 + a6_3 * f6_3_2;
+    let n2365 = a6_5 * f6_5_2;
+    let n2372 = a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0
+        + a6_5 * f6_5_0 + a6_6 * f6_6_0;
+    let n2373 = n2361 + a6_5 * f6_5_1 + a6_6 * f6_6_1;
+    let n2386 = a6_8 * f6_8_3;
+    let n2388 = a6_8 * f6_8_5;
+    let n2405 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + a6_9 * f6_9_4;
+    store(&a[650], f6_1_0);
+    store(&a[651], f6_3_0);
+    store(&a[654], f6_3_2);
+    store(&a[666], f6_5_1);
+    store(&a[669], f6_5_0);
+    store(&a[670], f6_5_2);
+    store(&a[672], f6_6_0);
+    store(&a[674], f6_6_1);
+    store(&a[685], n2184);
+    store(&a[688], f6_8_4);
+    store(&a[693], f6_8_3);
+    store(&a[694], f6_8_5);
+    store(&a[698], n2293);
+    store(&a[704], n2356);
+    store(&a[707], n2365);
+    store(&a[709], n2372);
+    store(&a[710], n2373);
+    store(&a[717], n2386);
+    store(&a[718], n2388);
+    store(&a[725], n2405);
 }
-/// Task 58 `adot_6^5..10`: 27 operations (estimate).
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 53 `wd_6+f_6^8..10+F_6+…`: 19 operations (estimate).
+pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_8 = load(&a[159]);
+    let a6_9 = load(&a[160]);
+    let a6_10 = load(&a[161]);
+    let X6_01 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let wd6_t3 = load(&a[621]);
+    let wd6_t4 = load(&a[622]);
+    let e6_1 = load(&a[629]);
+    let f6_1_t14 = load(&a[644]);
+    let f6_1_t15 = load(&a[645]);
+    let n2208 = load(&a[686]);
+    let f6_8_t1 = load(&a[687]);
+    let f6_8_t2 = load(&a[689]);
+    let wd6_3 = X6_00 * wd6_t3 + X6_01 * wd6_t4;
+    let f6_8_2 = n2208 + (f6_8_t2 - f6_1_t14 - f6_1_t15) - f6_8_t1 - wd6_3;
+    let f6_9_t1 = 2.0 * f6_1_t15;
+    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t2 + f6_9_t1));
+    let n2286 = e6_1 * f6_9_1;
+    let f6_10_3 = wd6_3 + (f6_9_t1 - f6_8_t2);
+    let n2385 = a6_8 * f6_8_2;
+    let n2395 = a6_9 * f6_9_1;
+    let n2408 = a6_10 * f6_10_3;
+    store(&a[692], f6_8_2);
+    store(&a[697], n2286);
+    store(&a[701], f6_10_3);
+    store(&a[716], n2385);
+    store(&a[720], n2395);
+    store(&a[727], n2408);
+}
+/// Task 54 `adot_6^1..5`: 33 operations (estimate).
+pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_1 = load(&a[92]);
+    let p6_2 = load(&a[93]);
+    let p6_3 = load(&a[94]);
+    let p6_4 = load(&a[95]);
     let p6_5 = load(&a[96]);
-    let p6_6 = load(&a[97]);
-    let e6_0 = load(&a[596]);
-    let e6_1 = load(&a[597]);
-    let e6_2 = load(&a[598]);
-    let e6_3 = load(&a[599]);
-    let e6_4 = load(&a[600]);
-    let f6_5_1 = load(&a[632]);
-    let n2100 = load(&a[636]);
-    let n2103 = load(&a[637]);
-    let f6_6_1 = load(&a[639]);
-    let n2117 = load(&a[640]);
-    let n2120 = load(&a[641]);
-    let f6_7_0 = load(&a[643]);
-    let f6_7_2 = load(&a[649]);
-    let n2181 = load(&a[651]);
-    let n2182 = load(&a[652]);
-    let n2184 = load(&a[653]);
-    let f6_8_0 = load(&a[660]);
-    let f6_8_3 = load(&a[661]);
-    let n2238 = load(&a[663]);
-    let n2242 = load(&a[664]);
-    let f6_9_1 = load(&a[669]);
-    let n2285 = load(&a[671]);
-    let n2291 = load(&a[672]);
-    let n2293 = load(&a[673]);
-    let f6_10_3 = load(&a[676]);
-    let n2331 = load(&a[678]);
-    let adot6_5 = -(p6_5 * (n2100 + e6_1 * f6_5_1 + n2103));
-    let adot6_6 = -(p6_6 * (n2117 + e6_1 * f6_6_1 + n2120));
-    let n2185 = n2181 + n2182 + n2184;
-    let n2243 = e6_0 * f6_8_0 + n2238 + e6_3 * f6_8_3 + n2242;
-    let n2294 = n2285 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + n2291 + n2293;
-    let n2335 = n2331 + e6_3 * f6_10_3 + e6_4 * f6_7_2;
-    store(&a[654], n2185);
-    store(&a[665], n2243);
-    store(&a[674], n2294);
-    store(&a[679], n2335);
+    let e6_0 = load(&a[628]);
+    let e6_1 = load(&a[629]);
+    let e6_2 = load(&a[630]);
+    let f6_1_1 = load(&a[648]);
+    let f6_1_2 = load(&a[649]);
+    let f6_1_0 = load(&a[650]);
+    let f6_3_0 = load(&a[651]);
+    let f6_2_2 = load(&a[652]);
+    let f6_2_1 = load(&a[653]);
+    let f6_3_2 = load(&a[654]);
+    let f6_4_2 = load(&a[659]);
+    let f6_4_0 = load(&a[661]);
+    let f6_4_1 = load(&a[662]);
+    let f6_5_1 = load(&a[666]);
+    let f6_5_0 = load(&a[669]);
+    let f6_5_2 = load(&a[670]);
+    let adot6_1_t1 = e6_1 * f6_1_1;
+    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + adot6_1_t1 + e6_2 * f6_1_2));
+    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_2 = -(p6_2 * (e6_1 * f6_2_1 - adot6_2_t1 + e6_2 * f6_2_2));
+    let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + e6_2 * f6_3_2));
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
+    store(&a[218], adot6_1);
+    store(&a[219], adot6_2);
+    store(&a[220], adot6_3);
+    store(&a[221], adot6_4);
     store(&a[222], adot6_5);
-    store(&a[223], adot6_6);
 }
-/// Task 59 `adot_6^7..10`: 16 operations (estimate).
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 55 `F_5..6+tau_5..6+…`: 26 operations (estimate).
+pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_10 = load(&a[151]);
+    let a6_7 = load(&a[158]);
+    let a6_9 = load(&a[160]);
+    let X5_01 = load(&a[505]);
+    let X5_00 = load(&a[506]);
+    let f5_10_5 = load(&a[601]);
+    let X6_01 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let wd6_t5 = load(&a[624]);
+    let wd6_t6 = load(&a[625]);
+    let f6_4_t5 = load(&a[660]);
+    let f6_6_2 = load(&a[675]);
+    let n2378 = load(&a[714]);
+    let n2386 = load(&a[717]);
+    let n2388 = load(&a[718]);
+    let n2400 = load(&a[722]);
+    let n2405 = load(&a[725]);
+    let n2408 = load(&a[727]);
+    let n2409 = load(&a[728]);
+    let n2410 = load(&a[729]);
+    let n2486 = load(&a[748]);
+    let n2488 = load(&a[750]);
+    let n2491 = load(&a[753]);
+    let n2493 = load(&a[755]);
+    let n2501 = load(&a[758]);
+    let f6_7_5 = f6_4_t5 + (wd6_t5 - wd6_t6);
+    let F6_3 = n2378 + n2386 + a6_9 * f6_6_2 + n2408;
+    let F6_4 = n2405 + n2409;
+    let F6_5 = a6_7 * f6_7_5 + n2388 + n2400 + n2410;
+    let n2428 = X6_01 * F6_3 + X6_00 * F6_4;
+    let F5_3 = X6_00 * F6_3 - X6_01 * F6_4 + (n2486 + n2491 + n2501);
+    let F5_5 = F6_5 + (n2488 + n2493 + a5_10 * f5_10_5);
+    let n2522 = X5_00 * F5_3;
+    let n2523 = X5_01 * F5_5;
+    store(&a[683], f6_7_5);
+    store(&a[731], n2428);
+    store(&a[760], F5_3);
+    store(&a[761], F5_5);
+    store(&a[763], n2522);
+    store(&a[764], n2523);
+}
+/// Task 56 `adot_6^6..10+…`: 49 operations (estimate).
+pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_6 = load(&a[97]);
     let p6_7 = load(&a[98]);
     let p6_8 = load(&a[99]);
     let p6_9 = load(&a[100]);
     let p6_10 = load(&a[101]);
-    let e5_5 = load(&a[501]);
-    let f6_7_5 = load(&a[650]);
-    let n2185 = load(&a[654]);
-    let f6_8_5 = load(&a[662]);
-    let n2243 = load(&a[665]);
-    let f6_9_5 = load(&a[666]);
-    let n2294 = load(&a[674]);
-    let f6_10_5 = load(&a[677]);
-    let n2335 = load(&a[679]);
-    let adot6_7 = -(p6_7 * (n2185 + e5_5 * f6_7_5));
-    let adot6_8 = -(p6_8 * (n2243 + e5_5 * f6_8_5));
-    let adot6_9 = -(p6_9 * (n2294 + e5_5 * f6_9_5));
-    let adot6_10 = -(p6_10 * (n2335 + e5_5 * f6_10_5));
+    let e5_5 = load(&a[541]);
+    let v6_3 = load(&a[612]);
+    let w6_3 = load(&a[620]);
+    let e6_0 = load(&a[628]);
+    let e6_1 = load(&a[629]);
+    let e6_2 = load(&a[630]);
+    let e6_4 = load(&a[631]);
+    let f6_6_0 = load(&a[672]);
+    let f6_6_1 = load(&a[674]);
+    let f6_6_2 = load(&a[675]);
+    let f6_7_0 = load(&a[677]);
+    let f6_7_3 = load(&a[678]);
+    let f6_7_1 = load(&a[681]);
+    let f6_7_2 = load(&a[682]);
+    let f6_7_5 = load(&a[683]);
+    let n2177 = load(&a[684]);
+    let n2184 = load(&a[685]);
+    let f6_8_4 = load(&a[688]);
+    let f6_8_0 = load(&a[691]);
+    let f6_8_2 = load(&a[692]);
+    let f6_8_3 = load(&a[693]);
+    let f6_8_5 = load(&a[694]);
+    let f6_9_0 = load(&a[696]);
+    let n2286 = load(&a[697]);
+    let n2293 = load(&a[698]);
+    let n2295 = load(&a[699]);
+    let f6_10_2 = load(&a[700]);
+    let f6_10_3 = load(&a[701]);
+    let f6_10_5 = load(&a[702]);
+    let e6_3 = v6_3 - w6_3;
+    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
+    let adot6_7 = -(p6_7
+        * (n2177 + e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + n2184
+            + e5_5 * f6_7_5));
+    let adot6_8 = -(p6_8
+        * (e6_0 * f6_8_0 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
+            + e5_5 * f6_8_5));
+    let adot6_9 = -(p6_9
+        * (e6_0 * f6_9_0 + n2286 - e6_2 * f6_7_0 + e6_3 * f6_6_2 + n2293 + n2295));
+    let adot6_10 = -(p6_10
+        * (e6_2 * f6_10_2 + e6_3 * f6_10_3 + e6_4 * f6_7_2 + e5_5 * f6_10_5));
+    store(&a[223], adot6_6);
     store(&a[224], adot6_7);
     store(&a[225], adot6_8);
     store(&a[226], adot6_9);
     store(&a[227], adot6_10);
 }
-/// Task 60 `F_4..6+tau_4,6`: 25 operations (estimate).
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_7 = load(&a[138]);
-    let a5_9 = load(&a[150]);
-    let a6_4 = load(&a[155]);
-    let a6_5 = load(&a[156]);
-    let a6_6 = load(&a[157]);
-    let a6_7 = load(&a[158]);
-    let a6_9 = load(&a[160]);
-    let X4_01 = load(&a[365]);
-    let X4_00 = load(&a[366]);
-    let f4_7_5 = load(&a[447]);
-    let f5_9_4 = load(&a[560]);
-    let X6_01 = load(&a[566]);
-    let X6_00 = load(&a[567]);
-    let f6_4_1 = load(&a[628]);
-    let f6_5_1 = load(&a[632]);
-    let f6_6_1 = load(&a[639]);
-    let f6_7_1 = load(&a[648]);
-    let f6_9_1 = load(&a[669]);
-    let n2386 = load(&a[688]);
-    let F6_3 = load(&a[693]);
-    let F6_4 = load(&a[694]);
-    let n2473 = load(&a[714]);
-    let n2494 = load(&a[720]);
-    let n2561 = load(&a[733]);
-    let n2597 = load(&a[742]);
-    let F6_1 = n2386 + (a6_4 * f6_4_1 + a6_5 * f6_5_1)
-        + (a6_9 * f6_9_1 + (a6_6 * f6_6_1 + a6_7 * f6_7_1));
-    let n2416 = X6_01 * F6_1;
-    let n2420 = X6_00 * F6_1;
-    let F5_4 = X6_01 * F6_3 + X6_00 * F6_4 + (n2494 + (a5_9 * f5_9_4 + n2473));
-    let F4_5 = F5_4 + (a4_7 * f4_7_5 + n2561 + n2597);
-    let n2622 = X4_01 * F4_5;
-    let n2626 = X4_00 * F4_5;
-    store(&a[696], n2416);
-    store(&a[698], n2420);
-    store(&a[752], n2622);
-    store(&a[754], n2626);
+/// Task 57 `F_6+tau_6`: 8 operations (estimate).
+pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    let X6_01 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let n2372 = load(&a[709]);
+    let n2373 = load(&a[710]);
+    let n2375 = load(&a[711]);
+    let n2376 = load(&a[712]);
+    let n2384 = load(&a[715]);
+    let n2394 = load(&a[719]);
+    let n2395 = load(&a[720]);
+    let F6_0 = n2372 + n2375 + n2384 + n2394;
+    let F6_1 = n2373 + n2376 + n2395;
+    let n2418 = X6_00 * F6_0 - X6_01 * F6_1;
+    store(&a[723], F6_0);
+    store(&a[724], F6_1);
+    store(&a[730], n2418);
 }
-/// Task 61 `tau_2,4..6+F_2,4..5`: 16 operations (estimate).
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
-    let X2_01 = load(&a[237]);
-    let X4_01 = load(&a[365]);
-    let X5_01 = load(&a[473]);
-    let X5_00 = load(&a[474]);
-    let n2415 = load(&a[695]);
-    let n2416 = load(&a[696]);
-    let n2458 = load(&a[708]);
-    let n2465 = load(&a[711]);
-    let n2484 = load(&a[717]);
-    let n2487 = load(&a[718]);
-    let F5_2 = load(&a[724]);
-    let n2604 = load(&a[744]);
-    let n2605 = load(&a[745]);
-    let F3_5 = load(&a[773]);
-    let n2786 = load(&a[787]);
-    let F5_0 = n2415 - n2416 + (n2484 + (n2465 + (n2458 + n2487)));
-    let F4_0 = X5_00 * F5_0 + X5_01 * F5_2 + n2604;
-    let F4_1 = X5_01 * F5_0 - X5_00 * F5_2 + n2605;
-    let n2617 = X4_01 * F4_0;
-    let F2_5 = F3_5 + n2786;
-    let n2813 = X2_01 * F2_5;
-    store(&a[747], F4_0);
-    store(&a[748], F4_1);
-    store(&a[750], n2617);
-    store(&a[790], n2813);
-}
-/// Task 62 `tau_2..6+F_2..5`: 16 operations (estimate).
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let X2_00 = load(&a[238]);
-    let X4_01 = load(&a[365]);
-    let X4_00 = load(&a[366]);
-    let n2419 = load(&a[697]);
-    let n2420 = load(&a[698]);
-    let n2507 = load(&a[723]);
-    let n2524 = load(&a[725]);
-    let n2529 = load(&a[726]);
-    let n2591 = load(&a[740]);
-    let n2595 = load(&a[741]);
-    let n2606 = load(&a[746]);
-    let n2622 = load(&a[752]);
-    let n2626 = load(&a[754]);
-    let n2699 = load(&a[769]);
-    let n2784 = load(&a[786]);
-    let F5_1 = n2419 + n2420 + n2507;
-    let tau5 = F5_1 - n2529;
-    let F4_2 = F5_1 + n2606;
-    let F4_3 = n2524 + (n2591 + n2595);
+/// Task 58 `f_4^5..6+tau_4..6+F_4..5+…`: 29 operations (estimate).
+pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    let qd5 = load(&a[10]);
+    let kd5 = load(&a[40]);
+    let a4_5 = load(&a[136]);
+    let a4_6 = load(&a[137]);
+    let a5_5 = load(&a[146]);
+    let qdr5 = load(&a[235]);
+    let X4_01 = load(&a[388]);
+    let X4_00 = load(&a[389]);
+    let wd4_0 = load(&a[418]);
+    let wd4_1 = load(&a[419]);
+    let f4_1_t11 = load(&a[443]);
+    let f4_1_t12 = load(&a[444]);
+    let n1157 = load(&a[469]);
+    let f5_5_1 = load(&a[571]);
+    let X6_01 = load(&a[603]);
+    let X6_00 = load(&a[604]);
+    let F6_0 = load(&a[723]);
+    let F6_1 = load(&a[724]);
+    let n2452 = load(&a[735]);
+    let n2461 = load(&a[740]);
+    let n2468 = load(&a[743]);
+    let n2477 = load(&a[746]);
+    let n2490 = load(&a[752]);
+    let n2499 = load(&a[756]);
+    let n2546 = load(&a[769]);
+    let n2549 = load(&a[772]);
+    let n2567 = load(&a[777]);
+    let n2576 = load(&a[781]);
+    let n2588 = load(&a[785]);
+    let s5 = qd5 - qdr5;
+    let f4_5_2 = wd4_0 + (f4_1_t11 + n1157);
+    let f4_6_2 = wd4_1 + 2.0 * f4_1_t12;
+    let F5_1 = X6_01 * F6_0 + X6_00 * F6_1
+        + (n2452 + a5_5 * f5_5_1 + n2461 + n2468 + n2477 + n2490 + n2499);
+    let tau5 = F5_1 - kd5 * s5;
+    let F4_2 = F5_1
+        + (n2546 + n2549 + a4_5 * f4_5_2 + a4_6 * f4_6_2 + n2567 + n2576 - n2588);
+    let n2614 = X4_01 * F4_2;
     let n2618 = X4_00 * F4_2;
-    let n2624 = X4_00 * F4_3 - n2622;
-    let F3_4 = X4_01 * F4_3 + n2626 + n2699;
-    let n2716 = q3 * F3_4;
-    let n2718 = 0.0203 * F3_4;
-    let F2_3 = F3_4 + n2784;
-    let n2810 = X2_00 * F2_3;
-    store(&a[749], F4_2);
-    store(&a[751], n2618);
-    store(&a[753], n2624);
-    store(&a[775], n2716);
-    store(&a[776], n2718);
-    store(&a[789], n2810);
+    store(&a[471], f4_5_2);
+    store(&a[474], f4_6_2);
+    store(&a[794], n2614);
+    store(&a[796], n2618);
     store(&a[166], tau5);
 }
-/// Task 63 `tau_1..4+F_1..3+…`: 26 operations (estimate).
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 59 `adot_4^1..6,9`: 40 operations (estimate).
+pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_1 = load(&a[72]);
+    let p4_2 = load(&a[73]);
+    let p4_3 = load(&a[74]);
+    let p4_4 = load(&a[75]);
+    let p4_5 = load(&a[76]);
+    let p4_6 = load(&a[77]);
+    let p4_9 = load(&a[80]);
+    let e4_t1 = load(&a[427]);
+    let e4_t2 = load(&a[428]);
+    let e4_2 = load(&a[429]);
+    let e4_3 = load(&a[430]);
+    let e4_4 = load(&a[431]);
+    let f4_1_1 = load(&a[449]);
+    let f4_1_2 = load(&a[450]);
+    let n1083 = load(&a[452]);
+    let n1102 = load(&a[455]);
+    let n1104 = load(&a[456]);
+    let f4_3_0 = load(&a[458]);
+    let f4_3_2 = load(&a[459]);
+    let f4_4_2 = load(&a[463]);
+    let f4_4_0 = load(&a[464]);
+    let f4_4_1 = load(&a[465]);
+    let f4_5_1 = load(&a[468]);
+    let f4_5_0 = load(&a[470]);
+    let f4_5_2 = load(&a[471]);
+    let f4_6_2 = load(&a[474]);
+    let n1191 = load(&a[475]);
+    let f4_9_3 = load(&a[497]);
+    let f4_9_4 = load(&a[498]);
+    let n1395 = load(&a[499]);
+    let n1401 = load(&a[500]);
+    let adot4_1_t1 = e4_t2 * f4_1_1;
+    let adot4_1 = -(p4_1 * (e4_2 * f4_1_2 - (n1083 + adot4_1_t1)));
+    let adot4_2 = -(p4_2 * (n1104 - n1102));
+    let adot4_3 = -(p4_3 * (adot4_1_t1 - e4_t1 * f4_3_0 + e4_2 * f4_3_2));
+    let adot4_4 = -(p4_4 * (e4_2 * f4_4_2 - (e4_t1 * f4_4_0 + e4_t2 * f4_4_1)));
+    let adot4_5 = -(p4_5 * (e4_2 * f4_5_2 - (e4_t1 * f4_5_0 + e4_t2 * f4_5_1)));
+    let adot4_6 = -(p4_6 * (e4_2 * f4_6_2 - n1191));
+    let adot4_9 = -(p4_9 * (e4_3 * f4_9_3 - n1395 + e4_4 * f4_9_4 + n1401));
+    store(&a[198], adot4_1);
+    store(&a[199], adot4_2);
+    store(&a[200], adot4_3);
+    store(&a[201], adot4_4);
+    store(&a[202], adot4_5);
+    store(&a[203], adot4_6);
+    store(&a[206], adot4_9);
+}
+/// Task 60 `F_4..6+tau_4..6`: 40 operations (estimate).
+pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+    let kd6 = load(&a[41]);
+    let a4_1 = load(&a[132]);
+    let s6 = load(&a[238]);
+    let X4_01 = load(&a[388]);
+    let X4_00 = load(&a[389]);
+    let f4_1_0 = load(&a[451]);
+    let X5_01 = load(&a[505]);
+    let X5_00 = load(&a[506]);
+    let n2356 = load(&a[704]);
+    let n2359 = load(&a[705]);
+    let n2365 = load(&a[707]);
+    let n2371 = load(&a[708]);
+    let n2377 = load(&a[713]);
+    let n2385 = load(&a[716]);
+    let n2396 = load(&a[721]);
+    let n2407 = load(&a[726]);
+    let n2418 = load(&a[730]);
+    let n2451 = load(&a[734]);
+    let n2453 = load(&a[736]);
+    let n2454 = load(&a[737]);
+    let n2456 = load(&a[738]);
+    let n2460 = load(&a[739]);
+    let n2462 = load(&a[741]);
+    let n2466 = load(&a[742]);
+    let n2469 = load(&a[744]);
+    let n2476 = load(&a[745]);
+    let n2478 = load(&a[747]);
+    let n2489 = load(&a[751]);
+    let n2500 = load(&a[757]);
+    let n2534 = load(&a[765]);
+    let n2540 = load(&a[767]);
+    let n2547 = load(&a[770]);
+    let n2553 = load(&a[773]);
+    let n2559 = load(&a[774]);
+    let n2565 = load(&a[776]);
+    let n2574 = load(&a[779]);
+    let n2586 = load(&a[783]);
+    let n2599 = load(&a[789]);
+    let F6_2 = n2356 + n2359 + n2365 + n2371 + n2377 + n2385 - n2396 + n2407;
+    let tau6 = F6_2 - kd6 * s6;
+    let F5_0 = n2418 + (n2451 + n2454 + n2460 - n2466 + n2476 + n2489);
+    let F5_2 = F6_2 + (n2453 + n2456 + n2462 + n2469 - n2478 + n2500);
+    let n2521 = X5_01 * F5_0 - X5_00 * F5_2;
+    let F4_0 = X5_00 * F5_0 + X5_01 * F5_2
+        + (a4_1 * f4_1_0 + n2534 + n2540 + n2547 + n2553 + n2559 + n2565 + n2574 + n2586
+            + n2599);
+    let n2613 = X4_00 * F4_0;
+    let n2617 = X4_01 * F4_0;
+    store(&a[762], n2521);
+    store(&a[793], n2613);
+    store(&a[795], n2617);
+    store(&a[167], tau6);
+}
+/// Task 61 `F_2..5+tau_2..5`: 21 operations (estimate).
+pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
-    let qd4 = load(&a[9]);
-    let kd4 = load(&a[39]);
-    let qdr4 = load(&a[232]);
-    let X2_01 = load(&a[237]);
-    let X2_00 = load(&a[238]);
-    let F4_1 = load(&a[748]);
-    let n2617 = load(&a[750]);
-    let n2618 = load(&a[751]);
-    let n2624 = load(&a[753]);
-    let n2698 = load(&a[768]);
-    let n2702 = load(&a[771]);
-    let n2703 = load(&a[772]);
-    let n2713 = load(&a[774]);
-    let n2718 = load(&a[776]);
-    let n2765 = load(&a[780]);
-    let n2768 = load(&a[782]);
-    let n2775 = load(&a[783]);
-    let n2787 = load(&a[788]);
-    let n2810 = load(&a[789]);
-    let n2813 = load(&a[790]);
-    let n2821 = load(&a[792]);
-    let n2875 = load(&a[793]);
-    let s4 = qd4 - qdr4;
-    let tau4 = -(F4_1 + kd4 * s4);
-    let F3_1 = n2617 + n2618 + n2702;
-    let F3_2 = n2703 - F4_1;
-    let F3_3 = n2624 + n2698;
-    let F2_0 = F3_1 + q3 * F3_3 - n2713 + n2787;
-    let F2_2 = F3_2 + n2718 + (n2765 + n2768 + n2775);
-    let F1_1 = X2_01 * F2_0 - X2_00 * F2_2 + 0.154 * n2810 + 0.154 * n2813 + n2821;
-    let tau1 = -(F1_1 + n2875);
-    store(&a[162], tau1);
+    let X2_00 = load(&a[242]);
+    let X4_01 = load(&a[388]);
+    let X4_00 = load(&a[389]);
+    let n2428 = load(&a[731]);
+    let n2487 = load(&a[749]);
+    let n2492 = load(&a[754]);
+    let n2502 = load(&a[759]);
+    let n2522 = load(&a[763]);
+    let n2523 = load(&a[764]);
+    let n2598 = load(&a[788]);
+    let n2602 = load(&a[791]);
+    let n2604 = load(&a[792]);
+    let n2701 = load(&a[811]);
+    let n2702 = load(&a[812]);
+    let n2787 = load(&a[827]);
+    let F5_4 = n2428 + (n2487 + n2492 + n2502);
+    let F4_3 = n2522 + n2523 + n2604;
+    let F4_5 = F5_4 + (n2598 + n2602);
+    let F3_3 = X4_00 * F4_3 - X4_01 * F4_5 + n2701;
+    let F3_4 = X4_01 * F4_3 + X4_00 * F4_5 + n2702;
+    let n2710 = q3 * F3_3;
+    let n2716 = q3 * F3_4;
+    let n2718 = 0.0203 * F3_4;
+    let F2_3 = F3_4 + n2787;
+    let n2811 = 0.154 * (X2_00 * F2_3);
+    store(&a[814], n2710);
+    store(&a[816], n2716);
+    store(&a[817], n2718);
+    store(&a[828], n2811);
+}
+/// Task 62 `tau_2..3,5+F_2..4`: 29 operations (estimate).
+pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+    let kd3 = load(&a[38]);
+    let a2_8 = load(&a[119]);
+    let a2_9 = load(&a[120]);
+    let a2_10 = load(&a[121]);
+    let a3_7 = load(&a[128]);
+    let a3_9 = load(&a[130]);
+    let a3_10 = load(&a[131]);
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a4_10 = load(&a[141]);
+    let s3 = load(&a[232]);
+    let X2_01 = load(&a[241]);
+    let f2_10_5 = load(&a[303]);
+    let f2_8_5 = load(&a[312]);
+    let f2_9_5 = load(&a[316]);
+    let f3_7_5 = load(&a[372]);
+    let f3_8_0 = load(&a[376]);
+    let f3_9_5 = load(&a[380]);
+    let f4_7_4 = load(&a[482]);
+    let f4_8_4 = load(&a[489]);
+    let f4_10_4 = load(&a[503]);
+    let X5_01 = load(&a[505]);
+    let X5_00 = load(&a[506]);
+    let F5_3 = load(&a[760]);
+    let F5_5 = load(&a[761]);
+    let n2591 = load(&a[786]);
+    let n2679 = load(&a[807]);
+    let n2761 = load(&a[821]);
+    let F4_4 = X5_01 * F5_3 - X5_00 * F5_5
+        + (a4_7 * f4_7_4 + a4_8 * f4_8_4 + n2591 + a4_10 * f4_10_4);
+    let F3_5 = a3_7 * f3_7_5 + n2679 + a3_9 * f3_9_5 + a3_10 * f3_8_0 - F4_4;
+    let n2713 = 0.0203 * F3_5;
+    let tau3 = F3_5 - kd3 * s3;
+    let F2_5 = F3_5 + (n2761 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_10_5);
+    let n2814 = 0.154 * (X2_01 * F2_5);
+    store(&a[815], n2713);
+    store(&a[829], n2814);
+    store(&a[164], tau3);
+}
+/// Task 63 `F_3..4+tau_4`: 9 operations (estimate).
+pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_7 = load(&a[128]);
+    let f3_7_2 = load(&a[371]);
+    let n2521 = load(&a[762]);
+    let n2594 = load(&a[787]);
+    let n2629 = load(&a[797]);
+    let n2659 = load(&a[803]);
+    let n2662 = load(&a[804]);
+    let n2676 = load(&a[806]);
+    let n2688 = load(&a[808]);
+    let F4_1 = n2521 + n2594;
+    let tau4 = -(F4_1 + n2629);
+    let F3_2 = n2659 + n2662 + a3_7 * f3_7_2 + n2676 + n2688 - F4_1;
+    store(&a[813], F3_2);
     store(&a[165], tau4);
 }
-/// Task 64 `adot_3^8..9+tau_2..4+F_2..3`: 26 operations (estimate).
+/// Task 64 `tau_1..4+F_1..3`: 20 operations (estimate).
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_8 = load(&a[69]);
-    let p3_9 = load(&a[70]);
-    let a2_6 = load(&a[117]);
-    let f2_6_1 = load(&a[285]);
-    let f2_7_5 = load(&a[291]);
-    let e3_5 = load(&a[320]);
-    let n867 = load(&a[354]);
-    let n868 = load(&a[355]);
-    let f3_9_5 = load(&a[356]);
-    let n909 = load(&a[360]);
-    let n910 = load(&a[361]);
-    let n913 = load(&a[362]);
-    let X4_01 = load(&a[365]);
-    let X4_00 = load(&a[366]);
-    let F4_0 = load(&a[747]);
-    let F4_2 = load(&a[749]);
-    let n2642 = load(&a[755]);
-    let n2645 = load(&a[756]);
-    let n2675 = load(&a[760]);
-    let n2695 = load(&a[767]);
-    let n2716 = load(&a[775]);
-    let n2741 = load(&a[777]);
-    let n2753 = load(&a[778]);
-    let n2764 = load(&a[779]);
-    let n2767 = load(&a[781]);
-    let n2819 = load(&a[791]);
-    let adot3_8 = -(p3_8 * (n867 + n868 + f2_7_5 * e3_5));
-    let adot3_9 = -(p3_9 * (n909 - n910 + n913 + e3_5 * f3_9_5));
-    let F3_0 = X4_00 * F4_0 - X4_01 * F4_2 + (n2675 + (n2642 + n2645) + n2695);
-    let F2_1 = n2716 - F3_0 + (n2764 + n2767 + (n2753 + (a2_6 * f2_6_1 - n2741)));
+    let X2_01 = load(&a[241]);
+    let X2_00 = load(&a[242]);
+    let n2613 = load(&a[793]);
+    let n2614 = load(&a[794]);
+    let n2617 = load(&a[795]);
+    let n2618 = load(&a[796]);
+    let n2692 = load(&a[809]);
+    let n2693 = load(&a[810]);
+    let F3_2 = load(&a[813]);
+    let n2710 = load(&a[814]);
+    let n2713 = load(&a[815]);
+    let n2716 = load(&a[816]);
+    let n2718 = load(&a[817]);
+    let n2770 = load(&a[823]);
+    let n2779 = load(&a[825]);
+    let n2780 = load(&a[826]);
+    let n2811 = load(&a[828]);
+    let n2814 = load(&a[829]);
+    let n2819 = load(&a[830]);
+    let n2821 = load(&a[831]);
+    let n2875 = load(&a[832]);
+    let F3_0 = n2613 - n2614 + n2692;
+    let F3_1 = n2617 + n2618 + n2693;
+    let F2_0 = F3_1 + n2710 - n2713 + n2779;
+    let F2_1 = n2716 - F3_0 + n2780;
+    let F2_2 = F3_2 + n2718 + n2770;
     let tau2 = F2_1 - n2819;
+    let F1_1 = X2_01 * F2_0 - X2_00 * F2_2 + n2811 + n2814 + n2821;
+    let tau1 = -(F1_1 + n2875);
+    store(&a[162], tau1);
     store(&a[163], tau2);
-    store(&a[195], adot3_8);
-    store(&a[196], adot3_9);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -2853,666 +2930,640 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "stanford",
     preset: "fine",
     grain_tasks: 65,
-    op_critical_path: 47,
+    op_critical_path: 56,
     dof: 6,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "qdr_5+s_5+tau_5",
-            cost: 5,
+            name: "qdr_1+qddr_1+adot_1^2+…",
+            cost: 13,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_6+s_6+tau_6",
-            cost: 5,
+            name: "qdr_2+f_2^1,4,3^1,4..5+…",
+            cost: 17,
             preds: &[],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_2",
-            cost: 8,
+            name: "qdr_4+s_4+wd_4+tau_4",
+            cost: 6,
             preds: &[],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_1+w_1..2+X_2+…",
+            name: "X_2+…",
             cost: 17,
-            preds: &[(2, 1)],
+            preds: &[],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_2+v_2..3+f_2^1,4,3^1,5+…",
-            cost: 17,
-            preds: &[(2, 1)],
+            name: "v_2",
+            cost: 1,
+            preds: &[(3, 1)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_1..3+…",
-            cost: 28,
-            preds: &[(2, 1), (3, 2), (4, 1)],
+            name: "X_4+…",
+            cost: 17,
+            preds: &[],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_3..4+v_2..5+f_2^1,6..7+X_5+…",
-            cost: 37,
-            preds: &[(3, 3), (4, 1)],
+            name: "qddr_2+qdr_3+wd_3..4+…",
+            cost: 15,
+            preds: &[(2, 1), (3, 1), (5, 2)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_3..4+w_3..4+X_4",
-            cost: 37,
-            preds: &[(3, 3), (4, 3)],
+            name: "w_2..4+wd_2..3",
+            cost: 15,
+            preds: &[(0, 2), (1, 2), (2, 1), (3, 2), (5, 2)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1,4..5,7,3^1,4..5,8+…",
-            cost: 22,
-            preds: &[(3, 3), (4, 4), (6, 1), (7, 1)],
+            name: "v_3..4+wd_4+…",
+            cost: 14,
+            preds: &[(2, 1), (3, 1), (4, 1), (5, 2)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1,3..5,7..9,3^1..4,6..7,9+F_2..3+…",
-            cost: 54,
-            preds: &[(3, 2), (4, 5), (5, 1), (6, 1), (7, 2), (8, 7)],
+            name: "X_5",
+            cost: 16,
+            preds: &[],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..3,5..6,8,3^1,3,5..6,8+F_2..3+…",
-            cost: 41,
-            preds: &[(3, 1), (4, 4), (5, 1), (6, 1), (7, 2)],
+            name: "qdr_5+f_2^1,4^1+v_3..5+…",
+            cost: 14,
+            preds: &[(3, 1), (4, 1), (9, 2)],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_4..5+w_4+wd_4+f_4^1,5,5^1",
-            cost: 16,
-            preds: &[(3, 1), (5, 1), (6, 3), (7, 9)],
+            name: "f_2^1..6,3^1,5,7+…",
+            cost: 35,
+            preds: &[(1, 5), (3, 1), (4, 1), (6, 1), (7, 2), (8, 2), (10, 2)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_5+wd_3..5+…",
-            cost: 25,
-            preds: &[(3, 1), (5, 2), (6, 3), (7, 4), (11, 2)],
+            name: "wd_2,4+v_4..5+…",
+            cost: 15,
+            preds: &[(0, 1), (1, 2), (2, 1), (3, 3), (5, 3), (9, 2)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_5",
-            cost: 8,
-            preds: &[],
+            name: "qddr_4+wd_4..5+v_5..6+…",
+            cost: 14,
+            preds: &[(6, 1), (7, 1), (9, 2), (10, 3), (12, 3)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_6.1",
-            cost: 8,
-            preds: &[],
+            name: "qddr_3,6+wd_2..5",
+            cost: 28,
+            preds: &[(3, 2), (5, 2), (6, 3), (7, 2), (8, 2), (9, 2), (12, 4), (13, 2)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_4+w_4..6+wd_4..5+v_5..6+…",
-            cost: 23,
-            preds: &[(0, 1), (5, 1), (6, 5), (7, 4), (13, 1), (14, 1)],
+            name: "wd_2+f_2^1,7..9,3^8+adot_2^7,9,3^4+F_2..3+…",
+            cost: 39,
+            preds: &[(1, 3), (3, 1), (6, 1), (7, 4), (11, 4), (14, 1)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_6.2",
-            cost: 8,
-            preds: &[],
+            name: "f_2^1..5,8..9,3^1..3,6..7+adot_2^1..3,3^1..3+F_2..3",
+            cost: 55,
+            preds: &[(1, 2), (6, 1), (11, 10), (12, 3)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_3+wd_2..3+v_4..6+f_4^1,5^1",
-            cost: 16,
-            preds: &[(2, 1), (5, 2), (6, 3), (7, 2), (13, 1), (16, 1)],
+            name: "f_2^1..2,8,3^1,7,9..10",
+            cost: 14,
+            preds: &[(1, 3), (7, 1), (11, 4)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1,6..9,3^1,7..10+F_2..3+…",
-            cost: 54,
-            preds: &[(3, 2), (4, 3), (5, 1), (6, 2), (7, 1), (8, 4), (17, 2)],
+            name: "f_2^1,4..9,3^4,6..9+adot_2^8,3^6..9+…",
+            cost: 46,
+            preds: &[(1, 6), (4, 1), (7, 4), (8, 1), (11, 7), (14, 3), (17, 6)],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_2^7..10+F_2+…",
-            cost: 54,
-            preds: &[(3, 1), (4, 1), (5, 2), (6, 2), (8, 2), (9, 5), (10, 1), (18, 6)],
+            name: "adot_2^7..10+F_2..3+…",
+            cost: 30,
+            preds: &[(7, 1), (11, 2), (14, 1), (15, 3), (17, 1), (18, 6)],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..4,3^1+adot_2^1..2,3^1..2+F_2..3",
-            cost: 55,
-            preds: &[(4, 2), (5, 1), (6, 3), (8, 3), (9, 6), (10, 4), (18, 1)],
+            name: "f_2^1..6,3^5+adot_2^3..4+F_2",
+            cost: 40,
+            preds: &[(1, 2), (7, 1), (11, 3), (15, 3), (16, 3), (17, 4), (18, 3)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^5,3^7..10+adot_3^8..10+F_2..3",
-            cost: 29,
-            preds: &[(4, 1), (5, 1), (6, 1), (8, 3), (9, 4), (10, 2), (12, 1), (18, 2)],
+            name: "adot_2^1,3^5..6,8..9+f_3^5..6,8..9+F_3",
+            cost: 42,
+            preds: &[
+                (1, 1),
+                (6, 1),
+                (7, 1),
+                (11, 5),
+                (12, 1),
+                (14, 2),
+                (15, 2),
+                (16, 3),
+                (17, 1),
+                (18, 6),
+            ],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_2^3..6,3^3..4",
-            cost: 41,
-            preds: &[(4, 2), (6, 1), (8, 2), (9, 8), (10, 4), (18, 1), (20, 3), (21, 1)],
+            name: "adot_2^8,3^1,3..5+f_3^1,3,5+F_3",
+            cost: 32,
+            preds: &[
+                (1, 1),
+                (6, 1),
+                (7, 1),
+                (11, 2),
+                (15, 2),
+                (16, 5),
+                (17, 1),
+                (18, 2),
+            ],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1,5,7..9+F_3+…",
-            cost: 30,
-            preds: &[(3, 1), (6, 2), (8, 2), (9, 7), (10, 3), (12, 2), (18, 4)],
+            name: "adot_2^2,5..6,3^1..2",
+            cost: 25,
+            preds: &[(1, 1), (11, 2), (16, 4), (18, 3), (20, 3), (22, 2)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_3^5..10+F_3+…",
-            cost: 48,
+            name: "adot_2^4,7..8+F_2",
+            cost: 26,
             preds: &[
-                (4, 1),
-                (6, 1),
-                (8, 2),
-                (9, 5),
-                (10, 4),
-                (12, 2),
+                (1, 1),
+                (11, 1),
+                (15, 4),
+                (16, 2),
                 (18, 5),
-                (21, 3),
-                (23, 6),
+                (19, 2),
+                (20, 1),
+                (22, 1),
             ],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..2,4..9+…",
-            cost: 26,
-            preds: &[(6, 3), (7, 4), (11, 2), (17, 2)],
+            name: "adot_3^5..6+F_3",
+            cost: 18,
+            preds: &[(1, 1), (18, 4), (20, 1), (21, 2), (22, 2)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_4..6",
-            cost: 7,
-            preds: &[(0, 1), (6, 1), (7, 1), (11, 3), (13, 1), (16, 1)],
+            name: "X_6",
+            cost: 16,
+            preds: &[],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_4..6+v_6+w_6+f_6^1",
-            cost: 18,
-            preds: &[
-                (0, 1),
-                (1, 1),
-                (6, 1),
-                (11, 4),
-                (13, 1),
-                (14, 1),
-                (15, 2),
-                (17, 2),
-                (26, 2),
-            ],
+            name: "qdr_6+w_4..6+…",
+            cost: 16,
+            preds: &[(1, 1), (2, 1), (5, 1), (7, 2), (9, 2), (12, 1), (26, 2)],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..3,5..8+adot_4^3,5..6+F_4+…",
-            cost: 25,
-            preds: &[(6, 2), (7, 2), (11, 1), (12, 1), (25, 4)],
+            name: "w_3..5+v_5..6+…",
+            cost: 14,
+            preds: &[(5, 1), (6, 1), (7, 5), (8, 1), (9, 2), (10, 1), (12, 1), (26, 2)],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1,7..8,5^1,4..5,7..8+…",
-            cost: 21,
-            preds: &[(6, 2), (7, 1), (11, 2), (15, 3), (26, 3)],
+            name: "adot_3^7..10+…",
+            cost: 36,
+            preds: &[
+                (7, 1),
+                (8, 1),
+                (10, 1),
+                (11, 2),
+                (15, 2),
+                (16, 1),
+                (18, 9),
+                (19, 1),
+                (21, 4),
+                (28, 1),
+            ],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..2,4,6..10+F_4+…",
-            cost: 51,
-            preds: &[
-                (5, 1),
-                (7, 1),
-                (11, 3),
-                (12, 1),
-                (15, 2),
-                (17, 1),
-                (25, 6),
-                (26, 1),
-                (29, 2),
-            ],
+            name: "v_4..6+w_4..6+f_4^1,5,5^1,4",
+            cost: 16,
+            preds: &[(5, 2), (7, 1), (10, 1), (12, 2), (26, 2)],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1,3..5,8..9+F_4+…",
+            name: "f_4^1..5,7,9+…",
             cost: 25,
-            preds: &[(6, 1), (11, 2), (25, 5), (27, 1)],
+            preds: &[(7, 1), (10, 2), (12, 1), (27, 2), (30, 3)],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1,7,9..10+adot_4^7..10+F_4+…",
-            cost: 29,
-            preds: &[
-                (6, 2),
-                (11, 2),
-                (17, 1),
-                (25, 4),
-                (26, 1),
-                (28, 1),
-                (29, 1),
-                (31, 1),
-            ],
+            name: "f_4^1,5^1,6^1+v_5..6+w_5+…",
+            cost: 16,
+            preds: &[(7, 1), (8, 2), (9, 2), (10, 2), (26, 2), (28, 2)],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1,4..5,7..10+adot_4^4..5,9..10+F_4",
-            cost: 41,
-            preds: &[
-                (6, 2),
-                (7, 1),
-                (11, 1),
-                (12, 2),
-                (17, 1),
-                (25, 6),
-                (28, 3),
-                (29, 1),
-                (31, 2),
-            ],
+            name: "f_4^4,7..10+F_4+…",
+            cost: 18,
+            preds: &[(7, 1), (8, 1), (10, 1), (13, 2), (28, 2), (31, 4), (32, 1)],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_4^1..4,6+F_4",
-            cost: 30,
-            preds: &[(25, 3), (28, 6), (30, 6), (31, 2), (32, 1), (33, 3)],
+            name: "wd_4..6",
+            cost: 17,
+            preds: &[
+                (5, 2),
+                (8, 3),
+                (9, 2),
+                (10, 2),
+                (14, 4),
+                (26, 2),
+                (27, 1),
+                (32, 1),
+            ],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_5..6+…",
-            cost: 15,
+            name: "f_4^1,7..10+adot_4^2,7..9+…",
+            cost: 53,
             preds: &[
-                (0, 1),
-                (6, 2),
-                (7, 2),
-                (12, 1),
-                (13, 1),
-                (14, 1),
-                (16, 1),
-                (17, 1),
-                (27, 1),
+                (7, 1),
+                (8, 1),
+                (10, 1),
+                (14, 2),
+                (27, 3),
+                (28, 2),
+                (30, 3),
+                (31, 5),
+                (32, 1),
             ],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,6^1,7+v_6+w_6+…",
-            cost: 18,
-            preds: &[(1, 1), (11, 2), (14, 1), (15, 4), (16, 1), (17, 1), (26, 3)],
+            name: "f_5^1,3..4,7+…",
+            cost: 14,
+            preds: &[(8, 1), (13, 1), (27, 4), (28, 2), (30, 2)],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_6+wd_5..6+f_5^1,3,5,8+F_5",
-            cost: 15,
-            preds: &[(6, 1), (13, 1), (15, 1), (27, 1), (29, 1), (36, 1)],
+            name: "f_5^1,4,7..8,10+w_6+…",
+            cost: 29,
+            preds: &[(26, 2), (27, 1), (28, 5), (30, 3), (32, 3), (36, 3)],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^10,5^1,3,8,6^1..2,4..5,7..8+…",
-            cost: 23,
-            preds: &[(11, 2), (15, 2), (17, 2), (26, 2), (27, 2), (36, 3)],
+            name: "f_4^1..2,4,7..9,5^1,7,9+F_4..5+…",
+            cost: 53,
+            preds: &[
+                (8, 1),
+                (13, 2),
+                (27, 3),
+                (30, 2),
+                (31, 8),
+                (32, 2),
+                (33, 1),
+                (34, 3),
+                (36, 1),
+                (37, 3),
+            ],
             run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "e_5+f_5^1,7,10+wd_6+…",
-            cost: 23,
+            name: "f_4^7,10,5^1,5,8..10+adot_4^10,5^8..10+F_4..5+…",
+            cost: 47,
             preds: &[
-                (6, 1),
-                (11, 3),
-                (12, 2),
-                (14, 1),
-                (15, 4),
-                (16, 1),
-                (17, 2),
-                (26, 2),
-                (27, 2),
-                (36, 1),
+                (8, 1),
+                (13, 2),
+                (27, 1),
+                (28, 3),
+                (30, 2),
+                (32, 3),
+                (33, 2),
+                (34, 2),
+                (36, 4),
+                (37, 1),
             ],
             run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^7,5^1,7..9+F_5",
-            cost: 36,
-            preds: &[
-                (11, 1),
-                (12, 3),
-                (15, 4),
-                (17, 1),
-                (26, 2),
-                (29, 3),
-                (35, 1),
-                (38, 1),
-                (39, 3),
-            ],
+            name: "v_6+w_6+f_6^1",
+            cost: 13,
+            preds: &[(13, 1), (27, 4), (28, 2), (30, 4)],
             run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^7..8,10+F_4",
-            cost: 29,
+            name: "wd_4..6+f_6^1..2,4,6+F_6+…",
+            cost: 32,
             preds: &[
-                (11, 1),
-                (25, 4),
-                (28, 2),
-                (29, 1),
-                (30, 3),
-                (31, 2),
-                (32, 1),
-                (33, 3),
-                (38, 2),
-                (40, 1),
+                (6, 1),
+                (12, 1),
+                (13, 1),
+                (26, 2),
+                (27, 1),
+                (28, 1),
+                (30, 1),
+                (40, 3),
             ],
             run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_4^7..10+…",
-            cost: 43,
+            name: "f_4^1,3..9+F_4+…",
+            cost: 52,
             preds: &[
-                (15, 1),
-                (17, 1),
-                (25, 3),
-                (28, 1),
-                (29, 1),
-                (30, 5),
-                (31, 1),
-                (32, 6),
-                (33, 5),
-                (41, 4),
+                (6, 1),
+                (7, 1),
+                (10, 1),
+                (12, 1),
+                (13, 1),
+                (28, 2),
+                (30, 3),
+                (31, 11),
+                (33, 2),
+                (41, 1),
             ],
             run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..4,6..7,9..10+F_5",
-            cost: 36,
-            preds: &[(12, 1), (27, 1), (29, 3), (35, 1), (36, 3), (37, 1), (38, 2)],
+            name: "f_4^5,7+adot_4^6..7+F_4",
+            cost: 28,
+            preds: &[(27, 1), (30, 1), (31, 2), (33, 4), (35, 3), (38, 5), (42, 7)],
             run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^4..9+F_5+…",
+            name: "f_5^1..2,4,6..9+F_5+…",
             cost: 42,
-            preds: &[
-                (11, 1),
-                (15, 3),
-                (17, 1),
-                (26, 1),
-                (27, 1),
-                (29, 3),
-                (36, 2),
-                (37, 3),
-                (38, 1),
-                (39, 1),
-            ],
+            preds: &[(13, 1), (27, 2), (32, 1), (36, 7), (41, 1)],
             run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1,5,7..8+…",
-            cost: 25,
-            preds: &[(11, 1), (15, 3), (16, 1), (26, 1), (27, 5), (36, 3)],
+            name: "f_5^7,6^1..2,4..6,8..9+F_5..6+…",
+            cost: 29,
+            preds: &[(27, 1), (32, 1), (36, 1), (40, 7)],
             run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,7..8,10,6^1,6..10+F_5..6",
-            cost: 38,
-            preds: &[
-                (15, 1),
-                (17, 1),
-                (27, 1),
-                (29, 3),
-                (35, 2),
-                (36, 1),
-                (38, 4),
-                (39, 2),
-                (45, 7),
-            ],
+            name: "v_6+w_6+f_6^1,4..5,7..8,10+…",
+            cost: 29,
+            preds: &[(8, 1), (13, 1), (26, 2), (28, 2), (32, 3), (40, 5)],
             run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_5^6..10+…",
-            cost: 55,
+            name: "f_5^7..8,10,6^1,7..10+F_5..6+…",
+            cost: 45,
             preds: &[
-                (6, 2),
+                (9, 2),
                 (13, 1),
-                (15, 1),
-                (17, 1),
-                (29, 2),
-                (37, 1),
-                (39, 5),
-                (40, 4),
-                (43, 4),
-                (44, 9),
-                (46, 3),
+                (32, 1),
+                (34, 4),
+                (37, 5),
+                (40, 3),
+                (45, 1),
+                (46, 6),
             ],
             run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^4+F_5",
-            cost: 14,
-            preds: &[(27, 1), (36, 1), (38, 1), (40, 1), (43, 1), (44, 4), (46, 1)],
+            name: "f_5^1,3,5..9,6^4,7,9+F_5..6+…",
+            cost: 47,
+            preds: &[
+                (14, 3),
+                (27, 1),
+                (30, 1),
+                (32, 1),
+                (36, 4),
+                (37, 5),
+                (45, 3),
+                (46, 2),
+            ],
             run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_6+f_6^1..2,4,6..7+F_6+…",
-            cost: 27,
+            name: "adot_4^8,10,5^9..10",
+            cost: 37,
             preds: &[
-                (14, 1),
-                (15, 2),
-                (16, 1),
-                (26, 1),
-                (27, 3),
-                (36, 2),
-                (39, 1),
-                (45, 1),
+                (27, 1),
+                (28, 1),
+                (31, 1),
+                (32, 1),
+                (33, 2),
+                (35, 3),
+                (36, 1),
+                (37, 1),
+                (38, 4),
+                (39, 5),
+                (42, 4),
+                (44, 1),
+                (47, 1),
+                (48, 1),
             ],
             run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..5,7..9+F_6+…",
-            cost: 38,
+            name: "adot_5^1..7",
+            cost: 51,
             preds: &[
-                (15, 1),
-                (16, 1),
-                (27, 3),
-                (35, 2),
-                (36, 1),
+                (33, 1),
+                (36, 2),
                 (37, 1),
-                (38, 8),
+                (38, 1),
                 (39, 3),
-                (45, 3),
+                (44, 8),
+                (45, 1),
+                (47, 1),
+                (48, 7),
             ],
             run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,6^8,10+F_5..6+…",
-            cost: 31,
-            preds: &[
-                (1, 1),
-                (27, 1),
-                (29, 1),
-                (36, 1),
-                (37, 1),
-                (38, 2),
-                (39, 1),
-                (40, 2),
-                (43, 1),
-                (44, 1),
-                (45, 4),
-                (46, 2),
-                (49, 1),
-                (50, 4),
-            ],
+            name: "adot_5^8",
+            cost: 10,
+            preds: &[(33, 1), (36, 1), (39, 2), (44, 1), (45, 1), (47, 1), (48, 2)],
             run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_5^1..5",
-            cost: 33,
-            preds: &[(29, 1), (37, 2), (39, 2), (43, 6), (44, 3), (48, 1), (51, 1)],
+            name: "f_6^1..3,5..9+F_6+…",
+            cost: 45,
+            preds: &[(14, 2), (40, 3), (41, 3), (45, 9), (46, 3)],
             run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_6^1..7,9+…",
-            cost: 34,
-            preds: &[(27, 1), (36, 3), (38, 2), (45, 2), (46, 2), (49, 3), (50, 8)],
+            name: "wd_6+f_6^8..10+F_6+…",
+            cost: 19,
+            preds: &[(26, 2), (34, 2), (45, 2), (46, 4)],
             run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^6..7+adot_6^7..9+F_6+…",
-            cost: 12,
-            preds: &[(14, 1), (37, 1), (38, 3), (45, 2), (46, 1), (50, 2)],
+            name: "adot_6^1..5",
+            cost: 33,
+            preds: &[(41, 4), (45, 4), (47, 1), (48, 1), (52, 6)],
             run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^5,7,9..10+F_6+…",
-            cost: 12,
-            preds: &[(16, 1), (38, 2), (45, 2), (46, 2), (49, 2), (50, 2)],
+            name: "F_5..6+tau_5..6+…",
+            cost: 26,
+            preds: &[
+                (9, 2),
+                (26, 2),
+                (39, 1),
+                (41, 4),
+                (44, 2),
+                (47, 3),
+                (48, 4),
+                (52, 3),
+                (53, 1),
+            ],
             run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_3..6+tau_3,5..6+…",
-            cost: 25,
+            name: "adot_6^6..10+…",
+            cost: 49,
             preds: &[
-                (6, 2),
-                (13, 1),
-                (21, 1),
-                (32, 1),
-                (38, 1),
-                (39, 1),
-                (43, 2),
-                (44, 3),
+                (32, 2),
+                (37, 1),
+                (41, 1),
+                (45, 2),
                 (46, 2),
-                (49, 1),
-                (50, 1),
-                (54, 1),
+                (47, 8),
+                (48, 2),
+                (52, 7),
+                (53, 3),
                 (55, 1),
             ],
             run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^8+F_6+…",
-            cost: 22,
-            preds: &[
-                (14, 1),
-                (16, 1),
-                (27, 2),
-                (35, 1),
-                (45, 4),
-                (46, 1),
-                (49, 1),
-                (50, 4),
-            ],
+            name: "F_6+tau_6",
+            cost: 8,
+            preds: &[(26, 2), (47, 4), (52, 2), (53, 1)],
             run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_6^5..10",
-            cost: 27,
+            name: "f_4^5..6+tau_4..6+F_4..5+…",
+            cost: 29,
             preds: &[
-                (45, 2),
-                (49, 3),
-                (50, 3),
-                (51, 2),
-                (53, 6),
-                (54, 5),
-                (55, 4),
-                (57, 1),
+                (5, 2),
+                (10, 1),
+                (13, 2),
+                (26, 2),
+                (31, 2),
+                (35, 2),
+                (38, 1),
+                (39, 2),
+                (42, 3),
+                (44, 1),
+                (45, 1),
+                (47, 1),
+                (48, 2),
+                (57, 2),
             ],
             run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_6^7..10",
-            cost: 16,
-            preds: &[(46, 2), (47, 1), (49, 1), (56, 1), (58, 4)],
+            name: "adot_4^1..6,9",
+            cost: 40,
+            preds: &[
+                (27, 1),
+                (28, 1),
+                (31, 1),
+                (33, 2),
+                (35, 3),
+                (38, 5),
+                (42, 7),
+                (43, 2),
+                (58, 2),
+            ],
             run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_4..6+tau_4,6",
-            cost: 25,
+            name: "F_4..6+tau_4..6",
+            cost: 40,
             preds: &[
-                (7, 2),
-                (14, 1),
-                (16, 1),
-                (30, 1),
-                (31, 1),
-                (33, 1),
-                (40, 1),
+                (5, 2),
+                (9, 2),
+                (27, 1),
+                (33, 2),
+                (35, 1),
+                (38, 6),
+                (39, 3),
+                (41, 1),
+                (42, 3),
                 (44, 2),
+                (45, 1),
                 (46, 1),
-                (49, 1),
-                (50, 1),
-                (54, 2),
-                (55, 3),
+                (47, 3),
+                (48, 4),
+                (52, 2),
+                (53, 1),
+                (57, 1),
             ],
             run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_2,4..6+F_2,4..5",
-            cost: 16,
+            name: "F_2..5+tau_2..5",
+            cost: 21,
             preds: &[
                 (3, 1),
-                (6, 1),
-                (7, 1),
-                (13, 1),
-                (19, 1),
-                (40, 1),
-                (41, 2),
+                (5, 2),
+                (19, 2),
+                (21, 1),
+                (38, 1),
+                (39, 2),
+                (42, 1),
                 (43, 1),
-                (44, 1),
-                (46, 1),
-                (51, 1),
-                (56, 1),
-                (57, 1),
-                (60, 1),
+                (48, 1),
+                (55, 3),
             ],
             run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_2..6+F_2..5",
-            cost: 16,
+            name: "tau_2..3,5+F_2..4",
+            cost: 29,
             preds: &[
-                (0, 1),
-                (2, 1),
-                (7, 2),
-                (19, 1),
-                (21, 1),
-                (30, 1),
-                (33, 1),
-                (34, 1),
-                (48, 1),
-                (56, 1),
-                (57, 1),
-                (60, 3),
+                (3, 1),
+                (6, 1),
+                (9, 2),
+                (15, 2),
+                (16, 2),
+                (18, 4),
+                (35, 1),
+                (38, 1),
+                (42, 2),
+                (55, 2),
             ],
             run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "tau_1..4+F_1..3+…",
-            cost: 26,
-            preds: &[
-                (2, 1),
-                (3, 2),
-                (5, 1),
-                (6, 1),
-                (9, 1),
-                (10, 1),
-                (19, 1),
-                (20, 1),
-                (23, 2),
-                (24, 1),
-                (56, 1),
-                (61, 3),
-                (62, 4),
-            ],
+            name: "F_3..4+tau_4",
+            cost: 9,
+            preds: &[(2, 1), (15, 1), (18, 1), (21, 2), (22, 1), (43, 1), (60, 1)],
             run: |a| task_63(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_3^8..9+tau_2..4+F_2..3",
-            cost: 26,
+            name: "tau_1..4+F_1..3",
+            cost: 20,
             preds: &[
-                (4, 1),
-                (7, 2),
-                (8, 1),
-                (9, 2),
-                (10, 2),
-                (19, 2),
+                (0, 2),
+                (1, 1),
+                (3, 2),
                 (20, 2),
-                (21, 4),
-                (24, 4),
-                (61, 1),
+                (21, 1),
+                (24, 1),
+                (25, 1),
+                (58, 2),
+                (60, 2),
+                (61, 4),
                 (62, 2),
+                (63, 1),
             ],
             run: |a| task_64(a.try_into().expect("arena sized by GRAPH")),
         },

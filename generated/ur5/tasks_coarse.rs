@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 767;
-/// Task 0 `X_2..3+v_2..3+w_2..3+…`: 55 operations (estimate).
+pub const ARENA_LEN: usize = 785;
+/// Task 0 `X_2..3+v_2..3+…`: 52 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
     let qd1 = load(&a[6]);
+    let qd2 = load(&a[7]);
     let q_d1 = load(&a[12]);
     let qd_d1 = load(&a[18]);
     let qdd_d1 = load(&a[24]);
@@ -25,45 +26,57 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let X2_20 = sincos_q2.1;
     let v2_t1 = qd1 * X2_20;
     let v2_t2 = qd1 * sin_q2;
-    let w2_t1 = qdr1 * X2_20;
-    let w2_t2 = qdr1 * sin_q2;
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
     let X3_20 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
     let v3_t1 = v2_t1 * X3_00;
     let v3_t2 = v2_t2 * X3_20;
+    let v3_0 = v3_t2 - v3_t1;
     let v3_t3 = v2_t1 * X3_20;
     let v3_t4 = v2_t2 * X3_00;
     let v3_4 = 0.425 * v2_t1;
-    let w3_t1 = w2_t1 * X3_00;
-    let w3_t2 = w2_t2 * X3_20;
-    let w3_t3 = w2_t1 * X3_20;
-    let w3_t4 = w2_t2 * X3_00;
-    store(&a[228], qddr1);
-    store(&a[229], s1);
-    store(&a[237], sin_q2);
-    store(&a[238], X2_20);
-    store(&a[239], v2_t1);
-    store(&a[240], v2_t2);
-    store(&a[241], w2_t1);
-    store(&a[242], w2_t2);
-    store(&a[282], X3_20);
-    store(&a[283], X3_00);
-    store(&a[284], v3_t1);
-    store(&a[285], v3_t2);
-    store(&a[287], v3_t3);
-    store(&a[288], v3_t4);
-    store(&a[291], v3_4);
-    store(&a[294], w3_t1);
-    store(&a[295], w3_t2);
-    store(&a[297], w3_t3);
-    store(&a[298], w3_t4);
+    let n599 = qd2 * X3_20;
+    let f3_1_t1 = 0.5 * v3_0;
+    store(&a[228], qdr1);
+    store(&a[229], qddr1);
+    store(&a[230], s1);
+    store(&a[240], sin_q2);
+    store(&a[241], X2_20);
+    store(&a[242], v2_t1);
+    store(&a[243], v2_t2);
+    store(&a[284], X3_20);
+    store(&a[285], X3_00);
+    store(&a[286], v3_t1);
+    store(&a[287], v3_t2);
+    store(&a[288], v3_0);
+    store(&a[289], v3_t3);
+    store(&a[290], v3_t4);
+    store(&a[293], v3_4);
+    store(&a[294], n599);
+    store(&a[318], f3_1_t1);
     store(&a[170], adot1_3);
 }
-/// Task 1 `qddr_2..4+wd_3..5+X_4..5+…`: 31 operations (estimate).
+/// Task 1 `qdr_2..3+w_3`: 7 operations (estimate).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let q5 = load(&a[4]);
+    let q2 = load(&a[1]);
+    let q3 = load(&a[2]);
+    let q_d2 = load(&a[13]);
+    let q_d3 = load(&a[14]);
+    let qd_d2 = load(&a[19]);
+    let qd_d3 = load(&a[20]);
+    let lambda2 = load(&a[31]);
+    let lambda3 = load(&a[32]);
+    let qdr2_t1 = lambda2 * (q2 - q_d2);
+    let qdr2 = qd_d2 - qdr2_t1;
+    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
+    let w3_1 = qdr2 + qdr3;
+    store(&a[231], qdr2_t1);
+    store(&a[232], qdr2);
+    store(&a[235], qdr3);
+    store(&a[304], w3_1);
+}
+/// Task 2 `qddr_2..4+wd_3..4+…`: 12 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qd3 = load(&a[8]);
     let qd4 = load(&a[9]);
@@ -82,894 +95,634 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
     let n450 = qddr2_t1 - qdd_d2;
     let wd3_1 = qddr2 + qddr3;
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
-    let X4_20 = sincos_q4.1;
-    let n1172 = 0.39225 * (wd3_1 * X4_20);
     let wd4_1 = qddr4 + wd3_1;
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let X5_01 = sincos_q5.0;
-    let n1647 = wd4_1 * X5_01;
-    store(&a[231], qddr2);
+    store(&a[233], qddr2);
     store(&a[274], n450);
-    store(&a[307], wd3_1);
-    store(&a[371], X4_20);
-    store(&a[398], n1172);
-    store(&a[400], wd4_1);
-    store(&a[477], X5_01);
-    store(&a[501], n1647);
+    store(&a[308], wd3_1);
+    store(&a[395], wd4_1);
 }
-/// Task 2 `qdr_2..4+f_2^1,3^1,4+v_3..5+w_3..5+…`: 24 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let q3 = load(&a[2]);
+/// Task 3 `v_3..5+X_4..5+…`: 45 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
+    let q5 = load(&a[4]);
     let qd2 = load(&a[7]);
     let qd3 = load(&a[8]);
     let qd4 = load(&a[9]);
-    let q_d2 = load(&a[13]);
-    let q_d3 = load(&a[14]);
     let q_d4 = load(&a[15]);
-    let qd_d2 = load(&a[19]);
-    let qd_d3 = load(&a[20]);
     let qd_d4 = load(&a[21]);
-    let lambda2 = load(&a[31]);
-    let lambda3 = load(&a[32]);
     let lambda4 = load(&a[33]);
-    let X4_20 = load(&a[371]);
-    let X5_01 = load(&a[477]);
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    let qdr2 = qd_d2 - qdr2_t1;
-    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
+    let kd4 = load(&a[39]);
+    let w3_1 = load(&a[304]);
     let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
-    let f2_1_t6 = qdr2_t1 - qd_d2;
+    let s4 = qd4 - qdr4;
     let v3_1 = qd2 + qd3;
-    let w3_1 = qdr2 + qdr3;
-    let e3_1 = v3_1 - w3_1;
-    let f3_1_t2 = 0.5 * v3_1;
-    let f3_4_t1 = w3_1 * f3_1_t2;
-    let n1101 = 0.39225 * (v3_1 * X4_20);
-    let v4_1 = qd4 + v3_1;
-    let n1130 = 0.39225 * (w3_1 * X4_20);
-    let w4_1 = qdr4 + w3_1;
-    let e4_1 = v4_1 - w4_1;
-    let n1585 = v4_1 * X5_01;
-    let n1610 = w4_1 * X5_01;
-    store(&a[230], qdr2);
-    store(&a[233], qdr3);
-    store(&a[234], qdr4);
-    store(&a[254], f2_1_t6);
-    store(&a[293], v3_1);
-    store(&a[303], w3_1);
-    store(&a[313], e3_1);
-    store(&a[317], f3_1_t2);
-    store(&a[334], f3_4_t1);
-    store(&a[375], n1101);
-    store(&a[377], v4_1);
-    store(&a[385], n1130);
-    store(&a[389], w4_1);
-    store(&a[406], e4_1);
-    store(&a[479], n1585);
-    store(&a[487], n1610);
-}
-/// Task 3 `X_4`: 8 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
     let sin_q4 = sincos_q4.0;
-    store(&a[370], sin_q4);
+    let X4_20 = sincos_q4.1;
+    let n1100 = v3_1 * X4_20;
+    let v4_1 = qd4 + v3_1;
+    let w4_1 = qdr4 + w3_1;
+    let e4_1 = v4_1 - w4_1;
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_01 = sincos_q5.0;
+    let X5_00 = sincos_q5.1;
+    let n1585 = v4_1 * X5_01;
+    let n1589 = v4_1 * X5_00;
+    let w5_t2 = w4_1 * X5_00;
+    let n2822 = kd4 * s4;
+    store(&a[236], qdr4);
+    store(&a[296], v3_1);
+    store(&a[366], sin_q4);
+    store(&a[367], X4_20);
+    store(&a[372], n1100);
+    store(&a[374], v4_1);
+    store(&a[384], w4_1);
+    store(&a[401], e4_1);
+    store(&a[476], X5_01);
+    store(&a[477], X5_00);
+    store(&a[478], n1585);
+    store(&a[480], n1589);
+    store(&a[487], w5_t2);
+    store(&a[752], n2822);
 }
-/// Task 4 `v_3..5+w_3..5+X_5..6+…`: 50 operations (estimate).
+/// Task 4 `v_3..6+X_6+…`: 46 operations (estimate).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let q6 = load(&a[5]);
+    let qd2 = load(&a[7]);
+    let qd5 = load(&a[10]);
     let q_d5 = load(&a[16]);
     let qd_d5 = load(&a[22]);
     let lambda5 = load(&a[34]);
-    let qdr4 = load(&a[234]);
-    let v3_t1 = load(&a[284]);
-    let v3_t2 = load(&a[285]);
-    let v3_t3 = load(&a[287]);
-    let v3_t4 = load(&a[288]);
-    let w3_t1 = load(&a[294]);
-    let w3_t2 = load(&a[295]);
-    let w3_t3 = load(&a[297]);
-    let w3_t4 = load(&a[298]);
-    let sin_q4 = load(&a[370]);
-    let X4_20 = load(&a[371]);
-    let w4_1 = load(&a[389]);
-    let X5_01 = load(&a[477]);
-    let n1610 = load(&a[487]);
+    let kd5 = load(&a[40]);
+    let X3_00 = load(&a[285]);
+    let v3_t1 = load(&a[286]);
+    let v3_t2 = load(&a[287]);
+    let v3_0 = load(&a[288]);
+    let v3_t3 = load(&a[289]);
+    let v3_t4 = load(&a[290]);
+    let n599 = load(&a[294]);
+    let sin_q4 = load(&a[366]);
+    let X4_20 = load(&a[367]);
+    let X5_01 = load(&a[476]);
+    let X5_00 = load(&a[477]);
+    let n1585 = load(&a[478]);
+    let n1589 = load(&a[480]);
     let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let v3_0 = v3_t2 - v3_t1;
+    let s5 = qd5 - qdr5;
     let v3_t5 = v3_t3 + v3_t4;
-    let w3_0 = w3_t2 - w3_t1;
-    let w3_t5 = w3_t3 + w3_t4;
+    let v3_3 = 0.425 * (qd2 * X3_00)
+        + (0.016149999999999998 * v3_t4 + 0.016149999999999998 * v3_t3);
+    let v3_5 = 0.425 * n599
+        + (0.016149999999999998 * v3_t2 - 0.016149999999999998 * v3_t1);
     let v4_0 = v3_t5 * X4_20 - v3_0 * sin_q4;
     let v4_2 = v3_0 * X4_20 + v3_t5 * sin_q4;
+    let v5_0 = v4_0 * X5_00 + n1585;
+    let v5_1 = n1589 - v4_0 * X5_01;
+    let wd5_t1 = qdr5 * v5_0;
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_20 = sincos_q6.0;
+    let X6_00 = sincos_q6.1;
+    let n2055 = v5_0 * X6_00;
+    let n2059 = v5_0 * X6_20;
+    let n2715 = kd5 * s5;
+    store(&a[237], qdr5);
+    store(&a[291], v3_t5);
+    store(&a[292], v3_3);
+    store(&a[295], v3_5);
+    store(&a[368], v4_0);
+    store(&a[369], v4_2);
+    store(&a[479], v5_0);
+    store(&a[481], v5_1);
+    store(&a[495], wd5_t1);
+    store(&a[582], X6_20);
+    store(&a[583], X6_00);
+    store(&a[584], n2055);
+    store(&a[585], n2059);
+    store(&a[729], n2715);
+}
+/// Task 5 `w_2..5+wd_4..5+…`: 46 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr1 = load(&a[228]);
+    let qdr2 = load(&a[232]);
+    let sin_q2 = load(&a[240]);
+    let X2_20 = load(&a[241]);
+    let X3_20 = load(&a[284]);
+    let X3_00 = load(&a[285]);
+    let w3_1 = load(&a[304]);
+    let wd3_1 = load(&a[308]);
+    let sin_q4 = load(&a[366]);
+    let X4_20 = load(&a[367]);
+    let w4_1 = load(&a[384]);
+    let wd4_1 = load(&a[395]);
+    let X5_01 = load(&a[476]);
+    let X5_00 = load(&a[477]);
+    let w5_t2 = load(&a[487]);
+    let w2_t1 = qdr1 * X2_20;
+    let w2_t2 = qdr1 * sin_q2;
+    let w3_t1 = w2_t1 * X3_00;
+    let w3_t2 = w2_t2 * X3_20;
+    let w3_0 = w3_t2 - w3_t1;
+    let w3_t3 = w2_t1 * X3_20;
+    let w3_t4 = w2_t2 * X3_00;
+    let w3_t5 = w3_t3 + w3_t4;
+    let w3_3 = 0.425 * (qdr2 * X3_00)
+        + (0.016149999999999998 * w3_t4 + 0.016149999999999998 * w3_t3);
+    let w3_4 = 0.425 * w2_t1;
+    let w3_5 = 0.425 * (qdr2 * X3_20)
+        + (0.016149999999999998 * w3_t2 - 0.016149999999999998 * w3_t1);
     let w4_t1 = w3_0 * sin_q4;
     let w4_t2 = w3_t5 * X4_20;
     let w4_0 = w4_t2 - w4_t1;
     let w4_2 = w3_0 * X4_20 + w3_t5 * sin_q4;
-    let n1142 = qdr4 * v4_2;
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let X5_00 = sincos_q5.1;
-    let n1587 = v4_0 * X5_01;
-    let w5_0 = w4_0 * X5_00 + n1610;
-    let w5_t1 = w4_0 * X5_01;
-    let w5_t2 = w4_1 * X5_00;
-    let w5_1 = w5_t2 - w5_t1;
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let X6_20 = sincos_q6.0;
-    let X6_00 = sincos_q6.1;
-    store(&a[235], qdr5);
-    store(&a[286], v3_0);
-    store(&a[289], v3_t5);
-    store(&a[296], w3_0);
-    store(&a[299], w3_t5);
-    store(&a[372], v4_0);
-    store(&a[373], v4_2);
-    store(&a[378], w4_t1);
-    store(&a[379], w4_t2);
-    store(&a[380], w4_0);
-    store(&a[381], w4_2);
-    store(&a[391], n1142);
-    store(&a[478], X5_00);
-    store(&a[481], n1587);
-    store(&a[488], w5_0);
-    store(&a[489], w5_t1);
-    store(&a[490], w5_t2);
-    store(&a[491], w5_1);
-    store(&a[578], X6_20);
-    store(&a[579], X6_00);
-}
-/// Task 5 `wd_2..4+v_3..4+w_3..4`: 50 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[7]);
-    let qddr1 = load(&a[228]);
-    let qdr2 = load(&a[230]);
-    let qddr2 = load(&a[231]);
-    let sin_q2 = load(&a[237]);
-    let X2_20 = load(&a[238]);
-    let v2_t2 = load(&a[240]);
-    let X3_20 = load(&a[282]);
-    let X3_00 = load(&a[283]);
-    let v3_t1 = load(&a[284]);
-    let v3_t2 = load(&a[285]);
-    let v3_t3 = load(&a[287]);
-    let v3_t4 = load(&a[288]);
-    let v3_1 = load(&a[293]);
-    let w3_t1 = load(&a[294]);
-    let w3_t2 = load(&a[295]);
-    let w3_t3 = load(&a[297]);
-    let w3_t4 = load(&a[298]);
-    let sin_q4 = load(&a[370]);
-    let X4_20 = load(&a[371]);
-    let n1101 = load(&a[375]);
-    let n1130 = load(&a[385]);
-    let wd2_t1 = qdr2 * v2_t2;
-    let wd2_t3 = qddr1 * X2_20;
-    let n268 = 9.81 * X2_20;
-    let wd2_0 = wd2_t1 - wd2_t3;
-    let wd2_5 = 0.13585 * wd2_t1 + (-0.13585 * wd2_t3 - 9.81 * sin_q2);
-    let v3_3 = 0.425 * (qd2 * X3_00)
-        + (0.016149999999999998 * v3_t4 + 0.016149999999999998 * v3_t3);
-    let v3_5 = 0.425 * (qd2 * X3_20)
-        + (0.016149999999999998 * v3_t2 - 0.016149999999999998 * v3_t1);
-    let w3_3 = 0.425 * (qdr2 * X3_00)
-        + (0.016149999999999998 * w3_t4 + 0.016149999999999998 * w3_t3);
-    let w3_5 = 0.425 * (qdr2 * X3_20)
-        + (0.016149999999999998 * w3_t2 - 0.016149999999999998 * w3_t1);
-    let n694 = 0.425 * (qddr2 * X3_20);
-    let v4_t1 = v3_3 * sin_q4 + 0.39225 * (v3_1 * sin_q4) + v3_5 * X4_20;
-    let v4_t2 = n1101 + v3_3 * X4_20;
-    let v4_t3 = v3_5 * sin_q4;
-    let v4_5 = v4_t2 - v4_t3;
+    let n1120 = w3_3 * sin_q4 + 0.39225 * (w3_1 * sin_q4);
     let n1122 = w3_5 * X4_20;
-    let w4_t5 = n1130 + w3_3 * X4_20;
+    let n1129 = w3_1 * X4_20;
     let w4_t6 = w3_5 * sin_q4;
-    let n1140 = v4_t3 - v4_t2;
-    store(&a[243], n268);
-    store(&a[244], wd2_0);
-    store(&a[247], wd2_5);
-    store(&a[290], v3_3);
-    store(&a[292], v3_5);
-    store(&a[300], w3_3);
-    store(&a[302], w3_5);
-    store(&a[306], n694);
-    store(&a[374], v4_t1);
-    store(&a[376], v4_5);
-    store(&a[382], n1122);
-    store(&a[386], w4_t5);
-    store(&a[387], w4_t6);
-    store(&a[390], n1140);
+    let n1162 = 0.39225 * (wd3_1 * sin_q4);
+    let n1171 = wd3_1 * X4_20;
+    let f4_1_t7 = w4_t1 - w4_t2;
+    let w5_0 = w4_0 * X5_00 + w4_1 * X5_01;
+    let w5_t1 = w4_0 * X5_01;
+    let w5_1 = w5_t2 - w5_t1;
+    let n1616 = w4_2 * X5_00;
+    let n1647 = wd4_1 * X5_01;
+    let n1650 = wd4_1 * X5_00;
+    store(&a[244], w2_t1);
+    store(&a[245], w2_t2);
+    store(&a[297], w3_t1);
+    store(&a[298], w3_t2);
+    store(&a[299], w3_0);
+    store(&a[300], w3_t5);
+    store(&a[301], w3_3);
+    store(&a[302], w3_4);
+    store(&a[303], w3_5);
+    store(&a[375], w4_0);
+    store(&a[376], w4_2);
+    store(&a[377], n1120);
+    store(&a[378], n1122);
+    store(&a[381], n1129);
+    store(&a[382], w4_t6);
+    store(&a[391], n1162);
+    store(&a[393], n1171);
+    store(&a[411], f4_1_t7);
+    store(&a[485], w5_0);
+    store(&a[486], w5_t1);
+    store(&a[488], w5_1);
+    store(&a[489], n1616);
+    store(&a[498], n1647);
+    store(&a[500], n1650);
 }
-/// Task 6 `wd_2..4+…`: 60 operations (estimate).
+/// Task 6 `v_5..6+w_5..6+e_5..6+f_5^1,6^1,4+…`: 42 operations (estimate).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = load(&a[228]);
-    let qdr2 = load(&a[230]);
-    let qddr2 = load(&a[231]);
-    let qdr3 = load(&a[233]);
-    let sin_q2 = load(&a[237]);
-    let v2_t1 = load(&a[239]);
-    let w2_t1 = load(&a[241]);
-    let n268 = load(&a[243]);
-    let wd2_0 = load(&a[244]);
-    let wd2_5 = load(&a[247]);
-    let X3_20 = load(&a[282]);
-    let X3_00 = load(&a[283]);
-    let v3_0 = load(&a[286]);
-    let v3_t5 = load(&a[289]);
-    let v3_3 = load(&a[290]);
-    let v3_5 = load(&a[292]);
-    let n694 = load(&a[306]);
-    let wd3_1 = load(&a[307]);
-    let sin_q4 = load(&a[370]);
-    let X4_20 = load(&a[371]);
-    let n1172 = load(&a[398]);
-    let v2_0 = -v2_t1;
-    let v2_5 = -0.13585 * v2_t1;
-    let wd2_t2 = qdr2 * v2_t1;
-    let wd2_t4 = qddr1 * sin_q2;
-    let wd2_t5 = wd2_t2 + wd2_t4;
-    let wd2_3 = 0.13585 * wd2_t2 + (0.13585 * wd2_t4 - n268);
-    let e2_5 = 0.13585 * w2_t1 - 0.13585 * v2_t1;
-    let f2_1_t1 = 0.5 * v2_0;
-    let f2_1_t5 = 0.5 * v2_5;
-    let f2_1_t13 = qdr2 * f2_1_t5;
-    let f2_7_t2 = 2.0 * (w2_t1 * f2_1_t5);
-    let wd3_t1 = qdr3 * v3_5;
-    let wd3_t2 = wd2_0 * X3_00;
-    let wd3_t3 = wd2_t5 * X3_20;
-    let wd3_t4 = wd2_0 * X3_20;
-    let wd3_t5 = wd2_t5 * X3_00;
-    let wd3_t6 = 0.1197 * wd3_t4 + 0.425 * (qddr2 * X3_00) - 0.1197 * wd3_t5
-        + wd2_3 * X3_00 - wd2_5 * X3_20;
-    let wd3_0 = qdr3 * v3_t5 + (wd3_t2 + wd3_t3);
-    let wd3_2 = qdr3 * v3_0 + (wd3_t4 - wd3_t5);
-    let wd3_3 = wd3_t6 - wd3_t1;
-    let wd3_5 = qdr3 * v3_3
-        + (n694 - 0.1197 * wd3_t2 - 0.1197 * wd3_t3 + wd2_3 * X3_20 + wd2_5 * X3_00);
-    let n1148 = wd3_0 * sin_q4;
-    let wd4_t3 = wd3_3 * sin_q4 + 0.39225 * (wd3_1 * sin_q4) + wd3_5 * X4_20;
-    let wd4_t4 = n1172 + wd3_3 * X4_20 - wd3_5 * sin_q4;
-    store(&a[245], wd2_t5);
-    store(&a[246], wd2_3);
-    store(&a[251], e2_5);
-    store(&a[252], f2_1_t1);
-    store(&a[253], f2_1_t5);
-    store(&a[258], f2_1_t13);
-    store(&a[272], f2_7_t2);
-    store(&a[304], wd3_t1);
-    store(&a[305], wd3_t6);
-    store(&a[308], wd3_0);
-    store(&a[309], wd3_2);
-    store(&a[310], wd3_3);
-    store(&a[311], wd3_5);
-    store(&a[395], n1148);
-    store(&a[396], wd4_t3);
-    store(&a[399], wd4_t4);
-}
-/// Task 7 `f_2^1..9+adot_2^5..7,9..10+…`: 102 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[7]);
-    let p2_5 = load(&a[56]);
-    let p2_6 = load(&a[57]);
-    let p2_9 = load(&a[60]);
-    let a2_4 = load(&a[115]);
-    let a2_5 = load(&a[116]);
-    let a2_6 = load(&a[117]);
-    let a2_9 = load(&a[120]);
-    let a2_10 = load(&a[121]);
-    let qdr2 = load(&a[230]);
-    let qddr2 = load(&a[231]);
-    let v2_t1 = load(&a[239]);
-    let v2_t2 = load(&a[240]);
-    let w2_t1 = load(&a[241]);
-    let w2_t2 = load(&a[242]);
-    let wd2_0 = load(&a[244]);
-    let wd2_t5 = load(&a[245]);
-    let wd2_3 = load(&a[246]);
-    let e2_5 = load(&a[251]);
-    let f2_1_t1 = load(&a[252]);
-    let f2_1_t6 = load(&a[254]);
-    let f2_1_t13 = load(&a[258]);
-    let f2_7_t2 = load(&a[272]);
-    let s2 = qd2 - qdr2;
-    let v2_2 = -v2_t2;
-    let v2_3 = 0.13585 * v2_t2;
-    let w2_3 = 0.13585 * w2_t2;
-    let e2_0 = w2_t1 - v2_t1;
-    let e2_2 = w2_t2 - v2_t2;
-    let e2_3 = v2_3 - w2_3;
-    let f2_1_t2 = 0.5 * qd2;
-    let f2_1_t3 = 0.5 * v2_2;
-    let f2_1_t4 = 0.5 * v2_3;
-    let f2_1_t7 = w2_t2 * f2_1_t2;
-    let f2_1_t8 = qdr2 * f2_1_t3;
-    let f2_1_t9 = w2_t2 * f2_1_t1;
-    let f2_1_t10 = w2_t1 * f2_1_t3;
-    let f2_1_t11 = f2_1_t1 * f2_1_t6;
-    let f2_1_t12 = w2_t1 * f2_1_t2;
-    let n307 = f2_1_t11 - f2_1_t12;
-    let f2_1_t14 = w2_t1 * f2_1_t1;
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    let f2_1_2 = f2_1_t11 + f2_1_t12;
-    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let f2_2_t1 = qdr2 * f2_1_t1;
-    let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let f2_2_2 = f2_2_t1 - f2_1_t12;
-    let f2_3_0 = f2_1_t8 - f2_1_t7;
-    let f2_4_t1 = qdr2 * f2_1_t2;
-    let f2_4_t2 = f2_1_t2 * f2_1_t6;
-    let f2_4_t3 = 2.0 * f2_1_t14;
-    let f2_4_2 = f2_4_t2 + (-2.0 * f2_1_t14 - f2_4_t1);
-    let f2_4_1 = wd2_0 + 2.0 * f2_1_t8;
-    let f2_5_t1 = f2_1_t3 * f2_1_t6;
-    let f2_5_t2 = 2.0 * (w2_t2 * f2_1_t3);
-    let f2_5_1 = f2_4_t3 - f2_5_t2;
-    let f2_5_0 = f2_2_t1 + (f2_1_t11 - 2.0 * f2_1_t12) - wd2_t5;
-    let f2_5_2 = wd2_0 + (f2_5_t1 + (f2_1_t8 + 2.0 * f2_1_t7));
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + s2 * f2_5_1 + e2_2 * f2_5_2));
-    let f2_6_0 = f2_5_t2 + 2.0 * f2_4_t1;
-    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
-    let f2_6_2 = qddr2 - 2.0 * f2_1_t9;
-    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + s2 * f2_6_1 + e2_2 * f2_6_2));
-    let f2_7_3 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
-    let f2_7_t1 = 2.0 * (w2_t2 * f2_1_t4);
-    let f2_7_2 = f2_7_t2 - f2_7_t1;
-    let n460 = e2_3 * f2_7_3;
-    let n490 = f2_1_t15 - qdr2 * f2_1_t4;
-    let n493 = f2_2_t1 - f2_1_t11;
-    let f2_8_5 = wd2_0 + (f2_1_t8 - f2_5_t1);
-    let f2_9_5 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    let f2_9_0 = f2_7_t1 - f2_7_t2;
-    let f2_9_1 = wd2_3 + 2.0 * f2_1_t13;
-    let adot2_9 = -(p2_9
-        * (e2_0 * f2_9_0 + s2 * f2_9_1 + e2_3 * f2_6_2 + e2_5 * f2_9_5));
-    let n547 = e2_3 * f2_9_1;
-    let n2946 = a2_5 * f2_5_0;
-    let n2948 = a2_5 * f2_5_2;
-    let n2951 = a2_6 * f2_6_2;
-    let n2965 = a2_9 * f2_9_1;
-    let n2979 = a2_4 * f2_4_1 + a2_5 * f2_5_1;
-    let n2991 = a2_9 * f2_6_2 + a2_10 * f2_9_1;
-    store(&a[232], s2);
-    store(&a[248], e2_0);
-    store(&a[249], e2_2);
-    store(&a[250], e2_3);
-    store(&a[255], f2_1_t9);
-    store(&a[256], f2_1_t10);
-    store(&a[257], n307);
-    store(&a[259], f2_1_t15);
-    store(&a[261], f2_1_2);
-    store(&a[262], f2_1_0);
-    store(&a[263], f2_2_0);
-    store(&a[264], f2_2_2);
-    store(&a[266], f2_3_0);
-    store(&a[267], f2_4_2);
-    store(&a[268], f2_4_1);
-    store(&a[269], f2_6_0);
-    store(&a[270], f2_6_1);
-    store(&a[271], f2_7_3);
-    store(&a[273], f2_7_2);
-    store(&a[275], n460);
-    store(&a[276], n490);
-    store(&a[277], n493);
-    store(&a[278], f2_8_5);
-    store(&a[279], f2_9_5);
-    store(&a[280], f2_9_0);
-    store(&a[281], n547);
-    store(&a[745], n2946);
-    store(&a[746], n2948);
-    store(&a[747], n2951);
-    store(&a[748], n2965);
-    store(&a[749], n2979);
-    store(&a[752], n2991);
-    store(&a[182], adot2_5);
-    store(&a[183], adot2_6);
-    store(&a[186], adot2_9);
-}
-/// Task 8 `f_2^1..4,7..8+adot_2^1..4,7..8,10+F_2`: 102 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_1 = load(&a[52]);
-    let p2_2 = load(&a[53]);
-    let p2_3 = load(&a[54]);
-    let p2_4 = load(&a[55]);
-    let p2_7 = load(&a[58]);
-    let p2_8 = load(&a[59]);
-    let p2_10 = load(&a[61]);
-    let a2_1 = load(&a[112]);
-    let a2_2 = load(&a[113]);
-    let a2_3 = load(&a[114]);
-    let a2_4 = load(&a[115]);
-    let a2_6 = load(&a[117]);
-    let a2_7 = load(&a[118]);
-    let a2_8 = load(&a[119]);
-    let a2_9 = load(&a[120]);
-    let a2_10 = load(&a[121]);
-    let qddr2 = load(&a[231]);
-    let s2 = load(&a[232]);
-    let wd2_t5 = load(&a[245]);
-    let wd2_3 = load(&a[246]);
-    let wd2_5 = load(&a[247]);
-    let e2_0 = load(&a[248]);
-    let e2_2 = load(&a[249]);
-    let e2_3 = load(&a[250]);
-    let e2_5 = load(&a[251]);
-    let f2_1_t5 = load(&a[253]);
-    let f2_1_t6 = load(&a[254]);
-    let f2_1_t9 = load(&a[255]);
-    let f2_1_t10 = load(&a[256]);
-    let n307 = load(&a[257]);
-    let f2_1_t13 = load(&a[258]);
-    let f2_1_t15 = load(&a[259]);
-    let f2_1_2 = load(&a[261]);
-    let f2_1_0 = load(&a[262]);
-    let f2_2_0 = load(&a[263]);
-    let f2_2_2 = load(&a[264]);
-    let f2_3_0 = load(&a[266]);
-    let f2_4_2 = load(&a[267]);
-    let f2_4_1 = load(&a[268]);
-    let f2_6_0 = load(&a[269]);
-    let f2_6_1 = load(&a[270]);
-    let f2_7_3 = load(&a[271]);
-    let f2_7_2 = load(&a[273]);
-    let n450 = load(&a[274]);
-    let n460 = load(&a[275]);
-    let n490 = load(&a[276]);
-    let n493 = load(&a[277]);
-    let f2_8_5 = load(&a[278]);
-    let f2_9_5 = load(&a[279]);
-    let f2_9_0 = load(&a[280]);
-    let n547 = load(&a[281]);
-    let n2946 = load(&a[745]);
-    let n2948 = load(&a[746]);
-    let n2951 = load(&a[747]);
-    let f2_3_1 = f2_1_t9 + f2_1_t10;
-    let adot2_1_t1 = s2 * f2_3_1;
-    let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 - adot2_1_t1 + e2_2 * f2_1_2));
-    let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
-    let adot2_2 = -(p2_2 * (e2_0 * f2_2_0 + s2 * f2_2_1 + e2_2 * f2_2_2));
-    let f2_3_2 = n307 - wd2_t5;
-    let adot2_3 = -(p2_3 * (adot2_1_t1 + e2_0 * f2_3_0 + e2_2 * f2_3_2));
-    let f2_4_t4 = 2.0 * f2_1_t10;
-    let f2_4_0 = qddr2 + f2_4_t4;
-    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + s2 * f2_4_1 + e2_2 * f2_4_2));
-    let f2_10_5 = wd2_5 + 2.0 * f2_1_t15;
-    let f2_7_5 = n450 - f2_4_t4;
-    let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - s2 * f2_10_5 + n460 + e2_5 * f2_7_5));
-    let f2_8_0 = wd2_5 + n490;
-    let f2_8_2 = f2_1_t5 * f2_1_t6 - f2_1_t13 - wd2_3;
-    let f2_8_3 = wd2_t5 + n493;
-    let adot2_8 = -(p2_8
-        * (e2_0 * f2_8_0 + e2_2 * f2_8_2 + e2_3 * f2_8_3 + e2_5 * f2_8_5));
-    let adot2_10 = -(p2_10 * (n547 + e2_5 * f2_10_5));
-    let n2984 = a2_6 * f2_6_1 - a2_7 * f2_10_5;
-    let n2988 = a2_7 * f2_7_3 + a2_8 * f2_8_3;
-    let n2998 = a2_7 * f2_7_5 + a2_8 * f2_8_5 + (a2_9 * f2_9_5 + a2_10 * f2_10_5);
-    let n2999 = a2_3 * f2_3_0 + (a2_1 * f2_1_0 + a2_2 * f2_2_0) + (a2_4 * f2_4_0 + n2946)
-        + (a2_9 * f2_9_0 + (a2_6 * f2_6_0 + a2_8 * f2_8_0));
-    let n3001 = a2_3 * f2_3_2 + (a2_1 * f2_1_2 + a2_2 * f2_2_2) + (a2_4 * f2_4_2 + n2948)
-        + (a2_8 * f2_8_2 + (n2951 + a2_7 * f2_7_2));
-    store(&a[260], f2_3_1);
-    store(&a[265], f2_2_1);
-    store(&a[750], n2984);
-    store(&a[751], n2988);
-    store(&a[753], n2998);
-    store(&a[754], n2999);
-    store(&a[755], n3001);
-    store(&a[178], adot2_1);
-    store(&a[179], adot2_2);
-    store(&a[180], adot2_3);
-    store(&a[181], adot2_4);
-    store(&a[184], adot2_7);
-    store(&a[185], adot2_8);
-    store(&a[187], adot2_10);
-}
-/// Task 9 `f_3^1,3..9+…`: 44 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    let v3_0 = load(&a[286]);
-    let v3_t5 = load(&a[289]);
-    let v3_3 = load(&a[290]);
-    let v3_4 = load(&a[291]);
-    let v3_5 = load(&a[292]);
-    let w3_t1 = load(&a[294]);
-    let w3_t2 = load(&a[295]);
-    let w3_0 = load(&a[296]);
-    let w3_t5 = load(&a[299]);
-    let w3_5 = load(&a[302]);
-    let w3_1 = load(&a[303]);
-    let v3_2 = -v3_t5;
-    let e3_0 = v3_0 - w3_0;
-    let e3_2 = w3_t5 - v3_t5;
-    let e3_5 = v3_5 - w3_5;
-    let f3_1_t1 = 0.5 * v3_0;
-    let f3_1_t3 = 0.5 * v3_2;
-    let f3_1_t4 = 0.5 * v3_3;
-    let f3_1_t5 = 0.5 * v3_4;
-    let f3_1_t6 = 0.5 * v3_5;
-    let f3_1_t7 = w3_t1 - w3_t2;
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    let f3_1_t10 = w3_t5 * f3_1_t1;
-    let f3_1_t11 = f3_1_t3 * f3_1_t7;
-    let n737 = f3_1_t11 - f3_1_t10;
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    let f3_1_t14 = w3_t5 * f3_1_t5;
-    let n749 = w3_1 * f3_1_t6;
-    let n755 = w3_t5 * f3_1_t4;
-    let f3_1_t15 = f3_1_t6 * f3_1_t7;
-    let f3_1_t16 = w3_0 * f3_1_t5;
-    let f3_1_t17 = w3_0 * f3_1_t3;
-    let f3_1_1 = f3_1_t17 - f3_1_t10;
-    let f3_3_1 = f3_1_t10 + f3_1_t11;
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_5_t1 = f3_1_t1 * f3_1_t7;
-    let f3_5_t2 = 2.0 * (w3_t5 * f3_1_t3);
-    let f3_5_1 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
-    let f3_6_t3 = 2.0 * f3_1_t10;
-    let n857 = f3_1_t11 - f3_6_t3;
-    let n890 = w3_0 * f3_1_t6;
-    let f3_7_t1 = 2.0 * (w3_1 * f3_1_t4);
-    let n902 = f3_1_t5 * f3_1_t7 + (f3_7_t1 - f3_1_t16);
-    let f3_9_2 = w3_0 * f3_1_t4 + f3_1_t4 * f3_1_t7;
-    let n958 = f3_5_t2 - f3_4_t2;
-    let n964 = 2.0 * f3_1_t16 - f3_7_t1;
-    let f3_9_t1 = 2.0 * f3_1_t15;
-    store(&a[312], e3_0);
-    store(&a[314], e3_2);
-    store(&a[316], e3_5);
-    store(&a[318], f3_1_t7);
-    store(&a[320], f3_1_t9);
-    store(&a[321], f3_1_t11);
-    store(&a[322], n737);
-    store(&a[323], f3_1_t12);
-    store(&a[324], f3_1_t14);
-    store(&a[325], n749);
-    store(&a[326], n755);
-    store(&a[327], f3_1_t15);
-    store(&a[328], f3_1_t17);
-    store(&a[329], f3_1_1);
-    store(&a[333], f3_3_1);
-    store(&a[335], f3_4_t2);
-    store(&a[339], f3_5_t1);
-    store(&a[340], f3_5_t2);
-    store(&a[341], f3_5_1);
-    store(&a[344], f3_6_t3);
-    store(&a[345], n857);
-    store(&a[348], n890);
-    store(&a[350], n902);
-    store(&a[356], f3_9_2);
-    store(&a[357], n958);
-    store(&a[359], n964);
-    store(&a[365], f3_9_t1);
-}
-/// Task 10 `f_3^1..9+adot_3^1..4,7+F_3`: 101 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_3 = load(&a[64]);
-    let p3_4 = load(&a[65]);
-    let a3_1 = load(&a[122]);
-    let a3_2 = load(&a[123]);
-    let a3_3 = load(&a[124]);
-    let a3_4 = load(&a[125]);
-    let a3_5 = load(&a[126]);
-    let a3_7 = load(&a[128]);
-    let a3_8 = load(&a[129]);
-    let a3_9 = load(&a[130]);
-    let a3_10 = load(&a[131]);
-    let w3_0 = load(&a[296]);
-    let w3_t5 = load(&a[299]);
-    let wd3_t1 = load(&a[304]);
-    let wd3_t6 = load(&a[305]);
-    let wd3_1 = load(&a[307]);
-    let wd3_0 = load(&a[308]);
-    let wd3_2 = load(&a[309]);
-    let wd3_3 = load(&a[310]);
-    let wd3_5 = load(&a[311]);
-    let e3_0 = load(&a[312]);
-    let e3_1 = load(&a[313]);
-    let e3_2 = load(&a[314]);
-    let f3_1_t2 = load(&a[317]);
-    let f3_1_t7 = load(&a[318]);
-    let f3_1_t9 = load(&a[320]);
-    let f3_1_t11 = load(&a[321]);
-    let n737 = load(&a[322]);
-    let f3_1_t12 = load(&a[323]);
-    let f3_1_t14 = load(&a[324]);
-    let n749 = load(&a[325]);
-    let f3_1_t17 = load(&a[328]);
-    let f3_1_1 = load(&a[329]);
-    let f3_3_1 = load(&a[333]);
-    let f3_4_t1 = load(&a[334]);
-    let f3_4_t2 = load(&a[335]);
-    let f3_5_t1 = load(&a[339]);
-    let f3_6_t3 = load(&a[344]);
-    let n857 = load(&a[345]);
-    let n902 = load(&a[350]);
-    let n958 = load(&a[357]);
-    let n964 = load(&a[359]);
-    let f3_1_t8 = w3_t5 * f3_1_t2;
-    let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    let f3_1_0 = wd3_0 + (f3_1_t8 + f3_1_t9);
-    let n778 = e3_0 * f3_1_0 + e3_1 * f3_1_1;
-    let f3_2_0 = f3_1_t8 - f3_1_t9;
-    let f3_2_1 = wd3_1 + n737;
-    let n789 = e3_0 * f3_2_0 + e3_1 * f3_2_1;
-    let f3_3_0 = f3_1_t9 - f3_1_t8;
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 + e3_1 * f3_3_1 + e3_2 * f3_3_2));
-    let f3_4_t3 = 2.0 * f3_4_t1;
-    let f3_4_2 = 2.0 * f3_4_t2 - f3_4_t3;
-    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
-    let f3_4_1 = wd3_0 + 2.0 * f3_1_t9;
-    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
-    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
-    let f3_6_t1 = f3_1_t2 * f3_1_t7;
-    let f3_6_t2 = 2.0 * f3_1_t12;
-    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    let f3_6_2 = wd3_1 + (f3_1_t17 + n857);
-    let f3_7_1 = n902 - wd3_5;
-    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    let f3_7_5 = f3_1_t17 - f3_1_t11 - wd3_1;
-    let n917 = e3_1 * f3_7_1;
-    let f3_8_4 = f3_5_t1 + n958;
-    let f3_8_t1 = 2.0 * n749;
-    let f3_8_0 = wd3_5 + n964;
-    let f3_8_2 = -2.0 * f3_1_t14 - f3_8_t1 + (wd3_t1 - wd3_t6);
-    let f3_8_3 = f3_6_t2 - wd3_2;
-    let f3_9_5 = f3_5_t1 + (-2.0 * f3_4_t1 - f3_4_t2);
-    let f3_9_1 = wd3_3 + (2.0 * f3_1_t14 + f3_8_t1);
-    let f3_9_3 = wd3_1 - f3_6_t3;
-    let n2843 = a3_7 * f3_7_1;
-    let n2852 = a3_8 * f3_8_3;
-    let n2869 = a3_3 * f3_3_1 + (a3_1 * f3_1_1 + a3_2 * f3_2_1);
-    let n2870 = a3_3 * f3_3_2 + (a3_2 * f3_2_2 - a3_1 * f3_2_2);
-    let n2874 = a3_3 * f3_3_0 + (a3_1 * f3_1_0 + a3_2 * f3_2_0)
-        + (a3_4 * f3_4_0 + a3_5 * f3_5_0);
-    let n2883 = a3_7 * f3_7_4 + a3_8 * f3_8_4;
-    let n2885 = a3_9 * f3_9_3 + a3_10 * f3_9_1;
-    let n2893 = a3_7 * f3_7_5 + a3_8 * f3_4_1 + (a3_9 * f3_9_5 + a3_10 * f3_8_0);
-    store(&a[319], f3_1_t8);
-    store(&a[330], f3_2_2);
-    store(&a[331], n778);
-    store(&a[332], n789);
-    store(&a[336], f3_4_t3);
-    store(&a[337], f3_4_2);
-    store(&a[338], f3_4_1);
-    store(&a[342], f3_5_0);
-    store(&a[346], f3_6_1);
-    store(&a[347], f3_6_2);
-    store(&a[353], f3_7_4);
-    store(&a[354], f3_7_5);
-    store(&a[355], n917);
-    store(&a[358], f3_8_4);
-    store(&a[360], f3_8_0);
-    store(&a[361], f3_8_2);
-    store(&a[362], f3_8_3);
-    store(&a[364], f3_9_5);
-    store(&a[366], f3_9_1);
-    store(&a[367], f3_9_3);
-    store(&a[727], n2843);
-    store(&a[728], n2852);
-    store(&a[729], n2869);
-    store(&a[730], n2870);
-    store(&a[731], n2874);
-    store(&a[732], n2883);
-    store(&a[733], n2885);
-    store(&a[736], n2893);
-    store(&a[190], adot3_3);
-    store(&a[191], adot3_4);
-}
-/// Task 11 `v_5`: 2 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    let v4_1 = load(&a[377]);
-    let X5_00 = load(&a[478]);
-    let n1587 = load(&a[481]);
-    let v5_1 = v4_1 * X5_00 - n1587;
-    store(&a[482], v5_1);
-}
-/// Task 12 `w_4..6+f_4^1,4..5,5^1,4,6^1+v_5..6+…`: 58 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let qd5 = load(&a[10]);
     let qd6 = load(&a[11]);
     let q_d6 = load(&a[17]);
     let qd_d6 = load(&a[23]);
     let lambda6 = load(&a[35]);
-    let qdr4 = load(&a[234]);
-    let qdr5 = load(&a[235]);
-    let v4_0 = load(&a[372]);
-    let v4_2 = load(&a[373]);
-    let v4_5 = load(&a[376]);
-    let v4_1 = load(&a[377]);
-    let w4_0 = load(&a[380]);
-    let w4_2 = load(&a[381]);
-    let w4_t5 = load(&a[386]);
-    let w4_t6 = load(&a[387]);
-    let n1140 = load(&a[390]);
-    let X5_00 = load(&a[478]);
-    let n1585 = load(&a[479]);
-    let v5_1 = load(&a[482]);
-    let w5_0 = load(&a[488]);
-    let w5_1 = load(&a[491]);
-    let X6_20 = load(&a[578]);
-    let X6_00 = load(&a[579]);
+    let qdr5 = load(&a[237]);
+    let v4_2 = load(&a[369]);
+    let w4_2 = load(&a[376]);
+    let v5_0 = load(&a[479]);
+    let v5_1 = load(&a[481]);
+    let w5_0 = load(&a[485]);
+    let w5_t1 = load(&a[486]);
+    let w5_t2 = load(&a[487]);
+    let w5_1 = load(&a[488]);
+    let X6_20 = load(&a[582]);
+    let X6_00 = load(&a[583]);
+    let n2055 = load(&a[584]);
+    let n2059 = load(&a[585]);
     let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let w4_5 = w4_t5 - w4_t6;
-    let n1144 = qdr4 * v4_0;
-    let wd4_t1 = qdr4 * n1140;
-    let e4_0 = v4_0 - w4_0;
-    let e4_2 = v4_2 - w4_2;
-    let f4_1_t1 = 0.5 * v4_0;
-    let f4_1_t2 = 0.5 * v4_1;
-    let f4_1_t3 = 0.5 * v4_2;
-    let f4_1_t8 = w4_t6 - w4_t5;
-    let f4_1_t10 = w4_2 * f4_1_t2;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let n1297 = w4_2 * f4_1_t3;
-    let v5_0 = v4_0 * X5_00 + n1585;
-    let v5_5 = v4_5 + 0.093 * v4_0;
+    let s6 = qd6 - qdr6;
     let v5_2 = qd5 + v4_2;
-    let w5_5 = w4_5 + 0.093 * w4_0;
     let w5_2 = qdr5 + w4_2;
-    let wd5_t1 = qdr5 * v5_0;
-    let e5_5 = v5_5 - w5_5;
+    let n1640 = qdr5 * v5_1;
+    let e5_0 = v5_0 - w5_0;
+    let e5_2 = v5_2 - w5_2;
     let f5_1_t1 = 0.5 * v5_0;
     let f5_1_t3 = 0.5 * v5_2;
+    let f5_1_t7 = w5_t1 - w5_t2;
     let f5_1_t10 = w5_1 * f5_1_t3;
     let f5_1_t11 = w5_2 * f5_1_t1;
     let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    let n1779 = 2.0 * f5_1_t10;
-    let v6_0 = v5_0 * X6_00 - v5_2 * X6_20;
-    let v6_2 = v5_0 * X6_20 + v5_2 * X6_00;
-    let n2070 = 0.09465 * v5_0;
+    let n1705 = f5_1_t11 - f5_1_t12;
+    let f5_1_t13 = f5_1_t1 * f5_1_t7;
+    let v6_0 = n2055 - v5_2 * X6_20;
+    let v6_2 = n2059 + v5_2 * X6_00;
     let v6_1 = qd6 + v5_1;
     let w6_t1 = w5_0 * X6_00;
     let w6_t2 = w5_2 * X6_20;
+    let w6_0 = w6_t1 - w6_t2;
     let w6_2 = w5_0 * X6_20 + w5_2 * X6_00;
-    let w6_t4 = w5_5 * X6_20;
+    let n2087 = 0.09465 * (w5_1 * X6_00);
+    let w6_t5 = 0.09465 * w5_0;
     let w6_1 = qdr6 + w5_1;
     let wd6_t1 = qdr6 * v6_2;
     let n2111 = qdr6 * v6_0;
+    let e6_0 = v6_0 - w6_0;
+    let e6_1 = v6_1 - w6_1;
     let e6_2 = v6_2 - w6_2;
     let f6_1_t1 = 0.5 * v6_0;
     let f6_1_t2 = 0.5 * v6_1;
     let f6_1_t3 = 0.5 * v6_2;
     let f6_1_t7 = w6_t2 - w6_t1;
-    let f6_1_t11 = w6_1 * f6_1_t3;
-    let f6_1_t12 = w6_2 * f6_1_t1;
-    let f6_1_t13 = f6_1_t3 * f6_1_t7;
-    let f6_1_t14 = w6_1 * f6_1_t1;
-    store(&a[236], qdr6);
-    store(&a[388], w4_5);
-    store(&a[392], n1144);
-    store(&a[393], wd4_t1);
-    store(&a[405], e4_0);
-    store(&a[407], e4_2);
-    store(&a[411], f4_1_t1);
-    store(&a[412], f4_1_t2);
-    store(&a[413], f4_1_t3);
-    store(&a[418], f4_1_t8);
-    store(&a[420], f4_1_t10);
-    store(&a[434], f4_4_t2);
-    store(&a[439], n1297);
-    store(&a[480], v5_0);
-    store(&a[485], v5_5);
-    store(&a[486], v5_2);
-    store(&a[496], w5_5);
-    store(&a[497], w5_2);
-    store(&a[498], wd5_t1);
-    store(&a[514], e5_5);
-    store(&a[515], f5_1_t1);
-    store(&a[517], f5_1_t3);
-    store(&a[522], f5_1_t10);
-    store(&a[523], f5_1_t11);
-    store(&a[524], f5_1_t12);
-    store(&a[538], f5_4_t2);
-    store(&a[542], n1779);
-    store(&a[580], v6_0);
-    store(&a[583], n2070);
-    store(&a[587], v6_1);
-    store(&a[588], w6_t1);
-    store(&a[589], w6_t2);
-    store(&a[591], w6_2);
-    store(&a[593], w6_t4);
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    store(&a[238], qdr6);
+    store(&a[239], s6);
+    store(&a[493], w5_2);
+    store(&a[494], n1640);
+    store(&a[508], e5_0);
+    store(&a[510], e5_2);
+    store(&a[514], f5_1_t1);
+    store(&a[516], f5_1_t3);
+    store(&a[520], f5_1_t7);
+    store(&a[523], f5_1_t10);
+    store(&a[524], f5_1_t11);
+    store(&a[525], f5_1_t12);
+    store(&a[526], n1705);
+    store(&a[527], f5_1_t13);
+    store(&a[588], w6_0);
+    store(&a[589], w6_2);
+    store(&a[590], n2087);
+    store(&a[593], w6_t5);
     store(&a[596], w6_1);
     store(&a[597], wd6_t1);
     store(&a[598], n2111);
-    store(&a[610], e6_2);
-    store(&a[611], f6_1_t1);
-    store(&a[612], f6_1_t2);
-    store(&a[613], f6_1_t3);
-    store(&a[615], f6_1_t7);
-    store(&a[618], f6_1_t11);
-    store(&a[619], f6_1_t12);
-    store(&a[620], f6_1_t13);
-    store(&a[621], f6_1_t14);
+    store(&a[609], e6_0);
+    store(&a[610], e6_1);
+    store(&a[611], e6_2);
+    store(&a[614], f6_1_t1);
+    store(&a[615], f6_1_t2);
+    store(&a[616], f6_1_t3);
+    store(&a[620], f6_1_t7);
+    store(&a[639], f6_4_t1);
 }
-/// Task 13 `w_3..6+v_4..6+f_4^1,5^1,4+…`: 58 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = load(&a[234]);
-    let qdr5 = load(&a[235]);
-    let w2_t1 = load(&a[241]);
-    let v3_0 = load(&a[286]);
-    let v3_4 = load(&a[291]);
-    let w3_0 = load(&a[296]);
-    let w3_3 = load(&a[300]);
-    let w3_1 = load(&a[303]);
-    let sin_q4 = load(&a[370]);
-    let v4_2 = load(&a[373]);
-    let v4_t1 = load(&a[374]);
-    let w4_2 = load(&a[381]);
-    let n1122 = load(&a[382]);
-    let X5_01 = load(&a[477]);
-    let X5_00 = load(&a[478]);
-    let v5_1 = load(&a[482]);
-    let w5_0 = load(&a[488]);
-    let w5_1 = load(&a[491]);
-    let X6_20 = load(&a[578]);
-    let X6_00 = load(&a[579]);
-    let w3_4 = 0.425 * w2_t1;
-    let e3_4 = v3_4 - w3_4;
-    let v4_3 = -v4_t1;
+/// Task 7 `wd_2..4`: 46 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let qddr1 = load(&a[229]);
+    let qdr2 = load(&a[232]);
+    let qddr2 = load(&a[233]);
+    let qdr3 = load(&a[235]);
+    let sin_q2 = load(&a[240]);
+    let X2_20 = load(&a[241]);
+    let v2_t1 = load(&a[242]);
+    let v2_t2 = load(&a[243]);
+    let X3_20 = load(&a[284]);
+    let X3_00 = load(&a[285]);
+    let v3_0 = load(&a[288]);
+    let sin_q4 = load(&a[366]);
+    let X4_20 = load(&a[367]);
+    let wd2_t1 = qdr2 * v2_t2;
+    let wd2_t2 = qdr2 * v2_t1;
+    let wd2_t3 = qddr1 * X2_20;
+    let wd2_t4 = qddr1 * sin_q2;
+    let wd2_0 = wd2_t1 - wd2_t3;
+    let wd2_t5 = wd2_t2 + wd2_t4;
+    let wd2_3 = 0.13585 * wd2_t2 + (0.13585 * wd2_t4 - 9.81 * X2_20);
+    let wd2_5 = 0.13585 * wd2_t1 + (-0.13585 * wd2_t3 - 9.81 * sin_q2);
+    let wd3_t2 = wd2_0 * X3_00;
+    let wd3_t3 = wd2_t5 * X3_20;
+    let n674 = wd3_t2 + wd3_t3;
+    let wd3_t4 = wd2_0 * X3_20;
+    let wd3_t5 = wd2_t5 * X3_00;
+    let wd3_t6 = 0.1197 * wd3_t4 + 0.425 * (qddr2 * X3_00) - 0.1197 * wd3_t5
+        + wd2_3 * X3_00 - wd2_5 * X3_20;
+    let n703 = 0.425 * (qddr2 * X3_20) - 0.1197 * wd3_t2 - 0.1197 * wd3_t3
+        + wd2_3 * X3_20 + wd2_5 * X3_00;
+    let wd3_2 = qdr3 * v3_0 + (wd3_t4 - wd3_t5);
+    let n1150 = wd3_2 * X4_20;
+    let n1155 = wd3_2 * sin_q4;
+    store(&a[246], wd2_0);
+    store(&a[247], wd2_t5);
+    store(&a[248], wd2_3);
+    store(&a[249], wd2_5);
+    store(&a[305], n674);
+    store(&a[306], wd3_t6);
+    store(&a[307], n703);
+    store(&a[310], wd3_2);
+    store(&a[388], n1150);
+    store(&a[389], n1155);
+}
+/// Task 8 `f_2^1..9+adot_2^1..2,5,7..8+…`: 102 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    let qd2 = load(&a[7]);
+    let qd_d2 = load(&a[19]);
+    let p2_2 = load(&a[53]);
+    let a2_2 = load(&a[113]);
+    let a2_8 = load(&a[119]);
+    let qdr2_t1 = load(&a[231]);
+    let qdr2 = load(&a[232]);
+    let qddr2 = load(&a[233]);
+    let v2_t1 = load(&a[242]);
+    let v2_t2 = load(&a[243]);
+    let w2_t1 = load(&a[244]);
+    let w2_t2 = load(&a[245]);
+    let wd2_0 = load(&a[246]);
+    let wd2_t5 = load(&a[247]);
+    let wd2_3 = load(&a[248]);
+    let s2 = qd2 - qdr2;
+    let v2_0 = -v2_t1;
+    let v2_2 = -v2_t2;
+    let v2_3 = 0.13585 * v2_t2;
+    let v2_5 = -0.13585 * v2_t1;
+    let w2_3 = 0.13585 * w2_t2;
+    let e2_0 = w2_t1 - v2_t1;
+    let e2_2 = w2_t2 - v2_t2;
+    let e2_3 = v2_3 - w2_3;
+    let f2_1_t1 = 0.5 * v2_0;
+    let f2_1_t2 = 0.5 * qd2;
+    let f2_1_t3 = 0.5 * v2_2;
+    let f2_1_t4 = 0.5 * v2_3;
+    let f2_1_t5 = 0.5 * v2_5;
+    let f2_1_t6 = qdr2_t1 - qd_d2;
+    let f2_1_t7 = w2_t2 * f2_1_t2;
+    let f2_1_t8 = qdr2 * f2_1_t3;
+    let f2_1_t9 = w2_t2 * f2_1_t1;
+    let f2_1_t10 = w2_t1 * f2_1_t3;
+    let f2_1_t11 = f2_1_t1 * f2_1_t6;
+    let f2_1_t12 = w2_t1 * f2_1_t2;
+    let f2_1_t13 = qdr2 * f2_1_t5;
+    let f2_1_t14 = w2_t1 * f2_1_t1;
+    let f2_1_t15 = f2_1_t4 * f2_1_t6;
+    let f2_3_1 = f2_1_t9 + f2_1_t10;
+    let f2_1_2 = f2_1_t11 + f2_1_t12;
+    let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
+    let n330 = e2_0 * f2_1_0;
+    let f2_2_t1 = qdr2 * f2_1_t1;
+    let f2_2_0 = f2_1_t7 - f2_1_t8;
+    let f2_2_2 = f2_2_t1 - f2_1_t12;
+    let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
+    let adot2_2 = -(p2_2 * (e2_0 * f2_2_0 + s2 * f2_2_1 + e2_2 * f2_2_2));
+    let f2_3_0 = f2_1_t8 - f2_1_t7;
+    let f2_3_2 = f2_1_t11 - f2_1_t12 - wd2_t5;
+    let f2_4_t1 = qdr2 * f2_1_t2;
+    let f2_4_t2 = f2_1_t2 * f2_1_t6;
+    let f2_4_t3 = 2.0 * f2_1_t14;
+    let f2_4_2 = f2_4_t2 + (-2.0 * f2_1_t14 - f2_4_t1);
+    let f2_4_t4 = 2.0 * f2_1_t10;
+    let f2_4_0 = qddr2 + f2_4_t4;
+    let f2_4_1 = wd2_0 + 2.0 * f2_1_t8;
+    let f2_5_t1 = f2_1_t3 * f2_1_t6;
+    let f2_5_t2 = 2.0 * (w2_t2 * f2_1_t3);
+    let f2_5_1 = f2_4_t3 - f2_5_t2;
+    let f2_5_0 = f2_2_t1 + (f2_1_t11 - 2.0 * f2_1_t12) - wd2_t5;
+    let f2_5_2 = wd2_0 + (f2_5_t1 + (f2_1_t8 + 2.0 * f2_1_t7));
+    let n398 = e2_0 * f2_5_0 + s2 * f2_5_1;
+    let f2_6_0 = f2_5_t2 + 2.0 * f2_4_t1;
+    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
+    let f2_6_2 = qddr2 - 2.0 * f2_1_t9;
+    let f2_7_3 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
+    let f2_7_t1 = 2.0 * (w2_t2 * f2_1_t4);
+    let f2_7_t2 = 2.0 * (w2_t1 * f2_1_t5);
+    let f2_7_2 = f2_7_t2 - f2_7_t1;
+    let n458 = e2_2 * f2_7_2;
+    let n490 = f2_1_t15 - qdr2 * f2_1_t4;
+    let f2_8_2 = f2_1_t5 * f2_1_t6 - f2_1_t13 - wd2_3;
+    let f2_8_3 = wd2_t5 + (f2_2_t1 - f2_1_t11);
+    let f2_8_5 = wd2_0 + (f2_1_t8 - f2_5_t1);
+    let n501 = e2_2 * f2_8_2;
+    let n503 = e2_3 * f2_8_3;
+    let f2_9_5 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
+    let f2_9_0 = f2_7_t1 - f2_7_t2;
+    let f2_9_1 = wd2_3 + 2.0 * f2_1_t13;
+    let n2938 = a2_2 * f2_2_1;
+    let n2939 = a2_2 * f2_2_2;
+    let n2978 = a2_8 * f2_8_3;
+    store(&a[234], s2);
+    store(&a[250], e2_0);
+    store(&a[251], e2_2);
+    store(&a[252], e2_3);
+    store(&a[253], f2_1_t15);
+    store(&a[254], f2_3_1);
+    store(&a[255], f2_1_2);
+    store(&a[256], f2_1_0);
+    store(&a[257], n330);
+    store(&a[258], f2_2_0);
+    store(&a[259], f2_3_0);
+    store(&a[260], f2_3_2);
+    store(&a[261], f2_4_2);
+    store(&a[262], f2_4_t4);
+    store(&a[263], f2_4_0);
+    store(&a[264], f2_4_1);
+    store(&a[265], f2_5_1);
+    store(&a[266], f2_5_0);
+    store(&a[267], f2_5_2);
+    store(&a[268], n398);
+    store(&a[269], f2_6_0);
+    store(&a[270], f2_6_1);
+    store(&a[271], f2_6_2);
+    store(&a[272], f2_7_3);
+    store(&a[273], f2_7_2);
+    store(&a[275], n458);
+    store(&a[276], n490);
+    store(&a[277], f2_8_2);
+    store(&a[278], f2_8_5);
+    store(&a[279], n501);
+    store(&a[280], n503);
+    store(&a[281], f2_9_5);
+    store(&a[282], f2_9_0);
+    store(&a[283], f2_9_1);
+    store(&a[770], n2938);
+    store(&a[771], n2939);
+    store(&a[772], n2978);
+    store(&a[179], adot2_2);
+}
+/// Task 9 `adot_2^6..10+F_2+…`: 79 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_6 = load(&a[57]);
+    let p2_7 = load(&a[58]);
+    let p2_8 = load(&a[59]);
+    let p2_9 = load(&a[60]);
+    let p2_10 = load(&a[61]);
+    let a2_1 = load(&a[112]);
+    let a2_2 = load(&a[113]);
+    let a2_3 = load(&a[114]);
+    let a2_4 = load(&a[115]);
+    let a2_5 = load(&a[116]);
+    let a2_6 = load(&a[117]);
+    let a2_7 = load(&a[118]);
+    let a2_8 = load(&a[119]);
+    let a2_9 = load(&a[120]);
+    let a2_10 = load(&a[121]);
+    let s2 = load(&a[234]);
+    let v2_t1 = load(&a[242]);
+    let w2_t1 = load(&a[244]);
+    let wd2_5 = load(&a[249]);
+    let e2_0 = load(&a[250]);
+    let e2_2 = load(&a[251]);
+    let e2_3 = load(&a[252]);
+    let f2_1_t15 = load(&a[253]);
+    let f2_3_1 = load(&a[254]);
+    let f2_1_0 = load(&a[256]);
+    let f2_2_0 = load(&a[258]);
+    let f2_3_0 = load(&a[259]);
+    let f2_4_t4 = load(&a[262]);
+    let f2_4_0 = load(&a[263]);
+    let f2_4_1 = load(&a[264]);
+    let f2_5_1 = load(&a[265]);
+    let f2_5_0 = load(&a[266]);
+    let f2_6_0 = load(&a[269]);
+    let f2_6_1 = load(&a[270]);
+    let f2_6_2 = load(&a[271]);
+    let f2_7_3 = load(&a[272]);
+    let n450 = load(&a[274]);
+    let n458 = load(&a[275]);
+    let n490 = load(&a[276]);
+    let f2_8_5 = load(&a[278]);
+    let n501 = load(&a[279]);
+    let n503 = load(&a[280]);
+    let f2_9_5 = load(&a[281]);
+    let f2_9_0 = load(&a[282]);
+    let f2_9_1 = load(&a[283]);
+    let n2938 = load(&a[770]);
+    let e2_5 = 0.13585 * w2_t1 - 0.13585 * v2_t1;
+    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + s2 * f2_6_1 + e2_2 * f2_6_2));
+    let f2_10_5 = wd2_5 + 2.0 * f2_1_t15;
+    let f2_7_5 = n450 - f2_4_t4;
+    let adot2_7 = -(p2_7 * (n458 - s2 * f2_10_5 + e2_3 * f2_7_3 + e2_5 * f2_7_5));
+    let f2_8_0 = wd2_5 + n490;
+    let adot2_8 = -(p2_8 * (e2_0 * f2_8_0 + n501 + n503 + e2_5 * f2_8_5));
+    let adot2_9 = -(p2_9
+        * (e2_0 * f2_9_0 + s2 * f2_9_1 + e2_3 * f2_6_2 + e2_5 * f2_9_5));
+    let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_5 * f2_10_5));
+    let n2991 = a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0 + a2_4 * f2_4_0
+        + a2_5 * f2_5_0 + a2_6 * f2_6_0 + a2_8 * f2_8_0 + a2_9 * f2_9_0;
+    let n2992 = n2938 - a2_1 * f2_3_1 + a2_3 * f2_3_1 + a2_4 * f2_4_1 + a2_5 * f2_5_1
+        + a2_6 * f2_6_1 - a2_7 * f2_10_5 + a2_9 * f2_9_1;
+    let n3001 = a2_7 * f2_7_5 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + a2_10 * f2_10_5;
+    store(&a[774], n2991);
+    store(&a[775], n2992);
+    store(&a[777], n3001);
+    store(&a[183], adot2_6);
+    store(&a[184], adot2_7);
+    store(&a[185], adot2_8);
+    store(&a[186], adot2_9);
+    store(&a[187], adot2_10);
+}
+/// Task 10 `adot_2^1,3..5+F_2`: 43 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_1 = load(&a[52]);
+    let p2_3 = load(&a[54]);
+    let p2_4 = load(&a[55]);
+    let p2_5 = load(&a[56]);
+    let a2_1 = load(&a[112]);
+    let a2_3 = load(&a[114]);
+    let a2_4 = load(&a[115]);
+    let a2_5 = load(&a[116]);
+    let a2_6 = load(&a[117]);
+    let a2_7 = load(&a[118]);
+    let a2_8 = load(&a[119]);
+    let a2_9 = load(&a[120]);
+    let a2_10 = load(&a[121]);
+    let s2 = load(&a[234]);
+    let e2_0 = load(&a[250]);
+    let e2_2 = load(&a[251]);
+    let f2_3_1 = load(&a[254]);
+    let f2_1_2 = load(&a[255]);
+    let n330 = load(&a[257]);
+    let f2_3_0 = load(&a[259]);
+    let f2_3_2 = load(&a[260]);
+    let f2_4_2 = load(&a[261]);
+    let f2_4_0 = load(&a[263]);
+    let f2_4_1 = load(&a[264]);
+    let f2_5_2 = load(&a[267]);
+    let n398 = load(&a[268]);
+    let f2_6_2 = load(&a[271]);
+    let f2_7_3 = load(&a[272]);
+    let f2_7_2 = load(&a[273]);
+    let f2_8_2 = load(&a[277]);
+    let f2_9_1 = load(&a[283]);
+    let n2939 = load(&a[771]);
+    let n2978 = load(&a[772]);
+    let adot2_1_t1 = s2 * f2_3_1;
+    let adot2_1 = -(p2_1 * (n330 - adot2_1_t1 + e2_2 * f2_1_2));
+    let adot2_3 = -(p2_3 * (adot2_1_t1 + e2_0 * f2_3_0 + e2_2 * f2_3_2));
+    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + s2 * f2_4_1 + e2_2 * f2_4_2));
+    let adot2_5 = -(p2_5 * (n398 + e2_2 * f2_5_2));
+    let n2982 = a2_1 * f2_1_2 + n2939 + a2_3 * f2_3_2 + a2_4 * f2_4_2 + a2_5 * f2_5_2
+        + a2_6 * f2_6_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
+    let n2999 = a2_7 * f2_7_3 + n2978 + a2_9 * f2_6_2 + a2_10 * f2_9_1;
+    store(&a[773], n2982);
+    store(&a[776], n2999);
+    store(&a[178], adot2_1);
+    store(&a[180], adot2_3);
+    store(&a[181], adot2_4);
+    store(&a[182], adot2_5);
+}
+/// Task 11 `v_3..5+wd_3..5+…`: 19 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr3 = load(&a[235]);
+    let qdr4 = load(&a[236]);
+    let v3_t5 = load(&a[291]);
+    let v3_3 = load(&a[292]);
+    let v3_5 = load(&a[295]);
+    let n674 = load(&a[305]);
+    let sin_q4 = load(&a[366]);
+    let X4_20 = load(&a[367]);
+    let v4_0 = load(&a[368]);
+    let v4_2 = load(&a[369]);
+    let n1100 = load(&a[372]);
+    let n1150 = load(&a[388]);
+    let n1155 = load(&a[389]);
+    let X5_01 = load(&a[476]);
+    let v3_2 = -v3_t5;
+    let wd3_0 = qdr3 * v3_t5 + n674;
+    let f3_1_t3 = 0.5 * v3_2;
+    let v4_t2 = 0.39225 * n1100 + v3_3 * X4_20;
+    let v4_t3 = v3_5 * sin_q4;
+    let v4_5 = v4_t2 - v4_t3;
+    let n1140 = v4_t3 - v4_t2;
+    let n1144 = qdr4 * v4_0;
+    let n1157 = wd3_0 * X4_20 - n1155;
+    let wd4_t5 = qdr4 * v4_2 + (wd3_0 * sin_q4 + n1150);
+    let n1606 = 0.093 * v4_0;
+    let n1649 = wd4_t5 * X5_01;
+    store(&a[309], wd3_0);
+    store(&a[320], f3_1_t3);
+    store(&a[373], v4_5);
+    store(&a[385], n1140);
+    store(&a[386], n1144);
+    store(&a[390], n1157);
+    store(&a[396], wd4_t5);
+    store(&a[483], n1606);
+    store(&a[499], n1649);
+}
+/// Task 12 `e_3+f_3^1+v_4..5`: 19 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    let v3_0 = load(&a[288]);
+    let v3_3 = load(&a[292]);
+    let v3_4 = load(&a[293]);
+    let v3_5 = load(&a[295]);
+    let v3_1 = load(&a[296]);
+    let w3_0 = load(&a[299]);
+    let w3_t5 = load(&a[300]);
+    let w3_5 = load(&a[303]);
+    let sin_q4 = load(&a[366]);
+    let X4_20 = load(&a[367]);
+    let v4_2 = load(&a[369]);
+    let X5_01 = load(&a[476]);
+    let X5_00 = load(&a[477]);
+    let e3_0 = v3_0 - w3_0;
+    let e3_5 = v3_5 - w3_5;
+    let f3_1_t2 = 0.5 * v3_1;
+    let f3_1_t6 = 0.5 * v3_5;
+    let f3_1_t8 = w3_t5 * f3_1_t2;
+    let v4_t1 = v3_3 * sin_q4 + 0.39225 * (v3_1 * sin_q4) + v3_5 * X4_20;
     let v4_4 = v3_4 - 0.39225 * v3_0;
-    let w4_t3 = w3_3 * sin_q4 + 0.39225 * (w3_1 * sin_q4) + n1122;
-    let w4_t4 = 0.39225 * w3_0;
-    let w4_4 = w3_4 - w4_t4;
-    let wd4_t2 = qdr4 * v4_t1;
-    let e4_3 = w4_t3 - v4_t1;
-    let e4_4 = v4_4 - w4_4;
-    let f4_1_t4 = 0.5 * v4_3;
-    let f4_1_t5 = 0.5 * v4_4;
-    let n1229 = w4_2 * f4_1_t4;
-    let v5_t1 = v4_t1 * X5_00 + 0.093 * (v4_2 * X5_00);
-    let v5_t2 = v4_4 * X5_01;
-    let v5_3 = v5_t2 - v5_t1;
     let v5_4 = 0.093 * (v4_2 * X5_01) + v4_t1 * X5_01 + v4_4 * X5_00;
-    let w5_t3 = w4_t3 * X5_00 + 0.093 * (w4_2 * X5_00);
-    let w5_t4 = w4_4 * X5_01;
-    let w5_3 = w5_t4 - w5_t3;
-    let w5_4 = 0.093 * (w4_2 * X5_01) + w4_t3 * X5_01 + w4_4 * X5_00;
-    let n1643 = qdr5 * v5_4;
-    let n1644 = qdr5 * (v5_t1 - v5_t2);
-    let f5_1_t2 = 0.5 * v5_1;
-    let f5_1_t4 = 0.5 * v5_3;
-    let f5_1_t5 = 0.5 * v5_4;
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let f5_4_t1 = w5_1 * f5_1_t2;
-    let n2063 = 0.09465 * (v5_1 * X6_00);
-    let n2073 = 0.09465 * (v5_1 * X6_20);
-    let w6_t3 = 0.09465 * (w5_1 * X6_00) + w5_3 * X6_00;
-    store(&a[301], w3_4);
-    store(&a[315], e3_4);
-    store(&a[383], w4_t4);
-    store(&a[384], w4_4);
-    store(&a[394], wd4_t2);
-    store(&a[408], e4_3);
-    store(&a[409], e4_4);
-    store(&a[414], f4_1_t4);
-    store(&a[415], f4_1_t5);
-    store(&a[424], n1229);
-    store(&a[483], v5_3);
-    store(&a[484], v5_4);
-    store(&a[492], w5_t3);
-    store(&a[493], w5_t4);
-    store(&a[494], w5_3);
-    store(&a[495], w5_4);
-    store(&a[499], n1643);
-    store(&a[500], n1644);
-    store(&a[516], f5_1_t2);
-    store(&a[518], f5_1_t4);
-    store(&a[519], f5_1_t5);
-    store(&a[526], f5_1_t14);
-    store(&a[537], f5_4_t1);
-    store(&a[581], n2063);
-    store(&a[585], n2073);
-    store(&a[592], w6_t3);
+    store(&a[313], e3_0);
+    store(&a[317], e3_5);
+    store(&a[319], f3_1_t2);
+    store(&a[323], f3_1_t6);
+    store(&a[325], f3_1_t8);
+    store(&a[370], v4_t1);
+    store(&a[371], v4_4);
+    store(&a[482], v5_4);
 }
-/// Task 14 `qddr_5..6+wd_4..6+…`: 40 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 13 `qddr_5..6+f_3^1..5,7,5^7+wd_4..6+F_3+…`: 42 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let qd6 = load(&a[11]);
     let qd_d5 = load(&a[22]);
@@ -978,168 +731,336 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let qdd_d6 = load(&a[29]);
     let lambda5 = load(&a[34]);
     let lambda6 = load(&a[35]);
-    let qdr5 = load(&a[235]);
-    let wd2_0 = load(&a[244]);
-    let wd3_0 = load(&a[308]);
-    let wd3_2 = load(&a[309]);
-    let sin_q4 = load(&a[370]);
-    let X4_20 = load(&a[371]);
-    let n1142 = load(&a[391]);
-    let n1144 = load(&a[392]);
-    let wd4_t1 = load(&a[393]);
-    let wd4_t2 = load(&a[394]);
-    let n1148 = load(&a[395]);
-    let wd4_t3 = load(&a[396]);
-    let wd4_t4 = load(&a[399]);
-    let wd4_1 = load(&a[400]);
-    let X5_01 = load(&a[477]);
-    let X5_00 = load(&a[478]);
-    let v5_1 = load(&a[482]);
-    let wd5_t1 = load(&a[498]);
-    let n1644 = load(&a[500]);
-    let n1647 = load(&a[501]);
-    let f5_1_t11 = load(&a[523]);
-    let X6_00 = load(&a[579]);
+    let a3_1 = load(&a[122]);
+    let a3_2 = load(&a[123]);
+    let a3_3 = load(&a[124]);
+    let a3_4 = load(&a[125]);
+    let a3_5 = load(&a[126]);
+    let a3_8 = load(&a[129]);
+    let a3_9 = load(&a[130]);
+    let wd2_0 = load(&a[246]);
+    let w3_1 = load(&a[304]);
+    let wd3_0 = load(&a[309]);
+    let e3_0 = load(&a[313]);
+    let e3_5 = load(&a[317]);
+    let f3_1_t3 = load(&a[320]);
+    let f3_1_t8 = load(&a[325]);
+    let n1144 = load(&a[386]);
+    let n1157 = load(&a[390]);
+    let wd5_t1 = load(&a[495]);
+    let n1649 = load(&a[499]);
+    let n1650 = load(&a[500]);
+    let X6_20 = load(&a[582]);
+    let X6_00 = load(&a[583]);
     let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
     let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let f3_1_t9 = w3_1 * f3_1_t3;
+    let f3_1_0 = wd3_0 + (f3_1_t8 + f3_1_t9);
+    let n776 = e3_0 * f3_1_0;
+    let f3_2_0 = f3_1_t8 - f3_1_t9;
+    let n787 = e3_0 * f3_2_0;
+    let f3_3_0 = f3_1_t9 - f3_1_t8;
+    let n797 = e3_0 * f3_3_0;
+    let f3_4_1 = wd3_0 + 2.0 * f3_1_t9;
+    let f3_5_2 = wd3_0 + 2.0 * f3_1_t8;
     let f3_7_t3 = 0.425 * wd2_0;
+    let n984 = e3_5 * f3_4_1;
     let wd4_4 = -0.39225 * wd3_0 - f3_7_t3;
-    let wd4_t5 = n1142 + (n1148 + wd3_2 * X4_20);
-    let wd4_2 = n1144 + (wd3_0 * X4_20 - wd3_2 * sin_q4);
+    let wd4_2 = n1144 + n1157;
+    let wd5_t2 = n1649 + n1650;
+    let wd5_2 = qddr5 + wd4_2;
+    let wd5_1 = wd5_t2 - wd5_t1;
+    let n1884 = wd5_t1 - wd5_t2;
+    let n2116 = wd5_2 * X6_20;
+    let n2120 = wd5_2 * X6_00;
+    let n2123 = 0.09465 * (wd5_1 * X6_00);
+    let n2132 = wd5_1 * X6_20;
+    let wd6_1 = qddr6 + wd5_1;
+    let n2837 = a3_1 * f3_1_0 + a3_2 * f3_2_0 + a3_3 * f3_3_0;
+    let n2841 = a3_4 * f3_4_1;
+    let n2848 = a3_5 * f3_5_2;
+    let n2871 = a3_8 * f3_4_1;
+    let n2882 = a3_9 * f3_5_2;
+    store(&a[335], n776);
+    store(&a[336], n787);
+    store(&a[338], n797);
+    store(&a[340], f3_4_1);
+    store(&a[344], f3_5_2);
+    store(&a[350], f3_7_t3);
+    store(&a[361], n984);
+    store(&a[392], wd4_4);
+    store(&a[397], wd4_2);
+    store(&a[504], wd5_2);
+    store(&a[506], wd5_1);
+    store(&a[561], n1884);
+    store(&a[600], n2116);
+    store(&a[602], n2120);
+    store(&a[603], n2123);
+    store(&a[606], n2132);
+    store(&a[608], wd6_1);
+    store(&a[753], n2837);
+    store(&a[754], n2841);
+    store(&a[756], n2848);
+    store(&a[758], n2871);
+    store(&a[760], n2882);
+}
+/// Task 14 `f_3^1,3..9+F_3+…`: 65 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_1 = load(&a[122]);
+    let a3_2 = load(&a[123]);
+    let a3_3 = load(&a[124]);
+    let a3_4 = load(&a[125]);
+    let a3_7 = load(&a[128]);
+    let a3_8 = load(&a[129]);
+    let v3_t5 = load(&a[291]);
+    let v3_3 = load(&a[292]);
+    let v3_4 = load(&a[293]);
+    let v3_1 = load(&a[296]);
+    let w3_t1 = load(&a[297]);
+    let w3_t2 = load(&a[298]);
+    let w3_0 = load(&a[299]);
+    let w3_t5 = load(&a[300]);
+    let w3_3 = load(&a[301]);
+    let w3_1 = load(&a[304]);
+    let wd3_1 = load(&a[308]);
+    let wd3_2 = load(&a[310]);
+    let f3_1_t1 = load(&a[318]);
+    let f3_1_t2 = load(&a[319]);
+    let f3_1_t3 = load(&a[320]);
+    let f3_1_t6 = load(&a[323]);
+    let e3_1 = v3_1 - w3_1;
+    let e3_2 = w3_t5 - v3_t5;
+    let e3_3 = v3_3 - w3_3;
+    let f3_1_t4 = 0.5 * v3_3;
+    let f3_1_t5 = 0.5 * v3_4;
+    let f3_1_t7 = w3_t1 - w3_t2;
+    let f3_1_t10 = w3_t5 * f3_1_t1;
+    let f3_1_t11 = f3_1_t3 * f3_1_t7;
+    let n737 = f3_1_t11 - f3_1_t10;
+    let f3_1_t12 = w3_1 * f3_1_t1;
+    let f3_1_t13 = w3_0 * f3_1_t2;
+    let f3_1_t14 = w3_t5 * f3_1_t5;
+    let n749 = w3_1 * f3_1_t6;
+    let n755 = w3_t5 * f3_1_t4;
+    let n765 = w3_1 * f3_1_t4;
+    let f3_1_t17 = w3_0 * f3_1_t3;
+    let f3_1_1 = f3_1_t17 - f3_1_t10;
+    let f3_2_2 = f3_1_t12 + f3_1_t13;
+    let f3_3_1 = f3_1_t10 + f3_1_t11;
+    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
+    let n800 = e3_2 * f3_3_2;
+    let f3_4_t1 = w3_1 * f3_1_t2;
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let f3_4_t3 = 2.0 * f3_4_t1;
+    let f3_4_2 = 2.0 * f3_4_t2 - f3_4_t3;
+    let n821 = e3_2 * f3_4_2;
+    let f3_5_t1 = f3_1_t1 * f3_1_t7;
+    let f3_5_t2 = 2.0 * (w3_t5 * f3_1_t3);
+    let f3_5_1 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
+    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
+    let f3_6_t1 = f3_1_t2 * f3_1_t7;
+    let f3_6_0 = f3_4_t3 + f3_5_t2;
+    let f3_6_t2 = 2.0 * f3_1_t12;
+    let f3_6_t3 = 2.0 * f3_1_t10;
+    let n857 = f3_1_t11 - f3_6_t3;
+    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
+    let f3_7_3 = f3_5_t2 - f3_4_t3;
+    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
+    let n920 = e3_3 * f3_7_3;
+    let f3_8_4 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
+    let f3_8_3 = f3_6_t2 - wd3_2;
+    let n980 = e3_3 * f3_8_3;
+    let f3_9_5 = f3_5_t1 + (-2.0 * f3_4_t1 - f3_4_t2);
+    let f3_9_3 = wd3_1 - f3_6_t3;
+    let n2845 = a3_2 * f3_2_2 - a3_1 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2;
+    let n2875 = a3_7 * f3_7_3 + a3_8 * f3_8_3;
+    store(&a[314], e3_1);
+    store(&a[315], e3_2);
+    store(&a[316], e3_3);
+    store(&a[321], f3_1_t4);
+    store(&a[322], f3_1_t5);
+    store(&a[324], f3_1_t7);
+    store(&a[326], f3_1_t11);
+    store(&a[327], n737);
+    store(&a[328], f3_1_t14);
+    store(&a[329], n749);
+    store(&a[330], n755);
+    store(&a[331], n765);
+    store(&a[332], f3_1_t17);
+    store(&a[333], f3_1_1);
+    store(&a[334], f3_2_2);
+    store(&a[337], f3_3_1);
+    store(&a[339], n800);
+    store(&a[341], n821);
+    store(&a[342], f3_5_1);
+    store(&a[343], f3_5_0);
+    store(&a[345], f3_6_0);
+    store(&a[346], n857);
+    store(&a[347], f3_6_1);
+    store(&a[352], f3_7_4);
+    store(&a[354], n920);
+    store(&a[356], f3_8_4);
+    store(&a[360], n980);
+    store(&a[362], f3_9_5);
+    store(&a[363], f3_9_3);
+    store(&a[755], n2845);
+    store(&a[759], n2875);
+}
+/// Task 15 `w_4..5+f_4^1,8,5^1+…`: 24 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    let w3_0 = load(&a[299]);
+    let w3_3 = load(&a[301]);
+    let w3_4 = load(&a[302]);
+    let X4_20 = load(&a[367]);
+    let v4_2 = load(&a[369]);
+    let w4_2 = load(&a[376]);
+    let n1120 = load(&a[377]);
+    let n1122 = load(&a[378]);
+    let n1129 = load(&a[381]);
+    let w4_t6 = load(&a[382]);
+    let X5_01 = load(&a[476]);
+    let X5_00 = load(&a[477]);
+    let n1616 = load(&a[489]);
+    let w4_t3 = n1120 + n1122;
+    let w4_t4 = 0.39225 * w3_0;
+    let w4_4 = w3_4 - w4_t4;
+    let w4_t5 = 0.39225 * n1129 + w3_3 * X4_20;
+    let w4_5 = w4_t5 - w4_t6;
+    let e4_2 = v4_2 - w4_2;
+    let f4_1_t3 = 0.5 * v4_2;
+    let f4_1_t8 = w4_t6 - w4_t5;
+    let f4_1_t9 = w4_t4 - w3_4;
+    let f4_8_t2 = f4_1_t3 * f4_1_t9;
+    let w5_t3 = w4_t3 * X5_00 + 0.093 * n1616;
+    let w5_t4 = w4_4 * X5_01;
+    let w5_3 = w5_t4 - w5_t3;
+    let w5_4 = 0.093 * (w4_2 * X5_01) + w4_t3 * X5_01 + w4_4 * X5_00;
+    let f5_1_t8 = w5_t3 - w5_t4;
+    store(&a[379], w4_t3);
+    store(&a[380], w4_4);
+    store(&a[383], w4_5);
+    store(&a[402], e4_2);
+    store(&a[407], f4_1_t3);
+    store(&a[412], f4_1_t8);
+    store(&a[413], f4_1_t9);
+    store(&a[453], f4_8_t2);
+    store(&a[490], w5_3);
+    store(&a[491], w5_4);
+    store(&a[521], f5_1_t8);
+}
+/// Task 16 `wd_3..5+f_3^8,4^1,4..5,7..8+…`: 49 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr3 = load(&a[235]);
+    let qdr4 = load(&a[236]);
+    let v3_3 = load(&a[292]);
+    let v3_5 = load(&a[295]);
+    let wd3_t6 = load(&a[306]);
+    let n703 = load(&a[307]);
+    let sin_q4 = load(&a[366]);
+    let X4_20 = load(&a[367]);
+    let v4_0 = load(&a[368]);
+    let v4_t1 = load(&a[370]);
+    let v4_4 = load(&a[371]);
+    let v4_5 = load(&a[373]);
+    let v4_1 = load(&a[374]);
+    let w4_0 = load(&a[375]);
+    let w4_2 = load(&a[376]);
+    let w4_4 = load(&a[380]);
+    let w4_5 = load(&a[383]);
+    let w4_1 = load(&a[384]);
+    let n1140 = load(&a[385]);
+    let n1162 = load(&a[391]);
+    let n1171 = load(&a[393]);
+    let wd4_t5 = load(&a[396]);
+    let f4_1_t7 = load(&a[411]);
+    let f4_1_t9 = load(&a[413]);
+    let X5_01 = load(&a[476]);
+    let X5_00 = load(&a[477]);
+    let wd3_t1 = qdr3 * v3_5;
+    let wd3_3 = wd3_t6 - wd3_t1;
+    let wd3_5 = qdr3 * v3_3 + n703;
+    let n969 = wd3_t1 - wd3_t6;
+    let v4_3 = -v4_t1;
+    let wd4_t1 = qdr4 * n1140;
+    let wd4_t2 = qdr4 * v4_t1;
+    let wd4_t3 = wd3_3 * sin_q4 + n1162 + wd3_5 * X4_20;
+    let wd4_t4 = 0.39225 * n1171 + wd3_3 * X4_20 - wd3_5 * sin_q4;
     let wd4_3 = wd4_t1 - wd4_t3;
     let wd4_5 = wd4_t4 - wd4_t2;
-    let wd5_t2 = wd4_t5 * X5_01 + wd4_1 * X5_00;
-    let n1652 = wd4_2 * X5_00;
-    let n1657 = wd4_4 * X5_01;
-    let wd5_2 = qddr5 + wd4_2;
-    let wd5_0 = qdr5 * v5_1 + (n1647 - wd4_t5 * X5_00);
-    let wd5_1 = wd5_t2 - wd5_t1;
-    let wd5_4 = n1644 + (0.093 * (wd4_2 * X5_01) - wd4_3 * X5_01 + wd4_4 * X5_00);
-    let f5_6_2 = wd5_1 + 2.0 * f5_1_t11;
-    let n2115 = wd5_0 * X6_00;
-    let wd6_1 = qddr6 + wd5_1;
-    store(&a[351], f3_7_t3);
-    store(&a[397], wd4_4);
-    store(&a[401], wd4_t5);
-    store(&a[402], wd4_2);
-    store(&a[403], wd4_3);
-    store(&a[404], wd4_5);
-    store(&a[502], wd5_t2);
-    store(&a[503], n1652);
-    store(&a[504], n1657);
-    store(&a[507], wd5_2);
-    store(&a[508], wd5_0);
-    store(&a[509], wd5_1);
-    store(&a[511], wd5_4);
-    store(&a[553], f5_6_2);
-    store(&a[601], n2115);
-    store(&a[603], wd6_1);
-}
-/// Task 15 `f_4^1..2,4..5,7..10+…`: 60 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_1 = load(&a[132]);
-    let a4_2 = load(&a[133]);
-    let a4_9 = load(&a[140]);
-    let a4_10 = load(&a[141]);
-    let w3_4 = load(&a[301]);
-    let v4_5 = load(&a[376]);
-    let w4_t1 = load(&a[378]);
-    let w4_t2 = load(&a[379]);
-    let w4_0 = load(&a[380]);
-    let w4_2 = load(&a[381]);
-    let w4_t4 = load(&a[383]);
-    let w4_4 = load(&a[384]);
-    let w4_5 = load(&a[388]);
-    let w4_1 = load(&a[389]);
-    let wd4_4 = load(&a[397]);
-    let wd4_1 = load(&a[400]);
-    let wd4_t5 = load(&a[401]);
-    let e4_0 = load(&a[405]);
-    let e4_2 = load(&a[407]);
-    let e4_4 = load(&a[409]);
-    let f4_1_t1 = load(&a[411]);
-    let f4_1_t2 = load(&a[412]);
-    let f4_1_t3 = load(&a[413]);
-    let f4_1_t4 = load(&a[414]);
-    let f4_1_t5 = load(&a[415]);
-    let f4_1_t8 = load(&a[418]);
-    let f4_1_t10 = load(&a[420]);
-    let n1229 = load(&a[424]);
+    let e4_0 = v4_0 - w4_0;
+    let e4_4 = v4_4 - w4_4;
+    let e4_5 = v4_5 - w4_5;
+    let f4_1_t1 = 0.5 * v4_0;
+    let f4_1_t2 = 0.5 * v4_1;
+    let f4_1_t4 = 0.5 * v4_3;
+    let f4_1_t5 = 0.5 * v4_4;
     let f4_1_t6 = 0.5 * v4_5;
-    let f4_1_t7 = w4_t1 - w4_t2;
-    let f4_1_t9 = w4_t4 - w3_4;
-    let f4_1_t11 = w4_1 * f4_1_t3;
+    let f4_1_t10 = w4_2 * f4_1_t2;
     let f4_1_t12 = w4_2 * f4_1_t1;
-    let f4_1_t13 = f4_1_t3 * f4_1_t7;
-    let f4_1_t16 = f4_1_t2 * f4_1_t8;
-    let f4_1_t17 = f4_1_t16 + w4_4 * f4_1_t3;
-    let f4_1_t18 = f4_1_t6 * f4_1_t7;
-    let f4_1_t21 = w4_0 * f4_1_t3;
-    let f4_1_1 = f4_1_t12 + f4_1_t21;
-    let f4_1_0 = f4_1_t11 - f4_1_t10 - wd4_t5;
-    let f4_3_0 = f4_1_t10 + f4_1_t11;
+    let n1221 = w4_2 * f4_1_t5;
+    let n1229 = w4_2 * f4_1_t4;
+    let f4_1_t19 = f4_1_t1 * f4_1_t9;
+    let n1237 = w4_1 * f4_1_t4;
+    let f4_1_t20 = w4_0 * f4_1_t5;
     let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = 2.0 * f4_4_t1;
     let f4_4_t4 = -2.0 * f4_4_t1;
-    let f4_4_0 = wd4_1 + (f4_1_t13 - f4_1_t21);
-    let f4_4_1 = 2.0 * f4_1_t11 - wd4_t5;
+    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
+    let f4_5_t1 = f4_1_t1 * f4_1_t7;
     let f4_9_4 = wd4_t5 + 2.0 * f4_1_t10;
-    let f4_7_t2 = f4_1_t1 * f4_1_t8;
-    let f4_7_t4 = 2.0 * n1229;
-    let f4_7_t5 = w4_5 * f4_1_t1 + f4_7_t4;
-    let f4_7_2 = wd4_4 + (f4_7_t2 + (f4_1_t18 + f4_7_t5) - w4_0 * f4_1_t6);
-    let f4_7_5 = f4_1_t21 - f4_1_t13 - wd4_1;
-    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t7;
-    let f4_8_t3 = 2.0 * (w4_2 * f4_1_t5);
-    let f4_9_t1 = 2.0 * f4_1_t18;
-    let n1522 = e4_4 * f4_9_4;
-    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t8;
-    let f4_10_2 = w4_4 * f4_1_t4 + f4_1_t4 * f4_1_t9;
-    let n1558 = f4_1_t16 - f4_8_t3;
-    let f4_10_4 = wd4_4 + (f4_7_t4 + f4_9_t1);
-    let n1566 = e4_0 * f4_10_0 + e4_2 * f4_10_2;
-    let n1569 = e4_4 * f4_10_4;
-    let n2717 = a4_1 * f4_1_0;
-    let n2721 = a4_2 * f4_3_0;
-    let n2782 = a4_9 * f4_9_2 + a4_10 * f4_10_2;
-    store(&a[416], f4_1_t6);
-    store(&a[417], f4_1_t7);
-    store(&a[419], f4_1_t9);
-    store(&a[421], f4_1_t12);
-    store(&a[422], f4_1_t13);
-    store(&a[423], f4_1_t17);
-    store(&a[425], f4_1_t21);
-    store(&a[426], f4_1_1);
-    store(&a[428], f4_1_0);
-    store(&a[429], f4_3_0);
-    store(&a[435], f4_4_t3);
-    store(&a[436], f4_4_t4);
-    store(&a[437], f4_4_0);
-    store(&a[438], f4_4_1);
-    store(&a[444], f4_9_4);
-    store(&a[448], f4_7_t2);
-    store(&a[450], f4_7_t5);
-    store(&a[452], f4_7_2);
-    store(&a[454], f4_7_5);
-    store(&a[456], f4_9_2);
-    store(&a[457], f4_8_t3);
-    store(&a[464], f4_9_t1);
-    store(&a[469], n1522);
-    store(&a[470], f4_10_0);
-    store(&a[471], n1558);
-    store(&a[473], f4_10_4);
-    store(&a[474], n1566);
-    store(&a[476], n1569);
-    store(&a[712], n2717);
-    store(&a[713], n2721);
-    store(&a[718], n2782);
+    let f4_7_t1 = w4_4 * f4_1_t1;
+    let n1361 = f4_1_t5 * f4_1_t7;
+    let n1454 = wd4_t3 - wd4_t1;
+    let n1654 = wd4_3 * X5_00;
+    let n1661 = wd4_3 * X5_01;
+    let wd5_t3 = 0.093 * wd4_t5;
+    store(&a[311], wd3_3);
+    store(&a[312], wd3_5);
+    store(&a[357], n969);
+    store(&a[387], wd4_t2);
+    store(&a[394], wd4_t4);
+    store(&a[398], wd4_3);
+    store(&a[399], wd4_5);
+    store(&a[400], e4_0);
+    store(&a[403], e4_4);
+    store(&a[404], e4_5);
+    store(&a[405], f4_1_t1);
+    store(&a[406], f4_1_t2);
+    store(&a[408], f4_1_t4);
+    store(&a[409], f4_1_t5);
+    store(&a[410], f4_1_t6);
+    store(&a[414], f4_1_t10);
+    store(&a[415], f4_1_t12);
+    store(&a[417], n1221);
+    store(&a[418], n1229);
+    store(&a[419], f4_1_t19);
+    store(&a[420], n1237);
+    store(&a[421], f4_1_t20);
+    store(&a[429], f4_4_t2);
+    store(&a[430], f4_4_t3);
+    store(&a[431], f4_4_t4);
+    store(&a[432], f4_4_2);
+    store(&a[434], f4_5_t1);
+    store(&a[438], f4_9_4);
+    store(&a[444], f4_7_t1);
+    store(&a[445], n1361);
+    store(&a[458], n1454);
+    store(&a[501], n1654);
+    store(&a[502], n1661);
+    store(&a[503], wd5_t3);
 }
-/// Task 16 `adot_3^1..2,5..6,8..9+f_3^5..7,9..10,4^9+F_3..4`: 82 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 17 `f_3^1..2,4,6..10+adot_3^1..6,8..9+F_3`: 96 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[62]);
     let p3_2 = load(&a[63]);
+    let p3_3 = load(&a[64]);
+    let p3_4 = load(&a[65]);
     let p3_5 = load(&a[66]);
     let p3_6 = load(&a[67]);
+    let a3_1 = load(&a[122]);
+    let a3_2 = load(&a[123]);
+    let a3_3 = load(&a[124]);
     let a3_4 = load(&a[125]);
     let a3_5 = load(&a[126]);
     let a3_6 = load(&a[127]);
@@ -1147,685 +1068,833 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let a3_8 = load(&a[129]);
     let a3_9 = load(&a[130]);
     let a3_10 = load(&a[131]);
-    let a4_9 = load(&a[140]);
-    let a4_10 = load(&a[141]);
-    let wd3_0 = load(&a[308]);
-    let e3_0 = load(&a[312]);
-    let e3_1 = load(&a[313]);
-    let e3_2 = load(&a[314]);
-    let f3_1_t8 = load(&a[319]);
-    let n755 = load(&a[326]);
-    let f3_1_t15 = load(&a[327]);
-    let f3_2_2 = load(&a[330]);
-    let n778 = load(&a[331]);
-    let n789 = load(&a[332]);
-    let f3_4_t3 = load(&a[336]);
-    let f3_4_2 = load(&a[337]);
-    let f3_4_1 = load(&a[338]);
-    let f3_5_t2 = load(&a[340]);
-    let f3_5_1 = load(&a[341]);
-    let f3_5_0 = load(&a[342]);
-    let f3_6_1 = load(&a[346]);
-    let f3_6_2 = load(&a[347]);
-    let n890 = load(&a[348]);
-    let f3_7_t3 = load(&a[351]);
-    let f3_9_2 = load(&a[356]);
-    let f3_8_0 = load(&a[360]);
-    let f3_8_2 = load(&a[361]);
-    let f3_9_t1 = load(&a[365]);
-    let f3_9_1 = load(&a[366]);
-    let f4_7_t2 = load(&a[448]);
-    let f4_7_t5 = load(&a[450]);
-    let f4_9_t1 = load(&a[464]);
-    let f4_10_0 = load(&a[470]);
-    let n2843 = load(&a[727]);
-    let n2852 = load(&a[728]);
-    let n2869 = load(&a[729]);
-    let n2870 = load(&a[730]);
-    let n2874 = load(&a[731]);
-    let n2885 = load(&a[733]);
+    let w3_0 = load(&a[299]);
+    let wd3_1 = load(&a[308]);
+    let wd3_5 = load(&a[312]);
+    let e3_0 = load(&a[313]);
+    let e3_1 = load(&a[314]);
+    let e3_2 = load(&a[315]);
+    let f3_1_t4 = load(&a[321]);
+    let f3_1_t5 = load(&a[322]);
+    let f3_1_t6 = load(&a[323]);
+    let f3_1_t7 = load(&a[324]);
+    let f3_1_t11 = load(&a[326]);
+    let n737 = load(&a[327]);
+    let n755 = load(&a[330]);
+    let n765 = load(&a[331]);
+    let f3_1_t17 = load(&a[332]);
+    let f3_1_1 = load(&a[333]);
+    let f3_2_2 = load(&a[334]);
+    let n776 = load(&a[335]);
+    let n787 = load(&a[336]);
+    let f3_3_1 = load(&a[337]);
+    let n797 = load(&a[338]);
+    let n800 = load(&a[339]);
+    let f3_4_1 = load(&a[340]);
+    let n821 = load(&a[341]);
+    let f3_5_1 = load(&a[342]);
+    let f3_5_0 = load(&a[343]);
+    let f3_5_2 = load(&a[344]);
+    let f3_6_0 = load(&a[345]);
+    let n857 = load(&a[346]);
+    let f3_6_1 = load(&a[347]);
+    let f3_7_t3 = load(&a[350]);
+    let f3_9_5 = load(&a[362]);
+    let n2837 = load(&a[753]);
+    let n2841 = load(&a[754]);
+    let n2871 = load(&a[758]);
+    let f3_1_t15 = f3_1_t6 * f3_1_t7;
+    let f3_1_t16 = w3_0 * f3_1_t5;
     let adot3_1_t1 = e3_2 * f3_2_2;
-    let adot3_1 = -(p3_1 * (n778 - adot3_1_t1));
-    let adot3_2 = -(p3_2 * (adot3_1_t1 + n789));
-    let f3_5_2 = wd3_0 + 2.0 * f3_1_t8;
+    let adot3_1 = -(p3_1 * (n776 + e3_1 * f3_1_1 - adot3_1_t1));
+    let f3_2_1 = wd3_1 + n737;
+    let adot3_2 = -(p3_2 * (adot3_1_t1 + (n787 + e3_1 * f3_2_1)));
+    let adot3_3 = -(p3_3 * (n797 + e3_1 * f3_3_1 + n800));
+    let f3_4_0 = wd3_1 + (f3_1_t11 - f3_1_t17);
+    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + n821));
     let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
-    let f3_6_0 = f3_4_t3 + f3_5_t2;
+    let f3_6_2 = wd3_1 + (f3_1_t17 + n857);
     let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
-    let f3_7_3 = f3_5_t2 - f3_4_t3;
+    let f3_7_t1 = 2.0 * n765;
     let f3_7_t2 = 2.0 * n755;
-    let f3_7_2 = f3_1_t15 - f3_7_t2 - n890 - f3_7_t3;
+    let f3_7_1 = f3_1_t5 * f3_1_t7 + (f3_7_t1 - f3_1_t16) - wd3_5;
+    let f3_7_2 = f3_1_t15 - f3_7_t2 - w3_0 * f3_1_t6 - f3_7_t3;
+    let f3_7_5 = f3_1_t17 - f3_1_t11 - wd3_1;
+    let f3_9_2 = w3_0 * f3_1_t4 + f3_1_t4 * f3_1_t7;
+    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 - f3_7_t1);
     let n977 = e3_0 * f3_8_0 - e3_1 * f3_9_2;
+    let f3_9_t1 = 2.0 * f3_1_t15;
     let f3_9_0 = f3_7_t3 + (f3_7_t2 - f3_9_t1);
-    let n1019 = e3_0 * f3_9_0 + e3_1 * f3_9_1;
+    let n1017 = e3_0 * f3_9_0;
     let f3_10_4 = f3_9_t1 - f3_7_t2 - f3_7_t3;
-    let f4_9_0 = f3_7_t3 + 0.39225 * wd3_0 - (f4_7_t2 + (f4_7_t5 + f4_9_t1));
-    let n2781 = a4_9 * f4_9_0 + a4_10 * f4_10_0;
-    let n2886 = a3_10 * f3_10_4 - a3_9 * f3_5_2;
-    let n2891 = a3_7 * f3_7_3 + n2852 + n2885;
-    let n2894 = n2874 + (a3_9 * f3_9_0 + (a3_6 * f3_6_0 + a3_8 * f3_8_0));
-    let n2895 = n2869 + (a3_4 * f3_4_1 + a3_5 * f3_5_1)
-        + (a3_9 * f3_9_1 + (a3_6 * f3_6_1 + n2843 - a3_8 * f3_9_2));
-    let n2896 = n2870 + (a3_4 * f3_4_2 + a3_5 * f3_5_2)
-        + (a3_9 * f3_9_2 + (a3_8 * f3_8_2 + (a3_6 * f3_6_2 + a3_7 * f3_7_2)));
-    store(&a[343], f3_5_2);
-    store(&a[349], f3_7_3);
-    store(&a[352], f3_7_2);
-    store(&a[363], n977);
-    store(&a[368], n1019);
-    store(&a[369], f3_10_4);
-    store(&a[465], f4_9_0);
-    store(&a[717], n2781);
-    store(&a[734], n2886);
-    store(&a[735], n2891);
-    store(&a[737], n2894);
-    store(&a[738], n2895);
-    store(&a[739], n2896);
+    let n2856 = a3_1 * f3_1_1 + a3_2 * f3_2_1 + a3_3 * f3_3_1 + n2841 + a3_5 * f3_5_1
+        + a3_6 * f3_6_1;
+    let n2885 = n2837 + a3_4 * f3_4_0 + a3_5 * f3_5_0 + a3_6 * f3_6_0 + a3_8 * f3_8_0
+        + a3_9 * f3_9_0;
+    let n2896 = a3_7 * f3_7_5 + n2871 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
+    store(&a[348], f3_6_2);
+    store(&a[349], f3_7_1);
+    store(&a[351], f3_7_2);
+    store(&a[353], f3_7_5);
+    store(&a[355], f3_9_2);
+    store(&a[358], f3_8_0);
+    store(&a[359], n977);
+    store(&a[364], n1017);
+    store(&a[365], f3_10_4);
+    store(&a[757], n2856);
+    store(&a[761], n2885);
+    store(&a[766], n2896);
     store(&a[188], adot3_1);
     store(&a[189], adot3_2);
+    store(&a[190], adot3_3);
+    store(&a[191], adot3_4);
     store(&a[192], adot3_5);
     store(&a[193], adot3_6);
 }
-/// Task 17 `adot_3^7..10+…`: 38 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 18 `adot_3^7..10+f_3^8..9+F_3+…`: 70 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     let p3_7 = load(&a[68]);
     let p3_8 = load(&a[69]);
     let p3_9 = load(&a[70]);
     let p3_10 = load(&a[71]);
-    let v3_3 = load(&a[290]);
-    let w3_3 = load(&a[300]);
-    let e3_2 = load(&a[314]);
-    let e3_4 = load(&a[315]);
-    let e3_5 = load(&a[316]);
-    let f3_4_1 = load(&a[338]);
-    let f3_5_2 = load(&a[343]);
-    let f3_7_3 = load(&a[349]);
-    let f3_7_2 = load(&a[352]);
-    let f3_7_4 = load(&a[353]);
-    let f3_7_5 = load(&a[354]);
-    let n917 = load(&a[355]);
-    let f3_9_2 = load(&a[356]);
-    let f3_8_4 = load(&a[358]);
-    let f3_8_0 = load(&a[360]);
-    let f3_8_2 = load(&a[361]);
-    let f3_8_3 = load(&a[362]);
-    let n977 = load(&a[363]);
-    let f3_9_5 = load(&a[364]);
-    let f3_9_1 = load(&a[366]);
-    let f3_9_3 = load(&a[367]);
-    let n1019 = load(&a[368]);
-    let f3_10_4 = load(&a[369]);
-    let e3_3 = v3_3 - w3_3;
+    let a3_6 = load(&a[127]);
+    let a3_7 = load(&a[128]);
+    let a3_8 = load(&a[129]);
+    let a3_9 = load(&a[130]);
+    let a3_10 = load(&a[131]);
+    let v3_4 = load(&a[293]);
+    let w3_4 = load(&a[302]);
+    let wd3_3 = load(&a[311]);
+    let e3_1 = load(&a[314]);
+    let e3_2 = load(&a[315]);
+    let e3_3 = load(&a[316]);
+    let e3_5 = load(&a[317]);
+    let f3_1_t14 = load(&a[328]);
+    let n749 = load(&a[329]);
+    let f3_5_2 = load(&a[344]);
+    let f3_6_2 = load(&a[348]);
+    let f3_7_1 = load(&a[349]);
+    let f3_7_2 = load(&a[351]);
+    let f3_7_4 = load(&a[352]);
+    let f3_7_5 = load(&a[353]);
+    let n920 = load(&a[354]);
+    let f3_9_2 = load(&a[355]);
+    let f3_8_4 = load(&a[356]);
+    let n969 = load(&a[357]);
+    let f3_8_0 = load(&a[358]);
+    let n977 = load(&a[359]);
+    let n980 = load(&a[360]);
+    let n984 = load(&a[361]);
+    let f3_9_5 = load(&a[362]);
+    let f3_9_3 = load(&a[363]);
+    let n1017 = load(&a[364]);
+    let f3_10_4 = load(&a[365]);
+    let n2845 = load(&a[755]);
+    let n2848 = load(&a[756]);
+    let n2856 = load(&a[757]);
+    let n2875 = load(&a[759]);
+    let n2882 = load(&a[760]);
+    let e3_4 = v3_4 - w3_4;
     let adot3_7 = -(p3_7
-        * (n917 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_7_4 + e3_5 * f3_7_5));
-    let adot3_8 = -(p3_8
-        * (n977 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4 + e3_5 * f3_4_1));
+        * (e3_1 * f3_7_1 + e3_2 * f3_7_2 + n920 + e3_4 * f3_7_4 + e3_5 * f3_7_5));
+    let f3_8_t1 = 2.0 * n749;
+    let f3_8_2 = -2.0 * f3_1_t14 - f3_8_t1 + n969;
+    let adot3_8 = -(p3_8 * (n977 + e3_2 * f3_8_2 + n980 + e3_4 * f3_8_4 + n984));
+    let f3_9_1 = wd3_3 + (2.0 * f3_1_t14 + f3_8_t1);
     let adot3_9 = -(p3_9
-        * (n1019 + e3_2 * f3_9_2 + e3_3 * f3_9_3 - e3_4 * f3_5_2 + e3_5 * f3_9_5));
+        * (n1017 + e3_1 * f3_9_1 + e3_2 * f3_9_2 + e3_3 * f3_9_3 - e3_4 * f3_5_2
+            + e3_5 * f3_9_5));
     let adot3_10 = -(p3_10 * (e3_3 * f3_9_1 + e3_4 * f3_10_4 + e3_5 * f3_8_0));
+    let n2886 = n2856 + a3_7 * f3_7_1 - a3_8 * f3_9_2 + a3_9 * f3_9_1;
+    let n2887 = n2845 + n2848 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2
+        + a3_9 * f3_9_2;
+    let n2894 = n2875 + a3_9 * f3_9_3 + a3_10 * f3_9_1;
+    let n2895 = a3_7 * f3_7_4 + a3_8 * f3_8_4 - n2882 + a3_10 * f3_10_4;
+    store(&a[762], n2886);
+    store(&a[763], n2887);
+    store(&a[764], n2894);
+    store(&a[765], n2895);
     store(&a[194], adot3_7);
     store(&a[195], adot3_8);
     store(&a[196], adot3_9);
     store(&a[197], adot3_10);
 }
-/// Task 18 `f_4^1..3,5..10+adot_4^7..10+…`: 81 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_6 = load(&a[137]);
+/// Task 19 `f_4^1..10+adot_4^1,3..4,7,9..10+F_4`: 102 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_4 = load(&a[75]);
+    let a4_1 = load(&a[132]);
+    let a4_2 = load(&a[133]);
+    let a4_3 = load(&a[134]);
+    let a4_4 = load(&a[135]);
     let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
-    let w4_0 = load(&a[380]);
-    let w4_4 = load(&a[384]);
-    let w4_5 = load(&a[388]);
-    let w4_1 = load(&a[389]);
-    let wd4_t1 = load(&a[393]);
-    let wd4_t2 = load(&a[394]);
-    let wd4_t3 = load(&a[396]);
-    let wd4_t4 = load(&a[399]);
-    let wd4_1 = load(&a[400]);
-    let wd4_2 = load(&a[402]);
-    let wd4_3 = load(&a[403]);
-    let wd4_5 = load(&a[404]);
-    let e4_1 = load(&a[406]);
-    let e4_2 = load(&a[407]);
-    let e4_3 = load(&a[408]);
-    let e4_4 = load(&a[409]);
-    let f4_1_t1 = load(&a[411]);
-    let f4_1_t2 = load(&a[412]);
-    let f4_1_t3 = load(&a[413]);
-    let f4_1_t4 = load(&a[414]);
-    let f4_1_t5 = load(&a[415]);
-    let f4_1_t6 = load(&a[416]);
-    let f4_1_t7 = load(&a[417]);
-    let f4_1_t9 = load(&a[419]);
-    let f4_1_t12 = load(&a[421]);
-    let f4_1_t13 = load(&a[422]);
-    let f4_1_t17 = load(&a[423]);
-    let f4_1_t21 = load(&a[425]);
-    let f4_4_t2 = load(&a[434]);
-    let f4_4_t3 = load(&a[435]);
-    let f4_4_t4 = load(&a[436]);
-    let n1297 = load(&a[439]);
-    let f4_7_2 = load(&a[452]);
-    let f4_8_t3 = load(&a[457]);
-    let n1558 = load(&a[471]);
+    let a4_10 = load(&a[141]);
+    let w4_0 = load(&a[375]);
+    let w4_4 = load(&a[380]);
+    let w4_5 = load(&a[383]);
+    let w4_1 = load(&a[384]);
+    let wd4_4 = load(&a[392]);
+    let wd4_1 = load(&a[395]);
+    let wd4_t5 = load(&a[396]);
+    let wd4_2 = load(&a[397]);
+    let e4_0 = load(&a[400]);
+    let e4_1 = load(&a[401]);
+    let e4_2 = load(&a[402]);
+    let f4_1_t1 = load(&a[405]);
+    let f4_1_t2 = load(&a[406]);
+    let f4_1_t3 = load(&a[407]);
+    let f4_1_t4 = load(&a[408]);
+    let f4_1_t5 = load(&a[409]);
+    let f4_1_t6 = load(&a[410]);
+    let f4_1_t7 = load(&a[411]);
+    let f4_1_t8 = load(&a[412]);
+    let f4_1_t9 = load(&a[413]);
+    let f4_1_t10 = load(&a[414]);
+    let f4_1_t12 = load(&a[415]);
+    let n1221 = load(&a[417]);
+    let n1229 = load(&a[418]);
+    let f4_4_2 = load(&a[432]);
+    let f4_1_t11 = w4_1 * f4_1_t3;
+    let f4_1_t13 = f4_1_t3 * f4_1_t7;
+    let n1213 = f4_1_t12 + f4_1_t13;
     let f4_1_t14 = w4_1 * f4_1_t1;
     let f4_1_t15 = w4_0 * f4_1_t2;
-    let f4_1_t19 = f4_1_t1 * f4_1_t9;
-    let f4_1_t20 = w4_0 * f4_1_t5;
+    let f4_1_t16 = f4_1_t2 * f4_1_t8;
+    let f4_1_t17 = f4_1_t16 + w4_4 * f4_1_t3;
+    let f4_1_t18 = f4_1_t6 * f4_1_t7;
+    let f4_1_t21 = w4_0 * f4_1_t3;
+    let f4_1_1 = f4_1_t12 + f4_1_t21;
     let f4_2_2 = f4_1_t14 + f4_1_t15;
-    let f4_2_1 = wd4_1 + (f4_1_t12 + f4_1_t13);
+    let f4_1_0 = f4_1_t11 - f4_1_t10 - wd4_t5;
+    let n1248 = e4_0 * f4_1_0;
+    let f4_3_0 = f4_1_t10 + f4_1_t11;
     let f4_3_1 = f4_1_t13 - f4_1_t12;
     let f4_3_2 = wd4_2 + (f4_1_t15 - f4_1_t14);
-    let f4_5_t1 = f4_1_t1 * f4_1_t7;
-    let f4_5_t2 = 2.0 * n1297;
-    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
+    let n1272 = e4_2 * f4_3_2;
+    let f4_4_0 = wd4_1 + (f4_1_t13 - f4_1_t21);
+    let f4_4_1 = 2.0 * f4_1_t11 - wd4_t5;
+    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
     let f4_5_0 = wd4_2 + 2.0 * f4_1_t15;
     let f4_6_t1 = f4_1_t2 * f4_1_t7;
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
     let f4_6_t2 = 2.0 * f4_1_t14;
     let f4_6_t3 = 2.0 * f4_1_t12;
+    let n1330 = f4_1_t21 + (f4_1_t13 + f4_6_t3);
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t15 - f4_6_t2));
-    let f4_6_2 = wd4_1 + (f4_1_t21 + (f4_1_t13 + f4_6_t3));
-    let f4_7_t1 = w4_4 * f4_1_t1;
-    let f4_7_3 = f4_4_t4 - f4_5_t2;
-    let f4_7_t3 = 2.0 * (w4_1 * f4_1_t4);
-    let f4_7_1 = f4_1_t5 * f4_1_t7 + (f4_7_t3 - f4_1_t19 - f4_1_t20 - f4_7_t1)
-        + (wd4_t2 - wd4_t4);
+    let f4_7_t2 = f4_1_t1 * f4_1_t8;
+    let f4_7_t4 = 2.0 * n1229;
+    let f4_7_t5 = w4_5 * f4_1_t1 + f4_7_t4;
+    let n1388 = f4_1_t21 - f4_1_t13;
+    let f4_7_2 = wd4_4 + (f4_7_t2 + (f4_1_t18 + f4_7_t5) - w4_0 * f4_1_t6);
     let f4_7_4 = wd4_2 + (f4_1_t15 - f4_6_t1);
-    let n1401 = e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e4_4 * f4_7_4;
+    let n1396 = e4_2 * f4_7_2;
     let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_t2 = f4_1_t3 * f4_1_t9;
+    let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t7;
+    let f4_8_t3 = 2.0 * n1221;
     let f4_8_t4 = 2.0 * (w4_1 * f4_1_t6);
-    let f4_8_0 = wd4_5 + (f4_7_t1 + (f4_1_t19 - f4_7_t3 + 2.0 * f4_1_t20));
-    let f4_8_2 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1 - f4_8_t2 + (wd4_t3 - wd4_t1);
+    let n1452 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1;
     let f4_8_3 = f4_6_t2 - wd4_2;
-    let n1465 = e4_3 * f4_8_3;
-    let f4_9_1 = wd4_3 + (f4_8_t2 + (f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3))));
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    let n1520 = e4_3 * f4_9_3;
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t4 + n1558));
-    let n1567 = e4_3 * f4_10_3;
-    let n2735 = a4_6 * f4_6_0;
-    let n2743 = a4_8 * f4_8_0;
-    let n2777 = a4_8 * f4_8_2 + (a4_6 * f4_6_2 + a4_7 * f4_7_2);
-    store(&a[427], f4_2_2);
-    store(&a[430], f4_2_1);
-    store(&a[432], f4_3_1);
-    store(&a[433], f4_3_2);
-    store(&a[440], f4_5_t1);
-    store(&a[441], f4_5_t2);
-    store(&a[442], f4_5_1);
-    store(&a[443], f4_5_0);
-    store(&a[445], f4_6_0);
-    store(&a[446], f4_6_1);
-    store(&a[447], f4_6_2);
-    store(&a[449], f4_7_3);
-    store(&a[451], f4_7_1);
-    store(&a[453], f4_7_4);
-    store(&a[455], n1401);
-    store(&a[458], f4_8_0);
-    store(&a[459], f4_8_2);
-    store(&a[460], f4_8_3);
-    store(&a[461], n1465);
-    store(&a[466], f4_9_1);
-    store(&a[467], f4_9_3);
-    store(&a[468], n1520);
-    store(&a[472], f4_10_3);
-    store(&a[475], n1567);
-    store(&a[714], n2735);
-    store(&a[715], n2743);
-    store(&a[716], n2777);
+    let f4_9_t1 = 2.0 * f4_1_t18;
+    let n1504 = f4_7_t2 + (f4_7_t5 + f4_9_t1);
+    let n1508 = f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3));
+    let n1518 = e4_2 * f4_9_2;
+    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t8;
+    let f4_10_2 = w4_4 * f4_1_t4 + f4_1_t4 * f4_1_t9;
+    let n1560 = f4_8_t1 + (f4_8_t4 + (f4_1_t16 - f4_8_t3));
+    let f4_10_4 = wd4_4 + (f4_7_t4 + f4_9_t1);
+    let n1566 = e4_0 * f4_10_0 + e4_2 * f4_10_2;
+    let n2725 = a4_1 * f4_1_0 - a4_2 * f4_3_0;
+    let n2728 = a4_3 * f4_3_0;
+    let n2734 = a4_4 * f4_4_0;
+    let n2739 = a4_2 * f4_2_2 - a4_1 * f4_2_2 + a4_3 * f4_3_2 + a4_4 * f4_4_2;
+    let n2754 = a4_7 * f4_7_2;
+    let n2785 = a4_10 * f4_10_0;
+    let n2786 = a4_10 * f4_10_2;
+    let n2788 = a4_10 * f4_10_4;
+    store(&a[416], n1213);
+    store(&a[422], f4_1_1);
+    store(&a[423], f4_2_2);
+    store(&a[424], n1248);
+    store(&a[425], f4_3_0);
+    store(&a[427], f4_3_1);
+    store(&a[428], n1272);
+    store(&a[433], f4_4_1);
+    store(&a[437], f4_5_0);
+    store(&a[440], f4_6_t3);
+    store(&a[441], n1330);
+    store(&a[442], f4_6_1);
+    store(&a[448], n1388);
+    store(&a[449], f4_7_4);
+    store(&a[450], n1396);
+    store(&a[454], f4_9_2);
+    store(&a[457], n1452);
+    store(&a[461], f4_8_3);
+    store(&a[465], n1504);
+    store(&a[466], n1508);
+    store(&a[469], n1518);
+    store(&a[472], n1560);
+    store(&a[473], f4_10_4);
+    store(&a[474], n1566);
+    store(&a[730], n2725);
+    store(&a[731], n2728);
+    store(&a[732], n2734);
+    store(&a[733], n2739);
+    store(&a[734], n2754);
+    store(&a[736], n2785);
+    store(&a[737], n2786);
+    store(&a[738], n2788);
+    store(&a[201], adot4_4);
 }
-/// Task 19 `adot_4^2..4,7+F_4+…`: 32 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_3 = load(&a[74]);
-    let p4_4 = load(&a[75]);
-    let p4_7 = load(&a[78]);
+/// Task 20 `v_5..6+w_5..6+f_5^1,7,6^1+…`: 37 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr5 = load(&a[237]);
+    let v4_2 = load(&a[369]);
+    let v4_t1 = load(&a[370]);
+    let v4_4 = load(&a[371]);
+    let v4_5 = load(&a[373]);
+    let w4_0 = load(&a[375]);
+    let w4_5 = load(&a[383]);
+    let X5_01 = load(&a[476]);
+    let X5_00 = load(&a[477]);
+    let v5_1 = load(&a[481]);
+    let n1606 = load(&a[483]);
+    let w5_0 = load(&a[485]);
+    let w5_1 = load(&a[488]);
+    let w5_3 = load(&a[490]);
+    let X6_20 = load(&a[582]);
+    let X6_00 = load(&a[583]);
+    let v5_t1 = v4_t1 * X5_00 + 0.093 * (v4_2 * X5_00);
+    let v5_t2 = v4_4 * X5_01;
+    let v5_3 = v5_t2 - v5_t1;
+    let v5_5 = v4_5 + n1606;
+    let w5_5 = w4_5 + 0.093 * w4_0;
+    let n1644 = qdr5 * (v5_t1 - v5_t2);
+    let e5_1 = v5_1 - w5_1;
+    let e5_3 = v5_3 - w5_3;
+    let f5_1_t2 = 0.5 * v5_1;
+    let f5_1_t4 = 0.5 * v5_3;
+    let f5_1_t6 = 0.5 * v5_5;
+    let f5_1_t14 = w5_0 * f5_1_t2;
+    let f5_1_t15 = w5_1 * f5_1_t6;
+    let f5_7_t6 = 2.0 * (w5_0 * f5_1_t6);
+    let v6_3 = 0.09465 * (v5_1 * X6_00) + v5_3 * X6_00 - v5_5 * X6_20;
+    let v6_5 = 0.09465 * (v5_1 * X6_20) + v5_3 * X6_20 + v5_5 * X6_00;
+    let n2088 = w5_3 * X6_00;
+    let w6_t4 = w5_5 * X6_20;
+    let n2100 = w5_5 * X6_00;
+    let f6_1_t4 = 0.5 * v6_3;
+    let f6_1_t6 = 0.5 * v6_5;
+    store(&a[484], v5_5);
+    store(&a[492], w5_5);
+    store(&a[497], n1644);
+    store(&a[509], e5_1);
+    store(&a[511], e5_3);
+    store(&a[515], f5_1_t2);
+    store(&a[517], f5_1_t4);
+    store(&a[519], f5_1_t6);
+    store(&a[528], f5_1_t14);
+    store(&a[531], f5_1_t15);
+    store(&a[560], f5_7_t6);
+    store(&a[586], v6_3);
+    store(&a[587], v6_5);
+    store(&a[591], n2088);
+    store(&a[592], w6_t4);
+    store(&a[595], n2100);
+    store(&a[617], f6_1_t4);
+    store(&a[619], f6_1_t6);
+}
+/// Task 21 `wd_5..6+e_5..6+f_5^1,4,6^1+v_6+…`: 17 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr5 = load(&a[237]);
+    let wd4_t5 = load(&a[396]);
+    let X5_00 = load(&a[477]);
+    let v5_0 = load(&a[479]);
+    let v5_4 = load(&a[482]);
+    let w5_4 = load(&a[491]);
+    let w5_2 = load(&a[493]);
+    let n1640 = load(&a[494]);
+    let n1647 = load(&a[498]);
+    let f5_1_t10 = load(&a[523]);
+    let X6_20 = load(&a[582]);
+    let X6_00 = load(&a[583]);
+    let w6_t5 = load(&a[593]);
+    let n1643 = qdr5 * v5_4;
+    let wd5_0 = n1640 + (n1647 - wd4_t5 * X5_00);
+    let e5_4 = v5_4 - w5_4;
+    let f5_1_t5 = 0.5 * v5_4;
+    let n1713 = w5_2 * f5_1_t5;
+    let f5_4_1 = wd5_0 + 2.0 * f5_1_t10;
+    let v6_4 = v5_4 - 0.09465 * v5_0;
+    let w6_4 = w5_4 - w6_t5;
+    let n2115 = wd5_0 * X6_00;
+    let n2119 = wd5_0 * X6_20;
+    let e6_4 = v6_4 - w6_4;
+    let f6_1_t5 = 0.5 * v6_4;
+    let f6_1_t9 = w6_t5 - w5_4;
+    store(&a[496], n1643);
+    store(&a[505], wd5_0);
+    store(&a[512], e5_4);
+    store(&a[518], f5_1_t5);
+    store(&a[530], n1713);
+    store(&a[545], f5_4_1);
+    store(&a[594], w6_4);
+    store(&a[599], n2115);
+    store(&a[601], n2119);
+    store(&a[613], e6_4);
+    store(&a[618], f6_1_t5);
+    store(&a[621], f6_1_t9);
+}
+/// Task 22 `f_5^1..2,4..6,8..9+…`: 21 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_5 = load(&a[146]);
+    let a5_8 = load(&a[149]);
+    let w5_0 = load(&a[485]);
+    let w5_1 = load(&a[488]);
+    let w5_2 = load(&a[493]);
+    let wd5_2 = load(&a[504]);
+    let f5_1_t1 = load(&a[514]);
+    let f5_1_t2 = load(&a[515]);
+    let f5_1_t3 = load(&a[516]);
+    let f5_1_t13 = load(&a[527]);
+    let f5_1_t14 = load(&a[528]);
+    let f5_1_t9 = w5_2 * f5_1_t2;
+    let n1708 = f5_1_t13 + f5_1_t14;
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    let f5_2_t1 = w5_1 * f5_1_t1;
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let f5_4_t4 = 2.0 * f5_4_t2;
+    let n1775 = f5_4_t4 - f5_4_t1;
+    let n1793 = -2.0 * f5_4_t2;
+    let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
+    let f5_5_1 = f5_5_t2 - f5_4_t4;
+    let f5_5_t3 = 2.0 * f5_1_t14;
+    let n1798 = f5_1_t13 + f5_5_t3;
+    let f5_5_t4 = 2.0 * f5_1_t9;
+    let n1819 = f5_1_t13 - f5_2_t1;
+    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
+    let n1976 = f5_4_t1 + f5_4_t4;
+    let n2637 = a5_5 * f5_5_1;
+    let n2659 = a5_8 * f5_8_3;
+    store(&a[522], f5_1_t9);
+    store(&a[529], n1708);
+    store(&a[533], f5_1_2);
+    store(&a[536], f5_2_t1);
+    store(&a[541], f5_4_t1);
+    store(&a[542], n1775);
+    store(&a[546], n1793);
+    store(&a[547], f5_5_t2);
+    store(&a[548], f5_5_1);
+    store(&a[549], f5_5_t3);
+    store(&a[550], n1798);
+    store(&a[551], f5_5_t4);
+    store(&a[555], n1819);
+    store(&a[568], f5_8_3);
+    store(&a[571], n1976);
+    store(&a[706], n2637);
+    store(&a[713], n2659);
+}
+/// Task 23 `f_4^5..9,5^1,4,6..10+F_4..5+…`: 68 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_10 = load(&a[141]);
+    let a5_6 = load(&a[147]);
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a5_9 = load(&a[150]);
+    let w4_2 = load(&a[376]);
+    let wd4_5 = load(&a[399]);
+    let f4_1_t3 = load(&a[407]);
+    let f4_1_t19 = load(&a[419]);
+    let n1237 = load(&a[420]);
+    let f4_1_t20 = load(&a[421]);
+    let f4_4_t2 = load(&a[429]);
+    let f4_4_t3 = load(&a[430]);
+    let f4_4_t4 = load(&a[431]);
+    let f4_7_t1 = load(&a[444]);
+    let n1361 = load(&a[445]);
+    let v5_5 = load(&a[484]);
+    let w5_0 = load(&a[485]);
+    let w5_1 = load(&a[488]);
+    let w5_3 = load(&a[490]);
+    let w5_5 = load(&a[492]);
+    let wd5_t3 = load(&a[503]);
+    let wd5_2 = load(&a[504]);
+    let wd5_0 = load(&a[505]);
+    let e5_4 = load(&a[512]);
+    let f5_1_t2 = load(&a[515]);
+    let f5_1_t4 = load(&a[517]);
+    let f5_1_t5 = load(&a[518]);
+    let f5_1_t7 = load(&a[520]);
+    let f5_1_t8 = load(&a[521]);
+    let f5_4_t1 = load(&a[541]);
+    let n1775 = load(&a[542]);
+    let n1793 = load(&a[546]);
+    let f5_5_t2 = load(&a[547]);
+    let f5_5_t3 = load(&a[549]);
+    let f5_5_t4 = load(&a[551]);
+    let n1976 = load(&a[571]);
+    let X6_20 = load(&a[582]);
+    let X6_00 = load(&a[583]);
+    let n2659 = load(&a[713]);
+    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
+    let n1303 = f4_5_t2 - f4_4_t2;
+    let f4_6_0 = f4_4_t3 - f4_5_t2;
+    let f4_7_3 = f4_4_t4 - f4_5_t2;
+    let f4_7_t3 = 2.0 * n1237;
+    let n1380 = n1361 + (f4_7_t3 - f4_1_t19 - f4_1_t20 - f4_7_t1);
+    let n1437 = f4_4_t2 + f4_5_t2;
+    let f4_8_0 = wd4_5 + (f4_7_t1 + (f4_1_t19 - f4_7_t3 + 2.0 * f4_1_t20));
+    let n1495 = f4_4_t4 - f4_4_t2;
+    let wd5_5 = wd4_5 - wd5_t3;
+    let e5_5 = v5_5 - w5_5;
+    let f5_1_t16 = w5_3 * f5_1_t2;
+    let f5_1_t17 = f5_1_t4 * f5_1_t7;
+    let f5_4_t3 = f5_1_t2 * f5_1_t7;
+    let f5_4_2 = f5_4_t3 + n1775;
+    let f5_6_0 = 2.0 * f5_4_t1 - f5_5_t2;
+    let f5_7_t1 = f5_1_t2 * f5_1_t8;
+    let f5_7_0 = f5_1_t5 * f5_1_t7 + w5_1 * f5_1_t5;
+    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
+    let f5_7_t3 = 2.0 * f5_1_t17;
+    let f5_7_t4 = 2.0 * (w5_0 * f5_1_t5);
+    let f5_7_1 = wd5_t3 - wd4_5 - (f5_7_t1 + (f5_1_t16 + f5_7_t3 + f5_7_t4));
+    let f5_7_4 = wd5_2 + f5_5_t3;
+    let f5_8_4 = n1793 - f5_5_t2;
+    let f5_8_0 = wd5_5 + (f5_7_t1 + (f5_7_t4 + (f5_1_t16 + f5_1_t17)) - w5_1 * f5_1_t4);
+    let n1947 = e5_4 * f5_8_4;
+    let f5_9_5 = f5_4_t3 - n1976;
+    let f5_9_4 = f5_5_t4 - wd5_0;
+    let n2001 = e5_4 * f5_9_4;
+    let n2003 = e5_5 * f5_9_5;
+    let f5_10_5 = wd5_5 + (f5_7_t3 + f5_7_t4);
+    let n2042 = e5_5 * f5_10_5;
+    let n2126 = wd5_5 * X6_20;
+    let n2136 = wd5_5 * X6_00;
+    let n2642 = a5_6 * f5_6_0;
+    let n2649 = a5_7 * f5_7_1;
+    let n2657 = a5_8 * f5_8_0;
+    let n2664 = a5_7 * f5_7_3 + n2659;
+    let n2678 = a5_7 * f5_7_4 + a5_8 * f5_8_4 + a5_9 * f5_9_4;
+    let n2789 = a4_10 * f4_8_0;
+    store(&a[435], n1303);
+    store(&a[439], f4_6_0);
+    store(&a[446], f4_7_3);
+    store(&a[447], n1380);
+    store(&a[455], n1437);
+    store(&a[459], f4_8_0);
+    store(&a[464], n1495);
+    store(&a[513], e5_5);
+    store(&a[543], f5_4_2);
+    store(&a[554], f5_6_0);
+    store(&a[558], f5_7_0);
+    store(&a[559], f5_7_3);
+    store(&a[562], f5_7_1);
+    store(&a[564], f5_7_4);
+    store(&a[566], f5_8_0);
+    store(&a[570], n1947);
+    store(&a[572], f5_9_5);
+    store(&a[576], n2001);
+    store(&a[577], n2003);
+    store(&a[578], f5_10_5);
+    store(&a[581], n2042);
+    store(&a[604], n2126);
+    store(&a[607], n2136);
+    store(&a[707], n2642);
+    store(&a[709], n2649);
+    store(&a[711], n2657);
+    store(&a[714], n2664);
+    store(&a[720], n2678);
+    store(&a[739], n2789);
+}
+/// Task 24 `f_4^2,5..10+adot_4^2,7..10+F_4+…`: 73 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_3 = load(&a[134]);
     let a4_4 = load(&a[135]);
     let a4_5 = load(&a[136]);
-    let v4_5 = load(&a[376]);
-    let w4_5 = load(&a[388]);
-    let e4_0 = load(&a[405]);
-    let e4_1 = load(&a[406]);
-    let e4_2 = load(&a[407]);
-    let f4_2_2 = load(&a[427]);
-    let f4_3_0 = load(&a[429]);
-    let f4_3_1 = load(&a[432]);
-    let f4_3_2 = load(&a[433]);
-    let f4_4_t2 = load(&a[434]);
-    let f4_4_t3 = load(&a[435]);
-    let f4_4_0 = load(&a[437]);
-    let f4_4_1 = load(&a[438]);
-    let f4_9_4 = load(&a[444]);
-    let f4_7_5 = load(&a[454]);
-    let n1401 = load(&a[455]);
-    let n2777 = load(&a[716]);
-    let n2782 = load(&a[718]);
-    let e4_5 = v4_5 - w4_5;
-    let adot4_2_t1 = e4_0 * f4_3_0;
-    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + e4_2 * f4_3_2));
-    let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
-    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
-    let adot4_7 = -(p4_7 * (n1401 + e4_5 * f4_7_5));
-    let n2794 = a4_3 * f4_3_2 + (a4_2 * f4_2_2 - a4_1 * f4_2_2)
-        + (a4_4 * f4_4_2 - a4_5 * f4_9_4) + (n2777 + n2782);
-    store(&a[410], e4_5);
-    store(&a[431], adot4_2_t1);
-    store(&a[720], n2794);
-    store(&a[200], adot4_3);
-    store(&a[201], adot4_4);
-    store(&a[204], adot4_7);
+    let a4_6 = load(&a[137]);
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
+    let a4_10 = load(&a[141]);
+    let v4_t1 = load(&a[370]);
+    let w4_t3 = load(&a[379]);
+    let wd4_t2 = load(&a[387]);
+    let wd4_t4 = load(&a[394]);
+    let wd4_1 = load(&a[395]);
+    let wd4_3 = load(&a[398]);
+    let e4_1 = load(&a[401]);
+    let e4_5 = load(&a[404]);
+    let n1213 = load(&a[416]);
+    let f4_1_1 = load(&a[422]);
+    let f4_3_1 = load(&a[427]);
+    let f4_4_1 = load(&a[433]);
+    let f4_5_t1 = load(&a[434]);
+    let n1303 = load(&a[435]);
+    let f4_9_4 = load(&a[438]);
+    let f4_6_t3 = load(&a[440]);
+    let n1330 = load(&a[441]);
+    let f4_6_1 = load(&a[442]);
+    let f4_7_3 = load(&a[446]);
+    let n1380 = load(&a[447]);
+    let n1388 = load(&a[448]);
+    let f4_7_4 = load(&a[449]);
+    let n1396 = load(&a[450]);
+    let f4_8_t2 = load(&a[453]);
+    let f4_9_2 = load(&a[454]);
+    let n1437 = load(&a[455]);
+    let n1452 = load(&a[457]);
+    let n1454 = load(&a[458]);
+    let f4_8_3 = load(&a[461]);
+    let n1495 = load(&a[464]);
+    let n1508 = load(&a[466]);
+    let n1560 = load(&a[472]);
+    let n2739 = load(&a[733]);
+    let n2754 = load(&a[734]);
+    let n2786 = load(&a[737]);
+    let n2788 = load(&a[738]);
+    let n2789 = load(&a[739]);
+    let e4_3 = w4_t3 - v4_t1;
+    let f4_2_1 = wd4_1 + n1213;
+    let n1262 = e4_1 * f4_2_1;
+    let f4_5_1 = f4_5_t1 + n1303;
+    let f4_6_2 = wd4_1 + n1330;
+    let f4_7_1 = n1380 + (wd4_t2 - wd4_t4);
+    let f4_7_5 = n1388 - wd4_1;
+    let n1399 = e4_1 * f4_7_1 + n1396 + e4_3 * f4_7_3;
+    let n1402 = e4_5 * f4_7_5;
+    let f4_8_4 = f4_5_t1 - n1437;
+    let f4_8_2 = n1452 - f4_8_t2 + n1454;
+    let n1460 = e4_1 * f4_9_2;
+    let n1465 = e4_3 * f4_8_3;
+    let f4_9_5 = f4_5_t1 + n1495;
+    let f4_9_1 = wd4_3 + (f4_8_t2 + n1508);
+    let f4_9_3 = wd4_1 + f4_6_t3;
+    let n1516 = e4_1 * f4_9_1;
+    let n1520 = e4_3 * f4_9_3;
+    let n1524 = e4_5 * f4_9_5;
+    let f4_10_3 = wd4_3 + n1560;
+    let n1567 = e4_3 * f4_10_3;
+    let n2780 = a4_1 * f4_1_1 + a4_2 * f4_2_1 + a4_3 * f4_3_1 + a4_4 * f4_4_1
+        + a4_5 * f4_5_1 + a4_6 * f4_6_1 + a4_7 * f4_7_1 - a4_8 * f4_9_2 + a4_9 * f4_9_1;
+    let n2791 = n2739 - a4_5 * f4_9_4 + a4_6 * f4_6_2 + n2754 + a4_8 * f4_8_2
+        + a4_9 * f4_9_2 + n2786;
+    let n2792 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_10_3;
+    let n2793 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + n2788;
+    let n2794 = a4_7 * f4_7_5 + a4_8 * f4_4_1 + a4_9 * f4_9_5 + n2789;
+    store(&a[426], n1262);
+    store(&a[436], f4_5_1);
+    store(&a[443], f4_6_2);
+    store(&a[451], n1399);
+    store(&a[452], n1402);
+    store(&a[456], f4_8_4);
+    store(&a[460], f4_8_2);
+    store(&a[462], n1460);
+    store(&a[463], n1465);
+    store(&a[468], n1516);
+    store(&a[470], n1520);
+    store(&a[471], n1524);
+    store(&a[475], n1567);
+    store(&a[735], n2780);
+    store(&a[741], n2791);
+    store(&a[742], n2792);
+    store(&a[743], n2793);
+    store(&a[744], n2794);
 }
-/// Task 20 `f_5^1..2,5,6^1,4+v_6+w_6`: 20 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let v5_3 = load(&a[483]);
-    let v5_4 = load(&a[484]);
-    let v5_5 = load(&a[485]);
-    let w5_0 = load(&a[488]);
-    let w5_t1 = load(&a[489]);
-    let w5_t2 = load(&a[490]);
-    let w5_1 = load(&a[491]);
-    let w5_4 = load(&a[495]);
-    let f5_1_t1 = load(&a[515]);
-    let f5_1_t14 = load(&a[526]);
-    let X6_20 = load(&a[578]);
-    let X6_00 = load(&a[579]);
-    let n2063 = load(&a[581]);
-    let n2070 = load(&a[583]);
-    let n2073 = load(&a[585]);
-    let w6_t1 = load(&a[588]);
-    let w6_t2 = load(&a[589]);
-    let f6_1_t1 = load(&a[611]);
-    let f5_1_t7 = w5_t1 - w5_t2;
-    let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    let f5_2_t1 = w5_1 * f5_1_t1;
-    let f5_5_t3 = 2.0 * f5_1_t14;
-    let v6_3 = n2063 + v5_3 * X6_00 - v5_5 * X6_20;
-    let v6_4 = v5_4 - n2070;
-    let v6_5 = n2073 + v5_3 * X6_20 + v5_5 * X6_00;
-    let w6_0 = w6_t1 - w6_t2;
-    let w6_t5 = 0.09465 * w5_0;
-    let w6_4 = w5_4 - w6_t5;
-    let f6_1_t5 = 0.5 * v6_4;
-    let f6_1_t9 = w6_t5 - w5_4;
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let n2244 = 2.0 * f6_4_t2;
-    store(&a[521], f5_1_t7);
-    store(&a[525], f5_1_t13);
-    store(&a[532], f5_2_t1);
-    store(&a[547], f5_5_t3);
-    store(&a[582], v6_3);
-    store(&a[584], v6_4);
-    store(&a[586], v6_5);
-    store(&a[590], w6_0);
-    store(&a[595], w6_4);
-    store(&a[614], f6_1_t5);
-    store(&a[616], f6_1_t9);
-    store(&a[633], f6_4_t2);
-    store(&a[634], n2244);
-}
-/// Task 21 `f_5^1..2,4..5,7..10,6^1,3..9+F_5..6+…`: 82 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_1 = load(&a[142]);
-    let a6_1 = load(&a[152]);
-    let a6_2 = load(&a[153]);
-    let a6_3 = load(&a[154]);
-    let a6_4 = load(&a[155]);
-    let a6_6 = load(&a[157]);
-    let a6_7 = load(&a[158]);
-    let a6_8 = load(&a[159]);
-    let v5_5 = load(&a[485]);
-    let w5_0 = load(&a[488]);
-    let w5_1 = load(&a[491]);
-    let w5_t3 = load(&a[492]);
-    let w5_t4 = load(&a[493]);
-    let w5_3 = load(&a[494]);
-    let w5_2 = load(&a[497]);
-    let wd5_2 = load(&a[507]);
-    let wd5_0 = load(&a[508]);
-    let f5_1_t2 = load(&a[516]);
-    let f5_1_t3 = load(&a[517]);
-    let f5_1_t4 = load(&a[518]);
-    let f5_1_t5 = load(&a[519]);
-    let f5_1_t7 = load(&a[521]);
-    let f5_1_t10 = load(&a[522]);
-    let f5_4_t1 = load(&a[537]);
-    let f5_4_t2 = load(&a[538]);
-    let X6_20 = load(&a[578]);
-    let X6_00 = load(&a[579]);
-    let w6_0 = load(&a[590]);
-    let w6_2 = load(&a[591]);
-    let w6_1 = load(&a[596]);
-    let n2111 = load(&a[598]);
-    let f6_1_t1 = load(&a[611]);
-    let f6_1_t2 = load(&a[612]);
-    let f6_1_t3 = load(&a[613]);
-    let f6_1_t7 = load(&a[615]);
-    let f6_1_t14 = load(&a[621]);
-    let f6_4_t2 = load(&a[633]);
-    let n2244 = load(&a[634]);
-    let f5_1_t6 = 0.5 * v5_5;
-    let f5_1_t8 = w5_t3 - w5_t4;
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    let f5_1_t15 = w5_1 * f5_1_t6;
-    let n1723 = w5_0 * f5_1_t6;
-    let f5_1_t16 = w5_3 * f5_1_t2;
-    let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    let f5_3_0 = f5_1_t9 + f5_1_t10;
-    let f5_4_t4 = 2.0 * f5_4_t2;
-    let n1775 = f5_4_t4 - f5_4_t1;
-    let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
-    let f5_5_1 = f5_5_t2 - f5_4_t4;
-    let f5_5_t4 = 2.0 * f5_1_t9;
-    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
-    let f5_7_t1 = f5_1_t2 * f5_1_t8;
-    let f5_7_t3 = 2.0 * f5_1_t17;
-    let f5_7_t4 = 2.0 * (w5_0 * f5_1_t5);
-    let n1876 = f5_7_t1 + (f5_1_t16 + f5_7_t3 + f5_7_t4);
-    let f5_7_t5 = f5_1_t3 * f5_1_t8 + 2.0 * (w5_2 * f5_1_t4);
-    let n1929 = f5_7_t1 + (f5_7_t4 + (f5_1_t16 + f5_1_t17));
-    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
-    let n1976 = f5_4_t1 + f5_4_t4;
-    let f5_10_1 = w5_3 * f5_1_t6 + f5_1_t6 * f5_1_t8;
-    let n2035 = f5_7_t3 + f5_7_t4;
-    let wd6_2 = n2111 + (wd5_0 * X6_20 + wd5_2 * X6_00);
-    let f6_1_t15 = w6_0 * f6_1_t2;
-    let f6_2_2 = f6_1_t14 + f6_1_t15;
-    let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    let f6_4_t3 = 2.0 * f6_4_t1;
-    let f6_4_t4 = -2.0 * f6_4_t1;
-    let f6_4_2 = n2244 - f6_4_t3;
-    let f6_5_t1 = f6_1_t1 * f6_1_t7;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    let f6_6_t1 = f6_1_t2 * f6_1_t7;
-    let f6_6_0 = f6_4_t3 - f6_5_t2;
-    let f6_6_t2 = 2.0 * f6_1_t14;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
-    let f6_7_3 = f6_4_t4 - f6_5_t2;
-    let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
-    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    let n2547 = a6_4 * f6_4_2;
-    let n2552 = a6_6 * f6_6_1;
-    let n2582 = a6_3 * f6_3_2 + (a6_2 * f6_2_2 - a6_1 * f6_2_2);
-    let n2595 = a6_7 * f6_7_4 + a6_8 * f6_8_4;
-    let n2613 = a5_1 * f5_1_0;
-    store(&a[520], f5_1_t6);
-    store(&a[527], f5_1_t15);
-    store(&a[528], n1723);
-    store(&a[531], f5_1_0);
-    store(&a[533], f5_3_0);
-    store(&a[539], n1775);
-    store(&a[545], f5_5_t2);
-    store(&a[546], f5_5_1);
-    store(&a[548], f5_5_t4);
-    store(&a[550], f5_5_2);
-    store(&a[557], n1876);
-    store(&a[558], f5_7_t5);
-    store(&a[564], n1929);
-    store(&a[568], f5_8_5);
-    store(&a[569], n1976);
-    store(&a[574], f5_10_1);
-    store(&a[575], n2035);
-    store(&a[605], wd6_2);
-    store(&a[622], f6_1_t15);
-    store(&a[627], f6_2_2);
-    store(&a[632], f6_3_2);
-    store(&a[635], f6_4_2);
-    store(&a[639], f6_5_1);
-    store(&a[641], f6_6_0);
-    store(&a[642], f6_6_t2);
-    store(&a[643], f6_6_1);
-    store(&a[648], f6_7_3);
-    store(&a[653], f6_7_4);
-    store(&a[656], f6_8_4);
-    store(&a[662], f6_9_5);
-    store(&a[676], n2547);
-    store(&a[677], n2552);
-    store(&a[681], n2582);
-    store(&a[683], n2595);
-    store(&a[687], n2613);
-}
-/// Task 22 `f_6^1,3,7..10+…`: 63 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_8 = load(&a[159]);
-    let a6_9 = load(&a[160]);
-    let a6_10 = load(&a[161]);
-    let qdr6 = load(&a[236]);
-    let v6_3 = load(&a[582]);
-    let v6_5 = load(&a[586]);
-    let w6_0 = load(&a[590]);
-    let w6_2 = load(&a[591]);
-    let w6_t3 = load(&a[592]);
-    let w6_t4 = load(&a[593]);
-    let w6_4 = load(&a[595]);
-    let w6_1 = load(&a[596]);
-    let f6_1_t1 = load(&a[611]);
-    let f6_1_t2 = load(&a[612]);
-    let f6_1_t3 = load(&a[613]);
-    let f6_1_t5 = load(&a[614]);
-    let f6_1_t7 = load(&a[615]);
-    let f6_1_t9 = load(&a[616]);
-    let f6_1_t12 = load(&a[619]);
-    let f6_1_t13 = load(&a[620]);
-    let w6_3 = w6_t3 - w6_t4;
-    let wd6_t2 = qdr6 * v6_5;
-    let n2114 = qdr6 * v6_3;
-    let f6_1_t4 = 0.5 * v6_3;
-    let f6_1_t6 = 0.5 * v6_5;
-    let f6_1_t8 = w6_t4 - w6_t3;
-    let f6_1_t16 = w6_4 * f6_1_t3;
-    let f6_1_t17 = f6_1_t6 * f6_1_t7;
-    let f6_1_t18 = f6_1_t1 * f6_1_t9;
-    let f6_1_t19 = f6_1_t18 + w6_3 * f6_1_t2;
-    let f6_1_t20 = w6_0 * f6_1_t5;
-    let f6_1_t21 = w6_0 * f6_1_t3;
-    let f6_1_1 = f6_1_t12 + f6_1_t21;
-    let f6_3_1 = f6_1_t13 - f6_1_t12;
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t2 = f6_1_t2 * f6_1_t8;
-    let f6_7_t3 = w6_3 * f6_1_t3;
-    let f6_7_t4 = 2.0 * (w6_1 * f6_1_t4);
-    let f6_7_t5 = f6_1_t3 * f6_1_t8 + 2.0 * (w6_2 * f6_1_t4);
-    let n2346 = f6_7_t3 + (f6_1_t17 + f6_7_t5 - w6_0 * f6_1_t6);
-    let f6_8_t1 = f6_1_t3 * f6_1_t9;
-    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t7;
-    let f6_8_t2 = 2.0 * f6_1_t20;
-    let n2402 = f6_7_t1 + (f6_1_t19 - f6_7_t4 + f6_8_t2);
-    let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
-    let f6_8_t4 = 2.0 * (w6_1 * f6_1_t6);
-    let n2409 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1;
-    let f6_9_t1 = f6_7_t3 + (f6_7_t5 + 2.0 * f6_1_t17);
-    let n2465 = f6_8_t1 + (f6_8_t4 + (f6_1_t16 - f6_8_t3));
-    let f6_10_1 = w6_3 * f6_1_t6 + f6_1_t6 * f6_1_t8;
-    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t9;
-    let n2516 = f6_8_t4 - f6_8_t3;
-    let n2519 = f6_7_t1 + (f6_8_t2 + (f6_1_t18 - f6_7_t4));
-    let n2560 = a6_8 * f6_9_2;
-    let n2598 = a6_9 * f6_9_2 + a6_10 * f6_10_2;
-    store(&a[594], w6_3);
-    store(&a[599], wd6_t2);
-    store(&a[600], n2114);
-    store(&a[623], f6_1_t19);
-    store(&a[624], f6_1_t20);
-    store(&a[625], f6_1_t21);
-    store(&a[626], f6_1_1);
-    store(&a[631], f6_3_1);
-    store(&a[646], f6_7_t1);
-    store(&a[647], f6_7_t2);
-    store(&a[649], f6_7_t4);
-    store(&a[650], n2346);
-    store(&a[655], f6_9_2);
-    store(&a[657], n2402);
-    store(&a[658], n2409);
-    store(&a[663], f6_9_t1);
-    store(&a[664], n2465);
-    store(&a[669], f6_10_1);
-    store(&a[670], f6_10_2);
-    store(&a[671], n2516);
-    store(&a[672], n2519);
-    store(&a[678], n2560);
-    store(&a[684], n2598);
-}
-/// Task 23 `wd_5..6+f_5^4,6^1,4..5,8..10+…`: 39 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_9 = load(&a[160]);
-    let wd4_t5 = load(&a[401]);
-    let wd4_3 = load(&a[403]);
-    let wd4_5 = load(&a[404]);
-    let X5_00 = load(&a[478]);
-    let n1643 = load(&a[499]);
-    let n1652 = load(&a[503]);
-    let n1657 = load(&a[504]);
-    let wd5_2 = load(&a[507]);
-    let wd5_0 = load(&a[508]);
-    let wd5_1 = load(&a[509]);
-    let wd5_4 = load(&a[511]);
-    let f5_1_t12 = load(&a[524]);
-    let X6_20 = load(&a[578]);
-    let X6_00 = load(&a[579]);
-    let w6_2 = load(&a[591]);
-    let wd6_t1 = load(&a[597]);
-    let wd6_t2 = load(&a[599]);
-    let n2114 = load(&a[600]);
-    let n2115 = load(&a[601]);
-    let f6_1_t2 = load(&a[612]);
-    let f6_1_t11 = load(&a[618]);
-    let n2409 = load(&a[658]);
-    let f6_9_t1 = load(&a[663]);
-    let n2516 = load(&a[671]);
-    let wd5_t3 = 0.093 * wd4_t5;
-    let wd5_5 = wd4_5 - wd5_t3;
-    let wd5_3 = n1643 + (wd4_3 * X5_00 - 0.093 * n1652 + n1657);
-    let f5_4_t5 = 2.0 * f5_1_t12;
-    let wd6_t3 = n2115 - wd5_2 * X6_20;
-    let wd6_t4 = 0.09465 * (wd5_1 * X6_00) + wd5_3 * X6_00 - wd5_5 * X6_20;
-    let wd6_t5 = 0.09465 * wd5_0;
-    let wd6_0 = wd6_t3 - wd6_t1;
-    let wd6_3 = wd6_t4 - wd6_t2;
-    let wd6_5 = n2114 + (0.09465 * (wd5_1 * X6_20) + wd5_3 * X6_20 + wd5_5 * X6_00);
-    let f6_1_t10 = w6_2 * f6_1_t2;
-    let n2247 = 2.0 * f6_1_t11;
-    let f6_5_t3 = 2.0 * f6_1_t10;
-    let f6_5_2 = wd6_0 - f6_5_t3;
-    let f6_8_2 = n2409 + (wd6_t2 - wd6_t4);
-    let f6_9_0 = wd6_t5 - wd5_4 - f6_9_t1;
-    let f6_9_4 = f6_5_t3 + (wd6_t1 - wd6_t3);
-    let f6_10_3 = wd6_3 + n2516;
-    let n2566 = a6_9 * f6_9_0;
-    let n2570 = a6_9 * f6_9_4;
-    store(&a[505], wd5_t3);
-    store(&a[506], wd5_5);
-    store(&a[510], wd5_3);
-    store(&a[541], f5_4_t5);
-    store(&a[602], wd6_t5);
-    store(&a[604], wd6_0);
-    store(&a[606], wd6_3);
-    store(&a[607], wd6_5);
-    store(&a[617], f6_1_t10);
-    store(&a[636], n2247);
-    store(&a[640], f6_5_2);
-    store(&a[660], f6_8_2);
-    store(&a[665], f6_9_0);
-    store(&a[668], f6_9_4);
-    store(&a[673], f6_10_3);
-    store(&a[679], n2566);
-    store(&a[680], n2570);
-}
-/// Task 24 `f_5^1..2,4..9+adot_5^4..7,9..10+F_5+…`: 61 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_1 = load(&a[142]);
-    let a5_2 = load(&a[143]);
-    let a5_3 = load(&a[144]);
-    let a5_4 = load(&a[145]);
-    let a5_5 = load(&a[146]);
-    let a5_6 = load(&a[147]);
-    let a5_7 = load(&a[148]);
-    let a5_8 = load(&a[149]);
-    let a5_9 = load(&a[150]);
-    let a5_10 = load(&a[151]);
-    let wd4_5 = load(&a[404]);
-    let v5_1 = load(&a[482]);
-    let v5_3 = load(&a[483]);
-    let w5_1 = load(&a[491]);
-    let w5_3 = load(&a[494]);
-    let w5_2 = load(&a[497]);
-    let wd5_t3 = load(&a[505]);
-    let wd5_2 = load(&a[507]);
-    let wd5_0 = load(&a[508]);
-    let wd5_1 = load(&a[509]);
-    let wd5_3 = load(&a[510]);
-    let f5_1_t5 = load(&a[519]);
-    let f5_1_t6 = load(&a[520]);
-    let f5_1_t7 = load(&a[521]);
-    let f5_1_t11 = load(&a[523]);
-    let f5_1_t12 = load(&a[524]);
-    let f5_1_t13 = load(&a[525]);
-    let f5_1_t15 = load(&a[527]);
-    let f5_2_t1 = load(&a[532]);
-    let f5_3_0 = load(&a[533]);
-    let f5_4_t5 = load(&a[541]);
-    let n1779 = load(&a[542]);
-    let f5_5_1 = load(&a[546]);
-    let f5_5_t3 = load(&a[547]);
-    let n1876 = load(&a[557]);
-    let f5_10_1 = load(&a[574]);
-    let n2613 = load(&a[687]);
-    let e5_1 = v5_1 - w5_1;
-    let e5_3 = v5_3 - w5_3;
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
-    let f5_4_0 = wd5_1 - f5_4_t5;
-    let f5_4_1 = wd5_0 + n1779;
-    let n1783 = e5_1 * f5_4_1;
-    let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
-    let n1807 = e5_1 * f5_5_1;
-    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
-    let n1824 = e5_1 * f5_6_1;
-    let f5_7_1 = wd5_t3 - wd4_5 - n1876;
-    let n1890 = e5_1 * f5_7_1;
-    let f5_8_t1 = 2.0 * (w5_2 * f5_1_t5);
-    let f5_8_2 = f5_1_t6 * f5_1_t7 + (f5_8_t1 - f5_1_t15) - wd5_3;
-    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
-    let f5_9_1 = wd5_3 + (2.0 * f5_1_t15 - f5_8_t1);
-    let n1994 = e5_1 * f5_9_1;
-    let n2039 = e5_1 * f5_10_1 + e5_3 * f5_9_1;
-    let n2640 = a5_8 * f5_8_2;
-    let n2641 = a5_8 * f5_8_3;
-    let n2652 = a5_10 * f5_9_1;
-    let n2664 = a5_3 * f5_3_0 + (n2613 - a5_2 * f5_3_0)
-        + (a5_4 * f5_4_0 + a5_5 * f5_5_0);
-    let n2686 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1
-        + (a5_4 * f5_4_1 + a5_5 * f5_5_1)
-        + (a5_6 * f5_6_1 + a5_7 * f5_7_1 + (a5_9 * f5_9_1 + a5_10 * f5_10_1));
-    store(&a[512], e5_1);
-    store(&a[513], e5_3);
-    store(&a[529], f5_1_1);
-    store(&a[535], f5_2_1);
-    store(&a[543], f5_4_0);
-    store(&a[544], n1783);
-    store(&a[549], f5_5_0);
-    store(&a[551], n1807);
-    store(&a[554], n1824);
-    store(&a[562], n1890);
-    store(&a[566], f5_8_2);
-    store(&a[567], f5_8_3);
-    store(&a[573], n1994);
-    store(&a[577], n2039);
-    store(&a[688], n2640);
-    store(&a[689], n2641);
-    store(&a[692], n2652);
-    store(&a[694], n2664);
-    store(&a[699], n2686);
-}
-/// Task 25 `f_5^1..10+F_5`: 61 operations (estimate).
+/// Task 25 `f_4^9+F_4`: 14 operations (estimate).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_5 = load(&a[136]);
+    let a4_6 = load(&a[137]);
+    let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
+    let wd3_0 = load(&a[309]);
+    let f3_7_t3 = load(&a[350]);
+    let f4_5_0 = load(&a[437]);
+    let f4_6_0 = load(&a[439]);
+    let f4_8_0 = load(&a[459]);
+    let n1504 = load(&a[465]);
+    let n2725 = load(&a[730]);
+    let n2728 = load(&a[731]);
+    let n2734 = load(&a[732]);
+    let n2785 = load(&a[736]);
+    let f4_9_0 = f3_7_t3 + 0.39225 * wd3_0 - n1504;
+    let n2790 = n2725 + n2728 + n2734 + a4_5 * f4_5_0 + a4_6 * f4_6_0 + a4_8 * f4_8_0
+        + a4_9 * f4_9_0 + n2785;
+    store(&a[467], f4_9_0);
+    store(&a[740], n2790);
+}
+/// Task 26 `adot_4^1..3,5..10`: 62 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_1 = load(&a[72]);
+    let p4_2 = load(&a[73]);
+    let p4_3 = load(&a[74]);
+    let p4_5 = load(&a[76]);
+    let p4_6 = load(&a[77]);
+    let p4_7 = load(&a[78]);
+    let p4_8 = load(&a[79]);
+    let p4_9 = load(&a[80]);
+    let p4_10 = load(&a[81]);
+    let e4_0 = load(&a[400]);
+    let e4_1 = load(&a[401]);
+    let e4_2 = load(&a[402]);
+    let e4_4 = load(&a[403]);
+    let e4_5 = load(&a[404]);
+    let f4_1_1 = load(&a[422]);
+    let f4_2_2 = load(&a[423]);
+    let n1248 = load(&a[424]);
+    let f4_3_0 = load(&a[425]);
+    let n1262 = load(&a[426]);
+    let f4_3_1 = load(&a[427]);
+    let n1272 = load(&a[428]);
+    let f4_4_1 = load(&a[433]);
+    let f4_5_1 = load(&a[436]);
+    let f4_5_0 = load(&a[437]);
+    let f4_9_4 = load(&a[438]);
+    let f4_6_0 = load(&a[439]);
+    let f4_6_1 = load(&a[442]);
+    let f4_6_2 = load(&a[443]);
+    let f4_7_4 = load(&a[449]);
+    let n1399 = load(&a[451]);
+    let n1402 = load(&a[452]);
+    let f4_8_4 = load(&a[456]);
+    let f4_8_0 = load(&a[459]);
+    let f4_8_2 = load(&a[460]);
+    let n1460 = load(&a[462]);
+    let n1465 = load(&a[463]);
+    let f4_9_0 = load(&a[467]);
+    let n1516 = load(&a[468]);
+    let n1518 = load(&a[469]);
+    let n1520 = load(&a[470]);
+    let n1524 = load(&a[471]);
+    let f4_10_4 = load(&a[473]);
+    let n1566 = load(&a[474]);
+    let n1567 = load(&a[475]);
+    let adot4_1_t1 = e4_2 * f4_2_2;
+    let adot4_1 = -(p4_1 * (n1248 + e4_1 * f4_1_1 - adot4_1_t1));
+    let adot4_2_t1 = e4_0 * f4_3_0;
+    let adot4_2 = -(p4_2 * (adot4_1_t1 + (n1262 - adot4_2_t1)));
+    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + n1272));
+    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 - e4_2 * f4_9_4));
+    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
+    let adot4_7 = -(p4_7 * (n1399 + e4_4 * f4_7_4 + n1402));
+    let adot4_8 = -(p4_8
+        * (e4_0 * f4_8_0 - n1460 + e4_2 * f4_8_2 + n1465 + e4_4 * f4_8_4
+            + e4_5 * f4_4_1));
+    let adot4_9 = -(p4_9
+        * (e4_0 * f4_9_0 + n1516 + n1518 + n1520 + e4_4 * f4_9_4 + n1524));
+    let adot4_10 = -(p4_10 * (n1566 + n1567 + e4_4 * f4_10_4 + e4_5 * f4_8_0));
+    store(&a[198], adot4_1);
+    store(&a[199], adot4_2);
+    store(&a[200], adot4_3);
+    store(&a[202], adot4_5);
+    store(&a[203], adot4_6);
+    store(&a[204], adot4_7);
+    store(&a[205], adot4_8);
+    store(&a[206], adot4_9);
+    store(&a[207], adot4_10);
+}
+/// Task 27 `wd_5..6+f_5^1..2,4..9,6^9+F_5+…`: 69 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_1 = load(&a[142]);
+    let a5_2 = load(&a[143]);
+    let a5_3 = load(&a[144]);
+    let a5_4 = load(&a[145]);
+    let a5_6 = load(&a[147]);
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a5_9 = load(&a[150]);
+    let a5_10 = load(&a[151]);
+    let wd4_4 = load(&a[392]);
+    let wd4_2 = load(&a[397]);
+    let X5_01 = load(&a[476]);
+    let X5_00 = load(&a[477]);
+    let w5_3 = load(&a[490]);
+    let w5_2 = load(&a[493]);
+    let n1643 = load(&a[496]);
+    let n1644 = load(&a[497]);
+    let n1654 = load(&a[501]);
+    let n1661 = load(&a[502]);
+    let wd5_0 = load(&a[505]);
+    let wd5_1 = load(&a[506]);
+    let e5_0 = load(&a[508]);
+    let e5_3 = load(&a[511]);
+    let f5_1_t3 = load(&a[516]);
+    let f5_1_t4 = load(&a[517]);
+    let f5_1_t6 = load(&a[519]);
+    let f5_1_t7 = load(&a[520]);
+    let f5_1_t8 = load(&a[521]);
+    let f5_1_t9 = load(&a[522]);
+    let f5_1_t10 = load(&a[523]);
+    let f5_1_t11 = load(&a[524]);
+    let f5_1_t12 = load(&a[525]);
+    let n1705 = load(&a[526]);
+    let n1713 = load(&a[530]);
+    let f5_1_t15 = load(&a[531]);
+    let f5_5_t4 = load(&a[551]);
+    let f5_7_t6 = load(&a[560]);
+    let n1884 = load(&a[561]);
+    let wd5_3 = n1643 + (n1654 - 0.093 * (wd4_2 * X5_00) + wd4_4 * X5_01);
+    let wd5_4 = n1644 + (0.093 * (wd4_2 * X5_01) - n1661 + wd4_4 * X5_00);
+    let f5_1_1 = f5_1_t11 + f5_1_t12;
+    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
+    let n1738 = e5_0 * f5_1_0;
+    let f5_3_0 = f5_1_t9 + f5_1_t10;
+    let f5_2_1 = wd5_1 + n1705;
+    let f5_4_t5 = 2.0 * f5_1_t12;
+    let f5_4_0 = wd5_1 - f5_4_t5;
+    let f5_5_t1 = f5_1_t3 * f5_1_t7;
+    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
+    let f5_6_2 = wd5_1 + 2.0 * f5_1_t11;
+    let f5_7_t2 = w5_3 * f5_1_t3;
+    let f5_7_t5 = f5_1_t3 * f5_1_t8 + 2.0 * (w5_2 * f5_1_t4);
+    let f5_7_2 = wd5_4 + (f5_7_t2 + (f5_7_t5 - f5_7_t6));
+    let f5_7_5 = f5_4_t5 + n1884;
+    let f5_8_t1 = 2.0 * n1713;
+    let f5_8_2 = f5_1_t6 * f5_1_t7 + (f5_8_t1 - f5_1_t15) - wd5_3;
+    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
+    let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
+    let f5_9_1 = wd5_3 + (2.0 * f5_1_t15 - f5_8_t1);
+    let n1993 = e5_0 * f5_9_0;
+    let n2038 = e5_3 * f5_9_1;
+    let wd6_t5 = 0.09465 * wd5_0;
+    let wd6_4 = wd5_4 - wd6_t5;
+    let n2466 = wd6_t5 - wd5_4;
+    let n2633 = a5_1 * f5_1_0 - a5_2 * f5_3_0 + a5_3 * f5_3_0 + a5_4 * f5_4_0;
+    let n2644 = a5_6 * f5_6_2;
+    let n2650 = a5_7 * f5_7_2;
+    let n2658 = a5_8 * f5_8_2;
+    let n2666 = a5_7 * f5_7_5 + a5_8 * f5_8_5;
+    let n2667 = a5_9 * f5_9_0;
+    let n2671 = a5_9 * f5_6_2;
+    let n2682 = a5_10 * f5_7_2;
+    store(&a[507], wd5_3);
+    store(&a[532], f5_1_1);
+    store(&a[534], n1738);
+    store(&a[537], f5_3_0);
+    store(&a[538], f5_2_1);
+    store(&a[544], f5_4_0);
+    store(&a[553], f5_5_2);
+    store(&a[556], f5_6_2);
+    store(&a[563], f5_7_2);
+    store(&a[565], f5_7_5);
+    store(&a[567], f5_8_2);
+    store(&a[569], f5_8_5);
+    store(&a[573], f5_9_1);
+    store(&a[574], n1993);
+    store(&a[579], n2038);
+    store(&a[605], wd6_4);
+    store(&a[671], n2466);
+    store(&a[705], n2633);
+    store(&a[708], n2644);
+    store(&a[710], n2650);
+    store(&a[712], n2658);
+    store(&a[715], n2666);
+    store(&a[716], n2667);
+    store(&a[717], n2671);
+    store(&a[721], n2682);
+}
+/// Task 28 `adot_5^1..3,6,9..10+f_5^2..3,5..6,10+F_5`: 62 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_1 = load(&a[82]);
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
     let a5_3 = load(&a[144]);
@@ -1833,93 +1902,74 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let a5_5 = load(&a[146]);
     let a5_6 = load(&a[147]);
     let a5_7 = load(&a[148]);
-    let a5_8 = load(&a[149]);
     let a5_9 = load(&a[150]);
     let a5_10 = load(&a[151]);
-    let w5_1 = load(&a[491]);
-    let w5_3 = load(&a[494]);
-    let wd5_t1 = load(&a[498]);
-    let wd5_t2 = load(&a[502]);
-    let wd5_5 = load(&a[506]);
-    let wd5_2 = load(&a[507]);
-    let wd5_0 = load(&a[508]);
-    let wd5_4 = load(&a[511]);
-    let f5_1_t2 = load(&a[516]);
-    let f5_1_t3 = load(&a[517]);
-    let f5_1_t4 = load(&a[518]);
-    let f5_1_t5 = load(&a[519]);
-    let f5_1_t7 = load(&a[521]);
-    let f5_1_t13 = load(&a[525]);
-    let f5_1_t14 = load(&a[526]);
-    let n1723 = load(&a[528]);
-    let f5_2_t1 = load(&a[532]);
-    let f5_4_t1 = load(&a[537]);
-    let f5_4_t2 = load(&a[538]);
-    let n1775 = load(&a[539]);
-    let f5_4_t5 = load(&a[541]);
-    let f5_5_t2 = load(&a[545]);
-    let f5_5_t3 = load(&a[547]);
-    let f5_5_t4 = load(&a[548]);
-    let f5_5_2 = load(&a[550]);
-    let f5_6_2 = load(&a[553]);
-    let f5_7_t5 = load(&a[558]);
-    let n1929 = load(&a[564]);
-    let n1976 = load(&a[569]);
-    let n2035 = load(&a[575]);
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    let w5_3 = load(&a[490]);
+    let wd5_2 = load(&a[504]);
+    let e5_1 = load(&a[509]);
+    let e5_2 = load(&a[510]);
+    let f5_1_t6 = load(&a[519]);
+    let f5_1_t8 = load(&a[521]);
+    let f5_1_t14 = load(&a[528]);
+    let n1708 = load(&a[529]);
+    let f5_1_1 = load(&a[532]);
+    let f5_1_2 = load(&a[533]);
+    let n1738 = load(&a[534]);
+    let f5_2_t1 = load(&a[536]);
+    let f5_2_1 = load(&a[538]);
+    let f5_4_2 = load(&a[543]);
+    let f5_4_1 = load(&a[545]);
+    let n1798 = load(&a[550]);
+    let f5_5_2 = load(&a[553]);
+    let n1819 = load(&a[555]);
+    let f5_7_0 = load(&a[558]);
+    let f5_9_1 = load(&a[573]);
+    let n1993 = load(&a[574]);
+    let n2038 = load(&a[579]);
+    let n2633 = load(&a[705]);
+    let n2637 = load(&a[706]);
+    let n2642 = load(&a[707]);
+    let n2644 = load(&a[708]);
+    let n2649 = load(&a[709]);
+    let n2650 = load(&a[710]);
+    let n2657 = load(&a[711]);
+    let n2658 = load(&a[712]);
+    let n2664 = load(&a[714]);
+    let n2667 = load(&a[716]);
+    let n2671 = load(&a[717]);
+    let adot5_1_t1 = e5_1 * f5_1_1;
+    let adot5_1 = -(p5_1 * (n1738 + adot5_1_t1 + e5_2 * f5_1_2));
     let f5_2_2 = f5_1_t14 + f5_2_t1;
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    let f5_4_2 = f5_4_t3 + n1775;
-    let f5_6_0 = 2.0 * f5_4_t1 - f5_5_t2;
-    let f5_7_t2 = w5_3 * f5_1_t3;
-    let f5_7_0 = f5_1_t5 * f5_1_t7 + w5_1 * f5_1_t5;
-    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    let f5_7_t6 = 2.0 * n1723;
-    let f5_7_2 = wd5_4 + (f5_7_t2 + (f5_7_t5 - f5_7_t6));
-    let f5_7_4 = wd5_2 + f5_5_t3;
-    let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t2);
-    let f5_8_4 = -2.0 * f5_4_t2 - f5_5_t2;
-    let f5_8_0 = wd5_5 + (n1929 - w5_1 * f5_1_t4);
-    let f5_9_5 = f5_4_t3 - n1976;
-    let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
-    let f5_9_4 = f5_5_t4 - wd5_0;
-    let f5_10_5 = wd5_5 + n2035;
-    let n2646 = a5_9 * f5_7_0;
-    let n2650 = a5_9 * f5_9_5;
-    let n2654 = a5_10 * f5_10_5;
-    let n2666 = a5_3 * f5_3_2 + (a5_1 * f5_1_2 + a5_2 * f5_2_2)
-        + (a5_4 * f5_4_2 + a5_5 * f5_5_2);
-    let n2669 = a5_6 * f5_6_2 + a5_7 * f5_7_2;
-    let n2679 = a5_9 * f5_9_0 + (a5_8 * f5_8_0 + (a5_6 * f5_6_0 + a5_7 * f5_7_0));
-    let n2683 = a5_7 * f5_7_4 + a5_8 * f5_8_4 + (a5_9 * f5_9_4 + a5_10 * f5_7_2);
-    store(&a[530], f5_1_2);
-    store(&a[534], f5_2_2);
-    store(&a[536], f5_3_2);
-    store(&a[540], f5_4_2);
-    store(&a[552], f5_6_0);
-    store(&a[555], f5_7_0);
-    store(&a[556], f5_7_3);
-    store(&a[559], f5_7_2);
-    store(&a[560], f5_7_4);
-    store(&a[561], f5_7_5);
-    store(&a[563], f5_8_4);
-    store(&a[565], f5_8_0);
-    store(&a[570], f5_9_5);
-    store(&a[571], f5_9_0);
-    store(&a[572], f5_9_4);
-    store(&a[576], f5_10_5);
-    store(&a[690], n2646);
-    store(&a[691], n2650);
-    store(&a[693], n2654);
-    store(&a[695], n2666);
-    store(&a[696], n2669);
-    store(&a[697], n2679);
-    store(&a[698], n2683);
+    let n1755 = e5_2 * f5_2_2;
+    let f5_3_2 = wd5_2 + n1708;
+    let n1764 = e5_2 * f5_3_2;
+    let f5_5_0 = wd5_2 + (f5_2_t1 + n1798);
+    let f5_6_1 = wd5_2 + n1819;
+    let n1824 = e5_1 * f5_6_1;
+    let n1998 = n1993 + e5_1 * f5_9_1 - e5_2 * f5_7_0;
+    let f5_10_1 = w5_3 * f5_1_t6 + f5_1_t6 * f5_1_t8;
+    let n2039 = e5_1 * f5_10_1 + n2038;
+    let n2674 = n2633 + a5_5 * f5_5_0 + n2642 + a5_7 * f5_7_0 + n2657 + n2667;
+    let n2676 = a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2
+        + a5_5 * f5_5_2 + n2644 + n2650 + n2658 - a5_9 * f5_7_0;
+    let n2684 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1 + a5_4 * f5_4_1 + n2637
+        + a5_6 * f5_6_1 + n2649 + a5_9 * f5_9_1 + a5_10 * f5_10_1;
+    let n2685 = n2664 + n2671 + a5_10 * f5_9_1;
+    store(&a[535], adot5_1_t1);
+    store(&a[539], n1755);
+    store(&a[540], n1764);
+    store(&a[552], f5_5_0);
+    store(&a[557], n1824);
+    store(&a[575], n1998);
+    store(&a[580], n2039);
+    store(&a[718], n2674);
+    store(&a[719], n2676);
+    store(&a[722], n2684);
+    store(&a[723], n2685);
+    store(&a[208], adot5_1);
 }
-/// Task 26 `adot_5^1..10+…`: 81 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_1 = load(&a[82]);
+/// Task 29 `adot_5^2..10`: 64 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let p5_2 = load(&a[83]);
     let p5_3 = load(&a[84]);
     let p5_4 = load(&a[85]);
@@ -1929,70 +1979,55 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let p5_8 = load(&a[89]);
     let p5_9 = load(&a[90]);
     let p5_10 = load(&a[91]);
-    let v5_0 = load(&a[480]);
-    let v5_4 = load(&a[484]);
-    let v5_2 = load(&a[486]);
-    let w5_0 = load(&a[488]);
-    let w5_4 = load(&a[495]);
-    let w5_2 = load(&a[497]);
-    let e5_1 = load(&a[512]);
-    let e5_3 = load(&a[513]);
-    let e5_5 = load(&a[514]);
-    let f5_1_1 = load(&a[529]);
-    let f5_1_2 = load(&a[530]);
-    let f5_1_0 = load(&a[531]);
-    let f5_3_0 = load(&a[533]);
-    let f5_2_2 = load(&a[534]);
-    let f5_2_1 = load(&a[535]);
-    let f5_3_2 = load(&a[536]);
-    let f5_4_2 = load(&a[540]);
-    let f5_4_0 = load(&a[543]);
-    let n1783 = load(&a[544]);
-    let f5_5_0 = load(&a[549]);
-    let f5_5_2 = load(&a[550]);
-    let n1807 = load(&a[551]);
-    let f5_6_0 = load(&a[552]);
-    let f5_6_2 = load(&a[553]);
-    let n1824 = load(&a[554]);
-    let f5_7_0 = load(&a[555]);
-    let f5_7_3 = load(&a[556]);
-    let f5_7_2 = load(&a[559]);
-    let f5_7_4 = load(&a[560]);
-    let f5_7_5 = load(&a[561]);
-    let n1890 = load(&a[562]);
-    let f5_8_4 = load(&a[563]);
-    let f5_8_0 = load(&a[565]);
-    let f5_8_2 = load(&a[566]);
-    let f5_8_3 = load(&a[567]);
-    let f5_8_5 = load(&a[568]);
-    let f5_9_5 = load(&a[570]);
-    let f5_9_0 = load(&a[571]);
-    let f5_9_4 = load(&a[572]);
-    let n1994 = load(&a[573]);
-    let f5_10_5 = load(&a[576]);
-    let n2039 = load(&a[577]);
-    let e5_0 = v5_0 - w5_0;
-    let e5_2 = v5_2 - w5_2;
-    let e5_4 = v5_4 - w5_4;
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
+    let e5_0 = load(&a[508]);
+    let e5_1 = load(&a[509]);
+    let e5_2 = load(&a[510]);
+    let e5_3 = load(&a[511]);
+    let e5_4 = load(&a[512]);
+    let e5_5 = load(&a[513]);
+    let adot5_1_t1 = load(&a[535]);
+    let f5_3_0 = load(&a[537]);
+    let f5_2_1 = load(&a[538]);
+    let n1755 = load(&a[539]);
+    let n1764 = load(&a[540]);
+    let f5_4_2 = load(&a[543]);
+    let f5_4_0 = load(&a[544]);
+    let f5_4_1 = load(&a[545]);
+    let f5_5_1 = load(&a[548]);
+    let f5_5_0 = load(&a[552]);
+    let f5_5_2 = load(&a[553]);
+    let f5_6_0 = load(&a[554]);
+    let f5_6_2 = load(&a[556]);
+    let n1824 = load(&a[557]);
+    let f5_7_0 = load(&a[558]);
+    let f5_7_3 = load(&a[559]);
+    let f5_7_1 = load(&a[562]);
+    let f5_7_2 = load(&a[563]);
+    let f5_7_4 = load(&a[564]);
+    let f5_7_5 = load(&a[565]);
+    let f5_8_0 = load(&a[566]);
+    let f5_8_2 = load(&a[567]);
+    let f5_8_3 = load(&a[568]);
+    let f5_8_5 = load(&a[569]);
+    let n1947 = load(&a[570]);
+    let n1998 = load(&a[575]);
+    let n2001 = load(&a[576]);
+    let n2003 = load(&a[577]);
+    let n2039 = load(&a[580]);
+    let n2042 = load(&a[581]);
     let adot5_2_t1 = e5_0 * f5_3_0;
-    let adot5_2 = -(p5_2 * (e5_1 * f5_2_1 - adot5_2_t1 + e5_2 * f5_2_2));
-    let adot5_3 = -(p5_3 * (adot5_2_t1 - adot5_1_t1 + e5_2 * f5_3_2));
-    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + n1783 + e5_2 * f5_4_2));
-    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + n1807 + e5_2 * f5_5_2));
+    let adot5_2 = -(p5_2 * (e5_1 * f5_2_1 - adot5_2_t1 + n1755));
+    let adot5_3 = -(p5_3 * (adot5_2_t1 - adot5_1_t1 + n1764));
+    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
+    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
     let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + n1824 + e5_2 * f5_6_2));
     let adot5_7 = -(p5_7
-        * (e5_0 * f5_7_0 + n1890 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_7_4
+        * (e5_0 * f5_7_0 + e5_1 * f5_7_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_7_4
             + e5_5 * f5_7_5));
     let adot5_8 = -(p5_8
-        * (e5_0 * f5_8_0 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
-            + e5_5 * f5_8_5));
-    let adot5_9 = -(p5_9
-        * (e5_0 * f5_9_0 + n1994 - e5_2 * f5_7_0 + e5_3 * f5_6_2 + e5_4 * f5_9_4
-            + e5_5 * f5_9_5));
-    let adot5_10 = -(p5_10 * (n2039 + e5_4 * f5_7_2 + e5_5 * f5_10_5));
-    store(&a[208], adot5_1);
+        * (e5_0 * f5_8_0 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + n1947 + e5_5 * f5_8_5));
+    let adot5_9 = -(p5_9 * (n1998 + e5_3 * f5_6_2 + n2001 + n2003));
+    let adot5_10 = -(p5_10 * (n2039 + e5_4 * f5_7_2 + n2042));
     store(&a[209], adot5_2);
     store(&a[210], adot5_3);
     store(&a[211], adot5_4);
@@ -2003,197 +2038,8 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[216], adot5_9);
     store(&a[217], adot5_10);
 }
-/// Task 27 `f_6^1..2,4,6..10+F_5..6+…`: 61 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_1 = load(&a[152]);
-    let a6_2 = load(&a[153]);
-    let a6_3 = load(&a[154]);
-    let a6_4 = load(&a[155]);
-    let a6_5 = load(&a[156]);
-    let a6_6 = load(&a[157]);
-    let a6_7 = load(&a[158]);
-    let a6_8 = load(&a[159]);
-    let a6_9 = load(&a[160]);
-    let a6_10 = load(&a[161]);
-    let wd5_4 = load(&a[511]);
-    let X6_20 = load(&a[578]);
-    let X6_00 = load(&a[579]);
-    let wd6_t5 = load(&a[602]);
-    let wd6_1 = load(&a[603]);
-    let wd6_0 = load(&a[604]);
-    let wd6_2 = load(&a[605]);
-    let wd6_5 = load(&a[607]);
-    let f6_1_t12 = load(&a[619]);
-    let f6_1_t13 = load(&a[620]);
-    let f6_1_t21 = load(&a[625]);
-    let f6_1_1 = load(&a[626]);
-    let f6_3_1 = load(&a[631]);
-    let n2247 = load(&a[636]);
-    let f6_5_1 = load(&a[639]);
-    let f6_5_2 = load(&a[640]);
-    let f6_6_t2 = load(&a[642]);
-    let f6_7_3 = load(&a[648]);
-    let n2346 = load(&a[650]);
-    let f6_8_2 = load(&a[660]);
-    let f6_9_5 = load(&a[662]);
-    let f6_9_t1 = load(&a[663]);
-    let n2519 = load(&a[672]);
-    let f6_10_3 = load(&a[673]);
-    let n2547 = load(&a[676]);
-    let n2570 = load(&a[680]);
-    let n2582 = load(&a[681]);
-    let n2595 = load(&a[683]);
-    let n2598 = load(&a[684]);
-    let wd6_4 = wd5_4 - wd6_t5;
-    let f6_2_1 = wd6_1 + (f6_1_t12 + f6_1_t13);
-    let f6_4_1 = wd6_0 + n2247;
-    let f6_6_t3 = 2.0 * f6_1_t12;
-    let f6_6_2 = wd6_1 + (f6_1_t21 + (f6_1_t13 + f6_6_t3));
-    let f6_7_2 = wd6_4 + n2346;
-    let f6_7_5 = f6_1_t21 - f6_1_t13 - wd6_1;
-    let f6_8_3 = f6_6_t2 - wd6_2;
-    let f6_9_3 = wd6_1 + f6_6_t3;
-    let f6_10_4 = wd6_4 + f6_9_t1;
-    let f6_10_5 = wd6_5 + n2519;
-    let n2587 = a6_3 * f6_3_1 + (a6_1 * f6_1_1 + a6_2 * f6_2_1)
-        + (a6_4 * f6_4_1 + a6_5 * f6_5_1);
-    let F6_3 = a6_7 * f6_7_3 + a6_8 * f6_8_3 + (a6_9 * f6_9_3 + a6_10 * f6_10_3);
-    let F6_4 = n2595 + (n2570 + a6_10 * f6_10_4);
-    let F6_5 = a6_7 * f6_7_5 + a6_8 * f6_4_1 + (a6_9 * f6_9_5 + a6_10 * f6_10_5);
-    let F6_2 = n2582 + (n2547 + a6_5 * f6_5_2)
-        + (a6_8 * f6_8_2 + (a6_6 * f6_6_2 + a6_7 * f6_7_2) + n2598);
-    let n2689 = X6_20 * F6_2;
-    let F5_t1 = X6_00 * F6_3;
-    let n2695 = 0.09465 * F5_t1;
-    let F5_t2 = X6_20 * F6_5;
-    let n2698 = 0.09465 * F5_t2;
-    let n2702 = X6_00 * F6_2;
-    let n2704 = F5_t1 + F5_t2;
-    let n2708 = X6_00 * F6_5 - X6_20 * F6_3;
-    store(&a[629], f6_2_1);
-    store(&a[637], f6_4_1);
-    store(&a[644], f6_6_2);
-    store(&a[652], f6_7_2);
-    store(&a[654], f6_7_5);
-    store(&a[661], f6_8_3);
-    store(&a[667], f6_9_3);
-    store(&a[674], f6_10_4);
-    store(&a[675], f6_10_5);
-    store(&a[682], n2587);
-    store(&a[686], F6_4);
-    store(&a[701], n2689);
-    store(&a[702], n2695);
-    store(&a[703], n2698);
-    store(&a[705], n2702);
-    store(&a[706], n2704);
-    store(&a[707], n2708);
-}
-/// Task 28 `f_4^8..9+F_3..5+…`: 29 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
-    let a4_10 = load(&a[141]);
-    let a5_7 = load(&a[148]);
-    let a5_8 = load(&a[149]);
-    let sin_q4 = load(&a[370]);
-    let X4_20 = load(&a[371]);
-    let e4_4 = load(&a[409]);
-    let f4_4_t2 = load(&a[434]);
-    let f4_4_t4 = load(&a[436]);
-    let f4_4_1 = load(&a[438]);
-    let f4_5_t1 = load(&a[440]);
-    let f4_5_t2 = load(&a[441]);
-    let f4_9_4 = load(&a[444]);
-    let f4_7_4 = load(&a[453]);
-    let f4_7_5 = load(&a[454]);
-    let f4_8_0 = load(&a[458]);
-    let f4_10_4 = load(&a[473]);
-    let f5_7_5 = load(&a[561]);
-    let f5_8_5 = load(&a[568]);
-    let n2650 = load(&a[691]);
-    let n2654 = load(&a[693]);
-    let n2708 = load(&a[707]);
-    let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    let n1467 = e4_4 * f4_8_4;
-    let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    let F5_5 = a5_7 * f5_7_5 + a5_8 * f5_8_5 + (n2650 + n2654) + n2708;
-    let n2790 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + (a4_9 * f4_9_4 + a4_10 * f4_10_4);
-    let n2799 = 0.093 * F5_5;
-    let F4_5 = F5_5 + (a4_7 * f4_7_5 + a4_8 * f4_4_1 + (a4_9 * f4_9_5 + a4_10 * f4_8_0));
-    let F3_t2 = X4_20 * F4_5;
-    let n2921 = sin_q4 * F4_5;
-    store(&a[462], n1467);
-    store(&a[463], f4_9_5);
-    store(&a[719], n2790);
-    store(&a[722], n2799);
-    store(&a[743], F3_t2);
-    store(&a[744], n2921);
-}
-/// Task 29 `adot_4^1..2,5..6,8..10`: 54 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_1 = load(&a[72]);
-    let p4_2 = load(&a[73]);
-    let p4_5 = load(&a[76]);
-    let p4_6 = load(&a[77]);
-    let p4_8 = load(&a[79]);
-    let p4_9 = load(&a[80]);
-    let p4_10 = load(&a[81]);
-    let e4_0 = load(&a[405]);
-    let e4_1 = load(&a[406]);
-    let e4_2 = load(&a[407]);
-    let e4_5 = load(&a[410]);
-    let f4_1_1 = load(&a[426]);
-    let f4_2_2 = load(&a[427]);
-    let f4_1_0 = load(&a[428]);
-    let f4_2_1 = load(&a[430]);
-    let adot4_2_t1 = load(&a[431]);
-    let f4_4_1 = load(&a[438]);
-    let f4_5_1 = load(&a[442]);
-    let f4_5_0 = load(&a[443]);
-    let f4_9_4 = load(&a[444]);
-    let f4_6_0 = load(&a[445]);
-    let f4_6_1 = load(&a[446]);
-    let f4_6_2 = load(&a[447]);
-    let f4_9_2 = load(&a[456]);
-    let f4_8_0 = load(&a[458]);
-    let f4_8_2 = load(&a[459]);
-    let n1465 = load(&a[461]);
-    let n1467 = load(&a[462]);
-    let f4_9_5 = load(&a[463]);
-    let f4_9_0 = load(&a[465]);
-    let f4_9_1 = load(&a[466]);
-    let n1520 = load(&a[468]);
-    let n1522 = load(&a[469]);
-    let n1566 = load(&a[474]);
-    let n1567 = load(&a[475]);
-    let n1569 = load(&a[476]);
-    let adot4_1_t1 = e4_2 * f4_2_2;
-    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + e4_1 * f4_1_1 - adot4_1_t1));
-    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1 * f4_2_1 - adot4_2_t1)));
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 - e4_2 * f4_9_4));
-    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    let adot4_8 = -(p4_8
-        * (e4_0 * f4_8_0 - e4_1 * f4_9_2 + e4_2 * f4_8_2 + n1465 + n1467
-            + e4_5 * f4_4_1));
-    let adot4_9 = -(p4_9
-        * (e4_0 * f4_9_0 + e4_1 * f4_9_1 + e4_2 * f4_9_2 + n1520 + n1522
-            + e4_5 * f4_9_5));
-    let adot4_10 = -(p4_10 * (n1566 + n1567 + n1569 + e4_5 * f4_8_0));
-    store(&a[198], adot4_1);
-    store(&a[199], adot4_2);
-    store(&a[202], adot4_5);
-    store(&a[203], adot4_6);
-    store(&a[205], adot4_8);
-    store(&a[206], adot4_9);
-    store(&a[207], adot4_10);
-}
-/// Task 30 `f_6^1..2,4..5,7..9+adot_6^1..6+F_5..6+…`: 61 operations (estimate).
+/// Task 30 `f_6^1,3..10+F_6+…`: 102 operations (estimate).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_3 = load(&a[94]);
-    let p6_5 = load(&a[96]);
-    let a6_1 = load(&a[152]);
-    let a6_2 = load(&a[153]);
     let a6_3 = load(&a[154]);
     let a6_4 = load(&a[155]);
     let a6_5 = load(&a[156]);
@@ -2202,412 +2048,605 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let a6_8 = load(&a[159]);
     let a6_9 = load(&a[160]);
     let a6_10 = load(&a[161]);
-    let X6_20 = load(&a[578]);
-    let X6_00 = load(&a[579]);
-    let v6_0 = load(&a[580]);
-    let v6_1 = load(&a[587]);
-    let w6_0 = load(&a[590]);
+    let v6_3 = load(&a[586]);
+    let w6_0 = load(&a[588]);
+    let w6_2 = load(&a[589]);
+    let n2087 = load(&a[590]);
+    let n2088 = load(&a[591]);
+    let w6_t4 = load(&a[592]);
+    let w6_4 = load(&a[594]);
     let w6_1 = load(&a[596]);
-    let wd6_1 = load(&a[603]);
-    let wd6_0 = load(&a[604]);
-    let wd6_2 = load(&a[605]);
-    let wd6_3 = load(&a[606]);
-    let wd6_5 = load(&a[607]);
-    let e6_2 = load(&a[610]);
-    let f6_1_t5 = load(&a[614]);
-    let f6_1_t7 = load(&a[615]);
-    let f6_1_t10 = load(&a[617]);
-    let f6_1_t11 = load(&a[618]);
-    let f6_1_t13 = load(&a[620]);
-    let f6_1_t15 = load(&a[622]);
-    let f6_1_t19 = load(&a[623]);
-    let f6_1_t20 = load(&a[624]);
-    let f6_1_t21 = load(&a[625]);
-    let f6_1_1 = load(&a[626]);
-    let f6_3_1 = load(&a[631]);
-    let f6_3_2 = load(&a[632]);
-    let f6_5_1 = load(&a[639]);
-    let f6_5_2 = load(&a[640]);
-    let f6_6_0 = load(&a[641]);
-    let f6_7_t1 = load(&a[646]);
-    let f6_7_t2 = load(&a[647]);
-    let f6_7_t4 = load(&a[649]);
-    let n2402 = load(&a[657]);
-    let n2465 = load(&a[664]);
-    let f6_10_1 = load(&a[669]);
-    let n2552 = load(&a[677]);
-    let n2560 = load(&a[678]);
-    let n2566 = load(&a[679]);
-    let e6_0 = v6_0 - w6_0;
-    let e6_1 = v6_1 - w6_1;
-    let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    let n2210 = e6_0 * f6_1_0 + e6_1 * f6_1_1;
-    let f6_3_0 = f6_1_t10 + f6_1_t11;
-    let adot6_2_t1 = e6_0 * f6_3_0;
-    let adot6_3 = -(p6_3 * (adot6_2_t1 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
+    let n2111 = load(&a[598]);
+    let n2119 = load(&a[601]);
+    let n2120 = load(&a[602]);
+    let wd6_1 = load(&a[608]);
+    let e6_1 = load(&a[610]);
+    let f6_1_t1 = load(&a[614]);
+    let f6_1_t2 = load(&a[615]);
+    let f6_1_t3 = load(&a[616]);
+    let f6_1_t4 = load(&a[617]);
+    let f6_1_t5 = load(&a[618]);
+    let f6_1_t6 = load(&a[619]);
+    let f6_1_t7 = load(&a[620]);
+    let f6_1_t9 = load(&a[621]);
+    let f6_4_t1 = load(&a[639]);
+    let w6_t3 = n2087 + n2088;
+    let w6_3 = w6_t3 - w6_t4;
+    let wd6_2 = n2111 + (n2119 + n2120);
+    let e6_3 = v6_3 - w6_3;
+    let f6_1_t8 = w6_t4 - w6_t3;
+    let f6_1_t10 = w6_2 * f6_1_t2;
+    let f6_1_t11 = w6_1 * f6_1_t3;
+    let f6_1_t12 = w6_2 * f6_1_t1;
+    let f6_1_t13 = f6_1_t3 * f6_1_t7;
+    let n2173 = f6_1_t12 + f6_1_t13;
+    let f6_1_t14 = w6_1 * f6_1_t1;
+    let f6_1_t15 = w6_0 * f6_1_t2;
+    let f6_1_t16 = w6_4 * f6_1_t3;
+    let n2185 = w6_1 * f6_1_t6;
+    let f6_1_t17 = f6_1_t6 * f6_1_t7;
+    let f6_1_t18 = f6_1_t1 * f6_1_t9;
+    let f6_1_t19 = f6_1_t18 + w6_3 * f6_1_t2;
+    let f6_1_t20 = w6_0 * f6_1_t5;
+    let f6_1_t21 = w6_0 * f6_1_t3;
+    let f6_1_1 = f6_1_t12 + f6_1_t21;
+    let f6_2_2 = f6_1_t14 + f6_1_t15;
+    let f6_3_1 = f6_1_t13 - f6_1_t12;
+    let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
+    let n2230 = e6_1 * f6_3_1;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t3 = 2.0 * f6_4_t1;
+    let f6_4_t4 = -2.0 * f6_4_t1;
+    let f6_4_2 = 2.0 * f6_4_t2 - f6_4_t3;
     let f6_4_0 = wd6_1 + (f6_1_t13 - f6_1_t21);
-    let n2250 = e6_0 * f6_4_0;
+    let f6_5_t1 = f6_1_t1 * f6_1_t7;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
     let f6_5_0 = wd6_2 + 2.0 * f6_1_t15;
-    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
-    let n2291 = e6_0 * f6_6_0;
-    let f6_7_1 = f6_1_t5 * f6_1_t7 + (f6_7_t4 - f6_1_t19 - f6_1_t20 - f6_7_t1) - f6_7_t2
-        - wd6_5;
-    let f6_8_0 = wd6_5 + (f6_7_t2 + n2402);
-    let f6_9_1 = wd6_3 + n2465;
-    let n2603 = n2552 + a6_7 * f6_7_1 - n2560 + (a6_9 * f6_9_1 + a6_10 * f6_10_1);
-    let F6_0 = a6_3 * f6_3_0 + (a6_1 * f6_1_0 - a6_2 * f6_3_0)
-        + (a6_4 * f6_4_0 + a6_5 * f6_5_0) + (n2566 + (a6_6 * f6_6_0 + a6_8 * f6_8_0));
-    let n2688 = X6_00 * F6_0;
-    let n2700 = X6_20 * F6_0;
-    store(&a[608], e6_0);
-    store(&a[609], e6_1);
-    store(&a[628], n2210);
-    store(&a[630], adot6_2_t1);
-    store(&a[638], n2250);
-    store(&a[645], n2291);
-    store(&a[651], f6_7_1);
-    store(&a[659], f6_8_0);
-    store(&a[666], f6_9_1);
-    store(&a[685], n2603);
-    store(&a[700], n2688);
-    store(&a[704], n2700);
-    store(&a[220], adot6_3);
-    store(&a[222], adot6_5);
+    let f6_6_t1 = f6_1_t2 * f6_1_t7;
+    let f6_6_0 = f6_4_t3 - f6_5_t2;
+    let f6_6_t2 = 2.0 * f6_1_t14;
+    let f6_6_t3 = 2.0 * f6_1_t12;
+    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
+    let f6_6_2 = wd6_1 + (f6_1_t21 + (f6_1_t13 + f6_6_t3));
+    let n2292 = e6_1 * f6_6_1;
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    let n2319 = f6_1_t5 * f6_1_t7;
+    let f6_7_t2 = f6_1_t2 * f6_1_t8;
+    let n2323 = w6_0 * f6_1_t6;
+    let f6_7_t3 = w6_3 * f6_1_t3;
+    let f6_7_3 = f6_4_t4 - f6_5_t2;
+    let f6_7_t4 = 2.0 * (w6_1 * f6_1_t4);
+    let f6_7_t5 = f6_1_t3 * f6_1_t8 + 2.0 * (w6_2 * f6_1_t4);
+    let n2349 = f6_1_t21 - f6_1_t13;
+    let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
+    let f6_8_t1 = f6_1_t3 * f6_1_t9;
+    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t7;
+    let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
+    let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
+    let f6_8_3 = f6_6_t2 - wd6_2;
+    let n2421 = e6_3 * f6_8_3;
+    let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
+    let f6_9_3 = wd6_1 + f6_6_t3;
+    let n2477 = e6_3 * f6_9_3;
+    let n2495 = w6_4 * f6_1_t4;
+    let n2505 = f6_1_t4 * f6_1_t9;
+    let f6_10_1 = w6_3 * f6_1_t6 + f6_1_t6 * f6_1_t8;
+    let n2546 = a6_3 * f6_3_1;
+    let n2547 = a6_3 * f6_3_2;
+    let n2551 = a6_4 * f6_4_0;
+    let n2553 = a6_4 * f6_4_2;
+    let n2557 = a6_5 * f6_5_0;
+    let n2563 = a6_6 * f6_6_0;
+    let n2564 = a6_6 * f6_6_1;
+    let n2565 = a6_6 * f6_6_2;
+    let n2572 = a6_7 * f6_7_4;
+    let n2577 = a6_8 * f6_9_2;
+    let n2586 = a6_7 * f6_7_3 + a6_8 * f6_8_3;
+    let n2591 = a6_9 * f6_9_2;
+    let n2592 = a6_9 * f6_9_3;
+    let n2601 = a6_10 * f6_10_1;
+    store(&a[612], e6_3);
+    store(&a[622], f6_1_t10);
+    store(&a[623], f6_1_t11);
+    store(&a[624], n2173);
+    store(&a[625], f6_1_t16);
+    store(&a[626], n2185);
+    store(&a[627], f6_1_t17);
+    store(&a[628], f6_1_t18);
+    store(&a[629], f6_1_t19);
+    store(&a[630], f6_1_t20);
+    store(&a[631], f6_1_1);
+    store(&a[632], f6_2_2);
+    store(&a[637], f6_3_2);
+    store(&a[638], n2230);
+    store(&a[640], f6_4_2);
+    store(&a[641], f6_4_0);
+    store(&a[643], f6_5_1);
+    store(&a[644], f6_5_0);
+    store(&a[646], f6_6_0);
+    store(&a[647], f6_6_2);
+    store(&a[648], n2292);
+    store(&a[649], f6_7_t1);
+    store(&a[650], n2319);
+    store(&a[651], f6_7_t2);
+    store(&a[652], n2323);
+    store(&a[653], f6_7_t3);
+    store(&a[654], f6_7_3);
+    store(&a[655], f6_7_t4);
+    store(&a[656], f6_7_t5);
+    store(&a[657], n2349);
+    store(&a[660], f6_7_4);
+    store(&a[662], f6_8_t1);
+    store(&a[663], f6_9_2);
+    store(&a[664], f6_8_4);
+    store(&a[665], f6_8_t3);
+    store(&a[668], n2421);
+    store(&a[670], f6_9_5);
+    store(&a[674], n2477);
+    store(&a[676], n2495);
+    store(&a[677], n2505);
+    store(&a[678], f6_10_1);
+    store(&a[683], n2546);
+    store(&a[684], n2547);
+    store(&a[686], n2551);
+    store(&a[688], n2553);
+    store(&a[689], n2557);
+    store(&a[691], n2563);
+    store(&a[692], n2564);
+    store(&a[693], n2565);
+    store(&a[696], n2572);
+    store(&a[697], n2577);
+    store(&a[700], n2586);
+    store(&a[701], n2591);
+    store(&a[702], n2592);
+    store(&a[703], n2601);
 }
-/// Task 31 `F_4..6+…`: 27 operations (estimate).
+/// Task 31 `wd_6+f_6^7..10+…`: 42 operations (estimate).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[11]);
-    let kd6 = load(&a[41]);
-    let a5_7 = load(&a[148]);
-    let a5_9 = load(&a[150]);
-    let qdr6 = load(&a[236]);
-    let X5_01 = load(&a[477]);
-    let X5_00 = load(&a[478]);
-    let f5_6_2 = load(&a[553]);
-    let f5_7_3 = load(&a[556]);
-    let n2587 = load(&a[682]);
-    let n2603 = load(&a[685]);
-    let F6_4 = load(&a[686]);
-    let n2641 = load(&a[689]);
-    let n2652 = load(&a[692]);
-    let n2664 = load(&a[694]);
-    let n2679 = load(&a[697]);
-    let n2683 = load(&a[698]);
-    let n2686 = load(&a[699]);
-    let n2688 = load(&a[700]);
-    let n2689 = load(&a[701]);
-    let n2695 = load(&a[702]);
-    let n2698 = load(&a[703]);
-    let n2704 = load(&a[706]);
-    let s6 = qd6 - qdr6;
-    let F6_1 = n2587 + n2603;
-    let tau6 = F6_1 - kd6 * s6;
-    let F5_0 = n2664 + n2679 + (n2688 + n2689 - 0.09465 * F6_4);
-    let F5_1 = n2686 + (F6_1 + n2695 + n2698);
-    let F5_3 = a5_7 * f5_7_3 + n2641 + (a5_9 * f5_6_2 + n2652) + n2704;
-    let F5_4 = F6_4 + n2683;
-    let n2798 = X5_00 * F5_0 - X5_01 * F5_1;
-    let F4_t1 = X5_00 * F5_3;
-    let n2806 = 0.093 * F4_t1;
+    let a6_7 = load(&a[158]);
+    let a6_8 = load(&a[159]);
+    let a6_10 = load(&a[161]);
+    let qdr6 = load(&a[238]);
+    let wd5_3 = load(&a[507]);
+    let X6_20 = load(&a[582]);
+    let X6_00 = load(&a[583]);
+    let v6_3 = load(&a[586]);
+    let v6_5 = load(&a[587]);
+    let n2123 = load(&a[603]);
+    let n2126 = load(&a[604]);
+    let n2132 = load(&a[606]);
+    let n2136 = load(&a[607]);
+    let f6_1_t16 = load(&a[625]);
+    let n2185 = load(&a[626]);
+    let f6_1_t18 = load(&a[628]);
+    let f6_1_t19 = load(&a[629]);
+    let f6_1_t20 = load(&a[630]);
+    let f6_7_t1 = load(&a[649]);
+    let n2319 = load(&a[650]);
+    let f6_7_t2 = load(&a[651]);
+    let f6_7_t4 = load(&a[655]);
+    let f6_8_t1 = load(&a[662]);
+    let f6_8_t3 = load(&a[665]);
+    let wd6_t2 = qdr6 * v6_5;
+    let wd6_t4 = n2123 + wd5_3 * X6_00 - n2126;
+    let wd6_3 = wd6_t4 - wd6_t2;
+    let wd6_5 = qdr6 * v6_3 + (0.09465 * n2132 + wd5_3 * X6_20 + n2136);
+    let f6_7_1 = n2319 + (f6_7_t4 - f6_1_t19 - f6_1_t20 - f6_7_t1) - f6_7_t2 - wd6_5;
+    let f6_8_t2 = 2.0 * f6_1_t20;
+    let f6_8_t4 = 2.0 * n2185;
+    let f6_8_0 = wd6_5 + (f6_7_t2 + (f6_7_t1 + (f6_1_t19 - f6_7_t4 + f6_8_t2)));
+    let f6_8_2 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1 + (wd6_t2 - wd6_t4);
+    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t4 + (f6_1_t16 - f6_8_t3)));
+    let f6_10_3 = wd6_3 + (f6_8_t4 - f6_8_t3);
+    let f6_10_5 = wd6_5 + (f6_7_t1 + (f6_8_t2 + (f6_1_t18 - f6_7_t4)));
+    let n2569 = a6_7 * f6_7_1;
+    let n2579 = a6_8 * f6_8_2;
+    let n2603 = a6_10 * f6_10_3;
+    store(&a[658], f6_7_1);
+    store(&a[666], f6_8_0);
+    store(&a[667], f6_8_2);
+    store(&a[673], f6_9_1);
+    store(&a[679], f6_10_3);
+    store(&a[680], f6_10_5);
+    store(&a[694], n2569);
+    store(&a[698], n2579);
+    store(&a[704], n2603);
+}
+/// Task 32 `f_6^1..2,4..5,7,9..10+F_4..6+…`: 44 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_1 = load(&a[152]);
+    let a6_2 = load(&a[153]);
+    let a6_3 = load(&a[154]);
+    let a6_4 = load(&a[155]);
+    let a6_5 = load(&a[156]);
+    let a6_7 = load(&a[158]);
+    let a6_8 = load(&a[159]);
+    let a6_9 = load(&a[160]);
+    let a6_10 = load(&a[161]);
+    let X5_01 = load(&a[476]);
+    let X5_00 = load(&a[477]);
+    let wd6_t1 = load(&a[597]);
+    let n2115 = load(&a[599]);
+    let n2116 = load(&a[600]);
+    let wd6_4 = load(&a[605]);
+    let e6_4 = load(&a[613]);
+    let f6_1_t10 = load(&a[622]);
+    let f6_1_t11 = load(&a[623]);
+    let f6_1_t17 = load(&a[627]);
+    let n2323 = load(&a[652]);
+    let f6_7_t3 = load(&a[653]);
+    let f6_7_t5 = load(&a[656]);
+    let f6_8_4 = load(&a[664]);
+    let n2466 = load(&a[671]);
+    let n2572 = load(&a[696]);
+    let n2678 = load(&a[720]);
+    let n2682 = load(&a[721]);
+    let wd6_t3 = n2115 - n2116;
+    let wd6_0 = wd6_t3 - wd6_t1;
+    let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
+    let f6_3_0 = f6_1_t10 + f6_1_t11;
+    let f6_4_1 = wd6_0 + 2.0 * f6_1_t11;
+    let f6_5_t3 = 2.0 * f6_1_t10;
+    let f6_5_2 = wd6_0 - f6_5_t3;
+    let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_1_t17 + f6_7_t5 - n2323));
+    let n2423 = e6_4 * f6_8_4;
+    let f6_9_t1 = f6_7_t3 + (f6_7_t5 + 2.0 * f6_1_t17);
+    let f6_9_0 = n2466 - f6_9_t1;
+    let f6_9_4 = f6_5_t3 + (wd6_t1 - wd6_t3);
+    let n2479 = e6_4 * f6_9_4;
+    let f6_10_4 = wd6_4 + f6_9_t1;
+    let n2528 = e6_4 * f6_10_4;
+    let n2548 = a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0;
+    let n2552 = a6_4 * f6_4_1;
+    let n2559 = a6_5 * f6_5_2;
+    let n2570 = a6_7 * f6_7_2;
+    let n2582 = a6_8 * f6_4_1;
+    let F6_4 = n2572 + a6_8 * f6_8_4 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
+    let n2692 = 0.09465 * F6_4;
+    let F5_4 = F6_4 + (n2678 + n2682);
     let F4_t2 = X5_01 * F5_4;
     let n2809 = 0.093 * F4_t2;
-    let n2812 = F4_t1 - F4_t2;
-    store(&a[708], F5_0);
-    store(&a[709], F5_1);
-    store(&a[710], F5_3);
-    store(&a[711], F5_4);
-    store(&a[721], n2798);
-    store(&a[723], n2806);
-    store(&a[724], n2809);
-    store(&a[725], n2812);
-    store(&a[167], tau6);
+    let n2814 = X5_00 * F5_4;
+    store(&a[633], f6_1_0);
+    store(&a[635], f6_3_0);
+    store(&a[642], f6_4_1);
+    store(&a[645], f6_5_2);
+    store(&a[659], f6_7_2);
+    store(&a[669], n2423);
+    store(&a[672], f6_9_0);
+    store(&a[675], n2479);
+    store(&a[682], n2528);
+    store(&a[685], n2548);
+    store(&a[687], n2552);
+    store(&a[690], n2559);
+    store(&a[695], n2570);
+    store(&a[699], n2582);
+    store(&a[724], n2692);
+    store(&a[749], F4_t2);
+    store(&a[750], n2809);
+    store(&a[751], n2814);
 }
-/// Task 32 `F_2..4+…`: 32 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = load(&a[9]);
-    let kd4 = load(&a[39]);
-    let a4_1 = load(&a[132]);
-    let a4_2 = load(&a[133]);
-    let a4_3 = load(&a[134]);
-    let a4_4 = load(&a[135]);
-    let a4_5 = load(&a[136]);
-    let a4_6 = load(&a[137]);
-    let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
-    let qdr4 = load(&a[234]);
-    let f4_1_1 = load(&a[426]);
-    let f4_2_1 = load(&a[430]);
-    let f4_3_1 = load(&a[432]);
-    let f4_4_1 = load(&a[438]);
-    let f4_5_1 = load(&a[442]);
-    let f4_6_1 = load(&a[446]);
-    let f4_7_1 = load(&a[451]);
-    let f4_9_2 = load(&a[456]);
-    let f4_9_1 = load(&a[466]);
-    let X5_01 = load(&a[477]);
-    let X5_00 = load(&a[478]);
-    let F5_0 = load(&a[708]);
-    let F5_1 = load(&a[709]);
-    let F5_3 = load(&a[710]);
-    let F5_4 = load(&a[711]);
-    let n2790 = load(&a[719]);
-    let n2883 = load(&a[732]);
-    let n2886 = load(&a[734]);
-    let s4 = qd4 - qdr4;
-    let F4_1 = a4_3 * f4_3_1 + (a4_1 * f4_1_1 + a4_2 * f4_2_1)
-        + (a4_4 * f4_4_1 + a4_5 * f4_5_1)
-        + (a4_9 * f4_9_1 + (a4_6 * f4_6_1 + a4_7 * f4_7_1 - a4_8 * f4_9_2))
-        + (X5_01 * F5_0 + X5_00 * F5_1);
-    let F4_4 = n2790 + (X5_01 * F5_3 + X5_00 * F5_4);
-    let tau4 = F4_1 - kd4 * s4;
-    let n2902 = 0.39225 * F4_4;
-    let F3_4 = F4_4 + (n2883 + n2886);
-    let n3009 = 0.425 * F3_4;
-    store(&a[726], F4_1);
-    store(&a[741], n2902);
-    store(&a[758], n3009);
-    store(&a[165], tau4);
-}
-/// Task 33 `F_2..5+…`: 32 operations (estimate).
+/// Task 33 `F_4..6+….1`: 34 operations (estimate).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[10]);
-    let kd5 = load(&a[40]);
-    let a4_3 = load(&a[134]);
-    let a4_4 = load(&a[135]);
-    let a4_5 = load(&a[136]);
-    let qdr5 = load(&a[235]);
-    let X3_20 = load(&a[282]);
-    let X3_00 = load(&a[283]);
-    let sin_q4 = load(&a[370]);
-    let X4_20 = load(&a[371]);
-    let f4_3_0 = load(&a[429]);
-    let f4_4_0 = load(&a[437]);
-    let f4_5_0 = load(&a[443]);
-    let n2640 = load(&a[688]);
-    let n2646 = load(&a[690]);
-    let n2666 = load(&a[695]);
-    let n2669 = load(&a[696]);
-    let n2700 = load(&a[704]);
-    let n2702 = load(&a[705]);
-    let n2717 = load(&a[712]);
-    let n2721 = load(&a[713]);
-    let n2735 = load(&a[714]);
-    let n2743 = load(&a[715]);
-    let n2781 = load(&a[717]);
-    let n2794 = load(&a[720]);
-    let n2798 = load(&a[721]);
-    let n2799 = load(&a[722]);
-    let n2806 = load(&a[723]);
-    let n2809 = load(&a[724]);
-    let n2896 = load(&a[739]);
-    let s5 = qd5 - qdr5;
-    let F5_2 = n2666 + (n2640 + n2669 - n2646) + (n2702 - n2700);
-    let tau5 = F5_2 - kd5 * s5;
-    let F4_0 = a4_3 * f4_3_0 + (n2717 - n2721) + (a4_4 * f4_4_0 + a4_5 * f4_5_0)
-        + (n2735 + n2743 + n2781) + (n2798 + n2799);
-    let F4_2 = n2794 + (F5_2 - n2806 + n2809);
-    let n2900 = X4_20 * F4_2 - sin_q4 * F4_0;
-    let F3_2 = n2896 - (X4_20 * F4_0 + sin_q4 * F4_2);
-    let n3003 = X3_20 * F3_2;
-    let n3023 = X3_00 * F3_2;
-    store(&a[740], n2900);
-    store(&a[756], n3003);
-    store(&a[762], n3023);
+    let a6_1 = load(&a[152]);
+    let a6_2 = load(&a[153]);
+    let a6_8 = load(&a[159]);
+    let a6_9 = load(&a[160]);
+    let a6_10 = load(&a[161]);
+    let X5_01 = load(&a[476]);
+    let X5_00 = load(&a[477]);
+    let X6_20 = load(&a[582]);
+    let X6_00 = load(&a[583]);
+    let e6_2 = load(&a[611]);
+    let f6_2_2 = load(&a[632]);
+    let f6_8_0 = load(&a[666]);
+    let f6_9_0 = load(&a[672]);
+    let n2495 = load(&a[676]);
+    let n2505 = load(&a[677]);
+    let n2547 = load(&a[684]);
+    let n2548 = load(&a[685]);
+    let n2551 = load(&a[686]);
+    let n2553 = load(&a[688]);
+    let n2557 = load(&a[689]);
+    let n2559 = load(&a[690]);
+    let n2563 = load(&a[691]);
+    let n2565 = load(&a[693]);
+    let n2570 = load(&a[695]);
+    let n2579 = load(&a[698]);
+    let n2591 = load(&a[701]);
+    let n2674 = load(&a[718]);
+    let n2676 = load(&a[719]);
+    let n2692 = load(&a[724]);
+    let n2715 = load(&a[729]);
+    let adot6_1_t1 = e6_2 * f6_2_2;
+    let f6_10_2 = n2495 + n2505;
+    let n2524 = e6_2 * f6_10_2;
+    let F6_0 = n2548 + n2551 + n2557 + n2563 + a6_8 * f6_8_0 + a6_9 * f6_9_0;
+    let F6_2 = a6_2 * f6_2_2 - a6_1 * f6_2_2 + n2547 + n2553 + n2559 + n2565 + n2570
+        + n2579 + n2591 + a6_10 * f6_10_2;
+    let F5_0 = n2674 + (X6_00 * F6_0 + X6_20 * F6_2 - n2692);
+    let F5_2 = n2676 + (X6_00 * F6_2 - X6_20 * F6_0);
+    let tau5 = F5_2 - n2715;
+    let n2795 = X5_00 * F5_0;
+    let n2801 = X5_01 * F5_0;
+    store(&a[634], adot6_1_t1);
+    store(&a[681], n2524);
+    store(&a[727], F5_2);
+    store(&a[745], n2795);
+    store(&a[748], n2801);
     store(&a[166], tau5);
 }
-/// Task 34 `adot_6^1..2,4,6..10+…`: 78 operations (estimate).
+/// Task 34 `F_4..6+….2`: 41 operations (estimate).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    let kd6 = load(&a[41]);
+    let a5_9 = load(&a[150]);
+    let a5_10 = load(&a[151]);
+    let a6_1 = load(&a[152]);
+    let a6_2 = load(&a[153]);
+    let a6_5 = load(&a[156]);
+    let a6_7 = load(&a[158]);
+    let a6_9 = load(&a[160]);
+    let a6_10 = load(&a[161]);
+    let s6 = load(&a[239]);
+    let f5_9_5 = load(&a[572]);
+    let f5_10_5 = load(&a[578]);
+    let X6_20 = load(&a[582]);
+    let X6_00 = load(&a[583]);
+    let wd6_1 = load(&a[608]);
+    let n2173 = load(&a[624]);
+    let f6_1_1 = load(&a[631]);
+    let f6_5_1 = load(&a[643]);
+    let n2349 = load(&a[657]);
+    let f6_9_5 = load(&a[670]);
+    let f6_9_1 = load(&a[673]);
+    let f6_10_5 = load(&a[680]);
+    let n2546 = load(&a[683]);
+    let n2552 = load(&a[687]);
+    let n2564 = load(&a[692]);
+    let n2569 = load(&a[694]);
+    let n2577 = load(&a[697]);
+    let n2582 = load(&a[699]);
+    let n2586 = load(&a[700]);
+    let n2592 = load(&a[702]);
+    let n2601 = load(&a[703]);
+    let n2603 = load(&a[704]);
+    let n2666 = load(&a[715]);
+    let f6_2_1 = wd6_1 + n2173;
+    let f6_7_5 = n2349 - wd6_1;
+    let F6_1 = a6_1 * f6_1_1 + a6_2 * f6_2_1 + n2546 + n2552 + a6_5 * f6_5_1 + n2564
+        + n2569 - n2577 + a6_9 * f6_9_1 + n2601;
+    let F6_3 = n2586 + n2592 + n2603;
+    let F6_5 = a6_7 * f6_7_5 + n2582 + a6_9 * f6_9_5 + a6_10 * f6_10_5;
+    let tau6 = F6_1 - kd6 * s6;
+    let F5_t1 = X6_00 * F6_3;
+    let F5_t2 = X6_20 * F6_5;
+    let n2699 = F6_1 + 0.09465 * F5_t1 + 0.09465 * F5_t2;
+    let n2704 = F5_t1 + F5_t2;
+    let F5_5 = n2666 + a5_9 * f5_9_5 + a5_10 * f5_10_5 + (X6_00 * F6_5 - X6_20 * F6_3);
+    let n2799 = 0.093 * F5_5;
+    store(&a[636], f6_2_1);
+    store(&a[661], f6_7_5);
+    store(&a[725], n2699);
+    store(&a[726], n2704);
+    store(&a[728], F5_5);
+    store(&a[746], n2799);
+    store(&a[167], tau6);
+}
+/// Task 35 `F_1..5+…`: 61 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    let qd3 = load(&a[8]);
+    let kd2 = load(&a[37]);
+    let kd3 = load(&a[38]);
+    let s2 = load(&a[234]);
+    let qdr3 = load(&a[235]);
+    let X2_20 = load(&a[241]);
+    let X3_20 = load(&a[284]);
+    let X3_00 = load(&a[285]);
+    let sin_q4 = load(&a[366]);
+    let X4_20 = load(&a[367]);
+    let X5_01 = load(&a[476]);
+    let X5_00 = load(&a[477]);
+    let n2684 = load(&a[722]);
+    let n2685 = load(&a[723]);
+    let n2699 = load(&a[725]);
+    let n2704 = load(&a[726]);
+    let F5_2 = load(&a[727]);
+    let F5_5 = load(&a[728]);
+    let n2780 = load(&a[735]);
+    let n2791 = load(&a[741]);
+    let n2792 = load(&a[742]);
+    let n2793 = load(&a[743]);
+    let n2794 = load(&a[744]);
+    let n2795 = load(&a[745]);
+    let n2799 = load(&a[746]);
+    let n2801 = load(&a[748]);
+    let F4_t2 = load(&a[749]);
+    let n2809 = load(&a[750]);
+    let n2814 = load(&a[751]);
+    let n2822 = load(&a[752]);
+    let n2886 = load(&a[762]);
+    let n2894 = load(&a[764]);
+    let n2895 = load(&a[765]);
+    let n2896 = load(&a[766]);
+    let n2992 = load(&a[775]);
+    let n3001 = load(&a[777]);
+    let s3 = qd3 - qdr3;
+    let F5_1 = n2684 + n2699;
+    let F5_3 = n2685 + n2704;
+    let n2800 = n2795 - X5_01 * F5_1 + n2799;
+    let F4_t1 = X5_00 * F5_3;
+    let F4_1 = n2780 + (n2801 + X5_00 * F5_1);
+    let F4_2 = n2791 + (F5_2 - 0.093 * F4_t1 + n2809);
+    let F4_3 = n2792 + (F4_t1 - F4_t2);
+    let F4_4 = n2793 + (X5_01 * F5_3 + n2814);
+    let F4_5 = F5_5 + n2794;
+    let tau4 = F4_1 - n2822;
+    let n2899 = X4_20 * F4_2;
+    let n2902 = 0.39225 * F4_4;
+    let F3_t1 = sin_q4 * F4_3;
+    let F3_t2 = X4_20 * F4_5;
+    let n2913 = sin_q4 * F4_2;
+    let F3_1 = n2886 + (F4_1 - 0.39225 * F3_t1 + 0.39225 * F3_t2);
+    let F3_3 = n2894 + (F3_t2 - F3_t1);
+    let F3_4 = F4_4 + n2895;
+    let F3_5 = n2896 - (X4_20 * F4_3 + sin_q4 * F4_5);
+    let tau3 = F3_1 - kd3 * s3;
+    let F2_t1 = X3_20 * F3_3;
+    let n3006 = 0.1197 * F2_t1;
+    let n3009 = 0.425 * F3_4;
+    let F2_t2 = X3_00 * F3_5;
+    let n3013 = 0.1197 * F2_t2;
+    let F2_t3 = X3_00 * F3_3;
+    let F2_t4 = X3_20 * F3_5;
+    let n3025 = 0.1197 * F2_t3;
+    let n3027 = 0.1197 * F2_t4;
+    let n3029 = F2_t3 + F2_t4;
+    let F2_1 = n2992 + (F3_1 + 0.425 * F2_t3 + 0.425 * F2_t4);
+    let F2_5 = n3001 + (F2_t2 - F2_t1);
+    let tau2 = F2_1 - kd2 * s2;
+    let n3083 = 0.13585 * (X2_20 * F2_5);
+    store(&a[747], n2800);
+    store(&a[767], n2899);
+    store(&a[768], n2902);
+    store(&a[769], n2913);
+    store(&a[778], n3006);
+    store(&a[779], n3009);
+    store(&a[780], n3013);
+    store(&a[781], n3025);
+    store(&a[782], n3027);
+    store(&a[783], n3029);
+    store(&a[784], n3083);
+    store(&a[163], tau2);
+    store(&a[164], tau3);
+    store(&a[165], tau4);
+}
+/// Task 36 `adot_6^1..10+…`: 85 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
+    let p6_3 = load(&a[94]);
     let p6_4 = load(&a[95]);
+    let p6_5 = load(&a[96]);
     let p6_6 = load(&a[97]);
     let p6_7 = load(&a[98]);
     let p6_8 = load(&a[99]);
     let p6_9 = load(&a[100]);
     let p6_10 = load(&a[101]);
-    let w5_1 = load(&a[491]);
-    let w5_3 = load(&a[494]);
-    let w5_5 = load(&a[496]);
-    let X6_20 = load(&a[578]);
-    let X6_00 = load(&a[579]);
-    let v6_3 = load(&a[582]);
-    let v6_4 = load(&a[584]);
-    let v6_5 = load(&a[586]);
-    let w6_3 = load(&a[594]);
-    let w6_4 = load(&a[595]);
-    let e6_0 = load(&a[608]);
-    let e6_1 = load(&a[609]);
-    let e6_2 = load(&a[610]);
-    let f6_2_2 = load(&a[627]);
-    let n2210 = load(&a[628]);
-    let f6_2_1 = load(&a[629]);
-    let adot6_2_t1 = load(&a[630]);
-    let f6_4_2 = load(&a[635]);
-    let f6_4_1 = load(&a[637]);
-    let n2250 = load(&a[638]);
-    let f6_6_1 = load(&a[643]);
-    let f6_6_2 = load(&a[644]);
-    let n2291 = load(&a[645]);
-    let f6_7_3 = load(&a[648]);
-    let f6_7_1 = load(&a[651]);
-    let f6_7_2 = load(&a[652]);
-    let f6_7_4 = load(&a[653]);
-    let f6_7_5 = load(&a[654]);
-    let f6_9_2 = load(&a[655]);
-    let f6_8_4 = load(&a[656]);
-    let f6_8_0 = load(&a[659]);
-    let f6_8_2 = load(&a[660]);
-    let f6_8_3 = load(&a[661]);
-    let f6_9_5 = load(&a[662]);
-    let f6_9_0 = load(&a[665]);
-    let f6_9_1 = load(&a[666]);
-    let f6_9_3 = load(&a[667]);
-    let f6_9_4 = load(&a[668]);
-    let f6_10_1 = load(&a[669]);
-    let f6_10_2 = load(&a[670]);
-    let f6_10_3 = load(&a[673]);
-    let f6_10_4 = load(&a[674]);
-    let f6_10_5 = load(&a[675]);
-    let w6_5 = 0.09465 * (w5_1 * X6_20) + w5_3 * X6_20 + w5_5 * X6_00;
-    let e6_3 = v6_3 - w6_3;
-    let e6_4 = v6_4 - w6_4;
+    let w5_1 = load(&a[488]);
+    let w5_3 = load(&a[490]);
+    let X6_20 = load(&a[582]);
+    let v6_5 = load(&a[587]);
+    let n2100 = load(&a[595]);
+    let e6_0 = load(&a[609]);
+    let e6_1 = load(&a[610]);
+    let e6_2 = load(&a[611]);
+    let e6_3 = load(&a[612]);
+    let e6_4 = load(&a[613]);
+    let f6_1_1 = load(&a[631]);
+    let f6_1_0 = load(&a[633]);
+    let adot6_1_t1 = load(&a[634]);
+    let f6_3_0 = load(&a[635]);
+    let f6_2_1 = load(&a[636]);
+    let f6_3_2 = load(&a[637]);
+    let n2230 = load(&a[638]);
+    let f6_4_2 = load(&a[640]);
+    let f6_4_0 = load(&a[641]);
+    let f6_4_1 = load(&a[642]);
+    let f6_5_1 = load(&a[643]);
+    let f6_5_0 = load(&a[644]);
+    let f6_5_2 = load(&a[645]);
+    let f6_6_0 = load(&a[646]);
+    let f6_6_2 = load(&a[647]);
+    let n2292 = load(&a[648]);
+    let f6_7_3 = load(&a[654]);
+    let f6_7_1 = load(&a[658]);
+    let f6_7_2 = load(&a[659]);
+    let f6_7_4 = load(&a[660]);
+    let f6_7_5 = load(&a[661]);
+    let f6_9_2 = load(&a[663]);
+    let f6_8_0 = load(&a[666]);
+    let f6_8_2 = load(&a[667]);
+    let n2421 = load(&a[668]);
+    let n2423 = load(&a[669]);
+    let f6_9_5 = load(&a[670]);
+    let f6_9_0 = load(&a[672]);
+    let f6_9_1 = load(&a[673]);
+    let n2477 = load(&a[674]);
+    let n2479 = load(&a[675]);
+    let f6_10_1 = load(&a[678]);
+    let f6_10_3 = load(&a[679]);
+    let f6_10_5 = load(&a[680]);
+    let n2524 = load(&a[681]);
+    let n2528 = load(&a[682]);
+    let w6_5 = 0.09465 * (w5_1 * X6_20) + w5_3 * X6_20 + n2100;
     let e6_5 = v6_5 - w6_5;
-    let adot6_1_t1 = e6_2 * f6_2_2;
-    let adot6_1 = -(p6_1 * (n2210 - adot6_1_t1));
+    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + e6_1 * f6_1_1 - adot6_1_t1));
+    let adot6_2_t1 = e6_0 * f6_3_0;
     let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1 * f6_2_1 - adot6_2_t1)));
-    let adot6_4 = -(p6_4 * (n2250 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
-    let adot6_6 = -(p6_6 * (n2291 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
+    let adot6_3 = -(p6_3 * (adot6_2_t1 + n2230 + e6_2 * f6_3_2));
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
+    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + n2292 + e6_2 * f6_6_2));
     let adot6_7 = -(p6_7
         * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
             + e6_5 * f6_7_5));
     let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
+        * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 + n2421 + n2423
             + e6_5 * f6_4_1));
     let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e6_4 * f6_9_4
+        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + e6_2 * f6_9_2 + n2477 + n2479
             + e6_5 * f6_9_5));
     let adot6_10 = -(p6_10
-        * (e6_1 * f6_10_1 + e6_2 * f6_10_2 + e6_3 * f6_10_3 + e6_4 * f6_10_4
-            + e6_5 * f6_10_5));
+        * (e6_1 * f6_10_1 + n2524 + e6_3 * f6_10_3 + n2528 + e6_5 * f6_10_5));
     store(&a[218], adot6_1);
     store(&a[219], adot6_2);
+    store(&a[220], adot6_3);
     store(&a[221], adot6_4);
+    store(&a[222], adot6_5);
     store(&a[223], adot6_6);
     store(&a[224], adot6_7);
     store(&a[225], adot6_8);
     store(&a[226], adot6_9);
     store(&a[227], adot6_10);
 }
-/// Task 35 `F_1..4`: 32 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
-    let a4_10 = load(&a[141]);
-    let sin_q2 = load(&a[237]);
-    let X2_20 = load(&a[238]);
-    let X3_20 = load(&a[282]);
-    let X3_00 = load(&a[283]);
-    let sin_q4 = load(&a[370]);
-    let X4_20 = load(&a[371]);
-    let f4_7_3 = load(&a[449]);
-    let f4_8_3 = load(&a[460]);
-    let f4_9_3 = load(&a[467]);
-    let f4_10_3 = load(&a[472]);
-    let n2812 = load(&a[725]);
-    let n2891 = load(&a[735]);
-    let n2893 = load(&a[736]);
-    let F3_t2 = load(&a[743]);
-    let n2921 = load(&a[744]);
-    let n2988 = load(&a[751]);
-    let n2991 = load(&a[752]);
-    let n2998 = load(&a[753]);
-    let F4_3 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + (a4_9 * f4_9_3 + a4_10 * f4_10_3) + n2812;
-    let F3_t1 = sin_q4 * F4_3;
-    let F3_3 = n2891 + (F3_t2 - F3_t1);
-    let F3_5 = n2893 - (X4_20 * F4_3 + n2921);
-    let F2_t1 = X3_20 * F3_3;
-    let n3006 = 0.1197 * F2_t1;
-    let F2_t2 = X3_00 * F3_5;
-    let n3013 = 0.1197 * F2_t2;
-    let F2_t3 = X3_00 * F3_3;
-    let F2_t4 = X3_20 * F3_5;
-    let n3019 = 0.425 * F2_t4;
-    let n3025 = 0.1197 * F2_t3;
-    let n3027 = 0.1197 * F2_t4;
-    let F2_3 = n2988 + n2991 + (F2_t3 + F2_t4);
-    let F2_5 = n2998 + (F2_t2 - F2_t1);
-    let n3079 = 0.13585 * (sin_q2 * F2_3);
-    let n3083 = 0.13585 * (X2_20 * F2_5);
-    store(&a[742], F3_t1);
-    store(&a[757], n3006);
-    store(&a[759], n3013);
-    store(&a[760], F2_t3);
-    store(&a[761], n3019);
-    store(&a[763], n3025);
-    store(&a[764], n3027);
-    store(&a[765], n3079);
-    store(&a[766], n3083);
-}
-/// Task 36 `F_2..3+tau_2..3+…`: 22 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = load(&a[8]);
-    let kd2 = load(&a[37]);
-    let kd3 = load(&a[38]);
-    let a2_1 = load(&a[112]);
-    let a2_2 = load(&a[113]);
-    let a2_3 = load(&a[114]);
-    let s2 = load(&a[232]);
-    let qdr3 = load(&a[233]);
-    let f2_3_1 = load(&a[260]);
-    let f2_2_1 = load(&a[265]);
-    let F4_1 = load(&a[726]);
-    let n2895 = load(&a[738]);
-    let F3_t1 = load(&a[742]);
-    let F3_t2 = load(&a[743]);
-    let n2965 = load(&a[748]);
-    let n2979 = load(&a[749]);
-    let n2984 = load(&a[750]);
-    let F2_t3 = load(&a[760]);
-    let n3019 = load(&a[761]);
-    let s3 = qd3 - qdr3;
-    let F3_1 = n2895 + (F4_1 - 0.39225 * F3_t1 + 0.39225 * F3_t2);
-    let tau3 = F3_1 - kd3 * s3;
-    let F2_1 = a2_3 * f2_3_1 + (a2_2 * f2_2_1 - a2_1 * f2_3_1) + n2979 + (n2965 + n2984)
-        + (F3_1 + 0.425 * F2_t3 + n3019);
-    let tau2 = F2_1 - kd2 * s2;
-    store(&a[163], tau2);
-    store(&a[164], tau3);
-}
-/// Task 37 `F_1..3+…`: 22 operations (estimate).
+/// Task 37 `F_1..4+…`: 33 operations (estimate).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[36]);
     let a1_3 = load(&a[104]);
-    let qddr1 = load(&a[228]);
-    let s1 = load(&a[229]);
-    let sin_q2 = load(&a[237]);
-    let X2_20 = load(&a[238]);
-    let X3_20 = load(&a[282]);
-    let X3_00 = load(&a[283]);
-    let n2894 = load(&a[737]);
-    let n2900 = load(&a[740]);
-    let n2902 = load(&a[741]);
-    let n2999 = load(&a[754]);
-    let n3001 = load(&a[755]);
-    let n3003 = load(&a[756]);
-    let n3006 = load(&a[757]);
-    let n3009 = load(&a[758]);
-    let n3013 = load(&a[759]);
-    let n3023 = load(&a[762]);
-    let n3025 = load(&a[763]);
-    let n3027 = load(&a[764]);
-    let n3079 = load(&a[765]);
-    let n3083 = load(&a[766]);
-    let F3_0 = n2894 + (n2900 - n2902);
-    let F2_0 = n2999 + (X3_00 * F3_0 + n3003 + n3006 - n3009 - n3013);
-    let F2_2 = n3001 + (n3023 - X3_20 * F3_0 + n3025 + n3027);
-    let F1_2 = a1_3 * qddr1 + (n3079 - (X2_20 * F2_0 + sin_q2 * F2_2) - n3083);
+    let qddr1 = load(&a[229]);
+    let s1 = load(&a[230]);
+    let sin_q2 = load(&a[240]);
+    let X2_20 = load(&a[241]);
+    let X3_20 = load(&a[284]);
+    let X3_00 = load(&a[285]);
+    let sin_q4 = load(&a[366]);
+    let X4_20 = load(&a[367]);
+    let n2790 = load(&a[740]);
+    let n2800 = load(&a[747]);
+    let n2885 = load(&a[761]);
+    let n2887 = load(&a[763]);
+    let n2899 = load(&a[767]);
+    let n2902 = load(&a[768]);
+    let n2913 = load(&a[769]);
+    let n2982 = load(&a[773]);
+    let n2991 = load(&a[774]);
+    let n2999 = load(&a[776]);
+    let n3006 = load(&a[778]);
+    let n3009 = load(&a[779]);
+    let n3013 = load(&a[780]);
+    let n3025 = load(&a[781]);
+    let n3027 = load(&a[782]);
+    let n3029 = load(&a[783]);
+    let n3083 = load(&a[784]);
+    let F4_0 = n2790 + n2800;
+    let F3_0 = n2885 + (n2899 - sin_q4 * F4_0 - n2902);
+    let F3_2 = n2887 - (X4_20 * F4_0 + n2913);
+    let F2_0 = n2991 + (X3_00 * F3_0 + X3_20 * F3_2 + n3006 - n3009 - n3013);
+    let F2_2 = n2982 + (X3_00 * F3_2 - X3_20 * F3_0 + n3025 + n3027);
+    let F2_3 = n2999 + n3029;
+    let F1_2 = a1_3 * qddr1
+        + (0.13585 * (sin_q2 * F2_3) - (X2_20 * F2_0 + sin_q2 * F2_2) - n3083);
     let tau1 = F1_2 - kd1 * s1;
     store(&a[162], tau1);
 }
@@ -2617,319 +2656,317 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "ur5",
     preset: "coarse",
     grain_tasks: 38,
-    op_critical_path: 59,
+    op_critical_path: 67,
     dof: 6,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "X_2..3+v_2..3+w_2..3+…",
-            cost: 55,
+            name: "X_2..3+v_2..3+…",
+            cost: 52,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_2..4+wd_3..5+X_4..5+…",
-            cost: 31,
+            name: "qdr_2..3+w_3",
+            cost: 7,
             preds: &[],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_2..4+f_2^1,3^1,4+v_3..5+w_3..5+…",
-            cost: 24,
-            preds: &[(1, 2)],
+            name: "qddr_2..4+wd_3..4+…",
+            cost: 12,
+            preds: &[],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_4",
-            cost: 8,
-            preds: &[],
+            name: "v_3..5+X_4..5+…",
+            cost: 45,
+            preds: &[(1, 1)],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_3..5+w_3..5+X_5..6+…",
-            cost: 50,
-            preds: &[(0, 8), (1, 2), (2, 3), (3, 1)],
+            name: "v_3..6+X_6+…",
+            cost: 46,
+            preds: &[(0, 7), (3, 6)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_2..4+v_3..4+w_3..4",
-            cost: 50,
-            preds: &[(0, 14), (1, 2), (2, 4), (3, 1)],
+            name: "w_2..5+wd_4..5+…",
+            cost: 46,
+            preds: &[(0, 5), (1, 2), (2, 2), (3, 6)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_2..4+…",
-            cost: 60,
-            preds: &[(0, 6), (1, 4), (2, 2), (3, 1), (4, 2), (5, 6)],
+            name: "v_5..6+w_5..6+e_5..6+f_5^1,6^1,4+…",
+            cost: 42,
+            preds: &[(3, 1), (4, 8), (5, 4)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..9+adot_2^5..7,9..10+…",
-            cost: 102,
-            preds: &[(0, 4), (1, 1), (2, 2), (5, 1), (6, 6)],
+            name: "wd_2..4",
+            cost: 46,
+            preds: &[(0, 8), (1, 2), (2, 1), (3, 2)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..4,7..8+adot_2^1..4,7..8,10+F_2",
+            name: "f_2^1..9+adot_2^1..2,5,7..8+…",
             cost: 102,
-            preds: &[(1, 2), (2, 1), (5, 1), (6, 5), (7, 29)],
+            preds: &[(0, 2), (1, 2), (2, 1), (5, 2), (7, 3)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1,3..9+…",
-            cost: 44,
-            preds: &[(0, 3), (2, 1), (4, 4), (5, 3)],
+            name: "adot_2^6..10+F_2+…",
+            cost: 79,
+            preds: &[(0, 1), (2, 1), (5, 1), (7, 1), (8, 27)],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..9+adot_3^1..4,7+F_3",
-            cost: 101,
-            preds: &[(1, 1), (2, 3), (4, 2), (6, 6), (9, 19)],
+            name: "adot_2^1,3..5+F_2",
+            cost: 43,
+            preds: &[(8, 20)],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_5",
-            cost: 2,
-            preds: &[(2, 1), (4, 2)],
+            name: "v_3..5+wd_3..5+…",
+            cost: 19,
+            preds: &[(1, 1), (3, 5), (4, 5), (7, 3)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_4..6+f_4^1,4..5,5^1,4,6^1+v_5..6+…",
-            cost: 58,
-            preds: &[(2, 3), (4, 10), (5, 4), (11, 1)],
+            name: "e_3+f_3^1+v_4..5",
+            cost: 19,
+            preds: &[(0, 2), (3, 5), (4, 3), (5, 3)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_3..6+v_4..6+f_4^1,5^1,4+…",
-            cost: 58,
-            preds: &[(0, 2), (1, 1), (2, 2), (3, 1), (4, 10), (5, 3), (11, 1)],
+            name: "qddr_5..6+f_3^1..5,7,5^7+wd_4..6+F_3+…",
+            cost: 42,
+            preds: &[(1, 1), (4, 3), (5, 1), (7, 1), (11, 5), (12, 3)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_5..6+wd_4..6+…",
-            cost: 40,
-            preds: &[(1, 4), (3, 1), (4, 4), (5, 1), (6, 5), (11, 1), (12, 4), (13, 2)],
+            name: "f_3^1,3..9+F_3+…",
+            cost: 65,
+            preds: &[
+                (0, 2),
+                (1, 1),
+                (2, 1),
+                (3, 1),
+                (4, 2),
+                (5, 5),
+                (7, 1),
+                (11, 1),
+                (12, 2),
+            ],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..2,4..5,7..10+…",
-            cost: 60,
-            preds: &[(1, 1), (2, 1), (4, 4), (5, 1), (12, 8), (13, 7), (14, 2)],
+            name: "w_4..5+f_4^1,8,5^1+…",
+            cost: 24,
+            preds: &[(3, 3), (4, 1), (5, 9)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_3^1..2,5..6,8..9+f_3^5..7,9..10,4^9+F_3..4",
-            cost: 82,
-            preds: &[(2, 1), (6, 1), (9, 9), (10, 19), (14, 1), (15, 4)],
+            name: "wd_3..5+f_3^8,4^1,4..5,7..8+…",
+            cost: 49,
+            preds: &[(1, 1), (3, 7), (4, 3), (5, 5), (7, 2), (11, 3), (12, 2), (15, 3)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_3^7..10+…",
-            cost: 38,
-            preds: &[(5, 2), (9, 3), (10, 11), (13, 1), (16, 6)],
+            name: "f_3^1..2,4,6..10+adot_3^1..6,8..9+F_3",
+            cost: 96,
+            preds: &[(2, 1), (5, 1), (12, 2), (13, 9), (14, 21), (16, 1)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..3,5..10+adot_4^7..10+…",
-            cost: 81,
-            preds: &[
-                (1, 1),
-                (2, 2),
-                (4, 1),
-                (6, 2),
-                (12, 8),
-                (13, 6),
-                (14, 3),
-                (15, 12),
-            ],
+            name: "adot_3^7..10+f_3^8..9+F_3+…",
+            cost: 70,
+            preds: &[(0, 1), (5, 1), (12, 1), (13, 4), (14, 13), (16, 2), (17, 10)],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_4^2..4,7+F_4+…",
-            cost: 32,
-            preds: &[(2, 1), (5, 1), (12, 4), (15, 7), (18, 5)],
+            name: "f_4^1..10+adot_4^1,3..4,7,9..10+F_4",
+            cost: 102,
+            preds: &[(2, 1), (3, 2), (5, 2), (11, 1), (13, 2), (15, 6), (16, 11)],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..2,5,6^1,4+v_6+w_6",
-            cost: 20,
-            preds: &[(4, 6), (12, 6), (13, 6)],
+            name: "v_5..6+w_5..6+f_5^1,7,6^1+…",
+            cost: 37,
+            preds: &[(3, 2), (4, 5), (5, 3), (11, 2), (12, 2), (15, 2)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..2,4..5,7..10,6^1,3..9+F_5..6+…",
-            cost: 82,
-            preds: &[(4, 4), (12, 13), (13, 7), (14, 2), (20, 4)],
+            name: "wd_5..6+e_5..6+f_5^1,4,6^1+v_6+…",
+            cost: 17,
+            preds: &[(3, 1), (4, 4), (5, 1), (6, 4), (11, 1), (12, 1), (15, 1)],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1,3,7..10+…",
-            cost: 63,
-            preds: &[(12, 10), (13, 1), (20, 6)],
+            name: "f_5^1..2,4..6,8..9+…",
+            cost: 21,
+            preds: &[(5, 2), (6, 4), (13, 1), (20, 2)],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_5..6+f_5^4,6^1,4..5,8..10+…",
-            cost: 39,
-            preds: &[(4, 3), (12, 5), (13, 1), (14, 10), (22, 5)],
+            name: "f_4^5..9,5^1,4,6..10+F_4..5+…",
+            cost: 68,
+            preds: &[
+                (4, 2),
+                (5, 3),
+                (6, 1),
+                (13, 1),
+                (15, 3),
+                (16, 10),
+                (20, 4),
+                (21, 3),
+                (22, 8),
+            ],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..2,4..9+adot_5^4..7,9..10+F_5+…",
-            cost: 61,
-            preds: &[
-                (4, 1),
-                (11, 1),
-                (12, 4),
-                (13, 3),
-                (14, 4),
-                (20, 4),
-                (21, 7),
-                (23, 3),
-            ],
+            name: "f_4^2,5..10+adot_4^2,7..10+F_4+…",
+            cost: 73,
+            preds: &[(2, 1), (3, 1), (12, 1), (15, 2), (16, 7), (19, 19), (23, 6)],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..10+F_5",
-            cost: 61,
-            preds: &[(4, 1), (12, 3), (13, 6), (14, 5), (20, 4), (21, 9), (23, 2)],
+            name: "f_4^9+F_4",
+            cost: 14,
+            preds: &[(11, 1), (13, 1), (19, 6), (23, 2)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_5^1..10+…",
-            cost: 81,
-            preds: &[(4, 1), (12, 4), (13, 2), (14, 1), (21, 4), (24, 14), (25, 16)],
+            name: "adot_4^1..3,5..10",
+            cost: 62,
+            preds: &[(3, 1), (15, 1), (16, 4), (19, 13), (23, 2), (24, 13), (25, 1)],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..2,4,6..10+F_5..6+…",
-            cost: 61,
-            preds: &[(4, 2), (12, 2), (14, 2), (21, 8), (22, 7), (23, 8)],
+            name: "wd_5..6+f_5^1..2,4..9,6^9+F_5+…",
+            cost: 69,
+            preds: &[
+                (3, 2),
+                (6, 8),
+                (13, 4),
+                (15, 2),
+                (16, 2),
+                (20, 6),
+                (21, 3),
+                (22, 2),
+            ],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^8..9+F_3..5+…",
-            cost: 29,
+            name: "adot_5^1..3,6,9..10+f_5^2..3,5..6,10+F_5",
+            cost: 62,
             preds: &[
-                (1, 1),
-                (3, 1),
-                (12, 1),
+                (6, 1),
                 (13, 1),
-                (15, 5),
-                (18, 4),
+                (15, 2),
+                (20, 3),
                 (21, 1),
-                (25, 3),
-                (27, 1),
+                (22, 6),
+                (23, 6),
+                (27, 13),
             ],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_4^1..2,5..6,8..10",
-            cost: 54,
-            preds: &[(2, 1), (12, 2), (15, 8), (16, 1), (18, 13), (19, 2), (28, 2)],
+            name: "adot_5^2..10",
+            cost: 64,
+            preds: &[(6, 2), (20, 2), (21, 2), (22, 2), (23, 12), (27, 9), (28, 7)],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..2,4..5,7..9+adot_6^1..6+F_5..6+…",
-            cost: 61,
-            preds: &[(4, 2), (12, 7), (14, 1), (20, 2), (21, 6), (22, 12), (23, 6)],
+            name: "f_6^1,3..10+F_6+…",
+            cost: 102,
+            preds: &[(6, 11), (13, 2), (20, 5), (21, 4)],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_4..6+…",
-            cost: 27,
-            preds: &[
-                (1, 1),
-                (4, 1),
-                (12, 1),
-                (14, 1),
-                (24, 4),
-                (25, 3),
-                (27, 6),
-                (30, 2),
-            ],
+            name: "wd_6+f_6^7..10+…",
+            cost: 42,
+            preds: &[(4, 2), (6, 1), (13, 2), (20, 2), (23, 2), (27, 1), (30, 11)],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_2..4+…",
-            cost: 32,
-            preds: &[
-                (1, 1),
-                (2, 1),
-                (4, 1),
-                (10, 1),
-                (15, 3),
-                (16, 1),
-                (18, 6),
-                (28, 1),
-                (31, 4),
-            ],
+            name: "f_6^1..2,4..5,7,9..10+F_4..6+…",
+            cost: 44,
+            preds: &[(3, 2), (6, 1), (13, 1), (21, 2), (23, 1), (27, 3), (30, 8)],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_2..5+…",
-            cost: 32,
-            preds: &[
-                (0, 2),
-                (1, 1),
-                (3, 1),
-                (4, 1),
-                (15, 4),
-                (16, 2),
-                (18, 3),
-                (19, 1),
-                (24, 1),
-                (25, 3),
-                (27, 1),
-                (28, 1),
-                (30, 1),
-                (31, 3),
-            ],
+            name: "F_4..6+….1",
+            cost: 34,
+            preds: &[(3, 2), (4, 3), (6, 1), (28, 2), (30, 10), (31, 2), (32, 5)],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_6^1..2,4,6..10+…",
-            cost: 78,
+            name: "F_4..6+….2",
+            cost: 41,
             preds: &[
-                (4, 3),
-                (12, 2),
+                (4, 2),
+                (6, 1),
                 (13, 1),
-                (20, 4),
-                (21, 7),
-                (22, 4),
-                (23, 4),
-                (27, 9),
-                (30, 9),
+                (23, 2),
+                (27, 1),
+                (30, 11),
+                (31, 4),
+                (32, 2),
             ],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_1..4",
-            cost: 32,
+            name: "F_1..5+…",
+            cost: 61,
             preds: &[
-                (0, 4),
+                (0, 3),
                 (1, 1),
-                (3, 1),
-                (7, 1),
-                (8, 2),
-                (10, 1),
-                (16, 1),
-                (18, 4),
+                (3, 5),
+                (8, 1),
+                (9, 2),
+                (17, 1),
+                (18, 3),
+                (24, 5),
                 (28, 2),
-                (31, 1),
+                (32, 3),
+                (33, 3),
+                (34, 4),
             ],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_2..3+tau_2..3+…",
-            cost: 22,
-            preds: &[(2, 1), (7, 3), (8, 3), (16, 1), (28, 1), (32, 1), (35, 3)],
+            name: "adot_6^1..10+…",
+            cost: 85,
+            preds: &[
+                (4, 1),
+                (5, 1),
+                (6, 3),
+                (15, 1),
+                (20, 2),
+                (21, 1),
+                (30, 18),
+                (31, 6),
+                (32, 9),
+                (33, 2),
+                (34, 2),
+            ],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_1..3+…",
-            cost: 22,
-            preds: &[(0, 6), (8, 2), (16, 1), (32, 2), (33, 3), (35, 6)],
+            name: "F_1..4+…",
+            cost: 33,
+            preds: &[
+                (0, 6),
+                (3, 2),
+                (9, 1),
+                (10, 2),
+                (17, 1),
+                (18, 1),
+                (25, 1),
+                (35, 11),
+            ],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
     ],

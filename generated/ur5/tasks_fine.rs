@@ -4,8 +4,8 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 813;
-/// Task 0 `qdr_1+qddr_1+s_1+adot_1^3`: 10 operations (estimate).
+pub const ARENA_LEN: usize = 838;
+/// Task 0 `qdr_1+qddr_1+adot_1^3+…`: 12 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let qd1 = load(&a[6]);
@@ -13,106 +13,23 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let qd_d1 = load(&a[18]);
     let qdd_d1 = load(&a[24]);
     let lambda1 = load(&a[30]);
+    let kd1 = load(&a[36]);
     let p1_3 = load(&a[44]);
+    let a1_3 = load(&a[104]);
     let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
     let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
     let s1 = qd1 - qdr1;
     let adot1_3 = -(p1_3 * (qddr1 * s1));
+    let n3040 = a1_3 * qddr1;
+    let n3097 = kd1 * s1;
     store(&a[228], qdr1);
     store(&a[229], qddr1);
-    store(&a[230], s1);
+    store(&a[834], n3040);
+    store(&a[837], n3097);
     store(&a[170], adot1_3);
 }
-/// Task 1 `X_2+v_2+wd_2`: 10 operations (estimate).
+/// Task 1 `qdr_2..4+f_2^1,3^1,4+v_3..4+w_3..4+…`: 17 operations (estimate).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let qd1 = load(&a[6]);
-    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
-    let X2_20 = sincos_q2.1;
-    let v2_t1 = qd1 * X2_20;
-    let n268 = 9.81 * X2_20;
-    store(&a[241], X2_20);
-    store(&a[242], v2_t1);
-    store(&a[248], n268);
-}
-/// Task 2 `X_3+v_3.1`: 10 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let qd2 = load(&a[7]);
-    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
-    let X3_20 = sincos_q3.0;
-    let n600 = 0.425 * (qd2 * X3_20);
-    store(&a[298], X3_20);
-    store(&a[309], n600);
-}
-/// Task 3 `X_3+v_3.2`: 10 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let qd2 = load(&a[7]);
-    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
-    let X3_00 = sincos_q3.1;
-    let n580 = 0.425 * (qd2 * X3_00);
-    store(&a[299], X3_00);
-    store(&a[306], n580);
-}
-/// Task 4 `X_2+v_2..3+w_2..3`: 19 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let qd1 = load(&a[6]);
-    let qdr1 = load(&a[228]);
-    let X2_20 = load(&a[241]);
-    let v2_t1 = load(&a[242]);
-    let X3_20 = load(&a[298]);
-    let X3_00 = load(&a[299]);
-    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
-    let sin_q2 = sincos_q2.0;
-    let v2_t2 = qd1 * sin_q2;
-    let w2_t1 = qdr1 * X2_20;
-    let w2_t2 = qdr1 * sin_q2;
-    let v3_t1 = v2_t1 * X3_00;
-    let v3_t2 = v2_t2 * X3_20;
-    let v3_t3 = v2_t1 * X3_20;
-    let v3_t4 = v2_t2 * X3_00;
-    let w3_t1 = w2_t1 * X3_00;
-    let w3_t2 = w2_t2 * X3_20;
-    let w3_t3 = w2_t1 * X3_20;
-    let w3_t4 = w2_t2 * X3_00;
-    store(&a[240], sin_q2);
-    store(&a[243], v2_t2);
-    store(&a[244], w2_t1);
-    store(&a[245], w2_t2);
-    store(&a[300], v3_t1);
-    store(&a[301], v3_t2);
-    store(&a[303], v3_t3);
-    store(&a[304], v3_t4);
-    store(&a[312], w3_t1);
-    store(&a[313], w3_t2);
-    store(&a[315], w3_t3);
-    store(&a[316], w3_t4);
-}
-/// Task 5 `X_4.1`: 8 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
-    let sin_q4 = sincos_q4.0;
-    store(&a[386], sin_q4);
-}
-/// Task 6 `X_4.2`: 8 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
-    let X4_20 = sincos_q4.1;
-    store(&a[387], X4_20);
-}
-/// Task 7 `X_5.1`: 8 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let X5_01 = sincos_q5.0;
-    store(&a[493], X5_01);
-}
-/// Task 8 `qdr_2..4+wd_2+v_3..4+w_3..5+…`: 19 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
     let q4 = load(&a[3]);
@@ -128,39 +45,32 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let lambda2 = load(&a[31]);
     let lambda3 = load(&a[32]);
     let lambda4 = load(&a[33]);
-    let v2_t1 = load(&a[242]);
-    let X5_01 = load(&a[493]);
     let qdr2_t1 = lambda2 * (q2 - q_d2);
     let qdr2 = qd_d2 - qdr2_t1;
     let s2 = qd2 - qdr2;
     let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
     let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
-    let wd2_t2 = qdr2 * v2_t1;
-    let n261 = 0.13585 * wd2_t2;
+    let f2_1_t6 = qdr2_t1 - qd_d2;
     let v3_1 = qd2 + qd3;
     let w3_1 = qdr2 + qdr3;
-    let e3_1 = v3_1 - w3_1;
+    let f3_1_t2 = 0.5 * v3_1;
+    let f3_4_t1 = w3_1 * f3_1_t2;
     let v4_1 = qd4 + v3_1;
     let w4_1 = qdr4 + w3_1;
-    let f4_1_t2 = 0.5 * v4_1;
-    let n1610 = w4_1 * X5_01;
-    store(&a[231], qdr2_t1);
-    store(&a[232], qdr2);
-    store(&a[234], s2);
-    store(&a[235], qdr3);
-    store(&a[236], qdr4);
-    store(&a[246], wd2_t2);
-    store(&a[247], n261);
-    store(&a[311], v3_1);
-    store(&a[321], w3_1);
-    store(&a[333], e3_1);
-    store(&a[394], v4_1);
-    store(&a[405], w4_1);
-    store(&a[423], f4_1_t2);
-    store(&a[505], n1610);
+    store(&a[230], qdr2);
+    store(&a[232], s2);
+    store(&a[233], qdr3);
+    store(&a[234], qdr4);
+    store(&a[255], f2_1_t6);
+    store(&a[309], v3_1);
+    store(&a[315], w3_1);
+    store(&a[343], f3_1_t2);
+    store(&a[364], f3_4_t1);
+    store(&a[417], v4_1);
+    store(&a[432], w4_1);
 }
-/// Task 9 `qddr_2..4+wd_3..5+…`: 17 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 2 `qddr_2..4+wd_3..4+…`: 12 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qd3 = load(&a[8]);
     let qd4 = load(&a[9]);
@@ -173,211 +83,377 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let lambda2 = load(&a[31]);
     let lambda3 = load(&a[32]);
     let lambda4 = load(&a[33]);
-    let X3_20 = load(&a[298]);
-    let X3_00 = load(&a[299]);
-    let X5_01 = load(&a[493]);
     let qddr2_t1 = lambda2 * (qd2 - qd_d2);
     let qddr2 = qdd_d2 - qddr2_t1;
     let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
     let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
     let n450 = qddr2_t1 - qdd_d2;
-    let n681 = 0.425 * (qddr2 * X3_00);
-    let n694 = 0.425 * (qddr2 * X3_20);
     let wd3_1 = qddr2 + qddr3;
     let wd4_1 = qddr4 + wd3_1;
-    let n1647 = wd4_1 * X5_01;
-    store(&a[233], qddr2);
-    store(&a[289], n450);
-    store(&a[324], n681);
-    store(&a[326], n694);
-    store(&a[327], wd3_1);
-    store(&a[412], wd4_1);
-    store(&a[518], n1647);
+    store(&a[231], qddr2);
+    store(&a[284], n450);
+    store(&a[331], wd3_1);
+    store(&a[438], wd4_1);
 }
-/// Task 10 `wd_2..3+w_3+…`: 22 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 3 `X_2+v_2+…`: 19 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let qd1 = load(&a[6]);
+    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
+    let sin_q2 = sincos_q2.0;
+    let X2_20 = sincos_q2.1;
+    let v2_t1 = qd1 * X2_20;
+    let v2_t2 = qd1 * sin_q2;
+    let n256 = 0.13585 * v2_t1;
+    store(&a[237], sin_q2);
+    store(&a[238], X2_20);
+    store(&a[239], v2_t1);
+    store(&a[240], v2_t2);
+    store(&a[243], n256);
+}
+/// Task 4 `X_3+v_3`: 19 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    let q3 = load(&a[2]);
+    let qd2 = load(&a[7]);
+    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
+    let X3_20 = sincos_q3.0;
+    let X3_00 = sincos_q3.1;
+    let n579 = qd2 * X3_00;
+    let n600 = 0.425 * (qd2 * X3_20);
+    store(&a[300], X3_20);
+    store(&a[301], X3_00);
+    store(&a[304], n579);
+    store(&a[307], n600);
+}
+/// Task 5 `wd_2..3`: 27 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = load(&a[229]);
-    let qdr2 = load(&a[232]);
-    let sin_q2 = load(&a[240]);
-    let X2_20 = load(&a[241]);
-    let v2_t1 = load(&a[242]);
-    let v2_t2 = load(&a[243]);
-    let w2_t1 = load(&a[244]);
-    let wd2_t2 = load(&a[246]);
-    let n261 = load(&a[247]);
-    let n268 = load(&a[248]);
-    let X3_20 = load(&a[298]);
-    let X3_00 = load(&a[299]);
-    let w3_t3 = load(&a[315]);
-    let w3_t4 = load(&a[316]);
+    let qdr2 = load(&a[230]);
+    let sin_q2 = load(&a[237]);
+    let X2_20 = load(&a[238]);
+    let v2_t1 = load(&a[239]);
+    let v2_t2 = load(&a[240]);
+    let X3_20 = load(&a[300]);
+    let X3_00 = load(&a[301]);
     let wd2_t1 = qdr2 * v2_t2;
+    let wd2_t2 = qdr2 * v2_t1;
     let wd2_t3 = qddr1 * X2_20;
     let wd2_t4 = qddr1 * sin_q2;
     let wd2_0 = wd2_t1 - wd2_t3;
     let wd2_t5 = wd2_t2 + wd2_t4;
-    let wd2_3 = n261 + (0.13585 * wd2_t4 - n268);
+    let wd2_3 = 0.13585 * wd2_t2 + (0.13585 * wd2_t4 - 9.81 * X2_20);
     let wd2_5 = 0.13585 * wd2_t1 + (-0.13585 * wd2_t3 - 9.81 * sin_q2);
-    let v3_4 = 0.425 * v2_t1;
-    let w3_3 = 0.425 * (qdr2 * X3_00)
-        + (0.016149999999999998 * w3_t4 + 0.016149999999999998 * w3_t3);
-    let w3_4 = 0.425 * w2_t1;
+    let wd3_t2 = wd2_0 * X3_00;
     let wd3_t3 = wd2_t5 * X3_20;
-    store(&a[249], wd2_0);
-    store(&a[250], wd2_t5);
-    store(&a[251], wd2_3);
-    store(&a[252], wd2_5);
-    store(&a[308], v3_4);
-    store(&a[318], w3_3);
-    store(&a[319], w3_4);
-    store(&a[323], wd3_t3);
+    let n674 = wd3_t2 + wd3_t3;
+    let wd3_t4 = wd2_0 * X3_20;
+    let wd3_t5 = wd2_t5 * X3_00;
+    let n678 = wd3_t4 - wd3_t5;
+    let n679 = 0.1197 * wd3_t4;
+    let n686 = wd2_3 * X3_00;
+    let n688 = wd2_5 * X3_20;
+    let n700 = wd2_3 * X3_20;
+    let n702 = wd2_5 * X3_00;
+    store(&a[244], wd2_0);
+    store(&a[245], wd2_t5);
+    store(&a[246], wd2_3);
+    store(&a[247], wd2_5);
+    store(&a[320], wd3_t2);
+    store(&a[321], wd3_t3);
+    store(&a[322], n674);
+    store(&a[323], wd3_t5);
+    store(&a[324], n678);
+    store(&a[325], n679);
+    store(&a[326], n686);
+    store(&a[327], n688);
+    store(&a[329], n700);
+    store(&a[330], n702);
 }
-/// Task 11 `e_2+f_2^1..6,8..9+…`: 46 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 6 `X_4`: 16 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    let q4 = load(&a[3]);
+    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
+    let sin_q4 = sincos_q4.0;
+    let X4_20 = sincos_q4.1;
+    store(&a[406], sin_q4);
+    store(&a[407], X4_20);
+}
+/// Task 7 `w_2+v_3..4`: 20 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr1 = load(&a[228]);
+    let sin_q2 = load(&a[237]);
+    let X2_20 = load(&a[238]);
+    let v2_t1 = load(&a[239]);
+    let v2_t2 = load(&a[240]);
+    let X3_20 = load(&a[300]);
+    let X3_00 = load(&a[301]);
+    let n579 = load(&a[304]);
+    let n600 = load(&a[307]);
+    let sin_q4 = load(&a[406]);
+    let X4_20 = load(&a[407]);
+    let w2_t1 = qdr1 * X2_20;
+    let w2_t2 = qdr1 * sin_q2;
+    let v3_t1 = v2_t1 * X3_00;
+    let v3_t2 = v2_t2 * X3_20;
+    let v3_0 = v3_t2 - v3_t1;
+    let v3_t3 = v2_t1 * X3_20;
+    let v3_t4 = v2_t2 * X3_00;
+    let v3_t5 = v3_t3 + v3_t4;
+    let v3_3 = 0.425 * n579
+        + (0.016149999999999998 * v3_t4 + 0.016149999999999998 * v3_t3);
+    let v3_5 = n600 + (0.016149999999999998 * v3_t2 - 0.016149999999999998 * v3_t1);
+    let v4_2 = v3_0 * X4_20 + v3_t5 * sin_q4;
+    store(&a[241], w2_t1);
+    store(&a[242], w2_t2);
+    store(&a[302], v3_0);
+    store(&a[303], v3_t5);
+    store(&a[305], v3_3);
+    store(&a[308], v3_5);
+    store(&a[409], v4_2);
+}
+/// Task 8 `f_2^1..2,4..9+adot_2^2,8..10+…`: 50 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
-    let qd_d2 = load(&a[19]);
-    let a2_4 = load(&a[115]);
-    let qdr2_t1 = load(&a[231]);
-    let qdr2 = load(&a[232]);
-    let qddr2 = load(&a[233]);
-    let v2_t1 = load(&a[242]);
-    let v2_t2 = load(&a[243]);
-    let w2_t1 = load(&a[244]);
-    let w2_t2 = load(&a[245]);
-    let wd2_0 = load(&a[249]);
-    let wd2_3 = load(&a[251]);
+    let qdr2 = load(&a[230]);
+    let qddr2 = load(&a[231]);
+    let s2 = load(&a[232]);
+    let v2_t1 = load(&a[239]);
+    let v2_t2 = load(&a[240]);
+    let w2_t1 = load(&a[241]);
+    let w2_t2 = load(&a[242]);
+    let wd2_t5 = load(&a[245]);
+    let wd2_3 = load(&a[246]);
+    let f2_1_t6 = load(&a[255]);
     let v2_0 = -v2_t1;
     let v2_2 = -v2_t2;
     let v2_3 = 0.13585 * v2_t2;
     let v2_5 = -0.13585 * v2_t1;
     let w2_3 = 0.13585 * w2_t2;
-    let e2_0 = w2_t1 - v2_t1;
     let e2_2 = w2_t2 - v2_t2;
     let e2_3 = v2_3 - w2_3;
-    let e2_5 = 0.13585 * w2_t1 - 0.13585 * v2_t1;
     let f2_1_t1 = 0.5 * v2_0;
     let f2_1_t2 = 0.5 * qd2;
     let f2_1_t3 = 0.5 * v2_2;
     let f2_1_t4 = 0.5 * v2_3;
     let f2_1_t5 = 0.5 * v2_5;
-    let f2_1_t6 = qdr2_t1 - qd_d2;
     let f2_1_t7 = w2_t2 * f2_1_t2;
-    let f2_1_t8 = qdr2 * f2_1_t3;
     let f2_1_t9 = w2_t2 * f2_1_t1;
     let f2_1_t10 = w2_t1 * f2_1_t3;
+    let f2_1_t11 = f2_1_t1 * f2_1_t6;
+    let f2_1_t12 = w2_t1 * f2_1_t2;
+    let n307 = f2_1_t11 - f2_1_t12;
     let f2_1_t13 = qdr2 * f2_1_t5;
+    let f2_1_t14 = w2_t1 * f2_1_t1;
+    let n313 = w2_t2 * f2_1_t3;
+    let f2_3_1 = f2_1_t9 + f2_1_t10;
+    let f2_2_t1 = qdr2 * f2_1_t1;
+    let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
+    let n344 = s2 * f2_2_1;
+    let f2_4_t4 = 2.0 * f2_1_t10;
+    let f2_4_0 = qddr2 + f2_4_t4;
+    let f2_5_0 = f2_2_t1 + (f2_1_t11 - 2.0 * f2_1_t12) - wd2_t5;
+    let f2_6_2 = qddr2 - 2.0 * f2_1_t9;
+    let f2_7_t1 = 2.0 * (w2_t2 * f2_1_t4);
+    let f2_7_t2 = 2.0 * (w2_t1 * f2_1_t5);
+    let f2_8_2 = f2_1_t5 * f2_1_t6 - f2_1_t13 - wd2_3;
+    let f2_8_3 = wd2_t5 + (f2_2_t1 - f2_1_t11);
+    let n501 = e2_2 * f2_8_2;
+    let n503 = e2_3 * f2_8_3;
+    let f2_9_1 = wd2_3 + 2.0 * f2_1_t13;
+    let n529 = s2 * f2_9_1;
+    let n531 = e2_3 * f2_6_2;
+    let n547 = e2_3 * f2_9_1;
+    store(&a[249], e2_2);
+    store(&a[250], e2_3);
+    store(&a[252], f2_1_t2);
+    store(&a[253], f2_1_t3);
+    store(&a[254], f2_1_t4);
+    store(&a[256], f2_1_t7);
+    store(&a[257], f2_1_t11);
+    store(&a[258], f2_1_t12);
+    store(&a[259], n307);
+    store(&a[260], f2_1_t14);
+    store(&a[261], n313);
+    store(&a[263], f2_3_1);
+    store(&a[265], f2_2_t1);
+    store(&a[267], f2_2_1);
+    store(&a[268], n344);
+    store(&a[272], f2_4_t4);
+    store(&a[273], f2_4_0);
+    store(&a[276], f2_5_0);
+    store(&a[279], f2_6_2);
+    store(&a[281], f2_7_t1);
+    store(&a[282], f2_7_t2);
+    store(&a[288], f2_8_2);
+    store(&a[289], f2_8_3);
+    store(&a[291], n501);
+    store(&a[292], n503);
+    store(&a[296], f2_9_1);
+    store(&a[297], n529);
+    store(&a[298], n531);
+    store(&a[299], n547);
+}
+/// Task 9 `v_3..4+w_3..4+wd_3+…`: 20 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr2 = load(&a[230]);
+    let qdr3 = load(&a[233]);
+    let v2_t1 = load(&a[239]);
+    let w2_t1 = load(&a[241]);
+    let w2_t2 = load(&a[242]);
+    let X3_20 = load(&a[300]);
+    let X3_00 = load(&a[301]);
+    let v3_0 = load(&a[302]);
+    let v3_t5 = load(&a[303]);
+    let sin_q4 = load(&a[406]);
+    let X4_20 = load(&a[407]);
+    let e2_0 = w2_t1 - v2_t1;
+    let v3_4 = 0.425 * v2_t1;
+    let w3_t3 = w2_t1 * X3_20;
+    let w3_t4 = w2_t2 * X3_00;
+    let w3_t5 = w3_t3 + w3_t4;
+    let w3_3 = 0.425 * (qdr2 * X3_00)
+        + (0.016149999999999998 * w3_t4 + 0.016149999999999998 * w3_t3);
+    let w3_4 = 0.425 * w2_t1;
+    let n667 = qdr3 * v3_t5;
+    let n668 = qdr3 * v3_0;
+    let v4_4 = v3_4 - 0.39225 * v3_0;
+    let w4_t2 = w3_t5 * X4_20;
+    let n1113 = w3_t5 * sin_q4;
+    let n1117 = w3_3 * sin_q4;
+    let n1131 = w3_3 * X4_20;
+    store(&a[248], e2_0);
+    store(&a[306], v3_4);
+    store(&a[311], w3_t5);
+    store(&a[312], w3_3);
+    store(&a[313], w3_4);
+    store(&a[316], n667);
+    store(&a[317], n668);
+    store(&a[413], v4_4);
+    store(&a[419], w4_t2);
+    store(&a[421], n1113);
+    store(&a[423], n1117);
+    store(&a[429], n1131);
+}
+/// Task 10 `f_2^1..9+F_2`: 43 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let a2_1 = load(&a[112]);
+    let a2_2 = load(&a[113]);
+    let a2_3 = load(&a[114]);
+    let a2_4 = load(&a[115]);
+    let a2_5 = load(&a[116]);
+    let a2_6 = load(&a[117]);
+    let qdr2 = load(&a[230]);
+    let wd2_0 = load(&a[244]);
+    let f2_1_t2 = load(&a[252]);
+    let f2_1_t3 = load(&a[253]);
+    let f2_1_t4 = load(&a[254]);
+    let f2_1_t6 = load(&a[255]);
+    let f2_1_t7 = load(&a[256]);
+    let f2_1_t14 = load(&a[260]);
+    let n313 = load(&a[261]);
+    let f2_4_0 = load(&a[273]);
+    let f2_5_0 = load(&a[276]);
+    let f2_7_t1 = load(&a[281]);
+    let f2_7_t2 = load(&a[282]);
+    let f2_1_t8 = qdr2 * f2_1_t3;
+    let f2_1_t15 = f2_1_t4 * f2_1_t6;
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
     let f2_2_0 = f2_1_t7 - f2_1_t8;
     let f2_3_0 = f2_1_t8 - f2_1_t7;
-    let f2_4_t4 = 2.0 * f2_1_t10;
-    let f2_4_0 = qddr2 + f2_4_t4;
-    let f2_4_1 = wd2_0 + 2.0 * f2_1_t8;
-    let f2_5_t1 = f2_1_t3 * f2_1_t6;
-    let f2_5_2 = wd2_0 + (f2_5_t1 + (f2_1_t8 + 2.0 * f2_1_t7));
-    let f2_6_2 = qddr2 - 2.0 * f2_1_t9;
-    let f2_8_2 = f2_1_t5 * f2_1_t6 - f2_1_t13 - wd2_3;
-    let f2_8_5 = wd2_0 + (f2_1_t8 - f2_5_t1);
-    let n501 = e2_2 * f2_8_2;
-    let f2_9_1 = wd2_3 + 2.0 * f2_1_t13;
-    let n2943 = a2_4 * f2_4_0;
-    store(&a[253], e2_0);
-    store(&a[254], e2_2);
-    store(&a[255], e2_3);
-    store(&a[256], e2_5);
-    store(&a[257], f2_1_t1);
-    store(&a[258], f2_1_t2);
-    store(&a[259], f2_1_t3);
-    store(&a[260], f2_1_t4);
-    store(&a[261], f2_1_t5);
-    store(&a[262], f2_1_t6);
-    store(&a[263], f2_1_t9);
-    store(&a[264], f2_1_t10);
-    store(&a[267], f2_1_0);
-    store(&a[268], f2_2_0);
-    store(&a[270], f2_3_0);
-    store(&a[276], f2_4_t4);
-    store(&a[277], f2_4_0);
-    store(&a[278], f2_4_1);
-    store(&a[281], f2_5_2);
-    store(&a[285], f2_6_2);
-    store(&a[292], f2_8_2);
-    store(&a[294], f2_8_5);
-    store(&a[295], n501);
-    store(&a[297], f2_9_1);
-    store(&a[794], n2943);
-}
-/// Task 12 `f_2^1..9+…`: 44 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_4 = load(&a[115]);
-    let a2_5 = load(&a[116]);
-    let qdr2 = load(&a[232]);
-    let s2 = load(&a[234]);
-    let w2_t1 = load(&a[244]);
-    let w2_t2 = load(&a[245]);
-    let wd2_t5 = load(&a[250]);
-    let e2_2 = load(&a[254]);
-    let f2_1_t1 = load(&a[257]);
-    let f2_1_t2 = load(&a[258]);
-    let f2_1_t3 = load(&a[259]);
-    let f2_1_t4 = load(&a[260]);
-    let f2_1_t5 = load(&a[261]);
-    let f2_1_t6 = load(&a[262]);
-    let f2_4_1 = load(&a[278]);
-    let f2_1_t11 = f2_1_t1 * f2_1_t6;
-    let f2_1_t12 = w2_t1 * f2_1_t2;
-    let f2_1_t14 = w2_t1 * f2_1_t1;
-    let f2_1_t15 = f2_1_t4 * f2_1_t6;
-    let f2_1_2 = f2_1_t11 + f2_1_t12;
-    let f2_2_t1 = qdr2 * f2_1_t1;
-    let f2_2_2 = f2_2_t1 - f2_1_t12;
-    let f2_3_2 = f2_1_t11 - f2_1_t12 - wd2_t5;
     let f2_4_t1 = qdr2 * f2_1_t2;
     let f2_4_t2 = f2_1_t2 * f2_1_t6;
     let f2_4_t3 = 2.0 * f2_1_t14;
-    let n369 = -2.0 * f2_1_t14 - f2_4_t1;
-    let n376 = s2 * f2_4_1;
-    let f2_5_t2 = 2.0 * (w2_t2 * f2_1_t3);
+    let f2_4_2 = f2_4_t2 + (-2.0 * f2_1_t14 - f2_4_t1);
+    let f2_4_1 = wd2_0 + 2.0 * f2_1_t8;
+    let f2_5_t1 = f2_1_t3 * f2_1_t6;
+    let f2_5_t2 = 2.0 * n313;
     let f2_5_1 = f2_4_t3 - f2_5_t2;
-    let f2_5_0 = f2_2_t1 + (f2_1_t11 - 2.0 * f2_1_t12) - wd2_t5;
-    let n397 = s2 * f2_5_1;
+    let f2_5_2 = wd2_0 + (f2_5_t1 + (f2_1_t8 + 2.0 * f2_1_t7));
     let f2_6_0 = f2_5_t2 + 2.0 * f2_4_t1;
-    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
-    let n414 = s2 * f2_6_1;
-    let f2_7_3 = f2_4_t2 + (f2_5_t2 - f2_4_t1);
-    let f2_7_t1 = 2.0 * (w2_t2 * f2_1_t4);
-    let f2_7_t2 = 2.0 * (w2_t1 * f2_1_t5);
+    let n436 = f2_5_t2 - f2_4_t1;
     let f2_7_2 = f2_7_t2 - f2_7_t1;
-    let n458 = e2_2 * f2_7_2;
     let n490 = f2_1_t15 - qdr2 * f2_1_t4;
-    let f2_8_3 = wd2_t5 + (f2_2_t1 - f2_1_t11);
+    let f2_8_5 = wd2_0 + (f2_1_t8 - f2_5_t1);
+    let f2_9_5 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
     let f2_9_0 = f2_7_t1 - f2_7_t2;
-    let n2979 = a2_4 * f2_4_1 + a2_5 * f2_5_1;
-    store(&a[265], f2_1_t15);
-    store(&a[266], f2_1_2);
-    store(&a[269], f2_2_2);
-    store(&a[271], f2_3_2);
-    store(&a[272], f2_4_t1);
-    store(&a[273], f2_4_t2);
-    store(&a[274], f2_4_t3);
-    store(&a[275], n369);
-    store(&a[279], n376);
-    store(&a[280], f2_5_0);
-    store(&a[282], n397);
-    store(&a[283], f2_6_0);
-    store(&a[284], f2_6_1);
-    store(&a[286], n414);
-    store(&a[287], f2_7_3);
-    store(&a[288], f2_7_2);
-    store(&a[290], n458);
-    store(&a[291], n490);
-    store(&a[293], f2_8_3);
-    store(&a[296], f2_9_0);
-    store(&a[797], n2979);
+    let n2964 = a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0 + a2_4 * f2_4_0
+        + a2_5 * f2_5_0 + a2_6 * f2_6_0;
+    store(&a[262], f2_1_t15);
+    store(&a[264], f2_1_0);
+    store(&a[266], f2_2_0);
+    store(&a[269], f2_3_0);
+    store(&a[270], f2_4_t2);
+    store(&a[271], f2_4_2);
+    store(&a[274], f2_4_1);
+    store(&a[275], f2_5_1);
+    store(&a[277], f2_5_2);
+    store(&a[278], f2_6_0);
+    store(&a[280], n436);
+    store(&a[283], f2_7_2);
+    store(&a[287], n490);
+    store(&a[290], f2_8_5);
+    store(&a[294], f2_9_5);
+    store(&a[295], f2_9_0);
+    store(&a[820], n2964);
 }
-/// Task 13 `adot_2^4..6+F_2+…`: 42 operations (estimate).
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 11 `f_2^6..7+adot_2^6..8,10+F_2+…`: 37 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_6 = load(&a[57]);
+    let p2_10 = load(&a[61]);
+    let a2_1 = load(&a[112]);
+    let a2_2 = load(&a[113]);
+    let a2_3 = load(&a[114]);
+    let a2_4 = load(&a[115]);
+    let a2_5 = load(&a[116]);
+    let a2_6 = load(&a[117]);
+    let a2_7 = load(&a[118]);
+    let a2_9 = load(&a[120]);
+    let a2_10 = load(&a[121]);
+    let s2 = load(&a[232]);
+    let w2_t1 = load(&a[241]);
+    let n256 = load(&a[243]);
+    let wd2_t5 = load(&a[245]);
+    let wd2_5 = load(&a[247]);
+    let e2_0 = load(&a[248]);
+    let e2_2 = load(&a[249]);
+    let f2_1_t11 = load(&a[257]);
+    let f2_1_t15 = load(&a[262]);
+    let f2_3_1 = load(&a[263]);
+    let f2_2_t1 = load(&a[265]);
+    let f2_2_1 = load(&a[267]);
+    let f2_4_1 = load(&a[274]);
+    let f2_5_1 = load(&a[275]);
+    let f2_6_0 = load(&a[278]);
+    let f2_6_2 = load(&a[279]);
+    let f2_7_2 = load(&a[283]);
+    let f2_8_5 = load(&a[290]);
+    let f2_9_1 = load(&a[296]);
+    let n547 = load(&a[299]);
+    let e2_5 = 0.13585 * w2_t1 - n256;
+    let f2_6_1 = f2_1_t11 - f2_2_t1 - wd2_t5;
+    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + s2 * f2_6_1 + e2_2 * f2_6_2));
+    let f2_10_5 = wd2_5 + 2.0 * f2_1_t15;
+    let n459 = e2_2 * f2_7_2 - s2 * f2_10_5;
+    let n505 = e2_5 * f2_8_5;
+    let adot2_10 = -(p2_10 * (n547 + e2_5 * f2_10_5));
+    let n2992 = a2_2 * f2_2_1 - a2_1 * f2_3_1 + a2_3 * f2_3_1 + a2_4 * f2_4_1
+        + a2_5 * f2_5_1 + a2_6 * f2_6_1 - a2_7 * f2_10_5 + a2_9 * f2_9_1;
+    let n2998 = a2_10 * f2_10_5;
+    store(&a[251], e2_5);
+    store(&a[285], n459);
+    store(&a[293], n505);
+    store(&a[823], n2992);
+    store(&a[824], n2998);
+    store(&a[183], adot2_6);
+    store(&a[187], adot2_10);
+}
+/// Task 12 `adot_2^1..5,7+F_2+…`: 60 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_1 = load(&a[52]);
+    let p2_2 = load(&a[53]);
+    let p2_3 = load(&a[54]);
     let p2_4 = load(&a[55]);
     let p2_5 = load(&a[56]);
-    let p2_6 = load(&a[57]);
     let a2_1 = load(&a[112]);
     let a2_2 = load(&a[113]);
     let a2_3 = load(&a[114]);
@@ -388,713 +464,561 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let a2_8 = load(&a[119]);
     let a2_9 = load(&a[120]);
     let a2_10 = load(&a[121]);
-    let e2_0 = load(&a[253]);
-    let e2_2 = load(&a[254]);
-    let f2_1_2 = load(&a[266]);
-    let f2_2_2 = load(&a[269]);
-    let f2_3_2 = load(&a[271]);
-    let f2_4_t2 = load(&a[273]);
-    let n369 = load(&a[275]);
-    let f2_4_0 = load(&a[277]);
-    let n376 = load(&a[279]);
-    let f2_5_0 = load(&a[280]);
-    let f2_5_2 = load(&a[281]);
-    let n397 = load(&a[282]);
-    let f2_6_0 = load(&a[283]);
-    let f2_6_2 = load(&a[285]);
-    let n414 = load(&a[286]);
-    let f2_7_3 = load(&a[287]);
-    let f2_7_2 = load(&a[288]);
-    let f2_8_2 = load(&a[292]);
-    let f2_8_3 = load(&a[293]);
-    let f2_9_1 = load(&a[297]);
-    let f2_4_2 = f2_4_t2 + n369;
-    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + n376 + e2_2 * f2_4_2));
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + n397 + e2_2 * f2_5_2));
-    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + n414 + e2_2 * f2_6_2));
-    let n2965 = a2_9 * f2_9_1;
-    let n2996 = a2_7 * f2_7_3 + a2_8 * f2_8_3 + (a2_9 * f2_6_2 + a2_10 * f2_9_1);
-    let n3001 = a2_3 * f2_3_2 + (a2_1 * f2_1_2 + a2_2 * f2_2_2)
-        + (a2_4 * f2_4_2 + a2_5 * f2_5_2)
-        + (a2_8 * f2_8_2 + (a2_6 * f2_6_2 + a2_7 * f2_7_2));
-    store(&a[795], n2965);
-    store(&a[800], n2996);
-    store(&a[803], n3001);
-    store(&a[181], adot2_4);
-    store(&a[182], adot2_5);
-    store(&a[183], adot2_6);
-}
-/// Task 14 `f_2^7..9+adot_2^7..10+F_2`: 51 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_7 = load(&a[58]);
-    let p2_8 = load(&a[59]);
-    let p2_9 = load(&a[60]);
-    let p2_10 = load(&a[61]);
-    let a2_6 = load(&a[117]);
-    let a2_7 = load(&a[118]);
-    let a2_8 = load(&a[119]);
-    let a2_9 = load(&a[120]);
-    let a2_10 = load(&a[121]);
-    let s2 = load(&a[234]);
-    let wd2_5 = load(&a[252]);
-    let e2_0 = load(&a[253]);
-    let e2_3 = load(&a[255]);
-    let e2_5 = load(&a[256]);
-    let f2_1_t15 = load(&a[265]);
-    let f2_4_t1 = load(&a[272]);
-    let f2_4_t2 = load(&a[273]);
-    let f2_4_t3 = load(&a[274]);
-    let f2_4_t4 = load(&a[276]);
-    let f2_6_0 = load(&a[283]);
-    let f2_6_1 = load(&a[284]);
-    let f2_6_2 = load(&a[285]);
-    let f2_7_3 = load(&a[287]);
-    let n450 = load(&a[289]);
-    let n458 = load(&a[290]);
-    let n490 = load(&a[291]);
-    let f2_8_3 = load(&a[293]);
-    let f2_8_5 = load(&a[294]);
-    let n501 = load(&a[295]);
-    let f2_9_0 = load(&a[296]);
-    let f2_9_1 = load(&a[297]);
-    let f2_10_5 = wd2_5 + 2.0 * f2_1_t15;
-    let f2_7_5 = n450 - f2_4_t4;
-    let adot2_7 = -(p2_7 * (n458 - s2 * f2_10_5 + e2_3 * f2_7_3 + e2_5 * f2_7_5));
-    let f2_8_0 = wd2_5 + n490;
-    let adot2_8 = -(p2_8 * (e2_0 * f2_8_0 + n501 + e2_3 * f2_8_3 + e2_5 * f2_8_5));
-    let f2_9_5 = f2_4_t2 + (f2_4_t3 - f2_4_t1);
-    let adot2_9 = -(p2_9
-        * (e2_0 * f2_9_0 + s2 * f2_9_1 + e2_3 * f2_6_2 + e2_5 * f2_9_5));
-    let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_5 * f2_10_5));
-    let n2984 = a2_6 * f2_6_1 - a2_7 * f2_10_5;
-    let n2994 = a2_9 * f2_9_0 + (a2_6 * f2_6_0 + a2_8 * f2_8_0);
-    let n2998 = a2_7 * f2_7_5 + a2_8 * f2_8_5 + (a2_9 * f2_9_5 + a2_10 * f2_10_5);
-    store(&a[798], n2984);
-    store(&a[799], n2994);
-    store(&a[801], n2998);
-    store(&a[184], adot2_7);
-    store(&a[185], adot2_8);
-    store(&a[186], adot2_9);
-    store(&a[187], adot2_10);
-}
-/// Task 15 `adot_2^1..3+F_2+…`: 37 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_1 = load(&a[52]);
-    let p2_2 = load(&a[53]);
-    let p2_3 = load(&a[54]);
-    let a2_1 = load(&a[112]);
-    let a2_2 = load(&a[113]);
-    let a2_3 = load(&a[114]);
-    let a2_5 = load(&a[116]);
-    let qddr2 = load(&a[233]);
-    let s2 = load(&a[234]);
-    let e2_0 = load(&a[253]);
-    let e2_2 = load(&a[254]);
-    let f2_1_t9 = load(&a[263]);
-    let f2_1_t10 = load(&a[264]);
-    let f2_1_2 = load(&a[266]);
-    let f2_1_0 = load(&a[267]);
-    let f2_2_0 = load(&a[268]);
-    let f2_2_2 = load(&a[269]);
-    let f2_3_0 = load(&a[270]);
-    let f2_3_2 = load(&a[271]);
-    let f2_5_0 = load(&a[280]);
-    let n2943 = load(&a[794]);
-    let n2994 = load(&a[799]);
-    let f2_3_1 = f2_1_t9 + f2_1_t10;
+    let s2 = load(&a[232]);
+    let wd2_t5 = load(&a[245]);
+    let e2_0 = load(&a[248]);
+    let e2_2 = load(&a[249]);
+    let e2_3 = load(&a[250]);
+    let f2_1_t11 = load(&a[257]);
+    let f2_1_t12 = load(&a[258]);
+    let n307 = load(&a[259]);
+    let f2_3_1 = load(&a[263]);
+    let f2_1_0 = load(&a[264]);
+    let f2_2_t1 = load(&a[265]);
+    let f2_2_0 = load(&a[266]);
+    let n344 = load(&a[268]);
+    let f2_3_0 = load(&a[269]);
+    let f2_4_t2 = load(&a[270]);
+    let f2_4_2 = load(&a[271]);
+    let f2_4_0 = load(&a[273]);
+    let f2_4_1 = load(&a[274]);
+    let f2_5_1 = load(&a[275]);
+    let f2_5_0 = load(&a[276]);
+    let f2_5_2 = load(&a[277]);
+    let f2_6_2 = load(&a[279]);
+    let n436 = load(&a[280]);
+    let f2_7_2 = load(&a[283]);
+    let f2_8_2 = load(&a[288]);
+    let f2_8_3 = load(&a[289]);
+    let f2_9_1 = load(&a[296]);
+    let f2_1_2 = f2_1_t11 + f2_1_t12;
     let adot2_1_t1 = s2 * f2_3_1;
     let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 - adot2_1_t1 + e2_2 * f2_1_2));
-    let f2_2_1 = qddr2 + (f2_1_t10 - f2_1_t9);
-    let adot2_2 = -(p2_2 * (e2_0 * f2_2_0 + s2 * f2_2_1 + e2_2 * f2_2_2));
+    let f2_2_2 = f2_2_t1 - f2_1_t12;
+    let adot2_2 = -(p2_2 * (e2_0 * f2_2_0 + n344 + e2_2 * f2_2_2));
+    let f2_3_2 = n307 - wd2_t5;
     let adot2_3 = -(p2_3 * (adot2_1_t1 + e2_0 * f2_3_0 + e2_2 * f2_3_2));
-    let n2976 = a2_3 * f2_3_1 + (a2_2 * f2_2_1 - a2_1 * f2_3_1);
-    let n2999 = a2_3 * f2_3_0 + (a2_1 * f2_1_0 + a2_2 * f2_2_0) + (n2943 + a2_5 * f2_5_0)
-        + n2994;
-    store(&a[796], n2976);
-    store(&a[802], n2999);
+    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + s2 * f2_4_1 + e2_2 * f2_4_2));
+    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + s2 * f2_5_1 + e2_2 * f2_5_2));
+    let f2_7_3 = f2_4_t2 + n436;
+    let n460 = e2_3 * f2_7_3;
+    let n2982 = a2_1 * f2_1_2 + a2_2 * f2_2_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2
+        + a2_5 * f2_5_2 + a2_6 * f2_6_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
+    let n2999 = a2_7 * f2_7_3 + a2_8 * f2_8_3 + a2_9 * f2_6_2 + a2_10 * f2_9_1;
+    store(&a[286], n460);
+    store(&a[821], n2982);
+    store(&a[825], n2999);
     store(&a[178], adot2_1);
     store(&a[179], adot2_2);
     store(&a[180], adot2_3);
+    store(&a[181], adot2_4);
+    store(&a[182], adot2_5);
 }
-/// Task 16 `X_5.2`: 8 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let X5_00 = sincos_q5.1;
-    store(&a[494], X5_00);
+/// Task 13 `adot_2^7..9+F_2+…`: 30 operations (estimate).
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_7 = load(&a[58]);
+    let p2_8 = load(&a[59]);
+    let p2_9 = load(&a[60]);
+    let a2_7 = load(&a[118]);
+    let a2_8 = load(&a[119]);
+    let a2_9 = load(&a[120]);
+    let wd2_5 = load(&a[247]);
+    let e2_0 = load(&a[248]);
+    let e2_5 = load(&a[251]);
+    let f2_4_t4 = load(&a[272]);
+    let n450 = load(&a[284]);
+    let n459 = load(&a[285]);
+    let n460 = load(&a[286]);
+    let n490 = load(&a[287]);
+    let f2_8_5 = load(&a[290]);
+    let n501 = load(&a[291]);
+    let n503 = load(&a[292]);
+    let n505 = load(&a[293]);
+    let f2_9_5 = load(&a[294]);
+    let f2_9_0 = load(&a[295]);
+    let n529 = load(&a[297]);
+    let n531 = load(&a[298]);
+    let n2964 = load(&a[820]);
+    let n2998 = load(&a[824]);
+    let f2_7_5 = n450 - f2_4_t4;
+    let adot2_7 = -(p2_7 * (n459 + n460 + e2_5 * f2_7_5));
+    let f2_8_0 = wd2_5 + n490;
+    let adot2_8 = -(p2_8 * (e2_0 * f2_8_0 + n501 + n503 + n505));
+    let adot2_9 = -(p2_9 * (e2_0 * f2_9_0 + n529 + n531 + e2_5 * f2_9_5));
+    let n2991 = n2964 + a2_8 * f2_8_0 + a2_9 * f2_9_0;
+    let n3001 = a2_7 * f2_7_5 + a2_8 * f2_8_5 + a2_9 * f2_9_5 + n2998;
+    store(&a[822], n2991);
+    store(&a[826], n3001);
+    store(&a[184], adot2_7);
+    store(&a[185], adot2_8);
+    store(&a[186], adot2_9);
 }
-/// Task 17 `v_3..5+w_3..4`: 22 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr2 = load(&a[232]);
-    let X3_20 = load(&a[298]);
-    let v3_t1 = load(&a[300]);
-    let v3_t2 = load(&a[301]);
-    let v3_t3 = load(&a[303]);
-    let v3_t4 = load(&a[304]);
-    let n580 = load(&a[306]);
-    let n600 = load(&a[309]);
-    let v3_1 = load(&a[311]);
-    let w3_t1 = load(&a[312]);
-    let w3_t2 = load(&a[313]);
-    let sin_q4 = load(&a[386]);
-    let X4_20 = load(&a[387]);
-    let X5_00 = load(&a[494]);
-    let v3_3 = n580 + (0.016149999999999998 * v3_t4 + 0.016149999999999998 * v3_t3);
-    let v3_5 = n600 + (0.016149999999999998 * v3_t2 - 0.016149999999999998 * v3_t1);
+/// Task 14 `w_3..4+f_3^1+wd_4`: 20 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr2 = load(&a[230]);
+    let w2_t1 = load(&a[241]);
+    let w2_t2 = load(&a[242]);
+    let X3_20 = load(&a[300]);
+    let X3_00 = load(&a[301]);
+    let w3_1 = load(&a[315]);
+    let wd3_1 = load(&a[331]);
+    let f3_1_t2 = load(&a[343]);
+    let sin_q4 = load(&a[406]);
+    let X4_20 = load(&a[407]);
+    let w3_t1 = w2_t1 * X3_00;
+    let w3_t2 = w2_t2 * X3_20;
+    let w3_0 = w3_t2 - w3_t1;
     let w3_5 = 0.425 * (qdr2 * X3_20)
         + (0.016149999999999998 * w3_t2 - 0.016149999999999998 * w3_t1);
-    let v4_t1 = v3_3 * sin_q4 + 0.39225 * (v3_1 * sin_q4) + v3_5 * X4_20;
-    let w4_t6 = w3_5 * sin_q4;
-    let n1593 = v4_t1 * X5_00;
-    store(&a[307], v3_3);
-    store(&a[310], v3_5);
-    store(&a[320], w3_5);
-    store(&a[390], v4_t1);
-    store(&a[403], w4_t6);
-    store(&a[497], n1593);
-}
-/// Task 18 `w_3..5+wd_4+…`: 22 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let w3_t1 = load(&a[312]);
-    let w3_t2 = load(&a[313]);
-    let w3_t3 = load(&a[315]);
-    let w3_t4 = load(&a[316]);
-    let w3_1 = load(&a[321]);
-    let wd3_1 = load(&a[327]);
-    let sin_q4 = load(&a[386]);
-    let X4_20 = load(&a[387]);
-    let f4_1_t2 = load(&a[423]);
-    let X5_01 = load(&a[493]);
-    let X5_00 = load(&a[494]);
-    let w3_0 = w3_t2 - w3_t1;
-    let w3_t5 = w3_t3 + w3_t4;
-    let w4_t1 = w3_0 * sin_q4;
-    let w4_t2 = w3_t5 * X4_20;
-    let w4_0 = w4_t2 - w4_t1;
-    let w4_2 = w3_0 * X4_20 + w3_t5 * sin_q4;
-    let n1119 = 0.39225 * (w3_1 * sin_q4);
-    let w4_t4 = 0.39225 * w3_0;
-    let n1130 = 0.39225 * (w3_1 * X4_20);
-    let n1158 = wd3_1 * sin_q4;
-    let n1172 = 0.39225 * (wd3_1 * X4_20);
-    let f4_1_t7 = w4_t1 - w4_t2;
-    let f4_1_t10 = w4_2 * f4_1_t2;
-    let w5_t1 = w4_0 * X5_01;
-    let n1616 = w4_2 * X5_00;
-    let n1626 = 0.093 * (w4_2 * X5_01);
-    store(&a[314], w3_0);
-    store(&a[317], w3_t5);
-    store(&a[395], w4_0);
-    store(&a[396], w4_2);
-    store(&a[397], n1119);
-    store(&a[399], w4_t4);
-    store(&a[401], n1130);
-    store(&a[408], n1158);
-    store(&a[410], n1172);
-    store(&a[428], f4_1_t7);
-    store(&a[431], f4_1_t10);
-    store(&a[507], w5_t1);
-    store(&a[510], n1616);
-    store(&a[514], n1626);
-}
-/// Task 19 `X_6.1`: 8 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let X6_20 = sincos_q6.0;
-    store(&a[603], X6_20);
-}
-/// Task 20 `v_3..6+…`: 22 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[10]);
-    let qd6 = load(&a[11]);
-    let v3_t1 = load(&a[300]);
-    let v3_t2 = load(&a[301]);
-    let v3_t3 = load(&a[303]);
-    let v3_t4 = load(&a[304]);
-    let sin_q4 = load(&a[386]);
-    let X4_20 = load(&a[387]);
-    let v4_1 = load(&a[394]);
-    let w4_1 = load(&a[405]);
-    let X5_01 = load(&a[493]);
-    let X5_00 = load(&a[494]);
-    let X6_20 = load(&a[603]);
-    let v3_0 = v3_t2 - v3_t1;
-    let v3_t5 = v3_t3 + v3_t4;
-    let v4_0 = v3_t5 * X4_20 - v3_0 * sin_q4;
-    let v4_2 = v3_0 * X4_20 + v3_t5 * sin_q4;
-    let n1098 = 0.39225 * v3_0;
-    let v5_0 = v4_0 * X5_00 + v4_1 * X5_01;
-    let v5_1 = v4_1 * X5_00 - v4_0 * X5_01;
-    let n1601 = 0.093 * (v4_2 * X5_01);
-    let v5_2 = qd5 + v4_2;
-    let w5_t2 = w4_1 * X5_00;
-    let n2056 = v5_2 * X6_20;
-    let n2059 = v5_0 * X6_20;
-    let v6_1 = qd6 + v5_1;
-    store(&a[302], v3_0);
-    store(&a[305], v3_t5);
-    store(&a[388], v4_0);
-    store(&a[389], v4_2);
-    store(&a[391], n1098);
-    store(&a[495], v5_0);
-    store(&a[496], v5_1);
-    store(&a[501], n1601);
-    store(&a[504], v5_2);
-    store(&a[508], w5_t2);
-    store(&a[605], n2056);
-    store(&a[607], n2059);
-    store(&a[614], v6_1);
-}
-/// Task 21 `f_3^1,3..9+…`: 41 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
-    let a3_1 = load(&a[122]);
-    let a3_3 = load(&a[124]);
-    let a3_6 = load(&a[127]);
-    let a3_7 = load(&a[128]);
-    let v3_0 = load(&a[302]);
-    let v3_t5 = load(&a[305]);
-    let v3_4 = load(&a[308]);
-    let v3_5 = load(&a[310]);
-    let v3_1 = load(&a[311]);
-    let w3_t1 = load(&a[312]);
-    let w3_t2 = load(&a[313]);
-    let w3_0 = load(&a[314]);
-    let w3_t5 = load(&a[317]);
-    let w3_5 = load(&a[320]);
-    let w3_1 = load(&a[321]);
-    let v3_2 = -v3_t5;
-    let e3_0 = v3_0 - w3_0;
-    let e3_2 = w3_t5 - v3_t5;
-    let e3_5 = v3_5 - w3_5;
-    let f3_1_t1 = 0.5 * v3_0;
-    let f3_1_t2 = 0.5 * v3_1;
-    let f3_1_t3 = 0.5 * v3_2;
-    let f3_1_t5 = 0.5 * v3_4;
-    let f3_1_t6 = 0.5 * v3_5;
     let f3_1_t7 = w3_t1 - w3_t2;
-    let f3_1_t8 = w3_t5 * f3_1_t2;
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    let n733 = f3_1_t8 + f3_1_t9;
-    let f3_1_t10 = w3_t5 * f3_1_t1;
-    let f3_1_t11 = f3_1_t3 * f3_1_t7;
-    let n737 = f3_1_t11 - f3_1_t10;
     let f3_1_t13 = w3_0 * f3_1_t2;
-    let f3_1_t15 = f3_1_t6 * f3_1_t7;
-    let f3_1_t16 = w3_0 * f3_1_t5;
-    let f3_1_t17 = w3_0 * f3_1_t3;
-    let f3_1_1 = f3_1_t17 - f3_1_t10;
-    let f3_3_0 = f3_1_t9 - f3_1_t8;
-    let n797 = e3_0 * f3_3_0;
-    let f3_4_t1 = w3_1 * f3_1_t2;
-    let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = 2.0 * f3_4_t1;
-    let f3_4_2 = 2.0 * f3_4_t2 - f3_4_t3;
-    let f3_5_t2 = 2.0 * (w3_t5 * f3_1_t3);
-    let n833 = f3_4_t2 + f3_5_t2;
-    let f3_6_0 = f3_4_t3 + f3_5_t2;
-    let n861 = e3_0 * f3_6_0;
-    let f3_7_3 = f3_5_t2 - f3_4_t3;
-    let n958 = f3_5_t2 - f3_4_t2;
-    let n1004 = -2.0 * f3_4_t1 - f3_4_t2;
-    let n2825 = a3_1 * f3_1_1;
-    let n2831 = a3_3 * f3_3_0;
-    let n2840 = a3_6 * f3_6_0;
-    let n2845 = a3_7 * f3_7_3;
-    store(&a[332], e3_0);
-    store(&a[334], e3_2);
-    store(&a[335], e3_5);
-    store(&a[336], f3_1_t1);
-    store(&a[337], f3_1_t2);
-    store(&a[338], f3_1_t5);
-    store(&a[339], f3_1_t6);
-    store(&a[340], f3_1_t7);
-    store(&a[341], f3_1_t8);
-    store(&a[342], f3_1_t9);
-    store(&a[343], n733);
-    store(&a[344], f3_1_t10);
-    store(&a[345], f3_1_t11);
-    store(&a[346], n737);
-    store(&a[347], f3_1_t13);
-    store(&a[348], f3_1_t15);
-    store(&a[349], f3_1_t16);
-    store(&a[350], f3_1_t17);
-    store(&a[351], f3_1_1);
-    store(&a[356], n797);
-    store(&a[358], f3_4_2);
-    store(&a[363], n833);
-    store(&a[366], n861);
-    store(&a[368], f3_7_3);
-    store(&a[375], n958);
-    store(&a[380], n1004);
-    store(&a[766], n2825);
-    store(&a[767], n2831);
-    store(&a[769], n2840);
-    store(&a[771], n2845);
+    let w4_t1 = w3_0 * sin_q4;
+    let n1119 = 0.39225 * (w3_1 * sin_q4);
+    let n1122 = w3_5 * X4_20;
+    let n1129 = w3_1 * X4_20;
+    let w4_t6 = w3_5 * sin_q4;
+    let n1162 = 0.39225 * (wd3_1 * sin_q4);
+    let n1171 = wd3_1 * X4_20;
+    store(&a[310], w3_0);
+    store(&a[314], w3_5);
+    store(&a[347], f3_1_t7);
+    store(&a[352], f3_1_t13);
+    store(&a[418], w4_t1);
+    store(&a[424], n1119);
+    store(&a[425], n1122);
+    store(&a[428], n1129);
+    store(&a[430], w4_t6);
+    store(&a[434], n1162);
+    store(&a[436], n1171);
 }
-/// Task 22 `wd_3..5+…`: 41 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr3 = load(&a[235]);
-    let qdr4 = load(&a[236]);
-    let wd2_0 = load(&a[249]);
-    let wd2_t5 = load(&a[250]);
-    let wd2_3 = load(&a[251]);
-    let wd2_5 = load(&a[252]);
-    let X3_20 = load(&a[298]);
-    let X3_00 = load(&a[299]);
-    let v3_0 = load(&a[302]);
-    let v3_t5 = load(&a[305]);
-    let v3_3 = load(&a[307]);
-    let v3_5 = load(&a[310]);
-    let wd3_t3 = load(&a[323]);
-    let n681 = load(&a[324]);
-    let n694 = load(&a[326]);
-    let sin_q4 = load(&a[386]);
-    let X4_20 = load(&a[387]);
-    let v4_0 = load(&a[388]);
-    let v4_t1 = load(&a[390]);
-    let n1172 = load(&a[410]);
-    let X5_00 = load(&a[494]);
-    let wd3_t1 = qdr3 * v3_5;
-    let wd3_t2 = wd2_0 * X3_00;
-    let wd3_t4 = wd2_0 * X3_20;
-    let wd3_t5 = wd2_t5 * X3_00;
-    let wd3_t6 = 0.1197 * wd3_t4 + n681 - 0.1197 * wd3_t5 + wd2_3 * X3_00
-        - wd2_5 * X3_20;
-    let wd3_0 = qdr3 * v3_t5 + (wd3_t2 + wd3_t3);
-    let wd3_2 = qdr3 * v3_0 + (wd3_t4 - wd3_t5);
-    let wd3_3 = wd3_t6 - wd3_t1;
-    let wd3_5 = qdr3 * v3_3
-        + (n694 - 0.1197 * wd3_t2 - 0.1197 * wd3_t3 + wd2_3 * X3_20 + wd2_5 * X3_00);
-    let wd4_t2 = qdr4 * v4_t1;
-    let wd4_t4 = n1172 + wd3_3 * X4_20 - wd3_5 * sin_q4;
-    let wd4_2 = qdr4 * v4_0 + (wd3_0 * X4_20 - wd3_2 * sin_q4);
-    let n1389 = wd4_t2 - wd4_t4;
-    let n1652 = wd4_2 * X5_00;
-    store(&a[322], wd3_t1);
-    store(&a[325], wd3_t6);
-    store(&a[328], wd3_0);
-    store(&a[329], wd3_2);
-    store(&a[330], wd3_3);
-    store(&a[331], wd3_5);
-    store(&a[407], wd4_t2);
-    store(&a[411], wd4_t4);
-    store(&a[414], wd4_2);
-    store(&a[464], n1389);
-    store(&a[520], n1652);
-}
-/// Task 23 `v_4+w_4..5+e_4`: 4 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let v3_4 = load(&a[308]);
-    let w3_4 = load(&a[319]);
-    let n1098 = load(&a[391]);
-    let w4_t4 = load(&a[399]);
-    let w5_t1 = load(&a[507]);
-    let w5_t2 = load(&a[508]);
-    let v4_4 = v3_4 - n1098;
-    let w4_4 = w3_4 - w4_t4;
-    let e4_4 = v4_4 - w4_4;
-    let w5_1 = w5_t2 - w5_t1;
-    store(&a[392], v4_4);
-    store(&a[400], w4_4);
-    store(&a[420], e4_4);
-    store(&a[509], w5_1);
-}
-/// Task 24 `X_6.2`: 8 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let X6_00 = sincos_q6.1;
-    store(&a[604], X6_00);
-}
-/// Task 25 `f_4^1,4,5^1,4,6^1+v_5..6+w_5..6+…`: 33 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 15 `v_4..5+X_5+…`: 22 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
+    let v3_1 = load(&a[309]);
+    let sin_q4 = load(&a[406]);
+    let v4_1 = load(&a[417]);
+    let w4_1 = load(&a[432]);
+    let n1090 = 0.39225 * (v3_1 * sin_q4);
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let X5_01 = sincos_q5.0;
+    let X5_00 = sincos_q5.1;
+    let n1585 = v4_1 * X5_01;
+    let n1589 = v4_1 * X5_00;
+    let n1610 = w4_1 * X5_01;
+    let w5_t2 = w4_1 * X5_00;
+    store(&a[410], n1090);
+    store(&a[522], X5_01);
+    store(&a[523], X5_00);
+    store(&a[524], n1585);
+    store(&a[526], n1589);
+    store(&a[534], n1610);
+    store(&a[536], w5_t2);
+}
+/// Task 16 `qdr_5+v_4..5+X_6`: 26 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let q6 = load(&a[5]);
     let q_d5 = load(&a[16]);
     let qd_d5 = load(&a[22]);
     let lambda5 = load(&a[34]);
-    let v4_0 = load(&a[388]);
-    let v4_2 = load(&a[389]);
-    let v4_4 = load(&a[392]);
-    let w4_0 = load(&a[395]);
-    let w4_2 = load(&a[396]);
-    let X5_01 = load(&a[493]);
-    let X5_00 = load(&a[494]);
-    let v5_0 = load(&a[495]);
-    let n1593 = load(&a[497]);
-    let v5_2 = load(&a[504]);
-    let n1610 = load(&a[505]);
-    let w5_1 = load(&a[509]);
-    let X6_20 = load(&a[603]);
-    let X6_00 = load(&a[604]);
-    let n2056 = load(&a[605]);
-    let n2059 = load(&a[607]);
+    let v3_0 = load(&a[302]);
+    let v3_t5 = load(&a[303]);
+    let sin_q4 = load(&a[406]);
+    let X4_20 = load(&a[407]);
+    let X5_01 = load(&a[522]);
+    let X5_00 = load(&a[523]);
+    let n1585 = load(&a[524]);
+    let n1589 = load(&a[526]);
     let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let f4_1_t1 = 0.5 * v4_0;
-    let f4_4_t2 = w4_0 * f4_1_t1;
-    let v5_t1 = n1593 + 0.093 * (v4_2 * X5_00);
-    let v5_t2 = v4_4 * X5_01;
-    let v5_3 = v5_t2 - v5_t1;
-    let w5_0 = w4_0 * X5_00 + n1610;
-    let w5_2 = qdr5 + w4_2;
-    let wd5_t1 = qdr5 * v5_0;
-    let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t3 = 0.5 * v5_2;
-    let f5_1_t10 = w5_1 * f5_1_t3;
-    let n1779 = 2.0 * f5_1_t10;
-    let v6_0 = v5_0 * X6_00 - n2056;
-    let v6_2 = n2059 + v5_2 * X6_00;
-    let n2070 = 0.09465 * v5_0;
-    let w6_t1 = w5_0 * X6_00;
-    let w6_t2 = w5_2 * X6_20;
-    let w6_0 = w6_t1 - w6_t2;
-    let w6_2 = w5_0 * X6_20 + w5_2 * X6_00;
-    let w6_t5 = 0.09465 * w5_0;
-    let e6_0 = v6_0 - w6_0;
-    let f6_1_t1 = 0.5 * v6_0;
-    let f6_1_t7 = w6_t2 - w6_t1;
-    store(&a[237], qdr5);
-    store(&a[422], f4_1_t1);
-    store(&a[445], f4_4_t2);
-    store(&a[498], v5_t1);
-    store(&a[499], v5_t2);
-    store(&a[500], v5_3);
-    store(&a[506], w5_0);
-    store(&a[516], w5_2);
-    store(&a[517], wd5_t1);
-    store(&a[534], f5_1_t1);
-    store(&a[536], f5_1_t3);
-    store(&a[542], f5_1_t10);
-    store(&a[564], n1779);
-    store(&a[606], v6_0);
-    store(&a[608], v6_2);
-    store(&a[611], n2070);
-    store(&a[615], w6_0);
-    store(&a[616], w6_2);
-    store(&a[618], w6_t5);
-    store(&a[629], e6_0);
-    store(&a[633], f6_1_t1);
-    store(&a[638], f6_1_t7);
+    let v4_0 = v3_t5 * X4_20 - v3_0 * sin_q4;
+    let v5_0 = v4_0 * X5_00 + n1585;
+    let v5_1 = n1589 - v4_0 * X5_01;
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let X6_20 = sincos_q6.0;
+    let X6_00 = sincos_q6.1;
+    store(&a[235], qdr5);
+    store(&a[408], v4_0);
+    store(&a[525], v5_0);
+    store(&a[527], v5_1);
+    store(&a[616], X6_20);
+    store(&a[617], X6_00);
 }
-/// Task 26 `v_4..6+w_4..6+…`: 33 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 17 `w_4..6+v_5..6+f_5^1,4,6^1,4+…`: 33 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
+    let qd5 = load(&a[10]);
     let qd6 = load(&a[11]);
     let q_d6 = load(&a[17]);
     let qd_d6 = load(&a[23]);
     let lambda6 = load(&a[35]);
-    let qdr4 = load(&a[236]);
-    let v3_3 = load(&a[307]);
-    let v3_5 = load(&a[310]);
-    let v3_1 = load(&a[311]);
-    let w3_3 = load(&a[318]);
-    let w3_5 = load(&a[320]);
-    let sin_q4 = load(&a[386]);
-    let X4_20 = load(&a[387]);
-    let v4_0 = load(&a[388]);
-    let w4_0 = load(&a[395]);
-    let n1119 = load(&a[397]);
-    let w4_4 = load(&a[400]);
-    let n1130 = load(&a[401]);
-    let w4_t6 = load(&a[403]);
-    let X5_01 = load(&a[493]);
-    let X5_00 = load(&a[494]);
-    let v5_1 = load(&a[496]);
-    let w5_1 = load(&a[509]);
-    let n1616 = load(&a[510]);
-    let X6_00 = load(&a[604]);
-    let v6_1 = load(&a[614]);
+    let v4_2 = load(&a[409]);
+    let w4_t1 = load(&a[418]);
+    let w4_t2 = load(&a[419]);
+    let X5_01 = load(&a[522]);
+    let X5_00 = load(&a[523]);
+    let v5_0 = load(&a[525]);
+    let v5_1 = load(&a[527]);
+    let n1610 = load(&a[534]);
+    let w5_t2 = load(&a[536]);
+    let X6_20 = load(&a[616]);
+    let X6_00 = load(&a[617]);
     let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let s6 = qd6 - qdr6;
+    let w4_0 = w4_t2 - w4_t1;
+    let v5_2 = qd5 + v4_2;
+    let w5_0 = w4_0 * X5_00 + n1610;
+    let w5_t1 = w4_0 * X5_01;
+    let w5_1 = w5_t2 - w5_t1;
+    let f5_1_t1 = 0.5 * v5_0;
+    let f5_1_t3 = 0.5 * v5_2;
+    let f5_1_t7 = w5_t1 - w5_t2;
+    let f5_1_t12 = w5_0 * f5_1_t3;
+    let f5_1_t13 = f5_1_t1 * f5_1_t7;
+    let f5_4_t2 = w5_0 * f5_1_t1;
+    let v6_0 = v5_0 * X6_00 - v5_2 * X6_20;
+    let v6_2 = v5_0 * X6_20 + v5_2 * X6_00;
+    let v6_1 = qd6 + v5_1;
+    let w6_t1 = w5_0 * X6_00;
+    let n2083 = w5_0 * X6_20;
+    let n2087 = 0.09465 * (w5_1 * X6_00);
+    let w6_t5 = 0.09465 * w5_0;
+    let w6_1 = qdr6 + w5_1;
+    let f6_1_t1 = 0.5 * v6_0;
+    let f6_1_t2 = 0.5 * v6_1;
+    let f6_1_t3 = 0.5 * v6_2;
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let f6_4_t3 = 2.0 * f6_4_t1;
+    store(&a[236], qdr6);
+    store(&a[420], w4_0);
+    store(&a[533], v5_2);
+    store(&a[535], w5_0);
+    store(&a[537], w5_1);
+    store(&a[559], f5_1_t1);
+    store(&a[561], f5_1_t3);
+    store(&a[565], f5_1_t7);
+    store(&a[568], f5_1_t12);
+    store(&a[569], f5_1_t13);
+    store(&a[577], f5_4_t2);
+    store(&a[618], v6_0);
+    store(&a[619], v6_2);
+    store(&a[622], v6_1);
+    store(&a[623], w6_t1);
+    store(&a[625], n2083);
+    store(&a[627], n2087);
+    store(&a[629], w6_t5);
+    store(&a[634], w6_1);
+    store(&a[652], f6_1_t1);
+    store(&a[653], f6_1_t2);
+    store(&a[654], f6_1_t3);
+    store(&a[678], f6_4_t1);
+    store(&a[679], f6_4_t3);
+}
+/// Task 18 `v_3..5+e_3+f_3^1,3..7,9+…`: 39 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr3 = load(&a[233]);
+    let v3_0 = load(&a[302]);
+    let v3_t5 = load(&a[303]);
+    let v3_3 = load(&a[305]);
+    let v3_5 = load(&a[308]);
+    let v3_1 = load(&a[309]);
+    let w3_0 = load(&a[310]);
+    let w3_t5 = load(&a[311]);
+    let w3_3 = load(&a[312]);
+    let w3_5 = load(&a[314]);
+    let w3_1 = load(&a[315]);
+    let f3_1_t2 = load(&a[343]);
+    let f3_1_t7 = load(&a[347]);
+    let sin_q4 = load(&a[406]);
+    let X4_20 = load(&a[407]);
+    let n1090 = load(&a[410]);
+    let v4_4 = load(&a[413]);
+    let X5_01 = load(&a[522]);
+    let X5_00 = load(&a[523]);
+    let v3_2 = -v3_t5;
+    let wd3_t1 = qdr3 * v3_5;
+    let n671 = qdr3 * v3_3;
+    let e3_0 = v3_0 - w3_0;
+    let e3_1 = v3_1 - w3_1;
+    let e3_2 = w3_t5 - v3_t5;
+    let e3_3 = v3_3 - w3_3;
+    let e3_5 = v3_5 - w3_5;
+    let f3_1_t1 = 0.5 * v3_0;
+    let f3_1_t3 = 0.5 * v3_2;
+    let f3_1_t4 = 0.5 * v3_3;
+    let f3_1_t6 = 0.5 * v3_5;
+    let f3_1_t8 = w3_t5 * f3_1_t2;
+    let f3_1_t9 = w3_1 * f3_1_t3;
+    let f3_1_t10 = w3_t5 * f3_1_t1;
+    let f3_1_t11 = f3_1_t3 * f3_1_t7;
+    let n755 = w3_t5 * f3_1_t4;
+    let f3_1_t15 = f3_1_t6 * f3_1_t7;
+    let n765 = w3_1 * f3_1_t4;
+    let f3_1_t17 = w3_0 * f3_1_t3;
+    let f3_1_1 = f3_1_t17 - f3_1_t10;
+    let n777 = e3_1 * f3_1_1;
+    let f3_3_1 = f3_1_t10 + f3_1_t11;
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let n812 = 2.0 * f3_4_t2;
+    let n814 = f3_1_t11 - f3_1_t17;
+    let f3_5_t2 = 2.0 * (w3_t5 * f3_1_t3);
+    let f3_6_t3 = 2.0 * f3_1_t10;
+    let n857 = f3_1_t11 - f3_6_t3;
+    let n890 = w3_0 * f3_1_t6;
+    let f3_9_t1 = 2.0 * f3_1_t15;
+    let v4_t1 = v3_3 * sin_q4 + n1090 + v3_5 * X4_20;
+    let v4_3 = -v4_t1;
+    let n1602 = v4_t1 * X5_01;
+    let n1604 = v4_4 * X5_00;
+    store(&a[318], wd3_t1);
+    store(&a[319], n671);
+    store(&a[336], e3_0);
+    store(&a[337], e3_1);
+    store(&a[338], e3_2);
+    store(&a[339], e3_3);
+    store(&a[341], e3_5);
+    store(&a[342], f3_1_t1);
+    store(&a[344], f3_1_t4);
+    store(&a[346], f3_1_t6);
+    store(&a[348], f3_1_t8);
+    store(&a[349], f3_1_t9);
+    store(&a[350], f3_1_t10);
+    store(&a[351], f3_1_t11);
+    store(&a[353], n755);
+    store(&a[354], f3_1_t15);
+    store(&a[355], n765);
+    store(&a[356], f3_1_t17);
+    store(&a[357], f3_1_1);
+    store(&a[359], n777);
+    store(&a[362], f3_3_1);
+    store(&a[365], f3_4_t2);
+    store(&a[367], n812);
+    store(&a[368], n814);
+    store(&a[372], f3_5_t2);
+    store(&a[377], f3_6_t3);
+    store(&a[378], n857);
+    store(&a[381], n890);
+    store(&a[397], f3_9_t1);
+    store(&a[411], v4_t1);
+    store(&a[412], v4_3);
+    store(&a[529], n1602);
+    store(&a[530], n1604);
+}
+/// Task 19 `wd_3..5+v_4+w_4..5+f_4^1,5+…`: 39 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr4 = load(&a[234]);
+    let v3_3 = load(&a[305]);
+    let v3_5 = load(&a[308]);
+    let v3_1 = load(&a[309]);
+    let w3_0 = load(&a[310]);
+    let w3_4 = load(&a[313]);
+    let n667 = load(&a[316]);
+    let n668 = load(&a[317]);
+    let n674 = load(&a[322]);
+    let n678 = load(&a[324]);
+    let sin_q4 = load(&a[406]);
+    let X4_20 = load(&a[407]);
+    let v4_2 = load(&a[409]);
+    let n1113 = load(&a[421]);
+    let n1117 = load(&a[423]);
+    let n1119 = load(&a[424]);
+    let n1122 = load(&a[425]);
+    let n1129 = load(&a[428]);
+    let n1131 = load(&a[429]);
+    let w4_t6 = load(&a[430]);
+    let X5_01 = load(&a[522]);
+    let X5_00 = load(&a[523]);
+    let wd3_0 = n667 + n674;
+    let wd3_2 = n668 + n678;
     let v4_t2 = 0.39225 * (v3_1 * X4_20) + v3_3 * X4_20;
     let v4_t3 = v3_5 * sin_q4;
     let v4_5 = v4_t2 - v4_t3;
-    let w4_t3 = w3_3 * sin_q4 + n1119 + w3_5 * X4_20;
-    let w4_t5 = n1130 + w3_3 * X4_20;
+    let w4_2 = w3_0 * X4_20 + n1113;
+    let w4_t3 = n1117 + n1119 + n1122;
+    let w4_t4 = 0.39225 * w3_0;
+    let w4_4 = w3_4 - w4_t4;
+    let w4_t5 = 0.39225 * n1129 + n1131;
     let w4_5 = w4_t5 - w4_t6;
-    let wd4_t1 = qdr4 * (v4_t3 - v4_t2);
-    let v5_5 = v4_5 + 0.093 * v4_0;
-    let w5_t3 = w4_t3 * X5_00 + 0.093 * n1616;
-    let w5_t4 = w4_4 * X5_01;
-    let w5_3 = w5_t4 - w5_t3;
-    let w5_5 = w4_5 + 0.093 * w4_0;
-    let n2063 = 0.09465 * (v5_1 * X6_00);
-    let w6_1 = qdr6 + w5_1;
-    let e6_1 = v6_1 - w6_1;
-    let f6_1_t2 = 0.5 * v6_1;
-    store(&a[238], qdr6);
-    store(&a[239], s6);
-    store(&a[393], v4_5);
-    store(&a[398], w4_t3);
-    store(&a[402], w4_t5);
-    store(&a[404], w4_5);
-    store(&a[406], wd4_t1);
-    store(&a[503], v5_5);
-    store(&a[511], w5_t3);
-    store(&a[512], w5_t4);
-    store(&a[513], w5_3);
-    store(&a[515], w5_5);
-    store(&a[609], n2063);
-    store(&a[622], w6_1);
-    store(&a[630], e6_1);
-    store(&a[634], f6_1_t2);
-}
-/// Task 27 `qddr_5+wd_4..6+…`: 29 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[10]);
-    let qd_d5 = load(&a[22]);
-    let qdd_d5 = load(&a[28]);
-    let lambda5 = load(&a[34]);
-    let a5_4 = load(&a[145]);
-    let qdr4 = load(&a[236]);
-    let qdr5 = load(&a[237]);
-    let qdr6 = load(&a[238]);
-    let wd3_0 = load(&a[328]);
-    let wd3_2 = load(&a[329]);
-    let sin_q4 = load(&a[386]);
-    let X4_20 = load(&a[387]);
-    let v4_2 = load(&a[389]);
-    let wd4_t2 = load(&a[407]);
-    let wd4_t4 = load(&a[411]);
-    let wd4_1 = load(&a[412]);
-    let wd4_2 = load(&a[414]);
-    let X5_01 = load(&a[493]);
-    let X5_00 = load(&a[494]);
-    let v5_1 = load(&a[496]);
-    let wd5_t1 = load(&a[517]);
-    let n1647 = load(&a[518]);
-    let n1779 = load(&a[564]);
-    let X6_20 = load(&a[603]);
-    let X6_00 = load(&a[604]);
-    let v6_0 = load(&a[606]);
-    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let n1157 = wd3_0 * X4_20 - wd3_2 * sin_q4;
     let wd4_t5 = qdr4 * v4_2 + (wd3_0 * sin_q4 + wd3_2 * X4_20);
-    let wd4_5 = wd4_t4 - wd4_t2;
-    let wd5_t2 = wd4_t5 * X5_01 + wd4_1 * X5_00;
-    let wd5_t3 = 0.093 * wd4_t5;
-    let wd5_5 = wd4_5 - wd5_t3;
-    let wd5_2 = qddr5 + wd4_2;
-    let wd5_0 = qdr5 * v5_1 + (n1647 - wd4_t5 * X5_00);
-    let wd5_1 = wd5_t2 - wd5_t1;
-    let f5_4_1 = wd5_0 + n1779;
-    let n1883 = wd5_t3 - wd4_5;
-    let wd6_t5 = 0.09465 * wd5_0;
-    let wd6_2 = qdr6 * v6_0 + (wd5_0 * X6_20 + wd5_2 * X6_00);
-    let n2625 = a5_4 * f5_4_1;
-    store(&a[413], wd4_t5);
-    store(&a[416], wd4_5);
-    store(&a[519], wd5_t2);
-    store(&a[522], wd5_5);
-    store(&a[523], wd5_2);
-    store(&a[524], wd5_0);
-    store(&a[525], wd5_1);
-    store(&a[566], f5_4_1);
-    store(&a[581], n1883);
-    store(&a[625], wd6_t5);
-    store(&a[627], wd6_2);
-    store(&a[722], n2625);
+    let e4_2 = v4_2 - w4_2;
+    let f4_1_t3 = 0.5 * v4_2;
+    let f4_1_t8 = w4_t6 - w4_t5;
+    let f4_1_t9 = w4_t4 - w3_4;
+    let n1297 = w4_2 * f4_1_t3;
+    let n1618 = w4_t3 * X5_00;
+    let w5_t4 = w4_4 * X5_01;
+    let w5_4 = 0.093 * (w4_2 * X5_01) + w4_t3 * X5_01 + w4_4 * X5_00;
+    let n1649 = wd4_t5 * X5_01;
+    store(&a[332], wd3_0);
+    store(&a[333], wd3_2);
+    store(&a[414], v4_t2);
+    store(&a[415], v4_t3);
+    store(&a[416], v4_5);
+    store(&a[422], w4_2);
+    store(&a[426], w4_t3);
+    store(&a[427], w4_4);
+    store(&a[431], w4_5);
+    store(&a[433], n1157);
+    store(&a[439], wd4_t5);
+    store(&a[445], e4_2);
+    store(&a[451], f4_1_t3);
+    store(&a[456], f4_1_t8);
+    store(&a[457], f4_1_t9);
+    store(&a[480], n1297);
+    store(&a[538], n1618);
+    store(&a[540], w5_t4);
+    store(&a[542], w5_4);
+    store(&a[545], n1649);
 }
-/// Task 28 `f_3^2,4..5,7,4^8+wd_4..5`: 25 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr5 = load(&a[237]);
-    let wd2_0 = load(&a[249]);
-    let wd3_0 = load(&a[328]);
-    let wd3_3 = load(&a[330]);
-    let wd3_5 = load(&a[331]);
-    let f3_1_t8 = load(&a[341]);
-    let f3_1_t9 = load(&a[342]);
-    let sin_q4 = load(&a[386]);
-    let X4_20 = load(&a[387]);
-    let wd4_t1 = load(&a[406]);
-    let n1158 = load(&a[408]);
-    let wd4_2 = load(&a[414]);
-    let X5_01 = load(&a[493]);
-    let X5_00 = load(&a[494]);
-    let v5_t1 = load(&a[498]);
-    let v5_t2 = load(&a[499]);
-    let f3_2_0 = f3_1_t8 - f3_1_t9;
+/// Task 20 `qddr_5..6+f_3^3..5,7,4^9,5^7+wd_4..6+…`: 27 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    let qd5 = load(&a[10]);
+    let qd6 = load(&a[11]);
+    let qd_d5 = load(&a[22]);
+    let qd_d6 = load(&a[23]);
+    let qdd_d5 = load(&a[28]);
+    let qdd_d6 = load(&a[29]);
+    let lambda5 = load(&a[34]);
+    let lambda6 = load(&a[35]);
+    let a3_5 = load(&a[126]);
+    let qdr4 = load(&a[234]);
+    let qdr5 = load(&a[235]);
+    let wd2_0 = load(&a[244]);
+    let wd3_0 = load(&a[332]);
+    let e3_1 = load(&a[337]);
+    let f3_1_t8 = load(&a[348]);
+    let f3_1_t9 = load(&a[349]);
+    let v4_0 = load(&a[408]);
+    let n1157 = load(&a[433]);
+    let wd4_1 = load(&a[438]);
+    let X5_00 = load(&a[523]);
+    let v5_0 = load(&a[525]);
+    let n1649 = load(&a[545]);
+    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let f3_3_0 = f3_1_t9 - f3_1_t8;
     let f3_4_1 = wd3_0 + 2.0 * f3_1_t9;
+    let n819 = e3_1 * f3_4_1;
     let f3_5_2 = wd3_0 + 2.0 * f3_1_t8;
     let f3_7_t3 = 0.425 * wd2_0;
-    let wd4_t3 = wd3_3 * sin_q4 + 0.39225 * n1158 + wd3_5 * X4_20;
     let wd4_4 = -0.39225 * wd3_0 - f3_7_t3;
+    let wd4_2 = qdr4 * v4_0 + n1157;
+    let n1511 = f3_7_t3 + 0.39225 * wd3_0;
+    let wd5_t1 = qdr5 * v5_0;
+    let wd5_t2 = n1649 + wd4_1 * X5_00;
+    let wd5_2 = qddr5 + wd4_2;
+    let wd5_1 = wd5_t2 - wd5_t1;
+    let n1884 = wd5_t1 - wd5_t2;
+    let wd6_1 = qddr6 + wd5_1;
+    let n2848 = a3_5 * f3_5_2;
+    store(&a[361], f3_3_0);
+    store(&a[370], f3_4_1);
+    store(&a[371], n819);
+    store(&a[375], f3_5_2);
+    store(&a[382], f3_7_t3);
+    store(&a[435], wd4_4);
+    store(&a[440], wd4_2);
+    store(&a[512], n1511);
+    store(&a[548], wd5_2);
+    store(&a[550], wd5_1);
+    store(&a[600], n1884);
+    store(&a[645], wd6_1);
+    store(&a[801], n2848);
+}
+/// Task 21 `wd_3..4+…`: 30 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let qddr2 = load(&a[231]);
+    let qdr4 = load(&a[234]);
+    let X3_20 = load(&a[300]);
+    let X3_00 = load(&a[301]);
+    let wd3_t1 = load(&a[318]);
+    let n671 = load(&a[319]);
+    let wd3_t2 = load(&a[320]);
+    let wd3_t3 = load(&a[321]);
+    let wd3_t5 = load(&a[323]);
+    let n679 = load(&a[325]);
+    let n686 = load(&a[326]);
+    let n688 = load(&a[327]);
+    let n700 = load(&a[329]);
+    let n702 = load(&a[330]);
+    let sin_q4 = load(&a[406]);
+    let X4_20 = load(&a[407]);
+    let v4_t2 = load(&a[414]);
+    let v4_t3 = load(&a[415]);
+    let n1162 = load(&a[434]);
+    let n1171 = load(&a[436]);
+    let wd3_t6 = n679 + 0.425 * (qddr2 * X3_00) - 0.1197 * wd3_t5 + n686 - n688;
+    let wd3_3 = wd3_t6 - wd3_t1;
+    let wd3_5 = n671
+        + (0.425 * (qddr2 * X3_20) - 0.1197 * wd3_t2 - 0.1197 * wd3_t3 + n700 + n702);
+    let wd4_t1 = qdr4 * (v4_t3 - v4_t2);
+    let wd4_t3 = wd3_3 * sin_q4 + n1162 + wd3_5 * X4_20;
+    let wd4_t4 = 0.39225 * n1171 + wd3_3 * X4_20 - wd3_5 * sin_q4;
     let wd4_3 = wd4_t1 - wd4_t3;
     let n1454 = wd4_t3 - wd4_t1;
-    let n1654 = wd4_3 * X5_00;
-    let wd5_4 = qdr5 * (v5_t1 - v5_t2)
-        + (0.093 * (wd4_2 * X5_01) - wd4_3 * X5_01 + wd4_4 * X5_00);
-    store(&a[354], f3_2_0);
-    store(&a[360], f3_4_1);
-    store(&a[364], f3_5_2);
-    store(&a[370], f3_7_t3);
-    store(&a[409], wd4_4);
-    store(&a[415], wd4_3);
-    store(&a[474], n1454);
-    store(&a[521], n1654);
-    store(&a[527], wd5_4);
+    store(&a[328], wd3_t6);
+    store(&a[334], wd3_3);
+    store(&a[335], wd3_5);
+    store(&a[437], wd4_t4);
+    store(&a[441], wd4_3);
+    store(&a[503], n1454);
 }
-/// Task 29 `f_3^1,7..10,4^9+F_3`: 45 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 22 `f_3^1,3..9+…`: 31 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_7 = load(&a[128]);
     let a3_8 = load(&a[129]);
-    let a3_9 = load(&a[130]);
-    let a3_10 = load(&a[131]);
-    let v3_3 = load(&a[307]);
-    let w3_0 = load(&a[314]);
-    let w3_t5 = load(&a[317]);
-    let w3_1 = load(&a[321]);
-    let wd3_t1 = load(&a[322]);
-    let wd3_t6 = load(&a[325]);
-    let wd3_0 = load(&a[328]);
-    let wd3_3 = load(&a[330]);
-    let wd3_5 = load(&a[331]);
-    let f3_1_t5 = load(&a[338]);
-    let f3_1_t6 = load(&a[339]);
-    let f3_1_t7 = load(&a[340]);
-    let n733 = load(&a[343]);
-    let f3_1_t15 = load(&a[348]);
-    let f3_1_t16 = load(&a[349]);
-    let f3_7_t3 = load(&a[370]);
-    let n2840 = load(&a[769]);
-    let f3_1_t4 = 0.5 * v3_3;
-    let f3_1_t14 = w3_t5 * f3_1_t5;
-    let f3_1_0 = wd3_0 + n733;
-    let f3_7_t1 = 2.0 * (w3_1 * f3_1_t4);
-    let f3_7_t2 = 2.0 * (w3_t5 * f3_1_t4);
-    let f3_7_1 = f3_1_t5 * f3_1_t7 + (f3_7_t1 - f3_1_t16) - wd3_5;
-    let f3_7_2 = f3_1_t15 - f3_7_t2 - w3_0 * f3_1_t6 - f3_7_t3;
-    let f3_9_2 = w3_0 * f3_1_t4 + f3_1_t4 * f3_1_t7;
-    let f3_8_t1 = 2.0 * (w3_1 * f3_1_t6);
-    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 - f3_7_t1);
-    let f3_8_2 = -2.0 * f3_1_t14 - f3_8_t1 + (wd3_t1 - wd3_t6);
-    let f3_9_t1 = 2.0 * f3_1_t15;
-    let f3_9_0 = f3_7_t3 + (f3_7_t2 - f3_9_t1);
-    let f3_9_1 = wd3_3 + (2.0 * f3_1_t14 + f3_8_t1);
-    let f3_10_4 = f3_9_t1 - f3_7_t2 - f3_7_t3;
-    let n1511 = f3_7_t3 + 0.39225 * wd3_0;
-    let n2856 = a3_9 * f3_9_1;
-    let n2862 = a3_10 * f3_9_1;
-    let n2863 = a3_10 * f3_10_4;
-    let n2864 = a3_10 * f3_8_0;
-    let n2888 = a3_9 * f3_9_0 + (n2840 + a3_8 * f3_8_0);
-    store(&a[352], f3_1_0);
-    store(&a[369], f3_7_1);
-    store(&a[371], f3_7_2);
-    store(&a[374], f3_9_2);
-    store(&a[377], f3_8_0);
-    store(&a[378], f3_8_2);
-    store(&a[382], f3_9_0);
-    store(&a[383], f3_9_1);
-    store(&a[385], f3_10_4);
-    store(&a[482], n1511);
-    store(&a[773], n2856);
-    store(&a[775], n2862);
-    store(&a[776], n2863);
-    store(&a[777], n2864);
-    store(&a[784], n2888);
+    let v3_4 = load(&a[306]);
+    let w3_4 = load(&a[313]);
+    let w3_1 = load(&a[315]);
+    let wd3_2 = load(&a[333]);
+    let e3_3 = load(&a[339]);
+    let f3_1_t1 = load(&a[342]);
+    let f3_1_t2 = load(&a[343]);
+    let f3_1_t7 = load(&a[347]);
+    let f3_1_t13 = load(&a[352]);
+    let f3_4_t1 = load(&a[364]);
+    let f3_4_t2 = load(&a[365]);
+    let f3_5_t2 = load(&a[372]);
+    let e3_4 = v3_4 - w3_4;
+    let f3_1_t12 = w3_1 * f3_1_t1;
+    let f3_2_2 = f3_1_t12 + f3_1_t13;
+    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
+    let f3_4_t3 = 2.0 * f3_4_t1;
+    let f3_5_t1 = f3_1_t1 * f3_1_t7;
+    let f3_5_1 = f3_5_t1 - (f3_4_t2 + f3_5_t2);
+    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
+    let f3_6_t1 = f3_1_t2 * f3_1_t7;
+    let f3_6_0 = f3_4_t3 + f3_5_t2;
+    let f3_6_t2 = 2.0 * f3_1_t12;
+    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
+    let f3_7_3 = f3_5_t2 - f3_4_t3;
+    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
+    let n920 = e3_3 * f3_7_3;
+    let f3_8_4 = f3_5_t1 + (f3_5_t2 - f3_4_t2);
+    let f3_8_3 = f3_6_t2 - wd3_2;
+    let n980 = e3_3 * f3_8_3;
+    let n982 = e3_4 * f3_8_4;
+    let f3_9_5 = f3_5_t1 + (-2.0 * f3_4_t1 - f3_4_t2);
+    let n2860 = a3_7 * f3_7_3;
+    let n2869 = a3_8 * f3_8_3;
+    store(&a[340], e3_4);
+    store(&a[358], f3_2_2);
+    store(&a[363], f3_3_2);
+    store(&a[366], f3_4_t3);
+    store(&a[373], f3_5_1);
+    store(&a[374], f3_5_0);
+    store(&a[376], f3_6_0);
+    store(&a[379], f3_6_1);
+    store(&a[384], f3_7_4);
+    store(&a[387], n920);
+    store(&a[390], f3_8_4);
+    store(&a[394], n980);
+    store(&a[395], n982);
+    store(&a[396], f3_9_5);
+    store(&a[803], n2860);
+    store(&a[804], n2869);
 }
-/// Task 30 `f_3^1,3,5..8+adot_3^1,3..6+F_3`: 45 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_5 = load(&a[66]);
+/// Task 23 `f_3^1..2,7..8+adot_3^7..8+F_3`: 35 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     let a3_1 = load(&a[122]);
     let a3_2 = load(&a[123]);
     let a3_3 = load(&a[124]);
@@ -1104,162 +1028,45 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let a3_7 = load(&a[128]);
     let a3_8 = load(&a[129]);
     let a3_9 = load(&a[130]);
-    let w3_1 = load(&a[321]);
-    let wd3_2 = load(&a[329]);
-    let e3_0 = load(&a[332]);
-    let e3_1 = load(&a[333]);
-    let e3_2 = load(&a[334]);
-    let f3_1_t1 = load(&a[336]);
-    let f3_1_t2 = load(&a[337]);
-    let f3_1_t7 = load(&a[340]);
-    let f3_1_t13 = load(&a[347]);
-    let f3_4_2 = load(&a[358]);
-    let f3_4_1 = load(&a[360]);
-    let n833 = load(&a[363]);
-    let f3_5_2 = load(&a[364]);
-    let n2845 = load(&a[771]);
-    let f3_1_t12 = w3_1 * f3_1_t1;
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
-    let adot3_1_t1 = e3_2 * f3_2_2;
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    let n800 = e3_2 * f3_3_2;
-    let n821 = e3_2 * f3_4_2;
-    let f3_5_t1 = f3_1_t1 * f3_1_t7;
-    let f3_5_1 = f3_5_t1 - n833;
-    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
-    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
-    let f3_6_t1 = f3_1_t2 * f3_1_t7;
-    let f3_6_t2 = 2.0 * f3_1_t12;
-    let f3_6_1 = wd3_2 + (f3_6_t1 + (f3_1_t13 - f3_6_t2));
-    let n862 = e3_1 * f3_6_1;
-    let f3_7_4 = wd3_2 + (f3_1_t13 - f3_6_t1);
-    let f3_8_3 = f3_6_t2 - wd3_2;
-    let n2837 = a3_5 * f3_5_0;
-    let n2841 = a3_6 * f3_6_1;
-    let n2846 = a3_7 * f3_7_4;
-    let n2859 = a3_9 * f3_5_2;
-    let n2872 = a3_4 * f3_4_1 + a3_5 * f3_5_1;
-    let n2876 = a3_3 * f3_3_2 + (a3_2 * f3_2_2 - a3_1 * f3_2_2)
-        + (a3_4 * f3_4_2 + a3_5 * f3_5_2);
-    let n2882 = n2845 + a3_8 * f3_8_3;
-    store(&a[353], adot3_1_t1);
-    store(&a[357], n800);
-    store(&a[361], n821);
-    store(&a[362], f3_5_t1);
-    store(&a[367], n862);
-    store(&a[372], f3_7_4);
-    store(&a[379], f3_8_3);
-    store(&a[768], n2837);
-    store(&a[770], n2841);
-    store(&a[772], n2846);
-    store(&a[774], n2859);
-    store(&a[779], n2872);
-    store(&a[780], n2876);
-    store(&a[782], n2882);
-    store(&a[192], adot3_5);
+    let v3_4 = load(&a[306]);
+    let w3_0 = load(&a[310]);
+    let wd3_1 = load(&a[331]);
+    let wd3_5 = load(&a[335]);
+    let e3_0 = load(&a[336]);
+    let e3_1 = load(&a[337]);
+    let f3_1_t4 = load(&a[344]);
+    let f3_1_t7 = load(&a[347]);
+    let f3_1_t10 = load(&a[350]);
+    let f3_1_t11 = load(&a[351]);
+    let n765 = load(&a[355]);
+    let f3_1_1 = load(&a[357]);
+    let f3_3_1 = load(&a[362]);
+    let f3_4_1 = load(&a[370]);
+    let f3_5_1 = load(&a[373]);
+    let f3_6_1 = load(&a[379]);
+    let f3_1_t5 = 0.5 * v3_4;
+    let f3_1_t16 = w3_0 * f3_1_t5;
+    let f3_2_1 = wd3_1 + (f3_1_t11 - f3_1_t10);
+    let f3_7_t1 = 2.0 * n765;
+    let f3_7_1 = f3_1_t5 * f3_1_t7 + (f3_7_t1 - f3_1_t16) - wd3_5;
+    let n917 = e3_1 * f3_7_1;
+    let f3_9_2 = w3_0 * f3_1_t4 + f3_1_t4 * f3_1_t7;
+    let f3_8_0 = wd3_5 + (2.0 * f3_1_t16 - f3_7_t1);
+    let n977 = e3_0 * f3_8_0 - e3_1 * f3_9_2;
+    let n2873 = a3_1 * f3_1_1 + a3_2 * f3_2_1 + a3_3 * f3_3_1 + a3_4 * f3_4_1
+        + a3_5 * f3_5_1 + a3_6 * f3_6_1 + a3_7 * f3_7_1 - a3_8 * f3_9_2;
+    let n2880 = a3_9 * f3_9_2;
+    store(&a[345], f3_1_t5);
+    store(&a[360], f3_2_1);
+    store(&a[386], n917);
+    store(&a[389], f3_9_2);
+    store(&a[391], f3_8_0);
+    store(&a[392], n977);
+    store(&a[805], n2873);
+    store(&a[806], n2880);
 }
-/// Task 31 `f_3^3..4,6..9+F_3`: 22 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let a3_7 = load(&a[128]);
-    let a3_8 = load(&a[129]);
-    let a3_9 = load(&a[130]);
-    let wd3_1 = load(&a[327]);
-    let f3_1_t10 = load(&a[344]);
-    let f3_1_t11 = load(&a[345]);
-    let f3_1_t17 = load(&a[350]);
-    let f3_4_1 = load(&a[360]);
-    let f3_5_t1 = load(&a[362]);
-    let n958 = load(&a[375]);
-    let n1004 = load(&a[380]);
-    let n2846 = load(&a[772]);
-    let n2862 = load(&a[775]);
-    let n2864 = load(&a[777]);
-    let n2882 = load(&a[782]);
-    let f3_3_1 = f3_1_t10 + f3_1_t11;
-    let n814 = f3_1_t11 - f3_1_t17;
-    let f3_6_t3 = 2.0 * f3_1_t10;
-    let f3_6_2 = wd3_1 + (f3_1_t17 + (f3_1_t11 - f3_6_t3));
-    let f3_7_5 = f3_1_t17 - f3_1_t11 - wd3_1;
-    let f3_8_4 = f3_5_t1 + n958;
-    let f3_9_5 = f3_5_t1 + n1004;
-    let f3_9_3 = wd3_1 - f3_6_t3;
-    let n2883 = n2846 + a3_8 * f3_8_4;
-    let n2891 = n2882 + (a3_9 * f3_9_3 + n2862);
-    let n2893 = a3_7 * f3_7_5 + a3_8 * f3_4_1 + (a3_9 * f3_9_5 + n2864);
-    store(&a[355], f3_3_1);
-    store(&a[359], n814);
-    store(&a[365], f3_6_2);
-    store(&a[373], f3_7_5);
-    store(&a[376], f3_8_4);
-    store(&a[381], f3_9_5);
-    store(&a[384], f3_9_3);
-    store(&a[783], n2883);
-    store(&a[785], n2891);
-    store(&a[786], n2893);
-}
-/// Task 32 `adot_3^1,6..10+…`: 57 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_1 = load(&a[62]);
-    let p3_6 = load(&a[67]);
-    let p3_7 = load(&a[68]);
-    let p3_8 = load(&a[69]);
-    let p3_9 = load(&a[70]);
-    let p3_10 = load(&a[71]);
-    let v3_3 = load(&a[307]);
-    let v3_4 = load(&a[308]);
-    let w3_3 = load(&a[318]);
-    let w3_4 = load(&a[319]);
-    let e3_0 = load(&a[332]);
-    let e3_1 = load(&a[333]);
-    let e3_2 = load(&a[334]);
-    let e3_5 = load(&a[335]);
-    let f3_1_1 = load(&a[351]);
-    let f3_1_0 = load(&a[352]);
-    let adot3_1_t1 = load(&a[353]);
-    let f3_4_1 = load(&a[360]);
-    let f3_5_2 = load(&a[364]);
-    let f3_6_2 = load(&a[365]);
-    let n861 = load(&a[366]);
-    let n862 = load(&a[367]);
-    let f3_7_3 = load(&a[368]);
-    let f3_7_1 = load(&a[369]);
-    let f3_7_2 = load(&a[371]);
-    let f3_7_4 = load(&a[372]);
-    let f3_7_5 = load(&a[373]);
-    let f3_9_2 = load(&a[374]);
-    let f3_8_4 = load(&a[376]);
-    let f3_8_0 = load(&a[377]);
-    let f3_8_2 = load(&a[378]);
-    let f3_8_3 = load(&a[379]);
-    let f3_9_5 = load(&a[381]);
-    let f3_9_0 = load(&a[382]);
-    let f3_9_1 = load(&a[383]);
-    let f3_9_3 = load(&a[384]);
-    let f3_10_4 = load(&a[385]);
-    let e3_3 = v3_3 - w3_3;
-    let e3_4 = v3_4 - w3_4;
-    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + e3_1 * f3_1_1 - adot3_1_t1));
-    let adot3_6 = -(p3_6 * (n861 + n862 + e3_2 * f3_6_2));
-    let adot3_7 = -(p3_7
-        * (e3_1 * f3_7_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_7_4
-            + e3_5 * f3_7_5));
-    let adot3_8 = -(p3_8
-        * (e3_0 * f3_8_0 - e3_1 * f3_9_2 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4
-            + e3_5 * f3_4_1));
-    let adot3_9 = -(p3_9
-        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_2 * f3_9_2 + e3_3 * f3_9_3 - e3_4 * f3_5_2
-            + e3_5 * f3_9_5));
-    let adot3_10 = -(p3_10 * (e3_3 * f3_9_1 + e3_4 * f3_10_4 + e3_5 * f3_8_0));
-    store(&a[188], adot3_1);
-    store(&a[193], adot3_6);
-    store(&a[194], adot3_7);
-    store(&a[195], adot3_8);
-    store(&a[196], adot3_9);
-    store(&a[197], adot3_10);
-}
-/// Task 33 `adot_3^2..4+F_3+…`: 43 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_2 = load(&a[63]);
+/// Task 24 `adot_3^3..4,7,9+f_3^4,6..7,9..10+F_3`: 46 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     let p3_3 = load(&a[64]);
     let p3_4 = load(&a[65]);
     let a3_1 = load(&a[122]);
@@ -1270,775 +1077,745 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let a3_7 = load(&a[128]);
     let a3_8 = load(&a[129]);
     let a3_9 = load(&a[130]);
-    let wd3_1 = load(&a[327]);
-    let e3_0 = load(&a[332]);
-    let e3_1 = load(&a[333]);
-    let n737 = load(&a[346]);
-    let f3_1_0 = load(&a[352]);
-    let adot3_1_t1 = load(&a[353]);
-    let f3_2_0 = load(&a[354]);
-    let f3_3_1 = load(&a[355]);
-    let n797 = load(&a[356]);
-    let n800 = load(&a[357]);
-    let n814 = load(&a[359]);
-    let f3_4_1 = load(&a[360]);
-    let n821 = load(&a[361]);
-    let f3_6_2 = load(&a[365]);
-    let f3_7_1 = load(&a[369]);
-    let f3_7_2 = load(&a[371]);
-    let f3_9_2 = load(&a[374]);
-    let f3_8_2 = load(&a[378]);
-    let n2825 = load(&a[766]);
-    let n2831 = load(&a[767]);
-    let n2837 = load(&a[768]);
-    let n2841 = load(&a[770]);
-    let n2876 = load(&a[780]);
-    let n2888 = load(&a[784]);
-    let f3_2_1 = wd3_1 + n737;
-    let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_0 * f3_2_0 + e3_1 * f3_2_1)));
-    let adot3_3 = -(p3_3 * (n797 + e3_1 * f3_3_1 + n800));
+    let a3_10 = load(&a[131]);
+    let wd3_1 = load(&a[331]);
+    let e3_0 = load(&a[336]);
+    let e3_1 = load(&a[337]);
+    let e3_2 = load(&a[338]);
+    let e3_5 = load(&a[341]);
+    let f3_1_t11 = load(&a[351]);
+    let n755 = load(&a[353]);
+    let f3_1_t15 = load(&a[354]);
+    let f3_1_t17 = load(&a[356]);
+    let f3_2_2 = load(&a[358]);
+    let f3_3_0 = load(&a[361]);
+    let f3_3_1 = load(&a[362]);
+    let f3_3_2 = load(&a[363]);
+    let f3_4_t3 = load(&a[366]);
+    let n812 = load(&a[367]);
+    let n814 = load(&a[368]);
+    let n819 = load(&a[371]);
+    let f3_5_2 = load(&a[375]);
+    let n857 = load(&a[378]);
+    let n890 = load(&a[381]);
+    let f3_7_t3 = load(&a[382]);
+    let f3_7_4 = load(&a[384]);
+    let f3_8_4 = load(&a[390]);
+    let f3_9_t1 = load(&a[397]);
+    let n2848 = load(&a[801]);
+    let adot3_3 = -(p3_3 * (e3_0 * f3_3_0 + e3_1 * f3_3_1 + e3_2 * f3_3_2));
+    let f3_4_2 = n812 - f3_4_t3;
     let f3_4_0 = wd3_1 + n814;
-    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + n821));
-    let n2869 = a3_3 * f3_3_1 + (n2825 + a3_2 * f3_2_1);
-    let n2880 = n2841 + a3_7 * f3_7_1 - a3_8 * f3_9_2;
-    let n2894 = n2831 + (a3_1 * f3_1_0 + a3_2 * f3_2_0) + (a3_4 * f3_4_0 + n2837)
-        + n2888;
-    let n2896 = n2876
-        + (a3_9 * f3_9_2 + (a3_8 * f3_8_2 + (a3_6 * f3_6_2 + a3_7 * f3_7_2)));
-    store(&a[778], n2869);
-    store(&a[781], n2880);
-    store(&a[787], n2894);
-    store(&a[788], n2896);
-    store(&a[189], adot3_2);
+    let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + n819 + e3_2 * f3_4_2));
+    let f3_6_2 = wd3_1 + (f3_1_t17 + n857);
+    let f3_7_t2 = 2.0 * n755;
+    let f3_7_2 = f3_1_t15 - f3_7_t2 - n890 - f3_7_t3;
+    let f3_7_5 = f3_1_t17 - f3_1_t11 - wd3_1;
+    let n924 = e3_5 * f3_7_5;
+    let f3_9_0 = f3_7_t3 + (f3_7_t2 - f3_9_t1);
+    let n1017 = e3_0 * f3_9_0;
+    let f3_10_4 = f3_9_t1 - f3_7_t2 - f3_7_t3;
+    let n2857 = a3_2 * f3_2_2 - a3_1 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2 + n2848
+        + a3_6 * f3_6_2;
+    let n2895 = a3_7 * f3_7_4 + a3_8 * f3_8_4 - a3_9 * f3_5_2 + a3_10 * f3_10_4;
+    store(&a[369], f3_4_0);
+    store(&a[380], f3_6_2);
+    store(&a[383], f3_7_2);
+    store(&a[385], f3_7_5);
+    store(&a[388], n924);
+    store(&a[398], f3_9_0);
+    store(&a[401], n1017);
+    store(&a[404], f3_10_4);
+    store(&a[802], n2857);
+    store(&a[810], n2895);
     store(&a[190], adot3_3);
     store(&a[191], adot3_4);
 }
-/// Task 34 `f_4^1,4..5,7..10+…`: 29 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let w3_4 = load(&a[319]);
-    let v4_2 = load(&a[389]);
-    let v4_t1 = load(&a[390]);
-    let v4_4 = load(&a[392]);
-    let v4_5 = load(&a[393]);
-    let w4_2 = load(&a[396]);
-    let w4_t4 = load(&a[399]);
-    let w4_4 = load(&a[400]);
-    let w4_t5 = load(&a[402]);
-    let w4_t6 = load(&a[403]);
-    let w4_5 = load(&a[404]);
-    let w4_1 = load(&a[405]);
-    let f4_1_t1 = load(&a[422]);
-    let f4_1_t2 = load(&a[423]);
-    let f4_4_t2 = load(&a[445]);
-    let v4_3 = -v4_t1;
-    let f4_1_t3 = 0.5 * v4_2;
+/// Task 25 `adot_3^1..2,5..6+F_3+…`: 51 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_1 = load(&a[62]);
+    let p3_2 = load(&a[63]);
+    let p3_5 = load(&a[66]);
+    let p3_6 = load(&a[67]);
+    let a3_1 = load(&a[122]);
+    let a3_2 = load(&a[123]);
+    let a3_3 = load(&a[124]);
+    let a3_4 = load(&a[125]);
+    let a3_5 = load(&a[126]);
+    let a3_6 = load(&a[127]);
+    let a3_7 = load(&a[128]);
+    let a3_8 = load(&a[129]);
+    let a3_9 = load(&a[130]);
+    let a3_10 = load(&a[131]);
+    let wd3_0 = load(&a[332]);
+    let e3_0 = load(&a[336]);
+    let e3_1 = load(&a[337]);
+    let e3_2 = load(&a[338]);
+    let f3_1_t8 = load(&a[348]);
+    let f3_1_t9 = load(&a[349]);
+    let f3_2_2 = load(&a[358]);
+    let n777 = load(&a[359]);
+    let f3_2_1 = load(&a[360]);
+    let f3_3_0 = load(&a[361]);
+    let f3_4_0 = load(&a[369]);
+    let f3_4_1 = load(&a[370]);
+    let f3_5_1 = load(&a[373]);
+    let f3_5_0 = load(&a[374]);
+    let f3_5_2 = load(&a[375]);
+    let f3_6_0 = load(&a[376]);
+    let f3_6_1 = load(&a[379]);
+    let f3_6_2 = load(&a[380]);
+    let f3_7_5 = load(&a[385]);
+    let f3_8_0 = load(&a[391]);
+    let f3_9_5 = load(&a[396]);
+    let f3_9_0 = load(&a[398]);
+    let f3_1_0 = wd3_0 + (f3_1_t8 + f3_1_t9);
+    let adot3_1_t1 = e3_2 * f3_2_2;
+    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + n777 - adot3_1_t1));
+    let f3_2_0 = f3_1_t8 - f3_1_t9;
+    let adot3_2 = -(p3_2 * (adot3_1_t1 + (e3_0 * f3_2_0 + e3_1 * f3_2_1)));
+    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
+    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
+    let n2885 = a3_1 * f3_1_0 + a3_2 * f3_2_0 + a3_3 * f3_3_0 + a3_4 * f3_4_0
+        + a3_5 * f3_5_0 + a3_6 * f3_6_0 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
+    let n2896 = a3_7 * f3_7_5 + a3_8 * f3_4_1 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
+    store(&a[807], n2885);
+    store(&a[811], n2896);
+    store(&a[188], adot3_1);
+    store(&a[189], adot3_2);
+    store(&a[192], adot3_5);
+    store(&a[193], adot3_6);
+}
+/// Task 26 `f_3^1,8..9+adot_3^7..10+F_3`: 37 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_7 = load(&a[68]);
+    let a3_7 = load(&a[128]);
+    let a3_8 = load(&a[129]);
+    let a3_9 = load(&a[130]);
+    let a3_10 = load(&a[131]);
+    let w3_t5 = load(&a[311]);
+    let w3_1 = load(&a[315]);
+    let wd3_t1 = load(&a[318]);
+    let wd3_t6 = load(&a[328]);
+    let wd3_1 = load(&a[331]);
+    let wd3_3 = load(&a[334]);
+    let e3_1 = load(&a[337]);
+    let e3_2 = load(&a[338]);
+    let e3_4 = load(&a[340]);
+    let f3_1_t5 = load(&a[345]);
+    let f3_1_t6 = load(&a[346]);
+    let f3_5_2 = load(&a[375]);
+    let f3_6_t3 = load(&a[377]);
+    let f3_7_2 = load(&a[383]);
+    let f3_7_4 = load(&a[384]);
+    let n917 = load(&a[386]);
+    let n920 = load(&a[387]);
+    let n924 = load(&a[388]);
+    let f3_9_2 = load(&a[389]);
+    let n977 = load(&a[392]);
+    let n1017 = load(&a[401]);
+    let f3_10_4 = load(&a[404]);
+    let n2857 = load(&a[802]);
+    let n2860 = load(&a[803]);
+    let n2869 = load(&a[804]);
+    let n2880 = load(&a[806]);
+    let f3_1_t14 = w3_t5 * f3_1_t5;
+    let adot3_7 = -(p3_7 * (n917 + e3_2 * f3_7_2 + n920 + e3_4 * f3_7_4 + n924));
+    let f3_8_t1 = 2.0 * (w3_1 * f3_1_t6);
+    let f3_8_2 = -2.0 * f3_1_t14 - f3_8_t1 + (wd3_t1 - wd3_t6);
+    let n979 = n977 + e3_2 * f3_8_2;
+    let f3_9_1 = wd3_3 + (2.0 * f3_1_t14 + f3_8_t1);
+    let f3_9_3 = wd3_1 - f3_6_t3;
+    let n1021 = n1017 + e3_1 * f3_9_1 + e3_2 * f3_9_2;
+    let n1024 = e3_4 * f3_5_2;
+    let n1063 = e3_4 * f3_10_4;
+    let n2887 = n2857 + a3_7 * f3_7_2 + a3_8 * f3_8_2 + n2880;
+    let n2894 = n2860 + n2869 + a3_9 * f3_9_3 + a3_10 * f3_9_1;
+    store(&a[393], n979);
+    store(&a[399], f3_9_1);
+    store(&a[400], f3_9_3);
+    store(&a[402], n1021);
+    store(&a[403], n1024);
+    store(&a[405], n1063);
+    store(&a[808], n2887);
+    store(&a[809], n2894);
+    store(&a[194], adot3_7);
+}
+/// Task 27 `adot_3^8..10`: 19 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_8 = load(&a[69]);
+    let p3_9 = load(&a[70]);
+    let p3_10 = load(&a[71]);
+    let e3_3 = load(&a[339]);
+    let e3_5 = load(&a[341]);
+    let f3_4_1 = load(&a[370]);
+    let f3_8_0 = load(&a[391]);
+    let n979 = load(&a[393]);
+    let n980 = load(&a[394]);
+    let n982 = load(&a[395]);
+    let f3_9_5 = load(&a[396]);
+    let f3_9_1 = load(&a[399]);
+    let f3_9_3 = load(&a[400]);
+    let n1021 = load(&a[402]);
+    let n1024 = load(&a[403]);
+    let n1063 = load(&a[405]);
+    let adot3_8 = -(p3_8 * (n979 + n980 + n982 + e3_5 * f3_4_1));
+    let adot3_9 = -(p3_9 * (n1021 + e3_3 * f3_9_3 - n1024 + e3_5 * f3_9_5));
+    let adot3_10 = -(p3_10 * (e3_3 * f3_9_1 + n1063 + e3_5 * f3_8_0));
+    store(&a[195], adot3_8);
+    store(&a[196], adot3_9);
+    store(&a[197], adot3_10);
+}
+/// Task 28 `f_4^1,4..8+…`: 27 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let v4_0 = load(&a[408]);
+    let v4_3 = load(&a[412]);
+    let v4_4 = load(&a[413]);
+    let v4_5 = load(&a[416]);
+    let v4_1 = load(&a[417]);
+    let w4_t1 = load(&a[418]);
+    let w4_t2 = load(&a[419]);
+    let w4_0 = load(&a[420]);
+    let w4_2 = load(&a[422]);
+    let w4_5 = load(&a[431]);
+    let w4_1 = load(&a[432]);
+    let wd4_t5 = load(&a[439]);
+    let f4_1_t8 = load(&a[456]);
+    let e4_0 = v4_0 - w4_0;
+    let f4_1_t1 = 0.5 * v4_0;
+    let f4_1_t2 = 0.5 * v4_1;
     let f4_1_t4 = 0.5 * v4_3;
     let f4_1_t5 = 0.5 * v4_4;
     let f4_1_t6 = 0.5 * v4_5;
-    let f4_1_t8 = w4_t6 - w4_t5;
-    let f4_1_t9 = w4_t4 - w3_4;
+    let f4_1_t7 = w4_t1 - w4_t2;
+    let f4_1_t10 = w4_2 * f4_1_t2;
+    let f4_1_t12 = w4_2 * f4_1_t1;
     let f4_1_t16 = f4_1_t2 * f4_1_t8;
     let n1221 = w4_2 * f4_1_t5;
     let n1224 = w4_1 * f4_1_t6;
-    let f4_1_t19 = f4_1_t1 * f4_1_t9;
+    let n1226 = w4_5 * f4_1_t1;
+    let n1229 = w4_2 * f4_1_t4;
+    let f4_1_t18 = f4_1_t6 * f4_1_t7;
+    let f4_1_t20 = w4_0 * f4_1_t5;
     let f4_4_t1 = w4_1 * f4_1_t2;
+    let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = 2.0 * f4_4_t1;
     let f4_4_t4 = -2.0 * f4_4_t1;
     let f4_4_2 = 2.0 * f4_4_t2 - f4_4_t3;
-    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
-    let n1303 = f4_5_t2 - f4_4_t2;
+    let f4_9_4 = wd4_t5 + 2.0 * f4_1_t10;
+    let f4_6_t1 = f4_1_t2 * f4_1_t7;
+    let f4_7_t2 = f4_1_t1 * f4_1_t8;
+    let f4_8_t1 = w4_5 * f4_1_t2;
+    store(&a[443], e4_0);
+    store(&a[449], f4_1_t1);
+    store(&a[450], f4_1_t2);
+    store(&a[452], f4_1_t4);
+    store(&a[453], f4_1_t5);
+    store(&a[454], f4_1_t6);
+    store(&a[455], f4_1_t7);
+    store(&a[458], f4_1_t10);
+    store(&a[459], f4_1_t12);
+    store(&a[460], f4_1_t16);
+    store(&a[461], n1221);
+    store(&a[462], n1224);
+    store(&a[463], n1226);
+    store(&a[464], n1229);
+    store(&a[465], f4_1_t18);
+    store(&a[466], f4_1_t20);
+    store(&a[474], f4_4_t2);
+    store(&a[475], f4_4_t3);
+    store(&a[476], f4_4_t4);
+    store(&a[477], f4_4_2);
+    store(&a[484], f4_9_4);
+    store(&a[485], f4_6_t1);
+    store(&a[490], f4_7_t2);
+    store(&a[499], f4_8_t1);
+}
+/// Task 29 `wd_4..6+f_4^1,5..9+F_4+…`: 35 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_6 = load(&a[137]);
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a4_10 = load(&a[141]);
+    let qdr4 = load(&a[234]);
+    let v4_t1 = load(&a[411]);
+    let w4_t3 = load(&a[426]);
+    let w4_4 = load(&a[427]);
+    let w4_1 = load(&a[432]);
+    let wd4_t4 = load(&a[437]);
+    let wd4_t5 = load(&a[439]);
+    let f4_1_t1 = load(&a[449]);
+    let f4_1_t4 = load(&a[452]);
+    let f4_1_t5 = load(&a[453]);
+    let f4_1_t7 = load(&a[455]);
+    let f4_1_t9 = load(&a[457]);
+    let f4_1_t20 = load(&a[466]);
+    let f4_4_t2 = load(&a[474]);
+    let f4_4_t3 = load(&a[475]);
+    let f4_4_t4 = load(&a[476]);
+    let n1297 = load(&a[480]);
+    let X6_20 = load(&a[616]);
+    let X6_00 = load(&a[617]);
+    let wd4_t2 = qdr4 * v4_t1;
+    let wd4_5 = wd4_t4 - wd4_t2;
+    let e4_3 = w4_t3 - v4_t1;
+    let f4_1_t19 = f4_1_t1 * f4_1_t9;
+    let f4_5_t1 = f4_1_t1 * f4_1_t7;
+    let f4_5_t2 = 2.0 * n1297;
+    let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
+    let f4_6_0 = f4_4_t3 - f4_5_t2;
     let f4_7_t1 = w4_4 * f4_1_t1;
     let f4_7_3 = f4_4_t4 - f4_5_t2;
     let f4_7_t3 = 2.0 * (w4_1 * f4_1_t4);
-    let f4_8_t2 = f4_1_t3 * f4_1_t9;
+    let n1380 = f4_1_t5 * f4_1_t7 + (f4_7_t3 - f4_1_t19 - f4_1_t20 - f4_7_t1);
+    let n1389 = wd4_t2 - wd4_t4;
+    let n1398 = e4_3 * f4_7_3;
     let n1437 = f4_4_t2 + f4_5_t2;
+    let f4_8_0 = wd4_5 + (f4_7_t1 + (f4_1_t19 - f4_7_t3 + 2.0 * f4_1_t20));
     let n1495 = f4_4_t4 - f4_4_t2;
-    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t8;
-    store(&a[424], f4_1_t3);
-    store(&a[425], f4_1_t4);
-    store(&a[426], f4_1_t5);
-    store(&a[427], f4_1_t6);
-    store(&a[429], f4_1_t8);
-    store(&a[430], f4_1_t9);
-    store(&a[436], f4_1_t16);
-    store(&a[437], n1221);
-    store(&a[438], n1224);
-    store(&a[439], f4_1_t19);
-    store(&a[446], f4_4_t3);
-    store(&a[447], f4_4_2);
-    store(&a[449], f4_5_t2);
-    store(&a[450], n1303);
-    store(&a[460], f4_7_t1);
-    store(&a[461], f4_7_3);
-    store(&a[462], f4_7_t3);
-    store(&a[471], f4_8_t2);
-    store(&a[473], n1437);
-    store(&a[480], n1495);
-    store(&a[488], f4_10_0);
+    let wd5_t3 = 0.093 * wd4_t5;
+    let wd5_5 = wd4_5 - wd5_t3;
+    let n2126 = wd5_5 * X6_20;
+    let n2136 = wd5_5 * X6_00;
+    let n2747 = a4_6 * f4_6_0;
+    let n2755 = a4_7 * f4_7_3;
+    let n2760 = a4_8 * f4_8_0;
+    let n2789 = a4_10 * f4_8_0;
+    store(&a[442], wd4_5);
+    store(&a[446], e4_3);
+    store(&a[481], f4_5_t1);
+    store(&a[482], f4_5_1);
+    store(&a[486], f4_6_0);
+    store(&a[491], n1380);
+    store(&a[492], n1389);
+    store(&a[497], n1398);
+    store(&a[501], n1437);
+    store(&a[504], f4_8_0);
+    store(&a[510], n1495);
+    store(&a[546], wd5_t3);
+    store(&a[547], wd5_5);
+    store(&a[640], n2126);
+    store(&a[644], n2136);
+    store(&a[784], n2747);
+    store(&a[785], n2755);
+    store(&a[786], n2760);
+    store(&a[793], n2789);
 }
-/// Task 35 `f_4^1,3,6..8+…`: 15 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let v4_2 = load(&a[389]);
-    let w4_0 = load(&a[395]);
-    let w4_2 = load(&a[396]);
-    let w4_1 = load(&a[405]);
-    let wd4_2 = load(&a[414]);
-    let f4_1_t1 = load(&a[422]);
-    let f4_1_t2 = load(&a[423]);
-    let f4_1_t3 = load(&a[424]);
-    let f4_1_t7 = load(&a[428]);
-    let e4_2 = v4_2 - w4_2;
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    let f4_1_t13 = f4_1_t3 * f4_1_t7;
-    let f4_1_t14 = w4_1 * f4_1_t1;
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    let f4_1_t21 = w4_0 * f4_1_t3;
-    let f4_3_2 = wd4_2 + (f4_1_t15 - f4_1_t14);
-    let f4_6_t1 = f4_1_t2 * f4_1_t7;
-    let f4_6_t2 = 2.0 * f4_1_t14;
-    let f4_6_t3 = 2.0 * f4_1_t12;
-    let n1388 = f4_1_t21 - f4_1_t13;
-    let f4_7_4 = wd4_2 + (f4_1_t15 - f4_6_t1);
-    let f4_8_3 = f4_6_t2 - wd4_2;
-    store(&a[419], e4_2);
-    store(&a[432], f4_1_t12);
-    store(&a[433], f4_1_t13);
-    store(&a[434], f4_1_t14);
-    store(&a[435], f4_1_t15);
-    store(&a[440], f4_1_t21);
-    store(&a[444], f4_3_2);
-    store(&a[454], f4_6_t1);
-    store(&a[455], f4_6_t2);
-    store(&a[456], f4_6_t3);
-    store(&a[463], n1388);
-    store(&a[466], f4_7_4);
-    store(&a[477], f4_8_3);
-}
-/// Task 36 `f_4^1..6+adot_4^1..4,6+F_4+…`: 59 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_3 = load(&a[74]);
-    let p4_4 = load(&a[75]);
+/// Task 30 `f_4^1..4,6..10+F_4+…`: 50 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_3 = load(&a[134]);
     let a4_4 = load(&a[135]);
-    let a4_5 = load(&a[136]);
-    let a4_6 = load(&a[137]);
     let a4_8 = load(&a[139]);
-    let v4_0 = load(&a[388]);
-    let v4_1 = load(&a[394]);
-    let w4_0 = load(&a[395]);
-    let w4_1 = load(&a[405]);
-    let wd4_1 = load(&a[412]);
-    let wd4_t5 = load(&a[413]);
-    let wd4_2 = load(&a[414]);
-    let e4_2 = load(&a[419]);
-    let f4_1_t3 = load(&a[424]);
-    let f4_1_t10 = load(&a[431]);
-    let f4_1_t12 = load(&a[432]);
-    let f4_1_t13 = load(&a[433]);
-    let f4_1_t15 = load(&a[435]);
-    let f4_1_t21 = load(&a[440]);
-    let f4_3_2 = load(&a[444]);
-    let f4_4_t3 = load(&a[446]);
-    let f4_4_2 = load(&a[447]);
-    let f4_5_t2 = load(&a[449]);
-    let f4_6_t1 = load(&a[454]);
-    let f4_6_t2 = load(&a[455]);
-    let e4_0 = v4_0 - w4_0;
-    let e4_1 = v4_1 - w4_1;
+    let w4_0 = load(&a[420]);
+    let w4_4 = load(&a[427]);
+    let w4_1 = load(&a[432]);
+    let wd4_1 = load(&a[438]);
+    let wd4_t5 = load(&a[439]);
+    let e4_0 = load(&a[443]);
+    let f4_1_t3 = load(&a[451]);
+    let f4_1_t7 = load(&a[455]);
+    let f4_1_t10 = load(&a[458]);
+    let f4_1_t12 = load(&a[459]);
+    let f4_1_t16 = load(&a[460]);
+    let n1221 = load(&a[461]);
+    let n1224 = load(&a[462]);
+    let f4_8_t1 = load(&a[499]);
     let f4_1_t11 = w4_1 * f4_1_t3;
+    let f4_1_t13 = f4_1_t3 * f4_1_t7;
+    let f4_1_t17 = f4_1_t16 + w4_4 * f4_1_t3;
+    let f4_1_t21 = w4_0 * f4_1_t3;
     let f4_1_1 = f4_1_t12 + f4_1_t21;
     let f4_1_0 = f4_1_t11 - f4_1_t10 - wd4_t5;
-    let n1250 = e4_0 * f4_1_0 + e4_1 * f4_1_1;
     let f4_3_0 = f4_1_t10 + f4_1_t11;
     let f4_2_1 = wd4_1 + (f4_1_t12 + f4_1_t13);
     let adot4_2_t1 = e4_0 * f4_3_0;
-    let n1263 = e4_1 * f4_2_1 - adot4_2_t1;
     let f4_3_1 = f4_1_t13 - f4_1_t12;
-    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + e4_2 * f4_3_2));
     let f4_4_0 = wd4_1 + (f4_1_t13 - f4_1_t21);
     let f4_4_1 = 2.0 * f4_1_t11 - wd4_t5;
-    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
-    let f4_5_0 = wd4_2 + 2.0 * f4_1_t15;
-    let f4_6_0 = f4_4_t3 - f4_5_t2;
-    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t15 - f4_6_t2));
-    let n1335 = e4_0 * f4_6_0 + e4_1 * f4_6_1;
-    let n2729 = a4_4 * f4_4_1;
-    let n2735 = a4_6 * f4_6_0;
-    let n2749 = a4_8 * f4_4_1;
-    let n2765 = a4_3 * f4_3_1 + (a4_1 * f4_1_1 + a4_2 * f4_2_1);
-    let n2770 = a4_3 * f4_3_0 + (a4_1 * f4_1_0 - a4_2 * f4_3_0)
-        + (a4_4 * f4_4_0 + a4_5 * f4_5_0);
-    store(&a[417], e4_0);
-    store(&a[418], e4_1);
-    store(&a[441], n1250);
-    store(&a[443], n1263);
-    store(&a[448], f4_4_1);
-    store(&a[452], f4_5_0);
-    store(&a[457], f4_6_1);
-    store(&a[458], n1335);
-    store(&a[745], n2729);
-    store(&a[746], n2735);
-    store(&a[748], n2749);
-    store(&a[749], n2765);
-    store(&a[750], n2770);
-    store(&a[200], adot4_3);
-    store(&a[201], adot4_4);
-}
-/// Task 37 `f_4^1,5,7..10+adot_4^7..10+F_4+…`: 60 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
-    let a4_10 = load(&a[141]);
-    let v4_t1 = load(&a[390]);
-    let v4_5 = load(&a[393]);
-    let w4_0 = load(&a[395]);
-    let w4_t3 = load(&a[398]);
-    let w4_4 = load(&a[400]);
-    let w4_5 = load(&a[404]);
-    let wd4_1 = load(&a[412]);
-    let wd4_3 = load(&a[415]);
-    let wd4_5 = load(&a[416]);
-    let e4_4 = load(&a[420]);
-    let f4_1_t1 = load(&a[422]);
-    let f4_1_t2 = load(&a[423]);
-    let f4_1_t3 = load(&a[424]);
-    let f4_1_t5 = load(&a[426]);
-    let f4_1_t7 = load(&a[428]);
-    let f4_1_t16 = load(&a[436]);
-    let n1221 = load(&a[437]);
-    let n1224 = load(&a[438]);
-    let f4_1_t19 = load(&a[439]);
-    let n1303 = load(&a[450]);
-    let f4_6_t3 = load(&a[456]);
-    let f4_7_t1 = load(&a[460]);
-    let f4_7_3 = load(&a[461]);
-    let f4_7_t3 = load(&a[462]);
-    let n1388 = load(&a[463]);
-    let n1389 = load(&a[464]);
-    let f4_7_4 = load(&a[466]);
-    let f4_8_t2 = load(&a[471]);
-    let n1437 = load(&a[473]);
-    let n1454 = load(&a[474]);
-    let f4_8_3 = load(&a[477]);
-    let n1495 = load(&a[480]);
-    let e4_3 = w4_t3 - v4_t1;
-    let e4_5 = v4_5 - w4_5;
-    let f4_1_t17 = f4_1_t16 + w4_4 * f4_1_t3;
-    let f4_1_t20 = w4_0 * f4_1_t5;
-    let f4_5_t1 = f4_1_t1 * f4_1_t7;
-    let f4_5_1 = f4_5_t1 + n1303;
-    let f4_7_1 = f4_1_t5 * f4_1_t7 + (f4_7_t3 - f4_1_t19 - f4_1_t20 - f4_7_t1) + n1389;
-    let f4_7_5 = n1388 - wd4_1;
-    let n1398 = e4_3 * f4_7_3;
-    let n1402 = e4_5 * f4_7_5;
-    let f4_8_t1 = w4_5 * f4_1_t2;
-    let f4_8_4 = f4_5_t1 - n1437;
+    let n1290 = e4_0 * f4_4_0;
+    let f4_6_t3 = 2.0 * f4_1_t12;
+    let f4_6_2 = wd4_1 + (f4_1_t21 + (f4_1_t13 + f4_6_t3));
+    let f4_7_5 = f4_1_t21 - f4_1_t13 - wd4_1;
     let f4_8_t3 = 2.0 * n1221;
     let f4_8_t4 = 2.0 * n1224;
-    let f4_8_0 = wd4_5 + (f4_7_t1 + (f4_1_t19 - f4_7_t3 + 2.0 * f4_1_t20));
-    let f4_8_2 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1 - f4_8_t2 + n1454;
-    let n1465 = e4_3 * f4_8_3;
-    let n1467 = e4_4 * f4_8_4;
-    let f4_9_5 = f4_5_t1 + n1495;
-    let f4_9_1 = wd4_3 + (f4_8_t2 + (f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3))));
-    let f4_9_3 = wd4_1 + f4_6_t3;
-    let n1520 = e4_3 * f4_9_3;
-    let n1524 = e4_5 * f4_9_5;
-    let f4_10_3 = wd4_3 + (f4_8_t1 + (f4_8_t4 + (f4_1_t16 - f4_8_t3)));
-    let n1567 = e4_3 * f4_10_3;
-    let n1571 = e4_5 * f4_8_0;
-    let n2779 = a4_7 * f4_7_4 + a4_8 * f4_8_4;
-    let n2785 = a4_9 * f4_9_5 + a4_10 * f4_8_0;
-    let n2789 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + (a4_9 * f4_9_3 + a4_10 * f4_10_3);
-    store(&a[421], e4_5);
-    store(&a[451], f4_5_1);
-    store(&a[465], f4_7_1);
-    store(&a[467], f4_7_5);
-    store(&a[469], n1398);
-    store(&a[470], n1402);
-    store(&a[475], f4_8_0);
-    store(&a[476], f4_8_2);
-    store(&a[478], n1465);
-    store(&a[479], n1467);
-    store(&a[483], f4_9_1);
-    store(&a[485], n1520);
-    store(&a[487], n1524);
-    store(&a[490], n1567);
-    store(&a[492], n1571);
-    store(&a[753], n2779);
-    store(&a[756], n2785);
-    store(&a[758], n2789);
+    let n1452 = f4_8_t3 - f4_1_t17 - f4_8_t4 - f4_8_t1;
+    let n1508 = f4_8_t1 + (f4_8_t4 + (f4_1_t17 - f4_8_t3));
+    let n1560 = f4_8_t1 + (f4_8_t4 + (f4_1_t16 - f4_8_t3));
+    let n2737 = a4_1 * f4_1_0 - a4_2 * f4_3_0 + a4_3 * f4_3_0 + a4_4 * f4_4_0;
+    let n2738 = a4_1 * f4_1_1 + a4_2 * f4_2_1 + a4_3 * f4_3_1 + a4_4 * f4_4_1;
+    let n2766 = a4_8 * f4_4_1;
+    store(&a[467], f4_1_1);
+    store(&a[469], f4_1_0);
+    store(&a[470], f4_2_1);
+    store(&a[471], adot4_2_t1);
+    store(&a[472], f4_3_1);
+    store(&a[478], f4_4_1);
+    store(&a[479], n1290);
+    store(&a[487], f4_6_t3);
+    store(&a[489], f4_6_2);
+    store(&a[495], f4_7_5);
+    store(&a[502], n1452);
+    store(&a[511], n1508);
+    store(&a[519], n1560);
+    store(&a[781], n2737);
+    store(&a[782], n2738);
+    store(&a[787], n2766);
 }
-/// Task 38 `f_4^1,5..10+adot_4^1,6..7,9..10+F_4`: 53 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 31 `f_4^1,3,5..10+adot_4^7,9..10+F_4`: 50 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_3 = load(&a[134]);
     let a4_4 = load(&a[135]);
     let a4_5 = load(&a[136]);
-    let a4_6 = load(&a[137]);
-    let a4_7 = load(&a[138]);
-    let a4_8 = load(&a[139]);
-    let a4_9 = load(&a[140]);
     let a4_10 = load(&a[141]);
-    let w4_0 = load(&a[395]);
-    let w4_2 = load(&a[396]);
-    let w4_4 = load(&a[400]);
-    let w4_5 = load(&a[404]);
-    let wd4_4 = load(&a[409]);
-    let wd4_1 = load(&a[412]);
-    let wd4_t5 = load(&a[413]);
-    let e4_2 = load(&a[419]);
-    let e4_4 = load(&a[420]);
-    let f4_1_t1 = load(&a[422]);
-    let f4_1_t4 = load(&a[425]);
-    let f4_1_t6 = load(&a[427]);
-    let f4_1_t7 = load(&a[428]);
-    let f4_1_t8 = load(&a[429]);
-    let f4_1_t9 = load(&a[430]);
-    let f4_1_t10 = load(&a[431]);
-    let f4_1_t13 = load(&a[433]);
-    let f4_1_t14 = load(&a[434]);
-    let f4_1_t15 = load(&a[435]);
-    let f4_1_t21 = load(&a[440]);
-    let f4_3_2 = load(&a[444]);
-    let f4_4_2 = load(&a[447]);
-    let f4_6_t3 = load(&a[456]);
-    let f4_1_t18 = f4_1_t6 * f4_1_t7;
+    let w4_0 = load(&a[420]);
+    let w4_4 = load(&a[427]);
+    let w4_5 = load(&a[431]);
+    let w4_1 = load(&a[432]);
+    let wd4_4 = load(&a[435]);
+    let wd4_2 = load(&a[440]);
+    let e4_0 = load(&a[443]);
+    let e4_2 = load(&a[445]);
+    let f4_1_t1 = load(&a[449]);
+    let f4_1_t2 = load(&a[450]);
+    let f4_1_t4 = load(&a[452]);
+    let f4_1_t5 = load(&a[453]);
+    let f4_1_t6 = load(&a[454]);
+    let f4_1_t7 = load(&a[455]);
+    let f4_1_t8 = load(&a[456]);
+    let f4_1_t9 = load(&a[457]);
+    let n1226 = load(&a[463]);
+    let n1229 = load(&a[464]);
+    let f4_1_t18 = load(&a[465]);
+    let f4_4_2 = load(&a[477]);
+    let f4_6_t1 = load(&a[485]);
+    let f4_7_t2 = load(&a[490]);
+    let n1511 = load(&a[512]);
+    let f4_1_t14 = w4_1 * f4_1_t1;
+    let f4_1_t15 = w4_0 * f4_1_t2;
     let f4_2_2 = f4_1_t14 + f4_1_t15;
-    let adot4_1_t1 = e4_2 * f4_2_2;
-    let f4_9_4 = wd4_t5 + 2.0 * f4_1_t10;
-    let f4_6_2 = wd4_1 + (f4_1_t21 + (f4_1_t13 + f4_6_t3));
-    let n1336 = e4_2 * f4_6_2;
-    let f4_7_t2 = f4_1_t1 * f4_1_t8;
-    let f4_7_t4 = 2.0 * (w4_2 * f4_1_t4);
-    let f4_7_t5 = w4_5 * f4_1_t1 + f4_7_t4;
+    let f4_3_2 = wd4_2 + (f4_1_t15 - f4_1_t14);
+    let f4_5_0 = wd4_2 + 2.0 * f4_1_t15;
+    let f4_6_t2 = 2.0 * f4_1_t14;
+    let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t15 - f4_6_t2));
+    let f4_7_t4 = 2.0 * n1229;
+    let f4_7_t5 = n1226 + f4_7_t4;
     let f4_7_2 = wd4_4 + (f4_7_t2 + (f4_1_t18 + f4_7_t5) - w4_0 * f4_1_t6);
+    let f4_7_4 = wd4_2 + (f4_1_t15 - f4_6_t1);
     let n1396 = e4_2 * f4_7_2;
     let f4_9_2 = w4_0 * f4_1_t4 + f4_1_t4 * f4_1_t7;
+    let f4_8_3 = f4_6_t2 - wd4_2;
     let f4_9_t1 = 2.0 * f4_1_t18;
-    let n1504 = f4_7_t2 + (f4_7_t5 + f4_9_t1);
-    let n1522 = e4_4 * f4_9_4;
+    let f4_9_0 = n1511 - (f4_7_t2 + (f4_7_t5 + f4_9_t1));
+    let n1518 = e4_2 * f4_9_2;
+    let f4_10_0 = w4_5 * f4_1_t5 + f4_1_t5 * f4_1_t8;
     let f4_10_2 = w4_4 * f4_1_t4 + f4_1_t4 * f4_1_t9;
     let f4_10_4 = wd4_4 + (f4_7_t4 + f4_9_t1);
-    let n1565 = e4_2 * f4_10_2;
-    let n1569 = e4_4 * f4_10_4;
-    let n2744 = a4_8 * f4_9_2;
-    let n2772 = a4_3 * f4_3_2 + (a4_2 * f4_2_2 - a4_1 * f4_2_2)
-        + (a4_4 * f4_4_2 - a4_5 * f4_9_4);
-    let n2774 = a4_6 * f4_6_2 + a4_7 * f4_7_2;
-    let n2782 = a4_9 * f4_9_2 + a4_10 * f4_10_2;
-    let n2784 = a4_9 * f4_9_4 + a4_10 * f4_10_4;
-    store(&a[442], adot4_1_t1);
-    store(&a[453], f4_9_4);
-    store(&a[459], n1336);
-    store(&a[468], n1396);
-    store(&a[472], f4_9_2);
-    store(&a[481], n1504);
-    store(&a[486], n1522);
-    store(&a[489], n1565);
-    store(&a[491], n1569);
-    store(&a[747], n2744);
-    store(&a[751], n2772);
-    store(&a[752], n2774);
-    store(&a[754], n2782);
-    store(&a[755], n2784);
+    let n1566 = e4_0 * f4_10_0 + e4_2 * f4_10_2;
+    let n2733 = a4_2 * f4_2_2 - a4_1 * f4_2_2 + a4_3 * f4_3_2;
+    let n2736 = a4_4 * f4_4_2;
+    let n2740 = a4_5 * f4_5_0;
+    let n2785 = a4_10 * f4_10_0;
+    let n2788 = a4_10 * f4_10_4;
+    store(&a[468], f4_2_2);
+    store(&a[473], f4_3_2);
+    store(&a[483], f4_5_0);
+    store(&a[488], f4_6_1);
+    store(&a[493], f4_7_2);
+    store(&a[494], f4_7_4);
+    store(&a[496], n1396);
+    store(&a[500], f4_9_2);
+    store(&a[506], f4_8_3);
+    store(&a[513], f4_9_0);
+    store(&a[515], n1518);
+    store(&a[518], f4_10_2);
+    store(&a[520], f4_10_4);
+    store(&a[521], n1566);
+    store(&a[779], n2733);
+    store(&a[780], n2736);
+    store(&a[783], n2740);
+    store(&a[791], n2785);
+    store(&a[792], n2788);
 }
-/// Task 39 `adot_4^6..7,9..10+F_4+…`: 35 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_6 = load(&a[77]);
-    let p4_7 = load(&a[78]);
-    let p4_10 = load(&a[81]);
+/// Task 32 `adot_4^3,7..9+f_4^7..9+F_4+…`: 38 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_3 = load(&a[74]);
+    let a4_5 = load(&a[136]);
     let a4_6 = load(&a[137]);
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
     let a4_9 = load(&a[140]);
+    let v4_1 = load(&a[417]);
+    let w4_1 = load(&a[432]);
+    let wd4_3 = load(&a[441]);
+    let e4_2 = load(&a[445]);
+    let f4_1_t3 = load(&a[451]);
+    let f4_1_t9 = load(&a[457]);
+    let adot4_2_t1 = load(&a[471]);
+    let f4_3_1 = load(&a[472]);
+    let f4_3_2 = load(&a[473]);
+    let f4_5_1 = load(&a[482]);
+    let f4_9_4 = load(&a[484]);
+    let f4_6_1 = load(&a[488]);
+    let f4_6_2 = load(&a[489]);
+    let n1380 = load(&a[491]);
+    let n1389 = load(&a[492]);
+    let f4_7_2 = load(&a[493]);
+    let n1396 = load(&a[496]);
+    let n1398 = load(&a[497]);
+    let f4_9_2 = load(&a[500]);
+    let n1452 = load(&a[502]);
+    let n1454 = load(&a[503]);
+    let n1508 = load(&a[511]);
+    let n2733 = load(&a[779]);
+    let n2736 = load(&a[780]);
+    let n2738 = load(&a[782]);
+    let e4_1 = v4_1 - w4_1;
+    let adot4_3 = -(p4_3 * (adot4_2_t1 + e4_1 * f4_3_1 + e4_2 * f4_3_2));
+    let f4_7_1 = n1380 + n1389;
+    let n1399 = e4_1 * f4_7_1 + n1396 + n1398;
+    let f4_8_t2 = f4_1_t3 * f4_1_t9;
+    let f4_8_2 = n1452 - f4_8_t2 + n1454;
+    let n1460 = e4_1 * f4_9_2;
+    let f4_9_1 = wd4_3 + (f4_8_t2 + n1508);
+    let n1516 = e4_1 * f4_9_1;
+    let n2769 = n2733 + n2736 - a4_5 * f4_9_4 + a4_6 * f4_6_2 + a4_7 * f4_7_2
+        + a4_8 * f4_8_2;
+    let n2775 = a4_9 * f4_9_2;
+    let n2780 = n2738 + a4_5 * f4_5_1 + a4_6 * f4_6_1 + a4_7 * f4_7_1 - a4_8 * f4_9_2
+        + a4_9 * f4_9_1;
+    store(&a[444], e4_1);
+    store(&a[498], n1399);
+    store(&a[505], f4_8_2);
+    store(&a[507], n1460);
+    store(&a[514], n1516);
+    store(&a[788], n2769);
+    store(&a[789], n2775);
+    store(&a[790], n2780);
+    store(&a[200], adot4_3);
+}
+/// Task 33 `f_4^8..10+adot_4^8..10+F_4+…`: 35 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_10 = load(&a[81]);
+    let a4_7 = load(&a[138]);
+    let a4_8 = load(&a[139]);
+    let a4_9 = load(&a[140]);
     let a4_10 = load(&a[141]);
-    let e4_0 = load(&a[417]);
-    let e4_1 = load(&a[418]);
-    let e4_4 = load(&a[420]);
-    let f4_6_1 = load(&a[457]);
-    let n1335 = load(&a[458]);
-    let n1336 = load(&a[459]);
-    let f4_7_1 = load(&a[465]);
-    let f4_7_4 = load(&a[466]);
-    let n1396 = load(&a[468]);
-    let n1398 = load(&a[469]);
-    let n1402 = load(&a[470]);
-    let f4_8_0 = load(&a[475]);
-    let n1504 = load(&a[481]);
-    let n1511 = load(&a[482]);
-    let f4_9_1 = load(&a[483]);
-    let f4_10_0 = load(&a[488]);
-    let n1565 = load(&a[489]);
-    let n1567 = load(&a[490]);
-    let n1569 = load(&a[491]);
-    let n1571 = load(&a[492]);
-    let n2735 = load(&a[746]);
-    let n2744 = load(&a[747]);
-    let n2770 = load(&a[750]);
-    let adot4_6 = -(p4_6 * (n1335 + n1336));
-    let adot4_7 = -(p4_7 * (e4_1 * f4_7_1 + n1396 + n1398 + e4_4 * f4_7_4 + n1402));
-    let f4_9_0 = n1511 - n1504;
-    let n1517 = e4_0 * f4_9_0 + e4_1 * f4_9_1;
-    let adot4_10 = -(p4_10 * (e4_0 * f4_10_0 + n1565 + n1567 + n1569 + n1571));
-    let n2787 = a4_9 * f4_9_1 + (a4_6 * f4_6_1 + a4_7 * f4_7_1 - n2744);
-    let n2792 = n2770 + (n2735 + a4_8 * f4_8_0 + (a4_9 * f4_9_0 + a4_10 * f4_10_0));
-    store(&a[484], n1517);
-    store(&a[757], n2787);
-    store(&a[759], n2792);
-    store(&a[203], adot4_6);
-    store(&a[204], adot4_7);
+    let v4_4 = load(&a[413]);
+    let v4_5 = load(&a[416]);
+    let w4_4 = load(&a[427]);
+    let w4_5 = load(&a[431]);
+    let wd4_1 = load(&a[438]);
+    let wd4_3 = load(&a[441]);
+    let e4_3 = load(&a[446]);
+    let f4_5_t1 = load(&a[481]);
+    let f4_9_4 = load(&a[484]);
+    let f4_6_t3 = load(&a[487]);
+    let f4_7_4 = load(&a[494]);
+    let f4_7_5 = load(&a[495]);
+    let n1437 = load(&a[501]);
+    let f4_8_0 = load(&a[504]);
+    let f4_8_3 = load(&a[506]);
+    let n1495 = load(&a[510]);
+    let n1560 = load(&a[519]);
+    let f4_10_4 = load(&a[520]);
+    let n1566 = load(&a[521]);
+    let n2755 = load(&a[785]);
+    let n2766 = load(&a[787]);
+    let n2788 = load(&a[792]);
+    let n2789 = load(&a[793]);
+    let e4_4 = v4_4 - w4_4;
+    let e4_5 = v4_5 - w4_5;
+    let f4_8_4 = f4_5_t1 - n1437;
+    let n1465 = e4_3 * f4_8_3;
+    let n1467 = e4_4 * f4_8_4;
+    let f4_9_5 = f4_5_t1 + n1495;
+    let f4_9_3 = wd4_1 + f4_6_t3;
+    let n1520 = e4_3 * f4_9_3;
+    let n1524 = e4_5 * f4_9_5;
+    let f4_10_3 = wd4_3 + n1560;
+    let adot4_10 = -(p4_10 * (n1566 + e4_3 * f4_10_3 + e4_4 * f4_10_4 + e4_5 * f4_8_0));
+    let n2792 = n2755 + a4_8 * f4_8_3 + a4_9 * f4_9_3 + a4_10 * f4_10_3;
+    let n2793 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + n2788;
+    let n2794 = a4_7 * f4_7_5 + n2766 + a4_9 * f4_9_5 + n2789;
+    store(&a[447], e4_4);
+    store(&a[448], e4_5);
+    store(&a[508], n1465);
+    store(&a[509], n1467);
+    store(&a[516], n1520);
+    store(&a[517], n1524);
+    store(&a[794], n2792);
+    store(&a[795], n2793);
+    store(&a[796], n2794);
     store(&a[207], adot4_10);
 }
-/// Task 40 `adot_4^1..2,5,8..9`: 31 operations (estimate).
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 34 `adot_4^1..2,4,8`: 28 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[72]);
     let p4_2 = load(&a[73]);
-    let p4_5 = load(&a[76]);
+    let p4_4 = load(&a[75]);
     let p4_8 = load(&a[79]);
-    let p4_9 = load(&a[80]);
-    let e4_0 = load(&a[417]);
-    let e4_1 = load(&a[418]);
-    let e4_2 = load(&a[419]);
-    let e4_5 = load(&a[421]);
-    let n1250 = load(&a[441]);
-    let adot4_1_t1 = load(&a[442]);
-    let n1263 = load(&a[443]);
-    let f4_4_1 = load(&a[448]);
-    let f4_5_1 = load(&a[451]);
-    let f4_5_0 = load(&a[452]);
-    let f4_9_4 = load(&a[453]);
-    let f4_9_2 = load(&a[472]);
-    let f4_8_0 = load(&a[475]);
-    let f4_8_2 = load(&a[476]);
-    let n1465 = load(&a[478]);
-    let n1467 = load(&a[479]);
-    let n1517 = load(&a[484]);
-    let n1520 = load(&a[485]);
-    let n1522 = load(&a[486]);
-    let n1524 = load(&a[487]);
-    let adot4_1 = -(p4_1 * (n1250 - adot4_1_t1));
-    let adot4_2 = -(p4_2 * (adot4_1_t1 + n1263));
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 - e4_2 * f4_9_4));
+    let e4_0 = load(&a[443]);
+    let e4_1 = load(&a[444]);
+    let e4_2 = load(&a[445]);
+    let e4_5 = load(&a[448]);
+    let f4_1_1 = load(&a[467]);
+    let f4_2_2 = load(&a[468]);
+    let f4_1_0 = load(&a[469]);
+    let f4_2_1 = load(&a[470]);
+    let adot4_2_t1 = load(&a[471]);
+    let f4_4_2 = load(&a[477]);
+    let f4_4_1 = load(&a[478]);
+    let n1290 = load(&a[479]);
+    let f4_8_0 = load(&a[504]);
+    let f4_8_2 = load(&a[505]);
+    let n1460 = load(&a[507]);
+    let n1465 = load(&a[508]);
+    let n1467 = load(&a[509]);
+    let adot4_1_t1 = e4_2 * f4_2_2;
+    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + e4_1 * f4_1_1 - adot4_1_t1));
+    let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1 * f4_2_1 - adot4_2_t1)));
+    let adot4_4 = -(p4_4 * (n1290 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
     let adot4_8 = -(p4_8
-        * (e4_0 * f4_8_0 - e4_1 * f4_9_2 + e4_2 * f4_8_2 + n1465 + n1467
-            + e4_5 * f4_4_1));
-    let adot4_9 = -(p4_9 * (n1517 + e4_2 * f4_9_2 + n1520 + n1522 + n1524));
+        * (e4_0 * f4_8_0 - n1460 + e4_2 * f4_8_2 + n1465 + n1467 + e4_5 * f4_4_1));
     store(&a[198], adot4_1);
     store(&a[199], adot4_2);
-    store(&a[202], adot4_5);
+    store(&a[201], adot4_4);
     store(&a[205], adot4_8);
+}
+/// Task 35 `adot_4^5..7,9`: 29 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_5 = load(&a[76]);
+    let p4_6 = load(&a[77]);
+    let p4_7 = load(&a[78]);
+    let p4_9 = load(&a[80]);
+    let e4_0 = load(&a[443]);
+    let e4_1 = load(&a[444]);
+    let e4_2 = load(&a[445]);
+    let e4_4 = load(&a[447]);
+    let e4_5 = load(&a[448]);
+    let f4_5_1 = load(&a[482]);
+    let f4_5_0 = load(&a[483]);
+    let f4_9_4 = load(&a[484]);
+    let f4_6_0 = load(&a[486]);
+    let f4_6_1 = load(&a[488]);
+    let f4_6_2 = load(&a[489]);
+    let f4_7_4 = load(&a[494]);
+    let f4_7_5 = load(&a[495]);
+    let n1399 = load(&a[498]);
+    let f4_9_0 = load(&a[513]);
+    let n1516 = load(&a[514]);
+    let n1518 = load(&a[515]);
+    let n1520 = load(&a[516]);
+    let n1524 = load(&a[517]);
+    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 - e4_2 * f4_9_4));
+    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
+    let adot4_7 = -(p4_7 * (n1399 + e4_4 * f4_7_4 + e4_5 * f4_7_5));
+    let adot4_9 = -(p4_9
+        * (e4_0 * f4_9_0 + n1516 + n1518 + n1520 + e4_4 * f4_9_4 + n1524));
+    store(&a[202], adot4_5);
+    store(&a[203], adot4_6);
+    store(&a[204], adot4_7);
     store(&a[206], adot4_9);
 }
-/// Task 41 `v_5..6+w_5..6+f_6^1+…`: 13 operations (estimate).
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t1 = load(&a[390]);
-    let v4_4 = load(&a[392]);
-    let w4_t3 = load(&a[398]);
-    let w4_4 = load(&a[400]);
-    let X5_01 = load(&a[493]);
-    let X5_00 = load(&a[494]);
-    let n1601 = load(&a[501]);
-    let n1626 = load(&a[514]);
-    let n2070 = load(&a[611]);
-    let w6_t5 = load(&a[618]);
-    let v5_4 = n1601 + v4_t1 * X5_01 + v4_4 * X5_00;
-    let w5_4 = n1626 + w4_t3 * X5_01 + w4_4 * X5_00;
-    let e5_4 = v5_4 - w5_4;
-    let v6_4 = v5_4 - n2070;
-    let w6_4 = w5_4 - w6_t5;
-    let f6_1_t5 = 0.5 * v6_4;
-    let f6_1_t9 = w6_t5 - w5_4;
-    store(&a[502], v5_4);
-    store(&a[532], e5_4);
-    store(&a[612], v6_4);
-    store(&a[619], w6_4);
-    store(&a[637], f6_1_t5);
-    store(&a[640], f6_1_t9);
-}
-/// Task 42 `f_5^1,4..5,7,9..10+…`: 20 operations (estimate).
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_9 = load(&a[150]);
-    let v5_1 = load(&a[496]);
-    let v5_3 = load(&a[500]);
-    let v5_4 = load(&a[502]);
-    let w5_0 = load(&a[506]);
-    let w5_t1 = load(&a[507]);
-    let w5_t2 = load(&a[508]);
-    let w5_1 = load(&a[509]);
-    let w5_t3 = load(&a[511]);
-    let w5_t4 = load(&a[512]);
-    let w5_3 = load(&a[513]);
-    let w5_2 = load(&a[516]);
-    let f5_1_t1 = load(&a[534]);
-    let f5_1_t3 = load(&a[536]);
+/// Task 36 `v_5..6+w_5..6+…`: 39 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    let v4_0 = load(&a[408]);
+    let v4_2 = load(&a[409]);
+    let v4_t1 = load(&a[411]);
+    let v4_4 = load(&a[413]);
+    let v4_5 = load(&a[416]);
+    let w4_0 = load(&a[420]);
+    let w4_2 = load(&a[422]);
+    let w4_5 = load(&a[431]);
+    let X5_01 = load(&a[522]);
+    let X5_00 = load(&a[523]);
+    let v5_1 = load(&a[527]);
+    let w5_1 = load(&a[537]);
+    let n1618 = load(&a[538]);
+    let w5_t4 = load(&a[540]);
+    let X6_20 = load(&a[616]);
+    let X6_00 = load(&a[617]);
+    let n2087 = load(&a[627]);
+    let v5_t1 = v4_t1 * X5_00 + 0.093 * (v4_2 * X5_00);
+    let v5_t2 = v4_4 * X5_01;
+    let v5_3 = v5_t2 - v5_t1;
+    let v5_5 = v4_5 + 0.093 * v4_0;
+    let w5_t3 = n1618 + 0.093 * (w4_2 * X5_00);
+    let w5_3 = w5_t4 - w5_t3;
+    let w5_5 = w4_5 + 0.093 * w4_0;
+    let n1638 = v5_t1 - v5_t2;
     let e5_3 = v5_3 - w5_3;
-    let f5_1_t2 = 0.5 * v5_1;
-    let f5_1_t4 = 0.5 * v5_3;
-    let f5_1_t5 = 0.5 * v5_4;
-    let f5_1_t7 = w5_t1 - w5_t2;
-    let f5_1_t8 = w5_t3 - w5_t4;
-    let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    let f5_4_t1 = w5_1 * f5_1_t2;
-    let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    let f5_4_t4 = 2.0 * f5_4_t2;
-    let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
-    let f5_7_t3 = 2.0 * f5_1_t17;
-    let f5_7_t4 = 2.0 * (w5_0 * f5_1_t5);
-    let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    let n2035 = f5_7_t3 + f5_7_t4;
-    let n2650 = a5_9 * f5_9_5;
-    store(&a[531], e5_3);
-    store(&a[535], f5_1_t2);
-    store(&a[537], f5_1_t4);
-    store(&a[538], f5_1_t5);
-    store(&a[540], f5_1_t7);
-    store(&a[541], f5_1_t8);
-    store(&a[549], f5_1_t17);
-    store(&a[558], f5_4_t1);
-    store(&a[559], f5_4_t2);
-    store(&a[560], f5_4_t3);
-    store(&a[561], f5_4_t4);
-    store(&a[567], f5_5_t2);
-    store(&a[578], f5_7_t3);
-    store(&a[579], f5_7_t4);
-    store(&a[594], f5_9_5);
-    store(&a[601], n2035);
-    store(&a[730], n2650);
-}
-/// Task 43 `f_5^1..2,4..9+adot_5^1,5,7,9+F_5+…`: 40 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_1 = load(&a[142]);
-    let a5_2 = load(&a[143]);
-    let a5_3 = load(&a[144]);
-    let a5_4 = load(&a[145]);
-    let a5_5 = load(&a[146]);
-    let a5_6 = load(&a[147]);
-    let a5_7 = load(&a[148]);
-    let a5_8 = load(&a[149]);
-    let a5_9 = load(&a[150]);
-    let v5_0 = load(&a[495]);
-    let v5_2 = load(&a[504]);
-    let w5_0 = load(&a[506]);
-    let w5_1 = load(&a[509]);
-    let w5_2 = load(&a[516]);
-    let wd5_0 = load(&a[524]);
-    let e5_4 = load(&a[532]);
-    let f5_1_t2 = load(&a[535]);
-    let f5_1_t3 = load(&a[536]);
-    let f5_1_t5 = load(&a[538]);
-    let f5_1_t7 = load(&a[540]);
-    let f5_1_t10 = load(&a[542]);
-    let f5_4_t1 = load(&a[558]);
-    let f5_4_t3 = load(&a[560]);
-    let f5_4_t4 = load(&a[561]);
-    let f5_5_t2 = load(&a[567]);
-    let e5_0 = v5_0 - w5_0;
-    let e5_2 = v5_2 - w5_2;
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
-    let n1738 = e5_0 * f5_1_0;
-    let f5_3_0 = f5_1_t9 + f5_1_t10;
-    let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
-    let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    let f5_5_t4 = 2.0 * f5_1_t9;
-    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
-    let n1809 = e5_2 * f5_5_2;
-    let f5_6_0 = 2.0 * f5_4_t1 - f5_5_t2;
-    let f5_7_0 = f5_1_t5 * f5_1_t7 + w5_1 * f5_1_t5;
-    let n1889 = e5_0 * f5_7_0;
-    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
-    let f5_9_4 = f5_5_t4 - wd5_0;
-    let n1996 = e5_2 * f5_7_0;
-    let n2001 = e5_4 * f5_9_4;
-    let n2643 = a5_8 * f5_8_5;
-    let n2646 = a5_9 * f5_7_0;
-    let n2649 = a5_9 * f5_9_4;
-    let n2658 = a5_3 * f5_3_0 + (a5_1 * f5_1_0 - a5_2 * f5_3_0);
-    let n2663 = a5_4 * f5_4_2 + a5_5 * f5_5_2;
-    let n2667 = a5_6 * f5_6_0 + a5_7 * f5_7_0;
-    store(&a[528], e5_0);
-    store(&a[530], e5_2);
-    store(&a[552], n1738);
-    store(&a[554], f5_3_0);
-    store(&a[562], f5_4_2);
-    store(&a[572], n1809);
-    store(&a[573], f5_6_0);
-    store(&a[586], n1889);
-    store(&a[592], f5_8_5);
-    store(&a[598], n1996);
-    store(&a[599], n2001);
-    store(&a[725], n2643);
-    store(&a[727], n2646);
-    store(&a[729], n2649);
-    store(&a[731], n2658);
-    store(&a[733], n2663);
-    store(&a[734], n2667);
-}
-/// Task 44 `f_5^1..2,4..10+F_5+…`: 48 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_7 = load(&a[148]);
-    let a5_8 = load(&a[149]);
-    let a5_9 = load(&a[150]);
-    let v5_5 = load(&a[503]);
-    let w5_0 = load(&a[506]);
-    let w5_1 = load(&a[509]);
-    let w5_3 = load(&a[513]);
-    let w5_5 = load(&a[515]);
-    let w5_2 = load(&a[516]);
-    let wd5_t1 = load(&a[517]);
-    let wd5_t2 = load(&a[519]);
-    let wd5_2 = load(&a[523]);
-    let wd5_1 = load(&a[525]);
-    let wd5_4 = load(&a[527]);
-    let e5_4 = load(&a[532]);
-    let f5_1_t1 = load(&a[534]);
-    let f5_1_t2 = load(&a[535]);
-    let f5_1_t3 = load(&a[536]);
-    let f5_1_t4 = load(&a[537]);
-    let f5_1_t5 = load(&a[538]);
-    let f5_1_t7 = load(&a[540]);
-    let f5_1_t8 = load(&a[541]);
-    let f5_4_t1 = load(&a[558]);
-    let f5_4_t2 = load(&a[559]);
-    let f5_4_t3 = load(&a[560]);
-    let f5_5_t2 = load(&a[567]);
     let e5_5 = v5_5 - w5_5;
-    let f5_1_t6 = 0.5 * v5_5;
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    let f5_1_t14 = w5_0 * f5_1_t2;
-    let f5_1_t15 = w5_1 * f5_1_t6;
-    let f5_1_1 = f5_1_t11 + f5_1_t12;
-    let f5_2_t1 = w5_1 * f5_1_t1;
-    let f5_4_t5 = 2.0 * f5_1_t12;
-    let f5_5_t3 = 2.0 * f5_1_t14;
-    let n1798 = f5_1_t13 + f5_5_t3;
-    let f5_6_2 = wd5_1 + 2.0 * f5_1_t11;
-    let f5_7_t2 = w5_3 * f5_1_t3;
-    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    let f5_7_t5 = f5_1_t3 * f5_1_t8 + 2.0 * (w5_2 * f5_1_t4);
-    let f5_7_t6 = 2.0 * (w5_0 * f5_1_t6);
-    let n1882 = f5_7_t2 + (f5_7_t5 - f5_7_t6);
-    let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t2);
-    let f5_8_4 = -2.0 * f5_4_t2 - f5_5_t2;
-    let f5_8_t1 = 2.0 * (w5_2 * f5_1_t5);
-    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
-    let n1947 = e5_4 * f5_8_4;
-    let n1987 = 2.0 * f5_1_t15 - f5_8_t1;
-    let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
-    let f5_10_1 = w5_3 * f5_1_t6 + f5_1_t6 * f5_1_t8;
-    let n2638 = a5_7 * f5_7_5;
-    let n2644 = a5_9 * f5_9_0;
-    let n2648 = a5_9 * f5_6_2;
-    let n2672 = a5_7 * f5_7_3 + a5_8 * f5_8_3;
-    store(&a[533], e5_5);
-    store(&a[539], f5_1_t6);
-    store(&a[543], f5_1_t11);
-    store(&a[544], f5_1_t12);
-    store(&a[545], f5_1_t13);
-    store(&a[546], f5_1_t14);
-    store(&a[547], f5_1_t15);
-    store(&a[550], f5_1_1);
-    store(&a[553], f5_2_t1);
-    store(&a[563], f5_4_t5);
-    store(&a[569], f5_5_t3);
-    store(&a[570], n1798);
-    store(&a[575], f5_6_2);
-    store(&a[577], f5_7_3);
-    store(&a[580], n1882);
-    store(&a[585], f5_7_5);
-    store(&a[587], f5_8_4);
-    store(&a[588], f5_8_t1);
-    store(&a[591], f5_8_3);
-    store(&a[593], n1947);
-    store(&a[595], n1987);
-    store(&a[596], f5_9_0);
-    store(&a[600], f5_10_1);
-    store(&a[723], n2638);
-    store(&a[726], n2644);
-    store(&a[728], n2648);
-    store(&a[735], n2672);
-}
-/// Task 45 `v_6+w_6+f_6^1,7..8,10+…`: 33 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_10 = load(&a[161]);
-    let qdr6 = load(&a[238]);
-    let v5_1 = load(&a[496]);
-    let v5_3 = load(&a[500]);
-    let v5_5 = load(&a[503]);
-    let w5_1 = load(&a[509]);
-    let w5_3 = load(&a[513]);
-    let w5_5 = load(&a[515]);
-    let X6_20 = load(&a[603]);
-    let X6_00 = load(&a[604]);
-    let n2063 = load(&a[609]);
-    let w6_0 = load(&a[615]);
-    let w6_2 = load(&a[616]);
-    let w6_1 = load(&a[622]);
-    let f6_1_t2 = load(&a[634]);
-    let f6_1_t7 = load(&a[638]);
-    let v6_3 = n2063 + v5_3 * X6_00 - v5_5 * X6_20;
+    let v6_3 = 0.09465 * (v5_1 * X6_00) + v5_3 * X6_00 - v5_5 * X6_20;
     let v6_5 = 0.09465 * (v5_1 * X6_20) + v5_3 * X6_20 + v5_5 * X6_00;
-    let w6_t3 = 0.09465 * (w5_1 * X6_00) + w5_3 * X6_00;
+    let w6_t3 = n2087 + w5_3 * X6_00;
     let w6_t4 = w5_5 * X6_20;
     let w6_3 = w6_t3 - w6_t4;
-    let wd6_t2 = qdr6 * v6_5;
-    let n2114 = qdr6 * v6_3;
+    let n2097 = 0.09465 * (w5_1 * X6_20);
+    let n2100 = w5_5 * X6_00;
     let f6_1_t4 = 0.5 * v6_3;
     let f6_1_t6 = 0.5 * v6_5;
     let f6_1_t8 = w6_t4 - w6_t3;
-    let n2190 = w6_2 * f6_1_t4;
-    let f6_1_t17 = f6_1_t6 * f6_1_t7;
-    let n2195 = w6_3 * f6_1_t2;
-    let n2197 = w6_1 * f6_1_t4;
-    let f6_7_t2 = f6_1_t2 * f6_1_t8;
-    let n2323 = w6_0 * f6_1_t6;
-    let f6_8_t4 = 2.0 * (w6_1 * f6_1_t6);
-    let f6_10_1 = w6_3 * f6_1_t6 + f6_1_t6 * f6_1_t8;
-    let n2572 = a6_10 * f6_10_1;
-    store(&a[610], v6_3);
-    store(&a[613], v6_5);
-    store(&a[617], w6_3);
-    store(&a[623], wd6_t2);
-    store(&a[624], n2114);
-    store(&a[636], f6_1_t4);
-    store(&a[639], f6_1_t8);
-    store(&a[644], n2190);
-    store(&a[645], f6_1_t17);
-    store(&a[646], n2195);
-    store(&a[647], n2197);
-    store(&a[668], f6_7_t2);
-    store(&a[669], n2323);
-    store(&a[679], f6_8_t4);
-    store(&a[689], f6_10_1);
-    store(&a[709], n2572);
+    store(&a[528], v5_3);
+    store(&a[532], v5_5);
+    store(&a[539], w5_t3);
+    store(&a[541], w5_3);
+    store(&a[544], n1638);
+    store(&a[556], e5_3);
+    store(&a[558], e5_5);
+    store(&a[620], v6_3);
+    store(&a[621], v6_5);
+    store(&a[628], w6_3);
+    store(&a[631], n2097);
+    store(&a[633], n2100);
+    store(&a[655], f6_1_t4);
+    store(&a[657], f6_1_t6);
+    store(&a[659], f6_1_t8);
 }
-/// Task 46 `f_6^1,4..9+F_6`: 24 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 37 `v_5..6+w_5..6+f_5^1,6^1,4..9+…`: 39 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_4 = load(&a[155]);
     let a6_6 = load(&a[157]);
-    let a6_7 = load(&a[158]);
-    let a6_8 = load(&a[159]);
-    let a6_9 = load(&a[160]);
-    let v6_2 = load(&a[608]);
-    let w6_0 = load(&a[615]);
-    let w6_2 = load(&a[616]);
-    let w6_1 = load(&a[622]);
-    let f6_1_t1 = load(&a[633]);
-    let f6_1_t2 = load(&a[634]);
-    let f6_1_t7 = load(&a[638]);
-    let f6_1_t3 = 0.5 * v6_2;
-    let f6_1_t11 = w6_1 * f6_1_t3;
+    let qdr5 = load(&a[235]);
+    let v4_2 = load(&a[409]);
+    let w4_2 = load(&a[422]);
+    let X5_01 = load(&a[522]);
+    let v5_0 = load(&a[525]);
+    let n1602 = load(&a[529]);
+    let n1604 = load(&a[530]);
+    let w5_4 = load(&a[542]);
+    let X6_20 = load(&a[616]);
+    let X6_00 = load(&a[617]);
+    let w6_t1 = load(&a[623]);
+    let n2083 = load(&a[625]);
+    let w6_t5 = load(&a[629]);
+    let f6_1_t1 = load(&a[652]);
+    let f6_1_t2 = load(&a[653]);
+    let f6_1_t3 = load(&a[654]);
+    let f6_4_t1 = load(&a[678]);
+    let f6_4_t3 = load(&a[679]);
+    let v5_4 = 0.093 * (v4_2 * X5_01) + n1602 + n1604;
+    let w5_2 = qdr5 + w4_2;
+    let e5_4 = v5_4 - w5_4;
+    let f5_1_t5 = 0.5 * v5_4;
+    let v6_4 = v5_4 - 0.09465 * v5_0;
+    let w6_t2 = w5_2 * X6_20;
+    let w6_0 = w6_t1 - w6_t2;
+    let w6_2 = n2083 + w5_2 * X6_00;
+    let w6_4 = w5_4 - w6_t5;
+    let e6_4 = v6_4 - w6_4;
+    let f6_1_t5 = 0.5 * v6_4;
+    let f6_1_t7 = w6_t2 - w6_t1;
+    let f6_1_t9 = w6_t5 - w5_4;
+    let f6_1_t10 = w6_2 * f6_1_t2;
+    let f6_1_t12 = w6_2 * f6_1_t1;
     let f6_1_t13 = f6_1_t3 * f6_1_t7;
-    let f6_4_t1 = w6_1 * f6_1_t2;
+    let f6_1_t15 = w6_0 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = 2.0 * f6_4_t1;
     let f6_4_t4 = -2.0 * f6_4_t1;
     let f6_4_2 = 2.0 * f6_4_t2 - f6_4_t3;
     let f6_5_t1 = f6_1_t1 * f6_1_t7;
@@ -2048,767 +1825,1082 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     let f6_7_3 = f6_4_t4 - f6_5_t2;
     let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
     let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    let n2551 = a6_6 * f6_6_0;
-    let n2556 = a6_7 * f6_7_3;
-    let n2564 = a6_8 * f6_8_4;
-    let n2571 = a6_9 * f6_9_5;
-    store(&a[635], f6_1_t3);
-    store(&a[641], f6_1_t11);
-    store(&a[642], f6_1_t13);
-    store(&a[655], f6_4_2);
-    store(&a[659], f6_5_1);
-    store(&a[664], f6_6_0);
-    store(&a[670], f6_7_3);
-    store(&a[677], f6_8_4);
-    store(&a[683], f6_9_5);
-    store(&a[697], n2551);
-    store(&a[700], n2556);
-    store(&a[704], n2564);
-    store(&a[708], n2571);
+    let n2553 = a6_4 * f6_4_2;
+    let n2563 = a6_6 * f6_6_0;
+    store(&a[531], v5_4);
+    store(&a[543], w5_2);
+    store(&a[557], e5_4);
+    store(&a[563], f5_1_t5);
+    store(&a[624], w6_0);
+    store(&a[626], w6_2);
+    store(&a[630], w6_4);
+    store(&a[651], e6_4);
+    store(&a[656], f6_1_t5);
+    store(&a[658], f6_1_t7);
+    store(&a[660], f6_1_t9);
+    store(&a[661], f6_1_t10);
+    store(&a[662], f6_1_t12);
+    store(&a[663], f6_1_t13);
+    store(&a[664], f6_1_t15);
+    store(&a[680], f6_4_2);
+    store(&a[683], f6_5_1);
+    store(&a[686], f6_6_0);
+    store(&a[693], f6_7_3);
+    store(&a[702], f6_8_4);
+    store(&a[708], f6_9_5);
+    store(&a[726], n2553);
+    store(&a[729], n2563);
 }
-/// Task 47 `f_6^1..4,6..10+F_6+…`: 47 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[11]);
-    let qd_d6 = load(&a[23]);
-    let qdd_d6 = load(&a[29]);
-    let lambda6 = load(&a[35]);
-    let a6_1 = load(&a[152]);
-    let a6_2 = load(&a[153]);
-    let a6_3 = load(&a[154]);
-    let a6_4 = load(&a[155]);
-    let a6_6 = load(&a[157]);
-    let a6_7 = load(&a[158]);
-    let a6_9 = load(&a[160]);
-    let wd5_1 = load(&a[525]);
-    let w6_0 = load(&a[615]);
-    let w6_2 = load(&a[616]);
-    let w6_4 = load(&a[619]);
-    let e6_1 = load(&a[630]);
-    let f6_1_t1 = load(&a[633]);
-    let f6_1_t3 = load(&a[635]);
-    let f6_1_t5 = load(&a[637]);
-    let f6_1_t9 = load(&a[640]);
-    let f6_1_t13 = load(&a[642]);
-    let n2195 = load(&a[646]);
-    let n2197 = load(&a[647]);
-    let f6_7_t2 = load(&a[668]);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let wd6_1 = qddr6 + wd5_1;
-    let f6_1_t12 = w6_2 * f6_1_t1;
-    let f6_1_t18 = f6_1_t1 * f6_1_t9;
-    let f6_1_t19 = f6_1_t18 + n2195;
-    let f6_1_t20 = w6_0 * f6_1_t5;
-    let f6_1_t21 = w6_0 * f6_1_t3;
-    let f6_1_1 = f6_1_t12 + f6_1_t21;
-    let n2209 = e6_1 * f6_1_1;
-    let f6_2_1 = wd6_1 + (f6_1_t12 + f6_1_t13);
-    let n2222 = e6_1 * f6_2_1;
-    let f6_3_1 = f6_1_t13 - f6_1_t12;
-    let n2230 = e6_1 * f6_3_1;
-    let f6_4_0 = wd6_1 + (f6_1_t13 - f6_1_t21);
-    let f6_6_t3 = 2.0 * f6_1_t12;
-    let f6_6_2 = wd6_1 + (f6_1_t21 + (f6_1_t13 + f6_6_t3));
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_t4 = 2.0 * n2197;
-    let n2339 = f6_7_t4 - f6_1_t19 - f6_1_t20 - f6_7_t1;
-    let f6_7_5 = f6_1_t21 - f6_1_t13 - wd6_1;
-    let f6_8_t2 = 2.0 * f6_1_t20;
-    let n2403 = f6_7_t2 + (f6_7_t1 + (f6_1_t19 - f6_7_t4 + f6_8_t2));
-    let f6_9_3 = wd6_1 + f6_6_t3;
-    let n2519 = f6_7_t1 + (f6_8_t2 + (f6_1_t18 - f6_7_t4));
-    let n2545 = a6_4 * f6_4_0;
-    let n2553 = a6_6 * f6_6_2;
-    let n2558 = a6_7 * f6_7_5;
-    let n2569 = a6_9 * f6_9_3;
-    let n2581 = a6_3 * f6_3_1 + (a6_1 * f6_1_1 + a6_2 * f6_2_1);
-    store(&a[650], n2209);
-    store(&a[652], n2222);
-    store(&a[654], n2230);
-    store(&a[656], f6_4_0);
-    store(&a[666], f6_6_2);
-    store(&a[671], n2339);
-    store(&a[675], f6_7_5);
-    store(&a[678], n2403);
-    store(&a[687], f6_9_3);
-    store(&a[691], n2519);
-    store(&a[695], n2545);
-    store(&a[699], n2553);
-    store(&a[701], n2558);
-    store(&a[707], n2569);
-    store(&a[712], n2581);
+/// Task 38 `wd_5..6`: 8 operations (estimate).
+pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr5 = load(&a[235]);
+    let wd4_1 = load(&a[438]);
+    let wd4_t5 = load(&a[439]);
+    let X5_01 = load(&a[522]);
+    let X5_00 = load(&a[523]);
+    let v5_1 = load(&a[527]);
+    let X6_20 = load(&a[616]);
+    let X6_00 = load(&a[617]);
+    let wd5_0 = qdr5 * v5_1 + (wd4_1 * X5_01 - wd4_t5 * X5_00);
+    let n2115 = wd5_0 * X6_00;
+    let n2119 = wd5_0 * X6_20;
+    let wd6_t5 = 0.09465 * wd5_0;
+    store(&a[549], wd5_0);
+    store(&a[637], n2115);
+    store(&a[638], n2119);
+    store(&a[641], wd6_t5);
 }
-/// Task 48 `wd_5..6+f_5^1,7..8,6^1,8..10+F_5..6`: 48 operations (estimate).
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 39 `wd_5..6+…`: 26 operations (estimate).
+pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr5 = load(&a[235]);
+    let wd4_4 = load(&a[435]);
+    let wd4_2 = load(&a[440]);
+    let wd4_3 = load(&a[441]);
+    let X5_01 = load(&a[522]);
+    let X5_00 = load(&a[523]);
+    let v5_4 = load(&a[531]);
+    let n1638 = load(&a[544]);
+    let wd5_1 = load(&a[550]);
+    let X6_20 = load(&a[616]);
+    let X6_00 = load(&a[617]);
+    let wd6_t5 = load(&a[641]);
+    let wd5_3 = qdr5 * v5_4 + (wd4_3 * X5_00 - 0.093 * (wd4_2 * X5_00) + wd4_4 * X5_01);
+    let wd5_4 = qdr5 * n1638 + (0.093 * (wd4_2 * X5_01) - wd4_3 * X5_01 + wd4_4 * X5_00);
+    let n2125 = 0.09465 * (wd5_1 * X6_00) + wd5_3 * X6_00;
+    let wd6_4 = wd5_4 - wd6_t5;
+    let n2135 = 0.09465 * (wd5_1 * X6_20) + wd5_3 * X6_20;
+    let n2466 = wd6_t5 - wd5_4;
+    store(&a[551], wd5_3);
+    store(&a[552], wd5_4);
+    store(&a[639], n2125);
+    store(&a[642], wd6_4);
+    store(&a[643], n2135);
+    store(&a[710], n2466);
+}
+/// Task 40 `f_5^1..2,4..8,10+…`: 25 operations (estimate).
+pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     let a5_8 = load(&a[149]);
-    let a6_8 = load(&a[159]);
-    let a6_9 = load(&a[160]);
-    let a6_10 = load(&a[161]);
-    let qdr5 = load(&a[237]);
-    let wd4_4 = load(&a[409]);
-    let X5_01 = load(&a[493]);
-    let v5_4 = load(&a[502]);
-    let w5_1 = load(&a[509]);
-    let w5_3 = load(&a[513]);
-    let n1652 = load(&a[520]);
-    let n1654 = load(&a[521]);
-    let wd5_5 = load(&a[522]);
-    let wd5_1 = load(&a[525]);
-    let f5_1_t2 = load(&a[535]);
-    let f5_1_t4 = load(&a[537]);
-    let f5_1_t8 = load(&a[541]);
-    let f5_1_t17 = load(&a[549]);
-    let f5_7_t4 = load(&a[579]);
-    let X6_20 = load(&a[603]);
-    let X6_00 = load(&a[604]);
-    let w6_2 = load(&a[616]);
-    let w6_4 = load(&a[619]);
-    let wd6_t2 = load(&a[623]);
-    let n2114 = load(&a[624]);
-    let f6_1_t3 = load(&a[635]);
-    let f6_1_t5 = load(&a[637]);
-    let f6_1_t9 = load(&a[640]);
-    let f6_8_t4 = load(&a[679]);
-    let n2572 = load(&a[709]);
-    let wd5_3 = qdr5 * v5_4 + (n1654 - 0.093 * n1652 + wd4_4 * X5_01);
-    let f5_1_t16 = w5_3 * f5_1_t2;
-    let f5_7_t1 = f5_1_t2 * f5_1_t8;
-    let f5_8_0 = wd5_5 + (f5_7_t1 + (f5_7_t4 + (f5_1_t16 + f5_1_t17)) - w5_1 * f5_1_t4);
-    let wd6_t4 = 0.09465 * (wd5_1 * X6_00) + wd5_3 * X6_00 - wd5_5 * X6_20;
-    let wd6_3 = wd6_t4 - wd6_t2;
-    let wd6_5 = n2114 + (0.09465 * (wd5_1 * X6_20) + wd5_3 * X6_20 + wd5_5 * X6_00);
-    let f6_1_t16 = w6_4 * f6_1_t3;
-    let f6_8_t1 = f6_1_t3 * f6_1_t9;
-    let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
-    let f6_8_2 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1 + (wd6_t2 - wd6_t4);
-    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t4 + (f6_1_t16 - f6_8_t3)));
-    let f6_10_3 = wd6_3 + (f6_8_t4 - f6_8_t3);
-    let n2562 = a6_8 * f6_8_2;
-    let n2574 = a6_10 * f6_10_3;
-    let n2597 = a6_9 * f6_9_1 + n2572;
-    let n2639 = a5_8 * f5_8_0;
-    store(&a[526], wd5_3);
-    store(&a[548], f5_1_t16);
-    store(&a[576], f5_7_t1);
-    store(&a[589], f5_8_0);
-    store(&a[628], wd6_5);
-    store(&a[681], f6_8_2);
-    store(&a[686], f6_9_1);
-    store(&a[692], f6_10_3);
-    store(&a[703], n2562);
-    store(&a[710], n2574);
-    store(&a[717], n2597);
-    store(&a[724], n2639);
+    let v5_1 = load(&a[527]);
+    let v5_3 = load(&a[528]);
+    let v5_5 = load(&a[532]);
+    let w5_0 = load(&a[535]);
+    let w5_1 = load(&a[537]);
+    let w5_t3 = load(&a[539]);
+    let w5_t4 = load(&a[540]);
+    let w5_3 = load(&a[541]);
+    let w5_2 = load(&a[543]);
+    let wd5_2 = load(&a[548]);
+    let f5_1_t1 = load(&a[559]);
+    let f5_1_t3 = load(&a[561]);
+    let f5_1_t13 = load(&a[569]);
+    let f5_4_t2 = load(&a[577]);
+    let f5_1_t2 = 0.5 * v5_1;
+    let f5_1_t4 = 0.5 * v5_3;
+    let f5_1_t6 = 0.5 * v5_5;
+    let f5_1_t8 = w5_t3 - w5_t4;
+    let f5_1_t9 = w5_2 * f5_1_t2;
+    let f5_1_t14 = w5_0 * f5_1_t2;
+    let f5_2_t1 = w5_1 * f5_1_t1;
+    let f5_4_t1 = w5_1 * f5_1_t2;
+    let f5_4_t4 = 2.0 * f5_4_t2;
+    let n1793 = -2.0 * f5_4_t2;
+    let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
+    let f5_5_1 = f5_5_t2 - f5_4_t4;
+    let f5_5_t3 = 2.0 * f5_1_t14;
+    let n1798 = f5_1_t13 + f5_5_t3;
+    let f5_5_t4 = 2.0 * f5_1_t9;
+    let n1819 = f5_1_t13 - f5_2_t1;
+    let f5_7_t6 = 2.0 * (w5_0 * f5_1_t6);
+    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
+    let f5_10_1 = w5_3 * f5_1_t6 + f5_1_t6 * f5_1_t8;
+    let n2659 = a5_8 * f5_8_3;
+    store(&a[560], f5_1_t2);
+    store(&a[562], f5_1_t4);
+    store(&a[564], f5_1_t6);
+    store(&a[566], f5_1_t8);
+    store(&a[567], f5_1_t9);
+    store(&a[570], f5_1_t14);
+    store(&a[573], f5_2_t1);
+    store(&a[576], f5_4_t1);
+    store(&a[578], f5_4_t4);
+    store(&a[583], n1793);
+    store(&a[584], f5_5_t2);
+    store(&a[585], f5_5_1);
+    store(&a[586], f5_5_t3);
+    store(&a[587], n1798);
+    store(&a[588], f5_5_t4);
+    store(&a[593], n1819);
+    store(&a[599], f5_7_t6);
+    store(&a[606], f5_8_3);
+    store(&a[614], f5_10_1);
+    store(&a[759], n2659);
 }
-/// Task 49 `f_5^1..6+F_5+…`: 25 operations (estimate).
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 41 `f_5^1..2,4..5,7..8+adot_5^1..2,7..8+F_5+…`: 29 operations (estimate).
+pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
     let a5_3 = load(&a[144]);
     let a5_4 = load(&a[145]);
-    let a5_5 = load(&a[146]);
-    let v5_1 = load(&a[496]);
-    let w5_1 = load(&a[509]);
-    let wd5_2 = load(&a[523]);
-    let wd5_1 = load(&a[525]);
-    let f5_1_t11 = load(&a[543]);
-    let f5_1_t12 = load(&a[544]);
-    let f5_1_t13 = load(&a[545]);
-    let f5_1_t14 = load(&a[546]);
-    let f5_1_1 = load(&a[550]);
-    let f5_2_t1 = load(&a[553]);
-    let f5_4_t4 = load(&a[561]);
-    let f5_4_t5 = load(&a[563]);
-    let f5_5_t2 = load(&a[567]);
-    let n1798 = load(&a[570]);
-    let n2639 = load(&a[724]);
-    let n2644 = load(&a[726]);
-    let n2658 = load(&a[731]);
-    let n2667 = load(&a[734]);
-    let e5_1 = v5_1 - w5_1;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let f5_2_2 = f5_1_t14 + f5_2_t1;
-    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let v5_0 = load(&a[525]);
+    let w5_0 = load(&a[535]);
+    let w5_1 = load(&a[537]);
+    let wd5_0 = load(&a[549]);
+    let wd5_1 = load(&a[550]);
+    let e5_5 = load(&a[558]);
+    let f5_1_t3 = load(&a[561]);
+    let f5_1_t7 = load(&a[565]);
+    let f5_1_t9 = load(&a[567]);
+    let f5_1_t12 = load(&a[568]);
+    let f5_5_t4 = load(&a[588]);
+    let n1884 = load(&a[600]);
+    let e5_0 = v5_0 - w5_0;
+    let f5_1_t10 = w5_1 * f5_1_t3;
+    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
+    let n1738 = e5_0 * f5_1_0;
+    let f5_3_0 = f5_1_t9 + f5_1_t10;
+    let adot5_2_t1 = e5_0 * f5_3_0;
+    let f5_4_t5 = 2.0 * f5_1_t12;
+    let n1779 = 2.0 * f5_1_t10;
     let f5_4_0 = wd5_1 - f5_4_t5;
-    let f5_5_1 = f5_5_t2 - f5_4_t4;
-    let f5_5_0 = wd5_2 + (f5_2_t1 + n1798);
-    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
-    let n2659 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1;
-    let n2685 = n2658 + (a5_4 * f5_4_0 + a5_5 * f5_5_0) + (n2644 + (n2639 + n2667));
-    store(&a[529], e5_1);
-    store(&a[551], f5_1_2);
-    store(&a[555], f5_2_2);
-    store(&a[556], f5_2_1);
-    store(&a[557], f5_3_2);
-    store(&a[565], f5_4_0);
-    store(&a[568], f5_5_1);
-    store(&a[571], f5_5_0);
-    store(&a[574], f5_6_1);
-    store(&a[732], n2659);
-    store(&a[737], n2685);
+    let f5_5_t1 = f5_1_t3 * f5_1_t7;
+    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
+    let f5_7_5 = f5_4_t5 + n1884;
+    let n1898 = e5_5 * f5_7_5;
+    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
+    let n1949 = e5_5 * f5_8_5;
+    let n2633 = a5_1 * f5_1_0 - a5_2 * f5_3_0 + a5_3 * f5_3_0 + a5_4 * f5_4_0;
+    let n2666 = a5_7 * f5_7_5 + a5_8 * f5_8_5;
+    store(&a[553], e5_0);
+    store(&a[572], n1738);
+    store(&a[575], adot5_2_t1);
+    store(&a[580], n1779);
+    store(&a[581], f5_4_0);
+    store(&a[590], f5_5_2);
+    store(&a[604], n1898);
+    store(&a[609], n1949);
+    store(&a[752], n2633);
+    store(&a[761], n2666);
 }
-/// Task 50 `wd_6+f_6^1..2,4..5,9+adot_6^1..2,4..5+F_6`: 31 operations (estimate).
+/// Task 42 `f_5^1,7..8,10+F_5+…`: 28 operations (estimate).
+pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a5_10 = load(&a[151]);
+    let wd4_5 = load(&a[442]);
+    let v5_1 = load(&a[527]);
+    let w5_0 = load(&a[535]);
+    let w5_1 = load(&a[537]);
+    let w5_3 = load(&a[541]);
+    let wd5_t3 = load(&a[546]);
+    let wd5_5 = load(&a[547]);
+    let e5_5 = load(&a[558]);
+    let f5_1_t2 = load(&a[560]);
+    let f5_1_t4 = load(&a[562]);
+    let f5_1_t5 = load(&a[563]);
+    let f5_1_t7 = load(&a[565]);
+    let f5_1_t8 = load(&a[566]);
+    let e5_1 = v5_1 - w5_1;
+    let f5_1_t16 = w5_3 * f5_1_t2;
+    let f5_1_t17 = f5_1_t4 * f5_1_t7;
+    let f5_7_t1 = f5_1_t2 * f5_1_t8;
+    let f5_7_0 = f5_1_t5 * f5_1_t7 + w5_1 * f5_1_t5;
+    let f5_7_t3 = 2.0 * f5_1_t17;
+    let f5_7_t4 = 2.0 * (w5_0 * f5_1_t5);
+    let f5_7_1 = wd5_t3 - wd4_5 - (f5_7_t1 + (f5_1_t16 + f5_7_t3 + f5_7_t4));
+    let n1890 = e5_1 * f5_7_1;
+    let f5_8_0 = wd5_5 + (f5_7_t1 + (f5_7_t4 + (f5_1_t16 + f5_1_t17)) - w5_1 * f5_1_t4);
+    let f5_10_5 = wd5_5 + (f5_7_t3 + f5_7_t4);
+    let n2042 = e5_5 * f5_10_5;
+    let n2649 = a5_7 * f5_7_1;
+    let n2657 = a5_8 * f5_8_0;
+    let n2683 = a5_10 * f5_10_5;
+    store(&a[554], e5_1);
+    store(&a[597], f5_7_0);
+    store(&a[603], n1890);
+    store(&a[605], f5_8_0);
+    store(&a[615], n2042);
+    store(&a[755], n2649);
+    store(&a[757], n2657);
+    store(&a[769], n2683);
+}
+/// Task 43 `f_5^1..2,6,8..9+F_5+…`: 26 operations (estimate).
+pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_1 = load(&a[142]);
+    let a5_2 = load(&a[143]);
+    let a5_3 = load(&a[144]);
+    let a5_6 = load(&a[147]);
+    let a5_8 = load(&a[149]);
+    let a5_9 = load(&a[150]);
+    let v5_2 = load(&a[533]);
+    let w5_1 = load(&a[537]);
+    let w5_2 = load(&a[543]);
+    let wd5_1 = load(&a[550]);
+    let wd5_3 = load(&a[551]);
+    let f5_1_t1 = load(&a[559]);
+    let f5_1_t5 = load(&a[563]);
+    let f5_1_t6 = load(&a[564]);
+    let f5_1_t7 = load(&a[565]);
+    let f5_1_t12 = load(&a[568]);
+    let e5_2 = v5_2 - w5_2;
+    let f5_1_t11 = w5_2 * f5_1_t1;
+    let f5_1_t15 = w5_1 * f5_1_t6;
+    let f5_1_1 = f5_1_t11 + f5_1_t12;
+    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
+    let f5_6_2 = wd5_1 + 2.0 * f5_1_t11;
+    let f5_8_t1 = 2.0 * (w5_2 * f5_1_t5);
+    let f5_8_2 = f5_1_t6 * f5_1_t7 + (f5_8_t1 - f5_1_t15) - wd5_3;
+    let n1943 = e5_2 * f5_8_2;
+    let f5_9_1 = wd5_3 + (2.0 * f5_1_t15 - f5_8_t1);
+    let n2628 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1;
+    let n2644 = a5_6 * f5_6_2;
+    let n2658 = a5_8 * f5_8_2;
+    let n2671 = a5_9 * f5_6_2;
+    store(&a[555], e5_2);
+    store(&a[571], f5_1_1);
+    store(&a[574], f5_2_1);
+    store(&a[595], f5_6_2);
+    store(&a[607], n1943);
+    store(&a[611], f5_9_1);
+    store(&a[750], n2628);
+    store(&a[754], n2644);
+    store(&a[758], n2658);
+    store(&a[763], n2671);
+}
+/// Task 44 `f_5^1,7,9+F_5`: 14 operations (estimate).
+pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_7 = load(&a[148]);
+    let a5_9 = load(&a[150]);
+    let a5_10 = load(&a[151]);
+    let w5_3 = load(&a[541]);
+    let w5_2 = load(&a[543]);
+    let wd5_4 = load(&a[552]);
+    let f5_1_t3 = load(&a[561]);
+    let f5_1_t4 = load(&a[562]);
+    let f5_1_t8 = load(&a[566]);
+    let f5_7_t6 = load(&a[599]);
+    let f5_7_t2 = w5_3 * f5_1_t3;
+    let f5_7_t5 = f5_1_t3 * f5_1_t8 + 2.0 * (w5_2 * f5_1_t4);
+    let f5_7_2 = wd5_4 + (f5_7_t2 + (f5_7_t5 - f5_7_t6));
+    let f5_9_0 = f5_7_t6 - f5_7_t5 - f5_7_t2 - wd5_4;
+    let n2650 = a5_7 * f5_7_2;
+    let n2667 = a5_9 * f5_9_0;
+    let n2682 = a5_10 * f5_7_2;
+    store(&a[601], f5_7_2);
+    store(&a[610], f5_9_0);
+    store(&a[756], n2650);
+    store(&a[762], n2667);
+    store(&a[768], n2682);
+}
+/// Task 45 `f_5^4..9+adot_5^8..9+F_5`: 28 operations (estimate).
+pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_4 = load(&a[145]);
+    let a5_6 = load(&a[147]);
+    let a5_7 = load(&a[148]);
+    let a5_8 = load(&a[149]);
+    let a5_9 = load(&a[150]);
+    let wd5_2 = load(&a[548]);
+    let wd5_0 = load(&a[549]);
+    let e5_4 = load(&a[557]);
+    let e5_5 = load(&a[558]);
+    let f5_1_t2 = load(&a[560]);
+    let f5_1_t7 = load(&a[565]);
+    let f5_2_t1 = load(&a[573]);
+    let f5_4_t1 = load(&a[576]);
+    let f5_4_t4 = load(&a[578]);
+    let n1793 = load(&a[583]);
+    let f5_5_t2 = load(&a[584]);
+    let f5_5_t3 = load(&a[586]);
+    let n1798 = load(&a[587]);
+    let f5_5_t4 = load(&a[588]);
+    let n1819 = load(&a[593]);
+    let n2659 = load(&a[759]);
+    let f5_4_t3 = f5_1_t2 * f5_1_t7;
+    let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
+    let f5_5_0 = wd5_2 + (f5_2_t1 + n1798);
+    let f5_6_0 = 2.0 * f5_4_t1 - f5_5_t2;
+    let f5_6_1 = wd5_2 + n1819;
+    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
+    let f5_7_4 = wd5_2 + f5_5_t3;
+    let f5_8_4 = n1793 - f5_5_t2;
+    let n1947 = e5_4 * f5_8_4;
+    let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
+    let f5_9_4 = f5_5_t4 - wd5_0;
+    let n2001 = e5_4 * f5_9_4;
+    let n2003 = e5_5 * f5_9_5;
+    let n2632 = a5_4 * f5_4_2;
+    let n2642 = a5_6 * f5_6_0;
+    let n2664 = a5_7 * f5_7_3 + n2659;
+    let n2673 = a5_9 * f5_9_5;
+    let n2678 = a5_7 * f5_7_4 + a5_8 * f5_8_4 + a5_9 * f5_9_4;
+    store(&a[579], f5_4_2);
+    store(&a[589], f5_5_0);
+    store(&a[592], f5_6_0);
+    store(&a[594], f5_6_1);
+    store(&a[598], f5_7_3);
+    store(&a[602], f5_7_4);
+    store(&a[608], n1947);
+    store(&a[612], n2001);
+    store(&a[613], n2003);
+    store(&a[751], n2632);
+    store(&a[753], n2642);
+    store(&a[760], n2664);
+    store(&a[764], n2673);
+    store(&a[767], n2678);
+}
+/// Task 46 `adot_5^1..3+F_5+…`: 41 operations (estimate).
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_1 = load(&a[82]);
+    let p5_2 = load(&a[83]);
+    let p5_3 = load(&a[84]);
+    let a5_1 = load(&a[142]);
+    let a5_2 = load(&a[143]);
+    let a5_3 = load(&a[144]);
+    let a5_5 = load(&a[146]);
+    let a5_7 = load(&a[148]);
+    let a5_9 = load(&a[150]);
+    let wd5_2 = load(&a[548]);
+    let e5_1 = load(&a[554]);
+    let e5_2 = load(&a[555]);
+    let f5_1_t13 = load(&a[569]);
+    let f5_1_t14 = load(&a[570]);
+    let f5_1_1 = load(&a[571]);
+    let n1738 = load(&a[572]);
+    let f5_2_t1 = load(&a[573]);
+    let f5_2_1 = load(&a[574]);
+    let adot5_2_t1 = load(&a[575]);
+    let f5_5_0 = load(&a[589]);
+    let f5_5_2 = load(&a[590]);
+    let f5_7_0 = load(&a[597]);
+    let n2632 = load(&a[751]);
+    let n2633 = load(&a[752]);
+    let n2642 = load(&a[753]);
+    let n2644 = load(&a[754]);
+    let n2650 = load(&a[756]);
+    let n2657 = load(&a[757]);
+    let n2658 = load(&a[758]);
+    let n2667 = load(&a[762]);
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    let adot5_1_t1 = e5_1 * f5_1_1;
+    let adot5_1 = -(p5_1 * (n1738 + adot5_1_t1 + e5_2 * f5_1_2));
+    let f5_2_2 = f5_1_t14 + f5_2_t1;
+    let adot5_2 = -(p5_2 * (e5_1 * f5_2_1 - adot5_2_t1 + e5_2 * f5_2_2));
+    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let adot5_3 = -(p5_3 * (adot5_2_t1 - adot5_1_t1 + e5_2 * f5_3_2));
+    let n2674 = n2633 + a5_5 * f5_5_0 + n2642 + a5_7 * f5_7_0 + n2657 + n2667;
+    let n2676 = a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + n2632 + a5_5 * f5_5_2
+        + n2644 + n2650 + n2658 - a5_9 * f5_7_0;
+    store(&a[765], n2674);
+    store(&a[766], n2676);
+    store(&a[208], adot5_1);
+    store(&a[209], adot5_2);
+    store(&a[210], adot5_3);
+}
+/// Task 47 `adot_5^5..6+F_5+…`: 17 operations (estimate).
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_4 = load(&a[145]);
+    let a5_5 = load(&a[146]);
+    let a5_6 = load(&a[147]);
+    let a5_9 = load(&a[150]);
+    let a5_10 = load(&a[151]);
+    let wd5_0 = load(&a[549]);
+    let e5_1 = load(&a[554]);
+    let n1779 = load(&a[580]);
+    let f5_5_1 = load(&a[585]);
+    let f5_6_1 = load(&a[594]);
+    let f5_9_1 = load(&a[611]);
+    let f5_10_1 = load(&a[614]);
+    let n2628 = load(&a[750]);
+    let n2649 = load(&a[755]);
+    let n2664 = load(&a[760]);
+    let n2671 = load(&a[763]);
+    let f5_4_1 = wd5_0 + n1779;
+    let n1807 = e5_1 * f5_5_1;
+    let n1824 = e5_1 * f5_6_1;
+    let n2684 = n2628 + a5_4 * f5_4_1 + a5_5 * f5_5_1 + a5_6 * f5_6_1 + n2649
+        + a5_9 * f5_9_1 + a5_10 * f5_10_1;
+    let n2685 = n2664 + n2671 + a5_10 * f5_9_1;
+    store(&a[582], f5_4_1);
+    store(&a[591], n1807);
+    store(&a[596], n1824);
+    store(&a[770], n2684);
+    store(&a[771], n2685);
+}
+/// Task 48 `adot_5^4..10`: 57 operations (estimate).
+pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_4 = load(&a[85]);
+    let p5_5 = load(&a[86]);
+    let p5_6 = load(&a[87]);
+    let p5_7 = load(&a[88]);
+    let p5_8 = load(&a[89]);
+    let p5_9 = load(&a[90]);
+    let p5_10 = load(&a[91]);
+    let e5_0 = load(&a[553]);
+    let e5_1 = load(&a[554]);
+    let e5_2 = load(&a[555]);
+    let e5_3 = load(&a[556]);
+    let e5_4 = load(&a[557]);
+    let f5_4_2 = load(&a[579]);
+    let f5_4_0 = load(&a[581]);
+    let f5_4_1 = load(&a[582]);
+    let f5_5_0 = load(&a[589]);
+    let f5_5_2 = load(&a[590]);
+    let n1807 = load(&a[591]);
+    let f5_6_0 = load(&a[592]);
+    let f5_6_2 = load(&a[595]);
+    let n1824 = load(&a[596]);
+    let f5_7_0 = load(&a[597]);
+    let f5_7_3 = load(&a[598]);
+    let f5_7_2 = load(&a[601]);
+    let f5_7_4 = load(&a[602]);
+    let n1890 = load(&a[603]);
+    let n1898 = load(&a[604]);
+    let f5_8_0 = load(&a[605]);
+    let f5_8_3 = load(&a[606]);
+    let n1943 = load(&a[607]);
+    let n1947 = load(&a[608]);
+    let n1949 = load(&a[609]);
+    let f5_9_0 = load(&a[610]);
+    let f5_9_1 = load(&a[611]);
+    let n2001 = load(&a[612]);
+    let n2003 = load(&a[613]);
+    let f5_10_1 = load(&a[614]);
+    let n2042 = load(&a[615]);
+    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
+    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + n1807 + e5_2 * f5_5_2));
+    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + n1824 + e5_2 * f5_6_2));
+    let adot5_7 = -(p5_7
+        * (e5_0 * f5_7_0 + n1890 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_7_4
+            + n1898));
+    let adot5_8 = -(p5_8 * (e5_0 * f5_8_0 + n1943 + e5_3 * f5_8_3 + n1947 + n1949));
+    let adot5_9 = -(p5_9
+        * (e5_0 * f5_9_0 + e5_1 * f5_9_1 - e5_2 * f5_7_0 + e5_3 * f5_6_2 + n2001
+            + n2003));
+    let adot5_10 = -(p5_10 * (e5_1 * f5_10_1 + e5_3 * f5_9_1 + e5_4 * f5_7_2 + n2042));
+    store(&a[211], adot5_4);
+    store(&a[212], adot5_5);
+    store(&a[213], adot5_6);
+    store(&a[214], adot5_7);
+    store(&a[215], adot5_8);
+    store(&a[216], adot5_9);
+    store(&a[217], adot5_10);
+}
+/// Task 49 `wd_6+f_6^1,7..8,10+…`: 15 operations (estimate).
+pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_10 = load(&a[161]);
+    let qdr6 = load(&a[236]);
+    let v6_3 = load(&a[620]);
+    let v6_5 = load(&a[621]);
+    let w6_0 = load(&a[624]);
+    let w6_3 = load(&a[628]);
+    let w6_4 = load(&a[630]);
+    let f6_1_t1 = load(&a[652]);
+    let f6_1_t2 = load(&a[653]);
+    let f6_1_t3 = load(&a[654]);
+    let f6_1_t4 = load(&a[655]);
+    let f6_1_t9 = load(&a[660]);
+    let wd6_t2 = qdr6 * v6_5;
+    let n2114 = qdr6 * v6_3;
+    let e6_3 = v6_3 - w6_3;
+    let f6_1_t16 = w6_4 * f6_1_t3;
+    let f6_1_t18 = f6_1_t1 * f6_1_t9;
+    let f6_1_t19 = f6_1_t18 + w6_3 * f6_1_t2;
+    let f6_1_t21 = w6_0 * f6_1_t3;
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    let f6_7_t3 = w6_3 * f6_1_t3;
+    let f6_8_t1 = f6_1_t3 * f6_1_t9;
+    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t9;
+    let n2602 = a6_10 * f6_10_2;
+    store(&a[635], wd6_t2);
+    store(&a[636], n2114);
+    store(&a[650], e6_3);
+    store(&a[665], f6_1_t16);
+    store(&a[667], f6_1_t18);
+    store(&a[668], f6_1_t19);
+    store(&a[670], f6_1_t21);
+    store(&a[689], f6_7_t1);
+    store(&a[692], f6_7_t3);
+    store(&a[700], f6_8_t1);
+    store(&a[717], f6_10_2);
+    store(&a[744], n2602);
+}
+/// Task 50 `f_6^1..9+F_6+…`: 45 operations (estimate).
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_3 = load(&a[154]);
+    let a6_4 = load(&a[155]);
+    let a6_5 = load(&a[156]);
+    let a6_6 = load(&a[157]);
+    let a6_7 = load(&a[158]);
+    let a6_8 = load(&a[159]);
+    let a6_9 = load(&a[160]);
+    let qdr6 = load(&a[236]);
+    let wd5_2 = load(&a[548]);
+    let X6_00 = load(&a[617]);
+    let v6_0 = load(&a[618]);
+    let w6_1 = load(&a[634]);
+    let n2119 = load(&a[638]);
+    let wd6_1 = load(&a[645]);
+    let e6_3 = load(&a[650]);
+    let f6_1_t1 = load(&a[652]);
+    let f6_1_t2 = load(&a[653]);
+    let f6_1_t7 = load(&a[658]);
+    let f6_1_t12 = load(&a[662]);
+    let f6_1_t13 = load(&a[663]);
+    let f6_1_t15 = load(&a[664]);
+    let f6_1_t21 = load(&a[670]);
+    let f6_7_3 = load(&a[693]);
+    let wd6_2 = qdr6 * v6_0 + (n2119 + wd5_2 * X6_00);
+    let f6_1_t14 = w6_1 * f6_1_t1;
+    let f6_2_2 = f6_1_t14 + f6_1_t15;
+    let f6_2_1 = wd6_1 + (f6_1_t12 + f6_1_t13);
+    let f6_3_1 = f6_1_t13 - f6_1_t12;
+    let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
+    let f6_4_0 = wd6_1 + (f6_1_t13 - f6_1_t21);
+    let f6_5_0 = wd6_2 + 2.0 * f6_1_t15;
+    let f6_6_t1 = f6_1_t2 * f6_1_t7;
+    let f6_6_t2 = 2.0 * f6_1_t14;
+    let f6_6_t3 = 2.0 * f6_1_t12;
+    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
+    let f6_6_2 = wd6_1 + (f6_1_t21 + (f6_1_t13 + f6_6_t3));
+    let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
+    let f6_7_5 = f6_1_t21 - f6_1_t13 - wd6_1;
+    let f6_8_3 = f6_6_t2 - wd6_2;
+    let n2421 = e6_3 * f6_8_3;
+    let f6_9_3 = wd6_1 + f6_6_t3;
+    let n2477 = e6_3 * f6_9_3;
+    let n2546 = a6_3 * f6_3_1;
+    let n2547 = a6_3 * f6_3_2;
+    let n2551 = a6_4 * f6_4_0;
+    let n2557 = a6_5 * f6_5_0;
+    let n2564 = a6_6 * f6_6_1;
+    let n2565 = a6_6 * f6_6_2;
+    let n2572 = a6_7 * f6_7_4;
+    let n2573 = a6_7 * f6_7_5;
+    let n2598 = a6_7 * f6_7_3 + a6_8 * f6_8_3 + a6_9 * f6_9_3;
+    store(&a[672], f6_2_2);
+    store(&a[675], f6_2_1);
+    store(&a[676], f6_3_1);
+    store(&a[677], f6_3_2);
+    store(&a[681], f6_4_0);
+    store(&a[684], f6_5_0);
+    store(&a[687], f6_6_1);
+    store(&a[688], f6_6_2);
+    store(&a[698], f6_7_4);
+    store(&a[699], f6_7_5);
+    store(&a[707], n2421);
+    store(&a[715], n2477);
+    store(&a[721], n2546);
+    store(&a[722], n2547);
+    store(&a[724], n2551);
+    store(&a[727], n2557);
+    store(&a[730], n2564);
+    store(&a[731], n2565);
+    store(&a[733], n2572);
+    store(&a[734], n2573);
+    store(&a[742], n2598);
+}
+/// Task 51 `f_6^1,7..10+F_6+…`: 28 operations (estimate).
+pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_8 = load(&a[159]);
+    let a6_9 = load(&a[160]);
+    let a6_10 = load(&a[161]);
+    let v6_0 = load(&a[618]);
+    let w6_0 = load(&a[624]);
+    let w6_2 = load(&a[626]);
+    let w6_3 = load(&a[628]);
+    let w6_1 = load(&a[634]);
+    let f6_1_t2 = load(&a[653]);
+    let f6_1_t3 = load(&a[654]);
+    let f6_1_t4 = load(&a[655]);
+    let f6_1_t5 = load(&a[656]);
+    let f6_1_t6 = load(&a[657]);
+    let f6_1_t7 = load(&a[658]);
+    let f6_1_t8 = load(&a[659]);
+    let e6_0 = v6_0 - w6_0;
+    let n2185 = w6_1 * f6_1_t6;
+    let f6_1_t17 = f6_1_t6 * f6_1_t7;
+    let f6_1_t20 = w6_0 * f6_1_t5;
+    let n2319 = f6_1_t5 * f6_1_t7;
+    let f6_7_t2 = f6_1_t2 * f6_1_t8;
+    let f6_7_t4 = 2.0 * (w6_1 * f6_1_t4);
+    let f6_7_t5 = f6_1_t3 * f6_1_t8 + 2.0 * (w6_2 * f6_1_t4);
+    let n2345 = f6_1_t17 + f6_7_t5 - w6_0 * f6_1_t6;
+    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t7;
+    let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
+    let n2459 = f6_7_t5 + 2.0 * f6_1_t17;
+    let f6_10_1 = w6_3 * f6_1_t6 + f6_1_t6 * f6_1_t8;
+    let n2577 = a6_8 * f6_9_2;
+    let n2591 = a6_9 * f6_9_2;
+    let n2601 = a6_10 * f6_10_1;
+    store(&a[647], e6_0);
+    store(&a[666], n2185);
+    store(&a[669], f6_1_t20);
+    store(&a[690], n2319);
+    store(&a[691], f6_7_t2);
+    store(&a[694], f6_7_t4);
+    store(&a[695], n2345);
+    store(&a[701], f6_9_2);
+    store(&a[704], f6_8_t3);
+    store(&a[709], n2459);
+    store(&a[716], f6_10_1);
+    store(&a[735], n2577);
+    store(&a[739], n2591);
+    store(&a[743], n2601);
+}
+/// Task 52 `wd_6+f_6^1..2,4..5,7,9..10+F_6+…`: 32 operations (estimate).
+pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
     let a6_3 = load(&a[154]);
     let a6_4 = load(&a[155]);
     let a6_5 = load(&a[156]);
+    let a6_7 = load(&a[158]);
     let a6_8 = load(&a[159]);
-    let qdr6 = load(&a[238]);
-    let wd5_2 = load(&a[523]);
-    let wd5_0 = load(&a[524]);
-    let X6_20 = load(&a[603]);
-    let X6_00 = load(&a[604]);
-    let v6_2 = load(&a[608]);
-    let w6_2 = load(&a[616]);
-    let e6_0 = load(&a[629]);
-    let e6_1 = load(&a[630]);
-    let f6_1_t2 = load(&a[634]);
-    let f6_1_t11 = load(&a[641]);
-    let f6_4_2 = load(&a[655]);
-    let f6_5_1 = load(&a[659]);
+    let a6_9 = load(&a[160]);
+    let a6_10 = load(&a[161]);
+    let qdr6 = load(&a[236]);
+    let wd5_2 = load(&a[548]);
+    let X6_20 = load(&a[616]);
+    let v6_2 = load(&a[619]);
+    let w6_1 = load(&a[634]);
+    let n2115 = load(&a[637]);
+    let wd6_4 = load(&a[642]);
+    let e6_4 = load(&a[651]);
+    let f6_1_t3 = load(&a[654]);
+    let f6_1_t10 = load(&a[661]);
+    let f6_7_t3 = load(&a[692]);
+    let n2345 = load(&a[695]);
+    let f6_8_4 = load(&a[702]);
+    let n2459 = load(&a[709]);
+    let n2466 = load(&a[710]);
     let wd6_t1 = qdr6 * v6_2;
-    let wd6_t3 = wd5_0 * X6_00 - wd5_2 * X6_20;
+    let wd6_t3 = n2115 - wd5_2 * X6_20;
     let wd6_0 = wd6_t3 - wd6_t1;
-    let f6_1_t10 = w6_2 * f6_1_t2;
+    let f6_1_t11 = w6_1 * f6_1_t3;
     let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
-    let n2208 = e6_0 * f6_1_0;
     let f6_3_0 = f6_1_t10 + f6_1_t11;
-    let adot6_2_t1 = e6_0 * f6_3_0;
     let f6_4_1 = wd6_0 + 2.0 * f6_1_t11;
-    let n2251 = e6_1 * f6_4_1;
     let f6_5_t3 = 2.0 * f6_1_t10;
     let f6_5_2 = wd6_0 - f6_5_t3;
-    let n2271 = e6_1 * f6_5_1;
+    let f6_7_2 = wd6_4 + (f6_7_t3 + n2345);
+    let f6_9_t1 = f6_7_t3 + n2459;
+    let f6_9_0 = n2466 - f6_9_t1;
     let f6_9_4 = f6_5_t3 + (wd6_t1 - wd6_t3);
-    let n2565 = a6_8 * f6_4_1;
-    let n2580 = a6_3 * f6_3_0 + (a6_1 * f6_1_0 - a6_2 * f6_3_0);
-    let n2584 = a6_4 * f6_4_1 + a6_5 * f6_5_1;
-    let n2585 = a6_4 * f6_4_2 + a6_5 * f6_5_2;
-    store(&a[649], n2208);
-    store(&a[651], adot6_2_t1);
-    store(&a[657], f6_4_1);
-    store(&a[658], n2251);
-    store(&a[661], f6_5_2);
-    store(&a[662], n2271);
-    store(&a[688], f6_9_4);
-    store(&a[705], n2565);
-    store(&a[711], n2580);
-    store(&a[714], n2584);
-    store(&a[715], n2585);
-}
-/// Task 51 `f_6^1,3,5..10+F_6+…`: 48 operations (estimate).
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_1 = load(&a[152]);
-    let a6_2 = load(&a[153]);
-    let a6_3 = load(&a[154]);
-    let a6_5 = load(&a[156]);
-    let a6_6 = load(&a[157]);
-    let a6_8 = load(&a[159]);
-    let a6_9 = load(&a[160]);
-    let a6_10 = load(&a[161]);
-    let wd5_4 = load(&a[527]);
-    let w6_0 = load(&a[615]);
-    let w6_3 = load(&a[617]);
-    let w6_4 = load(&a[619]);
-    let w6_1 = load(&a[622]);
-    let wd6_t5 = load(&a[625]);
-    let wd6_2 = load(&a[627]);
-    let f6_1_t1 = load(&a[633]);
-    let f6_1_t2 = load(&a[634]);
-    let f6_1_t3 = load(&a[635]);
-    let f6_1_t4 = load(&a[636]);
-    let f6_1_t5 = load(&a[637]);
-    let f6_1_t7 = load(&a[638]);
-    let f6_1_t8 = load(&a[639]);
-    let f6_1_t9 = load(&a[640]);
-    let n2190 = load(&a[644]);
-    let f6_1_t17 = load(&a[645]);
-    let n2323 = load(&a[669]);
-    let n2556 = load(&a[700]);
-    let wd6_4 = wd5_4 - wd6_t5;
-    let f6_1_t14 = w6_1 * f6_1_t1;
-    let f6_1_t15 = w6_0 * f6_1_t2;
-    let f6_2_2 = f6_1_t14 + f6_1_t15;
-    let f6_3_2 = wd6_2 + (f6_1_t15 - f6_1_t14);
-    let f6_5_0 = wd6_2 + 2.0 * f6_1_t15;
-    let f6_6_t1 = f6_1_t2 * f6_1_t7;
-    let f6_6_t2 = 2.0 * f6_1_t14;
-    let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t15 - f6_6_t2));
-    let n2319 = f6_1_t5 * f6_1_t7;
-    let f6_7_t3 = w6_3 * f6_1_t3;
-    let f6_7_t5 = f6_1_t3 * f6_1_t8 + 2.0 * n2190;
-    let f6_7_2 = wd6_4 + (f6_7_t3 + (f6_1_t17 + f6_7_t5 - n2323));
-    let f6_9_2 = w6_0 * f6_1_t4 + f6_1_t4 * f6_1_t7;
-    let f6_8_3 = f6_6_t2 - wd6_2;
-    let f6_9_t1 = f6_7_t3 + (f6_7_t5 + 2.0 * f6_1_t17);
-    let f6_9_0 = wd6_t5 - wd5_4 - f6_9_t1;
-    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t9;
-    let n2548 = a6_5 * f6_5_0;
-    let n2552 = a6_6 * f6_6_1;
-    let n2560 = a6_8 * f6_9_2;
-    let n2566 = a6_9 * f6_9_0;
-    let n2582 = a6_3 * f6_3_2 + (a6_2 * f6_2_2 - a6_1 * f6_2_2);
-    let n2594 = n2556 + a6_8 * f6_8_3;
-    let n2598 = a6_9 * f6_9_2 + a6_10 * f6_10_2;
-    store(&a[626], wd6_4);
-    store(&a[643], f6_1_t15);
-    store(&a[648], f6_2_2);
-    store(&a[653], f6_3_2);
-    store(&a[660], f6_5_0);
-    store(&a[663], f6_6_t1);
-    store(&a[665], f6_6_1);
-    store(&a[667], n2319);
-    store(&a[673], f6_7_2);
-    store(&a[676], f6_9_2);
-    store(&a[682], f6_8_3);
-    store(&a[684], f6_9_t1);
-    store(&a[685], f6_9_0);
-    store(&a[690], f6_10_2);
-    store(&a[696], n2548);
-    store(&a[698], n2552);
-    store(&a[702], n2560);
-    store(&a[706], n2566);
-    store(&a[713], n2582);
-    store(&a[716], n2594);
-    store(&a[718], n2598);
-}
-/// Task 52 `f_5^7,6^7,10+F_4..6+…`: 23 operations (estimate).
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_7 = load(&a[148]);
-    let a5_8 = load(&a[149]);
-    let a5_10 = load(&a[151]);
-    let a6_7 = load(&a[158]);
-    let a6_9 = load(&a[160]);
-    let a6_10 = load(&a[161]);
-    let X5_01 = load(&a[493]);
-    let X5_00 = load(&a[494]);
-    let wd5_2 = load(&a[523]);
-    let wd5_4 = load(&a[527]);
-    let f5_5_t3 = load(&a[569]);
-    let n1882 = load(&a[580]);
-    let f5_8_4 = load(&a[587]);
-    let v6_4 = load(&a[612]);
-    let w6_4 = load(&a[619]);
-    let wd6_4 = load(&a[626]);
-    let wd6_2 = load(&a[627]);
-    let f6_1_t15 = load(&a[643]);
-    let f6_6_t1 = load(&a[663]);
-    let f6_9_t1 = load(&a[684]);
-    let f6_9_4 = load(&a[688]);
-    let n2564 = load(&a[704]);
-    let n2649 = load(&a[729]);
-    let f5_7_2 = wd5_4 + n1882;
-    let f5_7_4 = wd5_2 + f5_5_t3;
-    let e6_4 = v6_4 - w6_4;
-    let f6_7_4 = wd6_2 + (f6_1_t15 - f6_6_t1);
     let f6_10_4 = wd6_4 + f6_9_t1;
     let n2528 = e6_4 * f6_10_4;
-    let F6_4 = a6_7 * f6_7_4 + n2564 + (a6_9 * f6_9_4 + a6_10 * f6_10_4);
-    let n2692 = 0.09465 * F6_4;
-    let F5_4 = F6_4 + (a5_7 * f5_7_4 + a5_8 * f5_8_4 + (n2649 + a5_10 * f5_7_2));
-    let F4_t2 = X5_01 * F5_4;
-    let n2814 = X5_00 * F5_4;
-    store(&a[583], f5_7_2);
-    store(&a[584], f5_7_4);
-    store(&a[632], e6_4);
-    store(&a[674], f6_7_4);
-    store(&a[694], n2528);
-    store(&a[738], n2692);
-    store(&a[764], F4_t2);
-    store(&a[765], n2814);
+    let n2548 = a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0;
+    let n2552 = a6_4 * f6_4_1;
+    let n2559 = a6_5 * f6_5_2;
+    let n2570 = a6_7 * f6_7_2;
+    let n2581 = a6_8 * f6_8_4;
+    let n2582 = a6_8 * f6_4_1;
+    let n2593 = a6_9 * f6_9_4;
+    let n2604 = a6_10 * f6_10_4;
+    store(&a[673], f6_1_0);
+    store(&a[674], f6_3_0);
+    store(&a[682], f6_4_1);
+    store(&a[685], f6_5_2);
+    store(&a[697], f6_7_2);
+    store(&a[711], f6_9_0);
+    store(&a[713], f6_9_4);
+    store(&a[720], n2528);
+    store(&a[723], n2548);
+    store(&a[725], n2552);
+    store(&a[728], n2559);
+    store(&a[732], n2570);
+    store(&a[737], n2581);
+    store(&a[738], n2582);
+    store(&a[740], n2593);
+    store(&a[746], n2604);
 }
-/// Task 53 `w_6+F_5..6+…`: 22 operations (estimate).
+/// Task 53 `wd_6+f_6^7..10+…`: 32 operations (estimate).
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_10 = load(&a[151]);
-    let a6_7 = load(&a[158]);
-    let a6_10 = load(&a[161]);
-    let w5_1 = load(&a[509]);
-    let w5_3 = load(&a[513]);
-    let w5_5 = load(&a[515]);
-    let wd5_3 = load(&a[526]);
-    let n1987 = load(&a[595]);
-    let X6_20 = load(&a[603]);
-    let X6_00 = load(&a[604]);
-    let wd6_5 = load(&a[628]);
-    let f6_7_2 = load(&a[673]);
-    let n2519 = load(&a[691]);
-    let n2553 = load(&a[699]);
-    let n2558 = load(&a[701]);
-    let n2562 = load(&a[703]);
-    let n2565 = load(&a[705]);
-    let n2571 = load(&a[708]);
-    let n2582 = load(&a[713]);
-    let n2585 = load(&a[715]);
-    let n2598 = load(&a[718]);
-    let n2648 = load(&a[728]);
-    let n2672 = load(&a[735]);
-    let f5_9_1 = wd5_3 + n1987;
-    let n2099 = 0.09465 * (w5_1 * X6_20) + w5_3 * X6_20;
-    let n2100 = w5_5 * X6_00;
-    let f6_10_5 = wd6_5 + n2519;
-    let F6_5 = n2558 + n2565 + (n2571 + a6_10 * f6_10_5);
-    let F6_2 = n2582 + n2585 + (n2562 + (n2553 + a6_7 * f6_7_2) + n2598);
-    let n2682 = n2672 + (n2648 + a5_10 * f5_9_1);
-    let F5_t2 = X6_20 * F6_5;
-    let n2707 = X6_00 * F6_5;
-    store(&a[597], f5_9_1);
-    store(&a[620], n2099);
-    store(&a[621], n2100);
-    store(&a[693], f6_10_5);
-    store(&a[721], F6_2);
-    store(&a[736], n2682);
-    store(&a[740], F5_t2);
-    store(&a[742], n2707);
-}
-/// Task 54 `adot_5^1..6,9`: 49 operations (estimate).
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_1 = load(&a[82]);
-    let p5_2 = load(&a[83]);
-    let p5_3 = load(&a[84]);
-    let p5_4 = load(&a[85]);
-    let p5_5 = load(&a[86]);
-    let p5_6 = load(&a[87]);
-    let p5_9 = load(&a[90]);
-    let e5_0 = load(&a[528]);
-    let e5_1 = load(&a[529]);
-    let e5_2 = load(&a[530]);
-    let e5_3 = load(&a[531]);
-    let e5_5 = load(&a[533]);
-    let f5_1_1 = load(&a[550]);
-    let f5_1_2 = load(&a[551]);
-    let n1738 = load(&a[552]);
-    let f5_3_0 = load(&a[554]);
-    let f5_2_2 = load(&a[555]);
-    let f5_2_1 = load(&a[556]);
-    let f5_3_2 = load(&a[557]);
-    let f5_4_2 = load(&a[562]);
-    let f5_4_0 = load(&a[565]);
-    let f5_4_1 = load(&a[566]);
-    let f5_5_1 = load(&a[568]);
-    let f5_5_0 = load(&a[571]);
-    let n1809 = load(&a[572]);
-    let f5_6_0 = load(&a[573]);
-    let f5_6_1 = load(&a[574]);
-    let f5_6_2 = load(&a[575]);
-    let f5_9_5 = load(&a[594]);
-    let f5_9_0 = load(&a[596]);
-    let f5_9_1 = load(&a[597]);
-    let n1996 = load(&a[598]);
-    let n2001 = load(&a[599]);
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let adot5_1 = -(p5_1 * (n1738 + adot5_1_t1 + e5_2 * f5_1_2));
-    let adot5_2_t1 = e5_0 * f5_3_0;
-    let adot5_2 = -(p5_2 * (e5_1 * f5_2_1 - adot5_2_t1 + e5_2 * f5_2_2));
-    let adot5_3 = -(p5_3 * (adot5_2_t1 - adot5_1_t1 + e5_2 * f5_3_2));
-    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
-    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + n1809));
-    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
-    let adot5_9 = -(p5_9
-        * (e5_0 * f5_9_0 + e5_1 * f5_9_1 - n1996 + e5_3 * f5_6_2 + n2001
-            + e5_5 * f5_9_5));
-    store(&a[208], adot5_1);
-    store(&a[209], adot5_2);
-    store(&a[210], adot5_3);
-    store(&a[211], adot5_4);
-    store(&a[212], adot5_5);
-    store(&a[213], adot5_6);
-    store(&a[216], adot5_9);
-}
-/// Task 55 `adot_6^1..6+…`: 34 operations (estimate).
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_1 = load(&a[92]);
-    let p6_2 = load(&a[93]);
-    let p6_3 = load(&a[94]);
-    let p6_4 = load(&a[95]);
-    let p6_5 = load(&a[96]);
-    let p6_6 = load(&a[97]);
-    let v6_2 = load(&a[608]);
-    let w6_2 = load(&a[616]);
-    let e6_0 = load(&a[629]);
-    let e6_1 = load(&a[630]);
-    let f6_2_2 = load(&a[648]);
-    let n2208 = load(&a[649]);
-    let n2209 = load(&a[650]);
-    let adot6_2_t1 = load(&a[651]);
-    let n2222 = load(&a[652]);
-    let f6_3_2 = load(&a[653]);
-    let n2230 = load(&a[654]);
-    let f6_4_2 = load(&a[655]);
-    let f6_4_0 = load(&a[656]);
-    let n2251 = load(&a[658]);
-    let f6_5_0 = load(&a[660]);
-    let f6_5_2 = load(&a[661]);
-    let n2271 = load(&a[662]);
-    let f6_6_0 = load(&a[664]);
-    let f6_6_1 = load(&a[665]);
-    let f6_6_2 = load(&a[666]);
-    let e6_2 = v6_2 - w6_2;
-    let adot6_1_t1 = e6_2 * f6_2_2;
-    let adot6_1 = -(p6_1 * (n2208 + n2209 - adot6_1_t1));
-    let adot6_2 = -(p6_2 * (adot6_1_t1 + (n2222 - adot6_2_t1)));
-    let adot6_3 = -(p6_3 * (adot6_2_t1 + n2230 + e6_2 * f6_3_2));
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + n2251 + e6_2 * f6_4_2));
-    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + n2271 + e6_2 * f6_5_2));
-    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
-    store(&a[631], e6_2);
-    store(&a[218], adot6_1);
-    store(&a[219], adot6_2);
-    store(&a[220], adot6_3);
-    store(&a[221], adot6_4);
-    store(&a[222], adot6_5);
-    store(&a[223], adot6_6);
-}
-/// Task 56 `f_6^7..8+F_5..6+…`: 22 operations (estimate).
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
-    let kd6 = load(&a[41]);
-    let a6_7 = load(&a[158]);
     let a6_8 = load(&a[159]);
-    let s6 = load(&a[239]);
-    let X6_20 = load(&a[603]);
-    let X6_00 = load(&a[604]);
-    let wd6_5 = load(&a[628]);
-    let n2319 = load(&a[667]);
-    let f6_7_t2 = load(&a[668]);
-    let n2339 = load(&a[671]);
-    let n2403 = load(&a[678]);
-    let n2545 = load(&a[695]);
-    let n2548 = load(&a[696]);
-    let n2551 = load(&a[697]);
-    let n2552 = load(&a[698]);
-    let n2560 = load(&a[702]);
-    let n2566 = load(&a[706]);
-    let n2569 = load(&a[707]);
-    let n2574 = load(&a[710]);
-    let n2580 = load(&a[711]);
-    let n2581 = load(&a[712]);
-    let n2584 = load(&a[714]);
-    let n2594 = load(&a[716]);
-    let n2597 = load(&a[717]);
-    let f6_7_1 = n2319 + n2339 - f6_7_t2 - wd6_5;
-    let f6_8_0 = wd6_5 + n2403;
-    let F6_3 = n2594 + (n2569 + n2574);
-    let F6_0 = n2580 + (n2545 + n2548) + (n2566 + (n2551 + a6_8 * f6_8_0));
-    let F6_1 = n2581 + n2584 + (n2552 + a6_7 * f6_7_1 - n2560 + n2597);
-    let tau6 = F6_1 - kd6 * s6;
-    let F5_t1 = X6_00 * F6_3;
-    let n2705 = X6_20 * F6_3;
-    store(&a[672], f6_7_1);
-    store(&a[680], f6_8_0);
-    store(&a[719], F6_0);
-    store(&a[720], F6_1);
-    store(&a[739], F5_t1);
-    store(&a[741], n2705);
-    store(&a[167], tau6);
+    let a6_10 = load(&a[161]);
+    let v6_1 = load(&a[622]);
+    let w6_1 = load(&a[634]);
+    let wd6_t2 = load(&a[635]);
+    let n2114 = load(&a[636]);
+    let n2125 = load(&a[639]);
+    let n2126 = load(&a[640]);
+    let n2135 = load(&a[643]);
+    let n2136 = load(&a[644]);
+    let f6_1_t16 = load(&a[665]);
+    let n2185 = load(&a[666]);
+    let f6_1_t18 = load(&a[667]);
+    let f6_1_t19 = load(&a[668]);
+    let f6_1_t20 = load(&a[669]);
+    let f6_7_t1 = load(&a[689]);
+    let n2319 = load(&a[690]);
+    let f6_7_t2 = load(&a[691]);
+    let f6_7_t4 = load(&a[694]);
+    let f6_8_t1 = load(&a[700]);
+    let f6_8_t3 = load(&a[704]);
+    let wd6_t4 = n2125 - n2126;
+    let wd6_3 = wd6_t4 - wd6_t2;
+    let wd6_5 = n2114 + (n2135 + n2136);
+    let e6_1 = v6_1 - w6_1;
+    let f6_7_1 = n2319 + (f6_7_t4 - f6_1_t19 - f6_1_t20 - f6_7_t1) - f6_7_t2 - wd6_5;
+    let f6_8_t2 = 2.0 * f6_1_t20;
+    let f6_8_t4 = 2.0 * n2185;
+    let f6_8_2 = f6_8_t3 - f6_1_t16 - f6_8_t4 - f6_8_t1 + (wd6_t2 - wd6_t4);
+    let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t4 + (f6_1_t16 - f6_8_t3)));
+    let n2473 = e6_1 * f6_9_1;
+    let f6_10_3 = wd6_3 + (f6_8_t4 - f6_8_t3);
+    let f6_10_5 = wd6_5 + (f6_7_t1 + (f6_8_t2 + (f6_1_t18 - f6_7_t4)));
+    let n2579 = a6_8 * f6_8_2;
+    let n2603 = a6_10 * f6_10_3;
+    let n2605 = a6_10 * f6_10_5;
+    store(&a[646], wd6_5);
+    store(&a[648], e6_1);
+    store(&a[696], f6_7_1);
+    store(&a[703], f6_8_t2);
+    store(&a[706], f6_8_2);
+    store(&a[712], f6_9_1);
+    store(&a[714], n2473);
+    store(&a[718], f6_10_3);
+    store(&a[719], f6_10_5);
+    store(&a[736], n2579);
+    store(&a[745], n2603);
+    store(&a[747], n2605);
 }
-/// Task 57 `adot_6^7..10+…`: 50 operations (estimate).
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 54 `f_6^8+F_5..6+…`: 29 operations (estimate).
+pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_1 = load(&a[152]);
+    let a6_2 = load(&a[153]);
+    let a6_8 = load(&a[159]);
+    let a6_9 = load(&a[160]);
+    let w5_3 = load(&a[541]);
+    let X6_20 = load(&a[616]);
+    let X6_00 = load(&a[617]);
+    let v6_2 = load(&a[619]);
+    let w6_2 = load(&a[626]);
+    let n2097 = load(&a[631]);
+    let wd6_5 = load(&a[646]);
+    let f6_1_t19 = load(&a[668]);
+    let f6_2_2 = load(&a[672]);
+    let f6_7_t1 = load(&a[689]);
+    let f6_7_t2 = load(&a[691]);
+    let f6_7_t4 = load(&a[694]);
+    let f6_8_t2 = load(&a[703]);
+    let f6_9_0 = load(&a[711]);
+    let n2547 = load(&a[722]);
+    let n2548 = load(&a[723]);
+    let n2551 = load(&a[724]);
+    let n2553 = load(&a[726]);
+    let n2557 = load(&a[727]);
+    let n2559 = load(&a[728]);
+    let n2563 = load(&a[729]);
+    let n2565 = load(&a[731]);
+    let n2570 = load(&a[732]);
+    let n2579 = load(&a[736]);
+    let n2591 = load(&a[739]);
+    let n2602 = load(&a[744]);
+    let n2099 = n2097 + w5_3 * X6_20;
+    let e6_2 = v6_2 - w6_2;
+    let f6_8_0 = wd6_5 + (f6_7_t2 + (f6_7_t1 + (f6_1_t19 - f6_7_t4 + f6_8_t2)));
+    let F6_0 = n2548 + n2551 + n2557 + n2563 + a6_8 * f6_8_0 + a6_9 * f6_9_0;
+    let F6_2 = a6_2 * f6_2_2 - a6_1 * f6_2_2 + n2547 + n2553 + n2559 + n2565 + n2570
+        + n2579 + n2591 + n2602;
+    let n2703 = X6_00 * F6_2 - X6_20 * F6_0;
+    store(&a[632], n2099);
+    store(&a[649], e6_2);
+    store(&a[705], f6_8_0);
+    store(&a[741], F6_0);
+    store(&a[748], F6_2);
+    store(&a[774], n2703);
+}
+/// Task 55 `adot_6^6..10+…`: 53 operations (estimate).
+pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_6 = load(&a[97]);
     let p6_7 = load(&a[98]);
     let p6_8 = load(&a[99]);
     let p6_9 = load(&a[100]);
     let p6_10 = load(&a[101]);
-    let v6_3 = load(&a[610]);
-    let v6_5 = load(&a[613]);
-    let w6_3 = load(&a[617]);
-    let n2099 = load(&a[620]);
-    let n2100 = load(&a[621]);
-    let e6_0 = load(&a[629]);
-    let e6_1 = load(&a[630]);
-    let e6_2 = load(&a[631]);
-    let e6_4 = load(&a[632]);
-    let f6_4_1 = load(&a[657]);
-    let f6_7_3 = load(&a[670]);
-    let f6_7_1 = load(&a[672]);
-    let f6_7_2 = load(&a[673]);
-    let f6_7_4 = load(&a[674]);
-    let f6_7_5 = load(&a[675]);
-    let f6_9_2 = load(&a[676]);
-    let f6_8_4 = load(&a[677]);
-    let f6_8_0 = load(&a[680]);
-    let f6_8_2 = load(&a[681]);
-    let f6_8_3 = load(&a[682]);
-    let f6_9_5 = load(&a[683]);
-    let f6_9_0 = load(&a[685]);
-    let f6_9_1 = load(&a[686]);
-    let f6_9_3 = load(&a[687]);
-    let f6_9_4 = load(&a[688]);
-    let f6_10_1 = load(&a[689]);
-    let f6_10_2 = load(&a[690]);
-    let f6_10_3 = load(&a[692]);
-    let f6_10_5 = load(&a[693]);
-    let n2528 = load(&a[694]);
+    let v6_5 = load(&a[621]);
+    let n2099 = load(&a[632]);
+    let n2100 = load(&a[633]);
+    let e6_0 = load(&a[647]);
+    let e6_1 = load(&a[648]);
+    let e6_2 = load(&a[649]);
+    let e6_3 = load(&a[650]);
+    let e6_4 = load(&a[651]);
+    let f6_4_1 = load(&a[682]);
+    let f6_6_0 = load(&a[686]);
+    let f6_6_1 = load(&a[687]);
+    let f6_6_2 = load(&a[688]);
+    let f6_7_3 = load(&a[693]);
+    let f6_7_1 = load(&a[696]);
+    let f6_7_2 = load(&a[697]);
+    let f6_7_4 = load(&a[698]);
+    let f6_7_5 = load(&a[699]);
+    let f6_9_2 = load(&a[701]);
+    let f6_8_4 = load(&a[702]);
+    let f6_8_0 = load(&a[705]);
+    let f6_8_2 = load(&a[706]);
+    let n2421 = load(&a[707]);
+    let f6_9_5 = load(&a[708]);
+    let f6_9_0 = load(&a[711]);
+    let f6_9_4 = load(&a[713]);
+    let n2473 = load(&a[714]);
+    let n2477 = load(&a[715]);
+    let f6_10_1 = load(&a[716]);
+    let f6_10_2 = load(&a[717]);
+    let f6_10_3 = load(&a[718]);
+    let f6_10_5 = load(&a[719]);
+    let n2528 = load(&a[720]);
     let w6_5 = n2099 + n2100;
-    let e6_3 = v6_3 - w6_3;
     let e6_5 = v6_5 - w6_5;
+    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
     let adot6_7 = -(p6_7
         * (e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
             + e6_5 * f6_7_5));
     let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
+        * (e6_0 * f6_8_0 - e6_1 * f6_9_2 + e6_2 * f6_8_2 + n2421 + e6_4 * f6_8_4
             + e6_5 * f6_4_1));
     let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 + e6_2 * f6_9_2 + e6_3 * f6_9_3 + e6_4 * f6_9_4
+        * (e6_0 * f6_9_0 + n2473 + e6_2 * f6_9_2 + n2477 + e6_4 * f6_9_4
             + e6_5 * f6_9_5));
     let adot6_10 = -(p6_10
         * (e6_1 * f6_10_1 + e6_2 * f6_10_2 + e6_3 * f6_10_3 + n2528 + e6_5 * f6_10_5));
+    store(&a[223], adot6_6);
     store(&a[224], adot6_7);
     store(&a[225], adot6_8);
     store(&a[226], adot6_9);
     store(&a[227], adot6_10);
 }
-/// Task 58 `F_4..5`: 3 operations (estimate).
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = load(&a[494]);
-    let n2682 = load(&a[736]);
-    let F5_t1 = load(&a[739]);
-    let F5_t2 = load(&a[740]);
-    let F5_3 = n2682 + (F5_t1 + F5_t2);
-    let F4_t1 = X5_00 * F5_3;
-    store(&a[744], F5_3);
-    store(&a[763], F4_t1);
+/// Task 56 `F_4..6`: 15 operations (estimate).
+pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_9 = load(&a[160]);
+    let X6_20 = load(&a[616]);
+    let X6_00 = load(&a[617]);
+    let f6_9_5 = load(&a[708]);
+    let n2573 = load(&a[734]);
+    let n2582 = load(&a[738]);
+    let n2598 = load(&a[742]);
+    let n2603 = load(&a[745]);
+    let n2605 = load(&a[747]);
+    let n2666 = load(&a[761]);
+    let n2673 = load(&a[764]);
+    let n2683 = load(&a[769]);
+    let F6_3 = n2598 + n2603;
+    let F6_5 = n2573 + n2582 + a6_9 * f6_9_5 + n2605;
+    let F5_t1 = X6_00 * F6_3;
+    let F5_t2 = X6_20 * F6_5;
+    let n2704 = F5_t1 + F5_t2;
+    let F5_5 = n2666 + n2673 + n2683 + (X6_00 * F6_5 - X6_20 * F6_3);
+    let n2799 = 0.093 * F5_5;
+    store(&a[772], F5_t1);
+    store(&a[773], F5_t2);
+    store(&a[775], n2704);
+    store(&a[778], F5_5);
+    store(&a[798], n2799);
 }
-/// Task 59 `f_5^8+F_3..5+…`: 35 operations (estimate).
+/// Task 57 `F_4..6+…`: 24 operations (estimate).
+pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[11]);
+    let kd6 = load(&a[41]);
+    let a6_1 = load(&a[152]);
+    let a6_2 = load(&a[153]);
+    let a6_5 = load(&a[156]);
+    let a6_7 = load(&a[158]);
+    let a6_9 = load(&a[160]);
+    let qdr6 = load(&a[236]);
+    let X5_01 = load(&a[522]);
+    let f6_1_t12 = load(&a[662]);
+    let f6_1_t21 = load(&a[670]);
+    let f6_2_1 = load(&a[675]);
+    let f6_5_1 = load(&a[683]);
+    let f6_7_1 = load(&a[696]);
+    let f6_9_1 = load(&a[712]);
+    let n2546 = load(&a[721]);
+    let n2552 = load(&a[725]);
+    let n2564 = load(&a[730]);
+    let n2577 = load(&a[735]);
+    let n2601 = load(&a[743]);
+    let n2684 = load(&a[770]);
+    let F5_t1 = load(&a[772]);
+    let F5_t2 = load(&a[773]);
+    let s6 = qd6 - qdr6;
+    let f6_1_1 = f6_1_t12 + f6_1_t21;
+    let F6_1 = a6_1 * f6_1_1 + a6_2 * f6_2_1 + n2546 + n2552 + a6_5 * f6_5_1 + n2564
+        + a6_7 * f6_7_1 - n2577 + a6_9 * f6_9_1 + n2601;
+    let tau6 = F6_1 - kd6 * s6;
+    let F5_1 = n2684 + (F6_1 + 0.09465 * F5_t1 + 0.09465 * F5_t2);
+    let n2796 = X5_01 * F5_1;
+    store(&a[671], f6_1_1);
+    store(&a[777], F5_1);
+    store(&a[797], n2796);
+    store(&a[167], tau6);
+}
+/// Task 58 `adot_6^1..5`: 33 operations (estimate).
+pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_1 = load(&a[92]);
+    let p6_2 = load(&a[93]);
+    let p6_3 = load(&a[94]);
+    let p6_4 = load(&a[95]);
+    let p6_5 = load(&a[96]);
+    let e6_0 = load(&a[647]);
+    let e6_1 = load(&a[648]);
+    let e6_2 = load(&a[649]);
+    let f6_1_1 = load(&a[671]);
+    let f6_2_2 = load(&a[672]);
+    let f6_1_0 = load(&a[673]);
+    let f6_3_0 = load(&a[674]);
+    let f6_2_1 = load(&a[675]);
+    let f6_3_1 = load(&a[676]);
+    let f6_3_2 = load(&a[677]);
+    let f6_4_2 = load(&a[680]);
+    let f6_4_0 = load(&a[681]);
+    let f6_4_1 = load(&a[682]);
+    let f6_5_1 = load(&a[683]);
+    let f6_5_0 = load(&a[684]);
+    let f6_5_2 = load(&a[685]);
+    let adot6_1_t1 = e6_2 * f6_2_2;
+    let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + e6_1 * f6_1_1 - adot6_1_t1));
+    let adot6_2_t1 = e6_0 * f6_3_0;
+    let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1 * f6_2_1 - adot6_2_t1)));
+    let adot6_3 = -(p6_3 * (adot6_2_t1 + e6_1 * f6_3_1 + e6_2 * f6_3_2));
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
+    store(&a[218], adot6_1);
+    store(&a[219], adot6_2);
+    store(&a[220], adot6_3);
+    store(&a[221], adot6_4);
+    store(&a[222], adot6_5);
+}
+/// Task 59 `F_2..6`: 19 operations (estimate).
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+    let sin_q4 = load(&a[406]);
+    let X4_20 = load(&a[407]);
+    let X5_01 = load(&a[522]);
+    let X5_00 = load(&a[523]);
+    let n2572 = load(&a[733]);
+    let n2581 = load(&a[737]);
+    let n2593 = load(&a[740]);
+    let n2604 = load(&a[746]);
+    let n2678 = load(&a[767]);
+    let n2682 = load(&a[768]);
+    let n2685 = load(&a[771]);
+    let n2704 = load(&a[775]);
+    let n2792 = load(&a[794]);
+    let n2793 = load(&a[795]);
+    let n2895 = load(&a[810]);
+    let F6_4 = n2572 + n2581 + n2593 + n2604;
+    let F5_3 = n2685 + n2704;
+    let F5_4 = F6_4 + (n2678 + n2682);
+    let F4_t1 = X5_00 * F5_3;
+    let F4_t2 = X5_01 * F5_4;
+    let F4_3 = n2792 + (F4_t1 - F4_t2);
+    let F4_4 = n2793 + (X5_01 * F5_3 + X5_00 * F5_4);
+    let n2902 = 0.39225 * F4_4;
+    let F3_t1 = sin_q4 * F4_3;
+    let n2919 = X4_20 * F4_3;
+    let F3_4 = F4_4 + n2895;
+    let n3009 = 0.425 * F3_4;
+    store(&a[749], F6_4);
+    store(&a[799], F4_t1);
+    store(&a[800], F4_t2);
+    store(&a[814], n2902);
+    store(&a[815], F3_t1);
+    store(&a[819], n2919);
+    store(&a[828], n3009);
+}
+/// Task 60 `F_3..5+tau_5+…`: 14 operations (estimate).
+pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let kd5 = load(&a[40]);
-    let a4_8 = load(&a[139]);
-    let a5_1 = load(&a[142]);
-    let a5_2 = load(&a[143]);
-    let a5_3 = load(&a[144]);
-    let a5_6 = load(&a[147]);
-    let a5_7 = load(&a[148]);
-    let a5_8 = load(&a[149]);
-    let qdr5 = load(&a[237]);
-    let sin_q4 = load(&a[386]);
-    let X4_20 = load(&a[387]);
-    let f4_8_2 = load(&a[476]);
-    let wd5_3 = load(&a[526]);
-    let f5_1_t6 = load(&a[539]);
-    let f5_1_t7 = load(&a[540]);
-    let f5_1_t15 = load(&a[547]);
-    let f5_1_2 = load(&a[551]);
-    let f5_2_2 = load(&a[555]);
-    let f5_3_2 = load(&a[557]);
-    let f5_6_2 = load(&a[575]);
-    let f5_7_2 = load(&a[583]);
-    let f5_8_t1 = load(&a[588]);
-    let X6_20 = load(&a[603]);
-    let X6_00 = load(&a[604]);
-    let F6_0 = load(&a[719]);
-    let F6_2 = load(&a[721]);
-    let n2646 = load(&a[727]);
-    let n2663 = load(&a[733]);
-    let n2772 = load(&a[751]);
-    let n2774 = load(&a[752]);
-    let n2782 = load(&a[754]);
-    let F4_t1 = load(&a[763]);
-    let F4_t2 = load(&a[764]);
+    let a4_10 = load(&a[141]);
+    let qdr5 = load(&a[235]);
+    let sin_q4 = load(&a[406]);
+    let X4_20 = load(&a[407]);
+    let f4_10_2 = load(&a[518]);
+    let n2676 = load(&a[766]);
+    let n2703 = load(&a[774]);
+    let n2769 = load(&a[788]);
+    let n2775 = load(&a[789]);
+    let F4_t1 = load(&a[799]);
+    let F4_t2 = load(&a[800]);
     let s5 = qd5 - qdr5;
-    let f5_8_2 = f5_1_t6 * f5_1_t7 + (f5_8_t1 - f5_1_t15) - wd5_3;
-    let F5_2 = a5_3 * f5_3_2 + (a5_1 * f5_1_2 + a5_2 * f5_2_2) + n2663
-        + (a5_8 * f5_8_2 + (a5_6 * f5_6_2 + a5_7 * f5_7_2) - n2646)
-        + (X6_00 * F6_2 - X6_20 * F6_0);
+    let F5_2 = n2676 + n2703;
     let tau5 = F5_2 - kd5 * s5;
-    let F4_2 = n2772 + (a4_8 * f4_8_2 + n2774 + n2782)
-        + (F5_2 - 0.093 * F4_t1 + 0.093 * F4_t2);
+    let F4_2 = n2769 + n2775 + a4_10 * f4_10_2 + (F5_2 - 0.093 * F4_t1 + 0.093 * F4_t2);
     let n2899 = X4_20 * F4_2;
     let n2913 = sin_q4 * F4_2;
-    store(&a[590], f5_8_2);
-    store(&a[789], n2899);
-    store(&a[793], n2913);
+    store(&a[813], n2899);
+    store(&a[818], n2913);
     store(&a[166], tau5);
 }
-/// Task 60 `f_5^7+F_2..5`: 38 operations (estimate).
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_5 = load(&a[146]);
-    let a5_6 = load(&a[147]);
-    let a5_7 = load(&a[148]);
-    let a5_9 = load(&a[150]);
-    let a5_10 = load(&a[151]);
-    let X5_01 = load(&a[493]);
-    let X5_00 = load(&a[494]);
-    let f5_1_t16 = load(&a[548]);
-    let f5_5_1 = load(&a[568]);
-    let f5_6_1 = load(&a[574]);
-    let f5_7_t1 = load(&a[576]);
-    let f5_7_t3 = load(&a[578]);
-    let f5_7_t4 = load(&a[579]);
-    let n1883 = load(&a[581]);
-    let f5_9_1 = load(&a[597]);
-    let f5_10_1 = load(&a[600]);
-    let X6_20 = load(&a[603]);
-    let X6_00 = load(&a[604]);
-    let F6_0 = load(&a[719]);
-    let F6_1 = load(&a[720]);
-    let F6_2 = load(&a[721]);
-    let n2625 = load(&a[722]);
-    let n2659 = load(&a[732]);
-    let n2685 = load(&a[737]);
-    let n2692 = load(&a[738]);
-    let F5_t1 = load(&a[739]);
-    let F5_t2 = load(&a[740]);
-    let F5_3 = load(&a[744]);
-    let n2779 = load(&a[753]);
-    let n2784 = load(&a[755]);
-    let n2814 = load(&a[765]);
-    let n2859 = load(&a[774]);
-    let n2863 = load(&a[776]);
-    let n2883 = load(&a[783]);
-    let f5_7_1 = n1883 - (f5_7_t1 + (f5_1_t16 + f5_7_t3 + f5_7_t4));
-    let F5_0 = n2685 + (X6_00 * F6_0 + X6_20 * F6_2 - n2692);
-    let F5_1 = n2659 + (n2625 + a5_5 * f5_5_1)
-        + (a5_6 * f5_6_1 + a5_7 * f5_7_1 + (a5_9 * f5_9_1 + a5_10 * f5_10_1))
-        + (F6_1 + 0.09465 * F5_t1 + 0.09465 * F5_t2);
-    let n2798 = X5_00 * F5_0 - X5_01 * F5_1;
-    let n2802 = X5_00 * F5_1;
-    let F4_4 = n2779 + n2784 + (X5_01 * F5_3 + n2814);
-    let n2902 = 0.39225 * F4_4;
-    let F3_4 = F4_4 + (n2883 + (n2863 - n2859));
-    let n3009 = 0.425 * F3_4;
-    store(&a[582], f5_7_1);
-    store(&a[743], F5_0);
-    store(&a[760], n2798);
-    store(&a[762], n2802);
-    store(&a[790], n2902);
-    store(&a[805], n3009);
-}
-/// Task 61 `F_1..5+…`: 38 operations (estimate).
+/// Task 61 `F_3..5`: 18 operations (estimate).
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_7 = load(&a[138]);
-    let a5_10 = load(&a[151]);
-    let sin_q2 = load(&a[240]);
-    let X2_20 = load(&a[241]);
-    let X3_20 = load(&a[298]);
-    let X3_00 = load(&a[299]);
-    let sin_q4 = load(&a[386]);
-    let X4_20 = load(&a[387]);
-    let f4_7_5 = load(&a[467]);
-    let wd5_5 = load(&a[522]);
-    let n2035 = load(&a[601]);
-    let n2638 = load(&a[723]);
-    let n2643 = load(&a[725]);
-    let n2650 = load(&a[730]);
-    let n2705 = load(&a[741]);
-    let n2707 = load(&a[742]);
-    let n2749 = load(&a[748]);
-    let n2785 = load(&a[756]);
-    let n2789 = load(&a[758]);
-    let F4_t1 = load(&a[763]);
-    let F4_t2 = load(&a[764]);
-    let n2891 = load(&a[785]);
-    let n2893 = load(&a[786]);
-    let n2996 = load(&a[800]);
-    let n2998 = load(&a[801]);
-    let f5_10_5 = wd5_5 + n2035;
-    let F5_5 = n2638 + n2643 + (n2650 + a5_10 * f5_10_5) + (n2707 - n2705);
-    let n2799 = 0.093 * F5_5;
-    let F4_3 = n2789 + (F4_t1 - F4_t2);
-    let F4_5 = F5_5 + (a4_7 * f4_7_5 + n2749 + n2785);
-    let F3_t1 = sin_q4 * F4_3;
+    let a4_9 = load(&a[140]);
+    let sin_q4 = load(&a[406]);
+    let X4_20 = load(&a[407]);
+    let f4_9_0 = load(&a[513]);
+    let X5_00 = load(&a[523]);
+    let X6_20 = load(&a[616]);
+    let X6_00 = load(&a[617]);
+    let F6_0 = load(&a[741]);
+    let F6_2 = load(&a[748]);
+    let F6_4 = load(&a[749]);
+    let n2674 = load(&a[765]);
+    let n2737 = load(&a[781]);
+    let n2740 = load(&a[783]);
+    let n2747 = load(&a[784]);
+    let n2760 = load(&a[786]);
+    let n2785 = load(&a[791]);
+    let n2796 = load(&a[797]);
+    let n2799 = load(&a[798]);
+    let F5_0 = n2674 + (X6_00 * F6_0 + X6_20 * F6_2 - 0.09465 * F6_4);
+    let F4_0 = n2737 + n2740 + n2747 + n2760 + a4_9 * f4_9_0 + n2785
+        + (X5_00 * F5_0 - n2796 + n2799);
+    let n2897 = sin_q4 * F4_0;
+    let n2911 = X4_20 * F4_0;
+    store(&a[776], F5_0);
+    store(&a[812], n2897);
+    store(&a[817], n2911);
+}
+/// Task 62 `F_1..4`: 23 operations (estimate).
+pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+    let sin_q2 = load(&a[237]);
+    let X2_20 = load(&a[238]);
+    let X3_20 = load(&a[300]);
+    let X3_00 = load(&a[301]);
+    let sin_q4 = load(&a[406]);
+    let X4_20 = load(&a[407]);
+    let F5_5 = load(&a[778]);
+    let n2794 = load(&a[796]);
+    let n2894 = load(&a[809]);
+    let n2896 = load(&a[811]);
+    let F3_t1 = load(&a[815]);
+    let n2919 = load(&a[819]);
+    let n2999 = load(&a[825]);
+    let n3001 = load(&a[826]);
+    let F4_5 = F5_5 + n2794;
     let F3_t2 = X4_20 * F4_5;
-    let F3_3 = n2891 + (F3_t2 - F3_t1);
-    let F3_5 = n2893 - (X4_20 * F4_3 + sin_q4 * F4_5);
+    let F3_3 = n2894 + (F3_t2 - F3_t1);
+    let F3_5 = n2896 - (n2919 + sin_q4 * F4_5);
     let F2_t1 = X3_20 * F3_3;
     let n3006 = 0.1197 * F2_t1;
     let F2_t2 = X3_00 * F3_5;
@@ -2817,138 +2909,85 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     let F2_t4 = X3_20 * F3_5;
     let n3025 = 0.1197 * F2_t3;
     let n3027 = 0.1197 * F2_t4;
-    let F2_3 = n2996 + (F2_t3 + F2_t4);
-    let F2_5 = n2998 + (F2_t2 - F2_t1);
+    let F2_3 = n2999 + (F2_t3 + F2_t4);
+    let F2_5 = n3001 + (F2_t2 - F2_t1);
     let n3079 = 0.13585 * (sin_q2 * F2_3);
     let n3083 = 0.13585 * (X2_20 * F2_5);
-    store(&a[602], f5_10_5);
-    store(&a[761], n2799);
-    store(&a[791], F3_t1);
-    store(&a[792], F3_t2);
-    store(&a[804], n3006);
-    store(&a[806], n3013);
-    store(&a[807], F2_t3);
-    store(&a[808], F2_t4);
-    store(&a[809], n3025);
-    store(&a[810], n3027);
-    store(&a[811], n3079);
-    store(&a[812], n3083);
+    store(&a[816], F3_t2);
+    store(&a[827], n3006);
+    store(&a[829], n3013);
+    store(&a[830], F2_t3);
+    store(&a[831], F2_t4);
+    store(&a[832], n3025);
+    store(&a[833], n3027);
+    store(&a[835], n3079);
+    store(&a[836], n3083);
 }
-/// Task 62 `F_2..4+tau_2..4+…`: 31 operations (estimate).
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 63 `F_2..4+tau_2..4+…`: 24 operations (estimate).
+pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[8]);
     let qd4 = load(&a[9]);
     let kd2 = load(&a[37]);
     let kd3 = load(&a[38]);
     let kd4 = load(&a[39]);
-    let a4_5 = load(&a[136]);
-    let s2 = load(&a[234]);
-    let qdr3 = load(&a[235]);
-    let qdr4 = load(&a[236]);
-    let f4_5_1 = load(&a[451]);
-    let X5_01 = load(&a[493]);
-    let F5_0 = load(&a[743]);
-    let n2729 = load(&a[745]);
-    let n2765 = load(&a[749]);
-    let n2787 = load(&a[757]);
-    let n2802 = load(&a[762]);
-    let n2856 = load(&a[773]);
-    let n2869 = load(&a[778]);
-    let n2872 = load(&a[779]);
-    let n2880 = load(&a[781]);
-    let F3_t1 = load(&a[791]);
-    let F3_t2 = load(&a[792]);
-    let n2965 = load(&a[795]);
-    let n2976 = load(&a[796]);
-    let n2979 = load(&a[797]);
-    let n2984 = load(&a[798]);
-    let F2_t3 = load(&a[807]);
-    let F2_t4 = load(&a[808]);
+    let a3_9 = load(&a[130]);
+    let s2 = load(&a[232]);
+    let qdr3 = load(&a[233]);
+    let qdr4 = load(&a[234]);
+    let f3_9_1 = load(&a[399]);
+    let X5_01 = load(&a[522]);
+    let X5_00 = load(&a[523]);
+    let F5_0 = load(&a[776]);
+    let F5_1 = load(&a[777]);
+    let n2780 = load(&a[790]);
+    let n2873 = load(&a[805]);
+    let F3_t1 = load(&a[815]);
+    let F3_t2 = load(&a[816]);
+    let n2992 = load(&a[823]);
+    let F2_t3 = load(&a[830]);
+    let F2_t4 = load(&a[831]);
     let s3 = qd3 - qdr3;
     let s4 = qd4 - qdr4;
-    let F4_1 = n2765 + (n2729 + a4_5 * f4_5_1) + n2787 + (X5_01 * F5_0 + n2802);
+    let F4_1 = n2780 + (X5_01 * F5_0 + X5_00 * F5_1);
     let tau4 = F4_1 - kd4 * s4;
-    let F3_1 = n2869 + n2872 + (n2856 + n2880)
-        + (F4_1 - 0.39225 * F3_t1 + 0.39225 * F3_t2);
+    let F3_1 = n2873 + a3_9 * f3_9_1 + (F4_1 - 0.39225 * F3_t1 + 0.39225 * F3_t2);
     let tau3 = F3_1 - kd3 * s3;
-    let F2_1 = n2976 + n2979 + (n2965 + n2984) + (F3_1 + 0.425 * F2_t3 + 0.425 * F2_t4);
+    let F2_1 = n2992 + (F3_1 + 0.425 * F2_t3 + 0.425 * F2_t4);
     let tau2 = F2_1 - kd2 * s2;
     store(&a[163], tau2);
     store(&a[164], tau3);
     store(&a[165], tau4);
 }
-/// Task 63 `adot_5^7..8,10`: 31 operations (estimate).
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_7 = load(&a[88]);
-    let p5_8 = load(&a[89]);
-    let p5_10 = load(&a[91]);
-    let e5_0 = load(&a[528]);
-    let e5_1 = load(&a[529]);
-    let e5_2 = load(&a[530]);
-    let e5_3 = load(&a[531]);
-    let e5_4 = load(&a[532]);
-    let e5_5 = load(&a[533]);
-    let f5_7_3 = load(&a[577]);
-    let f5_7_1 = load(&a[582]);
-    let f5_7_2 = load(&a[583]);
-    let f5_7_4 = load(&a[584]);
-    let f5_7_5 = load(&a[585]);
-    let n1889 = load(&a[586]);
-    let f5_8_0 = load(&a[589]);
-    let f5_8_2 = load(&a[590]);
-    let f5_8_3 = load(&a[591]);
-    let f5_8_5 = load(&a[592]);
-    let n1947 = load(&a[593]);
-    let f5_9_1 = load(&a[597]);
-    let f5_10_1 = load(&a[600]);
-    let f5_10_5 = load(&a[602]);
-    let adot5_7 = -(p5_7
-        * (n1889 + e5_1 * f5_7_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_7_4
-            + e5_5 * f5_7_5));
-    let adot5_8 = -(p5_8
-        * (e5_0 * f5_8_0 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + n1947 + e5_5 * f5_8_5));
-    let adot5_10 = -(p5_10
-        * (e5_1 * f5_10_1 + e5_3 * f5_9_1 + e5_4 * f5_7_2 + e5_5 * f5_10_5));
-    store(&a[214], adot5_7);
-    store(&a[215], adot5_8);
-    store(&a[217], adot5_10);
-}
-/// Task 64 `F_1..4+…`: 31 operations (estimate).
+/// Task 64 `F_1..3+…`: 25 operations (estimate).
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
-    let kd1 = load(&a[36]);
-    let a1_3 = load(&a[104]);
-    let qddr1 = load(&a[229]);
-    let s1 = load(&a[230]);
-    let sin_q2 = load(&a[240]);
-    let X2_20 = load(&a[241]);
-    let X3_20 = load(&a[298]);
-    let X3_00 = load(&a[299]);
-    let sin_q4 = load(&a[386]);
-    let X4_20 = load(&a[387]);
-    let n2792 = load(&a[759]);
-    let n2798 = load(&a[760]);
-    let n2799 = load(&a[761]);
-    let n2894 = load(&a[787]);
-    let n2896 = load(&a[788]);
-    let n2899 = load(&a[789]);
-    let n2902 = load(&a[790]);
-    let n2913 = load(&a[793]);
-    let n2999 = load(&a[802]);
-    let n3001 = load(&a[803]);
-    let n3006 = load(&a[804]);
-    let n3009 = load(&a[805]);
-    let n3013 = load(&a[806]);
-    let n3025 = load(&a[809]);
-    let n3027 = load(&a[810]);
-    let n3079 = load(&a[811]);
-    let n3083 = load(&a[812]);
-    let F4_0 = n2792 + (n2798 + n2799);
-    let F3_0 = n2894 + (n2899 - sin_q4 * F4_0 - n2902);
-    let F3_2 = n2896 - (X4_20 * F4_0 + n2913);
-    let F2_0 = n2999 + (X3_00 * F3_0 + X3_20 * F3_2 + n3006 - n3009 - n3013);
-    let F2_2 = n3001 + (X3_00 * F3_2 - X3_20 * F3_0 + n3025 + n3027);
-    let F1_2 = a1_3 * qddr1 + (n3079 - (X2_20 * F2_0 + sin_q2 * F2_2) - n3083);
-    let tau1 = F1_2 - kd1 * s1;
+    let sin_q2 = load(&a[237]);
+    let X2_20 = load(&a[238]);
+    let X3_20 = load(&a[300]);
+    let X3_00 = load(&a[301]);
+    let n2885 = load(&a[807]);
+    let n2887 = load(&a[808]);
+    let n2897 = load(&a[812]);
+    let n2899 = load(&a[813]);
+    let n2902 = load(&a[814]);
+    let n2911 = load(&a[817]);
+    let n2913 = load(&a[818]);
+    let n2982 = load(&a[821]);
+    let n2991 = load(&a[822]);
+    let n3006 = load(&a[827]);
+    let n3009 = load(&a[828]);
+    let n3013 = load(&a[829]);
+    let n3025 = load(&a[832]);
+    let n3027 = load(&a[833]);
+    let n3040 = load(&a[834]);
+    let n3079 = load(&a[835]);
+    let n3083 = load(&a[836]);
+    let n3097 = load(&a[837]);
+    let F3_0 = n2885 + (n2899 - n2897 - n2902);
+    let F3_2 = n2887 - (n2911 + n2913);
+    let F2_0 = n2991 + (X3_00 * F3_0 + X3_20 * F3_2 + n3006 - n3009 - n3013);
+    let F2_2 = n2982 + (X3_00 * F3_2 - X3_20 * F3_0 + n3025 + n3027);
+    let F1_2 = n3040 + (n3079 - (X2_20 * F2_0 + sin_q2 * F2_2) - n3083);
+    let tau1 = F1_2 - n3097;
     store(&a[162], tau1);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
@@ -2957,671 +2996,540 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "ur5",
     preset: "fine",
     grain_tasks: 65,
-    op_critical_path: 59,
+    op_critical_path: 67,
     dof: 6,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "qdr_1+qddr_1+s_1+adot_1^3",
-            cost: 10,
+            name: "qdr_1+qddr_1+adot_1^3+…",
+            cost: 12,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_2+v_2+wd_2",
-            cost: 10,
+            name: "qdr_2..4+f_2^1,3^1,4+v_3..4+w_3..4+…",
+            cost: 17,
             preds: &[],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_3+v_3.1",
-            cost: 10,
+            name: "qddr_2..4+wd_3..4+…",
+            cost: 12,
             preds: &[],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_3+v_3.2",
-            cost: 10,
+            name: "X_2+v_2+…",
+            cost: 19,
             preds: &[],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_2+v_2..3+w_2..3",
+            name: "X_3+v_3",
             cost: 19,
-            preds: &[(0, 1), (1, 2), (2, 1), (3, 1)],
+            preds: &[],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_4.1",
-            cost: 8,
-            preds: &[],
+            name: "wd_2..3",
+            cost: 27,
+            preds: &[(0, 1), (1, 1), (3, 4), (4, 2)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_4.2",
-            cost: 8,
+            name: "X_4",
+            cost: 16,
             preds: &[],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_5.1",
-            cost: 8,
-            preds: &[],
+            name: "w_2+v_3..4",
+            cost: 20,
+            preds: &[(0, 1), (3, 4), (4, 4), (6, 2)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_2..4+wd_2+v_3..4+w_3..5+…",
-            cost: 19,
-            preds: &[(1, 1), (7, 1)],
+            name: "f_2^1..2,4..9+adot_2^2,8..10+…",
+            cost: 50,
+            preds: &[(1, 3), (2, 1), (3, 2), (5, 2), (7, 2)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_2..4+wd_3..5+…",
-            cost: 17,
-            preds: &[(2, 1), (3, 1), (7, 1)],
+            name: "v_3..4+w_3..4+wd_3+…",
+            cost: 20,
+            preds: &[(1, 2), (3, 1), (4, 2), (6, 2), (7, 4)],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_2..3+w_3+…",
-            cost: 22,
-            preds: &[(0, 1), (1, 3), (2, 1), (3, 1), (4, 5), (8, 3)],
+            name: "f_2^1..9+F_2",
+            cost: 43,
+            preds: &[(1, 2), (5, 1), (8, 10)],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "e_2+f_2^1..6,8..9+…",
-            cost: 46,
-            preds: &[(1, 1), (4, 3), (8, 2), (9, 1), (10, 2)],
+            name: "f_2^6..7+adot_2^6..8,10+F_2+…",
+            cost: 37,
+            preds: &[(1, 1), (3, 1), (5, 2), (7, 1), (8, 8), (9, 1), (10, 6)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..9+…",
-            cost: 44,
-            preds: &[(4, 2), (8, 2), (10, 1), (11, 8)],
+            name: "adot_2^1..5,7+F_2+…",
+            cost: 60,
+            preds: &[(1, 1), (5, 1), (8, 14), (9, 1), (10, 10)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_2^4..6+F_2+…",
-            cost: 42,
-            preds: &[(11, 7), (12, 13)],
+            name: "adot_2^7..9+F_2+…",
+            cost: 30,
+            preds: &[(2, 1), (5, 1), (8, 5), (9, 1), (10, 5), (11, 4), (12, 1)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^7..9+adot_2^7..10+F_2",
-            cost: 51,
-            preds: &[(8, 1), (9, 1), (10, 1), (11, 8), (12, 11)],
+            name: "w_3..4+f_3^1+wd_4",
+            cost: 20,
+            preds: &[(1, 3), (2, 1), (4, 2), (6, 2), (7, 2)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_2^1..3+F_2+…",
-            cost: 37,
-            preds: &[(8, 1), (9, 1), (11, 8), (12, 4), (14, 1)],
+            name: "v_4..5+X_5+…",
+            cost: 22,
+            preds: &[(1, 3), (6, 1)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_5.2",
-            cost: 8,
-            preds: &[],
+            name: "qdr_5+v_4..5+X_6",
+            cost: 26,
+            preds: &[(6, 2), (7, 2), (15, 4)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_3..5+w_3..4",
-            cost: 22,
-            preds: &[(2, 2), (3, 1), (4, 6), (5, 1), (6, 1), (8, 2), (16, 1)],
+            name: "w_4..6+v_5..6+f_5^1,4,6^1,4+…",
+            cost: 33,
+            preds: &[(7, 1), (9, 1), (14, 1), (15, 4), (16, 4)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_3..5+wd_4+…",
-            cost: 22,
-            preds: &[(4, 4), (5, 1), (6, 1), (7, 1), (8, 2), (9, 1), (16, 1)],
+            name: "v_3..5+e_3+f_3^1,3..7,9+…",
+            cost: 39,
+            preds: &[(1, 4), (6, 2), (7, 4), (9, 3), (14, 3), (15, 3)],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_6.1",
-            cost: 8,
-            preds: &[],
+            name: "wd_3..5+v_4+w_4..5+f_4^1,5+…",
+            cost: 39,
+            preds: &[(1, 2), (5, 2), (6, 2), (7, 3), (9, 6), (14, 5), (15, 2)],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_3..6+…",
-            cost: 22,
-            preds: &[(4, 4), (5, 1), (6, 1), (7, 1), (8, 2), (16, 1), (19, 1)],
+            name: "qddr_5..6+f_3^3..5,7,4^9,5^7+wd_4..6+…",
+            cost: 27,
+            preds: &[(1, 1), (2, 1), (5, 1), (15, 1), (16, 3), (18, 3), (19, 3)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1,3..9+…",
-            cost: 41,
-            preds: &[(4, 2), (8, 2), (10, 1), (17, 2), (18, 2), (20, 2)],
+            name: "wd_3..4+…",
+            cost: 30,
+            preds: &[(1, 1), (2, 1), (4, 2), (5, 8), (6, 2), (14, 2), (18, 2), (19, 2)],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_3..5+…",
-            cost: 41,
-            preds: &[
-                (2, 1),
-                (3, 1),
-                (5, 1),
-                (6, 1),
-                (8, 2),
-                (9, 2),
-                (10, 5),
-                (16, 1),
-                (17, 3),
-                (18, 1),
-                (20, 3),
-            ],
+            name: "f_3^1,3..9+…",
+            cost: 31,
+            preds: &[(1, 3), (9, 2), (14, 2), (18, 4), (19, 1)],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_4+w_4..5+e_4",
-            cost: 4,
-            preds: &[(10, 2), (18, 2), (20, 2)],
+            name: "f_3^1..2,7..8+adot_3^7..8+F_3",
+            cost: 35,
+            preds: &[(2, 1), (9, 1), (14, 2), (18, 8), (20, 1), (21, 1), (22, 2)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_6.2",
-            cost: 8,
-            preds: &[],
+            name: "adot_3^3..4,7,9+f_3^4,6..7,9..10+F_3",
+            cost: 46,
+            preds: &[(2, 1), (18, 14), (20, 5), (22, 5)],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1,4,5^1,4,6^1+v_5..6+w_5..6+…",
-            cost: 33,
-            preds: &[
-                (7, 1),
-                (8, 1),
-                (16, 1),
-                (17, 1),
-                (18, 2),
-                (19, 1),
-                (20, 6),
-                (23, 2),
-                (24, 1),
-            ],
+            name: "adot_3^1..2,5..6+F_3+…",
+            cost: 51,
+            preds: &[(18, 6), (19, 1), (20, 3), (22, 6), (23, 2), (24, 4)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_4..6+w_4..6+…",
-            cost: 33,
+            name: "f_3^1,8..9+adot_3^7..10+F_3",
+            cost: 37,
             preds: &[
-                (5, 1),
-                (6, 1),
-                (7, 1),
-                (8, 2),
-                (10, 1),
-                (16, 1),
-                (17, 4),
-                (18, 4),
-                (20, 3),
-                (23, 2),
-                (24, 1),
+                (1, 1),
+                (2, 1),
+                (9, 1),
+                (18, 5),
+                (20, 1),
+                (21, 2),
+                (22, 5),
+                (23, 5),
+                (24, 5),
             ],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_5+wd_4..6+…",
-            cost: 29,
-            preds: &[
-                (5, 1),
-                (6, 1),
-                (7, 1),
-                (8, 1),
-                (9, 2),
-                (16, 1),
-                (19, 1),
-                (20, 2),
-                (22, 5),
-                (24, 1),
-                (25, 4),
-                (26, 1),
-            ],
+            name: "adot_3^8..10",
+            cost: 19,
+            preds: &[(18, 2), (20, 1), (22, 3), (23, 1), (26, 6)],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^2,4..5,7,4^8+wd_4..5",
-            cost: 25,
-            preds: &[
-                (5, 1),
-                (6, 1),
-                (7, 1),
-                (10, 1),
-                (16, 1),
-                (18, 1),
-                (21, 2),
-                (22, 4),
-                (25, 3),
-                (26, 1),
-            ],
+            name: "f_4^1,4..8+…",
+            cost: 27,
+            preds: &[(1, 2), (9, 2), (14, 1), (16, 1), (17, 1), (18, 1), (19, 5)],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1,7..10,4^9+F_3",
-            cost: 45,
-            preds: &[(8, 1), (17, 1), (18, 2), (21, 7), (22, 5), (28, 1)],
+            name: "wd_4..6+f_4^1,5..9+F_4+…",
+            cost: 35,
+            preds: &[(1, 2), (16, 2), (18, 1), (19, 5), (21, 1), (28, 8)],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1,3,5..8+adot_3^1,3..6+F_3",
-            cost: 45,
-            preds: &[(8, 2), (21, 9), (22, 1), (28, 2)],
+            name: "f_4^1..4,6..10+F_4+…",
+            cost: 50,
+            preds: &[(1, 1), (2, 1), (17, 1), (19, 3), (28, 8)],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^3..4,6..9+F_3",
-            cost: 22,
-            preds: &[(9, 1), (21, 5), (28, 1), (29, 2), (30, 3)],
+            name: "f_4^1,3,5..10+adot_4^7,9..10+F_4",
+            cost: 50,
+            preds: &[(1, 1), (17, 1), (19, 5), (20, 3), (28, 13)],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_3^1,6..10+…",
-            cost: 57,
-            preds: &[
-                (8, 1),
-                (10, 3),
-                (17, 1),
-                (21, 6),
-                (28, 2),
-                (29, 9),
-                (30, 4),
-                (31, 5),
-            ],
+            name: "adot_4^3,7..9+f_4^7..9+F_4+…",
+            cost: 38,
+            preds: &[(1, 2), (19, 3), (21, 2), (28, 1), (29, 4), (30, 6), (31, 7)],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_3^2..4+F_3+…",
-            cost: 43,
-            preds: &[(8, 1), (9, 1), (21, 5), (28, 2), (29, 6), (30, 6), (31, 3)],
+            name: "f_4^8..10+adot_4^8..10+F_4+…",
+            cost: 35,
+            preds: &[
+                (2, 1),
+                (9, 1),
+                (19, 3),
+                (21, 1),
+                (28, 1),
+                (29, 7),
+                (30, 4),
+                (31, 5),
+            ],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1,4..5,7..10+…",
-            cost: 29,
-            preds: &[
-                (8, 2),
-                (10, 1),
-                (17, 2),
-                (18, 2),
-                (20, 1),
-                (23, 2),
-                (25, 2),
-                (26, 3),
-            ],
+            name: "adot_4^1..2,4,8",
+            cost: 28,
+            preds: &[(19, 1), (28, 2), (29, 1), (30, 6), (31, 1), (32, 3), (33, 3)],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1,3,6..8+…",
-            cost: 15,
-            preds: &[(8, 2), (18, 3), (20, 1), (22, 1), (25, 1), (34, 1)],
+            name: "adot_4^5..7,9",
+            cost: 29,
+            preds: &[(19, 1), (28, 2), (29, 2), (30, 2), (31, 5), (32, 3), (33, 4)],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..6+adot_4^1..4,6+F_4+…",
-            cost: 59,
-            preds: &[
-                (8, 2),
-                (9, 1),
-                (18, 2),
-                (20, 1),
-                (22, 1),
-                (27, 1),
-                (34, 4),
-                (35, 8),
-            ],
+            name: "v_5..6+w_5..6+…",
+            cost: 39,
+            preds: &[(7, 1), (9, 1), (15, 2), (16, 4), (17, 3), (18, 1), (19, 5)],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1,5,7..10+adot_4^7..10+F_4+…",
-            cost: 60,
-            preds: &[
-                (8, 1),
-                (9, 1),
-                (17, 1),
-                (18, 2),
-                (22, 1),
-                (23, 2),
-                (25, 1),
-                (26, 3),
-                (27, 1),
-                (28, 2),
-                (34, 13),
-                (35, 4),
-            ],
+            name: "v_5..6+w_5..6+f_5^1,6^1,4..9+…",
+            cost: 39,
+            preds: &[(7, 1), (15, 1), (16, 4), (17, 8), (18, 2), (19, 2)],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1,5..10+adot_4^1,6..7,9..10+F_4",
-            cost: 53,
-            preds: &[
-                (9, 1),
-                (18, 4),
-                (23, 2),
-                (25, 1),
-                (26, 1),
-                (27, 1),
-                (28, 1),
-                (34, 5),
-                (35, 7),
-            ],
+            name: "wd_5..6",
+            cost: 8,
+            preds: &[(2, 1), (15, 2), (16, 4), (19, 1)],
             run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_4^6..7,9..10+F_4+…",
-            cost: 35,
-            preds: &[(23, 1), (29, 1), (34, 1), (35, 1), (36, 6), (37, 7), (38, 6)],
+            name: "wd_5..6+…",
+            cost: 26,
+            preds: &[(15, 2), (16, 3), (20, 3), (21, 1), (36, 1), (37, 1), (38, 1)],
             run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_4^1..2,5,8..9",
-            cost: 31,
-            preds: &[(35, 1), (36, 6), (37, 8), (38, 4), (39, 1)],
+            name: "f_5^1..2,4..8,10+…",
+            cost: 25,
+            preds: &[(16, 1), (17, 6), (19, 1), (20, 1), (36, 4), (37, 1)],
             run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_5..6+w_5..6+f_6^1+…",
-            cost: 13,
-            preds: &[
-                (7, 1),
-                (16, 1),
-                (17, 1),
-                (18, 1),
-                (20, 1),
-                (23, 2),
-                (25, 2),
-                (26, 1),
-            ],
+            name: "f_5^1..2,4..5,7..8+adot_5^1..2,7..8+F_5+…",
+            cost: 29,
+            preds: &[(16, 1), (17, 5), (20, 2), (36, 1), (38, 1), (40, 2)],
             run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,4..5,7,9..10+…",
-            cost: 20,
-            preds: &[(18, 1), (20, 2), (23, 1), (25, 5), (26, 3), (41, 1)],
+            name: "f_5^1,7..8,10+F_5+…",
+            cost: 28,
+            preds: &[(16, 1), (17, 3), (29, 3), (36, 2), (37, 1), (40, 3)],
             run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..2,4..9+adot_5^1,5,7,9+F_5+…",
-            cost: 40,
-            preds: &[(20, 2), (23, 1), (25, 4), (27, 1), (41, 1), (42, 7)],
+            name: "f_5^1..2,6,8..9+F_5+…",
+            cost: 26,
+            preds: &[(17, 5), (20, 1), (37, 2), (39, 1), (40, 1)],
             run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..2,4..10+F_5+…",
-            cost: 48,
-            preds: &[(23, 1), (25, 5), (26, 3), (27, 3), (28, 1), (41, 1), (42, 9)],
+            name: "f_5^1,7,9+F_5",
+            cost: 14,
+            preds: &[(17, 1), (36, 1), (37, 1), (39, 1), (40, 3)],
             run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_6+w_6+f_6^1,7..8,10+…",
-            cost: 33,
-            preds: &[(19, 1), (20, 1), (23, 1), (24, 1), (25, 4), (26, 7)],
+            name: "f_5^4..9+adot_5^8..9+F_5",
+            cost: 28,
+            preds: &[(17, 1), (20, 1), (36, 1), (37, 1), (38, 1), (40, 11)],
             run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1,4..9+F_6",
-            cost: 24,
-            preds: &[(25, 5), (26, 2)],
+            name: "adot_5^1..3+F_5+…",
+            cost: 41,
+            preds: &[
+                (17, 1),
+                (20, 1),
+                (40, 2),
+                (41, 4),
+                (42, 3),
+                (43, 5),
+                (44, 2),
+                (45, 3),
+            ],
             run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..4,6..10+F_6+…",
-            cost: 47,
-            preds: &[(25, 3), (26, 1), (27, 1), (41, 3), (45, 3), (46, 2)],
+            name: "adot_5^5..6+F_5+…",
+            cost: 17,
+            preds: &[(38, 1), (40, 2), (41, 1), (42, 2), (43, 3), (45, 2)],
             run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_5..6+f_5^1,7..8,6^1,8..10+F_5..6",
-            cost: 48,
+            name: "adot_5^4..10",
+            cost: 57,
             preds: &[
-                (7, 1),
-                (19, 1),
-                (22, 1),
-                (23, 1),
-                (24, 1),
-                (25, 2),
-                (26, 1),
-                (27, 2),
-                (28, 2),
-                (41, 4),
+                (36, 1),
+                (37, 1),
+                (40, 2),
+                (41, 5),
                 (42, 5),
-                (45, 4),
-                (46, 1),
+                (43, 4),
+                (44, 2),
+                (45, 8),
+                (47, 3),
             ],
             run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..6+F_5+…",
-            cost: 25,
-            preds: &[(20, 1), (23, 1), (27, 2), (42, 2), (43, 2), (44, 9), (48, 1)],
+            name: "wd_6+f_6^1,7..8,10+…",
+            cost: 15,
+            preds: &[(17, 4), (36, 4), (37, 3)],
             run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_6+f_6^1..2,4..5,9+adot_6^1..2,4..5+F_6",
-            cost: 31,
-            preds: &[(19, 1), (24, 1), (25, 3), (26, 3), (27, 2), (46, 3)],
+            name: "f_6^1..9+F_6+…",
+            cost: 45,
+            preds: &[(16, 1), (17, 5), (20, 2), (37, 5), (38, 1), (49, 2)],
             run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1,3,5..10+F_6+…",
-            cost: 48,
-            preds: &[(25, 3), (26, 2), (27, 2), (28, 1), (41, 3), (45, 6), (46, 2)],
+            name: "f_6^1,7..10+F_6+…",
+            cost: 28,
+            preds: &[(17, 4), (36, 4), (37, 4)],
             run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^7,6^7,10+F_4..6+…",
-            cost: 23,
+            name: "wd_6+f_6^1..2,4..5,7,9..10+F_6+…",
+            cost: 32,
             preds: &[
-                (7, 1),
                 (16, 1),
-                (27, 2),
-                (28, 1),
-                (41, 2),
-                (43, 1),
-                (44, 3),
-                (46, 1),
-                (50, 1),
-                (51, 4),
+                (17, 4),
+                (20, 1),
+                (37, 3),
+                (38, 1),
+                (39, 2),
+                (49, 1),
+                (51, 2),
             ],
             run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "w_6+F_5..6+…",
-            cost: 22,
-            preds: &[
-                (19, 1),
-                (23, 1),
-                (24, 1),
-                (26, 2),
-                (44, 3),
-                (46, 1),
-                (47, 3),
-                (48, 3),
-                (50, 2),
-                (51, 3),
-            ],
+            name: "wd_6+f_6^7..10+…",
+            cost: 32,
+            preds: &[(17, 2), (29, 2), (39, 2), (49, 7), (51, 6)],
             run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_5^1..6,9",
-            cost: 49,
-            preds: &[(27, 1), (42, 2), (43, 9), (44, 4), (49, 9), (53, 1)],
+            name: "f_6^8+F_5..6+…",
+            cost: 29,
+            preds: &[
+                (16, 2),
+                (17, 1),
+                (36, 2),
+                (37, 3),
+                (49, 3),
+                (50, 5),
+                (51, 3),
+                (52, 4),
+                (53, 3),
+            ],
             run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_6^1..6+…",
-            cost: 34,
-            preds: &[(25, 3), (26, 1), (46, 2), (47, 5), (50, 5), (51, 4)],
+            name: "adot_6^6..10+…",
+            cost: 53,
+            preds: &[
+                (36, 2),
+                (37, 5),
+                (49, 2),
+                (50, 6),
+                (51, 3),
+                (52, 5),
+                (53, 6),
+                (54, 3),
+            ],
             run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^7..8+F_5..6+…",
-            cost: 22,
+            name: "F_4..6",
+            cost: 15,
             preds: &[
-                (19, 1),
-                (24, 1),
-                (26, 1),
+                (16, 2),
+                (37, 1),
+                (41, 1),
+                (42, 1),
                 (45, 1),
-                (46, 1),
-                (47, 5),
-                (48, 3),
                 (50, 2),
-                (51, 6),
+                (52, 1),
+                (53, 2),
             ],
             run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_6^7..10+…",
-            cost: 50,
+            name: "F_4..6+…",
+            cost: 24,
             preds: &[
-                (25, 1),
-                (26, 1),
-                (45, 4),
-                (46, 3),
-                (47, 2),
-                (48, 3),
-                (50, 2),
-                (51, 5),
-                (52, 3),
-                (53, 3),
-                (55, 1),
+                (15, 1),
+                (17, 1),
+                (37, 2),
+                (47, 1),
+                (49, 1),
+                (50, 3),
+                (51, 2),
+                (52, 1),
+                (53, 2),
                 (56, 2),
             ],
             run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_4..5",
-            cost: 3,
-            preds: &[(16, 1), (53, 2), (56, 1)],
+            name: "adot_6^1..5",
+            cost: 33,
+            preds: &[(37, 2), (50, 6), (51, 1), (52, 4), (53, 1), (54, 1), (57, 1)],
             run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^8+F_3..5+…",
-            cost: 35,
+            name: "F_2..6",
+            cost: 19,
             preds: &[
-                (5, 1),
-                (6, 1),
-                (19, 1),
+                (6, 2),
+                (15, 2),
                 (24, 1),
-                (25, 1),
-                (37, 1),
-                (38, 3),
-                (42, 1),
-                (43, 2),
-                (44, 4),
-                (48, 1),
-                (49, 3),
-                (52, 2),
-                (53, 1),
+                (33, 2),
+                (44, 1),
+                (45, 1),
+                (47, 1),
+                (50, 1),
+                (52, 3),
                 (56, 1),
-                (58, 1),
             ],
             run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^7+F_2..5",
-            cost: 38,
-            preds: &[
-                (7, 1),
-                (16, 1),
-                (19, 1),
-                (24, 1),
-                (27, 2),
-                (29, 1),
-                (30, 1),
-                (31, 1),
-                (37, 1),
-                (38, 1),
-                (42, 2),
-                (44, 1),
-                (48, 2),
-                (49, 4),
-                (52, 2),
-                (53, 3),
-                (56, 3),
-                (58, 1),
-            ],
+            name: "F_3..5+tau_5+…",
+            cost: 14,
+            preds: &[(6, 2), (16, 1), (31, 1), (32, 2), (46, 1), (54, 1), (59, 2)],
             run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_1..5+…",
-            cost: 38,
+            name: "F_3..5",
+            cost: 18,
             preds: &[
-                (1, 1),
-                (2, 1),
-                (3, 1),
-                (4, 1),
-                (5, 1),
-                (6, 1),
-                (13, 1),
-                (14, 1),
-                (27, 1),
-                (31, 2),
-                (36, 1),
-                (37, 3),
-                (42, 2),
-                (43, 1),
-                (44, 1),
-                (52, 1),
-                (53, 1),
+                (6, 2),
+                (15, 1),
+                (16, 2),
+                (29, 2),
+                (30, 1),
+                (31, 3),
+                (46, 1),
+                (54, 2),
                 (56, 1),
-                (58, 1),
+                (57, 1),
+                (59, 1),
             ],
             run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_2..4+tau_2..4+…",
-            cost: 31,
+            name: "F_1..4",
+            cost: 23,
             preds: &[
-                (7, 1),
-                (8, 3),
+                (3, 2),
+                (4, 2),
+                (6, 2),
                 (12, 1),
                 (13, 1),
-                (14, 1),
-                (15, 1),
-                (29, 1),
-                (30, 1),
-                (33, 2),
-                (36, 2),
-                (37, 1),
-                (39, 1),
-                (60, 2),
-                (61, 4),
+                (25, 1),
+                (26, 1),
+                (33, 1),
+                (56, 1),
+                (59, 2),
             ],
             run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_5^7..8,10",
-            cost: 31,
+            name: "F_2..4+tau_2..4+…",
+            cost: 24,
             preds: &[
-                (41, 1),
-                (42, 1),
-                (43, 4),
-                (44, 6),
-                (48, 1),
-                (49, 1),
-                (52, 2),
-                (53, 1),
+                (1, 3),
+                (11, 1),
+                (15, 2),
+                (23, 1),
+                (26, 1),
+                (32, 1),
+                (57, 1),
                 (59, 1),
-                (60, 1),
                 (61, 1),
+                (62, 3),
             ],
             run: |a| task_63(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_1..4+…",
-            cost: 31,
+            name: "F_1..3+…",
+            cost: 25,
             preds: &[
                 (0, 2),
-                (1, 1),
-                (2, 1),
-                (3, 1),
-                (4, 1),
-                (5, 1),
-                (6, 1),
+                (3, 2),
+                (4, 2),
+                (12, 1),
                 (13, 1),
-                (15, 1),
-                (33, 2),
-                (39, 1),
+                (25, 1),
+                (26, 1),
                 (59, 2),
-                (60, 3),
-                (61, 7),
+                (60, 2),
+                (61, 2),
+                (62, 6),
             ],
             run: |a| task_64(a.try_into().expect("arena sized by GRAPH")),
         },

@@ -4,8 +4,8 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 955;
-/// Task 0 `X_2..4+v_2..4+w_2..3+…`: 101 operations (estimate).
+pub const ARENA_LEN: usize = 896;
+/// Task 0 `X_2..4+v_2..4+…`: 77 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
@@ -16,16 +16,17 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[9]);
     let q_d1 = load(&a[14]);
     let q_d2 = load(&a[15]);
-    let q_d3 = load(&a[16]);
     let qd_d1 = load(&a[21]);
     let qd_d2 = load(&a[22]);
-    let qd_d3 = load(&a[23]);
+    let qdd_d1 = load(&a[28]);
     let lambda1 = load(&a[35]);
     let lambda2 = load(&a[36]);
-    let lambda3 = load(&a[37]);
+    let p1_3 = load(&a[51]);
     let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
+    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
+    let s1 = qd1 - qdr1;
     let qdr2 = qd_d2 - lambda2 * (q2 - q_d2);
-    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
+    let adot1_3 = -(p1_3 * (qddr1 * s1));
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let sin_q2 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
@@ -33,95 +34,66 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let v2_t2 = qd1 * X2_00;
     let v2_2 = qd2 - 0.000003673205103346574 * qd1;
     let w2_t1 = qdr1 * sin_q2;
-    let w2_t2 = qdr1 * X2_00;
     let w2_t3 = 0.000003673205103346574 * qdr1;
     let w2_2 = qdr2 - w2_t3;
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
     let sin_q3 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
-    let v3_t1 = v2_t1 * X3_00;
-    let v3_t2 = v2_2 * sin_q3;
-    let v3_t3 = v2_t1 * sin_q3;
-    let v3_t4 = v2_2 * X3_00;
-    let v3_1 = 0.9999999999932537 * v3_t3 + 0.0000036732051033217936 * (v2_t2 * X3_00)
-        + 0.9999999999932537 * v3_t4;
     let v3_2 = qd3 + (0.9999999999865075 * v2_t2 - 0.000003673205103346574 * v2_2);
     let w3_t1 = w2_t1 * X3_00;
     let w3_t2 = w2_2 * sin_q3;
-    let w3_0 = 0.0000036732051033217936 * (w2_t2 * sin_q3) - 0.9999999999932537 * w3_t1
-        + 0.9999999999932537 * w3_t2;
     let w3_t3 = w2_t1 * sin_q3;
     let w3_t4 = w2_2 * X3_00;
-    let w3_1 = 0.9999999999932537 * w3_t3 + 0.0000036732051033217936 * (w2_t2 * X3_00)
-        + 0.9999999999932537 * w3_t4;
-    let w3_2 = qdr3 + (0.9999999999865075 * w2_t2 - 0.000003673205103346574 * w2_2);
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
     let sin_q4 = sincos_q4.0;
     let X4_00 = sincos_q4.1;
-    let v4_t1 = v3_1 * sin_q4;
-    let v4_t2 = v3_2 * sin_q4;
+    let v4_t4 = v3_2 * X4_00;
     store(&a[266], qdr1);
-    store(&a[267], qdr2);
-    store(&a[268], qdr3);
-    store(&a[274], sin_q2);
-    store(&a[275], X2_00);
-    store(&a[276], v2_t1);
-    store(&a[277], v2_t2);
-    store(&a[278], v2_2);
-    store(&a[279], w2_t1);
-    store(&a[280], w2_t2);
-    store(&a[281], w2_t3);
-    store(&a[282], w2_2);
-    store(&a[294], sin_q3);
-    store(&a[295], X3_00);
-    store(&a[296], v3_t1);
-    store(&a[297], v3_t2);
-    store(&a[299], v3_t3);
-    store(&a[300], v3_t4);
-    store(&a[301], v3_1);
-    store(&a[304], v3_2);
-    store(&a[305], w3_t1);
-    store(&a[306], w3_t2);
-    store(&a[307], w3_0);
-    store(&a[308], w3_t3);
-    store(&a[309], w3_t4);
-    store(&a[310], w3_1);
-    store(&a[313], w3_2);
-    store(&a[355], sin_q4);
-    store(&a[356], X4_00);
-    store(&a[357], v4_t1);
-    store(&a[358], v4_t2);
+    store(&a[267], qddr1);
+    store(&a[268], s1);
+    store(&a[269], qdr2);
+    store(&a[277], sin_q2);
+    store(&a[278], X2_00);
+    store(&a[279], v2_t1);
+    store(&a[280], v2_t2);
+    store(&a[281], v2_2);
+    store(&a[282], w2_t1);
+    store(&a[284], w2_t3);
+    store(&a[285], w2_2);
+    store(&a[300], sin_q3);
+    store(&a[301], X3_00);
+    store(&a[307], v3_2);
+    store(&a[308], w3_t1);
+    store(&a[309], w3_t2);
+    store(&a[311], w3_t3);
+    store(&a[312], w3_t4);
+    store(&a[365], sin_q4);
+    store(&a[366], X4_00);
+    store(&a[373], v4_t4);
+    store(&a[198], adot1_3);
 }
-/// Task 1 `qddr_1..3+wd_2..3+…`: 71 operations (estimate).
+/// Task 1 `wd_2..4+…`: 68 operations (estimate).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = load(&a[7]);
     let qd2 = load(&a[8]);
     let qd3 = load(&a[9]);
-    let qd_d1 = load(&a[21]);
     let qd_d2 = load(&a[22]);
     let qd_d3 = load(&a[23]);
-    let qdd_d1 = load(&a[28]);
     let qdd_d2 = load(&a[29]);
     let qdd_d3 = load(&a[30]);
-    let lambda1 = load(&a[35]);
     let lambda2 = load(&a[36]);
     let lambda3 = load(&a[37]);
-    let kd1 = load(&a[42]);
-    let p1_3 = load(&a[51]);
-    let a1_3 = load(&a[121]);
-    let qdr1 = load(&a[266]);
-    let qdr2 = load(&a[267]);
-    let sin_q2 = load(&a[274]);
-    let X2_00 = load(&a[275]);
-    let v2_t1 = load(&a[276]);
-    let v2_t2 = load(&a[277]);
-    let sin_q3 = load(&a[294]);
-    let X3_00 = load(&a[295]);
-    let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
-    let s1 = qd1 - qdr1;
+    let qddr1 = load(&a[267]);
+    let qdr2 = load(&a[269]);
+    let sin_q2 = load(&a[277]);
+    let X2_00 = load(&a[278]);
+    let v2_t1 = load(&a[279]);
+    let v2_t2 = load(&a[280]);
+    let sin_q3 = load(&a[300]);
+    let X3_00 = load(&a[301]);
+    let sin_q4 = load(&a[365]);
+    let X4_00 = load(&a[366]);
     let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
     let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
-    let adot1_3 = -(p1_3 * (qddr1 * s1));
     let wd2_2 = qddr2 - 0.000003673205103346574 * qddr1;
     let wd2_0 = -0.9999999999932537 * (qddr1 * sin_q2)
         - 0.9999999999932537 * (qdr2 * v2_t2);
@@ -141,531 +113,304 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let wd3_t8 = -0.29299999999802334 * wd3_t3 - 0.293 * wd3_t4
         + 9.809999999933819 * (sin_q2 * sin_q3)
         + 0.00003603414206358679 * (X2_00 * X3_00) - 0.00003603414206358679 * X3_00;
-    let wd3_5 = 0.000001076249095280546 * wd2_0 + 9.809999999867637 * X2_00
-        + 0.0000000001323607945235754;
+    let n660 = 0.000001076249095280546 * wd2_0 + 9.809999999867637 * X2_00;
     let wd3_2 = qddr3 + (-0.9999999999932537 * wd2_1 - 0.000003673205103346574 * wd2_2);
-    let n4261 = a1_3 * qddr1;
-    let n4325 = kd1 * s1;
-    store(&a[283], wd2_2);
-    store(&a[284], wd2_0);
-    store(&a[285], wd2_1);
-    store(&a[314], n610);
-    store(&a[315], wd3_t7);
-    store(&a[316], n641);
-    store(&a[317], wd3_t8);
-    store(&a[318], wd3_5);
-    store(&a[319], wd3_2);
-    store(&a[953], n4261);
-    store(&a[954], n4325);
-    store(&a[198], adot1_3);
+    let wd4_t3 = wd3_2 * sin_q4;
+    let n1174 = 0.9999999999932537 * wd4_t3;
+    let wd4_t5 = wd3_2 * X4_00;
+    let n1184 = 0.9999999999932537 * wd4_t5;
+    let n1188 = 0.000003673205103346574 * wd3_2;
+    let n1192 = 0.00000019284326792569511 * wd4_t3;
+    let n1219 = 0.052499999999645816 * wd3_2;
+    store(&a[286], wd2_2);
+    store(&a[287], wd2_0);
+    store(&a[288], wd2_1);
+    store(&a[318], n610);
+    store(&a[319], wd3_t7);
+    store(&a[320], n641);
+    store(&a[321], wd3_t8);
+    store(&a[322], n660);
+    store(&a[324], wd3_2);
+    store(&a[410], n1174);
+    store(&a[413], wd4_t5);
+    store(&a[414], n1184);
+    store(&a[416], n1188);
+    store(&a[417], n1192);
+    store(&a[422], n1219);
 }
-/// Task 2 `X_5`: 22 operations (estimate).
+/// Task 2 `w_2..4+v_3..4+…`: 69 operations (estimate).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let sin_q5 = sincos_q5.0;
-    let X5_00 = sincos_q5.1;
-    let X5_t1 = 0.3425 * sin_q5 + 0.00000028467339550935945 * X5_00;
-    let X5_32 = 0.3425 * X5_00 - 0.00000028467339550935945 * sin_q5;
-    store(&a[436], sin_q5);
-    store(&a[437], X5_00);
-    store(&a[438], X5_t1);
-    store(&a[439], X5_32);
-}
-/// Task 3 `v_3..5+w_4..5+…`: 58 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    let q3 = load(&a[2]);
     let q4 = load(&a[3]);
+    let qd3 = load(&a[9]);
     let qd4 = load(&a[10]);
+    let q_d3 = load(&a[16]);
     let q_d4 = load(&a[17]);
+    let qd_d3 = load(&a[23]);
     let qd_d4 = load(&a[24]);
+    let lambda3 = load(&a[37]);
     let lambda4 = load(&a[38]);
+    let kd3 = load(&a[44]);
     let kd4 = load(&a[45]);
-    let v2_t2 = load(&a[277]);
-    let sin_q3 = load(&a[294]);
-    let v3_t1 = load(&a[296]);
-    let v3_t2 = load(&a[297]);
-    let v3_1 = load(&a[301]);
-    let v3_2 = load(&a[304]);
-    let w3_0 = load(&a[307]);
-    let w3_1 = load(&a[310]);
-    let w3_2 = load(&a[313]);
-    let sin_q4 = load(&a[355]);
-    let X4_00 = load(&a[356]);
-    let v4_t1 = load(&a[357]);
-    let v4_t2 = load(&a[358]);
-    let sin_q5 = load(&a[436]);
-    let X5_00 = load(&a[437]);
-    let X5_32 = load(&a[439]);
+    let qdr1 = load(&a[266]);
+    let X2_00 = load(&a[278]);
+    let v2_t1 = load(&a[279]);
+    let v2_t2 = load(&a[280]);
+    let v2_2 = load(&a[281]);
+    let w2_t1 = load(&a[282]);
+    let w2_2 = load(&a[285]);
+    let sin_q3 = load(&a[300]);
+    let X3_00 = load(&a[301]);
+    let w3_t1 = load(&a[308]);
+    let w3_t2 = load(&a[309]);
+    let w3_t3 = load(&a[311]);
+    let w3_t4 = load(&a[312]);
+    let sin_q4 = load(&a[365]);
+    let X4_00 = load(&a[366]);
+    let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
+    let s3 = qd3 - qdr3;
     let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
     let s4 = qd4 - qdr4;
+    let w2_t2 = qdr1 * X2_00;
+    let v3_t1 = v2_t1 * X3_00;
+    let v3_t2 = v2_2 * sin_q3;
     let v3_0 = 0.0000036732051033217936 * (v2_t2 * sin_q3) - 0.9999999999932537 * v3_t1
         + 0.9999999999932537 * v3_t2;
-    let f3_1_t3 = 0.5 * v3_2;
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    let v4_0 = v3_0 * X4_00 - 0.000003673205103346574 * v4_t1
-        + 0.9999999999932537 * v4_t2;
-    let v4_t3 = v3_1 * X4_00;
-    let v4_t4 = v3_2 * X4_00;
-    let v4_1 = 0.9999999999932537 * v4_t4
-        - (v3_0 * sin_q4 + 0.000003673205103346574 * v4_t3);
-    let n1067 = -0.052499999999645816 * v4_t3;
-    let n1069 = 0.00000019284326792569511 * v4_t4;
+    let v3_4 = 0.2929999999960467 * v3_t1 - 0.293 * v3_t2;
+    let w3_0 = 0.0000036732051033217936 * (w2_t2 * sin_q3) - 0.9999999999932537 * w3_t1
+        + 0.9999999999932537 * w3_t2;
+    let w3_1 = 0.9999999999932537 * w3_t3 + 0.0000036732051033217936 * (w2_t2 * X3_00)
+        + 0.9999999999932537 * w3_t4;
+    let w3_2 = qdr3 + (0.9999999999865075 * w2_t2 - 0.000003673205103346574 * w2_2);
+    let n1036 = v3_0 * sin_q4;
+    let n1060 = v2_t1 * sin_q4;
+    let n1081 = 0.0000010762490952660245 * (v2_t1 * X4_00);
+    let w4_t1 = w3_1 * sin_q4;
+    let w4_t2 = w3_2 * sin_q4;
+    let w4_0 = w3_0 * X4_00 - 0.000003673205103346574 * w4_t1
+        + 0.9999999999932537 * w4_t2;
     let w4_t3 = w3_1 * X4_00;
     let w4_t4 = w3_0 * sin_q4 + 0.000003673205103346574 * w4_t3;
     let w4_t5 = w3_2 * X4_00;
     let w4_t6 = 0.9999999999932537 * w4_t5;
     let w4_1 = w4_t6 - w4_t4;
+    let n1116 = -0.052499999999645816 * w4_t1;
+    let n1118 = 0.00000019284326792569511 * w4_t2;
+    let w4_t8 = 0.0000010762490952660245 * (w2_t1 * sin_q4);
+    let n1131 = -0.052499999999645816 * w4_t3;
+    let n1133 = 0.00000019284326792569511 * w4_t5;
+    let w4_t10 = 0.0000010762490952660245 * (w2_t1 * X4_00);
+    let n1149 = 0.052499999999645816 * w3_2;
     let w4_2 = qdr4 + (-0.9999999999932537 * w3_1 - 0.000003673205103346574 * w3_2);
-    let f4_1_t7 = w4_t4 - w4_t6;
-    let v5_t1 = v4_0 * X5_00;
-    let v5_t2 = v4_1 * sin_q5;
-    let n1665 = v5_t1 - 0.000003673205103346574 * v5_t2;
-    let v5_t3 = v4_0 * sin_q5;
-    let v5_t4 = v4_1 * X5_00;
-    let n1686 = -0.34249999999768943 * v5_t3 - 0.07749999999947717 * v5_t2;
-    let n1698 = -0.34249999999768943 * v5_t1;
-    let w5_t2 = w4_1 * sin_q5;
-    let n1731 = 0.000003673205103346574 * w5_t2;
-    let w5_t4 = w4_1 * X5_00;
-    let n1740 = 0.000003673205103346574 * w5_t4;
-    let n1743 = w4_2 * X5_00;
-    let n1746 = -0.9999999999932537 * w4_1;
-    let n1752 = 0.07749999999947717 * w5_t2;
-    let n1754 = w4_2 * X5_32;
-    let n1783 = 0.00000028467339550935945 * w4_1;
     let n3988 = kd4 * s4;
-    store(&a[269], qdr4);
-    store(&a[298], v3_0);
-    store(&a[330], f3_1_t3);
-    store(&a[334], f3_1_t9);
-    store(&a[359], v4_0);
-    store(&a[360], v4_1);
-    store(&a[364], n1067);
-    store(&a[365], n1069);
-    store(&a[368], w4_t3);
-    store(&a[369], w4_t5);
-    store(&a[370], w4_1);
-    store(&a[381], w4_2);
-    store(&a[400], f4_1_t7);
-    store(&a[440], n1665);
-    store(&a[442], v5_t3);
-    store(&a[443], v5_t4);
-    store(&a[447], n1686);
-    store(&a[450], n1698);
-    store(&a[457], n1731);
-    store(&a[460], w5_t4);
-    store(&a[461], n1740);
-    store(&a[463], n1743);
-    store(&a[466], n1746);
-    store(&a[468], n1752);
-    store(&a[469], n1754);
-    store(&a[473], n1783);
-    store(&a[925], n3988);
+    let n4122 = kd3 * s3;
+    store(&a[270], qdr3);
+    store(&a[271], qdr4);
+    store(&a[283], w2_t2);
+    store(&a[302], v3_0);
+    store(&a[305], v3_4);
+    store(&a[310], w3_0);
+    store(&a[313], w3_1);
+    store(&a[315], w3_2);
+    store(&a[370], n1036);
+    store(&a[376], n1060);
+    store(&a[379], n1081);
+    store(&a[384], w4_0);
+    store(&a[385], w4_t4);
+    store(&a[386], w4_t6);
+    store(&a[387], w4_1);
+    store(&a[388], n1116);
+    store(&a[389], n1118);
+    store(&a[392], w4_t8);
+    store(&a[394], n1131);
+    store(&a[395], n1133);
+    store(&a[399], w4_t10);
+    store(&a[401], n1149);
+    store(&a[403], w4_2);
+    store(&a[881], n3988);
+    store(&a[892], n4122);
 }
-/// Task 4 `v_3..5+w_3..5+…`: 58 operations (estimate).
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 3 `v_3..5+w_3..4+X_5+…`: 67 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
     let qd4 = load(&a[10]);
-    let v2_t1 = load(&a[276]);
-    let w2_t1 = load(&a[279]);
-    let v3_t1 = load(&a[296]);
-    let v3_t2 = load(&a[297]);
-    let v3_t3 = load(&a[299]);
-    let v3_t4 = load(&a[300]);
-    let v3_1 = load(&a[301]);
-    let v3_2 = load(&a[304]);
-    let w3_t1 = load(&a[305]);
-    let w3_t2 = load(&a[306]);
-    let w3_0 = load(&a[307]);
-    let w3_t3 = load(&a[308]);
-    let w3_t4 = load(&a[309]);
-    let w3_1 = load(&a[310]);
-    let w3_2 = load(&a[313]);
-    let sin_q4 = load(&a[355]);
-    let X4_00 = load(&a[356]);
-    let v4_t1 = load(&a[357]);
-    let v4_t2 = load(&a[358]);
-    let sin_q5 = load(&a[436]);
-    let X5_00 = load(&a[437]);
-    let X5_t1 = load(&a[438]);
-    let X5_32 = load(&a[439]);
+    let v2_t1 = load(&a[279]);
+    let v2_t2 = load(&a[280]);
+    let v2_2 = load(&a[281]);
+    let sin_q3 = load(&a[300]);
+    let X3_00 = load(&a[301]);
+    let v3_2 = load(&a[307]);
+    let w3_t1 = load(&a[308]);
+    let w3_t2 = load(&a[309]);
+    let w3_t3 = load(&a[311]);
+    let w3_t4 = load(&a[312]);
+    let sin_q4 = load(&a[365]);
+    let X4_00 = load(&a[366]);
+    let v3_t3 = v2_t1 * sin_q3;
+    let v3_t4 = v2_2 * X3_00;
+    let v3_1 = 0.9999999999932537 * v3_t3 + 0.0000036732051033217936 * (v2_t2 * X3_00)
+        + 0.9999999999932537 * v3_t4;
     let v3_3 = 0.2929999999960467 * v3_t3 + 0.293 * v3_t4;
-    let v3_4 = 0.2929999999960467 * v3_t1 - 0.293 * v3_t2;
     let w3_3 = 0.2929999999960467 * w3_t3 + 0.293 * w3_t4;
     let w3_t5 = 0.2929999999960467 * w3_t1;
     let w3_t6 = 0.293 * w3_t2;
     let w3_4 = w3_t5 - w3_t6;
     let e3_3 = v3_3 - w3_3;
     let f3_1_t7 = w3_t6 - w3_t5;
-    let v4_t5 = -0.052499999999645816 * v4_t1 - 0.00000019284326792569511 * v4_t2
-        + v3_3 * X4_00 - 0.000003673205103346574 * (v3_4 * sin_q4);
-    let v4_t6 = 0.0000010762490952660245 * (v2_t1 * sin_q4);
-    let v4_3 = v4_t5 - v4_t6;
+    let v4_t1 = v3_1 * sin_q4;
+    let n1031 = 0.000003673205103346574 * v4_t1;
+    let v4_t2 = v3_2 * sin_q4;
+    let n1034 = 0.9999999999932537 * v4_t2;
+    let v4_t3 = v3_1 * X4_00;
+    let n1040 = 0.000003673205103346574 * v4_t3;
+    let n1055 = -0.052499999999645816 * v4_t1 - 0.00000019284326792569511 * v4_t2
+        + v3_3 * X4_00;
+    let n1071 = v3_3 * sin_q4;
+    let n1085 = 0.052499999999645816 * v3_2;
     let v4_2 = qd4 + (-0.9999999999932537 * v3_1 - 0.000003673205103346574 * v3_2);
-    let w4_t1 = w3_1 * sin_q4;
-    let w4_t2 = w3_2 * sin_q4;
-    let w4_0 = w3_0 * X4_00 - 0.000003673205103346574 * w4_t1
-        + 0.9999999999932537 * w4_t2;
-    let n1121 = -0.052499999999645816 * w4_t1 - 0.00000019284326792569511 * w4_t2
-        + w3_3 * X4_00;
-    let w4_t8 = 0.0000010762490952660245 * (w2_t1 * sin_q4);
+    let n1120 = w3_3 * X4_00;
+    let n1124 = 0.000003673205103346574 * (w3_4 * sin_q4);
+    let n1135 = w3_3 * sin_q4;
     let n1140 = 0.000003673205103346574 * (w3_4 * X4_00);
-    let w4_t10 = 0.0000010762490952660245 * (w2_t1 * X4_00);
-    let n1152 = 0.9999999999932537 * w3_4;
-    let n1676 = v4_2 * X5_00;
-    let n1681 = 0.000003673205103346574 * v4_2;
-    let n1687 = v4_2 * X5_32;
-    let n1702 = v4_2 * X5_t1;
-    let n1719 = 0.07749999999947717 * v4_2;
-    let w5_t1 = w4_0 * X5_00;
-    let w5_t3 = w4_0 * sin_q5;
-    let n1750 = -0.34249999999768943 * w5_t3;
-    let n1765 = -0.34249999999768943 * w5_t1;
-    let n1782 = 0.0000012580727478962017 * w4_0;
-    store(&a[302], v3_3);
-    store(&a[303], v3_4);
-    store(&a[311], w3_3);
-    store(&a[312], w3_4);
-    store(&a[327], e3_3);
-    store(&a[333], f3_1_t7);
-    store(&a[361], v4_t5);
-    store(&a[362], v4_t6);
-    store(&a[363], v4_3);
-    store(&a[366], v4_2);
-    store(&a[367], w4_0);
-    store(&a[371], n1121);
-    store(&a[373], w4_t8);
-    store(&a[375], n1140);
-    store(&a[377], w4_t10);
-    store(&a[379], n1152);
-    store(&a[444], n1676);
-    store(&a[446], n1681);
-    store(&a[448], n1687);
-    store(&a[451], n1702);
-    store(&a[453], n1719);
-    store(&a[456], w5_t1);
-    store(&a[459], w5_t3);
-    store(&a[467], n1750);
-    store(&a[470], n1765);
-    store(&a[472], n1782);
+    let f4_1_t3 = 0.5 * v4_2;
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let sin_q5 = sincos_q5.0;
+    let X5_00 = sincos_q5.1;
+    let n1641 = 0.00000028467339550935945 * sin_q5;
+    let n1642 = 0.3425 * X5_00;
+    let n1647 = 0.3425 * sin_q5;
+    let n1648 = 0.00000028467339550935945 * X5_00;
+    let n1667 = 0.9999999999932537 * (v4_2 * sin_q5);
+    let n1677 = 0.9999999999932537 * (v4_2 * X5_00);
+    store(&a[303], v3_1);
+    store(&a[304], v3_3);
+    store(&a[314], w3_4);
+    store(&a[331], e3_3);
+    store(&a[334], f3_1_t7);
+    store(&a[367], n1031);
+    store(&a[368], n1034);
+    store(&a[371], v4_t3);
+    store(&a[372], n1040);
+    store(&a[375], n1055);
+    store(&a[378], n1071);
+    store(&a[381], n1085);
+    store(&a[383], v4_2);
+    store(&a[390], n1120);
+    store(&a[391], n1124);
+    store(&a[396], n1135);
+    store(&a[397], n1140);
+    store(&a[437], f4_1_t3);
+    store(&a[483], sin_q5);
+    store(&a[484], X5_00);
+    store(&a[485], n1641);
+    store(&a[486], n1642);
+    store(&a[487], n1647);
+    store(&a[488], n1648);
+    store(&a[493], n1667);
+    store(&a[497], n1677);
 }
-/// Task 5 `wd_3..6+…`: 100 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = load(&a[10]);
-    let qd5 = load(&a[11]);
-    let qd_d4 = load(&a[24]);
-    let qd_d5 = load(&a[25]);
-    let qdd_d4 = load(&a[31]);
-    let qdd_d5 = load(&a[32]);
-    let lambda4 = load(&a[38]);
-    let lambda5 = load(&a[39]);
-    let qdr3 = load(&a[268]);
-    let qdr4 = load(&a[269]);
-    let v3_0 = load(&a[298]);
-    let v3_1 = load(&a[301]);
-    let v3_3 = load(&a[302]);
-    let v3_4 = load(&a[303]);
-    let n610 = load(&a[314]);
-    let wd3_t7 = load(&a[315]);
-    let n641 = load(&a[316]);
-    let wd3_t8 = load(&a[317]);
-    let wd3_5 = load(&a[318]);
-    let wd3_2 = load(&a[319]);
-    let sin_q4 = load(&a[355]);
-    let X4_00 = load(&a[356]);
-    let v4_0 = load(&a[359]);
-    let v4_1 = load(&a[360]);
-    let sin_q5 = load(&a[436]);
-    let X5_00 = load(&a[437]);
-    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
-    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
-    let wd3_t1 = qdr3 * v3_0;
-    let wd3_t2 = qdr3 * v3_3;
-    let wd3_0 = qdr3 * v3_1 + n610;
-    let wd3_1 = wd3_t7 - wd3_t1;
-    let wd3_3 = qdr3 * v3_4 + n641;
-    let wd3_4 = wd3_t8 - wd3_t2;
-    let n859 = wd3_t1 - wd3_t7;
-    let n950 = wd3_t2 - wd3_t8;
-    let wd4_t1 = qdr4 * v4_0;
-    let wd4_t2 = wd3_1 * sin_q4;
-    let wd4_t3 = wd3_2 * sin_q4;
-    let wd4_t4 = wd3_1 * X4_00;
-    let wd4_t5 = wd3_2 * X4_00;
-    let wd4_t6 = 0.9999999999932537 * wd4_t5
-        - (wd3_0 * sin_q4 + 0.000003673205103346574 * wd4_t4);
-    let n1202 = -0.052499999999645816 * wd4_t2 - 0.00000019284326792569511 * wd4_t3
-        + wd3_3 * X4_00 - 0.000003673205103346574 * (wd3_4 * sin_q4)
-        + 0.9999999999932537 * (wd3_5 * sin_q4);
-    let n1216 = -0.052499999999645816 * wd4_t4 - 0.00000019284326792569511 * wd4_t5
-        - wd3_3 * sin_q4 - 0.000003673205103346574 * (wd3_4 * X4_00)
-        + 0.9999999999932537 * (wd3_5 * X4_00);
-    let wd4_t7 = 0.00000019284326792569511 * wd3_1 - 0.052499999999645816 * wd3_2
-        - 0.9999999999932537 * wd3_4;
-    let wd4_t8 = 0.000003673205103346574 * wd3_5;
-    let wd4_5 = wd4_t7 - wd4_t8;
-    let wd4_2 = qddr4 + (-0.9999999999932537 * wd3_1 - 0.000003673205103346574 * wd3_2);
-    let wd4_0 = qdr4 * v4_1
-        + (wd3_0 * X4_00 - 0.000003673205103346574 * wd4_t2
-            + 0.9999999999932537 * wd4_t3);
-    let wd4_1 = wd4_t6 - wd4_t1;
-    let n1445 = wd4_t8 - wd4_t7;
-    let n1446 = wd4_t1 - wd4_t6;
-    let wd5_t3 = wd4_0 * X5_00;
-    let wd5_t4 = wd4_1 * sin_q5;
-    let n1814 = wd5_t3 - 0.000003673205103346574 * wd5_t4
-        + 0.9999999999932537 * (wd4_2 * sin_q5);
-    let wd5_t5 = wd4_0 * sin_q5;
-    let wd5_t6 = wd4_1 * X5_00;
-    let wd5_t7 = 0.9999999999932537 * (wd4_2 * X5_00)
-        - (wd5_t5 + 0.000003673205103346574 * wd5_t6);
-    let n1832 = -0.34249999999768943 * wd5_t5 - 0.07749999999947717 * wd5_t4;
-    let n1841 = wd4_5 * sin_q5;
-    let n1847 = -0.34249999999768943 * wd5_t3 - 0.07749999999947717 * wd5_t6;
-    let n1858 = wd4_5 * X5_00;
-    let n1863 = 0.0000012580727478962017 * wd4_0 + 0.00000028467339550935945 * wd4_1;
-    let wd5_t10 = 0.000003673205103346574 * wd4_5;
-    let wd5_2 = qddr5 + (-0.9999999999932537 * wd4_1 - 0.000003673205103346574 * wd4_2);
-    let n2378 = 0.000003673205103346574 * wd5_2;
-    store(&a[320], wd3_0);
-    store(&a[321], wd3_1);
-    store(&a[322], wd3_3);
-    store(&a[323], wd3_4);
-    store(&a[344], n859);
-    store(&a[353], n950);
-    store(&a[384], n1202);
-    store(&a[385], n1216);
-    store(&a[386], wd4_5);
-    store(&a[387], wd4_2);
-    store(&a[388], wd4_0);
-    store(&a[389], wd4_1);
-    store(&a[421], n1445);
-    store(&a[422], n1446);
-    store(&a[481], n1814);
-    store(&a[482], wd5_t7);
-    store(&a[483], n1832);
-    store(&a[484], n1841);
-    store(&a[485], n1847);
-    store(&a[486], n1858);
-    store(&a[487], n1863);
-    store(&a[489], wd5_t10);
-    store(&a[491], wd5_2);
-    store(&a[587], n2378);
-}
-/// Task 6 `qdr_5+w_5..6+X_6`: 25 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 4 `v_4..5+X_5..6+…`: 43 operations (estimate).
+pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let q6 = load(&a[5]);
     let q_d5 = load(&a[18]);
     let qd_d5 = load(&a[25]);
     let lambda5 = load(&a[39]);
-    let w4_2 = load(&a[381]);
-    let sin_q5 = load(&a[436]);
-    let w5_t1 = load(&a[456]);
-    let n1731 = load(&a[457]);
+    let v3_0 = load(&a[302]);
+    let X4_00 = load(&a[366]);
+    let n1031 = load(&a[367]);
+    let n1034 = load(&a[368]);
+    let n1036 = load(&a[370]);
+    let n1040 = load(&a[372]);
+    let v4_t4 = load(&a[373]);
+    let v4_2 = load(&a[383]);
+    let w4_0 = load(&a[384]);
+    let sin_q5 = load(&a[483]);
+    let X5_00 = load(&a[484]);
+    let n1641 = load(&a[485]);
+    let n1642 = load(&a[486]);
+    let n1647 = load(&a[487]);
+    let n1648 = load(&a[488]);
     let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let w5_0 = w5_t1 - n1731 + 0.9999999999932537 * (w4_2 * sin_q5);
+    let v4_0 = v3_0 * X4_00 - n1031 + n1034;
+    let v4_1 = 0.9999999999932537 * v4_t4 - (n1036 + n1040);
+    let X5_t1 = n1647 + n1648;
+    let X5_32 = n1642 - n1641;
+    let v5_t1 = v4_0 * X5_00;
+    let v5_t2 = v4_1 * sin_q5;
+    let n1664 = 0.000003673205103346574 * v5_t2;
+    let v5_t3 = v4_0 * sin_q5;
+    let v5_t4 = v4_1 * X5_00;
+    let n1674 = v5_t3 + 0.000003673205103346574 * v5_t4;
+    let n1682 = -0.9999999999932537 * v4_1 - 0.000003673205103346574 * v4_2;
+    let n1688 = -0.34249999999768943 * v5_t3 - 0.07749999999947717 * v5_t2
+        + v4_2 * X5_32;
+    let w5_t3 = w4_0 * sin_q5;
     let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
     let sin_q6 = sincos_q6.0;
     let X6_00 = sincos_q6.1;
-    let n2300 = w5_0 * X6_00;
-    let n2308 = w5_0 * sin_q6;
-    store(&a[270], qdr5);
-    store(&a[458], w5_0);
-    store(&a[559], sin_q6);
-    store(&a[560], X6_00);
-    store(&a[570], n2300);
-    store(&a[572], n2308);
+    store(&a[272], qdr5);
+    store(&a[369], v4_0);
+    store(&a[374], v4_1);
+    store(&a[489], X5_t1);
+    store(&a[490], X5_32);
+    store(&a[491], v5_t1);
+    store(&a[492], n1664);
+    store(&a[495], v5_t4);
+    store(&a[496], n1674);
+    store(&a[499], n1682);
+    store(&a[500], n1688);
+    store(&a[508], w5_t3);
+    store(&a[602], sin_q6);
+    store(&a[603], X6_00);
 }
-/// Task 7 `v_5..7+w_5..7+X_7+…`: 115 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let q7 = load(&a[6]);
-    let qd5 = load(&a[11]);
-    let qd6 = load(&a[12]);
-    let q_d6 = load(&a[19]);
-    let qd_d6 = load(&a[26]);
-    let lambda6 = load(&a[40]);
-    let kd6 = load(&a[47]);
-    let qdr5 = load(&a[270]);
-    let v4_1 = load(&a[360]);
-    let v4_2 = load(&a[366]);
-    let w4_2 = load(&a[381]);
-    let sin_q5 = load(&a[436]);
-    let n1665 = load(&a[440]);
-    let v5_t3 = load(&a[442]);
-    let v5_t4 = load(&a[443]);
-    let n1676 = load(&a[444]);
-    let n1681 = load(&a[446]);
-    let w5_t3 = load(&a[459]);
-    let n1740 = load(&a[461]);
-    let n1743 = load(&a[463]);
-    let n1746 = load(&a[466]);
-    let sin_q6 = load(&a[559]);
-    let X6_00 = load(&a[560]);
-    let n2300 = load(&a[570]);
-    let n2308 = load(&a[572]);
-    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let s6 = qd6 - qdr6;
-    let v5_0 = n1665 + 0.9999999999932537 * (v4_2 * sin_q5);
-    let v5_1 = 0.9999999999932537 * n1676 - (v5_t3 + 0.000003673205103346574 * v5_t4);
-    let v5_2 = qd5 + (-0.9999999999932537 * v4_1 - n1681);
-    let w5_t5 = w5_t3 + n1740;
-    let w5_t6 = 0.9999999999932537 * n1743;
-    let w5_1 = w5_t6 - w5_t5;
-    let w5_2 = qdr5 + (n1746 - 0.000003673205103346574 * w4_2);
-    let wd5_t1 = qdr5 * v5_0;
-    let v6_0 = v5_0 * X6_00 - 0.000003673205103346574 * (v5_1 * sin_q6)
-        + 0.9999999999932537 * (v5_2 * sin_q6);
-    let v6_1 = 0.9999999999932537 * (v5_2 * X6_00)
-        - (v5_0 * sin_q6 + 0.000003673205103346574 * (v5_1 * X6_00));
-    let v6_2 = qd6 + (-0.9999999999932537 * v5_1 - 0.000003673205103346574 * v5_2);
-    let w6_0 = n2300 - 0.000003673205103346574 * (w5_1 * sin_q6)
-        + 0.9999999999932537 * (w5_2 * sin_q6);
-    let w6_t1 = n2308 + 0.000003673205103346574 * (w5_1 * X6_00);
-    let w6_t2 = 0.9999999999932537 * (w5_2 * X6_00);
-    let w6_1 = w6_t2 - w6_t1;
-    let w6_2 = qdr6 + (-0.9999999999932537 * w5_1 - 0.000003673205103346574 * w5_2);
-    let n2352 = qdr6 * v6_1;
-    let wd6_t1 = qdr6 * v6_0;
-    let f6_1_t1 = 0.5 * v6_0;
-    let f6_1_t3 = 0.5 * v6_2;
-    let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
-    let sin_q7 = sincos_q7.0;
-    let X7_00 = sincos_q7.1;
-    let X7_t1 = 0.097 * X7_00 + 0.0000002791635878543396 * sin_q7;
-    let X7_42 = 0.097 * sin_q7 - 0.0000002791635878543396 * X7_00;
-    let v7_t1 = v6_0 * X7_00;
-    let v7_t2 = v6_1 * sin_q7;
-    let v7_t3 = v7_t1 - 0.000003673205103346574 * v7_t2;
-    let v7_t4 = 0.9999999999932537 * (v6_2 * sin_q7);
-    let v7_0 = v7_t3 - v7_t4;
-    let v7_t5 = v6_0 * sin_q7;
-    let v7_t6 = v6_1 * X7_00;
-    let v7_t7 = v7_t5 + 0.000003673205103346574 * v7_t6
-        + 0.9999999999932537 * (v6_2 * X7_00);
-    let v7_1 = -v7_t7;
-    let n2870 = 0.000003673205103346574 * v6_2;
-    let n2873 = 0.07599999999948728 * v7_t2;
-    let n2890 = 0.07599999999948728 * v7_t6;
-    let n2891 = 0.09699999999934561 * v7_t1;
-    let n2893 = v6_2 * X7_42;
-    let w7_t1 = w6_0 * X7_00;
-    let w7_t2 = w6_1 * sin_q7;
-    let w7_t5 = w6_0 * sin_q7;
-    let w7_t6 = w6_1 * X7_00;
-    let n2939 = 0.9999999999932537 * w6_1;
-    let n2944 = 0.07599999999948728 * w7_t2;
-    let n2945 = 0.09699999999934561 * w7_t5;
-    let n2961 = 0.07599999999948728 * w7_t6;
-    let n2962 = 0.09699999999934561 * w7_t1;
-    let n2964 = w6_2 * X7_42;
-    let n2978 = 0.0000002791635878543396 * w6_1;
-    let f7_1_t1 = 0.5 * v7_0;
-    let f7_1_t2 = 0.5 * v7_1;
-    let n3720 = kd6 * s6;
-    store(&a[271], qdr6);
-    store(&a[441], v5_0);
-    store(&a[445], v5_1);
-    store(&a[455], v5_2);
-    store(&a[462], w5_t5);
-    store(&a[464], w5_t6);
-    store(&a[465], w5_1);
-    store(&a[477], w5_2);
-    store(&a[478], wd5_t1);
-    store(&a[561], v6_0);
-    store(&a[562], v6_1);
-    store(&a[569], v6_2);
-    store(&a[571], w6_0);
-    store(&a[573], w6_t1);
-    store(&a[574], w6_t2);
-    store(&a[575], w6_1);
-    store(&a[582], w6_2);
-    store(&a[583], n2352);
-    store(&a[584], wd6_t1);
-    store(&a[600], f6_1_t1);
-    store(&a[602], f6_1_t3);
-    store(&a[666], sin_q7);
-    store(&a[667], X7_00);
-    store(&a[668], X7_t1);
-    store(&a[669], X7_42);
-    store(&a[670], v7_t3);
-    store(&a[671], v7_t4);
-    store(&a[672], v7_0);
-    store(&a[673], v7_t5);
-    store(&a[674], v7_t7);
-    store(&a[675], n2870);
-    store(&a[676], n2873);
-    store(&a[681], n2890);
-    store(&a[682], n2891);
-    store(&a[683], n2893);
-    store(&a[688], w7_t1);
-    store(&a[689], w7_t2);
-    store(&a[691], w7_t5);
-    store(&a[692], w7_t6);
-    store(&a[694], n2939);
-    store(&a[695], n2944);
-    store(&a[696], n2945);
-    store(&a[701], n2961);
-    store(&a[702], n2962);
-    store(&a[703], n2964);
-    store(&a[707], n2978);
-    store(&a[727], f7_1_t1);
-    store(&a[728], f7_1_t2);
-    store(&a[875], n3720);
-}
-/// Task 8 `f_3^1,7,4^1+w_4+…`: 25 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = load(&a[276]);
-    let w2_t1 = load(&a[279]);
-    let v3_0 = load(&a[298]);
-    let v3_3 = load(&a[302]);
-    let v3_4 = load(&a[303]);
-    let w3_1 = load(&a[310]);
-    let w3_3 = load(&a[311]);
-    let w3_4 = load(&a[312]);
-    let w3_2 = load(&a[313]);
-    let sin_q4 = load(&a[355]);
-    let w4_t3 = load(&a[368]);
-    let w4_t5 = load(&a[369]);
-    let n1121 = load(&a[371]);
-    let w4_t8 = load(&a[373]);
-    let n1140 = load(&a[375]);
-    let w4_t10 = load(&a[377]);
-    let n1152 = load(&a[379]);
+/// Task 5 `e_2..3+w_4..5+…`: 27 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    let v2_t1 = load(&a[279]);
+    let w2_t1 = load(&a[282]);
+    let w3_1 = load(&a[313]);
+    let w3_4 = load(&a[314]);
+    let n1116 = load(&a[388]);
+    let n1118 = load(&a[389]);
+    let n1120 = load(&a[390]);
+    let n1124 = load(&a[391]);
+    let w4_t8 = load(&a[392]);
+    let n1149 = load(&a[401]);
+    let sin_q5 = load(&a[483]);
+    let X5_00 = load(&a[484]);
+    let v2_0 = -0.9999999999932537 * v2_t1;
     let e2_0 = 0.9999999999932537 * w2_t1 - 0.9999999999932537 * v2_t1;
-    let f3_1_t1 = 0.5 * v3_0;
-    let f3_1_t4 = 0.5 * v3_3;
-    let f3_1_t5 = 0.5 * v3_4;
-    let f3_7_t2 = 2.0 * (w3_1 * f3_1_t4);
-    let w4_t7 = n1121 - 0.000003673205103346574 * (w3_4 * sin_q4);
-    let w4_t9 = -0.052499999999645816 * w4_t3 - 0.00000019284326792569511 * w4_t5
-        - w3_3 * sin_q4 - n1140;
-    let w4_4 = w4_t9 - w4_t10;
-    let w4_5 = 0.00000019284326792569511 * w3_1 - 0.052499999999645816 * w3_2 - n1152
+    let f2_1_t1 = 0.5 * v2_0;
+    let v3_5 = -0.0000010762490952732853 * v2_t1;
+    let e3_5 = 0.0000010762490952732853 * w2_t1 - 0.0000010762490952732853 * v2_t1;
+    let w4_t7 = n1116 - n1118 + n1120 - n1124;
+    let w4_3 = w4_t7 - w4_t8;
+    let w4_5 = 0.00000019284326792569511 * w3_1 - n1149 - 0.9999999999932537 * w3_4
         + 0.000000000003953283669229965 * w2_t1;
     let f4_1_t8 = w4_t8 - w4_t7;
-    store(&a[286], e2_0);
-    store(&a[329], f3_1_t1);
-    store(&a[331], f3_1_t4);
-    store(&a[332], f3_1_t5);
-    store(&a[342], f3_7_t2);
-    store(&a[372], w4_t7);
-    store(&a[376], w4_t9);
-    store(&a[378], w4_4);
-    store(&a[380], w4_5);
-    store(&a[401], f4_1_t8);
+    let n1756 = w4_3 * X5_00;
+    let n1763 = 0.9999999999932537 * (w4_5 * sin_q5);
+    let n1772 = w4_3 * sin_q5;
+    let n1780 = 0.9999999999932537 * (w4_5 * X5_00);
+    let w5_t8 = 0.000003673205103346574 * w4_5;
+    store(&a[289], e2_0);
+    store(&a[292], f2_1_t1);
+    store(&a[306], v3_5);
+    store(&a[333], e3_5);
+    store(&a[393], w4_3);
+    store(&a[402], w4_5);
+    store(&a[438], f4_1_t8);
+    store(&a[512], n1756);
+    store(&a[514], n1763);
+    store(&a[515], n1772);
+    store(&a[516], n1780);
+    store(&a[519], w5_t8);
 }
-/// Task 9 `f_2^1..6+adot_2^1..9+F_2+…`: 147 operations (estimate).
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 6 `f_2^1..6+adot_2^1..6+F_2+…`: 138 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[59]);
-    let p2_2 = load(&a[60]);
     let p2_3 = load(&a[61]);
     let p2_4 = load(&a[62]);
-    let p2_5 = load(&a[63]);
-    let p2_6 = load(&a[64]);
-    let p2_7 = load(&a[65]);
-    let p2_8 = load(&a[66]);
-    let p2_9 = load(&a[67]);
     let a2_1 = load(&a[129]);
     let a2_2 = load(&a[130]);
     let a2_3 = load(&a[131]);
@@ -673,26 +418,25 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let a2_5 = load(&a[133]);
     let a2_6 = load(&a[134]);
     let a2_7 = load(&a[135]);
+    let a2_8 = load(&a[136]);
     let a2_9 = load(&a[137]);
-    let qdr2 = load(&a[267]);
-    let sin_q2 = load(&a[274]);
-    let X2_00 = load(&a[275]);
-    let v2_t1 = load(&a[276]);
-    let v2_t2 = load(&a[277]);
-    let v2_2 = load(&a[278]);
-    let w2_t1 = load(&a[279]);
-    let w2_t2 = load(&a[280]);
-    let w2_t3 = load(&a[281]);
-    let w2_2 = load(&a[282]);
-    let wd2_2 = load(&a[283]);
-    let wd2_0 = load(&a[284]);
-    let wd2_1 = load(&a[285]);
-    let e2_0 = load(&a[286]);
-    let v2_0 = -0.9999999999932537 * v2_t1;
+    let qdr2 = load(&a[269]);
+    let sin_q2 = load(&a[277]);
+    let X2_00 = load(&a[278]);
+    let v2_t2 = load(&a[280]);
+    let v2_2 = load(&a[281]);
+    let w2_t1 = load(&a[282]);
+    let w2_t2 = load(&a[283]);
+    let w2_t3 = load(&a[284]);
+    let w2_2 = load(&a[285]);
+    let wd2_2 = load(&a[286]);
+    let wd2_0 = load(&a[287]);
+    let wd2_1 = load(&a[288]);
+    let e2_0 = load(&a[289]);
+    let f2_1_t1 = load(&a[292]);
     let v2_1 = -0.9999999999932537 * v2_t2;
     let e2_1 = 0.9999999999932537 * w2_t2 - 0.9999999999932537 * v2_t2;
     let e2_2 = v2_2 - w2_2;
-    let f2_1_t1 = 0.5 * v2_0;
     let f2_1_t2 = 0.5 * v2_1;
     let f2_1_t3 = 0.5 * v2_2;
     let f2_1_t4 = w2_t3 - qdr2;
@@ -713,7 +457,7 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let f2_2_0 = f2_1_t5 + f2_1_t7;
     let f2_2_2 = -0.9999999999932537 * f2_1_t11 - f2_1_t14;
     let f2_2_1 = wd2_1 + (f2_1_t8 + f2_1_t10);
-    let adot2_2 = -(p2_2 * (e2_0 * f2_2_0 + e2_1 * f2_2_1 + e2_2 * f2_2_2));
+    let n357 = e2_1 * f2_2_1;
     let f2_3_t1 = w2_2 * f2_1_t2;
     let f2_3_0 = f2_3_t1 - f2_1_t7;
     let f2_3_1 = f2_1_t10 - f2_1_t8;
@@ -729,109 +473,314 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let f2_5_1 = f2_4_t2 + 2.0 * f2_5_t1;
     let f2_5_0 = wd2_2 - 1.9999999999865075 * f2_1_t13;
     let f2_5_2 = wd2_0 + (f2_1_t5 - f2_3_t1);
-    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + e2_2 * f2_5_2));
+    let n418 = e2_0 * f2_5_0 + e2_1 * f2_5_1;
     let f2_6_0 = f2_1_t3 * f2_1_t4 + (-1.9999999999865075 * f2_4_t1 - f2_5_t1);
     let f2_6_1 = wd2_2 + 1.9999999999865075 * f2_1_t11;
     let f2_6_2 = wd2_1 + 2.0 * f2_1_t8;
-    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + e2_2 * f2_6_2));
+    let n437 = e2_0 * f2_6_0 + e2_1 * f2_6_1;
+    let n4174 = a2_1 * f2_1_2 + a2_2 * f2_2_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2
+        + a2_5 * f2_5_2 + a2_6 * f2_6_2 - 9.809999999933819 * (a2_7 * X2_00)
+        + 9.809999999933819 * (a2_8 * sin_q2);
+    let n4185 = a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0 + a2_4 * f2_4_0
+        + a2_5 * f2_5_0 + a2_6 * f2_6_0 - 0.00003603414206382989 * a2_8
+        + 9.809999999933819 * (a2_9 * X2_00);
+    let n4187 = a2_1 * f2_1_1 + a2_2 * f2_2_1 + a2_3 * f2_3_1 + a2_4 * f2_4_1
+        + a2_5 * f2_5_1 + a2_6 * f2_6_1 + 0.00003603414206382989 * a2_7
+        - 9.809999999933819 * (a2_9 * sin_q2);
+    store(&a[290], e2_1);
+    store(&a[291], e2_2);
+    store(&a[293], f2_2_0);
+    store(&a[294], f2_2_2);
+    store(&a[295], n357);
+    store(&a[296], f2_5_2);
+    store(&a[297], n418);
+    store(&a[298], f2_6_2);
+    store(&a[299], n437);
+    store(&a[893], n4174);
+    store(&a[894], n4185);
+    store(&a[895], n4187);
+    store(&a[206], adot2_1);
+    store(&a[208], adot2_3);
+    store(&a[209], adot2_4);
+}
+/// Task 7 `adot_2^2,5..9`: 33 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let p2_2 = load(&a[60]);
+    let p2_5 = load(&a[63]);
+    let p2_6 = load(&a[64]);
+    let p2_7 = load(&a[65]);
+    let p2_8 = load(&a[66]);
+    let p2_9 = load(&a[67]);
+    let sin_q2 = load(&a[277]);
+    let X2_00 = load(&a[278]);
+    let e2_0 = load(&a[289]);
+    let e2_1 = load(&a[290]);
+    let e2_2 = load(&a[291]);
+    let f2_2_0 = load(&a[293]);
+    let f2_2_2 = load(&a[294]);
+    let n357 = load(&a[295]);
+    let f2_5_2 = load(&a[296]);
+    let n418 = load(&a[297]);
+    let f2_6_2 = load(&a[298]);
+    let n437 = load(&a[299]);
+    let adot2_2 = -(p2_2 * (e2_0 * f2_2_0 + n357 + e2_2 * f2_2_2));
+    let adot2_5 = -(p2_5 * (n418 + e2_2 * f2_5_2));
+    let adot2_6 = -(p2_6 * (n437 + e2_2 * f2_6_2));
     let adot2_7 = -(p2_7
         * (0.00003603414206382989 * e2_1 - 9.809999999933819 * (X2_00 * e2_2)));
     let adot2_8 = -(p2_8
         * (9.809999999933819 * (sin_q2 * e2_2) - 0.00003603414206382989 * e2_0));
     let adot2_9 = -(p2_9
         * (9.809999999933819 * (X2_00 * e2_0) - 9.809999999933819 * (sin_q2 * e2_1)));
-    let n4127 = a2_2 * f2_2_0;
-    let n4136 = a2_5 * f2_5_0;
-    let n4171 = a2_3 * f2_3_2 + (a2_1 * f2_1_2 + a2_2 * f2_2_2);
-    let n4200 = a2_3 * f2_3_1 + (a2_1 * f2_1_1 + a2_2 * f2_2_1)
-        + (a2_4 * f2_4_1 + a2_5 * f2_5_1)
-        + (a2_6 * f2_6_1 + 0.00003603414206382989 * a2_7
-            - 9.809999999933819 * (a2_9 * sin_q2));
-    store(&a[287], f2_1_0);
-    store(&a[288], f2_3_0);
-    store(&a[289], f2_4_2);
-    store(&a[290], f2_4_0);
-    store(&a[291], f2_5_2);
-    store(&a[292], f2_6_0);
-    store(&a[293], f2_6_2);
-    store(&a[942], n4127);
-    store(&a[943], n4136);
-    store(&a[944], n4171);
-    store(&a[946], n4200);
-    store(&a[206], adot2_1);
     store(&a[207], adot2_2);
-    store(&a[208], adot2_3);
-    store(&a[209], adot2_4);
     store(&a[210], adot2_5);
     store(&a[211], adot2_6);
     store(&a[212], adot2_7);
     store(&a[213], adot2_8);
     store(&a[214], adot2_9);
 }
-/// Task 10 `f_3^1..9+adot_3^1..8+F_3+…`: 147 operations (estimate).
+/// Task 8 `wd_3..4+v_4..5+…`: 47 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr3 = load(&a[270]);
+    let qdr4 = load(&a[271]);
+    let v2_t1 = load(&a[279]);
+    let v3_0 = load(&a[302]);
+    let v3_1 = load(&a[303]);
+    let v3_4 = load(&a[305]);
+    let n610 = load(&a[318]);
+    let wd3_t7 = load(&a[319]);
+    let n641 = load(&a[320]);
+    let n660 = load(&a[322]);
+    let sin_q4 = load(&a[365]);
+    let X4_00 = load(&a[366]);
+    let v4_t3 = load(&a[371]);
+    let v4_t4 = load(&a[373]);
+    let n1055 = load(&a[375]);
+    let n1060 = load(&a[376]);
+    let n1071 = load(&a[378]);
+    let n1081 = load(&a[379]);
+    let n1085 = load(&a[381]);
+    let n1131 = load(&a[394]);
+    let n1133 = load(&a[395]);
+    let n1135 = load(&a[396]);
+    let n1140 = load(&a[397]);
+    let w4_t10 = load(&a[399]);
+    let X5_00 = load(&a[484]);
+    let wd3_t1 = qdr3 * v3_0;
+    let wd3_5 = n660 + 0.0000000001323607945235754;
+    let wd3_0 = qdr3 * v3_1 + n610;
+    let wd3_1 = wd3_t7 - wd3_t1;
+    let wd3_3 = qdr3 * v3_4 + n641;
+    let v4_t5 = n1055 - 0.000003673205103346574 * (v3_4 * sin_q4);
+    let v4_t6 = 0.0000010762490952660245 * n1060;
+    let v4_3 = v4_t5 - v4_t6;
+    let v4_4 = -0.052499999999645816 * v4_t3 - 0.00000019284326792569511 * v4_t4 - n1071
+        - 0.000003673205103346574 * (v3_4 * X4_00) - n1081;
+    let v4_5 = 0.00000019284326792569511 * v3_1 - n1085 - 0.9999999999932537 * v3_4
+        + 0.000000000003953283669229965 * v2_t1;
+    let w4_t9 = n1131 - n1133 - n1135 - n1140;
+    let n1166 = qdr4 * v4_4;
+    let n1167 = qdr4 * (v4_t6 - v4_t5);
+    let n1168 = wd3_0 * X4_00;
+    let wd4_t2 = wd3_1 * sin_q4;
+    let n1171 = 0.000003673205103346574 * wd4_t2;
+    let n1176 = wd3_0 * sin_q4;
+    let wd4_t4 = wd3_1 * X4_00;
+    let n1194 = wd3_3 * X4_00;
+    let n1201 = 0.9999999999932537 * (wd3_5 * sin_q4);
+    let n1207 = wd3_3 * sin_q4;
+    let n1215 = 0.9999999999932537 * (wd3_5 * X4_00);
+    let wd4_t8 = 0.000003673205103346574 * wd3_5;
+    let f4_1_t9 = w4_t10 - w4_t9;
+    let n1712 = v4_5 * X5_00;
+    let n1725 = 0.000003673205103346574 * v4_5;
+    store(&a[316], wd3_t1);
+    store(&a[323], wd3_5);
+    store(&a[325], wd3_0);
+    store(&a[326], wd3_1);
+    store(&a[327], wd3_3);
+    store(&a[377], v4_3);
+    store(&a[380], v4_4);
+    store(&a[382], v4_5);
+    store(&a[398], w4_t9);
+    store(&a[405], n1166);
+    store(&a[406], n1167);
+    store(&a[407], n1168);
+    store(&a[408], wd4_t2);
+    store(&a[409], n1171);
+    store(&a[411], n1176);
+    store(&a[412], wd4_t4);
+    store(&a[418], n1194);
+    store(&a[419], n1201);
+    store(&a[420], n1207);
+    store(&a[421], n1215);
+    store(&a[424], wd4_t8);
+    store(&a[439], f4_1_t9);
+    store(&a[502], n1712);
+    store(&a[504], n1725);
+}
+/// Task 9 `wd_3..5+…`: 85 operations (estimate).
+pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    let qd4 = load(&a[10]);
+    let qd5 = load(&a[11]);
+    let qd_d4 = load(&a[24]);
+    let qd_d5 = load(&a[25]);
+    let qdd_d4 = load(&a[31]);
+    let qdd_d5 = load(&a[32]);
+    let lambda4 = load(&a[38]);
+    let lambda5 = load(&a[39]);
+    let qdr3 = load(&a[270]);
+    let qdr4 = load(&a[271]);
+    let v3_3 = load(&a[304]);
+    let wd3_t8 = load(&a[321]);
+    let wd3_1 = load(&a[326]);
+    let sin_q4 = load(&a[365]);
+    let X4_00 = load(&a[366]);
+    let v4_0 = load(&a[369]);
+    let v4_1 = load(&a[374]);
+    let w4_0 = load(&a[384]);
+    let n1166 = load(&a[405]);
+    let n1167 = load(&a[406]);
+    let n1168 = load(&a[407]);
+    let wd4_t2 = load(&a[408]);
+    let n1171 = load(&a[409]);
+    let n1174 = load(&a[410]);
+    let n1176 = load(&a[411]);
+    let wd4_t4 = load(&a[412]);
+    let wd4_t5 = load(&a[413]);
+    let n1184 = load(&a[414]);
+    let n1188 = load(&a[416]);
+    let n1192 = load(&a[417]);
+    let n1194 = load(&a[418]);
+    let n1201 = load(&a[419]);
+    let n1207 = load(&a[420]);
+    let n1215 = load(&a[421]);
+    let n1219 = load(&a[422]);
+    let wd4_t8 = load(&a[424]);
+    let f4_1_t3 = load(&a[437]);
+    let sin_q5 = load(&a[483]);
+    let X5_00 = load(&a[484]);
+    let X5_t1 = load(&a[489]);
+    let X5_32 = load(&a[490]);
+    let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
+    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let wd3_t2 = qdr3 * v3_3;
+    let wd3_4 = wd3_t8 - wd3_t2;
+    let wd4_t1 = qdr4 * v4_0;
+    let wd4_t6 = n1184 - (n1176 + 0.000003673205103346574 * wd4_t4);
+    let wd4_t7 = 0.00000019284326792569511 * wd3_1 - n1219 - 0.9999999999932537 * wd3_4;
+    let wd4_5 = wd4_t7 - wd4_t8;
+    let wd4_2 = qddr4 + (-0.9999999999932537 * wd3_1 - n1188);
+    let wd4_0 = qdr4 * v4_1 + (n1168 - n1171 + n1174);
+    let wd4_1 = wd4_t6 - wd4_t1;
+    let wd4_3 = n1166
+        + (-0.052499999999645816 * wd4_t2 - n1192 + n1194
+            - 0.000003673205103346574 * (wd3_4 * sin_q4) + n1201);
+    let wd4_4 = n1167
+        + (-0.052499999999645816 * wd4_t4 - 0.00000019284326792569511 * wd4_t5 - n1207
+            - 0.000003673205103346574 * (wd3_4 * X4_00) + n1215);
+    let f4_1_t13 = w4_0 * f4_1_t3;
+    let wd5_t3 = wd4_0 * X5_00;
+    let wd5_t4 = wd4_1 * sin_q5;
+    let n1812 = wd4_2 * sin_q5;
+    let wd5_t5 = wd4_0 * sin_q5;
+    let wd5_t6 = wd4_1 * X5_00;
+    let n1820 = wd5_t5 + 0.000003673205103346574 * wd5_t6;
+    let n1823 = 0.9999999999932537 * (wd4_2 * X5_00);
+    let n1833 = wd4_2 * X5_32;
+    let n1835 = wd4_3 * X5_00;
+    let n1839 = 0.000003673205103346574 * (wd4_4 * sin_q5);
+    let n1842 = 0.9999999999932537 * (wd4_5 * sin_q5);
+    let wd5_t8 = -0.34249999999768943 * wd5_t3 - 0.07749999999947717 * wd5_t6
+        - wd4_2 * X5_t1 - wd4_3 * sin_q5 - 0.000003673205103346574 * (wd4_4 * X5_00)
+        + 0.9999999999932537 * (wd4_5 * X5_00);
+    let wd5_t9 = 0.0000012580727478962017 * wd4_0 + 0.00000028467339550935945 * wd4_1
+        - 0.07749999999947717 * wd4_2 - 0.9999999999932537 * wd4_4;
+    let wd5_t10 = 0.000003673205103346574 * wd4_5;
+    let wd5_5 = wd5_t9 - wd5_t10;
+    let wd5_2 = qddr5 + (-0.9999999999932537 * wd4_1 - 0.000003673205103346574 * wd4_2);
+    let n2077 = wd5_t10 - wd5_t9;
+    store(&a[317], wd3_t2);
+    store(&a[328], wd3_4);
+    store(&a[404], wd4_t1);
+    store(&a[415], wd4_t6);
+    store(&a[423], wd4_t7);
+    store(&a[425], wd4_5);
+    store(&a[426], wd4_2);
+    store(&a[427], wd4_0);
+    store(&a[428], wd4_1);
+    store(&a[429], wd4_3);
+    store(&a[430], wd4_4);
+    store(&a[441], f4_1_t13);
+    store(&a[525], wd5_t3);
+    store(&a[526], wd5_t4);
+    store(&a[527], n1812);
+    store(&a[528], wd5_t5);
+    store(&a[529], n1820);
+    store(&a[530], n1823);
+    store(&a[531], n1833);
+    store(&a[532], n1835);
+    store(&a[533], n1839);
+    store(&a[534], n1842);
+    store(&a[535], wd5_t8);
+    store(&a[536], wd5_5);
+    store(&a[537], wd5_2);
+    store(&a[585], n2077);
+}
+/// Task 10 `f_3^1..2,4..10+adot_3^1..2,4..10+…`: 147 operations (estimate).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_1 = load(&a[69]);
-    let p3_2 = load(&a[70]);
-    let p3_3 = load(&a[71]);
     let p3_4 = load(&a[72]);
     let p3_5 = load(&a[73]);
     let p3_6 = load(&a[74]);
-    let a3_1 = load(&a[139]);
     let a3_2 = load(&a[140]);
-    let a3_3 = load(&a[141]);
     let a3_4 = load(&a[142]);
-    let a3_5 = load(&a[143]);
-    let a3_6 = load(&a[144]);
     let a3_7 = load(&a[145]);
     let a3_8 = load(&a[146]);
     let a3_9 = load(&a[147]);
-    let a3_10 = load(&a[148]);
-    let v2_t1 = load(&a[276]);
-    let v3_0 = load(&a[298]);
-    let v3_1 = load(&a[301]);
-    let v3_4 = load(&a[303]);
-    let v3_2 = load(&a[304]);
-    let w3_0 = load(&a[307]);
-    let w3_1 = load(&a[310]);
-    let w3_4 = load(&a[312]);
-    let w3_2 = load(&a[313]);
-    let wd3_5 = load(&a[318]);
-    let wd3_2 = load(&a[319]);
-    let wd3_0 = load(&a[320]);
-    let wd3_1 = load(&a[321]);
-    let wd3_4 = load(&a[323]);
-    let f3_1_t1 = load(&a[329]);
-    let f3_1_t3 = load(&a[330]);
-    let f3_1_t4 = load(&a[331]);
-    let f3_1_t5 = load(&a[332]);
-    let f3_1_t7 = load(&a[333]);
-    let f3_1_t9 = load(&a[334]);
-    let f3_7_t2 = load(&a[342]);
-    let v3_5 = -0.0000010762490952732853 * v2_t1;
+    let v3_0 = load(&a[302]);
+    let v3_1 = load(&a[303]);
+    let v3_3 = load(&a[304]);
+    let v3_4 = load(&a[305]);
+    let v3_5 = load(&a[306]);
+    let v3_2 = load(&a[307]);
+    let w3_0 = load(&a[310]);
+    let w3_1 = load(&a[313]);
+    let w3_4 = load(&a[314]);
+    let w3_2 = load(&a[315]);
+    let wd3_t2 = load(&a[317]);
+    let wd3_t8 = load(&a[321]);
+    let wd3_5 = load(&a[323]);
+    let wd3_2 = load(&a[324]);
+    let wd3_0 = load(&a[325]);
+    let wd3_1 = load(&a[326]);
+    let wd3_3 = load(&a[327]);
+    let wd3_4 = load(&a[328]);
+    let e3_3 = load(&a[331]);
+    let f3_1_t7 = load(&a[334]);
     let e3_0 = v3_0 - w3_0;
     let e3_1 = v3_1 - w3_1;
     let e3_2 = v3_2 - w3_2;
     let e3_4 = v3_4 - w3_4;
+    let f3_1_t1 = 0.5 * v3_0;
     let f3_1_t2 = 0.5 * v3_1;
+    let f3_1_t3 = 0.5 * v3_2;
+    let f3_1_t4 = 0.5 * v3_3;
+    let f3_1_t5 = 0.5 * v3_4;
     let f3_1_t6 = 0.5 * v3_5;
     let f3_1_t8 = w3_2 * f3_1_t2;
+    let f3_1_t9 = w3_1 * f3_1_t3;
     let f3_1_t10 = w3_2 * f3_1_t1;
     let f3_1_t11 = w3_0 * f3_1_t3;
     let f3_1_t12 = w3_1 * f3_1_t1;
     let f3_1_t13 = w3_0 * f3_1_t2;
+    let f3_1_t14 = w3_4 * f3_1_t3;
     let f3_1_t15 = f3_1_t1 * f3_1_t7;
     let f3_1_1 = f3_1_t10 + f3_1_t11;
-    let f3_2_2 = f3_1_t12 + f3_1_t13;
     let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
     let adot3_1_t1 = e3_1 * f3_1_1;
-    let adot3_1_t2 = e3_2 * f3_2_2;
-    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 - adot3_1_t2));
     let f3_3_0 = f3_1_t8 + f3_1_t9;
     let f3_2_1 = wd3_1 + (f3_1_t10 - f3_1_t11);
-    let adot3_2_t1 = e3_0 * f3_3_0;
-    let adot3_2 = -(p3_2 * (adot3_1_t2 + (e3_1 * f3_2_1 - adot3_2_t1)));
-    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    let adot3_3 = -(p3_3 * (adot3_2_t1 - adot3_1_t1 + e3_2 * f3_3_2));
+    let n752 = e3_1 * f3_2_1;
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = 2.0 * f3_4_t1;
@@ -855,477 +804,274 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
     let f3_7_t1 = w3_4 * f3_1_t1;
     let f3_7_3 = f3_4_t4 - f3_5_t1;
+    let f3_7_t2 = 2.0 * (w3_1 * f3_1_t4);
     let f3_7_t3 = 2.0 * (w3_0 * f3_1_t5);
     let f3_7_t4 = 2.0 * (w3_2 * f3_1_t4);
     let f3_7_t5 = 2.0 * (w3_0 * f3_1_t6);
     let f3_7_1 = f3_7_t2 - f3_1_t15 - f3_7_t3 - f3_7_t1 - wd3_5;
     let f3_7_2 = wd3_4 + (f3_7_t4 - f3_7_t5);
-    let n865 = e3_1 * f3_7_1 + e3_2 * f3_7_2;
-    let n868 = e3_4 * f3_5_0;
+    let n867 = e3_1 * f3_7_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3;
+    let f3_8_t1 = f3_1_t3 * f3_1_t7;
     let f3_8_4 = -2.0 * f3_4_t2 - f3_5_t1;
+    let f3_8_t2 = 2.0 * (w3_2 * f3_1_t5);
     let f3_8_t3 = 2.0 * (w3_1 * f3_1_t6);
+    let f3_8_0 = wd3_5 + (f3_7_t1 + (f3_7_t3 + (f3_1_t15 - f3_7_t2)));
+    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t3 - f3_8_t1 - wd3_3;
     let f3_8_3 = f3_6_t1 - wd3_2;
-    let n920 = e3_4 * f3_8_4;
+    let n921 = e3_0 * f3_8_0 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4;
     let f3_9_5 = f3_4_t4 - f3_4_t5;
-    let n946 = f3_7_t5 - f3_7_t4;
+    let f3_9_0 = f3_7_t5 - f3_7_t4 + (wd3_t2 - wd3_t8);
+    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_8_t3 + (f3_1_t14 - f3_8_t2)));
     let f3_9_4 = f3_5_t2 - wd3_0;
-    let n4039 = a3_3 * f3_3_0 + (a3_1 * f3_1_0 - a3_2 * f3_3_0)
-        + (a3_4 * f3_4_0 + a3_5 * f3_5_0);
-    let n4040 = a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1
-        + (a3_4 * f3_4_1 + a3_5 * f3_5_1);
-    let n4041 = a3_3 * f3_3_2 + (a3_2 * f3_2_2 - a3_1 * f3_2_2)
-        + (a3_4 * f3_4_2 + a3_5 * f3_5_2);
-    let n4042 = a3_6 * f3_6_1 + a3_7 * f3_7_1;
-    let n4056 = a3_7 * f3_5_0 + a3_8 * f3_8_4 + (a3_9 * f3_9_4 + a3_10 * f3_7_2);
-    store(&a[324], e3_0);
-    store(&a[325], e3_1);
-    store(&a[326], e3_2);
-    store(&a[328], e3_4);
-    store(&a[335], f3_1_t15);
-    store(&a[336], f3_4_t6);
-    store(&a[337], f3_4_1);
-    store(&a[338], f3_6_0);
-    store(&a[339], f3_6_2);
-    store(&a[340], f3_7_t1);
-    store(&a[341], f3_7_3);
-    store(&a[343], f3_7_t3);
-    store(&a[345], f3_7_2);
-    store(&a[346], n865);
-    store(&a[347], n868);
-    store(&a[348], f3_8_t3);
-    store(&a[349], f3_8_3);
-    store(&a[350], n920);
-    store(&a[351], f3_9_5);
-    store(&a[352], n946);
-    store(&a[354], f3_9_4);
-    store(&a[926], n4039);
-    store(&a[927], n4040);
-    store(&a[928], n4041);
-    store(&a[929], n4042);
-    store(&a[931], n4056);
-    store(&a[216], adot3_1);
-    store(&a[217], adot3_2);
-    store(&a[218], adot3_3);
+    let n961 = e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_6_2 + e3_4 * f3_9_4;
+    let f3_10_2 = w3_4 * f3_1_t4 + f3_1_t4 * f3_1_t7;
+    let f3_10_3 = wd3_3 + (f3_8_t3 - f3_8_t2);
+    let n1002 = e3_2 * f3_10_2 + e3_3 * f3_10_3 + e3_4 * f3_7_2;
+    let n3996 = a3_2 * f3_2_1;
+    let n4008 = a3_4 * f3_4_0;
+    let n4035 = a3_8 * f3_8_3;
+    let n4051 = a3_7 * f3_5_0 + a3_8 * f3_8_4 + a3_9 * f3_9_4;
+    store(&a[329], e3_0);
+    store(&a[330], e3_2);
+    store(&a[332], e3_4);
+    store(&a[335], f3_1_t12);
+    store(&a[336], f3_1_t13);
+    store(&a[337], f3_1_1);
+    store(&a[338], f3_1_0);
+    store(&a[339], adot3_1_t1);
+    store(&a[340], f3_3_0);
+    store(&a[341], n752);
+    store(&a[342], f3_4_2);
+    store(&a[343], f3_4_t6);
+    store(&a[344], f3_4_1);
+    store(&a[345], f3_5_1);
+    store(&a[346], f3_5_0);
+    store(&a[347], f3_5_2);
+    store(&a[348], f3_6_0);
+    store(&a[349], f3_6_1);
+    store(&a[350], f3_6_2);
+    store(&a[351], f3_7_3);
+    store(&a[352], f3_7_1);
+    store(&a[353], f3_7_2);
+    store(&a[354], n867);
+    store(&a[355], f3_8_0);
+    store(&a[356], f3_8_2);
+    store(&a[357], n921);
+    store(&a[358], f3_9_5);
+    store(&a[359], f3_9_0);
+    store(&a[360], f3_9_1);
+    store(&a[361], n961);
+    store(&a[362], f3_10_2);
+    store(&a[363], f3_10_3);
+    store(&a[364], n1002);
+    store(&a[882], n3996);
+    store(&a[883], n4008);
+    store(&a[884], n4035);
+    store(&a[887], n4051);
     store(&a[219], adot3_4);
     store(&a[220], adot3_5);
     store(&a[221], adot3_6);
 }
-/// Task 11 `f_3^1,7..10+adot_3^7..10+F_3+…`: 94 operations (estimate).
+/// Task 11 `adot_3^1..3,7..10+F_3+…`: 99 operations (estimate).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_1 = load(&a[69]);
+    let p3_2 = load(&a[70]);
+    let p3_3 = load(&a[71]);
     let p3_7 = load(&a[75]);
     let p3_8 = load(&a[76]);
     let p3_9 = load(&a[77]);
     let p3_10 = load(&a[78]);
+    let a3_1 = load(&a[139]);
+    let a3_2 = load(&a[140]);
+    let a3_3 = load(&a[141]);
+    let a3_4 = load(&a[142]);
+    let a3_5 = load(&a[143]);
     let a3_6 = load(&a[144]);
     let a3_7 = load(&a[145]);
     let a3_8 = load(&a[146]);
     let a3_9 = load(&a[147]);
     let a3_10 = load(&a[148]);
-    let v2_t1 = load(&a[276]);
-    let w2_t1 = load(&a[279]);
-    let w3_4 = load(&a[312]);
-    let w3_2 = load(&a[313]);
-    let wd3_5 = load(&a[318]);
-    let wd3_3 = load(&a[322]);
-    let e3_0 = load(&a[324]);
-    let e3_1 = load(&a[325]);
-    let e3_2 = load(&a[326]);
-    let e3_3 = load(&a[327]);
-    let e3_4 = load(&a[328]);
-    let f3_1_t3 = load(&a[330]);
-    let f3_1_t4 = load(&a[331]);
-    let f3_1_t5 = load(&a[332]);
-    let f3_1_t7 = load(&a[333]);
-    let f3_1_t15 = load(&a[335]);
-    let f3_4_t6 = load(&a[336]);
-    let f3_4_1 = load(&a[337]);
-    let f3_6_0 = load(&a[338]);
-    let f3_6_2 = load(&a[339]);
-    let f3_7_t1 = load(&a[340]);
-    let f3_7_3 = load(&a[341]);
-    let f3_7_t2 = load(&a[342]);
-    let f3_7_t3 = load(&a[343]);
-    let n859 = load(&a[344]);
-    let f3_7_2 = load(&a[345]);
-    let n865 = load(&a[346]);
-    let n868 = load(&a[347]);
-    let f3_8_t3 = load(&a[348]);
-    let f3_8_3 = load(&a[349]);
-    let n920 = load(&a[350]);
-    let f3_9_5 = load(&a[351]);
-    let n946 = load(&a[352]);
-    let n950 = load(&a[353]);
-    let f3_9_4 = load(&a[354]);
-    let n4039 = load(&a[926]);
-    let n4040 = load(&a[927]);
-    let n4041 = load(&a[928]);
-    let n4042 = load(&a[929]);
-    let e3_5 = 0.0000010762490952732853 * w2_t1 - 0.0000010762490952732853 * v2_t1;
-    let f3_1_t14 = w3_4 * f3_1_t3;
-    let f3_7_5 = f3_4_t6 + n859;
-    let adot3_7 = -(p3_7 * (n865 + e3_3 * f3_7_3 + n868 + e3_5 * f3_7_5));
-    let f3_8_t1 = f3_1_t3 * f3_1_t7;
-    let f3_8_t2 = 2.0 * (w3_2 * f3_1_t5);
-    let f3_8_0 = wd3_5 + (f3_7_t1 + (f3_7_t3 + (f3_1_t15 - f3_7_t2)));
-    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t3 - f3_8_t1 - wd3_3;
-    let adot3_8 = -(p3_8
-        * (e3_0 * f3_8_0 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + n920 + e3_5 * f3_4_1));
-    let f3_9_0 = n946 + n950;
-    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_8_t3 + (f3_1_t14 - f3_8_t2)));
-    let adot3_9 = -(p3_9
-        * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_6_2 + e3_4 * f3_9_4
-            + e3_5 * f3_9_5));
-    let f3_10_2 = w3_4 * f3_1_t4 + f3_1_t4 * f3_1_t7;
-    let f3_10_3 = wd3_3 + (f3_8_t3 - f3_8_t2);
-    let adot3_10 = -(p3_10
-        * (e3_2 * f3_10_2 + e3_3 * f3_10_3 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
-    let n4055 = a3_7 * f3_7_3 + a3_8 * f3_8_3 + (a3_9 * f3_6_2 + a3_10 * f3_10_3);
-    let n4057 = a3_7 * f3_7_5 + a3_8 * f3_4_1 + (a3_9 * f3_9_5 + a3_10 * f3_8_0);
-    let n4058 = n4039 + (a3_9 * f3_9_0 + (a3_6 * f3_6_0 + a3_8 * f3_8_0));
-    let n4059 = n4040 + (a3_9 * f3_9_1 + n4042);
-    let n4060 = n4041
-        + (a3_10 * f3_10_2 + (a3_8 * f3_8_2 + (a3_6 * f3_6_2 + a3_7 * f3_7_2)));
-    store(&a[930], n4055);
-    store(&a[932], n4057);
-    store(&a[933], n4058);
-    store(&a[934], n4059);
-    store(&a[935], n4060);
+    let wd3_t1 = load(&a[316]);
+    let wd3_t7 = load(&a[319]);
+    let wd3_2 = load(&a[324]);
+    let e3_0 = load(&a[329]);
+    let e3_2 = load(&a[330]);
+    let e3_4 = load(&a[332]);
+    let e3_5 = load(&a[333]);
+    let f3_1_t12 = load(&a[335]);
+    let f3_1_t13 = load(&a[336]);
+    let f3_1_1 = load(&a[337]);
+    let f3_1_0 = load(&a[338]);
+    let adot3_1_t1 = load(&a[339]);
+    let f3_3_0 = load(&a[340]);
+    let n752 = load(&a[341]);
+    let f3_4_2 = load(&a[342]);
+    let f3_4_t6 = load(&a[343]);
+    let f3_4_1 = load(&a[344]);
+    let f3_5_1 = load(&a[345]);
+    let f3_5_0 = load(&a[346]);
+    let f3_5_2 = load(&a[347]);
+    let f3_6_0 = load(&a[348]);
+    let f3_6_1 = load(&a[349]);
+    let f3_6_2 = load(&a[350]);
+    let f3_7_3 = load(&a[351]);
+    let f3_7_1 = load(&a[352]);
+    let f3_7_2 = load(&a[353]);
+    let n867 = load(&a[354]);
+    let f3_8_0 = load(&a[355]);
+    let f3_8_2 = load(&a[356]);
+    let n921 = load(&a[357]);
+    let f3_9_5 = load(&a[358]);
+    let f3_9_0 = load(&a[359]);
+    let f3_9_1 = load(&a[360]);
+    let n961 = load(&a[361]);
+    let f3_10_2 = load(&a[362]);
+    let f3_10_3 = load(&a[363]);
+    let n1002 = load(&a[364]);
+    let n3996 = load(&a[882]);
+    let n4008 = load(&a[883]);
+    let n4035 = load(&a[884]);
+    let n4051 = load(&a[887]);
+    let f3_2_2 = f3_1_t12 + f3_1_t13;
+    let adot3_1_t2 = e3_2 * f3_2_2;
+    let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 - adot3_1_t2));
+    let adot3_2_t1 = e3_0 * f3_3_0;
+    let adot3_2 = -(p3_2 * (adot3_1_t2 + (n752 - adot3_2_t1)));
+    let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
+    let adot3_3 = -(p3_3 * (adot3_2_t1 - adot3_1_t1 + e3_2 * f3_3_2));
+    let f3_7_5 = f3_4_t6 + (wd3_t1 - wd3_t7);
+    let adot3_7 = -(p3_7 * (n867 + e3_4 * f3_5_0 + e3_5 * f3_7_5));
+    let adot3_8 = -(p3_8 * (n921 + e3_5 * f3_4_1));
+    let adot3_9 = -(p3_9 * (n961 + e3_5 * f3_9_5));
+    let adot3_10 = -(p3_10 * (n1002 + e3_5 * f3_8_0));
+    let n4048 = a3_1 * f3_1_0 - a3_2 * f3_3_0 + a3_3 * f3_3_0 + n4008 + a3_5 * f3_5_0
+        + a3_6 * f3_6_0 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
+    let n4049 = a3_1 * f3_1_1 + n3996 - a3_3 * f3_1_1 + a3_4 * f3_4_1 + a3_5 * f3_5_1
+        + a3_6 * f3_6_1 + a3_7 * f3_7_1 + a3_9 * f3_9_1;
+    let n4057 = a3_2 * f3_2_2 - a3_1 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2
+        + a3_5 * f3_5_2 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2
+        + a3_10 * f3_10_2;
+    let n4058 = a3_7 * f3_7_3 + n4035 + a3_9 * f3_6_2 + a3_10 * f3_10_3;
+    let n4059 = n4051 + a3_10 * f3_7_2;
+    let n4060 = a3_7 * f3_7_5 + a3_8 * f3_4_1 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
+    store(&a[885], n4048);
+    store(&a[886], n4049);
+    store(&a[888], n4057);
+    store(&a[889], n4058);
+    store(&a[890], n4059);
+    store(&a[891], n4060);
+    store(&a[216], adot3_1);
+    store(&a[217], adot3_2);
+    store(&a[218], adot3_3);
     store(&a[222], adot3_7);
     store(&a[223], adot3_8);
     store(&a[224], adot3_9);
     store(&a[225], adot3_10);
 }
-/// Task 12 `v_4..6+w_4..7+…`: 115 operations (estimate).
+/// Task 12 `w_4..6`: 56 operations (estimate).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = load(&a[269]);
-    let qdr5 = load(&a[270]);
-    let v2_t1 = load(&a[276]);
-    let v3_1 = load(&a[301]);
-    let v3_3 = load(&a[302]);
-    let v3_4 = load(&a[303]);
-    let v3_2 = load(&a[304]);
-    let sin_q4 = load(&a[355]);
-    let X4_00 = load(&a[356]);
-    let v4_0 = load(&a[359]);
-    let v4_1 = load(&a[360]);
-    let v4_t5 = load(&a[361]);
-    let v4_t6 = load(&a[362]);
-    let v4_3 = load(&a[363]);
-    let n1067 = load(&a[364]);
-    let n1069 = load(&a[365]);
-    let w4_t7 = load(&a[372]);
-    let w4_t8 = load(&a[373]);
-    let w4_4 = load(&a[378]);
-    let w4_5 = load(&a[380]);
-    let w4_2 = load(&a[381]);
-    let sin_q5 = load(&a[436]);
-    let X5_00 = load(&a[437]);
-    let X5_t1 = load(&a[438]);
-    let v5_t4 = load(&a[443]);
-    let n1686 = load(&a[447]);
-    let n1687 = load(&a[448]);
-    let n1698 = load(&a[450]);
-    let n1702 = load(&a[451]);
-    let n1719 = load(&a[453]);
-    let w5_t4 = load(&a[460]);
-    let n1750 = load(&a[467]);
-    let n1752 = load(&a[468]);
-    let n1754 = load(&a[469]);
-    let n1765 = load(&a[470]);
-    let n1782 = load(&a[472]);
-    let n1783 = load(&a[473]);
-    let sin_q6 = load(&a[559]);
-    let X6_00 = load(&a[560]);
-    let v4_4 = n1067 - n1069 - v3_3 * sin_q4 - 0.000003673205103346574 * (v3_4 * X4_00)
-        - 0.0000010762490952660245 * (v2_t1 * X4_00);
-    let v4_5 = 0.00000019284326792569511 * v3_1 - 0.052499999999645816 * v3_2
-        - 0.9999999999932537 * v3_4 + 0.000000000003953283669229965 * v2_t1;
-    let w4_3 = w4_t7 - w4_t8;
-    let n1166 = qdr4 * v4_4;
-    let n1167 = qdr4 * (v4_t6 - v4_t5);
-    let e4_4 = v4_4 - w4_4;
-    let e4_5 = v4_5 - w4_5;
-    let f4_1_t5 = 0.5 * v4_4;
-    let f4_1_t6 = 0.5 * v4_5;
-    let v5_3 = n1686 + n1687 + v4_3 * X5_00 - 0.000003673205103346574 * (v4_4 * sin_q5)
-        + 0.9999999999932537 * (v4_5 * sin_q5);
-    let v5_4 = n1698 - 0.07749999999947717 * v5_t4 - n1702 - v4_3 * sin_q5
-        - 0.000003673205103346574 * (v4_4 * X5_00) + 0.9999999999932537 * (v4_5 * X5_00);
-    let v5_5 = 0.0000012580727478962017 * v4_0 + 0.00000028467339550935945 * v4_1 - n1719
-        - 0.9999999999932537 * v4_4 - 0.000003673205103346574 * v4_5;
-    let w5_3 = n1750 - n1752 + n1754 + w4_3 * X5_00
-        - 0.000003673205103346574 * (w4_4 * sin_q5)
-        + 0.9999999999932537 * (w4_5 * sin_q5);
-    let w5_4 = n1765 - 0.07749999999947717 * w5_t4 - w4_2 * X5_t1 - w4_3 * sin_q5
-        - 0.000003673205103346574 * (w4_4 * X5_00) + 0.9999999999932537 * (w4_5 * X5_00);
-    let w5_t7 = n1782 + n1783 - 0.07749999999947717 * w4_2 - 0.9999999999932537 * w4_4;
-    let w5_t8 = 0.000003673205103346574 * w4_5;
+    let w4_0 = load(&a[384]);
+    let w4_1 = load(&a[387]);
+    let w4_t9 = load(&a[398]);
+    let w4_t10 = load(&a[399]);
+    let w4_2 = load(&a[403]);
+    let sin_q5 = load(&a[483]);
+    let X5_00 = load(&a[484]);
+    let X5_t1 = load(&a[489]);
+    let X5_32 = load(&a[490]);
+    let w5_t3 = load(&a[508]);
+    let n1756 = load(&a[512]);
+    let n1772 = load(&a[515]);
+    let n1780 = load(&a[516]);
+    let w5_t8 = load(&a[519]);
+    let sin_q6 = load(&a[602]);
+    let X6_00 = load(&a[603]);
+    let w4_4 = w4_t9 - w4_t10;
+    let w5_t1 = w4_0 * X5_00;
+    let w5_t2 = w4_1 * sin_q5;
+    let w5_0 = w5_t1 - 0.000003673205103346574 * w5_t2
+        + 0.9999999999932537 * (w4_2 * sin_q5);
+    let w5_t4 = w4_1 * X5_00;
+    let w5_t5 = w5_t3 + 0.000003673205103346574 * w5_t4;
+    let w5_t6 = 0.9999999999932537 * (w4_2 * X5_00);
+    let w5_1 = w5_t6 - w5_t5;
+    let n1761 = -0.34249999999768943 * w5_t3 - 0.07749999999947717 * w5_t2 + w4_2 * X5_32
+        + n1756 - 0.000003673205103346574 * (w4_4 * sin_q5);
+    let w5_4 = -0.34249999999768943 * w5_t1 - 0.07749999999947717 * w5_t4 - w4_2 * X5_t1
+        - n1772 - 0.000003673205103346574 * (w4_4 * X5_00) + n1780;
+    let w5_t7 = 0.0000012580727478962017 * w4_0 + 0.00000028467339550935945 * w4_1
+        - 0.07749999999947717 * w4_2 - 0.9999999999932537 * w4_4;
     let w5_5 = w5_t7 - w5_t8;
-    let n1804 = qdr5 * v5_4;
-    let wd5_t2 = qdr5 * v5_3;
-    let e5_3 = v5_3 - w5_3;
-    let e5_4 = v5_4 - w5_4;
-    let v6_3 = v5_3 * X6_00 - 0.000003673205103346574 * (v5_4 * sin_q6)
-        + 0.9999999999932537 * (v5_5 * sin_q6);
-    let n2285 = v5_3 * sin_q6;
-    let n2289 = 0.000003673205103346574 * (v5_4 * X6_00);
-    let n2293 = 0.9999999999932537 * (v5_5 * X6_00);
-    let w6_3 = w5_3 * X6_00 - 0.000003673205103346574 * (w5_4 * sin_q6)
-        + 0.9999999999932537 * (w5_5 * sin_q6);
-    let w6_t3 = w5_3 * sin_q6 + 0.000003673205103346574 * (w5_4 * X6_00);
+    let n2304 = w5_0 * X6_00 - 0.000003673205103346574 * (w5_1 * sin_q6);
+    let w6_t1 = w5_0 * sin_q6 + 0.000003673205103346574 * (w5_1 * X6_00);
+    let n2328 = 0.9999999999932537 * (w5_5 * sin_q6);
     let w6_t4 = 0.9999999999932537 * (w5_5 * X6_00);
-    let w6_4 = w6_t4 - w6_t3;
     let w6_t5 = 0.000003673205103346574 * w5_5;
     let w6_5 = -0.9999999999932537 * w5_4 - w6_t5;
-    let n2983 = 0.9999999999932537 * w6_4;
-    store(&a[374], w4_3);
-    store(&a[382], n1166);
-    store(&a[383], n1167);
-    store(&a[396], e4_4);
-    store(&a[397], e4_5);
-    store(&a[398], f4_1_t5);
-    store(&a[399], f4_1_t6);
-    store(&a[449], v5_3);
-    store(&a[452], v5_4);
-    store(&a[454], v5_5);
-    store(&a[471], w5_4);
-    store(&a[474], w5_t7);
-    store(&a[475], w5_t8);
-    store(&a[476], w5_5);
-    store(&a[479], n1804);
-    store(&a[480], wd5_t2);
-    store(&a[498], e5_3);
-    store(&a[499], e5_4);
-    store(&a[563], v6_3);
-    store(&a[564], n2285);
-    store(&a[565], n2289);
-    store(&a[566], n2293);
-    store(&a[576], w6_3);
-    store(&a[577], w6_t3);
-    store(&a[578], w6_t4);
-    store(&a[579], w6_4);
-    store(&a[580], w6_t5);
-    store(&a[581], w6_5);
-    store(&a[708], n2983);
+    store(&a[400], w4_4);
+    store(&a[507], w5_0);
+    store(&a[509], w5_t5);
+    store(&a[510], w5_t6);
+    store(&a[511], w5_1);
+    store(&a[513], n1761);
+    store(&a[517], w5_4);
+    store(&a[518], w5_t7);
+    store(&a[520], w5_5);
+    store(&a[610], n2304);
+    store(&a[612], w6_t1);
+    store(&a[614], n2328);
+    store(&a[616], w6_t4);
+    store(&a[618], w6_t5);
+    store(&a[619], w6_5);
 }
-/// Task 13 `wd_4..6+v_6..7+…`: 28 operations (estimate).
+/// Task 13 `f_4^1..10+F_4+…`: 147 operations (estimate).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[12]);
-    let qd_d6 = load(&a[26]);
-    let lambda6 = load(&a[40]);
-    let n1166 = load(&a[382]);
-    let n1167 = load(&a[383]);
-    let n1202 = load(&a[384]);
-    let n1216 = load(&a[385]);
-    let v5_4 = load(&a[452]);
-    let v5_5 = load(&a[454]);
-    let wd5_t1 = load(&a[478]);
-    let wd5_t7 = load(&a[482]);
-    let v6_0 = load(&a[561]);
-    let v6_1 = load(&a[562]);
-    let n2285 = load(&a[564]);
-    let n2289 = load(&a[565]);
-    let n2293 = load(&a[566]);
-    let v6_2 = load(&a[569]);
-    let n2378 = load(&a[587]);
-    let sin_q7 = load(&a[666]);
-    let X7_00 = load(&a[667]);
-    let n228 = lambda6 * (qd6 - qd_d6);
-    let wd4_3 = n1166 + n1202;
-    let wd4_4 = n1167 + n1216;
-    let wd5_1 = wd5_t7 - wd5_t1;
-    let v6_4 = n2293 - (n2285 + n2289);
-    let v6_5 = -0.9999999999932537 * v5_4 - 0.000003673205103346574 * v5_5;
-    let n2379 = -0.9999999999932537 * wd5_1 - n2378;
-    let n2883 = 0.000003673205103346574 * (v6_4 * sin_q7);
-    let v7_t9 = 0.9999999999932537 * (v6_5 * sin_q7);
-    let n2900 = 0.000003673205103346574 * (v6_4 * X7_00);
-    let v7_5 = 0.0000002791635878543396 * v6_1 - 0.0000003563008950246177 * v6_0
-        + 0.07599999999948728 * v6_2 + 0.9999999999932537 * v6_4
-        - 0.000003673205103346574 * v6_5;
-    let f7_1_t6 = 0.5 * v7_5;
-    store(&a[272], n228);
-    store(&a[390], wd4_3);
-    store(&a[391], wd4_4);
-    store(&a[493], wd5_1);
-    store(&a[567], v6_4);
-    store(&a[568], v6_5);
-    store(&a[588], n2379);
-    store(&a[677], n2883);
-    store(&a[679], v7_t9);
-    store(&a[684], n2900);
-    store(&a[686], v7_5);
-    store(&a[732], f7_1_t6);
-}
-/// Task 14 `qdr_7+w_7+…`: 30 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let q7 = load(&a[6]);
-    let qd7 = load(&a[13]);
-    let q_d7 = load(&a[20]);
-    let qd_d7 = load(&a[27]);
-    let lambda7 = load(&a[41]);
-    let kd7 = load(&a[48]);
-    let w6_3 = load(&a[576]);
-    let w6_5 = load(&a[581]);
-    let w6_2 = load(&a[582]);
-    let sin_q7 = load(&a[666]);
-    let X7_00 = load(&a[667]);
-    let X7_t1 = load(&a[668]);
-    let w7_t1 = load(&a[688]);
-    let w7_t2 = load(&a[689]);
-    let w7_t5 = load(&a[691]);
-    let w7_t6 = load(&a[692]);
-    let n2939 = load(&a[694]);
-    let n2944 = load(&a[695]);
-    let n2945 = load(&a[696]);
-    let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
-    let s7 = qd7 - qdr7;
-    let w7_t3 = w7_t1 - 0.000003673205103346574 * w7_t2;
-    let w7_t4 = 0.9999999999932537 * (w6_2 * sin_q7);
-    let w7_0 = w7_t3 - w7_t4;
-    let w7_t7 = w7_t5 + 0.000003673205103346574 * w7_t6
-        + 0.9999999999932537 * (w6_2 * X7_00);
-    let n2951 = n2944 - n2945 - w6_2 * X7_t1 + w6_3 * X7_00;
-    let w7_t9 = 0.9999999999932537 * (w6_5 * sin_q7);
-    let n2966 = w6_3 * sin_q7;
-    let w7_t11 = 0.9999999999932537 * (w6_5 * X7_00);
-    let w7_t13 = 0.000003673205103346574 * w6_5;
-    let w7_2 = qdr7 + (n2939 - 0.000003673205103346574 * w6_2);
-    let f7_1_t7 = w7_t4 - w7_t3;
-    let n3570 = kd7 * s7;
-    store(&a[273], qdr7);
-    store(&a[690], w7_0);
-    store(&a[693], w7_t7);
-    store(&a[697], n2951);
-    store(&a[699], w7_t9);
-    store(&a[704], n2966);
-    store(&a[705], w7_t11);
-    store(&a[709], w7_t13);
-    store(&a[711], w7_2);
-    store(&a[733], f7_1_t7);
-    store(&a[840], n3570);
-}
-/// Task 15 `v_7+w_7+f_7^1,8+…`: 44 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = load(&a[13]);
-    let qdd_d6 = load(&a[33]);
-    let n228 = load(&a[272]);
-    let v6_1 = load(&a[562]);
-    let v6_3 = load(&a[563]);
-    let v6_5 = load(&a[568]);
-    let v6_2 = load(&a[569]);
-    let w6_0 = load(&a[571]);
-    let w6_4 = load(&a[579]);
-    let w6_2 = load(&a[582]);
-    let n2379 = load(&a[588]);
-    let sin_q7 = load(&a[666]);
-    let X7_00 = load(&a[667]);
-    let X7_t1 = load(&a[668]);
-    let v7_t5 = load(&a[673]);
-    let n2870 = load(&a[675]);
-    let n2873 = load(&a[676]);
-    let n2883 = load(&a[677]);
-    let v7_t9 = load(&a[679]);
-    let n2890 = load(&a[681]);
-    let n2891 = load(&a[682]);
-    let n2893 = load(&a[683]);
-    let n2900 = load(&a[684]);
-    let n2951 = load(&a[697]);
-    let n2961 = load(&a[701]);
-    let n2962 = load(&a[702]);
-    let n2964 = load(&a[703]);
-    let n2966 = load(&a[704]);
-    let w7_t11 = load(&a[705]);
-    let n2978 = load(&a[707]);
-    let n2983 = load(&a[708]);
-    let w7_t13 = load(&a[709]);
-    let qddr6 = qdd_d6 - n228;
-    let wd6_2 = qddr6 + n2379;
-    let v7_t8 = n2873 - 0.09699999999934561 * v7_t5 - v6_2 * X7_t1 + v6_3 * X7_00
-        - n2883;
-    let v7_3 = v7_t8 - v7_t9;
-    let v7_4 = n2890 - n2891 + n2893 - v6_3 * sin_q7 - n2900
-        - 0.9999999999932537 * (v6_5 * X7_00);
-    let v7_2 = qd7 + (0.9999999999932537 * v6_1 - n2870);
-    let w7_t8 = n2951 - 0.000003673205103346574 * (w6_4 * sin_q7);
-    let w7_t10 = n2961 - n2962 + n2964 - n2966
-        - 0.000003673205103346574 * (w6_4 * X7_00);
-    let w7_4 = w7_t10 - w7_t11;
-    let w7_t12 = n2978 - 0.0000003563008950246177 * w6_0 + 0.07599999999948728 * w6_2
-        + n2983;
-    let w7_5 = w7_t12 - w7_t13;
-    let f7_1_t3 = 0.5 * v7_2;
-    let f7_1_t4 = 0.5 * v7_3;
-    let f7_1_t5 = 0.5 * v7_4;
-    let f7_1_t8 = w7_t13 - w7_t12;
-    let f7_1_t10 = w7_t11 - w7_t10;
-    let n3110 = w7_4 * f7_1_t3;
-    let f7_8_t2 = f7_1_t3 * f7_1_t10;
-    store(&a[592], wd6_2);
-    store(&a[678], v7_t8);
-    store(&a[680], v7_3);
-    store(&a[685], v7_4);
-    store(&a[687], v7_2);
-    store(&a[698], w7_t8);
-    store(&a[706], w7_4);
-    store(&a[710], w7_5);
-    store(&a[729], f7_1_t3);
-    store(&a[730], f7_1_t4);
-    store(&a[731], f7_1_t5);
-    store(&a[734], f7_1_t8);
-    store(&a[735], f7_1_t10);
-    store(&a[742], n3110);
-    store(&a[789], f7_8_t2);
-}
-/// Task 16 `f_4^1..2,4..10+F_4+…`: 146 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_5 = load(&a[83]);
+    let a4_1 = load(&a[149]);
     let a4_2 = load(&a[150]);
+    let a4_3 = load(&a[151]);
+    let a4_4 = load(&a[152]);
+    let a4_5 = load(&a[153]);
     let a4_6 = load(&a[154]);
-    let a4_7 = load(&a[155]);
-    let a4_8 = load(&a[156]);
-    let a4_9 = load(&a[157]);
-    let a4_10 = load(&a[158]);
-    let v4_0 = load(&a[359]);
-    let v4_1 = load(&a[360]);
-    let v4_3 = load(&a[363]);
-    let v4_2 = load(&a[366]);
-    let w4_0 = load(&a[367]);
-    let w4_1 = load(&a[370]);
-    let w4_3 = load(&a[374]);
-    let w4_t9 = load(&a[376]);
-    let w4_t10 = load(&a[377]);
-    let w4_4 = load(&a[378]);
-    let w4_2 = load(&a[381]);
-    let wd4_5 = load(&a[386]);
-    let wd4_2 = load(&a[387]);
-    let wd4_0 = load(&a[388]);
-    let wd4_1 = load(&a[389]);
-    let wd4_3 = load(&a[390]);
-    let wd4_4 = load(&a[391]);
-    let e4_4 = load(&a[396]);
-    let f4_1_t5 = load(&a[398]);
-    let f4_1_t6 = load(&a[399]);
-    let f4_1_t7 = load(&a[400]);
-    let f4_1_t8 = load(&a[401]);
-    let n1445 = load(&a[421]);
+    let v4_0 = load(&a[369]);
+    let v4_1 = load(&a[374]);
+    let v4_3 = load(&a[377]);
+    let v4_4 = load(&a[380]);
+    let v4_5 = load(&a[382]);
+    let v4_2 = load(&a[383]);
+    let w4_0 = load(&a[384]);
+    let w4_t4 = load(&a[385]);
+    let w4_t6 = load(&a[386]);
+    let w4_1 = load(&a[387]);
+    let w4_3 = load(&a[393]);
+    let w4_4 = load(&a[400]);
+    let w4_5 = load(&a[402]);
+    let w4_2 = load(&a[403]);
+    let wd4_5 = load(&a[425]);
+    let wd4_2 = load(&a[426]);
+    let wd4_0 = load(&a[427]);
+    let wd4_1 = load(&a[428]);
+    let f4_1_t3 = load(&a[437]);
+    let f4_1_t8 = load(&a[438]);
+    let f4_1_t9 = load(&a[439]);
+    let f4_1_t13 = load(&a[441]);
     let e4_0 = v4_0 - w4_0;
     let e4_1 = v4_1 - w4_1;
     let e4_2 = v4_2 - w4_2;
     let e4_3 = v4_3 - w4_3;
+    let e4_4 = v4_4 - w4_4;
+    let e4_5 = v4_5 - w4_5;
     let f4_1_t1 = 0.5 * v4_0;
     let f4_1_t2 = 0.5 * v4_1;
-    let f4_1_t3 = 0.5 * v4_2;
     let f4_1_t4 = 0.5 * v4_3;
-    let f4_1_t9 = w4_t10 - w4_t9;
+    let f4_1_t5 = 0.5 * v4_4;
+    let f4_1_t6 = 0.5 * v4_5;
+    let f4_1_t7 = w4_t4 - w4_t6;
     let f4_1_t10 = w4_2 * f4_1_t2;
     let f4_1_t11 = w4_1 * f4_1_t3;
-    let n1259 = f4_1_t11 - f4_1_t10;
     let f4_1_t12 = w4_2 * f4_1_t1;
-    let f4_1_t13 = w4_0 * f4_1_t3;
-    let n1263 = f4_1_t12 - f4_1_t13;
     let f4_1_t14 = f4_1_t1 * f4_1_t7;
     let f4_1_t15 = w4_0 * f4_1_t2;
-    let n1266 = f4_1_t14 + f4_1_t15;
     let f4_1_t16 = w4_4 * f4_1_t3;
     let f4_1_t17 = w4_1 * f4_1_t6;
     let f4_1_t18 = f4_1_t1 * f4_1_t9;
@@ -1333,10 +1079,16 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let f4_1_t20 = f4_1_t4 * f4_1_t7;
     let f4_1_1 = f4_1_t12 + f4_1_t13;
     let f4_1_2 = f4_1_t14 - f4_1_t15;
+    let f4_1_0 = wd4_0 + (f4_1_t11 - f4_1_t10);
+    let adot4_1_t1 = e4_1 * f4_1_1;
+    let n1297 = e4_0 * f4_1_0 + adot4_1_t1;
     let f4_2_t1 = w4_1 * f4_1_t1;
     let f4_3_0 = f4_1_t10 + f4_1_t11;
     let f4_2_2 = f4_1_t15 + f4_2_t1;
+    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
+    let n1310 = e4_1 * f4_2_1;
     let n1312 = e4_2 * f4_2_2;
+    let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = f4_1_t2 * f4_1_t7;
@@ -1344,110 +1096,95 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let f4_4_2 = f4_4_t3 + (f4_4_t4 - f4_4_t1);
     let f4_4_1 = wd4_0 + 2.0 * f4_1_t11;
     let f4_5_t1 = f4_1_t3 * f4_1_t7;
+    let n1350 = -2.0 * f4_4_t2;
     let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
     let f4_5_1 = f4_5_t2 - f4_4_t4;
     let f4_5_t3 = 2.0 * f4_1_t15;
-    let n1355 = f4_1_t14 + f4_5_t3;
     let f4_5_t4 = 2.0 * f4_1_t10;
-    let n1360 = f4_5_t1 + (f4_1_t11 - f4_5_t4);
-    let f4_6_0 = 2.0 * f4_4_t1 - f4_5_t2;
-    let f4_6_2 = wd4_1 + 2.0 * f4_1_t12;
+    let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
+    let f4_5_2 = wd4_0 + (f4_5_t1 + (f4_1_t11 - f4_5_t4));
+    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
+    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
+    let n1381 = e4_1 * f4_6_1;
     let f4_7_t1 = w4_4 * f4_1_t1;
     let f4_7_t2 = f4_1_t2 * f4_1_t8;
-    let f4_7_t3 = w4_3 * f4_1_t3;
     let f4_7_0 = f4_1_t5 * f4_1_t7 + w4_1 * f4_1_t5;
-    let f4_7_3 = f4_4_t3 - f4_4_t1 - f4_5_t2;
     let f4_7_t4 = 2.0 * f4_1_t20;
     let f4_7_t5 = 2.0 * (w4_0 * f4_1_t5);
+    let n1438 = f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_7_t4 + f4_7_t5));
     let f4_7_t6 = f4_1_t3 * f4_1_t8 + 2.0 * (w4_2 * f4_1_t4);
     let f4_7_t7 = 2.0 * (w4_0 * f4_1_t6);
-    let f4_7_1 = n1445 - (f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_7_t4 + f4_7_t5)));
-    let f4_7_2 = wd4_4 + (f4_7_t3 + (f4_7_t6 - f4_7_t7));
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    let n1459 = e4_0 * f4_7_0 + e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3
-        + e4_4 * f4_7_4;
     let f4_8_t1 = f4_1_t3 * f4_1_t9;
-    let f4_8_4 = -2.0 * f4_4_t2 - f4_5_t2;
     let f4_8_t2 = 2.0 * (w4_2 * f4_1_t5);
+    let n1500 = f4_1_t6 * f4_1_t7 + (f4_8_t2 - f4_1_t16 - f4_1_t17) - f4_8_t1;
+    let n1501 = f4_2_t1 - f4_1_t14;
     let f4_8_0 = wd4_5
         + (f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_1_t20 + f4_7_t5)) - w4_1 * f4_1_t4);
-    let f4_8_2 = f4_1_t6 * f4_1_t7 + (f4_8_t2 - f4_1_t16 - f4_1_t17) - f4_8_t1 - wd4_3;
     let f4_8_5 = wd4_0 + (f4_1_t11 - f4_5_t1);
-    let n1514 = e4_4 * f4_8_4;
-    let f4_9_5 = f4_4_t3 - (f4_4_t1 + f4_4_t4);
+    let n1544 = f4_4_t1 + f4_4_t4;
     let f4_9_t1 = 2.0 * f4_1_t17;
-    let f4_9_0 = f4_7_t7 - f4_7_t6 - f4_7_t3 - wd4_4;
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 - f4_8_t2 + f4_9_t1));
+    let n1556 = f4_8_t1 + (f4_1_t16 - f4_8_t2 + f4_9_t1);
     let f4_9_4 = f4_5_t4 - wd4_0;
     let n1570 = e4_4 * f4_9_4;
+    let f4_10_1 = w4_3 * f4_1_t6 + f4_1_t6 * f4_1_t8;
     let f4_10_2 = w4_4 * f4_1_t4 + f4_1_t4 * f4_1_t9;
-    let f4_10_3 = wd4_3 + (f4_9_t1 - f4_8_t2);
+    let n1607 = f4_9_t1 - f4_8_t2;
     let f4_10_5 = wd4_5 + (f4_7_t1 + (f4_7_t5 + (f4_1_t18 + f4_7_t4)));
-    let n1614 = e4_2 * f4_10_2;
-    let n1618 = e4_4 * f4_7_2;
-    let n3849 = a4_2 * f4_2_2;
-    let n3864 = a4_7 * f4_7_1;
-    let n3882 = a4_10 * f4_10_2;
-    let n3900 = a4_6 * f4_6_2 + a4_7 * f4_7_2;
-    let n3910 = a4_9 * f4_9_5 + a4_10 * f4_10_5;
-    let n3915 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + (a4_9 * f4_9_4 + a4_10 * f4_7_2);
-    store(&a[392], e4_0);
-    store(&a[393], e4_1);
-    store(&a[394], e4_2);
-    store(&a[395], e4_3);
-    store(&a[402], n1259);
-    store(&a[403], f4_1_t13);
-    store(&a[404], n1263);
-    store(&a[405], f4_1_t14);
-    store(&a[406], n1266);
-    store(&a[407], f4_1_1);
-    store(&a[408], f4_1_2);
-    store(&a[409], f4_2_t1);
-    store(&a[410], f4_3_0);
-    store(&a[411], n1312);
-    store(&a[412], f4_4_2);
-    store(&a[413], f4_4_1);
-    store(&a[414], f4_5_1);
-    store(&a[415], n1355);
-    store(&a[416], n1360);
-    store(&a[417], f4_6_0);
-    store(&a[418], f4_6_2);
-    store(&a[419], f4_7_0);
-    store(&a[420], f4_7_3);
-    store(&a[423], n1459);
-    store(&a[424], f4_8_0);
-    store(&a[425], f4_8_2);
-    store(&a[426], f4_8_5);
-    store(&a[427], n1514);
-    store(&a[428], f4_9_5);
-    store(&a[429], f4_9_0);
-    store(&a[430], f4_9_1);
-    store(&a[431], n1570);
-    store(&a[432], f4_10_3);
-    store(&a[433], f4_10_5);
-    store(&a[434], n1614);
-    store(&a[435], n1618);
-    store(&a[900], n3849);
-    store(&a[901], n3864);
-    store(&a[902], n3882);
-    store(&a[904], n3900);
-    store(&a[905], n3910);
-    store(&a[908], n3915);
+    let n3850 = a4_1 * f4_1_0 - a4_2 * f4_3_0;
+    let n3871 = a4_1 * f4_1_2 + a4_2 * f4_2_2 + a4_3 * f4_3_2 + a4_4 * f4_4_2
+        + a4_5 * f4_5_2;
+    let n3876 = a4_1 * f4_1_1 + a4_2 * f4_2_1 - a4_3 * f4_1_1 + a4_4 * f4_4_1
+        + a4_5 * f4_5_1 + a4_6 * f4_6_1;
+    store(&a[431], e4_0);
+    store(&a[432], e4_1);
+    store(&a[433], e4_2);
+    store(&a[434], e4_3);
+    store(&a[435], e4_4);
+    store(&a[436], e4_5);
+    store(&a[440], f4_1_t12);
+    store(&a[442], f4_1_2);
+    store(&a[443], adot4_1_t1);
+    store(&a[444], n1297);
+    store(&a[445], f4_3_0);
+    store(&a[446], n1310);
+    store(&a[447], n1312);
+    store(&a[448], f4_3_2);
+    store(&a[449], f4_4_t1);
+    store(&a[450], f4_4_t3);
+    store(&a[451], f4_4_2);
+    store(&a[452], f4_4_1);
+    store(&a[454], n1350);
+    store(&a[455], f4_5_t2);
+    store(&a[456], f4_5_t3);
+    store(&a[457], f4_5_0);
+    store(&a[460], n1381);
+    store(&a[461], f4_7_0);
+    store(&a[463], n1438);
+    store(&a[464], f4_7_t6);
+    store(&a[465], f4_7_t7);
+    store(&a[469], n1500);
+    store(&a[470], n1501);
+    store(&a[471], f4_8_0);
+    store(&a[472], f4_8_5);
+    store(&a[473], n1544);
+    store(&a[474], n1556);
+    store(&a[475], f4_9_4);
+    store(&a[477], n1570);
+    store(&a[479], f4_10_1);
+    store(&a[480], f4_10_2);
+    store(&a[481], n1607);
+    store(&a[482], f4_10_5);
+    store(&a[857], n3850);
+    store(&a[858], n3871);
+    store(&a[859], n3876);
+    store(&a[230], adot4_5);
 }
-/// Task 17 `f_4^1..8,10+adot_4^1..10+F_4`: 147 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_1 = load(&a[79]);
+/// Task 14 `adot_4^2..4,7..10+f_4^4,6..10+F_4`: 123 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let p4_2 = load(&a[80]);
     let p4_3 = load(&a[81]);
-    let p4_4 = load(&a[82]);
-    let p4_5 = load(&a[83]);
-    let p4_6 = load(&a[84]);
-    let p4_7 = load(&a[85]);
     let p4_8 = load(&a[86]);
-    let p4_9 = load(&a[87]);
     let p4_10 = load(&a[88]);
-    let a4_1 = load(&a[149]);
-    let a4_2 = load(&a[150]);
     let a4_3 = load(&a[151]);
     let a4_4 = load(&a[152]);
     let a4_5 = load(&a[153]);
@@ -1456,223 +1193,416 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let a4_8 = load(&a[156]);
     let a4_9 = load(&a[157]);
     let a4_10 = load(&a[158]);
-    let w4_3 = load(&a[374]);
-    let wd4_2 = load(&a[387]);
-    let wd4_0 = load(&a[388]);
-    let wd4_1 = load(&a[389]);
-    let e4_0 = load(&a[392]);
-    let e4_1 = load(&a[393]);
-    let e4_2 = load(&a[394]);
-    let e4_3 = load(&a[395]);
-    let e4_5 = load(&a[397]);
-    let f4_1_t6 = load(&a[399]);
-    let f4_1_t8 = load(&a[401]);
-    let n1259 = load(&a[402]);
-    let f4_1_t13 = load(&a[403]);
-    let n1263 = load(&a[404]);
-    let f4_1_t14 = load(&a[405]);
-    let n1266 = load(&a[406]);
-    let f4_1_1 = load(&a[407]);
-    let f4_1_2 = load(&a[408]);
-    let f4_2_t1 = load(&a[409]);
-    let f4_3_0 = load(&a[410]);
-    let n1312 = load(&a[411]);
-    let f4_4_2 = load(&a[412]);
-    let f4_4_1 = load(&a[413]);
-    let f4_5_1 = load(&a[414]);
-    let n1355 = load(&a[415]);
-    let n1360 = load(&a[416]);
-    let f4_6_0 = load(&a[417]);
-    let f4_6_2 = load(&a[418]);
-    let f4_7_0 = load(&a[419]);
-    let f4_7_3 = load(&a[420]);
-    let n1446 = load(&a[422]);
-    let n1459 = load(&a[423]);
-    let f4_8_0 = load(&a[424]);
-    let f4_8_2 = load(&a[425]);
-    let f4_8_5 = load(&a[426]);
-    let n1514 = load(&a[427]);
-    let f4_9_5 = load(&a[428]);
-    let f4_9_0 = load(&a[429]);
-    let f4_9_1 = load(&a[430]);
-    let n1570 = load(&a[431]);
-    let f4_10_3 = load(&a[432]);
-    let f4_10_5 = load(&a[433]);
-    let n1614 = load(&a[434]);
-    let n1618 = load(&a[435]);
-    let n3849 = load(&a[900]);
-    let n3864 = load(&a[901]);
-    let n3882 = load(&a[902]);
-    let n3900 = load(&a[904]);
-    let n3910 = load(&a[905]);
-    let f4_1_0 = wd4_0 + n1259;
-    let adot4_1_t1 = e4_1 * f4_1_1;
-    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + adot4_1_t1 + e4_2 * f4_1_2));
-    let f4_2_1 = wd4_1 + n1263;
+    let w4_3 = load(&a[393]);
+    let wd4_t1 = load(&a[404]);
+    let wd4_t6 = load(&a[415]);
+    let wd4_t7 = load(&a[423]);
+    let wd4_t8 = load(&a[424]);
+    let wd4_2 = load(&a[426]);
+    let wd4_1 = load(&a[428]);
+    let wd4_3 = load(&a[429]);
+    let wd4_4 = load(&a[430]);
+    let e4_0 = load(&a[431]);
+    let e4_1 = load(&a[432]);
+    let e4_2 = load(&a[433]);
+    let e4_3 = load(&a[434]);
+    let e4_4 = load(&a[435]);
+    let e4_5 = load(&a[436]);
+    let f4_1_t3 = load(&a[437]);
+    let f4_1_t12 = load(&a[440]);
+    let f4_1_t13 = load(&a[441]);
+    let adot4_1_t1 = load(&a[443]);
+    let f4_3_0 = load(&a[445]);
+    let n1310 = load(&a[446]);
+    let n1312 = load(&a[447]);
+    let f4_3_2 = load(&a[448]);
+    let f4_4_t1 = load(&a[449]);
+    let f4_4_t3 = load(&a[450]);
+    let f4_4_1 = load(&a[452]);
+    let n1350 = load(&a[454]);
+    let f4_5_t2 = load(&a[455]);
+    let f4_5_t3 = load(&a[456]);
+    let f4_5_0 = load(&a[457]);
+    let f4_7_0 = load(&a[461]);
+    let n1438 = load(&a[463]);
+    let f4_7_t6 = load(&a[464]);
+    let f4_7_t7 = load(&a[465]);
+    let n1500 = load(&a[469]);
+    let n1501 = load(&a[470]);
+    let f4_8_0 = load(&a[471]);
+    let f4_8_5 = load(&a[472]);
+    let n1544 = load(&a[473]);
+    let n1556 = load(&a[474]);
+    let f4_9_4 = load(&a[475]);
+    let f4_10_1 = load(&a[479]);
+    let f4_10_2 = load(&a[480]);
+    let n1607 = load(&a[481]);
+    let f4_10_5 = load(&a[482]);
+    let n3850 = load(&a[857]);
+    let n3871 = load(&a[858]);
+    let n3876 = load(&a[859]);
     let adot4_2_t1 = e4_0 * f4_3_0;
-    let adot4_2 = -(p4_2 * (e4_1 * f4_2_1 - adot4_2_t1 + n1312));
-    let f4_3_2 = wd4_2 + n1266;
+    let adot4_2 = -(p4_2 * (n1310 - adot4_2_t1 + n1312));
     let adot4_3 = -(p4_3 * (adot4_2_t1 - adot4_1_t1 + e4_2 * f4_3_2));
     let f4_4_t5 = 2.0 * f4_1_t13;
     let f4_4_0 = wd4_1 - f4_4_t5;
-    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
-    let f4_5_0 = wd4_2 + (f4_2_t1 + n1355);
-    let f4_5_2 = wd4_0 + n1360;
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
-    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    let f4_7_5 = f4_4_t5 + n1446;
-    let adot4_7 = -(p4_7 * (n1459 + e4_5 * f4_7_5));
-    let f4_8_3 = f4_2_t1 - f4_1_t14 - wd4_2;
+    let n1341 = e4_0 * f4_4_0 + e4_1 * f4_4_1;
+    let f4_6_0 = 2.0 * f4_4_t1 - f4_5_t2;
+    let f4_6_2 = wd4_1 + 2.0 * f4_1_t12;
+    let f4_7_t3 = w4_3 * f4_1_t3;
+    let f4_7_3 = f4_4_t3 - f4_4_t1 - f4_5_t2;
+    let f4_7_1 = wd4_t8 - wd4_t7 - n1438;
+    let f4_7_2 = wd4_4 + (f4_7_t3 + (f4_7_t6 - f4_7_t7));
+    let f4_7_4 = wd4_2 + f4_5_t3;
+    let f4_7_5 = f4_4_t5 + (wd4_t1 - wd4_t6);
+    let n1455 = e4_0 * f4_7_0 + e4_1 * f4_7_1 + e4_2 * f4_7_2;
+    let n1458 = e4_4 * f4_7_4;
+    let n1460 = e4_5 * f4_7_5;
+    let f4_8_4 = n1350 - f4_5_t2;
+    let f4_8_2 = n1500 - wd4_3;
+    let f4_8_3 = n1501 - wd4_2;
     let adot4_8 = -(p4_8
-        * (e4_0 * f4_8_0 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + n1514 + e4_5 * f4_8_5));
-    let adot4_9 = -(p4_9
-        * (e4_0 * f4_9_0 + e4_1 * f4_9_1 - e4_2 * f4_7_0 + e4_3 * f4_6_2 + n1570
-            + e4_5 * f4_9_5));
-    let f4_10_1 = w4_3 * f4_1_t6 + f4_1_t6 * f4_1_t8;
+        * (e4_0 * f4_8_0 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + e4_4 * f4_8_4
+            + e4_5 * f4_8_5));
+    let f4_9_5 = f4_4_t3 - n1544;
+    let f4_9_0 = f4_7_t7 - f4_7_t6 - f4_7_t3 - wd4_4;
+    let f4_9_1 = wd4_3 + n1556;
+    let n1564 = e4_0 * f4_9_0 + e4_1 * f4_9_1;
+    let n1572 = e4_5 * f4_9_5;
+    let f4_10_3 = wd4_3 + n1607;
     let adot4_10 = -(p4_10
-        * (e4_1 * f4_10_1 + n1614 + e4_3 * f4_10_3 + n1618 + e4_5 * f4_10_5));
-    let n3896 = a4_1 * f4_1_1 + a4_2 * f4_2_1 - a4_3 * f4_1_1
-        + (a4_4 * f4_4_1 + a4_5 * f4_5_1);
-    let n3912 = a4_6 * f4_6_1 + n3864 + (a4_9 * f4_9_1 + a4_10 * f4_10_1);
-    let n3914 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + (a4_9 * f4_6_2 + a4_10 * f4_10_3);
-    let n3916 = a4_7 * f4_7_5 + a4_8 * f4_8_5 + n3910;
-    let n3917 = a4_3 * f4_3_0 + (a4_1 * f4_1_0 - a4_2 * f4_3_0)
-        + (a4_4 * f4_4_0 + a4_5 * f4_5_0)
-        + (a4_9 * f4_9_0 + (a4_8 * f4_8_0 + (a4_6 * f4_6_0 + a4_7 * f4_7_0)));
-    let n3919 = a4_3 * f4_3_2 + (a4_1 * f4_1_2 + n3849) + (a4_4 * f4_4_2 + a4_5 * f4_5_2)
-        + (a4_8 * f4_8_2 + n3900 + (n3882 - a4_9 * f4_7_0));
-    store(&a[903], n3896);
-    store(&a[906], n3912);
-    store(&a[907], n3914);
-    store(&a[909], n3916);
-    store(&a[910], n3917);
-    store(&a[911], n3919);
-    store(&a[226], adot4_1);
+        * (e4_1 * f4_10_1 + e4_2 * f4_10_2 + e4_3 * f4_10_3 + e4_4 * f4_7_2
+            + e4_5 * f4_10_5));
+    let n3904 = n3850 + a4_3 * f4_3_0 + a4_4 * f4_4_0 + a4_5 * f4_5_0 + a4_6 * f4_6_0
+        + a4_7 * f4_7_0 + a4_8 * f4_8_0 + a4_9 * f4_9_0;
+    let n3915 = n3876 + a4_7 * f4_7_1 + a4_9 * f4_9_1 + a4_10 * f4_10_1;
+    let n3916 = n3871 + a4_6 * f4_6_2 + a4_7 * f4_7_2 + a4_8 * f4_8_2 - a4_9 * f4_7_0
+        + a4_10 * f4_10_2;
+    let n3917 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_6_2 + a4_10 * f4_10_3;
+    let n3918 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_7_2;
+    let n3919 = a4_7 * f4_7_5 + a4_8 * f4_8_5 + a4_9 * f4_9_5 + a4_10 * f4_10_5;
+    store(&a[453], n1341);
+    store(&a[458], f4_6_0);
+    store(&a[459], f4_6_2);
+    store(&a[462], f4_7_3);
+    store(&a[466], n1455);
+    store(&a[467], n1458);
+    store(&a[468], n1460);
+    store(&a[476], n1564);
+    store(&a[478], n1572);
+    store(&a[860], n3904);
+    store(&a[861], n3915);
+    store(&a[862], n3916);
+    store(&a[863], n3917);
+    store(&a[864], n3918);
+    store(&a[865], n3919);
     store(&a[227], adot4_2);
     store(&a[228], adot4_3);
-    store(&a[229], adot4_4);
-    store(&a[230], adot4_5);
-    store(&a[231], adot4_6);
-    store(&a[232], adot4_7);
     store(&a[233], adot4_8);
-    store(&a[234], adot4_9);
     store(&a[235], adot4_10);
 }
-/// Task 18 `wd_5..7+…`: 67 operations (estimate).
+/// Task 15 `adot_4^1,4,6..7,9`: 28 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_1 = load(&a[79]);
+    let p4_4 = load(&a[82]);
+    let p4_6 = load(&a[84]);
+    let p4_7 = load(&a[85]);
+    let p4_9 = load(&a[87]);
+    let e4_0 = load(&a[431]);
+    let e4_2 = load(&a[433]);
+    let e4_3 = load(&a[434]);
+    let f4_1_2 = load(&a[442]);
+    let n1297 = load(&a[444]);
+    let f4_4_2 = load(&a[451]);
+    let n1341 = load(&a[453]);
+    let f4_6_0 = load(&a[458]);
+    let f4_6_2 = load(&a[459]);
+    let n1381 = load(&a[460]);
+    let f4_7_0 = load(&a[461]);
+    let f4_7_3 = load(&a[462]);
+    let n1455 = load(&a[466]);
+    let n1458 = load(&a[467]);
+    let n1460 = load(&a[468]);
+    let n1564 = load(&a[476]);
+    let n1570 = load(&a[477]);
+    let n1572 = load(&a[478]);
+    let adot4_1 = -(p4_1 * (n1297 + e4_2 * f4_1_2));
+    let adot4_4 = -(p4_4 * (n1341 + e4_2 * f4_4_2));
+    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + n1381 + e4_2 * f4_6_2));
+    let adot4_7 = -(p4_7 * (n1455 + e4_3 * f4_7_3 + n1458 + n1460));
+    let adot4_9 = -(p4_9 * (n1564 - e4_2 * f4_7_0 + e4_3 * f4_6_2 + n1570 + n1572));
+    store(&a[226], adot4_1);
+    store(&a[229], adot4_4);
+    store(&a[231], adot4_6);
+    store(&a[232], adot4_7);
+    store(&a[234], adot4_9);
+}
+/// Task 16 `v_5..7+X_7+…`: 61 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    let q7 = load(&a[6]);
+    let qd5 = load(&a[11]);
+    let qd6 = load(&a[12]);
+    let qdr5 = load(&a[272]);
+    let w4_1 = load(&a[387]);
+    let w4_2 = load(&a[403]);
+    let v5_t1 = load(&a[491]);
+    let n1664 = load(&a[492]);
+    let n1667 = load(&a[493]);
+    let n1674 = load(&a[496]);
+    let n1677 = load(&a[497]);
+    let n1682 = load(&a[499]);
+    let sin_q6 = load(&a[602]);
+    let X6_00 = load(&a[603]);
+    let v5_0 = v5_t1 - n1664 + n1667;
+    let v5_1 = n1677 - n1674;
+    let v5_2 = qd5 + n1682;
+    let w5_2 = qdr5 + (-0.9999999999932537 * w4_1 - 0.000003673205103346574 * w4_2);
+    let n1801 = qdr5 * v5_1;
+    let wd5_t1 = qdr5 * v5_0;
+    let e5_2 = v5_2 - w5_2;
+    let f5_1_t1 = 0.5 * v5_0;
+    let f5_1_t2 = 0.5 * v5_1;
+    let v6_0 = v5_0 * X6_00 - 0.000003673205103346574 * (v5_1 * sin_q6)
+        + 0.9999999999932537 * (v5_2 * sin_q6);
+    let v6_1 = 0.9999999999932537 * (v5_2 * X6_00)
+        - (v5_0 * sin_q6 + 0.000003673205103346574 * (v5_1 * X6_00));
+    let v6_2 = qd6 + (-0.9999999999932537 * v5_1 - 0.000003673205103346574 * v5_2);
+    let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
+    let sin_q7 = sincos_q7.0;
+    let X7_00 = sincos_q7.1;
+    let X7_t1 = 0.097 * X7_00 + 0.0000002791635878543396 * sin_q7;
+    let v7_t1 = v6_0 * X7_00;
+    let v7_t2 = v6_1 * sin_q7;
+    let v7_t3 = v7_t1 - 0.000003673205103346574 * v7_t2;
+    let v7_t5 = v6_0 * sin_q7;
+    let v7_t6 = v6_1 * X7_00;
+    let n2878 = 0.07599999999948728 * v7_t2 - 0.09699999999934561 * v7_t5 - v6_2 * X7_t1;
+    store(&a[494], v5_0);
+    store(&a[498], v5_1);
+    store(&a[506], v5_2);
+    store(&a[521], w5_2);
+    store(&a[522], n1801);
+    store(&a[523], wd5_t1);
+    store(&a[543], e5_2);
+    store(&a[547], f5_1_t1);
+    store(&a[548], f5_1_t2);
+    store(&a[604], v6_0);
+    store(&a[605], v6_1);
+    store(&a[609], v6_2);
+    store(&a[691], sin_q7);
+    store(&a[692], X7_00);
+    store(&a[693], X7_t1);
+    store(&a[695], v7_t1);
+    store(&a[696], v7_t3);
+    store(&a[698], v7_t5);
+    store(&a[699], v7_t6);
+    store(&a[701], n2878);
+}
+/// Task 17 `qdr_6..7+w_6+f_6^1,5+v_7+…`: 30 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
+    let q7 = load(&a[6]);
+    let qd6 = load(&a[12]);
+    let qd7 = load(&a[13]);
+    let q_d6 = load(&a[19]);
+    let q_d7 = load(&a[20]);
+    let qd_d6 = load(&a[26]);
+    let qd_d7 = load(&a[27]);
+    let lambda6 = load(&a[40]);
+    let lambda7 = load(&a[41]);
+    let w5_1 = load(&a[511]);
+    let w5_2 = load(&a[521]);
+    let sin_q6 = load(&a[602]);
+    let X6_00 = load(&a[603]);
+    let v6_0 = load(&a[604]);
+    let v6_1 = load(&a[605]);
+    let v6_2 = load(&a[609]);
+    let n2304 = load(&a[610]);
+    let w6_t1 = load(&a[612]);
+    let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
+    let s6 = qd6 - qdr6;
+    let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
+    let s7 = qd7 - qdr7;
+    let w6_0 = n2304 + 0.9999999999932537 * (w5_2 * sin_q6);
+    let w6_t2 = 0.9999999999932537 * (w5_2 * X6_00);
+    let w6_1 = w6_t2 - w6_t1;
+    let w6_2 = qdr6 + (-0.9999999999932537 * w5_1 - 0.000003673205103346574 * w5_2);
+    let f6_1_t1 = 0.5 * v6_0;
+    let f6_1_t2 = 0.5 * v6_1;
+    let f6_1_t3 = 0.5 * v6_2;
+    let f6_1_t7 = w6_t1 - w6_t2;
+    let f6_1_t11 = w6_1 * f6_1_t3;
+    let f6_1_t12 = w6_2 * f6_1_t1;
+    let f6_1_t13 = w6_0 * f6_1_t3;
+    let n2523 = w6_2 * f6_1_t3;
+    let f6_5_t1 = f6_1_t3 * f6_1_t7;
+    let n2909 = 0.0000002791635878543396 * v6_1 - 0.0000003563008950246177 * v6_0;
+    store(&a[273], qdr6);
+    store(&a[274], s6);
+    store(&a[275], qdr7);
+    store(&a[276], s7);
+    store(&a[611], w6_0);
+    store(&a[613], w6_1);
+    store(&a[620], w6_2);
+    store(&a[635], f6_1_t1);
+    store(&a[636], f6_1_t2);
+    store(&a[637], f6_1_t3);
+    store(&a[640], f6_1_t7);
+    store(&a[643], f6_1_t11);
+    store(&a[644], f6_1_t12);
+    store(&a[645], f6_1_t13);
+    store(&a[656], n2523);
+    store(&a[657], f6_5_t1);
+    store(&a[706], n2909);
+}
+/// Task 18 `wd_5..7+…`: 36 operations (estimate).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr5 = load(&a[270]);
-    let qdr6 = load(&a[271]);
-    let wd4_2 = load(&a[387]);
-    let wd4_3 = load(&a[390]);
-    let wd4_4 = load(&a[391]);
-    let sin_q5 = load(&a[436]);
-    let X5_00 = load(&a[437]);
-    let X5_t1 = load(&a[438]);
-    let X5_32 = load(&a[439]);
-    let v5_1 = load(&a[445]);
-    let n1804 = load(&a[479]);
-    let wd5_t2 = load(&a[480]);
-    let n1814 = load(&a[481]);
-    let n1832 = load(&a[483]);
-    let n1841 = load(&a[484]);
-    let n1847 = load(&a[485]);
-    let n1858 = load(&a[486]);
-    let n1863 = load(&a[487]);
-    let wd5_t10 = load(&a[489]);
-    let wd5_2 = load(&a[491]);
-    let wd5_1 = load(&a[493]);
-    let sin_q6 = load(&a[559]);
-    let X6_00 = load(&a[560]);
-    let v6_3 = load(&a[563]);
-    let n2352 = load(&a[583]);
-    let wd6_t1 = load(&a[584]);
-    let sin_q7 = load(&a[666]);
-    let X7_00 = load(&a[667]);
-    let wd5_t8 = n1847 - wd4_2 * X5_t1 - wd4_3 * sin_q5
-        - 0.000003673205103346574 * (wd4_4 * X5_00) + 0.9999999999932537 * n1858;
-    let wd5_t9 = n1863 - 0.07749999999947717 * wd4_2 - 0.9999999999932537 * wd4_4;
-    let wd5_5 = wd5_t9 - wd5_t10;
-    let wd5_0 = qdr5 * v5_1 + n1814;
-    let wd5_3 = n1804
-        + (n1832 + wd4_2 * X5_32 + wd4_3 * X5_00
-            - 0.000003673205103346574 * (wd4_4 * sin_q5) + 0.9999999999932537 * n1841);
-    let wd5_4 = wd5_t8 - wd5_t2;
-    let n2188 = wd5_t2 - wd5_t8;
-    let wd6_t2 = qdr6 * v6_3;
+    let qd6 = load(&a[12]);
+    let qd_d6 = load(&a[26]);
+    let qdd_d6 = load(&a[33]);
+    let lambda6 = load(&a[40]);
+    let qdr6 = load(&a[273]);
+    let n1801 = load(&a[522]);
+    let wd5_t1 = load(&a[523]);
+    let wd5_t3 = load(&a[525]);
+    let wd5_t4 = load(&a[526]);
+    let n1812 = load(&a[527]);
+    let n1820 = load(&a[529]);
+    let n1823 = load(&a[530]);
+    let wd5_2 = load(&a[537]);
+    let sin_q6 = load(&a[602]);
+    let X6_00 = load(&a[603]);
+    let v6_0 = load(&a[604]);
+    let v6_1 = load(&a[605]);
+    let sin_q7 = load(&a[691]);
+    let X7_00 = load(&a[692]);
+    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
+    let wd5_t7 = n1823 - n1820;
+    let wd5_0 = n1801
+        + (wd5_t3 - 0.000003673205103346574 * wd5_t4 + 0.9999999999932537 * n1812);
+    let wd5_1 = wd5_t7 - wd5_t1;
+    let n2078 = wd5_t1 - wd5_t7;
+    let wd6_t1 = qdr6 * v6_0;
     let wd6_t3 = 0.9999999999932537 * (wd5_2 * X6_00)
         - (wd5_0 * sin_q6 + 0.000003673205103346574 * (wd5_1 * X6_00));
-    let wd6_t4 = 0.9999999999932537 * (wd5_5 * X6_00)
-        - (wd5_3 * sin_q6 + 0.000003673205103346574 * (wd5_4 * X6_00));
-    let wd6_t5 = 0.000003673205103346574 * wd5_5;
-    let wd6_5 = -0.9999999999932537 * wd5_4 - wd6_t5;
-    let wd6_0 = n2352
+    let wd6_2 = qddr6 + (-0.9999999999932537 * wd5_1 - 0.000003673205103346574 * wd5_2);
+    let wd6_0 = qdr6 * v6_1
         + (wd5_0 * X6_00 - 0.000003673205103346574 * (wd5_1 * sin_q6)
             + 0.9999999999932537 * (wd5_2 * sin_q6));
     let wd6_1 = wd6_t3 - wd6_t1;
-    let wd6_4 = wd6_t4 - wd6_t2;
-    let wd7_t3 = wd6_0 * X7_00;
-    let wd7_t4 = wd6_1 * sin_q7;
-    let n3002 = 0.000003673205103346574 * wd7_t4;
+    let wd7_t6 = wd6_0 * sin_q7;
     let wd7_t7 = wd6_1 * X7_00;
-    let n3042 = 0.07599999999948728 * wd7_t7;
-    let n3043 = 0.09699999999934561 * wd7_t3;
-    let n3052 = 0.000003673205103346574 * (wd6_4 * X7_00);
-    let n3056 = 0.9999999999932537 * (wd6_5 * X7_00);
-    let wd7_t10 = 0.000003673205103346574 * wd6_5;
-    store(&a[488], wd5_t9);
-    store(&a[490], wd5_5);
-    store(&a[492], wd5_0);
-    store(&a[494], wd5_3);
-    store(&a[495], wd5_4);
-    store(&a[551], n2188);
-    store(&a[585], wd6_t2);
-    store(&a[586], wd6_t3);
-    store(&a[589], wd6_t4);
-    store(&a[590], wd6_t5);
-    store(&a[591], wd6_5);
-    store(&a[593], wd6_0);
-    store(&a[594], wd6_1);
-    store(&a[595], wd6_4);
-    store(&a[715], wd7_t3);
-    store(&a[716], wd7_t4);
-    store(&a[717], n3002);
-    store(&a[718], wd7_t7);
-    store(&a[720], n3042);
-    store(&a[721], n3043);
-    store(&a[722], n3052);
-    store(&a[723], n3056);
-    store(&a[724], wd7_t10);
+    let n3012 = 0.000003673205103346574 * wd7_t7;
+    store(&a[538], wd5_0);
+    store(&a[539], wd5_1);
+    store(&a[586], n2078);
+    store(&a[621], wd6_t1);
+    store(&a[624], wd6_t3);
+    store(&a[628], wd6_2);
+    store(&a[629], wd6_0);
+    store(&a[630], wd6_1);
+    store(&a[725], wd7_t6);
+    store(&a[726], wd7_t7);
+    store(&a[727], n3012);
 }
-/// Task 19 `f_5^1..5,7..10+F_5+…`: 60 operations (estimate).
+/// Task 19 `v_5..6+w_5..7+…`: 66 operations (estimate).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr5 = load(&a[272]);
+    let v4_0 = load(&a[369]);
+    let v4_1 = load(&a[374]);
+    let v4_3 = load(&a[377]);
+    let v4_4 = load(&a[380]);
+    let v4_5 = load(&a[382]);
+    let v4_2 = load(&a[383]);
+    let sin_q5 = load(&a[483]);
+    let X5_00 = load(&a[484]);
+    let X5_t1 = load(&a[489]);
+    let v5_t1 = load(&a[491]);
+    let v5_t4 = load(&a[495]);
+    let n1688 = load(&a[500]);
+    let n1712 = load(&a[502]);
+    let n1725 = load(&a[504]);
+    let n1761 = load(&a[513]);
+    let n1763 = load(&a[514]);
+    let w5_4 = load(&a[517]);
+    let sin_q6 = load(&a[602]);
+    let X6_00 = load(&a[603]);
+    let n2328 = load(&a[614]);
+    let w6_t4 = load(&a[616]);
+    let sin_q7 = load(&a[691]);
+    let X7_00 = load(&a[692]);
+    let v5_3 = n1688 + v4_3 * X5_00 - 0.000003673205103346574 * (v4_4 * sin_q5)
+        + 0.9999999999932537 * (v4_5 * sin_q5);
+    let v5_4 = -0.34249999999768943 * v5_t1 - 0.07749999999947717 * v5_t4 - v4_2 * X5_t1
+        - v4_3 * sin_q5 - 0.000003673205103346574 * (v4_4 * X5_00)
+        + 0.9999999999932537 * n1712;
+    let v5_5 = 0.0000012580727478962017 * v4_0 + 0.00000028467339550935945 * v4_1
+        - 0.07749999999947717 * v4_2 - 0.9999999999932537 * v4_4 - n1725;
+    let w5_3 = n1761 + n1763;
+    let wd5_t2 = qdr5 * v5_3;
+    let e5_3 = v5_3 - w5_3;
+    let e5_4 = v5_4 - w5_4;
+    let v6_3 = v5_3 * X6_00 - 0.000003673205103346574 * (v5_4 * sin_q6)
+        + 0.9999999999932537 * (v5_5 * sin_q6);
+    let v6_4 = 0.9999999999932537 * (v5_5 * X6_00)
+        - (v5_3 * sin_q6 + 0.000003673205103346574 * (v5_4 * X6_00));
+    let v6_5 = -0.9999999999932537 * v5_4 - 0.000003673205103346574 * v5_5;
+    let w6_3 = w5_3 * X6_00 - 0.000003673205103346574 * (w5_4 * sin_q6) + n2328;
+    let w6_t3 = w5_3 * sin_q6 + 0.000003673205103346574 * (w5_4 * X6_00);
+    let w6_4 = w6_t4 - w6_t3;
+    let e6_4 = v6_4 - w6_4;
+    let f6_1_t5 = 0.5 * v6_4;
+    let f6_1_t9 = w6_t3 - w6_t4;
+    let n2950 = w6_3 * X7_00;
+    let n2954 = 0.000003673205103346574 * (w6_4 * sin_q7);
+    let n2966 = w6_3 * sin_q7;
+    store(&a[501], v5_3);
+    store(&a[503], v5_4);
+    store(&a[505], v5_5);
+    store(&a[524], wd5_t2);
+    store(&a[544], e5_3);
+    store(&a[545], e5_4);
+    store(&a[606], v6_3);
+    store(&a[607], v6_4);
+    store(&a[608], v6_5);
+    store(&a[615], w6_3);
+    store(&a[617], w6_4);
+    store(&a[633], e6_4);
+    store(&a[639], f6_1_t5);
+    store(&a[642], f6_1_t9);
+    store(&a[713], n2950);
+    store(&a[714], n2954);
+    store(&a[717], n2966);
+}
+/// Task 20 `f_5^1..2,4..10+F_5+…`: 80 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_1 = load(&a[159]);
     let a5_2 = load(&a[160]);
     let a5_3 = load(&a[161]);
     let a5_4 = load(&a[162]);
     let a5_5 = load(&a[163]);
-    let a5_7 = load(&a[165]);
-    let a5_8 = load(&a[166]);
-    let a5_9 = load(&a[167]);
-    let a5_10 = load(&a[168]);
-    let v5_0 = load(&a[441]);
-    let v5_1 = load(&a[445]);
-    let v5_3 = load(&a[449]);
-    let v5_4 = load(&a[452]);
-    let v5_5 = load(&a[454]);
-    let v5_2 = load(&a[455]);
-    let w5_0 = load(&a[458]);
-    let w5_t5 = load(&a[462]);
-    let w5_t6 = load(&a[464]);
-    let w5_1 = load(&a[465]);
-    let w5_t7 = load(&a[474]);
-    let w5_t8 = load(&a[475]);
-    let w5_5 = load(&a[476]);
-    let w5_2 = load(&a[477]);
-    let wd5_2 = load(&a[491]);
-    let e5_2 = v5_2 - w5_2;
+    let a5_6 = load(&a[164]);
+    let v5_3 = load(&a[501]);
+    let v5_4 = load(&a[503]);
+    let v5_5 = load(&a[505]);
+    let v5_2 = load(&a[506]);
+    let w5_0 = load(&a[507]);
+    let w5_t5 = load(&a[509]);
+    let w5_t6 = load(&a[510]);
+    let w5_1 = load(&a[511]);
+    let w5_t7 = load(&a[518]);
+    let w5_t8 = load(&a[519]);
+    let w5_5 = load(&a[520]);
+    let w5_2 = load(&a[521]);
+    let wd5_t2 = load(&a[524]);
+    let wd5_t8 = load(&a[535]);
+    let wd5_5 = load(&a[536]);
+    let wd5_2 = load(&a[537]);
+    let wd5_0 = load(&a[538]);
+    let wd5_1 = load(&a[539]);
+    let f5_1_t1 = load(&a[547]);
+    let f5_1_t2 = load(&a[548]);
     let e5_5 = v5_5 - w5_5;
-    let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t2 = 0.5 * v5_1;
     let f5_1_t3 = 0.5 * v5_2;
     let f5_1_t4 = 0.5 * v5_3;
     let f5_1_t5 = 0.5 * v5_4;
@@ -1681,93 +1611,358 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let f5_1_t8 = w5_t8 - w5_t7;
     let f5_1_t9 = w5_2 * f5_1_t2;
     let f5_1_t10 = w5_1 * f5_1_t3;
-    let n1905 = f5_1_t10 - f5_1_t9;
     let f5_1_t11 = w5_2 * f5_1_t1;
     let f5_1_t12 = w5_0 * f5_1_t3;
-    let n1909 = f5_1_t11 - f5_1_t12;
     let f5_1_t13 = f5_1_t1 * f5_1_t7;
     let f5_1_t14 = w5_0 * f5_1_t2;
-    let f5_1_t15 = f5_1_t2 * f5_1_t8;
-    let f5_1_t16 = w5_1 * f5_1_t6;
-    let n1925 = w5_2 * f5_1_t4;
-    let n1927 = w5_0 * f5_1_t6;
+    let n1912 = f5_1_t13 + f5_1_t14;
     let f5_1_t17 = f5_1_t4 * f5_1_t7;
-    let n1936 = w5_0 * f5_1_t5;
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
+    let f5_2_t1 = w5_1 * f5_1_t1;
     let f5_3_0 = f5_1_t9 + f5_1_t10;
-    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let f5_2_2 = f5_1_t14 + f5_2_t1;
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t3 = f5_1_t2 * f5_1_t7;
     let f5_4_t4 = 2.0 * f5_4_t2;
-    let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
+    let n1979 = f5_4_t4 - f5_4_t1;
+    let f5_4_t5 = 2.0 * f5_1_t12;
+    let f5_4_0 = wd5_1 - f5_4_t5;
+    let f5_5_t1 = f5_1_t3 * f5_1_t7;
+    let n1997 = -2.0 * f5_4_t2;
     let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
     let f5_5_1 = f5_5_t2 - f5_4_t4;
+    let f5_5_t3 = 2.0 * f5_1_t14;
     let f5_5_t4 = 2.0 * f5_1_t9;
-    let n2006 = f5_1_t10 - f5_5_t4;
-    let f5_7_0 = f5_1_t5 * f5_1_t7 + w5_1 * f5_1_t5;
-    let f5_8_4 = -2.0 * f5_4_t2 - f5_5_t2;
-    let f5_8_t2 = 2.0 * (w5_2 * f5_1_t5);
-    let n2131 = f5_8_t2 - f5_1_t15;
+    let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
+    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
+    let f5_7_t1 = f5_1_t1 * f5_1_t8;
+    let f5_7_t2 = 2.0 * (w5_0 * f5_1_t5);
+    let n2071 = -2.0 * f5_1_t17 - f5_7_t2;
+    let f5_7_t3 = 2.0 * (w5_2 * f5_1_t4);
+    let f5_7_t4 = w5_5 * f5_1_t1 + f5_7_t3;
+    let f5_7_t5 = 2.0 * (w5_0 * f5_1_t6);
+    let n2076 = f5_7_t1 + (f5_7_t4 - f5_7_t5);
+    let n2135 = f5_2_t1 - f5_1_t13;
+    let f5_8_0 = wd5_5 + (f5_1_t17 + f5_7_t2 - w5_1 * f5_1_t4);
     let n2175 = f5_4_t1 + f5_4_t4;
-    let n2184 = f5_1_t15 - f5_8_t2;
-    let f5_10_0 = w5_5 * f5_1_t5 + f5_1_t5 * f5_1_t8;
-    let n3725 = a5_2 * f5_3_0;
-    let n3729 = a5_3 * f5_3_0;
-    let n3732 = a5_3 * f5_3_2;
-    let n3735 = a5_4 * f5_4_2;
-    let n3737 = a5_5 * f5_5_1;
-    let n3742 = a5_7 * f5_7_0;
-    let n3751 = a5_8 * f5_8_4;
-    let n3755 = a5_9 * f5_7_0;
-    let n3760 = a5_10 * f5_10_0;
-    store(&a[497], e5_2);
-    store(&a[500], e5_5);
-    store(&a[501], f5_1_t1);
-    store(&a[502], f5_1_t2);
-    store(&a[503], f5_1_t3);
-    store(&a[504], f5_1_t4);
-    store(&a[505], f5_1_t6);
-    store(&a[506], f5_1_t7);
-    store(&a[507], f5_1_t8);
-    store(&a[508], f5_1_t10);
-    store(&a[509], n1905);
-    store(&a[510], f5_1_t11);
-    store(&a[511], f5_1_t12);
-    store(&a[512], n1909);
-    store(&a[513], f5_1_t13);
-    store(&a[514], f5_1_t14);
-    store(&a[515], f5_1_t16);
-    store(&a[516], n1925);
-    store(&a[517], n1927);
-    store(&a[518], f5_1_t17);
-    store(&a[519], n1936);
-    store(&a[523], f5_3_0);
-    store(&a[526], f5_3_2);
-    store(&a[527], f5_4_t1);
-    store(&a[528], f5_4_t3);
-    store(&a[529], f5_4_2);
-    store(&a[531], f5_5_t2);
-    store(&a[532], f5_5_1);
-    store(&a[533], f5_5_t4);
-    store(&a[534], n2006);
-    store(&a[539], f5_7_0);
-    store(&a[545], f5_8_4);
-    store(&a[546], n2131);
-    store(&a[549], n2175);
-    store(&a[550], n2184);
-    store(&a[555], f5_10_0);
-    store(&a[876], n3725);
-    store(&a[878], n3729);
-    store(&a[879], n3732);
-    store(&a[880], n3735);
-    store(&a[881], n3737);
-    store(&a[882], n3742);
-    store(&a[883], n3751);
-    store(&a[885], n3755);
-    store(&a[886], n3760);
+    let f5_9_0 = f5_7_t5 - f5_7_t4 - f5_7_t1 + (wd5_t2 - wd5_t8);
+    let n2235 = f5_7_t3 - f5_7_t5;
+    let f5_10_5 = wd5_5 + (2.0 * f5_1_t17 + f5_7_t2);
+    let n3731 = a5_1 * f5_1_2 + a5_2 * f5_2_2;
+    let n3746 = a5_5 * f5_5_1;
+    let n3748 = a5_1 * f5_1_0 - a5_2 * f5_3_0 + a5_3 * f5_3_0 + a5_4 * f5_4_0
+        + a5_5 * f5_5_0;
+    let n3752 = a5_6 * f5_6_1;
+    store(&a[546], e5_5);
+    store(&a[549], f5_1_t5);
+    store(&a[550], f5_1_t6);
+    store(&a[551], f5_1_t7);
+    store(&a[552], f5_1_t8);
+    store(&a[553], f5_1_t10);
+    store(&a[554], f5_1_t11);
+    store(&a[555], f5_1_t12);
+    store(&a[556], n1912);
+    store(&a[558], f5_1_2);
+    store(&a[559], f5_1_0);
+    store(&a[560], f5_3_0);
+    store(&a[561], f5_2_2);
+    store(&a[564], f5_4_t1);
+    store(&a[565], n1979);
+    store(&a[567], f5_4_t5);
+    store(&a[568], f5_4_0);
+    store(&a[570], f5_5_t1);
+    store(&a[571], n1997);
+    store(&a[572], f5_5_t2);
+    store(&a[573], f5_5_1);
+    store(&a[574], f5_5_t3);
+    store(&a[575], f5_5_t4);
+    store(&a[576], f5_5_0);
+    store(&a[579], f5_6_1);
+    store(&a[583], n2071);
+    store(&a[584], n2076);
+    store(&a[591], n2135);
+    store(&a[592], f5_8_0);
+    store(&a[593], n2175);
+    store(&a[595], f5_9_0);
+    store(&a[599], n2235);
+    store(&a[601], f5_10_5);
+    store(&a[847], n3731);
+    store(&a[848], n3746);
+    store(&a[849], n3748);
+    store(&a[850], n3752);
 }
-/// Task 20 `f_5^1..2,4..10+adot_5^1..2,4..10+F_5+…`: 147 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 21 `f_6^1..10+F_6`: 106 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_1 = load(&a[169]);
+    let a6_2 = load(&a[170]);
+    let a6_3 = load(&a[171]);
+    let a6_4 = load(&a[172]);
+    let a6_5 = load(&a[173]);
+    let a6_6 = load(&a[174]);
+    let a6_7 = load(&a[175]);
+    let a6_8 = load(&a[176]);
+    let a6_9 = load(&a[177]);
+    let a6_10 = load(&a[178]);
+    let w5_4 = load(&a[517]);
+    let v6_3 = load(&a[606]);
+    let w6_0 = load(&a[611]);
+    let w6_1 = load(&a[613]);
+    let w6_4 = load(&a[617]);
+    let w6_t5 = load(&a[618]);
+    let w6_5 = load(&a[619]);
+    let w6_2 = load(&a[620]);
+    let wd6_t1 = load(&a[621]);
+    let wd6_t3 = load(&a[624]);
+    let wd6_2 = load(&a[628]);
+    let wd6_0 = load(&a[629]);
+    let wd6_1 = load(&a[630]);
+    let f6_1_t1 = load(&a[635]);
+    let f6_1_t2 = load(&a[636]);
+    let f6_1_t5 = load(&a[639]);
+    let f6_1_t7 = load(&a[640]);
+    let f6_1_t9 = load(&a[642]);
+    let f6_1_t11 = load(&a[643]);
+    let f6_1_t13 = load(&a[645]);
+    let n2523 = load(&a[656]);
+    let f6_5_t1 = load(&a[657]);
+    let f6_1_t4 = 0.5 * v6_3;
+    let f6_1_t8 = w6_t5 + 0.9999999999932537 * w5_4;
+    let f6_1_t10 = w6_2 * f6_1_t2;
+    let f6_1_t14 = f6_1_t1 * f6_1_t7;
+    let f6_1_t15 = w6_0 * f6_1_t2;
+    let f6_1_t19 = f6_1_t1 * f6_1_t9;
+    let f6_1_t20 = f6_1_t4 * f6_1_t7;
+    let f6_1_2 = f6_1_t14 - f6_1_t15;
+    let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
+    let f6_2_t1 = w6_1 * f6_1_t1;
+    let f6_3_0 = f6_1_t10 + f6_1_t11;
+    let f6_2_2 = f6_1_t15 + f6_2_t1;
+    let f6_3_2 = wd6_2 + (f6_1_t14 + f6_1_t15);
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t3 = f6_1_t2 * f6_1_t7;
+    let f6_4_t4 = 2.0 * f6_4_t2;
+    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
+    let f6_4_t5 = 2.0 * f6_1_t13;
+    let f6_4_0 = wd6_1 - f6_4_t5;
+    let f6_5_t2 = 2.0 * n2523;
+    let f6_5_1 = f6_5_t2 - f6_4_t4;
+    let f6_5_t3 = 2.0 * f6_1_t15;
+    let f6_5_t4 = 2.0 * f6_1_t10;
+    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t14 + f6_5_t3));
+    let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t11 - f6_5_t4));
+    let f6_6_0 = 2.0 * f6_4_t1 - f6_5_t2;
+    let f6_6_1 = wd6_2 + (f6_1_t14 - f6_2_t1);
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    let f6_7_0 = f6_1_t5 * f6_1_t7 + w6_1 * f6_1_t5;
+    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
+    let f6_7_t3 = 2.0 * (w6_0 * f6_1_t5);
+    let f6_7_t4 = f6_7_t1 + (f6_1_t19 + 2.0 * f6_1_t20 + f6_7_t3);
+    let f6_7_4 = wd6_2 + f6_5_t3;
+    let f6_7_5 = f6_4_t5 + (wd6_t1 - wd6_t3);
+    let f6_8_4 = -2.0 * f6_4_t2 - f6_5_t2;
+    let n2669 = f6_7_t1 + (f6_7_t3 + (f6_1_t19 + f6_1_t20));
+    let f6_8_3 = f6_2_t1 - f6_1_t14 - wd6_2;
+    let f6_8_5 = wd6_0 + (f6_1_t11 - f6_5_t1);
+    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
+    let f6_9_4 = f6_5_t4 - wd6_0;
+    let f6_10_0 = w6_5 * f6_1_t5 + f6_1_t5 * f6_1_t8;
+    let f6_10_t1 = w6_5 * f6_1_t4 + f6_1_t4 * f6_1_t8;
+    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t9;
+    let n3600 = a6_1 * f6_1_2 + a6_2 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2
+        + a6_5 * f6_5_2;
+    let n3604 = a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0
+        + a6_5 * f6_5_0 + a6_6 * f6_6_0;
+    let n3625 = a6_7 * f6_7_3 + a6_8 * f6_8_3;
+    let n3627 = a6_7 * f6_7_5 + a6_8 * f6_8_5;
+    let n3639 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + a6_9 * f6_9_4;
+    let n3642 = a6_10 * f6_10_t1;
+    store(&a[638], f6_1_t4);
+    store(&a[641], f6_1_t8);
+    store(&a[647], f6_1_2);
+    store(&a[648], f6_1_0);
+    store(&a[649], f6_3_0);
+    store(&a[650], f6_2_2);
+    store(&a[652], f6_3_2);
+    store(&a[653], f6_4_2);
+    store(&a[654], f6_4_0);
+    store(&a[658], f6_5_1);
+    store(&a[659], f6_5_0);
+    store(&a[660], f6_5_2);
+    store(&a[661], f6_6_0);
+    store(&a[662], f6_6_1);
+    store(&a[664], f6_7_0);
+    store(&a[665], f6_7_3);
+    store(&a[666], f6_7_t4);
+    store(&a[670], f6_7_4);
+    store(&a[671], f6_7_5);
+    store(&a[673], f6_8_4);
+    store(&a[674], n2669);
+    store(&a[678], f6_8_3);
+    store(&a[679], f6_8_5);
+    store(&a[680], f6_9_5);
+    store(&a[684], f6_9_4);
+    store(&a[685], f6_10_0);
+    store(&a[686], f6_10_t1);
+    store(&a[687], f6_10_2);
+    store(&a[818], n3600);
+    store(&a[819], n3604);
+    store(&a[820], n3625);
+    store(&a[821], n3627);
+    store(&a[822], n3639);
+    store(&a[823], n3642);
+}
+/// Task 22 `v_7+w_7+f_7^1+…`: 36 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let qd7 = load(&a[13]);
+    let a7_1 = load(&a[179]);
+    let qdr7 = load(&a[275]);
+    let v6_1 = load(&a[605]);
+    let v6_2 = load(&a[609]);
+    let w6_0 = load(&a[611]);
+    let w6_1 = load(&a[613]);
+    let w6_5 = load(&a[619]);
+    let w6_2 = load(&a[620]);
+    let sin_q7 = load(&a[691]);
+    let X7_00 = load(&a[692]);
+    let v7_t3 = load(&a[696]);
+    let X7_42 = 0.097 * sin_q7 - 0.0000002791635878543396 * X7_00;
+    let v7_t4 = 0.9999999999932537 * (v6_2 * sin_q7);
+    let v7_0 = v7_t3 - v7_t4;
+    let v7_2 = qd7 + (0.9999999999932537 * v6_1 - 0.000003673205103346574 * v6_2);
+    let w7_t1 = w6_0 * X7_00;
+    let w7_t2 = w6_1 * sin_q7;
+    let w7_t3 = w7_t1 - 0.000003673205103346574 * w7_t2;
+    let w7_t4 = 0.9999999999932537 * (w6_2 * sin_q7);
+    let w7_0 = w7_t3 - w7_t4;
+    let w7_t6 = w6_1 * X7_00;
+    let n2963 = 0.07599999999948728 * w7_t6 - 0.09699999999934561 * w7_t1;
+    let n2973 = w6_5 * X7_00;
+    let w7_2 = qdr7 + (0.9999999999932537 * w6_1 - 0.000003673205103346574 * w6_2);
+    let n2990 = v7_t4 - v7_t3;
+    let f7_1_t1 = 0.5 * v7_0;
+    let f7_1_t3 = 0.5 * v7_2;
+    let f7_1_t7 = w7_t4 - w7_t3;
+    let f7_1_t13 = w7_2 * f7_1_t1;
+    let f7_1_t14 = f7_1_t3 * f7_1_t7;
+    let n3105 = f7_1_t13 + f7_1_t14;
+    let f7_1_t23 = w7_0 * f7_1_t3;
+    let f7_1_1 = f7_1_t13 + f7_1_t23;
+    let n3492 = a7_1 * f7_1_1;
+    store(&a[694], X7_42);
+    store(&a[697], v7_0);
+    store(&a[708], v7_2);
+    store(&a[709], w7_t2);
+    store(&a[710], w7_0);
+    store(&a[711], w7_t6);
+    store(&a[716], n2963);
+    store(&a[718], n2973);
+    store(&a[721], w7_2);
+    store(&a[722], n2990);
+    store(&a[736], f7_1_t1);
+    store(&a[738], f7_1_t3);
+    store(&a[741], f7_1_t7);
+    store(&a[744], f7_1_t13);
+    store(&a[745], f7_1_t14);
+    store(&a[746], n3105);
+    store(&a[749], f7_1_t23);
+    store(&a[750], f7_1_1);
+    store(&a[802], n3492);
+}
+/// Task 23 `wd_5..7+f_6^1..2,4,6,8..9+…`: 71 operations (estimate).
+pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    let qd7 = load(&a[13]);
+    let qd_d7 = load(&a[27]);
+    let qdd_d7 = load(&a[34]);
+    let lambda7 = load(&a[41]);
+    let a6_1 = load(&a[169]);
+    let a6_2 = load(&a[170]);
+    let a6_3 = load(&a[171]);
+    let a6_4 = load(&a[172]);
+    let qdr5 = load(&a[272]);
+    let qdr6 = load(&a[273]);
+    let v5_4 = load(&a[503]);
+    let wd5_t2 = load(&a[524]);
+    let wd5_t4 = load(&a[526]);
+    let wd5_t5 = load(&a[528]);
+    let n1833 = load(&a[531]);
+    let n1835 = load(&a[532]);
+    let n1839 = load(&a[533]);
+    let n1842 = load(&a[534]);
+    let wd5_t8 = load(&a[535]);
+    let wd5_5 = load(&a[536]);
+    let sin_q6 = load(&a[602]);
+    let X6_00 = load(&a[603]);
+    let v6_3 = load(&a[606]);
+    let v6_4 = load(&a[607]);
+    let w6_2 = load(&a[620]);
+    let wd6_2 = load(&a[628]);
+    let wd6_0 = load(&a[629]);
+    let wd6_1 = load(&a[630]);
+    let f6_1_t5 = load(&a[639]);
+    let f6_1_t11 = load(&a[643]);
+    let f6_1_t12 = load(&a[644]);
+    let f6_1_t13 = load(&a[645]);
+    let sin_q7 = load(&a[691]);
+    let X7_00 = load(&a[692]);
+    let X7_t1 = load(&a[693]);
+    let X7_42 = load(&a[694]);
+    let wd7_t6 = load(&a[725]);
+    let wd7_t7 = load(&a[726]);
+    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
+    let wd5_3 = qdr5 * v5_4
+        + (-0.34249999999768943 * wd5_t5 - 0.07749999999947717 * wd5_t4 + n1833 + n1835
+            - n1839 + n1842);
+    let wd5_4 = wd5_t8 - wd5_t2;
+    let n2355 = qdr6 * v6_4;
+    let wd6_t2 = qdr6 * v6_3;
+    let n2387 = wd5_3 * X6_00 - 0.000003673205103346574 * (wd5_4 * sin_q6)
+        + 0.9999999999932537 * (wd5_5 * sin_q6);
+    let wd6_t4 = 0.9999999999932537 * (wd5_5 * X6_00)
+        - (wd5_3 * sin_q6 + 0.000003673205103346574 * (wd5_4 * X6_00));
+    let f6_1_1 = f6_1_t12 + f6_1_t13;
+    let f6_2_1 = wd6_1 + (f6_1_t12 - f6_1_t13);
+    let f6_4_1 = wd6_0 + 2.0 * f6_1_t11;
+    let f6_6_2 = wd6_1 + 2.0 * f6_1_t12;
+    let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
+    let n2736 = wd6_t2 - wd6_t4;
+    let wd7_t3 = wd6_0 * X7_00;
+    let wd7_t4 = wd6_1 * sin_q7;
+    let wd7_t5 = wd7_t3 - 0.000003673205103346574 * wd7_t4
+        - 0.9999999999932537 * (wd6_2 * sin_q7);
+    let n3030 = 0.07599999999948728 * wd7_t4 - 0.09699999999934561 * wd7_t6
+        - wd6_2 * X7_t1;
+    let n3046 = 0.07599999999948728 * wd7_t7 - 0.09699999999934561 * wd7_t3
+        + wd6_2 * X7_42;
+    let n3063 = 0.0000002791635878543396 * wd6_1 - 0.0000003563008950246177 * wd6_0
+        + 0.07599999999948728 * wd6_2;
+    let wd7_2 = qddr7 + (0.9999999999932537 * wd6_1 - 0.000003673205103346574 * wd6_2);
+    let n3587 = a6_1 * f6_1_1 + a6_2 * f6_2_1 - a6_3 * f6_1_1;
+    let n3590 = a6_4 * f6_4_1;
+    store(&a[540], wd5_3);
+    store(&a[541], wd5_4);
+    store(&a[622], n2355);
+    store(&a[623], wd6_t2);
+    store(&a[625], n2387);
+    store(&a[626], wd6_t4);
+    store(&a[646], f6_1_1);
+    store(&a[651], f6_2_1);
+    store(&a[655], f6_4_1);
+    store(&a[663], f6_6_2);
+    store(&a[675], f6_8_t3);
+    store(&a[681], n2736);
+    store(&a[724], wd7_t5);
+    store(&a[728], n3030);
+    store(&a[729], n3046);
+    store(&a[730], n3063);
+    store(&a[732], wd7_2);
+    store(&a[816], n3587);
+    store(&a[817], n3590);
+}
+/// Task 24 `f_5^1..10+F_5+…`: 120 operations (estimate).
+pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_8 = load(&a[96]);
     let a5_1 = load(&a[159]);
     let a5_2 = load(&a[160]);
     let a5_3 = load(&a[161]);
@@ -1778,158 +1973,122 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let a5_8 = load(&a[166]);
     let a5_9 = load(&a[167]);
     let a5_10 = load(&a[168]);
-    let v5_0 = load(&a[441]);
-    let v5_1 = load(&a[445]);
-    let w5_0 = load(&a[458]);
-    let w5_1 = load(&a[465]);
-    let w5_5 = load(&a[476]);
-    let wd5_t1 = load(&a[478]);
-    let wd5_t7 = load(&a[482]);
-    let wd5_t9 = load(&a[488]);
-    let wd5_t10 = load(&a[489]);
-    let wd5_5 = load(&a[490]);
-    let wd5_2 = load(&a[491]);
-    let wd5_0 = load(&a[492]);
-    let wd5_1 = load(&a[493]);
-    let wd5_3 = load(&a[494]);
-    let wd5_4 = load(&a[495]);
-    let e5_2 = load(&a[497]);
-    let e5_3 = load(&a[498]);
-    let e5_5 = load(&a[500]);
-    let f5_1_t1 = load(&a[501]);
-    let f5_1_t2 = load(&a[502]);
-    let f5_1_t3 = load(&a[503]);
-    let f5_1_t4 = load(&a[504]);
-    let f5_1_t6 = load(&a[505]);
-    let f5_1_t7 = load(&a[506]);
-    let f5_1_t8 = load(&a[507]);
-    let f5_1_t10 = load(&a[508]);
-    let n1905 = load(&a[509]);
-    let f5_1_t11 = load(&a[510]);
-    let f5_1_t12 = load(&a[511]);
-    let n1909 = load(&a[512]);
-    let f5_1_t13 = load(&a[513]);
-    let f5_1_t14 = load(&a[514]);
-    let f5_1_t16 = load(&a[515]);
-    let n1925 = load(&a[516]);
-    let n1927 = load(&a[517]);
-    let f5_1_t17 = load(&a[518]);
-    let n1936 = load(&a[519]);
-    let f5_4_t1 = load(&a[527]);
-    let f5_4_t3 = load(&a[528]);
-    let f5_5_t2 = load(&a[531]);
-    let f5_5_1 = load(&a[532]);
-    let n2006 = load(&a[534]);
-    let n2131 = load(&a[546]);
-    let n2175 = load(&a[549]);
-    let n2184 = load(&a[550]);
-    let n2188 = load(&a[551]);
-    let f5_10_0 = load(&a[555]);
-    let n3725 = load(&a[876]);
-    let n3729 = load(&a[878]);
-    let n3737 = load(&a[881]);
-    let n3742 = load(&a[882]);
-    let n3755 = load(&a[885]);
-    let n3760 = load(&a[886]);
+    let v5_0 = load(&a[494]);
+    let w5_0 = load(&a[507]);
+    let w5_1 = load(&a[511]);
+    let w5_5 = load(&a[520]);
+    let w5_2 = load(&a[521]);
+    let wd5_2 = load(&a[537]);
+    let wd5_0 = load(&a[538]);
+    let wd5_1 = load(&a[539]);
+    let wd5_3 = load(&a[540]);
+    let wd5_4 = load(&a[541]);
+    let e5_2 = load(&a[543]);
+    let e5_3 = load(&a[544]);
+    let e5_4 = load(&a[545]);
+    let e5_5 = load(&a[546]);
+    let f5_1_t2 = load(&a[548]);
+    let f5_1_t5 = load(&a[549]);
+    let f5_1_t6 = load(&a[550]);
+    let f5_1_t7 = load(&a[551]);
+    let f5_1_t8 = load(&a[552]);
+    let f5_1_t10 = load(&a[553]);
+    let f5_1_t11 = load(&a[554]);
+    let f5_1_t12 = load(&a[555]);
+    let n1912 = load(&a[556]);
+    let f5_4_t1 = load(&a[564]);
+    let n1979 = load(&a[565]);
+    let f5_4_t5 = load(&a[567]);
+    let f5_5_t1 = load(&a[570]);
+    let n1997 = load(&a[571]);
+    let f5_5_t2 = load(&a[572]);
+    let f5_5_t3 = load(&a[574]);
+    let f5_5_t4 = load(&a[575]);
+    let n2071 = load(&a[583]);
+    let n2076 = load(&a[584]);
+    let n2077 = load(&a[585]);
+    let n2078 = load(&a[586]);
+    let n2135 = load(&a[591]);
+    let f5_8_0 = load(&a[592]);
+    let n2175 = load(&a[593]);
+    let f5_9_0 = load(&a[595]);
+    let n2235 = load(&a[599]);
+    let f5_10_5 = load(&a[601]);
+    let n3731 = load(&a[847]);
+    let n3746 = load(&a[848]);
+    let n3748 = load(&a[849]);
+    let n3752 = load(&a[850]);
     let e5_0 = v5_0 - w5_0;
-    let e5_1 = v5_1 - w5_1;
+    let f5_1_t15 = f5_1_t2 * f5_1_t8;
+    let f5_1_t16 = w5_1 * f5_1_t6;
     let f5_1_1 = f5_1_t11 + f5_1_t12;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let f5_1_0 = wd5_0 + n1905;
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let n1944 = e5_0 * f5_1_0 + adot5_1_t1;
-    let f5_2_t1 = w5_1 * f5_1_t1;
-    let f5_2_2 = f5_1_t14 + f5_2_t1;
-    let f5_2_1 = wd5_1 + n1909;
-    let n1957 = e5_1 * f5_2_1;
-    let n1959 = e5_2 * f5_2_2;
-    let f5_4_t5 = 2.0 * f5_1_t12;
-    let f5_4_0 = wd5_1 - f5_4_t5;
+    let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
+    let f5_3_2 = wd5_2 + n1912;
+    let f5_4_t3 = f5_1_t2 * f5_1_t7;
+    let f5_4_2 = f5_4_t3 + n1979;
     let f5_4_1 = wd5_0 + 2.0 * f5_1_t10;
-    let n1988 = e5_0 * f5_4_0 + e5_1 * f5_4_1;
-    let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    let f5_5_t3 = 2.0 * f5_1_t14;
-    let n2007 = f5_5_t1 + n2006;
-    let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
-    let n2012 = e5_0 * f5_5_0 + e5_1 * f5_5_1;
+    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
     let f5_6_0 = 2.0 * f5_4_t1 - f5_5_t2;
-    let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
     let f5_6_2 = wd5_1 + 2.0 * f5_1_t11;
-    let n2029 = e5_0 * f5_6_0 + e5_1 * f5_6_1;
-    let f5_7_t1 = f5_1_t1 * f5_1_t8;
+    let f5_7_0 = f5_1_t5 * f5_1_t7 + w5_1 * f5_1_t5;
     let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    let f5_7_t2 = 2.0 * n1936;
-    let f5_7_t3 = 2.0 * n1925;
-    let f5_7_t4 = w5_5 * f5_1_t1 + f5_7_t3;
-    let f5_7_t5 = 2.0 * n1927;
-    let f5_7_1 = -2.0 * f5_1_t17 - f5_7_t2 + (wd5_t10 - wd5_t9);
-    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_7_t4 - f5_7_t5));
+    let f5_7_1 = n2071 + n2077;
+    let f5_7_2 = wd5_4 + n2076;
     let f5_7_4 = wd5_2 + f5_5_t3;
-    let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t7);
-    let n2084 = e5_1 * f5_7_1;
-    let n2086 = e5_2 * f5_7_2;
-    let n2088 = e5_3 * f5_7_3;
-    let n2092 = e5_5 * f5_7_5;
+    let f5_7_5 = f5_4_t5 + n2078;
     let f5_8_t1 = w5_5 * f5_1_t2;
-    let f5_8_0 = wd5_5 + (f5_1_t17 + f5_7_t2 - w5_1 * f5_1_t4);
-    let f5_8_2 = f5_1_t6 * f5_1_t7 + (n2131 - f5_1_t16 - f5_8_t1) - wd5_3;
-    let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
+    let f5_8_4 = n1997 - f5_5_t2;
+    let f5_8_t2 = 2.0 * (w5_2 * f5_1_t5);
+    let f5_8_2 = f5_1_t6 * f5_1_t7 + (f5_8_t2 - f5_1_t15 - f5_1_t16 - f5_8_t1) - wd5_3;
+    let f5_8_3 = n2135 - wd5_2;
     let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
-    let n2147 = e5_0 * f5_8_0 + e5_2 * f5_8_2 + e5_3 * f5_8_3;
-    let n2150 = e5_5 * f5_8_5;
+    let adot5_8 = -(p5_8
+        * (e5_0 * f5_8_0 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
+            + e5_5 * f5_8_5));
     let f5_9_5 = f5_4_t3 - n2175;
-    let f5_9_0 = f5_7_t5 - f5_7_t4 - f5_7_t1 + n2188;
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (n2184 + 2.0 * f5_1_t16));
-    let n2194 = e5_1 * f5_9_1;
-    let n2203 = e5_5 * f5_9_5;
-    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t5);
-    let f5_10_5 = wd5_5 + (2.0 * f5_1_t17 + f5_7_t2);
-    let n2241 = e5_0 * f5_10_0 + e5_3 * f5_9_1;
-    let n2244 = e5_5 * f5_10_5;
-    let n3728 = a5_2 * f5_2_2;
-    let n3754 = a5_9 * f5_9_1;
-    let n3774 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1 + (a5_4 * f5_4_1 + n3737);
-    let n3777 = a5_6 * f5_6_1 + a5_7 * f5_7_1;
-    let n3790 = a5_8 * f5_8_2 + (a5_6 * f5_6_2 + a5_7 * f5_7_2) - n3755;
-    let n3791 = a5_7 * f5_7_3 + a5_8 * f5_8_3 + (a5_9 * f5_6_2 + a5_10 * f5_9_1);
-    let n3793 = a5_7 * f5_7_5 + a5_8 * f5_8_5 + (a5_9 * f5_9_5 + a5_10 * f5_10_5);
-    let n3794 = n3729 + (a5_1 * f5_1_0 - n3725) + (a5_4 * f5_4_0 + a5_5 * f5_5_0)
-        + (a5_8 * f5_8_0 + (a5_6 * f5_6_0 + n3742) + (a5_9 * f5_9_0 + n3760));
-    store(&a[496], e5_0);
-    store(&a[520], f5_1_2);
-    store(&a[521], adot5_1_t1);
-    store(&a[522], n1944);
-    store(&a[524], n1957);
-    store(&a[525], n1959);
-    store(&a[530], n1988);
-    store(&a[535], n2007);
-    store(&a[536], n2012);
-    store(&a[537], f5_6_2);
-    store(&a[538], n2029);
-    store(&a[540], f5_7_4);
-    store(&a[541], n2084);
-    store(&a[542], n2086);
-    store(&a[543], n2088);
-    store(&a[544], n2092);
-    store(&a[547], n2147);
-    store(&a[548], n2150);
-    store(&a[552], f5_9_0);
-    store(&a[553], n2194);
-    store(&a[554], n2203);
-    store(&a[556], f5_10_4);
-    store(&a[557], n2241);
-    store(&a[558], n2244);
-    store(&a[877], n3728);
-    store(&a[884], n3754);
-    store(&a[887], n3774);
-    store(&a[888], n3777);
-    store(&a[889], n3790);
-    store(&a[890], n3791);
-    store(&a[892], n3793);
-    store(&a[893], n3794);
+    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t15 - f5_8_t2 + 2.0 * f5_1_t16));
+    let f5_9_4 = f5_5_t4 - wd5_0;
+    let f5_10_0 = w5_5 * f5_1_t5 + f5_1_t5 * f5_1_t8;
+    let f5_10_4 = wd5_4 + n2235;
+    let n3784 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1 + a5_4 * f5_4_1 + n3746
+        + n3752 + a5_7 * f5_7_1 + a5_9 * f5_9_1;
+    let n3785 = n3731 + a5_3 * f5_3_2 + a5_4 * f5_4_2 + a5_5 * f5_5_2 + a5_6 * f5_6_2
+        + a5_7 * f5_7_2 + a5_8 * f5_8_2 - a5_9 * f5_7_0;
+    let n3793 = n3748 + a5_6 * f5_6_0 + a5_7 * f5_7_0 + a5_8 * f5_8_0 + a5_9 * f5_9_0
+        + a5_10 * f5_10_0;
+    let n3794 = a5_7 * f5_7_3 + a5_8 * f5_8_3 + a5_9 * f5_6_2 + a5_10 * f5_9_1;
+    let n3795 = a5_7 * f5_7_4 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_10_4;
+    let n3796 = a5_7 * f5_7_5 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_10_5;
+    store(&a[542], e5_0);
+    store(&a[557], f5_1_1);
+    store(&a[562], f5_2_1);
+    store(&a[563], f5_3_2);
+    store(&a[566], f5_4_2);
+    store(&a[569], f5_4_1);
+    store(&a[577], f5_5_2);
+    store(&a[578], f5_6_0);
+    store(&a[580], f5_6_2);
+    store(&a[581], f5_7_0);
+    store(&a[582], f5_7_3);
+    store(&a[587], f5_7_1);
+    store(&a[588], f5_7_2);
+    store(&a[589], f5_7_4);
+    store(&a[590], f5_7_5);
+    store(&a[594], f5_9_5);
+    store(&a[596], f5_9_1);
+    store(&a[597], f5_9_4);
+    store(&a[598], f5_10_0);
+    store(&a[600], f5_10_4);
+    store(&a[851], n3784);
+    store(&a[852], n3785);
+    store(&a[853], n3793);
+    store(&a[854], n3794);
+    store(&a[855], n3795);
+    store(&a[856], n3796);
+    store(&a[243], adot5_8);
 }
-/// Task 21 `adot_5^1..10+F_5+…`: 71 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 25 `adot_5^1..7,9..10+…`: 76 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[89]);
     let p5_2 = load(&a[90]);
     let p5_3 = load(&a[91]);
@@ -1937,73 +2096,61 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let p5_5 = load(&a[93]);
     let p5_6 = load(&a[94]);
     let p5_7 = load(&a[95]);
-    let p5_8 = load(&a[96]);
     let p5_9 = load(&a[97]);
     let p5_10 = load(&a[98]);
-    let a5_1 = load(&a[159]);
-    let a5_5 = load(&a[163]);
-    let a5_7 = load(&a[165]);
-    let a5_9 = load(&a[167]);
-    let a5_10 = load(&a[168]);
-    let wd5_0 = load(&a[492]);
-    let e5_0 = load(&a[496]);
-    let e5_2 = load(&a[497]);
-    let e5_3 = load(&a[498]);
-    let e5_4 = load(&a[499]);
-    let f5_1_2 = load(&a[520]);
-    let adot5_1_t1 = load(&a[521]);
-    let n1944 = load(&a[522]);
-    let f5_3_0 = load(&a[523]);
-    let n1957 = load(&a[524]);
-    let n1959 = load(&a[525]);
-    let f5_3_2 = load(&a[526]);
-    let f5_4_2 = load(&a[529]);
-    let n1988 = load(&a[530]);
-    let f5_5_t4 = load(&a[533]);
-    let n2007 = load(&a[535]);
-    let n2012 = load(&a[536]);
-    let f5_6_2 = load(&a[537]);
-    let n2029 = load(&a[538]);
-    let f5_7_0 = load(&a[539]);
-    let f5_7_4 = load(&a[540]);
-    let n2084 = load(&a[541]);
-    let n2086 = load(&a[542]);
-    let n2088 = load(&a[543]);
-    let n2092 = load(&a[544]);
-    let f5_8_4 = load(&a[545]);
-    let n2147 = load(&a[547]);
-    let n2150 = load(&a[548]);
-    let f5_9_0 = load(&a[552]);
-    let n2194 = load(&a[553]);
-    let n2203 = load(&a[554]);
-    let f5_10_4 = load(&a[556]);
-    let n2241 = load(&a[557]);
-    let n2244 = load(&a[558]);
-    let n3728 = load(&a[877]);
-    let n3732 = load(&a[879]);
-    let n3735 = load(&a[880]);
-    let n3751 = load(&a[883]);
-    let n3790 = load(&a[889]);
-    let adot5_1 = -(p5_1 * (n1944 + e5_2 * f5_1_2));
+    let v5_1 = load(&a[498]);
+    let w5_1 = load(&a[511]);
+    let e5_0 = load(&a[542]);
+    let e5_2 = load(&a[543]);
+    let e5_3 = load(&a[544]);
+    let e5_4 = load(&a[545]);
+    let e5_5 = load(&a[546]);
+    let f5_1_1 = load(&a[557]);
+    let f5_1_2 = load(&a[558]);
+    let f5_1_0 = load(&a[559]);
+    let f5_3_0 = load(&a[560]);
+    let f5_2_2 = load(&a[561]);
+    let f5_2_1 = load(&a[562]);
+    let f5_3_2 = load(&a[563]);
+    let f5_4_2 = load(&a[566]);
+    let f5_4_0 = load(&a[568]);
+    let f5_4_1 = load(&a[569]);
+    let f5_5_1 = load(&a[573]);
+    let f5_5_0 = load(&a[576]);
+    let f5_5_2 = load(&a[577]);
+    let f5_6_0 = load(&a[578]);
+    let f5_6_1 = load(&a[579]);
+    let f5_6_2 = load(&a[580]);
+    let f5_7_0 = load(&a[581]);
+    let f5_7_3 = load(&a[582]);
+    let f5_7_1 = load(&a[587]);
+    let f5_7_2 = load(&a[588]);
+    let f5_7_4 = load(&a[589]);
+    let f5_7_5 = load(&a[590]);
+    let f5_9_5 = load(&a[594]);
+    let f5_9_0 = load(&a[595]);
+    let f5_9_1 = load(&a[596]);
+    let f5_9_4 = load(&a[597]);
+    let f5_10_0 = load(&a[598]);
+    let f5_10_4 = load(&a[600]);
+    let f5_10_5 = load(&a[601]);
+    let e5_1 = v5_1 - w5_1;
+    let adot5_1_t1 = e5_1 * f5_1_1;
+    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
     let adot5_2_t1 = e5_0 * f5_3_0;
-    let adot5_2 = -(p5_2 * (n1957 - adot5_2_t1 + n1959));
+    let adot5_2 = -(p5_2 * (e5_1 * f5_2_1 - adot5_2_t1 + e5_2 * f5_2_2));
     let adot5_3 = -(p5_3 * (adot5_2_t1 - adot5_1_t1 + e5_2 * f5_3_2));
-    let adot5_4 = -(p5_4 * (n1988 + e5_2 * f5_4_2));
-    let f5_5_2 = wd5_0 + n2007;
-    let adot5_5 = -(p5_5 * (n2012 + e5_2 * f5_5_2));
-    let adot5_6 = -(p5_6 * (n2029 + e5_2 * f5_6_2));
+    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
+    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
+    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
     let adot5_7 = -(p5_7
-        * (e5_0 * f5_7_0 + n2084 + n2086 + n2088 + e5_4 * f5_7_4 + n2092));
-    let adot5_8 = -(p5_8 * (n2147 + e5_4 * f5_8_4 + n2150));
-    let f5_9_4 = f5_5_t4 - wd5_0;
+        * (e5_0 * f5_7_0 + e5_1 * f5_7_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_7_4
+            + e5_5 * f5_7_5));
     let adot5_9 = -(p5_9
-        * (e5_0 * f5_9_0 + n2194 - e5_2 * f5_7_0 + e5_3 * f5_6_2 + e5_4 * f5_9_4
-            + n2203));
-    let adot5_10 = -(p5_10 * (n2241 + e5_4 * f5_10_4 + n2244));
-    let n3792 = a5_7 * f5_7_4 + n3751 + (a5_9 * f5_9_4 + a5_10 * f5_10_4);
-    let n3796 = n3732 + (a5_1 * f5_1_2 + n3728) + (n3735 + a5_5 * f5_5_2) + n3790;
-    store(&a[891], n3792);
-    store(&a[894], n3796);
+        * (e5_0 * f5_9_0 + e5_1 * f5_9_1 - e5_2 * f5_7_0 + e5_3 * f5_6_2 + e5_4 * f5_9_4
+            + e5_5 * f5_9_5));
+    let adot5_10 = -(p5_10
+        * (e5_0 * f5_10_0 + e5_3 * f5_9_1 + e5_4 * f5_10_4 + e5_5 * f5_10_5));
     store(&a[236], adot5_1);
     store(&a[237], adot5_2);
     store(&a[238], adot5_3);
@@ -2011,659 +2158,223 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[240], adot5_5);
     store(&a[241], adot5_6);
     store(&a[242], adot5_7);
-    store(&a[243], adot5_8);
     store(&a[244], adot5_9);
     store(&a[245], adot5_10);
 }
-/// Task 22 `f_6^1..2,5,7..10+…`: 70 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_1 = load(&a[169]);
-    let a6_2 = load(&a[170]);
-    let a6_3 = load(&a[171]);
+/// Task 26 `v_7+w_7+f_7^1,3,10+…`: 71 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_3 = load(&a[181]);
+    let a7_10 = load(&a[188]);
+    let qdr7 = load(&a[275]);
+    let v6_3 = load(&a[606]);
+    let v6_4 = load(&a[607]);
+    let v6_5 = load(&a[608]);
+    let v6_2 = load(&a[609]);
+    let w6_0 = load(&a[611]);
+    let w6_4 = load(&a[617]);
+    let w6_5 = load(&a[619]);
+    let w6_2 = load(&a[620]);
+    let sin_q7 = load(&a[691]);
+    let X7_00 = load(&a[692]);
+    let X7_t1 = load(&a[693]);
+    let X7_42 = load(&a[694]);
+    let v7_t1 = load(&a[695]);
+    let v7_t5 = load(&a[698]);
+    let v7_t6 = load(&a[699]);
+    let n2878 = load(&a[701]);
+    let n2909 = load(&a[706]);
+    let w7_t2 = load(&a[709]);
+    let w7_t6 = load(&a[711]);
+    let n2950 = load(&a[713]);
+    let n2954 = load(&a[714]);
+    let n2963 = load(&a[716]);
+    let n2966 = load(&a[717]);
+    let n2973 = load(&a[718]);
+    let f7_1_t13 = load(&a[744]);
+    let f7_1_t14 = load(&a[745]);
+    let v7_t7 = v7_t5 + 0.000003673205103346574 * v7_t6
+        + 0.9999999999932537 * (v6_2 * X7_00);
+    let v7_1 = -v7_t7;
+    let v7_t8 = n2878 + v6_3 * X7_00 - 0.000003673205103346574 * (v6_4 * sin_q7);
+    let v7_t9 = 0.9999999999932537 * (v6_5 * sin_q7);
+    let v7_3 = v7_t8 - v7_t9;
+    let v7_4 = 0.07599999999948728 * v7_t6 - 0.09699999999934561 * v7_t1 + v6_2 * X7_42
+        - v6_3 * sin_q7 - 0.000003673205103346574 * (v6_4 * X7_00)
+        - 0.9999999999932537 * (v6_5 * X7_00);
+    let v7_5 = n2909 + 0.07599999999948728 * v6_2 + 0.9999999999932537 * v6_4
+        - 0.000003673205103346574 * v6_5;
+    let w7_t5 = w6_0 * sin_q7;
+    let w7_t7 = w7_t5 + 0.000003673205103346574 * w7_t6
+        + 0.9999999999932537 * (w6_2 * X7_00);
+    let w7_t8 = 0.07599999999948728 * w7_t2 - 0.09699999999934561 * w7_t5 - w6_2 * X7_t1
+        + n2950 - n2954;
+    let w7_t9 = 0.9999999999932537 * (w6_5 * sin_q7);
+    let w7_3 = w7_t8 - w7_t9;
+    let w7_t10 = n2963 + w6_2 * X7_42 - n2966 - 0.000003673205103346574 * (w6_4 * X7_00);
+    let w7_t11 = 0.9999999999932537 * n2973;
+    let w7_4 = w7_t10 - w7_t11;
+    let wd7_t1 = qdr7 * v7_t7;
+    let f7_1_t2 = 0.5 * v7_1;
+    let f7_1_t4 = 0.5 * v7_3;
+    let f7_1_t6 = 0.5 * v7_5;
+    let f7_1_t9 = w7_t9 - w7_t8;
+    let f7_1_t10 = w7_t11 - w7_t10;
+    let f7_3_1 = f7_1_t14 - f7_1_t13;
+    let n3437 = w7_3 * f7_1_t6;
+    let n3452 = f7_1_t6 * f7_1_t9;
+    let f7_10_2 = w7_4 * f7_1_t4 + f7_1_t4 * f7_1_t10;
+    let n3501 = a7_3 * f7_3_1;
+    let n3560 = a7_10 * f7_10_2;
+    store(&a[700], v7_t7);
+    store(&a[702], v7_t8);
+    store(&a[703], v7_t9);
+    store(&a[704], v7_3);
+    store(&a[705], v7_4);
+    store(&a[707], v7_5);
+    store(&a[712], w7_t7);
+    store(&a[715], w7_3);
+    store(&a[719], w7_4);
+    store(&a[723], wd7_t1);
+    store(&a[737], f7_1_t2);
+    store(&a[739], f7_1_t4);
+    store(&a[740], f7_1_t6);
+    store(&a[742], f7_1_t9);
+    store(&a[743], f7_1_t10);
+    store(&a[757], f7_3_1);
+    store(&a[791], n3437);
+    store(&a[792], n3452);
+    store(&a[795], f7_10_2);
+    store(&a[803], n3501);
+    store(&a[814], n3560);
+}
+/// Task 27 `wd_6..7+…`: 33 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr7 = load(&a[275]);
+    let wd5_5 = load(&a[536]);
+    let wd5_4 = load(&a[541]);
+    let n2355 = load(&a[622]);
+    let wd6_t2 = load(&a[623]);
+    let n2387 = load(&a[625]);
+    let wd6_t4 = load(&a[626]);
+    let sin_q7 = load(&a[691]);
+    let X7_00 = load(&a[692]);
+    let v7_t8 = load(&a[702]);
+    let v7_t9 = load(&a[703]);
+    let v7_4 = load(&a[705]);
+    let n3030 = load(&a[728]);
+    let n3046 = load(&a[729]);
+    let n3063 = load(&a[730]);
+    let wd6_t5 = 0.000003673205103346574 * wd5_5;
+    let wd6_5 = -0.9999999999932537 * wd5_4 - wd6_t5;
+    let wd6_3 = n2355 + n2387;
+    let wd6_4 = wd6_t4 - wd6_t2;
+    let n2615 = wd6_t5 + 0.9999999999932537 * wd5_4;
+    let wd7_t9 = n3063 + 0.9999999999932537 * wd6_4;
+    let wd7_t10 = 0.000003673205103346574 * wd6_5;
+    let wd7_5 = wd7_t9 - wd7_t10;
+    let wd7_3 = qdr7 * v7_4
+        + (n3030 + wd6_3 * X7_00 - 0.000003673205103346574 * (wd6_4 * sin_q7)
+            - 0.9999999999932537 * (wd6_5 * sin_q7));
+    let wd7_4 = qdr7 * (v7_t9 - v7_t8)
+        + (n3046 - wd6_3 * sin_q7 - 0.000003673205103346574 * (wd6_4 * X7_00)
+            - 0.9999999999932537 * (wd6_5 * X7_00));
+    let n3286 = wd7_t10 - wd7_t9;
+    store(&a[627], wd6_5);
+    store(&a[631], wd6_3);
+    store(&a[632], wd6_4);
+    store(&a[667], n2615);
+    store(&a[731], wd7_5);
+    store(&a[733], wd7_3);
+    store(&a[734], wd7_4);
+    store(&a[772], n3286);
+}
+/// Task 28 `f_6^1,7..10+F_6+…`: 81 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_5 = load(&a[173]);
+    let a6_6 = load(&a[174]);
+    let a6_7 = load(&a[175]);
+    let a6_8 = load(&a[176]);
+    let a6_9 = load(&a[177]);
     let a6_10 = load(&a[178]);
-    let w5_4 = load(&a[471]);
-    let v6_1 = load(&a[562]);
-    let v6_3 = load(&a[563]);
-    let v6_4 = load(&a[567]);
-    let v6_5 = load(&a[568]);
-    let v6_2 = load(&a[569]);
-    let w6_0 = load(&a[571]);
-    let w6_t1 = load(&a[573]);
-    let w6_t2 = load(&a[574]);
-    let w6_1 = load(&a[575]);
-    let w6_t3 = load(&a[577]);
-    let w6_t4 = load(&a[578]);
-    let w6_4 = load(&a[579]);
-    let w6_t5 = load(&a[580]);
-    let w6_5 = load(&a[581]);
-    let w6_2 = load(&a[582]);
-    let f6_1_t1 = load(&a[600]);
-    let f6_1_t3 = load(&a[602]);
-    let e6_2 = v6_2 - w6_2;
-    let f6_1_t2 = 0.5 * v6_1;
-    let f6_1_t4 = 0.5 * v6_3;
-    let f6_1_t5 = 0.5 * v6_4;
+    let v6_5 = load(&a[608]);
+    let w6_0 = load(&a[611]);
+    let w6_1 = load(&a[613]);
+    let w6_4 = load(&a[617]);
+    let w6_5 = load(&a[619]);
+    let w6_2 = load(&a[620]);
+    let wd6_5 = load(&a[627]);
+    let wd6_3 = load(&a[631]);
+    let wd6_4 = load(&a[632]);
+    let f6_1_t1 = load(&a[635]);
+    let f6_1_t2 = load(&a[636]);
+    let f6_1_t3 = load(&a[637]);
+    let f6_1_t4 = load(&a[638]);
+    let f6_1_t7 = load(&a[640]);
+    let f6_1_t8 = load(&a[641]);
+    let f6_1_t9 = load(&a[642]);
+    let f6_5_1 = load(&a[658]);
+    let f6_6_1 = load(&a[662]);
+    let f6_6_2 = load(&a[663]);
+    let f6_7_0 = load(&a[664]);
+    let f6_7_t4 = load(&a[666]);
+    let n2615 = load(&a[667]);
+    let n2669 = load(&a[674]);
+    let f6_8_t3 = load(&a[675]);
+    let n2736 = load(&a[681]);
+    let f6_10_0 = load(&a[685]);
+    let f6_10_2 = load(&a[687]);
+    let n3587 = load(&a[816]);
+    let n3590 = load(&a[817]);
+    let n3600 = load(&a[818]);
+    let n3604 = load(&a[819]);
+    let n3625 = load(&a[820]);
+    let n3642 = load(&a[823]);
+    let e6_5 = v6_5 - w6_5;
     let f6_1_t6 = 0.5 * v6_5;
-    let f6_1_t7 = w6_t1 - w6_t2;
-    let f6_1_t8 = w6_t5 + 0.9999999999932537 * w5_4;
-    let f6_1_t9 = w6_t3 - w6_t4;
-    let f6_1_t10 = w6_2 * f6_1_t2;
-    let f6_1_t11 = w6_1 * f6_1_t3;
-    let n2436 = f6_1_t11 - f6_1_t10;
-    let f6_1_t12 = w6_2 * f6_1_t1;
-    let f6_1_t13 = w6_0 * f6_1_t3;
-    let n2440 = f6_1_t12 - f6_1_t13;
-    let f6_1_t14 = f6_1_t1 * f6_1_t7;
+    let f6_1_t16 = f6_1_t2 * f6_1_t8;
+    let f6_1_t17 = w6_4 * f6_1_t3;
     let f6_1_t18 = w6_1 * f6_1_t6;
-    let f6_1_t19 = f6_1_t1 * f6_1_t9;
-    let f6_1_t20 = f6_1_t4 * f6_1_t7;
-    let f6_1_1 = f6_1_t12 + f6_1_t13;
-    let f6_3_0 = f6_1_t10 + f6_1_t11;
-    let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    let f6_5_t4 = 2.0 * f6_1_t10;
-    let n2537 = f6_5_t1 + (f6_1_t11 - f6_5_t4);
-    let f6_7_t1 = w6_4 * f6_1_t1;
     let f6_7_t2 = f6_1_t1 * f6_1_t8;
-    let f6_7_0 = f6_1_t5 * f6_1_t7 + w6_1 * f6_1_t5;
-    let f6_7_t3 = 2.0 * (w6_0 * f6_1_t5);
-    let f6_7_t4 = f6_7_t1 + (f6_1_t19 + 2.0 * f6_1_t20 + f6_7_t3);
     let f6_7_t5 = 2.0 * (w6_2 * f6_1_t4);
     let f6_7_t6 = w6_5 * f6_1_t1 + f6_7_t5;
     let f6_7_t7 = 2.0 * (w6_0 * f6_1_t6);
-    let n2612 = f6_7_t6 - f6_7_t7;
-    let n2655 = f6_1_t6 * f6_1_t7;
-    let f6_8_t2 = f6_1_t3 * f6_1_t9;
-    let n2670 = f6_7_t1 + (f6_7_t3 + (f6_1_t19 + f6_1_t20)) - w6_1 * f6_1_t4;
-    let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
-    let n2680 = f6_1_t11 - f6_5_t1;
-    let n2730 = f6_7_t7 - f6_7_t6;
-    let f6_10_0 = w6_5 * f6_1_t5 + f6_1_t5 * f6_1_t8;
-    let f6_10_t1 = w6_5 * f6_1_t4 + f6_1_t4 * f6_1_t8;
-    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t9;
-    let n2793 = f6_7_t5 - f6_7_t7;
-    let n3573 = a6_1 * f6_1_1;
-    let n3575 = a6_2 * f6_3_0;
-    let n3579 = a6_3 * f6_3_0;
-    let n3580 = a6_3 * f6_1_1;
-    let n3612 = a6_10 * f6_10_t1;
-    let n3614 = a6_10 * f6_10_2;
-    store(&a[598], e6_2);
-    store(&a[601], f6_1_t2);
-    store(&a[603], f6_1_t7);
-    store(&a[604], f6_1_t8);
-    store(&a[605], f6_1_t11);
-    store(&a[606], n2436);
-    store(&a[607], f6_1_t12);
-    store(&a[608], f6_1_t13);
-    store(&a[609], n2440);
-    store(&a[610], f6_1_t14);
-    store(&a[611], f6_1_t18);
-    store(&a[612], f6_1_1);
-    store(&a[616], f6_3_0);
-    store(&a[627], f6_5_t4);
-    store(&a[628], n2537);
-    store(&a[635], f6_7_t2);
-    store(&a[636], f6_7_0);
-    store(&a[638], f6_7_t4);
-    store(&a[639], n2612);
-    store(&a[644], n2655);
-    store(&a[645], f6_8_t2);
-    store(&a[646], n2670);
-    store(&a[647], f6_8_t3);
-    store(&a[648], n2680);
-    store(&a[654], n2730);
-    store(&a[659], f6_10_0);
-    store(&a[660], f6_10_t1);
-    store(&a[661], f6_10_2);
-    store(&a[662], n2793);
-    store(&a[841], n3573);
-    store(&a[842], n3575);
-    store(&a[843], n3579);
-    store(&a[844], n3580);
-    store(&a[849], n3612);
-    store(&a[850], n3614);
-}
-/// Task 23 `f_6^2,4..6,8+wd_7+F_6+…`: 35 operations (estimate).
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = load(&a[13]);
-    let qd_d7 = load(&a[27]);
-    let qdd_d7 = load(&a[34]);
-    let lambda7 = load(&a[41]);
-    let a6_2 = load(&a[170]);
-    let a6_4 = load(&a[172]);
-    let a6_5 = load(&a[173]);
-    let a6_8 = load(&a[176]);
-    let a6_9 = load(&a[177]);
-    let v6_1 = load(&a[562]);
-    let v6_3 = load(&a[563]);
-    let w6_0 = load(&a[571]);
-    let w6_1 = load(&a[575]);
-    let w6_3 = load(&a[576]);
-    let w6_2 = load(&a[582]);
-    let wd6_2 = load(&a[592]);
-    let wd6_0 = load(&a[593]);
-    let wd6_1 = load(&a[594]);
-    let f6_1_t1 = load(&a[600]);
-    let f6_1_t3 = load(&a[602]);
-    let f6_1_t11 = load(&a[605]);
-    let f6_1_t12 = load(&a[607]);
-    let n2440 = load(&a[609]);
-    let f6_1_t14 = load(&a[610]);
-    let n3573 = load(&a[841]);
-    let n3580 = load(&a[844]);
-    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
-    let e6_1 = v6_1 - w6_1;
-    let e6_3 = v6_3 - w6_3;
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    let f6_2_1 = wd6_1 + n2440;
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t4 = 2.0 * f6_4_t2;
-    let f6_4_1 = wd6_0 + 2.0 * f6_1_t11;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    let f6_6_1 = wd6_2 + (f6_1_t14 - f6_2_t1);
-    let f6_6_2 = wd6_1 + 2.0 * f6_1_t12;
-    let n2558 = e6_1 * f6_6_1;
-    let f6_8_3 = f6_2_t1 - f6_1_t14 - wd6_2;
-    let n2692 = e6_3 * f6_8_3;
-    let wd7_2 = qddr7 + (0.9999999999932537 * wd6_1 - 0.000003673205103346574 * wd6_2);
-    let n3601 = a6_8 * f6_8_3;
-    let n3608 = a6_9 * f6_6_2;
-    let n3628 = n3573 + a6_2 * f6_2_1 - n3580 + (a6_4 * f6_4_1 + a6_5 * f6_5_1);
-    store(&a[597], e6_1);
-    store(&a[599], e6_3);
-    store(&a[615], f6_2_t1);
-    store(&a[617], f6_2_1);
-    store(&a[620], f6_4_t2);
-    store(&a[621], f6_4_t4);
-    store(&a[623], f6_4_1);
-    store(&a[625], f6_5_t2);
-    store(&a[626], f6_5_1);
-    store(&a[632], f6_6_1);
-    store(&a[633], f6_6_2);
-    store(&a[634], n2558);
-    store(&a[651], n2692);
-    store(&a[725], wd7_2);
-    store(&a[847], n3601);
-    store(&a[848], n3608);
-    store(&a[853], n3628);
-}
-/// Task 24 `f_6^1..10+adot_6^2..4,7..10+F_6+…`: 84 operations (estimate).
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_1 = load(&a[169]);
-    let a6_2 = load(&a[170]);
-    let a6_3 = load(&a[171]);
-    let a6_4 = load(&a[172]);
-    let a6_5 = load(&a[173]);
-    let a6_6 = load(&a[174]);
-    let a6_7 = load(&a[175]);
-    let a6_8 = load(&a[176]);
-    let a6_9 = load(&a[177]);
-    let a6_10 = load(&a[178]);
-    let v6_4 = load(&a[567]);
-    let v6_5 = load(&a[568]);
-    let w6_0 = load(&a[571]);
-    let w6_1 = load(&a[575]);
-    let w6_4 = load(&a[579]);
-    let w6_5 = load(&a[581]);
-    let wd6_t1 = load(&a[584]);
-    let wd6_t2 = load(&a[585]);
-    let wd6_t3 = load(&a[586]);
-    let wd6_t4 = load(&a[589]);
-    let wd6_5 = load(&a[591]);
-    let wd6_2 = load(&a[592]);
-    let wd6_0 = load(&a[593]);
-    let wd6_1 = load(&a[594]);
-    let wd6_4 = load(&a[595]);
-    let e6_2 = load(&a[598]);
-    let f6_1_t2 = load(&a[601]);
-    let f6_1_t7 = load(&a[603]);
-    let f6_1_t13 = load(&a[608]);
-    let f6_1_t14 = load(&a[610]);
-    let f6_2_t1 = load(&a[615]);
-    let f6_4_t2 = load(&a[620]);
-    let f6_4_t4 = load(&a[621]);
-    let f6_5_t2 = load(&a[625]);
-    let f6_5_t4 = load(&a[627]);
-    let f6_6_2 = load(&a[633]);
-    let f6_7_t2 = load(&a[635]);
-    let f6_7_0 = load(&a[636]);
-    let f6_7_t4 = load(&a[638]);
-    let n2612 = load(&a[639]);
-    let n2680 = load(&a[648]);
-    let n2730 = load(&a[654]);
-    let f6_10_0 = load(&a[659]);
-    let n2793 = load(&a[662]);
-    let n3601 = load(&a[847]);
-    let n3614 = load(&a[850]);
-    let e6_4 = v6_4 - w6_4;
-    let e6_5 = v6_5 - w6_5;
-    let f6_1_t15 = w6_0 * f6_1_t2;
-    let f6_1_2 = f6_1_t14 - f6_1_t15;
-    let f6_2_2 = f6_1_t15 + f6_2_t1;
-    let n2489 = e6_2 * f6_2_2;
-    let f6_3_2 = wd6_2 + (f6_1_t14 + f6_1_t15);
-    let n2498 = e6_2 * f6_3_2;
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    let f6_4_t5 = 2.0 * f6_1_t13;
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    let n2519 = e6_2 * f6_4_2;
-    let f6_5_t3 = 2.0 * f6_1_t15;
-    let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t14 + f6_5_t3));
-    let f6_6_0 = 2.0 * f6_4_t1 - f6_5_t2;
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    let f6_7_2 = wd6_4 + (f6_7_t2 + n2612);
-    let f6_7_4 = wd6_2 + f6_5_t3;
-    let f6_7_5 = f6_4_t5 + (wd6_t1 - wd6_t3);
-    let n2628 = e6_4 * f6_7_4;
-    let n2630 = e6_5 * f6_7_5;
-    let f6_8_4 = -2.0 * f6_4_t2 - f6_5_t2;
-    let f6_8_5 = wd6_0 + n2680;
-    let n2694 = e6_4 * f6_8_4;
-    let n2696 = e6_5 * f6_8_5;
-    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    let f6_9_0 = n2730 - f6_7_t2 + (wd6_t2 - wd6_t4);
-    let f6_9_4 = f6_5_t4 - wd6_0;
-    let n2749 = e6_4 * f6_9_4;
-    let n2751 = e6_5 * f6_9_5;
-    let f6_10_4 = wd6_4 + n2793;
-    let f6_10_5 = wd6_5 + f6_7_t4;
-    let n2805 = e6_4 * f6_10_4;
-    let n2807 = e6_5 * f6_10_5;
-    let n3585 = a6_4 * f6_4_2;
-    let n3623 = a6_3 * f6_3_2 + (a6_1 * f6_1_2 + a6_2 * f6_2_2);
-    let n3624 = a6_4 * f6_4_0 + a6_5 * f6_5_0;
-    let n3630 = a6_6 * f6_6_0 + a6_7 * f6_7_0;
-    let n3632 = a6_6 * f6_6_2 + a6_7 * f6_7_2;
-    let n3636 = a6_7 * f6_7_3 + n3601;
-    let n3639 = a6_9 * f6_9_0 + a6_10 * f6_10_0;
-    let n3641 = n3614 - a6_9 * f6_7_0;
-    let n3649 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + (a6_9 * f6_9_4 + a6_10 * f6_10_4);
-    let n3650 = a6_7 * f6_7_5 + a6_8 * f6_8_5 + (a6_9 * f6_9_5 + a6_10 * f6_10_5);
-    store(&a[613], f6_1_2);
-    store(&a[618], n2489);
-    store(&a[619], n2498);
-    store(&a[622], f6_4_0);
-    store(&a[624], n2519);
-    store(&a[629], f6_5_0);
-    store(&a[631], f6_6_0);
-    store(&a[637], f6_7_3);
-    store(&a[641], f6_7_2);
-    store(&a[642], n2628);
-    store(&a[643], n2630);
-    store(&a[652], n2694);
-    store(&a[653], n2696);
-    store(&a[655], f6_9_0);
-    store(&a[657], n2749);
-    store(&a[658], n2751);
-    store(&a[664], n2805);
-    store(&a[665], n2807);
-    store(&a[845], n3585);
-    store(&a[851], n3623);
-    store(&a[852], n3624);
-    store(&a[854], n3630);
-    store(&a[855], n3632);
-    store(&a[856], n3636);
-    store(&a[857], n3639);
-    store(&a[858], n3641);
-    store(&a[860], n3649);
-    store(&a[861], n3650);
-}
-/// Task 25 `f_7^1..10+…`: 64 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
-    let a7_2 = load(&a[180]);
-    let a7_3 = load(&a[181]);
-    let a7_5 = load(&a[183]);
-    let a7_6 = load(&a[184]);
-    let a7_7 = load(&a[185]);
-    let a7_10 = load(&a[188]);
-    let w7_0 = load(&a[690]);
-    let w7_t7 = load(&a[693]);
-    let w7_t8 = load(&a[698]);
-    let w7_t9 = load(&a[699]);
-    let w7_5 = load(&a[710]);
-    let w7_2 = load(&a[711]);
-    let f7_1_t1 = load(&a[727]);
-    let f7_1_t2 = load(&a[728]);
-    let f7_1_t3 = load(&a[729]);
-    let f7_1_t4 = load(&a[730]);
-    let f7_1_t5 = load(&a[731]);
-    let f7_1_t6 = load(&a[732]);
-    let f7_1_t7 = load(&a[733]);
-    let f7_1_t8 = load(&a[734]);
-    let f7_1_t10 = load(&a[735]);
-    let n3110 = load(&a[742]);
-    let w7_3 = w7_t8 - w7_t9;
-    let f7_1_t9 = w7_t9 - w7_t8;
-    let f7_1_t11 = w7_2 * f7_1_t2;
-    let f7_1_t12 = w7_t7 * f7_1_t3;
-    let f7_1_t13 = w7_2 * f7_1_t1;
-    let f7_1_t14 = f7_1_t3 * f7_1_t7;
-    let f7_1_t17 = f7_1_t2 * f7_1_t8;
-    let f7_1_t18 = f7_1_t17 + n3110;
-    let f7_1_t19 = f7_1_t3 * f7_1_t9;
-    let f7_1_t21 = f7_1_t1 * f7_1_t10;
-    let f7_1_t23 = w7_0 * f7_1_t3;
-    let f7_2_0 = f7_1_t12 - f7_1_t11;
-    let f7_3_0 = f7_1_t11 - f7_1_t12;
-    let f7_4_t1 = w7_t7 * f7_1_t2;
-    let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t3 = 2.0 * f7_4_t1;
-    let f7_5_t1 = f7_1_t1 * f7_1_t7;
-    let f7_5_t2 = 2.0 * (w7_2 * f7_1_t3);
-    let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
-    let f7_6_0 = -2.0 * f7_4_t1 - f7_5_t2;
-    let f7_6_t3 = 2.0 * f7_1_t13;
-    let n3218 = f7_1_t14 + f7_6_t3;
-    let f7_7_t3 = f7_1_t2 * f7_1_t9;
-    let f7_7_t4 = w7_3 * f7_1_t3;
-    let f7_7_3 = f7_4_t3 - f7_5_t2;
-    let f7_7_t5 = 2.0 * (w7_t7 * f7_1_t4);
-    let f7_7_t6 = f7_1_t21 + w7_3 * f7_1_t2 + f7_7_t5;
-    let f7_7_t7 = 2.0 * (w7_2 * f7_1_t4);
-    let f7_7_t8 = w7_5 * f7_1_t1 + f7_1_t19 + f7_7_t7;
-    let n3285 = f7_1_t23 - f7_1_t14;
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    let f7_8_t4 = 2.0 * (w7_2 * f7_1_t5);
-    let f7_8_t5 = 2.0 * (w7_t7 * f7_1_t6);
-    let n3346 = f7_8_t4 - f7_1_t18 + f7_8_t5 - f7_8_t1;
-    let n3410 = f7_8_t1 + (f7_1_t18 - f7_8_t4 - f7_8_t5);
-    let n3437 = w7_3 * f7_1_t6;
-    let n3452 = f7_1_t6 * f7_1_t9;
-    let f7_10_0 = w7_5 * f7_1_t5 + f7_1_t5 * f7_1_t8;
-    let n3467 = f7_1_t17 - f7_8_t4 - f7_8_t5;
-    let n3472 = f7_1_t21 + f7_7_t5;
-    let n3494 = a7_2 * f7_2_0;
-    let n3497 = a7_3 * f7_3_0;
-    let n3504 = a7_5 * f7_5_1;
-    let n3506 = a7_6 * f7_6_0;
-    let n3511 = a7_7 * f7_7_3;
-    let n3529 = a7_10 * f7_10_0;
-    store(&a[700], w7_3);
-    store(&a[736], f7_1_t11);
-    store(&a[737], f7_1_t12);
-    store(&a[738], f7_1_t13);
-    store(&a[739], f7_1_t14);
-    store(&a[743], f7_1_t19);
-    store(&a[745], f7_1_t23);
-    store(&a[749], f7_2_0);
-    store(&a[752], f7_3_0);
-    store(&a[755], f7_4_t2);
-    store(&a[756], f7_4_t3);
-    store(&a[760], f7_5_t1);
-    store(&a[761], f7_5_t2);
-    store(&a[762], f7_5_1);
-    store(&a[766], f7_6_0);
-    store(&a[769], f7_6_t3);
-    store(&a[770], n3218);
-    store(&a[775], f7_7_t3);
-    store(&a[777], f7_7_t4);
-    store(&a[778], f7_7_3);
-    store(&a[779], f7_7_t6);
-    store(&a[780], f7_7_t7);
-    store(&a[781], f7_7_t8);
-    store(&a[782], n3285);
-    store(&a[788], f7_8_t1);
-    store(&a[792], n3346);
-    store(&a[798], n3410);
-    store(&a[803], n3437);
-    store(&a[804], n3452);
-    store(&a[805], f7_10_0);
-    store(&a[808], n3467);
-    store(&a[809], n3472);
-    store(&a[813], n3494);
-    store(&a[814], n3497);
-    store(&a[815], n3504);
-    store(&a[816], n3506);
-    store(&a[819], n3511);
-    store(&a[823], n3529);
-}
-/// Task 26 `wd_7+f_7^1..2,6..7,9..10+F_7`: 40 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    let a7_1 = load(&a[179]);
-    let a7_2 = load(&a[180]);
-    let a7_10 = load(&a[188]);
-    let qdr7 = load(&a[273]);
-    let wd6_2 = load(&a[592]);
-    let wd6_0 = load(&a[593]);
-    let sin_q7 = load(&a[666]);
-    let X7_00 = load(&a[667]);
-    let X7_t1 = load(&a[668]);
-    let v7_t3 = load(&a[670]);
-    let v7_t4 = load(&a[671]);
-    let v7_t7 = load(&a[674]);
-    let v7_t8 = load(&a[678]);
-    let v7_t9 = load(&a[679]);
-    let v7_4 = load(&a[685]);
-    let w7_0 = load(&a[690]);
-    let w7_t7 = load(&a[693]);
-    let w7_4 = load(&a[706]);
-    let wd7_t4 = load(&a[716]);
-    let wd7_t7 = load(&a[718]);
-    let f7_1_t1 = load(&a[727]);
-    let f7_1_t2 = load(&a[728]);
-    let f7_1_t4 = load(&a[730]);
-    let f7_1_t6 = load(&a[732]);
-    let f7_1_t7 = load(&a[733]);
-    let f7_1_t8 = load(&a[734]);
-    let f7_1_t10 = load(&a[735]);
-    let wd7_t1 = qdr7 * v7_t7;
-    let wd7_t2 = qdr7 * (v7_t4 - v7_t3);
-    let n2997 = qdr7 * v7_4;
-    let n2998 = qdr7 * (v7_t9 - v7_t8);
-    let wd7_t6 = wd6_0 * sin_q7;
-    let wd7_t8 = wd7_t6 + 0.000003673205103346574 * wd7_t7
-        + 0.9999999999932537 * (wd6_2 * X7_00);
-    let n3030 = 0.07599999999948728 * wd7_t4 - 0.09699999999934561 * wd7_t6
-        - wd6_2 * X7_t1;
-    let wd7_1 = wd7_t2 - wd7_t8;
-    let f7_1_t15 = w7_t7 * f7_1_t1;
-    let f7_1_t16 = w7_0 * f7_1_t2;
-    let n3108 = f7_1_t15 + f7_1_t16;
-    let f7_1_t20 = f7_1_t6 * f7_1_t7;
-    let f7_1_2 = f7_1_t15 - f7_1_t16;
-    let f7_2_2 = f7_1_t16 - f7_1_t15;
-    let f7_6_t1 = f7_1_t2 * f7_1_t7;
-    let f7_6_t2 = 2.0 * f7_1_t15;
-    let n3216 = f7_6_t1 + (f7_1_t16 + f7_6_t2);
-    let f7_7_t1 = w7_4 * f7_1_t1;
-    let f7_7_t2 = f7_1_t1 * f7_1_t8;
-    let n3255 = w7_0 * f7_1_t6;
-    let n3287 = wd7_t8 - wd7_t2;
-    let f7_9_t1 = 2.0 * f7_1_t20;
-    let f7_10_2 = w7_4 * f7_1_t4 + f7_1_t4 * f7_1_t10;
-    let n3531 = a7_10 * f7_10_2;
-    let n3537 = a7_1 * f7_1_2 + a7_2 * f7_2_2;
-    store(&a[712], wd7_t1);
-    store(&a[713], n2997);
-    store(&a[714], n2998);
-    store(&a[719], n3030);
-    store(&a[726], wd7_1);
-    store(&a[740], f7_1_t16);
-    store(&a[741], n3108);
-    store(&a[744], f7_1_t20);
-    store(&a[747], f7_1_2);
-    store(&a[750], f7_2_2);
-    store(&a[765], f7_6_t1);
-    store(&a[767], f7_6_t2);
-    store(&a[768], n3216);
-    store(&a[773], f7_7_t1);
-    store(&a[774], f7_7_t2);
-    store(&a[776], n3255);
-    store(&a[783], n3287);
-    store(&a[797], f7_9_t1);
-    store(&a[807], f7_10_2);
-    store(&a[824], n3531);
-    store(&a[827], n3537);
-}
-/// Task 27 `wd_6..7+f_6^1,7..10,7^7..10+F_6..7+…`: 94 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_6 = load(&a[174]);
-    let a6_7 = load(&a[175]);
-    let a6_8 = load(&a[176]);
-    let a6_9 = load(&a[177]);
-    let a6_10 = load(&a[178]);
-    let a7_7 = load(&a[185]);
-    let a7_8 = load(&a[186]);
-    let a7_9 = load(&a[187]);
-    let a7_10 = load(&a[188]);
-    let qdr6 = load(&a[271]);
-    let wd5_5 = load(&a[490]);
-    let wd5_3 = load(&a[494]);
-    let wd5_4 = load(&a[495]);
-    let sin_q6 = load(&a[559]);
-    let X6_00 = load(&a[560]);
-    let v6_4 = load(&a[567]);
-    let w6_4 = load(&a[579]);
-    let w6_5 = load(&a[581]);
-    let wd6_t5 = load(&a[590]);
-    let wd6_5 = load(&a[591]);
-    let wd6_2 = load(&a[592]);
-    let wd6_4 = load(&a[595]);
-    let e6_1 = load(&a[597]);
-    let e6_2 = load(&a[598]);
-    let f6_1_t2 = load(&a[601]);
-    let f6_1_t3 = load(&a[602]);
-    let f6_1_t8 = load(&a[604]);
-    let f6_1_t18 = load(&a[611]);
-    let f6_6_1 = load(&a[632]);
-    let f6_7_t4 = load(&a[638]);
-    let n2655 = load(&a[644]);
-    let f6_8_t2 = load(&a[645]);
-    let f6_8_t3 = load(&a[647]);
-    let sin_q7 = load(&a[666]);
-    let X7_00 = load(&a[667]);
-    let X7_42 = load(&a[669]);
-    let n2997 = load(&a[713]);
-    let n2998 = load(&a[714]);
-    let n3030 = load(&a[719]);
-    let n3042 = load(&a[720]);
-    let n3043 = load(&a[721]);
-    let n3052 = load(&a[722]);
-    let n3056 = load(&a[723]);
-    let f7_1_t19 = load(&a[743]);
-    let f7_1_t20 = load(&a[744]);
-    let f7_7_t2 = load(&a[774]);
-    let n3255 = load(&a[776]);
-    let f7_7_t4 = load(&a[777]);
-    let f7_7_t7 = load(&a[780]);
-    let f7_7_t8 = load(&a[781]);
-    let f7_8_t1 = load(&a[788]);
-    let f7_8_t2 = load(&a[789]);
-    let n3346 = load(&a[792]);
-    let f7_9_t1 = load(&a[797]);
-    let n3410 = load(&a[798]);
-    let n3437 = load(&a[803]);
-    let n3452 = load(&a[804]);
-    let n3467 = load(&a[808]);
-    let n3529 = load(&a[823]);
-    let n3608 = load(&a[848]);
-    let n3612 = load(&a[849]);
-    let n3628 = load(&a[853]);
-    let wd6_3 = qdr6 * v6_4
-        + (wd5_3 * X6_00 - 0.000003673205103346574 * (wd5_4 * sin_q6)
-            + 0.9999999999932537 * (wd5_5 * sin_q6));
-    let f6_1_t16 = f6_1_t2 * f6_1_t8;
-    let f6_1_t17 = w6_4 * f6_1_t3;
-    let f6_7_1 = wd6_t5 + 0.9999999999932537 * wd5_4 - f6_7_t4;
+    let f6_7_1 = n2615 - f6_7_t4;
+    let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_7_t6 - f6_7_t7));
     let f6_8_t1 = w6_5 * f6_1_t2;
+    let f6_8_t2 = f6_1_t3 * f6_1_t9;
     let f6_8_1 = f6_1_t3 * f6_1_t8 + w6_5 * f6_1_t3;
-    let f6_8_2 = n2655 + (f6_8_t3 - (f6_1_t16 + f6_1_t17) - f6_1_t18 - f6_8_t1) - f6_8_t2
-        - wd6_3;
-    let n2688 = e6_1 * f6_8_1;
-    let n2690 = e6_2 * f6_8_2;
+    let f6_8_0 = wd6_5 + (n2669 - w6_1 * f6_1_t4);
+    let f6_8_2 = f6_1_t6 * f6_1_t7
+        + (f6_8_t3 - (f6_1_t16 + f6_1_t17) - f6_1_t18 - f6_8_t1) - f6_8_t2 - wd6_3;
     let f6_9_t1 = 2.0 * f6_1_t18;
+    let f6_9_0 = f6_7_t7 - f6_7_t6 - f6_7_t2 + n2736;
     let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_1_t17 - f6_8_t3 + f6_9_t1));
     let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_9_t1 + (f6_1_t16 - f6_8_t3)));
-    let wd7_3 = n2997
-        + (n3030 + wd6_3 * X7_00 - 0.000003673205103346574 * (wd6_4 * sin_q7)
-            - 0.9999999999932537 * (wd6_5 * sin_q7));
-    let wd7_4 = n2998 + (n3042 - n3043 + wd6_2 * X7_42 - wd6_3 * sin_q7 - n3052 - n3056);
-    let f7_7_2 = wd7_4 + (f7_7_t4 + (f7_7_t2 + (f7_1_t20 + f7_7_t8) - n3255));
-    let f7_8_2 = n3346 - f7_8_t2 - wd7_3;
-    let f7_9_t2 = wd7_4 + (f7_7_t4 + (f7_7_t2 + (f7_7_t8 + f7_9_t1)));
-    let f7_9_1 = wd7_3 + (f7_8_t2 + n3410);
-    let f7_10_1 = n3437 + n3452;
-    let f7_10_3 = wd7_3 + (f7_8_t1 + n3467);
-    let f7_10_4 = wd7_4 + (f7_7_t4 + (f7_9_t1 + (f7_1_t19 + f7_7_t7)));
-    let n3510 = a7_7 * f7_7_2;
-    let n3517 = a7_8 * f7_8_2;
-    let n3532 = a7_10 * f7_10_3;
-    let n3533 = a7_10 * f7_10_4;
-    let n3555 = n3529 - a7_9 * f7_9_t2;
-    let n3556 = a7_9 * f7_9_1 + a7_10 * f7_10_1;
-    let n3600 = a6_8 * f6_8_2;
-    let n3642 = n3608 + a6_10 * f6_10_3;
-    let n3652 = n3628
-        + (a6_8 * f6_8_1 + (a6_6 * f6_6_1 + a6_7 * f6_7_1) + (a6_9 * f6_9_1 - n3612));
-    store(&a[640], f6_7_1);
-    store(&a[649], n2688);
-    store(&a[650], n2690);
-    store(&a[656], f6_9_1);
-    store(&a[663], f6_10_3);
-    store(&a[785], f7_7_2);
-    store(&a[794], f7_8_2);
-    store(&a[799], f7_9_t2);
-    store(&a[800], f7_9_1);
-    store(&a[806], f7_10_1);
-    store(&a[810], f7_10_3);
-    store(&a[811], f7_10_4);
-    store(&a[818], n3510);
-    store(&a[821], n3517);
-    store(&a[825], n3532);
-    store(&a[826], n3533);
-    store(&a[833], n3555);
-    store(&a[834], n3556);
-    store(&a[846], n3600);
-    store(&a[859], n3642);
-    store(&a[863], n3652);
+    let f6_10_4 = wd6_4 + (f6_7_t5 - f6_7_t7);
+    let f6_10_5 = wd6_5 + f6_7_t4;
+    let n3648 = n3604 + a6_7 * f6_7_0 + a6_8 * f6_8_0 + a6_9 * f6_9_0 + a6_10 * f6_10_0;
+    let n3649 = n3587 + n3590 + a6_5 * f6_5_1 + a6_6 * f6_6_1 + a6_7 * f6_7_1
+        + a6_8 * f6_8_1 + a6_9 * f6_9_1 - n3642;
+    let n3650 = n3600 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2 - a6_9 * f6_7_0
+        + a6_10 * f6_10_2;
+    let n3651 = n3625 + a6_9 * f6_6_2 + a6_10 * f6_10_3;
+    store(&a[634], e6_5);
+    store(&a[668], f6_7_1);
+    store(&a[669], f6_7_2);
+    store(&a[672], f6_8_1);
+    store(&a[676], f6_8_0);
+    store(&a[677], f6_8_2);
+    store(&a[682], f6_9_0);
+    store(&a[683], f6_9_1);
+    store(&a[688], f6_10_3);
+    store(&a[689], f6_10_4);
+    store(&a[690], f6_10_5);
+    store(&a[824], n3648);
+    store(&a[825], n3649);
+    store(&a[826], n3650);
+    store(&a[827], n3651);
 }
-/// Task 28 `f_6^1,5,8+adot_6^8+F_6+…`: 26 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_8 = load(&a[106]);
-    let a6_1 = load(&a[169]);
-    let a6_5 = load(&a[173]);
-    let a6_8 = load(&a[176]);
-    let v6_0 = load(&a[561]);
-    let w6_0 = load(&a[571]);
-    let wd6_5 = load(&a[591]);
-    let wd6_0 = load(&a[593]);
-    let n2436 = load(&a[606]);
-    let n2537 = load(&a[628]);
-    let n2670 = load(&a[646]);
-    let n2688 = load(&a[649]);
-    let n2690 = load(&a[650]);
-    let n2692 = load(&a[651]);
-    let n2694 = load(&a[652]);
-    let n2696 = load(&a[653]);
-    let n3575 = load(&a[842]);
-    let n3579 = load(&a[843]);
-    let n3585 = load(&a[845]);
-    let n3600 = load(&a[846]);
-    let n3623 = load(&a[851]);
-    let n3624 = load(&a[852]);
-    let n3630 = load(&a[854]);
-    let n3632 = load(&a[855]);
-    let n3639 = load(&a[857]);
-    let n3641 = load(&a[858]);
-    let e6_0 = v6_0 - w6_0;
-    let f6_1_0 = wd6_0 + n2436;
-    let f6_5_2 = wd6_0 + n2537;
-    let f6_8_0 = wd6_5 + n2670;
-    let adot6_8 = -(p6_8 * (e6_0 * f6_8_0 + n2688 + n2690 + n2692 + n2694 + n2696));
-    let n3651 = n3579 + (a6_1 * f6_1_0 - n3575) + n3624
-        + (a6_8 * f6_8_0 + n3630 + n3639);
-    let n3653 = n3623 + (n3585 + a6_5 * f6_5_2) + (n3600 + n3632 + n3641);
-    store(&a[596], e6_0);
-    store(&a[614], f6_1_0);
-    store(&a[630], f6_5_2);
-    store(&a[862], n3651);
-    store(&a[864], n3653);
-    store(&a[253], adot6_8);
-}
-/// Task 29 `adot_6^1..7,9..10`: 69 operations (estimate).
+/// Task 29 `adot_6^1..10+…`: 96 operations (estimate).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[99]);
     let p6_2 = load(&a[100]);
@@ -2672,61 +2383,81 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     let p6_5 = load(&a[103]);
     let p6_6 = load(&a[104]);
     let p6_7 = load(&a[105]);
+    let p6_8 = load(&a[106]);
     let p6_9 = load(&a[107]);
     let p6_10 = load(&a[108]);
-    let e6_0 = load(&a[596]);
-    let e6_1 = load(&a[597]);
-    let e6_2 = load(&a[598]);
-    let e6_3 = load(&a[599]);
-    let f6_1_1 = load(&a[612]);
-    let f6_1_2 = load(&a[613]);
-    let f6_1_0 = load(&a[614]);
-    let f6_3_0 = load(&a[616]);
-    let f6_2_1 = load(&a[617]);
-    let n2489 = load(&a[618]);
-    let n2498 = load(&a[619]);
-    let f6_4_0 = load(&a[622]);
-    let f6_4_1 = load(&a[623]);
-    let n2519 = load(&a[624]);
-    let f6_5_1 = load(&a[626]);
-    let f6_5_0 = load(&a[629]);
-    let f6_5_2 = load(&a[630]);
-    let f6_6_0 = load(&a[631]);
-    let f6_6_2 = load(&a[633]);
-    let n2558 = load(&a[634]);
-    let f6_7_0 = load(&a[636]);
-    let f6_7_3 = load(&a[637]);
-    let f6_7_1 = load(&a[640]);
-    let f6_7_2 = load(&a[641]);
-    let n2628 = load(&a[642]);
-    let n2630 = load(&a[643]);
-    let f6_9_0 = load(&a[655]);
-    let f6_9_1 = load(&a[656]);
-    let n2749 = load(&a[657]);
-    let n2751 = load(&a[658]);
-    let f6_10_0 = load(&a[659]);
-    let f6_10_t1 = load(&a[660]);
-    let f6_10_2 = load(&a[661]);
-    let f6_10_3 = load(&a[663]);
-    let n2805 = load(&a[664]);
-    let n2807 = load(&a[665]);
+    let v6_0 = load(&a[604]);
+    let v6_1 = load(&a[605]);
+    let v6_3 = load(&a[606]);
+    let v6_2 = load(&a[609]);
+    let w6_0 = load(&a[611]);
+    let w6_1 = load(&a[613]);
+    let w6_3 = load(&a[615]);
+    let w6_2 = load(&a[620]);
+    let e6_4 = load(&a[633]);
+    let e6_5 = load(&a[634]);
+    let f6_1_1 = load(&a[646]);
+    let f6_1_2 = load(&a[647]);
+    let f6_1_0 = load(&a[648]);
+    let f6_3_0 = load(&a[649]);
+    let f6_2_2 = load(&a[650]);
+    let f6_2_1 = load(&a[651]);
+    let f6_3_2 = load(&a[652]);
+    let f6_4_2 = load(&a[653]);
+    let f6_4_0 = load(&a[654]);
+    let f6_4_1 = load(&a[655]);
+    let f6_5_1 = load(&a[658]);
+    let f6_5_0 = load(&a[659]);
+    let f6_5_2 = load(&a[660]);
+    let f6_6_0 = load(&a[661]);
+    let f6_6_1 = load(&a[662]);
+    let f6_6_2 = load(&a[663]);
+    let f6_7_0 = load(&a[664]);
+    let f6_7_3 = load(&a[665]);
+    let f6_7_1 = load(&a[668]);
+    let f6_7_2 = load(&a[669]);
+    let f6_7_4 = load(&a[670]);
+    let f6_7_5 = load(&a[671]);
+    let f6_8_1 = load(&a[672]);
+    let f6_8_4 = load(&a[673]);
+    let f6_8_0 = load(&a[676]);
+    let f6_8_2 = load(&a[677]);
+    let f6_8_3 = load(&a[678]);
+    let f6_8_5 = load(&a[679]);
+    let f6_9_5 = load(&a[680]);
+    let f6_9_0 = load(&a[682]);
+    let f6_9_1 = load(&a[683]);
+    let f6_9_4 = load(&a[684]);
+    let f6_10_0 = load(&a[685]);
+    let f6_10_t1 = load(&a[686]);
+    let f6_10_2 = load(&a[687]);
+    let f6_10_3 = load(&a[688]);
+    let f6_10_4 = load(&a[689]);
+    let f6_10_5 = load(&a[690]);
+    let e6_0 = v6_0 - w6_0;
+    let e6_1 = v6_1 - w6_1;
+    let e6_2 = v6_2 - w6_2;
+    let e6_3 = v6_3 - w6_3;
     let adot6_1_t1 = e6_1 * f6_1_1;
     let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + adot6_1_t1 + e6_2 * f6_1_2));
     let adot6_2_t1 = e6_0 * f6_3_0;
-    let adot6_2 = -(p6_2 * (e6_1 * f6_2_1 - adot6_2_t1 + n2489));
-    let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + n2498));
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + n2519));
+    let adot6_2 = -(p6_2 * (e6_1 * f6_2_1 - adot6_2_t1 + e6_2 * f6_2_2));
+    let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + e6_2 * f6_3_2));
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
     let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
-    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + n2558 + e6_2 * f6_6_2));
+    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
     let adot6_7 = -(p6_7
-        * (e6_0 * f6_7_0 + e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + n2628
-            + n2630));
+        * (e6_0 * f6_7_0 + e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
+            + e6_5 * f6_7_5));
+    let adot6_8 = -(p6_8
+        * (e6_0 * f6_8_0 + e6_1 * f6_8_1 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
+            + e6_5 * f6_8_5));
     let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + e6_3 * f6_6_2 + n2749
-            + n2751));
+        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + e6_3 * f6_6_2 + e6_4 * f6_9_4
+            + e6_5 * f6_9_5));
     let adot6_10 = -(p6_10
-        * (e6_0 * f6_10_0 - e6_1 * f6_10_t1 + e6_2 * f6_10_2 + e6_3 * f6_10_3 + n2805
-            + n2807));
+        * (e6_0 * f6_10_0 - e6_1 * f6_10_t1 + e6_2 * f6_10_2 + e6_3 * f6_10_3
+            + e6_4 * f6_10_4 + e6_5 * f6_10_5));
     store(&a[246], adot6_1);
     store(&a[247], adot6_2);
     store(&a[248], adot6_3);
@@ -2734,11 +2465,95 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[250], adot6_5);
     store(&a[251], adot6_6);
     store(&a[252], adot6_7);
+    store(&a[253], adot6_8);
     store(&a[254], adot6_9);
     store(&a[255], adot6_10);
 }
-/// Task 30 `wd_7+f_7^1..10+F_7`: 97 operations (estimate).
+/// Task 30 `w_7+f_7^1,7..10+…`: 83 operations (estimate).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_8 = load(&a[186]);
+    let a7_9 = load(&a[187]);
+    let a7_10 = load(&a[188]);
+    let w6_0 = load(&a[611]);
+    let w6_1 = load(&a[613]);
+    let w6_4 = load(&a[617]);
+    let w6_5 = load(&a[619]);
+    let w6_2 = load(&a[620]);
+    let v7_t7 = load(&a[700]);
+    let v7_4 = load(&a[705]);
+    let w7_0 = load(&a[710]);
+    let w7_t7 = load(&a[712]);
+    let w7_3 = load(&a[715]);
+    let w7_4 = load(&a[719]);
+    let w7_2 = load(&a[721]);
+    let f7_1_t1 = load(&a[736]);
+    let f7_1_t2 = load(&a[737]);
+    let f7_1_t3 = load(&a[738]);
+    let f7_1_t4 = load(&a[739]);
+    let f7_1_t6 = load(&a[740]);
+    let f7_1_t7 = load(&a[741]);
+    let f7_1_t9 = load(&a[742]);
+    let f7_1_t10 = load(&a[743]);
+    let w7_t12 = 0.0000002791635878543396 * w6_1 - 0.0000003563008950246177 * w6_0
+        + 0.07599999999948728 * w6_2 + 0.9999999999932537 * w6_4;
+    let w7_t13 = 0.000003673205103346574 * w6_5;
+    let w7_5 = w7_t12 - w7_t13;
+    let e7_1 = w7_t7 - v7_t7;
+    let f7_1_t5 = 0.5 * v7_4;
+    let f7_1_t8 = w7_t13 - w7_t12;
+    let f7_1_t17 = f7_1_t2 * f7_1_t8;
+    let f7_1_t18 = f7_1_t17 + w7_4 * f7_1_t3;
+    let f7_1_t19 = f7_1_t3 * f7_1_t9;
+    let f7_1_t20 = f7_1_t6 * f7_1_t7;
+    let f7_1_t21 = f7_1_t1 * f7_1_t10;
+    let f7_1_t22 = w7_0 * f7_1_t5;
+    let f7_7_t1 = w7_4 * f7_1_t1;
+    let f7_7_t2 = f7_1_t1 * f7_1_t8;
+    let f7_7_t3 = f7_1_t2 * f7_1_t9;
+    let f7_7_t4 = w7_3 * f7_1_t3;
+    let f7_7_t5 = 2.0 * (w7_t7 * f7_1_t4);
+    let f7_7_t6 = f7_1_t21 + w7_3 * f7_1_t2 + f7_7_t5;
+    let n3276 = f7_1_t5 * f7_1_t7 - (f7_7_t1 + (f7_1_t22 + f7_7_t6)) - f7_7_t3;
+    let f7_7_t7 = 2.0 * (w7_2 * f7_1_t4);
+    let f7_7_t8 = w7_5 * f7_1_t1 + f7_1_t19 + f7_7_t7;
+    let n3282 = f7_7_t4 + (f7_7_t2 + (f7_1_t20 + f7_7_t8) - w7_0 * f7_1_t6);
+    let f7_8_t1 = w7_5 * f7_1_t2;
+    let f7_8_t2 = f7_1_t3 * f7_1_t10;
+    let f7_9_2 = w7_0 * f7_1_t4 + f7_1_t4 * f7_1_t7;
+    let f7_8_t3 = 2.0 * f7_1_t22;
+    let n3339 = f7_7_t3 + (f7_7_t1 + (f7_7_t6 + f7_8_t3));
+    let f7_8_t4 = 2.0 * (w7_2 * f7_1_t5);
+    let f7_8_t5 = 2.0 * (w7_t7 * f7_1_t6);
+    let n3347 = f7_8_t4 - f7_1_t18 + f7_8_t5 - f7_8_t1 - f7_8_t2;
+    let f7_9_t1 = 2.0 * f7_1_t20;
+    let n3406 = f7_7_t4 + (f7_7_t2 + (f7_7_t8 + f7_9_t1));
+    let n3411 = f7_8_t2 + (f7_8_t1 + (f7_1_t18 - f7_8_t4 - f7_8_t5));
+    let f7_10_0 = w7_5 * f7_1_t5 + f7_1_t5 * f7_1_t8;
+    let n3468 = f7_8_t1 + (f7_1_t17 - f7_8_t4 - f7_8_t5);
+    let n3471 = f7_7_t4 + (f7_9_t1 + (f7_1_t19 + f7_7_t7));
+    let n3474 = f7_7_t1 + (f7_8_t3 + (f7_1_t21 + f7_7_t5));
+    let n3532 = a7_8 * f7_9_2;
+    let n3548 = a7_9 * f7_9_2;
+    let n3558 = a7_10 * f7_10_0;
+    store(&a[720], w7_5);
+    store(&a[735], e7_1);
+    store(&a[770], n3276);
+    store(&a[771], n3282);
+    store(&a[777], f7_9_2);
+    store(&a[779], n3339);
+    store(&a[780], n3347);
+    store(&a[785], n3406);
+    store(&a[786], n3411);
+    store(&a[793], f7_10_0);
+    store(&a[796], n3468);
+    store(&a[797], n3471);
+    store(&a[798], n3474);
+    store(&a[809], n3532);
+    store(&a[810], n3548);
+    store(&a[813], n3558);
+}
+/// Task 31 `f_7^1..9+F_7+…`: 86 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let a7_1 = load(&a[179]);
     let a7_2 = load(&a[180]);
     let a7_3 = load(&a[181]);
@@ -2748,308 +2563,311 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let a7_7 = load(&a[185]);
     let a7_8 = load(&a[186]);
     let a7_9 = load(&a[187]);
-    let a7_10 = load(&a[188]);
-    let wd6_2 = load(&a[592]);
-    let wd6_0 = load(&a[593]);
-    let wd6_1 = load(&a[594]);
-    let wd6_4 = load(&a[595]);
-    let sin_q7 = load(&a[666]);
-    let w7_0 = load(&a[690]);
-    let wd7_t1 = load(&a[712]);
-    let wd7_t3 = load(&a[715]);
-    let n3002 = load(&a[717]);
-    let wd7_t10 = load(&a[724]);
-    let wd7_2 = load(&a[725]);
-    let wd7_1 = load(&a[726]);
-    let f7_1_t4 = load(&a[730]);
-    let f7_1_t5 = load(&a[731]);
-    let f7_1_t7 = load(&a[733]);
-    let f7_1_t11 = load(&a[736]);
-    let f7_1_t12 = load(&a[737]);
-    let f7_1_t13 = load(&a[738]);
-    let f7_1_t14 = load(&a[739]);
-    let f7_1_t16 = load(&a[740]);
-    let n3108 = load(&a[741]);
-    let f7_1_t23 = load(&a[745]);
-    let f7_4_t2 = load(&a[755]);
-    let f7_4_t3 = load(&a[756]);
-    let f7_5_t1 = load(&a[760]);
-    let f7_5_t2 = load(&a[761]);
-    let f7_6_t1 = load(&a[765]);
-    let n3216 = load(&a[768]);
-    let n3218 = load(&a[770]);
-    let f7_7_t1 = load(&a[773]);
-    let f7_7_t3 = load(&a[775]);
-    let f7_7_t6 = load(&a[779]);
-    let n3472 = load(&a[809]);
-    let n3494 = load(&a[813]);
-    let n3497 = load(&a[814]);
-    let n3504 = load(&a[815]);
-    let n3531 = load(&a[824]);
-    let n3537 = load(&a[827]);
-    let wd7_t5 = wd7_t3 - n3002 - 0.9999999999932537 * (wd6_2 * sin_q7);
-    let wd7_t9 = 0.0000002791635878543396 * wd6_1 - 0.0000003563008950246177 * wd6_0
-        + 0.07599999999948728 * wd6_2 + 0.9999999999932537 * wd6_4;
-    let wd7_5 = wd7_t9 - wd7_t10;
+    let qdr7 = load(&a[275]);
+    let wd6_2 = load(&a[628]);
+    let X7_00 = load(&a[692]);
+    let w7_0 = load(&a[710]);
+    let w7_t7 = load(&a[712]);
+    let w7_2 = load(&a[721]);
+    let n2990 = load(&a[722]);
+    let wd7_t1 = load(&a[723]);
+    let wd7_t5 = load(&a[724]);
+    let wd7_t6 = load(&a[725]);
+    let n3012 = load(&a[727]);
+    let wd7_2 = load(&a[732]);
+    let f7_1_t1 = load(&a[736]);
+    let f7_1_t2 = load(&a[737]);
+    let f7_1_t3 = load(&a[738]);
+    let f7_1_t7 = load(&a[741]);
+    let f7_1_t13 = load(&a[744]);
+    let f7_1_t14 = load(&a[745]);
+    let n3105 = load(&a[746]);
+    let f7_1_t23 = load(&a[749]);
+    let n3492 = load(&a[802]);
+    let n3501 = load(&a[803]);
+    let wd7_t2 = qdr7 * n2990;
+    let wd7_t8 = wd7_t6 + n3012 + 0.9999999999932537 * (wd6_2 * X7_00);
     let wd7_0 = wd7_t5 - wd7_t1;
-    let f7_1_t22 = w7_0 * f7_1_t5;
-    let f7_1_1 = f7_1_t13 + f7_1_t23;
+    let wd7_1 = wd7_t2 - wd7_t8;
+    let f7_1_t11 = w7_2 * f7_1_t2;
+    let f7_1_t12 = w7_t7 * f7_1_t3;
+    let f7_1_t15 = w7_t7 * f7_1_t1;
+    let f7_1_t16 = w7_0 * f7_1_t2;
     let f7_1_0 = wd7_0 - (f7_1_t11 + f7_1_t12);
-    let f7_2_1 = wd7_1 + (f7_1_t13 + f7_1_t14);
-    let f7_3_1 = f7_1_t14 - f7_1_t13;
-    let f7_3_2 = wd7_2 + n3108;
+    let f7_2_0 = f7_1_t12 - f7_1_t11;
+    let f7_2_1 = wd7_1 + n3105;
+    let f7_3_0 = f7_1_t11 - f7_1_t12;
+    let f7_4_t1 = w7_t7 * f7_1_t2;
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    let f7_4_t3 = 2.0 * f7_4_t1;
     let f7_4_2 = f7_4_t3 + 2.0 * f7_4_t2;
     let f7_4_0 = wd7_1 + (f7_1_t14 - f7_1_t23);
     let f7_4_1 = wd7_0 - 2.0 * f7_1_t12;
+    let f7_5_t1 = f7_1_t1 * f7_1_t7;
+    let f7_5_t2 = 2.0 * (w7_2 * f7_1_t3);
+    let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
     let f7_5_t3 = 2.0 * f7_1_t11;
     let f7_5_0 = wd7_2 + 2.0 * f7_1_t16;
     let f7_5_2 = wd7_0 - f7_5_t3;
-    let f7_6_1 = wd7_2 + n3216;
-    let f7_6_2 = wd7_1 + (f7_1_t23 + n3218);
-    let f7_7_1 = f7_1_t5 * f7_1_t7 - (f7_7_t1 + (f7_1_t22 + f7_7_t6)) - f7_7_t3
-        + (wd7_t10 - wd7_t9);
+    let f7_6_t1 = f7_1_t2 * f7_1_t7;
+    let f7_6_0 = -2.0 * f7_4_t1 - f7_5_t2;
+    let f7_6_t2 = 2.0 * f7_1_t15;
+    let f7_6_t3 = 2.0 * f7_1_t13;
+    let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t16 + f7_6_t2));
+    let f7_6_2 = wd7_1 + (f7_1_t23 + (f7_1_t14 + f7_6_t3));
+    let f7_7_3 = f7_4_t3 - f7_5_t2;
     let f7_7_4 = wd7_2 + (f7_1_t16 - f7_6_t1);
-    let f7_9_2 = w7_0 * f7_1_t4 + f7_1_t4 * f7_1_t7;
+    let f7_7_5 = f7_1_t23 - f7_1_t14 + (wd7_t8 - wd7_t2);
     let f7_8_4 = f7_5_t1 - (f7_4_t2 + f7_5_t2);
-    let f7_8_t3 = 2.0 * f7_1_t22;
-    let f7_8_0 = wd7_5 + (f7_7_t3 + (f7_7_t1 + (f7_7_t6 + f7_8_t3)));
     let f7_9_5 = f7_5_t1 + (f7_4_t3 - f7_4_t2);
+    let f7_9_3 = wd7_1 + f7_6_t3;
     let f7_9_4 = f7_5_t3 + (wd7_t1 - wd7_t5);
-    let f7_10_5 = wd7_5 + (f7_7_t1 + (f7_8_t3 + n3472));
-    let n3508 = a7_6 * f7_6_2;
-    let n3514 = a7_8 * f7_8_0;
-    let n3527 = a7_9 * f7_9_4;
-    let n3544 = n3497 + (a7_1 * f7_1_0 + n3494) + (a7_4 * f7_4_0 + a7_5 * f7_5_0);
-    let n3545 = a7_3 * f7_3_1 + (a7_1 * f7_1_1 + a7_2 * f7_2_1)
-        + (a7_4 * f7_4_1 + n3504);
-    let n3546 = a7_3 * f7_3_2 + n3537 + (a7_4 * f7_4_2 + a7_5 * f7_5_2);
-    let n3550 = a7_6 * f7_6_1 + a7_7 * f7_7_1 - a7_8 * f7_9_2;
-    let n3553 = a7_7 * f7_7_4 + a7_8 * f7_8_4;
-    let n3557 = a7_9 * f7_9_2 + n3531;
-    let n3560 = a7_9 * f7_9_5 + a7_10 * f7_10_5;
-    store(&a[746], f7_1_1);
-    store(&a[748], f7_1_0);
-    store(&a[751], f7_2_1);
-    store(&a[753], f7_3_1);
-    store(&a[754], f7_3_2);
-    store(&a[757], f7_4_2);
-    store(&a[758], f7_4_0);
-    store(&a[759], f7_4_1);
+    let n3508 = a7_4 * f7_4_2;
+    let n3514 = a7_5 * f7_5_2;
+    let n3520 = a7_6 * f7_6_2;
+    let n3521 = a7_1 * f7_1_0 + a7_2 * f7_2_0 + a7_3 * f7_3_0 + a7_4 * f7_4_0
+        + a7_5 * f7_5_0 + a7_6 * f7_6_0;
+    let n3522 = n3492 + a7_2 * f7_2_1 + n3501 + a7_4 * f7_4_1 + a7_5 * f7_5_1
+        + a7_6 * f7_6_1;
+    let n3556 = a7_7 * f7_7_4 + a7_8 * f7_8_4 + a7_9 * f7_9_4;
+    store(&a[747], f7_1_t15);
+    store(&a[748], f7_1_t16);
+    store(&a[752], f7_1_0);
+    store(&a[753], f7_2_0);
+    store(&a[755], f7_2_1);
+    store(&a[756], f7_3_0);
+    store(&a[759], f7_4_2);
+    store(&a[760], f7_4_0);
+    store(&a[761], f7_4_1);
+    store(&a[762], f7_5_1);
     store(&a[763], f7_5_0);
     store(&a[764], f7_5_2);
-    store(&a[771], f7_6_1);
-    store(&a[772], f7_6_2);
-    store(&a[784], f7_7_1);
-    store(&a[786], f7_7_4);
-    store(&a[790], f7_9_2);
-    store(&a[791], f7_8_4);
-    store(&a[793], f7_8_0);
-    store(&a[796], f7_9_5);
-    store(&a[802], f7_9_4);
-    store(&a[812], f7_10_5);
-    store(&a[817], n3508);
-    store(&a[820], n3514);
-    store(&a[822], n3527);
-    store(&a[828], n3544);
-    store(&a[829], n3545);
-    store(&a[830], n3546);
-    store(&a[831], n3550);
-    store(&a[832], n3553);
-    store(&a[835], n3557);
-    store(&a[836], n3560);
+    store(&a[765], f7_6_0);
+    store(&a[766], f7_6_t2);
+    store(&a[767], f7_6_1);
+    store(&a[768], f7_6_2);
+    store(&a[769], f7_7_3);
+    store(&a[775], f7_7_4);
+    store(&a[776], f7_7_5);
+    store(&a[778], f7_8_4);
+    store(&a[784], f7_9_5);
+    store(&a[789], f7_9_3);
+    store(&a[790], f7_9_4);
+    store(&a[804], n3508);
+    store(&a[805], n3514);
+    store(&a[806], n3520);
+    store(&a[807], n3521);
+    store(&a[808], n3522);
+    store(&a[812], n3556);
 }
-/// Task 31 `F_6..7+…`: 23 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 32 `f_7^1..3,7..8,10+F_6..7+…`: 40 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    let kd7 = load(&a[48]);
+    let a7_1 = load(&a[179]);
+    let a7_2 = load(&a[180]);
+    let a7_3 = load(&a[181]);
     let a7_7 = load(&a[185]);
     let a7_8 = load(&a[186]);
-    let sin_q7 = load(&a[666]);
-    let X7_00 = load(&a[667]);
-    let f7_4_1 = load(&a[759]);
-    let n3285 = load(&a[782]);
-    let n3287 = load(&a[783]);
-    let n3506 = load(&a[816]);
-    let n3514 = load(&a[820]);
-    let n3544 = load(&a[828]);
-    let n3545 = load(&a[829]);
-    let n3550 = load(&a[831]);
-    let n3555 = load(&a[833]);
-    let n3556 = load(&a[834]);
-    let n3560 = load(&a[836]);
-    let f7_7_5 = n3285 + n3287;
-    let F7_5 = a7_7 * f7_7_5 + a7_8 * f7_4_1 + n3560;
-    let F7_0 = n3544 + (n3506 + n3514 + n3555);
-    let F7_1 = n3545 + (n3550 + n3556);
-    let n3667 = 0.0000003563008950246177 * F7_5;
-    let F6_t3 = sin_q7 * F7_0;
-    let F6_t4 = X7_00 * F7_1;
-    let n3674 = -0.000003673205103346574 * F6_t3 - 0.000003673205103346574 * F6_t4;
-    let n3681 = 0.0000002791635878543396 * F7_5;
-    let n3686 = -0.9999999999932537 * F6_t3 - 0.9999999999932537 * F6_t4;
-    let n3695 = 0.07599999999948728 * F7_5;
-    let n3705 = 0.9999999999932537 * F7_5;
-    let n3712 = 0.000003673205103346574 * F7_5;
-    store(&a[787], f7_7_5);
-    store(&a[837], F7_0);
-    store(&a[838], F7_1);
-    store(&a[867], n3667);
-    store(&a[868], n3674);
-    store(&a[869], n3681);
-    store(&a[870], n3686);
-    store(&a[871], n3695);
-    store(&a[872], n3705);
-    store(&a[873], n3712);
-}
-/// Task 32 `F_4..7+…`: 64 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let a7_8 = load(&a[186]);
     let a7_9 = load(&a[187]);
-    let sin_q5 = load(&a[436]);
-    let X5_32 = load(&a[439]);
-    let sin_q6 = load(&a[559]);
-    let X6_00 = load(&a[560]);
-    let sin_q7 = load(&a[666]);
-    let X7_00 = load(&a[667]);
-    let X7_t1 = load(&a[668]);
-    let X7_42 = load(&a[669]);
-    let wd7_2 = load(&a[725]);
-    let wd7_1 = load(&a[726]);
-    let f7_6_t2 = load(&a[767]);
-    let f7_6_t3 = load(&a[769]);
-    let n3508 = load(&a[817]);
-    let n3510 = load(&a[818]);
-    let n3511 = load(&a[819]);
-    let n3517 = load(&a[821]);
-    let n3527 = load(&a[822]);
-    let n3532 = load(&a[825]);
-    let n3533 = load(&a[826]);
-    let n3546 = load(&a[830]);
-    let n3553 = load(&a[832]);
-    let n3557 = load(&a[835]);
-    let n3570 = load(&a[840]);
-    let n3636 = load(&a[856]);
-    let n3642 = load(&a[859]);
-    let n3649 = load(&a[860]);
-    let n3650 = load(&a[861]);
-    let n3653 = load(&a[864]);
-    let n3686 = load(&a[870]);
-    let n3695 = load(&a[871]);
-    let n3705 = load(&a[872]);
-    let n3712 = load(&a[873]);
-    let n3720 = load(&a[875]);
-    let n3791 = load(&a[890]);
-    let n3793 = load(&a[892]);
+    let a7_10 = load(&a[188]);
+    let s7 = load(&a[276]);
+    let sin_q7 = load(&a[691]);
+    let X7_00 = load(&a[692]);
+    let X7_t1 = load(&a[693]);
+    let wd7_2 = load(&a[732]);
+    let wd7_3 = load(&a[733]);
+    let wd7_4 = load(&a[734]);
+    let f7_1_t15 = load(&a[747]);
+    let f7_1_t16 = load(&a[748]);
+    let f7_6_t2 = load(&a[766]);
+    let f7_7_3 = load(&a[769]);
+    let n3282 = load(&a[771]);
+    let n3347 = load(&a[780]);
+    let f7_9_3 = load(&a[789]);
+    let n3468 = load(&a[796]);
+    let n3508 = load(&a[804]);
+    let n3514 = load(&a[805]);
+    let n3520 = load(&a[806]);
+    let n3548 = load(&a[810]);
+    let n3560 = load(&a[814]);
+    let f7_1_2 = f7_1_t15 - f7_1_t16;
+    let f7_2_2 = f7_1_t16 - f7_1_t15;
+    let f7_3_2 = wd7_2 + (f7_1_t15 + f7_1_t16);
+    let f7_7_2 = wd7_4 + n3282;
+    let f7_8_2 = n3347 - wd7_3;
     let f7_8_t6 = wd7_2 + f7_6_t2;
-    let f7_9_3 = wd7_1 + f7_6_t3;
-    let F7_3 = n3511 - a7_8 * f7_8_t6 + (a7_9 * f7_9_3 + n3532);
-    let F7_4 = n3553 + (n3527 + n3533);
-    let F7_2 = n3546 + (n3517 + (n3508 + n3510) + n3557);
-    let tau7 = F7_2 - n3570;
+    let f7_10_3 = wd7_3 + n3468;
+    let F7_2 = a7_1 * f7_1_2 + a7_2 * f7_2_2 + a7_3 * f7_3_2 + n3508 + n3514 + n3520
+        + a7_7 * f7_7_2 + a7_8 * f7_8_2 + n3548 + n3560;
+    let F7_3 = a7_7 * f7_7_3 - a7_8 * f7_8_t6 + a7_9 * f7_9_3 + a7_10 * f7_10_3;
+    let tau7 = F7_2 - kd7 * s7;
     let F6_t1 = sin_q7 * F7_3;
-    let F6_t2 = X7_00 * F7_4;
-    let F6_2 = n3653
-        + (n3686 - 0.000003673205103346574 * F7_2 - X7_t1 * F7_3 + X7_42 * F7_4 + n3695);
-    let F6_3 = n3636 + n3642 + (X7_00 * F7_3 - sin_q7 * F7_4);
-    let F6_4 = n3649
-        + (-0.000003673205103346574 * F6_t1 - 0.000003673205103346574 * F6_t2 + n3705);
-    let F6_5 = n3650
-        + (-0.9999999999932537 * F6_t1 - 0.9999999999932537 * F6_t2 - n3712);
-    let tau6 = F6_2 - n3720;
-    let n3808 = 0.9999999999932537 * F6_2;
-    let n3814 = 0.000003673205103346574 * F6_2;
-    let F5_t3 = sin_q6 * F6_3;
-    let F5_t4 = X6_00 * F6_4;
-    let n3825 = -0.000003673205103346574 * F5_t3 - 0.000003673205103346574 * F5_t4;
-    let F5_3 = n3791 + (X6_00 * F6_3 - sin_q6 * F6_4);
-    let F5_5 = n3793
-        + (0.9999999999932537 * F5_t3 + 0.9999999999932537 * F5_t4
-            - 0.000003673205103346574 * F6_5);
-    let F4_t1 = sin_q5 * F5_3;
-    let n3926 = 0.34249999999768943 * F4_t1;
-    let n3932 = 0.0000012580727478962017 * F5_5;
-    let n3944 = 0.07749999999947717 * F4_t1;
-    let n3949 = 0.00000028467339550935945 * F5_5;
-    let n3957 = X5_32 * F5_3;
-    let n3963 = 0.07749999999947717 * F5_5;
-    store(&a[795], f7_8_t6);
-    store(&a[801], f7_9_3);
-    store(&a[839], F7_2);
-    store(&a[865], F6_t1);
-    store(&a[866], F6_t2);
-    store(&a[874], F6_5);
-    store(&a[895], n3808);
-    store(&a[896], n3814);
-    store(&a[897], n3825);
-    store(&a[898], F5_3);
-    store(&a[899], F5_5);
-    store(&a[912], F4_t1);
-    store(&a[913], n3926);
-    store(&a[916], n3932);
-    store(&a[917], n3944);
-    store(&a[920], n3949);
-    store(&a[921], n3957);
-    store(&a[924], n3963);
-    store(&a[194], tau6);
+    let n3660 = 0.09699999999934561 * F6_t1;
+    let n3675 = 0.9999999999932537 * F7_2;
+    let n3677 = 0.07599999999948728 * F6_t1;
+    let n3688 = 0.000003673205103346574 * F7_2;
+    let n3690 = X7_t1 * F7_3;
+    let n3697 = X7_00 * F7_3;
+    let n3701 = -0.000003673205103346574 * F6_t1;
+    let n3707 = -0.9999999999932537 * F6_t1;
+    store(&a[751], f7_1_2);
+    store(&a[754], f7_2_2);
+    store(&a[758], f7_3_2);
+    store(&a[774], f7_7_2);
+    store(&a[782], f7_8_2);
+    store(&a[783], f7_8_t6);
+    store(&a[799], f7_10_3);
+    store(&a[829], n3660);
+    store(&a[834], n3675);
+    store(&a[835], n3677);
+    store(&a[839], n3688);
+    store(&a[840], n3690);
+    store(&a[843], n3697);
+    store(&a[845], n3701);
+    store(&a[846], n3707);
     store(&a[195], tau7);
 }
-/// Task 33 `F_4..6+…`: 56 operations (estimate).
+/// Task 33 `f_7^7..10+F_6..7`: 39 operations (estimate).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_7 = load(&a[185]);
+    let a7_8 = load(&a[186]);
+    let a7_9 = load(&a[187]);
+    let a7_10 = load(&a[188]);
+    let sin_q7 = load(&a[691]);
+    let X7_00 = load(&a[692]);
+    let X7_42 = load(&a[694]);
+    let wd7_5 = load(&a[731]);
+    let wd7_3 = load(&a[733]);
+    let wd7_4 = load(&a[734]);
+    let f7_4_1 = load(&a[761]);
+    let n3276 = load(&a[770]);
+    let n3286 = load(&a[772]);
+    let f7_7_5 = load(&a[776]);
+    let n3339 = load(&a[779]);
+    let f7_9_5 = load(&a[784]);
+    let n3406 = load(&a[785]);
+    let n3411 = load(&a[786]);
+    let n3437 = load(&a[791]);
+    let n3452 = load(&a[792]);
+    let n3471 = load(&a[797]);
+    let n3474 = load(&a[798]);
+    let n3521 = load(&a[807]);
+    let n3522 = load(&a[808]);
+    let n3532 = load(&a[809]);
+    let n3556 = load(&a[812]);
+    let f7_7_1 = n3276 + n3286;
+    let f7_8_0 = wd7_5 + n3339;
+    let f7_9_t2 = wd7_4 + n3406;
+    let f7_9_1 = wd7_3 + n3411;
+    let f7_10_1 = n3437 + n3452;
+    let f7_10_4 = wd7_4 + n3471;
+    let f7_10_5 = wd7_5 + n3474;
+    let n3552 = n3521 + a7_8 * f7_8_0 - a7_9 * f7_9_t2;
+    let F7_1 = n3522 + a7_7 * f7_7_1 - n3532 + a7_9 * f7_9_1 + a7_10 * f7_10_1;
+    let F7_4 = n3556 + a7_10 * f7_10_4;
+    let F7_5 = a7_7 * f7_7_5 + a7_8 * f7_4_1 + a7_9 * f7_9_5 + a7_10 * f7_10_5;
+    let n3655 = sin_q7 * F7_1;
+    let F6_t2 = X7_00 * F7_4;
+    let n3664 = 0.09699999999934561 * F6_t2;
+    let n3667 = 0.0000003563008950246177 * F7_5;
+    let F6_t4 = X7_00 * F7_1;
+    let n3673 = 0.000003673205103346574 * F6_t4;
+    let n3679 = 0.07599999999948728 * F6_t2;
+    let n3681 = 0.0000002791635878543396 * F7_5;
+    let n3685 = 0.9999999999932537 * F6_t4;
+    let n3693 = X7_42 * F7_4;
+    let n3695 = 0.07599999999948728 * F7_5;
+    let n3698 = sin_q7 * F7_4;
+    store(&a[773], f7_7_1);
+    store(&a[781], f7_8_0);
+    store(&a[787], f7_9_t2);
+    store(&a[788], f7_9_1);
+    store(&a[794], f7_10_1);
+    store(&a[800], f7_10_4);
+    store(&a[801], f7_10_5);
+    store(&a[811], n3552);
+    store(&a[815], F7_5);
+    store(&a[828], n3655);
+    store(&a[830], F6_t2);
+    store(&a[831], n3664);
+    store(&a[832], n3667);
+    store(&a[833], n3673);
+    store(&a[836], n3679);
+    store(&a[837], n3681);
+    store(&a[838], n3685);
+    store(&a[841], n3693);
+    store(&a[842], n3695);
+    store(&a[844], n3698);
+}
+/// Task 34 `F_4..7+…`: 60 operations (estimate).
+pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[11]);
     let kd5 = load(&a[46]);
-    let qdr5 = load(&a[270]);
-    let sin_q5 = load(&a[436]);
-    let X5_00 = load(&a[437]);
-    let sin_q6 = load(&a[559]);
-    let X6_00 = load(&a[560]);
-    let sin_q7 = load(&a[666]);
-    let X7_00 = load(&a[667]);
-    let F7_0 = load(&a[837]);
-    let F7_1 = load(&a[838]);
-    let F7_2 = load(&a[839]);
-    let n3651 = load(&a[862]);
-    let n3652 = load(&a[863]);
-    let F6_t1 = load(&a[865]);
-    let F6_t2 = load(&a[866]);
-    let n3667 = load(&a[867]);
-    let n3674 = load(&a[868]);
-    let n3681 = load(&a[869]);
-    let n3754 = load(&a[884]);
-    let n3774 = load(&a[887]);
-    let n3777 = load(&a[888]);
-    let n3794 = load(&a[893]);
-    let n3796 = load(&a[894]);
-    let n3808 = load(&a[895]);
-    let n3814 = load(&a[896]);
-    let n3926 = load(&a[913]);
-    let n3944 = load(&a[917]);
-    let n3957 = load(&a[921]);
+    let kd6 = load(&a[47]);
+    let qdr5 = load(&a[272]);
+    let s6 = load(&a[274]);
+    let sin_q5 = load(&a[483]);
+    let X5_00 = load(&a[484]);
+    let sin_q6 = load(&a[602]);
+    let X6_00 = load(&a[603]);
+    let sin_q7 = load(&a[691]);
+    let X7_00 = load(&a[692]);
+    let n3552 = load(&a[811]);
+    let n3558 = load(&a[813]);
+    let n3648 = load(&a[824]);
+    let n3649 = load(&a[825]);
+    let n3650 = load(&a[826]);
+    let n3655 = load(&a[828]);
+    let n3660 = load(&a[829]);
+    let n3664 = load(&a[831]);
+    let n3667 = load(&a[832]);
+    let n3673 = load(&a[833]);
+    let n3675 = load(&a[834]);
+    let n3677 = load(&a[835]);
+    let n3679 = load(&a[836]);
+    let n3681 = load(&a[837]);
+    let n3685 = load(&a[838]);
+    let n3688 = load(&a[839]);
+    let n3690 = load(&a[840]);
+    let n3693 = load(&a[841]);
+    let n3695 = load(&a[842]);
+    let n3784 = load(&a[851]);
+    let n3785 = load(&a[852]);
+    let n3793 = load(&a[853]);
     let s5 = qd5 - qdr5;
-    let F6_0 = n3651
-        + (X7_00 * F7_0 - sin_q7 * F7_1 - 0.09699999999934561 * F6_t1
-            - 0.09699999999934561 * F6_t2 - n3667);
-    let F6_1 = n3652
-        + (n3674 + 0.9999999999932537 * F7_2 + 0.07599999999948728 * F6_t1
-            + 0.07599999999948728 * F6_t2 + n3681);
+    let F7_0 = n3552 + n3558;
+    let F6_t3 = sin_q7 * F7_0;
+    let F6_0 = n3648 + (X7_00 * F7_0 - n3655 - n3660 - n3664 - n3667);
+    let F6_1 = n3649
+        + (-0.000003673205103346574 * F6_t3 - n3673 + n3675 + n3677 + n3679 + n3681);
+    let F6_2 = n3650
+        + (-0.9999999999932537 * F6_t3 - n3685 - n3688 - n3690 + n3693 + n3695);
+    let tau6 = F6_2 - kd6 * s6;
     let F5_t1 = sin_q6 * F6_0;
     let F5_t2 = X6_00 * F6_1;
-    let F5_0 = n3794 + (X6_00 * F6_0 - sin_q6 * F6_1);
-    let F5_1 = n3774 + (n3754 + n3777)
-        + (-0.000003673205103346574 * F5_t1 - 0.000003673205103346574 * F5_t2 - n3808);
-    let F5_2 = n3796 + (0.9999999999932537 * F5_t1 + 0.9999999999932537 * F5_t2 - n3814);
+    let F5_0 = n3793 + (X6_00 * F6_0 - sin_q6 * F6_1);
+    let F5_1 = n3784
+        + (-0.000003673205103346574 * F5_t1 - 0.000003673205103346574 * F5_t2
+            - 0.9999999999932537 * F6_2);
+    let F5_2 = n3785
+        + (0.9999999999932537 * F5_t1 + 0.9999999999932537 * F5_t2
+            - 0.000003673205103346574 * F6_2);
     let tau5 = F5_2 - kd5 * s5;
-    let n3927 = X5_00 * F5_0 - sin_q5 * F5_1 - n3926;
+    let n3923 = X5_00 * F5_0 - sin_q5 * F5_1;
     let F4_t3 = sin_q5 * F5_0;
     let F4_t4 = X5_00 * F5_1;
-    let n3945 = -0.000003673205103346574 * F4_t3 - 0.000003673205103346574 * F4_t4
-        - 0.9999999999932537 * F5_2 - n3944;
-    let n3958 = 0.9999999999932537 * F4_t3 + 0.9999999999932537 * F4_t4
-        - 0.000003673205103346574 * F5_2 + n3957;
-    store(&a[914], n3927);
-    store(&a[918], n3945);
-    store(&a[922], n3958);
+    let n3942 = -0.000003673205103346574 * F4_t3 - 0.000003673205103346574 * F4_t4
+        - 0.9999999999932537 * F5_2;
+    let n3956 = 0.9999999999932537 * F4_t3 + 0.9999999999932537 * F4_t4
+        - 0.000003673205103346574 * F5_2;
+    store(&a[866], n3923);
+    store(&a[870], n3942);
+    store(&a[874], n3956);
     store(&a[193], tau5);
+    store(&a[194], tau6);
 }
-/// Task 34 `adot_7^1..10+…`: 98 operations (estimate).
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 35 `adot_7^1..10+…`: 97 operations (estimate).
+pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let p7_1 = load(&a[109]);
     let p7_2 = load(&a[110]);
     let p7_3 = load(&a[111]);
@@ -3060,59 +2878,57 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let p7_8 = load(&a[116]);
     let p7_9 = load(&a[117]);
     let p7_10 = load(&a[118]);
-    let v7_0 = load(&a[672]);
-    let v7_t7 = load(&a[674]);
-    let v7_3 = load(&a[680]);
-    let v7_4 = load(&a[685]);
-    let v7_5 = load(&a[686]);
-    let v7_2 = load(&a[687]);
-    let w7_0 = load(&a[690]);
-    let w7_t7 = load(&a[693]);
-    let w7_3 = load(&a[700]);
-    let w7_4 = load(&a[706]);
-    let w7_5 = load(&a[710]);
-    let w7_2 = load(&a[711]);
-    let f7_1_1 = load(&a[746]);
-    let f7_1_2 = load(&a[747]);
-    let f7_1_0 = load(&a[748]);
-    let f7_2_0 = load(&a[749]);
-    let f7_2_2 = load(&a[750]);
-    let f7_2_1 = load(&a[751]);
-    let f7_3_0 = load(&a[752]);
-    let f7_3_1 = load(&a[753]);
-    let f7_3_2 = load(&a[754]);
-    let f7_4_2 = load(&a[757]);
-    let f7_4_0 = load(&a[758]);
-    let f7_4_1 = load(&a[759]);
+    let v7_0 = load(&a[697]);
+    let v7_3 = load(&a[704]);
+    let v7_4 = load(&a[705]);
+    let v7_5 = load(&a[707]);
+    let v7_2 = load(&a[708]);
+    let w7_0 = load(&a[710]);
+    let w7_3 = load(&a[715]);
+    let w7_4 = load(&a[719]);
+    let w7_5 = load(&a[720]);
+    let w7_2 = load(&a[721]);
+    let e7_1 = load(&a[735]);
+    let f7_1_1 = load(&a[750]);
+    let f7_1_2 = load(&a[751]);
+    let f7_1_0 = load(&a[752]);
+    let f7_2_0 = load(&a[753]);
+    let f7_2_2 = load(&a[754]);
+    let f7_2_1 = load(&a[755]);
+    let f7_3_0 = load(&a[756]);
+    let f7_3_1 = load(&a[757]);
+    let f7_3_2 = load(&a[758]);
+    let f7_4_2 = load(&a[759]);
+    let f7_4_0 = load(&a[760]);
+    let f7_4_1 = load(&a[761]);
     let f7_5_1 = load(&a[762]);
     let f7_5_0 = load(&a[763]);
     let f7_5_2 = load(&a[764]);
-    let f7_6_0 = load(&a[766]);
-    let f7_6_1 = load(&a[771]);
-    let f7_6_2 = load(&a[772]);
-    let f7_7_3 = load(&a[778]);
-    let f7_7_1 = load(&a[784]);
-    let f7_7_2 = load(&a[785]);
-    let f7_7_4 = load(&a[786]);
-    let f7_7_5 = load(&a[787]);
-    let f7_9_2 = load(&a[790]);
-    let f7_8_4 = load(&a[791]);
-    let f7_8_0 = load(&a[793]);
-    let f7_8_2 = load(&a[794]);
-    let f7_8_t6 = load(&a[795]);
-    let f7_9_5 = load(&a[796]);
-    let f7_9_t2 = load(&a[799]);
-    let f7_9_1 = load(&a[800]);
-    let f7_9_3 = load(&a[801]);
-    let f7_9_4 = load(&a[802]);
-    let f7_10_0 = load(&a[805]);
-    let f7_10_1 = load(&a[806]);
-    let f7_10_2 = load(&a[807]);
-    let f7_10_3 = load(&a[810]);
-    let f7_10_4 = load(&a[811]);
-    let f7_10_5 = load(&a[812]);
+    let f7_6_0 = load(&a[765]);
+    let f7_6_1 = load(&a[767]);
+    let f7_6_2 = load(&a[768]);
+    let f7_7_3 = load(&a[769]);
+    let f7_7_1 = load(&a[773]);
+    let f7_7_2 = load(&a[774]);
+    let f7_7_4 = load(&a[775]);
+    let f7_7_5 = load(&a[776]);
+    let f7_9_2 = load(&a[777]);
+    let f7_8_4 = load(&a[778]);
+    let f7_8_0 = load(&a[781]);
+    let f7_8_2 = load(&a[782]);
+    let f7_8_t6 = load(&a[783]);
+    let f7_9_5 = load(&a[784]);
+    let f7_9_t2 = load(&a[787]);
+    let f7_9_1 = load(&a[788]);
+    let f7_9_3 = load(&a[789]);
+    let f7_9_4 = load(&a[790]);
+    let f7_10_0 = load(&a[793]);
+    let f7_10_1 = load(&a[794]);
+    let f7_10_2 = load(&a[795]);
+    let f7_10_3 = load(&a[799]);
+    let f7_10_4 = load(&a[800]);
+    let f7_10_5 = load(&a[801]);
     let e7_0 = v7_0 - w7_0;
-    let e7_1 = w7_t7 - v7_t7;
     let e7_2 = v7_2 - w7_2;
     let e7_3 = v7_3 - w7_3;
     let e7_4 = v7_4 - w7_4;
@@ -3146,182 +2962,167 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[264], adot7_9);
     store(&a[265], adot7_10);
 }
-/// Task 35 `F_2..5`: 56 operations (estimate).
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q3 = load(&a[294]);
-    let X3_00 = load(&a[295]);
-    let sin_q4 = load(&a[355]);
-    let X4_00 = load(&a[356]);
-    let sin_q5 = load(&a[436]);
-    let X5_00 = load(&a[437]);
-    let X5_t1 = load(&a[438]);
-    let F6_5 = load(&a[874]);
-    let n3792 = load(&a[891]);
-    let n3825 = load(&a[897]);
-    let F5_3 = load(&a[898]);
-    let F5_5 = load(&a[899]);
-    let n3914 = load(&a[907]);
-    let n3915 = load(&a[908]);
-    let n3916 = load(&a[909]);
-    let F4_t1 = load(&a[912]);
-    let n4055 = load(&a[930]);
-    let n4056 = load(&a[931]);
-    let n4057 = load(&a[932]);
-    let F5_4 = n3792 + (n3825 - 0.9999999999932537 * F6_5);
+/// Task 36 `F_4..6`: 60 operations (estimate).
+pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_9 = load(&a[177]);
+    let a6_10 = load(&a[178]);
+    let sin_q5 = load(&a[483]);
+    let X5_00 = load(&a[484]);
+    let X5_t1 = load(&a[489]);
+    let X5_32 = load(&a[490]);
+    let sin_q6 = load(&a[602]);
+    let X6_00 = load(&a[603]);
+    let f6_9_5 = load(&a[680]);
+    let f6_10_4 = load(&a[689]);
+    let f6_10_5 = load(&a[690]);
+    let F7_5 = load(&a[815]);
+    let n3627 = load(&a[821]);
+    let n3639 = load(&a[822]);
+    let n3651 = load(&a[827]);
+    let F6_t2 = load(&a[830]);
+    let n3697 = load(&a[843]);
+    let n3698 = load(&a[844]);
+    let n3701 = load(&a[845]);
+    let n3707 = load(&a[846]);
+    let n3794 = load(&a[854]);
+    let n3795 = load(&a[855]);
+    let n3796 = load(&a[856]);
+    let F6_3 = n3651 + (n3697 - n3698);
+    let F6_4 = n3639 + a6_10 * f6_10_4
+        + (n3701 - 0.000003673205103346574 * F6_t2 + 0.9999999999932537 * F7_5);
+    let F6_5 = n3627 + a6_9 * f6_9_5 + a6_10 * f6_10_5
+        + (n3707 - 0.9999999999932537 * F6_t2 - 0.000003673205103346574 * F7_5);
+    let F5_t3 = sin_q6 * F6_3;
+    let F5_t4 = X6_00 * F6_4;
+    let F5_3 = n3794 + (X6_00 * F6_3 - sin_q6 * F6_4);
+    let F5_4 = n3795
+        + (-0.000003673205103346574 * F5_t3 - 0.000003673205103346574 * F5_t4
+            - 0.9999999999932537 * F6_5);
+    let F5_5 = n3796
+        + (0.9999999999932537 * F5_t3 + 0.9999999999932537 * F5_t4
+            - 0.000003673205103346574 * F6_5);
+    let F4_t1 = sin_q5 * F5_3;
+    let n3926 = 0.34249999999768943 * F4_t1;
     let F4_t2 = X5_00 * F5_4;
     let n3930 = 0.34249999999768943 * F4_t2;
+    let n3932 = 0.0000012580727478962017 * F5_5;
+    let n3944 = 0.07749999999947717 * F4_t1;
     let n3947 = 0.07749999999947717 * F4_t2;
+    let n3949 = 0.00000028467339550935945 * F5_5;
+    let n3957 = X5_32 * F5_3;
     let n3959 = X5_t1 * F5_4;
-    let F4_3 = n3914 + (X5_00 * F5_3 - sin_q5 * F5_4);
-    let F4_4 = n3915
-        + (-0.000003673205103346574 * F4_t1 - 0.000003673205103346574 * F4_t2
-            - 0.9999999999932537 * F5_5);
-    let F4_5 = n3916
-        + (0.9999999999932537 * F4_t1 + 0.9999999999932537 * F4_t2
-            - 0.000003673205103346574 * F5_5);
-    let F3_t3 = sin_q4 * F4_3;
-    let n4076 = 0.052499999999645816 * F3_t3;
-    let F3_t4 = X4_00 * F4_4;
-    let n4080 = 0.052499999999645816 * F3_t4;
-    let n4082 = 0.00000019284326792569511 * F4_5;
-    let n4091 = 0.00000019284326792569511 * F3_t3;
-    let n4094 = 0.00000019284326792569511 * F3_t4;
-    let n4097 = 0.052499999999645816 * F4_5;
-    let F3_3 = n4055 + (X4_00 * F4_3 - sin_q4 * F4_4);
-    let F3_4 = n4056
-        + (-0.000003673205103346574 * F3_t3 - 0.000003673205103346574 * F3_t4
-            - 0.9999999999932537 * F4_5);
-    let F3_5 = n4057
-        + (0.9999999999932537 * F3_t3 + 0.9999999999932537 * F3_t4
-            - 0.000003673205103346574 * F4_5);
-    let n4208 = 0.29299999999802334 * (sin_q3 * F3_3);
-    let n4212 = 0.29299999999802334 * (X3_00 * F3_4);
-    let n4214 = 0.000001076249095280546 * F3_5;
-    let n4232 = 0.293 * (X3_00 * F3_3);
-    let n4236 = 0.293 * (sin_q3 * F3_4);
-    store(&a[915], n3930);
-    store(&a[919], n3947);
-    store(&a[923], n3959);
-    store(&a[936], n4076);
-    store(&a[937], n4080);
-    store(&a[938], n4082);
-    store(&a[939], n4091);
-    store(&a[940], n4094);
-    store(&a[941], n4097);
-    store(&a[948], n4208);
-    store(&a[949], n4212);
-    store(&a[950], n4214);
-    store(&a[951], n4232);
-    store(&a[952], n4236);
+    let n3963 = 0.07749999999947717 * F5_5;
+    let n3968 = X5_00 * F5_3 - sin_q5 * F5_4;
+    let n3975 = -0.000003673205103346574 * F4_t1 - 0.000003673205103346574 * F4_t2
+        - 0.9999999999932537 * F5_5;
+    let n3981 = 0.9999999999932537 * F4_t1 + 0.9999999999932537 * F4_t2
+        - 0.000003673205103346574 * F5_5;
+    store(&a[867], n3926);
+    store(&a[868], n3930);
+    store(&a[869], n3932);
+    store(&a[871], n3944);
+    store(&a[872], n3947);
+    store(&a[873], n3949);
+    store(&a[875], n3957);
+    store(&a[876], n3959);
+    store(&a[877], n3963);
+    store(&a[878], n3968);
+    store(&a[879], n3975);
+    store(&a[880], n3981);
 }
-/// Task 36 `F_2`: 26 operations (estimate).
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_1 = load(&a[129]);
-    let a2_3 = load(&a[131]);
-    let a2_4 = load(&a[132]);
-    let a2_5 = load(&a[133]);
-    let a2_6 = load(&a[134]);
-    let a2_7 = load(&a[135]);
-    let a2_8 = load(&a[136]);
-    let a2_9 = load(&a[137]);
-    let sin_q2 = load(&a[274]);
-    let X2_00 = load(&a[275]);
-    let f2_1_0 = load(&a[287]);
-    let f2_3_0 = load(&a[288]);
-    let f2_4_2 = load(&a[289]);
-    let f2_4_0 = load(&a[290]);
-    let f2_5_2 = load(&a[291]);
-    let f2_6_0 = load(&a[292]);
-    let f2_6_2 = load(&a[293]);
-    let n4127 = load(&a[942]);
-    let n4136 = load(&a[943]);
-    let n4171 = load(&a[944]);
-    let n4199 = a2_3 * f2_3_0 + (a2_1 * f2_1_0 + n4127) + (a2_4 * f2_4_0 + n4136)
-        + (9.809999999933819 * (a2_9 * X2_00)
-            + (a2_6 * f2_6_0 - 0.00003603414206382989 * a2_8));
-    let n4201 = n4171 + (a2_4 * f2_4_2 + a2_5 * f2_5_2)
-        + (9.809999999933819 * (a2_8 * sin_q2)
-            + (a2_6 * f2_6_2 - 9.809999999933819 * (a2_7 * X2_00)));
-    store(&a[945], n4199);
-    store(&a[947], n4201);
-}
-/// Task 37 `F_1..4+…`: 73 operations (estimate).
+/// Task 37 `F_1..4+…`: 111 operations (estimate).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[8]);
-    let qd3 = load(&a[9]);
+    let kd1 = load(&a[42]);
     let kd2 = load(&a[43]);
-    let kd3 = load(&a[44]);
-    let qdr2 = load(&a[267]);
-    let qdr3 = load(&a[268]);
-    let sin_q2 = load(&a[274]);
-    let X2_00 = load(&a[275]);
-    let sin_q3 = load(&a[294]);
-    let X3_00 = load(&a[295]);
-    let sin_q4 = load(&a[355]);
-    let X4_00 = load(&a[356]);
-    let n3896 = load(&a[903]);
-    let n3912 = load(&a[906]);
-    let n3917 = load(&a[910]);
-    let n3919 = load(&a[911]);
-    let n3927 = load(&a[914]);
-    let n3930 = load(&a[915]);
-    let n3932 = load(&a[916]);
-    let n3945 = load(&a[918]);
-    let n3947 = load(&a[919]);
-    let n3949 = load(&a[920]);
-    let n3958 = load(&a[922]);
-    let n3959 = load(&a[923]);
-    let n3963 = load(&a[924]);
-    let n3988 = load(&a[925]);
-    let n4058 = load(&a[933]);
-    let n4059 = load(&a[934]);
-    let n4060 = load(&a[935]);
-    let n4076 = load(&a[936]);
-    let n4080 = load(&a[937]);
-    let n4082 = load(&a[938]);
-    let n4091 = load(&a[939]);
-    let n4094 = load(&a[940]);
-    let n4097 = load(&a[941]);
-    let n4199 = load(&a[945]);
-    let n4200 = load(&a[946]);
-    let n4201 = load(&a[947]);
-    let n4208 = load(&a[948]);
-    let n4212 = load(&a[949]);
-    let n4214 = load(&a[950]);
-    let n4232 = load(&a[951]);
-    let n4236 = load(&a[952]);
-    let n4261 = load(&a[953]);
-    let n4325 = load(&a[954]);
+    let a1_3 = load(&a[121]);
+    let qddr1 = load(&a[267]);
+    let s1 = load(&a[268]);
+    let qdr2 = load(&a[269]);
+    let sin_q2 = load(&a[277]);
+    let X2_00 = load(&a[278]);
+    let sin_q3 = load(&a[300]);
+    let X3_00 = load(&a[301]);
+    let sin_q4 = load(&a[365]);
+    let X4_00 = load(&a[366]);
+    let n3904 = load(&a[860]);
+    let n3915 = load(&a[861]);
+    let n3916 = load(&a[862]);
+    let n3917 = load(&a[863]);
+    let n3918 = load(&a[864]);
+    let n3919 = load(&a[865]);
+    let n3923 = load(&a[866]);
+    let n3926 = load(&a[867]);
+    let n3930 = load(&a[868]);
+    let n3932 = load(&a[869]);
+    let n3942 = load(&a[870]);
+    let n3944 = load(&a[871]);
+    let n3947 = load(&a[872]);
+    let n3949 = load(&a[873]);
+    let n3956 = load(&a[874]);
+    let n3957 = load(&a[875]);
+    let n3959 = load(&a[876]);
+    let n3963 = load(&a[877]);
+    let n3968 = load(&a[878]);
+    let n3975 = load(&a[879]);
+    let n3981 = load(&a[880]);
+    let n3988 = load(&a[881]);
+    let n4048 = load(&a[885]);
+    let n4049 = load(&a[886]);
+    let n4057 = load(&a[888]);
+    let n4058 = load(&a[889]);
+    let n4059 = load(&a[890]);
+    let n4060 = load(&a[891]);
+    let n4122 = load(&a[892]);
+    let n4174 = load(&a[893]);
+    let n4185 = load(&a[894]);
+    let n4187 = load(&a[895]);
     let s2 = qd2 - qdr2;
-    let s3 = qd3 - qdr3;
-    let F4_0 = n3917 + (n3927 - n3930 + n3932);
-    let F4_1 = n3896 + n3912 + (n3945 - n3947 + n3949);
-    let F4_2 = n3919 + (n3958 - n3959 - n3963);
+    let F4_0 = n3904 + (n3923 - n3926 - n3930 + n3932);
+    let F4_1 = n3915 + (n3942 - n3944 - n3947 + n3949);
+    let F4_2 = n3916 + (n3956 + n3957 - n3959 - n3963);
+    let F4_3 = n3917 + n3968;
+    let F4_4 = n3918 + n3975;
+    let F4_5 = n3919 + n3981;
     let tau4 = F4_2 - n3988;
     let F3_t1 = sin_q4 * F4_0;
     let F3_t2 = X4_00 * F4_1;
-    let F3_0 = n4058 + (X4_00 * F4_0 - sin_q4 * F4_1);
-    let F3_1 = n4059
+    let F3_t3 = sin_q4 * F4_3;
+    let F3_t4 = X4_00 * F4_4;
+    let F3_0 = n4048 + (X4_00 * F4_0 - sin_q4 * F4_1);
+    let F3_1 = n4049
         + (-0.000003673205103346574 * F3_t1 - 0.000003673205103346574 * F3_t2
-            - 0.9999999999932537 * F4_2 - n4076 - n4080 + n4082);
-    let F3_2 = n4060
+            - 0.9999999999932537 * F4_2 - 0.052499999999645816 * F3_t3
+            - 0.052499999999645816 * F3_t4 + 0.00000019284326792569511 * F4_5);
+    let F3_2 = n4057
         + (0.9999999999932537 * F3_t1 + 0.9999999999932537 * F3_t2
-            - 0.000003673205103346574 * F4_2 - n4091 - n4094 - n4097);
-    let tau3 = F3_2 - kd3 * s3;
+            - 0.000003673205103346574 * F4_2 - 0.00000019284326792569511 * F3_t3
+            - 0.00000019284326792569511 * F3_t4 - 0.052499999999645816 * F4_5);
+    let F3_3 = n4058 + (X4_00 * F4_3 - sin_q4 * F4_4);
+    let F3_4 = n4059
+        + (-0.000003673205103346574 * F3_t3 - 0.000003673205103346574 * F3_t4
+            - 0.9999999999932537 * F4_5);
+    let F3_5 = n4060
+        + (0.9999999999932537 * F3_t3 + 0.9999999999932537 * F3_t4
+            - 0.000003673205103346574 * F4_5);
+    let tau3 = F3_2 - n4122;
     let F2_t1 = sin_q3 * F3_0;
     let F2_t2 = X3_00 * F3_1;
-    let F2_0 = n4199 + (X3_00 * F3_0 - sin_q3 * F3_1 - n4208 - n4212 + n4214);
-    let F2_1 = n4200
+    let F2_0 = n4185
+        + (X3_00 * F3_0 - sin_q3 * F3_1 - 0.29299999999802334 * (sin_q3 * F3_3)
+            - 0.29299999999802334 * (X3_00 * F3_4) + 0.000001076249095280546 * F3_5);
+    let F2_1 = n4187
         + (-0.000003673205103346574 * F2_t1 - 0.000003673205103346574 * F2_t2
             - 0.9999999999932537 * F3_2);
-    let F2_2 = n4201
+    let F2_2 = n4174
         + (0.9999999999932537 * F2_t1 + 0.9999999999932537 * F2_t2
-            - 0.000003673205103346574 * F3_2 + n4232 - n4236);
+            - 0.000003673205103346574 * F3_2 + 0.293 * (X3_00 * F3_3)
+            - 0.293 * (sin_q3 * F3_4));
     let tau2 = F2_2 - kd2 * s2;
-    let F1_2 = n4261
+    let F1_2 = a1_3 * qddr1
         + (-0.9999999999932537 * (sin_q2 * F2_0) - 0.9999999999932537 * (X2_00 * F2_1)
             - 0.000003673205103346574 * F2_2);
-    let tau1 = F1_2 - n4325;
+    let tau1 = F1_2 - kd1 * s1;
     store(&a[189], tau1);
     store(&a[190], tau2);
     store(&a[191], tau3);
@@ -3333,302 +3134,246 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "xarm7",
     preset: "coarse",
     grain_tasks: 38,
-    op_critical_path: 87,
+    op_critical_path: 97,
     dof: 7,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "X_2..4+v_2..4+w_2..3+…",
-            cost: 101,
+            name: "X_2..4+v_2..4+…",
+            cost: 77,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_1..3+wd_2..3+…",
-            cost: 71,
-            preds: &[(0, 8)],
+            name: "wd_2..4+…",
+            cost: 68,
+            preds: &[(0, 10)],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_5",
-            cost: 22,
-            preds: &[],
+            name: "w_2..4+v_3..4+…",
+            cost: 69,
+            preds: &[(0, 15)],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_3..5+w_4..5+…",
-            cost: 58,
-            preds: &[(0, 13), (2, 3)],
+            name: "v_3..5+w_3..4+X_5+…",
+            cost: 67,
+            preds: &[(0, 12)],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_3..5+w_3..5+…",
-            cost: 58,
-            preds: &[(0, 19), (2, 4)],
+            name: "v_4..5+X_5..6+…",
+            cost: 43,
+            preds: &[(0, 2), (2, 3), (3, 10)],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_3..6+…",
-            cost: 100,
-            preds: &[(0, 4), (1, 6), (2, 2), (3, 4), (4, 2)],
+            name: "e_2..3+w_4..5+…",
+            cost: 27,
+            preds: &[(0, 2), (2, 5), (3, 5)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_5+w_5..6+X_6",
-            cost: 25,
-            preds: &[(2, 1), (3, 2), (4, 1)],
+            name: "f_2^1..6+adot_2^1..6+F_2+…",
+            cost: 138,
+            preds: &[(0, 8), (1, 3), (2, 1), (5, 2)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_5..7+w_5..7+X_7+…",
-            cost: 115,
-            preds: &[(2, 1), (3, 8), (4, 4), (6, 5)],
+            name: "adot_2^2,5..9",
+            cost: 33,
+            preds: &[(0, 2), (5, 1), (6, 9)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1,7,4^1+w_4+…",
-            cost: 25,
-            preds: &[(0, 5), (3, 3), (4, 9)],
+            name: "wd_3..4+v_4..5+…",
+            cost: 47,
+            preds: &[(0, 4), (1, 4), (2, 9), (3, 8)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_2^1..6+adot_2^1..9+F_2+…",
-            cost: 147,
-            preds: &[(0, 10), (1, 3), (8, 1)],
+            name: "wd_3..5+…",
+            cost: 85,
+            preds: &[(0, 2), (1, 7), (2, 3), (3, 4), (4, 4), (8, 13)],
             run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..9+adot_3^1..8+F_3+…",
+            name: "f_3^1..2,4..10+adot_3^1..2,4..10+…",
             cost: 147,
-            preds: &[(0, 6), (1, 2), (3, 3), (4, 3), (5, 3), (8, 4)],
+            preds: &[(0, 1), (1, 2), (2, 5), (3, 5), (5, 1), (8, 4), (9, 2)],
             run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1,7..10+adot_3^7..10+F_3+…",
-            cost: 94,
-            preds: &[(0, 3), (1, 1), (3, 1), (4, 3), (5, 3), (8, 3), (10, 25)],
+            name: "adot_3^1..3,7..10+F_3+…",
+            cost: 99,
+            preds: &[(1, 2), (5, 1), (8, 1), (10, 37)],
             run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_4..6+w_4..7+…",
-            cost: 115,
-            preds: &[(0, 5), (2, 3), (3, 13), (4, 12), (6, 3), (8, 3)],
+            name: "w_4..6",
+            cost: 56,
+            preds: &[(2, 4), (3, 2), (4, 5), (5, 4), (8, 1)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_4..6+v_6..7+…",
-            cost: 28,
-            preds: &[(5, 4), (7, 6), (12, 7)],
+            name: "f_4^1..10+F_4+…",
+            cost: 147,
+            preds: &[(2, 5), (3, 2), (4, 2), (5, 3), (8, 4), (9, 5), (12, 1)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_7+w_7+…",
-            cost: 30,
-            preds: &[(7, 11), (12, 2)],
+            name: "adot_4^2..4,7..10+f_4^4,6..10+F_4",
+            cost: 123,
+            preds: &[(3, 1), (5, 1), (8, 1), (9, 8), (13, 37)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_7+w_7+f_7^1,8+…",
-            cost: 44,
-            preds: &[(7, 17), (12, 3), (13, 6), (14, 4)],
+            name: "adot_4^1,4,6..7,9",
+            cost: 28,
+            preds: &[(13, 9), (14, 9)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..2,4..10+F_4+…",
-            cost: 146,
-            preds: &[(3, 5), (4, 4), (5, 5), (8, 3), (12, 4), (13, 2)],
+            name: "v_5..7+X_7+…",
+            cost: 61,
+            preds: &[(2, 2), (3, 2), (4, 7)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..8,10+adot_4^1..10+F_4",
-            cost: 147,
-            preds: &[(5, 4), (8, 1), (12, 3), (16, 41)],
+            name: "qdr_6..7+w_6+f_6^1,5+v_7+…",
+            cost: 30,
+            preds: &[(4, 2), (12, 3), (16, 4)],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "wd_5..7+…",
-            cost: 67,
-            preds: &[(2, 4), (5, 9), (6, 3), (7, 6), (12, 3), (13, 3)],
+            cost: 36,
+            preds: &[(4, 2), (9, 6), (16, 6), (17, 1)],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..5,7..10+F_5+…",
-            cost: 60,
-            preds: &[(5, 1), (6, 1), (7, 7), (12, 6)],
+            name: "v_5..6+w_5..7+…",
+            cost: 66,
+            preds: &[(3, 3), (4, 9), (5, 1), (8, 5), (12, 4), (16, 2)],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..2,4..10+adot_5^1..2,4..10+F_5+…",
-            cost: 147,
-            preds: &[(5, 3), (6, 1), (7, 4), (12, 2), (13, 1), (18, 6), (19, 36)],
+            name: "f_5^1..2,4..10+F_5+…",
+            cost: 80,
+            preds: &[(5, 1), (9, 3), (12, 6), (16, 4), (18, 2), (19, 4)],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_5^1..10+F_5+…",
-            cost: 71,
-            preds: &[(12, 2), (18, 1), (19, 10), (20, 26)],
+            name: "f_6^1..10+F_6",
+            cost: 106,
+            preds: &[(12, 3), (17, 10), (18, 5), (19, 4)],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..2,5,7..10+…",
-            cost: 70,
-            preds: &[(7, 9), (12, 7), (13, 2)],
+            name: "v_7+w_7+f_7^1+…",
+            cost: 36,
+            preds: &[(12, 1), (16, 5), (17, 4)],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^2,4..6,8+wd_7+F_6+…",
-            cost: 35,
-            preds: &[(7, 6), (12, 2), (15, 1), (18, 2), (22, 6)],
+            name: "wd_5..7+f_6^1..2,4,6,8..9+…",
+            cost: 71,
+            preds: &[(4, 3), (9, 8), (16, 3), (17, 5), (18, 5), (19, 5), (22, 1)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..10+adot_6^2..4,7..10+F_6+…",
-            cost: 84,
-            preds: &[(7, 3), (12, 2), (13, 2), (15, 1), (18, 7), (22, 15), (23, 6)],
+            name: "f_5^1..10+F_5+…",
+            cost: 120,
+            preds: &[(9, 2), (12, 3), (16, 4), (18, 3), (19, 2), (20, 29), (23, 2)],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^1..10+…",
-            cost: 64,
-            preds: &[(7, 2), (13, 1), (14, 5), (15, 8)],
+            name: "adot_5^1..7,9..10+…",
+            cost: 76,
+            preds: &[(12, 1), (16, 2), (19, 2), (20, 11), (24, 20)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_7+f_7^1..2,6..7,9..10+F_7",
-            cost: 40,
-            preds: &[(7, 8), (13, 2), (14, 4), (15, 7), (18, 3)],
+            name: "v_7+w_7+f_7^1,3,10+…",
+            cost: 71,
+            preds: &[(12, 1), (16, 8), (17, 4), (19, 7), (22, 7)],
             run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_6..7+f_6^1,7..10,7^7..10+F_6..7+…",
-            cost: 94,
-            preds: &[
-                (6, 2),
-                (7, 5),
-                (12, 2),
-                (13, 1),
-                (15, 2),
-                (18, 10),
-                (22, 9),
-                (23, 4),
-                (25, 11),
-                (26, 7),
-            ],
+            name: "wd_6..7+…",
+            cost: 33,
+            preds: &[(9, 1), (16, 2), (17, 1), (23, 8), (26, 3)],
             run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1,5,8+adot_6^8+F_6+…",
-            cost: 26,
-            preds: &[(7, 2), (18, 2), (22, 5), (23, 1), (24, 9), (27, 3)],
+            name: "f_6^1,7..10+F_6+…",
+            cost: 81,
+            preds: &[(12, 1), (17, 7), (19, 3), (21, 13), (23, 5), (27, 4)],
             run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_6^1..7,9..10",
-            cost: 69,
-            preds: &[(22, 7), (23, 7), (24, 16), (27, 3), (28, 3)],
+            name: "adot_6^1..10+…",
+            cost: 96,
+            preds: &[(16, 3), (17, 3), (19, 3), (21, 24), (23, 4), (28, 11)],
             run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_7+f_7^1..10+F_7",
-            cost: 97,
-            preds: &[(7, 1), (14, 2), (15, 3), (18, 6), (23, 1), (25, 16), (26, 9)],
+            name: "w_7+f_7^1,7..10+…",
+            cost: 83,
+            preds: &[(12, 1), (17, 3), (19, 1), (22, 5), (26, 10)],
             run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_6..7+…",
-            cost: 23,
-            preds: &[(7, 2), (25, 2), (26, 1), (27, 2), (30, 6)],
+            name: "f_7^1..9+F_7+…",
+            cost: 86,
+            preds: &[(16, 1), (17, 1), (18, 3), (22, 11), (23, 2), (26, 4)],
             run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_4..7+…",
-            cost: 64,
-            preds: &[
-                (2, 2),
-                (6, 2),
-                (7, 5),
-                (14, 1),
-                (20, 2),
-                (23, 1),
-                (24, 3),
-                (25, 2),
-                (26, 2),
-                (27, 5),
-                (28, 1),
-                (30, 5),
-                (31, 4),
-            ],
+            name: "f_7^1..3,7..8,10+F_6..7+…",
+            cost: 40,
+            preds: &[(16, 3), (17, 1), (23, 1), (26, 1), (27, 2), (30, 4), (31, 8)],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_4..6+…",
-            cost: 56,
-            preds: &[
-                (2, 2),
-                (6, 3),
-                (7, 2),
-                (20, 4),
-                (21, 1),
-                (27, 1),
-                (28, 1),
-                (31, 5),
-                (32, 8),
-            ],
+            name: "f_7^7..10+F_6..7",
+            cost: 39,
+            preds: &[(16, 2), (22, 1), (26, 2), (27, 4), (30, 7), (31, 6)],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_7^1..10+…",
-            cost: 98,
+            name: "F_4..7+…",
+            cost: 60,
             preds: &[
-                (7, 2),
-                (13, 1),
-                (14, 3),
-                (15, 5),
-                (25, 7),
-                (26, 3),
-                (27, 7),
-                (30, 20),
-                (31, 1),
-                (32, 2),
+                (3, 2),
+                (4, 3),
+                (16, 2),
+                (17, 1),
+                (24, 3),
+                (28, 3),
+                (30, 1),
+                (32, 5),
+                (33, 10),
             ],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_2..5",
-            cost: 56,
-            preds: &[
-                (0, 4),
-                (2, 3),
-                (10, 1),
-                (11, 2),
-                (16, 1),
-                (17, 2),
-                (21, 1),
-                (32, 5),
-            ],
+            name: "adot_7^1..10+…",
+            cost: 97,
+            preds: &[(22, 5), (26, 7), (30, 4), (31, 20), (32, 7), (33, 7)],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_2",
-            cost: 26,
-            preds: &[(0, 2), (9, 10)],
+            name: "F_4..6",
+            cost: 60,
+            preds: &[(3, 2), (4, 4), (21, 3), (24, 3), (28, 3), (32, 3), (33, 3)],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "F_1..4+…",
-            cost: 73,
-            preds: &[
-                (0, 8),
-                (1, 2),
-                (3, 1),
-                (9, 1),
-                (11, 3),
-                (17, 4),
-                (32, 3),
-                (33, 3),
-                (35, 14),
-                (36, 2),
-            ],
+            cost: 111,
+            preds: &[(0, 9), (2, 2), (6, 3), (11, 6), (14, 6), (34, 3), (36, 12)],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
     ],

@@ -4,12 +4,55 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 1130;
-/// Task 0 `qdr_1..2+s_2+w_2+tau_2`: 10 operations (estimate).
+pub const ARENA_LEN: usize = 1093;
+/// Task 0 `qdr_4+s_4+tau_4`: 5 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    let q4 = load(&a[3]);
+    let qd4 = load(&a[10]);
+    let q_d4 = load(&a[17]);
+    let qd_d4 = load(&a[24]);
+    let lambda4 = load(&a[38]);
+    let kd4 = load(&a[45]);
+    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
+    let s4 = qd4 - qdr4;
+    let n3988 = kd4 * s4;
+    store(&a[269], qdr4);
+    store(&a[1054], n3988);
+}
+/// Task 1 `X_2+v_2..3`: 19 operations (estimate).
+pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    let q2 = load(&a[1]);
+    let qd1 = load(&a[7]);
+    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
+    let sin_q2 = sincos_q2.0;
+    let X2_00 = sincos_q2.1;
+    let v2_t1 = qd1 * sin_q2;
+    let v2_t2 = qd1 * X2_00;
+    let n542 = 0.9999999999865075 * v2_t2;
+    store(&a[275], sin_q2);
+    store(&a[276], X2_00);
+    store(&a[277], v2_t1);
+    store(&a[279], v2_t2);
+    store(&a[316], n542);
+}
+/// Task 2 `X_3+…`: 17 operations (estimate).
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    let q3 = load(&a[2]);
+    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
+    let sin_q3 = sincos_q3.0;
+    let X3_00 = sincos_q3.1;
+    let n655 = 0.00003603414206358679 * X3_00;
+    store(&a[308], sin_q3);
+    store(&a[309], X3_00);
+    store(&a[337], n655);
+}
+/// Task 3 `qdr_1..2+v_2..3+w_2..3+…`: 25 operations (estimate).
+pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
+    let qd1 = load(&a[7]);
     let qd2 = load(&a[8]);
+    let qd3 = load(&a[9]);
     let q_d1 = load(&a[14]);
     let q_d2 = load(&a[15]);
     let qd_d1 = load(&a[21]);
@@ -17,133 +60,59 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let lambda1 = load(&a[35]);
     let lambda2 = load(&a[36]);
     let kd2 = load(&a[43]);
+    let sin_q2 = load(&a[275]);
+    let X2_00 = load(&a[276]);
+    let v2_t1 = load(&a[277]);
+    let sin_q3 = load(&a[308]);
+    let X3_00 = load(&a[309]);
+    let n542 = load(&a[316]);
     let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
     let qdr2 = qd_d2 - lambda2 * (q2 - q_d2);
     let s2 = qd2 - qdr2;
+    let v2_2 = qd2 - 0.000003673205103346574 * qd1;
+    let w2_t1 = qdr1 * sin_q2;
+    let w2_t2 = qdr1 * X2_00;
     let w2_t3 = 0.000003673205103346574 * qdr1;
     let w2_2 = qdr2 - w2_t3;
+    let v3_t1 = v2_t1 * X3_00;
+    let v3_t2 = v2_2 * sin_q3;
+    let v3_t3 = v2_t1 * sin_q3;
+    let v3_t4 = v2_2 * X3_00;
+    let v3_2 = qd3 + (n542 - 0.000003673205103346574 * v2_2);
+    let w3_t1 = w2_t1 * X3_00;
+    let w3_t2 = w2_2 * sin_q3;
+    let w3_t3 = w2_t1 * sin_q3;
+    let w3_t4 = w2_2 * X3_00;
     let n4259 = kd2 * s2;
     store(&a[266], qdr1);
     store(&a[267], qdr2);
-    store(&a[280], w2_t3);
-    store(&a[281], w2_2);
-    store(&a[1127], n4259);
+    store(&a[280], v2_2);
+    store(&a[281], w2_t1);
+    store(&a[282], w2_t2);
+    store(&a[283], w2_t3);
+    store(&a[284], w2_2);
+    store(&a[310], v3_t1);
+    store(&a[311], v3_t2);
+    store(&a[313], v3_t3);
+    store(&a[314], v3_t4);
+    store(&a[320], v3_2);
+    store(&a[321], w3_t1);
+    store(&a[322], w3_t2);
+    store(&a[324], w3_t3);
+    store(&a[325], w3_t4);
+    store(&a[1090], n4259);
 }
-/// Task 1 `X_3+wd_3.1`: 9 operations (estimate).
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
-    let sin_q3 = sincos_q3.0;
-    let n640 = 0.00003603414206358679 * sin_q3;
-    store(&a[305], sin_q3);
-    store(&a[340], n640);
-}
-/// Task 2 `X_3+wd_3.2`: 9 operations (estimate).
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
-    let X3_00 = sincos_q3.1;
-    let n655 = 0.00003603414206358679 * X3_00;
-    store(&a[306], X3_00);
-    store(&a[342], n655);
-}
-/// Task 3 `X_2+v_2..4+w_2..3+wd_2+…`: 25 operations (estimate).
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let qd1 = load(&a[7]);
-    let qdr1 = load(&a[266]);
-    let qdr2 = load(&a[267]);
-    let sin_q3 = load(&a[305]);
-    let X3_00 = load(&a[306]);
-    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
-    let sin_q2 = sincos_q2.0;
-    let v2_t1 = qd1 * sin_q2;
-    let w2_t1 = qdr1 * sin_q2;
-    let n298 = 0.9999999999932537 * (qdr2 * v2_t1);
-    let e2_0 = 0.9999999999932537 * w2_t1 - 0.9999999999932537 * v2_t1;
-    let v3_t1 = v2_t1 * X3_00;
-    let n526 = 0.9999999999932537 * v3_t1;
-    let v3_t3 = v2_t1 * sin_q3;
-    let n533 = 0.9999999999932537 * v3_t3;
-    let n547 = 0.2929999999960467 * v3_t3;
-    let n550 = 0.2929999999960467 * v3_t1;
-    let w3_t1 = w2_t1 * X3_00;
-    let w3_t3 = w2_t1 * sin_q3;
-    let w3_t5 = 0.2929999999960467 * w3_t1;
-    let n1091 = 0.000000000003953283669229965 * v2_t1;
-    store(&a[273], sin_q2);
-    store(&a[275], v2_t1);
-    store(&a[278], w2_t1);
-    store(&a[282], n298);
-    store(&a[286], e2_0);
-    store(&a[307], n526);
-    store(&a[310], n533);
-    store(&a[315], n547);
-    store(&a[318], n550);
-    store(&a[323], w3_t1);
-    store(&a[326], w3_t3);
-    store(&a[332], w3_t5);
-    store(&a[413], n1091);
-}
-/// Task 4 `X_2+v_2..3+w_2..3`: 25 operations (estimate).
+/// Task 4 `X_4`: 16 operations (estimate).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let qd1 = load(&a[7]);
-    let qd2 = load(&a[8]);
-    let qdr1 = load(&a[266]);
-    let w2_2 = load(&a[281]);
-    let sin_q3 = load(&a[305]);
-    let X3_00 = load(&a[306]);
-    let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
-    let X2_00 = sincos_q2.1;
-    let v2_t2 = qd1 * X2_00;
-    let v2_2 = qd2 - 0.000003673205103346574 * qd1;
-    let w2_t2 = qdr1 * X2_00;
-    let v3_t2 = v2_2 * sin_q3;
-    let n534 = v2_t2 * X3_00;
-    let v3_t4 = v2_2 * X3_00;
-    let n539 = 0.9999999999932537 * v3_t4;
-    let n544 = 0.000003673205103346574 * v2_2;
-    let n548 = 0.293 * v3_t4;
-    let n552 = 0.293 * v3_t2;
-    let w3_t2 = w2_2 * sin_q3;
-    let n570 = w2_t2 * X3_00;
-    let w3_t4 = w2_2 * X3_00;
-    let n575 = 0.9999999999932537 * w3_t4;
-    let n582 = 0.293 * w3_t4;
-    let w3_t6 = 0.293 * w3_t2;
-    store(&a[274], X2_00);
-    store(&a[276], v2_t2);
-    store(&a[277], v2_2);
-    store(&a[279], w2_t2);
-    store(&a[308], v3_t2);
-    store(&a[311], n534);
-    store(&a[312], n539);
-    store(&a[314], n544);
-    store(&a[316], n548);
-    store(&a[319], n552);
-    store(&a[324], w3_t2);
-    store(&a[327], n570);
-    store(&a[328], n575);
-    store(&a[330], n582);
-    store(&a[333], w3_t6);
-}
-/// Task 5 `X_4.1`: 8 operations (estimate).
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
     let sin_q4 = sincos_q4.0;
-    store(&a[396], sin_q4);
-}
-/// Task 6 `X_4.2`: 8 operations (estimate).
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
     let X4_00 = sincos_q4.1;
-    store(&a[397], X4_00);
+    store(&a[398], sin_q4);
+    store(&a[399], X4_00);
 }
-/// Task 7 `qddr_1..3+wd_2..4+…`: 75 operations (estimate).
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 5 `qddr_1..3+wd_2..4+…`: 59 operations (estimate).
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[7]);
     let qd2 = load(&a[8]);
     let qd3 = load(&a[9]);
@@ -161,16 +130,14 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let a1_3 = load(&a[121]);
     let qdr1 = load(&a[266]);
     let qdr2 = load(&a[267]);
-    let sin_q2 = load(&a[273]);
-    let X2_00 = load(&a[274]);
-    let v2_t2 = load(&a[276]);
-    let n298 = load(&a[282]);
-    let sin_q3 = load(&a[305]);
-    let X3_00 = load(&a[306]);
-    let n640 = load(&a[340]);
-    let n655 = load(&a[342]);
-    let sin_q4 = load(&a[396]);
-    let X4_00 = load(&a[397]);
+    let sin_q2 = load(&a[275]);
+    let X2_00 = load(&a[276]);
+    let v2_t1 = load(&a[277]);
+    let v2_t2 = load(&a[279]);
+    let sin_q3 = load(&a[308]);
+    let X3_00 = load(&a[309]);
+    let sin_q4 = load(&a[398]);
+    let X4_00 = load(&a[399]);
     let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
     let s1 = qd1 - qdr1;
     let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
@@ -179,7 +146,8 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let wd2_2 = qddr2 - 0.000003673205103346574 * qddr1;
     let wd2_0 = -0.9999999999932537 * (qddr1 * sin_q2)
         - 0.9999999999932537 * (qdr2 * v2_t2);
-    let wd2_1 = n298 - 0.9999999999932537 * (qddr1 * X2_00);
+    let wd2_1 = 0.9999999999932537 * (qdr2 * v2_t1)
+        - 0.9999999999932537 * (qddr1 * X2_00);
     let wd3_t3 = wd2_0 * X3_00;
     let wd3_t4 = wd2_2 * sin_q3;
     let n610 = wd3_t3 - 0.000003673205103346574 * (wd2_1 * sin_q3)
@@ -188,12 +156,7 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let wd3_t6 = wd2_2 * X3_00;
     let wd3_t7 = 0.9999999999932537 * wd3_t6
         - (wd3_t5 + 0.000003673205103346574 * (wd2_1 * X3_00));
-    let n641 = 0.293 * wd3_t6 - 0.29299999999802334 * wd3_t5
-        - 9.809999999933819 * (sin_q2 * X3_00)
-        + 0.00003603414206358679 * (X2_00 * sin_q3) - n640;
-    let wd3_t8 = -0.29299999999802334 * wd3_t3 - 0.293 * wd3_t4
-        + 9.809999999933819 * (sin_q2 * sin_q3)
-        + 0.00003603414206358679 * (X2_00 * X3_00) - n655;
+    let n645 = -0.29299999999802334 * wd3_t3 - 0.293 * wd3_t4;
     let wd3_5 = 0.000001076249095280546 * wd2_0 + 9.809999999867637 * X2_00
         + 0.0000000001323607945235754;
     let wd3_2 = qddr3 + (-0.9999999999932537 * wd2_1 - 0.000003673205103346574 * wd2_2);
@@ -202,106 +165,253 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let wd4_t5 = wd3_2 * X4_00;
     let n1184 = 0.9999999999932537 * wd4_t5;
     let n1188 = 0.000003673205103346574 * wd3_2;
-    let n1192 = 0.00000019284326792569511 * wd4_t3;
-    let n1201 = 0.9999999999932537 * (wd3_5 * sin_q4);
+    let n1215 = 0.9999999999932537 * (wd3_5 * X4_00);
     let n4261 = a1_3 * qddr1;
     let n4325 = kd1 * s1;
-    store(&a[283], wd2_2);
-    store(&a[284], wd2_0);
-    store(&a[285], wd2_1);
-    store(&a[338], n610);
-    store(&a[339], wd3_t7);
-    store(&a[341], n641);
-    store(&a[343], wd3_t8);
-    store(&a[344], wd3_5);
-    store(&a[345], wd3_2);
-    store(&a[444], n1174);
-    store(&a[445], wd4_t5);
-    store(&a[446], n1184);
-    store(&a[447], n1188);
-    store(&a[448], n1192);
-    store(&a[451], n1201);
-    store(&a[1128], n4261);
-    store(&a[1129], n4325);
+    store(&a[285], wd2_2);
+    store(&a[286], wd2_0);
+    store(&a[287], wd2_1);
+    store(&a[332], n610);
+    store(&a[333], wd3_t5);
+    store(&a[334], wd3_t6);
+    store(&a[335], wd3_t7);
+    store(&a[336], n645);
+    store(&a[339], wd3_5);
+    store(&a[340], wd3_2);
+    store(&a[449], wd4_t3);
+    store(&a[450], n1174);
+    store(&a[452], wd4_t5);
+    store(&a[453], n1184);
+    store(&a[455], n1188);
+    store(&a[456], n1215);
+    store(&a[1091], n4261);
+    store(&a[1092], n4325);
     store(&a[198], adot1_3);
 }
-/// Task 8 `qdr_3+v_3..4+w_3..4+…`: 28 operations (estimate).
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 6 `v_3..4+w_3..4+….1`: 31 operations (estimate).
+pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd3 = load(&a[9]);
     let q_d3 = load(&a[16]);
     let qd_d3 = load(&a[23]);
     let lambda3 = load(&a[37]);
     let kd3 = load(&a[44]);
-    let v2_t2 = load(&a[276]);
-    let w2_t2 = load(&a[279]);
-    let w2_2 = load(&a[281]);
-    let sin_q3 = load(&a[305]);
-    let n526 = load(&a[307]);
-    let v3_t2 = load(&a[308]);
-    let n533 = load(&a[310]);
-    let n534 = load(&a[311]);
-    let n539 = load(&a[312]);
-    let sin_q4 = load(&a[396]);
-    let X4_00 = load(&a[397]);
+    let w2_t2 = load(&a[282]);
+    let w2_2 = load(&a[284]);
+    let sin_q3 = load(&a[308]);
+    let v3_t1 = load(&a[310]);
+    let v3_t2 = load(&a[311]);
+    let v3_2 = load(&a[320]);
+    let w3_t1 = load(&a[321]);
+    let w3_t2 = load(&a[322]);
+    let sin_q4 = load(&a[398]);
+    let X4_00 = load(&a[399]);
     let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
     let s3 = qd3 - qdr3;
-    let v3_0 = 0.0000036732051033217936 * (v2_t2 * sin_q3) - n526
-        + 0.9999999999932537 * v3_t2;
-    let v3_1 = n533 + 0.0000036732051033217936 * n534 + n539;
+    let v3_4 = 0.2929999999960467 * v3_t1 - 0.293 * v3_t2;
+    let w3_0 = 0.0000036732051033217936 * (w2_t2 * sin_q3) - 0.9999999999932537 * w3_t1
+        + 0.9999999999932537 * w3_t2;
     let w3_2 = qdr3 + (0.9999999999865075 * w2_t2 - 0.000003673205103346574 * w2_2);
-    let v4_t1 = v3_1 * sin_q4;
-    let n1031 = 0.000003673205103346574 * v4_t1;
-    let v4_t3 = v3_1 * X4_00;
-    let n1040 = 0.000003673205103346574 * v4_t3;
-    let n1046 = -0.9999999999932537 * v3_1;
-    let n1050 = -0.052499999999645816 * v4_t1;
+    let n1058 = 0.000003673205103346574 * (v3_4 * sin_q4);
+    let n1076 = 0.000003673205103346574 * (v3_4 * X4_00);
+    let n1085 = 0.052499999999645816 * v3_2;
+    let n1094 = w3_0 * X4_00;
     let w4_t2 = w3_2 * sin_q4;
+    let n1102 = w3_0 * sin_q4;
     let w4_t5 = w3_2 * X4_00;
     let w4_t6 = 0.9999999999932537 * w4_t5;
-    let n1114 = 0.000003673205103346574 * w3_2;
     let n1118 = 0.00000019284326792569511 * w4_t2;
+    let n1133 = 0.00000019284326792569511 * w4_t5;
+    let n1149 = 0.052499999999645816 * w3_2;
     let n4122 = kd3 * s3;
     store(&a[268], qdr3);
-    store(&a[309], v3_0);
-    store(&a[313], v3_1);
-    store(&a[335], w3_2);
-    store(&a[398], n1031);
-    store(&a[401], v4_t3);
-    store(&a[402], n1040);
-    store(&a[405], n1046);
-    store(&a[407], n1050);
-    store(&a[417], w4_t2);
-    store(&a[420], w4_t5);
-    store(&a[421], w4_t6);
-    store(&a[423], n1114);
-    store(&a[425], n1118);
-    store(&a[1113], n4122);
+    store(&a[318], v3_4);
+    store(&a[323], w3_0);
+    store(&a[329], w3_2);
+    store(&a[410], n1058);
+    store(&a[416], n1076);
+    store(&a[419], n1085);
+    store(&a[422], n1094);
+    store(&a[424], w4_t2);
+    store(&a[426], n1102);
+    store(&a[428], w4_t6);
+    store(&a[431], n1118);
+    store(&a[438], n1133);
+    store(&a[443], n1149);
+    store(&a[1075], n4122);
 }
-/// Task 9 `f_2^1..6+adot_2^1..2,5..6+F_2+…`: 86 operations (estimate).
+/// Task 7 `v_3..4+w_3..4+….2`: 31 operations (estimate).
+pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    let v2_t2 = load(&a[279]);
+    let w2_t2 = load(&a[282]);
+    let sin_q3 = load(&a[308]);
+    let X3_00 = load(&a[309]);
+    let v3_t1 = load(&a[310]);
+    let v3_t2 = load(&a[311]);
+    let v3_t3 = load(&a[313]);
+    let v3_t4 = load(&a[314]);
+    let w3_t3 = load(&a[324]);
+    let w3_t4 = load(&a[325]);
+    let sin_q4 = load(&a[398]);
+    let X4_00 = load(&a[399]);
+    let v3_0 = 0.0000036732051033217936 * (v2_t2 * sin_q3) - 0.9999999999932537 * v3_t1
+        + 0.9999999999932537 * v3_t2;
+    let v3_1 = 0.9999999999932537 * v3_t3 + 0.0000036732051033217936 * (v2_t2 * X3_00)
+        + 0.9999999999932537 * v3_t4;
+    let w3_1 = 0.9999999999932537 * w3_t3 + 0.0000036732051033217936 * (w2_t2 * X3_00)
+        + 0.9999999999932537 * w3_t4;
+    let f3_1_t1 = 0.5 * v3_0;
+    let v4_t1 = v3_1 * sin_q4;
+    let n1032 = v3_0 * X4_00 - 0.000003673205103346574 * v4_t1;
+    let n1036 = v3_0 * sin_q4;
+    let v4_t3 = v3_1 * X4_00;
+    let w4_t1 = w3_1 * sin_q4;
+    let n1097 = 0.000003673205103346574 * w4_t1;
+    let w4_t3 = w3_1 * X4_00;
+    let n1106 = 0.000003673205103346574 * w4_t3;
+    let n1116 = -0.052499999999645816 * w4_t1;
+    let n1131 = -0.052499999999645816 * w4_t3;
+    store(&a[312], v3_0);
+    store(&a[315], v3_1);
+    store(&a[326], w3_1);
+    store(&a[350], f3_1_t1);
+    store(&a[400], v4_t1);
+    store(&a[401], n1032);
+    store(&a[405], n1036);
+    store(&a[406], v4_t3);
+    store(&a[423], n1097);
+    store(&a[427], n1106);
+    store(&a[430], n1116);
+    store(&a[437], n1131);
+}
+/// Task 8 `v_3..4+w_3..4+….3`: 31 operations (estimate).
+pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    let v2_t1 = load(&a[277]);
+    let w2_t1 = load(&a[281]);
+    let v3_t3 = load(&a[313]);
+    let v3_t4 = load(&a[314]);
+    let v3_2 = load(&a[320]);
+    let w3_t1 = load(&a[321]);
+    let w3_t2 = load(&a[322]);
+    let w3_t3 = load(&a[324]);
+    let w3_t4 = load(&a[325]);
+    let sin_q4 = load(&a[398]);
+    let X4_00 = load(&a[399]);
+    let v3_3 = 0.2929999999960467 * v3_t3 + 0.293 * v3_t4;
+    let w3_3 = 0.2929999999960467 * w3_t3 + 0.293 * w3_t4;
+    let w3_t5 = 0.2929999999960467 * w3_t1;
+    let w3_t6 = 0.293 * w3_t2;
+    let w3_4 = w3_t5 - w3_t6;
+    let f3_1_t7 = w3_t6 - w3_t5;
+    let v4_t2 = v3_2 * sin_q4;
+    let n1034 = 0.9999999999932537 * v4_t2;
+    let v4_t4 = v3_2 * X4_00;
+    let n1044 = 0.9999999999932537 * v4_t4;
+    let n1054 = v3_3 * X4_00;
+    let v4_t6 = 0.0000010762490952660245 * (v2_t1 * sin_q4);
+    let n1069 = 0.00000019284326792569511 * v4_t4;
+    let n1071 = v3_3 * sin_q4;
+    let n1081 = 0.0000010762490952660245 * (v2_t1 * X4_00);
+    let n1120 = w3_3 * X4_00;
+    let n1124 = 0.000003673205103346574 * (w3_4 * sin_q4);
+    let w4_t8 = 0.0000010762490952660245 * (w2_t1 * sin_q4);
+    let n1135 = w3_3 * sin_q4;
+    let n1140 = 0.000003673205103346574 * (w3_4 * X4_00);
+    let w4_t10 = 0.0000010762490952660245 * (w2_t1 * X4_00);
+    store(&a[317], v3_3);
+    store(&a[327], w3_3);
+    store(&a[328], w3_4);
+    store(&a[355], f3_1_t7);
+    store(&a[402], v4_t2);
+    store(&a[403], n1034);
+    store(&a[407], n1044);
+    store(&a[409], n1054);
+    store(&a[412], v4_t6);
+    store(&a[414], n1069);
+    store(&a[415], n1071);
+    store(&a[417], n1081);
+    store(&a[432], n1120);
+    store(&a[433], n1124);
+    store(&a[435], w4_t8);
+    store(&a[439], n1135);
+    store(&a[440], n1140);
+    store(&a[441], w4_t10);
+}
+/// Task 9 `X_5`: 22 operations (estimate).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    let q5 = load(&a[4]);
+    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
+    let sin_q5 = sincos_q5.0;
+    let X5_00 = sincos_q5.1;
+    let X5_t1 = 0.3425 * sin_q5 + 0.00000028467339550935945 * X5_00;
+    let X5_32 = 0.3425 * X5_00 - 0.00000028467339550935945 * sin_q5;
+    store(&a[528], sin_q5);
+    store(&a[529], X5_00);
+    store(&a[530], X5_t1);
+    store(&a[531], X5_32);
+}
+/// Task 10 `e_2..3+w_4..5+…`: 29 operations (estimate).
+pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    let v2_t1 = load(&a[277]);
+    let w2_t1 = load(&a[281]);
+    let w3_1 = load(&a[326]);
+    let w3_4 = load(&a[328]);
+    let n1131 = load(&a[437]);
+    let n1133 = load(&a[438]);
+    let n1135 = load(&a[439]);
+    let n1140 = load(&a[440]);
+    let w4_t10 = load(&a[441]);
+    let n1149 = load(&a[443]);
+    let sin_q5 = load(&a[528]);
+    let X5_00 = load(&a[529]);
+    let v2_0 = -0.9999999999932537 * v2_t1;
+    let e2_0 = 0.9999999999932537 * w2_t1 - 0.9999999999932537 * v2_t1;
+    let v3_5 = -0.0000010762490952732853 * v2_t1;
+    let e3_5 = 0.0000010762490952732853 * w2_t1 - 0.0000010762490952732853 * v2_t1;
+    let w4_t9 = n1131 - n1133 - n1135 - n1140;
+    let w4_4 = w4_t9 - w4_t10;
+    let w4_5 = 0.00000019284326792569511 * w3_1 - n1149 - 0.9999999999932537 * w3_4
+        + 0.000000000003953283669229965 * w2_t1;
+    let f4_1_t9 = w4_t10 - w4_t9;
+    let n1760 = 0.000003673205103346574 * (w4_4 * sin_q5);
+    let n1763 = 0.9999999999932537 * (w4_5 * sin_q5);
+    let n1777 = 0.000003673205103346574 * (w4_4 * X5_00);
+    let n1780 = 0.9999999999932537 * (w4_5 * X5_00);
+    let n1789 = 0.9999999999932537 * w4_4;
+    let w5_t8 = 0.000003673205103346574 * w4_5;
+    store(&a[278], v2_0);
+    store(&a[288], e2_0);
+    store(&a[319], v3_5);
+    store(&a[349], e3_5);
+    store(&a[442], w4_4);
+    store(&a[444], w4_5);
+    store(&a[476], f4_1_t9);
+    store(&a[565], n1760);
+    store(&a[566], n1763);
+    store(&a[571], n1777);
+    store(&a[572], n1780);
+    store(&a[574], n1789);
+    store(&a[576], w5_t8);
+}
+/// Task 11 `f_2^1..6+adot_2^1..6+…`: 86 operations (estimate).
+pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let p2_2 = load(&a[60]);
-    let p2_6 = load(&a[64]);
+    let p2_4 = load(&a[62]);
     let a2_1 = load(&a[129]);
     let a2_2 = load(&a[130]);
-    let a2_5 = load(&a[133]);
-    let a2_6 = load(&a[134]);
-    let a2_7 = load(&a[135]);
-    let a2_9 = load(&a[137]);
+    let a2_3 = load(&a[131]);
     let qdr2 = load(&a[267]);
-    let sin_q2 = load(&a[273]);
-    let v2_t1 = load(&a[275]);
-    let v2_t2 = load(&a[276]);
-    let v2_2 = load(&a[277]);
-    let w2_t1 = load(&a[278]);
-    let w2_t2 = load(&a[279]);
-    let w2_t3 = load(&a[280]);
-    let w2_2 = load(&a[281]);
-    let wd2_2 = load(&a[283]);
-    let wd2_0 = load(&a[284]);
-    let wd2_1 = load(&a[285]);
-    let e2_0 = load(&a[286]);
-    let v2_0 = -0.9999999999932537 * v2_t1;
+    let v2_0 = load(&a[278]);
+    let v2_t2 = load(&a[279]);
+    let v2_2 = load(&a[280]);
+    let w2_t1 = load(&a[281]);
+    let w2_t2 = load(&a[282]);
+    let w2_t3 = load(&a[283]);
+    let w2_2 = load(&a[284]);
+    let wd2_2 = load(&a[285]);
+    let wd2_0 = load(&a[286]);
+    let wd2_1 = load(&a[287]);
+    let e2_0 = load(&a[288]);
     let v2_1 = -0.9999999999932537 * v2_t2;
     let e2_1 = 0.9999999999932537 * w2_t2 - 0.9999999999932537 * v2_t2;
     let e2_2 = v2_2 - w2_2;
@@ -329,56 +439,55 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let f2_3_t1 = w2_2 * f2_1_t2;
     let f2_3_0 = f2_3_t1 - f2_1_t7;
     let f2_3_1 = f2_1_t10 - f2_1_t8;
+    let n370 = e2_0 * f2_3_0 + e2_1 * f2_3_1;
     let f2_4_t1 = w2_t2 * f2_1_t2;
-    let n378 = w2_t1 * f2_1_t1;
-    let n385 = 1.9999999999865075 * f2_4_t1;
+    let f2_4_t2 = 1.9999999999865075 * (w2_t1 * f2_1_t1);
+    let f2_4_2 = 1.9999999999865075 * f2_4_t1 - f2_4_t2;
     let f2_4_0 = wd2_1 + (f2_1_t1 * f2_1_t4 + (f2_1_t8 + 1.9999999999865075 * f2_1_t9));
     let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t5 - 1.9999999999865075 * f2_1_t6));
+    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + e2_2 * f2_4_2));
     let f2_5_t1 = w2_2 * f2_1_t3;
-    let f2_5_0 = wd2_2 - 1.9999999999865075 * f2_1_t13;
+    let f2_5_1 = f2_4_t2 + 2.0 * f2_5_t1;
     let f2_5_2 = wd2_0 + (f2_1_t5 - f2_3_t1);
-    let n419 = e2_2 * f2_5_2;
+    let n417 = e2_1 * f2_5_1;
     let f2_6_0 = f2_1_t3 * f2_1_t4 + (-1.9999999999865075 * f2_4_t1 - f2_5_t1);
     let f2_6_1 = wd2_2 + 1.9999999999865075 * f2_1_t11;
     let f2_6_2 = wd2_1 + 2.0 * f2_1_t8;
-    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + e2_2 * f2_6_2));
+    let n436 = e2_1 * f2_6_1;
     let n4128 = a2_2 * f2_2_1;
     let n4129 = a2_2 * f2_2_2;
-    let n4138 = a2_5 * f2_5_2;
-    let n4166 = a2_1 * f2_1_0 + a2_2 * f2_2_0;
-    let n4195 = a2_6 * f2_6_1 + 0.00003603414206382989 * a2_7
-        - 9.809999999933819 * (a2_9 * sin_q2);
-    store(&a[287], e2_1);
-    store(&a[288], e2_2);
-    store(&a[289], f2_1_t12);
-    store(&a[290], f2_1_t14);
-    store(&a[291], f2_1_1);
-    store(&a[292], n347);
-    store(&a[293], f2_3_0);
-    store(&a[294], f2_3_1);
-    store(&a[295], n378);
-    store(&a[296], n385);
-    store(&a[297], f2_4_0);
-    store(&a[298], f2_4_1);
-    store(&a[299], f2_5_t1);
-    store(&a[300], f2_5_0);
-    store(&a[301], n419);
-    store(&a[303], f2_6_0);
-    store(&a[304], f2_6_2);
-    store(&a[1114], n4128);
-    store(&a[1115], n4129);
-    store(&a[1116], n4138);
-    store(&a[1117], n4166);
-    store(&a[1118], n4195);
+    let n4136 = a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0;
+    store(&a[289], e2_1);
+    store(&a[290], e2_2);
+    store(&a[291], f2_1_t12);
+    store(&a[292], f2_1_t13);
+    store(&a[293], f2_1_t14);
+    store(&a[294], f2_1_1);
+    store(&a[295], n347);
+    store(&a[296], f2_3_1);
+    store(&a[297], n370);
+    store(&a[298], f2_4_2);
+    store(&a[299], f2_4_0);
+    store(&a[300], f2_4_1);
+    store(&a[301], f2_5_1);
+    store(&a[302], f2_5_2);
+    store(&a[303], n417);
+    store(&a[304], f2_6_0);
+    store(&a[305], f2_6_1);
+    store(&a[306], f2_6_2);
+    store(&a[307], n436);
+    store(&a[1076], n4128);
+    store(&a[1077], n4129);
+    store(&a[1078], n4136);
     store(&a[207], adot2_2);
-    store(&a[211], adot2_6);
+    store(&a[209], adot2_4);
 }
-/// Task 10 `adot_2^1,3..5,7..9+F_2+…`: 86 operations (estimate).
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 12 `adot_2^1,3,5..9+F_2+…`: 86 operations (estimate).
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[59]);
     let p2_3 = load(&a[61]);
-    let p2_4 = load(&a[62]);
     let p2_5 = load(&a[63]);
+    let p2_6 = load(&a[64]);
     let p2_7 = load(&a[65]);
     let p2_8 = load(&a[66]);
     let p2_9 = load(&a[67]);
@@ -390,548 +499,397 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let a2_7 = load(&a[135]);
     let a2_8 = load(&a[136]);
     let a2_9 = load(&a[137]);
-    let sin_q2 = load(&a[273]);
-    let X2_00 = load(&a[274]);
-    let wd2_2 = load(&a[283]);
-    let e2_0 = load(&a[286]);
-    let e2_1 = load(&a[287]);
-    let e2_2 = load(&a[288]);
-    let f2_1_t12 = load(&a[289]);
-    let f2_1_t14 = load(&a[290]);
-    let f2_1_1 = load(&a[291]);
-    let n347 = load(&a[292]);
-    let f2_3_0 = load(&a[293]);
-    let f2_3_1 = load(&a[294]);
-    let n378 = load(&a[295]);
-    let n385 = load(&a[296]);
-    let f2_4_0 = load(&a[297]);
-    let f2_4_1 = load(&a[298]);
-    let f2_5_t1 = load(&a[299]);
-    let f2_5_0 = load(&a[300]);
-    let n419 = load(&a[301]);
-    let f2_6_0 = load(&a[303]);
-    let f2_6_2 = load(&a[304]);
-    let n4128 = load(&a[1114]);
-    let n4129 = load(&a[1115]);
-    let n4138 = load(&a[1116]);
-    let n4166 = load(&a[1117]);
-    let n4195 = load(&a[1118]);
+    let sin_q2 = load(&a[275]);
+    let X2_00 = load(&a[276]);
+    let wd2_2 = load(&a[285]);
+    let e2_0 = load(&a[288]);
+    let e2_1 = load(&a[289]);
+    let e2_2 = load(&a[290]);
+    let f2_1_t12 = load(&a[291]);
+    let f2_1_t13 = load(&a[292]);
+    let f2_1_t14 = load(&a[293]);
+    let f2_1_1 = load(&a[294]);
+    let n347 = load(&a[295]);
+    let f2_3_1 = load(&a[296]);
+    let n370 = load(&a[297]);
+    let f2_4_2 = load(&a[298]);
+    let f2_4_0 = load(&a[299]);
+    let f2_4_1 = load(&a[300]);
+    let f2_5_1 = load(&a[301]);
+    let f2_5_2 = load(&a[302]);
+    let n417 = load(&a[303]);
+    let f2_6_0 = load(&a[304]);
+    let f2_6_1 = load(&a[305]);
+    let f2_6_2 = load(&a[306]);
+    let n436 = load(&a[307]);
+    let n4128 = load(&a[1076]);
+    let n4129 = load(&a[1077]);
+    let n4136 = load(&a[1078]);
     let f2_1_2 = f2_1_t12 + f2_1_t14;
     let adot2_1 = -(p2_1 * (n347 + e2_2 * f2_1_2));
     let f2_3_2 = wd2_2 + (f2_1_t12 - f2_1_t14);
-    let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 + e2_1 * f2_3_1 + e2_2 * f2_3_2));
-    let f2_4_t2 = 1.9999999999865075 * n378;
-    let f2_4_2 = n385 - f2_4_t2;
-    let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + e2_2 * f2_4_2));
-    let f2_5_1 = f2_4_t2 + 2.0 * f2_5_t1;
-    let n421 = p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + n419);
+    let adot2_3 = -(p2_3 * (n370 + e2_2 * f2_3_2));
+    let f2_5_0 = wd2_2 - 1.9999999999865075 * f2_1_t13;
+    let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + n417 + e2_2 * f2_5_2));
+    let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + n436 + e2_2 * f2_6_2));
     let adot2_7 = -(p2_7
         * (0.00003603414206382989 * e2_1 - 9.809999999933819 * (X2_00 * e2_2)));
     let adot2_8 = -(p2_8
         * (9.809999999933819 * (sin_q2 * e2_2) - 0.00003603414206382989 * e2_0));
     let adot2_9 = -(p2_9
         * (9.809999999933819 * (X2_00 * e2_0) - 9.809999999933819 * (sin_q2 * e2_1)));
-    let n4199 = a2_3 * f2_3_0 + n4166 + (a2_4 * f2_4_0 + a2_5 * f2_5_0)
-        + (9.809999999933819 * (a2_9 * X2_00)
-            + (a2_6 * f2_6_0 - 0.00003603414206382989 * a2_8));
-    let n4200 = a2_3 * f2_3_1 + (a2_1 * f2_1_1 + n4128) + (a2_4 * f2_4_1 + a2_5 * f2_5_1)
-        + n4195;
-    let n4201 = a2_3 * f2_3_2 + (a2_1 * f2_1_2 + n4129) + (a2_4 * f2_4_2 + n4138)
-        + (9.809999999933819 * (a2_8 * sin_q2)
-            + (a2_6 * f2_6_2 - 9.809999999933819 * (a2_7 * X2_00)));
-    store(&a[302], n421);
-    store(&a[1119], n4199);
-    store(&a[1120], n4200);
-    store(&a[1121], n4201);
+    let n4174 = a2_1 * f2_1_2 + n4129 + a2_3 * f2_3_2 + a2_4 * f2_4_2 + a2_5 * f2_5_2
+        + a2_6 * f2_6_2 - 9.809999999933819 * (a2_7 * X2_00)
+        + 9.809999999933819 * (a2_8 * sin_q2);
+    let n4185 = n4136 + a2_4 * f2_4_0 + a2_5 * f2_5_0 + a2_6 * f2_6_0
+        - 0.00003603414206382989 * a2_8 + 9.809999999933819 * (a2_9 * X2_00);
+    let n4187 = a2_1 * f2_1_1 + n4128 + a2_3 * f2_3_1 + a2_4 * f2_4_1 + a2_5 * f2_5_1
+        + a2_6 * f2_6_1 + 0.00003603414206382989 * a2_7
+        - 9.809999999933819 * (a2_9 * sin_q2);
+    store(&a[1079], n4174);
+    store(&a[1080], n4185);
+    store(&a[1081], n4187);
     store(&a[206], adot2_1);
     store(&a[208], adot2_3);
-    store(&a[209], adot2_4);
+    store(&a[210], adot2_5);
+    store(&a[211], adot2_6);
     store(&a[212], adot2_7);
     store(&a[213], adot2_8);
     store(&a[214], adot2_9);
 }
-/// Task 11 `v_3..4+w_3..4`: 28 operations (estimate).
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = load(&a[9]);
-    let v2_t2 = load(&a[276]);
-    let w2_t2 = load(&a[279]);
-    let sin_q3 = load(&a[305]);
-    let n544 = load(&a[314]);
-    let w3_t1 = load(&a[323]);
-    let w3_t2 = load(&a[324]);
-    let w3_t3 = load(&a[326]);
-    let n570 = load(&a[327]);
-    let n575 = load(&a[328]);
-    let n582 = load(&a[330]);
-    let sin_q4 = load(&a[396]);
-    let X4_00 = load(&a[397]);
-    let v3_2 = qd3 + (0.9999999999865075 * v2_t2 - n544);
-    let w3_0 = 0.0000036732051033217936 * (w2_t2 * sin_q3) - 0.9999999999932537 * w3_t1
-        + 0.9999999999932537 * w3_t2;
-    let w3_1 = 0.9999999999932537 * w3_t3 + 0.0000036732051033217936 * n570 + n575;
-    let w3_3 = 0.2929999999960467 * w3_t3 + n582;
-    let v4_t2 = v3_2 * sin_q4;
-    let n1048 = 0.000003673205103346574 * v3_2;
-    let n1052 = 0.00000019284326792569511 * v4_t2;
-    let w4_t1 = w3_1 * sin_q4;
-    let n1097 = 0.000003673205103346574 * w4_t1;
-    let w4_t3 = w3_1 * X4_00;
-    let w4_t4 = w3_0 * sin_q4 + 0.000003673205103346574 * w4_t3;
-    let n1116 = -0.052499999999645816 * w4_t1;
-    let n1120 = w3_3 * X4_00;
-    let n1131 = -0.052499999999645816 * w4_t3;
-    let n1135 = w3_3 * sin_q4;
-    store(&a[322], v3_2);
-    store(&a[325], w3_0);
-    store(&a[329], w3_1);
-    store(&a[331], w3_3);
-    store(&a[399], v4_t2);
-    store(&a[406], n1048);
-    store(&a[408], n1052);
-    store(&a[416], n1097);
-    store(&a[419], w4_t4);
-    store(&a[424], n1116);
-    store(&a[426], n1120);
-    store(&a[432], n1131);
-    store(&a[433], n1135);
-}
-/// Task 12 `X_5`: 22 operations (estimate).
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
-    let sin_q5 = sincos_q5.0;
-    let X5_00 = sincos_q5.1;
-    let X5_t1 = 0.3425 * sin_q5 + 0.00000028467339550935945 * X5_00;
-    let X5_32 = 0.3425 * X5_00 - 0.00000028467339550935945 * sin_q5;
-    store(&a[531], sin_q5);
-    store(&a[532], X5_00);
-    store(&a[533], X5_t1);
-    store(&a[534], X5_32);
-}
-/// Task 13 `f_3^1,4,4^1+v_4..5+w_4..5+…`: 34 operations (estimate).
+/// Task 13 `f_3^1,4..5,4^1+v_4..5+w_4..5+…`: 28 operations (estimate).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
     let qd4 = load(&a[10]);
-    let q_d4 = load(&a[17]);
-    let qd_d4 = load(&a[24]);
-    let lambda4 = load(&a[38]);
-    let kd4 = load(&a[45]);
-    let v3_0 = load(&a[309]);
-    let v3_2 = load(&a[322]);
-    let w3_1 = load(&a[329]);
-    let sin_q4 = load(&a[396]);
-    let X4_00 = load(&a[397]);
-    let n1031 = load(&a[398]);
-    let v4_t2 = load(&a[399]);
-    let n1040 = load(&a[402]);
-    let w4_t4 = load(&a[419]);
-    let w4_t6 = load(&a[421]);
-    let n1114 = load(&a[423]);
-    let sin_q5 = load(&a[531]);
-    let X5_00 = load(&a[532]);
-    let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
-    let s4 = qd4 - qdr4;
-    let f3_1_t3 = 0.5 * v3_2;
-    let f3_1_t9 = w3_1 * f3_1_t3;
-    let n777 = 2.0 * f3_1_t9;
-    let v4_0 = v3_0 * X4_00 - n1031 + 0.9999999999932537 * v4_t2;
-    let v4_t4 = v3_2 * X4_00;
-    let v4_1 = 0.9999999999932537 * v4_t4 - (v3_0 * sin_q4 + n1040);
+    let qdr4 = load(&a[269]);
+    let v3_1 = load(&a[315]);
+    let v3_2 = load(&a[320]);
+    let w3_1 = load(&a[326]);
+    let w3_2 = load(&a[329]);
+    let n1102 = load(&a[426]);
+    let n1106 = load(&a[427]);
+    let w4_t6 = load(&a[428]);
+    let sin_q5 = load(&a[528]);
+    let X5_00 = load(&a[529]);
+    let e3_1 = v3_1 - w3_1;
+    let f3_1_t2 = 0.5 * v3_1;
+    let f3_1_t8 = w3_2 * f3_1_t2;
+    let f3_4_t1 = w3_1 * f3_1_t2;
+    let f3_5_t2 = 2.0 * f3_1_t8;
+    let v4_2 = qd4 + (-0.9999999999932537 * v3_1 - 0.000003673205103346574 * v3_2);
+    let w4_t4 = n1102 + n1106;
     let w4_1 = w4_t6 - w4_t4;
-    let w4_2 = qdr4 + (-0.9999999999932537 * w3_1 - n1114);
+    let w4_2 = qdr4 + (-0.9999999999932537 * w3_1 - 0.000003673205103346574 * w3_2);
+    let e4_2 = v4_2 - w4_2;
     let f4_1_t7 = w4_t4 - w4_t6;
-    let v5_t1 = v4_0 * X5_00;
-    let v5_t2 = v4_1 * sin_q5;
-    let n1665 = v5_t1 - 0.000003673205103346574 * v5_t2;
-    let v5_t3 = v4_0 * sin_q5;
-    let v5_t4 = v4_1 * X5_00;
-    let w5_t2 = w4_1 * sin_q5;
-    let w5_t4 = w4_1 * X5_00;
-    let n1740 = 0.000003673205103346574 * w5_t4;
-    let n1743 = w4_2 * X5_00;
-    let n1746 = -0.9999999999932537 * w4_1;
-    let n1752 = 0.07749999999947717 * w5_t2;
-    let n3988 = kd4 * s4;
-    store(&a[269], qdr4);
-    store(&a[355], f3_1_t3);
-    store(&a[358], f3_1_t9);
-    store(&a[369], n777);
-    store(&a[400], v4_0);
-    store(&a[403], v4_t4);
-    store(&a[404], v4_1);
-    store(&a[422], w4_1);
-    store(&a[439], w4_2);
-    store(&a[471], f4_1_t7);
-    store(&a[535], v5_t1);
-    store(&a[536], v5_t2);
-    store(&a[537], n1665);
-    store(&a[540], v5_t3);
-    store(&a[541], v5_t4);
-    store(&a[557], w5_t2);
-    store(&a[560], w5_t4);
-    store(&a[561], n1740);
-    store(&a[563], n1743);
-    store(&a[566], n1746);
-    store(&a[568], n1752);
-    store(&a[1093], n3988);
-}
-/// Task 14 `v_3..5+w_3..5`: 34 operations (estimate).
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = load(&a[10]);
-    let v2_t1 = load(&a[275]);
-    let w2_t1 = load(&a[278]);
-    let n547 = load(&a[315]);
-    let n548 = load(&a[316]);
-    let n550 = load(&a[318]);
-    let n552 = load(&a[319]);
-    let w3_0 = load(&a[325]);
-    let w3_t5 = load(&a[332]);
-    let w3_t6 = load(&a[333]);
-    let sin_q4 = load(&a[396]);
-    let X4_00 = load(&a[397]);
-    let n1046 = load(&a[405]);
-    let n1048 = load(&a[406]);
-    let n1097 = load(&a[416]);
-    let w4_t2 = load(&a[417]);
-    let n1116 = load(&a[424]);
-    let n1118 = load(&a[425]);
-    let n1120 = load(&a[426]);
-    let sin_q5 = load(&a[531]);
-    let X5_00 = load(&a[532]);
-    let X5_t1 = load(&a[533]);
-    let X5_32 = load(&a[534]);
-    let v3_3 = n547 + n548;
-    let v3_4 = n550 - n552;
-    let w3_4 = w3_t5 - w3_t6;
-    let n1076 = 0.000003673205103346574 * (v3_4 * X4_00);
-    let n1081 = 0.0000010762490952660245 * (v2_t1 * X4_00);
-    let v4_2 = qd4 + (n1046 - n1048);
-    let w4_0 = w3_0 * X4_00 - n1097 + 0.9999999999932537 * w4_t2;
-    let n1121 = n1116 - n1118 + n1120;
-    let n1124 = 0.000003673205103346574 * (w3_4 * sin_q4);
-    let w4_t8 = 0.0000010762490952660245 * (w2_t1 * sin_q4);
-    let n1140 = 0.000003673205103346574 * (w3_4 * X4_00);
-    let w4_t10 = 0.0000010762490952660245 * (w2_t1 * X4_00);
     let n1667 = 0.9999999999932537 * (v4_2 * sin_q5);
-    let n1676 = v4_2 * X5_00;
+    let n1677 = 0.9999999999932537 * (v4_2 * X5_00);
     let n1681 = 0.000003673205103346574 * v4_2;
-    let n1687 = v4_2 * X5_32;
-    let n1702 = v4_2 * X5_t1;
-    let n1719 = 0.07749999999947717 * v4_2;
+    let w5_t2 = w4_1 * sin_q5;
+    let n1734 = 0.9999999999932537 * (w4_2 * sin_q5);
+    let w5_t4 = w4_1 * X5_00;
+    let w5_t6 = 0.9999999999932537 * (w4_2 * X5_00);
+    store(&a[346], e3_1);
+    store(&a[351], f3_1_t2);
+    store(&a[356], f3_1_t8);
+    store(&a[366], f3_4_t1);
+    store(&a[375], f3_5_t2);
+    store(&a[421], v4_2);
+    store(&a[429], w4_1);
+    store(&a[445], w4_2);
+    store(&a[465], e4_2);
+    store(&a[475], f4_1_t7);
+    store(&a[534], n1667);
+    store(&a[538], n1677);
+    store(&a[540], n1681);
+    store(&a[554], w5_t2);
+    store(&a[555], n1734);
+    store(&a[558], w5_t4);
+    store(&a[560], w5_t6);
+}
+/// Task 14 `f_3^1,4..5+v_4..5+w_4..5`: 28 operations (estimate).
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    let v2_t1 = load(&a[277]);
+    let v3_1 = load(&a[315]);
+    let v3_4 = load(&a[318]);
+    let v3_2 = load(&a[320]);
+    let w3_0 = load(&a[323]);
+    let w3_2 = load(&a[329]);
+    let f3_1_t1 = load(&a[350]);
+    let n1085 = load(&a[419]);
+    let n1094 = load(&a[422]);
+    let n1097 = load(&a[423]);
+    let w4_t2 = load(&a[424]);
+    let n1116 = load(&a[430]);
+    let n1118 = load(&a[431]);
+    let n1120 = load(&a[432]);
+    let n1124 = load(&a[433]);
+    let w4_t8 = load(&a[435]);
+    let sin_q5 = load(&a[528]);
+    let X5_00 = load(&a[529]);
+    let f3_1_t3 = 0.5 * v3_2;
+    let f3_1_t5 = 0.5 * v3_4;
+    let n731 = w3_0 * f3_1_t5;
+    let f3_4_t2 = w3_0 * f3_1_t1;
+    let n787 = w3_2 * f3_1_t3;
+    let v4_5 = 0.00000019284326792569511 * v3_1 - n1085 - 0.9999999999932537 * v3_4
+        + 0.000000000003953283669229965 * v2_t1;
+    let w4_0 = n1094 - n1097 + 0.9999999999932537 * w4_t2;
+    let w4_t7 = n1116 - n1118 + n1120 - n1124;
+    let w4_3 = w4_t7 - w4_t8;
+    let n1696 = 0.9999999999932537 * (v4_5 * sin_q5);
+    let n1713 = 0.9999999999932537 * (v4_5 * X5_00);
     let w5_t1 = w4_0 * X5_00;
     let w5_t3 = w4_0 * sin_q5;
     let n1750 = -0.34249999999768943 * w5_t3;
+    let n1756 = w4_3 * X5_00;
     let n1765 = -0.34249999999768943 * w5_t1;
-    store(&a[317], v3_3);
-    store(&a[320], v3_4);
-    store(&a[334], w3_4);
-    store(&a[410], n1076);
-    store(&a[411], n1081);
-    store(&a[415], v4_2);
-    store(&a[418], w4_0);
-    store(&a[427], n1121);
-    store(&a[428], n1124);
-    store(&a[430], w4_t8);
-    store(&a[434], n1140);
-    store(&a[436], w4_t10);
-    store(&a[538], n1667);
-    store(&a[542], n1676);
-    store(&a[544], n1681);
-    store(&a[545], n1687);
-    store(&a[548], n1702);
-    store(&a[551], n1719);
-    store(&a[556], w5_t1);
-    store(&a[559], w5_t3);
-    store(&a[567], n1750);
-    store(&a[572], n1765);
-}
-/// Task 15 `v_3..5+w_4..5`: 38 operations (estimate).
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = load(&a[275]);
-    let v3_1 = load(&a[313]);
-    let v3_4 = load(&a[320]);
-    let v3_2 = load(&a[322]);
-    let n1091 = load(&a[413]);
-    let w4_t5 = load(&a[420]);
-    let n1121 = load(&a[427]);
-    let n1124 = load(&a[428]);
-    let w4_t8 = load(&a[430]);
-    let n1131 = load(&a[432]);
-    let n1135 = load(&a[433]);
-    let n1140 = load(&a[434]);
-    let w4_t10 = load(&a[436]);
-    let w4_2 = load(&a[439]);
-    let sin_q5 = load(&a[531]);
-    let X5_00 = load(&a[532]);
-    let X5_t1 = load(&a[533]);
-    let X5_32 = load(&a[534]);
-    let w5_t4 = load(&a[560]);
-    let n1750 = load(&a[567]);
-    let n1752 = load(&a[568]);
-    let n1765 = load(&a[572]);
-    let v3_5 = -0.0000010762490952732853 * v2_t1;
-    let v4_5 = 0.00000019284326792569511 * v3_1 - 0.052499999999645816 * v3_2
-        - 0.9999999999932537 * v3_4 + n1091;
-    let w4_t7 = n1121 - n1124;
-    let w4_3 = w4_t7 - w4_t8;
-    let w4_t9 = n1131 - 0.00000019284326792569511 * w4_t5 - n1135 - n1140;
-    let w4_4 = w4_t9 - w4_t10;
-    let n1696 = 0.9999999999932537 * (v4_5 * sin_q5);
-    let n1713 = 0.9999999999932537 * (v4_5 * X5_00);
-    let n1725 = 0.000003673205103346574 * v4_5;
-    let n1761 = n1750 - n1752 + w4_2 * X5_32 + w4_3 * X5_00
-        - 0.000003673205103346574 * (w4_4 * sin_q5);
-    let n1778 = n1765 - 0.07749999999947717 * w5_t4 - w4_2 * X5_t1 - w4_3 * sin_q5
-        - 0.000003673205103346574 * (w4_4 * X5_00);
-    let n1786 = 0.07749999999947717 * w4_2;
-    let n1789 = 0.9999999999932537 * w4_4;
-    store(&a[321], v3_5);
-    store(&a[414], v4_5);
-    store(&a[429], w4_t7);
-    store(&a[431], w4_3);
-    store(&a[435], w4_t9);
-    store(&a[437], w4_4);
-    store(&a[546], n1696);
+    let n1772 = w4_3 * sin_q5;
+    store(&a[352], f3_1_t3);
+    store(&a[354], f3_1_t5);
+    store(&a[361], n731);
+    store(&a[367], f3_4_t2);
+    store(&a[373], n787);
+    store(&a[420], v4_5);
+    store(&a[425], w4_0);
+    store(&a[434], w4_t7);
+    store(&a[436], w4_3);
+    store(&a[544], n1696);
     store(&a[549], n1713);
-    store(&a[553], n1725);
-    store(&a[569], n1761);
-    store(&a[573], n1778);
-    store(&a[577], n1786);
-    store(&a[578], n1789);
+    store(&a[553], w5_t1);
+    store(&a[557], w5_t3);
+    store(&a[562], n1750);
+    store(&a[563], n1756);
+    store(&a[568], n1765);
+    store(&a[569], n1772);
 }
-/// Task 16 `f_3^1,7..8,10+w_4..5`: 32 operations (estimate).
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let w2_t1 = load(&a[278]);
-    let v3_0 = load(&a[309]);
-    let v3_3 = load(&a[317]);
-    let v3_4 = load(&a[320]);
-    let w3_0 = load(&a[325]);
-    let w3_1 = load(&a[329]);
-    let w3_t5 = load(&a[332]);
-    let w3_t6 = load(&a[333]);
-    let w3_4 = load(&a[334]);
-    let w3_2 = load(&a[335]);
-    let sin_q5 = load(&a[531]);
-    let X5_00 = load(&a[532]);
-    let f3_1_t1 = 0.5 * v3_0;
-    let f3_1_t4 = 0.5 * v3_3;
-    let f3_1_t5 = 0.5 * v3_4;
-    let f3_1_t7 = w3_t6 - w3_t5;
-    let n708 = w3_2 * f3_1_t5;
-    let f3_1_t15 = f3_1_t1 * f3_1_t7;
-    let f3_7_t1 = w3_4 * f3_1_t1;
-    let f3_7_t2 = 2.0 * (w3_1 * f3_1_t4);
-    let f3_7_t3 = 2.0 * (w3_0 * f3_1_t5);
-    let n854 = f3_7_t2 - f3_1_t15 - f3_7_t3 - f3_7_t1;
-    let n903 = f3_7_t1 + (f3_7_t3 + (f3_1_t15 - f3_7_t2));
-    let f3_10_2 = w3_4 * f3_1_t4 + f3_1_t4 * f3_1_t7;
-    let w4_5 = 0.00000019284326792569511 * w3_1 - 0.052499999999645816 * w3_2
-        - 0.9999999999932537 * w3_4 + 0.000000000003953283669229965 * w2_t1;
-    let n1763 = 0.9999999999932537 * (w4_5 * sin_q5);
-    let n1780 = 0.9999999999932537 * (w4_5 * X5_00);
-    let w5_t8 = 0.000003673205103346574 * w4_5;
-    store(&a[354], f3_1_t1);
-    store(&a[356], f3_1_t4);
-    store(&a[357], f3_1_t7);
-    store(&a[362], n708);
-    store(&a[378], n854);
-    store(&a[383], n903);
-    store(&a[394], f3_10_2);
-    store(&a[438], w4_5);
-    store(&a[570], n1763);
-    store(&a[574], n1780);
-    store(&a[580], w5_t8);
-}
-/// Task 17 `X_6`: 8 operations (estimate).
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let X6_00 = sincos_q6.1;
-    store(&a[672], X6_00);
-}
-/// Task 18 `v_4+w_5..6+X_6+…`: 36 operations (estimate).
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let q6 = load(&a[5]);
-    let q_d5 = load(&a[18]);
-    let qd_d5 = load(&a[25]);
-    let lambda5 = load(&a[39]);
-    let v2_t1 = load(&a[275]);
-    let v3_3 = load(&a[317]);
-    let v3_4 = load(&a[320]);
-    let sin_q4 = load(&a[396]);
-    let X4_00 = load(&a[397]);
-    let n1050 = load(&a[407]);
-    let n1052 = load(&a[408]);
-    let w4_2 = load(&a[439]);
-    let sin_q5 = load(&a[531]);
-    let w5_t1 = load(&a[556]);
-    let w5_t2 = load(&a[557]);
-    let n1746 = load(&a[566]);
-    let X6_00 = load(&a[672]);
-    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
-    let v4_t5 = n1050 - n1052 + v3_3 * X4_00 - 0.000003673205103346574 * (v3_4 * sin_q4);
-    let v4_t6 = 0.0000010762490952660245 * (v2_t1 * sin_q4);
-    let v4_3 = v4_t5 - v4_t6;
-    let n1161 = v4_t6 - v4_t5;
-    let w5_0 = w5_t1 - 0.000003673205103346574 * w5_t2
-        + 0.9999999999932537 * (w4_2 * sin_q5);
-    let w5_2 = qdr5 + (n1746 - 0.000003673205103346574 * w4_2);
-    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
-    let sin_q6 = sincos_q6.0;
-    let n2300 = w5_0 * X6_00;
-    let n2306 = 0.9999999999932537 * (w5_2 * sin_q6);
-    let n2308 = w5_0 * sin_q6;
-    let w6_t2 = 0.9999999999932537 * (w5_2 * X6_00);
-    let n2320 = 0.000003673205103346574 * w5_2;
-    store(&a[270], qdr5);
-    store(&a[409], v4_3);
-    store(&a[440], n1161);
-    store(&a[558], w5_0);
-    store(&a[582], w5_2);
-    store(&a[671], sin_q6);
-    store(&a[687], n2300);
-    store(&a[688], n2306);
-    store(&a[690], n2308);
-    store(&a[692], w6_t2);
-    store(&a[694], n2320);
-}
-/// Task 19 `f_4^1,6^1+v_5..6+w_5+…`: 29 operations (estimate).
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[11]);
-    let qd6 = load(&a[12]);
+/// Task 15 `v_4..5+…`: 28 operations (estimate).
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     let qdr4 = load(&a[269]);
-    let v4_0 = load(&a[400]);
-    let v4_1 = load(&a[404]);
-    let w4_0 = load(&a[418]);
-    let w4_1 = load(&a[422]);
-    let v5_t3 = load(&a[540]);
-    let v5_t4 = load(&a[541]);
-    let n1676 = load(&a[542]);
-    let n1681 = load(&a[544]);
-    let n1719 = load(&a[551]);
-    let X6_00 = load(&a[672]);
+    let v4_t1 = load(&a[400]);
+    let n1032 = load(&a[401]);
+    let v4_t2 = load(&a[402]);
+    let n1034 = load(&a[403]);
+    let n1036 = load(&a[405]);
+    let v4_t3 = load(&a[406]);
+    let n1044 = load(&a[407]);
+    let n1054 = load(&a[409]);
+    let n1058 = load(&a[410]);
+    let v4_t6 = load(&a[412]);
+    let n1069 = load(&a[414]);
+    let n1071 = load(&a[415]);
+    let n1076 = load(&a[416]);
+    let n1081 = load(&a[417]);
+    let sin_q5 = load(&a[528]);
+    let X5_00 = load(&a[529]);
+    let v4_0 = n1032 + n1034;
+    let v4_1 = n1044 - (n1036 + 0.000003673205103346574 * v4_t3);
+    let v4_t5 = -0.052499999999645816 * v4_t1 - 0.00000019284326792569511 * v4_t2 + n1054
+        - n1058;
+    let v4_3 = v4_t5 - v4_t6;
+    let v4_4 = -0.052499999999645816 * v4_t3 - n1069 - n1071 - n1076 - n1081;
     let n1163 = qdr4 * v4_1;
     let wd4_t1 = qdr4 * v4_0;
-    let e4_0 = v4_0 - w4_0;
-    let e4_1 = v4_1 - w4_1;
-    let f4_1_t1 = 0.5 * v4_0;
-    let f4_1_t2 = 0.5 * v4_1;
-    let v5_1 = 0.9999999999932537 * n1676 - (v5_t3 + 0.000003673205103346574 * v5_t4);
-    let n1720 = 0.0000012580727478962017 * v4_0 + 0.00000028467339550935945 * v4_1
-        - n1719;
-    let v5_2 = qd5 + (-0.9999999999932537 * v4_1 - n1681);
-    let n1784 = 0.0000012580727478962017 * w4_0 + 0.00000028467339550935945 * w4_1;
-    let n2267 = 0.000003673205103346574 * (v5_1 * X6_00);
-    let n2271 = 0.9999999999932537 * (v5_2 * X6_00);
-    let v6_2 = qd6 + (-0.9999999999932537 * v5_1 - 0.000003673205103346574 * v5_2);
-    let f6_1_t3 = 0.5 * v6_2;
-    store(&a[441], n1163);
-    store(&a[442], wd4_t1);
-    store(&a[460], e4_0);
-    store(&a[461], e4_1);
-    store(&a[466], f4_1_t1);
-    store(&a[467], f4_1_t2);
-    store(&a[543], v5_1);
-    store(&a[552], n1720);
-    store(&a[555], v5_2);
-    store(&a[576], n1784);
-    store(&a[674], n2267);
-    store(&a[675], n2271);
-    store(&a[686], v6_2);
-    store(&a[720], f6_1_t3);
+    let v5_t1 = v4_0 * X5_00;
+    let v5_t2 = v4_1 * sin_q5;
+    let v5_t3 = v4_0 * sin_q5;
+    let v5_t4 = v4_1 * X5_00;
+    let n1683 = -0.34249999999768943 * v5_t3;
+    let n1689 = v4_3 * X5_00;
+    let n1693 = 0.000003673205103346574 * (v4_4 * sin_q5);
+    let n1698 = -0.34249999999768943 * v5_t1;
+    let n1705 = v4_3 * sin_q5;
+    let n1708 = v4_4 * X5_00;
+    store(&a[404], v4_0);
+    store(&a[408], v4_1);
+    store(&a[411], v4_t5);
+    store(&a[413], v4_3);
+    store(&a[418], v4_4);
+    store(&a[446], n1163);
+    store(&a[447], wd4_t1);
+    store(&a[532], v5_t1);
+    store(&a[533], v5_t2);
+    store(&a[536], v5_t3);
+    store(&a[537], v5_t4);
+    store(&a[541], n1683);
+    store(&a[542], n1689);
+    store(&a[543], n1693);
+    store(&a[546], n1698);
+    store(&a[547], n1705);
+    store(&a[548], n1708);
 }
-/// Task 20 `wd_3..5+…`: 61 operations (estimate).
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 16 `wd_3..4+…`: 31 operations (estimate).
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[10]);
     let qd_d4 = load(&a[24]);
     let qdd_d4 = load(&a[31]);
     let lambda4 = load(&a[38]);
     let qdr3 = load(&a[268]);
-    let v3_0 = load(&a[309]);
-    let v3_1 = load(&a[313]);
+    let sin_q2 = load(&a[275]);
+    let X2_00 = load(&a[276]);
+    let sin_q3 = load(&a[308]);
+    let X3_00 = load(&a[309]);
+    let v3_0 = load(&a[312]);
+    let v3_1 = load(&a[315]);
     let v3_3 = load(&a[317]);
-    let v3_4 = load(&a[320]);
-    let n610 = load(&a[338]);
-    let wd3_t7 = load(&a[339]);
-    let n641 = load(&a[341]);
-    let wd3_t8 = load(&a[343]);
-    let wd3_5 = load(&a[344]);
-    let wd3_2 = load(&a[345]);
-    let sin_q4 = load(&a[396]);
-    let X4_00 = load(&a[397]);
-    let n1163 = load(&a[441]);
-    let wd4_t1 = load(&a[442]);
-    let n1174 = load(&a[444]);
-    let wd4_t5 = load(&a[445]);
-    let n1184 = load(&a[446]);
-    let n1188 = load(&a[447]);
-    let n1192 = load(&a[448]);
-    let sin_q5 = load(&a[531]);
-    let X5_00 = load(&a[532]);
-    let X5_t1 = load(&a[533]);
+    let n610 = load(&a[332]);
+    let wd3_t7 = load(&a[335]);
+    let n645 = load(&a[336]);
+    let n655 = load(&a[337]);
+    let sin_q4 = load(&a[398]);
+    let X4_00 = load(&a[399]);
+    let n1163 = load(&a[446]);
+    let wd4_t1 = load(&a[447]);
+    let n1174 = load(&a[450]);
+    let n1184 = load(&a[453]);
+    let n1188 = load(&a[455]);
     let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
     let wd3_t1 = qdr3 * v3_0;
     let wd3_t2 = qdr3 * v3_3;
+    let wd3_t8 = n645 + 9.809999999933819 * (sin_q2 * sin_q3)
+        + 0.00003603414206358679 * (X2_00 * X3_00) - n655;
     let wd3_0 = qdr3 * v3_1 + n610;
     let wd3_1 = wd3_t7 - wd3_t1;
-    let wd3_3 = qdr3 * v3_4 + n641;
     let wd3_4 = wd3_t8 - wd3_t2;
     let wd4_t2 = wd3_1 * sin_q4;
     let wd4_t4 = wd3_1 * X4_00;
     let wd4_t6 = n1184 - (wd3_0 * sin_q4 + 0.000003673205103346574 * wd4_t4);
-    let n1195 = -0.052499999999645816 * wd4_t2 - n1192 + wd3_3 * X4_00;
-    let n1198 = 0.000003673205103346574 * (wd3_4 * sin_q4);
-    let n1213 = -0.052499999999645816 * wd4_t4 - 0.00000019284326792569511 * wd4_t5
-        - wd3_3 * sin_q4 - 0.000003673205103346574 * (wd3_4 * X4_00);
-    let n1215 = 0.9999999999932537 * (wd3_5 * X4_00);
+    let wd4_2 = qddr4 + (-0.9999999999932537 * wd3_1 - n1188);
+    let wd4_0 = n1163 + (wd3_0 * X4_00 - 0.000003673205103346574 * wd4_t2 + n1174);
+    let wd4_1 = wd4_t6 - wd4_t1;
+    store(&a[330], wd3_t1);
+    store(&a[331], wd3_t2);
+    store(&a[338], wd3_t8);
+    store(&a[341], wd3_0);
+    store(&a[342], wd3_1);
+    store(&a[344], wd3_4);
+    store(&a[448], wd4_t2);
+    store(&a[451], wd4_t4);
+    store(&a[454], wd4_t6);
+    store(&a[458], wd4_2);
+    store(&a[459], wd4_0);
+    store(&a[460], wd4_1);
+}
+/// Task 17 `wd_3..5`: 45 operations (estimate).
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    let qdr3 = load(&a[268]);
+    let qdr4 = load(&a[269]);
+    let sin_q2 = load(&a[275]);
+    let X2_00 = load(&a[276]);
+    let sin_q3 = load(&a[308]);
+    let X3_00 = load(&a[309]);
+    let v3_4 = load(&a[318]);
+    let wd3_t5 = load(&a[333]);
+    let wd3_t6 = load(&a[334]);
+    let wd3_5 = load(&a[339]);
+    let wd3_4 = load(&a[344]);
+    let sin_q4 = load(&a[398]);
+    let X4_00 = load(&a[399]);
+    let v4_t5 = load(&a[411]);
+    let v4_t6 = load(&a[412]);
+    let v4_4 = load(&a[418]);
+    let wd4_t2 = load(&a[448]);
+    let wd4_t3 = load(&a[449]);
+    let wd4_t4 = load(&a[451]);
+    let wd4_t5 = load(&a[452]);
+    let n1215 = load(&a[456]);
+    let sin_q5 = load(&a[528]);
+    let X5_00 = load(&a[529]);
+    let wd3_3 = qdr3 * v3_4
+        + (0.293 * wd3_t6 - 0.29299999999802334 * wd3_t5
+            - 9.809999999933819 * (sin_q2 * X3_00)
+            + 0.00003603414206358679 * (X2_00 * sin_q3)
+            - 0.00003603414206358679 * sin_q3);
+    let wd4_3 = qdr4 * v4_4
+        + (-0.052499999999645816 * wd4_t2 - 0.00000019284326792569511 * wd4_t3
+            + wd3_3 * X4_00 - 0.000003673205103346574 * (wd3_4 * sin_q4)
+            + 0.9999999999932537 * (wd3_5 * sin_q4));
+    let wd4_4 = qdr4 * (v4_t6 - v4_t5)
+        + (-0.052499999999645816 * wd4_t4 - 0.00000019284326792569511 * wd4_t5
+            - wd3_3 * sin_q4 - 0.000003673205103346574 * (wd3_4 * X4_00) + n1215);
+    let n1835 = wd4_3 * X5_00;
+    let n1839 = 0.000003673205103346574 * (wd4_4 * sin_q5);
+    let n1851 = wd4_3 * sin_q5;
+    let n1856 = 0.000003673205103346574 * (wd4_4 * X5_00);
+    let n1868 = 0.9999999999932537 * wd4_4;
+    store(&a[343], wd3_3);
+    store(&a[461], wd4_3);
+    store(&a[462], wd4_4);
+    store(&a[584], n1835);
+    store(&a[585], n1839);
+    store(&a[588], n1851);
+    store(&a[589], n1856);
+    store(&a[593], n1868);
+}
+/// Task 18 `f_3^1..2,4,6..8,4^7+wd_4..5+…`: 38 operations (estimate).
+pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    let a3_4 = load(&a[142]);
+    let v3_3 = load(&a[317]);
+    let w3_0 = load(&a[323]);
+    let w3_1 = load(&a[326]);
+    let w3_2 = load(&a[329]);
+    let wd3_5 = load(&a[339]);
+    let wd3_2 = load(&a[340]);
+    let wd3_0 = load(&a[341]);
+    let wd3_1 = load(&a[342]);
+    let wd3_4 = load(&a[344]);
+    let f3_1_t1 = load(&a[350]);
+    let f3_1_t3 = load(&a[352]);
+    let f3_1_t7 = load(&a[355]);
+    let f3_1_t8 = load(&a[356]);
+    let sin_q5 = load(&a[528]);
+    let X5_00 = load(&a[529]);
+    let f3_1_t4 = 0.5 * v3_3;
+    let f3_1_t9 = w3_1 * f3_1_t3;
+    let f3_1_t10 = w3_2 * f3_1_t1;
+    let f3_1_t11 = w3_0 * f3_1_t3;
+    let f3_1_t12 = w3_1 * f3_1_t1;
+    let f3_1_t15 = f3_1_t1 * f3_1_t7;
+    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
+    let f3_3_0 = f3_1_t8 + f3_1_t9;
+    let f3_4_t6 = 2.0 * f3_1_t11;
+    let f3_4_0 = wd3_1 - f3_4_t6;
+    let f3_4_1 = wd3_0 + 2.0 * f3_1_t9;
+    let f3_6_t1 = 2.0 * f3_1_t12;
+    let f3_6_1 = wd3_2 - f3_6_t1;
+    let f3_6_2 = wd3_1 + 2.0 * f3_1_t10;
+    let f3_7_t2 = 2.0 * (w3_1 * f3_1_t4);
+    let n851 = f3_7_t2 - f3_1_t15;
+    let f3_7_t4 = 2.0 * (w3_2 * f3_1_t4);
+    let n901 = f3_1_t15 - f3_7_t2;
+    let f3_8_3 = f3_6_t1 - wd3_2;
     let wd4_t7 = 0.00000019284326792569511 * wd3_1 - 0.052499999999645816 * wd3_2
         - 0.9999999999932537 * wd3_4;
     let wd4_t8 = 0.000003673205103346574 * wd3_5;
     let wd4_5 = wd4_t7 - wd4_t8;
-    let wd4_2 = qddr4 + (-0.9999999999932537 * wd3_1 - n1188);
-    let wd4_0 = n1163 + (wd3_0 * X4_00 - 0.000003673205103346574 * wd4_t2 + n1174);
-    let wd4_1 = wd4_t6 - wd4_t1;
     let n1445 = wd4_t8 - wd4_t7;
-    let n1446 = wd4_t1 - wd4_t6;
-    let wd5_t3 = wd4_0 * X5_00;
-    let wd5_t4 = wd4_1 * sin_q5;
-    let wd5_t6 = wd4_1 * X5_00;
-    let n1819 = 0.000003673205103346574 * wd5_t6;
-    let n1825 = -0.9999999999932537 * wd4_1;
-    let n1827 = 0.000003673205103346574 * wd4_2;
-    let n1846 = 0.07749999999947717 * wd5_t6;
-    let n1848 = wd4_2 * X5_t1;
-    let n1861 = 0.0000012580727478962017 * wd4_0;
-    let n1862 = 0.00000028467339550935945 * wd4_1;
-    store(&a[336], wd3_t1);
-    store(&a[337], wd3_t2);
-    store(&a[346], wd3_0);
-    store(&a[347], wd3_1);
-    store(&a[348], wd3_3);
-    store(&a[349], wd3_4);
-    store(&a[449], n1195);
-    store(&a[450], n1198);
-    store(&a[452], n1213);
-    store(&a[453], n1215);
-    store(&a[454], wd4_5);
-    store(&a[455], wd4_2);
-    store(&a[456], wd4_0);
-    store(&a[457], wd4_1);
-    store(&a[508], n1445);
-    store(&a[509], n1446);
-    store(&a[584], wd5_t3);
-    store(&a[585], wd5_t4);
-    store(&a[588], n1819);
-    store(&a[589], n1825);
-    store(&a[590], n1827);
-    store(&a[594], n1846);
-    store(&a[595], n1848);
-    store(&a[599], n1861);
-    store(&a[600], n1862);
+    let n1842 = 0.9999999999932537 * (wd4_5 * sin_q5);
+    let n1859 = 0.9999999999932537 * (wd4_5 * X5_00);
+    let wd5_t10 = 0.000003673205103346574 * wd4_5;
+    let n4008 = a3_4 * f3_4_0;
+    store(&a[353], f3_1_t4);
+    store(&a[357], f3_1_t10);
+    store(&a[358], f3_1_t11);
+    store(&a[359], f3_1_t12);
+    store(&a[362], f3_1_0);
+    store(&a[364], f3_3_0);
+    store(&a[370], f3_4_t6);
+    store(&a[371], f3_4_0);
+    store(&a[372], f3_4_1);
+    store(&a[380], f3_6_1);
+    store(&a[381], f3_6_2);
+    store(&a[383], n851);
+    store(&a[384], f3_7_t4);
+    store(&a[387], n901);
+    store(&a[390], f3_8_3);
+    store(&a[457], wd4_5);
+    store(&a[507], n1445);
+    store(&a[586], n1842);
+    store(&a[590], n1859);
+    store(&a[595], wd5_t10);
+    store(&a[1055], n4008);
 }
-/// Task 21 `f_3^1..2,4..9+adot_3^2,4,7..8+F_3+…`: 86 operations (estimate).
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 19 `f_3^1..2,4..10+adot_3^1..2,4..6,8..10+F_3+…`: 86 operations (estimate).
+pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let p3_4 = load(&a[72]);
     let a3_1 = load(&a[139]);
     let a3_2 = load(&a[140]);
@@ -939,129 +897,192 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let a3_4 = load(&a[142]);
     let a3_5 = load(&a[143]);
     let a3_6 = load(&a[144]);
-    let a3_7 = load(&a[145]);
     let a3_9 = load(&a[147]);
-    let a3_10 = load(&a[148]);
-    let v3_0 = load(&a[309]);
-    let v3_1 = load(&a[313]);
-    let v3_4 = load(&a[320]);
-    let v3_5 = load(&a[321]);
-    let v3_2 = load(&a[322]);
-    let w3_0 = load(&a[325]);
-    let w3_1 = load(&a[329]);
-    let w3_4 = load(&a[334]);
-    let w3_2 = load(&a[335]);
-    let wd3_5 = load(&a[344]);
-    let wd3_2 = load(&a[345]);
-    let wd3_0 = load(&a[346]);
-    let wd3_1 = load(&a[347]);
-    let wd3_4 = load(&a[349]);
-    let f3_1_t1 = load(&a[354]);
-    let f3_1_t3 = load(&a[355]);
-    let f3_1_t4 = load(&a[356]);
-    let f3_1_t9 = load(&a[358]);
-    let n777 = load(&a[369]);
-    let n854 = load(&a[378]);
-    let n903 = load(&a[383]);
+    let v3_0 = load(&a[312]);
+    let v3_3 = load(&a[317]);
+    let v3_5 = load(&a[319]);
+    let v3_2 = load(&a[320]);
+    let w3_0 = load(&a[323]);
+    let w3_1 = load(&a[326]);
+    let w3_3 = load(&a[327]);
+    let w3_4 = load(&a[328]);
+    let w3_2 = load(&a[329]);
+    let wd3_t2 = load(&a[331]);
+    let wd3_t8 = load(&a[338]);
+    let wd3_5 = load(&a[339]);
+    let wd3_2 = load(&a[340]);
+    let wd3_1 = load(&a[342]);
+    let wd3_3 = load(&a[343]);
+    let wd3_4 = load(&a[344]);
+    let e3_1 = load(&a[346]);
+    let f3_1_t1 = load(&a[350]);
+    let f3_1_t2 = load(&a[351]);
+    let f3_1_t3 = load(&a[352]);
+    let f3_1_t4 = load(&a[353]);
+    let f3_1_t5 = load(&a[354]);
+    let f3_1_t7 = load(&a[355]);
+    let f3_1_t10 = load(&a[357]);
+    let f3_1_t11 = load(&a[358]);
+    let n731 = load(&a[361]);
+    let f3_4_t1 = load(&a[366]);
+    let f3_4_t2 = load(&a[367]);
+    let f3_4_0 = load(&a[371]);
+    let f3_4_1 = load(&a[372]);
+    let n787 = load(&a[373]);
+    let f3_6_1 = load(&a[380]);
+    let n851 = load(&a[383]);
+    let f3_7_t4 = load(&a[384]);
+    let n901 = load(&a[387]);
     let e3_0 = v3_0 - w3_0;
-    let e3_1 = v3_1 - w3_1;
     let e3_2 = v3_2 - w3_2;
-    let e3_4 = v3_4 - w3_4;
-    let f3_1_t2 = 0.5 * v3_1;
+    let e3_3 = v3_3 - w3_3;
     let f3_1_t6 = 0.5 * v3_5;
-    let f3_1_t8 = w3_2 * f3_1_t2;
-    let f3_1_t10 = w3_2 * f3_1_t1;
-    let f3_1_t11 = w3_0 * f3_1_t3;
-    let f3_1_t12 = w3_1 * f3_1_t1;
     let f3_1_t13 = w3_0 * f3_1_t2;
     let f3_1_t14 = w3_4 * f3_1_t3;
     let f3_1_1 = f3_1_t10 + f3_1_t11;
-    let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
-    let f3_3_0 = f3_1_t8 + f3_1_t9;
+    let adot3_1_t1 = e3_1 * f3_1_1;
     let f3_2_1 = wd3_1 + (f3_1_t10 - f3_1_t11);
-    let adot3_2_t1 = e3_0 * f3_3_0;
-    let n753 = e3_1 * f3_2_1 - adot3_2_t1;
-    let f3_4_t1 = w3_1 * f3_1_t2;
-    let f3_4_t2 = w3_0 * f3_1_t1;
+    let n752 = e3_1 * f3_2_1;
     let f3_4_t3 = 2.0 * f3_4_t1;
     let f3_4_t4 = -2.0 * f3_4_t1;
     let f3_4_t5 = 2.0 * f3_4_t2;
     let f3_4_2 = f3_4_t5 - f3_4_t3;
-    let f3_4_t6 = 2.0 * f3_1_t11;
-    let f3_4_0 = wd3_1 - f3_4_t6;
-    let f3_4_1 = wd3_0 + n777;
     let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
-    let f3_5_t1 = 2.0 * (w3_2 * f3_1_t3);
+    let f3_5_t1 = 2.0 * n787;
     let f3_5_1 = f3_5_t1 - f3_4_t5;
-    let f3_5_t2 = 2.0 * f3_1_t8;
-    let f3_5_2 = wd3_0 - f3_5_t2;
+    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
+    let n800 = e3_0 * f3_5_0 + e3_1 * f3_5_1;
     let f3_6_0 = f3_4_t3 - f3_5_t1;
-    let f3_6_t1 = 2.0 * f3_1_t12;
-    let f3_6_1 = wd3_2 - f3_6_t1;
-    let f3_6_2 = wd3_1 + 2.0 * f3_1_t10;
-    let f3_7_3 = f3_4_t4 - f3_5_t1;
-    let f3_7_t4 = 2.0 * (w3_2 * f3_1_t4);
+    let n815 = e3_0 * f3_6_0 + e3_1 * f3_6_1;
+    let f3_7_t1 = w3_4 * f3_1_t1;
+    let f3_7_t3 = 2.0 * n731;
     let f3_7_t5 = 2.0 * (w3_0 * f3_1_t6);
-    let f3_7_1 = n854 - wd3_5;
+    let f3_7_1 = n851 - f3_7_t3 - f3_7_t1 - wd3_5;
     let f3_7_2 = wd3_4 + (f3_7_t4 - f3_7_t5);
-    let n865 = e3_1 * f3_7_1 + e3_2 * f3_7_2;
-    let f3_8_4 = -2.0 * f3_4_t2 - f3_5_t1;
+    let f3_8_t1 = f3_1_t3 * f3_1_t7;
+    let f3_8_t2 = 2.0 * (w3_2 * f3_1_t5);
     let f3_8_t3 = 2.0 * (w3_1 * f3_1_t6);
-    let f3_8_0 = wd3_5 + n903;
-    let f3_8_3 = f3_6_t1 - wd3_2;
-    let n915 = e3_0 * f3_8_0;
+    let f3_8_0 = wd3_5 + (f3_7_t1 + (f3_7_t3 + n901));
+    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t3 - f3_8_t1 - wd3_3;
+    let n917 = e3_0 * f3_8_0 + e3_2 * f3_8_2;
     let f3_9_5 = f3_4_t4 - f3_4_t5;
-    let n946 = f3_7_t5 - f3_7_t4;
-    let f3_9_4 = f3_5_t2 - wd3_0;
-    let n4038 = a3_4 * f3_4_2 + a3_5 * f3_5_2;
-    let n4040 = a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1
-        + (a3_4 * f3_4_1 + a3_5 * f3_5_1);
-    let n4042 = a3_6 * f3_6_1 + a3_7 * f3_7_1;
-    let n4050 = a3_9 * f3_9_4 + a3_10 * f3_7_2;
-    store(&a[350], e3_0);
-    store(&a[351], e3_1);
-    store(&a[352], e3_2);
-    store(&a[353], e3_4);
-    store(&a[359], f3_1_t12);
+    let f3_9_0 = f3_7_t5 - f3_7_t4 + (wd3_t2 - wd3_t8);
+    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_8_t3 + (f3_1_t14 - f3_8_t2)));
+    let n955 = e3_0 * f3_9_0;
+    let f3_10_2 = w3_4 * f3_1_t4 + f3_1_t4 * f3_1_t7;
+    let f3_10_3 = wd3_3 + (f3_8_t3 - f3_8_t2);
+    let n1000 = e3_2 * f3_10_2 + e3_3 * f3_10_3;
+    let n4024 = a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1 + a3_4 * f3_4_1
+        + a3_5 * f3_5_1 + a3_6 * f3_6_1;
+    let n4043 = a3_9 * f3_9_0;
+    store(&a[345], e3_0);
+    store(&a[347], e3_2);
+    store(&a[348], e3_3);
     store(&a[360], f3_1_t13);
-    store(&a[361], f3_1_t14);
-    store(&a[363], f3_1_1);
-    store(&a[364], f3_1_0);
-    store(&a[365], f3_3_0);
-    store(&a[366], adot3_2_t1);
-    store(&a[367], n753);
-    store(&a[368], f3_4_t6);
-    store(&a[370], f3_4_0);
-    store(&a[371], f3_4_1);
-    store(&a[372], f3_5_1);
-    store(&a[373], f3_5_2);
-    store(&a[374], f3_6_0);
-    store(&a[375], f3_6_1);
-    store(&a[376], f3_6_2);
-    store(&a[377], f3_7_3);
-    store(&a[379], f3_7_2);
-    store(&a[380], n865);
-    store(&a[382], f3_8_4);
-    store(&a[384], f3_8_t3);
-    store(&a[385], f3_8_0);
-    store(&a[387], f3_8_3);
-    store(&a[388], n915);
-    store(&a[390], f3_9_5);
-    store(&a[391], n946);
-    store(&a[392], f3_9_4);
-    store(&a[1095], n4038);
-    store(&a[1096], n4040);
-    store(&a[1097], n4042);
-    store(&a[1098], n4050);
+    store(&a[363], adot3_1_t1);
+    store(&a[365], n752);
+    store(&a[368], f3_4_t4);
+    store(&a[369], f3_4_2);
+    store(&a[374], f3_5_t1);
+    store(&a[376], f3_5_0);
+    store(&a[378], n800);
+    store(&a[379], f3_6_0);
+    store(&a[382], n815);
+    store(&a[385], f3_7_1);
+    store(&a[386], f3_7_2);
+    store(&a[388], f3_8_0);
+    store(&a[389], f3_8_2);
+    store(&a[391], n917);
+    store(&a[392], f3_9_5);
+    store(&a[393], f3_9_1);
+    store(&a[394], n955);
+    store(&a[395], f3_10_2);
+    store(&a[396], f3_10_3);
+    store(&a[397], n1000);
+    store(&a[1056], n4024);
+    store(&a[1058], n4043);
     store(&a[219], adot3_4);
 }
-/// Task 22 `f_3^1,3,5,8..10+adot_3^1..3,5..9+F_3`: 80 operations (estimate).
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 20 `adot_3^5..10+F_3+…`: 77 operations (estimate).
+pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    let p3_5 = load(&a[73]);
+    let p3_6 = load(&a[74]);
+    let p3_7 = load(&a[75]);
+    let p3_8 = load(&a[76]);
+    let p3_9 = load(&a[77]);
+    let p3_10 = load(&a[78]);
+    let a3_7 = load(&a[145]);
+    let a3_8 = load(&a[146]);
+    let a3_9 = load(&a[147]);
+    let a3_10 = load(&a[148]);
+    let v3_4 = load(&a[318]);
+    let w3_4 = load(&a[328]);
+    let wd3_t1 = load(&a[330]);
+    let wd3_t7 = load(&a[335]);
+    let wd3_0 = load(&a[341]);
+    let e3_1 = load(&a[346]);
+    let e3_2 = load(&a[347]);
+    let e3_3 = load(&a[348]);
+    let e3_5 = load(&a[349]);
+    let f3_4_t2 = load(&a[367]);
+    let f3_4_t4 = load(&a[368]);
+    let f3_4_t6 = load(&a[370]);
+    let f3_4_1 = load(&a[372]);
+    let f3_5_t1 = load(&a[374]);
+    let f3_5_t2 = load(&a[375]);
+    let f3_5_0 = load(&a[376]);
+    let n800 = load(&a[378]);
+    let f3_6_2 = load(&a[381]);
+    let n815 = load(&a[382]);
+    let f3_7_1 = load(&a[385]);
+    let f3_7_2 = load(&a[386]);
+    let f3_8_0 = load(&a[388]);
+    let f3_8_3 = load(&a[390]);
+    let n917 = load(&a[391]);
+    let f3_9_5 = load(&a[392]);
+    let f3_9_1 = load(&a[393]);
+    let n955 = load(&a[394]);
+    let f3_10_3 = load(&a[396]);
+    let n1000 = load(&a[397]);
+    let n4024 = load(&a[1056]);
+    let e3_4 = v3_4 - w3_4;
+    let f3_5_2 = wd3_0 - f3_5_t2;
+    let adot3_5 = -(p3_5 * (n800 + e3_2 * f3_5_2));
+    let adot3_6 = -(p3_6 * (n815 + e3_2 * f3_6_2));
+    let f3_7_3 = f3_4_t4 - f3_5_t1;
+    let f3_7_5 = f3_4_t6 + (wd3_t1 - wd3_t7);
+    let adot3_7 = -(p3_7
+        * (e3_1 * f3_7_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_5_0
+            + e3_5 * f3_7_5));
+    let f3_8_4 = -2.0 * f3_4_t2 - f3_5_t1;
+    let adot3_8 = -(p3_8 * (n917 + e3_3 * f3_8_3 + e3_4 * f3_8_4 + e3_5 * f3_4_1));
+    let f3_9_4 = f3_5_t2 - wd3_0;
+    let adot3_9 = -(p3_9
+        * (n955 + e3_1 * f3_9_1 + e3_3 * f3_6_2 + e3_4 * f3_9_4 + e3_5 * f3_9_5));
+    let adot3_10 = -(p3_10 * (n1000 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
+    let n4033 = a3_8 * f3_8_0;
+    let n4049 = n4024 + a3_7 * f3_7_1 + a3_9 * f3_9_1;
+    let n4058 = a3_7 * f3_7_3 + a3_8 * f3_8_3 + a3_9 * f3_6_2 + a3_10 * f3_10_3;
+    let n4059 = a3_7 * f3_5_0 + a3_8 * f3_8_4 + a3_9 * f3_9_4 + a3_10 * f3_7_2;
+    let n4060 = a3_7 * f3_7_5 + a3_8 * f3_4_1 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
+    store(&a[377], f3_5_2);
+    store(&a[1057], n4033);
+    store(&a[1060], n4049);
+    store(&a[1062], n4058);
+    store(&a[1063], n4059);
+    store(&a[1064], n4060);
+    store(&a[220], adot3_5);
+    store(&a[221], adot3_6);
+    store(&a[222], adot3_7);
+    store(&a[223], adot3_8);
+    store(&a[224], adot3_9);
+    store(&a[225], adot3_10);
+}
+/// Task 21 `adot_3^1..3+F_3+…`: 48 operations (estimate).
+pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[69]);
     let p3_2 = load(&a[70]);
     let p3_3 = load(&a[71]);
-    let p3_5 = load(&a[73]);
-    let p3_6 = load(&a[74]);
     let a3_1 = load(&a[139]);
     let a3_2 = load(&a[140]);
     let a3_3 = load(&a[141]);
@@ -1070,2545 +1091,2473 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let a3_6 = load(&a[144]);
     let a3_7 = load(&a[145]);
     let a3_8 = load(&a[146]);
-    let a3_9 = load(&a[147]);
-    let wd3_t2 = load(&a[337]);
-    let wd3_t8 = load(&a[343]);
-    let wd3_2 = load(&a[345]);
-    let wd3_3 = load(&a[348]);
-    let e3_0 = load(&a[350]);
-    let e3_1 = load(&a[351]);
-    let e3_2 = load(&a[352]);
-    let e3_4 = load(&a[353]);
-    let f3_1_t3 = load(&a[355]);
-    let f3_1_t7 = load(&a[357]);
+    let a3_10 = load(&a[148]);
+    let wd3_2 = load(&a[340]);
+    let e3_0 = load(&a[345]);
+    let e3_2 = load(&a[347]);
     let f3_1_t12 = load(&a[359]);
     let f3_1_t13 = load(&a[360]);
-    let f3_1_t14 = load(&a[361]);
-    let n708 = load(&a[362]);
-    let f3_1_1 = load(&a[363]);
-    let f3_1_0 = load(&a[364]);
-    let f3_3_0 = load(&a[365]);
-    let adot3_2_t1 = load(&a[366]);
-    let n753 = load(&a[367]);
-    let f3_4_0 = load(&a[370]);
-    let f3_5_1 = load(&a[372]);
-    let f3_5_2 = load(&a[373]);
-    let f3_6_0 = load(&a[374]);
-    let f3_6_1 = load(&a[375]);
-    let f3_6_2 = load(&a[376]);
-    let f3_8_4 = load(&a[382]);
-    let f3_8_t3 = load(&a[384]);
-    let f3_8_0 = load(&a[385]);
-    let n946 = load(&a[391]);
-    let n4040 = load(&a[1096]);
-    let n4042 = load(&a[1097]);
-    let n4050 = load(&a[1098]);
+    let f3_1_0 = load(&a[362]);
+    let adot3_1_t1 = load(&a[363]);
+    let f3_3_0 = load(&a[364]);
+    let n752 = load(&a[365]);
+    let f3_4_2 = load(&a[369]);
+    let f3_5_0 = load(&a[376]);
+    let f3_5_2 = load(&a[377]);
+    let f3_6_0 = load(&a[379]);
+    let f3_6_2 = load(&a[381]);
+    let f3_7_2 = load(&a[386]);
+    let f3_8_2 = load(&a[389]);
+    let f3_10_2 = load(&a[395]);
+    let n4008 = load(&a[1055]);
+    let n4033 = load(&a[1057]);
+    let n4043 = load(&a[1058]);
     let f3_2_2 = f3_1_t12 + f3_1_t13;
-    let adot3_1_t1 = e3_1 * f3_1_1;
     let adot3_1_t2 = e3_2 * f3_2_2;
     let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 - adot3_1_t2));
-    let adot3_2 = -(p3_2 * (adot3_1_t2 + n753));
+    let adot3_2_t1 = e3_0 * f3_3_0;
+    let adot3_2 = -(p3_2 * (adot3_1_t2 + (n752 - adot3_2_t1)));
     let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
     let adot3_3 = -(p3_3 * (adot3_2_t1 - adot3_1_t1 + e3_2 * f3_3_2));
-    let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
-    let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
-    let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
-    let n868 = e3_4 * f3_5_0;
-    let f3_8_t1 = f3_1_t3 * f3_1_t7;
-    let f3_8_t2 = 2.0 * n708;
-    let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t3 - f3_8_t1 - wd3_3;
-    let n920 = e3_4 * f3_8_4;
-    let f3_9_0 = n946 + (wd3_t2 - wd3_t8);
-    let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_8_t3 + (f3_1_t14 - f3_8_t2)));
-    let n957 = e3_0 * f3_9_0 + e3_1 * f3_9_1;
-    let f3_10_3 = wd3_3 + (f3_8_t3 - f3_8_t2);
-    let n4035 = a3_3 * f3_3_2 + (a3_2 * f3_2_2 - a3_1 * f3_2_2);
-    let n4056 = a3_7 * f3_5_0 + a3_8 * f3_8_4 + n4050;
-    let n4058 = a3_3 * f3_3_0 + (a3_1 * f3_1_0 - a3_2 * f3_3_0)
-        + (a3_4 * f3_4_0 + a3_5 * f3_5_0)
-        + (a3_9 * f3_9_0 + (a3_6 * f3_6_0 + a3_8 * f3_8_0));
-    let n4059 = n4040 + (a3_9 * f3_9_1 + n4042);
-    store(&a[381], n868);
-    store(&a[386], f3_8_2);
-    store(&a[389], n920);
-    store(&a[393], n957);
-    store(&a[395], f3_10_3);
-    store(&a[1094], n4035);
-    store(&a[1100], n4056);
-    store(&a[1102], n4058);
-    store(&a[1103], n4059);
+    let n4048 = a3_1 * f3_1_0 - a3_2 * f3_3_0 + a3_3 * f3_3_0 + n4008 + a3_5 * f3_5_0
+        + a3_6 * f3_6_0 + n4033 + n4043;
+    let n4057 = a3_2 * f3_2_2 - a3_1 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2
+        + a3_5 * f3_5_2 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2
+        + a3_10 * f3_10_2;
+    store(&a[1059], n4048);
+    store(&a[1061], n4057);
     store(&a[216], adot3_1);
     store(&a[217], adot3_2);
     store(&a[218], adot3_3);
-    store(&a[220], adot3_5);
-    store(&a[221], adot3_6);
 }
-/// Task 23 `adot_3^7..10+F_3+…`: 62 operations (estimate).
+/// Task 22 `X_6`: 16 operations (estimate).
+pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    let q6 = load(&a[5]);
+    let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
+    let sin_q6 = sincos_q6.0;
+    let X6_00 = sincos_q6.1;
+    store(&a[666], sin_q6);
+    store(&a[667], X6_00);
+}
+/// Task 23 `qdr_5+v_5+w_5..6+…`: 28 operations (estimate).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let p3_7 = load(&a[75]);
-    let p3_8 = load(&a[76]);
-    let p3_9 = load(&a[77]);
-    let p3_10 = load(&a[78]);
-    let a3_6 = load(&a[144]);
-    let a3_7 = load(&a[145]);
-    let a3_8 = load(&a[146]);
-    let a3_9 = load(&a[147]);
-    let a3_10 = load(&a[148]);
-    let v2_t1 = load(&a[275]);
-    let w2_t1 = load(&a[278]);
-    let v3_3 = load(&a[317]);
-    let w3_3 = load(&a[331]);
-    let wd3_t1 = load(&a[336]);
-    let wd3_t7 = load(&a[339]);
-    let e3_2 = load(&a[352]);
-    let e3_4 = load(&a[353]);
-    let f3_4_t6 = load(&a[368]);
-    let f3_4_1 = load(&a[371]);
-    let f3_6_2 = load(&a[376]);
-    let f3_7_3 = load(&a[377]);
-    let f3_7_2 = load(&a[379]);
-    let n865 = load(&a[380]);
-    let n868 = load(&a[381]);
-    let f3_8_0 = load(&a[385]);
-    let f3_8_2 = load(&a[386]);
-    let f3_8_3 = load(&a[387]);
-    let n915 = load(&a[388]);
-    let n920 = load(&a[389]);
-    let f3_9_5 = load(&a[390]);
-    let f3_9_4 = load(&a[392]);
-    let n957 = load(&a[393]);
-    let f3_10_2 = load(&a[394]);
-    let f3_10_3 = load(&a[395]);
-    let n4035 = load(&a[1094]);
-    let n4038 = load(&a[1095]);
-    let e3_3 = v3_3 - w3_3;
-    let e3_5 = 0.0000010762490952732853 * w2_t1 - 0.0000010762490952732853 * v2_t1;
-    let f3_7_5 = f3_4_t6 + (wd3_t1 - wd3_t7);
-    let adot3_7 = -(p3_7 * (n865 + e3_3 * f3_7_3 + n868 + e3_5 * f3_7_5));
-    let adot3_8 = -(p3_8
-        * (n915 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + n920 + e3_5 * f3_4_1));
-    let adot3_9 = -(p3_9 * (n957 + e3_3 * f3_6_2 + e3_4 * f3_9_4 + e3_5 * f3_9_5));
-    let adot3_10 = -(p3_10
-        * (e3_2 * f3_10_2 + e3_3 * f3_10_3 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
-    let n4055 = a3_7 * f3_7_3 + a3_8 * f3_8_3 + (a3_9 * f3_6_2 + a3_10 * f3_10_3);
-    let n4057 = a3_7 * f3_7_5 + a3_8 * f3_4_1 + (a3_9 * f3_9_5 + a3_10 * f3_8_0);
-    let n4060 = n4035 + n4038
-        + (a3_10 * f3_10_2 + (a3_8 * f3_8_2 + (a3_6 * f3_6_2 + a3_7 * f3_7_2)));
-    store(&a[1099], n4055);
-    store(&a[1101], n4057);
-    store(&a[1104], n4060);
-    store(&a[222], adot3_7);
-    store(&a[223], adot3_8);
-    store(&a[224], adot3_9);
-    store(&a[225], adot3_10);
+    let q5 = load(&a[4]);
+    let qd5 = load(&a[11]);
+    let q_d5 = load(&a[18]);
+    let qd_d5 = load(&a[25]);
+    let lambda5 = load(&a[39]);
+    let w4_1 = load(&a[429]);
+    let w4_2 = load(&a[445]);
+    let v5_t1 = load(&a[532]);
+    let v5_t2 = load(&a[533]);
+    let n1667 = load(&a[534]);
+    let w5_t1 = load(&a[553]);
+    let w5_t2 = load(&a[554]);
+    let n1734 = load(&a[555]);
+    let w5_t3 = load(&a[557]);
+    let w5_t4 = load(&a[558]);
+    let w5_t6 = load(&a[560]);
+    let sin_q6 = load(&a[666]);
+    let X6_00 = load(&a[667]);
+    let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
+    let s5 = qd5 - qdr5;
+    let v5_0 = v5_t1 - 0.000003673205103346574 * v5_t2 + n1667;
+    let w5_0 = w5_t1 - 0.000003673205103346574 * w5_t2 + n1734;
+    let w5_t5 = w5_t3 + 0.000003673205103346574 * w5_t4;
+    let w5_1 = w5_t6 - w5_t5;
+    let w5_2 = qdr5 + (-0.9999999999932537 * w4_1 - 0.000003673205103346574 * w4_2);
+    let n2304 = w5_0 * X6_00 - 0.000003673205103346574 * (w5_1 * sin_q6);
+    let n2306 = 0.9999999999932537 * (w5_2 * sin_q6);
+    let n2308 = w5_0 * sin_q6;
+    let n2312 = 0.000003673205103346574 * (w5_1 * X6_00);
+    let w6_t2 = 0.9999999999932537 * (w5_2 * X6_00);
+    store(&a[270], qdr5);
+    store(&a[271], s5);
+    store(&a[535], v5_0);
+    store(&a[556], w5_0);
+    store(&a[559], w5_t5);
+    store(&a[561], w5_1);
+    store(&a[578], w5_2);
+    store(&a[682], n2304);
+    store(&a[683], n2306);
+    store(&a[685], n2308);
+    store(&a[686], n2312);
+    store(&a[688], w6_t2);
 }
-/// Task 24 `v_4..6+w_5..6+…`: 55 operations (estimate).
+/// Task 24 `f_4^1,4..5,9+v_5..6+…`: 32 operations (estimate).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = load(&a[269]);
-    let v3_3 = load(&a[317]);
-    let sin_q4 = load(&a[396]);
-    let v4_t3 = load(&a[401]);
-    let v4_t4 = load(&a[403]);
-    let v4_3 = load(&a[409]);
-    let n1076 = load(&a[410]);
-    let n1081 = load(&a[411]);
-    let n1161 = load(&a[440]);
-    let sin_q5 = load(&a[531]);
-    let X5_00 = load(&a[532]);
-    let v5_t1 = load(&a[535]);
-    let v5_t2 = load(&a[536]);
-    let v5_t3 = load(&a[540]);
-    let v5_t4 = load(&a[541]);
-    let n1687 = load(&a[545]);
-    let n1696 = load(&a[546]);
-    let n1702 = load(&a[548]);
-    let n1713 = load(&a[549]);
-    let n1720 = load(&a[552]);
-    let n1725 = load(&a[553]);
-    let n1761 = load(&a[569]);
-    let n1763 = load(&a[570]);
-    let n1778 = load(&a[573]);
-    let n1780 = load(&a[574]);
-    let n1784 = load(&a[576]);
-    let n1786 = load(&a[577]);
-    let n1789 = load(&a[578]);
-    let w5_t8 = load(&a[580]);
-    let sin_q6 = load(&a[671]);
-    let X6_00 = load(&a[672]);
-    let v4_4 = -0.052499999999645816 * v4_t3 - 0.00000019284326792569511 * v4_t4
-        - v3_3 * sin_q4 - n1076 - n1081;
-    let n1167 = qdr4 * n1161;
-    let v5_3 = -0.34249999999768943 * v5_t3 - 0.07749999999947717 * v5_t2 + n1687
-        + v4_3 * X5_00 - 0.000003673205103346574 * (v4_4 * sin_q5) + n1696;
-    let v5_4 = -0.34249999999768943 * v5_t1 - 0.07749999999947717 * v5_t4 - n1702
-        - v4_3 * sin_q5 - 0.000003673205103346574 * (v4_4 * X5_00) + n1713;
-    let v5_5 = n1720 - 0.9999999999932537 * v4_4 - n1725;
-    let w5_3 = n1761 + n1763;
-    let w5_4 = n1778 + n1780;
-    let w5_t7 = n1784 - n1786 - n1789;
-    let w5_5 = w5_t7 - w5_t8;
-    let n2277 = v5_3 * X6_00;
-    let n2280 = 0.000003673205103346574 * (v5_4 * sin_q6);
-    let n2283 = 0.9999999999932537 * (v5_5 * sin_q6);
-    let n2285 = v5_3 * sin_q6;
-    let n2289 = 0.000003673205103346574 * (v5_4 * X6_00);
-    let n2293 = 0.9999999999932537 * (v5_5 * X6_00);
-    let n2328 = 0.9999999999932537 * (w5_5 * sin_q6);
-    let w6_t3 = w5_3 * sin_q6 + 0.000003673205103346574 * (w5_4 * X6_00);
-    let w6_t4 = 0.9999999999932537 * (w5_5 * X6_00);
-    let w6_4 = w6_t4 - w6_t3;
-    store(&a[412], v4_4);
-    store(&a[443], n1167);
-    store(&a[547], v5_3);
-    store(&a[550], v5_4);
-    store(&a[554], v5_5);
-    store(&a[571], w5_3);
-    store(&a[575], w5_4);
-    store(&a[579], w5_t7);
-    store(&a[581], w5_5);
-    store(&a[677], n2277);
-    store(&a[678], n2280);
-    store(&a[679], n2283);
-    store(&a[681], n2285);
-    store(&a[682], n2289);
-    store(&a[683], n2293);
-    store(&a[695], n2328);
-    store(&a[696], w6_t3);
-    store(&a[697], w6_t4);
-    store(&a[698], w6_4);
-}
-/// Task 25 `f_4^1..2,4..5,7,9..10+…`: 51 operations (estimate).
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
-    let v4_3 = load(&a[409]);
-    let v4_4 = load(&a[412]);
-    let v4_5 = load(&a[414]);
-    let v4_2 = load(&a[415]);
-    let w4_0 = load(&a[418]);
-    let w4_1 = load(&a[422]);
-    let w4_t7 = load(&a[429]);
-    let w4_t8 = load(&a[430]);
-    let w4_3 = load(&a[431]);
-    let w4_t9 = load(&a[435]);
-    let w4_t10 = load(&a[436]);
-    let w4_4 = load(&a[437]);
-    let w4_5 = load(&a[438]);
-    let w4_2 = load(&a[439]);
-    let f4_1_t1 = load(&a[466]);
-    let f4_1_t2 = load(&a[467]);
-    let f4_1_t7 = load(&a[471]);
-    let e4_2 = v4_2 - w4_2;
+    let a4_4 = load(&a[152]);
+    let v4_0 = load(&a[404]);
+    let v4_1 = load(&a[408]);
+    let v4_3 = load(&a[413]);
+    let v4_4 = load(&a[418]);
+    let v4_5 = load(&a[420]);
+    let v4_2 = load(&a[421]);
+    let w4_0 = load(&a[425]);
+    let w4_1 = load(&a[429]);
+    let w4_3 = load(&a[436]);
+    let f4_1_t7 = load(&a[475]);
+    let sin_q6 = load(&a[666]);
+    let X6_00 = load(&a[667]);
+    let e4_1 = v4_1 - w4_1;
     let e4_3 = v4_3 - w4_3;
-    let e4_4 = v4_4 - w4_4;
-    let e4_5 = v4_5 - w4_5;
+    let f4_1_t1 = 0.5 * v4_0;
+    let f4_1_t2 = 0.5 * v4_1;
     let f4_1_t3 = 0.5 * v4_2;
     let f4_1_t4 = 0.5 * v4_3;
-    let f4_1_t5 = 0.5 * v4_4;
-    let f4_1_t6 = 0.5 * v4_5;
-    let f4_1_t8 = w4_t8 - w4_t7;
-    let f4_1_t9 = w4_t10 - w4_t9;
-    let f4_1_t10 = w4_2 * f4_1_t2;
     let f4_1_t11 = w4_1 * f4_1_t3;
-    let n1259 = f4_1_t11 - f4_1_t10;
-    let f4_1_t12 = w4_2 * f4_1_t1;
-    let f4_1_t13 = w4_0 * f4_1_t3;
-    let n1263 = f4_1_t12 - f4_1_t13;
     let f4_1_t14 = f4_1_t1 * f4_1_t7;
-    let f4_1_t15 = w4_0 * f4_1_t2;
-    let n1271 = w4_2 * f4_1_t5;
-    let f4_1_t18 = f4_1_t1 * f4_1_t9;
-    let f4_1_t19 = f4_1_t18 + w4_3 * f4_1_t2;
-    let n1289 = w4_0 * f4_1_t5;
-    let f4_1_1 = f4_1_t12 + f4_1_t13;
-    let f4_3_0 = f4_1_t10 + f4_1_t11;
+    let n1285 = w4_3 * f4_1_t2;
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = f4_1_t2 * f4_1_t7;
     let f4_4_t4 = 2.0 * f4_4_t2;
     let f4_4_2 = f4_4_t3 + (f4_4_t4 - f4_4_t1);
-    let n1346 = w4_2 * f4_1_t3;
     let n1350 = -2.0 * f4_4_t2;
+    let n1544 = f4_4_t1 + f4_4_t4;
+    let v5_5 = 0.0000012580727478962017 * v4_0 + 0.00000028467339550935945 * v4_1
+        - 0.07749999999947717 * v4_2 - 0.9999999999932537 * v4_4
+        - 0.000003673205103346574 * v4_5;
+    let n2283 = 0.9999999999932537 * (v5_5 * sin_q6);
+    let n2293 = 0.9999999999932537 * (v5_5 * X6_00);
+    let n2297 = 0.000003673205103346574 * v5_5;
+    let n3862 = a4_4 * f4_4_2;
+    store(&a[464], e4_1);
+    store(&a[466], e4_3);
+    store(&a[469], f4_1_t1);
+    store(&a[470], f4_1_t2);
+    store(&a[471], f4_1_t3);
+    store(&a[472], f4_1_t4);
+    store(&a[477], f4_1_t11);
+    store(&a[480], f4_1_t14);
+    store(&a[485], n1285);
+    store(&a[490], f4_4_t1);
+    store(&a[491], f4_4_t3);
+    store(&a[492], f4_4_t4);
+    store(&a[493], f4_4_2);
+    store(&a[497], n1350);
+    store(&a[517], n1544);
+    store(&a[551], v5_5);
+    store(&a[672], n2283);
+    store(&a[676], n2293);
+    store(&a[679], n2297);
+    store(&a[1028], n3862);
+}
+/// Task 25 `f_4^1..2,4..9+F_4+…`: 51 operations (estimate).
+pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_1 = load(&a[149]);
+    let a4_2 = load(&a[150]);
+    let a4_3 = load(&a[151]);
+    let a4_4 = load(&a[152]);
+    let a4_8 = load(&a[156]);
+    let v4_4 = load(&a[418]);
+    let v4_5 = load(&a[420]);
+    let w4_0 = load(&a[425]);
+    let w4_1 = load(&a[429]);
+    let w4_4 = load(&a[442]);
+    let w4_5 = load(&a[444]);
+    let w4_2 = load(&a[445]);
+    let wd4_2 = load(&a[458]);
+    let wd4_0 = load(&a[459]);
+    let f4_1_t1 = load(&a[469]);
+    let f4_1_t2 = load(&a[470]);
+    let f4_1_t3 = load(&a[471]);
+    let f4_1_t7 = load(&a[475]);
+    let f4_1_t9 = load(&a[476]);
+    let f4_1_t11 = load(&a[477]);
+    let f4_1_t14 = load(&a[480]);
+    let f4_4_t1 = load(&a[490]);
+    let f4_4_t3 = load(&a[491]);
+    let f4_4_t4 = load(&a[492]);
+    let n1350 = load(&a[497]);
+    let n1544 = load(&a[517]);
+    let e4_4 = v4_4 - w4_4;
+    let e4_5 = v4_5 - w4_5;
+    let f4_1_t5 = 0.5 * v4_4;
+    let f4_1_t6 = 0.5 * v4_5;
+    let f4_1_t10 = w4_2 * f4_1_t2;
+    let f4_1_t12 = w4_2 * f4_1_t1;
+    let f4_1_t15 = w4_0 * f4_1_t2;
+    let n1266 = f4_1_t14 + f4_1_t15;
+    let n1271 = w4_2 * f4_1_t5;
+    let f4_1_t18 = f4_1_t1 * f4_1_t9;
+    let f4_1_2 = f4_1_t14 - f4_1_t15;
+    let f4_1_0 = wd4_0 + (f4_1_t11 - f4_1_t10);
+    let f4_2_t1 = w4_1 * f4_1_t1;
+    let f4_3_0 = f4_1_t10 + f4_1_t11;
+    let f4_4_1 = wd4_0 + 2.0 * f4_1_t11;
+    let f4_5_t1 = f4_1_t3 * f4_1_t7;
+    let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
+    let f4_5_1 = f4_5_t2 - f4_4_t4;
+    let f4_5_t3 = 2.0 * f4_1_t15;
+    let n1355 = f4_1_t14 + f4_5_t3;
     let f4_5_t4 = 2.0 * f4_1_t10;
+    let f4_5_2 = wd4_0 + (f4_5_t1 + (f4_1_t11 - f4_5_t4));
+    let f4_6_0 = 2.0 * f4_4_t1 - f4_5_t2;
+    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
+    let f4_7_3 = f4_4_t3 - f4_4_t1 - f4_5_t2;
+    let f4_7_4 = wd4_2 + f4_5_t3;
+    let f4_8_4 = n1350 - f4_5_t2;
+    let f4_8_3 = f4_2_t1 - f4_1_t14 - wd4_2;
+    let f4_8_5 = wd4_0 + (f4_1_t11 - f4_5_t1);
+    let n1514 = e4_4 * f4_8_4;
+    let f4_9_5 = f4_4_t3 - n1544;
+    let f4_9_4 = f4_5_t4 - wd4_0;
+    let n1572 = e4_5 * f4_9_5;
+    let n3845 = a4_1 * f4_1_2;
+    let n3857 = a4_1 * f4_1_0 - a4_2 * f4_3_0 + a4_3 * f4_3_0;
+    let n3861 = a4_4 * f4_4_1;
+    let n3890 = a4_8 * f4_8_4;
+    store(&a[467], e4_4);
+    store(&a[468], e4_5);
+    store(&a[473], f4_1_t5);
+    store(&a[474], f4_1_t6);
+    store(&a[478], f4_1_t12);
+    store(&a[481], f4_1_t15);
+    store(&a[482], n1266);
+    store(&a[483], n1271);
+    store(&a[484], f4_1_t18);
+    store(&a[486], f4_1_2);
+    store(&a[487], f4_1_0);
+    store(&a[488], f4_2_t1);
+    store(&a[489], f4_3_0);
+    store(&a[496], f4_4_1);
+    store(&a[498], f4_5_1);
+    store(&a[499], n1355);
+    store(&a[500], f4_5_2);
+    store(&a[501], f4_6_0);
+    store(&a[502], f4_6_1);
+    store(&a[505], f4_7_3);
+    store(&a[509], f4_7_4);
+    store(&a[512], f4_8_3);
+    store(&a[513], f4_8_5);
+    store(&a[515], n1514);
+    store(&a[518], f4_9_5);
+    store(&a[521], f4_9_4);
+    store(&a[523], n1572);
+    store(&a[1024], n3845);
+    store(&a[1025], n3857);
+    store(&a[1027], n3861);
+    store(&a[1032], n3890);
+}
+/// Task 26 `v_5..6+w_5`: 26 operations (estimate).
+pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    let v4_2 = load(&a[421]);
+    let w4_2 = load(&a[445]);
+    let X5_t1 = load(&a[530]);
+    let X5_32 = load(&a[531]);
+    let v5_t3 = load(&a[536]);
+    let v5_t4 = load(&a[537]);
+    let n1677 = load(&a[538]);
+    let n1698 = load(&a[546]);
+    let n1705 = load(&a[547]);
+    let n1708 = load(&a[548]);
+    let n1713 = load(&a[549]);
+    let w5_t2 = load(&a[554]);
+    let w5_t4 = load(&a[558]);
+    let n1750 = load(&a[562]);
+    let n1756 = load(&a[563]);
+    let n1765 = load(&a[568]);
+    let n1772 = load(&a[569]);
+    let sin_q6 = load(&a[666]);
+    let X6_00 = load(&a[667]);
+    let v5_1 = n1677 - (v5_t3 + 0.000003673205103346574 * v5_t4);
+    let v5_4 = n1698 - 0.07749999999947717 * v5_t4 - v4_2 * X5_t1 - n1705
+        - 0.000003673205103346574 * n1708 + n1713;
+    let n1757 = n1750 - 0.07749999999947717 * w5_t2 + w4_2 * X5_32 + n1756;
+    let n1774 = n1765 - 0.07749999999947717 * w5_t4 - w4_2 * X5_t1 - n1772;
+    let n2280 = 0.000003673205103346574 * (v5_4 * sin_q6);
+    let n2289 = 0.000003673205103346574 * (v5_4 * X6_00);
+    let n2295 = -0.9999999999932537 * v5_4;
+    store(&a[539], v5_1);
+    store(&a[550], v5_4);
+    store(&a[564], n1757);
+    store(&a[570], n1774);
+    store(&a[670], n2280);
+    store(&a[674], n2289);
+    store(&a[678], n2295);
+}
+/// Task 27 `wd_5..6+…`: 51 operations (estimate).
+pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    let qd5 = load(&a[11]);
+    let qd_d5 = load(&a[25]);
+    let qdd_d5 = load(&a[32]);
+    let lambda5 = load(&a[39]);
+    let a4_4 = load(&a[152]);
+    let qdr5 = load(&a[270]);
+    let w4_0 = load(&a[425]);
+    let wd4_2 = load(&a[458]);
+    let wd4_0 = load(&a[459]);
+    let wd4_1 = load(&a[460]);
+    let f4_1_t3 = load(&a[471]);
+    let sin_q5 = load(&a[528]);
+    let X5_00 = load(&a[529]);
+    let X5_t1 = load(&a[530]);
+    let X5_32 = load(&a[531]);
+    let v5_0 = load(&a[535]);
+    let v5_1 = load(&a[539]);
+    let sin_q6 = load(&a[666]);
+    let X6_00 = load(&a[667]);
+    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
+    let f4_1_t13 = w4_0 * f4_1_t3;
+    let f4_4_t5 = 2.0 * f4_1_t13;
+    let f4_4_0 = wd4_1 - f4_4_t5;
+    let wd5_t1 = qdr5 * v5_0;
+    let wd5_t3 = wd4_0 * X5_00;
+    let wd5_t4 = wd4_1 * sin_q5;
+    let wd5_t5 = wd4_0 * sin_q5;
+    let wd5_t6 = wd4_1 * X5_00;
+    let wd5_t7 = 0.9999999999932537 * (wd4_2 * X5_00)
+        - (wd5_t5 + 0.000003673205103346574 * wd5_t6);
+    let n1834 = -0.34249999999768943 * wd5_t5 - 0.07749999999947717 * wd5_t4
+        + wd4_2 * X5_32;
+    let n1850 = -0.34249999999768943 * wd5_t3 - 0.07749999999947717 * wd5_t6
+        - wd4_2 * X5_t1;
+    let n1866 = 0.0000012580727478962017 * wd4_0 + 0.00000028467339550935945 * wd4_1
+        - 0.07749999999947717 * wd4_2;
+    let wd5_2 = qddr5 + (-0.9999999999932537 * wd4_1 - 0.000003673205103346574 * wd4_2);
+    let wd5_0 = qdr5 * v5_1
+        + (wd5_t3 - 0.000003673205103346574 * wd5_t4
+            + 0.9999999999932537 * (wd4_2 * sin_q5));
+    let wd5_1 = wd5_t7 - wd5_t1;
+    let n2362 = wd5_0 * X6_00 - 0.000003673205103346574 * (wd5_1 * sin_q6);
+    let n2364 = 0.9999999999932537 * (wd5_2 * sin_q6);
+    let n2366 = wd5_0 * sin_q6;
+    let n3860 = a4_4 * f4_4_0;
+    store(&a[479], f4_1_t13);
+    store(&a[494], f4_4_t5);
+    store(&a[495], f4_4_0);
+    store(&a[579], wd5_t1);
+    store(&a[582], wd5_t7);
+    store(&a[583], n1834);
+    store(&a[587], n1850);
+    store(&a[592], n1866);
+    store(&a[597], wd5_2);
+    store(&a[598], wd5_0);
+    store(&a[599], wd5_1);
+    store(&a[701], n2362);
+    store(&a[702], n2364);
+    store(&a[703], n2366);
+    store(&a[1026], n3860);
+}
+/// Task 28 `f_4^1,7..10+adot_4^7..10+F_4+…`: 86 operations (estimate).
+pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    let a4_7 = load(&a[155]);
+    let a4_8 = load(&a[156]);
+    let a4_9 = load(&a[157]);
+    let a4_10 = load(&a[158]);
+    let v4_0 = load(&a[404]);
+    let w4_0 = load(&a[425]);
+    let w4_1 = load(&a[429]);
+    let w4_t7 = load(&a[434]);
+    let w4_t8 = load(&a[435]);
+    let w4_3 = load(&a[436]);
+    let w4_4 = load(&a[442]);
+    let w4_2 = load(&a[445]);
+    let wd4_t1 = load(&a[447]);
+    let wd4_t6 = load(&a[454]);
+    let wd4_5 = load(&a[457]);
+    let wd4_3 = load(&a[461]);
+    let wd4_4 = load(&a[462]);
+    let e4_1 = load(&a[464]);
+    let e4_2 = load(&a[465]);
+    let e4_5 = load(&a[468]);
+    let f4_1_t1 = load(&a[469]);
+    let f4_1_t2 = load(&a[470]);
+    let f4_1_t3 = load(&a[471]);
+    let f4_1_t4 = load(&a[472]);
+    let f4_1_t5 = load(&a[473]);
+    let f4_1_t6 = load(&a[474]);
+    let f4_1_t7 = load(&a[475]);
+    let f4_1_t9 = load(&a[476]);
+    let n1271 = load(&a[483]);
+    let f4_1_t18 = load(&a[484]);
+    let n1285 = load(&a[485]);
+    let f4_4_t5 = load(&a[494]);
+    let f4_8_5 = load(&a[513]);
+    let f4_9_5 = load(&a[518]);
+    let e4_0 = v4_0 - w4_0;
+    let f4_1_t8 = w4_t8 - w4_t7;
+    let f4_1_t16 = w4_4 * f4_1_t3;
+    let f4_1_t17 = w4_1 * f4_1_t6;
+    let f4_1_t19 = f4_1_t18 + n1285;
+    let f4_1_t20 = f4_1_t4 * f4_1_t7;
+    let f4_7_t1 = w4_4 * f4_1_t1;
+    let f4_7_t2 = f4_1_t2 * f4_1_t8;
+    let f4_7_t3 = w4_3 * f4_1_t3;
     let f4_7_0 = f4_1_t5 * f4_1_t7 + w4_1 * f4_1_t5;
+    let f4_7_t4 = 2.0 * f4_1_t20;
+    let f4_7_t5 = 2.0 * (w4_0 * f4_1_t5);
+    let n1438 = f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_7_t4 + f4_7_t5));
     let f4_7_t6 = f4_1_t3 * f4_1_t8 + 2.0 * (w4_2 * f4_1_t4);
     let f4_7_t7 = 2.0 * (w4_0 * f4_1_t6);
-    let n1443 = f4_7_t6 - f4_7_t7;
-    let f4_9_5 = f4_4_t3 - (f4_4_t1 + f4_4_t4);
-    let n1551 = f4_7_t7 - f4_7_t6;
-    let n1572 = e4_5 * f4_9_5;
+    let f4_7_2 = wd4_4 + (f4_7_t3 + (f4_7_t6 - f4_7_t7));
+    let f4_7_5 = f4_4_t5 + (wd4_t1 - wd4_t6);
+    let n1460 = e4_5 * f4_7_5;
+    let f4_8_t1 = f4_1_t3 * f4_1_t9;
+    let f4_8_t2 = 2.0 * n1271;
+    let f4_8_0 = wd4_5
+        + (f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_1_t20 + f4_7_t5)) - w4_1 * f4_1_t4);
+    let f4_8_2 = f4_1_t6 * f4_1_t7 + (f4_8_t2 - f4_1_t16 - f4_1_t17) - f4_8_t1 - wd4_3;
+    let n1511 = e4_0 * f4_8_0 + e4_2 * f4_8_2;
+    let n1516 = e4_5 * f4_8_5;
+    let f4_9_t1 = 2.0 * f4_1_t17;
+    let f4_9_0 = f4_7_t7 - f4_7_t6 - f4_7_t3 - wd4_4;
+    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 - f4_8_t2 + f4_9_t1));
+    let n1564 = e4_0 * f4_9_0 + e4_1 * f4_9_1;
     let f4_10_1 = w4_3 * f4_1_t6 + f4_1_t6 * f4_1_t8;
-    store(&a[462], e4_2);
-    store(&a[463], e4_3);
-    store(&a[464], e4_4);
-    store(&a[465], e4_5);
-    store(&a[468], f4_1_t3);
-    store(&a[469], f4_1_t4);
-    store(&a[470], f4_1_t6);
-    store(&a[472], f4_1_t8);
-    store(&a[473], f4_1_t9);
-    store(&a[474], f4_1_t11);
-    store(&a[475], n1259);
-    store(&a[476], f4_1_t12);
-    store(&a[477], f4_1_t13);
-    store(&a[478], n1263);
-    store(&a[479], f4_1_t14);
-    store(&a[480], f4_1_t15);
-    store(&a[481], n1271);
-    store(&a[482], f4_1_t18);
-    store(&a[483], f4_1_t19);
-    store(&a[484], n1289);
-    store(&a[485], f4_1_1);
-    store(&a[488], f4_3_0);
-    store(&a[491], f4_4_t1);
-    store(&a[492], f4_4_t3);
-    store(&a[493], f4_4_t4);
-    store(&a[494], f4_4_2);
-    store(&a[496], n1346);
-    store(&a[497], n1350);
-    store(&a[500], f4_5_t4);
-    store(&a[505], f4_7_0);
-    store(&a[507], n1443);
-    store(&a[519], f4_9_5);
-    store(&a[520], n1551);
-    store(&a[525], n1572);
-    store(&a[526], f4_10_1);
+    let f4_10_2 = w4_4 * f4_1_t4 + f4_1_t4 * f4_1_t9;
+    let f4_10_3 = wd4_3 + (f4_9_t1 - f4_8_t2);
+    let f4_10_5 = wd4_5 + (f4_7_t1 + (f4_7_t5 + (f4_1_t18 + f4_7_t4)));
+    let n1615 = e4_1 * f4_10_1 + e4_2 * f4_10_2;
+    let n1620 = e4_5 * f4_10_5;
+    let n3888 = a4_8 * f4_8_2;
+    let n3911 = a4_10 * f4_10_2;
+    let n3919 = a4_7 * f4_7_5 + a4_8 * f4_8_5 + a4_9 * f4_9_5 + a4_10 * f4_10_5;
+    store(&a[463], e4_0);
+    store(&a[504], f4_7_0);
+    store(&a[506], n1438);
+    store(&a[508], f4_7_2);
+    store(&a[510], n1460);
+    store(&a[511], f4_8_0);
+    store(&a[514], n1511);
+    store(&a[516], n1516);
+    store(&a[519], f4_9_0);
+    store(&a[520], f4_9_1);
+    store(&a[522], n1564);
+    store(&a[524], f4_10_1);
+    store(&a[525], f4_10_3);
+    store(&a[526], n1615);
+    store(&a[527], n1620);
+    store(&a[1031], n3888);
+    store(&a[1034], n3911);
+    store(&a[1039], n3919);
 }
-/// Task 26 `X_7`: 22 operations (estimate).
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 29 `f_4^1..3,5..6+adot_4^1..6+F_4`: 77 operations (estimate).
+pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_1 = load(&a[79]);
+    let p4_2 = load(&a[80]);
+    let p4_3 = load(&a[81]);
+    let p4_4 = load(&a[82]);
+    let p4_5 = load(&a[83]);
+    let p4_6 = load(&a[84]);
+    let a4_1 = load(&a[149]);
+    let a4_2 = load(&a[150]);
+    let a4_3 = load(&a[151]);
+    let a4_5 = load(&a[153]);
+    let a4_6 = load(&a[154]);
+    let a4_7 = load(&a[155]);
+    let a4_8 = load(&a[156]);
+    let a4_9 = load(&a[157]);
+    let wd4_2 = load(&a[458]);
+    let wd4_1 = load(&a[460]);
+    let e4_0 = load(&a[463]);
+    let e4_1 = load(&a[464]);
+    let e4_2 = load(&a[465]);
+    let f4_1_t12 = load(&a[478]);
+    let f4_1_t13 = load(&a[479]);
+    let f4_1_t15 = load(&a[481]);
+    let n1266 = load(&a[482]);
+    let f4_1_2 = load(&a[486]);
+    let f4_1_0 = load(&a[487]);
+    let f4_2_t1 = load(&a[488]);
+    let f4_3_0 = load(&a[489]);
+    let f4_4_2 = load(&a[493]);
+    let f4_4_0 = load(&a[495]);
+    let f4_4_1 = load(&a[496]);
+    let f4_5_1 = load(&a[498]);
+    let n1355 = load(&a[499]);
+    let f4_5_2 = load(&a[500]);
+    let f4_6_0 = load(&a[501]);
+    let f4_6_1 = load(&a[502]);
+    let f4_7_0 = load(&a[504]);
+    let f4_8_0 = load(&a[511]);
+    let f4_9_0 = load(&a[519]);
+    let n3845 = load(&a[1024]);
+    let n3857 = load(&a[1025]);
+    let n3860 = load(&a[1026]);
+    let n3861 = load(&a[1027]);
+    let n3862 = load(&a[1028]);
+    let f4_1_1 = f4_1_t12 + f4_1_t13;
+    let adot4_1_t1 = e4_1 * f4_1_1;
+    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + adot4_1_t1 + e4_2 * f4_1_2));
+    let f4_2_2 = f4_1_t15 + f4_2_t1;
+    let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
+    let adot4_2_t1 = e4_0 * f4_3_0;
+    let adot4_2 = -(p4_2 * (e4_1 * f4_2_1 - adot4_2_t1 + e4_2 * f4_2_2));
+    let f4_3_2 = wd4_2 + n1266;
+    let adot4_3 = -(p4_3 * (adot4_2_t1 - adot4_1_t1 + e4_2 * f4_3_2));
+    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
+    let f4_5_0 = wd4_2 + (f4_2_t1 + n1355);
+    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
+    let f4_6_2 = wd4_1 + 2.0 * f4_1_t12;
+    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
+    let n3871 = n3845 + a4_2 * f4_2_2 + a4_3 * f4_3_2 + n3862 + a4_5 * f4_5_2;
+    let n3876 = a4_1 * f4_1_1 + a4_2 * f4_2_1 - a4_3 * f4_1_1 + n3861 + a4_5 * f4_5_1
+        + a4_6 * f4_6_1;
+    let n3904 = n3857 + n3860 + a4_5 * f4_5_0 + a4_6 * f4_6_0 + a4_7 * f4_7_0
+        + a4_8 * f4_8_0 + a4_9 * f4_9_0;
+    store(&a[503], f4_6_2);
+    store(&a[1029], n3871);
+    store(&a[1030], n3876);
+    store(&a[1033], n3904);
+    store(&a[226], adot4_1);
+    store(&a[227], adot4_2);
+    store(&a[228], adot4_3);
+    store(&a[229], adot4_4);
+    store(&a[230], adot4_5);
+    store(&a[231], adot4_6);
+}
+/// Task 30 `adot_4^7..10+F_4+…`: 62 operations (estimate).
+pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    let p4_7 = load(&a[85]);
+    let p4_8 = load(&a[86]);
+    let p4_9 = load(&a[87]);
+    let p4_10 = load(&a[88]);
+    let a4_6 = load(&a[154]);
+    let a4_7 = load(&a[155]);
+    let a4_8 = load(&a[156]);
+    let a4_9 = load(&a[157]);
+    let a4_10 = load(&a[158]);
+    let e4_0 = load(&a[463]);
+    let e4_1 = load(&a[464]);
+    let e4_2 = load(&a[465]);
+    let e4_3 = load(&a[466]);
+    let e4_4 = load(&a[467]);
+    let f4_6_2 = load(&a[503]);
+    let f4_7_0 = load(&a[504]);
+    let f4_7_3 = load(&a[505]);
+    let n1438 = load(&a[506]);
+    let n1445 = load(&a[507]);
+    let f4_7_2 = load(&a[508]);
+    let f4_7_4 = load(&a[509]);
+    let n1460 = load(&a[510]);
+    let f4_8_3 = load(&a[512]);
+    let n1511 = load(&a[514]);
+    let n1514 = load(&a[515]);
+    let n1516 = load(&a[516]);
+    let f4_9_1 = load(&a[520]);
+    let f4_9_4 = load(&a[521]);
+    let n1564 = load(&a[522]);
+    let n1572 = load(&a[523]);
+    let f4_10_1 = load(&a[524]);
+    let f4_10_3 = load(&a[525]);
+    let n1615 = load(&a[526]);
+    let n1620 = load(&a[527]);
+    let n3871 = load(&a[1029]);
+    let n3876 = load(&a[1030]);
+    let n3888 = load(&a[1031]);
+    let n3890 = load(&a[1032]);
+    let n3911 = load(&a[1034]);
+    let f4_7_1 = n1445 - n1438;
+    let adot4_7 = -(p4_7
+        * (e4_0 * f4_7_0 + e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e4_4 * f4_7_4
+            + n1460));
+    let adot4_8 = -(p4_8 * (n1511 + e4_3 * f4_8_3 + n1514 + n1516));
+    let adot4_9 = -(p4_9
+        * (n1564 - e4_2 * f4_7_0 + e4_3 * f4_6_2 + e4_4 * f4_9_4 + n1572));
+    let adot4_10 = -(p4_10 * (n1615 + e4_3 * f4_10_3 + e4_4 * f4_7_2 + n1620));
+    let n3915 = n3876 + a4_7 * f4_7_1 + a4_9 * f4_9_1 + a4_10 * f4_10_1;
+    let n3916 = n3871 + a4_6 * f4_6_2 + a4_7 * f4_7_2 + n3888 - a4_9 * f4_7_0 + n3911;
+    let n3917 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_6_2 + a4_10 * f4_10_3;
+    let n3918 = a4_7 * f4_7_4 + n3890 + a4_9 * f4_9_4 + a4_10 * f4_7_2;
+    store(&a[1035], n3915);
+    store(&a[1036], n3916);
+    store(&a[1037], n3917);
+    store(&a[1038], n3918);
+    store(&a[232], adot4_7);
+    store(&a[233], adot4_8);
+    store(&a[234], adot4_9);
+    store(&a[235], adot4_10);
+}
+/// Task 31 `v_5..6+w_5..7`: 39 operations (estimate).
+pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    let v4_2 = load(&a[421]);
+    let w4_0 = load(&a[425]);
+    let w4_1 = load(&a[429]);
+    let w4_2 = load(&a[445]);
+    let X5_32 = load(&a[531]);
+    let v5_t2 = load(&a[533]);
+    let n1683 = load(&a[541]);
+    let n1689 = load(&a[542]);
+    let n1693 = load(&a[543]);
+    let n1696 = load(&a[544]);
+    let n1757 = load(&a[564]);
+    let n1760 = load(&a[565]);
+    let n1763 = load(&a[566]);
+    let n1774 = load(&a[570]);
+    let n1777 = load(&a[571]);
+    let n1780 = load(&a[572]);
+    let n1789 = load(&a[574]);
+    let w5_t8 = load(&a[576]);
+    let sin_q6 = load(&a[666]);
+    let X6_00 = load(&a[667]);
+    let n2280 = load(&a[670]);
+    let n2289 = load(&a[674]);
+    let v5_3 = n1683 - 0.07749999999947717 * v5_t2 + v4_2 * X5_32 + n1689 - n1693
+        + n1696;
+    let w5_3 = n1757 - n1760 + n1763;
+    let w5_4 = n1774 - n1777 + n1780;
+    let w5_t7 = 0.0000012580727478962017 * w4_0 + 0.00000028467339550935945 * w4_1
+        - 0.07749999999947717 * w4_2 - n1789;
+    let w5_5 = w5_t7 - w5_t8;
+    let n2281 = v5_3 * X6_00 - n2280;
+    let n2290 = v5_3 * sin_q6 + n2289;
+    let n2326 = w5_3 * X6_00 - 0.000003673205103346574 * (w5_4 * sin_q6);
+    let n2328 = 0.9999999999932537 * (w5_5 * sin_q6);
+    let w6_t3 = w5_3 * sin_q6 + 0.000003673205103346574 * (w5_4 * X6_00);
+    let w6_t4 = 0.9999999999932537 * (w5_5 * X6_00);
+    let w6_4 = w6_t4 - w6_t3;
+    let w6_t5 = 0.000003673205103346574 * w5_5;
+    let w6_5 = -0.9999999999932537 * w5_4 - w6_t5;
+    let n2983 = 0.9999999999932537 * w6_4;
+    store(&a[545], v5_3);
+    store(&a[567], w5_3);
+    store(&a[573], w5_4);
+    store(&a[575], w5_t7);
+    store(&a[577], w5_5);
+    store(&a[671], n2281);
+    store(&a[675], n2290);
+    store(&a[690], n2326);
+    store(&a[691], n2328);
+    store(&a[693], w6_t3);
+    store(&a[694], w6_t4);
+    store(&a[695], w6_4);
+    store(&a[696], w6_t5);
+    store(&a[697], w6_5);
+    store(&a[832], n2983);
+}
+/// Task 32 `X_7`: 22 operations (estimate).
+pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let q7 = load(&a[6]);
     let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
     let sin_q7 = sincos_q7.0;
     let X7_00 = sincos_q7.1;
     let X7_t1 = 0.097 * X7_00 + 0.0000002791635878543396 * sin_q7;
     let X7_42 = 0.097 * sin_q7 - 0.0000002791635878543396 * X7_00;
-    store(&a[798], sin_q7);
-    store(&a[799], X7_00);
-    store(&a[800], X7_t1);
-    store(&a[801], X7_42);
+    store(&a[795], sin_q7);
+    store(&a[796], X7_00);
+    store(&a[797], X7_t1);
+    store(&a[798], X7_42);
 }
-/// Task 27 `v_5..7+w_5..7+…`: 57 operations (estimate).
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 33 `w_6..7+…`: 39 operations (estimate).
+pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
+    let qd6 = load(&a[12]);
     let q_d6 = load(&a[19]);
     let qd_d6 = load(&a[26]);
     let lambda6 = load(&a[40]);
-    let n1665 = load(&a[537]);
-    let n1667 = load(&a[538]);
-    let v5_1 = load(&a[543]);
-    let v5_2 = load(&a[555]);
-    let w5_t3 = load(&a[559]);
-    let n1740 = load(&a[561]);
-    let n1743 = load(&a[563]);
-    let sin_q6 = load(&a[671]);
-    let X6_00 = load(&a[672]);
-    let n2267 = load(&a[674]);
-    let n2271 = load(&a[675]);
-    let v6_2 = load(&a[686]);
-    let n2300 = load(&a[687]);
-    let n2306 = load(&a[688]);
-    let n2308 = load(&a[690]);
-    let w6_t2 = load(&a[692]);
-    let n2320 = load(&a[694]);
-    let sin_q7 = load(&a[798]);
-    let X7_00 = load(&a[799]);
-    let X7_42 = load(&a[801]);
+    let w5_1 = load(&a[561]);
+    let w5_2 = load(&a[578]);
+    let n2304 = load(&a[682]);
+    let n2306 = load(&a[683]);
+    let n2308 = load(&a[685]);
+    let n2312 = load(&a[686]);
+    let w6_t2 = load(&a[688]);
+    let sin_q7 = load(&a[795]);
+    let X7_00 = load(&a[796]);
     let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
-    let v5_0 = n1665 + n1667;
-    let w5_t5 = w5_t3 + n1740;
-    let w5_t6 = 0.9999999999932537 * n1743;
-    let w5_1 = w5_t6 - w5_t5;
-    let e5_1 = v5_1 - w5_1;
-    let v6_0 = v5_0 * X6_00 - 0.000003673205103346574 * (v5_1 * sin_q6)
-        + 0.9999999999932537 * (v5_2 * sin_q6);
-    let v6_1 = n2271 - (v5_0 * sin_q6 + n2267);
-    let w6_0 = n2300 - 0.000003673205103346574 * (w5_1 * sin_q6) + n2306;
-    let w6_t1 = n2308 + 0.000003673205103346574 * (w5_1 * X6_00);
+    let s6 = qd6 - qdr6;
+    let w6_0 = n2304 + n2306;
+    let w6_t1 = n2308 + n2312;
     let w6_1 = w6_t2 - w6_t1;
-    let w6_2 = qdr6 + (-0.9999999999932537 * w5_1 - n2320);
-    let wd6_t1 = qdr6 * v6_0;
-    let v7_t1 = v6_0 * X7_00;
-    let v7_t2 = v6_1 * sin_q7;
-    let v7_t4 = 0.9999999999932537 * (v6_2 * sin_q7);
-    let v7_t5 = v6_0 * sin_q7;
-    let v7_t6 = v6_1 * X7_00;
-    let v7_t7 = v7_t5 + 0.000003673205103346574 * v7_t6
-        + 0.9999999999932537 * (v6_2 * X7_00);
-    let n2875 = 0.07599999999948728 * v7_t2 - 0.09699999999934561 * v7_t5;
-    let n2894 = 0.07599999999948728 * v7_t6 - 0.09699999999934561 * v7_t1 + v6_2 * X7_42;
+    let w6_2 = qdr6 + (-0.9999999999932537 * w5_1 - 0.000003673205103346574 * w5_2);
     let w7_t1 = w6_0 * X7_00;
     let w7_t2 = w6_1 * sin_q7;
-    let w7_t5 = w6_0 * sin_q7;
-    let n2944 = 0.07599999999948728 * w7_t2;
-    let n2945 = 0.09699999999934561 * w7_t5;
-    let n2962 = 0.09699999999934561 * w7_t1;
-    let n2964 = w6_2 * X7_42;
-    let n2978 = 0.0000002791635878543396 * w6_1;
-    store(&a[271], qdr6);
-    store(&a[539], v5_0);
-    store(&a[562], w5_t5);
-    store(&a[564], w5_t6);
-    store(&a[565], w5_1);
-    store(&a[611], e5_1);
-    store(&a[673], v6_0);
-    store(&a[676], v6_1);
-    store(&a[689], w6_0);
-    store(&a[691], w6_t1);
-    store(&a[693], w6_1);
-    store(&a[700], w6_2);
-    store(&a[701], wd6_t1);
-    store(&a[802], v7_t1);
-    store(&a[803], v7_t2);
-    store(&a[805], v7_t4);
-    store(&a[806], v7_t7);
-    store(&a[807], n2875);
-    store(&a[813], n2894);
-    store(&a[818], w7_t1);
-    store(&a[819], w7_t2);
-    store(&a[821], w7_t5);
-    store(&a[824], n2944);
-    store(&a[825], n2945);
-    store(&a[829], n2962);
-    store(&a[830], n2964);
-    store(&a[834], n2978);
-}
-/// Task 28 `wd_5..6+v_6..7+f_6^1,8,7^1+…`: 33 operations (estimate).
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[11]);
-    let qd_d5 = load(&a[25]);
-    let qdd_d5 = load(&a[32]);
-    let lambda5 = load(&a[39]);
-    let v5_4 = load(&a[550]);
-    let v5_5 = load(&a[554]);
-    let n1825 = load(&a[589]);
-    let n1827 = load(&a[590]);
-    let n1861 = load(&a[599]);
-    let n1862 = load(&a[600]);
-    let sin_q6 = load(&a[671]);
-    let X6_00 = load(&a[672]);
-    let v6_0 = load(&a[673]);
-    let v6_1 = load(&a[676]);
-    let n2285 = load(&a[681]);
-    let n2289 = load(&a[682]);
-    let n2293 = load(&a[683]);
-    let v6_2 = load(&a[686]);
-    let w6_0 = load(&a[689]);
-    let w6_t1 = load(&a[691]);
-    let w6_t2 = load(&a[692]);
-    let w6_t3 = load(&a[696]);
-    let w6_t4 = load(&a[697]);
-    let f6_1_t3 = load(&a[720]);
-    let sin_q7 = load(&a[798]);
-    let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
-    let n1863 = n1861 + n1862;
-    let wd5_2 = qddr5 + (n1825 - n1827);
-    let v6_4 = n2293 - (n2285 + n2289);
-    let v6_5 = -0.9999999999932537 * v5_4 - 0.000003673205103346574 * v5_5;
-    let n2364 = 0.9999999999932537 * (wd5_2 * sin_q6);
-    let n2374 = 0.9999999999932537 * (wd5_2 * X6_00);
-    let e6_0 = v6_0 - w6_0;
-    let f6_1_t1 = 0.5 * v6_0;
-    let f6_1_t7 = w6_t1 - w6_t2;
-    let f6_1_t9 = w6_t3 - w6_t4;
-    let f6_8_t2 = f6_1_t3 * f6_1_t9;
-    let n2881 = v6_4 * sin_q7;
-    let v7_t9 = 0.9999999999932537 * (v6_5 * sin_q7);
-    let v7_5 = 0.0000002791635878543396 * v6_1 - 0.0000003563008950246177 * v6_0
-        + 0.07599999999948728 * v6_2 + 0.9999999999932537 * v6_4
-        - 0.000003673205103346574 * v6_5;
-    let f7_1_t6 = 0.5 * v7_5;
-    store(&a[601], n1863);
-    store(&a[605], wd5_2);
-    store(&a[684], v6_4);
-    store(&a[685], v6_5);
-    store(&a[703], n2364);
-    store(&a[704], n2374);
-    store(&a[712], e6_0);
-    store(&a[718], f6_1_t1);
-    store(&a[722], f6_1_t7);
-    store(&a[724], f6_1_t9);
-    store(&a[772], f6_8_t2);
-    store(&a[809], n2881);
-    store(&a[811], v7_t9);
-    store(&a[816], v7_5);
-    store(&a[875], f7_1_t6);
-}
-/// Task 29 `f_6^1,4,7^1+v_7+w_7+…`: 33 operations (estimate).
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let q7 = load(&a[6]);
-    let qd7 = load(&a[13]);
-    let q_d7 = load(&a[20]);
-    let qd_d7 = load(&a[27]);
-    let lambda7 = load(&a[41]);
-    let kd7 = load(&a[48]);
-    let v6_1 = load(&a[676]);
-    let v6_2 = load(&a[686]);
-    let w6_0 = load(&a[689]);
-    let w6_1 = load(&a[693]);
-    let w6_2 = load(&a[700]);
-    let sin_q7 = load(&a[798]);
-    let X7_00 = load(&a[799]);
-    let v7_t7 = load(&a[806]);
-    let w7_t1 = load(&a[818]);
-    let w7_t2 = load(&a[819]);
-    let w7_t5 = load(&a[821]);
-    let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
-    let s7 = qd7 - qdr7;
-    let f6_1_t2 = 0.5 * v6_1;
-    let f6_1_t15 = w6_0 * f6_1_t2;
-    let f6_4_t1 = w6_1 * f6_1_t2;
-    let v7_1 = -v7_t7;
-    let v7_2 = qd7 + (0.9999999999932537 * v6_1 - 0.000003673205103346574 * v6_2);
     let w7_t3 = w7_t1 - 0.000003673205103346574 * w7_t2;
     let w7_t4 = 0.9999999999932537 * (w6_2 * sin_q7);
     let w7_0 = w7_t3 - w7_t4;
+    let w7_t5 = w6_0 * sin_q7;
     let w7_t6 = w6_1 * X7_00;
     let w7_t7 = w7_t5 + 0.000003673205103346574 * w7_t6
         + 0.9999999999932537 * (w6_2 * X7_00);
-    let w7_2 = qdr7 + (0.9999999999932537 * w6_1 - 0.000003673205103346574 * w6_2);
-    let e7_1 = w7_t7 - v7_t7;
-    let e7_2 = v7_2 - w7_2;
-    let f7_1_t2 = 0.5 * v7_1;
+    let n2939 = 0.9999999999932537 * w6_1;
+    let n2941 = 0.000003673205103346574 * w6_2;
+    let n2946 = 0.07599999999948728 * w7_t2 - 0.09699999999934561 * w7_t5;
+    let n2963 = 0.07599999999948728 * w7_t6 - 0.09699999999934561 * w7_t1;
+    let n2982 = 0.0000002791635878543396 * w6_1 - 0.0000003563008950246177 * w6_0
+        + 0.07599999999948728 * w6_2;
     let f7_1_t7 = w7_t4 - w7_t3;
-    let f7_1_t11 = w7_2 * f7_1_t2;
-    let n3570 = kd7 * s7;
-    store(&a[272], qdr7);
-    store(&a[719], f6_1_t2);
-    store(&a[731], f6_1_t15);
-    store(&a[743], f6_4_t1);
-    store(&a[817], v7_2);
-    store(&a[820], w7_0);
-    store(&a[822], w7_t6);
-    store(&a[823], w7_t7);
-    store(&a[837], w7_2);
-    store(&a[866], e7_1);
-    store(&a[867], e7_2);
-    store(&a[872], f7_1_t2);
-    store(&a[876], f7_1_t7);
-    store(&a[879], f7_1_t11);
-    store(&a[993], n3570);
+    store(&a[272], qdr6);
+    store(&a[273], s6);
+    store(&a[684], w6_0);
+    store(&a[687], w6_t1);
+    store(&a[689], w6_1);
+    store(&a[698], w6_2);
+    store(&a[819], w7_0);
+    store(&a[820], w7_t7);
+    store(&a[821], n2939);
+    store(&a[822], n2941);
+    store(&a[823], n2946);
+    store(&a[827], n2963);
+    store(&a[831], n2982);
+    store(&a[861], f7_1_t7);
 }
-/// Task 30 `wd_4..6+f_5^1..2,6..7+…`: 33 operations (estimate).
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr4 = load(&a[269]);
-    let qdr5 = load(&a[270]);
-    let v4_4 = load(&a[412]);
-    let n1167 = load(&a[443]);
-    let n1195 = load(&a[449]);
-    let n1198 = load(&a[450]);
-    let n1201 = load(&a[451]);
-    let n1213 = load(&a[452]);
-    let n1215 = load(&a[453]);
-    let wd4_5 = load(&a[454]);
-    let wd4_2 = load(&a[455]);
-    let wd4_0 = load(&a[456]);
-    let sin_q5 = load(&a[531]);
-    let X5_00 = load(&a[532]);
-    let v5_0 = load(&a[539]);
-    let w5_0 = load(&a[558]);
-    let w5_t5 = load(&a[562]);
-    let w5_t6 = load(&a[564]);
-    let w5_1 = load(&a[565]);
-    let w5_2 = load(&a[582]);
-    let n1819 = load(&a[588]);
-    let sin_q6 = load(&a[671]);
-    let wd4_3 = qdr4 * v4_4 + (n1195 - n1198 + n1201);
-    let wd4_4 = n1167 + (n1213 + n1215);
-    let wd5_t1 = qdr5 * v5_0;
-    let n1813 = 0.9999999999932537 * (wd4_2 * sin_q5);
-    let wd5_t5 = wd4_0 * sin_q5;
-    let wd5_t7 = 0.9999999999932537 * (wd4_2 * X5_00) - (wd5_t5 + n1819);
-    let n1835 = wd4_3 * X5_00;
-    let n1839 = 0.000003673205103346574 * (wd4_4 * sin_q5);
-    let n1842 = 0.9999999999932537 * (wd4_5 * sin_q5);
-    let n1851 = wd4_3 * sin_q5;
-    let n1858 = wd4_5 * X5_00;
-    let wd5_t10 = 0.000003673205103346574 * wd4_5;
-    let wd5_1 = wd5_t7 - wd5_t1;
-    let e5_0 = v5_0 - w5_0;
-    let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t7 = w5_t5 - w5_t6;
-    let f5_1_t11 = w5_2 * f5_1_t1;
-    let f5_1_t13 = f5_1_t1 * f5_1_t7;
-    let f5_2_t1 = w5_1 * f5_1_t1;
-    let f5_6_2 = wd5_1 + 2.0 * f5_1_t11;
-    let n2078 = wd5_t1 - wd5_t7;
-    let n2359 = wd5_1 * sin_q6;
-    store(&a[458], wd4_3);
-    store(&a[459], wd4_4);
-    store(&a[586], n1813);
-    store(&a[587], wd5_t5);
-    store(&a[591], n1835);
-    store(&a[592], n1839);
-    store(&a[593], n1842);
-    store(&a[596], n1851);
-    store(&a[597], n1858);
-    store(&a[603], wd5_t10);
-    store(&a[607], wd5_1);
-    store(&a[610], e5_0);
-    store(&a[616], f5_1_t1);
-    store(&a[619], f5_1_t7);
-    store(&a[622], f5_1_t11);
-    store(&a[624], f5_1_t13);
-    store(&a[633], f5_2_t1);
-    store(&a[650], f5_6_2);
-    store(&a[653], n2078);
-    store(&a[702], n2359);
-}
-/// Task 31 `f_4^1,3..9+adot_4^7..10+F_4`: 49 operations (estimate).
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_6 = load(&a[154]);
-    let a4_7 = load(&a[155]);
-    let a4_8 = load(&a[156]);
-    let a4_9 = load(&a[157]);
-    let a4_10 = load(&a[158]);
-    let w4_3 = load(&a[431]);
-    let wd4_2 = load(&a[455]);
-    let wd4_0 = load(&a[456]);
-    let wd4_1 = load(&a[457]);
-    let wd4_4 = load(&a[459]);
-    let e4_2 = load(&a[462]);
-    let e4_4 = load(&a[464]);
-    let f4_1_t3 = load(&a[468]);
-    let f4_1_t7 = load(&a[471]);
-    let f4_1_t11 = load(&a[474]);
-    let f4_1_t12 = load(&a[476]);
-    let f4_1_t14 = load(&a[479]);
-    let f4_1_t15 = load(&a[480]);
-    let f4_4_t1 = load(&a[491]);
-    let f4_4_t3 = load(&a[492]);
-    let f4_4_t4 = load(&a[493]);
-    let n1346 = load(&a[496]);
-    let n1350 = load(&a[497]);
-    let f4_5_t4 = load(&a[500]);
-    let f4_7_0 = load(&a[505]);
-    let n1443 = load(&a[507]);
-    let n1551 = load(&a[520]);
-    let f4_1_2 = f4_1_t14 - f4_1_t15;
-    let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
-    let f4_4_1 = wd4_0 + 2.0 * f4_1_t11;
-    let f4_5_t1 = f4_1_t3 * f4_1_t7;
-    let f4_5_t2 = 2.0 * n1346;
-    let f4_5_1 = f4_5_t2 - f4_4_t4;
-    let f4_5_t3 = 2.0 * f4_1_t15;
-    let n1355 = f4_1_t14 + f4_5_t3;
-    let n1360 = f4_5_t1 + (f4_1_t11 - f4_5_t4);
-    let f4_6_0 = 2.0 * f4_4_t1 - f4_5_t2;
-    let f4_6_2 = wd4_1 + 2.0 * f4_1_t12;
-    let f4_7_t3 = w4_3 * f4_1_t3;
-    let f4_7_3 = f4_4_t3 - f4_4_t1 - f4_5_t2;
-    let f4_7_2 = wd4_4 + (f4_7_t3 + n1443);
-    let f4_7_4 = wd4_2 + f4_5_t3;
-    let n1454 = e4_2 * f4_7_2;
-    let n1458 = e4_4 * f4_7_4;
-    let f4_8_4 = n1350 - f4_5_t2;
-    let f4_8_5 = wd4_0 + (f4_1_t11 - f4_5_t1);
-    let n1514 = e4_4 * f4_8_4;
-    let f4_9_0 = n1551 - f4_7_t3 - wd4_4;
-    let f4_9_4 = f4_5_t4 - wd4_0;
-    let n1570 = e4_4 * f4_9_4;
-    let n1618 = e4_4 * f4_7_2;
-    let n3874 = a4_9 * f4_9_0;
-    let n3876 = a4_9 * f4_7_0;
-    let n3878 = a4_9 * f4_6_2;
-    let n3898 = a4_6 * f4_6_0 + a4_7 * f4_7_0;
-    let n3900 = a4_6 * f4_6_2 + a4_7 * f4_7_2;
-    let n3915 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + (a4_9 * f4_9_4 + a4_10 * f4_7_2);
-    store(&a[486], f4_1_2);
-    store(&a[490], f4_3_2);
-    store(&a[495], f4_4_1);
-    store(&a[498], f4_5_1);
-    store(&a[499], n1355);
-    store(&a[501], n1360);
-    store(&a[503], f4_6_0);
-    store(&a[504], f4_6_2);
-    store(&a[506], f4_7_3);
-    store(&a[511], n1454);
-    store(&a[512], n1458);
-    store(&a[515], f4_8_5);
-    store(&a[518], n1514);
-    store(&a[521], f4_9_0);
-    store(&a[524], n1570);
-    store(&a[530], n1618);
-    store(&a[1058], n3874);
-    store(&a[1059], n3876);
-    store(&a[1060], n3878);
-    store(&a[1066], n3898);
-    store(&a[1067], n3900);
-    store(&a[1074], n3915);
-}
-/// Task 32 `f_4^1..2,7..10+F_4+…`: 54 operations (estimate).
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let a4_2 = load(&a[150]);
-    let a4_7 = load(&a[155]);
-    let a4_9 = load(&a[157]);
-    let a4_10 = load(&a[158]);
-    let w4_1 = load(&a[422]);
-    let w4_4 = load(&a[437]);
-    let wd4_5 = load(&a[454]);
-    let wd4_3 = load(&a[458]);
-    let e4_1 = load(&a[461]);
-    let e4_2 = load(&a[462]);
-    let f4_1_t1 = load(&a[466]);
-    let f4_1_t2 = load(&a[467]);
-    let f4_1_t3 = load(&a[468]);
-    let f4_1_t4 = load(&a[469]);
-    let f4_1_t6 = load(&a[470]);
-    let f4_1_t7 = load(&a[471]);
-    let f4_1_t8 = load(&a[472]);
-    let f4_1_t9 = load(&a[473]);
-    let f4_1_t15 = load(&a[480]);
-    let n1271 = load(&a[481]);
-    let f4_1_t18 = load(&a[482]);
-    let f4_1_t19 = load(&a[483]);
-    let n1289 = load(&a[484]);
-    let n1445 = load(&a[508]);
-    let f4_9_5 = load(&a[519]);
-    let f4_1_t16 = w4_4 * f4_1_t3;
-    let f4_1_t17 = w4_1 * f4_1_t6;
-    let f4_1_t20 = f4_1_t4 * f4_1_t7;
-    let f4_2_t1 = w4_1 * f4_1_t1;
-    let f4_2_2 = f4_1_t15 + f4_2_t1;
-    let n1312 = e4_2 * f4_2_2;
-    let f4_7_t1 = w4_4 * f4_1_t1;
-    let f4_7_t2 = f4_1_t2 * f4_1_t8;
-    let f4_7_t4 = 2.0 * f4_1_t20;
-    let f4_7_t5 = 2.0 * n1289;
-    let f4_7_1 = n1445 - (f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_7_t4 + f4_7_t5)));
-    let n1452 = e4_1 * f4_7_1;
-    let f4_8_t1 = f4_1_t3 * f4_1_t9;
-    let f4_8_t2 = 2.0 * n1271;
-    let f4_8_0 = wd4_5
-        + (f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_1_t20 + f4_7_t5)) - w4_1 * f4_1_t4);
-    let f4_8_2 = f4_1_t6 * f4_1_t7 + (f4_8_t2 - f4_1_t16 - f4_1_t17) - f4_8_t1 - wd4_3;
-    let n1510 = e4_2 * f4_8_2;
-    let f4_9_t1 = 2.0 * f4_1_t17;
-    let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 - f4_8_t2 + f4_9_t1));
-    let n1563 = e4_1 * f4_9_1;
-    let f4_10_2 = w4_4 * f4_1_t4 + f4_1_t4 * f4_1_t9;
-    let f4_10_3 = wd4_3 + (f4_9_t1 - f4_8_t2);
-    let f4_10_5 = wd4_5 + (f4_7_t1 + (f4_7_t5 + (f4_1_t18 + f4_7_t4)));
-    let n1614 = e4_2 * f4_10_2;
-    let n3849 = a4_2 * f4_2_2;
-    let n3864 = a4_7 * f4_7_1;
-    let n3882 = a4_10 * f4_10_2;
-    let n3910 = a4_9 * f4_9_5 + a4_10 * f4_10_5;
-    store(&a[487], f4_2_t1);
-    store(&a[489], n1312);
-    store(&a[510], n1452);
-    store(&a[513], f4_8_0);
-    store(&a[514], f4_8_2);
-    store(&a[517], n1510);
-    store(&a[522], f4_9_1);
-    store(&a[523], n1563);
-    store(&a[527], f4_10_3);
-    store(&a[528], f4_10_5);
-    store(&a[529], n1614);
-    store(&a[1055], n3849);
-    store(&a[1057], n3864);
-    store(&a[1061], n3882);
-    store(&a[1072], n3910);
-}
-/// Task 33 `adot_4^1..3,5,8+F_4+…`: 49 operations (estimate).
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_1 = load(&a[79]);
-    let p4_2 = load(&a[80]);
-    let p4_3 = load(&a[81]);
-    let a4_1 = load(&a[149]);
-    let a4_2 = load(&a[150]);
-    let a4_3 = load(&a[151]);
-    let a4_4 = load(&a[152]);
-    let a4_5 = load(&a[153]);
-    let a4_8 = load(&a[156]);
-    let wd4_0 = load(&a[456]);
-    let wd4_1 = load(&a[457]);
-    let e4_0 = load(&a[460]);
-    let e4_1 = load(&a[461]);
-    let e4_2 = load(&a[462]);
-    let n1259 = load(&a[475]);
-    let n1263 = load(&a[478]);
-    let f4_1_1 = load(&a[485]);
-    let f4_1_2 = load(&a[486]);
-    let f4_3_0 = load(&a[488]);
-    let n1312 = load(&a[489]);
-    let f4_3_2 = load(&a[490]);
-    let f4_4_2 = load(&a[494]);
-    let n1360 = load(&a[501]);
-    let f4_8_0 = load(&a[513]);
-    let f4_8_2 = load(&a[514]);
-    let n3849 = load(&a[1055]);
-    let n3874 = load(&a[1058]);
-    let n3876 = load(&a[1059]);
-    let n3882 = load(&a[1061]);
-    let n3898 = load(&a[1066]);
-    let n3900 = load(&a[1067]);
-    let f4_1_0 = wd4_0 + n1259;
-    let adot4_1_t1 = e4_1 * f4_1_1;
-    let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + adot4_1_t1 + e4_2 * f4_1_2));
-    let f4_2_1 = wd4_1 + n1263;
-    let adot4_2_t1 = e4_0 * f4_3_0;
-    let adot4_2 = -(p4_2 * (e4_1 * f4_2_1 - adot4_2_t1 + n1312));
-    let adot4_3 = -(p4_3 * (adot4_2_t1 - adot4_1_t1 + e4_2 * f4_3_2));
-    let f4_5_2 = wd4_0 + n1360;
-    let n1366 = e4_2 * f4_5_2;
-    let n1509 = e4_0 * f4_8_0;
-    let n3889 = a4_3 * f4_3_0 + (a4_1 * f4_1_0 - a4_2 * f4_3_0);
-    let n3890 = a4_1 * f4_1_1 + a4_2 * f4_2_1 - a4_3 * f4_1_1;
-    let n3911 = n3874 + (a4_8 * f4_8_0 + n3898);
-    let n3919 = a4_3 * f4_3_2 + (a4_1 * f4_1_2 + n3849) + (a4_4 * f4_4_2 + a4_5 * f4_5_2)
-        + (a4_8 * f4_8_2 + n3900 + (n3882 - n3876));
-    store(&a[502], n1366);
-    store(&a[516], n1509);
-    store(&a[1062], n3889);
-    store(&a[1063], n3890);
-    store(&a[1073], n3911);
-    store(&a[1075], n3919);
-    store(&a[226], adot4_1);
-    store(&a[227], adot4_2);
-    store(&a[228], adot4_3);
-}
-/// Task 34 `f_4^4..8+adot_4^4..10+F_4`: 86 operations (estimate).
+/// Task 34 `v_5..7+…`: 37 operations (estimate).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let p4_4 = load(&a[82]);
-    let p4_5 = load(&a[83]);
-    let p4_6 = load(&a[84]);
-    let p4_7 = load(&a[85]);
-    let p4_8 = load(&a[86]);
-    let p4_9 = load(&a[87]);
-    let p4_10 = load(&a[88]);
-    let a4_4 = load(&a[152]);
-    let a4_5 = load(&a[153]);
-    let a4_6 = load(&a[154]);
-    let a4_7 = load(&a[155]);
-    let a4_8 = load(&a[156]);
-    let a4_9 = load(&a[157]);
-    let a4_10 = load(&a[158]);
-    let wd4_2 = load(&a[455]);
-    let wd4_1 = load(&a[457]);
-    let e4_0 = load(&a[460]);
-    let e4_1 = load(&a[461]);
-    let e4_2 = load(&a[462]);
-    let e4_3 = load(&a[463]);
-    let e4_5 = load(&a[465]);
-    let f4_1_t13 = load(&a[477]);
-    let f4_1_t14 = load(&a[479]);
-    let f4_2_t1 = load(&a[487]);
-    let f4_4_2 = load(&a[494]);
-    let f4_4_1 = load(&a[495]);
-    let f4_5_1 = load(&a[498]);
-    let n1355 = load(&a[499]);
-    let n1366 = load(&a[502]);
-    let f4_6_0 = load(&a[503]);
-    let f4_6_2 = load(&a[504]);
-    let f4_7_0 = load(&a[505]);
-    let f4_7_3 = load(&a[506]);
-    let n1446 = load(&a[509]);
-    let n1452 = load(&a[510]);
-    let n1454 = load(&a[511]);
-    let n1458 = load(&a[512]);
-    let f4_8_5 = load(&a[515]);
-    let n1509 = load(&a[516]);
-    let n1510 = load(&a[517]);
-    let n1514 = load(&a[518]);
-    let f4_9_0 = load(&a[521]);
-    let f4_9_1 = load(&a[522]);
-    let n1563 = load(&a[523]);
-    let n1570 = load(&a[524]);
-    let n1572 = load(&a[525]);
-    let f4_10_1 = load(&a[526]);
-    let f4_10_3 = load(&a[527]);
-    let f4_10_5 = load(&a[528]);
-    let n1614 = load(&a[529]);
-    let n1618 = load(&a[530]);
-    let n3878 = load(&a[1060]);
-    let n3889 = load(&a[1062]);
-    let n3890 = load(&a[1063]);
-    let f4_4_t5 = 2.0 * f4_1_t13;
-    let f4_4_0 = wd4_1 - f4_4_t5;
-    let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
-    let f4_5_0 = wd4_2 + (f4_2_t1 + n1355);
-    let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + n1366));
-    let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
-    let f4_7_5 = f4_4_t5 + n1446;
-    let adot4_7 = -(p4_7
-        * (e4_0 * f4_7_0 + n1452 + n1454 + e4_3 * f4_7_3 + n1458 + e4_5 * f4_7_5));
-    let f4_8_3 = f4_2_t1 - f4_1_t14 - wd4_2;
-    let adot4_8 = -(p4_8 * (n1509 + n1510 + e4_3 * f4_8_3 + n1514 + e4_5 * f4_8_5));
-    let adot4_9 = -(p4_9
-        * (e4_0 * f4_9_0 + n1563 - e4_2 * f4_7_0 + e4_3 * f4_6_2 + n1570 + n1572));
-    let adot4_10 = -(p4_10
-        * (e4_1 * f4_10_1 + n1614 + e4_3 * f4_10_3 + n1618 + e4_5 * f4_10_5));
-    let n3861 = a4_6 * f4_6_1;
-    let n3895 = n3889 + (a4_4 * f4_4_0 + a4_5 * f4_5_0);
-    let n3896 = n3890 + (a4_4 * f4_4_1 + a4_5 * f4_5_1);
-    let n3903 = a4_7 * f4_7_3 + a4_8 * f4_8_3;
-    let n3905 = a4_7 * f4_7_5 + a4_8 * f4_8_5;
-    let n3906 = a4_9 * f4_9_1 + a4_10 * f4_10_1;
-    let n3908 = n3878 + a4_10 * f4_10_3;
-    store(&a[1056], n3861);
-    store(&a[1064], n3895);
-    store(&a[1065], n3896);
-    store(&a[1068], n3903);
-    store(&a[1069], n3905);
-    store(&a[1070], n3906);
-    store(&a[1071], n3908);
-    store(&a[229], adot4_4);
-    store(&a[230], adot4_5);
-    store(&a[231], adot4_6);
-    store(&a[232], adot4_7);
-    store(&a[233], adot4_8);
-    store(&a[234], adot4_9);
-    store(&a[235], adot4_10);
+    let qd5 = load(&a[11]);
+    let qd6 = load(&a[12]);
+    let v4_1 = load(&a[408]);
+    let v5_0 = load(&a[535]);
+    let v5_1 = load(&a[539]);
+    let n1681 = load(&a[540]);
+    let sin_q6 = load(&a[666]);
+    let X6_00 = load(&a[667]);
+    let sin_q7 = load(&a[795]);
+    let X7_00 = load(&a[796]);
+    let X7_t1 = load(&a[797]);
+    let v5_2 = qd5 + (-0.9999999999932537 * v4_1 - n1681);
+    let v6_0 = v5_0 * X6_00 - 0.000003673205103346574 * (v5_1 * sin_q6)
+        + 0.9999999999932537 * (v5_2 * sin_q6);
+    let v6_1 = 0.9999999999932537 * (v5_2 * X6_00)
+        - (v5_0 * sin_q6 + 0.000003673205103346574 * (v5_1 * X6_00));
+    let v6_2 = qd6 + (-0.9999999999932537 * v5_1 - 0.000003673205103346574 * v5_2);
+    let f6_1_t1 = 0.5 * v6_0;
+    let f6_1_t3 = 0.5 * v6_2;
+    let v7_t1 = v6_0 * X7_00;
+    let v7_t2 = v6_1 * sin_q7;
+    let v7_t3 = v7_t1 - 0.000003673205103346574 * v7_t2;
+    let v7_t4 = 0.9999999999932537 * (v6_2 * sin_q7);
+    let v7_0 = v7_t3 - v7_t4;
+    let v7_t5 = v6_0 * sin_q7;
+    let n2865 = 0.9999999999932537 * (v6_2 * X7_00);
+    let n2870 = 0.000003673205103346574 * v6_2;
+    let n2873 = 0.07599999999948728 * v7_t2;
+    let n2876 = v6_2 * X7_t1;
+    let n2910 = 0.07599999999948728 * v6_2;
+    store(&a[552], v5_2);
+    store(&a[668], v6_0);
+    store(&a[669], v6_1);
+    store(&a[681], v6_2);
+    store(&a[717], f6_1_t1);
+    store(&a[719], f6_1_t3);
+    store(&a[799], v7_t1);
+    store(&a[800], v7_t3);
+    store(&a[801], v7_t4);
+    store(&a[802], v7_0);
+    store(&a[803], v7_t5);
+    store(&a[805], n2865);
+    store(&a[808], n2870);
+    store(&a[809], n2873);
+    store(&a[810], n2876);
+    store(&a[816], n2910);
 }
-/// Task 35 `f_5^1,6^1+v_6..7+w_6..7+…`: 33 operations (estimate).
+/// Task 35 `wd_5+v_6..7+w_7`: 18 operations (estimate).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let qdr5 = load(&a[270]);
-    let v5_3 = load(&a[547]);
+    let v5_3 = load(&a[545]);
     let v5_4 = load(&a[550]);
-    let w5_3 = load(&a[571]);
-    let w5_4 = load(&a[575]);
-    let w5_5 = load(&a[581]);
-    let sin_q6 = load(&a[671]);
-    let X6_00 = load(&a[672]);
-    let n2277 = load(&a[677]);
-    let n2280 = load(&a[678]);
-    let n2283 = load(&a[679]);
-    let w6_0 = load(&a[689]);
-    let n2328 = load(&a[695]);
-    let w6_4 = load(&a[698]);
-    let w6_2 = load(&a[700]);
-    let sin_q7 = load(&a[798]);
-    let X7_00 = load(&a[799]);
-    let n2894 = load(&a[813]);
-    let n2978 = load(&a[834]);
+    let n2281 = load(&a[671]);
+    let n2283 = load(&a[672]);
+    let n2290 = load(&a[675]);
+    let n2293 = load(&a[676]);
+    let n2295 = load(&a[678]);
+    let n2297 = load(&a[679]);
+    let w6_4 = load(&a[695]);
+    let w6_5 = load(&a[697]);
+    let sin_q7 = load(&a[795]);
+    let X7_00 = load(&a[796]);
+    let n1804 = qdr5 * v5_4;
     let wd5_t2 = qdr5 * v5_3;
-    let e5_4 = v5_4 - w5_4;
-    let f5_1_t5 = 0.5 * v5_4;
-    let v6_3 = n2277 - n2280 + n2283;
-    let w6_3 = w5_3 * X6_00 - 0.000003673205103346574 * (w5_4 * sin_q6) + n2328;
-    let w6_t5 = 0.000003673205103346574 * w5_5;
-    let w6_5 = -0.9999999999932537 * w5_4 - w6_t5;
-    let e6_3 = v6_3 - w6_3;
-    let f6_1_t4 = 0.5 * v6_3;
-    let f6_1_t8 = w6_t5 + 0.9999999999932537 * w5_4;
-    let n2879 = v6_3 * X7_00;
-    let n2897 = n2894 - v6_3 * sin_q7;
-    let n2950 = w6_3 * X7_00;
+    let v6_3 = n2281 + n2283;
+    let v6_4 = n2293 - n2290;
+    let v6_5 = n2295 - n2297;
+    let n2883 = 0.000003673205103346574 * (v6_4 * sin_q7);
+    let v7_t9 = 0.9999999999932537 * (v6_5 * sin_q7);
+    let n2954 = 0.000003673205103346574 * (w6_4 * sin_q7);
     let w7_t9 = 0.9999999999932537 * (w6_5 * sin_q7);
-    let n2966 = w6_3 * sin_q7;
+    let n2971 = 0.000003673205103346574 * (w6_4 * X7_00);
     let w7_t11 = 0.9999999999932537 * (w6_5 * X7_00);
-    let w7_t12 = n2978 - 0.0000003563008950246177 * w6_0 + 0.07599999999948728 * w6_2
-        + 0.9999999999932537 * w6_4;
     let w7_t13 = 0.000003673205103346574 * w6_5;
-    store(&a[583], wd5_t2);
-    store(&a[614], e5_4);
-    store(&a[618], f5_1_t5);
-    store(&a[680], v6_3);
-    store(&a[699], w6_5);
-    store(&a[715], e6_3);
-    store(&a[721], f6_1_t4);
-    store(&a[723], f6_1_t8);
-    store(&a[808], n2879);
-    store(&a[814], n2897);
-    store(&a[826], n2950);
-    store(&a[827], w7_t9);
-    store(&a[831], n2966);
-    store(&a[832], w7_t11);
-    store(&a[835], w7_t12);
-    store(&a[836], w7_t13);
+    store(&a[580], n1804);
+    store(&a[581], wd5_t2);
+    store(&a[673], v6_3);
+    store(&a[677], v6_4);
+    store(&a[680], v6_5);
+    store(&a[811], n2883);
+    store(&a[813], v7_t9);
+    store(&a[824], n2954);
+    store(&a[825], w7_t9);
+    store(&a[828], n2971);
+    store(&a[829], w7_t11);
+    store(&a[833], w7_t13);
 }
-/// Task 36 `wd_6..7+v_7+f_7^1,5,7..8,10+…`: 52 operations (estimate).
+/// Task 36 `wd_5..7+f_6^1,7^1+…`: 25 operations (estimate).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = load(&a[12]);
-    let qd_d6 = load(&a[26]);
-    let qdd_d6 = load(&a[33]);
-    let lambda6 = load(&a[40]);
-    let a7_10 = load(&a[188]);
-    let wd5_2 = load(&a[605]);
-    let wd5_1 = load(&a[607]);
-    let v6_4 = load(&a[684]);
-    let v6_5 = load(&a[685]);
-    let v6_2 = load(&a[686]);
-    let X7_00 = load(&a[799]);
-    let X7_t1 = load(&a[800]);
-    let X7_42 = load(&a[801]);
-    let v7_t1 = load(&a[802]);
-    let v7_t2 = load(&a[803]);
-    let v7_t4 = load(&a[805]);
-    let n2875 = load(&a[807]);
-    let n2879 = load(&a[808]);
-    let n2881 = load(&a[809]);
-    let v7_t9 = load(&a[811]);
-    let n2897 = load(&a[814]);
-    let v7_5 = load(&a[816]);
-    let w7_0 = load(&a[820]);
-    let w7_t7 = load(&a[823]);
-    let w7_t12 = load(&a[835]);
-    let w7_t13 = load(&a[836]);
-    let w7_2 = load(&a[837]);
-    let f7_1_t2 = load(&a[872]);
-    let f7_1_t7 = load(&a[876]);
-    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
-    let wd6_2 = qddr6 + (-0.9999999999932537 * wd5_1 - 0.000003673205103346574 * wd5_2);
-    let v7_t3 = v7_t1 - 0.000003673205103346574 * v7_t2;
-    let v7_0 = v7_t3 - v7_t4;
-    let v7_t8 = n2875 - v6_2 * X7_t1 + n2879 - 0.000003673205103346574 * n2881;
-    let v7_3 = v7_t8 - v7_t9;
-    let v7_4 = n2897 - 0.000003673205103346574 * (v6_4 * X7_00)
-        - 0.9999999999932537 * (v6_5 * X7_00);
-    let w7_5 = w7_t12 - w7_t13;
-    let n3022 = 0.000003673205103346574 * wd6_2;
-    let n3028 = wd6_2 * X7_t1;
-    let n3045 = wd6_2 * X7_42;
-    let e7_0 = v7_0 - w7_0;
-    let e7_5 = v7_5 - w7_5;
-    let f7_1_t1 = 0.5 * v7_0;
-    let f7_1_t4 = 0.5 * v7_3;
-    let f7_1_t5 = 0.5 * v7_4;
-    let f7_1_t8 = w7_t13 - w7_t12;
-    let f7_1_t13 = w7_2 * f7_1_t1;
-    let f7_1_t15 = w7_t7 * f7_1_t1;
-    let f7_1_t17 = f7_1_t2 * f7_1_t8;
-    let n3118 = w7_5 * f7_1_t1;
-    let n3128 = w7_t7 * f7_1_t4;
-    let f7_1_t22 = w7_0 * f7_1_t5;
-    let f7_5_t1 = f7_1_t1 * f7_1_t7;
-    let f7_7_t2 = f7_1_t1 * f7_1_t8;
-    let n3251 = f7_1_t5 * f7_1_t7;
-    let f7_7_t7 = 2.0 * (w7_2 * f7_1_t4);
-    let f7_8_t1 = w7_5 * f7_1_t2;
-    let n3317 = f7_1_t4 * f7_1_t7;
-    let f7_8_t4 = 2.0 * (w7_2 * f7_1_t5);
-    let f7_10_0 = w7_5 * f7_1_t5 + f7_1_t5 * f7_1_t8;
-    let n3466 = f7_1_t17 - f7_8_t4;
-    let n3529 = a7_10 * f7_10_0;
-    store(&a[707], wd6_2);
-    store(&a[804], v7_t3);
-    store(&a[810], v7_t8);
-    store(&a[812], v7_3);
-    store(&a[815], v7_4);
-    store(&a[847], n3022);
-    store(&a[849], n3028);
-    store(&a[853], n3045);
-    store(&a[865], e7_0);
-    store(&a[870], e7_5);
-    store(&a[871], f7_1_t1);
-    store(&a[874], f7_1_t4);
-    store(&a[882], f7_1_t13);
-    store(&a[884], f7_1_t15);
-    store(&a[887], f7_1_t17);
-    store(&a[889], n3118);
-    store(&a[893], n3128);
-    store(&a[894], f7_1_t22);
-    store(&a[913], f7_5_t1);
-    store(&a[927], f7_7_t2);
-    store(&a[928], n3251);
-    store(&a[934], f7_7_t7);
-    store(&a[944], f7_8_t1);
-    store(&a[945], n3317);
-    store(&a[952], f7_8_t4);
-    store(&a[965], f7_10_0);
-    store(&a[968], n3466);
-    store(&a[980], n3529);
-}
-/// Task 37 `wd_5..7`: 52 operations (estimate).
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr5 = load(&a[270]);
-    let qdr6 = load(&a[271]);
-    let wd4_2 = load(&a[455]);
-    let wd4_4 = load(&a[459]);
-    let X5_00 = load(&a[532]);
-    let X5_32 = load(&a[534]);
-    let v5_1 = load(&a[543]);
-    let v5_4 = load(&a[550]);
-    let wd5_t2 = load(&a[583]);
-    let wd5_t3 = load(&a[584]);
-    let wd5_t4 = load(&a[585]);
-    let n1813 = load(&a[586]);
-    let wd5_t5 = load(&a[587]);
-    let n1835 = load(&a[591]);
-    let n1839 = load(&a[592]);
-    let n1842 = load(&a[593]);
-    let n1846 = load(&a[594]);
-    let n1848 = load(&a[595]);
-    let n1851 = load(&a[596]);
-    let n1858 = load(&a[597]);
-    let n1863 = load(&a[601]);
-    let wd5_t10 = load(&a[603]);
-    let wd5_1 = load(&a[607]);
-    let sin_q6 = load(&a[671]);
-    let X6_00 = load(&a[672]);
-    let v6_1 = load(&a[676]);
-    let wd6_t1 = load(&a[701]);
-    let n2359 = load(&a[702]);
-    let n2364 = load(&a[703]);
-    let n2374 = load(&a[704]);
-    let sin_q7 = load(&a[798]);
-    let X7_00 = load(&a[799]);
-    let wd5_t8 = -0.34249999999768943 * wd5_t3 - n1846 - n1848 - n1851
-        - 0.000003673205103346574 * (wd4_4 * X5_00) + 0.9999999999932537 * n1858;
-    let wd5_t9 = n1863 - 0.07749999999947717 * wd4_2 - 0.9999999999932537 * wd4_4;
+    let qdr6 = load(&a[272]);
+    let n1804 = load(&a[580]);
+    let wd5_t2 = load(&a[581]);
+    let n1834 = load(&a[583]);
+    let n1835 = load(&a[584]);
+    let n1839 = load(&a[585]);
+    let n1842 = load(&a[586]);
+    let n1850 = load(&a[587]);
+    let n1851 = load(&a[588]);
+    let n1856 = load(&a[589]);
+    let n1859 = load(&a[590]);
+    let n1866 = load(&a[592]);
+    let n1868 = load(&a[593]);
+    let wd5_t10 = load(&a[595]);
+    let sin_q6 = load(&a[666]);
+    let X6_00 = load(&a[667]);
+    let v6_4 = load(&a[677]);
+    let w6_t3 = load(&a[693]);
+    let w6_t4 = load(&a[694]);
+    let sin_q7 = load(&a[795]);
+    let n2982 = load(&a[831]);
+    let n2983 = load(&a[832]);
+    let w7_t13 = load(&a[833]);
+    let wd5_t8 = n1850 - n1851 - n1856 + n1859;
+    let wd5_t9 = n1866 - n1868;
     let wd5_5 = wd5_t9 - wd5_t10;
-    let wd5_0 = qdr5 * v5_1 + (wd5_t3 - 0.000003673205103346574 * wd5_t4 + n1813);
-    let wd5_3 = qdr5 * v5_4
-        + (-0.34249999999768943 * wd5_t5 - 0.07749999999947717 * wd5_t4 + wd4_2 * X5_32
-            + n1835 - n1839 + n1842);
+    let wd5_3 = n1804 + (n1834 + n1835 - n1839 + n1842);
     let wd5_4 = wd5_t8 - wd5_t2;
-    let wd6_t3 = n2374 - (wd5_0 * sin_q6 + 0.000003673205103346574 * (wd5_1 * X6_00));
-    let wd6_0 = qdr6 * v6_1 + (wd5_0 * X6_00 - 0.000003673205103346574 * n2359 + n2364);
-    let wd6_1 = wd6_t3 - wd6_t1;
-    let wd7_t3 = wd6_0 * X7_00;
-    let wd7_t4 = wd6_1 * sin_q7;
-    let wd7_t6 = wd6_0 * sin_q7;
-    let wd7_t7 = wd6_1 * X7_00;
-    let n3020 = 0.9999999999932537 * wd6_1;
-    let n3027 = 0.07599999999948728 * wd7_t4 - 0.09699999999934561 * wd7_t6;
-    let n3042 = 0.07599999999948728 * wd7_t7;
-    let n3043 = 0.09699999999934561 * wd7_t3;
-    store(&a[598], wd5_t8);
-    store(&a[602], wd5_t9);
-    store(&a[604], wd5_5);
-    store(&a[606], wd5_0);
-    store(&a[608], wd5_3);
-    store(&a[609], wd5_4);
-    store(&a[705], wd6_t3);
-    store(&a[708], wd6_0);
-    store(&a[709], wd6_1);
-    store(&a[841], wd7_t3);
-    store(&a[842], wd7_t4);
-    store(&a[844], wd7_t6);
-    store(&a[845], wd7_t7);
-    store(&a[846], n3020);
-    store(&a[848], n3027);
-    store(&a[851], n3042);
-    store(&a[852], n3043);
+    let wd6_3 = qdr6 * v6_4
+        + (wd5_3 * X6_00 - 0.000003673205103346574 * (wd5_4 * sin_q6)
+            + 0.9999999999932537 * (wd5_5 * sin_q6));
+    let f6_1_t5 = 0.5 * v6_4;
+    let f6_1_t9 = w6_t3 - w6_t4;
+    let w7_t12 = n2982 + n2983;
+    let w7_5 = w7_t12 - w7_t13;
+    let n3047 = wd6_3 * sin_q7;
+    let f7_1_t8 = w7_t13 - w7_t12;
+    store(&a[591], wd5_t8);
+    store(&a[594], wd5_t9);
+    store(&a[596], wd5_5);
+    store(&a[600], wd5_3);
+    store(&a[601], wd5_4);
+    store(&a[709], wd6_3);
+    store(&a[721], f6_1_t5);
+    store(&a[725], f6_1_t9);
+    store(&a[834], w7_5);
+    store(&a[843], n3047);
+    store(&a[862], f7_1_t8);
 }
-/// Task 38 `f_5^1..2,4..5,7..10+…`: 52 operations (estimate).
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_2 = load(&a[160]);
-    let a5_3 = load(&a[161]);
-    let v5_1 = load(&a[543]);
-    let v5_3 = load(&a[547]);
-    let v5_5 = load(&a[554]);
-    let v5_2 = load(&a[555]);
-    let w5_0 = load(&a[558]);
-    let w5_1 = load(&a[565]);
-    let w5_3 = load(&a[571]);
-    let w5_t7 = load(&a[579]);
-    let w5_t8 = load(&a[580]);
-    let w5_5 = load(&a[581]);
-    let w5_2 = load(&a[582]);
-    let f5_1_t1 = load(&a[616]);
-    let f5_1_t5 = load(&a[618]);
-    let f5_1_t7 = load(&a[619]);
+/// Task 37 `f_5^1,4..10+…`: 43 operations (estimate).
+pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_8 = load(&a[166]);
+    let v5_0 = load(&a[535]);
+    let v5_1 = load(&a[539]);
+    let v5_3 = load(&a[545]);
+    let v5_4 = load(&a[550]);
+    let v5_5 = load(&a[551]);
+    let v5_2 = load(&a[552]);
+    let w5_0 = load(&a[556]);
+    let w5_t5 = load(&a[559]);
+    let w5_t6 = load(&a[560]);
+    let w5_1 = load(&a[561]);
+    let w5_4 = load(&a[573]);
+    let w5_t7 = load(&a[575]);
+    let w5_t8 = load(&a[576]);
+    let w5_5 = load(&a[577]);
+    let w5_2 = load(&a[578]);
     let e5_2 = v5_2 - w5_2;
-    let e5_3 = v5_3 - w5_3;
+    let e5_4 = v5_4 - w5_4;
     let e5_5 = v5_5 - w5_5;
+    let f5_1_t1 = 0.5 * v5_0;
     let f5_1_t2 = 0.5 * v5_1;
     let f5_1_t3 = 0.5 * v5_2;
     let f5_1_t4 = 0.5 * v5_3;
+    let f5_1_t5 = 0.5 * v5_4;
     let f5_1_t6 = 0.5 * v5_5;
+    let f5_1_t7 = w5_t5 - w5_t6;
     let f5_1_t8 = w5_t8 - w5_t7;
-    let f5_1_t9 = w5_2 * f5_1_t2;
-    let f5_1_t10 = w5_1 * f5_1_t3;
-    let n1905 = f5_1_t10 - f5_1_t9;
-    let f5_1_t12 = w5_0 * f5_1_t3;
-    let f5_1_t14 = w5_0 * f5_1_t2;
     let f5_1_t15 = f5_1_t2 * f5_1_t8;
     let f5_1_t16 = w5_1 * f5_1_t6;
     let n1925 = w5_2 * f5_1_t4;
     let n1927 = w5_0 * f5_1_t6;
     let f5_1_t17 = f5_1_t4 * f5_1_t7;
     let n1936 = w5_0 * f5_1_t5;
-    let f5_3_0 = f5_1_t9 + f5_1_t10;
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_t3 = f5_1_t2 * f5_1_t7;
     let f5_4_t4 = 2.0 * f5_4_t2;
     let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
-    let f5_5_t1 = f5_1_t3 * f5_1_t7;
+    let n1989 = e5_2 * f5_4_2;
     let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
     let f5_5_1 = f5_5_t2 - f5_4_t4;
-    let f5_5_t4 = 2.0 * f5_1_t9;
-    let n2007 = f5_5_t1 + (f5_1_t10 - f5_5_t4);
-    let f5_7_t1 = f5_1_t1 * f5_1_t8;
-    let f5_7_0 = f5_1_t5 * f5_1_t7 + w5_1 * f5_1_t5;
-    let n2110 = w5_1 * f5_1_t4;
-    let n2118 = f5_1_t6 * f5_1_t7;
+    let f5_6_0 = 2.0 * f5_4_t1 - f5_5_t2;
+    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
+    let f5_8_t1 = w5_5 * f5_1_t2;
     let f5_8_4 = -2.0 * f5_4_t2 - f5_5_t2;
     let f5_8_t2 = 2.0 * (w5_2 * f5_1_t5);
-    let n2131 = f5_8_t2 - f5_1_t15;
+    let n2148 = e5_4 * f5_8_4;
     let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
-    let n2184 = f5_1_t15 - f5_8_t2;
     let f5_10_0 = w5_5 * f5_1_t5 + f5_1_t5 * f5_1_t8;
-    let n3725 = a5_2 * f5_3_0;
-    let n3729 = a5_3 * f5_3_0;
-    store(&a[612], e5_2);
-    store(&a[613], e5_3);
-    store(&a[615], e5_5);
-    store(&a[617], f5_1_t2);
-    store(&a[620], f5_1_t10);
-    store(&a[621], n1905);
-    store(&a[623], f5_1_t12);
-    store(&a[625], f5_1_t14);
-    store(&a[627], f5_1_t16);
-    store(&a[628], n1925);
-    store(&a[629], n1927);
-    store(&a[630], f5_1_t17);
-    store(&a[631], n1936);
-    store(&a[634], f5_3_0);
-    store(&a[637], f5_4_t1);
-    store(&a[638], f5_4_t3);
-    store(&a[639], f5_4_2);
-    store(&a[641], f5_5_t1);
-    store(&a[642], f5_5_t2);
-    store(&a[643], f5_5_1);
-    store(&a[645], f5_5_t4);
-    store(&a[646], n2007);
-    store(&a[651], f5_7_t1);
-    store(&a[652], f5_7_0);
-    store(&a[657], n2110);
-    store(&a[658], n2118);
-    store(&a[659], f5_8_4);
-    store(&a[660], n2131);
-    store(&a[665], f5_9_5);
-    store(&a[666], n2184);
-    store(&a[669], f5_10_0);
-    store(&a[1033], n3725);
-    store(&a[1034], n3729);
+    let n3769 = a5_8 * f5_8_4;
+    store(&a[604], e5_2);
+    store(&a[606], e5_4);
+    store(&a[607], e5_5);
+    store(&a[608], f5_1_t1);
+    store(&a[609], f5_1_t2);
+    store(&a[610], f5_1_t3);
+    store(&a[611], f5_1_t4);
+    store(&a[612], f5_1_t5);
+    store(&a[613], f5_1_t6);
+    store(&a[614], f5_1_t7);
+    store(&a[615], f5_1_t8);
+    store(&a[616], f5_1_t15);
+    store(&a[617], f5_1_t16);
+    store(&a[618], n1925);
+    store(&a[619], n1927);
+    store(&a[620], f5_1_t17);
+    store(&a[621], n1936);
+    store(&a[629], f5_4_2);
+    store(&a[632], n1989);
+    store(&a[633], f5_5_1);
+    store(&a[636], f5_6_0);
+    store(&a[640], f5_7_3);
+    store(&a[647], f5_8_t1);
+    store(&a[648], f5_8_t2);
+    store(&a[654], n2148);
+    store(&a[655], f5_9_5);
+    store(&a[661], f5_10_0);
+    store(&a[1016], n3769);
 }
-/// Task 39 `f_5^1..2,4..8+adot_5^1..2,4..8+F_5`: 77 operations (estimate).
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_1 = load(&a[89]);
-    let p5_6 = load(&a[94]);
+/// Task 38 `f_5^1..2,4..10+F_5+…`: 73 operations (estimate).
+pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[159]);
     let a5_2 = load(&a[160]);
     let a5_3 = load(&a[161]);
     let a5_4 = load(&a[162]);
-    let a5_5 = load(&a[163]);
-    let a5_7 = load(&a[165]);
-    let a5_8 = load(&a[166]);
-    let wd5_2 = load(&a[605]);
-    let wd5_0 = load(&a[606]);
-    let wd5_1 = load(&a[607]);
-    let e5_0 = load(&a[610]);
-    let e5_1 = load(&a[611]);
-    let e5_2 = load(&a[612]);
-    let e5_3 = load(&a[613]);
-    let e5_5 = load(&a[615]);
-    let f5_1_t10 = load(&a[620]);
-    let n1905 = load(&a[621]);
-    let f5_1_t11 = load(&a[622]);
-    let f5_1_t12 = load(&a[623]);
-    let f5_1_t13 = load(&a[624]);
-    let f5_1_t14 = load(&a[625]);
-    let f5_2_t1 = load(&a[633]);
-    let f5_4_t1 = load(&a[637]);
-    let f5_4_t3 = load(&a[638]);
-    let f5_5_t1 = load(&a[641]);
-    let f5_5_t2 = load(&a[642]);
-    let f5_5_1 = load(&a[643]);
-    let f5_6_2 = load(&a[650]);
-    let n2078 = load(&a[653]);
-    let n3725 = load(&a[1033]);
-    let n3729 = load(&a[1034]);
-    let n1912 = f5_1_t13 + f5_1_t14;
+    let v5_0 = load(&a[535]);
+    let v5_1 = load(&a[539]);
+    let w5_0 = load(&a[556]);
+    let w5_1 = load(&a[561]);
+    let w5_2 = load(&a[578]);
+    let wd5_t1 = load(&a[579]);
+    let wd5_t7 = load(&a[582]);
+    let wd5_t9 = load(&a[594]);
+    let wd5_t10 = load(&a[595]);
+    let wd5_5 = load(&a[596]);
+    let wd5_0 = load(&a[598]);
+    let wd5_1 = load(&a[599]);
+    let wd5_3 = load(&a[600]);
+    let e5_4 = load(&a[606]);
+    let f5_1_t1 = load(&a[608]);
+    let f5_1_t2 = load(&a[609]);
+    let f5_1_t3 = load(&a[610]);
+    let f5_1_t4 = load(&a[611]);
+    let f5_1_t5 = load(&a[612]);
+    let f5_1_t6 = load(&a[613]);
+    let f5_1_t7 = load(&a[614]);
+    let f5_1_t15 = load(&a[616]);
+    let f5_1_t16 = load(&a[617]);
+    let f5_1_t17 = load(&a[620]);
+    let n1936 = load(&a[621]);
+    let f5_8_t1 = load(&a[647]);
+    let f5_8_t2 = load(&a[648]);
+    let e5_0 = v5_0 - w5_0;
+    let e5_1 = v5_1 - w5_1;
+    let f5_1_t9 = w5_2 * f5_1_t2;
+    let f5_1_t10 = w5_1 * f5_1_t3;
+    let f5_1_t11 = w5_2 * f5_1_t1;
+    let f5_1_t12 = w5_0 * f5_1_t3;
     let f5_1_1 = f5_1_t11 + f5_1_t12;
-    let f5_1_2 = f5_1_t13 - f5_1_t14;
-    let f5_1_0 = wd5_0 + n1905;
-    let adot5_1_t1 = e5_1 * f5_1_1;
-    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
-    let f5_2_2 = f5_1_t14 + f5_2_t1;
+    let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
+    let f5_3_0 = f5_1_t9 + f5_1_t10;
     let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
-    let n1957 = e5_1 * f5_2_1;
-    let n1959 = e5_2 * f5_2_2;
     let f5_4_t5 = 2.0 * f5_1_t12;
     let f5_4_0 = wd5_1 - f5_4_t5;
     let f5_4_1 = wd5_0 + 2.0 * f5_1_t10;
-    let n1988 = e5_0 * f5_4_0 + e5_1 * f5_4_1;
+    let f5_5_t1 = f5_1_t3 * f5_1_t7;
+    let f5_5_t4 = 2.0 * f5_1_t9;
+    let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
+    let f5_6_2 = wd5_1 + 2.0 * f5_1_t11;
+    let f5_7_0 = f5_1_t5 * f5_1_t7 + w5_1 * f5_1_t5;
+    let f5_7_t2 = 2.0 * n1936;
+    let f5_7_1 = -2.0 * f5_1_t17 - f5_7_t2 + (wd5_t10 - wd5_t9);
+    let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t7);
+    let n2085 = e5_0 * f5_7_0 + e5_1 * f5_7_1;
+    let f5_8_0 = wd5_5 + (f5_1_t17 + f5_7_t2 - w5_1 * f5_1_t4);
+    let f5_8_2 = f5_1_t6 * f5_1_t7 + (f5_8_t2 - f5_1_t15 - f5_1_t16 - f5_8_t1) - wd5_3;
+    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
+    let n2143 = e5_0 * f5_8_0;
+    let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t15 - f5_8_t2 + 2.0 * f5_1_t16));
+    let f5_9_4 = f5_5_t4 - wd5_0;
+    let n2201 = e5_4 * f5_9_4;
+    let f5_10_5 = wd5_5 + (2.0 * f5_1_t17 + f5_7_t2);
+    let n3742 = a5_1 * f5_1_0 - a5_2 * f5_3_0 + a5_3 * f5_3_0 + a5_4 * f5_4_0;
+    let n3743 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1 + a5_4 * f5_4_1;
+    store(&a[602], e5_0);
+    store(&a[603], e5_1);
+    store(&a[622], f5_1_1);
+    store(&a[624], f5_1_0);
+    store(&a[625], f5_3_0);
+    store(&a[626], f5_2_1);
+    store(&a[630], f5_4_0);
+    store(&a[631], f5_4_1);
+    store(&a[635], f5_5_2);
+    store(&a[638], f5_6_2);
+    store(&a[639], f5_7_0);
+    store(&a[641], f5_7_1);
+    store(&a[644], f5_7_5);
+    store(&a[645], n2085);
+    store(&a[649], f5_8_0);
+    store(&a[650], f5_8_2);
+    store(&a[651], f5_8_5);
+    store(&a[652], n2143);
+    store(&a[657], f5_9_1);
+    store(&a[658], f5_9_4);
+    store(&a[659], n2201);
+    store(&a[663], f5_10_5);
+    store(&a[1014], n3742);
+    store(&a[1015], n3743);
+}
+/// Task 39 `f_5^1..3,5..10+F_5+…`: 43 operations (estimate).
+pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+    let a5_1 = load(&a[159]);
+    let a5_2 = load(&a[160]);
+    let a5_3 = load(&a[161]);
+    let a5_7 = load(&a[165]);
+    let a5_8 = load(&a[166]);
+    let v5_3 = load(&a[545]);
+    let w5_0 = load(&a[556]);
+    let w5_1 = load(&a[561]);
+    let w5_3 = load(&a[567]);
+    let w5_5 = load(&a[577]);
+    let wd5_t2 = load(&a[581]);
+    let wd5_t8 = load(&a[591]);
+    let wd5_2 = load(&a[597]);
+    let wd5_4 = load(&a[601]);
+    let e5_2 = load(&a[604]);
+    let f5_1_t1 = load(&a[608]);
+    let f5_1_t2 = load(&a[609]);
+    let f5_1_t7 = load(&a[614]);
+    let f5_1_t8 = load(&a[615]);
+    let n1925 = load(&a[618]);
+    let n1927 = load(&a[619]);
+    let f5_7_3 = load(&a[640]);
+    let e5_3 = v5_3 - w5_3;
+    let f5_1_t13 = f5_1_t1 * f5_1_t7;
+    let f5_1_t14 = w5_0 * f5_1_t2;
+    let f5_1_2 = f5_1_t13 - f5_1_t14;
+    let f5_2_t1 = w5_1 * f5_1_t1;
+    let f5_2_2 = f5_1_t14 + f5_2_t1;
+    let n1959 = e5_2 * f5_2_2;
+    let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let n1968 = e5_2 * f5_3_2;
     let f5_5_t3 = 2.0 * f5_1_t14;
     let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
-    let n2012 = e5_0 * f5_5_0 + e5_1 * f5_5_1;
-    let f5_6_0 = 2.0 * f5_4_t1 - f5_5_t2;
     let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
-    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
-    let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    let f5_7_5 = f5_4_t5 + n2078;
+    let f5_7_t1 = f5_1_t1 * f5_1_t8;
+    let f5_7_t3 = 2.0 * n1925;
+    let f5_7_t4 = w5_5 * f5_1_t1 + f5_7_t3;
+    let f5_7_t5 = 2.0 * n1927;
+    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_7_t4 - f5_7_t5));
+    let f5_7_4 = wd5_2 + f5_5_t3;
     let n2088 = e5_3 * f5_7_3;
-    let n2092 = e5_5 * f5_7_5;
     let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
-    let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
     let n2146 = e5_3 * f5_8_3;
-    let n2150 = e5_5 * f5_8_5;
-    let n3766 = a5_1 * f5_1_2 + a5_2 * f5_2_2;
-    let n3773 = n3729 + (a5_1 * f5_1_0 - n3725) + (a5_4 * f5_4_0 + a5_5 * f5_5_0);
-    let n3774 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1
-        + (a5_4 * f5_4_1 + a5_5 * f5_5_1);
-    let n3781 = a5_7 * f5_7_3 + a5_8 * f5_8_3;
-    let n3783 = a5_7 * f5_7_5 + a5_8 * f5_8_5;
-    store(&a[626], n1912);
-    store(&a[632], adot5_1_t1);
-    store(&a[635], n1957);
-    store(&a[636], n1959);
-    store(&a[640], n1988);
-    store(&a[644], f5_5_t3);
-    store(&a[647], n2012);
-    store(&a[648], f5_6_0);
-    store(&a[649], f5_6_1);
-    store(&a[655], n2088);
-    store(&a[656], n2092);
-    store(&a[663], n2146);
-    store(&a[664], n2150);
-    store(&a[1038], n3766);
-    store(&a[1039], n3773);
-    store(&a[1040], n3774);
-    store(&a[1041], n3781);
-    store(&a[1042], n3783);
-    store(&a[236], adot5_1);
-    store(&a[241], adot5_6);
+    let f5_9_0 = f5_7_t5 - f5_7_t4 - f5_7_t1 + (wd5_t2 - wd5_t8);
+    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t5);
+    let n3738 = a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2;
+    let n3773 = a5_7 * f5_7_3 + a5_8 * f5_8_3;
+    store(&a[605], e5_3);
+    store(&a[623], f5_1_2);
+    store(&a[627], n1959);
+    store(&a[628], n1968);
+    store(&a[634], f5_5_0);
+    store(&a[637], f5_6_1);
+    store(&a[642], f5_7_2);
+    store(&a[643], f5_7_4);
+    store(&a[646], n2088);
+    store(&a[653], n2146);
+    store(&a[656], f5_9_0);
+    store(&a[662], f5_10_4);
+    store(&a[1013], n3738);
+    store(&a[1017], n3773);
 }
-/// Task 40 `f_5^1,7..10+adot_5^7..10+F_5`: 77 operations (estimate).
+/// Task 40 `adot_5^7..10+F_5`: 69 operations (estimate).
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
-    let p5_10 = load(&a[98]);
+    let p5_7 = load(&a[95]);
+    let p5_8 = load(&a[96]);
+    let a5_4 = load(&a[162]);
+    let a5_5 = load(&a[163]);
     let a5_6 = load(&a[164]);
     let a5_7 = load(&a[165]);
     let a5_8 = load(&a[166]);
     let a5_9 = load(&a[167]);
     let a5_10 = load(&a[168]);
-    let w5_5 = load(&a[581]);
-    let wd5_t2 = load(&a[583]);
-    let wd5_t8 = load(&a[598]);
-    let wd5_t9 = load(&a[602]);
-    let wd5_t10 = load(&a[603]);
-    let wd5_5 = load(&a[604]);
-    let wd5_3 = load(&a[608]);
-    let wd5_4 = load(&a[609]);
-    let e5_0 = load(&a[610]);
-    let e5_1 = load(&a[611]);
-    let e5_2 = load(&a[612]);
-    let e5_3 = load(&a[613]);
-    let e5_4 = load(&a[614]);
-    let e5_5 = load(&a[615]);
-    let f5_1_t1 = load(&a[616]);
-    let f5_1_t2 = load(&a[617]);
-    let f5_1_t16 = load(&a[627]);
-    let n1925 = load(&a[628]);
-    let n1927 = load(&a[629]);
-    let f5_1_t17 = load(&a[630]);
-    let n1936 = load(&a[631]);
-    let f5_6_2 = load(&a[650]);
-    let f5_7_t1 = load(&a[651]);
-    let f5_7_0 = load(&a[652]);
-    let n2110 = load(&a[657]);
-    let n2118 = load(&a[658]);
-    let n2131 = load(&a[660]);
-    let f5_9_5 = load(&a[665]);
-    let n2184 = load(&a[666]);
-    let f5_10_0 = load(&a[669]);
-    let f5_7_t2 = 2.0 * n1936;
-    let f5_7_t3 = 2.0 * n1925;
-    let f5_7_t4 = w5_5 * f5_1_t1 + f5_7_t3;
-    let f5_7_t5 = 2.0 * n1927;
-    let f5_7_1 = -2.0 * f5_1_t17 - f5_7_t2 + (wd5_t10 - wd5_t9);
-    let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_7_t4 - f5_7_t5));
-    let n2087 = e5_0 * f5_7_0 + e5_1 * f5_7_1 + e5_2 * f5_7_2;
-    let f5_8_t1 = w5_5 * f5_1_t2;
-    let f5_8_0 = wd5_5 + (f5_1_t17 + f5_7_t2 - n2110);
-    let f5_8_2 = n2118 + (n2131 - f5_1_t16 - f5_8_t1) - wd5_3;
-    let n2145 = e5_0 * f5_8_0 + e5_2 * f5_8_2;
-    let f5_9_0 = f5_7_t5 - f5_7_t4 - f5_7_t1 + (wd5_t2 - wd5_t8);
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (n2184 + 2.0 * f5_1_t16));
-    let n2200 = e5_0 * f5_9_0 + e5_1 * f5_9_1 - e5_2 * f5_7_0 + e5_3 * f5_6_2;
+    let e5_2 = load(&a[604]);
+    let e5_4 = load(&a[606]);
+    let e5_5 = load(&a[607]);
+    let f5_4_2 = load(&a[629]);
+    let f5_5_1 = load(&a[633]);
+    let f5_5_0 = load(&a[634]);
+    let f5_5_2 = load(&a[635]);
+    let f5_6_0 = load(&a[636]);
+    let f5_6_1 = load(&a[637]);
+    let f5_6_2 = load(&a[638]);
+    let f5_7_0 = load(&a[639]);
+    let f5_7_1 = load(&a[641]);
+    let f5_7_2 = load(&a[642]);
+    let f5_7_4 = load(&a[643]);
+    let f5_7_5 = load(&a[644]);
+    let n2085 = load(&a[645]);
+    let n2088 = load(&a[646]);
+    let f5_8_0 = load(&a[649]);
+    let f5_8_2 = load(&a[650]);
+    let f5_8_5 = load(&a[651]);
+    let n2143 = load(&a[652]);
+    let n2146 = load(&a[653]);
+    let n2148 = load(&a[654]);
+    let f5_9_5 = load(&a[655]);
+    let f5_9_0 = load(&a[656]);
+    let f5_9_1 = load(&a[657]);
+    let f5_9_4 = load(&a[658]);
+    let f5_10_0 = load(&a[661]);
+    let f5_10_4 = load(&a[662]);
+    let f5_10_5 = load(&a[663]);
+    let n3738 = load(&a[1013]);
+    let n3742 = load(&a[1014]);
+    let n3743 = load(&a[1015]);
+    let n3769 = load(&a[1016]);
+    let n3773 = load(&a[1017]);
+    let adot5_7 = -(p5_7
+        * (n2085 + e5_2 * f5_7_2 + n2088 + e5_4 * f5_7_4 + e5_5 * f5_7_5));
+    let adot5_8 = -(p5_8 * (n2143 + e5_2 * f5_8_2 + n2146 + n2148 + e5_5 * f5_8_5));
     let n2203 = e5_5 * f5_9_5;
-    let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t5);
-    let f5_10_5 = wd5_5 + (2.0 * f5_1_t17 + f5_7_t2);
-    let adot5_10 = -(p5_10
-        * (e5_0 * f5_10_0 + e5_3 * f5_9_1 + e5_4 * f5_10_4 + e5_5 * f5_10_5));
-    let n3742 = a5_7 * f5_7_0;
-    let n3743 = a5_7 * f5_7_1;
-    let n3754 = a5_9 * f5_9_1;
-    let n3784 = a5_9 * f5_9_0 + a5_10 * f5_10_0;
-    let n3785 = a5_9 * f5_6_2 + a5_10 * f5_9_1;
-    let n3787 = a5_9 * f5_9_5 + a5_10 * f5_10_5;
-    let n3790 = a5_8 * f5_8_2 + (a5_6 * f5_6_2 + a5_7 * f5_7_2) - a5_9 * f5_7_0;
-    store(&a[654], n2087);
-    store(&a[661], f5_8_0);
-    store(&a[662], n2145);
-    store(&a[667], n2200);
-    store(&a[668], n2203);
-    store(&a[670], f5_10_4);
-    store(&a[1035], n3742);
-    store(&a[1036], n3743);
-    store(&a[1037], n3754);
-    store(&a[1043], n3784);
-    store(&a[1044], n3785);
-    store(&a[1045], n3787);
-    store(&a[1046], n3790);
-    store(&a[245], adot5_10);
+    let n2242 = e5_4 * f5_10_4;
+    let n2244 = e5_5 * f5_10_5;
+    let n3784 = n3743 + a5_5 * f5_5_1 + a5_6 * f5_6_1 + a5_7 * f5_7_1 + a5_9 * f5_9_1;
+    let n3785 = n3738 + a5_4 * f5_4_2 + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2
+        + a5_8 * f5_8_2 - a5_9 * f5_7_0;
+    let n3793 = n3742 + a5_5 * f5_5_0 + a5_6 * f5_6_0 + a5_7 * f5_7_0 + a5_8 * f5_8_0
+        + a5_9 * f5_9_0 + a5_10 * f5_10_0;
+    let n3794 = n3773 + a5_9 * f5_6_2 + a5_10 * f5_9_1;
+    let n3795 = a5_7 * f5_7_4 + n3769 + a5_9 * f5_9_4 + a5_10 * f5_10_4;
+    let n3796 = a5_7 * f5_7_5 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_10_5;
+    store(&a[660], n2203);
+    store(&a[664], n2242);
+    store(&a[665], n2244);
+    store(&a[1018], n3784);
+    store(&a[1019], n3785);
+    store(&a[1020], n3793);
+    store(&a[1021], n3794);
+    store(&a[1022], n3795);
+    store(&a[1023], n3796);
+    store(&a[242], adot5_7);
+    store(&a[243], adot5_8);
 }
-/// Task 41 `adot_5^2..5,7..9+F_5+…`: 53 operations (estimate).
+/// Task 41 `adot_5^1..6,9..10`: 55 operations (estimate).
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+    let p5_1 = load(&a[89]);
     let p5_2 = load(&a[90]);
     let p5_3 = load(&a[91]);
     let p5_4 = load(&a[92]);
     let p5_5 = load(&a[93]);
-    let p5_7 = load(&a[95]);
-    let p5_8 = load(&a[96]);
+    let p5_6 = load(&a[94]);
     let p5_9 = load(&a[97]);
-    let a5_3 = load(&a[161]);
-    let a5_4 = load(&a[162]);
-    let a5_5 = load(&a[163]);
-    let a5_7 = load(&a[165]);
-    let a5_8 = load(&a[166]);
-    let a5_9 = load(&a[167]);
-    let a5_10 = load(&a[168]);
-    let wd5_2 = load(&a[605]);
-    let wd5_0 = load(&a[606]);
-    let e5_0 = load(&a[610]);
-    let e5_2 = load(&a[612]);
-    let e5_4 = load(&a[614]);
-    let n1912 = load(&a[626]);
-    let adot5_1_t1 = load(&a[632]);
-    let f5_3_0 = load(&a[634]);
-    let n1957 = load(&a[635]);
-    let n1959 = load(&a[636]);
-    let f5_4_2 = load(&a[639]);
-    let n1988 = load(&a[640]);
-    let f5_5_t3 = load(&a[644]);
-    let f5_5_t4 = load(&a[645]);
-    let n2007 = load(&a[646]);
-    let n2012 = load(&a[647]);
-    let n2087 = load(&a[654]);
-    let n2088 = load(&a[655]);
-    let n2092 = load(&a[656]);
-    let f5_8_4 = load(&a[659]);
-    let n2145 = load(&a[662]);
-    let n2146 = load(&a[663]);
-    let n2150 = load(&a[664]);
-    let n2200 = load(&a[667]);
-    let n2203 = load(&a[668]);
-    let f5_10_4 = load(&a[670]);
-    let n3766 = load(&a[1038]);
-    let n3790 = load(&a[1046]);
+    let p5_10 = load(&a[98]);
+    let e5_0 = load(&a[602]);
+    let e5_1 = load(&a[603]);
+    let e5_2 = load(&a[604]);
+    let e5_3 = load(&a[605]);
+    let f5_1_1 = load(&a[622]);
+    let f5_1_2 = load(&a[623]);
+    let f5_1_0 = load(&a[624]);
+    let f5_3_0 = load(&a[625]);
+    let f5_2_1 = load(&a[626]);
+    let n1959 = load(&a[627]);
+    let n1968 = load(&a[628]);
+    let f5_4_0 = load(&a[630]);
+    let f5_4_1 = load(&a[631]);
+    let n1989 = load(&a[632]);
+    let f5_5_1 = load(&a[633]);
+    let f5_5_0 = load(&a[634]);
+    let f5_5_2 = load(&a[635]);
+    let f5_6_0 = load(&a[636]);
+    let f5_6_1 = load(&a[637]);
+    let f5_6_2 = load(&a[638]);
+    let f5_7_0 = load(&a[639]);
+    let f5_9_0 = load(&a[656]);
+    let f5_9_1 = load(&a[657]);
+    let n2201 = load(&a[659]);
+    let n2203 = load(&a[660]);
+    let f5_10_0 = load(&a[661]);
+    let n2242 = load(&a[664]);
+    let n2244 = load(&a[665]);
+    let adot5_1_t1 = e5_1 * f5_1_1;
+    let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
     let adot5_2_t1 = e5_0 * f5_3_0;
-    let adot5_2 = -(p5_2 * (n1957 - adot5_2_t1 + n1959));
-    let f5_3_2 = wd5_2 + n1912;
-    let adot5_3 = -(p5_3 * (adot5_2_t1 - adot5_1_t1 + e5_2 * f5_3_2));
-    let adot5_4 = -(p5_4 * (n1988 + e5_2 * f5_4_2));
-    let f5_5_2 = wd5_0 + n2007;
-    let adot5_5 = -(p5_5 * (n2012 + e5_2 * f5_5_2));
-    let f5_7_4 = wd5_2 + f5_5_t3;
-    let adot5_7 = -(p5_7 * (n2087 + n2088 + e5_4 * f5_7_4 + n2092));
-    let adot5_8 = -(p5_8 * (n2145 + n2146 + e5_4 * f5_8_4 + n2150));
-    let f5_9_4 = f5_5_t4 - wd5_0;
-    let adot5_9 = -(p5_9 * (n2200 + e5_4 * f5_9_4 + n2203));
-    let n3792 = a5_7 * f5_7_4 + a5_8 * f5_8_4 + (a5_9 * f5_9_4 + a5_10 * f5_10_4);
-    let n3796 = a5_3 * f5_3_2 + n3766 + (a5_4 * f5_4_2 + a5_5 * f5_5_2) + n3790;
-    store(&a[1047], n3792);
-    store(&a[1048], n3796);
+    let adot5_2 = -(p5_2 * (e5_1 * f5_2_1 - adot5_2_t1 + n1959));
+    let adot5_3 = -(p5_3 * (adot5_2_t1 - adot5_1_t1 + n1968));
+    let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + n1989));
+    let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
+    let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
+    let adot5_9 = -(p5_9
+        * (e5_0 * f5_9_0 + e5_1 * f5_9_1 - e5_2 * f5_7_0 + e5_3 * f5_6_2 + n2201
+            + n2203));
+    let adot5_10 = -(p5_10 * (e5_0 * f5_10_0 + e5_3 * f5_9_1 + n2242 + n2244));
+    store(&a[236], adot5_1);
     store(&a[237], adot5_2);
     store(&a[238], adot5_3);
     store(&a[239], adot5_4);
     store(&a[240], adot5_5);
-    store(&a[242], adot5_7);
-    store(&a[243], adot5_8);
+    store(&a[241], adot5_6);
     store(&a[244], adot5_9);
+    store(&a[245], adot5_10);
 }
-/// Task 42 `f_6^1,4..5,7..9,7^1..2,5,8,10+w_7+…`: 52 operations (estimate).
+/// Task 42 `wd_6+f_6^1,4+v_7`: 16 operations (estimate).
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
-    let v6_1 = load(&a[676]);
-    let w6_0 = load(&a[689]);
-    let w6_1 = load(&a[693]);
-    let w6_4 = load(&a[698]);
-    let w6_5 = load(&a[699]);
-    let w6_2 = load(&a[700]);
-    let f6_1_t1 = load(&a[718]);
-    let f6_1_t2 = load(&a[719]);
-    let f6_1_t3 = load(&a[720]);
-    let f6_1_t7 = load(&a[722]);
-    let f6_1_t8 = load(&a[723]);
-    let f6_1_t15 = load(&a[731]);
-    let f6_4_t1 = load(&a[743]);
-    let sin_q7 = load(&a[798]);
-    let X7_00 = load(&a[799]);
-    let X7_t1 = load(&a[800]);
-    let v7_2 = load(&a[817]);
-    let w7_0 = load(&a[820]);
-    let w7_t6 = load(&a[822]);
-    let w7_t7 = load(&a[823]);
-    let n2944 = load(&a[824]);
-    let n2945 = load(&a[825]);
-    let n2950 = load(&a[826]);
-    let w7_t9 = load(&a[827]);
-    let n2962 = load(&a[829]);
-    let n2964 = load(&a[830]);
-    let n2966 = load(&a[831]);
-    let w7_t11 = load(&a[832]);
-    let w7_2 = load(&a[837]);
-    let f7_1_t2 = load(&a[872]);
-    let f7_1_t6 = load(&a[875]);
-    let f7_1_t7 = load(&a[876]);
-    let f7_1_t11 = load(&a[879]);
-    let e6_1 = v6_1 - w6_1;
-    let f6_1_t14 = f6_1_t1 * f6_1_t7;
-    let f6_1_t16 = f6_1_t2 * f6_1_t8;
-    let f6_1_2 = f6_1_t14 - f6_1_t15;
-    let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t4 = 2.0 * f6_4_t2;
-    let n2509 = f6_4_t4 - f6_4_t1;
-    let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    let n2527 = -2.0 * f6_4_t2;
-    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
-    let f6_5_1 = f6_5_t2 - f6_4_t4;
-    let f6_5_t3 = 2.0 * f6_1_t15;
-    let n2532 = f6_1_t14 + f6_5_t3;
-    let f6_7_t2 = f6_1_t1 * f6_1_t8;
-    let f6_8_1 = f6_1_t3 * f6_1_t8 + w6_5 * f6_1_t3;
-    let n2688 = e6_1 * f6_8_1;
-    let n2723 = f6_4_t1 + f6_4_t4;
-    let w7_t8 = n2944 - n2945 - w6_2 * X7_t1 + n2950
-        - 0.000003673205103346574 * (w6_4 * sin_q7);
-    let w7_3 = w7_t8 - w7_t9;
-    let w7_t10 = 0.07599999999948728 * w7_t6 - n2962 + n2964 - n2966
-        - 0.000003673205103346574 * (w6_4 * X7_00);
-    let w7_4 = w7_t10 - w7_t11;
-    let f7_1_t3 = 0.5 * v7_2;
-    let f7_1_t9 = w7_t9 - w7_t8;
-    let f7_1_t10 = w7_t11 - w7_t10;
-    let f7_1_t12 = w7_t7 * f7_1_t3;
-    let n3101 = f7_1_t11 + f7_1_t12;
-    let f7_1_t14 = f7_1_t3 * f7_1_t7;
-    let n3110 = w7_4 * f7_1_t3;
-    let f7_1_t19 = f7_1_t3 * f7_1_t9;
-    let n3126 = w7_3 * f7_1_t2;
-    let f7_1_t23 = w7_0 * f7_1_t3;
-    let f7_2_0 = f7_1_t12 - f7_1_t11;
-    let n3186 = w7_2 * f7_1_t3;
-    let f7_8_t2 = f7_1_t3 * f7_1_t10;
-    let f7_10_1 = w7_3 * f7_1_t6 + f7_1_t6 * f7_1_t9;
-    store(&a[713], e6_1);
-    store(&a[730], f6_1_t14);
-    store(&a[732], f6_1_t16);
-    store(&a[735], f6_1_2);
-    store(&a[745], n2509);
-    store(&a[751], f6_5_t1);
-    store(&a[752], n2527);
-    store(&a[753], f6_5_t2);
-    store(&a[754], f6_5_1);
-    store(&a[755], f6_5_t3);
-    store(&a[756], n2532);
-    store(&a[766], f6_7_t2);
-    store(&a[773], f6_8_1);
-    store(&a[778], n2688);
-    store(&a[782], n2723);
-    store(&a[828], w7_3);
-    store(&a[833], w7_4);
-    store(&a[873], f7_1_t3);
-    store(&a[877], f7_1_t9);
-    store(&a[878], f7_1_t10);
-    store(&a[880], f7_1_t12);
-    store(&a[881], n3101);
-    store(&a[883], f7_1_t14);
-    store(&a[888], n3110);
-    store(&a[890], f7_1_t19);
-    store(&a[892], n3126);
-    store(&a[895], f7_1_t23);
-    store(&a[899], f7_2_0);
-    store(&a[912], n3186);
-    store(&a[946], f7_8_t2);
-    store(&a[966], f7_10_1);
-}
-/// Task 43 `f_6^1..2,4,7..10+…`: 52 operations (estimate).
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
-    let a6_10 = load(&a[178]);
-    let v6_4 = load(&a[684]);
-    let v6_5 = load(&a[685]);
-    let v6_2 = load(&a[686]);
-    let w6_0 = load(&a[689]);
-    let w6_1 = load(&a[693]);
-    let w6_4 = load(&a[698]);
-    let w6_5 = load(&a[699]);
-    let w6_2 = load(&a[700]);
-    let f6_1_t1 = load(&a[718]);
-    let f6_1_t2 = load(&a[719]);
-    let f6_1_t3 = load(&a[720]);
-    let f6_1_t4 = load(&a[721]);
-    let f6_1_t7 = load(&a[722]);
-    let f6_1_t8 = load(&a[723]);
-    let f6_1_t9 = load(&a[724]);
-    let e6_2 = v6_2 - w6_2;
-    let e6_4 = v6_4 - w6_4;
-    let e6_5 = v6_5 - w6_5;
-    let f6_1_t5 = 0.5 * v6_4;
-    let f6_1_t6 = 0.5 * v6_5;
-    let f6_1_t10 = w6_2 * f6_1_t2;
-    let f6_1_t11 = w6_1 * f6_1_t3;
+    let qd7 = load(&a[13]);
+    let qdr6 = load(&a[272]);
+    let v6_0 = load(&a[668]);
+    let v6_1 = load(&a[669]);
+    let w6_0 = load(&a[684]);
+    let w6_1 = load(&a[689]);
+    let w6_2 = load(&a[698]);
+    let f6_1_t1 = load(&a[717]);
+    let f6_1_t3 = load(&a[719]);
+    let X7_00 = load(&a[796]);
+    let v7_t5 = load(&a[803]);
+    let n2865 = load(&a[805]);
+    let n2870 = load(&a[808]);
+    let n2352 = qdr6 * v6_1;
+    let wd6_t1 = qdr6 * v6_0;
+    let f6_1_t2 = 0.5 * v6_1;
     let f6_1_t12 = w6_2 * f6_1_t1;
     let f6_1_t13 = w6_0 * f6_1_t3;
-    let f6_1_t18 = w6_1 * f6_1_t6;
-    let f6_1_t19 = f6_1_t1 * f6_1_t9;
-    let f6_1_t20 = f6_1_t4 * f6_1_t7;
-    let f6_2_t1 = w6_1 * f6_1_t1;
-    let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    let f6_7_t1 = w6_4 * f6_1_t1;
-    let f6_7_0 = f6_1_t5 * f6_1_t7 + w6_1 * f6_1_t5;
-    let f6_7_t3 = 2.0 * (w6_0 * f6_1_t5);
-    let f6_7_t4 = f6_7_t1 + (f6_1_t19 + 2.0 * f6_1_t20 + f6_7_t3);
-    let f6_7_t5 = 2.0 * (w6_2 * f6_1_t4);
-    let f6_7_t6 = w6_5 * f6_1_t1 + f6_7_t5;
-    let f6_7_t7 = 2.0 * (w6_0 * f6_1_t6);
-    let n2612 = f6_7_t6 - f6_7_t7;
-    let n2655 = f6_1_t6 * f6_1_t7;
-    let n2670 = f6_7_t1 + (f6_7_t3 + (f6_1_t19 + f6_1_t20)) - w6_1 * f6_1_t4;
-    let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
-    let n2730 = f6_7_t7 - f6_7_t6;
-    let f6_9_t1 = 2.0 * f6_1_t18;
-    let f6_10_0 = w6_5 * f6_1_t5 + f6_1_t5 * f6_1_t8;
-    let f6_10_t1 = w6_5 * f6_1_t4 + f6_1_t4 * f6_1_t8;
-    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t9;
-    let n2793 = f6_7_t5 - f6_7_t7;
-    let n3612 = a6_10 * f6_10_t1;
-    store(&a[714], e6_2);
-    store(&a[716], e6_4);
-    store(&a[717], e6_5);
-    store(&a[725], f6_1_t10);
-    store(&a[726], f6_1_t11);
+    let n2440 = f6_1_t12 - f6_1_t13;
+    let f6_1_1 = f6_1_t12 + f6_1_t13;
+    let f6_4_t1 = w6_1 * f6_1_t2;
+    let v7_t6 = v6_1 * X7_00;
+    let v7_t7 = v7_t5 + 0.000003673205103346574 * v7_t6 + n2865;
+    let v7_1 = -v7_t7;
+    let v7_2 = qd7 + (0.9999999999932537 * v6_1 - n2870);
+    store(&a[699], n2352);
+    store(&a[700], wd6_t1);
+    store(&a[718], f6_1_t2);
     store(&a[728], f6_1_t12);
     store(&a[729], f6_1_t13);
-    store(&a[733], f6_1_t18);
-    store(&a[737], f6_2_t1);
-    store(&a[744], f6_4_t3);
-    store(&a[767], f6_7_0);
-    store(&a[768], f6_7_t4);
-    store(&a[769], n2612);
-    store(&a[771], n2655);
-    store(&a[774], n2670);
-    store(&a[775], f6_8_t3);
-    store(&a[783], n2730);
-    store(&a[784], f6_9_t1);
-    store(&a[790], f6_10_0);
-    store(&a[791], f6_10_t1);
-    store(&a[792], f6_10_2);
-    store(&a[793], n2793);
-    store(&a[1002], n3612);
+    store(&a[730], n2440);
+    store(&a[736], f6_1_1);
+    store(&a[744], f6_4_t1);
+    store(&a[804], v7_t6);
+    store(&a[806], v7_t7);
+    store(&a[807], v7_1);
+    store(&a[818], v7_2);
 }
-/// Task 44 `f_6^1..2,4..6,8+adot_6^2,4..6,8+wd_7+F_6+…`: 41 operations (estimate).
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = load(&a[13]);
-    let qd_d7 = load(&a[27]);
-    let qdd_d7 = load(&a[34]);
-    let lambda7 = load(&a[41]);
-    let a6_2 = load(&a[170]);
-    let a6_3 = load(&a[171]);
-    let a6_4 = load(&a[172]);
-    let a6_5 = load(&a[173]);
-    let a6_6 = load(&a[174]);
-    let a6_8 = load(&a[176]);
-    let a6_9 = load(&a[177]);
-    let wd6_2 = load(&a[707]);
-    let wd6_0 = load(&a[708]);
-    let wd6_1 = load(&a[709]);
-    let e6_1 = load(&a[713]);
-    let e6_3 = load(&a[715]);
-    let f6_1_t10 = load(&a[725]);
-    let f6_1_t11 = load(&a[726]);
-    let f6_1_t12 = load(&a[728]);
-    let f6_1_t13 = load(&a[729]);
-    let f6_1_t14 = load(&a[730]);
-    let f6_2_t1 = load(&a[737]);
-    let f6_5_t1 = load(&a[751]);
-    let f6_5_1 = load(&a[754]);
-    let n3020 = load(&a[846]);
-    let n3022 = load(&a[847]);
-    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
-    let n2436 = f6_1_t11 - f6_1_t10;
-    let f6_1_1 = f6_1_t12 + f6_1_t13;
-    let f6_3_0 = f6_1_t10 + f6_1_t11;
-    let f6_2_1 = wd6_1 + (f6_1_t12 - f6_1_t13);
-    let n2487 = e6_1 * f6_2_1;
-    let f6_4_t5 = 2.0 * f6_1_t13;
-    let f6_4_0 = wd6_1 - f6_4_t5;
-    let f6_4_1 = wd6_0 + 2.0 * f6_1_t11;
-    let n2517 = e6_1 * f6_4_1;
-    let f6_5_t4 = 2.0 * f6_1_t10;
-    let n2536 = f6_1_t11 - f6_5_t4;
-    let n2541 = e6_1 * f6_5_1;
-    let f6_6_1 = wd6_2 + (f6_1_t14 - f6_2_t1);
-    let f6_6_2 = wd6_1 + 2.0 * f6_1_t12;
-    let n2558 = e6_1 * f6_6_1;
-    let f6_8_3 = f6_2_t1 - f6_1_t14 - wd6_2;
-    let f6_8_5 = wd6_0 + (f6_1_t11 - f6_5_t1);
-    let n2692 = e6_3 * f6_8_3;
-    let n3061 = 0.0000002791635878543396 * wd6_1 - 0.0000003563008950246177 * wd6_0;
-    let wd7_2 = qddr7 + (n3020 - n3022);
-    let n3575 = a6_2 * f6_3_0;
-    let n3579 = a6_3 * f6_3_0;
-    let n3591 = a6_6 * f6_6_2;
-    let n3601 = a6_8 * f6_8_3;
-    let n3603 = a6_8 * f6_8_5;
-    let n3608 = a6_9 * f6_6_2;
-    let n3625 = a6_4 * f6_4_1 + a6_5 * f6_5_1;
-    store(&a[727], n2436);
-    store(&a[734], f6_1_1);
-    store(&a[738], f6_3_0);
-    store(&a[739], f6_2_1);
-    store(&a[740], n2487);
-    store(&a[747], f6_4_t5);
-    store(&a[748], f6_4_0);
-    store(&a[749], n2517);
-    store(&a[757], f6_5_t4);
-    store(&a[758], n2536);
-    store(&a[761], n2541);
-    store(&a[763], f6_6_1);
-    store(&a[764], f6_6_2);
-    store(&a[765], n2558);
-    store(&a[777], f6_8_5);
-    store(&a[779], n2692);
-    store(&a[856], n3061);
-    store(&a[860], wd7_2);
-    store(&a[994], n3575);
-    store(&a[995], n3579);
-    store(&a[997], n3591);
-    store(&a[998], n3601);
-    store(&a[999], n3603);
-    store(&a[1001], n3608);
-    store(&a[1004], n3625);
-}
-/// Task 45 `wd_6..7+f_6^7,9..10`: 41 operations (estimate).
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr6 = load(&a[271]);
-    let wd5_5 = load(&a[604]);
-    let wd5_3 = load(&a[608]);
-    let wd5_4 = load(&a[609]);
-    let sin_q6 = load(&a[671]);
-    let X6_00 = load(&a[672]);
-    let v6_3 = load(&a[680]);
-    let v6_4 = load(&a[684]);
-    let f6_7_t4 = load(&a[768]);
-    let sin_q7 = load(&a[798]);
-    let X7_00 = load(&a[799]);
-    let n3027 = load(&a[848]);
-    let n3028 = load(&a[849]);
+/// Task 43 `wd_6..7+…`: 46 operations (estimate).
+pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    let qd6 = load(&a[12]);
+    let qd_d6 = load(&a[26]);
+    let qdd_d6 = load(&a[33]);
+    let lambda6 = load(&a[40]);
+    let qdr6 = load(&a[272]);
+    let wd5_5 = load(&a[596]);
+    let wd5_2 = load(&a[597]);
+    let wd5_1 = load(&a[599]);
+    let wd5_3 = load(&a[600]);
+    let wd5_4 = load(&a[601]);
+    let sin_q6 = load(&a[666]);
+    let X6_00 = load(&a[667]);
+    let v6_3 = load(&a[673]);
+    let n2352 = load(&a[699]);
+    let wd6_t1 = load(&a[700]);
+    let n2362 = load(&a[701]);
+    let n2364 = load(&a[702]);
+    let n2366 = load(&a[703]);
+    let sin_q7 = load(&a[795]);
+    let X7_00 = load(&a[796]);
+    let X7_42 = load(&a[798]);
+    let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
     let wd6_t2 = qdr6 * v6_3;
+    let wd6_t3 = 0.9999999999932537 * (wd5_2 * X6_00)
+        - (n2366 + 0.000003673205103346574 * (wd5_1 * X6_00));
     let wd6_t4 = 0.9999999999932537 * (wd5_5 * X6_00)
         - (wd5_3 * sin_q6 + 0.000003673205103346574 * (wd5_4 * X6_00));
     let wd6_t5 = 0.000003673205103346574 * wd5_5;
     let wd6_5 = -0.9999999999932537 * wd5_4 - wd6_t5;
-    let wd6_3 = qdr6 * v6_4
-        + (wd5_3 * X6_00 - 0.000003673205103346574 * (wd5_4 * sin_q6)
-            + 0.9999999999932537 * (wd5_5 * sin_q6));
+    let wd6_2 = qddr6 + (-0.9999999999932537 * wd5_1 - 0.000003673205103346574 * wd5_2);
+    let wd6_0 = n2352 + (n2362 + n2364);
+    let wd6_1 = wd6_t3 - wd6_t1;
     let wd6_4 = wd6_t4 - wd6_t2;
-    let f6_7_1 = wd6_t5 + 0.9999999999932537 * wd5_4 - f6_7_t4;
+    let n2615 = wd6_t5 + 0.9999999999932537 * wd5_4;
     let n2736 = wd6_t2 - wd6_t4;
-    let f6_10_5 = wd6_5 + f6_7_t4;
-    let n3040 = n3027 - n3028 + wd6_3 * X7_00
-        - 0.000003673205103346574 * (wd6_4 * sin_q7)
-        - 0.9999999999932537 * (wd6_5 * sin_q7);
+    let wd7_t3 = wd6_0 * X7_00;
+    let wd7_t4 = wd6_1 * sin_q7;
+    let n3006 = 0.9999999999932537 * (wd6_2 * sin_q7);
+    let wd7_t7 = wd6_1 * X7_00;
+    let n3046 = 0.07599999999948728 * wd7_t7 - 0.09699999999934561 * wd7_t3
+        + wd6_2 * X7_42;
     let n3052 = 0.000003673205103346574 * (wd6_4 * X7_00);
-    let n3056 = 0.9999999999932537 * (wd6_5 * X7_00);
-    let n3064 = 0.9999999999932537 * wd6_4;
-    let wd7_t10 = 0.000003673205103346574 * wd6_5;
-    store(&a[706], wd6_5);
-    store(&a[710], wd6_3);
-    store(&a[711], wd6_4);
-    store(&a[770], f6_7_1);
-    store(&a[785], n2736);
-    store(&a[795], f6_10_5);
-    store(&a[850], n3040);
-    store(&a[854], n3052);
-    store(&a[855], n3056);
-    store(&a[857], n3064);
-    store(&a[858], wd7_t10);
+    let n3054 = wd6_5 * X7_00;
+    let n3059 = 0.0000002791635878543396 * wd6_1;
+    let n3060 = 0.0000003563008950246177 * wd6_0;
+    store(&a[704], wd6_t3);
+    store(&a[705], wd6_5);
+    store(&a[706], wd6_2);
+    store(&a[707], wd6_0);
+    store(&a[708], wd6_1);
+    store(&a[710], wd6_4);
+    store(&a[767], n2615);
+    store(&a[782], n2736);
+    store(&a[838], wd7_t3);
+    store(&a[839], wd7_t4);
+    store(&a[840], n3006);
+    store(&a[841], wd7_t7);
+    store(&a[842], n3046);
+    store(&a[844], n3052);
+    store(&a[845], n3054);
+    store(&a[846], n3059);
+    store(&a[847], n3060);
 }
-/// Task 46 `f_6^1..10+adot_6^2..4,7..10+F_6`: 73 operations (estimate).
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_7 = load(&a[105]);
+/// Task 44 `w_6..7+v_7+f_7^1,4+…`: 34 operations (estimate).
+pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+    let q7 = load(&a[6]);
+    let q_d7 = load(&a[20]);
+    let qd_d7 = load(&a[27]);
+    let lambda7 = load(&a[41]);
+    let v6_3 = load(&a[673]);
+    let n2326 = load(&a[690]);
+    let n2328 = load(&a[691]);
+    let w6_2 = load(&a[698]);
+    let sin_q7 = load(&a[795]);
+    let X7_00 = load(&a[796]);
+    let X7_t1 = load(&a[797]);
+    let X7_42 = load(&a[798]);
+    let v7_0 = load(&a[802]);
+    let v7_t5 = load(&a[803]);
+    let v7_1 = load(&a[807]);
+    let n2873 = load(&a[809]);
+    let n2876 = load(&a[810]);
+    let n2883 = load(&a[811]);
+    let v7_t9 = load(&a[813]);
+    let v7_2 = load(&a[818]);
+    let w7_0 = load(&a[819]);
+    let w7_t7 = load(&a[820]);
+    let n2939 = load(&a[821]);
+    let n2941 = load(&a[822]);
+    let n2946 = load(&a[823]);
+    let n2954 = load(&a[824]);
+    let w7_t9 = load(&a[825]);
+    let n2963 = load(&a[827]);
+    let n2971 = load(&a[828]);
+    let w7_t11 = load(&a[829]);
+    let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
+    let w6_3 = n2326 + n2328;
+    let v7_t8 = n2873 - 0.09699999999934561 * v7_t5 - n2876 + v6_3 * X7_00 - n2883;
+    let v7_3 = v7_t8 - v7_t9;
+    let w7_t8 = n2946 - w6_2 * X7_t1 + w6_3 * X7_00 - n2954;
+    let w7_3 = w7_t8 - w7_t9;
+    let w7_t10 = n2963 + w6_2 * X7_42 - w6_3 * sin_q7 - n2971;
+    let w7_4 = w7_t10 - w7_t11;
+    let w7_2 = qdr7 + (n2939 - n2941);
+    let f7_1_t1 = 0.5 * v7_0;
+    let f7_1_t2 = 0.5 * v7_1;
+    let f7_1_t3 = 0.5 * v7_2;
+    let f7_1_t4 = 0.5 * v7_3;
+    let f7_1_t9 = w7_t9 - w7_t8;
+    let f7_1_t10 = w7_t11 - w7_t10;
+    let f7_4_t1 = w7_t7 * f7_1_t2;
+    let f7_4_t2 = w7_0 * f7_1_t1;
+    let f7_4_t3 = 2.0 * f7_4_t1;
+    store(&a[274], qdr7);
+    store(&a[692], w6_3);
+    store(&a[812], v7_t8);
+    store(&a[814], v7_3);
+    store(&a[826], w7_3);
+    store(&a[830], w7_4);
+    store(&a[835], w7_2);
+    store(&a[856], f7_1_t1);
+    store(&a[857], f7_1_t2);
+    store(&a[858], f7_1_t3);
+    store(&a[859], f7_1_t4);
+    store(&a[863], f7_1_t9);
+    store(&a[864], f7_1_t10);
+    store(&a[888], f7_4_t1);
+    store(&a[889], f7_4_t2);
+    store(&a[890], f7_4_t3);
+}
+/// Task 45 `f_6^1..2,4..10+F_6+…`: 71 operations (estimate).
+pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[169]);
     let a6_2 = load(&a[170]);
     let a6_3 = load(&a[171]);
+    let a6_4 = load(&a[172]);
     let a6_5 = load(&a[173]);
     let a6_6 = load(&a[174]);
     let a6_7 = load(&a[175]);
     let a6_8 = load(&a[176]);
+    let w5_4 = load(&a[573]);
+    let v6_3 = load(&a[673]);
+    let v6_5 = load(&a[680]);
+    let w6_0 = load(&a[684]);
+    let w6_t1 = load(&a[687]);
+    let w6_t2 = load(&a[688]);
+    let w6_1 = load(&a[689]);
+    let w6_t5 = load(&a[696]);
+    let w6_5 = load(&a[697]);
+    let w6_2 = load(&a[698]);
+    let f6_1_t1 = load(&a[717]);
+    let f6_1_t2 = load(&a[718]);
+    let f6_1_t3 = load(&a[719]);
+    let f6_4_t1 = load(&a[744]);
+    let e6_5 = v6_5 - w6_5;
+    let f6_1_t4 = 0.5 * v6_3;
+    let f6_1_t6 = 0.5 * v6_5;
+    let f6_1_t7 = w6_t1 - w6_t2;
+    let f6_1_t8 = w6_t5 + 0.9999999999932537 * w5_4;
+    let f6_1_t10 = w6_2 * f6_1_t2;
+    let f6_1_t11 = w6_1 * f6_1_t3;
+    let n2436 = f6_1_t11 - f6_1_t10;
+    let f6_1_t14 = f6_1_t1 * f6_1_t7;
+    let f6_1_t15 = w6_0 * f6_1_t2;
+    let n2443 = f6_1_t14 + f6_1_t15;
+    let f6_1_t16 = f6_1_t2 * f6_1_t8;
+    let f6_1_t18 = w6_1 * f6_1_t6;
+    let f6_1_t20 = f6_1_t4 * f6_1_t7;
+    let f6_1_2 = f6_1_t14 - f6_1_t15;
+    let f6_2_t1 = w6_1 * f6_1_t1;
+    let f6_3_0 = f6_1_t10 + f6_1_t11;
+    let f6_2_2 = f6_1_t15 + f6_2_t1;
+    let f6_4_t2 = w6_0 * f6_1_t1;
+    let f6_4_t3 = f6_1_t2 * f6_1_t7;
+    let f6_4_t4 = 2.0 * f6_4_t2;
+    let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
+    let n2513 = 2.0 * f6_1_t11;
+    let f6_5_t1 = f6_1_t3 * f6_1_t7;
+    let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
+    let f6_5_1 = f6_5_t2 - f6_4_t4;
+    let f6_5_t3 = 2.0 * f6_1_t15;
+    let n2532 = f6_1_t14 + f6_5_t3;
+    let f6_5_t4 = 2.0 * f6_1_t10;
+    let n2536 = f6_1_t11 - f6_5_t4;
+    let f6_6_0 = 2.0 * f6_4_t1 - f6_5_t2;
+    let f6_7_t2 = f6_1_t1 * f6_1_t8;
+    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
+    let n2601 = 2.0 * f6_1_t20;
+    let f6_7_t5 = 2.0 * (w6_2 * f6_1_t4);
+    let f6_7_t6 = w6_5 * f6_1_t1 + f6_7_t5;
+    let f6_7_t7 = 2.0 * (w6_0 * f6_1_t6);
+    let n2613 = f6_7_t2 + (f6_7_t6 - f6_7_t7);
+    let f6_8_t1 = w6_5 * f6_1_t2;
+    let f6_8_1 = f6_1_t3 * f6_1_t8 + w6_5 * f6_1_t3;
+    let f6_8_4 = -2.0 * f6_4_t2 - f6_5_t2;
+    let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
+    let n2731 = f6_7_t7 - f6_7_t6 - f6_7_t2;
+    let f6_9_t1 = 2.0 * f6_1_t18;
+    let n2751 = e6_5 * f6_9_5;
+    let n2760 = w6_5 * f6_1_t4;
+    let n2793 = f6_7_t5 - f6_7_t7;
+    let n3574 = a6_1 * f6_1_2;
+    let n3575 = a6_2 * f6_3_0;
+    let n3578 = a6_2 * f6_2_2;
+    let n3582 = a6_3 * f6_3_0;
+    let n3591 = a6_4 * f6_4_2;
+    let n3596 = a6_5 * f6_5_1;
+    let n3601 = a6_6 * f6_6_0;
+    let n3610 = a6_7 * f6_7_3;
+    let n3617 = a6_8 * f6_8_1;
+    let n3620 = a6_8 * f6_8_4;
+    store(&a[716], e6_5);
+    store(&a[720], f6_1_t4);
+    store(&a[722], f6_1_t6);
+    store(&a[723], f6_1_t7);
+    store(&a[724], f6_1_t8);
+    store(&a[726], f6_1_t11);
+    store(&a[727], n2436);
+    store(&a[731], f6_1_t14);
+    store(&a[732], n2443);
+    store(&a[733], f6_1_t16);
+    store(&a[734], f6_1_t18);
+    store(&a[735], f6_1_t20);
+    store(&a[737], f6_1_2);
+    store(&a[739], f6_2_t1);
+    store(&a[740], f6_3_0);
+    store(&a[741], f6_2_2);
+    store(&a[745], f6_4_2);
+    store(&a[747], n2513);
+    store(&a[750], f6_5_t1);
+    store(&a[751], f6_5_1);
+    store(&a[752], f6_5_t3);
+    store(&a[753], n2532);
+    store(&a[754], f6_5_t4);
+    store(&a[755], n2536);
+    store(&a[758], f6_6_0);
+    store(&a[763], f6_7_3);
+    store(&a[764], n2601);
+    store(&a[766], n2613);
+    store(&a[772], f6_8_t1);
+    store(&a[773], f6_8_1);
+    store(&a[774], f6_8_4);
+    store(&a[779], f6_9_5);
+    store(&a[780], n2731);
+    store(&a[781], f6_9_t1);
+    store(&a[786], n2751);
+    store(&a[787], n2760);
+    store(&a[791], n2793);
+    store(&a[969], n3574);
+    store(&a[970], n3575);
+    store(&a[971], n3578);
+    store(&a[972], n3582);
+    store(&a[973], n3591);
+    store(&a[974], n3596);
+    store(&a[975], n3601);
+    store(&a[979], n3610);
+    store(&a[980], n3617);
+    store(&a[981], n3620);
+}
+/// Task 46 `f_6^1..2,4,6..9+F_6`: 49 operations (estimate).
+pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_1 = load(&a[169]);
+    let a6_2 = load(&a[170]);
+    let a6_3 = load(&a[171]);
+    let a6_4 = load(&a[172]);
+    let a6_6 = load(&a[174]);
+    let a6_7 = load(&a[175]);
+    let w6_0 = load(&a[684]);
+    let w6_1 = load(&a[689]);
+    let w6_4 = load(&a[695]);
+    let w6_2 = load(&a[698]);
+    let wd6_5 = load(&a[705]);
+    let wd6_2 = load(&a[706]);
+    let wd6_0 = load(&a[707]);
+    let wd6_1 = load(&a[708]);
+    let wd6_3 = load(&a[709]);
+    let f6_1_t1 = load(&a[717]);
+    let f6_1_t3 = load(&a[719]);
+    let f6_1_t4 = load(&a[720]);
+    let f6_1_t5 = load(&a[721]);
+    let f6_1_t6 = load(&a[722]);
+    let f6_1_t7 = load(&a[723]);
+    let f6_1_t9 = load(&a[725]);
+    let f6_1_t13 = load(&a[729]);
+    let n2440 = load(&a[730]);
+    let f6_1_t14 = load(&a[731]);
+    let f6_1_t16 = load(&a[733]);
+    let f6_1_t18 = load(&a[734]);
+    let f6_1_t20 = load(&a[735]);
+    let f6_1_1 = load(&a[736]);
+    let f6_2_t1 = load(&a[739]);
+    let n2513 = load(&a[747]);
+    let n2601 = load(&a[764]);
+    let n2615 = load(&a[767]);
+    let f6_8_t1 = load(&a[772]);
+    let f6_9_t1 = load(&a[781]);
+    let n3596 = load(&a[974]);
+    let f6_1_t17 = w6_4 * f6_1_t3;
+    let f6_1_t19 = f6_1_t1 * f6_1_t9;
+    let f6_2_1 = wd6_1 + n2440;
+    let f6_4_t5 = 2.0 * f6_1_t13;
+    let f6_4_1 = wd6_0 + n2513;
+    let f6_6_1 = wd6_2 + (f6_1_t14 - f6_2_t1);
+    let f6_7_t1 = w6_4 * f6_1_t1;
+    let n2582 = w6_1 * f6_1_t5;
+    let f6_7_t3 = 2.0 * (w6_0 * f6_1_t5);
+    let f6_7_t4 = f6_7_t1 + (f6_1_t19 + n2601 + f6_7_t3);
+    let f6_7_1 = n2615 - f6_7_t4;
+    let f6_8_t2 = f6_1_t3 * f6_1_t9;
+    let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
+    let f6_8_0 = wd6_5 + (f6_7_t1 + (f6_7_t3 + (f6_1_t19 + f6_1_t20)) - w6_1 * f6_1_t4);
+    let f6_8_2 = f6_1_t6 * f6_1_t7
+        + (f6_8_t3 - (f6_1_t16 + f6_1_t17) - f6_1_t18 - f6_8_t1) - f6_8_t2 - wd6_3;
+    let f6_8_3 = f6_2_t1 - f6_1_t14 - wd6_2;
+    let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_1_t17 - f6_8_t3 + f6_9_t1));
+    let n3605 = a6_1 * f6_1_1 + a6_2 * f6_2_1 - a6_3 * f6_1_1 + a6_4 * f6_4_1 + n3596
+        + a6_6 * f6_6_1;
+    let n3608 = a6_7 * f6_7_1;
+    store(&a[742], f6_2_1);
+    store(&a[746], f6_4_t5);
+    store(&a[749], f6_4_1);
+    store(&a[759], f6_6_1);
+    store(&a[761], n2582);
+    store(&a[765], f6_7_t4);
+    store(&a[768], f6_7_1);
+    store(&a[775], f6_8_t3);
+    store(&a[776], f6_8_0);
+    store(&a[777], f6_8_2);
+    store(&a[778], f6_8_3);
+    store(&a[784], f6_9_1);
+    store(&a[976], n3605);
+    store(&a[977], n3608);
+}
+/// Task 47 `e_6+f_6^7..8,10+adot_6^7..8,10+F_6`: 32 operations (estimate).
+pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    let p6_8 = load(&a[106]);
+    let a6_7 = load(&a[175]);
+    let a6_8 = load(&a[176]);
     let a6_9 = load(&a[177]);
     let a6_10 = load(&a[178]);
-    let wd6_t1 = load(&a[701]);
-    let wd6_t3 = load(&a[705]);
-    let wd6_2 = load(&a[707]);
-    let wd6_0 = load(&a[708]);
-    let wd6_4 = load(&a[711]);
-    let e6_0 = load(&a[712]);
-    let e6_1 = load(&a[713]);
-    let e6_2 = load(&a[714]);
-    let e6_3 = load(&a[715]);
-    let e6_4 = load(&a[716]);
-    let e6_5 = load(&a[717]);
-    let f6_1_t14 = load(&a[730]);
-    let f6_1_t15 = load(&a[731]);
-    let f6_1_2 = load(&a[735]);
-    let f6_2_t1 = load(&a[737]);
-    let f6_4_t1 = load(&a[743]);
-    let f6_4_t3 = load(&a[744]);
-    let n2509 = load(&a[745]);
-    let f6_4_t5 = load(&a[747]);
-    let n2527 = load(&a[752]);
-    let f6_5_t2 = load(&a[753]);
-    let f6_5_t3 = load(&a[755]);
-    let n2532 = load(&a[756]);
-    let f6_5_t4 = load(&a[757]);
-    let f6_7_t2 = load(&a[766]);
-    let f6_7_0 = load(&a[767]);
-    let n2612 = load(&a[769]);
-    let f6_7_1 = load(&a[770]);
-    let f6_8_5 = load(&a[777]);
-    let n2723 = load(&a[782]);
-    let n2730 = load(&a[783]);
-    let n2736 = load(&a[785]);
-    let f6_10_0 = load(&a[790]);
-    let n2793 = load(&a[793]);
-    let f6_10_5 = load(&a[795]);
-    let n3591 = load(&a[997]);
-    let n3601 = load(&a[998]);
-    let n3603 = load(&a[999]);
-    let f6_2_2 = f6_1_t15 + f6_2_t1;
-    let n2489 = e6_2 * f6_2_2;
-    let f6_3_2 = wd6_2 + (f6_1_t14 + f6_1_t15);
-    let n2498 = e6_2 * f6_3_2;
-    let f6_4_2 = f6_4_t3 + n2509;
-    let n2519 = e6_2 * f6_4_2;
-    let f6_5_0 = wd6_2 + (f6_2_t1 + n2532);
-    let f6_6_0 = 2.0 * f6_4_t1 - f6_5_t2;
-    let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    let f6_7_2 = wd6_4 + (f6_7_t2 + n2612);
-    let f6_7_4 = wd6_2 + f6_5_t3;
+    let v6_0 = load(&a[668]);
+    let v6_1 = load(&a[669]);
+    let v6_3 = load(&a[673]);
+    let v6_4 = load(&a[677]);
+    let v6_2 = load(&a[681]);
+    let w6_0 = load(&a[684]);
+    let w6_1 = load(&a[689]);
+    let w6_3 = load(&a[692]);
+    let w6_4 = load(&a[695]);
+    let w6_2 = load(&a[698]);
+    let wd6_t1 = load(&a[700]);
+    let wd6_t3 = load(&a[704]);
+    let wd6_5 = load(&a[705]);
+    let wd6_0 = load(&a[707]);
+    let e6_5 = load(&a[716]);
+    let f6_1_t11 = load(&a[726]);
+    let f6_4_t5 = load(&a[746]);
+    let f6_5_t1 = load(&a[750]);
+    let f6_7_t4 = load(&a[765]);
+    let f6_8_1 = load(&a[773]);
+    let f6_8_4 = load(&a[774]);
+    let f6_8_0 = load(&a[776]);
+    let f6_8_2 = load(&a[777]);
+    let f6_8_3 = load(&a[778]);
+    let f6_9_5 = load(&a[779]);
+    let e6_0 = v6_0 - w6_0;
+    let e6_1 = v6_1 - w6_1;
+    let e6_2 = v6_2 - w6_2;
+    let e6_3 = v6_3 - w6_3;
+    let e6_4 = v6_4 - w6_4;
     let f6_7_5 = f6_4_t5 + (wd6_t1 - wd6_t3);
-    let adot6_7 = -(p6_7
-        * (e6_0 * f6_7_0 + e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
-            + e6_5 * f6_7_5));
-    let f6_8_4 = n2527 - f6_5_t2;
-    let n2694 = e6_4 * f6_8_4;
-    let n2696 = e6_5 * f6_8_5;
-    let f6_9_5 = f6_4_t3 - n2723;
-    let f6_9_0 = n2730 - f6_7_t2 + n2736;
-    let f6_9_4 = f6_5_t4 - wd6_0;
-    let n2749 = e6_4 * f6_9_4;
-    let n2751 = e6_5 * f6_9_5;
-    let f6_10_4 = wd6_4 + n2793;
-    let n2805 = e6_4 * f6_10_4;
+    let n2630 = e6_5 * f6_7_5;
+    let f6_8_5 = wd6_0 + (f6_1_t11 - f6_5_t1);
+    let adot6_8 = -(p6_8
+        * (e6_0 * f6_8_0 + e6_1 * f6_8_1 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
+            + e6_5 * f6_8_5));
+    let f6_10_5 = wd6_5 + f6_7_t4;
     let n2807 = e6_5 * f6_10_5;
-    let n3586 = a6_5 * f6_5_0;
-    let n3606 = a6_9 * f6_7_0;
-    let n3623 = a6_3 * f6_3_2 + (a6_1 * f6_1_2 + a6_2 * f6_2_2);
-    let n3630 = a6_6 * f6_6_0 + a6_7 * f6_7_0;
-    let n3632 = n3591 + a6_7 * f6_7_2;
-    let n3636 = a6_7 * f6_7_3 + n3601;
-    let n3639 = a6_9 * f6_9_0 + a6_10 * f6_10_0;
-    let n3649 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + (a6_9 * f6_9_4 + a6_10 * f6_10_4);
-    let n3650 = a6_7 * f6_7_5 + n3603 + (a6_9 * f6_9_5 + a6_10 * f6_10_5);
-    store(&a[741], n2489);
-    store(&a[742], n2498);
-    store(&a[746], f6_4_2);
-    store(&a[750], n2519);
-    store(&a[759], f6_5_0);
-    store(&a[762], f6_6_0);
-    store(&a[780], n2694);
-    store(&a[781], n2696);
-    store(&a[786], f6_9_0);
-    store(&a[788], n2749);
-    store(&a[789], n2751);
-    store(&a[796], n2805);
-    store(&a[797], n2807);
-    store(&a[996], n3586);
-    store(&a[1000], n3606);
-    store(&a[1003], n3623);
-    store(&a[1005], n3630);
-    store(&a[1006], n3632);
-    store(&a[1007], n3636);
-    store(&a[1008], n3639);
-    store(&a[1010], n3649);
-    store(&a[1011], n3650);
-    store(&a[252], adot6_7);
+    let n3653 = a6_7 * f6_7_5 + a6_8 * f6_8_5 + a6_9 * f6_9_5 + a6_10 * f6_10_5;
+    store(&a[711], e6_0);
+    store(&a[712], e6_1);
+    store(&a[713], e6_2);
+    store(&a[714], e6_3);
+    store(&a[715], e6_4);
+    store(&a[771], n2630);
+    store(&a[794], n2807);
+    store(&a[990], n3653);
+    store(&a[253], adot6_8);
 }
-/// Task 47 `wd_7+f_7^1..2,6..10+…`: 33 operations (estimate).
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
-    let a7_1 = load(&a[179]);
-    let a7_2 = load(&a[180]);
-    let qdr7 = load(&a[272]);
-    let wd6_2 = load(&a[707]);
-    let X7_00 = load(&a[799]);
-    let v7_t3 = load(&a[804]);
-    let v7_t4 = load(&a[805]);
-    let v7_t7 = load(&a[806]);
-    let v7_t8 = load(&a[810]);
-    let v7_t9 = load(&a[811]);
-    let v7_4 = load(&a[815]);
-    let w7_0 = load(&a[820]);
-    let w7_4 = load(&a[833]);
-    let wd7_t6 = load(&a[844]);
-    let wd7_t7 = load(&a[845]);
-    let f7_1_t1 = load(&a[871]);
-    let f7_1_t2 = load(&a[872]);
-    let f7_1_t4 = load(&a[874]);
-    let f7_1_t6 = load(&a[875]);
-    let f7_1_t7 = load(&a[876]);
-    let f7_1_t10 = load(&a[878]);
-    let f7_1_t15 = load(&a[884]);
-    let wd7_t1 = qdr7 * v7_t7;
-    let wd7_t2 = qdr7 * (v7_t4 - v7_t3);
-    let n2997 = qdr7 * v7_4;
-    let n2998 = qdr7 * (v7_t9 - v7_t8);
-    let wd7_t8 = wd7_t6 + 0.000003673205103346574 * wd7_t7
-        + 0.9999999999932537 * (wd6_2 * X7_00);
-    let wd7_1 = wd7_t2 - wd7_t8;
-    let e7_4 = v7_4 - w7_4;
-    let f7_1_t16 = w7_0 * f7_1_t2;
-    let n3108 = f7_1_t15 + f7_1_t16;
+/// Task 48 `v_7+…`: 14 operations (estimate).
+pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+    let v6_3 = load(&a[673]);
+    let v6_4 = load(&a[677]);
+    let v6_5 = load(&a[680]);
+    let v6_2 = load(&a[681]);
+    let sin_q7 = load(&a[795]);
+    let X7_00 = load(&a[796]);
+    let X7_42 = load(&a[798]);
+    let v7_t1 = load(&a[799]);
+    let v7_t6 = load(&a[804]);
+    let v7_4 = 0.07599999999948728 * v7_t6 - 0.09699999999934561 * v7_t1 + v6_2 * X7_42
+        - v6_3 * sin_q7 - 0.000003673205103346574 * (v6_4 * X7_00)
+        - 0.9999999999932537 * (v6_5 * X7_00);
+    let f7_1_t5 = 0.5 * v7_4;
+    store(&a[815], v7_4);
+    store(&a[860], f7_1_t5);
+}
+/// Task 49 `v_7+f_7^1,5..10+F_7+…`: 36 operations (estimate).
+pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_5 = load(&a[183]);
+    let a7_6 = load(&a[184]);
+    let a7_8 = load(&a[186]);
+    let a7_10 = load(&a[188]);
+    let v6_0 = load(&a[668]);
+    let v6_1 = load(&a[669]);
+    let v6_4 = load(&a[677]);
+    let v6_5 = load(&a[680]);
+    let v7_3 = load(&a[814]);
+    let n2910 = load(&a[816]);
+    let w7_0 = load(&a[819]);
+    let w7_t7 = load(&a[820]);
+    let w7_3 = load(&a[826]);
+    let w7_2 = load(&a[835]);
+    let f7_1_t1 = load(&a[856]);
+    let f7_1_t3 = load(&a[858]);
+    let f7_1_t4 = load(&a[859]);
+    let f7_1_t7 = load(&a[861]);
+    let f7_1_t9 = load(&a[863]);
+    let f7_4_t1 = load(&a[888]);
+    let f7_4_t2 = load(&a[889]);
+    let f7_4_t3 = load(&a[890]);
+    let v7_5 = 0.0000002791635878543396 * v6_1 - 0.0000003563008950246177 * v6_0 + n2910
+        + 0.9999999999932537 * v6_4 - 0.000003673205103346574 * v6_5;
+    let e7_3 = v7_3 - w7_3;
+    let f7_1_t6 = 0.5 * v7_5;
+    let n3115 = w7_t7 * f7_1_t6;
     let f7_1_t20 = f7_1_t6 * f7_1_t7;
-    let f7_1_2 = f7_1_t15 - f7_1_t16;
-    let f7_2_2 = f7_1_t16 - f7_1_t15;
+    let f7_5_t1 = f7_1_t1 * f7_1_t7;
+    let f7_5_t2 = 2.0 * (w7_2 * f7_1_t3);
+    let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
+    let f7_6_0 = -2.0 * f7_4_t1 - f7_5_t2;
+    let n3255 = w7_0 * f7_1_t6;
+    let f7_7_t4 = w7_3 * f7_1_t3;
+    let f7_7_3 = f7_4_t3 - f7_5_t2;
+    let n3295 = e7_3 * f7_7_3;
+    let n3309 = w7_0 * f7_1_t4;
+    let f7_8_4 = f7_5_t1 - (f7_4_t2 + f7_5_t2);
+    let f7_9_5 = f7_5_t1 + (f7_4_t3 - f7_4_t2);
+    let f7_9_t1 = 2.0 * f7_1_t20;
+    let f7_10_1 = w7_3 * f7_1_t6 + f7_1_t6 * f7_1_t9;
+    let n3513 = a7_5 * f7_5_1;
+    let n3518 = a7_6 * f7_6_0;
+    let n3537 = a7_8 * f7_8_4;
+    let n3559 = a7_10 * f7_10_1;
+    store(&a[817], v7_5);
+    store(&a[855], e7_3);
+    store(&a[873], n3115);
+    store(&a[876], f7_1_t20);
+    store(&a[894], f7_5_1);
+    store(&a[900], f7_6_0);
+    store(&a[908], n3255);
+    store(&a[909], f7_7_t4);
+    store(&a[910], f7_7_3);
+    store(&a[918], n3295);
+    store(&a[919], n3309);
+    store(&a[924], f7_8_4);
+    store(&a[929], f7_9_5);
+    store(&a[930], f7_9_t1);
+    store(&a[938], f7_10_1);
+    store(&a[951], n3513);
+    store(&a[953], n3518);
+    store(&a[960], n3537);
+    store(&a[964], n3559);
+}
+/// Task 50 `f_7^1..3,5..7,10+…`: 37 operations (estimate).
+pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_1 = load(&a[179]);
+    let a7_3 = load(&a[181]);
+    let qdr7 = load(&a[274]);
+    let v7_0 = load(&a[802]);
+    let v7_t7 = load(&a[806]);
+    let v7_t8 = load(&a[812]);
+    let v7_t9 = load(&a[813]);
+    let w7_0 = load(&a[819]);
+    let w7_t7 = load(&a[820]);
+    let w7_3 = load(&a[826]);
+    let w7_4 = load(&a[830]);
+    let w7_5 = load(&a[834]);
+    let w7_2 = load(&a[835]);
+    let f7_1_t1 = load(&a[856]);
+    let f7_1_t2 = load(&a[857]);
+    let f7_1_t3 = load(&a[858]);
+    let f7_1_t4 = load(&a[859]);
+    let f7_1_t7 = load(&a[861]);
+    let f7_1_t8 = load(&a[862]);
+    let f7_1_t9 = load(&a[863]);
+    let f7_1_t10 = load(&a[864]);
+    let wd7_t1 = qdr7 * v7_t7;
+    let n2998 = qdr7 * (v7_t9 - v7_t8);
+    let e7_0 = v7_0 - w7_0;
+    let e7_1 = w7_t7 - v7_t7;
+    let f7_1_t11 = w7_2 * f7_1_t2;
+    let f7_1_t12 = w7_t7 * f7_1_t3;
+    let n3101 = f7_1_t11 + f7_1_t12;
+    let f7_1_t13 = w7_2 * f7_1_t1;
+    let f7_1_t14 = f7_1_t3 * f7_1_t7;
+    let n3105 = f7_1_t13 + f7_1_t14;
+    let f7_1_t15 = w7_t7 * f7_1_t1;
+    let f7_1_t16 = w7_0 * f7_1_t2;
+    let f7_1_t19 = f7_1_t3 * f7_1_t9;
+    let n3120 = w7_5 * f7_1_t1 + f7_1_t19;
+    let f7_1_t21 = f7_1_t1 * f7_1_t10;
+    let f7_1_t23 = w7_0 * f7_1_t3;
+    let f7_1_1 = f7_1_t13 + f7_1_t23;
+    let f7_2_0 = f7_1_t12 - f7_1_t11;
+    let f7_3_1 = f7_1_t14 - f7_1_t13;
+    let n3194 = 2.0 * f7_1_t16;
+    let f7_5_t3 = 2.0 * f7_1_t11;
     let f7_6_t1 = f7_1_t2 * f7_1_t7;
     let f7_6_t2 = 2.0 * f7_1_t15;
     let n3216 = f7_6_t1 + (f7_1_t16 + f7_6_t2);
     let f7_7_t1 = w7_4 * f7_1_t1;
-    let n3255 = w7_0 * f7_1_t6;
-    let n3287 = wd7_t8 - wd7_t2;
-    let n3309 = w7_0 * f7_1_t4;
-    let f7_9_t1 = 2.0 * f7_1_t20;
-    let f7_10_2 = w7_4 * f7_1_t4 + f7_1_t4 * f7_1_t10;
-    let n3537 = a7_1 * f7_1_2 + a7_2 * f7_2_2;
-    store(&a[838], wd7_t1);
-    store(&a[839], n2997);
-    store(&a[840], n2998);
-    store(&a[862], wd7_1);
-    store(&a[869], e7_4);
-    store(&a[885], f7_1_t16);
-    store(&a[886], n3108);
-    store(&a[891], f7_1_t20);
-    store(&a[896], f7_1_2);
-    store(&a[900], f7_2_2);
-    store(&a[918], f7_6_t1);
-    store(&a[920], f7_6_t2);
-    store(&a[921], n3216);
-    store(&a[926], f7_7_t1);
-    store(&a[930], n3255);
-    store(&a[937], n3287);
-    store(&a[943], n3309);
-    store(&a[959], f7_9_t1);
-    store(&a[967], f7_10_2);
-    store(&a[983], n3537);
-}
-/// Task 48 `f_7^1,3..10+F_7`: 41 operations (estimate).
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
-    let a7_2 = load(&a[180]);
-    let a7_3 = load(&a[181]);
-    let a7_5 = load(&a[183]);
-    let a7_6 = load(&a[184]);
-    let a7_9 = load(&a[187]);
-    let w7_0 = load(&a[820]);
-    let w7_t7 = load(&a[823]);
-    let w7_3 = load(&a[828]);
-    let f7_1_t1 = load(&a[871]);
-    let f7_1_t2 = load(&a[872]);
-    let f7_1_t3 = load(&a[873]);
-    let f7_1_t6 = load(&a[875]);
-    let f7_1_t9 = load(&a[877]);
-    let f7_1_t10 = load(&a[878]);
-    let f7_1_t11 = load(&a[879]);
-    let f7_1_t12 = load(&a[880]);
-    let f7_1_t13 = load(&a[882]);
-    let f7_1_t14 = load(&a[883]);
-    let f7_1_t17 = load(&a[887]);
-    let n3110 = load(&a[888]);
-    let n3118 = load(&a[889]);
-    let f7_1_t19 = load(&a[890]);
-    let n3126 = load(&a[892]);
-    let n3128 = load(&a[893]);
-    let f7_1_t23 = load(&a[895]);
-    let f7_2_0 = load(&a[899]);
-    let n3186 = load(&a[912]);
-    let f7_5_t1 = load(&a[913]);
-    let f7_7_t7 = load(&a[934]);
-    let f7_8_t1 = load(&a[944]);
-    let f7_8_t4 = load(&a[952]);
-    let f7_1_t18 = f7_1_t17 + n3110;
-    let f7_1_t21 = f7_1_t1 * f7_1_t10;
-    let f7_3_0 = f7_1_t11 - f7_1_t12;
-    let f7_4_t1 = w7_t7 * f7_1_t2;
-    let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t3 = 2.0 * f7_4_t1;
-    let n3172 = 2.0 * f7_4_t2;
-    let n3174 = f7_1_t14 - f7_1_t23;
-    let n3175 = 2.0 * f7_1_t12;
-    let f7_5_t2 = 2.0 * n3186;
-    let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
-    let f7_6_0 = -2.0 * f7_4_t1 - f7_5_t2;
-    let f7_6_t3 = 2.0 * f7_1_t13;
-    let n3218 = f7_1_t14 + f7_6_t3;
-    let f7_7_t3 = f7_1_t2 * f7_1_t9;
-    let f7_7_t4 = w7_3 * f7_1_t3;
-    let f7_7_3 = f7_4_t3 - f7_5_t2;
-    let f7_7_t5 = 2.0 * n3128;
-    let f7_7_t6 = f7_1_t21 + n3126 + f7_7_t5;
-    let f7_7_t8 = n3118 + f7_1_t19 + f7_7_t7;
-    let n3285 = f7_1_t23 - f7_1_t14;
-    let n3331 = f7_4_t2 + f7_5_t2;
-    let f7_8_t5 = 2.0 * (w7_t7 * f7_1_t6);
-    let n3345 = f7_8_t4 - f7_1_t18 + f7_8_t5;
-    let f7_9_5 = f7_5_t1 + (f7_4_t3 - f7_4_t2);
-    let n3410 = f7_8_t1 + (f7_1_t18 - f7_8_t4 - f7_8_t5);
+    let f7_7_t2 = f7_1_t1 * f7_1_t8;
+    let f7_7_t5 = 2.0 * (w7_t7 * f7_1_t4);
+    let f7_7_t6 = f7_1_t21 + w7_3 * f7_1_t2 + f7_7_t5;
     let n3472 = f7_1_t21 + f7_7_t5;
-    let n3494 = a7_2 * f7_2_0;
-    let n3497 = a7_3 * f7_3_0;
-    let n3504 = a7_5 * f7_5_1;
-    let n3506 = a7_6 * f7_6_0;
-    let n3528 = a7_9 * f7_9_5;
-    store(&a[902], f7_3_0);
-    store(&a[905], f7_4_t3);
-    store(&a[906], n3172);
-    store(&a[907], n3174);
-    store(&a[908], n3175);
-    store(&a[914], f7_5_1);
-    store(&a[919], f7_6_0);
-    store(&a[922], f7_6_t3);
-    store(&a[923], n3218);
-    store(&a[929], f7_7_t3);
-    store(&a[931], f7_7_t4);
-    store(&a[932], f7_7_3);
-    store(&a[933], f7_7_t6);
-    store(&a[935], f7_7_t8);
-    store(&a[936], n3285);
-    store(&a[948], n3331);
-    store(&a[953], f7_8_t5);
-    store(&a[954], n3345);
-    store(&a[958], f7_9_5);
-    store(&a[960], n3410);
-    store(&a[969], n3472);
-    store(&a[973], n3494);
-    store(&a[974], n3497);
-    store(&a[975], n3504);
-    store(&a[976], n3506);
-    store(&a[979], n3528);
+    let n3492 = a7_1 * f7_1_1;
+    let n3501 = a7_3 * f7_3_1;
+    store(&a[836], wd7_t1);
+    store(&a[837], n2998);
+    store(&a[852], e7_0);
+    store(&a[853], e7_1);
+    store(&a[865], f7_1_t11);
+    store(&a[866], f7_1_t12);
+    store(&a[867], n3101);
+    store(&a[868], f7_1_t13);
+    store(&a[869], f7_1_t14);
+    store(&a[870], n3105);
+    store(&a[871], f7_1_t15);
+    store(&a[872], f7_1_t16);
+    store(&a[874], f7_1_t19);
+    store(&a[875], n3120);
+    store(&a[878], f7_1_t23);
+    store(&a[879], f7_1_1);
+    store(&a[882], f7_2_0);
+    store(&a[886], f7_3_1);
+    store(&a[895], n3194);
+    store(&a[896], f7_5_t3);
+    store(&a[899], f7_6_t1);
+    store(&a[901], f7_6_t2);
+    store(&a[902], n3216);
+    store(&a[905], f7_7_t1);
+    store(&a[906], f7_7_t2);
+    store(&a[911], f7_7_t6);
+    store(&a[941], n3472);
+    store(&a[946], n3492);
+    store(&a[947], n3501);
 }
-/// Task 49 `f_6^1,8..10,7^9..10+wd_7+F_6..7`: 62 operations (estimate).
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 51 `f_7^1,4,7..10+F_7+…`: 28 operations (estimate).
+pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_4 = load(&a[182]);
+    let a7_10 = load(&a[188]);
+    let v7_2 = load(&a[818]);
+    let w7_0 = load(&a[819]);
+    let w7_4 = load(&a[830]);
+    let w7_5 = load(&a[834]);
+    let w7_2 = load(&a[835]);
+    let f7_1_t2 = load(&a[857]);
+    let f7_1_t3 = load(&a[858]);
+    let f7_1_t4 = load(&a[859]);
+    let f7_1_t5 = load(&a[860]);
+    let f7_1_t7 = load(&a[861]);
+    let f7_1_t8 = load(&a[862]);
+    let f7_1_t10 = load(&a[864]);
+    let f7_4_t2 = load(&a[889]);
+    let f7_4_t3 = load(&a[890]);
+    let e7_2 = v7_2 - w7_2;
+    let f7_1_t17 = f7_1_t2 * f7_1_t8;
+    let f7_1_t18 = f7_1_t17 + w7_4 * f7_1_t3;
+    let f7_1_t22 = w7_0 * f7_1_t5;
+    let f7_4_2 = f7_4_t3 + 2.0 * f7_4_t2;
+    let n3182 = e7_2 * f7_4_2;
+    let n3251 = f7_1_t5 * f7_1_t7;
+    let f7_7_t7 = 2.0 * (w7_2 * f7_1_t4);
+    let f7_8_t1 = w7_5 * f7_1_t2;
+    let n3317 = f7_1_t4 * f7_1_t7;
+    let f7_8_t2 = f7_1_t3 * f7_1_t10;
+    let f7_8_t4 = 2.0 * (w7_2 * f7_1_t5);
+    let n3343 = f7_8_t4 - f7_1_t18;
+    let n3408 = f7_1_t18 - f7_8_t4;
+    let f7_10_0 = w7_5 * f7_1_t5 + f7_1_t5 * f7_1_t8;
+    let f7_10_2 = w7_4 * f7_1_t4 + f7_1_t4 * f7_1_t10;
+    let n3466 = f7_1_t17 - f7_8_t4;
+    let n3508 = a7_4 * f7_4_2;
+    let n3558 = a7_10 * f7_10_0;
+    let n3560 = a7_10 * f7_10_2;
+    store(&a[854], e7_2);
+    store(&a[877], f7_1_t22);
+    store(&a[893], n3182);
+    store(&a[907], n3251);
+    store(&a[912], f7_7_t7);
+    store(&a[920], f7_8_t1);
+    store(&a[921], n3317);
+    store(&a[922], f7_8_t2);
+    store(&a[925], n3343);
+    store(&a[932], n3408);
+    store(&a[937], f7_10_0);
+    store(&a[939], f7_10_2);
+    store(&a[940], n3466);
+    store(&a[950], n3508);
+    store(&a[963], n3558);
+    store(&a[965], n3560);
+}
+/// Task 52 `f_6^7,9..10,7^5..8,10+wd_7+F_6..7+…`: 49 operations (estimate).
+pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+    let qd7 = load(&a[13]);
+    let qd_d7 = load(&a[27]);
+    let qdd_d7 = load(&a[34]);
+    let lambda7 = load(&a[41]);
+    let a6_7 = load(&a[175]);
+    let a6_9 = load(&a[177]);
+    let a6_10 = load(&a[178]);
+    let a7_6 = load(&a[184]);
+    let a7_8 = load(&a[186]);
+    let w6_4 = load(&a[695]);
+    let w6_5 = load(&a[697]);
+    let wd6_5 = load(&a[705]);
+    let wd6_2 = load(&a[706]);
+    let wd6_1 = load(&a[708]);
+    let wd6_4 = load(&a[710]);
+    let f6_1_t4 = load(&a[720]);
+    let f6_1_t5 = load(&a[721]);
+    let f6_1_t8 = load(&a[724]);
+    let f6_1_t9 = load(&a[725]);
+    let n2613 = load(&a[766]);
+    let n2731 = load(&a[780]);
+    let n2736 = load(&a[782]);
+    let n2760 = load(&a[787]);
+    let n3059 = load(&a[846]);
+    let n3060 = load(&a[847]);
+    let f7_1_t2 = load(&a[857]);
+    let f7_1_t9 = load(&a[863]);
+    let f7_1_t16 = load(&a[872]);
+    let f7_1_t22 = load(&a[877]);
+    let n3194 = load(&a[895]);
+    let f7_6_t1 = load(&a[899]);
+    let n3216 = load(&a[902]);
+    let f7_7_t1 = load(&a[905]);
+    let n3251 = load(&a[907]);
+    let f7_7_t6 = load(&a[911]);
+    let n3472 = load(&a[941]);
+    let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
+    let f6_7_2 = wd6_4 + n2613;
+    let f6_9_0 = n2731 + n2736;
+    let f6_10_0 = w6_5 * f6_1_t5 + f6_1_t5 * f6_1_t8;
+    let f6_10_t1 = n2760 + f6_1_t4 * f6_1_t8;
+    let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t9;
+    let wd7_t9 = n3059 - n3060 + 0.07599999999948728 * wd6_2
+        + 0.9999999999932537 * wd6_4;
+    let wd7_t10 = 0.000003673205103346574 * wd6_5;
+    let wd7_5 = wd7_t9 - wd7_t10;
+    let wd7_2 = qddr7 + (0.9999999999932537 * wd6_1 - 0.000003673205103346574 * wd6_2);
+    let f7_5_0 = wd7_2 + n3194;
+    let f7_6_1 = wd7_2 + n3216;
+    let f7_7_t3 = f7_1_t2 * f7_1_t9;
+    let f7_7_1 = n3251 - (f7_7_t1 + (f7_1_t22 + f7_7_t6)) - f7_7_t3 + (wd7_t10 - wd7_t9);
+    let f7_7_4 = wd7_2 + (f7_1_t16 - f7_6_t1);
+    let f7_8_t3 = 2.0 * f7_1_t22;
+    let f7_8_0 = wd7_5 + (f7_7_t3 + (f7_7_t1 + (f7_7_t6 + f7_8_t3)));
+    let n3474 = f7_7_t1 + (f7_8_t3 + n3472);
+    let n3519 = a7_6 * f7_6_1;
+    let n3531 = a7_8 * f7_8_0;
+    let n3609 = a6_7 * f6_7_2;
+    let n3628 = a6_9 * f6_9_0;
+    let n3641 = a6_10 * f6_10_0;
+    let n3642 = a6_10 * f6_10_t1;
+    let n3644 = a6_10 * f6_10_2;
+    store(&a[769], f6_7_2);
+    store(&a[783], f6_9_0);
+    store(&a[788], f6_10_0);
+    store(&a[789], f6_10_t1);
+    store(&a[790], f6_10_2);
+    store(&a[848], wd7_5);
+    store(&a[849], wd7_2);
+    store(&a[897], f7_5_0);
+    store(&a[903], f7_6_1);
+    store(&a[914], f7_7_1);
+    store(&a[916], f7_7_4);
+    store(&a[926], f7_8_0);
+    store(&a[942], n3474);
+    store(&a[954], n3519);
+    store(&a[957], n3531);
+    store(&a[978], n3609);
+    store(&a[982], n3628);
+    store(&a[983], n3641);
+    store(&a[984], n3642);
+    store(&a[985], n3644);
+}
+/// Task 53 `f_6^1,3..7,10+F_6`: 49 operations (estimate).
+pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[169]);
-    let a6_2 = load(&a[170]);
     let a6_3 = load(&a[171]);
+    let a6_4 = load(&a[172]);
+    let a6_5 = load(&a[173]);
     let a6_6 = load(&a[174]);
     let a6_7 = load(&a[175]);
     let a6_8 = load(&a[176]);
     let a6_9 = load(&a[177]);
     let a6_10 = load(&a[178]);
-    let a7_9 = load(&a[187]);
-    let a7_10 = load(&a[188]);
-    let w6_4 = load(&a[698]);
-    let w6_5 = load(&a[699]);
-    let wd6_3 = load(&a[710]);
-    let f6_1_t2 = load(&a[719]);
-    let f6_1_t3 = load(&a[720]);
-    let f6_1_t16 = load(&a[732]);
-    let f6_1_t18 = load(&a[733]);
-    let f6_1_1 = load(&a[734]);
-    let f6_2_1 = load(&a[739]);
-    let f6_6_1 = load(&a[763]);
-    let f6_7_1 = load(&a[770]);
-    let n2655 = load(&a[771]);
-    let f6_8_t2 = load(&a[772]);
-    let f6_8_1 = load(&a[773]);
-    let f6_8_t3 = load(&a[775]);
-    let f6_9_t1 = load(&a[784]);
-    let sin_q7 = load(&a[798]);
-    let n2997 = load(&a[839]);
-    let n2998 = load(&a[840]);
-    let n3040 = load(&a[850]);
-    let n3042 = load(&a[851]);
-    let n3043 = load(&a[852]);
-    let n3045 = load(&a[853]);
-    let n3052 = load(&a[854]);
-    let n3056 = load(&a[855]);
-    let f7_1_t19 = load(&a[890]);
-    let f7_7_t2 = load(&a[927]);
-    let f7_7_t4 = load(&a[931]);
-    let f7_7_t7 = load(&a[934]);
-    let f7_7_t8 = load(&a[935]);
-    let f7_8_t1 = load(&a[944]);
-    let f7_8_t2 = load(&a[946]);
-    let f7_8_t5 = load(&a[953]);
-    let f7_9_t1 = load(&a[959]);
-    let n3410 = load(&a[960]);
-    let f7_10_1 = load(&a[966]);
-    let n3466 = load(&a[968]);
-    let n3529 = load(&a[980]);
-    let n3608 = load(&a[1001]);
-    let n3612 = load(&a[1002]);
-    let n3625 = load(&a[1004]);
-    let f6_1_t17 = w6_4 * f6_1_t3;
-    let f6_8_t1 = w6_5 * f6_1_t2;
-    let f6_8_2 = n2655 + (f6_8_t3 - (f6_1_t16 + f6_1_t17) - f6_1_t18 - f6_8_t1) - f6_8_t2
-        - wd6_3;
-    let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_1_t17 - f6_8_t3 + f6_9_t1));
-    let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_9_t1 + (f6_1_t16 - f6_8_t3)));
-    let wd7_3 = n2997 + n3040;
-    let wd7_4 = n2998 + (n3042 - n3043 + n3045 - wd6_3 * sin_q7 - n3052 - n3056);
-    let f7_9_t2 = wd7_4 + (f7_7_t4 + (f7_7_t2 + (f7_7_t8 + f7_9_t1)));
-    let f7_9_1 = wd7_3 + (f7_8_t2 + n3410);
-    let f7_10_3 = wd7_3 + (f7_8_t1 + (n3466 - f7_8_t5));
-    let f7_10_4 = wd7_4 + (f7_7_t4 + (f7_9_t1 + (f7_1_t19 + f7_7_t7)));
-    let n3532 = a7_10 * f7_10_3;
-    let n3533 = a7_10 * f7_10_4;
-    let n3555 = n3529 - a7_9 * f7_9_t2;
-    let n3556 = a7_9 * f7_9_1 + a7_10 * f7_10_1;
-    let n3642 = n3608 + a6_10 * f6_10_3;
-    let n3652 = a6_1 * f6_1_1 + a6_2 * f6_2_1 - a6_3 * f6_1_1 + n3625
-        + (a6_8 * f6_8_1 + (a6_6 * f6_6_1 + a6_7 * f6_7_1) + (a6_9 * f6_9_1 - n3612));
-    store(&a[776], f6_8_2);
-    store(&a[787], f6_9_1);
-    store(&a[794], f6_10_3);
-    store(&a[863], wd7_3);
-    store(&a[864], wd7_4);
-    store(&a[961], f7_9_t2);
-    store(&a[962], f7_9_1);
-    store(&a[970], f7_10_3);
-    store(&a[971], f7_10_4);
-    store(&a[981], n3532);
-    store(&a[982], n3533);
-    store(&a[988], n3555);
-    store(&a[989], n3556);
-    store(&a[1009], n3642);
-    store(&a[1013], n3652);
-}
-/// Task 50 `f_6^1,5,8+adot_6^8+F_6`: 33 operations (estimate).
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
-    let p6_8 = load(&a[106]);
-    let a6_1 = load(&a[169]);
-    let a6_4 = load(&a[172]);
-    let a6_5 = load(&a[173]);
-    let a6_8 = load(&a[176]);
-    let a6_10 = load(&a[178]);
-    let wd6_5 = load(&a[706]);
-    let wd6_0 = load(&a[708]);
-    let e6_0 = load(&a[712]);
-    let e6_2 = load(&a[714]);
+    let wd6_2 = load(&a[706]);
+    let wd6_0 = load(&a[707]);
+    let wd6_1 = load(&a[708]);
+    let wd6_3 = load(&a[709]);
+    let f6_1_t5 = load(&a[721]);
+    let f6_1_t7 = load(&a[723]);
     let n2436 = load(&a[727]);
-    let f6_4_2 = load(&a[746]);
-    let f6_4_0 = load(&a[748]);
-    let f6_5_t1 = load(&a[751]);
-    let n2536 = load(&a[758]);
-    let n2670 = load(&a[774]);
-    let f6_8_2 = load(&a[776]);
-    let n2688 = load(&a[778]);
-    let n2692 = load(&a[779]);
-    let n2694 = load(&a[780]);
-    let n2696 = load(&a[781]);
-    let f6_10_2 = load(&a[792]);
-    let n3575 = load(&a[994]);
-    let n3579 = load(&a[995]);
-    let n3586 = load(&a[996]);
-    let n3606 = load(&a[1000]);
-    let n3623 = load(&a[1003]);
-    let n3630 = load(&a[1005]);
-    let n3632 = load(&a[1006]);
-    let n3639 = load(&a[1008]);
+    let f6_1_t12 = load(&a[728]);
+    let n2443 = load(&a[732]);
+    let f6_1_t16 = load(&a[733]);
+    let f6_2_t1 = load(&a[739]);
+    let f6_4_t5 = load(&a[746]);
+    let f6_5_t1 = load(&a[750]);
+    let n2532 = load(&a[753]);
+    let n2536 = load(&a[755]);
+    let n2582 = load(&a[761]);
+    let f6_8_t1 = load(&a[772]);
+    let f6_8_t3 = load(&a[775]);
+    let f6_8_0 = load(&a[776]);
+    let f6_8_2 = load(&a[777]);
+    let f6_8_3 = load(&a[778]);
+    let f6_9_t1 = load(&a[781]);
+    let n3574 = load(&a[969]);
+    let n3575 = load(&a[970]);
+    let n3578 = load(&a[971]);
+    let n3582 = load(&a[972]);
+    let n3591 = load(&a[973]);
+    let n3601 = load(&a[975]);
+    let n3609 = load(&a[978]);
+    let n3610 = load(&a[979]);
+    let n3628 = load(&a[982]);
+    let n3641 = load(&a[983]);
+    let n3644 = load(&a[985]);
     let f6_1_0 = wd6_0 + n2436;
+    let f6_3_2 = wd6_2 + n2443;
+    let f6_4_0 = wd6_1 - f6_4_t5;
+    let f6_5_0 = wd6_2 + (f6_2_t1 + n2532);
     let f6_5_2 = wd6_0 + (f6_5_t1 + n2536);
-    let f6_8_0 = wd6_5 + n2670;
-    let adot6_8 = -(p6_8
-        * (e6_0 * f6_8_0 + n2688 + e6_2 * f6_8_2 + n2692 + n2694 + n2696));
-    let n3651 = n3579 + (a6_1 * f6_1_0 - n3575) + (a6_4 * f6_4_0 + n3586)
-        + (a6_8 * f6_8_0 + n3630 + n3639);
-    let n3653 = n3623 + (a6_4 * f6_4_2 + a6_5 * f6_5_2)
-        + (a6_8 * f6_8_2 + n3632 + (a6_10 * f6_10_2 - n3606));
-    store(&a[736], f6_1_0);
-    store(&a[760], f6_5_2);
-    store(&a[1012], n3651);
-    store(&a[1014], n3653);
-    store(&a[253], adot6_8);
+    let f6_6_2 = wd6_1 + 2.0 * f6_1_t12;
+    let f6_7_0 = f6_1_t5 * f6_1_t7 + n2582;
+    let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_9_t1 + (f6_1_t16 - f6_8_t3)));
+    let n3648 = a6_1 * f6_1_0 - n3575 + n3582 + a6_4 * f6_4_0 + a6_5 * f6_5_0 + n3601
+        + a6_7 * f6_7_0 + a6_8 * f6_8_0 + n3628 + n3641;
+    let n3650 = n3574 + n3578 + a6_3 * f6_3_2 + n3591 + a6_5 * f6_5_2 + a6_6 * f6_6_2
+        + n3609 + a6_8 * f6_8_2 - a6_9 * f6_7_0 + n3644;
+    let n3651 = n3610 + a6_8 * f6_8_3 + a6_9 * f6_6_2 + a6_10 * f6_10_3;
+    store(&a[738], f6_1_0);
+    store(&a[743], f6_3_2);
+    store(&a[748], f6_4_0);
+    store(&a[756], f6_5_0);
+    store(&a[757], f6_5_2);
+    store(&a[760], f6_6_2);
+    store(&a[762], f6_7_0);
+    store(&a[792], f6_10_3);
+    store(&a[986], n3648);
+    store(&a[987], n3650);
+    store(&a[988], n3651);
 }
-/// Task 51 `adot_6^1..6,9..10`: 55 operations (estimate).
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 54 `f_6^7,9..10,7^1,3..5,7..10+wd_7+F_6..7+…`: 49 operations (estimate).
+pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+    let a6_7 = load(&a[175]);
+    let a6_9 = load(&a[177]);
+    let a6_10 = load(&a[178]);
+    let a7_1 = load(&a[179]);
+    let a7_2 = load(&a[180]);
+    let a7_3 = load(&a[181]);
+    let a7_4 = load(&a[182]);
+    let a7_5 = load(&a[183]);
+    let a7_7 = load(&a[185]);
+    let a7_8 = load(&a[186]);
+    let a7_9 = load(&a[187]);
+    let wd6_2 = load(&a[706]);
+    let wd6_0 = load(&a[707]);
+    let wd6_4 = load(&a[710]);
+    let f6_5_t3 = load(&a[752]);
+    let f6_5_t4 = load(&a[754]);
+    let n2793 = load(&a[791]);
+    let wd7_t1 = load(&a[836]);
+    let n2998 = load(&a[837]);
+    let wd7_t3 = load(&a[838]);
+    let wd7_t4 = load(&a[839]);
+    let n3006 = load(&a[840]);
+    let n3046 = load(&a[842]);
+    let n3047 = load(&a[843]);
+    let n3052 = load(&a[844]);
+    let n3054 = load(&a[845]);
+    let e7_1 = load(&a[853]);
+    let f7_1_t11 = load(&a[865]);
+    let f7_1_t12 = load(&a[866]);
+    let n3101 = load(&a[867]);
+    let f7_1_t19 = load(&a[874]);
+    let n3120 = load(&a[875]);
+    let f7_1_t20 = load(&a[876]);
+    let f7_2_0 = load(&a[882]);
+    let f7_5_t3 = load(&a[896]);
+    let f7_7_t2 = load(&a[906]);
+    let n3255 = load(&a[908]);
+    let f7_7_t4 = load(&a[909]);
+    let f7_7_t7 = load(&a[912]);
+    let n3309 = load(&a[919]);
+    let n3317 = load(&a[921]);
+    let f7_9_t1 = load(&a[930]);
+    let n3620 = load(&a[981]);
+    let f6_7_4 = wd6_2 + f6_5_t3;
+    let f6_9_4 = f6_5_t4 - wd6_0;
+    let f6_10_4 = wd6_4 + n2793;
+    let wd7_t5 = wd7_t3 - 0.000003673205103346574 * wd7_t4 - n3006;
+    let wd7_0 = wd7_t5 - wd7_t1;
+    let wd7_4 = n2998 + (n3046 - n3047 - n3052 - 0.9999999999932537 * n3054);
+    let f7_1_0 = wd7_0 - n3101;
+    let f7_3_0 = f7_1_t11 - f7_1_t12;
+    let f7_4_1 = wd7_0 - 2.0 * f7_1_t12;
+    let n3180 = e7_1 * f7_4_1;
+    let f7_5_2 = wd7_0 - f7_5_t3;
+    let f7_7_t8 = n3120 + f7_7_t7;
+    let f7_7_2 = wd7_4 + (f7_7_t4 + (f7_7_t2 + (f7_1_t20 + f7_7_t8) - n3255));
+    let f7_9_2 = n3309 + n3317;
+    let n3402 = f7_7_t8 + f7_9_t1;
+    let f7_9_4 = f7_5_t3 + (wd7_t1 - wd7_t5);
+    let f7_10_4 = wd7_4 + (f7_7_t4 + (f7_9_t1 + (f7_1_t19 + f7_7_t7)));
+    let n3503 = a7_1 * f7_1_0 + a7_2 * f7_2_0 + a7_3 * f7_3_0;
+    let n3507 = a7_4 * f7_4_1;
+    let n3514 = a7_5 * f7_5_2;
+    let n3525 = a7_7 * f7_7_2;
+    let n3532 = a7_8 * f7_9_2;
+    let n3538 = a7_8 * f7_4_1;
+    let n3548 = a7_9 * f7_9_2;
+    let n3652 = a6_7 * f6_7_4 + n3620 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
+    store(&a[770], f6_7_4);
+    store(&a[785], f6_9_4);
+    store(&a[793], f6_10_4);
+    store(&a[851], wd7_4);
+    store(&a[881], f7_1_0);
+    store(&a[885], f7_3_0);
+    store(&a[891], f7_4_1);
+    store(&a[892], n3180);
+    store(&a[898], f7_5_2);
+    store(&a[915], f7_7_2);
+    store(&a[923], f7_9_2);
+    store(&a[931], n3402);
+    store(&a[936], f7_9_4);
+    store(&a[944], f7_10_4);
+    store(&a[948], n3503);
+    store(&a[949], n3507);
+    store(&a[952], n3514);
+    store(&a[956], n3525);
+    store(&a[958], n3532);
+    store(&a[961], n3538);
+    store(&a[962], n3548);
+    store(&a[989], n3652);
+}
+/// Task 55 `adot_6^1..7,9..10`: 76 operations (estimate).
+pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[99]);
     let p6_2 = load(&a[100]);
     let p6_3 = load(&a[101]);
     let p6_4 = load(&a[102]);
     let p6_5 = load(&a[103]);
     let p6_6 = load(&a[104]);
+    let p6_7 = load(&a[105]);
     let p6_9 = load(&a[107]);
     let p6_10 = load(&a[108]);
-    let e6_0 = load(&a[712]);
-    let e6_1 = load(&a[713]);
-    let e6_2 = load(&a[714]);
-    let e6_3 = load(&a[715]);
-    let f6_1_1 = load(&a[734]);
-    let f6_1_2 = load(&a[735]);
-    let f6_1_0 = load(&a[736]);
-    let f6_3_0 = load(&a[738]);
-    let n2487 = load(&a[740]);
-    let n2489 = load(&a[741]);
-    let n2498 = load(&a[742]);
+    let e6_0 = load(&a[711]);
+    let e6_1 = load(&a[712]);
+    let e6_2 = load(&a[713]);
+    let e6_3 = load(&a[714]);
+    let e6_4 = load(&a[715]);
+    let f6_1_1 = load(&a[736]);
+    let f6_1_2 = load(&a[737]);
+    let f6_1_0 = load(&a[738]);
+    let f6_3_0 = load(&a[740]);
+    let f6_2_2 = load(&a[741]);
+    let f6_2_1 = load(&a[742]);
+    let f6_3_2 = load(&a[743]);
+    let f6_4_2 = load(&a[745]);
     let f6_4_0 = load(&a[748]);
-    let n2517 = load(&a[749]);
-    let n2519 = load(&a[750]);
-    let f6_5_0 = load(&a[759]);
-    let f6_5_2 = load(&a[760]);
-    let n2541 = load(&a[761]);
-    let f6_6_0 = load(&a[762]);
-    let f6_6_2 = load(&a[764]);
-    let n2558 = load(&a[765]);
-    let f6_7_0 = load(&a[767]);
-    let f6_9_0 = load(&a[786]);
-    let f6_9_1 = load(&a[787]);
-    let n2749 = load(&a[788]);
-    let n2751 = load(&a[789]);
-    let f6_10_0 = load(&a[790]);
-    let f6_10_t1 = load(&a[791]);
-    let f6_10_2 = load(&a[792]);
-    let f6_10_3 = load(&a[794]);
-    let n2805 = load(&a[796]);
-    let n2807 = load(&a[797]);
+    let f6_4_1 = load(&a[749]);
+    let f6_5_1 = load(&a[751]);
+    let f6_5_0 = load(&a[756]);
+    let f6_5_2 = load(&a[757]);
+    let f6_6_0 = load(&a[758]);
+    let f6_6_1 = load(&a[759]);
+    let f6_6_2 = load(&a[760]);
+    let f6_7_0 = load(&a[762]);
+    let f6_7_3 = load(&a[763]);
+    let f6_7_1 = load(&a[768]);
+    let f6_7_2 = load(&a[769]);
+    let f6_7_4 = load(&a[770]);
+    let n2630 = load(&a[771]);
+    let f6_9_0 = load(&a[783]);
+    let f6_9_1 = load(&a[784]);
+    let f6_9_4 = load(&a[785]);
+    let n2751 = load(&a[786]);
+    let f6_10_0 = load(&a[788]);
+    let f6_10_t1 = load(&a[789]);
+    let f6_10_2 = load(&a[790]);
+    let f6_10_3 = load(&a[792]);
+    let f6_10_4 = load(&a[793]);
+    let n2807 = load(&a[794]);
     let adot6_1_t1 = e6_1 * f6_1_1;
     let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + adot6_1_t1 + e6_2 * f6_1_2));
     let adot6_2_t1 = e6_0 * f6_3_0;
-    let adot6_2 = -(p6_2 * (n2487 - adot6_2_t1 + n2489));
-    let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + n2498));
-    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + n2517 + n2519));
-    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + n2541 + e6_2 * f6_5_2));
-    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + n2558 + e6_2 * f6_6_2));
+    let adot6_2 = -(p6_2 * (e6_1 * f6_2_1 - adot6_2_t1 + e6_2 * f6_2_2));
+    let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + e6_2 * f6_3_2));
+    let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
+    let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
+    let adot6_7 = -(p6_7
+        * (e6_0 * f6_7_0 + e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
+            + n2630));
     let adot6_9 = -(p6_9
-        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + e6_3 * f6_6_2 + n2749
+        * (e6_0 * f6_9_0 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + e6_3 * f6_6_2 + e6_4 * f6_9_4
             + n2751));
     let adot6_10 = -(p6_10
-        * (e6_0 * f6_10_0 - e6_1 * f6_10_t1 + e6_2 * f6_10_2 + e6_3 * f6_10_3 + n2805
-            + n2807));
+        * (e6_0 * f6_10_0 - e6_1 * f6_10_t1 + e6_2 * f6_10_2 + e6_3 * f6_10_3
+            + e6_4 * f6_10_4 + n2807));
     store(&a[246], adot6_1);
     store(&a[247], adot6_2);
     store(&a[248], adot6_3);
     store(&a[249], adot6_4);
     store(&a[250], adot6_5);
     store(&a[251], adot6_6);
+    store(&a[252], adot6_7);
     store(&a[254], adot6_9);
     store(&a[255], adot6_10);
 }
-/// Task 52 `wd_7+f_7^1..8+F_7+…`: 62 operations (estimate).
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 56 `wd_7+f_7^6..10+…`: 44 operations (estimate).
+pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+    let a7_6 = load(&a[184]);
+    let a7_8 = load(&a[186]);
+    let qdr7 = load(&a[274]);
+    let wd6_5 = load(&a[705]);
+    let wd6_2 = load(&a[706]);
+    let wd6_0 = load(&a[707]);
+    let wd6_3 = load(&a[709]);
+    let wd6_4 = load(&a[710]);
+    let sin_q7 = load(&a[795]);
+    let X7_00 = load(&a[796]);
+    let X7_t1 = load(&a[797]);
+    let v7_t3 = load(&a[800]);
+    let v7_t4 = load(&a[801]);
+    let v7_4 = load(&a[815]);
+    let wd7_t4 = load(&a[839]);
+    let wd7_t7 = load(&a[841]);
+    let f7_1_t13 = load(&a[868]);
+    let f7_1_t14 = load(&a[869]);
+    let n3115 = load(&a[873]);
+    let f7_1_t23 = load(&a[878]);
+    let f7_8_t1 = load(&a[920]);
+    let f7_8_t2 = load(&a[922]);
+    let n3343 = load(&a[925]);
+    let n3408 = load(&a[932]);
+    let n3466 = load(&a[940]);
+    let wd7_t2 = qdr7 * (v7_t4 - v7_t3);
+    let wd7_t6 = wd6_0 * sin_q7;
+    let wd7_t8 = wd7_t6 + 0.000003673205103346574 * wd7_t7
+        + 0.9999999999932537 * (wd6_2 * X7_00);
+    let wd7_1 = wd7_t2 - wd7_t8;
+    let wd7_3 = qdr7 * v7_4
+        + (0.07599999999948728 * wd7_t4 - 0.09699999999934561 * wd7_t6 - wd6_2 * X7_t1
+            + wd6_3 * X7_00 - 0.000003673205103346574 * (wd6_4 * sin_q7)
+            - 0.9999999999932537 * (wd6_5 * sin_q7));
+    let f7_6_t3 = 2.0 * f7_1_t13;
+    let f7_6_2 = wd7_1 + (f7_1_t23 + (f7_1_t14 + f7_6_t3));
+    let n3287 = wd7_t8 - wd7_t2;
+    let f7_8_t5 = 2.0 * n3115;
+    let f7_8_2 = n3343 + f7_8_t5 - f7_8_t1 - f7_8_t2 - wd7_3;
+    let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (n3408 - f7_8_t5)));
+    let f7_9_3 = wd7_1 + f7_6_t3;
+    let f7_10_3 = wd7_3 + (f7_8_t1 + (n3466 - f7_8_t5));
+    let n3520 = a7_6 * f7_6_2;
+    let n3534 = a7_8 * f7_8_2;
+    store(&a[850], wd7_1);
+    store(&a[904], f7_6_2);
+    store(&a[913], n3287);
+    store(&a[927], f7_8_2);
+    store(&a[934], f7_9_1);
+    store(&a[935], f7_9_3);
+    store(&a[943], f7_10_3);
+    store(&a[955], n3520);
+    store(&a[959], n3534);
+}
+/// Task 57 `f_7^1..3,8+F_6..7+…`: 49 operations (estimate).
+pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    let qd7 = load(&a[13]);
+    let kd7 = load(&a[48]);
     let a7_1 = load(&a[179]);
     let a7_2 = load(&a[180]);
     let a7_3 = load(&a[181]);
-    let a7_4 = load(&a[182]);
-    let a7_5 = load(&a[183]);
-    let a7_6 = load(&a[184]);
     let a7_7 = load(&a[185]);
     let a7_8 = load(&a[186]);
     let a7_9 = load(&a[187]);
-    let wd6_2 = load(&a[707]);
-    let sin_q7 = load(&a[798]);
-    let wd7_t1 = load(&a[838]);
-    let wd7_t3 = load(&a[841]);
-    let wd7_t4 = load(&a[842]);
-    let n3061 = load(&a[856]);
-    let n3064 = load(&a[857]);
-    let wd7_t10 = load(&a[858]);
-    let wd7_2 = load(&a[860]);
-    let wd7_1 = load(&a[862]);
-    let e7_1 = load(&a[866]);
-    let e7_2 = load(&a[867]);
-    let f7_1_t11 = load(&a[879]);
-    let f7_1_t13 = load(&a[882]);
-    let f7_1_t14 = load(&a[883]);
-    let f7_1_t16 = load(&a[885]);
-    let n3108 = load(&a[886]);
-    let f7_1_t22 = load(&a[894]);
-    let f7_1_t23 = load(&a[895]);
-    let f7_4_t3 = load(&a[905]);
-    let n3172 = load(&a[906]);
-    let n3174 = load(&a[907]);
-    let f7_5_t1 = load(&a[913]);
-    let f7_6_t1 = load(&a[918]);
-    let n3216 = load(&a[921]);
-    let n3218 = load(&a[923]);
-    let f7_7_t1 = load(&a[926]);
-    let n3251 = load(&a[928]);
-    let f7_7_t3 = load(&a[929]);
-    let f7_7_t6 = load(&a[933]);
-    let n3309 = load(&a[943]);
-    let n3317 = load(&a[945]);
-    let n3331 = load(&a[948]);
-    let n3537 = load(&a[983]);
-    let wd7_t5 = wd7_t3 - 0.000003673205103346574 * wd7_t4
-        - 0.9999999999932537 * (wd6_2 * sin_q7);
-    let wd7_t9 = n3061 + 0.07599999999948728 * wd6_2 + n3064;
-    let wd7_5 = wd7_t9 - wd7_t10;
-    let wd7_0 = wd7_t5 - wd7_t1;
-    let f7_1_1 = f7_1_t13 + f7_1_t23;
-    let n3138 = e7_1 * f7_1_1;
-    let f7_2_1 = wd7_1 + (f7_1_t13 + f7_1_t14);
-    let f7_3_1 = f7_1_t14 - f7_1_t13;
-    let f7_3_2 = wd7_2 + n3108;
-    let n3162 = e7_2 * f7_3_2;
-    let f7_4_2 = f7_4_t3 + n3172;
-    let f7_4_0 = wd7_1 + n3174;
-    let n3182 = e7_2 * f7_4_2;
-    let f7_5_t3 = 2.0 * f7_1_t11;
-    let f7_5_0 = wd7_2 + 2.0 * f7_1_t16;
-    let f7_5_2 = wd7_0 - f7_5_t3;
-    let f7_6_1 = wd7_2 + n3216;
-    let f7_6_2 = wd7_1 + (f7_1_t23 + n3218);
-    let f7_7_1 = n3251 - (f7_7_t1 + (f7_1_t22 + f7_7_t6)) - f7_7_t3 + (wd7_t10 - wd7_t9);
-    let f7_7_4 = wd7_2 + (f7_1_t16 - f7_6_t1);
-    let f7_9_2 = n3309 + n3317;
-    let f7_8_4 = f7_5_t1 - n3331;
-    let f7_8_t3 = 2.0 * f7_1_t22;
-    let n3339 = f7_7_t3 + (f7_7_t1 + (f7_7_t6 + f7_8_t3));
-    let n3508 = a7_6 * f7_6_2;
-    let n3525 = a7_9 * f7_9_2;
-    let n3539 = a7_3 * f7_3_1 + (a7_1 * f7_1_1 + a7_2 * f7_2_1);
-    let n3546 = a7_3 * f7_3_2 + n3537 + (a7_4 * f7_4_2 + a7_5 * f7_5_2);
-    let n3550 = a7_6 * f7_6_1 + a7_7 * f7_7_1 - a7_8 * f7_9_2;
-    let n3553 = a7_7 * f7_7_4 + a7_8 * f7_8_4;
-    store(&a[843], wd7_t5);
-    store(&a[859], wd7_5);
-    store(&a[861], wd7_0);
-    store(&a[898], n3138);
-    store(&a[901], f7_2_1);
-    store(&a[903], f7_3_1);
-    store(&a[904], n3162);
-    store(&a[909], f7_4_0);
-    store(&a[911], n3182);
-    store(&a[915], f7_5_t3);
-    store(&a[916], f7_5_0);
-    store(&a[917], f7_5_2);
-    store(&a[924], f7_6_1);
-    store(&a[925], f7_6_2);
-    store(&a[938], f7_7_1);
-    store(&a[940], f7_7_4);
-    store(&a[947], f7_9_2);
-    store(&a[949], f7_8_4);
-    store(&a[950], f7_8_t3);
-    store(&a[951], n3339);
-    store(&a[977], n3508);
-    store(&a[978], n3525);
-    store(&a[984], n3539);
-    store(&a[985], n3546);
-    store(&a[986], n3550);
-    store(&a[987], n3553);
-}
-/// Task 53 `f_7^8..9+F_6..7+…`: 34 operations (estimate).
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
-    let a7_7 = load(&a[185]);
-    let a7_8 = load(&a[186]);
-    let a7_9 = load(&a[187]);
-    let sin_q7 = load(&a[798]);
-    let X7_00 = load(&a[799]);
-    let X7_t1 = load(&a[800]);
-    let X7_42 = load(&a[801]);
-    let v7_3 = load(&a[812]);
-    let w7_3 = load(&a[828]);
-    let wd7_t1 = load(&a[838]);
-    let wd7_t5 = load(&a[843]);
-    let wd7_2 = load(&a[860]);
-    let wd7_1 = load(&a[862]);
-    let f7_5_t3 = load(&a[915]);
-    let f7_6_t2 = load(&a[920]);
-    let f7_6_t3 = load(&a[922]);
-    let f7_7_3 = load(&a[932]);
-    let n3532 = load(&a[981]);
-    let n3533 = load(&a[982]);
-    let n3553 = load(&a[987]);
-    let e7_3 = v7_3 - w7_3;
-    let n3295 = e7_3 * f7_7_3;
+    let a7_10 = load(&a[188]);
+    let qdr7 = load(&a[274]);
+    let sin_q7 = load(&a[795]);
+    let X7_00 = load(&a[796]);
+    let wd7_2 = load(&a[849]);
+    let wd7_1 = load(&a[850]);
+    let n3105 = load(&a[870]);
+    let f7_1_t15 = load(&a[871]);
+    let f7_1_t16 = load(&a[872]);
+    let f7_6_t2 = load(&a[901]);
+    let f7_7_3 = load(&a[910]);
+    let f7_7_1 = load(&a[914]);
+    let f7_9_1 = load(&a[934]);
+    let f7_9_3 = load(&a[935]);
+    let f7_10_3 = load(&a[943]);
+    let n3492 = load(&a[946]);
+    let n3501 = load(&a[947]);
+    let n3507 = load(&a[949]);
+    let n3508 = load(&a[950]);
+    let n3513 = load(&a[951]);
+    let n3514 = load(&a[952]);
+    let n3519 = load(&a[954]);
+    let n3520 = load(&a[955]);
+    let n3525 = load(&a[956]);
+    let n3532 = load(&a[958]);
+    let n3534 = load(&a[959]);
+    let n3548 = load(&a[962]);
+    let n3559 = load(&a[964]);
+    let n3560 = load(&a[965]);
+    let s7 = qd7 - qdr7;
+    let f7_1_2 = f7_1_t15 - f7_1_t16;
+    let f7_2_2 = f7_1_t16 - f7_1_t15;
+    let f7_2_1 = wd7_1 + n3105;
+    let f7_3_2 = wd7_2 + (f7_1_t15 + f7_1_t16);
     let f7_8_t6 = wd7_2 + f7_6_t2;
-    let n3361 = e7_3 * f7_8_t6;
-    let f7_9_3 = wd7_1 + f7_6_t3;
-    let f7_9_4 = f7_5_t3 + (wd7_t1 - wd7_t5);
-    let n3425 = e7_3 * f7_9_3;
-    let F7_3 = a7_7 * f7_7_3 - a7_8 * f7_8_t6 + (a7_9 * f7_9_3 + n3532);
-    let F7_4 = n3553 + (a7_9 * f7_9_4 + n3533);
+    let F7_1 = n3492 + a7_2 * f7_2_1 + n3501 + n3507 + n3513 + n3519 + a7_7 * f7_7_1
+        - n3532 + a7_9 * f7_9_1 + n3559;
+    let F7_2 = a7_1 * f7_1_2 + a7_2 * f7_2_2 + a7_3 * f7_3_2 + n3508 + n3514 + n3520
+        + n3525 + n3534 + n3548 + n3560;
+    let F7_3 = a7_7 * f7_7_3 - a7_8 * f7_8_t6 + a7_9 * f7_9_3 + a7_10 * f7_10_3;
+    let tau7 = F7_2 - kd7 * s7;
     let F6_t1 = sin_q7 * F7_3;
-    let n3660 = 0.09699999999934561 * F6_t1;
-    let F6_t2 = X7_00 * F7_4;
-    let n3664 = 0.09699999999934561 * F6_t2;
-    let n3677 = 0.07599999999948728 * F6_t1;
-    let n3679 = 0.07599999999948728 * F6_t2;
-    let n3690 = X7_t1 * F7_3;
-    let n3693 = X7_42 * F7_4;
-    let n3700 = X7_00 * F7_3 - sin_q7 * F7_4;
-    let n3704 = -0.000003673205103346574 * F6_t1 - 0.000003673205103346574 * F6_t2;
-    let n3710 = -0.9999999999932537 * F6_t1 - 0.9999999999932537 * F6_t2;
-    store(&a[868], e7_3);
-    store(&a[942], n3295);
-    store(&a[957], n3361);
-    store(&a[963], f7_9_4);
-    store(&a[964], n3425);
-    store(&a[1015], n3660);
-    store(&a[1016], n3664);
-    store(&a[1020], n3677);
-    store(&a[1021], n3679);
-    store(&a[1025], n3690);
-    store(&a[1026], n3693);
-    store(&a[1028], n3700);
-    store(&a[1029], n3704);
-    store(&a[1030], n3710);
-}
-/// Task 54 `f_7^1,4,7..8,10+F_6..7`: 34 operations (estimate).
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
-    let a7_1 = load(&a[179]);
-    let a7_4 = load(&a[182]);
-    let a7_5 = load(&a[183]);
-    let a7_7 = load(&a[185]);
-    let a7_8 = load(&a[186]);
-    let a7_10 = load(&a[188]);
-    let sin_q7 = load(&a[798]);
-    let X7_00 = load(&a[799]);
-    let wd7_5 = load(&a[859]);
-    let wd7_0 = load(&a[861]);
-    let n3101 = load(&a[881]);
-    let n3175 = load(&a[908]);
-    let f7_4_0 = load(&a[909]);
-    let f7_5_0 = load(&a[916]);
-    let f7_7_t1 = load(&a[926]);
-    let n3285 = load(&a[936]);
-    let n3287 = load(&a[937]);
-    let f7_8_t3 = load(&a[950]);
-    let n3339 = load(&a[951]);
-    let n3472 = load(&a[969]);
-    let n3494 = load(&a[973]);
-    let n3497 = load(&a[974]);
-    let n3504 = load(&a[975]);
-    let n3506 = load(&a[976]);
-    let n3528 = load(&a[979]);
-    let n3539 = load(&a[984]);
-    let n3550 = load(&a[986]);
-    let n3555 = load(&a[988]);
-    let n3556 = load(&a[989]);
-    let f7_1_0 = wd7_0 - n3101;
-    let f7_4_1 = wd7_0 - n3175;
-    let f7_7_5 = n3285 + n3287;
-    let f7_8_0 = wd7_5 + n3339;
-    let f7_10_5 = wd7_5 + (f7_7_t1 + (f7_8_t3 + n3472));
-    let F7_5 = a7_7 * f7_7_5 + a7_8 * f7_4_1 + (n3528 + a7_10 * f7_10_5);
-    let F7_0 = n3497 + (a7_1 * f7_1_0 + n3494) + (a7_4 * f7_4_0 + a7_5 * f7_5_0)
-        + (n3506 + a7_8 * f7_8_0 + n3555);
-    let F7_1 = n3539 + (a7_4 * f7_4_1 + n3504) + (n3550 + n3556);
-    let F6_t3 = sin_q7 * F7_0;
     let F6_t4 = X7_00 * F7_1;
-    let n3683 = -0.9999999999932537 * F6_t3;
-    let n3685 = 0.9999999999932537 * F6_t4;
-    let n3695 = 0.07599999999948728 * F7_5;
-    store(&a[897], f7_1_0);
-    store(&a[910], f7_4_1);
-    store(&a[941], f7_7_5);
-    store(&a[955], f7_8_0);
-    store(&a[972], f7_10_5);
-    store(&a[990], F7_5);
-    store(&a[991], F7_0);
-    store(&a[992], F7_1);
-    store(&a[1017], F6_t3);
-    store(&a[1018], F6_t4);
-    store(&a[1022], n3683);
-    store(&a[1023], n3685);
-    store(&a[1027], n3695);
-}
-/// Task 55 `f_7^7..8+F_6..7+…`: 19 operations (estimate).
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
-    let a7_7 = load(&a[185]);
-    let a7_8 = load(&a[186]);
-    let a7_10 = load(&a[188]);
-    let wd7_3 = load(&a[863]);
-    let wd7_4 = load(&a[864]);
-    let f7_1_t20 = load(&a[891]);
-    let f7_7_t2 = load(&a[927]);
-    let n3255 = load(&a[930]);
-    let f7_7_t4 = load(&a[931]);
-    let f7_7_t8 = load(&a[935]);
-    let f7_8_t1 = load(&a[944]);
-    let f7_8_t2 = load(&a[946]);
-    let n3345 = load(&a[954]);
-    let f7_10_2 = load(&a[967]);
-    let n3508 = load(&a[977]);
-    let n3525 = load(&a[978]);
-    let n3546 = load(&a[985]);
-    let n3570 = load(&a[993]);
-    let f7_7_2 = wd7_4 + (f7_7_t4 + (f7_7_t2 + (f7_1_t20 + f7_7_t8) - n3255));
-    let f7_8_2 = n3345 - f7_8_t1 - f7_8_t2 - wd7_3;
-    let F7_2 = n3546
-        + (a7_8 * f7_8_2 + (n3508 + a7_7 * f7_7_2) + (n3525 + a7_10 * f7_10_2));
-    let tau7 = F7_2 - n3570;
+    let n3673 = 0.000003673205103346574 * F6_t4;
     let n3675 = 0.9999999999932537 * F7_2;
+    let n3677 = 0.07599999999948728 * F6_t1;
     let n3688 = 0.000003673205103346574 * F7_2;
-    store(&a[939], f7_7_2);
-    store(&a[956], f7_8_2);
-    store(&a[1019], n3675);
-    store(&a[1024], n3688);
+    let n3697 = X7_00 * F7_3;
+    let n3701 = -0.000003673205103346574 * F6_t1;
+    let n3707 = -0.9999999999932537 * F6_t1;
+    store(&a[880], f7_1_2);
+    store(&a[883], f7_2_2);
+    store(&a[884], f7_2_1);
+    store(&a[887], f7_3_2);
+    store(&a[928], f7_8_t6);
+    store(&a[966], F7_1);
+    store(&a[967], F7_3);
+    store(&a[992], F6_t1);
+    store(&a[996], F6_t4);
+    store(&a[997], n3673);
+    store(&a[998], n3675);
+    store(&a[999], n3677);
+    store(&a[1003], n3688);
+    store(&a[1006], n3697);
+    store(&a[1008], n3701);
+    store(&a[1011], n3707);
     store(&a[195], tau7);
 }
-/// Task 56 `adot_7^1..10`: 86 operations (estimate).
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 58 `f_7^4,7,9..10+adot_7^4+F_6..7`: 49 operations (estimate).
+pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    let p7_4 = load(&a[112]);
+    let a7_4 = load(&a[182]);
+    let a7_5 = load(&a[183]);
+    let a7_7 = load(&a[185]);
+    let a7_9 = load(&a[187]);
+    let a7_10 = load(&a[188]);
+    let sin_q7 = load(&a[795]);
+    let X7_00 = load(&a[796]);
+    let X7_42 = load(&a[798]);
+    let wd7_5 = load(&a[848]);
+    let wd7_1 = load(&a[850]);
+    let wd7_4 = load(&a[851]);
+    let e7_0 = load(&a[852]);
+    let f7_1_t14 = load(&a[869]);
+    let f7_1_t23 = load(&a[878]);
+    let n3180 = load(&a[892]);
+    let n3182 = load(&a[893]);
+    let f7_5_0 = load(&a[897]);
+    let f7_7_t2 = load(&a[906]);
+    let f7_7_t4 = load(&a[909]);
+    let n3287 = load(&a[913]);
+    let f7_7_4 = load(&a[916]);
+    let f7_9_5 = load(&a[929]);
+    let n3402 = load(&a[931]);
+    let f7_9_4 = load(&a[936]);
+    let n3474 = load(&a[942]);
+    let f7_10_4 = load(&a[944]);
+    let n3503 = load(&a[948]);
+    let n3518 = load(&a[953]);
+    let n3531 = load(&a[957]);
+    let n3537 = load(&a[960]);
+    let n3538 = load(&a[961]);
+    let n3558 = load(&a[963]);
+    let f7_4_0 = wd7_1 + (f7_1_t14 - f7_1_t23);
+    let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + n3180 + n3182));
+    let f7_7_5 = f7_1_t23 - f7_1_t14 + n3287;
+    let f7_9_t2 = wd7_4 + (f7_7_t4 + (f7_7_t2 + n3402));
+    let f7_10_5 = wd7_5 + n3474;
+    let F7_0 = n3503 + a7_4 * f7_4_0 + a7_5 * f7_5_0 + n3518 + n3531 - a7_9 * f7_9_t2
+        + n3558;
+    let F7_4 = a7_7 * f7_7_4 + n3537 + a7_9 * f7_9_4 + a7_10 * f7_10_4;
+    let F7_5 = a7_7 * f7_7_5 + n3538 + a7_9 * f7_9_5 + a7_10 * f7_10_5;
+    let n3654 = X7_00 * F7_0;
+    let F6_t2 = X7_00 * F7_4;
+    let n3664 = 0.09699999999934561 * F6_t2;
+    let n3667 = 0.0000003563008950246177 * F7_5;
+    let F6_t3 = sin_q7 * F7_0;
+    let n3670 = -0.000003673205103346574 * F6_t3;
+    let n3679 = 0.07599999999948728 * F6_t2;
+    let n3681 = 0.0000002791635878543396 * F7_5;
+    let n3683 = -0.9999999999932537 * F6_t3;
+    let n3693 = X7_42 * F7_4;
+    let n3695 = 0.07599999999948728 * F7_5;
+    let n3698 = sin_q7 * F7_4;
+    let n3703 = 0.000003673205103346574 * F6_t2;
+    let n3705 = 0.9999999999932537 * F7_5;
+    let n3709 = 0.9999999999932537 * F6_t2;
+    store(&a[917], f7_7_5);
+    store(&a[933], f7_9_t2);
+    store(&a[945], f7_10_5);
+    store(&a[968], F7_5);
+    store(&a[991], n3654);
+    store(&a[993], n3664);
+    store(&a[994], n3667);
+    store(&a[995], n3670);
+    store(&a[1000], n3679);
+    store(&a[1001], n3681);
+    store(&a[1002], n3683);
+    store(&a[1004], n3693);
+    store(&a[1005], n3695);
+    store(&a[1007], n3698);
+    store(&a[1009], n3703);
+    store(&a[1010], n3705);
+    store(&a[1012], n3709);
+    store(&a[259], adot7_4);
+}
+/// Task 59 `adot_7^1..3,5..10+…`: 86 operations (estimate).
+pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     let p7_1 = load(&a[109]);
     let p7_2 = load(&a[110]);
     let p7_3 = load(&a[111]);
-    let p7_4 = load(&a[112]);
     let p7_5 = load(&a[113]);
     let p7_6 = load(&a[114]);
     let p7_7 = load(&a[115]);
     let p7_8 = load(&a[116]);
     let p7_9 = load(&a[117]);
     let p7_10 = load(&a[118]);
-    let e7_0 = load(&a[865]);
-    let e7_1 = load(&a[866]);
-    let e7_2 = load(&a[867]);
-    let e7_3 = load(&a[868]);
-    let e7_4 = load(&a[869]);
-    let e7_5 = load(&a[870]);
-    let f7_1_2 = load(&a[896]);
-    let f7_1_0 = load(&a[897]);
-    let n3138 = load(&a[898]);
-    let f7_2_0 = load(&a[899]);
-    let f7_2_2 = load(&a[900]);
-    let f7_2_1 = load(&a[901]);
-    let f7_3_0 = load(&a[902]);
-    let f7_3_1 = load(&a[903]);
-    let n3162 = load(&a[904]);
-    let f7_4_0 = load(&a[909]);
-    let f7_4_1 = load(&a[910]);
-    let n3182 = load(&a[911]);
-    let f7_5_1 = load(&a[914]);
-    let f7_5_0 = load(&a[916]);
-    let f7_5_2 = load(&a[917]);
-    let f7_6_0 = load(&a[919]);
-    let f7_6_1 = load(&a[924]);
-    let f7_6_2 = load(&a[925]);
-    let f7_7_1 = load(&a[938]);
-    let f7_7_2 = load(&a[939]);
-    let f7_7_4 = load(&a[940]);
-    let f7_7_5 = load(&a[941]);
-    let n3295 = load(&a[942]);
-    let f7_9_2 = load(&a[947]);
-    let f7_8_4 = load(&a[949]);
-    let f7_8_0 = load(&a[955]);
-    let f7_8_2 = load(&a[956]);
-    let n3361 = load(&a[957]);
-    let f7_9_5 = load(&a[958]);
-    let f7_9_t2 = load(&a[961]);
-    let f7_9_1 = load(&a[962]);
-    let f7_9_4 = load(&a[963]);
-    let n3425 = load(&a[964]);
-    let f7_10_0 = load(&a[965]);
-    let f7_10_1 = load(&a[966]);
-    let f7_10_2 = load(&a[967]);
-    let f7_10_3 = load(&a[970]);
-    let f7_10_4 = load(&a[971]);
-    let f7_10_5 = load(&a[972]);
-    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + n3138 + e7_2 * f7_1_2));
+    let v7_4 = load(&a[815]);
+    let v7_5 = load(&a[817]);
+    let w7_4 = load(&a[830]);
+    let w7_5 = load(&a[834]);
+    let e7_0 = load(&a[852]);
+    let e7_1 = load(&a[853]);
+    let e7_2 = load(&a[854]);
+    let e7_3 = load(&a[855]);
+    let f7_1_1 = load(&a[879]);
+    let f7_1_2 = load(&a[880]);
+    let f7_1_0 = load(&a[881]);
+    let f7_2_0 = load(&a[882]);
+    let f7_2_2 = load(&a[883]);
+    let f7_2_1 = load(&a[884]);
+    let f7_3_0 = load(&a[885]);
+    let f7_3_1 = load(&a[886]);
+    let f7_3_2 = load(&a[887]);
+    let f7_4_1 = load(&a[891]);
+    let f7_5_1 = load(&a[894]);
+    let f7_5_0 = load(&a[897]);
+    let f7_5_2 = load(&a[898]);
+    let f7_6_0 = load(&a[900]);
+    let f7_6_1 = load(&a[903]);
+    let f7_6_2 = load(&a[904]);
+    let f7_7_1 = load(&a[914]);
+    let f7_7_2 = load(&a[915]);
+    let f7_7_4 = load(&a[916]);
+    let f7_7_5 = load(&a[917]);
+    let n3295 = load(&a[918]);
+    let f7_9_2 = load(&a[923]);
+    let f7_8_4 = load(&a[924]);
+    let f7_8_0 = load(&a[926]);
+    let f7_8_2 = load(&a[927]);
+    let f7_8_t6 = load(&a[928]);
+    let f7_9_5 = load(&a[929]);
+    let f7_9_t2 = load(&a[933]);
+    let f7_9_1 = load(&a[934]);
+    let f7_9_3 = load(&a[935]);
+    let f7_9_4 = load(&a[936]);
+    let f7_10_0 = load(&a[937]);
+    let f7_10_1 = load(&a[938]);
+    let f7_10_2 = load(&a[939]);
+    let f7_10_3 = load(&a[943]);
+    let f7_10_4 = load(&a[944]);
+    let f7_10_5 = load(&a[945]);
+    let e7_4 = v7_4 - w7_4;
+    let e7_5 = v7_5 - w7_5;
+    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + e7_1 * f7_1_1 + e7_2 * f7_1_2));
     let adot7_2 = -(p7_2 * (e7_0 * f7_2_0 + e7_1 * f7_2_1 + e7_2 * f7_2_2));
-    let adot7_3 = -(p7_3 * (e7_0 * f7_3_0 + e7_1 * f7_3_1 + n3162));
-    let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + n3182));
+    let adot7_3 = -(p7_3 * (e7_0 * f7_3_0 + e7_1 * f7_3_1 + e7_2 * f7_3_2));
     let adot7_5 = -(p7_5 * (e7_0 * f7_5_0 + e7_1 * f7_5_1 + e7_2 * f7_5_2));
     let adot7_6 = -(p7_6 * (e7_0 * f7_6_0 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
     let adot7_7 = -(p7_7
         * (e7_1 * f7_7_1 + e7_2 * f7_7_2 + n3295 + e7_4 * f7_7_4 + e7_5 * f7_7_5));
     let adot7_8 = -(p7_8
-        * (e7_0 * f7_8_0 - e7_1 * f7_9_2 + e7_2 * f7_8_2 - n3361 + e7_4 * f7_8_4
+        * (e7_0 * f7_8_0 - e7_1 * f7_9_2 + e7_2 * f7_8_2 - e7_3 * f7_8_t6 + e7_4 * f7_8_4
             + e7_5 * f7_4_1));
     let adot7_9 = -(p7_9
-        * (e7_1 * f7_9_1 - e7_0 * f7_9_t2 + e7_2 * f7_9_2 + n3425 + e7_4 * f7_9_4
+        * (e7_1 * f7_9_1 - e7_0 * f7_9_t2 + e7_2 * f7_9_2 + e7_3 * f7_9_3 + e7_4 * f7_9_4
             + e7_5 * f7_9_5));
     let adot7_10 = -(p7_10
         * (e7_0 * f7_10_0 + e7_1 * f7_10_1 + e7_2 * f7_10_2 + e7_3 * f7_10_3
@@ -3616,7 +3565,6 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[256], adot7_1);
     store(&a[257], adot7_2);
     store(&a[258], adot7_3);
-    store(&a[259], adot7_4);
     store(&a[260], adot7_5);
     store(&a[261], adot7_6);
     store(&a[262], adot7_7);
@@ -3624,316 +3572,273 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[264], adot7_9);
     store(&a[265], adot7_10);
 }
-/// Task 57 `F_4..6`: 36 operations (estimate).
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q5 = load(&a[531]);
-    let X5_00 = load(&a[532]);
-    let sin_q6 = load(&a[671]);
-    let X6_00 = load(&a[672]);
-    let F7_5 = load(&a[990]);
-    let n3636 = load(&a[1007]);
-    let n3642 = load(&a[1009]);
-    let n3649 = load(&a[1010]);
-    let n3650 = load(&a[1011]);
-    let n3700 = load(&a[1028]);
-    let n3704 = load(&a[1029]);
-    let n3710 = load(&a[1030]);
-    let n3781 = load(&a[1041]);
-    let n3783 = load(&a[1042]);
-    let n3785 = load(&a[1044]);
-    let n3787 = load(&a[1045]);
-    let F6_3 = n3636 + n3642 + n3700;
-    let F6_4 = n3649 + (n3704 + 0.9999999999932537 * F7_5);
-    let F6_5 = n3650 + (n3710 - 0.000003673205103346574 * F7_5);
-    let F5_t3 = sin_q6 * F6_3;
-    let F5_t4 = X6_00 * F6_4;
-    let n3828 = -0.000003673205103346574 * F5_t3 - 0.000003673205103346574 * F5_t4
-        - 0.9999999999932537 * F6_5;
-    let F5_3 = n3781 + n3785 + (X6_00 * F6_3 - sin_q6 * F6_4);
-    let F5_5 = n3783 + n3787
-        + (0.9999999999932537 * F5_t3 + 0.9999999999932537 * F5_t4
-            - 0.000003673205103346574 * F6_5);
-    let F4_t1 = sin_q5 * F5_3;
-    let n3932 = 0.0000012580727478962017 * F5_5;
-    let n3949 = 0.00000028467339550935945 * F5_5;
-    let n3963 = 0.07749999999947717 * F5_5;
-    let n3965 = X5_00 * F5_3;
-    let n3969 = -0.000003673205103346574 * F4_t1;
-    let n3974 = 0.9999999999932537 * F5_5;
-    let n3976 = 0.9999999999932537 * F4_t1;
-    let n3980 = 0.000003673205103346574 * F5_5;
-    store(&a[1053], n3828);
-    store(&a[1054], F5_3);
-    store(&a[1076], F4_t1);
-    store(&a[1079], n3932);
-    store(&a[1083], n3949);
-    store(&a[1087], n3963);
-    store(&a[1088], n3965);
-    store(&a[1089], n3969);
-    store(&a[1090], n3974);
-    store(&a[1091], n3976);
-    store(&a[1092], n3980);
-}
-/// Task 58 `F_5..6.1`: 10 operations (estimate).
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q6 = load(&a[671]);
-    let F7_5 = load(&a[990]);
-    let n3652 = load(&a[1013]);
-    let F6_t3 = load(&a[1017]);
-    let F6_t4 = load(&a[1018]);
-    let n3675 = load(&a[1019]);
-    let n3677 = load(&a[1020]);
-    let n3679 = load(&a[1021]);
-    let F6_1 = n3652
-        + (-0.000003673205103346574 * F6_t3 - 0.000003673205103346574 * F6_t4 + n3675
-            + n3677 + n3679 + 0.0000002791635878543396 * F7_5);
-    let n3798 = sin_q6 * F6_1;
-    store(&a[1031], F6_1);
-    store(&a[1050], n3798);
-}
-/// Task 59 `F_5..6.2`: 7 operations (estimate).
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
-    let n3653 = load(&a[1014]);
-    let n3683 = load(&a[1022]);
-    let n3685 = load(&a[1023]);
-    let n3688 = load(&a[1024]);
-    let n3690 = load(&a[1025]);
-    let n3693 = load(&a[1026]);
-    let n3695 = load(&a[1027]);
-    let F6_2 = n3653 + (n3683 - n3685 - n3688 - n3690 + n3693 + n3695);
-    let n3808 = 0.9999999999932537 * F6_2;
-    store(&a[1032], F6_2);
-    store(&a[1052], n3808);
-}
-/// Task 60 `F_4..6+tau_5..6+…`: 28 operations (estimate).
+/// Task 60 `F_4..6+…`: 63 operations (estimate).
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = load(&a[11]);
-    let qd6 = load(&a[12]);
     let kd5 = load(&a[46]);
     let kd6 = load(&a[47]);
-    let qdr5 = load(&a[270]);
-    let qdr6 = load(&a[271]);
-    let sin_q6 = load(&a[671]);
-    let X6_00 = load(&a[672]);
-    let sin_q7 = load(&a[798]);
-    let X7_00 = load(&a[799]);
-    let F7_5 = load(&a[990]);
-    let F7_0 = load(&a[991]);
-    let F7_1 = load(&a[992]);
-    let n3651 = load(&a[1012]);
-    let n3660 = load(&a[1015]);
-    let n3664 = load(&a[1016]);
-    let F6_1 = load(&a[1031]);
-    let F6_2 = load(&a[1032]);
-    let n3796 = load(&a[1048]);
-    let s5 = qd5 - qdr5;
-    let s6 = qd6 - qdr6;
-    let F6_0 = n3651
-        + (X7_00 * F7_0 - sin_q7 * F7_1 - n3660 - n3664
-            - 0.0000003563008950246177 * F7_5);
+    let a6_9 = load(&a[177]);
+    let s5 = load(&a[271]);
+    let s6 = load(&a[273]);
+    let sin_q5 = load(&a[528]);
+    let X5_00 = load(&a[529]);
+    let sin_q6 = load(&a[666]);
+    let X6_00 = load(&a[667]);
+    let f6_9_1 = load(&a[784]);
+    let sin_q7 = load(&a[795]);
+    let X7_t1 = load(&a[797]);
+    let F7_1 = load(&a[966]);
+    let F7_3 = load(&a[967]);
+    let n3605 = load(&a[976]);
+    let n3608 = load(&a[977]);
+    let n3617 = load(&a[980]);
+    let n3642 = load(&a[984]);
+    let n3648 = load(&a[986]);
+    let n3650 = load(&a[987]);
+    let n3654 = load(&a[991]);
+    let F6_t1 = load(&a[992]);
+    let n3664 = load(&a[993]);
+    let n3667 = load(&a[994]);
+    let n3670 = load(&a[995]);
+    let F6_t4 = load(&a[996]);
+    let n3673 = load(&a[997]);
+    let n3675 = load(&a[998]);
+    let n3677 = load(&a[999]);
+    let n3679 = load(&a[1000]);
+    let n3681 = load(&a[1001]);
+    let n3683 = load(&a[1002]);
+    let n3688 = load(&a[1003]);
+    let n3693 = load(&a[1004]);
+    let n3695 = load(&a[1005]);
+    let n3784 = load(&a[1018]);
+    let n3785 = load(&a[1019]);
+    let n3793 = load(&a[1020]);
+    let F6_0 = n3648
+        + (n3654 - sin_q7 * F7_1 - 0.09699999999934561 * F6_t1 - n3664 - n3667);
+    let F6_1 = n3605 + n3608 + n3617 + a6_9 * f6_9_1 - n3642
+        + (n3670 - n3673 + n3675 + n3677 + n3679 + n3681);
+    let F6_2 = n3650
+        + (n3683 - 0.9999999999932537 * F6_t4 - n3688 - X7_t1 * F7_3 + n3693 + n3695);
     let tau6 = F6_2 - kd6 * s6;
-    let n3797 = X6_00 * F6_0;
     let F5_t1 = sin_q6 * F6_0;
     let F5_t2 = X6_00 * F6_1;
-    let n3806 = -0.000003673205103346574 * F5_t1 - 0.000003673205103346574 * F5_t2;
-    let F5_2 = n3796
+    let F5_0 = n3793 + (X6_00 * F6_0 - sin_q6 * F6_1);
+    let F5_1 = n3784
+        + (-0.000003673205103346574 * F5_t1 - 0.000003673205103346574 * F5_t2
+            - 0.9999999999932537 * F6_2);
+    let F5_2 = n3785
         + (0.9999999999932537 * F5_t1 + 0.9999999999932537 * F5_t2
             - 0.000003673205103346574 * F6_2);
     let tau5 = F5_2 - kd5 * s5;
-    let n3941 = 0.9999999999932537 * F5_2;
-    let n3955 = 0.000003673205103346574 * F5_2;
-    store(&a[1049], n3797);
-    store(&a[1051], n3806);
-    store(&a[1080], n3941);
-    store(&a[1084], n3955);
+    let n3923 = X5_00 * F5_0 - sin_q5 * F5_1;
+    let F4_t3 = sin_q5 * F5_0;
+    let F4_t4 = X5_00 * F5_1;
+    let n3942 = -0.000003673205103346574 * F4_t3 - 0.000003673205103346574 * F4_t4
+        - 0.9999999999932537 * F5_2;
+    let n3956 = 0.9999999999932537 * F4_t3 + 0.9999999999932537 * F4_t4
+        - 0.000003673205103346574 * F5_2;
+    store(&a[1040], n3923);
+    store(&a[1044], n3942);
+    store(&a[1048], n3956);
     store(&a[193], tau5);
     store(&a[194], tau6);
 }
-/// Task 61 `F_4..5`: 33 operations (estimate).
+/// Task 61 `F_3..6`: 56 operations (estimate).
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
-    let a5_6 = load(&a[164]);
-    let a5_8 = load(&a[166]);
-    let sin_q5 = load(&a[531]);
-    let X5_00 = load(&a[532]);
-    let X5_32 = load(&a[534]);
-    let f5_6_0 = load(&a[648]);
-    let f5_6_1 = load(&a[649]);
-    let f5_8_0 = load(&a[661]);
-    let n3742 = load(&a[1035]);
-    let n3743 = load(&a[1036]);
-    let n3754 = load(&a[1037]);
-    let n3773 = load(&a[1039]);
-    let n3774 = load(&a[1040]);
-    let n3784 = load(&a[1043]);
-    let n3797 = load(&a[1049]);
-    let n3798 = load(&a[1050]);
-    let n3806 = load(&a[1051]);
-    let n3808 = load(&a[1052]);
-    let F5_3 = load(&a[1054]);
-    let F4_t1 = load(&a[1076]);
-    let n3941 = load(&a[1080]);
-    let n3955 = load(&a[1084]);
-    let F5_0 = n3773 + (a5_8 * f5_8_0 + (a5_6 * f5_6_0 + n3742) + n3784)
-        + (n3797 - n3798);
-    let F5_1 = n3774 + (n3754 + (a5_6 * f5_6_1 + n3743)) + (n3806 - n3808);
-    let n3927 = X5_00 * F5_0 - sin_q5 * F5_1 - 0.34249999999768943 * F4_t1;
-    let F4_t3 = sin_q5 * F5_0;
-    let F4_t4 = X5_00 * F5_1;
-    let n3945 = -0.000003673205103346574 * F4_t3 - 0.000003673205103346574 * F4_t4
-        - n3941 - 0.07749999999947717 * F4_t1;
-    let n3958 = 0.9999999999932537 * F4_t3 + 0.9999999999932537 * F4_t4 - n3955
-        + X5_32 * F5_3;
-    store(&a[1077], n3927);
-    store(&a[1081], n3945);
-    store(&a[1085], n3958);
-}
-/// Task 62 `F_2..5`: 44 operations (estimate).
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q3 = load(&a[305]);
-    let X3_00 = load(&a[306]);
-    let sin_q4 = load(&a[396]);
-    let X4_00 = load(&a[397]);
-    let sin_q5 = load(&a[531]);
-    let X5_00 = load(&a[532]);
-    let X5_t1 = load(&a[533]);
-    let n3792 = load(&a[1047]);
-    let n3828 = load(&a[1053]);
-    let n3903 = load(&a[1068]);
-    let n3905 = load(&a[1069]);
-    let n3908 = load(&a[1071]);
-    let n3910 = load(&a[1072]);
-    let n3915 = load(&a[1074]);
-    let n3965 = load(&a[1088]);
-    let n3969 = load(&a[1089]);
-    let n3974 = load(&a[1090]);
-    let n3976 = load(&a[1091]);
-    let n3980 = load(&a[1092]);
-    let n4056 = load(&a[1100]);
-    let F5_4 = n3792 + n3828;
+    let sin_q5 = load(&a[528]);
+    let X5_00 = load(&a[529]);
+    let X5_t1 = load(&a[530]);
+    let X5_32 = load(&a[531]);
+    let sin_q6 = load(&a[666]);
+    let X6_00 = load(&a[667]);
+    let F7_5 = load(&a[968]);
+    let n3651 = load(&a[988]);
+    let n3652 = load(&a[989]);
+    let n3653 = load(&a[990]);
+    let n3697 = load(&a[1006]);
+    let n3698 = load(&a[1007]);
+    let n3701 = load(&a[1008]);
+    let n3703 = load(&a[1009]);
+    let n3705 = load(&a[1010]);
+    let n3707 = load(&a[1011]);
+    let n3709 = load(&a[1012]);
+    let n3794 = load(&a[1021]);
+    let n3795 = load(&a[1022]);
+    let n3796 = load(&a[1023]);
+    let n3919 = load(&a[1039]);
+    let F6_3 = n3651 + (n3697 - n3698);
+    let F6_4 = n3652 + (n3701 - n3703 + n3705);
+    let F6_5 = n3653 + (n3707 - n3709 - 0.000003673205103346574 * F7_5);
+    let F5_t3 = sin_q6 * F6_3;
+    let F5_t4 = X6_00 * F6_4;
+    let F5_3 = n3794 + (X6_00 * F6_3 - sin_q6 * F6_4);
+    let F5_4 = n3795
+        + (-0.000003673205103346574 * F5_t3 - 0.000003673205103346574 * F5_t4
+            - 0.9999999999932537 * F6_5);
+    let F5_5 = n3796
+        + (0.9999999999932537 * F5_t3 + 0.9999999999932537 * F5_t4
+            - 0.000003673205103346574 * F6_5);
+    let F4_t1 = sin_q5 * F5_3;
+    let n3926 = 0.34249999999768943 * F4_t1;
     let F4_t2 = X5_00 * F5_4;
     let n3930 = 0.34249999999768943 * F4_t2;
+    let n3932 = 0.0000012580727478962017 * F5_5;
+    let n3944 = 0.07749999999947717 * F4_t1;
     let n3947 = 0.07749999999947717 * F4_t2;
+    let n3949 = 0.00000028467339550935945 * F5_5;
+    let n3957 = X5_32 * F5_3;
     let n3959 = X5_t1 * F5_4;
-    let F4_3 = n3903 + n3908 + (n3965 - sin_q5 * F5_4);
-    let F4_4 = n3915 + (n3969 - 0.000003673205103346574 * F4_t2 - n3974);
-    let F4_5 = n3905 + n3910 + (n3976 + 0.9999999999932537 * F4_t2 - n3980);
+    let n3963 = 0.07749999999947717 * F5_5;
+    let n3968 = X5_00 * F5_3 - sin_q5 * F5_4;
+    let n3975 = -0.000003673205103346574 * F4_t1 - 0.000003673205103346574 * F4_t2
+        - 0.9999999999932537 * F5_5;
+    let F4_5 = n3919
+        + (0.9999999999932537 * F4_t1 + 0.9999999999932537 * F4_t2
+            - 0.000003673205103346574 * F5_5);
+    let n4082 = 0.00000019284326792569511 * F4_5;
+    let n4097 = 0.052499999999645816 * F4_5;
+    let n4108 = 0.9999999999932537 * F4_5;
+    let n4114 = 0.000003673205103346574 * F4_5;
+    store(&a[1041], n3926);
+    store(&a[1042], n3930);
+    store(&a[1043], n3932);
+    store(&a[1045], n3944);
+    store(&a[1046], n3947);
+    store(&a[1047], n3949);
+    store(&a[1049], n3957);
+    store(&a[1050], n3959);
+    store(&a[1051], n3963);
+    store(&a[1052], n3968);
+    store(&a[1053], n3975);
+    store(&a[1068], n4082);
+    store(&a[1072], n4097);
+    store(&a[1073], n4108);
+    store(&a[1074], n4114);
+}
+/// Task 62 `F_2..4.1`: 24 operations (estimate).
+pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+    let sin_q3 = load(&a[308]);
+    let X3_00 = load(&a[309]);
+    let sin_q4 = load(&a[398]);
+    let X4_00 = load(&a[399]);
+    let n3904 = load(&a[1033]);
+    let n3915 = load(&a[1035]);
+    let n3923 = load(&a[1040]);
+    let n3926 = load(&a[1041]);
+    let n3930 = load(&a[1042]);
+    let n3932 = load(&a[1043]);
+    let n3942 = load(&a[1044]);
+    let n3944 = load(&a[1045]);
+    let n3947 = load(&a[1046]);
+    let n3949 = load(&a[1047]);
+    let n4048 = load(&a[1059]);
+    let F4_0 = n3904 + (n3923 - n3926 - n3930 + n3932);
+    let F4_1 = n3915 + (n3942 - n3944 - n3947 + n3949);
+    let F3_t1 = sin_q4 * F4_0;
+    let F3_t2 = X4_00 * F4_1;
+    let n4070 = -0.000003673205103346574 * F3_t1 - 0.000003673205103346574 * F3_t2;
+    let n4086 = 0.9999999999932537 * F3_t1 + 0.9999999999932537 * F3_t2;
+    let F3_0 = n4048 + (X4_00 * F4_0 - sin_q4 * F4_1);
+    let n4202 = X3_00 * F3_0;
+    let F2_t1 = sin_q3 * F3_0;
+    let n4217 = -0.000003673205103346574 * F2_t1;
+    let n4225 = 0.9999999999932537 * F2_t1;
+    store(&a[1065], n4070);
+    store(&a[1069], n4086);
+    store(&a[1082], n4202);
+    store(&a[1086], n4217);
+    store(&a[1087], n4225);
+}
+/// Task 63 `F_2..4.2`: 31 operations (estimate).
+pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+    let sin_q3 = load(&a[308]);
+    let X3_00 = load(&a[309]);
+    let sin_q4 = load(&a[398]);
+    let X4_00 = load(&a[399]);
+    let n3917 = load(&a[1037]);
+    let n3918 = load(&a[1038]);
+    let n3968 = load(&a[1052]);
+    let n3975 = load(&a[1053]);
+    let n4058 = load(&a[1062]);
+    let n4059 = load(&a[1063]);
+    let n4060 = load(&a[1064]);
+    let n4108 = load(&a[1073]);
+    let n4114 = load(&a[1074]);
+    let F4_3 = n3917 + n3968;
+    let F4_4 = n3918 + n3975;
     let F3_t3 = sin_q4 * F4_3;
     let n4076 = 0.052499999999645816 * F3_t3;
     let F3_t4 = X4_00 * F4_4;
     let n4080 = 0.052499999999645816 * F3_t4;
-    let n4082 = 0.00000019284326792569511 * F4_5;
     let n4091 = 0.00000019284326792569511 * F3_t3;
     let n4094 = 0.00000019284326792569511 * F3_t4;
-    let n4097 = 0.052499999999645816 * F4_5;
-    let n4102 = X4_00 * F4_3 - sin_q4 * F4_4;
-    let n4115 = 0.9999999999932537 * F3_t3 + 0.9999999999932537 * F3_t4
-        - 0.000003673205103346574 * F4_5;
-    let F3_4 = n4056
-        + (-0.000003673205103346574 * F3_t3 - 0.000003673205103346574 * F3_t4
-            - 0.9999999999932537 * F4_5);
+    let F3_3 = n4058 + (X4_00 * F4_3 - sin_q4 * F4_4);
+    let F3_4 = n4059
+        + (-0.000003673205103346574 * F3_t3 - 0.000003673205103346574 * F3_t4 - n4108);
+    let F3_5 = n4060 + (0.9999999999932537 * F3_t3 + 0.9999999999932537 * F3_t4 - n4114);
+    let n4208 = 0.29299999999802334 * (sin_q3 * F3_3);
     let n4212 = 0.29299999999802334 * (X3_00 * F3_4);
+    let n4214 = 0.000001076249095280546 * F3_5;
+    let n4232 = 0.293 * (X3_00 * F3_3);
     let n4236 = 0.293 * (sin_q3 * F3_4);
-    store(&a[1078], n3930);
-    store(&a[1082], n3947);
-    store(&a[1086], n3959);
-    store(&a[1105], n4076);
-    store(&a[1106], n4080);
-    store(&a[1107], n4082);
-    store(&a[1108], n4091);
-    store(&a[1109], n4094);
-    store(&a[1110], n4097);
-    store(&a[1111], n4102);
-    store(&a[1112], n4115);
-    store(&a[1122], n4212);
-    store(&a[1125], n4236);
+    store(&a[1066], n4076);
+    store(&a[1067], n4080);
+    store(&a[1070], n4091);
+    store(&a[1071], n4094);
+    store(&a[1083], n4208);
+    store(&a[1084], n4212);
+    store(&a[1085], n4214);
+    store(&a[1088], n4232);
+    store(&a[1089], n4236);
 }
-/// Task 63 `F_2..4+…`: 66 operations (estimate).
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q3 = load(&a[305]);
-    let X3_00 = load(&a[306]);
-    let sin_q4 = load(&a[396]);
-    let X4_00 = load(&a[397]);
-    let n3861 = load(&a[1056]);
-    let n3864 = load(&a[1057]);
-    let n3895 = load(&a[1064]);
-    let n3896 = load(&a[1065]);
-    let n3906 = load(&a[1070]);
-    let n3911 = load(&a[1073]);
-    let n3919 = load(&a[1075]);
-    let n3927 = load(&a[1077]);
-    let n3930 = load(&a[1078]);
-    let n3932 = load(&a[1079]);
-    let n3945 = load(&a[1081]);
-    let n3947 = load(&a[1082]);
-    let n3949 = load(&a[1083]);
-    let n3958 = load(&a[1085]);
-    let n3959 = load(&a[1086]);
-    let n3963 = load(&a[1087]);
-    let n3988 = load(&a[1093]);
-    let n4055 = load(&a[1099]);
-    let n4057 = load(&a[1101]);
-    let n4058 = load(&a[1102]);
-    let n4059 = load(&a[1103]);
-    let n4060 = load(&a[1104]);
-    let n4076 = load(&a[1105]);
-    let n4080 = load(&a[1106]);
-    let n4082 = load(&a[1107]);
-    let n4091 = load(&a[1108]);
-    let n4094 = load(&a[1109]);
-    let n4097 = load(&a[1110]);
-    let n4102 = load(&a[1111]);
-    let n4115 = load(&a[1112]);
-    let n4122 = load(&a[1113]);
-    let n4212 = load(&a[1122]);
-    let n4236 = load(&a[1125]);
-    let F4_0 = n3895 + n3911 + (n3927 - n3930 + n3932);
-    let F4_1 = n3896 + (n3861 + n3864 + n3906) + (n3945 - n3947 + n3949);
-    let F4_2 = n3919 + (n3958 - n3959 - n3963);
-    let tau4 = F4_2 - n3988;
-    let F3_t1 = sin_q4 * F4_0;
-    let F3_t2 = X4_00 * F4_1;
-    let F3_0 = n4058 + (X4_00 * F4_0 - sin_q4 * F4_1);
-    let F3_1 = n4059
-        + (-0.000003673205103346574 * F3_t1 - 0.000003673205103346574 * F3_t2
-            - 0.9999999999932537 * F4_2 - n4076 - n4080 + n4082);
-    let F3_2 = n4060
-        + (0.9999999999932537 * F3_t1 + 0.9999999999932537 * F3_t2
-            - 0.000003673205103346574 * F4_2 - n4091 - n4094 - n4097);
-    let F3_3 = n4055 + n4102;
-    let F3_5 = n4057 + n4115;
-    let tau3 = F3_2 - n4122;
-    let n4215 = X3_00 * F3_0 - sin_q3 * F3_1 - 0.29299999999802334 * (sin_q3 * F3_3)
-        - n4212 + 0.000001076249095280546 * F3_5;
-    let F2_t1 = sin_q3 * F3_0;
-    let F2_t2 = X3_00 * F3_1;
-    let n4224 = -0.000003673205103346574 * F2_t1 - 0.000003673205103346574 * F2_t2
-        - 0.9999999999932537 * F3_2;
-    let n4237 = 0.9999999999932537 * F2_t1 + 0.9999999999932537 * F2_t2
-        - 0.000003673205103346574 * F3_2 + 0.293 * (X3_00 * F3_3) - n4236;
-    store(&a[1123], n4215);
-    store(&a[1124], n4224);
-    store(&a[1126], n4237);
-    store(&a[191], tau3);
-    store(&a[192], tau4);
-}
-/// Task 64 `F_1..2+tau_1..2+…`: 14 operations (estimate).
+/// Task 64 `F_1..4+…`: 47 operations (estimate).
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q2 = load(&a[273]);
-    let X2_00 = load(&a[274]);
-    let n421 = load(&a[302]);
-    let n4199 = load(&a[1119]);
-    let n4200 = load(&a[1120]);
-    let n4201 = load(&a[1121]);
-    let n4215 = load(&a[1123]);
-    let n4224 = load(&a[1124]);
-    let n4237 = load(&a[1126]);
-    let n4259 = load(&a[1127]);
-    let n4261 = load(&a[1128]);
-    let n4325 = load(&a[1129]);
-    let adot2_5 = -n421;
-    let F2_0 = n4199 + n4215;
-    let F2_1 = n4200 + n4224;
-    let F2_2 = n4201 + n4237;
+    let sin_q2 = load(&a[275]);
+    let X2_00 = load(&a[276]);
+    let sin_q3 = load(&a[308]);
+    let X3_00 = load(&a[309]);
+    let n3916 = load(&a[1036]);
+    let n3956 = load(&a[1048]);
+    let n3957 = load(&a[1049]);
+    let n3959 = load(&a[1050]);
+    let n3963 = load(&a[1051]);
+    let n3988 = load(&a[1054]);
+    let n4049 = load(&a[1060]);
+    let n4057 = load(&a[1061]);
+    let n4070 = load(&a[1065]);
+    let n4076 = load(&a[1066]);
+    let n4080 = load(&a[1067]);
+    let n4082 = load(&a[1068]);
+    let n4086 = load(&a[1069]);
+    let n4091 = load(&a[1070]);
+    let n4094 = load(&a[1071]);
+    let n4097 = load(&a[1072]);
+    let n4122 = load(&a[1075]);
+    let n4174 = load(&a[1079]);
+    let n4185 = load(&a[1080]);
+    let n4187 = load(&a[1081]);
+    let n4202 = load(&a[1082]);
+    let n4208 = load(&a[1083]);
+    let n4212 = load(&a[1084]);
+    let n4214 = load(&a[1085]);
+    let n4217 = load(&a[1086]);
+    let n4225 = load(&a[1087]);
+    let n4232 = load(&a[1088]);
+    let n4236 = load(&a[1089]);
+    let n4259 = load(&a[1090]);
+    let n4261 = load(&a[1091]);
+    let n4325 = load(&a[1092]);
+    let F4_2 = n3916 + (n3956 + n3957 - n3959 - n3963);
+    let tau4 = F4_2 - n3988;
+    let F3_1 = n4049 + (n4070 - 0.9999999999932537 * F4_2 - n4076 - n4080 + n4082);
+    let F3_2 = n4057 + (n4086 - 0.000003673205103346574 * F4_2 - n4091 - n4094 - n4097);
+    let tau3 = F3_2 - n4122;
+    let F2_t2 = X3_00 * F3_1;
+    let F2_0 = n4185 + (n4202 - sin_q3 * F3_1 - n4208 - n4212 + n4214);
+    let F2_1 = n4187
+        + (n4217 - 0.000003673205103346574 * F2_t2 - 0.9999999999932537 * F3_2);
+    let F2_2 = n4174
+        + (n4225 + 0.9999999999932537 * F2_t2 - 0.000003673205103346574 * F3_2 + n4232
+            - n4236);
     let tau2 = F2_2 - n4259;
     let F1_2 = n4261
         + (-0.9999999999932537 * (sin_q2 * F2_0) - 0.9999999999932537 * (X2_00 * F2_1)
@@ -3941,7 +3846,8 @@ pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
     let tau1 = F1_2 - n4325;
     store(&a[189], tau1);
     store(&a[190], tau2);
-    store(&a[210], adot2_5);
+    store(&a[191], tau3);
+    store(&a[192], tau4);
 }
 /// The task graph: tasks in a topological order with cost estimates and the scalars
 /// each edge carries.
@@ -3949,581 +3855,531 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "xarm7",
     preset: "fine",
     grain_tasks: 65,
-    op_critical_path: 87,
+    op_critical_path: 97,
     dof: 7,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "qdr_1..2+s_2+w_2+tau_2",
-            cost: 10,
+            name: "qdr_4+s_4+tau_4",
+            cost: 5,
             preds: &[],
             run: |a| task_0(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_3+wd_3.1",
-            cost: 9,
+            name: "X_2+v_2..3",
+            cost: 19,
             preds: &[],
             run: |a| task_1(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_3+wd_3.2",
-            cost: 9,
+            name: "X_3+…",
+            cost: 17,
             preds: &[],
             run: |a| task_2(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_2+v_2..4+w_2..3+wd_2+…",
+            name: "qdr_1..2+v_2..3+w_2..3+…",
             cost: 25,
-            preds: &[(0, 2), (1, 1), (2, 1)],
+            preds: &[(1, 4), (2, 2)],
             run: |a| task_3(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_2+v_2..3+w_2..3",
-            cost: 25,
-            preds: &[(0, 2), (1, 1), (2, 1)],
+            name: "X_4",
+            cost: 16,
+            preds: &[],
             run: |a| task_4(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_4.1",
-            cost: 8,
-            preds: &[],
+            name: "qddr_1..3+wd_2..4+…",
+            cost: 59,
+            preds: &[(1, 4), (2, 2), (3, 2), (4, 2)],
             run: |a| task_5(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_4.2",
-            cost: 8,
-            preds: &[],
+            name: "v_3..4+w_3..4+….1",
+            cost: 31,
+            preds: &[(2, 1), (3, 7), (4, 2)],
             run: |a| task_6(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qddr_1..3+wd_2..4+…",
-            cost: 75,
-            preds: &[(0, 2), (1, 2), (2, 2), (3, 2), (4, 2), (5, 1), (6, 1)],
+            name: "v_3..4+w_3..4+….2",
+            cost: 31,
+            preds: &[(1, 1), (2, 2), (3, 7), (4, 2)],
             run: |a| task_7(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "qdr_3+v_3..4+w_3..4+…",
-            cost: 28,
-            preds: &[(0, 1), (1, 1), (3, 2), (4, 5), (5, 1), (6, 1)],
+            name: "v_3..4+w_3..4+….3",
+            cost: 31,
+            preds: &[(1, 1), (3, 8), (4, 2)],
             run: |a| task_8(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_2^1..6+adot_2^1..2,5..6+F_2+…",
-            cost: 86,
-            preds: &[(0, 3), (3, 4), (4, 3), (7, 3)],
-            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "adot_2^1,3..5,7..9+F_2+…",
-            cost: 86,
-            preds: &[(3, 2), (4, 1), (7, 1), (9, 22)],
-            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "v_3..4+w_3..4",
-            cost: 28,
-            preds: &[(1, 1), (3, 2), (4, 7), (5, 1), (6, 1)],
-            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "X_5",
             cost: 22,
             preds: &[],
+            run: |a| task_9(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "e_2..3+w_4..5+…",
+            cost: 29,
+            preds: &[(1, 1), (3, 1), (6, 2), (7, 2), (8, 4), (9, 2)],
+            run: |a| task_10(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_2^1..6+adot_2^1..6+…",
+            cost: 86,
+            preds: &[(1, 1), (3, 6), (5, 3), (10, 2)],
+            run: |a| task_11(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "adot_2^1,3,5..9+F_2+…",
+            cost: 86,
+            preds: &[(1, 2), (5, 1), (10, 1), (11, 22)],
             run: |a| task_12(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1,4,4^1+v_4..5+w_4..5+…",
-            cost: 34,
-            preds: &[(5, 1), (6, 1), (8, 5), (11, 4), (12, 2)],
+            name: "f_3^1,4..5,4^1+v_4..5+w_4..5+…",
+            cost: 28,
+            preds: &[(0, 1), (3, 1), (6, 3), (7, 3), (9, 2)],
             run: |a| task_13(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_3..5+w_3..5",
-            cost: 34,
-            preds: &[(3, 5), (4, 3), (5, 1), (6, 1), (8, 3), (11, 5), (12, 4)],
+            name: "f_3^1,4..5+v_4..5+w_4..5",
+            cost: 28,
+            preds: &[(1, 1), (3, 1), (6, 7), (7, 4), (8, 3), (9, 2)],
             run: |a| task_14(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_3..5+w_4..5",
-            cost: 38,
-            preds: &[(3, 2), (8, 2), (11, 3), (12, 4), (13, 3), (14, 8)],
+            name: "v_4..5+…",
+            cost: 28,
+            preds: &[(0, 1), (6, 2), (7, 4), (8, 8), (9, 2)],
             run: |a| task_15(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1,7..8,10+w_4..5",
-            cost: 32,
-            preds: &[(3, 2), (4, 1), (8, 2), (11, 2), (12, 2), (14, 3)],
+            name: "wd_3..4+…",
+            cost: 31,
+            preds: &[(1, 2), (2, 3), (4, 2), (5, 6), (6, 1), (7, 2), (8, 1), (15, 2)],
             run: |a| task_16(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "X_6",
-            cost: 8,
-            preds: &[],
+            name: "wd_3..5",
+            cost: 45,
+            preds: &[
+                (0, 1),
+                (1, 2),
+                (2, 2),
+                (4, 2),
+                (5, 6),
+                (6, 2),
+                (8, 1),
+                (9, 2),
+                (15, 2),
+                (16, 3),
+            ],
             run: |a| task_17(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_4+w_5..6+X_6+…",
-            cost: 36,
-            preds: &[
-                (3, 1),
-                (5, 1),
-                (6, 1),
-                (8, 1),
-                (11, 1),
-                (12, 1),
-                (13, 3),
-                (14, 3),
-                (17, 1),
-            ],
+            name: "f_3^1..2,4,6..8,4^7+wd_4..5+…",
+            cost: 38,
+            preds: &[(5, 2), (6, 2), (7, 2), (8, 2), (9, 2), (13, 1), (14, 1), (16, 3)],
             run: |a| task_18(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1,6^1+v_5..6+w_5+…",
-            cost: 29,
-            preds: &[(13, 6), (14, 4), (17, 1)],
+            name: "f_3^1..2,4..10+adot_3^1..2,4..6,8..10+F_3+…",
+            cost: 86,
+            preds: &[
+                (3, 1),
+                (5, 2),
+                (6, 2),
+                (7, 3),
+                (8, 4),
+                (10, 1),
+                (13, 3),
+                (14, 5),
+                (16, 4),
+                (17, 1),
+                (18, 9),
+            ],
             run: |a| task_19(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_3..5+…",
-            cost: 61,
-            preds: &[(5, 1), (6, 1), (7, 11), (8, 3), (12, 3), (14, 2), (19, 2)],
+            name: "adot_3^5..10+F_3+…",
+            cost: 77,
+            preds: &[
+                (5, 1),
+                (6, 1),
+                (8, 1),
+                (10, 1),
+                (13, 2),
+                (14, 1),
+                (16, 2),
+                (18, 4),
+                (19, 17),
+            ],
             run: |a| task_20(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1..2,4..9+adot_3^2,4,7..8+F_3+…",
-            cost: 86,
-            preds: &[
-                (7, 2),
-                (8, 3),
-                (11, 3),
-                (13, 3),
-                (14, 2),
-                (15, 1),
-                (16, 4),
-                (20, 3),
-            ],
+            name: "adot_3^1..3+F_3+…",
+            cost: 48,
+            preds: &[(5, 1), (18, 5), (19, 12), (20, 2)],
             run: |a| task_21(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_3^1,3,5,8..10+adot_3^1..3,5..9+F_3",
-            cost: 80,
-            preds: &[(7, 2), (13, 1), (16, 2), (20, 2), (21, 25)],
+            name: "X_6",
+            cost: 16,
+            preds: &[],
             run: |a| task_22(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_3^7..10+F_3+…",
-            cost: 62,
-            preds: &[
-                (3, 2),
-                (7, 1),
-                (11, 1),
-                (14, 1),
-                (16, 1),
-                (20, 1),
-                (21, 14),
-                (22, 6),
-            ],
+            name: "qdr_5+v_5+w_5..6+…",
+            cost: 28,
+            preds: &[(13, 7), (14, 2), (15, 2), (22, 2)],
             run: |a| task_23(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "v_4..6+w_5..6+…",
-            cost: 55,
-            preds: &[
-                (5, 1),
-                (8, 1),
-                (12, 2),
-                (13, 6),
-                (14, 5),
-                (15, 7),
-                (16, 3),
-                (17, 1),
-                (18, 3),
-                (19, 2),
-            ],
+            name: "f_4^1,4..5,9+v_5..6+…",
+            cost: 32,
+            preds: &[(13, 3), (14, 3), (15, 4), (22, 2)],
             run: |a| task_24(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^1..2,4..5,7,9..10+…",
+            name: "f_4^1..2,4..9+F_4+…",
             cost: 51,
-            preds: &[(13, 3), (14, 4), (15, 5), (16, 1), (18, 1), (19, 2), (24, 1)],
+            preds: &[(10, 3), (13, 3), (14, 2), (15, 1), (16, 2), (24, 10)],
             run: |a| task_25(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "v_5..6+w_5",
+            cost: 26,
+            preds: &[(9, 2), (13, 5), (14, 5), (15, 5), (22, 2)],
+            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "wd_5..6+…",
+            cost: 51,
+            preds: &[(9, 4), (14, 1), (16, 3), (22, 2), (23, 2), (24, 1), (26, 1)],
+            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_4^1,7..10+adot_4^7..10+F_4+…",
+            cost: 86,
+            preds: &[
+                (8, 1),
+                (10, 2),
+                (13, 4),
+                (14, 3),
+                (15, 2),
+                (16, 1),
+                (17, 2),
+                (18, 1),
+                (24, 6),
+                (25, 7),
+                (27, 1),
+            ],
+            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "f_4^1..3,5..6+adot_4^1..6+F_4",
+            cost: 77,
+            preds: &[(13, 1), (16, 2), (24, 3), (25, 16), (27, 3), (28, 4)],
+            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "adot_4^7..10+F_4+…",
+            cost: 62,
+            preds: &[(13, 1), (18, 1), (24, 2), (25, 8), (28, 15), (29, 3)],
+            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
+        },
+        TaskSpec {
+            name: "v_5..6+w_5..7",
+            cost: 39,
+            preds: &[(9, 1), (10, 6), (13, 3), (14, 2), (15, 4), (22, 2), (26, 4)],
+            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
             name: "X_7",
             cost: 22,
             preds: &[],
-            run: |a| task_26(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "v_5..7+w_5..7+…",
-            cost: 57,
-            preds: &[(13, 3), (14, 2), (17, 1), (18, 6), (19, 5), (26, 3)],
-            run: |a| task_27(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "wd_5..6+v_6..7+f_6^1,8,7^1+…",
-            cost: 33,
-            preds: &[(17, 1), (18, 2), (19, 2), (20, 4), (24, 7), (26, 1), (27, 4)],
-            run: |a| task_28(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_6^1,4,7^1+v_7+w_7+…",
-            cost: 33,
-            preds: &[(19, 1), (26, 2), (27, 8)],
-            run: |a| task_29(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "wd_4..6+f_5^1..2,6..7+…",
-            cost: 33,
-            preds: &[(7, 1), (12, 2), (13, 1), (18, 4), (20, 8), (24, 2), (27, 4)],
-            run: |a| task_30(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_4^1,3..9+adot_4^7..10+F_4",
-            cost: 49,
-            preds: &[(13, 1), (15, 1), (20, 3), (25, 16), (30, 1)],
-            run: |a| task_31(a.try_into().expect("arena sized by GRAPH")),
-        },
-        TaskSpec {
-            name: "f_4^1..2,7..10+F_4+…",
-            cost: 54,
-            preds: &[(13, 2), (15, 1), (19, 3), (20, 2), (25, 12), (30, 1)],
             run: |a| task_32(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_4^1..3,5,8+F_4+…",
-            cost: 49,
-            preds: &[(19, 2), (20, 2), (25, 6), (31, 7), (32, 5)],
+            name: "w_6..7+…",
+            cost: 39,
+            preds: &[(23, 7), (32, 2)],
             run: |a| task_33(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_4^4..8+adot_4^4..10+F_4",
-            cost: 86,
-            preds: &[(19, 2), (20, 3), (25, 9), (31, 14), (32, 8), (33, 4)],
+            name: "v_5..7+…",
+            cost: 37,
+            preds: &[(13, 1), (15, 1), (22, 2), (23, 1), (26, 1), (32, 3)],
             run: |a| task_34(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,6^1+v_6..7+w_6..7+…",
-            cost: 33,
-            preds: &[(17, 1), (18, 2), (24, 10), (26, 2), (27, 4)],
+            name: "wd_5+v_6..7+w_7",
+            cost: 18,
+            preds: &[(23, 1), (24, 3), (26, 2), (31, 5), (32, 2)],
             run: |a| task_35(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_6..7+v_7+f_7^1,5,7..8,10+…",
-            cost: 52,
-            preds: &[(19, 1), (26, 3), (27, 4), (28, 6), (29, 5), (30, 1), (35, 4)],
+            name: "wd_5..7+f_6^1,7^1+…",
+            cost: 25,
+            preds: &[
+                (17, 5),
+                (18, 3),
+                (22, 2),
+                (27, 3),
+                (31, 3),
+                (32, 1),
+                (33, 2),
+                (35, 4),
+            ],
             run: |a| task_36(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_5..7",
-            cost: 52,
-            preds: &[
-                (12, 2),
-                (17, 1),
-                (18, 2),
-                (19, 1),
-                (20, 5),
-                (24, 1),
-                (26, 2),
-                (27, 3),
-                (28, 3),
-                (30, 11),
-                (35, 1),
-            ],
+            name: "f_5^1,4..10+…",
+            cost: 43,
+            preds: &[(10, 1), (13, 1), (23, 5), (24, 1), (26, 2), (31, 4), (34, 1)],
             run: |a| task_37(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..2,4..5,7..10+…",
-            cost: 52,
-            preds: &[(16, 1), (18, 2), (19, 2), (24, 5), (27, 1), (30, 2), (35, 1)],
+            name: "f_5^1..2,4..10+F_5+…",
+            cost: 73,
+            preds: &[(18, 1), (23, 4), (26, 1), (27, 4), (36, 3), (37, 14)],
             run: |a| task_38(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1..2,4..8+adot_5^1..2,4..8+F_5",
-            cost: 77,
-            preds: &[(27, 1), (28, 1), (30, 7), (37, 1), (38, 14)],
+            name: "f_5^1..3,5..10+F_5+…",
+            cost: 43,
+            preds: &[(23, 2), (27, 1), (31, 3), (35, 1), (36, 2), (37, 8)],
             run: |a| task_39(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_5^1,7..10+adot_5^7..10+F_5",
-            cost: 77,
-            preds: &[(24, 1), (27, 1), (30, 4), (35, 2), (37, 5), (38, 17)],
+            name: "adot_5^7..10+F_5",
+            cost: 69,
+            preds: &[(37, 10), (38, 15), (39, 10)],
             run: |a| task_40(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_5^2..5,7..9+F_5+…",
-            cost: 53,
-            preds: &[(28, 1), (30, 1), (35, 1), (37, 1), (38, 6), (39, 12), (40, 6)],
+            name: "adot_5^1..6,9..10",
+            cost: 55,
+            preds: &[(37, 5), (38, 13), (39, 7), (40, 3)],
             run: |a| task_41(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1,4..5,7..9,7^1..2,5,8,10+w_7+…",
-            cost: 52,
-            preds: &[(19, 1), (24, 1), (26, 3), (27, 8), (28, 3), (29, 11), (35, 6)],
+            name: "wd_6+f_6^1,4+v_7",
+            cost: 16,
+            preds: &[(32, 1), (33, 4), (34, 7)],
             run: |a| task_42(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..2,4,7..10+…",
-            cost: 52,
-            preds: &[(19, 2), (24, 1), (27, 3), (28, 5), (29, 1), (35, 3)],
+            name: "wd_6..7+…",
+            cost: 46,
+            preds: &[(22, 2), (27, 5), (32, 3), (33, 1), (35, 1), (36, 3), (42, 2)],
             run: |a| task_43(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..2,4..6,8+adot_6^2,4..6,8+wd_7+F_6+…",
-            cost: 41,
-            preds: &[(35, 1), (36, 2), (37, 3), (42, 4), (43, 5)],
+            name: "w_6..7+v_7+f_7^1,4+…",
+            cost: 34,
+            preds: &[(31, 2), (32, 4), (33, 7), (34, 4), (35, 7), (42, 2)],
             run: |a| task_44(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_6..7+f_6^7,9..10",
-            cost: 41,
-            preds: &[
-                (17, 1),
-                (18, 1),
-                (26, 2),
-                (27, 1),
-                (28, 1),
-                (35, 1),
-                (36, 1),
-                (37, 4),
-                (43, 1),
-            ],
+            name: "f_6^1..2,4..10+F_6+…",
+            cost: 71,
+            preds: &[(23, 1), (31, 3), (33, 4), (34, 2), (35, 2), (42, 2)],
             run: |a| task_45(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1..10+adot_6^2..4,7..10+F_6",
-            cost: 73,
-            preds: &[
-                (27, 1),
-                (28, 1),
-                (29, 2),
-                (35, 1),
-                (36, 1),
-                (37, 2),
-                (42, 10),
-                (43, 10),
-                (44, 6),
-                (45, 4),
-            ],
+            name: "f_6^1..2,4,6..9+F_6",
+            cost: 49,
+            preds: &[(31, 1), (33, 3), (34, 2), (36, 3), (42, 3), (43, 5), (45, 13)],
             run: |a| task_46(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_7+f_7^1..2,6..10+…",
-            cost: 33,
-            preds: &[(26, 1), (27, 2), (28, 2), (29, 4), (36, 7), (37, 2), (42, 2)],
+            name: "e_6+f_6^7..8,10+adot_6^7..8,10+F_6",
+            cost: 32,
+            preds: &[
+                (31, 1),
+                (33, 3),
+                (34, 3),
+                (35, 2),
+                (42, 1),
+                (43, 3),
+                (44, 1),
+                (45, 6),
+                (46, 5),
+            ],
             run: |a| task_47(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^1,3..10+F_7",
-            cost: 41,
-            preds: &[(28, 1), (29, 4), (36, 9), (42, 12)],
+            name: "v_7+…",
+            cost: 14,
+            preds: &[(32, 3), (34, 2), (35, 3), (42, 1)],
             run: |a| task_48(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1,8..10,7^9..10+wd_7+F_6..7",
-            cost: 62,
-            preds: &[
-                (19, 1),
-                (24, 1),
-                (26, 1),
-                (28, 1),
-                (29, 1),
-                (35, 1),
-                (36, 6),
-                (37, 2),
-                (42, 5),
-                (43, 5),
-                (44, 5),
-                (45, 5),
-                (47, 3),
-                (48, 4),
-            ],
+            name: "v_7+f_7^1,5..10+F_7+…",
+            cost: 36,
+            preds: &[(33, 3), (34, 3), (35, 2), (44, 10)],
             run: |a| task_49(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_6^1,5,8+adot_6^8+F_6",
-            cost: 33,
-            preds: &[
-                (28, 1),
-                (37, 1),
-                (42, 2),
-                (43, 3),
-                (44, 6),
-                (45, 1),
-                (46, 9),
-                (49, 1),
-            ],
+            name: "f_7^1..3,5..7,10+…",
+            cost: 37,
+            preds: &[(33, 3), (34, 1), (35, 1), (36, 2), (42, 1), (44, 11)],
             run: |a| task_50(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_6^1..6,9..10",
-            cost: 55,
-            preds: &[
-                (28, 1),
-                (35, 1),
-                (42, 2),
-                (43, 5),
-                (44, 8),
-                (46, 10),
-                (49, 2),
-                (50, 2),
-            ],
+            name: "f_7^1,4,7..10+F_7+…",
+            cost: 28,
+            preds: &[(33, 2), (36, 2), (42, 1), (44, 8), (48, 1)],
             run: |a| task_51(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "wd_7+f_7^1..8+F_7+…",
-            cost: 62,
-            preds: &[
-                (26, 1),
-                (29, 3),
-                (36, 6),
-                (37, 2),
-                (42, 2),
-                (44, 2),
-                (45, 2),
-                (47, 9),
-                (48, 7),
-            ],
+            name: "f_6^7,9..10,7^5..8,10+wd_7+F_6..7+…",
+            cost: 49,
+            preds: &[(31, 2), (36, 2), (43, 7), (44, 2), (45, 5), (50, 7), (51, 2)],
             run: |a| task_52(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^8..9+F_6..7+…",
-            cost: 34,
-            preds: &[
-                (26, 4),
-                (36, 1),
-                (42, 1),
-                (44, 1),
-                (47, 3),
-                (48, 2),
-                (49, 2),
-                (52, 3),
-            ],
+            name: "f_6^1,3..7,10+F_6",
+            cost: 49,
+            preds: &[(36, 2), (42, 1), (43, 3), (45, 17), (46, 6), (52, 4)],
             run: |a| task_53(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^1,4,7..8,10+F_6..7",
-            cost: 34,
-            preds: &[(26, 2), (42, 1), (47, 2), (48, 8), (49, 2), (52, 8)],
+            name: "f_6^7,9..10,7^1,3..5,7..10+wd_7+F_6..7+…",
+            cost: 49,
+            preds: &[(36, 1), (43, 9), (45, 4), (49, 5), (50, 11), (51, 2)],
             run: |a| task_54(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "f_7^7..8+F_6..7+…",
-            cost: 19,
-            preds: &[(29, 1), (36, 2), (42, 1), (47, 3), (48, 3), (49, 2), (52, 3)],
+            name: "adot_6^1..7,9..10",
+            cost: 76,
+            preds: &[(42, 1), (45, 8), (46, 5), (47, 7), (52, 5), (53, 8), (54, 3)],
             run: |a| task_55(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "adot_7^1..10",
-            cost: 86,
+            name: "wd_7+f_7^6..10+…",
+            cost: 44,
             preds: &[
-                (29, 2),
-                (36, 3),
-                (42, 2),
-                (47, 4),
-                (48, 4),
-                (49, 4),
-                (52, 14),
-                (53, 5),
-                (54, 5),
-                (55, 2),
+                (32, 3),
+                (34, 2),
+                (36, 1),
+                (43, 6),
+                (44, 1),
+                (48, 1),
+                (49, 1),
+                (50, 3),
+                (51, 5),
             ],
             run: |a| task_56(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_4..6",
-            cost: 36,
+            name: "f_7^1..3,8+F_6..7+…",
+            cost: 49,
             preds: &[
-                (12, 2),
-                (17, 1),
-                (18, 1),
-                (39, 2),
-                (40, 2),
-                (46, 3),
-                (49, 1),
-                (53, 3),
-                (54, 1),
+                (32, 2),
+                (44, 1),
+                (49, 3),
+                (50, 6),
+                (51, 2),
+                (52, 3),
+                (54, 5),
+                (56, 6),
             ],
             run: |a| task_57(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_5..6.1",
-            cost: 10,
-            preds: &[(18, 1), (49, 1), (53, 2), (54, 3), (55, 1)],
+            name: "f_7^4,7,9..10+adot_7^4+F_6..7",
+            cost: 49,
+            preds: &[(32, 3), (49, 4), (50, 4), (51, 2), (52, 5), (54, 7), (56, 2)],
             run: |a| task_58(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_5..6.2",
-            cost: 7,
-            preds: &[(50, 1), (53, 2), (54, 3), (55, 1)],
+            name: "adot_7^1..3,5..10+…",
+            cost: 86,
+            preds: &[
+                (36, 1),
+                (44, 1),
+                (48, 1),
+                (49, 8),
+                (50, 5),
+                (51, 3),
+                (52, 5),
+                (54, 8),
+                (56, 5),
+                (57, 5),
+                (58, 3),
+            ],
             run: |a| task_59(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_4..6+tau_5..6+…",
-            cost: 28,
+            name: "F_4..6+…",
+            cost: 63,
             preds: &[
-                (17, 1),
-                (18, 2),
-                (26, 2),
-                (27, 1),
-                (41, 1),
-                (50, 1),
+                (9, 2),
+                (22, 2),
+                (23, 1),
+                (32, 2),
+                (33, 1),
+                (40, 3),
+                (45, 1),
+                (46, 3),
+                (52, 1),
                 (53, 2),
-                (54, 3),
-                (58, 1),
-                (59, 1),
+                (57, 8),
+                (58, 9),
             ],
             run: |a| task_60(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_4..5",
-            cost: 33,
-            preds: &[(12, 3), (39, 4), (40, 5), (57, 2), (58, 1), (59, 1), (60, 4)],
+            name: "F_3..6",
+            cost: 56,
+            preds: &[
+                (9, 4),
+                (22, 2),
+                (28, 1),
+                (40, 3),
+                (47, 1),
+                (53, 1),
+                (54, 1),
+                (57, 3),
+                (58, 5),
+            ],
             run: |a| task_61(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_2..5",
-            cost: 44,
-            preds: &[
-                (1, 1),
-                (2, 1),
-                (5, 1),
-                (6, 1),
-                (12, 3),
-                (22, 1),
-                (31, 1),
-                (32, 1),
-                (34, 3),
-                (41, 1),
-                (57, 6),
-            ],
+            name: "F_2..4.1",
+            cost: 24,
+            preds: &[(2, 2), (4, 2), (21, 1), (29, 1), (30, 1), (60, 2), (61, 6)],
             run: |a| task_62(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_2..4+…",
-            cost: 66,
-            preds: &[
-                (1, 1),
-                (2, 1),
-                (5, 1),
-                (6, 1),
-                (8, 1),
-                (13, 1),
-                (22, 2),
-                (23, 3),
-                (32, 1),
-                (33, 2),
-                (34, 4),
-                (57, 3),
-                (61, 3),
-                (62, 13),
-            ],
+            name: "F_2..4.2",
+            cost: 31,
+            preds: &[(2, 2), (4, 2), (20, 3), (30, 2), (61, 4)],
             run: |a| task_63(a.try_into().expect("arena sized by GRAPH")),
         },
         TaskSpec {
-            name: "F_1..2+tau_1..2+…",
-            cost: 14,
-            preds: &[(0, 1), (3, 1), (4, 1), (7, 2), (10, 4), (63, 3)],
+            name: "F_1..4+…",
+            cost: 47,
+            preds: &[
+                (0, 1),
+                (1, 2),
+                (2, 2),
+                (3, 1),
+                (5, 2),
+                (6, 1),
+                (12, 3),
+                (20, 1),
+                (21, 1),
+                (30, 1),
+                (60, 1),
+                (61, 5),
+                (62, 5),
+                (63, 9),
+            ],
             run: |a| task_64(a.try_into().expect("arena sized by GRAPH")),
         },
     ],

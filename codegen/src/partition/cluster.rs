@@ -662,7 +662,7 @@ impl<'a> Refinement<'a> {
         let window = self.dag.total() / k.max(1) as u64;
         let mut path: Vec<u64> = (0..k).map(|c| self.top[c] + self.bottom[c]).collect();
         // A pass costs about one score per boundary node; stop when one finds nothing.
-        for _ in 0..64 {
+        for _ in 0..12 {
             let mut improved = false;
             for u in 0..self.dag.len() {
                 let from = self.of[u];

@@ -62,7 +62,7 @@ pub struct Partition {
 }
 
 /// Cost of one node in the estimate.
-pub(crate) fn cost(node: Node) -> u64 {
+pub fn node_cost(node: Node) -> u64 {
     let o = node_ops(node);
     o.mul + o.add + o.neg + TRIG_COST * o.trig
 }
@@ -75,7 +75,7 @@ impl Partition {
         let k = of.iter().copied().max().map_or(0, |m| m + 1);
         let mut nodes: Vec<Vec<NodeId>> = vec![Vec::new(); k];
         for (i, &t) in of.iter().enumerate() {
-            nodes[t].push(ids[i]);
+            nodes[t].extend(&ids[i]);
         }
         let names = task_names(law, &nodes.iter().map(Vec::as_slice).collect::<Vec<_>>());
         Partition::from_tasks(law, grain, names.into_iter().zip(nodes).collect())
@@ -139,7 +139,7 @@ impl Partition {
             .map(|&old| {
                 let u = slots[old].take().expect("each unit is placed once");
                 let preds = reads[old].iter().map(|(p, s)| (index[*p], s.len() as u32)).collect::<BTreeMap<_, _>>();
-                let cost = u.1.iter().map(|&id| cost(law.graph.node(id))).sum();
+                let cost = u.1.iter().map(|&id| node_cost(law.graph.node(id))).sum();
                 PartTask { name: u.0, nodes: u.1, cost, preds: preds.into_iter().collect() }
             })
             .collect();
@@ -184,26 +184,41 @@ impl Partition {
 }
 
 /// The law's computed live nodes (no inputs, constants or dead nodes) as a DAG with the
-/// estimate's costs, and the node id of each: the finest grain, whose critical path bounds every
-/// partition's.
-pub fn law_dag(law: &SymbolicLaw) -> (cluster::Dag, Vec<NodeId>) {
+/// estimate's costs, and the law nodes of each DAG node: the finest grain, whose critical path
+/// bounds every partition's. A sine and a cosine of one angle are one DAG node (cost of both),
+/// because the emitted code computes them with one `sin_cos` call: split over two tasks they
+/// would cost two.
+pub fn law_dag(law: &SymbolicLaw) -> (cluster::Dag, Vec<Vec<NodeId>>) {
     let mut index = vec![usize::MAX; law.graph.len()];
-    let mut ids = Vec::new();
+    let mut nodes: Vec<Vec<NodeId>> = Vec::new();
     let mut dag = cluster::Dag::default();
+    // The first of each angle's sine and cosine, by angle.
+    let mut trig: BTreeMap<NodeId, usize> = BTreeMap::new();
     for id in 0..law.graph.len() as NodeId {
         let node = law.graph.node(id);
         if !law.live[id as usize] || matches!(node, Node::Const(_) | Node::Input(_)) {
             continue;
         }
-        index[id as usize] = ids.len();
-        ids.push(id);
-        dag.cost.push(cost(node));
+        if let Node::Sin(x) | Node::Cos(x) = node {
+            if let Some(&i) = trig.get(&x) {
+                // Its partner came first and has the same operand: the pair stays in order.
+                index[id as usize] = i;
+                nodes[i].push(id);
+                dag.cost[i] += node_cost(node);
+                continue;
+            }
+            trig.insert(x, nodes.len());
+        }
+        index[id as usize] = nodes.len();
+        nodes.push(vec![id]);
+        dag.cost.push(node_cost(node));
         let mut preds: Vec<usize> =
             law.graph.children(id).into_iter().map(|c| index[c as usize]).filter(|&c| c != usize::MAX).collect();
+        preds.sort_unstable();
         preds.dedup();
         dag.preds.push(preds);
     }
-    (dag, ids)
+    (dag, nodes)
 }
 
 /// Most parts a task's name lists; the rest show as `+…`.
@@ -235,7 +250,7 @@ pub fn task_names(law: &SymbolicLaw, tasks: &[&[NodeId]]) -> Vec<String> {
                         parts.len() - 1
                     }
                 };
-                parts[i].2 += cost(law.graph.node(id));
+                parts[i].2 += node_cost(law.graph.node(id));
                 let columns = parts[i].3.entry(link).or_default();
                 columns.extend(column);
             }

@@ -12,7 +12,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use super::{Grain, Partition, cost};
+use super::{Grain, Partition, node_cost as cost};
 use crate::expr::{Node, NodeId};
 use crate::kernel::SymbolicLaw;
 use crate::law::Quantity;
