@@ -31,9 +31,9 @@ fn check(law: &SymbolicLaw, part: &Partition, asked: usize, what: &str) -> u64 {
         let cost: u64 = task.nodes.iter().map(|&id| node_cost(law.graph.node(id))).sum();
         assert_eq!(task.cost, cost, "{what}: task {t}'s cost");
     }
-    for id in 0..law.graph.len() {
+    for (id, &n) in count.iter().enumerate() {
         let computed = law.live[id] && !matches!(law.graph.node(id as u32), Node::Const(_) | Node::Input(_));
-        assert_eq!(count[id], u32::from(computed), "{what}: node {id} is in {} tasks", count[id]);
+        assert_eq!(n, u32::from(computed), "{what}: node {id} is in {n} tasks");
     }
     assert_eq!(part.total_cost(), dag.total(), "{what}: costs add up to the law's");
     // One `sin_cos` per angle and task: an angle's sine and cosine are never split.

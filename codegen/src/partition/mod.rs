@@ -221,6 +221,10 @@ pub fn law_dag(law: &SymbolicLaw) -> (cluster::Dag, Vec<Vec<NodeId>>) {
     (dag, nodes)
 }
 
+/// One family's part of a task name while it is gathered: family, first node, cost, and the
+/// columns of each link.
+type NamePart = (&'static str, NodeId, u64, BTreeMap<usize, BTreeSet<usize>>);
+
 /// Most parts a task's name lists; the rest show as `+…`.
 const NAME_PARTS: usize = 4;
 
@@ -238,8 +242,7 @@ pub fn task_names(law: &SymbolicLaw, tasks: &[&[NodeId]]) -> Vec<String> {
     let mut names: Vec<String> = tasks
         .iter()
         .map(|nodes| {
-            // (family, first node, cost, link → columns)
-            let mut parts: Vec<(&str, NodeId, u64, BTreeMap<usize, BTreeSet<usize>>)> = Vec::new();
+            let mut parts: Vec<NamePart> = Vec::new();
             for &id in nodes.iter() {
                 let Some(q) = quantity_of(id) else { continue };
                 let (family, link, column) = family(&q);
