@@ -174,8 +174,22 @@ impl Builder {
 /// How `dir/mod.rs` names `target` in `include_str!`: relative when they share a folder above
 /// the file system's root (so a committed folder reads the same on every machine), else absolute.
 fn include_path(dir: &Path, target: &Path) -> String {
-    let (dir, target) =
-        (std::path::absolute(dir).unwrap_or(dir.into()), std::path::absolute(target).unwrap_or(target.into()));
+    // Lexically: `std::path::absolute` keeps `..`, which a relative CARGO_TARGET_DIR
+    // (`../../target`) puts into OUT_DIR, and counting it as a folder to climb out of is wrong.
+    let normal = |p: &Path| -> PathBuf {
+        let mut out = PathBuf::new();
+        for c in std::path::absolute(p).unwrap_or(p.into()).components() {
+            match c {
+                Component::ParentDir if matches!(out.components().next_back(), Some(Component::Normal(_))) => {
+                    out.pop();
+                }
+                Component::CurDir => {}
+                c => out.push(c),
+            }
+        }
+        out
+    };
+    let (dir, target) = (normal(dir), normal(target));
     let (d, t): (Vec<Component>, Vec<Component>) = (dir.components().collect(), target.components().collect());
     let common = d.iter().zip(&t).take_while(|(a, b)| a == b).count();
     if common <= 1 {
@@ -299,5 +313,10 @@ mod tests {
         );
         assert_eq!(include_path(Path::new("/w/x"), Path::new("/w/x/a.toml")), "a.toml");
         assert_eq!(include_path(Path::new("/tmp/out/arm"), Path::new("/home/u/arm.toml")), "/home/u/arm.toml");
+        // A relative CARGO_TARGET_DIR leaves `..` in OUT_DIR.
+        assert_eq!(
+            include_path(Path::new("/w/ex/crate/../../target/out/arm"), Path::new("/w/ex/crate/robots/arm.toml")),
+            "../../../ex/crate/robots/arm.toml"
+        );
     }
 }
