@@ -168,7 +168,7 @@ fn graph(args: &Args) -> Result<Input, Box<dyn std::error::Error>> {
         cut_scalars: part.cut_scalars(),
     };
     let source = if part.tasks.len() < tasks {
-        format!("{} cut into {} tasks (one per operation: {tasks} asked)", built.name, part.tasks.len())
+        format!("{} cut into {} tasks (the finest grain: {tasks} asked)", built.name, part.tasks.len())
     } else {
         format!("{} cut into {tasks} tasks", built.name)
     };

@@ -23,7 +23,8 @@
 //! 2. **Refinement** (Kernighan–Lin / Fiduccia–Mattheyses style local search): move a node, or a
 //!    node with the operands only it uses, to a task it reads from or feeds, when the result is
 //!    acyclic, within the size cap, and better in (critical path, sum over tasks of the longest
-//!    path through each, scalars moved); repeat while a pass improves.
+//!    path through each, scalars moved); repeat while a pass improves, at most 12 passes (later
+//!    ones moved the presets' critical paths by one operation at most).
 //!
 //! Three greedy orders are refined and the best result (critical path, then scalars moved) is
 //! kept: most scalars saved first, most scalars saved per unit of cost, smallest merge first.
@@ -108,6 +109,9 @@ pub fn cut(dag: &Dag, tasks: usize) -> Vec<usize> {
         })
         .collect()
 }
+
+/// Most refinement passes.
+const PASSES: usize = 12;
 
 /// Which merge the coarsening takes first among those within the bound.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -662,7 +666,7 @@ impl<'a> Refinement<'a> {
         let window = self.dag.total() / k.max(1) as u64;
         let mut path: Vec<u64> = (0..k).map(|c| self.top[c] + self.bottom[c]).collect();
         // A pass costs about one score per boundary node; stop when one finds nothing.
-        for _ in 0..12 {
+        for _ in 0..PASSES {
             let mut improved = false;
             for u in 0..self.dag.len() {
                 let from = self.of[u];
