@@ -19,7 +19,7 @@ use arcgen_controller::executor::{
 };
 use arcgen_controller::law::{LawInput, LawOutput, slotine_li};
 use arcgen_controller::sample::{control_stream, rng};
-use arcgen_controller::schedule::{Budget, CommModel, Schedule, cp_misf, df_ihs};
+use arcgen_controller::schedule::{Budget, CommModel, Schedule, cp_misf, df_ihs, serial};
 use arcgen_controller::taskgraph::GeneratedGraph;
 use serde::Serialize;
 
@@ -264,11 +264,22 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                 &[("oblivious", CommModel::none()), ("aware", aware)]
             };
             for &(comm, model) in comms {
-                let schedule =
+                let mut schedule =
                     if m == 1 { cp_misf(tg, 1, &model) } else { df_ihs(tg, m, &model, Budget::nodes(budget)).schedule };
                 schedule.validate(tg, &model)?;
-                let predicted =
+                let mut predicted =
                     predicted_cycle(tg, &schedule, &aware, io).ok_or("the scheduler's schedule deadlocks")?;
+                if comm == "aware" {
+                    // DF/IHS charges communication as an arrival delay only, which is optimistic
+                    // when hand-offs are cheap: a wide graph then gets split into dozens of
+                    // hand-offs that the executor pays for on the consumer's side. Keep the
+                    // split only if the executor's own model says it beats one worker.
+                    let one = serial(tg, m);
+                    let alone = predicted_cycle(tg, &one, &aware, io).ok_or("one worker deadlocks")?;
+                    if alone < predicted {
+                        (schedule, predicted) = (one, alone);
+                    }
+                }
                 let name =
                     if m == 1 { format!("M=1 {}", graph.preset) } else { format!("M={m} {} {comm}", graph.preset) };
                 out.push(Setup {
