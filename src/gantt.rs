@@ -8,14 +8,12 @@ use arcgen_controller::schedule::{Schedule, TaskGraph};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-/// What a task computes, read off its generated name (`up_3.1`, `fshared_2`, `f_2^7..10`,
-/// `down_5.2`); tasks of other graphs (STG files) are [`Quantity::Other`].
+/// What a task computes, read off its generated name (`qdr_2..3+v_2..4+…`, `f_2^7..10`,
+/// `tau_1..3+F_1..2`); tasks of other graphs (STG files) are [`Quantity::Other`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Quantity {
     /// The upward pass: `q̇_r`, `q̈_r`, `X_k`, `v_k`, `w_k`, `w'_k`, `e_k`.
     Upward,
-    /// Sub-expressions a link's regressor columns share.
-    Shared,
     /// Regressor columns `f_k^i` with their parameter updates `ȧ_k^i`.
     Columns,
     /// The downward pass: `F_k`, `τ_k`.
@@ -26,21 +24,17 @@ pub enum Quantity {
 
 impl Quantity {
     /// Every quantity, in the order of the legend.
-    pub const ALL: [Quantity; 5] =
-        [Quantity::Upward, Quantity::Shared, Quantity::Columns, Quantity::Downward, Quantity::Other];
+    pub const ALL: [Quantity; 4] = [Quantity::Upward, Quantity::Columns, Quantity::Downward, Quantity::Other];
 
-    /// The quantity a task of this name computes.
+    /// The quantity a task of this name computes: that of the first quantity its name lists
+    /// (`qdr_2..3+v_2..4+…` is upward, `f_6^1..4+F_6` columns, `tau_1..3+F_1..2` downward).
     pub fn of(name: &str) -> Quantity {
-        if name.starts_with("up_") {
-            Quantity::Upward
-        } else if name.starts_with("fshared_") {
-            Quantity::Shared
-        } else if name.starts_with("f_") {
-            Quantity::Columns
-        } else if name.starts_with("down_") {
-            Quantity::Downward
-        } else {
-            Quantity::Other
+        let family = name.split('+').next().and_then(|first| first.split_once('_')).map_or("", |(f, _)| f);
+        match family {
+            "qdr" | "qddr" | "s" | "X" | "v" | "w" | "wd" | "e" => Quantity::Upward,
+            "f" | "adot" => Quantity::Columns,
+            "F" | "tau" => Quantity::Downward,
+            _ => Quantity::Other,
         }
     }
 
@@ -48,7 +42,6 @@ impl Quantity {
     pub fn label(self) -> &'static str {
         match self {
             Quantity::Upward => "upward pass (q̇ᵣ, q̈ᵣ, X, v, w, w′, e)",
-            Quantity::Shared => "shared regressor terms",
             Quantity::Columns => "regressor columns f and updates ȧ",
             Quantity::Downward => "downward pass (F, τ)",
             Quantity::Other => "task",
@@ -59,7 +52,6 @@ impl Quantity {
     fn colour(self) -> RGBColor {
         match self {
             Quantity::Upward => RGBColor(86, 180, 233),
-            Quantity::Shared => RGBColor(240, 228, 66),
             Quantity::Columns => RGBColor(230, 159, 0),
             Quantity::Downward => RGBColor(0, 158, 115),
             Quantity::Other => RGBColor(190, 190, 190),
@@ -186,10 +178,12 @@ mod tests {
 
     #[test]
     fn task_names_give_their_quantity() {
-        assert_eq!(Quantity::of("up_3.1"), Quantity::Upward);
-        assert_eq!(Quantity::of("fshared_1+f_1^1..10"), Quantity::Shared);
+        assert_eq!(Quantity::of("qdr_2..3+v_2..4+X_4+…"), Quantity::Upward);
+        assert_eq!(Quantity::of("wd_4..6+f_4^3,5+F_4"), Quantity::Upward);
         assert_eq!(Quantity::of("f_2^7..10"), Quantity::Columns);
-        assert_eq!(Quantity::of("down_5.2"), Quantity::Downward);
+        assert_eq!(Quantity::of("adot_3^1..6+F_3"), Quantity::Columns);
+        assert_eq!(Quantity::of("tau_1..3+F_1..2"), Quantity::Downward);
+        assert_eq!(Quantity::of("F_4..6.2"), Quantity::Downward);
         assert_eq!(Quantity::of("17"), Quantity::Other);
     }
 

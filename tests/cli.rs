@@ -217,7 +217,8 @@ fn negative_and_zero_numbers_reach_the_real_validation() {
 
 #[test]
 fn schedule_text_names_algorithms_bounds_and_tasks_in_words() {
-    let (out, err, ok) = arcgen(&["schedule", "--grain", "coarse", "--procs", "3"], "");
+    // Eight processors: the coarse cut's parallelism (above 4) makes the critical path bind.
+    let (out, err, ok) = arcgen(&["schedule", "--grain", "coarse", "--procs", "8"], "");
     assert!(ok, "{err}");
     // The robot's numbers change with the generator; the wording is what is checked here.
     let cp = out.split("critical path ").nth(1).and_then(|r| r.split(|c: char| !c.is_ascii_digit()).next()).unwrap();
@@ -226,7 +227,7 @@ fn schedule_text_names_algorithms_bounds_and_tasks_in_words() {
         out.contains(&format!("DF/IHS length {cp}: proved optimal: it reaches the lower bound (the critical path)")),
         "{out}"
     );
-    assert!(out.contains(&format!("P0 (busy {cp}, ")) && out.contains("up_1"), "task names in the lists: {out}");
+    assert!(out.contains(&format!("P0 (busy {cp}, ")) && out.contains("tau_1") && out.contains(" (0)"), "task names in the lists: {out}");
     let stg = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/robot.stg");
     let (out, err, ok) = arcgen(&["schedule", "--stg", stg, "--procs", "3"], "");
     assert!(ok, "{err}");
@@ -237,7 +238,7 @@ fn schedule_text_names_algorithms_bounds_and_tasks_in_words() {
     for debug in ["Dfihs", "Cpmisf", "ProvedLowerBound", "Exhausted", "TimeBudget", "NodeBudget"] {
         assert!(!out.contains(debug), "Rust names in the text: {out}");
     }
-    let (json, _, ok) = arcgen(&["schedule", "--grain", "coarse", "--procs", "3", "--json"], "");
+    let (json, _, ok) = arcgen(&["schedule", "--grain", "coarse", "--procs", "8", "--json"], "");
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     assert!(ok && v["stop"] == "ProvedLowerBound" && v["algo"] == "dfihs" && v["bound"] == "critical_path", "{v}");
 }

@@ -222,12 +222,13 @@ pub fn trace_law<S: Scalar>(robot: &Robot, input: &[S], observe: &mut dyn FnMut(
 
     let mut big_f: V6<S> = [S::zero(); 6];
     for k in (0..n).rev() {
-        if k + 1 < n {
-            big_f = mat_t_vec(&xs[k + 1], &big_f);
-        }
+        // The local force sum Σ_i f_k^i â_k^i on its own, then one addition onto the downward
+        // chain: the columns' work stays off the chain (DEVELOPERS.md, "Generated code").
+        let mut local: V6<S> = [S::zero(); 6];
         for (i, f) in fs[k].iter().enumerate() {
-            big_f = add(&big_f, &scale(f, get(AHat, PARAMS_PER_LINK * k + i)));
+            local = add(&local, &scale(f, get(AHat, PARAMS_PER_LINK * k + i)));
         }
+        big_f = if k + 1 < n { add(&mat_t_vec(&xs[k + 1], &big_f), &local) } else { local };
         observe(Quantity::BigF(k), &big_f);
         let link = &robot.links[k];
         let d = joint_axis::<S>(link);

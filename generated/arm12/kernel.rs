@@ -10,7 +10,7 @@ pub const OUTPUT_LEN: usize = 132;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
 pub const OPS: [u64; 4] = [2058, 1955, 118, 22];
 /// Operations of the naive dense 6×6 formulation of the same law.
-pub const NAIVE_OPS: [u64; 4] = [31608, 28506, 1440, 24];
+pub const NAIVE_OPS: [u64; 4] = [31608, 28572, 1440, 24];
 /// One cycle of the Slotine–Li adaptive law specialised to `arm12`: reads the flat input (layout `arcgen_controller::law::Layout { n: 12 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -2345,179 +2345,156 @@ fn law<L: arcgen_controller::lane::Lane>(
         .madd(f12_8_0, a12_9.madd(f12_9_5, a12_8.madd(f12_4_1, a12_7 * f12_7_5)));
     let tau12 = (-kd12).madd(s12, F12_2);
     // link 11, downward pass
-    let F11_0 = a11_9
-        .madd(
-            f11_9_0,
-            a11_8
-                .madd(
-                    f11_8_0,
-                    (-a11_7)
-                        .madd(
-                            f11_8_1,
-                            a11_6
-                                .madd(
-                                    f11_6_0,
-                                    a11_5
-                                        .madd(
-                                            f11_5_0,
-                                            a11_4
-                                                .madd(
-                                                    f11_4_0,
-                                                    a11_3
-                                                        .madd(
-                                                            f11_3_0,
-                                                            a11_2
-                                                                .madd(
-                                                                    f11_2_0,
-                                                                    a11_1.madd(f11_1_0, (-X12_01).madd(F12_1, X12_00 * F12_0)),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F11_1 = a11_9
-        .madd(
-            f11_9_1,
-            a11_8
-                .madd(
-                    f11_8_1,
-                    (-a11_7)
-                        .madd(
-                            f11_8_0,
-                            a11_6
-                                .madd(
-                                    f11_6_1,
-                                    a11_5
-                                        .madd(
-                                            f11_5_1,
-                                            a11_4
-                                                .madd(
-                                                    f11_4_1,
-                                                    (-a11_3)
-                                                        .madd(
-                                                            f11_1_1,
-                                                            a11_2
-                                                                .madd(
-                                                                    f11_2_1,
-                                                                    a11_1.madd(f11_1_1, X12_00.madd(F12_1, X12_01 * F12_0)),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F11_2 = a11_10
-        .madd(
-            f11_10_2,
-            a11_8
-                .madd(
-                    f11_8_2,
-                    a11_7
-                        .madd(
-                            f11_7_2,
-                            a11_6
-                                .madd(
-                                    f11_6_2,
-                                    a11_5
-                                        .madd(
-                                            f11_5_2,
-                                            a11_4
-                                                .madd(
-                                                    f11_4_2,
-                                                    a11_3
-                                                        .madd(
-                                                            f11_3_2,
-                                                            a11_2.madd(f11_2_2, a11_1.madd(f11_1_2, F12_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F11_3 = a11_10
-        .madd(
-            f11_10_3,
-            a11_9
-                .madd(
-                    f11_9_3,
-                    a11_8
-                        .madd(
-                            f11_8_3,
-                            a11_7.madd(f11_7_3, (-X12_01).madd(F12_4, X12_00 * F12_3)),
-                        ),
-                ),
-        );
-    let F11_4 = a11_10
-        .madd(
-            f11_7_2,
-            a11_9
-                .madd(
-                    f11_9_4,
-                    a11_8
-                        .madd(
-                            f11_8_4,
-                            a11_7.madd(f11_5_0, X12_00.madd(F12_4, X12_01 * F12_3)),
-                        ),
-                ),
-        );
-    let F11_5 = a11_10
-        .madd(
-            f11_8_0,
-            a11_9.madd(f11_9_5, a11_8.madd(f11_8_5, a11_7.madd(f11_7_5, F12_5))),
-        );
+    let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0)
+        + (a11_9
+            .madd(
+                f11_9_0,
+                a11_8
+                    .madd(
+                        f11_8_0,
+                        (-a11_7)
+                            .madd(
+                                f11_8_1,
+                                a11_6
+                                    .madd(
+                                        f11_6_0,
+                                        a11_5
+                                            .madd(
+                                                f11_5_0,
+                                                a11_4
+                                                    .madd(
+                                                        f11_4_0,
+                                                        a11_3.madd(f11_3_0, a11_2.madd(f11_2_0, a11_1 * f11_1_0)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F11_1 = X12_00.madd(F12_1, X12_01 * F12_0)
+        + (a11_9
+            .madd(
+                f11_9_1,
+                a11_8
+                    .madd(
+                        f11_8_1,
+                        (-a11_7)
+                            .madd(
+                                f11_8_0,
+                                a11_6
+                                    .madd(
+                                        f11_6_1,
+                                        a11_5
+                                            .madd(
+                                                f11_5_1,
+                                                a11_4
+                                                    .madd(
+                                                        f11_4_1,
+                                                        (-a11_3).madd(f11_1_1, a11_2.madd(f11_2_1, a11_1 * f11_1_1)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F11_2 = F12_2
+        + (a11_10
+            .madd(
+                f11_10_2,
+                a11_8
+                    .madd(
+                        f11_8_2,
+                        a11_7
+                            .madd(
+                                f11_7_2,
+                                a11_6
+                                    .madd(
+                                        f11_6_2,
+                                        a11_5
+                                            .madd(
+                                                f11_5_2,
+                                                a11_4
+                                                    .madd(
+                                                        f11_4_2,
+                                                        a11_3.madd(f11_3_2, a11_2.madd(f11_2_2, a11_1 * f11_1_2)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3)
+        + (a11_10
+            .madd(f11_10_3, a11_9.madd(f11_9_3, a11_8.madd(f11_8_3, a11_7 * f11_7_3))));
+    let F11_4 = X12_00.madd(F12_4, X12_01 * F12_3)
+        + (a11_10
+            .madd(f11_7_2, a11_9.madd(f11_9_4, a11_8.madd(f11_8_4, a11_7 * f11_5_0))));
+    let F11_5 = F12_5
+        + (a11_10
+            .madd(f11_8_0, a11_9.madd(f11_9_5, a11_8.madd(f11_8_5, a11_7 * f11_7_5))));
     let tau11_t1 = X11_01 * F11_3;
     let tau11_t2 = X11_00 * F11_5;
     let tau11_t3 = X11_00 * F11_3;
     let tau11_t4 = X11_01 * F11_5;
     let tau11 = -(kd11.madd(s11, F11_1));
     // link 10, downward pass
-    let F10_1 = a10_9
+    let F10_0 = (-L::c(0.1))
         .madd(
-            f10_9_1,
-            (-a10_8)
-                .madd(
-                    f10_9_2,
-                    a10_7
-                        .madd(
-                            f10_7_1,
-                            a10_6
-                                .madd(
-                                    f10_6_1,
-                                    a10_5
-                                        .madd(
-                                            f10_5_1,
-                                            a10_4
-                                                .madd(
-                                                    f10_4_1,
-                                                    a10_3
-                                                        .madd(
-                                                            f10_3_1,
-                                                            a10_2
-                                                                .madd(
-                                                                    f10_2_1,
-                                                                    a10_1
-                                                                        .madd(
-                                                                            f10_1_1,
-                                                                            (-L::c(0.1))
-                                                                                .madd(
-                                                                                    tau11_t4,
-                                                                                    L::c(0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
+            tau11_t2,
+            (-L::c(0.1)).madd(tau11_t1, (-X11_01).madd(F11_2, X11_00 * F11_0)),
+        )
+        + (a10_10
+            .madd(
+                f10_10_0,
+                (-a10_9)
+                    .madd(
+                        f10_9_t2,
+                        a10_8
+                            .madd(
+                                f10_8_0,
+                                a10_6
+                                    .madd(
+                                        f10_6_0,
+                                        a10_5
+                                            .madd(
+                                                f10_5_0,
+                                                a10_4
+                                                    .madd(
+                                                        f10_4_0,
+                                                        a10_3.madd(f10_3_0, (-a10_2).madd(f10_3_0, a10_1 * f10_1_0)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F10_1 = (-L::c(0.1))
+        .madd(tau11_t4, L::c(0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)))
+        + (a10_9
+            .madd(
+                f10_9_1,
+                (-a10_8)
+                    .madd(
+                        f10_9_2,
+                        a10_7
+                            .madd(
+                                f10_7_1,
+                                a10_6
+                                    .madd(
+                                        f10_6_1,
+                                        a10_5
+                                            .madd(
+                                                f10_5_1,
+                                                a10_4
+                                                    .madd(
+                                                        f10_4_1,
+                                                        a10_3.madd(f10_3_1, a10_2.madd(f10_2_1, a10_1 * f10_1_1)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
     let F10_2 = a10_9
         .madd(
             f10_9_2,
@@ -2536,210 +2513,120 @@ fn law<L: arcgen_controller::lane::Lane>(
                                             a10_4
                                                 .madd(
                                                     f10_4_2,
-                                                    a10_3
-                                                        .madd(
-                                                            f10_3_2,
-                                                            a10_2.madd(f10_2_2, -(a10_1.madd(f10_2_2, F11_1))),
-                                                        ),
+                                                    a10_3.madd(f10_3_2, (-a10_1).madd(f10_2_2, a10_2 * f10_2_2)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        );
-    let F10_0 = a10_10
-        .madd(
-            f10_10_0,
-            (-a10_9)
-                .madd(
-                    f10_9_t2,
-                    a10_8
-                        .madd(
-                            f10_8_0,
-                            a10_6
-                                .madd(
-                                    f10_6_0,
-                                    a10_5
-                                        .madd(
-                                            f10_5_0,
-                                            a10_4
-                                                .madd(
-                                                    f10_4_0,
-                                                    a10_3
-                                                        .madd(
-                                                            f10_3_0,
-                                                            (-a10_2)
-                                                                .madd(
-                                                                    f10_3_0,
-                                                                    a10_1
-                                                                        .madd(
-                                                                            f10_1_0,
-                                                                            (-L::c(0.1))
-                                                                                .madd(
-                                                                                    tau11_t2,
-                                                                                    (-L::c(0.1))
-                                                                                        .madd(tau11_t1, (-X11_01).madd(F11_2, X11_00 * F11_0)),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F10_3 = a10_10
-        .madd(
-            f10_9_1,
-            a10_9
-                .madd(
-                    f10_9_3,
-                    a10_8.madd(f10_8_3, a10_7.madd(f10_7_3, tau11_t3 - tau11_t4)),
-                ),
-        );
-    let F10_4 = a10_10
-        .madd(
-            f10_10_4,
-            a10_9
-                .madd(
-                    f10_9_4,
-                    a10_8.madd(f10_8_4, a10_7.madd(f10_7_4, tau11_t1 + tau11_t2)),
-                ),
-        );
+        ) - F11_1;
+    let F10_3 = tau11_t3 - tau11_t4
+        + (a10_10
+            .madd(f10_9_1, a10_9.madd(f10_9_3, a10_8.madd(f10_8_3, a10_7 * f10_7_3))));
+    let F10_4 = tau11_t1 + tau11_t2
+        + (a10_10
+            .madd(f10_10_4, a10_9.madd(f10_9_4, a10_8.madd(f10_8_4, a10_7 * f10_7_4))));
     let F10_5 = a10_10
-        .madd(
-            f10_8_0,
-            a10_9.madd(f10_9_5, a10_8.madd(f10_4_1, a10_7.madd(f10_7_5, -F11_4))),
-        );
+        .madd(f10_8_0, a10_9.madd(f10_9_5, a10_8.madd(f10_4_1, a10_7 * f10_7_5)))
+        - F11_4;
     let tau10_t1 = X10_01 * F10_3;
     let tau10_t2 = X10_00 * F10_5;
     let tau10_t3 = X10_00 * F10_3;
     let tau10_t4 = X10_01 * F10_5;
     let tau10 = (-kd10).madd(s10, F10_1);
     // link 9, downward pass
-    let F9_0 = a9_9
+    let F9_0 = L::c(0.4318)
         .madd(
-            f9_9_0,
-            a9_8
-                .madd(
-                    f9_8_0,
-                    (-a9_7)
-                        .madd(
-                            f9_8_1,
-                            a9_6
-                                .madd(
-                                    f9_6_0,
-                                    a9_5
-                                        .madd(
-                                            f9_5_0,
-                                            a9_4
-                                                .madd(
-                                                    f9_4_0,
-                                                    a9_3
-                                                        .madd(
-                                                            f9_3_0,
-                                                            a9_2
-                                                                .madd(
-                                                                    f9_2_0,
-                                                                    a9_1
-                                                                        .madd(
-                                                                            f9_1_0,
-                                                                            L::c(0.4318)
-                                                                                .madd(
-                                                                                    tau10_t2,
-                                                                                    (-L::c(0.4318))
-                                                                                        .madd(tau10_t1, X10_01.madd(F10_2, X10_00 * F10_0)),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F9_1 = a9_9
+            tau10_t2,
+            (-L::c(0.4318)).madd(tau10_t1, X10_01.madd(F10_2, X10_00 * F10_0)),
+        )
+        + (a9_9
+            .madd(
+                f9_9_0,
+                a9_8
+                    .madd(
+                        f9_8_0,
+                        (-a9_7)
+                            .madd(
+                                f9_8_1,
+                                a9_6
+                                    .madd(
+                                        f9_6_0,
+                                        a9_5
+                                            .madd(
+                                                f9_5_0,
+                                                a9_4
+                                                    .madd(
+                                                        f9_4_0,
+                                                        a9_3.madd(f9_3_0, a9_2.madd(f9_2_0, a9_1 * f9_1_0)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F9_1 = L::c(0.4318)
         .madd(
-            f9_9_1,
-            a9_8
-                .madd(
-                    f9_8_1,
-                    (-a9_7)
-                        .madd(
-                            f9_8_0,
-                            a9_6
-                                .madd(
-                                    f9_6_1,
-                                    a9_5
-                                        .madd(
-                                            f9_5_1,
-                                            a9_4
-                                                .madd(
-                                                    f9_4_1,
-                                                    (-a9_3)
-                                                        .madd(
-                                                            f9_1_1,
-                                                            a9_2
-                                                                .madd(
-                                                                    f9_2_1,
-                                                                    a9_1
-                                                                        .madd(
-                                                                            f9_1_1,
-                                                                            L::c(0.4318)
-                                                                                .madd(
-                                                                                    tau10_t4,
-                                                                                    L::c(0.4318)
-                                                                                        .madd(tau10_t3, (-X10_00).madd(F10_2, X10_01 * F10_0)),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F9_2 = a9_10
-        .madd(
-            f9_10_2,
-            a9_8
-                .madd(
-                    f9_8_2,
-                    a9_7
-                        .madd(
-                            f9_7_2,
-                            a9_6
-                                .madd(
-                                    f9_6_2,
-                                    a9_5
-                                        .madd(
-                                            f9_5_2,
-                                            a9_4
-                                                .madd(
-                                                    f9_4_2,
-                                                    a9_3
-                                                        .madd(f9_3_2, a9_2.madd(f9_2_2, a9_1.madd(f9_1_2, F10_1))),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F9_3 = a9_10
-        .madd(
-            f9_10_3,
-            a9_9.madd(f9_9_3, a9_8.madd(f9_8_3, a9_7.madd(f9_7_3, tau10_t3 + tau10_t4))),
-        );
-    let F9_4 = a9_10
-        .madd(
-            f9_7_2,
-            a9_9.madd(f9_9_4, a9_8.madd(f9_8_4, a9_7.madd(f9_5_0, tau10_t1 - tau10_t2))),
-        );
-    let F9_5 = a9_10
-        .madd(f9_8_0, a9_9.madd(f9_9_5, a9_8.madd(f9_8_5, a9_7.madd(f9_7_5, F10_4))));
+            tau10_t4,
+            L::c(0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, X10_01 * F10_0)),
+        )
+        + (a9_9
+            .madd(
+                f9_9_1,
+                a9_8
+                    .madd(
+                        f9_8_1,
+                        (-a9_7)
+                            .madd(
+                                f9_8_0,
+                                a9_6
+                                    .madd(
+                                        f9_6_1,
+                                        a9_5
+                                            .madd(
+                                                f9_5_1,
+                                                a9_4
+                                                    .madd(
+                                                        f9_4_1,
+                                                        (-a9_3).madd(f9_1_1, a9_2.madd(f9_2_1, a9_1 * f9_1_1)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F9_2 = F10_1
+        + (a9_10
+            .madd(
+                f9_10_2,
+                a9_8
+                    .madd(
+                        f9_8_2,
+                        a9_7
+                            .madd(
+                                f9_7_2,
+                                a9_6
+                                    .madd(
+                                        f9_6_2,
+                                        a9_5
+                                            .madd(
+                                                f9_5_2,
+                                                a9_4
+                                                    .madd(
+                                                        f9_4_2,
+                                                        a9_3.madd(f9_3_2, a9_2.madd(f9_2_2, a9_1 * f9_1_2)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F9_3 = tau10_t3 + tau10_t4
+        + (a9_10.madd(f9_10_3, a9_9.madd(f9_9_3, a9_8.madd(f9_8_3, a9_7 * f9_7_3))));
+    let F9_4 = tau10_t1 - tau10_t2
+        + (a9_10.madd(f9_7_2, a9_9.madd(f9_9_4, a9_8.madd(f9_8_4, a9_7 * f9_5_0))));
+    let F9_5 = F10_4
+        + (a9_10.madd(f9_8_0, a9_9.madd(f9_9_5, a9_8.madd(f9_8_5, a9_7 * f9_7_5))));
     let tau9_t1 = X9_01 * F9_3;
     let tau9_t2 = X9_00 * F9_5;
     let tau9_t3 = X9_00 * F9_3;
@@ -2747,566 +2634,437 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau9_t5 = L::c(0.0203).madd(F9_5, -F9_1);
     let tau9 = (-kd9).madd(s9, tau9_t5);
     // link 8, downward pass
-    let F8_0 = a8_9
+    let F8_0 = (-L::c(0.15005))
         .madd(
-            f8_9_0,
-            a8_8
+            tau9_t2,
+            (-L::c(0.0203))
                 .madd(
-                    f8_8_0,
-                    a8_7
-                        .madd(
-                            f8_7_0,
-                            a8_6
-                                .madd(
-                                    f8_6_0,
-                                    a8_5
-                                        .madd(
-                                            f8_5_0,
-                                            a8_4
-                                                .madd(
-                                                    f8_4_0,
-                                                    a8_3
-                                                        .madd(
-                                                            f8_3_0,
-                                                            (-a8_2)
-                                                                .madd(
-                                                                    f8_3_0,
-                                                                    a8_1
-                                                                        .madd(
-                                                                            f8_1_0,
-                                                                            (-L::c(0.15005))
-                                                                                .madd(
-                                                                                    tau9_t2,
-                                                                                    (-L::c(0.0203))
-                                                                                        .madd(
-                                                                                            X9_01 * F9_4,
-                                                                                            (-L::c(0.15005))
-                                                                                                .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
-                                                                                        ),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    X9_01 * F9_4,
+                    (-L::c(0.15005)).madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
                 ),
-        );
-    let F8_1 = a8_9
+        )
+        + (a8_9
+            .madd(
+                f8_9_0,
+                a8_8
+                    .madd(
+                        f8_8_0,
+                        a8_7
+                            .madd(
+                                f8_7_0,
+                                a8_6
+                                    .madd(
+                                        f8_6_0,
+                                        a8_5
+                                            .madd(
+                                                f8_5_0,
+                                                a8_4
+                                                    .madd(
+                                                        f8_4_0,
+                                                        a8_3.madd(f8_3_0, (-a8_2).madd(f8_3_0, a8_1 * f8_1_0)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F8_1 = (-L::c(0.15005))
         .madd(
-            f8_9_1,
-            a8_7
+            tau9_t4,
+            L::c(0.0203)
                 .madd(
-                    f8_7_1,
-                    a8_6
-                        .madd(
-                            f8_6_1,
-                            a8_5
-                                .madd(
-                                    f8_5_1,
-                                    a8_4
-                                        .madd(
-                                            f8_4_1,
-                                            (-a8_3)
-                                                .madd(
-                                                    f8_1_1,
-                                                    a8_2
-                                                        .madd(
-                                                            f8_2_1,
-                                                            a8_1
-                                                                .madd(
-                                                                    f8_1_1,
-                                                                    (-L::c(0.15005))
-                                                                        .madd(
-                                                                            tau9_t4,
-                                                                            L::c(0.0203)
-                                                                                .madd(
-                                                                                    X9_00 * F9_4,
-                                                                                    L::c(0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    X9_00 * F9_4,
+                    L::c(0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
                 ),
-        );
-    let F8_2 = (-a8_9)
-        .madd(
-            f8_7_0,
-            a8_8
-                .madd(
-                    f8_8_2,
-                    a8_7
-                        .madd(
-                            f8_7_2,
-                            a8_6
-                                .madd(
-                                    f8_6_2,
-                                    a8_5
-                                        .madd(
-                                            f8_5_2,
-                                            a8_4
-                                                .madd(
-                                                    f8_4_2,
-                                                    a8_3
-                                                        .madd(f8_3_2, a8_2.madd(f8_2_2, a8_1.madd(f8_1_2, tau9_t5))),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F8_3 = a8_10
-        .madd(
-            f8_9_1,
-            a8_9.madd(f8_6_2, a8_8.madd(f8_8_3, a8_7.madd(f8_7_3, tau9_t3 - tau9_t4))),
-        );
-    let F8_4 = a8_10
-        .madd(
-            f8_7_2,
-            a8_9.madd(f8_9_4, a8_8.madd(f8_8_4, a8_7.madd(f8_7_4, tau9_t1 + tau9_t2))),
-        );
-    let F8_5 = a8_10
-        .madd(f8_10_5, a8_9.madd(f8_9_5, a8_8.madd(f8_8_5, a8_7.madd(f8_7_5, -F9_4))));
+        )
+        + (a8_9
+            .madd(
+                f8_9_1,
+                a8_7
+                    .madd(
+                        f8_7_1,
+                        a8_6
+                            .madd(
+                                f8_6_1,
+                                a8_5
+                                    .madd(
+                                        f8_5_1,
+                                        a8_4
+                                            .madd(
+                                                f8_4_1,
+                                                (-a8_3).madd(f8_1_1, a8_2.madd(f8_2_1, a8_1 * f8_1_1)),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F8_2 = tau9_t5
+        + ((-a8_9)
+            .madd(
+                f8_7_0,
+                a8_8
+                    .madd(
+                        f8_8_2,
+                        a8_7
+                            .madd(
+                                f8_7_2,
+                                a8_6
+                                    .madd(
+                                        f8_6_2,
+                                        a8_5
+                                            .madd(
+                                                f8_5_2,
+                                                a8_4
+                                                    .madd(
+                                                        f8_4_2,
+                                                        a8_3.madd(f8_3_2, a8_2.madd(f8_2_2, a8_1 * f8_1_2)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F8_3 = tau9_t3 - tau9_t4
+        + (a8_10.madd(f8_9_1, a8_9.madd(f8_6_2, a8_8.madd(f8_8_3, a8_7 * f8_7_3))));
+    let F8_4 = tau9_t1 + tau9_t2
+        + (a8_10.madd(f8_7_2, a8_9.madd(f8_9_4, a8_8.madd(f8_8_4, a8_7 * f8_7_4))));
+    let F8_5 = a8_10.madd(f8_10_5, a8_9.madd(f8_9_5, a8_8.madd(f8_8_5, a8_7 * f8_7_5)))
+        - F9_4;
     let tau8_t1 = L::c(0.4318).madd(F8_4, F8_2);
     let tau8 = (-kd8).madd(s8, tau8_t1);
     // link 7, downward pass
-    let F7_1 = a7_9
-        .madd(
-            f7_9_1,
-            a7_8
-                .madd(
-                    f7_8_1,
-                    a7_7
-                        .madd(
-                            f7_7_1,
-                            a7_6
-                                .madd(
-                                    f7_6_1,
-                                    a7_5
-                                        .madd(
-                                            f7_5_1,
-                                            a7_4
-                                                .madd(
-                                                    f7_4_1,
-                                                    (-a7_3)
-                                                        .madd(
-                                                            f7_1_1,
-                                                            a7_2
-                                                                .madd(
-                                                                    f7_2_1,
-                                                                    a7_1
-                                                                        .madd(
-                                                                            f7_1_1,
-                                                                            (-L::c(0.4318))
-                                                                                .madd(X8_00 * F8_5, X8_00.madd(F8_1, X8_01 * F8_0)),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F7_0 = a7_10
-        .madd(
-            f7_10_0,
-            a7_9
-                .madd(
-                    f7_9_0,
-                    a7_8
-                        .madd(
-                            f7_8_0,
-                            (-a7_7)
-                                .madd(
-                                    f7_8_1,
-                                    a7_6
-                                        .madd(
-                                            f7_6_0,
-                                            a7_5
-                                                .madd(
-                                                    f7_5_0,
-                                                    a7_4
-                                                        .madd(
-                                                            f7_4_0,
-                                                            a7_3
-                                                                .madd(
-                                                                    f7_3_0,
-                                                                    a7_2
-                                                                        .madd(
-                                                                            f7_2_0,
-                                                                            a7_1
-                                                                                .madd(
-                                                                                    f7_1_0,
-                                                                                    L::c(0.4318)
-                                                                                        .madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0)),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F7_2 = a7_10
-        .madd(
-            f7_10_2,
-            (-a7_8)
-                .madd(
-                    f7_8_t5,
-                    a7_7
-                        .madd(
-                            f7_7_2,
-                            a7_6
-                                .madd(
-                                    f7_6_2,
-                                    a7_5
-                                        .madd(
-                                            f7_5_2,
-                                            a7_4
-                                                .madd(
-                                                    f7_4_2,
-                                                    a7_3
-                                                        .madd(
-                                                            f7_3_2,
-                                                            a7_2.madd(f7_2_2, (-a7_1).madd(f7_2_2, tau8_t1)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F7_3 = a7_10
-        .madd(
-            f7_10_3,
-            a7_9
-                .madd(
-                    f7_9_3,
-                    a7_8
-                        .madd(
-                            f7_8_3,
-                            a7_7.madd(f7_7_3, (-X8_01).madd(F8_4, X8_00 * F8_3)),
-                        ),
-                ),
-        );
-    let F7_4 = a7_10
-        .madd(
-            f7_10_4,
-            a7_9
-                .madd(
-                    f7_9_4,
-                    a7_8.madd(f7_8_4, a7_7.madd(f7_5_0, X8_00.madd(F8_4, X8_01 * F8_3))),
-                ),
-        );
-    let F7_5 = a7_10
-        .madd(f7_8_0, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7.madd(f7_7_5, F8_5))));
+    let F7_0 = L::c(0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
+        + (a7_10
+            .madd(
+                f7_10_0,
+                a7_9
+                    .madd(
+                        f7_9_0,
+                        a7_8
+                            .madd(
+                                f7_8_0,
+                                (-a7_7)
+                                    .madd(
+                                        f7_8_1,
+                                        a7_6
+                                            .madd(
+                                                f7_6_0,
+                                                a7_5
+                                                    .madd(
+                                                        f7_5_0,
+                                                        a7_4
+                                                            .madd(
+                                                                f7_4_0,
+                                                                a7_3.madd(f7_3_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0)),
+                                                            ),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F7_1 = (-L::c(0.4318)).madd(X8_00 * F8_5, X8_00.madd(F8_1, X8_01 * F8_0))
+        + (a7_9
+            .madd(
+                f7_9_1,
+                a7_8
+                    .madd(
+                        f7_8_1,
+                        a7_7
+                            .madd(
+                                f7_7_1,
+                                a7_6
+                                    .madd(
+                                        f7_6_1,
+                                        a7_5
+                                            .madd(
+                                                f7_5_1,
+                                                a7_4
+                                                    .madd(
+                                                        f7_4_1,
+                                                        (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F7_2 = tau8_t1
+        + (a7_10
+            .madd(
+                f7_10_2,
+                (-a7_8)
+                    .madd(
+                        f7_8_t5,
+                        a7_7
+                            .madd(
+                                f7_7_2,
+                                a7_6
+                                    .madd(
+                                        f7_6_2,
+                                        a7_5
+                                            .madd(
+                                                f7_5_2,
+                                                a7_4
+                                                    .madd(
+                                                        f7_4_2,
+                                                        a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3)
+        + (a7_10.madd(f7_10_3, a7_9.madd(f7_9_3, a7_8.madd(f7_8_3, a7_7 * f7_7_3))));
+    let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3)
+        + (a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_5_0))));
+    let F7_5 = F8_5
+        + (a7_10.madd(f7_8_0, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7 * f7_7_5))));
     let tau7_t1 = X7_01 * F7_3;
     let tau7_t2 = X7_00 * F7_5;
     let tau7_t3 = X7_00 * F7_3;
     let tau7_t4 = X7_01 * F7_5;
     let tau7 = (-kd7).madd(s7, F7_1);
     // link 6, downward pass
-    let F6_1 = a6_9
-        .madd(
-            f6_9_1,
-            (-a6_8)
-                .madd(
-                    f6_9_2,
-                    a6_7
-                        .madd(
-                            f6_7_1,
-                            a6_6
-                                .madd(
-                                    f6_6_1,
-                                    a6_5
-                                        .madd(
-                                            f6_5_1,
-                                            a6_4
-                                                .madd(
-                                                    f6_4_1,
-                                                    a6_3
-                                                        .madd(
-                                                            f6_3_1,
-                                                            a6_2
-                                                                .madd(
-                                                                    f6_2_1,
-                                                                    a6_1
-                                                                        .madd(
-                                                                            f6_1_1,
-                                                                            L::c(0.2)
-                                                                                .madd(
-                                                                                    tau7_t4,
-                                                                                    L::c(0.2).madd(tau7_t3, (-X7_00).madd(F7_2, X7_01 * F7_0)),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F6_2 = a6_9
-        .madd(
-            f6_9_2,
-            a6_8
-                .madd(
-                    f6_8_2,
-                    a6_7
-                        .madd(
-                            f6_7_2,
-                            a6_6
-                                .madd(
-                                    f6_6_2,
-                                    a6_5
-                                        .madd(
-                                            f6_5_2,
-                                            a6_4
-                                                .madd(
-                                                    f6_4_2,
-                                                    a6_3
-                                                        .madd(f6_3_2, a6_2.madd(f6_2_2, (-a6_1).madd(f6_2_2, F7_1))),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F6_0 = a6_10
-        .madd(
-            f6_10_0,
-            (-a6_9)
-                .madd(
-                    f6_9_t2,
-                    a6_8
-                        .madd(
-                            f6_8_0,
-                            a6_6
-                                .madd(
-                                    f6_6_0,
-                                    a6_5
-                                        .madd(
-                                            f6_5_0,
-                                            a6_4
-                                                .madd(
-                                                    f6_4_0,
-                                                    a6_3
-                                                        .madd(
-                                                            f6_3_0,
-                                                            (-a6_2)
-                                                                .madd(
-                                                                    f6_3_0,
-                                                                    a6_1
-                                                                        .madd(
-                                                                            f6_1_0,
-                                                                            L::c(0.2)
-                                                                                .madd(
-                                                                                    tau7_t2,
-                                                                                    (-L::c(0.2)).madd(tau7_t1, X7_01.madd(F7_2, X7_00 * F7_0)),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F6_3 = a6_10
-        .madd(
-            f6_9_1,
-            a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, a6_7.madd(f6_7_3, tau7_t3 + tau7_t4))),
-        );
-    let F6_4 = a6_10
-        .madd(
-            f6_10_4,
-            a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7.madd(f6_7_4, tau7_t1 - tau7_t2))),
-        );
-    let F6_5 = a6_10
-        .madd(f6_8_0, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7.madd(f6_7_5, F7_4))));
+    let F6_0 = L::c(0.2)
+        .madd(tau7_t2, (-L::c(0.2)).madd(tau7_t1, X7_01.madd(F7_2, X7_00 * F7_0)))
+        + (a6_10
+            .madd(
+                f6_10_0,
+                (-a6_9)
+                    .madd(
+                        f6_9_t2,
+                        a6_8
+                            .madd(
+                                f6_8_0,
+                                a6_6
+                                    .madd(
+                                        f6_6_0,
+                                        a6_5
+                                            .madd(
+                                                f6_5_0,
+                                                a6_4
+                                                    .madd(
+                                                        f6_4_0,
+                                                        a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F6_1 = L::c(0.2)
+        .madd(tau7_t4, L::c(0.2).madd(tau7_t3, (-X7_00).madd(F7_2, X7_01 * F7_0)))
+        + (a6_9
+            .madd(
+                f6_9_1,
+                (-a6_8)
+                    .madd(
+                        f6_9_2,
+                        a6_7
+                            .madd(
+                                f6_7_1,
+                                a6_6
+                                    .madd(
+                                        f6_6_1,
+                                        a6_5
+                                            .madd(
+                                                f6_5_1,
+                                                a6_4
+                                                    .madd(
+                                                        f6_4_1,
+                                                        a6_3.madd(f6_3_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F6_2 = F7_1
+        + (a6_9
+            .madd(
+                f6_9_2,
+                a6_8
+                    .madd(
+                        f6_8_2,
+                        a6_7
+                            .madd(
+                                f6_7_2,
+                                a6_6
+                                    .madd(
+                                        f6_6_2,
+                                        a6_5
+                                            .madd(
+                                                f6_5_2,
+                                                a6_4
+                                                    .madd(
+                                                        f6_4_2,
+                                                        a6_3.madd(f6_3_2, (-a6_1).madd(f6_2_2, a6_2 * f6_2_2)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F6_3 = tau7_t3 + tau7_t4
+        + (a6_10.madd(f6_9_1, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, a6_7 * f6_7_3))));
+    let F6_4 = tau7_t1 - tau7_t2
+        + (a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4))));
+    let F6_5 = F7_4
+        + (a6_10.madd(f6_8_0, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5))));
     let tau6_t1 = X6_01 * F6_3;
     let tau6_t2 = X6_00 * F6_5;
     let tau6_t3 = X6_00 * F6_3;
     let tau6_t4 = X6_01 * F6_5;
     let tau6 = (-kd6).madd(s6, F6_1);
     // link 5, downward pass
-    let F5_0 = a5_9
-        .madd(
-            f5_9_0,
-            a5_8
-                .madd(
-                    f5_8_0,
-                    (-a5_7)
-                        .madd(
-                            f5_8_1,
-                            a5_6
-                                .madd(
-                                    f5_6_0,
-                                    a5_5
-                                        .madd(
-                                            f5_5_0,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_0,
-                                                    a5_3
-                                                        .madd(
-                                                            f5_3_0,
-                                                            a5_2
-                                                                .madd(
-                                                                    f5_2_0,
-                                                                    a5_1
-                                                                        .madd(
-                                                                            f5_1_0,
-                                                                            L::c(0.1)
-                                                                                .madd(
-                                                                                    tau6_t2,
-                                                                                    (-L::c(0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F5_1 = a5_9
-        .madd(
-            f5_9_1,
-            a5_8
-                .madd(
-                    f5_8_1,
-                    (-a5_7)
-                        .madd(
-                            f5_8_0,
-                            a5_6
-                                .madd(
-                                    f5_6_1,
-                                    a5_5
-                                        .madd(
-                                            f5_5_1,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_1,
-                                                    (-a5_3)
-                                                        .madd(
-                                                            f5_1_1,
-                                                            a5_2
-                                                                .madd(
-                                                                    f5_2_1,
-                                                                    a5_1
-                                                                        .madd(
-                                                                            f5_1_1,
-                                                                            L::c(0.1)
-                                                                                .madd(
-                                                                                    tau6_t4,
-                                                                                    L::c(0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F5_2 = a5_10
-        .madd(
-            f5_10_2,
-            a5_8
-                .madd(
-                    f5_8_2,
-                    a5_7
-                        .madd(
-                            f5_7_2,
-                            a5_6
-                                .madd(
-                                    f5_6_2,
-                                    a5_5
-                                        .madd(
-                                            f5_5_2,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_2,
-                                                    a5_3
-                                                        .madd(f5_3_2, a5_2.madd(f5_2_2, a5_1.madd(f5_1_2, F6_1))),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F5_3 = a5_10
-        .madd(
-            f5_10_3,
-            a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7.madd(f5_7_3, tau6_t3 + tau6_t4))),
-        );
-    let F5_4 = a5_10
-        .madd(
-            f5_7_2,
-            a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7.madd(f5_5_0, tau6_t1 - tau6_t2))),
-        );
-    let F5_5 = a5_10
-        .madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7.madd(f5_7_5, F6_4))));
+    let F5_0 = L::c(0.1)
+        .madd(tau6_t2, (-L::c(0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)))
+        + (a5_9
+            .madd(
+                f5_9_0,
+                a5_8
+                    .madd(
+                        f5_8_0,
+                        (-a5_7)
+                            .madd(
+                                f5_8_1,
+                                a5_6
+                                    .madd(
+                                        f5_6_0,
+                                        a5_5
+                                            .madd(
+                                                f5_5_0,
+                                                a5_4
+                                                    .madd(
+                                                        f5_4_0,
+                                                        a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F5_1 = L::c(0.1)
+        .madd(tau6_t4, L::c(0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)))
+        + (a5_9
+            .madd(
+                f5_9_1,
+                a5_8
+                    .madd(
+                        f5_8_1,
+                        (-a5_7)
+                            .madd(
+                                f5_8_0,
+                                a5_6
+                                    .madd(
+                                        f5_6_1,
+                                        a5_5
+                                            .madd(
+                                                f5_5_1,
+                                                a5_4
+                                                    .madd(
+                                                        f5_4_1,
+                                                        (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F5_2 = F6_1
+        + (a5_10
+            .madd(
+                f5_10_2,
+                a5_8
+                    .madd(
+                        f5_8_2,
+                        a5_7
+                            .madd(
+                                f5_7_2,
+                                a5_6
+                                    .madd(
+                                        f5_6_2,
+                                        a5_5
+                                            .madd(
+                                                f5_5_2,
+                                                a5_4
+                                                    .madd(
+                                                        f5_4_2,
+                                                        a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F5_3 = tau6_t3 + tau6_t4
+        + (a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3))));
+    let F5_4 = tau6_t1 - tau6_t2
+        + (a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0))));
+    let F5_5 = F6_4
+        + (a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5))));
     let tau5_t1 = X5_01 * F5_3;
     let tau5_t2 = X5_00 * F5_5;
     let tau5_t3 = X5_00 * F5_3;
     let tau5_t4 = X5_01 * F5_5;
     let tau5 = -(kd5.madd(s5, F5_1));
     // link 4, downward pass
-    let F4_1 = a4_9
-        .madd(
-            f4_9_1,
-            (-a4_8)
-                .madd(
-                    f4_9_2,
-                    a4_7
-                        .madd(
-                            f4_7_1,
-                            a4_6
-                                .madd(
-                                    f4_6_1,
-                                    a4_5
-                                        .madd(
-                                            f4_5_1,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_1,
-                                                    a4_3
-                                                        .madd(
-                                                            f4_3_1,
-                                                            a4_2
-                                                                .madd(
-                                                                    f4_2_1,
-                                                                    a4_1
-                                                                        .madd(
-                                                                            f4_1_1,
-                                                                            (-L::c(0.1))
-                                                                                .madd(
-                                                                                    tau5_t4,
-                                                                                    L::c(0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
+    let F4_0 = (-L::c(0.1))
+        .madd(tau5_t2, (-L::c(0.1)).madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)))
+        + (a4_10
+            .madd(
+                f4_10_0,
+                (-a4_9)
+                    .madd(
+                        f4_9_t2,
+                        a4_8
+                            .madd(
+                                f4_8_0,
+                                a4_6
+                                    .madd(
+                                        f4_6_0,
+                                        a4_5
+                                            .madd(
+                                                f4_5_0,
+                                                a4_4
+                                                    .madd(
+                                                        f4_4_0,
+                                                        a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F4_1 = (-L::c(0.1))
+        .madd(tau5_t4, L::c(0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)))
+        + (a4_9
+            .madd(
+                f4_9_1,
+                (-a4_8)
+                    .madd(
+                        f4_9_2,
+                        a4_7
+                            .madd(
+                                f4_7_1,
+                                a4_6
+                                    .madd(
+                                        f4_6_1,
+                                        a4_5
+                                            .madd(
+                                                f4_5_1,
+                                                a4_4
+                                                    .madd(
+                                                        f4_4_1,
+                                                        a4_3.madd(f4_3_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
     let F4_2 = a4_9
         .madd(
             f4_9_2,
@@ -3325,321 +3083,206 @@ fn law<L: arcgen_controller::lane::Lane>(
                                             a4_4
                                                 .madd(
                                                     f4_4_2,
-                                                    a4_3
-                                                        .madd(f4_3_2, a4_2.madd(f4_2_2, -(a4_1.madd(f4_2_2, F5_1)))),
+                                                    a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        );
-    let F4_0 = a4_10
-        .madd(
-            f4_10_0,
-            (-a4_9)
-                .madd(
-                    f4_9_t2,
-                    a4_8
-                        .madd(
-                            f4_8_0,
-                            a4_6
-                                .madd(
-                                    f4_6_0,
-                                    a4_5
-                                        .madd(
-                                            f4_5_0,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_0,
-                                                    a4_3
-                                                        .madd(
-                                                            f4_3_0,
-                                                            (-a4_2)
-                                                                .madd(
-                                                                    f4_3_0,
-                                                                    a4_1
-                                                                        .madd(
-                                                                            f4_1_0,
-                                                                            (-L::c(0.1))
-                                                                                .madd(
-                                                                                    tau5_t2,
-                                                                                    (-L::c(0.1))
-                                                                                        .madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F4_3 = a4_10
-        .madd(
-            f4_9_1,
-            a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7.madd(f4_7_3, tau5_t3 - tau5_t4))),
-        );
-    let F4_4 = a4_10
-        .madd(
-            f4_10_4,
-            a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7.madd(f4_7_4, tau5_t1 + tau5_t2))),
-        );
-    let F4_5 = a4_10
-        .madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7.madd(f4_7_5, -F5_4))));
+        ) - F5_1;
+    let F4_3 = tau5_t3 - tau5_t4
+        + (a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3))));
+    let F4_4 = tau5_t1 + tau5_t2
+        + (a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4))));
+    let F4_5 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)))
+        - F5_4;
     let tau4_t1 = X4_01 * F4_3;
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
     let tau4 = (-kd4).madd(s4, F4_1);
     // link 3, downward pass
-    let F3_2 = a3_8
-        .madd(
-            f3_8_2,
-            a3_7
-                .madd(
-                    f3_7_2,
-                    a3_6
-                        .madd(
-                            f3_6_2,
-                            a3_5
-                                .madd(
-                                    f3_5_2,
-                                    a3_4
-                                        .madd(
-                                            f3_4_2,
-                                            a3_3
-                                                .madd(f3_3_2, a3_2.madd(f3_2_2, a3_1.madd(f3_1_2, F4_1))),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F3_0 = a3_9
-        .madd(
-            f3_9_0,
-            a3_8
-                .madd(
-                    f3_8_0,
-                    (-a3_7)
-                        .madd(
-                            f3_8_1,
-                            a3_6
-                                .madd(
-                                    f3_6_0,
-                                    a3_5
-                                        .madd(
-                                            f3_5_0,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_0,
-                                                    a3_3
-                                                        .madd(
-                                                            f3_3_0,
-                                                            a3_2
-                                                                .madd(
-                                                                    f3_2_0,
-                                                                    a3_1
-                                                                        .madd(
-                                                                            f3_1_0,
-                                                                            L::c(0.4318)
-                                                                                .madd(
-                                                                                    tau4_t2,
-                                                                                    (-L::c(0.4318))
-                                                                                        .madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F3_1 = a3_9
-        .madd(
-            f3_9_1,
-            a3_8
-                .madd(
-                    f3_8_1,
-                    a3_7
-                        .madd(
-                            f3_7_1,
-                            a3_6
-                                .madd(
-                                    f3_6_1,
-                                    a3_5
-                                        .madd(
-                                            f3_5_1,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_1,
-                                                    (-a3_3)
-                                                        .madd(
-                                                            f3_1_1,
-                                                            a3_2
-                                                                .madd(
-                                                                    f3_2_1,
-                                                                    a3_1
-                                                                        .madd(
-                                                                            f3_1_1,
-                                                                            L::c(0.4318)
-                                                                                .madd(
-                                                                                    tau4_t4,
-                                                                                    L::c(0.4318)
-                                                                                        .madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F3_3 = a3_10
-        .madd(
-            f3_10_3,
-            a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7.madd(f3_7_3, tau4_t3 + tau4_t4))),
-        );
-    let F3_4 = a3_10
-        .madd(
-            f3_7_2,
-            a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7.madd(f3_5_0, tau4_t1 - tau4_t2))),
-        );
-    let F3_5 = a3_10
-        .madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7.madd(f3_7_5, F4_4))));
+    let F3_0 = L::c(0.4318)
+        .madd(tau4_t2, (-L::c(0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)))
+        + (a3_9
+            .madd(
+                f3_9_0,
+                a3_8
+                    .madd(
+                        f3_8_0,
+                        (-a3_7)
+                            .madd(
+                                f3_8_1,
+                                a3_6
+                                    .madd(
+                                        f3_6_0,
+                                        a3_5
+                                            .madd(
+                                                f3_5_0,
+                                                a3_4
+                                                    .madd(
+                                                        f3_4_0,
+                                                        a3_3.madd(f3_3_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F3_1 = L::c(0.4318)
+        .madd(tau4_t4, L::c(0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)))
+        + (a3_9
+            .madd(
+                f3_9_1,
+                a3_8
+                    .madd(
+                        f3_8_1,
+                        a3_7
+                            .madd(
+                                f3_7_1,
+                                a3_6
+                                    .madd(
+                                        f3_6_1,
+                                        a3_5
+                                            .madd(
+                                                f3_5_1,
+                                                a3_4
+                                                    .madd(
+                                                        f3_4_1,
+                                                        (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F3_2 = F4_1
+        + (a3_8
+            .madd(
+                f3_8_2,
+                a3_7
+                    .madd(
+                        f3_7_2,
+                        a3_6
+                            .madd(
+                                f3_6_2,
+                                a3_5
+                                    .madd(
+                                        f3_5_2,
+                                        a3_4
+                                            .madd(
+                                                f3_4_2,
+                                                a3_3.madd(f3_3_2, a3_2.madd(f3_2_2, a3_1 * f3_1_2)),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F3_3 = tau4_t3 + tau4_t4
+        + (a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3))));
+    let F3_4 = tau4_t1 - tau4_t2
+        + (a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0))));
+    let F3_5 = F4_4
+        + (a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5))));
     let tau3_t1 = X3_01 * F3_3;
     let tau3_t2 = X3_00 * F3_5;
     let tau3_t3 = L::c(0.0203).madd(F3_5, -F3_1);
     let tau3 = (-kd3).madd(s3, tau3_t3);
     // link 2, downward pass
-    let F2_2 = a2_8
+    let F2_0 = (-L::c(0.15005))
         .madd(
-            f2_8_2,
-            a2_7
+            tau3_t2,
+            (-L::c(0.0203))
                 .madd(
-                    f2_7_2,
-                    a2_6
-                        .madd(
-                            f2_6_2,
-                            a2_5
-                                .madd(
-                                    f2_5_2,
-                                    a2_4
-                                        .madd(
-                                            f2_4_2,
-                                            a2_3
-                                                .madd(
-                                                    f2_3_2,
-                                                    a2_2.madd(f2_2_2, (-a2_1).madd(f2_2_2, tau3_t3)),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    X3_01 * F3_4,
+                    (-L::c(0.15005)).madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
-        );
-    let F2_0 = a2_9
+        )
+        + (a2_9
+            .madd(
+                f2_9_0,
+                a2_8
+                    .madd(
+                        f2_8_0,
+                        (-a2_7)
+                            .madd(
+                                f2_8_1,
+                                a2_6
+                                    .madd(
+                                        f2_6_0,
+                                        a2_5
+                                            .madd(
+                                                f2_5_0,
+                                                a2_4
+                                                    .madd(
+                                                        f2_4_0,
+                                                        a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F2_1 = (-L::c(0.15005))
         .madd(
-            f2_9_0,
-            a2_8
+            X3_01 * F3_5,
+            L::c(0.0203)
                 .madd(
-                    f2_8_0,
-                    (-a2_7)
-                        .madd(
-                            f2_8_1,
-                            a2_6
-                                .madd(
-                                    f2_6_0,
-                                    a2_5
-                                        .madd(
-                                            f2_5_0,
-                                            a2_4
-                                                .madd(
-                                                    f2_4_0,
-                                                    a2_3
-                                                        .madd(
-                                                            f2_3_0,
-                                                            a2_2
-                                                                .madd(
-                                                                    f2_2_0,
-                                                                    a2_1
-                                                                        .madd(
-                                                                            f2_1_0,
-                                                                            (-L::c(0.15005))
-                                                                                .madd(
-                                                                                    tau3_t2,
-                                                                                    (-L::c(0.0203))
-                                                                                        .madd(
-                                                                                            X3_01 * F3_4,
-                                                                                            (-L::c(0.15005))
-                                                                                                .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
-                                                                                        ),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
+                    X3_00 * F3_4,
+                    L::c(0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
-        );
-    let F2_1 = a2_9
-        .madd(
-            f2_9_1,
-            a2_8
-                .madd(
-                    f2_8_1,
-                    a2_7
-                        .madd(
-                            f2_7_1,
-                            a2_6
-                                .madd(
-                                    f2_6_1,
-                                    a2_5
-                                        .madd(
-                                            f2_5_1,
-                                            a2_4
-                                                .madd(
-                                                    f2_4_1,
-                                                    (-a2_3)
-                                                        .madd(
-                                                            f2_1_1,
-                                                            a2_2
-                                                                .madd(
-                                                                    f2_2_1,
-                                                                    a2_1
-                                                                        .madd(
-                                                                            f2_1_1,
-                                                                            (-L::c(0.15005))
-                                                                                .madd(
-                                                                                    X3_01 * F3_5,
-                                                                                    L::c(0.0203)
-                                                                                        .madd(
-                                                                                            X3_00 * F3_4,
-                                                                                            L::c(0.15005)
-                                                                                                .madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
-                                                                                        ),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F2_4 = a2_10
-        .madd(
-            f2_7_2,
-            a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7.madd(f2_5_0, tau3_t1 + tau3_t2))),
-        );
-    let F2_5 = a2_10
-        .madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7.madd(f2_7_5, -F3_4))));
+        )
+        + (a2_9
+            .madd(
+                f2_9_1,
+                a2_8
+                    .madd(
+                        f2_8_1,
+                        a2_7
+                            .madd(
+                                f2_7_1,
+                                a2_6
+                                    .madd(
+                                        f2_6_1,
+                                        a2_5
+                                            .madd(
+                                                f2_5_1,
+                                                a2_4
+                                                    .madd(
+                                                        f2_4_1,
+                                                        (-a2_3).madd(f2_1_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F2_2 = tau3_t3
+        + (a2_8
+            .madd(
+                f2_8_2,
+                a2_7
+                    .madd(
+                        f2_7_2,
+                        a2_6
+                            .madd(
+                                f2_6_2,
+                                a2_5
+                                    .madd(
+                                        f2_5_2,
+                                        a2_4
+                                            .madd(
+                                                f2_4_2,
+                                                a2_3.madd(f2_3_2, (-a2_1).madd(f2_2_2, a2_2 * f2_2_2)),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F2_4 = tau3_t1 + tau3_t2
+        + (a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0))));
+    let F2_5 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)))
+        - F3_4;
     let tau2 = (-kd2).madd(s2, L::c(0.4318).madd(F2_4, F2_2));
     // link 1, downward pass
     let F1_1 = a1_2

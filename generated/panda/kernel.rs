@@ -8,9 +8,9 @@ pub const INPUT_LEN: usize = 189;
 /// Length of the flat output (`11·DOF`).
 pub const OUTPUT_LEN: usize = 77;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
-pub const OPS: [u64; 4] = [1080, 1049, 64, 12];
+pub const OPS: [u64; 4] = [1080, 1048, 64, 12];
 /// Operations of the naive dense 6×6 formulation of the same law.
-pub const NAIVE_OPS: [u64; 4] = [18283, 16525, 826, 14];
+pub const NAIVE_OPS: [u64; 4] = [18283, 16561, 826, 14];
 /// One cycle of the Slotine–Li adaptive law specialised to `panda`: reads the flat input (layout `arcgen_controller::law::Layout { n: 7 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -1307,41 +1307,6 @@ fn law<L: arcgen_controller::lane::Lane>(
     // link 6, downward pass
     let F6_t1 = X7_02 * F7_3;
     let F6_t2 = X7_00 * F7_4;
-    let F6_t3 = a6_8
-        .madd(
-            f6_8_2,
-            a6_7
-                .madd(
-                    f6_7_2,
-                    a6_6
-                        .madd(
-                            f6_6_2,
-                            a6_5
-                                .madd(
-                                    f6_5_2,
-                                    a6_4
-                                        .madd(
-                                            f6_4_2,
-                                            a6_3
-                                                .madd(
-                                                    f6_3_2,
-                                                    a6_2
-                                                        .madd(
-                                                            f6_2_2,
-                                                            a6_1
-                                                                .madd(
-                                                                    f6_1_2,
-                                                                    (-L::c(0.088)).madd(F7_5, X7_00.madd(F7_1, X7_02 * F7_0)),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F6_t4 = a6_9 * f6_7_0;
-    let F6_2 = F6_t3 - F6_t4;
     let F6_0 = a6_10
         .madd(
             f6_10_0,
@@ -1363,22 +1328,14 @@ fn law<L: arcgen_controller::lane::Lane>(
                                                     a6_4
                                                         .madd(
                                                             f6_4_0,
-                                                            a6_3
-                                                                .madd(
-                                                                    f6_3_0,
-                                                                    (-a6_2)
-                                                                        .madd(
-                                                                            f6_3_0,
-                                                                            a6_1.madd(f6_1_0, (-X7_02).madd(F7_1, X7_00 * F7_0)),
-                                                                        ),
-                                                                ),
+                                                            a6_3.madd(f6_3_0, (-a6_2).madd(f6_3_0, a6_1 * f6_1_0)),
                                                         ),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        );
+        ) + ((-X7_02).madd(F7_1, X7_00 * F7_0));
     let F6_1 = a6_10
         .madd(
             f6_10_1,
@@ -1397,45 +1354,44 @@ fn law<L: arcgen_controller::lane::Lane>(
                                             a6_4
                                                 .madd(
                                                     f6_4_1,
-                                                    (-a6_3)
-                                                        .madd(
-                                                            f6_1_1,
-                                                            a6_2
-                                                                .madd(
-                                                                    f6_2_1,
-                                                                    a6_1
-                                                                        .madd(
-                                                                            f6_1_1,
-                                                                            -(L::c(0.088).madd(F6_t2, L::c(0.088).madd(F6_t1, F7_2))),
-                                                                        ),
-                                                                ),
-                                                        ),
+                                                    (-a6_3).madd(f6_1_1, a6_2.madd(f6_2_1, a6_1 * f6_1_1)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        );
-    let F6_3 = a6_10
+        ) - (L::c(0.088).madd(F6_t2, L::c(0.088).madd(F6_t1, F7_2)));
+    let F6_2 = (-a6_9)
         .madd(
-            f6_9_1,
-            a6_9
+            f6_7_0,
+            a6_8
                 .madd(
-                    f6_6_2,
-                    a6_8
+                    f6_8_2,
+                    a6_7
                         .madd(
-                            f6_8_3,
-                            a6_7.madd(f6_7_3, (-X7_02).madd(F7_4, X7_00 * F7_3)),
+                            f6_7_2,
+                            a6_6
+                                .madd(
+                                    f6_6_2,
+                                    a6_5
+                                        .madd(
+                                            f6_5_2,
+                                            a6_4
+                                                .madd(
+                                                    f6_4_2,
+                                                    a6_3.madd(f6_3_2, a6_2.madd(f6_2_2, a6_1 * f6_1_2)),
+                                                ),
+                                        ),
+                                ),
                         ),
                 ),
-        );
-    let F6_4 = a6_10
-        .madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7.madd(f6_7_4, -F7_5))));
-    let F6_5 = a6_10
-        .madd(
-            f6_10_5,
-            a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7.madd(f6_7_5, F6_t1 + F6_t2))),
-        );
+        ) + ((-L::c(0.088)).madd(F7_5, X7_00.madd(F7_1, X7_02 * F7_0)));
+    let F6_3 = a6_10.madd(f6_9_1, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)))
+        + ((-X7_02).madd(F7_4, X7_00 * F7_3));
+    let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)))
+        - F7_5;
+    let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5)))
+        + (F6_t1 + F6_t2);
     let tau6 = (-kd6).madd(s6, F6_2);
     // link 5, downward pass
     let F5_0 = (-a5_9)
@@ -1453,20 +1409,12 @@ fn law<L: arcgen_controller::lane::Lane>(
                                     a5_4
                                         .madd(
                                             f5_4_0,
-                                            a5_3
-                                                .madd(
-                                                    f5_3_0,
-                                                    a5_2
-                                                        .madd(
-                                                            f5_2_0,
-                                                            a5_1.madd(f5_1_0, (-X6_02).madd(F6_1, X6_00 * F6_0)),
-                                                        ),
-                                                ),
+                                            a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
                                         ),
                                 ),
                         ),
                 ),
-        );
+        ) + ((-X6_02).madd(F6_1, X6_00 * F6_0));
     let F5_1 = a5_10
         .madd(
             f5_10_1,
@@ -1488,18 +1436,14 @@ fn law<L: arcgen_controller::lane::Lane>(
                                                     a5_4
                                                         .madd(
                                                             f5_4_1,
-                                                            a5_3
-                                                                .madd(
-                                                                    f5_3_1,
-                                                                    a5_2.madd(f5_2_1, a5_1.madd(f5_1_1, F6_t4 - F6_t3)),
-                                                                ),
+                                                            a5_3.madd(f5_3_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
                                                         ),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        );
+        ) - F6_2;
     let F5_2 = a5_10
         .madd(
             f5_10_2,
@@ -1521,95 +1465,29 @@ fn law<L: arcgen_controller::lane::Lane>(
                                                     a5_4
                                                         .madd(
                                                             f5_4_2,
-                                                            a5_3
-                                                                .madd(
-                                                                    f5_3_2,
-                                                                    a5_2
-                                                                        .madd(
-                                                                            f5_2_2,
-                                                                            a5_1.madd(f5_1_2, X6_00.madd(F6_1, X6_02 * F6_0)),
-                                                                        ),
-                                                                ),
+                                                            a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)),
                                                         ),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        );
+        ) + (X6_00.madd(F6_1, X6_02 * F6_0));
     let F5_3 = a5_10
-        .madd(
-            f5_10_3,
-            a5_9
-                .madd(
-                    f5_9_3,
-                    (-a5_8)
-                        .madd(
-                            f5_8_t5,
-                            a5_7.madd(f5_7_3, (-X6_02).madd(F6_4, X6_00 * F6_3)),
-                        ),
-                ),
-        );
-    let F5_4 = a5_10
-        .madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7.madd(f5_7_4, -F6_5))));
-    let F5_5 = a5_10
-        .madd(
-            f5_10_5,
-            a5_9
-                .madd(
-                    f5_9_5,
-                    a5_8.madd(f5_4_1, a5_7.madd(f5_7_5, X6_00.madd(F6_4, X6_02 * F6_3))),
-                ),
-        );
+        .madd(f5_10_3, a5_9.madd(f5_9_3, (-a5_8).madd(f5_8_t5, a5_7 * f5_7_3)))
+        + ((-X6_02).madd(F6_4, X6_00 * F6_3));
+    let F5_4 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)))
+        - F6_5;
+    let F5_5 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_4_1, a5_7 * f5_7_5)))
+        + (X6_00.madd(F6_4, X6_02 * F6_3));
     let tau5 = (-kd5).madd(s5, F5_2);
     // link 4, downward pass
-    let F4_t1 = sin_q5 * F5_3;
-    let F4_t2 = X5_00 * F5_4;
-    let F4_t3 = X5_00 * F5_3;
-    let F4_t4 = sin_q5 * F5_4;
-    let F4_t5 = a4_8
-        .madd(
-            f4_8_2,
-            a4_7
-                .madd(
-                    f4_7_2,
-                    a4_6
-                        .madd(
-                            f4_6_2,
-                            a4_5
-                                .madd(
-                                    f4_5_2,
-                                    a4_4
-                                        .madd(
-                                            f4_4_2,
-                                            a4_3
-                                                .madd(
-                                                    f4_3_2,
-                                                    a4_2
-                                                        .madd(
-                                                            f4_2_2,
-                                                            a4_1
-                                                                .madd(
-                                                                    f4_1_2,
-                                                                    (-L::c(0.0825))
-                                                                        .madd(
-                                                                            F5_5,
-                                                                            L::c(0.384)
-                                                                                .madd(
-                                                                                    F4_t4,
-                                                                                    -(L::c(0.384).madd(F4_t3, X5_00.madd(F5_1, sin_q5 * F5_0))),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F4_t6 = a4_9 * f4_9_t1;
-    let F4_2 = F4_t5 - F4_t6;
+    let F4_t1 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5)));
+    let F4_t2 = sin_q5 * F5_3;
+    let F4_t3 = X5_00 * F5_4;
+    let F4_t4 = X5_00 * F5_3;
+    let F4_t5 = sin_q5 * F5_4;
+    let F4_t6 = F4_t2 + F4_t3;
     let F4_0 = a4_10
         .madd(
             f4_10_0,
@@ -1631,31 +1509,19 @@ fn law<L: arcgen_controller::lane::Lane>(
                                                     a4_4
                                                         .madd(
                                                             f4_4_0,
-                                                            a4_3
-                                                                .madd(
-                                                                    f4_3_0,
-                                                                    a4_2
-                                                                        .madd(
-                                                                            f4_2_0,
-                                                                            a4_1
-                                                                                .madd(
-                                                                                    f4_1_0,
-                                                                                    (-L::c(0.384))
-                                                                                        .madd(
-                                                                                            F4_t2,
-                                                                                            (-L::c(0.384))
-                                                                                                .madd(F4_t1, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
-                                                                                        ),
-                                                                                ),
-                                                                        ),
-                                                                ),
+                                                            a4_3.madd(f4_3_0, a4_2.madd(f4_2_0, a4_1 * f4_1_0)),
                                                         ),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        );
+        )
+        + ((-L::c(0.384))
+            .madd(
+                F4_t3,
+                (-L::c(0.384)).madd(F4_t2, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
+            ));
     let F4_1 = a4_10
         .madd(
             f4_10_1,
@@ -1677,39 +1543,53 @@ fn law<L: arcgen_controller::lane::Lane>(
                                                     a4_4
                                                         .madd(
                                                             f4_4_1,
-                                                            (-a4_3)
-                                                                .madd(
-                                                                    f4_1_1,
-                                                                    a4_2
-                                                                        .madd(
-                                                                            f4_2_1,
-                                                                            a4_1
-                                                                                .madd(
-                                                                                    f4_1_1,
-                                                                                    (-L::c(0.0825))
-                                                                                        .madd(F4_t2, (-L::c(0.0825)).madd(F4_t1, F5_2)),
-                                                                                ),
-                                                                        ),
-                                                                ),
+                                                            (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
                                                         ),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        );
-    let F4_3 = a4_10
+        ) + ((-L::c(0.0825)).madd(F4_t3, (-L::c(0.0825)).madd(F4_t2, F5_2)));
+    let F4_2 = (-a4_9)
         .madd(
-            f4_10_3,
-            a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7.madd(f4_7_3, F4_t3 - F4_t4))),
-        );
-    let F4_4 = a4_10
-        .madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7.madd(f4_7_4, F5_5))));
-    let F4_5 = a4_10
-        .madd(
-            f4_10_5,
-            a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7.madd(f4_7_5, -(F4_t1 + F4_t2)))),
-        );
+            f4_9_t1,
+            a4_8
+                .madd(
+                    f4_8_2,
+                    a4_7
+                        .madd(
+                            f4_7_2,
+                            a4_6
+                                .madd(
+                                    f4_6_2,
+                                    a4_5
+                                        .madd(
+                                            f4_5_2,
+                                            a4_4
+                                                .madd(
+                                                    f4_4_2,
+                                                    a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        )
+        + ((-L::c(0.0825))
+            .madd(
+                F5_5,
+                L::c(0.384)
+                    .madd(
+                        F4_t5,
+                        -(L::c(0.384).madd(F4_t4, X5_00.madd(F5_1, sin_q5 * F5_0))),
+                    ),
+            ));
+    let F4_3 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)))
+        + (F4_t4 - F4_t5);
+    let F4_4 = F5_5
+        + (a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4))));
+    let F4_5 = F4_t1 - F4_t6;
     let tau4 = (-kd4).madd(s4, F4_2);
     // link 3, downward pass
     let F3_0 = a3_9
@@ -1727,20 +1607,12 @@ fn law<L: arcgen_controller::lane::Lane>(
                                     a3_4
                                         .madd(
                                             f3_4_0,
-                                            a3_3
-                                                .madd(
-                                                    f3_3_0,
-                                                    (-a3_2)
-                                                        .madd(
-                                                            f3_3_0,
-                                                            a3_1.madd(f3_1_0, (-X4_02).madd(F4_1, X4_00 * F4_0)),
-                                                        ),
-                                                ),
+                                            a3_3.madd(f3_3_0, (-a3_2).madd(f3_3_0, a3_1 * f3_1_0)),
                                         ),
                                 ),
                         ),
                 ),
-        );
+        ) + ((-X4_02).madd(F4_1, X4_00 * F4_0));
     let F3_1 = a3_9
         .madd(
             f3_9_1,
@@ -1759,29 +1631,13 @@ fn law<L: arcgen_controller::lane::Lane>(
                                             a3_4
                                                 .madd(
                                                     f3_4_1,
-                                                    a3_3
-                                                        .madd(
-                                                            f3_3_1,
-                                                            a3_2
-                                                                .madd(
-                                                                    f3_2_1,
-                                                                    a3_1
-                                                                        .madd(
-                                                                            f3_1_1,
-                                                                            (-L::c(0.0825))
-                                                                                .madd(
-                                                                                    X4_00 * F4_4,
-                                                                                    (-L::c(0.0825)).madd(X4_02 * F4_3, F4_t6 - F4_t5),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
+                                                    a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        );
+        ) - (L::c(0.0825).madd(X4_00 * F4_4, L::c(0.0825).madd(X4_02 * F4_3, F4_2)));
     let F3_2 = a3_10
         .madd(
             f3_10_2,
@@ -1803,43 +1659,59 @@ fn law<L: arcgen_controller::lane::Lane>(
                                                     a3_4
                                                         .madd(
                                                             f3_4_2,
-                                                            a3_3
-                                                                .madd(
-                                                                    f3_3_2,
-                                                                    a3_2
-                                                                        .madd(
-                                                                            f3_2_2,
-                                                                            (-a3_1)
-                                                                                .madd(
-                                                                                    f3_2_2,
-                                                                                    (-L::c(0.0825)).madd(F4_5, X4_00.madd(F4_1, X4_02 * F4_0)),
-                                                                                ),
-                                                                        ),
-                                                                ),
+                                                            a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
                                                         ),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        );
-    let F3_3 = a3_10
-        .madd(
-            f3_10_3,
-            a3_9
-                .madd(
-                    f3_9_3,
-                    a3_8
-                        .madd(
-                            f3_8_3,
-                            a3_7.madd(f3_7_3, (-X4_02).madd(F4_4, X4_00 * F4_3)),
-                        ),
-                ),
-        );
-    let F3_4 = a3_10
-        .madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7.madd(f3_7_4, -F4_5))));
+        ) + ((-L::c(0.0825)).madd(F4_5, X4_00.madd(F4_1, X4_02 * F4_0)));
+    let F3_3 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)))
+        + ((-X4_02).madd(F4_4, X4_00 * F4_3));
+    let F3_4 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_7_4)))
+        + (F4_t6 - F4_t1);
     let tau3 = (-kd3).madd(s3, F3_2);
     // link 2, downward pass
+    let F2_0 = L::c(9.81)
+        .madd(
+            a2_9 * X2_00,
+            a2_6
+                .madd(
+                    f2_6_0,
+                    a2_5
+                        .madd(
+                            f2_5_0,
+                            a2_4
+                                .madd(
+                                    f2_4_0,
+                                    a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
+                                ),
+                        ),
+                ),
+        )
+        + ((-L::c(0.316))
+            .madd(
+                X3_00 * F3_4,
+                (-L::c(0.316)).madd(X3_02 * F3_3, (-X3_02).madd(F3_1, X3_00 * F3_0)),
+            ));
+    let F2_1 = (-L::c(9.81))
+        .madd(
+            a2_9 * sin_q2,
+            a2_6
+                .madd(
+                    f2_6_1,
+                    a2_5
+                        .madd(
+                            f2_5_1,
+                            a2_4
+                                .madd(
+                                    f2_4_1,
+                                    a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
+                                ),
+                        ),
+                ),
+        ) - F3_2;
     let F2_2 = L::c(9.81)
         .madd(
             a2_8 * sin_q2,
@@ -1855,81 +1727,17 @@ fn law<L: arcgen_controller::lane::Lane>(
                                     a2_4
                                         .madd(
                                             f2_4_2,
-                                            a2_3
-                                                .madd(
-                                                    f2_3_2,
-                                                    (-a2_2)
-                                                        .madd(
-                                                            f2_1_2,
-                                                            a2_1
-                                                                .madd(
-                                                                    f2_1_2,
-                                                                    (-L::c(0.316))
-                                                                        .madd(
-                                                                            X3_02 * F3_4,
-                                                                            L::c(0.316)
-                                                                                .madd(X3_00 * F3_3, X3_00.madd(F3_1, X3_02 * F3_0)),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
+                                            a2_3.madd(f2_3_2, (-a2_2).madd(f2_1_2, a2_1 * f2_1_2)),
                                         ),
                                 ),
                         ),
                 ),
-        );
-    let F2_0 = L::c(9.81)
-        .madd(
-            a2_9 * X2_00,
-            a2_6
-                .madd(
-                    f2_6_0,
-                    a2_5
-                        .madd(
-                            f2_5_0,
-                            a2_4
-                                .madd(
-                                    f2_4_0,
-                                    a2_3
-                                        .madd(
-                                            f2_3_0,
-                                            a2_2
-                                                .madd(
-                                                    f2_2_0,
-                                                    a2_1
-                                                        .madd(
-                                                            f2_1_0,
-                                                            (-L::c(0.316))
-                                                                .madd(
-                                                                    X3_00 * F3_4,
-                                                                    (-L::c(0.316))
-                                                                        .madd(X3_02 * F3_3, (-X3_02).madd(F3_1, X3_00 * F3_0)),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F2_1 = (-L::c(9.81))
-        .madd(
-            a2_9 * sin_q2,
-            a2_6
-                .madd(
-                    f2_6_1,
-                    a2_5
-                        .madd(
-                            f2_5_1,
-                            a2_4
-                                .madd(
-                                    f2_4_1,
-                                    a2_3
-                                        .madd(f2_3_1, a2_2.madd(f2_2_1, a2_1.madd(f2_1_1, -F3_2))),
-                                ),
-                        ),
-                ),
-        );
+        )
+        + ((-L::c(0.316))
+            .madd(
+                X3_02 * F3_4,
+                L::c(0.316).madd(X3_00 * F3_3, X3_00.madd(F3_1, X3_02 * F3_0)),
+            ));
     let tau2 = (-kd2).madd(s2, F2_2);
     // link 1, downward pass
     let F1_2 = a1_3.madd(qddr1, -(X2_00.madd(F2_1, sin_q2 * F2_0)));

@@ -10,7 +10,7 @@ pub const OUTPUT_LEN: usize = 22;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
 pub const OPS: [u64; 4] = [75, 54, 8, 4];
 /// Operations of the naive dense 6×6 formulation of the same law.
-pub const NAIVE_OPS: [u64; 4] = [5238, 4726, 240, 4];
+pub const NAIVE_OPS: [u64; 4] = [5238, 4732, 240, 4];
 /// One cycle of the Slotine–Li adaptive law specialised to `planar2`: reads the flat input (layout `arcgen_controller::law::Layout { n: 2 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -148,12 +148,9 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau2_t1 = L::c(0.8).madd(F2_4, F2_2);
     let tau2 = (-kd2).madd(s2, tau2_t1);
     // link 1, downward pass
-    let F1_2 = (-a1_8).madd(f1_8_t1, a1_7.madd(wd1_4, a1_3.madd(qddr1, tau2_t1)));
-    let F1_4 = a1_10
-        .madd(
-            wd1_4,
-            a1_8.madd(f1_6_0, a1_7.madd(qddr1, X2_00.madd(F2_4, X2_01 * F2_3))),
-        );
+    let F1_2 = tau2_t1 + ((-a1_8).madd(f1_8_t1, a1_7.madd(wd1_4, a1_3 * qddr1)));
+    let F1_4 = X2_00.madd(F2_4, X2_01 * F2_3)
+        + (a1_10.madd(wd1_4, a1_8.madd(f1_6_0, a1_7 * qddr1)));
     let tau1 = (-kd1).madd(s1, F1_2 + F1_4);
     out[0] = L::store(tau1);
     out[1] = L::store(tau2);

@@ -10,7 +10,7 @@ pub const OUTPUT_LEN: usize = 66;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
 pub const OPS: [u64; 4] = [822, 814, 57, 8];
 /// Operations of the naive dense 6×6 formulation of the same law.
-pub const NAIVE_OPS: [u64; 4] = [15786, 14238, 720, 10];
+pub const NAIVE_OPS: [u64; 4] = [15786, 14268, 720, 10];
 /// One cycle of the Slotine–Li adaptive law specialised to `stanford`: reads the flat input (layout `arcgen_controller::law::Layout { n: 6 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -1023,312 +1023,234 @@ fn law<L: arcgen_controller::lane::Lane>(
     let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5)));
     let tau6 = (-kd6).madd(s6, F6_2);
     // link 5, downward pass
-    let F5_0 = a5_9
-        .madd(
-            f5_9_0,
-            a5_8
-                .madd(
-                    f5_8_0,
-                    (-a5_7)
-                        .madd(
-                            f5_8_1,
-                            a5_6
-                                .madd(
-                                    f5_6_0,
-                                    a5_5
-                                        .madd(
-                                            f5_5_0,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_0,
-                                                    a5_3
-                                                        .madd(
-                                                            f5_3_0,
-                                                            a5_2
-                                                                .madd(
-                                                                    f5_2_0,
-                                                                    a5_1.madd(f5_1_0, (-X6_01).madd(F6_1, X6_00 * F6_0)),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F5_1 = a5_10
-        .madd(
-            f5_10_1,
-            a5_9
-                .madd(
-                    f5_9_1,
-                    a5_8
-                        .madd(
-                            f5_8_1,
-                            a5_7
-                                .madd(
-                                    f5_7_1,
-                                    a5_6
-                                        .madd(
-                                            f5_6_1,
-                                            a5_5
-                                                .madd(
-                                                    f5_5_1,
-                                                    a5_4
-                                                        .madd(
-                                                            f5_4_1,
-                                                            (-a5_3)
-                                                                .madd(
-                                                                    f5_1_1,
-                                                                    a5_2
-                                                                        .madd(
-                                                                            f5_2_1,
-                                                                            a5_1.madd(f5_1_1, X6_00.madd(F6_1, X6_01 * F6_0)),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F5_2 = a5_10
-        .madd(
-            f5_10_2,
-            (-a5_8)
-                .madd(
-                    f5_8_t4,
-                    a5_7
-                        .madd(
-                            f5_7_2,
-                            a5_6
-                                .madd(
-                                    f5_6_2,
-                                    a5_5
-                                        .madd(
-                                            f5_5_2,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_2,
-                                                    a5_3
-                                                        .madd(f5_3_2, a5_2.madd(f5_2_2, (-a5_1).madd(f5_2_2, F6_2))),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F5_3 = a5_10
-        .madd(
-            f5_10_3,
-            a5_9
-                .madd(
-                    f5_9_3,
-                    a5_8
-                        .madd(
-                            f5_8_3,
-                            a5_7.madd(f5_7_3, (-X6_01).madd(F6_4, X6_00 * F6_3)),
-                        ),
-                ),
-        );
-    let F5_4 = a5_10
-        .madd(
-            f5_7_2,
-            a5_9
-                .madd(
-                    f5_9_4,
-                    a5_8.madd(f5_8_4, a5_7.madd(f5_5_0, X6_00.madd(F6_4, X6_01 * F6_3))),
-                ),
-        );
-    let F5_5 = a5_10
-        .madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7.madd(f5_7_5, F6_5))));
+    let F5_0 = (-X6_01).madd(F6_1, X6_00 * F6_0)
+        + (a5_9
+            .madd(
+                f5_9_0,
+                a5_8
+                    .madd(
+                        f5_8_0,
+                        (-a5_7)
+                            .madd(
+                                f5_8_1,
+                                a5_6
+                                    .madd(
+                                        f5_6_0,
+                                        a5_5
+                                            .madd(
+                                                f5_5_0,
+                                                a5_4
+                                                    .madd(
+                                                        f5_4_0,
+                                                        a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F5_1 = X6_00.madd(F6_1, X6_01 * F6_0)
+        + (a5_10
+            .madd(
+                f5_10_1,
+                a5_9
+                    .madd(
+                        f5_9_1,
+                        a5_8
+                            .madd(
+                                f5_8_1,
+                                a5_7
+                                    .madd(
+                                        f5_7_1,
+                                        a5_6
+                                            .madd(
+                                                f5_6_1,
+                                                a5_5
+                                                    .madd(
+                                                        f5_5_1,
+                                                        a5_4
+                                                            .madd(
+                                                                f5_4_1,
+                                                                (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
+                                                            ),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F5_2 = F6_2
+        + (a5_10
+            .madd(
+                f5_10_2,
+                (-a5_8)
+                    .madd(
+                        f5_8_t4,
+                        a5_7
+                            .madd(
+                                f5_7_2,
+                                a5_6
+                                    .madd(
+                                        f5_6_2,
+                                        a5_5
+                                            .madd(
+                                                f5_5_2,
+                                                a5_4
+                                                    .madd(
+                                                        f5_4_2,
+                                                        a5_3.madd(f5_3_2, (-a5_1).madd(f5_2_2, a5_2 * f5_2_2)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3)
+        + (a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3))));
+    let F5_4 = X6_00.madd(F6_4, X6_01 * F6_3)
+        + (a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0))));
+    let F5_5 = F6_5
+        + (a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5))));
     let tau5 = (-kd5).madd(s5, F5_1);
     // link 4, downward pass
-    let F4_1 = a4_9
-        .madd(
-            f4_9_1,
-            a4_8
-                .madd(
-                    f4_8_1,
-                    a4_7
-                        .madd(
-                            f4_7_1,
-                            a4_6
-                                .madd(
-                                    f4_6_1,
-                                    a4_5
-                                        .madd(
-                                            f4_5_1,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_1,
-                                                    (-a4_3)
-                                                        .madd(
-                                                            f4_1_1,
-                                                            a4_2
-                                                                .madd(
-                                                                    f4_2_1,
-                                                                    a4_1.madd(f4_1_1, (-X5_00).madd(F5_2, X5_01 * F5_0)),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F4_2 = (-a4_9)
-        .madd(
-            f4_9_t1,
-            a4_8
-                .madd(
-                    f4_8_2,
-                    a4_7
-                        .madd(
-                            f4_7_2,
-                            a4_6
-                                .madd(
-                                    f4_6_2,
-                                    a4_5
-                                        .madd(
-                                            f4_5_2,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_2,
-                                                    a4_3
-                                                        .madd(f4_3_2, a4_2.madd(f4_2_2, a4_1.madd(f4_1_2, F5_1))),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F4_0 = a4_10
-        .madd(
-            f4_10_0,
-            a4_9
-                .madd(
-                    f4_9_0,
-                    a4_8
-                        .madd(
-                            f4_8_0,
-                            a4_7
-                                .madd(
-                                    f4_7_0,
-                                    a4_6
-                                        .madd(
-                                            f4_6_0,
-                                            a4_5
-                                                .madd(
-                                                    f4_5_0,
-                                                    a4_4
-                                                        .madd(
-                                                            f4_4_0,
-                                                            a4_3
-                                                                .madd(
-                                                                    f4_3_0,
-                                                                    a4_2
-                                                                        .madd(
-                                                                            f4_2_0,
-                                                                            a4_1.madd(f4_1_0, X5_01.madd(F5_2, X5_00 * F5_0)),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F4_3 = a4_10
-        .madd(
-            f4_10_3,
-            a4_9
-                .madd(
-                    f4_9_3,
-                    a4_8.madd(f4_8_3, a4_7.madd(f4_7_3, X5_01.madd(F5_5, X5_00 * F5_3))),
-                ),
-        );
-    let F4_4 = a4_10
-        .madd(
-            f4_10_4,
-            a4_9
-                .madd(
-                    f4_9_4,
-                    a4_8
-                        .madd(
-                            f4_8_4,
-                            a4_7.madd(f4_7_4, (-X5_00).madd(F5_5, X5_01 * F5_3)),
-                        ),
-                ),
-        );
-    let F4_5 = a4_10
-        .madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7.madd(f4_7_5, F5_4))));
+    let F4_0 = X5_01.madd(F5_2, X5_00 * F5_0)
+        + (a4_10
+            .madd(
+                f4_10_0,
+                a4_9
+                    .madd(
+                        f4_9_0,
+                        a4_8
+                            .madd(
+                                f4_8_0,
+                                a4_7
+                                    .madd(
+                                        f4_7_0,
+                                        a4_6
+                                            .madd(
+                                                f4_6_0,
+                                                a4_5
+                                                    .madd(
+                                                        f4_5_0,
+                                                        a4_4
+                                                            .madd(
+                                                                f4_4_0,
+                                                                a4_3.madd(f4_3_0, a4_2.madd(f4_2_0, a4_1 * f4_1_0)),
+                                                            ),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F4_1 = (-X5_00).madd(F5_2, X5_01 * F5_0)
+        + (a4_9
+            .madd(
+                f4_9_1,
+                a4_8
+                    .madd(
+                        f4_8_1,
+                        a4_7
+                            .madd(
+                                f4_7_1,
+                                a4_6
+                                    .madd(
+                                        f4_6_1,
+                                        a4_5
+                                            .madd(
+                                                f4_5_1,
+                                                a4_4
+                                                    .madd(
+                                                        f4_4_1,
+                                                        (-a4_3).madd(f4_1_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F4_2 = F5_1
+        + ((-a4_9)
+            .madd(
+                f4_9_t1,
+                a4_8
+                    .madd(
+                        f4_8_2,
+                        a4_7
+                            .madd(
+                                f4_7_2,
+                                a4_6
+                                    .madd(
+                                        f4_6_2,
+                                        a4_5
+                                            .madd(
+                                                f4_5_2,
+                                                a4_4
+                                                    .madd(
+                                                        f4_4_2,
+                                                        a4_3.madd(f4_3_2, a4_2.madd(f4_2_2, a4_1 * f4_1_2)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F4_3 = X5_01.madd(F5_5, X5_00 * F5_3)
+        + (a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3))));
+    let F4_4 = (-X5_00).madd(F5_5, X5_01 * F5_3)
+        + (a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4))));
+    let F4_5 = F5_4
+        + (a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5))));
     let tau4 = -(kd4.madd(s4, F4_1));
     // link 3, downward pass
-    let F3_0 = a3_9
-        .madd(
-            f3_9_0,
-            a3_8
-                .madd(
-                    f3_8_0,
-                    a3_6
-                        .madd(
-                            f3_6_0,
-                            a3_5
-                                .madd(
-                                    f3_5_0,
-                                    a3_4
-                                        .madd(
-                                            f2_8_5,
-                                            a3_3
-                                                .madd(
-                                                    f2_1_1,
-                                                    a3_2
-                                                        .madd(
-                                                            f2_3_1,
-                                                            a3_1.madd(f3_1_0, (-X4_01).madd(F4_2, X4_00 * F4_0)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F3_1 = a3_9
-        .madd(
-            f3_9_1,
-            (-a3_8)
-                .madd(
-                    f3_9_2,
-                    a3_7
-                        .madd(
-                            f3_7_1,
-                            a3_6
-                                .madd(
-                                    f3_6_1,
-                                    a3_5
-                                        .madd(
-                                            f3_5_1,
-                                            a3_4
-                                                .madd(
-                                                    f2_7_5,
-                                                    a3_3
-                                                        .madd(
-                                                            f3_3_1,
-                                                            a3_2
-                                                                .madd(
-                                                                    f3_2_1,
-                                                                    a3_1.madd(f3_1_1, X4_00.madd(F4_2, X4_01 * F4_0)),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
+    let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0)
+        + (a3_9
+            .madd(
+                f3_9_0,
+                a3_8
+                    .madd(
+                        f3_8_0,
+                        a3_6
+                            .madd(
+                                f3_6_0,
+                                a3_5
+                                    .madd(
+                                        f3_5_0,
+                                        a3_4
+                                            .madd(
+                                                f2_8_5,
+                                                a3_3.madd(f2_1_1, a3_2.madd(f2_3_1, a3_1 * f3_1_0)),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F3_1 = X4_00.madd(F4_2, X4_01 * F4_0)
+        + (a3_9
+            .madd(
+                f3_9_1,
+                (-a3_8)
+                    .madd(
+                        f3_9_2,
+                        a3_7
+                            .madd(
+                                f3_7_1,
+                                a3_6
+                                    .madd(
+                                        f3_6_1,
+                                        a3_5
+                                            .madd(
+                                                f3_5_1,
+                                                a3_4
+                                                    .madd(
+                                                        f2_7_5,
+                                                        a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
+                                                    ),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
     let F3_2 = a3_9
         .madd(
             f3_9_2,
@@ -1347,131 +1269,91 @@ fn law<L: arcgen_controller::lane::Lane>(
                                             a3_4
                                                 .madd(
                                                     f3_4_2,
-                                                    a3_3
-                                                        .madd(f3_3_2, a3_2.madd(f3_2_2, -(a3_1.madd(f3_2_2, F4_1)))),
+                                                    a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        );
-    let F3_3 = a3_10
-        .madd(
-            f3_9_1,
-            a3_9
-                .madd(
-                    f3_9_3,
-                    a3_8
-                        .madd(
-                            f3_8_3,
-                            a3_7.madd(f2_8_4, (-X4_01).madd(F4_5, X4_00 * F4_3)),
-                        ),
-                ),
-        );
-    let F3_4 = a3_10
-        .madd(
-            f3_10_4,
-            a3_9
-                .madd(
-                    f2_6_2,
-                    a3_8.madd(f3_8_4, a3_7.madd(f2_6_1, X4_00.madd(F4_5, X4_01 * F4_3))),
-                ),
-        );
-    let F3_5 = a3_10
-        .madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f2_7_5, a3_7.madd(f3_7_5, -F4_4))));
+        ) - F4_1;
+    let F3_3 = (-X4_01).madd(F4_5, X4_00 * F4_3)
+        + (a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f2_8_4))));
+    let F3_4 = X4_00.madd(F4_5, X4_01 * F4_3)
+        + (a3_10.madd(f3_10_4, a3_9.madd(f2_6_2, a3_8.madd(f3_8_4, a3_7 * f2_6_1))));
+    let F3_5 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f2_7_5, a3_7 * f3_7_5)))
+        - F4_4;
     let tau3 = (-kd3).madd(s3, F3_5);
     // link 2, downward pass
-    let F2_2 = a2_8
-        .madd(
-            f2_8_2,
-            a2_7
-                .madd(
-                    f2_7_2,
-                    a2_6
-                        .madd(
-                            f2_6_2,
-                            a2_5
-                                .madd(
-                                    f2_5_2,
-                                    a2_4
-                                        .madd(
-                                            f2_4_2,
-                                            a2_3
-                                                .madd(
-                                                    f2_3_2,
-                                                    a2_2
-                                                        .madd(
-                                                            f2_2_2,
-                                                            a2_1.madd(f2_1_2, L::c(0.0203).madd(F3_4, F3_2)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F2_0 = a2_9
-        .madd(
-            f2_9_0,
-            a2_8
-                .madd(
-                    f2_8_0,
-                    a2_6
-                        .madd(
-                            f2_6_0,
-                            a2_5
-                                .madd(
-                                    f2_5_0,
-                                    a2_4
-                                        .madd(
-                                            f2_4_0,
-                                            a2_3
-                                                .madd(
-                                                    f2_3_0,
-                                                    a2_2
-                                                        .madd(
-                                                            f2_2_0,
-                                                            a2_1
-                                                                .madd(
-                                                                    f2_1_0,
-                                                                    (-L::c(0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F2_1 = a2_9
-        .madd(
-            f2_9_1,
-            (-a2_7)
-                .madd(
-                    f2_10_5,
-                    a2_6
-                        .madd(
-                            f2_6_1,
-                            a2_5
-                                .madd(
-                                    f2_5_1,
-                                    a2_4
-                                        .madd(
-                                            f2_4_1,
-                                            a2_3
-                                                .madd(
-                                                    f2_3_1,
-                                                    a2_2.madd(f2_2_1, a2_1.madd(f2_1_1, q3.madd(F3_4, -F3_0))),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    let F2_3 = a2_10
-        .madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7.madd(f2_7_3, F3_4))));
-    let F2_5 = a2_10
-        .madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7.madd(f2_7_5, F3_5))));
+    let F2_0 = (-L::c(0.0203)).madd(F3_5, q3.madd(F3_3, F3_1))
+        + (a2_9
+            .madd(
+                f2_9_0,
+                a2_8
+                    .madd(
+                        f2_8_0,
+                        a2_6
+                            .madd(
+                                f2_6_0,
+                                a2_5
+                                    .madd(
+                                        f2_5_0,
+                                        a2_4
+                                            .madd(
+                                                f2_4_0,
+                                                a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F2_1 = q3.madd(F3_4, -F3_0)
+        + (a2_9
+            .madd(
+                f2_9_1,
+                (-a2_7)
+                    .madd(
+                        f2_10_5,
+                        a2_6
+                            .madd(
+                                f2_6_1,
+                                a2_5
+                                    .madd(
+                                        f2_5_1,
+                                        a2_4
+                                            .madd(
+                                                f2_4_1,
+                                                a2_3.madd(f2_3_1, a2_2.madd(f2_2_1, a2_1 * f2_1_1)),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F2_2 = L::c(0.0203).madd(F3_4, F3_2)
+        + (a2_8
+            .madd(
+                f2_8_2,
+                a2_7
+                    .madd(
+                        f2_7_2,
+                        a2_6
+                            .madd(
+                                f2_6_2,
+                                a2_5
+                                    .madd(
+                                        f2_5_2,
+                                        a2_4
+                                            .madd(
+                                                f2_4_2,
+                                                a2_3.madd(f2_3_2, a2_2.madd(f2_2_2, a2_1 * f2_1_2)),
+                                            ),
+                                    ),
+                            ),
+                    ),
+            ));
+    let F2_3 = F3_4
+        + (a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3))));
+    let F2_5 = F3_5
+        + (a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5))));
     let tau2 = (-kd2).madd(s2, F2_1);
     // link 1, downward pass
     let F1_1 = a1_2

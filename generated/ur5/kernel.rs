@@ -10,7 +10,7 @@ pub const OUTPUT_LEN: usize = 66;
 /// Operations of `step`: multiplications, additions, negations, sin/cos.
 pub const OPS: [u64; 4] = [930, 870, 55, 10];
 /// Operations of the naive dense 6×6 formulation of the same law.
-pub const NAIVE_OPS: [u64; 4] = [15666, 14160, 708, 12];
+pub const NAIVE_OPS: [u64; 4] = [15666, 14190, 708, 12];
 /// One cycle of the Slotine–Li adaptive law specialised to `ur5`: reads the flat input (layout `arcgen_controller::law::Layout { n: 6 }`) and writes `τ` then `ȧ`. On x86-64 with AVX2 and FMA (detected at run time) every `a·b + c` is one fused multiply-add (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`].
 pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
@@ -1114,58 +1114,13 @@ fn law<L: arcgen_controller::lane::Lane>(
                                             a5_4
                                                 .madd(
                                                     f5_4_0,
-                                                    a5_3
-                                                        .madd(
-                                                            f5_3_0,
-                                                            (-a5_2)
-                                                                .madd(
-                                                                    f5_3_0,
-                                                                    a5_1
-                                                                        .madd(
-                                                                            f5_1_0,
-                                                                            (-L::c(0.09465)).madd(F6_4, X6_20.madd(F6_2, X6_00 * F6_0)),
-                                                                        ),
-                                                                ),
-                                                        ),
+                                                    a5_3.madd(f5_3_0, (-a5_2).madd(f5_3_0, a5_1 * f5_1_0)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        );
-    let F5_2 = (-a5_9)
-        .madd(
-            f5_7_0,
-            a5_8
-                .madd(
-                    f5_8_2,
-                    a5_7
-                        .madd(
-                            f5_7_2,
-                            a5_6
-                                .madd(
-                                    f5_6_2,
-                                    a5_5
-                                        .madd(
-                                            f5_5_2,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_2,
-                                                    a5_3
-                                                        .madd(
-                                                            f5_3_2,
-                                                            a5_2
-                                                                .madd(
-                                                                    f5_2_2,
-                                                                    a5_1.madd(f5_1_2, (-X6_20).madd(F6_0, X6_00 * F6_2)),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
+        ) + ((-L::c(0.09465)).madd(F6_4, X6_20.madd(F6_2, X6_00 * F6_0)));
     let F5_1 = a5_10
         .madd(
             f5_10_1,
@@ -1184,82 +1139,48 @@ fn law<L: arcgen_controller::lane::Lane>(
                                             a5_4
                                                 .madd(
                                                     f5_4_1,
-                                                    (-a5_3)
-                                                        .madd(
-                                                            f5_1_1,
-                                                            a5_2
-                                                                .madd(
-                                                                    f5_2_1,
-                                                                    a5_1
-                                                                        .madd(
-                                                                            f5_1_1,
-                                                                            L::c(0.09465).madd(F5_t2, L::c(0.09465).madd(F5_t1, F6_1)),
-                                                                        ),
-                                                                ),
-                                                        ),
+                                                    (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        );
-    let F5_3 = a5_10
+        ) + (L::c(0.09465).madd(F5_t2, L::c(0.09465).madd(F5_t1, F6_1)));
+    let F5_2 = (-a5_9)
         .madd(
-            f5_9_1,
-            a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7.madd(f5_7_3, F5_t1 + F5_t2))),
-        );
-    let F5_4 = a5_10
-        .madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7.madd(f5_7_4, F6_4))));
-    let F5_5 = a5_10
-        .madd(
-            f5_10_5,
-            a5_9
+            f5_7_0,
+            a5_8
                 .madd(
-                    f5_9_5,
-                    a5_8
+                    f5_8_2,
+                    a5_7
                         .madd(
-                            f5_8_5,
-                            a5_7.madd(f5_7_5, (-X6_20).madd(F6_3, X6_00 * F6_5)),
+                            f5_7_2,
+                            a5_6
+                                .madd(
+                                    f5_6_2,
+                                    a5_5
+                                        .madd(
+                                            f5_5_2,
+                                            a5_4
+                                                .madd(
+                                                    f5_4_2,
+                                                    a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)),
+                                                ),
+                                        ),
+                                ),
                         ),
                 ),
-        );
+        ) + ((-X6_20).madd(F6_0, X6_00 * F6_2));
+    let F5_3 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)))
+        + (F5_t1 + F5_t2);
+    let F5_4 = F6_4
+        + (a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4))));
+    let F5_5 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)))
+        + ((-X6_20).madd(F6_3, X6_00 * F6_5));
     let tau5 = (-kd5).madd(s5, F5_2);
     // link 4, downward pass
     let F4_t1 = X5_00 * F5_3;
     let F4_t2 = X5_01 * F5_4;
-    let F4_1 = a4_9
-        .madd(
-            f4_9_1,
-            (-a4_8)
-                .madd(
-                    f4_9_2,
-                    a4_7
-                        .madd(
-                            f4_7_1,
-                            a4_6
-                                .madd(
-                                    f4_6_1,
-                                    a4_5
-                                        .madd(
-                                            f4_5_1,
-                                            a4_4
-                                                .madd(
-                                                    f4_4_1,
-                                                    a4_3
-                                                        .madd(
-                                                            f4_3_1,
-                                                            a4_2
-                                                                .madd(
-                                                                    f4_2_1,
-                                                                    a4_1.madd(f4_1_1, X5_00.madd(F5_1, X5_01 * F5_0)),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
     let F4_0 = a4_10
         .madd(
             f4_10_0,
@@ -1278,25 +1199,38 @@ fn law<L: arcgen_controller::lane::Lane>(
                                             a4_4
                                                 .madd(
                                                     f4_4_0,
-                                                    a4_3
-                                                        .madd(
-                                                            f4_3_0,
-                                                            (-a4_2)
-                                                                .madd(
-                                                                    f4_3_0,
-                                                                    a4_1
-                                                                        .madd(
-                                                                            f4_1_0,
-                                                                            L::c(0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)),
-                                                                        ),
-                                                                ),
-                                                        ),
+                                                    a4_3.madd(f4_3_0, (-a4_2).madd(f4_3_0, a4_1 * f4_1_0)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        );
+        ) + (L::c(0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
+    let F4_1 = a4_9
+        .madd(
+            f4_9_1,
+            (-a4_8)
+                .madd(
+                    f4_9_2,
+                    a4_7
+                        .madd(
+                            f4_7_1,
+                            a4_6
+                                .madd(
+                                    f4_6_1,
+                                    a4_5
+                                        .madd(
+                                            f4_5_1,
+                                            a4_4
+                                                .madd(
+                                                    f4_4_1,
+                                                    a4_3.madd(f4_3_1, a4_2.madd(f4_2_1, a4_1 * f4_1_1)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        ) + (X5_00.madd(F5_1, X5_01 * F5_0));
     let F4_2 = a4_10
         .madd(
             f4_10_2,
@@ -1318,42 +1252,20 @@ fn law<L: arcgen_controller::lane::Lane>(
                                                     a4_4
                                                         .madd(
                                                             f4_4_2,
-                                                            a4_3
-                                                                .madd(
-                                                                    f4_3_2,
-                                                                    a4_2
-                                                                        .madd(
-                                                                            f4_2_2,
-                                                                            (-a4_1)
-                                                                                .madd(
-                                                                                    f4_2_2,
-                                                                                    L::c(0.093).madd(F4_t2, (-L::c(0.093)).madd(F4_t1, F5_2)),
-                                                                                ),
-                                                                        ),
-                                                                ),
+                                                            a4_3.madd(f4_3_2, (-a4_1).madd(f4_2_2, a4_2 * f4_2_2)),
                                                         ),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        );
-    let F4_3 = a4_10
-        .madd(
-            f4_10_3,
-            a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7.madd(f4_7_3, F4_t1 - F4_t2))),
-        );
-    let F4_4 = a4_10
-        .madd(
-            f4_10_4,
-            a4_9
-                .madd(
-                    f4_9_4,
-                    a4_8.madd(f4_8_4, a4_7.madd(f4_7_4, X5_00.madd(F5_4, X5_01 * F5_3))),
-                ),
-        );
-    let F4_5 = a4_10
-        .madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7.madd(f4_7_5, F5_5))));
+        ) + (L::c(0.093).madd(F4_t2, (-L::c(0.093)).madd(F4_t1, F5_2)));
+    let F4_3 = a4_10.madd(f4_10_3, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)))
+        + (F4_t1 - F4_t2);
+    let F4_4 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)))
+        + (X5_00.madd(F5_4, X5_01 * F5_3));
+    let F4_5 = F5_5
+        + (a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5))));
     let tau4 = (-kd4).madd(s4, F4_1);
     // link 3, downward pass
     let F3_t1 = sin_q4 * F4_3;
@@ -1373,25 +1285,12 @@ fn law<L: arcgen_controller::lane::Lane>(
                                     a3_4
                                         .madd(
                                             f3_4_0,
-                                            a3_3
-                                                .madd(
-                                                    f3_3_0,
-                                                    a3_2
-                                                        .madd(
-                                                            f3_2_0,
-                                                            a3_1
-                                                                .madd(
-                                                                    f3_1_0,
-                                                                    (-L::c(0.39225))
-                                                                        .madd(F4_4, (-sin_q4).madd(F4_0, X4_20 * F4_2)),
-                                                                ),
-                                                        ),
-                                                ),
+                                            a3_3.madd(f3_3_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
                                         ),
                                 ),
                         ),
                 ),
-        );
+        ) + ((-L::c(0.39225)).madd(F4_4, (-sin_q4).madd(F4_0, X4_20 * F4_2)));
     let F3_1 = a3_9
         .madd(
             f3_9_1,
@@ -1410,26 +1309,13 @@ fn law<L: arcgen_controller::lane::Lane>(
                                             a3_4
                                                 .madd(
                                                     f3_4_1,
-                                                    a3_3
-                                                        .madd(
-                                                            f3_3_1,
-                                                            a3_2
-                                                                .madd(
-                                                                    f3_2_1,
-                                                                    a3_1
-                                                                        .madd(
-                                                                            f3_1_1,
-                                                                            L::c(0.39225)
-                                                                                .madd(F3_t2, (-L::c(0.39225)).madd(F3_t1, F4_1)),
-                                                                        ),
-                                                                ),
-                                                        ),
+                                                    a3_3.madd(f3_3_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        );
+        ) + (L::c(0.39225).madd(F3_t2, (-L::c(0.39225)).madd(F3_t1, F4_1)));
     let F3_2 = a3_9
         .madd(
             f3_9_2,
@@ -1448,84 +1334,25 @@ fn law<L: arcgen_controller::lane::Lane>(
                                             a3_4
                                                 .madd(
                                                     f3_4_2,
-                                                    a3_3
-                                                        .madd(
-                                                            f3_3_2,
-                                                            a3_2
-                                                                .madd(
-                                                                    f3_2_2,
-                                                                    -(a3_1.madd(f3_2_2, sin_q4.madd(F4_2, X4_20 * F4_0))),
-                                                                ),
-                                                        ),
+                                                    a3_3.madd(f3_3_2, (-a3_1).madd(f3_2_2, a3_2 * f3_2_2)),
                                                 ),
                                         ),
                                 ),
                         ),
                 ),
-        );
-    let F3_3 = a3_10
-        .madd(
-            f3_9_1,
-            a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7.madd(f3_7_3, F3_t2 - F3_t1))),
-        );
-    let F3_4 = a3_10
-        .madd(f3_10_4, (-a3_9).madd(f3_5_2, a3_8.madd(f3_8_4, a3_7.madd(f3_7_4, F4_4))));
-    let F3_5 = a3_10
-        .madd(
-            f3_8_0,
-            a3_9
-                .madd(
-                    f3_9_5,
-                    a3_8
-                        .madd(
-                            f3_4_1,
-                            a3_7.madd(f3_7_5, -(sin_q4.madd(F4_5, X4_20 * F4_3))),
-                        ),
-                ),
-        );
+        ) - (sin_q4.madd(F4_2, X4_20 * F4_0));
+    let F3_3 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)))
+        + (F3_t2 - F3_t1);
+    let F3_4 = F4_4
+        + (a3_10.madd(f3_10_4, (-a3_9).madd(f3_5_2, a3_8.madd(f3_8_4, a3_7 * f3_7_4))));
+    let F3_5 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5)))
+        - (sin_q4.madd(F4_5, X4_20 * F4_3));
     let tau3 = (-kd3).madd(s3, F3_1);
     // link 2, downward pass
     let F2_t1 = X3_20 * F3_3;
     let F2_t2 = X3_00 * F3_5;
     let F2_t3 = X3_00 * F3_3;
     let F2_t4 = X3_20 * F3_5;
-    let F2_2 = a2_8
-        .madd(
-            f2_8_2,
-            a2_7
-                .madd(
-                    f2_7_2,
-                    a2_6
-                        .madd(
-                            f2_6_2,
-                            a2_5
-                                .madd(
-                                    f2_5_2,
-                                    a2_4
-                                        .madd(
-                                            f2_4_2,
-                                            a2_3
-                                                .madd(
-                                                    f2_3_2,
-                                                    a2_2
-                                                        .madd(
-                                                            f2_2_2,
-                                                            a2_1
-                                                                .madd(
-                                                                    f2_1_2,
-                                                                    L::c(0.1197)
-                                                                        .madd(
-                                                                            F2_t4,
-                                                                            L::c(0.1197).madd(F2_t3, (-X3_20).madd(F3_0, X3_00 * F3_2)),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
     let F2_0 = a2_9
         .madd(
             f2_9_0,
@@ -1541,32 +1368,18 @@ fn law<L: arcgen_controller::lane::Lane>(
                                     a2_4
                                         .madd(
                                             f2_4_0,
-                                            a2_3
-                                                .madd(
-                                                    f2_3_0,
-                                                    a2_2
-                                                        .madd(
-                                                            f2_2_0,
-                                                            a2_1
-                                                                .madd(
-                                                                    f2_1_0,
-                                                                    (-L::c(0.1197))
-                                                                        .madd(
-                                                                            F2_t2,
-                                                                            (-L::c(0.425))
-                                                                                .madd(
-                                                                                    F3_4,
-                                                                                    L::c(0.1197).madd(F2_t1, X3_20.madd(F3_2, X3_00 * F3_0)),
-                                                                                ),
-                                                                        ),
-                                                                ),
-                                                        ),
-                                                ),
+                                            a2_3.madd(f2_3_0, a2_2.madd(f2_2_0, a2_1 * f2_1_0)),
                                         ),
                                 ),
                         ),
                 ),
-        );
+        )
+        + ((-L::c(0.1197))
+            .madd(
+                F2_t2,
+                (-L::c(0.425))
+                    .madd(F3_4, L::c(0.1197).madd(F2_t1, X3_20.madd(F3_2, X3_00 * F3_0))),
+            ));
     let F2_1 = a2_9
         .madd(
             f2_9_1,
@@ -1582,34 +1395,39 @@ fn law<L: arcgen_controller::lane::Lane>(
                                     a2_4
                                         .madd(
                                             f2_4_1,
-                                            a2_3
-                                                .madd(
-                                                    f2_3_1,
-                                                    a2_2
-                                                        .madd(
-                                                            f2_2_1,
-                                                            (-a2_1)
-                                                                .madd(
-                                                                    f2_3_1,
-                                                                    L::c(0.425).madd(F2_t4, L::c(0.425).madd(F2_t3, F3_1)),
-                                                                ),
-                                                        ),
-                                                ),
+                                            a2_3.madd(f2_3_1, (-a2_1).madd(f2_3_1, a2_2 * f2_2_1)),
                                         ),
                                 ),
                         ),
                 ),
-        );
-    let F2_3 = a2_10
+        ) + (L::c(0.425).madd(F2_t4, L::c(0.425).madd(F2_t3, F3_1)));
+    let F2_2 = a2_8
         .madd(
-            f2_9_1,
-            a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7.madd(f2_7_3, F2_t3 + F2_t4))),
-        );
-    let F2_5 = a2_10
-        .madd(
-            f2_10_5,
-            a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7.madd(f2_7_5, F2_t2 - F2_t1))),
-        );
+            f2_8_2,
+            a2_7
+                .madd(
+                    f2_7_2,
+                    a2_6
+                        .madd(
+                            f2_6_2,
+                            a2_5
+                                .madd(
+                                    f2_5_2,
+                                    a2_4
+                                        .madd(
+                                            f2_4_2,
+                                            a2_3.madd(f2_3_2, a2_2.madd(f2_2_2, a2_1 * f2_1_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        )
+        + (L::c(0.1197)
+            .madd(F2_t4, L::c(0.1197).madd(F2_t3, (-X3_20).madd(F3_0, X3_00 * F3_2))));
+    let F2_3 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)))
+        + (F2_t3 + F2_t4);
+    let F2_5 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)))
+        + (F2_t2 - F2_t1);
     let tau2 = (-kd2).madd(s2, F2_1);
     // link 1, downward pass
     let F1_2 = a1_3
