@@ -227,7 +227,10 @@ fn schedule_text_names_algorithms_bounds_and_tasks_in_words() {
         out.contains(&format!("DF/IHS length {cp}: proved optimal: it reaches the lower bound (the critical path)")),
         "{out}"
     );
-    assert!(out.contains(&format!("P0 (busy {cp}, ")) && out.contains("tau_1") && out.contains(" (0)"), "task names in the lists: {out}");
+    assert!(
+        out.contains(&format!("P0 (busy {cp}, ")) && out.contains("tau_1") && out.contains(" (0)"),
+        "task names in the lists: {out}"
+    );
     let stg = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/robot.stg");
     let (out, err, ok) = arcgen(&["schedule", "--stg", stg, "--procs", "3"], "");
     assert!(ok, "{err}");
