@@ -263,7 +263,7 @@ def test_every_torque_is_the_law_of_the_last_input(robot):
 def simulate_first_tick(cli, tmp_path, robot, *options):
     """The first recorded tick of an `arcgen simulate` run, as a CSV row."""
     path = tmp_path / f"{robot}.csv"
-    cli("simulate", "--robot", robot, "--csv", str(path), "--record-every", "1000000000", *options)
+    cli("simulate", "--robot", robot, "--csv", str(path), "--record-every", "10", *options)
     with open(path, newline="") as f:
         row = next(csv.DictReader(f))
     assert float(row["t"]) == 0.0
