@@ -27,13 +27,14 @@ impl Quantity {
     pub const ALL: [Quantity; 4] = [Quantity::Upward, Quantity::Columns, Quantity::Downward, Quantity::Other];
 
     /// The quantity a task of this name computes: that of the first quantity its name lists
-    /// (`qdr_2..3+v_2..4+…` is upward, `f_6^1..4+F_6` columns, `tau_1..3+F_1..2` downward).
+    /// (`qdr_2..3+v_2..4+…` is upward, `f_6^1..4+F_6` columns, `tau_1..3+F_1..2` downward), or
+    /// the pass of a whole-link task (`up_3`, `cols_3`, `down_3`).
     pub fn of(name: &str) -> Quantity {
         let family = name.split('+').next().and_then(|first| first.split_once('_')).map_or("", |(f, _)| f);
         match family {
-            "qdr" | "qddr" | "s" | "X" | "v" | "w" | "wd" | "e" => Quantity::Upward,
-            "f" | "adot" => Quantity::Columns,
-            "F" | "tau" => Quantity::Downward,
+            "qdr" | "qddr" | "s" | "X" | "v" | "w" | "wd" | "e" | "up" => Quantity::Upward,
+            "f" | "adot" | "cols" => Quantity::Columns,
+            "F" | "tau" | "down" => Quantity::Downward,
             _ => Quantity::Other,
         }
     }
@@ -184,6 +185,10 @@ mod tests {
         assert_eq!(Quantity::of("adot_3^1..6+F_3"), Quantity::Columns);
         assert_eq!(Quantity::of("tau_1..3+F_1..2"), Quantity::Downward);
         assert_eq!(Quantity::of("F_4..6.2"), Quantity::Downward);
+        // The whole-link cut.
+        assert_eq!(Quantity::of("up_3"), Quantity::Upward);
+        assert_eq!(Quantity::of("cols_3"), Quantity::Columns);
+        assert_eq!(Quantity::of("down_3"), Quantity::Downward);
         assert_eq!(Quantity::of("17"), Quantity::Other);
     }
 

@@ -1,5 +1,6 @@
 //! The executor on the generated task graphs: bit for bit the fused kernel, for every preset,
-//! schedule (CP/MISF and DF/IHS, communication-oblivious and -aware, random valid ones) and
+//! schedule (CP/MISF and DF/IHS, communication-oblivious and -aware, random valid ones, every
+//! split of the whole-link cut) and
 //! worker count, over thousands of cycles with changing inputs; and the `calibrate` and
 //! `bench` commands from the outside. Run it optimised too: `cargo test --release --test executor`.
 //! Owns only these tests; the hand-built-table tests are in `controller/tests/executor.rs`.
@@ -10,7 +11,7 @@ use arcgen::robots::{BUILT, BuiltRobot};
 use arcgen_controller::executor::{Calibration, Config, Executor, Pin, Wait};
 use arcgen_controller::law::{LawInput, LawOutput};
 use arcgen_controller::sample::{Rng, control_stream, law_input, rng};
-use arcgen_controller::schedule::{Budget, CommModel, Schedule, Slot, cp_misf, df_ihs};
+use arcgen_controller::schedule::{Budget, CommModel, Schedule, Slot, cp_misf, df_ihs, from_lists};
 use arcgen_controller::taskgraph::GeneratedGraph;
 use rand::RngExt;
 
@@ -55,6 +56,15 @@ fn schedules(graph: &GeneratedGraph, max_m: usize, r: &mut Rng) -> Vec<(String, 
         }
         out.push((format!("M={m} random"), random_schedule(graph, m, r)));
     }
+    // The whole-link cut: every split of the chain between two workers, and one into three.
+    let splits = (1..graph.dof).map(|j| vec![j]).chain((max_m >= 3 && graph.dof >= 3).then(|| vec![1, graph.dof - 1]));
+    for starts in splits {
+        if let Some(lists) = graph.link_lists(&starts) {
+            let s = from_lists(&tg, &lists, &AWARE).unwrap_or_else(|| panic!("links {starts:?} deadlock"));
+            s.validate(&tg, &AWARE).unwrap_or_else(|e| panic!("links {starts:?}: {e}"));
+            out.push((format!("links split after {starts:?}"), s));
+        }
+    }
     out
 }
 
@@ -89,6 +99,26 @@ fn bit_for_bit(built: &BuiltRobot, cycles: usize, max_m: usize, wait: Wait) {
                 let same = out.as_slice().iter().zip(want.as_slice()).all(|(a, b)| a.to_bits() == b.to_bits());
                 assert!(same, "{} {} {name}: cycle {c} differs from the fused kernel", built.name, graph.preset);
             }
+        }
+    }
+}
+
+/// On a split of the chain between workers, only the two chains cross: the helper waits once
+/// for the upward chain and the caller once for the downward chain.
+#[test]
+fn link_splits_hand_over_only_the_two_chains() {
+    for built in BUILT {
+        let graph = built.graphs.iter().find(|g| g.preset == "links").expect("every robot has the links cut");
+        assert!(graph.link_lists(&[0]).is_none() && graph.link_lists(&[graph.dof]).is_none());
+        let tg = graph.task_graph();
+        for j in 1..graph.dof {
+            let lists = graph.link_lists(&[j]).unwrap();
+            let s = from_lists(&tg, &lists, &CommModel::none()).unwrap();
+            let config = Config { wait: Wait::Spin, pin: Pin::None, deadline: None };
+            let ex = Executor::new(graph, &s, config).unwrap();
+            // One when the helper's downward step feeds nothing below (a tip link whose τ
+            // alone is left after its local force).
+            assert!((1..=2).contains(&ex.handoffs()), "{} split after link {j}: {}", built.name, ex.handoffs());
         }
     }
 }
@@ -176,15 +206,18 @@ fn bench_text_names_the_wait_policy_in_words() {
 #[test]
 fn bench_verify_runs_every_configuration_bit_for_bit() {
     let (stdout, _) = arcgen(&["bench", "--robot", "planar2", "--verify", "--cycles", "400", "--max-workers", "2"]);
-    // Two presets: M = 1 once each; M = 2 oblivious and aware under three wait policies each.
-    assert!(stdout.contains("all 14 configurations are bit for bit the fused kernel: 5600 cycles checked"), "{stdout}");
+    // Three presets: M = 1 once each; M = 2 oblivious and aware under three wait policies each,
+    // and the whole-link split (planar2 has one) under each policy.
+    assert!(stdout.contains("all 24 configurations are bit for bit the fused kernel: 9600 cycles checked"), "{stdout}");
     for wait in ["spin ", "spin 4096 then yield", "spin 4096 then park"] {
         assert!(stdout.contains(wait), "{wait} missing: {stdout}");
     }
     let (stdout, _) =
         arcgen(&["bench", "--robot", "planar2", "--verify", "--cycles", "120", "--max-workers", "3", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
-    assert_eq!(v["configurations"], 2 + 2 * 2 * 3 * 2, "{v}");
+    // Three presets at M = 1; at M = 2 and 3, two comm models, three presets, three waits; the
+    // whole-link split at M = 2 under three waits.
+    assert_eq!(v["configurations"], 3 + 2 * 2 * 3 * 3 + 3, "{v}");
     assert_eq!(v["mismatches"], 0, "{v}");
     for c in v["configs"].as_array().unwrap() {
         assert!(c["cycles"] == 120 && c["mismatches"] == 0 && c["first_mismatch"].is_null(), "{c}");

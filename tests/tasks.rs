@@ -32,7 +32,7 @@ fn random_order(preds: &[Vec<usize>], r: &mut arcgen_controller::sample::Rng) ->
 fn tasks_in_any_topological_order_equal_the_fused_kernel_bit_for_bit() {
     for built in BUILT {
         let robot = built.robot().unwrap();
-        assert_eq!(built.graphs.len(), 2, "{}: coarse and fine presets", built.name);
+        assert_eq!(built.graphs.len(), 3, "{}: coarse, fine and links presets", built.name);
         for graph in built.graphs {
             let preds: Vec<Vec<usize>> =
                 graph.tasks.iter().map(|t| t.preds.iter().map(|&(p, _)| p as usize).collect()).collect();

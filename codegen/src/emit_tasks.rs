@@ -6,7 +6,7 @@
 //! computes its nodes exactly as the fused kernel does (same DAG, same evaluation order, so
 //! the same bits), and stores what others read. Every slot has exactly one writer.
 
-use std::collections::{BTreeSet, HashMap, HashSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 use std::fmt::Write as _;
 
 use proc_macro2::{Literal, TokenStream};
@@ -32,14 +32,29 @@ fn slots(law: &SymbolicLaw, part: &Partition) -> Slots {
             of.insert(id, i as usize);
         }
     }
-    let shared = part.shared_nodes(law);
-    for (j, &id) in shared.iter().enumerate() {
-        if !matches!(law.graph.node(id), Node::Input(_)) {
-            of.insert(id, nin + nout + j);
+    // Handed-over values grouped by the task that writes them, each group starting on a
+    // 128-byte boundary (the executor aligns the arena so): a worker's stores then never share
+    // a cache line with another worker's, so no line bounces between cores but the ones the
+    // consumer has to pull anyway.
+    let mut by_writer: BTreeMap<usize, Vec<NodeId>> = BTreeMap::new();
+    for id in part.shared_nodes(law) {
+        if let (false, Some(t)) = (matches!(law.graph.node(id), Node::Input(_)), part.owner[id as usize]) {
+            by_writer.entry(t).or_default().push(id);
         }
     }
-    Slots { of, len: nin + nout + shared.len() }
+    let mut len = (nin + nout).next_multiple_of(ALIGN_SLOTS);
+    for ids in by_writer.values() {
+        for (j, &id) in ids.iter().enumerate() {
+            of.insert(id, len + j);
+        }
+        len = (len + ids.len()).next_multiple_of(ALIGN_SLOTS);
+    }
+    Slots { of, len }
 }
+
+/// Slots per 128 bytes (two cache lines, for the adjacent-line prefetcher): the executor's
+/// arena starts on such a boundary.
+const ALIGN_SLOTS: usize = 16;
 
 /// The `tasks_<preset>.rs` file of a robot.
 pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
@@ -118,7 +133,7 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             quote!((#s, #c))
         })
     });
-    let (robot, preset, grain) = (&law.robot.name, part.grain.name, Literal::usize_unsuffixed(part.grain.tasks));
+    let (robot, preset, grain) = (&law.robot.name, part.grain.name, Literal::usize_unsuffixed(part.tasks_asked()));
     let op_cp = Literal::u64_unsuffixed(law_dag(law).0.critical_path());
     let (arena_len, dof) = (Literal::usize_unsuffixed(slots.len), Literal::usize_unsuffixed(layout.n));
     let tokens = quote! {
@@ -153,7 +168,7 @@ pub fn taskgraph_json(law: &SymbolicLaw, part: &Partition) -> String {
     let _ = writeln!(s, "{{");
     let _ = writeln!(s, "  \"robot\": \"{}\",", law.robot.name);
     let _ = writeln!(s, "  \"preset\": \"{}\",", part.grain.name);
-    let _ = writeln!(s, "  \"grain_tasks\": {},", part.grain.tasks);
+    let _ = writeln!(s, "  \"grain_tasks\": {},", part.tasks_asked());
     let _ = writeln!(s, "  \"total_cost\": {},", part.total_cost());
     let _ = writeln!(s, "  \"critical_path\": {},", part.critical_path());
     let _ = writeln!(s, "  \"op_critical_path\": {},", law_dag(law).0.critical_path());

@@ -4,7 +4,7 @@
 
 use arcgen_codegen::expr::Node;
 use arcgen_codegen::kernel::SymbolicLaw;
-use arcgen_codegen::partition::{Grain, PRESETS, Partition, law_dag, node_cost, units};
+use arcgen_codegen::partition::{Cut, Grain, PRESETS, Partition, law_dag, node_cost, units};
 use arcgen_controller::model::Robot;
 
 fn law(name: &str) -> SymbolicLaw {
@@ -16,6 +16,20 @@ fn law(name: &str) -> SymbolicLaw {
 fn check(law: &SymbolicLaw, part: &Partition, asked: usize, what: &str) -> u64 {
     let (dag, _) = law_dag(law);
     assert_eq!(part.tasks.len(), asked.min(dag.len()), "{what}: task count");
+    cover(law, part, what);
+    let k = asked.min(dag.len()) as u64;
+    let cap = (2 * dag.total()).div_ceil(k).max(dag.cost.iter().copied().max().unwrap());
+    let biggest = part.tasks.iter().map(|t| t.cost).max().unwrap();
+    assert!(biggest <= cap + cap / 2, "{what}: a task of {biggest} against an average of {}", dag.total() / k);
+    let cp = part.critical_path();
+    assert!(cp >= dag.critical_path(), "{what}: critical path below the operation level's");
+    cp
+}
+
+/// Every computed node in exactly one task, nodes ascending, a topological task order, costs
+/// that add up to the law's, and an angle's sine and cosine in one task.
+fn cover(law: &SymbolicLaw, part: &Partition, what: &str) {
+    let (dag, _) = law_dag(law);
     let mut count = vec![0u32; law.graph.len()];
     for (t, task) in part.tasks.iter().enumerate() {
         assert!(!task.nodes.is_empty(), "{what}: task {t} is empty");
@@ -46,13 +60,6 @@ fn check(law: &SymbolicLaw, part: &Partition, asked: usize, what: &str) -> u64 {
             assert_eq!(part.owner[id as usize], part.owner[cos as usize], "{what}: sin and cos of node {x} split");
         }
     }
-    let k = asked.min(dag.len()) as u64;
-    let cap = (2 * dag.total()).div_ceil(k).max(dag.cost.iter().copied().max().unwrap());
-    let biggest = part.tasks.iter().map(|t| t.cost).max().unwrap();
-    assert!(biggest <= cap + cap / 2, "{what}: a task of {biggest} against an average of {}", dag.total() / k);
-    let cp = part.critical_path();
-    assert!(cp >= dag.critical_path(), "{what}: critical path below the operation level's");
-    cp
 }
 
 #[test]
@@ -60,8 +67,9 @@ fn presets_on_every_robot() {
     for name in ["puma560", "stanford", "planar2", "ur5", "panda", "xarm7", "arm12"] {
         let law = law(name);
         for grain in PRESETS {
+            let Cut::Tasks(tasks) = grain.cut else { continue };
             let part = Partition::new(&law, grain);
-            let cp = check(&law, &part, grain.tasks, &format!("{name} {}", grain.name));
+            let cp = check(&law, &part, tasks, &format!("{name} {}", grain.name));
             // The previous partitioner at its own preset grains cut into about as many tasks
             // or more (more tasks can only shorten a critical path) and its path is longer.
             let old = units::structural(&law, if grain.name == "coarse" { 57 } else { 34 });
@@ -82,7 +90,7 @@ fn never_above_the_structural_cut_at_its_task_count() {
         let law = law(name);
         let old = units::structural(&law, ops);
         let k = old.tasks.len();
-        let part = Partition::new(&law, Grain { name: "custom", tasks: k });
+        let part = Partition::new(&law, Grain::tasks(k));
         let cp = check(&law, &part, k, &format!("{name} at {k} tasks"));
         assert!(cp <= old.critical_path(), "{name} at {k} tasks: {cp} against {}", old.critical_path());
         assert!(
@@ -114,7 +122,42 @@ fn small_and_odd_task_counts() {
     let law = law("planar2");
     let nodes = law_dag(&law).0.len();
     for k in [1, 2, 3, 7, nodes - 1, nodes, nodes + 10] {
-        let part = Partition::new(&law, Grain { name: "custom", tasks: k });
+        let part = Partition::new(&law, Grain::tasks(k));
         check(&law, &part, k, &format!("planar2 at {k} tasks"));
+    }
+}
+
+/// The whole-link cut: `up_k`, `cols_k`, `down_k` per link, every computed node once, and edges
+/// only along the chains: into a link's upward step or columns from upward steps of links
+/// below it (or from its own upward step or columns), into a link's downward step from
+/// anything of its own link or of links above it. So a split of the chain after any link moves
+/// only the upward chain one way and the downward chain the other.
+#[test]
+fn links_cut_crosses_links_only_along_the_chains() {
+    let links = PRESETS.iter().copied().find(|g| g.cut == Cut::Links).unwrap();
+    for name in ["puma560", "stanford", "planar2", "ur5", "panda", "xarm7", "arm12"] {
+        let law = law(name);
+        let n = law.robot.dof();
+        let part = Partition::new(&law, links);
+        let tasks = part.tasks.len();
+        assert!(tasks <= 3 * n && tasks >= 2 * n, "{name}: {tasks} tasks for {n} links");
+        cover(&law, &part, &format!("{name} links"));
+        let of = |t: usize| -> (&str, usize) {
+            let (pass, k) = part.tasks[t].name.split_once('_').unwrap();
+            (pass, k.parse().unwrap())
+        };
+        for (t, task) in part.tasks.iter().enumerate() {
+            let (pass, k) = of(t);
+            assert!(["up", "cols", "down"].contains(&pass) && (1..=n).contains(&k), "{name}: task {}", task.name);
+            for &(p, _) in &task.preds {
+                let (from, kp) = of(p);
+                let along = match pass {
+                    "up" => from == "up" && kp <= k,
+                    "cols" => (from == "up" && kp <= k) || (from == "cols" && kp == k),
+                    _ => (from == "down" && kp > k) || (from != "down" && kp >= k) || (from == "up" && kp < k),
+                };
+                assert!(along, "{name}: {} reads {}", task.name, part.tasks[p].name);
+            }
+        }
     }
 }

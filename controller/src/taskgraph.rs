@@ -123,6 +123,42 @@ impl GeneratedGraph {
         TaskGraph::new(tasks)
     }
 
+    /// For the whole-link cut (preset `links`: tasks `up_k`, `cols_k`, `down_k`), each worker's
+    /// task list when worker `w` owns links `starts[w−1] + 1 ..= starts[w]` (1-based; worker 0
+    /// from link 1, the last to the tip): its upward steps from the base out, its columns, then
+    /// its downward steps from the tip in. `starts` must rise strictly within `1..dof`. `None`
+    /// for another cut or bad `starts`.
+    pub fn link_lists(&self, starts: &[usize]) -> Option<Vec<Vec<usize>>> {
+        if starts.first().is_some_and(|&s| s == 0) || starts.windows(2).any(|w| w[0] >= w[1]) {
+            return None;
+        }
+        if starts.last().is_some_and(|&s| s >= self.dof) {
+            return None;
+        }
+        let mut keyed: Vec<Vec<(u8, isize, usize)>> = vec![Vec::new(); starts.len() + 1];
+        for (t, task) in self.tasks.iter().enumerate() {
+            let (pass, link) = task.name.split_once('_')?;
+            let link: usize = link.parse().ok().filter(|&k| (1..=self.dof).contains(&k))?;
+            let worker = starts.iter().take_while(|&&s| s < link).count();
+            let key = match pass {
+                "up" => (0, link as isize),
+                "cols" => (1, link as isize),
+                "down" => (2, -(link as isize)),
+                _ => return None,
+            };
+            keyed[worker].push((key.0, key.1, t));
+        }
+        Some(
+            keyed
+                .into_iter()
+                .map(|mut list| {
+                    list.sort_unstable();
+                    list.into_iter().map(|(_, _, t)| t).collect()
+                })
+                .collect(),
+        )
+    }
+
     /// Total estimated cost.
     pub fn total_cost(&self) -> u64 {
         self.tasks.iter().map(|t| t.cost).sum()

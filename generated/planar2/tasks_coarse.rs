@@ -4,7 +4,7 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 134;
+pub const ARENA_LEN: usize = 576;
 /// Task 0 `qdr_1+s_1+tau_1`: 5 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
@@ -17,10 +17,10 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = qd_d1 - qdr1_t1;
     let s1 = qd1 - qdr1;
     let n344 = kd1 * s1;
-    store(&a[76], qdr1_t1);
-    store(&a[77], qdr1);
-    store(&a[79], s1);
-    store(&a[133], n344);
+    store(&a[80], qdr1_t1);
+    store(&a[81], qdr1);
+    store(&a[82], s1);
+    store(&a[83], n344);
 }
 /// Task 1 `qddr_1..2+wd_2+F_2`: 8 operations (estimate).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
@@ -37,9 +37,9 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
     let wd2_2 = qddr1 + qddr2;
     let n243 = a2_3 * wd2_2;
-    store(&a[78], qddr1);
+    store(&a[96], qddr1);
     store(&a[97], wd2_2);
-    store(&a[116], n243);
+    store(&a[98], n243);
 }
 /// Task 2 `qdr_2+s_2+wd_2`: 5 operations (estimate).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -52,9 +52,9 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let qdr2 = qd_d2 - lambda2 * (q2 - q_d2);
     let s2 = qd2 - qdr2;
     let n155 = qd1 * qdr2;
-    store(&a[80], qdr2);
-    store(&a[81], s2);
-    store(&a[96], n155);
+    store(&a[112], qdr2);
+    store(&a[113], s2);
+    store(&a[114], n155);
 }
 /// Task 3 `X_1`: 16 operations (estimate).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -62,48 +62,48 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
     let X1_01 = sincos_q1.0;
     let X1_00 = sincos_q1.1;
-    store(&a[82], X1_01);
-    store(&a[83], X1_00);
+    store(&a[128], X1_01);
+    store(&a[129], X1_00);
 }
 /// Task 4 `wd_1..2.1`: 2 operations (estimate).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
-    let X1_01 = load(&a[82]);
-    let n155 = load(&a[96]);
+    let X1_01 = load(&a[128]);
+    let n155 = load(&a[114]);
     let wd1_3 = 9.81 * X1_01;
     let wd2_t1 = wd1_3 + n155;
-    store(&a[84], wd1_3);
-    store(&a[98], wd2_t1);
+    store(&a[144], wd1_3);
+    store(&a[145], wd2_t1);
 }
 /// Task 5 `f_1^1,6,8`: 7 operations (estimate).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd_d1 = load(&a[6]);
-    let qdr1_t1 = load(&a[76]);
-    let qdr1 = load(&a[77]);
+    let qdr1_t1 = load(&a[80]);
+    let qdr1 = load(&a[81]);
     let f1_1_t1 = 0.5 * qd1;
     let f1_1_t2 = qdr1 * f1_1_t1;
     let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
     let f1_6_0 = f1_1_t3 - f1_1_t2;
     let n110 = f1_1_t2 + 3.0 * f1_1_t3;
-    store(&a[86], f1_6_0);
-    store(&a[87], n110);
+    store(&a[160], f1_6_0);
+    store(&a[161], n110);
 }
 /// Task 6 `f_1^8+F_1`: 2 operations (estimate).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let a1_8 = load(&a[41]);
-    let wd1_3 = load(&a[84]);
-    let n110 = load(&a[87]);
+    let wd1_3 = load(&a[144]);
+    let n110 = load(&a[161]);
     let f1_8_t1 = wd1_3 + n110;
     let n308 = a1_8 * f1_8_t1;
-    store(&a[88], f1_8_t1);
-    store(&a[127], n308);
+    store(&a[176], f1_8_t1);
+    store(&a[177], n308);
 }
 /// Task 7 `adot_1^8`: 5 operations (estimate).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let p1_8 = load(&a[21]);
-    let s1 = load(&a[79]);
-    let f1_6_0 = load(&a[86]);
-    let f1_8_t1 = load(&a[88]);
+    let s1 = load(&a[82]);
+    let f1_6_0 = load(&a[160]);
+    let f1_8_t1 = load(&a[176]);
     let adot1_8 = -(p1_8 * (s1 * f1_6_0 - s1 * f1_8_t1));
     store(&a[63], adot1_8);
 }
@@ -113,27 +113,27 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
-    store(&a[89], X2_01);
-    store(&a[90], X2_00);
+    store(&a[192], X2_01);
+    store(&a[193], X2_00);
 }
 /// Task 9 `wd_1..2.2`: 3 operations (estimate).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = load(&a[78]);
-    let X1_00 = load(&a[83]);
-    let X2_00 = load(&a[90]);
+    let qddr1 = load(&a[96]);
+    let X1_00 = load(&a[129]);
+    let X2_00 = load(&a[193]);
     let wd1_4 = qddr1 + 9.81 * X1_00;
     let n165 = wd1_4 * X2_00;
-    store(&a[85], wd1_4);
-    store(&a[102], n165);
+    store(&a[208], wd1_4);
+    store(&a[209], n165);
 }
 /// Task 10 `adot_1^3,7,10`: 9 operations (estimate).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let p1_3 = load(&a[16]);
     let p1_7 = load(&a[20]);
     let p1_10 = load(&a[23]);
-    let qddr1 = load(&a[78]);
-    let s1 = load(&a[79]);
-    let wd1_4 = load(&a[85]);
+    let qddr1 = load(&a[96]);
+    let s1 = load(&a[82]);
+    let wd1_4 = load(&a[208]);
     let adot1_3_t1 = qddr1 * s1;
     let adot1_3 = -(p1_3 * adot1_3_t1);
     let adot1_7_t1 = s1 * wd1_4;
@@ -147,268 +147,268 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd2 = load(&a[3]);
-    let qdr1 = load(&a[77]);
-    let qdr2 = load(&a[80]);
+    let qdr1 = load(&a[81]);
+    let qdr2 = load(&a[112]);
     let v2_2 = qd1 + qd2;
     let n146 = 0.8 * v2_2;
     let w2_2 = qdr1 + qdr2;
     let n151 = 0.8 * w2_2;
     let e2_2 = v2_2 - w2_2;
     let f2_5_t1 = w2_2 * 0.5 * v2_2;
-    store(&a[92], n146);
-    store(&a[94], w2_2);
-    store(&a[95], n151);
-    store(&a[103], e2_2);
-    store(&a[106], f2_5_t1);
+    store(&a[224], n146);
+    store(&a[225], w2_2);
+    store(&a[226], n151);
+    store(&a[227], e2_2);
+    store(&a[228], f2_5_t1);
 }
 /// Task 12 `v_2+f_2^1,7`: 4 operations (estimate).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
-    let X2_01 = load(&a[89]);
-    let w2_2 = load(&a[94]);
+    let X2_01 = load(&a[192]);
+    let w2_2 = load(&a[225]);
     let v2_3 = qd1 * X2_01;
     let n195 = 2.0 * (w2_2 * 0.5 * v2_3);
-    store(&a[91], v2_3);
-    store(&a[107], n195);
+    store(&a[240], v2_3);
+    store(&a[241], n195);
 }
 /// Task 13 `v_2`: 2 operations (estimate).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
-    let X2_00 = load(&a[90]);
-    let n146 = load(&a[92]);
+    let X2_00 = load(&a[193]);
+    let n146 = load(&a[224]);
     let v2_4 = n146 + qd1 * X2_00;
-    store(&a[93], v2_4);
+    store(&a[256], v2_4);
 }
 /// Task 14 `w_2+e_2+adot_2^7`: 4 operations (estimate).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = load(&a[77]);
-    let X2_01 = load(&a[89]);
-    let v2_3 = load(&a[91]);
-    let f2_5_t1 = load(&a[106]);
+    let qdr1 = load(&a[81]);
+    let X2_01 = load(&a[192]);
+    let v2_3 = load(&a[240]);
+    let f2_5_t1 = load(&a[228]);
     let w2_3 = qdr1 * X2_01;
     let e2_3 = v2_3 - w2_3;
     let n200 = 2.0 * (e2_3 * f2_5_t1);
-    store(&a[104], e2_3);
-    store(&a[109], n200);
+    store(&a[272], e2_3);
+    store(&a[273], n200);
 }
 /// Task 15 `w_2+e_2+adot_2^7..8`: 6 operations (estimate).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = load(&a[77]);
-    let X2_00 = load(&a[90]);
-    let v2_4 = load(&a[93]);
-    let n151 = load(&a[95]);
+    let qdr1 = load(&a[81]);
+    let X2_00 = load(&a[193]);
+    let v2_4 = load(&a[256]);
+    let n151 = load(&a[226]);
     let wd2_2 = load(&a[97]);
-    let f2_5_t1 = load(&a[106]);
+    let f2_5_t1 = load(&a[228]);
     let w2_4 = n151 + qdr1 * X2_00;
     let e2_4 = v2_4 - w2_4;
     let n202 = wd2_2 * e2_4;
     let n218 = 2.0 * (e2_4 * f2_5_t1);
-    store(&a[105], e2_4);
-    store(&a[110], n202);
-    store(&a[113], n218);
+    store(&a[288], e2_4);
+    store(&a[289], n202);
+    store(&a[290], n218);
 }
 /// Task 16 `wd_2.1`: 3 operations (estimate).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
-    let wd1_4 = load(&a[85]);
-    let X2_01 = load(&a[89]);
-    let X2_00 = load(&a[90]);
-    let wd2_t1 = load(&a[98]);
+    let wd1_4 = load(&a[208]);
+    let X2_01 = load(&a[192]);
+    let X2_00 = load(&a[193]);
+    let wd2_t1 = load(&a[145]);
     let wd2_3 = X2_00 * wd2_t1 + wd1_4 * X2_01;
-    store(&a[99], wd2_3);
+    store(&a[304], wd2_3);
 }
 /// Task 17 `wd_2+adot_2^3`: 4 operations (estimate).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let p2_3 = load(&a[26]);
     let wd2_2 = load(&a[97]);
-    let e2_2 = load(&a[103]);
+    let e2_2 = load(&a[227]);
     let n161 = 0.8 * wd2_2;
     let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
-    store(&a[100], n161);
+    store(&a[320], n161);
     store(&a[68], adot2_3);
 }
 /// Task 18 `wd_2.2`: 2 operations (estimate).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
-    let X2_01 = load(&a[89]);
-    let wd2_t1 = load(&a[98]);
-    let n161 = load(&a[100]);
+    let X2_01 = load(&a[192]);
+    let wd2_t1 = load(&a[145]);
+    let n161 = load(&a[320]);
     let n164 = n161 - X2_01 * wd2_t1;
-    store(&a[101], n164);
+    store(&a[336], n164);
 }
 /// Task 19 `wd_2+f_2^7`: 2 operations (estimate).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
-    let n164 = load(&a[101]);
-    let n165 = load(&a[102]);
-    let n195 = load(&a[107]);
+    let n164 = load(&a[336]);
+    let n165 = load(&a[209]);
+    let n195 = load(&a[241]);
     let wd2_4 = n164 + n165;
     let f2_7_2 = wd2_4 + n195;
-    store(&a[108], f2_7_2);
+    store(&a[352], f2_7_2);
 }
 /// Task 20 `f_2^1,8`: 3 operations (estimate).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
-    let v2_4 = load(&a[93]);
-    let w2_2 = load(&a[94]);
+    let v2_4 = load(&a[256]);
+    let w2_2 = load(&a[225]);
     let f2_8_t1 = 2.0 * (w2_2 * 0.5 * v2_4);
-    store(&a[111], f2_8_t1);
+    store(&a[368], f2_8_t1);
 }
 /// Task 21 `adot_2^7`: 5 operations (estimate).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let p2_7 = load(&a[30]);
-    let e2_2 = load(&a[103]);
-    let f2_7_2 = load(&a[108]);
-    let n200 = load(&a[109]);
-    let n202 = load(&a[110]);
+    let e2_2 = load(&a[227]);
+    let f2_7_2 = load(&a[352]);
+    let n200 = load(&a[273]);
+    let n202 = load(&a[289]);
     let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - n200 + n202));
     store(&a[72], adot2_7);
 }
 /// Task 22 `f_2^8+adot_2^8+F_2`: 3 operations (estimate).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     let a2_8 = load(&a[51]);
-    let wd2_3 = load(&a[99]);
-    let e2_2 = load(&a[103]);
-    let f2_8_t1 = load(&a[111]);
+    let wd2_3 = load(&a[304]);
+    let e2_2 = load(&a[227]);
+    let f2_8_t1 = load(&a[368]);
     let f2_8_2 = f2_8_t1 - wd2_3;
     let n212 = e2_2 * f2_8_2;
     let n258 = a2_8 * f2_8_2;
-    store(&a[112], n212);
-    store(&a[118], n258);
+    store(&a[384], n212);
+    store(&a[385], n258);
 }
 /// Task 23 `adot_2^8`: 5 operations (estimate).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     let p2_8 = load(&a[31]);
     let wd2_2 = load(&a[97]);
-    let e2_3 = load(&a[104]);
-    let n212 = load(&a[112]);
-    let n218 = load(&a[113]);
+    let e2_3 = load(&a[272]);
+    let n212 = load(&a[384]);
+    let n218 = load(&a[290]);
     let adot2_8 = -(p2_8 * (n212 - wd2_2 * e2_3 - n218));
     store(&a[73], adot2_8);
 }
 /// Task 24 `adot_2^10.2`: 1 operations (estimate).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let e2_4 = load(&a[105]);
-    let f2_7_2 = load(&a[108]);
+    let e2_4 = load(&a[288]);
+    let f2_7_2 = load(&a[352]);
     let n239 = e2_4 * f2_7_2;
-    store(&a[115], n239);
+    store(&a[400], n239);
 }
 /// Task 25 `F_2.1`: 2 operations (estimate).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     let a2_7 = load(&a[50]);
-    let f2_7_2 = load(&a[108]);
-    let n243 = load(&a[116]);
+    let f2_7_2 = load(&a[352]);
+    let n243 = load(&a[98]);
     let n257 = n243 + a2_7 * f2_7_2;
-    store(&a[117], n257);
+    store(&a[416], n257);
 }
 /// Task 26 `F_2.2`: 8 operations (estimate).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     let a2_7 = load(&a[50]);
     let a2_8 = load(&a[51]);
     let wd2_2 = load(&a[97]);
-    let f2_5_t1 = load(&a[106]);
+    let f2_5_t1 = load(&a[228]);
     let n265 = a2_8 * wd2_2 + 2.0 * (a2_7 * f2_5_t1);
     let n268 = a2_7 * wd2_2 - 2.0 * (a2_8 * f2_5_t1);
-    store(&a[120], n265);
-    store(&a[121], n268);
+    store(&a[432], n265);
+    store(&a[433], n268);
 }
 /// Task 27 `f_2^9+F_2+tau_2`: 4 operations (estimate).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     let a2_10 = load(&a[53]);
-    let X2_01 = load(&a[89]);
-    let wd2_3 = load(&a[99]);
-    let f2_8_t1 = load(&a[111]);
-    let n265 = load(&a[120]);
+    let X2_01 = load(&a[192]);
+    let wd2_3 = load(&a[304]);
+    let f2_8_t1 = load(&a[368]);
+    let n265 = load(&a[432]);
     let f2_9_1 = wd2_3 - f2_8_t1;
     let F2_3 = a2_10 * f2_9_1 - n265;
     let n291 = X2_01 * F2_3;
-    store(&a[114], f2_9_1);
-    store(&a[124], n291);
+    store(&a[448], f2_9_1);
+    store(&a[449], n291);
 }
 /// Task 28 `adot_2^10.1`: 4 operations (estimate).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let p2_10 = load(&a[33]);
-    let e2_3 = load(&a[104]);
-    let f2_9_1 = load(&a[114]);
-    let n239 = load(&a[115]);
+    let e2_3 = load(&a[272]);
+    let f2_9_1 = load(&a[448]);
+    let n239 = load(&a[400]);
     let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + n239));
     store(&a[75], adot2_10);
 }
 /// Task 29 `F_2.3`: 1 operations (estimate).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let n257 = load(&a[117]);
-    let n258 = load(&a[118]);
+    let n257 = load(&a[416]);
+    let n258 = load(&a[385]);
     let F2_2 = n257 + n258;
-    store(&a[119], F2_2);
+    store(&a[464], F2_2);
 }
 /// Task 30 `F_2+tau_2`: 4 operations (estimate).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     let a2_10 = load(&a[53]);
-    let X2_00 = load(&a[90]);
-    let f2_7_2 = load(&a[108]);
-    let n268 = load(&a[121]);
+    let X2_00 = load(&a[193]);
+    let f2_7_2 = load(&a[352]);
+    let n268 = load(&a[433]);
     let F2_4 = n268 + a2_10 * f2_7_2;
     let n285 = 0.8 * F2_4;
     let n292 = X2_00 * F2_4;
-    store(&a[122], n285);
-    store(&a[125], n292);
+    store(&a[480], n285);
+    store(&a[481], n292);
 }
 /// Task 31 `F_1.1`: 4 operations (estimate).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     let a1_3 = load(&a[36]);
     let a1_7 = load(&a[40]);
     let a1_8 = load(&a[41]);
-    let qddr1 = load(&a[78]);
-    let f1_6_0 = load(&a[86]);
+    let qddr1 = load(&a[96]);
+    let f1_6_0 = load(&a[160]);
     let n296 = a1_3 * qddr1;
     let n314 = a1_7 * qddr1 + a1_8 * f1_6_0;
-    store(&a[126], n296);
-    store(&a[129], n314);
+    store(&a[496], n296);
+    store(&a[497], n314);
 }
 /// Task 32 `F_1.2`: 3 operations (estimate).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let a1_7 = load(&a[40]);
-    let wd1_4 = load(&a[85]);
-    let n296 = load(&a[126]);
-    let n308 = load(&a[127]);
+    let wd1_4 = load(&a[208]);
+    let n296 = load(&a[496]);
+    let n308 = load(&a[177]);
     let n312 = n296 + a1_7 * wd1_4 - n308;
-    store(&a[128], n312);
+    store(&a[512], n312);
 }
 /// Task 33 `tau_2+F_1.1`: 2 operations (estimate).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let F2_2 = load(&a[119]);
-    let n285 = load(&a[122]);
-    let n312 = load(&a[128]);
+    let F2_2 = load(&a[464]);
+    let n285 = load(&a[480]);
+    let n312 = load(&a[512]);
     let tau2_t1 = F2_2 + n285;
     let F1_2 = tau2_t1 + n312;
-    store(&a[123], tau2_t1);
-    store(&a[131], F1_2);
+    store(&a[528], tau2_t1);
+    store(&a[529], F1_2);
 }
 /// Task 34 `tau_2`: 2 operations (estimate).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     let kd2 = load(&a[13]);
-    let s2 = load(&a[81]);
-    let tau2_t1 = load(&a[123]);
+    let s2 = load(&a[113]);
+    let tau2_t1 = load(&a[528]);
     let tau2 = tau2_t1 - kd2 * s2;
     store(&a[55], tau2);
 }
 /// Task 35 `F_1.3`: 2 operations (estimate).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let a1_10 = load(&a[43]);
-    let wd1_4 = load(&a[85]);
-    let n314 = load(&a[129]);
+    let wd1_4 = load(&a[208]);
+    let n314 = load(&a[497]);
     let n323 = n314 + a1_10 * wd1_4;
-    store(&a[130], n323);
+    store(&a[544], n323);
 }
 /// Task 36 `tau_2+F_1.2`: 2 operations (estimate).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let n291 = load(&a[124]);
-    let n292 = load(&a[125]);
-    let n323 = load(&a[130]);
+    let n291 = load(&a[449]);
+    let n292 = load(&a[481]);
+    let n323 = load(&a[544]);
     let F1_4 = n291 + n292 + n323;
-    store(&a[132], F1_4);
+    store(&a[560], F1_4);
 }
 /// Task 37 `tau_1`: 2 operations (estimate).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
-    let F1_2 = load(&a[131]);
-    let F1_4 = load(&a[132]);
-    let n344 = load(&a[133]);
+    let F1_2 = load(&a[529]);
+    let F1_4 = load(&a[560]);
+    let n344 = load(&a[83]);
     let tau1 = F1_2 + F1_4 - n344;
     store(&a[54], tau1);
 }

@@ -4,27 +4,27 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 157;
+pub const ARENA_LEN: usize = 960;
 /// Task 0 `qdr_1`: 2 operations (estimate).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q_d1 = load(&a[4]);
     let lambda1 = load(&a[10]);
     let qdr1_t1 = lambda1 * (q1 - q_d1);
-    store(&a[76], qdr1_t1);
+    store(&a[80], qdr1_t1);
 }
 /// Task 1 `qdr_1+s_1+tau_1`: 3 operations (estimate).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd_d1 = load(&a[6]);
     let kd1 = load(&a[12]);
-    let qdr1_t1 = load(&a[76]);
+    let qdr1_t1 = load(&a[80]);
     let qdr1 = qd_d1 - qdr1_t1;
     let s1 = qd1 - qdr1;
     let n344 = kd1 * s1;
-    store(&a[77], qdr1);
-    store(&a[79], s1);
-    store(&a[156], n344);
+    store(&a[96], qdr1);
+    store(&a[97], s1);
+    store(&a[98], n344);
 }
 /// Task 2 `qddr_1`: 3 operations (estimate).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
@@ -33,7 +33,7 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let qdd_d1 = load(&a[8]);
     let lambda1 = load(&a[10]);
     let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
-    store(&a[78], qddr1);
+    store(&a[112], qddr1);
 }
 /// Task 3 `qdr_2`: 2 operations (estimate).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -41,20 +41,20 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     let q_d2 = load(&a[5]);
     let lambda2 = load(&a[11]);
     let n62 = lambda2 * (q2 - q_d2);
-    store(&a[80], n62);
+    store(&a[128], n62);
 }
 /// Task 4 `qdr_2+s_2+wd_2`: 3 operations (estimate).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd2 = load(&a[3]);
     let qd_d2 = load(&a[7]);
-    let n62 = load(&a[80]);
+    let n62 = load(&a[128]);
     let qdr2 = qd_d2 - n62;
     let s2 = qd2 - qdr2;
     let n155 = qd1 * qdr2;
-    store(&a[81], qdr2);
-    store(&a[82], s2);
-    store(&a[107], n155);
+    store(&a[144], qdr2);
+    store(&a[145], s2);
+    store(&a[146], n155);
 }
 /// Task 5 `qddr_2+wd_2`: 4 operations (estimate).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
@@ -62,10 +62,10 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let qd_d2 = load(&a[7]);
     let qdd_d2 = load(&a[9]);
     let lambda2 = load(&a[11]);
-    let qddr1 = load(&a[78]);
+    let qddr1 = load(&a[112]);
     let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
     let wd2_2 = qddr1 + qddr2;
-    store(&a[108], wd2_2);
+    store(&a[160], wd2_2);
 }
 /// Task 6 `X_1`: 16 operations (estimate).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
@@ -73,102 +73,102 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
     let X1_01 = sincos_q1.0;
     let X1_00 = sincos_q1.1;
-    store(&a[83], X1_01);
-    store(&a[84], X1_00);
+    store(&a[176], X1_01);
+    store(&a[177], X1_00);
 }
 /// Task 7 `wd_1..2`: 2 operations (estimate).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    let X1_01 = load(&a[83]);
-    let n155 = load(&a[107]);
+    let X1_01 = load(&a[176]);
+    let n155 = load(&a[146]);
     let wd1_3 = 9.81 * X1_01;
     let wd2_t1 = wd1_3 + n155;
-    store(&a[85], wd1_3);
-    store(&a[109], wd2_t1);
+    store(&a[192], wd1_3);
+    store(&a[193], wd2_t1);
 }
 /// Task 8 `wd_1`: 2 operations (estimate).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = load(&a[78]);
-    let X1_00 = load(&a[84]);
+    let qddr1 = load(&a[112]);
+    let X1_00 = load(&a[177]);
     let wd1_4 = qddr1 + 9.81 * X1_00;
-    store(&a[86], wd1_4);
+    store(&a[208], wd1_4);
 }
 /// Task 9 `f_1^1.1`: 2 operations (estimate).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
-    let qdr1 = load(&a[77]);
+    let qdr1 = load(&a[96]);
     let f1_1_t1 = 0.5 * qd1;
     let f1_1_t2 = qdr1 * f1_1_t1;
-    store(&a[87], f1_1_t1);
-    store(&a[88], f1_1_t2);
+    store(&a[224], f1_1_t1);
+    store(&a[225], f1_1_t2);
 }
 /// Task 10 `f_1^1.2`: 2 operations (estimate).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     let qd_d1 = load(&a[6]);
-    let qdr1_t1 = load(&a[76]);
-    let f1_1_t1 = load(&a[87]);
+    let qdr1_t1 = load(&a[80]);
+    let f1_1_t1 = load(&a[224]);
     let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
-    store(&a[89], f1_1_t3);
+    store(&a[240], f1_1_t3);
 }
 /// Task 11 `adot_1^3,7`: 3 operations (estimate).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = load(&a[78]);
-    let s1 = load(&a[79]);
-    let wd1_4 = load(&a[86]);
+    let qddr1 = load(&a[112]);
+    let s1 = load(&a[97]);
+    let wd1_4 = load(&a[208]);
     let adot1_3_t1 = qddr1 * s1;
     let adot1_7_t1 = s1 * wd1_4;
     let n100 = adot1_3_t1 + adot1_7_t1;
-    store(&a[90], adot1_3_t1);
-    store(&a[92], adot1_7_t1);
-    store(&a[93], n100);
+    store(&a[256], adot1_3_t1);
+    store(&a[257], adot1_7_t1);
+    store(&a[258], n100);
 }
 /// Task 12 `adot_1^3`: 2 operations (estimate).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     let p1_3 = load(&a[16]);
-    let adot1_3_t1 = load(&a[90]);
+    let adot1_3_t1 = load(&a[256]);
     let adot1_3 = -(p1_3 * adot1_3_t1);
     store(&a[58], adot1_3);
 }
 /// Task 13 `f_1^6,8+adot_1^8`: 4 operations (estimate).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
-    let s1 = load(&a[79]);
-    let f1_1_t2 = load(&a[88]);
-    let f1_1_t3 = load(&a[89]);
+    let s1 = load(&a[97]);
+    let f1_1_t2 = load(&a[225]);
+    let f1_1_t3 = load(&a[240]);
     let f1_6_0 = f1_1_t3 - f1_1_t2;
     let n110 = f1_1_t2 + 3.0 * f1_1_t3;
     let n119 = s1 * f1_6_0;
-    store(&a[91], f1_6_0);
-    store(&a[94], n110);
-    store(&a[96], n119);
+    store(&a[272], f1_6_0);
+    store(&a[273], n110);
+    store(&a[274], n119);
 }
 /// Task 14 `adot_1^7`: 2 operations (estimate).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     let p1_7 = load(&a[20]);
-    let n100 = load(&a[93]);
+    let n100 = load(&a[258]);
     let adot1_7 = -(p1_7 * n100);
     store(&a[62], adot1_7);
 }
 /// Task 15 `f_1^8+adot_1^8`: 3 operations (estimate).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
-    let s1 = load(&a[79]);
-    let wd1_3 = load(&a[85]);
-    let n110 = load(&a[94]);
-    let n119 = load(&a[96]);
+    let s1 = load(&a[97]);
+    let wd1_3 = load(&a[192]);
+    let n110 = load(&a[273]);
+    let n119 = load(&a[274]);
     let f1_8_t1 = wd1_3 + n110;
     let n120 = n119 - s1 * f1_8_t1;
-    store(&a[95], f1_8_t1);
-    store(&a[97], n120);
+    store(&a[288], f1_8_t1);
+    store(&a[289], n120);
 }
 /// Task 16 `adot_1^8`: 2 operations (estimate).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let p1_8 = load(&a[21]);
-    let n120 = load(&a[97]);
+    let n120 = load(&a[289]);
     let adot1_8 = -(p1_8 * n120);
     store(&a[63], adot1_8);
 }
 /// Task 17 `adot_1^10`: 2 operations (estimate).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     let p1_10 = load(&a[23]);
-    let adot1_7_t1 = load(&a[92]);
+    let adot1_7_t1 = load(&a[257]);
     let adot1_10 = -(p1_10 * adot1_7_t1);
     store(&a[65], adot1_10);
 }
@@ -178,8 +178,8 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
-    store(&a[98], X2_01);
-    store(&a[99], X2_00);
+    store(&a[304], X2_01);
+    store(&a[305], X2_00);
 }
 /// Task 19 `v_2.1`: 2 operations (estimate).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
@@ -187,223 +187,223 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[3]);
     let v2_2 = qd1 + qd2;
     let n146 = 0.8 * v2_2;
-    store(&a[100], v2_2);
-    store(&a[102], n146);
+    store(&a[320], v2_2);
+    store(&a[321], n146);
 }
 /// Task 20 `v_2.2`: 1 operations (estimate).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
-    let X2_01 = load(&a[98]);
+    let X2_01 = load(&a[304]);
     let v2_3 = qd1 * X2_01;
-    store(&a[101], v2_3);
+    store(&a[336], v2_3);
 }
 /// Task 21 `v_2.3`: 2 operations (estimate).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
-    let X2_00 = load(&a[99]);
-    let n146 = load(&a[102]);
+    let X2_00 = load(&a[305]);
+    let n146 = load(&a[321]);
     let v2_4 = n146 + qd1 * X2_00;
-    store(&a[103], v2_4);
+    store(&a[352], v2_4);
 }
 /// Task 22 `w_2.1`: 2 operations (estimate).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = load(&a[77]);
-    let qdr2 = load(&a[81]);
+    let qdr1 = load(&a[96]);
+    let qdr2 = load(&a[144]);
     let w2_2 = qdr1 + qdr2;
     let n151 = 0.8 * w2_2;
-    store(&a[104], w2_2);
-    store(&a[105], n151);
+    store(&a[368], w2_2);
+    store(&a[369], n151);
 }
 /// Task 23 `w_2.2`: 1 operations (estimate).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = load(&a[77]);
-    let X2_00 = load(&a[99]);
+    let qdr1 = load(&a[96]);
+    let X2_00 = load(&a[305]);
     let n152 = qdr1 * X2_00;
-    store(&a[106], n152);
+    store(&a[384], n152);
 }
 /// Task 24 `w_2+e_2+adot_2^7`: 3 operations (estimate).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
-    let v2_4 = load(&a[103]);
-    let n151 = load(&a[105]);
-    let n152 = load(&a[106]);
-    let wd2_2 = load(&a[108]);
+    let v2_4 = load(&a[352]);
+    let n151 = load(&a[369]);
+    let n152 = load(&a[384]);
+    let wd2_2 = load(&a[160]);
     let w2_4 = n151 + n152;
     let e2_4 = v2_4 - w2_4;
     let n202 = wd2_2 * e2_4;
-    store(&a[117], e2_4);
-    store(&a[123], n202);
+    store(&a[400], e2_4);
+    store(&a[401], n202);
 }
 /// Task 25 `wd_2.1`: 1 operations (estimate).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
-    let X2_00 = load(&a[99]);
-    let wd2_t1 = load(&a[109]);
+    let X2_00 = load(&a[305]);
+    let wd2_t1 = load(&a[193]);
     let n158 = X2_00 * wd2_t1;
-    store(&a[110], n158);
+    store(&a[416], n158);
 }
 /// Task 26 `wd_2.2`: 2 operations (estimate).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    let wd1_4 = load(&a[86]);
-    let X2_01 = load(&a[98]);
-    let n158 = load(&a[110]);
+    let wd1_4 = load(&a[208]);
+    let X2_01 = load(&a[304]);
+    let n158 = load(&a[416]);
     let wd2_3 = n158 + wd1_4 * X2_01;
-    store(&a[111], wd2_3);
+    store(&a[432], wd2_3);
 }
 /// Task 27 `wd_2.4`: 1 operations (estimate).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    let wd1_4 = load(&a[86]);
-    let X2_00 = load(&a[99]);
+    let wd1_4 = load(&a[208]);
+    let X2_00 = load(&a[305]);
     let n165 = wd1_4 * X2_00;
-    store(&a[114], n165);
+    store(&a[448], n165);
 }
 /// Task 28 `e_2+f_2^1,5`: 3 operations (estimate).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
-    let v2_2 = load(&a[100]);
-    let w2_2 = load(&a[104]);
+    let v2_2 = load(&a[320]);
+    let w2_2 = load(&a[368]);
     let e2_2 = v2_2 - w2_2;
     let f2_5_t1 = w2_2 * 0.5 * v2_2;
-    store(&a[115], e2_2);
-    store(&a[119], f2_5_t1);
+    store(&a[464], e2_2);
+    store(&a[465], f2_5_t1);
 }
 /// Task 29 `w_2+e_2+adot_2^7..8`: 5 operations (estimate).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = load(&a[77]);
-    let X2_01 = load(&a[98]);
-    let v2_3 = load(&a[101]);
-    let wd2_2 = load(&a[108]);
-    let f2_5_t1 = load(&a[119]);
+    let qdr1 = load(&a[96]);
+    let X2_01 = load(&a[304]);
+    let v2_3 = load(&a[336]);
+    let wd2_2 = load(&a[160]);
+    let f2_5_t1 = load(&a[465]);
     let w2_3 = qdr1 * X2_01;
     let e2_3 = v2_3 - w2_3;
     let n200 = 2.0 * (e2_3 * f2_5_t1);
     let n213 = wd2_2 * e2_3;
-    store(&a[116], e2_3);
-    store(&a[122], n200);
-    store(&a[127], n213);
+    store(&a[480], e2_3);
+    store(&a[481], n200);
+    store(&a[482], n213);
 }
 /// Task 30 `wd_2+adot_2^3`: 2 operations (estimate).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_2 = load(&a[108]);
-    let e2_2 = load(&a[115]);
+    let wd2_2 = load(&a[160]);
+    let e2_2 = load(&a[464]);
     let n161 = 0.8 * wd2_2;
     let n187 = wd2_2 * e2_2;
-    store(&a[112], n161);
-    store(&a[118], n187);
+    store(&a[496], n161);
+    store(&a[497], n187);
 }
 /// Task 31 `wd_2.3`: 2 operations (estimate).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    let X2_01 = load(&a[98]);
-    let wd2_t1 = load(&a[109]);
-    let n161 = load(&a[112]);
+    let X2_01 = load(&a[304]);
+    let wd2_t1 = load(&a[193]);
+    let n161 = load(&a[496]);
     let n164 = n161 - X2_01 * wd2_t1;
-    store(&a[113], n164);
+    store(&a[512], n164);
 }
 /// Task 32 `f_2^1,7`: 3 operations (estimate).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
-    let v2_3 = load(&a[101]);
-    let w2_2 = load(&a[104]);
+    let v2_3 = load(&a[336]);
+    let w2_2 = load(&a[368]);
     let n195 = 2.0 * (w2_2 * 0.5 * v2_3);
-    store(&a[120], n195);
+    store(&a[528], n195);
 }
 /// Task 33 `wd_2+f_2^7`: 2 operations (estimate).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    let n164 = load(&a[113]);
-    let n165 = load(&a[114]);
-    let n195 = load(&a[120]);
+    let n164 = load(&a[512]);
+    let n165 = load(&a[448]);
+    let n195 = load(&a[528]);
     let wd2_4 = n164 + n165;
     let f2_7_2 = wd2_4 + n195;
-    store(&a[121], f2_7_2);
+    store(&a[544], f2_7_2);
 }
 /// Task 34 `f_2^1,8`: 3 operations (estimate).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
-    let v2_4 = load(&a[103]);
-    let w2_2 = load(&a[104]);
+    let v2_4 = load(&a[352]);
+    let w2_2 = load(&a[368]);
     let f2_8_t1 = 2.0 * (w2_2 * 0.5 * v2_4);
-    store(&a[125], f2_8_t1);
+    store(&a[560], f2_8_t1);
 }
 /// Task 35 `adot_2^3`: 2 operations (estimate).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     let p2_3 = load(&a[26]);
-    let n187 = load(&a[118]);
+    let n187 = load(&a[497]);
     let adot2_3 = -(p2_3 * n187);
     store(&a[68], adot2_3);
 }
 /// Task 36 `adot_2^7.1`: 3 operations (estimate).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
-    let e2_2 = load(&a[115]);
-    let f2_7_2 = load(&a[121]);
-    let n200 = load(&a[122]);
-    let n202 = load(&a[123]);
+    let e2_2 = load(&a[464]);
+    let f2_7_2 = load(&a[544]);
+    let n200 = load(&a[481]);
+    let n202 = load(&a[401]);
     let n203 = e2_2 * f2_7_2 - n200 + n202;
-    store(&a[124], n203);
+    store(&a[576], n203);
 }
 /// Task 37 `adot_2^7.2`: 2 operations (estimate).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     let p2_7 = load(&a[30]);
-    let n203 = load(&a[124]);
+    let n203 = load(&a[576]);
     let adot2_7 = -(p2_7 * n203);
     store(&a[72], adot2_7);
 }
 /// Task 38 `f_2^8+F_2`: 2 operations (estimate).
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     let a2_8 = load(&a[51]);
-    let wd2_3 = load(&a[111]);
-    let f2_8_t1 = load(&a[125]);
+    let wd2_3 = load(&a[432]);
+    let f2_8_t1 = load(&a[560]);
     let f2_8_2 = f2_8_t1 - wd2_3;
     let n258 = a2_8 * f2_8_2;
-    store(&a[126], f2_8_2);
-    store(&a[136], n258);
+    store(&a[592], f2_8_2);
+    store(&a[593], n258);
 }
 /// Task 39 `adot_2^8.1`: 2 operations (estimate).
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
-    let e2_2 = load(&a[115]);
-    let f2_8_2 = load(&a[126]);
-    let n213 = load(&a[127]);
+    let e2_2 = load(&a[464]);
+    let f2_8_2 = load(&a[592]);
+    let n213 = load(&a[482]);
     let n215 = e2_2 * f2_8_2 - n213;
-    store(&a[128], n215);
+    store(&a[608], n215);
 }
 /// Task 40 `adot_2^8.2`: 2 operations (estimate).
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
-    let e2_4 = load(&a[117]);
-    let f2_5_t1 = load(&a[119]);
+    let e2_4 = load(&a[400]);
+    let f2_5_t1 = load(&a[465]);
     let n218 = 2.0 * (e2_4 * f2_5_t1);
-    store(&a[129], n218);
+    store(&a[624], n218);
 }
 /// Task 41 `adot_2^8.3`: 3 operations (estimate).
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     let p2_8 = load(&a[31]);
-    let n215 = load(&a[128]);
-    let n218 = load(&a[129]);
+    let n215 = load(&a[608]);
+    let n218 = load(&a[624]);
     let adot2_8 = -(p2_8 * (n215 - n218));
     store(&a[73], adot2_8);
 }
 /// Task 42 `f_2^9+F_2`: 2 operations (estimate).
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     let a2_10 = load(&a[53]);
-    let wd2_3 = load(&a[111]);
-    let f2_8_t1 = load(&a[125]);
+    let wd2_3 = load(&a[432]);
+    let f2_8_t1 = load(&a[560]);
     let f2_9_1 = wd2_3 - f2_8_t1;
     let n274 = a2_10 * f2_9_1;
-    store(&a[130], f2_9_1);
-    store(&a[142], n274);
+    store(&a[640], f2_9_1);
+    store(&a[641], n274);
 }
 /// Task 43 `adot_2^10.2`: 1 operations (estimate).
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
-    let e2_4 = load(&a[117]);
-    let f2_7_2 = load(&a[121]);
+    let e2_4 = load(&a[400]);
+    let f2_7_2 = load(&a[544]);
     let n239 = e2_4 * f2_7_2;
-    store(&a[131], n239);
+    store(&a[656], n239);
 }
 /// Task 44 `adot_2^10.1`: 2 operations (estimate).
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
-    let e2_3 = load(&a[116]);
-    let f2_9_1 = load(&a[130]);
-    let n239 = load(&a[131]);
+    let e2_3 = load(&a[480]);
+    let f2_9_1 = load(&a[640]);
+    let n239 = load(&a[656]);
     let n240 = e2_3 * f2_9_1 + n239;
-    store(&a[132], n240);
+    store(&a[672], n240);
 }
 /// Task 45 `adot_2^10.3`: 2 operations (estimate).
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     let p2_10 = load(&a[33]);
-    let n240 = load(&a[132]);
+    let n240 = load(&a[672]);
     let adot2_10 = -(p2_10 * n240);
     store(&a[75], adot2_10);
 }
@@ -411,155 +411,155 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     let a2_3 = load(&a[46]);
     let a2_7 = load(&a[50]);
-    let wd2_2 = load(&a[108]);
+    let wd2_2 = load(&a[160]);
     let n243 = a2_3 * wd2_2;
     let n256 = a2_7 * wd2_2;
-    store(&a[133], n243);
-    store(&a[134], n256);
+    store(&a[688], n243);
+    store(&a[689], n256);
 }
 /// Task 47 `F_2.2`: 2 operations (estimate).
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     let a2_7 = load(&a[50]);
-    let f2_7_2 = load(&a[121]);
-    let n243 = load(&a[133]);
+    let f2_7_2 = load(&a[544]);
+    let n243 = load(&a[688]);
     let n257 = n243 + a2_7 * f2_7_2;
-    store(&a[135], n257);
+    store(&a[704], n257);
 }
 /// Task 48 `F_2.3`: 3 operations (estimate).
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     let a2_7 = load(&a[50]);
     let a2_8 = load(&a[51]);
-    let f2_5_t1 = load(&a[119]);
+    let f2_5_t1 = load(&a[465]);
     let n261 = a2_8 * f2_5_t1;
     let n264 = 2.0 * (a2_7 * f2_5_t1);
-    store(&a[137], n261);
-    store(&a[139], n264);
+    store(&a[720], n261);
+    store(&a[721], n264);
 }
 /// Task 49 `F_2.4`: 2 operations (estimate).
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     let a2_8 = load(&a[51]);
-    let wd2_2 = load(&a[108]);
-    let n264 = load(&a[139]);
+    let wd2_2 = load(&a[160]);
+    let n264 = load(&a[721]);
     let n265 = a2_8 * wd2_2 + n264;
-    store(&a[140], n265);
+    store(&a[736], n265);
 }
 /// Task 50 `F_2.5`: 1 operations (estimate).
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
-    let n257 = load(&a[135]);
-    let n258 = load(&a[136]);
+    let n257 = load(&a[704]);
+    let n258 = load(&a[593]);
     let F2_2 = n257 + n258;
-    store(&a[138], F2_2);
+    store(&a[752], F2_2);
 }
 /// Task 51 `F_2.6`: 2 operations (estimate).
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
-    let n256 = load(&a[134]);
-    let n261 = load(&a[137]);
+    let n256 = load(&a[689]);
+    let n261 = load(&a[720]);
     let n268 = n256 - 2.0 * n261;
-    store(&a[141], n268);
+    store(&a[768], n268);
 }
 /// Task 52 `F_2.7`: 2 operations (estimate).
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     let a2_10 = load(&a[53]);
-    let f2_7_2 = load(&a[121]);
-    let n268 = load(&a[141]);
+    let f2_7_2 = load(&a[544]);
+    let n268 = load(&a[768]);
     let F2_4 = n268 + a2_10 * f2_7_2;
-    store(&a[143], F2_4);
+    store(&a[784], F2_4);
 }
 /// Task 53 `F_2+tau_2`: 2 operations (estimate).
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
-    let X2_01 = load(&a[98]);
-    let n265 = load(&a[140]);
-    let n274 = load(&a[142]);
+    let X2_01 = load(&a[304]);
+    let n265 = load(&a[736]);
+    let n274 = load(&a[641]);
     let F2_3 = n274 - n265;
     let n291 = X2_01 * F2_3;
-    store(&a[146], n291);
+    store(&a[800], n291);
 }
 /// Task 54 `tau_2.1`: 1 operations (estimate).
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
-    let F2_4 = load(&a[143]);
+    let F2_4 = load(&a[784]);
     let n285 = 0.8 * F2_4;
-    store(&a[144], n285);
+    store(&a[816], n285);
 }
 /// Task 55 `tau_2.2`: 1 operations (estimate).
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
-    let X2_00 = load(&a[99]);
-    let F2_4 = load(&a[143]);
+    let X2_00 = load(&a[305]);
+    let F2_4 = load(&a[784]);
     let n292 = X2_00 * F2_4;
-    store(&a[147], n292);
+    store(&a[832], n292);
 }
 /// Task 56 `F_1.1`: 2 operations (estimate).
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     let a1_3 = load(&a[36]);
     let a1_7 = load(&a[40]);
-    let qddr1 = load(&a[78]);
+    let qddr1 = load(&a[112]);
     let n296 = a1_3 * qddr1;
     let n306 = a1_7 * qddr1;
-    store(&a[148], n296);
-    store(&a[149], n306);
+    store(&a[848], n296);
+    store(&a[849], n306);
 }
 /// Task 57 `F_1.2`: 2 operations (estimate).
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     let a1_7 = load(&a[40]);
-    let wd1_4 = load(&a[86]);
-    let n296 = load(&a[148]);
+    let wd1_4 = load(&a[208]);
+    let n296 = load(&a[848]);
     let n307 = n296 + a1_7 * wd1_4;
-    store(&a[150], n307);
+    store(&a[864], n307);
 }
 /// Task 58 `F_1.3`: 2 operations (estimate).
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     let a1_8 = load(&a[41]);
-    let f1_8_t1 = load(&a[95]);
-    let n307 = load(&a[150]);
+    let f1_8_t1 = load(&a[288]);
+    let n307 = load(&a[864]);
     let n312 = n307 - a1_8 * f1_8_t1;
-    store(&a[151], n312);
+    store(&a[880], n312);
 }
 /// Task 59 `tau_2+F_1.1`: 2 operations (estimate).
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
-    let F2_2 = load(&a[138]);
-    let n285 = load(&a[144]);
-    let n312 = load(&a[151]);
+    let F2_2 = load(&a[752]);
+    let n285 = load(&a[816]);
+    let n312 = load(&a[880]);
     let tau2_t1 = F2_2 + n285;
     let F1_2 = tau2_t1 + n312;
-    store(&a[145], tau2_t1);
-    store(&a[154], F1_2);
+    store(&a[896], tau2_t1);
+    store(&a[897], F1_2);
 }
 /// Task 60 `tau_2.3`: 2 operations (estimate).
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     let kd2 = load(&a[13]);
-    let s2 = load(&a[82]);
-    let tau2_t1 = load(&a[145]);
+    let s2 = load(&a[145]);
+    let tau2_t1 = load(&a[896]);
     let tau2 = tau2_t1 - kd2 * s2;
     store(&a[55], tau2);
 }
 /// Task 61 `F_1.4`: 2 operations (estimate).
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     let a1_8 = load(&a[41]);
-    let f1_6_0 = load(&a[91]);
-    let n306 = load(&a[149]);
+    let f1_6_0 = load(&a[272]);
+    let n306 = load(&a[849]);
     let n314 = n306 + a1_8 * f1_6_0;
-    store(&a[152], n314);
+    store(&a[912], n314);
 }
 /// Task 62 `F_1.5`: 2 operations (estimate).
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     let a1_10 = load(&a[43]);
-    let wd1_4 = load(&a[86]);
-    let n314 = load(&a[152]);
+    let wd1_4 = load(&a[208]);
+    let n314 = load(&a[912]);
     let n323 = n314 + a1_10 * wd1_4;
-    store(&a[153], n323);
+    store(&a[928], n323);
 }
 /// Task 63 `tau_2+F_1.2`: 2 operations (estimate).
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
-    let n291 = load(&a[146]);
-    let n292 = load(&a[147]);
-    let n323 = load(&a[153]);
+    let n291 = load(&a[800]);
+    let n292 = load(&a[832]);
+    let n323 = load(&a[928]);
     let F1_4 = n291 + n292 + n323;
-    store(&a[155], F1_4);
+    store(&a[944], F1_4);
 }
 /// Task 64 `tau_1`: 2 operations (estimate).
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
-    let F1_2 = load(&a[154]);
-    let F1_4 = load(&a[155]);
-    let n344 = load(&a[156]);
+    let F1_2 = load(&a[897]);
+    let F1_4 = load(&a[944]);
+    let n344 = load(&a[98]);
     let tau1 = F1_2 + F1_4 - n344;
     store(&a[54], tau1);
 }

@@ -15,8 +15,13 @@ pub mod tasks_fine {
     include!("tasks_fine.rs");
 }
 
+/// Task functions and graph at the `links` grain.
+pub mod tasks_links {
+    include!("tasks_links.rs");
+}
+
 /// The task graphs, one per grain.
-pub static GRAPHS: &[&arcgen_controller::taskgraph::GeneratedGraph] = &[&tasks_coarse::GRAPH, &tasks_fine::GRAPH];
+pub static GRAPHS: &[&arcgen_controller::taskgraph::GeneratedGraph] = &[&tasks_coarse::GRAPH, &tasks_fine::GRAPH, &tasks_links::GRAPH];
 
 /// The files the robot was read from, `(path, text)`: the robot file first, then the URDF it names.
 pub static SOURCES: &[(&str, &str)] = &[

@@ -17,12 +17,12 @@ use std::time::{Duration, Instant};
 use arcgen::RobotArg;
 use arcgen::robots::{BUILT, BuiltRobot};
 use arcgen_controller::executor::{
-    Calibration, Config, DeadlineMonitor, Executor, LatencyStats, Machine, Pin, Wait, median, pin_current_thread,
-    predicted_cycle, task_io,
+    Calibration, Config, DeadlineMonitor, Executor, LatencyStats, Machine, Pin, TaskIo, Wait, median,
+    pin_current_thread, predicted_cycle, task_io,
 };
 use arcgen_controller::law::{LawInput, LawOutput, slotine_li};
 use arcgen_controller::sample::{control_stream, rng};
-use arcgen_controller::schedule::{Budget, CommModel, Schedule, cp_misf, df_ihs, serial};
+use arcgen_controller::schedule::{Budget, CommModel, Schedule, TaskGraph, cp_misf, df_ihs, from_lists, serial};
 use arcgen_controller::taskgraph::GeneratedGraph;
 use serde::Serialize;
 
@@ -331,9 +331,40 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                     schedule,
                 });
             }
+            if m == 2
+                && let Some((split, schedule, predicted)) = best_link_split(graph, tg, &aware, io)
+            {
+                out.push(Setup {
+                    name: format!("M=2 links 1-{split} | {}-{}", split + 1, graph.dof),
+                    graph,
+                    workers: 2,
+                    comm: "whole links",
+                    schedule_ns: schedule.length as f64 / 1000.0,
+                    predicted_ns: io_ns + predicted as f64 / 1000.0,
+                    schedule,
+                });
+            }
         }
     }
     Ok(out)
+}
+
+/// For the whole-link cut, the split of the chain between two workers (the caller owns links
+/// `1..=split`) that the executor's model predicts fastest under `comm`, with its schedule and
+/// predicted length; `None` for other cuts.
+fn best_link_split(
+    graph: &GeneratedGraph,
+    tg: &TaskGraph,
+    comm: &CommModel,
+    io: &[TaskIo],
+) -> Option<(usize, Schedule, u64)> {
+    (1..graph.dof)
+        .filter_map(|split| {
+            let schedule = from_lists(tg, &graph.link_lists(&[split])?, comm)?;
+            let predicted = predicted_cycle(tg, &schedule, comm, io)?;
+            Some((split, schedule, predicted))
+        })
+        .min_by_key(|&(split, _, predicted)| (predicted, split))
 }
 
 /// 64 random inputs of the robot, cycled through.

@@ -27,7 +27,8 @@ pub struct Args {
     /// Built-in robot whose task graph is scheduled.
     #[arg(long, default_value = "puma560", conflicts_with = "stg")]
     robot: RobotArg,
-    /// Grain: `coarse` (38 tasks), `fine` (65 tasks), or a number of tasks to cut the law into.
+    /// Grain: `coarse` (38 tasks), `fine` (65 tasks), `links` (three per link: whole-link
+    /// schedules), or a number of tasks to cut the law into.
     #[arg(long, default_value = "coarse", allow_hyphen_values = true, conflicts_with = "stg")]
     grain: String,
     /// Number of processors (1 to 65 536; those beyond the task count stay idle and cost nothing).
@@ -219,17 +220,16 @@ fn graph(args: &Args) -> Result<Input, Box<dyn std::error::Error>> {
         return Ok(Input { graph: est, source: format!("{} {} (generated)", built.name, g.preset), comm: None, law });
     }
     if args.costs.is_some() {
-        return Err("--costs needs a generated grain (`coarse` or `fine`): only their tasks were timed".into());
+        return Err("--costs needs a generated grain (`coarse`, `fine` or `links`): only their tasks were timed".into());
     }
-    let tasks: usize = args
-        .grain
-        .parse()
-        .map_err(|_| format!("--grain `{}`: expected `coarse`, `fine` or a positive number of tasks", args.grain))?;
+    let tasks: usize = args.grain.parse().map_err(|_| {
+        format!("--grain `{}`: expected `coarse`, `fine`, `links` or a positive number of tasks", args.grain)
+    })?;
     if !(1..=MAX_TASKS).contains(&tasks) {
         return Err(format!("--grain: the number of tasks must be between 1 and {MAX_TASKS}, not {tasks}").into());
     }
     let law = SymbolicLaw::trace(&built.robot()?);
-    let part = Partition::new(&law, Grain { name: "custom", tasks });
+    let part = Partition::new(&law, Grain::tasks(tasks));
     let graph = TaskGraph::new(
         part.tasks
             .iter()

@@ -4,7 +4,7 @@
 //! the asked number of tasks with [`cluster::cut`], which keeps the task graph acyclic, the
 //! tasks within twice the average cost, and its critical path short (then the scalars handed
 //! between tasks few); [`units::structural`] is the previous cut along the law's chains, kept
-//! as the baseline. Tasks are named after the law quantities their operations were traced for
+//! as the baseline; [`links::cut`] gives three tasks per link for whole-link schedules. Tasks are named after the law quantities their operations were traced for
 //! ([`task_names`]): `v_2..3+w_2..3`, `f_2^4..6`, `F_3`.
 //!
 //! A task's cost is its operation count, with each sin/cos weighted as [`TRIG_COST`]
@@ -18,24 +18,47 @@ use crate::kernel::{SymbolicLaw, node_ops};
 use crate::law::Quantity;
 
 pub mod cluster;
+pub mod links;
 pub mod units;
 
 /// Operations one sin or cos is counted as in the cost estimate (a libm call costs roughly
 /// this many multiply-adds; `arcgen calibrate` replaces estimates by measured times).
 pub const TRIG_COST: u64 = 8;
 
-/// A named grain: the number of tasks the law is cut into.
+/// A named grain: how the law is cut into tasks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Grain {
-    /// Preset name (`coarse`, `fine`), or `custom`.
+    /// Preset name (`coarse`, `fine`, `links`), or `custom`.
     pub name: &'static str,
-    /// Tasks asked for (a law with fewer operations gets one task per operation).
-    pub tasks: usize,
+    /// The cut.
+    pub cut: Cut,
 }
 
-/// The generated presets, the original work's task counts: 38 and 65 tasks (Ziauddin &
-/// Zalzal's coarse and fine PUMA 560 graphs), for every robot.
-pub const PRESETS: [Grain; 2] = [Grain { name: "coarse", tasks: 38 }, Grain { name: "fine", tasks: 65 }];
+/// How a grain cuts the law.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Cut {
+    /// This many tasks with a short critical path ([`cluster::cut`]; a law with fewer
+    /// operations gets one task per operation).
+    Tasks(usize),
+    /// Three tasks per link, `up_k`, `cols_k`, `down_k` ([`links::cut`]), for schedules that
+    /// give each worker whole links.
+    Links,
+}
+
+impl Grain {
+    /// A custom grain of `tasks` tasks.
+    pub const fn tasks(tasks: usize) -> Grain {
+        Grain { name: "custom", cut: Cut::Tasks(tasks) }
+    }
+}
+
+/// The generated presets: the original work's task counts, 38 and 65 tasks (Ziauddin &
+/// Zalzal's coarse and fine PUMA 560 graphs), and the whole-link cut, for every robot.
+pub const PRESETS: [Grain; 3] = [
+    Grain { name: "coarse", cut: Cut::Tasks(38) },
+    Grain { name: "fine", cut: Cut::Tasks(65) },
+    Grain { name: "links", cut: Cut::Links },
+];
 
 /// One task: which DAG nodes it computes.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -68,10 +91,14 @@ pub fn node_cost(node: Node) -> u64 {
 }
 
 impl Partition {
-    /// Cuts `law` into `grain.tasks` tasks (see the [module documentation](self)).
+    /// Cuts `law` as `grain` asks (see the [module documentation](self)).
     pub fn new(law: &SymbolicLaw, grain: Grain) -> Partition {
+        let tasks = match grain.cut {
+            Cut::Tasks(tasks) => tasks,
+            Cut::Links => return links::cut(law, grain),
+        };
         let (dag, ids) = law_dag(law);
-        let of = cluster::cut(&dag, grain.tasks);
+        let of = cluster::cut(&dag, tasks);
         let k = of.iter().copied().max().map_or(0, |m| m + 1);
         let mut nodes: Vec<Vec<NodeId>> = vec![Vec::new(); k];
         for (i, &t) in of.iter().enumerate() {
@@ -144,6 +171,14 @@ impl Partition {
             })
             .collect();
         Partition { grain, tasks, owner }
+    }
+
+    /// Tasks the grain asked for: the count of a [`Cut::Tasks`] grain, else the tasks made.
+    pub fn tasks_asked(&self) -> usize {
+        match self.grain.cut {
+            Cut::Tasks(tasks) => tasks,
+            Cut::Links => self.tasks.len(),
+        }
     }
 
     /// Critical path of the task graph (task costs, no communication).

@@ -136,7 +136,7 @@ pub fn structural(law: &SymbolicLaw, ops: u64) -> Partition {
     flush(&mut column_group, &mut units);
     let units = merge_small(units, target, law);
     let units: Vec<(String, Vec<NodeId>)> = units.into_iter().map(|u| (u.name, u.nodes)).collect();
-    Partition::from_tasks(law, Grain { name: "structural", tasks: 0 }, units)
+    Partition::from_tasks(law, Grain { name: "structural", cut: super::Cut::Tasks(0) }, units)
 }
 
 fn column_name(k: usize, first: usize, last: usize) -> String {

@@ -68,3 +68,47 @@ pub fn serial(graph: &TaskGraph, m: usize) -> Schedule {
     }
     Schedule { procs: m.clamp(1, graph.len().max(1)), slots, length: time }
 }
+
+/// The schedule that runs each processor's `lists[p]` in that order, every task as early as
+/// its processor and its data (under `comm`) allow: how a fixed assignment, such as whole links
+/// per worker, plays out. `None` if the lists do not hold every task exactly once, or if their
+/// orders deadlock.
+pub fn from_lists(graph: &TaskGraph, lists: &[Vec<usize>], comm: &CommModel) -> Option<Schedule> {
+    let n = graph.len();
+    let mut proc_of = vec![usize::MAX; n];
+    for (p, list) in lists.iter().enumerate() {
+        for &t in list {
+            if t >= n || proc_of[t] != usize::MAX {
+                return None;
+            }
+            proc_of[t] = p;
+        }
+    }
+    if proc_of.contains(&usize::MAX) {
+        return None;
+    }
+    let mut finish: Vec<Option<u64>> = vec![None; n];
+    let mut slots = vec![Slot { task: 0, proc: 0, start: 0, finish: 0 }; n];
+    let (mut pos, mut free) = (vec![0usize; lists.len()], vec![0u64; lists.len()]);
+    let mut placed = 0;
+    while placed < n {
+        let mut progress = false;
+        for (p, list) in lists.iter().enumerate() {
+            while let Some(&t) = list.get(pos[p]) {
+                let ready = graph.tasks()[t].preds.iter().try_fold(free[p], |at, e| {
+                    let f = finish[e.from]?;
+                    Some(at.max(if proc_of[e.from] == p { f } else { f.saturating_add(comm.delay(e.volume)) }))
+                });
+                let Some(start) = ready else { break };
+                let end = start + graph.tasks()[t].cost;
+                slots[t] = Slot { task: t, proc: p, start, finish: end };
+                (finish[t], free[p], pos[p], placed, progress) = (Some(end), end, pos[p] + 1, placed + 1, true);
+            }
+        }
+        if !progress {
+            return None;
+        }
+    }
+    let length = slots.iter().map(|s| s.finish).max().unwrap_or(0);
+    Some(Schedule { procs: lists.len().max(1), slots, length })
+}

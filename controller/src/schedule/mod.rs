@@ -34,5 +34,5 @@ pub use dfihs::{Budget, SearchOptions, SearchResult, StopReason, df_ihs, df_ihs_
 pub use error::ScheduleError;
 pub use gantt::{Schedule, Slot};
 pub use graph::{Edge, Task, TaskGraph};
-pub use list::{cp_misf, cp_misf_until, serial};
+pub use list::{cp_misf, cp_misf_until, from_lists, serial};
 pub use stg::{parse_stg, read_stg, write_stg};

@@ -1,0 +1,132 @@
+//! The whole-link cut: three tasks per link, so that a schedule can give each worker a
+//! contiguous range of the chain and nothing but the two chains crosses between workers.
+//!
+//! Per link `k`: `up_k` (the upward chain: `q̇_r,k`, `q̈_r,k`, `s_k`, `X_k`, `v_k`, `w_k`,
+//! `w'_k`, `e_k`), `cols_k` (the regressor columns `f_k^i`, the updates `ȧ_k^i` and every part
+//! of `F_k` and `τ_k` that does not depend on the force coming down from link `k + 1`: the local
+//! sum `Σ_i f_k^i â_k^i` and `K_d,k s_k`) and `down_k` (the rest: `F_k = X_{k+1}ᵀ F_{k+1} + …`
+//! and `τ_k`). Link `k`'s tasks read only link `k`'s inputs, `up_{k−1}` (the upward chain) and
+//! `down_{k+1}` (the downward chain), so on a split after link `j` the helper waits for `up_j`
+//! once and the caller for `down_{j+1}` once. The tests check that no other edge crosses links.
+
+use super::{Grain, Partition};
+use crate::expr::{Node, NodeId};
+use crate::kernel::SymbolicLaw;
+use crate::law::Quantity;
+
+/// The pass of a link's task.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Pass {
+    Up,
+    Cols,
+    Down,
+}
+
+/// Cuts `law` into `up_k`, `cols_k` and `down_k` for every link (see the module documentation).
+///
+/// A value the downward chain's forces feed into goes to the highest link whose `F_k` or `τ_k`
+/// needs it (the downward chain runs from the tip). Any other value goes to the lowest link
+/// that needs it: to `cols_k` if only link `k`'s columns, updates or local force terms need it,
+/// else to `up_k`. Robots with twists of 0 or ±90° share values across links (a component of
+/// `w_5` can be one of `w_4`'s), and a value link 4's columns share with link 5's upward chain
+/// is then computed by `up_4`, which link 5 waits for anyway, never by a task of link 5.
+pub fn cut(law: &SymbolicLaw, grain: Grain) -> Partition {
+    let n = law.robot.dof();
+    let len = law.graph.len();
+    let computed = |id: NodeId| law.live[id as usize] && !matches!(law.graph.node(id), Node::Const(_) | Node::Input(_));
+    // Values that depend on a force coming down from a higher link (ids are a topological
+    // order: children first). The tip's own F is computed locally.
+    let mut force = vec![false; len];
+    for q in law.quantities.iter().filter(|q| matches!(q.quantity, Quantity::BigF(_))) {
+        for &c in &q.components {
+            force[c as usize] = true;
+        }
+    }
+    let mut downward = vec![false; len];
+    for id in 0..len as NodeId {
+        downward[id as usize] = law.graph.children(id).iter().any(|&c| force[c as usize] || downward[c as usize]);
+    }
+    let roots = |link: usize, pass: Pass| -> Vec<NodeId> {
+        law.quantities
+            .iter()
+            .filter(|q| q.quantity.link() == link && pass_of(&q.quantity) == pass)
+            .flat_map(|q| q.components.iter().copied())
+            .collect()
+    };
+    const NONE: usize = usize::MAX;
+    // The downward values, claimed from the tip down; the other values they read are link k's
+    // local terms (or values of the upward chain, which the rule below places by their own users).
+    let mut down_of = vec![NONE; len];
+    let mut local: Vec<Vec<NodeId>> = vec![Vec::new(); n];
+    for k in (0..n).rev() {
+        let mut stack = roots(k, Pass::Down);
+        while let Some(id) = stack.pop() {
+            let i = id as usize;
+            if !computed(id) || down_of[i] != NONE {
+                continue;
+            }
+            if downward[i] {
+                down_of[i] = k;
+                stack.extend(law.graph.children(id));
+            } else {
+                local[k].push(id);
+            }
+        }
+    }
+    // Every other value: the lowest link whose upward chain needs it, and the links whose
+    // columns, updates or local terms need it.
+    let (mut up_min, mut cols_min, mut cols_max) = (vec![NONE; len], vec![NONE; len], vec![0; len]);
+    let mut seen = vec![usize::MAX; len];
+    let mut visit = |start: Vec<NodeId>, mark: &mut dyn FnMut(usize), unit: usize| {
+        let mut stack = start;
+        while let Some(id) = stack.pop() {
+            let i = id as usize;
+            if !computed(id) || downward[i] || seen[i] == unit {
+                continue;
+            }
+            seen[i] = unit;
+            mark(i);
+            stack.extend(law.graph.children(id));
+        }
+    };
+    for (k, local) in local.iter().enumerate() {
+        visit(roots(k, Pass::Up), &mut |i| up_min[i] = up_min[i].min(k), 2 * k);
+        let mut cols = roots(k, Pass::Cols);
+        cols.extend(local);
+        visit(
+            cols,
+            &mut |i| {
+                cols_min[i] = cols_min[i].min(k);
+                cols_max[i] = cols_max[i].max(k);
+            },
+            2 * k + 1,
+        );
+    }
+    let mut up: Vec<Vec<NodeId>> = vec![Vec::new(); n];
+    let (mut cols, mut down) = (up.clone(), up.clone());
+    for id in (0..len as NodeId).filter(|&id| computed(id)) {
+        let i = id as usize;
+        if down_of[i] != NONE {
+            down[down_of[i]].push(id);
+        } else if up_min[i] == NONE && cols_min[i] != NONE && cols_min[i] == cols_max[i] {
+            cols[cols_min[i]].push(id);
+        } else if up_min[i].min(cols_min[i]) != NONE {
+            up[up_min[i].min(cols_min[i])].push(id);
+        }
+    }
+    let units = (0..n)
+        .map(|k| (format!("up_{}", k + 1), std::mem::take(&mut up[k])))
+        .chain((0..n).map(|k| (format!("cols_{}", k + 1), std::mem::take(&mut cols[k]))))
+        .chain((0..n).rev().map(|k| (format!("down_{}", k + 1), std::mem::take(&mut down[k]))))
+        .collect();
+    Partition::from_tasks(law, grain, units)
+}
+
+/// The pass whose task computes a quantity.
+fn pass_of(q: &Quantity) -> Pass {
+    match q {
+        Quantity::F(..) | Quantity::ADot(..) => Pass::Cols,
+        Quantity::BigF(_) | Quantity::Tau(_) => Pass::Down,
+        _ => Pass::Up,
+    }
+}
