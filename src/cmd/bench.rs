@@ -468,8 +468,18 @@ struct ScalePoint {
     /// The most a helper that computes whole links can gain even with free synchronisation,
     /// `1 + c / (c + 26·s)` ([`data_bound`]).
     data_bound: f64,
+    /// What the executor's model predicts for the best whole-link split with a one-way hand-off
+    /// of [`BARE_METAL_HANDOFF_NS`] (this machine's task times and per-scalar cost), ns.
+    bare_metal_ns: Option<f64>,
+    /// The kernel's time over `bare_metal_ns`.
+    bare_metal_speedup: Option<f64>,
     configs: Vec<Measured>,
 }
+
+/// A one-way cross-core hand-off on bare-metal x86 (the cache-line round trip of a flag between
+/// two cores, halved): 40–100 ns on current server and desktop parts, e.g. the core-to-core
+/// latency tables of `github.com/nviennot/core-to-core-latency`; this VM measures 40–310 ns.
+pub const BARE_METAL_HANDOFF_NS: f64 = 80.0;
 
 /// Scalars a link's law takes in that change every cycle (state, trajectory, estimates: 15)
 /// plus those it gives out (`τ_k`, `ȧ_k`: 11).
@@ -510,6 +520,15 @@ fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error
             .min_by(|a, b| a.latency.median_ns.total_cmp(&b.latency.median_ns))
             .ok_or("no configuration")?;
         let predicted_ns = best.predicted_ns.unwrap_or(f64::NAN);
+        let bare = CommModel { latency: (BARE_METAL_HANDOFF_NS * 1000.0) as u64, ..cal.comm_model_ps() };
+        let mut bare_metal_ns = None;
+        for &graph in built.graphs {
+            let costs = cal.task_costs_ps(graph)?;
+            let tg = graph.task_graph_with(|i| costs[i])?;
+            if let Some((_, _, ps)) = best_link_split(graph, &tg, &bare, &task_io(graph)?) {
+                bare_metal_ns = Some(cal.preset(graph)?.io_ns + ps as f64 / 1000.0);
+            }
+        }
         points.push(ScalePoint {
             robot: built.name,
             dof: built.dof,
@@ -524,6 +543,8 @@ fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error
             data_bound: data_bound(k / built.dof as f64, cal.handoff.per_scalar_ns),
             handoff_ns: cal.handoff.latency_ns,
             per_scalar_ns: cal.handoff.per_scalar_ns,
+            bare_metal_ns,
+            bare_metal_speedup: bare_metal_ns.map(|b| k / b),
             configs,
         });
     }
@@ -713,7 +734,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
         writeln!(stdout, "scale-up, M = 2 against the fused kernel ({cycles} cycles each):")?;
         writeln!(
             stdout,
-            "  {:<10} {:>3} {:>10} {:<22} {:>3} {:>10} {:>8} {:>10} {:>9} {:>7} {:>7}",
+            "  {:<10} {:>3} {:>10} {:<22} {:>3} {:>10} {:>8} {:>10} {:>9} {:>7} {:>7} {:>9}",
             "robot",
             "N",
             "kernel ns",
@@ -724,12 +745,13 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
             "predicted",
             "pred. s-u",
             "bound",
-            "data"
+            "data",
+            "80 ns s-u"
         )?;
         for p in points {
             writeln!(
                 stdout,
-                "  {:<10} {:>3} {:>10.0} {:<22} {:>3} {:>10.0} {:>7.2}x {:>10.0} {:>8.2}x {:>6.2}x {:>6.2}x",
+                "  {:<10} {:>3} {:>10.0} {:<22} {:>3} {:>10.0} {:>7.2}x {:>10.0} {:>8.2}x {:>6.2}x {:>6.2}x {:>8}",
                 p.robot,
                 p.dof,
                 p.kernel_ns,
@@ -740,7 +762,8 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
                 p.predicted_ns,
                 p.predicted_speedup,
                 p.bound,
-                p.data_bound
+                p.data_bound,
+                p.bare_metal_speedup.map_or_else(|| "-".to_string(), |x| format!("{x:.2}x"))
             )?;
         }
         if let Some((l, s)) = points.last().map(|p| (p.handoff_ns, p.per_scalar_ns)) {
@@ -756,6 +779,11 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
                  (the helper starts one hand-off after the input, its last result arrives one later); \
                  1.6x needs a kernel of T >= 8L = {:.1} us, before any data is moved",
                 8.0 * l / 1000.0
+            )?;
+            writeln!(
+                stdout,
+                "  80 ns s-u: the executor's model for the best whole-link split with a one-way hand-off of \
+                 {BARE_METAL_HANDOFF_NS:.0} ns (bare-metal x86; this machine's task times and per-scalar cost)"
             )?;
         }
     }
