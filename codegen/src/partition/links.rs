@@ -5,9 +5,10 @@
 //! `w'_k`, `e_k`), `cols_k` (the regressor columns `f_k^i`, the updates `ȧ_k^i` and every part
 //! of `F_k` and `τ_k` that does not depend on the force coming down from link `k + 1`: the local
 //! sum `Σ_i f_k^i â_k^i` and `K_d,k s_k`) and `down_k` (the rest: `F_k = X_{k+1}ᵀ F_{k+1} + …`
-//! and `τ_k`). Link `k`'s tasks read only link `k`'s inputs, `up_{k−1}` (the upward chain) and
-//! `down_{k+1}` (the downward chain), so on a split after link `j` the helper waits for `up_j`
-//! once and the caller for `down_{j+1}` once. The tests check that no other edge crosses links.
+//! and `τ_k`). Link `k`'s upward step and columns read only inputs and upward steps of links at
+//! or below `k`; its downward step reads its own link's tasks and those of the links above. So
+//! on a split after link `j` the helper waits for `up_j` once (which implies every upward step
+//! below it) and the caller for `down_{j+1}` once; `codegen/tests/partition.rs` checks the edges.
 
 use super::{Grain, Partition};
 use crate::expr::{Node, NodeId};
