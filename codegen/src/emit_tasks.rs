@@ -110,10 +110,28 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             }
         }
         let f = ident(&format!("task_{t}"));
-        let doc = format!(" Task {t} `{}`: {} operations (estimate).", task.name, task.cost);
+        let (avx2, plain) = (ident(&format!("task_{t}_avx2")), ident(&format!("task_{t}_body")));
+        let doc = format!(
+            " Task {t} `{}`: {} operations (estimate). Compiled for AVX2 where the CPU has it, as \
+             `step_plain` is (same bits either way).",
+            task.name, task.cost
+        );
         functions.extend(quote! {
             #[doc = #doc]
             pub fn #f(a: &[AtomicU64; ARENA_LEN]) {
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    return unsafe { #avx2(a) };
+                }
+                #plain(a)
+            }
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            fn #avx2(a: &[AtomicU64; ARENA_LEN]) {
+                #plain(a)
+            }
+            #[inline(always)]
+            fn #plain(a: &[AtomicU64; ARENA_LEN]) {
                 #body
             }
         });

@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 1792;
-/// Task 0 `qdr_1..3+X_2..4+v_2..4+w_2..4+…`: 87 operations (estimate).
+/// Task 0 `qdr_1..3+X_2..4+v_2..4+w_2..4+…`: 87 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
@@ -100,8 +113,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[497], w4_t4);
     store(&a[337], adot1_2);
 }
-/// Task 1 `qdr_4..5+v_4..5+w_4..5+X_5+…`: 40 operations (estimate).
+/// Task 1 `qdr_4..5+v_4..5+w_4..5+X_5+…`: 40 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let q5 = load(&a[4]);
     let qd2 = load(&a[13]);
@@ -168,8 +194,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[532], w5_t2);
     store(&a[533], w5_t3);
 }
-/// Task 2 `wd_2..6+v_3..5+w_3..6+…`: 165 operations (estimate).
+/// Task 2 `wd_2..6+v_3..5+w_3..6+…`: 165 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let qd1 = load(&a[12]);
     let qd2 = load(&a[13]);
@@ -368,8 +407,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[602], wd6_t1);
     store(&a[603], wd6_t2);
 }
-/// Task 3 `f_2^1..9+adot_2^1..10+F_2+…`: 227 operations (estimate).
+/// Task 3 `f_2^1..9+adot_2^1..10+F_2+…`: 227 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[13]);
     let qd_d2 = load(&a[37]);
     let p2_1 = load(&a[94]);
@@ -511,8 +563,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[354], adot2_9);
     store(&a[355], adot2_10);
 }
-/// Task 4 `w_4..8+v_5..11+X_6..10+…`: 165 operations (estimate).
+/// Task 4 `w_4..8+v_5..11+X_6..10+…`: 165 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let q7 = load(&a[6]);
     let q8 = load(&a[7]);
@@ -693,8 +758,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[691], v11_t1);
     store(&a[692], n4614);
 }
-/// Task 5 `qdr_8,10+v_6+w_7`: 12 operations (estimate).
+/// Task 5 `qdr_8,10+v_6+w_7`: 12 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let q8 = load(&a[7]);
     let q10 = load(&a[9]);
     let q_d8 = load(&a[31]);
@@ -722,8 +800,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[707], w7_t2);
     store(&a[708], w7_0);
 }
-/// Task 6 `wd_5..7+w_6..10+…`: 77 operations (estimate).
+/// Task 6 `wd_5..7+w_6..10+…`: 77 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[17]);
     let qd_d6 = load(&a[41]);
     let qdd_d6 = load(&a[53]);
@@ -856,8 +947,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[759], w10_t2);
     store(&a[760], w10_t4);
 }
-/// Task 7 `v_6..9+w_6,8+wd_6..8+f_6^1,4..5,7^1,4+…`: 77 operations (estimate).
+/// Task 7 `v_6..9+w_6,8+wd_6..8+f_6^1,4..5,7^1,4+…`: 77 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd7 = load(&a[18]);
     let qd_d7 = load(&a[42]);
     let qdd_d7 = load(&a[54]);
@@ -983,8 +1087,21 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[805], n3224);
     store(&a[806], v9_3);
 }
-/// Task 8 `wd_3..10+…`: 126 operations (estimate).
+/// Task 8 `wd_3..10+…`: 126 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let q11 = load(&a[10]);
     let qd2 = load(&a[13]);
     let qd8 = load(&a[19]);
@@ -1167,8 +1284,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[853], v11_4);
     store(&a[854], n5661);
 }
-/// Task 9 `f_3^1..5,7..10,4^1..10,5^1..7,9..10,6^1+…`: 182 operations (estimate).
+/// Task 9 `f_3^1..5,7..10,4^1..10,5^1..7,9..10,6^1+…`: 182 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_2 = load(&a[235]);
     let a4_3 = load(&a[236]);
     let v3_t1 = load(&a[478]);
@@ -1466,8 +1596,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[969], n6325);
     store(&a[970], n6332);
 }
-/// Task 10 `adot_3^8,4^4..5,7..9+f_4^1,4..10,5^4..5+F_3..4+…`: 80 operations (estimate).
+/// Task 10 `adot_3^8,4^4..5,7..9+f_4^1,4..10,5^4..5+F_3..4+…`: 80 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_5 = load(&a[118]);
     let p4_7 = load(&a[120]);
     let a3_8 = load(&a[231]);
@@ -1586,8 +1729,21 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[370], adot4_5);
     store(&a[372], adot4_7);
 }
-/// Task 11 `f_3^1..10+adot_3^1..10+F_3`: 202 operations (estimate).
+/// Task 11 `f_3^1..10+adot_3^1..10+F_3`: 202 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[104]);
     let p3_2 = load(&a[105]);
     let p3_3 = load(&a[106]);
@@ -1725,8 +1881,21 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[364], adot3_9);
     store(&a[365], adot3_10);
 }
-/// Task 12 `adot_4^1..4,6,8..10+F_4+…`: 129 operations (estimate).
+/// Task 12 `adot_4^1..4,6,8..10+F_4+…`: 129 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[114]);
     let p4_2 = load(&a[115]);
     let p4_3 = load(&a[116]);
@@ -1830,8 +1999,21 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[374], adot4_9);
     store(&a[375], adot4_10);
 }
-/// Task 13 `f_5^1..10+adot_5^1..10+F_5`: 225 operations (estimate).
+/// Task 13 `f_5^1..10+adot_5^1..10+F_5`: 225 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[124]);
     let p5_2 = load(&a[125]);
     let p5_3 = load(&a[126]);
@@ -1977,8 +2159,21 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[384], adot5_9);
     store(&a[385], adot5_10);
 }
-/// Task 14 `w_7..11+v_9..11+f_9^1..4,10^1,7,11^1+X_11..12+…`: 126 operations (estimate).
+/// Task 14 `w_7..11+v_9..11+f_9^1..4,10^1,7,11^1+X_11..12+…`: 126 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let q11 = load(&a[10]);
     let q12 = load(&a[11]);
     let qdr10 = load(&a[705]);
@@ -2135,8 +2330,21 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1108], X12_01);
     store(&a[1109], X12_00);
 }
-/// Task 15 `f_6^10,7^1..10+adot_7^1..10+F_7+…`: 207 operations (estimate).
+/// Task 15 `f_6^10,7^1..10+adot_7^1..10+F_7+…`: 207 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let p7_1 = load(&a[144]);
     let p7_2 = load(&a[145]);
     let p7_3 = load(&a[146]);
@@ -2319,8 +2527,21 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[400], adot7_5);
     store(&a[401], adot7_6);
 }
-/// Task 16 `f_8^1..2,4..10+F_8+…`: 75 operations (estimate).
+/// Task 16 `f_8^1..2,4..10+F_8+…`: 75 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let a8_1 = load(&a[274]);
     let a8_2 = load(&a[275]);
     let a8_3 = load(&a[276]);
@@ -2427,8 +2648,21 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1201], n5910);
     store(&a[1202], n5937);
 }
-/// Task 17 `w_10+f_10^1`: 6 operations (estimate).
+/// Task 17 `w_10+f_10^1`: 6 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let w9_4 = load(&a[839]);
     let X10_01 = load(&a[682]);
     let X10_00 = load(&a[683]);
@@ -2447,8 +2681,21 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1219], f10_1_t2);
     store(&a[1220], f10_1_t3);
 }
-/// Task 18 `v_10..12+f_10^1,4..6,8,12^1,8+w_11..12+…`: 63 operations (estimate).
+/// Task 18 `v_10..12+f_10^1,4..6,8,12^1,8+w_11..12+…`: 63 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_18_avx2(a) };
+    }
+    task_18_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body(a)
+}
+#[inline(always)]
+fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let q12 = load(&a[11]);
     let qd11 = load(&a[22]);
     let qd12 = load(&a[23]);
@@ -2575,8 +2822,21 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1271], n5681);
     store(&a[1272], n5710);
 }
-/// Task 19 `wd_6..11+f_6^7,7^7,10^1,4..5,11^8+w_11+…`: 63 operations (estimate).
+/// Task 19 `wd_6..11+f_6^7,7^7,10^1,4..5,11^8+w_11+…`: 63 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_19_avx2(a) };
+    }
+    task_19_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body(a)
+}
+#[inline(always)]
+fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let a10_8 = load(&a[301]);
     let qdr9 = load(&a[625]);
     let qdr11 = load(&a[816]);
@@ -2683,8 +2943,21 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1307], n4917);
     store(&a[1308], n5712);
 }
-/// Task 20 `f_12^1..9+F_12+…`: 134 operations (estimate).
+/// Task 20 `f_12^1..9+F_12+…`: 134 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_20_avx2(a) };
+    }
+    task_20_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_20_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body(a)
+}
+#[inline(always)]
+fn task_20_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd12 = load(&a[23]);
     let qd_d12 = load(&a[47]);
     let qdd_d12 = load(&a[59]);
@@ -2819,8 +3092,21 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1346], n5527);
     store(&a[1347], n5528);
 }
-/// Task 21 `f_6^1..10+adot_6^1..9+F_6+…`: 179 operations (estimate).
+/// Task 21 `f_6^1..10+adot_6^1..9+F_6+…`: 179 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_21_avx2(a) };
+    }
+    task_21_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_21_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_21_body(a)
+}
+#[inline(always)]
+fn task_21_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[134]);
     let p6_2 = load(&a[135]);
     let p6_3 = load(&a[136]);
@@ -2972,8 +3258,21 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[389], adot6_4);
     store(&a[390], adot6_5);
 }
-/// Task 22 `f_6^6..9,7^7+adot_6^6..10,7^7+F_6..7`: 79 operations (estimate).
+/// Task 22 `f_6^6..9,7^7+adot_6^6..10,7^7+F_6..7`: 79 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_22_avx2(a) };
+    }
+    task_22_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_22_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_22_body(a)
+}
+#[inline(always)]
+fn task_22_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_6 = load(&a[139]);
     let p6_7 = load(&a[140]);
     let p6_8 = load(&a[141]);
@@ -3050,8 +3349,21 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[394], adot6_9);
     store(&a[395], adot6_10);
 }
-/// Task 23 `f_7^7..10+adot_7^7..10+F_7`: 75 operations (estimate).
+/// Task 23 `f_7^7..10+adot_7^7..10+F_7`: 75 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_23_avx2(a) };
+    }
+    task_23_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_23_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body(a)
+}
+#[inline(always)]
+fn task_23_body(a: &[AtomicU64; ARENA_LEN]) {
     let p7_8 = load(&a[151]);
     let p7_9 = load(&a[152]);
     let p7_10 = load(&a[153]);
@@ -3122,8 +3434,21 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[404], adot7_9);
     store(&a[405], adot7_10);
 }
-/// Task 24 `f_8^1..10+adot_8^1..10+F_8+…`: 181 operations (estimate).
+/// Task 24 `f_8^1..10+adot_8^1..10+F_8+…`: 181 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_24_avx2(a) };
+    }
+    task_24_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_24_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_24_body(a)
+}
+#[inline(always)]
+fn task_24_body(a: &[AtomicU64; ARENA_LEN]) {
     let p8_1 = load(&a[154]);
     let p8_2 = load(&a[155]);
     let p8_3 = load(&a[156]);
@@ -3262,8 +3587,21 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[414], adot8_9);
     store(&a[415], adot8_10);
 }
-/// Task 25 `wd_9..12+f_10^7,11^1,7,9,12^9+…`: 72 operations (estimate).
+/// Task 25 `wd_9..12+f_10^7,11^1,7,9,12^9+…`: 72 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_25_avx2(a) };
+    }
+    task_25_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_25_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_25_body(a)
+}
+#[inline(always)]
+fn task_25_body(a: &[AtomicU64; ARENA_LEN]) {
     let a11_7 = load(&a[310]);
     let a11_8 = load(&a[311]);
     let a11_10 = load(&a[313]);
@@ -3354,8 +3692,21 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1454], n5598);
     store(&a[1455], n5623);
 }
-/// Task 26 `f_9^1..10,10^1..2,8..10+F_9..10+…`: 131 operations (estimate).
+/// Task 26 `f_9^1..10,10^1..2,8..10+F_9..10+…`: 131 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_26_avx2(a) };
+    }
+    task_26_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_26_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_26_body(a)
+}
+#[inline(always)]
+fn task_26_body(a: &[AtomicU64; ARENA_LEN]) {
     let a9_1 = load(&a[284]);
     let a9_2 = load(&a[285]);
     let a9_3 = load(&a[286]);
@@ -3537,8 +3888,21 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1505], n5842);
     store(&a[1506], n5843);
 }
-/// Task 27 `f_9^1..2,4,6..9,10^1,7,9..10+adot_9^1..4,6+F_9..10+…`: 116 operations (estimate).
+/// Task 27 `f_9^1..2,4,6..9,10^1,7,9..10+adot_9^1..4,6+F_9..10+…`: 116 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_27_avx2(a) };
+    }
+    task_27_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_27_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_27_body(a)
+}
+#[inline(always)]
+fn task_27_body(a: &[AtomicU64; ARENA_LEN]) {
     let p9_2 = load(&a[165]);
     let p9_3 = load(&a[166]);
     let p9_4 = load(&a[167]);
@@ -3657,8 +4021,21 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[419], adot9_4);
     store(&a[421], adot9_6);
 }
-/// Task 28 `f_11^1..9,12^1,7..10+F_11+…`: 134 operations (estimate).
+/// Task 28 `f_11^1..9,12^1,7..10+F_11+…`: 134 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_28_avx2(a) };
+    }
+    task_28_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_28_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_28_body(a)
+}
+#[inline(always)]
+fn task_28_body(a: &[AtomicU64; ARENA_LEN]) {
     let a11_1 = load(&a[304]);
     let a11_2 = load(&a[305]);
     let a11_3 = load(&a[306]);
@@ -3829,8 +4206,21 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1586], n5601);
     store(&a[1587], n5618);
 }
-/// Task 29 `f_10^1..9,11^7+F_10..11`: 116 operations (estimate).
+/// Task 29 `f_10^1..9,11^7+F_10..11`: 116 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_29_avx2(a) };
+    }
+    task_29_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_29_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body(a)
+}
+#[inline(always)]
+fn task_29_body(a: &[AtomicU64; ARENA_LEN]) {
     let a10_1 = load(&a[294]);
     let a10_2 = load(&a[295]);
     let a10_3 = load(&a[296]);
@@ -3967,8 +4357,21 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1631], n5733);
     store(&a[1632], n5739);
 }
-/// Task 30 `adot_9^1,5,7..10,10^1..10+…`: 141 operations (estimate).
+/// Task 30 `adot_9^1,5,7..10,10^1..10+…`: 141 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_30_avx2(a) };
+    }
+    task_30_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_30_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_30_body(a)
+}
+#[inline(always)]
+fn task_30_body(a: &[AtomicU64; ARENA_LEN]) {
     let p9_1 = load(&a[164]);
     let p9_5 = load(&a[168]);
     let p9_7 = load(&a[170]);
@@ -4101,8 +4504,21 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[434], adot10_9);
     store(&a[435], adot10_10);
 }
-/// Task 31 `f_11^1,7..10,12^1,7..10+F_11..12+tau_11..12+…`: 116 operations (estimate).
+/// Task 31 `f_11^1,7..10,12^1,7..10+F_11..12+tau_11..12+…`: 116 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_31_avx2(a) };
+    }
+    task_31_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_31_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body(a)
+}
+#[inline(always)]
+fn task_31_body(a: &[AtomicU64; ARENA_LEN]) {
     let a11_7 = load(&a[310]);
     let a11_8 = load(&a[311]);
     let a11_9 = load(&a[312]);
@@ -4260,8 +4676,21 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1680], n5658);
     store(&a[1681], n5659);
 }
-/// Task 32 `F_9..12+tau_9..12+…`: 42 operations (estimate).
+/// Task 32 `F_9..12+tau_9..12+…`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_32_avx2(a) };
+    }
+    task_32_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_32_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body(a)
+}
+#[inline(always)]
+fn task_32_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd10 = load(&a[21]);
     let qd12 = load(&a[23]);
     let kd10 = load(&a[81]);
@@ -4323,8 +4752,21 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[333], tau10);
     store(&a[335], tau12);
 }
-/// Task 33 `adot_11^1..10,12^1..10+…`: 170 operations (estimate).
+/// Task 33 `adot_11^1..10,12^1..10+…`: 170 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_33_avx2(a) };
+    }
+    task_33_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_33_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body(a)
+}
+#[inline(always)]
+fn task_33_body(a: &[AtomicU64; ARENA_LEN]) {
     let p11_1 = load(&a[184]);
     let p11_2 = load(&a[185]);
     let p11_3 = load(&a[186]);
@@ -4493,8 +4935,21 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[454], adot12_9);
     store(&a[455], adot12_10);
 }
-/// Task 34 `F_7..11+tau_7..10`: 58 operations (estimate).
+/// Task 34 `F_7..11+tau_7..10`: 58 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_34_avx2(a) };
+    }
+    task_34_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_34_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body(a)
+}
+#[inline(always)]
+fn task_34_body(a: &[AtomicU64; ARENA_LEN]) {
     let a11_10 = load(&a[313]);
     let X7_01 = load(&a[646]);
     let X7_00 = load(&a[647]);
@@ -4590,8 +5045,21 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1734], tau7_t4);
     store(&a[1735], n6096);
 }
-/// Task 35 `tau_5..11+F_5..10+…`: 87 operations (estimate).
+/// Task 35 `tau_5..11+F_5..10+…`: 87 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_35_avx2(a) };
+    }
+    task_35_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_35_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body(a)
+}
+#[inline(always)]
+fn task_35_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[17]);
     let qd7 = load(&a[18]);
     let qd8 = load(&a[19]);
@@ -4702,8 +5170,21 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[332], tau9);
     store(&a[334], tau11);
 }
-/// Task 36 `adot_7^7+tau_2..8+F_2..7`: 75 operations (estimate).
+/// Task 36 `adot_7^7+tau_2..8+F_2..7`: 75 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_36_avx2(a) };
+    }
+    task_36_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_36_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_36_body(a)
+}
+#[inline(always)]
+fn task_36_body(a: &[AtomicU64; ARENA_LEN]) {
     let p7_7 = load(&a[150]);
     let X2_00 = load(&a[470]);
     let X3_01 = load(&a[476]);
@@ -4818,8 +5299,21 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1780], n6637);
     store(&a[402], adot7_7);
 }
-/// Task 37 `tau_1..6+F_1..5+…`: 67 operations (estimate).
+/// Task 37 `tau_1..6+F_1..5+…`: 67 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_37_avx2(a) };
+    }
+    task_37_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_37_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_37_body(a)
+}
+#[inline(always)]
+fn task_37_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[14]);
     let qd4 = load(&a[15]);
     let qd5 = load(&a[16]);

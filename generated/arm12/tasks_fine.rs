@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 2240;
-/// Task 0 `X_2..3+v_2..4+…`: 61 operations (estimate).
+/// Task 0 `X_2..3+v_2..4+…`: 61 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
@@ -67,8 +80,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[485], v4_1);
     store(&a[337], adot1_2);
 }
-/// Task 1 `qdr_2..3+wd_2..3+w_3+…`: 13 operations (estimate).
+/// Task 1 `qdr_2..3+wd_2..3+w_3+…`: 13 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
     let qd1 = load(&a[12]);
@@ -99,8 +125,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[502], n854);
     store(&a[503], n6542);
 }
-/// Task 2 `v_3..4+X_4+w_4+…`: 32 operations (estimate).
+/// Task 2 `v_3..4+X_4+w_4+…`: 32 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let qd2 = load(&a[13]);
     let qd3 = load(&a[14]);
@@ -143,8 +182,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[525], n1307);
     store(&a[526], n6426);
 }
-/// Task 3 `qdr_5..6+X_6+…`: 26 operations (estimate).
+/// Task 3 `qdr_5..6+X_6+…`: 26 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let q6 = load(&a[5]);
     let qd5 = load(&a[16]);
@@ -173,8 +225,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[532], n6208);
     store(&a[533], n6318);
 }
-/// Task 4 `v_3..4+w_3..4+…`: 33 operations (estimate).
+/// Task 4 `v_3..4+w_3..4+…`: 33 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[13]);
     let qdr2 = load(&a[497]);
     let qdr4 = load(&a[512]);
@@ -224,8 +289,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[558], w4_t6);
     store(&a[559], n1312);
 }
-/// Task 5 `v_4..5+w_4..5+X_5`: 33 operations (estimate).
+/// Task 5 `v_4..5+w_4..5+X_5`: 33 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let v3_0 = load(&a[477]);
     let v3_4 = load(&a[481]);
@@ -274,8 +352,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[574], v5_t5);
     store(&a[575], w5_t2);
 }
-/// Task 6 `wd_2..5+v_3..6+w_3..5+…`: 69 operations (estimate).
+/// Task 6 `wd_2..5+v_3..6+w_3..5+…`: 69 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[13]);
     let qd4 = load(&a[15]);
     let qd_d4 = load(&a[39]);
@@ -388,8 +479,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[606], n1781);
     store(&a[607], n2212);
 }
-/// Task 7 `v_5..8+w_5..8+X_7..8+…`: 68 operations (estimate).
+/// Task 7 `v_5..8+w_5..8+X_7..8+…`: 68 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let q7 = load(&a[6]);
     let q8 = load(&a[7]);
     let qd5 = load(&a[16]);
@@ -485,8 +589,21 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[640], w8_t2);
     store(&a[641], n6101);
 }
-/// Task 8 `qddr_2..3,5+wd_2..6`: 58 operations (estimate).
+/// Task 8 `qddr_2..3,5+wd_2..6`: 58 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[13]);
     let qd3 = load(&a[14]);
     let qd5 = load(&a[16]);
@@ -589,8 +706,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[682], wd6_t8);
     store(&a[683], n2267);
 }
-/// Task 9 `f_2^1..9+adot_2^2..9+F_2+…`: 132 operations (estimate).
+/// Task 9 `f_2^1..9+adot_2^2..9+F_2+…`: 132 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[13]);
     let qd_d2 = load(&a[37]);
     let kd2 = load(&a[73]);
@@ -731,8 +861,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[349], adot2_4);
     store(&a[351], adot2_6);
 }
-/// Task 10 `w_5..8+f_5^1,6^1,7^1,8^1+…`: 38 operations (estimate).
+/// Task 10 `w_5..8+f_5^1,6^1,7^1,8^1+…`: 38 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let q8 = load(&a[7]);
     let qd8 = load(&a[19]);
     let q_d8 = load(&a[31]);
@@ -805,8 +948,21 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[739], f8_1_t7);
     store(&a[740], n5992);
 }
-/// Task 11 `v_8..9+X_9+…`: 38 operations (estimate).
+/// Task 11 `v_8..9+X_9+…`: 38 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let q9 = load(&a[8]);
     let qd9 = load(&a[20]);
     let q_d9 = load(&a[32]);
@@ -860,8 +1016,21 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[769], n3672);
     store(&a[770], n5888);
 }
-/// Task 12 `adot_2^1..3,5,7..10+F_2+…`: 95 operations (estimate).
+/// Task 12 `adot_2^1..3,5,7..10+F_2+…`: 95 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[94]);
     let p2_2 = load(&a[95]);
     let p2_3 = load(&a[96]);
@@ -944,8 +1113,21 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[354], adot2_9);
     store(&a[355], adot2_10);
 }
-/// Task 13 `f_3^1..5,7..10+…`: 62 operations (estimate).
+/// Task 13 `f_3^1..5,7..10+…`: 62 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let a3_2 = load(&a[225]);
     let v3_t1 = load(&a[513]);
     let v3_0 = load(&a[477]);
@@ -1042,8 +1224,21 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[832], n1235);
     store(&a[833], n6431);
 }
-/// Task 14 `v_5..9+w_5,7+…`: 38 operations (estimate).
+/// Task 14 `v_5..9+w_5,7+…`: 38 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd8 = load(&a[19]);
     let qd9 = load(&a[20]);
     let qdr7 = load(&a[608]);
@@ -1100,8 +1295,21 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[860], v8_2);
     store(&a[861], v9_t1);
 }
-/// Task 15 `qddr_6+wd_5..7+w_6..7+…`: 26 operations (estimate).
+/// Task 15 `qddr_6+wd_5..7+w_6..7+…`: 26 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[17]);
     let qd_d6 = load(&a[41]);
     let qdd_d6 = load(&a[53]);
@@ -1153,8 +1361,21 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[875], wd7_t7);
     store(&a[876], wd7_t8);
 }
-/// Task 16 `qdr_10+v_9+wd_10+…`: 12 operations (estimate).
+/// Task 16 `qdr_10+v_9+wd_10+…`: 12 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let q10 = load(&a[9]);
     let qd10 = load(&a[21]);
     let q_d10 = load(&a[33]);
@@ -1177,8 +1398,21 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[883], n4150);
     store(&a[884], n5769);
 }
-/// Task 17 `f_4^1,3..10,5^1,3..10+…`: 108 operations (estimate).
+/// Task 17 `f_4^1,3..10,5^1,3..10+…`: 108 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let f3_1_t6 = load(&a[590]);
     let v4_1 = load(&a[485]);
     let v4_0 = load(&a[561]);
@@ -1358,8 +1592,21 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[959], n2120);
     store(&a[960], f5_10_2);
 }
-/// Task 18 `X_10`: 16 operations (estimate).
+/// Task 18 `X_10`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_18_avx2(a) };
+    }
+    task_18_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body(a)
+}
+#[inline(always)]
+fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let q10 = load(&a[9]);
     let sincos_q10 = arcgen_controller::spatial::sin_cos(q10);
     let X10_01 = sincos_q10.0;
@@ -1367,8 +1614,21 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[976], X10_01);
     store(&a[977], X10_00);
 }
-/// Task 19 `v_9..12+X_11+…`: 46 operations (estimate).
+/// Task 19 `v_9..12+X_11+…`: 46 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_19_avx2(a) };
+    }
+    task_19_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body(a)
+}
+#[inline(always)]
+fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let q11 = load(&a[10]);
     let qd10 = load(&a[21]);
     let qd11 = load(&a[22]);
@@ -1432,8 +1692,21 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1011], f12_1_t3);
     store(&a[1012], n5661);
 }
-/// Task 20 `v_6..10+f_6^1,4..5,7^1+wd_8..9+…`: 46 operations (estimate).
+/// Task 20 `v_6..10+f_6^1,4..5,7^1+wd_8..9+…`: 46 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_20_avx2(a) };
+    }
+    task_20_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_20_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body(a)
+}
+#[inline(always)]
+fn task_20_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr8 = load(&a[720]);
     let qdr9 = load(&a[752]);
     let w5_4 = load(&a[597]);
@@ -1519,8 +1792,21 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1049], n3675);
     store(&a[1050], n4105);
 }
-/// Task 21 `wd_3..8+…`: 55 operations (estimate).
+/// Task 21 `wd_3..8+…`: 55 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_21_avx2(a) };
+    }
+    task_21_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_21_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_21_body(a)
+}
+#[inline(always)]
+fn task_21_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr4 = load(&a[512]);
     let qdr6 = load(&a[529]);
     let f2_7_t3 = load(&a[582]);
@@ -1596,8 +1882,21 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1070], wd7_3);
     store(&a[1071], wd8_t3);
 }
-/// Task 22 `adot_3^8,4^2,4..5,7..9,5^5..6+f_4^1..2,4..10,5^4..6,9+F_3..4+…`: 97 operations (estimate).
+/// Task 22 `adot_3^8,4^2,4..5,7..9,5^5..6+f_4^1..2,4..10,5^4..6,9+F_3..4+…`: 97 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_22_avx2(a) };
+    }
+    task_22_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_22_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_22_body(a)
+}
+#[inline(always)]
+fn task_22_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_5 = load(&a[118]);
     let p4_7 = load(&a[120]);
     let a3_8 = load(&a[231]);
@@ -1746,8 +2045,21 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[370], adot4_5);
     store(&a[372], adot4_7);
 }
-/// Task 23 `f_3^1..9+adot_3^1..9+F_3`: 131 operations (estimate).
+/// Task 23 `f_3^1..9+adot_3^1..9+F_3`: 131 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_23_avx2(a) };
+    }
+    task_23_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_23_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body(a)
+}
+#[inline(always)]
+fn task_23_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[104]);
     let p3_2 = load(&a[105]);
     let p3_3 = load(&a[106]);
@@ -1859,8 +2171,21 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[359], adot3_4);
     store(&a[360], adot3_5);
 }
-/// Task 24 `f_3^6..10+adot_3^6..10+F_3`: 65 operations (estimate).
+/// Task 24 `f_3^6..10+adot_3^6..10+F_3`: 65 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_24_avx2(a) };
+    }
+    task_24_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_24_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_24_body(a)
+}
+#[inline(always)]
+fn task_24_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_6 = load(&a[109]);
     let p3_7 = load(&a[110]);
     let p3_8 = load(&a[111]);
@@ -1923,8 +2248,21 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[364], adot3_9);
     store(&a[365], adot3_10);
 }
-/// Task 25 `f_5^1..2,4..5,7..10+adot_5^1..2,4..5,7..10+F_5+…`: 75 operations (estimate).
+/// Task 25 `f_5^1..2,4..5,7..10+adot_5^1..2,4..5,7..10+F_5+…`: 75 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_25_avx2(a) };
+    }
+    task_25_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_25_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_25_body(a)
+}
+#[inline(always)]
+fn task_25_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[244]);
     let a5_2 = load(&a[245]);
     let a5_3 = load(&a[246]);
@@ -2023,8 +2361,21 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1177], n6248);
     store(&a[1178], n6260);
 }
-/// Task 26 `adot_4^1..4,6,8..10+F_4+…`: 131 operations (estimate).
+/// Task 26 `adot_4^1..4,6,8..10+F_4+…`: 131 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_26_avx2(a) };
+    }
+    task_26_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_26_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_26_body(a)
+}
+#[inline(always)]
+fn task_26_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[114]);
     let p4_2 = load(&a[115]);
     let p4_3 = load(&a[116]);
@@ -2131,8 +2482,21 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[374], adot4_9);
     store(&a[375], adot4_10);
 }
-/// Task 27 `f_5^1..3,5..9+adot_5^1..10+F_5`: 132 operations (estimate).
+/// Task 27 `f_5^1..3,5..9+adot_5^1..10+F_5`: 132 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_27_avx2(a) };
+    }
+    task_27_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_27_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_27_body(a)
+}
+#[inline(always)]
+fn task_27_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[124]);
     let p5_2 = load(&a[125]);
     let p5_3 = load(&a[126]);
@@ -2245,8 +2609,21 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[384], adot5_9);
     store(&a[385], adot5_10);
 }
-/// Task 28 `f_6^1..4,6..10+adot_6^1..2,4,6..7+F_6+…`: 96 operations (estimate).
+/// Task 28 `f_6^1..4,6..10+adot_6^1..2,4,6..7+F_6+…`: 96 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_28_avx2(a) };
+    }
+    task_28_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_28_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_28_body(a)
+}
+#[inline(always)]
+fn task_28_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[134]);
     let p6_2 = load(&a[135]);
     let a6_1 = load(&a[254]);
@@ -2363,8 +2740,21 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[386], adot6_1);
     store(&a[387], adot6_2);
 }
-/// Task 29 `v_7..10+w_8..10+f_8^1,8,9^1,10^1+…`: 46 operations (estimate).
+/// Task 29 `v_7..10+w_8..10+f_8^1,8,9^1,10^1+…`: 46 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_29_avx2(a) };
+    }
+    task_29_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_29_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body(a)
+}
+#[inline(always)]
+fn task_29_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr9 = load(&a[752]);
     let v5_5 = load(&a[849]);
     let X7_00 = load(&a[626]);
@@ -2442,8 +2832,21 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1269], n4137);
     store(&a[1270], f10_1_t6);
 }
-/// Task 30 `qddr_8..9+w_7..10+wd_7..10+f_7^8,8^1,5,7`: 30 operations (estimate).
+/// Task 30 `qddr_8..9+w_7..10+wd_7..10+f_7^8,8^1,5,7`: 30 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_30_avx2(a) };
+    }
+    task_30_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_30_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_30_body(a)
+}
+#[inline(always)]
+fn task_30_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd8 = load(&a[19]);
     let qd9 = load(&a[20]);
     let qd_d8 = load(&a[43]);
@@ -2509,8 +2912,21 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1297], wd10_t8);
     store(&a[1298], n4169);
 }
-/// Task 31 `v_10..12+X_12+…`: 28 operations (estimate).
+/// Task 31 `v_10..12+X_12+…`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_31_avx2(a) };
+    }
+    task_31_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_31_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body(a)
+}
+#[inline(always)]
+fn task_31_body(a: &[AtomicU64; ARENA_LEN]) {
     let q12 = load(&a[11]);
     let qd11 = load(&a[22]);
     let v9_t1 = load(&a[861]);
@@ -2540,8 +2956,21 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1319], n5026);
     store(&a[1320], n5031);
 }
-/// Task 32 `qddr_7,10+wd_6..11+…`: 55 operations (estimate).
+/// Task 32 `qddr_7,10+wd_6..11+…`: 55 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_32_avx2(a) };
+    }
+    task_32_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_32_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body(a)
+}
+#[inline(always)]
+fn task_32_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd7 = load(&a[18]);
     let qd10 = load(&a[21]);
     let qd_d7 = load(&a[42]);
@@ -2648,8 +3077,21 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1354], f11_1_t5);
     store(&a[1355], n5040);
 }
-/// Task 33 `qdr_12+w_8,10..11+v_9..12+f_10^1,11^1,12^1+…`: 30 operations (estimate).
+/// Task 33 `qdr_12+w_8,10..11+v_9..12+f_10^1,11^1,12^1+…`: 30 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_33_avx2(a) };
+    }
+    task_33_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_33_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body(a)
+}
+#[inline(always)]
+fn task_33_body(a: &[AtomicU64; ARENA_LEN]) {
     let q12 = load(&a[11]);
     let qd12 = load(&a[23]);
     let q_d12 = load(&a[35]);
@@ -2719,8 +3161,21 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1377], n5066);
     store(&a[1378], f12_1_t1);
 }
-/// Task 34 `f_6^10,7^1..10+…`: 106 operations (estimate).
+/// Task 34 `f_6^10,7^1..10+…`: 106 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_34_avx2(a) };
+    }
+    task_34_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_34_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body(a)
+}
+#[inline(always)]
+fn task_34_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_2 = load(&a[265]);
     let a7_3 = load(&a[266]);
     let a7_4 = load(&a[267]);
@@ -2872,8 +3327,21 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1439], n6044);
     store(&a[1440], n6063);
 }
-/// Task 35 `f_8^1..2,4..10+F_8+…`: 75 operations (estimate).
+/// Task 35 `f_8^1..2,4..10+F_8+…`: 75 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_35_avx2(a) };
+    }
+    task_35_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_35_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body(a)
+}
+#[inline(always)]
+fn task_35_body(a: &[AtomicU64; ARENA_LEN]) {
     let a8_1 = load(&a[274]);
     let a8_2 = load(&a[275]);
     let a8_3 = load(&a[276]);
@@ -2981,8 +3449,21 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1489], n5910);
     store(&a[1490], n5937);
 }
-/// Task 36 `w_9..11+f_10^1,5,11^1`: 25 operations (estimate).
+/// Task 36 `w_9..11+f_10^1,5,11^1`: 25 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_36_avx2(a) };
+    }
+    task_36_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_36_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_36_body(a)
+}
+#[inline(always)]
+fn task_36_body(a: &[AtomicU64; ARENA_LEN]) {
     let w8_3 = load(&a[1362]);
     let w8_4 = load(&a[1363]);
     let X9_01 = load(&a[758]);
@@ -3030,8 +3511,21 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1514], f11_1_t7);
     store(&a[1515], f11_1_t10);
 }
-/// Task 37 `wd_6..12+f_6^7,7^7,10^4..5,7,9,11^8+…`: 76 operations (estimate).
+/// Task 37 `wd_6..12+f_6^7,7^7,10^4..5,7,9,11^8+…`: 76 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_37_avx2(a) };
+    }
+    task_37_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_37_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_37_body(a)
+}
+#[inline(always)]
+fn task_37_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd12 = load(&a[23]);
     let qd_d12 = load(&a[47]);
     let lambda12 = load(&a[71]);
@@ -3154,8 +3648,21 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1546], n5081);
     store(&a[1547], n5712);
 }
-/// Task 38 `f_6^3..9+adot_6^3..10+F_6`: 133 operations (estimate).
+/// Task 38 `f_6^3..9+adot_6^3..10+F_6`: 133 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_38_avx2(a) };
+    }
+    task_38_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_38_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_38_body(a)
+}
+#[inline(always)]
+fn task_38_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_3 = load(&a[136]);
     let p6_4 = load(&a[137]);
     let p6_5 = load(&a[138]);
@@ -3278,8 +3785,21 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[391], adot6_6);
     store(&a[394], adot6_9);
 }
-/// Task 39 `f_7^1,3..10+adot_7^1,3..5,7..10+F_7+…`: 133 operations (estimate).
+/// Task 39 `f_7^1,3..10+adot_7^1,3..5,7..10+F_7+…`: 133 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_39_avx2(a) };
+    }
+    task_39_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_39_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_39_body(a)
+}
+#[inline(always)]
+fn task_39_body(a: &[AtomicU64; ARENA_LEN]) {
     let p7_3 = load(&a[146]);
     let p7_4 = load(&a[147]);
     let p7_5 = load(&a[148]);
@@ -3418,8 +3938,21 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[400], adot7_5);
     store(&a[404], adot7_9);
 }
-/// Task 40 `adot_6^7..8,10,7^1..2,6..8,10+F_6..7+…`: 83 operations (estimate).
+/// Task 40 `adot_6^7..8,10,7^1..2,6..8,10+F_6..7+…`: 83 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_40_avx2(a) };
+    }
+    task_40_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_40_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_40_body(a)
+}
+#[inline(always)]
+fn task_40_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_7 = load(&a[140]);
     let p6_8 = load(&a[141]);
     let p6_10 = load(&a[143]);
@@ -3520,8 +4053,21 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[403], adot7_8);
     store(&a[405], adot7_10);
 }
-/// Task 41 `f_8^1..10+adot_8^1..5,7..10+F_8+…`: 121 operations (estimate).
+/// Task 41 `f_8^1..10+adot_8^1..5,7..10+F_8+…`: 121 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_41_avx2(a) };
+    }
+    task_41_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_41_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_41_body(a)
+}
+#[inline(always)]
+fn task_41_body(a: &[AtomicU64; ARENA_LEN]) {
     let p8_1 = load(&a[154]);
     let p8_4 = load(&a[157]);
     let p8_5 = load(&a[158]);
@@ -3652,8 +4198,21 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[410], adot8_5);
     store(&a[413], adot8_8);
 }
-/// Task 42 `adot_8^2..3,6..7,9..10+F_8+…`: 56 operations (estimate).
+/// Task 42 `adot_8^2..3,6..7,9..10+F_8+…`: 56 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_42_avx2(a) };
+    }
+    task_42_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_42_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_42_body(a)
+}
+#[inline(always)]
+fn task_42_body(a: &[AtomicU64; ARENA_LEN]) {
     let p8_2 = load(&a[155]);
     let p8_3 = load(&a[156]);
     let p8_6 = load(&a[159]);
@@ -3718,8 +4277,21 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[414], adot8_9);
     store(&a[415], adot8_10);
 }
-/// Task 43 `w_9,11+f_9^1..4,10^1,7+…`: 25 operations (estimate).
+/// Task 43 `w_9,11+f_9^1..4,10^1,7+…`: 25 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_43_avx2(a) };
+    }
+    task_43_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_43_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_43_body(a)
+}
+#[inline(always)]
+fn task_43_body(a: &[AtomicU64; ARENA_LEN]) {
     let a9_2 = load(&a[285]);
     let w8_3 = load(&a[1362]);
     let w8_4 = load(&a[1363]);
@@ -3775,8 +4347,21 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1680], n4602);
     store(&a[1681], n5774);
 }
-/// Task 44 `w_11..12+f_11^1,4..5,7,9..10,12^1..2,4..9+…`: 76 operations (estimate).
+/// Task 44 `w_11..12+f_11^1,4..5,7,9..10,12^1..2,4..9+…`: 76 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_44_avx2(a) };
+    }
+    task_44_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_44_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_44_body(a)
+}
+#[inline(always)]
+fn task_44_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd11 = load(&a[22]);
     let qd_d11 = load(&a[46]);
     let qdd_d11 = load(&a[58]);
@@ -3925,8 +4510,21 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1747], n5398);
     store(&a[1748], n5468);
 }
-/// Task 45 `f_12^1..9+F_12+…`: 92 operations (estimate).
+/// Task 45 `f_12^1..9+F_12+…`: 92 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_45_avx2(a) };
+    }
+    task_45_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_45_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_45_body(a)
+}
+#[inline(always)]
+fn task_45_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdd_d12 = load(&a[59]);
     let a12_1 = load(&a[314]);
     let a12_2 = load(&a[315]);
@@ -4036,8 +4634,21 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1788], n5527);
     store(&a[1789], n5528);
 }
-/// Task 46 `f_9^1,4..9,10^1,7..8+F_9+…`: 68 operations (estimate).
+/// Task 46 `f_9^1,4..9,10^1,7..8+F_9+…`: 68 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_46_avx2(a) };
+    }
+    task_46_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_46_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_46_body(a)
+}
+#[inline(always)]
+fn task_46_body(a: &[AtomicU64; ARENA_LEN]) {
     let a9_1 = load(&a[284]);
     let a9_4 = load(&a[287]);
     let a9_5 = load(&a[288]);
@@ -4157,8 +4768,21 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1830], n5826);
     store(&a[1831], n5832);
 }
-/// Task 47 `f_10^1..9+adot_10^1..2,4..7,9+F_10+…`: 78 operations (estimate).
+/// Task 47 `f_10^1..9+adot_10^1..2,4..7,9+F_10+…`: 78 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_47_avx2(a) };
+    }
+    task_47_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_47_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_47_body(a)
+}
+#[inline(always)]
+fn task_47_body(a: &[AtomicU64; ARENA_LEN]) {
     let a10_1 = load(&a[294]);
     let a10_2 = load(&a[295]);
     let a10_3 = load(&a[296]);
@@ -4289,8 +4913,21 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1879], n5711);
     store(&a[1880], n5723);
 }
-/// Task 48 `f_9^1..10,10^1..2,9..10+adot_9^1..3,5,7..10,10^1,9..10+F_9..10`: 115 operations (estimate).
+/// Task 48 `f_9^1..10,10^1..2,9..10+adot_9^1..3,5,7..10,10^1,9..10+F_9..10`: 115 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_48_avx2(a) };
+    }
+    task_48_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_48_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_48_body(a)
+}
+#[inline(always)]
+fn task_48_body(a: &[AtomicU64; ARENA_LEN]) {
     let a9_1 = load(&a[284]);
     let a9_2 = load(&a[285]);
     let a9_3 = load(&a[286]);
@@ -4444,8 +5081,21 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1920], n5843);
     store(&a[1921], n5844);
 }
-/// Task 49 `f_9^2,4,7,10^7,9..10+F_9..10+…`: 43 operations (estimate).
+/// Task 49 `f_9^2,4,7,10^7,9..10+F_9..10+…`: 43 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_49_avx2(a) };
+    }
+    task_49_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_49_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_49_body(a)
+}
+#[inline(always)]
+fn task_49_body(a: &[AtomicU64; ARENA_LEN]) {
     let a9_2 = load(&a[285]);
     let a9_3 = load(&a[286]);
     let a9_4 = load(&a[287]);
@@ -4511,8 +5161,21 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1947], n5834);
     store(&a[1948], n5845);
 }
-/// Task 50 `wd_11..12+f_11^1,4,7..8,12^1,7..10+…`: 92 operations (estimate).
+/// Task 50 `wd_11..12+f_11^1,4,7..8,12^1,7..10+…`: 92 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_50_avx2(a) };
+    }
+    task_50_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_50_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_50_body(a)
+}
+#[inline(always)]
+fn task_50_body(a: &[AtomicU64; ARENA_LEN]) {
     let a11_4 = load(&a[307]);
     let a11_7 = load(&a[310]);
     let a11_8 = load(&a[311]);
@@ -4647,8 +5310,21 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1982], n5587);
     store(&a[1983], n5599);
 }
-/// Task 51 `f_11^1..9+adot_11^1..3,6+F_11+…`: 92 operations (estimate).
+/// Task 51 `f_11^1..9+adot_11^1..3,6+F_11+…`: 92 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_51_avx2(a) };
+    }
+    task_51_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_51_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_51_body(a)
+}
+#[inline(always)]
+fn task_51_body(a: &[AtomicU64; ARENA_LEN]) {
     let p11_2 = load(&a[185]);
     let p11_6 = load(&a[189]);
     let a11_1 = load(&a[304]);
@@ -4762,8 +5438,21 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[437], adot11_2);
     store(&a[441], adot11_6);
 }
-/// Task 52 `f_10^3,5..9,11^7,9+adot_10^3,5..9+F_10..11+…`: 70 operations (estimate).
+/// Task 52 `f_10^3,5..9,11^7,9+adot_10^3,5..9+F_10..11+…`: 70 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_52_avx2(a) };
+    }
+    task_52_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_52_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_52_body(a)
+}
+#[inline(always)]
+fn task_52_body(a: &[AtomicU64; ARENA_LEN]) {
     let a10_1 = load(&a[294]);
     let a10_2 = load(&a[295]);
     let a10_3 = load(&a[296]);
@@ -4883,8 +5572,21 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[2044], n5733);
     store(&a[2045], n5739);
 }
-/// Task 53 `f_11^8..10,12^8,10+F_11..12+tau_11..12+…`: 70 operations (estimate).
+/// Task 53 `f_11^8..10,12^8,10+F_11..12+tau_11..12+…`: 70 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_53_avx2(a) };
+    }
+    task_53_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_53_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_53_body(a)
+}
+#[inline(always)]
+fn task_53_body(a: &[AtomicU64; ARENA_LEN]) {
     let a11_5 = load(&a[308]);
     let a11_7 = load(&a[310]);
     let a11_8 = load(&a[311]);
@@ -4986,8 +5688,21 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[2066], n5658);
     store(&a[2067], n5659);
 }
-/// Task 54 `F_8..11+tau_8..10+…`: 49 operations (estimate).
+/// Task 54 `F_8..11+tau_8..10+…`: 49 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_54_avx2(a) };
+    }
+    task_54_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_54_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_54_body(a)
+}
+#[inline(always)]
+fn task_54_body(a: &[AtomicU64; ARENA_LEN]) {
     let a10_8 = load(&a[301]);
     let a11_1 = load(&a[304]);
     let a11_2 = load(&a[305]);
@@ -5074,8 +5789,21 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[2097], n5981);
     store(&a[2098], n5983);
 }
-/// Task 55 `adot_9^1..10,10^1..10`: 133 operations (estimate).
+/// Task 55 `adot_9^1..10,10^1..10`: 133 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_55_avx2(a) };
+    }
+    task_55_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_55_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_55_body(a)
+}
+#[inline(always)]
+fn task_55_body(a: &[AtomicU64; ARENA_LEN]) {
     let p9_1 = load(&a[164]);
     let p9_2 = load(&a[165]);
     let p9_3 = load(&a[166]);
@@ -5226,8 +5954,21 @@ pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[434], adot10_9);
     store(&a[435], adot10_10);
 }
-/// Task 56 `f_12^7..9+F_10..12+tau_10..12`: 49 operations (estimate).
+/// Task 56 `f_12^7..9+F_10..12+tau_10..12`: 49 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_56_avx2(a) };
+    }
+    task_56_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_56_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_56_body(a)
+}
+#[inline(always)]
+fn task_56_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd12 = load(&a[83]);
     let a10_6 = load(&a[299]);
     let a10_7 = load(&a[300]);
@@ -5298,8 +6039,21 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[333], tau10);
     store(&a[335], tau12);
 }
-/// Task 57 `adot_12^1..10+…`: 68 operations (estimate).
+/// Task 57 `adot_12^1..10+…`: 68 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_57_avx2(a) };
+    }
+    task_57_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_57_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_57_body(a)
+}
+#[inline(always)]
+fn task_57_body(a: &[AtomicU64; ARENA_LEN]) {
     let p12_1 = load(&a[194]);
     let p12_2 = load(&a[195]);
     let p12_3 = load(&a[196]);
@@ -5371,8 +6125,21 @@ pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[450], adot12_5);
     store(&a[451], adot12_6);
 }
-/// Task 58 `adot_11^1,3..5,7..10,12^7..10+…`: 94 operations (estimate).
+/// Task 58 `adot_11^1,3..5,7..10,12^7..10+…`: 94 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_58_avx2(a) };
+    }
+    task_58_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_58_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_58_body(a)
+}
+#[inline(always)]
+fn task_58_body(a: &[AtomicU64; ARENA_LEN]) {
     let p11_1 = load(&a[184]);
     let p11_3 = load(&a[186]);
     let p11_4 = load(&a[187]);
@@ -5468,8 +6235,21 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[454], adot12_9);
     store(&a[455], adot12_10);
 }
-/// Task 59 `tau_8..12+F_8..11`: 65 operations (estimate).
+/// Task 59 `tau_8..12+F_8..11`: 65 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_59_avx2(a) };
+    }
+    task_59_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_59_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_59_body(a)
+}
+#[inline(always)]
+fn task_59_body(a: &[AtomicU64; ARENA_LEN]) {
     let a10_5 = load(&a[298]);
     let X9_01 = load(&a[758]);
     let X9_00 = load(&a[759]);
@@ -5545,8 +6325,21 @@ pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[332], tau9);
     store(&a[334], tau11);
 }
-/// Task 60 `tau_5,7..9+F_5..8`: 29 operations (estimate).
+/// Task 60 `tau_5,7..9+F_5..8`: 29 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_60_avx2(a) };
+    }
+    task_60_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_60_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_60_body(a)
+}
+#[inline(always)]
+fn task_60_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_9 = load(&a[262]);
     let a6_10 = load(&a[263]);
     let X5_01 = load(&a[569]);
@@ -5594,8 +6387,21 @@ pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[2167], tau5_t4);
     store(&a[2168], n6311);
 }
-/// Task 61 `F_5..8+tau_5..8`: 37 operations (estimate).
+/// Task 61 `F_5..8+tau_5..8`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_61_avx2(a) };
+    }
+    task_61_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_61_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_61_body(a)
+}
+#[inline(always)]
+fn task_61_body(a: &[AtomicU64; ARENA_LEN]) {
     let X5_01 = load(&a[569]);
     let X5_00 = load(&a[570]);
     let X6_01 = load(&a[530]);
@@ -5646,8 +6452,21 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[329], tau6);
     store(&a[330], tau7);
 }
-/// Task 62 `F_2..7+tau_2..6`: 63 operations (estimate).
+/// Task 62 `F_2..7+tau_2..6`: 63 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_62_avx2(a) };
+    }
+    task_62_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_62_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_62_body(a)
+}
+#[inline(always)]
+fn task_62_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_10 = load(&a[253]);
     let a6_9 = load(&a[262]);
     let a6_10 = load(&a[263]);
@@ -5746,8 +6565,21 @@ pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[2210], n6635);
     store(&a[2211], n6637);
 }
-/// Task 63 `F_5`: 10 operations (estimate).
+/// Task 63 `F_5`: 10 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_63_avx2(a) };
+    }
+    task_63_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_63_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_63_body(a)
+}
+#[inline(always)]
+fn task_63_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_5 = load(&a[248]);
     let a5_6 = load(&a[249]);
     let a5_7 = load(&a[250]);
@@ -5763,8 +6595,21 @@ pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
         + a5_9 * f5_9_1;
     store(&a[2224], n6273);
 }
-/// Task 64 `tau_1..6+F_1..5`: 60 operations (estimate).
+/// Task 64 `tau_1..6+F_1..5`: 60 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_64_avx2(a) };
+    }
+    task_64_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_64_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_64_body(a)
+}
+#[inline(always)]
+fn task_64_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[72]);
     let a1_2 = load(&a[205]);
     let qddr1 = load(&a[464]);

@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 1280;
-/// Task 0 `up_1`: 23 operations (estimate).
+/// Task 0 `up_1`: 23 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
     let qd1 = load(&a[12]);
@@ -26,8 +39,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[467], X2_01);
     store(&a[468], X2_00);
 }
-/// Task 1 `up_2`: 51 operations (estimate).
+/// Task 1 `up_2`: 51 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
     let qd1 = load(&a[12]);
@@ -98,8 +124,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[504], X3_01);
     store(&a[505], X3_00);
 }
-/// Task 2 `up_3`: 115 operations (estimate).
+/// Task 2 `up_3`: 115 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let q4 = load(&a[3]);
     let qd2 = load(&a[13]);
@@ -207,8 +246,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[543], X4_01);
     store(&a[544], X4_00);
 }
-/// Task 3 `up_4`: 101 operations (estimate).
+/// Task 3 `up_4`: 101 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let q5 = load(&a[4]);
     let qd4 = load(&a[15]);
@@ -317,8 +369,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[591], X5_01);
     store(&a[592], X5_00);
 }
-/// Task 4 `up_5`: 104 operations (estimate).
+/// Task 4 `up_5`: 104 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let q6 = load(&a[5]);
     let qd5 = load(&a[16]);
@@ -426,8 +491,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[637], X6_01);
     store(&a[638], X6_00);
 }
-/// Task 5 `up_6`: 102 operations (estimate).
+/// Task 5 `up_6`: 102 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let q7 = load(&a[6]);
     let qd6 = load(&a[17]);
@@ -534,8 +612,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[670], X7_01);
     store(&a[671], X7_00);
 }
-/// Task 6 `up_7`: 100 operations (estimate).
+/// Task 6 `up_7`: 100 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let q7 = load(&a[6]);
     let q8 = load(&a[7]);
     let qd7 = load(&a[18]);
@@ -640,8 +731,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[701], X8_01);
     store(&a[702], X8_00);
 }
-/// Task 7 `up_8`: 94 operations (estimate).
+/// Task 7 `up_8`: 94 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let q8 = load(&a[7]);
     let q9 = load(&a[8]);
     let qd8 = load(&a[19]);
@@ -741,8 +845,21 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[733], X9_01);
     store(&a[734], X9_00);
 }
-/// Task 8 `up_9`: 120 operations (estimate).
+/// Task 8 `up_9`: 120 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let q9 = load(&a[8]);
     let q10 = load(&a[9]);
     let qd9 = load(&a[20]);
@@ -859,8 +976,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[769], X10_01);
     store(&a[770], X10_00);
 }
-/// Task 9 `up_10`: 101 operations (estimate).
+/// Task 9 `up_10`: 101 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let q10 = load(&a[9]);
     let q11 = load(&a[10]);
     let qd10 = load(&a[21]);
@@ -970,8 +1100,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[815], X11_01);
     store(&a[816], X11_00);
 }
-/// Task 10 `up_11`: 347 operations (estimate).
+/// Task 10 `up_11`: 347 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let q11 = load(&a[10]);
     let q12 = load(&a[11]);
     let qd11 = load(&a[22]);
@@ -1255,8 +1398,21 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[910], F12_4);
     store(&a[911], F12_5);
 }
-/// Task 11 `up_12`: 9 operations (estimate).
+/// Task 11 `up_12`: 9 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd12 = load(&a[23]);
     let qdr12 = load(&a[833]);
     let w11_4 = load(&a[813]);
@@ -1286,8 +1442,21 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[916], e12_3);
     store(&a[917], e12_4);
 }
-/// Task 12 `cols_1`: 5 operations (estimate).
+/// Task 12 `cols_1`: 5 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[72]);
     let p1_2 = load(&a[85]);
     let a1_2 = load(&a[205]);
@@ -1300,8 +1469,21 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[929], n6697);
     store(&a[337], adot1_2);
 }
-/// Task 13 `cols_2`: 221 operations (estimate).
+/// Task 13 `cols_2`: 221 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[13]);
     let qd_d2 = load(&a[37]);
     let kd2 = load(&a[73]);
@@ -1440,8 +1622,21 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[354], adot2_9);
     store(&a[355], adot2_10);
 }
-/// Task 14 `cols_3`: 257 operations (estimate).
+/// Task 14 `cols_3`: 257 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd3 = load(&a[74]);
     let p3_1 = load(&a[104]);
     let p3_2 = load(&a[105]);
@@ -1597,8 +1792,21 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[364], adot3_9);
     store(&a[365], adot3_10);
 }
-/// Task 15 `cols_4`: 271 operations (estimate).
+/// Task 15 `cols_4`: 271 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd4 = load(&a[75]);
     let p4_1 = load(&a[114]);
     let p4_2 = load(&a[115]);
@@ -1764,8 +1972,21 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[374], adot4_9);
     store(&a[375], adot4_10);
 }
-/// Task 16 `cols_5`: 271 operations (estimate).
+/// Task 16 `cols_5`: 271 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd5 = load(&a[76]);
     let p5_1 = load(&a[124]);
     let p5_2 = load(&a[125]);
@@ -1928,8 +2149,21 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[384], adot5_9);
     store(&a[385], adot5_10);
 }
-/// Task 17 `cols_6`: 270 operations (estimate).
+/// Task 17 `cols_6`: 270 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd6 = load(&a[77]);
     let p6_1 = load(&a[134]);
     let p6_2 = load(&a[135]);
@@ -2094,8 +2328,21 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[394], adot6_9);
     store(&a[395], adot6_10);
 }
-/// Task 18 `cols_7`: 297 operations (estimate).
+/// Task 18 `cols_7`: 297 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_18_avx2(a) };
+    }
+    task_18_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body(a)
+}
+#[inline(always)]
+fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd7 = load(&a[78]);
     let p7_1 = load(&a[144]);
     let p7_2 = load(&a[145]);
@@ -2279,8 +2526,21 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[404], adot7_9);
     store(&a[405], adot7_10);
 }
-/// Task 19 `cols_8`: 255 operations (estimate).
+/// Task 19 `cols_8`: 255 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_19_avx2(a) };
+    }
+    task_19_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body(a)
+}
+#[inline(always)]
+fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd8 = load(&a[79]);
     let p8_1 = load(&a[154]);
     let p8_2 = load(&a[155]);
@@ -2435,8 +2695,21 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[414], adot8_9);
     store(&a[415], adot8_10);
 }
-/// Task 20 `cols_9`: 273 operations (estimate).
+/// Task 20 `cols_9`: 273 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_20_avx2(a) };
+    }
+    task_20_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_20_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body(a)
+}
+#[inline(always)]
+fn task_20_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd9 = load(&a[80]);
     let p9_1 = load(&a[164]);
     let p9_2 = load(&a[165]);
@@ -2602,8 +2875,21 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[424], adot9_9);
     store(&a[425], adot9_10);
 }
-/// Task 21 `cols_10`: 271 operations (estimate).
+/// Task 21 `cols_10`: 271 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_21_avx2(a) };
+    }
+    task_21_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_21_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_21_body(a)
+}
+#[inline(always)]
+fn task_21_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd10 = load(&a[81]);
     let p10_1 = load(&a[174]);
     let p10_2 = load(&a[175]);
@@ -2771,8 +3057,21 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[434], adot10_9);
     store(&a[435], adot10_10);
 }
-/// Task 22 `cols_11`: 271 operations (estimate).
+/// Task 22 `cols_11`: 271 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_22_avx2(a) };
+    }
+    task_22_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_22_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_22_body(a)
+}
+#[inline(always)]
+fn task_22_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd11 = load(&a[82]);
     let p11_1 = load(&a[184]);
     let p11_2 = load(&a[185]);
@@ -2938,8 +3237,21 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[444], adot11_9);
     store(&a[445], adot11_10);
 }
-/// Task 23 `cols_12`: 89 operations (estimate).
+/// Task 23 `cols_12`: 89 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_23_avx2(a) };
+    }
+    task_23_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_23_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body(a)
+}
+#[inline(always)]
+fn task_23_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd12 = load(&a[83]);
     let p12_1 = load(&a[194]);
     let p12_2 = load(&a[195]);
@@ -3024,8 +3336,21 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[454], adot12_9);
     store(&a[455], adot12_10);
 }
-/// Task 24 `down_11`: 20 operations (estimate).
+/// Task 24 `down_11`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_24_avx2(a) };
+    }
+    task_24_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_24_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_24_body(a)
+}
+#[inline(always)]
+fn task_24_body(a: &[AtomicU64; ARENA_LEN]) {
     let X12_01 = load(&a[859]);
     let X12_00 = load(&a[860]);
     let F12_0 = load(&a[906]);
@@ -3056,15 +3381,41 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1125], F11_5);
     store(&a[334], tau11);
 }
-/// Task 25 `down_12`: 1 operations (estimate).
+/// Task 25 `down_12`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_25_avx2(a) };
+    }
+    task_25_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_25_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_25_body(a)
+}
+#[inline(always)]
+fn task_25_body(a: &[AtomicU64; ARENA_LEN]) {
     let F12_2 = load(&a[908]);
     let n5551 = load(&a[1104]);
     let tau12 = F12_2 - n5551;
     store(&a[335], tau12);
 }
-/// Task 26 `down_10`: 27 operations (estimate).
+/// Task 26 `down_10`: 27 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_26_avx2(a) };
+    }
+    task_26_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_26_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_26_body(a)
+}
+#[inline(always)]
+fn task_26_body(a: &[AtomicU64; ARENA_LEN]) {
     let X11_01 = load(&a[815]);
     let X11_00 = load(&a[816]);
     let F11_0 = load(&a[1120]);
@@ -3101,8 +3452,21 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1141], F10_5);
     store(&a[333], tau10);
 }
-/// Task 27 `down_9`: 29 operations (estimate).
+/// Task 27 `down_9`: 29 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_27_avx2(a) };
+    }
+    task_27_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_27_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_27_body(a)
+}
+#[inline(always)]
+fn task_27_body(a: &[AtomicU64; ARENA_LEN]) {
     let X10_01 = load(&a[769]);
     let X10_00 = load(&a[770]);
     let F10_0 = load(&a[1136]);
@@ -3140,8 +3504,21 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1157], tau9_t5);
     store(&a[332], tau9);
 }
-/// Task 28 `down_8`: 35 operations (estimate).
+/// Task 28 `down_8`: 35 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_28_avx2(a) };
+    }
+    task_28_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_28_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_28_body(a)
+}
+#[inline(always)]
+fn task_28_body(a: &[AtomicU64; ARENA_LEN]) {
     let X9_01 = load(&a[733]);
     let X9_00 = load(&a[734]);
     let F9_0 = load(&a[1152]);
@@ -3179,8 +3556,21 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1173], tau8_t1);
     store(&a[331], tau8);
 }
-/// Task 29 `down_7`: 25 operations (estimate).
+/// Task 29 `down_7`: 25 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_29_avx2(a) };
+    }
+    task_29_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_29_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body(a)
+}
+#[inline(always)]
+fn task_29_body(a: &[AtomicU64; ARENA_LEN]) {
     let X8_01 = load(&a[701]);
     let X8_00 = load(&a[702]);
     let F8_0 = load(&a[1168]);
@@ -3211,8 +3601,21 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1189], F7_5);
     store(&a[330], tau7);
 }
-/// Task 30 `down_6`: 27 operations (estimate).
+/// Task 30 `down_6`: 27 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_30_avx2(a) };
+    }
+    task_30_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_30_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_30_body(a)
+}
+#[inline(always)]
+fn task_30_body(a: &[AtomicU64; ARENA_LEN]) {
     let X7_01 = load(&a[670]);
     let X7_00 = load(&a[671]);
     let F7_0 = load(&a[1184]);
@@ -3247,8 +3650,21 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1205], F6_5);
     store(&a[329], tau6);
 }
-/// Task 31 `down_5`: 28 operations (estimate).
+/// Task 31 `down_5`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_31_avx2(a) };
+    }
+    task_31_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_31_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body(a)
+}
+#[inline(always)]
+fn task_31_body(a: &[AtomicU64; ARENA_LEN]) {
     let X6_01 = load(&a[637]);
     let X6_00 = load(&a[638]);
     let F6_0 = load(&a[1200]);
@@ -3283,8 +3699,21 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1221], F5_5);
     store(&a[328], tau5);
 }
-/// Task 32 `down_4`: 27 operations (estimate).
+/// Task 32 `down_4`: 27 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_32_avx2(a) };
+    }
+    task_32_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_32_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body(a)
+}
+#[inline(always)]
+fn task_32_body(a: &[AtomicU64; ARENA_LEN]) {
     let X5_01 = load(&a[591]);
     let X5_00 = load(&a[592]);
     let F5_0 = load(&a[1216]);
@@ -3319,8 +3748,21 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1237], F4_5);
     store(&a[327], tau4);
 }
-/// Task 33 `down_3`: 29 operations (estimate).
+/// Task 33 `down_3`: 29 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_33_avx2(a) };
+    }
+    task_33_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_33_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body(a)
+}
+#[inline(always)]
+fn task_33_body(a: &[AtomicU64; ARENA_LEN]) {
     let X4_01 = load(&a[543]);
     let X4_00 = load(&a[544]);
     let F4_0 = load(&a[1232]);
@@ -3356,8 +3798,21 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1253], tau3_t3);
     store(&a[326], tau3);
 }
-/// Task 34 `down_2`: 33 operations (estimate).
+/// Task 34 `down_2`: 33 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_34_avx2(a) };
+    }
+    task_34_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_34_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body(a)
+}
+#[inline(always)]
+fn task_34_body(a: &[AtomicU64; ARENA_LEN]) {
     let X3_01 = load(&a[504]);
     let X3_00 = load(&a[505]);
     let F3_0 = load(&a[1248]);
@@ -3387,8 +3842,21 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1266], F2_5);
     store(&a[325], tau2);
 }
-/// Task 35 `down_1`: 8 operations (estimate).
+/// Task 35 `down_1`: 8 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_35_avx2(a) };
+    }
+    task_35_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_35_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body(a)
+}
+#[inline(always)]
+fn task_35_body(a: &[AtomicU64; ARENA_LEN]) {
     let X2_01 = load(&a[467]);
     let X2_00 = load(&a[468]);
     let F2_0 = load(&a[1264]);

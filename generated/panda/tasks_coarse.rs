@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 1216;
-/// Task 0 `qdr_1..3+X_2..4+…`: 73 operations (estimate).
+/// Task 0 `qdr_1..3+X_2..4+…`: 73 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
@@ -72,8 +85,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[292], X4_00);
     store(&a[198], adot1_3);
 }
-/// Task 1 `wd_2..4+v_3..4+w_3..4+…`: 70 operations (estimate).
+/// Task 1 `wd_2..4+v_3..4+w_3..4+…`: 70 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[8]);
     let qd3 = load(&a[9]);
     let qd_d2 = load(&a[22]);
@@ -166,8 +192,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[212], adot2_7);
     store(&a[213], adot2_8);
 }
-/// Task 2 `w_2..5+v_3..5+X_5..6+…`: 70 operations (estimate).
+/// Task 2 `w_2..5+v_3..5+X_5..6+…`: 70 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let q5 = load(&a[4]);
     let q6 = load(&a[5]);
@@ -261,8 +300,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[368], X6_02);
     store(&a[369], X6_00);
 }
-/// Task 3 `wd_3..5+w_4..6+…`: 45 operations (estimate).
+/// Task 3 `wd_3..5+w_4..6+…`: 45 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[10]);
     let qd_d4 = load(&a[24]);
     let qdd_d4 = load(&a[31]);
@@ -338,8 +390,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[403], w6_t3);
     store(&a[404], n1941);
 }
-/// Task 4 `qdr_5..6+v_5..7+X_7+…`: 46 operations (estimate).
+/// Task 4 `qdr_5..6+v_5..7+X_7+…`: 46 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let q6 = load(&a[5]);
     let q7 = load(&a[6]);
@@ -404,8 +469,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[434], n2377);
     store(&a[435], n3155);
 }
-/// Task 5 `f_3^1..9+adot_3^1,4+F_3+…`: 87 operations (estimate).
+/// Task 5 `f_3^1..9+adot_3^1,4+F_3+…`: 87 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_4 = load(&a[72]);
     let a3_1 = load(&a[139]);
     let a3_2 = load(&a[140]);
@@ -528,8 +606,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[485], n3357);
     store(&a[219], adot3_4);
 }
-/// Task 6 `f_2^1..5,3^1..3,6..10+…`: 82 operations (estimate).
+/// Task 6 `f_2^1..5,3^1..3,6..10+…`: 82 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[8]);
     let qd_d2 = load(&a[22]);
     let a2_2 = load(&a[130]);
@@ -663,8 +754,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[536], n3351);
     store(&a[537], n3398);
 }
-/// Task 7 `f_2^1,3,5..6+adot_2^1..6,9+F_2`: 105 operations (estimate).
+/// Task 7 `f_2^1,3,5..6+adot_2^1..6,9+F_2`: 105 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[59]);
     let p2_2 = load(&a[60]);
     let p2_3 = load(&a[61]);
@@ -740,8 +844,21 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[211], adot2_6);
     store(&a[214], adot2_9);
 }
-/// Task 8 `wd_3..4,6+v_4..6+w_5..6+…`: 46 operations (estimate).
+/// Task 8 `wd_3..4,6+v_4..6+w_5..6+…`: 46 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[12]);
     let qdr4 = load(&a[336]);
     let v3_3 = load(&a[309]);
@@ -817,8 +934,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[582], n1943);
     store(&a[583], n1951);
 }
-/// Task 9 `adot_3^1..3,5..10+F_3+…`: 121 operations (estimate).
+/// Task 9 `adot_3^1..3,5..10+F_3+…`: 121 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[69]);
     let p3_2 = load(&a[70]);
     let p3_3 = load(&a[71]);
@@ -928,8 +1058,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[224], adot3_9);
     store(&a[225], adot3_10);
 }
-/// Task 10 `f_4^1..5,7..9+…`: 54 operations (estimate).
+/// Task 10 `f_4^1..5,7..9+…`: 54 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let f3_1_t7 = load(&a[351]);
     let v4_0 = load(&a[352]);
     let v4_3 = load(&a[560]);
@@ -1035,15 +1178,41 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[645], n1272);
     store(&a[646], f4_9_4);
 }
-/// Task 11 `v_5`: 1 operations (estimate).
+/// Task 11 `v_5`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let n1403 = load(&a[424]);
     let n1404 = load(&a[570]);
     let v5_t8 = n1403 - n1404;
     store(&a[656], v5_t8);
 }
-/// Task 12 `f_5^1..3,5..8+…`: 52 operations (estimate).
+/// Task 12 `f_5^1..3,5..8+…`: 52 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[11]);
     let qd_d5 = load(&a[25]);
     let qdd_d5 = load(&a[32]);
@@ -1149,8 +1318,21 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[706], n3064);
     store(&a[707], n3100);
 }
-/// Task 13 `wd_4..6+w_5..7+f_5^1,6^1,7^1+v_6..7+…`: 49 operations (estimate).
+/// Task 13 `wd_4..6+w_5..7+f_5^1,6^1,7^1+v_6..7+…`: 49 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let q7 = load(&a[6]);
     let qd7 = load(&a[13]);
     let q_d7 = load(&a[20]);
@@ -1263,8 +1445,21 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[755], f7_1_t3);
     store(&a[756], f7_1_t9);
 }
-/// Task 14 `wd_5..7+…`: 39 operations (estimate).
+/// Task 14 `wd_5..7+…`: 39 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[12]);
     let qd_d6 = load(&a[26]);
     let qdd_d6 = load(&a[33]);
@@ -1322,8 +1517,21 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[777], n2467);
     store(&a[778], wd7_0);
 }
-/// Task 15 `wd_4..7+f_4^1,7,9..10,6^7+…`: 52 operations (estimate).
+/// Task 15 `wd_4..7+f_4^1,7,9..10,6^7+…`: 52 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_7 = load(&a[155]);
     let a4_9 = load(&a[157]);
     let a4_10 = load(&a[158]);
@@ -1397,8 +1605,21 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[796], n3212);
     store(&a[797], n3228);
 }
-/// Task 16 `f_4^1..2,4..10+adot_4^1..4,7..8,10+F_4+…`: 112 operations (estimate).
+/// Task 16 `f_4^1..2,4..10+adot_4^1..4,7..8,10+F_4+…`: 112 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[79]);
     let p4_2 = load(&a[80]);
     let p4_3 = load(&a[81]);
@@ -1540,8 +1761,21 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[227], adot4_2);
     store(&a[228], adot4_3);
 }
-/// Task 17 `f_4^6..10+adot_4^7..10+F_4+…`: 45 operations (estimate).
+/// Task 17 `f_4^6..10+adot_4^7..10+F_4+…`: 45 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_10 = load(&a[88]);
     let a4_6 = load(&a[154]);
     let a4_7 = load(&a[155]);
@@ -1606,8 +1840,21 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[842], n3230);
     store(&a[235], adot4_10);
 }
-/// Task 18 `adot_4^4..9+F_4+…`: 80 operations (estimate).
+/// Task 18 `adot_4^4..9+F_4+…`: 80 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_18_avx2(a) };
+    }
+    task_18_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body(a)
+}
+#[inline(always)]
+fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_4 = load(&a[82]);
     let p4_5 = load(&a[83]);
     let p4_6 = load(&a[84]);
@@ -1684,8 +1931,21 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[233], adot4_8);
     store(&a[234], adot4_9);
 }
-/// Task 19 `f_5^1,3..5,7,10,6^1..2,4..5,7..8+adot_5^3,7+…`: 52 operations (estimate).
+/// Task 19 `f_5^1,3..5,7,10,6^1..2,4..5,7..8+adot_5^3,7+…`: 52 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_19_avx2(a) };
+    }
+    task_19_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body(a)
+}
+#[inline(always)]
+fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_3 = load(&a[91]);
     let a5_10 = load(&a[168]);
     let qdr6 = load(&a[417]);
@@ -1799,8 +2059,21 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[900], n3124);
     store(&a[238], adot5_3);
 }
-/// Task 20 `f_5^1..2,4,7..10+adot_5^1..2,4,7..8,10+F_5`: 80 operations (estimate).
+/// Task 20 `f_5^1..2,4,7..10+adot_5^1..2,4,7..8,10+F_5`: 80 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_20_avx2(a) };
+    }
+    task_20_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_20_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body(a)
+}
+#[inline(always)]
+fn task_20_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[89]);
     let p5_2 = load(&a[90]);
     let a5_1 = load(&a[159]);
@@ -1890,8 +2163,21 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[236], adot5_1);
     store(&a[237], adot5_2);
 }
-/// Task 21 `f_5^4..10+adot_5^5..10+F_5`: 80 operations (estimate).
+/// Task 21 `f_5^4..10+adot_5^5..10+F_5`: 80 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_21_avx2(a) };
+    }
+    task_21_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_21_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_21_body(a)
+}
+#[inline(always)]
+fn task_21_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_5 = load(&a[93]);
     let p5_6 = load(&a[94]);
     let a5_3 = load(&a[161]);
@@ -1991,8 +2277,21 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[240], adot5_5);
     store(&a[241], adot5_6);
 }
-/// Task 22 `f_5^8,6^1,4..10+F_5..6+…`: 72 operations (estimate).
+/// Task 22 `f_5^8,6^1,4..10+F_5..6+…`: 72 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_22_avx2(a) };
+    }
+    task_22_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_22_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_22_body(a)
+}
+#[inline(always)]
+fn task_22_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_9 = load(&a[167]);
     let a6_4 = load(&a[172]);
     let a6_5 = load(&a[173]);
@@ -2104,8 +2403,21 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[988], n3015);
     store(&a[989], n3113);
 }
-/// Task 23 `adot_5^7..8+F_5`: 34 operations (estimate).
+/// Task 23 `adot_5^7..8+F_5`: 34 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_23_avx2(a) };
+    }
+    task_23_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_23_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body(a)
+}
+#[inline(always)]
+fn task_23_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_7 = load(&a[95]);
     let p5_8 = load(&a[96]);
     let a5_5 = load(&a[163]);
@@ -2152,8 +2464,21 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[242], adot5_7);
     store(&a[243], adot5_8);
 }
-/// Task 24 `f_6^1..9+adot_6^1..4,6+F_6+…`: 72 operations (estimate).
+/// Task 24 `f_6^1..9+adot_6^1..4,6+F_6+…`: 72 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_24_avx2(a) };
+    }
+    task_24_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_24_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_24_body(a)
+}
+#[inline(always)]
+fn task_24_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[169]);
     let a6_2 = load(&a[170]);
     let a6_3 = load(&a[171]);
@@ -2257,8 +2582,21 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1038], n2997);
     store(&a[1039], n3002);
 }
-/// Task 25 `v_7+f_7^1,4..9+F_7+…`: 56 operations (estimate).
+/// Task 25 `v_7+f_7^1,4..9+F_7+…`: 56 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_25_avx2(a) };
+    }
+    task_25_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_25_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_25_body(a)
+}
+#[inline(always)]
+fn task_25_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_1 = load(&a[179]);
     let a7_3 = load(&a[181]);
     let a7_4 = load(&a[182]);
@@ -2343,8 +2681,21 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1066], n2912);
     store(&a[1067], n2921);
 }
-/// Task 26 `qddr_7+f_7^1..3,5..8+F_7+…`: 28 operations (estimate).
+/// Task 26 `qddr_7+f_7^1..3,5..8+F_7+…`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_26_avx2(a) };
+    }
+    task_26_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_26_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_26_body(a)
+}
+#[inline(always)]
+fn task_26_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd7 = load(&a[13]);
     let qd_d7 = load(&a[27]);
     let qdd_d7 = load(&a[34]);
@@ -2390,8 +2741,21 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1081], n2895);
     store(&a[1082], n2911);
 }
-/// Task 27 `wd_6..7+f_7^1,7..10+…`: 68 operations (estimate).
+/// Task 27 `wd_6..7+f_7^1,7..10+…`: 68 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_27_avx2(a) };
+    }
+    task_27_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_27_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_27_body(a)
+}
+#[inline(always)]
+fn task_27_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_10 = load(&a[188]);
     let qdr7 = load(&a[720]);
     let v6_t5 = load(&a[704]);
@@ -2467,8 +2831,21 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1100], f7_10_4);
     store(&a[1101], n2933);
 }
-/// Task 28 `f_6^1,7..10+F_6`: 40 operations (estimate).
+/// Task 28 `f_6^1,7..10+F_6`: 40 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_28_avx2(a) };
+    }
+    task_28_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_28_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_28_body(a)
+}
+#[inline(always)]
+fn task_28_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_7 = load(&a[175]);
     let a6_8 = load(&a[176]);
     let a6_9 = load(&a[177]);
@@ -2524,8 +2901,21 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1111], n3016);
     store(&a[1112], n3017);
 }
-/// Task 29 `adot_6^1..10+…`: 83 operations (estimate).
+/// Task 29 `adot_6^1..10+…`: 83 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_29_avx2(a) };
+    }
+    task_29_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_29_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body(a)
+}
+#[inline(always)]
+fn task_29_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[99]);
     let p6_2 = load(&a[100]);
     let p6_3 = load(&a[101]);
@@ -2613,8 +3003,21 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[254], adot6_9);
     store(&a[255], adot6_10);
 }
-/// Task 30 `f_7^1..2,4,6..7+F_7+…`: 14 operations (estimate).
+/// Task 30 `f_7^1..2,4,6..7+F_7+…`: 14 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_30_avx2(a) };
+    }
+    task_30_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_30_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_30_body(a)
+}
+#[inline(always)]
+fn task_30_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_2 = load(&a[180]);
     let a7_6 = load(&a[184]);
     let a7_9 = load(&a[187]);
@@ -2641,8 +3044,21 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1125], n2896);
     store(&a[1126], n2923);
 }
-/// Task 31 `f_7^1..2,4..5,8..9+F_7`: 23 operations (estimate).
+/// Task 31 `f_7^1..2,4..5,8..9+F_7`: 23 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_31_avx2(a) };
+    }
+    task_31_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_31_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body(a)
+}
+#[inline(always)]
+fn task_31_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_1 = load(&a[179]);
     let a7_2 = load(&a[180]);
     let a7_3 = load(&a[181]);
@@ -2680,8 +3096,21 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1144], n2890);
     store(&a[1145], n2913);
 }
-/// Task 32 `f_7^8+F_6..7+…`: 42 operations (estimate).
+/// Task 32 `f_7^8+F_6..7+…`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_32_avx2(a) };
+    }
+    task_32_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_32_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body(a)
+}
+#[inline(always)]
+fn task_32_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_4 = load(&a[182]);
     let a7_7 = load(&a[185]);
     let a7_8 = load(&a[186]);
@@ -2742,8 +3171,21 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1160], n3045);
     store(&a[1161], F6_5);
 }
-/// Task 33 `F_5..7+…`: 40 operations (estimate).
+/// Task 33 `F_5..7+…`: 40 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_33_avx2(a) };
+    }
+    task_33_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_33_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body(a)
+}
+#[inline(always)]
+fn task_33_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd7 = load(&a[48]);
     let a6_8 = load(&a[176]);
     let a6_9 = load(&a[177]);
@@ -2807,8 +3249,21 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1176], n3147);
     store(&a[195], tau7);
 }
-/// Task 34 `adot_5^4,9..10+F_4..6+…`: 54 operations (estimate).
+/// Task 34 `adot_5^4,9..10+F_4..6+…`: 54 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_34_avx2(a) };
+    }
+    task_34_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_34_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body(a)
+}
+#[inline(always)]
+fn task_34_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[12]);
     let kd6 = load(&a[47]);
     let p5_4 = load(&a[92]);
@@ -2877,8 +3332,21 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[244], adot5_9);
     store(&a[245], adot5_10);
 }
-/// Task 35 `adot_7^1..10+…`: 97 operations (estimate).
+/// Task 35 `adot_7^1..10+…`: 97 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_35_avx2(a) };
+    }
+    task_35_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_35_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body(a)
+}
+#[inline(always)]
+fn task_35_body(a: &[AtomicU64; ARENA_LEN]) {
     let p7_1 = load(&a[109]);
     let p7_2 = load(&a[110]);
     let p7_3 = load(&a[111]);
@@ -2977,8 +3445,21 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[264], adot7_9);
     store(&a[265], adot7_10);
 }
-/// Task 36 `F_2..6+…`: 70 operations (estimate).
+/// Task 36 `F_2..6+…`: 70 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_36_avx2(a) };
+    }
+    task_36_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_36_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_36_body(a)
+}
+#[inline(always)]
+fn task_36_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_7 = load(&a[155]);
     let a4_8 = load(&a[156]);
     let a4_9 = load(&a[157]);
@@ -3071,8 +3552,21 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1213], n3487);
     store(&a[193], tau5);
 }
-/// Task 37 `F_1..4+tau_1..4+…`: 54 operations (estimate).
+/// Task 37 `F_1..4+tau_1..4+…`: 54 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_37_avx2(a) };
+    }
+    task_37_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_37_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_37_body(a)
+}
+#[inline(always)]
+fn task_37_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[9]);
     let qd4 = load(&a[10]);
     let kd1 = load(&a[42]);

@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 1488;
-/// Task 0 `qdr_1+qddr_1+adot_1^3+…`: 12 operations (estimate).
+/// Task 0 `qdr_1+qddr_1+adot_1^3+…`: 12 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let qd1 = load(&a[7]);
     let q_d1 = load(&a[14]);
@@ -28,8 +41,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[275], n3547);
     store(&a[198], adot1_3);
 }
-/// Task 1 `qdr_6+s_6`: 4 operations (estimate).
+/// Task 1 `qdr_6+s_6`: 4 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let qd6 = load(&a[12]);
     let q_d6 = load(&a[19]);
@@ -40,8 +66,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[288], qdr6);
     store(&a[289], s6);
 }
-/// Task 2 `X_2+v_2..4`: 20 operations (estimate).
+/// Task 2 `X_2+v_2..4`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let qd1 = load(&a[7]);
     let qd3 = load(&a[9]);
@@ -59,8 +98,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[308], v3_2);
     store(&a[309], n868);
 }
-/// Task 3 `X_3+v_3`: 20 operations (estimate).
+/// Task 3 `X_3+v_3`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd2 = load(&a[8]);
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
@@ -77,8 +129,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[324], n477);
     store(&a[325], v3_t6);
 }
-/// Task 4 `qdr_2+w_2+v_3`: 6 operations (estimate).
+/// Task 4 `qdr_2+w_2+v_3`: 6 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let q_d2 = load(&a[15]);
     let qd_d2 = load(&a[22]);
@@ -99,8 +164,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[339], v3_t1);
     store(&a[340], v3_0);
 }
-/// Task 5 `X_4`: 16 operations (estimate).
+/// Task 5 `X_4`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
     let X4_02 = sincos_q4.0;
@@ -108,8 +186,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[352], X4_02);
     store(&a[353], X4_00);
 }
-/// Task 6 `X_5`: 16 operations (estimate).
+/// Task 6 `X_5`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
     let sin_q5 = sincos_q5.0;
@@ -117,8 +208,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[368], sin_q5);
     store(&a[369], X5_00);
 }
-/// Task 7 `qddr_2+wd_2..3+v_3..5+…`: 26 operations (estimate).
+/// Task 7 `qddr_2+wd_2..3+v_3..5+…`: 26 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[8]);
     let qd_d2 = load(&a[22]);
     let qdd_d2 = load(&a[29]);
@@ -164,8 +268,21 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[394], v5_t7);
     store(&a[395], v5_t9);
 }
-/// Task 8 `qdr_3+w_2..5+v_4..5+…`: 28 operations (estimate).
+/// Task 8 `qdr_3+w_2..5+v_4..5+…`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd3 = load(&a[9]);
     let q_d3 = load(&a[16]);
@@ -226,8 +343,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[417], w5_t3);
     store(&a[418], n1439);
 }
-/// Task 9 `f_2^1..6+adot_2^4..5,9+…`: 52 operations (estimate).
+/// Task 9 `f_2^1..6+adot_2^4..5,9+…`: 52 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[8]);
     let qd_d2 = load(&a[22]);
     let p2_9 = load(&a[67]);
@@ -294,8 +424,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[450], f2_6_0);
     store(&a[214], adot2_9);
 }
-/// Task 10 `X_6`: 16 operations (estimate).
+/// Task 10 `X_6`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
     let X6_02 = sincos_q6.0;
@@ -303,8 +446,21 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[464], X6_02);
     store(&a[465], X6_00);
 }
-/// Task 11 `qdr_4+v_3..6+w_3..5+…`: 28 operations (estimate).
+/// Task 11 `qdr_4+v_3..6+w_3..5+…`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let qd4 = load(&a[10]);
     let q_d4 = load(&a[17]);
@@ -368,8 +524,21 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[499], n1457);
     store(&a[500], v6_t1);
 }
-/// Task 12 `adot_2^7..8+w_3..5+wd_3..4+…`: 42 operations (estimate).
+/// Task 12 `adot_2^7..8+w_3..5+wd_3..4+…`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[8]);
     let p2_7 = load(&a[65]);
     let p2_8 = load(&a[66]);
@@ -425,8 +594,21 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[212], adot2_7);
     store(&a[213], adot2_8);
 }
-/// Task 13 `wd_2..5+f_2^7,4^1..2,7+…`: 42 operations (estimate).
+/// Task 13 `wd_2..5+f_2^7,4^1..2,7+…`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[9]);
     let qd_d3 = load(&a[23]);
     let qdd_d3 = load(&a[30]);
@@ -498,8 +680,21 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[547], n1492);
     store(&a[548], n3159);
 }
-/// Task 14 `v_3..6+…`: 42 operations (estimate).
+/// Task 14 `v_3..6+…`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[10]);
     let qd_d4 = load(&a[24]);
     let qdd_d4 = load(&a[31]);
@@ -573,8 +768,21 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[580], v6_3);
     store(&a[581], v6_t5);
 }
-/// Task 15 `f_2^1..4,6+adot_2^1..4,6+F_2`: 67 operations (estimate).
+/// Task 15 `f_2^1..4,6+adot_2^1..4,6+F_2`: 67 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[59]);
     let p2_2 = load(&a[60]);
     let p2_3 = load(&a[61]);
@@ -633,8 +841,21 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[208], adot2_3);
     store(&a[211], adot2_6);
 }
-/// Task 16 `adot_2^4..5+F_2`: 26 operations (estimate).
+/// Task 16 `adot_2^4..5+F_2`: 26 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_4 = load(&a[62]);
     let p2_5 = load(&a[63]);
     let a2_1 = load(&a[129]);
@@ -664,8 +885,21 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[209], adot2_4);
     store(&a[210], adot2_5);
 }
-/// Task 17 `f_3^1..9+F_3+…`: 71 operations (estimate).
+/// Task 17 `f_3^1..9+F_3+…`: 71 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let a3_1 = load(&a[139]);
     let a3_2 = load(&a[140]);
     let a3_3 = load(&a[141]);
@@ -781,8 +1015,21 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[663], n3302);
     store(&a[664], n3307);
 }
-/// Task 18 `f_4^1,4..10+…`: 59 operations (estimate).
+/// Task 18 `f_4^1,4..10+…`: 59 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_18_avx2(a) };
+    }
+    task_18_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body(a)
+}
+#[inline(always)]
+fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_5 = load(&a[153]);
     let a4_6 = load(&a[154]);
     let a4_10 = load(&a[158]);
@@ -875,8 +1122,21 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[698], n3185);
     store(&a[699], n3225);
 }
-/// Task 19 `X_7`: 16 operations (estimate).
+/// Task 19 `X_7`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_19_avx2(a) };
+    }
+    task_19_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body(a)
+}
+#[inline(always)]
+fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let q7 = load(&a[6]);
     let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
     let X7_02 = sincos_q7.0;
@@ -884,8 +1144,21 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[704], X7_02);
     store(&a[705], X7_00);
 }
-/// Task 20 `qdr_5,7+v_5..7+w_5..7+…`: 42 operations (estimate).
+/// Task 20 `qdr_5,7+v_5..7+w_5..7+…`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_20_avx2(a) };
+    }
+    task_20_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_20_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body(a)
+}
+#[inline(always)]
+fn task_20_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let q7 = load(&a[6]);
     let qd5 = load(&a[11]);
@@ -970,8 +1243,21 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[745], w7_2);
     store(&a[746], f7_1_t3);
 }
-/// Task 21 `wd_3..6+…`: 55 operations (estimate).
+/// Task 21 `wd_3..6+…`: 55 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_21_avx2(a) };
+    }
+    task_21_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_21_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_21_body(a)
+}
+#[inline(always)]
+fn task_21_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr3 = load(&a[400]);
     let qdr4 = load(&a[480]);
     let qdr5 = load(&a[720]);
@@ -1042,8 +1328,21 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[764], wd6_4);
     store(&a[765], n2245);
 }
-/// Task 22 `f_3^1,4,6..10+adot_3^7..10+F_3+…`: 71 operations (estimate).
+/// Task 22 `f_3^1,4,6..10+adot_3^7..10+F_3+…`: 71 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_22_avx2(a) };
+    }
+    task_22_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_22_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_22_body(a)
+}
+#[inline(always)]
+fn task_22_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_9 = load(&a[77]);
     let p3_10 = load(&a[78]);
     let a3_4 = load(&a[142]);
@@ -1130,8 +1429,21 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[224], adot3_9);
     store(&a[225], adot3_10);
 }
-/// Task 23 `f_3^1..2,5,7..8+adot_3^1..3,5,7..8+F_3`: 71 operations (estimate).
+/// Task 23 `f_3^1..2,5,7..8+adot_3^1..3,5,7..8+F_3`: 71 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_23_avx2(a) };
+    }
+    task_23_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_23_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body(a)
+}
+#[inline(always)]
+fn task_23_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_3 = load(&a[71]);
     let p3_7 = load(&a[75]);
     let p3_8 = load(&a[76]);
@@ -1212,8 +1524,21 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[222], adot3_7);
     store(&a[223], adot3_8);
 }
-/// Task 24 `adot_3^1..2,4..6`: 26 operations (estimate).
+/// Task 24 `adot_3^1..2,4..6`: 26 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_24_avx2(a) };
+    }
+    task_24_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_24_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_24_body(a)
+}
+#[inline(always)]
+fn task_24_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[69]);
     let p3_2 = load(&a[70]);
     let p3_4 = load(&a[72]);
@@ -1246,8 +1571,21 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[220], adot3_5);
     store(&a[221], adot3_6);
 }
-/// Task 25 `f_4^1..2,4,6..10+adot_4^1..2,4..6,9..10+F_4+…`: 60 operations (estimate).
+/// Task 25 `f_4^1..2,4,6..10+adot_4^1..2,4..6,9..10+F_4+…`: 60 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_25_avx2(a) };
+    }
+    task_25_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_25_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_25_body(a)
+}
+#[inline(always)]
+fn task_25_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[149]);
     let a4_2 = load(&a[150]);
     let a4_3 = load(&a[151]);
@@ -1338,8 +1676,21 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[819], n3226);
     store(&a[820], n3227);
 }
-/// Task 26 `f_4^1..10+F_4+…`: 71 operations (estimate).
+/// Task 26 `f_4^1..10+F_4+…`: 71 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_26_avx2(a) };
+    }
+    task_26_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_26_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_26_body(a)
+}
+#[inline(always)]
+fn task_26_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[149]);
     let a4_2 = load(&a[150]);
     let a4_3 = load(&a[151]);
@@ -1439,8 +1790,21 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[856], n3193);
     store(&a[857], n3205);
 }
-/// Task 27 `adot_4^4..9+f_4^7..9+F_4`: 57 operations (estimate).
+/// Task 27 `adot_4^4..9+f_4^7..9+F_4`: 57 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_27_avx2(a) };
+    }
+    task_27_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_27_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_27_body(a)
+}
+#[inline(always)]
+fn task_27_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_4 = load(&a[82]);
     let p4_5 = load(&a[83]);
     let p4_6 = load(&a[84]);
@@ -1520,8 +1884,21 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[230], adot4_5);
     store(&a[231], adot4_6);
 }
-/// Task 28 `adot_4^7..10+F_4+…`: 15 operations (estimate).
+/// Task 28 `adot_4^7..10+F_4+…`: 15 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_28_avx2(a) };
+    }
+    task_28_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_28_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_28_body(a)
+}
+#[inline(always)]
+fn task_28_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_7 = load(&a[85]);
     let a4_9 = load(&a[157]);
     let a4_10 = load(&a[158]);
@@ -1548,8 +1925,21 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[883], F4_t1);
     store(&a[232], adot4_7);
 }
-/// Task 29 `adot_4^1..3,8..10`: 41 operations (estimate).
+/// Task 29 `adot_4^1..3,8..10`: 41 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_29_avx2(a) };
+    }
+    task_29_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_29_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body(a)
+}
+#[inline(always)]
+fn task_29_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[79]);
     let p4_2 = load(&a[80]);
     let p4_3 = load(&a[81]);
@@ -1596,8 +1986,21 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[234], adot4_9);
     store(&a[235], adot4_10);
 }
-/// Task 30 `w_5..7+f_6^1`: 15 operations (estimate).
+/// Task 30 `w_5..7+f_6^1`: 15 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_30_avx2(a) };
+    }
+    task_30_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_30_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_30_body(a)
+}
+#[inline(always)]
+fn task_30_body(a: &[AtomicU64; ARENA_LEN]) {
     let w4_t5 = load(&a[517]);
     let w4_2 = load(&a[490]);
     let w5_t6 = load(&a[521]);
@@ -1632,8 +2035,21 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[904], w7_t1);
     store(&a[905], n2417);
 }
-/// Task 31 `f_5^1,5..10+…`: 42 operations (estimate).
+/// Task 31 `f_5^1,5..10+…`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_31_avx2(a) };
+    }
+    task_31_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_31_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body(a)
+}
+#[inline(always)]
+fn task_31_body(a: &[AtomicU64; ARENA_LEN]) {
     let v5_t5 = load(&a[494]);
     let v5_3 = load(&a[570]);
     let v5_4 = load(&a[572]);
@@ -1705,8 +2121,21 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[935], n1833);
     store(&a[936], n1877);
 }
-/// Task 32 `w_5+f_5^1,7^1+v_7+…`: 15 operations (estimate).
+/// Task 32 `w_5+f_5^1,7^1+v_7+…`: 15 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_32_avx2(a) };
+    }
+    task_32_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_32_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body(a)
+}
+#[inline(always)]
+fn task_32_body(a: &[AtomicU64; ARENA_LEN]) {
     let v5_t8 = load(&a[571]);
     let v5_t9 = load(&a[395]);
     let w5_t1 = load(&a[416]);
@@ -1739,8 +2168,21 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[951], f7_1_t1);
     store(&a[952], f7_1_t2);
 }
-/// Task 33 `qddr_5,7+wd_5..7+f_5^9,6^1..2,4..5,7,10+…`: 42 operations (estimate).
+/// Task 33 `qddr_5,7+wd_5..7+f_5^9,6^1..2,4..5,7,10+…`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_33_avx2(a) };
+    }
+    task_33_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_33_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body(a)
+}
+#[inline(always)]
+fn task_33_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[11]);
     let qd7 = load(&a[13]);
     let qd_d5 = load(&a[25]);
@@ -1826,8 +2268,21 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[982], n2322);
     store(&a[983], wd7_2);
 }
-/// Task 34 `f_5^7,7^1..2,4..5,7..8+v_7+w_7+…`: 42 operations (estimate).
+/// Task 34 `f_5^7,7^1..2,4..5,7..8+v_7+w_7+…`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_34_avx2(a) };
+    }
+    task_34_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_34_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body(a)
+}
+#[inline(always)]
+fn task_34_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[12]);
     let qd_d6 = load(&a[26]);
     let qdd_d6 = load(&a[33]);
@@ -1918,8 +2373,21 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1018], n2868);
     store(&a[1019], n2875);
 }
-/// Task 35 `f_5^1..10+F_5+…`: 67 operations (estimate).
+/// Task 35 `f_5^1..10+F_5+…`: 67 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_35_avx2(a) };
+    }
+    task_35_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_35_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body(a)
+}
+#[inline(always)]
+fn task_35_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[159]);
     let a5_2 = load(&a[160]);
     let a5_3 = load(&a[161]);
@@ -2019,8 +2487,21 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1047], n3089);
     store(&a[1048], n3100);
 }
-/// Task 36 `f_5^1..10+adot_5^1..5,9..10+F_5+…`: 67 operations (estimate).
+/// Task 36 `f_5^1..10+adot_5^1..5,9..10+F_5+…`: 67 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_36_avx2(a) };
+    }
+    task_36_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_36_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_36_body(a)
+}
+#[inline(always)]
+fn task_36_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[159]);
     let a5_2 = load(&a[160]);
     let a5_3 = load(&a[161]);
@@ -2114,8 +2595,21 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1076], n3123);
     store(&a[1077], n3124);
 }
-/// Task 37 `adot_5^1..6`: 33 operations (estimate).
+/// Task 37 `adot_5^1..6`: 33 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_37_avx2(a) };
+    }
+    task_37_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_37_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_37_body(a)
+}
+#[inline(always)]
+fn task_37_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[89]);
     let p5_2 = load(&a[90]);
     let p5_3 = load(&a[91]);
@@ -2156,8 +2650,21 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[240], adot5_5);
     store(&a[241], adot5_6);
 }
-/// Task 38 `F_5+…`: 30 operations (estimate).
+/// Task 38 `F_5+…`: 30 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_38_avx2(a) };
+    }
+    task_38_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_38_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_38_body(a)
+}
+#[inline(always)]
+fn task_38_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_4 = load(&a[162]);
     let a5_5 = load(&a[163]);
     let a5_6 = load(&a[164]);
@@ -2197,8 +2704,21 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1091], n3129);
     store(&a[1092], n3132);
 }
-/// Task 39 `f_6^1,4..10+…`: 42 operations (estimate).
+/// Task 39 `f_6^1,4..10+…`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_39_avx2(a) };
+    }
+    task_39_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_39_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_39_body(a)
+}
+#[inline(always)]
+fn task_39_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_4 = load(&a[172]);
     let a6_5 = load(&a[173]);
     let a6_6 = load(&a[174]);
@@ -2271,8 +2791,21 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1124], n2968);
     store(&a[1125], n2973);
 }
-/// Task 40 `f_5^10,6^1,7..10+…`: 34 operations (estimate).
+/// Task 40 `f_5^10,6^1,7..10+…`: 34 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_40_avx2(a) };
+    }
+    task_40_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_40_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_40_body(a)
+}
+#[inline(always)]
+fn task_40_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_7 = load(&a[175]);
     let a6_8 = load(&a[176]);
     let w5_4 = load(&a[944]);
@@ -2315,8 +2848,21 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1143], n2980);
     store(&a[1144], n2988);
 }
-/// Task 41 `wd_6..7+f_6^1,4,8,7^1..2,4..8+F_7`: 42 operations (estimate).
+/// Task 41 `wd_6..7+f_6^1,4,8,7^1..2,4..8+F_7`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_41_avx2(a) };
+    }
+    task_41_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_41_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_41_body(a)
+}
+#[inline(always)]
+fn task_41_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_1 = load(&a[179]);
     let a7_2 = load(&a[180]);
     let a7_3 = load(&a[181]);
@@ -2389,8 +2935,21 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1169], n2913);
     store(&a[1170], n2923);
 }
-/// Task 42 `f_6^4,6+wd_7+F_6`: 29 operations (estimate).
+/// Task 42 `f_6^4,6+wd_7+F_6`: 29 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_42_avx2(a) };
+    }
+    task_42_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_42_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_42_body(a)
+}
+#[inline(always)]
+fn task_42_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[169]);
     let a6_2 = load(&a[170]);
     let a6_3 = load(&a[171]);
@@ -2432,8 +2991,21 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1192], n3000);
     store(&a[1193], n3002);
 }
-/// Task 43 `f_6^1,3,6..10+adot_6^6..10+F_6+…`: 56 operations (estimate).
+/// Task 43 `f_6^1,3,6..10+adot_6^6..10+F_6+…`: 56 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_43_avx2(a) };
+    }
+    task_43_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_43_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_43_body(a)
+}
+#[inline(always)]
+fn task_43_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_6 = load(&a[104]);
     let a6_1 = load(&a[169]);
     let a6_2 = load(&a[170]);
@@ -2520,8 +3092,21 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1217], n3020);
     store(&a[251], adot6_6);
 }
-/// Task 44 `f_7^1,7..10+…`: 39 operations (estimate).
+/// Task 44 `f_7^1,7..10+…`: 39 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_44_avx2(a) };
+    }
+    task_44_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_44_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_44_body(a)
+}
+#[inline(always)]
+fn task_44_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_7 = load(&a[185]);
     let a7_9 = load(&a[187]);
     let w6_t5 = load(&a[899]);
@@ -2576,8 +3161,21 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1244], n2900);
     store(&a[1245], n2921);
 }
-/// Task 45 `f_7^1..10+F_7`: 43 operations (estimate).
+/// Task 45 `f_7^1..10+F_7`: 43 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_45_avx2(a) };
+    }
+    task_45_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_45_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_45_body(a)
+}
+#[inline(always)]
+fn task_45_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_1 = load(&a[179]);
     let a7_2 = load(&a[180]);
     let a7_3 = load(&a[181]);
@@ -2648,8 +3246,21 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1269], n2895);
     store(&a[1270], n2911);
 }
-/// Task 46 `f_6^5,7..10,7^8+F_6+…`: 32 operations (estimate).
+/// Task 46 `f_6^5,7..10,7^8+F_6+…`: 32 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_46_avx2(a) };
+    }
+    task_46_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_46_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_46_body(a)
+}
+#[inline(always)]
+fn task_46_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_5 = load(&a[173]);
     let a6_7 = load(&a[175]);
     let a6_8 = load(&a[176]);
@@ -2705,8 +3316,21 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1292], n3014);
     store(&a[1293], n3018);
 }
-/// Task 47 `f_6^1..2,5,9+F_6`: 20 operations (estimate).
+/// Task 47 `f_6^1..2,5,9+F_6`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_47_avx2(a) };
+    }
+    task_47_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_47_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_47_body(a)
+}
+#[inline(always)]
+fn task_47_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[169]);
     let a6_2 = load(&a[170]);
     let a6_3 = load(&a[171]);
@@ -2739,8 +3363,21 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1301], n2985);
     store(&a[1302], n3003);
 }
-/// Task 48 `adot_6^1..5,7..9`: 64 operations (estimate).
+/// Task 48 `adot_6^1..5,7..9`: 64 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_48_avx2(a) };
+    }
+    task_48_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_48_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_48_body(a)
+}
+#[inline(always)]
+fn task_48_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[99]);
     let p6_2 = load(&a[100]);
     let p6_3 = load(&a[101]);
@@ -2806,8 +3443,21 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[253], adot6_8);
     store(&a[254], adot6_9);
 }
-/// Task 49 `f_7^5,7,9+F_7+…`: 33 operations (estimate).
+/// Task 49 `f_7^5,7,9+F_7+…`: 33 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_49_avx2(a) };
+    }
+    task_49_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_49_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_49_body(a)
+}
+#[inline(always)]
+fn task_49_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_1 = load(&a[179]);
     let a7_4 = load(&a[182]);
     let a7_5 = load(&a[183]);
@@ -2864,8 +3514,21 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1321], n2932);
     store(&a[1322], n2933);
 }
-/// Task 50 `adot_7^1..6`: 40 operations (estimate).
+/// Task 50 `adot_7^1..6`: 40 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_50_avx2(a) };
+    }
+    task_50_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_50_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_50_body(a)
+}
+#[inline(always)]
+fn task_50_body(a: &[AtomicU64; ARENA_LEN]) {
     let p7_1 = load(&a[109]);
     let p7_2 = load(&a[110]);
     let p7_3 = load(&a[111]);
@@ -2906,8 +3569,21 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[260], adot7_5);
     store(&a[261], adot7_6);
 }
-/// Task 51 `f_7^10+F_7`: 3 operations (estimate).
+/// Task 51 `f_7^10+F_7`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_51_avx2(a) };
+    }
+    task_51_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_51_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_51_body(a)
+}
+#[inline(always)]
+fn task_51_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_10 = load(&a[188]);
     let wd7_t4 = load(&a[1187]);
     let f7_7_t5 = load(&a[1014]);
@@ -2917,8 +3593,21 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1328], f7_10_4);
     store(&a[1329], n2935);
 }
-/// Task 52 `f_7^5,7..10+F_6..7+…`: 31 operations (estimate).
+/// Task 52 `f_7^5,7..10+F_6..7+…`: 31 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_52_avx2(a) };
+    }
+    task_52_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_52_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_52_body(a)
+}
+#[inline(always)]
+fn task_52_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_7 = load(&a[185]);
     let a7_8 = load(&a[186]);
     let a7_9 = load(&a[187]);
@@ -2969,8 +3658,21 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1353], n3045);
     store(&a[1354], n3047);
 }
-/// Task 53 `F_4..6+….1`: 22 operations (estimate).
+/// Task 53 `F_4..6+….1`: 22 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_53_avx2(a) };
+    }
+    task_53_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_53_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_53_body(a)
+}
+#[inline(always)]
+fn task_53_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_6 = load(&a[164]);
     let a5_7 = load(&a[165]);
     let a5_8 = load(&a[166]);
@@ -3008,8 +3710,21 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1366], F4_t5);
     store(&a[1367], n3265);
 }
-/// Task 54 `adot_5^7..10+…`: 41 operations (estimate).
+/// Task 54 `adot_5^7..10+…`: 41 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_54_avx2(a) };
+    }
+    task_54_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_54_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_54_body(a)
+}
+#[inline(always)]
+fn task_54_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_7 = load(&a[95]);
     let p5_8 = load(&a[96]);
     let p5_9 = load(&a[97]);
@@ -3055,8 +3770,21 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[244], adot5_9);
     store(&a[245], adot5_10);
 }
-/// Task 55 `f_7^7..10+F_6..7`: 22 operations (estimate).
+/// Task 55 `f_7^7..10+F_6..7`: 22 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_55_avx2(a) };
+    }
+    task_55_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_55_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_55_body(a)
+}
+#[inline(always)]
+fn task_55_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_7 = load(&a[185]);
     let a7_8 = load(&a[186]);
     let a7_9 = load(&a[187]);
@@ -3098,8 +3826,21 @@ pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1383], n3022);
     store(&a[1384], n3038);
 }
-/// Task 56 `adot_6^10+F_5..7+…`: 32 operations (estimate).
+/// Task 56 `adot_6^10+F_5..7+…`: 32 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_56_avx2(a) };
+    }
+    task_56_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_56_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_56_body(a)
+}
+#[inline(always)]
+fn task_56_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd7 = load(&a[13]);
     let kd7 = load(&a[48]);
     let p6_10 = load(&a[108]);
@@ -3140,8 +3881,21 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[195], tau7);
     store(&a[255], adot6_10);
 }
-/// Task 57 `w_7+adot_7^7..10+…`: 51 operations (estimate).
+/// Task 57 `w_7+adot_7^7..10+…`: 51 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_57_avx2(a) };
+    }
+    task_57_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_57_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_57_body(a)
+}
+#[inline(always)]
+fn task_57_body(a: &[AtomicU64; ARENA_LEN]) {
     let p7_7 = load(&a[115]);
     let p7_8 = load(&a[116]);
     let p7_9 = load(&a[117]);
@@ -3194,8 +3948,21 @@ pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[264], adot7_9);
     store(&a[265], adot7_10);
 }
-/// Task 58 `F_4..6+….2`: 35 operations (estimate).
+/// Task 58 `F_4..6+….2`: 35 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_58_avx2(a) };
+    }
+    task_58_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_58_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_58_body(a)
+}
+#[inline(always)]
+fn task_58_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd6 = load(&a[47]);
     let a5_7 = load(&a[165]);
     let a5_9 = load(&a[167]);
@@ -3248,8 +4015,21 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1415], n3261);
     store(&a[194], tau6);
 }
-/// Task 59 `F_3..5+…`: 26 operations (estimate).
+/// Task 59 `F_3..5+…`: 26 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_59_avx2(a) };
+    }
+    task_59_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_59_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_59_body(a)
+}
+#[inline(always)]
+fn task_59_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[11]);
     let kd5 = load(&a[46]);
     let qdr5 = load(&a[720]);
@@ -3292,8 +4072,21 @@ pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1427], n3376);
     store(&a[193], tau5);
 }
-/// Task 60 `F_2..5`: 29 operations (estimate).
+/// Task 60 `F_2..5`: 29 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_60_avx2(a) };
+    }
+    task_60_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_60_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_60_body(a)
+}
+#[inline(always)]
+fn task_60_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_7 = load(&a[155]);
     let a4_8 = load(&a[156]);
     let a4_9 = load(&a[157]);
@@ -3330,8 +4123,21 @@ pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1443], n3472);
     store(&a[1444], n3483);
 }
-/// Task 61 `F_2..4+tau_4+…`: 15 operations (estimate).
+/// Task 61 `F_2..4+tau_4+…`: 15 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_61_avx2(a) };
+    }
+    task_61_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_61_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_61_body(a)
+}
+#[inline(always)]
+fn task_61_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[10]);
     let kd4 = load(&a[45]);
     let qdr4 = load(&a[480]);
@@ -3362,8 +4168,21 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1459], n3467);
     store(&a[192], tau4);
 }
-/// Task 62 `F_2..4+tau_3`: 18 operations (estimate).
+/// Task 62 `F_2..4+tau_3`: 18 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_62_avx2(a) };
+    }
+    task_62_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_62_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_62_body(a)
+}
+#[inline(always)]
+fn task_62_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd3 = load(&a[44]);
     let a3_10 = load(&a[148]);
     let s3 = load(&a[401]);
@@ -3393,8 +4212,21 @@ pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1474], F2_1);
     store(&a[191], tau3);
 }
-/// Task 63 `F_1..2+tau_1`: 9 operations (estimate).
+/// Task 63 `F_1..2+tau_1`: 9 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_63_avx2(a) };
+    }
+    task_63_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_63_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_63_body(a)
+}
+#[inline(always)]
+fn task_63_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q2 = load(&a[304]);
     let X2_00 = load(&a[305]);
     let n3452 = load(&a[596]);
@@ -3410,8 +4242,21 @@ pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     let tau1 = F1_2 - n3547;
     store(&a[189], tau1);
 }
-/// Task 64 `F_2+tau_2`: 9 operations (estimate).
+/// Task 64 `F_2+tau_2`: 9 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_64_avx2(a) };
+    }
+    task_64_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_64_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_64_body(a)
+}
+#[inline(always)]
+fn task_64_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd2 = load(&a[43]);
     let s2 = load(&a[512]);
     let X3_02 = load(&a[320]);

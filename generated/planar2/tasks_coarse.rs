@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 576;
-/// Task 0 `qdr_1+s_1+tau_1`: 5 operations (estimate).
+/// Task 0 `qdr_1+s_1+tau_1`: 5 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let qd1 = load(&a[2]);
     let q_d1 = load(&a[4]);
@@ -22,8 +35,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[82], s1);
     store(&a[83], n344);
 }
-/// Task 1 `qddr_1..2+wd_2+F_2`: 8 operations (estimate).
+/// Task 1 `qddr_1..2+wd_2+F_2`: 8 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd2 = load(&a[3]);
     let qd_d1 = load(&a[6]);
@@ -41,8 +67,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[97], wd2_2);
     store(&a[98], n243);
 }
-/// Task 2 `qdr_2+s_2+wd_2`: 5 operations (estimate).
+/// Task 2 `qdr_2+s_2+wd_2`: 5 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let qd1 = load(&a[2]);
     let qd2 = load(&a[3]);
@@ -56,8 +95,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[113], s2);
     store(&a[114], n155);
 }
-/// Task 3 `X_1`: 16 operations (estimate).
+/// Task 3 `X_1`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
     let X1_01 = sincos_q1.0;
@@ -65,8 +117,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[128], X1_01);
     store(&a[129], X1_00);
 }
-/// Task 4 `wd_1..2.1`: 2 operations (estimate).
+/// Task 4 `wd_1..2.1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let X1_01 = load(&a[128]);
     let n155 = load(&a[114]);
     let wd1_3 = 9.81 * X1_01;
@@ -74,8 +139,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[144], wd1_3);
     store(&a[145], wd2_t1);
 }
-/// Task 5 `f_1^1,6,8`: 7 operations (estimate).
+/// Task 5 `f_1^1,6,8`: 7 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd_d1 = load(&a[6]);
     let qdr1_t1 = load(&a[80]);
@@ -88,8 +166,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[160], f1_6_0);
     store(&a[161], n110);
 }
-/// Task 6 `f_1^8+F_1`: 2 operations (estimate).
+/// Task 6 `f_1^8+F_1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let a1_8 = load(&a[41]);
     let wd1_3 = load(&a[144]);
     let n110 = load(&a[161]);
@@ -98,8 +189,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[176], f1_8_t1);
     store(&a[177], n308);
 }
-/// Task 7 `adot_1^8`: 5 operations (estimate).
+/// Task 7 `adot_1^8`: 5 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let p1_8 = load(&a[21]);
     let s1 = load(&a[82]);
     let f1_6_0 = load(&a[160]);
@@ -107,8 +211,21 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     let adot1_8 = -(p1_8 * (s1 * f1_6_0 - s1 * f1_8_t1));
     store(&a[63], adot1_8);
 }
-/// Task 8 `X_2`: 16 operations (estimate).
+/// Task 8 `X_2`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
@@ -116,8 +233,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[192], X2_01);
     store(&a[193], X2_00);
 }
-/// Task 9 `wd_1..2.2`: 3 operations (estimate).
+/// Task 9 `wd_1..2.2`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = load(&a[96]);
     let X1_00 = load(&a[129]);
     let X2_00 = load(&a[193]);
@@ -126,8 +256,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[208], wd1_4);
     store(&a[209], n165);
 }
-/// Task 10 `adot_1^3,7,10`: 9 operations (estimate).
+/// Task 10 `adot_1^3,7,10`: 9 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let p1_3 = load(&a[16]);
     let p1_7 = load(&a[20]);
     let p1_10 = load(&a[23]);
@@ -143,8 +286,21 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[62], adot1_7);
     store(&a[65], adot1_10);
 }
-/// Task 11 `v_2+w_2+e_2+f_2^1,5`: 7 operations (estimate).
+/// Task 11 `v_2+w_2+e_2+f_2^1,5`: 7 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd2 = load(&a[3]);
     let qdr1 = load(&a[81]);
@@ -161,8 +317,21 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[227], e2_2);
     store(&a[228], f2_5_t1);
 }
-/// Task 12 `v_2+f_2^1,7`: 4 operations (estimate).
+/// Task 12 `v_2+f_2^1,7`: 4 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let X2_01 = load(&a[192]);
     let w2_2 = load(&a[225]);
@@ -171,16 +340,42 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[240], v2_3);
     store(&a[241], n195);
 }
-/// Task 13 `v_2`: 2 operations (estimate).
+/// Task 13 `v_2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let X2_00 = load(&a[193]);
     let n146 = load(&a[224]);
     let v2_4 = n146 + qd1 * X2_00;
     store(&a[256], v2_4);
 }
-/// Task 14 `w_2+e_2+adot_2^7`: 4 operations (estimate).
+/// Task 14 `w_2+e_2+adot_2^7`: 4 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[81]);
     let X2_01 = load(&a[192]);
     let v2_3 = load(&a[240]);
@@ -191,8 +386,21 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[272], e2_3);
     store(&a[273], n200);
 }
-/// Task 15 `w_2+e_2+adot_2^7..8`: 6 operations (estimate).
+/// Task 15 `w_2+e_2+adot_2^7..8`: 6 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[81]);
     let X2_00 = load(&a[193]);
     let v2_4 = load(&a[256]);
@@ -207,8 +415,21 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[289], n202);
     store(&a[290], n218);
 }
-/// Task 16 `wd_2.1`: 3 operations (estimate).
+/// Task 16 `wd_2.1`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let wd1_4 = load(&a[208]);
     let X2_01 = load(&a[192]);
     let X2_00 = load(&a[193]);
@@ -216,8 +437,21 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     let wd2_3 = X2_00 * wd2_t1 + wd1_4 * X2_01;
     store(&a[304], wd2_3);
 }
-/// Task 17 `wd_2+adot_2^3`: 4 operations (estimate).
+/// Task 17 `wd_2+adot_2^3`: 4 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_3 = load(&a[26]);
     let wd2_2 = load(&a[97]);
     let e2_2 = load(&a[227]);
@@ -226,16 +460,42 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[320], n161);
     store(&a[68], adot2_3);
 }
-/// Task 18 `wd_2.2`: 2 operations (estimate).
+/// Task 18 `wd_2.2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_18_avx2(a) };
+    }
+    task_18_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body(a)
+}
+#[inline(always)]
+fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let X2_01 = load(&a[192]);
     let wd2_t1 = load(&a[145]);
     let n161 = load(&a[320]);
     let n164 = n161 - X2_01 * wd2_t1;
     store(&a[336], n164);
 }
-/// Task 19 `wd_2+f_2^7`: 2 operations (estimate).
+/// Task 19 `wd_2+f_2^7`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_19_avx2(a) };
+    }
+    task_19_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body(a)
+}
+#[inline(always)]
+fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let n164 = load(&a[336]);
     let n165 = load(&a[209]);
     let n195 = load(&a[241]);
@@ -243,15 +503,41 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     let f2_7_2 = wd2_4 + n195;
     store(&a[352], f2_7_2);
 }
-/// Task 20 `f_2^1,8`: 3 operations (estimate).
+/// Task 20 `f_2^1,8`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_20_avx2(a) };
+    }
+    task_20_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_20_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body(a)
+}
+#[inline(always)]
+fn task_20_body(a: &[AtomicU64; ARENA_LEN]) {
     let v2_4 = load(&a[256]);
     let w2_2 = load(&a[225]);
     let f2_8_t1 = 2.0 * (w2_2 * 0.5 * v2_4);
     store(&a[368], f2_8_t1);
 }
-/// Task 21 `adot_2^7`: 5 operations (estimate).
+/// Task 21 `adot_2^7`: 5 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_21_avx2(a) };
+    }
+    task_21_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_21_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_21_body(a)
+}
+#[inline(always)]
+fn task_21_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_7 = load(&a[30]);
     let e2_2 = load(&a[227]);
     let f2_7_2 = load(&a[352]);
@@ -260,8 +546,21 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - n200 + n202));
     store(&a[72], adot2_7);
 }
-/// Task 22 `f_2^8+adot_2^8+F_2`: 3 operations (estimate).
+/// Task 22 `f_2^8+adot_2^8+F_2`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_22_avx2(a) };
+    }
+    task_22_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_22_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_22_body(a)
+}
+#[inline(always)]
+fn task_22_body(a: &[AtomicU64; ARENA_LEN]) {
     let a2_8 = load(&a[51]);
     let wd2_3 = load(&a[304]);
     let e2_2 = load(&a[227]);
@@ -272,8 +571,21 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[384], n212);
     store(&a[385], n258);
 }
-/// Task 23 `adot_2^8`: 5 operations (estimate).
+/// Task 23 `adot_2^8`: 5 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_23_avx2(a) };
+    }
+    task_23_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_23_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body(a)
+}
+#[inline(always)]
+fn task_23_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_8 = load(&a[31]);
     let wd2_2 = load(&a[97]);
     let e2_3 = load(&a[272]);
@@ -282,23 +594,62 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     let adot2_8 = -(p2_8 * (n212 - wd2_2 * e2_3 - n218));
     store(&a[73], adot2_8);
 }
-/// Task 24 `adot_2^10.2`: 1 operations (estimate).
+/// Task 24 `adot_2^10.2`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_24_avx2(a) };
+    }
+    task_24_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_24_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_24_body(a)
+}
+#[inline(always)]
+fn task_24_body(a: &[AtomicU64; ARENA_LEN]) {
     let e2_4 = load(&a[288]);
     let f2_7_2 = load(&a[352]);
     let n239 = e2_4 * f2_7_2;
     store(&a[400], n239);
 }
-/// Task 25 `F_2.1`: 2 operations (estimate).
+/// Task 25 `F_2.1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_25_avx2(a) };
+    }
+    task_25_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_25_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_25_body(a)
+}
+#[inline(always)]
+fn task_25_body(a: &[AtomicU64; ARENA_LEN]) {
     let a2_7 = load(&a[50]);
     let f2_7_2 = load(&a[352]);
     let n243 = load(&a[98]);
     let n257 = n243 + a2_7 * f2_7_2;
     store(&a[416], n257);
 }
-/// Task 26 `F_2.2`: 8 operations (estimate).
+/// Task 26 `F_2.2`: 8 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_26_avx2(a) };
+    }
+    task_26_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_26_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_26_body(a)
+}
+#[inline(always)]
+fn task_26_body(a: &[AtomicU64; ARENA_LEN]) {
     let a2_7 = load(&a[50]);
     let a2_8 = load(&a[51]);
     let wd2_2 = load(&a[97]);
@@ -308,8 +659,21 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[432], n265);
     store(&a[433], n268);
 }
-/// Task 27 `f_2^9+F_2+tau_2`: 4 operations (estimate).
+/// Task 27 `f_2^9+F_2+tau_2`: 4 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_27_avx2(a) };
+    }
+    task_27_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_27_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_27_body(a)
+}
+#[inline(always)]
+fn task_27_body(a: &[AtomicU64; ARENA_LEN]) {
     let a2_10 = load(&a[53]);
     let X2_01 = load(&a[192]);
     let wd2_3 = load(&a[304]);
@@ -321,8 +685,21 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[448], f2_9_1);
     store(&a[449], n291);
 }
-/// Task 28 `adot_2^10.1`: 4 operations (estimate).
+/// Task 28 `adot_2^10.1`: 4 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_28_avx2(a) };
+    }
+    task_28_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_28_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_28_body(a)
+}
+#[inline(always)]
+fn task_28_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_10 = load(&a[33]);
     let e2_3 = load(&a[272]);
     let f2_9_1 = load(&a[448]);
@@ -330,15 +707,41 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + n239));
     store(&a[75], adot2_10);
 }
-/// Task 29 `F_2.3`: 1 operations (estimate).
+/// Task 29 `F_2.3`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_29_avx2(a) };
+    }
+    task_29_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_29_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body(a)
+}
+#[inline(always)]
+fn task_29_body(a: &[AtomicU64; ARENA_LEN]) {
     let n257 = load(&a[416]);
     let n258 = load(&a[385]);
     let F2_2 = n257 + n258;
     store(&a[464], F2_2);
 }
-/// Task 30 `F_2+tau_2`: 4 operations (estimate).
+/// Task 30 `F_2+tau_2`: 4 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_30_avx2(a) };
+    }
+    task_30_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_30_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_30_body(a)
+}
+#[inline(always)]
+fn task_30_body(a: &[AtomicU64; ARENA_LEN]) {
     let a2_10 = load(&a[53]);
     let X2_00 = load(&a[193]);
     let f2_7_2 = load(&a[352]);
@@ -349,8 +752,21 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[480], n285);
     store(&a[481], n292);
 }
-/// Task 31 `F_1.1`: 4 operations (estimate).
+/// Task 31 `F_1.1`: 4 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_31_avx2(a) };
+    }
+    task_31_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_31_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body(a)
+}
+#[inline(always)]
+fn task_31_body(a: &[AtomicU64; ARENA_LEN]) {
     let a1_3 = load(&a[36]);
     let a1_7 = load(&a[40]);
     let a1_8 = load(&a[41]);
@@ -361,8 +777,21 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[496], n296);
     store(&a[497], n314);
 }
-/// Task 32 `F_1.2`: 3 operations (estimate).
+/// Task 32 `F_1.2`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_32_avx2(a) };
+    }
+    task_32_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_32_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body(a)
+}
+#[inline(always)]
+fn task_32_body(a: &[AtomicU64; ARENA_LEN]) {
     let a1_7 = load(&a[40]);
     let wd1_4 = load(&a[208]);
     let n296 = load(&a[496]);
@@ -370,8 +799,21 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     let n312 = n296 + a1_7 * wd1_4 - n308;
     store(&a[512], n312);
 }
-/// Task 33 `tau_2+F_1.1`: 2 operations (estimate).
+/// Task 33 `tau_2+F_1.1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_33_avx2(a) };
+    }
+    task_33_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_33_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body(a)
+}
+#[inline(always)]
+fn task_33_body(a: &[AtomicU64; ARENA_LEN]) {
     let F2_2 = load(&a[464]);
     let n285 = load(&a[480]);
     let n312 = load(&a[512]);
@@ -380,32 +822,84 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[528], tau2_t1);
     store(&a[529], F1_2);
 }
-/// Task 34 `tau_2`: 2 operations (estimate).
+/// Task 34 `tau_2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_34_avx2(a) };
+    }
+    task_34_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_34_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body(a)
+}
+#[inline(always)]
+fn task_34_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd2 = load(&a[13]);
     let s2 = load(&a[113]);
     let tau2_t1 = load(&a[528]);
     let tau2 = tau2_t1 - kd2 * s2;
     store(&a[55], tau2);
 }
-/// Task 35 `F_1.3`: 2 operations (estimate).
+/// Task 35 `F_1.3`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_35_avx2(a) };
+    }
+    task_35_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_35_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body(a)
+}
+#[inline(always)]
+fn task_35_body(a: &[AtomicU64; ARENA_LEN]) {
     let a1_10 = load(&a[43]);
     let wd1_4 = load(&a[208]);
     let n314 = load(&a[497]);
     let n323 = n314 + a1_10 * wd1_4;
     store(&a[544], n323);
 }
-/// Task 36 `tau_2+F_1.2`: 2 operations (estimate).
+/// Task 36 `tau_2+F_1.2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_36_avx2(a) };
+    }
+    task_36_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_36_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_36_body(a)
+}
+#[inline(always)]
+fn task_36_body(a: &[AtomicU64; ARENA_LEN]) {
     let n291 = load(&a[449]);
     let n292 = load(&a[481]);
     let n323 = load(&a[544]);
     let F1_4 = n291 + n292 + n323;
     store(&a[560], F1_4);
 }
-/// Task 37 `tau_1`: 2 operations (estimate).
+/// Task 37 `tau_1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_37_avx2(a) };
+    }
+    task_37_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_37_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_37_body(a)
+}
+#[inline(always)]
+fn task_37_body(a: &[AtomicU64; ARENA_LEN]) {
     let F1_2 = load(&a[529]);
     let F1_4 = load(&a[560]);
     let n344 = load(&a[83]);

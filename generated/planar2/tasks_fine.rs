@@ -5,16 +5,42 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 960;
-/// Task 0 `qdr_1`: 2 operations (estimate).
+/// Task 0 `qdr_1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q_d1 = load(&a[4]);
     let lambda1 = load(&a[10]);
     let qdr1_t1 = lambda1 * (q1 - q_d1);
     store(&a[80], qdr1_t1);
 }
-/// Task 1 `qdr_1+s_1+tau_1`: 3 operations (estimate).
+/// Task 1 `qdr_1+s_1+tau_1`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd_d1 = load(&a[6]);
     let kd1 = load(&a[12]);
@@ -26,8 +52,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[97], s1);
     store(&a[98], n344);
 }
-/// Task 2 `qddr_1`: 3 operations (estimate).
+/// Task 2 `qddr_1`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd_d1 = load(&a[6]);
     let qdd_d1 = load(&a[8]);
@@ -35,16 +74,42 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
     store(&a[112], qddr1);
 }
-/// Task 3 `qdr_2`: 2 operations (estimate).
+/// Task 3 `qdr_2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let q_d2 = load(&a[5]);
     let lambda2 = load(&a[11]);
     let n62 = lambda2 * (q2 - q_d2);
     store(&a[128], n62);
 }
-/// Task 4 `qdr_2+s_2+wd_2`: 3 operations (estimate).
+/// Task 4 `qdr_2+s_2+wd_2`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd2 = load(&a[3]);
     let qd_d2 = load(&a[7]);
@@ -56,8 +121,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[145], s2);
     store(&a[146], n155);
 }
-/// Task 5 `qddr_2+wd_2`: 4 operations (estimate).
+/// Task 5 `qddr_2+wd_2`: 4 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[3]);
     let qd_d2 = load(&a[7]);
     let qdd_d2 = load(&a[9]);
@@ -67,8 +145,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     let wd2_2 = qddr1 + qddr2;
     store(&a[160], wd2_2);
 }
-/// Task 6 `X_1`: 16 operations (estimate).
+/// Task 6 `X_1`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
     let X1_01 = sincos_q1.0;
@@ -76,8 +167,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[176], X1_01);
     store(&a[177], X1_00);
 }
-/// Task 7 `wd_1..2`: 2 operations (estimate).
+/// Task 7 `wd_1..2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let X1_01 = load(&a[176]);
     let n155 = load(&a[146]);
     let wd1_3 = 9.81 * X1_01;
@@ -85,15 +189,41 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[192], wd1_3);
     store(&a[193], wd2_t1);
 }
-/// Task 8 `wd_1`: 2 operations (estimate).
+/// Task 8 `wd_1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = load(&a[112]);
     let X1_00 = load(&a[177]);
     let wd1_4 = qddr1 + 9.81 * X1_00;
     store(&a[208], wd1_4);
 }
-/// Task 9 `f_1^1.1`: 2 operations (estimate).
+/// Task 9 `f_1^1.1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qdr1 = load(&a[96]);
     let f1_1_t1 = 0.5 * qd1;
@@ -101,16 +231,42 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[224], f1_1_t1);
     store(&a[225], f1_1_t2);
 }
-/// Task 10 `f_1^1.2`: 2 operations (estimate).
+/// Task 10 `f_1^1.2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd_d1 = load(&a[6]);
     let qdr1_t1 = load(&a[80]);
     let f1_1_t1 = load(&a[224]);
     let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
     store(&a[240], f1_1_t3);
 }
-/// Task 11 `adot_1^3,7`: 3 operations (estimate).
+/// Task 11 `adot_1^3,7`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = load(&a[112]);
     let s1 = load(&a[97]);
     let wd1_4 = load(&a[208]);
@@ -121,15 +277,41 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[257], adot1_7_t1);
     store(&a[258], n100);
 }
-/// Task 12 `adot_1^3`: 2 operations (estimate).
+/// Task 12 `adot_1^3`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let p1_3 = load(&a[16]);
     let adot1_3_t1 = load(&a[256]);
     let adot1_3 = -(p1_3 * adot1_3_t1);
     store(&a[58], adot1_3);
 }
-/// Task 13 `f_1^6,8+adot_1^8`: 4 operations (estimate).
+/// Task 13 `f_1^6,8+adot_1^8`: 4 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let s1 = load(&a[97]);
     let f1_1_t2 = load(&a[225]);
     let f1_1_t3 = load(&a[240]);
@@ -140,15 +322,41 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[273], n110);
     store(&a[274], n119);
 }
-/// Task 14 `adot_1^7`: 2 operations (estimate).
+/// Task 14 `adot_1^7`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let p1_7 = load(&a[20]);
     let n100 = load(&a[258]);
     let adot1_7 = -(p1_7 * n100);
     store(&a[62], adot1_7);
 }
-/// Task 15 `f_1^8+adot_1^8`: 3 operations (estimate).
+/// Task 15 `f_1^8+adot_1^8`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let s1 = load(&a[97]);
     let wd1_3 = load(&a[192]);
     let n110 = load(&a[273]);
@@ -158,22 +366,61 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[288], f1_8_t1);
     store(&a[289], n120);
 }
-/// Task 16 `adot_1^8`: 2 operations (estimate).
+/// Task 16 `adot_1^8`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let p1_8 = load(&a[21]);
     let n120 = load(&a[289]);
     let adot1_8 = -(p1_8 * n120);
     store(&a[63], adot1_8);
 }
-/// Task 17 `adot_1^10`: 2 operations (estimate).
+/// Task 17 `adot_1^10`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let p1_10 = load(&a[23]);
     let adot1_7_t1 = load(&a[257]);
     let adot1_10 = -(p1_10 * adot1_7_t1);
     store(&a[65], adot1_10);
 }
-/// Task 18 `X_2`: 16 operations (estimate).
+/// Task 18 `X_2`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_18_avx2(a) };
+    }
+    task_18_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body(a)
+}
+#[inline(always)]
+fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
@@ -181,8 +428,21 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[304], X2_01);
     store(&a[305], X2_00);
 }
-/// Task 19 `v_2.1`: 2 operations (estimate).
+/// Task 19 `v_2.1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_19_avx2(a) };
+    }
+    task_19_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body(a)
+}
+#[inline(always)]
+fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd2 = load(&a[3]);
     let v2_2 = qd1 + qd2;
@@ -190,23 +450,62 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[320], v2_2);
     store(&a[321], n146);
 }
-/// Task 20 `v_2.2`: 1 operations (estimate).
+/// Task 20 `v_2.2`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_20_avx2(a) };
+    }
+    task_20_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_20_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body(a)
+}
+#[inline(always)]
+fn task_20_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let X2_01 = load(&a[304]);
     let v2_3 = qd1 * X2_01;
     store(&a[336], v2_3);
 }
-/// Task 21 `v_2.3`: 2 operations (estimate).
+/// Task 21 `v_2.3`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_21_avx2(a) };
+    }
+    task_21_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_21_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_21_body(a)
+}
+#[inline(always)]
+fn task_21_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let X2_00 = load(&a[305]);
     let n146 = load(&a[321]);
     let v2_4 = n146 + qd1 * X2_00;
     store(&a[352], v2_4);
 }
-/// Task 22 `w_2.1`: 2 operations (estimate).
+/// Task 22 `w_2.1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_22_avx2(a) };
+    }
+    task_22_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_22_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_22_body(a)
+}
+#[inline(always)]
+fn task_22_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[96]);
     let qdr2 = load(&a[144]);
     let w2_2 = qdr1 + qdr2;
@@ -214,15 +513,41 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[368], w2_2);
     store(&a[369], n151);
 }
-/// Task 23 `w_2.2`: 1 operations (estimate).
+/// Task 23 `w_2.2`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_23_avx2(a) };
+    }
+    task_23_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_23_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body(a)
+}
+#[inline(always)]
+fn task_23_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[96]);
     let X2_00 = load(&a[305]);
     let n152 = qdr1 * X2_00;
     store(&a[384], n152);
 }
-/// Task 24 `w_2+e_2+adot_2^7`: 3 operations (estimate).
+/// Task 24 `w_2+e_2+adot_2^7`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_24_avx2(a) };
+    }
+    task_24_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_24_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_24_body(a)
+}
+#[inline(always)]
+fn task_24_body(a: &[AtomicU64; ARENA_LEN]) {
     let v2_4 = load(&a[352]);
     let n151 = load(&a[369]);
     let n152 = load(&a[384]);
@@ -233,30 +558,82 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[400], e2_4);
     store(&a[401], n202);
 }
-/// Task 25 `wd_2.1`: 1 operations (estimate).
+/// Task 25 `wd_2.1`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_25_avx2(a) };
+    }
+    task_25_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_25_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_25_body(a)
+}
+#[inline(always)]
+fn task_25_body(a: &[AtomicU64; ARENA_LEN]) {
     let X2_00 = load(&a[305]);
     let wd2_t1 = load(&a[193]);
     let n158 = X2_00 * wd2_t1;
     store(&a[416], n158);
 }
-/// Task 26 `wd_2.2`: 2 operations (estimate).
+/// Task 26 `wd_2.2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_26_avx2(a) };
+    }
+    task_26_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_26_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_26_body(a)
+}
+#[inline(always)]
+fn task_26_body(a: &[AtomicU64; ARENA_LEN]) {
     let wd1_4 = load(&a[208]);
     let X2_01 = load(&a[304]);
     let n158 = load(&a[416]);
     let wd2_3 = n158 + wd1_4 * X2_01;
     store(&a[432], wd2_3);
 }
-/// Task 27 `wd_2.4`: 1 operations (estimate).
+/// Task 27 `wd_2.4`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_27_avx2(a) };
+    }
+    task_27_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_27_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_27_body(a)
+}
+#[inline(always)]
+fn task_27_body(a: &[AtomicU64; ARENA_LEN]) {
     let wd1_4 = load(&a[208]);
     let X2_00 = load(&a[305]);
     let n165 = wd1_4 * X2_00;
     store(&a[448], n165);
 }
-/// Task 28 `e_2+f_2^1,5`: 3 operations (estimate).
+/// Task 28 `e_2+f_2^1,5`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_28_avx2(a) };
+    }
+    task_28_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_28_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_28_body(a)
+}
+#[inline(always)]
+fn task_28_body(a: &[AtomicU64; ARENA_LEN]) {
     let v2_2 = load(&a[320]);
     let w2_2 = load(&a[368]);
     let e2_2 = v2_2 - w2_2;
@@ -264,8 +641,21 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[464], e2_2);
     store(&a[465], f2_5_t1);
 }
-/// Task 29 `w_2+e_2+adot_2^7..8`: 5 operations (estimate).
+/// Task 29 `w_2+e_2+adot_2^7..8`: 5 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_29_avx2(a) };
+    }
+    task_29_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_29_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body(a)
+}
+#[inline(always)]
+fn task_29_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[96]);
     let X2_01 = load(&a[304]);
     let v2_3 = load(&a[336]);
@@ -279,8 +669,21 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[481], n200);
     store(&a[482], n213);
 }
-/// Task 30 `wd_2+adot_2^3`: 2 operations (estimate).
+/// Task 30 `wd_2+adot_2^3`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_30_avx2(a) };
+    }
+    task_30_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_30_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_30_body(a)
+}
+#[inline(always)]
+fn task_30_body(a: &[AtomicU64; ARENA_LEN]) {
     let wd2_2 = load(&a[160]);
     let e2_2 = load(&a[464]);
     let n161 = 0.8 * wd2_2;
@@ -288,23 +691,62 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[496], n161);
     store(&a[497], n187);
 }
-/// Task 31 `wd_2.3`: 2 operations (estimate).
+/// Task 31 `wd_2.3`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_31_avx2(a) };
+    }
+    task_31_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_31_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body(a)
+}
+#[inline(always)]
+fn task_31_body(a: &[AtomicU64; ARENA_LEN]) {
     let X2_01 = load(&a[304]);
     let wd2_t1 = load(&a[193]);
     let n161 = load(&a[496]);
     let n164 = n161 - X2_01 * wd2_t1;
     store(&a[512], n164);
 }
-/// Task 32 `f_2^1,7`: 3 operations (estimate).
+/// Task 32 `f_2^1,7`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_32_avx2(a) };
+    }
+    task_32_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_32_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body(a)
+}
+#[inline(always)]
+fn task_32_body(a: &[AtomicU64; ARENA_LEN]) {
     let v2_3 = load(&a[336]);
     let w2_2 = load(&a[368]);
     let n195 = 2.0 * (w2_2 * 0.5 * v2_3);
     store(&a[528], n195);
 }
-/// Task 33 `wd_2+f_2^7`: 2 operations (estimate).
+/// Task 33 `wd_2+f_2^7`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_33_avx2(a) };
+    }
+    task_33_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_33_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body(a)
+}
+#[inline(always)]
+fn task_33_body(a: &[AtomicU64; ARENA_LEN]) {
     let n164 = load(&a[512]);
     let n165 = load(&a[448]);
     let n195 = load(&a[528]);
@@ -312,22 +754,61 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     let f2_7_2 = wd2_4 + n195;
     store(&a[544], f2_7_2);
 }
-/// Task 34 `f_2^1,8`: 3 operations (estimate).
+/// Task 34 `f_2^1,8`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_34_avx2(a) };
+    }
+    task_34_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_34_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body(a)
+}
+#[inline(always)]
+fn task_34_body(a: &[AtomicU64; ARENA_LEN]) {
     let v2_4 = load(&a[352]);
     let w2_2 = load(&a[368]);
     let f2_8_t1 = 2.0 * (w2_2 * 0.5 * v2_4);
     store(&a[560], f2_8_t1);
 }
-/// Task 35 `adot_2^3`: 2 operations (estimate).
+/// Task 35 `adot_2^3`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_35_avx2(a) };
+    }
+    task_35_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_35_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body(a)
+}
+#[inline(always)]
+fn task_35_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_3 = load(&a[26]);
     let n187 = load(&a[497]);
     let adot2_3 = -(p2_3 * n187);
     store(&a[68], adot2_3);
 }
-/// Task 36 `adot_2^7.1`: 3 operations (estimate).
+/// Task 36 `adot_2^7.1`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_36_avx2(a) };
+    }
+    task_36_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_36_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_36_body(a)
+}
+#[inline(always)]
+fn task_36_body(a: &[AtomicU64; ARENA_LEN]) {
     let e2_2 = load(&a[464]);
     let f2_7_2 = load(&a[544]);
     let n200 = load(&a[481]);
@@ -335,15 +816,41 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     let n203 = e2_2 * f2_7_2 - n200 + n202;
     store(&a[576], n203);
 }
-/// Task 37 `adot_2^7.2`: 2 operations (estimate).
+/// Task 37 `adot_2^7.2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_37_avx2(a) };
+    }
+    task_37_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_37_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_37_body(a)
+}
+#[inline(always)]
+fn task_37_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_7 = load(&a[30]);
     let n203 = load(&a[576]);
     let adot2_7 = -(p2_7 * n203);
     store(&a[72], adot2_7);
 }
-/// Task 38 `f_2^8+F_2`: 2 operations (estimate).
+/// Task 38 `f_2^8+F_2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_38_avx2(a) };
+    }
+    task_38_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_38_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_38_body(a)
+}
+#[inline(always)]
+fn task_38_body(a: &[AtomicU64; ARENA_LEN]) {
     let a2_8 = load(&a[51]);
     let wd2_3 = load(&a[432]);
     let f2_8_t1 = load(&a[560]);
@@ -352,31 +859,83 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[592], f2_8_2);
     store(&a[593], n258);
 }
-/// Task 39 `adot_2^8.1`: 2 operations (estimate).
+/// Task 39 `adot_2^8.1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_39_avx2(a) };
+    }
+    task_39_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_39_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_39_body(a)
+}
+#[inline(always)]
+fn task_39_body(a: &[AtomicU64; ARENA_LEN]) {
     let e2_2 = load(&a[464]);
     let f2_8_2 = load(&a[592]);
     let n213 = load(&a[482]);
     let n215 = e2_2 * f2_8_2 - n213;
     store(&a[608], n215);
 }
-/// Task 40 `adot_2^8.2`: 2 operations (estimate).
+/// Task 40 `adot_2^8.2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_40_avx2(a) };
+    }
+    task_40_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_40_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_40_body(a)
+}
+#[inline(always)]
+fn task_40_body(a: &[AtomicU64; ARENA_LEN]) {
     let e2_4 = load(&a[400]);
     let f2_5_t1 = load(&a[465]);
     let n218 = 2.0 * (e2_4 * f2_5_t1);
     store(&a[624], n218);
 }
-/// Task 41 `adot_2^8.3`: 3 operations (estimate).
+/// Task 41 `adot_2^8.3`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_41_avx2(a) };
+    }
+    task_41_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_41_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_41_body(a)
+}
+#[inline(always)]
+fn task_41_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_8 = load(&a[31]);
     let n215 = load(&a[608]);
     let n218 = load(&a[624]);
     let adot2_8 = -(p2_8 * (n215 - n218));
     store(&a[73], adot2_8);
 }
-/// Task 42 `f_2^9+F_2`: 2 operations (estimate).
+/// Task 42 `f_2^9+F_2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_42_avx2(a) };
+    }
+    task_42_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_42_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_42_body(a)
+}
+#[inline(always)]
+fn task_42_body(a: &[AtomicU64; ARENA_LEN]) {
     let a2_10 = load(&a[53]);
     let wd2_3 = load(&a[432]);
     let f2_8_t1 = load(&a[560]);
@@ -385,30 +944,82 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[640], f2_9_1);
     store(&a[641], n274);
 }
-/// Task 43 `adot_2^10.2`: 1 operations (estimate).
+/// Task 43 `adot_2^10.2`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_43_avx2(a) };
+    }
+    task_43_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_43_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_43_body(a)
+}
+#[inline(always)]
+fn task_43_body(a: &[AtomicU64; ARENA_LEN]) {
     let e2_4 = load(&a[400]);
     let f2_7_2 = load(&a[544]);
     let n239 = e2_4 * f2_7_2;
     store(&a[656], n239);
 }
-/// Task 44 `adot_2^10.1`: 2 operations (estimate).
+/// Task 44 `adot_2^10.1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_44_avx2(a) };
+    }
+    task_44_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_44_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_44_body(a)
+}
+#[inline(always)]
+fn task_44_body(a: &[AtomicU64; ARENA_LEN]) {
     let e2_3 = load(&a[480]);
     let f2_9_1 = load(&a[640]);
     let n239 = load(&a[656]);
     let n240 = e2_3 * f2_9_1 + n239;
     store(&a[672], n240);
 }
-/// Task 45 `adot_2^10.3`: 2 operations (estimate).
+/// Task 45 `adot_2^10.3`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_45_avx2(a) };
+    }
+    task_45_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_45_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_45_body(a)
+}
+#[inline(always)]
+fn task_45_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_10 = load(&a[33]);
     let n240 = load(&a[672]);
     let adot2_10 = -(p2_10 * n240);
     store(&a[75], adot2_10);
 }
-/// Task 46 `F_2.1`: 2 operations (estimate).
+/// Task 46 `F_2.1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_46_avx2(a) };
+    }
+    task_46_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_46_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_46_body(a)
+}
+#[inline(always)]
+fn task_46_body(a: &[AtomicU64; ARENA_LEN]) {
     let a2_3 = load(&a[46]);
     let a2_7 = load(&a[50]);
     let wd2_2 = load(&a[160]);
@@ -417,16 +1028,42 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[688], n243);
     store(&a[689], n256);
 }
-/// Task 47 `F_2.2`: 2 operations (estimate).
+/// Task 47 `F_2.2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_47_avx2(a) };
+    }
+    task_47_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_47_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_47_body(a)
+}
+#[inline(always)]
+fn task_47_body(a: &[AtomicU64; ARENA_LEN]) {
     let a2_7 = load(&a[50]);
     let f2_7_2 = load(&a[544]);
     let n243 = load(&a[688]);
     let n257 = n243 + a2_7 * f2_7_2;
     store(&a[704], n257);
 }
-/// Task 48 `F_2.3`: 3 operations (estimate).
+/// Task 48 `F_2.3`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_48_avx2(a) };
+    }
+    task_48_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_48_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_48_body(a)
+}
+#[inline(always)]
+fn task_48_body(a: &[AtomicU64; ARENA_LEN]) {
     let a2_7 = load(&a[50]);
     let a2_8 = load(&a[51]);
     let f2_5_t1 = load(&a[465]);
@@ -435,38 +1072,103 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[720], n261);
     store(&a[721], n264);
 }
-/// Task 49 `F_2.4`: 2 operations (estimate).
+/// Task 49 `F_2.4`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_49_avx2(a) };
+    }
+    task_49_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_49_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_49_body(a)
+}
+#[inline(always)]
+fn task_49_body(a: &[AtomicU64; ARENA_LEN]) {
     let a2_8 = load(&a[51]);
     let wd2_2 = load(&a[160]);
     let n264 = load(&a[721]);
     let n265 = a2_8 * wd2_2 + n264;
     store(&a[736], n265);
 }
-/// Task 50 `F_2.5`: 1 operations (estimate).
+/// Task 50 `F_2.5`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_50_avx2(a) };
+    }
+    task_50_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_50_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_50_body(a)
+}
+#[inline(always)]
+fn task_50_body(a: &[AtomicU64; ARENA_LEN]) {
     let n257 = load(&a[704]);
     let n258 = load(&a[593]);
     let F2_2 = n257 + n258;
     store(&a[752], F2_2);
 }
-/// Task 51 `F_2.6`: 2 operations (estimate).
+/// Task 51 `F_2.6`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_51_avx2(a) };
+    }
+    task_51_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_51_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_51_body(a)
+}
+#[inline(always)]
+fn task_51_body(a: &[AtomicU64; ARENA_LEN]) {
     let n256 = load(&a[689]);
     let n261 = load(&a[720]);
     let n268 = n256 - 2.0 * n261;
     store(&a[768], n268);
 }
-/// Task 52 `F_2.7`: 2 operations (estimate).
+/// Task 52 `F_2.7`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_52_avx2(a) };
+    }
+    task_52_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_52_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_52_body(a)
+}
+#[inline(always)]
+fn task_52_body(a: &[AtomicU64; ARENA_LEN]) {
     let a2_10 = load(&a[53]);
     let f2_7_2 = load(&a[544]);
     let n268 = load(&a[768]);
     let F2_4 = n268 + a2_10 * f2_7_2;
     store(&a[784], F2_4);
 }
-/// Task 53 `F_2+tau_2`: 2 operations (estimate).
+/// Task 53 `F_2+tau_2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_53_avx2(a) };
+    }
+    task_53_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_53_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_53_body(a)
+}
+#[inline(always)]
+fn task_53_body(a: &[AtomicU64; ARENA_LEN]) {
     let X2_01 = load(&a[304]);
     let n265 = load(&a[736]);
     let n274 = load(&a[641]);
@@ -474,21 +1176,60 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     let n291 = X2_01 * F2_3;
     store(&a[800], n291);
 }
-/// Task 54 `tau_2.1`: 1 operations (estimate).
+/// Task 54 `tau_2.1`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_54_avx2(a) };
+    }
+    task_54_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_54_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_54_body(a)
+}
+#[inline(always)]
+fn task_54_body(a: &[AtomicU64; ARENA_LEN]) {
     let F2_4 = load(&a[784]);
     let n285 = 0.8 * F2_4;
     store(&a[816], n285);
 }
-/// Task 55 `tau_2.2`: 1 operations (estimate).
+/// Task 55 `tau_2.2`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_55_avx2(a) };
+    }
+    task_55_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_55_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_55_body(a)
+}
+#[inline(always)]
+fn task_55_body(a: &[AtomicU64; ARENA_LEN]) {
     let X2_00 = load(&a[305]);
     let F2_4 = load(&a[784]);
     let n292 = X2_00 * F2_4;
     store(&a[832], n292);
 }
-/// Task 56 `F_1.1`: 2 operations (estimate).
+/// Task 56 `F_1.1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_56_avx2(a) };
+    }
+    task_56_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_56_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_56_body(a)
+}
+#[inline(always)]
+fn task_56_body(a: &[AtomicU64; ARENA_LEN]) {
     let a1_3 = load(&a[36]);
     let a1_7 = load(&a[40]);
     let qddr1 = load(&a[112]);
@@ -497,24 +1238,63 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[848], n296);
     store(&a[849], n306);
 }
-/// Task 57 `F_1.2`: 2 operations (estimate).
+/// Task 57 `F_1.2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_57_avx2(a) };
+    }
+    task_57_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_57_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_57_body(a)
+}
+#[inline(always)]
+fn task_57_body(a: &[AtomicU64; ARENA_LEN]) {
     let a1_7 = load(&a[40]);
     let wd1_4 = load(&a[208]);
     let n296 = load(&a[848]);
     let n307 = n296 + a1_7 * wd1_4;
     store(&a[864], n307);
 }
-/// Task 58 `F_1.3`: 2 operations (estimate).
+/// Task 58 `F_1.3`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_58_avx2(a) };
+    }
+    task_58_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_58_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_58_body(a)
+}
+#[inline(always)]
+fn task_58_body(a: &[AtomicU64; ARENA_LEN]) {
     let a1_8 = load(&a[41]);
     let f1_8_t1 = load(&a[288]);
     let n307 = load(&a[864]);
     let n312 = n307 - a1_8 * f1_8_t1;
     store(&a[880], n312);
 }
-/// Task 59 `tau_2+F_1.1`: 2 operations (estimate).
+/// Task 59 `tau_2+F_1.1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_59_avx2(a) };
+    }
+    task_59_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_59_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_59_body(a)
+}
+#[inline(always)]
+fn task_59_body(a: &[AtomicU64; ARENA_LEN]) {
     let F2_2 = load(&a[752]);
     let n285 = load(&a[816]);
     let n312 = load(&a[880]);
@@ -523,40 +1303,105 @@ pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[896], tau2_t1);
     store(&a[897], F1_2);
 }
-/// Task 60 `tau_2.3`: 2 operations (estimate).
+/// Task 60 `tau_2.3`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_60_avx2(a) };
+    }
+    task_60_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_60_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_60_body(a)
+}
+#[inline(always)]
+fn task_60_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd2 = load(&a[13]);
     let s2 = load(&a[145]);
     let tau2_t1 = load(&a[896]);
     let tau2 = tau2_t1 - kd2 * s2;
     store(&a[55], tau2);
 }
-/// Task 61 `F_1.4`: 2 operations (estimate).
+/// Task 61 `F_1.4`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_61_avx2(a) };
+    }
+    task_61_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_61_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_61_body(a)
+}
+#[inline(always)]
+fn task_61_body(a: &[AtomicU64; ARENA_LEN]) {
     let a1_8 = load(&a[41]);
     let f1_6_0 = load(&a[272]);
     let n306 = load(&a[849]);
     let n314 = n306 + a1_8 * f1_6_0;
     store(&a[912], n314);
 }
-/// Task 62 `F_1.5`: 2 operations (estimate).
+/// Task 62 `F_1.5`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_62_avx2(a) };
+    }
+    task_62_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_62_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_62_body(a)
+}
+#[inline(always)]
+fn task_62_body(a: &[AtomicU64; ARENA_LEN]) {
     let a1_10 = load(&a[43]);
     let wd1_4 = load(&a[208]);
     let n314 = load(&a[912]);
     let n323 = n314 + a1_10 * wd1_4;
     store(&a[928], n323);
 }
-/// Task 63 `tau_2+F_1.2`: 2 operations (estimate).
+/// Task 63 `tau_2+F_1.2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_63_avx2(a) };
+    }
+    task_63_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_63_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_63_body(a)
+}
+#[inline(always)]
+fn task_63_body(a: &[AtomicU64; ARENA_LEN]) {
     let n291 = load(&a[800]);
     let n292 = load(&a[832]);
     let n323 = load(&a[928]);
     let F1_4 = n291 + n292 + n323;
     store(&a[944], F1_4);
 }
-/// Task 64 `tau_1`: 2 operations (estimate).
+/// Task 64 `tau_1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_64_avx2(a) };
+    }
+    task_64_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_64_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_64_body(a)
+}
+#[inline(always)]
+fn task_64_body(a: &[AtomicU64; ARENA_LEN]) {
     let F1_2 = load(&a[897]);
     let F1_4 = load(&a[944]);
     let n344 = load(&a[98]);

@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 176;
-/// Task 0 `up_1`: 87 operations (estimate).
+/// Task 0 `up_1`: 87 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
     let qd1 = load(&a[2]);
@@ -72,8 +85,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[99], F2_3);
     store(&a[100], F2_4);
 }
-/// Task 1 `up_2`: 8 operations (estimate).
+/// Task 1 `up_2`: 8 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[3]);
     let qdr1 = load(&a[81]);
     let qdr2 = load(&a[84]);
@@ -94,8 +120,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[114], e2_3);
     store(&a[115], e2_4);
 }
-/// Task 2 `cols_1`: 33 operations (estimate).
+/// Task 2 `cols_1`: 33 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd_d1 = load(&a[6]);
     let kd1 = load(&a[12]);
@@ -135,8 +174,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[63], adot1_8);
     store(&a[65], adot1_10);
 }
-/// Task 3 `cols_2`: 31 operations (estimate).
+/// Task 3 `cols_2`: 31 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd2 = load(&a[13]);
     let p2_3 = load(&a[26]);
     let p2_7 = load(&a[30]);
@@ -169,8 +221,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[73], adot2_8);
     store(&a[75], adot2_10);
 }
-/// Task 4 `down_2`: 3 operations (estimate).
+/// Task 4 `down_2`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let F2_2 = load(&a[144]);
     let F2_4 = load(&a[100]);
     let n294 = load(&a[145]);
@@ -179,8 +244,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[160], tau2_t1);
     store(&a[55], tau2);
 }
-/// Task 5 `down_1`: 7 operations (estimate).
+/// Task 5 `down_1`: 7 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let X2_01 = load(&a[87]);
     let X2_00 = load(&a[88]);
     let F2_3 = load(&a[99]);

@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 1088;
-/// Task 0 `X_2+…`: 34 operations (estimate).
+/// Task 0 `X_2+…`: 34 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
     let qd1 = load(&a[6]);
@@ -45,8 +58,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[252], f2_1_t2);
     store(&a[169], adot1_2);
 }
-/// Task 1 `qdr_2..3+v_2..4+X_4+…`: 34 operations (estimate).
+/// Task 1 `qdr_2..3+v_2..4+X_4+…`: 34 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
     let q4 = load(&a[3]);
@@ -93,8 +119,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[269], n1065);
     store(&a[270], n2832);
 }
-/// Task 2 `X_3+v_3`: 20 operations (estimate).
+/// Task 2 `X_3+v_3`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd2 = load(&a[7]);
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
@@ -107,8 +146,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[274], n596);
     store(&a[275], n610);
 }
-/// Task 3 `qddr_2..4+wd_2..4+…`: 57 operations (estimate).
+/// Task 3 `qddr_2..4+wd_2..4+…`: 57 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[6]);
     let qd2 = load(&a[7]);
     let qd3 = load(&a[8]);
@@ -180,8 +232,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[305], wd3_5);
     store(&a[306], wd4_1);
 }
-/// Task 4 `X_5`: 16 operations (estimate).
+/// Task 4 `X_5`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
     let X5_01 = sincos_q5.0;
@@ -189,8 +254,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[320], X5_01);
     store(&a[321], X5_00);
 }
-/// Task 5 `qdr_4,6+w_2..6+…`: 54 operations (estimate).
+/// Task 5 `qdr_4,6+w_2..6+…`: 54 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let q6 = load(&a[5]);
     let qd4 = load(&a[9]);
@@ -274,8 +352,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[358], w6_2);
     store(&a[359], n2508);
 }
-/// Task 6 `f_2^1..4,6..9+…`: 38 operations (estimate).
+/// Task 6 `f_2^1..4,6..9+…`: 38 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let a2_2 = load(&a[113]);
     let qdr2 = load(&a[256]);
@@ -340,8 +431,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[388], f2_9_1);
     store(&a[389], n2838);
 }
-/// Task 7 `f_2^1..9+adot_2^1..5,8,10+F_2+…`: 74 operations (estimate).
+/// Task 7 `f_2^1..9+adot_2^1..5,8,10+F_2+…`: 74 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let kd2 = load(&a[37]);
     let p2_4 = load(&a[55]);
@@ -444,8 +548,21 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[181], adot2_4);
     store(&a[187], adot2_10);
 }
-/// Task 8 `f_2^5..8+adot_2^5..9+F_2`: 77 operations (estimate).
+/// Task 8 `f_2^5..8+adot_2^5..9+F_2`: 77 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_5 = load(&a[56]);
     let p2_7 = load(&a[58]);
     let p2_8 = load(&a[59]);
@@ -515,8 +632,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[185], adot2_8);
     store(&a[186], adot2_9);
 }
-/// Task 9 `adot_2^1..3,6+F_2+…`: 36 operations (estimate).
+/// Task 9 `adot_2^1..3,6+F_2+…`: 36 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[52]);
     let p2_2 = load(&a[53]);
     let p2_3 = load(&a[54]);
@@ -559,8 +689,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[180], adot2_3);
     store(&a[183], adot2_6);
 }
-/// Task 10 `v_3..6+X_6+…`: 54 operations (estimate).
+/// Task 10 `v_3..6+X_6+…`: 54 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let qd4 = load(&a[9]);
     let qd5 = load(&a[10]);
@@ -631,8 +774,21 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[485], n1962);
     store(&a[486], n1967);
 }
-/// Task 11 `qdr_5+v_4..6+w_5..6+…`: 20 operations (estimate).
+/// Task 11 `qdr_5+v_4..6+w_5..6+…`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let qd5 = load(&a[10]);
     let q_d5 = load(&a[16]);
@@ -681,8 +837,21 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[508], n1983);
     store(&a[509], n1985);
 }
-/// Task 12 `wd_4..6+…`: 47 operations (estimate).
+/// Task 12 `wd_4..6+…`: 47 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[11]);
     let qd_d6 = load(&a[23]);
     let qdd_d6 = load(&a[29]);
@@ -762,8 +931,21 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[531], f5_7_t5);
     store(&a[532], wd6_2);
 }
-/// Task 13 `w_3..4+v_4..6+f_4^1`: 20 operations (estimate).
+/// Task 13 `w_3..4+v_4..6+f_4^1`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[11]);
     let qdr2 = load(&a[256]);
     let X3_01 = load(&a[272]);
@@ -804,8 +986,21 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[552], v5_2);
     store(&a[553], v6_2);
 }
-/// Task 14 `f_3^1,4^1,6,5^1,6^1,5,8+v_4..6+w_5..6+…`: 42 operations (estimate).
+/// Task 14 `f_3^1,4^1,6,5^1,6^1,5,8+v_4..6+w_5..6+…`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr6 = load(&a[338]);
     let v3_5 = load(&a[468]);
     let w3_5 = load(&a[545]);
@@ -904,8 +1099,21 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[591], f6_5_t2);
     store(&a[592], f6_8_t3);
 }
-/// Task 15 `wd_4..6+f_4^3,5,7..8,6^9+F_4+…`: 36 operations (estimate).
+/// Task 15 `wd_4..6+f_4^3,5,7..8,6^9+F_4+…`: 36 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let qd_d5 = load(&a[22]);
     let qdd_d5 = load(&a[28]);
@@ -973,8 +1181,21 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[620], n2627);
     store(&a[621], n2634);
 }
-/// Task 16 `f_3^1..10+adot_3^2..3,6..7,9+F_3+…`: 80 operations (estimate).
+/// Task 16 `f_3^1..10+adot_3^2..3,6..7,9+F_3+…`: 80 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let a3_1 = load(&a[122]);
     let a3_2 = load(&a[123]);
     let a3_3 = load(&a[124]);
@@ -1068,8 +1289,21 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[646], n2747);
     store(&a[647], n2775);
 }
-/// Task 17 `v_5..6+w_5..6+f_5^1,4..7,6^1+…`: 42 operations (estimate).
+/// Task 17 `v_5..6+w_5..6+f_5^1,4..7,6^1+…`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_6 = load(&a[147]);
     let qdr6 = load(&a[338]);
     let w3_5 = load(&a[545]);
@@ -1162,8 +1396,21 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[686], f6_1_t13);
     store(&a[687], n2538);
 }
-/// Task 18 `f_4^1,6..7,9,5^1,3..5,7..10+…`: 41 operations (estimate).
+/// Task 18 `f_4^1,6..7,9,5^1,3..5,7..10+…`: 41 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_18_avx2(a) };
+    }
+    task_18_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body(a)
+}
+#[inline(always)]
+fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_7 = load(&a[138]);
     let w4_2 = load(&a[348]);
     let w4_5 = load(&a[548]);
@@ -1231,8 +1478,21 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[705], f5_10_2);
     store(&a[706], n2650);
 }
-/// Task 19 `f_3^1..9,4^1..2,4..5,9+adot_3^1..2,4,7..8,4^1..2,9+F_3..4+…`: 83 operations (estimate).
+/// Task 19 `f_3^1..9,4^1..2,4..5,9+adot_3^1..2,4,7..8,4^1..2,9+F_3..4+…`: 83 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_19_avx2(a) };
+    }
+    task_19_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body(a)
+}
+#[inline(always)]
+fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let a3_1 = load(&a[122]);
     let a3_2 = load(&a[123]);
     let a3_3 = load(&a[124]);
@@ -1337,8 +1597,21 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[742], n2738);
     store(&a[743], n2773);
 }
-/// Task 20 `adot_3^7..8+F_3+…`: 51 operations (estimate).
+/// Task 20 `adot_3^7..8+F_3+…`: 51 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_20_avx2(a) };
+    }
+    task_20_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_20_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body(a)
+}
+#[inline(always)]
+fn task_20_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_7 = load(&a[68]);
     let a3_5 = load(&a[126]);
     let a3_6 = load(&a[127]);
@@ -1395,8 +1668,21 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[759], n2789);
     store(&a[194], adot3_7);
 }
-/// Task 21 `adot_3^1..6+F_3`: 37 operations (estimate).
+/// Task 21 `adot_3^1..6+F_3`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_21_avx2(a) };
+    }
+    task_21_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_21_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_21_body(a)
+}
+#[inline(always)]
+fn task_21_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[62]);
     let p3_2 = load(&a[63]);
     let p3_3 = load(&a[64]);
@@ -1444,8 +1730,21 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[192], adot3_5);
     store(&a[193], adot3_6);
 }
-/// Task 22 `f_4^1,4..10,5^7,9..10+adot_4^5..10+F_4+…`: 99 operations (estimate).
+/// Task 22 `f_4^1,4..10,5^7,9..10+adot_4^5..10+F_4+…`: 99 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_22_avx2(a) };
+    }
+    task_22_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_22_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_22_body(a)
+}
+#[inline(always)]
+fn task_22_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_4 = load(&a[135]);
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
@@ -1579,8 +1878,21 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[820], n2679);
     store(&a[821], n2682);
 }
-/// Task 23 `f_4^1..4,9..10+adot_4^1..5,9+F_4`: 49 operations (estimate).
+/// Task 23 `f_4^1..4,9..10+adot_4^1..5,9+F_4`: 49 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_23_avx2(a) };
+    }
+    task_23_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_23_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body(a)
+}
+#[inline(always)]
+fn task_23_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[72]);
     let p4_2 = load(&a[73]);
     let p4_3 = load(&a[74]);
@@ -1644,8 +1956,21 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[201], adot4_4);
     store(&a[202], adot4_5);
 }
-/// Task 24 `adot_3^8..10,4^6..10+…`: 62 operations (estimate).
+/// Task 24 `adot_3^8..10,4^6..10+…`: 62 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_24_avx2(a) };
+    }
+    task_24_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_24_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_24_body(a)
+}
+#[inline(always)]
+fn task_24_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_8 = load(&a[69]);
     let p3_9 = load(&a[70]);
     let p3_10 = load(&a[71]);
@@ -1717,8 +2042,21 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[206], adot4_9);
     store(&a[207], adot4_10);
 }
-/// Task 25 `f_5^1..9+adot_5^2,4,7..8+F_5+…`: 100 operations (estimate).
+/// Task 25 `f_5^1..9+adot_5^2,4,7..8+F_5+…`: 100 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_25_avx2(a) };
+    }
+    task_25_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_25_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_25_body(a)
+}
+#[inline(always)]
+fn task_25_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_2 = load(&a[83]);
     let p5_4 = load(&a[85]);
     let a5_1 = load(&a[142]);
@@ -1823,8 +2161,21 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[209], adot5_2);
     store(&a[211], adot5_4);
 }
-/// Task 26 `f_5^1,7..10+F_5+…`: 34 operations (estimate).
+/// Task 26 `f_5^1,7..10+F_5+…`: 34 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_26_avx2(a) };
+    }
+    task_26_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_26_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_26_body(a)
+}
+#[inline(always)]
+fn task_26_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_7 = load(&a[148]);
     let a5_8 = load(&a[149]);
     let a5_9 = load(&a[150]);
@@ -1873,8 +2224,21 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[888], n2567);
     store(&a[889], n2578);
 }
-/// Task 27 `f_6^1,4..8,10+F_6`: 37 operations (estimate).
+/// Task 27 `f_6^1,4..8,10+F_6`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_27_avx2(a) };
+    }
+    task_27_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_27_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_27_body(a)
+}
+#[inline(always)]
+fn task_27_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_4 = load(&a[155]);
     let a6_6 = load(&a[157]);
     let a6_7 = load(&a[158]);
@@ -1944,8 +2308,21 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[918], n2474);
     store(&a[919], n2484);
 }
-/// Task 28 `f_5^10,6^1..3,5..10+F_5..6+…`: 67 operations (estimate).
+/// Task 28 `f_5^10,6^1..3,5..10+F_5..6+…`: 67 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_28_avx2(a) };
+    }
+    task_28_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_28_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_28_body(a)
+}
+#[inline(always)]
+fn task_28_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_10 = load(&a[151]);
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
@@ -2037,8 +2414,21 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[951], n2488);
     store(&a[952], n2576);
 }
-/// Task 29 `wd_6+f_6^1..7,9+F_6`: 63 operations (estimate).
+/// Task 29 `wd_6+f_6^1..7,9+F_6`: 63 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_29_avx2(a) };
+    }
+    task_29_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_29_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body(a)
+}
+#[inline(always)]
+fn task_29_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
     let a6_3 = load(&a[154]);
@@ -2121,8 +2511,21 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[980], n2476);
     store(&a[981], n2483);
 }
-/// Task 30 `f_5^7..8,6^7..10+F_5..6+…`: 37 operations (estimate).
+/// Task 30 `f_5^7..8,6^7..10+F_5..6+…`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_30_avx2(a) };
+    }
+    task_30_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_30_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_30_body(a)
+}
+#[inline(always)]
+fn task_30_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_7 = load(&a[148]);
     let a6_7 = load(&a[158]);
     let a6_8 = load(&a[159]);
@@ -2200,8 +2603,21 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1009], n2502);
     store(&a[1010], n2546);
 }
-/// Task 31 `adot_5^1,3,5..7,9..10`: 61 operations (estimate).
+/// Task 31 `adot_5^1,3,5..7,9..10`: 61 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_31_avx2(a) };
+    }
+    task_31_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_31_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body(a)
+}
+#[inline(always)]
+fn task_31_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[82]);
     let p5_3 = load(&a[84]);
     let p5_5 = load(&a[86]);
@@ -2263,8 +2679,21 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[216], adot5_9);
     store(&a[217], adot5_10);
 }
-/// Task 32 `adot_5^8+tau_4..6+F_4..5`: 48 operations (estimate).
+/// Task 32 `adot_5^8+tau_4..6+F_4..5`: 48 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_32_avx2(a) };
+    }
+    task_32_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_32_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body(a)
+}
+#[inline(always)]
+fn task_32_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd5 = load(&a[40]);
     let p5_8 = load(&a[89]);
     let a4_5 = load(&a[136]);
@@ -2331,8 +2760,21 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[166], tau5);
     store(&a[215], adot5_8);
 }
-/// Task 33 `adot_6^1..10+…`: 95 operations (estimate).
+/// Task 33 `adot_6^1..10+…`: 95 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_33_avx2(a) };
+    }
+    task_33_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_33_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body(a)
+}
+#[inline(always)]
+fn task_33_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
     let p6_3 = load(&a[94]);
@@ -2424,8 +2866,21 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[226], adot6_9);
     store(&a[227], adot6_10);
 }
-/// Task 34 `F_4..6+tau_4..6`: 48 operations (estimate).
+/// Task 34 `F_4..6+tau_4..6`: 48 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_34_avx2(a) };
+    }
+    task_34_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_34_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body(a)
+}
+#[inline(always)]
+fn task_34_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
     let a4_9 = load(&a[140]);
@@ -2493,8 +2948,21 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1047], n2708);
     store(&a[167], tau6);
 }
-/// Task 35 `tau_3..5+F_3..4`: 34 operations (estimate).
+/// Task 35 `tau_3..5+F_3..4`: 34 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_35_avx2(a) };
+    }
+    task_35_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_35_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body(a)
+}
+#[inline(always)]
+fn task_35_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd4 = load(&a[39]);
     let a3_5 = load(&a[126]);
     let a3_6 = load(&a[127]);
@@ -2542,8 +3010,21 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1057], n2813);
     store(&a[165], tau4);
 }
-/// Task 36 `F_2..4+tau_2..4`: 43 operations (estimate).
+/// Task 36 `F_2..4+tau_2..4`: 43 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_36_avx2(a) };
+    }
+    task_36_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_36_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_36_body(a)
+}
+#[inline(always)]
+fn task_36_body(a: &[AtomicU64; ARENA_LEN]) {
     let X2_00 = load(&a[244]);
     let X3_01 = load(&a[272]);
     let X3_00 = load(&a[273]);
@@ -2609,8 +3090,21 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[163], tau2);
     store(&a[164], tau3);
 }
-/// Task 37 `tau_1..3+F_1..2`: 18 operations (estimate).
+/// Task 37 `tau_1..3+F_1..2`: 18 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_37_avx2(a) };
+    }
+    task_37_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_37_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_37_body(a)
+}
+#[inline(always)]
+fn task_37_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[36]);
     let a1_2 = load(&a[103]);
     let qddr1 = load(&a[241]);

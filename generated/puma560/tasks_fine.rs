@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 1296;
-/// Task 0 `qdr_1+qddr_1+adot_1^2+…`: 12 operations (estimate).
+/// Task 0 `qdr_1+qddr_1+adot_1^2+…`: 12 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let qd1 = load(&a[6]);
     let q_d1 = load(&a[12]);
@@ -28,8 +41,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[243], n2987);
     store(&a[169], adot1_2);
 }
-/// Task 1 `qdr_2..4+s_2..4+w_2..3+wd_2,4+…`: 20 operations (estimate).
+/// Task 1 `qdr_2..4+s_2..4+w_2..3+wd_2,4+…`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
     let q4 = load(&a[3]);
@@ -77,8 +103,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[268], n1103);
     store(&a[269], n2716);
 }
-/// Task 2 `X_2+v_2+…`: 20 operations (estimate).
+/// Task 2 `X_2+v_2+…`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let qd1 = load(&a[6]);
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
@@ -95,8 +134,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[276], wd2_3);
     store(&a[277], e2_t2);
 }
-/// Task 3 `X_3+v_3`: 20 operations (estimate).
+/// Task 3 `X_3+v_3`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd2 = load(&a[7]);
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
@@ -109,8 +161,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[290], n596);
     store(&a[291], n610);
 }
-/// Task 4 `qddr_2+wd_2..3`: 28 operations (estimate).
+/// Task 4 `qddr_2+wd_2..3`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qd_d2 = load(&a[19]);
     let qdd_d2 = load(&a[25]);
@@ -160,8 +225,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[318], n682);
     store(&a[319], n685);
 }
-/// Task 5 `f_2^1,3+v_3+w_3`: 8 operations (estimate).
+/// Task 5 `f_2^1,3+v_3+w_3`: 8 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr2 = load(&a[257]);
     let v2_1 = load(&a[275]);
     let X3_01 = load(&a[288]);
@@ -183,8 +261,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[326], n605);
     store(&a[327], n625);
 }
-/// Task 6 `X_4`: 16 operations (estimate).
+/// Task 6 `X_4`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
     let X4_01 = sincos_q4.0;
@@ -192,8 +283,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[336], X4_01);
     store(&a[337], X4_00);
 }
-/// Task 7 `w_2..4+e_2`: 8 operations (estimate).
+/// Task 7 `w_2..4+e_2`: 8 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[240]);
     let X2_01 = load(&a[272]);
     let X2_00 = load(&a[273]);
@@ -218,8 +322,21 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[358], w3_t4);
     store(&a[359], w4_t1);
 }
-/// Task 8 `f_2^1,3..6,8..9+F_2+…`: 58 operations (estimate).
+/// Task 8 `f_2^1,3..6,8..9+F_2+…`: 58 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qd_d2 = load(&a[19]);
     let a2_1 = load(&a[112]);
@@ -305,8 +422,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[394], n2850);
     store(&a[395], n2853);
 }
-/// Task 9 `v_3..4+w_4+…`: 20 operations (estimate).
+/// Task 9 `v_3..4+w_4+…`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[9]);
     let v2_0 = load(&a[274]);
     let e2_t2 = load(&a[277]);
@@ -354,8 +484,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[413], w4_0);
     store(&a[414], e4_0);
 }
-/// Task 10 `wd_3..4+…`: 42 operations (estimate).
+/// Task 10 `wd_3..4+…`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[8]);
     let qd_d3 = load(&a[20]);
     let qdd_d3 = load(&a[26]);
@@ -411,8 +554,21 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[426], wd4_t10);
     store(&a[427], wd5_4);
 }
-/// Task 11 `X_5`: 16 operations (estimate).
+/// Task 11 `X_5`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
     let X5_01 = sincos_q5.0;
@@ -420,8 +576,21 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[432], X5_01);
     store(&a[433], X5_00);
 }
-/// Task 12 `w_3..5+f_3^1+…`: 20 operations (estimate).
+/// Task 12 `w_3..5+f_3^1+…`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr2 = load(&a[257]);
     let qdr4 = load(&a[261]);
     let w2_1 = load(&a[353]);
@@ -461,8 +630,21 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[458], n1538);
     store(&a[459], w5_t5);
 }
-/// Task 13 `w_3..4+f_3^1,4^1+…`: 23 operations (estimate).
+/// Task 13 `w_3..4+f_3^1,4^1+…`: 23 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let w2_1 = load(&a[353]);
     let e2_t2 = load(&a[277]);
     let v3_0 = load(&a[401]);
@@ -496,8 +678,21 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[471], w4_5);
     store(&a[472], w5_4);
 }
-/// Task 14 `f_2^1,6..9+adot_2^6..10+…`: 29 operations (estimate).
+/// Task 14 `f_2^1,6..9+adot_2^6..10+…`: 29 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let a2_10 = load(&a[121]);
     let qdr2 = load(&a[257]);
     let w2_0 = load(&a[352]);
@@ -548,8 +743,21 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[492], n555);
     store(&a[493], n2903);
 }
-/// Task 15 `f_2^1..4,7..8+adot_2^3,7..9+F_2`: 26 operations (estimate).
+/// Task 15 `f_2^1..4,7..8+adot_2^3,7..9+F_2`: 26 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_3 = load(&a[54]);
     let a2_7 = load(&a[118]);
     let a2_8 = load(&a[119]);
@@ -594,8 +802,21 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[504], n2906);
     store(&a[180], adot2_3);
 }
-/// Task 16 `f_2^5..6,8..9+adot_2^5..10+F_2+…`: 56 operations (estimate).
+/// Task 16 `f_2^5..6,8..9+adot_2^5..10+F_2+…`: 56 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_5 = load(&a[56]);
     let p2_6 = load(&a[57]);
     let p2_7 = load(&a[58]);
@@ -657,8 +878,21 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[186], adot2_9);
     store(&a[187], adot2_10);
 }
-/// Task 17 `adot_2^1..2,4+F_2+…`: 54 operations (estimate).
+/// Task 17 `adot_2^1..2,4+F_2+…`: 54 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[52]);
     let p2_2 = load(&a[53]);
     let p2_4 = load(&a[55]);
@@ -709,8 +943,21 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[179], adot2_2);
     store(&a[181], adot2_4);
 }
-/// Task 18 `f_3^1,3..6,9+F_3+…`: 37 operations (estimate).
+/// Task 18 `f_3^1,3..6,9+F_3+…`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_18_avx2(a) };
+    }
+    task_18_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body(a)
+}
+#[inline(always)]
+fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let a3_4 = load(&a[125]);
     let a3_5 = load(&a[126]);
     let a3_6 = load(&a[127]);
@@ -784,8 +1031,21 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[568], n2748);
     store(&a[569], n2776);
 }
-/// Task 19 `v_4..5+w_5`: 14 operations (estimate).
+/// Task 19 `v_4..5+w_5`: 14 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_19_avx2(a) };
+    }
+    task_19_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body(a)
+}
+#[inline(always)]
+fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let v3_3 = load(&a[403]);
     let v3_4 = load(&a[404]);
     let X4_01 = load(&a[336]);
@@ -813,8 +1073,21 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[581], v5_4);
     store(&a[582], w5_0);
 }
-/// Task 20 `X_6`: 16 operations (estimate).
+/// Task 20 `X_6`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_20_avx2(a) };
+    }
+    task_20_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_20_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body(a)
+}
+#[inline(always)]
+fn task_20_body(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
     let X6_01 = sincos_q6.0;
@@ -822,8 +1095,21 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[592], X6_01);
     store(&a[593], X6_00);
 }
-/// Task 21 `qdr_5+w_4..6+e_4+wd_5+…`: 20 operations (estimate).
+/// Task 21 `qdr_5+w_4..6+e_4+wd_5+…`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_21_avx2(a) };
+    }
+    task_21_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_21_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_21_body(a)
+}
+#[inline(always)]
+fn task_21_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let qd5 = load(&a[10]);
     let q_d5 = load(&a[16]);
@@ -869,8 +1155,21 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[619], w6_t2);
     store(&a[620], n1985);
 }
-/// Task 22 `qddr_4+wd_3..5+f_3^8,5^1,7+w_4..5+…`: 18 operations (estimate).
+/// Task 22 `qddr_4+wd_3..5+f_3^8,5^1,7+w_4..5+…`: 18 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_22_avx2(a) };
+    }
+    task_22_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_22_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_22_body(a)
+}
+#[inline(always)]
+fn task_22_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[9]);
     let qd_d4 = load(&a[21]);
     let qdd_d4 = load(&a[27]);
@@ -914,8 +1213,21 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[634], f5_1_t18);
     store(&a[635], f5_7_t1);
 }
-/// Task 23 `qdr_6+v_3..6+f_3^1,5^1,6^1+…`: 28 operations (estimate).
+/// Task 23 `qdr_6+v_3..6+f_3^1,5^1,6^1+…`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_23_avx2(a) };
+    }
+    task_23_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_23_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body(a)
+}
+#[inline(always)]
+fn task_23_body(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let qd5 = load(&a[10]);
     let qd6 = load(&a[11]);
@@ -967,8 +1279,21 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[650], v6_3);
     store(&a[651], f6_1_t4);
 }
-/// Task 24 `wd_3..6+…`: 37 operations (estimate).
+/// Task 24 `wd_3..6+…`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_24_avx2(a) };
+    }
+    task_24_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_24_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_24_body(a)
+}
+#[inline(always)]
+fn task_24_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let qd_d5 = load(&a[22]);
     let qdd_d5 = load(&a[28]);
@@ -1035,8 +1360,21 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[670], n2019);
     store(&a[671], wd6_3);
 }
-/// Task 25 `f_3^1,4^1,7..8,5^1,6^1,10+v_4,6+e_4..6+w_5..6`: 37 operations (estimate).
+/// Task 25 `f_3^1,4^1,7..8,5^1,6^1,10+v_4,6+e_4..6+w_5..6`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_25_avx2(a) };
+    }
+    task_25_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_25_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_25_body(a)
+}
+#[inline(always)]
+fn task_25_body(a: &[AtomicU64; ARENA_LEN]) {
     let v3_4 = load(&a[404]);
     let f3_1_t6 = load(&a[644]);
     let v4_0 = load(&a[408]);
@@ -1114,8 +1452,21 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[693], n2372);
     store(&a[694], n2386);
 }
-/// Task 26 `f_3^1..4,7..8+adot_3^2,4,7..10+F_3`: 50 operations (estimate).
+/// Task 26 `f_3^1..4,7..8+adot_3^2,4,7..10+F_3`: 50 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_26_avx2(a) };
+    }
+    task_26_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_26_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_26_body(a)
+}
+#[inline(always)]
+fn task_26_body(a: &[AtomicU64; ARENA_LEN]) {
     let a3_1 = load(&a[122]);
     let a3_2 = load(&a[123]);
     let a3_3 = load(&a[124]);
@@ -1182,8 +1533,21 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[718], n2762);
     store(&a[719], n2789);
 }
-/// Task 27 `f_3^1..3,5..10+F_3+…`: 59 operations (estimate).
+/// Task 27 `f_3^1..3,5..10+F_3+…`: 59 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_27_avx2(a) };
+    }
+    task_27_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_27_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_27_body(a)
+}
+#[inline(always)]
+fn task_27_body(a: &[AtomicU64; ARENA_LEN]) {
     let a3_1 = load(&a[122]);
     let a3_2 = load(&a[123]);
     let a3_3 = load(&a[124]);
@@ -1265,8 +1629,21 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[740], n2733);
     store(&a[741], n2787);
 }
-/// Task 28 `adot_3^7..10+…`: 39 operations (estimate).
+/// Task 28 `adot_3^7..10+…`: 39 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_28_avx2(a) };
+    }
+    task_28_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_28_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_28_body(a)
+}
+#[inline(always)]
+fn task_28_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_7 = load(&a[68]);
     let p3_8 = load(&a[69]);
     let p3_9 = load(&a[70]);
@@ -1310,8 +1687,21 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[196], adot3_9);
     store(&a[197], adot3_10);
 }
-/// Task 29 `adot_3^1..6`: 36 operations (estimate).
+/// Task 29 `adot_3^1..6`: 36 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_29_avx2(a) };
+    }
+    task_29_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_29_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body(a)
+}
+#[inline(always)]
+fn task_29_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[62]);
     let p3_2 = load(&a[63]);
     let p3_3 = load(&a[64]);
@@ -1351,8 +1741,21 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[192], adot3_5);
     store(&a[193], adot3_6);
 }
-/// Task 30 `f_4^1..9+adot_4^1..2,4,8..9+F_4`: 58 operations (estimate).
+/// Task 30 `f_4^1..9+adot_4^1..2,4,8..9+F_4`: 58 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_30_avx2(a) };
+    }
+    task_30_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_30_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_30_body(a)
+}
+#[inline(always)]
+fn task_30_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_3 = load(&a[134]);
@@ -1433,8 +1836,21 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[772], n2670);
     store(&a[773], n2682);
 }
-/// Task 31 `f_4^1,3..9+adot_4^1,3,5..8+F_4`: 58 operations (estimate).
+/// Task 31 `f_4^1,3..9+adot_4^1,3,5..8+F_4`: 58 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_31_avx2(a) };
+    }
+    task_31_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_31_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body(a)
+}
+#[inline(always)]
+fn task_31_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_3 = load(&a[134]);
@@ -1515,8 +1931,21 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[802], n2664);
     store(&a[803], n2672);
 }
-/// Task 32 `f_4^10,5^1,7,6^1,3..4,6+v_5..6+w_6+…`: 37 operations (estimate).
+/// Task 32 `f_4^10,5^1,7,6^1,3..4,6+v_5..6+w_6+…`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_32_avx2(a) };
+    }
+    task_32_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_32_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body(a)
+}
+#[inline(always)]
+fn task_32_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[11]);
     let a4_10 = load(&a[141]);
     let qdr6 = load(&a[640]);
@@ -1585,8 +2014,21 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[836], n2172);
     store(&a[837], n2679);
 }
-/// Task 33 `f_6^1..8+F_6+…`: 44 operations (estimate).
+/// Task 33 `f_6^1..8+F_6+…`: 44 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_33_avx2(a) };
+    }
+    task_33_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_33_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body(a)
+}
+#[inline(always)]
+fn task_33_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[11]);
     let qd_d6 = load(&a[23]);
     let qdd_d6 = load(&a[29]);
@@ -1654,8 +2096,21 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[867], n2445);
     store(&a[868], n2446);
 }
-/// Task 34 `f_4^1,7..10+adot_4^7..10+F_4`: 49 operations (estimate).
+/// Task 34 `f_4^1,7..10+adot_4^7..10+F_4`: 49 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_34_avx2(a) };
+    }
+    task_34_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_34_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body(a)
+}
+#[inline(always)]
+fn task_34_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
     let a4_9 = load(&a[140]);
@@ -1715,8 +2170,21 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[888], n2668);
     store(&a[889], n2680);
 }
-/// Task 35 `adot_4^1..3+F_4`: 23 operations (estimate).
+/// Task 35 `adot_4^1..3+F_4`: 23 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_35_avx2(a) };
+    }
+    task_35_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_35_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body(a)
+}
+#[inline(always)]
+fn task_35_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[72]);
     let p4_2 = load(&a[73]);
     let p4_3 = load(&a[74]);
@@ -1747,8 +2215,21 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[199], adot4_2);
     store(&a[200], adot4_3);
 }
-/// Task 36 `adot_4^4..10`: 41 operations (estimate).
+/// Task 36 `adot_4^4..10`: 41 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_36_avx2(a) };
+    }
+    task_36_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_36_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_36_body(a)
+}
+#[inline(always)]
+fn task_36_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_4 = load(&a[75]);
     let p4_5 = load(&a[76]);
     let p4_6 = load(&a[77]);
@@ -1798,8 +2279,21 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[206], adot4_9);
     store(&a[207], adot4_10);
 }
-/// Task 37 `f_5^1..9+…`: 37 operations (estimate).
+/// Task 37 `f_5^1..9+…`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_37_avx2(a) };
+    }
+    task_37_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_37_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_37_body(a)
+}
+#[inline(always)]
+fn task_37_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_6 = load(&a[147]);
     let a5_8 = load(&a[149]);
     let w5_4 = load(&a[472]);
@@ -1869,8 +2363,21 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[935], n2538);
     store(&a[936], n2558);
 }
-/// Task 38 `wd_5+f_5^1,7..10+…`: 24 operations (estimate).
+/// Task 38 `wd_5+f_5^1,7..10+…`: 24 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_38_avx2(a) };
+    }
+    task_38_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_38_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_38_body(a)
+}
+#[inline(always)]
+fn task_38_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_7 = load(&a[148]);
     let a5_8 = load(&a[149]);
     let w4_5 = load(&a[471]);
@@ -1914,8 +2421,21 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[953], n2546);
     store(&a[954], n2554);
 }
-/// Task 39 `f_5^1..2,4..7,9+F_5+…`: 37 operations (estimate).
+/// Task 39 `f_5^1..2,4..7,9+F_5+…`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_39_avx2(a) };
+    }
+    task_39_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_39_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_39_body(a)
+}
+#[inline(always)]
+fn task_39_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
     let a5_3 = load(&a[144]);
@@ -1971,8 +2491,21 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[972], n2550);
     store(&a[973], n2570);
 }
-/// Task 40 `f_5^1..3,5..6,8+F_5`: 24 operations (estimate).
+/// Task 40 `f_5^1..3,5..6,8+F_5`: 24 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_40_avx2(a) };
+    }
+    task_40_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_40_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_40_body(a)
+}
+#[inline(always)]
+fn task_40_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
     let a5_3 = load(&a[144]);
@@ -2015,8 +2548,21 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[985], n2563);
     store(&a[986], n2564);
 }
-/// Task 41 `f_5^1,8,10,6^1,7,10+…`: 24 operations (estimate).
+/// Task 41 `f_5^1,8,10,6^1,7,10+…`: 24 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_41_avx2(a) };
+    }
+    task_41_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_41_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_41_body(a)
+}
+#[inline(always)]
+fn task_41_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_10 = load(&a[151]);
     let a6_10 = load(&a[161]);
     let w5_5 = load(&a[629]);
@@ -2066,8 +2612,21 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1005], n2485);
     store(&a[1006], n2576);
 }
-/// Task 42 `f_5^5,8,6^1,7..8+adot_5^5,10+F_5..6+…`: 20 operations (estimate).
+/// Task 42 `f_5^5,8,6^1,7..8+adot_5^5,10+F_5..6+…`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_42_avx2(a) };
+    }
+    task_42_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_42_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_42_body(a)
+}
+#[inline(always)]
+fn task_42_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_8 = load(&a[149]);
     let a5_10 = load(&a[151]);
     let a6_7 = load(&a[158]);
@@ -2110,8 +2669,21 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1017], n2559);
     store(&a[1018], n2577);
 }
-/// Task 43 `f_5^1,8..10+F_5`: 19 operations (estimate).
+/// Task 43 `f_5^1,8..10+F_5`: 19 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_43_avx2(a) };
+    }
+    task_43_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_43_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_43_body(a)
+}
+#[inline(always)]
+fn task_43_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_9 = load(&a[150]);
     let a5_10 = load(&a[151]);
     let w5_t1 = load(&a[616]);
@@ -2141,8 +2713,21 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1027], f5_10_3);
     store(&a[1028], n2583);
 }
-/// Task 44 `f_5^1,7,9..10+adot_5^8..9+F_5`: 20 operations (estimate).
+/// Task 44 `f_5^1,7,9..10+adot_5^8..9+F_5`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_44_avx2(a) };
+    }
+    task_44_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_44_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_44_body(a)
+}
+#[inline(always)]
+fn task_44_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_9 = load(&a[150]);
     let a5_10 = load(&a[151]);
     let wd4_5 = load(&a[658]);
@@ -2177,8 +2762,21 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1045], n2566);
     store(&a[1046], n2584);
 }
-/// Task 45 `adot_5^1,3,5,7..9+…`: 21 operations (estimate).
+/// Task 45 `adot_5^1,3,5,7..9+…`: 21 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_45_avx2(a) };
+    }
+    task_45_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_45_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_45_body(a)
+}
+#[inline(always)]
+fn task_45_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_5 = load(&a[86]);
     let v5_t1 = load(&a[646]);
     let w5_t1 = load(&a[616]);
@@ -2210,8 +2808,21 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1061], n1903);
     store(&a[212], adot5_5);
 }
-/// Task 46 `f_5^8+F_5`: 15 operations (estimate).
+/// Task 46 `f_5^8+F_5`: 15 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_46_avx2(a) };
+    }
+    task_46_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_46_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_46_body(a)
+}
+#[inline(always)]
+fn task_46_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_4 = load(&a[145]);
     let a5_5 = load(&a[146]);
     let a5_6 = load(&a[147]);
@@ -2234,8 +2845,21 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1072], f5_8_2);
     store(&a[1073], n2582);
 }
-/// Task 47 `wd_6+f_6^1..5,9+F_6`: 24 operations (estimate).
+/// Task 47 `wd_6+f_6^1..5,9+F_6`: 24 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_47_avx2(a) };
+    }
+    task_47_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_47_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_47_body(a)
+}
+#[inline(always)]
+fn task_47_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
     let a6_3 = load(&a[154]);
@@ -2280,8 +2904,21 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1097], n2465);
     store(&a[1098], n2476);
 }
-/// Task 48 `f_6^1..2,4,6,8..10+F_6+…`: 24 operations (estimate).
+/// Task 48 `f_6^1..2,4,6,8..10+F_6+…`: 24 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_48_avx2(a) };
+    }
+    task_48_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_48_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_48_body(a)
+}
+#[inline(always)]
+fn task_48_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
     let a6_3 = load(&a[154]);
@@ -2335,8 +2972,21 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1116], n2447);
     store(&a[1117], n2484);
 }
-/// Task 49 `e_5..6+f_6^7,9+adot_6^8..9+F_5..6+…`: 20 operations (estimate).
+/// Task 49 `e_5..6+f_6^7,9+adot_6^8..9+F_5..6+…`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_49_avx2(a) };
+    }
+    task_49_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_49_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_49_body(a)
+}
+#[inline(always)]
+fn task_49_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_10 = load(&a[151]);
     let a6_7 = load(&a[158]);
     let a6_9 = load(&a[160]);
@@ -2376,8 +3026,21 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1125], F5_5);
     store(&a[1126], n2601);
 }
-/// Task 50 `adot_5^1..4,6..10`: 59 operations (estimate).
+/// Task 50 `adot_5^1..4,6..10`: 59 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_50_avx2(a) };
+    }
+    task_50_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_50_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_50_body(a)
+}
+#[inline(always)]
+fn task_50_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[82]);
     let p5_2 = load(&a[83]);
     let p5_3 = load(&a[84]);
@@ -2444,8 +3107,21 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[216], adot5_9);
     store(&a[217], adot5_10);
 }
-/// Task 51 `wd_6+f_6^1,7,9..10+F_6`: 24 operations (estimate).
+/// Task 51 `wd_6+f_6^1,7,9..10+F_6`: 24 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_51_avx2(a) };
+    }
+    task_51_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_51_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_51_body(a)
+}
+#[inline(always)]
+fn task_51_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_7 = load(&a[158]);
     let a6_9 = load(&a[160]);
     let a6_10 = load(&a[161]);
@@ -2482,8 +3158,21 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1140], n2472);
     store(&a[1141], n2487);
 }
-/// Task 52 `f_6^1,8..10+F_6`: 20 operations (estimate).
+/// Task 52 `f_6^1,8..10+F_6`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_52_avx2(a) };
+    }
+    task_52_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_52_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_52_body(a)
+}
+#[inline(always)]
+fn task_52_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_8 = load(&a[159]);
     let a6_9 = load(&a[160]);
     let w6_2 = load(&a[822]);
@@ -2513,8 +3202,21 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1157], n2473);
     store(&a[1158], n2474);
 }
-/// Task 53 `F_6+tau_6+…`: 16 operations (estimate).
+/// Task 53 `F_6+tau_6+…`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_53_avx2(a) };
+    }
+    task_53_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_53_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_53_body(a)
+}
+#[inline(always)]
+fn task_53_body(a: &[AtomicU64; ARENA_LEN]) {
     let X6_01 = load(&a[592]);
     let X6_00 = load(&a[593]);
     let v6_2 = load(&a[820]);
@@ -2542,8 +3244,21 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1170], F6_0);
     store(&a[1171], n2497);
 }
-/// Task 54 `adot_6^1..4`: 28 operations (estimate).
+/// Task 54 `adot_6^1..4`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_54_avx2(a) };
+    }
+    task_54_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_54_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_54_body(a)
+}
+#[inline(always)]
+fn task_54_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
     let p6_3 = load(&a[94]);
@@ -2572,8 +3287,21 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[220], adot6_3);
     store(&a[221], adot6_4);
 }
-/// Task 55 `F_5..6+tau_6+…`: 21 operations (estimate).
+/// Task 55 `F_5..6+tau_6+…`: 21 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_55_avx2(a) };
+    }
+    task_55_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_55_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_55_body(a)
+}
+#[inline(always)]
+fn task_55_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_7 = load(&a[158]);
     let a6_8 = load(&a[159]);
     let a6_9 = load(&a[160]);
@@ -2608,8 +3336,21 @@ pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1189], n2506);
     store(&a[1190], F5_3);
 }
-/// Task 56 `adot_6^5..10+…`: 59 operations (estimate).
+/// Task 56 `adot_6^5..10+…`: 59 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_56_avx2(a) };
+    }
+    task_56_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_56_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_56_body(a)
+}
+#[inline(always)]
+fn task_56_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_5 = load(&a[96]);
     let p6_6 = load(&a[97]);
     let p6_7 = load(&a[98]);
@@ -2670,8 +3411,21 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[226], adot6_9);
     store(&a[227], adot6_10);
 }
-/// Task 57 `F_4..6+tau_4..6`: 30 operations (estimate).
+/// Task 57 `F_4..6+tau_4..6`: 30 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_57_avx2(a) };
+    }
+    task_57_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_57_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_57_body(a)
+}
+#[inline(always)]
+fn task_57_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd6 = load(&a[41]);
     let a5_7 = load(&a[148]);
     let s6 = load(&a[641]);
@@ -2713,8 +3467,21 @@ pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1202], n2693);
     store(&a[167], tau6);
 }
-/// Task 58 `tau_4..6+F_4..5`: 24 operations (estimate).
+/// Task 58 `tau_4..6+F_4..5`: 24 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_58_avx2(a) };
+    }
+    task_58_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_58_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_58_body(a)
+}
+#[inline(always)]
+fn task_58_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd5 = load(&a[40]);
     let a4_5 = load(&a[136]);
     let a4_6 = load(&a[137]);
@@ -2750,8 +3517,21 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1217], n2704);
     store(&a[166], tau5);
 }
-/// Task 59 `tau_3..6+F_3..5`: 24 operations (estimate).
+/// Task 59 `tau_3..6+F_3..5`: 24 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_59_avx2(a) };
+    }
+    task_59_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_59_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_59_body(a)
+}
+#[inline(always)]
+fn task_59_body(a: &[AtomicU64; ARENA_LEN]) {
     let X3_01 = load(&a[288]);
     let X3_00 = load(&a[289]);
     let X4_01 = load(&a[336]);
@@ -2793,8 +3573,21 @@ pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1238], n2802);
     store(&a[1239], n2816);
 }
-/// Task 60 `tau_3,5+F_3..4`: 14 operations (estimate).
+/// Task 60 `tau_3,5+F_3..4`: 14 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_60_avx2(a) };
+    }
+    task_60_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_60_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_60_body(a)
+}
+#[inline(always)]
+fn task_60_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_9 = load(&a[140]);
     let a4_10 = load(&a[141]);
     let X3_01 = load(&a[288]);
@@ -2818,8 +3611,21 @@ pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1250], n2823);
     store(&a[1251], n2826);
 }
-/// Task 61 `F_3`: 24 operations (estimate).
+/// Task 61 `F_3`: 24 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_61_avx2(a) };
+    }
+    task_61_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_61_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_61_body(a)
+}
+#[inline(always)]
+fn task_61_body(a: &[AtomicU64; ARENA_LEN]) {
     let a3_5 = load(&a[126]);
     let a3_6 = load(&a[127]);
     let a3_7 = load(&a[128]);
@@ -2848,8 +3654,21 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1265], n2779);
     store(&a[1266], n2788);
 }
-/// Task 62 `F_1..4+tau_1..4`: 35 operations (estimate).
+/// Task 62 `F_1..4+tau_1..4`: 35 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_62_avx2(a) };
+    }
+    task_62_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_62_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_62_body(a)
+}
+#[inline(always)]
+fn task_62_body(a: &[AtomicU64; ARENA_LEN]) {
     let X2_01 = load(&a[272]);
     let X2_00 = load(&a[273]);
     let X3_01 = load(&a[288]);
@@ -2889,8 +3708,21 @@ pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[162], tau1);
     store(&a[165], tau4);
 }
-/// Task 63 `tau_2..3+F_2`: 3 operations (estimate).
+/// Task 63 `tau_2..3+F_2`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_63_avx2(a) };
+    }
+    task_63_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_63_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_63_body(a)
+}
+#[inline(always)]
+fn task_63_body(a: &[AtomicU64; ARENA_LEN]) {
     let tau3_t1 = load(&a[1237]);
     let tau3_t2 = load(&a[1248]);
     let n2905 = load(&a[513]);
@@ -2898,8 +3730,21 @@ pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     let n2927 = 0.4318 * F2_4;
     store(&a[1280], n2927);
 }
-/// Task 64 `tau_2..4+F_2..3`: 21 operations (estimate).
+/// Task 64 `tau_2..4+F_2..3`: 21 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_64_avx2(a) };
+    }
+    task_64_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_64_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_64_body(a)
+}
+#[inline(always)]
+fn task_64_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd2 = load(&a[37]);
     let kd3 = load(&a[38]);
     let a3_6 = load(&a[127]);

@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 656;
-/// Task 0 `up_1`: 23 operations (estimate).
+/// Task 0 `up_1`: 23 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
     let qd1 = load(&a[6]);
@@ -26,8 +39,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[243], X2_01);
     store(&a[244], X2_00);
 }
-/// Task 1 `up_2`: 51 operations (estimate).
+/// Task 1 `up_2`: 51 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
     let qd1 = load(&a[6]);
@@ -98,8 +124,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[280], X3_01);
     store(&a[281], X3_00);
 }
-/// Task 2 `up_3`: 115 operations (estimate).
+/// Task 2 `up_3`: 115 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let q4 = load(&a[3]);
     let qd2 = load(&a[7]);
@@ -207,8 +246,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[319], X4_01);
     store(&a[320], X4_00);
 }
-/// Task 3 `up_4`: 101 operations (estimate).
+/// Task 3 `up_4`: 101 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let q5 = load(&a[4]);
     let qd4 = load(&a[9]);
@@ -317,8 +369,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[367], X5_01);
     store(&a[368], X5_00);
 }
-/// Task 4 `up_5`: 340 operations (estimate).
+/// Task 4 `up_5`: 340 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let q6 = load(&a[5]);
     let qd5 = load(&a[10]);
@@ -607,8 +672,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[466], F6_4);
     store(&a[467], F6_5);
 }
-/// Task 5 `up_6`: 9 operations (estimate).
+/// Task 5 `up_6`: 9 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[11]);
     let qdr6 = load(&a[385]);
     let w5_4 = load(&a[365]);
@@ -638,8 +716,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[484], e6_3);
     store(&a[485], e6_4);
 }
-/// Task 6 `cols_1`: 5 operations (estimate).
+/// Task 6 `cols_1`: 5 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[36]);
     let p1_2 = load(&a[43]);
     let a1_2 = load(&a[103]);
@@ -652,8 +743,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[497], n2987);
     store(&a[169], adot1_2);
 }
-/// Task 7 `cols_2`: 221 operations (estimate).
+/// Task 7 `cols_2`: 221 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qd_d2 = load(&a[19]);
     let kd2 = load(&a[37]);
@@ -792,8 +896,21 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[186], adot2_9);
     store(&a[187], adot2_10);
 }
-/// Task 8 `cols_3`: 257 operations (estimate).
+/// Task 8 `cols_3`: 257 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd3 = load(&a[38]);
     let p3_1 = load(&a[62]);
     let p3_2 = load(&a[63]);
@@ -949,8 +1066,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[196], adot3_9);
     store(&a[197], adot3_10);
 }
-/// Task 9 `cols_4`: 271 operations (estimate).
+/// Task 9 `cols_4`: 271 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd4 = load(&a[39]);
     let p4_1 = load(&a[72]);
     let p4_2 = load(&a[73]);
@@ -1116,8 +1246,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[206], adot4_9);
     store(&a[207], adot4_10);
 }
-/// Task 10 `cols_5`: 294 operations (estimate).
+/// Task 10 `cols_5`: 294 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd5 = load(&a[40]);
     let p5_1 = load(&a[82]);
     let p5_2 = load(&a[83]);
@@ -1295,8 +1438,21 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[216], adot5_9);
     store(&a[217], adot5_10);
 }
-/// Task 11 `cols_6`: 91 operations (estimate).
+/// Task 11 `cols_6`: 91 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd6 = load(&a[41]);
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
@@ -1383,8 +1539,21 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[226], adot6_9);
     store(&a[227], adot6_10);
 }
-/// Task 12 `down_5`: 20 operations (estimate).
+/// Task 12 `down_5`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let X6_01 = load(&a[414]);
     let X6_00 = load(&a[415]);
     let F6_1 = load(&a[462]);
@@ -1415,15 +1584,41 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[597], F5_5);
     store(&a[166], tau5);
 }
-/// Task 13 `down_6`: 1 operations (estimate).
+/// Task 13 `down_6`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let F6_2 = load(&a[464]);
     let n2508 = load(&a[576]);
     let tau6 = F6_2 - n2508;
     store(&a[167], tau6);
 }
-/// Task 14 `down_4`: 19 operations (estimate).
+/// Task 14 `down_4`: 19 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let X5_01 = load(&a[367]);
     let X5_00 = load(&a[368]);
     let F5_0 = load(&a[592]);
@@ -1454,8 +1649,21 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[613], F4_5);
     store(&a[165], tau4);
 }
-/// Task 15 `down_3`: 29 operations (estimate).
+/// Task 15 `down_3`: 29 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let X4_01 = load(&a[319]);
     let X4_00 = load(&a[320]);
     let F4_0 = load(&a[608]);
@@ -1491,8 +1699,21 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[629], tau3_t3);
     store(&a[164], tau3);
 }
-/// Task 16 `down_2`: 33 operations (estimate).
+/// Task 16 `down_2`: 33 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let X3_01 = load(&a[280]);
     let X3_00 = load(&a[281]);
     let F3_0 = load(&a[624]);
@@ -1522,8 +1743,21 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[642], F2_5);
     store(&a[163], tau2);
 }
-/// Task 17 `down_1`: 8 operations (estimate).
+/// Task 17 `down_1`: 8 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let X2_01 = load(&a[243]);
     let X2_00 = load(&a[244]);
     let F2_0 = load(&a[640]);

@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 1104;
-/// Task 0 `qdr_1+qddr_1+adot_1^2+…`: 13 operations (estimate).
+/// Task 0 `qdr_1+qddr_1+adot_1^2+…`: 13 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let qd1 = load(&a[6]);
     let q_d1 = load(&a[12]);
@@ -30,8 +43,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[243], n2875);
     store(&a[169], adot1_2);
 }
-/// Task 1 `qdr_2+X_2+v_2..3+…`: 25 operations (estimate).
+/// Task 1 `qdr_2+X_2+v_2..3+…`: 25 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
     let qd1 = load(&a[6]);
@@ -59,8 +85,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[263], n576);
     store(&a[264], n586);
 }
-/// Task 2 `qdr_4+s_4+wd_4+tau_4`: 6 operations (estimate).
+/// Task 2 `qdr_4+s_4+wd_4+tau_4`: 6 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let qd2 = load(&a[7]);
     let qd4 = load(&a[9]);
@@ -76,8 +115,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[273], n998);
     store(&a[274], n2629);
 }
-/// Task 3 `X_4+v_4`: 18 operations (estimate).
+/// Task 3 `X_4+v_4`: 18 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let qd2 = load(&a[7]);
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
@@ -90,8 +142,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[290], n960);
     store(&a[291], n967);
 }
-/// Task 4 `wd_2,4+v_3..4,6+X_6+…`: 44 operations (estimate).
+/// Task 4 `wd_2,4+v_3..4,6+X_6+…`: 44 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let q6 = load(&a[5]);
     let qd2 = load(&a[7]);
@@ -156,8 +221,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[325], X6_00);
     store(&a[326], n1927);
 }
-/// Task 5 `X_5`: 16 operations (estimate).
+/// Task 5 `X_5`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
     let X5_01 = sincos_q5.0;
@@ -165,8 +243,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[336], X5_01);
     store(&a[337], X5_00);
 }
-/// Task 6 `qdr_3,5+w_2..5+wd_2..5+v_3..5+…`: 44 operations (estimate).
+/// Task 6 `qdr_3,5+w_2..5+wd_2..5+v_3..5+…`: 44 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let q5 = load(&a[4]);
     let qd2 = load(&a[7]);
@@ -266,8 +357,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[383], n1490);
     store(&a[384], n2721);
 }
-/// Task 7 `qddr_4+qdr_6+wd_2,4..5+w_4..5+…`: 20 operations (estimate).
+/// Task 7 `qddr_4+qdr_6+wd_2,4..5+w_4..5+…`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let qd4 = load(&a[9]);
     let q_d6 = load(&a[17]);
@@ -315,8 +419,21 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[411], wd5_t2);
     store(&a[412], n1501);
 }
-/// Task 8 `qddr_3,6+wd_2..5+…`: 43 operations (estimate).
+/// Task 8 `qddr_3,6+wd_2..5+…`: 43 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd3 = load(&a[8]);
     let qd6 = load(&a[11]);
@@ -394,8 +511,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[432], wd5_2);
     store(&a[433], wd5_3);
 }
-/// Task 9 `f_2^1,3..9,3^1,4..9+…`: 63 operations (estimate).
+/// Task 9 `f_2^1,3..9,3^1,4..9+…`: 63 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qdr2 = load(&a[256]);
     let qddr2 = load(&a[352]);
@@ -504,8 +634,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[484], f3_8_4);
     store(&a[485], f3_9_5);
 }
-/// Task 10 `f_2^1..5,7..9,3^1..3,6..7+adot_2^1..2,7,9,3^1..2+…`: 61 operations (estimate).
+/// Task 10 `f_2^1..5,7..9,3^1..3,6..7+adot_2^1..2,7,9,3^1..2+…`: 61 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let kd2 = load(&a[37]);
     let a3_1 = load(&a[122]);
@@ -599,8 +742,21 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[523], n2646);
     store(&a[524], n2819);
 }
-/// Task 11 `f_2^1..2,5,7..8,3^1,6..10+adot_2^8,3^6..9+F_2..3+…`: 61 operations (estimate).
+/// Task 11 `f_2^1..2,5,7..8,3^1,6..10+adot_2^8,3^6..9+F_2..3+…`: 61 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let a2_1 = load(&a[112]);
     let a2_2 = load(&a[113]);
@@ -697,8 +853,21 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[554], n2700);
     store(&a[555], n2731);
 }
-/// Task 12 `adot_2^1,3^1..6,8..9+f_2^8..9,3^1,3,5..9+F_2..3`: 74 operations (estimate).
+/// Task 12 `adot_2^1,3^1..6,8..9+f_2^8..9,3^1,3,5..9+F_2..3`: 74 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[52]);
     let p3_3 = load(&a[64]);
     let p3_4 = load(&a[65]);
@@ -802,8 +971,21 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[190], adot3_3);
     store(&a[191], adot3_4);
 }
-/// Task 13 `f_2^3..6,8,3^5+adot_2^3..4,8..10,3^5+F_2..3`: 63 operations (estimate).
+/// Task 13 `f_2^3..6,8,3^5+adot_2^3..4,8..10,3^5+F_2..3`: 63 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_9 = load(&a[60]);
     let p2_10 = load(&a[61]);
     let a2_1 = load(&a[112]);
@@ -881,8 +1063,21 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[186], adot2_9);
     store(&a[187], adot2_10);
 }
-/// Task 14 `adot_2^3..4,7..8+F_2+…`: 46 operations (estimate).
+/// Task 14 `adot_2^3..4,7..8+F_2+…`: 46 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_3 = load(&a[54]);
     let p2_4 = load(&a[55]);
     let p2_7 = load(&a[58]);
@@ -936,8 +1131,21 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[184], adot2_7);
     store(&a[185], adot2_8);
 }
-/// Task 15 `w_3..6+v_4..5+f_5^1,4+…`: 20 operations (estimate).
+/// Task 15 `w_3..6+v_4..5+f_5^1,4+…`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let qdr3 = load(&a[353]);
     let qdr5 = load(&a[354]);
@@ -992,8 +1200,21 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[639], n1938);
     store(&a[640], w6_t4);
 }
-/// Task 16 `adot_2^2,5..6,3^1..2,7..10`: 59 operations (estimate).
+/// Task 16 `adot_2^2,5..6,3^1..2,7..10`: 59 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_2 = load(&a[53]);
     let p2_5 = load(&a[56]);
     let p2_6 = load(&a[57]);
@@ -1058,8 +1279,21 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[196], adot3_9);
     store(&a[197], adot3_10);
 }
-/// Task 17 `f_4^1..10+F_4+…`: 78 operations (estimate).
+/// Task 17 `f_4^1..10+F_4+…`: 78 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_3 = load(&a[134]);
@@ -1196,8 +1430,21 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[702], n2570);
     store(&a[703], n2599);
 }
-/// Task 18 `v_5..6+f_5^1..5,9,6^1+…`: 43 operations (estimate).
+/// Task 18 `v_5..6+f_5^1..5,9,6^1+…`: 43 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_18_avx2(a) };
+    }
+    task_18_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body(a)
+}
+#[inline(always)]
+fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr6 = load(&a[401]);
     let w3_5 = load(&a[624]);
     let v4_3 = load(&a[315]);
@@ -1281,8 +1528,21 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[731], n1951);
     store(&a[732], f6_1_t5);
 }
-/// Task 19 `v_6+w_6+f_6^1..2,4,6,8+…`: 43 operations (estimate).
+/// Task 19 `v_6+w_6+f_6^1..2,4,6,8+…`: 43 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_19_avx2(a) };
+    }
+    task_19_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body(a)
+}
+#[inline(always)]
+fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[11]);
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
@@ -1361,8 +1621,21 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[762], n2342);
     store(&a[763], n2346);
 }
-/// Task 20 `wd_4..6+f_5^1,4,6..9,6^2,4,6..7+F_5..6+…`: 48 operations (estimate).
+/// Task 20 `wd_4..6+f_5^1,4,6..9,6^2,4,6..7+F_5..6+…`: 48 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_20_avx2(a) };
+    }
+    task_20_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_20_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body(a)
+}
+#[inline(always)]
+fn task_20_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let qd_d5 = load(&a[22]);
     let qdd_d5 = load(&a[28]);
@@ -1477,8 +1750,21 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[798], n2488);
     store(&a[799], n2491);
 }
-/// Task 21 `f_4^1,3..10+adot_4^4,7..8,10+F_4+…`: 87 operations (estimate).
+/// Task 21 `f_4^1,3..10+adot_4^4,7..8,10+F_4+…`: 87 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_21_avx2(a) };
+    }
+    task_21_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_21_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_21_body(a)
+}
+#[inline(always)]
+fn task_21_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_3 = load(&a[134]);
     let a4_5 = load(&a[136]);
     let a4_6 = load(&a[137]);
@@ -1611,8 +1897,21 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[836], n2586);
     store(&a[837], n2587);
 }
-/// Task 22 `f_5^1,4,7,10,6^1,4..10+…`: 48 operations (estimate).
+/// Task 22 `f_5^1,4,7,10,6^1,4..10+…`: 48 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_22_avx2(a) };
+    }
+    task_22_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_22_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_22_body(a)
+}
+#[inline(always)]
+fn task_22_body(a: &[AtomicU64; ARENA_LEN]) {
     let v4_5 = load(&a[316]);
     let v5_3 = load(&a[704]);
     let w5_2 = load(&a[410]);
@@ -1700,8 +1999,21 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[874], n2279);
     store(&a[875], n2328);
 }
-/// Task 23 `f_6^1..9+adot_6^1,4..7,9+F_6+…`: 67 operations (estimate).
+/// Task 23 `f_6^1..9+adot_6^1,4..7,9+F_6+…`: 67 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_23_avx2(a) };
+    }
+    task_23_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_23_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body(a)
+}
+#[inline(always)]
+fn task_23_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdd_d6 = load(&a[29]);
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
@@ -1800,8 +2112,21 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[900], n2393);
     store(&a[901], n2405);
 }
-/// Task 24 `f_4^1..2,4,7..10,5^1,5,7..10+F_4..5+…`: 82 operations (estimate).
+/// Task 24 `f_4^1..2,4,7..10,5^1,5,7..10+F_4..5+…`: 82 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_24_avx2(a) };
+    }
+    task_24_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_24_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_24_body(a)
+}
+#[inline(always)]
+fn task_24_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_4 = load(&a[135]);
@@ -1929,8 +2254,21 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[941], n2574);
     store(&a[942], n2575);
 }
-/// Task 25 `adot_4^1..4,6,9`: 43 operations (estimate).
+/// Task 25 `adot_4^1..4,6,9`: 43 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_25_avx2(a) };
+    }
+    task_25_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_25_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_25_body(a)
+}
+#[inline(always)]
+fn task_25_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[72]);
     let p4_2 = load(&a[73]);
     let p4_3 = load(&a[74]);
@@ -1978,8 +2316,21 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[203], adot4_6);
     store(&a[206], adot4_9);
 }
-/// Task 26 `f_5^1,7..8,10,6^1,7..10+F_5..6+…`: 67 operations (estimate).
+/// Task 26 `f_5^1,7..8,10,6^1,7..10+F_5..6+…`: 67 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_26_avx2(a) };
+    }
+    task_26_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_26_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_26_body(a)
+}
+#[inline(always)]
+fn task_26_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_7 = load(&a[148]);
     let a5_8 = load(&a[149]);
     let a5_10 = load(&a[151]);
@@ -2080,8 +2431,21 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[965], n2476);
     store(&a[966], n2503);
 }
-/// Task 27 `f_5^1..9,6^4,7,9+F_5..6+…`: 67 operations (estimate).
+/// Task 27 `f_5^1..9,6^4,7,9+F_5..6+…`: 67 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_27_avx2(a) };
+    }
+    task_27_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_27_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_27_body(a)
+}
+#[inline(always)]
+fn task_27_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
     let a5_3 = load(&a[144]);
@@ -2191,8 +2555,21 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[999], n2496);
     store(&a[1000], n2498);
 }
-/// Task 28 `f_6^8..10+F_6+tau_6+…`: 20 operations (estimate).
+/// Task 28 `f_6^8..10+F_6+tau_6+…`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_28_avx2(a) };
+    }
+    task_28_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_28_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_28_body(a)
+}
+#[inline(always)]
+fn task_28_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[11]);
     let kd6 = load(&a[41]);
     let a6_8 = load(&a[159]);
@@ -2231,8 +2608,21 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1013], F6_2);
     store(&a[167], tau6);
 }
-/// Task 29 `adot_4^5+tau_4..6+F_4..5+…`: 40 operations (estimate).
+/// Task 29 `adot_4^5+tau_4..6+F_4..5+…`: 40 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_29_avx2(a) };
+    }
+    task_29_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_29_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body(a)
+}
+#[inline(always)]
+fn task_29_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let kd5 = load(&a[40]);
     let p4_5 = load(&a[76]);
@@ -2289,8 +2679,21 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[166], tau5);
     store(&a[202], adot4_5);
 }
-/// Task 30 `adot_4^7+tau_4..6+F_3..5+…`: 54 operations (estimate).
+/// Task 30 `adot_4^7+tau_4..6+F_3..5+…`: 54 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_30_avx2(a) };
+    }
+    task_30_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_30_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_30_body(a)
+}
+#[inline(always)]
+fn task_30_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_7 = load(&a[78]);
     let a3_6 = load(&a[127]);
     let a3_8 = load(&a[129]);
@@ -2359,8 +2762,21 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[165], tau4);
     store(&a[204], adot4_7);
 }
-/// Task 31 `adot_4^8,10,5^9..10`: 34 operations (estimate).
+/// Task 31 `adot_4^8,10,5^9..10`: 34 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_31_avx2(a) };
+    }
+    task_31_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_31_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body(a)
+}
+#[inline(always)]
+fn task_31_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_8 = load(&a[79]);
     let p4_10 = load(&a[81]);
     let p5_9 = load(&a[90]);
@@ -2402,8 +2818,21 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[216], adot5_9);
     store(&a[217], adot5_10);
 }
-/// Task 32 `adot_5^1..8`: 66 operations (estimate).
+/// Task 32 `adot_5^1..8`: 66 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_32_avx2(a) };
+    }
+    task_32_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_32_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body(a)
+}
+#[inline(always)]
+fn task_32_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[82]);
     let p5_2 = load(&a[83]);
     let p5_3 = load(&a[84]);
@@ -2467,8 +2896,21 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[214], adot5_7);
     store(&a[215], adot5_8);
 }
-/// Task 33 `adot_6^1..10+…`: 76 operations (estimate).
+/// Task 33 `adot_6^1..10+…`: 76 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_33_avx2(a) };
+    }
+    task_33_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_33_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body(a)
+}
+#[inline(always)]
+fn task_33_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
     let p6_3 = load(&a[94]);
@@ -2553,8 +2995,21 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[226], adot6_9);
     store(&a[227], adot6_10);
 }
-/// Task 34 `F_5..6+tau_6`: 14 operations (estimate).
+/// Task 34 `F_5..6+tau_6`: 14 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_34_avx2(a) };
+    }
+    task_34_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_34_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body(a)
+}
+#[inline(always)]
+fn task_34_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_10 = load(&a[161]);
     let X6_01 = load(&a[324]);
     let X6_00 = load(&a[325]);
@@ -2581,8 +3036,21 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1058], F5_3);
     store(&a[1059], F5_5);
 }
-/// Task 35 `adot_3^5..6+tau_2..3,5+F_2..4`: 42 operations (estimate).
+/// Task 35 `adot_3^5..6+tau_2..3,5+F_2..4`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_35_avx2(a) };
+    }
+    task_35_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_35_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body(a)
+}
+#[inline(always)]
+fn task_35_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_5 = load(&a[66]);
     let p3_6 = load(&a[67]);
     let a2_8 = load(&a[119]);
@@ -2640,8 +3108,21 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[192], adot3_5);
     store(&a[193], adot3_6);
 }
-/// Task 36 `tau_2..6+F_2..5`: 42 operations (estimate).
+/// Task 36 `tau_2..6+F_2..5`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_36_avx2(a) };
+    }
+    task_36_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_36_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_36_body(a)
+}
+#[inline(always)]
+fn task_36_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
@@ -2694,8 +3175,21 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1090], n2718);
     store(&a[1091], n2811);
 }
-/// Task 37 `tau_1..4+F_1..3`: 20 operations (estimate).
+/// Task 37 `tau_1..4+F_1..3`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_37_avx2(a) };
+    }
+    task_37_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_37_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_37_body(a)
+}
+#[inline(always)]
+fn task_37_body(a: &[AtomicU64; ARENA_LEN]) {
     let X2_01 = load(&a[257]);
     let X2_00 = load(&a[258]);
     let n2613 = load(&a[1040]);

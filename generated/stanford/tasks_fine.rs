@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 1328;
-/// Task 0 `qdr_1+qddr_1+adot_1^2+…`: 13 operations (estimate).
+/// Task 0 `qdr_1+qddr_1+adot_1^2+…`: 13 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let qd1 = load(&a[6]);
     let q_d1 = load(&a[12]);
@@ -30,8 +43,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[243], n2875);
     store(&a[169], adot1_2);
 }
-/// Task 1 `qdr_2+f_2^1,4,3^1,4..5+…`: 17 operations (estimate).
+/// Task 1 `qdr_2+f_2^1,4,3^1,4..5+…`: 17 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
     let qd1 = load(&a[6]);
@@ -71,8 +97,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[268], f3_5_t1);
     store(&a[269], n2819);
 }
-/// Task 2 `qdr_4+s_4+wd_4+tau_4`: 6 operations (estimate).
+/// Task 2 `qdr_4+s_4+wd_4+tau_4`: 6 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let qd2 = load(&a[7]);
     let qd4 = load(&a[9]);
@@ -88,8 +127,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[273], n998);
     store(&a[274], n2629);
 }
-/// Task 3 `X_2+…`: 17 operations (estimate).
+/// Task 3 `X_2+…`: 17 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let qd1 = load(&a[6]);
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
@@ -100,15 +152,41 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[289], X2_00);
     store(&a[290], v2_t1);
 }
-/// Task 4 `v_2`: 1 operations (estimate).
+/// Task 4 `v_2`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[6]);
     let X2_00 = load(&a[289]);
     let v2_2 = qd1 * X2_00;
     store(&a[304], v2_2);
 }
-/// Task 5 `X_4+…`: 17 operations (estimate).
+/// Task 5 `X_4+…`: 17 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let qd2 = load(&a[7]);
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
@@ -119,8 +197,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[321], X4_00);
     store(&a[322], n960);
 }
-/// Task 6 `qddr_2+qdr_3+wd_3..4+…`: 15 operations (estimate).
+/// Task 6 `qddr_2+qdr_3+wd_3..4+…`: 15 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd2 = load(&a[7]);
     let qd3 = load(&a[8]);
@@ -155,8 +246,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[343], n1006);
     store(&a[344], wd4_t5);
 }
-/// Task 7 `w_2..4+wd_2..3`: 15 operations (estimate).
+/// Task 7 `w_2..4+wd_2..3`: 15 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qdr4 = load(&a[272]);
     let w1_1 = load(&a[240]);
@@ -196,8 +300,21 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[364], w4_t4);
     store(&a[365], w4_t5);
 }
-/// Task 8 `v_3..4+wd_4+…`: 14 operations (estimate).
+/// Task 8 `v_3..4+wd_4+…`: 14 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd2 = load(&a[7]);
     let qdr4 = load(&a[272]);
@@ -226,8 +343,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[376], n1000);
     store(&a[377], f4_1_t6);
 }
-/// Task 9 `X_5`: 16 operations (estimate).
+/// Task 9 `X_5`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
     let X5_01 = sincos_q5.0;
@@ -235,8 +365,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[384], X5_01);
     store(&a[385], X5_00);
 }
-/// Task 10 `qdr_5+f_2^1,4^1+v_3..5+…`: 14 operations (estimate).
+/// Task 10 `qdr_5+f_2^1,4^1+v_3..5+…`: 14 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let qd3 = load(&a[8]);
     let qd4 = load(&a[9]);
@@ -271,8 +414,21 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[409], n1469);
     store(&a[410], n1490);
 }
-/// Task 11 `f_2^1..6,3^1,5,7+…`: 35 operations (estimate).
+/// Task 11 `f_2^1..6,3^1,5,7+…`: 35 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr2 = load(&a[256]);
     let qddr2 = load(&a[336]);
     let v2_t1 = load(&a[290]);
@@ -349,8 +505,21 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[443], n780);
     store(&a[444], f3_7_t1);
 }
-/// Task 12 `wd_2,4+v_4..5+…`: 15 operations (estimate).
+/// Task 12 `wd_2,4+v_4..5+…`: 15 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let wd1_1 = load(&a[241]);
     let X2_01 = load(&a[288]);
     let X2_00 = load(&a[289]);
@@ -387,8 +556,21 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[457], n1455);
     store(&a[458], n1461);
 }
-/// Task 13 `qddr_4+wd_4..5+v_5..6+…`: 14 operations (estimate).
+/// Task 13 `qddr_4+wd_4..5+v_5..6+…`: 14 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[9]);
     let qd6 = load(&a[11]);
     let qd_d4 = load(&a[21]);
@@ -423,8 +605,21 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[471], v6_2);
     store(&a[472], f6_1_t3);
 }
-/// Task 14 `qddr_3,6+wd_2..5`: 28 operations (estimate).
+/// Task 14 `qddr_3,6+wd_2..5`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd3 = load(&a[8]);
     let qd6 = load(&a[11]);
@@ -483,8 +678,21 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[491], wd5_t6);
     store(&a[492], wd5_2);
 }
-/// Task 15 `wd_2+f_2^1,7..9,3^8+adot_2^7,9,3^4+F_2..3+…`: 39 operations (estimate).
+/// Task 15 `wd_2+f_2^1,7..9,3^8+adot_2^7,9,3^4+F_2..3+…`: 39 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let a2_7 = load(&a[118]);
     let a2_8 = load(&a[119]);
     let a2_9 = load(&a[120]);
@@ -549,8 +757,21 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[511], n2765);
     store(&a[512], n2774);
 }
-/// Task 16 `f_2^1..5,8..9,3^1..3,6..7+adot_2^1..3,3^1..3+F_2..3`: 55 operations (estimate).
+/// Task 16 `f_2^1..5,8..9,3^1..3,6..7+adot_2^1..3,3^1..3+F_2..3`: 55 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let a2_1 = load(&a[112]);
     let a2_2 = load(&a[113]);
     let a2_3 = load(&a[114]);
@@ -616,8 +837,21 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[543], n2735);
     store(&a[544], n2742);
 }
-/// Task 17 `f_2^1..2,8,3^1,7,9..10`: 14 operations (estimate).
+/// Task 17 `f_2^1..2,8,3^1,7,9..10`: 14 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr2 = load(&a[256]);
     let w2_0 = load(&a[352]);
     let f2_1_t1 = load(&a[418]);
@@ -648,8 +882,21 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[567], n895);
     store(&a[568], n946);
 }
-/// Task 18 `f_2^1,4..9,3^4,6..9+adot_2^8,3^6..9+…`: 46 operations (estimate).
+/// Task 18 `f_2^1,4..9,3^4,6..9+adot_2^8,3^6..9+…`: 46 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_18_avx2(a) };
+    }
+    task_18_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body(a)
+}
+#[inline(always)]
+fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let v2_2 = load(&a[304]);
     let w2_0 = load(&a[352]);
     let w2_t1 = load(&a[353]);
@@ -733,8 +980,21 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[600], f3_9_0);
     store(&a[601], n902);
 }
-/// Task 19 `adot_2^7..10+F_2..3+…`: 30 operations (estimate).
+/// Task 19 `adot_2^7..10+F_2..3+…`: 30 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_19_avx2(a) };
+    }
+    task_19_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body(a)
+}
+#[inline(always)]
+fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_9 = load(&a[60]);
     let p2_10 = load(&a[61]);
     let a2_7 = load(&a[118]);
@@ -776,8 +1036,21 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[186], adot2_9);
     store(&a[187], adot2_10);
 }
-/// Task 20 `f_2^1..6,3^5+adot_2^3..4+F_2`: 40 operations (estimate).
+/// Task 20 `f_2^1..6,3^5+adot_2^3..4+F_2`: 40 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_20_avx2(a) };
+    }
+    task_20_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_20_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body(a)
+}
+#[inline(always)]
+fn task_20_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_3 = load(&a[54]);
     let a2_1 = load(&a[112]);
     let a2_2 = load(&a[113]);
@@ -826,8 +1099,21 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[630], n2779);
     store(&a[180], adot2_3);
 }
-/// Task 21 `adot_2^1,3^5..6,8..9+f_3^5..6,8..9+F_3`: 42 operations (estimate).
+/// Task 21 `adot_2^1,3^5..6,8..9+f_3^5..6,8..9+F_3`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_21_avx2(a) };
+    }
+    task_21_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_21_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_21_body(a)
+}
+#[inline(always)]
+fn task_21_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[52]);
     let a3_5 = load(&a[126]);
     let a3_6 = load(&a[127]);
@@ -889,8 +1175,21 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[649], n2701);
     store(&a[178], adot2_1);
 }
-/// Task 22 `adot_2^8,3^1,3..5+f_3^1,3,5+F_3`: 32 operations (estimate).
+/// Task 22 `adot_2^8,3^1,3..5+f_3^1,3,5+F_3`: 32 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_22_avx2(a) };
+    }
+    task_22_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_22_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_22_body(a)
+}
+#[inline(always)]
+fn task_22_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_3 = load(&a[64]);
     let p3_4 = load(&a[65]);
     let a3_1 = load(&a[122]);
@@ -934,8 +1233,21 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[190], adot3_3);
     store(&a[191], adot3_4);
 }
-/// Task 23 `adot_2^2,5..6,3^1..2`: 25 operations (estimate).
+/// Task 23 `adot_2^2,5..6,3^1..2`: 25 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_23_avx2(a) };
+    }
+    task_23_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_23_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body(a)
+}
+#[inline(always)]
+fn task_23_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_2 = load(&a[53]);
     let p2_5 = load(&a[56]);
     let p2_6 = load(&a[57]);
@@ -968,8 +1280,21 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[188], adot3_1);
     store(&a[189], adot3_2);
 }
-/// Task 24 `adot_2^4,7..8+F_2`: 26 operations (estimate).
+/// Task 24 `adot_2^4,7..8+F_2`: 26 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_24_avx2(a) };
+    }
+    task_24_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_24_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_24_body(a)
+}
+#[inline(always)]
+fn task_24_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_4 = load(&a[55]);
     let p2_7 = load(&a[58]);
     let p2_8 = load(&a[59]);
@@ -1003,8 +1328,21 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[184], adot2_7);
     store(&a[185], adot2_8);
 }
-/// Task 25 `adot_3^5..6+F_3`: 18 operations (estimate).
+/// Task 25 `adot_3^5..6+F_3`: 18 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_25_avx2(a) };
+    }
+    task_25_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_25_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_25_body(a)
+}
+#[inline(always)]
+fn task_25_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_5 = load(&a[66]);
     let p3_6 = load(&a[67]);
     let a3_5 = load(&a[126]);
@@ -1028,8 +1366,21 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[192], adot3_5);
     store(&a[193], adot3_6);
 }
-/// Task 26 `X_6`: 16 operations (estimate).
+/// Task 26 `X_6`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_26_avx2(a) };
+    }
+    task_26_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_26_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_26_body(a)
+}
+#[inline(always)]
+fn task_26_body(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
     let X6_01 = sincos_q6.0;
@@ -1037,8 +1388,21 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[704], X6_01);
     store(&a[705], X6_00);
 }
-/// Task 27 `qdr_6+w_4..6+…`: 16 operations (estimate).
+/// Task 27 `qdr_6+w_4..6+…`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_27_avx2(a) };
+    }
+    task_27_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_27_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_27_body(a)
+}
+#[inline(always)]
+fn task_27_body(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let qd6 = load(&a[11]);
     let q_d6 = load(&a[17]);
@@ -1077,8 +1441,21 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[729], n1930);
     store(&a[730], w6_t1);
 }
-/// Task 28 `w_3..5+v_5..6+…`: 14 operations (estimate).
+/// Task 28 `w_3..5+v_5..6+…`: 14 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_28_avx2(a) };
+    }
+    task_28_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_28_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_28_body(a)
+}
+#[inline(always)]
+fn task_28_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr3 = load(&a[337]);
     let w2_0 = load(&a[352]);
     let w3_3 = load(&a[357]);
@@ -1118,8 +1495,21 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[746], n1915);
     store(&a[747], n1919);
 }
-/// Task 29 `adot_3^7..10+…`: 36 operations (estimate).
+/// Task 29 `adot_3^7..10+…`: 36 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_29_avx2(a) };
+    }
+    task_29_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_29_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body(a)
+}
+#[inline(always)]
+fn task_29_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_7 = load(&a[68]);
     let p3_8 = load(&a[69]);
     let p3_9 = load(&a[70]);
@@ -1161,8 +1551,21 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[196], adot3_9);
     store(&a[197], adot3_10);
 }
-/// Task 30 `v_4..6+w_4..6+f_4^1,5,5^1,4`: 16 operations (estimate).
+/// Task 30 `v_4..6+w_4..6+f_4^1,5,5^1,4`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_30_avx2(a) };
+    }
+    task_30_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_30_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_30_body(a)
+}
+#[inline(always)]
+fn task_30_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qd5 = load(&a[10]);
     let qdr5 = load(&a[400]);
@@ -1203,8 +1606,21 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[764], n1931);
     store(&a[765], w6_t2);
 }
-/// Task 31 `f_4^1..5,7,9+…`: 25 operations (estimate).
+/// Task 31 `f_4^1..5,7,9+…`: 25 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_31_avx2(a) };
+    }
+    task_31_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_31_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body(a)
+}
+#[inline(always)]
+fn task_31_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_2 = load(&a[133]);
     let a4_9 = load(&a[140]);
     let v4_t1 = load(&a[403]);
@@ -1264,8 +1680,21 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[788], n2536);
     store(&a[789], n2588);
 }
-/// Task 32 `f_4^1,5^1,6^1+v_5..6+w_5+…`: 16 operations (estimate).
+/// Task 32 `f_4^1,5^1,6^1+v_5..6+w_5+…`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_32_avx2(a) };
+    }
+    task_32_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_32_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body(a)
+}
+#[inline(always)]
+fn task_32_body(a: &[AtomicU64; ARENA_LEN]) {
     let w3_5 = load(&a[736]);
     let v4_3 = load(&a[373]);
     let v4_5 = load(&a[374]);
@@ -1296,8 +1725,21 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[806], v6_3);
     store(&a[807], f6_1_t4);
 }
-/// Task 33 `f_4^4,7..10+F_4+…`: 18 operations (estimate).
+/// Task 33 `f_4^4,7..10+F_4+…`: 18 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_33_avx2(a) };
+    }
+    task_33_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_33_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body(a)
+}
+#[inline(always)]
+fn task_33_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_4 = load(&a[135]);
     let a4_10 = load(&a[141]);
     let qddr4 = load(&a[464]);
@@ -1336,8 +1778,21 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[825], n2547);
     store(&a[826], n2599);
 }
-/// Task 34 `wd_4..6`: 17 operations (estimate).
+/// Task 34 `wd_4..6`: 17 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_34_avx2(a) };
+    }
+    task_34_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_34_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body(a)
+}
+#[inline(always)]
+fn task_34_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr5 = load(&a[400]);
     let qdr6 = load(&a[720]);
     let wd3_5 = load(&a[486]);
@@ -1376,8 +1831,21 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[840], wd6_t7);
     store(&a[841], wd6_t8);
 }
-/// Task 35 `f_4^1,7..10+adot_4^2,7..9+…`: 53 operations (estimate).
+/// Task 35 `f_4^1,7..10+adot_4^2,7..9+…`: 53 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_35_avx2(a) };
+    }
+    task_35_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_35_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body(a)
+}
+#[inline(always)]
+fn task_35_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
     let a4_9 = load(&a[140]);
@@ -1442,8 +1910,21 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[858], n2587);
     store(&a[859], n2600);
 }
-/// Task 36 `f_5^1,3..4,7+…`: 14 operations (estimate).
+/// Task 36 `f_5^1,3..4,7+…`: 14 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_36_avx2(a) };
+    }
+    task_36_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_36_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_36_body(a)
+}
+#[inline(always)]
+fn task_36_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_3 = load(&a[144]);
     let f4_1_t6 = load(&a[377]);
     let v5_t1 = load(&a[741]);
@@ -1482,8 +1963,21 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[875], f5_7_t5);
     store(&a[876], n2441);
 }
-/// Task 37 `f_5^1,4,7..8,10+w_6+…`: 29 operations (estimate).
+/// Task 37 `f_5^1,4,7..8,10+w_6+…`: 29 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_37_avx2(a) };
+    }
+    task_37_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_37_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_37_body(a)
+}
+#[inline(always)]
+fn task_37_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_4 = load(&a[145]);
     let w4_5 = load(&a[738]);
     let f4_1_t8 = load(&a[740]);
@@ -1539,8 +2033,21 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[894], w6_3);
     store(&a[895], n2450);
 }
-/// Task 38 `f_4^1..2,4,7..9,5^1,7,9+F_4..5+…`: 53 operations (estimate).
+/// Task 38 `f_4^1..2,4,7..9,5^1,7,9+F_4..5+…`: 53 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_38_avx2(a) };
+    }
+    task_38_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_38_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_38_body(a)
+}
+#[inline(always)]
+fn task_38_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_3 = load(&a[134]);
@@ -1631,8 +2138,21 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[917], n2575);
     store(&a[918], n2591);
 }
-/// Task 39 `f_4^7,10,5^1,5,8..10+adot_4^10,5^8..10+F_4..5+…`: 47 operations (estimate).
+/// Task 39 `f_4^7,10,5^1,5,8..10+adot_4^10,5^8..10+F_4..5+…`: 47 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_39_avx2(a) };
+    }
+    task_39_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_39_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_39_body(a)
+}
+#[inline(always)]
+fn task_39_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_10 = load(&a[141]);
     let a5_5 = load(&a[146]);
     let a5_8 = load(&a[149]);
@@ -1705,8 +2225,21 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[943], n2501);
     store(&a[944], n2602);
 }
-/// Task 40 `v_6+w_6+f_6^1`: 13 operations (estimate).
+/// Task 40 `v_6+w_6+f_6^1`: 13 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_40_avx2(a) };
+    }
+    task_40_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_40_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_40_body(a)
+}
+#[inline(always)]
+fn task_40_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr6 = load(&a[720]);
     let w5_2 = load(&a[728]);
     let n1915 = load(&a[746]);
@@ -1745,8 +2278,21 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[971], f6_1_t10);
     store(&a[972], f6_1_t11);
 }
-/// Task 41 `wd_4..6+f_6^1..2,4,6+F_6+…`: 32 operations (estimate).
+/// Task 41 `wd_4..6+f_6^1..2,4,6+F_6+…`: 32 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_41_avx2(a) };
+    }
+    task_41_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_41_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_41_body(a)
+}
+#[inline(always)]
+fn task_41_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let qd_d5 = load(&a[22]);
     let qdd_d5 = load(&a[28]);
@@ -1798,8 +2344,21 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[987], n2361);
     store(&a[988], n2371);
 }
-/// Task 42 `f_4^1,3..9+F_4+…`: 52 operations (estimate).
+/// Task 42 `f_4^1,3..9+F_4+…`: 52 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_42_avx2(a) };
+    }
+    task_42_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_42_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_42_body(a)
+}
+#[inline(always)]
+fn task_42_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[132]);
     let a4_3 = load(&a[134]);
     let a4_4 = load(&a[135]);
@@ -1890,8 +2449,21 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1015], n2577);
     store(&a[1016], n2598);
 }
-/// Task 43 `f_4^5,7+adot_4^6..7+F_4`: 28 operations (estimate).
+/// Task 43 `f_4^5,7+adot_4^6..7+F_4`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_43_avx2(a) };
+    }
+    task_43_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_43_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_43_body(a)
+}
+#[inline(always)]
+fn task_43_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_7 = load(&a[78]);
     let a4_5 = load(&a[136]);
     let a4_7 = load(&a[138]);
@@ -1932,8 +2504,21 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1027], n2604);
     store(&a[204], adot4_7);
 }
-/// Task 44 `f_5^1..2,4,6..9+F_5+…`: 42 operations (estimate).
+/// Task 44 `f_5^1..2,4,6..9+F_5+…`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_44_avx2(a) };
+    }
+    task_44_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_44_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_44_body(a)
+}
+#[inline(always)]
+fn task_44_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
     let a5_3 = load(&a[144]);
@@ -1991,8 +2576,21 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1053], n2488);
     store(&a[1054], n2491);
 }
-/// Task 45 `f_5^7,6^1..2,4..6,8..9+F_5..6+…`: 29 operations (estimate).
+/// Task 45 `f_5^7,6^1..2,4..6,8..9+F_5..6+…`: 29 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_45_avx2(a) };
+    }
+    task_45_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_45_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_45_body(a)
+}
+#[inline(always)]
+fn task_45_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_7 = load(&a[148]);
     let a5_8 = load(&a[149]);
     let a6_1 = load(&a[152]);
@@ -2052,8 +2650,21 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1074], n2466);
     store(&a[1075], n2477);
 }
-/// Task 46 `v_6+w_6+f_6^1,4..5,7..8,10+…`: 29 operations (estimate).
+/// Task 46 `v_6+w_6+f_6^1,4..5,7..8,10+…`: 29 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_46_avx2(a) };
+    }
+    task_46_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_46_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_46_body(a)
+}
+#[inline(always)]
+fn task_46_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_10 = load(&a[161]);
     let v4_5 = load(&a[374]);
     let w4_5 = load(&a[738]);
@@ -2107,8 +2718,21 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1102], f6_10_2);
     store(&a[1103], n2407);
 }
-/// Task 47 `f_5^7..8,10,6^1,7..10+F_5..6+…`: 45 operations (estimate).
+/// Task 47 `f_5^7..8,10,6^1,7..10+F_5..6+…`: 45 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_47_avx2(a) };
+    }
+    task_47_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_47_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_47_body(a)
+}
+#[inline(always)]
+fn task_47_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_7 = load(&a[148]);
     let a5_8 = load(&a[149]);
     let a6_7 = load(&a[158]);
@@ -2188,8 +2812,21 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1123], n2468);
     store(&a[1124], n2476);
 }
-/// Task 48 `f_5^1,3,5..9,6^4,7,9+F_5..6+…`: 47 operations (estimate).
+/// Task 48 `f_5^1,3,5..9,6^4,7,9+F_5..6+…`: 47 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_48_avx2(a) };
+    }
+    task_48_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_48_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_48_body(a)
+}
+#[inline(always)]
+fn task_48_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
     let a5_3 = load(&a[144]);
@@ -2274,8 +2911,21 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1157], n2487);
     store(&a[1158], n2493);
 }
-/// Task 49 `adot_4^8,10,5^9..10`: 37 operations (estimate).
+/// Task 49 `adot_4^8,10,5^9..10`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_49_avx2(a) };
+    }
+    task_49_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_49_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_49_body(a)
+}
+#[inline(always)]
+fn task_49_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_8 = load(&a[79]);
     let p4_10 = load(&a[81]);
     let p5_9 = load(&a[90]);
@@ -2320,8 +2970,21 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[216], adot5_9);
     store(&a[217], adot5_10);
 }
-/// Task 50 `adot_5^1..7`: 51 operations (estimate).
+/// Task 50 `adot_5^1..7`: 51 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_50_avx2(a) };
+    }
+    task_50_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_50_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_50_body(a)
+}
+#[inline(always)]
+fn task_50_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[82]);
     let p5_2 = load(&a[83]);
     let p5_3 = load(&a[84]);
@@ -2373,8 +3036,21 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[213], adot5_6);
     store(&a[214], adot5_7);
 }
-/// Task 51 `adot_5^8`: 10 operations (estimate).
+/// Task 51 `adot_5^8`: 10 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_51_avx2(a) };
+    }
+    task_51_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_51_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_51_body(a)
+}
+#[inline(always)]
+fn task_51_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_8 = load(&a[89]);
     let e4_5 = load(&a[816]);
     let e5_t1 = load(&a[864]);
@@ -2389,8 +3065,21 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
         * (e5_1 * f5_8_1 - e5_t1 * f5_8_0 - n1798 + n1801 + e4_5 * f5_8_4 + n1805));
     store(&a[215], adot5_8);
 }
-/// Task 52 `f_6^1..3,5..9+F_6+…`: 45 operations (estimate).
+/// Task 52 `f_6^1..3,5..9+F_6+…`: 45 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_52_avx2(a) };
+    }
+    task_52_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_52_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_52_body(a)
+}
+#[inline(always)]
+fn task_52_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
     let a6_3 = load(&a[154]);
@@ -2466,8 +3155,21 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1186], n2388);
     store(&a[1187], n2405);
 }
-/// Task 53 `wd_6+f_6^8..10+F_6+…`: 19 operations (estimate).
+/// Task 53 `wd_6+f_6^8..10+F_6+…`: 19 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_53_avx2(a) };
+    }
+    task_53_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_53_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_53_body(a)
+}
+#[inline(always)]
+fn task_53_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_8 = load(&a[159]);
     let a6_9 = load(&a[160]);
     let a6_10 = load(&a[161]);
@@ -2497,8 +3199,21 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1204], n2395);
     store(&a[1205], n2408);
 }
-/// Task 54 `adot_6^1..5`: 33 operations (estimate).
+/// Task 54 `adot_6^1..5`: 33 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_54_avx2(a) };
+    }
+    task_54_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_54_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_54_body(a)
+}
+#[inline(always)]
+fn task_54_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
     let p6_3 = load(&a[94]);
@@ -2533,8 +3248,21 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[221], adot6_4);
     store(&a[222], adot6_5);
 }
-/// Task 55 `F_5..6+tau_5..6+…`: 26 operations (estimate).
+/// Task 55 `F_5..6+tau_5..6+…`: 26 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_55_avx2(a) };
+    }
+    task_55_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_55_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_55_body(a)
+}
+#[inline(always)]
+fn task_55_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_10 = load(&a[151]);
     let a6_7 = load(&a[158]);
     let a6_9 = load(&a[160]);
@@ -2576,8 +3304,21 @@ pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1220], n2522);
     store(&a[1221], n2523);
 }
-/// Task 56 `adot_6^6..10+…`: 49 operations (estimate).
+/// Task 56 `adot_6^6..10+…`: 49 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_56_avx2(a) };
+    }
+    task_56_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_56_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_56_body(a)
+}
+#[inline(always)]
+fn task_56_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_6 = load(&a[97]);
     let p6_7 = load(&a[98]);
     let p6_8 = load(&a[99]);
@@ -2630,8 +3371,21 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[226], adot6_9);
     store(&a[227], adot6_10);
 }
-/// Task 57 `F_6+tau_6`: 8 operations (estimate).
+/// Task 57 `F_6+tau_6`: 8 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_57_avx2(a) };
+    }
+    task_57_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_57_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_57_body(a)
+}
+#[inline(always)]
+fn task_57_body(a: &[AtomicU64; ARENA_LEN]) {
     let X6_01 = load(&a[704]);
     let X6_00 = load(&a[705]);
     let n2372 = load(&a[1183]);
@@ -2648,8 +3402,21 @@ pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1233], F6_1);
     store(&a[1234], n2418);
 }
-/// Task 58 `f_4^5..6+tau_4..6+F_4..5+…`: 29 operations (estimate).
+/// Task 58 `f_4^5..6+tau_4..6+F_4..5+…`: 29 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_58_avx2(a) };
+    }
+    task_58_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_58_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_58_body(a)
+}
+#[inline(always)]
+fn task_58_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let kd5 = load(&a[40]);
     let a4_5 = load(&a[136]);
@@ -2695,8 +3462,21 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1251], n2618);
     store(&a[166], tau5);
 }
-/// Task 59 `adot_4^1..6,9`: 40 operations (estimate).
+/// Task 59 `adot_4^1..6,9`: 40 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_59_avx2(a) };
+    }
+    task_59_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_59_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_59_body(a)
+}
+#[inline(always)]
+fn task_59_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[72]);
     let p4_2 = load(&a[73]);
     let p4_3 = load(&a[74]);
@@ -2744,8 +3524,21 @@ pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[203], adot4_6);
     store(&a[206], adot4_9);
 }
-/// Task 60 `F_4..6+tau_4..6`: 40 operations (estimate).
+/// Task 60 `F_4..6+tau_4..6`: 40 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_60_avx2(a) };
+    }
+    task_60_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_60_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_60_body(a)
+}
+#[inline(always)]
+fn task_60_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd6 = load(&a[41]);
     let a4_1 = load(&a[132]);
     let s6 = load(&a[721]);
@@ -2799,8 +3592,21 @@ pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1266], n2617);
     store(&a[167], tau6);
 }
-/// Task 61 `F_2..5+tau_2..5`: 21 operations (estimate).
+/// Task 61 `F_2..5+tau_2..5`: 21 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_61_avx2(a) };
+    }
+    task_61_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_61_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_61_body(a)
+}
+#[inline(always)]
+fn task_61_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let X2_00 = load(&a[289]);
     let X4_01 = load(&a[320]);
@@ -2832,8 +3638,21 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1282], n2718);
     store(&a[1283], n2811);
 }
-/// Task 62 `tau_2..3,5+F_2..4`: 29 operations (estimate).
+/// Task 62 `tau_2..3,5+F_2..4`: 29 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_62_avx2(a) };
+    }
+    task_62_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_62_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_62_body(a)
+}
+#[inline(always)]
+fn task_62_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd3 = load(&a[38]);
     let a2_8 = load(&a[119]);
     let a2_9 = load(&a[120]);
@@ -2873,8 +3692,21 @@ pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1297], n2814);
     store(&a[164], tau3);
 }
-/// Task 63 `F_3..4+tau_4`: 9 operations (estimate).
+/// Task 63 `F_3..4+tau_4`: 9 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_63_avx2(a) };
+    }
+    task_63_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_63_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_63_body(a)
+}
+#[inline(always)]
+fn task_63_body(a: &[AtomicU64; ARENA_LEN]) {
     let a3_7 = load(&a[128]);
     let f3_7_2 = load(&a[594]);
     let n2521 = load(&a[1264]);
@@ -2890,8 +3722,21 @@ pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1312], F3_2);
     store(&a[165], tau4);
 }
-/// Task 64 `tau_1..4+F_1..3`: 20 operations (estimate).
+/// Task 64 `tau_1..4+F_1..3`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_64_avx2(a) };
+    }
+    task_64_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_64_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_64_body(a)
+}
+#[inline(always)]
+fn task_64_body(a: &[AtomicU64; ARENA_LEN]) {
     let X2_01 = load(&a[288]);
     let X2_00 = load(&a[289]);
     let n2613 = load(&a[1265]);

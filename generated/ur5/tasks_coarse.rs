@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 1088;
-/// Task 0 `X_2..3+v_2..3+…`: 52 operations (estimate).
+/// Task 0 `X_2..3+v_2..3+…`: 52 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
@@ -56,8 +69,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[256], f3_1_t1);
     store(&a[170], adot1_3);
 }
-/// Task 1 `qdr_2..3+w_3`: 7 operations (estimate).
+/// Task 1 `qdr_2..3+w_3`: 7 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
     let q_d2 = load(&a[13]);
@@ -75,8 +101,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[274], qdr3);
     store(&a[275], w3_1);
 }
-/// Task 2 `qddr_2..4+wd_3..4+…`: 12 operations (estimate).
+/// Task 2 `qddr_2..4+wd_3..4+…`: 12 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qd3 = load(&a[8]);
     let qd4 = load(&a[9]);
@@ -101,8 +140,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[290], wd3_1);
     store(&a[291], wd4_1);
 }
-/// Task 3 `v_3..5+X_4..5+…`: 45 operations (estimate).
+/// Task 3 `v_3..5+X_4..5+…`: 45 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let q5 = load(&a[4]);
     let qd2 = load(&a[7]);
@@ -145,8 +197,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[316], w5_t2);
     store(&a[317], n2822);
 }
-/// Task 4 `v_3..6+X_6+…`: 46 operations (estimate).
+/// Task 4 `v_3..6+X_6+…`: 46 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let q6 = load(&a[5]);
     let qd2 = load(&a[7]);
@@ -201,8 +266,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[332], n2059);
     store(&a[333], n2715);
 }
-/// Task 5 `w_2..5+wd_4..5+…`: 46 operations (estimate).
+/// Task 5 `w_2..5+wd_4..5+…`: 46 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[240]);
     let qdr2 = load(&a[273]);
     let sin_q2 = load(&a[243]);
@@ -273,8 +351,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[358], n1647);
     store(&a[359], n1650);
 }
-/// Task 6 `v_5..6+w_5..6+e_5..6+f_5^1,6^1,4+…`: 42 operations (estimate).
+/// Task 6 `v_5..6+w_5..6+e_5..6+f_5^1,6^1,4+…`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let qd5 = load(&a[10]);
     let qd6 = load(&a[11]);
@@ -359,8 +450,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[395], f6_1_t7);
     store(&a[396], f6_4_t1);
 }
-/// Task 7 `wd_2..4`: 46 operations (estimate).
+/// Task 7 `wd_2..4`: 46 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = load(&a[241]);
     let qdr2 = load(&a[273]);
     let qddr2 = load(&a[288]);
@@ -405,8 +509,21 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[408], n1150);
     store(&a[409], n1155);
 }
-/// Task 8 `f_2^1..9+adot_2^1..2,5,7..8+…`: 102 operations (estimate).
+/// Task 8 `f_2^1..9+adot_2^1..2,5,7..8+…`: 102 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qd_d2 = load(&a[19]);
     let p2_2 = load(&a[53]);
@@ -529,8 +646,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[452], n2978);
     store(&a[179], adot2_2);
 }
-/// Task 9 `adot_2^6..10+F_2+…`: 79 operations (estimate).
+/// Task 9 `adot_2^6..10+F_2+…`: 79 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_6 = load(&a[57]);
     let p2_7 = load(&a[58]);
     let p2_8 = load(&a[59]);
@@ -601,8 +731,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[186], adot2_9);
     store(&a[187], adot2_10);
 }
-/// Task 10 `adot_2^1,3..5+F_2`: 43 operations (estimate).
+/// Task 10 `adot_2^1,3..5+F_2`: 43 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[52]);
     let p2_3 = load(&a[54]);
     let p2_4 = load(&a[55]);
@@ -651,8 +794,21 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[181], adot2_4);
     store(&a[182], adot2_5);
 }
-/// Task 11 `v_3..5+wd_3..5+…`: 19 operations (estimate).
+/// Task 11 `v_3..5+wd_3..5+…`: 19 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr3 = load(&a[274]);
     let qdr4 = load(&a[304]);
     let v3_t5 = load(&a[321]);
@@ -689,8 +845,21 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[503], n1606);
     store(&a[504], n1649);
 }
-/// Task 12 `e_3+f_3^1+v_4..5`: 19 operations (estimate).
+/// Task 12 `e_3+f_3^1+v_4..5`: 19 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let v3_0 = load(&a[251]);
     let v3_3 = load(&a[322]);
     let v3_4 = load(&a[254]);
@@ -721,8 +890,21 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[518], v4_4);
     store(&a[519], v5_4);
 }
-/// Task 13 `qddr_5..6+f_3^1..5,7,5^7+wd_4..6+F_3+…`: 42 operations (estimate).
+/// Task 13 `qddr_5..6+f_3^1..5,7,5^7+wd_4..6+F_3+…`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let qd6 = load(&a[11]);
     let qd_d5 = load(&a[22]);
@@ -804,8 +986,21 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[548], n2871);
     store(&a[549], n2882);
 }
-/// Task 14 `f_3^1,3..9+F_3+…`: 65 operations (estimate).
+/// Task 14 `f_3^1,3..9+F_3+…`: 65 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let a3_1 = load(&a[122]);
     let a3_2 = load(&a[123]);
     let a3_3 = load(&a[124]);
@@ -906,8 +1101,21 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[589], n2845);
     store(&a[590], n2875);
 }
-/// Task 15 `w_4..5+f_4^1,8,5^1+…`: 24 operations (estimate).
+/// Task 15 `w_4..5+f_4^1,8,5^1+…`: 24 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let w3_0 = load(&a[340]);
     let w3_3 = load(&a[342]);
     let w3_4 = load(&a[343]);
@@ -948,8 +1156,21 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[601], w5_4);
     store(&a[602], f5_1_t8);
 }
-/// Task 16 `wd_3..5+f_3^8,4^1,4..5,7..8+…`: 49 operations (estimate).
+/// Task 16 `wd_3..5+f_3^8,4^1,4..5,7..8+…`: 49 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr3 = load(&a[274]);
     let qdr4 = load(&a[304]);
     let v3_3 = load(&a[322]);
@@ -1050,8 +1271,21 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[640], n1661);
     store(&a[641], wd5_t3);
 }
-/// Task 17 `f_3^1..2,4,6..10+adot_3^1..6,8..9+F_3`: 96 operations (estimate).
+/// Task 17 `f_3^1..2,4,6..10+adot_3^1..6,8..9+F_3`: 96 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[62]);
     let p3_2 = load(&a[63]);
     let p3_3 = load(&a[64]);
@@ -1151,8 +1385,21 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[192], adot3_5);
     store(&a[193], adot3_6);
 }
-/// Task 18 `adot_3^7..10+f_3^8..9+F_3+…`: 70 operations (estimate).
+/// Task 18 `adot_3^7..10+f_3^8..9+F_3+…`: 70 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_18_avx2(a) };
+    }
+    task_18_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body(a)
+}
+#[inline(always)]
+fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_7 = load(&a[68]);
     let p3_8 = load(&a[69]);
     let p3_9 = load(&a[70]);
@@ -1219,8 +1466,21 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[196], adot3_9);
     store(&a[197], adot3_10);
 }
-/// Task 19 `f_4^1..10+adot_4^1,3..4,7,9..10+F_4`: 102 operations (estimate).
+/// Task 19 `f_4^1..10+adot_4^1,3..4,7,9..10+F_4`: 102 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_19_avx2(a) };
+    }
+    task_19_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body(a)
+}
+#[inline(always)]
+fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_4 = load(&a[75]);
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
@@ -1343,8 +1603,21 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[719], n2788);
     store(&a[201], adot4_4);
 }
-/// Task 20 `v_5..6+w_5..6+f_5^1,7,6^1+…`: 37 operations (estimate).
+/// Task 20 `v_5..6+w_5..6+f_5^1,7,6^1+…`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_20_avx2(a) };
+    }
+    task_20_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_20_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body(a)
+}
+#[inline(always)]
+fn task_20_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr5 = load(&a[320]);
     let v4_2 = load(&a[325]);
     let v4_t1 = load(&a[517]);
@@ -1401,8 +1674,21 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[736], f6_1_t4);
     store(&a[737], f6_1_t6);
 }
-/// Task 21 `wd_5..6+e_5..6+f_5^1,4,6^1+v_6+…`: 17 operations (estimate).
+/// Task 21 `wd_5..6+e_5..6+f_5^1,4,6^1+v_6+…`: 17 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_21_avx2(a) };
+    }
+    task_21_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_21_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_21_body(a)
+}
+#[inline(always)]
+fn task_21_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr5 = load(&a[320]);
     let wd4_t5 = load(&a[502]);
     let X5_00 = load(&a[313]);
@@ -1442,8 +1728,21 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[762], f6_1_t5);
     store(&a[763], f6_1_t9);
 }
-/// Task 22 `f_5^1..2,4..6,8..9+…`: 21 operations (estimate).
+/// Task 22 `f_5^1..2,4..6,8..9+…`: 21 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_22_avx2(a) };
+    }
+    task_22_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_22_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_22_body(a)
+}
+#[inline(always)]
+fn task_22_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_5 = load(&a[146]);
     let a5_8 = load(&a[149]);
     let w5_0 = load(&a[354]);
@@ -1492,8 +1791,21 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[783], n2637);
     store(&a[784], n2659);
 }
-/// Task 23 `f_4^5..9,5^1,4,6..10+F_4..5+…`: 68 operations (estimate).
+/// Task 23 `f_4^5..9,5^1,4,6..10+F_4..5+…`: 68 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_23_avx2(a) };
+    }
+    task_23_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_23_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body(a)
+}
+#[inline(always)]
+fn task_23_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_10 = load(&a[141]);
     let a5_6 = load(&a[147]);
     let a5_7 = load(&a[148]);
@@ -1604,8 +1916,21 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[827], n2678);
     store(&a[828], n2789);
 }
-/// Task 24 `f_4^2,5..10+adot_4^2,7..10+F_4+…`: 73 operations (estimate).
+/// Task 24 `f_4^2,5..10+adot_4^2,7..10+F_4+…`: 73 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_24_avx2(a) };
+    }
+    task_24_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_24_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_24_body(a)
+}
+#[inline(always)]
+fn task_24_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_3 = load(&a[134]);
@@ -1700,8 +2025,21 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[848], n2793);
     store(&a[849], n2794);
 }
-/// Task 25 `f_4^9+F_4`: 14 operations (estimate).
+/// Task 25 `f_4^9+F_4`: 14 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_25_avx2(a) };
+    }
+    task_25_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_25_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_25_body(a)
+}
+#[inline(always)]
+fn task_25_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_5 = load(&a[136]);
     let a4_6 = load(&a[137]);
     let a4_8 = load(&a[139]);
@@ -1722,8 +2060,21 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[864], f4_9_0);
     store(&a[865], n2790);
 }
-/// Task 26 `adot_4^1..3,5..10`: 62 operations (estimate).
+/// Task 26 `adot_4^1..3,5..10`: 62 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_26_avx2(a) };
+    }
+    task_26_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_26_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_26_body(a)
+}
+#[inline(always)]
+fn task_26_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[72]);
     let p4_2 = load(&a[73]);
     let p4_3 = load(&a[74]);
@@ -1792,8 +2143,21 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[206], adot4_9);
     store(&a[207], adot4_10);
 }
-/// Task 27 `wd_5..6+f_5^1..2,4..9,6^9+F_5+…`: 69 operations (estimate).
+/// Task 27 `wd_5..6+f_5^1..2,4..9,6^9+F_5+…`: 69 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_27_avx2(a) };
+    }
+    task_27_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_27_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_27_body(a)
+}
+#[inline(always)]
+fn task_27_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
     let a5_3 = load(&a[144]);
@@ -1892,8 +2256,21 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[903], n2671);
     store(&a[904], n2682);
 }
-/// Task 28 `adot_5^1..3,6,9..10+f_5^2..3,5..6,10+F_5`: 62 operations (estimate).
+/// Task 28 `adot_5^1..3,6,9..10+f_5^2..3,5..6,10+F_5`: 62 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_28_avx2(a) };
+    }
+    task_28_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_28_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_28_body(a)
+}
+#[inline(always)]
+fn task_28_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[82]);
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
@@ -1968,8 +2345,21 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[922], n2685);
     store(&a[208], adot5_1);
 }
-/// Task 29 `adot_5^2..10`: 64 operations (estimate).
+/// Task 29 `adot_5^2..10`: 64 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_29_avx2(a) };
+    }
+    task_29_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_29_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body(a)
+}
+#[inline(always)]
+fn task_29_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_2 = load(&a[83]);
     let p5_3 = load(&a[84]);
     let p5_4 = load(&a[85]);
@@ -2038,8 +2428,21 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[216], adot5_9);
     store(&a[217], adot5_10);
 }
-/// Task 30 `f_6^1,3..10+F_6+…`: 102 operations (estimate).
+/// Task 30 `f_6^1,3..10+F_6+…`: 102 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_30_avx2(a) };
+    }
+    task_30_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_30_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_30_body(a)
+}
+#[inline(always)]
+fn task_30_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_3 = load(&a[154]);
     let a6_4 = load(&a[155]);
     let a6_5 = load(&a[156]);
@@ -2202,8 +2605,21 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[981], n2592);
     store(&a[982], n2601);
 }
-/// Task 31 `wd_6+f_6^7..10+…`: 42 operations (estimate).
+/// Task 31 `wd_6+f_6^7..10+…`: 42 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_31_avx2(a) };
+    }
+    task_31_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_31_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body(a)
+}
+#[inline(always)]
+fn task_31_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_7 = load(&a[158]);
     let a6_8 = load(&a[159]);
     let a6_10 = load(&a[161]);
@@ -2253,8 +2669,21 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[999], n2579);
     store(&a[1000], n2603);
 }
-/// Task 32 `f_6^1..2,4..5,7,9..10+F_4..6+…`: 44 operations (estimate).
+/// Task 32 `f_6^1..2,4..5,7,9..10+F_4..6+…`: 44 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_32_avx2(a) };
+    }
+    task_32_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_32_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body(a)
+}
+#[inline(always)]
+fn task_32_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
     let a6_3 = load(&a[154]);
@@ -2327,8 +2756,21 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1024], n2809);
     store(&a[1025], n2814);
 }
-/// Task 33 `F_4..6+….1`: 34 operations (estimate).
+/// Task 33 `F_4..6+….1`: 34 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_33_avx2(a) };
+    }
+    task_33_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_33_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body(a)
+}
+#[inline(always)]
+fn task_33_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
     let a6_8 = load(&a[159]);
@@ -2377,8 +2819,21 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1044], n2801);
     store(&a[166], tau5);
 }
-/// Task 34 `F_4..6+….2`: 41 operations (estimate).
+/// Task 34 `F_4..6+….2`: 41 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_34_avx2(a) };
+    }
+    task_34_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_34_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body(a)
+}
+#[inline(always)]
+fn task_34_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd6 = load(&a[41]);
     let a5_9 = load(&a[150]);
     let a5_10 = load(&a[151]);
@@ -2433,8 +2888,21 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1061], n2799);
     store(&a[167], tau6);
 }
-/// Task 35 `F_1..5+…`: 61 operations (estimate).
+/// Task 35 `F_1..5+…`: 61 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_35_avx2(a) };
+    }
+    task_35_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_35_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body(a)
+}
+#[inline(always)]
+fn task_35_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[8]);
     let kd2 = load(&a[37]);
     let kd3 = load(&a[38]);
@@ -2521,8 +2989,21 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[164], tau3);
     store(&a[165], tau4);
 }
-/// Task 36 `adot_6^1..10+…`: 85 operations (estimate).
+/// Task 36 `adot_6^1..10+…`: 85 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_36_avx2(a) };
+    }
+    task_36_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_36_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_36_body(a)
+}
+#[inline(always)]
+fn task_36_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
     let p6_3 = load(&a[94]);
@@ -2610,8 +3091,21 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[226], adot6_9);
     store(&a[227], adot6_10);
 }
-/// Task 37 `F_1..4+…`: 33 operations (estimate).
+/// Task 37 `F_1..4+…`: 33 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_37_avx2(a) };
+    }
+    task_37_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_37_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_37_body(a)
+}
+#[inline(always)]
+fn task_37_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[36]);
     let a1_3 = load(&a[104]);
     let qddr1 = load(&a[241]);

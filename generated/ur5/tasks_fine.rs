@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 1344;
-/// Task 0 `qdr_1+qddr_1+adot_1^3+…`: 12 operations (estimate).
+/// Task 0 `qdr_1+qddr_1+adot_1^3+…`: 12 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let qd1 = load(&a[6]);
     let q_d1 = load(&a[12]);
@@ -28,8 +41,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[243], n3097);
     store(&a[170], adot1_3);
 }
-/// Task 1 `qdr_2..4+f_2^1,3^1,4+v_3..4+w_3..4+…`: 17 operations (estimate).
+/// Task 1 `qdr_2..4+f_2^1,3^1,4+v_3..4+w_3..4+…`: 17 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
     let q4 = load(&a[3]);
@@ -69,8 +95,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[265], v4_1);
     store(&a[266], w4_1);
 }
-/// Task 2 `qddr_2..4+wd_3..4+…`: 12 operations (estimate).
+/// Task 2 `qddr_2..4+wd_3..4+…`: 12 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qd3 = load(&a[8]);
     let qd4 = load(&a[9]);
@@ -95,8 +134,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[274], wd3_1);
     store(&a[275], wd4_1);
 }
-/// Task 3 `X_2+v_2+…`: 19 operations (estimate).
+/// Task 3 `X_2+v_2+…`: 19 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let qd1 = load(&a[6]);
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
@@ -111,8 +163,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[291], v2_t2);
     store(&a[292], n256);
 }
-/// Task 4 `X_3+v_3`: 19 operations (estimate).
+/// Task 4 `X_3+v_3`: 19 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd2 = load(&a[7]);
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
@@ -125,8 +190,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[306], n579);
     store(&a[307], n600);
 }
-/// Task 5 `wd_2..3`: 27 operations (estimate).
+/// Task 5 `wd_2..3`: 27 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = load(&a[241]);
     let qdr2 = load(&a[256]);
     let sin_q2 = load(&a[288]);
@@ -169,8 +247,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[332], n700);
     store(&a[333], n702);
 }
-/// Task 6 `X_4`: 16 operations (estimate).
+/// Task 6 `X_4`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
     let sin_q4 = sincos_q4.0;
@@ -178,8 +269,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[336], sin_q4);
     store(&a[337], X4_20);
 }
-/// Task 7 `w_2+v_3..4`: 20 operations (estimate).
+/// Task 7 `w_2+v_3..4`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[240]);
     let sin_q2 = load(&a[288]);
     let X2_20 = load(&a[289]);
@@ -211,8 +315,21 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[357], v3_5);
     store(&a[358], v4_2);
 }
-/// Task 8 `f_2^1..2,4..9+adot_2^2,8..10+…`: 50 operations (estimate).
+/// Task 8 `f_2^1..2,4..9+adot_2^2,8..10+…`: 50 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qdr2 = load(&a[256]);
     let qddr2 = load(&a[272]);
@@ -293,8 +410,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[395], n531);
     store(&a[396], n547);
 }
-/// Task 9 `v_3..4+w_3..4+wd_3+…`: 20 operations (estimate).
+/// Task 9 `v_3..4+w_3..4+wd_3+…`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr2 = load(&a[256]);
     let qdr3 = load(&a[258]);
     let v2_t1 = load(&a[290]);
@@ -334,8 +464,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[410], n1117);
     store(&a[411], n1131);
 }
-/// Task 10 `f_2^1..9+F_2`: 43 operations (estimate).
+/// Task 10 `f_2^1..9+F_2`: 43 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let a2_1 = load(&a[112]);
     let a2_2 = load(&a[113]);
     let a2_3 = load(&a[114]);
@@ -396,8 +539,21 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[431], f2_9_0);
     store(&a[432], n2964);
 }
-/// Task 11 `f_2^6..7+adot_2^6..8,10+F_2+…`: 37 operations (estimate).
+/// Task 11 `f_2^6..7+adot_2^6..8,10+F_2+…`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_6 = load(&a[57]);
     let p2_10 = load(&a[61]);
     let a2_1 = load(&a[112]);
@@ -447,8 +603,21 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[183], adot2_6);
     store(&a[187], adot2_10);
 }
-/// Task 12 `adot_2^1..5,7+F_2+…`: 60 operations (estimate).
+/// Task 12 `adot_2^1..5,7+F_2+…`: 60 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[52]);
     let p2_2 = load(&a[53]);
     let p2_3 = load(&a[54]);
@@ -514,8 +683,21 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[181], adot2_4);
     store(&a[182], adot2_5);
 }
-/// Task 13 `adot_2^7..9+F_2+…`: 30 operations (estimate).
+/// Task 13 `adot_2^7..9+F_2+…`: 30 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_7 = load(&a[58]);
     let p2_8 = load(&a[59]);
     let p2_9 = load(&a[60]);
@@ -553,8 +735,21 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[185], adot2_8);
     store(&a[186], adot2_9);
 }
-/// Task 14 `w_3..4+f_3^1+wd_4`: 20 operations (estimate).
+/// Task 14 `w_3..4+f_3^1+wd_4`: 20 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr2 = load(&a[256]);
     let w2_t1 = load(&a[352]);
     let w2_t2 = load(&a[353]);
@@ -591,8 +786,21 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[505], n1162);
     store(&a[506], n1171);
 }
-/// Task 15 `v_4..5+X_5+…`: 22 operations (estimate).
+/// Task 15 `v_4..5+X_5+…`: 22 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let v3_1 = load(&a[261]);
     let sin_q4 = load(&a[336]);
@@ -614,8 +822,21 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[517], n1610);
     store(&a[518], w5_t2);
 }
-/// Task 16 `qdr_5+v_4..5+X_6`: 26 operations (estimate).
+/// Task 16 `qdr_5+v_4..5+X_6`: 26 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let q6 = load(&a[5]);
     let q_d5 = load(&a[16]);
@@ -643,8 +864,21 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[532], X6_20);
     store(&a[533], X6_00);
 }
-/// Task 17 `w_4..6+v_5..6+f_5^1,4,6^1,4+…`: 33 operations (estimate).
+/// Task 17 `w_4..6+v_5..6+f_5^1,4,6^1,4+…`: 33 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let qd5 = load(&a[10]);
     let qd6 = load(&a[11]);
@@ -712,8 +946,21 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[566], f6_4_t1);
     store(&a[567], f6_4_t3);
 }
-/// Task 18 `v_3..5+e_3+f_3^1,3..7,9+…`: 39 operations (estimate).
+/// Task 18 `v_3..5+e_3+f_3^1,3..7,9+…`: 39 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_18_avx2(a) };
+    }
+    task_18_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body(a)
+}
+#[inline(always)]
+fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr3 = load(&a[258]);
     let v3_0 = load(&a[354]);
     let v3_t5 = load(&a[355]);
@@ -802,8 +1049,21 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[607], n1602);
     store(&a[608], n1604);
 }
-/// Task 19 `wd_3..5+v_4+w_4..5+f_4^1,5+…`: 39 operations (estimate).
+/// Task 19 `wd_3..5+v_4+w_4..5+f_4^1,5+…`: 39 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_19_avx2(a) };
+    }
+    task_19_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body(a)
+}
+#[inline(always)]
+fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr4 = load(&a[259]);
     let v3_3 = load(&a[356]);
     let v3_5 = load(&a[357]);
@@ -869,8 +1129,21 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[642], w5_4);
     store(&a[643], n1649);
 }
-/// Task 20 `qddr_5..6+f_3^3..5,7,4^9,5^7+wd_4..6+…`: 27 operations (estimate).
+/// Task 20 `qddr_5..6+f_3^3..5,7,4^9,5^7+wd_4..6+…`: 27 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_20_avx2(a) };
+    }
+    task_20_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_20_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body(a)
+}
+#[inline(always)]
+fn task_20_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let qd6 = load(&a[11]);
     let qd_d5 = load(&a[22]);
@@ -924,8 +1197,21 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[667], wd6_1);
     store(&a[668], n2848);
 }
-/// Task 21 `wd_3..4+…`: 30 operations (estimate).
+/// Task 21 `wd_3..4+…`: 30 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_21_avx2(a) };
+    }
+    task_21_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_21_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_21_body(a)
+}
+#[inline(always)]
+fn task_21_body(a: &[AtomicU64; ARENA_LEN]) {
     let qddr2 = load(&a[272]);
     let qdr4 = load(&a[259]);
     let X3_20 = load(&a[304]);
@@ -962,8 +1248,21 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[676], wd4_3);
     store(&a[677], n1454);
 }
-/// Task 22 `f_3^1,3..9+…`: 31 operations (estimate).
+/// Task 22 `f_3^1,3..9+…`: 31 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_22_avx2(a) };
+    }
+    task_22_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_22_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_22_body(a)
+}
+#[inline(always)]
+fn task_22_body(a: &[AtomicU64; ARENA_LEN]) {
     let a3_7 = load(&a[128]);
     let a3_8 = load(&a[129]);
     let v3_4 = load(&a[401]);
@@ -1017,8 +1316,21 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[702], n2860);
     store(&a[703], n2869);
 }
-/// Task 23 `f_3^1..2,7..8+adot_3^7..8+F_3`: 35 operations (estimate).
+/// Task 23 `f_3^1..2,7..8+adot_3^7..8+F_3`: 35 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_23_avx2(a) };
+    }
+    task_23_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_23_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body(a)
+}
+#[inline(always)]
+fn task_23_body(a: &[AtomicU64; ARENA_LEN]) {
     let a3_1 = load(&a[122]);
     let a3_2 = load(&a[123]);
     let a3_3 = load(&a[124]);
@@ -1065,8 +1377,21 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[710], n2873);
     store(&a[711], n2880);
 }
-/// Task 24 `adot_3^3..4,7,9+f_3^4,6..7,9..10+F_3`: 46 operations (estimate).
+/// Task 24 `adot_3^3..4,7,9+f_3^4,6..7,9..10+F_3`: 46 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_24_avx2(a) };
+    }
+    task_24_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_24_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_24_body(a)
+}
+#[inline(always)]
+fn task_24_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_3 = load(&a[64]);
     let p3_4 = load(&a[65]);
     let a3_1 = load(&a[122]);
@@ -1131,8 +1456,21 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[190], adot3_3);
     store(&a[191], adot3_4);
 }
-/// Task 25 `adot_3^1..2,5..6+F_3+…`: 51 operations (estimate).
+/// Task 25 `adot_3^1..2,5..6+F_3+…`: 51 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_25_avx2(a) };
+    }
+    task_25_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_25_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_25_body(a)
+}
+#[inline(always)]
+fn task_25_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[62]);
     let p3_2 = load(&a[63]);
     let p3_5 = load(&a[66]);
@@ -1186,8 +1524,21 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[192], adot3_5);
     store(&a[193], adot3_6);
 }
-/// Task 26 `f_3^1,8..9+adot_3^7..10+F_3`: 37 operations (estimate).
+/// Task 26 `f_3^1,8..9+adot_3^7..10+F_3`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_26_avx2(a) };
+    }
+    task_26_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_26_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_26_body(a)
+}
+#[inline(always)]
+fn task_26_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_7 = load(&a[68]);
     let a3_7 = load(&a[128]);
     let a3_8 = load(&a[129]);
@@ -1241,8 +1592,21 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[759], n2894);
     store(&a[194], adot3_7);
 }
-/// Task 27 `adot_3^8..10`: 19 operations (estimate).
+/// Task 27 `adot_3^8..10`: 19 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_27_avx2(a) };
+    }
+    task_27_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_27_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_27_body(a)
+}
+#[inline(always)]
+fn task_27_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_8 = load(&a[69]);
     let p3_9 = load(&a[70]);
     let p3_10 = load(&a[71]);
@@ -1266,8 +1630,21 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[196], adot3_9);
     store(&a[197], adot3_10);
 }
-/// Task 28 `f_4^1,4..8+…`: 27 operations (estimate).
+/// Task 28 `f_4^1,4..8+…`: 27 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_28_avx2(a) };
+    }
+    task_28_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_28_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_28_body(a)
+}
+#[inline(always)]
+fn task_28_body(a: &[AtomicU64; ARENA_LEN]) {
     let v4_0 = load(&a[529]);
     let v4_3 = load(&a[606]);
     let v4_4 = load(&a[407]);
@@ -1331,8 +1708,21 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[790], f4_7_t2);
     store(&a[791], f4_8_t1);
 }
-/// Task 29 `wd_4..6+f_4^1,5..9+F_4+…`: 35 operations (estimate).
+/// Task 29 `wd_4..6+f_4^1,5..9+F_4+…`: 35 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_29_avx2(a) };
+    }
+    task_29_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_29_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body(a)
+}
+#[inline(always)]
+fn task_29_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_6 = load(&a[137]);
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
@@ -1401,8 +1791,21 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[817], n2760);
     store(&a[818], n2789);
 }
-/// Task 30 `f_4^1..4,6..10+F_4+…`: 50 operations (estimate).
+/// Task 30 `f_4^1..4,6..10+F_4+…`: 50 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_30_avx2(a) };
+    }
+    task_30_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_30_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_30_body(a)
+}
+#[inline(always)]
+fn task_30_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_3 = load(&a[134]);
@@ -1463,8 +1866,21 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[846], n2738);
     store(&a[847], n2766);
 }
-/// Task 31 `f_4^1,3,5..10+adot_4^7,9..10+F_4`: 50 operations (estimate).
+/// Task 31 `f_4^1,3,5..10+adot_4^7,9..10+F_4`: 50 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_31_avx2(a) };
+    }
+    task_31_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_31_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body(a)
+}
+#[inline(always)]
+fn task_31_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[132]);
     let a4_2 = load(&a[133]);
     let a4_3 = load(&a[134]);
@@ -1540,8 +1956,21 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[865], n2785);
     store(&a[866], n2788);
 }
-/// Task 32 `adot_4^3,7..9+f_4^7..9+F_4+…`: 38 operations (estimate).
+/// Task 32 `adot_4^3,7..9+f_4^7..9+F_4+…`: 38 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_32_avx2(a) };
+    }
+    task_32_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_32_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body(a)
+}
+#[inline(always)]
+fn task_32_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_3 = load(&a[74]);
     let a4_5 = load(&a[136]);
     let a4_6 = load(&a[137]);
@@ -1597,8 +2026,21 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[887], n2780);
     store(&a[200], adot4_3);
 }
-/// Task 33 `f_4^8..10+adot_4^8..10+F_4+…`: 35 operations (estimate).
+/// Task 33 `f_4^8..10+adot_4^8..10+F_4+…`: 35 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_33_avx2(a) };
+    }
+    task_33_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_33_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body(a)
+}
+#[inline(always)]
+fn task_33_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_10 = load(&a[81]);
     let a4_7 = load(&a[138]);
     let a4_8 = load(&a[139]);
@@ -1652,8 +2094,21 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[904], n2794);
     store(&a[207], adot4_10);
 }
-/// Task 34 `adot_4^1..2,4,8`: 28 operations (estimate).
+/// Task 34 `adot_4^1..2,4,8`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_34_avx2(a) };
+    }
+    task_34_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_34_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body(a)
+}
+#[inline(always)]
+fn task_34_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[72]);
     let p4_2 = load(&a[73]);
     let p4_4 = load(&a[75]);
@@ -1686,8 +2141,21 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[201], adot4_4);
     store(&a[205], adot4_8);
 }
-/// Task 35 `adot_4^5..7,9`: 29 operations (estimate).
+/// Task 35 `adot_4^5..7,9`: 29 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_35_avx2(a) };
+    }
+    task_35_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_35_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body(a)
+}
+#[inline(always)]
+fn task_35_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_5 = load(&a[76]);
     let p4_6 = load(&a[77]);
     let p4_7 = load(&a[78]);
@@ -1721,8 +2189,21 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[204], adot4_7);
     store(&a[206], adot4_9);
 }
-/// Task 36 `v_5..6+w_5..6+…`: 39 operations (estimate).
+/// Task 36 `v_5..6+w_5..6+…`: 39 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_36_avx2(a) };
+    }
+    task_36_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_36_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_36_body(a)
+}
+#[inline(always)]
+fn task_36_body(a: &[AtomicU64; ARENA_LEN]) {
     let v4_0 = load(&a[529]);
     let v4_2 = load(&a[358]);
     let v4_t1 = load(&a[605]);
@@ -1776,8 +2257,21 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[925], f6_1_t6);
     store(&a[926], f6_1_t8);
 }
-/// Task 37 `v_5..6+w_5..6+f_5^1,6^1,4..9+…`: 39 operations (estimate).
+/// Task 37 `v_5..6+w_5..6+f_5^1,6^1,4..9+…`: 39 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_37_avx2(a) };
+    }
+    task_37_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_37_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_37_body(a)
+}
+#[inline(always)]
+fn task_37_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_4 = load(&a[155]);
     let a6_6 = load(&a[157]);
     let qdr5 = load(&a[528]);
@@ -1851,8 +2345,21 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[949], n2553);
     store(&a[950], n2563);
 }
-/// Task 38 `wd_5..6`: 8 operations (estimate).
+/// Task 38 `wd_5..6`: 8 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_38_avx2(a) };
+    }
+    task_38_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_38_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_38_body(a)
+}
+#[inline(always)]
+fn task_38_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr5 = load(&a[528]);
     let wd4_1 = load(&a[275]);
     let wd4_t5 = load(&a[634]);
@@ -1870,8 +2377,21 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[962], n2119);
     store(&a[963], wd6_t5);
 }
-/// Task 39 `wd_5..6+…`: 26 operations (estimate).
+/// Task 39 `wd_5..6+…`: 26 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_39_avx2(a) };
+    }
+    task_39_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_39_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_39_body(a)
+}
+#[inline(always)]
+fn task_39_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr5 = load(&a[528]);
     let wd4_4 = load(&a[661]);
     let wd4_2 = load(&a[662]);
@@ -1897,8 +2417,21 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[980], n2135);
     store(&a[981], n2466);
 }
-/// Task 40 `f_5^1..2,4..8,10+…`: 25 operations (estimate).
+/// Task 40 `f_5^1..2,4..8,10+…`: 25 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_40_avx2(a) };
+    }
+    task_40_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_40_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_40_body(a)
+}
+#[inline(always)]
+fn task_40_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_8 = load(&a[149]);
     let v5_1 = load(&a[531]);
     let v5_3 = load(&a[912]);
@@ -1955,8 +2488,21 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1010], f5_10_1);
     store(&a[1011], n2659);
 }
-/// Task 41 `f_5^1..2,4..5,7..8+adot_5^1..2,7..8+F_5+…`: 29 operations (estimate).
+/// Task 41 `f_5^1..2,4..5,7..8+adot_5^1..2,7..8+F_5+…`: 29 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_41_avx2(a) };
+    }
+    task_41_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_41_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_41_body(a)
+}
+#[inline(always)]
+fn task_41_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
     let a5_3 = load(&a[144]);
@@ -2003,8 +2549,21 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1032], n2633);
     store(&a[1033], n2666);
 }
-/// Task 42 `f_5^1,7..8,10+F_5+…`: 28 operations (estimate).
+/// Task 42 `f_5^1,7..8,10+F_5+…`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_42_avx2(a) };
+    }
+    task_42_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_42_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_42_body(a)
+}
+#[inline(always)]
+fn task_42_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_7 = load(&a[148]);
     let a5_8 = load(&a[149]);
     let a5_10 = load(&a[151]);
@@ -2045,8 +2604,21 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1046], n2657);
     store(&a[1047], n2683);
 }
-/// Task 43 `f_5^1..2,6,8..9+F_5+…`: 26 operations (estimate).
+/// Task 43 `f_5^1..2,6,8..9+F_5+…`: 26 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_43_avx2(a) };
+    }
+    task_43_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_43_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_43_body(a)
+}
+#[inline(always)]
+fn task_43_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[142]);
     let a5_2 = load(&a[143]);
     let a5_3 = load(&a[144]);
@@ -2088,8 +2660,21 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1064], n2658);
     store(&a[1065], n2671);
 }
-/// Task 44 `f_5^1,7,9+F_5`: 14 operations (estimate).
+/// Task 44 `f_5^1,7,9+F_5`: 14 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_44_avx2(a) };
+    }
+    task_44_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_44_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_44_body(a)
+}
+#[inline(always)]
+fn task_44_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_7 = load(&a[148]);
     let a5_9 = load(&a[150]);
     let a5_10 = load(&a[151]);
@@ -2113,8 +2698,21 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1075], n2667);
     store(&a[1076], n2682);
 }
-/// Task 45 `f_5^4..9+adot_5^8..9+F_5`: 28 operations (estimate).
+/// Task 45 `f_5^4..9+adot_5^8..9+F_5`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_45_avx2(a) };
+    }
+    task_45_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_45_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_45_body(a)
+}
+#[inline(always)]
+fn task_45_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_4 = load(&a[145]);
     let a5_6 = load(&a[147]);
     let a5_7 = load(&a[148]);
@@ -2169,8 +2767,21 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1100], n2673);
     store(&a[1101], n2678);
 }
-/// Task 46 `adot_5^1..3+F_5+…`: 41 operations (estimate).
+/// Task 46 `adot_5^1..3+F_5+…`: 41 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_46_avx2(a) };
+    }
+    task_46_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_46_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_46_body(a)
+}
+#[inline(always)]
+fn task_46_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[82]);
     let p5_2 = load(&a[83]);
     let p5_3 = load(&a[84]);
@@ -2217,8 +2828,21 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[209], adot5_2);
     store(&a[210], adot5_3);
 }
-/// Task 47 `adot_5^5..6+F_5+…`: 17 operations (estimate).
+/// Task 47 `adot_5^5..6+F_5+…`: 17 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_47_avx2(a) };
+    }
+    task_47_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_47_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_47_body(a)
+}
+#[inline(always)]
+fn task_47_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_4 = load(&a[145]);
     let a5_5 = load(&a[146]);
     let a5_6 = load(&a[147]);
@@ -2247,8 +2871,21 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1123], n2684);
     store(&a[1124], n2685);
 }
-/// Task 48 `adot_5^4..10`: 57 operations (estimate).
+/// Task 48 `adot_5^4..10`: 57 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_48_avx2(a) };
+    }
+    task_48_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_48_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_48_body(a)
+}
+#[inline(always)]
+fn task_48_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_4 = load(&a[85]);
     let p5_5 = load(&a[86]);
     let p5_6 = load(&a[87]);
@@ -2306,8 +2943,21 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[216], adot5_9);
     store(&a[217], adot5_10);
 }
-/// Task 49 `wd_6+f_6^1,7..8,10+…`: 15 operations (estimate).
+/// Task 49 `wd_6+f_6^1,7..8,10+…`: 15 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_49_avx2(a) };
+    }
+    task_49_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_49_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_49_body(a)
+}
+#[inline(always)]
+fn task_49_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_10 = load(&a[161]);
     let qdr6 = load(&a[544]);
     let v6_3 = load(&a[919]);
@@ -2345,8 +2995,21 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1146], f6_10_2);
     store(&a[1147], n2602);
 }
-/// Task 50 `f_6^1..9+F_6+…`: 45 operations (estimate).
+/// Task 50 `f_6^1..9+F_6+…`: 45 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_50_avx2(a) };
+    }
+    task_50_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_50_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_50_body(a)
+}
+#[inline(always)]
+fn task_50_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_3 = load(&a[154]);
     let a6_4 = load(&a[155]);
     let a6_5 = load(&a[156]);
@@ -2420,8 +3083,21 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1171], n2573);
     store(&a[1172], n2598);
 }
-/// Task 51 `f_6^1,7..10+F_6+…`: 28 operations (estimate).
+/// Task 51 `f_6^1,7..10+F_6+…`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_51_avx2(a) };
+    }
+    task_51_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_51_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_51_body(a)
+}
+#[inline(always)]
+fn task_51_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_8 = load(&a[159]);
     let a6_9 = load(&a[160]);
     let a6_10 = load(&a[161]);
@@ -2468,8 +3144,21 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1196], n2591);
     store(&a[1197], n2601);
 }
-/// Task 52 `wd_6+f_6^1..2,4..5,7,9..10+F_6+…`: 32 operations (estimate).
+/// Task 52 `wd_6+f_6^1..2,4..5,7,9..10+F_6+…`: 32 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_52_avx2(a) };
+    }
+    task_52_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_52_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_52_body(a)
+}
+#[inline(always)]
+fn task_52_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
     let a6_3 = load(&a[154]);
@@ -2534,8 +3223,21 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1214], n2593);
     store(&a[1215], n2604);
 }
-/// Task 53 `wd_6+f_6^7..10+…`: 32 operations (estimate).
+/// Task 53 `wd_6+f_6^7..10+…`: 32 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_53_avx2(a) };
+    }
+    task_53_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_53_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_53_body(a)
+}
+#[inline(always)]
+fn task_53_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_8 = load(&a[159]);
     let a6_10 = load(&a[161]);
     let v6_1 = load(&a[557]);
@@ -2585,8 +3287,21 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1226], n2603);
     store(&a[1227], n2605);
 }
-/// Task 54 `f_6^8+F_5..6+…`: 29 operations (estimate).
+/// Task 54 `f_6^8+F_5..6+…`: 29 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_54_avx2(a) };
+    }
+    task_54_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_54_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_54_body(a)
+}
+#[inline(always)]
+fn task_54_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[152]);
     let a6_2 = load(&a[153]);
     let a6_8 = load(&a[159]);
@@ -2631,8 +3346,21 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1236], F6_2);
     store(&a[1237], n2703);
 }
-/// Task 55 `adot_6^6..10+…`: 53 operations (estimate).
+/// Task 55 `adot_6^6..10+…`: 53 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_55_avx2(a) };
+    }
+    task_55_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_55_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_55_body(a)
+}
+#[inline(always)]
+fn task_55_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_6 = load(&a[97]);
     let p6_7 = load(&a[98]);
     let p6_8 = load(&a[99]);
@@ -2690,8 +3418,21 @@ pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[226], adot6_9);
     store(&a[227], adot6_10);
 }
-/// Task 56 `F_4..6`: 15 operations (estimate).
+/// Task 56 `F_4..6`: 15 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_56_avx2(a) };
+    }
+    task_56_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_56_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_56_body(a)
+}
+#[inline(always)]
+fn task_56_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_9 = load(&a[160]);
     let X6_20 = load(&a[532]);
     let X6_00 = load(&a[533]);
@@ -2717,8 +3458,21 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1251], F5_5);
     store(&a[1252], n2799);
 }
-/// Task 57 `F_4..6+…`: 24 operations (estimate).
+/// Task 57 `F_4..6+…`: 24 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_57_avx2(a) };
+    }
+    task_57_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_57_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_57_body(a)
+}
+#[inline(always)]
+fn task_57_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[11]);
     let kd6 = load(&a[41]);
     let a6_1 = load(&a[152]);
@@ -2754,8 +3508,21 @@ pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1266], n2796);
     store(&a[167], tau6);
 }
-/// Task 58 `adot_6^1..5`: 33 operations (estimate).
+/// Task 58 `adot_6^1..5`: 33 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_58_avx2(a) };
+    }
+    task_58_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_58_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_58_body(a)
+}
+#[inline(always)]
+fn task_58_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
     let p6_3 = load(&a[94]);
@@ -2790,8 +3557,21 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[221], adot6_4);
     store(&a[222], adot6_5);
 }
-/// Task 59 `F_2..6`: 19 operations (estimate).
+/// Task 59 `F_2..6`: 19 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_59_avx2(a) };
+    }
+    task_59_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_59_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_59_body(a)
+}
+#[inline(always)]
+fn task_59_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q4 = load(&a[336]);
     let X4_20 = load(&a[337]);
     let X5_01 = load(&a[513]);
@@ -2827,8 +3607,21 @@ pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1285], n2919);
     store(&a[1286], n3009);
 }
-/// Task 60 `F_3..5+tau_5+…`: 14 operations (estimate).
+/// Task 60 `F_3..5+tau_5+…`: 14 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_60_avx2(a) };
+    }
+    task_60_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_60_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_60_body(a)
+}
+#[inline(always)]
+fn task_60_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[10]);
     let kd5 = load(&a[40]);
     let a4_10 = load(&a[141]);
@@ -2852,8 +3645,21 @@ pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1297], n2913);
     store(&a[166], tau5);
 }
-/// Task 61 `F_3..5`: 18 operations (estimate).
+/// Task 61 `F_3..5`: 18 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_61_avx2(a) };
+    }
+    task_61_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_61_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_61_body(a)
+}
+#[inline(always)]
+fn task_61_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_9 = load(&a[140]);
     let sin_q4 = load(&a[336]);
     let X4_20 = load(&a[337]);
@@ -2881,8 +3687,21 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1313], n2897);
     store(&a[1314], n2911);
 }
-/// Task 62 `F_1..4`: 23 operations (estimate).
+/// Task 62 `F_1..4`: 23 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_62_avx2(a) };
+    }
+    task_62_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_62_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_62_body(a)
+}
+#[inline(always)]
+fn task_62_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q2 = load(&a[288]);
     let X2_20 = load(&a[289]);
     let X3_20 = load(&a[304]);
@@ -2923,8 +3742,21 @@ pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1335], n3079);
     store(&a[1336], n3083);
 }
-/// Task 63 `F_2..4+tau_2..4+…`: 24 operations (estimate).
+/// Task 63 `F_2..4+tau_2..4+…`: 24 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_63_avx2(a) };
+    }
+    task_63_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_63_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_63_body(a)
+}
+#[inline(always)]
+fn task_63_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd3 = load(&a[8]);
     let qd4 = load(&a[9]);
     let kd2 = load(&a[37]);
@@ -2958,8 +3790,21 @@ pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[164], tau3);
     store(&a[165], tau4);
 }
-/// Task 64 `F_1..3+…`: 25 operations (estimate).
+/// Task 64 `F_1..3+…`: 25 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_64_avx2(a) };
+    }
+    task_64_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_64_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_64_body(a)
+}
+#[inline(always)]
+fn task_64_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q2 = load(&a[288]);
     let X2_20 = load(&a[289]);
     let X3_20 = load(&a[304]);

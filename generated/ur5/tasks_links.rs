@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 640;
-/// Task 0 `up_1`: 23 operations (estimate).
+/// Task 0 `up_1`: 23 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
     let qd1 = load(&a[6]);
@@ -26,8 +39,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[243], sin_q2);
     store(&a[244], X2_20);
 }
-/// Task 1 `up_2`: 54 operations (estimate).
+/// Task 1 `up_2`: 54 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
     let qd1 = load(&a[6]);
@@ -93,8 +119,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[277], X3_20);
     store(&a[278], X3_00);
 }
-/// Task 2 `up_3`: 106 operations (estimate).
+/// Task 2 `up_3`: 106 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let q4 = load(&a[3]);
     let qd2 = load(&a[7]);
@@ -200,8 +239,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[318], sin_q4);
     store(&a[319], X4_20);
 }
-/// Task 3 `up_4`: 102 operations (estimate).
+/// Task 3 `up_4`: 102 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let q5 = load(&a[4]);
     let qd4 = load(&a[9]);
@@ -309,8 +361,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[355], X5_01);
     store(&a[356], X5_00);
 }
-/// Task 4 `up_5`: 382 operations (estimate).
+/// Task 4 `up_5`: 382 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let q6 = load(&a[5]);
     let qd5 = load(&a[10]);
@@ -600,8 +665,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[453], F6_4);
     store(&a[454], F6_5);
 }
-/// Task 5 `up_6`: 13 operations (estimate).
+/// Task 5 `up_6`: 13 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[11]);
     let qdr6 = load(&a[369]);
     let w5_1 = load(&a[379]);
@@ -636,8 +714,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[469], e6_4);
     store(&a[470], e6_5);
 }
-/// Task 6 `cols_1`: 5 operations (estimate).
+/// Task 6 `cols_1`: 5 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[36]);
     let p1_3 = load(&a[44]);
     let a1_3 = load(&a[104]);
@@ -650,8 +741,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[481], n3097);
     store(&a[170], adot1_3);
 }
-/// Task 7 `cols_2`: 214 operations (estimate).
+/// Task 7 `cols_2`: 214 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[7]);
     let qd_d2 = load(&a[19]);
     let qdd_d2 = load(&a[25]);
@@ -787,8 +891,21 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[186], adot2_9);
     store(&a[187], adot2_10);
 }
-/// Task 8 `cols_3`: 256 operations (estimate).
+/// Task 8 `cols_3`: 256 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd3 = load(&a[38]);
     let p3_1 = load(&a[62]);
     let p3_2 = load(&a[63]);
@@ -942,8 +1059,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[196], adot3_9);
     store(&a[197], adot3_10);
 }
-/// Task 9 `cols_4`: 298 operations (estimate).
+/// Task 9 `cols_4`: 298 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd4 = load(&a[39]);
     let p4_1 = load(&a[72]);
     let p4_2 = load(&a[73]);
@@ -1126,8 +1256,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[206], adot4_9);
     store(&a[207], adot4_10);
 }
-/// Task 10 `cols_5`: 274 operations (estimate).
+/// Task 10 `cols_5`: 274 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd5 = load(&a[40]);
     let p5_1 = load(&a[82]);
     let p5_2 = load(&a[83]);
@@ -1295,8 +1438,21 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[216], adot5_9);
     store(&a[217], adot5_10);
 }
-/// Task 11 `cols_6`: 89 operations (estimate).
+/// Task 11 `cols_6`: 89 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd6 = load(&a[41]);
     let p6_1 = load(&a[92]);
     let p6_2 = load(&a[93]);
@@ -1384,15 +1540,41 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[226], adot6_9);
     store(&a[227], adot6_10);
 }
-/// Task 12 `down_6`: 1 operations (estimate).
+/// Task 12 `down_6`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let F6_1 = load(&a[450]);
     let n2611 = load(&a[560]);
     let tau6 = F6_1 - n2611;
     store(&a[167], tau6);
 }
-/// Task 13 `down_5`: 25 operations (estimate).
+/// Task 13 `down_5`: 25 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let X6_20 = load(&a[400]);
     let X6_00 = load(&a[401]);
     let F6_0 = load(&a[449]);
@@ -1425,8 +1607,21 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[581], F5_5);
     store(&a[166], tau5);
 }
-/// Task 14 `down_4`: 25 operations (estimate).
+/// Task 14 `down_4`: 25 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let X5_01 = load(&a[355]);
     let X5_00 = load(&a[356]);
     let F5_0 = load(&a[576]);
@@ -1459,8 +1654,21 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[597], F4_5);
     store(&a[165], tau4);
 }
-/// Task 15 `down_3`: 25 operations (estimate).
+/// Task 15 `down_3`: 25 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q4 = load(&a[318]);
     let X4_20 = load(&a[319]);
     let F4_0 = load(&a[592]);
@@ -1493,8 +1701,21 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[613], F3_5);
     store(&a[164], tau3);
 }
-/// Task 16 `down_2`: 32 operations (estimate).
+/// Task 16 `down_2`: 32 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let X3_20 = load(&a[277]);
     let X3_00 = load(&a[278]);
     let F3_0 = load(&a[608]);
@@ -1526,8 +1747,21 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[627], F2_5);
     store(&a[163], tau2);
 }
-/// Task 17 `down_1`: 11 operations (estimate).
+/// Task 17 `down_1`: 11 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q2 = load(&a[243]);
     let X2_20 = load(&a[244]);
     let F2_0 = load(&a[624]);

@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 1136;
-/// Task 0 `X_2..4+v_2..4+…`: 77 operations (estimate).
+/// Task 0 `X_2..4+v_2..4+…`: 77 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
@@ -72,8 +85,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[293], v4_t4);
     store(&a[198], adot1_3);
 }
-/// Task 1 `wd_2..4+…`: 68 operations (estimate).
+/// Task 1 `wd_2..4+…`: 68 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[8]);
     let qd3 = load(&a[9]);
     let qd_d2 = load(&a[22]);
@@ -138,8 +164,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[317], n1192);
     store(&a[318], n1219);
 }
-/// Task 2 `w_2..4+v_3..4+…`: 69 operations (estimate).
+/// Task 2 `w_2..4+v_3..4+…`: 69 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let q4 = load(&a[3]);
     let qd3 = load(&a[9]);
@@ -230,8 +269,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[343], n3988);
     store(&a[344], n4122);
 }
-/// Task 3 `v_3..5+w_3..4+X_5+…`: 67 operations (estimate).
+/// Task 3 `v_3..5+w_3..4+X_5+…`: 67 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let qd4 = load(&a[10]);
     let v2_t1 = load(&a[278]);
@@ -309,8 +361,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[376], n1667);
     store(&a[377], n1677);
 }
-/// Task 4 `v_4..5+X_5..6+…`: 43 operations (estimate).
+/// Task 4 `v_4..5+X_5..6+…`: 43 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let q6 = load(&a[5]);
     let q_d5 = load(&a[18]);
@@ -364,8 +429,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[396], sin_q6);
     store(&a[397], X6_00);
 }
-/// Task 5 `e_2..3+w_4..5+…`: 27 operations (estimate).
+/// Task 5 `e_2..3+w_4..5+…`: 27 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let v2_t1 = load(&a[278]);
     let w2_t1 = load(&a[281]);
     let w3_1 = load(&a[326]);
@@ -406,8 +484,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[410], n1780);
     store(&a[411], w5_t8);
 }
-/// Task 6 `f_2^1..6+adot_2^1..6+F_2+…`: 138 operations (estimate).
+/// Task 6 `f_2^1..6+adot_2^1..6+F_2+…`: 138 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[59]);
     let p2_3 = load(&a[61]);
     let p2_4 = load(&a[62]);
@@ -503,8 +594,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[208], adot2_3);
     store(&a[209], adot2_4);
 }
-/// Task 7 `adot_2^2,5..9`: 33 operations (estimate).
+/// Task 7 `adot_2^2,5..9`: 33 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_2 = load(&a[60]);
     let p2_5 = load(&a[63]);
     let p2_6 = load(&a[64]);
@@ -539,8 +643,21 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[213], adot2_8);
     store(&a[214], adot2_9);
 }
-/// Task 8 `wd_3..4+v_4..5+…`: 47 operations (estimate).
+/// Task 8 `wd_3..4+v_4..5+…`: 47 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr3 = load(&a[320]);
     let qdr4 = load(&a[321]);
     let v2_t1 = load(&a[278]);
@@ -619,8 +736,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[454], n1712);
     store(&a[455], n1725);
 }
-/// Task 9 `wd_3..5+…`: 85 operations (estimate).
+/// Task 9 `wd_3..5+…`: 85 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[10]);
     let qd5 = load(&a[11]);
     let qd_d4 = load(&a[24]);
@@ -727,8 +857,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[488], wd5_2);
     store(&a[489], n2077);
 }
-/// Task 10 `f_3^1..2,4..10+adot_3^1..2,4..10+…`: 147 operations (estimate).
+/// Task 10 `f_3^1..2,4..10+adot_3^1..2,4..10+…`: 147 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_4 = load(&a[72]);
     let p3_5 = load(&a[73]);
     let p3_6 = load(&a[74]);
@@ -872,8 +1015,21 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[220], adot3_5);
     store(&a[221], adot3_6);
 }
-/// Task 11 `adot_3^1..3,7..10+F_3+…`: 99 operations (estimate).
+/// Task 11 `adot_3^1..3,7..10+F_3+…`: 99 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[69]);
     let p3_2 = load(&a[70]);
     let p3_3 = load(&a[71]);
@@ -968,8 +1124,21 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[224], adot3_9);
     store(&a[225], adot3_10);
 }
-/// Task 12 `w_4..6`: 56 operations (estimate).
+/// Task 12 `w_4..6`: 56 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let w4_0 = load(&a[331]);
     let w4_1 = load(&a[334]);
     let w4_t9 = load(&a[440]);
@@ -1024,8 +1193,21 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[573], w6_t5);
     store(&a[574], w6_5);
 }
-/// Task 13 `f_4^1..10+F_4+…`: 147 operations (estimate).
+/// Task 13 `f_4^1..10+F_4+…`: 147 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_5 = load(&a[83]);
     let a4_1 = load(&a[149]);
     let a4_2 = load(&a[150]);
@@ -1179,8 +1361,21 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[617], n3876);
     store(&a[230], adot4_5);
 }
-/// Task 14 `adot_4^2..4,7..10+f_4^4,6..10+F_4`: 123 operations (estimate).
+/// Task 14 `adot_4^2..4,7..10+f_4^4,6..10+F_4`: 123 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_2 = load(&a[80]);
     let p4_3 = load(&a[81]);
     let p4_8 = load(&a[86]);
@@ -1301,8 +1496,21 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[233], adot4_8);
     store(&a[235], adot4_10);
 }
-/// Task 15 `adot_4^1,4,6..7,9`: 28 operations (estimate).
+/// Task 15 `adot_4^1,4,6..7,9`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[79]);
     let p4_4 = load(&a[82]);
     let p4_6 = load(&a[84]);
@@ -1337,8 +1545,21 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[232], adot4_7);
     store(&a[234], adot4_9);
 }
-/// Task 16 `v_5..7+X_7+…`: 61 operations (estimate).
+/// Task 16 `v_5..7+X_7+…`: 61 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let q7 = load(&a[6]);
     let qd5 = load(&a[11]);
     let qd6 = load(&a[12]);
@@ -1398,8 +1619,21 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[658], v7_t6);
     store(&a[659], n2878);
 }
-/// Task 17 `qdr_6..7+w_6+f_6^1,5+v_7+…`: 30 operations (estimate).
+/// Task 17 `qdr_6..7+w_6+f_6^1,5+v_7+…`: 30 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let q7 = load(&a[6]);
     let qd6 = load(&a[12]);
@@ -1455,8 +1689,21 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[687], f6_5_t1);
     store(&a[688], n2909);
 }
-/// Task 18 `wd_5..7+…`: 36 operations (estimate).
+/// Task 18 `wd_5..7+…`: 36 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_18_avx2(a) };
+    }
+    task_18_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body(a)
+}
+#[inline(always)]
+fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[12]);
     let qd_d6 = load(&a[26]);
     let qdd_d6 = load(&a[33]);
@@ -1505,8 +1752,21 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[713], wd7_t7);
     store(&a[714], n3012);
 }
-/// Task 19 `v_5..6+w_5..7+…`: 66 operations (estimate).
+/// Task 19 `v_5..6+w_5..7+…`: 66 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_19_avx2(a) };
+    }
+    task_19_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body(a)
+}
+#[inline(always)]
+fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr5 = load(&a[384]);
     let v4_0 = load(&a[385]);
     let v4_1 = load(&a[386]);
@@ -1574,8 +1834,21 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[735], n2954);
     store(&a[736], n2966);
 }
-/// Task 20 `f_5^1..2,4..10+F_5+…`: 80 operations (estimate).
+/// Task 20 `f_5^1..2,4..10+F_5+…`: 80 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_20_avx2(a) };
+    }
+    task_20_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_20_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body(a)
+}
+#[inline(always)]
+fn task_20_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[159]);
     let a5_2 = load(&a[160]);
     let a5_3 = load(&a[161]);
@@ -1692,8 +1965,21 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[787], n3748);
     store(&a[788], n3752);
 }
-/// Task 21 `f_6^1..10+F_6`: 106 operations (estimate).
+/// Task 21 `f_6^1..10+F_6`: 106 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_21_avx2(a) };
+    }
+    task_21_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_21_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_21_body(a)
+}
+#[inline(always)]
+fn task_21_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[169]);
     let a6_2 = load(&a[170]);
     let a6_3 = load(&a[171]);
@@ -1813,8 +2099,21 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[832], n3639);
     store(&a[833], n3642);
 }
-/// Task 22 `v_7+w_7+f_7^1+…`: 36 operations (estimate).
+/// Task 22 `v_7+w_7+f_7^1+…`: 36 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_22_avx2(a) };
+    }
+    task_22_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_22_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_22_body(a)
+}
+#[inline(always)]
+fn task_22_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd7 = load(&a[13]);
     let a7_1 = load(&a[179]);
     let qdr7 = load(&a[674]);
@@ -1870,8 +2169,21 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[865], f7_1_1);
     store(&a[866], n3492);
 }
-/// Task 23 `wd_5..7+f_6^1..2,4,6,8..9+…`: 71 operations (estimate).
+/// Task 23 `wd_5..7+f_6^1..2,4,6,8..9+…`: 71 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_23_avx2(a) };
+    }
+    task_23_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_23_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body(a)
+}
+#[inline(always)]
+fn task_23_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd7 = load(&a[13]);
     let qd_d7 = load(&a[27]);
     let qdd_d7 = load(&a[34]);
@@ -1960,8 +2272,21 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[897], n3587);
     store(&a[898], n3590);
 }
-/// Task 24 `f_5^1..10+F_5+…`: 120 operations (estimate).
+/// Task 24 `f_5^1..10+F_5+…`: 120 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_24_avx2(a) };
+    }
+    task_24_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_24_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_24_body(a)
+}
+#[inline(always)]
+fn task_24_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_8 = load(&a[96]);
     let a5_1 = load(&a[159]);
     let a5_2 = load(&a[160]);
@@ -2087,8 +2412,21 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[937], n3796);
     store(&a[243], adot5_8);
 }
-/// Task 25 `adot_5^1..7,9..10+…`: 76 operations (estimate).
+/// Task 25 `adot_5^1..7,9..10+…`: 76 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_25_avx2(a) };
+    }
+    task_25_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_25_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_25_body(a)
+}
+#[inline(always)]
+fn task_25_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[89]);
     let p5_2 = load(&a[90]);
     let p5_3 = load(&a[91]);
@@ -2161,8 +2499,21 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[244], adot5_9);
     store(&a[245], adot5_10);
 }
-/// Task 26 `v_7+w_7+f_7^1,3,10+…`: 71 operations (estimate).
+/// Task 26 `v_7+w_7+f_7^1,3,10+…`: 71 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_26_avx2(a) };
+    }
+    task_26_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_26_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_26_body(a)
+}
+#[inline(always)]
+fn task_26_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_3 = load(&a[181]);
     let a7_10 = load(&a[188]);
     let qdr7 = load(&a[674]);
@@ -2247,8 +2598,21 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[963], n3501);
     store(&a[964], n3560);
 }
-/// Task 27 `wd_6..7+…`: 33 operations (estimate).
+/// Task 27 `wd_6..7+…`: 33 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_27_avx2(a) };
+    }
+    task_27_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_27_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_27_body(a)
+}
+#[inline(always)]
+fn task_27_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr7 = load(&a[674]);
     let wd5_5 = load(&a[487]);
     let wd5_4 = load(&a[881]);
@@ -2288,8 +2652,21 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[982], wd7_4);
     store(&a[983], n3286);
 }
-/// Task 28 `f_6^1,7..10+F_6+…`: 81 operations (estimate).
+/// Task 28 `f_6^1,7..10+F_6+…`: 81 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_28_avx2(a) };
+    }
+    task_28_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_28_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_28_body(a)
+}
+#[inline(always)]
+fn task_28_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_5 = load(&a[173]);
     let a6_6 = load(&a[174]);
     let a6_7 = load(&a[175]);
@@ -2374,8 +2751,21 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1005], n3650);
     store(&a[1006], n3651);
 }
-/// Task 29 `adot_6^1..10+…`: 96 operations (estimate).
+/// Task 29 `adot_6^1..10+…`: 96 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_29_avx2(a) };
+    }
+    task_29_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_29_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body(a)
+}
+#[inline(always)]
+fn task_29_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[99]);
     let p6_2 = load(&a[100]);
     let p6_3 = load(&a[101]);
@@ -2469,8 +2859,21 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[254], adot6_9);
     store(&a[255], adot6_10);
 }
-/// Task 30 `w_7+f_7^1,7..10+…`: 83 operations (estimate).
+/// Task 30 `w_7+f_7^1,7..10+…`: 83 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_30_avx2(a) };
+    }
+    task_30_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_30_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_30_body(a)
+}
+#[inline(always)]
+fn task_30_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_8 = load(&a[186]);
     let a7_9 = load(&a[187]);
     let a7_10 = load(&a[188]);
@@ -2552,8 +2955,21 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1022], n3548);
     store(&a[1023], n3558);
 }
-/// Task 31 `f_7^1..9+F_7+…`: 86 operations (estimate).
+/// Task 31 `f_7^1..9+F_7+…`: 86 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_31_avx2(a) };
+    }
+    task_31_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_31_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body(a)
+}
+#[inline(always)]
+fn task_31_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_1 = load(&a[179]);
     let a7_2 = load(&a[180]);
     let a7_3 = load(&a[181]);
@@ -2660,8 +3076,21 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1051], n3522);
     store(&a[1052], n3556);
 }
-/// Task 32 `f_7^1..3,7..8,10+F_6..7+…`: 40 operations (estimate).
+/// Task 32 `f_7^1..3,7..8,10+F_6..7+…`: 40 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_32_avx2(a) };
+    }
+    task_32_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_32_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body(a)
+}
+#[inline(always)]
+fn task_32_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd7 = load(&a[48]);
     let a7_1 = load(&a[179]);
     let a7_2 = load(&a[180]);
@@ -2727,8 +3156,21 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1070], n3707);
     store(&a[195], tau7);
 }
-/// Task 33 `f_7^7..10+F_6..7`: 39 operations (estimate).
+/// Task 33 `f_7^7..10+F_6..7`: 39 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_33_avx2(a) };
+    }
+    task_33_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_33_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body(a)
+}
+#[inline(always)]
+fn task_33_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_7 = load(&a[185]);
     let a7_8 = load(&a[186]);
     let a7_9 = load(&a[187]);
@@ -2799,8 +3241,21 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1090], n3695);
     store(&a[1091], n3698);
 }
-/// Task 34 `F_4..7+…`: 60 operations (estimate).
+/// Task 34 `F_4..7+…`: 60 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_34_avx2(a) };
+    }
+    task_34_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_34_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body(a)
+}
+#[inline(always)]
+fn task_34_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[11]);
     let kd5 = load(&a[46]);
     let kd6 = load(&a[47]);
@@ -2866,8 +3321,21 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[193], tau5);
     store(&a[194], tau6);
 }
-/// Task 35 `adot_7^1..10+…`: 97 operations (estimate).
+/// Task 35 `adot_7^1..10+…`: 97 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_35_avx2(a) };
+    }
+    task_35_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_35_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body(a)
+}
+#[inline(always)]
+fn task_35_body(a: &[AtomicU64; ARENA_LEN]) {
     let p7_1 = load(&a[109]);
     let p7_2 = load(&a[110]);
     let p7_3 = load(&a[111]);
@@ -2962,8 +3430,21 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[264], adot7_9);
     store(&a[265], adot7_10);
 }
-/// Task 36 `F_4..6`: 60 operations (estimate).
+/// Task 36 `F_4..6`: 60 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_36_avx2(a) };
+    }
+    task_36_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_36_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_36_body(a)
+}
+#[inline(always)]
+fn task_36_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_9 = load(&a[177]);
     let a6_10 = load(&a[178]);
     let sin_q5 = load(&a[370]);
@@ -3030,8 +3511,21 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1130], n3975);
     store(&a[1131], n3981);
 }
-/// Task 37 `F_1..4+…`: 111 operations (estimate).
+/// Task 37 `F_1..4+…`: 111 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_37_avx2(a) };
+    }
+    task_37_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_37_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_37_body(a)
+}
+#[inline(always)]
+fn task_37_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[8]);
     let kd1 = load(&a[42]);
     let kd2 = load(&a[43]);

@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 1600;
-/// Task 0 `qdr_4+s_4+tau_4`: 5 operations (estimate).
+/// Task 0 `qdr_4+s_4+tau_4`: 5 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let qd4 = load(&a[10]);
     let q_d4 = load(&a[17]);
@@ -19,8 +32,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[272], qdr4);
     store(&a[273], n3988);
 }
-/// Task 1 `X_2+v_2..3`: 19 operations (estimate).
+/// Task 1 `X_2+v_2..3`: 19 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let qd1 = load(&a[7]);
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
@@ -35,8 +61,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[291], v2_t2);
     store(&a[292], n542);
 }
-/// Task 2 `X_3+…`: 17 operations (estimate).
+/// Task 2 `X_3+…`: 17 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
     let sin_q3 = sincos_q3.0;
@@ -46,8 +85,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[305], X3_00);
     store(&a[306], n655);
 }
-/// Task 3 `qdr_1..2+v_2..3+w_2..3+…`: 25 operations (estimate).
+/// Task 3 `qdr_1..2+v_2..3+w_2..3+…`: 25 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
     let qd1 = load(&a[7]);
@@ -102,8 +154,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[335], w3_t4);
     store(&a[336], n4259);
 }
-/// Task 4 `X_4`: 16 operations (estimate).
+/// Task 4 `X_4`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
     let sin_q4 = sincos_q4.0;
@@ -111,8 +176,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[352], sin_q4);
     store(&a[353], X4_00);
 }
-/// Task 5 `qddr_1..3+wd_2..4+…`: 59 operations (estimate).
+/// Task 5 `qddr_1..3+wd_2..4+…`: 59 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[7]);
     let qd2 = load(&a[8]);
     let qd3 = load(&a[9]);
@@ -188,8 +266,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[385], n4325);
     store(&a[198], adot1_3);
 }
-/// Task 6 `v_3..4+w_3..4+….1`: 31 operations (estimate).
+/// Task 6 `v_3..4+w_3..4+….1`: 31 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let qd3 = load(&a[9]);
     let q_d3 = load(&a[16]);
@@ -240,8 +331,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[413], n1149);
     store(&a[414], n4122);
 }
-/// Task 7 `v_3..4+w_3..4+….2`: 31 operations (estimate).
+/// Task 7 `v_3..4+w_3..4+….2`: 31 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let v2_t2 = load(&a[291]);
     let w2_t2 = load(&a[324]);
     let sin_q3 = load(&a[304]);
@@ -284,8 +388,21 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[426], n1116);
     store(&a[427], n1131);
 }
-/// Task 8 `v_3..4+w_3..4+….3`: 31 operations (estimate).
+/// Task 8 `v_3..4+w_3..4+….3`: 31 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let v2_t1 = load(&a[290]);
     let w2_t1 = load(&a[323]);
     let v3_t3 = load(&a[329]);
@@ -337,8 +454,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[448], n1140);
     store(&a[449], w4_t10);
 }
-/// Task 9 `X_5`: 22 operations (estimate).
+/// Task 9 `X_5`: 22 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
     let sin_q5 = sincos_q5.0;
@@ -350,8 +480,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[466], X5_t1);
     store(&a[467], X5_32);
 }
-/// Task 10 `e_2..3+w_4..5+…`: 29 operations (estimate).
+/// Task 10 `e_2..3+w_4..5+…`: 29 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let v2_t1 = load(&a[290]);
     let w2_t1 = load(&a[323]);
     let w3_1 = load(&a[418]);
@@ -393,8 +536,21 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[491], n1789);
     store(&a[492], w5_t8);
 }
-/// Task 11 `f_2^1..6+adot_2^1..6+…`: 86 operations (estimate).
+/// Task 11 `f_2^1..6+adot_2^1..6+…`: 86 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_2 = load(&a[60]);
     let p2_4 = load(&a[62]);
     let a2_1 = load(&a[129]);
@@ -482,8 +638,21 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[207], adot2_2);
     store(&a[209], adot2_4);
 }
-/// Task 12 `adot_2^1,3,5..9+F_2+…`: 86 operations (estimate).
+/// Task 12 `adot_2^1,3,5..9+F_2+…`: 86 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let p2_1 = load(&a[59]);
     let p2_3 = load(&a[61]);
     let p2_5 = load(&a[63]);
@@ -557,8 +726,21 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[213], adot2_8);
     store(&a[214], adot2_9);
 }
-/// Task 13 `f_3^1,4..5,4^1+v_4..5+w_4..5+…`: 28 operations (estimate).
+/// Task 13 `f_3^1,4..5,4^1+v_4..5+w_4..5+…`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[10]);
     let qdr4 = load(&a[272]);
     let v3_1 = load(&a[417]);
@@ -606,8 +788,21 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[559], w5_t4);
     store(&a[560], w5_t6);
 }
-/// Task 14 `f_3^1,4..5+v_4..5+w_4..5`: 28 operations (estimate).
+/// Task 14 `f_3^1,4..5+v_4..5+w_4..5`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let v2_t1 = load(&a[290]);
     let v3_1 = load(&a[417]);
     let v3_4 = load(&a[401]);
@@ -662,8 +857,21 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[591], n1765);
     store(&a[592], n1772);
 }
-/// Task 15 `v_4..5+…`: 28 operations (estimate).
+/// Task 15 `v_4..5+…`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr4 = load(&a[272]);
     let v4_t1 = load(&a[420]);
     let n1032 = load(&a[421]);
@@ -717,8 +925,21 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[623], n1705);
     store(&a[624], n1708);
 }
-/// Task 16 `wd_3..4+…`: 31 operations (estimate).
+/// Task 16 `wd_3..4+…`: 31 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd4 = load(&a[10]);
     let qd_d4 = load(&a[24]);
     let qdd_d4 = load(&a[31]);
@@ -769,8 +990,21 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[650], wd4_0);
     store(&a[651], wd4_1);
 }
-/// Task 17 `wd_3..5`: 45 operations (estimate).
+/// Task 17 `wd_3..5`: 45 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr3 = load(&a[400]);
     let qdr4 = load(&a[272]);
     let sin_q2 = load(&a[288]);
@@ -820,8 +1054,21 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[662], n1856);
     store(&a[663], n1868);
 }
-/// Task 18 `f_3^1..2,4,6..8,4^7+wd_4..5+…`: 38 operations (estimate).
+/// Task 18 `f_3^1..2,4,6..8,4^7+wd_4..5+…`: 38 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_18_avx2(a) };
+    }
+    task_18_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body(a)
+}
+#[inline(always)]
+fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let a3_4 = load(&a[142]);
     let v3_3 = load(&a[432]);
     let w3_0 = load(&a[402]);
@@ -888,8 +1135,21 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[691], wd5_t10);
     store(&a[692], n4008);
 }
-/// Task 19 `f_3^1..2,4..10+adot_3^1..2,4..6,8..10+F_3+…`: 86 operations (estimate).
+/// Task 19 `f_3^1..2,4..10+adot_3^1..2,4..6,8..10+F_3+…`: 86 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_19_avx2(a) };
+    }
+    task_19_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body(a)
+}
+#[inline(always)]
+fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_4 = load(&a[72]);
     let a3_1 = load(&a[139]);
     let a3_2 = load(&a[140]);
@@ -1003,8 +1263,21 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[729], n4043);
     store(&a[219], adot3_4);
 }
-/// Task 20 `adot_3^5..10+F_3+…`: 77 operations (estimate).
+/// Task 20 `adot_3^5..10+F_3+…`: 77 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_20_avx2(a) };
+    }
+    task_20_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_20_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body(a)
+}
+#[inline(always)]
+fn task_20_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_5 = load(&a[73]);
     let p3_6 = load(&a[74]);
     let p3_7 = load(&a[75]);
@@ -1078,8 +1351,21 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[224], adot3_9);
     store(&a[225], adot3_10);
 }
-/// Task 21 `adot_3^1..3+F_3+…`: 48 operations (estimate).
+/// Task 21 `adot_3^1..3+F_3+…`: 48 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_21_avx2(a) };
+    }
+    task_21_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_21_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_21_body(a)
+}
+#[inline(always)]
+fn task_21_body(a: &[AtomicU64; ARENA_LEN]) {
     let p3_1 = load(&a[69]);
     let p3_2 = load(&a[70]);
     let p3_3 = load(&a[71]);
@@ -1130,8 +1416,21 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[217], adot3_2);
     store(&a[218], adot3_3);
 }
-/// Task 22 `X_6`: 16 operations (estimate).
+/// Task 22 `X_6`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_22_avx2(a) };
+    }
+    task_22_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_22_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_22_body(a)
+}
+#[inline(always)]
+fn task_22_body(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
     let sin_q6 = sincos_q6.0;
@@ -1139,8 +1438,21 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[768], sin_q6);
     store(&a[769], X6_00);
 }
-/// Task 23 `qdr_5+v_5+w_5..6+…`: 28 operations (estimate).
+/// Task 23 `qdr_5+v_5+w_5..6+…`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_23_avx2(a) };
+    }
+    task_23_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_23_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_23_body(a)
+}
+#[inline(always)]
+fn task_23_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let qd5 = load(&a[11]);
     let q_d5 = load(&a[18]);
@@ -1184,8 +1496,21 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[794], n2312);
     store(&a[795], w6_t2);
 }
-/// Task 24 `f_4^1,4..5,9+v_5..6+…`: 32 operations (estimate).
+/// Task 24 `f_4^1,4..5,9+v_5..6+…`: 32 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_24_avx2(a) };
+    }
+    task_24_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_24_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_24_body(a)
+}
+#[inline(always)]
+fn task_24_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_4 = load(&a[152]);
     let v4_0 = load(&a[608]);
     let v4_1 = load(&a[609]);
@@ -1243,8 +1568,21 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[818], n2297);
     store(&a[819], n3862);
 }
-/// Task 25 `f_4^1..2,4..9+F_4+…`: 51 operations (estimate).
+/// Task 25 `f_4^1..2,4..9+F_4+…`: 51 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_25_avx2(a) };
+    }
+    task_25_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_25_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_25_body(a)
+}
+#[inline(always)]
+fn task_25_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_1 = load(&a[149]);
     let a4_2 = load(&a[150]);
     let a4_3 = load(&a[151]);
@@ -1340,8 +1678,21 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[861], n3861);
     store(&a[862], n3890);
 }
-/// Task 26 `v_5..6+w_5`: 26 operations (estimate).
+/// Task 26 `v_5..6+w_5`: 26 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_26_avx2(a) };
+    }
+    task_26_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_26_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_26_body(a)
+}
+#[inline(always)]
+fn task_26_body(a: &[AtomicU64; ARENA_LEN]) {
     let v4_2 = load(&a[549]);
     let w4_2 = load(&a[551]);
     let X5_t1 = load(&a[466]);
@@ -1377,8 +1728,21 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[869], n2289);
     store(&a[870], n2295);
 }
-/// Task 27 `wd_5..6+…`: 51 operations (estimate).
+/// Task 27 `wd_5..6+…`: 51 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_27_avx2(a) };
+    }
+    task_27_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_27_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_27_body(a)
+}
+#[inline(always)]
+fn task_27_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[11]);
     let qd_d5 = load(&a[25]);
     let qdd_d5 = load(&a[32]);
@@ -1440,8 +1804,21 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[893], n2366);
     store(&a[894], n3860);
 }
-/// Task 28 `f_4^1,7..10+adot_4^7..10+F_4+…`: 86 operations (estimate).
+/// Task 28 `f_4^1,7..10+adot_4^7..10+F_4+…`: 86 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_28_avx2(a) };
+    }
+    task_28_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_28_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_28_body(a)
+}
+#[inline(always)]
+fn task_28_body(a: &[AtomicU64; ARENA_LEN]) {
     let a4_7 = load(&a[155]);
     let a4_8 = load(&a[156]);
     let a4_9 = load(&a[157]);
@@ -1533,8 +1910,21 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[912], n3911);
     store(&a[913], n3919);
 }
-/// Task 29 `f_4^1..3,5..6+adot_4^1..6+F_4`: 77 operations (estimate).
+/// Task 29 `f_4^1..3,5..6+adot_4^1..6+F_4`: 77 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_29_avx2(a) };
+    }
+    task_29_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_29_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_29_body(a)
+}
+#[inline(always)]
+fn task_29_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_1 = load(&a[79]);
     let p4_2 = load(&a[80]);
     let p4_3 = load(&a[81]);
@@ -1608,8 +1998,21 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[230], adot4_5);
     store(&a[231], adot4_6);
 }
-/// Task 30 `adot_4^7..10+F_4+…`: 62 operations (estimate).
+/// Task 30 `adot_4^7..10+F_4+…`: 62 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_30_avx2(a) };
+    }
+    task_30_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_30_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_30_body(a)
+}
+#[inline(always)]
+fn task_30_body(a: &[AtomicU64; ARENA_LEN]) {
     let p4_7 = load(&a[85]);
     let p4_8 = load(&a[86]);
     let p4_9 = load(&a[87]);
@@ -1670,8 +2073,21 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[234], adot4_9);
     store(&a[235], adot4_10);
 }
-/// Task 31 `v_5..6+w_5..7`: 39 operations (estimate).
+/// Task 31 `v_5..6+w_5..7`: 39 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_31_avx2(a) };
+    }
+    task_31_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_31_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_31_body(a)
+}
+#[inline(always)]
+fn task_31_body(a: &[AtomicU64; ARENA_LEN]) {
     let v4_2 = load(&a[549]);
     let w4_0 = load(&a[582]);
     let w4_1 = load(&a[550]);
@@ -1727,8 +2143,21 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[973], w6_5);
     store(&a[974], n2983);
 }
-/// Task 32 `X_7`: 22 operations (estimate).
+/// Task 32 `X_7`: 22 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_32_avx2(a) };
+    }
+    task_32_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_32_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_32_body(a)
+}
+#[inline(always)]
+fn task_32_body(a: &[AtomicU64; ARENA_LEN]) {
     let q7 = load(&a[6]);
     let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
     let sin_q7 = sincos_q7.0;
@@ -1740,8 +2169,21 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[978], X7_t1);
     store(&a[979], X7_42);
 }
-/// Task 33 `w_6..7+…`: 39 operations (estimate).
+/// Task 33 `w_6..7+…`: 39 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_33_avx2(a) };
+    }
+    task_33_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_33_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_33_body(a)
+}
+#[inline(always)]
+fn task_33_body(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let qd6 = load(&a[12]);
     let q_d6 = load(&a[19]);
@@ -1793,8 +2235,21 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1004], n2982);
     store(&a[1005], f7_1_t7);
 }
-/// Task 34 `v_5..7+…`: 37 operations (estimate).
+/// Task 34 `v_5..7+…`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_34_avx2(a) };
+    }
+    task_34_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_34_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_34_body(a)
+}
+#[inline(always)]
+fn task_34_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd5 = load(&a[11]);
     let qd6 = load(&a[12]);
     let v4_1 = load(&a[609]);
@@ -1842,8 +2297,21 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1022], n2876);
     store(&a[1023], n2910);
 }
-/// Task 35 `wd_5+v_6..7+w_7`: 18 operations (estimate).
+/// Task 35 `wd_5+v_6..7+w_7`: 18 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_35_avx2(a) };
+    }
+    task_35_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_35_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_35_body(a)
+}
+#[inline(always)]
+fn task_35_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr5 = load(&a[784]);
     let v5_3 = load(&a[960]);
     let v5_4 = load(&a[865]);
@@ -1882,8 +2350,21 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1034], w7_t11);
     store(&a[1035], w7_t13);
 }
-/// Task 36 `wd_5..7+f_6^1,7^1+…`: 25 operations (estimate).
+/// Task 36 `wd_5..7+f_6^1,7^1+…`: 25 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_36_avx2(a) };
+    }
+    task_36_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_36_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_36_body(a)
+}
+#[inline(always)]
+fn task_36_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr6 = load(&a[992]);
     let n1804 = load(&a[1024]);
     let wd5_t2 = load(&a[1025]);
@@ -1933,8 +2414,21 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1049], n3047);
     store(&a[1050], f7_1_t8);
 }
-/// Task 37 `f_5^1,4..10+…`: 43 operations (estimate).
+/// Task 37 `f_5^1,4..10+…`: 43 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_37_avx2(a) };
+    }
+    task_37_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_37_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_37_body(a)
+}
+#[inline(always)]
+fn task_37_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_8 = load(&a[166]);
     let v5_0 = load(&a[786]);
     let v5_1 = load(&a[864]);
@@ -2014,8 +2508,21 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1082], f5_10_0);
     store(&a[1083], n3769);
 }
-/// Task 38 `f_5^1..2,4..10+F_5+…`: 73 operations (estimate).
+/// Task 38 `f_5^1..2,4..10+F_5+…`: 73 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_38_avx2(a) };
+    }
+    task_38_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_38_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_38_body(a)
+}
+#[inline(always)]
+fn task_38_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[159]);
     let a5_2 = load(&a[160]);
     let a5_3 = load(&a[161]);
@@ -2104,8 +2611,21 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1110], n3742);
     store(&a[1111], n3743);
 }
-/// Task 39 `f_5^1..3,5..10+F_5+…`: 43 operations (estimate).
+/// Task 39 `f_5^1..3,5..10+F_5+…`: 43 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_39_avx2(a) };
+    }
+    task_39_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_39_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_39_body(a)
+}
+#[inline(always)]
+fn task_39_body(a: &[AtomicU64; ARENA_LEN]) {
     let a5_1 = load(&a[159]);
     let a5_2 = load(&a[160]);
     let a5_3 = load(&a[161]);
@@ -2168,8 +2688,21 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1132], n3738);
     store(&a[1133], n3773);
 }
-/// Task 40 `adot_5^7..10+F_5`: 69 operations (estimate).
+/// Task 40 `adot_5^7..10+F_5`: 69 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_40_avx2(a) };
+    }
+    task_40_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_40_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_40_body(a)
+}
+#[inline(always)]
+fn task_40_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_7 = load(&a[95]);
     let p5_8 = load(&a[96]);
     let a5_4 = load(&a[162]);
@@ -2240,8 +2773,21 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[242], adot5_7);
     store(&a[243], adot5_8);
 }
-/// Task 41 `adot_5^1..6,9..10`: 55 operations (estimate).
+/// Task 41 `adot_5^1..6,9..10`: 55 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_41_avx2(a) };
+    }
+    task_41_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_41_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_41_body(a)
+}
+#[inline(always)]
+fn task_41_body(a: &[AtomicU64; ARENA_LEN]) {
     let p5_1 = load(&a[89]);
     let p5_2 = load(&a[90]);
     let p5_3 = load(&a[91]);
@@ -2299,8 +2845,21 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[244], adot5_9);
     store(&a[245], adot5_10);
 }
-/// Task 42 `wd_6+f_6^1,4+v_7`: 16 operations (estimate).
+/// Task 42 `wd_6+f_6^1,4+v_7`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_42_avx2(a) };
+    }
+    task_42_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_42_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_42_body(a)
+}
+#[inline(always)]
+fn task_42_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd7 = load(&a[13]);
     let qdr6 = load(&a[992]);
     let v6_0 = load(&a[1009]);
@@ -2339,8 +2898,21 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1162], v7_1);
     store(&a[1163], v7_2);
 }
-/// Task 43 `wd_6..7+…`: 46 operations (estimate).
+/// Task 43 `wd_6..7+…`: 46 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_43_avx2(a) };
+    }
+    task_43_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_43_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_43_body(a)
+}
+#[inline(always)]
+fn task_43_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd6 = load(&a[12]);
     let qd_d6 = load(&a[26]);
     let qdd_d6 = load(&a[33]);
@@ -2404,8 +2976,21 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1183], n3059);
     store(&a[1184], n3060);
 }
-/// Task 44 `w_6..7+v_7+f_7^1,4+…`: 34 operations (estimate).
+/// Task 44 `w_6..7+v_7+f_7^1,4+…`: 34 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_44_avx2(a) };
+    }
+    task_44_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_44_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_44_body(a)
+}
+#[inline(always)]
+fn task_44_body(a: &[AtomicU64; ARENA_LEN]) {
     let q7 = load(&a[6]);
     let q_d7 = load(&a[20]);
     let qd_d7 = load(&a[27]);
@@ -2471,8 +3056,21 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1214], f7_4_t2);
     store(&a[1215], f7_4_t3);
 }
-/// Task 45 `f_6^1..2,4..10+F_6+…`: 71 operations (estimate).
+/// Task 45 `f_6^1..2,4..10+F_6+…`: 71 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_45_avx2(a) };
+    }
+    task_45_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_45_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_45_body(a)
+}
+#[inline(always)]
+fn task_45_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[169]);
     let a6_2 = load(&a[170]);
     let a6_3 = load(&a[171]);
@@ -2600,8 +3198,21 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1261], n3617);
     store(&a[1262], n3620);
 }
-/// Task 46 `f_6^1..2,4,6..9+F_6`: 49 operations (estimate).
+/// Task 46 `f_6^1..2,4,6..9+F_6`: 49 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_46_avx2(a) };
+    }
+    task_46_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_46_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_46_body(a)
+}
+#[inline(always)]
+fn task_46_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[169]);
     let a6_2 = load(&a[170]);
     let a6_3 = load(&a[171]);
@@ -2674,8 +3285,21 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1276], n3605);
     store(&a[1277], n3608);
 }
-/// Task 47 `e_6+f_6^7..8,10+adot_6^7..8,10+F_6`: 32 operations (estimate).
+/// Task 47 `e_6+f_6^7..8,10+adot_6^7..8,10+F_6`: 32 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_47_avx2(a) };
+    }
+    task_47_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_47_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_47_body(a)
+}
+#[inline(always)]
+fn task_47_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_8 = load(&a[106]);
     let a6_7 = load(&a[175]);
     let a6_8 = load(&a[176]);
@@ -2730,8 +3354,21 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1287], n3653);
     store(&a[253], adot6_8);
 }
-/// Task 48 `v_7+…`: 14 operations (estimate).
+/// Task 48 `v_7+…`: 14 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_48_avx2(a) };
+    }
+    task_48_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_48_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_48_body(a)
+}
+#[inline(always)]
+fn task_48_body(a: &[AtomicU64; ARENA_LEN]) {
     let v6_3 = load(&a[1026]);
     let v6_4 = load(&a[1027]);
     let v6_5 = load(&a[1028]);
@@ -2748,8 +3385,21 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1296], v7_4);
     store(&a[1297], f7_1_t5);
 }
-/// Task 49 `v_7+f_7^1,5..10+F_7+…`: 36 operations (estimate).
+/// Task 49 `v_7+f_7^1,5..10+F_7+…`: 36 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_49_avx2(a) };
+    }
+    task_49_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_49_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_49_body(a)
+}
+#[inline(always)]
+fn task_49_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_5 = load(&a[183]);
     let a7_6 = load(&a[184]);
     let a7_8 = load(&a[186]);
@@ -2815,8 +3465,21 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1329], n3537);
     store(&a[1330], n3559);
 }
-/// Task 50 `f_7^1..3,5..7,10+…`: 37 operations (estimate).
+/// Task 50 `f_7^1..3,5..7,10+…`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_50_avx2(a) };
+    }
+    task_50_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_50_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_50_body(a)
+}
+#[inline(always)]
+fn task_50_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_1 = load(&a[179]);
     let a7_3 = load(&a[181]);
     let qdr7 = load(&a[1200]);
@@ -2899,8 +3562,21 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1371], n3492);
     store(&a[1372], n3501);
 }
-/// Task 51 `f_7^1,4,7..10+F_7+…`: 28 operations (estimate).
+/// Task 51 `f_7^1,4,7..10+F_7+…`: 28 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_51_avx2(a) };
+    }
+    task_51_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_51_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_51_body(a)
+}
+#[inline(always)]
+fn task_51_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_4 = load(&a[182]);
     let a7_10 = load(&a[188]);
     let v7_2 = load(&a[1163]);
@@ -2954,8 +3630,21 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1390], n3558);
     store(&a[1391], n3560);
 }
-/// Task 52 `f_6^7,9..10,7^5..8,10+wd_7+F_6..7+…`: 49 operations (estimate).
+/// Task 52 `f_6^7,9..10,7^5..8,10+wd_7+F_6..7+…`: 49 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_52_avx2(a) };
+    }
+    task_52_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_52_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_52_body(a)
+}
+#[inline(always)]
+fn task_52_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd7 = load(&a[13]);
     let qd_d7 = load(&a[27]);
     let qdd_d7 = load(&a[34]);
@@ -3039,8 +3728,21 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1410], n3642);
     store(&a[1411], n3644);
 }
-/// Task 53 `f_6^1,3..7,10+F_6`: 49 operations (estimate).
+/// Task 53 `f_6^1,3..7,10+F_6`: 49 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_53_avx2(a) };
+    }
+    task_53_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_53_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_53_body(a)
+}
+#[inline(always)]
+fn task_53_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_1 = load(&a[169]);
     let a6_3 = load(&a[171]);
     let a6_4 = load(&a[172]);
@@ -3108,8 +3810,21 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1433], n3650);
     store(&a[1434], n3651);
 }
-/// Task 54 `f_6^7,9..10,7^1,3..5,7..10+wd_7+F_6..7+…`: 49 operations (estimate).
+/// Task 54 `f_6^7,9..10,7^1,3..5,7..10+wd_7+F_6..7+…`: 49 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_54_avx2(a) };
+    }
+    task_54_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_54_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_54_body(a)
+}
+#[inline(always)]
+fn task_54_body(a: &[AtomicU64; ARENA_LEN]) {
     let a6_7 = load(&a[175]);
     let a6_9 = load(&a[177]);
     let a6_10 = load(&a[178]);
@@ -3201,8 +3916,21 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1460], n3548);
     store(&a[1461], n3652);
 }
-/// Task 55 `adot_6^1..7,9..10`: 76 operations (estimate).
+/// Task 55 `adot_6^1..7,9..10`: 76 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_55_avx2(a) };
+    }
+    task_55_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_55_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_55_body(a)
+}
+#[inline(always)]
+fn task_55_body(a: &[AtomicU64; ARENA_LEN]) {
     let p6_1 = load(&a[99]);
     let p6_2 = load(&a[100]);
     let p6_3 = load(&a[101]);
@@ -3276,8 +4004,21 @@ pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[254], adot6_9);
     store(&a[255], adot6_10);
 }
-/// Task 56 `wd_7+f_7^6..10+…`: 44 operations (estimate).
+/// Task 56 `wd_7+f_7^6..10+…`: 44 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_56_avx2(a) };
+    }
+    task_56_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_56_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_56_body(a)
+}
+#[inline(always)]
+fn task_56_body(a: &[AtomicU64; ARENA_LEN]) {
     let a7_6 = load(&a[184]);
     let a7_8 = load(&a[186]);
     let qdr7 = load(&a[1200]);
@@ -3332,8 +4073,21 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1479], n3520);
     store(&a[1480], n3534);
 }
-/// Task 57 `f_7^1..3,8+F_6..7+…`: 49 operations (estimate).
+/// Task 57 `f_7^1..3,8+F_6..7+…`: 49 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_57_avx2(a) };
+    }
+    task_57_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_57_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_57_body(a)
+}
+#[inline(always)]
+fn task_57_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd7 = load(&a[13]);
     let kd7 = load(&a[48]);
     let a7_1 = load(&a[179]);
@@ -3410,8 +4164,21 @@ pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1503], n3707);
     store(&a[195], tau7);
 }
-/// Task 58 `f_7^4,7,9..10+adot_7^4+F_6..7`: 49 operations (estimate).
+/// Task 58 `f_7^4,7,9..10+adot_7^4+F_6..7`: 49 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_58_avx2(a) };
+    }
+    task_58_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_58_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_58_body(a)
+}
+#[inline(always)]
+fn task_58_body(a: &[AtomicU64; ARENA_LEN]) {
     let p7_4 = load(&a[112]);
     let a7_4 = load(&a[182]);
     let a7_5 = load(&a[183]);
@@ -3488,8 +4255,21 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1520], n3709);
     store(&a[259], adot7_4);
 }
-/// Task 59 `adot_7^1..3,5..10+…`: 86 operations (estimate).
+/// Task 59 `adot_7^1..3,5..10+…`: 86 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_59_avx2(a) };
+    }
+    task_59_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_59_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_59_body(a)
+}
+#[inline(always)]
+fn task_59_body(a: &[AtomicU64; ARENA_LEN]) {
     let p7_1 = load(&a[109]);
     let p7_2 = load(&a[110]);
     let p7_3 = load(&a[111]);
@@ -3572,8 +4352,21 @@ pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[264], adot7_9);
     store(&a[265], adot7_10);
 }
-/// Task 60 `F_4..6+…`: 63 operations (estimate).
+/// Task 60 `F_4..6+…`: 63 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_60_avx2(a) };
+    }
+    task_60_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_60_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_60_body(a)
+}
+#[inline(always)]
+fn task_60_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd5 = load(&a[46]);
     let kd6 = load(&a[47]);
     let a6_9 = load(&a[177]);
@@ -3642,8 +4435,21 @@ pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[193], tau5);
     store(&a[194], tau6);
 }
-/// Task 61 `F_3..6`: 56 operations (estimate).
+/// Task 61 `F_3..6`: 56 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_61_avx2(a) };
+    }
+    task_61_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_61_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_61_body(a)
+}
+#[inline(always)]
+fn task_61_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q5 = load(&a[464]);
     let X5_00 = load(&a[465]);
     let X5_t1 = load(&a[466]);
@@ -3714,8 +4520,21 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1565], n4108);
     store(&a[1566], n4114);
 }
-/// Task 62 `F_2..4.1`: 24 operations (estimate).
+/// Task 62 `F_2..4.1`: 24 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_62_avx2(a) };
+    }
+    task_62_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_62_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_62_body(a)
+}
+#[inline(always)]
+fn task_62_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q3 = load(&a[304]);
     let X3_00 = load(&a[305]);
     let sin_q4 = load(&a[352]);
@@ -3748,8 +4567,21 @@ pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1571], n4217);
     store(&a[1572], n4225);
 }
-/// Task 63 `F_2..4.2`: 31 operations (estimate).
+/// Task 63 `F_2..4.2`: 31 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_63_avx2(a) };
+    }
+    task_63_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_63_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_63_body(a)
+}
+#[inline(always)]
+fn task_63_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q3 = load(&a[304]);
     let X3_00 = load(&a[305]);
     let sin_q4 = load(&a[352]);
@@ -3790,8 +4622,21 @@ pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[1591], n4232);
     store(&a[1592], n4236);
 }
-/// Task 64 `F_1..4+…`: 47 operations (estimate).
+/// Task 64 `F_1..4+…`: 47 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_64_avx2(a) };
+    }
+    task_64_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_64_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_64_body(a)
+}
+#[inline(always)]
+fn task_64_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q2 = load(&a[288]);
     let X2_00 = load(&a[289]);
     let sin_q3 = load(&a[304]);

@@ -5,8 +5,21 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
 pub const ARENA_LEN: usize = 752;
-/// Task 0 `up_1`: 23 operations (estimate).
+/// Task 0 `up_1`: 23 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_0_avx2(a) };
+    }
+    task_0_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_0_body(a)
+}
+#[inline(always)]
+fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let q2 = load(&a[1]);
     let qd1 = load(&a[7]);
@@ -26,8 +39,21 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[275], sin_q2);
     store(&a[276], X2_00);
 }
-/// Task 1 `up_2`: 52 operations (estimate).
+/// Task 1 `up_2`: 52 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_1_avx2(a) };
+    }
+    task_1_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_1_body(a)
+}
+#[inline(always)]
+fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let q3 = load(&a[2]);
     let qd1 = load(&a[7]);
@@ -83,8 +109,21 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[305], sin_q3);
     store(&a[306], X3_00);
 }
-/// Task 2 `up_3`: 136 operations (estimate).
+/// Task 2 `up_3`: 136 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_2_avx2(a) };
+    }
+    task_2_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body(a)
+}
+#[inline(always)]
+fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let q3 = load(&a[2]);
     let q4 = load(&a[3]);
     let qd3 = load(&a[9]);
@@ -199,8 +238,21 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[350], sin_q4);
     store(&a[351], X4_00);
 }
-/// Task 3 `up_4`: 185 operations (estimate).
+/// Task 3 `up_4`: 185 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_3_avx2(a) };
+    }
+    task_3_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_3_body(a)
+}
+#[inline(always)]
+fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let q4 = load(&a[3]);
     let q5 = load(&a[4]);
     let qd4 = load(&a[10]);
@@ -344,8 +396,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[389], X5_t1);
     store(&a[390], X5_32);
 }
-/// Task 4 `up_5`: 196 operations (estimate).
+/// Task 4 `up_5`: 196 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_4_avx2(a) };
+    }
+    task_4_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_4_body(a)
+}
+#[inline(always)]
+fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let q5 = load(&a[4]);
     let q6 = load(&a[5]);
     let qd5 = load(&a[11]);
@@ -488,8 +553,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[435], sin_q6);
     store(&a[436], X6_00);
 }
-/// Task 5 `up_6`: 556 operations (estimate).
+/// Task 5 `up_6`: 556 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_5_avx2(a) };
+    }
+    task_5_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body(a)
+}
+#[inline(always)]
+fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let q6 = load(&a[5]);
     let q7 = load(&a[6]);
     let qd6 = load(&a[12]);
@@ -851,8 +929,21 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[542], F7_4);
     store(&a[543], F7_5);
 }
-/// Task 6 `up_7`: 7 operations (estimate).
+/// Task 6 `up_7`: 7 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_6_avx2(a) };
+    }
+    task_6_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_6_body(a)
+}
+#[inline(always)]
+fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd7 = load(&a[13]);
     let qdr7 = load(&a[449]);
     let v7_0 = load(&a[487]);
@@ -882,8 +973,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[549], e7_4);
     store(&a[550], e7_5);
 }
-/// Task 7 `cols_1`: 5 operations (estimate).
+/// Task 7 `cols_1`: 5 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_7_avx2(a) };
+    }
+    task_7_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_7_body(a)
+}
+#[inline(always)]
+fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd1 = load(&a[42]);
     let p1_3 = load(&a[51]);
     let a1_3 = load(&a[121]);
@@ -896,8 +1000,21 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[561], n4325);
     store(&a[198], adot1_3);
 }
-/// Task 8 `cols_2`: 168 operations (estimate).
+/// Task 8 `cols_2`: 168 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_8_avx2(a) };
+    }
+    task_8_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_8_body(a)
+}
+#[inline(always)]
+fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd2 = load(&a[43]);
     let p2_1 = load(&a[59]);
     let p2_2 = load(&a[60]);
@@ -1006,8 +1123,21 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[213], adot2_8);
     store(&a[214], adot2_9);
 }
-/// Task 9 `cols_3`: 244 operations (estimate).
+/// Task 9 `cols_3`: 244 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_9_avx2(a) };
+    }
+    task_9_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_9_body(a)
+}
+#[inline(always)]
+fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd3 = load(&a[44]);
     let p3_1 = load(&a[69]);
     let p3_2 = load(&a[70]);
@@ -1168,8 +1298,21 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[224], adot3_9);
     store(&a[225], adot3_10);
 }
-/// Task 10 `cols_4`: 297 operations (estimate).
+/// Task 10 `cols_4`: 297 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_10_avx2(a) };
+    }
+    task_10_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_10_body(a)
+}
+#[inline(always)]
+fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd4 = load(&a[45]);
     let p4_1 = load(&a[79]);
     let p4_2 = load(&a[80]);
@@ -1352,8 +1495,21 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[234], adot4_9);
     store(&a[235], adot4_10);
 }
-/// Task 11 `cols_5`: 278 operations (estimate).
+/// Task 11 `cols_5`: 278 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_11_avx2(a) };
+    }
+    task_11_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_11_body(a)
+}
+#[inline(always)]
+fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd5 = load(&a[46]);
     let p5_1 = load(&a[89]);
     let p5_2 = load(&a[90]);
@@ -1524,8 +1680,21 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[244], adot5_9);
     store(&a[245], adot5_10);
 }
-/// Task 12 `cols_6`: 314 operations (estimate).
+/// Task 12 `cols_6`: 314 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_12_avx2(a) };
+    }
+    task_12_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body(a)
+}
+#[inline(always)]
+fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd6 = load(&a[47]);
     let p6_1 = load(&a[99]);
     let p6_2 = load(&a[100]);
@@ -1714,8 +1883,21 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[254], adot6_9);
     store(&a[255], adot6_10);
 }
-/// Task 13 `cols_7`: 93 operations (estimate).
+/// Task 13 `cols_7`: 93 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_13_avx2(a) };
+    }
+    task_13_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body(a)
+}
+#[inline(always)]
+fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
     let kd7 = load(&a[48]);
     let p7_1 = load(&a[109]);
     let p7_2 = load(&a[110]);
@@ -1804,15 +1986,41 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[264], adot7_9);
     store(&a[265], adot7_10);
 }
-/// Task 14 `down_7`: 1 operations (estimate).
+/// Task 14 `down_7`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_14_avx2(a) };
+    }
+    task_14_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body(a)
+}
+#[inline(always)]
+fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let F7_2 = load(&a[540]);
     let n3570 = load(&a[656]);
     let tau7 = F7_2 - n3570;
     store(&a[195], tau7);
 }
-/// Task 15 `down_6`: 55 operations (estimate).
+/// Task 15 `down_6`: 55 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_15_avx2(a) };
+    }
+    task_15_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body(a)
+}
+#[inline(always)]
+fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q7 = load(&a[483]);
     let X7_00 = load(&a[484]);
     let X7_t1 = load(&a[485]);
@@ -1861,8 +2069,21 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[677], F6_5);
     store(&a[194], tau6);
 }
-/// Task 16 `down_5`: 37 operations (estimate).
+/// Task 16 `down_5`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_16_avx2(a) };
+    }
+    task_16_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body(a)
+}
+#[inline(always)]
+fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q6 = load(&a[435]);
     let X6_00 = load(&a[436]);
     let F6_0 = load(&a[672]);
@@ -1905,8 +2126,21 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[693], F5_5);
     store(&a[193], tau5);
 }
-/// Task 17 `down_4`: 55 operations (estimate).
+/// Task 17 `down_4`: 55 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_17_avx2(a) };
+    }
+    task_17_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body(a)
+}
+#[inline(always)]
+fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q5 = load(&a[387]);
     let X5_00 = load(&a[388]);
     let X5_t1 = load(&a[389]);
@@ -1955,8 +2189,21 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[709], F4_5);
     store(&a[192], tau4);
 }
-/// Task 18 `down_3`: 49 operations (estimate).
+/// Task 18 `down_3`: 49 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_18_avx2(a) };
+    }
+    task_18_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_18_body(a)
+}
+#[inline(always)]
+fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q4 = load(&a[350]);
     let X4_00 = load(&a[351]);
     let F4_0 = load(&a[704]);
@@ -2001,8 +2248,21 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[725], F3_5);
     store(&a[191], tau3);
 }
-/// Task 19 `down_2`: 33 operations (estimate).
+/// Task 19 `down_2`: 33 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_19_avx2(a) };
+    }
+    task_19_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_19_body(a)
+}
+#[inline(always)]
+fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q3 = load(&a[305]);
     let X3_00 = load(&a[306]);
     let F3_0 = load(&a[720]);
@@ -2033,8 +2293,21 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
     store(&a[738], F2_2);
     store(&a[190], tau2);
 }
-/// Task 20 `down_1`: 9 operations (estimate).
+/// Task 20 `down_1`: 9 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        return unsafe { task_20_avx2(a) };
+    }
+    task_20_body(a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn task_20_avx2(a: &[AtomicU64; ARENA_LEN]) {
+    task_20_body(a)
+}
+#[inline(always)]
+fn task_20_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q2 = load(&a[275]);
     let X2_00 = load(&a[276]);
     let F2_0 = load(&a[736]);
