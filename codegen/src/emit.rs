@@ -44,6 +44,24 @@ pub fn float(c: f64) -> TokenStream {
 }
 
 impl RustExpr<'_> {
+    /// The named nodes the expression of node `id` reads (itself, if it is named).
+    pub fn named_operands(&self, id: NodeId) -> Vec<NodeId> {
+        let (mut found, mut stack) = (Vec::new(), vec![id]);
+        while let Some(n) = stack.pop() {
+            if self.names.contains_key(&n) {
+                found.push(n);
+            } else {
+                stack.extend(self.graph.children(n));
+            }
+        }
+        found
+    }
+
+    /// The named nodes the definition of node `id` reads.
+    pub fn definition_operands(&self, id: NodeId) -> Vec<NodeId> {
+        self.graph.children(id).into_iter().flat_map(|c| self.named_operands(c)).collect()
+    }
+
     /// A reference to node `id`: its name if it has one, else its inlined expression.
     pub fn operand(&self, id: NodeId) -> TokenStream {
         match self.names.get(&id) {
@@ -192,58 +210,78 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
     let printer = RustExpr { graph: &law.graph, names: &law.names, lanes: true };
     let mut body = TokenStream::new();
     let mut last_section = None;
-    let mut ids: Vec<NodeId> = law.names.keys().copied().filter(|&id| law.live[id as usize]).collect();
+    let mut ids: Vec<NodeId> = law
+        .names
+        .keys()
+        .copied()
+        .filter(|&id| law.live[id as usize] && !matches!(law.graph.node(id), Node::Input(_)))
+        .collect();
     ids.sort_unstable();
     let owner = owners(law);
     let mut paired = HashSet::new();
-    // Every joint angle's sine and cosine at once, right after the inputs: the one-state kernels
-    // compute them four at a time in SIMD lanes (the same bits as one at a time).
+    // Each input is loaded right before its first use, and each output stored as soon as the
+    // last value it reads is known: LLVM keeps such loads and stores where they are, so neither
+    // stays live across the body. (Loaded all at the top, the 27n inputs were spilled and
+    // reloaded; stored all at the end, the 11n outputs were.)
+    let mut loaded = HashSet::new();
+    // Every joint angle's sine and cosine at once, first: the batched kernels compute them four
+    // at a time in SIMD lanes (the same bits as one at a time).
     let angles = hoistable_angles(law);
-    let first_computed = ids.iter().position(|&id| !matches!(law.graph.node(id), Node::Input(_))).unwrap_or(ids.len());
-    let mut hoisted = TokenStream::new();
     if !angles.is_empty() {
         let (mut values, mut pairs) = (Vec::new(), Vec::new());
         for &a in &angles {
             let name = ident(&law.names[&a]);
-            if !matches!(law.graph.node(a), Node::Input(_)) {
+            if matches!(law.graph.node(a), Node::Input(_)) {
+                load_inputs(law, &[a], &mut loaded, &mut body);
+            } else {
+                load_inputs(law, &printer.definition_operands(a), &mut loaded, &mut body);
                 let value = printer.definition(a);
-                hoisted.extend(quote!(let #name = #value;));
+                body.extend(quote!(let #name = #value;));
             }
             values.push(quote!(#name));
             pairs.push(sin_cos_name(&law.names[&a]));
             paired.insert(a);
         }
-        hoisted.extend(quote!(let [#(#pairs),*] = L::sin_cos_all([#(#values),*]);));
+        body.extend(quote!(let [#(#pairs),*] = L::sin_cos_all([#(#values),*]);));
     }
-    for (position, id) in ids.into_iter().enumerate() {
-        if position == first_computed {
-            body.extend(std::mem::take(&mut hoisted));
-        }
-        if angles.contains(&id) && !matches!(law.graph.node(id), Node::Input(_)) {
-            continue;
-        }
-        let name = ident(&law.names[&id]);
-        if let Some(section) = owner.get(&id)
-            && last_section != Some(section)
-        {
-            let comment = format!(" {MARKER}{section}");
-            body.extend(quote!(#[doc = #comment] let _ = ();));
-            last_section = Some(section);
-        }
-        body.extend(printer.prelude(id, &mut paired));
-        let value = match law.graph.node(id) {
-            Node::Input(i) => {
-                let i = Literal::usize_unsuffixed(i as usize);
-                quote!(L::load(input[#i]))
-            }
-            _ => printer.definition(id),
-        };
-        body.extend(quote!(let #name = #value;));
-    }
+    let position: HashMap<NodeId, usize> = ids.iter().enumerate().map(|(p, &id)| (id, p)).collect();
+    let mut stores: Vec<Vec<usize>> = vec![Vec::new(); ids.len() + 1];
     for (i, &o) in law.outputs.iter().enumerate() {
-        let value = printer.operand(o);
+        let ready = printer
+            .named_operands(o)
+            .iter()
+            .filter(|id| !angles.contains(id))
+            .filter_map(|id| position.get(id).map(|p| p + 1))
+            .max()
+            .unwrap_or(0);
+        stores[ready].push(i);
+    }
+    let store = |i: usize, loaded: &mut HashSet<NodeId>, body: &mut TokenStream| {
+        load_inputs(law, &printer.named_operands(law.outputs[i]), loaded, body);
+        let value = printer.operand(law.outputs[i]);
         let i = Literal::usize_unsuffixed(i);
         body.extend(quote!(out[#i] = L::store(#value);));
+    };
+    for &i in &stores[0] {
+        store(i, &mut loaded, &mut body);
+    }
+    for (position, id) in ids.into_iter().enumerate() {
+        if !angles.contains(&id) {
+            if let Some(section) = owner.get(&id)
+                && last_section != Some(section)
+            {
+                let comment = format!(" {MARKER}{section}");
+                body.extend(quote!(#[doc = #comment] let _ = ();));
+                last_section = Some(section);
+            }
+            load_inputs(law, &printer.definition_operands(id), &mut loaded, &mut body);
+            body.extend(printer.prelude(id, &mut paired));
+            let (name, value) = (ident(&law.names[&id]), printer.definition(id));
+            body.extend(quote!(let #name = #value;));
+        }
+        for &i in &stores[position + 1] {
+            store(i, &mut loaded, &mut body);
+        }
     }
     let name = &law.robot.name;
     let ops = ops_array(law.total_ops());
@@ -341,6 +379,18 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
     };
     let text = format_file(&header(source), tokens);
     strip_link_markers(&text)
+}
+
+/// `let`s for the inputs among `operands` not loaded yet.
+fn load_inputs(law: &SymbolicLaw, operands: &[NodeId], loaded: &mut HashSet<NodeId>, body: &mut TokenStream) {
+    for &id in operands {
+        if let Node::Input(i) = law.graph.node(id)
+            && loaded.insert(id)
+        {
+            let (name, i) = (ident(&law.names[&id]), Literal::usize_unsuffixed(i as usize));
+            body.extend(quote!(let #name = L::load(input[#i]);));
+        }
+    }
 }
 
 /// The named angles whose sine or cosine the law takes and that depend on inputs and constants

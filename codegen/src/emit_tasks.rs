@@ -86,26 +86,27 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
                 }
             }
         }
+        // As in the fused kernel: each value read from the arena is loaded right before its
+        // first use, and each value handed over or output is stored as soon as it is computed,
+        // so that neither stays live (spilled) across the task.
+        let output_slot: HashMap<NodeId, usize> =
+            law.outputs.iter().enumerate().filter(|(_, o)| own.contains(o)).map(|(i, &o)| (o, nin + i)).collect();
         let mut body = TokenStream::new();
-        for &id in &reads {
-            let (n, s) = (ident(&names[&id]), Literal::usize_unsuffixed(slots.of[&id]));
-            body.extend(quote!(let #n = load(&a[#s]);));
-        }
+        let mut loaded = HashSet::new();
         let mut paired = HashSet::new();
         for &id in &task.nodes {
-            if let Some(name) = names.get(&id) {
-                body.extend(printer.prelude(id, &mut paired));
-                let (n, v) = (ident(name), printer.definition(id));
-                body.extend(quote!(let #n = #v;));
+            let Some(name) = names.get(&id) else { continue };
+            for r in printer.definition_operands(id) {
+                if reads.contains(&r) && loaded.insert(r) {
+                    let (n, s) = (ident(&names[&r]), Literal::usize_unsuffixed(slots.of[&r]));
+                    body.extend(quote!(let #n = load(&a[#s]);));
+                }
             }
-        }
-        for &id in task.nodes.iter().filter(|id| shared.contains(id)) {
-            let (n, s) = (ident(&names[&id]), Literal::usize_unsuffixed(slots.of[&id]));
-            body.extend(quote!(store(&a[#s], #n);));
-        }
-        for (i, &o) in law.outputs.iter().enumerate() {
-            if own.contains(&o) {
-                let (n, s) = (ident(&names[&o]), Literal::usize_unsuffixed(nin + i));
+            body.extend(printer.prelude(id, &mut paired));
+            let (n, v) = (ident(name), printer.definition(id));
+            body.extend(quote!(let #n = #v;));
+            for s in shared.contains(&id).then(|| slots.of[&id]).into_iter().chain(output_slot.get(&id).copied()) {
+                let s = Literal::usize_unsuffixed(s);
                 body.extend(quote!(store(&a[#s], #n);));
             }
         }

@@ -6,7 +6,9 @@
 //! - [`Fused`]: one state, `a·b + c` as one fused multiply-add (rounded once): fewer
 //!   instructions, compiled for x86-64 with AVX2 and FMA and chosen at run time;
 //! - [`X4`] and [`X4Fused`]: four states at once, one per SIMD lane (a batched kernel for
-//!   sampling-based MPC, fleets, Monte Carlo), plain or fused.
+//!   sampling-based MPC, fleets, Monte Carlo), plain or fused. On x86-64 their additions,
+//!   subtractions, products and negations are explicit two-lane SSE2 operations, two per
+//!   four-lane operation; the fused type's multiply-add is four `f64::mul_add`s.
 //!
 //! Each type's arithmetic is IEEE double precision lane by lane; only where the rounding happens
 //! differs (fused or not). The one-state types take sines and cosines from libm's `sincos` (as
@@ -78,61 +80,126 @@ pub struct X4(pub [f64; 4]);
 pub struct X4Fused(pub [f64; 4]);
 
 macro_rules! lane_ops {
-    ($t:ident, $zip:ident, $map:ident) => {
+    ($t:ident, $add:expr, $sub:expr, $mul:expr, $neg:expr) => {
         impl Add for $t {
             type Output = $t;
             #[inline(always)]
             fn add(self, o: $t) -> $t {
-                $t($zip(self.0, o.0, |a, b| a + b))
+                $t($add(self.0, o.0))
             }
         }
         impl Sub for $t {
             type Output = $t;
             #[inline(always)]
             fn sub(self, o: $t) -> $t {
-                $t($zip(self.0, o.0, |a, b| a - b))
+                $t($sub(self.0, o.0))
             }
         }
         impl Mul for $t {
             type Output = $t;
             #[inline(always)]
             fn mul(self, o: $t) -> $t {
-                $t($zip(self.0, o.0, |a, b| a * b))
+                $t($mul(self.0, o.0))
             }
         }
         impl Neg for $t {
             type Output = $t;
             #[inline(always)]
             fn neg(self) -> $t {
-                $t($map(self.0, |a| -a))
+                $t($neg(self.0))
             }
         }
     };
 }
 
-#[inline(always)]
-fn zip1(a: f64, b: f64, f: impl Fn(f64, f64) -> f64) -> f64 {
-    f(a, b)
+/// Four lanes as two SSE2 vectors (baseline on x86-64, so every build may use them). Left to
+/// itself, LLVM's SLP vectoriser packed the four scalar operations of each lane operation into
+/// one vector instruction for some robots' bodies and not others (PUMA 560's `step4_fma` took
+/// 3837 or 7737 instructions depending on the order of its statements); two explicit 2-lane
+/// operations are never scalarised.
+#[cfg(target_arch = "x86_64")]
+mod pairs {
+    use std::arch::x86_64::{__m128d, _mm_add_pd, _mm_mul_pd, _mm_set1_pd, _mm_sub_pd, _mm_xor_pd};
+
+    #[inline(always)]
+    fn halves(a: [f64; 4]) -> [__m128d; 2] {
+        // SAFETY: both are 32 plain bytes, and every bit pattern is a valid value of either.
+        unsafe { std::mem::transmute::<[f64; 4], [__m128d; 2]>(a) }
+    }
+
+    #[inline(always)]
+    fn whole(h: [__m128d; 2]) -> [f64; 4] {
+        // SAFETY: as in `halves`.
+        unsafe { std::mem::transmute::<[__m128d; 2], [f64; 4]>(h) }
+    }
+
+    #[inline(always)]
+    fn zip(a: [f64; 4], b: [f64; 4], f: impl Fn(__m128d, __m128d) -> __m128d) -> [f64; 4] {
+        let (a, b) = (halves(a), halves(b));
+        whole([f(a[0], b[0]), f(a[1], b[1])])
+    }
+
+    #[inline(always)]
+    pub fn add(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        // SAFETY: SSE2 is part of x86-64's baseline: every x86-64 CPU has it.
+        zip(a, b, |x, y| unsafe { _mm_add_pd(x, y) })
+    }
+
+    #[inline(always)]
+    pub fn sub(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        // SAFETY: SSE2 is part of x86-64's baseline: every x86-64 CPU has it.
+        zip(a, b, |x, y| unsafe { _mm_sub_pd(x, y) })
+    }
+
+    #[inline(always)]
+    pub fn mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        // SAFETY: SSE2 is part of x86-64's baseline: every x86-64 CPU has it.
+        zip(a, b, |x, y| unsafe { _mm_mul_pd(x, y) })
+    }
+
+    /// Flips the sign bits, exactly as `-x` does for each lane.
+    #[inline(always)]
+    pub fn neg(a: [f64; 4]) -> [f64; 4] {
+        let a = halves(a);
+        // SAFETY: SSE2 is part of x86-64's baseline: every x86-64 CPU has it.
+        unsafe {
+            let sign = _mm_set1_pd(-0.0);
+            whole([_mm_xor_pd(a[0], sign), _mm_xor_pd(a[1], sign)])
+        }
+    }
 }
 
-#[inline(always)]
-fn map1(a: f64, f: impl Fn(f64) -> f64) -> f64 {
-    f(a)
+#[cfg(not(target_arch = "x86_64"))]
+mod pairs {
+    #[inline(always)]
+    fn zip(a: [f64; 4], b: [f64; 4], f: impl Fn(f64, f64) -> f64) -> [f64; 4] {
+        [f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2]), f(a[3], b[3])]
+    }
+
+    #[inline(always)]
+    pub fn add(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        zip(a, b, |x, y| x + y)
+    }
+
+    #[inline(always)]
+    pub fn sub(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        zip(a, b, |x, y| x - y)
+    }
+
+    #[inline(always)]
+    pub fn mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        zip(a, b, |x, y| x * y)
+    }
+
+    #[inline(always)]
+    pub fn neg(a: [f64; 4]) -> [f64; 4] {
+        a.map(|x| -x)
+    }
 }
 
-#[inline(always)]
-fn zip4(a: [f64; 4], b: [f64; 4], f: impl Fn(f64, f64) -> f64) -> [f64; 4] {
-    [f(a[0], b[0]), f(a[1], b[1]), f(a[2], b[2]), f(a[3], b[3])]
-}
-
-#[inline(always)]
-fn map4(a: [f64; 4], f: impl Fn(f64) -> f64) -> [f64; 4] {
-    [f(a[0]), f(a[1]), f(a[2]), f(a[3])]
-}
-
-lane_ops!(Fused, zip1, map1);
-lane_ops!(X4, zip4, map4);
-lane_ops!(X4Fused, zip4, map4);
+lane_ops!(Fused, |a: f64, b: f64| a + b, |a: f64, b: f64| a - b, |a: f64, b: f64| a * b, |a: f64| -a);
+lane_ops!(X4, pairs::add, pairs::sub, pairs::mul, pairs::neg);
+lane_ops!(X4Fused, pairs::add, pairs::sub, pairs::mul, pairs::neg);
 
 impl Lane for Fused {
     type Elem = f64;
@@ -256,6 +323,31 @@ mod tests {
         let (s, co) = X4([0.0, 1.0, -2.0, 100.0]).sin_cos();
         for (i, v) in [0.0, 1.0, -2.0, 100.0_f64].iter().enumerate() {
             assert_eq!((s.0[i], co.0[i]), crate::spatial::sin_cos(*v));
+        }
+    }
+
+    #[test]
+    fn four_lane_operations_give_each_lane_the_scalar_bits() {
+        let specials = [0.0, -0.0, 1e-310, -1e300, f64::INFINITY, f64::NAN, 1.0 / 3.0, -7.25];
+        let mut state = 0x853c_49e6_748f_ea9b_u64;
+        let mut value = |i: usize| {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            if i.is_multiple_of(5) { specials[(state >> 61) as usize] } else { f64::from_bits(state >> 2) - 0.5 }
+        };
+        let bits = |v: [f64; 4]| v.map(f64::to_bits);
+        for i in 0..2000 {
+            let a: [f64; 4] = std::array::from_fn(|j| value(i + j));
+            let b: [f64; 4] = std::array::from_fn(|j| value(i + 2 * j + 1));
+            let lanes = |f: fn(f64, f64) -> f64| bits(std::array::from_fn(|j| f(a[j], b[j])));
+            let (x, y) = (X4(a), X4(b));
+            assert_eq!(bits((x + y).0), lanes(|p, q| p + q));
+            assert_eq!(bits((x - y).0), lanes(|p, q| p - q));
+            assert_eq!(bits((x * y).0), lanes(|p, q| p * q));
+            assert_eq!(bits((-x).0), bits(a.map(|p| -p)));
+            let (x, y) = (X4Fused(a), X4Fused(b));
+            assert_eq!(bits((x + y).0), lanes(|p, q| p + q));
+            assert_eq!(bits((x * y).0), lanes(|p, q| p * q));
+            assert_eq!(bits((-(x - y)).0), lanes(|p, q| -(p - q)));
         }
     }
 }

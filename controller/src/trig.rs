@@ -1,12 +1,17 @@
 //! `(sin x, cos x)` of joint angles, one at a time or four at once with the very same bits.
 //!
-//! The generated kernels spend about half their time in `sincos` when it is a libm call per
-//! angle. This is the same algorithm as musl's (FreeBSD's `__rem_pio2` medium path with all
-//! three Cody–Waite rounds, then `__kernel_sin` / `__kernel_cos` on the double-double remainder,
-//! under 1 ulp), written without branches for `|x| < 2²⁰·π/2` so that four angles run in SIMD
-//! lanes; larger or non-finite angles (never a joint angle) go to `libm::sincos`. Each lane
-//! performs exactly the scalar function's IEEE operations, so [`sin_cos`] and [`sin_cos4`]
-//! agree bit for bit, and every kernel variant and task function gets the same values.
+//! The one-state kernels call libm's `sincos` per joint angle: about 6 ns an angle on this
+//! machine, and independent calls overlap, so the PUMA 560's five angles cost some 31 ns of a
+//! 200 ns cycle. The batched kernels need four angles at once. For them this module has musl's
+//! algorithm (FreeBSD's `__rem_pio2` medium path with all three Cody–Waite rounds, then
+//! `__kernel_sin` / `__kernel_cos` on the double-double remainder, under 1 ulp) written without
+//! branches for `|x| < 2²⁰·π/2`, so that four angles run in SIMD lanes; larger or non-finite
+//! angles (never a joint angle) go to `libm::sincos`. Each lane performs exactly the scalar
+//! function's IEEE operations, so [`sin_cos`] and [`sin_cos4`] agree bit for bit.
+//!
+//! Measured and dropped: the one-state kernels taking all their angles through [`sin_cos4`]
+//! (two calls for five angles). Five angles then took 92 ns instead of libm's 31 ns, because the
+//! branch-free reduction and polynomials are one long dependency chain per group.
 
 use crate::lane::{Lane, X4};
 
@@ -86,13 +91,31 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     quadrant(t, s, c)
 }
 
-/// `(sin, cos)` of four angles at once, lane `j` bit-identical to `sin_cos(x[j])`.
+/// `(sin, cos)` of four angles at once, lane `j` bit-identical to `sin_cos(x[j])`. The
+/// quadrant is chosen with bit masks rather than branches (a joint angle's quadrant is as good
+/// as random, so a branch per lane would mispredict), and libm is called only when a lane is
+/// outside the medium range.
 #[inline]
 pub fn sin_cos4(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
     let (t, s, c) = reduced(X4(x));
     let mut out = ([0.0; 4], [0.0; 4]);
-    for (j, &xj) in x.iter().enumerate() {
-        (out.0[j], out.1[j]) = if xj.abs() < MEDIUM { quadrant(t.0[j], s.0[j], c.0[j]) } else { libm::sincos(xj) };
+    for j in 0..4 {
+        let n = t.0[j].to_bits();
+        // Odd quadrants swap sine and cosine; the sine's sign flips in quadrants 2 and 3, the
+        // cosine's in 1 and 2: exactly the negations `quadrant` applies.
+        let swap = 0u64.wrapping_sub(n & 1);
+        let (sb, cb) = (s.0[j].to_bits(), c.0[j].to_bits());
+        let sin = (sb & !swap) | (cb & swap);
+        let cos = (cb & !swap) | (sb & swap);
+        out.0[j] = f64::from_bits(sin ^ ((n & 2) << 62));
+        out.1[j] = f64::from_bits(cos ^ ((n.wrapping_add(1) & 2) << 62));
+    }
+    // NaN is not in the medium range either, so it goes to libm too (which returns NaN).
+    let medium = |xj: f64| xj.abs() < MEDIUM;
+    if !x.iter().all(|&xj| medium(xj)) {
+        for (j, &xj) in x.iter().enumerate().filter(|&(_, &xj)| !medium(xj)) {
+            (out.0[j], out.1[j]) = libm::sincos(xj);
+        }
     }
     out
 }
@@ -149,5 +172,27 @@ mod tests {
                 assert_eq!((s4[j].to_bits(), c4[j].to_bits()), (s.to_bits(), c.to_bits()), "lane {j} of {x:?}");
             }
         }
+    }
+
+    #[test]
+    fn four_lanes_give_the_scalar_bits_in_every_quadrant() {
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut unit = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut quadrants = [0usize; 4];
+        for _ in 0..20_000 {
+            let x: [f64; 4] = std::array::from_fn(|_| (unit() - 0.5) * 40.0);
+            let (s4, c4) = sin_cos4(x);
+            for (j, &xj) in x.iter().enumerate() {
+                let (s, c) = sin_cos(xj);
+                assert_eq!((s4[j].to_bits(), c4[j].to_bits()), (s.to_bits(), c.to_bits()), "{xj}");
+                quadrants[((xj / std::f64::consts::FRAC_PI_2).round() as i64).rem_euclid(4) as usize] += 1;
+            }
+        }
+        assert!(quadrants.iter().all(|&k| k > 15_000), "every quadrant sampled: {quadrants:?}");
     }
 }

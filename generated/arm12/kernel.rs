@@ -59,7 +59,6 @@ fn law<L: arcgen_controller::lane::Lane>(
     input: &[L::Elem; INPUT_LEN],
     out: &mut [L::Elem; OUTPUT_LEN],
 ) {
-    let q1 = L::load(input[0]);
     let q2 = L::load(input[1]);
     let q3 = L::load(input[2]);
     let q4 = L::load(input[3]);
@@ -71,300 +70,6 @@ fn law<L: arcgen_controller::lane::Lane>(
     let q10 = L::load(input[9]);
     let q11 = L::load(input[10]);
     let q12 = L::load(input[11]);
-    let qd1 = L::load(input[12]);
-    let qd2 = L::load(input[13]);
-    let qd3 = L::load(input[14]);
-    let qd4 = L::load(input[15]);
-    let qd5 = L::load(input[16]);
-    let qd6 = L::load(input[17]);
-    let qd7 = L::load(input[18]);
-    let qd8 = L::load(input[19]);
-    let qd9 = L::load(input[20]);
-    let qd10 = L::load(input[21]);
-    let qd11 = L::load(input[22]);
-    let qd12 = L::load(input[23]);
-    let q_d1 = L::load(input[24]);
-    let q_d2 = L::load(input[25]);
-    let q_d3 = L::load(input[26]);
-    let q_d4 = L::load(input[27]);
-    let q_d5 = L::load(input[28]);
-    let q_d6 = L::load(input[29]);
-    let q_d7 = L::load(input[30]);
-    let q_d8 = L::load(input[31]);
-    let q_d9 = L::load(input[32]);
-    let q_d10 = L::load(input[33]);
-    let q_d11 = L::load(input[34]);
-    let q_d12 = L::load(input[35]);
-    let qd_d1 = L::load(input[36]);
-    let qd_d2 = L::load(input[37]);
-    let qd_d3 = L::load(input[38]);
-    let qd_d4 = L::load(input[39]);
-    let qd_d5 = L::load(input[40]);
-    let qd_d6 = L::load(input[41]);
-    let qd_d7 = L::load(input[42]);
-    let qd_d8 = L::load(input[43]);
-    let qd_d9 = L::load(input[44]);
-    let qd_d10 = L::load(input[45]);
-    let qd_d11 = L::load(input[46]);
-    let qd_d12 = L::load(input[47]);
-    let qdd_d1 = L::load(input[48]);
-    let qdd_d2 = L::load(input[49]);
-    let qdd_d3 = L::load(input[50]);
-    let qdd_d4 = L::load(input[51]);
-    let qdd_d5 = L::load(input[52]);
-    let qdd_d6 = L::load(input[53]);
-    let qdd_d7 = L::load(input[54]);
-    let qdd_d8 = L::load(input[55]);
-    let qdd_d9 = L::load(input[56]);
-    let qdd_d10 = L::load(input[57]);
-    let qdd_d11 = L::load(input[58]);
-    let qdd_d12 = L::load(input[59]);
-    let lambda1 = L::load(input[60]);
-    let lambda2 = L::load(input[61]);
-    let lambda3 = L::load(input[62]);
-    let lambda4 = L::load(input[63]);
-    let lambda5 = L::load(input[64]);
-    let lambda6 = L::load(input[65]);
-    let lambda7 = L::load(input[66]);
-    let lambda8 = L::load(input[67]);
-    let lambda9 = L::load(input[68]);
-    let lambda10 = L::load(input[69]);
-    let lambda11 = L::load(input[70]);
-    let lambda12 = L::load(input[71]);
-    let kd1 = L::load(input[72]);
-    let kd2 = L::load(input[73]);
-    let kd3 = L::load(input[74]);
-    let kd4 = L::load(input[75]);
-    let kd5 = L::load(input[76]);
-    let kd6 = L::load(input[77]);
-    let kd7 = L::load(input[78]);
-    let kd8 = L::load(input[79]);
-    let kd9 = L::load(input[80]);
-    let kd10 = L::load(input[81]);
-    let kd11 = L::load(input[82]);
-    let kd12 = L::load(input[83]);
-    let p1_2 = L::load(input[85]);
-    let p2_1 = L::load(input[94]);
-    let p2_2 = L::load(input[95]);
-    let p2_3 = L::load(input[96]);
-    let p2_4 = L::load(input[97]);
-    let p2_5 = L::load(input[98]);
-    let p2_6 = L::load(input[99]);
-    let p2_7 = L::load(input[100]);
-    let p2_8 = L::load(input[101]);
-    let p2_9 = L::load(input[102]);
-    let p2_10 = L::load(input[103]);
-    let p3_1 = L::load(input[104]);
-    let p3_2 = L::load(input[105]);
-    let p3_3 = L::load(input[106]);
-    let p3_4 = L::load(input[107]);
-    let p3_5 = L::load(input[108]);
-    let p3_6 = L::load(input[109]);
-    let p3_7 = L::load(input[110]);
-    let p3_8 = L::load(input[111]);
-    let p3_9 = L::load(input[112]);
-    let p3_10 = L::load(input[113]);
-    let p4_1 = L::load(input[114]);
-    let p4_2 = L::load(input[115]);
-    let p4_3 = L::load(input[116]);
-    let p4_4 = L::load(input[117]);
-    let p4_5 = L::load(input[118]);
-    let p4_6 = L::load(input[119]);
-    let p4_7 = L::load(input[120]);
-    let p4_8 = L::load(input[121]);
-    let p4_9 = L::load(input[122]);
-    let p4_10 = L::load(input[123]);
-    let p5_1 = L::load(input[124]);
-    let p5_2 = L::load(input[125]);
-    let p5_3 = L::load(input[126]);
-    let p5_4 = L::load(input[127]);
-    let p5_5 = L::load(input[128]);
-    let p5_6 = L::load(input[129]);
-    let p5_7 = L::load(input[130]);
-    let p5_8 = L::load(input[131]);
-    let p5_9 = L::load(input[132]);
-    let p5_10 = L::load(input[133]);
-    let p6_1 = L::load(input[134]);
-    let p6_2 = L::load(input[135]);
-    let p6_3 = L::load(input[136]);
-    let p6_4 = L::load(input[137]);
-    let p6_5 = L::load(input[138]);
-    let p6_6 = L::load(input[139]);
-    let p6_7 = L::load(input[140]);
-    let p6_8 = L::load(input[141]);
-    let p6_9 = L::load(input[142]);
-    let p6_10 = L::load(input[143]);
-    let p7_1 = L::load(input[144]);
-    let p7_2 = L::load(input[145]);
-    let p7_3 = L::load(input[146]);
-    let p7_4 = L::load(input[147]);
-    let p7_5 = L::load(input[148]);
-    let p7_6 = L::load(input[149]);
-    let p7_7 = L::load(input[150]);
-    let p7_8 = L::load(input[151]);
-    let p7_9 = L::load(input[152]);
-    let p7_10 = L::load(input[153]);
-    let p8_1 = L::load(input[154]);
-    let p8_2 = L::load(input[155]);
-    let p8_3 = L::load(input[156]);
-    let p8_4 = L::load(input[157]);
-    let p8_5 = L::load(input[158]);
-    let p8_6 = L::load(input[159]);
-    let p8_7 = L::load(input[160]);
-    let p8_8 = L::load(input[161]);
-    let p8_9 = L::load(input[162]);
-    let p8_10 = L::load(input[163]);
-    let p9_1 = L::load(input[164]);
-    let p9_2 = L::load(input[165]);
-    let p9_3 = L::load(input[166]);
-    let p9_4 = L::load(input[167]);
-    let p9_5 = L::load(input[168]);
-    let p9_6 = L::load(input[169]);
-    let p9_7 = L::load(input[170]);
-    let p9_8 = L::load(input[171]);
-    let p9_9 = L::load(input[172]);
-    let p9_10 = L::load(input[173]);
-    let p10_1 = L::load(input[174]);
-    let p10_2 = L::load(input[175]);
-    let p10_3 = L::load(input[176]);
-    let p10_4 = L::load(input[177]);
-    let p10_5 = L::load(input[178]);
-    let p10_6 = L::load(input[179]);
-    let p10_7 = L::load(input[180]);
-    let p10_8 = L::load(input[181]);
-    let p10_9 = L::load(input[182]);
-    let p10_10 = L::load(input[183]);
-    let p11_1 = L::load(input[184]);
-    let p11_2 = L::load(input[185]);
-    let p11_3 = L::load(input[186]);
-    let p11_4 = L::load(input[187]);
-    let p11_5 = L::load(input[188]);
-    let p11_6 = L::load(input[189]);
-    let p11_7 = L::load(input[190]);
-    let p11_8 = L::load(input[191]);
-    let p11_9 = L::load(input[192]);
-    let p11_10 = L::load(input[193]);
-    let p12_1 = L::load(input[194]);
-    let p12_2 = L::load(input[195]);
-    let p12_3 = L::load(input[196]);
-    let p12_4 = L::load(input[197]);
-    let p12_5 = L::load(input[198]);
-    let p12_6 = L::load(input[199]);
-    let p12_7 = L::load(input[200]);
-    let p12_8 = L::load(input[201]);
-    let p12_9 = L::load(input[202]);
-    let p12_10 = L::load(input[203]);
-    let a1_2 = L::load(input[205]);
-    let a2_1 = L::load(input[214]);
-    let a2_2 = L::load(input[215]);
-    let a2_3 = L::load(input[216]);
-    let a2_4 = L::load(input[217]);
-    let a2_5 = L::load(input[218]);
-    let a2_6 = L::load(input[219]);
-    let a2_7 = L::load(input[220]);
-    let a2_8 = L::load(input[221]);
-    let a2_9 = L::load(input[222]);
-    let a2_10 = L::load(input[223]);
-    let a3_1 = L::load(input[224]);
-    let a3_2 = L::load(input[225]);
-    let a3_3 = L::load(input[226]);
-    let a3_4 = L::load(input[227]);
-    let a3_5 = L::load(input[228]);
-    let a3_6 = L::load(input[229]);
-    let a3_7 = L::load(input[230]);
-    let a3_8 = L::load(input[231]);
-    let a3_9 = L::load(input[232]);
-    let a3_10 = L::load(input[233]);
-    let a4_1 = L::load(input[234]);
-    let a4_2 = L::load(input[235]);
-    let a4_3 = L::load(input[236]);
-    let a4_4 = L::load(input[237]);
-    let a4_5 = L::load(input[238]);
-    let a4_6 = L::load(input[239]);
-    let a4_7 = L::load(input[240]);
-    let a4_8 = L::load(input[241]);
-    let a4_9 = L::load(input[242]);
-    let a4_10 = L::load(input[243]);
-    let a5_1 = L::load(input[244]);
-    let a5_2 = L::load(input[245]);
-    let a5_3 = L::load(input[246]);
-    let a5_4 = L::load(input[247]);
-    let a5_5 = L::load(input[248]);
-    let a5_6 = L::load(input[249]);
-    let a5_7 = L::load(input[250]);
-    let a5_8 = L::load(input[251]);
-    let a5_9 = L::load(input[252]);
-    let a5_10 = L::load(input[253]);
-    let a6_1 = L::load(input[254]);
-    let a6_2 = L::load(input[255]);
-    let a6_3 = L::load(input[256]);
-    let a6_4 = L::load(input[257]);
-    let a6_5 = L::load(input[258]);
-    let a6_6 = L::load(input[259]);
-    let a6_7 = L::load(input[260]);
-    let a6_8 = L::load(input[261]);
-    let a6_9 = L::load(input[262]);
-    let a6_10 = L::load(input[263]);
-    let a7_1 = L::load(input[264]);
-    let a7_2 = L::load(input[265]);
-    let a7_3 = L::load(input[266]);
-    let a7_4 = L::load(input[267]);
-    let a7_5 = L::load(input[268]);
-    let a7_6 = L::load(input[269]);
-    let a7_7 = L::load(input[270]);
-    let a7_8 = L::load(input[271]);
-    let a7_9 = L::load(input[272]);
-    let a7_10 = L::load(input[273]);
-    let a8_1 = L::load(input[274]);
-    let a8_2 = L::load(input[275]);
-    let a8_3 = L::load(input[276]);
-    let a8_4 = L::load(input[277]);
-    let a8_5 = L::load(input[278]);
-    let a8_6 = L::load(input[279]);
-    let a8_7 = L::load(input[280]);
-    let a8_8 = L::load(input[281]);
-    let a8_9 = L::load(input[282]);
-    let a8_10 = L::load(input[283]);
-    let a9_1 = L::load(input[284]);
-    let a9_2 = L::load(input[285]);
-    let a9_3 = L::load(input[286]);
-    let a9_4 = L::load(input[287]);
-    let a9_5 = L::load(input[288]);
-    let a9_6 = L::load(input[289]);
-    let a9_7 = L::load(input[290]);
-    let a9_8 = L::load(input[291]);
-    let a9_9 = L::load(input[292]);
-    let a9_10 = L::load(input[293]);
-    let a10_1 = L::load(input[294]);
-    let a10_2 = L::load(input[295]);
-    let a10_3 = L::load(input[296]);
-    let a10_4 = L::load(input[297]);
-    let a10_5 = L::load(input[298]);
-    let a10_6 = L::load(input[299]);
-    let a10_7 = L::load(input[300]);
-    let a10_8 = L::load(input[301]);
-    let a10_9 = L::load(input[302]);
-    let a10_10 = L::load(input[303]);
-    let a11_1 = L::load(input[304]);
-    let a11_2 = L::load(input[305]);
-    let a11_3 = L::load(input[306]);
-    let a11_4 = L::load(input[307]);
-    let a11_5 = L::load(input[308]);
-    let a11_6 = L::load(input[309]);
-    let a11_7 = L::load(input[310]);
-    let a11_8 = L::load(input[311]);
-    let a11_9 = L::load(input[312]);
-    let a11_10 = L::load(input[313]);
-    let a12_1 = L::load(input[314]);
-    let a12_2 = L::load(input[315]);
-    let a12_3 = L::load(input[316]);
-    let a12_4 = L::load(input[317]);
-    let a12_5 = L::load(input[318]);
-    let a12_6 = L::load(input[319]);
-    let a12_7 = L::load(input[320]);
-    let a12_8 = L::load(input[321]);
-    let a12_9 = L::load(input[322]);
-    let a12_10 = L::load(input[323]);
     let [sincos_q2, sincos_q3, sincos_q4, sincos_q5, sincos_q6, sincos_q7, sincos_q8,
     sincos_q9, sincos_q10, sincos_q11, sincos_q12] = L::sin_cos_all([
         q2,
@@ -379,46 +84,118 @@ fn law<L: arcgen_controller::lane::Lane>(
         q11,
         q12,
     ]);
+    out[12] = L::store(L::c(0.0));
+    out[14] = L::store(L::c(0.0));
+    out[15] = L::store(L::c(0.0));
+    out[16] = L::store(L::c(0.0));
+    out[17] = L::store(L::c(0.0));
+    out[18] = L::store(L::c(0.0));
+    out[19] = L::store(L::c(0.0));
+    out[20] = L::store(L::c(0.0));
+    out[21] = L::store(L::c(0.0));
     // reference motion
+    let qd_d1 = L::load(input[36]);
+    let q_d1 = L::load(input[24]);
+    let q1 = L::load(input[0]);
+    let lambda1 = L::load(input[60]);
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
+    let qdd_d1 = L::load(input[48]);
+    let qd1 = L::load(input[12]);
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
     let s1 = qd1 - qdr1;
+    let lambda2 = L::load(input[61]);
+    let q_d2 = L::load(input[25]);
     let qdr2_t1 = lambda2 * (q2 - q_d2);
+    let qd_d2 = L::load(input[37]);
     let qdr2 = qd_d2 - qdr2_t1;
+    let qdd_d2 = L::load(input[49]);
+    let qd2 = L::load(input[13]);
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
     let s2 = qd2 - qdr2;
+    let qd_d3 = L::load(input[38]);
+    let q_d3 = L::load(input[26]);
+    let lambda3 = L::load(input[62]);
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    let qdd_d3 = L::load(input[50]);
+    let qd3 = L::load(input[14]);
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
+    let qd_d4 = L::load(input[39]);
+    let q_d4 = L::load(input[27]);
+    let lambda4 = L::load(input[63]);
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    let qdd_d4 = L::load(input[51]);
+    let qd4 = L::load(input[15]);
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let s4 = qd4 - qdr4;
+    let qd_d5 = L::load(input[40]);
+    let q_d5 = L::load(input[28]);
+    let lambda5 = L::load(input[64]);
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    let qdd_d5 = L::load(input[52]);
+    let qd5 = L::load(input[16]);
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
+    let qd_d6 = L::load(input[41]);
+    let q_d6 = L::load(input[29]);
+    let lambda6 = L::load(input[65]);
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    let qdd_d6 = L::load(input[53]);
+    let qd6 = L::load(input[17]);
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
+    let qd_d7 = L::load(input[42]);
+    let q_d7 = L::load(input[30]);
+    let lambda7 = L::load(input[66]);
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
+    let qdd_d7 = L::load(input[54]);
+    let qd7 = L::load(input[18]);
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
     let s7 = qd7 - qdr7;
+    let qd_d8 = L::load(input[43]);
+    let q_d8 = L::load(input[31]);
+    let lambda8 = L::load(input[67]);
     let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
+    let qdd_d8 = L::load(input[55]);
+    let qd8 = L::load(input[19]);
     let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
     let s8 = qd8 - qdr8;
+    let qd_d9 = L::load(input[44]);
+    let q_d9 = L::load(input[32]);
+    let lambda9 = L::load(input[68]);
     let qdr9 = (-lambda9).madd(q9 - q_d9, qd_d9);
+    let qdd_d9 = L::load(input[56]);
+    let qd9 = L::load(input[20]);
     let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
     let s9 = qd9 - qdr9;
+    let qd_d10 = L::load(input[45]);
+    let q_d10 = L::load(input[33]);
+    let lambda10 = L::load(input[69]);
     let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
+    let qdd_d10 = L::load(input[57]);
+    let qd10 = L::load(input[21]);
     let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
     let s10 = qd10 - qdr10;
+    let qd_d11 = L::load(input[46]);
+    let q_d11 = L::load(input[34]);
+    let lambda11 = L::load(input[70]);
     let qdr11 = (-lambda11).madd(q11 - q_d11, qd_d11);
+    let qdd_d11 = L::load(input[58]);
+    let qd11 = L::load(input[22]);
     let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
     let s11 = qd11 - qdr11;
+    let qd_d12 = L::load(input[47]);
+    let q_d12 = L::load(input[35]);
+    let lambda12 = L::load(input[71]);
     let qdr12 = (-lambda12).madd(q12 - q_d12, qd_d12);
+    let qdd_d12 = L::load(input[59]);
+    let qd12 = L::load(input[23]);
     let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
     let s12 = qd12 - qdr12;
     // link 1, upward pass
+    let p1_2 = L::load(input[85]);
     let adot1_2 = -(p1_2 * (qddr1 * s1));
+    out[13] = L::store(adot1_2);
     // link 2, upward pass
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
@@ -465,14 +242,20 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
     let adot2_1_t1 = e2_1 * f2_1_1;
     let adot2_1_t2 = s2 * f2_2_2;
+    let p2_1 = L::load(input[94]);
     let adot2_1 = -(p2_1 * (e2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2));
+    out[22] = L::store(adot2_1);
     let f2_2_0 = f2_1_t7 - f2_1_t8;
     let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
+    let p2_2 = L::load(input[95]);
     let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
+    out[23] = L::store(adot2_2);
     let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_1_t8 + f2_3_t1;
     let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
+    let p2_3 = L::load(input[96]);
     let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, e2_0.madd(f2_3_0, -adot2_1_t1))));
+    out[24] = L::store(adot2_3);
     let f2_4_t1 = L::c(2.0) * f2_1_t13;
     let f2_4_t2 = L::c(2.0) * (w2_0 * f2_1_t1);
     let f2_4_2 = f2_4_t2 - f2_4_t1;
@@ -480,16 +263,22 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f2_4_t4 = L::c(2.0) * f2_1_t8;
     let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
     let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
+    let p2_4 = L::load(input[97]);
     let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
+    out[25] = L::store(adot2_4);
     let f2_5_1 = L::c(2.0).madd(f2_1_t14, -f2_4_t2);
     let f2_5_0 = L::c(2.0).madd(f2_1_t12, qddr2);
     let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
+    let p2_5 = L::load(input[98]);
     let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
+    out[26] = L::store(adot2_5);
     let f2_6_t1 = f2_1_t3 * f2_1_t6;
     let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
     let f2_6_1 = (-L::c(2.0)).madd(f2_1_t11, qddr2);
     let f2_6_2 = L::c(2.0).madd(f2_1_t9, wd2_1);
+    let p2_6 = L::load(input[99]);
     let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
+    out[27] = L::store(adot2_6);
     let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
     let f2_7_t1 = L::c(2.0) * (w2_0 * f2_1_t4);
     let f2_7_t2 = L::c(2.0) * (w2_0 * f2_1_t5);
@@ -497,30 +286,38 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f2_7_1 = f2_7_t3 - f2_7_t1;
     let f2_7_2 = wd2_4 - f2_7_t2;
     let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
+    let p2_7 = L::load(input[100]);
     let adot2_7 = -(p2_7
         * (e2_5
             .madd(
                 f2_7_5,
                 e2_4.madd(f2_5_0, s2.madd(f2_7_2, (-e2_0).madd(f2_8_1, e2_1 * f2_7_1))),
             )));
+    out[28] = L::store(adot2_7);
     let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
     let f2_8_t1 = L::c(2.0) * (w2_1 * f2_1_t5);
     let f2_8_0 = wd2_5 + f2_7_t1;
     let f2_8_2 = L::c(-2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
     let f2_8_5 = wd2_0 + f2_4_t4;
+    let p2_8 = L::load(input[101]);
     let adot2_8 = -(p2_8
         * (e2_5
             .madd(
                 f2_8_5,
                 e2_4.madd(f2_8_4, s2.madd(f2_8_2, e2_1.madd(f2_8_1, e2_0 * f2_8_0))),
             )));
+    out[29] = L::store(adot2_8);
     let f2_9_5 = L::c(-2.0).madd(f2_1_t13, -f2_4_t2);
     let f2_9_0 = f2_7_t2 - wd2_4;
     let f2_9_1 = wd2_3 + ((-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1));
     let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
+    let p2_9 = L::load(input[102]);
     let adot2_9 = -(p2_9
         * (e2_5.madd(f2_9_5, e2_4.madd(f2_9_4, e2_1.madd(f2_9_1, e2_0 * f2_9_0)))));
+    out[30] = L::store(adot2_9);
+    let p2_10 = L::load(input[103]);
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, e2_4 * f2_7_2)));
+    out[31] = L::store(adot2_10);
     // link 3, upward pass
     let X3_01 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
@@ -612,15 +409,21 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f3_1_2 = f3_1_t12 - f3_1_t13;
     let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
     let adot3_1_t1 = e3_1 * f3_1_1;
+    let p3_1 = L::load(input[104]);
     let adot3_1 = -(p3_1 * (e3_2.madd(f3_1_2, e3_0.madd(f3_1_0, adot3_1_t1))));
+    out[32] = L::store(adot3_1);
     let f3_2_0 = f3_1_t8 + f3_1_t9;
     let f3_2_2 = f3_1_t13 - f3_1_t12;
     let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
+    let p3_2 = L::load(input[105]);
     let adot3_2 = -(p3_2 * (e3_2.madd(f3_2_2, e3_1.madd(f3_2_1, e3_0 * f3_2_0))));
+    out[33] = L::store(adot3_2);
     let f3_3_t1 = w3_2 * f3_1_t2;
     let f3_3_0 = f3_3_t1 - f3_1_t9;
     let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
+    let p3_3 = L::load(input[106]);
     let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_0.madd(f3_3_0, -adot3_1_t1))));
+    out[34] = L::store(adot3_3);
     let f3_4_t1 = w3_t1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = f3_1_t1 * f3_1_t7;
@@ -631,18 +434,24 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f3_4_t7 = L::c(2.0) * f3_1_t9;
     let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
     let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
+    let p3_4 = L::load(input[107]);
     let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
+    out[35] = L::store(adot3_4);
     let f3_5_t1 = w3_2 * f3_1_t3;
     let f3_5_1 = L::c(2.0).madd(f3_5_t1, -f3_4_t5);
     let f3_5_0 = L::c(2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
+    let p3_5 = L::load(input[108]);
     let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
+    out[36] = L::store(adot3_5);
     let f3_6_t1 = f3_1_t3 * f3_1_t7;
     let f3_6_0 = f3_6_t1 + (L::c(-2.0).madd(f3_4_t1, -f3_5_t1));
     let f3_6_t2 = L::c(2.0) * f3_1_t12;
     let f3_6_1 = wd3_2 + f3_6_t2;
     let f3_6_2 = L::c(2.0).madd(f3_1_t10, -wd3_t1);
+    let p3_6 = L::load(input[109]);
     let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
+    out[37] = L::store(adot3_6);
     let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
     let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
     let f3_7_t1 = L::c(2.0) * (w3_0 * f3_1_t5);
@@ -650,6 +459,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f3_7_1 = L::c(-2.0).madd(f3_1_t16, -f3_7_t1) - wd3_5;
     let f3_7_2 = wd3_4 + (L::c(2.0).madd(f3_1_t15, -f3_7_t2));
     let f3_7_5 = wd3_t1 + f3_4_t6;
+    let p3_7 = L::load(input[110]);
     let adot3_7 = -(p3_7
         * (e3_5
             .madd(
@@ -664,6 +474,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[38] = L::store(adot3_7);
     let f3_8_4 = f3_6_t1 + (L::c(-2.0).madd(f3_4_t2, -f3_5_t1));
     let f3_8_t1 = L::c(2.0) * f3_1_t14;
     let f3_8_t2 = L::c(2.0) * (w3_t1 * f3_1_t6);
@@ -671,6 +482,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
     let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
     let f3_8_5 = wd3_0 - f3_4_t7;
+    let p3_8 = L::load(input[111]);
     let adot3_8 = -(p3_8
         * (e3_5
             .madd(
@@ -685,19 +497,24 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[39] = L::store(adot3_8);
     let f3_9_5 = f3_4_t4 - f3_4_t5;
     let f3_9_0 = f3_1_t4.madd(f3_1_t7, f3_7_t2 - f3_1_t15) - wd3_4;
     let f3_9_1 = wd3_3 + ((-w3_2).madd(f3_1_t5, f3_1_t14 - f3_8_t2));
     let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
     let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
+    let p3_9 = L::load(input[112]);
     let adot3_9 = -(p3_9
         * (e3_5
             .madd(
                 f3_9_5,
                 e3_4.madd(f3_9_4, e3_3.madd(f3_9_3, e3_1.madd(f3_9_1, e3_0 * f3_9_0))),
             )));
+    out[40] = L::store(adot3_9);
     let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
+    let p3_10 = L::load(input[113]);
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3 * f3_10_3))));
+    out[41] = L::store(adot3_10);
     // link 4, upward pass
     let X4_01 = sincos_q4.0;
     let X4_00 = sincos_q4.1;
@@ -776,14 +593,20 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f4_2_2 = f4_1_t11 + f4_1_t12;
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
     let adot4_1_t1 = e4_2 * f4_2_2;
+    let p4_1 = L::load(input[114]);
     let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, e4_0 * f4_1_0) - adot4_1_t1));
+    out[42] = L::store(adot4_1);
     let f4_3_0 = f4_1_t7 + f4_1_t8;
     let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
     let adot4_2_t1 = e4_0 * f4_3_0;
+    let p4_2 = L::load(input[115]);
     let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
+    out[43] = L::store(adot4_2);
     let f4_3_1 = f4_1_t10 - f4_1_t9;
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
+    let p4_3 = L::load(input[116]);
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
+    out[44] = L::store(adot4_3);
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = L::c(2.0) * f4_4_t1;
@@ -791,21 +614,27 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f4_4_2 = L::c(2.0).madd(f4_4_t2, -f4_4_t3);
     let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
     let f4_4_1 = L::c(2.0).madd(f4_1_t8, wd4_0);
+    let p4_4 = L::load(input[117]);
     let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
+    out[45] = L::store(adot4_4);
     let f4_5_t1 = f4_1_t1 * f4_1_t6;
     let f4_5_t2 = L::c(2.0) * (w4_2 * f4_1_t3);
     let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
     let f4_5_t3 = L::c(2.0) * f4_1_t7;
     let f4_5_0 = L::c(2.0).madd(f4_1_t12, wd4_2);
     let f4_5_2 = wd4_0 - f4_5_t3;
+    let p4_5 = L::load(input[118]);
     let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
+    out[46] = L::store(adot4_5);
     let f4_6_t1 = f4_1_t2 * f4_1_t6;
     let f4_6_0 = f4_4_t3 - f4_5_t2;
     let f4_6_t2 = L::c(2.0) * f4_1_t11;
     let f4_6_t3 = L::c(2.0) * f4_1_t9;
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
     let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
+    let p4_6 = L::load(input[119]);
     let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
+    out[47] = L::store(adot4_6);
     let f4_7_t1 = f4_1_t1 * w5_4;
     let f4_7_3 = f4_4_t4 - f4_5_t2;
     let f4_7_t2 = L::c(2.0) * (w4_1 * f4_1_t4);
@@ -816,12 +645,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f4_7_2 = wd3_5 + ((-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4)));
     let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
     let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
+    let p4_7 = L::load(input[120]);
     let adot4_7 = -(p4_7
         * (e4_5
             .madd(
                 f4_7_5,
                 e3_5.madd(f4_7_4, e4_3.madd(f4_7_3, e4_2.madd(f4_7_2, e4_1 * f4_7_1))),
             )));
+    out[48] = L::store(adot4_7);
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
     let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
@@ -830,6 +661,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f4_8_0 = wd4_5 + (L::c(2.0).madd(f4_1_t15, -f4_7_t2));
     let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
     let f4_8_3 = f4_6_t2 - wd4_2;
+    let p4_8 = L::load(input[121]);
     let adot4_8 = -(p4_8
         * (e4_5
             .madd(
@@ -844,12 +676,14 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[49] = L::store(adot4_8);
     let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
     let f4_9_t1 = L::c(2.0) * f4_1_t14;
     let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
     let f4_9_3 = wd4_1 + f4_6_t3;
     let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
+    let p4_9 = L::load(input[122]);
     let adot4_9 = -(p4_9
         * (e4_5
             .madd(
@@ -864,10 +698,13 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[50] = L::store(adot4_9);
     let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
     let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
+    let p4_10 = L::load(input[123]);
     let adot4_10 = -(p4_10
         * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, e4_3.madd(f4_9_1, e4_0 * f4_10_0)))));
+    out[51] = L::store(adot4_10);
     // link 5, upward pass
     let X5_01 = sincos_q5.0;
     let X5_00 = sincos_q5.1;
@@ -939,15 +776,21 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f5_1_2 = f5_1_t12 - f5_1_t13;
     let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t9);
     let adot5_1_t1 = e5_1 * f5_1_1;
+    let p5_1 = L::load(input[124]);
     let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
+    out[52] = L::store(adot5_1);
     let f5_2_0 = f5_1_t8 + f5_1_t9;
     let f5_2_2 = f5_1_t13 - f5_1_t12;
     let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
+    let p5_2 = L::load(input[125]);
     let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, e5_0 * f5_2_0))));
+    out[53] = L::store(adot5_2);
     let f5_3_t1 = w5_2 * f5_1_t2;
     let f5_3_0 = f5_3_t1 - f5_1_t9;
     let f5_3_2 = wd5_2 + (f5_1_t12 + f5_1_t13);
+    let p5_3 = L::load(input[126]);
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_0.madd(f5_3_0, -adot5_1_t1))));
+    out[54] = L::store(adot5_3);
     let f5_4_t1 = w5_t1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_t3 = f5_1_t1 * f5_1_t7;
@@ -958,18 +801,24 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f5_4_t7 = L::c(2.0) * f5_1_t9;
     let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
     let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
+    let p5_4 = L::load(input[127]);
     let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
+    out[55] = L::store(adot5_4);
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1 = L::c(2.0).madd(f5_5_t1, -f5_4_t5);
     let f5_5_0 = L::c(2.0).madd(f5_1_t13, wd5_2);
     let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
+    let p5_5 = L::load(input[128]);
     let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
+    out[56] = L::store(adot5_5);
     let f5_6_t1 = f5_1_t3 * f5_1_t7;
     let f5_6_0 = f5_6_t1 + (L::c(-2.0).madd(f5_4_t1, -f5_5_t1));
     let f5_6_t2 = L::c(2.0) * f5_1_t12;
     let f5_6_1 = wd5_2 + f5_6_t2;
     let f5_6_2 = L::c(2.0).madd(f5_1_t10, -wd5_t1);
+    let p5_6 = L::load(input[129]);
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
+    out[57] = L::store(adot5_6);
     let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
     let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
     let f5_7_t1 = L::c(2.0) * (w5_0 * f5_1_t6);
@@ -985,6 +834,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             ));
     let f5_7_2 = wd5_4 + (L::c(2.0).madd(f5_1_t16, -f5_7_t1));
     let f5_7_5 = wd5_t1 + f5_4_t6;
+    let p5_7 = L::load(input[130]);
     let adot5_7 = -(p5_7
         * (e5_5
             .madd(
@@ -999,6 +849,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[58] = L::store(adot5_7);
     let f5_8_t1 = w4_5 * f5_1_t3;
     let f5_8_4 = f5_6_t1 + (L::c(-2.0).madd(f5_4_t2, -f5_5_t1));
     let f5_8_t2 = L::c(2.0) * f5_1_t15;
@@ -1006,6 +857,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f5_8_2 = f5_8_t3 - (f5_1_t14 + f5_8_t2) - f5_8_t1 - wd5_3;
     let f5_8_3 = wd5_t8 - wd5_t9 - f5_6_t2;
     let f5_8_5 = wd5_0 - f5_4_t7;
+    let p5_8 = L::load(input[131]);
     let adot5_8 = -(p5_8
         * (e5_5
             .madd(
@@ -1020,22 +872,27 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[59] = L::store(adot5_8);
     let f5_9_5 = f5_4_t4 - f5_4_t5;
     let f5_9_0 = wd4_5 + (f5_1_t4.madd(f5_1_t7, f5_7_t1 - f5_1_t16));
     let f5_9_1 = wd5_3
         + ((-w5_2).madd(f5_1_t5, f5_8_t1 + (f5_1_t14 + f5_1_t15 - f5_8_t3)));
     let f5_9_3 = f5_1_t10 - f5_4_t3 - wd5_t1;
     let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
+    let p5_9 = L::load(input[132]);
     let adot5_9 = -(p5_9
         * (e5_5
             .madd(
                 f5_9_5,
                 e5_4.madd(f5_9_4, e5_3.madd(f5_9_3, e5_1.madd(f5_9_1, e5_0 * f5_9_0))),
             )));
+    out[60] = L::store(adot5_9);
     let f5_10_2 = w4_5.madd(f5_1_t4, w5_4 * f5_1_t4);
     let f5_10_3 = wd5_3 + (f5_8_t2 - f5_8_t3);
+    let p5_10 = L::load(input[133]);
     let adot5_10 = -(p5_10
         * (e5_5.madd(f5_8_0, e5_4.madd(f5_7_2, e5_3.madd(f5_10_3, e5_2 * f5_10_2)))));
+    out[61] = L::store(adot5_10);
     // link 6, upward pass
     let X6_01 = sincos_q6.0;
     let X6_00 = sincos_q6.1;
@@ -1107,14 +964,20 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f6_2_2 = f6_1_t12 + f6_1_t13;
     let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
     let adot6_1_t1 = e6_2 * f6_2_2;
+    let p6_1 = L::load(input[134]);
     let adot6_1 = -(p6_1 * (e6_1.madd(f6_1_1, e6_0 * f6_1_0) - adot6_1_t1));
+    out[62] = L::store(adot6_1);
     let f6_3_0 = f6_1_t8 + f6_1_t9;
     let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
     let adot6_2_t1 = e6_0 * f6_3_0;
+    let p6_2 = L::load(input[135]);
     let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1.madd(f6_2_1, -adot6_2_t1))));
+    out[63] = L::store(adot6_2);
     let f6_3_1 = f6_1_t11 - f6_1_t10;
     let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
+    let p6_3 = L::load(input[136]);
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, adot6_2_t1))));
+    out[64] = L::store(adot6_3);
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_t3 = L::c(2.0) * f6_4_t1;
@@ -1122,21 +985,27 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f6_4_2 = L::c(2.0).madd(f6_4_t2, -f6_4_t3);
     let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
     let f6_4_1 = L::c(2.0).madd(f6_1_t9, wd6_0);
+    let p6_4 = L::load(input[137]);
     let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
+    out[65] = L::store(adot6_4);
     let f6_5_t1 = f6_1_t1 * f6_1_t6;
     let f6_5_t2 = L::c(2.0) * (w6_2 * f6_1_t3);
     let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
     let f6_5_t3 = L::c(2.0) * f6_1_t8;
     let f6_5_0 = L::c(2.0).madd(f6_1_t13, wd6_2);
     let f6_5_2 = wd6_0 - f6_5_t3;
+    let p6_5 = L::load(input[138]);
     let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
+    out[66] = L::store(adot6_5);
     let f6_6_t1 = f6_1_t2 * f6_1_t6;
     let f6_6_0 = f6_4_t3 - f6_5_t2;
     let f6_6_t2 = L::c(2.0) * f6_1_t12;
     let f6_6_t3 = L::c(2.0) * f6_1_t10;
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 - f6_6_t2));
     let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
+    let p6_6 = L::load(input[139]);
     let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
+    out[67] = L::store(adot6_6);
     let f6_7_t1 = f6_1_t1 * f6_1_t7;
     let f6_7_3 = f6_4_t4 - f6_5_t2;
     let f6_7_t2 = L::c(2.0) * (w6_1 * f6_1_t4);
@@ -1147,12 +1016,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f6_7_2 = wd5_5 + ((-w6_0).madd(f6_1_t5, f6_7_t1 + (f6_1_t15 + f6_7_t4)));
     let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
     let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
+    let p6_7 = L::load(input[140]);
     let adot6_7 = -(p6_7
         * (e6_5
             .madd(
                 f6_7_5,
                 e5_5.madd(f6_7_4, e6_3.madd(f6_7_3, e6_2.madd(f6_7_2, e6_1 * f6_7_1))),
             )));
+    out[68] = L::store(adot6_7);
     let f6_8_t1 = w6_5 * f6_1_t2;
     let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
     let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
@@ -1161,6 +1032,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f6_8_0 = wd6_5 + (L::c(2.0).madd(f6_1_t16, -f6_7_t2));
     let f6_8_2 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1 - wd6_3;
     let f6_8_3 = f6_6_t2 - wd6_2;
+    let p6_8 = L::load(input[141]);
     let adot6_8 = -(p6_8
         * (e6_5
             .madd(
@@ -1175,12 +1047,14 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[69] = L::store(adot6_8);
     let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
     let f6_9_t1 = L::c(2.0) * f6_1_t15;
     let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
     let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t3 + (f6_1_t14 - f6_8_t2)));
     let f6_9_3 = wd6_1 + f6_6_t3;
     let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
+    let p6_9 = L::load(input[142]);
     let adot6_9 = -(p6_9
         * (e6_5
             .madd(
@@ -1195,10 +1069,13 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[70] = L::store(adot6_9);
     let f6_10_0 = f5_1_t6.madd(f6_1_t7, f5_1_t6 * w6_5);
     let f6_10_4 = wd5_5 + (f6_7_t3 + f6_9_t1);
+    let p6_10 = L::load(input[143]);
     let adot6_10 = -(p6_10
         * (e6_5.madd(f6_8_0, e5_5.madd(f6_10_4, e6_3.madd(f6_9_1, e6_0 * f6_10_0)))));
+    out[71] = L::store(adot6_10);
     // link 7, upward pass
     let X7_01 = sincos_q7.0;
     let X7_00 = sincos_q7.1;
@@ -1270,14 +1147,20 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f7_1_0 = wd7_0 + (f7_1_t8 + f7_1_t9);
     let adot7_1_t1 = e7_1 * f7_1_1;
     let adot7_1_t2 = e7_2 * f7_2_2;
+    let p7_1 = L::load(input[144]);
     let adot7_1 = -(p7_1 * (e7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2));
+    out[72] = L::store(adot7_1);
     let f7_2_0 = f7_1_t8 - f7_1_t9;
     let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
+    let p7_2 = L::load(input[145]);
     let adot7_2 = -(p7_2 * (adot7_1_t2 + (e7_1.madd(f7_2_1, e7_0 * f7_2_0))));
+    out[73] = L::store(adot7_2);
     let f7_3_t1 = w7_2 * f7_1_t2;
     let f7_3_0 = f7_1_t9 + f7_3_t1;
     let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
+    let p7_3 = L::load(input[146]);
     let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, e7_0.madd(f7_3_0, -adot7_1_t1))));
+    out[74] = L::store(adot7_3);
     let f7_4_t1 = w7_1 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
     let f7_4_t3 = f7_1_t1 * f7_1_t6;
@@ -1289,18 +1172,24 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f7_4_t8 = L::c(2.0) * f7_1_t9;
     let f7_4_0 = wd7_1 + (f7_4_t3 + (f7_1_t10 - f7_4_t7));
     let f7_4_1 = wd7_0 + (f7_3_t1 + (f7_1_t8 + f7_4_t8));
+    let p7_4 = L::load(input[147]);
     let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
+    out[75] = L::store(adot7_4);
     let f7_5_t1 = w7_2 * f7_1_t3;
     let f7_5_1 = L::c(2.0).madd(f7_5_t1, -f7_4_t6);
     let f7_5_0 = L::c(2.0).madd(f7_1_t13, wd7_2);
     let f7_5_2 = wd7_0 + (f7_1_t8 - f7_3_t1);
+    let p7_5 = L::load(input[148]);
     let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
+    out[76] = L::store(adot7_5);
     let f7_6_t1 = f7_1_t3 * f7_1_t6;
     let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
     let f7_6_t2 = L::c(2.0) * f7_1_t12;
     let f7_6_1 = wd7_2 - f7_6_t2;
     let f7_6_2 = L::c(2.0).madd(f7_1_t10, wd7_1);
+    let p7_6 = L::load(input[149]);
     let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
+    out[77] = L::store(adot7_6);
     let f7_7_t1 = w6_5 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t7;
     let f7_8_1 = f7_1_t5.madd(f7_1_t6, w7_2 * f7_1_t5);
@@ -1312,6 +1201,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f7_7_1 = f7_7_t3 - f7_1_t19 - f7_7_t4 - f7_7_t1 + (wd7_t10 - wd7_t9);
     let f7_7_2 = wd6_5 + (f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6));
     let f7_7_5 = f7_4_t7 - wd7_1;
+    let p7_7 = L::load(input[150]);
     let adot7_7 = -(p7_7
         * (e7_5
             .madd(
@@ -1326,6 +1216,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[78] = L::store(adot7_7);
     let f7_8_t1 = w7_5 * f7_1_t2;
     let f7_8_t2 = f6_1_t7 * f7_1_t3;
     let f7_8_4 = f7_6_t1 + (L::c(-2.0).madd(f7_4_t2, -f7_5_t1));
@@ -1335,6 +1226,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f7_8_t5 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_8_t3 + f7_8_t4)));
     let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
     let f7_8_5 = wd7_0 + f7_4_t8;
+    let p7_8 = L::load(input[151]);
     let adot7_8 = -(p7_8
         * (e7_5
             .madd(
@@ -1349,6 +1241,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[79] = L::store(adot7_8);
     let f7_9_5 = f7_4_t5 - f7_4_t6;
     let f7_9_0 = f6_7_t5
         + (f7_1_t4.madd(f7_1_t6, f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2));
@@ -1356,16 +1249,19 @@ fn law<L: arcgen_controller::lane::Lane>(
         + ((-f6_1_t5).madd(w7_2, f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_1_t16 + f7_8_t4))));
     let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
     let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
+    let p7_9 = L::load(input[152]);
     let adot7_9 = -(p7_9
         * (e7_5
             .madd(
                 f7_9_5,
                 e6_5.madd(f7_9_4, e7_3.madd(f7_9_3, e7_1.madd(f7_9_1, e7_0 * f7_9_0))),
             )));
+    out[80] = L::store(adot7_9);
     let f7_10_0 = f6_1_t5.madd(f7_1_t7, f6_1_t5 * w7_5);
     let f7_10_2 = f6_1_t7.madd(f7_1_t4, w6_5 * f7_1_t4);
     let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 + f7_8_t3)));
     let f7_10_4 = wd6_5 + (f7_7_t5 - f7_7_t6);
+    let p7_10 = L::load(input[153]);
     let adot7_10 = -(p7_10
         * (e7_5
             .madd(
@@ -1376,6 +1272,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         e7_3.madd(f7_10_3, e7_2.madd(f7_10_2, e7_0 * f7_10_0)),
                     ),
             )));
+    out[81] = L::store(adot7_10);
     // link 8, upward pass
     let X8_01 = sincos_q8.0;
     let X8_00 = sincos_q8.1;
@@ -1432,15 +1329,21 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f8_1_2 = f8_1_t12 - f8_1_t13;
     let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
     let adot8_1_t1 = e8_1 * f8_1_1;
+    let p8_1 = L::load(input[154]);
     let adot8_1 = -(p8_1 * (e8_2.madd(f8_1_2, e8_0.madd(f8_1_0, adot8_1_t1))));
+    out[82] = L::store(adot8_1);
     let f8_2_t1 = w8_1 * f8_1_t1;
     let f8_3_0 = f8_1_t8 + f8_1_t9;
     let f8_2_2 = f8_1_t13 + f8_2_t1;
     let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
     let adot8_2_t1 = e8_0 * f8_3_0;
+    let p8_2 = L::load(input[155]);
     let adot8_2 = -(p8_2 * (e8_2.madd(f8_2_2, e8_1.madd(f8_2_1, -adot8_2_t1))));
+    out[83] = L::store(adot8_2);
     let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
+    let p8_3 = L::load(input[156]);
     let adot8_3 = -(p8_3 * (e8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1)));
+    out[84] = L::store(adot8_3);
     let f8_4_t1 = w8_1 * f8_1_t2;
     let f8_4_t2 = w8_0 * f8_1_t1;
     let f8_4_t3 = f8_1_t2 * f8_1_t7;
@@ -1449,7 +1352,9 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f8_4_t5 = L::c(2.0) * f8_1_t11;
     let f8_4_0 = wd8_1 - f8_4_t5;
     let f8_4_1 = L::c(2.0).madd(f8_1_t9, wd8_0);
+    let p8_4 = L::load(input[157]);
     let adot8_4 = -(p8_4 * (e8_2.madd(f8_4_2, e8_1.madd(f8_4_1, e8_0 * f8_4_0))));
+    out[85] = L::store(adot8_4);
     let f8_5_t1 = f8_1_t3 * f8_1_t7;
     let f8_5_t2 = L::c(2.0) * (w8_2 * f8_1_t3);
     let f8_5_1 = f8_5_t2 - f8_4_t4;
@@ -1457,11 +1362,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f8_5_t4 = L::c(2.0) * f8_1_t8;
     let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
     let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
+    let p8_5 = L::load(input[158]);
     let adot8_5 = -(p8_5 * (e8_2.madd(f8_5_2, e8_1.madd(f8_5_1, e8_0 * f8_5_0))));
+    out[86] = L::store(adot8_5);
     let f8_6_0 = L::c(2.0).madd(f8_4_t1, -f8_5_t2);
     let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
     let f8_6_2 = L::c(2.0).madd(f8_1_t10, wd8_1);
+    let p8_6 = L::load(input[159]);
     let adot8_6 = -(p8_6 * (e8_2.madd(f8_6_2, e8_1.madd(f8_6_1, e8_0 * f8_6_0))));
+    out[87] = L::store(adot8_6);
     let f8_7_0 = w8_1.madd(f8_1_t5, f8_1_t5 * f8_1_t7);
     let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
     let f8_7_t1 = L::c(2.0) * (w8_0 * f8_1_t5);
@@ -1471,6 +1380,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
     let f8_7_4 = wd8_2 + f8_5_t3;
     let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
+    let p8_7 = L::load(input[160]);
     let adot8_7 = -(p8_7
         * (e8_5
             .madd(
@@ -1485,22 +1395,26 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[88] = L::store(adot8_7);
     let f8_8_4 = L::c(-2.0).madd(f8_4_t2, -f8_5_t2);
     let f8_8_t1 = L::c(2.0) * (w8_2 * f8_1_t5);
     let f8_8_0 = wd8_5 + ((-w8_1).madd(f8_1_t4, f8_1_t15 + f8_7_t1));
     let f8_8_2 = f8_1_t6.madd(f8_1_t7, f8_8_t1 - f8_1_t14) - wd8_3;
     let f8_8_3 = f8_2_t1 - f8_1_t12 - wd8_2;
     let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
+    let p8_8 = L::load(input[161]);
     let adot8_8 = -(p8_8
         * (e8_5
             .madd(
                 f8_8_5,
                 e8_4.madd(f8_8_4, e8_3.madd(f8_8_3, e8_2.madd(f8_8_2, e8_0 * f8_8_0))),
             )));
+    out[89] = L::store(adot8_8);
     let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
     let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
     let f8_9_1 = wd8_3 + (L::c(2.0).madd(f8_1_t14, -f8_8_t1));
     let f8_9_4 = f8_5_t4 - wd8_0;
+    let p8_9 = L::load(input[162]);
     let adot8_9 = -(p8_9
         * (e8_5
             .madd(
@@ -1515,8 +1429,11 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[90] = L::store(adot8_9);
     let f8_10_5 = wd8_5 + (L::c(2.0).madd(f8_1_t15, f8_7_t1));
+    let p8_10 = L::load(input[163]);
     let adot8_10 = -(p8_10 * (e8_5.madd(f8_10_5, e8_4.madd(f8_7_2, e8_3 * f8_9_1))));
+    out[91] = L::store(adot8_10);
     // link 9, upward pass
     let X9_01 = sincos_q9.0;
     let X9_00 = sincos_q9.1;
@@ -1632,15 +1549,21 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f9_1_2 = f9_1_t13 - f9_1_t14;
     let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
     let adot9_1_t1 = e9_1 * f9_1_1;
+    let p9_1 = L::load(input[164]);
     let adot9_1 = -(p9_1 * (e9_2.madd(f9_1_2, e9_0.madd(f9_1_0, adot9_1_t1))));
+    out[92] = L::store(adot9_1);
     let f9_2_0 = f9_1_t9 + f9_1_t10;
     let f9_2_2 = f9_1_t14 - f9_1_t13;
     let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
+    let p9_2 = L::load(input[165]);
     let adot9_2 = -(p9_2 * (e9_2.madd(f9_2_2, e9_1.madd(f9_2_1, e9_0 * f9_2_0))));
+    out[93] = L::store(adot9_2);
     let f9_3_t1 = w9_2 * f9_1_t2;
     let f9_3_0 = f9_3_t1 - f9_1_t10;
     let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
+    let p9_3 = L::load(input[166]);
     let adot9_3 = -(p9_3 * (e9_2.madd(f9_3_2, e9_0.madd(f9_3_0, -adot9_1_t1))));
+    out[94] = L::store(adot9_3);
     let f9_4_t1 = w9_t1 * f9_1_t2;
     let f9_4_t2 = w9_0 * f9_1_t1;
     let f9_4_t3 = f9_1_t1 * f9_1_t7;
@@ -1651,18 +1574,24 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f9_4_t7 = L::c(2.0) * f9_1_t10;
     let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
     let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
+    let p9_4 = L::load(input[167]);
     let adot9_4 = -(p9_4 * (e9_2.madd(f9_4_2, e9_1.madd(f9_4_1, e9_0 * f9_4_0))));
+    out[95] = L::store(adot9_4);
     let f9_5_t1 = w9_2 * f9_1_t3;
     let f9_5_1 = L::c(2.0).madd(f9_5_t1, -f9_4_t5);
     let f9_5_0 = L::c(2.0).madd(f9_1_t14, wd9_2);
     let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
+    let p9_5 = L::load(input[168]);
     let adot9_5 = -(p9_5 * (e9_2.madd(f9_5_2, e9_1.madd(f9_5_1, e9_0 * f9_5_0))));
+    out[96] = L::store(adot9_5);
     let f9_6_t1 = f9_1_t3 * f9_1_t7;
     let f9_6_0 = f9_6_t1 + (L::c(-2.0).madd(f9_4_t1, -f9_5_t1));
     let f9_6_t2 = L::c(2.0) * f9_1_t13;
     let f9_6_1 = wd9_2 + f9_6_t2;
     let f9_6_2 = L::c(2.0).madd(f9_1_t11, -wd9_t1);
+    let p9_6 = L::load(input[169]);
     let adot9_6 = -(p9_6 * (e9_2.madd(f9_6_2, e9_1.madd(f9_6_1, e9_0 * f9_6_0))));
+    out[97] = L::store(adot9_6);
     let f9_8_1 = f9_1_t6.madd(f9_1_t7, w9_2 * f9_1_t6);
     let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
     let f9_7_t1 = L::c(2.0) * (w9_0 * f9_1_t6);
@@ -1678,6 +1607,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             ));
     let f9_7_2 = wd9_4 + (L::c(2.0).madd(f9_1_t17, -f9_7_t1));
     let f9_7_5 = wd9_t1 + f9_4_t6;
+    let p9_7 = L::load(input[170]);
     let adot9_7 = -(p9_7
         * (e9_5
             .madd(
@@ -1692,6 +1622,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[98] = L::store(adot9_7);
     let f9_8_t1 = f9_1_t3 * f9_1_t8;
     let f9_8_4 = f9_6_t1 + (L::c(-2.0).madd(f9_4_t2, -f9_5_t1));
     let f9_8_t2 = L::c(2.0) * f9_1_t16;
@@ -1699,6 +1630,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
     let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
     let f9_8_5 = wd9_0 - f9_4_t7;
+    let p9_8 = L::load(input[171]);
     let adot9_8 = -(p9_8
         * (e9_5
             .madd(
@@ -1713,22 +1645,27 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[99] = L::store(adot9_8);
     let f9_9_5 = f9_4_t4 - f9_4_t5;
     let f9_9_0 = f9_1_t4.madd(f9_1_t7, f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
     let f9_9_1 = wd9_3
         + ((-w9_2).madd(f9_1_t5, f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3)));
     let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
     let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
+    let p9_9 = L::load(input[172]);
     let adot9_9 = -(p9_9
         * (e9_5
             .madd(
                 f9_9_5,
                 e9_4.madd(f9_9_4, e9_3.madd(f9_9_3, e9_1.madd(f9_9_1, e9_0 * f9_9_0))),
             )));
+    out[100] = L::store(adot9_9);
     let f9_10_2 = f9_1_t4.madd(f9_1_t8, w9_4 * f9_1_t4);
     let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
+    let p9_10 = L::load(input[173]);
     let adot9_10 = -(p9_10
         * (e9_5.madd(f9_8_0, e9_4.madd(f9_7_2, e9_3.madd(f9_10_3, e9_2 * f9_10_2)))));
+    out[101] = L::store(adot9_10);
     // link 10, upward pass
     let X10_01 = sincos_q10.0;
     let X10_00 = sincos_q10.1;
@@ -1808,14 +1745,20 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f10_2_2 = f10_1_t11 + f10_1_t12;
     let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
     let adot10_1_t1 = e10_2 * f10_2_2;
+    let p10_1 = L::load(input[174]);
     let adot10_1 = -(p10_1 * (e10_1.madd(f10_1_1, e10_0 * f10_1_0) - adot10_1_t1));
+    out[102] = L::store(adot10_1);
     let f10_3_0 = f10_1_t7 + f10_1_t8;
     let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
     let adot10_2_t1 = e10_0 * f10_3_0;
+    let p10_2 = L::load(input[175]);
     let adot10_2 = -(p10_2 * (adot10_1_t1 + (e10_1.madd(f10_2_1, -adot10_2_t1))));
+    out[103] = L::store(adot10_2);
     let f10_3_1 = f10_1_t10 - f10_1_t9;
     let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
+    let p10_3 = L::load(input[176]);
     let adot10_3 = -(p10_3 * (e10_2.madd(f10_3_2, e10_1.madd(f10_3_1, adot10_2_t1))));
+    out[104] = L::store(adot10_3);
     let f10_4_t1 = w10_1 * f10_1_t2;
     let f10_4_t2 = w10_0 * f10_1_t1;
     let f10_4_t3 = L::c(2.0) * f10_4_t1;
@@ -1823,24 +1766,30 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f10_4_2 = L::c(2.0).madd(f10_4_t2, -f10_4_t3);
     let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
     let f10_4_1 = L::c(2.0).madd(f10_1_t8, wd10_0);
+    let p10_4 = L::load(input[177]);
     let adot10_4 = -(p10_4
         * (e10_2.madd(f10_4_2, e10_1.madd(f10_4_1, e10_0 * f10_4_0))));
+    out[105] = L::store(adot10_4);
     let f10_5_t1 = f10_1_t1 * f10_1_t6;
     let f10_5_t2 = L::c(2.0) * (w10_2 * f10_1_t3);
     let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
     let f10_5_t3 = L::c(2.0) * f10_1_t7;
     let f10_5_0 = L::c(2.0).madd(f10_1_t12, wd10_2);
     let f10_5_2 = wd10_0 - f10_5_t3;
+    let p10_5 = L::load(input[178]);
     let adot10_5 = -(p10_5
         * (e10_2.madd(f10_5_2, e10_1.madd(f10_5_1, e10_0 * f10_5_0))));
+    out[106] = L::store(adot10_5);
     let f10_6_t1 = f10_1_t2 * f10_1_t6;
     let f10_6_0 = f10_4_t3 - f10_5_t2;
     let f10_6_t2 = L::c(2.0) * f10_1_t11;
     let f10_6_t3 = L::c(2.0) * f10_1_t9;
     let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
     let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
+    let p10_6 = L::load(input[179]);
     let adot10_6 = -(p10_6
         * (e10_2.madd(f10_6_2, e10_1.madd(f10_6_1, e10_0 * f10_6_0))));
+    out[107] = L::store(adot10_6);
     let f10_7_t1 = f10_1_t1 * w11_4;
     let f10_7_3 = f10_4_t4 - f10_5_t2;
     let f10_7_t2 = L::c(2.0) * (w10_1 * f10_1_t4);
@@ -1851,6 +1800,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f10_7_2 = wd9_5 + ((-w10_0).madd(f10_1_t5, f10_7_t1 + (f10_1_t14 + f10_7_t4)));
     let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
     let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
+    let p10_7 = L::load(input[180]);
     let adot10_7 = -(p10_7
         * (e10_5
             .madd(
@@ -1861,6 +1811,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         e10_3.madd(f10_7_3, e10_2.madd(f10_7_2, e10_1 * f10_7_1)),
                     ),
             )));
+    out[108] = L::store(adot10_7);
     let f10_8_t1 = w10_5 * f10_1_t2;
     let f10_9_2 = f10_1_t4.madd(f10_1_t6, w10_0 * f10_1_t4);
     let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
@@ -1869,6 +1820,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f10_8_0 = wd10_5 + (L::c(2.0).madd(f10_1_t15, -f10_7_t2));
     let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
     let f10_8_3 = f10_6_t2 - wd10_2;
+    let p10_8 = L::load(input[181]);
     let adot10_8 = -(p10_8
         * (e10_5
             .madd(
@@ -1883,12 +1835,14 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[109] = L::store(adot10_8);
     let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
     let f10_9_t1 = L::c(2.0) * f10_1_t14;
     let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
     let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
     let f10_9_3 = wd10_1 + f10_6_t3;
     let f10_9_4 = f10_5_t3 + (wd10_t6 - wd10_t5);
+    let p10_9 = L::load(input[182]);
     let adot10_9 = -(p10_9
         * (e10_5
             .madd(
@@ -1904,11 +1858,14 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[110] = L::store(adot10_9);
     let f10_10_0 = f9_1_t6.madd(w11_4, f9_1_t6 * w10_5);
     let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
+    let p10_10 = L::load(input[183]);
     let adot10_10 = -(p10_10
         * (e10_5
             .madd(f10_8_0, e9_5.madd(f10_10_4, e10_3.madd(f10_9_1, e10_0 * f10_10_0)))));
+    out[111] = L::store(adot10_10);
     // link 11, upward pass
     let X11_01 = sincos_q11.0;
     let X11_00 = sincos_q11.1;
@@ -1989,16 +1946,22 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f11_1_2 = f11_1_t12 - f11_1_t13;
     let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
     let adot11_1_t1 = e11_1 * f11_1_1;
+    let p11_1 = L::load(input[184]);
     let adot11_1 = -(p11_1 * (e11_2.madd(f11_1_2, e11_0.madd(f11_1_0, adot11_1_t1))));
+    out[112] = L::store(adot11_1);
     let f11_2_0 = f11_1_t8 + f11_1_t9;
     let f11_2_2 = f11_1_t13 - f11_1_t12;
     let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
+    let p11_2 = L::load(input[185]);
     let adot11_2 = -(p11_2
         * (e11_2.madd(f11_2_2, e11_1.madd(f11_2_1, e11_0 * f11_2_0))));
+    out[113] = L::store(adot11_2);
     let f11_3_t1 = w11_2 * f11_1_t2;
     let f11_3_0 = f11_3_t1 - f11_1_t9;
     let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
+    let p11_3 = L::load(input[186]);
     let adot11_3 = -(p11_3 * (e11_2.madd(f11_3_2, e11_0.madd(f11_3_0, -adot11_1_t1))));
+    out[114] = L::store(adot11_3);
     let f11_4_t1 = w11_t1 * f11_1_t2;
     let f11_4_t2 = w11_0 * f11_1_t1;
     let f11_4_t3 = f11_1_t1 * f11_1_t7;
@@ -2009,21 +1972,27 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f11_4_t7 = L::c(2.0) * f11_1_t9;
     let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
     let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
+    let p11_4 = L::load(input[187]);
     let adot11_4 = -(p11_4
         * (e11_2.madd(f11_4_2, e11_1.madd(f11_4_1, e11_0 * f11_4_0))));
+    out[115] = L::store(adot11_4);
     let f11_5_t1 = w11_2 * f11_1_t3;
     let f11_5_1 = L::c(2.0).madd(f11_5_t1, -f11_4_t5);
     let f11_5_0 = L::c(2.0).madd(f11_1_t13, wd11_2);
     let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
+    let p11_5 = L::load(input[188]);
     let adot11_5 = -(p11_5
         * (e11_2.madd(f11_5_2, e11_1.madd(f11_5_1, e11_0 * f11_5_0))));
+    out[116] = L::store(adot11_5);
     let f11_6_t1 = f11_1_t3 * f11_1_t7;
     let f11_6_0 = f11_6_t1 + (L::c(-2.0).madd(f11_4_t1, -f11_5_t1));
     let f11_6_t2 = L::c(2.0) * f11_1_t12;
     let f11_6_1 = wd11_2 + f11_6_t2;
     let f11_6_2 = L::c(2.0).madd(f11_1_t10, -wd11_t1);
+    let p11_6 = L::load(input[189]);
     let adot11_6 = -(p11_6
         * (e11_2.madd(f11_6_2, e11_1.madd(f11_6_1, e11_0 * f11_6_0))));
+    out[117] = L::store(adot11_6);
     let f11_8_1 = f11_1_t6.madd(f11_1_t7, w11_2 * f11_1_t6);
     let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
     let f11_7_t1 = L::c(2.0) * (w11_0 * f11_1_t6);
@@ -2039,6 +2008,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             ));
     let f11_7_2 = wd11_4 + (L::c(2.0).madd(f11_1_t16, -f11_7_t1));
     let f11_7_5 = wd11_t1 + f11_4_t6;
+    let p11_7 = L::load(input[190]);
     let adot11_7 = -(p11_7
         * (e11_5
             .madd(
@@ -2053,6 +2023,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[118] = L::store(adot11_7);
     let f11_8_t1 = w10_5 * f11_1_t3;
     let f11_8_4 = f11_6_t1 + (L::c(-2.0).madd(f11_4_t2, -f11_5_t1));
     let f11_8_t2 = L::c(2.0) * f11_1_t15;
@@ -2060,6 +2031,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
     let f11_8_3 = wd11_t8 - wd11_t9 - f11_6_t2;
     let f11_8_5 = wd11_0 - f11_4_t7;
+    let p11_8 = L::load(input[191]);
     let adot11_8 = -(p11_8
         * (e11_5
             .madd(
@@ -2074,12 +2046,14 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[119] = L::store(adot11_8);
     let f11_9_5 = f11_4_t4 - f11_4_t5;
     let f11_9_0 = wd10_5 + (f11_1_t4.madd(f11_1_t7, f11_7_t1 - f11_1_t16));
     let f11_9_1 = wd11_3
         + ((-w11_2).madd(f11_1_t5, f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3)));
     let f11_9_3 = f11_1_t10 - f11_4_t3 - wd11_t1;
     let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
+    let p11_9 = L::load(input[192]);
     let adot11_9 = -(p11_9
         * (e11_5
             .madd(
@@ -2090,14 +2064,17 @@ fn law<L: arcgen_controller::lane::Lane>(
                         e11_3.madd(f11_9_3, e11_1.madd(f11_9_1, e11_0 * f11_9_0)),
                     ),
             )));
+    out[120] = L::store(adot11_9);
     let f11_10_2 = w10_5.madd(f11_1_t4, w11_4 * f11_1_t4);
     let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
+    let p11_10 = L::load(input[193]);
     let adot11_10 = -(p11_10
         * (e11_5
             .madd(
                 f11_8_0,
                 e11_4.madd(f11_7_2, e11_3.madd(f11_10_3, e11_2 * f11_10_2)),
             )));
+    out[121] = L::store(adot11_10);
     // link 12, upward pass
     let X12_01 = sincos_q12.0;
     let X12_00 = sincos_q12.1;
@@ -2156,42 +2133,54 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f12_1_1 = f12_1_t10 + f12_1_t19;
     let f12_1_2 = f12_1_t12 - f12_1_t13;
     let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
+    let p12_1 = L::load(input[194]);
     let adot12_1 = -(p12_1
         * (e12_2.madd(f12_1_2, e12_1.madd(f12_1_1, e12_0 * f12_1_0))));
+    out[122] = L::store(adot12_1);
     let f12_2_0 = f12_1_t9 - f12_1_t8;
     let f12_2_2 = f12_1_t13 - f12_1_t12;
     let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
+    let p12_2 = L::load(input[195]);
     let adot12_2 = -(p12_2
         * (e12_2.madd(f12_2_2, e12_1.madd(f12_2_1, e12_0 * f12_2_0))));
+    out[123] = L::store(adot12_2);
     let f12_3_0 = f12_1_t8 - f12_1_t9;
     let f12_3_1 = f12_1_t11 - f12_1_t10;
     let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
+    let p12_3 = L::load(input[196]);
     let adot12_3 = -(p12_3
         * (e12_2.madd(f12_3_2, e12_1.madd(f12_3_1, e12_0 * f12_3_0))));
+    out[124] = L::store(adot12_3);
     let f12_4_t1 = w12_t3 * f12_1_t2;
     let f12_4_t2 = w12_0 * f12_1_t1;
     let f12_4_t3 = L::c(2.0) * f12_4_t1;
     let f12_4_2 = L::c(2.0).madd(f12_4_t2, f12_4_t3);
     let f12_4_0 = f12_1_t11 - f12_1_t19 - wd12_t7;
     let f12_4_1 = (-L::c(2.0)).madd(f12_1_t9, wd12_0);
+    let p12_4 = L::load(input[197]);
     let adot12_4 = -(p12_4
         * (e12_2.madd(f12_4_2, e12_1.madd(f12_4_1, e12_0 * f12_4_0))));
+    out[125] = L::store(adot12_4);
     let f12_5_t1 = f12_1_t1 * f12_1_t6;
     let f12_5_t2 = L::c(2.0) * (w12_2 * f12_1_t3);
     let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
     let f12_5_t3 = L::c(2.0) * f12_1_t8;
     let f12_5_0 = L::c(2.0).madd(f12_1_t13, wd12_2);
     let f12_5_2 = wd12_0 - f12_5_t3;
+    let p12_5 = L::load(input[198]);
     let adot12_5 = -(p12_5
         * (e12_2.madd(f12_5_2, e12_1.madd(f12_5_1, e12_0 * f12_5_0))));
+    out[126] = L::store(adot12_5);
     let f12_6_t1 = f12_1_t2 * f12_1_t6;
     let f12_6_0 = L::c(-2.0).madd(f12_4_t1, -f12_5_t2);
     let f12_6_t2 = L::c(2.0) * f12_1_t12;
     let f12_6_t3 = L::c(2.0) * f12_1_t10;
     let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
     let f12_6_2 = f12_1_t19 + (f12_1_t11 + f12_6_t3) - wd12_t7;
+    let p12_6 = L::load(input[199]);
     let adot12_6 = -(p12_6
         * (e12_2.madd(f12_6_2, e12_1.madd(f12_6_1, e12_0 * f12_6_0))));
+    out[127] = L::store(adot12_6);
     let f12_7_t1 = w12_4 * f12_1_t1;
     let f12_7_3 = f12_4_t3 - f12_5_t2;
     let f12_7_t2 = L::c(2.0).madd(w12_t3 * f12_1_t4, f12_1_t1 * f12_1_t7);
@@ -2200,6 +2189,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f12_7_2 = wd12_4 + ((-f11_1_t6).madd(w12_0, f12_1_t17 + f12_7_t3));
     let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
     let f12_7_5 = wd12_t7 + (f12_1_t19 - f12_1_t11);
+    let p12_7 = L::load(input[200]);
     let adot12_7 = -(p12_7
         * (e11_5
             .madd(
@@ -2210,6 +2200,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         e12_3.madd(f12_7_3, e12_2.madd(f12_7_2, e12_1 * f12_7_1)),
                     ),
             )));
+    out[128] = L::store(adot12_7);
     let f12_8_t1 = f12_1_t3 * f12_1_t7;
     let f12_9_2 = f12_1_t4.madd(f12_1_t6, w12_0 * f12_1_t4);
     let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
@@ -2218,6 +2209,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f12_8_0 = wd11_5 + (f12_7_t1 + (L::c(2.0).madd(f12_1_t18, f12_7_t2)));
     let f12_8_2 = f12_8_t2 - f12_1_t14 + f12_8_t3 - f12_8_t1 - wd12_3;
     let f12_8_t4 = wd12_2 + f12_6_t2;
+    let p12_8 = L::load(input[201]);
     let adot12_8 = -(p12_8
         * (e11_5
             .madd(
@@ -2232,12 +2224,14 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[129] = L::store(adot12_8);
     let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
     let f12_9_t1 = L::c(2.0) * f12_1_t17;
     let f12_9_0 = L::c(-2.0).madd(f12_1_t16, -f12_9_t1) + (wd12_t8 - wd12_t9);
     let f12_9_1 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t2 - f12_8_t3));
     let f12_9_3 = f12_6_t3 - wd12_t7;
     let f12_9_4 = f12_5_t3 + (wd12_t6 - wd12_t5);
+    let p12_9 = L::load(input[202]);
     let adot12_9 = -(p12_9
         * (e11_5
             .madd(
@@ -2252,16 +2246,27 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             )));
+    out[130] = L::store(adot12_9);
     let f12_10_2 = f12_1_t4.madd(f12_1_t7, w12_4 * f12_1_t4);
     let f12_10_3 = wd12_3 + (L::c(-2.0).madd(f12_1_t15, -f12_8_t3));
     let f12_10_4 = wd12_4 + (f12_7_t3 + f12_9_t1);
+    let p12_10 = L::load(input[203]);
     let adot12_10 = -(p12_10
         * (e11_5
             .madd(
                 f12_8_0,
                 e12_4.madd(f12_10_4, e12_3.madd(f12_10_3, e12_2 * f12_10_2)),
             )));
+    out[131] = L::store(adot12_10);
     // link 12, downward pass
+    let a12_8 = L::load(input[321]);
+    let a12_6 = L::load(input[319]);
+    let a12_5 = L::load(input[318]);
+    let a12_4 = L::load(input[317]);
+    let a12_3 = L::load(input[316]);
+    let a12_2 = L::load(input[315]);
+    let a12_1 = L::load(input[314]);
+    let a12_9 = L::load(input[322]);
     let F12_0 = a12_9
         .madd(
             f12_9_0,
@@ -2283,6 +2288,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         );
+    let a12_7 = L::load(input[320]);
     let F12_1 = a12_9
         .madd(
             f12_9_1,
@@ -2308,6 +2314,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         );
+    let a12_10 = L::load(input[323]);
     let F12_2 = a12_10
         .madd(
             f12_10_2,
@@ -2343,8 +2350,19 @@ fn law<L: arcgen_controller::lane::Lane>(
         .madd(f12_10_4, a12_9.madd(f12_9_4, a12_8.madd(f12_8_4, a12_7 * f12_7_4)));
     let F12_5 = a12_10
         .madd(f12_8_0, a12_9.madd(f12_9_5, a12_8.madd(f12_4_1, a12_7 * f12_7_5)));
+    let kd12 = L::load(input[83]);
     let tau12 = (-kd12).madd(s12, F12_2);
+    out[11] = L::store(tau12);
     // link 11, downward pass
+    let a11_9 = L::load(input[312]);
+    let a11_8 = L::load(input[311]);
+    let a11_7 = L::load(input[310]);
+    let a11_6 = L::load(input[309]);
+    let a11_5 = L::load(input[308]);
+    let a11_4 = L::load(input[307]);
+    let a11_3 = L::load(input[306]);
+    let a11_2 = L::load(input[305]);
+    let a11_1 = L::load(input[304]);
     let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0)
         + (a11_9
             .madd(
@@ -2397,6 +2415,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
+    let a11_10 = L::load(input[313]);
     let F11_2 = F12_2
         + (a11_10
             .madd(
@@ -2436,8 +2455,19 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau11_t2 = X11_00 * F11_5;
     let tau11_t3 = X11_00 * F11_3;
     let tau11_t4 = X11_01 * F11_5;
+    let kd11 = L::load(input[82]);
     let tau11 = -(kd11.madd(s11, F11_1));
+    out[10] = L::store(tau11);
     // link 10, downward pass
+    let a10_10 = L::load(input[303]);
+    let a10_9 = L::load(input[302]);
+    let a10_8 = L::load(input[301]);
+    let a10_6 = L::load(input[299]);
+    let a10_5 = L::load(input[298]);
+    let a10_4 = L::load(input[297]);
+    let a10_3 = L::load(input[296]);
+    let a10_2 = L::load(input[295]);
+    let a10_1 = L::load(input[294]);
     let F10_0 = (-L::c(0.1))
         .madd(
             tau11_t2,
@@ -2468,6 +2498,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
+    let a10_7 = L::load(input[300]);
     let F10_1 = (-L::c(0.1))
         .madd(tau11_t4, L::c(0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)))
         + (a10_9
@@ -2533,8 +2564,19 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau10_t2 = X10_00 * F10_5;
     let tau10_t3 = X10_00 * F10_3;
     let tau10_t4 = X10_01 * F10_5;
+    let kd10 = L::load(input[81]);
     let tau10 = (-kd10).madd(s10, F10_1);
+    out[9] = L::store(tau10);
     // link 9, downward pass
+    let a9_9 = L::load(input[292]);
+    let a9_8 = L::load(input[291]);
+    let a9_7 = L::load(input[290]);
+    let a9_6 = L::load(input[289]);
+    let a9_5 = L::load(input[288]);
+    let a9_4 = L::load(input[287]);
+    let a9_3 = L::load(input[286]);
+    let a9_2 = L::load(input[285]);
+    let a9_1 = L::load(input[284]);
     let F9_0 = L::c(0.4318)
         .madd(
             tau10_t2,
@@ -2595,6 +2637,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
+    let a9_10 = L::load(input[293]);
     let F9_2 = F10_1
         + (a9_10
             .madd(
@@ -2632,8 +2675,19 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau9_t3 = X9_00 * F9_3;
     let tau9_t4 = X9_01 * F9_5;
     let tau9_t5 = L::c(0.0203).madd(F9_5, -F9_1);
+    let kd9 = L::load(input[80]);
     let tau9 = (-kd9).madd(s9, tau9_t5);
+    out[8] = L::store(tau9);
     // link 8, downward pass
+    let a8_9 = L::load(input[282]);
+    let a8_8 = L::load(input[281]);
+    let a8_7 = L::load(input[280]);
+    let a8_6 = L::load(input[279]);
+    let a8_5 = L::load(input[278]);
+    let a8_4 = L::load(input[277]);
+    let a8_3 = L::load(input[276]);
+    let a8_2 = L::load(input[275]);
+    let a8_1 = L::load(input[274]);
     let F8_0 = (-L::c(0.15005))
         .madd(
             tau9_t2,
@@ -2724,6 +2778,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
+    let a8_10 = L::load(input[283]);
     let F8_3 = tau9_t3 - tau9_t4
         + (a8_10.madd(f8_9_1, a8_9.madd(f8_6_2, a8_8.madd(f8_8_3, a8_7 * f8_7_3))));
     let F8_4 = tau9_t1 + tau9_t2
@@ -2731,8 +2786,20 @@ fn law<L: arcgen_controller::lane::Lane>(
     let F8_5 = a8_10.madd(f8_10_5, a8_9.madd(f8_9_5, a8_8.madd(f8_8_5, a8_7 * f8_7_5)))
         - F9_4;
     let tau8_t1 = L::c(0.4318).madd(F8_4, F8_2);
+    let kd8 = L::load(input[79]);
     let tau8 = (-kd8).madd(s8, tau8_t1);
+    out[7] = L::store(tau8);
     // link 7, downward pass
+    let a7_10 = L::load(input[273]);
+    let a7_9 = L::load(input[272]);
+    let a7_8 = L::load(input[271]);
+    let a7_7 = L::load(input[270]);
+    let a7_6 = L::load(input[269]);
+    let a7_5 = L::load(input[268]);
+    let a7_4 = L::load(input[267]);
+    let a7_3 = L::load(input[266]);
+    let a7_2 = L::load(input[265]);
+    let a7_1 = L::load(input[264]);
     let F7_0 = L::c(0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
         + (a7_10
             .madd(
@@ -2825,8 +2892,19 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau7_t2 = X7_00 * F7_5;
     let tau7_t3 = X7_00 * F7_3;
     let tau7_t4 = X7_01 * F7_5;
+    let kd7 = L::load(input[78]);
     let tau7 = (-kd7).madd(s7, F7_1);
+    out[6] = L::store(tau7);
     // link 6, downward pass
+    let a6_10 = L::load(input[263]);
+    let a6_9 = L::load(input[262]);
+    let a6_8 = L::load(input[261]);
+    let a6_6 = L::load(input[259]);
+    let a6_5 = L::load(input[258]);
+    let a6_4 = L::load(input[257]);
+    let a6_3 = L::load(input[256]);
+    let a6_2 = L::load(input[255]);
+    let a6_1 = L::load(input[254]);
     let F6_0 = L::c(0.2)
         .madd(tau7_t2, (-L::c(0.2)).madd(tau7_t1, X7_01.madd(F7_2, X7_00 * F7_0)))
         + (a6_10
@@ -2854,6 +2932,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
+    let a6_7 = L::load(input[260]);
     let F6_1 = L::c(0.2)
         .madd(tau7_t4, L::c(0.2).madd(tau7_t3, (-X7_00).madd(F7_2, X7_01 * F7_0)))
         + (a6_9
@@ -2917,8 +2996,19 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau6_t2 = X6_00 * F6_5;
     let tau6_t3 = X6_00 * F6_3;
     let tau6_t4 = X6_01 * F6_5;
+    let kd6 = L::load(input[77]);
     let tau6 = (-kd6).madd(s6, F6_1);
+    out[5] = L::store(tau6);
     // link 5, downward pass
+    let a5_9 = L::load(input[252]);
+    let a5_8 = L::load(input[251]);
+    let a5_7 = L::load(input[250]);
+    let a5_6 = L::load(input[249]);
+    let a5_5 = L::load(input[248]);
+    let a5_4 = L::load(input[247]);
+    let a5_3 = L::load(input[246]);
+    let a5_2 = L::load(input[245]);
+    let a5_1 = L::load(input[244]);
     let F5_0 = L::c(0.1)
         .madd(tau6_t2, (-L::c(0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)))
         + (a5_9
@@ -2973,6 +3063,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
+    let a5_10 = L::load(input[253]);
     let F5_2 = F6_1
         + (a5_10
             .madd(
@@ -3009,8 +3100,19 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau5_t2 = X5_00 * F5_5;
     let tau5_t3 = X5_00 * F5_3;
     let tau5_t4 = X5_01 * F5_5;
+    let kd5 = L::load(input[76]);
     let tau5 = -(kd5.madd(s5, F5_1));
+    out[4] = L::store(tau5);
     // link 4, downward pass
+    let a4_10 = L::load(input[243]);
+    let a4_9 = L::load(input[242]);
+    let a4_8 = L::load(input[241]);
+    let a4_6 = L::load(input[239]);
+    let a4_5 = L::load(input[238]);
+    let a4_4 = L::load(input[237]);
+    let a4_3 = L::load(input[236]);
+    let a4_2 = L::load(input[235]);
+    let a4_1 = L::load(input[234]);
     let F4_0 = (-L::c(0.1))
         .madd(tau5_t2, (-L::c(0.1)).madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)))
         + (a4_10
@@ -3038,6 +3140,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
+    let a4_7 = L::load(input[240]);
     let F4_1 = (-L::c(0.1))
         .madd(tau5_t4, L::c(0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)))
         + (a4_9
@@ -3100,8 +3203,19 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
+    let kd4 = L::load(input[75]);
     let tau4 = (-kd4).madd(s4, F4_1);
+    out[3] = L::store(tau4);
     // link 3, downward pass
+    let a3_9 = L::load(input[232]);
+    let a3_8 = L::load(input[231]);
+    let a3_7 = L::load(input[230]);
+    let a3_6 = L::load(input[229]);
+    let a3_5 = L::load(input[228]);
+    let a3_4 = L::load(input[227]);
+    let a3_3 = L::load(input[226]);
+    let a3_2 = L::load(input[225]);
+    let a3_1 = L::load(input[224]);
     let F3_0 = L::c(0.4318)
         .madd(tau4_t2, (-L::c(0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)))
         + (a3_9
@@ -3178,6 +3292,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
+    let a3_10 = L::load(input[233]);
     let F3_3 = tau4_t3 + tau4_t4
         + (a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3))));
     let F3_4 = tau4_t1 - tau4_t2
@@ -3187,8 +3302,19 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau3_t1 = X3_01 * F3_3;
     let tau3_t2 = X3_00 * F3_5;
     let tau3_t3 = L::c(0.0203).madd(F3_5, -F3_1);
+    let kd3 = L::load(input[74]);
     let tau3 = (-kd3).madd(s3, tau3_t3);
+    out[2] = L::store(tau3);
     // link 2, downward pass
+    let a2_9 = L::load(input[222]);
+    let a2_8 = L::load(input[221]);
+    let a2_7 = L::load(input[220]);
+    let a2_6 = L::load(input[219]);
+    let a2_5 = L::load(input[218]);
+    let a2_4 = L::load(input[217]);
+    let a2_3 = L::load(input[216]);
+    let a2_2 = L::load(input[215]);
+    let a2_1 = L::load(input[214]);
     let F2_0 = (-L::c(0.15005))
         .madd(
             tau3_t2,
@@ -3279,147 +3405,21 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
+    let a2_10 = L::load(input[223]);
     let F2_4 = tau3_t1 + tau3_t2
         + (a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0))));
     let F2_5 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)))
         - F3_4;
+    let kd2 = L::load(input[73]);
     let tau2 = (-kd2).madd(s2, L::c(0.4318).madd(F2_4, F2_2));
+    out[1] = L::store(tau2);
     // link 1, downward pass
+    let a1_2 = L::load(input[205]);
     let F1_1 = a1_2
         .madd(qddr1, (-L::c(0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)));
+    let kd1 = L::load(input[72]);
     let tau1 = (-kd1).madd(s1, F1_1);
     out[0] = L::store(tau1);
-    out[1] = L::store(tau2);
-    out[2] = L::store(tau3);
-    out[3] = L::store(tau4);
-    out[4] = L::store(tau5);
-    out[5] = L::store(tau6);
-    out[6] = L::store(tau7);
-    out[7] = L::store(tau8);
-    out[8] = L::store(tau9);
-    out[9] = L::store(tau10);
-    out[10] = L::store(tau11);
-    out[11] = L::store(tau12);
-    out[12] = L::store(L::c(0.0));
-    out[13] = L::store(adot1_2);
-    out[14] = L::store(L::c(0.0));
-    out[15] = L::store(L::c(0.0));
-    out[16] = L::store(L::c(0.0));
-    out[17] = L::store(L::c(0.0));
-    out[18] = L::store(L::c(0.0));
-    out[19] = L::store(L::c(0.0));
-    out[20] = L::store(L::c(0.0));
-    out[21] = L::store(L::c(0.0));
-    out[22] = L::store(adot2_1);
-    out[23] = L::store(adot2_2);
-    out[24] = L::store(adot2_3);
-    out[25] = L::store(adot2_4);
-    out[26] = L::store(adot2_5);
-    out[27] = L::store(adot2_6);
-    out[28] = L::store(adot2_7);
-    out[29] = L::store(adot2_8);
-    out[30] = L::store(adot2_9);
-    out[31] = L::store(adot2_10);
-    out[32] = L::store(adot3_1);
-    out[33] = L::store(adot3_2);
-    out[34] = L::store(adot3_3);
-    out[35] = L::store(adot3_4);
-    out[36] = L::store(adot3_5);
-    out[37] = L::store(adot3_6);
-    out[38] = L::store(adot3_7);
-    out[39] = L::store(adot3_8);
-    out[40] = L::store(adot3_9);
-    out[41] = L::store(adot3_10);
-    out[42] = L::store(adot4_1);
-    out[43] = L::store(adot4_2);
-    out[44] = L::store(adot4_3);
-    out[45] = L::store(adot4_4);
-    out[46] = L::store(adot4_5);
-    out[47] = L::store(adot4_6);
-    out[48] = L::store(adot4_7);
-    out[49] = L::store(adot4_8);
-    out[50] = L::store(adot4_9);
-    out[51] = L::store(adot4_10);
-    out[52] = L::store(adot5_1);
-    out[53] = L::store(adot5_2);
-    out[54] = L::store(adot5_3);
-    out[55] = L::store(adot5_4);
-    out[56] = L::store(adot5_5);
-    out[57] = L::store(adot5_6);
-    out[58] = L::store(adot5_7);
-    out[59] = L::store(adot5_8);
-    out[60] = L::store(adot5_9);
-    out[61] = L::store(adot5_10);
-    out[62] = L::store(adot6_1);
-    out[63] = L::store(adot6_2);
-    out[64] = L::store(adot6_3);
-    out[65] = L::store(adot6_4);
-    out[66] = L::store(adot6_5);
-    out[67] = L::store(adot6_6);
-    out[68] = L::store(adot6_7);
-    out[69] = L::store(adot6_8);
-    out[70] = L::store(adot6_9);
-    out[71] = L::store(adot6_10);
-    out[72] = L::store(adot7_1);
-    out[73] = L::store(adot7_2);
-    out[74] = L::store(adot7_3);
-    out[75] = L::store(adot7_4);
-    out[76] = L::store(adot7_5);
-    out[77] = L::store(adot7_6);
-    out[78] = L::store(adot7_7);
-    out[79] = L::store(adot7_8);
-    out[80] = L::store(adot7_9);
-    out[81] = L::store(adot7_10);
-    out[82] = L::store(adot8_1);
-    out[83] = L::store(adot8_2);
-    out[84] = L::store(adot8_3);
-    out[85] = L::store(adot8_4);
-    out[86] = L::store(adot8_5);
-    out[87] = L::store(adot8_6);
-    out[88] = L::store(adot8_7);
-    out[89] = L::store(adot8_8);
-    out[90] = L::store(adot8_9);
-    out[91] = L::store(adot8_10);
-    out[92] = L::store(adot9_1);
-    out[93] = L::store(adot9_2);
-    out[94] = L::store(adot9_3);
-    out[95] = L::store(adot9_4);
-    out[96] = L::store(adot9_5);
-    out[97] = L::store(adot9_6);
-    out[98] = L::store(adot9_7);
-    out[99] = L::store(adot9_8);
-    out[100] = L::store(adot9_9);
-    out[101] = L::store(adot9_10);
-    out[102] = L::store(adot10_1);
-    out[103] = L::store(adot10_2);
-    out[104] = L::store(adot10_3);
-    out[105] = L::store(adot10_4);
-    out[106] = L::store(adot10_5);
-    out[107] = L::store(adot10_6);
-    out[108] = L::store(adot10_7);
-    out[109] = L::store(adot10_8);
-    out[110] = L::store(adot10_9);
-    out[111] = L::store(adot10_10);
-    out[112] = L::store(adot11_1);
-    out[113] = L::store(adot11_2);
-    out[114] = L::store(adot11_3);
-    out[115] = L::store(adot11_4);
-    out[116] = L::store(adot11_5);
-    out[117] = L::store(adot11_6);
-    out[118] = L::store(adot11_7);
-    out[119] = L::store(adot11_8);
-    out[120] = L::store(adot11_9);
-    out[121] = L::store(adot11_10);
-    out[122] = L::store(adot12_1);
-    out[123] = L::store(adot12_2);
-    out[124] = L::store(adot12_3);
-    out[125] = L::store(adot12_4);
-    out[126] = L::store(adot12_5);
-    out[127] = L::store(adot12_6);
-    out[128] = L::store(adot12_7);
-    out[129] = L::store(adot12_8);
-    out[130] = L::store(adot12_9);
-    out[131] = L::store(adot12_10);
 }
 /// `arm12`'s generated law as an `arcgen_controller::law::LawKernel` (running [`step`]): what `arcgen_controller::control::AdaptiveController` runs.
 #[derive(Clone, Copy, Debug, Default)]

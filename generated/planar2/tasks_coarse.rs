@@ -20,19 +20,19 @@ fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
-    let q1 = load(&a[0]);
-    let qd1 = load(&a[2]);
-    let q_d1 = load(&a[4]);
-    let qd_d1 = load(&a[6]);
     let lambda1 = load(&a[10]);
-    let kd1 = load(&a[12]);
+    let q_d1 = load(&a[4]);
+    let q1 = load(&a[0]);
     let qdr1_t1 = lambda1 * (q1 - q_d1);
-    let qdr1 = qd_d1 - qdr1_t1;
-    let s1 = qd1 - qdr1;
-    let n344 = kd1 * s1;
     store(&a[80], qdr1_t1);
+    let qd_d1 = load(&a[6]);
+    let qdr1 = qd_d1 - qdr1_t1;
     store(&a[81], qdr1);
+    let qd1 = load(&a[2]);
+    let s1 = qd1 - qdr1;
     store(&a[82], s1);
+    let kd1 = load(&a[12]);
+    let n344 = kd1 * s1;
     store(&a[83], n344);
 }
 /// Task 1 `qddr_1..2+wd_2+F_2`: 8 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -50,21 +50,21 @@ fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = load(&a[2]);
-    let qd2 = load(&a[3]);
-    let qd_d1 = load(&a[6]);
-    let qd_d2 = load(&a[7]);
     let qdd_d1 = load(&a[8]);
-    let qdd_d2 = load(&a[9]);
+    let qd_d1 = load(&a[6]);
+    let qd1 = load(&a[2]);
     let lambda1 = load(&a[10]);
-    let lambda2 = load(&a[11]);
-    let a2_3 = load(&a[46]);
     let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
+    store(&a[96], qddr1);
+    let qdd_d2 = load(&a[9]);
+    let qd_d2 = load(&a[7]);
+    let qd2 = load(&a[3]);
+    let lambda2 = load(&a[11]);
     let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
     let wd2_2 = qddr1 + qddr2;
-    let n243 = a2_3 * wd2_2;
-    store(&a[96], qddr1);
     store(&a[97], wd2_2);
+    let a2_3 = load(&a[46]);
+    let n243 = a2_3 * wd2_2;
     store(&a[98], n243);
 }
 /// Task 2 `qdr_2+s_2+wd_2`: 5 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -82,17 +82,17 @@ fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let qd1 = load(&a[2]);
-    let qd2 = load(&a[3]);
-    let q_d2 = load(&a[5]);
     let qd_d2 = load(&a[7]);
+    let q_d2 = load(&a[5]);
+    let q2 = load(&a[1]);
     let lambda2 = load(&a[11]);
     let qdr2 = qd_d2 - lambda2 * (q2 - q_d2);
-    let s2 = qd2 - qdr2;
-    let n155 = qd1 * qdr2;
     store(&a[112], qdr2);
+    let qd2 = load(&a[3]);
+    let s2 = qd2 - qdr2;
     store(&a[113], s2);
+    let qd1 = load(&a[2]);
+    let n155 = qd1 * qdr2;
     store(&a[114], n155);
 }
 /// Task 3 `X_1`: 16 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -113,8 +113,8 @@ fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
     let X1_01 = sincos_q1.0;
-    let X1_00 = sincos_q1.1;
     store(&a[128], X1_01);
+    let X1_00 = sincos_q1.1;
     store(&a[129], X1_00);
 }
 /// Task 4 `wd_1..2.1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -133,10 +133,10 @@ fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let X1_01 = load(&a[128]);
-    let n155 = load(&a[114]);
     let wd1_3 = 9.81 * X1_01;
-    let wd2_t1 = wd1_3 + n155;
     store(&a[144], wd1_3);
+    let n155 = load(&a[114]);
+    let wd2_t1 = wd1_3 + n155;
     store(&a[145], wd2_t1);
 }
 /// Task 5 `f_1^1,6,8`: 7 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -155,15 +155,15 @@ fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
+    let f1_1_t1 = 0.5 * qd1;
+    let qdr1 = load(&a[81]);
+    let f1_1_t2 = qdr1 * f1_1_t1;
     let qd_d1 = load(&a[6]);
     let qdr1_t1 = load(&a[80]);
-    let qdr1 = load(&a[81]);
-    let f1_1_t1 = 0.5 * qd1;
-    let f1_1_t2 = qdr1 * f1_1_t1;
     let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
     let f1_6_0 = f1_1_t3 - f1_1_t2;
-    let n110 = f1_1_t2 + 3.0 * f1_1_t3;
     store(&a[160], f1_6_0);
+    let n110 = f1_1_t2 + 3.0 * f1_1_t3;
     store(&a[161], n110);
 }
 /// Task 6 `f_1^8+F_1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -181,12 +181,12 @@ fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a1_8 = load(&a[41]);
     let wd1_3 = load(&a[144]);
     let n110 = load(&a[161]);
     let f1_8_t1 = wd1_3 + n110;
-    let n308 = a1_8 * f1_8_t1;
     store(&a[176], f1_8_t1);
+    let a1_8 = load(&a[41]);
+    let n308 = a1_8 * f1_8_t1;
     store(&a[177], n308);
 }
 /// Task 7 `adot_1^8`: 5 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -204,10 +204,10 @@ fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
-    let p1_8 = load(&a[21]);
+    let f1_8_t1 = load(&a[176]);
     let s1 = load(&a[82]);
     let f1_6_0 = load(&a[160]);
-    let f1_8_t1 = load(&a[176]);
+    let p1_8 = load(&a[21]);
     let adot1_8 = -(p1_8 * (s1 * f1_6_0 - s1 * f1_8_t1));
     store(&a[63], adot1_8);
 }
@@ -229,8 +229,8 @@ fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
-    let X2_00 = sincos_q2.1;
     store(&a[192], X2_01);
+    let X2_00 = sincos_q2.1;
     store(&a[193], X2_00);
 }
 /// Task 9 `wd_1..2.2`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -250,10 +250,10 @@ fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
 fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = load(&a[96]);
     let X1_00 = load(&a[129]);
-    let X2_00 = load(&a[193]);
     let wd1_4 = qddr1 + 9.81 * X1_00;
-    let n165 = wd1_4 * X2_00;
     store(&a[208], wd1_4);
+    let X2_00 = load(&a[193]);
+    let n165 = wd1_4 * X2_00;
     store(&a[209], n165);
 }
 /// Task 10 `adot_1^3,7,10`: 9 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -271,19 +271,19 @@ fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
-    let p1_3 = load(&a[16]);
-    let p1_7 = load(&a[20]);
-    let p1_10 = load(&a[23]);
     let qddr1 = load(&a[96]);
     let s1 = load(&a[82]);
-    let wd1_4 = load(&a[208]);
     let adot1_3_t1 = qddr1 * s1;
+    let p1_3 = load(&a[16]);
     let adot1_3 = -(p1_3 * adot1_3_t1);
-    let adot1_7_t1 = s1 * wd1_4;
-    let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
-    let adot1_10 = -(p1_10 * adot1_7_t1);
     store(&a[58], adot1_3);
+    let wd1_4 = load(&a[208]);
+    let adot1_7_t1 = s1 * wd1_4;
+    let p1_7 = load(&a[20]);
+    let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
     store(&a[62], adot1_7);
+    let p1_10 = load(&a[23]);
+    let adot1_10 = -(p1_10 * adot1_7_t1);
     store(&a[65], adot1_10);
 }
 /// Task 11 `v_2+w_2+e_2+f_2^1,5`: 7 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -303,18 +303,18 @@ fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
 fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd2 = load(&a[3]);
-    let qdr1 = load(&a[81]);
-    let qdr2 = load(&a[112]);
     let v2_2 = qd1 + qd2;
     let n146 = 0.8 * v2_2;
-    let w2_2 = qdr1 + qdr2;
-    let n151 = 0.8 * w2_2;
-    let e2_2 = v2_2 - w2_2;
-    let f2_5_t1 = w2_2 * 0.5 * v2_2;
     store(&a[224], n146);
+    let qdr1 = load(&a[81]);
+    let qdr2 = load(&a[112]);
+    let w2_2 = qdr1 + qdr2;
     store(&a[225], w2_2);
+    let n151 = 0.8 * w2_2;
     store(&a[226], n151);
+    let e2_2 = v2_2 - w2_2;
     store(&a[227], e2_2);
+    let f2_5_t1 = w2_2 * 0.5 * v2_2;
     store(&a[228], f2_5_t1);
 }
 /// Task 12 `v_2+f_2^1,7`: 4 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -334,10 +334,10 @@ fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
 fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let X2_01 = load(&a[192]);
-    let w2_2 = load(&a[225]);
     let v2_3 = qd1 * X2_01;
-    let n195 = 2.0 * (w2_2 * 0.5 * v2_3);
     store(&a[240], v2_3);
+    let w2_2 = load(&a[225]);
+    let n195 = 2.0 * (w2_2 * 0.5 * v2_3);
     store(&a[241], n195);
 }
 /// Task 13 `v_2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -355,9 +355,9 @@ fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = load(&a[2]);
-    let X2_00 = load(&a[193]);
     let n146 = load(&a[224]);
+    let X2_00 = load(&a[193]);
+    let qd1 = load(&a[2]);
     let v2_4 = n146 + qd1 * X2_00;
     store(&a[256], v2_4);
 }
@@ -378,12 +378,12 @@ fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
 fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[81]);
     let X2_01 = load(&a[192]);
-    let v2_3 = load(&a[240]);
-    let f2_5_t1 = load(&a[228]);
     let w2_3 = qdr1 * X2_01;
+    let v2_3 = load(&a[240]);
     let e2_3 = v2_3 - w2_3;
-    let n200 = 2.0 * (e2_3 * f2_5_t1);
     store(&a[272], e2_3);
+    let f2_5_t1 = load(&a[228]);
+    let n200 = 2.0 * (e2_3 * f2_5_t1);
     store(&a[273], n200);
 }
 /// Task 15 `w_2+e_2+adot_2^7..8`: 6 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -401,18 +401,18 @@ fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = load(&a[81]);
-    let X2_00 = load(&a[193]);
-    let v2_4 = load(&a[256]);
     let n151 = load(&a[226]);
-    let wd2_2 = load(&a[97]);
-    let f2_5_t1 = load(&a[228]);
+    let X2_00 = load(&a[193]);
+    let qdr1 = load(&a[81]);
     let w2_4 = n151 + qdr1 * X2_00;
+    let v2_4 = load(&a[256]);
     let e2_4 = v2_4 - w2_4;
-    let n202 = wd2_2 * e2_4;
-    let n218 = 2.0 * (e2_4 * f2_5_t1);
     store(&a[288], e2_4);
+    let wd2_2 = load(&a[97]);
+    let n202 = wd2_2 * e2_4;
     store(&a[289], n202);
+    let f2_5_t1 = load(&a[228]);
+    let n218 = 2.0 * (e2_4 * f2_5_t1);
     store(&a[290], n218);
 }
 /// Task 16 `wd_2.1`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -430,10 +430,10 @@ fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
-    let wd1_4 = load(&a[208]);
-    let X2_01 = load(&a[192]);
-    let X2_00 = load(&a[193]);
     let wd2_t1 = load(&a[145]);
+    let X2_00 = load(&a[193]);
+    let X2_01 = load(&a[192]);
+    let wd1_4 = load(&a[208]);
     let wd2_3 = X2_00 * wd2_t1 + wd1_4 * X2_01;
     store(&a[304], wd2_3);
 }
@@ -452,12 +452,12 @@ fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_3 = load(&a[26]);
     let wd2_2 = load(&a[97]);
-    let e2_2 = load(&a[227]);
     let n161 = 0.8 * wd2_2;
-    let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
     store(&a[320], n161);
+    let e2_2 = load(&a[227]);
+    let p2_3 = load(&a[26]);
+    let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
     store(&a[68], adot2_3);
 }
 /// Task 18 `wd_2.2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -475,9 +475,9 @@ fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
-    let X2_01 = load(&a[192]);
-    let wd2_t1 = load(&a[145]);
     let n161 = load(&a[320]);
+    let wd2_t1 = load(&a[145]);
+    let X2_01 = load(&a[192]);
     let n164 = n161 - X2_01 * wd2_t1;
     store(&a[336], n164);
 }
@@ -498,8 +498,8 @@ fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
 fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let n164 = load(&a[336]);
     let n165 = load(&a[209]);
-    let n195 = load(&a[241]);
     let wd2_4 = n164 + n165;
+    let n195 = load(&a[241]);
     let f2_7_2 = wd2_4 + n195;
     store(&a[352], f2_7_2);
 }
@@ -538,11 +538,11 @@ fn task_21_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_7 = load(&a[30]);
-    let e2_2 = load(&a[227]);
-    let f2_7_2 = load(&a[352]);
-    let n200 = load(&a[273]);
     let n202 = load(&a[289]);
+    let n200 = load(&a[273]);
+    let f2_7_2 = load(&a[352]);
+    let e2_2 = load(&a[227]);
+    let p2_7 = load(&a[30]);
     let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - n200 + n202));
     store(&a[72], adot2_7);
 }
@@ -561,14 +561,14 @@ fn task_22_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_22_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_8 = load(&a[51]);
-    let wd2_3 = load(&a[304]);
-    let e2_2 = load(&a[227]);
     let f2_8_t1 = load(&a[368]);
+    let wd2_3 = load(&a[304]);
     let f2_8_2 = f2_8_t1 - wd2_3;
+    let e2_2 = load(&a[227]);
     let n212 = e2_2 * f2_8_2;
-    let n258 = a2_8 * f2_8_2;
     store(&a[384], n212);
+    let a2_8 = load(&a[51]);
+    let n258 = a2_8 * f2_8_2;
     store(&a[385], n258);
 }
 /// Task 23 `adot_2^8`: 5 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -586,11 +586,11 @@ fn task_23_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_23_body(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_8 = load(&a[31]);
-    let wd2_2 = load(&a[97]);
-    let e2_3 = load(&a[272]);
-    let n212 = load(&a[384]);
     let n218 = load(&a[290]);
+    let e2_3 = load(&a[272]);
+    let wd2_2 = load(&a[97]);
+    let n212 = load(&a[384]);
+    let p2_8 = load(&a[31]);
     let adot2_8 = -(p2_8 * (n212 - wd2_2 * e2_3 - n218));
     store(&a[73], adot2_8);
 }
@@ -629,9 +629,9 @@ fn task_25_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_25_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_7 = load(&a[50]);
-    let f2_7_2 = load(&a[352]);
     let n243 = load(&a[98]);
+    let f2_7_2 = load(&a[352]);
+    let a2_7 = load(&a[50]);
     let n257 = n243 + a2_7 * f2_7_2;
     store(&a[416], n257);
 }
@@ -650,13 +650,13 @@ fn task_26_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_7 = load(&a[50]);
-    let a2_8 = load(&a[51]);
     let wd2_2 = load(&a[97]);
+    let a2_8 = load(&a[51]);
     let f2_5_t1 = load(&a[228]);
+    let a2_7 = load(&a[50]);
     let n265 = a2_8 * wd2_2 + 2.0 * (a2_7 * f2_5_t1);
-    let n268 = a2_7 * wd2_2 - 2.0 * (a2_8 * f2_5_t1);
     store(&a[432], n265);
+    let n268 = a2_7 * wd2_2 - 2.0 * (a2_8 * f2_5_t1);
     store(&a[433], n268);
 }
 /// Task 27 `f_2^9+F_2+tau_2`: 4 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -674,15 +674,15 @@ fn task_27_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_27_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_10 = load(&a[53]);
-    let X2_01 = load(&a[192]);
     let wd2_3 = load(&a[304]);
     let f2_8_t1 = load(&a[368]);
-    let n265 = load(&a[432]);
     let f2_9_1 = wd2_3 - f2_8_t1;
-    let F2_3 = a2_10 * f2_9_1 - n265;
-    let n291 = X2_01 * F2_3;
     store(&a[448], f2_9_1);
+    let a2_10 = load(&a[53]);
+    let n265 = load(&a[432]);
+    let F2_3 = a2_10 * f2_9_1 - n265;
+    let X2_01 = load(&a[192]);
+    let n291 = X2_01 * F2_3;
     store(&a[449], n291);
 }
 /// Task 28 `adot_2^10.1`: 4 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -700,10 +700,10 @@ fn task_28_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_28_body(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_10 = load(&a[33]);
-    let e2_3 = load(&a[272]);
-    let f2_9_1 = load(&a[448]);
     let n239 = load(&a[400]);
+    let f2_9_1 = load(&a[448]);
+    let e2_3 = load(&a[272]);
+    let p2_10 = load(&a[33]);
     let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + n239));
     store(&a[75], adot2_10);
 }
@@ -742,14 +742,14 @@ fn task_30_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_30_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_10 = load(&a[53]);
-    let X2_00 = load(&a[193]);
-    let f2_7_2 = load(&a[352]);
     let n268 = load(&a[433]);
+    let f2_7_2 = load(&a[352]);
+    let a2_10 = load(&a[53]);
     let F2_4 = n268 + a2_10 * f2_7_2;
     let n285 = 0.8 * F2_4;
-    let n292 = X2_00 * F2_4;
     store(&a[480], n285);
+    let X2_00 = load(&a[193]);
+    let n292 = X2_00 * F2_4;
     store(&a[481], n292);
 }
 /// Task 31 `F_1.1`: 4 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -768,13 +768,13 @@ fn task_31_avx2(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_31_body(a: &[AtomicU64; ARENA_LEN]) {
     let a1_3 = load(&a[36]);
-    let a1_7 = load(&a[40]);
-    let a1_8 = load(&a[41]);
     let qddr1 = load(&a[96]);
-    let f1_6_0 = load(&a[160]);
     let n296 = a1_3 * qddr1;
-    let n314 = a1_7 * qddr1 + a1_8 * f1_6_0;
     store(&a[496], n296);
+    let a1_7 = load(&a[40]);
+    let f1_6_0 = load(&a[160]);
+    let a1_8 = load(&a[41]);
+    let n314 = a1_7 * qddr1 + a1_8 * f1_6_0;
     store(&a[497], n314);
 }
 /// Task 32 `F_1.2`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -792,8 +792,8 @@ fn task_32_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_32_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a1_7 = load(&a[40]);
     let wd1_4 = load(&a[208]);
+    let a1_7 = load(&a[40]);
     let n296 = load(&a[496]);
     let n308 = load(&a[177]);
     let n312 = n296 + a1_7 * wd1_4 - n308;
@@ -816,10 +816,10 @@ fn task_33_avx2(a: &[AtomicU64; ARENA_LEN]) {
 fn task_33_body(a: &[AtomicU64; ARENA_LEN]) {
     let F2_2 = load(&a[464]);
     let n285 = load(&a[480]);
-    let n312 = load(&a[512]);
     let tau2_t1 = F2_2 + n285;
-    let F1_2 = tau2_t1 + n312;
     store(&a[528], tau2_t1);
+    let n312 = load(&a[512]);
+    let F1_2 = tau2_t1 + n312;
     store(&a[529], F1_2);
 }
 /// Task 34 `tau_2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -837,9 +837,9 @@ fn task_34_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_34_body(a: &[AtomicU64; ARENA_LEN]) {
-    let kd2 = load(&a[13]);
-    let s2 = load(&a[113]);
     let tau2_t1 = load(&a[528]);
+    let s2 = load(&a[113]);
+    let kd2 = load(&a[13]);
     let tau2 = tau2_t1 - kd2 * s2;
     store(&a[55], tau2);
 }
@@ -858,9 +858,9 @@ fn task_35_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a1_10 = load(&a[43]);
-    let wd1_4 = load(&a[208]);
     let n314 = load(&a[497]);
+    let wd1_4 = load(&a[208]);
+    let a1_10 = load(&a[43]);
     let n323 = n314 + a1_10 * wd1_4;
     store(&a[544], n323);
 }
@@ -879,8 +879,8 @@ fn task_36_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body(a: &[AtomicU64; ARENA_LEN]) {
-    let n291 = load(&a[449]);
     let n292 = load(&a[481]);
+    let n291 = load(&a[449]);
     let n323 = load(&a[544]);
     let F1_4 = n291 + n292 + n323;
     store(&a[560], F1_4);
@@ -900,8 +900,8 @@ fn task_37_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body(a: &[AtomicU64; ARENA_LEN]) {
-    let F1_2 = load(&a[529]);
     let F1_4 = load(&a[560]);
+    let F1_2 = load(&a[529]);
     let n344 = load(&a[83]);
     let tau1 = F1_2 + F1_4 - n344;
     store(&a[54], tau1);

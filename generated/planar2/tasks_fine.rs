@@ -20,9 +20,9 @@ fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
-    let q1 = load(&a[0]);
-    let q_d1 = load(&a[4]);
     let lambda1 = load(&a[10]);
+    let q_d1 = load(&a[4]);
+    let q1 = load(&a[0]);
     let qdr1_t1 = lambda1 * (q1 - q_d1);
     store(&a[80], qdr1_t1);
 }
@@ -41,15 +41,15 @@ fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = load(&a[2]);
     let qd_d1 = load(&a[6]);
-    let kd1 = load(&a[12]);
     let qdr1_t1 = load(&a[80]);
     let qdr1 = qd_d1 - qdr1_t1;
-    let s1 = qd1 - qdr1;
-    let n344 = kd1 * s1;
     store(&a[96], qdr1);
+    let qd1 = load(&a[2]);
+    let s1 = qd1 - qdr1;
     store(&a[97], s1);
+    let kd1 = load(&a[12]);
+    let n344 = kd1 * s1;
     store(&a[98], n344);
 }
 /// Task 2 `qddr_1`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -67,9 +67,9 @@ fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = load(&a[2]);
-    let qd_d1 = load(&a[6]);
     let qdd_d1 = load(&a[8]);
+    let qd_d1 = load(&a[6]);
+    let qd1 = load(&a[2]);
     let lambda1 = load(&a[10]);
     let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
     store(&a[112], qddr1);
@@ -89,9 +89,9 @@ fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let q_d2 = load(&a[5]);
     let lambda2 = load(&a[11]);
+    let q_d2 = load(&a[5]);
+    let q2 = load(&a[1]);
     let n62 = lambda2 * (q2 - q_d2);
     store(&a[128], n62);
 }
@@ -110,15 +110,15 @@ fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = load(&a[2]);
-    let qd2 = load(&a[3]);
     let qd_d2 = load(&a[7]);
     let n62 = load(&a[128]);
     let qdr2 = qd_d2 - n62;
-    let s2 = qd2 - qdr2;
-    let n155 = qd1 * qdr2;
     store(&a[144], qdr2);
+    let qd2 = load(&a[3]);
+    let s2 = qd2 - qdr2;
     store(&a[145], s2);
+    let qd1 = load(&a[2]);
+    let n155 = qd1 * qdr2;
     store(&a[146], n155);
 }
 /// Task 5 `qddr_2+wd_2`: 4 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -136,12 +136,12 @@ fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = load(&a[3]);
-    let qd_d2 = load(&a[7]);
     let qdd_d2 = load(&a[9]);
+    let qd_d2 = load(&a[7]);
+    let qd2 = load(&a[3]);
     let lambda2 = load(&a[11]);
-    let qddr1 = load(&a[112]);
     let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
+    let qddr1 = load(&a[112]);
     let wd2_2 = qddr1 + qddr2;
     store(&a[160], wd2_2);
 }
@@ -163,8 +163,8 @@ fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let q1 = load(&a[0]);
     let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
     let X1_01 = sincos_q1.0;
-    let X1_00 = sincos_q1.1;
     store(&a[176], X1_01);
+    let X1_00 = sincos_q1.1;
     store(&a[177], X1_00);
 }
 /// Task 7 `wd_1..2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -183,10 +183,10 @@ fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
     let X1_01 = load(&a[176]);
-    let n155 = load(&a[146]);
     let wd1_3 = 9.81 * X1_01;
-    let wd2_t1 = wd1_3 + n155;
     store(&a[192], wd1_3);
+    let n155 = load(&a[146]);
+    let wd2_t1 = wd1_3 + n155;
     store(&a[193], wd2_t1);
 }
 /// Task 8 `wd_1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -225,10 +225,10 @@ fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
-    let qdr1 = load(&a[96]);
     let f1_1_t1 = 0.5 * qd1;
-    let f1_1_t2 = qdr1 * f1_1_t1;
     store(&a[224], f1_1_t1);
+    let qdr1 = load(&a[96]);
+    let f1_1_t2 = qdr1 * f1_1_t1;
     store(&a[225], f1_1_t2);
 }
 /// Task 10 `f_1^1.2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -246,9 +246,9 @@ fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
+    let f1_1_t1 = load(&a[224]);
     let qd_d1 = load(&a[6]);
     let qdr1_t1 = load(&a[80]);
-    let f1_1_t1 = load(&a[224]);
     let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
     store(&a[240], f1_1_t3);
 }
@@ -269,12 +269,12 @@ fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
 fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let qddr1 = load(&a[112]);
     let s1 = load(&a[97]);
-    let wd1_4 = load(&a[208]);
     let adot1_3_t1 = qddr1 * s1;
-    let adot1_7_t1 = s1 * wd1_4;
-    let n100 = adot1_3_t1 + adot1_7_t1;
     store(&a[256], adot1_3_t1);
+    let wd1_4 = load(&a[208]);
+    let adot1_7_t1 = s1 * wd1_4;
     store(&a[257], adot1_7_t1);
+    let n100 = adot1_3_t1 + adot1_7_t1;
     store(&a[258], n100);
 }
 /// Task 12 `adot_1^3`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -292,8 +292,8 @@ fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
-    let p1_3 = load(&a[16]);
     let adot1_3_t1 = load(&a[256]);
+    let p1_3 = load(&a[16]);
     let adot1_3 = -(p1_3 * adot1_3_t1);
     store(&a[58], adot1_3);
 }
@@ -312,14 +312,14 @@ fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
-    let s1 = load(&a[97]);
-    let f1_1_t2 = load(&a[225]);
     let f1_1_t3 = load(&a[240]);
+    let f1_1_t2 = load(&a[225]);
     let f1_6_0 = f1_1_t3 - f1_1_t2;
-    let n110 = f1_1_t2 + 3.0 * f1_1_t3;
-    let n119 = s1 * f1_6_0;
     store(&a[272], f1_6_0);
+    let n110 = f1_1_t2 + 3.0 * f1_1_t3;
     store(&a[273], n110);
+    let s1 = load(&a[97]);
+    let n119 = s1 * f1_6_0;
     store(&a[274], n119);
 }
 /// Task 14 `adot_1^7`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -337,8 +337,8 @@ fn task_14_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_14_body(a: &[AtomicU64; ARENA_LEN]) {
-    let p1_7 = load(&a[20]);
     let n100 = load(&a[258]);
+    let p1_7 = load(&a[20]);
     let adot1_7 = -(p1_7 * n100);
     store(&a[62], adot1_7);
 }
@@ -357,13 +357,13 @@ fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
-    let s1 = load(&a[97]);
     let wd1_3 = load(&a[192]);
     let n110 = load(&a[273]);
-    let n119 = load(&a[274]);
     let f1_8_t1 = wd1_3 + n110;
-    let n120 = n119 - s1 * f1_8_t1;
     store(&a[288], f1_8_t1);
+    let n119 = load(&a[274]);
+    let s1 = load(&a[97]);
+    let n120 = n119 - s1 * f1_8_t1;
     store(&a[289], n120);
 }
 /// Task 16 `adot_1^8`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -381,8 +381,8 @@ fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
-    let p1_8 = load(&a[21]);
     let n120 = load(&a[289]);
+    let p1_8 = load(&a[21]);
     let adot1_8 = -(p1_8 * n120);
     store(&a[63], adot1_8);
 }
@@ -401,8 +401,8 @@ fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
-    let p1_10 = load(&a[23]);
     let adot1_7_t1 = load(&a[257]);
+    let p1_10 = load(&a[23]);
     let adot1_10 = -(p1_10 * adot1_7_t1);
     store(&a[65], adot1_10);
 }
@@ -424,8 +424,8 @@ fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let q2 = load(&a[1]);
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
-    let X2_00 = sincos_q2.1;
     store(&a[304], X2_01);
+    let X2_00 = sincos_q2.1;
     store(&a[305], X2_00);
 }
 /// Task 19 `v_2.1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -446,8 +446,8 @@ fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
     let qd2 = load(&a[3]);
     let v2_2 = qd1 + qd2;
-    let n146 = 0.8 * v2_2;
     store(&a[320], v2_2);
+    let n146 = 0.8 * v2_2;
     store(&a[321], n146);
 }
 /// Task 20 `v_2.2`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -485,9 +485,9 @@ fn task_21_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_21_body(a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = load(&a[2]);
-    let X2_00 = load(&a[305]);
     let n146 = load(&a[321]);
+    let X2_00 = load(&a[305]);
+    let qd1 = load(&a[2]);
     let v2_4 = n146 + qd1 * X2_00;
     store(&a[352], v2_4);
 }
@@ -509,8 +509,8 @@ fn task_22_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[96]);
     let qdr2 = load(&a[144]);
     let w2_2 = qdr1 + qdr2;
-    let n151 = 0.8 * w2_2;
     store(&a[368], w2_2);
+    let n151 = 0.8 * w2_2;
     store(&a[369], n151);
 }
 /// Task 23 `w_2.2`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -548,14 +548,14 @@ fn task_24_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_24_body(a: &[AtomicU64; ARENA_LEN]) {
-    let v2_4 = load(&a[352]);
     let n151 = load(&a[369]);
     let n152 = load(&a[384]);
-    let wd2_2 = load(&a[160]);
     let w2_4 = n151 + n152;
+    let v2_4 = load(&a[352]);
     let e2_4 = v2_4 - w2_4;
-    let n202 = wd2_2 * e2_4;
     store(&a[400], e2_4);
+    let wd2_2 = load(&a[160]);
+    let n202 = wd2_2 * e2_4;
     store(&a[401], n202);
 }
 /// Task 25 `wd_2.1`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -593,9 +593,9 @@ fn task_26_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_26_body(a: &[AtomicU64; ARENA_LEN]) {
-    let wd1_4 = load(&a[208]);
-    let X2_01 = load(&a[304]);
     let n158 = load(&a[416]);
+    let X2_01 = load(&a[304]);
+    let wd1_4 = load(&a[208]);
     let wd2_3 = n158 + wd1_4 * X2_01;
     store(&a[432], wd2_3);
 }
@@ -637,8 +637,8 @@ fn task_28_body(a: &[AtomicU64; ARENA_LEN]) {
     let v2_2 = load(&a[320]);
     let w2_2 = load(&a[368]);
     let e2_2 = v2_2 - w2_2;
-    let f2_5_t1 = w2_2 * 0.5 * v2_2;
     store(&a[464], e2_2);
+    let f2_5_t1 = w2_2 * 0.5 * v2_2;
     store(&a[465], f2_5_t1);
 }
 /// Task 29 `w_2+e_2+adot_2^7..8`: 5 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -658,15 +658,15 @@ fn task_29_avx2(a: &[AtomicU64; ARENA_LEN]) {
 fn task_29_body(a: &[AtomicU64; ARENA_LEN]) {
     let qdr1 = load(&a[96]);
     let X2_01 = load(&a[304]);
-    let v2_3 = load(&a[336]);
-    let wd2_2 = load(&a[160]);
-    let f2_5_t1 = load(&a[465]);
     let w2_3 = qdr1 * X2_01;
+    let v2_3 = load(&a[336]);
     let e2_3 = v2_3 - w2_3;
-    let n200 = 2.0 * (e2_3 * f2_5_t1);
-    let n213 = wd2_2 * e2_3;
     store(&a[480], e2_3);
+    let f2_5_t1 = load(&a[465]);
+    let n200 = 2.0 * (e2_3 * f2_5_t1);
     store(&a[481], n200);
+    let wd2_2 = load(&a[160]);
+    let n213 = wd2_2 * e2_3;
     store(&a[482], n213);
 }
 /// Task 30 `wd_2+adot_2^3`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -685,10 +685,10 @@ fn task_30_avx2(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_30_body(a: &[AtomicU64; ARENA_LEN]) {
     let wd2_2 = load(&a[160]);
-    let e2_2 = load(&a[464]);
     let n161 = 0.8 * wd2_2;
-    let n187 = wd2_2 * e2_2;
     store(&a[496], n161);
+    let e2_2 = load(&a[464]);
+    let n187 = wd2_2 * e2_2;
     store(&a[497], n187);
 }
 /// Task 31 `wd_2.3`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -706,9 +706,9 @@ fn task_31_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_31_body(a: &[AtomicU64; ARENA_LEN]) {
-    let X2_01 = load(&a[304]);
-    let wd2_t1 = load(&a[193]);
     let n161 = load(&a[496]);
+    let wd2_t1 = load(&a[193]);
+    let X2_01 = load(&a[304]);
     let n164 = n161 - X2_01 * wd2_t1;
     store(&a[512], n164);
 }
@@ -749,8 +749,8 @@ fn task_33_avx2(a: &[AtomicU64; ARENA_LEN]) {
 fn task_33_body(a: &[AtomicU64; ARENA_LEN]) {
     let n164 = load(&a[512]);
     let n165 = load(&a[448]);
-    let n195 = load(&a[528]);
     let wd2_4 = n164 + n165;
+    let n195 = load(&a[528]);
     let f2_7_2 = wd2_4 + n195;
     store(&a[544], f2_7_2);
 }
@@ -789,8 +789,8 @@ fn task_35_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_35_body(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_3 = load(&a[26]);
     let n187 = load(&a[497]);
+    let p2_3 = load(&a[26]);
     let adot2_3 = -(p2_3 * n187);
     store(&a[68], adot2_3);
 }
@@ -809,9 +809,9 @@ fn task_36_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_36_body(a: &[AtomicU64; ARENA_LEN]) {
-    let e2_2 = load(&a[464]);
-    let f2_7_2 = load(&a[544]);
     let n200 = load(&a[481]);
+    let f2_7_2 = load(&a[544]);
+    let e2_2 = load(&a[464]);
     let n202 = load(&a[401]);
     let n203 = e2_2 * f2_7_2 - n200 + n202;
     store(&a[576], n203);
@@ -831,8 +831,8 @@ fn task_37_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_37_body(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_7 = load(&a[30]);
     let n203 = load(&a[576]);
+    let p2_7 = load(&a[30]);
     let adot2_7 = -(p2_7 * n203);
     store(&a[72], adot2_7);
 }
@@ -851,12 +851,12 @@ fn task_38_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_38_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_8 = load(&a[51]);
-    let wd2_3 = load(&a[432]);
     let f2_8_t1 = load(&a[560]);
+    let wd2_3 = load(&a[432]);
     let f2_8_2 = f2_8_t1 - wd2_3;
-    let n258 = a2_8 * f2_8_2;
     store(&a[592], f2_8_2);
+    let a2_8 = load(&a[51]);
+    let n258 = a2_8 * f2_8_2;
     store(&a[593], n258);
 }
 /// Task 39 `adot_2^8.1`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -874,8 +874,8 @@ fn task_39_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_39_body(a: &[AtomicU64; ARENA_LEN]) {
-    let e2_2 = load(&a[464]);
     let f2_8_2 = load(&a[592]);
+    let e2_2 = load(&a[464]);
     let n213 = load(&a[482]);
     let n215 = e2_2 * f2_8_2 - n213;
     store(&a[608], n215);
@@ -895,8 +895,8 @@ fn task_40_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_40_body(a: &[AtomicU64; ARENA_LEN]) {
-    let e2_4 = load(&a[400]);
     let f2_5_t1 = load(&a[465]);
+    let e2_4 = load(&a[400]);
     let n218 = 2.0 * (e2_4 * f2_5_t1);
     store(&a[624], n218);
 }
@@ -915,9 +915,9 @@ fn task_41_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_41_body(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_8 = load(&a[31]);
-    let n215 = load(&a[608]);
     let n218 = load(&a[624]);
+    let n215 = load(&a[608]);
+    let p2_8 = load(&a[31]);
     let adot2_8 = -(p2_8 * (n215 - n218));
     store(&a[73], adot2_8);
 }
@@ -936,12 +936,12 @@ fn task_42_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_42_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_10 = load(&a[53]);
     let wd2_3 = load(&a[432]);
     let f2_8_t1 = load(&a[560]);
     let f2_9_1 = wd2_3 - f2_8_t1;
-    let n274 = a2_10 * f2_9_1;
     store(&a[640], f2_9_1);
+    let a2_10 = load(&a[53]);
+    let n274 = a2_10 * f2_9_1;
     store(&a[641], n274);
 }
 /// Task 43 `adot_2^10.2`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -979,8 +979,8 @@ fn task_44_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_44_body(a: &[AtomicU64; ARENA_LEN]) {
-    let e2_3 = load(&a[480]);
     let f2_9_1 = load(&a[640]);
+    let e2_3 = load(&a[480]);
     let n239 = load(&a[656]);
     let n240 = e2_3 * f2_9_1 + n239;
     store(&a[672], n240);
@@ -1000,8 +1000,8 @@ fn task_45_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_45_body(a: &[AtomicU64; ARENA_LEN]) {
-    let p2_10 = load(&a[33]);
     let n240 = load(&a[672]);
+    let p2_10 = load(&a[33]);
     let adot2_10 = -(p2_10 * n240);
     store(&a[75], adot2_10);
 }
@@ -1021,11 +1021,11 @@ fn task_46_avx2(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_46_body(a: &[AtomicU64; ARENA_LEN]) {
     let a2_3 = load(&a[46]);
-    let a2_7 = load(&a[50]);
     let wd2_2 = load(&a[160]);
     let n243 = a2_3 * wd2_2;
-    let n256 = a2_7 * wd2_2;
     store(&a[688], n243);
+    let a2_7 = load(&a[50]);
+    let n256 = a2_7 * wd2_2;
     store(&a[689], n256);
 }
 /// Task 47 `F_2.2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -1043,9 +1043,9 @@ fn task_47_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_47_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_7 = load(&a[50]);
-    let f2_7_2 = load(&a[544]);
     let n243 = load(&a[688]);
+    let f2_7_2 = load(&a[544]);
+    let a2_7 = load(&a[50]);
     let n257 = n243 + a2_7 * f2_7_2;
     store(&a[704], n257);
 }
@@ -1064,12 +1064,12 @@ fn task_48_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_48_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_7 = load(&a[50]);
     let a2_8 = load(&a[51]);
     let f2_5_t1 = load(&a[465]);
     let n261 = a2_8 * f2_5_t1;
-    let n264 = 2.0 * (a2_7 * f2_5_t1);
     store(&a[720], n261);
+    let a2_7 = load(&a[50]);
+    let n264 = 2.0 * (a2_7 * f2_5_t1);
     store(&a[721], n264);
 }
 /// Task 49 `F_2.4`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -1087,8 +1087,8 @@ fn task_49_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_49_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_8 = load(&a[51]);
     let wd2_2 = load(&a[160]);
+    let a2_8 = load(&a[51]);
     let n264 = load(&a[721]);
     let n265 = a2_8 * wd2_2 + n264;
     store(&a[736], n265);
@@ -1148,9 +1148,9 @@ fn task_52_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_52_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a2_10 = load(&a[53]);
-    let f2_7_2 = load(&a[544]);
     let n268 = load(&a[768]);
+    let f2_7_2 = load(&a[544]);
+    let a2_10 = load(&a[53]);
     let F2_4 = n268 + a2_10 * f2_7_2;
     store(&a[784], F2_4);
 }
@@ -1169,10 +1169,10 @@ fn task_53_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_53_body(a: &[AtomicU64; ARENA_LEN]) {
-    let X2_01 = load(&a[304]);
-    let n265 = load(&a[736]);
     let n274 = load(&a[641]);
+    let n265 = load(&a[736]);
     let F2_3 = n274 - n265;
+    let X2_01 = load(&a[304]);
     let n291 = X2_01 * F2_3;
     store(&a[800], n291);
 }
@@ -1231,11 +1231,11 @@ fn task_56_avx2(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_56_body(a: &[AtomicU64; ARENA_LEN]) {
     let a1_3 = load(&a[36]);
-    let a1_7 = load(&a[40]);
     let qddr1 = load(&a[112]);
     let n296 = a1_3 * qddr1;
-    let n306 = a1_7 * qddr1;
     store(&a[848], n296);
+    let a1_7 = load(&a[40]);
+    let n306 = a1_7 * qddr1;
     store(&a[849], n306);
 }
 /// Task 57 `F_1.2`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -1253,9 +1253,9 @@ fn task_57_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_57_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a1_7 = load(&a[40]);
-    let wd1_4 = load(&a[208]);
     let n296 = load(&a[848]);
+    let wd1_4 = load(&a[208]);
+    let a1_7 = load(&a[40]);
     let n307 = n296 + a1_7 * wd1_4;
     store(&a[864], n307);
 }
@@ -1274,9 +1274,9 @@ fn task_58_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_58_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a1_8 = load(&a[41]);
-    let f1_8_t1 = load(&a[288]);
     let n307 = load(&a[864]);
+    let f1_8_t1 = load(&a[288]);
+    let a1_8 = load(&a[41]);
     let n312 = n307 - a1_8 * f1_8_t1;
     store(&a[880], n312);
 }
@@ -1297,10 +1297,10 @@ fn task_59_avx2(a: &[AtomicU64; ARENA_LEN]) {
 fn task_59_body(a: &[AtomicU64; ARENA_LEN]) {
     let F2_2 = load(&a[752]);
     let n285 = load(&a[816]);
-    let n312 = load(&a[880]);
     let tau2_t1 = F2_2 + n285;
-    let F1_2 = tau2_t1 + n312;
     store(&a[896], tau2_t1);
+    let n312 = load(&a[880]);
+    let F1_2 = tau2_t1 + n312;
     store(&a[897], F1_2);
 }
 /// Task 60 `tau_2.3`: 2 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -1318,9 +1318,9 @@ fn task_60_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_60_body(a: &[AtomicU64; ARENA_LEN]) {
-    let kd2 = load(&a[13]);
-    let s2 = load(&a[145]);
     let tau2_t1 = load(&a[896]);
+    let s2 = load(&a[145]);
+    let kd2 = load(&a[13]);
     let tau2 = tau2_t1 - kd2 * s2;
     store(&a[55], tau2);
 }
@@ -1339,9 +1339,9 @@ fn task_61_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_61_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a1_8 = load(&a[41]);
-    let f1_6_0 = load(&a[272]);
     let n306 = load(&a[849]);
+    let f1_6_0 = load(&a[272]);
+    let a1_8 = load(&a[41]);
     let n314 = n306 + a1_8 * f1_6_0;
     store(&a[912], n314);
 }
@@ -1360,9 +1360,9 @@ fn task_62_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_62_body(a: &[AtomicU64; ARENA_LEN]) {
-    let a1_10 = load(&a[43]);
-    let wd1_4 = load(&a[208]);
     let n314 = load(&a[912]);
+    let wd1_4 = load(&a[208]);
+    let a1_10 = load(&a[43]);
     let n323 = n314 + a1_10 * wd1_4;
     store(&a[928], n323);
 }
@@ -1381,8 +1381,8 @@ fn task_63_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_63_body(a: &[AtomicU64; ARENA_LEN]) {
-    let n291 = load(&a[800]);
     let n292 = load(&a[832]);
+    let n291 = load(&a[800]);
     let n323 = load(&a[928]);
     let F1_4 = n291 + n292 + n323;
     store(&a[944], F1_4);
@@ -1402,8 +1402,8 @@ fn task_64_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_64_body(a: &[AtomicU64; ARENA_LEN]) {
-    let F1_2 = load(&a[897]);
     let F1_4 = load(&a[944]);
+    let F1_2 = load(&a[897]);
     let n344 = load(&a[98]);
     let tau1 = F1_2 + F1_4 - n344;
     store(&a[54], tau1);

@@ -20,69 +20,69 @@ fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
-    let q1 = load(&a[0]);
-    let q2 = load(&a[1]);
-    let qd1 = load(&a[2]);
-    let qd2 = load(&a[3]);
-    let q_d1 = load(&a[4]);
-    let q_d2 = load(&a[5]);
-    let qd_d1 = load(&a[6]);
-    let qd_d2 = load(&a[7]);
-    let qdd_d1 = load(&a[8]);
-    let qdd_d2 = load(&a[9]);
     let lambda1 = load(&a[10]);
-    let lambda2 = load(&a[11]);
-    let a2_7 = load(&a[50]);
-    let a2_8 = load(&a[51]);
-    let a2_10 = load(&a[53]);
+    let q_d1 = load(&a[4]);
+    let q1 = load(&a[0]);
     let qdr1_t1 = lambda1 * (q1 - q_d1);
+    store(&a[80], qdr1_t1);
+    let qd_d1 = load(&a[6]);
     let qdr1 = qd_d1 - qdr1_t1;
+    store(&a[81], qdr1);
+    let qdd_d1 = load(&a[8]);
+    let qd1 = load(&a[2]);
     let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
+    store(&a[82], qddr1);
     let s1 = qd1 - qdr1;
+    store(&a[83], s1);
+    let qd_d2 = load(&a[7]);
+    let q_d2 = load(&a[5]);
+    let q2 = load(&a[1]);
+    let lambda2 = load(&a[11]);
     let qdr2 = qd_d2 - lambda2 * (q2 - q_d2);
+    store(&a[84], qdr2);
+    let qdd_d2 = load(&a[9]);
+    let qd2 = load(&a[3]);
     let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
     let sincos_q1 = arcgen_controller::spatial::sin_cos(q1);
     let X1_01 = sincos_q1.0;
     let X1_00 = sincos_q1.1;
     let wd1_3 = 9.81 * X1_01;
+    store(&a[85], wd1_3);
     let wd1_4 = qddr1 + 9.81 * X1_00;
+    store(&a[86], wd1_4);
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let X2_01 = sincos_q2.0;
+    store(&a[87], X2_01);
     let X2_00 = sincos_q2.1;
+    store(&a[88], X2_00);
     let v2_2 = qd1 + qd2;
+    store(&a[89], v2_2);
     let v2_3 = qd1 * X2_01;
+    store(&a[90], v2_3);
     let v2_4 = 0.8 * v2_2 + qd1 * X2_00;
+    store(&a[91], v2_4);
     let w2_2 = qdr1 + qdr2;
+    store(&a[92], w2_2);
     let wd2_2 = qddr1 + qddr2;
+    store(&a[93], wd2_2);
     let wd2_t1 = wd1_3 + qd1 * qdr2;
     let wd2_3 = X2_00 * wd2_t1 + wd1_4 * X2_01;
+    store(&a[94], wd2_3);
     let wd2_4 = 0.8 * wd2_2 - X2_01 * wd2_t1 + wd1_4 * X2_00;
     let f2_5_t1 = w2_2 * 0.5 * v2_2;
-    let f2_7_2 = wd2_4 + 2.0 * (w2_2 * 0.5 * v2_3);
-    let f2_8_t1 = 2.0 * (w2_2 * 0.5 * v2_4);
-    let f2_9_1 = wd2_3 - f2_8_t1;
-    let F2_3 = a2_10 * f2_9_1 - (a2_8 * wd2_2 + 2.0 * (a2_7 * f2_5_t1));
-    let F2_4 = a2_7 * wd2_2 - 2.0 * (a2_8 * f2_5_t1) + a2_10 * f2_7_2;
-    store(&a[80], qdr1_t1);
-    store(&a[81], qdr1);
-    store(&a[82], qddr1);
-    store(&a[83], s1);
-    store(&a[84], qdr2);
-    store(&a[85], wd1_3);
-    store(&a[86], wd1_4);
-    store(&a[87], X2_01);
-    store(&a[88], X2_00);
-    store(&a[89], v2_2);
-    store(&a[90], v2_3);
-    store(&a[91], v2_4);
-    store(&a[92], w2_2);
-    store(&a[93], wd2_2);
-    store(&a[94], wd2_3);
     store(&a[95], f2_5_t1);
+    let f2_7_2 = wd2_4 + 2.0 * (w2_2 * 0.5 * v2_3);
     store(&a[96], f2_7_2);
+    let f2_8_t1 = 2.0 * (w2_2 * 0.5 * v2_4);
     store(&a[97], f2_8_t1);
+    let f2_9_1 = wd2_3 - f2_8_t1;
     store(&a[98], f2_9_1);
+    let a2_10 = load(&a[53]);
+    let a2_7 = load(&a[50]);
+    let a2_8 = load(&a[51]);
+    let F2_3 = a2_10 * f2_9_1 - (a2_8 * wd2_2 + 2.0 * (a2_7 * f2_5_t1));
     store(&a[99], F2_3);
+    let F2_4 = a2_7 * wd2_2 - 2.0 * (a2_8 * f2_5_t1) + a2_10 * f2_7_2;
     store(&a[100], F2_4);
 }
 /// Task 1 `up_2`: 8 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -101,23 +101,23 @@ fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd2 = load(&a[3]);
-    let qdr1 = load(&a[81]);
     let qdr2 = load(&a[84]);
-    let X2_01 = load(&a[87]);
-    let X2_00 = load(&a[88]);
-    let v2_2 = load(&a[89]);
-    let v2_3 = load(&a[90]);
-    let v2_4 = load(&a[91]);
-    let w2_2 = load(&a[92]);
     let s2 = qd2 - qdr2;
-    let w2_3 = qdr1 * X2_01;
-    let w2_4 = 0.8 * w2_2 + qdr1 * X2_00;
-    let e2_2 = v2_2 - w2_2;
-    let e2_3 = v2_3 - w2_3;
-    let e2_4 = v2_4 - w2_4;
     store(&a[112], s2);
+    let qdr1 = load(&a[81]);
+    let X2_01 = load(&a[87]);
+    let w2_3 = qdr1 * X2_01;
+    let w2_2 = load(&a[92]);
+    let X2_00 = load(&a[88]);
+    let w2_4 = 0.8 * w2_2 + qdr1 * X2_00;
+    let v2_2 = load(&a[89]);
+    let e2_2 = v2_2 - w2_2;
     store(&a[113], e2_2);
+    let v2_3 = load(&a[90]);
+    let e2_3 = v2_3 - w2_3;
     store(&a[114], e2_3);
+    let v2_4 = load(&a[91]);
+    let e2_4 = v2_4 - w2_4;
     store(&a[115], e2_4);
 }
 /// Task 2 `cols_1`: 33 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -136,43 +136,43 @@ fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd1 = load(&a[2]);
-    let qd_d1 = load(&a[6]);
-    let kd1 = load(&a[12]);
-    let p1_3 = load(&a[16]);
-    let p1_7 = load(&a[20]);
-    let p1_8 = load(&a[21]);
-    let p1_10 = load(&a[23]);
-    let a1_3 = load(&a[36]);
-    let a1_7 = load(&a[40]);
-    let a1_8 = load(&a[41]);
-    let a1_10 = load(&a[43]);
-    let qdr1_t1 = load(&a[80]);
+    let f1_1_t1 = 0.5 * qd1;
     let qdr1 = load(&a[81]);
+    let f1_1_t2 = qdr1 * f1_1_t1;
+    let qd_d1 = load(&a[6]);
+    let qdr1_t1 = load(&a[80]);
+    let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
     let qddr1 = load(&a[82]);
     let s1 = load(&a[83]);
-    let wd1_3 = load(&a[85]);
-    let wd1_4 = load(&a[86]);
-    let f1_1_t1 = 0.5 * qd1;
-    let f1_1_t2 = qdr1 * f1_1_t1;
-    let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
     let adot1_3_t1 = qddr1 * s1;
+    let p1_3 = load(&a[16]);
     let adot1_3 = -(p1_3 * adot1_3_t1);
-    let f1_6_0 = f1_1_t3 - f1_1_t2;
-    let adot1_7_t1 = s1 * wd1_4;
-    let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
-    let f1_8_t1 = wd1_3 + (f1_1_t2 + 3.0 * f1_1_t3);
-    let adot1_8 = -(p1_8 * (s1 * f1_6_0 - s1 * f1_8_t1));
-    let adot1_10 = -(p1_10 * adot1_7_t1);
-    let n312 = a1_3 * qddr1 + a1_7 * wd1_4 - a1_8 * f1_8_t1;
-    let n323 = a1_7 * qddr1 + a1_8 * f1_6_0 + a1_10 * wd1_4;
-    let n344 = kd1 * s1;
-    store(&a[128], n312);
-    store(&a[129], n323);
-    store(&a[130], n344);
     store(&a[58], adot1_3);
+    let f1_6_0 = f1_1_t3 - f1_1_t2;
+    let wd1_4 = load(&a[86]);
+    let adot1_7_t1 = s1 * wd1_4;
+    let p1_7 = load(&a[20]);
+    let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
     store(&a[62], adot1_7);
+    let wd1_3 = load(&a[85]);
+    let f1_8_t1 = wd1_3 + (f1_1_t2 + 3.0 * f1_1_t3);
+    let p1_8 = load(&a[21]);
+    let adot1_8 = -(p1_8 * (s1 * f1_6_0 - s1 * f1_8_t1));
     store(&a[63], adot1_8);
+    let p1_10 = load(&a[23]);
+    let adot1_10 = -(p1_10 * adot1_7_t1);
     store(&a[65], adot1_10);
+    let a1_7 = load(&a[40]);
+    let a1_3 = load(&a[36]);
+    let a1_8 = load(&a[41]);
+    let n312 = a1_3 * qddr1 + a1_7 * wd1_4 - a1_8 * f1_8_t1;
+    store(&a[128], n312);
+    let a1_10 = load(&a[43]);
+    let n323 = a1_7 * qddr1 + a1_8 * f1_6_0 + a1_10 * wd1_4;
+    store(&a[129], n323);
+    let kd1 = load(&a[12]);
+    let n344 = kd1 * s1;
+    store(&a[130], n344);
 }
 /// Task 3 `cols_2`: 31 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
@@ -189,37 +189,37 @@ fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
-    let kd2 = load(&a[13]);
-    let p2_3 = load(&a[26]);
-    let p2_7 = load(&a[30]);
-    let p2_8 = load(&a[31]);
-    let p2_10 = load(&a[33]);
-    let a2_3 = load(&a[46]);
-    let a2_7 = load(&a[50]);
-    let a2_8 = load(&a[51]);
-    let s2 = load(&a[112]);
-    let wd2_2 = load(&a[93]);
-    let wd2_3 = load(&a[94]);
     let e2_2 = load(&a[113]);
-    let e2_3 = load(&a[114]);
+    let wd2_2 = load(&a[93]);
+    let p2_3 = load(&a[26]);
+    let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
+    store(&a[68], adot2_3);
     let e2_4 = load(&a[115]);
     let f2_5_t1 = load(&a[95]);
+    let e2_3 = load(&a[114]);
     let f2_7_2 = load(&a[96]);
-    let f2_8_t1 = load(&a[97]);
-    let f2_9_1 = load(&a[98]);
-    let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
+    let p2_7 = load(&a[30]);
     let adot2_7 = -(p2_7 * (e2_2 * f2_7_2 - 2.0 * (e2_3 * f2_5_t1) + wd2_2 * e2_4));
-    let f2_8_2 = f2_8_t1 - wd2_3;
-    let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - wd2_2 * e2_3 - 2.0 * (e2_4 * f2_5_t1)));
-    let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_4 * f2_7_2));
-    let F2_2 = a2_3 * wd2_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
-    let n294 = kd2 * s2;
-    store(&a[144], F2_2);
-    store(&a[145], n294);
-    store(&a[68], adot2_3);
     store(&a[72], adot2_7);
+    let f2_8_t1 = load(&a[97]);
+    let wd2_3 = load(&a[94]);
+    let f2_8_2 = f2_8_t1 - wd2_3;
+    let p2_8 = load(&a[31]);
+    let adot2_8 = -(p2_8 * (e2_2 * f2_8_2 - wd2_2 * e2_3 - 2.0 * (e2_4 * f2_5_t1)));
     store(&a[73], adot2_8);
+    let f2_9_1 = load(&a[98]);
+    let p2_10 = load(&a[33]);
+    let adot2_10 = -(p2_10 * (e2_3 * f2_9_1 + e2_4 * f2_7_2));
     store(&a[75], adot2_10);
+    let a2_7 = load(&a[50]);
+    let a2_3 = load(&a[46]);
+    let a2_8 = load(&a[51]);
+    let F2_2 = a2_3 * wd2_2 + a2_7 * f2_7_2 + a2_8 * f2_8_2;
+    store(&a[144], F2_2);
+    let kd2 = load(&a[13]);
+    let s2 = load(&a[112]);
+    let n294 = kd2 * s2;
+    store(&a[145], n294);
 }
 /// Task 4 `down_2`: 3 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
@@ -238,10 +238,10 @@ fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
 fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
     let F2_2 = load(&a[144]);
     let F2_4 = load(&a[100]);
-    let n294 = load(&a[145]);
     let tau2_t1 = F2_2 + 0.8 * F2_4;
-    let tau2 = tau2_t1 - n294;
     store(&a[160], tau2_t1);
+    let n294 = load(&a[145]);
+    let tau2 = tau2_t1 - n294;
     store(&a[55], tau2);
 }
 /// Task 5 `down_1`: 7 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -259,16 +259,16 @@ fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
-    let X2_01 = load(&a[87]);
-    let X2_00 = load(&a[88]);
-    let F2_3 = load(&a[99]);
-    let F2_4 = load(&a[100]);
     let tau2_t1 = load(&a[160]);
     let n312 = load(&a[128]);
-    let n323 = load(&a[129]);
-    let n344 = load(&a[130]);
     let F1_2 = tau2_t1 + n312;
+    let F2_4 = load(&a[100]);
+    let X2_00 = load(&a[88]);
+    let F2_3 = load(&a[99]);
+    let X2_01 = load(&a[87]);
+    let n323 = load(&a[129]);
     let F1_4 = X2_01 * F2_3 + X2_00 * F2_4 + n323;
+    let n344 = load(&a[130]);
     let tau1 = F1_2 + F1_4 - n344;
     store(&a[54], tau1);
 }

@@ -20,23 +20,23 @@ fn task_0_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_0_body(a: &[AtomicU64; ARENA_LEN]) {
-    let q1 = load(&a[0]);
-    let q2 = load(&a[1]);
-    let qd1 = load(&a[7]);
-    let q_d1 = load(&a[14]);
     let qd_d1 = load(&a[21]);
-    let qdd_d1 = load(&a[28]);
+    let q_d1 = load(&a[14]);
+    let q1 = load(&a[0]);
     let lambda1 = load(&a[35]);
     let qdr1 = qd_d1 - lambda1 * (q1 - q_d1);
+    store(&a[272], qdr1);
+    let qdd_d1 = load(&a[28]);
+    let qd1 = load(&a[7]);
     let qddr1 = qdd_d1 - lambda1 * (qd1 - qd_d1);
+    store(&a[273], qddr1);
     let s1 = qd1 - qdr1;
+    store(&a[274], s1);
+    let q2 = load(&a[1]);
     let sincos_q2 = arcgen_controller::spatial::sin_cos(q2);
     let sin_q2 = sincos_q2.0;
-    let X2_00 = sincos_q2.1;
-    store(&a[272], qdr1);
-    store(&a[273], qddr1);
-    store(&a[274], s1);
     store(&a[275], sin_q2);
+    let X2_00 = sincos_q2.1;
     store(&a[276], X2_00);
 }
 /// Task 1 `up_2`: 52 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -54,59 +54,59 @@ fn task_1_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body(a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = load(&a[1]);
-    let q3 = load(&a[2]);
-    let qd1 = load(&a[7]);
-    let qd2 = load(&a[8]);
-    let q_d2 = load(&a[15]);
     let qd_d2 = load(&a[22]);
-    let qdd_d2 = load(&a[29]);
+    let q_d2 = load(&a[15]);
+    let q2 = load(&a[1]);
     let lambda2 = load(&a[36]);
-    let qdr1 = load(&a[272]);
-    let qddr1 = load(&a[273]);
-    let sin_q2 = load(&a[275]);
-    let X2_00 = load(&a[276]);
     let qdr2 = qd_d2 - lambda2 * (q2 - q_d2);
+    store(&a[288], qdr2);
+    let qdd_d2 = load(&a[29]);
+    let qd2 = load(&a[8]);
     let qddr2 = qdd_d2 - lambda2 * (qd2 - qd_d2);
     let s2 = qd2 - qdr2;
+    store(&a[289], s2);
+    let qd1 = load(&a[7]);
+    let sin_q2 = load(&a[275]);
     let v2_t1 = qd1 * sin_q2;
+    store(&a[290], v2_t1);
     let v2_0 = -0.9999999999932537 * v2_t1;
+    store(&a[291], v2_0);
+    let X2_00 = load(&a[276]);
     let v2_t2 = qd1 * X2_00;
+    store(&a[292], v2_t2);
     let v2_1 = -0.9999999999932537 * v2_t2;
+    store(&a[293], v2_1);
     let v2_2 = qd2 - 0.000003673205103346574 * qd1;
+    store(&a[294], v2_2);
+    let qdr1 = load(&a[272]);
     let w2_t1 = qdr1 * sin_q2;
+    store(&a[295], w2_t1);
     let w2_t2 = qdr1 * X2_00;
+    store(&a[296], w2_t2);
     let w2_t3 = 0.000003673205103346574 * qdr1;
+    store(&a[297], w2_t3);
     let w2_2 = qdr2 - w2_t3;
+    store(&a[298], w2_2);
+    let qddr1 = load(&a[273]);
     let wd2_2 = qddr2 - 0.000003673205103346574 * qddr1;
+    store(&a[299], wd2_2);
     let wd2_0 = -0.9999999999932537 * (qddr1 * sin_q2)
         - 0.9999999999932537 * (qdr2 * v2_t2);
+    store(&a[300], wd2_0);
     let wd2_1 = 0.9999999999932537 * (qdr2 * v2_t1)
         - 0.9999999999932537 * (qddr1 * X2_00);
+    store(&a[301], wd2_1);
     let e2_0 = 0.9999999999932537 * w2_t1 - 0.9999999999932537 * v2_t1;
+    store(&a[302], e2_0);
     let e2_1 = 0.9999999999932537 * w2_t2 - 0.9999999999932537 * v2_t2;
+    store(&a[303], e2_1);
     let e2_2 = v2_2 - w2_2;
+    store(&a[304], e2_2);
+    let q3 = load(&a[2]);
     let sincos_q3 = arcgen_controller::spatial::sin_cos(q3);
     let sin_q3 = sincos_q3.0;
-    let X3_00 = sincos_q3.1;
-    store(&a[288], qdr2);
-    store(&a[289], s2);
-    store(&a[290], v2_t1);
-    store(&a[291], v2_0);
-    store(&a[292], v2_t2);
-    store(&a[293], v2_1);
-    store(&a[294], v2_2);
-    store(&a[295], w2_t1);
-    store(&a[296], w2_t2);
-    store(&a[297], w2_t3);
-    store(&a[298], w2_2);
-    store(&a[299], wd2_2);
-    store(&a[300], wd2_0);
-    store(&a[301], wd2_1);
-    store(&a[302], e2_0);
-    store(&a[303], e2_1);
-    store(&a[304], e2_2);
     store(&a[305], sin_q3);
+    let X3_00 = sincos_q3.1;
     store(&a[306], X3_00);
 }
 /// Task 2 `up_3`: 136 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -124,118 +124,118 @@ fn task_2_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_2_body(a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = load(&a[2]);
-    let q4 = load(&a[3]);
-    let qd3 = load(&a[9]);
-    let q_d3 = load(&a[16]);
     let qd_d3 = load(&a[23]);
-    let qdd_d3 = load(&a[30]);
+    let q_d3 = load(&a[16]);
+    let q3 = load(&a[2]);
     let lambda3 = load(&a[37]);
-    let sin_q2 = load(&a[275]);
-    let X2_00 = load(&a[276]);
-    let v2_t1 = load(&a[290]);
-    let v2_t2 = load(&a[292]);
-    let v2_2 = load(&a[294]);
-    let w2_t1 = load(&a[295]);
-    let w2_t2 = load(&a[296]);
-    let w2_2 = load(&a[298]);
-    let wd2_2 = load(&a[299]);
-    let wd2_0 = load(&a[300]);
-    let wd2_1 = load(&a[301]);
-    let sin_q3 = load(&a[305]);
-    let X3_00 = load(&a[306]);
     let qdr3 = qd_d3 - lambda3 * (q3 - q_d3);
+    let qdd_d3 = load(&a[30]);
+    let qd3 = load(&a[9]);
     let qddr3 = qdd_d3 - lambda3 * (qd3 - qd_d3);
     let s3 = qd3 - qdr3;
+    store(&a[320], s3);
+    let v2_t1 = load(&a[290]);
+    let X3_00 = load(&a[306]);
     let v3_t1 = v2_t1 * X3_00;
+    let v2_2 = load(&a[294]);
+    let sin_q3 = load(&a[305]);
     let v3_t2 = v2_2 * sin_q3;
+    let v2_t2 = load(&a[292]);
     let v3_0 = 0.0000036732051033217936 * (v2_t2 * sin_q3) - 0.9999999999932537 * v3_t1
         + 0.9999999999932537 * v3_t2;
+    store(&a[321], v3_0);
     let v3_t3 = v2_t1 * sin_q3;
     let v3_t4 = v2_2 * X3_00;
     let v3_1 = 0.9999999999932537 * v3_t3 + 0.0000036732051033217936 * (v2_t2 * X3_00)
         + 0.9999999999932537 * v3_t4;
+    store(&a[322], v3_1);
     let v3_3 = 0.2929999999960467 * v3_t3 + 0.293 * v3_t4;
+    store(&a[323], v3_3);
     let v3_4 = 0.2929999999960467 * v3_t1 - 0.293 * v3_t2;
+    store(&a[324], v3_4);
     let v3_5 = -0.0000010762490952732853 * v2_t1;
+    store(&a[325], v3_5);
     let v3_2 = qd3 + (0.9999999999865075 * v2_t2 - 0.000003673205103346574 * v2_2);
+    store(&a[326], v3_2);
+    let w2_t1 = load(&a[295]);
     let w3_t1 = w2_t1 * X3_00;
+    let w2_2 = load(&a[298]);
     let w3_t2 = w2_2 * sin_q3;
+    let w2_t2 = load(&a[296]);
     let w3_0 = 0.0000036732051033217936 * (w2_t2 * sin_q3) - 0.9999999999932537 * w3_t1
         + 0.9999999999932537 * w3_t2;
+    store(&a[327], w3_0);
     let w3_t3 = w2_t1 * sin_q3;
     let w3_t4 = w2_2 * X3_00;
     let w3_1 = 0.9999999999932537 * w3_t3 + 0.0000036732051033217936 * (w2_t2 * X3_00)
         + 0.9999999999932537 * w3_t4;
+    store(&a[328], w3_1);
     let w3_3 = 0.2929999999960467 * w3_t3 + 0.293 * w3_t4;
+    store(&a[329], w3_3);
     let w3_t5 = 0.2929999999960467 * w3_t1;
+    store(&a[330], w3_t5);
     let w3_t6 = 0.293 * w3_t2;
+    store(&a[331], w3_t6);
     let w3_4 = w3_t5 - w3_t6;
+    store(&a[332], w3_4);
     let w3_2 = qdr3 + (0.9999999999865075 * w2_t2 - 0.000003673205103346574 * w2_2);
+    store(&a[333], w3_2);
     let wd3_t1 = qdr3 * v3_0;
+    store(&a[334], wd3_t1);
     let wd3_t2 = qdr3 * v3_3;
+    store(&a[335], wd3_t2);
+    let wd2_0 = load(&a[300]);
     let wd3_t3 = wd2_0 * X3_00;
+    let wd2_2 = load(&a[299]);
     let wd3_t4 = wd2_2 * sin_q3;
     let wd3_t5 = wd2_0 * sin_q3;
     let wd3_t6 = wd2_2 * X3_00;
+    let wd2_1 = load(&a[301]);
     let wd3_t7 = 0.9999999999932537 * wd3_t6
         - (wd3_t5 + 0.000003673205103346574 * (wd2_1 * X3_00));
+    store(&a[336], wd3_t7);
+    let X2_00 = load(&a[276]);
+    let sin_q2 = load(&a[275]);
     let wd3_t8 = -0.29299999999802334 * wd3_t3 - 0.293 * wd3_t4
         + 9.809999999933819 * (sin_q2 * sin_q3)
         + 0.00003603414206358679 * (X2_00 * X3_00) - 0.00003603414206358679 * X3_00;
+    store(&a[337], wd3_t8);
     let wd3_5 = 0.000001076249095280546 * wd2_0 + 9.809999999867637 * X2_00
         + 0.0000000001323607945235754;
+    store(&a[338], wd3_5);
     let wd3_2 = qddr3 + (-0.9999999999932537 * wd2_1 - 0.000003673205103346574 * wd2_2);
+    store(&a[339], wd3_2);
     let wd3_0 = qdr3 * v3_1
         + (wd3_t3 - 0.000003673205103346574 * (wd2_1 * sin_q3)
             + 0.9999999999932537 * wd3_t4);
+    store(&a[340], wd3_0);
     let wd3_1 = wd3_t7 - wd3_t1;
+    store(&a[341], wd3_1);
     let wd3_3 = qdr3 * v3_4
         + (0.293 * wd3_t6 - 0.29299999999802334 * wd3_t5
             - 9.809999999933819 * (sin_q2 * X3_00)
             + 0.00003603414206358679 * (X2_00 * sin_q3)
             - 0.00003603414206358679 * sin_q3);
+    store(&a[342], wd3_3);
     let wd3_4 = wd3_t8 - wd3_t2;
+    store(&a[343], wd3_4);
     let e3_0 = v3_0 - w3_0;
+    store(&a[344], e3_0);
     let e3_1 = v3_1 - w3_1;
+    store(&a[345], e3_1);
     let e3_2 = v3_2 - w3_2;
+    store(&a[346], e3_2);
     let e3_3 = v3_3 - w3_3;
+    store(&a[347], e3_3);
     let e3_4 = v3_4 - w3_4;
+    store(&a[348], e3_4);
     let e3_5 = 0.0000010762490952732853 * w2_t1 - 0.0000010762490952732853 * v2_t1;
+    store(&a[349], e3_5);
+    let q4 = load(&a[3]);
     let sincos_q4 = arcgen_controller::spatial::sin_cos(q4);
     let sin_q4 = sincos_q4.0;
-    let X4_00 = sincos_q4.1;
-    store(&a[320], s3);
-    store(&a[321], v3_0);
-    store(&a[322], v3_1);
-    store(&a[323], v3_3);
-    store(&a[324], v3_4);
-    store(&a[325], v3_5);
-    store(&a[326], v3_2);
-    store(&a[327], w3_0);
-    store(&a[328], w3_1);
-    store(&a[329], w3_3);
-    store(&a[330], w3_t5);
-    store(&a[331], w3_t6);
-    store(&a[332], w3_4);
-    store(&a[333], w3_2);
-    store(&a[334], wd3_t1);
-    store(&a[335], wd3_t2);
-    store(&a[336], wd3_t7);
-    store(&a[337], wd3_t8);
-    store(&a[338], wd3_5);
-    store(&a[339], wd3_2);
-    store(&a[340], wd3_0);
-    store(&a[341], wd3_1);
-    store(&a[342], wd3_3);
-    store(&a[343], wd3_4);
-    store(&a[344], e3_0);
-    store(&a[345], e3_1);
-    store(&a[346], e3_2);
-    store(&a[347], e3_3);
-    store(&a[348], e3_4);
-    store(&a[349], e3_5);
     store(&a[350], sin_q4);
+    let X4_00 = sincos_q4.1;
     store(&a[351], X4_00);
 }
 /// Task 3 `up_4`: 185 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -253,147 +253,147 @@ fn task_3_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body(a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = load(&a[3]);
-    let q5 = load(&a[4]);
-    let qd4 = load(&a[10]);
-    let q_d4 = load(&a[17]);
     let qd_d4 = load(&a[24]);
-    let qdd_d4 = load(&a[31]);
+    let q_d4 = load(&a[17]);
+    let q4 = load(&a[3]);
     let lambda4 = load(&a[38]);
-    let v2_t1 = load(&a[290]);
-    let w2_t1 = load(&a[295]);
-    let v3_0 = load(&a[321]);
-    let v3_1 = load(&a[322]);
-    let v3_3 = load(&a[323]);
-    let v3_4 = load(&a[324]);
-    let v3_2 = load(&a[326]);
-    let w3_0 = load(&a[327]);
-    let w3_1 = load(&a[328]);
-    let w3_3 = load(&a[329]);
-    let w3_4 = load(&a[332]);
-    let w3_2 = load(&a[333]);
-    let wd3_5 = load(&a[338]);
-    let wd3_2 = load(&a[339]);
-    let wd3_0 = load(&a[340]);
-    let wd3_1 = load(&a[341]);
-    let wd3_3 = load(&a[342]);
-    let wd3_4 = load(&a[343]);
-    let sin_q4 = load(&a[350]);
-    let X4_00 = load(&a[351]);
     let qdr4 = qd_d4 - lambda4 * (q4 - q_d4);
+    let qdd_d4 = load(&a[31]);
+    let qd4 = load(&a[10]);
     let qddr4 = qdd_d4 - lambda4 * (qd4 - qd_d4);
     let s4 = qd4 - qdr4;
+    store(&a[352], s4);
+    let v3_1 = load(&a[322]);
+    let sin_q4 = load(&a[350]);
     let v4_t1 = v3_1 * sin_q4;
+    let v3_2 = load(&a[326]);
     let v4_t2 = v3_2 * sin_q4;
+    let X4_00 = load(&a[351]);
+    let v3_0 = load(&a[321]);
     let v4_0 = v3_0 * X4_00 - 0.000003673205103346574 * v4_t1
         + 0.9999999999932537 * v4_t2;
+    store(&a[353], v4_0);
     let v4_t3 = v3_1 * X4_00;
     let v4_t4 = v3_2 * X4_00;
     let v4_1 = 0.9999999999932537 * v4_t4
         - (v3_0 * sin_q4 + 0.000003673205103346574 * v4_t3);
+    store(&a[354], v4_1);
+    let v3_3 = load(&a[323]);
+    let v3_4 = load(&a[324]);
     let v4_t5 = -0.052499999999645816 * v4_t1 - 0.00000019284326792569511 * v4_t2
         + v3_3 * X4_00 - 0.000003673205103346574 * (v3_4 * sin_q4);
+    let v2_t1 = load(&a[290]);
     let v4_t6 = 0.0000010762490952660245 * (v2_t1 * sin_q4);
     let v4_3 = v4_t5 - v4_t6;
+    store(&a[355], v4_3);
     let v4_4 = -0.052499999999645816 * v4_t3 - 0.00000019284326792569511 * v4_t4
         - v3_3 * sin_q4 - 0.000003673205103346574 * (v3_4 * X4_00)
         - 0.0000010762490952660245 * (v2_t1 * X4_00);
+    store(&a[356], v4_4);
     let v4_5 = 0.00000019284326792569511 * v3_1 - 0.052499999999645816 * v3_2
         - 0.9999999999932537 * v3_4 + 0.000000000003953283669229965 * v2_t1;
+    store(&a[357], v4_5);
     let v4_2 = qd4 + (-0.9999999999932537 * v3_1 - 0.000003673205103346574 * v3_2);
+    store(&a[358], v4_2);
+    let w3_1 = load(&a[328]);
     let w4_t1 = w3_1 * sin_q4;
+    let w3_2 = load(&a[333]);
     let w4_t2 = w3_2 * sin_q4;
+    let w3_0 = load(&a[327]);
     let w4_0 = w3_0 * X4_00 - 0.000003673205103346574 * w4_t1
         + 0.9999999999932537 * w4_t2;
+    store(&a[359], w4_0);
     let w4_t3 = w3_1 * X4_00;
     let w4_t4 = w3_0 * sin_q4 + 0.000003673205103346574 * w4_t3;
+    store(&a[360], w4_t4);
     let w4_t5 = w3_2 * X4_00;
     let w4_t6 = 0.9999999999932537 * w4_t5;
+    store(&a[361], w4_t6);
     let w4_1 = w4_t6 - w4_t4;
+    store(&a[362], w4_1);
+    let w3_3 = load(&a[329]);
+    let w3_4 = load(&a[332]);
     let w4_t7 = -0.052499999999645816 * w4_t1 - 0.00000019284326792569511 * w4_t2
         + w3_3 * X4_00 - 0.000003673205103346574 * (w3_4 * sin_q4);
+    store(&a[363], w4_t7);
+    let w2_t1 = load(&a[295]);
     let w4_t8 = 0.0000010762490952660245 * (w2_t1 * sin_q4);
+    store(&a[364], w4_t8);
     let w4_3 = w4_t7 - w4_t8;
+    store(&a[365], w4_3);
     let w4_t9 = -0.052499999999645816 * w4_t3 - 0.00000019284326792569511 * w4_t5
         - w3_3 * sin_q4 - 0.000003673205103346574 * (w3_4 * X4_00);
+    store(&a[366], w4_t9);
     let w4_t10 = 0.0000010762490952660245 * (w2_t1 * X4_00);
+    store(&a[367], w4_t10);
     let w4_4 = w4_t9 - w4_t10;
+    store(&a[368], w4_4);
     let w4_5 = 0.00000019284326792569511 * w3_1 - 0.052499999999645816 * w3_2
         - 0.9999999999932537 * w3_4 + 0.000000000003953283669229965 * w2_t1;
+    store(&a[369], w4_5);
     let w4_2 = qdr4 + (-0.9999999999932537 * w3_1 - 0.000003673205103346574 * w3_2);
+    store(&a[370], w4_2);
     let wd4_t1 = qdr4 * v4_0;
+    store(&a[371], wd4_t1);
+    let wd3_1 = load(&a[341]);
     let wd4_t2 = wd3_1 * sin_q4;
+    let wd3_2 = load(&a[339]);
     let wd4_t3 = wd3_2 * sin_q4;
     let wd4_t4 = wd3_1 * X4_00;
     let wd4_t5 = wd3_2 * X4_00;
+    let wd3_0 = load(&a[340]);
     let wd4_t6 = 0.9999999999932537 * wd4_t5
         - (wd3_0 * sin_q4 + 0.000003673205103346574 * wd4_t4);
+    store(&a[372], wd4_t6);
+    let wd3_4 = load(&a[343]);
     let wd4_t7 = 0.00000019284326792569511 * wd3_1 - 0.052499999999645816 * wd3_2
         - 0.9999999999932537 * wd3_4;
+    store(&a[373], wd4_t7);
+    let wd3_5 = load(&a[338]);
     let wd4_t8 = 0.000003673205103346574 * wd3_5;
+    store(&a[374], wd4_t8);
     let wd4_5 = wd4_t7 - wd4_t8;
+    store(&a[375], wd4_5);
     let wd4_2 = qddr4 + (-0.9999999999932537 * wd3_1 - 0.000003673205103346574 * wd3_2);
+    store(&a[376], wd4_2);
     let wd4_0 = qdr4 * v4_1
         + (wd3_0 * X4_00 - 0.000003673205103346574 * wd4_t2
             + 0.9999999999932537 * wd4_t3);
+    store(&a[377], wd4_0);
     let wd4_1 = wd4_t6 - wd4_t1;
+    store(&a[378], wd4_1);
+    let wd3_3 = load(&a[342]);
     let wd4_3 = qdr4 * v4_4
         + (-0.052499999999645816 * wd4_t2 - 0.00000019284326792569511 * wd4_t3
             + wd3_3 * X4_00 - 0.000003673205103346574 * (wd3_4 * sin_q4)
             + 0.9999999999932537 * (wd3_5 * sin_q4));
+    store(&a[379], wd4_3);
     let wd4_4 = qdr4 * (v4_t6 - v4_t5)
         + (-0.052499999999645816 * wd4_t4 - 0.00000019284326792569511 * wd4_t5
             - wd3_3 * sin_q4 - 0.000003673205103346574 * (wd3_4 * X4_00)
             + 0.9999999999932537 * (wd3_5 * X4_00));
+    store(&a[380], wd4_4);
     let e4_0 = v4_0 - w4_0;
+    store(&a[381], e4_0);
     let e4_1 = v4_1 - w4_1;
+    store(&a[382], e4_1);
     let e4_2 = v4_2 - w4_2;
+    store(&a[383], e4_2);
     let e4_3 = v4_3 - w4_3;
+    store(&a[384], e4_3);
     let e4_4 = v4_4 - w4_4;
+    store(&a[385], e4_4);
     let e4_5 = v4_5 - w4_5;
+    store(&a[386], e4_5);
+    let q5 = load(&a[4]);
     let sincos_q5 = arcgen_controller::spatial::sin_cos(q5);
     let sin_q5 = sincos_q5.0;
-    let X5_00 = sincos_q5.1;
-    let X5_t1 = 0.3425 * sin_q5 + 0.00000028467339550935945 * X5_00;
-    let X5_32 = 0.3425 * X5_00 - 0.00000028467339550935945 * sin_q5;
-    store(&a[352], s4);
-    store(&a[353], v4_0);
-    store(&a[354], v4_1);
-    store(&a[355], v4_3);
-    store(&a[356], v4_4);
-    store(&a[357], v4_5);
-    store(&a[358], v4_2);
-    store(&a[359], w4_0);
-    store(&a[360], w4_t4);
-    store(&a[361], w4_t6);
-    store(&a[362], w4_1);
-    store(&a[363], w4_t7);
-    store(&a[364], w4_t8);
-    store(&a[365], w4_3);
-    store(&a[366], w4_t9);
-    store(&a[367], w4_t10);
-    store(&a[368], w4_4);
-    store(&a[369], w4_5);
-    store(&a[370], w4_2);
-    store(&a[371], wd4_t1);
-    store(&a[372], wd4_t6);
-    store(&a[373], wd4_t7);
-    store(&a[374], wd4_t8);
-    store(&a[375], wd4_5);
-    store(&a[376], wd4_2);
-    store(&a[377], wd4_0);
-    store(&a[378], wd4_1);
-    store(&a[379], wd4_3);
-    store(&a[380], wd4_4);
-    store(&a[381], e4_0);
-    store(&a[382], e4_1);
-    store(&a[383], e4_2);
-    store(&a[384], e4_3);
-    store(&a[385], e4_4);
-    store(&a[386], e4_5);
     store(&a[387], sin_q5);
+    let X5_00 = sincos_q5.1;
     store(&a[388], X5_00);
+    let X5_t1 = 0.3425 * sin_q5 + 0.00000028467339550935945 * X5_00;
     store(&a[389], X5_t1);
+    let X5_32 = 0.3425 * X5_00 - 0.00000028467339550935945 * sin_q5;
     store(&a[390], X5_32);
 }
 /// Task 4 `up_5`: 196 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -411,146 +411,146 @@ fn task_4_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body(a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = load(&a[4]);
-    let q6 = load(&a[5]);
-    let qd5 = load(&a[11]);
-    let q_d5 = load(&a[18]);
     let qd_d5 = load(&a[25]);
-    let qdd_d5 = load(&a[32]);
+    let q_d5 = load(&a[18]);
+    let q5 = load(&a[4]);
     let lambda5 = load(&a[39]);
-    let v4_0 = load(&a[353]);
-    let v4_1 = load(&a[354]);
-    let v4_3 = load(&a[355]);
-    let v4_4 = load(&a[356]);
-    let v4_5 = load(&a[357]);
-    let v4_2 = load(&a[358]);
-    let w4_0 = load(&a[359]);
-    let w4_1 = load(&a[362]);
-    let w4_3 = load(&a[365]);
-    let w4_4 = load(&a[368]);
-    let w4_5 = load(&a[369]);
-    let w4_2 = load(&a[370]);
-    let wd4_5 = load(&a[375]);
-    let wd4_2 = load(&a[376]);
-    let wd4_0 = load(&a[377]);
-    let wd4_1 = load(&a[378]);
-    let wd4_3 = load(&a[379]);
-    let wd4_4 = load(&a[380]);
-    let sin_q5 = load(&a[387]);
-    let X5_00 = load(&a[388]);
-    let X5_t1 = load(&a[389]);
-    let X5_32 = load(&a[390]);
     let qdr5 = qd_d5 - lambda5 * (q5 - q_d5);
+    let qdd_d5 = load(&a[32]);
+    let qd5 = load(&a[11]);
     let qddr5 = qdd_d5 - lambda5 * (qd5 - qd_d5);
     let s5 = qd5 - qdr5;
+    store(&a[400], s5);
+    let v4_0 = load(&a[353]);
+    let X5_00 = load(&a[388]);
     let v5_t1 = v4_0 * X5_00;
+    let v4_1 = load(&a[354]);
+    let sin_q5 = load(&a[387]);
     let v5_t2 = v4_1 * sin_q5;
+    let v4_2 = load(&a[358]);
     let v5_0 = v5_t1 - 0.000003673205103346574 * v5_t2
         + 0.9999999999932537 * (v4_2 * sin_q5);
+    store(&a[401], v5_0);
     let v5_t3 = v4_0 * sin_q5;
     let v5_t4 = v4_1 * X5_00;
     let v5_1 = 0.9999999999932537 * (v4_2 * X5_00)
         - (v5_t3 + 0.000003673205103346574 * v5_t4);
+    store(&a[402], v5_1);
+    let v4_4 = load(&a[356]);
+    let v4_3 = load(&a[355]);
+    let X5_32 = load(&a[390]);
+    let v4_5 = load(&a[357]);
     let v5_3 = -0.34249999999768943 * v5_t3 - 0.07749999999947717 * v5_t2 + v4_2 * X5_32
         + v4_3 * X5_00 - 0.000003673205103346574 * (v4_4 * sin_q5)
         + 0.9999999999932537 * (v4_5 * sin_q5);
+    store(&a[403], v5_3);
+    let X5_t1 = load(&a[389]);
     let v5_4 = -0.34249999999768943 * v5_t1 - 0.07749999999947717 * v5_t4 - v4_2 * X5_t1
         - v4_3 * sin_q5 - 0.000003673205103346574 * (v4_4 * X5_00)
         + 0.9999999999932537 * (v4_5 * X5_00);
+    store(&a[404], v5_4);
     let v5_5 = 0.0000012580727478962017 * v4_0 + 0.00000028467339550935945 * v4_1
         - 0.07749999999947717 * v4_2 - 0.9999999999932537 * v4_4
         - 0.000003673205103346574 * v4_5;
+    store(&a[405], v5_5);
     let v5_2 = qd5 + (-0.9999999999932537 * v4_1 - 0.000003673205103346574 * v4_2);
+    store(&a[406], v5_2);
+    let w4_0 = load(&a[359]);
     let w5_t1 = w4_0 * X5_00;
+    let w4_1 = load(&a[362]);
     let w5_t2 = w4_1 * sin_q5;
+    let w4_2 = load(&a[370]);
     let w5_0 = w5_t1 - 0.000003673205103346574 * w5_t2
         + 0.9999999999932537 * (w4_2 * sin_q5);
+    store(&a[407], w5_0);
     let w5_t3 = w4_0 * sin_q5;
     let w5_t4 = w4_1 * X5_00;
     let w5_t5 = w5_t3 + 0.000003673205103346574 * w5_t4;
+    store(&a[408], w5_t5);
     let w5_t6 = 0.9999999999932537 * (w4_2 * X5_00);
+    store(&a[409], w5_t6);
     let w5_1 = w5_t6 - w5_t5;
+    store(&a[410], w5_1);
+    let w4_4 = load(&a[368]);
+    let w4_3 = load(&a[365]);
+    let w4_5 = load(&a[369]);
     let w5_3 = -0.34249999999768943 * w5_t3 - 0.07749999999947717 * w5_t2 + w4_2 * X5_32
         + w4_3 * X5_00 - 0.000003673205103346574 * (w4_4 * sin_q5)
         + 0.9999999999932537 * (w4_5 * sin_q5);
+    store(&a[411], w5_3);
     let w5_4 = -0.34249999999768943 * w5_t1 - 0.07749999999947717 * w5_t4 - w4_2 * X5_t1
         - w4_3 * sin_q5 - 0.000003673205103346574 * (w4_4 * X5_00)
         + 0.9999999999932537 * (w4_5 * X5_00);
+    store(&a[412], w5_4);
     let w5_t7 = 0.0000012580727478962017 * w4_0 + 0.00000028467339550935945 * w4_1
         - 0.07749999999947717 * w4_2 - 0.9999999999932537 * w4_4;
+    store(&a[413], w5_t7);
     let w5_t8 = 0.000003673205103346574 * w4_5;
+    store(&a[414], w5_t8);
     let w5_5 = w5_t7 - w5_t8;
+    store(&a[415], w5_5);
     let w5_2 = qdr5 + (-0.9999999999932537 * w4_1 - 0.000003673205103346574 * w4_2);
+    store(&a[416], w5_2);
     let wd5_t1 = qdr5 * v5_0;
+    store(&a[417], wd5_t1);
     let wd5_t2 = qdr5 * v5_3;
+    store(&a[418], wd5_t2);
+    let wd4_0 = load(&a[377]);
     let wd5_t3 = wd4_0 * X5_00;
+    let wd4_1 = load(&a[378]);
     let wd5_t4 = wd4_1 * sin_q5;
     let wd5_t5 = wd4_0 * sin_q5;
     let wd5_t6 = wd4_1 * X5_00;
+    let wd4_2 = load(&a[376]);
     let wd5_t7 = 0.9999999999932537 * (wd4_2 * X5_00)
         - (wd5_t5 + 0.000003673205103346574 * wd5_t6);
+    store(&a[419], wd5_t7);
+    let wd4_4 = load(&a[380]);
+    let wd4_3 = load(&a[379]);
+    let wd4_5 = load(&a[375]);
     let wd5_t8 = -0.34249999999768943 * wd5_t3 - 0.07749999999947717 * wd5_t6
         - wd4_2 * X5_t1 - wd4_3 * sin_q5 - 0.000003673205103346574 * (wd4_4 * X5_00)
         + 0.9999999999932537 * (wd4_5 * X5_00);
+    store(&a[420], wd5_t8);
     let wd5_t9 = 0.0000012580727478962017 * wd4_0 + 0.00000028467339550935945 * wd4_1
         - 0.07749999999947717 * wd4_2 - 0.9999999999932537 * wd4_4;
+    store(&a[421], wd5_t9);
     let wd5_t10 = 0.000003673205103346574 * wd4_5;
+    store(&a[422], wd5_t10);
     let wd5_5 = wd5_t9 - wd5_t10;
+    store(&a[423], wd5_5);
     let wd5_2 = qddr5 + (-0.9999999999932537 * wd4_1 - 0.000003673205103346574 * wd4_2);
+    store(&a[424], wd5_2);
     let wd5_0 = qdr5 * v5_1
         + (wd5_t3 - 0.000003673205103346574 * wd5_t4
             + 0.9999999999932537 * (wd4_2 * sin_q5));
+    store(&a[425], wd5_0);
     let wd5_1 = wd5_t7 - wd5_t1;
+    store(&a[426], wd5_1);
     let wd5_3 = qdr5 * v5_4
         + (-0.34249999999768943 * wd5_t5 - 0.07749999999947717 * wd5_t4 + wd4_2 * X5_32
             + wd4_3 * X5_00 - 0.000003673205103346574 * (wd4_4 * sin_q5)
             + 0.9999999999932537 * (wd4_5 * sin_q5));
+    store(&a[427], wd5_3);
     let wd5_4 = wd5_t8 - wd5_t2;
+    store(&a[428], wd5_4);
     let e5_0 = v5_0 - w5_0;
+    store(&a[429], e5_0);
     let e5_1 = v5_1 - w5_1;
+    store(&a[430], e5_1);
     let e5_2 = v5_2 - w5_2;
+    store(&a[431], e5_2);
     let e5_3 = v5_3 - w5_3;
+    store(&a[432], e5_3);
     let e5_4 = v5_4 - w5_4;
+    store(&a[433], e5_4);
     let e5_5 = v5_5 - w5_5;
+    store(&a[434], e5_5);
+    let q6 = load(&a[5]);
     let sincos_q6 = arcgen_controller::spatial::sin_cos(q6);
     let sin_q6 = sincos_q6.0;
-    let X6_00 = sincos_q6.1;
-    store(&a[400], s5);
-    store(&a[401], v5_0);
-    store(&a[402], v5_1);
-    store(&a[403], v5_3);
-    store(&a[404], v5_4);
-    store(&a[405], v5_5);
-    store(&a[406], v5_2);
-    store(&a[407], w5_0);
-    store(&a[408], w5_t5);
-    store(&a[409], w5_t6);
-    store(&a[410], w5_1);
-    store(&a[411], w5_3);
-    store(&a[412], w5_4);
-    store(&a[413], w5_t7);
-    store(&a[414], w5_t8);
-    store(&a[415], w5_5);
-    store(&a[416], w5_2);
-    store(&a[417], wd5_t1);
-    store(&a[418], wd5_t2);
-    store(&a[419], wd5_t7);
-    store(&a[420], wd5_t8);
-    store(&a[421], wd5_t9);
-    store(&a[422], wd5_t10);
-    store(&a[423], wd5_5);
-    store(&a[424], wd5_2);
-    store(&a[425], wd5_0);
-    store(&a[426], wd5_1);
-    store(&a[427], wd5_3);
-    store(&a[428], wd5_4);
-    store(&a[429], e5_0);
-    store(&a[430], e5_1);
-    store(&a[431], e5_2);
-    store(&a[432], e5_3);
-    store(&a[433], e5_4);
-    store(&a[434], e5_5);
     store(&a[435], sin_q6);
+    let X6_00 = sincos_q6.1;
     store(&a[436], X6_00);
 }
 /// Task 5 `up_6`: 556 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -568,147 +568,188 @@ fn task_5_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = load(&a[5]);
-    let q7 = load(&a[6]);
-    let qd6 = load(&a[12]);
-    let qd7 = load(&a[13]);
-    let q_d6 = load(&a[19]);
-    let q_d7 = load(&a[20]);
     let qd_d6 = load(&a[26]);
-    let qd_d7 = load(&a[27]);
-    let qdd_d6 = load(&a[33]);
-    let qdd_d7 = load(&a[34]);
+    let q_d6 = load(&a[19]);
+    let q6 = load(&a[5]);
     let lambda6 = load(&a[40]);
-    let lambda7 = load(&a[41]);
-    let a7_1 = load(&a[179]);
-    let a7_2 = load(&a[180]);
-    let a7_3 = load(&a[181]);
-    let a7_4 = load(&a[182]);
-    let a7_5 = load(&a[183]);
-    let a7_6 = load(&a[184]);
-    let a7_7 = load(&a[185]);
-    let a7_8 = load(&a[186]);
-    let a7_9 = load(&a[187]);
-    let a7_10 = load(&a[188]);
-    let v5_0 = load(&a[401]);
-    let v5_1 = load(&a[402]);
-    let v5_3 = load(&a[403]);
-    let v5_4 = load(&a[404]);
-    let v5_5 = load(&a[405]);
-    let v5_2 = load(&a[406]);
-    let w5_0 = load(&a[407]);
-    let w5_1 = load(&a[410]);
-    let w5_3 = load(&a[411]);
-    let w5_4 = load(&a[412]);
-    let w5_5 = load(&a[415]);
-    let w5_2 = load(&a[416]);
-    let wd5_5 = load(&a[423]);
-    let wd5_2 = load(&a[424]);
-    let wd5_0 = load(&a[425]);
-    let wd5_1 = load(&a[426]);
-    let wd5_3 = load(&a[427]);
-    let wd5_4 = load(&a[428]);
-    let sin_q6 = load(&a[435]);
-    let X6_00 = load(&a[436]);
     let qdr6 = qd_d6 - lambda6 * (q6 - q_d6);
+    let qdd_d6 = load(&a[33]);
+    let qd6 = load(&a[12]);
     let qddr6 = qdd_d6 - lambda6 * (qd6 - qd_d6);
     let s6 = qd6 - qdr6;
+    store(&a[448], s6);
+    let qd_d7 = load(&a[27]);
+    let q_d7 = load(&a[20]);
+    let q7 = load(&a[6]);
+    let lambda7 = load(&a[41]);
     let qdr7 = qd_d7 - lambda7 * (q7 - q_d7);
+    store(&a[449], qdr7);
+    let qdd_d7 = load(&a[34]);
+    let qd7 = load(&a[13]);
     let qddr7 = qdd_d7 - lambda7 * (qd7 - qd_d7);
+    let sin_q6 = load(&a[435]);
+    let v5_1 = load(&a[402]);
+    let X6_00 = load(&a[436]);
+    let v5_0 = load(&a[401]);
+    let v5_2 = load(&a[406]);
     let v6_0 = v5_0 * X6_00 - 0.000003673205103346574 * (v5_1 * sin_q6)
         + 0.9999999999932537 * (v5_2 * sin_q6);
+    store(&a[450], v6_0);
     let v6_1 = 0.9999999999932537 * (v5_2 * X6_00)
         - (v5_0 * sin_q6 + 0.000003673205103346574 * (v5_1 * X6_00));
+    store(&a[451], v6_1);
+    let v5_4 = load(&a[404]);
+    let v5_3 = load(&a[403]);
+    let v5_5 = load(&a[405]);
     let v6_3 = v5_3 * X6_00 - 0.000003673205103346574 * (v5_4 * sin_q6)
         + 0.9999999999932537 * (v5_5 * sin_q6);
+    store(&a[452], v6_3);
     let v6_4 = 0.9999999999932537 * (v5_5 * X6_00)
         - (v5_3 * sin_q6 + 0.000003673205103346574 * (v5_4 * X6_00));
+    store(&a[453], v6_4);
     let v6_5 = -0.9999999999932537 * v5_4 - 0.000003673205103346574 * v5_5;
+    store(&a[454], v6_5);
     let v6_2 = qd6 + (-0.9999999999932537 * v5_1 - 0.000003673205103346574 * v5_2);
+    store(&a[455], v6_2);
+    let w5_1 = load(&a[410]);
+    let w5_0 = load(&a[407]);
+    let w5_2 = load(&a[416]);
     let w6_0 = w5_0 * X6_00 - 0.000003673205103346574 * (w5_1 * sin_q6)
         + 0.9999999999932537 * (w5_2 * sin_q6);
+    store(&a[456], w6_0);
     let w6_t1 = w5_0 * sin_q6 + 0.000003673205103346574 * (w5_1 * X6_00);
+    store(&a[457], w6_t1);
     let w6_t2 = 0.9999999999932537 * (w5_2 * X6_00);
+    store(&a[458], w6_t2);
     let w6_1 = w6_t2 - w6_t1;
+    store(&a[459], w6_1);
+    let w5_4 = load(&a[412]);
+    let w5_3 = load(&a[411]);
+    let w5_5 = load(&a[415]);
     let w6_3 = w5_3 * X6_00 - 0.000003673205103346574 * (w5_4 * sin_q6)
         + 0.9999999999932537 * (w5_5 * sin_q6);
     let w6_t3 = w5_3 * sin_q6 + 0.000003673205103346574 * (w5_4 * X6_00);
+    store(&a[460], w6_t3);
     let w6_t4 = 0.9999999999932537 * (w5_5 * X6_00);
+    store(&a[461], w6_t4);
     let w6_4 = w6_t4 - w6_t3;
+    store(&a[462], w6_4);
     let w6_t5 = 0.000003673205103346574 * w5_5;
+    store(&a[463], w6_t5);
     let w6_5 = -0.9999999999932537 * w5_4 - w6_t5;
+    store(&a[464], w6_5);
     let w6_2 = qdr6 + (-0.9999999999932537 * w5_1 - 0.000003673205103346574 * w5_2);
+    store(&a[465], w6_2);
     let wd6_t1 = qdr6 * v6_0;
+    store(&a[466], wd6_t1);
     let wd6_t2 = qdr6 * v6_3;
+    store(&a[467], wd6_t2);
+    let wd5_2 = load(&a[424]);
+    let wd5_1 = load(&a[426]);
+    let wd5_0 = load(&a[425]);
     let wd6_t3 = 0.9999999999932537 * (wd5_2 * X6_00)
         - (wd5_0 * sin_q6 + 0.000003673205103346574 * (wd5_1 * X6_00));
+    store(&a[468], wd6_t3);
+    let wd5_5 = load(&a[423]);
+    let wd5_4 = load(&a[428]);
+    let wd5_3 = load(&a[427]);
     let wd6_t4 = 0.9999999999932537 * (wd5_5 * X6_00)
         - (wd5_3 * sin_q6 + 0.000003673205103346574 * (wd5_4 * X6_00));
+    store(&a[469], wd6_t4);
     let wd6_t5 = 0.000003673205103346574 * wd5_5;
+    store(&a[470], wd6_t5);
     let wd6_5 = -0.9999999999932537 * wd5_4 - wd6_t5;
+    store(&a[471], wd6_5);
     let wd6_2 = qddr6 + (-0.9999999999932537 * wd5_1 - 0.000003673205103346574 * wd5_2);
+    store(&a[472], wd6_2);
     let wd6_0 = qdr6 * v6_1
         + (wd5_0 * X6_00 - 0.000003673205103346574 * (wd5_1 * sin_q6)
             + 0.9999999999932537 * (wd5_2 * sin_q6));
+    store(&a[473], wd6_0);
     let wd6_1 = wd6_t3 - wd6_t1;
+    store(&a[474], wd6_1);
     let wd6_3 = qdr6 * v6_4
         + (wd5_3 * X6_00 - 0.000003673205103346574 * (wd5_4 * sin_q6)
             + 0.9999999999932537 * (wd5_5 * sin_q6));
+    store(&a[475], wd6_3);
     let wd6_4 = wd6_t4 - wd6_t2;
+    store(&a[476], wd6_4);
     let e6_0 = v6_0 - w6_0;
+    store(&a[477], e6_0);
     let e6_1 = v6_1 - w6_1;
+    store(&a[478], e6_1);
     let e6_2 = v6_2 - w6_2;
+    store(&a[479], e6_2);
     let e6_3 = v6_3 - w6_3;
+    store(&a[480], e6_3);
     let e6_4 = v6_4 - w6_4;
+    store(&a[481], e6_4);
     let e6_5 = v6_5 - w6_5;
+    store(&a[482], e6_5);
     let sincos_q7 = arcgen_controller::spatial::sin_cos(q7);
     let sin_q7 = sincos_q7.0;
+    store(&a[483], sin_q7);
     let X7_00 = sincos_q7.1;
+    store(&a[484], X7_00);
     let X7_t1 = 0.097 * X7_00 + 0.0000002791635878543396 * sin_q7;
+    store(&a[485], X7_t1);
     let X7_42 = 0.097 * sin_q7 - 0.0000002791635878543396 * X7_00;
+    store(&a[486], X7_42);
     let v7_t1 = v6_0 * X7_00;
     let v7_t2 = v6_1 * sin_q7;
     let v7_t3 = v7_t1 - 0.000003673205103346574 * v7_t2;
     let v7_t4 = 0.9999999999932537 * (v6_2 * sin_q7);
     let v7_0 = v7_t3 - v7_t4;
+    store(&a[487], v7_0);
     let v7_t5 = v6_0 * sin_q7;
     let v7_t6 = v6_1 * X7_00;
     let v7_t7 = v7_t5 + 0.000003673205103346574 * v7_t6
         + 0.9999999999932537 * (v6_2 * X7_00);
+    store(&a[488], v7_t7);
     let v7_1 = -v7_t7;
     let v7_t8 = 0.07599999999948728 * v7_t2 - 0.09699999999934561 * v7_t5 - v6_2 * X7_t1
         + v6_3 * X7_00 - 0.000003673205103346574 * (v6_4 * sin_q7);
     let v7_t9 = 0.9999999999932537 * (v6_5 * sin_q7);
     let v7_3 = v7_t8 - v7_t9;
+    store(&a[489], v7_3);
     let v7_4 = 0.07599999999948728 * v7_t6 - 0.09699999999934561 * v7_t1 + v6_2 * X7_42
         - v6_3 * sin_q7 - 0.000003673205103346574 * (v6_4 * X7_00)
         - 0.9999999999932537 * (v6_5 * X7_00);
+    store(&a[490], v7_4);
     let v7_5 = 0.0000002791635878543396 * v6_1 - 0.0000003563008950246177 * v6_0
         + 0.07599999999948728 * v6_2 + 0.9999999999932537 * v6_4
         - 0.000003673205103346574 * v6_5;
+    store(&a[491], v7_5);
     let v7_2 = qd7 + (0.9999999999932537 * v6_1 - 0.000003673205103346574 * v6_2);
+    store(&a[492], v7_2);
     let w7_t1 = w6_0 * X7_00;
     let w7_t2 = w6_1 * sin_q7;
     let w7_t3 = w7_t1 - 0.000003673205103346574 * w7_t2;
     let w7_t4 = 0.9999999999932537 * (w6_2 * sin_q7);
     let w7_0 = w7_t3 - w7_t4;
+    store(&a[493], w7_0);
     let w7_t5 = w6_0 * sin_q7;
     let w7_t6 = w6_1 * X7_00;
     let w7_t7 = w7_t5 + 0.000003673205103346574 * w7_t6
         + 0.9999999999932537 * (w6_2 * X7_00);
+    store(&a[494], w7_t7);
     let w7_t8 = 0.07599999999948728 * w7_t2 - 0.09699999999934561 * w7_t5 - w6_2 * X7_t1
         + w6_3 * X7_00 - 0.000003673205103346574 * (w6_4 * sin_q7);
     let w7_t9 = 0.9999999999932537 * (w6_5 * sin_q7);
     let w7_3 = w7_t8 - w7_t9;
+    store(&a[495], w7_3);
     let w7_t10 = 0.07599999999948728 * w7_t6 - 0.09699999999934561 * w7_t1 + w6_2 * X7_42
         - w6_3 * sin_q7 - 0.000003673205103346574 * (w6_4 * X7_00);
     let w7_t11 = 0.9999999999932537 * (w6_5 * X7_00);
     let w7_4 = w7_t10 - w7_t11;
+    store(&a[496], w7_4);
     let w7_t12 = 0.0000002791635878543396 * w6_1 - 0.0000003563008950246177 * w6_0
         + 0.07599999999948728 * w6_2 + 0.9999999999932537 * w6_4;
     let w7_t13 = 0.000003673205103346574 * w6_5;
     let w7_5 = w7_t12 - w7_t13;
+    store(&a[497], w7_5);
     let w7_2 = qdr7 + (0.9999999999932537 * w6_1 - 0.000003673205103346574 * w6_2);
+    store(&a[498], w7_2);
     let wd7_t1 = qdr7 * v7_t7;
     let wd7_t2 = qdr7 * (v7_t4 - v7_t3);
     let wd7_t3 = wd6_0 * X7_00;
@@ -758,175 +799,134 @@ fn task_5_body(a: &[AtomicU64; ARENA_LEN]) {
     let f7_1_t22 = w7_0 * f7_1_t5;
     let f7_1_t23 = w7_0 * f7_1_t3;
     let f7_1_1 = f7_1_t13 + f7_1_t23;
+    store(&a[499], f7_1_1);
     let f7_1_2 = f7_1_t15 - f7_1_t16;
+    store(&a[500], f7_1_2);
     let f7_1_0 = wd7_0 - (f7_1_t11 + f7_1_t12);
+    store(&a[501], f7_1_0);
     let f7_2_0 = f7_1_t12 - f7_1_t11;
+    store(&a[502], f7_2_0);
     let f7_2_2 = f7_1_t16 - f7_1_t15;
+    store(&a[503], f7_2_2);
     let f7_2_1 = wd7_1 + (f7_1_t13 + f7_1_t14);
+    store(&a[504], f7_2_1);
     let f7_3_0 = f7_1_t11 - f7_1_t12;
+    store(&a[505], f7_3_0);
     let f7_3_1 = f7_1_t14 - f7_1_t13;
+    store(&a[506], f7_3_1);
     let f7_3_2 = wd7_2 + (f7_1_t15 + f7_1_t16);
+    store(&a[507], f7_3_2);
     let f7_4_t1 = w7_t7 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
     let f7_4_t3 = 2.0 * f7_4_t1;
     let f7_4_2 = f7_4_t3 + 2.0 * f7_4_t2;
+    store(&a[508], f7_4_2);
     let f7_4_0 = wd7_1 + (f7_1_t14 - f7_1_t23);
+    store(&a[509], f7_4_0);
     let f7_4_1 = wd7_0 - 2.0 * f7_1_t12;
+    store(&a[510], f7_4_1);
     let f7_5_t1 = f7_1_t1 * f7_1_t7;
     let f7_5_t2 = 2.0 * (w7_2 * f7_1_t3);
     let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
+    store(&a[511], f7_5_1);
     let f7_5_t3 = 2.0 * f7_1_t11;
     let f7_5_0 = wd7_2 + 2.0 * f7_1_t16;
+    store(&a[512], f7_5_0);
     let f7_5_2 = wd7_0 - f7_5_t3;
+    store(&a[513], f7_5_2);
     let f7_6_t1 = f7_1_t2 * f7_1_t7;
     let f7_6_0 = -2.0 * f7_4_t1 - f7_5_t2;
+    store(&a[514], f7_6_0);
     let f7_6_t2 = 2.0 * f7_1_t15;
     let f7_6_t3 = 2.0 * f7_1_t13;
     let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t16 + f7_6_t2));
+    store(&a[515], f7_6_1);
     let f7_6_2 = wd7_1 + (f7_1_t23 + (f7_1_t14 + f7_6_t3));
+    store(&a[516], f7_6_2);
     let f7_7_t1 = w7_4 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t8;
     let f7_7_t3 = f7_1_t2 * f7_1_t9;
     let f7_7_t4 = w7_3 * f7_1_t3;
     let f7_7_3 = f7_4_t3 - f7_5_t2;
+    store(&a[517], f7_7_3);
     let f7_7_t5 = 2.0 * (w7_t7 * f7_1_t4);
     let f7_7_t6 = f7_1_t21 + w7_3 * f7_1_t2 + f7_7_t5;
     let f7_7_t7 = 2.0 * (w7_2 * f7_1_t4);
     let f7_7_t8 = w7_5 * f7_1_t1 + f7_1_t19 + f7_7_t7;
     let f7_7_1 = f7_1_t5 * f7_1_t7 - (f7_7_t1 + (f7_1_t22 + f7_7_t6)) - f7_7_t3
         + (wd7_t10 - wd7_t9);
+    store(&a[518], f7_7_1);
     let f7_7_2 = wd7_4 + (f7_7_t4 + (f7_7_t2 + (f7_1_t20 + f7_7_t8) - w7_0 * f7_1_t6));
+    store(&a[519], f7_7_2);
     let f7_7_4 = wd7_2 + (f7_1_t16 - f7_6_t1);
+    store(&a[520], f7_7_4);
     let f7_7_5 = f7_1_t23 - f7_1_t14 + (wd7_t8 - wd7_t2);
+    store(&a[521], f7_7_5);
     let f7_8_t1 = w7_5 * f7_1_t2;
     let f7_8_t2 = f7_1_t3 * f7_1_t10;
     let f7_9_2 = w7_0 * f7_1_t4 + f7_1_t4 * f7_1_t7;
+    store(&a[522], f7_9_2);
     let f7_8_4 = f7_5_t1 - (f7_4_t2 + f7_5_t2);
+    store(&a[523], f7_8_4);
     let f7_8_t3 = 2.0 * f7_1_t22;
     let f7_8_t4 = 2.0 * (w7_2 * f7_1_t5);
     let f7_8_t5 = 2.0 * (w7_t7 * f7_1_t6);
     let f7_8_0 = wd7_5 + (f7_7_t3 + (f7_7_t1 + (f7_7_t6 + f7_8_t3)));
+    store(&a[524], f7_8_0);
     let f7_8_2 = f7_8_t4 - f7_1_t18 + f7_8_t5 - f7_8_t1 - f7_8_t2 - wd7_3;
+    store(&a[525], f7_8_2);
     let f7_8_t6 = wd7_2 + f7_6_t2;
+    store(&a[526], f7_8_t6);
     let f7_9_5 = f7_5_t1 + (f7_4_t3 - f7_4_t2);
+    store(&a[527], f7_9_5);
     let f7_9_t1 = 2.0 * f7_1_t20;
     let f7_9_t2 = wd7_4 + (f7_7_t4 + (f7_7_t2 + (f7_7_t8 + f7_9_t1)));
+    store(&a[528], f7_9_t2);
     let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t18 - f7_8_t4 - f7_8_t5)));
+    store(&a[529], f7_9_1);
     let f7_9_3 = wd7_1 + f7_6_t3;
+    store(&a[530], f7_9_3);
     let f7_9_4 = f7_5_t3 + (wd7_t1 - wd7_t5);
+    store(&a[531], f7_9_4);
     let f7_10_0 = w7_5 * f7_1_t5 + f7_1_t5 * f7_1_t8;
+    store(&a[532], f7_10_0);
     let f7_10_1 = w7_3 * f7_1_t6 + f7_1_t6 * f7_1_t9;
+    store(&a[533], f7_10_1);
     let f7_10_2 = w7_4 * f7_1_t4 + f7_1_t4 * f7_1_t10;
+    store(&a[534], f7_10_2);
     let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_1_t17 - f7_8_t4 - f7_8_t5));
+    store(&a[535], f7_10_3);
     let f7_10_4 = wd7_4 + (f7_7_t4 + (f7_9_t1 + (f7_1_t19 + f7_7_t7)));
+    store(&a[536], f7_10_4);
     let f7_10_5 = wd7_5 + (f7_7_t1 + (f7_8_t3 + (f7_1_t21 + f7_7_t5)));
+    store(&a[537], f7_10_5);
+    let a7_9 = load(&a[187]);
+    let a7_8 = load(&a[186]);
+    let a7_6 = load(&a[184]);
+    let a7_5 = load(&a[183]);
+    let a7_4 = load(&a[182]);
+    let a7_3 = load(&a[181]);
+    let a7_2 = load(&a[180]);
+    let a7_1 = load(&a[179]);
+    let a7_10 = load(&a[188]);
     let F7_0 = a7_1 * f7_1_0 + a7_2 * f7_2_0 + a7_3 * f7_3_0 + a7_4 * f7_4_0
         + a7_5 * f7_5_0 + a7_6 * f7_6_0 + a7_8 * f7_8_0 - a7_9 * f7_9_t2
         + a7_10 * f7_10_0;
+    store(&a[538], F7_0);
+    let a7_7 = load(&a[185]);
     let F7_1 = a7_1 * f7_1_1 + a7_2 * f7_2_1 + a7_3 * f7_3_1 + a7_4 * f7_4_1
         + a7_5 * f7_5_1 + a7_6 * f7_6_1 + a7_7 * f7_7_1 - a7_8 * f7_9_2 + a7_9 * f7_9_1
         + a7_10 * f7_10_1;
+    store(&a[539], F7_1);
     let F7_2 = a7_1 * f7_1_2 + a7_2 * f7_2_2 + a7_3 * f7_3_2 + a7_4 * f7_4_2
         + a7_5 * f7_5_2 + a7_6 * f7_6_2 + a7_7 * f7_7_2 + a7_8 * f7_8_2 + a7_9 * f7_9_2
         + a7_10 * f7_10_2;
-    let F7_3 = a7_7 * f7_7_3 - a7_8 * f7_8_t6 + a7_9 * f7_9_3 + a7_10 * f7_10_3;
-    let F7_4 = a7_7 * f7_7_4 + a7_8 * f7_8_4 + a7_9 * f7_9_4 + a7_10 * f7_10_4;
-    let F7_5 = a7_7 * f7_7_5 + a7_8 * f7_4_1 + a7_9 * f7_9_5 + a7_10 * f7_10_5;
-    store(&a[448], s6);
-    store(&a[449], qdr7);
-    store(&a[450], v6_0);
-    store(&a[451], v6_1);
-    store(&a[452], v6_3);
-    store(&a[453], v6_4);
-    store(&a[454], v6_5);
-    store(&a[455], v6_2);
-    store(&a[456], w6_0);
-    store(&a[457], w6_t1);
-    store(&a[458], w6_t2);
-    store(&a[459], w6_1);
-    store(&a[460], w6_t3);
-    store(&a[461], w6_t4);
-    store(&a[462], w6_4);
-    store(&a[463], w6_t5);
-    store(&a[464], w6_5);
-    store(&a[465], w6_2);
-    store(&a[466], wd6_t1);
-    store(&a[467], wd6_t2);
-    store(&a[468], wd6_t3);
-    store(&a[469], wd6_t4);
-    store(&a[470], wd6_t5);
-    store(&a[471], wd6_5);
-    store(&a[472], wd6_2);
-    store(&a[473], wd6_0);
-    store(&a[474], wd6_1);
-    store(&a[475], wd6_3);
-    store(&a[476], wd6_4);
-    store(&a[477], e6_0);
-    store(&a[478], e6_1);
-    store(&a[479], e6_2);
-    store(&a[480], e6_3);
-    store(&a[481], e6_4);
-    store(&a[482], e6_5);
-    store(&a[483], sin_q7);
-    store(&a[484], X7_00);
-    store(&a[485], X7_t1);
-    store(&a[486], X7_42);
-    store(&a[487], v7_0);
-    store(&a[488], v7_t7);
-    store(&a[489], v7_3);
-    store(&a[490], v7_4);
-    store(&a[491], v7_5);
-    store(&a[492], v7_2);
-    store(&a[493], w7_0);
-    store(&a[494], w7_t7);
-    store(&a[495], w7_3);
-    store(&a[496], w7_4);
-    store(&a[497], w7_5);
-    store(&a[498], w7_2);
-    store(&a[499], f7_1_1);
-    store(&a[500], f7_1_2);
-    store(&a[501], f7_1_0);
-    store(&a[502], f7_2_0);
-    store(&a[503], f7_2_2);
-    store(&a[504], f7_2_1);
-    store(&a[505], f7_3_0);
-    store(&a[506], f7_3_1);
-    store(&a[507], f7_3_2);
-    store(&a[508], f7_4_2);
-    store(&a[509], f7_4_0);
-    store(&a[510], f7_4_1);
-    store(&a[511], f7_5_1);
-    store(&a[512], f7_5_0);
-    store(&a[513], f7_5_2);
-    store(&a[514], f7_6_0);
-    store(&a[515], f7_6_1);
-    store(&a[516], f7_6_2);
-    store(&a[517], f7_7_3);
-    store(&a[518], f7_7_1);
-    store(&a[519], f7_7_2);
-    store(&a[520], f7_7_4);
-    store(&a[521], f7_7_5);
-    store(&a[522], f7_9_2);
-    store(&a[523], f7_8_4);
-    store(&a[524], f7_8_0);
-    store(&a[525], f7_8_2);
-    store(&a[526], f7_8_t6);
-    store(&a[527], f7_9_5);
-    store(&a[528], f7_9_t2);
-    store(&a[529], f7_9_1);
-    store(&a[530], f7_9_3);
-    store(&a[531], f7_9_4);
-    store(&a[532], f7_10_0);
-    store(&a[533], f7_10_1);
-    store(&a[534], f7_10_2);
-    store(&a[535], f7_10_3);
-    store(&a[536], f7_10_4);
-    store(&a[537], f7_10_5);
-    store(&a[538], F7_0);
-    store(&a[539], F7_1);
     store(&a[540], F7_2);
+    let F7_3 = a7_7 * f7_7_3 - a7_8 * f7_8_t6 + a7_9 * f7_9_3 + a7_10 * f7_10_3;
     store(&a[541], F7_3);
+    let F7_4 = a7_7 * f7_7_4 + a7_8 * f7_8_4 + a7_9 * f7_9_4 + a7_10 * f7_10_4;
     store(&a[542], F7_4);
+    let F7_5 = a7_7 * f7_7_5 + a7_8 * f7_4_1 + a7_9 * f7_9_5 + a7_10 * f7_10_5;
     store(&a[543], F7_5);
 }
 /// Task 6 `up_7`: 7 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -946,31 +946,31 @@ fn task_6_avx2(a: &[AtomicU64; ARENA_LEN]) {
 fn task_6_body(a: &[AtomicU64; ARENA_LEN]) {
     let qd7 = load(&a[13]);
     let qdr7 = load(&a[449]);
-    let v7_0 = load(&a[487]);
-    let v7_t7 = load(&a[488]);
-    let v7_3 = load(&a[489]);
-    let v7_4 = load(&a[490]);
-    let v7_5 = load(&a[491]);
-    let v7_2 = load(&a[492]);
-    let w7_0 = load(&a[493]);
-    let w7_t7 = load(&a[494]);
-    let w7_3 = load(&a[495]);
-    let w7_4 = load(&a[496]);
-    let w7_5 = load(&a[497]);
-    let w7_2 = load(&a[498]);
     let s7 = qd7 - qdr7;
-    let e7_0 = v7_0 - w7_0;
-    let e7_1 = w7_t7 - v7_t7;
-    let e7_2 = v7_2 - w7_2;
-    let e7_3 = v7_3 - w7_3;
-    let e7_4 = v7_4 - w7_4;
-    let e7_5 = v7_5 - w7_5;
     store(&a[544], s7);
+    let v7_0 = load(&a[487]);
+    let w7_0 = load(&a[493]);
+    let e7_0 = v7_0 - w7_0;
     store(&a[545], e7_0);
+    let w7_t7 = load(&a[494]);
+    let v7_t7 = load(&a[488]);
+    let e7_1 = w7_t7 - v7_t7;
     store(&a[546], e7_1);
+    let v7_2 = load(&a[492]);
+    let w7_2 = load(&a[498]);
+    let e7_2 = v7_2 - w7_2;
     store(&a[547], e7_2);
+    let v7_3 = load(&a[489]);
+    let w7_3 = load(&a[495]);
+    let e7_3 = v7_3 - w7_3;
     store(&a[548], e7_3);
+    let v7_4 = load(&a[490]);
+    let w7_4 = load(&a[496]);
+    let e7_4 = v7_4 - w7_4;
     store(&a[549], e7_4);
+    let v7_5 = load(&a[491]);
+    let w7_5 = load(&a[497]);
+    let e7_5 = v7_5 - w7_5;
     store(&a[550], e7_5);
 }
 /// Task 7 `cols_1`: 5 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -988,17 +988,17 @@ fn task_7_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_7_body(a: &[AtomicU64; ARENA_LEN]) {
-    let kd1 = load(&a[42]);
-    let p1_3 = load(&a[51]);
-    let a1_3 = load(&a[121]);
-    let qddr1 = load(&a[273]);
     let s1 = load(&a[274]);
+    let qddr1 = load(&a[273]);
+    let p1_3 = load(&a[51]);
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    let n4261 = a1_3 * qddr1;
-    let n4325 = kd1 * s1;
-    store(&a[560], n4261);
-    store(&a[561], n4325);
     store(&a[198], adot1_3);
+    let a1_3 = load(&a[121]);
+    let n4261 = a1_3 * qddr1;
+    store(&a[560], n4261);
+    let kd1 = load(&a[42]);
+    let n4325 = kd1 * s1;
+    store(&a[561], n4325);
 }
 /// Task 8 `cols_2`: 168 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
@@ -1015,50 +1015,22 @@ fn task_8_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
-    let kd2 = load(&a[43]);
-    let p2_1 = load(&a[59]);
-    let p2_2 = load(&a[60]);
-    let p2_3 = load(&a[61]);
-    let p2_4 = load(&a[62]);
-    let p2_5 = load(&a[63]);
-    let p2_6 = load(&a[64]);
-    let p2_7 = load(&a[65]);
-    let p2_8 = load(&a[66]);
-    let p2_9 = load(&a[67]);
-    let a2_1 = load(&a[129]);
-    let a2_2 = load(&a[130]);
-    let a2_3 = load(&a[131]);
-    let a2_4 = load(&a[132]);
-    let a2_5 = load(&a[133]);
-    let a2_6 = load(&a[134]);
-    let a2_7 = load(&a[135]);
-    let a2_8 = load(&a[136]);
-    let a2_9 = load(&a[137]);
-    let qdr2 = load(&a[288]);
-    let s2 = load(&a[289]);
-    let sin_q2 = load(&a[275]);
-    let X2_00 = load(&a[276]);
     let v2_0 = load(&a[291]);
-    let v2_1 = load(&a[293]);
-    let v2_2 = load(&a[294]);
-    let w2_t1 = load(&a[295]);
-    let w2_t2 = load(&a[296]);
-    let w2_t3 = load(&a[297]);
-    let w2_2 = load(&a[298]);
-    let wd2_2 = load(&a[299]);
-    let wd2_0 = load(&a[300]);
-    let wd2_1 = load(&a[301]);
-    let e2_0 = load(&a[302]);
-    let e2_1 = load(&a[303]);
-    let e2_2 = load(&a[304]);
     let f2_1_t1 = 0.5 * v2_0;
+    let v2_1 = load(&a[293]);
     let f2_1_t2 = 0.5 * v2_1;
+    let v2_2 = load(&a[294]);
     let f2_1_t3 = 0.5 * v2_2;
+    let w2_t3 = load(&a[297]);
+    let qdr2 = load(&a[288]);
     let f2_1_t4 = w2_t3 - qdr2;
     let f2_1_t5 = f2_1_t2 * f2_1_t4;
+    let w2_t2 = load(&a[296]);
     let f2_1_t6 = w2_t2 * f2_1_t3;
     let f2_1_t7 = 0.9999999999932537 * f2_1_t6;
+    let w2_2 = load(&a[298]);
     let f2_1_t8 = w2_2 * f2_1_t1;
+    let w2_t1 = load(&a[295]);
     let f2_1_t9 = w2_t1 * f2_1_t3;
     let f2_1_t10 = 0.9999999999932537 * f2_1_t9;
     let f2_1_t11 = w2_t2 * f2_1_t1;
@@ -1067,61 +1039,89 @@ fn task_8_body(a: &[AtomicU64; ARENA_LEN]) {
     let f2_1_t14 = 0.9999999999932537 * f2_1_t13;
     let f2_1_1 = f2_1_t8 - f2_1_t10;
     let f2_1_2 = f2_1_t12 + f2_1_t14;
+    let wd2_0 = load(&a[300]);
     let f2_1_0 = wd2_0 + (f2_1_t5 - f2_1_t7);
+    let e2_2 = load(&a[304]);
+    let e2_1 = load(&a[303]);
+    let e2_0 = load(&a[302]);
+    let p2_1 = load(&a[59]);
     let adot2_1 = -(p2_1 * (e2_0 * f2_1_0 + e2_1 * f2_1_1 + e2_2 * f2_1_2));
+    store(&a[206], adot2_1);
     let f2_2_0 = f2_1_t5 + f2_1_t7;
     let f2_2_2 = -0.9999999999932537 * f2_1_t11 - f2_1_t14;
+    let wd2_1 = load(&a[301]);
     let f2_2_1 = wd2_1 + (f2_1_t8 + f2_1_t10);
+    let p2_2 = load(&a[60]);
     let adot2_2 = -(p2_2 * (e2_0 * f2_2_0 + e2_1 * f2_2_1 + e2_2 * f2_2_2));
+    store(&a[207], adot2_2);
     let f2_3_t1 = w2_2 * f2_1_t2;
     let f2_3_0 = f2_3_t1 - f2_1_t7;
     let f2_3_1 = f2_1_t10 - f2_1_t8;
+    let wd2_2 = load(&a[299]);
     let f2_3_2 = wd2_2 + (f2_1_t12 - f2_1_t14);
+    let p2_3 = load(&a[61]);
     let adot2_3 = -(p2_3 * (e2_0 * f2_3_0 + e2_1 * f2_3_1 + e2_2 * f2_3_2));
+    store(&a[208], adot2_3);
     let f2_4_t1 = w2_t2 * f2_1_t2;
     let f2_4_t2 = 1.9999999999865075 * (w2_t1 * f2_1_t1);
     let f2_4_2 = 1.9999999999865075 * f2_4_t1 - f2_4_t2;
     let f2_4_0 = wd2_1 + (f2_1_t1 * f2_1_t4 + (f2_1_t8 + 1.9999999999865075 * f2_1_t9));
     let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t5 - 1.9999999999865075 * f2_1_t6));
+    let p2_4 = load(&a[62]);
     let adot2_4 = -(p2_4 * (e2_0 * f2_4_0 + e2_1 * f2_4_1 + e2_2 * f2_4_2));
+    store(&a[209], adot2_4);
     let f2_5_t1 = w2_2 * f2_1_t3;
     let f2_5_1 = f2_4_t2 + 2.0 * f2_5_t1;
     let f2_5_0 = wd2_2 - 1.9999999999865075 * f2_1_t13;
     let f2_5_2 = wd2_0 + (f2_1_t5 - f2_3_t1);
+    let p2_5 = load(&a[63]);
     let adot2_5 = -(p2_5 * (e2_0 * f2_5_0 + e2_1 * f2_5_1 + e2_2 * f2_5_2));
+    store(&a[210], adot2_5);
     let f2_6_0 = f2_1_t3 * f2_1_t4 + (-1.9999999999865075 * f2_4_t1 - f2_5_t1);
     let f2_6_1 = wd2_2 + 1.9999999999865075 * f2_1_t11;
     let f2_6_2 = wd2_1 + 2.0 * f2_1_t8;
+    let p2_6 = load(&a[64]);
     let adot2_6 = -(p2_6 * (e2_0 * f2_6_0 + e2_1 * f2_6_1 + e2_2 * f2_6_2));
+    store(&a[211], adot2_6);
+    let X2_00 = load(&a[276]);
+    let p2_7 = load(&a[65]);
     let adot2_7 = -(p2_7
         * (0.00003603414206382989 * e2_1 - 9.809999999933819 * (X2_00 * e2_2)));
+    store(&a[212], adot2_7);
+    let sin_q2 = load(&a[275]);
+    let p2_8 = load(&a[66]);
     let adot2_8 = -(p2_8
         * (9.809999999933819 * (sin_q2 * e2_2) - 0.00003603414206382989 * e2_0));
+    store(&a[213], adot2_8);
+    let p2_9 = load(&a[67]);
     let adot2_9 = -(p2_9
         * (9.809999999933819 * (X2_00 * e2_0) - 9.809999999933819 * (sin_q2 * e2_1)));
+    store(&a[214], adot2_9);
+    let a2_7 = load(&a[135]);
+    let a2_6 = load(&a[134]);
+    let a2_5 = load(&a[133]);
+    let a2_4 = load(&a[132]);
+    let a2_3 = load(&a[131]);
+    let a2_2 = load(&a[130]);
+    let a2_1 = load(&a[129]);
+    let a2_8 = load(&a[136]);
     let n4174 = a2_1 * f2_1_2 + a2_2 * f2_2_2 + a2_3 * f2_3_2 + a2_4 * f2_4_2
         + a2_5 * f2_5_2 + a2_6 * f2_6_2 - 9.809999999933819 * (a2_7 * X2_00)
         + 9.809999999933819 * (a2_8 * sin_q2);
+    store(&a[576], n4174);
+    let a2_9 = load(&a[137]);
     let n4185 = a2_1 * f2_1_0 + a2_2 * f2_2_0 + a2_3 * f2_3_0 + a2_4 * f2_4_0
         + a2_5 * f2_5_0 + a2_6 * f2_6_0 - 0.00003603414206382989 * a2_8
         + 9.809999999933819 * (a2_9 * X2_00);
+    store(&a[577], n4185);
     let n4187 = a2_1 * f2_1_1 + a2_2 * f2_2_1 + a2_3 * f2_3_1 + a2_4 * f2_4_1
         + a2_5 * f2_5_1 + a2_6 * f2_6_1 + 0.00003603414206382989 * a2_7
         - 9.809999999933819 * (a2_9 * sin_q2);
-    let n4259 = kd2 * s2;
-    store(&a[576], n4174);
-    store(&a[577], n4185);
     store(&a[578], n4187);
+    let kd2 = load(&a[43]);
+    let s2 = load(&a[289]);
+    let n4259 = kd2 * s2;
     store(&a[579], n4259);
-    store(&a[206], adot2_1);
-    store(&a[207], adot2_2);
-    store(&a[208], adot2_3);
-    store(&a[209], adot2_4);
-    store(&a[210], adot2_5);
-    store(&a[211], adot2_6);
-    store(&a[212], adot2_7);
-    store(&a[213], adot2_8);
-    store(&a[214], adot2_9);
 }
 /// Task 9 `cols_3`: 244 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
@@ -1138,83 +1138,57 @@ fn task_9_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
-    let kd3 = load(&a[44]);
-    let p3_1 = load(&a[69]);
-    let p3_2 = load(&a[70]);
-    let p3_3 = load(&a[71]);
-    let p3_4 = load(&a[72]);
-    let p3_5 = load(&a[73]);
-    let p3_6 = load(&a[74]);
-    let p3_7 = load(&a[75]);
-    let p3_8 = load(&a[76]);
-    let p3_9 = load(&a[77]);
-    let p3_10 = load(&a[78]);
-    let a3_1 = load(&a[139]);
-    let a3_2 = load(&a[140]);
-    let a3_3 = load(&a[141]);
-    let a3_4 = load(&a[142]);
-    let a3_5 = load(&a[143]);
-    let a3_6 = load(&a[144]);
-    let a3_7 = load(&a[145]);
-    let a3_8 = load(&a[146]);
-    let a3_9 = load(&a[147]);
-    let a3_10 = load(&a[148]);
-    let s3 = load(&a[320]);
     let v3_0 = load(&a[321]);
-    let v3_1 = load(&a[322]);
-    let v3_3 = load(&a[323]);
-    let v3_4 = load(&a[324]);
-    let v3_5 = load(&a[325]);
-    let v3_2 = load(&a[326]);
-    let w3_0 = load(&a[327]);
-    let w3_1 = load(&a[328]);
-    let w3_t5 = load(&a[330]);
-    let w3_t6 = load(&a[331]);
-    let w3_4 = load(&a[332]);
-    let w3_2 = load(&a[333]);
-    let wd3_t1 = load(&a[334]);
-    let wd3_t2 = load(&a[335]);
-    let wd3_t7 = load(&a[336]);
-    let wd3_t8 = load(&a[337]);
-    let wd3_5 = load(&a[338]);
-    let wd3_2 = load(&a[339]);
-    let wd3_0 = load(&a[340]);
-    let wd3_1 = load(&a[341]);
-    let wd3_3 = load(&a[342]);
-    let wd3_4 = load(&a[343]);
-    let e3_0 = load(&a[344]);
-    let e3_1 = load(&a[345]);
-    let e3_2 = load(&a[346]);
-    let e3_3 = load(&a[347]);
-    let e3_4 = load(&a[348]);
-    let e3_5 = load(&a[349]);
     let f3_1_t1 = 0.5 * v3_0;
+    let v3_1 = load(&a[322]);
     let f3_1_t2 = 0.5 * v3_1;
+    let v3_2 = load(&a[326]);
     let f3_1_t3 = 0.5 * v3_2;
+    let v3_3 = load(&a[323]);
     let f3_1_t4 = 0.5 * v3_3;
+    let v3_4 = load(&a[324]);
     let f3_1_t5 = 0.5 * v3_4;
+    let v3_5 = load(&a[325]);
     let f3_1_t6 = 0.5 * v3_5;
+    let w3_t6 = load(&a[331]);
+    let w3_t5 = load(&a[330]);
     let f3_1_t7 = w3_t6 - w3_t5;
+    let w3_2 = load(&a[333]);
     let f3_1_t8 = w3_2 * f3_1_t2;
+    let w3_1 = load(&a[328]);
     let f3_1_t9 = w3_1 * f3_1_t3;
     let f3_1_t10 = w3_2 * f3_1_t1;
+    let w3_0 = load(&a[327]);
     let f3_1_t11 = w3_0 * f3_1_t3;
     let f3_1_t12 = w3_1 * f3_1_t1;
     let f3_1_t13 = w3_0 * f3_1_t2;
+    let w3_4 = load(&a[332]);
     let f3_1_t14 = w3_4 * f3_1_t3;
     let f3_1_t15 = f3_1_t1 * f3_1_t7;
     let f3_1_1 = f3_1_t10 + f3_1_t11;
     let f3_2_2 = f3_1_t12 + f3_1_t13;
+    let wd3_0 = load(&a[340]);
     let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
+    let e3_1 = load(&a[345]);
     let adot3_1_t1 = e3_1 * f3_1_1;
+    let e3_2 = load(&a[346]);
     let adot3_1_t2 = e3_2 * f3_2_2;
+    let e3_0 = load(&a[344]);
+    let p3_1 = load(&a[69]);
     let adot3_1 = -(p3_1 * (e3_0 * f3_1_0 + adot3_1_t1 - adot3_1_t2));
+    store(&a[216], adot3_1);
     let f3_3_0 = f3_1_t8 + f3_1_t9;
+    let wd3_1 = load(&a[341]);
     let f3_2_1 = wd3_1 + (f3_1_t10 - f3_1_t11);
     let adot3_2_t1 = e3_0 * f3_3_0;
+    let p3_2 = load(&a[70]);
     let adot3_2 = -(p3_2 * (adot3_1_t2 + (e3_1 * f3_2_1 - adot3_2_t1)));
+    store(&a[217], adot3_2);
+    let wd3_2 = load(&a[339]);
     let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
+    let p3_3 = load(&a[71]);
     let adot3_3 = -(p3_3 * (adot3_2_t1 - adot3_1_t1 + e3_2 * f3_3_2));
+    store(&a[218], adot3_3);
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = 2.0 * f3_4_t1;
@@ -1224,79 +1198,105 @@ fn task_9_body(a: &[AtomicU64; ARENA_LEN]) {
     let f3_4_t6 = 2.0 * f3_1_t11;
     let f3_4_0 = wd3_1 - f3_4_t6;
     let f3_4_1 = wd3_0 + 2.0 * f3_1_t9;
+    let p3_4 = load(&a[72]);
     let adot3_4 = -(p3_4 * (e3_0 * f3_4_0 + e3_1 * f3_4_1 + e3_2 * f3_4_2));
+    store(&a[219], adot3_4);
     let f3_5_t1 = 2.0 * (w3_2 * f3_1_t3);
     let f3_5_1 = f3_5_t1 - f3_4_t5;
     let f3_5_t2 = 2.0 * f3_1_t8;
     let f3_5_0 = wd3_2 + 2.0 * f3_1_t13;
     let f3_5_2 = wd3_0 - f3_5_t2;
+    let p3_5 = load(&a[73]);
     let adot3_5 = -(p3_5 * (e3_0 * f3_5_0 + e3_1 * f3_5_1 + e3_2 * f3_5_2));
+    store(&a[220], adot3_5);
     let f3_6_0 = f3_4_t3 - f3_5_t1;
     let f3_6_t1 = 2.0 * f3_1_t12;
     let f3_6_1 = wd3_2 - f3_6_t1;
     let f3_6_2 = wd3_1 + 2.0 * f3_1_t10;
+    let p3_6 = load(&a[74]);
     let adot3_6 = -(p3_6 * (e3_0 * f3_6_0 + e3_1 * f3_6_1 + e3_2 * f3_6_2));
+    store(&a[221], adot3_6);
     let f3_7_t1 = w3_4 * f3_1_t1;
     let f3_7_3 = f3_4_t4 - f3_5_t1;
     let f3_7_t2 = 2.0 * (w3_1 * f3_1_t4);
     let f3_7_t3 = 2.0 * (w3_0 * f3_1_t5);
     let f3_7_t4 = 2.0 * (w3_2 * f3_1_t4);
     let f3_7_t5 = 2.0 * (w3_0 * f3_1_t6);
+    let wd3_5 = load(&a[338]);
     let f3_7_1 = f3_7_t2 - f3_1_t15 - f3_7_t3 - f3_7_t1 - wd3_5;
+    let wd3_4 = load(&a[343]);
     let f3_7_2 = wd3_4 + (f3_7_t4 - f3_7_t5);
+    let wd3_t7 = load(&a[336]);
+    let wd3_t1 = load(&a[334]);
     let f3_7_5 = f3_4_t6 + (wd3_t1 - wd3_t7);
+    let e3_5 = load(&a[349]);
+    let e3_4 = load(&a[348]);
+    let e3_3 = load(&a[347]);
+    let p3_7 = load(&a[75]);
     let adot3_7 = -(p3_7
         * (e3_1 * f3_7_1 + e3_2 * f3_7_2 + e3_3 * f3_7_3 + e3_4 * f3_5_0
             + e3_5 * f3_7_5));
+    store(&a[222], adot3_7);
     let f3_8_t1 = f3_1_t3 * f3_1_t7;
     let f3_8_4 = -2.0 * f3_4_t2 - f3_5_t1;
     let f3_8_t2 = 2.0 * (w3_2 * f3_1_t5);
     let f3_8_t3 = 2.0 * (w3_1 * f3_1_t6);
     let f3_8_0 = wd3_5 + (f3_7_t1 + (f3_7_t3 + (f3_1_t15 - f3_7_t2)));
+    let wd3_3 = load(&a[342]);
     let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t3 - f3_8_t1 - wd3_3;
     let f3_8_3 = f3_6_t1 - wd3_2;
+    let p3_8 = load(&a[76]);
     let adot3_8 = -(p3_8
         * (e3_0 * f3_8_0 + e3_2 * f3_8_2 + e3_3 * f3_8_3 + e3_4 * f3_8_4
             + e3_5 * f3_4_1));
+    store(&a[223], adot3_8);
     let f3_9_5 = f3_4_t4 - f3_4_t5;
+    let wd3_t8 = load(&a[337]);
+    let wd3_t2 = load(&a[335]);
     let f3_9_0 = f3_7_t5 - f3_7_t4 + (wd3_t2 - wd3_t8);
     let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_8_t3 + (f3_1_t14 - f3_8_t2)));
     let f3_9_4 = f3_5_t2 - wd3_0;
+    let p3_9 = load(&a[77]);
     let adot3_9 = -(p3_9
         * (e3_0 * f3_9_0 + e3_1 * f3_9_1 + e3_3 * f3_6_2 + e3_4 * f3_9_4
             + e3_5 * f3_9_5));
+    store(&a[224], adot3_9);
     let f3_10_2 = w3_4 * f3_1_t4 + f3_1_t4 * f3_1_t7;
     let f3_10_3 = wd3_3 + (f3_8_t3 - f3_8_t2);
+    let p3_10 = load(&a[78]);
     let adot3_10 = -(p3_10
         * (e3_2 * f3_10_2 + e3_3 * f3_10_3 + e3_4 * f3_7_2 + e3_5 * f3_8_0));
+    store(&a[225], adot3_10);
+    let a3_8 = load(&a[146]);
+    let a3_6 = load(&a[144]);
+    let a3_5 = load(&a[143]);
+    let a3_4 = load(&a[142]);
+    let a3_3 = load(&a[141]);
+    let a3_2 = load(&a[140]);
+    let a3_1 = load(&a[139]);
+    let a3_9 = load(&a[147]);
     let n4048 = a3_1 * f3_1_0 - a3_2 * f3_3_0 + a3_3 * f3_3_0 + a3_4 * f3_4_0
         + a3_5 * f3_5_0 + a3_6 * f3_6_0 + a3_8 * f3_8_0 + a3_9 * f3_9_0;
+    store(&a[592], n4048);
+    let a3_7 = load(&a[145]);
     let n4049 = a3_1 * f3_1_1 + a3_2 * f3_2_1 - a3_3 * f3_1_1 + a3_4 * f3_4_1
         + a3_5 * f3_5_1 + a3_6 * f3_6_1 + a3_7 * f3_7_1 + a3_9 * f3_9_1;
+    store(&a[593], n4049);
+    let a3_10 = load(&a[148]);
     let n4057 = a3_2 * f3_2_2 - a3_1 * f3_2_2 + a3_3 * f3_3_2 + a3_4 * f3_4_2
         + a3_5 * f3_5_2 + a3_6 * f3_6_2 + a3_7 * f3_7_2 + a3_8 * f3_8_2
         + a3_10 * f3_10_2;
-    let n4058 = a3_7 * f3_7_3 + a3_8 * f3_8_3 + a3_9 * f3_6_2 + a3_10 * f3_10_3;
-    let n4059 = a3_7 * f3_5_0 + a3_8 * f3_8_4 + a3_9 * f3_9_4 + a3_10 * f3_7_2;
-    let n4060 = a3_7 * f3_7_5 + a3_8 * f3_4_1 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
-    let n4122 = kd3 * s3;
-    store(&a[592], n4048);
-    store(&a[593], n4049);
     store(&a[594], n4057);
+    let n4058 = a3_7 * f3_7_3 + a3_8 * f3_8_3 + a3_9 * f3_6_2 + a3_10 * f3_10_3;
     store(&a[595], n4058);
+    let n4059 = a3_7 * f3_5_0 + a3_8 * f3_8_4 + a3_9 * f3_9_4 + a3_10 * f3_7_2;
     store(&a[596], n4059);
+    let n4060 = a3_7 * f3_7_5 + a3_8 * f3_4_1 + a3_9 * f3_9_5 + a3_10 * f3_8_0;
     store(&a[597], n4060);
+    let kd3 = load(&a[44]);
+    let s3 = load(&a[320]);
+    let n4122 = kd3 * s3;
     store(&a[598], n4122);
-    store(&a[216], adot3_1);
-    store(&a[217], adot3_2);
-    store(&a[218], adot3_3);
-    store(&a[219], adot3_4);
-    store(&a[220], adot3_5);
-    store(&a[221], adot3_6);
-    store(&a[222], adot3_7);
-    store(&a[223], adot3_8);
-    store(&a[224], adot3_9);
-    store(&a[225], adot3_10);
 }
 /// Task 10 `cols_4`: 297 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
@@ -1313,94 +1313,68 @@ fn task_10_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
-    let kd4 = load(&a[45]);
-    let p4_1 = load(&a[79]);
-    let p4_2 = load(&a[80]);
-    let p4_3 = load(&a[81]);
-    let p4_4 = load(&a[82]);
-    let p4_5 = load(&a[83]);
-    let p4_6 = load(&a[84]);
-    let p4_7 = load(&a[85]);
-    let p4_8 = load(&a[86]);
-    let p4_9 = load(&a[87]);
-    let p4_10 = load(&a[88]);
-    let a4_1 = load(&a[149]);
-    let a4_2 = load(&a[150]);
-    let a4_3 = load(&a[151]);
-    let a4_4 = load(&a[152]);
-    let a4_5 = load(&a[153]);
-    let a4_6 = load(&a[154]);
-    let a4_7 = load(&a[155]);
-    let a4_8 = load(&a[156]);
-    let a4_9 = load(&a[157]);
-    let a4_10 = load(&a[158]);
-    let s4 = load(&a[352]);
     let v4_0 = load(&a[353]);
+    let f4_1_t1 = 0.5 * v4_0;
     let v4_1 = load(&a[354]);
-    let v4_3 = load(&a[355]);
-    let v4_4 = load(&a[356]);
-    let v4_5 = load(&a[357]);
+    let f4_1_t2 = 0.5 * v4_1;
     let v4_2 = load(&a[358]);
-    let w4_0 = load(&a[359]);
+    let f4_1_t3 = 0.5 * v4_2;
+    let v4_3 = load(&a[355]);
+    let f4_1_t4 = 0.5 * v4_3;
+    let v4_4 = load(&a[356]);
+    let f4_1_t5 = 0.5 * v4_4;
+    let v4_5 = load(&a[357]);
+    let f4_1_t6 = 0.5 * v4_5;
     let w4_t4 = load(&a[360]);
     let w4_t6 = load(&a[361]);
-    let w4_1 = load(&a[362]);
-    let w4_t7 = load(&a[363]);
-    let w4_t8 = load(&a[364]);
-    let w4_3 = load(&a[365]);
-    let w4_t9 = load(&a[366]);
-    let w4_t10 = load(&a[367]);
-    let w4_4 = load(&a[368]);
-    let w4_2 = load(&a[370]);
-    let wd4_t1 = load(&a[371]);
-    let wd4_t6 = load(&a[372]);
-    let wd4_t7 = load(&a[373]);
-    let wd4_t8 = load(&a[374]);
-    let wd4_5 = load(&a[375]);
-    let wd4_2 = load(&a[376]);
-    let wd4_0 = load(&a[377]);
-    let wd4_1 = load(&a[378]);
-    let wd4_3 = load(&a[379]);
-    let wd4_4 = load(&a[380]);
-    let e4_0 = load(&a[381]);
-    let e4_1 = load(&a[382]);
-    let e4_2 = load(&a[383]);
-    let e4_3 = load(&a[384]);
-    let e4_4 = load(&a[385]);
-    let e4_5 = load(&a[386]);
-    let f4_1_t1 = 0.5 * v4_0;
-    let f4_1_t2 = 0.5 * v4_1;
-    let f4_1_t3 = 0.5 * v4_2;
-    let f4_1_t4 = 0.5 * v4_3;
-    let f4_1_t5 = 0.5 * v4_4;
-    let f4_1_t6 = 0.5 * v4_5;
     let f4_1_t7 = w4_t4 - w4_t6;
+    let w4_t8 = load(&a[364]);
+    let w4_t7 = load(&a[363]);
     let f4_1_t8 = w4_t8 - w4_t7;
+    let w4_t10 = load(&a[367]);
+    let w4_t9 = load(&a[366]);
     let f4_1_t9 = w4_t10 - w4_t9;
+    let w4_2 = load(&a[370]);
     let f4_1_t10 = w4_2 * f4_1_t2;
+    let w4_1 = load(&a[362]);
     let f4_1_t11 = w4_1 * f4_1_t3;
     let f4_1_t12 = w4_2 * f4_1_t1;
+    let w4_0 = load(&a[359]);
     let f4_1_t13 = w4_0 * f4_1_t3;
     let f4_1_t14 = f4_1_t1 * f4_1_t7;
     let f4_1_t15 = w4_0 * f4_1_t2;
+    let w4_4 = load(&a[368]);
     let f4_1_t16 = w4_4 * f4_1_t3;
     let f4_1_t17 = w4_1 * f4_1_t6;
     let f4_1_t18 = f4_1_t1 * f4_1_t9;
+    let w4_3 = load(&a[365]);
     let f4_1_t19 = f4_1_t18 + w4_3 * f4_1_t2;
     let f4_1_t20 = f4_1_t4 * f4_1_t7;
     let f4_1_1 = f4_1_t12 + f4_1_t13;
     let f4_1_2 = f4_1_t14 - f4_1_t15;
+    let wd4_0 = load(&a[377]);
     let f4_1_0 = wd4_0 + (f4_1_t11 - f4_1_t10);
+    let e4_1 = load(&a[382]);
     let adot4_1_t1 = e4_1 * f4_1_1;
+    let e4_2 = load(&a[383]);
+    let e4_0 = load(&a[381]);
+    let p4_1 = load(&a[79]);
     let adot4_1 = -(p4_1 * (e4_0 * f4_1_0 + adot4_1_t1 + e4_2 * f4_1_2));
+    store(&a[226], adot4_1);
     let f4_2_t1 = w4_1 * f4_1_t1;
     let f4_3_0 = f4_1_t10 + f4_1_t11;
     let f4_2_2 = f4_1_t15 + f4_2_t1;
+    let wd4_1 = load(&a[378]);
     let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
     let adot4_2_t1 = e4_0 * f4_3_0;
+    let p4_2 = load(&a[80]);
     let adot4_2 = -(p4_2 * (e4_1 * f4_2_1 - adot4_2_t1 + e4_2 * f4_2_2));
+    store(&a[227], adot4_2);
+    let wd4_2 = load(&a[376]);
     let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
+    let p4_3 = load(&a[81]);
     let adot4_3 = -(p4_3 * (adot4_2_t1 - adot4_1_t1 + e4_2 * f4_3_2));
+    store(&a[228], adot4_3);
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = f4_1_t2 * f4_1_t7;
@@ -1409,7 +1383,9 @@ fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let f4_4_t5 = 2.0 * f4_1_t13;
     let f4_4_0 = wd4_1 - f4_4_t5;
     let f4_4_1 = wd4_0 + 2.0 * f4_1_t11;
+    let p4_4 = load(&a[82]);
     let adot4_4 = -(p4_4 * (e4_0 * f4_4_0 + e4_1 * f4_4_1 + e4_2 * f4_4_2));
+    store(&a[229], adot4_4);
     let f4_5_t1 = f4_1_t3 * f4_1_t7;
     let f4_5_t2 = 2.0 * (w4_2 * f4_1_t3);
     let f4_5_1 = f4_5_t2 - f4_4_t4;
@@ -1417,11 +1393,15 @@ fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let f4_5_t4 = 2.0 * f4_1_t10;
     let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
     let f4_5_2 = wd4_0 + (f4_5_t1 + (f4_1_t11 - f4_5_t4));
+    let p4_5 = load(&a[83]);
     let adot4_5 = -(p4_5 * (e4_0 * f4_5_0 + e4_1 * f4_5_1 + e4_2 * f4_5_2));
+    store(&a[230], adot4_5);
     let f4_6_0 = 2.0 * f4_4_t1 - f4_5_t2;
     let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
     let f4_6_2 = wd4_1 + 2.0 * f4_1_t12;
+    let p4_6 = load(&a[84]);
     let adot4_6 = -(p4_6 * (e4_0 * f4_6_0 + e4_1 * f4_6_1 + e4_2 * f4_6_2));
+    store(&a[231], adot4_6);
     let f4_7_t1 = w4_4 * f4_1_t1;
     let f4_7_t2 = f4_1_t2 * f4_1_t8;
     let f4_7_t3 = w4_3 * f4_1_t3;
@@ -1431,69 +1411,89 @@ fn task_10_body(a: &[AtomicU64; ARENA_LEN]) {
     let f4_7_t5 = 2.0 * (w4_0 * f4_1_t5);
     let f4_7_t6 = f4_1_t3 * f4_1_t8 + 2.0 * (w4_2 * f4_1_t4);
     let f4_7_t7 = 2.0 * (w4_0 * f4_1_t6);
+    let wd4_t7 = load(&a[373]);
+    let wd4_t8 = load(&a[374]);
     let f4_7_1 = wd4_t8 - wd4_t7
         - (f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_7_t4 + f4_7_t5)));
+    let wd4_4 = load(&a[380]);
     let f4_7_2 = wd4_4 + (f4_7_t3 + (f4_7_t6 - f4_7_t7));
     let f4_7_4 = wd4_2 + f4_5_t3;
+    let wd4_t6 = load(&a[372]);
+    let wd4_t1 = load(&a[371]);
     let f4_7_5 = f4_4_t5 + (wd4_t1 - wd4_t6);
+    let e4_5 = load(&a[386]);
+    let e4_4 = load(&a[385]);
+    let e4_3 = load(&a[384]);
+    let p4_7 = load(&a[85]);
     let adot4_7 = -(p4_7
         * (e4_0 * f4_7_0 + e4_1 * f4_7_1 + e4_2 * f4_7_2 + e4_3 * f4_7_3 + e4_4 * f4_7_4
             + e4_5 * f4_7_5));
+    store(&a[232], adot4_7);
     let f4_8_t1 = f4_1_t3 * f4_1_t9;
     let f4_8_4 = -2.0 * f4_4_t2 - f4_5_t2;
     let f4_8_t2 = 2.0 * (w4_2 * f4_1_t5);
+    let wd4_5 = load(&a[375]);
     let f4_8_0 = wd4_5
         + (f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_1_t20 + f4_7_t5)) - w4_1 * f4_1_t4);
+    let wd4_3 = load(&a[379]);
     let f4_8_2 = f4_1_t6 * f4_1_t7 + (f4_8_t2 - f4_1_t16 - f4_1_t17) - f4_8_t1 - wd4_3;
     let f4_8_3 = f4_2_t1 - f4_1_t14 - wd4_2;
     let f4_8_5 = wd4_0 + (f4_1_t11 - f4_5_t1);
+    let p4_8 = load(&a[86]);
     let adot4_8 = -(p4_8
         * (e4_0 * f4_8_0 + e4_2 * f4_8_2 + e4_3 * f4_8_3 + e4_4 * f4_8_4
             + e4_5 * f4_8_5));
+    store(&a[233], adot4_8);
     let f4_9_5 = f4_4_t3 - (f4_4_t1 + f4_4_t4);
     let f4_9_t1 = 2.0 * f4_1_t17;
     let f4_9_0 = f4_7_t7 - f4_7_t6 - f4_7_t3 - wd4_4;
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 - f4_8_t2 + f4_9_t1));
     let f4_9_4 = f4_5_t4 - wd4_0;
+    let p4_9 = load(&a[87]);
     let adot4_9 = -(p4_9
         * (e4_0 * f4_9_0 + e4_1 * f4_9_1 - e4_2 * f4_7_0 + e4_3 * f4_6_2 + e4_4 * f4_9_4
             + e4_5 * f4_9_5));
+    store(&a[234], adot4_9);
     let f4_10_1 = w4_3 * f4_1_t6 + f4_1_t6 * f4_1_t8;
     let f4_10_2 = w4_4 * f4_1_t4 + f4_1_t4 * f4_1_t9;
     let f4_10_3 = wd4_3 + (f4_9_t1 - f4_8_t2);
     let f4_10_5 = wd4_5 + (f4_7_t1 + (f4_7_t5 + (f4_1_t18 + f4_7_t4)));
+    let p4_10 = load(&a[88]);
     let adot4_10 = -(p4_10
         * (e4_1 * f4_10_1 + e4_2 * f4_10_2 + e4_3 * f4_10_3 + e4_4 * f4_7_2
             + e4_5 * f4_10_5));
+    store(&a[235], adot4_10);
+    let a4_8 = load(&a[156]);
+    let a4_7 = load(&a[155]);
+    let a4_6 = load(&a[154]);
+    let a4_5 = load(&a[153]);
+    let a4_4 = load(&a[152]);
+    let a4_3 = load(&a[151]);
+    let a4_2 = load(&a[150]);
+    let a4_1 = load(&a[149]);
+    let a4_9 = load(&a[157]);
     let n3904 = a4_1 * f4_1_0 - a4_2 * f4_3_0 + a4_3 * f4_3_0 + a4_4 * f4_4_0
         + a4_5 * f4_5_0 + a4_6 * f4_6_0 + a4_7 * f4_7_0 + a4_8 * f4_8_0 + a4_9 * f4_9_0;
+    store(&a[608], n3904);
+    let a4_10 = load(&a[158]);
     let n3915 = a4_1 * f4_1_1 + a4_2 * f4_2_1 - a4_3 * f4_1_1 + a4_4 * f4_4_1
         + a4_5 * f4_5_1 + a4_6 * f4_6_1 + a4_7 * f4_7_1 + a4_9 * f4_9_1
         + a4_10 * f4_10_1;
+    store(&a[609], n3915);
     let n3916 = a4_1 * f4_1_2 + a4_2 * f4_2_2 + a4_3 * f4_3_2 + a4_4 * f4_4_2
         + a4_5 * f4_5_2 + a4_6 * f4_6_2 + a4_7 * f4_7_2 + a4_8 * f4_8_2 - a4_9 * f4_7_0
         + a4_10 * f4_10_2;
-    let n3917 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_6_2 + a4_10 * f4_10_3;
-    let n3918 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_7_2;
-    let n3919 = a4_7 * f4_7_5 + a4_8 * f4_8_5 + a4_9 * f4_9_5 + a4_10 * f4_10_5;
-    let n3988 = kd4 * s4;
-    store(&a[608], n3904);
-    store(&a[609], n3915);
     store(&a[610], n3916);
+    let n3917 = a4_7 * f4_7_3 + a4_8 * f4_8_3 + a4_9 * f4_6_2 + a4_10 * f4_10_3;
     store(&a[611], n3917);
+    let n3918 = a4_7 * f4_7_4 + a4_8 * f4_8_4 + a4_9 * f4_9_4 + a4_10 * f4_7_2;
     store(&a[612], n3918);
+    let n3919 = a4_7 * f4_7_5 + a4_8 * f4_8_5 + a4_9 * f4_9_5 + a4_10 * f4_10_5;
     store(&a[613], n3919);
+    let kd4 = load(&a[45]);
+    let s4 = load(&a[352]);
+    let n3988 = kd4 * s4;
     store(&a[614], n3988);
-    store(&a[226], adot4_1);
-    store(&a[227], adot4_2);
-    store(&a[228], adot4_3);
-    store(&a[229], adot4_4);
-    store(&a[230], adot4_5);
-    store(&a[231], adot4_6);
-    store(&a[232], adot4_7);
-    store(&a[233], adot4_8);
-    store(&a[234], adot4_9);
-    store(&a[235], adot4_10);
 }
 /// Task 11 `cols_5`: 278 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
@@ -1510,71 +1510,30 @@ fn task_11_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
-    let kd5 = load(&a[46]);
-    let p5_1 = load(&a[89]);
-    let p5_2 = load(&a[90]);
-    let p5_3 = load(&a[91]);
-    let p5_4 = load(&a[92]);
-    let p5_5 = load(&a[93]);
-    let p5_6 = load(&a[94]);
-    let p5_7 = load(&a[95]);
-    let p5_8 = load(&a[96]);
-    let p5_9 = load(&a[97]);
-    let p5_10 = load(&a[98]);
-    let a5_1 = load(&a[159]);
-    let a5_2 = load(&a[160]);
-    let a5_3 = load(&a[161]);
-    let a5_4 = load(&a[162]);
-    let a5_5 = load(&a[163]);
-    let a5_6 = load(&a[164]);
-    let a5_7 = load(&a[165]);
-    let a5_8 = load(&a[166]);
-    let a5_9 = load(&a[167]);
-    let a5_10 = load(&a[168]);
-    let s5 = load(&a[400]);
     let v5_0 = load(&a[401]);
+    let f5_1_t1 = 0.5 * v5_0;
     let v5_1 = load(&a[402]);
-    let v5_3 = load(&a[403]);
-    let v5_4 = load(&a[404]);
-    let v5_5 = load(&a[405]);
+    let f5_1_t2 = 0.5 * v5_1;
     let v5_2 = load(&a[406]);
-    let w5_0 = load(&a[407]);
+    let f5_1_t3 = 0.5 * v5_2;
+    let v5_3 = load(&a[403]);
+    let f5_1_t4 = 0.5 * v5_3;
+    let v5_4 = load(&a[404]);
+    let f5_1_t5 = 0.5 * v5_4;
+    let v5_5 = load(&a[405]);
+    let f5_1_t6 = 0.5 * v5_5;
     let w5_t5 = load(&a[408]);
     let w5_t6 = load(&a[409]);
-    let w5_1 = load(&a[410]);
-    let w5_t7 = load(&a[413]);
-    let w5_t8 = load(&a[414]);
-    let w5_5 = load(&a[415]);
-    let w5_2 = load(&a[416]);
-    let wd5_t1 = load(&a[417]);
-    let wd5_t2 = load(&a[418]);
-    let wd5_t7 = load(&a[419]);
-    let wd5_t8 = load(&a[420]);
-    let wd5_t9 = load(&a[421]);
-    let wd5_t10 = load(&a[422]);
-    let wd5_5 = load(&a[423]);
-    let wd5_2 = load(&a[424]);
-    let wd5_0 = load(&a[425]);
-    let wd5_1 = load(&a[426]);
-    let wd5_3 = load(&a[427]);
-    let wd5_4 = load(&a[428]);
-    let e5_0 = load(&a[429]);
-    let e5_1 = load(&a[430]);
-    let e5_2 = load(&a[431]);
-    let e5_3 = load(&a[432]);
-    let e5_4 = load(&a[433]);
-    let e5_5 = load(&a[434]);
-    let f5_1_t1 = 0.5 * v5_0;
-    let f5_1_t2 = 0.5 * v5_1;
-    let f5_1_t3 = 0.5 * v5_2;
-    let f5_1_t4 = 0.5 * v5_3;
-    let f5_1_t5 = 0.5 * v5_4;
-    let f5_1_t6 = 0.5 * v5_5;
     let f5_1_t7 = w5_t5 - w5_t6;
+    let w5_t8 = load(&a[414]);
+    let w5_t7 = load(&a[413]);
     let f5_1_t8 = w5_t8 - w5_t7;
+    let w5_2 = load(&a[416]);
     let f5_1_t9 = w5_2 * f5_1_t2;
+    let w5_1 = load(&a[410]);
     let f5_1_t10 = w5_1 * f5_1_t3;
     let f5_1_t11 = w5_2 * f5_1_t1;
+    let w5_0 = load(&a[407]);
     let f5_1_t12 = w5_0 * f5_1_t3;
     let f5_1_t13 = f5_1_t1 * f5_1_t7;
     let f5_1_t14 = w5_0 * f5_1_t2;
@@ -1583,17 +1542,29 @@ fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let f5_1_t17 = f5_1_t4 * f5_1_t7;
     let f5_1_1 = f5_1_t11 + f5_1_t12;
     let f5_1_2 = f5_1_t13 - f5_1_t14;
+    let wd5_0 = load(&a[425]);
     let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
+    let e5_1 = load(&a[430]);
     let adot5_1_t1 = e5_1 * f5_1_1;
+    let e5_2 = load(&a[431]);
+    let e5_0 = load(&a[429]);
+    let p5_1 = load(&a[89]);
     let adot5_1 = -(p5_1 * (e5_0 * f5_1_0 + adot5_1_t1 + e5_2 * f5_1_2));
+    store(&a[236], adot5_1);
     let f5_2_t1 = w5_1 * f5_1_t1;
     let f5_3_0 = f5_1_t9 + f5_1_t10;
     let f5_2_2 = f5_1_t14 + f5_2_t1;
+    let wd5_1 = load(&a[426]);
     let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
     let adot5_2_t1 = e5_0 * f5_3_0;
+    let p5_2 = load(&a[90]);
     let adot5_2 = -(p5_2 * (e5_1 * f5_2_1 - adot5_2_t1 + e5_2 * f5_2_2));
+    store(&a[237], adot5_2);
+    let wd5_2 = load(&a[424]);
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
+    let p5_3 = load(&a[91]);
     let adot5_3 = -(p5_3 * (adot5_2_t1 - adot5_1_t1 + e5_2 * f5_3_2));
+    store(&a[238], adot5_3);
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_t3 = f5_1_t2 * f5_1_t7;
@@ -1602,7 +1573,9 @@ fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let f5_4_t5 = 2.0 * f5_1_t12;
     let f5_4_0 = wd5_1 - f5_4_t5;
     let f5_4_1 = wd5_0 + 2.0 * f5_1_t10;
+    let p5_4 = load(&a[92]);
     let adot5_4 = -(p5_4 * (e5_0 * f5_4_0 + e5_1 * f5_4_1 + e5_2 * f5_4_2));
+    store(&a[239], adot5_4);
     let f5_5_t1 = f5_1_t3 * f5_1_t7;
     let f5_5_t2 = 2.0 * (w5_2 * f5_1_t3);
     let f5_5_1 = f5_5_t2 - f5_4_t4;
@@ -1610,75 +1583,102 @@ fn task_11_body(a: &[AtomicU64; ARENA_LEN]) {
     let f5_5_t4 = 2.0 * f5_1_t9;
     let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
     let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
+    let p5_5 = load(&a[93]);
     let adot5_5 = -(p5_5 * (e5_0 * f5_5_0 + e5_1 * f5_5_1 + e5_2 * f5_5_2));
+    store(&a[240], adot5_5);
     let f5_6_0 = 2.0 * f5_4_t1 - f5_5_t2;
     let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
     let f5_6_2 = wd5_1 + 2.0 * f5_1_t11;
+    let p5_6 = load(&a[94]);
     let adot5_6 = -(p5_6 * (e5_0 * f5_6_0 + e5_1 * f5_6_1 + e5_2 * f5_6_2));
+    store(&a[241], adot5_6);
     let f5_7_t1 = f5_1_t1 * f5_1_t8;
     let f5_7_0 = f5_1_t5 * f5_1_t7 + w5_1 * f5_1_t5;
     let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
     let f5_7_t2 = 2.0 * (w5_0 * f5_1_t5);
     let f5_7_t3 = 2.0 * (w5_2 * f5_1_t4);
+    let w5_5 = load(&a[415]);
     let f5_7_t4 = w5_5 * f5_1_t1 + f5_7_t3;
     let f5_7_t5 = 2.0 * (w5_0 * f5_1_t6);
+    let wd5_t9 = load(&a[421]);
+    let wd5_t10 = load(&a[422]);
     let f5_7_1 = -2.0 * f5_1_t17 - f5_7_t2 + (wd5_t10 - wd5_t9);
+    let wd5_4 = load(&a[428]);
     let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_7_t4 - f5_7_t5));
     let f5_7_4 = wd5_2 + f5_5_t3;
+    let wd5_t7 = load(&a[419]);
+    let wd5_t1 = load(&a[417]);
     let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t7);
+    let e5_5 = load(&a[434]);
+    let e5_4 = load(&a[433]);
+    let e5_3 = load(&a[432]);
+    let p5_7 = load(&a[95]);
     let adot5_7 = -(p5_7
         * (e5_0 * f5_7_0 + e5_1 * f5_7_1 + e5_2 * f5_7_2 + e5_3 * f5_7_3 + e5_4 * f5_7_4
             + e5_5 * f5_7_5));
+    store(&a[242], adot5_7);
     let f5_8_t1 = w5_5 * f5_1_t2;
     let f5_8_4 = -2.0 * f5_4_t2 - f5_5_t2;
     let f5_8_t2 = 2.0 * (w5_2 * f5_1_t5);
+    let wd5_5 = load(&a[423]);
     let f5_8_0 = wd5_5 + (f5_1_t17 + f5_7_t2 - w5_1 * f5_1_t4);
+    let wd5_3 = load(&a[427]);
     let f5_8_2 = f5_1_t6 * f5_1_t7 + (f5_8_t2 - f5_1_t15 - f5_1_t16 - f5_8_t1) - wd5_3;
     let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
     let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
+    let p5_8 = load(&a[96]);
     let adot5_8 = -(p5_8
         * (e5_0 * f5_8_0 + e5_2 * f5_8_2 + e5_3 * f5_8_3 + e5_4 * f5_8_4
             + e5_5 * f5_8_5));
+    store(&a[243], adot5_8);
     let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
+    let wd5_t8 = load(&a[420]);
+    let wd5_t2 = load(&a[418]);
     let f5_9_0 = f5_7_t5 - f5_7_t4 - f5_7_t1 + (wd5_t2 - wd5_t8);
     let f5_9_1 = wd5_3 + (f5_8_t1 + (f5_1_t15 - f5_8_t2 + 2.0 * f5_1_t16));
     let f5_9_4 = f5_5_t4 - wd5_0;
+    let p5_9 = load(&a[97]);
     let adot5_9 = -(p5_9
         * (e5_0 * f5_9_0 + e5_1 * f5_9_1 - e5_2 * f5_7_0 + e5_3 * f5_6_2 + e5_4 * f5_9_4
             + e5_5 * f5_9_5));
+    store(&a[244], adot5_9);
     let f5_10_0 = w5_5 * f5_1_t5 + f5_1_t5 * f5_1_t8;
     let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t5);
     let f5_10_5 = wd5_5 + (2.0 * f5_1_t17 + f5_7_t2);
+    let p5_10 = load(&a[98]);
     let adot5_10 = -(p5_10
         * (e5_0 * f5_10_0 + e5_3 * f5_9_1 + e5_4 * f5_10_4 + e5_5 * f5_10_5));
+    store(&a[245], adot5_10);
+    let a5_7 = load(&a[165]);
+    let a5_6 = load(&a[164]);
+    let a5_5 = load(&a[163]);
+    let a5_4 = load(&a[162]);
+    let a5_3 = load(&a[161]);
+    let a5_2 = load(&a[160]);
+    let a5_1 = load(&a[159]);
+    let a5_9 = load(&a[167]);
     let n3784 = a5_1 * f5_1_1 + a5_2 * f5_2_1 - a5_3 * f5_1_1 + a5_4 * f5_4_1
         + a5_5 * f5_5_1 + a5_6 * f5_6_1 + a5_7 * f5_7_1 + a5_9 * f5_9_1;
+    store(&a[624], n3784);
+    let a5_8 = load(&a[166]);
     let n3785 = a5_1 * f5_1_2 + a5_2 * f5_2_2 + a5_3 * f5_3_2 + a5_4 * f5_4_2
         + a5_5 * f5_5_2 + a5_6 * f5_6_2 + a5_7 * f5_7_2 + a5_8 * f5_8_2 - a5_9 * f5_7_0;
+    store(&a[625], n3785);
+    let a5_10 = load(&a[168]);
     let n3793 = a5_1 * f5_1_0 - a5_2 * f5_3_0 + a5_3 * f5_3_0 + a5_4 * f5_4_0
         + a5_5 * f5_5_0 + a5_6 * f5_6_0 + a5_7 * f5_7_0 + a5_8 * f5_8_0 + a5_9 * f5_9_0
         + a5_10 * f5_10_0;
-    let n3794 = a5_7 * f5_7_3 + a5_8 * f5_8_3 + a5_9 * f5_6_2 + a5_10 * f5_9_1;
-    let n3795 = a5_7 * f5_7_4 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_10_4;
-    let n3796 = a5_7 * f5_7_5 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_10_5;
-    let n3841 = kd5 * s5;
-    store(&a[624], n3784);
-    store(&a[625], n3785);
     store(&a[626], n3793);
+    let n3794 = a5_7 * f5_7_3 + a5_8 * f5_8_3 + a5_9 * f5_6_2 + a5_10 * f5_9_1;
     store(&a[627], n3794);
+    let n3795 = a5_7 * f5_7_4 + a5_8 * f5_8_4 + a5_9 * f5_9_4 + a5_10 * f5_10_4;
     store(&a[628], n3795);
+    let n3796 = a5_7 * f5_7_5 + a5_8 * f5_8_5 + a5_9 * f5_9_5 + a5_10 * f5_10_5;
     store(&a[629], n3796);
+    let kd5 = load(&a[46]);
+    let s5 = load(&a[400]);
+    let n3841 = kd5 * s5;
     store(&a[630], n3841);
-    store(&a[236], adot5_1);
-    store(&a[237], adot5_2);
-    store(&a[238], adot5_3);
-    store(&a[239], adot5_4);
-    store(&a[240], adot5_5);
-    store(&a[241], adot5_6);
-    store(&a[242], adot5_7);
-    store(&a[243], adot5_8);
-    store(&a[244], adot5_9);
-    store(&a[245], adot5_10);
 }
 /// Task 12 `cols_6`: 314 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
@@ -1695,96 +1695,67 @@ fn task_12_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
-    let kd6 = load(&a[47]);
-    let p6_1 = load(&a[99]);
-    let p6_2 = load(&a[100]);
-    let p6_3 = load(&a[101]);
-    let p6_4 = load(&a[102]);
-    let p6_5 = load(&a[103]);
-    let p6_6 = load(&a[104]);
-    let p6_7 = load(&a[105]);
-    let p6_8 = load(&a[106]);
-    let p6_9 = load(&a[107]);
-    let p6_10 = load(&a[108]);
-    let a6_1 = load(&a[169]);
-    let a6_2 = load(&a[170]);
-    let a6_3 = load(&a[171]);
-    let a6_4 = load(&a[172]);
-    let a6_5 = load(&a[173]);
-    let a6_6 = load(&a[174]);
-    let a6_7 = load(&a[175]);
-    let a6_8 = load(&a[176]);
-    let a6_9 = load(&a[177]);
-    let a6_10 = load(&a[178]);
-    let s6 = load(&a[448]);
-    let w5_4 = load(&a[412]);
-    let wd5_4 = load(&a[428]);
     let v6_0 = load(&a[450]);
+    let f6_1_t1 = 0.5 * v6_0;
     let v6_1 = load(&a[451]);
-    let v6_3 = load(&a[452]);
-    let v6_4 = load(&a[453]);
-    let v6_5 = load(&a[454]);
+    let f6_1_t2 = 0.5 * v6_1;
     let v6_2 = load(&a[455]);
-    let w6_0 = load(&a[456]);
+    let f6_1_t3 = 0.5 * v6_2;
+    let v6_3 = load(&a[452]);
+    let f6_1_t4 = 0.5 * v6_3;
+    let v6_4 = load(&a[453]);
+    let f6_1_t5 = 0.5 * v6_4;
+    let v6_5 = load(&a[454]);
+    let f6_1_t6 = 0.5 * v6_5;
     let w6_t1 = load(&a[457]);
     let w6_t2 = load(&a[458]);
-    let w6_1 = load(&a[459]);
+    let f6_1_t7 = w6_t1 - w6_t2;
+    let w6_t5 = load(&a[463]);
+    let w5_4 = load(&a[412]);
+    let f6_1_t8 = w6_t5 + 0.9999999999932537 * w5_4;
     let w6_t3 = load(&a[460]);
     let w6_t4 = load(&a[461]);
-    let w6_4 = load(&a[462]);
-    let w6_t5 = load(&a[463]);
-    let w6_5 = load(&a[464]);
-    let w6_2 = load(&a[465]);
-    let wd6_t1 = load(&a[466]);
-    let wd6_t2 = load(&a[467]);
-    let wd6_t3 = load(&a[468]);
-    let wd6_t4 = load(&a[469]);
-    let wd6_t5 = load(&a[470]);
-    let wd6_5 = load(&a[471]);
-    let wd6_2 = load(&a[472]);
-    let wd6_0 = load(&a[473]);
-    let wd6_1 = load(&a[474]);
-    let wd6_3 = load(&a[475]);
-    let wd6_4 = load(&a[476]);
-    let e6_0 = load(&a[477]);
-    let e6_1 = load(&a[478]);
-    let e6_2 = load(&a[479]);
-    let e6_3 = load(&a[480]);
-    let e6_4 = load(&a[481]);
-    let e6_5 = load(&a[482]);
-    let f6_1_t1 = 0.5 * v6_0;
-    let f6_1_t2 = 0.5 * v6_1;
-    let f6_1_t3 = 0.5 * v6_2;
-    let f6_1_t4 = 0.5 * v6_3;
-    let f6_1_t5 = 0.5 * v6_4;
-    let f6_1_t6 = 0.5 * v6_5;
-    let f6_1_t7 = w6_t1 - w6_t2;
-    let f6_1_t8 = w6_t5 + 0.9999999999932537 * w5_4;
     let f6_1_t9 = w6_t3 - w6_t4;
+    let w6_2 = load(&a[465]);
     let f6_1_t10 = w6_2 * f6_1_t2;
+    let w6_1 = load(&a[459]);
     let f6_1_t11 = w6_1 * f6_1_t3;
     let f6_1_t12 = w6_2 * f6_1_t1;
+    let w6_0 = load(&a[456]);
     let f6_1_t13 = w6_0 * f6_1_t3;
     let f6_1_t14 = f6_1_t1 * f6_1_t7;
     let f6_1_t15 = w6_0 * f6_1_t2;
     let f6_1_t16 = f6_1_t2 * f6_1_t8;
+    let w6_4 = load(&a[462]);
     let f6_1_t17 = w6_4 * f6_1_t3;
     let f6_1_t18 = w6_1 * f6_1_t6;
     let f6_1_t19 = f6_1_t1 * f6_1_t9;
     let f6_1_t20 = f6_1_t4 * f6_1_t7;
     let f6_1_1 = f6_1_t12 + f6_1_t13;
     let f6_1_2 = f6_1_t14 - f6_1_t15;
+    let wd6_0 = load(&a[473]);
     let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
+    let e6_1 = load(&a[478]);
     let adot6_1_t1 = e6_1 * f6_1_1;
+    let e6_2 = load(&a[479]);
+    let e6_0 = load(&a[477]);
+    let p6_1 = load(&a[99]);
     let adot6_1 = -(p6_1 * (e6_0 * f6_1_0 + adot6_1_t1 + e6_2 * f6_1_2));
+    store(&a[246], adot6_1);
     let f6_2_t1 = w6_1 * f6_1_t1;
     let f6_3_0 = f6_1_t10 + f6_1_t11;
     let f6_2_2 = f6_1_t15 + f6_2_t1;
+    let wd6_1 = load(&a[474]);
     let f6_2_1 = wd6_1 + (f6_1_t12 - f6_1_t13);
     let adot6_2_t1 = e6_0 * f6_3_0;
+    let p6_2 = load(&a[100]);
     let adot6_2 = -(p6_2 * (e6_1 * f6_2_1 - adot6_2_t1 + e6_2 * f6_2_2));
+    store(&a[247], adot6_2);
+    let wd6_2 = load(&a[472]);
     let f6_3_2 = wd6_2 + (f6_1_t14 + f6_1_t15);
+    let p6_3 = load(&a[101]);
     let adot6_3 = -(p6_3 * (adot6_2_t1 - adot6_1_t1 + e6_2 * f6_3_2));
+    store(&a[248], adot6_3);
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_t3 = f6_1_t2 * f6_1_t7;
@@ -1793,7 +1764,9 @@ fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let f6_4_t5 = 2.0 * f6_1_t13;
     let f6_4_0 = wd6_1 - f6_4_t5;
     let f6_4_1 = wd6_0 + 2.0 * f6_1_t11;
+    let p6_4 = load(&a[102]);
     let adot6_4 = -(p6_4 * (e6_0 * f6_4_0 + e6_1 * f6_4_1 + e6_2 * f6_4_2));
+    store(&a[249], adot6_4);
     let f6_5_t1 = f6_1_t3 * f6_1_t7;
     let f6_5_t2 = 2.0 * (w6_2 * f6_1_t3);
     let f6_5_1 = f6_5_t2 - f6_4_t4;
@@ -1801,11 +1774,15 @@ fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let f6_5_t4 = 2.0 * f6_1_t10;
     let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t14 + f6_5_t3));
     let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t11 - f6_5_t4));
+    let p6_5 = load(&a[103]);
     let adot6_5 = -(p6_5 * (e6_0 * f6_5_0 + e6_1 * f6_5_1 + e6_2 * f6_5_2));
+    store(&a[250], adot6_5);
     let f6_6_0 = 2.0 * f6_4_t1 - f6_5_t2;
     let f6_6_1 = wd6_2 + (f6_1_t14 - f6_2_t1);
     let f6_6_2 = wd6_1 + 2.0 * f6_1_t12;
+    let p6_6 = load(&a[104]);
     let adot6_6 = -(p6_6 * (e6_0 * f6_6_0 + e6_1 * f6_6_1 + e6_2 * f6_6_2));
+    store(&a[251], adot6_6);
     let f6_7_t1 = w6_4 * f6_1_t1;
     let f6_7_t2 = f6_1_t1 * f6_1_t8;
     let f6_7_0 = f6_1_t5 * f6_1_t7 + w6_1 * f6_1_t5;
@@ -1813,75 +1790,98 @@ fn task_12_body(a: &[AtomicU64; ARENA_LEN]) {
     let f6_7_t3 = 2.0 * (w6_0 * f6_1_t5);
     let f6_7_t4 = f6_7_t1 + (f6_1_t19 + 2.0 * f6_1_t20 + f6_7_t3);
     let f6_7_t5 = 2.0 * (w6_2 * f6_1_t4);
+    let w6_5 = load(&a[464]);
     let f6_7_t6 = w6_5 * f6_1_t1 + f6_7_t5;
     let f6_7_t7 = 2.0 * (w6_0 * f6_1_t6);
+    let wd5_4 = load(&a[428]);
+    let wd6_t5 = load(&a[470]);
     let f6_7_1 = wd6_t5 + 0.9999999999932537 * wd5_4 - f6_7_t4;
+    let wd6_4 = load(&a[476]);
     let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_7_t6 - f6_7_t7));
     let f6_7_4 = wd6_2 + f6_5_t3;
+    let wd6_t3 = load(&a[468]);
+    let wd6_t1 = load(&a[466]);
     let f6_7_5 = f6_4_t5 + (wd6_t1 - wd6_t3);
+    let e6_5 = load(&a[482]);
+    let e6_4 = load(&a[481]);
+    let e6_3 = load(&a[480]);
+    let p6_7 = load(&a[105]);
     let adot6_7 = -(p6_7
         * (e6_0 * f6_7_0 + e6_1 * f6_7_1 + e6_2 * f6_7_2 + e6_3 * f6_7_3 + e6_4 * f6_7_4
             + e6_5 * f6_7_5));
+    store(&a[252], adot6_7);
     let f6_8_t1 = w6_5 * f6_1_t2;
     let f6_8_t2 = f6_1_t3 * f6_1_t9;
     let f6_8_1 = f6_1_t3 * f6_1_t8 + w6_5 * f6_1_t3;
     let f6_8_4 = -2.0 * f6_4_t2 - f6_5_t2;
     let f6_8_t3 = 2.0 * (w6_2 * f6_1_t5);
+    let wd6_5 = load(&a[471]);
     let f6_8_0 = wd6_5 + (f6_7_t1 + (f6_7_t3 + (f6_1_t19 + f6_1_t20)) - w6_1 * f6_1_t4);
+    let wd6_3 = load(&a[475]);
     let f6_8_2 = f6_1_t6 * f6_1_t7
         + (f6_8_t3 - (f6_1_t16 + f6_1_t17) - f6_1_t18 - f6_8_t1) - f6_8_t2 - wd6_3;
     let f6_8_3 = f6_2_t1 - f6_1_t14 - wd6_2;
     let f6_8_5 = wd6_0 + (f6_1_t11 - f6_5_t1);
+    let p6_8 = load(&a[106]);
     let adot6_8 = -(p6_8
         * (e6_0 * f6_8_0 + e6_1 * f6_8_1 + e6_2 * f6_8_2 + e6_3 * f6_8_3 + e6_4 * f6_8_4
             + e6_5 * f6_8_5));
+    store(&a[253], adot6_8);
     let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
     let f6_9_t1 = 2.0 * f6_1_t18;
+    let wd6_t4 = load(&a[469]);
+    let wd6_t2 = load(&a[467]);
     let f6_9_0 = f6_7_t7 - f6_7_t6 - f6_7_t2 + (wd6_t2 - wd6_t4);
     let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_1_t17 - f6_8_t3 + f6_9_t1));
     let f6_9_4 = f6_5_t4 - wd6_0;
+    let p6_9 = load(&a[107]);
     let adot6_9 = -(p6_9
         * (e6_0 * f6_9_0 + e6_1 * f6_9_1 - e6_2 * f6_7_0 + e6_3 * f6_6_2 + e6_4 * f6_9_4
             + e6_5 * f6_9_5));
+    store(&a[254], adot6_9);
     let f6_10_0 = w6_5 * f6_1_t5 + f6_1_t5 * f6_1_t8;
     let f6_10_t1 = w6_5 * f6_1_t4 + f6_1_t4 * f6_1_t8;
     let f6_10_2 = w6_4 * f6_1_t4 + f6_1_t4 * f6_1_t9;
     let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_9_t1 + (f6_1_t16 - f6_8_t3)));
     let f6_10_4 = wd6_4 + (f6_7_t5 - f6_7_t7);
     let f6_10_5 = wd6_5 + f6_7_t4;
+    let p6_10 = load(&a[108]);
     let adot6_10 = -(p6_10
         * (e6_0 * f6_10_0 - e6_1 * f6_10_t1 + e6_2 * f6_10_2 + e6_3 * f6_10_3
             + e6_4 * f6_10_4 + e6_5 * f6_10_5));
+    store(&a[255], adot6_10);
+    let a6_9 = load(&a[177]);
+    let a6_8 = load(&a[176]);
+    let a6_7 = load(&a[175]);
+    let a6_6 = load(&a[174]);
+    let a6_5 = load(&a[173]);
+    let a6_4 = load(&a[172]);
+    let a6_3 = load(&a[171]);
+    let a6_2 = load(&a[170]);
+    let a6_1 = load(&a[169]);
+    let a6_10 = load(&a[178]);
     let n3648 = a6_1 * f6_1_0 - a6_2 * f6_3_0 + a6_3 * f6_3_0 + a6_4 * f6_4_0
         + a6_5 * f6_5_0 + a6_6 * f6_6_0 + a6_7 * f6_7_0 + a6_8 * f6_8_0 + a6_9 * f6_9_0
         + a6_10 * f6_10_0;
+    store(&a[640], n3648);
     let n3649 = a6_1 * f6_1_1 + a6_2 * f6_2_1 - a6_3 * f6_1_1 + a6_4 * f6_4_1
         + a6_5 * f6_5_1 + a6_6 * f6_6_1 + a6_7 * f6_7_1 + a6_8 * f6_8_1 + a6_9 * f6_9_1
         - a6_10 * f6_10_t1;
+    store(&a[641], n3649);
     let n3650 = a6_1 * f6_1_2 + a6_2 * f6_2_2 + a6_3 * f6_3_2 + a6_4 * f6_4_2
         + a6_5 * f6_5_2 + a6_6 * f6_6_2 + a6_7 * f6_7_2 + a6_8 * f6_8_2 - a6_9 * f6_7_0
         + a6_10 * f6_10_2;
-    let n3651 = a6_7 * f6_7_3 + a6_8 * f6_8_3 + a6_9 * f6_6_2 + a6_10 * f6_10_3;
-    let n3652 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
-    let n3653 = a6_7 * f6_7_5 + a6_8 * f6_8_5 + a6_9 * f6_9_5 + a6_10 * f6_10_5;
-    let n3720 = kd6 * s6;
-    store(&a[640], n3648);
-    store(&a[641], n3649);
     store(&a[642], n3650);
+    let n3651 = a6_7 * f6_7_3 + a6_8 * f6_8_3 + a6_9 * f6_6_2 + a6_10 * f6_10_3;
     store(&a[643], n3651);
+    let n3652 = a6_7 * f6_7_4 + a6_8 * f6_8_4 + a6_9 * f6_9_4 + a6_10 * f6_10_4;
     store(&a[644], n3652);
+    let n3653 = a6_7 * f6_7_5 + a6_8 * f6_8_5 + a6_9 * f6_9_5 + a6_10 * f6_10_5;
     store(&a[645], n3653);
+    let kd6 = load(&a[47]);
+    let s6 = load(&a[448]);
+    let n3720 = kd6 * s6;
     store(&a[646], n3720);
-    store(&a[246], adot6_1);
-    store(&a[247], adot6_2);
-    store(&a[248], adot6_3);
-    store(&a[249], adot6_4);
-    store(&a[250], adot6_5);
-    store(&a[251], adot6_6);
-    store(&a[252], adot6_7);
-    store(&a[253], adot6_8);
-    store(&a[254], adot6_9);
-    store(&a[255], adot6_10);
 }
 /// Task 13 `cols_7`: 93 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
@@ -1898,93 +1898,93 @@ fn task_13_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_13_body(a: &[AtomicU64; ARENA_LEN]) {
-    let kd7 = load(&a[48]);
-    let p7_1 = load(&a[109]);
-    let p7_2 = load(&a[110]);
-    let p7_3 = load(&a[111]);
-    let p7_4 = load(&a[112]);
-    let p7_5 = load(&a[113]);
-    let p7_6 = load(&a[114]);
-    let p7_7 = load(&a[115]);
-    let p7_8 = load(&a[116]);
-    let p7_9 = load(&a[117]);
-    let p7_10 = load(&a[118]);
-    let s7 = load(&a[544]);
-    let e7_0 = load(&a[545]);
-    let e7_1 = load(&a[546]);
-    let e7_2 = load(&a[547]);
-    let e7_3 = load(&a[548]);
-    let e7_4 = load(&a[549]);
-    let e7_5 = load(&a[550]);
-    let f7_1_1 = load(&a[499]);
     let f7_1_2 = load(&a[500]);
+    let e7_2 = load(&a[547]);
+    let f7_1_1 = load(&a[499]);
+    let e7_1 = load(&a[546]);
     let f7_1_0 = load(&a[501]);
-    let f7_2_0 = load(&a[502]);
+    let e7_0 = load(&a[545]);
+    let p7_1 = load(&a[109]);
+    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + e7_1 * f7_1_1 + e7_2 * f7_1_2));
+    store(&a[256], adot7_1);
     let f7_2_2 = load(&a[503]);
     let f7_2_1 = load(&a[504]);
-    let f7_3_0 = load(&a[505]);
-    let f7_3_1 = load(&a[506]);
+    let f7_2_0 = load(&a[502]);
+    let p7_2 = load(&a[110]);
+    let adot7_2 = -(p7_2 * (e7_0 * f7_2_0 + e7_1 * f7_2_1 + e7_2 * f7_2_2));
+    store(&a[257], adot7_2);
     let f7_3_2 = load(&a[507]);
+    let f7_3_1 = load(&a[506]);
+    let f7_3_0 = load(&a[505]);
+    let p7_3 = load(&a[111]);
+    let adot7_3 = -(p7_3 * (e7_0 * f7_3_0 + e7_1 * f7_3_1 + e7_2 * f7_3_2));
+    store(&a[258], adot7_3);
     let f7_4_2 = load(&a[508]);
-    let f7_4_0 = load(&a[509]);
     let f7_4_1 = load(&a[510]);
+    let f7_4_0 = load(&a[509]);
+    let p7_4 = load(&a[112]);
+    let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + e7_2 * f7_4_2));
+    store(&a[259], adot7_4);
+    let f7_5_2 = load(&a[513]);
     let f7_5_1 = load(&a[511]);
     let f7_5_0 = load(&a[512]);
-    let f7_5_2 = load(&a[513]);
-    let f7_6_0 = load(&a[514]);
-    let f7_6_1 = load(&a[515]);
-    let f7_6_2 = load(&a[516]);
-    let f7_7_3 = load(&a[517]);
-    let f7_7_1 = load(&a[518]);
-    let f7_7_2 = load(&a[519]);
-    let f7_7_4 = load(&a[520]);
-    let f7_7_5 = load(&a[521]);
-    let f7_9_2 = load(&a[522]);
-    let f7_8_4 = load(&a[523]);
-    let f7_8_0 = load(&a[524]);
-    let f7_8_2 = load(&a[525]);
-    let f7_8_t6 = load(&a[526]);
-    let f7_9_5 = load(&a[527]);
-    let f7_9_t2 = load(&a[528]);
-    let f7_9_1 = load(&a[529]);
-    let f7_9_3 = load(&a[530]);
-    let f7_9_4 = load(&a[531]);
-    let f7_10_0 = load(&a[532]);
-    let f7_10_1 = load(&a[533]);
-    let f7_10_2 = load(&a[534]);
-    let f7_10_3 = load(&a[535]);
-    let f7_10_4 = load(&a[536]);
-    let f7_10_5 = load(&a[537]);
-    let adot7_1 = -(p7_1 * (e7_0 * f7_1_0 + e7_1 * f7_1_1 + e7_2 * f7_1_2));
-    let adot7_2 = -(p7_2 * (e7_0 * f7_2_0 + e7_1 * f7_2_1 + e7_2 * f7_2_2));
-    let adot7_3 = -(p7_3 * (e7_0 * f7_3_0 + e7_1 * f7_3_1 + e7_2 * f7_3_2));
-    let adot7_4 = -(p7_4 * (e7_0 * f7_4_0 + e7_1 * f7_4_1 + e7_2 * f7_4_2));
+    let p7_5 = load(&a[113]);
     let adot7_5 = -(p7_5 * (e7_0 * f7_5_0 + e7_1 * f7_5_1 + e7_2 * f7_5_2));
+    store(&a[260], adot7_5);
+    let f7_6_2 = load(&a[516]);
+    let f7_6_1 = load(&a[515]);
+    let f7_6_0 = load(&a[514]);
+    let p7_6 = load(&a[114]);
     let adot7_6 = -(p7_6 * (e7_0 * f7_6_0 + e7_1 * f7_6_1 + e7_2 * f7_6_2));
+    store(&a[261], adot7_6);
+    let f7_7_5 = load(&a[521]);
+    let e7_5 = load(&a[550]);
+    let f7_7_4 = load(&a[520]);
+    let e7_4 = load(&a[549]);
+    let f7_7_3 = load(&a[517]);
+    let e7_3 = load(&a[548]);
+    let f7_7_2 = load(&a[519]);
+    let f7_7_1 = load(&a[518]);
+    let p7_7 = load(&a[115]);
     let adot7_7 = -(p7_7
         * (e7_1 * f7_7_1 + e7_2 * f7_7_2 + e7_3 * f7_7_3 + e7_4 * f7_7_4
             + e7_5 * f7_7_5));
+    store(&a[262], adot7_7);
+    let f7_8_4 = load(&a[523]);
+    let f7_8_t6 = load(&a[526]);
+    let f7_8_2 = load(&a[525]);
+    let f7_9_2 = load(&a[522]);
+    let f7_8_0 = load(&a[524]);
+    let p7_8 = load(&a[116]);
     let adot7_8 = -(p7_8
         * (e7_0 * f7_8_0 - e7_1 * f7_9_2 + e7_2 * f7_8_2 - e7_3 * f7_8_t6 + e7_4 * f7_8_4
             + e7_5 * f7_4_1));
+    store(&a[263], adot7_8);
+    let f7_9_5 = load(&a[527]);
+    let f7_9_4 = load(&a[531]);
+    let f7_9_3 = load(&a[530]);
+    let f7_9_t2 = load(&a[528]);
+    let f7_9_1 = load(&a[529]);
+    let p7_9 = load(&a[117]);
     let adot7_9 = -(p7_9
         * (e7_1 * f7_9_1 - e7_0 * f7_9_t2 + e7_2 * f7_9_2 + e7_3 * f7_9_3 + e7_4 * f7_9_4
             + e7_5 * f7_9_5));
+    store(&a[264], adot7_9);
+    let f7_10_5 = load(&a[537]);
+    let f7_10_4 = load(&a[536]);
+    let f7_10_3 = load(&a[535]);
+    let f7_10_2 = load(&a[534]);
+    let f7_10_1 = load(&a[533]);
+    let f7_10_0 = load(&a[532]);
+    let p7_10 = load(&a[118]);
     let adot7_10 = -(p7_10
         * (e7_0 * f7_10_0 + e7_1 * f7_10_1 + e7_2 * f7_10_2 + e7_3 * f7_10_3
             + e7_4 * f7_10_4 + e7_5 * f7_10_5));
+    store(&a[265], adot7_10);
+    let kd7 = load(&a[48]);
+    let s7 = load(&a[544]);
     let n3570 = kd7 * s7;
     store(&a[656], n3570);
-    store(&a[256], adot7_1);
-    store(&a[257], adot7_2);
-    store(&a[258], adot7_3);
-    store(&a[259], adot7_4);
-    store(&a[260], adot7_5);
-    store(&a[261], adot7_6);
-    store(&a[262], adot7_7);
-    store(&a[263], adot7_8);
-    store(&a[264], adot7_9);
-    store(&a[265], adot7_10);
 }
 /// Task 14 `down_7`: 1 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
 pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
@@ -2022,51 +2022,51 @@ fn task_15_avx2(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_15_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q7 = load(&a[483]);
-    let X7_00 = load(&a[484]);
-    let X7_t1 = load(&a[485]);
-    let X7_42 = load(&a[486]);
-    let F7_0 = load(&a[538]);
-    let F7_1 = load(&a[539]);
-    let F7_2 = load(&a[540]);
     let F7_3 = load(&a[541]);
-    let F7_4 = load(&a[542]);
-    let F7_5 = load(&a[543]);
-    let n3648 = load(&a[640]);
-    let n3649 = load(&a[641]);
-    let n3650 = load(&a[642]);
-    let n3651 = load(&a[643]);
-    let n3652 = load(&a[644]);
-    let n3653 = load(&a[645]);
-    let n3720 = load(&a[646]);
     let F6_t1 = sin_q7 * F7_3;
+    let X7_00 = load(&a[484]);
+    let F7_4 = load(&a[542]);
     let F6_t2 = X7_00 * F7_4;
+    let F7_0 = load(&a[538]);
     let F6_t3 = sin_q7 * F7_0;
+    let F7_1 = load(&a[539]);
     let F6_t4 = X7_00 * F7_1;
+    let n3648 = load(&a[640]);
+    let F7_5 = load(&a[543]);
     let F6_0 = n3648
         + (X7_00 * F7_0 - sin_q7 * F7_1 - 0.09699999999934561 * F6_t1
             - 0.09699999999934561 * F6_t2 - 0.0000003563008950246177 * F7_5);
+    store(&a[672], F6_0);
+    let n3649 = load(&a[641]);
+    let F7_2 = load(&a[540]);
     let F6_1 = n3649
         + (-0.000003673205103346574 * F6_t3 - 0.000003673205103346574 * F6_t4
             + 0.9999999999932537 * F7_2 + 0.07599999999948728 * F6_t1
             + 0.07599999999948728 * F6_t2 + 0.0000002791635878543396 * F7_5);
+    store(&a[673], F6_1);
+    let n3650 = load(&a[642]);
+    let X7_42 = load(&a[486]);
+    let X7_t1 = load(&a[485]);
     let F6_2 = n3650
         + (-0.9999999999932537 * F6_t3 - 0.9999999999932537 * F6_t4
             - 0.000003673205103346574 * F7_2 - X7_t1 * F7_3 + X7_42 * F7_4
             + 0.07599999999948728 * F7_5);
+    store(&a[674], F6_2);
+    let n3651 = load(&a[643]);
     let F6_3 = n3651 + (X7_00 * F7_3 - sin_q7 * F7_4);
+    store(&a[675], F6_3);
+    let n3652 = load(&a[644]);
     let F6_4 = n3652
         + (-0.000003673205103346574 * F6_t1 - 0.000003673205103346574 * F6_t2
             + 0.9999999999932537 * F7_5);
+    store(&a[676], F6_4);
+    let n3653 = load(&a[645]);
     let F6_5 = n3653
         + (-0.9999999999932537 * F6_t1 - 0.9999999999932537 * F6_t2
             - 0.000003673205103346574 * F7_5);
-    let tau6 = F6_2 - n3720;
-    store(&a[672], F6_0);
-    store(&a[673], F6_1);
-    store(&a[674], F6_2);
-    store(&a[675], F6_3);
-    store(&a[676], F6_4);
     store(&a[677], F6_5);
+    let n3720 = load(&a[646]);
+    let tau6 = F6_2 - n3720;
     store(&a[194], tau6);
 }
 /// Task 16 `down_5`: 37 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -2085,45 +2085,45 @@ fn task_16_avx2(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_16_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q6 = load(&a[435]);
-    let X6_00 = load(&a[436]);
     let F6_0 = load(&a[672]);
-    let F6_1 = load(&a[673]);
-    let F6_2 = load(&a[674]);
-    let F6_3 = load(&a[675]);
-    let F6_4 = load(&a[676]);
-    let F6_5 = load(&a[677]);
-    let n3784 = load(&a[624]);
-    let n3785 = load(&a[625]);
-    let n3793 = load(&a[626]);
-    let n3794 = load(&a[627]);
-    let n3795 = load(&a[628]);
-    let n3796 = load(&a[629]);
-    let n3841 = load(&a[630]);
     let F5_t1 = sin_q6 * F6_0;
+    let X6_00 = load(&a[436]);
+    let F6_1 = load(&a[673]);
     let F5_t2 = X6_00 * F6_1;
+    let F6_3 = load(&a[675]);
     let F5_t3 = sin_q6 * F6_3;
+    let F6_4 = load(&a[676]);
     let F5_t4 = X6_00 * F6_4;
+    let n3793 = load(&a[626]);
     let F5_0 = n3793 + (X6_00 * F6_0 - sin_q6 * F6_1);
+    store(&a[688], F5_0);
+    let n3784 = load(&a[624]);
+    let F6_2 = load(&a[674]);
     let F5_1 = n3784
         + (-0.000003673205103346574 * F5_t1 - 0.000003673205103346574 * F5_t2
             - 0.9999999999932537 * F6_2);
+    store(&a[689], F5_1);
+    let n3785 = load(&a[625]);
     let F5_2 = n3785
         + (0.9999999999932537 * F5_t1 + 0.9999999999932537 * F5_t2
             - 0.000003673205103346574 * F6_2);
+    store(&a[690], F5_2);
+    let n3794 = load(&a[627]);
     let F5_3 = n3794 + (X6_00 * F6_3 - sin_q6 * F6_4);
+    store(&a[691], F5_3);
+    let n3795 = load(&a[628]);
+    let F6_5 = load(&a[677]);
     let F5_4 = n3795
         + (-0.000003673205103346574 * F5_t3 - 0.000003673205103346574 * F5_t4
             - 0.9999999999932537 * F6_5);
+    store(&a[692], F5_4);
+    let n3796 = load(&a[629]);
     let F5_5 = n3796
         + (0.9999999999932537 * F5_t3 + 0.9999999999932537 * F5_t4
             - 0.000003673205103346574 * F6_5);
-    let tau5 = F5_2 - n3841;
-    store(&a[688], F5_0);
-    store(&a[689], F5_1);
-    store(&a[690], F5_2);
-    store(&a[691], F5_3);
-    store(&a[692], F5_4);
     store(&a[693], F5_5);
+    let n3841 = load(&a[630]);
+    let tau5 = F5_2 - n3841;
     store(&a[193], tau5);
 }
 /// Task 17 `down_4`: 55 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -2142,51 +2142,51 @@ fn task_17_avx2(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_17_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q5 = load(&a[387]);
-    let X5_00 = load(&a[388]);
-    let X5_t1 = load(&a[389]);
-    let X5_32 = load(&a[390]);
-    let F5_0 = load(&a[688]);
-    let F5_1 = load(&a[689]);
-    let F5_2 = load(&a[690]);
     let F5_3 = load(&a[691]);
-    let F5_4 = load(&a[692]);
-    let F5_5 = load(&a[693]);
-    let n3904 = load(&a[608]);
-    let n3915 = load(&a[609]);
-    let n3916 = load(&a[610]);
-    let n3917 = load(&a[611]);
-    let n3918 = load(&a[612]);
-    let n3919 = load(&a[613]);
-    let n3988 = load(&a[614]);
     let F4_t1 = sin_q5 * F5_3;
+    let X5_00 = load(&a[388]);
+    let F5_4 = load(&a[692]);
     let F4_t2 = X5_00 * F5_4;
+    let F5_0 = load(&a[688]);
     let F4_t3 = sin_q5 * F5_0;
+    let F5_1 = load(&a[689]);
     let F4_t4 = X5_00 * F5_1;
+    let n3904 = load(&a[608]);
+    let F5_5 = load(&a[693]);
     let F4_0 = n3904
         + (X5_00 * F5_0 - sin_q5 * F5_1 - 0.34249999999768943 * F4_t1
             - 0.34249999999768943 * F4_t2 + 0.0000012580727478962017 * F5_5);
+    store(&a[704], F4_0);
+    let n3915 = load(&a[609]);
+    let F5_2 = load(&a[690]);
     let F4_1 = n3915
         + (-0.000003673205103346574 * F4_t3 - 0.000003673205103346574 * F4_t4
             - 0.9999999999932537 * F5_2 - 0.07749999999947717 * F4_t1
             - 0.07749999999947717 * F4_t2 + 0.00000028467339550935945 * F5_5);
+    store(&a[705], F4_1);
+    let n3916 = load(&a[610]);
+    let X5_t1 = load(&a[389]);
+    let X5_32 = load(&a[390]);
     let F4_2 = n3916
         + (0.9999999999932537 * F4_t3 + 0.9999999999932537 * F4_t4
             - 0.000003673205103346574 * F5_2 + X5_32 * F5_3 - X5_t1 * F5_4
             - 0.07749999999947717 * F5_5);
+    store(&a[706], F4_2);
+    let n3917 = load(&a[611]);
     let F4_3 = n3917 + (X5_00 * F5_3 - sin_q5 * F5_4);
+    store(&a[707], F4_3);
+    let n3918 = load(&a[612]);
     let F4_4 = n3918
         + (-0.000003673205103346574 * F4_t1 - 0.000003673205103346574 * F4_t2
             - 0.9999999999932537 * F5_5);
+    store(&a[708], F4_4);
+    let n3919 = load(&a[613]);
     let F4_5 = n3919
         + (0.9999999999932537 * F4_t1 + 0.9999999999932537 * F4_t2
             - 0.000003673205103346574 * F5_5);
-    let tau4 = F4_2 - n3988;
-    store(&a[704], F4_0);
-    store(&a[705], F4_1);
-    store(&a[706], F4_2);
-    store(&a[707], F4_3);
-    store(&a[708], F4_4);
     store(&a[709], F4_5);
+    let n3988 = load(&a[614]);
+    let tau4 = F4_2 - n3988;
     store(&a[192], tau4);
 }
 /// Task 18 `down_3`: 49 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -2205,47 +2205,47 @@ fn task_18_avx2(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_18_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q4 = load(&a[350]);
-    let X4_00 = load(&a[351]);
     let F4_0 = load(&a[704]);
-    let F4_1 = load(&a[705]);
-    let F4_2 = load(&a[706]);
-    let F4_3 = load(&a[707]);
-    let F4_4 = load(&a[708]);
-    let F4_5 = load(&a[709]);
-    let n4048 = load(&a[592]);
-    let n4049 = load(&a[593]);
-    let n4057 = load(&a[594]);
-    let n4058 = load(&a[595]);
-    let n4059 = load(&a[596]);
-    let n4060 = load(&a[597]);
-    let n4122 = load(&a[598]);
     let F3_t1 = sin_q4 * F4_0;
+    let X4_00 = load(&a[351]);
+    let F4_1 = load(&a[705]);
     let F3_t2 = X4_00 * F4_1;
+    let F4_3 = load(&a[707]);
     let F3_t3 = sin_q4 * F4_3;
+    let F4_4 = load(&a[708]);
     let F3_t4 = X4_00 * F4_4;
+    let n4048 = load(&a[592]);
     let F3_0 = n4048 + (X4_00 * F4_0 - sin_q4 * F4_1);
+    store(&a[720], F3_0);
+    let n4049 = load(&a[593]);
+    let F4_5 = load(&a[709]);
+    let F4_2 = load(&a[706]);
     let F3_1 = n4049
         + (-0.000003673205103346574 * F3_t1 - 0.000003673205103346574 * F3_t2
             - 0.9999999999932537 * F4_2 - 0.052499999999645816 * F3_t3
             - 0.052499999999645816 * F3_t4 + 0.00000019284326792569511 * F4_5);
+    store(&a[721], F3_1);
+    let n4057 = load(&a[594]);
     let F3_2 = n4057
         + (0.9999999999932537 * F3_t1 + 0.9999999999932537 * F3_t2
             - 0.000003673205103346574 * F4_2 - 0.00000019284326792569511 * F3_t3
             - 0.00000019284326792569511 * F3_t4 - 0.052499999999645816 * F4_5);
+    store(&a[722], F3_2);
+    let n4058 = load(&a[595]);
     let F3_3 = n4058 + (X4_00 * F4_3 - sin_q4 * F4_4);
+    store(&a[723], F3_3);
+    let n4059 = load(&a[596]);
     let F3_4 = n4059
         + (-0.000003673205103346574 * F3_t3 - 0.000003673205103346574 * F3_t4
             - 0.9999999999932537 * F4_5);
+    store(&a[724], F3_4);
+    let n4060 = load(&a[597]);
     let F3_5 = n4060
         + (0.9999999999932537 * F3_t3 + 0.9999999999932537 * F3_t4
             - 0.000003673205103346574 * F4_5);
-    let tau3 = F3_2 - n4122;
-    store(&a[720], F3_0);
-    store(&a[721], F3_1);
-    store(&a[722], F3_2);
-    store(&a[723], F3_3);
-    store(&a[724], F3_4);
     store(&a[725], F3_5);
+    let n4122 = load(&a[598]);
+    let tau3 = F3_2 - n4122;
     store(&a[191], tau3);
 }
 /// Task 19 `down_2`: 33 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -2264,33 +2264,33 @@ fn task_19_avx2(a: &[AtomicU64; ARENA_LEN]) {
 #[inline(always)]
 fn task_19_body(a: &[AtomicU64; ARENA_LEN]) {
     let sin_q3 = load(&a[305]);
-    let X3_00 = load(&a[306]);
     let F3_0 = load(&a[720]);
-    let F3_1 = load(&a[721]);
-    let F3_2 = load(&a[722]);
-    let F3_3 = load(&a[723]);
-    let F3_4 = load(&a[724]);
-    let F3_5 = load(&a[725]);
-    let n4174 = load(&a[576]);
-    let n4185 = load(&a[577]);
-    let n4187 = load(&a[578]);
-    let n4259 = load(&a[579]);
     let F2_t1 = sin_q3 * F3_0;
+    let X3_00 = load(&a[306]);
+    let F3_1 = load(&a[721]);
     let F2_t2 = X3_00 * F3_1;
+    let n4185 = load(&a[577]);
+    let F3_5 = load(&a[725]);
+    let F3_4 = load(&a[724]);
+    let F3_3 = load(&a[723]);
     let F2_0 = n4185
         + (X3_00 * F3_0 - sin_q3 * F3_1 - 0.29299999999802334 * (sin_q3 * F3_3)
             - 0.29299999999802334 * (X3_00 * F3_4) + 0.000001076249095280546 * F3_5);
+    store(&a[736], F2_0);
+    let n4187 = load(&a[578]);
+    let F3_2 = load(&a[722]);
     let F2_1 = n4187
         + (-0.000003673205103346574 * F2_t1 - 0.000003673205103346574 * F2_t2
             - 0.9999999999932537 * F3_2);
+    store(&a[737], F2_1);
+    let n4174 = load(&a[576]);
     let F2_2 = n4174
         + (0.9999999999932537 * F2_t1 + 0.9999999999932537 * F2_t2
             - 0.000003673205103346574 * F3_2 + 0.293 * (X3_00 * F3_3)
             - 0.293 * (sin_q3 * F3_4));
-    let tau2 = F2_2 - n4259;
-    store(&a[736], F2_0);
-    store(&a[737], F2_1);
     store(&a[738], F2_2);
+    let n4259 = load(&a[579]);
+    let tau2 = F2_2 - n4259;
     store(&a[190], tau2);
 }
 /// Task 20 `down_1`: 9 operations (estimate). Compiled for AVX2 where the CPU has it, as `step_plain` is (same bits either way).
@@ -2308,16 +2308,16 @@ fn task_20_avx2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_20_body(a: &[AtomicU64; ARENA_LEN]) {
-    let sin_q2 = load(&a[275]);
+    let n4261 = load(&a[560]);
+    let F2_2 = load(&a[738]);
+    let F2_1 = load(&a[737]);
     let X2_00 = load(&a[276]);
     let F2_0 = load(&a[736]);
-    let F2_1 = load(&a[737]);
-    let F2_2 = load(&a[738]);
-    let n4261 = load(&a[560]);
-    let n4325 = load(&a[561]);
+    let sin_q2 = load(&a[275]);
     let F1_2 = n4261
         + (-0.9999999999932537 * (sin_q2 * F2_0) - 0.9999999999932537 * (X2_00 * F2_1)
             - 0.000003673205103346574 * F2_2);
+    let n4325 = load(&a[561]);
     let tau1 = F1_2 - n4325;
     store(&a[189], tau1);
 }
