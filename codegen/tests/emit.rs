@@ -1,0 +1,124 @@
+//! Where the emitted code loads and stores: every value read from the inputs (or, in a task,
+//! from the arena) is loaded right before the first statement that reads it, and every output
+//! (or handed-over value) is stored right after the statement that completes it. LLVM keeps
+//! that order, and the values would otherwise be spilled across the body.
+
+use std::collections::HashSet;
+
+use arcgen_codegen::emit::kernel_file;
+use arcgen_codegen::emit_tasks::tasks_file;
+use arcgen_codegen::kernel::SymbolicLaw;
+use arcgen_codegen::partition::{PRESETS, Partition};
+use arcgen_controller::model::Robot;
+
+const ROBOTS: [&str; 3] = ["puma560", "stanford", "planar2"];
+
+fn law(name: &str) -> SymbolicLaw {
+    let robot = Robot::from_file(format!("{}/../robots/{name}.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    SymbolicLaw::trace(&robot)
+}
+
+/// The statements of the function body that starts at `signature` (up to its closing brace),
+/// each flattened onto one line, comments dropped.
+fn statements(text: &str, signature: &str) -> Vec<String> {
+    let start = text.find(signature).unwrap_or_else(|| panic!("no `{signature}`"));
+    let body = &text[start..];
+    let body = &body[body.find('{').expect("a body") + 1..body.find("\n}\n").expect("the body's end")];
+    let code: Vec<&str> = body.lines().filter(|l| !l.trim_start().starts_with("//")).collect();
+    code.join("\n")
+        .split(";\n")
+        .map(|s| s.split_whitespace().collect::<Vec<_>>().join(" "))
+        .filter(|s| !s.is_empty())
+        .collect()
+}
+
+/// The identifiers in `text`.
+fn identifiers(text: &str) -> Vec<String> {
+    text.split(|c: char| !(c.is_alphanumeric() || c == '_'))
+        .filter(|w| w.chars().next().is_some_and(|c| c.is_alphabetic() || c == '_'))
+        .map(str::to_string)
+        .collect()
+}
+
+/// The identifiers a statement reads (its right-hand side, after the first ` = `).
+fn reads(statement: &str) -> Vec<String> {
+    identifiers(statement.split_once(" = ").map_or(statement, |(_, r)| r))
+}
+
+/// The names a `let` binds (one, or several for `let [a, b] = …`).
+fn bound(statement: &str) -> Vec<String> {
+    statement
+        .strip_prefix("let ")
+        .and_then(|s| s.split_once(" = "))
+        .map_or_else(Vec::new, |(names, _)| identifiers(names))
+}
+
+/// Checks one body. `load` tells the statements that load a value; `store` gives, for a
+/// statement that stores, the expression it stores. Every load must be read by the first
+/// statement after its group of loads, and each value loaded once. Every store of a computed
+/// value must come right after the statement that computes the last of what it stores (other
+/// stores and loads in between aside).
+fn check_order(what: &str, body: &[String], load: impl Fn(&str) -> bool, store: impl Fn(&str) -> Option<String>) {
+    let defined: HashSet<String> = body.iter().flat_map(|s| bound(s)).collect();
+    let mut loaded = HashSet::new();
+    let (mut loads, mut stores) = (0, 0);
+    for (i, statement) in body.iter().enumerate() {
+        if load(statement) {
+            let name = bound(statement).pop().expect("a load binds a name");
+            assert!(loaded.insert(name.clone()), "{what}: `{name}` loaded twice");
+            let user = body[i..].iter().find(|s| !load(s)).unwrap_or_else(|| panic!("{what}: loads at the end"));
+            assert!(reads(user).contains(&name), "{what}: `{statement}` is not read by the next statement `{user}`");
+            loads += 1;
+        } else if let Some(value) = store(statement) {
+            let computed: Vec<String> =
+                identifiers(&value).into_iter().filter(|n| defined.contains(n) && !loaded.contains(n)).collect();
+            if computed.is_empty() {
+                continue;
+            }
+            let previous = body[..i].iter().rev().find(|s| !load(s) && store(s).is_none()).expect("a computation");
+            assert!(
+                bound(previous).iter().any(|n| computed.contains(n)),
+                "{what}: `{statement}` is not right after what it stores is computed (`{previous}`)"
+            );
+            stores += 1;
+        }
+    }
+    assert!(loads > 0 && stores > 0, "{what}: nothing checked ({loads} loads, {stores} stores)");
+}
+
+#[test]
+fn the_kernel_loads_each_input_just_before_its_first_use_and_stores_each_output_when_known() {
+    for name in ROBOTS {
+        let law = law(name);
+        let text = kernel_file(&law, "robots/test.toml");
+        let body = statements(&text, "fn law<");
+        check_order(
+            name,
+            &body,
+            |s| s.contains("= L::load(input["),
+            |s| s.starts_with("out[").then(|| s.split_once(" = ").map_or("", |(_, v)| v).to_string()),
+        );
+    }
+}
+
+#[test]
+fn tasks_load_each_value_just_before_its_first_use_and_store_it_when_known() {
+    for name in ROBOTS {
+        let law = law(name);
+        for grain in PRESETS {
+            let part = Partition::new(&law, grain);
+            let text = tasks_file(&law, &part, "robots/test.toml");
+            for t in 0..part.tasks.len() {
+                let body = statements(&text, &format!("fn task_{t}_body("));
+                check_order(
+                    &format!("{name} {} task {t}", grain.name),
+                    &body,
+                    |s| s.contains("= load(&a["),
+                    |s| {
+                        s.strip_prefix("store(&a[").map(|rest| rest.split_once(", ").map_or("", |(_, v)| v).to_string())
+                    },
+                );
+            }
+        }
+    }
+}
