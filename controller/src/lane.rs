@@ -115,7 +115,7 @@ macro_rules! lane_ops {
 /// Four lanes as two SSE2 vectors (baseline on x86-64, so every build may use them). Left to
 /// itself, LLVM's SLP vectoriser packed the four scalar operations of each lane operation into
 /// one vector instruction for some robots' bodies and not others (PUMA 560's `step4_fma` took
-/// 3837 or 7737 instructions depending on the order of its statements); two explicit 2-lane
+/// 3911 or 7737 instructions depending on the order of its statements); two explicit 2-lane
 /// operations are never scalarised.
 #[cfg(target_arch = "x86_64")]
 mod pairs {

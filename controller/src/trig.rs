@@ -69,53 +69,50 @@ fn reduced<L: Lane>(x: L) -> (L, L, L) {
     (n, sin, cos)
 }
 
-/// The quadrant's sine and cosine from the reduced ones (`n` the low bits of `t`).
+/// The quadrant's sine and cosine from the reduced ones (`n` the low bits of `t`): `(s, c)`,
+/// `(c, −s)`, `(−s, −c)`, `(−c, s)` for `n mod 4 = 0, 1, 2, 3`. Chosen with bit masks rather than
+/// a branch: a joint angle's quadrant is as good as random, so a branch would mispredict, and
+/// the four lanes of [`sin_cos4`] each need their own.
 #[inline(always)]
 fn quadrant(t: f64, s: f64, c: f64) -> (f64, f64) {
-    match t.to_bits() & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
+    let n = t.to_bits();
+    // Odd quadrants swap sine and cosine; the sine's sign flips in quadrants 2 and 3, the
+    // cosine's in 1 and 2 (a sign flip is exactly a negation).
+    let swap = 0u64.wrapping_sub(n & 1);
+    let (sb, cb) = (s.to_bits(), c.to_bits());
+    let sin = (sb & !swap) | (cb & swap);
+    let cos = (cb & !swap) | (sb & swap);
+    (f64::from_bits(sin ^ ((n & 2) << 62)), f64::from_bits(cos ^ ((n.wrapping_add(1) & 2) << 62)))
+}
+
+/// Whether the branch-free path covers `x`; NaN is not in the range, so it goes to libm too
+/// (which returns NaN).
+#[inline(always)]
+fn in_medium_range(x: f64) -> bool {
+    x.abs() < MEDIUM
 }
 
 /// `(sin x, cos x)`, within 1 ulp; the same bits as each lane of [`sin_cos4`].
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    // NaN compares false, so it goes to libm too (which returns NaN).
-    if x.abs() >= MEDIUM || x.is_nan() {
+    if !in_medium_range(x) {
         return libm::sincos(x);
     }
     let (t, s, c) = reduced(x);
     quadrant(t, s, c)
 }
 
-/// `(sin, cos)` of four angles at once, lane `j` bit-identical to `sin_cos(x[j])`. The
-/// quadrant is chosen with bit masks rather than branches (a joint angle's quadrant is as good
-/// as random, so a branch per lane would mispredict), and libm is called only when a lane is
-/// outside the medium range.
+/// `(sin, cos)` of four angles at once, lane `j` bit-identical to `sin_cos(x[j])`; libm is
+/// called only for a lane outside the medium range.
 #[inline]
 pub fn sin_cos4(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
     let (t, s, c) = reduced(X4(x));
     let mut out = ([0.0; 4], [0.0; 4]);
     for j in 0..4 {
-        let n = t.0[j].to_bits();
-        // Odd quadrants swap sine and cosine; the sine's sign flips in quadrants 2 and 3, the
-        // cosine's in 1 and 2: exactly the negations `quadrant` applies.
-        let swap = 0u64.wrapping_sub(n & 1);
-        let (sb, cb) = (s.0[j].to_bits(), c.0[j].to_bits());
-        let sin = (sb & !swap) | (cb & swap);
-        let cos = (cb & !swap) | (sb & swap);
-        out.0[j] = f64::from_bits(sin ^ ((n & 2) << 62));
-        out.1[j] = f64::from_bits(cos ^ ((n.wrapping_add(1) & 2) << 62));
+        (out.0[j], out.1[j]) = quadrant(t.0[j], s.0[j], c.0[j]);
     }
-    // NaN is not in the medium range either, so it goes to libm too (which returns NaN).
-    let medium = |xj: f64| xj.abs() < MEDIUM;
-    if !x.iter().all(|&xj| medium(xj)) {
-        for (j, &xj) in x.iter().enumerate().filter(|&(_, &xj)| !medium(xj)) {
-            (out.0[j], out.1[j]) = libm::sincos(xj);
-        }
+    for (j, &xj) in x.iter().enumerate().filter(|&(_, &xj)| !in_medium_range(xj)) {
+        (out.0[j], out.1[j]) = libm::sincos(xj);
     }
     out
 }
@@ -170,6 +167,23 @@ mod tests {
             for j in 0..4 {
                 let (s, c) = sin_cos(x[j]);
                 assert_eq!((s4[j].to_bits(), c4[j].to_bits()), (s.to_bits(), c.to_bits()), "lane {j} of {x:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_quadrant_masks_apply_the_quadrant_table() {
+        let bits = |(a, b): (f64, f64)| (a.to_bits(), b.to_bits());
+        for (s, c) in [(0.3, 0.95), (-0.0, 1.0), (0.0, -0.0), (-0.7, 0.7)] {
+            for n in -8_i64..8 {
+                let t = TO_INT + n as f64;
+                let want = match n.rem_euclid(4) {
+                    0 => (s, c),
+                    1 => (c, -s),
+                    2 => (-s, -c),
+                    _ => (-c, s),
+                };
+                assert_eq!(bits(quadrant(t, s, c)), bits(want), "n = {n}, s = {s}, c = {c}");
             }
         }
     }
