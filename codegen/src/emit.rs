@@ -21,7 +21,7 @@ pub struct RustExpr<'a> {
     pub graph: &'a Graph,
     /// Nodes bound to a local (printed by name, never inlined).
     pub names: &'a HashMap<NodeId, String>,
-    /// Print for a body generic over `L: arcgen_controller::lane::Lane`: constants as `L::c(..)`,
+    /// Print for a body generic over `L: arcgen_controller::lane::Lane`: constants as `L::c(cpu, ..)`,
     /// `sin_cos` as a method, and every sum with an inlined product as `x.madd(y, z)` (`x·y + z`,
     /// which the fused lane types round once). Otherwise plain `f64` code.
     pub lanes: bool,
@@ -123,7 +123,7 @@ impl RustExpr<'_> {
         match self.graph.node(id) {
             Node::Const(bits) if self.lanes => {
                 let c = float(f64::from_bits(bits));
-                quote!(L::c(#c))
+                quote!(L::c(cpu, #c))
             }
             Node::Const(bits) => float(f64::from_bits(bits)),
             Node::Input(_) => unreachable!("inputs are always named"),
@@ -224,25 +224,21 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
     // stays live across the body. (Loaded all at the top, the 27n inputs were spilled and
     // reloaded; stored all at the end, the 11n outputs were.)
     let mut loaded = HashSet::new();
-    // Every joint angle's sine and cosine at once, first: the batched kernels compute them four
-    // at a time in SIMD lanes (the same bits as one at a time).
+    // Every joint angle's sine and cosine first, one statement each (the batched kernels take
+    // four states' at a time in SIMD lanes, the same bits as one at a time).
     let angles = hoistable_angles(law);
-    if !angles.is_empty() {
-        let (mut values, mut pairs) = (Vec::new(), Vec::new());
-        for &a in &angles {
-            let name = ident(&law.names[&a]);
-            if matches!(law.graph.node(a), Node::Input(_)) {
-                load_inputs(law, &[a], &mut loaded, &mut body);
-            } else {
-                load_inputs(law, &printer.definition_operands(a), &mut loaded, &mut body);
-                let value = printer.definition(a);
-                body.extend(quote!(let #name = #value;));
-            }
-            values.push(quote!(#name));
-            pairs.push(sin_cos_name(&law.names[&a]));
-            paired.insert(a);
+    for &a in &angles {
+        let name = ident(&law.names[&a]);
+        if matches!(law.graph.node(a), Node::Input(_)) {
+            load_inputs(law, &[a], &mut loaded, &mut body);
+        } else {
+            load_inputs(law, &printer.definition_operands(a), &mut loaded, &mut body);
+            let value = printer.definition(a);
+            body.extend(quote!(let #name = #value;));
         }
-        body.extend(quote!(let [#(#pairs),*] = L::sin_cos_all([#(#values),*]);));
+        let pair = sin_cos_name(&law.names[&a]);
+        body.extend(quote!(let #pair = #name.sin_cos();));
+        paired.insert(a);
     }
     let position: HashMap<NodeId, usize> = ids.iter().enumerate().map(|(p, &id)| (id, p)).collect();
     let mut stores: Vec<Vec<usize>> = vec![Vec::new(); ids.len() + 1];
@@ -321,7 +317,7 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
                 // SAFETY: the CPU has the features `step_fma` is compiled for (just detected).
                 return unsafe { step_fma(input, out) };
             }
-            law::<f64>(input, out)
+            law::<f64>((), input, out)
         }
         #[doc = #plain_doc]
         pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
@@ -330,38 +326,38 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
                 // SAFETY: the CPU has AVX2 (just detected).
                 return unsafe { step_plain_avx2(input, out) };
             }
-            law::<f64>(input, out)
+            law::<f64>((), input, out)
         }
         #[doc = #step4_doc]
         pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
             #[cfg(target_arch = "x86_64")]
-            if arcgen_controller::lane::has_fma() {
-                // SAFETY: the CPU has the features `step4_fma` is compiled for (just detected).
-                return unsafe { step4_fma(input, out) };
+            if let Some(cpu) = arcgen_controller::lane::AvxFma::detect() {
+                // SAFETY: the CPU has the features `step4_fma` is compiled for (the token proves it).
+                return unsafe { step4_fma(cpu, input, out) };
             }
-            law::<arcgen_controller::lane::X4>(input, out)
+            law::<arcgen_controller::lane::X4>((), input, out)
         }
         /// `step` with fused multiply-adds.
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2,fma")]
         fn step_fma(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-            law::<arcgen_controller::lane::Fused>(input, out)
+            law::<arcgen_controller::lane::Fused>((), input, out)
         }
         /// `step_plain` compiled for AVX2.
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2")]
         fn step_plain_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-            law::<f64>(input, out)
+            law::<f64>((), input, out)
         }
         /// `step4` with fused multiply-adds.
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2,fma")]
-        fn step4_fma(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
-            law::<arcgen_controller::lane::X4Fused>(input, out)
+        fn step4_fma(cpu: arcgen_controller::lane::AvxFma, input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
+            law::<arcgen_controller::lane::X4Avx>(cpu, input, out)
         }
         /// The law itself, over any lane type, inlined into each build.
         #[inline(always)]
-        fn law<L: arcgen_controller::lane::Lane>(input: &[L::Elem; INPUT_LEN], out: &mut [L::Elem; OUTPUT_LEN]) {
+        fn law<L: arcgen_controller::lane::Lane>(cpu: L::Cpu, input: &[L::Elem; INPUT_LEN], out: &mut [L::Elem; OUTPUT_LEN]) {
             #body
         }
         #[doc = #law_doc]
@@ -388,7 +384,7 @@ fn load_inputs(law: &SymbolicLaw, operands: &[NodeId], loaded: &mut HashSet<Node
             && loaded.insert(id)
         {
             let (name, i) = (ident(&law.names[&id]), Literal::usize_unsuffixed(i as usize));
-            body.extend(quote!(let #name = L::load(input[#i]);));
+            body.extend(quote!(let #name = L::load(cpu, input[#i]);));
         }
     }
 }

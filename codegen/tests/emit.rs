@@ -95,7 +95,7 @@ fn the_kernel_loads_each_input_just_before_its_first_use_and_stores_each_output_
         check_order(
             name,
             &body,
-            |s| s.contains("= L::load(input["),
+            |s| s.contains("= L::load(cpu, input["),
             |s| s.starts_with("out[").then(|| s.split_once(" = ").map_or("", |(_, v)| v).to_string()),
         );
     }

@@ -5,10 +5,13 @@
 //!   and the executor compute, and what a CPU without FMA runs;
 //! - [`Fused`]: one state, `a·b + c` as one fused multiply-add (rounded once): fewer
 //!   instructions, compiled for x86-64 with AVX2 and FMA and chosen at run time;
-//! - [`X4`] and [`X4Fused`]: four states at once, one per SIMD lane (a batched kernel for
-//!   sampling-based MPC, fleets, Monte Carlo), plain or fused. On x86-64 their additions,
-//!   subtractions, products and negations are explicit two-lane SSE2 operations, two per
-//!   four-lane operation; the fused type's multiply-add is four `f64::mul_add`s.
+//! - [`X4`]: four states at once, one per SIMD lane (a batched kernel for sampling-based MPC,
+//!   fleets, Monte Carlo), plain arithmetic; on x86-64 each operation is two explicit two-lane
+//!   SSE2 operations (baseline on x86-64, so every build may use them);
+//! - [`X4Avx`] (x86-64): four lanes in one AVX register, `a·b + c` one `vfmadd`: what the
+//!   batched kernels run on a CPU with AVX2 and FMA. Its values can only be made with an
+//!   [`AvxFma`] token, which only [`AvxFma::detect`] hands out, so its safe operators never run
+//!   on a CPU without those instructions.
 //!
 //! Each type's arithmetic is IEEE double precision lane by lane; only where the rounding happens
 //! differs (fused or not). The one-state types take sines and cosines from libm's `sincos` (as
@@ -22,27 +25,26 @@ use std::ops::{Add, Mul, Neg, Sub};
 pub trait Lane: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Neg<Output = Self> {
     /// How one value sits in the kernel's input and output arrays.
     type Elem: Copy;
+    /// Proof that this CPU runs the type's instructions: `()` for the portable types, a token
+    /// from run-time detection for the others. Every value is made from one.
+    type Cpu: Copy;
     /// The value of an input element.
-    fn load(e: Self::Elem) -> Self;
+    fn load(cpu: Self::Cpu, e: Self::Elem) -> Self;
     /// The output element of a value.
     fn store(self) -> Self::Elem;
     /// A constant.
-    fn c(x: f64) -> Self;
+    fn c(cpu: Self::Cpu, x: f64) -> Self;
     /// `(sin x, cos x)` with one range reduction.
     fn sin_cos(self) -> (Self, Self);
     /// `self·b + c`: rounded twice for the plain types, once for the fused ones.
     fn madd(self, b: Self, c: Self) -> Self;
-    /// `(sin, cos)` of `N` angles, each as [`Lane::sin_cos`] gives it.
-    #[inline(always)]
-    fn sin_cos_all<const N: usize>(x: [Self; N]) -> [(Self, Self); N] {
-        x.map(Self::sin_cos)
-    }
 }
 
 impl Lane for f64 {
     type Elem = f64;
+    type Cpu = ();
     #[inline(always)]
-    fn load(e: f64) -> f64 {
+    fn load(_: (), e: f64) -> f64 {
         e
     }
     #[inline(always)]
@@ -50,7 +52,7 @@ impl Lane for f64 {
         self
     }
     #[inline(always)]
-    fn c(x: f64) -> f64 {
+    fn c(_: (), x: f64) -> f64 {
         x
     }
     #[inline(always)]
@@ -73,11 +75,6 @@ pub struct Fused(pub f64);
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(32))]
 pub struct X4(pub [f64; 4]);
-
-/// Four `f64` lanes whose `madd` is fused.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C, align(32))]
-pub struct X4Fused(pub [f64; 4]);
 
 macro_rules! lane_ops {
     ($t:ident, $add:expr, $sub:expr, $mul:expr, $neg:expr) => {
@@ -199,12 +196,12 @@ mod pairs {
 
 lane_ops!(Fused, |a: f64, b: f64| a + b, |a: f64, b: f64| a - b, |a: f64, b: f64| a * b, |a: f64| -a);
 lane_ops!(X4, pairs::add, pairs::sub, pairs::mul, pairs::neg);
-lane_ops!(X4Fused, pairs::add, pairs::sub, pairs::mul, pairs::neg);
 
 impl Lane for Fused {
     type Elem = f64;
+    type Cpu = ();
     #[inline(always)]
-    fn load(e: f64) -> Fused {
+    fn load(_: (), e: f64) -> Fused {
         Fused(e)
     }
     #[inline(always)]
@@ -212,7 +209,7 @@ impl Lane for Fused {
         self.0
     }
     #[inline(always)]
-    fn c(x: f64) -> Fused {
+    fn c(_: (), x: f64) -> Fused {
         Fused(x)
     }
     #[inline(always)]
@@ -226,16 +223,11 @@ impl Lane for Fused {
     }
 }
 
-/// `(sin, cos)` of four lanes.
-#[inline(always)]
-fn sin_cos4(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
-    crate::trig::sin_cos4(x)
-}
-
 impl Lane for X4 {
     type Elem = [f64; 4];
+    type Cpu = ();
     #[inline(always)]
-    fn load(e: [f64; 4]) -> X4 {
+    fn load(_: (), e: [f64; 4]) -> X4 {
         X4(e)
     }
     #[inline(always)]
@@ -243,13 +235,12 @@ impl Lane for X4 {
         self.0
     }
     #[inline(always)]
-    fn c(x: f64) -> X4 {
+    fn c(_: (), x: f64) -> X4 {
         X4([x; 4])
     }
     #[inline(always)]
     fn sin_cos(self) -> (X4, X4) {
-        let (s, c) = sin_cos4(self.0);
-        (X4(s), X4(c))
+        crate::trig::sin_cos_lanes((), self)
     }
     #[inline(always)]
     fn madd(self, b: X4, c: X4) -> X4 {
@@ -257,34 +248,112 @@ impl Lane for X4 {
     }
 }
 
-impl Lane for X4Fused {
-    type Elem = [f64; 4];
-    #[inline(always)]
-    fn load(e: [f64; 4]) -> X4Fused {
-        X4Fused(e)
+#[cfg(target_arch = "x86_64")]
+pub use avx::{AvxFma, X4Avx};
+
+/// The AVX2 + FMA lane type and its token.
+#[cfg(target_arch = "x86_64")]
+mod avx {
+    use super::Lane;
+    use std::arch::x86_64::{
+        __m256d, _mm256_add_pd, _mm256_fmadd_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_sub_pd, _mm256_xor_pd,
+    };
+    use std::ops::{Add, Mul, Neg, Sub};
+
+    /// Proof that this CPU has AVX2 and FMA: only [`AvxFma::detect`] makes one.
+    #[derive(Clone, Copy, Debug)]
+    pub struct AvxFma(());
+
+    impl AvxFma {
+        /// The token, if this CPU has AVX2 and FMA.
+        #[inline]
+        pub fn detect() -> Option<AvxFma> {
+            super::has_fma().then_some(AvxFma(()))
+        }
     }
-    #[inline(always)]
-    fn store(self) -> [f64; 4] {
-        self.0
+
+    /// Four `f64` lanes in one AVX register; `madd` is one fused multiply-add per lane. Every
+    /// value was made with an [`AvxFma`] token, so its safe operations only run where the CPU
+    /// has the instructions. Best inlined into a function compiled for `avx2,fma`, where each
+    /// operation is one instruction.
+    #[derive(Clone, Copy, Debug)]
+    pub struct X4Avx(__m256d);
+
+    impl X4Avx {
+        /// The token this value proves.
+        #[inline(always)]
+        fn cpu(self) -> AvxFma {
+            AvxFma(())
+        }
     }
-    #[inline(always)]
-    fn c(x: f64) -> X4Fused {
-        X4Fused([x; 4])
+
+    /// Applies one AVX intrinsic.
+    macro_rules! avx {
+        ($e:expr) => {
+            // SAFETY: an `X4Avx` operand exists, so an `AvxFma` token was detected: the CPU has
+            // AVX2 and FMA.
+            X4Avx(unsafe { $e })
+        };
     }
-    #[inline(always)]
-    fn sin_cos(self) -> (X4Fused, X4Fused) {
-        let (s, c) = sin_cos4(self.0);
-        (X4Fused(s), X4Fused(c))
+
+    impl Add for X4Avx {
+        type Output = X4Avx;
+        #[inline(always)]
+        fn add(self, o: X4Avx) -> X4Avx {
+            avx!(_mm256_add_pd(self.0, o.0))
+        }
     }
-    #[inline(always)]
-    fn madd(self, b: X4Fused, c: X4Fused) -> X4Fused {
-        let (a, b, c) = (self.0, b.0, c.0);
-        X4Fused([
-            a[0].mul_add(b[0], c[0]),
-            a[1].mul_add(b[1], c[1]),
-            a[2].mul_add(b[2], c[2]),
-            a[3].mul_add(b[3], c[3]),
-        ])
+
+    impl Sub for X4Avx {
+        type Output = X4Avx;
+        #[inline(always)]
+        fn sub(self, o: X4Avx) -> X4Avx {
+            avx!(_mm256_sub_pd(self.0, o.0))
+        }
+    }
+
+    impl Mul for X4Avx {
+        type Output = X4Avx;
+        #[inline(always)]
+        fn mul(self, o: X4Avx) -> X4Avx {
+            avx!(_mm256_mul_pd(self.0, o.0))
+        }
+    }
+
+    impl Neg for X4Avx {
+        type Output = X4Avx;
+        /// Flips the sign bits, exactly as `-x` does for each lane.
+        #[inline(always)]
+        fn neg(self) -> X4Avx {
+            avx!(_mm256_xor_pd(self.0, _mm256_set1_pd(-0.0)))
+        }
+    }
+
+    impl Lane for X4Avx {
+        type Elem = [f64; 4];
+        type Cpu = AvxFma;
+        #[inline(always)]
+        fn load(_: AvxFma, e: [f64; 4]) -> X4Avx {
+            // SAFETY: both are 32 plain bytes, and every bit pattern is a valid value of either.
+            X4Avx(unsafe { std::mem::transmute::<[f64; 4], __m256d>(e) })
+        }
+        #[inline(always)]
+        fn store(self) -> [f64; 4] {
+            // SAFETY: as in `load`.
+            unsafe { std::mem::transmute::<__m256d, [f64; 4]>(self.0) }
+        }
+        #[inline(always)]
+        fn c(_: AvxFma, x: f64) -> X4Avx {
+            avx!(_mm256_set1_pd(x))
+        }
+        #[inline(always)]
+        fn sin_cos(self) -> (X4Avx, X4Avx) {
+            crate::trig::sin_cos_lanes(self.cpu(), self)
+        }
+        #[inline(always)]
+        fn madd(self, b: X4Avx, c: X4Avx) -> X4Avx {
+            avx!(_mm256_fmadd_pd(self.0, b.0, c.0))
+        }
     }
 }
 
@@ -319,7 +388,11 @@ mod tests {
         assert_eq!(Fused(x).madd(Fused(y), Fused(z)).0, x.mul_add(y, z));
         assert_eq!(x.madd(y, z), x * y + z);
         assert_ne!(x.mul_add(y, z), x * y + z, "the example must tell the two apart");
-        assert_eq!(X4Fused([x; 4]).madd(X4Fused([y; 4]), X4Fused([z; 4])).0, [x.mul_add(y, z); 4]);
+        #[cfg(target_arch = "x86_64")]
+        if let Some(cpu) = AvxFma::detect() {
+            let l = |v: f64| X4Avx::c(cpu, v);
+            assert_eq!(l(x).madd(l(y), l(z)).store(), [x.mul_add(y, z); 4]);
+        }
         let (s, co) = X4([0.0, 1.0, -2.0, 100.0]).sin_cos();
         for (i, v) in [0.0, 1.0, -2.0, 100.0_f64].iter().enumerate() {
             assert_eq!((s.0[i], co.0[i]), crate::spatial::sin_cos(*v));
@@ -344,10 +417,14 @@ mod tests {
             assert_eq!(bits((x - y).0), lanes(|p, q| p - q));
             assert_eq!(bits((x * y).0), lanes(|p, q| p * q));
             assert_eq!(bits((-x).0), bits(a.map(|p| -p)));
-            let (x, y) = (X4Fused(a), X4Fused(b));
-            assert_eq!(bits((x + y).0), lanes(|p, q| p + q));
-            assert_eq!(bits((x * y).0), lanes(|p, q| p * q));
-            assert_eq!(bits((-(x - y)).0), lanes(|p, q| -(p - q)));
+            #[cfg(target_arch = "x86_64")]
+            if let Some(cpu) = AvxFma::detect() {
+                let (x, y) = (X4Avx::load(cpu, a), X4Avx::load(cpu, b));
+                assert_eq!(bits((x + y).store()), lanes(|p, q| p + q));
+                assert_eq!(bits((x * y).store()), lanes(|p, q| p * q));
+                assert_eq!(bits((-(x - y)).store()), lanes(|p, q| -(p - q)));
+                assert_eq!(bits(x.madd(y, x).store()), lanes(|p, q| p.mul_add(q, p)));
+            }
         }
     }
 }

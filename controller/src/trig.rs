@@ -42,8 +42,8 @@ const C6: f64 = f64::from_bits(0xBDA8FAE9_BE8838D4);
 /// The reduction and both polynomials, over any lane type: `x = n·π/2 + (y0 + y1)`, and the
 /// sine and cosine of `y0 + y1`; returns `(t, sin, cos)` with `t` carrying `n` in its low bits.
 #[inline(always)]
-fn reduced<L: Lane>(x: L) -> (L, L, L) {
-    let c = L::c;
+fn reduced<L: Lane>(cpu: L::Cpu, x: L) -> (L, L, L) {
+    let c = |v: f64| L::c(cpu, v);
     let n = x * c(INV_PIO2) + c(TO_INT);
     let f_n = n - c(TO_INT);
     // musl's rounds: x − n·p1, then − n·p2, then − n·p3 with the tail p3t (each p has 33 bits,
@@ -98,7 +98,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     if !in_medium_range(x) {
         return libm::sincos(x);
     }
-    let (t, s, c) = reduced(x);
+    let (t, s, c) = reduced((), x);
     quadrant(t, s, c)
 }
 
@@ -106,15 +106,24 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 /// called only for a lane outside the medium range.
 #[inline]
 pub fn sin_cos4(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
-    let (t, s, c) = reduced(X4(x));
+    let (s, c) = sin_cos_lanes((), X4(x));
+    (s.0, c.0)
+}
+
+/// [`sin_cos4`] over any four-lane type (the reduction and polynomials in its arithmetic, which
+/// is IEEE lane by lane, so the bits are the same).
+#[inline(always)]
+pub fn sin_cos_lanes<L: Lane<Elem = [f64; 4]>>(cpu: L::Cpu, x: L) -> (L, L) {
+    let (t, s, c) = reduced(cpu, x);
+    let (x, t, s, c) = (x.store(), t.store(), s.store(), c.store());
     let mut out = ([0.0; 4], [0.0; 4]);
     for j in 0..4 {
-        (out.0[j], out.1[j]) = quadrant(t.0[j], s.0[j], c.0[j]);
+        (out.0[j], out.1[j]) = quadrant(t[j], s[j], c[j]);
     }
     for (j, &xj) in x.iter().enumerate().filter(|&(_, &xj)| !in_medium_range(xj)) {
         (out.0[j], out.1[j]) = libm::sincos(xj);
     }
-    out
+    (L::load(cpu, out.0), L::load(cpu, out.1))
 }
 
 #[cfg(test)]
@@ -164,6 +173,12 @@ mod tests {
         ];
         for x in xs {
             let (s4, c4) = sin_cos4(x);
+            #[cfg(target_arch = "x86_64")]
+            if let Some(cpu) = crate::lane::AvxFma::detect() {
+                let (s, c) = sin_cos_lanes(cpu, crate::lane::X4Avx::load(cpu, x));
+                let bits = |v: [f64; 4]| v.map(f64::to_bits);
+                assert_eq!((bits(s.store()), bits(c.store())), (bits(s4), bits(c4)), "AVX lanes of {x:?}");
+            }
             for j in 0..4 {
                 let (s, c) = sin_cos(x[j]);
                 assert_eq!((s4[j].to_bits(), c4[j].to_bits()), (s.to_bits(), c.to_bits()), "lane {j} of {x:?}");
@@ -201,6 +216,11 @@ mod tests {
         for _ in 0..20_000 {
             let x: [f64; 4] = std::array::from_fn(|_| (unit() - 0.5) * 40.0);
             let (s4, c4) = sin_cos4(x);
+            #[cfg(target_arch = "x86_64")]
+            if let Some(cpu) = crate::lane::AvxFma::detect() {
+                let (s, c) = sin_cos_lanes(cpu, crate::lane::X4Avx::load(cpu, x));
+                assert_eq!((s.store(), c.store()), (s4, c4), "AVX lanes of {x:?}");
+            }
             for (j, &xj) in x.iter().enumerate() {
                 let (s, c) = sin_cos(xj);
                 assert_eq!((s4[j].to_bits(), c4[j].to_bits()), (s.to_bits(), c.to_bits()), "{xj}");

@@ -17,7 +17,7 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     if arcgen_controller::lane::has_fma() {
         return unsafe { step_fma(input, out) };
     }
-    law::<f64>(input, out)
+    law::<f64>((), input, out)
 }
 /// The same law in plain arithmetic (`a·b + c` rounded twice), compiled for AVX2 where the CPU has it (same bits either way: Rust never fuses what it is not asked to): the bits the task functions and the executor compute.
 pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
@@ -25,175 +25,177 @@ pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     if std::arch::is_x86_feature_detected!("avx2") {
         return unsafe { step_plain_avx2(input, out) };
     }
-    law::<f64>(input, out)
+    law::<f64>((), input, out)
 }
 /// Four cycles of the law at once, one per SIMD lane: element `i` of the input holds input scalar `i` of the four states (`input[i][j]`, state `j`), likewise the output. Fused on x86-64 with AVX2 and FMA, like [`step`], with vectorised sines and cosines ([`arcgen_controller::trig::sin_cos4`]): each lane is within 1e-14 of `step` for its state.
 pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { step4_fma(input, out) };
+    if let Some(cpu) = arcgen_controller::lane::AvxFma::detect() {
+        return unsafe { step4_fma(cpu, input, out) };
     }
-    law::<arcgen_controller::lane::X4>(input, out)
+    law::<arcgen_controller::lane::X4>((), input, out)
 }
 /// `step` with fused multiply-adds.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn step_fma(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    law::<arcgen_controller::lane::Fused>(input, out)
+    law::<arcgen_controller::lane::Fused>((), input, out)
 }
 /// `step_plain` compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn step_plain_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    law::<f64>(input, out)
+    law::<f64>((), input, out)
 }
 /// `step4` with fused multiply-adds.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn step4_fma(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
-    law::<arcgen_controller::lane::X4Fused>(input, out)
+fn step4_fma(
+    cpu: arcgen_controller::lane::AvxFma,
+    input: &[[f64; 4]; INPUT_LEN],
+    out: &mut [[f64; 4]; OUTPUT_LEN],
+) {
+    law::<arcgen_controller::lane::X4Avx>(cpu, input, out)
 }
 /// The law itself, over any lane type, inlined into each build.
 #[inline(always)]
 fn law<L: arcgen_controller::lane::Lane>(
+    cpu: L::Cpu,
     input: &[L::Elem; INPUT_LEN],
     out: &mut [L::Elem; OUTPUT_LEN],
 ) {
-    let q2 = L::load(input[1]);
-    let q3 = L::load(input[2]);
-    let q4 = L::load(input[3]);
-    let q5 = L::load(input[4]);
-    let q6 = L::load(input[5]);
-    let q7 = L::load(input[6]);
-    let q8 = L::load(input[7]);
-    let q9 = L::load(input[8]);
-    let q10 = L::load(input[9]);
-    let q11 = L::load(input[10]);
-    let q12 = L::load(input[11]);
-    let [sincos_q2, sincos_q3, sincos_q4, sincos_q5, sincos_q6, sincos_q7, sincos_q8,
-    sincos_q9, sincos_q10, sincos_q11, sincos_q12] = L::sin_cos_all([
-        q2,
-        q3,
-        q4,
-        q5,
-        q6,
-        q7,
-        q8,
-        q9,
-        q10,
-        q11,
-        q12,
-    ]);
-    out[12] = L::store(L::c(0.0));
-    out[14] = L::store(L::c(0.0));
-    out[15] = L::store(L::c(0.0));
-    out[16] = L::store(L::c(0.0));
-    out[17] = L::store(L::c(0.0));
-    out[18] = L::store(L::c(0.0));
-    out[19] = L::store(L::c(0.0));
-    out[20] = L::store(L::c(0.0));
-    out[21] = L::store(L::c(0.0));
+    let q2 = L::load(cpu, input[1]);
+    let sincos_q2 = q2.sin_cos();
+    let q3 = L::load(cpu, input[2]);
+    let sincos_q3 = q3.sin_cos();
+    let q4 = L::load(cpu, input[3]);
+    let sincos_q4 = q4.sin_cos();
+    let q5 = L::load(cpu, input[4]);
+    let sincos_q5 = q5.sin_cos();
+    let q6 = L::load(cpu, input[5]);
+    let sincos_q6 = q6.sin_cos();
+    let q7 = L::load(cpu, input[6]);
+    let sincos_q7 = q7.sin_cos();
+    let q8 = L::load(cpu, input[7]);
+    let sincos_q8 = q8.sin_cos();
+    let q9 = L::load(cpu, input[8]);
+    let sincos_q9 = q9.sin_cos();
+    let q10 = L::load(cpu, input[9]);
+    let sincos_q10 = q10.sin_cos();
+    let q11 = L::load(cpu, input[10]);
+    let sincos_q11 = q11.sin_cos();
+    let q12 = L::load(cpu, input[11]);
+    let sincos_q12 = q12.sin_cos();
+    out[12] = L::store(L::c(cpu, 0.0));
+    out[14] = L::store(L::c(cpu, 0.0));
+    out[15] = L::store(L::c(cpu, 0.0));
+    out[16] = L::store(L::c(cpu, 0.0));
+    out[17] = L::store(L::c(cpu, 0.0));
+    out[18] = L::store(L::c(cpu, 0.0));
+    out[19] = L::store(L::c(cpu, 0.0));
+    out[20] = L::store(L::c(cpu, 0.0));
+    out[21] = L::store(L::c(cpu, 0.0));
     // reference motion
-    let qd_d1 = L::load(input[36]);
-    let q_d1 = L::load(input[24]);
-    let q1 = L::load(input[0]);
-    let lambda1 = L::load(input[60]);
+    let qd_d1 = L::load(cpu, input[36]);
+    let q_d1 = L::load(cpu, input[24]);
+    let q1 = L::load(cpu, input[0]);
+    let lambda1 = L::load(cpu, input[60]);
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(input[48]);
-    let qd1 = L::load(input[12]);
+    let qdd_d1 = L::load(cpu, input[48]);
+    let qd1 = L::load(cpu, input[12]);
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
     let s1 = qd1 - qdr1;
-    let lambda2 = L::load(input[61]);
-    let q_d2 = L::load(input[25]);
+    let lambda2 = L::load(cpu, input[61]);
+    let q_d2 = L::load(cpu, input[25]);
     let qdr2_t1 = lambda2 * (q2 - q_d2);
-    let qd_d2 = L::load(input[37]);
+    let qd_d2 = L::load(cpu, input[37]);
     let qdr2 = qd_d2 - qdr2_t1;
-    let qdd_d2 = L::load(input[49]);
-    let qd2 = L::load(input[13]);
+    let qdd_d2 = L::load(cpu, input[49]);
+    let qd2 = L::load(cpu, input[13]);
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
     let s2 = qd2 - qdr2;
-    let qd_d3 = L::load(input[38]);
-    let q_d3 = L::load(input[26]);
-    let lambda3 = L::load(input[62]);
+    let qd_d3 = L::load(cpu, input[38]);
+    let q_d3 = L::load(cpu, input[26]);
+    let lambda3 = L::load(cpu, input[62]);
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    let qdd_d3 = L::load(input[50]);
-    let qd3 = L::load(input[14]);
+    let qdd_d3 = L::load(cpu, input[50]);
+    let qd3 = L::load(cpu, input[14]);
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
-    let qd_d4 = L::load(input[39]);
-    let q_d4 = L::load(input[27]);
-    let lambda4 = L::load(input[63]);
+    let qd_d4 = L::load(cpu, input[39]);
+    let q_d4 = L::load(cpu, input[27]);
+    let lambda4 = L::load(cpu, input[63]);
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    let qdd_d4 = L::load(input[51]);
-    let qd4 = L::load(input[15]);
+    let qdd_d4 = L::load(cpu, input[51]);
+    let qd4 = L::load(cpu, input[15]);
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let s4 = qd4 - qdr4;
-    let qd_d5 = L::load(input[40]);
-    let q_d5 = L::load(input[28]);
-    let lambda5 = L::load(input[64]);
+    let qd_d5 = L::load(cpu, input[40]);
+    let q_d5 = L::load(cpu, input[28]);
+    let lambda5 = L::load(cpu, input[64]);
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    let qdd_d5 = L::load(input[52]);
-    let qd5 = L::load(input[16]);
+    let qdd_d5 = L::load(cpu, input[52]);
+    let qd5 = L::load(cpu, input[16]);
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    let qd_d6 = L::load(input[41]);
-    let q_d6 = L::load(input[29]);
-    let lambda6 = L::load(input[65]);
+    let qd_d6 = L::load(cpu, input[41]);
+    let q_d6 = L::load(cpu, input[29]);
+    let lambda6 = L::load(cpu, input[65]);
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    let qdd_d6 = L::load(input[53]);
-    let qd6 = L::load(input[17]);
+    let qdd_d6 = L::load(cpu, input[53]);
+    let qd6 = L::load(cpu, input[17]);
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
-    let qd_d7 = L::load(input[42]);
-    let q_d7 = L::load(input[30]);
-    let lambda7 = L::load(input[66]);
+    let qd_d7 = L::load(cpu, input[42]);
+    let q_d7 = L::load(cpu, input[30]);
+    let lambda7 = L::load(cpu, input[66]);
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    let qdd_d7 = L::load(input[54]);
-    let qd7 = L::load(input[18]);
+    let qdd_d7 = L::load(cpu, input[54]);
+    let qd7 = L::load(cpu, input[18]);
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
     let s7 = qd7 - qdr7;
-    let qd_d8 = L::load(input[43]);
-    let q_d8 = L::load(input[31]);
-    let lambda8 = L::load(input[67]);
+    let qd_d8 = L::load(cpu, input[43]);
+    let q_d8 = L::load(cpu, input[31]);
+    let lambda8 = L::load(cpu, input[67]);
     let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
-    let qdd_d8 = L::load(input[55]);
-    let qd8 = L::load(input[19]);
+    let qdd_d8 = L::load(cpu, input[55]);
+    let qd8 = L::load(cpu, input[19]);
     let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
     let s8 = qd8 - qdr8;
-    let qd_d9 = L::load(input[44]);
-    let q_d9 = L::load(input[32]);
-    let lambda9 = L::load(input[68]);
+    let qd_d9 = L::load(cpu, input[44]);
+    let q_d9 = L::load(cpu, input[32]);
+    let lambda9 = L::load(cpu, input[68]);
     let qdr9 = (-lambda9).madd(q9 - q_d9, qd_d9);
-    let qdd_d9 = L::load(input[56]);
-    let qd9 = L::load(input[20]);
+    let qdd_d9 = L::load(cpu, input[56]);
+    let qd9 = L::load(cpu, input[20]);
     let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
     let s9 = qd9 - qdr9;
-    let qd_d10 = L::load(input[45]);
-    let q_d10 = L::load(input[33]);
-    let lambda10 = L::load(input[69]);
+    let qd_d10 = L::load(cpu, input[45]);
+    let q_d10 = L::load(cpu, input[33]);
+    let lambda10 = L::load(cpu, input[69]);
     let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
-    let qdd_d10 = L::load(input[57]);
-    let qd10 = L::load(input[21]);
+    let qdd_d10 = L::load(cpu, input[57]);
+    let qd10 = L::load(cpu, input[21]);
     let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
     let s10 = qd10 - qdr10;
-    let qd_d11 = L::load(input[46]);
-    let q_d11 = L::load(input[34]);
-    let lambda11 = L::load(input[70]);
+    let qd_d11 = L::load(cpu, input[46]);
+    let q_d11 = L::load(cpu, input[34]);
+    let lambda11 = L::load(cpu, input[70]);
     let qdr11 = (-lambda11).madd(q11 - q_d11, qd_d11);
-    let qdd_d11 = L::load(input[58]);
-    let qd11 = L::load(input[22]);
+    let qdd_d11 = L::load(cpu, input[58]);
+    let qd11 = L::load(cpu, input[22]);
     let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
     let s11 = qd11 - qdr11;
-    let qd_d12 = L::load(input[47]);
-    let q_d12 = L::load(input[35]);
-    let lambda12 = L::load(input[71]);
+    let qd_d12 = L::load(cpu, input[47]);
+    let q_d12 = L::load(cpu, input[35]);
+    let lambda12 = L::load(cpu, input[71]);
     let qdr12 = (-lambda12).madd(q12 - q_d12, qd_d12);
-    let qdd_d12 = L::load(input[59]);
-    let qd12 = L::load(input[23]);
+    let qdd_d12 = L::load(cpu, input[59]);
+    let qd12 = L::load(cpu, input[23]);
     let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
     let s12 = qd12 - qdr12;
     // link 1, upward pass
-    let p1_2 = L::load(input[85]);
+    let p1_2 = L::load(cpu, input[85]);
     let adot1_2 = -(p1_2 * (qddr1 * s1));
     out[13] = L::store(adot1_2);
     // link 2, upward pass
@@ -201,32 +203,32 @@ fn law<L: arcgen_controller::lane::Lane>(
     let X2_00 = sincos_q2.1;
     let v2_0 = qd1 * X2_01;
     let v2_1 = qd1 * X2_00;
-    let v2_4 = L::c(0.4318) * qd2;
-    let v2_5 = L::c(-0.4318) * v2_1;
+    let v2_4 = L::c(cpu, 0.4318) * qd2;
+    let v2_5 = L::c(cpu, -0.4318) * v2_1;
     let w2_0 = qdr1 * X2_01;
     let w2_1 = qdr1 * X2_00;
-    let w2_4 = L::c(0.4318) * qdr2;
+    let w2_4 = L::c(cpu, 0.4318) * qdr2;
     let wd2_t1 = qd1 * qdr2;
     let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
     let wd2_t2 = X2_01 * wd2_t1;
     let wd2_t3 = qddr1 * X2_00;
     let wd2_1 = wd2_t3 - wd2_t2;
-    let wd2_3 = L::c(9.81) * X2_01;
-    let wd2_4 = L::c(9.81).madd(X2_00, L::c(0.4318) * qddr2);
-    let wd2_t4 = L::c(0.4318) * wd2_t2;
-    let wd2_t5 = L::c(0.4318) * wd2_t3;
+    let wd2_3 = L::c(cpu, 9.81) * X2_01;
+    let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
+    let wd2_t4 = L::c(cpu, 0.4318) * wd2_t2;
+    let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
     let wd2_5 = wd2_t4 - wd2_t5;
     let e2_0 = v2_0 - w2_0;
     let e2_1 = v2_1 - w2_1;
     let e2_4 = v2_4 - w2_4;
-    let e2_t1 = L::c(0.4318) * w2_1;
-    let e2_t2 = L::c(0.4318) * v2_1;
+    let e2_t1 = L::c(cpu, 0.4318) * w2_1;
+    let e2_t2 = L::c(cpu, 0.4318) * v2_1;
     let e2_5 = e2_t1 - e2_t2;
-    let f2_1_t1 = L::c(0.5) * v2_0;
-    let f2_1_t2 = L::c(0.5) * v2_1;
-    let f2_1_t3 = L::c(0.5) * qd2;
-    let f2_1_t4 = L::c(0.5) * v2_4;
-    let f2_1_t5 = L::c(0.5) * v2_5;
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
+    let f2_1_t3 = L::c(cpu, 0.5) * qd2;
+    let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
+    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
     let f2_1_t6 = qdr2_t1 - qd_d2;
     let f2_1_t7 = f2_1_t2 * f2_1_t6;
     let f2_1_t8 = w2_1 * f2_1_t3;
@@ -242,51 +244,51 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
     let adot2_1_t1 = e2_1 * f2_1_1;
     let adot2_1_t2 = s2 * f2_2_2;
-    let p2_1 = L::load(input[94]);
+    let p2_1 = L::load(cpu, input[94]);
     let adot2_1 = -(p2_1 * (e2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2));
     out[22] = L::store(adot2_1);
     let f2_2_0 = f2_1_t7 - f2_1_t8;
     let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
-    let p2_2 = L::load(input[95]);
+    let p2_2 = L::load(cpu, input[95]);
     let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
     out[23] = L::store(adot2_2);
     let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_1_t8 + f2_3_t1;
     let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
-    let p2_3 = L::load(input[96]);
+    let p2_3 = L::load(cpu, input[96]);
     let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, e2_0.madd(f2_3_0, -adot2_1_t1))));
     out[24] = L::store(adot2_3);
-    let f2_4_t1 = L::c(2.0) * f2_1_t13;
-    let f2_4_t2 = L::c(2.0) * (w2_0 * f2_1_t1);
+    let f2_4_t1 = L::c(cpu, 2.0) * f2_1_t13;
+    let f2_4_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t1);
     let f2_4_2 = f2_4_t2 - f2_4_t1;
-    let f2_4_t3 = L::c(2.0) * f2_1_t10;
-    let f2_4_t4 = L::c(2.0) * f2_1_t8;
+    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t10;
+    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t8;
     let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
     let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
-    let p2_4 = L::load(input[97]);
+    let p2_4 = L::load(cpu, input[97]);
     let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
     out[25] = L::store(adot2_4);
-    let f2_5_1 = L::c(2.0).madd(f2_1_t14, -f2_4_t2);
-    let f2_5_0 = L::c(2.0).madd(f2_1_t12, qddr2);
+    let f2_5_1 = L::c(cpu, 2.0).madd(f2_1_t14, -f2_4_t2);
+    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t12, qddr2);
     let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
-    let p2_5 = L::load(input[98]);
+    let p2_5 = L::load(cpu, input[98]);
     let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
     out[26] = L::store(adot2_5);
     let f2_6_t1 = f2_1_t3 * f2_1_t6;
     let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
-    let f2_6_1 = (-L::c(2.0)).madd(f2_1_t11, qddr2);
-    let f2_6_2 = L::c(2.0).madd(f2_1_t9, wd2_1);
-    let p2_6 = L::load(input[99]);
+    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t11, qddr2);
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t9, wd2_1);
+    let p2_6 = L::load(cpu, input[99]);
     let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
     out[27] = L::store(adot2_6);
     let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
-    let f2_7_t1 = L::c(2.0) * (w2_0 * f2_1_t4);
-    let f2_7_t2 = L::c(2.0) * (w2_0 * f2_1_t5);
+    let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t4);
+    let f2_7_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
     let f2_7_t3 = wd2_t5 - wd2_t4;
     let f2_7_1 = f2_7_t3 - f2_7_t1;
     let f2_7_2 = wd2_4 - f2_7_t2;
     let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
-    let p2_7 = L::load(input[100]);
+    let p2_7 = L::load(cpu, input[100]);
     let adot2_7 = -(p2_7
         * (e2_5
             .madd(
@@ -295,11 +297,11 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[28] = L::store(adot2_7);
     let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
-    let f2_8_t1 = L::c(2.0) * (w2_1 * f2_1_t5);
+    let f2_8_t1 = L::c(cpu, 2.0) * (w2_1 * f2_1_t5);
     let f2_8_0 = wd2_5 + f2_7_t1;
-    let f2_8_2 = L::c(-2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
+    let f2_8_2 = L::c(cpu, -2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
     let f2_8_5 = wd2_0 + f2_4_t4;
-    let p2_8 = L::load(input[101]);
+    let p2_8 = L::load(cpu, input[101]);
     let adot2_8 = -(p2_8
         * (e2_5
             .madd(
@@ -307,15 +309,15 @@ fn law<L: arcgen_controller::lane::Lane>(
                 e2_4.madd(f2_8_4, s2.madd(f2_8_2, e2_1.madd(f2_8_1, e2_0 * f2_8_0))),
             )));
     out[29] = L::store(adot2_8);
-    let f2_9_5 = L::c(-2.0).madd(f2_1_t13, -f2_4_t2);
+    let f2_9_5 = L::c(cpu, -2.0).madd(f2_1_t13, -f2_4_t2);
     let f2_9_0 = f2_7_t2 - wd2_4;
     let f2_9_1 = wd2_3 + ((-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1));
     let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
-    let p2_9 = L::load(input[102]);
+    let p2_9 = L::load(cpu, input[102]);
     let adot2_9 = -(p2_9
         * (e2_5.madd(f2_9_5, e2_4.madd(f2_9_4, e2_1.madd(f2_9_1, e2_0 * f2_9_0)))));
     out[30] = L::store(adot2_9);
-    let p2_10 = L::load(input[103]);
+    let p2_10 = L::load(cpu, input[103]);
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, e2_4 * f2_7_2)));
     out[31] = L::store(adot2_10);
     // link 3, upward pass
@@ -329,14 +331,20 @@ fn law<L: arcgen_controller::lane::Lane>(
     let v3_t4 = v2_0 * X3_01;
     let v3_t5 = v2_1 * X3_00;
     let v3_2 = v3_t5 - v3_t4;
-    let v3_3 = L::c(0.4318)
-        .madd(qd2 * X3_01, (-L::c(0.15005)).madd(v3_t4, L::c(0.15005) * v3_t5));
-    let v3_4 = e2_t2 + ((-L::c(0.0203)).madd(v3_t4, L::c(0.0203) * v3_t5));
-    let v3_5 = L::c(0.4318)
+    let v3_3 = L::c(cpu, 0.4318)
+        .madd(
+            qd2 * X3_01,
+            (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5),
+        );
+    let v3_4 = e2_t2 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
+    let v3_5 = L::c(cpu, 0.4318)
         .madd(
             qd2 * X3_00,
-            L::c(0.0203)
-                .madd(v3_t1, (-L::c(0.15005)).madd(v3_t3, L::c(-0.15005) * v3_t2)),
+            L::c(cpu, 0.0203)
+                .madd(
+                    v3_t1,
+                    (-L::c(cpu, 0.15005)).madd(v3_t3, L::c(cpu, -0.15005) * v3_t2),
+                ),
         );
     let w3_t1 = qdr2 + qdr3;
     let w3_t2 = w2_0 * X3_00;
@@ -345,19 +353,25 @@ fn law<L: arcgen_controller::lane::Lane>(
     let w3_t4 = w2_0 * X3_01;
     let w3_t5 = w2_1 * X3_00;
     let w3_2 = w3_t5 - w3_t4;
-    let w3_3 = L::c(0.4318)
-        .madd(qdr2 * X3_01, (-L::c(0.15005)).madd(w3_t4, L::c(0.15005) * w3_t5));
-    let w3_4 = e2_t1 + ((-L::c(0.0203)).madd(w3_t4, L::c(0.0203) * w3_t5));
-    let w3_5 = L::c(0.4318)
+    let w3_3 = L::c(cpu, 0.4318)
+        .madd(
+            qdr2 * X3_01,
+            (-L::c(cpu, 0.15005)).madd(w3_t4, L::c(cpu, 0.15005) * w3_t5),
+        );
+    let w3_4 = e2_t1 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
+    let w3_5 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_00,
-            L::c(0.0203)
-                .madd(w3_t1, (-L::c(0.15005)).madd(w3_t3, L::c(-0.15005) * w3_t2)),
+            L::c(cpu, 0.0203)
+                .madd(
+                    w3_t1,
+                    (-L::c(cpu, 0.15005)).madd(w3_t3, L::c(cpu, -0.15005) * w3_t2),
+                ),
         );
     let wd3_t1 = qddr2 + qddr3;
     let wd3_t2 = qdr3.madd(v2_1, wd2_0);
     let wd3_t3 = (-qdr3).madd(v2_0, wd2_1);
-    let wd3_t4 = L::c(0.4318).madd(qd2 * qdr3, wd2_3);
+    let wd3_t4 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
     let wd3_t5 = X3_00 * wd3_t2;
     let wd3_t6 = X3_01 * wd3_t3;
     let wd3_0 = wd3_t5 + wd3_t6;
@@ -367,19 +381,25 @@ fn law<L: arcgen_controller::lane::Lane>(
     let wd3_3 = wd2_4
         .madd(
             X3_01,
-            X3_00.madd(wd3_t4, (-L::c(0.15005)).madd(wd3_t7, L::c(0.15005) * wd3_t8)),
+            X3_00
+                .madd(
+                    wd3_t4,
+                    (-L::c(cpu, 0.15005)).madd(wd3_t7, L::c(cpu, 0.15005) * wd3_t8),
+                ),
         );
-    let wd3_4 = f2_7_t3 + ((-L::c(0.0203)).madd(wd3_t7, L::c(0.0203) * wd3_t8));
+    let wd3_4 = f2_7_t3
+        + ((-L::c(cpu, 0.0203)).madd(wd3_t7, L::c(cpu, 0.0203) * wd3_t8));
     let wd3_5 = wd2_4
         .madd(
             X3_00,
             (-X3_01)
                 .madd(
                     wd3_t4,
-                    L::c(0.0203)
+                    L::c(cpu, 0.0203)
                         .madd(
                             wd3_t1,
-                            (-L::c(0.15005)).madd(wd3_t6, L::c(-0.15005) * wd3_t5),
+                            (-L::c(cpu, 0.15005))
+                                .madd(wd3_t6, L::c(cpu, -0.15005) * wd3_t5),
                         ),
                 ),
         );
@@ -389,12 +409,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e3_3 = v3_3 - w3_3;
     let e3_4 = v3_4 - w3_4;
     let e3_5 = v3_5 - w3_5;
-    let f3_1_t1 = L::c(0.5) * v3_0;
-    let f3_1_t2 = L::c(0.5) * v3_1;
-    let f3_1_t3 = L::c(0.5) * v3_2;
-    let f3_1_t4 = L::c(0.5) * v3_3;
-    let f3_1_t5 = L::c(0.5) * v3_4;
-    let f3_1_t6 = L::c(0.5) * v3_5;
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
     let f3_1_t7 = w3_t4 - w3_t5;
     let f3_1_t8 = f3_1_t2 * f3_1_t7;
     let f3_1_t9 = w3_t1 * f3_1_t3;
@@ -409,57 +429,57 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f3_1_2 = f3_1_t12 - f3_1_t13;
     let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
     let adot3_1_t1 = e3_1 * f3_1_1;
-    let p3_1 = L::load(input[104]);
+    let p3_1 = L::load(cpu, input[104]);
     let adot3_1 = -(p3_1 * (e3_2.madd(f3_1_2, e3_0.madd(f3_1_0, adot3_1_t1))));
     out[32] = L::store(adot3_1);
     let f3_2_0 = f3_1_t8 + f3_1_t9;
     let f3_2_2 = f3_1_t13 - f3_1_t12;
     let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
-    let p3_2 = L::load(input[105]);
+    let p3_2 = L::load(cpu, input[105]);
     let adot3_2 = -(p3_2 * (e3_2.madd(f3_2_2, e3_1.madd(f3_2_1, e3_0 * f3_2_0))));
     out[33] = L::store(adot3_2);
     let f3_3_t1 = w3_2 * f3_1_t2;
     let f3_3_0 = f3_3_t1 - f3_1_t9;
     let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
-    let p3_3 = L::load(input[106]);
+    let p3_3 = L::load(cpu, input[106]);
     let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_0.madd(f3_3_0, -adot3_1_t1))));
     out[34] = L::store(adot3_3);
     let f3_4_t1 = w3_t1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = f3_1_t1 * f3_1_t7;
-    let f3_4_t4 = L::c(2.0) * f3_4_t1;
-    let f3_4_t5 = L::c(2.0) * f3_4_t2;
+    let f3_4_t4 = L::c(cpu, 2.0) * f3_4_t1;
+    let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
     let f3_4_2 = f3_4_t4 + f3_4_t5;
-    let f3_4_t6 = L::c(2.0) * f3_1_t11;
-    let f3_4_t7 = L::c(2.0) * f3_1_t9;
+    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
+    let f3_4_t7 = L::c(cpu, 2.0) * f3_1_t9;
     let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
     let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
-    let p3_4 = L::load(input[107]);
+    let p3_4 = L::load(cpu, input[107]);
     let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
     out[35] = L::store(adot3_4);
     let f3_5_t1 = w3_2 * f3_1_t3;
-    let f3_5_1 = L::c(2.0).madd(f3_5_t1, -f3_4_t5);
-    let f3_5_0 = L::c(2.0).madd(f3_1_t13, wd3_2);
+    let f3_5_1 = L::c(cpu, 2.0).madd(f3_5_t1, -f3_4_t5);
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
-    let p3_5 = L::load(input[108]);
+    let p3_5 = L::load(cpu, input[108]);
     let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
     out[36] = L::store(adot3_5);
     let f3_6_t1 = f3_1_t3 * f3_1_t7;
-    let f3_6_0 = f3_6_t1 + (L::c(-2.0).madd(f3_4_t1, -f3_5_t1));
-    let f3_6_t2 = L::c(2.0) * f3_1_t12;
+    let f3_6_0 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t1));
+    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
     let f3_6_1 = wd3_2 + f3_6_t2;
-    let f3_6_2 = L::c(2.0).madd(f3_1_t10, -wd3_t1);
-    let p3_6 = L::load(input[109]);
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, -wd3_t1);
+    let p3_6 = L::load(cpu, input[109]);
     let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
     out[37] = L::store(adot3_6);
     let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
     let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
-    let f3_7_t1 = L::c(2.0) * (w3_0 * f3_1_t5);
-    let f3_7_t2 = L::c(2.0) * (w3_0 * f3_1_t6);
-    let f3_7_1 = L::c(-2.0).madd(f3_1_t16, -f3_7_t1) - wd3_5;
-    let f3_7_2 = wd3_4 + (L::c(2.0).madd(f3_1_t15, -f3_7_t2));
+    let f3_7_t1 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
+    let f3_7_t2 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
+    let f3_7_1 = L::c(cpu, -2.0).madd(f3_1_t16, -f3_7_t1) - wd3_5;
+    let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2));
     let f3_7_5 = wd3_t1 + f3_4_t6;
-    let p3_7 = L::load(input[110]);
+    let p3_7 = L::load(cpu, input[110]);
     let adot3_7 = -(p3_7
         * (e3_5
             .madd(
@@ -475,14 +495,14 @@ fn law<L: arcgen_controller::lane::Lane>(
                     ),
             )));
     out[38] = L::store(adot3_7);
-    let f3_8_4 = f3_6_t1 + (L::c(-2.0).madd(f3_4_t2, -f3_5_t1));
-    let f3_8_t1 = L::c(2.0) * f3_1_t14;
-    let f3_8_t2 = L::c(2.0) * (w3_t1 * f3_1_t6);
-    let f3_8_0 = wd3_5 + (L::c(2.0).madd(f3_1_t16, f3_7_t1));
+    let f3_8_4 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1));
+    let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
+    let f3_8_t2 = L::c(cpu, 2.0) * (w3_t1 * f3_1_t6);
+    let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_7_t1));
     let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
     let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
     let f3_8_5 = wd3_0 - f3_4_t7;
-    let p3_8 = L::load(input[111]);
+    let p3_8 = L::load(cpu, input[111]);
     let adot3_8 = -(p3_8
         * (e3_5
             .madd(
@@ -503,7 +523,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f3_9_1 = wd3_3 + ((-w3_2).madd(f3_1_t5, f3_1_t14 - f3_8_t2));
     let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
     let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
-    let p3_9 = L::load(input[112]);
+    let p3_9 = L::load(cpu, input[112]);
     let adot3_9 = -(p3_9
         * (e3_5
             .madd(
@@ -512,7 +532,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[40] = L::store(adot3_9);
     let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
-    let p3_10 = L::load(input[113]);
+    let p3_10 = L::load(cpu, input[113]);
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3 * f3_10_3))));
     out[41] = L::store(adot3_10);
     // link 4, upward pass
@@ -528,9 +548,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     let v4_3 = v3_4
         .madd(
             X4_01,
-            v3_3.madd(X4_00, (-L::c(0.4318)).madd(v4_t4, L::c(-0.4318) * v4_t3)),
+            v3_3
+                .madd(
+                    X4_00,
+                    (-L::c(cpu, 0.4318)).madd(v4_t4, L::c(cpu, -0.4318) * v4_t3),
+                ),
         );
-    let v4_t5 = v3_3.madd(X4_01, (-L::c(0.4318)).madd(v4_t2, L::c(0.4318) * v4_t1));
+    let v4_t5 = v3_3
+        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_t2, L::c(cpu, 0.4318) * v4_t1));
     let v4_t6 = v3_4 * X4_00;
     let v4_5 = v4_t5 - v4_t6;
     let w4_1 = qdr4 + w3_2;
@@ -543,9 +568,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     let w4_3 = w3_4
         .madd(
             X4_01,
-            w3_3.madd(X4_00, (-L::c(0.4318)).madd(w4_t4, L::c(-0.4318) * w4_t3)),
+            w3_3
+                .madd(
+                    X4_00,
+                    (-L::c(cpu, 0.4318)).madd(w4_t4, L::c(cpu, -0.4318) * w4_t3),
+                ),
         );
-    let w4_t5 = w3_3.madd(X4_01, (-L::c(0.4318)).madd(w4_t2, L::c(0.4318) * w4_t1));
+    let w4_t5 = w3_3
+        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_t2, L::c(cpu, 0.4318) * w4_t1));
     let w4_t6 = w3_4 * X4_00;
     let w4_5 = w4_t5 - w4_t6;
     let wd4_1 = qddr4 + wd3_2;
@@ -562,9 +592,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     let wd4_3 = X4_01
         .madd(
             wd4_t4,
-            X4_00.madd(wd4_t3, (-L::c(0.4318)).madd(wd4_t8, L::c(-0.4318) * wd4_t7)),
+            X4_00
+                .madd(
+                    wd4_t3,
+                    (-L::c(cpu, 0.4318)).madd(wd4_t8, L::c(cpu, -0.4318) * wd4_t7),
+                ),
         );
-    let wd4_t9 = X4_01.madd(wd4_t3, (-L::c(0.4318)).madd(wd4_t6, L::c(0.4318) * wd4_t5));
+    let wd4_t9 = X4_01
+        .madd(wd4_t3, (-L::c(cpu, 0.4318)).madd(wd4_t6, L::c(cpu, 0.4318) * wd4_t5));
     let wd4_t10 = X4_00 * wd4_t4;
     let wd4_5 = wd4_t9 - wd4_t10;
     let e4_0 = v4_0 - w4_0;
@@ -572,11 +607,11 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e4_2 = v4_2 - w4_2;
     let e4_3 = v4_3 - w4_3;
     let e4_5 = v4_5 - w4_5;
-    let f4_1_t1 = L::c(0.5) * v4_0;
-    let f4_1_t2 = L::c(0.5) * v4_1;
-    let f4_1_t3 = L::c(0.5) * v4_2;
-    let f4_1_t4 = L::c(0.5) * v4_3;
-    let f4_1_t5 = L::c(0.5) * v4_5;
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
     let f4_1_t6 = w4_t2 - w4_t1;
     let w5_4 = w4_t6 - w4_t5;
     let f4_1_t7 = w4_2 * f4_1_t2;
@@ -593,59 +628,59 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f4_2_2 = f4_1_t11 + f4_1_t12;
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
     let adot4_1_t1 = e4_2 * f4_2_2;
-    let p4_1 = L::load(input[114]);
+    let p4_1 = L::load(cpu, input[114]);
     let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, e4_0 * f4_1_0) - adot4_1_t1));
     out[42] = L::store(adot4_1);
     let f4_3_0 = f4_1_t7 + f4_1_t8;
     let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
     let adot4_2_t1 = e4_0 * f4_3_0;
-    let p4_2 = L::load(input[115]);
+    let p4_2 = L::load(cpu, input[115]);
     let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
     out[43] = L::store(adot4_2);
     let f4_3_1 = f4_1_t10 - f4_1_t9;
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    let p4_3 = L::load(input[116]);
+    let p4_3 = L::load(cpu, input[116]);
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
     out[44] = L::store(adot4_3);
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = L::c(2.0) * f4_4_t1;
-    let f4_4_t4 = L::c(-2.0) * f4_4_t1;
-    let f4_4_2 = L::c(2.0).madd(f4_4_t2, -f4_4_t3);
+    let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
+    let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
+    let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
     let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
-    let f4_4_1 = L::c(2.0).madd(f4_1_t8, wd4_0);
-    let p4_4 = L::load(input[117]);
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
+    let p4_4 = L::load(cpu, input[117]);
     let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
     out[45] = L::store(adot4_4);
     let f4_5_t1 = f4_1_t1 * f4_1_t6;
-    let f4_5_t2 = L::c(2.0) * (w4_2 * f4_1_t3);
+    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
     let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    let f4_5_t3 = L::c(2.0) * f4_1_t7;
-    let f4_5_0 = L::c(2.0).madd(f4_1_t12, wd4_2);
+    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t7;
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
     let f4_5_2 = wd4_0 - f4_5_t3;
-    let p4_5 = L::load(input[118]);
+    let p4_5 = L::load(cpu, input[118]);
     let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
     out[46] = L::store(adot4_5);
     let f4_6_t1 = f4_1_t2 * f4_1_t6;
     let f4_6_0 = f4_4_t3 - f4_5_t2;
-    let f4_6_t2 = L::c(2.0) * f4_1_t11;
-    let f4_6_t3 = L::c(2.0) * f4_1_t9;
+    let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t11;
+    let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t9;
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
     let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
-    let p4_6 = L::load(input[119]);
+    let p4_6 = L::load(cpu, input[119]);
     let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
     out[47] = L::store(adot4_6);
     let f4_7_t1 = f4_1_t1 * w5_4;
     let f4_7_3 = f4_4_t4 - f4_5_t2;
-    let f4_7_t2 = L::c(2.0) * (w4_1 * f4_1_t4);
-    let f4_7_t3 = L::c(2.0) * (w4_2 * f4_1_t4);
+    let f4_7_t2 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
+    let f4_7_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
     let f4_7_t4 = w4_5.madd(f4_1_t1, f4_7_t3);
     let wd5_4 = wd4_t10 - wd4_t9;
     let f4_7_1 = f3_1_t6.madd(f4_1_t6, f4_7_t2 - f4_1_t15) + wd5_4;
     let f4_7_2 = wd3_5 + ((-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4)));
     let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
     let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
-    let p4_7 = L::load(input[120]);
+    let p4_7 = L::load(cpu, input[120]);
     let adot4_7 = -(p4_7
         * (e4_5
             .madd(
@@ -656,12 +691,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
     let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    let f4_8_t2 = L::c(2.0) * (f3_1_t6 * w4_2);
-    let f4_8_t3 = L::c(2.0) * (w4_1 * f4_1_t5);
-    let f4_8_0 = wd4_5 + (L::c(2.0).madd(f4_1_t15, -f4_7_t2));
+    let f4_8_t2 = L::c(cpu, 2.0) * (f3_1_t6 * w4_2);
+    let f4_8_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t5);
+    let f4_8_0 = wd4_5 + (L::c(cpu, 2.0).madd(f4_1_t15, -f4_7_t2));
     let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
     let f4_8_3 = f4_6_t2 - wd4_2;
-    let p4_8 = L::load(input[121]);
+    let p4_8 = L::load(cpu, input[121]);
     let adot4_8 = -(p4_8
         * (e4_5
             .madd(
@@ -678,12 +713,12 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[49] = L::store(adot4_8);
     let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    let f4_9_t1 = L::c(2.0) * f4_1_t14;
+    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t14;
     let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
     let f4_9_3 = wd4_1 + f4_6_t3;
     let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
-    let p4_9 = L::load(input[122]);
+    let p4_9 = L::load(cpu, input[122]);
     let adot4_9 = -(p4_9
         * (e4_5
             .madd(
@@ -701,7 +736,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[50] = L::store(adot4_9);
     let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
     let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
-    let p4_10 = L::load(input[123]);
+    let p4_10 = L::load(cpu, input[123]);
     let adot4_10 = -(p4_10
         * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, e4_3.madd(f4_9_1, e4_0 * f4_10_0)))));
     out[51] = L::store(adot4_10);
@@ -717,10 +752,16 @@ fn law<L: arcgen_controller::lane::Lane>(
     let v5_t5 = v4_1 * X5_00;
     let v5_2 = v5_t5 - v5_t4;
     let v5_3 = v3_5
-        .madd(X5_01, v4_3.madd(X5_00, (-L::c(0.1)).madd(v5_t4, L::c(0.1) * v5_t5)));
+        .madd(
+            X5_01,
+            v4_3.madd(X5_00, (-L::c(cpu, 0.1)).madd(v5_t4, L::c(cpu, 0.1) * v5_t5)),
+        );
     let v5_4 = v4_t6 - v4_t5;
     let v5_5 = v3_5
-        .madd(X5_00, (-v4_3).madd(X5_01, (-L::c(0.1)).madd(v5_t3, L::c(-0.1) * v5_t2)));
+        .madd(
+            X5_00,
+            (-v4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(v5_t3, L::c(cpu, -0.1) * v5_t2)),
+        );
     let w5_t1 = qdr5 + w4_2;
     let w5_t2 = w4_0 * X5_00;
     let w5_t3 = w4_1 * X5_01;
@@ -729,9 +770,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     let w5_t5 = w4_1 * X5_00;
     let w5_2 = w5_t5 - w5_t4;
     let w5_3 = w3_5
-        .madd(X5_01, w4_3.madd(X5_00, (-L::c(0.1)).madd(w5_t4, L::c(0.1) * w5_t5)));
+        .madd(
+            X5_01,
+            w4_3.madd(X5_00, (-L::c(cpu, 0.1)).madd(w5_t4, L::c(cpu, 0.1) * w5_t5)),
+        );
     let w5_5 = w3_5
-        .madd(X5_00, (-w4_3).madd(X5_01, (-L::c(0.1)).madd(w5_t3, L::c(-0.1) * w5_t2)));
+        .madd(
+            X5_00,
+            (-w4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(w5_t3, L::c(cpu, -0.1) * w5_t2)),
+        );
     let wd5_t1 = qddr5 + wd4_2;
     let wd5_t2 = qdr5.madd(v4_1, wd4_0);
     let wd5_t3 = qdr5.madd(v4_t2 - v4_t1, wd4_1);
@@ -744,11 +791,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     let wd5_t9 = X5_00 * wd5_t3;
     let wd5_2 = wd5_t9 - wd5_t8;
     let wd5_3 = X5_01
-        .madd(wd5_t5, X5_00.madd(wd5_t4, (-L::c(0.1)).madd(wd5_t8, L::c(0.1) * wd5_t9)));
+        .madd(
+            wd5_t5,
+            X5_00.madd(wd5_t4, (-L::c(cpu, 0.1)).madd(wd5_t8, L::c(cpu, 0.1) * wd5_t9)),
+        );
     let wd5_5 = X5_00
         .madd(
             wd5_t5,
-            (-X5_01).madd(wd5_t4, (-L::c(0.1)).madd(wd5_t7, L::c(-0.1) * wd5_t6)),
+            (-X5_01)
+                .madd(wd5_t4, (-L::c(cpu, 0.1)).madd(wd5_t7, L::c(cpu, -0.1) * wd5_t6)),
         );
     let e5_0 = v5_0 - w5_0;
     let e5_1 = w5_t1 - v5_t1;
@@ -756,12 +807,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e5_3 = v5_3 - w5_3;
     let e5_4 = v5_4 - w5_4;
     let e5_5 = v5_5 - w5_5;
-    let f5_1_t1 = L::c(0.5) * v5_0;
-    let f5_1_t2 = L::c(0.5) * v5_1;
-    let f5_1_t3 = L::c(0.5) * v5_2;
-    let f5_1_t4 = L::c(0.5) * v5_3;
-    let f5_1_t5 = L::c(0.5) * v5_4;
-    let f5_1_t6 = L::c(0.5) * v5_5;
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
     let f5_1_t7 = w5_t4 - w5_t5;
     let f5_1_t8 = f5_1_t2 * f5_1_t7;
     let f5_1_t9 = w5_t1 * f5_1_t3;
@@ -776,65 +827,65 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f5_1_2 = f5_1_t12 - f5_1_t13;
     let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t9);
     let adot5_1_t1 = e5_1 * f5_1_1;
-    let p5_1 = L::load(input[124]);
+    let p5_1 = L::load(cpu, input[124]);
     let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
     out[52] = L::store(adot5_1);
     let f5_2_0 = f5_1_t8 + f5_1_t9;
     let f5_2_2 = f5_1_t13 - f5_1_t12;
     let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
-    let p5_2 = L::load(input[125]);
+    let p5_2 = L::load(cpu, input[125]);
     let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, e5_0 * f5_2_0))));
     out[53] = L::store(adot5_2);
     let f5_3_t1 = w5_2 * f5_1_t2;
     let f5_3_0 = f5_3_t1 - f5_1_t9;
     let f5_3_2 = wd5_2 + (f5_1_t12 + f5_1_t13);
-    let p5_3 = L::load(input[126]);
+    let p5_3 = L::load(cpu, input[126]);
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_0.madd(f5_3_0, -adot5_1_t1))));
     out[54] = L::store(adot5_3);
     let f5_4_t1 = w5_t1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_t3 = f5_1_t1 * f5_1_t7;
-    let f5_4_t4 = L::c(2.0) * f5_4_t1;
-    let f5_4_t5 = L::c(2.0) * f5_4_t2;
+    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
+    let f5_4_t5 = L::c(cpu, 2.0) * f5_4_t2;
     let f5_4_2 = f5_4_t4 + f5_4_t5;
-    let f5_4_t6 = L::c(2.0) * f5_1_t11;
-    let f5_4_t7 = L::c(2.0) * f5_1_t9;
+    let f5_4_t6 = L::c(cpu, 2.0) * f5_1_t11;
+    let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t9;
     let f5_4_0 = f5_4_t3 + (f5_1_t10 - f5_4_t6) - wd5_t1;
     let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t8 - f5_4_t7));
-    let p5_4 = L::load(input[127]);
+    let p5_4 = L::load(cpu, input[127]);
     let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
     out[55] = L::store(adot5_4);
     let f5_5_t1 = w5_2 * f5_1_t3;
-    let f5_5_1 = L::c(2.0).madd(f5_5_t1, -f5_4_t5);
-    let f5_5_0 = L::c(2.0).madd(f5_1_t13, wd5_2);
+    let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t5);
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
     let f5_5_2 = wd5_0 + (f5_1_t8 - f5_3_t1);
-    let p5_5 = L::load(input[128]);
+    let p5_5 = L::load(cpu, input[128]);
     let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
     out[56] = L::store(adot5_5);
     let f5_6_t1 = f5_1_t3 * f5_1_t7;
-    let f5_6_0 = f5_6_t1 + (L::c(-2.0).madd(f5_4_t1, -f5_5_t1));
-    let f5_6_t2 = L::c(2.0) * f5_1_t12;
+    let f5_6_0 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t1));
+    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t12;
     let f5_6_1 = wd5_2 + f5_6_t2;
-    let f5_6_2 = L::c(2.0).madd(f5_1_t10, -wd5_t1);
-    let p5_6 = L::load(input[129]);
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, -wd5_t1);
+    let p5_6 = L::load(cpu, input[129]);
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
     out[57] = L::store(adot5_6);
     let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
     let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
-    let f5_7_t1 = L::c(2.0) * (w5_0 * f5_1_t6);
+    let f5_7_t1 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
     let f5_8_0 = wd5_5
         + (w5_4
             .madd(
                 f5_1_t1,
-                L::c(2.0)
+                L::c(cpu, 2.0)
                     .madd(
                         w5_0 * f5_1_t5,
-                        L::c(2.0).madd(w5_t1 * f5_1_t4, w4_5 * f5_1_t1),
+                        L::c(cpu, 2.0).madd(w5_t1 * f5_1_t4, w4_5 * f5_1_t1),
                     ),
             ));
-    let f5_7_2 = wd5_4 + (L::c(2.0).madd(f5_1_t16, -f5_7_t1));
+    let f5_7_2 = wd5_4 + (L::c(cpu, 2.0).madd(f5_1_t16, -f5_7_t1));
     let f5_7_5 = wd5_t1 + f5_4_t6;
-    let p5_7 = L::load(input[130]);
+    let p5_7 = L::load(cpu, input[130]);
     let adot5_7 = -(p5_7
         * (e5_5
             .madd(
@@ -851,13 +902,13 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[58] = L::store(adot5_7);
     let f5_8_t1 = w4_5 * f5_1_t3;
-    let f5_8_4 = f5_6_t1 + (L::c(-2.0).madd(f5_4_t2, -f5_5_t1));
-    let f5_8_t2 = L::c(2.0) * f5_1_t15;
-    let f5_8_t3 = L::c(2.0) * (w5_t1 * f5_1_t6);
+    let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
+    let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t15;
+    let f5_8_t3 = L::c(cpu, 2.0) * (w5_t1 * f5_1_t6);
     let f5_8_2 = f5_8_t3 - (f5_1_t14 + f5_8_t2) - f5_8_t1 - wd5_3;
     let f5_8_3 = wd5_t8 - wd5_t9 - f5_6_t2;
     let f5_8_5 = wd5_0 - f5_4_t7;
-    let p5_8 = L::load(input[131]);
+    let p5_8 = L::load(cpu, input[131]);
     let adot5_8 = -(p5_8
         * (e5_5
             .madd(
@@ -879,7 +930,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         + ((-w5_2).madd(f5_1_t5, f5_8_t1 + (f5_1_t14 + f5_1_t15 - f5_8_t3)));
     let f5_9_3 = f5_1_t10 - f5_4_t3 - wd5_t1;
     let f5_9_4 = f5_3_t1 - f5_1_t8 - wd5_0;
-    let p5_9 = L::load(input[132]);
+    let p5_9 = L::load(cpu, input[132]);
     let adot5_9 = -(p5_9
         * (e5_5
             .madd(
@@ -889,7 +940,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[60] = L::store(adot5_9);
     let f5_10_2 = w4_5.madd(f5_1_t4, w5_4 * f5_1_t4);
     let f5_10_3 = wd5_3 + (f5_8_t2 - f5_8_t3);
-    let p5_10 = L::load(input[133]);
+    let p5_10 = L::load(cpu, input[133]);
     let adot5_10 = -(p5_10
         * (e5_5.madd(f5_8_0, e5_4.madd(f5_7_2, e5_3.madd(f5_10_3, e5_2 * f5_10_2)))));
     out[61] = L::store(adot5_10);
@@ -904,9 +955,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     let v6_t4 = v5_t1 * X6_00;
     let v6_2 = v6_t3 + v6_t4;
     let v6_3 = v5_4
-        .madd(X6_01, v5_3.madd(X6_00, (-L::c(0.1)).madd(v6_t4, L::c(-0.1) * v6_t3)));
+        .madd(
+            X6_01,
+            v5_3.madd(X6_00, (-L::c(cpu, 0.1)).madd(v6_t4, L::c(cpu, -0.1) * v6_t3)),
+        );
     let v6_5 = (-v5_4)
-        .madd(X6_00, v5_3.madd(X6_01, (-L::c(0.1)).madd(v6_t2, L::c(0.1) * v6_t1)));
+        .madd(
+            X6_00,
+            v5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_t2, L::c(cpu, 0.1) * v6_t1)),
+        );
     let w6_1 = qdr6 + w5_2;
     let w6_t1 = w5_0 * X6_00;
     let w6_t2 = w5_t1 * X6_01;
@@ -915,8 +972,11 @@ fn law<L: arcgen_controller::lane::Lane>(
     let w6_t4 = w5_t1 * X6_00;
     let w6_2 = w6_t3 + w6_t4;
     let w6_3 = w5_4
-        .madd(X6_01, w5_3.madd(X6_00, (-L::c(0.1)).madd(w6_t4, L::c(-0.1) * w6_t3)));
-    let w6_t5 = w5_3.madd(X6_01, (-L::c(0.1)).madd(w6_t2, L::c(0.1) * w6_t1));
+        .madd(
+            X6_01,
+            w5_3.madd(X6_00, (-L::c(cpu, 0.1)).madd(w6_t4, L::c(cpu, -0.1) * w6_t3)),
+        );
+    let w6_t5 = w5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_t2, L::c(cpu, 0.1) * w6_t1));
     let w6_t6 = w5_4 * X6_00;
     let w6_5 = w6_t5 - w6_t6;
     let wd6_1 = qddr6 + wd5_2;
@@ -933,9 +993,10 @@ fn law<L: arcgen_controller::lane::Lane>(
     let wd6_3 = X6_01
         .madd(
             wd6_t4,
-            X6_00.madd(wd6_t3, (-L::c(0.1)).madd(wd6_t8, L::c(-0.1) * wd6_t7)),
+            X6_00.madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t8, L::c(cpu, -0.1) * wd6_t7)),
         );
-    let wd6_t9 = X6_01.madd(wd6_t3, (-L::c(0.1)).madd(wd6_t6, L::c(0.1) * wd6_t5));
+    let wd6_t9 = X6_01
+        .madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t6, L::c(cpu, 0.1) * wd6_t5));
     let wd6_t10 = X6_00 * wd6_t4;
     let wd6_5 = wd6_t9 - wd6_t10;
     let e6_0 = v6_0 - w6_0;
@@ -943,11 +1004,11 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e6_2 = v6_2 - w6_2;
     let e6_3 = v6_3 - w6_3;
     let e6_5 = v6_5 - w6_5;
-    let f6_1_t1 = L::c(0.5) * v6_0;
-    let f6_1_t2 = L::c(0.5) * v6_1;
-    let f6_1_t3 = L::c(0.5) * v6_2;
-    let f6_1_t4 = L::c(0.5) * v6_3;
-    let f6_1_t5 = L::c(0.5) * v6_5;
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
     let f6_1_t6 = w6_t2 - w6_t1;
     let f6_1_t7 = w6_t6 - w6_t5;
     let f6_1_t8 = w6_2 * f6_1_t2;
@@ -964,59 +1025,59 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f6_2_2 = f6_1_t12 + f6_1_t13;
     let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
     let adot6_1_t1 = e6_2 * f6_2_2;
-    let p6_1 = L::load(input[134]);
+    let p6_1 = L::load(cpu, input[134]);
     let adot6_1 = -(p6_1 * (e6_1.madd(f6_1_1, e6_0 * f6_1_0) - adot6_1_t1));
     out[62] = L::store(adot6_1);
     let f6_3_0 = f6_1_t8 + f6_1_t9;
     let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
     let adot6_2_t1 = e6_0 * f6_3_0;
-    let p6_2 = L::load(input[135]);
+    let p6_2 = L::load(cpu, input[135]);
     let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1.madd(f6_2_1, -adot6_2_t1))));
     out[63] = L::store(adot6_2);
     let f6_3_1 = f6_1_t11 - f6_1_t10;
     let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
-    let p6_3 = L::load(input[136]);
+    let p6_3 = L::load(cpu, input[136]);
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, adot6_2_t1))));
     out[64] = L::store(adot6_3);
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = L::c(2.0) * f6_4_t1;
-    let f6_4_t4 = L::c(-2.0) * f6_4_t1;
-    let f6_4_2 = L::c(2.0).madd(f6_4_t2, -f6_4_t3);
+    let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
+    let f6_4_t4 = L::c(cpu, -2.0) * f6_4_t1;
+    let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, -f6_4_t3);
     let f6_4_0 = wd6_1 + (f6_1_t11 - f6_1_t17);
-    let f6_4_1 = L::c(2.0).madd(f6_1_t9, wd6_0);
-    let p6_4 = L::load(input[137]);
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
+    let p6_4 = L::load(cpu, input[137]);
     let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
     out[65] = L::store(adot6_4);
     let f6_5_t1 = f6_1_t1 * f6_1_t6;
-    let f6_5_t2 = L::c(2.0) * (w6_2 * f6_1_t3);
+    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
     let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    let f6_5_t3 = L::c(2.0) * f6_1_t8;
-    let f6_5_0 = L::c(2.0).madd(f6_1_t13, wd6_2);
+    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t8;
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
     let f6_5_2 = wd6_0 - f6_5_t3;
-    let p6_5 = L::load(input[138]);
+    let p6_5 = L::load(cpu, input[138]);
     let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
     out[66] = L::store(adot6_5);
     let f6_6_t1 = f6_1_t2 * f6_1_t6;
     let f6_6_0 = f6_4_t3 - f6_5_t2;
-    let f6_6_t2 = L::c(2.0) * f6_1_t12;
-    let f6_6_t3 = L::c(2.0) * f6_1_t10;
+    let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t12;
+    let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t10;
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 - f6_6_t2));
     let f6_6_2 = wd6_1 + (f6_1_t17 + (f6_1_t11 + f6_6_t3));
-    let p6_6 = L::load(input[139]);
+    let p6_6 = L::load(cpu, input[139]);
     let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
     out[67] = L::store(adot6_6);
     let f6_7_t1 = f6_1_t1 * f6_1_t7;
     let f6_7_3 = f6_4_t4 - f6_5_t2;
-    let f6_7_t2 = L::c(2.0) * (w6_1 * f6_1_t4);
-    let f6_7_t3 = L::c(2.0) * (w6_2 * f6_1_t4);
+    let f6_7_t2 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
+    let f6_7_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
     let f6_7_t4 = w6_5.madd(f6_1_t1, f6_7_t3);
     let f6_7_t5 = wd6_t10 - wd6_t9;
     let f6_7_1 = f5_1_t6.madd(f6_1_t6, f6_7_t2 - f6_1_t16) + f6_7_t5;
     let f6_7_2 = wd5_5 + ((-w6_0).madd(f6_1_t5, f6_7_t1 + (f6_1_t15 + f6_7_t4)));
     let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
     let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
-    let p6_7 = L::load(input[140]);
+    let p6_7 = L::load(cpu, input[140]);
     let adot6_7 = -(p6_7
         * (e6_5
             .madd(
@@ -1027,12 +1088,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f6_8_t1 = w6_5 * f6_1_t2;
     let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
     let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let f6_8_t2 = L::c(2.0) * (f5_1_t6 * w6_2);
-    let f6_8_t3 = L::c(2.0) * (w6_1 * f6_1_t5);
-    let f6_8_0 = wd6_5 + (L::c(2.0).madd(f6_1_t16, -f6_7_t2));
+    let f6_8_t2 = L::c(cpu, 2.0) * (f5_1_t6 * w6_2);
+    let f6_8_t3 = L::c(cpu, 2.0) * (w6_1 * f6_1_t5);
+    let f6_8_0 = wd6_5 + (L::c(cpu, 2.0).madd(f6_1_t16, -f6_7_t2));
     let f6_8_2 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1 - wd6_3;
     let f6_8_3 = f6_6_t2 - wd6_2;
-    let p6_8 = L::load(input[141]);
+    let p6_8 = L::load(cpu, input[141]);
     let adot6_8 = -(p6_8
         * (e6_5
             .madd(
@@ -1049,12 +1110,12 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[69] = L::store(adot6_8);
     let f6_9_5 = f6_5_t1 + (f6_4_t4 - f6_4_t2);
-    let f6_9_t1 = L::c(2.0) * f6_1_t15;
+    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t15;
     let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
     let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t3 + (f6_1_t14 - f6_8_t2)));
     let f6_9_3 = wd6_1 + f6_6_t3;
     let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
-    let p6_9 = L::load(input[142]);
+    let p6_9 = L::load(cpu, input[142]);
     let adot6_9 = -(p6_9
         * (e6_5
             .madd(
@@ -1072,7 +1133,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[70] = L::store(adot6_9);
     let f6_10_0 = f5_1_t6.madd(f6_1_t7, f5_1_t6 * w6_5);
     let f6_10_4 = wd5_5 + (f6_7_t3 + f6_9_t1);
-    let p6_10 = L::load(input[143]);
+    let p6_10 = L::load(cpu, input[143]);
     let adot6_10 = -(p6_10
         * (e6_5.madd(f6_8_0, e5_5.madd(f6_10_4, e6_3.madd(f6_9_1, e6_0 * f6_10_0)))));
     out[71] = L::store(adot6_10);
@@ -1087,9 +1148,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     let v7_t4 = v6_1 * X7_00;
     let v7_2 = v7_t3 - v7_t4;
     let v7_3 = v5_5
-        .madd(X7_01, v6_3.madd(X7_00, (-L::c(0.2)).madd(v7_t3, L::c(0.2) * v7_t4)));
+        .madd(
+            X7_01,
+            v6_3.madd(X7_00, (-L::c(cpu, 0.2)).madd(v7_t3, L::c(cpu, 0.2) * v7_t4)),
+        );
     let v7_5 = (-v5_5)
-        .madd(X7_00, v6_3.madd(X7_01, L::c(0.2).madd(v7_t2, L::c(0.2) * v7_t1)));
+        .madd(
+            X7_00,
+            v6_3.madd(X7_01, L::c(cpu, 0.2).madd(v7_t2, L::c(cpu, 0.2) * v7_t1)),
+        );
     let w7_1 = qdr7 + w6_2;
     let w7_t1 = w6_0 * X7_00;
     let w7_t2 = w6_1 * X7_01;
@@ -1098,8 +1165,11 @@ fn law<L: arcgen_controller::lane::Lane>(
     let w7_t4 = w6_1 * X7_00;
     let w7_2 = w7_t3 - w7_t4;
     let w7_3 = w5_5
-        .madd(X7_01, w6_3.madd(X7_00, (-L::c(0.2)).madd(w7_t3, L::c(0.2) * w7_t4)));
-    let w7_t5 = w6_3.madd(X7_01, L::c(0.2).madd(w7_t2, L::c(0.2) * w7_t1));
+        .madd(
+            X7_01,
+            w6_3.madd(X7_00, (-L::c(cpu, 0.2)).madd(w7_t3, L::c(cpu, 0.2) * w7_t4)),
+        );
+    let w7_t5 = w6_3.madd(X7_01, L::c(cpu, 0.2).madd(w7_t2, L::c(cpu, 0.2) * w7_t1));
     let w7_t6 = w5_5 * X7_00;
     let w7_5 = w7_t5 - w7_t6;
     let wd7_1 = qddr7 + wd6_2;
@@ -1114,8 +1184,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let wd7_t8 = X7_00 * wd7_t2;
     let wd7_2 = wd7_t7 - wd7_t8;
     let wd7_3 = X7_01
-        .madd(wd7_t4, X7_00.madd(wd7_t3, (-L::c(0.2)).madd(wd7_t7, L::c(0.2) * wd7_t8)));
-    let wd7_t9 = X7_01.madd(wd7_t3, L::c(0.2).madd(wd7_t6, L::c(0.2) * wd7_t5));
+        .madd(
+            wd7_t4,
+            X7_00.madd(wd7_t3, (-L::c(cpu, 0.2)).madd(wd7_t7, L::c(cpu, 0.2) * wd7_t8)),
+        );
+    let wd7_t9 = X7_01
+        .madd(wd7_t3, L::c(cpu, 0.2).madd(wd7_t6, L::c(cpu, 0.2) * wd7_t5));
     let wd7_t10 = X7_00 * wd7_t4;
     let wd7_5 = wd7_t9 - wd7_t10;
     let e7_0 = v7_0 - w7_0;
@@ -1123,11 +1197,11 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e7_2 = v7_2 - w7_2;
     let e7_3 = v7_3 - w7_3;
     let e7_5 = v7_5 - w7_5;
-    let f7_1_t1 = L::c(0.5) * v7_0;
-    let f7_1_t2 = L::c(0.5) * v7_1;
-    let f7_1_t3 = L::c(0.5) * v7_2;
-    let f7_1_t4 = L::c(0.5) * v7_3;
-    let f7_1_t5 = L::c(0.5) * v7_5;
+    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
+    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
+    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
+    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
+    let f7_1_t5 = L::c(cpu, 0.5) * v7_5;
     let f7_1_t6 = w7_t4 - w7_t3;
     let f7_1_t7 = w7_t6 - w7_t5;
     let f7_1_t8 = f7_1_t2 * f7_1_t6;
@@ -1147,61 +1221,61 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f7_1_0 = wd7_0 + (f7_1_t8 + f7_1_t9);
     let adot7_1_t1 = e7_1 * f7_1_1;
     let adot7_1_t2 = e7_2 * f7_2_2;
-    let p7_1 = L::load(input[144]);
+    let p7_1 = L::load(cpu, input[144]);
     let adot7_1 = -(p7_1 * (e7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2));
     out[72] = L::store(adot7_1);
     let f7_2_0 = f7_1_t8 - f7_1_t9;
     let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
-    let p7_2 = L::load(input[145]);
+    let p7_2 = L::load(cpu, input[145]);
     let adot7_2 = -(p7_2 * (adot7_1_t2 + (e7_1.madd(f7_2_1, e7_0 * f7_2_0))));
     out[73] = L::store(adot7_2);
     let f7_3_t1 = w7_2 * f7_1_t2;
     let f7_3_0 = f7_1_t9 + f7_3_t1;
     let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
-    let p7_3 = L::load(input[146]);
+    let p7_3 = L::load(cpu, input[146]);
     let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, e7_0.madd(f7_3_0, -adot7_1_t1))));
     out[74] = L::store(adot7_3);
     let f7_4_t1 = w7_1 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
     let f7_4_t3 = f7_1_t1 * f7_1_t6;
-    let f7_4_t4 = L::c(2.0) * f7_4_t1;
-    let f7_4_t5 = L::c(-2.0) * f7_4_t1;
-    let f7_4_t6 = L::c(2.0) * f7_4_t2;
+    let f7_4_t4 = L::c(cpu, 2.0) * f7_4_t1;
+    let f7_4_t5 = L::c(cpu, -2.0) * f7_4_t1;
+    let f7_4_t6 = L::c(cpu, 2.0) * f7_4_t2;
     let f7_4_2 = f7_4_t6 - f7_4_t4;
-    let f7_4_t7 = L::c(2.0) * f7_1_t11;
-    let f7_4_t8 = L::c(2.0) * f7_1_t9;
+    let f7_4_t7 = L::c(cpu, 2.0) * f7_1_t11;
+    let f7_4_t8 = L::c(cpu, 2.0) * f7_1_t9;
     let f7_4_0 = wd7_1 + (f7_4_t3 + (f7_1_t10 - f7_4_t7));
     let f7_4_1 = wd7_0 + (f7_3_t1 + (f7_1_t8 + f7_4_t8));
-    let p7_4 = L::load(input[147]);
+    let p7_4 = L::load(cpu, input[147]);
     let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
     out[75] = L::store(adot7_4);
     let f7_5_t1 = w7_2 * f7_1_t3;
-    let f7_5_1 = L::c(2.0).madd(f7_5_t1, -f7_4_t6);
-    let f7_5_0 = L::c(2.0).madd(f7_1_t13, wd7_2);
+    let f7_5_1 = L::c(cpu, 2.0).madd(f7_5_t1, -f7_4_t6);
+    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
     let f7_5_2 = wd7_0 + (f7_1_t8 - f7_3_t1);
-    let p7_5 = L::load(input[148]);
+    let p7_5 = L::load(cpu, input[148]);
     let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
     out[76] = L::store(adot7_5);
     let f7_6_t1 = f7_1_t3 * f7_1_t6;
     let f7_6_0 = f7_6_t1 + (f7_4_t4 - f7_5_t1);
-    let f7_6_t2 = L::c(2.0) * f7_1_t12;
+    let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t12;
     let f7_6_1 = wd7_2 - f7_6_t2;
-    let f7_6_2 = L::c(2.0).madd(f7_1_t10, wd7_1);
-    let p7_6 = L::load(input[149]);
+    let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, wd7_1);
+    let p7_6 = L::load(cpu, input[149]);
     let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
     out[77] = L::store(adot7_6);
     let f7_7_t1 = w6_5 * f7_1_t1;
     let f7_7_t2 = f7_1_t1 * f7_1_t7;
     let f7_8_1 = f7_1_t5.madd(f7_1_t6, w7_2 * f7_1_t5);
     let f7_7_3 = f7_6_t1 + (f7_4_t5 - f7_5_t1);
-    let f7_7_t3 = L::c(2.0) * (w7_1 * f7_1_t4);
-    let f7_7_t4 = L::c(2.0) * (f6_1_t5 * w7_0);
-    let f7_7_t5 = L::c(2.0) * f7_1_t18;
-    let f7_7_t6 = L::c(2.0) * (w7_0 * f7_1_t5);
+    let f7_7_t3 = L::c(cpu, 2.0) * (w7_1 * f7_1_t4);
+    let f7_7_t4 = L::c(cpu, 2.0) * (f6_1_t5 * w7_0);
+    let f7_7_t5 = L::c(cpu, 2.0) * f7_1_t18;
+    let f7_7_t6 = L::c(cpu, 2.0) * (w7_0 * f7_1_t5);
     let f7_7_1 = f7_7_t3 - f7_1_t19 - f7_7_t4 - f7_7_t1 + (wd7_t10 - wd7_t9);
     let f7_7_2 = wd6_5 + (f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6));
     let f7_7_5 = f7_4_t7 - wd7_1;
-    let p7_7 = L::load(input[150]);
+    let p7_7 = L::load(cpu, input[150]);
     let adot7_7 = -(p7_7
         * (e7_5
             .madd(
@@ -1219,14 +1293,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[78] = L::store(adot7_7);
     let f7_8_t1 = w7_5 * f7_1_t2;
     let f7_8_t2 = f6_1_t7 * f7_1_t3;
-    let f7_8_4 = f7_6_t1 + (L::c(-2.0).madd(f7_4_t2, -f7_5_t1));
-    let f7_8_t3 = L::c(2.0) * f7_1_t16;
-    let f7_8_t4 = L::c(2.0) * (w7_1 * f7_1_t5);
+    let f7_8_4 = f7_6_t1 + (L::c(cpu, -2.0).madd(f7_4_t2, -f7_5_t1));
+    let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t16;
+    let f7_8_t4 = L::c(cpu, 2.0) * (w7_1 * f7_1_t5);
     let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_7_t4 + (f7_1_t19 - f7_7_t3)));
     let f7_8_t5 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_8_t3 + f7_8_t4)));
     let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
     let f7_8_5 = wd7_0 + f7_4_t8;
-    let p7_8 = L::load(input[151]);
+    let p7_8 = L::load(cpu, input[151]);
     let adot7_8 = -(p7_8
         * (e7_5
             .madd(
@@ -1249,7 +1323,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         + ((-f6_1_t5).madd(w7_2, f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_1_t16 + f7_8_t4))));
     let f7_9_3 = wd7_1 + (f7_1_t10 - f7_4_t3);
     let f7_9_4 = f7_3_t1 - f7_1_t8 - wd7_0;
-    let p7_9 = L::load(input[152]);
+    let p7_9 = L::load(cpu, input[152]);
     let adot7_9 = -(p7_9
         * (e7_5
             .madd(
@@ -1261,7 +1335,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f7_10_2 = f6_1_t7.madd(f7_1_t4, w6_5 * f7_1_t4);
     let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_8_t4 + (f7_1_t14 + f7_8_t3)));
     let f7_10_4 = wd6_5 + (f7_7_t5 - f7_7_t6);
-    let p7_10 = L::load(input[153]);
+    let p7_10 = L::load(cpu, input[153]);
     let adot7_10 = -(p7_10
         * (e7_5
             .madd(
@@ -1282,16 +1356,16 @@ fn law<L: arcgen_controller::lane::Lane>(
     let v8_t2 = v7_1 * X8_00;
     let v8_1 = v8_t2 - v8_t1;
     let v8_3 = v6_5.madd(X8_01, v7_3 * X8_00);
-    let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, L::c(0.4318) * v8_2));
-    let v8_5 = v7_5 + ((-L::c(0.4318)).madd(v8_t2, L::c(0.4318) * v8_t1));
+    let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, L::c(cpu, 0.4318) * v8_2));
+    let v8_5 = v7_5 + ((-L::c(cpu, 0.4318)).madd(v8_t2, L::c(cpu, 0.4318) * v8_t1));
     let w8_2 = qdr8 + w7_2;
     let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
     let w8_t1 = w7_0 * X8_01;
     let w8_t2 = w7_1 * X8_00;
     let w8_1 = w8_t2 - w8_t1;
     let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
-    let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, L::c(0.4318) * w8_2));
-    let w8_5 = w7_5 + ((-L::c(0.4318)).madd(w8_t2, L::c(0.4318) * w8_t1));
+    let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, L::c(cpu, 0.4318) * w8_2));
+    let w8_5 = w7_5 + ((-L::c(cpu, 0.4318)).madd(w8_t2, L::c(cpu, 0.4318) * w8_t1));
     let wd8_2 = qddr8 + wd7_2;
     let wd8_t1 = qdr8.madd(v7_1, wd7_0);
     let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
@@ -1302,20 +1376,20 @@ fn law<L: arcgen_controller::lane::Lane>(
     let wd8_t6 = X8_00 * wd8_t2;
     let wd8_1 = wd8_t6 - wd8_t5;
     let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
-    let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, L::c(0.4318) * wd8_2));
-    let wd8_5 = wd7_5 + ((-L::c(0.4318)).madd(wd8_t6, L::c(0.4318) * wd8_t5));
+    let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, L::c(cpu, 0.4318) * wd8_2));
+    let wd8_5 = wd7_5 + ((-L::c(cpu, 0.4318)).madd(wd8_t6, L::c(cpu, 0.4318) * wd8_t5));
     let e8_0 = v8_0 - w8_0;
     let e8_1 = v8_1 - w8_1;
     let e8_2 = v8_2 - w8_2;
     let e8_3 = v8_3 - w8_3;
     let e8_4 = v8_4 - w8_4;
     let e8_5 = v8_5 - w8_5;
-    let f8_1_t1 = L::c(0.5) * v8_0;
-    let f8_1_t2 = L::c(0.5) * v8_1;
-    let f8_1_t3 = L::c(0.5) * v8_2;
-    let f8_1_t4 = L::c(0.5) * v8_3;
-    let f8_1_t5 = L::c(0.5) * v8_4;
-    let f8_1_t6 = L::c(0.5) * v8_5;
+    let f8_1_t1 = L::c(cpu, 0.5) * v8_0;
+    let f8_1_t2 = L::c(cpu, 0.5) * v8_1;
+    let f8_1_t3 = L::c(cpu, 0.5) * v8_2;
+    let f8_1_t4 = L::c(cpu, 0.5) * v8_3;
+    let f8_1_t5 = L::c(cpu, 0.5) * v8_4;
+    let f8_1_t6 = L::c(cpu, 0.5) * v8_5;
     let f8_1_t7 = w8_t1 - w8_t2;
     let f8_1_t8 = w8_2 * f8_1_t2;
     let f8_1_t9 = w8_1 * f8_1_t3;
@@ -1329,7 +1403,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f8_1_2 = f8_1_t12 - f8_1_t13;
     let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
     let adot8_1_t1 = e8_1 * f8_1_1;
-    let p8_1 = L::load(input[154]);
+    let p8_1 = L::load(cpu, input[154]);
     let adot8_1 = -(p8_1 * (e8_2.madd(f8_1_2, e8_0.madd(f8_1_0, adot8_1_t1))));
     out[82] = L::store(adot8_1);
     let f8_2_t1 = w8_1 * f8_1_t1;
@@ -1337,50 +1411,50 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f8_2_2 = f8_1_t13 + f8_2_t1;
     let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
     let adot8_2_t1 = e8_0 * f8_3_0;
-    let p8_2 = L::load(input[155]);
+    let p8_2 = L::load(cpu, input[155]);
     let adot8_2 = -(p8_2 * (e8_2.madd(f8_2_2, e8_1.madd(f8_2_1, -adot8_2_t1))));
     out[83] = L::store(adot8_2);
     let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
-    let p8_3 = L::load(input[156]);
+    let p8_3 = L::load(cpu, input[156]);
     let adot8_3 = -(p8_3 * (e8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1)));
     out[84] = L::store(adot8_3);
     let f8_4_t1 = w8_1 * f8_1_t2;
     let f8_4_t2 = w8_0 * f8_1_t1;
     let f8_4_t3 = f8_1_t2 * f8_1_t7;
-    let f8_4_t4 = L::c(2.0) * f8_4_t2;
+    let f8_4_t4 = L::c(cpu, 2.0) * f8_4_t2;
     let f8_4_2 = f8_4_t3 + (f8_4_t4 - f8_4_t1);
-    let f8_4_t5 = L::c(2.0) * f8_1_t11;
+    let f8_4_t5 = L::c(cpu, 2.0) * f8_1_t11;
     let f8_4_0 = wd8_1 - f8_4_t5;
-    let f8_4_1 = L::c(2.0).madd(f8_1_t9, wd8_0);
-    let p8_4 = L::load(input[157]);
+    let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_0);
+    let p8_4 = L::load(cpu, input[157]);
     let adot8_4 = -(p8_4 * (e8_2.madd(f8_4_2, e8_1.madd(f8_4_1, e8_0 * f8_4_0))));
     out[85] = L::store(adot8_4);
     let f8_5_t1 = f8_1_t3 * f8_1_t7;
-    let f8_5_t2 = L::c(2.0) * (w8_2 * f8_1_t3);
+    let f8_5_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t3);
     let f8_5_1 = f8_5_t2 - f8_4_t4;
-    let f8_5_t3 = L::c(2.0) * f8_1_t13;
-    let f8_5_t4 = L::c(2.0) * f8_1_t8;
+    let f8_5_t3 = L::c(cpu, 2.0) * f8_1_t13;
+    let f8_5_t4 = L::c(cpu, 2.0) * f8_1_t8;
     let f8_5_0 = wd8_2 + (f8_2_t1 + (f8_1_t12 + f8_5_t3));
     let f8_5_2 = wd8_0 + (f8_5_t1 + (f8_1_t9 - f8_5_t4));
-    let p8_5 = L::load(input[158]);
+    let p8_5 = L::load(cpu, input[158]);
     let adot8_5 = -(p8_5 * (e8_2.madd(f8_5_2, e8_1.madd(f8_5_1, e8_0 * f8_5_0))));
     out[86] = L::store(adot8_5);
-    let f8_6_0 = L::c(2.0).madd(f8_4_t1, -f8_5_t2);
+    let f8_6_0 = L::c(cpu, 2.0).madd(f8_4_t1, -f8_5_t2);
     let f8_6_1 = wd8_2 + (f8_1_t12 - f8_2_t1);
-    let f8_6_2 = L::c(2.0).madd(f8_1_t10, wd8_1);
-    let p8_6 = L::load(input[159]);
+    let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t10, wd8_1);
+    let p8_6 = L::load(cpu, input[159]);
     let adot8_6 = -(p8_6 * (e8_2.madd(f8_6_2, e8_1.madd(f8_6_1, e8_0 * f8_6_0))));
     out[87] = L::store(adot8_6);
     let f8_7_0 = w8_1.madd(f8_1_t5, f8_1_t5 * f8_1_t7);
     let f8_7_3 = f8_4_t3 - f8_4_t1 - f8_5_t2;
-    let f8_7_t1 = L::c(2.0) * (w8_0 * f8_1_t5);
-    let f8_7_t2 = L::c(2.0) * (w8_2 * f8_1_t4);
-    let f8_7_t3 = L::c(2.0) * (w8_0 * f8_1_t6);
-    let f8_7_1 = L::c(-2.0).madd(f8_1_t15, -f8_7_t1) - wd8_5;
+    let f8_7_t1 = L::c(cpu, 2.0) * (w8_0 * f8_1_t5);
+    let f8_7_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t4);
+    let f8_7_t3 = L::c(cpu, 2.0) * (w8_0 * f8_1_t6);
+    let f8_7_1 = L::c(cpu, -2.0).madd(f8_1_t15, -f8_7_t1) - wd8_5;
     let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
     let f8_7_4 = wd8_2 + f8_5_t3;
     let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
-    let p8_7 = L::load(input[160]);
+    let p8_7 = L::load(cpu, input[160]);
     let adot8_7 = -(p8_7
         * (e8_5
             .madd(
@@ -1396,13 +1470,13 @@ fn law<L: arcgen_controller::lane::Lane>(
                     ),
             )));
     out[88] = L::store(adot8_7);
-    let f8_8_4 = L::c(-2.0).madd(f8_4_t2, -f8_5_t2);
-    let f8_8_t1 = L::c(2.0) * (w8_2 * f8_1_t5);
+    let f8_8_4 = L::c(cpu, -2.0).madd(f8_4_t2, -f8_5_t2);
+    let f8_8_t1 = L::c(cpu, 2.0) * (w8_2 * f8_1_t5);
     let f8_8_0 = wd8_5 + ((-w8_1).madd(f8_1_t4, f8_1_t15 + f8_7_t1));
     let f8_8_2 = f8_1_t6.madd(f8_1_t7, f8_8_t1 - f8_1_t14) - wd8_3;
     let f8_8_3 = f8_2_t1 - f8_1_t12 - wd8_2;
     let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
-    let p8_8 = L::load(input[161]);
+    let p8_8 = L::load(cpu, input[161]);
     let adot8_8 = -(p8_8
         * (e8_5
             .madd(
@@ -1412,9 +1486,9 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[89] = L::store(adot8_8);
     let f8_9_5 = f8_4_t3 - (f8_4_t1 + f8_4_t4);
     let f8_9_0 = f8_7_t3 - f8_7_t2 - wd8_4;
-    let f8_9_1 = wd8_3 + (L::c(2.0).madd(f8_1_t14, -f8_8_t1));
+    let f8_9_1 = wd8_3 + (L::c(cpu, 2.0).madd(f8_1_t14, -f8_8_t1));
     let f8_9_4 = f8_5_t4 - wd8_0;
-    let p8_9 = L::load(input[162]);
+    let p8_9 = L::load(cpu, input[162]);
     let adot8_9 = -(p8_9
         * (e8_5
             .madd(
@@ -1430,8 +1504,8 @@ fn law<L: arcgen_controller::lane::Lane>(
                     ),
             )));
     out[90] = L::store(adot8_9);
-    let f8_10_5 = wd8_5 + (L::c(2.0).madd(f8_1_t15, f8_7_t1));
-    let p8_10 = L::load(input[163]);
+    let f8_10_5 = wd8_5 + (L::c(cpu, 2.0).madd(f8_1_t15, f8_7_t1));
+    let p8_10 = L::load(cpu, input[163]);
     let adot8_10 = -(p8_10 * (e8_5.madd(f8_10_5, e8_4.madd(f8_7_2, e8_3 * f8_9_1))));
     out[91] = L::store(adot8_10);
     // link 9, upward pass
@@ -1448,19 +1522,24 @@ fn law<L: arcgen_controller::lane::Lane>(
     let v9_3 = v8_4
         .madd(
             X9_01,
-            v8_3.madd(X9_00, (-L::c(0.15005)).madd(v9_t4, L::c(0.15005) * v9_t5)),
+            v8_3
+                .madd(
+                    X9_00,
+                    (-L::c(cpu, 0.15005)).madd(v9_t4, L::c(cpu, 0.15005) * v9_t5),
+                ),
         );
-    let v9_4 = (-L::c(0.0203)).madd(v9_t4, L::c(0.0203) * v9_t5) - v8_5;
+    let v9_4 = (-L::c(cpu, 0.0203)).madd(v9_t4, L::c(cpu, 0.0203) * v9_t5) - v8_5;
     let v9_5 = v8_4
         .madd(
             X9_00,
             (-v8_3)
                 .madd(
                     X9_01,
-                    L::c(0.0203)
+                    L::c(cpu, 0.0203)
                         .madd(
                             v9_t1,
-                            (-L::c(0.15005)).madd(v9_t3, L::c(-0.15005) * v9_t2),
+                            (-L::c(cpu, 0.15005))
+                                .madd(v9_t3, L::c(cpu, -0.15005) * v9_t2),
                         ),
                 ),
         );
@@ -1474,9 +1553,13 @@ fn law<L: arcgen_controller::lane::Lane>(
     let w9_3 = w8_4
         .madd(
             X9_01,
-            w8_3.madd(X9_00, (-L::c(0.15005)).madd(w9_t4, L::c(0.15005) * w9_t5)),
+            w8_3
+                .madd(
+                    X9_00,
+                    (-L::c(cpu, 0.15005)).madd(w9_t4, L::c(cpu, 0.15005) * w9_t5),
+                ),
         );
-    let w9_t6 = (-L::c(0.0203)).madd(w9_t4, L::c(0.0203) * w9_t5);
+    let w9_t6 = (-L::c(cpu, 0.0203)).madd(w9_t4, L::c(cpu, 0.0203) * w9_t5);
     let w9_4 = w9_t6 - w8_5;
     let w9_5 = w8_4
         .madd(
@@ -1484,10 +1567,11 @@ fn law<L: arcgen_controller::lane::Lane>(
             (-w8_3)
                 .madd(
                     X9_01,
-                    L::c(0.0203)
+                    L::c(cpu, 0.0203)
                         .madd(
                             w9_t1,
-                            (-L::c(0.15005)).madd(w9_t3, L::c(-0.15005) * w9_t2),
+                            (-L::c(cpu, 0.15005))
+                                .madd(w9_t3, L::c(cpu, -0.15005) * w9_t2),
                         ),
                 ),
         );
@@ -1505,9 +1589,13 @@ fn law<L: arcgen_controller::lane::Lane>(
     let wd9_3 = X9_01
         .madd(
             wd9_t5,
-            X9_00.madd(wd9_t4, (-L::c(0.15005)).madd(wd9_t8, L::c(0.15005) * wd9_t9)),
+            X9_00
+                .madd(
+                    wd9_t4,
+                    (-L::c(cpu, 0.15005)).madd(wd9_t8, L::c(cpu, 0.15005) * wd9_t9),
+                ),
         );
-    let wd9_t10 = (-L::c(0.0203)).madd(wd9_t8, L::c(0.0203) * wd9_t9);
+    let wd9_t10 = (-L::c(cpu, 0.0203)).madd(wd9_t8, L::c(cpu, 0.0203) * wd9_t9);
     let wd9_4 = wd9_t10 - wd8_5;
     let wd9_5 = X9_00
         .madd(
@@ -1515,10 +1603,11 @@ fn law<L: arcgen_controller::lane::Lane>(
             (-X9_01)
                 .madd(
                     wd9_t4,
-                    L::c(0.0203)
+                    L::c(cpu, 0.0203)
                         .madd(
                             wd9_t1,
-                            (-L::c(0.15005)).madd(wd9_t7, L::c(-0.15005) * wd9_t6),
+                            (-L::c(cpu, 0.15005))
+                                .madd(wd9_t7, L::c(cpu, -0.15005) * wd9_t6),
                         ),
                 ),
         );
@@ -1528,12 +1617,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e9_3 = v9_3 - w9_3;
     let e9_4 = v9_4 - w9_4;
     let e9_5 = v9_5 - w9_5;
-    let f9_1_t1 = L::c(0.5) * v9_0;
-    let f9_1_t2 = L::c(0.5) * v9_1;
-    let f9_1_t3 = L::c(0.5) * v9_2;
-    let f9_1_t4 = L::c(0.5) * v9_3;
-    let f9_1_t5 = L::c(0.5) * v9_4;
-    let f9_1_t6 = L::c(0.5) * v9_5;
+    let f9_1_t1 = L::c(cpu, 0.5) * v9_0;
+    let f9_1_t2 = L::c(cpu, 0.5) * v9_1;
+    let f9_1_t3 = L::c(cpu, 0.5) * v9_2;
+    let f9_1_t4 = L::c(cpu, 0.5) * v9_3;
+    let f9_1_t5 = L::c(cpu, 0.5) * v9_4;
+    let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
     let f9_1_t7 = w9_t4 - w9_t5;
     let f9_1_t8 = w8_5 - w9_t6;
     let f9_1_t9 = f9_1_t2 * f9_1_t7;
@@ -1549,65 +1638,65 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f9_1_2 = f9_1_t13 - f9_1_t14;
     let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
     let adot9_1_t1 = e9_1 * f9_1_1;
-    let p9_1 = L::load(input[164]);
+    let p9_1 = L::load(cpu, input[164]);
     let adot9_1 = -(p9_1 * (e9_2.madd(f9_1_2, e9_0.madd(f9_1_0, adot9_1_t1))));
     out[92] = L::store(adot9_1);
     let f9_2_0 = f9_1_t9 + f9_1_t10;
     let f9_2_2 = f9_1_t14 - f9_1_t13;
     let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
-    let p9_2 = L::load(input[165]);
+    let p9_2 = L::load(cpu, input[165]);
     let adot9_2 = -(p9_2 * (e9_2.madd(f9_2_2, e9_1.madd(f9_2_1, e9_0 * f9_2_0))));
     out[93] = L::store(adot9_2);
     let f9_3_t1 = w9_2 * f9_1_t2;
     let f9_3_0 = f9_3_t1 - f9_1_t10;
     let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
-    let p9_3 = L::load(input[166]);
+    let p9_3 = L::load(cpu, input[166]);
     let adot9_3 = -(p9_3 * (e9_2.madd(f9_3_2, e9_0.madd(f9_3_0, -adot9_1_t1))));
     out[94] = L::store(adot9_3);
     let f9_4_t1 = w9_t1 * f9_1_t2;
     let f9_4_t2 = w9_0 * f9_1_t1;
     let f9_4_t3 = f9_1_t1 * f9_1_t7;
-    let f9_4_t4 = L::c(2.0) * f9_4_t1;
-    let f9_4_t5 = L::c(2.0) * f9_4_t2;
+    let f9_4_t4 = L::c(cpu, 2.0) * f9_4_t1;
+    let f9_4_t5 = L::c(cpu, 2.0) * f9_4_t2;
     let f9_4_2 = f9_4_t4 + f9_4_t5;
-    let f9_4_t6 = L::c(2.0) * f9_1_t12;
-    let f9_4_t7 = L::c(2.0) * f9_1_t10;
+    let f9_4_t6 = L::c(cpu, 2.0) * f9_1_t12;
+    let f9_4_t7 = L::c(cpu, 2.0) * f9_1_t10;
     let f9_4_0 = f9_4_t3 + (f9_1_t11 - f9_4_t6) - wd9_t1;
     let f9_4_1 = wd9_0 + (f9_3_t1 + (f9_1_t9 - f9_4_t7));
-    let p9_4 = L::load(input[167]);
+    let p9_4 = L::load(cpu, input[167]);
     let adot9_4 = -(p9_4 * (e9_2.madd(f9_4_2, e9_1.madd(f9_4_1, e9_0 * f9_4_0))));
     out[95] = L::store(adot9_4);
     let f9_5_t1 = w9_2 * f9_1_t3;
-    let f9_5_1 = L::c(2.0).madd(f9_5_t1, -f9_4_t5);
-    let f9_5_0 = L::c(2.0).madd(f9_1_t14, wd9_2);
+    let f9_5_1 = L::c(cpu, 2.0).madd(f9_5_t1, -f9_4_t5);
+    let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t14, wd9_2);
     let f9_5_2 = wd9_0 + (f9_1_t9 - f9_3_t1);
-    let p9_5 = L::load(input[168]);
+    let p9_5 = L::load(cpu, input[168]);
     let adot9_5 = -(p9_5 * (e9_2.madd(f9_5_2, e9_1.madd(f9_5_1, e9_0 * f9_5_0))));
     out[96] = L::store(adot9_5);
     let f9_6_t1 = f9_1_t3 * f9_1_t7;
-    let f9_6_0 = f9_6_t1 + (L::c(-2.0).madd(f9_4_t1, -f9_5_t1));
-    let f9_6_t2 = L::c(2.0) * f9_1_t13;
+    let f9_6_0 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t1, -f9_5_t1));
+    let f9_6_t2 = L::c(cpu, 2.0) * f9_1_t13;
     let f9_6_1 = wd9_2 + f9_6_t2;
-    let f9_6_2 = L::c(2.0).madd(f9_1_t11, -wd9_t1);
-    let p9_6 = L::load(input[169]);
+    let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t11, -wd9_t1);
+    let p9_6 = L::load(cpu, input[169]);
     let adot9_6 = -(p9_6 * (e9_2.madd(f9_6_2, e9_1.madd(f9_6_1, e9_0 * f9_6_0))));
     out[97] = L::store(adot9_6);
     let f9_8_1 = f9_1_t6.madd(f9_1_t7, w9_2 * f9_1_t6);
     let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
-    let f9_7_t1 = L::c(2.0) * (w9_0 * f9_1_t6);
+    let f9_7_t1 = L::c(cpu, 2.0) * (w9_0 * f9_1_t6);
     let f9_8_0 = wd9_5
         + (w9_4
             .madd(
                 f9_1_t1,
-                L::c(2.0)
+                L::c(cpu, 2.0)
                     .madd(
                         w9_0 * f9_1_t5,
-                        L::c(2.0).madd(w9_t1 * f9_1_t4, f9_1_t1 * f9_1_t8),
+                        L::c(cpu, 2.0).madd(w9_t1 * f9_1_t4, f9_1_t1 * f9_1_t8),
                     ),
             ));
-    let f9_7_2 = wd9_4 + (L::c(2.0).madd(f9_1_t17, -f9_7_t1));
+    let f9_7_2 = wd9_4 + (L::c(cpu, 2.0).madd(f9_1_t17, -f9_7_t1));
     let f9_7_5 = wd9_t1 + f9_4_t6;
-    let p9_7 = L::load(input[170]);
+    let p9_7 = L::load(cpu, input[170]);
     let adot9_7 = -(p9_7
         * (e9_5
             .madd(
@@ -1624,13 +1713,13 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[98] = L::store(adot9_7);
     let f9_8_t1 = f9_1_t3 * f9_1_t8;
-    let f9_8_4 = f9_6_t1 + (L::c(-2.0).madd(f9_4_t2, -f9_5_t1));
-    let f9_8_t2 = L::c(2.0) * f9_1_t16;
-    let f9_8_t3 = L::c(2.0) * (w9_t1 * f9_1_t6);
+    let f9_8_4 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t2, -f9_5_t1));
+    let f9_8_t2 = L::c(cpu, 2.0) * f9_1_t16;
+    let f9_8_t3 = L::c(cpu, 2.0) * (w9_t1 * f9_1_t6);
     let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
     let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
     let f9_8_5 = wd9_0 - f9_4_t7;
-    let p9_8 = L::load(input[171]);
+    let p9_8 = L::load(cpu, input[171]);
     let adot9_8 = -(p9_8
         * (e9_5
             .madd(
@@ -1652,7 +1741,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         + ((-w9_2).madd(f9_1_t5, f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3)));
     let f9_9_3 = f9_1_t11 - f9_4_t3 - wd9_t1;
     let f9_9_4 = f9_3_t1 - f9_1_t9 - wd9_0;
-    let p9_9 = L::load(input[172]);
+    let p9_9 = L::load(cpu, input[172]);
     let adot9_9 = -(p9_9
         * (e9_5
             .madd(
@@ -1662,7 +1751,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[100] = L::store(adot9_9);
     let f9_10_2 = f9_1_t4.madd(f9_1_t8, w9_4 * f9_1_t4);
     let f9_10_3 = wd9_3 + (f9_8_t2 - f9_8_t3);
-    let p9_10 = L::load(input[173]);
+    let p9_10 = L::load(cpu, input[173]);
     let adot9_10 = -(p9_10
         * (e9_5.madd(f9_8_0, e9_4.madd(f9_7_2, e9_3.madd(f9_10_3, e9_2 * f9_10_2)))));
     out[101] = L::store(adot9_10);
@@ -1679,9 +1768,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     let v10_3 = v9_4
         .madd(
             X10_01,
-            v9_3.madd(X10_00, (-L::c(0.4318)).madd(v10_t4, L::c(-0.4318) * v10_t3)),
+            v9_3
+                .madd(
+                    X10_00,
+                    (-L::c(cpu, 0.4318)).madd(v10_t4, L::c(cpu, -0.4318) * v10_t3),
+                ),
         );
-    let v10_t5 = v9_3.madd(X10_01, (-L::c(0.4318)).madd(v10_t2, L::c(0.4318) * v10_t1));
+    let v10_t5 = v9_3
+        .madd(X10_01, (-L::c(cpu, 0.4318)).madd(v10_t2, L::c(cpu, 0.4318) * v10_t1));
     let v10_t6 = v9_4 * X10_00;
     let v10_5 = v10_t5 - v10_t6;
     let w10_1 = qdr10 + w9_2;
@@ -1694,9 +1788,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     let w10_3 = w9_4
         .madd(
             X10_01,
-            w9_3.madd(X10_00, (-L::c(0.4318)).madd(w10_t4, L::c(-0.4318) * w10_t3)),
+            w9_3
+                .madd(
+                    X10_00,
+                    (-L::c(cpu, 0.4318)).madd(w10_t4, L::c(cpu, -0.4318) * w10_t3),
+                ),
         );
-    let w10_t5 = w9_3.madd(X10_01, (-L::c(0.4318)).madd(w10_t2, L::c(0.4318) * w10_t1));
+    let w10_t5 = w9_3
+        .madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_t2, L::c(cpu, 0.4318) * w10_t1));
     let w10_t6 = w9_4 * X10_00;
     let w10_5 = w10_t5 - w10_t6;
     let wd10_1 = qddr10 + wd9_2;
@@ -1713,10 +1812,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     let wd10_3 = X10_01
         .madd(
             wd10_t4,
-            X10_00.madd(wd10_t3, (-L::c(0.4318)).madd(wd10_t8, L::c(-0.4318) * wd10_t7)),
+            X10_00
+                .madd(
+                    wd10_t3,
+                    (-L::c(cpu, 0.4318)).madd(wd10_t8, L::c(cpu, -0.4318) * wd10_t7),
+                ),
         );
     let wd10_t9 = X10_01
-        .madd(wd10_t3, (-L::c(0.4318)).madd(wd10_t6, L::c(0.4318) * wd10_t5));
+        .madd(wd10_t3, (-L::c(cpu, 0.4318)).madd(wd10_t6, L::c(cpu, 0.4318) * wd10_t5));
     let wd10_t10 = X10_00 * wd10_t4;
     let wd10_5 = wd10_t9 - wd10_t10;
     let e10_0 = v10_0 - w10_0;
@@ -1724,11 +1827,11 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e10_2 = v10_2 - w10_2;
     let e10_3 = v10_3 - w10_3;
     let e10_5 = v10_5 - w10_5;
-    let f10_1_t1 = L::c(0.5) * v10_0;
-    let f10_1_t2 = L::c(0.5) * v10_1;
-    let f10_1_t3 = L::c(0.5) * v10_2;
-    let f10_1_t4 = L::c(0.5) * v10_3;
-    let f10_1_t5 = L::c(0.5) * v10_5;
+    let f10_1_t1 = L::c(cpu, 0.5) * v10_0;
+    let f10_1_t2 = L::c(cpu, 0.5) * v10_1;
+    let f10_1_t3 = L::c(cpu, 0.5) * v10_2;
+    let f10_1_t4 = L::c(cpu, 0.5) * v10_3;
+    let f10_1_t5 = L::c(cpu, 0.5) * v10_5;
     let f10_1_t6 = w10_t2 - w10_t1;
     let w11_4 = w10_t6 - w10_t5;
     let f10_1_t7 = w10_2 * f10_1_t2;
@@ -1745,62 +1848,62 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f10_2_2 = f10_1_t11 + f10_1_t12;
     let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
     let adot10_1_t1 = e10_2 * f10_2_2;
-    let p10_1 = L::load(input[174]);
+    let p10_1 = L::load(cpu, input[174]);
     let adot10_1 = -(p10_1 * (e10_1.madd(f10_1_1, e10_0 * f10_1_0) - adot10_1_t1));
     out[102] = L::store(adot10_1);
     let f10_3_0 = f10_1_t7 + f10_1_t8;
     let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
     let adot10_2_t1 = e10_0 * f10_3_0;
-    let p10_2 = L::load(input[175]);
+    let p10_2 = L::load(cpu, input[175]);
     let adot10_2 = -(p10_2 * (adot10_1_t1 + (e10_1.madd(f10_2_1, -adot10_2_t1))));
     out[103] = L::store(adot10_2);
     let f10_3_1 = f10_1_t10 - f10_1_t9;
     let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
-    let p10_3 = L::load(input[176]);
+    let p10_3 = L::load(cpu, input[176]);
     let adot10_3 = -(p10_3 * (e10_2.madd(f10_3_2, e10_1.madd(f10_3_1, adot10_2_t1))));
     out[104] = L::store(adot10_3);
     let f10_4_t1 = w10_1 * f10_1_t2;
     let f10_4_t2 = w10_0 * f10_1_t1;
-    let f10_4_t3 = L::c(2.0) * f10_4_t1;
-    let f10_4_t4 = L::c(-2.0) * f10_4_t1;
-    let f10_4_2 = L::c(2.0).madd(f10_4_t2, -f10_4_t3);
+    let f10_4_t3 = L::c(cpu, 2.0) * f10_4_t1;
+    let f10_4_t4 = L::c(cpu, -2.0) * f10_4_t1;
+    let f10_4_2 = L::c(cpu, 2.0).madd(f10_4_t2, -f10_4_t3);
     let f10_4_0 = wd10_1 + (f10_1_t10 - f10_1_t16);
-    let f10_4_1 = L::c(2.0).madd(f10_1_t8, wd10_0);
-    let p10_4 = L::load(input[177]);
+    let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_0);
+    let p10_4 = L::load(cpu, input[177]);
     let adot10_4 = -(p10_4
         * (e10_2.madd(f10_4_2, e10_1.madd(f10_4_1, e10_0 * f10_4_0))));
     out[105] = L::store(adot10_4);
     let f10_5_t1 = f10_1_t1 * f10_1_t6;
-    let f10_5_t2 = L::c(2.0) * (w10_2 * f10_1_t3);
+    let f10_5_t2 = L::c(cpu, 2.0) * (w10_2 * f10_1_t3);
     let f10_5_1 = f10_5_t1 + (f10_5_t2 - f10_4_t2);
-    let f10_5_t3 = L::c(2.0) * f10_1_t7;
-    let f10_5_0 = L::c(2.0).madd(f10_1_t12, wd10_2);
+    let f10_5_t3 = L::c(cpu, 2.0) * f10_1_t7;
+    let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t12, wd10_2);
     let f10_5_2 = wd10_0 - f10_5_t3;
-    let p10_5 = L::load(input[178]);
+    let p10_5 = L::load(cpu, input[178]);
     let adot10_5 = -(p10_5
         * (e10_2.madd(f10_5_2, e10_1.madd(f10_5_1, e10_0 * f10_5_0))));
     out[106] = L::store(adot10_5);
     let f10_6_t1 = f10_1_t2 * f10_1_t6;
     let f10_6_0 = f10_4_t3 - f10_5_t2;
-    let f10_6_t2 = L::c(2.0) * f10_1_t11;
-    let f10_6_t3 = L::c(2.0) * f10_1_t9;
+    let f10_6_t2 = L::c(cpu, 2.0) * f10_1_t11;
+    let f10_6_t3 = L::c(cpu, 2.0) * f10_1_t9;
     let f10_6_1 = wd10_2 + (f10_6_t1 + (f10_1_t12 - f10_6_t2));
     let f10_6_2 = wd10_1 + (f10_1_t16 + (f10_1_t10 + f10_6_t3));
-    let p10_6 = L::load(input[179]);
+    let p10_6 = L::load(cpu, input[179]);
     let adot10_6 = -(p10_6
         * (e10_2.madd(f10_6_2, e10_1.madd(f10_6_1, e10_0 * f10_6_0))));
     out[107] = L::store(adot10_6);
     let f10_7_t1 = f10_1_t1 * w11_4;
     let f10_7_3 = f10_4_t4 - f10_5_t2;
-    let f10_7_t2 = L::c(2.0) * (w10_1 * f10_1_t4);
-    let f10_7_t3 = L::c(2.0) * (w10_2 * f10_1_t4);
+    let f10_7_t2 = L::c(cpu, 2.0) * (w10_1 * f10_1_t4);
+    let f10_7_t3 = L::c(cpu, 2.0) * (w10_2 * f10_1_t4);
     let f10_7_t4 = w10_5.madd(f10_1_t1, f10_7_t3);
     let wd11_4 = wd10_t10 - wd10_t9;
     let f10_7_1 = f9_1_t6.madd(f10_1_t6, f10_7_t2 - f10_1_t15) + wd11_4;
     let f10_7_2 = wd9_5 + ((-w10_0).madd(f10_1_t5, f10_7_t1 + (f10_1_t14 + f10_7_t4)));
     let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
     let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
-    let p10_7 = L::load(input[180]);
+    let p10_7 = L::load(cpu, input[180]);
     let adot10_7 = -(p10_7
         * (e10_5
             .madd(
@@ -1815,12 +1918,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f10_8_t1 = w10_5 * f10_1_t2;
     let f10_9_2 = f10_1_t4.madd(f10_1_t6, w10_0 * f10_1_t4);
     let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
-    let f10_8_t2 = L::c(2.0) * (f9_1_t6 * w10_2);
-    let f10_8_t3 = L::c(2.0) * (w10_1 * f10_1_t5);
-    let f10_8_0 = wd10_5 + (L::c(2.0).madd(f10_1_t15, -f10_7_t2));
+    let f10_8_t2 = L::c(cpu, 2.0) * (f9_1_t6 * w10_2);
+    let f10_8_t3 = L::c(cpu, 2.0) * (w10_1 * f10_1_t5);
+    let f10_8_0 = wd10_5 + (L::c(cpu, 2.0).madd(f10_1_t15, -f10_7_t2));
     let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
     let f10_8_3 = f10_6_t2 - wd10_2;
-    let p10_8 = L::load(input[181]);
+    let p10_8 = L::load(cpu, input[181]);
     let adot10_8 = -(p10_8
         * (e10_5
             .madd(
@@ -1837,12 +1940,12 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[109] = L::store(adot10_8);
     let f10_9_5 = f10_5_t1 + (f10_4_t4 - f10_4_t2);
-    let f10_9_t1 = L::c(2.0) * f10_1_t14;
+    let f10_9_t1 = L::c(cpu, 2.0) * f10_1_t14;
     let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
     let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
     let f10_9_3 = wd10_1 + f10_6_t3;
     let f10_9_4 = f10_5_t3 + (wd10_t6 - wd10_t5);
-    let p10_9 = L::load(input[182]);
+    let p10_9 = L::load(cpu, input[182]);
     let adot10_9 = -(p10_9
         * (e10_5
             .madd(
@@ -1861,7 +1964,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[110] = L::store(adot10_9);
     let f10_10_0 = f9_1_t6.madd(w11_4, f9_1_t6 * w10_5);
     let f10_10_4 = wd9_5 + (f10_7_t3 + f10_9_t1);
-    let p10_10 = L::load(input[183]);
+    let p10_10 = L::load(cpu, input[183]);
     let adot10_10 = -(p10_10
         * (e10_5
             .madd(f10_8_0, e9_5.madd(f10_10_4, e10_3.madd(f10_9_1, e10_0 * f10_10_0)))));
@@ -1878,12 +1981,16 @@ fn law<L: arcgen_controller::lane::Lane>(
     let v11_t5 = v10_1 * X11_00;
     let v11_2 = v11_t5 - v11_t4;
     let v11_3 = v9_5
-        .madd(X11_01, v10_3.madd(X11_00, (-L::c(0.1)).madd(v11_t4, L::c(0.1) * v11_t5)));
+        .madd(
+            X11_01,
+            v10_3.madd(X11_00, (-L::c(cpu, 0.1)).madd(v11_t4, L::c(cpu, 0.1) * v11_t5)),
+        );
     let v11_4 = v10_t6 - v10_t5;
     let v11_5 = v9_5
         .madd(
             X11_00,
-            (-v10_3).madd(X11_01, (-L::c(0.1)).madd(v11_t3, L::c(-0.1) * v11_t2)),
+            (-v10_3)
+                .madd(X11_01, (-L::c(cpu, 0.1)).madd(v11_t3, L::c(cpu, -0.1) * v11_t2)),
         );
     let w11_t1 = qdr11 + w10_2;
     let w11_t2 = w10_0 * X11_00;
@@ -1893,11 +2000,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     let w11_t5 = w10_1 * X11_00;
     let w11_2 = w11_t5 - w11_t4;
     let w11_3 = w9_5
-        .madd(X11_01, w10_3.madd(X11_00, (-L::c(0.1)).madd(w11_t4, L::c(0.1) * w11_t5)));
+        .madd(
+            X11_01,
+            w10_3.madd(X11_00, (-L::c(cpu, 0.1)).madd(w11_t4, L::c(cpu, 0.1) * w11_t5)),
+        );
     let w11_5 = w9_5
         .madd(
             X11_00,
-            (-w10_3).madd(X11_01, (-L::c(0.1)).madd(w11_t3, L::c(-0.1) * w11_t2)),
+            (-w10_3)
+                .madd(X11_01, (-L::c(cpu, 0.1)).madd(w11_t3, L::c(cpu, -0.1) * w11_t2)),
         );
     let wd11_t1 = qddr11 + wd10_2;
     let wd11_t2 = qdr11.madd(v10_1, wd10_0);
@@ -1913,12 +2024,17 @@ fn law<L: arcgen_controller::lane::Lane>(
     let wd11_3 = X11_01
         .madd(
             wd11_t5,
-            X11_00.madd(wd11_t4, (-L::c(0.1)).madd(wd11_t8, L::c(0.1) * wd11_t9)),
+            X11_00
+                .madd(wd11_t4, (-L::c(cpu, 0.1)).madd(wd11_t8, L::c(cpu, 0.1) * wd11_t9)),
         );
     let wd11_5 = X11_00
         .madd(
             wd11_t5,
-            (-X11_01).madd(wd11_t4, (-L::c(0.1)).madd(wd11_t7, L::c(-0.1) * wd11_t6)),
+            (-X11_01)
+                .madd(
+                    wd11_t4,
+                    (-L::c(cpu, 0.1)).madd(wd11_t7, L::c(cpu, -0.1) * wd11_t6),
+                ),
         );
     let e11_0 = v11_0 - w11_0;
     let e11_1 = w11_t1 - v11_t1;
@@ -1926,12 +2042,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e11_3 = v11_3 - w11_3;
     let e11_4 = v11_4 - w11_4;
     let e11_5 = v11_5 - w11_5;
-    let f11_1_t1 = L::c(0.5) * v11_0;
-    let f11_1_t2 = L::c(0.5) * v11_1;
-    let f11_1_t3 = L::c(0.5) * v11_2;
-    let f11_1_t4 = L::c(0.5) * v11_3;
-    let f11_1_t5 = L::c(0.5) * v11_4;
-    let f11_1_t6 = L::c(0.5) * v11_5;
+    let f11_1_t1 = L::c(cpu, 0.5) * v11_0;
+    let f11_1_t2 = L::c(cpu, 0.5) * v11_1;
+    let f11_1_t3 = L::c(cpu, 0.5) * v11_2;
+    let f11_1_t4 = L::c(cpu, 0.5) * v11_3;
+    let f11_1_t5 = L::c(cpu, 0.5) * v11_4;
+    let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
     let f11_1_t7 = w11_t4 - w11_t5;
     let f11_1_t8 = f11_1_t2 * f11_1_t7;
     let f11_1_t9 = w11_t1 * f11_1_t3;
@@ -1946,69 +2062,69 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f11_1_2 = f11_1_t12 - f11_1_t13;
     let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
     let adot11_1_t1 = e11_1 * f11_1_1;
-    let p11_1 = L::load(input[184]);
+    let p11_1 = L::load(cpu, input[184]);
     let adot11_1 = -(p11_1 * (e11_2.madd(f11_1_2, e11_0.madd(f11_1_0, adot11_1_t1))));
     out[112] = L::store(adot11_1);
     let f11_2_0 = f11_1_t8 + f11_1_t9;
     let f11_2_2 = f11_1_t13 - f11_1_t12;
     let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
-    let p11_2 = L::load(input[185]);
+    let p11_2 = L::load(cpu, input[185]);
     let adot11_2 = -(p11_2
         * (e11_2.madd(f11_2_2, e11_1.madd(f11_2_1, e11_0 * f11_2_0))));
     out[113] = L::store(adot11_2);
     let f11_3_t1 = w11_2 * f11_1_t2;
     let f11_3_0 = f11_3_t1 - f11_1_t9;
     let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
-    let p11_3 = L::load(input[186]);
+    let p11_3 = L::load(cpu, input[186]);
     let adot11_3 = -(p11_3 * (e11_2.madd(f11_3_2, e11_0.madd(f11_3_0, -adot11_1_t1))));
     out[114] = L::store(adot11_3);
     let f11_4_t1 = w11_t1 * f11_1_t2;
     let f11_4_t2 = w11_0 * f11_1_t1;
     let f11_4_t3 = f11_1_t1 * f11_1_t7;
-    let f11_4_t4 = L::c(2.0) * f11_4_t1;
-    let f11_4_t5 = L::c(2.0) * f11_4_t2;
+    let f11_4_t4 = L::c(cpu, 2.0) * f11_4_t1;
+    let f11_4_t5 = L::c(cpu, 2.0) * f11_4_t2;
     let f11_4_2 = f11_4_t4 + f11_4_t5;
-    let f11_4_t6 = L::c(2.0) * f11_1_t11;
-    let f11_4_t7 = L::c(2.0) * f11_1_t9;
+    let f11_4_t6 = L::c(cpu, 2.0) * f11_1_t11;
+    let f11_4_t7 = L::c(cpu, 2.0) * f11_1_t9;
     let f11_4_0 = f11_4_t3 + (f11_1_t10 - f11_4_t6) - wd11_t1;
     let f11_4_1 = wd11_0 + (f11_3_t1 + (f11_1_t8 - f11_4_t7));
-    let p11_4 = L::load(input[187]);
+    let p11_4 = L::load(cpu, input[187]);
     let adot11_4 = -(p11_4
         * (e11_2.madd(f11_4_2, e11_1.madd(f11_4_1, e11_0 * f11_4_0))));
     out[115] = L::store(adot11_4);
     let f11_5_t1 = w11_2 * f11_1_t3;
-    let f11_5_1 = L::c(2.0).madd(f11_5_t1, -f11_4_t5);
-    let f11_5_0 = L::c(2.0).madd(f11_1_t13, wd11_2);
+    let f11_5_1 = L::c(cpu, 2.0).madd(f11_5_t1, -f11_4_t5);
+    let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t13, wd11_2);
     let f11_5_2 = wd11_0 + (f11_1_t8 - f11_3_t1);
-    let p11_5 = L::load(input[188]);
+    let p11_5 = L::load(cpu, input[188]);
     let adot11_5 = -(p11_5
         * (e11_2.madd(f11_5_2, e11_1.madd(f11_5_1, e11_0 * f11_5_0))));
     out[116] = L::store(adot11_5);
     let f11_6_t1 = f11_1_t3 * f11_1_t7;
-    let f11_6_0 = f11_6_t1 + (L::c(-2.0).madd(f11_4_t1, -f11_5_t1));
-    let f11_6_t2 = L::c(2.0) * f11_1_t12;
+    let f11_6_0 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t1, -f11_5_t1));
+    let f11_6_t2 = L::c(cpu, 2.0) * f11_1_t12;
     let f11_6_1 = wd11_2 + f11_6_t2;
-    let f11_6_2 = L::c(2.0).madd(f11_1_t10, -wd11_t1);
-    let p11_6 = L::load(input[189]);
+    let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t10, -wd11_t1);
+    let p11_6 = L::load(cpu, input[189]);
     let adot11_6 = -(p11_6
         * (e11_2.madd(f11_6_2, e11_1.madd(f11_6_1, e11_0 * f11_6_0))));
     out[117] = L::store(adot11_6);
     let f11_8_1 = f11_1_t6.madd(f11_1_t7, w11_2 * f11_1_t6);
     let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
-    let f11_7_t1 = L::c(2.0) * (w11_0 * f11_1_t6);
+    let f11_7_t1 = L::c(cpu, 2.0) * (w11_0 * f11_1_t6);
     let f11_8_0 = wd11_5
         + (w11_4
             .madd(
                 f11_1_t1,
-                L::c(2.0)
+                L::c(cpu, 2.0)
                     .madd(
                         w11_0 * f11_1_t5,
-                        L::c(2.0).madd(w11_t1 * f11_1_t4, w10_5 * f11_1_t1),
+                        L::c(cpu, 2.0).madd(w11_t1 * f11_1_t4, w10_5 * f11_1_t1),
                     ),
             ));
-    let f11_7_2 = wd11_4 + (L::c(2.0).madd(f11_1_t16, -f11_7_t1));
+    let f11_7_2 = wd11_4 + (L::c(cpu, 2.0).madd(f11_1_t16, -f11_7_t1));
     let f11_7_5 = wd11_t1 + f11_4_t6;
-    let p11_7 = L::load(input[190]);
+    let p11_7 = L::load(cpu, input[190]);
     let adot11_7 = -(p11_7
         * (e11_5
             .madd(
@@ -2025,13 +2141,13 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[118] = L::store(adot11_7);
     let f11_8_t1 = w10_5 * f11_1_t3;
-    let f11_8_4 = f11_6_t1 + (L::c(-2.0).madd(f11_4_t2, -f11_5_t1));
-    let f11_8_t2 = L::c(2.0) * f11_1_t15;
-    let f11_8_t3 = L::c(2.0) * (w11_t1 * f11_1_t6);
+    let f11_8_4 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t2, -f11_5_t1));
+    let f11_8_t2 = L::c(cpu, 2.0) * f11_1_t15;
+    let f11_8_t3 = L::c(cpu, 2.0) * (w11_t1 * f11_1_t6);
     let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
     let f11_8_3 = wd11_t8 - wd11_t9 - f11_6_t2;
     let f11_8_5 = wd11_0 - f11_4_t7;
-    let p11_8 = L::load(input[191]);
+    let p11_8 = L::load(cpu, input[191]);
     let adot11_8 = -(p11_8
         * (e11_5
             .madd(
@@ -2053,7 +2169,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         + ((-w11_2).madd(f11_1_t5, f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3)));
     let f11_9_3 = f11_1_t10 - f11_4_t3 - wd11_t1;
     let f11_9_4 = f11_3_t1 - f11_1_t8 - wd11_0;
-    let p11_9 = L::load(input[192]);
+    let p11_9 = L::load(cpu, input[192]);
     let adot11_9 = -(p11_9
         * (e11_5
             .madd(
@@ -2067,7 +2183,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[120] = L::store(adot11_9);
     let f11_10_2 = w10_5.madd(f11_1_t4, w11_4 * f11_1_t4);
     let f11_10_3 = wd11_3 + (f11_8_t2 - f11_8_t3);
-    let p11_10 = L::load(input[193]);
+    let p11_10 = L::load(cpu, input[193]);
     let adot11_10 = -(p11_10
         * (e11_5
             .madd(
@@ -2111,11 +2227,11 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e12_2 = v12_2 - w12_2;
     let e12_3 = v12_3 - w12_3;
     let e12_4 = v12_4 - w12_4;
-    let f12_1_t1 = L::c(0.5) * v12_0;
-    let f12_1_t2 = L::c(0.5) * v12_1;
-    let f12_1_t3 = L::c(0.5) * v12_2;
-    let f12_1_t4 = L::c(0.5) * v12_3;
-    let f12_1_t5 = L::c(0.5) * v12_4;
+    let f12_1_t1 = L::c(cpu, 0.5) * v12_0;
+    let f12_1_t2 = L::c(cpu, 0.5) * v12_1;
+    let f12_1_t3 = L::c(cpu, 0.5) * v12_2;
+    let f12_1_t4 = L::c(cpu, 0.5) * v12_3;
+    let f12_1_t5 = L::c(cpu, 0.5) * v12_4;
     let f12_1_t6 = w12_t2 - w12_t1;
     let f12_1_t7 = w12_t4 - w12_t5;
     let f12_1_t8 = w12_2 * f12_1_t2;
@@ -2133,63 +2249,63 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f12_1_1 = f12_1_t10 + f12_1_t19;
     let f12_1_2 = f12_1_t12 - f12_1_t13;
     let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
-    let p12_1 = L::load(input[194]);
+    let p12_1 = L::load(cpu, input[194]);
     let adot12_1 = -(p12_1
         * (e12_2.madd(f12_1_2, e12_1.madd(f12_1_1, e12_0 * f12_1_0))));
     out[122] = L::store(adot12_1);
     let f12_2_0 = f12_1_t9 - f12_1_t8;
     let f12_2_2 = f12_1_t13 - f12_1_t12;
     let f12_2_1 = f12_1_t10 + f12_1_t11 - wd12_t7;
-    let p12_2 = L::load(input[195]);
+    let p12_2 = L::load(cpu, input[195]);
     let adot12_2 = -(p12_2
         * (e12_2.madd(f12_2_2, e12_1.madd(f12_2_1, e12_0 * f12_2_0))));
     out[123] = L::store(adot12_2);
     let f12_3_0 = f12_1_t8 - f12_1_t9;
     let f12_3_1 = f12_1_t11 - f12_1_t10;
     let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
-    let p12_3 = L::load(input[196]);
+    let p12_3 = L::load(cpu, input[196]);
     let adot12_3 = -(p12_3
         * (e12_2.madd(f12_3_2, e12_1.madd(f12_3_1, e12_0 * f12_3_0))));
     out[124] = L::store(adot12_3);
     let f12_4_t1 = w12_t3 * f12_1_t2;
     let f12_4_t2 = w12_0 * f12_1_t1;
-    let f12_4_t3 = L::c(2.0) * f12_4_t1;
-    let f12_4_2 = L::c(2.0).madd(f12_4_t2, f12_4_t3);
+    let f12_4_t3 = L::c(cpu, 2.0) * f12_4_t1;
+    let f12_4_2 = L::c(cpu, 2.0).madd(f12_4_t2, f12_4_t3);
     let f12_4_0 = f12_1_t11 - f12_1_t19 - wd12_t7;
-    let f12_4_1 = (-L::c(2.0)).madd(f12_1_t9, wd12_0);
-    let p12_4 = L::load(input[197]);
+    let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t9, wd12_0);
+    let p12_4 = L::load(cpu, input[197]);
     let adot12_4 = -(p12_4
         * (e12_2.madd(f12_4_2, e12_1.madd(f12_4_1, e12_0 * f12_4_0))));
     out[125] = L::store(adot12_4);
     let f12_5_t1 = f12_1_t1 * f12_1_t6;
-    let f12_5_t2 = L::c(2.0) * (w12_2 * f12_1_t3);
+    let f12_5_t2 = L::c(cpu, 2.0) * (w12_2 * f12_1_t3);
     let f12_5_1 = f12_5_t1 + (f12_5_t2 - f12_4_t2);
-    let f12_5_t3 = L::c(2.0) * f12_1_t8;
-    let f12_5_0 = L::c(2.0).madd(f12_1_t13, wd12_2);
+    let f12_5_t3 = L::c(cpu, 2.0) * f12_1_t8;
+    let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t13, wd12_2);
     let f12_5_2 = wd12_0 - f12_5_t3;
-    let p12_5 = L::load(input[198]);
+    let p12_5 = L::load(cpu, input[198]);
     let adot12_5 = -(p12_5
         * (e12_2.madd(f12_5_2, e12_1.madd(f12_5_1, e12_0 * f12_5_0))));
     out[126] = L::store(adot12_5);
     let f12_6_t1 = f12_1_t2 * f12_1_t6;
-    let f12_6_0 = L::c(-2.0).madd(f12_4_t1, -f12_5_t2);
-    let f12_6_t2 = L::c(2.0) * f12_1_t12;
-    let f12_6_t3 = L::c(2.0) * f12_1_t10;
+    let f12_6_0 = L::c(cpu, -2.0).madd(f12_4_t1, -f12_5_t2);
+    let f12_6_t2 = L::c(cpu, 2.0) * f12_1_t12;
+    let f12_6_t3 = L::c(cpu, 2.0) * f12_1_t10;
     let f12_6_1 = wd12_2 + (f12_6_t1 + (f12_1_t13 + f12_6_t2));
     let f12_6_2 = f12_1_t19 + (f12_1_t11 + f12_6_t3) - wd12_t7;
-    let p12_6 = L::load(input[199]);
+    let p12_6 = L::load(cpu, input[199]);
     let adot12_6 = -(p12_6
         * (e12_2.madd(f12_6_2, e12_1.madd(f12_6_1, e12_0 * f12_6_0))));
     out[127] = L::store(adot12_6);
     let f12_7_t1 = w12_4 * f12_1_t1;
     let f12_7_3 = f12_4_t3 - f12_5_t2;
-    let f12_7_t2 = L::c(2.0).madd(w12_t3 * f12_1_t4, f12_1_t1 * f12_1_t7);
-    let f12_7_t3 = L::c(2.0) * f12_1_t16;
+    let f12_7_t2 = L::c(cpu, 2.0).madd(w12_t3 * f12_1_t4, f12_1_t1 * f12_1_t7);
+    let f12_7_t3 = L::c(cpu, 2.0) * f12_1_t16;
     let f12_7_1 = f12_1_t5.madd(f12_1_t6, -(f12_7_t1 + (f12_1_t18 + f12_7_t2))) - wd11_5;
     let f12_7_2 = wd12_4 + ((-f11_1_t6).madd(w12_0, f12_1_t17 + f12_7_t3));
     let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
     let f12_7_5 = wd12_t7 + (f12_1_t19 - f12_1_t11);
-    let p12_7 = L::load(input[200]);
+    let p12_7 = L::load(cpu, input[200]);
     let adot12_7 = -(p12_7
         * (e11_5
             .madd(
@@ -2204,12 +2320,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f12_8_t1 = f12_1_t3 * f12_1_t7;
     let f12_9_2 = f12_1_t4.madd(f12_1_t6, w12_0 * f12_1_t4);
     let f12_8_4 = f12_5_t1 - (f12_4_t2 + f12_5_t2);
-    let f12_8_t2 = L::c(2.0) * f12_1_t15;
-    let f12_8_t3 = L::c(2.0) * (f11_1_t6 * w12_t3);
-    let f12_8_0 = wd11_5 + (f12_7_t1 + (L::c(2.0).madd(f12_1_t18, f12_7_t2)));
+    let f12_8_t2 = L::c(cpu, 2.0) * f12_1_t15;
+    let f12_8_t3 = L::c(cpu, 2.0) * (f11_1_t6 * w12_t3);
+    let f12_8_0 = wd11_5 + (f12_7_t1 + (L::c(cpu, 2.0).madd(f12_1_t18, f12_7_t2)));
     let f12_8_2 = f12_8_t2 - f12_1_t14 + f12_8_t3 - f12_8_t1 - wd12_3;
     let f12_8_t4 = wd12_2 + f12_6_t2;
-    let p12_8 = L::load(input[201]);
+    let p12_8 = L::load(cpu, input[201]);
     let adot12_8 = -(p12_8
         * (e11_5
             .madd(
@@ -2226,12 +2342,12 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[129] = L::store(adot12_8);
     let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
-    let f12_9_t1 = L::c(2.0) * f12_1_t17;
-    let f12_9_0 = L::c(-2.0).madd(f12_1_t16, -f12_9_t1) + (wd12_t8 - wd12_t9);
+    let f12_9_t1 = L::c(cpu, 2.0) * f12_1_t17;
+    let f12_9_0 = L::c(cpu, -2.0).madd(f12_1_t16, -f12_9_t1) + (wd12_t8 - wd12_t9);
     let f12_9_1 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t2 - f12_8_t3));
     let f12_9_3 = f12_6_t3 - wd12_t7;
     let f12_9_4 = f12_5_t3 + (wd12_t6 - wd12_t5);
-    let p12_9 = L::load(input[202]);
+    let p12_9 = L::load(cpu, input[202]);
     let adot12_9 = -(p12_9
         * (e11_5
             .madd(
@@ -2248,9 +2364,9 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[130] = L::store(adot12_9);
     let f12_10_2 = f12_1_t4.madd(f12_1_t7, w12_4 * f12_1_t4);
-    let f12_10_3 = wd12_3 + (L::c(-2.0).madd(f12_1_t15, -f12_8_t3));
+    let f12_10_3 = wd12_3 + (L::c(cpu, -2.0).madd(f12_1_t15, -f12_8_t3));
     let f12_10_4 = wd12_4 + (f12_7_t3 + f12_9_t1);
-    let p12_10 = L::load(input[203]);
+    let p12_10 = L::load(cpu, input[203]);
     let adot12_10 = -(p12_10
         * (e11_5
             .madd(
@@ -2259,14 +2375,14 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[131] = L::store(adot12_10);
     // link 12, downward pass
-    let a12_8 = L::load(input[321]);
-    let a12_6 = L::load(input[319]);
-    let a12_5 = L::load(input[318]);
-    let a12_4 = L::load(input[317]);
-    let a12_3 = L::load(input[316]);
-    let a12_2 = L::load(input[315]);
-    let a12_1 = L::load(input[314]);
-    let a12_9 = L::load(input[322]);
+    let a12_8 = L::load(cpu, input[321]);
+    let a12_6 = L::load(cpu, input[319]);
+    let a12_5 = L::load(cpu, input[318]);
+    let a12_4 = L::load(cpu, input[317]);
+    let a12_3 = L::load(cpu, input[316]);
+    let a12_2 = L::load(cpu, input[315]);
+    let a12_1 = L::load(cpu, input[314]);
+    let a12_9 = L::load(cpu, input[322]);
     let F12_0 = a12_9
         .madd(
             f12_9_0,
@@ -2288,7 +2404,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         );
-    let a12_7 = L::load(input[320]);
+    let a12_7 = L::load(cpu, input[320]);
     let F12_1 = a12_9
         .madd(
             f12_9_1,
@@ -2314,7 +2430,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         );
-    let a12_10 = L::load(input[323]);
+    let a12_10 = L::load(cpu, input[323]);
     let F12_2 = a12_10
         .madd(
             f12_10_2,
@@ -2350,19 +2466,19 @@ fn law<L: arcgen_controller::lane::Lane>(
         .madd(f12_10_4, a12_9.madd(f12_9_4, a12_8.madd(f12_8_4, a12_7 * f12_7_4)));
     let F12_5 = a12_10
         .madd(f12_8_0, a12_9.madd(f12_9_5, a12_8.madd(f12_4_1, a12_7 * f12_7_5)));
-    let kd12 = L::load(input[83]);
+    let kd12 = L::load(cpu, input[83]);
     let tau12 = (-kd12).madd(s12, F12_2);
     out[11] = L::store(tau12);
     // link 11, downward pass
-    let a11_9 = L::load(input[312]);
-    let a11_8 = L::load(input[311]);
-    let a11_7 = L::load(input[310]);
-    let a11_6 = L::load(input[309]);
-    let a11_5 = L::load(input[308]);
-    let a11_4 = L::load(input[307]);
-    let a11_3 = L::load(input[306]);
-    let a11_2 = L::load(input[305]);
-    let a11_1 = L::load(input[304]);
+    let a11_9 = L::load(cpu, input[312]);
+    let a11_8 = L::load(cpu, input[311]);
+    let a11_7 = L::load(cpu, input[310]);
+    let a11_6 = L::load(cpu, input[309]);
+    let a11_5 = L::load(cpu, input[308]);
+    let a11_4 = L::load(cpu, input[307]);
+    let a11_3 = L::load(cpu, input[306]);
+    let a11_2 = L::load(cpu, input[305]);
+    let a11_1 = L::load(cpu, input[304]);
     let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0)
         + (a11_9
             .madd(
@@ -2415,7 +2531,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a11_10 = L::load(input[313]);
+    let a11_10 = L::load(cpu, input[313]);
     let F11_2 = F12_2
         + (a11_10
             .madd(
@@ -2455,23 +2571,23 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau11_t2 = X11_00 * F11_5;
     let tau11_t3 = X11_00 * F11_3;
     let tau11_t4 = X11_01 * F11_5;
-    let kd11 = L::load(input[82]);
+    let kd11 = L::load(cpu, input[82]);
     let tau11 = -(kd11.madd(s11, F11_1));
     out[10] = L::store(tau11);
     // link 10, downward pass
-    let a10_10 = L::load(input[303]);
-    let a10_9 = L::load(input[302]);
-    let a10_8 = L::load(input[301]);
-    let a10_6 = L::load(input[299]);
-    let a10_5 = L::load(input[298]);
-    let a10_4 = L::load(input[297]);
-    let a10_3 = L::load(input[296]);
-    let a10_2 = L::load(input[295]);
-    let a10_1 = L::load(input[294]);
-    let F10_0 = (-L::c(0.1))
+    let a10_10 = L::load(cpu, input[303]);
+    let a10_9 = L::load(cpu, input[302]);
+    let a10_8 = L::load(cpu, input[301]);
+    let a10_6 = L::load(cpu, input[299]);
+    let a10_5 = L::load(cpu, input[298]);
+    let a10_4 = L::load(cpu, input[297]);
+    let a10_3 = L::load(cpu, input[296]);
+    let a10_2 = L::load(cpu, input[295]);
+    let a10_1 = L::load(cpu, input[294]);
+    let F10_0 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t2,
-            (-L::c(0.1)).madd(tau11_t1, (-X11_01).madd(F11_2, X11_00 * F11_0)),
+            (-L::c(cpu, 0.1)).madd(tau11_t1, (-X11_01).madd(F11_2, X11_00 * F11_0)),
         )
         + (a10_10
             .madd(
@@ -2498,9 +2614,12 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a10_7 = L::load(input[300]);
-    let F10_1 = (-L::c(0.1))
-        .madd(tau11_t4, L::c(0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)))
+    let a10_7 = L::load(cpu, input[300]);
+    let F10_1 = (-L::c(cpu, 0.1))
+        .madd(
+            tau11_t4,
+            L::c(cpu, 0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)),
+        )
         + (a10_9
             .madd(
                 f10_9_1,
@@ -2564,23 +2683,23 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau10_t2 = X10_00 * F10_5;
     let tau10_t3 = X10_00 * F10_3;
     let tau10_t4 = X10_01 * F10_5;
-    let kd10 = L::load(input[81]);
+    let kd10 = L::load(cpu, input[81]);
     let tau10 = (-kd10).madd(s10, F10_1);
     out[9] = L::store(tau10);
     // link 9, downward pass
-    let a9_9 = L::load(input[292]);
-    let a9_8 = L::load(input[291]);
-    let a9_7 = L::load(input[290]);
-    let a9_6 = L::load(input[289]);
-    let a9_5 = L::load(input[288]);
-    let a9_4 = L::load(input[287]);
-    let a9_3 = L::load(input[286]);
-    let a9_2 = L::load(input[285]);
-    let a9_1 = L::load(input[284]);
-    let F9_0 = L::c(0.4318)
+    let a9_9 = L::load(cpu, input[292]);
+    let a9_8 = L::load(cpu, input[291]);
+    let a9_7 = L::load(cpu, input[290]);
+    let a9_6 = L::load(cpu, input[289]);
+    let a9_5 = L::load(cpu, input[288]);
+    let a9_4 = L::load(cpu, input[287]);
+    let a9_3 = L::load(cpu, input[286]);
+    let a9_2 = L::load(cpu, input[285]);
+    let a9_1 = L::load(cpu, input[284]);
+    let F9_0 = L::c(cpu, 0.4318)
         .madd(
             tau10_t2,
-            (-L::c(0.4318)).madd(tau10_t1, X10_01.madd(F10_2, X10_00 * F10_0)),
+            (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, X10_00 * F10_0)),
         )
         + (a9_9
             .madd(
@@ -2607,10 +2726,10 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let F9_1 = L::c(0.4318)
+    let F9_1 = L::c(cpu, 0.4318)
         .madd(
             tau10_t4,
-            L::c(0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, X10_01 * F10_0)),
+            L::c(cpu, 0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, X10_01 * F10_0)),
         )
         + (a9_9
             .madd(
@@ -2637,7 +2756,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a9_10 = L::load(input[293]);
+    let a9_10 = L::load(cpu, input[293]);
     let F9_2 = F10_1
         + (a9_10
             .madd(
@@ -2674,27 +2793,28 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau9_t2 = X9_00 * F9_5;
     let tau9_t3 = X9_00 * F9_3;
     let tau9_t4 = X9_01 * F9_5;
-    let tau9_t5 = L::c(0.0203).madd(F9_5, -F9_1);
-    let kd9 = L::load(input[80]);
+    let tau9_t5 = L::c(cpu, 0.0203).madd(F9_5, -F9_1);
+    let kd9 = L::load(cpu, input[80]);
     let tau9 = (-kd9).madd(s9, tau9_t5);
     out[8] = L::store(tau9);
     // link 8, downward pass
-    let a8_9 = L::load(input[282]);
-    let a8_8 = L::load(input[281]);
-    let a8_7 = L::load(input[280]);
-    let a8_6 = L::load(input[279]);
-    let a8_5 = L::load(input[278]);
-    let a8_4 = L::load(input[277]);
-    let a8_3 = L::load(input[276]);
-    let a8_2 = L::load(input[275]);
-    let a8_1 = L::load(input[274]);
-    let F8_0 = (-L::c(0.15005))
+    let a8_9 = L::load(cpu, input[282]);
+    let a8_8 = L::load(cpu, input[281]);
+    let a8_7 = L::load(cpu, input[280]);
+    let a8_6 = L::load(cpu, input[279]);
+    let a8_5 = L::load(cpu, input[278]);
+    let a8_4 = L::load(cpu, input[277]);
+    let a8_3 = L::load(cpu, input[276]);
+    let a8_2 = L::load(cpu, input[275]);
+    let a8_1 = L::load(cpu, input[274]);
+    let F8_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t2,
-            (-L::c(0.0203))
+            (-L::c(cpu, 0.0203))
                 .madd(
                     X9_01 * F9_4,
-                    (-L::c(0.15005)).madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
+                    (-L::c(cpu, 0.15005))
+                        .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
                 ),
         )
         + (a8_9
@@ -2722,13 +2842,13 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let F8_1 = (-L::c(0.15005))
+    let F8_1 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t4,
-            L::c(0.0203)
+            L::c(cpu, 0.0203)
                 .madd(
                     X9_00 * F9_4,
-                    L::c(0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
+                    L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
                 ),
         )
         + (a8_9
@@ -2778,29 +2898,29 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a8_10 = L::load(input[283]);
+    let a8_10 = L::load(cpu, input[283]);
     let F8_3 = tau9_t3 - tau9_t4
         + (a8_10.madd(f8_9_1, a8_9.madd(f8_6_2, a8_8.madd(f8_8_3, a8_7 * f8_7_3))));
     let F8_4 = tau9_t1 + tau9_t2
         + (a8_10.madd(f8_7_2, a8_9.madd(f8_9_4, a8_8.madd(f8_8_4, a8_7 * f8_7_4))));
     let F8_5 = a8_10.madd(f8_10_5, a8_9.madd(f8_9_5, a8_8.madd(f8_8_5, a8_7 * f8_7_5)))
         - F9_4;
-    let tau8_t1 = L::c(0.4318).madd(F8_4, F8_2);
-    let kd8 = L::load(input[79]);
+    let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
+    let kd8 = L::load(cpu, input[79]);
     let tau8 = (-kd8).madd(s8, tau8_t1);
     out[7] = L::store(tau8);
     // link 7, downward pass
-    let a7_10 = L::load(input[273]);
-    let a7_9 = L::load(input[272]);
-    let a7_8 = L::load(input[271]);
-    let a7_7 = L::load(input[270]);
-    let a7_6 = L::load(input[269]);
-    let a7_5 = L::load(input[268]);
-    let a7_4 = L::load(input[267]);
-    let a7_3 = L::load(input[266]);
-    let a7_2 = L::load(input[265]);
-    let a7_1 = L::load(input[264]);
-    let F7_0 = L::c(0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
+    let a7_10 = L::load(cpu, input[273]);
+    let a7_9 = L::load(cpu, input[272]);
+    let a7_8 = L::load(cpu, input[271]);
+    let a7_7 = L::load(cpu, input[270]);
+    let a7_6 = L::load(cpu, input[269]);
+    let a7_5 = L::load(cpu, input[268]);
+    let a7_4 = L::load(cpu, input[267]);
+    let a7_3 = L::load(cpu, input[266]);
+    let a7_2 = L::load(cpu, input[265]);
+    let a7_1 = L::load(cpu, input[264]);
+    let F7_0 = L::c(cpu, 0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
         + (a7_10
             .madd(
                 f7_10_0,
@@ -2830,7 +2950,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let F7_1 = (-L::c(0.4318)).madd(X8_00 * F8_5, X8_00.madd(F8_1, X8_01 * F8_0))
+    let F7_1 = (-L::c(cpu, 0.4318)).madd(X8_00 * F8_5, X8_00.madd(F8_1, X8_01 * F8_0))
         + (a7_9
             .madd(
                 f7_9_1,
@@ -2892,21 +3012,21 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau7_t2 = X7_00 * F7_5;
     let tau7_t3 = X7_00 * F7_3;
     let tau7_t4 = X7_01 * F7_5;
-    let kd7 = L::load(input[78]);
+    let kd7 = L::load(cpu, input[78]);
     let tau7 = (-kd7).madd(s7, F7_1);
     out[6] = L::store(tau7);
     // link 6, downward pass
-    let a6_10 = L::load(input[263]);
-    let a6_9 = L::load(input[262]);
-    let a6_8 = L::load(input[261]);
-    let a6_6 = L::load(input[259]);
-    let a6_5 = L::load(input[258]);
-    let a6_4 = L::load(input[257]);
-    let a6_3 = L::load(input[256]);
-    let a6_2 = L::load(input[255]);
-    let a6_1 = L::load(input[254]);
-    let F6_0 = L::c(0.2)
-        .madd(tau7_t2, (-L::c(0.2)).madd(tau7_t1, X7_01.madd(F7_2, X7_00 * F7_0)))
+    let a6_10 = L::load(cpu, input[263]);
+    let a6_9 = L::load(cpu, input[262]);
+    let a6_8 = L::load(cpu, input[261]);
+    let a6_6 = L::load(cpu, input[259]);
+    let a6_5 = L::load(cpu, input[258]);
+    let a6_4 = L::load(cpu, input[257]);
+    let a6_3 = L::load(cpu, input[256]);
+    let a6_2 = L::load(cpu, input[255]);
+    let a6_1 = L::load(cpu, input[254]);
+    let F6_0 = L::c(cpu, 0.2)
+        .madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, X7_01.madd(F7_2, X7_00 * F7_0)))
         + (a6_10
             .madd(
                 f6_10_0,
@@ -2932,9 +3052,9 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a6_7 = L::load(input[260]);
-    let F6_1 = L::c(0.2)
-        .madd(tau7_t4, L::c(0.2).madd(tau7_t3, (-X7_00).madd(F7_2, X7_01 * F7_0)))
+    let a6_7 = L::load(cpu, input[260]);
+    let F6_1 = L::c(cpu, 0.2)
+        .madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, (-X7_00).madd(F7_2, X7_01 * F7_0)))
         + (a6_9
             .madd(
                 f6_9_1,
@@ -2996,21 +3116,21 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau6_t2 = X6_00 * F6_5;
     let tau6_t3 = X6_00 * F6_3;
     let tau6_t4 = X6_01 * F6_5;
-    let kd6 = L::load(input[77]);
+    let kd6 = L::load(cpu, input[77]);
     let tau6 = (-kd6).madd(s6, F6_1);
     out[5] = L::store(tau6);
     // link 5, downward pass
-    let a5_9 = L::load(input[252]);
-    let a5_8 = L::load(input[251]);
-    let a5_7 = L::load(input[250]);
-    let a5_6 = L::load(input[249]);
-    let a5_5 = L::load(input[248]);
-    let a5_4 = L::load(input[247]);
-    let a5_3 = L::load(input[246]);
-    let a5_2 = L::load(input[245]);
-    let a5_1 = L::load(input[244]);
-    let F5_0 = L::c(0.1)
-        .madd(tau6_t2, (-L::c(0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)))
+    let a5_9 = L::load(cpu, input[252]);
+    let a5_8 = L::load(cpu, input[251]);
+    let a5_7 = L::load(cpu, input[250]);
+    let a5_6 = L::load(cpu, input[249]);
+    let a5_5 = L::load(cpu, input[248]);
+    let a5_4 = L::load(cpu, input[247]);
+    let a5_3 = L::load(cpu, input[246]);
+    let a5_2 = L::load(cpu, input[245]);
+    let a5_1 = L::load(cpu, input[244]);
+    let F5_0 = L::c(cpu, 0.1)
+        .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)))
         + (a5_9
             .madd(
                 f5_9_0,
@@ -3036,8 +3156,8 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let F5_1 = L::c(0.1)
-        .madd(tau6_t4, L::c(0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)))
+    let F5_1 = L::c(cpu, 0.1)
+        .madd(tau6_t4, L::c(cpu, 0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)))
         + (a5_9
             .madd(
                 f5_9_1,
@@ -3063,7 +3183,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a5_10 = L::load(input[253]);
+    let a5_10 = L::load(cpu, input[253]);
     let F5_2 = F6_1
         + (a5_10
             .madd(
@@ -3100,21 +3220,24 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau5_t2 = X5_00 * F5_5;
     let tau5_t3 = X5_00 * F5_3;
     let tau5_t4 = X5_01 * F5_5;
-    let kd5 = L::load(input[76]);
+    let kd5 = L::load(cpu, input[76]);
     let tau5 = -(kd5.madd(s5, F5_1));
     out[4] = L::store(tau5);
     // link 4, downward pass
-    let a4_10 = L::load(input[243]);
-    let a4_9 = L::load(input[242]);
-    let a4_8 = L::load(input[241]);
-    let a4_6 = L::load(input[239]);
-    let a4_5 = L::load(input[238]);
-    let a4_4 = L::load(input[237]);
-    let a4_3 = L::load(input[236]);
-    let a4_2 = L::load(input[235]);
-    let a4_1 = L::load(input[234]);
-    let F4_0 = (-L::c(0.1))
-        .madd(tau5_t2, (-L::c(0.1)).madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)))
+    let a4_10 = L::load(cpu, input[243]);
+    let a4_9 = L::load(cpu, input[242]);
+    let a4_8 = L::load(cpu, input[241]);
+    let a4_6 = L::load(cpu, input[239]);
+    let a4_5 = L::load(cpu, input[238]);
+    let a4_4 = L::load(cpu, input[237]);
+    let a4_3 = L::load(cpu, input[236]);
+    let a4_2 = L::load(cpu, input[235]);
+    let a4_1 = L::load(cpu, input[234]);
+    let F4_0 = (-L::c(cpu, 0.1))
+        .madd(
+            tau5_t2,
+            (-L::c(cpu, 0.1)).madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)),
+        )
         + (a4_10
             .madd(
                 f4_10_0,
@@ -3140,9 +3263,9 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a4_7 = L::load(input[240]);
-    let F4_1 = (-L::c(0.1))
-        .madd(tau5_t4, L::c(0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)))
+    let a4_7 = L::load(cpu, input[240]);
+    let F4_1 = (-L::c(cpu, 0.1))
+        .madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)))
         + (a4_9
             .madd(
                 f4_9_1,
@@ -3203,21 +3326,24 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
-    let kd4 = L::load(input[75]);
+    let kd4 = L::load(cpu, input[75]);
     let tau4 = (-kd4).madd(s4, F4_1);
     out[3] = L::store(tau4);
     // link 3, downward pass
-    let a3_9 = L::load(input[232]);
-    let a3_8 = L::load(input[231]);
-    let a3_7 = L::load(input[230]);
-    let a3_6 = L::load(input[229]);
-    let a3_5 = L::load(input[228]);
-    let a3_4 = L::load(input[227]);
-    let a3_3 = L::load(input[226]);
-    let a3_2 = L::load(input[225]);
-    let a3_1 = L::load(input[224]);
-    let F3_0 = L::c(0.4318)
-        .madd(tau4_t2, (-L::c(0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)))
+    let a3_9 = L::load(cpu, input[232]);
+    let a3_8 = L::load(cpu, input[231]);
+    let a3_7 = L::load(cpu, input[230]);
+    let a3_6 = L::load(cpu, input[229]);
+    let a3_5 = L::load(cpu, input[228]);
+    let a3_4 = L::load(cpu, input[227]);
+    let a3_3 = L::load(cpu, input[226]);
+    let a3_2 = L::load(cpu, input[225]);
+    let a3_1 = L::load(cpu, input[224]);
+    let F3_0 = L::c(cpu, 0.4318)
+        .madd(
+            tau4_t2,
+            (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
+        )
         + (a3_9
             .madd(
                 f3_9_0,
@@ -3243,8 +3369,11 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let F3_1 = L::c(0.4318)
-        .madd(tau4_t4, L::c(0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)))
+    let F3_1 = L::c(cpu, 0.4318)
+        .madd(
+            tau4_t4,
+            L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
+        )
         + (a3_9
             .madd(
                 f3_9_1,
@@ -3292,7 +3421,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a3_10 = L::load(input[233]);
+    let a3_10 = L::load(cpu, input[233]);
     let F3_3 = tau4_t3 + tau4_t4
         + (a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3))));
     let F3_4 = tau4_t1 - tau4_t2
@@ -3301,27 +3430,28 @@ fn law<L: arcgen_controller::lane::Lane>(
         + (a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5))));
     let tau3_t1 = X3_01 * F3_3;
     let tau3_t2 = X3_00 * F3_5;
-    let tau3_t3 = L::c(0.0203).madd(F3_5, -F3_1);
-    let kd3 = L::load(input[74]);
+    let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
+    let kd3 = L::load(cpu, input[74]);
     let tau3 = (-kd3).madd(s3, tau3_t3);
     out[2] = L::store(tau3);
     // link 2, downward pass
-    let a2_9 = L::load(input[222]);
-    let a2_8 = L::load(input[221]);
-    let a2_7 = L::load(input[220]);
-    let a2_6 = L::load(input[219]);
-    let a2_5 = L::load(input[218]);
-    let a2_4 = L::load(input[217]);
-    let a2_3 = L::load(input[216]);
-    let a2_2 = L::load(input[215]);
-    let a2_1 = L::load(input[214]);
-    let F2_0 = (-L::c(0.15005))
+    let a2_9 = L::load(cpu, input[222]);
+    let a2_8 = L::load(cpu, input[221]);
+    let a2_7 = L::load(cpu, input[220]);
+    let a2_6 = L::load(cpu, input[219]);
+    let a2_5 = L::load(cpu, input[218]);
+    let a2_4 = L::load(cpu, input[217]);
+    let a2_3 = L::load(cpu, input[216]);
+    let a2_2 = L::load(cpu, input[215]);
+    let a2_1 = L::load(cpu, input[214]);
+    let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
-            (-L::c(0.0203))
+            (-L::c(cpu, 0.0203))
                 .madd(
                     X3_01 * F3_4,
-                    (-L::c(0.15005)).madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
+                    (-L::c(cpu, 0.15005))
+                        .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
         )
         + (a2_9
@@ -3349,13 +3479,13 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let F2_1 = (-L::c(0.15005))
+    let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
             X3_01 * F3_5,
-            L::c(0.0203)
+            L::c(cpu, 0.0203)
                 .madd(
                     X3_00 * F3_4,
-                    L::c(0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
+                    L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
         )
         + (a2_9
@@ -3405,19 +3535,22 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a2_10 = L::load(input[223]);
+    let a2_10 = L::load(cpu, input[223]);
     let F2_4 = tau3_t1 + tau3_t2
         + (a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0))));
     let F2_5 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)))
         - F3_4;
-    let kd2 = L::load(input[73]);
-    let tau2 = (-kd2).madd(s2, L::c(0.4318).madd(F2_4, F2_2));
+    let kd2 = L::load(cpu, input[73]);
+    let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
     out[1] = L::store(tau2);
     // link 1, downward pass
-    let a1_2 = L::load(input[205]);
+    let a1_2 = L::load(cpu, input[205]);
     let F1_1 = a1_2
-        .madd(qddr1, (-L::c(0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)));
-    let kd1 = L::load(input[72]);
+        .madd(
+            qddr1,
+            (-L::c(cpu, 0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)),
+        );
+    let kd1 = L::load(cpu, input[72]);
     let tau1 = (-kd1).madd(s1, F1_1);
     out[0] = L::store(tau1);
 }

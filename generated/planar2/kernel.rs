@@ -17,7 +17,7 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     if arcgen_controller::lane::has_fma() {
         return unsafe { step_fma(input, out) };
     }
-    law::<f64>(input, out)
+    law::<f64>((), input, out)
 }
 /// The same law in plain arithmetic (`a·b + c` rounded twice), compiled for AVX2 where the CPU has it (same bits either way: Rust never fuses what it is not asked to): the bits the task functions and the executor compute.
 pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
@@ -25,95 +25,101 @@ pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     if std::arch::is_x86_feature_detected!("avx2") {
         return unsafe { step_plain_avx2(input, out) };
     }
-    law::<f64>(input, out)
+    law::<f64>((), input, out)
 }
 /// Four cycles of the law at once, one per SIMD lane: element `i` of the input holds input scalar `i` of the four states (`input[i][j]`, state `j`), likewise the output. Fused on x86-64 with AVX2 and FMA, like [`step`], with vectorised sines and cosines ([`arcgen_controller::trig::sin_cos4`]): each lane is within 1e-14 of `step` for its state.
 pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { step4_fma(input, out) };
+    if let Some(cpu) = arcgen_controller::lane::AvxFma::detect() {
+        return unsafe { step4_fma(cpu, input, out) };
     }
-    law::<arcgen_controller::lane::X4>(input, out)
+    law::<arcgen_controller::lane::X4>((), input, out)
 }
 /// `step` with fused multiply-adds.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn step_fma(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    law::<arcgen_controller::lane::Fused>(input, out)
+    law::<arcgen_controller::lane::Fused>((), input, out)
 }
 /// `step_plain` compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn step_plain_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    law::<f64>(input, out)
+    law::<f64>((), input, out)
 }
 /// `step4` with fused multiply-adds.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn step4_fma(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
-    law::<arcgen_controller::lane::X4Fused>(input, out)
+fn step4_fma(
+    cpu: arcgen_controller::lane::AvxFma,
+    input: &[[f64; 4]; INPUT_LEN],
+    out: &mut [[f64; 4]; OUTPUT_LEN],
+) {
+    law::<arcgen_controller::lane::X4Avx>(cpu, input, out)
 }
 /// The law itself, over any lane type, inlined into each build.
 #[inline(always)]
 fn law<L: arcgen_controller::lane::Lane>(
+    cpu: L::Cpu,
     input: &[L::Elem; INPUT_LEN],
     out: &mut [L::Elem; OUTPUT_LEN],
 ) {
-    let q1 = L::load(input[0]);
-    let q2 = L::load(input[1]);
-    let [sincos_q1, sincos_q2] = L::sin_cos_all([q1, q2]);
-    out[2] = L::store(L::c(0.0));
-    out[3] = L::store(L::c(0.0));
-    out[5] = L::store(L::c(0.0));
-    out[6] = L::store(L::c(0.0));
-    out[7] = L::store(L::c(0.0));
-    out[10] = L::store(L::c(0.0));
-    out[12] = L::store(L::c(0.0));
-    out[13] = L::store(L::c(0.0));
-    out[15] = L::store(L::c(0.0));
-    out[16] = L::store(L::c(0.0));
-    out[17] = L::store(L::c(0.0));
-    out[20] = L::store(L::c(0.0));
+    let q1 = L::load(cpu, input[0]);
+    let sincos_q1 = q1.sin_cos();
+    let q2 = L::load(cpu, input[1]);
+    let sincos_q2 = q2.sin_cos();
+    out[2] = L::store(L::c(cpu, 0.0));
+    out[3] = L::store(L::c(cpu, 0.0));
+    out[5] = L::store(L::c(cpu, 0.0));
+    out[6] = L::store(L::c(cpu, 0.0));
+    out[7] = L::store(L::c(cpu, 0.0));
+    out[10] = L::store(L::c(cpu, 0.0));
+    out[12] = L::store(L::c(cpu, 0.0));
+    out[13] = L::store(L::c(cpu, 0.0));
+    out[15] = L::store(L::c(cpu, 0.0));
+    out[16] = L::store(L::c(cpu, 0.0));
+    out[17] = L::store(L::c(cpu, 0.0));
+    out[20] = L::store(L::c(cpu, 0.0));
     // reference motion
-    let lambda1 = L::load(input[10]);
-    let q_d1 = L::load(input[4]);
+    let lambda1 = L::load(cpu, input[10]);
+    let q_d1 = L::load(cpu, input[4]);
     let qdr1_t1 = lambda1 * (q1 - q_d1);
-    let qd_d1 = L::load(input[6]);
+    let qd_d1 = L::load(cpu, input[6]);
     let qdr1 = qd_d1 - qdr1_t1;
-    let qdd_d1 = L::load(input[8]);
-    let qd1 = L::load(input[2]);
+    let qdd_d1 = L::load(cpu, input[8]);
+    let qd1 = L::load(cpu, input[2]);
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
     let s1 = qd1 - qdr1;
-    let qd_d2 = L::load(input[7]);
-    let q_d2 = L::load(input[5]);
-    let lambda2 = L::load(input[11]);
+    let qd_d2 = L::load(cpu, input[7]);
+    let q_d2 = L::load(cpu, input[5]);
+    let lambda2 = L::load(cpu, input[11]);
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    let qdd_d2 = L::load(input[9]);
-    let qd2 = L::load(input[3]);
+    let qdd_d2 = L::load(cpu, input[9]);
+    let qd2 = L::load(cpu, input[3]);
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
     let s2 = qd2 - qdr2;
     // link 1, upward pass
     let X1_01 = sincos_q1.0;
     let X1_00 = sincos_q1.1;
-    let wd1_3 = L::c(9.81) * X1_01;
-    let wd1_4 = L::c(9.81).madd(X1_00, qddr1);
-    let f1_1_t1 = L::c(0.5) * qd1;
+    let wd1_3 = L::c(cpu, 9.81) * X1_01;
+    let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
+    let f1_1_t1 = L::c(cpu, 0.5) * qd1;
     let f1_1_t2 = qdr1 * f1_1_t1;
     let f1_1_t3 = f1_1_t1 * (qdr1_t1 - qd_d1);
     let adot1_3_t1 = qddr1 * s1;
-    let p1_3 = L::load(input[16]);
+    let p1_3 = L::load(cpu, input[16]);
     let adot1_3 = -(p1_3 * adot1_3_t1);
     out[4] = L::store(adot1_3);
     let f1_6_0 = f1_1_t3 - f1_1_t2;
     let adot1_7_t1 = s1 * wd1_4;
-    let p1_7 = L::load(input[20]);
+    let p1_7 = L::load(cpu, input[20]);
     let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
     out[8] = L::store(adot1_7);
-    let f1_8_t1 = wd1_3 + (L::c(3.0).madd(f1_1_t3, f1_1_t2));
-    let p1_8 = L::load(input[21]);
+    let f1_8_t1 = wd1_3 + (L::c(cpu, 3.0).madd(f1_1_t3, f1_1_t2));
+    let p1_8 = L::load(cpu, input[21]);
     let adot1_8 = -(p1_8 * ((-s1).madd(f1_8_t1, s1 * f1_6_0)));
     out[9] = L::store(adot1_8);
-    let p1_10 = L::load(input[23]);
+    let p1_10 = L::load(cpu, input[23]);
     let adot1_10 = -(p1_10 * adot1_7_t1);
     out[11] = L::store(adot1_10);
     // link 2, upward pass
@@ -121,57 +127,57 @@ fn law<L: arcgen_controller::lane::Lane>(
     let X2_00 = sincos_q2.1;
     let v2_2 = qd1 + qd2;
     let v2_3 = qd1 * X2_01;
-    let v2_4 = qd1.madd(X2_00, L::c(0.8) * v2_2);
+    let v2_4 = qd1.madd(X2_00, L::c(cpu, 0.8) * v2_2);
     let w2_2 = qdr1 + qdr2;
     let w2_3 = qdr1 * X2_01;
-    let w2_4 = qdr1.madd(X2_00, L::c(0.8) * w2_2);
+    let w2_4 = qdr1.madd(X2_00, L::c(cpu, 0.8) * w2_2);
     let wd2_2 = qddr1 + qddr2;
     let wd2_t1 = qd1.madd(qdr2, wd1_3);
     let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
-    let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, L::c(0.8) * wd2_2));
+    let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, L::c(cpu, 0.8) * wd2_2));
     let e2_2 = v2_2 - w2_2;
     let e2_3 = v2_3 - w2_3;
     let e2_4 = v2_4 - w2_4;
-    let p2_3 = L::load(input[26]);
+    let p2_3 = L::load(cpu, input[26]);
     let adot2_3 = -(p2_3 * (wd2_2 * e2_2));
     out[14] = L::store(adot2_3);
-    let f2_5_t1 = w2_2 * L::c(0.5) * v2_2;
-    let f2_7_2 = L::c(2.0).madd(w2_2 * L::c(0.5) * v2_3, wd2_4);
-    let p2_7 = L::load(input[30]);
+    let f2_5_t1 = w2_2 * L::c(cpu, 0.5) * v2_2;
+    let f2_7_2 = L::c(cpu, 2.0).madd(w2_2 * L::c(cpu, 0.5) * v2_3, wd2_4);
+    let p2_7 = L::load(cpu, input[30]);
     let adot2_7 = -(p2_7
-        * (wd2_2.madd(e2_4, (-L::c(2.0)).madd(e2_3 * f2_5_t1, e2_2 * f2_7_2))));
+        * (wd2_2.madd(e2_4, (-L::c(cpu, 2.0)).madd(e2_3 * f2_5_t1, e2_2 * f2_7_2))));
     out[18] = L::store(adot2_7);
-    let f2_8_t1 = L::c(2.0) * (w2_2 * L::c(0.5) * v2_4);
+    let f2_8_t1 = L::c(cpu, 2.0) * (w2_2 * L::c(cpu, 0.5) * v2_4);
     let f2_8_2 = f2_8_t1 - wd2_3;
-    let p2_8 = L::load(input[31]);
+    let p2_8 = L::load(cpu, input[31]);
     let adot2_8 = -(p2_8
-        * ((-L::c(2.0)).madd(e2_4 * f2_5_t1, (-wd2_2).madd(e2_3, e2_2 * f2_8_2))));
+        * ((-L::c(cpu, 2.0)).madd(e2_4 * f2_5_t1, (-wd2_2).madd(e2_3, e2_2 * f2_8_2))));
     out[19] = L::store(adot2_8);
     let f2_9_1 = wd2_3 - f2_8_t1;
-    let p2_10 = L::load(input[33]);
+    let p2_10 = L::load(cpu, input[33]);
     let adot2_10 = -(p2_10 * (e2_4.madd(f2_7_2, e2_3 * f2_9_1)));
     out[21] = L::store(adot2_10);
     // link 2, downward pass
-    let a2_7 = L::load(input[50]);
-    let a2_3 = L::load(input[46]);
-    let a2_8 = L::load(input[51]);
+    let a2_7 = L::load(cpu, input[50]);
+    let a2_3 = L::load(cpu, input[46]);
+    let a2_8 = L::load(cpu, input[51]);
     let F2_2 = a2_8.madd(f2_8_2, a2_7.madd(f2_7_2, a2_3 * wd2_2));
-    let a2_10 = L::load(input[53]);
-    let F2_3 = a2_10.madd(f2_9_1, -(L::c(2.0).madd(a2_7 * f2_5_t1, a2_8 * wd2_2)));
-    let F2_4 = a2_10.madd(f2_7_2, (-L::c(2.0)).madd(a2_8 * f2_5_t1, a2_7 * wd2_2));
-    let tau2_t1 = L::c(0.8).madd(F2_4, F2_2);
-    let kd2 = L::load(input[13]);
+    let a2_10 = L::load(cpu, input[53]);
+    let F2_3 = a2_10.madd(f2_9_1, -(L::c(cpu, 2.0).madd(a2_7 * f2_5_t1, a2_8 * wd2_2)));
+    let F2_4 = a2_10.madd(f2_7_2, (-L::c(cpu, 2.0)).madd(a2_8 * f2_5_t1, a2_7 * wd2_2));
+    let tau2_t1 = L::c(cpu, 0.8).madd(F2_4, F2_2);
+    let kd2 = L::load(cpu, input[13]);
     let tau2 = (-kd2).madd(s2, tau2_t1);
     out[1] = L::store(tau2);
     // link 1, downward pass
-    let a1_8 = L::load(input[41]);
-    let a1_7 = L::load(input[40]);
-    let a1_3 = L::load(input[36]);
+    let a1_8 = L::load(cpu, input[41]);
+    let a1_7 = L::load(cpu, input[40]);
+    let a1_3 = L::load(cpu, input[36]);
     let F1_2 = tau2_t1 + ((-a1_8).madd(f1_8_t1, a1_7.madd(wd1_4, a1_3 * qddr1)));
-    let a1_10 = L::load(input[43]);
+    let a1_10 = L::load(cpu, input[43]);
     let F1_4 = X2_00.madd(F2_4, X2_01 * F2_3)
         + (a1_10.madd(wd1_4, a1_8.madd(f1_6_0, a1_7 * qddr1)));
-    let kd1 = L::load(input[12]);
+    let kd1 = L::load(cpu, input[12]);
     let tau1 = (-kd1).madd(s1, F1_2 + F1_4);
     out[0] = L::store(tau1);
 }

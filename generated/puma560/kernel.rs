@@ -17,7 +17,7 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     if arcgen_controller::lane::has_fma() {
         return unsafe { step_fma(input, out) };
     }
-    law::<f64>(input, out)
+    law::<f64>((), input, out)
 }
 /// The same law in plain arithmetic (`a·b + c` rounded twice), compiled for AVX2 where the CPU has it (same bits either way: Rust never fuses what it is not asked to): the bits the task functions and the executor compute.
 pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
@@ -25,114 +25,117 @@ pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     if std::arch::is_x86_feature_detected!("avx2") {
         return unsafe { step_plain_avx2(input, out) };
     }
-    law::<f64>(input, out)
+    law::<f64>((), input, out)
 }
 /// Four cycles of the law at once, one per SIMD lane: element `i` of the input holds input scalar `i` of the four states (`input[i][j]`, state `j`), likewise the output. Fused on x86-64 with AVX2 and FMA, like [`step`], with vectorised sines and cosines ([`arcgen_controller::trig::sin_cos4`]): each lane is within 1e-14 of `step` for its state.
 pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { step4_fma(input, out) };
+    if let Some(cpu) = arcgen_controller::lane::AvxFma::detect() {
+        return unsafe { step4_fma(cpu, input, out) };
     }
-    law::<arcgen_controller::lane::X4>(input, out)
+    law::<arcgen_controller::lane::X4>((), input, out)
 }
 /// `step` with fused multiply-adds.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn step_fma(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    law::<arcgen_controller::lane::Fused>(input, out)
+    law::<arcgen_controller::lane::Fused>((), input, out)
 }
 /// `step_plain` compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn step_plain_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    law::<f64>(input, out)
+    law::<f64>((), input, out)
 }
 /// `step4` with fused multiply-adds.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn step4_fma(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
-    law::<arcgen_controller::lane::X4Fused>(input, out)
+fn step4_fma(
+    cpu: arcgen_controller::lane::AvxFma,
+    input: &[[f64; 4]; INPUT_LEN],
+    out: &mut [[f64; 4]; OUTPUT_LEN],
+) {
+    law::<arcgen_controller::lane::X4Avx>(cpu, input, out)
 }
 /// The law itself, over any lane type, inlined into each build.
 #[inline(always)]
 fn law<L: arcgen_controller::lane::Lane>(
+    cpu: L::Cpu,
     input: &[L::Elem; INPUT_LEN],
     out: &mut [L::Elem; OUTPUT_LEN],
 ) {
-    let q2 = L::load(input[1]);
-    let q3 = L::load(input[2]);
-    let q4 = L::load(input[3]);
-    let q5 = L::load(input[4]);
-    let q6 = L::load(input[5]);
-    let [sincos_q2, sincos_q3, sincos_q4, sincos_q5, sincos_q6] = L::sin_cos_all([
-        q2,
-        q3,
-        q4,
-        q5,
-        q6,
-    ]);
-    out[6] = L::store(L::c(0.0));
-    out[8] = L::store(L::c(0.0));
-    out[9] = L::store(L::c(0.0));
-    out[10] = L::store(L::c(0.0));
-    out[11] = L::store(L::c(0.0));
-    out[12] = L::store(L::c(0.0));
-    out[13] = L::store(L::c(0.0));
-    out[14] = L::store(L::c(0.0));
-    out[15] = L::store(L::c(0.0));
+    let q2 = L::load(cpu, input[1]);
+    let sincos_q2 = q2.sin_cos();
+    let q3 = L::load(cpu, input[2]);
+    let sincos_q3 = q3.sin_cos();
+    let q4 = L::load(cpu, input[3]);
+    let sincos_q4 = q4.sin_cos();
+    let q5 = L::load(cpu, input[4]);
+    let sincos_q5 = q5.sin_cos();
+    let q6 = L::load(cpu, input[5]);
+    let sincos_q6 = q6.sin_cos();
+    out[6] = L::store(L::c(cpu, 0.0));
+    out[8] = L::store(L::c(cpu, 0.0));
+    out[9] = L::store(L::c(cpu, 0.0));
+    out[10] = L::store(L::c(cpu, 0.0));
+    out[11] = L::store(L::c(cpu, 0.0));
+    out[12] = L::store(L::c(cpu, 0.0));
+    out[13] = L::store(L::c(cpu, 0.0));
+    out[14] = L::store(L::c(cpu, 0.0));
+    out[15] = L::store(L::c(cpu, 0.0));
     // reference motion
-    let qd_d1 = L::load(input[18]);
-    let q_d1 = L::load(input[12]);
-    let q1 = L::load(input[0]);
-    let lambda1 = L::load(input[30]);
+    let qd_d1 = L::load(cpu, input[18]);
+    let q_d1 = L::load(cpu, input[12]);
+    let q1 = L::load(cpu, input[0]);
+    let lambda1 = L::load(cpu, input[30]);
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(input[24]);
-    let qd1 = L::load(input[6]);
+    let qdd_d1 = L::load(cpu, input[24]);
+    let qd1 = L::load(cpu, input[6]);
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
     let s1 = qd1 - qdr1;
-    let lambda2 = L::load(input[31]);
-    let q_d2 = L::load(input[13]);
+    let lambda2 = L::load(cpu, input[31]);
+    let q_d2 = L::load(cpu, input[13]);
     let qdr2_t1 = lambda2 * (q2 - q_d2);
-    let qd_d2 = L::load(input[19]);
+    let qd_d2 = L::load(cpu, input[19]);
     let qdr2 = qd_d2 - qdr2_t1;
-    let qdd_d2 = L::load(input[25]);
-    let qd2 = L::load(input[7]);
+    let qdd_d2 = L::load(cpu, input[25]);
+    let qd2 = L::load(cpu, input[7]);
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
     let s2 = qd2 - qdr2;
-    let qd_d3 = L::load(input[20]);
-    let q_d3 = L::load(input[14]);
-    let lambda3 = L::load(input[32]);
+    let qd_d3 = L::load(cpu, input[20]);
+    let q_d3 = L::load(cpu, input[14]);
+    let lambda3 = L::load(cpu, input[32]);
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    let qdd_d3 = L::load(input[26]);
-    let qd3 = L::load(input[8]);
+    let qdd_d3 = L::load(cpu, input[26]);
+    let qd3 = L::load(cpu, input[8]);
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
-    let qd_d4 = L::load(input[21]);
-    let q_d4 = L::load(input[15]);
-    let lambda4 = L::load(input[33]);
+    let qd_d4 = L::load(cpu, input[21]);
+    let q_d4 = L::load(cpu, input[15]);
+    let lambda4 = L::load(cpu, input[33]);
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    let qdd_d4 = L::load(input[27]);
-    let qd4 = L::load(input[9]);
+    let qdd_d4 = L::load(cpu, input[27]);
+    let qd4 = L::load(cpu, input[9]);
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let s4 = qd4 - qdr4;
-    let qd_d5 = L::load(input[22]);
-    let q_d5 = L::load(input[16]);
-    let lambda5 = L::load(input[34]);
+    let qd_d5 = L::load(cpu, input[22]);
+    let q_d5 = L::load(cpu, input[16]);
+    let lambda5 = L::load(cpu, input[34]);
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    let qdd_d5 = L::load(input[28]);
-    let qd5 = L::load(input[10]);
+    let qdd_d5 = L::load(cpu, input[28]);
+    let qd5 = L::load(cpu, input[10]);
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    let qd_d6 = L::load(input[23]);
-    let q_d6 = L::load(input[17]);
-    let lambda6 = L::load(input[35]);
+    let qd_d6 = L::load(cpu, input[23]);
+    let q_d6 = L::load(cpu, input[17]);
+    let lambda6 = L::load(cpu, input[35]);
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    let qdd_d6 = L::load(input[29]);
-    let qd6 = L::load(input[11]);
+    let qdd_d6 = L::load(cpu, input[29]);
+    let qd6 = L::load(cpu, input[11]);
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
     // link 1, upward pass
-    let p1_2 = L::load(input[43]);
+    let p1_2 = L::load(cpu, input[43]);
     let adot1_2 = -(p1_2 * (qddr1 * s1));
     out[7] = L::store(adot1_2);
     // link 2, upward pass
@@ -140,32 +143,32 @@ fn law<L: arcgen_controller::lane::Lane>(
     let X2_00 = sincos_q2.1;
     let v2_0 = qd1 * X2_01;
     let v2_1 = qd1 * X2_00;
-    let v2_4 = L::c(0.4318) * qd2;
-    let v2_5 = L::c(-0.4318) * v2_1;
+    let v2_4 = L::c(cpu, 0.4318) * qd2;
+    let v2_5 = L::c(cpu, -0.4318) * v2_1;
     let w2_0 = qdr1 * X2_01;
     let w2_1 = qdr1 * X2_00;
-    let w2_4 = L::c(0.4318) * qdr2;
+    let w2_4 = L::c(cpu, 0.4318) * qdr2;
     let wd2_t1 = qd1 * qdr2;
     let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
     let wd2_t2 = X2_01 * wd2_t1;
     let wd2_t3 = qddr1 * X2_00;
     let wd2_1 = wd2_t3 - wd2_t2;
-    let wd2_3 = L::c(9.81) * X2_01;
-    let wd2_4 = L::c(9.81).madd(X2_00, L::c(0.4318) * qddr2);
-    let wd2_t4 = L::c(0.4318) * wd2_t2;
-    let wd2_t5 = L::c(0.4318) * wd2_t3;
+    let wd2_3 = L::c(cpu, 9.81) * X2_01;
+    let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
+    let wd2_t4 = L::c(cpu, 0.4318) * wd2_t2;
+    let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
     let wd2_5 = wd2_t4 - wd2_t5;
     let e2_0 = v2_0 - w2_0;
     let e2_1 = v2_1 - w2_1;
     let e2_4 = v2_4 - w2_4;
-    let e2_t1 = L::c(0.4318) * w2_1;
-    let e2_t2 = L::c(0.4318) * v2_1;
+    let e2_t1 = L::c(cpu, 0.4318) * w2_1;
+    let e2_t2 = L::c(cpu, 0.4318) * v2_1;
     let e2_5 = e2_t1 - e2_t2;
-    let f2_1_t1 = L::c(0.5) * v2_0;
-    let f2_1_t2 = L::c(0.5) * v2_1;
-    let f2_1_t3 = L::c(0.5) * qd2;
-    let f2_1_t4 = L::c(0.5) * v2_4;
-    let f2_1_t5 = L::c(0.5) * v2_5;
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
+    let f2_1_t3 = L::c(cpu, 0.5) * qd2;
+    let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
+    let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
     let f2_1_t6 = qdr2_t1 - qd_d2;
     let f2_1_t7 = f2_1_t2 * f2_1_t6;
     let f2_1_t8 = w2_1 * f2_1_t3;
@@ -181,51 +184,51 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
     let adot2_1_t1 = e2_1 * f2_1_1;
     let adot2_1_t2 = s2 * f2_2_2;
-    let p2_1 = L::load(input[52]);
+    let p2_1 = L::load(cpu, input[52]);
     let adot2_1 = -(p2_1 * (e2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2));
     out[16] = L::store(adot2_1);
     let f2_2_0 = f2_1_t7 - f2_1_t8;
     let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
-    let p2_2 = L::load(input[53]);
+    let p2_2 = L::load(cpu, input[53]);
     let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
     out[17] = L::store(adot2_2);
     let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_1_t8 + f2_3_t1;
     let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
-    let p2_3 = L::load(input[54]);
+    let p2_3 = L::load(cpu, input[54]);
     let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, e2_0.madd(f2_3_0, -adot2_1_t1))));
     out[18] = L::store(adot2_3);
-    let f2_4_t1 = L::c(2.0) * f2_1_t13;
-    let f2_4_t2 = L::c(2.0) * (w2_0 * f2_1_t1);
+    let f2_4_t1 = L::c(cpu, 2.0) * f2_1_t13;
+    let f2_4_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t1);
     let f2_4_2 = f2_4_t2 - f2_4_t1;
-    let f2_4_t3 = L::c(2.0) * f2_1_t10;
-    let f2_4_t4 = L::c(2.0) * f2_1_t8;
+    let f2_4_t3 = L::c(cpu, 2.0) * f2_1_t10;
+    let f2_4_t4 = L::c(cpu, 2.0) * f2_1_t8;
     let f2_4_0 = wd2_1 + (f2_1_t1.madd(f2_1_t6, f2_1_t9 - f2_4_t3));
     let f2_4_1 = wd2_0 + (f2_3_t1 + (f2_1_t7 + f2_4_t4));
-    let p2_4 = L::load(input[55]);
+    let p2_4 = L::load(cpu, input[55]);
     let adot2_4 = -(p2_4 * (s2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
     out[19] = L::store(adot2_4);
-    let f2_5_1 = L::c(2.0).madd(f2_1_t14, -f2_4_t2);
-    let f2_5_0 = L::c(2.0).madd(f2_1_t12, qddr2);
+    let f2_5_1 = L::c(cpu, 2.0).madd(f2_1_t14, -f2_4_t2);
+    let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t12, qddr2);
     let f2_5_2 = wd2_0 + (f2_1_t7 - f2_3_t1);
-    let p2_5 = L::load(input[56]);
+    let p2_5 = L::load(cpu, input[56]);
     let adot2_5 = -(p2_5 * (s2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
     out[20] = L::store(adot2_5);
     let f2_6_t1 = f2_1_t3 * f2_1_t6;
     let f2_6_0 = f2_6_t1 + (f2_4_t1 - f2_1_t14);
-    let f2_6_1 = (-L::c(2.0)).madd(f2_1_t11, qddr2);
-    let f2_6_2 = L::c(2.0).madd(f2_1_t9, wd2_1);
-    let p2_6 = L::load(input[57]);
+    let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t11, qddr2);
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t9, wd2_1);
+    let p2_6 = L::load(cpu, input[57]);
     let adot2_6 = -(p2_6 * (s2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
     out[21] = L::store(adot2_6);
     let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
-    let f2_7_t1 = L::c(2.0) * (w2_0 * f2_1_t4);
-    let f2_7_t2 = L::c(2.0) * (w2_0 * f2_1_t5);
+    let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t4);
+    let f2_7_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
     let f2_7_t3 = wd2_t5 - wd2_t4;
     let f2_7_1 = f2_7_t3 - f2_7_t1;
     let f2_7_2 = wd2_4 - f2_7_t2;
     let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
-    let p2_7 = L::load(input[58]);
+    let p2_7 = L::load(cpu, input[58]);
     let adot2_7 = -(p2_7
         * (e2_5
             .madd(
@@ -234,11 +237,11 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[22] = L::store(adot2_7);
     let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
-    let f2_8_t1 = L::c(2.0) * (w2_1 * f2_1_t5);
+    let f2_8_t1 = L::c(cpu, 2.0) * (w2_1 * f2_1_t5);
     let f2_8_0 = wd2_5 + f2_7_t1;
-    let f2_8_2 = L::c(-2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
+    let f2_8_2 = L::c(cpu, -2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
     let f2_8_5 = wd2_0 + f2_4_t4;
-    let p2_8 = L::load(input[59]);
+    let p2_8 = L::load(cpu, input[59]);
     let adot2_8 = -(p2_8
         * (e2_5
             .madd(
@@ -246,15 +249,15 @@ fn law<L: arcgen_controller::lane::Lane>(
                 e2_4.madd(f2_8_4, s2.madd(f2_8_2, e2_1.madd(f2_8_1, e2_0 * f2_8_0))),
             )));
     out[23] = L::store(adot2_8);
-    let f2_9_5 = L::c(-2.0).madd(f2_1_t13, -f2_4_t2);
+    let f2_9_5 = L::c(cpu, -2.0).madd(f2_1_t13, -f2_4_t2);
     let f2_9_0 = f2_7_t2 - wd2_4;
     let f2_9_1 = wd2_3 + ((-qdr2).madd(f2_1_t4, f2_1_t15 + f2_8_t1));
     let f2_9_4 = f2_3_t1 - f2_1_t7 - wd2_0;
-    let p2_9 = L::load(input[60]);
+    let p2_9 = L::load(cpu, input[60]);
     let adot2_9 = -(p2_9
         * (e2_5.madd(f2_9_5, e2_4.madd(f2_9_4, e2_1.madd(f2_9_1, e2_0 * f2_9_0)))));
     out[24] = L::store(adot2_9);
-    let p2_10 = L::load(input[61]);
+    let p2_10 = L::load(cpu, input[61]);
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, e2_4 * f2_7_2)));
     out[25] = L::store(adot2_10);
     // link 3, upward pass
@@ -268,14 +271,20 @@ fn law<L: arcgen_controller::lane::Lane>(
     let v3_t4 = v2_0 * X3_01;
     let v3_t5 = v2_1 * X3_00;
     let v3_2 = v3_t5 - v3_t4;
-    let v3_3 = L::c(0.4318)
-        .madd(qd2 * X3_01, (-L::c(0.15005)).madd(v3_t4, L::c(0.15005) * v3_t5));
-    let v3_4 = e2_t2 + ((-L::c(0.0203)).madd(v3_t4, L::c(0.0203) * v3_t5));
-    let v3_5 = L::c(0.4318)
+    let v3_3 = L::c(cpu, 0.4318)
+        .madd(
+            qd2 * X3_01,
+            (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5),
+        );
+    let v3_4 = e2_t2 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
+    let v3_5 = L::c(cpu, 0.4318)
         .madd(
             qd2 * X3_00,
-            L::c(0.0203)
-                .madd(v3_t1, (-L::c(0.15005)).madd(v3_t3, L::c(-0.15005) * v3_t2)),
+            L::c(cpu, 0.0203)
+                .madd(
+                    v3_t1,
+                    (-L::c(cpu, 0.15005)).madd(v3_t3, L::c(cpu, -0.15005) * v3_t2),
+                ),
         );
     let w3_t1 = qdr2 + qdr3;
     let w3_t2 = w2_0 * X3_00;
@@ -284,19 +293,25 @@ fn law<L: arcgen_controller::lane::Lane>(
     let w3_t4 = w2_0 * X3_01;
     let w3_t5 = w2_1 * X3_00;
     let w3_2 = w3_t5 - w3_t4;
-    let w3_3 = L::c(0.4318)
-        .madd(qdr2 * X3_01, (-L::c(0.15005)).madd(w3_t4, L::c(0.15005) * w3_t5));
-    let w3_4 = e2_t1 + ((-L::c(0.0203)).madd(w3_t4, L::c(0.0203) * w3_t5));
-    let w3_5 = L::c(0.4318)
+    let w3_3 = L::c(cpu, 0.4318)
+        .madd(
+            qdr2 * X3_01,
+            (-L::c(cpu, 0.15005)).madd(w3_t4, L::c(cpu, 0.15005) * w3_t5),
+        );
+    let w3_4 = e2_t1 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
+    let w3_5 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_00,
-            L::c(0.0203)
-                .madd(w3_t1, (-L::c(0.15005)).madd(w3_t3, L::c(-0.15005) * w3_t2)),
+            L::c(cpu, 0.0203)
+                .madd(
+                    w3_t1,
+                    (-L::c(cpu, 0.15005)).madd(w3_t3, L::c(cpu, -0.15005) * w3_t2),
+                ),
         );
     let wd3_t1 = qddr2 + qddr3;
     let wd3_t2 = qdr3.madd(v2_1, wd2_0);
     let wd3_t3 = (-qdr3).madd(v2_0, wd2_1);
-    let wd3_t4 = L::c(0.4318).madd(qd2 * qdr3, wd2_3);
+    let wd3_t4 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
     let wd3_t5 = X3_00 * wd3_t2;
     let wd3_t6 = X3_01 * wd3_t3;
     let wd3_0 = wd3_t5 + wd3_t6;
@@ -306,19 +321,25 @@ fn law<L: arcgen_controller::lane::Lane>(
     let wd3_3 = wd2_4
         .madd(
             X3_01,
-            X3_00.madd(wd3_t4, (-L::c(0.15005)).madd(wd3_t7, L::c(0.15005) * wd3_t8)),
+            X3_00
+                .madd(
+                    wd3_t4,
+                    (-L::c(cpu, 0.15005)).madd(wd3_t7, L::c(cpu, 0.15005) * wd3_t8),
+                ),
         );
-    let wd3_4 = f2_7_t3 + ((-L::c(0.0203)).madd(wd3_t7, L::c(0.0203) * wd3_t8));
+    let wd3_4 = f2_7_t3
+        + ((-L::c(cpu, 0.0203)).madd(wd3_t7, L::c(cpu, 0.0203) * wd3_t8));
     let wd3_5 = wd2_4
         .madd(
             X3_00,
             (-X3_01)
                 .madd(
                     wd3_t4,
-                    L::c(0.0203)
+                    L::c(cpu, 0.0203)
                         .madd(
                             wd3_t1,
-                            (-L::c(0.15005)).madd(wd3_t6, L::c(-0.15005) * wd3_t5),
+                            (-L::c(cpu, 0.15005))
+                                .madd(wd3_t6, L::c(cpu, -0.15005) * wd3_t5),
                         ),
                 ),
         );
@@ -328,12 +349,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e3_3 = v3_3 - w3_3;
     let e3_4 = v3_4 - w3_4;
     let e3_5 = v3_5 - w3_5;
-    let f3_1_t1 = L::c(0.5) * v3_0;
-    let f3_1_t2 = L::c(0.5) * v3_1;
-    let f3_1_t3 = L::c(0.5) * v3_2;
-    let f3_1_t4 = L::c(0.5) * v3_3;
-    let f3_1_t5 = L::c(0.5) * v3_4;
-    let f3_1_t6 = L::c(0.5) * v3_5;
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
     let f3_1_t7 = w3_t4 - w3_t5;
     let f3_1_t8 = f3_1_t2 * f3_1_t7;
     let f3_1_t9 = w3_t1 * f3_1_t3;
@@ -348,57 +369,57 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f3_1_2 = f3_1_t12 - f3_1_t13;
     let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
     let adot3_1_t1 = e3_1 * f3_1_1;
-    let p3_1 = L::load(input[62]);
+    let p3_1 = L::load(cpu, input[62]);
     let adot3_1 = -(p3_1 * (e3_2.madd(f3_1_2, e3_0.madd(f3_1_0, adot3_1_t1))));
     out[26] = L::store(adot3_1);
     let f3_2_0 = f3_1_t8 + f3_1_t9;
     let f3_2_2 = f3_1_t13 - f3_1_t12;
     let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
-    let p3_2 = L::load(input[63]);
+    let p3_2 = L::load(cpu, input[63]);
     let adot3_2 = -(p3_2 * (e3_2.madd(f3_2_2, e3_1.madd(f3_2_1, e3_0 * f3_2_0))));
     out[27] = L::store(adot3_2);
     let f3_3_t1 = w3_2 * f3_1_t2;
     let f3_3_0 = f3_3_t1 - f3_1_t9;
     let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
-    let p3_3 = L::load(input[64]);
+    let p3_3 = L::load(cpu, input[64]);
     let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_0.madd(f3_3_0, -adot3_1_t1))));
     out[28] = L::store(adot3_3);
     let f3_4_t1 = w3_t1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_t3 = f3_1_t1 * f3_1_t7;
-    let f3_4_t4 = L::c(2.0) * f3_4_t1;
-    let f3_4_t5 = L::c(2.0) * f3_4_t2;
+    let f3_4_t4 = L::c(cpu, 2.0) * f3_4_t1;
+    let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
     let f3_4_2 = f3_4_t4 + f3_4_t5;
-    let f3_4_t6 = L::c(2.0) * f3_1_t11;
-    let f3_4_t7 = L::c(2.0) * f3_1_t9;
+    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
+    let f3_4_t7 = L::c(cpu, 2.0) * f3_1_t9;
     let f3_4_0 = f3_4_t3 + (f3_1_t10 - f3_4_t6) - wd3_t1;
     let f3_4_1 = wd3_0 + (f3_3_t1 + (f3_1_t8 - f3_4_t7));
-    let p3_4 = L::load(input[65]);
+    let p3_4 = L::load(cpu, input[65]);
     let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
     out[29] = L::store(adot3_4);
     let f3_5_t1 = w3_2 * f3_1_t3;
-    let f3_5_1 = L::c(2.0).madd(f3_5_t1, -f3_4_t5);
-    let f3_5_0 = L::c(2.0).madd(f3_1_t13, wd3_2);
+    let f3_5_1 = L::c(cpu, 2.0).madd(f3_5_t1, -f3_4_t5);
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = wd3_0 + (f3_1_t8 - f3_3_t1);
-    let p3_5 = L::load(input[66]);
+    let p3_5 = L::load(cpu, input[66]);
     let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
     out[30] = L::store(adot3_5);
     let f3_6_t1 = f3_1_t3 * f3_1_t7;
-    let f3_6_0 = f3_6_t1 + (L::c(-2.0).madd(f3_4_t1, -f3_5_t1));
-    let f3_6_t2 = L::c(2.0) * f3_1_t12;
+    let f3_6_0 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t1, -f3_5_t1));
+    let f3_6_t2 = L::c(cpu, 2.0) * f3_1_t12;
     let f3_6_1 = wd3_2 + f3_6_t2;
-    let f3_6_2 = L::c(2.0).madd(f3_1_t10, -wd3_t1);
-    let p3_6 = L::load(input[67]);
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, -wd3_t1);
+    let p3_6 = L::load(cpu, input[67]);
     let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
     out[31] = L::store(adot3_6);
     let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
     let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
-    let f3_7_t1 = L::c(2.0) * (w3_0 * f3_1_t5);
-    let f3_7_t2 = L::c(2.0) * (w3_0 * f3_1_t6);
-    let f3_7_1 = L::c(-2.0).madd(f3_1_t16, -f3_7_t1) - wd3_5;
-    let f3_7_2 = wd3_4 + (L::c(2.0).madd(f3_1_t15, -f3_7_t2));
+    let f3_7_t1 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
+    let f3_7_t2 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
+    let f3_7_1 = L::c(cpu, -2.0).madd(f3_1_t16, -f3_7_t1) - wd3_5;
+    let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2));
     let f3_7_5 = wd3_t1 + f3_4_t6;
-    let p3_7 = L::load(input[68]);
+    let p3_7 = L::load(cpu, input[68]);
     let adot3_7 = -(p3_7
         * (e3_5
             .madd(
@@ -414,14 +435,14 @@ fn law<L: arcgen_controller::lane::Lane>(
                     ),
             )));
     out[32] = L::store(adot3_7);
-    let f3_8_4 = f3_6_t1 + (L::c(-2.0).madd(f3_4_t2, -f3_5_t1));
-    let f3_8_t1 = L::c(2.0) * f3_1_t14;
-    let f3_8_t2 = L::c(2.0) * (w3_t1 * f3_1_t6);
-    let f3_8_0 = wd3_5 + (L::c(2.0).madd(f3_1_t16, f3_7_t1));
+    let f3_8_4 = f3_6_t1 + (L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1));
+    let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
+    let f3_8_t2 = L::c(cpu, 2.0) * (w3_t1 * f3_1_t6);
+    let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_7_t1));
     let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
     let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
     let f3_8_5 = wd3_0 - f3_4_t7;
-    let p3_8 = L::load(input[69]);
+    let p3_8 = L::load(cpu, input[69]);
     let adot3_8 = -(p3_8
         * (e3_5
             .madd(
@@ -442,7 +463,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f3_9_1 = wd3_3 + ((-w3_2).madd(f3_1_t5, f3_1_t14 - f3_8_t2));
     let f3_9_3 = f3_1_t10 - f3_4_t3 - wd3_t1;
     let f3_9_4 = f3_3_t1 - f3_1_t8 - wd3_0;
-    let p3_9 = L::load(input[70]);
+    let p3_9 = L::load(cpu, input[70]);
     let adot3_9 = -(p3_9
         * (e3_5
             .madd(
@@ -451,7 +472,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[34] = L::store(adot3_9);
     let f3_10_3 = wd3_3 + (f3_8_t1 - f3_8_t2);
-    let p3_10 = L::load(input[71]);
+    let p3_10 = L::load(cpu, input[71]);
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3 * f3_10_3))));
     out[35] = L::store(adot3_10);
     // link 4, upward pass
@@ -467,9 +488,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     let v4_3 = v3_4
         .madd(
             X4_01,
-            v3_3.madd(X4_00, (-L::c(0.4318)).madd(v4_t4, L::c(-0.4318) * v4_t3)),
+            v3_3
+                .madd(
+                    X4_00,
+                    (-L::c(cpu, 0.4318)).madd(v4_t4, L::c(cpu, -0.4318) * v4_t3),
+                ),
         );
-    let v4_t5 = v3_3.madd(X4_01, (-L::c(0.4318)).madd(v4_t2, L::c(0.4318) * v4_t1));
+    let v4_t5 = v3_3
+        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_t2, L::c(cpu, 0.4318) * v4_t1));
     let v4_t6 = v3_4 * X4_00;
     let v4_5 = v4_t5 - v4_t6;
     let w4_1 = qdr4 + w3_2;
@@ -482,9 +508,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     let w4_3 = w3_4
         .madd(
             X4_01,
-            w3_3.madd(X4_00, (-L::c(0.4318)).madd(w4_t4, L::c(-0.4318) * w4_t3)),
+            w3_3
+                .madd(
+                    X4_00,
+                    (-L::c(cpu, 0.4318)).madd(w4_t4, L::c(cpu, -0.4318) * w4_t3),
+                ),
         );
-    let w4_t5 = w3_3.madd(X4_01, (-L::c(0.4318)).madd(w4_t2, L::c(0.4318) * w4_t1));
+    let w4_t5 = w3_3
+        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_t2, L::c(cpu, 0.4318) * w4_t1));
     let w4_t6 = w3_4 * X4_00;
     let w4_5 = w4_t5 - w4_t6;
     let wd4_1 = qddr4 + wd3_2;
@@ -501,9 +532,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     let wd4_3 = X4_01
         .madd(
             wd4_t4,
-            X4_00.madd(wd4_t3, (-L::c(0.4318)).madd(wd4_t8, L::c(-0.4318) * wd4_t7)),
+            X4_00
+                .madd(
+                    wd4_t3,
+                    (-L::c(cpu, 0.4318)).madd(wd4_t8, L::c(cpu, -0.4318) * wd4_t7),
+                ),
         );
-    let wd4_t9 = X4_01.madd(wd4_t3, (-L::c(0.4318)).madd(wd4_t6, L::c(0.4318) * wd4_t5));
+    let wd4_t9 = X4_01
+        .madd(wd4_t3, (-L::c(cpu, 0.4318)).madd(wd4_t6, L::c(cpu, 0.4318) * wd4_t5));
     let wd4_t10 = X4_00 * wd4_t4;
     let wd4_5 = wd4_t9 - wd4_t10;
     let e4_0 = v4_0 - w4_0;
@@ -511,11 +547,11 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e4_2 = v4_2 - w4_2;
     let e4_3 = v4_3 - w4_3;
     let e4_5 = v4_5 - w4_5;
-    let f4_1_t1 = L::c(0.5) * v4_0;
-    let f4_1_t2 = L::c(0.5) * v4_1;
-    let f4_1_t3 = L::c(0.5) * v4_2;
-    let f4_1_t4 = L::c(0.5) * v4_3;
-    let f4_1_t5 = L::c(0.5) * v4_5;
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
     let f4_1_t6 = w4_t2 - w4_t1;
     let w5_4 = w4_t6 - w4_t5;
     let f4_1_t7 = w4_2 * f4_1_t2;
@@ -532,59 +568,59 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f4_2_2 = f4_1_t11 + f4_1_t12;
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
     let adot4_1_t1 = e4_2 * f4_2_2;
-    let p4_1 = L::load(input[72]);
+    let p4_1 = L::load(cpu, input[72]);
     let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, e4_0 * f4_1_0) - adot4_1_t1));
     out[36] = L::store(adot4_1);
     let f4_3_0 = f4_1_t7 + f4_1_t8;
     let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
     let adot4_2_t1 = e4_0 * f4_3_0;
-    let p4_2 = L::load(input[73]);
+    let p4_2 = L::load(cpu, input[73]);
     let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
     out[37] = L::store(adot4_2);
     let f4_3_1 = f4_1_t10 - f4_1_t9;
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    let p4_3 = L::load(input[74]);
+    let p4_3 = L::load(cpu, input[74]);
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
     out[38] = L::store(adot4_3);
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t3 = L::c(2.0) * f4_4_t1;
-    let f4_4_t4 = L::c(-2.0) * f4_4_t1;
-    let f4_4_2 = L::c(2.0).madd(f4_4_t2, -f4_4_t3);
+    let f4_4_t3 = L::c(cpu, 2.0) * f4_4_t1;
+    let f4_4_t4 = L::c(cpu, -2.0) * f4_4_t1;
+    let f4_4_2 = L::c(cpu, 2.0).madd(f4_4_t2, -f4_4_t3);
     let f4_4_0 = wd4_1 + (f4_1_t10 - f4_1_t16);
-    let f4_4_1 = L::c(2.0).madd(f4_1_t8, wd4_0);
-    let p4_4 = L::load(input[75]);
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
+    let p4_4 = L::load(cpu, input[75]);
     let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
     out[39] = L::store(adot4_4);
     let f4_5_t1 = f4_1_t1 * f4_1_t6;
-    let f4_5_t2 = L::c(2.0) * (w4_2 * f4_1_t3);
+    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
     let f4_5_1 = f4_5_t1 + (f4_5_t2 - f4_4_t2);
-    let f4_5_t3 = L::c(2.0) * f4_1_t7;
-    let f4_5_0 = L::c(2.0).madd(f4_1_t12, wd4_2);
+    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t7;
+    let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
     let f4_5_2 = wd4_0 - f4_5_t3;
-    let p4_5 = L::load(input[76]);
+    let p4_5 = L::load(cpu, input[76]);
     let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
     out[40] = L::store(adot4_5);
     let f4_6_t1 = f4_1_t2 * f4_1_t6;
     let f4_6_0 = f4_4_t3 - f4_5_t2;
-    let f4_6_t2 = L::c(2.0) * f4_1_t11;
-    let f4_6_t3 = L::c(2.0) * f4_1_t9;
+    let f4_6_t2 = L::c(cpu, 2.0) * f4_1_t11;
+    let f4_6_t3 = L::c(cpu, 2.0) * f4_1_t9;
     let f4_6_1 = wd4_2 + (f4_6_t1 + (f4_1_t12 - f4_6_t2));
     let f4_6_2 = wd4_1 + (f4_1_t16 + (f4_1_t10 + f4_6_t3));
-    let p4_6 = L::load(input[77]);
+    let p4_6 = L::load(cpu, input[77]);
     let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
     out[41] = L::store(adot4_6);
     let f4_7_t1 = f4_1_t1 * w5_4;
     let f4_7_3 = f4_4_t4 - f4_5_t2;
-    let f4_7_t2 = L::c(2.0) * (w4_1 * f4_1_t4);
-    let f4_7_t3 = L::c(2.0) * (w4_2 * f4_1_t4);
+    let f4_7_t2 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
+    let f4_7_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
     let f4_7_t4 = w4_5.madd(f4_1_t1, f4_7_t3);
     let wd5_4 = wd4_t10 - wd4_t9;
     let f4_7_1 = f3_1_t6.madd(f4_1_t6, f4_7_t2 - f4_1_t15) + wd5_4;
     let f4_7_2 = wd3_5 + ((-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4)));
     let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
     let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
-    let p4_7 = L::load(input[78]);
+    let p4_7 = L::load(cpu, input[78]);
     let adot4_7 = -(p4_7
         * (e4_5
             .madd(
@@ -595,12 +631,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f4_8_t1 = w4_5 * f4_1_t2;
     let f4_9_2 = f4_1_t4.madd(f4_1_t6, w4_0 * f4_1_t4);
     let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
-    let f4_8_t2 = L::c(2.0) * (f3_1_t6 * w4_2);
-    let f4_8_t3 = L::c(2.0) * (w4_1 * f4_1_t5);
-    let f4_8_0 = wd4_5 + (L::c(2.0).madd(f4_1_t15, -f4_7_t2));
+    let f4_8_t2 = L::c(cpu, 2.0) * (f3_1_t6 * w4_2);
+    let f4_8_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t5);
+    let f4_8_0 = wd4_5 + (L::c(cpu, 2.0).madd(f4_1_t15, -f4_7_t2));
     let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
     let f4_8_3 = f4_6_t2 - wd4_2;
-    let p4_8 = L::load(input[79]);
+    let p4_8 = L::load(cpu, input[79]);
     let adot4_8 = -(p4_8
         * (e4_5
             .madd(
@@ -617,12 +653,12 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[43] = L::store(adot4_8);
     let f4_9_5 = f4_5_t1 + (f4_4_t4 - f4_4_t2);
-    let f4_9_t1 = L::c(2.0) * f4_1_t14;
+    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t14;
     let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
     let f4_9_3 = wd4_1 + f4_6_t3;
     let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
-    let p4_9 = L::load(input[80]);
+    let p4_9 = L::load(cpu, input[80]);
     let adot4_9 = -(p4_9
         * (e4_5
             .madd(
@@ -640,7 +676,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[44] = L::store(adot4_9);
     let f4_10_0 = f3_1_t6.madd(w5_4, f3_1_t6 * w4_5);
     let f4_10_4 = wd3_5 + (f4_7_t3 + f4_9_t1);
-    let p4_10 = L::load(input[81]);
+    let p4_10 = L::load(cpu, input[81]);
     let adot4_10 = -(p4_10
         * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, e4_3.madd(f4_9_1, e4_0 * f4_10_0)))));
     out[45] = L::store(adot4_10);
@@ -682,12 +718,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e5_3 = v5_3 - w5_3;
     let e5_4 = v5_4 - w5_4;
     let e5_5 = v5_5 - w5_5;
-    let f5_1_t1 = L::c(0.5) * v5_0;
-    let f5_1_t2 = L::c(0.5) * v5_1;
-    let f5_1_t3 = L::c(0.5) * v5_2;
-    let f5_1_t4 = L::c(0.5) * v5_3;
-    let f5_1_t5 = L::c(0.5) * v5_4;
-    let f5_1_t6 = L::c(0.5) * v5_5;
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
     let f5_1_t7 = w5_t2 - w5_t3;
     let f5_1_t8 = w5_t4 - w5_t5;
     let f5_1_t9 = f5_1_t2 * f5_1_t7;
@@ -705,47 +741,47 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f5_1_2 = f5_1_t13 - f5_1_t14;
     let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t10);
     let adot5_1_t1 = e5_1 * f5_1_1;
-    let p5_1 = L::load(input[82]);
+    let p5_1 = L::load(cpu, input[82]);
     let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
     out[46] = L::store(adot5_1);
     let f5_2_0 = f5_1_t9 + f5_1_t10;
     let f5_2_2 = f5_1_t14 - f5_1_t13;
     let f5_2_1 = f5_1_t11 - f5_1_t12 - wd5_t1;
-    let p5_2 = L::load(input[83]);
+    let p5_2 = L::load(cpu, input[83]);
     let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, e5_0 * f5_2_0))));
     out[47] = L::store(adot5_2);
     let f5_3_t1 = w5_2 * f5_1_t2;
     let f5_3_0 = f5_3_t1 - f5_1_t10;
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    let p5_3 = L::load(input[84]);
+    let p5_3 = L::load(cpu, input[84]);
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_0.madd(f5_3_0, -adot5_1_t1))));
     out[48] = L::store(adot5_3);
     let f5_4_t1 = w5_t1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_t3 = f5_1_t1 * f5_1_t7;
-    let f5_4_t4 = L::c(2.0) * f5_4_t1;
-    let f5_4_t5 = L::c(2.0) * f5_4_t2;
+    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t1;
+    let f5_4_t5 = L::c(cpu, 2.0) * f5_4_t2;
     let f5_4_2 = f5_4_t4 + f5_4_t5;
-    let f5_4_t6 = L::c(2.0) * f5_1_t12;
-    let f5_4_t7 = L::c(2.0) * f5_1_t10;
+    let f5_4_t6 = L::c(cpu, 2.0) * f5_1_t12;
+    let f5_4_t7 = L::c(cpu, 2.0) * f5_1_t10;
     let f5_4_0 = f5_4_t3 + (f5_1_t11 - f5_4_t6) - wd5_t1;
     let f5_4_1 = wd5_0 + (f5_3_t1 + (f5_1_t9 - f5_4_t7));
-    let p5_4 = L::load(input[85]);
+    let p5_4 = L::load(cpu, input[85]);
     let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
     out[49] = L::store(adot5_4);
     let f5_5_t1 = w5_2 * f5_1_t3;
-    let f5_5_1 = L::c(2.0).madd(f5_5_t1, -f5_4_t5);
-    let f5_5_0 = L::c(2.0).madd(f5_1_t14, wd5_2);
+    let f5_5_1 = L::c(cpu, 2.0).madd(f5_5_t1, -f5_4_t5);
+    let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t14, wd5_2);
     let f5_5_2 = wd5_0 + (f5_1_t9 - f5_3_t1);
-    let p5_5 = L::load(input[86]);
+    let p5_5 = L::load(cpu, input[86]);
     let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
     out[50] = L::store(adot5_5);
     let f5_6_t1 = f5_1_t3 * f5_1_t7;
-    let f5_6_0 = f5_6_t1 + (L::c(-2.0).madd(f5_4_t1, -f5_5_t1));
-    let f5_6_t2 = L::c(2.0) * f5_1_t13;
+    let f5_6_0 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t1, -f5_5_t1));
+    let f5_6_t2 = L::c(cpu, 2.0) * f5_1_t13;
     let f5_6_1 = wd5_2 + f5_6_t2;
-    let f5_6_2 = L::c(2.0).madd(f5_1_t11, -wd5_t1);
-    let p5_6 = L::load(input[87]);
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, -wd5_t1);
+    let p5_6 = L::load(cpu, input[87]);
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
     out[51] = L::store(adot5_6);
     let f5_7_t1 = f5_1_t1 * f5_1_t8;
@@ -754,16 +790,19 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f5_7_t2 = w5_4
         .madd(
             f5_1_t1,
-            L::c(2.0)
-                .madd(w5_0 * f5_1_t5, L::c(2.0).madd(w5_t1 * f5_1_t4, w4_5 * f5_1_t1)),
+            L::c(cpu, 2.0)
+                .madd(
+                    w5_0 * f5_1_t5,
+                    L::c(cpu, 2.0).madd(w5_t1 * f5_1_t4, w4_5 * f5_1_t1),
+                ),
         );
-    let f5_7_t3 = L::c(2.0) * f5_1_t19;
-    let f5_7_t4 = L::c(2.0) * (w5_0 * f5_1_t6);
+    let f5_7_t3 = L::c(cpu, 2.0) * f5_1_t19;
+    let f5_7_t4 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
     let f5_7_t5 = wd5_t8 - wd5_t9;
     let f5_7_1 = f5_7_t5 - f5_7_t2;
     let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_1_t18 + f5_7_t3 - f5_7_t4));
     let f5_7_5 = wd5_t1 + f5_4_t6;
-    let p5_7 = L::load(input[88]);
+    let p5_7 = L::load(cpu, input[88]);
     let adot5_7 = -(p5_7
         * (e5_5
             .madd(
@@ -781,14 +820,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[52] = L::store(adot5_7);
     let f5_8_t1 = w5_5 * f5_1_t2;
     let f5_8_t2 = w4_5 * f5_1_t3;
-    let f5_8_4 = f5_6_t1 + (L::c(-2.0).madd(f5_4_t2, -f5_5_t1));
-    let f5_8_t3 = L::c(2.0) * f5_1_t17;
-    let f5_8_t4 = L::c(2.0) * (w5_t1 * f5_1_t6);
+    let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
+    let f5_8_t3 = L::c(cpu, 2.0) * f5_1_t17;
+    let f5_8_t4 = L::c(cpu, 2.0) * (w5_t1 * f5_1_t6);
     let f5_8_0 = wd5_5 + f5_7_t2;
     let f5_8_2 = f5_8_t4 - (f5_1_t16 + f5_8_t3) - f5_8_t1 - f5_8_t2 - wd5_3;
     let f5_8_3 = wd5_t6 - wd5_t7 - f5_6_t2;
     let f5_8_5 = wd5_0 - f5_4_t7;
-    let p5_8 = L::load(input[89]);
+    let p5_8 = L::load(cpu, input[89]);
     let adot5_8 = -(p5_8
         * (e5_5
             .madd(
@@ -811,7 +850,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         + ((-w5_2).madd(f5_1_t5, f5_8_t2 + (f5_8_t1 + (f5_1_t16 + f5_1_t17 - f5_8_t4))));
     let f5_9_3 = f5_1_t11 - f5_4_t3 - wd5_t1;
     let f5_9_4 = f5_3_t1 - f5_1_t9 - wd5_0;
-    let p5_9 = L::load(input[90]);
+    let p5_9 = L::load(cpu, input[90]);
     let adot5_9 = -(p5_9
         * (e5_5
             .madd(
@@ -823,7 +862,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f5_10_2 = w4_5.madd(f5_1_t4, w5_4 * f5_1_t4);
     let f5_10_3 = wd5_3 + (f5_8_t1 + (f5_1_t15 + f5_8_t3 - f5_8_t4));
     let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t4);
-    let p5_10 = L::load(input[91]);
+    let p5_10 = L::load(cpu, input[91]);
     let adot5_10 = -(p5_10
         * (e5_5
             .madd(
@@ -871,11 +910,11 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e6_2 = v6_2 - w6_2;
     let e6_3 = v6_3 - w6_3;
     let e6_4 = v6_4 - w6_4;
-    let f6_1_t1 = L::c(0.5) * v6_0;
-    let f6_1_t2 = L::c(0.5) * v6_1;
-    let f6_1_t3 = L::c(0.5) * v6_2;
-    let f6_1_t4 = L::c(0.5) * v6_3;
-    let f6_1_t5 = L::c(0.5) * v6_4;
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
     let f6_1_t6 = w6_t2 - w6_t1;
     let f6_1_t7 = w6_t4 - w6_t5;
     let f6_1_t8 = w6_2 * f6_1_t2;
@@ -892,59 +931,59 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f6_1_1 = f6_1_t10 + f6_1_t18;
     let f6_1_2 = f6_1_t12 - f6_1_t13;
     let f6_1_0 = wd6_0 - (f6_1_t8 + f6_1_t9);
-    let p6_1 = L::load(input[92]);
+    let p6_1 = L::load(cpu, input[92]);
     let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_1.madd(f6_1_1, e6_0 * f6_1_0))));
     out[56] = L::store(adot6_1);
     let f6_2_0 = f6_1_t9 - f6_1_t8;
     let f6_2_2 = f6_1_t13 - f6_1_t12;
     let f6_2_1 = f6_1_t10 + f6_1_t11 - wd6_t7;
-    let p6_2 = L::load(input[93]);
+    let p6_2 = L::load(cpu, input[93]);
     let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, e6_0 * f6_2_0))));
     out[57] = L::store(adot6_2);
     let f6_3_0 = f6_1_t8 - f6_1_t9;
     let f6_3_1 = f6_1_t11 - f6_1_t10;
     let f6_3_2 = wd6_2 + (f6_1_t12 + f6_1_t13);
-    let p6_3 = L::load(input[94]);
+    let p6_3 = L::load(cpu, input[94]);
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, e6_0 * f6_3_0))));
     out[58] = L::store(adot6_3);
     let f6_4_t1 = w6_t3 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
-    let f6_4_t3 = L::c(2.0) * f6_4_t1;
-    let f6_4_2 = L::c(2.0).madd(f6_4_t2, f6_4_t3);
+    let f6_4_t3 = L::c(cpu, 2.0) * f6_4_t1;
+    let f6_4_2 = L::c(cpu, 2.0).madd(f6_4_t2, f6_4_t3);
     let f6_4_0 = f6_1_t11 - f6_1_t18 - wd6_t7;
-    let f6_4_1 = (-L::c(2.0)).madd(f6_1_t9, wd6_0);
-    let p6_4 = L::load(input[95]);
+    let f6_4_1 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_0);
+    let p6_4 = L::load(cpu, input[95]);
     let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
     out[59] = L::store(adot6_4);
     let f6_5_t1 = f6_1_t1 * f6_1_t6;
-    let f6_5_t2 = L::c(2.0) * (w6_2 * f6_1_t3);
+    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
     let f6_5_1 = f6_5_t1 + (f6_5_t2 - f6_4_t2);
-    let f6_5_t3 = L::c(2.0) * f6_1_t8;
-    let f6_5_0 = L::c(2.0).madd(f6_1_t13, wd6_2);
+    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t8;
+    let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
     let f6_5_2 = wd6_0 - f6_5_t3;
-    let p6_5 = L::load(input[96]);
+    let p6_5 = L::load(cpu, input[96]);
     let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
     out[60] = L::store(adot6_5);
     let f6_6_t1 = f6_1_t2 * f6_1_t6;
-    let f6_6_0 = L::c(-2.0).madd(f6_4_t1, -f6_5_t2);
-    let f6_6_t2 = L::c(2.0) * f6_1_t12;
-    let f6_6_t3 = L::c(2.0) * f6_1_t10;
+    let f6_6_0 = L::c(cpu, -2.0).madd(f6_4_t1, -f6_5_t2);
+    let f6_6_t2 = L::c(cpu, 2.0) * f6_1_t12;
+    let f6_6_t3 = L::c(cpu, 2.0) * f6_1_t10;
     let f6_6_1 = wd6_2 + (f6_6_t1 + (f6_1_t13 + f6_6_t2));
     let f6_6_2 = f6_1_t18 + (f6_1_t11 + f6_6_t3) - wd6_t7;
-    let p6_6 = L::load(input[97]);
+    let p6_6 = L::load(cpu, input[97]);
     let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
     out[61] = L::store(adot6_6);
     let f6_7_t1 = w6_4 * f6_1_t1;
     let f6_7_t2 = f5_1_t8 * f6_1_t1;
     let f6_7_3 = f6_4_t3 - f6_5_t2;
-    let f6_7_t3 = L::c(2.0).madd(w6_t3 * f6_1_t4, f6_1_t1 * f6_1_t7);
-    let f6_7_t4 = L::c(2.0) * (w6_2 * f6_1_t4);
+    let f6_7_t3 = L::c(cpu, 2.0).madd(w6_t3 * f6_1_t4, f6_1_t1 * f6_1_t7);
+    let f6_7_t4 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
     let f6_7_t5 = w5_5.madd(f6_1_t1, f6_7_t4);
     let f6_7_1 = f5_7_t5 + (f6_1_t5.madd(f6_1_t6, -(f6_7_t1 + (f6_1_t17 + f6_7_t3))));
     let f6_7_2 = wd6_4 + ((-f5_1_t6).madd(w6_0, f6_7_t2 + (f6_1_t16 + f6_7_t5)));
     let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
     let f6_7_5 = wd6_t7 + (f6_1_t18 - f6_1_t11);
-    let p6_7 = L::load(input[98]);
+    let p6_7 = L::load(cpu, input[98]);
     let adot6_7 = -(p6_7
         * (e5_5
             .madd(
@@ -956,12 +995,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f6_8_t2 = f6_1_t3 * f6_1_t7;
     let f6_9_2 = f6_1_t4.madd(f6_1_t6, w6_0 * f6_1_t4);
     let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
-    let f6_8_t3 = L::c(2.0) * (w6_2 * f6_1_t5);
-    let f6_8_t4 = L::c(2.0) * (f5_1_t6 * w6_t3);
-    let f6_8_0 = wd5_5 + (f6_7_t1 + (L::c(2.0).madd(f6_1_t17, f6_7_t3)));
+    let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
+    let f6_8_t4 = L::c(cpu, 2.0) * (f5_1_t6 * w6_t3);
+    let f6_8_0 = wd5_5 + (f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t17, f6_7_t3)));
     let f6_8_2 = f6_8_t3 - f6_1_t15 + f6_8_t4 - f6_8_t1 - f6_8_t2 - wd6_3;
     let f6_8_t5 = wd6_2 + f6_6_t2;
-    let p6_8 = L::load(input[99]);
+    let p6_8 = L::load(cpu, input[99]);
     let adot6_8 = -(p6_8
         * (e5_5
             .madd(
@@ -978,12 +1017,12 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[63] = L::store(adot6_8);
     let f6_9_5 = f6_5_t1 + (f6_4_t3 - f6_4_t2);
-    let f6_9_t1 = L::c(2.0) * f6_1_t16;
+    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t16;
     let f6_9_0 = wd6_t8 - wd6_t9 - (f6_7_t2 + (f6_7_t5 + f6_9_t1));
     let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_8_t1 + (f6_1_t15 - f6_8_t3 - f6_8_t4)));
     let f6_9_3 = f6_6_t3 - wd6_t7;
     let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
-    let p6_9 = L::load(input[100]);
+    let p6_9 = L::load(cpu, input[100]);
     let adot6_9 = -(p6_9
         * (e5_5
             .madd(
@@ -1003,7 +1042,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f6_10_2 = f6_1_t4.madd(f6_1_t7, w6_4 * f6_1_t4);
     let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_1_t14 - f6_8_t3 - f6_8_t4));
     let f6_10_4 = wd6_4 + (f6_7_t4 + f6_9_t1);
-    let p6_10 = L::load(input[101]);
+    let p6_10 = L::load(cpu, input[101]);
     let adot6_10 = -(p6_10
         * (e5_5
             .madd(
@@ -1016,15 +1055,15 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[65] = L::store(adot6_10);
     // link 6, downward pass
-    let a6_8 = L::load(input[159]);
-    let a6_7 = L::load(input[158]);
-    let a6_6 = L::load(input[157]);
-    let a6_5 = L::load(input[156]);
-    let a6_4 = L::load(input[155]);
-    let a6_3 = L::load(input[154]);
-    let a6_2 = L::load(input[153]);
-    let a6_1 = L::load(input[152]);
-    let a6_9 = L::load(input[160]);
+    let a6_8 = L::load(cpu, input[159]);
+    let a6_7 = L::load(cpu, input[158]);
+    let a6_6 = L::load(cpu, input[157]);
+    let a6_5 = L::load(cpu, input[156]);
+    let a6_4 = L::load(cpu, input[155]);
+    let a6_3 = L::load(cpu, input[154]);
+    let a6_2 = L::load(cpu, input[153]);
+    let a6_1 = L::load(cpu, input[152]);
+    let a6_9 = L::load(cpu, input[160]);
     let F6_1 = a6_9
         .madd(
             f6_9_1,
@@ -1050,7 +1089,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         );
-    let a6_10 = L::load(input[161]);
+    let a6_10 = L::load(cpu, input[161]);
     let F6_0 = a6_10
         .madd(
             f6_10_0,
@@ -1109,20 +1148,20 @@ fn law<L: arcgen_controller::lane::Lane>(
         .madd(f6_10_3, a6_9.madd(f6_9_3, (-a6_8).madd(f6_8_t5, a6_7 * f6_7_3)));
     let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
     let F6_5 = a6_10.madd(f6_8_0, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
-    let kd6 = L::load(input[41]);
+    let kd6 = L::load(cpu, input[41]);
     let tau6 = (-kd6).madd(s6, F6_2);
     out[5] = L::store(tau6);
     // link 5, downward pass
-    let a5_10 = L::load(input[151]);
-    let a5_9 = L::load(input[150]);
-    let a5_8 = L::load(input[149]);
-    let a5_7 = L::load(input[148]);
-    let a5_6 = L::load(input[147]);
-    let a5_5 = L::load(input[146]);
-    let a5_4 = L::load(input[145]);
-    let a5_3 = L::load(input[144]);
-    let a5_2 = L::load(input[143]);
-    let a5_1 = L::load(input[142]);
+    let a5_10 = L::load(cpu, input[151]);
+    let a5_9 = L::load(cpu, input[150]);
+    let a5_8 = L::load(cpu, input[149]);
+    let a5_7 = L::load(cpu, input[148]);
+    let a5_6 = L::load(cpu, input[147]);
+    let a5_5 = L::load(cpu, input[146]);
+    let a5_4 = L::load(cpu, input[145]);
+    let a5_3 = L::load(cpu, input[144]);
+    let a5_2 = L::load(cpu, input[143]);
+    let a5_1 = L::load(cpu, input[142]);
     let F5_0 = (-X6_01).madd(F6_1, X6_00 * F6_0)
         + (a5_10
             .madd(
@@ -1211,19 +1250,19 @@ fn law<L: arcgen_controller::lane::Lane>(
         + (a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0))));
     let F5_5 = F6_5
         + (a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5))));
-    let kd5 = L::load(input[40]);
+    let kd5 = L::load(cpu, input[40]);
     let tau5 = -(kd5.madd(s5, F5_1));
     out[4] = L::store(tau5);
     // link 4, downward pass
-    let a4_10 = L::load(input[141]);
-    let a4_9 = L::load(input[140]);
-    let a4_8 = L::load(input[139]);
-    let a4_6 = L::load(input[137]);
-    let a4_5 = L::load(input[136]);
-    let a4_4 = L::load(input[135]);
-    let a4_3 = L::load(input[134]);
-    let a4_2 = L::load(input[133]);
-    let a4_1 = L::load(input[132]);
+    let a4_10 = L::load(cpu, input[141]);
+    let a4_9 = L::load(cpu, input[140]);
+    let a4_8 = L::load(cpu, input[139]);
+    let a4_6 = L::load(cpu, input[137]);
+    let a4_5 = L::load(cpu, input[136]);
+    let a4_4 = L::load(cpu, input[135]);
+    let a4_3 = L::load(cpu, input[134]);
+    let a4_2 = L::load(cpu, input[133]);
+    let a4_1 = L::load(cpu, input[132]);
     let F4_0 = (-X5_01).madd(F5_2, X5_00 * F5_0)
         + (a4_10
             .madd(
@@ -1250,7 +1289,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a4_7 = L::load(input[138]);
+    let a4_7 = L::load(cpu, input[138]);
     let F4_1 = X5_00.madd(F5_2, X5_01 * F5_0)
         + (a4_9
             .madd(
@@ -1312,21 +1351,24 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
-    let kd4 = L::load(input[39]);
+    let kd4 = L::load(cpu, input[39]);
     let tau4 = (-kd4).madd(s4, F4_1);
     out[3] = L::store(tau4);
     // link 3, downward pass
-    let a3_9 = L::load(input[130]);
-    let a3_8 = L::load(input[129]);
-    let a3_7 = L::load(input[128]);
-    let a3_6 = L::load(input[127]);
-    let a3_5 = L::load(input[126]);
-    let a3_4 = L::load(input[125]);
-    let a3_3 = L::load(input[124]);
-    let a3_2 = L::load(input[123]);
-    let a3_1 = L::load(input[122]);
-    let F3_0 = L::c(0.4318)
-        .madd(tau4_t2, (-L::c(0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)))
+    let a3_9 = L::load(cpu, input[130]);
+    let a3_8 = L::load(cpu, input[129]);
+    let a3_7 = L::load(cpu, input[128]);
+    let a3_6 = L::load(cpu, input[127]);
+    let a3_5 = L::load(cpu, input[126]);
+    let a3_4 = L::load(cpu, input[125]);
+    let a3_3 = L::load(cpu, input[124]);
+    let a3_2 = L::load(cpu, input[123]);
+    let a3_1 = L::load(cpu, input[122]);
+    let F3_0 = L::c(cpu, 0.4318)
+        .madd(
+            tau4_t2,
+            (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
+        )
         + (a3_9
             .madd(
                 f3_9_0,
@@ -1352,8 +1394,11 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let F3_1 = L::c(0.4318)
-        .madd(tau4_t4, L::c(0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)))
+    let F3_1 = L::c(cpu, 0.4318)
+        .madd(
+            tau4_t4,
+            L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
+        )
         + (a3_9
             .madd(
                 f3_9_1,
@@ -1401,7 +1446,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a3_10 = L::load(input[131]);
+    let a3_10 = L::load(cpu, input[131]);
     let F3_3 = tau4_t3 + tau4_t4
         + (a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3))));
     let F3_4 = tau4_t1 - tau4_t2
@@ -1410,27 +1455,28 @@ fn law<L: arcgen_controller::lane::Lane>(
         + (a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5))));
     let tau3_t1 = X3_01 * F3_3;
     let tau3_t2 = X3_00 * F3_5;
-    let tau3_t3 = L::c(0.0203).madd(F3_5, -F3_1);
-    let kd3 = L::load(input[38]);
+    let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
+    let kd3 = L::load(cpu, input[38]);
     let tau3 = (-kd3).madd(s3, tau3_t3);
     out[2] = L::store(tau3);
     // link 2, downward pass
-    let a2_9 = L::load(input[120]);
-    let a2_8 = L::load(input[119]);
-    let a2_7 = L::load(input[118]);
-    let a2_6 = L::load(input[117]);
-    let a2_5 = L::load(input[116]);
-    let a2_4 = L::load(input[115]);
-    let a2_3 = L::load(input[114]);
-    let a2_2 = L::load(input[113]);
-    let a2_1 = L::load(input[112]);
-    let F2_0 = (-L::c(0.15005))
+    let a2_9 = L::load(cpu, input[120]);
+    let a2_8 = L::load(cpu, input[119]);
+    let a2_7 = L::load(cpu, input[118]);
+    let a2_6 = L::load(cpu, input[117]);
+    let a2_5 = L::load(cpu, input[116]);
+    let a2_4 = L::load(cpu, input[115]);
+    let a2_3 = L::load(cpu, input[114]);
+    let a2_2 = L::load(cpu, input[113]);
+    let a2_1 = L::load(cpu, input[112]);
+    let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
-            (-L::c(0.0203))
+            (-L::c(cpu, 0.0203))
                 .madd(
                     X3_01 * F3_4,
-                    (-L::c(0.15005)).madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
+                    (-L::c(cpu, 0.15005))
+                        .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
         )
         + (a2_9
@@ -1458,13 +1504,13 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let F2_1 = (-L::c(0.15005))
+    let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
             X3_01 * F3_5,
-            L::c(0.0203)
+            L::c(cpu, 0.0203)
                 .madd(
                     X3_00 * F3_4,
-                    L::c(0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
+                    L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
         )
         + (a2_9
@@ -1514,19 +1560,22 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a2_10 = L::load(input[121]);
+    let a2_10 = L::load(cpu, input[121]);
     let F2_4 = tau3_t1 + tau3_t2
         + (a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0))));
     let F2_5 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)))
         - F3_4;
-    let kd2 = L::load(input[37]);
-    let tau2 = (-kd2).madd(s2, L::c(0.4318).madd(F2_4, F2_2));
+    let kd2 = L::load(cpu, input[37]);
+    let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
     out[1] = L::store(tau2);
     // link 1, downward pass
-    let a1_2 = L::load(input[103]);
+    let a1_2 = L::load(cpu, input[103]);
     let F1_1 = a1_2
-        .madd(qddr1, (-L::c(0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)));
-    let kd1 = L::load(input[36]);
+        .madd(
+            qddr1,
+            (-L::c(cpu, 0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)),
+        );
+    let kd1 = L::load(cpu, input[36]);
     let tau1 = (-kd1).madd(s1, F1_1);
     out[0] = L::store(tau1);
 }

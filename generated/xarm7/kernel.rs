@@ -17,7 +17,7 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     if arcgen_controller::lane::has_fma() {
         return unsafe { step_fma(input, out) };
     }
-    law::<f64>(input, out)
+    law::<f64>((), input, out)
 }
 /// The same law in plain arithmetic (`a·b + c` rounded twice), compiled for AVX2 where the CPU has it (same bits either way: Rust never fuses what it is not asked to): the bits the task functions and the executor compute.
 pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
@@ -25,318 +25,323 @@ pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     if std::arch::is_x86_feature_detected!("avx2") {
         return unsafe { step_plain_avx2(input, out) };
     }
-    law::<f64>(input, out)
+    law::<f64>((), input, out)
 }
 /// Four cycles of the law at once, one per SIMD lane: element `i` of the input holds input scalar `i` of the four states (`input[i][j]`, state `j`), likewise the output. Fused on x86-64 with AVX2 and FMA, like [`step`], with vectorised sines and cosines ([`arcgen_controller::trig::sin_cos4`]): each lane is within 1e-14 of `step` for its state.
 pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { step4_fma(input, out) };
+    if let Some(cpu) = arcgen_controller::lane::AvxFma::detect() {
+        return unsafe { step4_fma(cpu, input, out) };
     }
-    law::<arcgen_controller::lane::X4>(input, out)
+    law::<arcgen_controller::lane::X4>((), input, out)
 }
 /// `step` with fused multiply-adds.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn step_fma(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    law::<arcgen_controller::lane::Fused>(input, out)
+    law::<arcgen_controller::lane::Fused>((), input, out)
 }
 /// `step_plain` compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn step_plain_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    law::<f64>(input, out)
+    law::<f64>((), input, out)
 }
 /// `step4` with fused multiply-adds.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn step4_fma(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
-    law::<arcgen_controller::lane::X4Fused>(input, out)
+fn step4_fma(
+    cpu: arcgen_controller::lane::AvxFma,
+    input: &[[f64; 4]; INPUT_LEN],
+    out: &mut [[f64; 4]; OUTPUT_LEN],
+) {
+    law::<arcgen_controller::lane::X4Avx>(cpu, input, out)
 }
 /// The law itself, over any lane type, inlined into each build.
 #[inline(always)]
 fn law<L: arcgen_controller::lane::Lane>(
+    cpu: L::Cpu,
     input: &[L::Elem; INPUT_LEN],
     out: &mut [L::Elem; OUTPUT_LEN],
 ) {
-    let q2 = L::load(input[1]);
-    let q3 = L::load(input[2]);
-    let q4 = L::load(input[3]);
-    let q5 = L::load(input[4]);
-    let q6 = L::load(input[5]);
-    let q7 = L::load(input[6]);
-    let [sincos_q2, sincos_q3, sincos_q4, sincos_q5, sincos_q6, sincos_q7] = L::sin_cos_all([
-        q2,
-        q3,
-        q4,
-        q5,
-        q6,
-        q7,
-    ]);
-    out[7] = L::store(L::c(0.0));
-    out[8] = L::store(L::c(0.0));
-    out[10] = L::store(L::c(0.0));
-    out[11] = L::store(L::c(0.0));
-    out[12] = L::store(L::c(0.0));
-    out[13] = L::store(L::c(0.0));
-    out[14] = L::store(L::c(0.0));
-    out[15] = L::store(L::c(0.0));
-    out[16] = L::store(L::c(0.0));
-    out[26] = L::store(L::c(0.0));
+    let q2 = L::load(cpu, input[1]);
+    let sincos_q2 = q2.sin_cos();
+    let q3 = L::load(cpu, input[2]);
+    let sincos_q3 = q3.sin_cos();
+    let q4 = L::load(cpu, input[3]);
+    let sincos_q4 = q4.sin_cos();
+    let q5 = L::load(cpu, input[4]);
+    let sincos_q5 = q5.sin_cos();
+    let q6 = L::load(cpu, input[5]);
+    let sincos_q6 = q6.sin_cos();
+    let q7 = L::load(cpu, input[6]);
+    let sincos_q7 = q7.sin_cos();
+    out[7] = L::store(L::c(cpu, 0.0));
+    out[8] = L::store(L::c(cpu, 0.0));
+    out[10] = L::store(L::c(cpu, 0.0));
+    out[11] = L::store(L::c(cpu, 0.0));
+    out[12] = L::store(L::c(cpu, 0.0));
+    out[13] = L::store(L::c(cpu, 0.0));
+    out[14] = L::store(L::c(cpu, 0.0));
+    out[15] = L::store(L::c(cpu, 0.0));
+    out[16] = L::store(L::c(cpu, 0.0));
+    out[26] = L::store(L::c(cpu, 0.0));
     // reference motion
-    let qd_d1 = L::load(input[21]);
-    let q_d1 = L::load(input[14]);
-    let q1 = L::load(input[0]);
-    let lambda1 = L::load(input[35]);
+    let qd_d1 = L::load(cpu, input[21]);
+    let q_d1 = L::load(cpu, input[14]);
+    let q1 = L::load(cpu, input[0]);
+    let lambda1 = L::load(cpu, input[35]);
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(input[28]);
-    let qd1 = L::load(input[7]);
+    let qdd_d1 = L::load(cpu, input[28]);
+    let qd1 = L::load(cpu, input[7]);
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
     let s1 = qd1 - qdr1;
-    let qd_d2 = L::load(input[22]);
-    let q_d2 = L::load(input[15]);
-    let lambda2 = L::load(input[36]);
+    let qd_d2 = L::load(cpu, input[22]);
+    let q_d2 = L::load(cpu, input[15]);
+    let lambda2 = L::load(cpu, input[36]);
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    let qdd_d2 = L::load(input[29]);
-    let qd2 = L::load(input[8]);
+    let qdd_d2 = L::load(cpu, input[29]);
+    let qd2 = L::load(cpu, input[8]);
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
     let s2 = qd2 - qdr2;
-    let qd_d3 = L::load(input[23]);
-    let q_d3 = L::load(input[16]);
-    let lambda3 = L::load(input[37]);
+    let qd_d3 = L::load(cpu, input[23]);
+    let q_d3 = L::load(cpu, input[16]);
+    let lambda3 = L::load(cpu, input[37]);
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    let qdd_d3 = L::load(input[30]);
-    let qd3 = L::load(input[9]);
+    let qdd_d3 = L::load(cpu, input[30]);
+    let qd3 = L::load(cpu, input[9]);
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
-    let qd_d4 = L::load(input[24]);
-    let q_d4 = L::load(input[17]);
-    let lambda4 = L::load(input[38]);
+    let qd_d4 = L::load(cpu, input[24]);
+    let q_d4 = L::load(cpu, input[17]);
+    let lambda4 = L::load(cpu, input[38]);
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    let qdd_d4 = L::load(input[31]);
-    let qd4 = L::load(input[10]);
+    let qdd_d4 = L::load(cpu, input[31]);
+    let qd4 = L::load(cpu, input[10]);
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let s4 = qd4 - qdr4;
-    let qd_d5 = L::load(input[25]);
-    let q_d5 = L::load(input[18]);
-    let lambda5 = L::load(input[39]);
+    let qd_d5 = L::load(cpu, input[25]);
+    let q_d5 = L::load(cpu, input[18]);
+    let lambda5 = L::load(cpu, input[39]);
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    let qdd_d5 = L::load(input[32]);
-    let qd5 = L::load(input[11]);
+    let qdd_d5 = L::load(cpu, input[32]);
+    let qd5 = L::load(cpu, input[11]);
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    let qd_d6 = L::load(input[26]);
-    let q_d6 = L::load(input[19]);
-    let lambda6 = L::load(input[40]);
+    let qd_d6 = L::load(cpu, input[26]);
+    let q_d6 = L::load(cpu, input[19]);
+    let lambda6 = L::load(cpu, input[40]);
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    let qdd_d6 = L::load(input[33]);
-    let qd6 = L::load(input[12]);
+    let qdd_d6 = L::load(cpu, input[33]);
+    let qd6 = L::load(cpu, input[12]);
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
-    let qd_d7 = L::load(input[27]);
-    let q_d7 = L::load(input[20]);
-    let lambda7 = L::load(input[41]);
+    let qd_d7 = L::load(cpu, input[27]);
+    let q_d7 = L::load(cpu, input[20]);
+    let lambda7 = L::load(cpu, input[41]);
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    let qdd_d7 = L::load(input[34]);
-    let qd7 = L::load(input[13]);
+    let qdd_d7 = L::load(cpu, input[34]);
+    let qd7 = L::load(cpu, input[13]);
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
     let s7 = qd7 - qdr7;
     // link 1, upward pass
-    let p1_3 = L::load(input[51]);
+    let p1_3 = L::load(cpu, input[51]);
     let adot1_3 = -(p1_3 * (qddr1 * s1));
     out[9] = L::store(adot1_3);
     // link 2, upward pass
     let sin_q2 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
     let v2_t1 = qd1 * sin_q2;
-    let v2_0 = L::c(-0.9999999999932537) * v2_t1;
+    let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
     let v2_t2 = qd1 * X2_00;
-    let v2_1 = L::c(-0.9999999999932537) * v2_t2;
-    let v2_2 = (-L::c(0.000003673205103346574)).madd(qd1, qd2);
+    let v2_1 = L::c(cpu, -0.9999999999932537) * v2_t2;
+    let v2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qd1, qd2);
     let w2_t1 = qdr1 * sin_q2;
     let w2_t2 = qdr1 * X2_00;
-    let w2_t3 = L::c(0.000003673205103346574) * qdr1;
+    let w2_t3 = L::c(cpu, 0.000003673205103346574) * qdr1;
     let w2_2 = qdr2 - w2_t3;
-    let wd2_2 = (-L::c(0.000003673205103346574)).madd(qddr1, qddr2);
-    let wd2_0 = (-L::c(0.9999999999932537))
-        .madd(qdr2 * v2_t2, L::c(-0.9999999999932537) * (qddr1 * sin_q2));
-    let wd2_1 = (-L::c(0.9999999999932537))
-        .madd(qddr1 * X2_00, L::c(0.9999999999932537) * (qdr2 * v2_t1));
-    let e2_0 = (-L::c(0.9999999999932537)).madd(v2_t1, L::c(0.9999999999932537) * w2_t1);
-    let e2_1 = (-L::c(0.9999999999932537)).madd(v2_t2, L::c(0.9999999999932537) * w2_t2);
+    let wd2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qddr1, qddr2);
+    let wd2_0 = (-L::c(cpu, 0.9999999999932537))
+        .madd(qdr2 * v2_t2, L::c(cpu, -0.9999999999932537) * (qddr1 * sin_q2));
+    let wd2_1 = (-L::c(cpu, 0.9999999999932537))
+        .madd(qddr1 * X2_00, L::c(cpu, 0.9999999999932537) * (qdr2 * v2_t1));
+    let e2_0 = (-L::c(cpu, 0.9999999999932537))
+        .madd(v2_t1, L::c(cpu, 0.9999999999932537) * w2_t1);
+    let e2_1 = (-L::c(cpu, 0.9999999999932537))
+        .madd(v2_t2, L::c(cpu, 0.9999999999932537) * w2_t2);
     let e2_2 = v2_2 - w2_2;
-    let f2_1_t1 = L::c(0.5) * v2_0;
-    let f2_1_t2 = L::c(0.5) * v2_1;
-    let f2_1_t3 = L::c(0.5) * v2_2;
+    let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
+    let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
+    let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
     let f2_1_t4 = w2_t3 - qdr2;
     let f2_1_t5 = f2_1_t2 * f2_1_t4;
     let f2_1_t6 = w2_t2 * f2_1_t3;
-    let f2_1_t7 = L::c(0.9999999999932537) * f2_1_t6;
+    let f2_1_t7 = L::c(cpu, 0.9999999999932537) * f2_1_t6;
     let f2_1_t8 = w2_2 * f2_1_t1;
     let f2_1_t9 = w2_t1 * f2_1_t3;
-    let f2_1_t10 = L::c(0.9999999999932537) * f2_1_t9;
+    let f2_1_t10 = L::c(cpu, 0.9999999999932537) * f2_1_t9;
     let f2_1_t11 = w2_t2 * f2_1_t1;
-    let f2_1_t12 = L::c(0.9999999999932537) * f2_1_t11;
+    let f2_1_t12 = L::c(cpu, 0.9999999999932537) * f2_1_t11;
     let f2_1_t13 = w2_t1 * f2_1_t2;
-    let f2_1_t14 = L::c(0.9999999999932537) * f2_1_t13;
+    let f2_1_t14 = L::c(cpu, 0.9999999999932537) * f2_1_t13;
     let f2_1_1 = f2_1_t8 - f2_1_t10;
     let f2_1_2 = f2_1_t12 + f2_1_t14;
     let f2_1_0 = wd2_0 + (f2_1_t5 - f2_1_t7);
-    let p2_1 = L::load(input[59]);
+    let p2_1 = L::load(cpu, input[59]);
     let adot2_1 = -(p2_1 * (e2_2.madd(f2_1_2, e2_1.madd(f2_1_1, e2_0 * f2_1_0))));
     out[17] = L::store(adot2_1);
     let f2_2_0 = f2_1_t5 + f2_1_t7;
-    let f2_2_2 = L::c(-0.9999999999932537).madd(f2_1_t11, -f2_1_t14);
+    let f2_2_2 = L::c(cpu, -0.9999999999932537).madd(f2_1_t11, -f2_1_t14);
     let f2_2_1 = wd2_1 + (f2_1_t8 + f2_1_t10);
-    let p2_2 = L::load(input[60]);
+    let p2_2 = L::load(cpu, input[60]);
     let adot2_2 = -(p2_2 * (e2_2.madd(f2_2_2, e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
     out[18] = L::store(adot2_2);
     let f2_3_t1 = w2_2 * f2_1_t2;
     let f2_3_0 = f2_3_t1 - f2_1_t7;
     let f2_3_1 = f2_1_t10 - f2_1_t8;
     let f2_3_2 = wd2_2 + (f2_1_t12 - f2_1_t14);
-    let p2_3 = L::load(input[61]);
+    let p2_3 = L::load(cpu, input[61]);
     let adot2_3 = -(p2_3 * (e2_2.madd(f2_3_2, e2_1.madd(f2_3_1, e2_0 * f2_3_0))));
     out[19] = L::store(adot2_3);
     let f2_4_t1 = w2_t2 * f2_1_t2;
-    let f2_4_t2 = L::c(1.9999999999865075) * (w2_t1 * f2_1_t1);
-    let f2_4_2 = L::c(1.9999999999865075).madd(f2_4_t1, -f2_4_t2);
+    let f2_4_t2 = L::c(cpu, 1.9999999999865075) * (w2_t1 * f2_1_t1);
+    let f2_4_2 = L::c(cpu, 1.9999999999865075).madd(f2_4_t1, -f2_4_t2);
     let f2_4_0 = wd2_1
-        + (f2_1_t1.madd(f2_1_t4, L::c(1.9999999999865075).madd(f2_1_t9, f2_1_t8)));
+        + (f2_1_t1.madd(f2_1_t4, L::c(cpu, 1.9999999999865075).madd(f2_1_t9, f2_1_t8)));
     let f2_4_1 = wd2_0
-        + (f2_3_t1 + ((-L::c(1.9999999999865075)).madd(f2_1_t6, f2_1_t5)));
-    let p2_4 = L::load(input[62]);
+        + (f2_3_t1 + ((-L::c(cpu, 1.9999999999865075)).madd(f2_1_t6, f2_1_t5)));
+    let p2_4 = L::load(cpu, input[62]);
     let adot2_4 = -(p2_4 * (e2_2.madd(f2_4_2, e2_1.madd(f2_4_1, e2_0 * f2_4_0))));
     out[20] = L::store(adot2_4);
     let f2_5_t1 = w2_2 * f2_1_t3;
-    let f2_5_1 = L::c(2.0).madd(f2_5_t1, f2_4_t2);
-    let f2_5_0 = (-L::c(1.9999999999865075)).madd(f2_1_t13, wd2_2);
+    let f2_5_1 = L::c(cpu, 2.0).madd(f2_5_t1, f2_4_t2);
+    let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t13, wd2_2);
     let f2_5_2 = wd2_0 + (f2_1_t5 - f2_3_t1);
-    let p2_5 = L::load(input[63]);
+    let p2_5 = L::load(cpu, input[63]);
     let adot2_5 = -(p2_5 * (e2_2.madd(f2_5_2, e2_1.madd(f2_5_1, e2_0 * f2_5_0))));
     out[21] = L::store(adot2_5);
     let f2_6_0 = f2_1_t3
-        .madd(f2_1_t4, L::c(-1.9999999999865075).madd(f2_4_t1, -f2_5_t1));
-    let f2_6_1 = L::c(1.9999999999865075).madd(f2_1_t11, wd2_2);
-    let f2_6_2 = L::c(2.0).madd(f2_1_t8, wd2_1);
-    let p2_6 = L::load(input[64]);
+        .madd(f2_1_t4, L::c(cpu, -1.9999999999865075).madd(f2_4_t1, -f2_5_t1));
+    let f2_6_1 = L::c(cpu, 1.9999999999865075).madd(f2_1_t11, wd2_2);
+    let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
+    let p2_6 = L::load(cpu, input[64]);
     let adot2_6 = -(p2_6 * (e2_2.madd(f2_6_2, e2_1.madd(f2_6_1, e2_0 * f2_6_0))));
     out[22] = L::store(adot2_6);
-    let p2_7 = L::load(input[65]);
+    let p2_7 = L::load(cpu, input[65]);
     let adot2_7 = -(p2_7
-        * ((-L::c(9.809999999933819))
-            .madd(X2_00 * e2_2, L::c(0.00003603414206382989) * e2_1)));
+        * ((-L::c(cpu, 9.809999999933819))
+            .madd(X2_00 * e2_2, L::c(cpu, 0.00003603414206382989) * e2_1)));
     out[23] = L::store(adot2_7);
-    let p2_8 = L::load(input[66]);
+    let p2_8 = L::load(cpu, input[66]);
     let adot2_8 = -(p2_8
-        * ((-L::c(0.00003603414206382989))
-            .madd(e2_0, L::c(9.809999999933819) * (sin_q2 * e2_2))));
+        * ((-L::c(cpu, 0.00003603414206382989))
+            .madd(e2_0, L::c(cpu, 9.809999999933819) * (sin_q2 * e2_2))));
     out[24] = L::store(adot2_8);
-    let p2_9 = L::load(input[67]);
+    let p2_9 = L::load(cpu, input[67]);
     let adot2_9 = -(p2_9
-        * ((-L::c(9.809999999933819))
-            .madd(sin_q2 * e2_1, L::c(9.809999999933819) * (X2_00 * e2_0))));
+        * ((-L::c(cpu, 9.809999999933819))
+            .madd(sin_q2 * e2_1, L::c(cpu, 9.809999999933819) * (X2_00 * e2_0))));
     out[25] = L::store(adot2_9);
     // link 3, upward pass
     let sin_q3 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
     let v3_t1 = v2_t1 * X3_00;
     let v3_t2 = v2_2 * sin_q3;
-    let v3_0 = L::c(0.9999999999932537)
+    let v3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v3_t2,
-            (-L::c(0.9999999999932537))
-                .madd(v3_t1, L::c(0.0000036732051033217936) * (v2_t2 * sin_q3)),
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(v3_t1, L::c(cpu, 0.0000036732051033217936) * (v2_t2 * sin_q3)),
         );
     let v3_t3 = v2_t1 * sin_q3;
     let v3_t4 = v2_2 * X3_00;
-    let v3_1 = L::c(0.9999999999932537)
+    let v3_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             v3_t4,
-            L::c(0.0000036732051033217936)
-                .madd(v2_t2 * X3_00, L::c(0.9999999999932537) * v3_t3),
+            L::c(cpu, 0.0000036732051033217936)
+                .madd(v2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * v3_t3),
         );
-    let v3_3 = L::c(0.293).madd(v3_t4, L::c(0.2929999999960467) * v3_t3);
-    let v3_4 = (-L::c(0.293)).madd(v3_t2, L::c(0.2929999999960467) * v3_t1);
-    let v3_5 = L::c(-0.0000010762490952732853) * v2_t1;
+    let v3_3 = L::c(cpu, 0.293).madd(v3_t4, L::c(cpu, 0.2929999999960467) * v3_t3);
+    let v3_4 = (-L::c(cpu, 0.293)).madd(v3_t2, L::c(cpu, 0.2929999999960467) * v3_t1);
+    let v3_5 = L::c(cpu, -0.0000010762490952732853) * v2_t1;
     let v3_2 = qd3
-        + ((-L::c(0.000003673205103346574))
-            .madd(v2_2, L::c(0.9999999999865075) * v2_t2));
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(v2_2, L::c(cpu, 0.9999999999865075) * v2_t2));
     let w3_t1 = w2_t1 * X3_00;
     let w3_t2 = w2_2 * sin_q3;
-    let w3_0 = L::c(0.9999999999932537)
+    let w3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             w3_t2,
-            (-L::c(0.9999999999932537))
-                .madd(w3_t1, L::c(0.0000036732051033217936) * (w2_t2 * sin_q3)),
+            (-L::c(cpu, 0.9999999999932537))
+                .madd(w3_t1, L::c(cpu, 0.0000036732051033217936) * (w2_t2 * sin_q3)),
         );
     let w3_t3 = w2_t1 * sin_q3;
     let w3_t4 = w2_2 * X3_00;
-    let w3_1 = L::c(0.9999999999932537)
+    let w3_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             w3_t4,
-            L::c(0.0000036732051033217936)
-                .madd(w2_t2 * X3_00, L::c(0.9999999999932537) * w3_t3),
+            L::c(cpu, 0.0000036732051033217936)
+                .madd(w2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3),
         );
-    let w3_3 = L::c(0.293).madd(w3_t4, L::c(0.2929999999960467) * w3_t3);
-    let w3_t5 = L::c(0.2929999999960467) * w3_t1;
-    let w3_t6 = L::c(0.293) * w3_t2;
+    let w3_3 = L::c(cpu, 0.293).madd(w3_t4, L::c(cpu, 0.2929999999960467) * w3_t3);
+    let w3_t5 = L::c(cpu, 0.2929999999960467) * w3_t1;
+    let w3_t6 = L::c(cpu, 0.293) * w3_t2;
     let w3_4 = w3_t5 - w3_t6;
     let w3_2 = qdr3
-        + ((-L::c(0.000003673205103346574))
-            .madd(w2_2, L::c(0.9999999999865075) * w2_t2));
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_t2));
     let wd3_t1 = qdr3 * v3_0;
     let wd3_t2 = qdr3 * v3_3;
     let wd3_t3 = wd2_0 * X3_00;
     let wd3_t4 = wd2_2 * sin_q3;
     let wd3_t5 = wd2_0 * sin_q3;
     let wd3_t6 = wd2_2 * X3_00;
-    let wd3_t7 = L::c(0.9999999999932537)
-        .madd(wd3_t6, -(L::c(0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t5)));
-    let wd3_t8 = (-L::c(0.00003603414206358679))
+    let wd3_t7 = L::c(cpu, 0.9999999999932537)
+        .madd(wd3_t6, -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t5)));
+    let wd3_t8 = (-L::c(cpu, 0.00003603414206358679))
         .madd(
             X3_00,
-            L::c(0.00003603414206358679)
+            L::c(cpu, 0.00003603414206358679)
                 .madd(
                     X2_00 * X3_00,
-                    L::c(9.809999999933819)
+                    L::c(cpu, 9.809999999933819)
                         .madd(
                             sin_q2 * sin_q3,
-                            (-L::c(0.293))
-                                .madd(wd3_t4, L::c(-0.29299999999802334) * wd3_t3),
+                            (-L::c(cpu, 0.293))
+                                .madd(wd3_t4, L::c(cpu, -0.29299999999802334) * wd3_t3),
                         ),
                 ),
         );
-    let wd3_5 = L::c(9.809999999867637)
-        .madd(X2_00, L::c(0.000001076249095280546) * wd2_0)
-        + L::c(0.0000000001323607945235754);
+    let wd3_5 = L::c(cpu, 9.809999999867637)
+        .madd(X2_00, L::c(cpu, 0.000001076249095280546) * wd2_0)
+        + L::c(cpu, 0.0000000001323607945235754);
     let wd3_2 = qddr3
-        + ((-L::c(0.000003673205103346574))
-            .madd(wd2_2, L::c(-0.9999999999932537) * wd2_1));
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd2_2, L::c(cpu, -0.9999999999932537) * wd2_1));
     let wd3_0 = qdr3
         .madd(
             v3_1,
-            L::c(0.9999999999932537)
+            L::c(cpu, 0.9999999999932537)
                 .madd(
                     wd3_t4,
-                    (-L::c(0.000003673205103346574)).madd(wd2_1 * sin_q3, wd3_t3),
+                    (-L::c(cpu, 0.000003673205103346574)).madd(wd2_1 * sin_q3, wd3_t3),
                 ),
         );
     let wd3_1 = wd3_t7 - wd3_t1;
     let wd3_3 = qdr3
         .madd(
             v3_4,
-            (-L::c(0.00003603414206358679))
+            (-L::c(cpu, 0.00003603414206358679))
                 .madd(
                     sin_q3,
-                    L::c(0.00003603414206358679)
+                    L::c(cpu, 0.00003603414206358679)
                         .madd(
                             X2_00 * sin_q3,
-                            (-L::c(9.809999999933819))
+                            (-L::c(cpu, 9.809999999933819))
                                 .madd(
                                     sin_q2 * X3_00,
-                                    (-L::c(0.29299999999802334))
-                                        .madd(wd3_t5, L::c(0.293) * wd3_t6),
+                                    (-L::c(cpu, 0.29299999999802334))
+                                        .madd(wd3_t5, L::c(cpu, 0.293) * wd3_t6),
                                 ),
                         ),
                 ),
@@ -347,14 +352,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e3_2 = v3_2 - w3_2;
     let e3_3 = v3_3 - w3_3;
     let e3_4 = v3_4 - w3_4;
-    let e3_5 = (-L::c(0.0000010762490952732853))
-        .madd(v2_t1, L::c(0.0000010762490952732853) * w2_t1);
-    let f3_1_t1 = L::c(0.5) * v3_0;
-    let f3_1_t2 = L::c(0.5) * v3_1;
-    let f3_1_t3 = L::c(0.5) * v3_2;
-    let f3_1_t4 = L::c(0.5) * v3_3;
-    let f3_1_t5 = L::c(0.5) * v3_4;
-    let f3_1_t6 = L::c(0.5) * v3_5;
+    let e3_5 = (-L::c(cpu, 0.0000010762490952732853))
+        .madd(v2_t1, L::c(cpu, 0.0000010762490952732853) * w2_t1);
+    let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
+    let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
+    let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
+    let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
+    let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
+    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
     let f3_1_t7 = w3_t6 - w3_t5;
     let f3_1_t8 = w3_2 * f3_1_t2;
     let f3_1_t9 = w3_1 * f3_1_t3;
@@ -369,56 +374,56 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f3_1_0 = wd3_0 + (f3_1_t9 - f3_1_t8);
     let adot3_1_t1 = e3_1 * f3_1_1;
     let adot3_1_t2 = e3_2 * f3_2_2;
-    let p3_1 = L::load(input[69]);
+    let p3_1 = L::load(cpu, input[69]);
     let adot3_1 = -(p3_1 * (e3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2));
     out[27] = L::store(adot3_1);
     let f3_3_0 = f3_1_t8 + f3_1_t9;
     let f3_2_1 = wd3_1 + (f3_1_t10 - f3_1_t11);
     let adot3_2_t1 = e3_0 * f3_3_0;
-    let p3_2 = L::load(input[70]);
+    let p3_2 = L::load(cpu, input[70]);
     let adot3_2 = -(p3_2 * (adot3_1_t2 + (e3_1.madd(f3_2_1, -adot3_2_t1))));
     out[28] = L::store(adot3_2);
     let f3_3_2 = wd3_2 + (f3_1_t13 - f3_1_t12);
-    let p3_3 = L::load(input[71]);
+    let p3_3 = L::load(cpu, input[71]);
     let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1)));
     out[29] = L::store(adot3_3);
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t3 = L::c(2.0) * f3_4_t1;
-    let f3_4_t4 = L::c(-2.0) * f3_4_t1;
-    let f3_4_t5 = L::c(2.0) * f3_4_t2;
+    let f3_4_t3 = L::c(cpu, 2.0) * f3_4_t1;
+    let f3_4_t4 = L::c(cpu, -2.0) * f3_4_t1;
+    let f3_4_t5 = L::c(cpu, 2.0) * f3_4_t2;
     let f3_4_2 = f3_4_t5 - f3_4_t3;
-    let f3_4_t6 = L::c(2.0) * f3_1_t11;
+    let f3_4_t6 = L::c(cpu, 2.0) * f3_1_t11;
     let f3_4_0 = wd3_1 - f3_4_t6;
-    let f3_4_1 = L::c(2.0).madd(f3_1_t9, wd3_0);
-    let p3_4 = L::load(input[72]);
+    let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_0);
+    let p3_4 = L::load(cpu, input[72]);
     let adot3_4 = -(p3_4 * (e3_2.madd(f3_4_2, e3_1.madd(f3_4_1, e3_0 * f3_4_0))));
     out[30] = L::store(adot3_4);
-    let f3_5_t1 = L::c(2.0) * (w3_2 * f3_1_t3);
+    let f3_5_t1 = L::c(cpu, 2.0) * (w3_2 * f3_1_t3);
     let f3_5_1 = f3_5_t1 - f3_4_t5;
-    let f3_5_t2 = L::c(2.0) * f3_1_t8;
-    let f3_5_0 = L::c(2.0).madd(f3_1_t13, wd3_2);
+    let f3_5_t2 = L::c(cpu, 2.0) * f3_1_t8;
+    let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t13, wd3_2);
     let f3_5_2 = wd3_0 - f3_5_t2;
-    let p3_5 = L::load(input[73]);
+    let p3_5 = L::load(cpu, input[73]);
     let adot3_5 = -(p3_5 * (e3_2.madd(f3_5_2, e3_1.madd(f3_5_1, e3_0 * f3_5_0))));
     out[31] = L::store(adot3_5);
     let f3_6_0 = f3_4_t3 - f3_5_t1;
-    let f3_6_t1 = L::c(2.0) * f3_1_t12;
+    let f3_6_t1 = L::c(cpu, 2.0) * f3_1_t12;
     let f3_6_1 = wd3_2 - f3_6_t1;
-    let f3_6_2 = L::c(2.0).madd(f3_1_t10, wd3_1);
-    let p3_6 = L::load(input[74]);
+    let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1);
+    let p3_6 = L::load(cpu, input[74]);
     let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
     out[32] = L::store(adot3_6);
     let f3_7_t1 = w3_4 * f3_1_t1;
     let f3_7_3 = f3_4_t4 - f3_5_t1;
-    let f3_7_t2 = L::c(2.0) * (w3_1 * f3_1_t4);
-    let f3_7_t3 = L::c(2.0) * (w3_0 * f3_1_t5);
-    let f3_7_t4 = L::c(2.0) * (w3_2 * f3_1_t4);
-    let f3_7_t5 = L::c(2.0) * (w3_0 * f3_1_t6);
+    let f3_7_t2 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
+    let f3_7_t3 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
+    let f3_7_t4 = L::c(cpu, 2.0) * (w3_2 * f3_1_t4);
+    let f3_7_t5 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
     let f3_7_1 = f3_7_t2 - f3_1_t15 - f3_7_t3 - f3_7_t1 - wd3_5;
     let f3_7_2 = wd3_4 + (f3_7_t4 - f3_7_t5);
     let f3_7_5 = f3_4_t6 + (wd3_t1 - wd3_t7);
-    let p3_7 = L::load(input[75]);
+    let p3_7 = L::load(cpu, input[75]);
     let adot3_7 = -(p3_7
         * (e3_5
             .madd(
@@ -427,13 +432,13 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[33] = L::store(adot3_7);
     let f3_8_t1 = f3_1_t3 * f3_1_t7;
-    let f3_8_4 = L::c(-2.0).madd(f3_4_t2, -f3_5_t1);
-    let f3_8_t2 = L::c(2.0) * (w3_2 * f3_1_t5);
-    let f3_8_t3 = L::c(2.0) * (w3_1 * f3_1_t6);
+    let f3_8_4 = L::c(cpu, -2.0).madd(f3_4_t2, -f3_5_t1);
+    let f3_8_t2 = L::c(cpu, 2.0) * (w3_2 * f3_1_t5);
+    let f3_8_t3 = L::c(cpu, 2.0) * (w3_1 * f3_1_t6);
     let f3_8_0 = wd3_5 + (f3_7_t1 + (f3_7_t3 + (f3_1_t15 - f3_7_t2)));
     let f3_8_2 = f3_8_t2 - f3_1_t14 - f3_8_t3 - f3_8_t1 - wd3_3;
     let f3_8_3 = f3_6_t1 - wd3_2;
-    let p3_8 = L::load(input[76]);
+    let p3_8 = L::load(cpu, input[76]);
     let adot3_8 = -(p3_8
         * (e3_5
             .madd(
@@ -445,7 +450,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f3_9_0 = f3_7_t5 - f3_7_t4 + (wd3_t2 - wd3_t8);
     let f3_9_1 = wd3_3 + (f3_8_t1 + (f3_8_t3 + (f3_1_t14 - f3_8_t2)));
     let f3_9_4 = f3_5_t2 - wd3_0;
-    let p3_9 = L::load(input[77]);
+    let p3_9 = L::load(cpu, input[77]);
     let adot3_9 = -(p3_9
         * (e3_5
             .madd(
@@ -455,7 +460,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[35] = L::store(adot3_9);
     let f3_10_2 = f3_1_t4.madd(f3_1_t7, w3_4 * f3_1_t4);
     let f3_10_3 = wd3_3 + (f3_8_t3 - f3_8_t2);
-    let p3_10 = L::load(input[78]);
+    let p3_10 = L::load(cpu, input[78]);
     let adot3_10 = -(p3_10
         * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3.madd(f3_10_3, e3_2 * f3_10_2)))));
     out[36] = L::store(adot3_10);
@@ -464,139 +469,142 @@ fn law<L: arcgen_controller::lane::Lane>(
     let X4_00 = sincos_q4.1;
     let v4_t1 = v3_1 * sin_q4;
     let v4_t2 = v3_2 * sin_q4;
-    let v4_0 = L::c(0.9999999999932537)
-        .madd(v4_t2, (-L::c(0.000003673205103346574)).madd(v4_t1, v3_0 * X4_00));
+    let v4_0 = L::c(cpu, 0.9999999999932537)
+        .madd(v4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(v4_t1, v3_0 * X4_00));
     let v4_t3 = v3_1 * X4_00;
     let v4_t4 = v3_2 * X4_00;
-    let v4_1 = L::c(0.9999999999932537)
-        .madd(v4_t4, -(L::c(0.000003673205103346574).madd(v4_t3, v3_0 * sin_q4)));
-    let v4_t5 = (-L::c(0.000003673205103346574))
+    let v4_1 = L::c(cpu, 0.9999999999932537)
+        .madd(v4_t4, -(L::c(cpu, 0.000003673205103346574).madd(v4_t3, v3_0 * sin_q4)));
+    let v4_t5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v3_4 * sin_q4,
             v3_3
                 .madd(
                     X4_00,
-                    (-L::c(0.00000019284326792569511))
-                        .madd(v4_t2, L::c(-0.052499999999645816) * v4_t1),
+                    (-L::c(cpu, 0.00000019284326792569511))
+                        .madd(v4_t2, L::c(cpu, -0.052499999999645816) * v4_t1),
                 ),
         );
-    let v4_t6 = L::c(0.0000010762490952660245) * (v2_t1 * sin_q4);
+    let v4_t6 = L::c(cpu, 0.0000010762490952660245) * (v2_t1 * sin_q4);
     let v4_3 = v4_t5 - v4_t6;
-    let v4_4 = (-L::c(0.0000010762490952660245))
+    let v4_4 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
             v2_t1 * X4_00,
-            (-L::c(0.000003673205103346574))
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
                     v3_4 * X4_00,
                     (-v3_3)
                         .madd(
                             sin_q4,
-                            (-L::c(0.00000019284326792569511))
-                                .madd(v4_t4, L::c(-0.052499999999645816) * v4_t3),
+                            (-L::c(cpu, 0.00000019284326792569511))
+                                .madd(v4_t4, L::c(cpu, -0.052499999999645816) * v4_t3),
                         ),
                 ),
         );
-    let v4_5 = L::c(0.000000000003953283669229965)
+    let v4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
             v2_t1,
-            (-L::c(0.9999999999932537))
+            (-L::c(cpu, 0.9999999999932537))
                 .madd(
                     v3_4,
-                    (-L::c(0.052499999999645816))
-                        .madd(v3_2, L::c(0.00000019284326792569511) * v3_1),
+                    (-L::c(cpu, 0.052499999999645816))
+                        .madd(v3_2, L::c(cpu, 0.00000019284326792569511) * v3_1),
                 ),
         );
     let v4_2 = qd4
-        + ((-L::c(0.000003673205103346574))
-            .madd(v3_2, L::c(-0.9999999999932537) * v3_1));
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(v3_2, L::c(cpu, -0.9999999999932537) * v3_1));
     let w4_t1 = w3_1 * sin_q4;
     let w4_t2 = w3_2 * sin_q4;
-    let w4_0 = L::c(0.9999999999932537)
-        .madd(w4_t2, (-L::c(0.000003673205103346574)).madd(w4_t1, w3_0 * X4_00));
+    let w4_0 = L::c(cpu, 0.9999999999932537)
+        .madd(w4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(w4_t1, w3_0 * X4_00));
     let w4_t3 = w3_1 * X4_00;
-    let w4_t4 = L::c(0.000003673205103346574).madd(w4_t3, w3_0 * sin_q4);
+    let w4_t4 = L::c(cpu, 0.000003673205103346574).madd(w4_t3, w3_0 * sin_q4);
     let w4_t5 = w3_2 * X4_00;
-    let w4_t6 = L::c(0.9999999999932537) * w4_t5;
+    let w4_t6 = L::c(cpu, 0.9999999999932537) * w4_t5;
     let w4_1 = w4_t6 - w4_t4;
-    let w4_t7 = (-L::c(0.000003673205103346574))
+    let w4_t7 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             w3_4 * sin_q4,
             w3_3
                 .madd(
                     X4_00,
-                    (-L::c(0.00000019284326792569511))
-                        .madd(w4_t2, L::c(-0.052499999999645816) * w4_t1),
+                    (-L::c(cpu, 0.00000019284326792569511))
+                        .madd(w4_t2, L::c(cpu, -0.052499999999645816) * w4_t1),
                 ),
         );
-    let w4_t8 = L::c(0.0000010762490952660245) * (w2_t1 * sin_q4);
+    let w4_t8 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * sin_q4);
     let w4_3 = w4_t7 - w4_t8;
-    let w4_t9 = (-L::c(0.000003673205103346574))
+    let w4_t9 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             w3_4 * X4_00,
             (-w3_3)
                 .madd(
                     sin_q4,
-                    (-L::c(0.00000019284326792569511))
-                        .madd(w4_t5, L::c(-0.052499999999645816) * w4_t3),
+                    (-L::c(cpu, 0.00000019284326792569511))
+                        .madd(w4_t5, L::c(cpu, -0.052499999999645816) * w4_t3),
                 ),
         );
-    let w4_t10 = L::c(0.0000010762490952660245) * (w2_t1 * X4_00);
+    let w4_t10 = L::c(cpu, 0.0000010762490952660245) * (w2_t1 * X4_00);
     let w4_4 = w4_t9 - w4_t10;
-    let w4_5 = L::c(0.000000000003953283669229965)
+    let w4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
             w2_t1,
-            (-L::c(0.9999999999932537))
+            (-L::c(cpu, 0.9999999999932537))
                 .madd(
                     w3_4,
-                    (-L::c(0.052499999999645816))
-                        .madd(w3_2, L::c(0.00000019284326792569511) * w3_1),
+                    (-L::c(cpu, 0.052499999999645816))
+                        .madd(w3_2, L::c(cpu, 0.00000019284326792569511) * w3_1),
                 ),
         );
     let w4_2 = qdr4
-        + ((-L::c(0.000003673205103346574))
-            .madd(w3_2, L::c(-0.9999999999932537) * w3_1));
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w3_2, L::c(cpu, -0.9999999999932537) * w3_1));
     let wd4_t1 = qdr4 * v4_0;
     let wd4_t2 = wd3_1 * sin_q4;
     let wd4_t3 = wd3_2 * sin_q4;
     let wd4_t4 = wd3_1 * X4_00;
     let wd4_t5 = wd3_2 * X4_00;
-    let wd4_t6 = L::c(0.9999999999932537)
-        .madd(wd4_t5, -(L::c(0.000003673205103346574).madd(wd4_t4, wd3_0 * sin_q4)));
-    let wd4_t7 = (-L::c(0.9999999999932537))
+    let wd4_t6 = L::c(cpu, 0.9999999999932537)
+        .madd(
+            wd4_t5,
+            -(L::c(cpu, 0.000003673205103346574).madd(wd4_t4, wd3_0 * sin_q4)),
+        );
+    let wd4_t7 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd3_4,
-            (-L::c(0.052499999999645816))
-                .madd(wd3_2, L::c(0.00000019284326792569511) * wd3_1),
+            (-L::c(cpu, 0.052499999999645816))
+                .madd(wd3_2, L::c(cpu, 0.00000019284326792569511) * wd3_1),
         );
-    let wd4_t8 = L::c(0.000003673205103346574) * wd3_5;
+    let wd4_t8 = L::c(cpu, 0.000003673205103346574) * wd3_5;
     let wd4_5 = wd4_t7 - wd4_t8;
     let wd4_2 = qddr4
-        + ((-L::c(0.000003673205103346574))
-            .madd(wd3_2, L::c(-0.9999999999932537) * wd3_1));
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd3_2, L::c(cpu, -0.9999999999932537) * wd3_1));
     let wd4_0 = qdr4
         .madd(
             v4_1,
-            L::c(0.9999999999932537)
+            L::c(cpu, 0.9999999999932537)
                 .madd(
                     wd4_t3,
-                    (-L::c(0.000003673205103346574)).madd(wd4_t2, wd3_0 * X4_00),
+                    (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t2, wd3_0 * X4_00),
                 ),
         );
     let wd4_1 = wd4_t6 - wd4_t1;
     let wd4_3 = qdr4
         .madd(
             v4_4,
-            L::c(0.9999999999932537)
+            L::c(cpu, 0.9999999999932537)
                 .madd(
                     wd3_5 * sin_q4,
-                    (-L::c(0.000003673205103346574))
+                    (-L::c(cpu, 0.000003673205103346574))
                         .madd(
                             wd3_4 * sin_q4,
                             wd3_3
                                 .madd(
                                     X4_00,
-                                    (-L::c(0.00000019284326792569511))
-                                        .madd(wd4_t3, L::c(-0.052499999999645816) * wd4_t2),
+                                    (-L::c(cpu, 0.00000019284326792569511))
+                                        .madd(wd4_t3, L::c(cpu, -0.052499999999645816) * wd4_t2),
                                 ),
                         ),
                 ),
@@ -604,17 +612,17 @@ fn law<L: arcgen_controller::lane::Lane>(
     let wd4_4 = qdr4
         .madd(
             v4_t6 - v4_t5,
-            L::c(0.9999999999932537)
+            L::c(cpu, 0.9999999999932537)
                 .madd(
                     wd3_5 * X4_00,
-                    (-L::c(0.000003673205103346574))
+                    (-L::c(cpu, 0.000003673205103346574))
                         .madd(
                             wd3_4 * X4_00,
                             (-wd3_3)
                                 .madd(
                                     sin_q4,
-                                    (-L::c(0.00000019284326792569511))
-                                        .madd(wd4_t5, L::c(-0.052499999999645816) * wd4_t4),
+                                    (-L::c(cpu, 0.00000019284326792569511))
+                                        .madd(wd4_t5, L::c(cpu, -0.052499999999645816) * wd4_t4),
                                 ),
                         ),
                 ),
@@ -625,12 +633,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e4_3 = v4_3 - w4_3;
     let e4_4 = v4_4 - w4_4;
     let e4_5 = v4_5 - w4_5;
-    let f4_1_t1 = L::c(0.5) * v4_0;
-    let f4_1_t2 = L::c(0.5) * v4_1;
-    let f4_1_t3 = L::c(0.5) * v4_2;
-    let f4_1_t4 = L::c(0.5) * v4_3;
-    let f4_1_t5 = L::c(0.5) * v4_4;
-    let f4_1_t6 = L::c(0.5) * v4_5;
+    let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
+    let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
+    let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
+    let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
+    let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
+    let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
     let f4_1_t7 = w4_t4 - w4_t6;
     let f4_1_t8 = w4_t8 - w4_t7;
     let f4_1_t9 = w4_t10 - w4_t9;
@@ -649,7 +657,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f4_1_2 = f4_1_t14 - f4_1_t15;
     let f4_1_0 = wd4_0 + (f4_1_t11 - f4_1_t10);
     let adot4_1_t1 = e4_1 * f4_1_1;
-    let p4_1 = L::load(input[79]);
+    let p4_1 = L::load(cpu, input[79]);
     let adot4_1 = -(p4_1 * (e4_2.madd(f4_1_2, e4_0.madd(f4_1_0, adot4_1_t1))));
     out[37] = L::store(adot4_1);
     let f4_2_t1 = w4_1 * f4_1_t1;
@@ -657,38 +665,38 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f4_2_2 = f4_1_t15 + f4_2_t1;
     let f4_2_1 = wd4_1 + (f4_1_t12 - f4_1_t13);
     let adot4_2_t1 = e4_0 * f4_3_0;
-    let p4_2 = L::load(input[80]);
+    let p4_2 = L::load(cpu, input[80]);
     let adot4_2 = -(p4_2 * (e4_2.madd(f4_2_2, e4_1.madd(f4_2_1, -adot4_2_t1))));
     out[38] = L::store(adot4_2);
     let f4_3_2 = wd4_2 + (f4_1_t14 + f4_1_t15);
-    let p4_3 = L::load(input[81]);
+    let p4_3 = L::load(cpu, input[81]);
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1)));
     out[39] = L::store(adot4_3);
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_t3 = f4_1_t2 * f4_1_t7;
-    let f4_4_t4 = L::c(2.0) * f4_4_t2;
+    let f4_4_t4 = L::c(cpu, 2.0) * f4_4_t2;
     let f4_4_2 = f4_4_t3 + (f4_4_t4 - f4_4_t1);
-    let f4_4_t5 = L::c(2.0) * f4_1_t13;
+    let f4_4_t5 = L::c(cpu, 2.0) * f4_1_t13;
     let f4_4_0 = wd4_1 - f4_4_t5;
-    let f4_4_1 = L::c(2.0).madd(f4_1_t11, wd4_0);
-    let p4_4 = L::load(input[82]);
+    let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_0);
+    let p4_4 = L::load(cpu, input[82]);
     let adot4_4 = -(p4_4 * (e4_2.madd(f4_4_2, e4_1.madd(f4_4_1, e4_0 * f4_4_0))));
     out[40] = L::store(adot4_4);
     let f4_5_t1 = f4_1_t3 * f4_1_t7;
-    let f4_5_t2 = L::c(2.0) * (w4_2 * f4_1_t3);
+    let f4_5_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t3);
     let f4_5_1 = f4_5_t2 - f4_4_t4;
-    let f4_5_t3 = L::c(2.0) * f4_1_t15;
-    let f4_5_t4 = L::c(2.0) * f4_1_t10;
+    let f4_5_t3 = L::c(cpu, 2.0) * f4_1_t15;
+    let f4_5_t4 = L::c(cpu, 2.0) * f4_1_t10;
     let f4_5_0 = wd4_2 + (f4_2_t1 + (f4_1_t14 + f4_5_t3));
     let f4_5_2 = wd4_0 + (f4_5_t1 + (f4_1_t11 - f4_5_t4));
-    let p4_5 = L::load(input[83]);
+    let p4_5 = L::load(cpu, input[83]);
     let adot4_5 = -(p4_5 * (e4_2.madd(f4_5_2, e4_1.madd(f4_5_1, e4_0 * f4_5_0))));
     out[41] = L::store(adot4_5);
-    let f4_6_0 = L::c(2.0).madd(f4_4_t1, -f4_5_t2);
+    let f4_6_0 = L::c(cpu, 2.0).madd(f4_4_t1, -f4_5_t2);
     let f4_6_1 = wd4_2 + (f4_1_t14 - f4_2_t1);
-    let f4_6_2 = L::c(2.0).madd(f4_1_t12, wd4_1);
-    let p4_6 = L::load(input[84]);
+    let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_1);
+    let p4_6 = L::load(cpu, input[84]);
     let adot4_6 = -(p4_6 * (e4_2.madd(f4_6_2, e4_1.madd(f4_6_1, e4_0 * f4_6_0))));
     out[42] = L::store(adot4_6);
     let f4_7_t1 = w4_4 * f4_1_t1;
@@ -696,16 +704,16 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f4_7_t3 = w4_3 * f4_1_t3;
     let f4_7_0 = w4_1.madd(f4_1_t5, f4_1_t5 * f4_1_t7);
     let f4_7_3 = f4_4_t3 - f4_4_t1 - f4_5_t2;
-    let f4_7_t4 = L::c(2.0) * f4_1_t20;
-    let f4_7_t5 = L::c(2.0) * (w4_0 * f4_1_t5);
-    let f4_7_t6 = L::c(2.0).madd(w4_2 * f4_1_t4, f4_1_t3 * f4_1_t8);
-    let f4_7_t7 = L::c(2.0) * (w4_0 * f4_1_t6);
+    let f4_7_t4 = L::c(cpu, 2.0) * f4_1_t20;
+    let f4_7_t5 = L::c(cpu, 2.0) * (w4_0 * f4_1_t5);
+    let f4_7_t6 = L::c(cpu, 2.0).madd(w4_2 * f4_1_t4, f4_1_t3 * f4_1_t8);
+    let f4_7_t7 = L::c(cpu, 2.0) * (w4_0 * f4_1_t6);
     let f4_7_1 = wd4_t8 - wd4_t7
         - (f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_7_t4 + f4_7_t5)));
     let f4_7_2 = wd4_4 + (f4_7_t3 + (f4_7_t6 - f4_7_t7));
     let f4_7_4 = wd4_2 + f4_5_t3;
     let f4_7_5 = f4_4_t5 + (wd4_t1 - wd4_t6);
-    let p4_7 = L::load(input[85]);
+    let p4_7 = L::load(cpu, input[85]);
     let adot4_7 = -(p4_7
         * (e4_5
             .madd(
@@ -722,14 +730,14 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[43] = L::store(adot4_7);
     let f4_8_t1 = f4_1_t3 * f4_1_t9;
-    let f4_8_4 = L::c(-2.0).madd(f4_4_t2, -f4_5_t2);
-    let f4_8_t2 = L::c(2.0) * (w4_2 * f4_1_t5);
+    let f4_8_4 = L::c(cpu, -2.0).madd(f4_4_t2, -f4_5_t2);
+    let f4_8_t2 = L::c(cpu, 2.0) * (w4_2 * f4_1_t5);
     let f4_8_0 = wd4_5
         + ((-w4_1).madd(f4_1_t4, f4_7_t2 + (f4_7_t1 + (f4_1_t19 + f4_1_t20 + f4_7_t5))));
     let f4_8_2 = f4_1_t6.madd(f4_1_t7, f4_8_t2 - f4_1_t16 - f4_1_t17) - f4_8_t1 - wd4_3;
     let f4_8_3 = f4_2_t1 - f4_1_t14 - wd4_2;
     let f4_8_5 = wd4_0 + (f4_1_t11 - f4_5_t1);
-    let p4_8 = L::load(input[86]);
+    let p4_8 = L::load(cpu, input[86]);
     let adot4_8 = -(p4_8
         * (e4_5
             .madd(
@@ -738,11 +746,11 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[44] = L::store(adot4_8);
     let f4_9_5 = f4_4_t3 - (f4_4_t1 + f4_4_t4);
-    let f4_9_t1 = L::c(2.0) * f4_1_t17;
+    let f4_9_t1 = L::c(cpu, 2.0) * f4_1_t17;
     let f4_9_0 = f4_7_t7 - f4_7_t6 - f4_7_t3 - wd4_4;
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_1_t16 - f4_8_t2 + f4_9_t1));
     let f4_9_4 = f4_5_t4 - wd4_0;
-    let p4_9 = L::load(input[87]);
+    let p4_9 = L::load(cpu, input[87]);
     let adot4_9 = -(p4_9
         * (e4_5
             .madd(
@@ -762,7 +770,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f4_10_2 = f4_1_t4.madd(f4_1_t9, w4_4 * f4_1_t4);
     let f4_10_3 = wd4_3 + (f4_9_t1 - f4_8_t2);
     let f4_10_5 = wd4_5 + (f4_7_t1 + (f4_7_t5 + (f4_1_t18 + f4_7_t4)));
-    let p4_10 = L::load(input[88]);
+    let p4_10 = L::load(cpu, input[88]);
     let adot4_10 = -(p4_10
         * (e4_5
             .madd(
@@ -773,20 +781,22 @@ fn law<L: arcgen_controller::lane::Lane>(
     // link 5, upward pass
     let sin_q5 = sincos_q5.0;
     let X5_00 = sincos_q5.1;
-    let X5_t1 = L::c(0.00000028467339550935945).madd(X5_00, L::c(0.3425) * sin_q5);
-    let X5_32 = (-L::c(0.00000028467339550935945)).madd(sin_q5, L::c(0.3425) * X5_00);
+    let X5_t1 = L::c(cpu, 0.00000028467339550935945)
+        .madd(X5_00, L::c(cpu, 0.3425) * sin_q5);
+    let X5_32 = (-L::c(cpu, 0.00000028467339550935945))
+        .madd(sin_q5, L::c(cpu, 0.3425) * X5_00);
     let v5_t1 = v4_0 * X5_00;
     let v5_t2 = v4_1 * sin_q5;
-    let v5_0 = L::c(0.9999999999932537)
-        .madd(v4_2 * sin_q5, (-L::c(0.000003673205103346574)).madd(v5_t2, v5_t1));
+    let v5_0 = L::c(cpu, 0.9999999999932537)
+        .madd(v4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1));
     let v5_t3 = v4_0 * sin_q5;
     let v5_t4 = v4_1 * X5_00;
-    let v5_1 = L::c(0.9999999999932537)
-        .madd(v4_2 * X5_00, -(L::c(0.000003673205103346574).madd(v5_t4, v5_t3)));
-    let v5_3 = L::c(0.9999999999932537)
+    let v5_1 = L::c(cpu, 0.9999999999932537)
+        .madd(v4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(v5_t4, v5_t3)));
+    let v5_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             v4_5 * sin_q5,
-            (-L::c(0.000003673205103346574))
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
                     v4_4 * sin_q5,
                     v4_3
@@ -795,16 +805,16 @@ fn law<L: arcgen_controller::lane::Lane>(
                             v4_2
                                 .madd(
                                     X5_32,
-                                    (-L::c(0.07749999999947717))
-                                        .madd(v5_t2, L::c(-0.34249999999768943) * v5_t3),
+                                    (-L::c(cpu, 0.07749999999947717))
+                                        .madd(v5_t2, L::c(cpu, -0.34249999999768943) * v5_t3),
                                 ),
                         ),
                 ),
         );
-    let v5_4 = L::c(0.9999999999932537)
+    let v5_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             v4_5 * X5_00,
-            (-L::c(0.000003673205103346574))
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
                     v4_4 * X5_00,
                     (-v4_3)
@@ -813,42 +823,42 @@ fn law<L: arcgen_controller::lane::Lane>(
                             (-v4_2)
                                 .madd(
                                     X5_t1,
-                                    (-L::c(0.07749999999947717))
-                                        .madd(v5_t4, L::c(-0.34249999999768943) * v5_t1),
+                                    (-L::c(cpu, 0.07749999999947717))
+                                        .madd(v5_t4, L::c(cpu, -0.34249999999768943) * v5_t1),
                                 ),
                         ),
                 ),
         );
-    let v5_5 = (-L::c(0.000003673205103346574))
+    let v5_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v4_5,
-            (-L::c(0.9999999999932537))
+            (-L::c(cpu, 0.9999999999932537))
                 .madd(
                     v4_4,
-                    (-L::c(0.07749999999947717))
+                    (-L::c(cpu, 0.07749999999947717))
                         .madd(
                             v4_2,
-                            L::c(0.00000028467339550935945)
-                                .madd(v4_1, L::c(0.0000012580727478962017) * v4_0),
+                            L::c(cpu, 0.00000028467339550935945)
+                                .madd(v4_1, L::c(cpu, 0.0000012580727478962017) * v4_0),
                         ),
                 ),
         );
     let v5_2 = qd5
-        + ((-L::c(0.000003673205103346574))
-            .madd(v4_2, L::c(-0.9999999999932537) * v4_1));
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(v4_2, L::c(cpu, -0.9999999999932537) * v4_1));
     let w5_t1 = w4_0 * X5_00;
     let w5_t2 = w4_1 * sin_q5;
-    let w5_0 = L::c(0.9999999999932537)
-        .madd(w4_2 * sin_q5, (-L::c(0.000003673205103346574)).madd(w5_t2, w5_t1));
+    let w5_0 = L::c(cpu, 0.9999999999932537)
+        .madd(w4_2 * sin_q5, (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1));
     let w5_t3 = w4_0 * sin_q5;
     let w5_t4 = w4_1 * X5_00;
-    let w5_t5 = L::c(0.000003673205103346574).madd(w5_t4, w5_t3);
-    let w5_t6 = L::c(0.9999999999932537) * (w4_2 * X5_00);
+    let w5_t5 = L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3);
+    let w5_t6 = L::c(cpu, 0.9999999999932537) * (w4_2 * X5_00);
     let w5_1 = w5_t6 - w5_t5;
-    let w5_3 = L::c(0.9999999999932537)
+    let w5_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             w4_5 * sin_q5,
-            (-L::c(0.000003673205103346574))
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
                     w4_4 * sin_q5,
                     w4_3
@@ -857,16 +867,16 @@ fn law<L: arcgen_controller::lane::Lane>(
                             w4_2
                                 .madd(
                                     X5_32,
-                                    (-L::c(0.07749999999947717))
-                                        .madd(w5_t2, L::c(-0.34249999999768943) * w5_t3),
+                                    (-L::c(cpu, 0.07749999999947717))
+                                        .madd(w5_t2, L::c(cpu, -0.34249999999768943) * w5_t3),
                                 ),
                         ),
                 ),
         );
-    let w5_4 = L::c(0.9999999999932537)
+    let w5_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             w4_5 * X5_00,
-            (-L::c(0.000003673205103346574))
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
                     w4_4 * X5_00,
                     (-w4_3)
@@ -875,39 +885,39 @@ fn law<L: arcgen_controller::lane::Lane>(
                             (-w4_2)
                                 .madd(
                                     X5_t1,
-                                    (-L::c(0.07749999999947717))
-                                        .madd(w5_t4, L::c(-0.34249999999768943) * w5_t1),
+                                    (-L::c(cpu, 0.07749999999947717))
+                                        .madd(w5_t4, L::c(cpu, -0.34249999999768943) * w5_t1),
                                 ),
                         ),
                 ),
         );
-    let w5_t7 = (-L::c(0.9999999999932537))
+    let w5_t7 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             w4_4,
-            (-L::c(0.07749999999947717))
+            (-L::c(cpu, 0.07749999999947717))
                 .madd(
                     w4_2,
-                    L::c(0.00000028467339550935945)
-                        .madd(w4_1, L::c(0.0000012580727478962017) * w4_0),
+                    L::c(cpu, 0.00000028467339550935945)
+                        .madd(w4_1, L::c(cpu, 0.0000012580727478962017) * w4_0),
                 ),
         );
-    let w5_t8 = L::c(0.000003673205103346574) * w4_5;
+    let w5_t8 = L::c(cpu, 0.000003673205103346574) * w4_5;
     let w5_5 = w5_t7 - w5_t8;
     let w5_2 = qdr5
-        + ((-L::c(0.000003673205103346574))
-            .madd(w4_2, L::c(-0.9999999999932537) * w4_1));
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w4_2, L::c(cpu, -0.9999999999932537) * w4_1));
     let wd5_t1 = qdr5 * v5_0;
     let wd5_t2 = qdr5 * v5_3;
     let wd5_t3 = wd4_0 * X5_00;
     let wd5_t4 = wd4_1 * sin_q5;
     let wd5_t5 = wd4_0 * sin_q5;
     let wd5_t6 = wd4_1 * X5_00;
-    let wd5_t7 = L::c(0.9999999999932537)
-        .madd(wd4_2 * X5_00, -(L::c(0.000003673205103346574).madd(wd5_t6, wd5_t5)));
-    let wd5_t8 = L::c(0.9999999999932537)
+    let wd5_t7 = L::c(cpu, 0.9999999999932537)
+        .madd(wd4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(wd5_t6, wd5_t5)));
+    let wd5_t8 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd4_5 * X5_00,
-            (-L::c(0.000003673205103346574))
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
                     wd4_4 * X5_00,
                     (-wd4_3)
@@ -916,44 +926,44 @@ fn law<L: arcgen_controller::lane::Lane>(
                             (-wd4_2)
                                 .madd(
                                     X5_t1,
-                                    (-L::c(0.07749999999947717))
-                                        .madd(wd5_t6, L::c(-0.34249999999768943) * wd5_t3),
+                                    (-L::c(cpu, 0.07749999999947717))
+                                        .madd(wd5_t6, L::c(cpu, -0.34249999999768943) * wd5_t3),
                                 ),
                         ),
                 ),
         );
-    let wd5_t9 = (-L::c(0.9999999999932537))
+    let wd5_t9 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd4_4,
-            (-L::c(0.07749999999947717))
+            (-L::c(cpu, 0.07749999999947717))
                 .madd(
                     wd4_2,
-                    L::c(0.00000028467339550935945)
-                        .madd(wd4_1, L::c(0.0000012580727478962017) * wd4_0),
+                    L::c(cpu, 0.00000028467339550935945)
+                        .madd(wd4_1, L::c(cpu, 0.0000012580727478962017) * wd4_0),
                 ),
         );
-    let wd5_t10 = L::c(0.000003673205103346574) * wd4_5;
+    let wd5_t10 = L::c(cpu, 0.000003673205103346574) * wd4_5;
     let wd5_5 = wd5_t9 - wd5_t10;
     let wd5_2 = qddr5
-        + ((-L::c(0.000003673205103346574))
-            .madd(wd4_2, L::c(-0.9999999999932537) * wd4_1));
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd4_2, L::c(cpu, -0.9999999999932537) * wd4_1));
     let wd5_0 = qdr5
         .madd(
             v5_1,
-            L::c(0.9999999999932537)
+            L::c(cpu, 0.9999999999932537)
                 .madd(
                     wd4_2 * sin_q5,
-                    (-L::c(0.000003673205103346574)).madd(wd5_t4, wd5_t3),
+                    (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t4, wd5_t3),
                 ),
         );
     let wd5_1 = wd5_t7 - wd5_t1;
     let wd5_3 = qdr5
         .madd(
             v5_4,
-            L::c(0.9999999999932537)
+            L::c(cpu, 0.9999999999932537)
                 .madd(
                     wd4_5 * sin_q5,
-                    (-L::c(0.000003673205103346574))
+                    (-L::c(cpu, 0.000003673205103346574))
                         .madd(
                             wd4_4 * sin_q5,
                             wd4_3
@@ -962,8 +972,8 @@ fn law<L: arcgen_controller::lane::Lane>(
                                     wd4_2
                                         .madd(
                                             X5_32,
-                                            (-L::c(0.07749999999947717))
-                                                .madd(wd5_t4, L::c(-0.34249999999768943) * wd5_t5),
+                                            (-L::c(cpu, 0.07749999999947717))
+                                                .madd(wd5_t4, L::c(cpu, -0.34249999999768943) * wd5_t5),
                                         ),
                                 ),
                         ),
@@ -976,12 +986,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e5_3 = v5_3 - w5_3;
     let e5_4 = v5_4 - w5_4;
     let e5_5 = v5_5 - w5_5;
-    let f5_1_t1 = L::c(0.5) * v5_0;
-    let f5_1_t2 = L::c(0.5) * v5_1;
-    let f5_1_t3 = L::c(0.5) * v5_2;
-    let f5_1_t4 = L::c(0.5) * v5_3;
-    let f5_1_t5 = L::c(0.5) * v5_4;
-    let f5_1_t6 = L::c(0.5) * v5_5;
+    let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
+    let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
+    let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
+    let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
+    let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
     let f5_1_t7 = w5_t5 - w5_t6;
     let f5_1_t8 = w5_t8 - w5_t7;
     let f5_1_t9 = w5_2 * f5_1_t2;
@@ -997,7 +1007,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f5_1_2 = f5_1_t13 - f5_1_t14;
     let f5_1_0 = wd5_0 + (f5_1_t10 - f5_1_t9);
     let adot5_1_t1 = e5_1 * f5_1_1;
-    let p5_1 = L::load(input[89]);
+    let p5_1 = L::load(cpu, input[89]);
     let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
     out[47] = L::store(adot5_1);
     let f5_2_t1 = w5_1 * f5_1_t1;
@@ -1005,52 +1015,52 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f5_2_2 = f5_1_t14 + f5_2_t1;
     let f5_2_1 = wd5_1 + (f5_1_t11 - f5_1_t12);
     let adot5_2_t1 = e5_0 * f5_3_0;
-    let p5_2 = L::load(input[90]);
+    let p5_2 = L::load(cpu, input[90]);
     let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, -adot5_2_t1))));
     out[48] = L::store(adot5_2);
     let f5_3_2 = wd5_2 + (f5_1_t13 + f5_1_t14);
-    let p5_3 = L::load(input[91]);
+    let p5_3 = L::load(cpu, input[91]);
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1)));
     out[49] = L::store(adot5_3);
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_t3 = f5_1_t2 * f5_1_t7;
-    let f5_4_t4 = L::c(2.0) * f5_4_t2;
+    let f5_4_t4 = L::c(cpu, 2.0) * f5_4_t2;
     let f5_4_2 = f5_4_t3 + (f5_4_t4 - f5_4_t1);
-    let f5_4_t5 = L::c(2.0) * f5_1_t12;
+    let f5_4_t5 = L::c(cpu, 2.0) * f5_1_t12;
     let f5_4_0 = wd5_1 - f5_4_t5;
-    let f5_4_1 = L::c(2.0).madd(f5_1_t10, wd5_0);
-    let p5_4 = L::load(input[92]);
+    let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_0);
+    let p5_4 = L::load(cpu, input[92]);
     let adot5_4 = -(p5_4 * (e5_2.madd(f5_4_2, e5_1.madd(f5_4_1, e5_0 * f5_4_0))));
     out[50] = L::store(adot5_4);
     let f5_5_t1 = f5_1_t3 * f5_1_t7;
-    let f5_5_t2 = L::c(2.0) * (w5_2 * f5_1_t3);
+    let f5_5_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t3);
     let f5_5_1 = f5_5_t2 - f5_4_t4;
-    let f5_5_t3 = L::c(2.0) * f5_1_t14;
-    let f5_5_t4 = L::c(2.0) * f5_1_t9;
+    let f5_5_t3 = L::c(cpu, 2.0) * f5_1_t14;
+    let f5_5_t4 = L::c(cpu, 2.0) * f5_1_t9;
     let f5_5_0 = wd5_2 + (f5_2_t1 + (f5_1_t13 + f5_5_t3));
     let f5_5_2 = wd5_0 + (f5_5_t1 + (f5_1_t10 - f5_5_t4));
-    let p5_5 = L::load(input[93]);
+    let p5_5 = L::load(cpu, input[93]);
     let adot5_5 = -(p5_5 * (e5_2.madd(f5_5_2, e5_1.madd(f5_5_1, e5_0 * f5_5_0))));
     out[51] = L::store(adot5_5);
-    let f5_6_0 = L::c(2.0).madd(f5_4_t1, -f5_5_t2);
+    let f5_6_0 = L::c(cpu, 2.0).madd(f5_4_t1, -f5_5_t2);
     let f5_6_1 = wd5_2 + (f5_1_t13 - f5_2_t1);
-    let f5_6_2 = L::c(2.0).madd(f5_1_t11, wd5_1);
-    let p5_6 = L::load(input[94]);
+    let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_1);
+    let p5_6 = L::load(cpu, input[94]);
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
     out[52] = L::store(adot5_6);
     let f5_7_t1 = f5_1_t1 * f5_1_t8;
     let f5_7_0 = w5_1.madd(f5_1_t5, f5_1_t5 * f5_1_t7);
     let f5_7_3 = f5_4_t3 - f5_4_t1 - f5_5_t2;
-    let f5_7_t2 = L::c(2.0) * (w5_0 * f5_1_t5);
-    let f5_7_t3 = L::c(2.0) * (w5_2 * f5_1_t4);
+    let f5_7_t2 = L::c(cpu, 2.0) * (w5_0 * f5_1_t5);
+    let f5_7_t3 = L::c(cpu, 2.0) * (w5_2 * f5_1_t4);
     let f5_7_t4 = w5_5.madd(f5_1_t1, f5_7_t3);
-    let f5_7_t5 = L::c(2.0) * (w5_0 * f5_1_t6);
-    let f5_7_1 = L::c(-2.0).madd(f5_1_t17, -f5_7_t2) + (wd5_t10 - wd5_t9);
+    let f5_7_t5 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
+    let f5_7_1 = L::c(cpu, -2.0).madd(f5_1_t17, -f5_7_t2) + (wd5_t10 - wd5_t9);
     let f5_7_2 = wd5_4 + (f5_7_t1 + (f5_7_t4 - f5_7_t5));
     let f5_7_4 = wd5_2 + f5_5_t3;
     let f5_7_5 = f5_4_t5 + (wd5_t1 - wd5_t7);
-    let p5_7 = L::load(input[95]);
+    let p5_7 = L::load(cpu, input[95]);
     let adot5_7 = -(p5_7
         * (e5_5
             .madd(
@@ -1067,13 +1077,13 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[53] = L::store(adot5_7);
     let f5_8_t1 = w5_5 * f5_1_t2;
-    let f5_8_4 = L::c(-2.0).madd(f5_4_t2, -f5_5_t2);
-    let f5_8_t2 = L::c(2.0) * (w5_2 * f5_1_t5);
+    let f5_8_4 = L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t2);
+    let f5_8_t2 = L::c(cpu, 2.0) * (w5_2 * f5_1_t5);
     let f5_8_0 = wd5_5 + ((-w5_1).madd(f5_1_t4, f5_1_t17 + f5_7_t2));
     let f5_8_2 = f5_1_t6.madd(f5_1_t7, f5_8_t2 - f5_1_t15 - f5_1_t16 - f5_8_t1) - wd5_3;
     let f5_8_3 = f5_2_t1 - f5_1_t13 - wd5_2;
     let f5_8_5 = wd5_0 + (f5_1_t10 - f5_5_t1);
-    let p5_8 = L::load(input[96]);
+    let p5_8 = L::load(cpu, input[96]);
     let adot5_8 = -(p5_8
         * (e5_5
             .madd(
@@ -1083,9 +1093,9 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[54] = L::store(adot5_8);
     let f5_9_5 = f5_4_t3 - (f5_4_t1 + f5_4_t4);
     let f5_9_0 = f5_7_t5 - f5_7_t4 - f5_7_t1 + (wd5_t2 - wd5_t8);
-    let f5_9_1 = wd5_3 + (f5_8_t1 + (L::c(2.0).madd(f5_1_t16, f5_1_t15 - f5_8_t2)));
+    let f5_9_1 = wd5_3 + (f5_8_t1 + (L::c(cpu, 2.0).madd(f5_1_t16, f5_1_t15 - f5_8_t2)));
     let f5_9_4 = f5_5_t4 - wd5_0;
-    let p5_9 = L::load(input[97]);
+    let p5_9 = L::load(cpu, input[97]);
     let adot5_9 = -(p5_9
         * (e5_5
             .madd(
@@ -1103,94 +1113,96 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[55] = L::store(adot5_9);
     let f5_10_0 = f5_1_t5.madd(f5_1_t8, w5_5 * f5_1_t5);
     let f5_10_4 = wd5_4 + (f5_7_t3 - f5_7_t5);
-    let f5_10_5 = wd5_5 + (L::c(2.0).madd(f5_1_t17, f5_7_t2));
-    let p5_10 = L::load(input[98]);
+    let f5_10_5 = wd5_5 + (L::c(cpu, 2.0).madd(f5_1_t17, f5_7_t2));
+    let p5_10 = L::load(cpu, input[98]);
     let adot5_10 = -(p5_10
         * (e5_5.madd(f5_10_5, e5_4.madd(f5_10_4, e5_3.madd(f5_9_1, e5_0 * f5_10_0)))));
     out[56] = L::store(adot5_10);
     // link 6, upward pass
     let sin_q6 = sincos_q6.0;
     let X6_00 = sincos_q6.1;
-    let v6_0 = L::c(0.9999999999932537)
+    let v6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_2 * sin_q6,
-            (-L::c(0.000003673205103346574)).madd(v5_1 * sin_q6, v5_0 * X6_00),
+            (-L::c(cpu, 0.000003673205103346574)).madd(v5_1 * sin_q6, v5_0 * X6_00),
         );
-    let v6_1 = L::c(0.9999999999932537)
+    let v6_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_2 * X6_00,
-            -(L::c(0.000003673205103346574).madd(v5_1 * X6_00, v5_0 * sin_q6)),
+            -(L::c(cpu, 0.000003673205103346574).madd(v5_1 * X6_00, v5_0 * sin_q6)),
         );
-    let v6_3 = L::c(0.9999999999932537)
+    let v6_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_5 * sin_q6,
-            (-L::c(0.000003673205103346574)).madd(v5_4 * sin_q6, v5_3 * X6_00),
+            (-L::c(cpu, 0.000003673205103346574)).madd(v5_4 * sin_q6, v5_3 * X6_00),
         );
-    let v6_4 = L::c(0.9999999999932537)
+    let v6_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_5 * X6_00,
-            -(L::c(0.000003673205103346574).madd(v5_4 * X6_00, v5_3 * sin_q6)),
+            -(L::c(cpu, 0.000003673205103346574).madd(v5_4 * X6_00, v5_3 * sin_q6)),
         );
-    let v6_5 = (-L::c(0.000003673205103346574))
-        .madd(v5_5, L::c(-0.9999999999932537) * v5_4);
+    let v6_5 = (-L::c(cpu, 0.000003673205103346574))
+        .madd(v5_5, L::c(cpu, -0.9999999999932537) * v5_4);
     let v6_2 = qd6
-        + ((-L::c(0.000003673205103346574))
-            .madd(v5_2, L::c(-0.9999999999932537) * v5_1));
-    let w6_0 = L::c(0.9999999999932537)
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(v5_2, L::c(cpu, -0.9999999999932537) * v5_1));
+    let w6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             w5_2 * sin_q6,
-            (-L::c(0.000003673205103346574)).madd(w5_1 * sin_q6, w5_0 * X6_00),
+            (-L::c(cpu, 0.000003673205103346574)).madd(w5_1 * sin_q6, w5_0 * X6_00),
         );
-    let w6_t1 = L::c(0.000003673205103346574).madd(w5_1 * X6_00, w5_0 * sin_q6);
-    let w6_t2 = L::c(0.9999999999932537) * (w5_2 * X6_00);
+    let w6_t1 = L::c(cpu, 0.000003673205103346574).madd(w5_1 * X6_00, w5_0 * sin_q6);
+    let w6_t2 = L::c(cpu, 0.9999999999932537) * (w5_2 * X6_00);
     let w6_1 = w6_t2 - w6_t1;
-    let w6_3 = L::c(0.9999999999932537)
+    let w6_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             w5_5 * sin_q6,
-            (-L::c(0.000003673205103346574)).madd(w5_4 * sin_q6, w5_3 * X6_00),
+            (-L::c(cpu, 0.000003673205103346574)).madd(w5_4 * sin_q6, w5_3 * X6_00),
         );
-    let w6_t3 = L::c(0.000003673205103346574).madd(w5_4 * X6_00, w5_3 * sin_q6);
-    let w6_t4 = L::c(0.9999999999932537) * (w5_5 * X6_00);
+    let w6_t3 = L::c(cpu, 0.000003673205103346574).madd(w5_4 * X6_00, w5_3 * sin_q6);
+    let w6_t4 = L::c(cpu, 0.9999999999932537) * (w5_5 * X6_00);
     let w6_4 = w6_t4 - w6_t3;
-    let w6_t5 = L::c(0.000003673205103346574) * w5_5;
-    let w6_5 = L::c(-0.9999999999932537).madd(w5_4, -w6_t5);
+    let w6_t5 = L::c(cpu, 0.000003673205103346574) * w5_5;
+    let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t5);
     let w6_2 = qdr6
-        + ((-L::c(0.000003673205103346574))
-            .madd(w5_2, L::c(-0.9999999999932537) * w5_1));
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w5_2, L::c(cpu, -0.9999999999932537) * w5_1));
     let wd6_t1 = qdr6 * v6_0;
     let wd6_t2 = qdr6 * v6_3;
-    let wd6_t3 = L::c(0.9999999999932537)
+    let wd6_t3 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd5_2 * X6_00,
-            -(L::c(0.000003673205103346574).madd(wd5_1 * X6_00, wd5_0 * sin_q6)),
+            -(L::c(cpu, 0.000003673205103346574).madd(wd5_1 * X6_00, wd5_0 * sin_q6)),
         );
-    let wd6_t4 = L::c(0.9999999999932537)
+    let wd6_t4 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd5_5 * X6_00,
-            -(L::c(0.000003673205103346574).madd(wd5_4 * X6_00, wd5_3 * sin_q6)),
+            -(L::c(cpu, 0.000003673205103346574).madd(wd5_4 * X6_00, wd5_3 * sin_q6)),
         );
-    let wd6_t5 = L::c(0.000003673205103346574) * wd5_5;
-    let wd6_5 = L::c(-0.9999999999932537).madd(wd5_4, -wd6_t5);
+    let wd6_t5 = L::c(cpu, 0.000003673205103346574) * wd5_5;
+    let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t5);
     let wd6_2 = qddr6
-        + ((-L::c(0.000003673205103346574))
-            .madd(wd5_2, L::c(-0.9999999999932537) * wd5_1));
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd5_2, L::c(cpu, -0.9999999999932537) * wd5_1));
     let wd6_0 = qdr6
         .madd(
             v6_1,
-            L::c(0.9999999999932537)
+            L::c(cpu, 0.9999999999932537)
                 .madd(
                     wd5_2 * sin_q6,
-                    (-L::c(0.000003673205103346574)).madd(wd5_1 * sin_q6, wd5_0 * X6_00),
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(wd5_1 * sin_q6, wd5_0 * X6_00),
                 ),
         );
     let wd6_1 = wd6_t3 - wd6_t1;
     let wd6_3 = qdr6
         .madd(
             v6_4,
-            L::c(0.9999999999932537)
+            L::c(cpu, 0.9999999999932537)
                 .madd(
                     wd5_5 * sin_q6,
-                    (-L::c(0.000003673205103346574)).madd(wd5_4 * sin_q6, wd5_3 * X6_00),
+                    (-L::c(cpu, 0.000003673205103346574))
+                        .madd(wd5_4 * sin_q6, wd5_3 * X6_00),
                 ),
         );
     let wd6_4 = wd6_t4 - wd6_t2;
@@ -1200,14 +1212,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e6_3 = v6_3 - w6_3;
     let e6_4 = v6_4 - w6_4;
     let e6_5 = v6_5 - w6_5;
-    let f6_1_t1 = L::c(0.5) * v6_0;
-    let f6_1_t2 = L::c(0.5) * v6_1;
-    let f6_1_t3 = L::c(0.5) * v6_2;
-    let f6_1_t4 = L::c(0.5) * v6_3;
-    let f6_1_t5 = L::c(0.5) * v6_4;
-    let f6_1_t6 = L::c(0.5) * v6_5;
+    let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
+    let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
+    let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
+    let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
+    let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
     let f6_1_t7 = w6_t1 - w6_t2;
-    let f6_1_t8 = L::c(0.9999999999932537).madd(w5_4, w6_t5);
+    let f6_1_t8 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t5);
     let f6_1_t9 = w6_t3 - w6_t4;
     let f6_1_t10 = w6_2 * f6_1_t2;
     let f6_1_t11 = w6_1 * f6_1_t3;
@@ -1224,7 +1236,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f6_1_2 = f6_1_t14 - f6_1_t15;
     let f6_1_0 = wd6_0 + (f6_1_t11 - f6_1_t10);
     let adot6_1_t1 = e6_1 * f6_1_1;
-    let p6_1 = L::load(input[99]);
+    let p6_1 = L::load(cpu, input[99]);
     let adot6_1 = -(p6_1 * (e6_2.madd(f6_1_2, e6_0.madd(f6_1_0, adot6_1_t1))));
     out[57] = L::store(adot6_1);
     let f6_2_t1 = w6_1 * f6_1_t1;
@@ -1232,54 +1244,54 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f6_2_2 = f6_1_t15 + f6_2_t1;
     let f6_2_1 = wd6_1 + (f6_1_t12 - f6_1_t13);
     let adot6_2_t1 = e6_0 * f6_3_0;
-    let p6_2 = L::load(input[100]);
+    let p6_2 = L::load(cpu, input[100]);
     let adot6_2 = -(p6_2 * (e6_2.madd(f6_2_2, e6_1.madd(f6_2_1, -adot6_2_t1))));
     out[58] = L::store(adot6_2);
     let f6_3_2 = wd6_2 + (f6_1_t14 + f6_1_t15);
-    let p6_3 = L::load(input[101]);
+    let p6_3 = L::load(cpu, input[101]);
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1)));
     out[59] = L::store(adot6_3);
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_t3 = f6_1_t2 * f6_1_t7;
-    let f6_4_t4 = L::c(2.0) * f6_4_t2;
+    let f6_4_t4 = L::c(cpu, 2.0) * f6_4_t2;
     let f6_4_2 = f6_4_t3 + (f6_4_t4 - f6_4_t1);
-    let f6_4_t5 = L::c(2.0) * f6_1_t13;
+    let f6_4_t5 = L::c(cpu, 2.0) * f6_1_t13;
     let f6_4_0 = wd6_1 - f6_4_t5;
-    let f6_4_1 = L::c(2.0).madd(f6_1_t11, wd6_0);
-    let p6_4 = L::load(input[102]);
+    let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_0);
+    let p6_4 = L::load(cpu, input[102]);
     let adot6_4 = -(p6_4 * (e6_2.madd(f6_4_2, e6_1.madd(f6_4_1, e6_0 * f6_4_0))));
     out[60] = L::store(adot6_4);
     let f6_5_t1 = f6_1_t3 * f6_1_t7;
-    let f6_5_t2 = L::c(2.0) * (w6_2 * f6_1_t3);
+    let f6_5_t2 = L::c(cpu, 2.0) * (w6_2 * f6_1_t3);
     let f6_5_1 = f6_5_t2 - f6_4_t4;
-    let f6_5_t3 = L::c(2.0) * f6_1_t15;
-    let f6_5_t4 = L::c(2.0) * f6_1_t10;
+    let f6_5_t3 = L::c(cpu, 2.0) * f6_1_t15;
+    let f6_5_t4 = L::c(cpu, 2.0) * f6_1_t10;
     let f6_5_0 = wd6_2 + (f6_2_t1 + (f6_1_t14 + f6_5_t3));
     let f6_5_2 = wd6_0 + (f6_5_t1 + (f6_1_t11 - f6_5_t4));
-    let p6_5 = L::load(input[103]);
+    let p6_5 = L::load(cpu, input[103]);
     let adot6_5 = -(p6_5 * (e6_2.madd(f6_5_2, e6_1.madd(f6_5_1, e6_0 * f6_5_0))));
     out[61] = L::store(adot6_5);
-    let f6_6_0 = L::c(2.0).madd(f6_4_t1, -f6_5_t2);
+    let f6_6_0 = L::c(cpu, 2.0).madd(f6_4_t1, -f6_5_t2);
     let f6_6_1 = wd6_2 + (f6_1_t14 - f6_2_t1);
-    let f6_6_2 = L::c(2.0).madd(f6_1_t12, wd6_1);
-    let p6_6 = L::load(input[104]);
+    let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_1);
+    let p6_6 = L::load(cpu, input[104]);
     let adot6_6 = -(p6_6 * (e6_2.madd(f6_6_2, e6_1.madd(f6_6_1, e6_0 * f6_6_0))));
     out[62] = L::store(adot6_6);
     let f6_7_t1 = w6_4 * f6_1_t1;
     let f6_7_t2 = f6_1_t1 * f6_1_t8;
     let f6_7_0 = w6_1.madd(f6_1_t5, f6_1_t5 * f6_1_t7);
     let f6_7_3 = f6_4_t3 - f6_4_t1 - f6_5_t2;
-    let f6_7_t3 = L::c(2.0) * (w6_0 * f6_1_t5);
-    let f6_7_t4 = f6_7_t1 + (L::c(2.0).madd(f6_1_t20, f6_1_t19) + f6_7_t3);
-    let f6_7_t5 = L::c(2.0) * (w6_2 * f6_1_t4);
+    let f6_7_t3 = L::c(cpu, 2.0) * (w6_0 * f6_1_t5);
+    let f6_7_t4 = f6_7_t1 + (L::c(cpu, 2.0).madd(f6_1_t20, f6_1_t19) + f6_7_t3);
+    let f6_7_t5 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
     let f6_7_t6 = w6_5.madd(f6_1_t1, f6_7_t5);
-    let f6_7_t7 = L::c(2.0) * (w6_0 * f6_1_t6);
-    let f6_7_1 = L::c(0.9999999999932537).madd(wd5_4, wd6_t5) - f6_7_t4;
+    let f6_7_t7 = L::c(cpu, 2.0) * (w6_0 * f6_1_t6);
+    let f6_7_1 = L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t5) - f6_7_t4;
     let f6_7_2 = wd6_4 + (f6_7_t2 + (f6_7_t6 - f6_7_t7));
     let f6_7_4 = wd6_2 + f6_5_t3;
     let f6_7_5 = f6_4_t5 + (wd6_t1 - wd6_t3);
-    let p6_7 = L::load(input[105]);
+    let p6_7 = L::load(cpu, input[105]);
     let adot6_7 = -(p6_7
         * (e6_5
             .madd(
@@ -1298,8 +1310,8 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f6_8_t1 = w6_5 * f6_1_t2;
     let f6_8_t2 = f6_1_t3 * f6_1_t9;
     let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t8);
-    let f6_8_4 = L::c(-2.0).madd(f6_4_t2, -f6_5_t2);
-    let f6_8_t3 = L::c(2.0) * (w6_2 * f6_1_t5);
+    let f6_8_4 = L::c(cpu, -2.0).madd(f6_4_t2, -f6_5_t2);
+    let f6_8_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
     let f6_8_0 = wd6_5
         + ((-w6_1).madd(f6_1_t4, f6_7_t1 + (f6_7_t3 + (f6_1_t19 + f6_1_t20))));
     let f6_8_2 = f6_1_t6
@@ -1307,7 +1319,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         - wd6_3;
     let f6_8_3 = f6_2_t1 - f6_1_t14 - wd6_2;
     let f6_8_5 = wd6_0 + (f6_1_t11 - f6_5_t1);
-    let p6_8 = L::load(input[106]);
+    let p6_8 = L::load(cpu, input[106]);
     let adot6_8 = -(p6_8
         * (e6_5
             .madd(
@@ -1324,11 +1336,11 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[64] = L::store(adot6_8);
     let f6_9_5 = f6_4_t3 - (f6_4_t1 + f6_4_t4);
-    let f6_9_t1 = L::c(2.0) * f6_1_t18;
+    let f6_9_t1 = L::c(cpu, 2.0) * f6_1_t18;
     let f6_9_0 = f6_7_t7 - f6_7_t6 - f6_7_t2 + (wd6_t2 - wd6_t4);
     let f6_9_1 = wd6_3 + (f6_8_t2 + (f6_1_t17 - f6_8_t3 + f6_9_t1));
     let f6_9_4 = f6_5_t4 - wd6_0;
-    let p6_9 = L::load(input[107]);
+    let p6_9 = L::load(cpu, input[107]);
     let adot6_9 = -(p6_9
         * (e6_5
             .madd(
@@ -1350,7 +1362,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f6_10_3 = wd6_3 + (f6_8_t1 + (f6_9_t1 + (f6_1_t16 - f6_8_t3)));
     let f6_10_4 = wd6_4 + (f6_7_t5 - f6_7_t7);
     let f6_10_5 = wd6_5 + f6_7_t4;
-    let p6_10 = L::load(input[108]);
+    let p6_10 = L::load(cpu, input[108]);
     let adot6_10 = -(p6_10
         * (e6_5
             .madd(
@@ -1369,19 +1381,21 @@ fn law<L: arcgen_controller::lane::Lane>(
     // link 7, upward pass
     let sin_q7 = sincos_q7.0;
     let X7_00 = sincos_q7.1;
-    let X7_t1 = L::c(0.0000002791635878543396).madd(sin_q7, L::c(0.097) * X7_00);
-    let X7_42 = (-L::c(0.0000002791635878543396)).madd(X7_00, L::c(0.097) * sin_q7);
+    let X7_t1 = L::c(cpu, 0.0000002791635878543396)
+        .madd(sin_q7, L::c(cpu, 0.097) * X7_00);
+    let X7_42 = (-L::c(cpu, 0.0000002791635878543396))
+        .madd(X7_00, L::c(cpu, 0.097) * sin_q7);
     let v7_t1 = v6_0 * X7_00;
     let v7_t2 = v6_1 * sin_q7;
-    let v7_t3 = (-L::c(0.000003673205103346574)).madd(v7_t2, v7_t1);
-    let v7_t4 = L::c(0.9999999999932537) * (v6_2 * sin_q7);
+    let v7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1);
+    let v7_t4 = L::c(cpu, 0.9999999999932537) * (v6_2 * sin_q7);
     let v7_0 = v7_t3 - v7_t4;
     let v7_t5 = v6_0 * sin_q7;
     let v7_t6 = v6_1 * X7_00;
-    let v7_t7 = L::c(0.9999999999932537)
-        .madd(v6_2 * X7_00, L::c(0.000003673205103346574).madd(v7_t6, v7_t5));
+    let v7_t7 = L::c(cpu, 0.9999999999932537)
+        .madd(v6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(v7_t6, v7_t5));
     let v7_1 = -v7_t7;
-    let v7_t8 = (-L::c(0.000003673205103346574))
+    let v7_t8 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v6_4 * sin_q7,
             v6_3
@@ -1390,17 +1404,17 @@ fn law<L: arcgen_controller::lane::Lane>(
                     (-v6_2)
                         .madd(
                             X7_t1,
-                            (-L::c(0.09699999999934561))
-                                .madd(v7_t5, L::c(0.07599999999948728) * v7_t2),
+                            (-L::c(cpu, 0.09699999999934561))
+                                .madd(v7_t5, L::c(cpu, 0.07599999999948728) * v7_t2),
                         ),
                 ),
         );
-    let v7_t9 = L::c(0.9999999999932537) * (v6_5 * sin_q7);
+    let v7_t9 = L::c(cpu, 0.9999999999932537) * (v6_5 * sin_q7);
     let v7_3 = v7_t8 - v7_t9;
-    let v7_4 = (-L::c(0.9999999999932537))
+    let v7_4 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             v6_5 * X7_00,
-            (-L::c(0.000003673205103346574))
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
                     v6_4 * X7_00,
                     (-v6_3)
@@ -1409,38 +1423,39 @@ fn law<L: arcgen_controller::lane::Lane>(
                             v6_2
                                 .madd(
                                     X7_42,
-                                    (-L::c(0.09699999999934561))
-                                        .madd(v7_t1, L::c(0.07599999999948728) * v7_t6),
+                                    (-L::c(cpu, 0.09699999999934561))
+                                        .madd(v7_t1, L::c(cpu, 0.07599999999948728) * v7_t6),
                                 ),
                         ),
                 ),
         );
-    let v7_5 = (-L::c(0.000003673205103346574))
+    let v7_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v6_5,
-            L::c(0.9999999999932537)
+            L::c(cpu, 0.9999999999932537)
                 .madd(
                     v6_4,
-                    L::c(0.07599999999948728)
+                    L::c(cpu, 0.07599999999948728)
                         .madd(
                             v6_2,
-                            (-L::c(0.0000003563008950246177))
-                                .madd(v6_0, L::c(0.0000002791635878543396) * v6_1),
+                            (-L::c(cpu, 0.0000003563008950246177))
+                                .madd(v6_0, L::c(cpu, 0.0000002791635878543396) * v6_1),
                         ),
                 ),
         );
     let v7_2 = qd7
-        + ((-L::c(0.000003673205103346574)).madd(v6_2, L::c(0.9999999999932537) * v6_1));
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(v6_2, L::c(cpu, 0.9999999999932537) * v6_1));
     let w7_t1 = w6_0 * X7_00;
     let w7_t2 = w6_1 * sin_q7;
-    let w7_t3 = (-L::c(0.000003673205103346574)).madd(w7_t2, w7_t1);
-    let w7_t4 = L::c(0.9999999999932537) * (w6_2 * sin_q7);
+    let w7_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1);
+    let w7_t4 = L::c(cpu, 0.9999999999932537) * (w6_2 * sin_q7);
     let w7_0 = w7_t3 - w7_t4;
     let w7_t5 = w6_0 * sin_q7;
     let w7_t6 = w6_1 * X7_00;
-    let w7_t7 = L::c(0.9999999999932537)
-        .madd(w6_2 * X7_00, L::c(0.000003673205103346574).madd(w7_t6, w7_t5));
-    let w7_t8 = (-L::c(0.000003673205103346574))
+    let w7_t7 = L::c(cpu, 0.9999999999932537)
+        .madd(w6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(w7_t6, w7_t5));
+    let w7_t8 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             w6_4 * sin_q7,
             w6_3
@@ -1449,14 +1464,14 @@ fn law<L: arcgen_controller::lane::Lane>(
                     (-w6_2)
                         .madd(
                             X7_t1,
-                            (-L::c(0.09699999999934561))
-                                .madd(w7_t5, L::c(0.07599999999948728) * w7_t2),
+                            (-L::c(cpu, 0.09699999999934561))
+                                .madd(w7_t5, L::c(cpu, 0.07599999999948728) * w7_t2),
                         ),
                 ),
         );
-    let w7_t9 = L::c(0.9999999999932537) * (w6_5 * sin_q7);
+    let w7_t9 = L::c(cpu, 0.9999999999932537) * (w6_5 * sin_q7);
     let w7_3 = w7_t8 - w7_t9;
-    let w7_t10 = (-L::c(0.000003673205103346574))
+    let w7_t10 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             w6_4 * X7_00,
             (-w6_3)
@@ -1465,61 +1480,65 @@ fn law<L: arcgen_controller::lane::Lane>(
                     w6_2
                         .madd(
                             X7_42,
-                            (-L::c(0.09699999999934561))
-                                .madd(w7_t1, L::c(0.07599999999948728) * w7_t6),
+                            (-L::c(cpu, 0.09699999999934561))
+                                .madd(w7_t1, L::c(cpu, 0.07599999999948728) * w7_t6),
                         ),
                 ),
         );
-    let w7_t11 = L::c(0.9999999999932537) * (w6_5 * X7_00);
+    let w7_t11 = L::c(cpu, 0.9999999999932537) * (w6_5 * X7_00);
     let w7_4 = w7_t10 - w7_t11;
-    let w7_t12 = L::c(0.9999999999932537)
+    let w7_t12 = L::c(cpu, 0.9999999999932537)
         .madd(
             w6_4,
-            L::c(0.07599999999948728)
+            L::c(cpu, 0.07599999999948728)
                 .madd(
                     w6_2,
-                    (-L::c(0.0000003563008950246177))
-                        .madd(w6_0, L::c(0.0000002791635878543396) * w6_1),
+                    (-L::c(cpu, 0.0000003563008950246177))
+                        .madd(w6_0, L::c(cpu, 0.0000002791635878543396) * w6_1),
                 ),
         );
-    let w7_t13 = L::c(0.000003673205103346574) * w6_5;
+    let w7_t13 = L::c(cpu, 0.000003673205103346574) * w6_5;
     let w7_5 = w7_t12 - w7_t13;
     let w7_2 = qdr7
-        + ((-L::c(0.000003673205103346574)).madd(w6_2, L::c(0.9999999999932537) * w6_1));
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(w6_2, L::c(cpu, 0.9999999999932537) * w6_1));
     let wd7_t1 = qdr7 * v7_t7;
     let wd7_t2 = qdr7 * (v7_t4 - v7_t3);
     let wd7_t3 = wd6_0 * X7_00;
     let wd7_t4 = wd6_1 * sin_q7;
-    let wd7_t5 = (-L::c(0.9999999999932537))
-        .madd(wd6_2 * sin_q7, (-L::c(0.000003673205103346574)).madd(wd7_t4, wd7_t3));
+    let wd7_t5 = (-L::c(cpu, 0.9999999999932537))
+        .madd(
+            wd6_2 * sin_q7,
+            (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t4, wd7_t3),
+        );
     let wd7_t6 = wd6_0 * sin_q7;
     let wd7_t7 = wd6_1 * X7_00;
-    let wd7_t8 = L::c(0.9999999999932537)
-        .madd(wd6_2 * X7_00, L::c(0.000003673205103346574).madd(wd7_t7, wd7_t6));
-    let wd7_t9 = L::c(0.9999999999932537)
+    let wd7_t8 = L::c(cpu, 0.9999999999932537)
+        .madd(wd6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(wd7_t7, wd7_t6));
+    let wd7_t9 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd6_4,
-            L::c(0.07599999999948728)
+            L::c(cpu, 0.07599999999948728)
                 .madd(
                     wd6_2,
-                    (-L::c(0.0000003563008950246177))
-                        .madd(wd6_0, L::c(0.0000002791635878543396) * wd6_1),
+                    (-L::c(cpu, 0.0000003563008950246177))
+                        .madd(wd6_0, L::c(cpu, 0.0000002791635878543396) * wd6_1),
                 ),
         );
-    let wd7_t10 = L::c(0.000003673205103346574) * wd6_5;
+    let wd7_t10 = L::c(cpu, 0.000003673205103346574) * wd6_5;
     let wd7_5 = wd7_t9 - wd7_t10;
     let wd7_2 = qddr7
-        + ((-L::c(0.000003673205103346574))
-            .madd(wd6_2, L::c(0.9999999999932537) * wd6_1));
+        + ((-L::c(cpu, 0.000003673205103346574))
+            .madd(wd6_2, L::c(cpu, 0.9999999999932537) * wd6_1));
     let wd7_0 = wd7_t5 - wd7_t1;
     let wd7_1 = wd7_t2 - wd7_t8;
     let wd7_3 = qdr7
         .madd(
             v7_4,
-            (-L::c(0.9999999999932537))
+            (-L::c(cpu, 0.9999999999932537))
                 .madd(
                     wd6_5 * sin_q7,
-                    (-L::c(0.000003673205103346574))
+                    (-L::c(cpu, 0.000003673205103346574))
                         .madd(
                             wd6_4 * sin_q7,
                             wd6_3
@@ -1528,8 +1547,8 @@ fn law<L: arcgen_controller::lane::Lane>(
                                     (-wd6_2)
                                         .madd(
                                             X7_t1,
-                                            (-L::c(0.09699999999934561))
-                                                .madd(wd7_t6, L::c(0.07599999999948728) * wd7_t4),
+                                            (-L::c(cpu, 0.09699999999934561))
+                                                .madd(wd7_t6, L::c(cpu, 0.07599999999948728) * wd7_t4),
                                         ),
                                 ),
                         ),
@@ -1538,10 +1557,10 @@ fn law<L: arcgen_controller::lane::Lane>(
     let wd7_4 = qdr7
         .madd(
             v7_t9 - v7_t8,
-            (-L::c(0.9999999999932537))
+            (-L::c(cpu, 0.9999999999932537))
                 .madd(
                     wd6_5 * X7_00,
-                    (-L::c(0.000003673205103346574))
+                    (-L::c(cpu, 0.000003673205103346574))
                         .madd(
                             wd6_4 * X7_00,
                             (-wd6_3)
@@ -1550,8 +1569,8 @@ fn law<L: arcgen_controller::lane::Lane>(
                                     wd6_2
                                         .madd(
                                             X7_42,
-                                            (-L::c(0.09699999999934561))
-                                                .madd(wd7_t3, L::c(0.07599999999948728) * wd7_t7),
+                                            (-L::c(cpu, 0.09699999999934561))
+                                                .madd(wd7_t3, L::c(cpu, 0.07599999999948728) * wd7_t7),
                                         ),
                                 ),
                         ),
@@ -1563,12 +1582,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let e7_3 = v7_3 - w7_3;
     let e7_4 = v7_4 - w7_4;
     let e7_5 = v7_5 - w7_5;
-    let f7_1_t1 = L::c(0.5) * v7_0;
-    let f7_1_t2 = L::c(0.5) * v7_1;
-    let f7_1_t3 = L::c(0.5) * v7_2;
-    let f7_1_t4 = L::c(0.5) * v7_3;
-    let f7_1_t5 = L::c(0.5) * v7_4;
-    let f7_1_t6 = L::c(0.5) * v7_5;
+    let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
+    let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
+    let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
+    let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
+    let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
+    let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
     let f7_1_t7 = w7_t4 - w7_t3;
     let f7_1_t8 = w7_t13 - w7_t12;
     let f7_1_t9 = w7_t9 - w7_t8;
@@ -1589,46 +1608,46 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f7_1_1 = f7_1_t13 + f7_1_t23;
     let f7_1_2 = f7_1_t15 - f7_1_t16;
     let f7_1_0 = wd7_0 - (f7_1_t11 + f7_1_t12);
-    let p7_1 = L::load(input[109]);
+    let p7_1 = L::load(cpu, input[109]);
     let adot7_1 = -(p7_1 * (e7_2.madd(f7_1_2, e7_1.madd(f7_1_1, e7_0 * f7_1_0))));
     out[67] = L::store(adot7_1);
     let f7_2_0 = f7_1_t12 - f7_1_t11;
     let f7_2_2 = f7_1_t16 - f7_1_t15;
     let f7_2_1 = wd7_1 + (f7_1_t13 + f7_1_t14);
-    let p7_2 = L::load(input[110]);
+    let p7_2 = L::load(cpu, input[110]);
     let adot7_2 = -(p7_2 * (e7_2.madd(f7_2_2, e7_1.madd(f7_2_1, e7_0 * f7_2_0))));
     out[68] = L::store(adot7_2);
     let f7_3_0 = f7_1_t11 - f7_1_t12;
     let f7_3_1 = f7_1_t14 - f7_1_t13;
     let f7_3_2 = wd7_2 + (f7_1_t15 + f7_1_t16);
-    let p7_3 = L::load(input[111]);
+    let p7_3 = L::load(cpu, input[111]);
     let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, e7_1.madd(f7_3_1, e7_0 * f7_3_0))));
     out[69] = L::store(adot7_3);
     let f7_4_t1 = w7_t7 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
-    let f7_4_t3 = L::c(2.0) * f7_4_t1;
-    let f7_4_2 = L::c(2.0).madd(f7_4_t2, f7_4_t3);
+    let f7_4_t3 = L::c(cpu, 2.0) * f7_4_t1;
+    let f7_4_2 = L::c(cpu, 2.0).madd(f7_4_t2, f7_4_t3);
     let f7_4_0 = wd7_1 + (f7_1_t14 - f7_1_t23);
-    let f7_4_1 = (-L::c(2.0)).madd(f7_1_t12, wd7_0);
-    let p7_4 = L::load(input[112]);
+    let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t12, wd7_0);
+    let p7_4 = L::load(cpu, input[112]);
     let adot7_4 = -(p7_4 * (e7_2.madd(f7_4_2, e7_1.madd(f7_4_1, e7_0 * f7_4_0))));
     out[70] = L::store(adot7_4);
     let f7_5_t1 = f7_1_t1 * f7_1_t7;
-    let f7_5_t2 = L::c(2.0) * (w7_2 * f7_1_t3);
+    let f7_5_t2 = L::c(cpu, 2.0) * (w7_2 * f7_1_t3);
     let f7_5_1 = f7_5_t1 + (f7_5_t2 - f7_4_t2);
-    let f7_5_t3 = L::c(2.0) * f7_1_t11;
-    let f7_5_0 = L::c(2.0).madd(f7_1_t16, wd7_2);
+    let f7_5_t3 = L::c(cpu, 2.0) * f7_1_t11;
+    let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t16, wd7_2);
     let f7_5_2 = wd7_0 - f7_5_t3;
-    let p7_5 = L::load(input[113]);
+    let p7_5 = L::load(cpu, input[113]);
     let adot7_5 = -(p7_5 * (e7_2.madd(f7_5_2, e7_1.madd(f7_5_1, e7_0 * f7_5_0))));
     out[71] = L::store(adot7_5);
     let f7_6_t1 = f7_1_t2 * f7_1_t7;
-    let f7_6_0 = L::c(-2.0).madd(f7_4_t1, -f7_5_t2);
-    let f7_6_t2 = L::c(2.0) * f7_1_t15;
-    let f7_6_t3 = L::c(2.0) * f7_1_t13;
+    let f7_6_0 = L::c(cpu, -2.0).madd(f7_4_t1, -f7_5_t2);
+    let f7_6_t2 = L::c(cpu, 2.0) * f7_1_t15;
+    let f7_6_t3 = L::c(cpu, 2.0) * f7_1_t13;
     let f7_6_1 = wd7_2 + (f7_6_t1 + (f7_1_t16 + f7_6_t2));
     let f7_6_2 = wd7_1 + (f7_1_t23 + (f7_1_t14 + f7_6_t3));
-    let p7_6 = L::load(input[114]);
+    let p7_6 = L::load(cpu, input[114]);
     let adot7_6 = -(p7_6 * (e7_2.madd(f7_6_2, e7_1.madd(f7_6_1, e7_0 * f7_6_0))));
     out[72] = L::store(adot7_6);
     let f7_7_t1 = w7_4 * f7_1_t1;
@@ -1636,9 +1655,9 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f7_7_t3 = f7_1_t2 * f7_1_t9;
     let f7_7_t4 = w7_3 * f7_1_t3;
     let f7_7_3 = f7_4_t3 - f7_5_t2;
-    let f7_7_t5 = L::c(2.0) * (w7_t7 * f7_1_t4);
+    let f7_7_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t4);
     let f7_7_t6 = w7_3.madd(f7_1_t2, f7_1_t21) + f7_7_t5;
-    let f7_7_t7 = L::c(2.0) * (w7_2 * f7_1_t4);
+    let f7_7_t7 = L::c(cpu, 2.0) * (w7_2 * f7_1_t4);
     let f7_7_t8 = w7_5.madd(f7_1_t1, f7_1_t19) + f7_7_t7;
     let f7_7_1 = f7_1_t5.madd(f7_1_t7, -(f7_7_t1 + (f7_1_t22 + f7_7_t6))) - f7_7_t3
         + (wd7_t10 - wd7_t9);
@@ -1646,7 +1665,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         + (f7_7_t4 + ((-w7_0).madd(f7_1_t6, f7_7_t2 + (f7_1_t20 + f7_7_t8))));
     let f7_7_4 = wd7_2 + (f7_1_t16 - f7_6_t1);
     let f7_7_5 = f7_1_t23 - f7_1_t14 + (wd7_t8 - wd7_t2);
-    let p7_7 = L::load(input[115]);
+    let p7_7 = L::load(cpu, input[115]);
     let adot7_7 = -(p7_7
         * (e7_5
             .madd(
@@ -1658,13 +1677,13 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f7_8_t2 = f7_1_t3 * f7_1_t10;
     let f7_9_2 = f7_1_t4.madd(f7_1_t7, w7_0 * f7_1_t4);
     let f7_8_4 = f7_5_t1 - (f7_4_t2 + f7_5_t2);
-    let f7_8_t3 = L::c(2.0) * f7_1_t22;
-    let f7_8_t4 = L::c(2.0) * (w7_2 * f7_1_t5);
-    let f7_8_t5 = L::c(2.0) * (w7_t7 * f7_1_t6);
+    let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t22;
+    let f7_8_t4 = L::c(cpu, 2.0) * (w7_2 * f7_1_t5);
+    let f7_8_t5 = L::c(cpu, 2.0) * (w7_t7 * f7_1_t6);
     let f7_8_0 = wd7_5 + (f7_7_t3 + (f7_7_t1 + (f7_7_t6 + f7_8_t3)));
     let f7_8_2 = f7_8_t4 - f7_1_t18 + f7_8_t5 - f7_8_t1 - f7_8_t2 - wd7_3;
     let f7_8_t6 = wd7_2 + f7_6_t2;
-    let p7_8 = L::load(input[116]);
+    let p7_8 = L::load(cpu, input[116]);
     let adot7_8 = -(p7_8
         * (e7_5
             .madd(
@@ -1681,12 +1700,12 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[74] = L::store(adot7_8);
     let f7_9_5 = f7_5_t1 + (f7_4_t3 - f7_4_t2);
-    let f7_9_t1 = L::c(2.0) * f7_1_t20;
+    let f7_9_t1 = L::c(cpu, 2.0) * f7_1_t20;
     let f7_9_t2 = wd7_4 + (f7_7_t4 + (f7_7_t2 + (f7_7_t8 + f7_9_t1)));
     let f7_9_1 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t18 - f7_8_t4 - f7_8_t5)));
     let f7_9_3 = wd7_1 + f7_6_t3;
     let f7_9_4 = f7_5_t3 + (wd7_t1 - wd7_t5);
-    let p7_9 = L::load(input[117]);
+    let p7_9 = L::load(cpu, input[117]);
     let adot7_9 = -(p7_9
         * (e7_5
             .madd(
@@ -1708,7 +1727,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let f7_10_3 = wd7_3 + (f7_8_t1 + (f7_1_t17 - f7_8_t4 - f7_8_t5));
     let f7_10_4 = wd7_4 + (f7_7_t4 + (f7_9_t1 + (f7_1_t19 + f7_7_t7)));
     let f7_10_5 = wd7_5 + (f7_7_t1 + (f7_8_t3 + (f7_1_t21 + f7_7_t5)));
-    let p7_10 = L::load(input[118]);
+    let p7_10 = L::load(cpu, input[118]);
     let adot7_10 = -(p7_10
         * (e7_5
             .madd(
@@ -1725,15 +1744,15 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[76] = L::store(adot7_10);
     // link 7, downward pass
-    let a7_9 = L::load(input[187]);
-    let a7_8 = L::load(input[186]);
-    let a7_6 = L::load(input[184]);
-    let a7_5 = L::load(input[183]);
-    let a7_4 = L::load(input[182]);
-    let a7_3 = L::load(input[181]);
-    let a7_2 = L::load(input[180]);
-    let a7_1 = L::load(input[179]);
-    let a7_10 = L::load(input[188]);
+    let a7_9 = L::load(cpu, input[187]);
+    let a7_8 = L::load(cpu, input[186]);
+    let a7_6 = L::load(cpu, input[184]);
+    let a7_5 = L::load(cpu, input[183]);
+    let a7_4 = L::load(cpu, input[182]);
+    let a7_3 = L::load(cpu, input[181]);
+    let a7_2 = L::load(cpu, input[180]);
+    let a7_1 = L::load(cpu, input[179]);
+    let a7_10 = L::load(cpu, input[188]);
     let F7_0 = a7_10
         .madd(
             f7_10_0,
@@ -1759,7 +1778,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         );
-    let a7_7 = L::load(input[185]);
+    let a7_7 = L::load(cpu, input[185]);
     let F7_1 = a7_10
         .madd(
             f7_10_1,
@@ -1822,7 +1841,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         .madd(f7_10_3, a7_9.madd(f7_9_3, (-a7_8).madd(f7_8_t6, a7_7 * f7_7_3)));
     let F7_4 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_7_4)));
     let F7_5 = a7_10.madd(f7_10_5, a7_9.madd(f7_9_5, a7_8.madd(f7_4_1, a7_7 * f7_7_5)));
-    let kd7 = L::load(input[48]);
+    let kd7 = L::load(cpu, input[48]);
     let tau7 = (-kd7).madd(s7, F7_2);
     out[6] = L::store(tau7);
     // link 6, downward pass
@@ -1830,16 +1849,16 @@ fn law<L: arcgen_controller::lane::Lane>(
     let F6_t2 = X7_00 * F7_4;
     let F6_t3 = sin_q7 * F7_0;
     let F6_t4 = X7_00 * F7_1;
-    let a6_10 = L::load(input[178]);
-    let a6_9 = L::load(input[177]);
-    let a6_8 = L::load(input[176]);
-    let a6_7 = L::load(input[175]);
-    let a6_6 = L::load(input[174]);
-    let a6_5 = L::load(input[173]);
-    let a6_4 = L::load(input[172]);
-    let a6_3 = L::load(input[171]);
-    let a6_2 = L::load(input[170]);
-    let a6_1 = L::load(input[169]);
+    let a6_10 = L::load(cpu, input[178]);
+    let a6_9 = L::load(cpu, input[177]);
+    let a6_8 = L::load(cpu, input[176]);
+    let a6_7 = L::load(cpu, input[175]);
+    let a6_6 = L::load(cpu, input[174]);
+    let a6_5 = L::load(cpu, input[173]);
+    let a6_4 = L::load(cpu, input[172]);
+    let a6_3 = L::load(cpu, input[171]);
+    let a6_2 = L::load(cpu, input[170]);
+    let a6_1 = L::load(cpu, input[169]);
     let F6_0 = a6_10
         .madd(
             f6_10_0,
@@ -1869,13 +1888,13 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         )
-        + ((-L::c(0.0000003563008950246177))
+        + ((-L::c(cpu, 0.0000003563008950246177))
             .madd(
                 F7_5,
-                (-L::c(0.09699999999934561))
+                (-L::c(cpu, 0.09699999999934561))
                     .madd(
                         F6_t2,
-                        (-L::c(0.09699999999934561))
+                        (-L::c(cpu, 0.09699999999934561))
                             .madd(F6_t1, (-sin_q7).madd(F7_1, X7_00 * F7_0)),
                     ),
             ));
@@ -1908,20 +1927,20 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         )
-        + (L::c(0.0000002791635878543396)
+        + (L::c(cpu, 0.0000002791635878543396)
             .madd(
                 F7_5,
-                L::c(0.07599999999948728)
+                L::c(cpu, 0.07599999999948728)
                     .madd(
                         F6_t2,
-                        L::c(0.07599999999948728)
+                        L::c(cpu, 0.07599999999948728)
                             .madd(
                                 F6_t1,
-                                L::c(0.9999999999932537)
+                                L::c(cpu, 0.9999999999932537)
                                     .madd(
                                         F7_2,
-                                        (-L::c(0.000003673205103346574))
-                                            .madd(F6_t4, L::c(-0.000003673205103346574) * F6_t3),
+                                        (-L::c(cpu, 0.000003673205103346574))
+                                            .madd(F6_t4, L::c(cpu, -0.000003673205103346574) * F6_t3),
                                     ),
                             ),
                     ),
@@ -1955,7 +1974,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         )
-        + (L::c(0.07599999999948728)
+        + (L::c(cpu, 0.07599999999948728)
             .madd(
                 F7_5,
                 X7_42
@@ -1964,11 +1983,11 @@ fn law<L: arcgen_controller::lane::Lane>(
                         (-X7_t1)
                             .madd(
                                 F7_3,
-                                (-L::c(0.000003673205103346574))
+                                (-L::c(cpu, 0.000003673205103346574))
                                     .madd(
                                         F7_2,
-                                        (-L::c(0.9999999999932537))
-                                            .madd(F6_t4, L::c(-0.9999999999932537) * F6_t3),
+                                        (-L::c(cpu, 0.9999999999932537))
+                                            .madd(F6_t4, L::c(cpu, -0.9999999999932537) * F6_t3),
                                     ),
                             ),
                     ),
@@ -1976,20 +1995,20 @@ fn law<L: arcgen_controller::lane::Lane>(
     let F6_3 = a6_10.madd(f6_10_3, a6_9.madd(f6_6_2, a6_8.madd(f6_8_3, a6_7 * f6_7_3)))
         + ((-sin_q7).madd(F7_4, X7_00 * F7_3));
     let F6_4 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)))
-        + (L::c(0.9999999999932537)
+        + (L::c(cpu, 0.9999999999932537)
             .madd(
                 F7_5,
-                (-L::c(0.000003673205103346574))
-                    .madd(F6_t2, L::c(-0.000003673205103346574) * F6_t1),
+                (-L::c(cpu, 0.000003673205103346574))
+                    .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1),
             ));
     let F6_5 = a6_10.madd(f6_10_5, a6_9.madd(f6_9_5, a6_8.madd(f6_8_5, a6_7 * f6_7_5)))
-        + ((-L::c(0.000003673205103346574))
+        + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
                 F7_5,
-                (-L::c(0.9999999999932537))
-                    .madd(F6_t2, L::c(-0.9999999999932537) * F6_t1),
+                (-L::c(cpu, 0.9999999999932537))
+                    .madd(F6_t2, L::c(cpu, -0.9999999999932537) * F6_t1),
             ));
-    let kd6 = L::load(input[47]);
+    let kd6 = L::load(cpu, input[47]);
     let tau6 = (-kd6).madd(s6, F6_2);
     out[5] = L::store(tau6);
     // link 5, downward pass
@@ -1997,16 +2016,16 @@ fn law<L: arcgen_controller::lane::Lane>(
     let F5_t2 = X6_00 * F6_1;
     let F5_t3 = sin_q6 * F6_3;
     let F5_t4 = X6_00 * F6_4;
-    let a5_10 = L::load(input[168]);
-    let a5_9 = L::load(input[167]);
-    let a5_8 = L::load(input[166]);
-    let a5_7 = L::load(input[165]);
-    let a5_6 = L::load(input[164]);
-    let a5_5 = L::load(input[163]);
-    let a5_4 = L::load(input[162]);
-    let a5_3 = L::load(input[161]);
-    let a5_2 = L::load(input[160]);
-    let a5_1 = L::load(input[159]);
+    let a5_10 = L::load(cpu, input[168]);
+    let a5_9 = L::load(cpu, input[167]);
+    let a5_8 = L::load(cpu, input[166]);
+    let a5_7 = L::load(cpu, input[165]);
+    let a5_6 = L::load(cpu, input[164]);
+    let a5_5 = L::load(cpu, input[163]);
+    let a5_4 = L::load(cpu, input[162]);
+    let a5_3 = L::load(cpu, input[161]);
+    let a5_2 = L::load(cpu, input[160]);
+    let a5_1 = L::load(cpu, input[159]);
     let F5_0 = a5_10
         .madd(
             f5_10_0,
@@ -2057,11 +2076,11 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         )
-        + ((-L::c(0.9999999999932537))
+        + ((-L::c(cpu, 0.9999999999932537))
             .madd(
                 F6_2,
-                (-L::c(0.000003673205103346574))
-                    .madd(F5_t2, L::c(-0.000003673205103346574) * F5_t1),
+                (-L::c(cpu, 0.000003673205103346574))
+                    .madd(F5_t2, L::c(cpu, -0.000003673205103346574) * F5_t1),
             ));
     let F5_2 = (-a5_9)
         .madd(
@@ -2088,27 +2107,29 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         )
-        + ((-L::c(0.000003673205103346574))
+        + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
                 F6_2,
-                L::c(0.9999999999932537).madd(F5_t2, L::c(0.9999999999932537) * F5_t1),
+                L::c(cpu, 0.9999999999932537)
+                    .madd(F5_t2, L::c(cpu, 0.9999999999932537) * F5_t1),
             ));
     let F5_3 = a5_10.madd(f5_9_1, a5_9.madd(f5_6_2, a5_8.madd(f5_8_3, a5_7 * f5_7_3)))
         + ((-sin_q6).madd(F6_4, X6_00 * F6_3));
     let F5_4 = a5_10.madd(f5_10_4, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_7_4)))
-        + ((-L::c(0.9999999999932537))
+        + ((-L::c(cpu, 0.9999999999932537))
             .madd(
                 F6_5,
-                (-L::c(0.000003673205103346574))
-                    .madd(F5_t4, L::c(-0.000003673205103346574) * F5_t3),
+                (-L::c(cpu, 0.000003673205103346574))
+                    .madd(F5_t4, L::c(cpu, -0.000003673205103346574) * F5_t3),
             ));
     let F5_5 = a5_10.madd(f5_10_5, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)))
-        + ((-L::c(0.000003673205103346574))
+        + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
                 F6_5,
-                L::c(0.9999999999932537).madd(F5_t4, L::c(0.9999999999932537) * F5_t3),
+                L::c(cpu, 0.9999999999932537)
+                    .madd(F5_t4, L::c(cpu, 0.9999999999932537) * F5_t3),
             ));
-    let kd5 = L::load(input[46]);
+    let kd5 = L::load(cpu, input[46]);
     let tau5 = (-kd5).madd(s5, F5_2);
     out[4] = L::store(tau5);
     // link 4, downward pass
@@ -2116,15 +2137,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     let F4_t2 = X5_00 * F5_4;
     let F4_t3 = sin_q5 * F5_0;
     let F4_t4 = X5_00 * F5_1;
-    let a4_9 = L::load(input[157]);
-    let a4_8 = L::load(input[156]);
-    let a4_7 = L::load(input[155]);
-    let a4_6 = L::load(input[154]);
-    let a4_5 = L::load(input[153]);
-    let a4_4 = L::load(input[152]);
-    let a4_3 = L::load(input[151]);
-    let a4_2 = L::load(input[150]);
-    let a4_1 = L::load(input[149]);
+    let a4_9 = L::load(cpu, input[157]);
+    let a4_8 = L::load(cpu, input[156]);
+    let a4_7 = L::load(cpu, input[155]);
+    let a4_6 = L::load(cpu, input[154]);
+    let a4_5 = L::load(cpu, input[153]);
+    let a4_4 = L::load(cpu, input[152]);
+    let a4_3 = L::load(cpu, input[151]);
+    let a4_2 = L::load(cpu, input[150]);
+    let a4_1 = L::load(cpu, input[149]);
     let F4_0 = a4_9
         .madd(
             f4_9_0,
@@ -2150,17 +2171,17 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         )
-        + (L::c(0.0000012580727478962017)
+        + (L::c(cpu, 0.0000012580727478962017)
             .madd(
                 F5_5,
-                (-L::c(0.34249999999768943))
+                (-L::c(cpu, 0.34249999999768943))
                     .madd(
                         F4_t2,
-                        (-L::c(0.34249999999768943))
+                        (-L::c(cpu, 0.34249999999768943))
                             .madd(F4_t1, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
                     ),
             ));
-    let a4_10 = L::load(input[158]);
+    let a4_10 = L::load(cpu, input[158]);
     let F4_1 = a4_10
         .madd(
             f4_10_1,
@@ -2186,20 +2207,20 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         )
-        + (L::c(0.00000028467339550935945)
+        + (L::c(cpu, 0.00000028467339550935945)
             .madd(
                 F5_5,
-                (-L::c(0.07749999999947717))
+                (-L::c(cpu, 0.07749999999947717))
                     .madd(
                         F4_t2,
-                        (-L::c(0.07749999999947717))
+                        (-L::c(cpu, 0.07749999999947717))
                             .madd(
                                 F4_t1,
-                                (-L::c(0.9999999999932537))
+                                (-L::c(cpu, 0.9999999999932537))
                                     .madd(
                                         F5_2,
-                                        (-L::c(0.000003673205103346574))
-                                            .madd(F4_t4, L::c(-0.000003673205103346574) * F4_t3),
+                                        (-L::c(cpu, 0.000003673205103346574))
+                                            .madd(F4_t4, L::c(cpu, -0.000003673205103346574) * F4_t3),
                                     ),
                             ),
                     ),
@@ -2233,7 +2254,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         )
-        + ((-L::c(0.07749999999947717))
+        + ((-L::c(cpu, 0.07749999999947717))
             .madd(
                 F5_5,
                 (-X5_t1)
@@ -2242,11 +2263,11 @@ fn law<L: arcgen_controller::lane::Lane>(
                         X5_32
                             .madd(
                                 F5_3,
-                                (-L::c(0.000003673205103346574))
+                                (-L::c(cpu, 0.000003673205103346574))
                                     .madd(
                                         F5_2,
-                                        L::c(0.9999999999932537)
-                                            .madd(F4_t4, L::c(0.9999999999932537) * F4_t3),
+                                        L::c(cpu, 0.9999999999932537)
+                                            .madd(F4_t4, L::c(cpu, 0.9999999999932537) * F4_t3),
                                     ),
                             ),
                     ),
@@ -2254,19 +2275,20 @@ fn law<L: arcgen_controller::lane::Lane>(
     let F4_3 = a4_10.madd(f4_10_3, a4_9.madd(f4_6_2, a4_8.madd(f4_8_3, a4_7 * f4_7_3)))
         + ((-sin_q5).madd(F5_4, X5_00 * F5_3));
     let F4_4 = a4_10.madd(f4_7_2, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)))
-        + ((-L::c(0.9999999999932537))
+        + ((-L::c(cpu, 0.9999999999932537))
             .madd(
                 F5_5,
-                (-L::c(0.000003673205103346574))
-                    .madd(F4_t2, L::c(-0.000003673205103346574) * F4_t1),
+                (-L::c(cpu, 0.000003673205103346574))
+                    .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1),
             ));
     let F4_5 = a4_10.madd(f4_10_5, a4_9.madd(f4_9_5, a4_8.madd(f4_8_5, a4_7 * f4_7_5)))
-        + ((-L::c(0.000003673205103346574))
+        + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
                 F5_5,
-                L::c(0.9999999999932537).madd(F4_t2, L::c(0.9999999999932537) * F4_t1),
+                L::c(cpu, 0.9999999999932537)
+                    .madd(F4_t2, L::c(cpu, 0.9999999999932537) * F4_t1),
             ));
-    let kd4 = L::load(input[45]);
+    let kd4 = L::load(cpu, input[45]);
     let tau4 = (-kd4).madd(s4, F4_2);
     out[3] = L::store(tau4);
     // link 3, downward pass
@@ -2274,14 +2296,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     let F3_t2 = X4_00 * F4_1;
     let F3_t3 = sin_q4 * F4_3;
     let F3_t4 = X4_00 * F4_4;
-    let a3_9 = L::load(input[147]);
-    let a3_8 = L::load(input[146]);
-    let a3_6 = L::load(input[144]);
-    let a3_5 = L::load(input[143]);
-    let a3_4 = L::load(input[142]);
-    let a3_3 = L::load(input[141]);
-    let a3_2 = L::load(input[140]);
-    let a3_1 = L::load(input[139]);
+    let a3_9 = L::load(cpu, input[147]);
+    let a3_8 = L::load(cpu, input[146]);
+    let a3_6 = L::load(cpu, input[144]);
+    let a3_5 = L::load(cpu, input[143]);
+    let a3_4 = L::load(cpu, input[142]);
+    let a3_3 = L::load(cpu, input[141]);
+    let a3_2 = L::load(cpu, input[140]);
+    let a3_1 = L::load(cpu, input[139]);
     let F3_0 = a3_9
         .madd(
             f3_9_0,
@@ -2303,7 +2325,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         ) + ((-sin_q4).madd(F4_1, X4_00 * F4_0));
-    let a3_7 = L::load(input[145]);
+    let a3_7 = L::load(cpu, input[145]);
     let F3_1 = a3_9
         .madd(
             f3_9_1,
@@ -2325,25 +2347,25 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         )
-        + (L::c(0.00000019284326792569511)
+        + (L::c(cpu, 0.00000019284326792569511)
             .madd(
                 F4_5,
-                (-L::c(0.052499999999645816))
+                (-L::c(cpu, 0.052499999999645816))
                     .madd(
                         F3_t4,
-                        (-L::c(0.052499999999645816))
+                        (-L::c(cpu, 0.052499999999645816))
                             .madd(
                                 F3_t3,
-                                (-L::c(0.9999999999932537))
+                                (-L::c(cpu, 0.9999999999932537))
                                     .madd(
                                         F4_2,
-                                        (-L::c(0.000003673205103346574))
-                                            .madd(F3_t2, L::c(-0.000003673205103346574) * F3_t1),
+                                        (-L::c(cpu, 0.000003673205103346574))
+                                            .madd(F3_t2, L::c(cpu, -0.000003673205103346574) * F3_t1),
                                     ),
                             ),
                     ),
             ));
-    let a3_10 = L::load(input[148]);
+    let a3_10 = L::load(cpu, input[148]);
     let F3_2 = a3_10
         .madd(
             f3_10_2,
@@ -2369,20 +2391,20 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         )
-        + ((-L::c(0.052499999999645816))
+        + ((-L::c(cpu, 0.052499999999645816))
             .madd(
                 F4_5,
-                (-L::c(0.00000019284326792569511))
+                (-L::c(cpu, 0.00000019284326792569511))
                     .madd(
                         F3_t4,
-                        (-L::c(0.00000019284326792569511))
+                        (-L::c(cpu, 0.00000019284326792569511))
                             .madd(
                                 F3_t3,
-                                (-L::c(0.000003673205103346574))
+                                (-L::c(cpu, 0.000003673205103346574))
                                     .madd(
                                         F4_2,
-                                        L::c(0.9999999999932537)
-                                            .madd(F3_t2, L::c(0.9999999999932537) * F3_t1),
+                                        L::c(cpu, 0.9999999999932537)
+                                            .madd(F3_t2, L::c(cpu, 0.9999999999932537) * F3_t1),
                                     ),
                             ),
                     ),
@@ -2390,36 +2412,37 @@ fn law<L: arcgen_controller::lane::Lane>(
     let F3_3 = a3_10.madd(f3_10_3, a3_9.madd(f3_6_2, a3_8.madd(f3_8_3, a3_7 * f3_7_3)))
         + ((-sin_q4).madd(F4_4, X4_00 * F4_3));
     let F3_4 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0)))
-        + ((-L::c(0.9999999999932537))
+        + ((-L::c(cpu, 0.9999999999932537))
             .madd(
                 F4_5,
-                (-L::c(0.000003673205103346574))
-                    .madd(F3_t4, L::c(-0.000003673205103346574) * F3_t3),
+                (-L::c(cpu, 0.000003673205103346574))
+                    .madd(F3_t4, L::c(cpu, -0.000003673205103346574) * F3_t3),
             ));
     let F3_5 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_4_1, a3_7 * f3_7_5)))
-        + ((-L::c(0.000003673205103346574))
+        + ((-L::c(cpu, 0.000003673205103346574))
             .madd(
                 F4_5,
-                L::c(0.9999999999932537).madd(F3_t4, L::c(0.9999999999932537) * F3_t3),
+                L::c(cpu, 0.9999999999932537)
+                    .madd(F3_t4, L::c(cpu, 0.9999999999932537) * F3_t3),
             ));
-    let kd3 = L::load(input[44]);
+    let kd3 = L::load(cpu, input[44]);
     let tau3 = (-kd3).madd(s3, F3_2);
     out[2] = L::store(tau3);
     // link 2, downward pass
     let F2_t1 = sin_q3 * F3_0;
     let F2_t2 = X3_00 * F3_1;
-    let a2_9 = L::load(input[137]);
-    let a2_8 = L::load(input[136]);
-    let a2_6 = L::load(input[134]);
-    let a2_5 = L::load(input[133]);
-    let a2_4 = L::load(input[132]);
-    let a2_3 = L::load(input[131]);
-    let a2_2 = L::load(input[130]);
-    let a2_1 = L::load(input[129]);
-    let F2_0 = L::c(9.809999999933819)
+    let a2_9 = L::load(cpu, input[137]);
+    let a2_8 = L::load(cpu, input[136]);
+    let a2_6 = L::load(cpu, input[134]);
+    let a2_5 = L::load(cpu, input[133]);
+    let a2_4 = L::load(cpu, input[132]);
+    let a2_3 = L::load(cpu, input[131]);
+    let a2_2 = L::load(cpu, input[130]);
+    let a2_1 = L::load(cpu, input[129]);
+    let F2_0 = L::c(cpu, 9.809999999933819)
         .madd(
             a2_9 * X2_00,
-            (-L::c(0.00003603414206382989))
+            (-L::c(cpu, 0.00003603414206382989))
                 .madd(
                     a2_8,
                     a2_6
@@ -2437,21 +2460,21 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         )
-        + (L::c(0.000001076249095280546)
+        + (L::c(cpu, 0.000001076249095280546)
             .madd(
                 F3_5,
-                (-L::c(0.29299999999802334))
+                (-L::c(cpu, 0.29299999999802334))
                     .madd(
                         X3_00 * F3_4,
-                        (-L::c(0.29299999999802334))
+                        (-L::c(cpu, 0.29299999999802334))
                             .madd(sin_q3 * F3_3, (-sin_q3).madd(F3_1, X3_00 * F3_0)),
                     ),
             ));
-    let a2_7 = L::load(input[135]);
-    let F2_1 = (-L::c(9.809999999933819))
+    let a2_7 = L::load(cpu, input[135]);
+    let F2_1 = (-L::c(cpu, 9.809999999933819))
         .madd(
             a2_9 * sin_q2,
-            L::c(0.00003603414206382989)
+            L::c(cpu, 0.00003603414206382989)
                 .madd(
                     a2_7,
                     a2_6
@@ -2469,16 +2492,16 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         )
-        + ((-L::c(0.9999999999932537))
+        + ((-L::c(cpu, 0.9999999999932537))
             .madd(
                 F3_2,
-                (-L::c(0.000003673205103346574))
-                    .madd(F2_t2, L::c(-0.000003673205103346574) * F2_t1),
+                (-L::c(cpu, 0.000003673205103346574))
+                    .madd(F2_t2, L::c(cpu, -0.000003673205103346574) * F2_t1),
             ));
-    let F2_2 = L::c(9.809999999933819)
+    let F2_2 = L::c(cpu, 9.809999999933819)
         .madd(
             a2_8 * sin_q2,
-            (-L::c(9.809999999933819))
+            (-L::c(cpu, 9.809999999933819))
                 .madd(
                     a2_7 * X2_00,
                     a2_6
@@ -2496,36 +2519,39 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         )
-        + ((-L::c(0.293))
+        + ((-L::c(cpu, 0.293))
             .madd(
                 sin_q3 * F3_4,
-                L::c(0.293)
+                L::c(cpu, 0.293)
                     .madd(
                         X3_00 * F3_3,
-                        (-L::c(0.000003673205103346574))
+                        (-L::c(cpu, 0.000003673205103346574))
                             .madd(
                                 F3_2,
-                                L::c(0.9999999999932537)
-                                    .madd(F2_t2, L::c(0.9999999999932537) * F2_t1),
+                                L::c(cpu, 0.9999999999932537)
+                                    .madd(F2_t2, L::c(cpu, 0.9999999999932537) * F2_t1),
                             ),
                     ),
             ));
-    let kd2 = L::load(input[43]);
+    let kd2 = L::load(cpu, input[43]);
     let tau2 = (-kd2).madd(s2, F2_2);
     out[1] = L::store(tau2);
     // link 1, downward pass
-    let a1_3 = L::load(input[121]);
+    let a1_3 = L::load(cpu, input[121]);
     let F1_2 = a1_3
         .madd(
             qddr1,
-            (-L::c(0.000003673205103346574))
+            (-L::c(cpu, 0.000003673205103346574))
                 .madd(
                     F2_2,
-                    (-L::c(0.9999999999932537))
-                        .madd(X2_00 * F2_1, L::c(-0.9999999999932537) * (sin_q2 * F2_0)),
+                    (-L::c(cpu, 0.9999999999932537))
+                        .madd(
+                            X2_00 * F2_1,
+                            L::c(cpu, -0.9999999999932537) * (sin_q2 * F2_0),
+                        ),
                 ),
         );
-    let kd1 = L::load(input[42]);
+    let kd1 = L::load(cpu, input[42]);
     let tau1 = (-kd1).madd(s1, F1_2);
     out[0] = L::store(tau1);
 }
