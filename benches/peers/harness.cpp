@@ -11,6 +11,9 @@
 // cycled in order, each call writing its own output buffer:
 //   arcgen        arcgen_law(R, input, output): the generated kernel through the C API (the name
 //                 is looked up and the arrays checked on every call); tau and adot.
+//   arcgen_x4     arcgen_law4(R, input4, output4): the batched kernel, four of the inputs per call
+//                 in SIMD lanes (16 groups of 4, interleaved as arcgen_law4 wants them, prepared
+//                 before timing); reported per state (ns per call / 4).
 //   casadi_cse    CasADi's C of the same law, Function built with cse (R_law_cse); tau and adot.
 //   casadi_nocse  the same graph without cse (R_law_nocse).
 //   casadi_id     CasADi's C of RNEA with the nominal parameters folded in (R_id): tau only.
@@ -265,11 +268,23 @@ int main(int argc, char **argv) {
   std::fill(out, out + COUNT * N_OUT, 0.0);
   auto X = [&](size_t i) { return in + i * N_IN; };
   auto Y_ = [&](size_t i) { return out + i * N_OUT; };
+  // The same inputs as 16 groups of four states for arcgen_law4: entry e of state j of group g at
+  // in4[g·4·N_IN + 4e + j].
+  const size_t GROUPS = COUNT / 4;
+  double *in4 = static_cast<double *>(std::aligned_alloc(64, ((COUNT * N_IN * 8 + 63) / 64) * 64));
+  double *out4 = static_cast<double *>(std::aligned_alloc(64, ((COUNT * N_OUT * 8 + 63) / 64) * 64));
+  for (size_t g = 0; g < GROUPS; g++)
+    for (size_t j = 0; j < 4; j++)
+      for (size_t e = 0; e < N_IN; e++) in4[g * 4 * N_IN + 4 * e + j] = X(4 * g + j)[e];
+  std::fill(out4, out4 + COUNT * N_OUT, 0.0);
 
   // ---------------------------------------------------------------- the contestants
   CasadiCall cse(cr->law_cse, cr->law_cse_work), nocse(cr->law_nocse, cr->law_nocse_work), cid(cr->id, cr->id_work);
   auto run_arcgen = [&](size_t i) {
     if (arcgen_law(robot.c_str(), X(i), Y_(i)) != ARCGEN_OK) fail(arcgen_last_error());
+  };
+  auto run_arcgen4 = [&](size_t g) {
+    if (arcgen_law4(robot.c_str(), in4 + g * 4 * N_IN, out4 + g * 4 * N_OUT) != ARCGEN_OK) fail(arcgen_last_error());
   };
   auto run_law = [&](CasadiCall &c, size_t i) {
     c.arg[0] = X(i);
@@ -339,6 +354,16 @@ int main(int argc, char **argv) {
       note(key + " tau", rel_err(Y_(i), ref.data(), n), 1e-12);
       note(key + " adot", rel_err(Y_(i) + n, ref.data() + n, 10 * n), 1e-12);
     }
+    if (i % 4 == 0) {
+      run_arcgen4(i / 4);
+      for (size_t j = 0; j < 4; j++) {
+        if (arcgen_law(robot.c_str(), X(i + j), tmp.data()) != ARCGEN_OK) fail(arcgen_last_error());
+        std::vector<double> lane(N_OUT);
+        for (size_t e = 0; e < N_OUT; e++) lane[e] = out4[(i / 4) * 4 * N_OUT + 4 * e + j];
+        note("arcgen_x4 tau vs arcgen_law", rel_err(lane.data(), tmp.data(), n), 1e-14);
+        note("arcgen_x4 adot vs arcgen_law", rel_err(lane.data() + n, tmp.data() + n, 10 * n), 1e-14);
+      }
+    }
     std::vector<double> id(n);
     if (arcgen_inverse_dynamics(robot.c_str(), x, x + n, x + 4 * n, id.data()) != ARCGEN_OK) fail(arcgen_last_error());
     run_cid(i);
@@ -381,6 +406,9 @@ int main(int argc, char **argv) {
   };
   std::vector<Contestant> cs;
   cs.push_back({"arcgen", timed(run_arcgen)});
+  cs.push_back({"arcgen_x4", [per_call = timed([&](size_t i) { run_arcgen4(i % GROUPS); })](size_t calls) mutable {
+                  return per_call(calls) / 4.0;  // ns per state
+                }});
   cs.push_back({"casadi_cse", timed([&](size_t i) { run_law(cse, i); })});
   cs.push_back({"casadi_nocse", timed([&](size_t i) { run_law(nocse, i); })});
   cs.push_back({"casadi_id", timed(run_cid)});
@@ -419,6 +447,7 @@ int main(int argc, char **argv) {
       {"pin_rnea/arcgen", "Pinocchio RNEA time / arcgen law time", "pin_rnea", "arcgen", ">= 4"},
       {"pin_reglaw/arcgen", "Pinocchio regressor law time / arcgen law time", "pin_reglaw", "arcgen", ">= 10"},
       {"casadi_id/arcgen", "CasADi ID time / arcgen law time", "casadi_id", "arcgen", ""},
+      {"arcgen_x4/casadi_cse", "arcgen batched time per state / CasADi-cse time, full law", "arcgen_x4", "casadi_cse", ""},
   };
   std::vector<std::vector<double>> ratio_rounds;
   for (auto &q : ratios) {

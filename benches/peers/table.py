@@ -37,16 +37,16 @@ def main():
         return f"**{s['median']:.{digits}f}** ({s['min']:.{digits}f}–{s['max']:.{digits}f})"
 
     print("ns per call, median of rounds (range):\n")
-    print("| robot | arcgen law | CasADi law, cse | CasADi law, no cse | CasADi ID only | Pinocchio RNEA | Pinocchio regressor law |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+    print("| robot | arcgen law | arcgen law, 4 states a call, per state (target ≤ 70) | CasADi law, cse | CasADi law, no cse | CasADi ID only | Pinocchio RNEA | Pinocchio regressor law |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for r in args.robots:
-        cells = [ns(r, k) for k in ("arcgen", "casadi_cse", "casadi_nocse", "casadi_id", "pin_rnea", "pin_reglaw")]
+        cells = [ns(r, k) for k in ("arcgen", "arcgen_x4", "casadi_cse", "casadi_nocse", "casadi_id", "pin_rnea", "pin_reglaw")]
         print(f"| {r} | " + " | ".join(cells) + " |")
     print("\nratios per round, median (range):\n")
-    print("| robot | arcgen / CasADi cse (target ≤ 0.5) | arcgen / CasADi no cse | Pinocchio RNEA / arcgen (target ≥ 4) | Pinocchio regressor law / arcgen (target ≥ 10) | load before → after |")
-    print("|---|---:|---:|---:|---:|---|")
+    print("| robot | arcgen / CasADi cse (target ≤ 0.5) | arcgen / CasADi no cse | Pinocchio RNEA / arcgen (target ≥ 4) | Pinocchio regressor law / arcgen (target ≥ 10) | arcgen 4 states a call, per state / CasADi cse | load before → after |")
+    print("|---|---:|---:|---:|---:|---:|---|")
     for r in args.robots:
-        cells = [ratio(r, "arcgen/casadi_cse", 3), ratio(r, "arcgen/casadi_nocse", 3), ratio(r, "pin_rnea/arcgen"), ratio(r, "pin_reglaw/arcgen")]
+        cells = [ratio(r, "arcgen/casadi_cse", 3), ratio(r, "arcgen/casadi_nocse", 3), ratio(r, "pin_rnea/arcgen"), ratio(r, "pin_reglaw/arcgen"), ratio(r, "arcgen_x4/casadi_cse", 3)]
         print(f"| {r} | " + " | ".join(cells) + f" | {res[r]['load_before']} → {res[r]['load_after']} |")
     print("\noperations (multiplications + additions; negations, sin, cos apart):\n")
     print("| robot | arcgen law | CasADi law, cse | CasADi law, no cse | CasADi ID only |")

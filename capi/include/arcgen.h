@@ -2,8 +2,8 @@
  * arcgen.h: the C API of arcgen, for libarcgen_c.a and libarcgen_c.so (see capi/README.md).
  *
  * The robots built into the library (arcgen_robot_count, arcgen_robot_name), their rigid-body
- * inverse dynamics (arcgen_inverse_dynamics) and raw generated Slotine-Li law (arcgen_law), and
- * the adaptive controller that `arcgen simulate` runs (arcgen_controller_*).
+ * inverse dynamics (arcgen_inverse_dynamics) and raw generated Slotine-Li law (arcgen_law, and
+ * four states at once: arcgen_law4), and the adaptive controller that `arcgen simulate` runs (arcgen_controller_*).
  *
  * Conventions:
  * - n is the robot's joint count (arcgen_robot_dof, arcgen_controller_dof). Every array is an
@@ -205,6 +205,21 @@ int arcgen_inverse_dynamics(const char *robot,
  * doubles; `output` is NULL or has room for 11·n doubles; neither changes during the call.
  */
 int arcgen_law(const char *robot, const double *input, double *output);
+
+/**
+ * Four evaluations of the raw generated law at once, one per SIMD lane (the batched kernel,
+ * for users who evaluate many states: sampling-based MPC, fleets, Monte Carlo). The arrays
+ * are arcgen_law's with every entry replaced by four, one per state: entry i of state j is
+ * input[4·i + j] (27·n·4 doubles), likewise output (11·n·4). Each state's output is within
+ * 1e-14 (relative) of arcgen_law's for that state, not bit for bit (the four-lane sine and
+ * cosine may differ from libm's in the last bit). About three times arcgen_law's throughput
+ * on a CPU with AVX2 and FMA. The checks and return codes are arcgen_law's.
+ *
+ * # Safety
+ * `robot` is NULL or a NUL-terminated string; `input` is NULL or points to 108·n readable
+ * doubles; `output` is NULL or has room for 44·n doubles; neither changes during the call.
+ */
+int arcgen_law4(const char *robot, const double *input, double *output);
 
 /**
  * A new adaptive controller for the built-in robot `robot` at a 1 kHz control period: the

@@ -245,22 +245,59 @@ pub unsafe extern "C" fn arcgen_inverse_dynamics(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn arcgen_law(robot: *const c_char, input: *const f64, output: *mut f64) -> c_int {
     status("arcgen_law", || {
-        // SAFETY: the caller passes NULL or a NUL-terminated string.
-        let robot = unsafe { boundary::robot(robot) }?;
-        let layout = Layout { n: robot.dof };
-        let (n_in, n_out) = (layout.input_len(), layout.output_len());
-        // SAFETY: the caller passes NULL or 27·n readable doubles; the output is checked not to
-        // overlap them before it becomes a slice.
-        let input_slice = unsafe { doubles(input, n_in, "input") }?;
-        Out::new(output, "output")?;
-        if overlap(input, n_in, output, n_out) {
-            return Err(Failure::invalid("`input` and `output` overlap"));
-        }
-        // SAFETY: the caller passes room for 11·n doubles, which overlap no other argument
-        // (checked) and are used by this call alone.
-        let output = unsafe { doubles_mut(output, n_out, "output") }?;
-        robot.step_flat(input_slice, output).map_err(Failure::invalid)
+        // SAFETY: the caller's promises are `law_arrays`' (27·n and 11·n doubles).
+        let (robot, input, output) = unsafe { law_arrays(robot, input, output, 1) }?;
+        robot.step_flat(input, output).map_err(Failure::invalid)
     })
+}
+
+/// Four evaluations of the raw generated law at once, one per SIMD lane (the batched kernel,
+/// for users who evaluate many states: sampling-based MPC, fleets, Monte Carlo). The arrays
+/// are arcgen_law's with every entry replaced by four, one per state: entry i of state j is
+/// input[4·i + j] (27·n·4 doubles), likewise output (11·n·4). Each state's output is within
+/// 1e-14 (relative) of arcgen_law's for that state, not bit for bit (the four-lane sine and
+/// cosine may differ from libm's in the last bit). About three times arcgen_law's throughput
+/// on a CPU with AVX2 and FMA. The checks and return codes are arcgen_law's.
+///
+/// # Safety
+/// `robot` is NULL or a NUL-terminated string; `input` is NULL or points to 108·n readable
+/// doubles; `output` is NULL or has room for 44·n doubles; neither changes during the call.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn arcgen_law4(robot: *const c_char, input: *const f64, output: *mut f64) -> c_int {
+    status("arcgen_law4", || {
+        // SAFETY: the caller's promises are `law_arrays`' (4·27·n and 4·11·n doubles).
+        let (robot, input, output) = unsafe { law_arrays(robot, input, output, 4) }?;
+        robot.step4(input.as_chunks().0, output.as_chunks_mut().0).map_err(Failure::invalid)
+    })
+}
+
+/// The robot and the checked input and output slices of `states` laws side by side.
+///
+/// # Safety
+/// `robot` is NULL or a NUL-terminated string; `input` is NULL or points to 27·n·`states`
+/// readable doubles; `output` is NULL or has room for 11·n·`states` doubles; neither changes
+/// while the slices live.
+unsafe fn law_arrays<'a>(
+    robot: *const c_char,
+    input: *const f64,
+    output: *mut f64,
+    states: usize,
+) -> Result<(&'static BuiltRobot, &'a [f64], &'a mut [f64]), Failure> {
+    // SAFETY: the caller passes NULL or a NUL-terminated string.
+    let robot = unsafe { boundary::robot(robot) }?;
+    let layout = Layout { n: robot.dof };
+    let (n_in, n_out) = (states * layout.input_len(), states * layout.output_len());
+    // SAFETY: the caller passes NULL or `n_in` readable doubles; the output is checked not to
+    // overlap them before it becomes a slice.
+    let input_slice = unsafe { doubles(input, n_in, "input") }?;
+    Out::new(output, "output")?;
+    if overlap(input, n_in, output, n_out) {
+        return Err(Failure::invalid("`input` and `output` overlap"));
+    }
+    // SAFETY: the caller passes room for `n_out` doubles, which overlap no other argument
+    // (checked) and are used by this call alone.
+    let output = unsafe { doubles_mut(output, n_out, "output") }?;
+    Ok((robot, input_slice, output))
 }
 
 /// A new adaptive controller for the built-in robot `robot` at a 1 kHz control period: the

@@ -88,6 +88,8 @@ fn bad_robot_names_are_errors_in_every_function_that_takes_one() {
     let (q, mut tau, mut a) = ([0.0; N], [7.0; 12], [7.0; 120]);
     let input = [0.0; 27 * 12];
     let mut output = [7.0; 11 * 12];
+    let input4 = [0.0; 4 * 27 * 12];
+    let mut output4 = [7.0; 4 * 11 * 12];
     let mut n = 99;
     let constructed = |c: *mut ArcgenController| {
         assert!(c.is_null(), "a controller for a bad name");
@@ -100,12 +102,13 @@ fn bad_robot_names_are_errors_in_every_function_that_takes_one() {
         Some(unsafe { arcgen_inverse_dynamics(r, q.as_ptr(), q.as_ptr(), q.as_ptr(), tau.as_mut_ptr()) })
     });
     for_bad_names("arcgen_law", |r| Some(unsafe { arcgen_law(r, input.as_ptr(), output.as_mut_ptr()) }));
+    for_bad_names("arcgen_law4", |r| Some(unsafe { arcgen_law4(r, input4.as_ptr(), output4.as_mut_ptr()) }));
     for_bad_names("arcgen_controller_new", |r| constructed(unsafe { arcgen_controller_new(r) }));
     for_bad_names("arcgen_controller_new_for_period", |r| {
         constructed(unsafe { arcgen_controller_new_for_period(r, 1e-3) })
     });
     assert_eq!(n, 99, "nothing written");
-    assert!(tau.iter().chain(&a).chain(&output).all(|&x| x == 7.0), "nothing written");
+    assert!(tau.iter().chain(&a).chain(&output).chain(&output4).all(|&x| x == 7.0), "nothing written");
 }
 
 #[test]
@@ -130,6 +133,11 @@ fn null_arrays_are_errors_and_nothing_is_written() {
         expect(arcgen_law(PUMA.as_ptr(), null(), output.as_mut_ptr()), NULL, &["arcgen_law: `input` is NULL"]);
         expect(arcgen_law(PUMA.as_ptr(), input.as_ptr(), null_mut()), NULL, &["`output` is NULL"]);
         assert_eq!(output, [7.0; 11 * N]);
+        let input = [0.0; 4 * 27 * N];
+        let mut output = [7.0; 4 * 11 * N];
+        expect(arcgen_law4(PUMA.as_ptr(), null(), output.as_mut_ptr()), NULL, &["arcgen_law4: `input` is NULL"]);
+        expect(arcgen_law4(PUMA.as_ptr(), input.as_ptr(), null_mut()), NULL, &["`output` is NULL"]);
+        assert_eq!(output, [7.0; 4 * 11 * N]);
     }
 }
 
@@ -357,6 +365,15 @@ fn overlapping_and_misaligned_arrays_are_refused() {
         expect(arcgen_law(PUMA.as_ptr(), base, base), INVALID, &["overlap"]);
         assert_eq!(arcgen_law(PUMA.as_ptr(), base, base.add(27 * N)), OK, "adjacent arrays are fine");
         assert_eq!(arcgen_law(PUMA.as_ptr(), base.add(11 * N), base), OK, "adjacent arrays are fine");
+    }
+    let mut buffer = vec![0.0_f64; 4 * 38 * N];
+    let base = buffer.as_mut_ptr();
+    // SAFETY (every call): as above, four states' worth.
+    unsafe {
+        let code = arcgen_law4(PUMA.as_ptr(), base, base.add(4 * 27 * N - 1));
+        expect(code, INVALID, &["arcgen_law4: `input` and `output` overlap"]);
+        expect(arcgen_law4(PUMA.as_ptr(), base.add(4 * 11 * N - 1), base), INVALID, &["overlap"]);
+        assert_eq!(arcgen_law4(PUMA.as_ptr(), base, base.add(4 * 27 * N)), OK, "adjacent arrays are fine");
     }
     let mut bytes = vec![7_u8; 8 * 10 * N + 8];
     let misaligned = bytes.as_mut_ptr().wrapping_add(1 + bytes.as_ptr().align_offset(8)).cast::<f64>();

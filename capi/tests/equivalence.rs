@@ -81,6 +81,32 @@ fn the_raw_law_is_built_robot_step_bit_for_bit() {
 }
 
 #[test]
+fn the_four_state_law_gives_each_state_its_law_within_1e_14() {
+    for robot in BUILT {
+        let name = cname(robot);
+        let mut rng = sample::rng(13);
+        let inputs = sample::control_stream(&mut rng, robot.model(), 200);
+        for four in inputs.chunks_exact(4) {
+            let interleaved: Vec<f64> =
+                (0..27 * robot.dof).flat_map(|i| four.iter().map(move |input| input.as_slice()[i])).collect();
+            let mut out = vec![f64::NAN; 4 * 11 * robot.dof];
+            // SAFETY: 4·27·n and 4·11·n doubles, not overlapping.
+            let code = unsafe { arcgen_law4(name.as_ptr(), interleaved.as_ptr(), out.as_mut_ptr()) };
+            assert_eq!(code, OK, "{}", last());
+            for (j, input) in four.iter().enumerate() {
+                let mut expected = vec![0.0; 11 * robot.dof];
+                // SAFETY: 27·n and 11·n doubles, not overlapping.
+                assert_eq!(unsafe { arcgen_law(name.as_ptr(), input.as_slice().as_ptr(), expected.as_mut_ptr()) }, OK);
+                let lane: Vec<f64> = out.iter().skip(j).step_by(4).copied().collect();
+                let scale = expected.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+                let e = lane.iter().zip(&expected).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs())) / scale;
+                assert!(e <= 1e-14, "{}: state {j} of arcgen_law4 is {e:e} from arcgen_law", robot.name);
+            }
+        }
+    }
+}
+
+#[test]
 fn the_flat_law_refuses_wrong_lengths() {
     let puma = arcgen::robots::by_name("puma560").unwrap();
     let (input, mut output) = (vec![0.0; 27 * 6], vec![0.0; 11 * 6]);

@@ -59,6 +59,8 @@ fn accepted_cycles_getters_and_setters_do_not_allocate() {
         let mut a = vec![0.0; 10 * n];
         let input = vec![0.0; 27 * n];
         let mut output = vec![0.0; 11 * n];
+        let input4 = vec![0.0; 4 * 27 * n];
+        let mut output4 = vec![0.0; 4 * 11 * n];
         let name = cname(robot);
         let (mut l2, mut k2, mut p2) = (lambda.clone(), kd.clone(), p.clone());
         // SAFETY (all calls): a live controller and arrays of the robot's lengths.
@@ -97,6 +99,7 @@ fn accepted_cycles_getters_and_setters_do_not_allocate() {
             let after_steps = allocations();
             let before_law = allocations();
             assert_eq!(arcgen_c::arcgen_law(name.as_ptr(), input.as_ptr(), output.as_mut_ptr()), OK);
+            assert_eq!(arcgen_c::arcgen_law4(name.as_ptr(), input4.as_ptr(), output4.as_mut_ptr()), OK);
             let after_law = allocations();
             assert_eq!(
                 after_steps - before,
@@ -104,7 +107,7 @@ fn accepted_cycles_getters_and_setters_do_not_allocate() {
                 "{}: 300 accepted cycles, the getters and setters allocated",
                 robot.name
             );
-            assert_eq!(after_law - before_law, 0, "{}: arcgen_law allocated", robot.name);
+            assert_eq!(after_law - before_law, 0, "{}: arcgen_law or arcgen_law4 allocated", robot.name);
         }
     }
 }
