@@ -267,7 +267,9 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
                 && last_section != Some(section)
             {
                 let comment = format!(" {MARKER}{section}");
-                body.extend(quote!(#[doc = #comment] let _ = ();));
+                // A scheduling boundary: LLVM then schedules each section on its own, which keeps
+                // fewer values live than scheduling the whole body as one region.
+                body.extend(quote!(#[doc = #comment] let _ = (); arcgen_controller::lane::section_boundary();));
                 last_section = Some(section);
             }
             load_inputs(law, &printer.definition_operands(id), &mut loaded, &mut body);

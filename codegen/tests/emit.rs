@@ -122,3 +122,22 @@ fn tasks_load_each_value_just_before_its_first_use_and_store_it_when_known() {
         }
     }
 }
+
+#[test]
+fn the_kernel_puts_a_scheduling_boundary_at_the_start_of_every_section() {
+    for name in ROBOTS {
+        let law = law(name);
+        let text = kernel_file(&law, "robots/test.toml");
+        let lines: Vec<&str> = text.lines().map(str::trim).collect();
+        let sections: Vec<usize> = (0..lines.len()).filter(|&i| lines[i].starts_with("// link ")).collect();
+        assert!(sections.len() >= 2 * law.robot.dof(), "{name}: {} link sections", sections.len());
+        for i in sections {
+            assert_eq!(
+                lines[i + 1],
+                "arcgen_controller::lane::section_boundary();",
+                "{name}: section `{}` starts without a boundary",
+                lines[i]
+            );
+        }
+    }
+}

@@ -357,6 +357,17 @@ mod avx {
     }
 }
 
+/// Where one section of a generated kernel body (a link's upward or downward pass) ends and the
+/// next begins. It emits no instruction: it is a compiler-only fence, which LLVM's instruction
+/// scheduler does not move code across, so each section is scheduled on its own. Scheduled as
+/// one region, the whole body kept more values live at once and spilled more (PUMA 560
+/// `step_fma`: 2474 instructions, 1258 touching the stack, against 2314 and 1127 with the
+/// boundaries). The arithmetic and its order are unchanged, so are the bits.
+#[inline(always)]
+pub fn section_boundary() {
+    std::sync::atomic::compiler_fence(std::sync::atomic::Ordering::SeqCst);
+}
+
 /// Whether this CPU runs the fused (AVX2 + FMA) builds of the kernels; the generated `step`
 /// and `step4` choose by this, once per call.
 #[inline]

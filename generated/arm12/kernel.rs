@@ -96,6 +96,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[20] = L::store(L::c(cpu, 0.0));
     out[21] = L::store(L::c(cpu, 0.0));
     // reference motion
+    arcgen_controller::lane::section_boundary();
     let qd_d1 = L::load(cpu, input[36]);
     let q_d1 = L::load(cpu, input[24]);
     let q1 = L::load(cpu, input[0]);
@@ -195,10 +196,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
     let s12 = qd12 - qdr12;
     // link 1, upward pass
+    arcgen_controller::lane::section_boundary();
     let p1_2 = L::load(cpu, input[85]);
     let adot1_2 = -(p1_2 * (qddr1 * s1));
     out[13] = L::store(adot1_2);
     // link 2, upward pass
+    arcgen_controller::lane::section_boundary();
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
     let v2_0 = qd1 * X2_01;
@@ -321,6 +324,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, e2_4 * f2_7_2)));
     out[31] = L::store(adot2_10);
     // link 3, upward pass
+    arcgen_controller::lane::section_boundary();
     let X3_01 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
     let v3_t1 = qd2 + qd3;
@@ -536,6 +540,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3 * f3_10_3))));
     out[41] = L::store(adot3_10);
     // link 4, upward pass
+    arcgen_controller::lane::section_boundary();
     let X4_01 = sincos_q4.0;
     let X4_00 = sincos_q4.1;
     let v4_1 = qd4 + v3_2;
@@ -741,6 +746,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, e4_3.madd(f4_9_1, e4_0 * f4_10_0)))));
     out[51] = L::store(adot4_10);
     // link 5, upward pass
+    arcgen_controller::lane::section_boundary();
     let X5_01 = sincos_q5.0;
     let X5_00 = sincos_q5.1;
     let v5_t1 = qd5 + v4_2;
@@ -945,6 +951,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         * (e5_5.madd(f5_8_0, e5_4.madd(f5_7_2, e5_3.madd(f5_10_3, e5_2 * f5_10_2)))));
     out[61] = L::store(adot5_10);
     // link 6, upward pass
+    arcgen_controller::lane::section_boundary();
     let X6_01 = sincos_q6.0;
     let X6_00 = sincos_q6.1;
     let v6_1 = qd6 + v5_2;
@@ -1138,6 +1145,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         * (e6_5.madd(f6_8_0, e5_5.madd(f6_10_4, e6_3.madd(f6_9_1, e6_0 * f6_10_0)))));
     out[71] = L::store(adot6_10);
     // link 7, upward pass
+    arcgen_controller::lane::section_boundary();
     let X7_01 = sincos_q7.0;
     let X7_00 = sincos_q7.1;
     let v7_1 = qd7 + v6_2;
@@ -1348,6 +1356,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[81] = L::store(adot7_10);
     // link 8, upward pass
+    arcgen_controller::lane::section_boundary();
     let X8_01 = sincos_q8.0;
     let X8_00 = sincos_q8.1;
     let v8_2 = qd8 + v7_2;
@@ -1509,6 +1518,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let adot8_10 = -(p8_10 * (e8_5.madd(f8_10_5, e8_4.madd(f8_7_2, e8_3 * f8_9_1))));
     out[91] = L::store(adot8_10);
     // link 9, upward pass
+    arcgen_controller::lane::section_boundary();
     let X9_01 = sincos_q9.0;
     let X9_00 = sincos_q9.1;
     let v9_t1 = qd9 + v8_2;
@@ -1756,6 +1766,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         * (e9_5.madd(f9_8_0, e9_4.madd(f9_7_2, e9_3.madd(f9_10_3, e9_2 * f9_10_2)))));
     out[101] = L::store(adot9_10);
     // link 10, upward pass
+    arcgen_controller::lane::section_boundary();
     let X10_01 = sincos_q10.0;
     let X10_00 = sincos_q10.1;
     let v10_1 = qd10 + v9_2;
@@ -1970,6 +1981,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             .madd(f10_8_0, e9_5.madd(f10_10_4, e10_3.madd(f10_9_1, e10_0 * f10_10_0)))));
     out[111] = L::store(adot10_10);
     // link 11, upward pass
+    arcgen_controller::lane::section_boundary();
     let X11_01 = sincos_q11.0;
     let X11_00 = sincos_q11.1;
     let v11_t1 = qd11 + v10_2;
@@ -2192,6 +2204,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[121] = L::store(adot11_10);
     // link 12, upward pass
+    arcgen_controller::lane::section_boundary();
     let X12_01 = sincos_q12.0;
     let X12_00 = sincos_q12.1;
     let v12_2 = qd12 + v11_2;
@@ -2375,6 +2388,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[131] = L::store(adot12_10);
     // link 12, downward pass
+    arcgen_controller::lane::section_boundary();
     let a12_8 = L::load(cpu, input[321]);
     let a12_6 = L::load(cpu, input[319]);
     let a12_5 = L::load(cpu, input[318]);
@@ -2470,6 +2484,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau12 = (-kd12).madd(s12, F12_2);
     out[11] = L::store(tau12);
     // link 11, downward pass
+    arcgen_controller::lane::section_boundary();
     let a11_9 = L::load(cpu, input[312]);
     let a11_8 = L::load(cpu, input[311]);
     let a11_7 = L::load(cpu, input[310]);
@@ -2575,6 +2590,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau11 = -(kd11.madd(s11, F11_1));
     out[10] = L::store(tau11);
     // link 10, downward pass
+    arcgen_controller::lane::section_boundary();
     let a10_10 = L::load(cpu, input[303]);
     let a10_9 = L::load(cpu, input[302]);
     let a10_8 = L::load(cpu, input[301]);
@@ -2687,6 +2703,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau10 = (-kd10).madd(s10, F10_1);
     out[9] = L::store(tau10);
     // link 9, downward pass
+    arcgen_controller::lane::section_boundary();
     let a9_9 = L::load(cpu, input[292]);
     let a9_8 = L::load(cpu, input[291]);
     let a9_7 = L::load(cpu, input[290]);
@@ -2798,6 +2815,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau9 = (-kd9).madd(s9, tau9_t5);
     out[8] = L::store(tau9);
     // link 8, downward pass
+    arcgen_controller::lane::section_boundary();
     let a8_9 = L::load(cpu, input[282]);
     let a8_8 = L::load(cpu, input[281]);
     let a8_7 = L::load(cpu, input[280]);
@@ -2910,6 +2928,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau8 = (-kd8).madd(s8, tau8_t1);
     out[7] = L::store(tau8);
     // link 7, downward pass
+    arcgen_controller::lane::section_boundary();
     let a7_10 = L::load(cpu, input[273]);
     let a7_9 = L::load(cpu, input[272]);
     let a7_8 = L::load(cpu, input[271]);
@@ -3016,6 +3035,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau7 = (-kd7).madd(s7, F7_1);
     out[6] = L::store(tau7);
     // link 6, downward pass
+    arcgen_controller::lane::section_boundary();
     let a6_10 = L::load(cpu, input[263]);
     let a6_9 = L::load(cpu, input[262]);
     let a6_8 = L::load(cpu, input[261]);
@@ -3120,6 +3140,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau6 = (-kd6).madd(s6, F6_1);
     out[5] = L::store(tau6);
     // link 5, downward pass
+    arcgen_controller::lane::section_boundary();
     let a5_9 = L::load(cpu, input[252]);
     let a5_8 = L::load(cpu, input[251]);
     let a5_7 = L::load(cpu, input[250]);
@@ -3224,6 +3245,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau5 = -(kd5.madd(s5, F5_1));
     out[4] = L::store(tau5);
     // link 4, downward pass
+    arcgen_controller::lane::section_boundary();
     let a4_10 = L::load(cpu, input[243]);
     let a4_9 = L::load(cpu, input[242]);
     let a4_8 = L::load(cpu, input[241]);
@@ -3330,6 +3352,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau4 = (-kd4).madd(s4, F4_1);
     out[3] = L::store(tau4);
     // link 3, downward pass
+    arcgen_controller::lane::section_boundary();
     let a3_9 = L::load(cpu, input[232]);
     let a3_8 = L::load(cpu, input[231]);
     let a3_7 = L::load(cpu, input[230]);
@@ -3435,6 +3458,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau3 = (-kd3).madd(s3, tau3_t3);
     out[2] = L::store(tau3);
     // link 2, downward pass
+    arcgen_controller::lane::section_boundary();
     let a2_9 = L::load(cpu, input[222]);
     let a2_8 = L::load(cpu, input[221]);
     let a2_7 = L::load(cpu, input[220]);
@@ -3544,6 +3568,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
     out[1] = L::store(tau2);
     // link 1, downward pass
+    arcgen_controller::lane::section_boundary();
     let a1_2 = L::load(cpu, input[205]);
     let F1_1 = a1_2
         .madd(

@@ -87,6 +87,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[16] = L::store(L::c(cpu, 0.0));
     out[26] = L::store(L::c(cpu, 0.0));
     // reference motion
+    arcgen_controller::lane::section_boundary();
     let qd_d1 = L::load(cpu, input[21]);
     let q_d1 = L::load(cpu, input[14]);
     let q1 = L::load(cpu, input[0]);
@@ -146,10 +147,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
     let s7 = qd7 - qdr7;
     // link 1, upward pass
+    arcgen_controller::lane::section_boundary();
     let p1_3 = L::load(cpu, input[51]);
     let adot1_3 = -(p1_3 * (qddr1 * s1));
     out[9] = L::store(adot1_3);
     // link 2, upward pass
+    arcgen_controller::lane::section_boundary();
     let sin_q2 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
     let v2_t1 = qd1 * sin_q2;
@@ -226,6 +229,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         * ((-L::c(cpu, 9.81)).madd(sin_q2 * e2_1, L::c(cpu, 9.81) * (X2_00 * e2_0))));
     out[25] = L::store(adot2_9);
     // link 3, upward pass
+    arcgen_controller::lane::section_boundary();
     let X3_02 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
     let v3_t1 = v2_t1 * X3_00;
@@ -386,6 +390,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let adot3_10 = -(p3_10 * (e3_4.madd(f3_7_2, e3_3.madd(f3_10_3, e3_2 * f3_10_2))));
     out[36] = L::store(adot3_10);
     // link 4, upward pass
+    arcgen_controller::lane::section_boundary();
     let X4_02 = sincos_q4.0;
     let X4_00 = sincos_q4.1;
     let v4_0 = v3_2.madd(X4_02, v3_0 * X4_00);
@@ -609,6 +614,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[46] = L::store(adot4_10);
     // link 5, upward pass
+    arcgen_controller::lane::section_boundary();
     let sin_q5 = sincos_q5.0;
     let X5_00 = sincos_q5.1;
     let v5_t1 = v4_0 * X5_00;
@@ -879,6 +885,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[56] = L::store(adot5_10);
     // link 6, upward pass
+    arcgen_controller::lane::section_boundary();
     let X6_02 = sincos_q6.0;
     let X6_00 = sincos_q6.1;
     let v6_0 = v5_2.madd(X6_02, v5_0 * X6_00);
@@ -1061,6 +1068,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[66] = L::store(adot6_10);
     // link 7, upward pass
+    arcgen_controller::lane::section_boundary();
     let X7_02 = sincos_q7.0;
     let X7_00 = sincos_q7.1;
     let v7_0 = v6_2.madd(X7_02, v6_0 * X7_00);
@@ -1254,6 +1262,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[76] = L::store(adot7_10);
     // link 7, downward pass
+    arcgen_controller::lane::section_boundary();
     let a7_7 = L::load(cpu, input[185]);
     let a7_6 = L::load(cpu, input[184]);
     let a7_5 = L::load(cpu, input[183]);
@@ -1350,6 +1359,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau7 = (-kd7).madd(s7, F7_2);
     out[6] = L::store(tau7);
     // link 6, downward pass
+    arcgen_controller::lane::section_boundary();
     let F6_t1 = X7_02 * F7_3;
     let F6_t2 = X7_00 * F7_4;
     let a6_10 = L::load(cpu, input[178]);
@@ -1451,6 +1461,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau6 = (-kd6).madd(s6, F6_2);
     out[5] = L::store(tau6);
     // link 5, downward pass
+    arcgen_controller::lane::section_boundary();
     let a5_9 = L::load(cpu, input[167]);
     let a5_8 = L::load(cpu, input[166]);
     let a5_6 = L::load(cpu, input[164]);
@@ -1551,6 +1562,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau5 = (-kd5).madd(s5, F5_2);
     out[4] = L::store(tau5);
     // link 4, downward pass
+    arcgen_controller::lane::section_boundary();
     let a4_9 = L::load(cpu, input[157]);
     let a4_8 = L::load(cpu, input[156]);
     let a4_7 = L::load(cpu, input[155]);
@@ -1673,6 +1685,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau4 = (-kd4).madd(s4, F4_2);
     out[3] = L::store(tau4);
     // link 3, downward pass
+    arcgen_controller::lane::section_boundary();
     let a3_9 = L::load(cpu, input[147]);
     let a3_8 = L::load(cpu, input[146]);
     let a3_6 = L::load(cpu, input[144]);
@@ -1768,6 +1781,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau3 = (-kd3).madd(s3, F3_2);
     out[2] = L::store(tau3);
     // link 2, downward pass
+    arcgen_controller::lane::section_boundary();
     let a2_9 = L::load(cpu, input[137]);
     let a2_6 = L::load(cpu, input[134]);
     let a2_5 = L::load(cpu, input[133]);
@@ -1846,6 +1860,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau2 = (-kd2).madd(s2, F2_2);
     out[1] = L::store(tau2);
     // link 1, downward pass
+    arcgen_controller::lane::section_boundary();
     let a1_3 = L::load(cpu, input[121]);
     let F1_2 = a1_3.madd(qddr1, -(X2_00.madd(F2_1, sin_q2 * F2_0)));
     let kd1 = L::load(cpu, input[42]);

@@ -81,6 +81,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[17] = L::store(L::c(cpu, 0.0));
     out[20] = L::store(L::c(cpu, 0.0));
     // reference motion
+    arcgen_controller::lane::section_boundary();
     let lambda1 = L::load(cpu, input[10]);
     let q_d1 = L::load(cpu, input[4]);
     let qdr1_t1 = lambda1 * (q1 - q_d1);
@@ -99,6 +100,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
     let s2 = qd2 - qdr2;
     // link 1, upward pass
+    arcgen_controller::lane::section_boundary();
     let X1_01 = sincos_q1.0;
     let X1_00 = sincos_q1.1;
     let wd1_3 = L::c(cpu, 9.81) * X1_01;
@@ -123,6 +125,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let adot1_10 = -(p1_10 * adot1_7_t1);
     out[11] = L::store(adot1_10);
     // link 2, upward pass
+    arcgen_controller::lane::section_boundary();
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
     let v2_2 = qd1 + qd2;
@@ -158,6 +161,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let adot2_10 = -(p2_10 * (e2_4.madd(f2_7_2, e2_3 * f2_9_1)));
     out[21] = L::store(adot2_10);
     // link 2, downward pass
+    arcgen_controller::lane::section_boundary();
     let a2_7 = L::load(cpu, input[50]);
     let a2_3 = L::load(cpu, input[46]);
     let a2_8 = L::load(cpu, input[51]);
@@ -170,6 +174,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau2 = (-kd2).madd(s2, tau2_t1);
     out[1] = L::store(tau2);
     // link 1, downward pass
+    arcgen_controller::lane::section_boundary();
     let a1_8 = L::load(cpu, input[41]);
     let a1_7 = L::load(cpu, input[40]);
     let a1_3 = L::load(cpu, input[36]);

@@ -84,6 +84,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[14] = L::store(L::c(cpu, 0.0));
     out[15] = L::store(L::c(cpu, 0.0));
     // reference motion
+    arcgen_controller::lane::section_boundary();
     let qd_d1 = L::load(cpu, input[18]);
     let q_d1 = L::load(cpu, input[12]);
     let q1 = L::load(cpu, input[0]);
@@ -135,10 +136,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
     // link 1, upward pass
+    arcgen_controller::lane::section_boundary();
     let p1_2 = L::load(cpu, input[43]);
     let adot1_2 = -(p1_2 * (qddr1 * s1));
     out[7] = L::store(adot1_2);
     // link 2, upward pass
+    arcgen_controller::lane::section_boundary();
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
     let v2_0 = qd1 * X2_01;
@@ -261,6 +264,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, e2_4 * f2_7_2)));
     out[25] = L::store(adot2_10);
     // link 3, upward pass
+    arcgen_controller::lane::section_boundary();
     let X3_01 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
     let v3_t1 = qd2 + qd3;
@@ -476,6 +480,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3 * f3_10_3))));
     out[35] = L::store(adot3_10);
     // link 4, upward pass
+    arcgen_controller::lane::section_boundary();
     let X4_01 = sincos_q4.0;
     let X4_00 = sincos_q4.1;
     let v4_1 = qd4 + v3_2;
@@ -681,6 +686,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, e4_3.madd(f4_9_1, e4_0 * f4_10_0)))));
     out[45] = L::store(adot4_10);
     // link 5, upward pass
+    arcgen_controller::lane::section_boundary();
     let X5_01 = sincos_q5.0;
     let X5_00 = sincos_q5.1;
     let v5_t1 = qd5 + v4_2;
@@ -875,6 +881,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[55] = L::store(adot5_10);
     // link 6, upward pass
+    arcgen_controller::lane::section_boundary();
     let X6_01 = sincos_q6.0;
     let X6_00 = sincos_q6.1;
     let v6_2 = qd6 + v5_2;
@@ -1055,6 +1062,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[65] = L::store(adot6_10);
     // link 6, downward pass
+    arcgen_controller::lane::section_boundary();
     let a6_8 = L::load(cpu, input[159]);
     let a6_7 = L::load(cpu, input[158]);
     let a6_6 = L::load(cpu, input[157]);
@@ -1152,6 +1160,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau6 = (-kd6).madd(s6, F6_2);
     out[5] = L::store(tau6);
     // link 5, downward pass
+    arcgen_controller::lane::section_boundary();
     let a5_10 = L::load(cpu, input[151]);
     let a5_9 = L::load(cpu, input[150]);
     let a5_8 = L::load(cpu, input[149]);
@@ -1254,6 +1263,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau5 = -(kd5.madd(s5, F5_1));
     out[4] = L::store(tau5);
     // link 4, downward pass
+    arcgen_controller::lane::section_boundary();
     let a4_10 = L::load(cpu, input[141]);
     let a4_9 = L::load(cpu, input[140]);
     let a4_8 = L::load(cpu, input[139]);
@@ -1355,6 +1365,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau4 = (-kd4).madd(s4, F4_1);
     out[3] = L::store(tau4);
     // link 3, downward pass
+    arcgen_controller::lane::section_boundary();
     let a3_9 = L::load(cpu, input[130]);
     let a3_8 = L::load(cpu, input[129]);
     let a3_7 = L::load(cpu, input[128]);
@@ -1460,6 +1471,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau3 = (-kd3).madd(s3, tau3_t3);
     out[2] = L::store(tau3);
     // link 2, downward pass
+    arcgen_controller::lane::section_boundary();
     let a2_9 = L::load(cpu, input[120]);
     let a2_8 = L::load(cpu, input[119]);
     let a2_7 = L::load(cpu, input[118]);
@@ -1569,6 +1581,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
     out[1] = L::store(tau2);
     // link 1, downward pass
+    arcgen_controller::lane::section_boundary();
     let a1_2 = L::load(cpu, input[103]);
     let F1_1 = a1_2
         .madd(

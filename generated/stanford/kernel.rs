@@ -82,6 +82,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[14] = L::store(L::c(cpu, 0.0));
     out[15] = L::store(L::c(cpu, 0.0));
     // reference motion
+    arcgen_controller::lane::section_boundary();
     let lambda1 = L::load(cpu, input[30]);
     let q_d1 = L::load(cpu, input[12]);
     let q1 = L::load(cpu, input[0]);
@@ -134,6 +135,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
     // link 1, upward pass
+    arcgen_controller::lane::section_boundary();
     let w1_1 = qdr1_t1 - qd_d1;
     let qdd_d1 = L::load(cpu, input[24]);
     let wd1_1 = lambda1.madd(qd1 - qd_d1, -qdd_d1);
@@ -141,6 +143,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let adot1_2 = p1_2 * (wd1_1 * (qd1 + w1_1));
     out[7] = L::store(adot1_2);
     // link 2, upward pass
+    arcgen_controller::lane::section_boundary();
     let X2_01 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
     let v2_t1 = qd1 * X2_01;
@@ -261,6 +264,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_10_5, e2_3 * f2_9_1)));
     out[25] = L::store(adot2_10);
     // link 3, upward pass
+    arcgen_controller::lane::section_boundary();
     let v3_0 = -qd2;
     let v3_t1 = q3 * v2_t1;
     let v3_3 = -v3_t1;
@@ -402,6 +406,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, (-e3_t2).madd(f3_9_1, e3_4 * f3_10_4))));
     out[35] = L::store(adot3_10);
     // link 4, upward pass
+    arcgen_controller::lane::section_boundary();
     let X4_01 = sincos_q4.0;
     let X4_00 = sincos_q4.1;
     let v4_t1 = qd4 + v2_2;
@@ -602,6 +607,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             .madd(f4_10_5, e4_4.madd(f4_10_4, (-e4_t1).madd(f4_10_0, e4_3 * f4_10_3)))));
     out[45] = L::store(adot4_10);
     // link 5, upward pass
+    arcgen_controller::lane::section_boundary();
     let X5_01 = sincos_q5.0;
     let X5_00 = sincos_q5.1;
     let v5_1 = qd5 + v4_2;
@@ -788,6 +794,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[55] = L::store(adot5_10);
     // link 6, upward pass
+    arcgen_controller::lane::section_boundary();
     let X6_01 = sincos_q6.0;
     let X6_00 = sincos_q6.1;
     let v6_2 = qd6 + v5_2;
@@ -957,6 +964,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         * (e5_5.madd(f6_10_5, e6_4.madd(f6_7_2, e6_3.madd(f6_10_3, e6_2 * f6_10_2)))));
     out[65] = L::store(adot6_10);
     // link 6, downward pass
+    arcgen_controller::lane::section_boundary();
     let a6_8 = L::load(cpu, input[159]);
     let a6_7 = L::load(cpu, input[158]);
     let a6_6 = L::load(cpu, input[157]);
@@ -1049,6 +1057,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau6 = (-kd6).madd(s6, F6_2);
     out[5] = L::store(tau6);
     // link 5, downward pass
+    arcgen_controller::lane::section_boundary();
     let a5_9 = L::load(cpu, input[150]);
     let a5_8 = L::load(cpu, input[149]);
     let a5_7 = L::load(cpu, input[148]);
@@ -1151,6 +1160,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau5 = (-kd5).madd(s5, F5_1);
     out[4] = L::store(tau5);
     // link 4, downward pass
+    arcgen_controller::lane::section_boundary();
     let a4_10 = L::load(cpu, input[141]);
     let a4_9 = L::load(cpu, input[140]);
     let a4_8 = L::load(cpu, input[139]);
@@ -1253,6 +1263,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau4 = -(kd4.madd(s4, F4_1));
     out[3] = L::store(tau4);
     // link 3, downward pass
+    arcgen_controller::lane::section_boundary();
     let a3_9 = L::load(cpu, input[130]);
     let a3_8 = L::load(cpu, input[129]);
     let a3_6 = L::load(cpu, input[127]);
@@ -1346,6 +1357,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau3 = (-kd3).madd(s3, F3_5);
     out[2] = L::store(tau3);
     // link 2, downward pass
+    arcgen_controller::lane::section_boundary();
     let a2_9 = L::load(cpu, input[120]);
     let a2_8 = L::load(cpu, input[119]);
     let a2_6 = L::load(cpu, input[117]);
@@ -1430,6 +1442,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau2 = (-kd2).madd(s2, F2_1);
     out[1] = L::store(tau2);
     // link 1, downward pass
+    arcgen_controller::lane::section_boundary();
     let a1_2 = L::load(cpu, input[103]);
     let F1_1 = a1_2
         .madd(

@@ -84,6 +84,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[14] = L::store(L::c(cpu, 0.0));
     out[15] = L::store(L::c(cpu, 0.0));
     // reference motion
+    arcgen_controller::lane::section_boundary();
     let qd_d1 = L::load(cpu, input[18]);
     let q_d1 = L::load(cpu, input[12]);
     let q1 = L::load(cpu, input[0]);
@@ -136,10 +137,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
     // link 1, upward pass
+    arcgen_controller::lane::section_boundary();
     let p1_3 = L::load(cpu, input[44]);
     let adot1_3 = -(p1_3 * (qddr1 * s1));
     out[8] = L::store(adot1_3);
     // link 2, upward pass
+    arcgen_controller::lane::section_boundary();
     let sin_q2 = sincos_q2.0;
     let X2_20 = sincos_q2.1;
     let v2_t1 = qd1 * X2_20;
@@ -252,6 +255,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_10_5, e2_3 * f2_9_1)));
     out[25] = L::store(adot2_10);
     // link 3, upward pass
+    arcgen_controller::lane::section_boundary();
     let X3_20 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
     let v3_t1 = v2_t1 * X3_00;
@@ -467,6 +471,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_10_4, e3_3 * f3_9_1))));
     out[35] = L::store(adot3_10);
     // link 4, upward pass
+    arcgen_controller::lane::section_boundary();
     let sin_q4 = sincos_q4.0;
     let X4_20 = sincos_q4.1;
     let v4_0 = (-v3_0).madd(sin_q4, v3_t5 * X4_20);
@@ -656,6 +661,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[45] = L::store(adot4_10);
     // link 5, upward pass
+    arcgen_controller::lane::section_boundary();
     let X5_01 = sincos_q5.0;
     let X5_00 = sincos_q5.1;
     let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
@@ -832,6 +838,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         * (e5_5.madd(f5_10_5, e5_4.madd(f5_7_2, e5_3.madd(f5_9_1, e5_1 * f5_10_1)))));
     out[55] = L::store(adot5_10);
     // link 6, upward pass
+    arcgen_controller::lane::section_boundary();
     let X6_20 = sincos_q6.0;
     let X6_00 = sincos_q6.1;
     let v6_0 = (-v5_2).madd(X6_20, v5_0 * X6_00);
@@ -1025,6 +1032,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[65] = L::store(adot6_10);
     // link 6, downward pass
+    arcgen_controller::lane::section_boundary();
     let a6_8 = L::load(cpu, input[159]);
     let a6_6 = L::load(cpu, input[157]);
     let a6_5 = L::load(cpu, input[156]);
@@ -1121,6 +1129,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau6 = (-kd6).madd(s6, F6_1);
     out[5] = L::store(tau6);
     // link 5, downward pass
+    arcgen_controller::lane::section_boundary();
     let F5_t1 = X6_00 * F6_3;
     let F5_t2 = X6_20 * F6_5;
     let a5_9 = L::load(cpu, input[150]);
@@ -1218,6 +1227,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau5 = (-kd5).madd(s5, F5_2);
     out[4] = L::store(tau5);
     // link 4, downward pass
+    arcgen_controller::lane::section_boundary();
     let F4_t1 = X5_00 * F5_3;
     let F4_t2 = X5_01 * F5_4;
     let a4_10 = L::load(cpu, input[141]);
@@ -1319,6 +1329,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau4 = (-kd4).madd(s4, F4_1);
     out[3] = L::store(tau4);
     // link 3, downward pass
+    arcgen_controller::lane::section_boundary();
     let F3_t1 = sin_q4 * F4_3;
     let F3_t2 = X4_20 * F4_5;
     let a3_9 = L::load(cpu, input[130]);
@@ -1412,6 +1423,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau3 = (-kd3).madd(s3, F3_1);
     out[2] = L::store(tau3);
     // link 2, downward pass
+    arcgen_controller::lane::section_boundary();
     let F2_t1 = X3_20 * F3_3;
     let F2_t2 = X3_00 * F3_5;
     let F2_t3 = X3_00 * F3_3;
@@ -1511,6 +1523,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau2 = (-kd2).madd(s2, F2_1);
     out[1] = L::store(tau2);
     // link 1, downward pass
+    arcgen_controller::lane::section_boundary();
     let a1_3 = L::load(cpu, input[104]);
     let F1_2 = a1_3
         .madd(

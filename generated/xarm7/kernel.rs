@@ -87,6 +87,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[16] = L::store(L::c(cpu, 0.0));
     out[26] = L::store(L::c(cpu, 0.0));
     // reference motion
+    arcgen_controller::lane::section_boundary();
     let qd_d1 = L::load(cpu, input[21]);
     let q_d1 = L::load(cpu, input[14]);
     let q1 = L::load(cpu, input[0]);
@@ -145,10 +146,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
     let s7 = qd7 - qdr7;
     // link 1, upward pass
+    arcgen_controller::lane::section_boundary();
     let p1_3 = L::load(cpu, input[51]);
     let adot1_3 = -(p1_3 * (qddr1 * s1));
     out[9] = L::store(adot1_3);
     // link 2, upward pass
+    arcgen_controller::lane::section_boundary();
     let sin_q2 = sincos_q2.0;
     let X2_00 = sincos_q2.1;
     let v2_t1 = qd1 * sin_q2;
@@ -243,6 +246,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             .madd(sin_q2 * e2_1, L::c(cpu, 9.809999999933819) * (X2_00 * e2_0))));
     out[25] = L::store(adot2_9);
     // link 3, upward pass
+    arcgen_controller::lane::section_boundary();
     let sin_q3 = sincos_q3.0;
     let X3_00 = sincos_q3.1;
     let v3_t1 = v2_t1 * X3_00;
@@ -465,6 +469,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3.madd(f3_10_3, e3_2 * f3_10_2)))));
     out[36] = L::store(adot3_10);
     // link 4, upward pass
+    arcgen_controller::lane::section_boundary();
     let sin_q4 = sincos_q4.0;
     let X4_00 = sincos_q4.1;
     let v4_t1 = v3_1 * sin_q4;
@@ -779,6 +784,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[46] = L::store(adot4_10);
     // link 5, upward pass
+    arcgen_controller::lane::section_boundary();
     let sin_q5 = sincos_q5.0;
     let X5_00 = sincos_q5.1;
     let X5_t1 = L::c(cpu, 0.00000028467339550935945)
@@ -1119,6 +1125,7 @@ fn law<L: arcgen_controller::lane::Lane>(
         * (e5_5.madd(f5_10_5, e5_4.madd(f5_10_4, e5_3.madd(f5_9_1, e5_0 * f5_10_0)))));
     out[56] = L::store(adot5_10);
     // link 6, upward pass
+    arcgen_controller::lane::section_boundary();
     let sin_q6 = sincos_q6.0;
     let X6_00 = sincos_q6.1;
     let v6_0 = L::c(cpu, 0.9999999999932537)
@@ -1379,6 +1386,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[66] = L::store(adot6_10);
     // link 7, upward pass
+    arcgen_controller::lane::section_boundary();
     let sin_q7 = sincos_q7.0;
     let X7_00 = sincos_q7.1;
     let X7_t1 = L::c(cpu, 0.0000002791635878543396)
@@ -1744,6 +1752,7 @@ fn law<L: arcgen_controller::lane::Lane>(
             )));
     out[76] = L::store(adot7_10);
     // link 7, downward pass
+    arcgen_controller::lane::section_boundary();
     let a7_9 = L::load(cpu, input[187]);
     let a7_8 = L::load(cpu, input[186]);
     let a7_6 = L::load(cpu, input[184]);
@@ -1845,6 +1854,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau7 = (-kd7).madd(s7, F7_2);
     out[6] = L::store(tau7);
     // link 6, downward pass
+    arcgen_controller::lane::section_boundary();
     let F6_t1 = sin_q7 * F7_3;
     let F6_t2 = X7_00 * F7_4;
     let F6_t3 = sin_q7 * F7_0;
@@ -2012,6 +2022,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau6 = (-kd6).madd(s6, F6_2);
     out[5] = L::store(tau6);
     // link 5, downward pass
+    arcgen_controller::lane::section_boundary();
     let F5_t1 = sin_q6 * F6_0;
     let F5_t2 = X6_00 * F6_1;
     let F5_t3 = sin_q6 * F6_3;
@@ -2133,6 +2144,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau5 = (-kd5).madd(s5, F5_2);
     out[4] = L::store(tau5);
     // link 4, downward pass
+    arcgen_controller::lane::section_boundary();
     let F4_t1 = sin_q5 * F5_3;
     let F4_t2 = X5_00 * F5_4;
     let F4_t3 = sin_q5 * F5_0;
@@ -2292,6 +2304,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau4 = (-kd4).madd(s4, F4_2);
     out[3] = L::store(tau4);
     // link 3, downward pass
+    arcgen_controller::lane::section_boundary();
     let F3_t1 = sin_q4 * F4_0;
     let F3_t2 = X4_00 * F4_1;
     let F3_t3 = sin_q4 * F4_3;
@@ -2429,6 +2442,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau3 = (-kd3).madd(s3, F3_2);
     out[2] = L::store(tau3);
     // link 2, downward pass
+    arcgen_controller::lane::section_boundary();
     let F2_t1 = sin_q3 * F3_0;
     let F2_t2 = X3_00 * F3_1;
     let a2_9 = L::load(cpu, input[137]);
@@ -2537,6 +2551,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     let tau2 = (-kd2).madd(s2, F2_2);
     out[1] = L::store(tau2);
     // link 1, downward pass
+    arcgen_controller::lane::section_boundary();
     let a1_3 = L::load(cpu, input[121]);
     let F1_2 = a1_3
         .madd(
