@@ -296,38 +296,15 @@ mod avx {
         };
     }
 
-    impl Add for X4Avx {
-        type Output = X4Avx;
-        #[inline(always)]
-        fn add(self, o: X4Avx) -> X4Avx {
-            avx!(_mm256_add_pd(self.0, o.0))
-        }
-    }
-
-    impl Sub for X4Avx {
-        type Output = X4Avx;
-        #[inline(always)]
-        fn sub(self, o: X4Avx) -> X4Avx {
-            avx!(_mm256_sub_pd(self.0, o.0))
-        }
-    }
-
-    impl Mul for X4Avx {
-        type Output = X4Avx;
-        #[inline(always)]
-        fn mul(self, o: X4Avx) -> X4Avx {
-            avx!(_mm256_mul_pd(self.0, o.0))
-        }
-    }
-
-    impl Neg for X4Avx {
-        type Output = X4Avx;
-        /// Flips the sign bits, exactly as `-x` does for each lane.
-        #[inline(always)]
-        fn neg(self) -> X4Avx {
-            avx!(_mm256_xor_pd(self.0, _mm256_set1_pd(-0.0)))
-        }
-    }
+    // SAFETY (each operation): its operands are `X4Avx` values, so an `AvxFma` token was
+    // detected: the CPU has AVX2 and FMA. The negation flips the sign bits, exactly as `-x`.
+    lane_ops!(
+        X4Avx,
+        |a, b| unsafe { _mm256_add_pd(a, b) },
+        |a, b| unsafe { _mm256_sub_pd(a, b) },
+        |a, b| unsafe { _mm256_mul_pd(a, b) },
+        |a| unsafe { _mm256_xor_pd(a, _mm256_set1_pd(-0.0)) }
+    );
 
     impl Lane for X4Avx {
         type Elem = [f64; 4];
