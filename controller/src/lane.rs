@@ -16,8 +16,11 @@
 //! Each type's arithmetic is IEEE double precision lane by lane; only where the rounding happens
 //! differs (fused or not). The one-state types take sines and cosines from libm's `sincos` (as
 //! the task functions do, so the plain kernel and the tasks agree bit for bit); the four-lane
-//! types from [`crate::trig::sin_cos4`], a branch-free vector version of the same algorithm
-//! (within an ulp of it).
+//! types from [`crate::trig::sin_cos_lanes`] (what [`crate::trig::sin_cos4`] runs), a
+//! branch-free vector version of the same algorithm (within an ulp of it).
+//!
+//! [`section_boundary`] is here too: the one other thing a generated body calls, a compiler-only
+//! fence between its sections.
 
 use std::ops::{Add, Mul, Neg, Sub};
 
@@ -346,7 +349,7 @@ pub fn section_boundary() {
 }
 
 /// Whether this CPU runs the fused (AVX2 + FMA) builds of the kernels; the generated `step`
-/// and `step4` choose by this, once per call.
+/// chooses by this once per call, `step4` through `AvxFma::detect`, which asks it.
 #[inline]
 pub fn has_fma() -> bool {
     #[cfg(target_arch = "x86_64")]
