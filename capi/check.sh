@@ -3,8 +3,12 @@
 # and dynamically (both must pass all their checks), the header compiled as strict C99, and a
 # C++17 program (header_check.cpp) compiled with warnings as errors, linked and run.
 #
-# Run from anywhere (it works from the repository root); idempotent; reuses target/release, so in
-# CI after `cargo test --workspace --release` the cargo step only checks that nothing is stale.
+# Run from anywhere (it works from the repository root); idempotent. The library is built as the
+# test suite builds it (`--workspace --lib --tests`: the features `cargo test --workspace` turns
+# on, the code generator's emission among them), so after `cargo test --workspace --release` the
+# cargo step compiles nothing. `cargo build --release -p arcgen-c` (the README's) builds the same
+# library without those test-only features; building that here cost CI a second compile of every
+# arcgen crate (88 s).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -17,7 +21,7 @@ CXX=${CXX:-c++}
 # glibc (Ubuntu 20.04) working.
 LIBS=(-lpthread -ldl -lm)
 
-cargo build --release -p arcgen-c
+cargo build --release --workspace --lib --tests
 lib=target/release
 
 echo "== C, static: track.c against $lib/libarcgen_c.a"
