@@ -13,7 +13,6 @@
 //! dereference the caller's pointers; what they require is each one's `# Safety` section.
 
 #![deny(unsafe_op_in_unsafe_fn)]
-#![warn(missing_docs)]
 
 mod boundary;
 

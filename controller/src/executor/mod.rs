@@ -54,7 +54,8 @@ use std::thread::JoinHandle;
 use std::time::Instant;
 
 pub use calibration::{
-    CALIBRATION_FORMAT, Calibration, CalibrationError, Handoff, Machine, PresetTimes, RoundTrip, TaskTime,
+    CALIBRATION_FORMAT, Calibration, CalibrationError, Handoff, MAX_CALIBRATION_BYTES, MAX_TIME_NS, Machine,
+    PresetTimes, RoundTrip, TaskTime,
 };
 pub use config::{Config, Pin, pin_current_thread};
 pub use deadline::{DeadlineMonitor, Miss};

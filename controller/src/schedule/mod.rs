@@ -35,4 +35,4 @@ pub use error::ScheduleError;
 pub use gantt::{Schedule, Slot};
 pub use graph::{Edge, Task, TaskGraph};
 pub use list::{cp_misf, cp_misf_until, from_lists, serial};
-pub use stg::{parse_stg, read_stg, write_stg};
+pub use stg::{MAX_STG_BYTES, parse_stg, read_stg, write_stg};

@@ -8,7 +8,7 @@ use super::plant::Payload;
 use super::trajectory::TrajectoryKind;
 
 /// The robustness remedy of the adaptive law, as chosen by the user (see
-/// [`super::adaptive::Remedy`] for the laws and their references).
+/// [`crate::control::Remedy`] for the laws and their references).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum Robust {
