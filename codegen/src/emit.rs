@@ -351,10 +351,11 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
         fn step_plain_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
             law::<f64>((), input, out)
         }
-        /// `step4` with fused multiply-adds.
+        /// `step4` with fused multiply-adds, in a 32-byte-aligned frame ([`arcgen_controller::lane::align_frame`]).
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2,fma")]
         fn step4_fma(cpu: arcgen_controller::lane::AvxFma, input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
+            arcgen_controller::lane::align_frame();
             law::<arcgen_controller::lane::X4Avx>(cpu, input, out)
         }
         /// The law itself, over any lane type, inlined into each build.

@@ -141,3 +141,16 @@ fn the_kernel_puts_a_scheduling_boundary_at_the_start_of_every_section() {
         }
     }
 }
+
+#[test]
+fn the_batched_kernel_alone_runs_in_a_32_byte_aligned_frame() {
+    for name in ROBOTS {
+        let text = kernel_file(&law(name), "robots/test.toml");
+        let first = |f: &str| statements(&text, &format!("fn {f}("))[0].clone();
+        assert_eq!(first("step4_fma"), "arcgen_controller::lane::align_frame()", "{name}");
+        // The scalar builds spill 8-byte values, which 16-byte frames already align.
+        for f in ["step_fma", "step_plain_avx2"] {
+            assert!(!first(f).contains("align_frame"), "{name}: {f}");
+        }
+    }
+}

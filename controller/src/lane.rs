@@ -348,6 +348,23 @@ pub fn section_boundary() {
     std::sync::atomic::compiler_fence(std::sync::atomic::Ordering::SeqCst);
 }
 
+/// Makes the calling function's stack frame 32-byte aligned, so that the four-lane kernels'
+/// 32-byte spills never straddle a cache line. The x86-64 ABI aligns the stack to 16 bytes at a
+/// call; LLVM gives each 32-byte spill slot an offset that is a multiple of 32 from the stack
+/// pointer but does not realign the frame for it, so whether the slots are aligned depended on
+/// the callers' frames (and so on stack randomisation: the same binary ran the PUMA 560's
+/// `step4` at 61 or 78 ns per state from one process to the next). A 32-byte-aligned local that
+/// the optimiser must keep (`black_box`) makes LLVM realign the frame: a few instructions a
+/// call. No effect on the arithmetic.
+#[inline(always)]
+pub fn align_frame() {
+    #[repr(C, align(32))]
+    struct Aligned([f64; 4]);
+    // `&mut` of a local: a shared borrow of a constant would be promoted to a static.
+    let mut local = Aligned([0.0; 4]);
+    std::hint::black_box(&mut local);
+}
+
 /// Whether this CPU runs the fused (AVX2 + FMA) builds of the kernels; the generated `step`
 /// chooses by this once per call, `step4` through `AvxFma::detect`, which asks it.
 #[inline]

@@ -47,7 +47,7 @@ fn step_fma(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
 fn step_plain_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     law::<f64>((), input, out)
 }
-/// `step4` with fused multiply-adds.
+/// `step4` with fused multiply-adds, in a 32-byte-aligned frame ([`arcgen_controller::lane::align_frame`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn step4_fma(
@@ -55,6 +55,7 @@ fn step4_fma(
     input: &[[f64; 4]; INPUT_LEN],
     out: &mut [[f64; 4]; OUTPUT_LEN],
 ) {
+    arcgen_controller::lane::align_frame();
     law::<arcgen_controller::lane::X4Avx>(cpu, input, out)
 }
 /// The law itself, over any lane type, inlined into each build.
