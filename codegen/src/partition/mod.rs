@@ -266,7 +266,7 @@ const NAME_PARTS: usize = 4;
 /// Each task's name from the law quantities its nodes were traced for: one part per family
 /// (`v_2..3`, `F_4`, `f_2^4..6`, `adot_3^1,5`), in trace order, leaving out the families that
 /// hold less than a tenth of the task's cost (shown as `+…`) and keeping at most
-/// four; names that repeat get `.1`, `.2`, … in task order.
+/// `NAME_PARTS`; names that repeat get `.1`, `.2`, … in task order.
 pub fn task_names(law: &SymbolicLaw, tasks: &[&[NodeId]]) -> Vec<String> {
     let starts: Vec<NodeId> = law.quantities.iter().map(|q| q.nodes.start).collect();
     let quantity_of = |id: NodeId| -> Option<Quantity> {
