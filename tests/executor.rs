@@ -207,8 +207,10 @@ fn bench_text_names_the_wait_policy_in_words() {
 fn bench_verify_runs_every_configuration_bit_for_bit() {
     let (stdout, _) = arcgen(&["bench", "--robot", "planar2", "--verify", "--cycles", "400", "--max-workers", "2"]);
     // Three presets: M = 1 once each; M = 2 oblivious and aware under three wait policies each,
-    // and the whole-link split (planar2 has one) under each policy.
-    assert!(stdout.contains("all 24 configurations are bit for bit the fused kernel: 9600 cycles checked"), "{stdout}");
+    // and the whole-link split (planar2 has one) under each policy; the whole-link cut with
+    // resident estimates on one worker, and split, under each policy.
+    assert!(stdout.contains("all 28 configurations are bit for bit the fused kernel (with resident estimates: the serial controller's cycle): 11200 cycles checked"), "{stdout}");
+    assert!(stdout.contains("M=1 links resident") && stdout.contains("M=2 links resident 1-1 | 2-2"), "{stdout}");
     for wait in ["spin ", "spin 4096 then yield", "spin 4096 then park"] {
         assert!(stdout.contains(wait), "{wait} missing: {stdout}");
     }
@@ -216,8 +218,8 @@ fn bench_verify_runs_every_configuration_bit_for_bit() {
         arcgen(&["bench", "--robot", "planar2", "--verify", "--cycles", "120", "--max-workers", "3", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     // Three presets at M = 1; at M = 2 and 3, two comm models, three presets, three waits; the
-    // whole-link split at M = 2 under three waits.
-    assert_eq!(v["configurations"], 3 + 2 * 2 * 3 * 3 + 3, "{v}");
+    // whole-link split at M = 2 under three waits; resident, at M = 1, and split under three.
+    assert_eq!(v["configurations"], 3 + 2 * 2 * 3 * 3 + 3 + 1 + 3, "{v}");
     assert_eq!(v["mismatches"], 0, "{v}");
     for c in v["configs"].as_array().unwrap() {
         assert!(c["cycles"] == 120 && c["mismatches"] == 0 && c["first_mismatch"].is_null(), "{c}");

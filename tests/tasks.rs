@@ -48,7 +48,7 @@ fn tasks_in_any_topological_order_equal_the_fused_kernel_bit_for_bit() {
                 let order = if case == 0 { (0..preds.len()).collect() } else { random_order(&preds, &mut r) };
                 graph.scatter(&input, &arena);
                 for &t in &order {
-                    (graph.tasks[t].run)(&arena);
+                    graph.tasks[t].call(&arena);
                 }
                 graph.gather(&arena, &mut tasked);
                 let same = fused.as_slice().iter().zip(tasked.as_slice()).all(|(a, b)| a.to_bits() == b.to_bits());
@@ -95,7 +95,7 @@ fn every_arena_slot_has_at_most_one_writer() {
                 for slot in &arena[..n_in] {
                     arcgen_controller::taskgraph::store(slot, 0.5);
                 }
-                (task.run)(&arena);
+                task.call(&arena);
                 for (i, slot) in arena.iter().enumerate().skip(n_in) {
                     if arcgen_controller::taskgraph::load(slot).to_bits() != poison.to_bits() {
                         assert!(

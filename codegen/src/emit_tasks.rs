@@ -12,6 +12,9 @@ use std::fmt::Write as _;
 use proc_macro2::{Literal, TokenStream};
 use quote::quote;
 
+use arcgen_controller::inertia::PARAMS_PER_LINK;
+use arcgen_controller::law::InputBlock;
+
 use crate::emit::{RustExpr, float, format_file, header, ident};
 use crate::expr::{Node, NodeId};
 use crate::kernel::SymbolicLaw;
@@ -56,6 +59,41 @@ fn slots(law: &SymbolicLaw, part: &Partition) -> Slots {
 /// arena starts on such a boundary.
 const ALIGN_SLOTS: usize = 16;
 
+/// For every task, the link whose estimate update it hosts (see `TaskSpec::updates`): the one
+/// task that reads the link's `â_k`, when it reads no other link's and computes every `ȧ_k`
+/// that is not a constant. Also, per node, whether it depends on any estimate `â`.
+fn update_hosts(law: &SymbolicLaw, part: &Partition) -> (Vec<Option<usize>>, Vec<bool>) {
+    let layout = law.layout();
+    let (n, ahat) = (layout.n, layout.block(InputBlock::AHat));
+    let estimate_of = |id: NodeId| match law.graph.node(id) {
+        Node::Input(i) if ahat.contains(&(i as usize)) => Some((i as usize - ahat.start) / PARAMS_PER_LINK),
+        _ => None,
+    };
+    let mut reads_estimate = vec![false; law.graph.len()];
+    for id in 0..law.graph.len() as NodeId {
+        reads_estimate[id as usize] =
+            estimate_of(id).is_some() || law.graph.children(id).iter().any(|&c| reads_estimate[c as usize]);
+    }
+    // Per task, the links whose estimates it loads.
+    let loads: Vec<BTreeSet<usize>> = part
+        .tasks
+        .iter()
+        .map(|task| task.nodes.iter().flat_map(|&id| law.graph.children(id)).filter_map(estimate_of).collect())
+        .collect();
+    let mut hosts = vec![None; part.tasks.len()];
+    for k in 0..n {
+        let readers: Vec<usize> = (0..part.tasks.len()).filter(|&t| loads[t].contains(&k)).collect();
+        let &[t] = readers.as_slice() else { continue };
+        let rates = &law.outputs[n + PARAMS_PER_LINK * k..n + PARAMS_PER_LINK * (k + 1)];
+        let owns_rates =
+            rates.iter().all(|&o| law.graph.constant_value(o).is_some() || part.tasks[t].nodes.contains(&o));
+        if loads[t].len() == 1 && owns_rates {
+            hosts[t] = Some(k);
+        }
+    }
+    (hosts, reads_estimate)
+}
+
 /// The `tasks_<preset>.rs` file of a robot.
 pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
     let layout = law.layout();
@@ -74,6 +112,7 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
         assert!(!matches!(law.graph.node(o), Node::Input(_)), "an output equal to an input is not supported");
     }
     let printer = RustExpr { graph: &law.graph, names: &names, lanes: false };
+    let (hosts, reads_estimate) = update_hosts(law, part);
     let mut functions = TokenStream::new();
     let mut specs = TokenStream::new();
     for (t, task) in part.tasks.iter().enumerate() {
@@ -94,7 +133,19 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
         let mut body = TokenStream::new();
         let mut loaded = HashSet::new();
         let mut paired = HashSet::new();
-        for &id in &task.nodes {
+        // A host computes everything that does not read an estimate first (its `ȧ_k` among
+        // it: `ȧ` does not depend on `â`), then calls the hook, then the rest: still a
+        // topological order, since nothing that reads no estimate depends on one that does.
+        let host = hosts[t];
+        let (before, after): (Vec<NodeId>, Vec<NodeId>) = match host {
+            Some(_) => task.nodes.iter().partition(|&&id| !reads_estimate[id as usize]),
+            None => (task.nodes.clone(), Vec::new()),
+        };
+        for (i, &id) in before.iter().chain(&after).enumerate() {
+            if let (Some(k), true) = (host, i == before.len()) {
+                let (n, k) = (Literal::usize_unsuffixed(layout.n), Literal::usize_unsuffixed(k));
+                body.extend(quote!(if let Some(u) = update { u.update(a, #n, #k); }));
+            }
             let Some(name) = names.get(&id) else { continue };
             for r in printer.definition_operands(id) {
                 if reads.contains(&r) && loaded.insert(r) {
@@ -117,33 +168,56 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
              `step_plain` is (same bits either way).",
             task.name, task.cost
         );
+        // Only a host takes the hook.
+        let (param, arg) = match host {
+            Some(_) => (quote!(, update: Update<'_, '_>), quote!(, update)),
+            None => (TokenStream::new(), TokenStream::new()),
+        };
+        let doc = match host {
+            Some(k) => format!("{doc} Hosts link {}'s estimate update: runs `update` once its `ȧ` is stored.", k + 1),
+            None => doc,
+        };
         functions.extend(quote! {
             #[doc = #doc]
-            pub fn #f(a: &[AtomicU64; ARENA_LEN]) {
+            pub fn #f(a: &[AtomicU64; ARENA_LEN] #param) {
                 #[cfg(target_arch = "x86_64")]
                 if std::arch::is_x86_feature_detected!("avx2") {
-                    return unsafe { #avx2(a) };
+                    return unsafe { #avx2(a #arg) };
                 }
-                #plain(a)
+                #plain(a #arg)
             }
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx2")]
-            fn #avx2(a: &[AtomicU64; ARENA_LEN]) {
-                #plain(a)
+            fn #avx2(a: &[AtomicU64; ARENA_LEN] #param) {
+                #plain(a #arg)
             }
             #[inline(always)]
-            fn #plain(a: &[AtomicU64; ARENA_LEN]) {
+            fn #plain(a: &[AtomicU64; ARENA_LEN] #param) {
                 #body
             }
         });
         let (name, cost) = (&task.name, Literal::u64_unsuffixed(task.cost));
+        let hook = if host.is_some() { quote!(update) } else { quote!(_) };
+        let updates = match host {
+            Some(k) => {
+                let k = Literal::u32_unsuffixed(k as u32);
+                quote!(Some(#k))
+            }
+            None => quote!(None),
+        };
         let preds = task.preds.iter().map(|&(p, v)| {
             let p = Literal::u32_unsuffixed(p as u32);
             let v = Literal::u32_unsuffixed(v);
             quote!((#p, #v))
         });
         specs.extend(quote! {
-            TaskSpec { name: #name, cost: #cost, preds: &[#(#preds),*], run: |a| #f(a.try_into().expect("arena sized by GRAPH")) },
+            TaskSpec {
+                name: #name,
+                cost: #cost,
+                preds: &[#(#preds),*],
+                run: |a, #hook| #f(a.try_into().expect("arena sized by GRAPH") #arg),
+                updates: #updates,
+            },
         });
     }
     let constants = law.outputs.iter().enumerate().filter_map(|(i, &o)| {
@@ -155,10 +229,11 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
     let (robot, preset, grain) = (&law.robot.name, part.grain.name, Literal::usize_unsuffixed(part.tasks_asked()));
     let op_cp = Literal::u64_unsuffixed(law_dag(law).0.critical_path());
     let (arena_len, dof) = (Literal::usize_unsuffixed(slots.len), Literal::usize_unsuffixed(layout.n));
+    let update_import = if hosts.iter().any(Option::is_some) { quote!(Update,) } else { TokenStream::new() };
     let tokens = quote! {
         use std::sync::atomic::AtomicU64;
 
-        use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
+        use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, #update_import load, store};
 
         /// Slots of the arena: inputs, outputs, then values handed between tasks.
         pub const ARENA_LEN: usize = #arena_len;

@@ -25,10 +25,12 @@ fn statements(text: &str, signature: &str) -> Vec<String> {
     let body = &text[start..];
     let body = &body[body.find('{').expect("a body") + 1..body.find("\n}\n").expect("the body's end")];
     let code: Vec<&str> = body.lines().filter(|l| !l.trim_start().starts_with("//")).collect();
+    // A block's closing brace ends a statement too (a host task's `if let Some(u) = update { .. }`).
     code.join("\n")
+        .replace("}\n", "};\n")
         .split(";\n")
         .map(|s| s.split_whitespace().collect::<Vec<_>>().join(" "))
-        .filter(|s| !s.is_empty())
+        .filter(|s| !s.is_empty() && s != "}")
         .collect()
 }
 
@@ -151,6 +153,45 @@ fn the_batched_kernel_alone_runs_in_a_32_byte_aligned_frame() {
         // The scalar builds spill 8-byte values, which 16-byte frames already align.
         for f in ["step_fma", "step_plain_avx2"] {
             assert!(!first(f).contains("align_frame"), "{name}: {f}");
+        }
+    }
+}
+
+#[test]
+fn a_host_task_updates_its_link_between_storing_its_rates_and_loading_its_estimates() {
+    for name in ROBOTS {
+        let law = law(name);
+        let (n, nin) = (law.robot.dof(), law.layout().input_len());
+        for grain in PRESETS {
+            let part = Partition::new(&law, grain);
+            let text = tasks_file(&law, &part, "robots/test.toml");
+            let mut hosted = Vec::new();
+            for t in 0..part.tasks.len() {
+                let body = statements(&text, &format!("fn task_{t}_body("));
+                let Some(at) = body.iter().position(|s| s.contains("u.update(a,")) else { continue };
+                let k: usize = body[at].rsplit(", ").next().unwrap().trim_end_matches([')', ';']).parse().unwrap();
+                assert!(body[at].contains(&format!("u.update(a, {n}, {k})")), "{name} task {t}: {}", body[at]);
+                let slot = |s: &str, call: &str| -> Option<usize> {
+                    let rest = &s[s.find(call)? + call.len()..];
+                    rest[..rest.find(']')?].parse().ok()
+                };
+                let rates = nin + n + 10 * k..nin + n + 10 * (k + 1);
+                let estimates = 17 * n + 10 * k..17 * n + 10 * (k + 1);
+                for (i, s) in body.iter().enumerate() {
+                    if slot(s, "store(&a[").is_some_and(|x| rates.contains(&x)) {
+                        assert!(i < at, "{name} {} task {t}: `{s}` after the update", grain.name);
+                    }
+                    if slot(s, "load(&a[").is_some_and(|x| estimates.contains(&x)) {
+                        assert!(i > at, "{name} {} task {t}: `{s}` before the update", grain.name);
+                    }
+                }
+                assert!(body.iter().any(|s| slot(s, "load(&a[").is_some_and(|x| estimates.contains(&x))));
+                hosted.push(k);
+            }
+            if grain.name == "links" {
+                hosted.sort_unstable();
+                assert_eq!(hosted, (0..n).collect::<Vec<_>>(), "{name}: every link's columns host its update");
+            }
         }
     }
 }

@@ -103,7 +103,15 @@ impl Layout {
         start..start + self.block_len(b)
     }
 
+    /// Where the estimates `â` start in the input: `block(InputBlock::AHat).start`, without
+    /// the walk over the blocks (it is the last one).
+    #[inline]
+    pub fn estimates_start(&self) -> usize {
+        self.input_len() - PARAMS_PER_LINK * self.n
+    }
+
     /// Total input length, `27·n`.
+    #[inline]
     pub fn input_len(&self) -> usize {
         InputBlock::ALL.iter().map(|&b| self.block_len(b)).sum()
     }

@@ -9,7 +9,9 @@
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use crate::law::{LawInput, LawOutput, Layout};
+use crate::control::{Adaptation, Tick};
+use crate::inertia::PARAMS_PER_LINK;
+use crate::law::{InputBlock, LawInput, LawOutput, Layout};
 use crate::schedule::{Edge, ScheduleError, Task, TaskGraph};
 
 /// Reads a slot.
@@ -34,6 +36,49 @@ fn store_if_changed(slot: &AtomicU64, value: f64) {
     }
 }
 
+/// What a task that hosts a link's estimate update (see [`TaskSpec::updates`]) gets: `None`,
+/// use the estimates in the arena as they are; or the [`Updater`] to run once the task has
+/// stored the link's `ȧ_k` and before it reads `â_k`.
+pub type Update<'a, 'b> = Option<&'a mut Updater<'b>>;
+
+/// One worker's estimate update for one cycle: the rule, the cycle's tick and the `ȧ` the
+/// worker recorded last cycle for its links. A concrete type (not a closure behind a pointer),
+/// so that the update inlines into the generated task and its values need not be spilled
+/// around a call.
+#[derive(Debug)]
+pub struct Updater<'a> {
+    rule: &'a Adaptation,
+    tick: Tick,
+    rates: &'a mut [f64],
+}
+
+impl<'a> Updater<'a> {
+    /// An update under `rule` and `tick`; `rates` holds last cycle's `ȧ`, ten per link.
+    pub fn new(rule: &'a Adaptation, tick: Tick, rates: &'a mut [f64]) -> Updater<'a> {
+        Updater { rule, tick, rates }
+    }
+
+    /// Link `k`'s update on an arena laid out for `n` joints: reads `ȧ_k` (its output slots)
+    /// and `â_k` (its input slots), applies the rule, writes `â_k` back.
+    #[inline(always)]
+    pub fn update(&mut self, arena: &[AtomicU64], n: usize, k: usize) {
+        let layout = Layout { n };
+        let first = PARAMS_PER_LINK * k;
+        let a_slots = &arena[layout.estimates_start() + first..][..PARAMS_PER_LINK];
+        let rate_slots = &arena[layout.input_len() + n + first..][..PARAMS_PER_LINK];
+        let mut a = [0.0; PARAMS_PER_LINK];
+        let mut a_dot = [0.0; PARAMS_PER_LINK];
+        for i in 0..PARAMS_PER_LINK {
+            a[i] = load(&a_slots[i]);
+            a_dot[i] = load(&rate_slots[i]);
+        }
+        self.rule.update(self.tick, first, &mut a, &mut self.rates[first..first + PARAMS_PER_LINK], &a_dot);
+        for (slot, &a) in a_slots.iter().zip(&a) {
+            store(slot, a);
+        }
+    }
+}
+
 /// One generated task.
 #[derive(Clone, Copy, Debug)]
 pub struct TaskSpec {
@@ -44,7 +89,19 @@ pub struct TaskSpec {
     /// `(predecessor, scalars it hands over)`; predecessors come earlier in the table.
     pub preds: &'static [(u32, u32)],
     /// Runs the task on an arena of [`GeneratedGraph::arena_len`] slots.
-    pub run: fn(&[AtomicU64]),
+    pub run: fn(&[AtomicU64], Update<'_, '_>),
+    /// The link (0-based) whose estimates this task hosts: it computes every `ȧ_k` that is
+    /// not a constant and is the only task that reads `â_k`, and it calls its [`Update`] hook
+    /// in between. So the worker that runs it can own `â_k` and integrate it mid-cycle.
+    pub updates: Option<u32>,
+}
+
+impl TaskSpec {
+    /// Runs the task with the estimates the arena holds (no update hook).
+    #[inline]
+    pub fn call(&self, arena: &[AtomicU64]) {
+        (self.run)(arena, None);
+    }
 }
 
 /// A robot's law cut into tasks at one grain, as generated.
@@ -86,8 +143,41 @@ impl GeneratedGraph {
         for (slot, &v) in arena.iter().zip(input.as_slice()) {
             store_if_changed(slot, v);
         }
+        self.write_constants(arena);
+    }
+
+    /// Writes the constant outputs (once is enough: no task writes them).
+    pub fn write_constants(&self, arena: &[AtomicU64]) {
         for &(slot, v) in self.constant_outputs {
             store_if_changed(&arena[slot as usize], v);
+        }
+    }
+
+    /// Copies a control cycle's input into an arena whose constant outputs are written, as a
+    /// control loop changes it: the state and desired motion every cycle, the estimates `â`
+    /// too unless `resident` (then they live in the arena), and the gains `Λ`, `K_d`, `P` only
+    /// when their bits differ from `gains`, the copy of what the arena holds (kept up to date
+    /// here; start it with NaNs). The gains' slots then stay in the other cores' caches, and
+    /// the caller compares one block instead of loading every slot.
+    pub fn scatter_cycle(&self, input: &LawInput, arena: &[AtomicU64], gains: &mut [f64], resident: bool) {
+        let layout = self.layout();
+        let input = input.as_slice();
+        let (state, estimates) = (layout.block(InputBlock::Lambda).start, layout.estimates_start());
+        for (slot, &v) in arena[..state].iter().zip(&input[..state]) {
+            store(slot, v);
+        }
+        let given = &input[state..estimates];
+        let changed = given.iter().zip(&*gains).fold(false, |c, (a, b)| c | (a.to_bits() != b.to_bits()));
+        if changed {
+            for (slot, &v) in arena[state..estimates].iter().zip(given) {
+                store_if_changed(slot, v);
+            }
+            gains.copy_from_slice(given);
+        }
+        if !resident {
+            for (slot, &v) in arena[estimates..layout.input_len()].iter().zip(&input[estimates..]) {
+                store(slot, v);
+            }
         }
     }
 
@@ -99,11 +189,19 @@ impl GeneratedGraph {
         }
     }
 
+    /// Copies only `τ` out of the arena (the rest of `out` is left as it was).
+    pub fn gather_tau(&self, arena: &[AtomicU64], out: &mut LawOutput) {
+        let start = self.layout().input_len();
+        for (o, slot) in out.as_mut_slice()[..self.dof].iter_mut().zip(&arena[start..]) {
+            *o = load(slot);
+        }
+    }
+
     /// Runs every task in table order on one thread: one control cycle.
     pub fn run_serial(&self, arena: &[AtomicU64], input: &LawInput, out: &mut LawOutput) {
         self.scatter(input, arena);
         for task in self.tasks {
-            (task.run)(arena);
+            task.call(arena);
         }
         self.gather(arena, out);
     }

@@ -13,43 +13,43 @@ use arcgen_controller::executor::{
 };
 use arcgen_controller::law::{InputBlock, LawInput, LawOutput};
 use arcgen_controller::schedule::{CommModel, Edge, Schedule, Slot, Task, TaskGraph};
-use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, load, store};
+use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, Update, load, store};
 
 // A one-joint law: inputs are slots 0..27 (q at 0, q̇ at 1), outputs 27..38 (τ, then ȧ),
 // hand-over slots from 38.
-fn double_q(a: &[AtomicU64]) {
+fn double_q(a: &[AtomicU64], _: Update<'_, '_>) {
     store(&a[38], 2.0 * load(&a[0]));
 }
-fn tau(a: &[AtomicU64]) {
+fn tau(a: &[AtomicU64], _: Update<'_, '_>) {
     store(&a[27], load(&a[38]) + 1.0);
 }
-fn adot(a: &[AtomicU64]) {
+fn adot(a: &[AtomicU64], _: Update<'_, '_>) {
     let (h, qd) = (load(&a[38]), load(&a[1]));
     for i in 0..10 {
         store(&a[28 + i], h * qd + i as f64);
     }
 }
-fn boom(a: &[AtomicU64]) {
+fn boom(a: &[AtomicU64], _: Update<'_, '_>) {
     let qd = load(&a[1]);
     if qd > 100.0 {
         panic!("boom at q̇ = {qd}");
     }
     store(&a[39], qd.sin());
 }
-fn tau_twice(a: &[AtomicU64]) {
+fn tau_twice(a: &[AtomicU64], _: Update<'_, '_>) {
     store(&a[27], load(&a[38]) + 1.0);
     store(&a[38], 0.0);
 }
-fn tau_from_boom(a: &[AtomicU64]) {
+fn tau_from_boom(a: &[AtomicU64], _: Update<'_, '_>) {
     store(&a[27], load(&a[38]) + load(&a[39]));
 }
-fn writes_q(a: &[AtomicU64]) {
+fn writes_q(a: &[AtomicU64], _: Update<'_, '_>) {
     store(&a[0], 1.0);
     store(&a[27], 1.0);
 }
 
-const fn spec(name: &'static str, preds: &'static [(u32, u32)], run: fn(&[AtomicU64])) -> TaskSpec {
-    TaskSpec { name, cost: 10, preds, run }
+const fn spec(name: &'static str, preds: &'static [(u32, u32)], run: fn(&[AtomicU64], Update<'_, '_>)) -> TaskSpec {
+    TaskSpec { name, cost: 10, preds, run, updates: None }
 }
 
 const fn toy(tasks: &'static [TaskSpec], constant_outputs: &'static [(u32, f64)]) -> GeneratedGraph {
@@ -235,7 +235,7 @@ fn racy_graphs_are_rejected_at_construction() {
     let e = build_err(&BACKWARDS, &[&[1, 0]]);
     assert!(e.contains("task 0 `tau` has predecessor 1, which does not come before it"), "{e}");
 
-    static PANICS_IN_CHECK: GeneratedGraph = toy(&[spec("always", &[], |_| panic!("always panics"))], &[]);
+    static PANICS_IN_CHECK: GeneratedGraph = toy(&[spec("always", &[], |_, _| panic!("always panics"))], &[]);
     let e = build_err(&PANICS_IN_CHECK, &[&[0]]);
     assert!(e.contains("task 0 `always` panicked while the executor checked") && e.contains("always panics"), "{e}");
 }
@@ -338,7 +338,7 @@ fn the_cost_model_replays_the_orders_with_fork_join_and_hand_offs() {
     assert_eq!(predicted_cycle(&g, &schedule(&[&[0, 1]]), &comm, &[]), None, "task 2 missing");
     // With the caller's inputs and outputs: c reads 4 inputs (40 more) and writes 2 outputs,
     // which the caller pulls (20) after seeing c's end at 285.
-    let io = [TaskIo { inputs: 1, outputs: 0 }, TaskIo { inputs: 0, outputs: 1 }, TaskIo { inputs: 4, outputs: 2 }];
+    let io = [(1, 0), (0, 1), (4, 2)].map(|(inputs, outputs)| TaskIo { inputs, outputs, ..TaskIo::default() });
     assert_eq!(predicted_cycle(&g, &s, &comm, &io), Some(305));
     // On the caller alone, inputs and outputs cost nothing extra.
     assert_eq!(predicted_cycle(&g, &schedule(&[&[0, 1, 2]]), &comm, &io), Some(35));
@@ -347,8 +347,16 @@ fn the_cost_model_replays_the_orders_with_fork_join_and_hand_offs() {
 #[test]
 fn task_io_counts_what_each_task_reads_from_and_writes_for_the_caller() {
     let io = task_io(&GOOD).unwrap();
-    let want = [(1, 0), (0, 1), (1, 10), (1, 0)].map(|(inputs, outputs)| TaskIo { inputs, outputs });
+    // The third task writes all ten `ȧ` (and reads no estimate): with resident estimates it
+    // gives the caller nothing.
+    let want = [(1, 0, 0), (0, 1, 0), (1, 10, 10), (1, 0, 0)].map(|(inputs, outputs, rates)| TaskIo {
+        inputs,
+        outputs,
+        estimates: 0,
+        rates,
+    });
     assert_eq!(io, want);
+    assert_eq!(io[2].resident(), TaskIo { inputs: 1, outputs: 0, estimates: 0, rates: 0 });
 }
 
 #[test]

@@ -16,11 +16,12 @@ use std::time::{Duration, Instant};
 
 use arcgen::RobotArg;
 use arcgen::robots::{BUILT, BuiltRobot};
+use arcgen_controller::control::{Adaptation, Remedy, Tick};
 use arcgen_controller::executor::{
     Calibration, Config, DeadlineMonitor, Executor, LatencyStats, Machine, Pin, TaskIo, Wait, median,
     pin_current_thread, predicted_cycle, task_io,
 };
-use arcgen_controller::law::{LawInput, LawOutput, slotine_li};
+use arcgen_controller::law::{InputBlock, LawInput, LawOutput, slotine_li};
 use arcgen_controller::sample::{control_stream, rng};
 use arcgen_controller::schedule::{Budget, CommModel, Schedule, TaskGraph, cp_misf, df_ihs, from_lists, serial};
 use arcgen_controller::taskgraph::GeneratedGraph;
@@ -196,6 +197,9 @@ struct Setup {
     schedule_ns: f64,
     /// The executor's cost model under the measured communication, scatter/gather included, ns.
     predicted_ns: f64,
+    /// Whether the estimates stay on their owners ([`Executor::with_estimates`]): the cycle
+    /// then integrates them too (`step_adapting`), and neither `â` nor `ȧ` crosses cores.
+    resident: bool,
 }
 
 /// One measured configuration, as printed and in the JSON.
@@ -259,16 +263,24 @@ impl Bench<'_> {
     /// One executor configuration, timed cycle by cycle.
     fn executor(&self, setup: &Setup, cycles: usize, kernel_median: f64) -> Result<Measured, Box<dyn Error>> {
         let config = Config { wait: self.wait, pin: Pin::All, deadline: None };
-        let mut ex = Executor::new(setup.graph, &setup.schedule, config)?;
         let mut out = LawOutput::zeros(self.built.dof);
         let mut monitor = DeadlineMonitor::new(self.period);
         let n = self.inputs.len();
+        let mut ex = if setup.resident {
+            let estimates = self.inputs[0].get(InputBlock::AHat);
+            let rule = Adaptation::new(Remedy::None, estimates.len())?;
+            Executor::with_estimates(setup.graph, &setup.schedule, config, rule, estimates)?
+        } else {
+            Executor::new(setup.graph, &setup.schedule, config)?
+        };
+        let tick = Tick { dt: 1e-3, integrate: true, adapt: true };
         let latency = LatencyStats::measure(self.warmup(), cycles, Some(&mut monitor), |i| {
-            ex.step(black_box(&self.inputs[i % n]), &mut out)
+            let input = black_box(&self.inputs[i % n]);
+            if setup.resident { ex.step_adapting(input, tick, &mut out) } else { ex.step(input, &mut out) }
         })?;
         Ok(Measured {
             name: setup.name.clone(),
-            kind: "executor",
+            kind: if setup.resident { "resident" } else { "executor" },
             preset: Some(setup.graph.preset),
             workers: setup.workers,
             comm: Some(setup.comm),
@@ -329,6 +341,7 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                     schedule_ns: schedule.length as f64 / 1000.0,
                     predicted_ns: io_ns + predicted as f64 / 1000.0,
                     schedule,
+                    resident: false,
                 });
             }
             if m == 2
@@ -342,7 +355,34 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                     schedule_ns: schedule.length as f64 / 1000.0,
                     predicted_ns: io_ns + predicted as f64 / 1000.0,
                     schedule,
+                    resident: false,
                 });
+            }
+            // The whole-link cut with the estimates resident: one worker, and the split the
+            // model predicts fastest when neither `â` nor `ȧ` crosses (the scatter and gather
+            // time is the full input's, an overestimate).
+            if graph.preset == "links" && m <= 2 {
+                let resident_io: Vec<TaskIo> = io.iter().map(|t| t.resident()).collect();
+                let found = if m == 1 {
+                    let one = serial(tg, 1);
+                    predicted_cycle(tg, &one, &aware, &resident_io).map(|p| ("M=1 links resident".to_string(), one, p))
+                } else {
+                    best_link_split(graph, tg, &aware, &resident_io).map(|(split, schedule, p)| {
+                        (format!("M=2 links resident 1-{split} | {}-{}", split + 1, graph.dof), schedule, p)
+                    })
+                };
+                if let Some((name, schedule, predicted)) = found {
+                    out.push(Setup {
+                        name,
+                        graph,
+                        workers: m,
+                        comm: "whole links",
+                        schedule_ns: schedule.length as f64 / 1000.0,
+                        predicted_ns: io_ns + predicted as f64 / 1000.0,
+                        schedule,
+                        resident: true,
+                    });
+                }
             }
         }
     }

@@ -57,7 +57,11 @@ pub fn cut(law: &SymbolicLaw, grain: Grain) -> Partition {
     const NONE: usize = usize::MAX;
     // The downward values, claimed from the tip down; the other values they read are link k's
     // local terms (or values of the upward chain, which the rule below places by their own users).
+    // A local term read by the chain below too (the tip's `F_n` is all local, and link n−1's
+    // force reads it) stays the highest link's: its columns then hold the products with its
+    // estimates, and its `cols` task can host their update.
     let mut down_of = vec![NONE; len];
+    let mut local_of = vec![NONE; len];
     let mut local: Vec<Vec<NodeId>> = vec![Vec::new(); n];
     for k in (0..n).rev() {
         let mut stack = roots(k, Pass::Down);
@@ -69,7 +73,8 @@ pub fn cut(law: &SymbolicLaw, grain: Grain) -> Partition {
             if downward[i] {
                 down_of[i] = k;
                 stack.extend(law.graph.children(id));
-            } else {
+            } else if local_of[i] == NONE {
+                local_of[i] = k;
                 local[k].push(id);
             }
         }

@@ -25,10 +25,11 @@
 //! - [`Remedy::DeadZone`]: no adaptation while `‖s‖ ≤ δ` (Peterson & Narendra, "Bounded error
 //!   adaptive control", IEEE TAC 1982): the noise floor of `s` no longer feeds the estimates.
 
+use crate::inertia::PARAMS_PER_LINK;
 use crate::law::{InputBlock, LawInput, LawKernel};
 use crate::simulate::Gains;
 
-use super::{Controller, Desired, LawCycle, SetupError, StepError, check_len};
+use super::{Controller, Desired, LawCycle, SetupError, StepError, check_len, s_norm};
 
 /// The robustness modification of the adaptation law.
 #[derive(Clone, Debug, PartialEq)]
@@ -56,6 +57,108 @@ pub enum Remedy {
     },
 }
 
+/// The estimates' update rule: the trapezoid with a [`Remedy`], applied to any run of
+/// parameters. [`AdaptiveController`] applies it to every link at once after its first kernel
+/// run; an executor that keeps the estimates resident
+/// ([`crate::executor::Executor::with_estimates`]) applies it to each link on the worker that
+/// owns it, mid-cycle. Both call [`Adaptation::update`], so both give the same bits.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Adaptation {
+    remedy: Remedy,
+}
+
+/// What one cycle's update needs besides each parameter's own values.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tick {
+    /// The time since the previous cycle, `T` (s).
+    pub dt: f64,
+    /// Whether the previous cycle's `ȧ` is valid, so that the trapezoid can step; otherwise
+    /// the cycle only records `ȧ` (the first cycle, and the first after a rejected input or
+    /// new estimates).
+    pub integrate: bool,
+    /// Whether to adapt at all (the dead zone's gate); otherwise `ȧ` counts as 0.
+    pub adapt: bool,
+}
+
+impl Adaptation {
+    /// The rule with `remedy` for `params` parameters (ten per link), its vectors and rates
+    /// checked.
+    pub fn new(remedy: Remedy, params: usize) -> Result<Adaptation, SetupError> {
+        let n = params / PARAMS_PER_LINK;
+        match &remedy {
+            Remedy::None => {}
+            Remedy::Projection { lower, upper } => {
+                check_len(n, "lower", lower, params)?;
+                check_len(n, "upper", upper, params)?;
+                if let Some(j) = (0..params).find(|&j| lower[j] > upper[j]) {
+                    let reason = format!("projection bounds [{}, {}] of parameter {j} are empty", lower[j], upper[j]);
+                    return Err(SetupError::Remedy(reason));
+                }
+            }
+            Remedy::Sigma { rate, anchor } => {
+                check_len(n, "anchor", anchor, params)?;
+                if !(rate.is_finite() && *rate >= 0.0) {
+                    return Err(SetupError::Remedy(format!("σ = {rate} must be a finite rate ≥ 0")));
+                }
+            }
+            Remedy::DeadZone { width } => {
+                if !(width.is_finite() && *width >= 0.0) {
+                    return Err(SetupError::Remedy(format!("dead-zone width {width} must be finite and ≥ 0")));
+                }
+            }
+        }
+        Ok(Adaptation { remedy })
+    }
+
+    /// The remedy.
+    pub fn remedy(&self) -> &Remedy {
+        &self.remedy
+    }
+
+    /// Whether to adapt in a cycle whose sliding variable has norm `s_norm` (the dead zone).
+    pub fn adapts(&self, s_norm: f64) -> bool {
+        match self.remedy {
+            Remedy::DeadZone { width } => s_norm > width,
+            _ => true,
+        }
+    }
+
+    /// Updates parameters `first .. first + a.len()`: `a` holds their estimates, `rate` the `ȧ`
+    /// the previous cycle recorded (replaced by this cycle's, gated), `a_dot` this cycle's:
+    /// `â ← â + T/2 (ȧ_prev + ȧ)`, with the remedy.
+    #[inline(always)]
+    pub fn update(&self, tick: Tick, first: usize, a: &mut [f64], rate: &mut [f64], a_dot: &[f64]) {
+        let (period, half) = (tick.dt, 0.5 * tick.dt);
+        let n = a.len();
+        let (rate, a_dot) = (&mut rate[..n], &a_dot[..n]);
+        let gated = |j: usize| if tick.adapt { a_dot[j] } else { 0.0 };
+        if tick.integrate {
+            match &self.remedy {
+                Remedy::None | Remedy::DeadZone { .. } => {
+                    for j in 0..n {
+                        a[j] += half * (rate[j] + gated(j));
+                    }
+                }
+                Remedy::Projection { lower, upper } => {
+                    let (lower, upper) = (&lower[first..first + n], &upper[first..first + n]);
+                    for j in 0..n {
+                        a[j] = (a[j] + half * (rate[j] + gated(j))).clamp(lower[j], upper[j]);
+                    }
+                }
+                Remedy::Sigma { rate: sigma, anchor } => {
+                    let anchor = &anchor[first..first + n];
+                    for j in 0..n {
+                        a[j] += half * (rate[j] + gated(j)) - period * sigma * (a[j] - anchor[j]);
+                    }
+                }
+            }
+        }
+        for (j, r) in rate.iter_mut().enumerate() {
+            *r = gated(j);
+        }
+    }
+}
+
 /// The Slotine–Li adaptive controller `τ = Y â − K_d s`, `ȧ = −P Yᵀ s` (plus a [`Remedy`]).
 ///
 /// ```
@@ -76,7 +179,7 @@ pub enum Remedy {
 pub struct AdaptiveController<K> {
     cycle: LawCycle<K>,
     tau: Vec<f64>,
-    remedy: Remedy,
+    rule: Adaptation,
     /// The (remedy-gated) `ȧ` of the last accepted cycle, valid when `has_rate`.
     rate: Vec<f64>,
     has_rate: bool,
@@ -92,30 +195,9 @@ impl<K: LawKernel> AdaptiveController<K> {
         remedy: Remedy,
     ) -> Result<AdaptiveController<K>, SetupError> {
         let cycle = LawCycle::new(kernel, gains, &gains.p, estimates)?;
+        let rule = Adaptation::new(remedy, estimates.len())?;
         let (n, m) = (cycle.dof(), estimates.len());
-        match &remedy {
-            Remedy::None => {}
-            Remedy::Projection { lower, upper } => {
-                check_len(n, "lower", lower, m)?;
-                check_len(n, "upper", upper, m)?;
-                if let Some(j) = (0..m).find(|&j| lower[j] > upper[j]) {
-                    let reason = format!("projection bounds [{}, {}] of parameter {j} are empty", lower[j], upper[j]);
-                    return Err(SetupError::Remedy(reason));
-                }
-            }
-            Remedy::Sigma { rate, anchor } => {
-                check_len(n, "anchor", anchor, m)?;
-                if !(rate.is_finite() && *rate >= 0.0) {
-                    return Err(SetupError::Remedy(format!("σ = {rate} must be a finite rate ≥ 0")));
-                }
-            }
-            Remedy::DeadZone { width } => {
-                if !(width.is_finite() && *width >= 0.0) {
-                    return Err(SetupError::Remedy(format!("dead-zone width {width} must be finite and ≥ 0")));
-                }
-            }
-        }
-        Ok(AdaptiveController { cycle, tau: vec![0.0; n], remedy, rate: vec![0.0; m], has_rate: false })
+        Ok(AdaptiveController { cycle, tau: vec![0.0; n], rule, rate: vec![0.0; m], has_rate: false })
     }
 
     /// Joints.
@@ -171,9 +253,9 @@ impl<K: LawKernel> AdaptiveController<K> {
         self.cycle.input()
     }
 
-    /// `‖s‖` of the loaded input.
-    fn s_norm(&self) -> f64 {
-        (0..self.cycle.dof()).map(|k| self.cycle.s(k).powi(2)).sum::<f64>().sqrt()
+    /// The update rule (with its remedy).
+    pub fn adaptation(&self) -> &Adaptation {
+        &self.rule
     }
 }
 
@@ -189,30 +271,12 @@ impl<K: LawKernel> Controller for AdaptiveController<K> {
             return Err(e);
         }
         self.cycle.run();
-        let adapt = match &self.remedy {
-            Remedy::DeadZone { width } => self.s_norm() > *width,
-            _ => true,
-        };
-        let (period, had_rate) = (dt, self.has_rate);
-        let half = 0.5 * period;
+        let adapt = self.rule.adapts(s_norm(self.cycle.input()));
+        let tick = Tick { dt, integrate: self.has_rate, adapt };
         let (a, a_dot) = self.cycle.estimates_and_rate();
-        for (j, a) in a.iter_mut().enumerate() {
-            let r = if adapt { a_dot[j] } else { 0.0 };
-            if had_rate {
-                match &self.remedy {
-                    Remedy::None | Remedy::DeadZone { .. } => *a += half * (self.rate[j] + r),
-                    Remedy::Projection { lower, upper } => {
-                        *a = (*a + half * (self.rate[j] + r)).clamp(lower[j], upper[j]);
-                    }
-                    Remedy::Sigma { rate, anchor } => {
-                        *a += half * (self.rate[j] + r) - period * rate * (*a - anchor[j]);
-                    }
-                }
-            }
-            self.rate[j] = r;
-        }
+        self.rule.update(tick, 0, a, &mut self.rate, a_dot);
         self.has_rate = true;
-        if had_rate {
+        if tick.integrate {
             self.cycle.run();
         }
         self.tau.copy_from_slice(self.cycle.output().tau());

@@ -13,9 +13,11 @@
 
 pub mod adaptive;
 pub mod baselines;
+pub mod parallel;
 
-pub use adaptive::{AdaptiveController, Remedy};
+pub use adaptive::{Adaptation, AdaptiveController, Remedy, Tick};
 pub use baselines::{ComputedTorque, PdGravity};
+pub use parallel::ParallelAdaptiveController;
 
 use crate::law::{InputBlock, LawInput, LawKernel, LawOutput};
 use crate::simulate::Gains;
@@ -72,6 +74,9 @@ pub enum StepError {
     /// The time step is not a positive, finite number of seconds.
     #[error("time step dt = {0} s must be positive and finite")]
     TimeStep(f64),
+    /// The parallel executor failed (a worker panicked); the torque is zero.
+    #[error("the parallel law failed: {0}")]
+    Executor(String),
 }
 
 /// A joint-torque controller run once per control cycle.
@@ -127,6 +132,9 @@ pub enum SetupError {
     /// A robustness remedy's settings are unusable.
     #[error("robustness remedy: {0}")]
     Remedy(String),
+    /// The parallel executor could not be built.
+    #[error("parallel executor: {0}")]
+    Executor(String),
 }
 
 /// Checks that `v` has `expected` finite entries.
@@ -195,6 +203,21 @@ impl<K: LawKernel> LawCycle<K> {
         &self.output
     }
 
+    /// The kernel.
+    pub(crate) fn kernel(&self) -> &K {
+        &self.kernel
+    }
+
+    /// The kernel, to change its state.
+    pub(crate) fn kernel_mut(&mut self) -> &mut K {
+        &mut self.kernel
+    }
+
+    /// The kernel, the loaded input and the output, for a kernel run of the caller's own.
+    pub(crate) fn parts(&mut self) -> (&mut K, &LawInput, &mut LawOutput) {
+        (&mut self.kernel, &self.input, &mut self.output)
+    }
+
     /// The estimates `â` (inside the input) and the last `ȧ`, for the update.
     pub(crate) fn estimates_and_rate(&mut self) -> (&mut [f64], &[f64]) {
         (self.input.get_mut(InputBlock::AHat), self.output.a_dot())
@@ -255,8 +278,17 @@ impl<K: LawKernel> LawCycle<K> {
 
     /// The sliding variable `s = q̇ − q̇_d + Λ(q − q_d)` of the loaded input, entry `k`.
     pub(crate) fn s(&self, k: usize) -> f64 {
-        use InputBlock::*;
-        let i = &self.input;
-        (i.get(Qd)[k] - i.get(QdDes)[k]) + i.get(Lambda)[k] * (i.get(Q)[k] - i.get(QDes)[k])
+        sliding(&self.input, k)
     }
+}
+
+/// The sliding variable `s_k = q̇_k − q̇_d,k + Λ_k(q_k − q_d,k)` of a law input.
+fn sliding(i: &LawInput, k: usize) -> f64 {
+    use InputBlock::*;
+    (i.get(Qd)[k] - i.get(QdDes)[k]) + i.get(Lambda)[k] * (i.get(Q)[k] - i.get(QDes)[k])
+}
+
+/// `‖s‖` of a law input: what the dead zone gates on.
+pub(crate) fn s_norm(i: &LawInput) -> f64 {
+    (0..i.layout().n).map(|k| sliding(i, k).powi(2)).sum::<f64>().sqrt()
 }

@@ -169,6 +169,45 @@ pub enum ExecutorError {
         /// Its name.
         blocking_name: &'static str,
     },
+    /// Two tasks claim to host the same link's estimate update, or one names a link the robot
+    /// does not have.
+    #[error(
+        "robot `{robot}`, preset `{preset}`: the task table's estimate hosts for link {link} are not one task; regenerate it with `cargo build`"
+    )]
+    EstimateHost {
+        /// Robot name.
+        robot: &'static str,
+        /// Preset name.
+        preset: &'static str,
+        /// The link (1-based).
+        link: usize,
+    },
+    /// A link's estimates are read by a task that does not host its update, so they cannot stay
+    /// on one worker.
+    #[error(
+        "robot `{robot}`, preset `{preset}`: link {link}'s estimates are read by {readers} tasks, not only by the one that updates them, so they cannot be kept resident; use the `links` preset"
+    )]
+    EstimatesShared {
+        /// Robot name.
+        robot: &'static str,
+        /// Preset name.
+        preset: &'static str,
+        /// The link (1-based).
+        link: usize,
+        /// Tasks that read them.
+        readers: usize,
+    },
+    /// An estimate vector for the resident estimates has the wrong length or a non-finite entry.
+    #[error("the estimates need {expected} finite entries (ten per link): {reason}")]
+    Estimates {
+        /// Entries needed.
+        expected: usize,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The operation needs an executor built with [`Executor::with_estimates`](super::Executor::with_estimates).
+    #[error("this executor does not keep the estimates resident; build it with `Executor::with_estimates`")]
+    NotResident,
     /// A worker thread could not be started.
     #[error("cannot start worker thread {worker}: {source}; lower the number of processors")]
     Spawn {

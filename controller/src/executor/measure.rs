@@ -52,7 +52,7 @@ pub fn task_times_ns(graph: &GeneratedGraph, input: &LawInput) -> Vec<f64> {
     let arena = graph.new_arena();
     let mut out = LawOutput::zeros(graph.dof);
     graph.run_serial(&arena, input, &mut out);
-    graph.tasks.iter().map(|task| median_ns(|| (task.run)(black_box(&arena)))).collect()
+    graph.tasks.iter().map(|task| median_ns(|| task.call(black_box(&arena)))).collect()
 }
 
 /// Median time of one serial cycle of the task graph (scatter, every task in table order,

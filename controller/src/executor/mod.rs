@@ -44,6 +44,7 @@ mod measure;
 mod plan;
 mod predict;
 mod proof;
+mod resident;
 mod runtime;
 mod stats;
 mod wait;
@@ -65,10 +66,13 @@ pub use predict::{TaskIo, predicted_cycle, task_io};
 pub use stats::{LatencyStats, median};
 pub use wait::Wait;
 
-use crate::law::{LawInput, LawOutput};
+use crate::control::{Adaptation, Tick};
+use crate::inertia::PARAMS_PER_LINK;
+use crate::law::{InputBlock, LawInput, LawOutput};
 use crate::schedule::Schedule;
-use crate::taskgraph::GeneratedGraph;
+use crate::taskgraph::{GeneratedGraph, load, store};
 use plan::Plan;
+use resident::{Rates, Resident};
 use runtime::{Padded, SHUTDOWN, Shared, helper};
 
 /// A scheduled task graph, ready to run one control cycle per [`step`](Executor::step).
@@ -77,6 +81,10 @@ pub struct Executor {
     shared: Arc<Shared>,
     /// Worker 0's list, run by the calling thread.
     plan0: Plan,
+    /// Worker 0's recorded rates (resident estimates), also those of the links no task hosts.
+    rates0: Rates,
+    /// The gains `Λ`, `K_d`, `P` the arena holds (see [`GeneratedGraph::scatter_cycle`]).
+    gains: Vec<f64>,
     /// Helper threads with their worker numbers (processors with an empty list get none).
     helpers: Vec<(usize, JoinHandle<()>)>,
     procs: usize,
@@ -108,16 +116,52 @@ impl Executor {
     /// Any check that fails ([`ExecutorError`] says which and what to do), or a thread that
     /// cannot be started.
     pub fn new(graph: &'static GeneratedGraph, schedule: &Schedule, config: Config) -> Result<Executor, ExecutorError> {
+        Executor::build(graph, schedule, config, None)
+    }
+
+    /// As [`Executor::new`], keeping the estimates `â` resident on the workers that own them:
+    /// the worker that runs link `k`'s host task (see [`TaskSpec::updates`](crate::taskgraph::TaskSpec::updates))
+    /// keeps `â_k` and last cycle's `ȧ_k`, and [`Executor::step_adapting`] integrates them there
+    /// with `rule`, between the task's `ȧ_k` and its force sum, so that `τ` uses the updated
+    /// estimates as [`AdaptiveController`](crate::control::AdaptiveController) does (bit for bit:
+    /// the same rule, and the task functions compute `step_plain`'s arithmetic). The caller's
+    /// input `â` is then ignored; `estimates` starts them.
+    ///
+    /// # Errors
+    /// As [`Executor::new`]; [`ExecutorError::EstimatesShared`] for a graph whose estimates
+    /// are read by several tasks (only the `links` preset keeps each link's in one task);
+    /// [`ExecutorError::Estimates`] for estimates of the wrong length or not finite.
+    pub fn with_estimates(
+        graph: &'static GeneratedGraph,
+        schedule: &Schedule,
+        config: Config,
+        rule: Adaptation,
+        estimates: &[f64],
+    ) -> Result<Executor, ExecutorError> {
+        let mut executor = Executor::build(graph, schedule, config, Some(rule))?;
+        executor.set_estimates(estimates)?;
+        Ok(executor)
+    }
+
+    fn build(
+        graph: &'static GeneratedGraph,
+        schedule: &Schedule,
+        config: Config,
+        rule: Option<Adaptation>,
+    ) -> Result<Executor, ExecutorError> {
         let proof = proof::prove(graph)?;
+        let resident = rule.map(|rule| Resident::new(graph, rule, &proof.writes)).transpose()?;
         let mut plans = plan::plans(graph, &proof.ancestry, schedule)?;
         let procs = plans.len();
         let per_worker = |n: usize| -> Box<[Padded<AtomicU64>]> { (0..n).map(|_| Padded::default()).collect() };
         let (storage, offset) = runtime::aligned_arena(graph.arena_len);
+        graph.write_constants(&storage[offset..offset + graph.arena_len]);
         let shared = Arc::new(Shared {
             storage,
             offset,
             arena_len: graph.arena_len,
             tasks: graph.tasks,
+            layout: graph.layout(),
             done: per_worker(graph.tasks.len()),
             finished: per_worker(procs),
             parked: (0..procs).map(|_| Padded(AtomicBool::new(false))).collect(),
@@ -125,6 +169,7 @@ impl Executor {
             cycle: Padded(AtomicU64::new(0)),
             failure: OnceLock::new(),
             wait: config.wait,
+            resident,
         });
         let core_for = |k: usize| if config.pin == Pin::None { None } else { config::core_for(k) };
         let mut pinned = vec![None; procs];
@@ -137,6 +182,8 @@ impl Executor {
             graph,
             shared,
             plan0,
+            rates0: Rates::new(graph.layout()),
+            gains: vec![f64::NAN; graph.layout().estimates_start() - graph.layout().block(InputBlock::Lambda).start],
             helpers: Vec::new(),
             procs,
             handoffs,
@@ -167,12 +214,40 @@ impl Executor {
     }
 
     /// Runs one control cycle: writes `input` into the arena, runs every worker's list and
-    /// returns once every output is in `out`. Bit for bit the fused kernel's result.
+    /// returns once every output is in `out`. Bit for bit the fused kernel's result. With
+    /// resident estimates ([`Executor::with_estimates`]) the input's `â` is ignored: the cycle
+    /// uses the resident ones and leaves them as they are.
     ///
     /// # Errors
     /// [`ExecutorError::DofMismatch`] for buffers of another robot;
     /// [`ExecutorError::WorkerPanicked`] if a task panicked, in this cycle or an earlier one.
     pub fn step(&mut self, input: &LawInput, out: &mut LawOutput) -> Result<(), ExecutorError> {
+        self.cycle(input, out, None)?;
+        self.graph.gather(self.shared.arena(), out);
+        Ok(())
+    }
+
+    /// One adaptive control cycle on the resident estimates: `ȧ` from `input`, each link's
+    /// estimates updated by the worker that owns them (the rule of
+    /// [`Executor::with_estimates`], under `tick`), and `τ` with the updated estimates, into
+    /// `out`'s `τ` (its `ȧ` is not copied back: it stays with the owners). `input`'s `â` is
+    /// ignored.
+    ///
+    /// # Errors
+    /// As [`Executor::step`]; [`ExecutorError::NotResident`] for an executor built without
+    /// resident estimates.
+    pub fn step_adapting(&mut self, input: &LawInput, tick: Tick, out: &mut LawOutput) -> Result<(), ExecutorError> {
+        if self.shared.resident.is_none() {
+            return Err(ExecutorError::NotResident);
+        }
+        self.cycle(input, out, Some(tick))?;
+        self.graph.gather_tau(self.shared.arena(), out);
+        Ok(())
+    }
+
+    /// Runs one cycle (the estimates updated under `tick`, when given and resident); the caller
+    /// gathers what it needs.
+    fn cycle(&mut self, input: &LawInput, out: &LawOutput, tick: Option<Tick>) -> Result<(), ExecutorError> {
         let shared = &*self.shared;
         if shared.failure.get().is_some() {
             return Err(self.failure());
@@ -187,22 +262,69 @@ impl Executor {
         }
         let started = self.monitor.is_some().then(Instant::now);
         let cycle = self.cycle + 1;
-        self.graph.scatter(input, shared.arena());
+        self.graph.scatter_cycle(input, shared.arena(), &mut self.gains, shared.resident.is_some());
+        if let Some(resident) = &shared.resident {
+            resident.publish(tick);
+        }
         shared.cycle.store(cycle, Ordering::Release);
         if shared.wait.parks() {
             shared.wake_parked(&self.helpers);
         }
-        let ran = shared.run_list_catching(0, &self.plan0, cycle).is_ok()
+        let ran = shared.run_list_catching(0, &self.plan0, cycle, &mut self.rates0).is_ok()
             && self.helpers.iter().all(|(k, _)| shared.wait_for(&shared.finished[*k], cycle).is_ok());
         if !ran {
             return Err(self.failure());
         }
-        self.graph.gather(shared.arena(), out);
+        if let (Some(resident), Some(tick)) = (&shared.resident, tick) {
+            // Links whose estimates no task reads: nothing waits for them, so the caller updates them last.
+            let mut updater = resident.updater(tick, &mut self.rates0);
+            for k in (0..dof).filter(|&k| resident.host[k].is_none()) {
+                updater.update(shared.arena(), dof, k);
+            }
+        }
         self.cycle = cycle;
         if let (Some(monitor), Some(started)) = (&mut self.monitor, started) {
             monitor.record(cycle, started.elapsed());
         }
         Ok(())
+    }
+
+    /// The resident estimates, ten per link (an error for an executor without them). They
+    /// cross from the workers that own them only now.
+    pub fn estimates(&self) -> Result<Vec<f64>, ExecutorError> {
+        let resident = self.shared.resident.as_ref().ok_or(ExecutorError::NotResident)?;
+        let start = resident.estimate_slots(0);
+        let slots = &self.shared.arena()[start..start + PARAMS_PER_LINK * self.graph.dof];
+        Ok(slots.iter().map(load).collect())
+    }
+
+    /// Replaces the resident estimates (ten per link, finite) between cycles. The rates the
+    /// owners recorded are kept: the caller says in the next [`Tick`] whether to integrate.
+    ///
+    /// # Errors
+    /// [`ExecutorError::NotResident`]; [`ExecutorError::Estimates`] for a wrong length or a
+    /// non-finite entry (nothing is changed then).
+    pub fn set_estimates(&mut self, estimates: &[f64]) -> Result<(), ExecutorError> {
+        let resident = self.shared.resident.as_ref().ok_or(ExecutorError::NotResident)?;
+        let expected = PARAMS_PER_LINK * self.graph.dof;
+        let bad = |reason: String| ExecutorError::Estimates { expected, reason };
+        if estimates.len() != expected {
+            return Err(bad(format!("{} given", estimates.len())));
+        }
+        if let Some(j) = estimates.iter().position(|a| !a.is_finite()) {
+            return Err(bad(format!("entry {j} is {}", estimates[j])));
+        }
+        let start = resident.estimate_slots(0);
+        debug_assert_eq!(start, self.graph.layout().block(InputBlock::AHat).start);
+        for (slot, &a) in self.shared.arena()[start..].iter().zip(estimates) {
+            store(slot, a);
+        }
+        Ok(())
+    }
+
+    /// Whether the estimates are resident ([`Executor::with_estimates`]).
+    pub fn resident(&self) -> bool {
+        self.shared.resident.is_some()
     }
 
     /// The error for the recorded task panic.

@@ -25,6 +25,18 @@ pub struct TaskIo {
     pub inputs: u32,
     /// Output scalars it writes.
     pub outputs: u32,
+    /// Of its inputs, the estimates `â`.
+    pub estimates: u32,
+    /// Of its outputs, the updates `ȧ`.
+    pub rates: u32,
+}
+
+impl TaskIo {
+    /// What it exchanges with the caller when the estimates are resident
+    /// ([`Executor::with_estimates`](super::Executor::with_estimates)): neither `â` nor `ȧ`.
+    pub fn resident(self) -> TaskIo {
+        TaskIo { inputs: self.inputs - self.estimates, outputs: self.outputs - self.rates, estimates: 0, rates: 0 }
+    }
 }
 
 /// The input and output scalars of every task of `graph`, found by running the tasks (inputs:
@@ -37,10 +49,17 @@ pub fn task_io(graph: &GeneratedGraph) -> Result<Vec<TaskIo>, ExecutorError> {
     let reads = input_reads(graph, &proof.writes)?;
     let layout = graph.layout();
     let outputs = layout.input_len()..layout.input_len() + layout.output_len();
+    let rates = layout.input_len() + layout.n..outputs.end;
+    let count = |w: &[usize], r: &std::ops::Range<usize>| w.iter().filter(|s| r.contains(s)).count() as u32;
     Ok(reads
         .into_iter()
         .zip(&proof.writes)
-        .map(|(inputs, w)| TaskIo { inputs, outputs: w.iter().filter(|s| outputs.contains(s)).count() as u32 })
+        .map(|((inputs, estimates), w)| TaskIo {
+            inputs,
+            outputs: count(w, &outputs),
+            estimates,
+            rates: count(w, &rates),
+        })
         .collect())
 }
 

@@ -20,6 +20,7 @@ use std::sync::atomic::AtomicU64;
 
 use super::ancestry::Ancestry;
 use super::error::{ExecutorError, panic_message};
+use crate::law::InputBlock;
 use crate::taskgraph::{GeneratedGraph, load, store};
 
 /// A NaN with a payload no arithmetic produces from finite values.
@@ -80,20 +81,23 @@ pub(crate) fn prove(graph: &GeneratedGraph) -> Result<Proof, ExecutorError> {
     Ok(Proof { ancestry, writes })
 }
 
-/// How many input slots each task reads: for each input slot, the tasks whose writes turn
-/// NaN when that slot alone is NaN (the same propagation argument as for the reads check).
-pub(crate) fn input_reads(graph: &GeneratedGraph, writes: &[Vec<usize>]) -> Result<Vec<u32>, ExecutorError> {
+/// How many input slots each task reads, and how many of them are estimates `â`: for each
+/// input slot, the tasks whose writes turn NaN when that slot alone is NaN (the same
+/// propagation argument as for the reads check).
+pub(crate) fn input_reads(graph: &GeneratedGraph, writes: &[Vec<usize>]) -> Result<Vec<(u32, u32)>, ExecutorError> {
     let arena = graph.new_arena();
     for (s, slot) in arena.iter().enumerate() {
         store(slot, fill(s, 0));
     }
-    let mut reads = vec![0u32; graph.tasks.len()];
+    let estimates = graph.layout().block(InputBlock::AHat);
+    let mut reads = vec![(0u32, 0u32); graph.tasks.len()];
     for i in 0..graph.layout().input_len() {
         store(&arena[i], f64::from_bits(POISON));
-        for (t, count) in reads.iter_mut().enumerate() {
+        for (t, (count, of_estimates)) in reads.iter_mut().enumerate() {
             run(graph, t, &arena)?;
             if writes[t].iter().any(|&s| load(&arena[s]).is_nan()) {
                 *count += 1;
+                *of_estimates += u32::from(estimates.contains(&i));
             }
             for &s in &writes[t] {
                 store(&arena[s], fill(s, 0));
@@ -107,7 +111,7 @@ pub(crate) fn input_reads(graph: &GeneratedGraph, writes: &[Vec<usize>]) -> Resu
 /// Runs one task, turning a panic into an error.
 fn run(graph: &GeneratedGraph, t: usize, arena: &[AtomicU64]) -> Result<(), ExecutorError> {
     let task = &graph.tasks[t];
-    catch_unwind(AssertUnwindSafe(|| (task.run)(arena))).map_err(|payload| ExecutorError::CheckPanicked {
+    catch_unwind(AssertUnwindSafe(|| task.call(arena))).map_err(|payload| ExecutorError::CheckPanicked {
         task: t,
         name: task.name,
         message: panic_message(payload.as_ref()),

@@ -24,8 +24,10 @@ use std::thread::JoinHandle;
 
 use super::error::panic_message;
 use super::plan::Plan;
+use super::resident::{Rates, Resident};
 use super::wait::{Backoff, Wait};
-use crate::taskgraph::TaskSpec;
+use crate::law::Layout;
+use crate::taskgraph::{TaskSpec, Update};
 
 /// The cycle number that tells helpers to exit.
 pub(crate) const SHUTDOWN: u64 = u64::MAX;
@@ -78,6 +80,8 @@ pub(crate) struct Shared {
     pub(crate) arena_len: usize,
     /// The task table.
     pub(crate) tasks: &'static [TaskSpec],
+    /// The law's layout.
+    pub(crate) layout: Layout,
     /// Per task, the last cycle it completed (only for tasks that publish).
     pub(crate) done: Box<[Padded<AtomicU64>]>,
     /// Per worker, the last cycle it finished (helpers only; entry 0 is unused).
@@ -92,6 +96,8 @@ pub(crate) struct Shared {
     pub(crate) failure: OnceLock<Failure>,
     /// The waiting policy.
     pub(crate) wait: Wait,
+    /// The resident estimates' rule and tick, when the executor keeps them.
+    pub(crate) resident: Option<Resident>,
 }
 
 impl Shared {
@@ -117,8 +123,29 @@ impl Shared {
         Ok(())
     }
 
-    /// Runs one worker's list for `cycle`; `current` tracks the running task for panic reports.
-    pub(crate) fn run_list(&self, plan: &Plan, cycle: u64, current: &Cell<usize>) -> Result<(), Abort> {
+    /// Runs one worker's list for `cycle`; `current` tracks the running task for panic reports,
+    /// `rates` are the worker's own when the estimates are resident.
+    pub(crate) fn run_list(
+        &self,
+        plan: &Plan,
+        cycle: u64,
+        current: &Cell<usize>,
+        rates: &mut Rates,
+    ) -> Result<(), Abort> {
+        match self.resident.as_ref().and_then(|r| Some((r, r.tick()?))) {
+            Some((resident, tick)) => self.run_steps(plan, cycle, current, Some(&mut resident.updater(tick, rates))),
+            None => self.run_steps(plan, cycle, current, None),
+        }
+    }
+
+    /// The loop of [`Shared::run_list`], with the hosts' update hook.
+    fn run_steps(
+        &self,
+        plan: &Plan,
+        cycle: u64,
+        current: &Cell<usize>,
+        mut update: Update<'_, '_>,
+    ) -> Result<(), Abort> {
         let arena = self.arena();
         let mut start = 0;
         for step in plan.steps.iter() {
@@ -129,7 +156,7 @@ impl Shared {
             start = end;
             let t = step.task as usize;
             current.set(t);
-            (self.tasks[t].run)(arena);
+            (self.tasks[t].run)(arena, update.as_deref_mut());
             if step.publish {
                 self.done[t].store(cycle, Ordering::Release);
             }
@@ -138,9 +165,15 @@ impl Shared {
     }
 
     /// Runs one worker's list for `cycle`, recording a task panic as the executor's failure.
-    pub(crate) fn run_list_catching(&self, worker: usize, plan: &Plan, cycle: u64) -> Result<(), Abort> {
+    pub(crate) fn run_list_catching(
+        &self,
+        worker: usize,
+        plan: &Plan,
+        cycle: u64,
+        rates: &mut Rates,
+    ) -> Result<(), Abort> {
         let current = Cell::new(usize::MAX);
-        match catch_unwind(AssertUnwindSafe(|| self.run_list(plan, cycle, &current))) {
+        match catch_unwind(AssertUnwindSafe(|| self.run_list(plan, cycle, &current, rates))) {
             Ok(r) => r,
             Err(payload) => {
                 let _ =
@@ -193,9 +226,10 @@ impl Shared {
 pub(crate) fn helper(shared: Arc<Shared>, worker: usize, plan: Plan, core: Option<core_affinity::CoreId>) {
     let pinned = core.filter(|&c| core_affinity::set_for_current(c));
     shared.started[worker].store(pinned.map_or(1, |c| c.id as u64 + 2), Ordering::Release);
+    let mut rates = Rates::new(shared.layout);
     let mut next = 1;
     while let Some(cycle) = shared.next_cycle(worker, next) {
-        if shared.failure.get().is_some() || shared.run_list_catching(worker, &plan, cycle).is_err() {
+        if shared.failure.get().is_some() || shared.run_list_catching(worker, &plan, cycle, &mut rates).is_err() {
             return;
         }
         shared.finished[worker].store(cycle, Ordering::Release);

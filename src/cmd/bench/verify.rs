@@ -1,5 +1,6 @@
 //! `arcgen bench --verify`: every executor configuration the benchmark knows, run against the
-//! fused kernel bit for bit over a long stream of changing inputs.
+//! fused kernel bit for bit over a long stream of changing inputs (those with resident
+//! estimates against the serial controller's cycle: plain kernel, update rule, plain kernel).
 //!
 //! Owns the input stream and the per-configuration report; the configurations are the
 //! benchmark's ([`Setup`]), the executor is the controller's.
@@ -10,6 +11,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use arcgen::robots::BuiltRobot;
+use arcgen_controller::control::{Adaptation, Remedy, Tick};
 use arcgen_controller::executor::{Config, Executor, Pin, Wait};
 use arcgen_controller::law::{InputBlock, LawInput, LawOutput};
 use arcgen_controller::model::Robot;
@@ -77,20 +79,46 @@ fn check(
     cycles: u64,
 ) -> Result<Verified, Box<dyn Error>> {
     let started = Instant::now();
-    let mut ex = Executor::new(setup.graph, &setup.schedule, Config { wait, pin: Pin::All, deadline: None })?;
+    let config = Config { wait, pin: Pin::All, deadline: None };
     let (mut want, mut got) = (LawOutput::zeros(robot.dof()), LawOutput::zeros(robot.dof()));
     let mut stream = Stream::new(robot);
     let (mut mismatches, mut first_mismatch) = (0, None);
-    for c in 0..cycles {
-        let input = stream.next_input();
-        built.step_plain(&input, &mut want)?;
-        ex.step(&input, &mut got)?;
-        if got.as_slice().iter().zip(want.as_slice()).any(|(a, b)| a.to_bits() != b.to_bits()) {
+    let mut record = |c: u64, same: bool| {
+        if !same {
             mismatches += 1;
             first_mismatch.get_or_insert(c);
         }
-    }
-    let threads = ex.threads();
+    };
+    let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(a, b)| a.to_bits() == b.to_bits());
+    let threads = if setup.resident {
+        // Against the serial controller's cycle: `ȧ` from the plain kernel, the rule, then the
+        // torque with the updated estimates; torques and estimates compared every cycle.
+        let mut a = stream.fixed.get(InputBlock::AHat).to_vec();
+        let rule = Adaptation::new(Remedy::None, a.len())?;
+        let mut ex = Executor::with_estimates(setup.graph, &setup.schedule, config, rule.clone(), &a)?;
+        let mut rate = vec![0.0; a.len()];
+        for c in 0..cycles {
+            let mut input = stream.next_input();
+            let tick = Tick { dt: 1e-3, integrate: c > 0, adapt: true };
+            input.get_mut(InputBlock::AHat).copy_from_slice(&a);
+            built.step_plain(&input, &mut want)?;
+            rule.update(tick, 0, &mut a, &mut rate, want.a_dot());
+            input.get_mut(InputBlock::AHat).copy_from_slice(&a);
+            built.step_plain(&input, &mut want)?;
+            ex.step_adapting(&input, tick, &mut got)?;
+            record(c, same(got.tau(), want.tau()) && same(&ex.estimates()?, &a));
+        }
+        ex.threads()
+    } else {
+        let mut ex = Executor::new(setup.graph, &setup.schedule, config)?;
+        for c in 0..cycles {
+            let input = stream.next_input();
+            built.step_plain(&input, &mut want)?;
+            ex.step(&input, &mut got)?;
+            record(c, same(got.as_slice(), want.as_slice()));
+        }
+        ex.threads()
+    };
     Ok(Verified {
         name: setup.name.clone(),
         wait: if threads > 1 { wait.to_string() } else { "-".into() },
@@ -167,7 +195,7 @@ pub(super) fn run(
     } else if failed == 0 {
         writeln!(
             out,
-            "all {} configurations are bit for bit the fused kernel: {} cycles checked in {seconds:.1} s",
+            "all {} configurations are bit for bit the fused kernel (with resident estimates: the serial controller's cycle): {} cycles checked in {seconds:.1} s",
             verified.len(),
             cycles * verified.len() as u64
         )?;

@@ -1,0 +1,138 @@
+//! Estimates resident on their owners: the worker that runs link `k`'s host task (the task
+//! that computes `ȧ_k` and is the only one reading `â_k`, see
+//! [`TaskSpec::updates`](crate::taskgraph::TaskSpec::updates)) owns `â_k` and the `ȧ_k` it
+//! recorded last cycle, and integrates them itself, between the two halves of that task.
+//! The caller publishes only the cycle's [`Tick`]; `â` never crosses cores unless asked for.
+//!
+//! Owns [`Resident`] (the rule, the published tick, who hosts what), the per-worker [`Rates`]
+//! and the construction-time check that each host really is the only reader of its link's
+//! estimates. It runs no thread.
+//!
+//! # Memory
+//! `â_k` lives in its arena input slots, which the caller no longer scatters: during a cycle
+//! only the host's worker reads and writes them (in program order, so no synchronisation is
+//! needed); between cycles the caller may read them ([`Executor::estimates`](super::Executor::estimates),
+//! after every helper's `finished` Acquire) or write them (`set_estimates`, before the next
+//! cycle's Release). The tick is stored Relaxed before the cycle's Release and read after its
+//! Acquire, like the inputs.
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use super::error::{ExecutorError, panic_message};
+use super::runtime::Padded;
+use crate::control::{Adaptation, Tick};
+use crate::inertia::PARAMS_PER_LINK;
+use crate::law::{InputBlock, Layout};
+use crate::taskgraph::{GeneratedGraph, Updater, load, store};
+
+/// The update rule, the cycle's tick and the hosts, shared by every worker.
+#[derive(Debug)]
+pub(crate) struct Resident {
+    rule: Adaptation,
+    /// `dt` bits, and the flags `integrate` (bit 0), `adapt` (bit 1) and `update` (bit 2: the
+    /// cycle updates at all), of the cycle.
+    tick: Padded<[AtomicU64; 2]>,
+    /// Per link, the task that hosts its update; `None`: no task reads `â_k` (every `f_k^i`
+    /// folded to zero), and the caller updates it after the cycle.
+    pub(crate) host: Vec<Option<usize>>,
+    layout: Layout,
+}
+
+/// One worker's record of the `ȧ` it integrated last cycle, for the links it owns (allocated
+/// for all, used for its own).
+#[derive(Debug)]
+pub(crate) struct Rates(Vec<f64>);
+
+impl Rates {
+    /// Zeros for a `layout`-sized law.
+    pub(crate) fn new(layout: Layout) -> Rates {
+        Rates(vec![0.0; PARAMS_PER_LINK * layout.n])
+    }
+}
+
+impl Resident {
+    /// The resident set-up of `graph` under `rule`, after checking that every link's
+    /// estimates have a host that is their only reader (or no reader at all).
+    pub(crate) fn new(
+        graph: &GeneratedGraph,
+        rule: Adaptation,
+        writes: &[Vec<usize>],
+    ) -> Result<Resident, ExecutorError> {
+        let layout = graph.layout();
+        let mut host = vec![None; layout.n];
+        for (t, task) in graph.tasks.iter().enumerate() {
+            if let Some(k) = task.updates.map(|k| k as usize) {
+                if k >= layout.n || host[k].is_some() {
+                    return Err(ExecutorError::EstimateHost { robot: graph.robot, preset: graph.preset, link: k + 1 });
+                }
+                host[k] = Some(t);
+            }
+        }
+        for (k, &h) in host.iter().enumerate() {
+            let readers = estimate_readers(graph, writes, k)?;
+            if readers.iter().any(|&t| Some(t) != h) {
+                return Err(ExecutorError::EstimatesShared {
+                    robot: graph.robot,
+                    preset: graph.preset,
+                    link: k + 1,
+                    readers: readers.len(),
+                });
+            }
+        }
+        let tick = Padded([AtomicU64::new(0), AtomicU64::new(0)]);
+        Ok(Resident { rule, tick, host, layout })
+    }
+
+    /// Publishes the tick of the next cycle, `None` for one that leaves the estimates alone
+    /// (before the cycle's Release).
+    pub(crate) fn publish(&self, tick: Option<Tick>) {
+        let t = tick.unwrap_or(Tick { dt: 0.0, integrate: false, adapt: false });
+        let flags = u64::from(t.integrate) | u64::from(t.adapt) << 1 | u64::from(tick.is_some()) << 2;
+        self.tick[0].store(t.dt.to_bits(), Ordering::Relaxed);
+        self.tick[1].store(flags, Ordering::Relaxed);
+    }
+
+    /// The tick of the current cycle (after the cycle's Acquire).
+    pub(crate) fn tick(&self) -> Option<Tick> {
+        let flags = self.tick[1].load(Ordering::Relaxed);
+        let dt = f64::from_bits(self.tick[0].load(Ordering::Relaxed));
+        (flags & 4 != 0).then_some(Tick { dt, integrate: flags & 1 != 0, adapt: flags & 2 != 0 })
+    }
+
+    /// The updater of one worker for a cycle under `tick`.
+    pub(crate) fn updater<'a>(&'a self, tick: Tick, rates: &'a mut Rates) -> Updater<'a> {
+        Updater::new(&self.rule, tick, &mut rates.0)
+    }
+
+    /// The first arena slot of `â_k`.
+    pub(crate) fn estimate_slots(&self, k: usize) -> usize {
+        self.layout.block(InputBlock::AHat).start + PARAMS_PER_LINK * k
+    }
+}
+
+/// The tasks whose writes depend on link `k`'s estimates: each task run alone on a finite
+/// arena with `â_k` set to NaN (the argument of the module `proof`).
+fn estimate_readers(graph: &GeneratedGraph, writes: &[Vec<usize>], k: usize) -> Result<Vec<usize>, ExecutorError> {
+    let arena = graph.new_arena();
+    let start = graph.layout().block(InputBlock::AHat).start + PARAMS_PER_LINK * k;
+    let fill = |s: usize| 0.5 + (s % 997) as f64 / 2000.0;
+    for (s, slot) in arena.iter().enumerate() {
+        store(slot, if (start..start + PARAMS_PER_LINK).contains(&s) { f64::NAN } else { fill(s) });
+    }
+    let mut readers = Vec::new();
+    for (t, task) in graph.tasks.iter().enumerate() {
+        catch_unwind(AssertUnwindSafe(|| task.call(&arena))).map_err(|payload| ExecutorError::CheckPanicked {
+            task: t,
+            name: task.name,
+            message: panic_message(payload.as_ref()),
+        })?;
+        if writes[t].iter().any(|&s| load(&arena[s]).is_nan()) {
+            readers.push(t);
+        }
+        for &s in &writes[t] {
+            store(&arena[s], fill(s));
+        }
+    }
+    Ok(readers)
+}
