@@ -69,7 +69,7 @@ impl BuiltRobot {
         Ok(())
     }
 
-    /// The kernel in plain arithmetic: the bits the task functions and the executor compute.
+    /// The kernel in plain arithmetic: what [`BuiltRobot::step`] computes on a CPU without FMA.
     pub fn step_plain(&self, input: &LawInput, out: &mut LawOutput) -> Result<(), DofMismatch> {
         self.check(input, out)?;
         (self.plain)(input.as_slice(), out.as_mut_slice());

@@ -85,7 +85,7 @@ fn bit_for_bit(built: &BuiltRobot, cycles: usize, max_m: usize, wait: Wait) {
         .iter()
         .map(|i| {
             let mut o = LawOutput::zeros(robot.dof());
-            built.step_plain(i, &mut o).unwrap();
+            built.step(i, &mut o).unwrap();
             o
         })
         .collect();

@@ -13,15 +13,16 @@ use arcgen_controller::simulate::Gains;
 use arcgen_controller::taskgraph::GeneratedGraph;
 use rand::RngExt;
 
-/// The generated kernel in plain arithmetic (`step_plain`): the bits the task functions compute.
-struct Plain(&'static BuiltRobot);
+/// The generated kernel (`step`, as the generated module's `Law` runs it): the bits the task
+/// functions compute.
+struct Kernel(&'static BuiltRobot);
 
-impl LawKernel for Plain {
+impl LawKernel for Kernel {
     fn dof(&self) -> usize {
         self.0.dof
     }
     fn run(&mut self, input: &LawInput, out: &mut LawOutput) {
-        self.0.step_plain(input, out).unwrap();
+        self.0.step(input, out).unwrap();
     }
 }
 
@@ -92,7 +93,7 @@ fn same_as_serial(built: &'static BuiltRobot, cycles: usize) {
     for (rname, remedy) in remedies(&estimates, &mut r) {
         for (sname, schedule) in splits(graph) {
             let what = format!("{} {rname} {sname}", built.name);
-            let mut serial = AdaptiveController::new(Plain(built), &gains, &estimates, remedy.clone()).unwrap();
+            let mut serial = AdaptiveController::new(Kernel(built), &gains, &estimates, remedy.clone()).unwrap();
             let mut parallel =
                 ParallelAdaptiveController::new(graph, &schedule, config, &gains, &estimates, remedy.clone())
                     .unwrap_or_else(|e| panic!("{what}: {e}"));
@@ -148,7 +149,7 @@ fn estimates_stay_resident_and_only_the_links_preset_hosts_them_all() {
     let mut input = law_input(&mut r, &robot);
     input.get_mut(InputBlock::AHat).copy_from_slice(&a);
     let (mut want, mut got) = (LawOutput::zeros(6), LawOutput::zeros(6));
-    built.step_plain(&input, &mut want).unwrap();
+    built.step(&input, &mut want).unwrap();
     input.get_mut(InputBlock::AHat).fill(7.0);
     ex.step(&input, &mut got).unwrap();
     assert_eq!(bits(want.as_slice()), bits(got.as_slice()));

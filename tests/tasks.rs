@@ -44,7 +44,7 @@ fn tasks_in_any_topological_order_equal_the_fused_kernel_bit_for_bit() {
             let (mut fused, mut tasked) = (LawOutput::zeros(robot.dof()), LawOutput::zeros(robot.dof()));
             for case in 0..200 {
                 let input = law_input(&mut r, &robot);
-                built.step_plain(&input, &mut fused).unwrap();
+                built.step(&input, &mut fused).unwrap();
                 let order = if case == 0 { (0..preds.len()).collect() } else { random_order(&preds, &mut r) };
                 graph.scatter(&input, &arena);
                 for &t in &order {

@@ -291,8 +291,8 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
          (rounded once; within 1e-14 of [`step_plain`]); elsewhere it is [`step_plain`]."
     );
     let plain_doc = " The same law in plain arithmetic (`a·b + c` rounded twice), compiled for AVX2 where the \
-         CPU has it (same bits either way: Rust never fuses what it is not asked to): the bits the task \
-         functions and the executor compute.";
+         CPU has it (same bits either way: Rust never fuses what it is not asked to): what [`step`] \
+         computes on a CPU without FMA.";
     let step4_doc = " Four cycles of the law at once, one per SIMD lane: element `i` of the input holds input \
          scalar `i` of the four states (`input[i][j]`, state `j`), likewise the output. Fused on \
          x86-64 with AVX2 and FMA, like [`step`], with vectorised sines and cosines \

@@ -3,8 +3,9 @@
 //!
 //! Arena layout: slots `0..INPUT_LEN` hold the inputs, the next `OUTPUT_LEN` the outputs, then
 //! one slot per value a task hands to another. A task loads what it reads from other tasks,
-//! computes its nodes exactly as the fused kernel does (same DAG, same evaluation order, so
-//! the same bits), and stores what others read. Every slot has exactly one writer.
+//! computes its nodes exactly as the fused kernel does (same DAG, same evaluation order, the
+//! same multiply-adds over the same lane type, so the same bits as `step`), and stores what
+//! others read. Every slot has exactly one writer.
 
 use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 use std::fmt::Write as _;
@@ -60,8 +61,9 @@ fn slots(law: &SymbolicLaw, part: &Partition) -> Slots {
 const ALIGN_SLOTS: usize = 16;
 
 /// For every task, the link whose estimate update it hosts (see `TaskSpec::updates`): the one
-/// task that reads the link's `â_k`, when it reads no other link's and computes every `ȧ_k`
-/// that is not a constant. Also, per node, whether it depends on any estimate `â`.
+/// task that computes every `ȧ_k` that is not a constant, when every task that loads `â_k` is
+/// that task or one of its descendants (they then see the update), and it hosts no other
+/// link. Also, per node, whether it depends on any estimate `â`.
 fn update_hosts(law: &SymbolicLaw, part: &Partition) -> (Vec<Option<usize>>, Vec<bool>) {
     let layout = law.layout();
     let (n, ahat) = (layout.n, layout.block(InputBlock::AHat));
@@ -74,20 +76,30 @@ fn update_hosts(law: &SymbolicLaw, part: &Partition) -> (Vec<Option<usize>>, Vec
         reads_estimate[id as usize] =
             estimate_of(id).is_some() || law.graph.children(id).iter().any(|&c| reads_estimate[c as usize]);
     }
-    // Per task, the links whose estimates it loads.
+    // Per task, the links whose estimates it loads, and `{t} ∪ ancestors(t)` (tasks are in a
+    // topological order).
     let loads: Vec<BTreeSet<usize>> = part
         .tasks
         .iter()
         .map(|task| task.nodes.iter().flat_map(|&id| law.graph.children(id)).filter_map(estimate_of).collect())
         .collect();
+    let mut ancestry: Vec<BTreeSet<usize>> = Vec::with_capacity(part.tasks.len());
+    for (t, task) in part.tasks.iter().enumerate() {
+        let mut set: BTreeSet<usize> = task.preds.iter().flat_map(|&(p, _)| ancestry[p].iter().copied()).collect();
+        set.insert(t);
+        ancestry.push(set);
+    }
     let mut hosts = vec![None; part.tasks.len()];
     for k in 0..n {
-        let readers: Vec<usize> = (0..part.tasks.len()).filter(|&t| loads[t].contains(&k)).collect();
-        let &[t] = readers.as_slice() else { continue };
         let rates = &law.outputs[n + PARAMS_PER_LINK * k..n + PARAMS_PER_LINK * (k + 1)];
-        let owns_rates =
-            rates.iter().all(|&o| law.graph.constant_value(o).is_some() || part.tasks[t].nodes.contains(&o));
-        if loads[t].len() == 1 && owns_rates {
+        let owners: BTreeSet<usize> = rates
+            .iter()
+            .filter(|&&o| law.graph.constant_value(o).is_none())
+            .filter_map(|o| part.owner[*o as usize])
+            .collect();
+        let [t] = owners.into_iter().collect::<Vec<_>>()[..] else { continue };
+        let readers_follow = (0..part.tasks.len()).filter(|&r| loads[r].contains(&k)).all(|r| ancestry[r].contains(&t));
+        if readers_follow && hosts[t].is_none() {
             hosts[t] = Some(k);
         }
     }
@@ -111,7 +123,7 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
         }
         assert!(!matches!(law.graph.node(o), Node::Input(_)), "an output equal to an input is not supported");
     }
-    let printer = RustExpr { graph: &law.graph, names: &names, lanes: false };
+    let printer = RustExpr { graph: &law.graph, names: &names, lanes: true };
     let (hosts, reads_estimate) = update_hosts(law, part);
     let mut functions = TokenStream::new();
     let mut specs = TokenStream::new();
@@ -134,23 +146,26 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
         let mut loaded = HashSet::new();
         let mut paired = HashSet::new();
         // A host computes everything that does not read an estimate first (its `ȧ_k` among
-        // it: `ȧ` does not depend on `â`), then calls the hook, then the rest: still a
+        // it: `ȧ` does not depend on `â`), then runs the update, then the rest: still a
         // topological order, since nothing that reads no estimate depends on one that does.
         let host = hosts[t];
         let (before, after): (Vec<NodeId>, Vec<NodeId>) = match host {
             Some(_) => task.nodes.iter().partition(|&&id| !reads_estimate[id as usize]),
             None => (task.nodes.clone(), Vec::new()),
         };
+        let hook = host.map(|k| {
+            let (n, k) = (Literal::usize_unsuffixed(layout.n), Literal::usize_unsuffixed(k));
+            quote!(if let Some(u) = update { u.update(a, #n, #k); })
+        });
         for (i, &id) in before.iter().chain(&after).enumerate() {
-            if let (Some(k), true) = (host, i == before.len()) {
-                let (n, k) = (Literal::usize_unsuffixed(layout.n), Literal::usize_unsuffixed(k));
-                body.extend(quote!(if let Some(u) = update { u.update(a, #n, #k); }));
+            if i == before.len() {
+                body.extend(hook.clone());
             }
             let Some(name) = names.get(&id) else { continue };
             for r in printer.definition_operands(id) {
                 if reads.contains(&r) && loaded.insert(r) {
                     let (n, s) = (ident(&names[&r]), Literal::usize_unsuffixed(slots.of[&r]));
-                    body.extend(quote!(let #n = load(&a[#s]);));
+                    body.extend(quote!(let #n = L::load(cpu, load(&a[#s]));));
                 }
             }
             body.extend(printer.prelude(id, &mut paired));
@@ -158,14 +173,19 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             body.extend(quote!(let #n = #v;));
             for s in shared.contains(&id).then(|| slots.of[&id]).into_iter().chain(output_slot.get(&id).copied()) {
                 let s = Literal::usize_unsuffixed(s);
-                body.extend(quote!(store(&a[#s], #n);));
+                body.extend(quote!(store(&a[#s], #n.store());));
             }
         }
+        if after.is_empty() {
+            // A host that reads no estimate itself: its descendants do.
+            body.extend(hook);
+        }
         let f = ident(&format!("task_{t}"));
-        let (avx2, plain) = (ident(&format!("task_{t}_avx2")), ident(&format!("task_{t}_body")));
+        let (fma, generic) = (ident(&format!("task_{t}_fma")), ident(&format!("task_{t}_body")));
         let doc = format!(
-            " Task {t} `{}`: {} operations (estimate). Compiled for AVX2 where the CPU has it, as \
-             `step_plain` is (same bits either way).",
+            " Task {t} `{}`: {} operations (estimate). Fused multiply-adds where the CPU has AVX2 \
+             and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the \
+             kernel's `step`.",
             task.name, task.cost
         );
         // Only a host takes the hook.
@@ -181,18 +201,18 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             #[doc = #doc]
             pub fn #f(a: &[AtomicU64; ARENA_LEN] #param) {
                 #[cfg(target_arch = "x86_64")]
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    return unsafe { #avx2(a #arg) };
+                if arcgen_controller::lane::has_fma() {
+                    return unsafe { #fma(a #arg) };
                 }
-                #plain(a #arg)
+                #generic::<f64>((), a #arg)
             }
             #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx2")]
-            fn #avx2(a: &[AtomicU64; ARENA_LEN] #param) {
-                #plain(a #arg)
+            #[target_feature(enable = "avx2,fma")]
+            fn #fma(a: &[AtomicU64; ARENA_LEN] #param) {
+                #generic::<arcgen_controller::lane::Fused>((), a #arg)
             }
             #[inline(always)]
-            fn #plain(a: &[AtomicU64; ARENA_LEN] #param) {
+            fn #generic<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN] #param) {
                 #body
             }
         });
@@ -233,6 +253,7 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
     let tokens = quote! {
         use std::sync::atomic::AtomicU64;
 
+        use arcgen_controller::lane::Lane;
         use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, #update_import load, store};
 
         /// Slots of the arena: inputs, outputs, then values handed between tasks.

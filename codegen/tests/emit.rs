@@ -111,11 +111,11 @@ fn tasks_load_each_value_just_before_its_first_use_and_store_it_when_known() {
             let part = Partition::new(&law, grain);
             let text = tasks_file(&law, &part, "robots/test.toml");
             for t in 0..part.tasks.len() {
-                let body = statements(&text, &format!("fn task_{t}_body("));
+                let body = statements(&text, &format!("fn task_{t}_body<"));
                 check_order(
                     &format!("{name} {} task {t}", grain.name),
                     &body,
-                    |s| s.contains("= load(&a["),
+                    |s| s.contains("= L::load(cpu, load(&a["),
                     |s| {
                         s.strip_prefix("store(&a[").map(|rest| rest.split_once(", ").map_or("", |(_, v)| v).to_string())
                     },
@@ -167,8 +167,9 @@ fn a_host_task_updates_its_link_between_storing_its_rates_and_loading_its_estima
             let text = tasks_file(&law, &part, "robots/test.toml");
             let mut hosted = Vec::new();
             for t in 0..part.tasks.len() {
-                let body = statements(&text, &format!("fn task_{t}_body("));
+                let body = statements(&text, &format!("fn task_{t}_body<"));
                 let Some(at) = body.iter().position(|s| s.contains("u.update(a,")) else { continue };
+                // (A host may read no estimate itself: then its descendants do.)
                 let k: usize = body[at].rsplit(", ").next().unwrap().trim_end_matches([')', ';']).parse().unwrap();
                 assert!(body[at].contains(&format!("u.update(a, {n}, {k})")), "{name} task {t}: {}", body[at]);
                 let slot = |s: &str, call: &str| -> Option<usize> {
@@ -185,7 +186,6 @@ fn a_host_task_updates_its_link_between_storing_its_rates_and_loading_its_estima
                         assert!(i > at, "{name} {} task {t}: `{s}` before the update", grain.name);
                     }
                 }
-                assert!(body.iter().any(|s| slot(s, "load(&a[").is_some_and(|x| estimates.contains(&x))));
                 hosted.push(k);
             }
             if grain.name == "links" {

@@ -40,7 +40,9 @@ fn cover(law: &SymbolicLaw, part: &Partition, what: &str) {
         }
         for &(p, v) in &task.preds {
             assert!(p < t, "{what}: task {t} reads task {p}, which comes later: not topological");
-            assert!(v > 0, "{what}: an edge without scalars");
+            // The whole-link cut orders `down_k` after `cols_k` even where no scalar crosses.
+            let order = task.name.strip_prefix("down_").is_some_and(|k| part.tasks[p].name == format!("cols_{k}"));
+            assert!(v > 0 || order, "{what}: an edge without scalars");
         }
         let cost: u64 = task.nodes.iter().map(|&id| node_cost(law.graph.node(id))).sum();
         assert_eq!(task.cost, cost, "{what}: task {t}'s cost");

@@ -1,10 +1,10 @@
 //! The number types a generated kernel's body runs on. A robot's law is emitted once, as one
 //! function body generic over [`Lane`], and instantiated for:
 //!
-//! - `f64`: one state, plain arithmetic (`a·b + c` rounded twice): the bits the task functions
-//!   and the executor compute, and what a CPU without FMA runs;
+//! - `f64`: one state, plain arithmetic (`a·b + c` rounded twice): what a CPU without FMA runs;
 //! - [`Fused`]: one state, `a·b + c` as one fused multiply-add (rounded once): fewer
-//!   instructions, compiled for x86-64 with AVX2 and FMA and chosen at run time;
+//!   instructions, compiled for x86-64 with AVX2 and FMA and chosen at run time. The task
+//!   functions run the same body over the same choice of type, so they compute `step`'s bits;
 //! - [`X4`]: four states at once, one per SIMD lane (a batched kernel for sampling-based MPC,
 //!   fleets, Monte Carlo), plain arithmetic; on x86-64 each operation is two explicit two-lane
 //!   SSE2 operations (baseline on x86-64, so every build may use them);
@@ -15,7 +15,7 @@
 //!
 //! Each type's arithmetic is IEEE double precision lane by lane; only where the rounding happens
 //! differs (fused or not). The one-state types take sines and cosines from libm's `sincos` (as
-//! the task functions do, so the plain kernel and the tasks agree bit for bit); the four-lane
+//! the task functions do, so the kernel and the tasks agree bit for bit); the four-lane
 //! types from [`crate::trig::sin_cos_lanes`] (what [`crate::trig::sin_cos4`] runs), a
 //! branch-free vector version of the same algorithm (within an ulp of it).
 //!

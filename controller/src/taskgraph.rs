@@ -91,8 +91,9 @@ pub struct TaskSpec {
     /// Runs the task on an arena of [`GeneratedGraph::arena_len`] slots.
     pub run: fn(&[AtomicU64], Update<'_, '_>),
     /// The link (0-based) whose estimates this task hosts: it computes every `ȧ_k` that is
-    /// not a constant and is the only task that reads `â_k`, and it calls its [`Update`] hook
-    /// in between. So the worker that runs it can own `â_k` and integrate it mid-cycle.
+    /// not a constant, every other task that reads `â_k` descends from it, and it runs its
+    /// [`Update`] before it reads `â_k` itself. So the worker that runs it can own `â_k` and
+    /// integrate it mid-cycle, and every reader sees the update.
     pub updates: Option<u32>,
 }
 

@@ -19,7 +19,7 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     }
     law::<f64>((), input, out)
 }
-/// The same law in plain arithmetic (`a·b + c` rounded twice), compiled for AVX2 where the CPU has it (same bits either way: Rust never fuses what it is not asked to): the bits the task functions and the executor compute.
+/// The same law in plain arithmetic (`a·b + c` rounded twice), compiled for AVX2 where the CPU has it (same bits either way: Rust never fuses what it is not asked to): what [`step`] computes on a CPU without FMA.
 pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {

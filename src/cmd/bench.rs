@@ -144,7 +144,7 @@ struct Variants {
     fma: bool,
     /// `step`, ns per cycle.
     step_ns: f64,
-    /// `step_plain` (the executor's bits), ns per cycle.
+    /// `step_plain` (plain arithmetic, what `step` is without FMA), ns per cycle.
     plain_ns: f64,
     /// `step4`, ns per state (a call computes four).
     batch4_ns_per_state: f64,

@@ -125,7 +125,11 @@ pub fn cut(law: &SymbolicLaw, grain: Grain) -> Partition {
         .chain((0..n).map(|k| (format!("cols_{}", k + 1), std::mem::take(&mut cols[k]))))
         .chain((0..n).rev().map(|k| (format!("down_{}", k + 1), std::mem::take(&mut down[k]))))
         .collect();
-    Partition::from_tasks(law, grain, units)
+    // `down_k` comes after `cols_k` even where it reads nothing from it (a fused product can
+    // take the last value it did read, see `keep_fused_products`): so every task that reads
+    // link k's estimates comes after the one that updates them, `cols_k`.
+    let order: Vec<(String, String)> = (1..=n).map(|k| (format!("cols_{k}"), format!("down_{k}"))).collect();
+    Partition::from_tasks_ordered(law, grain, units, &order)
 }
 
 /// The pass whose task computes a quantity.

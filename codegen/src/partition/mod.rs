@@ -110,7 +110,19 @@ impl Partition {
 
     /// The partition with these tasks (name, nodes), put in a topological order (ties by first
     /// node), with costs and the scalars each edge carries.
-    pub fn from_tasks(law: &SymbolicLaw, grain: Grain, mut units: Vec<(String, Vec<NodeId>)>) -> Partition {
+    pub fn from_tasks(law: &SymbolicLaw, grain: Grain, units: Vec<(String, Vec<NodeId>)>) -> Partition {
+        Partition::from_tasks_ordered(law, grain, units, &[])
+    }
+
+    /// As [`Partition::from_tasks`], with each `(before, after)` pair of unit names an edge
+    /// that carries nothing (a unit that does not exist, or ends up empty, is left out).
+    pub fn from_tasks_ordered(
+        law: &SymbolicLaw,
+        grain: Grain,
+        mut units: Vec<(String, Vec<NodeId>)>,
+        order: &[(String, String)],
+    ) -> Partition {
+        keep_fused_products(law, &mut units);
         units.retain(|u| !u.1.is_empty());
         for u in &mut units {
             u.1.sort_unstable();
@@ -121,7 +133,7 @@ impl Partition {
                 owner[id as usize] = Some(t);
             }
         }
-        let reads: Vec<BTreeMap<usize, BTreeSet<NodeId>>> = units
+        let mut reads: Vec<BTreeMap<usize, BTreeSet<NodeId>>> = units
             .iter()
             .enumerate()
             .map(|(t, u)| {
@@ -136,6 +148,12 @@ impl Partition {
                 reads
             })
             .collect();
+        let index_of = |name: &str| units.iter().position(|u| u.0 == name);
+        for (before, after) in order {
+            if let (Some(b), Some(a)) = (index_of(before), index_of(after)) {
+                reads[a].entry(b).or_default();
+            }
+        }
         // Topological order of the units (Kahn), ties by first node: deterministic.
         let mut missing: Vec<usize> = reads.iter().map(BTreeMap::len).collect();
         let mut ready: BTreeSet<(NodeId, usize)> =
@@ -218,6 +236,44 @@ impl Partition {
     }
 }
 
+/// The product the emitted code fuses into node `id` (`x·y + z` as one multiply-add), if any:
+/// an unnamed product (so its one user is `id`), picked as `RustExpr::definition` picks it.
+fn fused_product(law: &SymbolicLaw, id: NodeId) -> Option<NodeId> {
+    let product = |x: NodeId| !law.names.contains_key(&x) && matches!(law.graph.node(x), Node::Mul(..));
+    match law.graph.node(id) {
+        Node::Add(a, b) | Node::Sub(a, b) if law.live[id as usize] => [b, a].into_iter().find(|&x| product(x)),
+        _ => None,
+    }
+}
+
+/// Moves every product the kernel fuses into a multiply-add (an unnamed `x·y` whose one user
+/// is a sum) into its user's unit. A product handed between tasks would be rounded on its own
+/// and added later, where the kernel rounds `x·y + z` once: with it next to its sum, the task
+/// functions compute the kernel's bits in every build. Its factors cross instead, and since
+/// they come from units before the product's, which came before its user's, no cycle appears.
+fn keep_fused_products(law: &SymbolicLaw, units: &mut [(String, Vec<NodeId>)]) {
+    let mut unit_of = vec![usize::MAX; law.graph.len()];
+    for (u, (_, nodes)) in units.iter().enumerate() {
+        for &id in nodes {
+            unit_of[id as usize] = u;
+        }
+    }
+    let mut moves = Vec::new();
+    for id in 0..law.graph.len() as NodeId {
+        if let Some(m) = fused_product(law, id)
+            && unit_of[id as usize] != usize::MAX
+            && unit_of[m as usize] != usize::MAX
+            && unit_of[m as usize] != unit_of[id as usize]
+        {
+            moves.push((m, unit_of[m as usize], unit_of[id as usize]));
+        }
+    }
+    for (m, from, to) in moves {
+        units[from].1.retain(|&x| x != m);
+        units[to].1.push(m);
+    }
+}
+
 /// The law's computed live nodes (no inputs, constants or dead nodes) as a DAG with the
 /// estimate's costs, and the law nodes of each DAG node: the finest grain, whose critical path
 /// bounds every partition's. A sine and a cosine of one angle are one DAG node (cost of both),
@@ -229,9 +285,34 @@ pub fn law_dag(law: &SymbolicLaw) -> (cluster::Dag, Vec<Vec<NodeId>>) {
     let mut dag = cluster::Dag::default();
     // The first of each angle's sine and cosine, by angle.
     let mut trig: BTreeMap<NodeId, usize> = BTreeMap::new();
+    // A product the kernel fuses into its sum joins the sum's node (see `keep_fused_products`).
+    let mut fused: BTreeMap<NodeId, NodeId> = BTreeMap::new();
+    for id in 0..law.graph.len() as NodeId {
+        if let Some(m) = fused_product(law, id) {
+            fused.insert(id, m);
+        }
+    }
+    let products: BTreeSet<NodeId> = fused.values().copied().collect();
     for id in 0..law.graph.len() as NodeId {
         let node = law.graph.node(id);
-        if !law.live[id as usize] || matches!(node, Node::Const(_) | Node::Input(_)) {
+        if !law.live[id as usize] || matches!(node, Node::Const(_) | Node::Input(_)) || products.contains(&id) {
+            continue;
+        }
+        if let Some(&m) = fused.get(&id) {
+            let i = nodes.len();
+            index[m as usize] = i;
+            index[id as usize] = i;
+            nodes.push(vec![m, id]);
+            dag.cost.push(node_cost(law.graph.node(m)) + node_cost(node));
+            let mut preds: Vec<usize> = [m, id]
+                .into_iter()
+                .flat_map(|n| law.graph.children(n))
+                .map(|c| index[c as usize])
+                .filter(|&c| c != usize::MAX && c != i)
+                .collect();
+            preds.sort_unstable();
+            preds.dedup();
+            dag.preds.push(preds);
             continue;
         }
         if let Node::Sin(x) | Node::Cos(x) = node {

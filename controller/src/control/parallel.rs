@@ -3,7 +3,7 @@
 //! them (each worker integrates its own links' `â_k` mid-cycle, so `â` and `ȧ` never cross
 //! cores, and one pass of the law gives both `ȧ` and the torque with the updated estimates).
 //!
-//! Bit for bit [`AdaptiveController`](super::AdaptiveController) running the plain kernel (`step_plain`), whatever the
+//! Bit for bit [`AdaptiveController`](super::AdaptiveController) running the generated kernel (`step`), whatever the
 //! schedule: the tasks compute the same arithmetic, and both apply [`Adaptation::update`]
 //! (`tests/parallel_control.rs` checks torques and estimates every cycle).
 

@@ -49,6 +49,11 @@ impl Ancestry {
         }
     }
 
+    /// Whether `a` is an ancestor of `t`.
+    pub(crate) fn is_ancestor(&self, a: usize, t: usize) -> bool {
+        a != t && Ancestry::has(&self.bits[t * self.words..(t + 1) * self.words], a)
+    }
+
     /// The ancestors of `t` (itself excluded), ascending, hence in a topological order.
     pub(crate) fn ancestors(&self, t: usize) -> impl Iterator<Item = usize> + '_ {
         let set = &self.bits[t * self.words..(t + 1) * self.words];

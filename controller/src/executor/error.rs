@@ -182,10 +182,10 @@ pub enum ExecutorError {
         /// The link (1-based).
         link: usize,
     },
-    /// A link's estimates are read by a task that does not host its update, so they cannot stay
-    /// on one worker.
+    /// A task reads a link's estimates without coming after the task that updates them, so
+    /// they cannot be kept resident.
     #[error(
-        "robot `{robot}`, preset `{preset}`: link {link}'s estimates are read by {readers} tasks, not only by the one that updates them, so they cannot be kept resident; use the `links` preset"
+        "robot `{robot}`, preset `{preset}`: task {reader} `{name}` reads link {link}'s estimates but does not come after the task that would update them, so they cannot be kept resident; use the `links` preset"
     )]
     EstimatesShared {
         /// Robot name.
@@ -194,8 +194,10 @@ pub enum ExecutorError {
         preset: &'static str,
         /// The link (1-based).
         link: usize,
-        /// Tasks that read them.
-        readers: usize,
+        /// The task that reads them.
+        reader: usize,
+        /// Its name.
+        name: &'static str,
     },
     /// An estimate vector for the resident estimates has the wrong length or a non-finite entry.
     #[error("the estimates need {expected} finite entries (ten per link): {reason}")]

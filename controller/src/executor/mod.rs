@@ -124,7 +124,7 @@ impl Executor {
     /// keeps `â_k` and last cycle's `ȧ_k`, and [`Executor::step_adapting`] integrates them there
     /// with `rule`, between the task's `ȧ_k` and its force sum, so that `τ` uses the updated
     /// estimates as [`AdaptiveController`](crate::control::AdaptiveController) does (bit for bit:
-    /// the same rule, and the task functions compute `step_plain`'s arithmetic). The caller's
+    /// the same rule, and the task functions compute the kernel's arithmetic). The caller's
     /// input `â` is then ignored; `estimates` starts them.
     ///
     /// # Errors
@@ -150,7 +150,7 @@ impl Executor {
         rule: Option<Adaptation>,
     ) -> Result<Executor, ExecutorError> {
         let proof = proof::prove(graph)?;
-        let resident = rule.map(|rule| Resident::new(graph, rule, &proof.writes)).transpose()?;
+        let resident = rule.map(|rule| Resident::new(graph, rule, &proof.writes, &proof.ancestry)).transpose()?;
         let mut plans = plan::plans(graph, &proof.ancestry, schedule)?;
         let procs = plans.len();
         let per_worker = |n: usize| -> Box<[Padded<AtomicU64>]> { (0..n).map(|_| Padded::default()).collect() };

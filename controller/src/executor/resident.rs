@@ -1,17 +1,17 @@
 //! Estimates resident on their owners: the worker that runs link `k`'s host task (the task
-//! that computes `ȧ_k` and is the only one reading `â_k`, see
+//! that computes `ȧ_k` and before whose update nothing reads `â_k`, see
 //! [`TaskSpec::updates`](crate::taskgraph::TaskSpec::updates)) owns `â_k` and the `ȧ_k` it
 //! recorded last cycle, and integrates them itself, between the two halves of that task.
 //! The caller publishes only the cycle's [`Tick`]; `â` never crosses cores unless asked for.
 //!
 //! Owns [`Resident`] (the rule, the published tick, who hosts what), the per-worker [`Rates`]
-//! and the construction-time check that each host really is the only reader of its link's
-//! estimates. It runs no thread.
+//! and the construction-time check that every task reading a link's estimates is its host or
+//! comes after it. It runs no thread.
 //!
 //! # Memory
 //! `â_k` lives in its arena input slots, which the caller no longer scatters: during a cycle
-//! only the host's worker reads and writes them (in program order, so no synchronisation is
-//! needed); between cycles the caller may read them ([`Executor::estimates`](super::Executor::estimates),
+//! the host's worker writes them, before the host reads them (program order) and before any
+//! descendant does (the completion flags order those, as for every hand-off); between cycles the caller may read them ([`Executor::estimates`](super::Executor::estimates),
 //! after every helper's `finished` Acquire) or write them (`set_estimates`, before the next
 //! cycle's Release). The tick is stored Relaxed before the cycle's Release and read after its
 //! Acquire, like the inputs.
@@ -19,6 +19,7 @@
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use super::ancestry::Ancestry;
 use super::error::{ExecutorError, panic_message};
 use super::runtime::Padded;
 use crate::control::{Adaptation, Tick};
@@ -52,12 +53,13 @@ impl Rates {
 }
 
 impl Resident {
-    /// The resident set-up of `graph` under `rule`, after checking that every link's
-    /// estimates have a host that is their only reader (or no reader at all).
+    /// The resident set-up of `graph` under `rule`, after checking that every task that reads
+    /// a link's estimates is its host or a descendant of it (a link with no reader needs no host).
     pub(crate) fn new(
         graph: &GeneratedGraph,
         rule: Adaptation,
         writes: &[Vec<usize>],
+        ancestry: &Ancestry,
     ) -> Result<Resident, ExecutorError> {
         let layout = graph.layout();
         let mut host = vec![None; layout.n];
@@ -70,13 +72,15 @@ impl Resident {
             }
         }
         for (k, &h) in host.iter().enumerate() {
+            // Every reader must see the update: the host itself, or a task after it.
             let readers = estimate_readers(graph, writes, k)?;
-            if readers.iter().any(|&t| Some(t) != h) {
+            if let Some(&reader) = readers.iter().find(|&&t| h.is_none_or(|h| t != h && !ancestry.is_ancestor(h, t))) {
                 return Err(ExecutorError::EstimatesShared {
                     robot: graph.robot,
                     preset: graph.preset,
                     link: k + 1,
-                    readers: readers.len(),
+                    reader,
+                    name: graph.tasks[reader].name,
                 });
             }
         }

@@ -101,10 +101,10 @@ fn check(
             let mut input = stream.next_input();
             let tick = Tick { dt: 1e-3, integrate: c > 0, adapt: true };
             input.get_mut(InputBlock::AHat).copy_from_slice(&a);
-            built.step_plain(&input, &mut want)?;
+            built.step(&input, &mut want)?;
             rule.update(tick, 0, &mut a, &mut rate, want.a_dot());
             input.get_mut(InputBlock::AHat).copy_from_slice(&a);
-            built.step_plain(&input, &mut want)?;
+            built.step(&input, &mut want)?;
             ex.step_adapting(&input, tick, &mut got)?;
             record(c, same(got.tau(), want.tau()) && same(&ex.estimates()?, &a));
         }
@@ -113,7 +113,7 @@ fn check(
         let mut ex = Executor::new(setup.graph, &setup.schedule, config)?;
         for c in 0..cycles {
             let input = stream.next_input();
-            built.step_plain(&input, &mut want)?;
+            built.step(&input, &mut want)?;
             ex.step(&input, &mut got)?;
             record(c, same(got.as_slice(), want.as_slice()));
         }
