@@ -173,6 +173,11 @@ fn bench_reports_every_configuration_and_an_auto_choice_in_json() {
     let configs = v["executor"]["configs"].as_array().unwrap();
     assert!(configs.iter().any(|c| c["name"] == "kernel"), "{v}");
     assert!(configs.iter().any(|c| c["workers"] == 1 && c["preset"] == "fine"), "{v}");
+    // The whole-link cut with resident estimates, on one worker and split, and the serial
+    // controller they compare with.
+    let resident: Vec<_> = configs.iter().filter(|c| c["kind"] == "resident").collect();
+    assert!(resident.len() == 2 && resident.iter().all(|c| c["preset"] == "links"), "{v}");
+    assert!(v["executor"]["serial_controller"]["median_ns"].as_f64().is_some_and(|x| x > 0.0), "{v}");
     for c in configs {
         for key in ["median_ns", "p99_ns", "p999_ns", "max_ns"] {
             assert!(c["latency"][key].as_f64().is_some_and(|x| x > 0.0), "{key} in {c}");

@@ -3,28 +3,15 @@
 //! the chain (one, two and three workers), through rejected inputs and replaced estimates.
 //! Run it optimised too: `cargo test --release --test parallel_control`.
 
-use arcgen::robots::{BUILT, BuiltRobot};
+use arcgen::robots::{BUILT, BuiltRobot, GeneratedKernel};
 use arcgen_controller::control::{AdaptiveController, Controller, Desired, ParallelAdaptiveController, Remedy};
 use arcgen_controller::executor::{Config, Executor, ExecutorError, Pin, Wait};
-use arcgen_controller::law::{InputBlock, LawInput, LawKernel, LawOutput};
+use arcgen_controller::law::{InputBlock, LawOutput};
 use arcgen_controller::sample::{Rng, law_input, rng, uniform};
 use arcgen_controller::schedule::{CommModel, Schedule, cp_misf, from_lists};
 use arcgen_controller::simulate::Gains;
 use arcgen_controller::taskgraph::GeneratedGraph;
 use rand::RngExt;
-
-/// The generated kernel (`step`, as the generated module's `Law` runs it): the bits the task
-/// functions compute.
-struct Kernel(&'static BuiltRobot);
-
-impl LawKernel for Kernel {
-    fn dof(&self) -> usize {
-        self.0.dof
-    }
-    fn run(&mut self, input: &LawInput, out: &mut LawOutput) {
-        self.0.step(input, out).unwrap();
-    }
-}
 
 fn links(built: &BuiltRobot) -> &'static GeneratedGraph {
     built.graphs.iter().copied().find(|g| g.preset == "links").expect("every robot has the links preset")
@@ -93,7 +80,8 @@ fn same_as_serial(built: &'static BuiltRobot, cycles: usize) {
     for (rname, remedy) in remedies(&estimates, &mut r) {
         for (sname, schedule) in splits(graph) {
             let what = format!("{} {rname} {sname}", built.name);
-            let mut serial = AdaptiveController::new(Kernel(built), &gains, &estimates, remedy.clone()).unwrap();
+            let mut serial =
+                AdaptiveController::new(GeneratedKernel(built), &gains, &estimates, remedy.clone()).unwrap();
             let mut parallel =
                 ParallelAdaptiveController::new(graph, &schedule, config, &gains, &estimates, remedy.clone())
                     .unwrap_or_else(|e| panic!("{what}: {e}"));

@@ -15,8 +15,9 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use arcgen::RobotArg;
+use arcgen::robots::GeneratedKernel;
 use arcgen::robots::{BUILT, BuiltRobot};
-use arcgen_controller::control::{Adaptation, Remedy, Tick};
+use arcgen_controller::control::{Adaptation, AdaptiveController, Controller, Desired, Remedy, Tick};
 use arcgen_controller::executor::{
     Calibration, Config, DeadlineMonitor, Executor, LatencyStats, Machine, Pin, TaskIo, Wait, median,
     pin_current_thread, predicted_cycle, task_io,
@@ -24,6 +25,7 @@ use arcgen_controller::executor::{
 use arcgen_controller::law::{InputBlock, LawInput, LawOutput, slotine_li};
 use arcgen_controller::sample::{control_stream, rng};
 use arcgen_controller::schedule::{Budget, CommModel, Schedule, TaskGraph, cp_misf, df_ihs, from_lists, serial};
+use arcgen_controller::simulate::Gains;
 use arcgen_controller::taskgraph::GeneratedGraph;
 use serde::Serialize;
 
@@ -258,6 +260,31 @@ impl Bench<'_> {
             deadline_misses: monitor.missed(),
             speedup: 1.0,
         })
+    }
+
+    /// [`AdaptiveController`] on the fused kernel (what the CLI, C and Python run serially: a
+    /// kernel run for `ȧ`, the update, a kernel run for `τ`), timed cycle by cycle on the same
+    /// inputs: the figure a resident configuration's whole cycle compares with.
+    fn controller(&self) -> Result<LatencyStats, Box<dyn Error>> {
+        use InputBlock::*;
+        let first = &self.inputs[0];
+        let gains = Gains {
+            lambda: first.get(Lambda).to_vec(),
+            kd: first.get(Kd).to_vec(),
+            p: first.get(P).to_vec(),
+            ..Gains::default()
+        };
+        let mut c = AdaptiveController::new(GeneratedKernel(self.built), &gains, first.get(AHat), Remedy::None)?;
+        let desired: Vec<Desired> = self
+            .inputs
+            .iter()
+            .map(|i| Desired { q: i.get(QDes).to_vec(), qd: i.get(QdDes).to_vec(), qdd: i.get(QddDes).to_vec() })
+            .collect();
+        let n = self.inputs.len();
+        Ok(LatencyStats::measure(self.warmup(), self.cycles, None, |i| {
+            let input = black_box(&self.inputs[i % n]);
+            c.step(input.get(Q), input.get(Qd), &desired[i % n], 1e-3).map(|_| ())
+        })?)
     }
 
     /// One executor configuration, timed cycle by cycle.
@@ -715,6 +742,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     for s in &setups {
         measured.push(bench.executor(s, cycles, k)?);
     }
+    let controller = bench.controller()?;
     let chosen = if args.auto { Some(auto(&bench, &setups, &measured, cal.handoff.latency_ns)?) } else { None };
     let scale = if args.scale { Some(scale_up(&bench, args.budget)?) } else { None };
 
@@ -737,6 +765,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
                 "period_us": args.period_us,
                 "clock_ns": clock.median_ns,
                 "configs": measured,
+                "serial_controller": controller,
                 "auto": chosen,
                 "scale_up": scale,
             },
@@ -764,6 +793,22 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
         "  ns; schedule: the scheduler's length (measured task times; oblivious: free communication, aware: measured latency\n  and per-scalar cost as arrival delays); predicted: the executor's model (hand-offs pulled by the consumer,\n  helpers' inputs and outputs included, scatter/gather added); thr: threads; h-off: cross-worker waits per cycle"
     )?;
     print_table(&mut stdout, &measured, period)?;
+    let resident =
+        measured.iter().filter(|m| m.kind == "resident").map(|m| m.latency.median_ns).fold(f64::MAX, f64::min);
+    writeln!(
+        stdout,
+        "  serial controller (AdaptiveController: kernel for ȧ, update, kernel for τ): median {:.0} ns, p99 {:.0} ns{}",
+        controller.median_ns,
+        controller.p99_ns,
+        if resident < f64::MAX {
+            format!(
+                "; the best resident configuration (one pass, update included): {resident:.0} ns, {:.2}x",
+                controller.median_ns / resident
+            )
+        } else {
+            String::new()
+        }
+    )?;
     if let Some(a) = &chosen {
         writeln!(stdout)?;
         writeln!(stdout, "auto: {}", a.choice)?;
