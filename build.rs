@@ -54,7 +54,7 @@ fn registry(dir: &Path, robots: &[GeneratedRobot]) -> String {
     for r in robots {
         let _ = writeln!(
             s,
-            "    BuiltRobot {{ name: {0:?}, source: {1:?}, files: {0}::SOURCES, equations: {0}::EQUATIONS, dof: {0}::DOF, ops: {0}::OPS, naive_ops: {0}::NAIVE_OPS, graphs: {0}::GRAPHS, kernel: |i, o| {0}::step(i.try_into().expect(\"input length checked\"), o.try_into().expect(\"output length checked\")), plain: |i, o| {0}::step_plain(i.try_into().expect(\"input length checked\"), o.try_into().expect(\"output length checked\")), batch: |i, o| {0}::step4(i.try_into().expect(\"input length checked\"), o.try_into().expect(\"output length checked\")) }},",
+            "    BuiltRobot {{ name: {0:?}, source: {1:?}, files: {0}::SOURCES, equations: {0}::EQUATIONS, dof: {0}::DOF, ops: {0}::OPS, naive_ops: {0}::NAIVE_OPS, graphs: {0}::GRAPHS, kernel: |i, o| {0}::step(i.try_into().expect(\"input length checked\"), o.try_into().expect(\"output length checked\")), plain: |i, o| {0}::step_plain(i.try_into().expect(\"input length checked\"), o.try_into().expect(\"output length checked\")), batch: |i, o| {0}::step4(i.try_into().expect(\"input length checked\"), o.try_into().expect(\"output length checked\")), updating: |i, o, u| {0}::step_updating(i.try_into().expect(\"input length checked\"), o.try_into().expect(\"output length checked\"), u) }},",
             r.name,
             r.source.display().to_string(),
         );

@@ -5,7 +5,7 @@
 
 use std::sync::OnceLock;
 
-use arcgen_controller::law::{LawInput, LawKernel, LawOutput};
+use arcgen_controller::law::{EstimateUpdate, LawInput, LawKernel, LawOutput};
 use arcgen_controller::model::{ModelError, Robot};
 use arcgen_controller::taskgraph::GeneratedGraph;
 
@@ -34,6 +34,7 @@ pub struct BuiltRobot {
     kernel: fn(&[f64], &mut [f64]),
     plain: fn(&[f64], &mut [f64]),
     batch: fn(&[[f64; 4]], &mut [[f64; 4]]),
+    updating: fn(&mut [f64], &mut [f64], &mut EstimateUpdate<'_>),
 }
 
 /// A vector, law input or output whose joint count does not match the kernel.
@@ -66,6 +67,19 @@ impl BuiltRobot {
     pub fn step(&self, input: &LawInput, out: &mut LawOutput) -> Result<(), DofMismatch> {
         self.check(input, out)?;
         (self.kernel)(input.as_slice(), out.as_mut_slice());
+        Ok(())
+    }
+
+    /// One adaptive cycle in one pass (the generated `step_updating`): `ȧ`, then `update(ȧ, â)`
+    /// on the input's estimates in place, then `τ` from them; the bits of `step`, `update`, `step`.
+    pub fn step_updating(
+        &self,
+        input: &mut LawInput,
+        out: &mut LawOutput,
+        update: &mut dyn FnMut(&[f64], &mut [f64]),
+    ) -> Result<(), DofMismatch> {
+        self.check(input, out)?;
+        (self.updating)(input.as_mut_slice(), out.as_mut_slice(), update);
         Ok(())
     }
 
@@ -200,6 +214,11 @@ impl LawKernel for GeneratedKernel {
     }
     fn run(&mut self, input: &LawInput, out: &mut LawOutput) {
         if let Err(e) = self.0.step(input, out) {
+            panic!("{e}");
+        }
+    }
+    fn run_updating(&mut self, input: &mut LawInput, out: &mut LawOutput, update: &mut dyn FnMut(&[f64], &mut [f64])) {
+        if let Err(e) = self.0.step_updating(input, out, update) {
             panic!("{e}");
         }
     }

@@ -78,3 +78,38 @@ fn generated_law_is_at_least_ten_times_leaner_than_dense() {
     let naive = puma.naive_ops[0] + puma.naive_ops[1];
     assert!(naive >= 10 * ops, "generated {ops} vs naive {naive} multiplications + additions");
 }
+
+#[test]
+fn one_pass_update_is_bit_for_bit_step_update_step() {
+    use arcgen_controller::law::InputBlock;
+    // An update that touches every estimate and depends on every `ȧ`.
+    let update = |a_dot: &[f64], a: &mut [f64]| {
+        for (j, (a, r)) in a.iter_mut().zip(a_dot).enumerate() {
+            *a += 1e-3 * r - 1e-4 * j as f64;
+        }
+    };
+    for built in BUILT {
+        let robot = built.robot().unwrap();
+        let mut rng = rng(29);
+        let (mut want, mut got) = (LawOutput::zeros(robot.dof()), LawOutput::zeros(robot.dof()));
+        for _ in 0..200 {
+            let mut input = law_input(&mut rng, &robot);
+            let mut two = input.clone();
+            built.step(&two, &mut want).unwrap();
+            let a_dot = want.a_dot().to_vec();
+            update(&a_dot, two.get_mut(InputBlock::AHat));
+            built.step(&two, &mut want).unwrap();
+            let mut seen = Vec::new();
+            built
+                .step_updating(&mut input, &mut got, &mut |a_dot, a| {
+                    seen = a_dot.to_vec();
+                    update(a_dot, a);
+                })
+                .unwrap();
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&seen), bits(&a_dot), "{}: the update saw another ȧ", built.name);
+            assert_eq!(bits(got.as_slice()), bits(want.as_slice()), "{}: τ or ȧ differ", built.name);
+            assert_eq!(bits(input.as_slice()), bits(two.as_slice()), "{}: the estimates differ", built.name);
+        }
+    }
+}

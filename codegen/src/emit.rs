@@ -301,6 +301,14 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
         " `{name}`'s generated law as an `arcgen_controller::law::LawKernel` (running [`step`]): what \
          `arcgen_controller::control::AdaptiveController` runs."
     );
+    let updating_doc = " One adaptive cycle in one pass, as [`step`] computes it: `ȧ`, then `update(ȧ, â)` \
+         changes the estimates (the input's `â` block, in place), then `τ` from the changed estimates: \
+         the same bits as `step`, `update`, `step` (what `arcgen_controller::control::AdaptiveController` \
+         did), for the price of one run.";
+    let (est_start, est_len) = (
+        Literal::usize_unsuffixed(layout.estimates_start()),
+        Literal::usize_unsuffixed(layout.input_len() - layout.estimates_start()),
+    );
     let tokens = quote! {
         /// Number of joints.
         pub const DOF: usize = #n;
@@ -319,7 +327,8 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
                 // SAFETY: the CPU has the features `step_fma` is compiled for (just detected).
                 return unsafe { step_fma(input, out) };
             }
-            law::<f64>((), input, out)
+            let (head, est) = parts(input);
+            law::<f64, _>((), head, est, out)
         }
         #[doc = #plain_doc]
         pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
@@ -328,7 +337,20 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
                 // SAFETY: the CPU has AVX2 (just detected).
                 return unsafe { step_plain_avx2(input, out) };
             }
-            law::<f64>((), input, out)
+            let (head, est) = parts(input);
+            law::<f64, _>((), head, est, out)
+        }
+        #[doc = #updating_doc]
+        pub fn step_updating(input: &mut [f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN], update: &mut dyn FnMut(&[f64], &mut [f64])) {
+            let (head, estimates) = input.split_first_chunk_mut::<ESTIMATES_START>().expect("the input holds the estimates' block");
+            let estimates: &mut [f64; ESTIMATES_LEN] = estimates.try_into().expect("the estimates fill the rest of the input");
+            let updating = arcgen_controller::law::Updating { estimates, update };
+            #[cfg(target_arch = "x86_64")]
+            if arcgen_controller::lane::has_fma() {
+                // SAFETY: the CPU has the features `step_updating_fma` is compiled for (just detected).
+                return unsafe { step_updating_fma(head, updating, out) };
+            }
+            law::<f64, _>((), head, updating, out)
         }
         #[doc = #step4_doc]
         pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
@@ -337,30 +359,56 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
                 // SAFETY: the CPU has the features `step4_fma` is compiled for (the token proves it).
                 return unsafe { step4_fma(cpu, input, out) };
             }
-            law::<arcgen_controller::lane::X4>((), input, out)
+            let (head, est) = parts(input);
+            law::<arcgen_controller::lane::X4, _>((), head, est, out)
         }
         /// `step` with fused multiply-adds.
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2,fma")]
         fn step_fma(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-            law::<arcgen_controller::lane::Fused>((), input, out)
+            let (head, est) = parts(input);
+            law::<arcgen_controller::lane::Fused, _>((), head, est, out)
+        }
+        /// `step_updating` with fused multiply-adds.
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        fn step_updating_fma(head: &[f64; ESTIMATES_START], updating: arcgen_controller::law::Updating<'_, ESTIMATES_LEN>, out: &mut [f64; OUTPUT_LEN]) {
+            law::<arcgen_controller::lane::Fused, _>((), head, updating, out)
         }
         /// `step_plain` compiled for AVX2.
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2")]
         fn step_plain_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-            law::<f64>((), input, out)
+            let (head, est) = parts(input);
+            law::<f64, _>((), head, est, out)
         }
         /// `step4` with fused multiply-adds, in a 32-byte-aligned frame ([`arcgen_controller::lane::align_frame`]).
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2,fma")]
         fn step4_fma(cpu: arcgen_controller::lane::AvxFma, input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
             arcgen_controller::lane::align_frame();
-            law::<arcgen_controller::lane::X4Avx>(cpu, input, out)
+            let (head, est) = parts(input);
+            law::<arcgen_controller::lane::X4Avx, _>(cpu, head, est, out)
         }
-        /// The law itself, over any lane type, inlined into each build.
+        /// Where the estimates `â` start in the input (they fill the rest).
+        const ESTIMATES_START: usize = #est_start;
+        /// Estimates `â`: ten per link.
+        const ESTIMATES_LEN: usize = #est_len;
+        /// The input before the estimates, and the estimates.
         #[inline(always)]
-        fn law<L: arcgen_controller::lane::Lane>(cpu: L::Cpu, input: &[L::Elem; INPUT_LEN], out: &mut [L::Elem; OUTPUT_LEN]) {
+        fn parts<E>(input: &[E; INPUT_LEN]) -> (&[E; ESTIMATES_START], &[E; ESTIMATES_LEN]) {
+            let (head, est) = input.split_first_chunk::<ESTIMATES_START>().expect("the input holds the estimates' block");
+            (head, est.try_into().expect("the estimates fill the rest of the input"))
+        }
+        /// The law itself, over any lane type, inlined into each build; the force sums read the
+        /// estimates `estimates` resolves once every `ȧ` is stored.
+        #[inline(always)]
+        fn law<L: arcgen_controller::lane::Lane, A: arcgen_controller::law::Estimates<L::Elem, ESTIMATES_LEN>>(
+            cpu: L::Cpu,
+            input: &[L::Elem; ESTIMATES_START],
+            mut estimates: A,
+            out: &mut [L::Elem; OUTPUT_LEN],
+        ) {
             #body
         }
         #[doc = #law_doc]
@@ -374,23 +422,51 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
                 let input = input.as_slice().try_into().expect("the law input is laid out for DOF joints");
                 step(input, out.as_mut_slice().try_into().expect("the law output is laid out for DOF joints"));
             }
+            fn run_updating(
+                &mut self,
+                input: &mut arcgen_controller::law::LawInput,
+                out: &mut arcgen_controller::law::LawOutput,
+                update: &mut dyn FnMut(&[f64], &mut [f64]),
+            ) {
+                let input = input.as_mut_slice().try_into().expect("the law input is laid out for DOF joints");
+                step_updating(input, out.as_mut_slice().try_into().expect("the law output is laid out for DOF joints"), update);
+            }
         }
     };
     let text = format_file(&header(source), tokens);
     strip_link_markers(&text)
 }
 
-/// `let`s for the inputs among `operands` not loaded yet.
+/// `let`s for the inputs among `operands` not loaded yet. The estimates `â` come from `est`,
+/// which the first of them binds (`estimates.resolve(ȧ)`: every `ȧ` is stored by then, since
+/// `ȧ` does not depend on `â`, and the nodes that read `â` come after all the others).
 fn load_inputs(law: &SymbolicLaw, operands: &[NodeId], loaded: &mut HashSet<NodeId>, body: &mut TokenStream) {
+    let layout = law.layout();
+    let start = layout.estimates_start();
     for &id in operands {
         if let Node::Input(i) = law.graph.node(id)
             && loaded.insert(id)
         {
-            let (name, i) = (ident(&law.names[&id]), Literal::usize_unsuffixed(i as usize));
-            body.extend(quote!(let #name = L::load(cpu, input[#i]);));
+            let name = ident(&law.names[&id]);
+            let i = i as usize;
+            if i < start {
+                let i = Literal::usize_unsuffixed(i);
+                body.extend(quote!(let #name = L::load(cpu, input[#i]);));
+                continue;
+            }
+            if !loaded.contains(&ESTIMATES_RESOLVED) {
+                loaded.insert(ESTIMATES_RESOLVED);
+                let n = Literal::usize_unsuffixed(layout.n);
+                body.extend(quote!(let est = estimates.resolve(&out[#n..]);));
+            }
+            let j = Literal::usize_unsuffixed(i - start);
+            body.extend(quote!(let #name = L::load(cpu, est[#j]);));
         }
     }
 }
+
+/// A node id no graph reaches, marking in `load_inputs`' set that `est` is bound.
+const ESTIMATES_RESOLVED: NodeId = NodeId::MAX;
 
 /// The named angles whose sine or cosine the law takes and that depend on inputs and constants
 /// only (so they can be computed first), ascending.

@@ -341,6 +341,50 @@ pub trait LawKernel {
     fn dof(&self) -> usize;
     /// Computes `τ` and `ȧ` for `input` into `out` (both laid out for [`LawKernel::dof`] joints).
     fn run(&mut self, input: &LawInput, out: &mut LawOutput);
+
+    /// One adaptive cycle: `ȧ` for `input`, then `update(ȧ, â)` changes the estimates (the
+    /// input's `â` block, in place), then `τ` from the changed estimates, all into `out`. By
+    /// default two runs with the update in between; the generated kernels do it in one pass
+    /// (`ȧ` does not depend on `â`), with the same bits.
+    fn run_updating(&mut self, input: &mut LawInput, out: &mut LawOutput, update: &mut dyn FnMut(&[f64], &mut [f64])) {
+        self.run(input, out);
+        update(out.a_dot(), input.get_mut(InputBlock::AHat));
+        self.run(input, out);
+    }
+}
+
+/// An update of the estimates from a cycle's rates: `update(ȧ, â)` changes `â` in place.
+pub type EstimateUpdate<'a> = dyn FnMut(&[f64], &mut [f64]) + 'a;
+
+/// Where a generated kernel's force sum `Σ f â` reads the estimates from, once the cycle's
+/// `ȧ` is known: the input's own (`&[E; N]`), or [`Updating`] them first.
+pub trait Estimates<E, const N: usize> {
+    /// The estimates to use, given this cycle's `ȧ`.
+    fn resolve(&mut self, a_dot: &[E]) -> &[E; N];
+}
+
+impl<E, const N: usize> Estimates<E, N> for &[E; N] {
+    #[inline(always)]
+    fn resolve(&mut self, _: &[E]) -> &[E; N] {
+        self
+    }
+}
+
+/// Estimates that `update(ȧ, â)` changes, in place, before the force sum reads them (what
+/// [`LawKernel::run_updating`] hands a generated kernel).
+pub struct Updating<'a, const N: usize> {
+    /// The estimates `â`.
+    pub estimates: &'a mut [f64; N],
+    /// The update.
+    pub update: &'a mut dyn FnMut(&[f64], &mut [f64]),
+}
+
+impl<const N: usize> Estimates<f64, N> for Updating<'_, N> {
+    #[inline(always)]
+    fn resolve(&mut self, a_dot: &[f64]) -> &[f64; N] {
+        (self.update)(a_dot, self.estimates);
+        self.estimates
+    }
 }
 
 /// The numeric reference law as a [`LawKernel`] (slow; for checks and comparisons).

@@ -17,7 +17,8 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     if arcgen_controller::lane::has_fma() {
         return unsafe { step_fma(input, out) };
     }
-    law::<f64>((), input, out)
+    let (head, est) = parts(input);
+    law::<f64, _>((), head, est, out)
 }
 /// The same law in plain arithmetic (`a·b + c` rounded twice), compiled for AVX2 where the CPU has it (same bits either way: Rust never fuses what it is not asked to): what [`step`] computes on a CPU without FMA.
 pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
@@ -25,7 +26,30 @@ pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     if std::arch::is_x86_feature_detected!("avx2") {
         return unsafe { step_plain_avx2(input, out) };
     }
-    law::<f64>((), input, out)
+    let (head, est) = parts(input);
+    law::<f64, _>((), head, est, out)
+}
+/// One adaptive cycle in one pass, as [`step`] computes it: `ȧ`, then `update(ȧ, â)` changes the estimates (the input's `â` block, in place), then `τ` from the changed estimates: the same bits as `step`, `update`, `step` (what `arcgen_controller::control::AdaptiveController` did), for the price of one run.
+pub fn step_updating(
+    input: &mut [f64; INPUT_LEN],
+    out: &mut [f64; OUTPUT_LEN],
+    update: &mut dyn FnMut(&[f64], &mut [f64]),
+) {
+    let (head, estimates) = input
+        .split_first_chunk_mut::<ESTIMATES_START>()
+        .expect("the input holds the estimates' block");
+    let estimates: &mut [f64; ESTIMATES_LEN] = estimates
+        .try_into()
+        .expect("the estimates fill the rest of the input");
+    let updating = arcgen_controller::law::Updating {
+        estimates,
+        update,
+    };
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { step_updating_fma(head, updating, out) };
+    }
+    law::<f64, _>((), head, updating, out)
 }
 /// Four cycles of the law at once, one per SIMD lane: element `i` of the input holds input scalar `i` of the four states (`input[i][j]`, state `j`), likewise the output. Fused on x86-64 with AVX2 and FMA, like [`step`], with vectorised sines and cosines ([`arcgen_controller::trig::sin_cos4`]): each lane is within 1e-14 of `step` for its state.
 pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
@@ -33,19 +57,32 @@ pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
     if let Some(cpu) = arcgen_controller::lane::AvxFma::detect() {
         return unsafe { step4_fma(cpu, input, out) };
     }
-    law::<arcgen_controller::lane::X4>((), input, out)
+    let (head, est) = parts(input);
+    law::<arcgen_controller::lane::X4, _>((), head, est, out)
 }
 /// `step` with fused multiply-adds.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn step_fma(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    law::<arcgen_controller::lane::Fused>((), input, out)
+    let (head, est) = parts(input);
+    law::<arcgen_controller::lane::Fused, _>((), head, est, out)
+}
+/// `step_updating` with fused multiply-adds.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn step_updating_fma(
+    head: &[f64; ESTIMATES_START],
+    updating: arcgen_controller::law::Updating<'_, ESTIMATES_LEN>,
+    out: &mut [f64; OUTPUT_LEN],
+) {
+    law::<arcgen_controller::lane::Fused, _>((), head, updating, out)
 }
 /// `step_plain` compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn step_plain_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    law::<f64>((), input, out)
+    let (head, est) = parts(input);
+    law::<f64, _>((), head, est, out)
 }
 /// `step4` with fused multiply-adds, in a 32-byte-aligned frame ([`arcgen_controller::lane::align_frame`]).
 #[cfg(target_arch = "x86_64")]
@@ -56,13 +93,31 @@ fn step4_fma(
     out: &mut [[f64; 4]; OUTPUT_LEN],
 ) {
     arcgen_controller::lane::align_frame();
-    law::<arcgen_controller::lane::X4Avx>(cpu, input, out)
+    let (head, est) = parts(input);
+    law::<arcgen_controller::lane::X4Avx, _>(cpu, head, est, out)
 }
-/// The law itself, over any lane type, inlined into each build.
+/// Where the estimates `â` start in the input (they fill the rest).
+const ESTIMATES_START: usize = 204;
+/// Estimates `â`: ten per link.
+const ESTIMATES_LEN: usize = 120;
+/// The input before the estimates, and the estimates.
 #[inline(always)]
-fn law<L: arcgen_controller::lane::Lane>(
+fn parts<E>(input: &[E; INPUT_LEN]) -> (&[E; ESTIMATES_START], &[E; ESTIMATES_LEN]) {
+    let (head, est) = input
+        .split_first_chunk::<ESTIMATES_START>()
+        .expect("the input holds the estimates' block");
+    (head, est.try_into().expect("the estimates fill the rest of the input"))
+}
+/// The law itself, over any lane type, inlined into each build; the force sums read the
+/// estimates `estimates` resolves once every `ȧ` is stored.
+#[inline(always)]
+fn law<
+    L: arcgen_controller::lane::Lane,
+    A: arcgen_controller::law::Estimates<L::Elem, ESTIMATES_LEN>,
+>(
     cpu: L::Cpu,
-    input: &[L::Elem; INPUT_LEN],
+    input: &[L::Elem; ESTIMATES_START],
+    mut estimates: A,
     out: &mut [L::Elem; OUTPUT_LEN],
 ) {
     let q2 = L::load(cpu, input[1]);
@@ -2390,14 +2445,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[131] = L::store(adot12_10);
     // link 12, downward pass
     arcgen_controller::lane::section_boundary();
-    let a12_8 = L::load(cpu, input[321]);
-    let a12_6 = L::load(cpu, input[319]);
-    let a12_5 = L::load(cpu, input[318]);
-    let a12_4 = L::load(cpu, input[317]);
-    let a12_3 = L::load(cpu, input[316]);
-    let a12_2 = L::load(cpu, input[315]);
-    let a12_1 = L::load(cpu, input[314]);
-    let a12_9 = L::load(cpu, input[322]);
+    let est = estimates.resolve(&out[12..]);
+    let a12_8 = L::load(cpu, est[117]);
+    let a12_6 = L::load(cpu, est[115]);
+    let a12_5 = L::load(cpu, est[114]);
+    let a12_4 = L::load(cpu, est[113]);
+    let a12_3 = L::load(cpu, est[112]);
+    let a12_2 = L::load(cpu, est[111]);
+    let a12_1 = L::load(cpu, est[110]);
+    let a12_9 = L::load(cpu, est[118]);
     let F12_0 = a12_9
         .madd(
             f12_9_0,
@@ -2419,7 +2475,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         );
-    let a12_7 = L::load(cpu, input[320]);
+    let a12_7 = L::load(cpu, est[116]);
     let F12_1 = a12_9
         .madd(
             f12_9_1,
@@ -2445,7 +2501,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         );
-    let a12_10 = L::load(cpu, input[323]);
+    let a12_10 = L::load(cpu, est[119]);
     let F12_2 = a12_10
         .madd(
             f12_10_2,
@@ -2486,15 +2542,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[11] = L::store(tau12);
     // link 11, downward pass
     arcgen_controller::lane::section_boundary();
-    let a11_9 = L::load(cpu, input[312]);
-    let a11_8 = L::load(cpu, input[311]);
-    let a11_7 = L::load(cpu, input[310]);
-    let a11_6 = L::load(cpu, input[309]);
-    let a11_5 = L::load(cpu, input[308]);
-    let a11_4 = L::load(cpu, input[307]);
-    let a11_3 = L::load(cpu, input[306]);
-    let a11_2 = L::load(cpu, input[305]);
-    let a11_1 = L::load(cpu, input[304]);
+    let a11_9 = L::load(cpu, est[108]);
+    let a11_8 = L::load(cpu, est[107]);
+    let a11_7 = L::load(cpu, est[106]);
+    let a11_6 = L::load(cpu, est[105]);
+    let a11_5 = L::load(cpu, est[104]);
+    let a11_4 = L::load(cpu, est[103]);
+    let a11_3 = L::load(cpu, est[102]);
+    let a11_2 = L::load(cpu, est[101]);
+    let a11_1 = L::load(cpu, est[100]);
     let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0)
         + (a11_9
             .madd(
@@ -2547,7 +2603,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a11_10 = L::load(cpu, input[313]);
+    let a11_10 = L::load(cpu, est[109]);
     let F11_2 = F12_2
         + (a11_10
             .madd(
@@ -2592,15 +2648,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[10] = L::store(tau11);
     // link 10, downward pass
     arcgen_controller::lane::section_boundary();
-    let a10_10 = L::load(cpu, input[303]);
-    let a10_9 = L::load(cpu, input[302]);
-    let a10_8 = L::load(cpu, input[301]);
-    let a10_6 = L::load(cpu, input[299]);
-    let a10_5 = L::load(cpu, input[298]);
-    let a10_4 = L::load(cpu, input[297]);
-    let a10_3 = L::load(cpu, input[296]);
-    let a10_2 = L::load(cpu, input[295]);
-    let a10_1 = L::load(cpu, input[294]);
+    let a10_10 = L::load(cpu, est[99]);
+    let a10_9 = L::load(cpu, est[98]);
+    let a10_8 = L::load(cpu, est[97]);
+    let a10_6 = L::load(cpu, est[95]);
+    let a10_5 = L::load(cpu, est[94]);
+    let a10_4 = L::load(cpu, est[93]);
+    let a10_3 = L::load(cpu, est[92]);
+    let a10_2 = L::load(cpu, est[91]);
+    let a10_1 = L::load(cpu, est[90]);
     let F10_0 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t2,
@@ -2631,7 +2687,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a10_7 = L::load(cpu, input[300]);
+    let a10_7 = L::load(cpu, est[96]);
     let F10_1 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t4,
@@ -2705,15 +2761,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[9] = L::store(tau10);
     // link 9, downward pass
     arcgen_controller::lane::section_boundary();
-    let a9_9 = L::load(cpu, input[292]);
-    let a9_8 = L::load(cpu, input[291]);
-    let a9_7 = L::load(cpu, input[290]);
-    let a9_6 = L::load(cpu, input[289]);
-    let a9_5 = L::load(cpu, input[288]);
-    let a9_4 = L::load(cpu, input[287]);
-    let a9_3 = L::load(cpu, input[286]);
-    let a9_2 = L::load(cpu, input[285]);
-    let a9_1 = L::load(cpu, input[284]);
+    let a9_9 = L::load(cpu, est[88]);
+    let a9_8 = L::load(cpu, est[87]);
+    let a9_7 = L::load(cpu, est[86]);
+    let a9_6 = L::load(cpu, est[85]);
+    let a9_5 = L::load(cpu, est[84]);
+    let a9_4 = L::load(cpu, est[83]);
+    let a9_3 = L::load(cpu, est[82]);
+    let a9_2 = L::load(cpu, est[81]);
+    let a9_1 = L::load(cpu, est[80]);
     let F9_0 = L::c(cpu, 0.4318)
         .madd(
             tau10_t2,
@@ -2774,7 +2830,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a9_10 = L::load(cpu, input[293]);
+    let a9_10 = L::load(cpu, est[89]);
     let F9_2 = F10_1
         + (a9_10
             .madd(
@@ -2817,15 +2873,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[8] = L::store(tau9);
     // link 8, downward pass
     arcgen_controller::lane::section_boundary();
-    let a8_9 = L::load(cpu, input[282]);
-    let a8_8 = L::load(cpu, input[281]);
-    let a8_7 = L::load(cpu, input[280]);
-    let a8_6 = L::load(cpu, input[279]);
-    let a8_5 = L::load(cpu, input[278]);
-    let a8_4 = L::load(cpu, input[277]);
-    let a8_3 = L::load(cpu, input[276]);
-    let a8_2 = L::load(cpu, input[275]);
-    let a8_1 = L::load(cpu, input[274]);
+    let a8_9 = L::load(cpu, est[78]);
+    let a8_8 = L::load(cpu, est[77]);
+    let a8_7 = L::load(cpu, est[76]);
+    let a8_6 = L::load(cpu, est[75]);
+    let a8_5 = L::load(cpu, est[74]);
+    let a8_4 = L::load(cpu, est[73]);
+    let a8_3 = L::load(cpu, est[72]);
+    let a8_2 = L::load(cpu, est[71]);
+    let a8_1 = L::load(cpu, est[70]);
     let F8_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t2,
@@ -2917,7 +2973,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a8_10 = L::load(cpu, input[283]);
+    let a8_10 = L::load(cpu, est[79]);
     let F8_3 = tau9_t3 - tau9_t4
         + (a8_10.madd(f8_9_1, a8_9.madd(f8_6_2, a8_8.madd(f8_8_3, a8_7 * f8_7_3))));
     let F8_4 = tau9_t1 + tau9_t2
@@ -2930,16 +2986,16 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[7] = L::store(tau8);
     // link 7, downward pass
     arcgen_controller::lane::section_boundary();
-    let a7_10 = L::load(cpu, input[273]);
-    let a7_9 = L::load(cpu, input[272]);
-    let a7_8 = L::load(cpu, input[271]);
-    let a7_7 = L::load(cpu, input[270]);
-    let a7_6 = L::load(cpu, input[269]);
-    let a7_5 = L::load(cpu, input[268]);
-    let a7_4 = L::load(cpu, input[267]);
-    let a7_3 = L::load(cpu, input[266]);
-    let a7_2 = L::load(cpu, input[265]);
-    let a7_1 = L::load(cpu, input[264]);
+    let a7_10 = L::load(cpu, est[69]);
+    let a7_9 = L::load(cpu, est[68]);
+    let a7_8 = L::load(cpu, est[67]);
+    let a7_7 = L::load(cpu, est[66]);
+    let a7_6 = L::load(cpu, est[65]);
+    let a7_5 = L::load(cpu, est[64]);
+    let a7_4 = L::load(cpu, est[63]);
+    let a7_3 = L::load(cpu, est[62]);
+    let a7_2 = L::load(cpu, est[61]);
+    let a7_1 = L::load(cpu, est[60]);
     let F7_0 = L::c(cpu, 0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
         + (a7_10
             .madd(
@@ -3037,15 +3093,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[6] = L::store(tau7);
     // link 6, downward pass
     arcgen_controller::lane::section_boundary();
-    let a6_10 = L::load(cpu, input[263]);
-    let a6_9 = L::load(cpu, input[262]);
-    let a6_8 = L::load(cpu, input[261]);
-    let a6_6 = L::load(cpu, input[259]);
-    let a6_5 = L::load(cpu, input[258]);
-    let a6_4 = L::load(cpu, input[257]);
-    let a6_3 = L::load(cpu, input[256]);
-    let a6_2 = L::load(cpu, input[255]);
-    let a6_1 = L::load(cpu, input[254]);
+    let a6_10 = L::load(cpu, est[59]);
+    let a6_9 = L::load(cpu, est[58]);
+    let a6_8 = L::load(cpu, est[57]);
+    let a6_6 = L::load(cpu, est[55]);
+    let a6_5 = L::load(cpu, est[54]);
+    let a6_4 = L::load(cpu, est[53]);
+    let a6_3 = L::load(cpu, est[52]);
+    let a6_2 = L::load(cpu, est[51]);
+    let a6_1 = L::load(cpu, est[50]);
     let F6_0 = L::c(cpu, 0.2)
         .madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, X7_01.madd(F7_2, X7_00 * F7_0)))
         + (a6_10
@@ -3073,7 +3129,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a6_7 = L::load(cpu, input[260]);
+    let a6_7 = L::load(cpu, est[56]);
     let F6_1 = L::c(cpu, 0.2)
         .madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, (-X7_00).madd(F7_2, X7_01 * F7_0)))
         + (a6_9
@@ -3142,15 +3198,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[5] = L::store(tau6);
     // link 5, downward pass
     arcgen_controller::lane::section_boundary();
-    let a5_9 = L::load(cpu, input[252]);
-    let a5_8 = L::load(cpu, input[251]);
-    let a5_7 = L::load(cpu, input[250]);
-    let a5_6 = L::load(cpu, input[249]);
-    let a5_5 = L::load(cpu, input[248]);
-    let a5_4 = L::load(cpu, input[247]);
-    let a5_3 = L::load(cpu, input[246]);
-    let a5_2 = L::load(cpu, input[245]);
-    let a5_1 = L::load(cpu, input[244]);
+    let a5_9 = L::load(cpu, est[48]);
+    let a5_8 = L::load(cpu, est[47]);
+    let a5_7 = L::load(cpu, est[46]);
+    let a5_6 = L::load(cpu, est[45]);
+    let a5_5 = L::load(cpu, est[44]);
+    let a5_4 = L::load(cpu, est[43]);
+    let a5_3 = L::load(cpu, est[42]);
+    let a5_2 = L::load(cpu, est[41]);
+    let a5_1 = L::load(cpu, est[40]);
     let F5_0 = L::c(cpu, 0.1)
         .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)))
         + (a5_9
@@ -3205,7 +3261,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a5_10 = L::load(cpu, input[253]);
+    let a5_10 = L::load(cpu, est[49]);
     let F5_2 = F6_1
         + (a5_10
             .madd(
@@ -3247,15 +3303,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[4] = L::store(tau5);
     // link 4, downward pass
     arcgen_controller::lane::section_boundary();
-    let a4_10 = L::load(cpu, input[243]);
-    let a4_9 = L::load(cpu, input[242]);
-    let a4_8 = L::load(cpu, input[241]);
-    let a4_6 = L::load(cpu, input[239]);
-    let a4_5 = L::load(cpu, input[238]);
-    let a4_4 = L::load(cpu, input[237]);
-    let a4_3 = L::load(cpu, input[236]);
-    let a4_2 = L::load(cpu, input[235]);
-    let a4_1 = L::load(cpu, input[234]);
+    let a4_10 = L::load(cpu, est[39]);
+    let a4_9 = L::load(cpu, est[38]);
+    let a4_8 = L::load(cpu, est[37]);
+    let a4_6 = L::load(cpu, est[35]);
+    let a4_5 = L::load(cpu, est[34]);
+    let a4_4 = L::load(cpu, est[33]);
+    let a4_3 = L::load(cpu, est[32]);
+    let a4_2 = L::load(cpu, est[31]);
+    let a4_1 = L::load(cpu, est[30]);
     let F4_0 = (-L::c(cpu, 0.1))
         .madd(
             tau5_t2,
@@ -3286,7 +3342,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a4_7 = L::load(cpu, input[240]);
+    let a4_7 = L::load(cpu, est[36]);
     let F4_1 = (-L::c(cpu, 0.1))
         .madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)))
         + (a4_9
@@ -3354,15 +3410,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[3] = L::store(tau4);
     // link 3, downward pass
     arcgen_controller::lane::section_boundary();
-    let a3_9 = L::load(cpu, input[232]);
-    let a3_8 = L::load(cpu, input[231]);
-    let a3_7 = L::load(cpu, input[230]);
-    let a3_6 = L::load(cpu, input[229]);
-    let a3_5 = L::load(cpu, input[228]);
-    let a3_4 = L::load(cpu, input[227]);
-    let a3_3 = L::load(cpu, input[226]);
-    let a3_2 = L::load(cpu, input[225]);
-    let a3_1 = L::load(cpu, input[224]);
+    let a3_9 = L::load(cpu, est[28]);
+    let a3_8 = L::load(cpu, est[27]);
+    let a3_7 = L::load(cpu, est[26]);
+    let a3_6 = L::load(cpu, est[25]);
+    let a3_5 = L::load(cpu, est[24]);
+    let a3_4 = L::load(cpu, est[23]);
+    let a3_3 = L::load(cpu, est[22]);
+    let a3_2 = L::load(cpu, est[21]);
+    let a3_1 = L::load(cpu, est[20]);
     let F3_0 = L::c(cpu, 0.4318)
         .madd(
             tau4_t2,
@@ -3445,7 +3501,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a3_10 = L::load(cpu, input[233]);
+    let a3_10 = L::load(cpu, est[29]);
     let F3_3 = tau4_t3 + tau4_t4
         + (a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3))));
     let F3_4 = tau4_t1 - tau4_t2
@@ -3460,15 +3516,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[2] = L::store(tau3);
     // link 2, downward pass
     arcgen_controller::lane::section_boundary();
-    let a2_9 = L::load(cpu, input[222]);
-    let a2_8 = L::load(cpu, input[221]);
-    let a2_7 = L::load(cpu, input[220]);
-    let a2_6 = L::load(cpu, input[219]);
-    let a2_5 = L::load(cpu, input[218]);
-    let a2_4 = L::load(cpu, input[217]);
-    let a2_3 = L::load(cpu, input[216]);
-    let a2_2 = L::load(cpu, input[215]);
-    let a2_1 = L::load(cpu, input[214]);
+    let a2_9 = L::load(cpu, est[18]);
+    let a2_8 = L::load(cpu, est[17]);
+    let a2_7 = L::load(cpu, est[16]);
+    let a2_6 = L::load(cpu, est[15]);
+    let a2_5 = L::load(cpu, est[14]);
+    let a2_4 = L::load(cpu, est[13]);
+    let a2_3 = L::load(cpu, est[12]);
+    let a2_2 = L::load(cpu, est[11]);
+    let a2_1 = L::load(cpu, est[10]);
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
@@ -3560,7 +3616,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a2_10 = L::load(cpu, input[223]);
+    let a2_10 = L::load(cpu, est[19]);
     let F2_4 = tau3_t1 + tau3_t2
         + (a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0))));
     let F2_5 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)))
@@ -3570,7 +3626,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[1] = L::store(tau2);
     // link 1, downward pass
     arcgen_controller::lane::section_boundary();
-    let a1_2 = L::load(cpu, input[205]);
+    let a1_2 = L::load(cpu, est[1]);
     let F1_1 = a1_2
         .madd(
             qddr1,
@@ -3602,6 +3658,25 @@ impl arcgen_controller::law::LawKernel for Law {
                 .as_mut_slice()
                 .try_into()
                 .expect("the law output is laid out for DOF joints"),
+        );
+    }
+    fn run_updating(
+        &mut self,
+        input: &mut arcgen_controller::law::LawInput,
+        out: &mut arcgen_controller::law::LawOutput,
+        update: &mut dyn FnMut(&[f64], &mut [f64]),
+    ) {
+        let input = input
+            .as_mut_slice()
+            .try_into()
+            .expect("the law input is laid out for DOF joints");
+        step_updating(
+            input,
+            out
+                .as_mut_slice()
+                .try_into()
+                .expect("the law output is laid out for DOF joints"),
+            update,
         );
     }
 }

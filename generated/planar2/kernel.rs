@@ -17,7 +17,8 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     if arcgen_controller::lane::has_fma() {
         return unsafe { step_fma(input, out) };
     }
-    law::<f64>((), input, out)
+    let (head, est) = parts(input);
+    law::<f64, _>((), head, est, out)
 }
 /// The same law in plain arithmetic (`a·b + c` rounded twice), compiled for AVX2 where the CPU has it (same bits either way: Rust never fuses what it is not asked to): what [`step`] computes on a CPU without FMA.
 pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
@@ -25,7 +26,30 @@ pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     if std::arch::is_x86_feature_detected!("avx2") {
         return unsafe { step_plain_avx2(input, out) };
     }
-    law::<f64>((), input, out)
+    let (head, est) = parts(input);
+    law::<f64, _>((), head, est, out)
+}
+/// One adaptive cycle in one pass, as [`step`] computes it: `ȧ`, then `update(ȧ, â)` changes the estimates (the input's `â` block, in place), then `τ` from the changed estimates: the same bits as `step`, `update`, `step` (what `arcgen_controller::control::AdaptiveController` did), for the price of one run.
+pub fn step_updating(
+    input: &mut [f64; INPUT_LEN],
+    out: &mut [f64; OUTPUT_LEN],
+    update: &mut dyn FnMut(&[f64], &mut [f64]),
+) {
+    let (head, estimates) = input
+        .split_first_chunk_mut::<ESTIMATES_START>()
+        .expect("the input holds the estimates' block");
+    let estimates: &mut [f64; ESTIMATES_LEN] = estimates
+        .try_into()
+        .expect("the estimates fill the rest of the input");
+    let updating = arcgen_controller::law::Updating {
+        estimates,
+        update,
+    };
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { step_updating_fma(head, updating, out) };
+    }
+    law::<f64, _>((), head, updating, out)
 }
 /// Four cycles of the law at once, one per SIMD lane: element `i` of the input holds input scalar `i` of the four states (`input[i][j]`, state `j`), likewise the output. Fused on x86-64 with AVX2 and FMA, like [`step`], with vectorised sines and cosines ([`arcgen_controller::trig::sin_cos4`]): each lane is within 1e-14 of `step` for its state.
 pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
@@ -33,19 +57,32 @@ pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
     if let Some(cpu) = arcgen_controller::lane::AvxFma::detect() {
         return unsafe { step4_fma(cpu, input, out) };
     }
-    law::<arcgen_controller::lane::X4>((), input, out)
+    let (head, est) = parts(input);
+    law::<arcgen_controller::lane::X4, _>((), head, est, out)
 }
 /// `step` with fused multiply-adds.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn step_fma(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    law::<arcgen_controller::lane::Fused>((), input, out)
+    let (head, est) = parts(input);
+    law::<arcgen_controller::lane::Fused, _>((), head, est, out)
+}
+/// `step_updating` with fused multiply-adds.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn step_updating_fma(
+    head: &[f64; ESTIMATES_START],
+    updating: arcgen_controller::law::Updating<'_, ESTIMATES_LEN>,
+    out: &mut [f64; OUTPUT_LEN],
+) {
+    law::<arcgen_controller::lane::Fused, _>((), head, updating, out)
 }
 /// `step_plain` compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn step_plain_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    law::<f64>((), input, out)
+    let (head, est) = parts(input);
+    law::<f64, _>((), head, est, out)
 }
 /// `step4` with fused multiply-adds, in a 32-byte-aligned frame ([`arcgen_controller::lane::align_frame`]).
 #[cfg(target_arch = "x86_64")]
@@ -56,13 +93,31 @@ fn step4_fma(
     out: &mut [[f64; 4]; OUTPUT_LEN],
 ) {
     arcgen_controller::lane::align_frame();
-    law::<arcgen_controller::lane::X4Avx>(cpu, input, out)
+    let (head, est) = parts(input);
+    law::<arcgen_controller::lane::X4Avx, _>(cpu, head, est, out)
 }
-/// The law itself, over any lane type, inlined into each build.
+/// Where the estimates `â` start in the input (they fill the rest).
+const ESTIMATES_START: usize = 34;
+/// Estimates `â`: ten per link.
+const ESTIMATES_LEN: usize = 20;
+/// The input before the estimates, and the estimates.
 #[inline(always)]
-fn law<L: arcgen_controller::lane::Lane>(
+fn parts<E>(input: &[E; INPUT_LEN]) -> (&[E; ESTIMATES_START], &[E; ESTIMATES_LEN]) {
+    let (head, est) = input
+        .split_first_chunk::<ESTIMATES_START>()
+        .expect("the input holds the estimates' block");
+    (head, est.try_into().expect("the estimates fill the rest of the input"))
+}
+/// The law itself, over any lane type, inlined into each build; the force sums read the
+/// estimates `estimates` resolves once every `ȧ` is stored.
+#[inline(always)]
+fn law<
+    L: arcgen_controller::lane::Lane,
+    A: arcgen_controller::law::Estimates<L::Elem, ESTIMATES_LEN>,
+>(
     cpu: L::Cpu,
-    input: &[L::Elem; INPUT_LEN],
+    input: &[L::Elem; ESTIMATES_START],
+    mut estimates: A,
     out: &mut [L::Elem; OUTPUT_LEN],
 ) {
     let q1 = L::load(cpu, input[0]);
@@ -163,11 +218,12 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[21] = L::store(adot2_10);
     // link 2, downward pass
     arcgen_controller::lane::section_boundary();
-    let a2_7 = L::load(cpu, input[50]);
-    let a2_3 = L::load(cpu, input[46]);
-    let a2_8 = L::load(cpu, input[51]);
+    let est = estimates.resolve(&out[2..]);
+    let a2_7 = L::load(cpu, est[16]);
+    let a2_3 = L::load(cpu, est[12]);
+    let a2_8 = L::load(cpu, est[17]);
     let F2_2 = a2_8.madd(f2_8_2, a2_7.madd(f2_7_2, a2_3 * wd2_2));
-    let a2_10 = L::load(cpu, input[53]);
+    let a2_10 = L::load(cpu, est[19]);
     let F2_3 = a2_10.madd(f2_9_1, -(L::c(cpu, 2.0).madd(a2_7 * f2_5_t1, a2_8 * wd2_2)));
     let F2_4 = a2_10.madd(f2_7_2, (-L::c(cpu, 2.0)).madd(a2_8 * f2_5_t1, a2_7 * wd2_2));
     let tau2_t1 = L::c(cpu, 0.8).madd(F2_4, F2_2);
@@ -176,11 +232,11 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[1] = L::store(tau2);
     // link 1, downward pass
     arcgen_controller::lane::section_boundary();
-    let a1_8 = L::load(cpu, input[41]);
-    let a1_7 = L::load(cpu, input[40]);
-    let a1_3 = L::load(cpu, input[36]);
+    let a1_8 = L::load(cpu, est[7]);
+    let a1_7 = L::load(cpu, est[6]);
+    let a1_3 = L::load(cpu, est[2]);
     let F1_2 = tau2_t1 + ((-a1_8).madd(f1_8_t1, a1_7.madd(wd1_4, a1_3 * qddr1)));
-    let a1_10 = L::load(cpu, input[43]);
+    let a1_10 = L::load(cpu, est[9]);
     let F1_4 = X2_00.madd(F2_4, X2_01 * F2_3)
         + (a1_10.madd(wd1_4, a1_8.madd(f1_6_0, a1_7 * qddr1)));
     let kd1 = L::load(cpu, input[12]);
@@ -209,6 +265,25 @@ impl arcgen_controller::law::LawKernel for Law {
                 .as_mut_slice()
                 .try_into()
                 .expect("the law output is laid out for DOF joints"),
+        );
+    }
+    fn run_updating(
+        &mut self,
+        input: &mut arcgen_controller::law::LawInput,
+        out: &mut arcgen_controller::law::LawOutput,
+        update: &mut dyn FnMut(&[f64], &mut [f64]),
+    ) {
+        let input = input
+            .as_mut_slice()
+            .try_into()
+            .expect("the law input is laid out for DOF joints");
+        step_updating(
+            input,
+            out
+                .as_mut_slice()
+                .try_into()
+                .expect("the law output is laid out for DOF joints"),
+            update,
         );
     }
 }

@@ -17,7 +17,8 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     if arcgen_controller::lane::has_fma() {
         return unsafe { step_fma(input, out) };
     }
-    law::<f64>((), input, out)
+    let (head, est) = parts(input);
+    law::<f64, _>((), head, est, out)
 }
 /// The same law in plain arithmetic (`a·b + c` rounded twice), compiled for AVX2 where the CPU has it (same bits either way: Rust never fuses what it is not asked to): what [`step`] computes on a CPU without FMA.
 pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
@@ -25,7 +26,30 @@ pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     if std::arch::is_x86_feature_detected!("avx2") {
         return unsafe { step_plain_avx2(input, out) };
     }
-    law::<f64>((), input, out)
+    let (head, est) = parts(input);
+    law::<f64, _>((), head, est, out)
+}
+/// One adaptive cycle in one pass, as [`step`] computes it: `ȧ`, then `update(ȧ, â)` changes the estimates (the input's `â` block, in place), then `τ` from the changed estimates: the same bits as `step`, `update`, `step` (what `arcgen_controller::control::AdaptiveController` did), for the price of one run.
+pub fn step_updating(
+    input: &mut [f64; INPUT_LEN],
+    out: &mut [f64; OUTPUT_LEN],
+    update: &mut dyn FnMut(&[f64], &mut [f64]),
+) {
+    let (head, estimates) = input
+        .split_first_chunk_mut::<ESTIMATES_START>()
+        .expect("the input holds the estimates' block");
+    let estimates: &mut [f64; ESTIMATES_LEN] = estimates
+        .try_into()
+        .expect("the estimates fill the rest of the input");
+    let updating = arcgen_controller::law::Updating {
+        estimates,
+        update,
+    };
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { step_updating_fma(head, updating, out) };
+    }
+    law::<f64, _>((), head, updating, out)
 }
 /// Four cycles of the law at once, one per SIMD lane: element `i` of the input holds input scalar `i` of the four states (`input[i][j]`, state `j`), likewise the output. Fused on x86-64 with AVX2 and FMA, like [`step`], with vectorised sines and cosines ([`arcgen_controller::trig::sin_cos4`]): each lane is within 1e-14 of `step` for its state.
 pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
@@ -33,19 +57,32 @@ pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
     if let Some(cpu) = arcgen_controller::lane::AvxFma::detect() {
         return unsafe { step4_fma(cpu, input, out) };
     }
-    law::<arcgen_controller::lane::X4>((), input, out)
+    let (head, est) = parts(input);
+    law::<arcgen_controller::lane::X4, _>((), head, est, out)
 }
 /// `step` with fused multiply-adds.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn step_fma(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    law::<arcgen_controller::lane::Fused>((), input, out)
+    let (head, est) = parts(input);
+    law::<arcgen_controller::lane::Fused, _>((), head, est, out)
+}
+/// `step_updating` with fused multiply-adds.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn step_updating_fma(
+    head: &[f64; ESTIMATES_START],
+    updating: arcgen_controller::law::Updating<'_, ESTIMATES_LEN>,
+    out: &mut [f64; OUTPUT_LEN],
+) {
+    law::<arcgen_controller::lane::Fused, _>((), head, updating, out)
 }
 /// `step_plain` compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn step_plain_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    law::<f64>((), input, out)
+    let (head, est) = parts(input);
+    law::<f64, _>((), head, est, out)
 }
 /// `step4` with fused multiply-adds, in a 32-byte-aligned frame ([`arcgen_controller::lane::align_frame`]).
 #[cfg(target_arch = "x86_64")]
@@ -56,13 +93,31 @@ fn step4_fma(
     out: &mut [[f64; 4]; OUTPUT_LEN],
 ) {
     arcgen_controller::lane::align_frame();
-    law::<arcgen_controller::lane::X4Avx>(cpu, input, out)
+    let (head, est) = parts(input);
+    law::<arcgen_controller::lane::X4Avx, _>(cpu, head, est, out)
 }
-/// The law itself, over any lane type, inlined into each build.
+/// Where the estimates `â` start in the input (they fill the rest).
+const ESTIMATES_START: usize = 102;
+/// Estimates `â`: ten per link.
+const ESTIMATES_LEN: usize = 60;
+/// The input before the estimates, and the estimates.
 #[inline(always)]
-fn law<L: arcgen_controller::lane::Lane>(
+fn parts<E>(input: &[E; INPUT_LEN]) -> (&[E; ESTIMATES_START], &[E; ESTIMATES_LEN]) {
+    let (head, est) = input
+        .split_first_chunk::<ESTIMATES_START>()
+        .expect("the input holds the estimates' block");
+    (head, est.try_into().expect("the estimates fill the rest of the input"))
+}
+/// The law itself, over any lane type, inlined into each build; the force sums read the
+/// estimates `estimates` resolves once every `ȧ` is stored.
+#[inline(always)]
+fn law<
+    L: arcgen_controller::lane::Lane,
+    A: arcgen_controller::law::Estimates<L::Elem, ESTIMATES_LEN>,
+>(
     cpu: L::Cpu,
-    input: &[L::Elem; INPUT_LEN],
+    input: &[L::Elem; ESTIMATES_START],
+    mut estimates: A,
     out: &mut [L::Elem; OUTPUT_LEN],
 ) {
     let q2 = L::load(cpu, input[1]);
@@ -1034,14 +1089,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[65] = L::store(adot6_10);
     // link 6, downward pass
     arcgen_controller::lane::section_boundary();
-    let a6_8 = L::load(cpu, input[159]);
-    let a6_6 = L::load(cpu, input[157]);
-    let a6_5 = L::load(cpu, input[156]);
-    let a6_4 = L::load(cpu, input[155]);
-    let a6_3 = L::load(cpu, input[154]);
-    let a6_2 = L::load(cpu, input[153]);
-    let a6_1 = L::load(cpu, input[152]);
-    let a6_9 = L::load(cpu, input[160]);
+    let est = estimates.resolve(&out[6..]);
+    let a6_8 = L::load(cpu, est[57]);
+    let a6_6 = L::load(cpu, est[55]);
+    let a6_5 = L::load(cpu, est[54]);
+    let a6_4 = L::load(cpu, est[53]);
+    let a6_3 = L::load(cpu, est[52]);
+    let a6_2 = L::load(cpu, est[51]);
+    let a6_1 = L::load(cpu, est[50]);
+    let a6_9 = L::load(cpu, est[58]);
     let F6_0 = a6_9
         .madd(
             f6_9_0,
@@ -1063,8 +1119,8 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         );
-    let a6_7 = L::load(cpu, input[158]);
-    let a6_10 = L::load(cpu, input[161]);
+    let a6_7 = L::load(cpu, est[56]);
+    let a6_10 = L::load(cpu, est[59]);
     let F6_1 = a6_10
         .madd(
             f6_10_1,
@@ -1133,15 +1189,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     arcgen_controller::lane::section_boundary();
     let F5_t1 = X6_00 * F6_3;
     let F5_t2 = X6_20 * F6_5;
-    let a5_9 = L::load(cpu, input[150]);
-    let a5_8 = L::load(cpu, input[149]);
-    let a5_7 = L::load(cpu, input[148]);
-    let a5_6 = L::load(cpu, input[147]);
-    let a5_5 = L::load(cpu, input[146]);
-    let a5_4 = L::load(cpu, input[145]);
-    let a5_3 = L::load(cpu, input[144]);
-    let a5_2 = L::load(cpu, input[143]);
-    let a5_1 = L::load(cpu, input[142]);
+    let a5_9 = L::load(cpu, est[48]);
+    let a5_8 = L::load(cpu, est[47]);
+    let a5_7 = L::load(cpu, est[46]);
+    let a5_6 = L::load(cpu, est[45]);
+    let a5_5 = L::load(cpu, est[44]);
+    let a5_4 = L::load(cpu, est[43]);
+    let a5_3 = L::load(cpu, est[42]);
+    let a5_2 = L::load(cpu, est[41]);
+    let a5_1 = L::load(cpu, est[40]);
     let F5_0 = a5_9
         .madd(
             f5_9_0,
@@ -1167,7 +1223,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         ) + ((-L::c(cpu, 0.09465)).madd(F6_4, X6_20.madd(F6_2, X6_00 * F6_0)));
-    let a5_10 = L::load(cpu, input[151]);
+    let a5_10 = L::load(cpu, est[49]);
     let F5_1 = a5_10
         .madd(
             f5_10_1,
@@ -1231,15 +1287,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     arcgen_controller::lane::section_boundary();
     let F4_t1 = X5_00 * F5_3;
     let F4_t2 = X5_01 * F5_4;
-    let a4_10 = L::load(cpu, input[141]);
-    let a4_9 = L::load(cpu, input[140]);
-    let a4_8 = L::load(cpu, input[139]);
-    let a4_6 = L::load(cpu, input[137]);
-    let a4_5 = L::load(cpu, input[136]);
-    let a4_4 = L::load(cpu, input[135]);
-    let a4_3 = L::load(cpu, input[134]);
-    let a4_2 = L::load(cpu, input[133]);
-    let a4_1 = L::load(cpu, input[132]);
+    let a4_10 = L::load(cpu, est[39]);
+    let a4_9 = L::load(cpu, est[38]);
+    let a4_8 = L::load(cpu, est[37]);
+    let a4_6 = L::load(cpu, est[35]);
+    let a4_5 = L::load(cpu, est[34]);
+    let a4_4 = L::load(cpu, est[33]);
+    let a4_3 = L::load(cpu, est[32]);
+    let a4_2 = L::load(cpu, est[31]);
+    let a4_1 = L::load(cpu, est[30]);
     let F4_0 = a4_10
         .madd(
             f4_10_0,
@@ -1265,7 +1321,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         ) + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
-    let a4_7 = L::load(cpu, input[138]);
+    let a4_7 = L::load(cpu, est[36]);
     let F4_1 = a4_9
         .madd(
             f4_9_1,
@@ -1333,14 +1389,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     arcgen_controller::lane::section_boundary();
     let F3_t1 = sin_q4 * F4_3;
     let F3_t2 = X4_20 * F4_5;
-    let a3_9 = L::load(cpu, input[130]);
-    let a3_8 = L::load(cpu, input[129]);
-    let a3_6 = L::load(cpu, input[127]);
-    let a3_5 = L::load(cpu, input[126]);
-    let a3_4 = L::load(cpu, input[125]);
-    let a3_3 = L::load(cpu, input[124]);
-    let a3_2 = L::load(cpu, input[123]);
-    let a3_1 = L::load(cpu, input[122]);
+    let a3_9 = L::load(cpu, est[28]);
+    let a3_8 = L::load(cpu, est[27]);
+    let a3_6 = L::load(cpu, est[25]);
+    let a3_5 = L::load(cpu, est[24]);
+    let a3_4 = L::load(cpu, est[23]);
+    let a3_3 = L::load(cpu, est[22]);
+    let a3_2 = L::load(cpu, est[21]);
+    let a3_1 = L::load(cpu, est[20]);
     let F3_0 = a3_9
         .madd(
             f3_9_0,
@@ -1362,7 +1418,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         ) + ((-L::c(cpu, 0.39225)).madd(F4_4, (-sin_q4).madd(F4_0, X4_20 * F4_2)));
-    let a3_7 = L::load(cpu, input[128]);
+    let a3_7 = L::load(cpu, est[26]);
     let F3_1 = a3_9
         .madd(
             f3_9_1,
@@ -1413,7 +1469,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         ) - (sin_q4.madd(F4_2, X4_20 * F4_0));
-    let a3_10 = L::load(cpu, input[131]);
+    let a3_10 = L::load(cpu, est[29]);
     let F3_3 = a3_10.madd(f3_9_1, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)))
         + (F3_t2 - F3_t1);
     let F3_4 = F4_4
@@ -1429,14 +1485,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     let F2_t2 = X3_00 * F3_5;
     let F2_t3 = X3_00 * F3_3;
     let F2_t4 = X3_20 * F3_5;
-    let a2_9 = L::load(cpu, input[120]);
-    let a2_8 = L::load(cpu, input[119]);
-    let a2_6 = L::load(cpu, input[117]);
-    let a2_5 = L::load(cpu, input[116]);
-    let a2_4 = L::load(cpu, input[115]);
-    let a2_3 = L::load(cpu, input[114]);
-    let a2_2 = L::load(cpu, input[113]);
-    let a2_1 = L::load(cpu, input[112]);
+    let a2_9 = L::load(cpu, est[18]);
+    let a2_8 = L::load(cpu, est[17]);
+    let a2_6 = L::load(cpu, est[15]);
+    let a2_5 = L::load(cpu, est[14]);
+    let a2_4 = L::load(cpu, est[13]);
+    let a2_3 = L::load(cpu, est[12]);
+    let a2_2 = L::load(cpu, est[11]);
+    let a2_1 = L::load(cpu, est[10]);
     let F2_0 = a2_9
         .madd(
             f2_9_0,
@@ -1467,7 +1523,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         L::c(cpu, 0.1197).madd(F2_t1, X3_20.madd(F3_2, X3_00 * F3_0)),
                     ),
             ));
-    let a2_7 = L::load(cpu, input[118]);
+    let a2_7 = L::load(cpu, est[16]);
     let F2_1 = a2_9
         .madd(
             f2_9_1,
@@ -1515,7 +1571,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                 F2_t4,
                 L::c(cpu, 0.1197).madd(F2_t3, (-X3_20).madd(F3_0, X3_00 * F3_2)),
             ));
-    let a2_10 = L::load(cpu, input[121]);
+    let a2_10 = L::load(cpu, est[19]);
     let F2_3 = a2_10.madd(f2_9_1, a2_9.madd(f2_6_2, a2_8.madd(f2_8_3, a2_7 * f2_7_3)))
         + (F2_t3 + F2_t4);
     let F2_5 = a2_10.madd(f2_10_5, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)))
@@ -1525,7 +1581,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[1] = L::store(tau2);
     // link 1, downward pass
     arcgen_controller::lane::section_boundary();
-    let a1_3 = L::load(cpu, input[104]);
+    let a1_3 = L::load(cpu, est[2]);
     let F1_2 = a1_3
         .madd(
             qddr1,
@@ -1562,6 +1618,25 @@ impl arcgen_controller::law::LawKernel for Law {
                 .as_mut_slice()
                 .try_into()
                 .expect("the law output is laid out for DOF joints"),
+        );
+    }
+    fn run_updating(
+        &mut self,
+        input: &mut arcgen_controller::law::LawInput,
+        out: &mut arcgen_controller::law::LawOutput,
+        update: &mut dyn FnMut(&[f64], &mut [f64]),
+    ) {
+        let input = input
+            .as_mut_slice()
+            .try_into()
+            .expect("the law input is laid out for DOF joints");
+        step_updating(
+            input,
+            out
+                .as_mut_slice()
+                .try_into()
+                .expect("the law output is laid out for DOF joints"),
+            update,
         );
     }
 }

@@ -17,7 +17,8 @@ pub fn step(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     if arcgen_controller::lane::has_fma() {
         return unsafe { step_fma(input, out) };
     }
-    law::<f64>((), input, out)
+    let (head, est) = parts(input);
+    law::<f64, _>((), head, est, out)
 }
 /// The same law in plain arithmetic (`a·b + c` rounded twice), compiled for AVX2 where the CPU has it (same bits either way: Rust never fuses what it is not asked to): what [`step`] computes on a CPU without FMA.
 pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
@@ -25,7 +26,30 @@ pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
     if std::arch::is_x86_feature_detected!("avx2") {
         return unsafe { step_plain_avx2(input, out) };
     }
-    law::<f64>((), input, out)
+    let (head, est) = parts(input);
+    law::<f64, _>((), head, est, out)
+}
+/// One adaptive cycle in one pass, as [`step`] computes it: `ȧ`, then `update(ȧ, â)` changes the estimates (the input's `â` block, in place), then `τ` from the changed estimates: the same bits as `step`, `update`, `step` (what `arcgen_controller::control::AdaptiveController` did), for the price of one run.
+pub fn step_updating(
+    input: &mut [f64; INPUT_LEN],
+    out: &mut [f64; OUTPUT_LEN],
+    update: &mut dyn FnMut(&[f64], &mut [f64]),
+) {
+    let (head, estimates) = input
+        .split_first_chunk_mut::<ESTIMATES_START>()
+        .expect("the input holds the estimates' block");
+    let estimates: &mut [f64; ESTIMATES_LEN] = estimates
+        .try_into()
+        .expect("the estimates fill the rest of the input");
+    let updating = arcgen_controller::law::Updating {
+        estimates,
+        update,
+    };
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { step_updating_fma(head, updating, out) };
+    }
+    law::<f64, _>((), head, updating, out)
 }
 /// Four cycles of the law at once, one per SIMD lane: element `i` of the input holds input scalar `i` of the four states (`input[i][j]`, state `j`), likewise the output. Fused on x86-64 with AVX2 and FMA, like [`step`], with vectorised sines and cosines ([`arcgen_controller::trig::sin_cos4`]): each lane is within 1e-14 of `step` for its state.
 pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
@@ -33,19 +57,32 @@ pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
     if let Some(cpu) = arcgen_controller::lane::AvxFma::detect() {
         return unsafe { step4_fma(cpu, input, out) };
     }
-    law::<arcgen_controller::lane::X4>((), input, out)
+    let (head, est) = parts(input);
+    law::<arcgen_controller::lane::X4, _>((), head, est, out)
 }
 /// `step` with fused multiply-adds.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn step_fma(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    law::<arcgen_controller::lane::Fused>((), input, out)
+    let (head, est) = parts(input);
+    law::<arcgen_controller::lane::Fused, _>((), head, est, out)
+}
+/// `step_updating` with fused multiply-adds.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn step_updating_fma(
+    head: &[f64; ESTIMATES_START],
+    updating: arcgen_controller::law::Updating<'_, ESTIMATES_LEN>,
+    out: &mut [f64; OUTPUT_LEN],
+) {
+    law::<arcgen_controller::lane::Fused, _>((), head, updating, out)
 }
 /// `step_plain` compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn step_plain_avx2(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
-    law::<f64>((), input, out)
+    let (head, est) = parts(input);
+    law::<f64, _>((), head, est, out)
 }
 /// `step4` with fused multiply-adds, in a 32-byte-aligned frame ([`arcgen_controller::lane::align_frame`]).
 #[cfg(target_arch = "x86_64")]
@@ -56,13 +93,31 @@ fn step4_fma(
     out: &mut [[f64; 4]; OUTPUT_LEN],
 ) {
     arcgen_controller::lane::align_frame();
-    law::<arcgen_controller::lane::X4Avx>(cpu, input, out)
+    let (head, est) = parts(input);
+    law::<arcgen_controller::lane::X4Avx, _>(cpu, head, est, out)
 }
-/// The law itself, over any lane type, inlined into each build.
+/// Where the estimates `â` start in the input (they fill the rest).
+const ESTIMATES_START: usize = 119;
+/// Estimates `â`: ten per link.
+const ESTIMATES_LEN: usize = 70;
+/// The input before the estimates, and the estimates.
 #[inline(always)]
-fn law<L: arcgen_controller::lane::Lane>(
+fn parts<E>(input: &[E; INPUT_LEN]) -> (&[E; ESTIMATES_START], &[E; ESTIMATES_LEN]) {
+    let (head, est) = input
+        .split_first_chunk::<ESTIMATES_START>()
+        .expect("the input holds the estimates' block");
+    (head, est.try_into().expect("the estimates fill the rest of the input"))
+}
+/// The law itself, over any lane type, inlined into each build; the force sums read the
+/// estimates `estimates` resolves once every `ȧ` is stored.
+#[inline(always)]
+fn law<
+    L: arcgen_controller::lane::Lane,
+    A: arcgen_controller::law::Estimates<L::Elem, ESTIMATES_LEN>,
+>(
     cpu: L::Cpu,
-    input: &[L::Elem; INPUT_LEN],
+    input: &[L::Elem; ESTIMATES_START],
+    mut estimates: A,
     out: &mut [L::Elem; OUTPUT_LEN],
 ) {
     let q2 = L::load(cpu, input[1]);
@@ -1754,15 +1809,16 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[76] = L::store(adot7_10);
     // link 7, downward pass
     arcgen_controller::lane::section_boundary();
-    let a7_9 = L::load(cpu, input[187]);
-    let a7_8 = L::load(cpu, input[186]);
-    let a7_6 = L::load(cpu, input[184]);
-    let a7_5 = L::load(cpu, input[183]);
-    let a7_4 = L::load(cpu, input[182]);
-    let a7_3 = L::load(cpu, input[181]);
-    let a7_2 = L::load(cpu, input[180]);
-    let a7_1 = L::load(cpu, input[179]);
-    let a7_10 = L::load(cpu, input[188]);
+    let est = estimates.resolve(&out[7..]);
+    let a7_9 = L::load(cpu, est[68]);
+    let a7_8 = L::load(cpu, est[67]);
+    let a7_6 = L::load(cpu, est[65]);
+    let a7_5 = L::load(cpu, est[64]);
+    let a7_4 = L::load(cpu, est[63]);
+    let a7_3 = L::load(cpu, est[62]);
+    let a7_2 = L::load(cpu, est[61]);
+    let a7_1 = L::load(cpu, est[60]);
+    let a7_10 = L::load(cpu, est[69]);
     let F7_0 = a7_10
         .madd(
             f7_10_0,
@@ -1788,7 +1844,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         );
-    let a7_7 = L::load(cpu, input[185]);
+    let a7_7 = L::load(cpu, est[66]);
     let F7_1 = a7_10
         .madd(
             f7_10_1,
@@ -1860,16 +1916,16 @@ fn law<L: arcgen_controller::lane::Lane>(
     let F6_t2 = X7_00 * F7_4;
     let F6_t3 = sin_q7 * F7_0;
     let F6_t4 = X7_00 * F7_1;
-    let a6_10 = L::load(cpu, input[178]);
-    let a6_9 = L::load(cpu, input[177]);
-    let a6_8 = L::load(cpu, input[176]);
-    let a6_7 = L::load(cpu, input[175]);
-    let a6_6 = L::load(cpu, input[174]);
-    let a6_5 = L::load(cpu, input[173]);
-    let a6_4 = L::load(cpu, input[172]);
-    let a6_3 = L::load(cpu, input[171]);
-    let a6_2 = L::load(cpu, input[170]);
-    let a6_1 = L::load(cpu, input[169]);
+    let a6_10 = L::load(cpu, est[59]);
+    let a6_9 = L::load(cpu, est[58]);
+    let a6_8 = L::load(cpu, est[57]);
+    let a6_7 = L::load(cpu, est[56]);
+    let a6_6 = L::load(cpu, est[55]);
+    let a6_5 = L::load(cpu, est[54]);
+    let a6_4 = L::load(cpu, est[53]);
+    let a6_3 = L::load(cpu, est[52]);
+    let a6_2 = L::load(cpu, est[51]);
+    let a6_1 = L::load(cpu, est[50]);
     let F6_0 = a6_10
         .madd(
             f6_10_0,
@@ -2028,16 +2084,16 @@ fn law<L: arcgen_controller::lane::Lane>(
     let F5_t2 = X6_00 * F6_1;
     let F5_t3 = sin_q6 * F6_3;
     let F5_t4 = X6_00 * F6_4;
-    let a5_10 = L::load(cpu, input[168]);
-    let a5_9 = L::load(cpu, input[167]);
-    let a5_8 = L::load(cpu, input[166]);
-    let a5_7 = L::load(cpu, input[165]);
-    let a5_6 = L::load(cpu, input[164]);
-    let a5_5 = L::load(cpu, input[163]);
-    let a5_4 = L::load(cpu, input[162]);
-    let a5_3 = L::load(cpu, input[161]);
-    let a5_2 = L::load(cpu, input[160]);
-    let a5_1 = L::load(cpu, input[159]);
+    let a5_10 = L::load(cpu, est[49]);
+    let a5_9 = L::load(cpu, est[48]);
+    let a5_8 = L::load(cpu, est[47]);
+    let a5_7 = L::load(cpu, est[46]);
+    let a5_6 = L::load(cpu, est[45]);
+    let a5_5 = L::load(cpu, est[44]);
+    let a5_4 = L::load(cpu, est[43]);
+    let a5_3 = L::load(cpu, est[42]);
+    let a5_2 = L::load(cpu, est[41]);
+    let a5_1 = L::load(cpu, est[40]);
     let F5_0 = a5_10
         .madd(
             f5_10_0,
@@ -2150,15 +2206,15 @@ fn law<L: arcgen_controller::lane::Lane>(
     let F4_t2 = X5_00 * F5_4;
     let F4_t3 = sin_q5 * F5_0;
     let F4_t4 = X5_00 * F5_1;
-    let a4_9 = L::load(cpu, input[157]);
-    let a4_8 = L::load(cpu, input[156]);
-    let a4_7 = L::load(cpu, input[155]);
-    let a4_6 = L::load(cpu, input[154]);
-    let a4_5 = L::load(cpu, input[153]);
-    let a4_4 = L::load(cpu, input[152]);
-    let a4_3 = L::load(cpu, input[151]);
-    let a4_2 = L::load(cpu, input[150]);
-    let a4_1 = L::load(cpu, input[149]);
+    let a4_9 = L::load(cpu, est[38]);
+    let a4_8 = L::load(cpu, est[37]);
+    let a4_7 = L::load(cpu, est[36]);
+    let a4_6 = L::load(cpu, est[35]);
+    let a4_5 = L::load(cpu, est[34]);
+    let a4_4 = L::load(cpu, est[33]);
+    let a4_3 = L::load(cpu, est[32]);
+    let a4_2 = L::load(cpu, est[31]);
+    let a4_1 = L::load(cpu, est[30]);
     let F4_0 = a4_9
         .madd(
             f4_9_0,
@@ -2194,7 +2250,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             .madd(F4_t1, (-sin_q5).madd(F5_1, X5_00 * F5_0)),
                     ),
             ));
-    let a4_10 = L::load(cpu, input[158]);
+    let a4_10 = L::load(cpu, est[39]);
     let F4_1 = a4_10
         .madd(
             f4_10_1,
@@ -2310,14 +2366,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     let F3_t2 = X4_00 * F4_1;
     let F3_t3 = sin_q4 * F4_3;
     let F3_t4 = X4_00 * F4_4;
-    let a3_9 = L::load(cpu, input[147]);
-    let a3_8 = L::load(cpu, input[146]);
-    let a3_6 = L::load(cpu, input[144]);
-    let a3_5 = L::load(cpu, input[143]);
-    let a3_4 = L::load(cpu, input[142]);
-    let a3_3 = L::load(cpu, input[141]);
-    let a3_2 = L::load(cpu, input[140]);
-    let a3_1 = L::load(cpu, input[139]);
+    let a3_9 = L::load(cpu, est[28]);
+    let a3_8 = L::load(cpu, est[27]);
+    let a3_6 = L::load(cpu, est[25]);
+    let a3_5 = L::load(cpu, est[24]);
+    let a3_4 = L::load(cpu, est[23]);
+    let a3_3 = L::load(cpu, est[22]);
+    let a3_2 = L::load(cpu, est[21]);
+    let a3_1 = L::load(cpu, est[20]);
     let F3_0 = a3_9
         .madd(
             f3_9_0,
@@ -2339,7 +2395,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                         ),
                 ),
         ) + ((-sin_q4).madd(F4_1, X4_00 * F4_0));
-    let a3_7 = L::load(cpu, input[145]);
+    let a3_7 = L::load(cpu, est[26]);
     let F3_1 = a3_9
         .madd(
             f3_9_1,
@@ -2379,7 +2435,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             ),
                     ),
             ));
-    let a3_10 = L::load(cpu, input[148]);
+    let a3_10 = L::load(cpu, est[29]);
     let F3_2 = a3_10
         .madd(
             f3_10_2,
@@ -2446,14 +2502,14 @@ fn law<L: arcgen_controller::lane::Lane>(
     arcgen_controller::lane::section_boundary();
     let F2_t1 = sin_q3 * F3_0;
     let F2_t2 = X3_00 * F3_1;
-    let a2_9 = L::load(cpu, input[137]);
-    let a2_8 = L::load(cpu, input[136]);
-    let a2_6 = L::load(cpu, input[134]);
-    let a2_5 = L::load(cpu, input[133]);
-    let a2_4 = L::load(cpu, input[132]);
-    let a2_3 = L::load(cpu, input[131]);
-    let a2_2 = L::load(cpu, input[130]);
-    let a2_1 = L::load(cpu, input[129]);
+    let a2_9 = L::load(cpu, est[18]);
+    let a2_8 = L::load(cpu, est[17]);
+    let a2_6 = L::load(cpu, est[15]);
+    let a2_5 = L::load(cpu, est[14]);
+    let a2_4 = L::load(cpu, est[13]);
+    let a2_3 = L::load(cpu, est[12]);
+    let a2_2 = L::load(cpu, est[11]);
+    let a2_1 = L::load(cpu, est[10]);
     let F2_0 = L::c(cpu, 9.809999999933819)
         .madd(
             a2_9 * X2_00,
@@ -2485,7 +2541,7 @@ fn law<L: arcgen_controller::lane::Lane>(
                             .madd(sin_q3 * F3_3, (-sin_q3).madd(F3_1, X3_00 * F3_0)),
                     ),
             ));
-    let a2_7 = L::load(cpu, input[135]);
+    let a2_7 = L::load(cpu, est[16]);
     let F2_1 = (-L::c(cpu, 9.809999999933819))
         .madd(
             a2_9 * sin_q2,
@@ -2553,7 +2609,7 @@ fn law<L: arcgen_controller::lane::Lane>(
     out[1] = L::store(tau2);
     // link 1, downward pass
     arcgen_controller::lane::section_boundary();
-    let a1_3 = L::load(cpu, input[121]);
+    let a1_3 = L::load(cpu, est[2]);
     let F1_2 = a1_3
         .madd(
             qddr1,
@@ -2593,6 +2649,25 @@ impl arcgen_controller::law::LawKernel for Law {
                 .as_mut_slice()
                 .try_into()
                 .expect("the law output is laid out for DOF joints"),
+        );
+    }
+    fn run_updating(
+        &mut self,
+        input: &mut arcgen_controller::law::LawInput,
+        out: &mut arcgen_controller::law::LawOutput,
+        update: &mut dyn FnMut(&[f64], &mut [f64]),
+    ) {
+        let input = input
+            .as_mut_slice()
+            .try_into()
+            .expect("the law input is laid out for DOF joints");
+        step_updating(
+            input,
+            out
+                .as_mut_slice()
+                .try_into()
+                .expect("the law output is laid out for DOF joints"),
+            update,
         );
     }
 }

@@ -262,9 +262,9 @@ impl Bench<'_> {
         })
     }
 
-    /// [`AdaptiveController`] on the fused kernel (what the CLI, C and Python run serially: a
-    /// kernel run for `ȧ`, the update, a kernel run for `τ`), timed cycle by cycle on the same
-    /// inputs: the figure a resident configuration's whole cycle compares with.
+    /// [`AdaptiveController`] on the fused kernel (what the CLI, C and Python run serially: one
+    /// pass of the kernel with the update between `ȧ` and the force sums), timed cycle by cycle
+    /// on the same inputs: the figure a resident configuration's whole cycle compares with.
     fn controller(&self) -> Result<LatencyStats, Box<dyn Error>> {
         use InputBlock::*;
         let first = &self.inputs[0];
@@ -797,7 +797,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
         measured.iter().filter(|m| m.kind == "resident").map(|m| m.latency.median_ns).fold(f64::MAX, f64::min);
     writeln!(
         stdout,
-        "  serial controller (AdaptiveController: kernel for ȧ, update, kernel for τ): median {:.0} ns, p99 {:.0} ns{}",
+        "  serial controller (AdaptiveController: one pass of the kernel, update included): median {:.0} ns, p99 {:.0} ns{}",
         controller.median_ns,
         controller.p99_ns,
         if resident < f64::MAX {

@@ -5,7 +5,9 @@
 //!
 //! The integrator is the trapezoidal (Tustin) rule: at tick `k` the kernel gives `ȧ_k` from the
 //! new measurement (`ȧ` does not depend on `â`), then `â_k = â_{k−1} + T/2 (ȧ_{k−1} + ȧ_k)` with
-//! `T` the cycle's `dt`, and the torque uses `â_k` (a second kernel run). The first cycle (and
+//! `T` the cycle's `dt`, and the torque uses `â_k` ([`LawKernel::run_updating`]: the generated
+//! kernels compute it in the same pass, the update called between `ȧ` and the force sums;
+//! other kernels run twice). The first cycle (and
 //! the first after a rejected input or new estimates) only records `ȧ`. Explicit Euler, `â_k = â_{k−1} + T ȧ_{k−1}`,
 //! lags the velocity it integrates by half a period; the energy this leaks into the Lyapunov
 //! function is first order in `T` (with a payload, `V` visibly rises at the start of a run),
@@ -58,8 +60,8 @@ pub enum Remedy {
 }
 
 /// The estimates' update rule: the trapezoid with a [`Remedy`], applied to any run of
-/// parameters. [`AdaptiveController`] applies it to every link at once after its first kernel
-/// run; an executor that keeps the estimates resident
+/// parameters. [`AdaptiveController`] applies it to every link at once, between the kernel's
+/// `ȧ` and its force sums; an executor that keeps the estimates resident
 /// ([`crate::executor::Executor::with_estimates`]) applies it to each link on the worker that
 /// owns it, mid-cycle. Both call [`Adaptation::update`], so both give the same bits.
 #[derive(Clone, Debug, PartialEq)]
@@ -229,7 +231,7 @@ impl<K: LawKernel> AdaptiveController<K> {
     pub fn set_estimates(&mut self, estimates: &[f64]) -> Result<(), SetupError> {
         let n = self.dof();
         check_len(n, "estimates", estimates, 10 * n)?;
-        self.cycle.estimates_and_rate().0.copy_from_slice(estimates);
+        self.cycle.estimates_mut().copy_from_slice(estimates);
         self.has_rate = false;
         Ok(())
     }
@@ -270,15 +272,11 @@ impl<K: LawKernel> Controller for AdaptiveController<K> {
             self.cycle.safe_torque(&mut self.tau);
             return Err(e);
         }
-        self.cycle.run();
         let adapt = self.rule.adapts(s_norm(self.cycle.input()));
         let tick = Tick { dt, integrate: self.has_rate, adapt };
-        let (a, a_dot) = self.cycle.estimates_and_rate();
-        self.rule.update(tick, 0, a, &mut self.rate, a_dot);
+        let (rule, rate) = (&self.rule, &mut self.rate);
+        self.cycle.run_updating(&mut |a_dot, a| rule.update(tick, 0, a, rate, a_dot));
         self.has_rate = true;
-        if tick.integrate {
-            self.cycle.run();
-        }
         self.tau.copy_from_slice(self.cycle.output().tau());
         Ok(&self.tau)
     }

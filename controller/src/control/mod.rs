@@ -218,9 +218,15 @@ impl<K: LawKernel> LawCycle<K> {
         (&mut self.kernel, &self.input, &mut self.output)
     }
 
-    /// The estimates `â` (inside the input) and the last `ȧ`, for the update.
-    pub(crate) fn estimates_and_rate(&mut self) -> (&mut [f64], &[f64]) {
-        (self.input.get_mut(InputBlock::AHat), self.output.a_dot())
+    /// The estimates `â` inside the input.
+    pub(crate) fn estimates_mut(&mut self) -> &mut [f64] {
+        self.input.get_mut(InputBlock::AHat)
+    }
+
+    /// One adaptive cycle on the loaded input: `ȧ`, `update(ȧ, â)` on the estimates inside
+    /// the input, then `τ` with them ([`LawKernel::run_updating`]).
+    pub(crate) fn run_updating(&mut self, update: &mut dyn FnMut(&[f64], &mut [f64])) {
+        self.kernel.run_updating(&mut self.input, &mut self.output, update);
     }
 
     /// Validates a cycle's input and, only if all of it is valid, loads it.
