@@ -630,6 +630,8 @@ fn step_message(e: &StepError, robot: &BuiltRobot) -> String {
         }
         StepError::NonFinite { what, joint, value } => format!("`{what}[{joint}]` is {value}, not a finite number"),
         StepError::TimeStep(dt) => format!("`dt` = {dt} s must be positive and finite"),
+        // Only the parallel controller, which this module does not wrap, fails so.
+        StepError::Executor(_) => e.to_string(),
     }
 }
 
