@@ -76,7 +76,7 @@ impl BuiltRobot {
         &self,
         input: &mut LawInput,
         out: &mut LawOutput,
-        update: &mut dyn FnMut(&[f64], &mut [f64]),
+        update: &mut EstimateUpdate<'_>,
     ) -> Result<(), DofMismatch> {
         self.check(input, out)?;
         (self.updating)(input.as_mut_slice(), out.as_mut_slice(), update);
@@ -217,7 +217,7 @@ impl LawKernel for GeneratedKernel {
             panic!("{e}");
         }
     }
-    fn run_updating(&mut self, input: &mut LawInput, out: &mut LawOutput, update: &mut dyn FnMut(&[f64], &mut [f64])) {
+    fn run_updating(&mut self, input: &mut LawInput, out: &mut LawOutput, update: &mut EstimateUpdate<'_>) {
         if let Err(e) = self.0.step_updating(input, out, update) {
             panic!("{e}");
         }

@@ -341,7 +341,7 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
             law::<f64, _>((), head, est, out)
         }
         #[doc = #updating_doc]
-        pub fn step_updating(input: &mut [f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN], update: &mut dyn FnMut(&[f64], &mut [f64])) {
+        pub fn step_updating(input: &mut [f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN], update: &mut arcgen_controller::law::EstimateUpdate<'_>) {
             let (head, estimates) = input.split_first_chunk_mut::<ESTIMATES_START>().expect("the input holds the estimates' block");
             let estimates: &mut [f64; ESTIMATES_LEN] = estimates.try_into().expect("the estimates fill the rest of the input");
             let updating = arcgen_controller::law::Updating { estimates, update };
@@ -426,7 +426,7 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
                 &mut self,
                 input: &mut arcgen_controller::law::LawInput,
                 out: &mut arcgen_controller::law::LawOutput,
-                update: &mut dyn FnMut(&[f64], &mut [f64]),
+                update: &mut arcgen_controller::law::EstimateUpdate<'_>,
             ) {
                 let input = input.as_mut_slice().try_into().expect("the law input is laid out for DOF joints");
                 step_updating(input, out.as_mut_slice().try_into().expect("the law output is laid out for DOF joints"), update);

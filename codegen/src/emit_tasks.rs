@@ -217,7 +217,7 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             }
         });
         let (name, cost) = (&task.name, Literal::u64_unsuffixed(task.cost));
-        let hook = if host.is_some() { quote!(update) } else { quote!(_) };
+        let update_param = if host.is_some() { quote!(update) } else { quote!(_) };
         let updates = match host {
             Some(k) => {
                 let k = Literal::u32_unsuffixed(k as u32);
@@ -235,7 +235,7 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
                 name: #name,
                 cost: #cost,
                 preds: &[#(#preds),*],
-                run: |a, #hook| #f(a.try_into().expect("arena sized by GRAPH") #arg),
+                run: |a, #update_param| #f(a.try_into().expect("arena sized by GRAPH") #arg),
                 updates: #updates,
             },
         });

@@ -346,7 +346,7 @@ pub trait LawKernel {
     /// input's `â` block, in place), then `τ` from the changed estimates, all into `out`. By
     /// default two runs with the update in between; the generated kernels do it in one pass
     /// (`ȧ` does not depend on `â`), with the same bits.
-    fn run_updating(&mut self, input: &mut LawInput, out: &mut LawOutput, update: &mut dyn FnMut(&[f64], &mut [f64])) {
+    fn run_updating(&mut self, input: &mut LawInput, out: &mut LawOutput, update: &mut EstimateUpdate<'_>) {
         self.run(input, out);
         update(out.a_dot(), input.get_mut(InputBlock::AHat));
         self.run(input, out);
@@ -376,7 +376,7 @@ pub struct Updating<'a, const N: usize> {
     /// The estimates `â`.
     pub estimates: &'a mut [f64; N],
     /// The update.
-    pub update: &'a mut dyn FnMut(&[f64], &mut [f64]),
+    pub update: &'a mut EstimateUpdate<'a>,
 }
 
 impl<const N: usize> Estimates<f64, N> for Updating<'_, N> {

@@ -33,7 +33,7 @@ pub fn step_plain(input: &[f64; INPUT_LEN], out: &mut [f64; OUTPUT_LEN]) {
 pub fn step_updating(
     input: &mut [f64; INPUT_LEN],
     out: &mut [f64; OUTPUT_LEN],
-    update: &mut dyn FnMut(&[f64], &mut [f64]),
+    update: &mut arcgen_controller::law::EstimateUpdate<'_>,
 ) {
     let (head, estimates) = input
         .split_first_chunk_mut::<ESTIMATES_START>()
@@ -1624,7 +1624,7 @@ impl arcgen_controller::law::LawKernel for Law {
         &mut self,
         input: &mut arcgen_controller::law::LawInput,
         out: &mut arcgen_controller::law::LawOutput,
-        update: &mut dyn FnMut(&[f64], &mut [f64]),
+        update: &mut arcgen_controller::law::EstimateUpdate<'_>,
     ) {
         let input = input
             .as_mut_slice()

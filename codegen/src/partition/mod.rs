@@ -278,7 +278,7 @@ fn keep_fused_products(law: &SymbolicLaw, units: &mut [(String, Vec<NodeId>)]) {
 /// estimate's costs, and the law nodes of each DAG node: the finest grain, whose critical path
 /// bounds every partition's. A sine and a cosine of one angle are one DAG node (cost of both),
 /// because the emitted code computes them with one `sin_cos` call: split over two tasks they
-/// would cost two.
+/// would cost two. So are a product and the sum it is fused into (`keep_fused_products`).
 pub fn law_dag(law: &SymbolicLaw) -> (cluster::Dag, Vec<Vec<NodeId>>) {
     let mut index = vec![usize::MAX; law.graph.len()];
     let mut nodes: Vec<Vec<NodeId>> = Vec::new();
@@ -286,33 +286,12 @@ pub fn law_dag(law: &SymbolicLaw) -> (cluster::Dag, Vec<Vec<NodeId>>) {
     // The first of each angle's sine and cosine, by angle.
     let mut trig: BTreeMap<NodeId, usize> = BTreeMap::new();
     // A product the kernel fuses into its sum joins the sum's node (see `keep_fused_products`).
-    let mut fused: BTreeMap<NodeId, NodeId> = BTreeMap::new();
-    for id in 0..law.graph.len() as NodeId {
-        if let Some(m) = fused_product(law, id) {
-            fused.insert(id, m);
-        }
-    }
+    let fused: BTreeMap<NodeId, NodeId> =
+        (0..law.graph.len() as NodeId).filter_map(|id| Some((id, fused_product(law, id)?))).collect();
     let products: BTreeSet<NodeId> = fused.values().copied().collect();
     for id in 0..law.graph.len() as NodeId {
         let node = law.graph.node(id);
         if !law.live[id as usize] || matches!(node, Node::Const(_) | Node::Input(_)) || products.contains(&id) {
-            continue;
-        }
-        if let Some(&m) = fused.get(&id) {
-            let i = nodes.len();
-            index[m as usize] = i;
-            index[id as usize] = i;
-            nodes.push(vec![m, id]);
-            dag.cost.push(node_cost(law.graph.node(m)) + node_cost(node));
-            let mut preds: Vec<usize> = [m, id]
-                .into_iter()
-                .flat_map(|n| law.graph.children(n))
-                .map(|c| index[c as usize])
-                .filter(|&c| c != usize::MAX && c != i)
-                .collect();
-            preds.sort_unstable();
-            preds.dedup();
-            dag.preds.push(preds);
             continue;
         }
         if let Node::Sin(x) | Node::Cos(x) = node {
@@ -325,14 +304,22 @@ pub fn law_dag(law: &SymbolicLaw) -> (cluster::Dag, Vec<Vec<NodeId>>) {
             }
             trig.insert(x, nodes.len());
         }
-        index[id as usize] = nodes.len();
-        nodes.push(vec![id]);
-        dag.cost.push(node_cost(node));
-        let mut preds: Vec<usize> =
-            law.graph.children(id).into_iter().map(|c| index[c as usize]).filter(|&c| c != usize::MAX).collect();
+        let members = fused.get(&id).map_or_else(|| vec![id], |&m| vec![m, id]);
+        let i = nodes.len();
+        for &x in &members {
+            index[x as usize] = i;
+        }
+        dag.cost.push(members.iter().map(|&x| node_cost(law.graph.node(x))).sum());
+        let mut preds: Vec<usize> = members
+            .iter()
+            .flat_map(|&x| law.graph.children(x))
+            .map(|c| index[c as usize])
+            .filter(|&c| c != usize::MAX && c != i)
+            .collect();
         preds.sort_unstable();
         preds.dedup();
         dag.preds.push(preds);
+        nodes.push(members);
     }
     (dag, nodes)
 }

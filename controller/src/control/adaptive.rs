@@ -112,11 +112,6 @@ impl Adaptation {
         Ok(Adaptation { remedy })
     }
 
-    /// The remedy.
-    pub fn remedy(&self) -> &Remedy {
-        &self.remedy
-    }
-
     /// Whether to adapt in a cycle whose sliding variable has norm `s_norm` (the dead zone).
     pub fn adapts(&self, s_norm: f64) -> bool {
         match self.remedy {
@@ -253,11 +248,6 @@ impl<K: LawKernel> AdaptiveController<K> {
     /// that cycle's torque used.
     pub fn input(&self) -> &LawInput {
         self.cycle.input()
-    }
-
-    /// The update rule (with its remedy).
-    pub fn adaptation(&self) -> &Adaptation {
-        &self.rule
     }
 }
 

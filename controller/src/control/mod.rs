@@ -19,7 +19,7 @@ pub use adaptive::{Adaptation, AdaptiveController, Remedy, Tick};
 pub use baselines::{ComputedTorque, PdGravity};
 pub use parallel::ParallelAdaptiveController;
 
-use crate::law::{InputBlock, LawInput, LawKernel, LawOutput};
+use crate::law::{EstimateUpdate, InputBlock, LawInput, LawKernel, LawOutput};
 use crate::simulate::Gains;
 
 /// The desired motion of one cycle: `q_d`, `q̇_d`, `q̈_d`, one entry per joint.
@@ -225,7 +225,7 @@ impl<K: LawKernel> LawCycle<K> {
 
     /// One adaptive cycle on the loaded input: `ȧ`, `update(ȧ, â)` on the estimates inside
     /// the input, then `τ` with them ([`LawKernel::run_updating`]).
-    pub(crate) fn run_updating(&mut self, update: &mut dyn FnMut(&[f64], &mut [f64])) {
+    pub(crate) fn run_updating(&mut self, update: &mut EstimateUpdate<'_>) {
         self.kernel.run_updating(&mut self.input, &mut self.output, update);
     }
 

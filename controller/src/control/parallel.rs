@@ -19,12 +19,12 @@ use super::{Controller, Desired, LawCycle, SetupError, StepError, check_len, s_n
 /// The executor as the law kernel of a [`LawCycle`]: a plain `run` uses the resident
 /// estimates and leaves them alone (what the safe torque needs); the first failure is kept.
 #[derive(Debug)]
-struct Resident {
+struct ExecutorKernel {
     executor: Executor,
     failure: Option<String>,
 }
 
-impl LawKernel for Resident {
+impl LawKernel for ExecutorKernel {
     fn dof(&self) -> usize {
         self.executor.graph().dof
     }
@@ -41,7 +41,7 @@ impl LawKernel for Resident {
 /// documentation). Same [`Controller`] contract as [`AdaptiveController`](super::AdaptiveController).
 #[derive(Debug)]
 pub struct ParallelAdaptiveController {
-    cycle: LawCycle<Resident>,
+    cycle: LawCycle<ExecutorKernel>,
     tau: Vec<f64>,
     rule: Adaptation,
     has_rate: bool,
@@ -68,7 +68,7 @@ impl ParallelAdaptiveController {
         let rule = Adaptation::new(remedy, estimates.len())?;
         let executor = Executor::with_estimates(graph, schedule, config, rule.clone(), estimates)
             .map_err(|e| SetupError::Executor(e.to_string()))?;
-        let cycle = LawCycle::new(Resident { executor, failure: None }, gains, &gains.p, estimates)?;
+        let cycle = LawCycle::new(ExecutorKernel { executor, failure: None }, gains, &gains.p, estimates)?;
         Ok(ParallelAdaptiveController { cycle, tau: vec![0.0; n], rule, has_rate: false })
     }
 
@@ -89,11 +89,6 @@ impl ParallelAdaptiveController {
         executor.set_estimates(estimates).map_err(|e| SetupError::Executor(e.to_string()))?;
         self.has_rate = false;
         Ok(())
-    }
-
-    /// The update rule (with its remedy).
-    pub fn adaptation(&self) -> &Adaptation {
-        &self.rule
     }
 
     /// The executor (its schedule, threads and pinning).

@@ -128,8 +128,9 @@ impl Executor {
     /// input `â` is then ignored; `estimates` starts them.
     ///
     /// # Errors
-    /// As [`Executor::new`]; [`ExecutorError::EstimatesShared`] for a graph whose estimates
-    /// are read by several tasks (only the `links` preset keeps each link's in one task);
+    /// As [`Executor::new`]; [`ExecutorError::EstimatesShared`] for a graph in which a task
+    /// reads a link's estimates without coming after the one that updates them (every link of
+    /// the `links` preset has such a host);
     /// [`ExecutorError::Estimates`] for estimates of the wrong length or not finite.
     pub fn with_estimates(
         graph: &'static GeneratedGraph,
@@ -237,7 +238,7 @@ impl Executor {
     /// As [`Executor::step`]; [`ExecutorError::NotResident`] for an executor built without
     /// resident estimates.
     pub fn step_adapting(&mut self, input: &LawInput, tick: Tick, out: &mut LawOutput) -> Result<(), ExecutorError> {
-        if self.shared.resident.is_none() {
+        if !self.resident() {
             return Err(ExecutorError::NotResident);
         }
         self.cycle(input, out, Some(tick))?;
@@ -292,8 +293,10 @@ impl Executor {
     /// The resident estimates, ten per link (an error for an executor without them). They
     /// cross from the workers that own them only now.
     pub fn estimates(&self) -> Result<Vec<f64>, ExecutorError> {
-        let resident = self.shared.resident.as_ref().ok_or(ExecutorError::NotResident)?;
-        let start = resident.estimate_slots(0);
+        if !self.resident() {
+            return Err(ExecutorError::NotResident);
+        }
+        let start = self.graph.layout().estimates_start();
         let slots = &self.shared.arena()[start..start + PARAMS_PER_LINK * self.graph.dof];
         Ok(slots.iter().map(load).collect())
     }
@@ -305,7 +308,9 @@ impl Executor {
     /// [`ExecutorError::NotResident`]; [`ExecutorError::Estimates`] for a wrong length or a
     /// non-finite entry (nothing is changed then).
     pub fn set_estimates(&mut self, estimates: &[f64]) -> Result<(), ExecutorError> {
-        let resident = self.shared.resident.as_ref().ok_or(ExecutorError::NotResident)?;
+        if !self.resident() {
+            return Err(ExecutorError::NotResident);
+        }
         let expected = PARAMS_PER_LINK * self.graph.dof;
         let bad = |reason: String| ExecutorError::Estimates { expected, reason };
         if estimates.len() != expected {
@@ -314,8 +319,7 @@ impl Executor {
         if let Some(j) = estimates.iter().position(|a| !a.is_finite()) {
             return Err(bad(format!("entry {j} is {}", estimates[j])));
         }
-        let start = resident.estimate_slots(0);
-        debug_assert_eq!(start, self.graph.layout().block(InputBlock::AHat).start);
+        let start = self.graph.layout().estimates_start();
         for (slot, &a) in self.shared.arena()[start..].iter().zip(estimates) {
             store(slot, a);
         }

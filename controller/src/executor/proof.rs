@@ -15,6 +15,7 @@
 //! value stays finite unless it depends on a slot no ancestor wrote (NaN propagates through
 //! all of those). A read that feeds nothing is harmless and goes unnoticed, as it should.
 
+use std::ops::Range;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::atomic::AtomicU64;
 
@@ -85,27 +86,52 @@ pub(crate) fn prove(graph: &GeneratedGraph) -> Result<Proof, ExecutorError> {
 /// input slot, the tasks whose writes turn NaN when that slot alone is NaN (the same
 /// propagation argument as for the reads check).
 pub(crate) fn input_reads(graph: &GeneratedGraph, writes: &[Vec<usize>]) -> Result<Vec<(u32, u32)>, ExecutorError> {
+    let arena = filled_arena(graph);
+    let estimates = graph.layout().block(InputBlock::AHat);
+    let mut reads = vec![(0u32, 0u32); graph.tasks.len()];
+    for i in 0..graph.layout().input_len() {
+        for t in readers(graph, writes, &arena, i..i + 1)? {
+            reads[t].0 += 1;
+            reads[t].1 += u32::from(estimates.contains(&i));
+        }
+    }
+    Ok(reads)
+}
+
+/// An arena of finite values (run 0's fill), for [`readers`].
+pub(crate) fn filled_arena(graph: &GeneratedGraph) -> Box<[AtomicU64]> {
     let arena = graph.new_arena();
     for (s, slot) in arena.iter().enumerate() {
         store(slot, fill(s, 0));
     }
-    let estimates = graph.layout().block(InputBlock::AHat);
-    let mut reads = vec![(0u32, 0u32); graph.tasks.len()];
-    for i in 0..graph.layout().input_len() {
-        store(&arena[i], f64::from_bits(POISON));
-        for (t, (count, of_estimates)) in reads.iter_mut().enumerate() {
-            run(graph, t, &arena)?;
-            if writes[t].iter().any(|&s| load(&arena[s]).is_nan()) {
-                *count += 1;
-                *of_estimates += u32::from(estimates.contains(&i));
-            }
-            for &s in &writes[t] {
-                store(&arena[s], fill(s, 0));
-            }
-        }
-        store(&arena[i], fill(i, 0));
+    arena
+}
+
+/// The tasks whose writes turn NaN when `slots` alone hold NaN: each task run alone on
+/// `arena` (as [`filled_arena`] made it, and left so).
+pub(crate) fn readers(
+    graph: &GeneratedGraph,
+    writes: &[Vec<usize>],
+    arena: &[AtomicU64],
+    slots: Range<usize>,
+) -> Result<Vec<usize>, ExecutorError> {
+    for s in slots.clone() {
+        store(&arena[s], f64::from_bits(POISON));
     }
-    Ok(reads)
+    let mut found = Vec::new();
+    for (t, written) in writes.iter().enumerate() {
+        run(graph, t, arena)?;
+        if written.iter().any(|&s| load(&arena[s]).is_nan()) {
+            found.push(t);
+        }
+        for &s in written {
+            store(&arena[s], fill(s, 0));
+        }
+    }
+    for s in slots {
+        store(&arena[s], fill(s, 0));
+    }
+    Ok(found)
 }
 
 /// Runs one task, turning a panic into an error.

@@ -16,16 +16,16 @@
 //! cycle's Release). The tick is stored Relaxed before the cycle's Release and read after its
 //! Acquire, like the inputs.
 
-use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use super::ancestry::Ancestry;
-use super::error::{ExecutorError, panic_message};
+use super::error::ExecutorError;
+use super::proof;
 use super::runtime::Padded;
 use crate::control::{Adaptation, Tick};
 use crate::inertia::PARAMS_PER_LINK;
-use crate::law::{InputBlock, Layout};
-use crate::taskgraph::{GeneratedGraph, Updater, load, store};
+use crate::law::Layout;
+use crate::taskgraph::{GeneratedGraph, Updater};
 
 /// The update rule, the cycle's tick and the hosts, shared by every worker.
 #[derive(Debug)]
@@ -37,7 +37,6 @@ pub(crate) struct Resident {
     /// Per link, the task that hosts its update; `None`: no task reads `â_k` (every `f_k^i`
     /// folded to zero), and the caller updates it after the cycle.
     pub(crate) host: Vec<Option<usize>>,
-    layout: Layout,
 }
 
 /// One worker's record of the `ȧ` it integrated last cycle, for the links it owns (allocated
@@ -71,9 +70,11 @@ impl Resident {
                 host[k] = Some(t);
             }
         }
+        let arena = proof::filled_arena(graph);
         for (k, &h) in host.iter().enumerate() {
             // Every reader must see the update: the host itself, or a task after it.
-            let readers = estimate_readers(graph, writes, k)?;
+            let first = layout.estimates_start() + PARAMS_PER_LINK * k;
+            let readers = proof::readers(graph, writes, &arena, first..first + PARAMS_PER_LINK)?;
             if let Some(&reader) = readers.iter().find(|&&t| h.is_none_or(|h| t != h && !ancestry.is_ancestor(h, t))) {
                 return Err(ExecutorError::EstimatesShared {
                     robot: graph.robot,
@@ -85,7 +86,7 @@ impl Resident {
             }
         }
         let tick = Padded([AtomicU64::new(0), AtomicU64::new(0)]);
-        Ok(Resident { rule, tick, host, layout })
+        Ok(Resident { rule, tick, host })
     }
 
     /// Publishes the tick of the next cycle, `None` for one that leaves the estimates alone
@@ -108,35 +109,4 @@ impl Resident {
     pub(crate) fn updater<'a>(&'a self, tick: Tick, rates: &'a mut Rates) -> Updater<'a> {
         Updater::new(&self.rule, tick, &mut rates.0)
     }
-
-    /// The first arena slot of `â_k`.
-    pub(crate) fn estimate_slots(&self, k: usize) -> usize {
-        self.layout.block(InputBlock::AHat).start + PARAMS_PER_LINK * k
-    }
-}
-
-/// The tasks whose writes depend on link `k`'s estimates: each task run alone on a finite
-/// arena with `â_k` set to NaN (the argument of the module `proof`).
-fn estimate_readers(graph: &GeneratedGraph, writes: &[Vec<usize>], k: usize) -> Result<Vec<usize>, ExecutorError> {
-    let arena = graph.new_arena();
-    let start = graph.layout().block(InputBlock::AHat).start + PARAMS_PER_LINK * k;
-    let fill = |s: usize| 0.5 + (s % 997) as f64 / 2000.0;
-    for (s, slot) in arena.iter().enumerate() {
-        store(slot, if (start..start + PARAMS_PER_LINK).contains(&s) { f64::NAN } else { fill(s) });
-    }
-    let mut readers = Vec::new();
-    for (t, task) in graph.tasks.iter().enumerate() {
-        catch_unwind(AssertUnwindSafe(|| task.call(&arena))).map_err(|payload| ExecutorError::CheckPanicked {
-            task: t,
-            name: task.name,
-            message: panic_message(payload.as_ref()),
-        })?;
-        if writes[t].iter().any(|&s| load(&arena[s]).is_nan()) {
-            readers.push(t);
-        }
-        for &s in &writes[t] {
-            store(&arena[s], fill(s));
-        }
-    }
-    Ok(readers)
 }

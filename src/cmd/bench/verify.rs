@@ -91,8 +91,8 @@ fn check(
     };
     let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(a, b)| a.to_bits() == b.to_bits());
     let threads = if setup.resident {
-        // Against the serial controller's cycle: `ȧ` from the plain kernel, the rule, then the
-        // torque with the updated estimates; torques and estimates compared every cycle.
+        // Against the serial controller's cycle (`step_updating`: `ȧ`, the rule, the torque
+        // with the updated estimates); torques and estimates compared every cycle.
         let mut a = stream.fixed.get(InputBlock::AHat).to_vec();
         let rule = Adaptation::new(Remedy::None, a.len())?;
         let mut ex = Executor::with_estimates(setup.graph, &setup.schedule, config, rule.clone(), &a)?;
@@ -101,10 +101,9 @@ fn check(
             let mut input = stream.next_input();
             let tick = Tick { dt: 1e-3, integrate: c > 0, adapt: true };
             input.get_mut(InputBlock::AHat).copy_from_slice(&a);
-            built.step(&input, &mut want)?;
-            rule.update(tick, 0, &mut a, &mut rate, want.a_dot());
-            input.get_mut(InputBlock::AHat).copy_from_slice(&a);
-            built.step(&input, &mut want)?;
+            built
+                .step_updating(&mut input, &mut want, &mut |a_dot, est| rule.update(tick, 0, est, &mut rate, a_dot))?;
+            a.copy_from_slice(input.get(InputBlock::AHat));
             ex.step_adapting(&input, tick, &mut got)?;
             record(c, same(got.tau(), want.tau()) && same(&ex.estimates()?, &a));
         }
