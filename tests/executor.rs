@@ -57,13 +57,16 @@ fn schedules(graph: &GeneratedGraph, max_m: usize, r: &mut Rng) -> Vec<(String, 
         out.push((format!("M={m} random"), random_schedule(graph, m, r)));
     }
     // The whole-link cut: every split of the chain between two workers, and one into three.
-    let splits = (1..graph.dof).map(|j| vec![j]).chain((max_m >= 3 && graph.dof >= 3).then(|| vec![1, graph.dof - 1]));
-    for starts in splits {
-        if let Some(lists) = graph.link_lists(&starts) {
-            let s = from_lists(&tg, &lists, &AWARE).unwrap_or_else(|| panic!("links {starts:?} deadlock"));
-            s.validate(&tg, &AWARE).unwrap_or_else(|e| panic!("links {starts:?}: {e}"));
-            out.push((format!("links split after {starts:?}"), s));
-        }
+    let at = graph.link_splits();
+    let three = match at[..] {
+        [first, .., last] if max_m >= 3 => Some(vec![first, last]),
+        _ => None,
+    };
+    for starts in at.iter().map(|&j| vec![j]).chain(three) {
+        let lists = graph.link_lists(&starts).unwrap_or_else(|| panic!("links {starts:?}: no lists"));
+        let s = from_lists(&tg, &lists, &AWARE).unwrap_or_else(|| panic!("links {starts:?} deadlock"));
+        s.validate(&tg, &AWARE).unwrap_or_else(|e| panic!("links {starts:?}: {e}"));
+        out.push((format!("links split after {starts:?}"), s));
     }
     out
 }
@@ -110,8 +113,14 @@ fn link_splits_hand_over_only_the_two_chains() {
     for built in BUILT {
         let graph = built.graphs.iter().find(|g| g.preset == "links").expect("every robot has the links cut");
         assert!(graph.link_lists(&[0]).is_none() && graph.link_lists(&[graph.dof]).is_none());
-        let tg = graph.task_graph();
+        // A split inside a segment has no lists; every link of a short chain is a segment.
+        let splits = graph.link_splits();
         for j in 1..graph.dof {
+            assert_eq!(graph.link_lists(&[j]).is_some(), splits.contains(&j), "{} split after link {j}", built.name);
+        }
+        assert_eq!(splits.len() == graph.dof - 1, graph.dof <= 8, "{}: splits {splits:?}", built.name);
+        let tg = graph.task_graph();
+        for &j in &splits {
             let lists = graph.link_lists(&[j]).unwrap();
             let s = from_lists(&tg, &lists, &CommModel::none()).unwrap();
             let config = Config { wait: Wait::Spin, pin: Pin::None, deadline: None };

@@ -21,10 +21,11 @@ fn links(built: &BuiltRobot) -> &'static GeneratedGraph {
 fn splits(graph: &GeneratedGraph) -> Vec<(String, Schedule)> {
     let tg = graph.task_graph();
     let comm = CommModel::none();
+    let splits = graph.link_splits();
     let mut starts: Vec<Vec<usize>> = vec![vec![]];
-    starts.extend((1..graph.dof).map(|j| vec![j]));
-    if graph.dof >= 3 {
-        starts.push(vec![1, graph.dof - 1]);
+    starts.extend(splits.iter().map(|&j| vec![j]));
+    if let [first, .., last] = splits[..] {
+        starts.push(vec![first, last]);
     }
     starts
         .into_iter()

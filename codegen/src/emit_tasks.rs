@@ -60,11 +60,11 @@ fn slots(law: &SymbolicLaw, part: &Partition) -> Slots {
 /// arena starts on such a boundary.
 const ALIGN_SLOTS: usize = 16;
 
-/// For every task, the link whose estimate update it hosts (see `TaskSpec::updates`): the one
-/// task that computes every `ȧ_k` that is not a constant, when every task that loads `â_k` is
-/// that task or one of its descendants (they then see the update), and it hosts no other
-/// link. Also, per node, whether it depends on any estimate `â`.
-fn update_hosts(law: &SymbolicLaw, part: &Partition) -> (Vec<Option<usize>>, Vec<bool>) {
+/// For every task, the links whose estimate updates it hosts (see `TaskSpec::updates`),
+/// ascending: a link's host is the one task that computes every `ȧ_k` that is not a
+/// constant, when every task that loads `â_k` is that task or one of its descendants (they
+/// then see the update). Also, per node, whether it depends on any estimate `â`.
+fn update_hosts(law: &SymbolicLaw, part: &Partition) -> (Vec<Vec<usize>>, Vec<bool>) {
     let layout = law.layout();
     let (n, ahat) = (layout.n, layout.block(InputBlock::AHat));
     let estimate_of = |id: NodeId| match law.graph.node(id) {
@@ -89,7 +89,7 @@ fn update_hosts(law: &SymbolicLaw, part: &Partition) -> (Vec<Option<usize>>, Vec
         set.insert(t);
         ancestry.push(set);
     }
-    let mut hosts = vec![None; part.tasks.len()];
+    let mut hosts = vec![Vec::new(); part.tasks.len()];
     for k in 0..n {
         let rates = &law.outputs[n + PARAMS_PER_LINK * k..n + PARAMS_PER_LINK * (k + 1)];
         let owners: BTreeSet<usize> = rates
@@ -99,8 +99,8 @@ fn update_hosts(law: &SymbolicLaw, part: &Partition) -> (Vec<Option<usize>>, Vec
             .collect();
         let [t] = owners.into_iter().collect::<Vec<_>>()[..] else { continue };
         let readers_follow = (0..part.tasks.len()).filter(|&r| loads[r].contains(&k)).all(|r| ancestry[r].contains(&t));
-        if readers_follow && hosts[t].is_none() {
-            hosts[t] = Some(k);
+        if readers_follow {
+            hosts[t].push(k);
         }
     }
     (hosts, reads_estimate)
@@ -148,14 +148,15 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
         // A host computes everything that does not read an estimate first (its `ȧ_k` among
         // it: `ȧ` does not depend on `â`), then runs the update, then the rest: still a
         // topological order, since nothing that reads no estimate depends on one that does.
-        let host = hosts[t];
-        let (before, after): (Vec<NodeId>, Vec<NodeId>) = match host {
-            Some(_) => task.nodes.iter().partition(|&&id| !reads_estimate[id as usize]),
-            None => (task.nodes.clone(), Vec::new()),
+        let host = &hosts[t];
+        let (before, after): (Vec<NodeId>, Vec<NodeId>) = match host.is_empty() {
+            false => task.nodes.iter().partition(|&&id| !reads_estimate[id as usize]),
+            true => (task.nodes.clone(), Vec::new()),
         };
-        let hook = host.map(|k| {
-            let (n, k) = (Literal::usize_unsuffixed(layout.n), Literal::usize_unsuffixed(k));
-            quote!(if let Some(u) = update { u.update(a, #n, #k); })
+        let hook = (!host.is_empty()).then(|| {
+            let n = Literal::usize_unsuffixed(layout.n);
+            let links = host.iter().map(|&k| Literal::usize_unsuffixed(k));
+            quote!(if let Some(u) = update { #(u.update(a, #n, #links);)* })
         });
         for (i, &id) in before.iter().chain(&after).enumerate() {
             if i == before.len() {
@@ -189,13 +190,18 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             task.name, task.cost
         );
         // Only a host takes the hook.
-        let (param, arg) = match host {
-            Some(_) => (quote!(, update: Update<'_, '_>), quote!(, update)),
-            None => (TokenStream::new(), TokenStream::new()),
+        let (param, arg) = match host.is_empty() {
+            false => (quote!(, update: Update<'_, '_>), quote!(, update)),
+            true => (TokenStream::new(), TokenStream::new()),
         };
-        let doc = match host {
-            Some(k) => format!("{doc} Hosts link {}'s estimate update: runs `update` once its `ȧ` is stored.", k + 1),
-            None => doc,
+        let doc = match host[..] {
+            [] => doc,
+            [k] => format!("{doc} Hosts link {}'s estimate update: runs `update` once its `ȧ` is stored.", k + 1),
+            [first, .., last] => format!(
+                "{doc} Hosts the estimate updates of links {} to {}: runs `update` once their `ȧ` are stored.",
+                first + 1,
+                last + 1
+            ),
         };
         functions.extend(quote! {
             #[doc = #doc]
@@ -217,14 +223,8 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             }
         });
         let (name, cost) = (&task.name, Literal::u64_unsuffixed(task.cost));
-        let update_param = if host.is_some() { quote!(update) } else { quote!(_) };
-        let updates = match host {
-            Some(k) => {
-                let k = Literal::u32_unsuffixed(k as u32);
-                quote!(Some(#k))
-            }
-            None => quote!(None),
-        };
+        let update_param = if host.is_empty() { quote!(_) } else { quote!(update) };
+        let updates = host.iter().map(|&k| Literal::u32_unsuffixed(k as u32));
         let preds = task.preds.iter().map(|&(p, v)| {
             let p = Literal::u32_unsuffixed(p as u32);
             let v = Literal::u32_unsuffixed(v);
@@ -236,7 +236,7 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
                 cost: #cost,
                 preds: &[#(#preds),*],
                 run: |a, #update_param| #f(a.try_into().expect("arena sized by GRAPH") #arg),
-                updates: #updates,
+                updates: &[#(#updates),*],
             },
         });
     }
@@ -249,7 +249,7 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
     let (robot, preset, grain) = (&law.robot.name, part.grain.name, Literal::usize_unsuffixed(part.tasks_asked()));
     let op_cp = Literal::u64_unsuffixed(law_dag(law).0.critical_path());
     let (arena_len, dof) = (Literal::usize_unsuffixed(slots.len), Literal::usize_unsuffixed(layout.n));
-    let update_import = if hosts.iter().any(Option::is_some) { quote!(Update,) } else { TokenStream::new() };
+    let update_import = if hosts.iter().any(|h| !h.is_empty()) { quote!(Update,) } else { TokenStream::new() };
     let tokens = quote! {
         use std::sync::atomic::AtomicU64;
 

@@ -158,8 +158,9 @@ fn the_batched_kernel_alone_runs_in_a_32_byte_aligned_frame() {
 }
 
 #[test]
-fn a_host_task_updates_its_link_between_storing_its_rates_and_loading_its_estimates() {
-    for name in ROBOTS {
+fn a_host_task_updates_its_links_between_storing_their_rates_and_loading_their_estimates() {
+    // arm12's segments are two links long: each `cols` task hosts two links.
+    for name in ROBOTS.into_iter().chain(["arm12"]) {
         let law = law(name);
         let (n, nin) = (law.robot.dof(), law.layout().input_len());
         for grain in PRESETS {
@@ -168,25 +169,40 @@ fn a_host_task_updates_its_link_between_storing_its_rates_and_loading_its_estima
             let mut hosted = Vec::new();
             for t in 0..part.tasks.len() {
                 let body = statements(&text, &format!("fn task_{t}_body<"));
-                let Some(at) = body.iter().position(|s| s.contains("u.update(a,")) else { continue };
-                // (A host may read no estimate itself: then its descendants do.)
-                let k: usize = body[at].rsplit(", ").next().unwrap().trim_end_matches([')', ';']).parse().unwrap();
-                assert!(body[at].contains(&format!("u.update(a, {n}, {k})")), "{name} task {t}: {}", body[at]);
+                // The hook: `if let Some(u) = update { u.update(a, n, k); .. }`, its calls in
+                // consecutive statements. (A host may read no estimate itself: then its
+                // descendants do.)
+                let hook: Vec<usize> = (0..body.len()).filter(|&i| body[i].contains("u.update(a,")).collect();
+                let (Some(&at), Some(&end)) = (hook.first(), hook.last()) else { continue };
+                assert_eq!(hook.len(), end - at + 1, "{name} task {t}: the updates are not one block");
+                assert!(body[at].starts_with("if let Some(u) = update {"), "{name} task {t}: {}", body[at]);
+                let prefix = format!("u.update(a, {n}, ");
+                let links: Vec<usize> = body[at..=end]
+                    .iter()
+                    .map(|s| {
+                        let call =
+                            &s[s.find(&prefix).unwrap_or_else(|| panic!("{name} task {t}: {s}")) + prefix.len()..];
+                        call[..call.find(')').unwrap()].parse().unwrap()
+                    })
+                    .collect();
+                assert!(links.windows(2).all(|w| w[0] < w[1]), "{name} task {t}: links {links:?}");
                 let slot = |s: &str, call: &str| -> Option<usize> {
                     let rest = &s[s.find(call)? + call.len()..];
                     rest[..rest.find(']')?].parse().ok()
                 };
-                let rates = nin + n + 10 * k..nin + n + 10 * (k + 1);
-                let estimates = 17 * n + 10 * k..17 * n + 10 * (k + 1);
-                for (i, s) in body.iter().enumerate() {
-                    if slot(s, "store(&a[").is_some_and(|x| rates.contains(&x)) {
-                        assert!(i < at, "{name} {} task {t}: `{s}` after the update", grain.name);
-                    }
-                    if slot(s, "load(&a[").is_some_and(|x| estimates.contains(&x)) {
-                        assert!(i > at, "{name} {} task {t}: `{s}` before the update", grain.name);
+                for &k in &links {
+                    let rates = nin + n + 10 * k..nin + n + 10 * (k + 1);
+                    let estimates = 17 * n + 10 * k..17 * n + 10 * (k + 1);
+                    for (i, s) in body.iter().enumerate() {
+                        if slot(s, "store(&a[").is_some_and(|x| rates.contains(&x)) {
+                            assert!(i < at, "{name} {} task {t}: `{s}` after the update", grain.name);
+                        }
+                        if slot(s, "load(&a[").is_some_and(|x| estimates.contains(&x)) {
+                            assert!(i > end, "{name} {} task {t}: `{s}` before the update", grain.name);
+                        }
                     }
                 }
-                hosted.push(k);
+                hosted.extend(links);
             }
             if grain.name == "links" {
                 hosted.sort_unstable();

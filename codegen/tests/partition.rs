@@ -4,7 +4,7 @@
 
 use arcgen_codegen::expr::Node;
 use arcgen_codegen::kernel::SymbolicLaw;
-use arcgen_codegen::partition::{Cut, Grain, PRESETS, Partition, law_dag, node_cost, units};
+use arcgen_codegen::partition::{Cut, Grain, PRESETS, Partition, law_dag, links, node_cost, units};
 use arcgen_controller::model::Robot;
 
 fn law(name: &str) -> SymbolicLaw {
@@ -40,7 +40,8 @@ fn cover(law: &SymbolicLaw, part: &Partition, what: &str) {
         }
         for &(p, v) in &task.preds {
             assert!(p < t, "{what}: task {t} reads task {p}, which comes later: not topological");
-            // The whole-link cut orders `down_k` after `cols_k` even where no scalar crosses.
+            // The whole-link cut orders a segment's `down` after its `cols` even where no
+            // scalar crosses.
             let order = task.name.strip_prefix("down_").is_some_and(|k| part.tasks[p].name == format!("cols_{k}"));
             assert!(v > 0 || order, "{what}: an edge without scalars");
         }
@@ -129,28 +130,67 @@ fn small_and_odd_task_counts() {
     }
 }
 
-/// The whole-link cut: `up_k`, `cols_k`, `down_k` per link, every computed node once, and edges
-/// only along the chains: into a link's upward step or columns from upward steps of links
-/// below it (or from its own upward step or columns), into a link's downward step from
-/// anything of its own link or of links above it. So a split of the chain after any link moves
-/// only the upward chain one way and the downward chain the other.
+/// `robots/arm12.toml`'s links repeated `copies` times (as `benches/scale/run.sh` makes its
+/// long arms): a chain longer than [`links::MAX_SEGMENTS`] links at every multiple.
+fn long_arm(copies: usize) -> SymbolicLaw {
+    let text = std::fs::read_to_string(format!("{}/../robots/arm12.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let at = text.find("[[links]]").unwrap();
+    let name = format!("arm{}", 12 * copies);
+    let long = text[..at].replace("name = \"arm12\"", &format!("name = \"{name}\"")) + &text[at..].repeat(copies);
+    SymbolicLaw::trace(&Robot::from_toml(&long, &format!("{name}.toml")).unwrap())
+}
+
+/// Segments cover the chain from the base in order, at most [`links::MAX_SEGMENTS`] of them,
+/// all of one length but the last, which is no longer; a link each up to that many links.
+#[test]
+fn segments_cover_the_chain() {
+    for n in 1..=60 {
+        let segs = links::segments(n);
+        assert!(segs.len() <= links::MAX_SEGMENTS, "{n} links: {} segments", segs.len());
+        assert_eq!(segs.first().unwrap().0, 0, "{n} links");
+        assert_eq!(segs.last().unwrap().1, n, "{n} links");
+        assert!(segs.windows(2).all(|w| w[0].1 == w[1].0), "{n} links: {segs:?} not contiguous");
+        let len = segs[0].1 - segs[0].0;
+        assert!(segs.iter().all(|&(a, b)| b > a && b - a <= len), "{n} links: {segs:?}");
+        assert!(segs[..segs.len() - 1].iter().all(|&(a, b)| b - a == len), "{n} links: {segs:?}");
+        assert_eq!(len == 1, n <= links::MAX_SEGMENTS, "{n} links: {segs:?}");
+    }
+}
+
+/// The whole-link cut: `up`, `cols`, `down` per segment (`up_k`, or `up_a-b` for links
+/// `a..=b`), every computed node once, and edges only along the chains: into a segment's
+/// upward step or columns from upward steps of segments below it (or from its own upward
+/// step or columns), into a segment's downward step from anything of its own segment or of
+/// segments above it. So a split of the chain at any segment boundary moves only the upward
+/// chain one way and the downward chain the other.
 #[test]
 fn links_cut_crosses_links_only_along_the_chains() {
-    let links = PRESETS.iter().copied().find(|g| g.cut == Cut::Links).unwrap();
-    for name in ["puma560", "stanford", "planar2", "ur5", "panda", "xarm7", "arm12"] {
-        let law = law(name);
-        let n = law.robot.dof();
-        let part = Partition::new(&law, links);
+    let grain = PRESETS.iter().copied().find(|g| g.cut == Cut::Links).unwrap();
+    let robots = ["puma560", "stanford", "planar2", "ur5", "panda", "xarm7", "arm12"];
+    let laws = robots.iter().map(|&name| law(name)).chain([long_arm(2)]);
+    for law in laws {
+        let (name, n) = (law.robot.name.clone(), law.robot.dof());
+        let segs = links::segments(n);
+        let part = Partition::new(&law, grain);
         let tasks = part.tasks.len();
-        assert!(tasks <= 3 * n && tasks >= 2 * n, "{name}: {tasks} tasks for {n} links");
+        assert!(
+            tasks <= 3 * segs.len() && tasks >= 2 * segs.len(),
+            "{name}: {tasks} tasks for {} segments",
+            segs.len()
+        );
         cover(&law, &part, &format!("{name} links"));
+        // (pass, segment index) of a task, from its name.
         let of = |t: usize| -> (&str, usize) {
-            let (pass, k) = part.tasks[t].name.split_once('_').unwrap();
-            (pass, k.parse().unwrap())
+            let (pass, range) = part.tasks[t].name.split_once('_').unwrap();
+            let (a, b) = range.split_once('-').unwrap_or((range, range));
+            let (a, b): (usize, usize) = (a.parse().unwrap(), b.parse().unwrap());
+            let seg =
+                segs.iter().position(|&s| s == (a - 1, b)).unwrap_or_else(|| panic!("{name}: task {pass}_{range}"));
+            (pass, seg)
         };
         for (t, task) in part.tasks.iter().enumerate() {
             let (pass, k) = of(t);
-            assert!(["up", "cols", "down"].contains(&pass) && (1..=n).contains(&k), "{name}: task {}", task.name);
+            assert!(["up", "cols", "down"].contains(&pass), "{name}: task {}", task.name);
             for &(p, _) in &task.preds {
                 let (from, kp) = of(p);
                 let along = match pass {

@@ -90,11 +90,12 @@ pub struct TaskSpec {
     pub preds: &'static [(u32, u32)],
     /// Runs the task on an arena of [`GeneratedGraph::arena_len`] slots.
     pub run: fn(&[AtomicU64], Update<'_, '_>),
-    /// The link (0-based) whose estimates this task hosts: it computes every `ȧ_k` that is
-    /// not a constant, every other task that reads `â_k` descends from it, and it runs its
-    /// [`Update`] before it reads `â_k` itself. So the worker that runs it can own `â_k` and
-    /// integrate it mid-cycle, and every reader sees the update.
-    pub updates: Option<u32>,
+    /// The links (0-based, ascending) whose estimates this task hosts: for each such `k` it
+    /// computes every `ȧ_k` that is not a constant, every other task that reads `â_k`
+    /// descends from it, and it runs its [`Update`] before it reads `â_k` itself. So the
+    /// worker that runs it can own `â_k` and integrate it mid-cycle, and every reader sees
+    /// the update. Empty for a task that hosts none.
+    pub updates: &'static [u32],
 }
 
 impl TaskSpec {
@@ -157,21 +158,21 @@ impl GeneratedGraph {
     /// Copies a control cycle's input into an arena whose constant outputs are written, as a
     /// control loop changes it: the state and desired motion every cycle, the estimates `â`
     /// too unless `resident` (then they live in the arena), and the gains `Λ`, `K_d`, `P` only
-    /// when their bits differ from `gains`, the copy of what the arena holds (kept up to date
-    /// here; start it with NaNs). The gains' slots then stay in the other cores' caches, and
-    /// the caller compares one block instead of loading every slot.
-    pub fn scatter_cycle(&self, input: &LawInput, arena: &[AtomicU64], gains: &mut [f64], resident: bool) {
+    /// when their bits differ from `gains`, the bits the arena holds (kept up to date here;
+    /// start it with bits no finite gain has, e.g. NaN's). The gains' slots then stay in the
+    /// other cores' caches, and the caller compares one block of bits (a `memcmp`) instead of
+    /// loading every slot.
+    pub fn scatter_cycle(&self, input: &LawInput, arena: &[AtomicU64], gains: &mut [u64], resident: bool) {
         let layout = self.layout();
         let input = input.as_slice();
         let (state, estimates) = (layout.block(InputBlock::Lambda).start, layout.estimates_start());
         for (slot, &v) in arena[..state].iter().zip(&input[..state]) {
             store(slot, v);
         }
-        let given = &input[state..estimates];
-        let changed = given.iter().zip(&*gains).fold(false, |c, (a, b)| c | (a.to_bits() != b.to_bits()));
-        if changed {
+        let given: &[u64] = bytemuck::cast_slice(&input[state..estimates]);
+        if given != &*gains {
             for (slot, &v) in arena[state..estimates].iter().zip(given) {
-                store_if_changed(slot, v);
+                store_if_changed(slot, f64::from_bits(v));
             }
             gains.copy_from_slice(given);
         }
@@ -222,30 +223,35 @@ impl GeneratedGraph {
         TaskGraph::new(tasks)
     }
 
-    /// For the whole-link cut (preset `links`: tasks `up_k`, `cols_k`, `down_k`), each worker's
-    /// task list when worker `w` owns links `starts[w−1] + 1 ..= starts[w]` (1-based; worker 0
-    /// from link 1, the last to the tip): its upward steps from the base out, its columns, then
-    /// its downward steps from the tip in. `starts` must rise strictly within `1..dof`. `None`
+    /// For the whole-link cut (preset `links`: tasks `up`, `cols`, `down` per segment of the
+    /// chain, named `up_k` or `up_a-b`), each worker's task list when worker `w` owns links
+    /// `starts[w−1] + 1 ..= starts[w]` (1-based; worker 0 from link 1, the last to the tip):
+    /// its upward steps from the base out, its columns, then its downward steps from the tip
+    /// in. `starts` must rise strictly and be among [`GeneratedGraph::link_splits`]. `None`
     /// for another cut or bad `starts`.
     pub fn link_lists(&self, starts: &[usize]) -> Option<Vec<Vec<usize>>> {
-        if starts.first().is_some_and(|&s| s == 0) || starts.windows(2).any(|w| w[0] >= w[1]) {
-            return None;
-        }
-        if starts.last().is_some_and(|&s| s >= self.dof) {
+        if starts.windows(2).any(|w| w[0] >= w[1]) {
             return None;
         }
         let mut keyed: Vec<Vec<(u8, isize, usize)>> = vec![Vec::new(); starts.len() + 1];
+        let mut ends = Vec::new();
         for (t, task) in self.tasks.iter().enumerate() {
-            let (pass, link) = task.name.split_once('_')?;
-            let link: usize = link.parse().ok().filter(|&k| (1..=self.dof).contains(&k))?;
-            let worker = starts.iter().take_while(|&&s| s < link).count();
+            let (pass, (a, b)) = self.segment(task)?;
+            if starts.iter().any(|&s| (a..b).contains(&s)) {
+                return None;
+            }
+            let worker = starts.iter().take_while(|&&s| s < a).count();
             let key = match pass {
-                "up" => (0, link as isize),
-                "cols" => (1, link as isize),
-                "down" => (2, -(link as isize)),
+                "up" => (0, a as isize),
+                "cols" => (1, a as isize),
+                "down" => (2, -(a as isize)),
                 _ => return None,
             };
             keyed[worker].push((key.0, key.1, t));
+            ends.push(b);
+        }
+        if !starts.iter().all(|s| ends.contains(s) && *s < self.dof) {
+            return None;
         }
         Some(
             keyed
@@ -256,6 +262,29 @@ impl GeneratedGraph {
                 })
                 .collect(),
         )
+    }
+
+    /// For the whole-link cut, where the chain can be split between workers: after each
+    /// segment but the tip's (every link of a chain of up to eight links), ascending. Empty
+    /// for another cut.
+    pub fn link_splits(&self) -> Vec<usize> {
+        let mut ends: Vec<usize> =
+            self.tasks.iter().filter_map(|t| self.segment(t)).map(|(_, (_, b))| b).filter(|&b| b < self.dof).collect();
+        if self.tasks.iter().any(|t| self.segment(t).is_none()) {
+            return Vec::new();
+        }
+        ends.sort_unstable();
+        ends.dedup();
+        ends
+    }
+
+    /// A whole-link task's pass and links `a..=b` (1-based), from its name `pass_a-b` or
+    /// `pass_k`; `None` for a task of another cut.
+    fn segment<'t>(&self, task: &'t TaskSpec) -> Option<(&'t str, (usize, usize))> {
+        let (pass, range) = task.name.split_once('_')?;
+        let (a, b) = range.split_once('-').unwrap_or((range, range));
+        let (a, b): (usize, usize) = (a.parse().ok()?, b.parse().ok()?);
+        (1 <= a && a <= b && b <= self.dof).then_some((pass, (a, b)))
     }
 
     /// Total estimated cost.

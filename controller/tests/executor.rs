@@ -49,7 +49,7 @@ fn writes_q(a: &[AtomicU64], _: Update<'_, '_>) {
 }
 
 const fn spec(name: &'static str, preds: &'static [(u32, u32)], run: fn(&[AtomicU64], Update<'_, '_>)) -> TaskSpec {
-    TaskSpec { name, cost: 10, preds, run, updates: None }
+    TaskSpec { name, cost: 10, preds, run, updates: &[] }
 }
 
 const fn toy(tasks: &'static [TaskSpec], constant_outputs: &'static [(u32, f64)]) -> GeneratedGraph {

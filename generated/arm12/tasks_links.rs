@@ -5,8 +5,8 @@ use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{GeneratedGraph, TaskSpec, Update, load, store};
 /// Slots of the arena: inputs, outputs, then values handed between tasks.
-pub const ARENA_LEN: usize = 1232;
-/// Task 0 `up_1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub const ARENA_LEN: usize = 1008;
+/// Task 0 `up_1-2`: 74 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -26,21 +26,83 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let q1 = L::load(cpu, load(&a[0]));
     let lambda1 = L::load(cpu, load(&a[60]));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[464], qdr1.store());
     let qdd_d1 = L::load(cpu, load(&a[48]));
     let qd1 = L::load(cpu, load(&a[12]));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[465], qddr1.store());
+    store(&a[464], qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[466], s1.store());
+    store(&a[465], s1.store());
+    let lambda2 = L::load(cpu, load(&a[61]));
+    let q_d2 = L::load(cpu, load(&a[25]));
     let q2 = L::load(cpu, load(&a[1]));
+    let qdr2_t1 = lambda2 * (q2 - q_d2);
+    store(&a[466], qdr2_t1.store());
+    let qd_d2 = L::load(cpu, load(&a[37]));
+    let qdr2 = qd_d2 - qdr2_t1;
+    store(&a[467], qdr2.store());
+    let qdd_d2 = L::load(cpu, load(&a[49]));
+    let qd2 = L::load(cpu, load(&a[13]));
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    store(&a[468], qddr2.store());
+    let s2 = qd2 - qdr2;
+    store(&a[469], s2.store());
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[467], X2_01.store());
+    store(&a[470], X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[468], X2_00.store());
+    store(&a[471], X2_00.store());
+    let v2_0 = qd1 * X2_01;
+    store(&a[472], v2_0.store());
+    let v2_1 = qd1 * X2_00;
+    store(&a[473], v2_1.store());
+    let v2_4 = L::c(cpu, 0.4318) * qd2;
+    store(&a[474], v2_4.store());
+    let v2_5 = L::c(cpu, -0.4318) * v2_1;
+    store(&a[475], v2_5.store());
+    let w2_0 = qdr1 * X2_01;
+    store(&a[476], w2_0.store());
+    let w2_1 = qdr1 * X2_00;
+    store(&a[477], w2_1.store());
+    let w2_4 = L::c(cpu, 0.4318) * qdr2;
+    let wd2_t1 = qd1 * qdr2;
+    let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
+    store(&a[478], wd2_0.store());
+    let wd2_t2 = X2_01 * wd2_t1;
+    store(&a[479], wd2_t2.store());
+    let wd2_t3 = qddr1 * X2_00;
+    store(&a[480], wd2_t3.store());
+    let wd2_1 = wd2_t3 - wd2_t2;
+    store(&a[481], wd2_1.store());
+    let wd2_3 = L::c(cpu, 9.81) * X2_01;
+    store(&a[482], wd2_3.store());
+    let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
+    store(&a[483], wd2_4.store());
+    let wd2_t4 = L::c(cpu, 0.4318) * wd2_t2;
+    let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
+    let wd2_5 = wd2_t4 - wd2_t5;
+    store(&a[484], wd2_5.store());
+    let e2_0 = v2_0 - w2_0;
+    store(&a[485], e2_0.store());
+    let e2_1 = v2_1 - w2_1;
+    store(&a[486], e2_1.store());
+    let e2_4 = v2_4 - w2_4;
+    store(&a[487], e2_4.store());
+    let e2_t1 = L::c(cpu, 0.4318) * w2_1;
+    store(&a[488], e2_t1.store());
+    let e2_t2 = L::c(cpu, 0.4318) * v2_1;
+    store(&a[489], e2_t2.store());
+    let e2_5 = e2_t1 - e2_t2;
+    store(&a[490], e2_5.store());
+    let f2_7_t3 = wd2_t5 - wd2_t4;
+    store(&a[491], f2_7_t3.store());
+    let q3 = L::load(cpu, load(&a[2]));
+    let sincos_q3 = q3.sin_cos();
+    let X3_01 = sincos_q3.0;
+    store(&a[492], X3_01.store());
+    let X3_00 = sincos_q3.1;
+    store(&a[493], X3_00.store());
 }
-/// Task 1 `up_2`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `up_3-4`: 216 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -55,91 +117,6 @@ fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let lambda2 = L::load(cpu, load(&a[61]));
-    let q_d2 = L::load(cpu, load(&a[25]));
-    let q2 = L::load(cpu, load(&a[1]));
-    let qdr2_t1 = lambda2 * (q2 - q_d2);
-    store(&a[480], qdr2_t1.store());
-    let qd_d2 = L::load(cpu, load(&a[37]));
-    let qdr2 = qd_d2 - qdr2_t1;
-    store(&a[481], qdr2.store());
-    let qdd_d2 = L::load(cpu, load(&a[49]));
-    let qd2 = L::load(cpu, load(&a[13]));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[482], qddr2.store());
-    let s2 = qd2 - qdr2;
-    store(&a[483], s2.store());
-    let qd1 = L::load(cpu, load(&a[12]));
-    let X2_01 = L::load(cpu, load(&a[467]));
-    let v2_0 = qd1 * X2_01;
-    store(&a[484], v2_0.store());
-    let X2_00 = L::load(cpu, load(&a[468]));
-    let v2_1 = qd1 * X2_00;
-    store(&a[485], v2_1.store());
-    let v2_4 = L::c(cpu, 0.4318) * qd2;
-    store(&a[486], v2_4.store());
-    let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    store(&a[487], v2_5.store());
-    let qdr1 = L::load(cpu, load(&a[464]));
-    let w2_0 = qdr1 * X2_01;
-    store(&a[488], w2_0.store());
-    let w2_1 = qdr1 * X2_00;
-    store(&a[489], w2_1.store());
-    let w2_4 = L::c(cpu, 0.4318) * qdr2;
-    let wd2_t1 = qd1 * qdr2;
-    let qddr1 = L::load(cpu, load(&a[465]));
-    let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[490], wd2_0.store());
-    let wd2_t2 = X2_01 * wd2_t1;
-    store(&a[491], wd2_t2.store());
-    let wd2_t3 = qddr1 * X2_00;
-    store(&a[492], wd2_t3.store());
-    let wd2_1 = wd2_t3 - wd2_t2;
-    store(&a[493], wd2_1.store());
-    let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[494], wd2_3.store());
-    let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[495], wd2_4.store());
-    let wd2_t4 = L::c(cpu, 0.4318) * wd2_t2;
-    let wd2_t5 = L::c(cpu, 0.4318) * wd2_t3;
-    let wd2_5 = wd2_t4 - wd2_t5;
-    store(&a[496], wd2_5.store());
-    let e2_0 = v2_0 - w2_0;
-    store(&a[497], e2_0.store());
-    let e2_1 = v2_1 - w2_1;
-    store(&a[498], e2_1.store());
-    let e2_4 = v2_4 - w2_4;
-    store(&a[499], e2_4.store());
-    let e2_t1 = L::c(cpu, 0.4318) * w2_1;
-    store(&a[500], e2_t1.store());
-    let e2_t2 = L::c(cpu, 0.4318) * v2_1;
-    store(&a[501], e2_t2.store());
-    let e2_5 = e2_t1 - e2_t2;
-    store(&a[502], e2_5.store());
-    let f2_7_t3 = wd2_t5 - wd2_t4;
-    store(&a[503], f2_7_t3.store());
-    let q3 = L::load(cpu, load(&a[2]));
-    let sincos_q3 = q3.sin_cos();
-    let X3_01 = sincos_q3.0;
-    store(&a[504], X3_01.store());
-    let X3_00 = sincos_q3.1;
-    store(&a[505], X3_00.store());
-}
-/// Task 2 `up_3`: 115 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_2_fma(a) };
-    }
-    task_2_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_2_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qd_d3 = L::load(cpu, load(&a[38]));
     let q_d3 = L::load(cpu, load(&a[26]));
     let q3 = L::load(cpu, load(&a[2]));
@@ -149,33 +126,42 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd3 = L::load(cpu, load(&a[14]));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
-    store(&a[512], s3.store());
+    store(&a[496], s3.store());
+    let qd_d4 = L::load(cpu, load(&a[39]));
+    let q_d4 = L::load(cpu, load(&a[27]));
+    let q4 = L::load(cpu, load(&a[3]));
+    let lambda4 = L::load(cpu, load(&a[63]));
+    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    let qdd_d4 = L::load(cpu, load(&a[51]));
+    let qd4 = L::load(cpu, load(&a[15]));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let s4 = qd4 - qdr4;
+    store(&a[497], s4.store());
     let qd2 = L::load(cpu, load(&a[13]));
     let v3_t1 = qd2 + qd3;
-    store(&a[513], v3_t1.store());
-    let v2_0 = L::load(cpu, load(&a[484]));
-    let X3_00 = L::load(cpu, load(&a[505]));
+    let v2_0 = L::load(cpu, load(&a[472]));
+    let X3_00 = L::load(cpu, load(&a[493]));
     let v3_t2 = v2_0 * X3_00;
-    let v2_1 = L::load(cpu, load(&a[485]));
-    let X3_01 = L::load(cpu, load(&a[504]));
+    let v2_1 = L::load(cpu, load(&a[473]));
+    let X3_01 = L::load(cpu, load(&a[492]));
     let v3_t3 = v2_1 * X3_01;
     let v3_0 = v3_t2 + v3_t3;
-    store(&a[514], v3_0.store());
+    store(&a[498], v3_0.store());
     let v3_1 = -v3_t1;
-    store(&a[515], v3_1.store());
+    store(&a[499], v3_1.store());
     let v3_t4 = v2_0 * X3_01;
     let v3_t5 = v2_1 * X3_00;
     let v3_2 = v3_t5 - v3_t4;
-    store(&a[516], v3_2.store());
+    store(&a[500], v3_2.store());
     let v3_3 = L::c(cpu, 0.4318)
         .madd(
             qd2 * X3_01,
             (-L::c(cpu, 0.15005)).madd(v3_t4, L::c(cpu, 0.15005) * v3_t5),
         );
-    store(&a[517], v3_3.store());
-    let e2_t2 = L::load(cpu, load(&a[501]));
+    store(&a[501], v3_3.store());
+    let e2_t2 = L::load(cpu, load(&a[489]));
     let v3_4 = e2_t2 + ((-L::c(cpu, 0.0203)).madd(v3_t4, L::c(cpu, 0.0203) * v3_t5));
-    store(&a[518], v3_4.store());
+    store(&a[502], v3_4.store());
     let v3_5 = L::c(cpu, 0.4318)
         .madd(
             qd2 * X3_00,
@@ -185,31 +171,29 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(v3_t3, L::c(cpu, -0.15005) * v3_t2),
                 ),
         );
-    store(&a[519], v3_5.store());
-    let qdr2 = L::load(cpu, load(&a[481]));
+    store(&a[503], v3_5.store());
+    let qdr2 = L::load(cpu, load(&a[467]));
     let w3_t1 = qdr2 + qdr3;
-    store(&a[520], w3_t1.store());
-    let w2_0 = L::load(cpu, load(&a[488]));
+    store(&a[504], w3_t1.store());
+    let w2_0 = L::load(cpu, load(&a[476]));
     let w3_t2 = w2_0 * X3_00;
-    let w2_1 = L::load(cpu, load(&a[489]));
+    let w2_1 = L::load(cpu, load(&a[477]));
     let w3_t3 = w2_1 * X3_01;
     let w3_0 = w3_t2 + w3_t3;
-    store(&a[521], w3_0.store());
+    store(&a[505], w3_0.store());
     let w3_t4 = w2_0 * X3_01;
-    store(&a[522], w3_t4.store());
+    store(&a[506], w3_t4.store());
     let w3_t5 = w2_1 * X3_00;
-    store(&a[523], w3_t5.store());
+    store(&a[507], w3_t5.store());
     let w3_2 = w3_t5 - w3_t4;
-    store(&a[524], w3_2.store());
+    store(&a[508], w3_2.store());
     let w3_3 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_01,
             (-L::c(cpu, 0.15005)).madd(w3_t4, L::c(cpu, 0.15005) * w3_t5),
         );
-    store(&a[525], w3_3.store());
-    let e2_t1 = L::load(cpu, load(&a[500]));
+    let e2_t1 = L::load(cpu, load(&a[488]));
     let w3_4 = e2_t1 + ((-L::c(cpu, 0.0203)).madd(w3_t4, L::c(cpu, 0.0203) * w3_t5));
-    store(&a[526], w3_4.store());
     let w3_5 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_00,
@@ -219,27 +203,27 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(w3_t3, L::c(cpu, -0.15005) * w3_t2),
                 ),
         );
-    store(&a[527], w3_5.store());
-    let qddr2 = L::load(cpu, load(&a[482]));
+    store(&a[509], w3_5.store());
+    let qddr2 = L::load(cpu, load(&a[468]));
     let wd3_t1 = qddr2 + qddr3;
-    store(&a[528], wd3_t1.store());
-    let wd2_0 = L::load(cpu, load(&a[490]));
+    store(&a[510], wd3_t1.store());
+    let wd2_0 = L::load(cpu, load(&a[478]));
     let wd3_t2 = qdr3.madd(v2_1, wd2_0);
-    let wd2_1 = L::load(cpu, load(&a[493]));
+    let wd2_1 = L::load(cpu, load(&a[481]));
     let wd3_t3 = (-qdr3).madd(v2_0, wd2_1);
-    let wd2_3 = L::load(cpu, load(&a[494]));
+    let wd2_3 = L::load(cpu, load(&a[482]));
     let wd3_t4 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
     let wd3_t5 = X3_00 * wd3_t2;
     let wd3_t6 = X3_01 * wd3_t3;
     let wd3_0 = wd3_t5 + wd3_t6;
-    store(&a[529], wd3_0.store());
+    store(&a[511], wd3_0.store());
     let wd3_t7 = X3_01 * wd3_t2;
-    store(&a[530], wd3_t7.store());
+    store(&a[512], wd3_t7.store());
     let wd3_t8 = X3_00 * wd3_t3;
-    store(&a[531], wd3_t8.store());
+    store(&a[513], wd3_t8.store());
     let wd3_2 = wd3_t8 - wd3_t7;
-    store(&a[532], wd3_2.store());
-    let wd2_4 = L::load(cpu, load(&a[495]));
+    store(&a[514], wd3_2.store());
+    let wd2_4 = L::load(cpu, load(&a[483]));
     let wd3_3 = wd2_4
         .madd(
             X3_01,
@@ -249,11 +233,11 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(wd3_t7, L::c(cpu, 0.15005) * wd3_t8),
                 ),
         );
-    store(&a[533], wd3_3.store());
-    let f2_7_t3 = L::load(cpu, load(&a[503]));
+    store(&a[515], wd3_3.store());
+    let f2_7_t3 = L::load(cpu, load(&a[491]));
     let wd3_4 = f2_7_t3
         + ((-L::c(cpu, 0.0203)).madd(wd3_t7, L::c(cpu, 0.0203) * wd3_t8));
-    store(&a[534], wd3_4.store());
+    store(&a[516], wd3_4.store());
     let wd3_5 = wd2_4
         .madd(
             X3_00,
@@ -268,29 +252,385 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[535], wd3_5.store());
+    store(&a[517], wd3_5.store());
     let e3_0 = v3_0 - w3_0;
-    store(&a[536], e3_0.store());
+    store(&a[518], e3_0.store());
     let e3_1 = w3_t1 - v3_t1;
-    store(&a[537], e3_1.store());
+    store(&a[519], e3_1.store());
     let e3_2 = v3_2 - w3_2;
-    store(&a[538], e3_2.store());
+    store(&a[520], e3_2.store());
     let e3_3 = v3_3 - w3_3;
-    store(&a[539], e3_3.store());
+    store(&a[521], e3_3.store());
     let e3_4 = v3_4 - w3_4;
-    store(&a[540], e3_4.store());
+    store(&a[522], e3_4.store());
     let e3_5 = v3_5 - w3_5;
-    store(&a[541], e3_5.store());
+    store(&a[523], e3_5.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[542], f3_1_t6.store());
-    let q4 = L::load(cpu, load(&a[3]));
+    store(&a[524], f3_1_t6.store());
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[543], X4_01.store());
+    store(&a[525], X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[544], X4_00.store());
+    store(&a[526], X4_00.store());
+    let v4_1 = qd4 + v3_2;
+    store(&a[527], v4_1.store());
+    let v4_t1 = v3_0 * X4_00;
+    store(&a[528], v4_t1.store());
+    let v4_t2 = v3_t1 * X4_01;
+    store(&a[529], v4_t2.store());
+    let v4_0 = v4_t1 - v4_t2;
+    store(&a[530], v4_0.store());
+    let v4_t3 = v3_0 * X4_01;
+    let v4_t4 = v3_t1 * X4_00;
+    let v4_2 = v4_t3 + v4_t4;
+    store(&a[531], v4_2.store());
+    let v4_3 = v3_4
+        .madd(
+            X4_01,
+            v3_3
+                .madd(
+                    X4_00,
+                    (-L::c(cpu, 0.4318)).madd(v4_t4, L::c(cpu, -0.4318) * v4_t3),
+                ),
+        );
+    store(&a[532], v4_3.store());
+    let v4_t5 = v3_3
+        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_t2, L::c(cpu, 0.4318) * v4_t1));
+    store(&a[533], v4_t5.store());
+    let v4_t6 = v3_4 * X4_00;
+    store(&a[534], v4_t6.store());
+    let v4_5 = v4_t5 - v4_t6;
+    store(&a[535], v4_5.store());
+    let w4_1 = qdr4 + w3_2;
+    store(&a[536], w4_1.store());
+    let w4_t1 = w3_0 * X4_00;
+    store(&a[537], w4_t1.store());
+    let w4_t2 = w3_t1 * X4_01;
+    store(&a[538], w4_t2.store());
+    let w4_0 = w4_t1 - w4_t2;
+    store(&a[539], w4_0.store());
+    let w4_t3 = w3_0 * X4_01;
+    let w4_t4 = w3_t1 * X4_00;
+    let w4_2 = w4_t3 + w4_t4;
+    store(&a[540], w4_2.store());
+    let w4_3 = w3_4
+        .madd(
+            X4_01,
+            w3_3
+                .madd(
+                    X4_00,
+                    (-L::c(cpu, 0.4318)).madd(w4_t4, L::c(cpu, -0.4318) * w4_t3),
+                ),
+        );
+    store(&a[541], w4_3.store());
+    let w4_t5 = w3_3
+        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_t2, L::c(cpu, 0.4318) * w4_t1));
+    let w4_t6 = w3_4 * X4_00;
+    let w4_5 = w4_t5 - w4_t6;
+    store(&a[542], w4_5.store());
+    let wd4_1 = qddr4 + wd3_2;
+    store(&a[543], wd4_1.store());
+    let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
+    let wd4_t2 = qdr4.madd(v3_0, wd3_t1);
+    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
+    let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
+    let wd4_t5 = X4_00 * wd4_t1;
+    store(&a[544], wd4_t5.store());
+    let wd4_t6 = X4_01 * wd4_t2;
+    store(&a[545], wd4_t6.store());
+    let wd4_0 = wd4_t5 - wd4_t6;
+    store(&a[546], wd4_0.store());
+    let wd4_t7 = X4_01 * wd4_t1;
+    let wd4_t8 = X4_00 * wd4_t2;
+    let wd4_2 = wd4_t7 + wd4_t8;
+    store(&a[547], wd4_2.store());
+    let wd4_3 = X4_01
+        .madd(
+            wd4_t4,
+            X4_00
+                .madd(
+                    wd4_t3,
+                    (-L::c(cpu, 0.4318)).madd(wd4_t8, L::c(cpu, -0.4318) * wd4_t7),
+                ),
+        );
+    store(&a[548], wd4_3.store());
+    let wd4_t9 = X4_01
+        .madd(wd4_t3, (-L::c(cpu, 0.4318)).madd(wd4_t6, L::c(cpu, 0.4318) * wd4_t5));
+    let wd4_t10 = X4_00 * wd4_t4;
+    let wd4_5 = wd4_t9 - wd4_t10;
+    store(&a[549], wd4_5.store());
+    let e4_0 = v4_0 - w4_0;
+    store(&a[550], e4_0.store());
+    let e4_1 = v4_1 - w4_1;
+    store(&a[551], e4_1.store());
+    let e4_2 = v4_2 - w4_2;
+    store(&a[552], e4_2.store());
+    let e4_3 = v4_3 - w4_3;
+    store(&a[553], e4_3.store());
+    let e4_5 = v4_5 - w4_5;
+    store(&a[554], e4_5.store());
+    let w5_4 = w4_t6 - w4_t5;
+    store(&a[555], w5_4.store());
+    let wd5_4 = wd4_t10 - wd4_t9;
+    store(&a[556], wd5_4.store());
+    let q5 = L::load(cpu, load(&a[4]));
+    let sincos_q5 = q5.sin_cos();
+    let X5_01 = sincos_q5.0;
+    store(&a[557], X5_01.store());
+    let X5_00 = sincos_q5.1;
+    store(&a[558], X5_00.store());
 }
-/// Task 3 `up_4`: 101 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 2 `up_5-6`: 206 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_2_fma(a) };
+    }
+    task_2_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_2_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let qd_d5 = L::load(cpu, load(&a[40]));
+    let q_d5 = L::load(cpu, load(&a[28]));
+    let q5 = L::load(cpu, load(&a[4]));
+    let lambda5 = L::load(cpu, load(&a[64]));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    let qdd_d5 = L::load(cpu, load(&a[52]));
+    let qd5 = L::load(cpu, load(&a[16]));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let s5 = qd5 - qdr5;
+    store(&a[560], s5.store());
+    let qd_d6 = L::load(cpu, load(&a[41]));
+    let q_d6 = L::load(cpu, load(&a[29]));
+    let q6 = L::load(cpu, load(&a[5]));
+    let lambda6 = L::load(cpu, load(&a[65]));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    let qdd_d6 = L::load(cpu, load(&a[53]));
+    let qd6 = L::load(cpu, load(&a[17]));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let s6 = qd6 - qdr6;
+    store(&a[561], s6.store());
+    let v4_2 = L::load(cpu, load(&a[531]));
+    let v5_t1 = qd5 + v4_2;
+    let v4_0 = L::load(cpu, load(&a[530]));
+    let X5_00 = L::load(cpu, load(&a[558]));
+    let v5_t2 = v4_0 * X5_00;
+    let v4_1 = L::load(cpu, load(&a[527]));
+    let X5_01 = L::load(cpu, load(&a[557]));
+    let v5_t3 = v4_1 * X5_01;
+    let v5_0 = v5_t2 + v5_t3;
+    store(&a[562], v5_0.store());
+    let v5_1 = -v5_t1;
+    store(&a[563], v5_1.store());
+    let v5_t4 = v4_0 * X5_01;
+    let v5_t5 = v4_1 * X5_00;
+    let v5_2 = v5_t5 - v5_t4;
+    store(&a[564], v5_2.store());
+    let v4_3 = L::load(cpu, load(&a[532]));
+    let v3_5 = L::load(cpu, load(&a[503]));
+    let v5_3 = v3_5
+        .madd(
+            X5_01,
+            v4_3.madd(X5_00, (-L::c(cpu, 0.1)).madd(v5_t4, L::c(cpu, 0.1) * v5_t5)),
+        );
+    store(&a[565], v5_3.store());
+    let v4_t6 = L::load(cpu, load(&a[534]));
+    let v4_t5 = L::load(cpu, load(&a[533]));
+    let v5_4 = v4_t6 - v4_t5;
+    store(&a[566], v5_4.store());
+    let v5_5 = v3_5
+        .madd(
+            X5_00,
+            (-v4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(v5_t3, L::c(cpu, -0.1) * v5_t2)),
+        );
+    store(&a[567], v5_5.store());
+    let w4_2 = L::load(cpu, load(&a[540]));
+    let w5_t1 = qdr5 + w4_2;
+    store(&a[568], w5_t1.store());
+    let w4_0 = L::load(cpu, load(&a[539]));
+    let w5_t2 = w4_0 * X5_00;
+    let w4_1 = L::load(cpu, load(&a[536]));
+    let w5_t3 = w4_1 * X5_01;
+    let w5_0 = w5_t2 + w5_t3;
+    store(&a[569], w5_0.store());
+    let w5_t4 = w4_0 * X5_01;
+    store(&a[570], w5_t4.store());
+    let w5_t5 = w4_1 * X5_00;
+    store(&a[571], w5_t5.store());
+    let w5_2 = w5_t5 - w5_t4;
+    store(&a[572], w5_2.store());
+    let w4_3 = L::load(cpu, load(&a[541]));
+    let w3_5 = L::load(cpu, load(&a[509]));
+    let w5_3 = w3_5
+        .madd(
+            X5_01,
+            w4_3.madd(X5_00, (-L::c(cpu, 0.1)).madd(w5_t4, L::c(cpu, 0.1) * w5_t5)),
+        );
+    let w5_5 = w3_5
+        .madd(
+            X5_00,
+            (-w4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(w5_t3, L::c(cpu, -0.1) * w5_t2)),
+        );
+    store(&a[573], w5_5.store());
+    let wd4_2 = L::load(cpu, load(&a[547]));
+    let wd5_t1 = qddr5 + wd4_2;
+    store(&a[574], wd5_t1.store());
+    let wd4_0 = L::load(cpu, load(&a[546]));
+    let wd5_t2 = qdr5.madd(v4_1, wd4_0);
+    let wd4_1 = L::load(cpu, load(&a[543]));
+    let v4_t1 = L::load(cpu, load(&a[528]));
+    let v4_t2 = L::load(cpu, load(&a[529]));
+    let wd5_t3 = qdr5.madd(v4_t2 - v4_t1, wd4_1);
+    let wd4_3 = L::load(cpu, load(&a[548]));
+    let wd5_t4 = qdr5.madd(v3_5, wd4_3);
+    let wd3_5 = L::load(cpu, load(&a[517]));
+    let wd5_t5 = (-qdr5).madd(v4_3, wd3_5);
+    let wd5_t6 = X5_00 * wd5_t2;
+    let wd5_t7 = X5_01 * wd5_t3;
+    let wd5_0 = wd5_t6 + wd5_t7;
+    store(&a[575], wd5_0.store());
+    let wd5_t8 = X5_01 * wd5_t2;
+    store(&a[576], wd5_t8.store());
+    let wd5_t9 = X5_00 * wd5_t3;
+    store(&a[577], wd5_t9.store());
+    let wd5_2 = wd5_t9 - wd5_t8;
+    store(&a[578], wd5_2.store());
+    let wd5_3 = X5_01
+        .madd(
+            wd5_t5,
+            X5_00.madd(wd5_t4, (-L::c(cpu, 0.1)).madd(wd5_t8, L::c(cpu, 0.1) * wd5_t9)),
+        );
+    store(&a[579], wd5_3.store());
+    let wd5_5 = X5_00
+        .madd(
+            wd5_t5,
+            (-X5_01)
+                .madd(wd5_t4, (-L::c(cpu, 0.1)).madd(wd5_t7, L::c(cpu, -0.1) * wd5_t6)),
+        );
+    store(&a[580], wd5_5.store());
+    let e5_0 = v5_0 - w5_0;
+    store(&a[581], e5_0.store());
+    let e5_1 = w5_t1 - v5_t1;
+    store(&a[582], e5_1.store());
+    let e5_2 = v5_2 - w5_2;
+    store(&a[583], e5_2.store());
+    let e5_3 = v5_3 - w5_3;
+    store(&a[584], e5_3.store());
+    let w5_4 = L::load(cpu, load(&a[555]));
+    let e5_4 = v5_4 - w5_4;
+    store(&a[585], e5_4.store());
+    let e5_5 = v5_5 - w5_5;
+    store(&a[586], e5_5.store());
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    store(&a[587], f5_1_t6.store());
+    let sincos_q6 = q6.sin_cos();
+    let X6_01 = sincos_q6.0;
+    store(&a[588], X6_01.store());
+    let X6_00 = sincos_q6.1;
+    store(&a[589], X6_00.store());
+    let v6_1 = qd6 + v5_2;
+    store(&a[590], v6_1.store());
+    let v6_t1 = v5_0 * X6_00;
+    store(&a[591], v6_t1.store());
+    let v6_t2 = v5_t1 * X6_01;
+    store(&a[592], v6_t2.store());
+    let v6_0 = v6_t1 - v6_t2;
+    store(&a[593], v6_0.store());
+    let v6_t3 = v5_0 * X6_01;
+    let v6_t4 = v5_t1 * X6_00;
+    let v6_2 = v6_t3 + v6_t4;
+    store(&a[594], v6_2.store());
+    let v6_3 = v5_4
+        .madd(
+            X6_01,
+            v5_3.madd(X6_00, (-L::c(cpu, 0.1)).madd(v6_t4, L::c(cpu, -0.1) * v6_t3)),
+        );
+    store(&a[595], v6_3.store());
+    let v6_5 = (-v5_4)
+        .madd(
+            X6_00,
+            v5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_t2, L::c(cpu, 0.1) * v6_t1)),
+        );
+    store(&a[596], v6_5.store());
+    let w6_1 = qdr6 + w5_2;
+    store(&a[597], w6_1.store());
+    let w6_t1 = w5_0 * X6_00;
+    store(&a[598], w6_t1.store());
+    let w6_t2 = w5_t1 * X6_01;
+    store(&a[599], w6_t2.store());
+    let w6_0 = w6_t1 - w6_t2;
+    store(&a[600], w6_0.store());
+    let w6_t3 = w5_0 * X6_01;
+    let w6_t4 = w5_t1 * X6_00;
+    let w6_2 = w6_t3 + w6_t4;
+    store(&a[601], w6_2.store());
+    let w6_3 = w5_4
+        .madd(
+            X6_01,
+            w5_3.madd(X6_00, (-L::c(cpu, 0.1)).madd(w6_t4, L::c(cpu, -0.1) * w6_t3)),
+        );
+    store(&a[602], w6_3.store());
+    let w6_t5 = w5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_t2, L::c(cpu, 0.1) * w6_t1));
+    let w6_t6 = w5_4 * X6_00;
+    let w6_5 = w6_t5 - w6_t6;
+    store(&a[603], w6_5.store());
+    let wd6_1 = qddr6 + wd5_2;
+    store(&a[604], wd6_1.store());
+    let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
+    let wd6_t2 = qdr6.madd(v5_0, wd5_t1);
+    let wd6_t3 = qdr6.madd(v5_4, wd5_3);
+    let wd5_4 = L::load(cpu, load(&a[556]));
+    let wd6_t4 = (-qdr6).madd(v5_3, wd5_4);
+    let wd6_t5 = X6_00 * wd6_t1;
+    store(&a[605], wd6_t5.store());
+    let wd6_t6 = X6_01 * wd6_t2;
+    store(&a[606], wd6_t6.store());
+    let wd6_0 = wd6_t5 - wd6_t6;
+    store(&a[607], wd6_0.store());
+    let wd6_t7 = X6_01 * wd6_t1;
+    let wd6_t8 = X6_00 * wd6_t2;
+    let wd6_2 = wd6_t7 + wd6_t8;
+    store(&a[608], wd6_2.store());
+    let wd6_3 = X6_01
+        .madd(
+            wd6_t4,
+            X6_00.madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t8, L::c(cpu, -0.1) * wd6_t7)),
+        );
+    store(&a[609], wd6_3.store());
+    let wd6_t9 = X6_01
+        .madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t6, L::c(cpu, 0.1) * wd6_t5));
+    let wd6_t10 = X6_00 * wd6_t4;
+    let wd6_5 = wd6_t9 - wd6_t10;
+    store(&a[610], wd6_5.store());
+    let e6_0 = v6_0 - w6_0;
+    store(&a[611], e6_0.store());
+    let e6_1 = v6_1 - w6_1;
+    store(&a[612], e6_1.store());
+    let e6_2 = v6_2 - w6_2;
+    store(&a[613], e6_2.store());
+    let e6_3 = v6_3 - w6_3;
+    store(&a[614], e6_3.store());
+    let e6_5 = v6_5 - w6_5;
+    store(&a[615], e6_5.store());
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
+    store(&a[616], f6_1_t5.store());
+    let f6_1_t7 = w6_t6 - w6_t5;
+    store(&a[617], f6_1_t7.store());
+    let f6_7_t5 = wd6_t10 - wd6_t9;
+    store(&a[618], f6_7_t5.store());
+    let q7 = L::load(cpu, load(&a[6]));
+    let sincos_q7 = q7.sin_cos();
+    let X7_01 = sincos_q7.0;
+    store(&a[619], X7_01.store());
+    let X7_00 = sincos_q7.1;
+    store(&a[620], X7_00.store());
+}
+/// Task 3 `up_7-8`: 194 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -305,142 +645,207 @@ fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[39]));
-    let q_d4 = L::load(cpu, load(&a[27]));
-    let q4 = L::load(cpu, load(&a[3]));
-    let lambda4 = L::load(cpu, load(&a[63]));
-    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    let qdd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[15]));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let s4 = qd4 - qdr4;
-    store(&a[560], s4.store());
-    let v3_2 = L::load(cpu, load(&a[516]));
-    let v4_1 = qd4 + v3_2;
-    store(&a[561], v4_1.store());
-    let v3_0 = L::load(cpu, load(&a[514]));
-    let X4_00 = L::load(cpu, load(&a[544]));
-    let v4_t1 = v3_0 * X4_00;
-    store(&a[562], v4_t1.store());
-    let v3_t1 = L::load(cpu, load(&a[513]));
-    let X4_01 = L::load(cpu, load(&a[543]));
-    let v4_t2 = v3_t1 * X4_01;
-    store(&a[563], v4_t2.store());
-    let v4_0 = v4_t1 - v4_t2;
-    store(&a[564], v4_0.store());
-    let v4_t3 = v3_0 * X4_01;
-    let v4_t4 = v3_t1 * X4_00;
-    let v4_2 = v4_t3 + v4_t4;
-    store(&a[565], v4_2.store());
-    let v3_3 = L::load(cpu, load(&a[517]));
-    let v3_4 = L::load(cpu, load(&a[518]));
-    let v4_3 = v3_4
+    let qd_d7 = L::load(cpu, load(&a[42]));
+    let q_d7 = L::load(cpu, load(&a[30]));
+    let q7 = L::load(cpu, load(&a[6]));
+    let lambda7 = L::load(cpu, load(&a[66]));
+    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
+    let qdd_d7 = L::load(cpu, load(&a[54]));
+    let qd7 = L::load(cpu, load(&a[18]));
+    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
+    let s7 = qd7 - qdr7;
+    store(&a[624], s7.store());
+    let qd_d8 = L::load(cpu, load(&a[43]));
+    let q_d8 = L::load(cpu, load(&a[31]));
+    let q8 = L::load(cpu, load(&a[7]));
+    let lambda8 = L::load(cpu, load(&a[67]));
+    let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
+    let qdd_d8 = L::load(cpu, load(&a[55]));
+    let qd8 = L::load(cpu, load(&a[19]));
+    let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
+    let s8 = qd8 - qdr8;
+    store(&a[625], s8.store());
+    let v6_2 = L::load(cpu, load(&a[594]));
+    let v7_1 = qd7 + v6_2;
+    store(&a[626], v7_1.store());
+    let v6_0 = L::load(cpu, load(&a[593]));
+    let X7_00 = L::load(cpu, load(&a[620]));
+    let v7_t1 = v6_0 * X7_00;
+    let v6_1 = L::load(cpu, load(&a[590]));
+    let X7_01 = L::load(cpu, load(&a[619]));
+    let v7_t2 = v6_1 * X7_01;
+    let v7_0 = v7_t1 + v7_t2;
+    store(&a[627], v7_0.store());
+    let v7_t3 = v6_0 * X7_01;
+    let v7_t4 = v6_1 * X7_00;
+    let v7_2 = v7_t3 - v7_t4;
+    store(&a[628], v7_2.store());
+    let v6_3 = L::load(cpu, load(&a[595]));
+    let v5_5 = L::load(cpu, load(&a[567]));
+    let v7_3 = v5_5
         .madd(
-            X4_01,
-            v3_3
-                .madd(
-                    X4_00,
-                    (-L::c(cpu, 0.4318)).madd(v4_t4, L::c(cpu, -0.4318) * v4_t3),
-                ),
+            X7_01,
+            v6_3.madd(X7_00, (-L::c(cpu, 0.2)).madd(v7_t3, L::c(cpu, 0.2) * v7_t4)),
         );
-    store(&a[566], v4_3.store());
-    let v4_t5 = v3_3
-        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_t2, L::c(cpu, 0.4318) * v4_t1));
-    store(&a[567], v4_t5.store());
-    let v4_t6 = v3_4 * X4_00;
-    store(&a[568], v4_t6.store());
-    let v4_5 = v4_t5 - v4_t6;
-    store(&a[569], v4_5.store());
-    let w3_2 = L::load(cpu, load(&a[524]));
-    let w4_1 = qdr4 + w3_2;
-    store(&a[570], w4_1.store());
-    let w3_0 = L::load(cpu, load(&a[521]));
-    let w4_t1 = w3_0 * X4_00;
-    store(&a[571], w4_t1.store());
-    let w3_t1 = L::load(cpu, load(&a[520]));
-    let w4_t2 = w3_t1 * X4_01;
-    store(&a[572], w4_t2.store());
-    let w4_0 = w4_t1 - w4_t2;
-    store(&a[573], w4_0.store());
-    let w4_t3 = w3_0 * X4_01;
-    let w4_t4 = w3_t1 * X4_00;
-    let w4_2 = w4_t3 + w4_t4;
-    store(&a[574], w4_2.store());
-    let w3_3 = L::load(cpu, load(&a[525]));
-    let w3_4 = L::load(cpu, load(&a[526]));
-    let w4_3 = w3_4
+    store(&a[629], v7_3.store());
+    let v7_5 = (-v5_5)
         .madd(
-            X4_01,
-            w3_3
-                .madd(
-                    X4_00,
-                    (-L::c(cpu, 0.4318)).madd(w4_t4, L::c(cpu, -0.4318) * w4_t3),
-                ),
+            X7_00,
+            v6_3.madd(X7_01, L::c(cpu, 0.2).madd(v7_t2, L::c(cpu, 0.2) * v7_t1)),
         );
-    store(&a[575], w4_3.store());
-    let w4_t5 = w3_3
-        .madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_t2, L::c(cpu, 0.4318) * w4_t1));
-    let w4_t6 = w3_4 * X4_00;
-    let w4_5 = w4_t5 - w4_t6;
-    store(&a[576], w4_5.store());
-    let wd3_2 = L::load(cpu, load(&a[532]));
-    let wd4_1 = qddr4 + wd3_2;
-    store(&a[577], wd4_1.store());
-    let wd3_0 = L::load(cpu, load(&a[529]));
-    let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
-    let wd3_t1 = L::load(cpu, load(&a[528]));
-    let wd4_t2 = qdr4.madd(v3_0, wd3_t1);
-    let wd3_3 = L::load(cpu, load(&a[533]));
-    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    let wd3_4 = L::load(cpu, load(&a[534]));
-    let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
-    let wd4_t5 = X4_00 * wd4_t1;
-    store(&a[578], wd4_t5.store());
-    let wd4_t6 = X4_01 * wd4_t2;
-    store(&a[579], wd4_t6.store());
-    let wd4_0 = wd4_t5 - wd4_t6;
-    store(&a[580], wd4_0.store());
-    let wd4_t7 = X4_01 * wd4_t1;
-    let wd4_t8 = X4_00 * wd4_t2;
-    let wd4_2 = wd4_t7 + wd4_t8;
-    store(&a[581], wd4_2.store());
-    let wd4_3 = X4_01
+    store(&a[630], v7_5.store());
+    let w6_2 = L::load(cpu, load(&a[601]));
+    let w7_1 = qdr7 + w6_2;
+    store(&a[631], w7_1.store());
+    let w6_0 = L::load(cpu, load(&a[600]));
+    let w7_t1 = w6_0 * X7_00;
+    let w6_1 = L::load(cpu, load(&a[597]));
+    let w7_t2 = w6_1 * X7_01;
+    let w7_0 = w7_t1 + w7_t2;
+    store(&a[632], w7_0.store());
+    let w7_t3 = w6_0 * X7_01;
+    store(&a[633], w7_t3.store());
+    let w7_t4 = w6_1 * X7_00;
+    store(&a[634], w7_t4.store());
+    let w7_2 = w7_t3 - w7_t4;
+    store(&a[635], w7_2.store());
+    let w6_3 = L::load(cpu, load(&a[602]));
+    let w5_5 = L::load(cpu, load(&a[573]));
+    let w7_3 = w5_5
         .madd(
-            wd4_t4,
-            X4_00
-                .madd(
-                    wd4_t3,
-                    (-L::c(cpu, 0.4318)).madd(wd4_t8, L::c(cpu, -0.4318) * wd4_t7),
-                ),
+            X7_01,
+            w6_3.madd(X7_00, (-L::c(cpu, 0.2)).madd(w7_t3, L::c(cpu, 0.2) * w7_t4)),
         );
-    store(&a[582], wd4_3.store());
-    let wd4_t9 = X4_01
-        .madd(wd4_t3, (-L::c(cpu, 0.4318)).madd(wd4_t6, L::c(cpu, 0.4318) * wd4_t5));
-    let wd4_t10 = X4_00 * wd4_t4;
-    let wd4_5 = wd4_t9 - wd4_t10;
-    store(&a[583], wd4_5.store());
-    let e4_0 = v4_0 - w4_0;
-    store(&a[584], e4_0.store());
-    let e4_1 = v4_1 - w4_1;
-    store(&a[585], e4_1.store());
-    let e4_2 = v4_2 - w4_2;
-    store(&a[586], e4_2.store());
-    let e4_3 = v4_3 - w4_3;
-    store(&a[587], e4_3.store());
-    let e4_5 = v4_5 - w4_5;
-    store(&a[588], e4_5.store());
-    let w5_4 = w4_t6 - w4_t5;
-    store(&a[589], w5_4.store());
-    let wd5_4 = wd4_t10 - wd4_t9;
-    store(&a[590], wd5_4.store());
-    let q5 = L::load(cpu, load(&a[4]));
-    let sincos_q5 = q5.sin_cos();
-    let X5_01 = sincos_q5.0;
-    store(&a[591], X5_01.store());
-    let X5_00 = sincos_q5.1;
-    store(&a[592], X5_00.store());
+    let w7_t5 = w6_3.madd(X7_01, L::c(cpu, 0.2).madd(w7_t2, L::c(cpu, 0.2) * w7_t1));
+    store(&a[636], w7_t5.store());
+    let w7_t6 = w5_5 * X7_00;
+    store(&a[637], w7_t6.store());
+    let w7_5 = w7_t5 - w7_t6;
+    store(&a[638], w7_5.store());
+    let wd6_2 = L::load(cpu, load(&a[608]));
+    let wd7_1 = qddr7 + wd6_2;
+    store(&a[639], wd7_1.store());
+    let wd6_0 = L::load(cpu, load(&a[607]));
+    let wd7_t1 = qdr7.madd(v6_1, wd6_0);
+    let wd6_1 = L::load(cpu, load(&a[604]));
+    let v6_t1 = L::load(cpu, load(&a[591]));
+    let v6_t2 = L::load(cpu, load(&a[592]));
+    let wd7_t2 = qdr7.madd(v6_t2 - v6_t1, wd6_1);
+    let wd6_3 = L::load(cpu, load(&a[609]));
+    let wd7_t3 = qdr7.madd(v5_5, wd6_3);
+    let wd5_5 = L::load(cpu, load(&a[580]));
+    let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
+    let wd7_t5 = X7_00 * wd7_t1;
+    let wd7_t6 = X7_01 * wd7_t2;
+    let wd7_0 = wd7_t5 + wd7_t6;
+    store(&a[640], wd7_0.store());
+    let wd7_t7 = X7_01 * wd7_t1;
+    store(&a[641], wd7_t7.store());
+    let wd7_t8 = X7_00 * wd7_t2;
+    store(&a[642], wd7_t8.store());
+    let wd7_2 = wd7_t7 - wd7_t8;
+    store(&a[643], wd7_2.store());
+    let wd7_3 = X7_01
+        .madd(
+            wd7_t4,
+            X7_00.madd(wd7_t3, (-L::c(cpu, 0.2)).madd(wd7_t7, L::c(cpu, 0.2) * wd7_t8)),
+        );
+    store(&a[644], wd7_3.store());
+    let wd7_t9 = X7_01
+        .madd(wd7_t3, L::c(cpu, 0.2).madd(wd7_t6, L::c(cpu, 0.2) * wd7_t5));
+    store(&a[645], wd7_t9.store());
+    let wd7_t10 = X7_00 * wd7_t4;
+    store(&a[646], wd7_t10.store());
+    let wd7_5 = wd7_t9 - wd7_t10;
+    store(&a[647], wd7_5.store());
+    let e7_0 = v7_0 - w7_0;
+    store(&a[648], e7_0.store());
+    let e7_1 = v7_1 - w7_1;
+    store(&a[649], e7_1.store());
+    let e7_2 = v7_2 - w7_2;
+    store(&a[650], e7_2.store());
+    let e7_3 = v7_3 - w7_3;
+    store(&a[651], e7_3.store());
+    let e7_5 = v7_5 - w7_5;
+    store(&a[652], e7_5.store());
+    let sincos_q8 = q8.sin_cos();
+    let X8_01 = sincos_q8.0;
+    store(&a[653], X8_01.store());
+    let X8_00 = sincos_q8.1;
+    store(&a[654], X8_00.store());
+    let v8_2 = qd8 + v7_2;
+    store(&a[655], v8_2.store());
+    let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
+    store(&a[656], v8_0.store());
+    let v8_t1 = v7_0 * X8_01;
+    let v8_t2 = v7_1 * X8_00;
+    let v8_1 = v8_t2 - v8_t1;
+    store(&a[657], v8_1.store());
+    let v6_5 = L::load(cpu, load(&a[596]));
+    let v8_3 = v6_5.madd(X8_01, v7_3 * X8_00);
+    store(&a[658], v8_3.store());
+    let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, L::c(cpu, 0.4318) * v8_2));
+    store(&a[659], v8_4.store());
+    let v8_5 = v7_5 + ((-L::c(cpu, 0.4318)).madd(v8_t2, L::c(cpu, 0.4318) * v8_t1));
+    store(&a[660], v8_5.store());
+    let w8_2 = qdr8 + w7_2;
+    store(&a[661], w8_2.store());
+    let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
+    store(&a[662], w8_0.store());
+    let w8_t1 = w7_0 * X8_01;
+    store(&a[663], w8_t1.store());
+    let w8_t2 = w7_1 * X8_00;
+    store(&a[664], w8_t2.store());
+    let w8_1 = w8_t2 - w8_t1;
+    store(&a[665], w8_1.store());
+    let w6_5 = L::load(cpu, load(&a[603]));
+    let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
+    store(&a[666], w8_3.store());
+    let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, L::c(cpu, 0.4318) * w8_2));
+    store(&a[667], w8_4.store());
+    let w8_5 = w7_5 + ((-L::c(cpu, 0.4318)).madd(w8_t2, L::c(cpu, 0.4318) * w8_t1));
+    store(&a[668], w8_5.store());
+    let wd8_2 = qddr8 + wd7_2;
+    store(&a[669], wd8_2.store());
+    let wd8_t1 = qdr8.madd(v7_1, wd7_0);
+    let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
+    let wd8_t3 = qdr8.madd(v6_5, wd7_3);
+    let wd6_5 = L::load(cpu, load(&a[610]));
+    let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
+    let wd8_0 = X8_01.madd(wd8_t2, X8_00 * wd8_t1);
+    store(&a[670], wd8_0.store());
+    let wd8_t5 = X8_01 * wd8_t1;
+    store(&a[671], wd8_t5.store());
+    let wd8_t6 = X8_00 * wd8_t2;
+    store(&a[672], wd8_t6.store());
+    let wd8_1 = wd8_t6 - wd8_t5;
+    store(&a[673], wd8_1.store());
+    let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
+    store(&a[674], wd8_3.store());
+    let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, L::c(cpu, 0.4318) * wd8_2));
+    store(&a[675], wd8_4.store());
+    let wd8_5 = wd7_5 + ((-L::c(cpu, 0.4318)).madd(wd8_t6, L::c(cpu, 0.4318) * wd8_t5));
+    store(&a[676], wd8_5.store());
+    let e8_0 = v8_0 - w8_0;
+    store(&a[677], e8_0.store());
+    let e8_1 = v8_1 - w8_1;
+    store(&a[678], e8_1.store());
+    let e8_2 = v8_2 - w8_2;
+    store(&a[679], e8_2.store());
+    let e8_3 = v8_3 - w8_3;
+    store(&a[680], e8_3.store());
+    let e8_4 = v8_4 - w8_4;
+    store(&a[681], e8_4.store());
+    let e8_5 = v8_5 - w8_5;
+    store(&a[682], e8_5.store());
+    let q9 = L::load(cpu, load(&a[8]));
+    let sincos_q9 = q9.sin_cos();
+    let X9_01 = sincos_q9.0;
+    store(&a[683], X9_01.store());
+    let X9_00 = sincos_q9.1;
+    store(&a[684], X9_00.store());
 }
-/// Task 4 `up_5`: 104 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 4 `up_9-10`: 221 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -455,541 +860,6 @@ fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[40]));
-    let q_d5 = L::load(cpu, load(&a[28]));
-    let q5 = L::load(cpu, load(&a[4]));
-    let lambda5 = L::load(cpu, load(&a[64]));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    let qdd_d5 = L::load(cpu, load(&a[52]));
-    let qd5 = L::load(cpu, load(&a[16]));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let s5 = qd5 - qdr5;
-    store(&a[608], s5.store());
-    let v4_2 = L::load(cpu, load(&a[565]));
-    let v5_t1 = qd5 + v4_2;
-    store(&a[609], v5_t1.store());
-    let v4_0 = L::load(cpu, load(&a[564]));
-    let X5_00 = L::load(cpu, load(&a[592]));
-    let v5_t2 = v4_0 * X5_00;
-    let v4_1 = L::load(cpu, load(&a[561]));
-    let X5_01 = L::load(cpu, load(&a[591]));
-    let v5_t3 = v4_1 * X5_01;
-    let v5_0 = v5_t2 + v5_t3;
-    store(&a[610], v5_0.store());
-    let v5_1 = -v5_t1;
-    store(&a[611], v5_1.store());
-    let v5_t4 = v4_0 * X5_01;
-    let v5_t5 = v4_1 * X5_00;
-    let v5_2 = v5_t5 - v5_t4;
-    store(&a[612], v5_2.store());
-    let v4_3 = L::load(cpu, load(&a[566]));
-    let v3_5 = L::load(cpu, load(&a[519]));
-    let v5_3 = v3_5
-        .madd(
-            X5_01,
-            v4_3.madd(X5_00, (-L::c(cpu, 0.1)).madd(v5_t4, L::c(cpu, 0.1) * v5_t5)),
-        );
-    store(&a[613], v5_3.store());
-    let v4_t6 = L::load(cpu, load(&a[568]));
-    let v4_t5 = L::load(cpu, load(&a[567]));
-    let v5_4 = v4_t6 - v4_t5;
-    store(&a[614], v5_4.store());
-    let v5_5 = v3_5
-        .madd(
-            X5_00,
-            (-v4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(v5_t3, L::c(cpu, -0.1) * v5_t2)),
-        );
-    store(&a[615], v5_5.store());
-    let w4_2 = L::load(cpu, load(&a[574]));
-    let w5_t1 = qdr5 + w4_2;
-    store(&a[616], w5_t1.store());
-    let w4_0 = L::load(cpu, load(&a[573]));
-    let w5_t2 = w4_0 * X5_00;
-    let w4_1 = L::load(cpu, load(&a[570]));
-    let w5_t3 = w4_1 * X5_01;
-    let w5_0 = w5_t2 + w5_t3;
-    store(&a[617], w5_0.store());
-    let w5_t4 = w4_0 * X5_01;
-    store(&a[618], w5_t4.store());
-    let w5_t5 = w4_1 * X5_00;
-    store(&a[619], w5_t5.store());
-    let w5_2 = w5_t5 - w5_t4;
-    store(&a[620], w5_2.store());
-    let w4_3 = L::load(cpu, load(&a[575]));
-    let w3_5 = L::load(cpu, load(&a[527]));
-    let w5_3 = w3_5
-        .madd(
-            X5_01,
-            w4_3.madd(X5_00, (-L::c(cpu, 0.1)).madd(w5_t4, L::c(cpu, 0.1) * w5_t5)),
-        );
-    store(&a[621], w5_3.store());
-    let w5_5 = w3_5
-        .madd(
-            X5_00,
-            (-w4_3).madd(X5_01, (-L::c(cpu, 0.1)).madd(w5_t3, L::c(cpu, -0.1) * w5_t2)),
-        );
-    store(&a[622], w5_5.store());
-    let wd4_2 = L::load(cpu, load(&a[581]));
-    let wd5_t1 = qddr5 + wd4_2;
-    store(&a[623], wd5_t1.store());
-    let wd4_0 = L::load(cpu, load(&a[580]));
-    let wd5_t2 = qdr5.madd(v4_1, wd4_0);
-    let wd4_1 = L::load(cpu, load(&a[577]));
-    let v4_t1 = L::load(cpu, load(&a[562]));
-    let v4_t2 = L::load(cpu, load(&a[563]));
-    let wd5_t3 = qdr5.madd(v4_t2 - v4_t1, wd4_1);
-    let wd4_3 = L::load(cpu, load(&a[582]));
-    let wd5_t4 = qdr5.madd(v3_5, wd4_3);
-    let wd3_5 = L::load(cpu, load(&a[535]));
-    let wd5_t5 = (-qdr5).madd(v4_3, wd3_5);
-    let wd5_t6 = X5_00 * wd5_t2;
-    let wd5_t7 = X5_01 * wd5_t3;
-    let wd5_0 = wd5_t6 + wd5_t7;
-    store(&a[624], wd5_0.store());
-    let wd5_t8 = X5_01 * wd5_t2;
-    store(&a[625], wd5_t8.store());
-    let wd5_t9 = X5_00 * wd5_t3;
-    store(&a[626], wd5_t9.store());
-    let wd5_2 = wd5_t9 - wd5_t8;
-    store(&a[627], wd5_2.store());
-    let wd5_3 = X5_01
-        .madd(
-            wd5_t5,
-            X5_00.madd(wd5_t4, (-L::c(cpu, 0.1)).madd(wd5_t8, L::c(cpu, 0.1) * wd5_t9)),
-        );
-    store(&a[628], wd5_3.store());
-    let wd5_5 = X5_00
-        .madd(
-            wd5_t5,
-            (-X5_01)
-                .madd(wd5_t4, (-L::c(cpu, 0.1)).madd(wd5_t7, L::c(cpu, -0.1) * wd5_t6)),
-        );
-    store(&a[629], wd5_5.store());
-    let e5_0 = v5_0 - w5_0;
-    store(&a[630], e5_0.store());
-    let e5_1 = w5_t1 - v5_t1;
-    store(&a[631], e5_1.store());
-    let e5_2 = v5_2 - w5_2;
-    store(&a[632], e5_2.store());
-    let e5_3 = v5_3 - w5_3;
-    store(&a[633], e5_3.store());
-    let w5_4 = L::load(cpu, load(&a[589]));
-    let e5_4 = v5_4 - w5_4;
-    store(&a[634], e5_4.store());
-    let e5_5 = v5_5 - w5_5;
-    store(&a[635], e5_5.store());
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[636], f5_1_t6.store());
-    let q6 = L::load(cpu, load(&a[5]));
-    let sincos_q6 = q6.sin_cos();
-    let X6_01 = sincos_q6.0;
-    store(&a[637], X6_01.store());
-    let X6_00 = sincos_q6.1;
-    store(&a[638], X6_00.store());
-}
-/// Task 5 `up_6`: 102 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_5_fma(a) };
-    }
-    task_5_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_5_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[41]));
-    let q_d6 = L::load(cpu, load(&a[29]));
-    let q6 = L::load(cpu, load(&a[5]));
-    let lambda6 = L::load(cpu, load(&a[65]));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    let qdd_d6 = L::load(cpu, load(&a[53]));
-    let qd6 = L::load(cpu, load(&a[17]));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let s6 = qd6 - qdr6;
-    store(&a[640], s6.store());
-    let v5_2 = L::load(cpu, load(&a[612]));
-    let v6_1 = qd6 + v5_2;
-    store(&a[641], v6_1.store());
-    let v5_0 = L::load(cpu, load(&a[610]));
-    let X6_00 = L::load(cpu, load(&a[638]));
-    let v6_t1 = v5_0 * X6_00;
-    store(&a[642], v6_t1.store());
-    let v5_t1 = L::load(cpu, load(&a[609]));
-    let X6_01 = L::load(cpu, load(&a[637]));
-    let v6_t2 = v5_t1 * X6_01;
-    store(&a[643], v6_t2.store());
-    let v6_0 = v6_t1 - v6_t2;
-    store(&a[644], v6_0.store());
-    let v6_t3 = v5_0 * X6_01;
-    let v6_t4 = v5_t1 * X6_00;
-    let v6_2 = v6_t3 + v6_t4;
-    store(&a[645], v6_2.store());
-    let v5_3 = L::load(cpu, load(&a[613]));
-    let v5_4 = L::load(cpu, load(&a[614]));
-    let v6_3 = v5_4
-        .madd(
-            X6_01,
-            v5_3.madd(X6_00, (-L::c(cpu, 0.1)).madd(v6_t4, L::c(cpu, -0.1) * v6_t3)),
-        );
-    store(&a[646], v6_3.store());
-    let v6_5 = (-v5_4)
-        .madd(
-            X6_00,
-            v5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_t2, L::c(cpu, 0.1) * v6_t1)),
-        );
-    store(&a[647], v6_5.store());
-    let w5_2 = L::load(cpu, load(&a[620]));
-    let w6_1 = qdr6 + w5_2;
-    store(&a[648], w6_1.store());
-    let w5_0 = L::load(cpu, load(&a[617]));
-    let w6_t1 = w5_0 * X6_00;
-    store(&a[649], w6_t1.store());
-    let w5_t1 = L::load(cpu, load(&a[616]));
-    let w6_t2 = w5_t1 * X6_01;
-    store(&a[650], w6_t2.store());
-    let w6_0 = w6_t1 - w6_t2;
-    store(&a[651], w6_0.store());
-    let w6_t3 = w5_0 * X6_01;
-    let w6_t4 = w5_t1 * X6_00;
-    let w6_2 = w6_t3 + w6_t4;
-    store(&a[652], w6_2.store());
-    let w5_3 = L::load(cpu, load(&a[621]));
-    let w5_4 = L::load(cpu, load(&a[589]));
-    let w6_3 = w5_4
-        .madd(
-            X6_01,
-            w5_3.madd(X6_00, (-L::c(cpu, 0.1)).madd(w6_t4, L::c(cpu, -0.1) * w6_t3)),
-        );
-    store(&a[653], w6_3.store());
-    let w6_t5 = w5_3.madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_t2, L::c(cpu, 0.1) * w6_t1));
-    let w6_t6 = w5_4 * X6_00;
-    let w6_5 = w6_t5 - w6_t6;
-    store(&a[654], w6_5.store());
-    let wd5_2 = L::load(cpu, load(&a[627]));
-    let wd6_1 = qddr6 + wd5_2;
-    store(&a[655], wd6_1.store());
-    let wd5_0 = L::load(cpu, load(&a[624]));
-    let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
-    let wd5_t1 = L::load(cpu, load(&a[623]));
-    let wd6_t2 = qdr6.madd(v5_0, wd5_t1);
-    let wd5_3 = L::load(cpu, load(&a[628]));
-    let wd6_t3 = qdr6.madd(v5_4, wd5_3);
-    let wd5_4 = L::load(cpu, load(&a[590]));
-    let wd6_t4 = (-qdr6).madd(v5_3, wd5_4);
-    let wd6_t5 = X6_00 * wd6_t1;
-    store(&a[656], wd6_t5.store());
-    let wd6_t6 = X6_01 * wd6_t2;
-    store(&a[657], wd6_t6.store());
-    let wd6_0 = wd6_t5 - wd6_t6;
-    store(&a[658], wd6_0.store());
-    let wd6_t7 = X6_01 * wd6_t1;
-    let wd6_t8 = X6_00 * wd6_t2;
-    let wd6_2 = wd6_t7 + wd6_t8;
-    store(&a[659], wd6_2.store());
-    let wd6_3 = X6_01
-        .madd(
-            wd6_t4,
-            X6_00.madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t8, L::c(cpu, -0.1) * wd6_t7)),
-        );
-    store(&a[660], wd6_3.store());
-    let wd6_t9 = X6_01
-        .madd(wd6_t3, (-L::c(cpu, 0.1)).madd(wd6_t6, L::c(cpu, 0.1) * wd6_t5));
-    let wd6_t10 = X6_00 * wd6_t4;
-    let wd6_5 = wd6_t9 - wd6_t10;
-    store(&a[661], wd6_5.store());
-    let e6_0 = v6_0 - w6_0;
-    store(&a[662], e6_0.store());
-    let e6_1 = v6_1 - w6_1;
-    store(&a[663], e6_1.store());
-    let e6_2 = v6_2 - w6_2;
-    store(&a[664], e6_2.store());
-    let e6_3 = v6_3 - w6_3;
-    store(&a[665], e6_3.store());
-    let e6_5 = v6_5 - w6_5;
-    store(&a[666], e6_5.store());
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
-    store(&a[667], f6_1_t5.store());
-    let f6_1_t7 = w6_t6 - w6_t5;
-    store(&a[668], f6_1_t7.store());
-    let f6_7_t5 = wd6_t10 - wd6_t9;
-    store(&a[669], f6_7_t5.store());
-    let q7 = L::load(cpu, load(&a[6]));
-    let sincos_q7 = q7.sin_cos();
-    let X7_01 = sincos_q7.0;
-    store(&a[670], X7_01.store());
-    let X7_00 = sincos_q7.1;
-    store(&a[671], X7_00.store());
-}
-/// Task 6 `up_7`: 100 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_6_fma(a) };
-    }
-    task_6_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_6_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d7 = L::load(cpu, load(&a[42]));
-    let q_d7 = L::load(cpu, load(&a[30]));
-    let q7 = L::load(cpu, load(&a[6]));
-    let lambda7 = L::load(cpu, load(&a[66]));
-    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    let qdd_d7 = L::load(cpu, load(&a[54]));
-    let qd7 = L::load(cpu, load(&a[18]));
-    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let s7 = qd7 - qdr7;
-    store(&a[672], s7.store());
-    let v6_2 = L::load(cpu, load(&a[645]));
-    let v7_1 = qd7 + v6_2;
-    store(&a[673], v7_1.store());
-    let v6_0 = L::load(cpu, load(&a[644]));
-    let X7_00 = L::load(cpu, load(&a[671]));
-    let v7_t1 = v6_0 * X7_00;
-    let v6_1 = L::load(cpu, load(&a[641]));
-    let X7_01 = L::load(cpu, load(&a[670]));
-    let v7_t2 = v6_1 * X7_01;
-    let v7_0 = v7_t1 + v7_t2;
-    store(&a[674], v7_0.store());
-    let v7_t3 = v6_0 * X7_01;
-    let v7_t4 = v6_1 * X7_00;
-    let v7_2 = v7_t3 - v7_t4;
-    store(&a[675], v7_2.store());
-    let v6_3 = L::load(cpu, load(&a[646]));
-    let v5_5 = L::load(cpu, load(&a[615]));
-    let v7_3 = v5_5
-        .madd(
-            X7_01,
-            v6_3.madd(X7_00, (-L::c(cpu, 0.2)).madd(v7_t3, L::c(cpu, 0.2) * v7_t4)),
-        );
-    store(&a[676], v7_3.store());
-    let v7_5 = (-v5_5)
-        .madd(
-            X7_00,
-            v6_3.madd(X7_01, L::c(cpu, 0.2).madd(v7_t2, L::c(cpu, 0.2) * v7_t1)),
-        );
-    store(&a[677], v7_5.store());
-    let w6_2 = L::load(cpu, load(&a[652]));
-    let w7_1 = qdr7 + w6_2;
-    store(&a[678], w7_1.store());
-    let w6_0 = L::load(cpu, load(&a[651]));
-    let w7_t1 = w6_0 * X7_00;
-    let w6_1 = L::load(cpu, load(&a[648]));
-    let w7_t2 = w6_1 * X7_01;
-    let w7_0 = w7_t1 + w7_t2;
-    store(&a[679], w7_0.store());
-    let w7_t3 = w6_0 * X7_01;
-    store(&a[680], w7_t3.store());
-    let w7_t4 = w6_1 * X7_00;
-    store(&a[681], w7_t4.store());
-    let w7_2 = w7_t3 - w7_t4;
-    store(&a[682], w7_2.store());
-    let w6_3 = L::load(cpu, load(&a[653]));
-    let w5_5 = L::load(cpu, load(&a[622]));
-    let w7_3 = w5_5
-        .madd(
-            X7_01,
-            w6_3.madd(X7_00, (-L::c(cpu, 0.2)).madd(w7_t3, L::c(cpu, 0.2) * w7_t4)),
-        );
-    store(&a[683], w7_3.store());
-    let w7_t5 = w6_3.madd(X7_01, L::c(cpu, 0.2).madd(w7_t2, L::c(cpu, 0.2) * w7_t1));
-    store(&a[684], w7_t5.store());
-    let w7_t6 = w5_5 * X7_00;
-    store(&a[685], w7_t6.store());
-    let w7_5 = w7_t5 - w7_t6;
-    store(&a[686], w7_5.store());
-    let wd6_2 = L::load(cpu, load(&a[659]));
-    let wd7_1 = qddr7 + wd6_2;
-    store(&a[687], wd7_1.store());
-    let wd6_0 = L::load(cpu, load(&a[658]));
-    let wd7_t1 = qdr7.madd(v6_1, wd6_0);
-    let wd6_1 = L::load(cpu, load(&a[655]));
-    let v6_t1 = L::load(cpu, load(&a[642]));
-    let v6_t2 = L::load(cpu, load(&a[643]));
-    let wd7_t2 = qdr7.madd(v6_t2 - v6_t1, wd6_1);
-    let wd6_3 = L::load(cpu, load(&a[660]));
-    let wd7_t3 = qdr7.madd(v5_5, wd6_3);
-    let wd5_5 = L::load(cpu, load(&a[629]));
-    let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
-    let wd7_t5 = X7_00 * wd7_t1;
-    let wd7_t6 = X7_01 * wd7_t2;
-    let wd7_0 = wd7_t5 + wd7_t6;
-    store(&a[688], wd7_0.store());
-    let wd7_t7 = X7_01 * wd7_t1;
-    store(&a[689], wd7_t7.store());
-    let wd7_t8 = X7_00 * wd7_t2;
-    store(&a[690], wd7_t8.store());
-    let wd7_2 = wd7_t7 - wd7_t8;
-    store(&a[691], wd7_2.store());
-    let wd7_3 = X7_01
-        .madd(
-            wd7_t4,
-            X7_00.madd(wd7_t3, (-L::c(cpu, 0.2)).madd(wd7_t7, L::c(cpu, 0.2) * wd7_t8)),
-        );
-    store(&a[692], wd7_3.store());
-    let wd7_t9 = X7_01
-        .madd(wd7_t3, L::c(cpu, 0.2).madd(wd7_t6, L::c(cpu, 0.2) * wd7_t5));
-    store(&a[693], wd7_t9.store());
-    let wd7_t10 = X7_00 * wd7_t4;
-    store(&a[694], wd7_t10.store());
-    let wd7_5 = wd7_t9 - wd7_t10;
-    store(&a[695], wd7_5.store());
-    let e7_0 = v7_0 - w7_0;
-    store(&a[696], e7_0.store());
-    let e7_1 = v7_1 - w7_1;
-    store(&a[697], e7_1.store());
-    let e7_2 = v7_2 - w7_2;
-    store(&a[698], e7_2.store());
-    let e7_3 = v7_3 - w7_3;
-    store(&a[699], e7_3.store());
-    let e7_5 = v7_5 - w7_5;
-    store(&a[700], e7_5.store());
-    let q8 = L::load(cpu, load(&a[7]));
-    let sincos_q8 = q8.sin_cos();
-    let X8_01 = sincos_q8.0;
-    store(&a[701], X8_01.store());
-    let X8_00 = sincos_q8.1;
-    store(&a[702], X8_00.store());
-}
-/// Task 7 `up_8`: 94 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_7_fma(a) };
-    }
-    task_7_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_7_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d8 = L::load(cpu, load(&a[43]));
-    let q_d8 = L::load(cpu, load(&a[31]));
-    let q8 = L::load(cpu, load(&a[7]));
-    let lambda8 = L::load(cpu, load(&a[67]));
-    let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
-    let qdd_d8 = L::load(cpu, load(&a[55]));
-    let qd8 = L::load(cpu, load(&a[19]));
-    let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
-    let s8 = qd8 - qdr8;
-    store(&a[704], s8.store());
-    let v7_2 = L::load(cpu, load(&a[675]));
-    let v8_2 = qd8 + v7_2;
-    store(&a[705], v8_2.store());
-    let X8_00 = L::load(cpu, load(&a[702]));
-    let v7_0 = L::load(cpu, load(&a[674]));
-    let X8_01 = L::load(cpu, load(&a[701]));
-    let v7_1 = L::load(cpu, load(&a[673]));
-    let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
-    store(&a[706], v8_0.store());
-    let v8_t1 = v7_0 * X8_01;
-    let v8_t2 = v7_1 * X8_00;
-    let v8_1 = v8_t2 - v8_t1;
-    store(&a[707], v8_1.store());
-    let v7_3 = L::load(cpu, load(&a[676]));
-    let v6_5 = L::load(cpu, load(&a[647]));
-    let v8_3 = v6_5.madd(X8_01, v7_3 * X8_00);
-    store(&a[708], v8_3.store());
-    let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, L::c(cpu, 0.4318) * v8_2));
-    store(&a[709], v8_4.store());
-    let v7_5 = L::load(cpu, load(&a[677]));
-    let v8_5 = v7_5 + ((-L::c(cpu, 0.4318)).madd(v8_t2, L::c(cpu, 0.4318) * v8_t1));
-    store(&a[710], v8_5.store());
-    let w7_2 = L::load(cpu, load(&a[682]));
-    let w8_2 = qdr8 + w7_2;
-    store(&a[711], w8_2.store());
-    let w7_0 = L::load(cpu, load(&a[679]));
-    let w7_1 = L::load(cpu, load(&a[678]));
-    let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
-    store(&a[712], w8_0.store());
-    let w8_t1 = w7_0 * X8_01;
-    store(&a[713], w8_t1.store());
-    let w8_t2 = w7_1 * X8_00;
-    store(&a[714], w8_t2.store());
-    let w8_1 = w8_t2 - w8_t1;
-    store(&a[715], w8_1.store());
-    let w7_3 = L::load(cpu, load(&a[683]));
-    let w6_5 = L::load(cpu, load(&a[654]));
-    let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
-    store(&a[716], w8_3.store());
-    let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, L::c(cpu, 0.4318) * w8_2));
-    store(&a[717], w8_4.store());
-    let w7_5 = L::load(cpu, load(&a[686]));
-    let w8_5 = w7_5 + ((-L::c(cpu, 0.4318)).madd(w8_t2, L::c(cpu, 0.4318) * w8_t1));
-    store(&a[718], w8_5.store());
-    let wd7_2 = L::load(cpu, load(&a[691]));
-    let wd8_2 = qddr8 + wd7_2;
-    store(&a[719], wd8_2.store());
-    let wd7_0 = L::load(cpu, load(&a[688]));
-    let wd8_t1 = qdr8.madd(v7_1, wd7_0);
-    let wd7_1 = L::load(cpu, load(&a[687]));
-    let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
-    let wd7_3 = L::load(cpu, load(&a[692]));
-    let wd8_t3 = qdr8.madd(v6_5, wd7_3);
-    let wd6_5 = L::load(cpu, load(&a[661]));
-    let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
-    let wd8_0 = X8_01.madd(wd8_t2, X8_00 * wd8_t1);
-    store(&a[720], wd8_0.store());
-    let wd8_t5 = X8_01 * wd8_t1;
-    store(&a[721], wd8_t5.store());
-    let wd8_t6 = X8_00 * wd8_t2;
-    store(&a[722], wd8_t6.store());
-    let wd8_1 = wd8_t6 - wd8_t5;
-    store(&a[723], wd8_1.store());
-    let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
-    store(&a[724], wd8_3.store());
-    let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, L::c(cpu, 0.4318) * wd8_2));
-    store(&a[725], wd8_4.store());
-    let wd7_5 = L::load(cpu, load(&a[695]));
-    let wd8_5 = wd7_5 + ((-L::c(cpu, 0.4318)).madd(wd8_t6, L::c(cpu, 0.4318) * wd8_t5));
-    store(&a[726], wd8_5.store());
-    let e8_0 = v8_0 - w8_0;
-    store(&a[727], e8_0.store());
-    let e8_1 = v8_1 - w8_1;
-    store(&a[728], e8_1.store());
-    let e8_2 = v8_2 - w8_2;
-    store(&a[729], e8_2.store());
-    let e8_3 = v8_3 - w8_3;
-    store(&a[730], e8_3.store());
-    let e8_4 = v8_4 - w8_4;
-    store(&a[731], e8_4.store());
-    let e8_5 = v8_5 - w8_5;
-    store(&a[732], e8_5.store());
-    let q9 = L::load(cpu, load(&a[8]));
-    let sincos_q9 = q9.sin_cos();
-    let X9_01 = sincos_q9.0;
-    store(&a[733], X9_01.store());
-    let X9_00 = sincos_q9.1;
-    store(&a[734], X9_00.store());
-}
-/// Task 8 `up_9`: 120 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_8_fma(a) };
-    }
-    task_8_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_8_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qd_d9 = L::load(cpu, load(&a[44]));
     let q_d9 = L::load(cpu, load(&a[32]));
     let q9 = L::load(cpu, load(&a[8]));
@@ -999,26 +869,35 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let qd9 = L::load(cpu, load(&a[20]));
     let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
     let s9 = qd9 - qdr9;
-    store(&a[736], s9.store());
-    let v8_2 = L::load(cpu, load(&a[705]));
+    store(&a[688], s9.store());
+    let qd_d10 = L::load(cpu, load(&a[45]));
+    let q_d10 = L::load(cpu, load(&a[33]));
+    let q10 = L::load(cpu, load(&a[9]));
+    let lambda10 = L::load(cpu, load(&a[69]));
+    let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
+    let qdd_d10 = L::load(cpu, load(&a[57]));
+    let qd10 = L::load(cpu, load(&a[21]));
+    let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
+    let s10 = qd10 - qdr10;
+    store(&a[689], s10.store());
+    let v8_2 = L::load(cpu, load(&a[655]));
     let v9_t1 = qd9 + v8_2;
-    store(&a[737], v9_t1.store());
-    let v8_0 = L::load(cpu, load(&a[706]));
-    let X9_00 = L::load(cpu, load(&a[734]));
+    let v8_0 = L::load(cpu, load(&a[656]));
+    let X9_00 = L::load(cpu, load(&a[684]));
     let v9_t2 = v8_0 * X9_00;
-    let v8_1 = L::load(cpu, load(&a[707]));
-    let X9_01 = L::load(cpu, load(&a[733]));
+    let v8_1 = L::load(cpu, load(&a[657]));
+    let X9_01 = L::load(cpu, load(&a[683]));
     let v9_t3 = v8_1 * X9_01;
     let v9_0 = v9_t2 + v9_t3;
-    store(&a[738], v9_0.store());
+    store(&a[690], v9_0.store());
     let v9_1 = -v9_t1;
-    store(&a[739], v9_1.store());
+    store(&a[691], v9_1.store());
     let v9_t4 = v8_0 * X9_01;
     let v9_t5 = v8_1 * X9_00;
     let v9_2 = v9_t5 - v9_t4;
-    store(&a[740], v9_2.store());
-    let v8_3 = L::load(cpu, load(&a[708]));
-    let v8_4 = L::load(cpu, load(&a[709]));
+    store(&a[692], v9_2.store());
+    let v8_3 = L::load(cpu, load(&a[658]));
+    let v8_4 = L::load(cpu, load(&a[659]));
     let v9_3 = v8_4
         .madd(
             X9_01,
@@ -1028,10 +907,10 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(v9_t4, L::c(cpu, 0.15005) * v9_t5),
                 ),
         );
-    store(&a[741], v9_3.store());
-    let v8_5 = L::load(cpu, load(&a[710]));
+    store(&a[693], v9_3.store());
+    let v8_5 = L::load(cpu, load(&a[660]));
     let v9_4 = (-L::c(cpu, 0.0203)).madd(v9_t4, L::c(cpu, 0.0203) * v9_t5) - v8_5;
-    store(&a[742], v9_4.store());
+    store(&a[694], v9_4.store());
     let v9_5 = v8_4
         .madd(
             X9_00,
@@ -1046,24 +925,24 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[743], v9_5.store());
-    let w8_2 = L::load(cpu, load(&a[711]));
+    store(&a[695], v9_5.store());
+    let w8_2 = L::load(cpu, load(&a[661]));
     let w9_t1 = qdr9 + w8_2;
-    store(&a[744], w9_t1.store());
-    let w8_0 = L::load(cpu, load(&a[712]));
+    store(&a[696], w9_t1.store());
+    let w8_0 = L::load(cpu, load(&a[662]));
     let w9_t2 = w8_0 * X9_00;
-    let w8_1 = L::load(cpu, load(&a[715]));
+    let w8_1 = L::load(cpu, load(&a[665]));
     let w9_t3 = w8_1 * X9_01;
     let w9_0 = w9_t2 + w9_t3;
-    store(&a[745], w9_0.store());
+    store(&a[697], w9_0.store());
     let w9_t4 = w8_0 * X9_01;
-    store(&a[746], w9_t4.store());
+    store(&a[698], w9_t4.store());
     let w9_t5 = w8_1 * X9_00;
-    store(&a[747], w9_t5.store());
+    store(&a[699], w9_t5.store());
     let w9_2 = w9_t5 - w9_t4;
-    store(&a[748], w9_2.store());
-    let w8_3 = L::load(cpu, load(&a[716]));
-    let w8_4 = L::load(cpu, load(&a[717]));
+    store(&a[700], w9_2.store());
+    let w8_3 = L::load(cpu, load(&a[666]));
+    let w8_4 = L::load(cpu, load(&a[667]));
     let w9_3 = w8_4
         .madd(
             X9_01,
@@ -1073,12 +952,11 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(w9_t4, L::c(cpu, 0.15005) * w9_t5),
                 ),
         );
-    store(&a[749], w9_3.store());
     let w9_t6 = (-L::c(cpu, 0.0203)).madd(w9_t4, L::c(cpu, 0.0203) * w9_t5);
-    store(&a[750], w9_t6.store());
-    let w8_5 = L::load(cpu, load(&a[718]));
+    store(&a[701], w9_t6.store());
+    let w8_5 = L::load(cpu, load(&a[668]));
     let w9_4 = w9_t6 - w8_5;
-    store(&a[751], w9_4.store());
+    store(&a[702], w9_4.store());
     let w9_5 = w8_4
         .madd(
             X9_00,
@@ -1093,28 +971,28 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[752], w9_5.store());
-    let wd8_2 = L::load(cpu, load(&a[719]));
+    store(&a[703], w9_5.store());
+    let wd8_2 = L::load(cpu, load(&a[669]));
     let wd9_t1 = qddr9 + wd8_2;
-    store(&a[753], wd9_t1.store());
-    let wd8_0 = L::load(cpu, load(&a[720]));
+    store(&a[704], wd9_t1.store());
+    let wd8_0 = L::load(cpu, load(&a[670]));
     let wd9_t2 = qdr9.madd(v8_1, wd8_0);
-    let wd8_1 = L::load(cpu, load(&a[723]));
+    let wd8_1 = L::load(cpu, load(&a[673]));
     let wd9_t3 = (-qdr9).madd(v8_0, wd8_1);
-    let wd8_3 = L::load(cpu, load(&a[724]));
+    let wd8_3 = L::load(cpu, load(&a[674]));
     let wd9_t4 = qdr9.madd(v8_4, wd8_3);
-    let wd8_4 = L::load(cpu, load(&a[725]));
+    let wd8_4 = L::load(cpu, load(&a[675]));
     let wd9_t5 = (-qdr9).madd(v8_3, wd8_4);
     let wd9_t6 = X9_00 * wd9_t2;
     let wd9_t7 = X9_01 * wd9_t3;
     let wd9_0 = wd9_t6 + wd9_t7;
-    store(&a[754], wd9_0.store());
+    store(&a[705], wd9_0.store());
     let wd9_t8 = X9_01 * wd9_t2;
-    store(&a[755], wd9_t8.store());
+    store(&a[706], wd9_t8.store());
     let wd9_t9 = X9_00 * wd9_t3;
-    store(&a[756], wd9_t9.store());
+    store(&a[707], wd9_t9.store());
     let wd9_2 = wd9_t9 - wd9_t8;
-    store(&a[757], wd9_2.store());
+    store(&a[708], wd9_2.store());
     let wd9_3 = X9_01
         .madd(
             wd9_t5,
@@ -1124,12 +1002,12 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(wd9_t8, L::c(cpu, 0.15005) * wd9_t9),
                 ),
         );
-    store(&a[758], wd9_3.store());
+    store(&a[709], wd9_3.store());
     let wd9_t10 = (-L::c(cpu, 0.0203)).madd(wd9_t8, L::c(cpu, 0.0203) * wd9_t9);
-    store(&a[759], wd9_t10.store());
-    let wd8_5 = L::load(cpu, load(&a[726]));
+    store(&a[710], wd9_t10.store());
+    let wd8_5 = L::load(cpu, load(&a[676]));
     let wd9_4 = wd9_t10 - wd8_5;
-    store(&a[760], wd9_4.store());
+    store(&a[711], wd9_4.store());
     let wd9_5 = X9_00
         .madd(
             wd9_t5,
@@ -1144,72 +1022,38 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[761], wd9_5.store());
+    store(&a[712], wd9_5.store());
     let e9_0 = v9_0 - w9_0;
-    store(&a[762], e9_0.store());
+    store(&a[713], e9_0.store());
     let e9_1 = w9_t1 - v9_t1;
-    store(&a[763], e9_1.store());
+    store(&a[714], e9_1.store());
     let e9_2 = v9_2 - w9_2;
-    store(&a[764], e9_2.store());
+    store(&a[715], e9_2.store());
     let e9_3 = v9_3 - w9_3;
-    store(&a[765], e9_3.store());
+    store(&a[716], e9_3.store());
     let e9_4 = v9_4 - w9_4;
-    store(&a[766], e9_4.store());
+    store(&a[717], e9_4.store());
     let e9_5 = v9_5 - w9_5;
-    store(&a[767], e9_5.store());
+    store(&a[718], e9_5.store());
     let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
-    store(&a[768], f9_1_t6.store());
-    let q10 = L::load(cpu, load(&a[9]));
+    store(&a[719], f9_1_t6.store());
     let sincos_q10 = q10.sin_cos();
     let X10_01 = sincos_q10.0;
-    store(&a[769], X10_01.store());
+    store(&a[720], X10_01.store());
     let X10_00 = sincos_q10.1;
-    store(&a[770], X10_00.store());
-}
-/// Task 9 `up_10`: 101 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_9_fma(a) };
-    }
-    task_9_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_9_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d10 = L::load(cpu, load(&a[45]));
-    let q_d10 = L::load(cpu, load(&a[33]));
-    let q10 = L::load(cpu, load(&a[9]));
-    let lambda10 = L::load(cpu, load(&a[69]));
-    let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
-    let qdd_d10 = L::load(cpu, load(&a[57]));
-    let qd10 = L::load(cpu, load(&a[21]));
-    let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
-    let s10 = qd10 - qdr10;
-    store(&a[784], s10.store());
-    let v9_2 = L::load(cpu, load(&a[740]));
+    store(&a[721], X10_00.store());
     let v10_1 = qd10 + v9_2;
-    store(&a[785], v10_1.store());
-    let v9_0 = L::load(cpu, load(&a[738]));
-    let X10_00 = L::load(cpu, load(&a[770]));
+    store(&a[722], v10_1.store());
     let v10_t1 = v9_0 * X10_00;
-    store(&a[786], v10_t1.store());
-    let v9_t1 = L::load(cpu, load(&a[737]));
-    let X10_01 = L::load(cpu, load(&a[769]));
+    store(&a[723], v10_t1.store());
     let v10_t2 = v9_t1 * X10_01;
-    store(&a[787], v10_t2.store());
+    store(&a[724], v10_t2.store());
     let v10_0 = v10_t1 - v10_t2;
-    store(&a[788], v10_0.store());
+    store(&a[725], v10_0.store());
     let v10_t3 = v9_0 * X10_01;
     let v10_t4 = v9_t1 * X10_00;
     let v10_2 = v10_t3 + v10_t4;
-    store(&a[789], v10_2.store());
-    let v9_3 = L::load(cpu, load(&a[741]));
-    let v9_4 = L::load(cpu, load(&a[742]));
+    store(&a[726], v10_2.store());
     let v10_3 = v9_4
         .madd(
             X10_01,
@@ -1219,31 +1063,26 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.4318)).madd(v10_t4, L::c(cpu, -0.4318) * v10_t3),
                 ),
         );
-    store(&a[790], v10_3.store());
+    store(&a[727], v10_3.store());
     let v10_t5 = v9_3
         .madd(X10_01, (-L::c(cpu, 0.4318)).madd(v10_t2, L::c(cpu, 0.4318) * v10_t1));
-    store(&a[791], v10_t5.store());
+    store(&a[728], v10_t5.store());
     let v10_t6 = v9_4 * X10_00;
-    store(&a[792], v10_t6.store());
+    store(&a[729], v10_t6.store());
     let v10_5 = v10_t5 - v10_t6;
-    store(&a[793], v10_5.store());
-    let w9_2 = L::load(cpu, load(&a[748]));
+    store(&a[730], v10_5.store());
     let w10_1 = qdr10 + w9_2;
-    store(&a[794], w10_1.store());
-    let w9_0 = L::load(cpu, load(&a[745]));
+    store(&a[731], w10_1.store());
     let w10_t1 = w9_0 * X10_00;
-    store(&a[795], w10_t1.store());
-    let w9_t1 = L::load(cpu, load(&a[744]));
+    store(&a[732], w10_t1.store());
     let w10_t2 = w9_t1 * X10_01;
-    store(&a[796], w10_t2.store());
+    store(&a[733], w10_t2.store());
     let w10_0 = w10_t1 - w10_t2;
-    store(&a[797], w10_0.store());
+    store(&a[734], w10_0.store());
     let w10_t3 = w9_0 * X10_01;
     let w10_t4 = w9_t1 * X10_00;
     let w10_2 = w10_t3 + w10_t4;
-    store(&a[798], w10_2.store());
-    let w9_3 = L::load(cpu, load(&a[749]));
-    let w9_4 = L::load(cpu, load(&a[751]));
+    store(&a[735], w10_2.store());
     let w10_3 = w9_4
         .madd(
             X10_01,
@@ -1253,33 +1092,28 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.4318)).madd(w10_t4, L::c(cpu, -0.4318) * w10_t3),
                 ),
         );
-    store(&a[799], w10_3.store());
+    store(&a[736], w10_3.store());
     let w10_t5 = w9_3
         .madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_t2, L::c(cpu, 0.4318) * w10_t1));
     let w10_t6 = w9_4 * X10_00;
     let w10_5 = w10_t5 - w10_t6;
-    store(&a[800], w10_5.store());
-    let wd9_2 = L::load(cpu, load(&a[757]));
+    store(&a[737], w10_5.store());
     let wd10_1 = qddr10 + wd9_2;
-    store(&a[801], wd10_1.store());
-    let wd9_0 = L::load(cpu, load(&a[754]));
+    store(&a[738], wd10_1.store());
     let wd10_t1 = (-qdr10).madd(v9_t1, wd9_0);
-    let wd9_t1 = L::load(cpu, load(&a[753]));
     let wd10_t2 = qdr10.madd(v9_0, wd9_t1);
-    let wd9_3 = L::load(cpu, load(&a[758]));
     let wd10_t3 = qdr10.madd(v9_4, wd9_3);
-    let wd9_4 = L::load(cpu, load(&a[760]));
     let wd10_t4 = (-qdr10).madd(v9_3, wd9_4);
     let wd10_t5 = X10_00 * wd10_t1;
-    store(&a[802], wd10_t5.store());
+    store(&a[739], wd10_t5.store());
     let wd10_t6 = X10_01 * wd10_t2;
-    store(&a[803], wd10_t6.store());
+    store(&a[740], wd10_t6.store());
     let wd10_0 = wd10_t5 - wd10_t6;
-    store(&a[804], wd10_0.store());
+    store(&a[741], wd10_0.store());
     let wd10_t7 = X10_01 * wd10_t1;
     let wd10_t8 = X10_00 * wd10_t2;
     let wd10_2 = wd10_t7 + wd10_t8;
-    store(&a[805], wd10_2.store());
+    store(&a[742], wd10_2.store());
     let wd10_3 = X10_01
         .madd(
             wd10_t4,
@@ -1289,48 +1123,48 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.4318)).madd(wd10_t8, L::c(cpu, -0.4318) * wd10_t7),
                 ),
         );
-    store(&a[806], wd10_3.store());
+    store(&a[743], wd10_3.store());
     let wd10_t9 = X10_01
         .madd(wd10_t3, (-L::c(cpu, 0.4318)).madd(wd10_t6, L::c(cpu, 0.4318) * wd10_t5));
     let wd10_t10 = X10_00 * wd10_t4;
     let wd10_5 = wd10_t9 - wd10_t10;
-    store(&a[807], wd10_5.store());
+    store(&a[744], wd10_5.store());
     let e10_0 = v10_0 - w10_0;
-    store(&a[808], e10_0.store());
+    store(&a[745], e10_0.store());
     let e10_1 = v10_1 - w10_1;
-    store(&a[809], e10_1.store());
+    store(&a[746], e10_1.store());
     let e10_2 = v10_2 - w10_2;
-    store(&a[810], e10_2.store());
+    store(&a[747], e10_2.store());
     let e10_3 = v10_3 - w10_3;
-    store(&a[811], e10_3.store());
+    store(&a[748], e10_3.store());
     let e10_5 = v10_5 - w10_5;
-    store(&a[812], e10_5.store());
+    store(&a[749], e10_5.store());
     let w11_4 = w10_t6 - w10_t5;
-    store(&a[813], w11_4.store());
+    store(&a[750], w11_4.store());
     let wd11_4 = wd10_t10 - wd10_t9;
-    store(&a[814], wd11_4.store());
+    store(&a[751], wd11_4.store());
     let q11 = L::load(cpu, load(&a[10]));
     let sincos_q11 = q11.sin_cos();
     let X11_01 = sincos_q11.0;
-    store(&a[815], X11_01.store());
+    store(&a[752], X11_01.store());
     let X11_00 = sincos_q11.1;
-    store(&a[816], X11_00.store());
+    store(&a[753], X11_00.store());
 }
-/// Task 10 `up_11`: 104 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 5 `up_11-12`: 161 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_10_fma(a) };
+        return unsafe { task_5_fma(a) };
     }
-    task_10_body::<f64>((), a)
+    task_5_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_10_body::<arcgen_controller::lane::Fused>((), a)
+fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
     let qd_d11 = L::load(cpu, load(&a[46]));
     let q_d11 = L::load(cpu, load(&a[34]));
     let q11 = L::load(cpu, load(&a[10]));
@@ -1340,148 +1174,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let qd11 = L::load(cpu, load(&a[22]));
     let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
     let s11 = qd11 - qdr11;
-    store(&a[832], s11.store());
-    let v10_2 = L::load(cpu, load(&a[789]));
-    let v11_t1 = qd11 + v10_2;
-    store(&a[833], v11_t1.store());
-    let v10_0 = L::load(cpu, load(&a[788]));
-    let X11_00 = L::load(cpu, load(&a[816]));
-    let v11_t2 = v10_0 * X11_00;
-    let v10_1 = L::load(cpu, load(&a[785]));
-    let X11_01 = L::load(cpu, load(&a[815]));
-    let v11_t3 = v10_1 * X11_01;
-    let v11_0 = v11_t2 + v11_t3;
-    store(&a[834], v11_0.store());
-    let v11_1 = -v11_t1;
-    store(&a[835], v11_1.store());
-    let v11_t4 = v10_0 * X11_01;
-    let v11_t5 = v10_1 * X11_00;
-    let v11_2 = v11_t5 - v11_t4;
-    store(&a[836], v11_2.store());
-    let v10_3 = L::load(cpu, load(&a[790]));
-    let v9_5 = L::load(cpu, load(&a[743]));
-    let v11_3 = v9_5
-        .madd(
-            X11_01,
-            v10_3.madd(X11_00, (-L::c(cpu, 0.1)).madd(v11_t4, L::c(cpu, 0.1) * v11_t5)),
-        );
-    store(&a[837], v11_3.store());
-    let v10_t6 = L::load(cpu, load(&a[792]));
-    let v10_t5 = L::load(cpu, load(&a[791]));
-    let v11_4 = v10_t6 - v10_t5;
-    store(&a[838], v11_4.store());
-    let v11_5 = v9_5
-        .madd(
-            X11_00,
-            (-v10_3)
-                .madd(X11_01, (-L::c(cpu, 0.1)).madd(v11_t3, L::c(cpu, -0.1) * v11_t2)),
-        );
-    let w10_2 = L::load(cpu, load(&a[798]));
-    let w11_t1 = qdr11 + w10_2;
-    store(&a[839], w11_t1.store());
-    let w10_0 = L::load(cpu, load(&a[797]));
-    let w11_t2 = w10_0 * X11_00;
-    let w10_1 = L::load(cpu, load(&a[794]));
-    let w11_t3 = w10_1 * X11_01;
-    let w11_0 = w11_t2 + w11_t3;
-    store(&a[840], w11_0.store());
-    let w11_t4 = w10_0 * X11_01;
-    store(&a[841], w11_t4.store());
-    let w11_t5 = w10_1 * X11_00;
-    store(&a[842], w11_t5.store());
-    let w11_2 = w11_t5 - w11_t4;
-    store(&a[843], w11_2.store());
-    let w10_3 = L::load(cpu, load(&a[799]));
-    let w9_5 = L::load(cpu, load(&a[752]));
-    let w11_3 = w9_5
-        .madd(
-            X11_01,
-            w10_3.madd(X11_00, (-L::c(cpu, 0.1)).madd(w11_t4, L::c(cpu, 0.1) * w11_t5)),
-        );
-    store(&a[844], w11_3.store());
-    let w11_5 = w9_5
-        .madd(
-            X11_00,
-            (-w10_3)
-                .madd(X11_01, (-L::c(cpu, 0.1)).madd(w11_t3, L::c(cpu, -0.1) * w11_t2)),
-        );
-    let wd10_2 = L::load(cpu, load(&a[805]));
-    let wd11_t1 = qddr11 + wd10_2;
-    store(&a[845], wd11_t1.store());
-    let wd10_0 = L::load(cpu, load(&a[804]));
-    let wd11_t2 = qdr11.madd(v10_1, wd10_0);
-    let wd10_1 = L::load(cpu, load(&a[801]));
-    let v10_t1 = L::load(cpu, load(&a[786]));
-    let v10_t2 = L::load(cpu, load(&a[787]));
-    let wd11_t3 = qdr11.madd(v10_t2 - v10_t1, wd10_1);
-    let wd10_3 = L::load(cpu, load(&a[806]));
-    let wd11_t4 = qdr11.madd(v9_5, wd10_3);
-    let wd9_5 = L::load(cpu, load(&a[761]));
-    let wd11_t5 = (-qdr11).madd(v10_3, wd9_5);
-    let wd11_t6 = X11_00 * wd11_t2;
-    let wd11_t7 = X11_01 * wd11_t3;
-    let wd11_0 = wd11_t6 + wd11_t7;
-    store(&a[846], wd11_0.store());
-    let wd11_t8 = X11_01 * wd11_t2;
-    store(&a[847], wd11_t8.store());
-    let wd11_t9 = X11_00 * wd11_t3;
-    store(&a[848], wd11_t9.store());
-    let wd11_2 = wd11_t9 - wd11_t8;
-    store(&a[849], wd11_2.store());
-    let wd11_3 = X11_01
-        .madd(
-            wd11_t5,
-            X11_00
-                .madd(wd11_t4, (-L::c(cpu, 0.1)).madd(wd11_t8, L::c(cpu, 0.1) * wd11_t9)),
-        );
-    store(&a[850], wd11_3.store());
-    let wd11_5 = X11_00
-        .madd(
-            wd11_t5,
-            (-X11_01)
-                .madd(
-                    wd11_t4,
-                    (-L::c(cpu, 0.1)).madd(wd11_t7, L::c(cpu, -0.1) * wd11_t6),
-                ),
-        );
-    store(&a[851], wd11_5.store());
-    let e11_0 = v11_0 - w11_0;
-    store(&a[852], e11_0.store());
-    let e11_1 = w11_t1 - v11_t1;
-    store(&a[853], e11_1.store());
-    let e11_2 = v11_2 - w11_2;
-    store(&a[854], e11_2.store());
-    let e11_3 = v11_3 - w11_3;
-    store(&a[855], e11_3.store());
-    let w11_4 = L::load(cpu, load(&a[813]));
-    let e11_4 = v11_4 - w11_4;
-    store(&a[856], e11_4.store());
-    let e11_5 = v11_5 - w11_5;
-    store(&a[857], e11_5.store());
-    let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
-    store(&a[858], f11_1_t6.store());
-    let q12 = L::load(cpu, load(&a[11]));
-    let sincos_q12 = q12.sin_cos();
-    let X12_01 = sincos_q12.0;
-    store(&a[859], X12_01.store());
-    let X12_00 = sincos_q12.1;
-    store(&a[860], X12_00.store());
-}
-/// Task 11 `up_12`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_11_fma(a) };
-    }
-    task_11_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_11_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    store(&a[768], s11.store());
     let qd_d12 = L::load(cpu, load(&a[47]));
     let q_d12 = L::load(cpu, load(&a[35]));
     let q12 = L::load(cpu, load(&a[11]));
@@ -1491,151 +1184,234 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let qd12 = L::load(cpu, load(&a[23]));
     let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
     let s12 = qd12 - qdr12;
-    store(&a[864], s12.store());
-    let v11_2 = L::load(cpu, load(&a[836]));
+    store(&a[769], s12.store());
+    let v10_2 = L::load(cpu, load(&a[726]));
+    let v11_t1 = qd11 + v10_2;
+    let v10_0 = L::load(cpu, load(&a[725]));
+    let X11_00 = L::load(cpu, load(&a[753]));
+    let v11_t2 = v10_0 * X11_00;
+    let v10_1 = L::load(cpu, load(&a[722]));
+    let X11_01 = L::load(cpu, load(&a[752]));
+    let v11_t3 = v10_1 * X11_01;
+    let v11_0 = v11_t2 + v11_t3;
+    store(&a[770], v11_0.store());
+    let v11_1 = -v11_t1;
+    store(&a[771], v11_1.store());
+    let v11_t4 = v10_0 * X11_01;
+    let v11_t5 = v10_1 * X11_00;
+    let v11_2 = v11_t5 - v11_t4;
+    store(&a[772], v11_2.store());
+    let v10_3 = L::load(cpu, load(&a[727]));
+    let v9_5 = L::load(cpu, load(&a[695]));
+    let v11_3 = v9_5
+        .madd(
+            X11_01,
+            v10_3.madd(X11_00, (-L::c(cpu, 0.1)).madd(v11_t4, L::c(cpu, 0.1) * v11_t5)),
+        );
+    store(&a[773], v11_3.store());
+    let v10_t6 = L::load(cpu, load(&a[729]));
+    let v10_t5 = L::load(cpu, load(&a[728]));
+    let v11_4 = v10_t6 - v10_t5;
+    store(&a[774], v11_4.store());
+    let v11_5 = v9_5
+        .madd(
+            X11_00,
+            (-v10_3)
+                .madd(X11_01, (-L::c(cpu, 0.1)).madd(v11_t3, L::c(cpu, -0.1) * v11_t2)),
+        );
+    let w10_2 = L::load(cpu, load(&a[735]));
+    let w11_t1 = qdr11 + w10_2;
+    store(&a[775], w11_t1.store());
+    let w10_0 = L::load(cpu, load(&a[734]));
+    let w11_t2 = w10_0 * X11_00;
+    let w10_1 = L::load(cpu, load(&a[731]));
+    let w11_t3 = w10_1 * X11_01;
+    let w11_0 = w11_t2 + w11_t3;
+    store(&a[776], w11_0.store());
+    let w11_t4 = w10_0 * X11_01;
+    store(&a[777], w11_t4.store());
+    let w11_t5 = w10_1 * X11_00;
+    store(&a[778], w11_t5.store());
+    let w11_2 = w11_t5 - w11_t4;
+    store(&a[779], w11_2.store());
+    let w10_3 = L::load(cpu, load(&a[736]));
+    let w9_5 = L::load(cpu, load(&a[703]));
+    let w11_3 = w9_5
+        .madd(
+            X11_01,
+            w10_3.madd(X11_00, (-L::c(cpu, 0.1)).madd(w11_t4, L::c(cpu, 0.1) * w11_t5)),
+        );
+    let w11_5 = w9_5
+        .madd(
+            X11_00,
+            (-w10_3)
+                .madd(X11_01, (-L::c(cpu, 0.1)).madd(w11_t3, L::c(cpu, -0.1) * w11_t2)),
+        );
+    let wd10_2 = L::load(cpu, load(&a[742]));
+    let wd11_t1 = qddr11 + wd10_2;
+    store(&a[780], wd11_t1.store());
+    let wd10_0 = L::load(cpu, load(&a[741]));
+    let wd11_t2 = qdr11.madd(v10_1, wd10_0);
+    let wd10_1 = L::load(cpu, load(&a[738]));
+    let v10_t1 = L::load(cpu, load(&a[723]));
+    let v10_t2 = L::load(cpu, load(&a[724]));
+    let wd11_t3 = qdr11.madd(v10_t2 - v10_t1, wd10_1);
+    let wd10_3 = L::load(cpu, load(&a[743]));
+    let wd11_t4 = qdr11.madd(v9_5, wd10_3);
+    let wd9_5 = L::load(cpu, load(&a[712]));
+    let wd11_t5 = (-qdr11).madd(v10_3, wd9_5);
+    let wd11_t6 = X11_00 * wd11_t2;
+    let wd11_t7 = X11_01 * wd11_t3;
+    let wd11_0 = wd11_t6 + wd11_t7;
+    store(&a[781], wd11_0.store());
+    let wd11_t8 = X11_01 * wd11_t2;
+    store(&a[782], wd11_t8.store());
+    let wd11_t9 = X11_00 * wd11_t3;
+    store(&a[783], wd11_t9.store());
+    let wd11_2 = wd11_t9 - wd11_t8;
+    store(&a[784], wd11_2.store());
+    let wd11_3 = X11_01
+        .madd(
+            wd11_t5,
+            X11_00
+                .madd(wd11_t4, (-L::c(cpu, 0.1)).madd(wd11_t8, L::c(cpu, 0.1) * wd11_t9)),
+        );
+    store(&a[785], wd11_3.store());
+    let wd11_5 = X11_00
+        .madd(
+            wd11_t5,
+            (-X11_01)
+                .madd(
+                    wd11_t4,
+                    (-L::c(cpu, 0.1)).madd(wd11_t7, L::c(cpu, -0.1) * wd11_t6),
+                ),
+        );
+    store(&a[786], wd11_5.store());
+    let e11_0 = v11_0 - w11_0;
+    store(&a[787], e11_0.store());
+    let e11_1 = w11_t1 - v11_t1;
+    store(&a[788], e11_1.store());
+    let e11_2 = v11_2 - w11_2;
+    store(&a[789], e11_2.store());
+    let e11_3 = v11_3 - w11_3;
+    store(&a[790], e11_3.store());
+    let w11_4 = L::load(cpu, load(&a[750]));
+    let e11_4 = v11_4 - w11_4;
+    store(&a[791], e11_4.store());
+    let e11_5 = v11_5 - w11_5;
+    store(&a[792], e11_5.store());
+    let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
+    store(&a[793], f11_1_t6.store());
+    let sincos_q12 = q12.sin_cos();
+    let X12_01 = sincos_q12.0;
+    store(&a[794], X12_01.store());
+    let X12_00 = sincos_q12.1;
+    store(&a[795], X12_00.store());
     let v12_2 = qd12 + v11_2;
-    store(&a[865], v12_2.store());
-    let X12_00 = L::load(cpu, load(&a[860]));
-    let v11_0 = L::load(cpu, load(&a[834]));
-    let X12_01 = L::load(cpu, load(&a[859]));
-    let v11_t1 = L::load(cpu, load(&a[833]));
+    store(&a[796], v12_2.store());
     let v12_0 = (-v11_t1).madd(X12_01, v11_0 * X12_00);
-    store(&a[866], v12_0.store());
+    store(&a[797], v12_0.store());
     let v12_t1 = v11_t1.madd(X12_00, v11_0 * X12_01);
     let v12_1 = -v12_t1;
-    store(&a[867], v12_1.store());
-    let v11_3 = L::load(cpu, load(&a[837]));
-    let v11_4 = L::load(cpu, load(&a[838]));
+    store(&a[798], v12_1.store());
     let v12_3 = v11_4.madd(X12_01, v11_3 * X12_00);
-    store(&a[868], v12_3.store());
+    store(&a[799], v12_3.store());
     let v12_4 = (-v11_3).madd(X12_01, v11_4 * X12_00);
-    store(&a[869], v12_4.store());
-    let w11_2 = L::load(cpu, load(&a[843]));
+    store(&a[800], v12_4.store());
     let w12_2 = qdr12 + w11_2;
-    store(&a[870], w12_2.store());
-    let w11_0 = L::load(cpu, load(&a[840]));
+    store(&a[801], w12_2.store());
     let w12_t1 = w11_0 * X12_00;
-    store(&a[871], w12_t1.store());
-    let w11_t1 = L::load(cpu, load(&a[839]));
+    store(&a[802], w12_t1.store());
     let w12_t2 = w11_t1 * X12_01;
-    store(&a[872], w12_t2.store());
+    store(&a[803], w12_t2.store());
     let w12_0 = w12_t1 - w12_t2;
-    store(&a[873], w12_0.store());
+    store(&a[804], w12_0.store());
     let w12_t3 = w11_t1.madd(X12_00, w11_0 * X12_01);
-    store(&a[874], w12_t3.store());
-    let w11_3 = L::load(cpu, load(&a[844]));
-    let w11_4 = L::load(cpu, load(&a[813]));
+    store(&a[805], w12_t3.store());
     let w12_3 = w11_4.madd(X12_01, w11_3 * X12_00);
     let w12_t4 = w11_3 * X12_01;
-    store(&a[875], w12_t4.store());
+    store(&a[806], w12_t4.store());
     let w12_t5 = w11_4 * X12_00;
-    store(&a[876], w12_t5.store());
+    store(&a[807], w12_t5.store());
     let w12_4 = w12_t5 - w12_t4;
-    store(&a[877], w12_4.store());
-    let wd11_2 = L::load(cpu, load(&a[849]));
+    store(&a[808], w12_4.store());
     let wd12_2 = qddr12 + wd11_2;
-    store(&a[878], wd12_2.store());
-    let wd11_0 = L::load(cpu, load(&a[846]));
+    store(&a[809], wd12_2.store());
     let wd12_t1 = (-qdr12).madd(v11_t1, wd11_0);
-    store(&a[879], wd12_t1.store());
-    let wd11_t1 = L::load(cpu, load(&a[845]));
+    store(&a[810], wd12_t1.store());
     let wd12_t2 = qdr12.madd(v11_0, wd11_t1);
-    store(&a[880], wd12_t2.store());
-    let wd11_3 = L::load(cpu, load(&a[850]));
+    store(&a[811], wd12_t2.store());
     let wd12_t3 = qdr12.madd(v11_4, wd11_3);
-    let wd11_4 = L::load(cpu, load(&a[814]));
+    let wd11_4 = L::load(cpu, load(&a[751]));
     let wd12_t4 = (-qdr12).madd(v11_3, wd11_4);
     let wd12_t5 = X12_00 * wd12_t1;
-    store(&a[881], wd12_t5.store());
+    store(&a[812], wd12_t5.store());
     let wd12_t6 = X12_01 * wd12_t2;
-    store(&a[882], wd12_t6.store());
+    store(&a[813], wd12_t6.store());
     let wd12_0 = wd12_t5 - wd12_t6;
-    store(&a[883], wd12_0.store());
+    store(&a[814], wd12_0.store());
     let wd12_3 = X12_01.madd(wd12_t4, X12_00 * wd12_t3);
-    store(&a[884], wd12_3.store());
+    store(&a[815], wd12_3.store());
     let wd12_t8 = X12_01 * wd12_t3;
-    store(&a[885], wd12_t8.store());
+    store(&a[816], wd12_t8.store());
     let wd12_t9 = X12_00 * wd12_t4;
-    store(&a[886], wd12_t9.store());
+    store(&a[817], wd12_t9.store());
     let wd12_4 = wd12_t9 - wd12_t8;
-    store(&a[887], wd12_4.store());
+    store(&a[818], wd12_4.store());
     let e12_0 = v12_0 - w12_0;
-    store(&a[888], e12_0.store());
+    store(&a[819], e12_0.store());
     let e12_1 = w12_t3 - v12_t1;
-    store(&a[889], e12_1.store());
+    store(&a[820], e12_1.store());
     let e12_2 = v12_2 - w12_2;
-    store(&a[890], e12_2.store());
+    store(&a[821], e12_2.store());
     let e12_3 = v12_3 - w12_3;
-    store(&a[891], e12_3.store());
+    store(&a[822], e12_3.store());
     let e12_4 = v12_4 - w12_4;
-    store(&a[892], e12_4.store());
+    store(&a[823], e12_4.store());
 }
-/// Task 12 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+/// Task 6 `cols_1-2`: 223 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 1 to 2: runs `update` once their `ȧ` are stored.
+pub fn task_6(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_12_fma(a, update) };
+        return unsafe { task_6_fma(a, update) };
     }
-    task_12_body::<f64>((), a, update)
+    task_6_body::<f64>((), a, update)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_12_body::<arcgen_controller::lane::Fused>((), a, update)
+fn task_6_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+    task_6_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let s1 = L::load(cpu, load(&a[466]));
-    let qddr1 = L::load(cpu, load(&a[465]));
+    let s1 = L::load(cpu, load(&a[465]));
+    let qddr1 = L::load(cpu, load(&a[464]));
     let p1_2 = L::load(cpu, load(&a[85]));
     let adot1_2 = -(p1_2 * (qddr1 * s1));
     store(&a[337], adot1_2.store());
-    if let Some(u) = update {
-        u.update(a, 12, 0);
-    }
-}
-/// Task 13 `cols_2`: 220 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_13_fma(a, update) };
-    }
-    task_13_body::<f64>((), a, update)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_13_body::<arcgen_controller::lane::Fused>((), a, update)
-}
-#[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
-    cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
-    update: Update<'_, '_>,
-) {
-    let v2_0 = L::load(cpu, load(&a[484]));
+    let v2_0 = L::load(cpu, load(&a[472]));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let v2_1 = L::load(cpu, load(&a[485]));
+    let v2_1 = L::load(cpu, load(&a[473]));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
     let qd2 = L::load(cpu, load(&a[13]));
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let v2_4 = L::load(cpu, load(&a[486]));
+    let v2_4 = L::load(cpu, load(&a[474]));
     let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
-    let v2_5 = L::load(cpu, load(&a[487]));
+    let v2_5 = L::load(cpu, load(&a[475]));
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2_t1 = L::load(cpu, load(&a[480]));
+    let qdr2_t1 = L::load(cpu, load(&a[466]));
     let qd_d2 = L::load(cpu, load(&a[37]));
     let f2_1_t6 = qdr2_t1 - qd_d2;
     let f2_1_t7 = f2_1_t2 * f2_1_t6;
-    let w2_1 = L::load(cpu, load(&a[489]));
+    let w2_1 = L::load(cpu, load(&a[477]));
     let f2_1_t8 = w2_1 * f2_1_t3;
-    let qdr2 = L::load(cpu, load(&a[481]));
+    let qdr2 = L::load(cpu, load(&a[467]));
     let f2_1_t9 = qdr2 * f2_1_t1;
-    let w2_0 = L::load(cpu, load(&a[488]));
+    let w2_0 = L::load(cpu, load(&a[476]));
     let f2_1_t10 = w2_0 * f2_1_t3;
     let f2_1_t11 = w2_1 * f2_1_t1;
     let f2_1_t12 = w2_0 * f2_1_t2;
@@ -1644,25 +1420,25 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_1_t15 = f2_1_t4 * f2_1_t6;
     let f2_1_1 = f2_1_t9 + f2_1_t10;
     let f2_2_2 = f2_1_t11 + f2_1_t12;
-    let wd2_0 = L::load(cpu, load(&a[490]));
+    let wd2_0 = L::load(cpu, load(&a[478]));
     let f2_1_0 = wd2_0 + (f2_1_t7 + f2_1_t8);
-    let e2_1 = L::load(cpu, load(&a[498]));
+    let e2_1 = L::load(cpu, load(&a[486]));
     let adot2_1_t1 = e2_1 * f2_1_1;
-    let s2 = L::load(cpu, load(&a[483]));
+    let s2 = L::load(cpu, load(&a[469]));
     let adot2_1_t2 = s2 * f2_2_2;
-    let e2_0 = L::load(cpu, load(&a[497]));
+    let e2_0 = L::load(cpu, load(&a[485]));
     let p2_1 = L::load(cpu, load(&a[94]));
     let adot2_1 = -(p2_1 * (e2_0.madd(f2_1_0, adot2_1_t1) - adot2_1_t2));
     store(&a[346], adot2_1.store());
     let f2_2_0 = f2_1_t7 - f2_1_t8;
-    let wd2_1 = L::load(cpu, load(&a[493]));
+    let wd2_1 = L::load(cpu, load(&a[481]));
     let f2_2_1 = wd2_1 + (f2_1_t9 - f2_1_t10);
     let p2_2 = L::load(cpu, load(&a[95]));
     let adot2_2 = -(p2_2 * (adot2_1_t2 + (e2_1.madd(f2_2_1, e2_0 * f2_2_0))));
     store(&a[347], adot2_2.store());
     let f2_3_t1 = qdr2 * f2_1_t2;
     let f2_3_0 = f2_1_t8 + f2_3_t1;
-    let qddr2 = L::load(cpu, load(&a[482]));
+    let qddr2 = L::load(cpu, load(&a[468]));
     let f2_3_2 = qddr2 + (f2_1_t12 - f2_1_t11);
     let p2_3 = L::load(cpu, load(&a[96]));
     let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, e2_0.madd(f2_3_0, -adot2_1_t1))));
@@ -1693,15 +1469,15 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_8_1 = f2_1_t5.madd(f2_1_t6, qdr2 * f2_1_t5);
     let f2_7_t1 = L::c(cpu, 2.0) * (w2_0 * f2_1_t4);
     let f2_7_t2 = L::c(cpu, 2.0) * (w2_0 * f2_1_t5);
-    let f2_7_t3 = L::load(cpu, load(&a[503]));
+    let f2_7_t3 = L::load(cpu, load(&a[491]));
     let f2_7_1 = f2_7_t3 - f2_7_t1;
-    let wd2_4 = L::load(cpu, load(&a[495]));
+    let wd2_4 = L::load(cpu, load(&a[483]));
     let f2_7_2 = wd2_4 - f2_7_t2;
-    let wd2_t3 = L::load(cpu, load(&a[492]));
-    let wd2_t2 = L::load(cpu, load(&a[491]));
+    let wd2_t3 = L::load(cpu, load(&a[480]));
+    let wd2_t2 = L::load(cpu, load(&a[479]));
     let f2_7_5 = f2_4_t3 + (wd2_t2 - wd2_t3);
-    let e2_5 = L::load(cpu, load(&a[502]));
-    let e2_4 = L::load(cpu, load(&a[499]));
+    let e2_5 = L::load(cpu, load(&a[490]));
+    let e2_4 = L::load(cpu, load(&a[487]));
     let p2_7 = L::load(cpu, load(&a[100]));
     let adot2_7 = -(p2_7
         * (e2_5
@@ -1712,9 +1488,9 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     store(&a[352], adot2_7.store());
     let f2_8_4 = f2_6_t1 - (f2_1_t14 + f2_4_t2);
     let f2_8_t1 = L::c(cpu, 2.0) * (w2_1 * f2_1_t5);
-    let wd2_5 = L::load(cpu, load(&a[496]));
+    let wd2_5 = L::load(cpu, load(&a[484]));
     let f2_8_0 = wd2_5 + f2_7_t1;
-    let wd2_3 = L::load(cpu, load(&a[494]));
+    let wd2_3 = L::load(cpu, load(&a[482]));
     let f2_8_2 = L::c(cpu, -2.0).madd(f2_1_t15, -f2_8_t1) - wd2_3;
     let f2_8_5 = wd2_0 + f2_4_t4;
     let p2_8 = L::load(cpu, load(&a[101]));
@@ -1737,6 +1513,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, e2_4 * f2_7_2)));
     store(&a[355], adot2_10.store());
     if let Some(u) = update {
+        u.update(a, 12, 0);
         u.update(a, 12, 1);
     }
     let a2_7 = L::load(cpu, load(&a[220]));
@@ -1768,7 +1545,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[896], n6597.store());
+    store(&a[832], n6597.store());
     let a2_9 = L::load(cpu, load(&a[222]));
     let n6606 = a2_9
         .madd(
@@ -1795,7 +1572,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[897], n6606.store());
+    store(&a[833], n6606.store());
     let n6607 = a2_9
         .madd(
             f2_9_1,
@@ -1821,51 +1598,51 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[898], n6607.store());
+    store(&a[834], n6607.store());
     let a2_10 = L::load(cpu, load(&a[223]));
     let n6615 = a2_10.madd(f2_7_2, a2_9.madd(f2_9_4, a2_8.madd(f2_8_4, a2_7 * f2_5_0)));
-    store(&a[899], n6615.store());
+    store(&a[835], n6615.store());
     let n6616 = a2_10.madd(f2_8_0, a2_9.madd(f2_9_5, a2_8.madd(f2_8_5, a2_7 * f2_7_5)));
-    store(&a[900], n6616.store());
+    store(&a[836], n6616.store());
 }
-/// Task 14 `cols_3`: 256 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+/// Task 7 `cols_3-4`: 526 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 3 to 4: runs `update` once their `ȧ` are stored.
+pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_14_fma(a, update) };
+        return unsafe { task_7_fma(a, update) };
     }
-    task_14_body::<f64>((), a, update)
+    task_7_body::<f64>((), a, update)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_14_body::<arcgen_controller::lane::Fused>((), a, update)
+fn task_7_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+    task_7_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(
+fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v3_0 = L::load(cpu, load(&a[514]));
+    let v3_0 = L::load(cpu, load(&a[498]));
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let v3_1 = L::load(cpu, load(&a[515]));
+    let v3_1 = L::load(cpu, load(&a[499]));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    let v3_2 = L::load(cpu, load(&a[516]));
+    let v3_2 = L::load(cpu, load(&a[500]));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let v3_3 = L::load(cpu, load(&a[517]));
+    let v3_3 = L::load(cpu, load(&a[501]));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, load(&a[518]));
+    let v3_4 = L::load(cpu, load(&a[502]));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let w3_t4 = L::load(cpu, load(&a[522]));
-    let w3_t5 = L::load(cpu, load(&a[523]));
+    let w3_t4 = L::load(cpu, load(&a[506]));
+    let w3_t5 = L::load(cpu, load(&a[507]));
     let f3_1_t7 = w3_t4 - w3_t5;
     let f3_1_t8 = f3_1_t2 * f3_1_t7;
-    let w3_t1 = L::load(cpu, load(&a[520]));
+    let w3_t1 = L::load(cpu, load(&a[504]));
     let f3_1_t9 = w3_t1 * f3_1_t3;
-    let w3_2 = L::load(cpu, load(&a[524]));
+    let w3_2 = L::load(cpu, load(&a[508]));
     let f3_1_t10 = w3_2 * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[521]));
+    let w3_0 = L::load(cpu, load(&a[505]));
     let f3_1_t11 = w3_0 * f3_1_t3;
     let f3_1_t12 = w3_t1 * f3_1_t1;
     let f3_1_t13 = w3_0 * f3_1_t2;
@@ -1874,25 +1651,25 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_1_t16 = w3_t1 * f3_1_t4;
     let f3_1_1 = f3_1_t10 + f3_1_t11;
     let f3_1_2 = f3_1_t12 - f3_1_t13;
-    let wd3_0 = L::load(cpu, load(&a[529]));
+    let wd3_0 = L::load(cpu, load(&a[511]));
     let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t9);
-    let e3_1 = L::load(cpu, load(&a[537]));
+    let e3_1 = L::load(cpu, load(&a[519]));
     let adot3_1_t1 = e3_1 * f3_1_1;
-    let e3_2 = L::load(cpu, load(&a[538]));
-    let e3_0 = L::load(cpu, load(&a[536]));
+    let e3_2 = L::load(cpu, load(&a[520]));
+    let e3_0 = L::load(cpu, load(&a[518]));
     let p3_1 = L::load(cpu, load(&a[104]));
     let adot3_1 = -(p3_1 * (e3_2.madd(f3_1_2, e3_0.madd(f3_1_0, adot3_1_t1))));
     store(&a[356], adot3_1.store());
     let f3_2_0 = f3_1_t8 + f3_1_t9;
     let f3_2_2 = f3_1_t13 - f3_1_t12;
-    let wd3_t1 = L::load(cpu, load(&a[528]));
+    let wd3_t1 = L::load(cpu, load(&a[510]));
     let f3_2_1 = f3_1_t10 - f3_1_t11 - wd3_t1;
     let p3_2 = L::load(cpu, load(&a[105]));
     let adot3_2 = -(p3_2 * (e3_2.madd(f3_2_2, e3_1.madd(f3_2_1, e3_0 * f3_2_0))));
     store(&a[357], adot3_2.store());
     let f3_3_t1 = w3_2 * f3_1_t2;
     let f3_3_0 = f3_3_t1 - f3_1_t9;
-    let wd3_2 = L::load(cpu, load(&a[532]));
+    let wd3_2 = L::load(cpu, load(&a[514]));
     let f3_3_2 = wd3_2 + (f3_1_t12 + f3_1_t13);
     let p3_3 = L::load(cpu, load(&a[106]));
     let adot3_3 = -(p3_3 * (e3_2.madd(f3_3_2, e3_0.madd(f3_3_0, -adot3_1_t1))));
@@ -1925,19 +1702,19 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(
     let p3_6 = L::load(cpu, load(&a[109]));
     let adot3_6 = -(p3_6 * (e3_2.madd(f3_6_2, e3_1.madd(f3_6_1, e3_0 * f3_6_0))));
     store(&a[361], adot3_6.store());
-    let f3_1_t6 = L::load(cpu, load(&a[542]));
+    let f3_1_t6 = L::load(cpu, load(&a[524]));
     let f3_8_1 = f3_1_t6.madd(f3_1_t7, w3_2 * f3_1_t6);
     let f3_7_3 = f3_6_t1 + (f3_4_t4 - f3_5_t1);
     let f3_7_t1 = L::c(cpu, 2.0) * (w3_0 * f3_1_t5);
     let f3_7_t2 = L::c(cpu, 2.0) * (w3_0 * f3_1_t6);
-    let wd3_5 = L::load(cpu, load(&a[535]));
+    let wd3_5 = L::load(cpu, load(&a[517]));
     let f3_7_1 = L::c(cpu, -2.0).madd(f3_1_t16, -f3_7_t1) - wd3_5;
-    let wd3_4 = L::load(cpu, load(&a[534]));
+    let wd3_4 = L::load(cpu, load(&a[516]));
     let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(f3_1_t15, -f3_7_t2));
     let f3_7_5 = wd3_t1 + f3_4_t6;
-    let e3_5 = L::load(cpu, load(&a[541]));
-    let e3_4 = L::load(cpu, load(&a[540]));
-    let e3_3 = L::load(cpu, load(&a[539]));
+    let e3_5 = L::load(cpu, load(&a[523]));
+    let e3_4 = L::load(cpu, load(&a[522]));
+    let e3_3 = L::load(cpu, load(&a[521]));
     let p3_7 = L::load(cpu, load(&a[110]));
     let adot3_7 = -(p3_7
         * (e3_5
@@ -1958,10 +1735,10 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_8_t1 = L::c(cpu, 2.0) * f3_1_t14;
     let f3_8_t2 = L::c(cpu, 2.0) * (w3_t1 * f3_1_t6);
     let f3_8_0 = wd3_5 + (L::c(cpu, 2.0).madd(f3_1_t16, f3_7_t1));
-    let wd3_3 = L::load(cpu, load(&a[533]));
+    let wd3_3 = L::load(cpu, load(&a[515]));
     let f3_8_2 = f3_8_t2 - f3_8_t1 - wd3_3;
-    let wd3_t8 = L::load(cpu, load(&a[531]));
-    let wd3_t7 = L::load(cpu, load(&a[530]));
+    let wd3_t8 = L::load(cpu, load(&a[513]));
+    let wd3_t7 = L::load(cpu, load(&a[512]));
     let f3_8_3 = wd3_t7 - wd3_t8 - f3_6_t2;
     let f3_8_5 = wd3_0 - f3_4_t7;
     let p3_8 = L::load(cpu, load(&a[111]));
@@ -1997,167 +1774,53 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(
     let p3_10 = L::load(cpu, load(&a[113]));
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3 * f3_10_3))));
     store(&a[365], adot3_10.store());
-    if let Some(u) = update {
-        u.update(a, 12, 2);
-    }
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n6480 = a3_8
-        .madd(
-            f3_8_2,
-            a3_7
-                .madd(
-                    f3_7_2,
-                    a3_6
-                        .madd(
-                            f3_6_2,
-                            a3_5
-                                .madd(
-                                    f3_5_2,
-                                    a3_4
-                                        .madd(
-                                            f3_4_2,
-                                            a3_3.madd(f3_3_2, a3_2.madd(f3_2_2, a3_1 * f3_1_2)),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[912], n6480.store());
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n6489 = a3_9
-        .madd(
-            f3_9_0,
-            a3_8
-                .madd(
-                    f3_8_0,
-                    (-a3_7)
-                        .madd(
-                            f3_8_1,
-                            a3_6
-                                .madd(
-                                    f3_6_0,
-                                    a3_5
-                                        .madd(
-                                            f3_5_0,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_0,
-                                                    a3_3.madd(f3_3_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[913], n6489.store());
-    let n6490 = a3_9
-        .madd(
-            f3_9_1,
-            a3_8
-                .madd(
-                    f3_8_1,
-                    a3_7
-                        .madd(
-                            f3_7_1,
-                            a3_6
-                                .madd(
-                                    f3_6_1,
-                                    a3_5
-                                        .madd(
-                                            f3_5_1,
-                                            a3_4
-                                                .madd(
-                                                    f3_4_1,
-                                                    (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[914], n6490.store());
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let n6497 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
-    store(&a[915], n6497.store());
-    let n6498 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0)));
-    store(&a[916], n6498.store());
-    let n6499 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5)));
-    store(&a[917], n6499.store());
-}
-/// Task 15 `cols_4`: 270 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_15_fma(a, update) };
-    }
-    task_15_body::<f64>((), a, update)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_15_body::<arcgen_controller::lane::Fused>((), a, update)
-}
-#[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(
-    cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
-    update: Update<'_, '_>,
-) {
-    let v4_0 = L::load(cpu, load(&a[564]));
+    let v4_0 = L::load(cpu, load(&a[530]));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    let v4_1 = L::load(cpu, load(&a[561]));
+    let v4_1 = L::load(cpu, load(&a[527]));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    let v4_2 = L::load(cpu, load(&a[565]));
+    let v4_2 = L::load(cpu, load(&a[531]));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let v4_3 = L::load(cpu, load(&a[566]));
+    let v4_3 = L::load(cpu, load(&a[532]));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_5 = L::load(cpu, load(&a[569]));
+    let v4_5 = L::load(cpu, load(&a[535]));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    let w4_t2 = L::load(cpu, load(&a[572]));
-    let w4_t1 = L::load(cpu, load(&a[571]));
+    let w4_t2 = L::load(cpu, load(&a[538]));
+    let w4_t1 = L::load(cpu, load(&a[537]));
     let f4_1_t6 = w4_t2 - w4_t1;
-    let w4_2 = L::load(cpu, load(&a[574]));
+    let w4_2 = L::load(cpu, load(&a[540]));
     let f4_1_t7 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[570]));
+    let w4_1 = L::load(cpu, load(&a[536]));
     let f4_1_t8 = w4_1 * f4_1_t3;
     let f4_1_t9 = w4_2 * f4_1_t1;
     let f4_1_t10 = f4_1_t3 * f4_1_t6;
     let f4_1_t11 = w4_1 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[573]));
+    let w4_0 = L::load(cpu, load(&a[539]));
     let f4_1_t12 = w4_0 * f4_1_t2;
-    let w5_4 = L::load(cpu, load(&a[589]));
+    let w5_4 = L::load(cpu, load(&a[555]));
     let f4_1_t13 = f4_1_t2 * w5_4;
     let f4_1_t14 = f4_1_t5 * f4_1_t6;
-    let f3_1_t6 = L::load(cpu, load(&a[542]));
     let f4_1_t15 = f3_1_t6 * w4_0;
     let f4_1_t16 = w4_0 * f4_1_t3;
     let f4_1_1 = f4_1_t9 + f4_1_t16;
     let f4_2_2 = f4_1_t11 + f4_1_t12;
-    let wd4_0 = L::load(cpu, load(&a[580]));
+    let wd4_0 = L::load(cpu, load(&a[546]));
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    let e4_2 = L::load(cpu, load(&a[586]));
+    let e4_2 = L::load(cpu, load(&a[552]));
     let adot4_1_t1 = e4_2 * f4_2_2;
-    let e4_1 = L::load(cpu, load(&a[585]));
-    let e4_0 = L::load(cpu, load(&a[584]));
+    let e4_1 = L::load(cpu, load(&a[551]));
+    let e4_0 = L::load(cpu, load(&a[550]));
     let p4_1 = L::load(cpu, load(&a[114]));
     let adot4_1 = -(p4_1 * (e4_1.madd(f4_1_1, e4_0 * f4_1_0) - adot4_1_t1));
     store(&a[366], adot4_1.store());
     let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let wd4_1 = L::load(cpu, load(&a[577]));
+    let wd4_1 = L::load(cpu, load(&a[543]));
     let f4_2_1 = wd4_1 + (f4_1_t9 + f4_1_t10);
     let adot4_2_t1 = e4_0 * f4_3_0;
     let p4_2 = L::load(cpu, load(&a[115]));
     let adot4_2 = -(p4_2 * (adot4_1_t1 + (e4_1.madd(f4_2_1, -adot4_2_t1))));
     store(&a[367], adot4_2.store());
     let f4_3_1 = f4_1_t10 - f4_1_t9;
-    let wd4_2 = L::load(cpu, load(&a[581]));
+    let wd4_2 = L::load(cpu, load(&a[547]));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
     let p4_3 = L::load(cpu, load(&a[116]));
     let adot4_3 = -(p4_3 * (e4_2.madd(f4_3_2, e4_1.madd(f4_3_1, adot4_2_t1))));
@@ -2194,17 +1857,15 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_7_3 = f4_4_t4 - f4_5_t2;
     let f4_7_t2 = L::c(cpu, 2.0) * (w4_1 * f4_1_t4);
     let f4_7_t3 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
-    let w4_5 = L::load(cpu, load(&a[576]));
+    let w4_5 = L::load(cpu, load(&a[542]));
     let f4_7_t4 = w4_5.madd(f4_1_t1, f4_7_t3);
-    let wd5_4 = L::load(cpu, load(&a[590]));
+    let wd5_4 = L::load(cpu, load(&a[556]));
     let f4_7_1 = f3_1_t6.madd(f4_1_t6, f4_7_t2 - f4_1_t15) + wd5_4;
-    let wd3_5 = L::load(cpu, load(&a[535]));
     let f4_7_2 = wd3_5 + ((-w4_0).madd(f4_1_t5, f4_7_t1 + (f4_1_t14 + f4_7_t4)));
     let f4_7_4 = wd4_2 + (f4_1_t12 - f4_6_t1);
     let f4_7_5 = f4_1_t16 - f4_1_t10 - wd4_1;
-    let e4_5 = L::load(cpu, load(&a[588]));
-    let e3_5 = L::load(cpu, load(&a[541]));
-    let e4_3 = L::load(cpu, load(&a[587]));
+    let e4_5 = L::load(cpu, load(&a[554]));
+    let e4_3 = L::load(cpu, load(&a[553]));
     let p4_7 = L::load(cpu, load(&a[120]));
     let adot4_7 = -(p4_7
         * (e4_5
@@ -2218,9 +1879,9 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_8_4 = f4_5_t1 - (f4_4_t2 + f4_5_t2);
     let f4_8_t2 = L::c(cpu, 2.0) * (f3_1_t6 * w4_2);
     let f4_8_t3 = L::c(cpu, 2.0) * (w4_1 * f4_1_t5);
-    let wd4_5 = L::load(cpu, load(&a[583]));
+    let wd4_5 = L::load(cpu, load(&a[549]));
     let f4_8_0 = wd4_5 + (L::c(cpu, 2.0).madd(f4_1_t15, -f4_7_t2));
-    let wd4_3 = L::load(cpu, load(&a[582]));
+    let wd4_3 = L::load(cpu, load(&a[548]));
     let f4_8_2 = f4_8_t2 - f4_1_t13 - f4_8_t3 - f4_8_t1 - wd4_3;
     let f4_8_3 = f4_6_t2 - wd4_2;
     let p4_8 = L::load(cpu, load(&a[121]));
@@ -2244,8 +1905,8 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f4_9_t2 = wd3_5 + (f4_7_t1 + (f4_7_t4 + f4_9_t1));
     let f4_9_1 = wd4_3 + (f4_8_t1 + (f4_8_t3 + (f4_1_t13 - f4_8_t2)));
     let f4_9_3 = wd4_1 + f4_6_t3;
-    let wd4_t5 = L::load(cpu, load(&a[578]));
-    let wd4_t6 = L::load(cpu, load(&a[579]));
+    let wd4_t5 = L::load(cpu, load(&a[544]));
+    let wd4_t6 = L::load(cpu, load(&a[545]));
     let f4_9_4 = f4_5_t3 + (wd4_t6 - wd4_t5);
     let p4_9 = L::load(cpu, load(&a[122]));
     let adot4_9 = -(p4_9
@@ -2270,6 +1931,7 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(
         * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, e4_3.madd(f4_9_1, e4_0 * f4_10_0)))));
     store(&a[375], adot4_10.store());
     if let Some(u) = update {
+        u.update(a, 12, 2);
         u.update(a, 12, 3);
     }
     let a4_8 = L::load(cpu, load(&a[241]));
@@ -2306,7 +1968,7 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[928], n6384.store());
+    store(&a[848], n6384.store());
     let n6385 = a4_9
         .madd(
             f4_9_2,
@@ -2332,7 +1994,7 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[929], n6385.store());
+    store(&a[849], n6385.store());
     let a4_10 = L::load(cpu, load(&a[243]));
     let n6393 = a4_10
         .madd(
@@ -2359,80 +2021,170 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[930], n6393.store());
+    store(&a[850], n6393.store());
     let n6394 = a4_10.madd(f4_9_1, a4_9.madd(f4_9_3, a4_8.madd(f4_8_3, a4_7 * f4_7_3)));
-    store(&a[931], n6394.store());
+    store(&a[851], n6394.store());
     let n6395 = a4_10.madd(f4_10_4, a4_9.madd(f4_9_4, a4_8.madd(f4_8_4, a4_7 * f4_7_4)));
-    store(&a[932], n6395.store());
+    store(&a[852], n6395.store());
     let n6396 = a4_10.madd(f4_8_0, a4_9.madd(f4_9_5, a4_8.madd(f4_4_1, a4_7 * f4_7_5)));
-    store(&a[933], n6396.store());
+    store(&a[853], n6396.store());
+    let a3_7 = L::load(cpu, load(&a[230]));
+    let a3_6 = L::load(cpu, load(&a[229]));
+    let a3_5 = L::load(cpu, load(&a[228]));
+    let a3_4 = L::load(cpu, load(&a[227]));
+    let a3_3 = L::load(cpu, load(&a[226]));
+    let a3_2 = L::load(cpu, load(&a[225]));
+    let a3_1 = L::load(cpu, load(&a[224]));
+    let a3_8 = L::load(cpu, load(&a[231]));
+    let n6480 = a3_8
+        .madd(
+            f3_8_2,
+            a3_7
+                .madd(
+                    f3_7_2,
+                    a3_6
+                        .madd(
+                            f3_6_2,
+                            a3_5
+                                .madd(
+                                    f3_5_2,
+                                    a3_4
+                                        .madd(
+                                            f3_4_2,
+                                            a3_3.madd(f3_3_2, a3_2.madd(f3_2_2, a3_1 * f3_1_2)),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[854], n6480.store());
+    let a3_9 = L::load(cpu, load(&a[232]));
+    let n6489 = a3_9
+        .madd(
+            f3_9_0,
+            a3_8
+                .madd(
+                    f3_8_0,
+                    (-a3_7)
+                        .madd(
+                            f3_8_1,
+                            a3_6
+                                .madd(
+                                    f3_6_0,
+                                    a3_5
+                                        .madd(
+                                            f3_5_0,
+                                            a3_4
+                                                .madd(
+                                                    f3_4_0,
+                                                    a3_3.madd(f3_3_0, a3_2.madd(f3_2_0, a3_1 * f3_1_0)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[855], n6489.store());
+    let n6490 = a3_9
+        .madd(
+            f3_9_1,
+            a3_8
+                .madd(
+                    f3_8_1,
+                    a3_7
+                        .madd(
+                            f3_7_1,
+                            a3_6
+                                .madd(
+                                    f3_6_1,
+                                    a3_5
+                                        .madd(
+                                            f3_5_1,
+                                            a3_4
+                                                .madd(
+                                                    f3_4_1,
+                                                    (-a3_3).madd(f3_1_1, a3_2.madd(f3_2_1, a3_1 * f3_1_1)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[856], n6490.store());
+    let a3_10 = L::load(cpu, load(&a[233]));
+    let n6497 = a3_10.madd(f3_10_3, a3_9.madd(f3_9_3, a3_8.madd(f3_8_3, a3_7 * f3_7_3)));
+    store(&a[857], n6497.store());
+    let n6498 = a3_10.madd(f3_7_2, a3_9.madd(f3_9_4, a3_8.madd(f3_8_4, a3_7 * f3_5_0)));
+    store(&a[858], n6498.store());
+    let n6499 = a3_10.madd(f3_8_0, a3_9.madd(f3_9_5, a3_8.madd(f3_8_5, a3_7 * f3_7_5)));
+    store(&a[859], n6499.store());
 }
-/// Task 16 `cols_5`: 270 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+/// Task 8 `cols_5-6`: 539 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 5 to 6: runs `update` once their `ȧ` are stored.
+pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_16_fma(a, update) };
+        return unsafe { task_8_fma(a, update) };
     }
-    task_16_body::<f64>((), a, update)
+    task_8_body::<f64>((), a, update)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_16_body::<arcgen_controller::lane::Fused>((), a, update)
+fn task_8_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+    task_8_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(
+fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v5_0 = L::load(cpu, load(&a[610]));
+    let v5_0 = L::load(cpu, load(&a[562]));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, load(&a[611]));
+    let v5_1 = L::load(cpu, load(&a[563]));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, load(&a[612]));
+    let v5_2 = L::load(cpu, load(&a[564]));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, load(&a[613]));
+    let v5_3 = L::load(cpu, load(&a[565]));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_4 = L::load(cpu, load(&a[614]));
+    let v5_4 = L::load(cpu, load(&a[566]));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let w5_t4 = L::load(cpu, load(&a[618]));
-    let w5_t5 = L::load(cpu, load(&a[619]));
+    let w5_t4 = L::load(cpu, load(&a[570]));
+    let w5_t5 = L::load(cpu, load(&a[571]));
     let f5_1_t7 = w5_t4 - w5_t5;
     let f5_1_t8 = f5_1_t2 * f5_1_t7;
-    let w5_t1 = L::load(cpu, load(&a[616]));
+    let w5_t1 = L::load(cpu, load(&a[568]));
     let f5_1_t9 = w5_t1 * f5_1_t3;
-    let w5_2 = L::load(cpu, load(&a[620]));
+    let w5_2 = L::load(cpu, load(&a[572]));
     let f5_1_t10 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[617]));
+    let w5_0 = L::load(cpu, load(&a[569]));
     let f5_1_t11 = w5_0 * f5_1_t3;
     let f5_1_t12 = w5_t1 * f5_1_t1;
     let f5_1_t13 = w5_0 * f5_1_t2;
-    let w5_4 = L::load(cpu, load(&a[589]));
+    let w5_4 = L::load(cpu, load(&a[555]));
     let f5_1_t14 = w5_4 * f5_1_t3;
     let f5_1_t15 = f5_1_t5 * f5_1_t7;
     let f5_1_t16 = w5_2 * f5_1_t4;
     let f5_1_1 = f5_1_t10 + f5_1_t11;
     let f5_1_2 = f5_1_t12 - f5_1_t13;
-    let wd5_0 = L::load(cpu, load(&a[624]));
+    let wd5_0 = L::load(cpu, load(&a[575]));
     let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t9);
-    let e5_1 = L::load(cpu, load(&a[631]));
+    let e5_1 = L::load(cpu, load(&a[582]));
     let adot5_1_t1 = e5_1 * f5_1_1;
-    let e5_2 = L::load(cpu, load(&a[632]));
-    let e5_0 = L::load(cpu, load(&a[630]));
+    let e5_2 = L::load(cpu, load(&a[583]));
+    let e5_0 = L::load(cpu, load(&a[581]));
     let p5_1 = L::load(cpu, load(&a[124]));
     let adot5_1 = -(p5_1 * (e5_2.madd(f5_1_2, e5_0.madd(f5_1_0, adot5_1_t1))));
     store(&a[376], adot5_1.store());
     let f5_2_0 = f5_1_t8 + f5_1_t9;
     let f5_2_2 = f5_1_t13 - f5_1_t12;
-    let wd5_t1 = L::load(cpu, load(&a[623]));
+    let wd5_t1 = L::load(cpu, load(&a[574]));
     let f5_2_1 = f5_1_t10 - f5_1_t11 - wd5_t1;
     let p5_2 = L::load(cpu, load(&a[125]));
     let adot5_2 = -(p5_2 * (e5_2.madd(f5_2_2, e5_1.madd(f5_2_1, e5_0 * f5_2_0))));
     store(&a[377], adot5_2.store());
     let f5_3_t1 = w5_2 * f5_1_t2;
     let f5_3_0 = f5_3_t1 - f5_1_t9;
-    let wd5_2 = L::load(cpu, load(&a[627]));
+    let wd5_2 = L::load(cpu, load(&a[578]));
     let f5_3_2 = wd5_2 + (f5_1_t12 + f5_1_t13);
     let p5_3 = L::load(cpu, load(&a[126]));
     let adot5_3 = -(p5_3 * (e5_2.madd(f5_3_2, e5_0.madd(f5_3_0, -adot5_1_t1))));
@@ -2465,12 +2217,12 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(
     let p5_6 = L::load(cpu, load(&a[129]));
     let adot5_6 = -(p5_6 * (e5_2.madd(f5_6_2, e5_1.madd(f5_6_1, e5_0 * f5_6_0))));
     store(&a[381], adot5_6.store());
-    let f5_1_t6 = L::load(cpu, load(&a[636]));
+    let f5_1_t6 = L::load(cpu, load(&a[587]));
     let f5_8_1 = f5_1_t6.madd(f5_1_t7, w5_2 * f5_1_t6);
     let f5_7_3 = f5_6_t1 + (f5_4_t4 - f5_5_t1);
     let f5_7_t1 = L::c(cpu, 2.0) * (w5_0 * f5_1_t6);
-    let wd5_5 = L::load(cpu, load(&a[629]));
-    let w4_5 = L::load(cpu, load(&a[576]));
+    let wd5_5 = L::load(cpu, load(&a[580]));
+    let w4_5 = L::load(cpu, load(&a[542]));
     let f5_8_0 = wd5_5
         + (w5_4
             .madd(
@@ -2481,12 +2233,12 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(
                         L::c(cpu, 2.0).madd(w5_t1 * f5_1_t4, w4_5 * f5_1_t1),
                     ),
             ));
-    let wd5_4 = L::load(cpu, load(&a[590]));
+    let wd5_4 = L::load(cpu, load(&a[556]));
     let f5_7_2 = wd5_4 + (L::c(cpu, 2.0).madd(f5_1_t16, -f5_7_t1));
     let f5_7_5 = wd5_t1 + f5_4_t6;
-    let e5_5 = L::load(cpu, load(&a[635]));
-    let e5_4 = L::load(cpu, load(&a[634]));
-    let e5_3 = L::load(cpu, load(&a[633]));
+    let e5_5 = L::load(cpu, load(&a[586]));
+    let e5_4 = L::load(cpu, load(&a[585]));
+    let e5_3 = L::load(cpu, load(&a[584]));
     let p5_7 = L::load(cpu, load(&a[130]));
     let adot5_7 = -(p5_7
         * (e5_5
@@ -2507,10 +2259,10 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_8_4 = f5_6_t1 + (L::c(cpu, -2.0).madd(f5_4_t2, -f5_5_t1));
     let f5_8_t2 = L::c(cpu, 2.0) * f5_1_t15;
     let f5_8_t3 = L::c(cpu, 2.0) * (w5_t1 * f5_1_t6);
-    let wd5_3 = L::load(cpu, load(&a[628]));
+    let wd5_3 = L::load(cpu, load(&a[579]));
     let f5_8_2 = f5_8_t3 - (f5_1_t14 + f5_8_t2) - f5_8_t1 - wd5_3;
-    let wd5_t9 = L::load(cpu, load(&a[626]));
-    let wd5_t8 = L::load(cpu, load(&a[625]));
+    let wd5_t9 = L::load(cpu, load(&a[577]));
+    let wd5_t8 = L::load(cpu, load(&a[576]));
     let f5_8_3 = wd5_t8 - wd5_t9 - f5_6_t2;
     let f5_8_5 = wd5_0 - f5_4_t7;
     let p5_8 = L::load(cpu, load(&a[131]));
@@ -2530,7 +2282,7 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(
             )));
     store(&a[383], adot5_8.store());
     let f5_9_5 = f5_4_t4 - f5_4_t5;
-    let wd4_5 = L::load(cpu, load(&a[583]));
+    let wd4_5 = L::load(cpu, load(&a[549]));
     let f5_9_0 = wd4_5 + (f5_1_t4.madd(f5_1_t7, f5_7_t1 - f5_1_t16));
     let f5_9_1 = wd5_3
         + ((-w5_2).madd(f5_1_t5, f5_8_t1 + (f5_1_t14 + f5_1_t15 - f5_8_t3)));
@@ -2550,170 +2302,52 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot5_10 = -(p5_10
         * (e5_5.madd(f5_8_0, e5_4.madd(f5_7_2, e5_3.madd(f5_10_3, e5_2 * f5_10_2)))));
     store(&a[385], adot5_10.store());
-    if let Some(u) = update {
-        u.update(a, 12, 4);
-    }
-    let a5_8 = L::load(cpu, load(&a[251]));
-    let a5_7 = L::load(cpu, load(&a[250]));
-    let a5_6 = L::load(cpu, load(&a[249]));
-    let a5_5 = L::load(cpu, load(&a[248]));
-    let a5_4 = L::load(cpu, load(&a[247]));
-    let a5_3 = L::load(cpu, load(&a[246]));
-    let a5_2 = L::load(cpu, load(&a[245]));
-    let a5_1 = L::load(cpu, load(&a[244]));
-    let a5_9 = L::load(cpu, load(&a[252]));
-    let n6272 = a5_9
-        .madd(
-            f5_9_0,
-            a5_8
-                .madd(
-                    f5_8_0,
-                    (-a5_7)
-                        .madd(
-                            f5_8_1,
-                            a5_6
-                                .madd(
-                                    f5_6_0,
-                                    a5_5
-                                        .madd(
-                                            f5_5_0,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_0,
-                                                    a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[944], n6272.store());
-    let n6273 = a5_9
-        .madd(
-            f5_9_1,
-            a5_8
-                .madd(
-                    f5_8_1,
-                    (-a5_7)
-                        .madd(
-                            f5_8_0,
-                            a5_6
-                                .madd(
-                                    f5_6_1,
-                                    a5_5
-                                        .madd(
-                                            f5_5_1,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_1,
-                                                    (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[945], n6273.store());
-    let a5_10 = L::load(cpu, load(&a[253]));
-    let n6281 = a5_10
-        .madd(
-            f5_10_2,
-            a5_8
-                .madd(
-                    f5_8_2,
-                    a5_7
-                        .madd(
-                            f5_7_2,
-                            a5_6
-                                .madd(
-                                    f5_6_2,
-                                    a5_5
-                                        .madd(
-                                            f5_5_2,
-                                            a5_4
-                                                .madd(
-                                                    f5_4_2,
-                                                    a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[946], n6281.store());
-    let n6282 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
-    store(&a[947], n6282.store());
-    let n6283 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0)));
-    store(&a[948], n6283.store());
-    let n6284 = a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
-    store(&a[949], n6284.store());
-}
-/// Task 17 `cols_6`: 269 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_17_fma(a, update) };
-    }
-    task_17_body::<f64>((), a, update)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_17_body::<arcgen_controller::lane::Fused>((), a, update)
-}
-#[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
-    cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
-    update: Update<'_, '_>,
-) {
-    let v6_0 = L::load(cpu, load(&a[644]));
+    let v6_0 = L::load(cpu, load(&a[593]));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let v6_1 = L::load(cpu, load(&a[641]));
+    let v6_1 = L::load(cpu, load(&a[590]));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, load(&a[645]));
+    let v6_2 = L::load(cpu, load(&a[594]));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, load(&a[646]));
+    let v6_3 = L::load(cpu, load(&a[595]));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let w6_t2 = L::load(cpu, load(&a[650]));
-    let w6_t1 = L::load(cpu, load(&a[649]));
+    let w6_t2 = L::load(cpu, load(&a[599]));
+    let w6_t1 = L::load(cpu, load(&a[598]));
     let f6_1_t6 = w6_t2 - w6_t1;
-    let w6_2 = L::load(cpu, load(&a[652]));
+    let w6_2 = L::load(cpu, load(&a[601]));
     let f6_1_t8 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[648]));
+    let w6_1 = L::load(cpu, load(&a[597]));
     let f6_1_t9 = w6_1 * f6_1_t3;
     let f6_1_t10 = w6_2 * f6_1_t1;
     let f6_1_t11 = f6_1_t3 * f6_1_t6;
     let f6_1_t12 = w6_1 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[651]));
+    let w6_0 = L::load(cpu, load(&a[600]));
     let f6_1_t13 = w6_0 * f6_1_t2;
-    let f6_1_t7 = L::load(cpu, load(&a[668]));
+    let f6_1_t7 = L::load(cpu, load(&a[617]));
     let f6_1_t14 = f6_1_t2 * f6_1_t7;
-    let f6_1_t5 = L::load(cpu, load(&a[667]));
+    let f6_1_t5 = L::load(cpu, load(&a[616]));
     let f6_1_t15 = f6_1_t5 * f6_1_t6;
-    let f5_1_t6 = L::load(cpu, load(&a[636]));
     let f6_1_t16 = f5_1_t6 * w6_0;
     let f6_1_t17 = w6_0 * f6_1_t3;
     let f6_1_1 = f6_1_t10 + f6_1_t17;
     let f6_2_2 = f6_1_t12 + f6_1_t13;
-    let wd6_0 = L::load(cpu, load(&a[658]));
+    let wd6_0 = L::load(cpu, load(&a[607]));
     let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    let e6_2 = L::load(cpu, load(&a[664]));
+    let e6_2 = L::load(cpu, load(&a[613]));
     let adot6_1_t1 = e6_2 * f6_2_2;
-    let e6_1 = L::load(cpu, load(&a[663]));
-    let e6_0 = L::load(cpu, load(&a[662]));
+    let e6_1 = L::load(cpu, load(&a[612]));
+    let e6_0 = L::load(cpu, load(&a[611]));
     let p6_1 = L::load(cpu, load(&a[134]));
     let adot6_1 = -(p6_1 * (e6_1.madd(f6_1_1, e6_0 * f6_1_0) - adot6_1_t1));
     store(&a[386], adot6_1.store());
     let f6_3_0 = f6_1_t8 + f6_1_t9;
-    let wd6_1 = L::load(cpu, load(&a[655]));
+    let wd6_1 = L::load(cpu, load(&a[604]));
     let f6_2_1 = wd6_1 + (f6_1_t10 + f6_1_t11);
     let adot6_2_t1 = e6_0 * f6_3_0;
     let p6_2 = L::load(cpu, load(&a[135]));
     let adot6_2 = -(p6_2 * (adot6_1_t1 + (e6_1.madd(f6_2_1, -adot6_2_t1))));
     store(&a[387], adot6_2.store());
     let f6_3_1 = f6_1_t11 - f6_1_t10;
-    let wd6_2 = L::load(cpu, load(&a[659]));
+    let wd6_2 = L::load(cpu, load(&a[608]));
     let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
     let p6_3 = L::load(cpu, load(&a[136]));
     let adot6_3 = -(p6_3 * (e6_2.madd(f6_3_2, e6_1.madd(f6_3_1, adot6_2_t1))));
@@ -2750,17 +2384,15 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_7_3 = f6_4_t4 - f6_5_t2;
     let f6_7_t2 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
     let f6_7_t3 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    let w6_5 = L::load(cpu, load(&a[654]));
+    let w6_5 = L::load(cpu, load(&a[603]));
     let f6_7_t4 = w6_5.madd(f6_1_t1, f6_7_t3);
-    let f6_7_t5 = L::load(cpu, load(&a[669]));
+    let f6_7_t5 = L::load(cpu, load(&a[618]));
     let f6_7_1 = f5_1_t6.madd(f6_1_t6, f6_7_t2 - f6_1_t16) + f6_7_t5;
-    let wd5_5 = L::load(cpu, load(&a[629]));
     let f6_7_2 = wd5_5 + ((-w6_0).madd(f6_1_t5, f6_7_t1 + (f6_1_t15 + f6_7_t4)));
     let f6_7_4 = wd6_2 + (f6_1_t13 - f6_6_t1);
     let f6_7_5 = f6_1_t17 - f6_1_t11 - wd6_1;
-    let e6_5 = L::load(cpu, load(&a[666]));
-    let e5_5 = L::load(cpu, load(&a[635]));
-    let e6_3 = L::load(cpu, load(&a[665]));
+    let e6_5 = L::load(cpu, load(&a[615]));
+    let e6_3 = L::load(cpu, load(&a[614]));
     let p6_7 = L::load(cpu, load(&a[140]));
     let adot6_7 = -(p6_7
         * (e6_5
@@ -2774,9 +2406,9 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_8_4 = f6_5_t1 - (f6_4_t2 + f6_5_t2);
     let f6_8_t2 = L::c(cpu, 2.0) * (f5_1_t6 * w6_2);
     let f6_8_t3 = L::c(cpu, 2.0) * (w6_1 * f6_1_t5);
-    let wd6_5 = L::load(cpu, load(&a[661]));
+    let wd6_5 = L::load(cpu, load(&a[610]));
     let f6_8_0 = wd6_5 + (L::c(cpu, 2.0).madd(f6_1_t16, -f6_7_t2));
-    let wd6_3 = L::load(cpu, load(&a[660]));
+    let wd6_3 = L::load(cpu, load(&a[609]));
     let f6_8_2 = f6_8_t2 - f6_1_t14 - f6_8_t3 - f6_8_t1 - wd6_3;
     let f6_8_3 = f6_6_t2 - wd6_2;
     let p6_8 = L::load(cpu, load(&a[141]));
@@ -2800,8 +2432,8 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_9_t2 = wd5_5 + (f6_7_t1 + (f6_7_t4 + f6_9_t1));
     let f6_9_1 = wd6_3 + (f6_8_t1 + (f6_8_t3 + (f6_1_t14 - f6_8_t2)));
     let f6_9_3 = wd6_1 + f6_6_t3;
-    let wd6_t5 = L::load(cpu, load(&a[656]));
-    let wd6_t6 = L::load(cpu, load(&a[657]));
+    let wd6_t5 = L::load(cpu, load(&a[605]));
+    let wd6_t6 = L::load(cpu, load(&a[606]));
     let f6_9_4 = f6_5_t3 + (wd6_t6 - wd6_t5);
     let p6_9 = L::load(cpu, load(&a[142]));
     let adot6_9 = -(p6_9
@@ -2826,6 +2458,7 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
         * (e6_5.madd(f6_8_0, e5_5.madd(f6_10_4, e6_3.madd(f6_9_1, e6_0 * f6_10_0)))));
     store(&a[395], adot6_10.store());
     if let Some(u) = update {
+        u.update(a, 12, 4);
         u.update(a, 12, 5);
     }
     let a6_8 = L::load(cpu, load(&a[261]));
@@ -2862,7 +2495,7 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[960], n6166.store());
+    store(&a[864], n6166.store());
     let n6167 = a6_9
         .madd(
             f6_9_2,
@@ -2888,7 +2521,7 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[961], n6167.store());
+    store(&a[865], n6167.store());
     let a6_10 = L::load(cpu, load(&a[263]));
     let n6175 = a6_10
         .madd(
@@ -2915,89 +2548,183 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[962], n6175.store());
+    store(&a[866], n6175.store());
     let n6176 = a6_10.madd(f6_9_1, a6_9.madd(f6_9_3, a6_8.madd(f6_8_3, a6_7 * f6_7_3)));
-    store(&a[963], n6176.store());
+    store(&a[867], n6176.store());
     let n6177 = a6_10.madd(f6_10_4, a6_9.madd(f6_9_4, a6_8.madd(f6_8_4, a6_7 * f6_7_4)));
-    store(&a[964], n6177.store());
+    store(&a[868], n6177.store());
     let n6178 = a6_10.madd(f6_8_0, a6_9.madd(f6_9_5, a6_8.madd(f6_4_1, a6_7 * f6_7_5)));
-    store(&a[965], n6178.store());
+    store(&a[869], n6178.store());
+    let a5_8 = L::load(cpu, load(&a[251]));
+    let a5_7 = L::load(cpu, load(&a[250]));
+    let a5_6 = L::load(cpu, load(&a[249]));
+    let a5_5 = L::load(cpu, load(&a[248]));
+    let a5_4 = L::load(cpu, load(&a[247]));
+    let a5_3 = L::load(cpu, load(&a[246]));
+    let a5_2 = L::load(cpu, load(&a[245]));
+    let a5_1 = L::load(cpu, load(&a[244]));
+    let a5_9 = L::load(cpu, load(&a[252]));
+    let n6272 = a5_9
+        .madd(
+            f5_9_0,
+            a5_8
+                .madd(
+                    f5_8_0,
+                    (-a5_7)
+                        .madd(
+                            f5_8_1,
+                            a5_6
+                                .madd(
+                                    f5_6_0,
+                                    a5_5
+                                        .madd(
+                                            f5_5_0,
+                                            a5_4
+                                                .madd(
+                                                    f5_4_0,
+                                                    a5_3.madd(f5_3_0, a5_2.madd(f5_2_0, a5_1 * f5_1_0)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[870], n6272.store());
+    let n6273 = a5_9
+        .madd(
+            f5_9_1,
+            a5_8
+                .madd(
+                    f5_8_1,
+                    (-a5_7)
+                        .madd(
+                            f5_8_0,
+                            a5_6
+                                .madd(
+                                    f5_6_1,
+                                    a5_5
+                                        .madd(
+                                            f5_5_1,
+                                            a5_4
+                                                .madd(
+                                                    f5_4_1,
+                                                    (-a5_3).madd(f5_1_1, a5_2.madd(f5_2_1, a5_1 * f5_1_1)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[871], n6273.store());
+    let a5_10 = L::load(cpu, load(&a[253]));
+    let n6281 = a5_10
+        .madd(
+            f5_10_2,
+            a5_8
+                .madd(
+                    f5_8_2,
+                    a5_7
+                        .madd(
+                            f5_7_2,
+                            a5_6
+                                .madd(
+                                    f5_6_2,
+                                    a5_5
+                                        .madd(
+                                            f5_5_2,
+                                            a5_4
+                                                .madd(
+                                                    f5_4_2,
+                                                    a5_3.madd(f5_3_2, a5_2.madd(f5_2_2, a5_1 * f5_1_2)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[872], n6281.store());
+    let n6282 = a5_10.madd(f5_10_3, a5_9.madd(f5_9_3, a5_8.madd(f5_8_3, a5_7 * f5_7_3)));
+    store(&a[873], n6282.store());
+    let n6283 = a5_10.madd(f5_7_2, a5_9.madd(f5_9_4, a5_8.madd(f5_8_4, a5_7 * f5_5_0)));
+    store(&a[874], n6283.store());
+    let n6284 = a5_10.madd(f5_8_0, a5_9.madd(f5_9_5, a5_8.madd(f5_8_5, a5_7 * f5_7_5)));
+    store(&a[875], n6284.store());
 }
-/// Task 18 `cols_7`: 296 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 7's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+/// Task 9 `cols_7-8`: 550 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 7 to 8: runs `update` once their `ȧ` are stored.
+pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_18_fma(a, update) };
+        return unsafe { task_9_fma(a, update) };
     }
-    task_18_body::<f64>((), a, update)
+    task_9_body::<f64>((), a, update)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_18_body::<arcgen_controller::lane::Fused>((), a, update)
+fn task_9_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+    task_9_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(
+fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v7_0 = L::load(cpu, load(&a[674]));
+    let v7_0 = L::load(cpu, load(&a[627]));
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    let v7_1 = L::load(cpu, load(&a[673]));
+    let v7_1 = L::load(cpu, load(&a[626]));
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    let v7_2 = L::load(cpu, load(&a[675]));
+    let v7_2 = L::load(cpu, load(&a[628]));
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    let v7_3 = L::load(cpu, load(&a[676]));
+    let v7_3 = L::load(cpu, load(&a[629]));
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    let v7_5 = L::load(cpu, load(&a[677]));
+    let v7_5 = L::load(cpu, load(&a[630]));
     let f7_1_t5 = L::c(cpu, 0.5) * v7_5;
-    let w7_t4 = L::load(cpu, load(&a[681]));
-    let w7_t3 = L::load(cpu, load(&a[680]));
+    let w7_t4 = L::load(cpu, load(&a[634]));
+    let w7_t3 = L::load(cpu, load(&a[633]));
     let f7_1_t6 = w7_t4 - w7_t3;
-    let w7_t6 = L::load(cpu, load(&a[685]));
-    let w7_t5 = L::load(cpu, load(&a[684]));
+    let w7_t6 = L::load(cpu, load(&a[637]));
+    let w7_t5 = L::load(cpu, load(&a[636]));
     let f7_1_t7 = w7_t6 - w7_t5;
     let f7_1_t8 = f7_1_t2 * f7_1_t6;
-    let w7_1 = L::load(cpu, load(&a[678]));
+    let w7_1 = L::load(cpu, load(&a[631]));
     let f7_1_t9 = w7_1 * f7_1_t3;
-    let w7_2 = L::load(cpu, load(&a[682]));
+    let w7_2 = L::load(cpu, load(&a[635]));
     let f7_1_t10 = w7_2 * f7_1_t1;
-    let w7_0 = L::load(cpu, load(&a[679]));
+    let w7_0 = L::load(cpu, load(&a[632]));
     let f7_1_t11 = w7_0 * f7_1_t3;
     let f7_1_t12 = w7_1 * f7_1_t1;
     let f7_1_t13 = w7_0 * f7_1_t2;
     let f7_1_t14 = f7_1_t2 * f7_1_t7;
-    let w6_5 = L::load(cpu, load(&a[654]));
+    let w6_5 = L::load(cpu, load(&a[603]));
     let f7_1_t15 = w6_5.madd(f7_1_t3, f7_1_t14);
-    let f6_1_t5 = L::load(cpu, load(&a[667]));
+    let f6_1_t5 = L::load(cpu, load(&a[616]));
     let f7_1_t16 = f6_1_t5 * f7_1_t6;
-    let w7_5 = L::load(cpu, load(&a[686]));
+    let w7_5 = L::load(cpu, load(&a[638]));
     let f7_1_t17 = w7_5 * f7_1_t1;
     let f7_1_t18 = w7_2 * f7_1_t4;
-    let f6_1_t7 = L::load(cpu, load(&a[668]));
+    let f6_1_t7 = L::load(cpu, load(&a[617]));
     let f7_1_t19 = f6_1_t7 * f7_1_t1;
     let f7_1_1 = f7_1_t10 + f7_1_t11;
     let f7_2_2 = f7_1_t12 + f7_1_t13;
-    let wd7_0 = L::load(cpu, load(&a[688]));
+    let wd7_0 = L::load(cpu, load(&a[640]));
     let f7_1_0 = wd7_0 + (f7_1_t8 + f7_1_t9);
-    let e7_1 = L::load(cpu, load(&a[697]));
+    let e7_1 = L::load(cpu, load(&a[649]));
     let adot7_1_t1 = e7_1 * f7_1_1;
-    let e7_2 = L::load(cpu, load(&a[698]));
+    let e7_2 = L::load(cpu, load(&a[650]));
     let adot7_1_t2 = e7_2 * f7_2_2;
-    let e7_0 = L::load(cpu, load(&a[696]));
+    let e7_0 = L::load(cpu, load(&a[648]));
     let p7_1 = L::load(cpu, load(&a[144]));
     let adot7_1 = -(p7_1 * (e7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2));
     store(&a[396], adot7_1.store());
     let f7_2_0 = f7_1_t8 - f7_1_t9;
-    let wd7_1 = L::load(cpu, load(&a[687]));
+    let wd7_1 = L::load(cpu, load(&a[639]));
     let f7_2_1 = wd7_1 + (f7_1_t10 - f7_1_t11);
     let p7_2 = L::load(cpu, load(&a[145]));
     let adot7_2 = -(p7_2 * (adot7_1_t2 + (e7_1.madd(f7_2_1, e7_0 * f7_2_0))));
     store(&a[397], adot7_2.store());
     let f7_3_t1 = w7_2 * f7_1_t2;
     let f7_3_0 = f7_1_t9 + f7_3_t1;
-    let wd7_2 = L::load(cpu, load(&a[691]));
+    let wd7_2 = L::load(cpu, load(&a[643]));
     let f7_3_2 = wd7_2 + (f7_1_t13 - f7_1_t12);
     let p7_3 = L::load(cpu, load(&a[146]));
     let adot7_3 = -(p7_3 * (e7_2.madd(f7_3_2, e7_0.madd(f7_3_0, -adot7_1_t1))));
@@ -3039,15 +2766,15 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_7_t4 = L::c(cpu, 2.0) * (f6_1_t5 * w7_0);
     let f7_7_t5 = L::c(cpu, 2.0) * f7_1_t18;
     let f7_7_t6 = L::c(cpu, 2.0) * (w7_0 * f7_1_t5);
-    let wd7_t9 = L::load(cpu, load(&a[693]));
-    let wd7_t10 = L::load(cpu, load(&a[694]));
+    let wd7_t9 = L::load(cpu, load(&a[645]));
+    let wd7_t10 = L::load(cpu, load(&a[646]));
     let f7_7_1 = f7_7_t3 - f7_1_t19 - f7_7_t4 - f7_7_t1 + (wd7_t10 - wd7_t9);
-    let wd6_5 = L::load(cpu, load(&a[661]));
+    let wd6_5 = L::load(cpu, load(&a[610]));
     let f7_7_2 = wd6_5 + (f7_7_t2 + (f7_1_t17 + f7_7_t5 - f7_7_t6));
     let f7_7_5 = f7_4_t7 - wd7_1;
-    let e7_5 = L::load(cpu, load(&a[700]));
-    let e6_5 = L::load(cpu, load(&a[666]));
-    let e7_3 = L::load(cpu, load(&a[699]));
+    let e7_5 = L::load(cpu, load(&a[652]));
+    let e6_5 = L::load(cpu, load(&a[615]));
+    let e7_3 = L::load(cpu, load(&a[651]));
     let p7_7 = L::load(cpu, load(&a[150]));
     let adot7_7 = -(p7_7
         * (e7_5
@@ -3069,12 +2796,12 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_8_4 = f7_6_t1 + (L::c(cpu, -2.0).madd(f7_4_t2, -f7_5_t1));
     let f7_8_t3 = L::c(cpu, 2.0) * f7_1_t16;
     let f7_8_t4 = L::c(cpu, 2.0) * (w7_1 * f7_1_t5);
-    let wd7_5 = L::load(cpu, load(&a[695]));
+    let wd7_5 = L::load(cpu, load(&a[647]));
     let f7_8_0 = wd7_5 + (f7_7_t1 + (f7_7_t4 + (f7_1_t19 - f7_7_t3)));
-    let wd7_3 = L::load(cpu, load(&a[692]));
+    let wd7_3 = L::load(cpu, load(&a[644]));
     let f7_8_t5 = wd7_3 + (f7_8_t2 + (f7_8_t1 + (f7_1_t15 + f7_8_t3 + f7_8_t4)));
-    let wd7_t7 = L::load(cpu, load(&a[689]));
-    let wd7_t8 = L::load(cpu, load(&a[690]));
+    let wd7_t7 = L::load(cpu, load(&a[641]));
+    let wd7_t8 = L::load(cpu, load(&a[642]));
     let f7_8_3 = f7_6_t2 + (wd7_t8 - wd7_t7);
     let f7_8_5 = wd7_0 + f7_4_t8;
     let p7_8 = L::load(cpu, load(&a[151]));
@@ -3094,7 +2821,7 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(
             )));
     store(&a[403], adot7_8.store());
     let f7_9_5 = f7_4_t5 - f7_4_t6;
-    let f6_7_t5 = L::load(cpu, load(&a[669]));
+    let f6_7_t5 = L::load(cpu, load(&a[618]));
     let f7_9_0 = f6_7_t5
         + (f7_1_t4.madd(f7_1_t6, f7_7_t6 - (f7_1_t17 + f7_1_t18) - f7_7_t2));
     let f7_9_1 = wd7_3
@@ -3125,148 +2852,27 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(
                     ),
             )));
     store(&a[405], adot7_10.store());
-    if let Some(u) = update {
-        u.update(a, 12, 6);
-    }
-    let a7_8 = L::load(cpu, load(&a[271]));
-    let a7_7 = L::load(cpu, load(&a[270]));
-    let a7_6 = L::load(cpu, load(&a[269]));
-    let a7_5 = L::load(cpu, load(&a[268]));
-    let a7_4 = L::load(cpu, load(&a[267]));
-    let a7_3 = L::load(cpu, load(&a[266]));
-    let a7_2 = L::load(cpu, load(&a[265]));
-    let a7_1 = L::load(cpu, load(&a[264]));
-    let a7_9 = L::load(cpu, load(&a[272]));
-    let n6058 = a7_9
-        .madd(
-            f7_9_1,
-            a7_8
-                .madd(
-                    f7_8_1,
-                    a7_7
-                        .madd(
-                            f7_7_1,
-                            a7_6
-                                .madd(
-                                    f7_6_1,
-                                    a7_5
-                                        .madd(
-                                            f7_5_1,
-                                            a7_4
-                                                .madd(
-                                                    f7_4_1,
-                                                    (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[976], n6058.store());
-    let a7_10 = L::load(cpu, load(&a[273]));
-    let n6067 = a7_10
-        .madd(
-            f7_10_0,
-            a7_9
-                .madd(
-                    f7_9_0,
-                    a7_8
-                        .madd(
-                            f7_8_0,
-                            (-a7_7)
-                                .madd(
-                                    f7_8_1,
-                                    a7_6
-                                        .madd(
-                                            f7_6_0,
-                                            a7_5
-                                                .madd(
-                                                    f7_5_0,
-                                                    a7_4
-                                                        .madd(
-                                                            f7_4_0,
-                                                            a7_3.madd(f7_3_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0)),
-                                                        ),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[977], n6067.store());
-    let n6068 = a7_10
-        .madd(
-            f7_10_2,
-            (-a7_8)
-                .madd(
-                    f7_8_t5,
-                    a7_7
-                        .madd(
-                            f7_7_2,
-                            a7_6
-                                .madd(
-                                    f7_6_2,
-                                    a7_5
-                                        .madd(
-                                            f7_5_2,
-                                            a7_4
-                                                .madd(
-                                                    f7_4_2,
-                                                    a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[978], n6068.store());
-    let n6069 = a7_10.madd(f7_10_3, a7_9.madd(f7_9_3, a7_8.madd(f7_8_3, a7_7 * f7_7_3)));
-    store(&a[979], n6069.store());
-    let n6070 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_5_0)));
-    store(&a[980], n6070.store());
-    let n6071 = a7_10.madd(f7_8_0, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7 * f7_7_5)));
-    store(&a[981], n6071.store());
-}
-/// Task 19 `cols_8`: 254 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 8's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_19_fma(a, update) };
-    }
-    task_19_body::<f64>((), a, update)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_19_body::<arcgen_controller::lane::Fused>((), a, update)
-}
-#[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(
-    cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
-    update: Update<'_, '_>,
-) {
-    let v8_0 = L::load(cpu, load(&a[706]));
+    let v8_0 = L::load(cpu, load(&a[656]));
     let f8_1_t1 = L::c(cpu, 0.5) * v8_0;
-    let v8_1 = L::load(cpu, load(&a[707]));
+    let v8_1 = L::load(cpu, load(&a[657]));
     let f8_1_t2 = L::c(cpu, 0.5) * v8_1;
-    let v8_2 = L::load(cpu, load(&a[705]));
+    let v8_2 = L::load(cpu, load(&a[655]));
     let f8_1_t3 = L::c(cpu, 0.5) * v8_2;
-    let v8_3 = L::load(cpu, load(&a[708]));
+    let v8_3 = L::load(cpu, load(&a[658]));
     let f8_1_t4 = L::c(cpu, 0.5) * v8_3;
-    let v8_4 = L::load(cpu, load(&a[709]));
+    let v8_4 = L::load(cpu, load(&a[659]));
     let f8_1_t5 = L::c(cpu, 0.5) * v8_4;
-    let v8_5 = L::load(cpu, load(&a[710]));
+    let v8_5 = L::load(cpu, load(&a[660]));
     let f8_1_t6 = L::c(cpu, 0.5) * v8_5;
-    let w8_t1 = L::load(cpu, load(&a[713]));
-    let w8_t2 = L::load(cpu, load(&a[714]));
+    let w8_t1 = L::load(cpu, load(&a[663]));
+    let w8_t2 = L::load(cpu, load(&a[664]));
     let f8_1_t7 = w8_t1 - w8_t2;
-    let w8_2 = L::load(cpu, load(&a[711]));
+    let w8_2 = L::load(cpu, load(&a[661]));
     let f8_1_t8 = w8_2 * f8_1_t2;
-    let w8_1 = L::load(cpu, load(&a[715]));
+    let w8_1 = L::load(cpu, load(&a[665]));
     let f8_1_t9 = w8_1 * f8_1_t3;
     let f8_1_t10 = w8_2 * f8_1_t1;
-    let w8_0 = L::load(cpu, load(&a[712]));
+    let w8_0 = L::load(cpu, load(&a[662]));
     let f8_1_t11 = w8_0 * f8_1_t3;
     let f8_1_t12 = f8_1_t1 * f8_1_t7;
     let f8_1_t13 = w8_0 * f8_1_t2;
@@ -3274,25 +2880,25 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f8_1_t15 = f8_1_t4 * f8_1_t7;
     let f8_1_1 = f8_1_t10 + f8_1_t11;
     let f8_1_2 = f8_1_t12 - f8_1_t13;
-    let wd8_0 = L::load(cpu, load(&a[720]));
+    let wd8_0 = L::load(cpu, load(&a[670]));
     let f8_1_0 = wd8_0 + (f8_1_t9 - f8_1_t8);
-    let e8_1 = L::load(cpu, load(&a[728]));
+    let e8_1 = L::load(cpu, load(&a[678]));
     let adot8_1_t1 = e8_1 * f8_1_1;
-    let e8_2 = L::load(cpu, load(&a[729]));
-    let e8_0 = L::load(cpu, load(&a[727]));
+    let e8_2 = L::load(cpu, load(&a[679]));
+    let e8_0 = L::load(cpu, load(&a[677]));
     let p8_1 = L::load(cpu, load(&a[154]));
     let adot8_1 = -(p8_1 * (e8_2.madd(f8_1_2, e8_0.madd(f8_1_0, adot8_1_t1))));
     store(&a[406], adot8_1.store());
     let f8_2_t1 = w8_1 * f8_1_t1;
     let f8_3_0 = f8_1_t8 + f8_1_t9;
     let f8_2_2 = f8_1_t13 + f8_2_t1;
-    let wd8_1 = L::load(cpu, load(&a[723]));
+    let wd8_1 = L::load(cpu, load(&a[673]));
     let f8_2_1 = wd8_1 + (f8_1_t10 - f8_1_t11);
     let adot8_2_t1 = e8_0 * f8_3_0;
     let p8_2 = L::load(cpu, load(&a[155]));
     let adot8_2 = -(p8_2 * (e8_2.madd(f8_2_2, e8_1.madd(f8_2_1, -adot8_2_t1))));
     store(&a[407], adot8_2.store());
-    let wd8_2 = L::load(cpu, load(&a[719]));
+    let wd8_2 = L::load(cpu, load(&a[669]));
     let f8_3_2 = wd8_2 + (f8_1_t12 + f8_1_t13);
     let p8_3 = L::load(cpu, load(&a[156]));
     let adot8_3 = -(p8_3 * (e8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1)));
@@ -3329,17 +2935,17 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f8_7_t1 = L::c(cpu, 2.0) * (w8_0 * f8_1_t5);
     let f8_7_t2 = L::c(cpu, 2.0) * (w8_2 * f8_1_t4);
     let f8_7_t3 = L::c(cpu, 2.0) * (w8_0 * f8_1_t6);
-    let wd8_5 = L::load(cpu, load(&a[726]));
+    let wd8_5 = L::load(cpu, load(&a[676]));
     let f8_7_1 = L::c(cpu, -2.0).madd(f8_1_t15, -f8_7_t1) - wd8_5;
-    let wd8_4 = L::load(cpu, load(&a[725]));
+    let wd8_4 = L::load(cpu, load(&a[675]));
     let f8_7_2 = wd8_4 + (f8_7_t2 - f8_7_t3);
     let f8_7_4 = wd8_2 + f8_5_t3;
-    let wd8_t6 = L::load(cpu, load(&a[722]));
-    let wd8_t5 = L::load(cpu, load(&a[721]));
+    let wd8_t6 = L::load(cpu, load(&a[672]));
+    let wd8_t5 = L::load(cpu, load(&a[671]));
     let f8_7_5 = f8_4_t5 + (wd8_t5 - wd8_t6);
-    let e8_5 = L::load(cpu, load(&a[732]));
-    let e8_4 = L::load(cpu, load(&a[731]));
-    let e8_3 = L::load(cpu, load(&a[730]));
+    let e8_5 = L::load(cpu, load(&a[682]));
+    let e8_4 = L::load(cpu, load(&a[681]));
+    let e8_3 = L::load(cpu, load(&a[680]));
     let p8_7 = L::load(cpu, load(&a[160]));
     let adot8_7 = -(p8_7
         * (e8_5
@@ -3359,7 +2965,7 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f8_8_4 = L::c(cpu, -2.0).madd(f8_4_t2, -f8_5_t2);
     let f8_8_t1 = L::c(cpu, 2.0) * (w8_2 * f8_1_t5);
     let f8_8_0 = wd8_5 + ((-w8_1).madd(f8_1_t4, f8_1_t15 + f8_7_t1));
-    let wd8_3 = L::load(cpu, load(&a[724]));
+    let wd8_3 = L::load(cpu, load(&a[674]));
     let f8_8_2 = f8_1_t6.madd(f8_1_t7, f8_8_t1 - f8_1_t14) - wd8_3;
     let f8_8_3 = f8_2_t1 - f8_1_t12 - wd8_2;
     let f8_8_5 = wd8_0 + (f8_1_t9 - f8_5_t1);
@@ -3396,6 +3002,7 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot8_10 = -(p8_10 * (e8_5.madd(f8_10_5, e8_4.madd(f8_7_2, e8_3 * f8_9_1))));
     store(&a[415], adot8_10.store());
     if let Some(u) = update {
+        u.update(a, 12, 6);
         u.update(a, 12, 7);
     }
     let a8_8 = L::load(cpu, load(&a[281]));
@@ -3432,7 +3039,7 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[992], n5951.store());
+    store(&a[880], n5951.store());
     let n5952 = a8_9
         .madd(
             f8_9_1,
@@ -3454,7 +3061,7 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[993], n5952.store());
+    store(&a[881], n5952.store());
     let n5953 = (-a8_9)
         .madd(
             f8_7_0,
@@ -3480,84 +3087,182 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[994], n5953.store());
+    store(&a[882], n5953.store());
     let a8_10 = L::load(cpu, load(&a[283]));
     let n5960 = a8_10.madd(f8_9_1, a8_9.madd(f8_6_2, a8_8.madd(f8_8_3, a8_7 * f8_7_3)));
-    store(&a[995], n5960.store());
+    store(&a[883], n5960.store());
     let n5961 = a8_10.madd(f8_7_2, a8_9.madd(f8_9_4, a8_8.madd(f8_8_4, a8_7 * f8_7_4)));
-    store(&a[996], n5961.store());
+    store(&a[884], n5961.store());
     let n5962 = a8_10.madd(f8_10_5, a8_9.madd(f8_9_5, a8_8.madd(f8_8_5, a8_7 * f8_7_5)));
-    store(&a[997], n5962.store());
+    store(&a[885], n5962.store());
+    let a7_8 = L::load(cpu, load(&a[271]));
+    let a7_7 = L::load(cpu, load(&a[270]));
+    let a7_6 = L::load(cpu, load(&a[269]));
+    let a7_5 = L::load(cpu, load(&a[268]));
+    let a7_4 = L::load(cpu, load(&a[267]));
+    let a7_3 = L::load(cpu, load(&a[266]));
+    let a7_2 = L::load(cpu, load(&a[265]));
+    let a7_1 = L::load(cpu, load(&a[264]));
+    let a7_9 = L::load(cpu, load(&a[272]));
+    let n6058 = a7_9
+        .madd(
+            f7_9_1,
+            a7_8
+                .madd(
+                    f7_8_1,
+                    a7_7
+                        .madd(
+                            f7_7_1,
+                            a7_6
+                                .madd(
+                                    f7_6_1,
+                                    a7_5
+                                        .madd(
+                                            f7_5_1,
+                                            a7_4
+                                                .madd(
+                                                    f7_4_1,
+                                                    (-a7_3).madd(f7_1_1, a7_2.madd(f7_2_1, a7_1 * f7_1_1)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[886], n6058.store());
+    let a7_10 = L::load(cpu, load(&a[273]));
+    let n6067 = a7_10
+        .madd(
+            f7_10_0,
+            a7_9
+                .madd(
+                    f7_9_0,
+                    a7_8
+                        .madd(
+                            f7_8_0,
+                            (-a7_7)
+                                .madd(
+                                    f7_8_1,
+                                    a7_6
+                                        .madd(
+                                            f7_6_0,
+                                            a7_5
+                                                .madd(
+                                                    f7_5_0,
+                                                    a7_4
+                                                        .madd(
+                                                            f7_4_0,
+                                                            a7_3.madd(f7_3_0, a7_2.madd(f7_2_0, a7_1 * f7_1_0)),
+                                                        ),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[887], n6067.store());
+    let n6068 = a7_10
+        .madd(
+            f7_10_2,
+            (-a7_8)
+                .madd(
+                    f7_8_t5,
+                    a7_7
+                        .madd(
+                            f7_7_2,
+                            a7_6
+                                .madd(
+                                    f7_6_2,
+                                    a7_5
+                                        .madd(
+                                            f7_5_2,
+                                            a7_4
+                                                .madd(
+                                                    f7_4_2,
+                                                    a7_3.madd(f7_3_2, (-a7_1).madd(f7_2_2, a7_2 * f7_2_2)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[888], n6068.store());
+    let n6069 = a7_10.madd(f7_10_3, a7_9.madd(f7_9_3, a7_8.madd(f7_8_3, a7_7 * f7_7_3)));
+    store(&a[889], n6069.store());
+    let n6070 = a7_10.madd(f7_10_4, a7_9.madd(f7_9_4, a7_8.madd(f7_8_4, a7_7 * f7_5_0)));
+    store(&a[890], n6070.store());
+    let n6071 = a7_10.madd(f7_8_0, a7_9.madd(f7_9_5, a7_8.madd(f7_8_5, a7_7 * f7_7_5)));
+    store(&a[891], n6071.store());
 }
-/// Task 20 `cols_9`: 272 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 9's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+/// Task 10 `cols_9-10`: 542 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 9 to 10: runs `update` once their `ȧ` are stored.
+pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_20_fma(a, update) };
+        return unsafe { task_10_fma(a, update) };
     }
-    task_20_body::<f64>((), a, update)
+    task_10_body::<f64>((), a, update)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_20_body::<arcgen_controller::lane::Fused>((), a, update)
+fn task_10_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+    task_10_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v9_0 = L::load(cpu, load(&a[738]));
+    let v9_0 = L::load(cpu, load(&a[690]));
     let f9_1_t1 = L::c(cpu, 0.5) * v9_0;
-    let v9_1 = L::load(cpu, load(&a[739]));
+    let v9_1 = L::load(cpu, load(&a[691]));
     let f9_1_t2 = L::c(cpu, 0.5) * v9_1;
-    let v9_2 = L::load(cpu, load(&a[740]));
+    let v9_2 = L::load(cpu, load(&a[692]));
     let f9_1_t3 = L::c(cpu, 0.5) * v9_2;
-    let v9_3 = L::load(cpu, load(&a[741]));
+    let v9_3 = L::load(cpu, load(&a[693]));
     let f9_1_t4 = L::c(cpu, 0.5) * v9_3;
-    let v9_4 = L::load(cpu, load(&a[742]));
+    let v9_4 = L::load(cpu, load(&a[694]));
     let f9_1_t5 = L::c(cpu, 0.5) * v9_4;
-    let w9_t4 = L::load(cpu, load(&a[746]));
-    let w9_t5 = L::load(cpu, load(&a[747]));
+    let w9_t4 = L::load(cpu, load(&a[698]));
+    let w9_t5 = L::load(cpu, load(&a[699]));
     let f9_1_t7 = w9_t4 - w9_t5;
-    let w8_5 = L::load(cpu, load(&a[718]));
-    let w9_t6 = L::load(cpu, load(&a[750]));
+    let w8_5 = L::load(cpu, load(&a[668]));
+    let w9_t6 = L::load(cpu, load(&a[701]));
     let f9_1_t8 = w8_5 - w9_t6;
     let f9_1_t9 = f9_1_t2 * f9_1_t7;
-    let w9_t1 = L::load(cpu, load(&a[744]));
+    let w9_t1 = L::load(cpu, load(&a[696]));
     let f9_1_t10 = w9_t1 * f9_1_t3;
-    let w9_2 = L::load(cpu, load(&a[748]));
+    let w9_2 = L::load(cpu, load(&a[700]));
     let f9_1_t11 = w9_2 * f9_1_t1;
-    let w9_0 = L::load(cpu, load(&a[745]));
+    let w9_0 = L::load(cpu, load(&a[697]));
     let f9_1_t12 = w9_0 * f9_1_t3;
     let f9_1_t13 = w9_t1 * f9_1_t1;
     let f9_1_t14 = w9_0 * f9_1_t2;
-    let w9_4 = L::load(cpu, load(&a[751]));
+    let w9_4 = L::load(cpu, load(&a[702]));
     let f9_1_t15 = w9_4 * f9_1_t3;
     let f9_1_t16 = f9_1_t5 * f9_1_t7;
     let f9_1_t17 = w9_2 * f9_1_t4;
     let f9_1_1 = f9_1_t11 + f9_1_t12;
     let f9_1_2 = f9_1_t13 - f9_1_t14;
-    let wd9_0 = L::load(cpu, load(&a[754]));
+    let wd9_0 = L::load(cpu, load(&a[705]));
     let f9_1_0 = wd9_0 + (f9_1_t9 - f9_1_t10);
-    let e9_1 = L::load(cpu, load(&a[763]));
+    let e9_1 = L::load(cpu, load(&a[714]));
     let adot9_1_t1 = e9_1 * f9_1_1;
-    let e9_2 = L::load(cpu, load(&a[764]));
-    let e9_0 = L::load(cpu, load(&a[762]));
+    let e9_2 = L::load(cpu, load(&a[715]));
+    let e9_0 = L::load(cpu, load(&a[713]));
     let p9_1 = L::load(cpu, load(&a[164]));
     let adot9_1 = -(p9_1 * (e9_2.madd(f9_1_2, e9_0.madd(f9_1_0, adot9_1_t1))));
     store(&a[416], adot9_1.store());
     let f9_2_0 = f9_1_t9 + f9_1_t10;
     let f9_2_2 = f9_1_t14 - f9_1_t13;
-    let wd9_t1 = L::load(cpu, load(&a[753]));
+    let wd9_t1 = L::load(cpu, load(&a[704]));
     let f9_2_1 = f9_1_t11 - f9_1_t12 - wd9_t1;
     let p9_2 = L::load(cpu, load(&a[165]));
     let adot9_2 = -(p9_2 * (e9_2.madd(f9_2_2, e9_1.madd(f9_2_1, e9_0 * f9_2_0))));
     store(&a[417], adot9_2.store());
     let f9_3_t1 = w9_2 * f9_1_t2;
     let f9_3_0 = f9_3_t1 - f9_1_t10;
-    let wd9_2 = L::load(cpu, load(&a[757]));
+    let wd9_2 = L::load(cpu, load(&a[708]));
     let f9_3_2 = wd9_2 + (f9_1_t13 + f9_1_t14);
     let p9_3 = L::load(cpu, load(&a[166]));
     let adot9_3 = -(p9_3 * (e9_2.madd(f9_3_2, e9_0.madd(f9_3_0, -adot9_1_t1))));
@@ -3590,11 +3295,11 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(
     let p9_6 = L::load(cpu, load(&a[169]));
     let adot9_6 = -(p9_6 * (e9_2.madd(f9_6_2, e9_1.madd(f9_6_1, e9_0 * f9_6_0))));
     store(&a[421], adot9_6.store());
-    let f9_1_t6 = L::load(cpu, load(&a[768]));
+    let f9_1_t6 = L::load(cpu, load(&a[719]));
     let f9_8_1 = f9_1_t6.madd(f9_1_t7, w9_2 * f9_1_t6);
     let f9_7_3 = f9_6_t1 + (f9_4_t4 - f9_5_t1);
     let f9_7_t1 = L::c(cpu, 2.0) * (w9_0 * f9_1_t6);
-    let wd9_5 = L::load(cpu, load(&a[761]));
+    let wd9_5 = L::load(cpu, load(&a[712]));
     let f9_8_0 = wd9_5
         + (w9_4
             .madd(
@@ -3605,12 +3310,12 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(
                         L::c(cpu, 2.0).madd(w9_t1 * f9_1_t4, f9_1_t1 * f9_1_t8),
                     ),
             ));
-    let wd9_4 = L::load(cpu, load(&a[760]));
+    let wd9_4 = L::load(cpu, load(&a[711]));
     let f9_7_2 = wd9_4 + (L::c(cpu, 2.0).madd(f9_1_t17, -f9_7_t1));
     let f9_7_5 = wd9_t1 + f9_4_t6;
-    let e9_5 = L::load(cpu, load(&a[767]));
-    let e9_4 = L::load(cpu, load(&a[766]));
-    let e9_3 = L::load(cpu, load(&a[765]));
+    let e9_5 = L::load(cpu, load(&a[718]));
+    let e9_4 = L::load(cpu, load(&a[717]));
+    let e9_3 = L::load(cpu, load(&a[716]));
     let p9_7 = L::load(cpu, load(&a[170]));
     let adot9_7 = -(p9_7
         * (e9_5
@@ -3631,10 +3336,10 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f9_8_4 = f9_6_t1 + (L::c(cpu, -2.0).madd(f9_4_t2, -f9_5_t1));
     let f9_8_t2 = L::c(cpu, 2.0) * f9_1_t16;
     let f9_8_t3 = L::c(cpu, 2.0) * (w9_t1 * f9_1_t6);
-    let wd9_3 = L::load(cpu, load(&a[758]));
+    let wd9_3 = L::load(cpu, load(&a[709]));
     let f9_8_2 = f9_8_t3 - (f9_1_t15 + f9_8_t2) - f9_8_t1 - wd9_3;
-    let wd9_t9 = L::load(cpu, load(&a[756]));
-    let wd9_t8 = L::load(cpu, load(&a[755]));
+    let wd9_t9 = L::load(cpu, load(&a[707]));
+    let wd9_t8 = L::load(cpu, load(&a[706]));
     let f9_8_3 = wd9_t8 - wd9_t9 - f9_6_t2;
     let f9_8_5 = wd9_0 - f9_4_t7;
     let p9_8 = L::load(cpu, load(&a[171]));
@@ -3654,8 +3359,8 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(
             )));
     store(&a[423], adot9_8.store());
     let f9_9_5 = f9_4_t4 - f9_4_t5;
-    let wd9_t10 = L::load(cpu, load(&a[759]));
-    let wd8_5 = L::load(cpu, load(&a[726]));
+    let wd9_t10 = L::load(cpu, load(&a[710]));
+    let wd8_5 = L::load(cpu, load(&a[676]));
     let f9_9_0 = f9_1_t4.madd(f9_1_t7, f9_7_t1 - f9_1_t17) + (wd8_5 - wd9_t10);
     let f9_9_1 = wd9_3
         + ((-w9_2).madd(f9_1_t5, f9_8_t1 + (f9_1_t15 + f9_1_t16 - f9_8_t3)));
@@ -3675,171 +3380,53 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot9_10 = -(p9_10
         * (e9_5.madd(f9_8_0, e9_4.madd(f9_7_2, e9_3.madd(f9_10_3, e9_2 * f9_10_2)))));
     store(&a[425], adot9_10.store());
-    if let Some(u) = update {
-        u.update(a, 12, 8);
-    }
-    let a9_8 = L::load(cpu, load(&a[291]));
-    let a9_7 = L::load(cpu, load(&a[290]));
-    let a9_6 = L::load(cpu, load(&a[289]));
-    let a9_5 = L::load(cpu, load(&a[288]));
-    let a9_4 = L::load(cpu, load(&a[287]));
-    let a9_3 = L::load(cpu, load(&a[286]));
-    let a9_2 = L::load(cpu, load(&a[285]));
-    let a9_1 = L::load(cpu, load(&a[284]));
-    let a9_9 = L::load(cpu, load(&a[292]));
-    let n5833 = a9_9
-        .madd(
-            f9_9_0,
-            a9_8
-                .madd(
-                    f9_8_0,
-                    (-a9_7)
-                        .madd(
-                            f9_8_1,
-                            a9_6
-                                .madd(
-                                    f9_6_0,
-                                    a9_5
-                                        .madd(
-                                            f9_5_0,
-                                            a9_4
-                                                .madd(
-                                                    f9_4_0,
-                                                    a9_3.madd(f9_3_0, a9_2.madd(f9_2_0, a9_1 * f9_1_0)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1008], n5833.store());
-    let n5834 = a9_9
-        .madd(
-            f9_9_1,
-            a9_8
-                .madd(
-                    f9_8_1,
-                    (-a9_7)
-                        .madd(
-                            f9_8_0,
-                            a9_6
-                                .madd(
-                                    f9_6_1,
-                                    a9_5
-                                        .madd(
-                                            f9_5_1,
-                                            a9_4
-                                                .madd(
-                                                    f9_4_1,
-                                                    (-a9_3).madd(f9_1_1, a9_2.madd(f9_2_1, a9_1 * f9_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1009], n5834.store());
-    let a9_10 = L::load(cpu, load(&a[293]));
-    let n5842 = a9_10
-        .madd(
-            f9_10_2,
-            a9_8
-                .madd(
-                    f9_8_2,
-                    a9_7
-                        .madd(
-                            f9_7_2,
-                            a9_6
-                                .madd(
-                                    f9_6_2,
-                                    a9_5
-                                        .madd(
-                                            f9_5_2,
-                                            a9_4
-                                                .madd(
-                                                    f9_4_2,
-                                                    a9_3.madd(f9_3_2, a9_2.madd(f9_2_2, a9_1 * f9_1_2)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1010], n5842.store());
-    let n5843 = a9_10.madd(f9_10_3, a9_9.madd(f9_9_3, a9_8.madd(f9_8_3, a9_7 * f9_7_3)));
-    store(&a[1011], n5843.store());
-    let n5844 = a9_10.madd(f9_7_2, a9_9.madd(f9_9_4, a9_8.madd(f9_8_4, a9_7 * f9_5_0)));
-    store(&a[1012], n5844.store());
-    let n5845 = a9_10.madd(f9_8_0, a9_9.madd(f9_9_5, a9_8.madd(f9_8_5, a9_7 * f9_7_5)));
-    store(&a[1013], n5845.store());
-}
-/// Task 21 `cols_10`: 270 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 10's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_21(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_21_fma(a, update) };
-    }
-    task_21_body::<f64>((), a, update)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_21_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_21_body::<arcgen_controller::lane::Fused>((), a, update)
-}
-#[inline(always)]
-fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(
-    cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
-    update: Update<'_, '_>,
-) {
-    let v10_0 = L::load(cpu, load(&a[788]));
+    let v10_0 = L::load(cpu, load(&a[725]));
     let f10_1_t1 = L::c(cpu, 0.5) * v10_0;
-    let v10_1 = L::load(cpu, load(&a[785]));
+    let v10_1 = L::load(cpu, load(&a[722]));
     let f10_1_t2 = L::c(cpu, 0.5) * v10_1;
-    let v10_2 = L::load(cpu, load(&a[789]));
+    let v10_2 = L::load(cpu, load(&a[726]));
     let f10_1_t3 = L::c(cpu, 0.5) * v10_2;
-    let v10_3 = L::load(cpu, load(&a[790]));
+    let v10_3 = L::load(cpu, load(&a[727]));
     let f10_1_t4 = L::c(cpu, 0.5) * v10_3;
-    let v10_5 = L::load(cpu, load(&a[793]));
+    let v10_5 = L::load(cpu, load(&a[730]));
     let f10_1_t5 = L::c(cpu, 0.5) * v10_5;
-    let w10_t2 = L::load(cpu, load(&a[796]));
-    let w10_t1 = L::load(cpu, load(&a[795]));
+    let w10_t2 = L::load(cpu, load(&a[733]));
+    let w10_t1 = L::load(cpu, load(&a[732]));
     let f10_1_t6 = w10_t2 - w10_t1;
-    let w10_2 = L::load(cpu, load(&a[798]));
+    let w10_2 = L::load(cpu, load(&a[735]));
     let f10_1_t7 = w10_2 * f10_1_t2;
-    let w10_1 = L::load(cpu, load(&a[794]));
+    let w10_1 = L::load(cpu, load(&a[731]));
     let f10_1_t8 = w10_1 * f10_1_t3;
     let f10_1_t9 = w10_2 * f10_1_t1;
     let f10_1_t10 = f10_1_t3 * f10_1_t6;
     let f10_1_t11 = w10_1 * f10_1_t1;
-    let w10_0 = L::load(cpu, load(&a[797]));
+    let w10_0 = L::load(cpu, load(&a[734]));
     let f10_1_t12 = w10_0 * f10_1_t2;
-    let w11_4 = L::load(cpu, load(&a[813]));
+    let w11_4 = L::load(cpu, load(&a[750]));
     let f10_1_t13 = f10_1_t2 * w11_4;
     let f10_1_t14 = f10_1_t5 * f10_1_t6;
-    let f9_1_t6 = L::load(cpu, load(&a[768]));
     let f10_1_t15 = f9_1_t6 * w10_0;
     let f10_1_t16 = w10_0 * f10_1_t3;
     let f10_1_1 = f10_1_t9 + f10_1_t16;
     let f10_2_2 = f10_1_t11 + f10_1_t12;
-    let wd10_0 = L::load(cpu, load(&a[804]));
+    let wd10_0 = L::load(cpu, load(&a[741]));
     let f10_1_0 = wd10_0 + (f10_1_t8 - f10_1_t7);
-    let e10_2 = L::load(cpu, load(&a[810]));
+    let e10_2 = L::load(cpu, load(&a[747]));
     let adot10_1_t1 = e10_2 * f10_2_2;
-    let e10_1 = L::load(cpu, load(&a[809]));
-    let e10_0 = L::load(cpu, load(&a[808]));
+    let e10_1 = L::load(cpu, load(&a[746]));
+    let e10_0 = L::load(cpu, load(&a[745]));
     let p10_1 = L::load(cpu, load(&a[174]));
     let adot10_1 = -(p10_1 * (e10_1.madd(f10_1_1, e10_0 * f10_1_0) - adot10_1_t1));
     store(&a[426], adot10_1.store());
     let f10_3_0 = f10_1_t7 + f10_1_t8;
-    let wd10_1 = L::load(cpu, load(&a[801]));
+    let wd10_1 = L::load(cpu, load(&a[738]));
     let f10_2_1 = wd10_1 + (f10_1_t9 + f10_1_t10);
     let adot10_2_t1 = e10_0 * f10_3_0;
     let p10_2 = L::load(cpu, load(&a[175]));
     let adot10_2 = -(p10_2 * (adot10_1_t1 + (e10_1.madd(f10_2_1, -adot10_2_t1))));
     store(&a[427], adot10_2.store());
     let f10_3_1 = f10_1_t10 - f10_1_t9;
-    let wd10_2 = L::load(cpu, load(&a[805]));
+    let wd10_2 = L::load(cpu, load(&a[742]));
     let f10_3_2 = wd10_2 + (f10_1_t12 - f10_1_t11);
     let p10_3 = L::load(cpu, load(&a[176]));
     let adot10_3 = -(p10_3 * (e10_2.madd(f10_3_2, e10_1.madd(f10_3_1, adot10_2_t1))));
@@ -3879,17 +3466,15 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f10_7_3 = f10_4_t4 - f10_5_t2;
     let f10_7_t2 = L::c(cpu, 2.0) * (w10_1 * f10_1_t4);
     let f10_7_t3 = L::c(cpu, 2.0) * (w10_2 * f10_1_t4);
-    let w10_5 = L::load(cpu, load(&a[800]));
+    let w10_5 = L::load(cpu, load(&a[737]));
     let f10_7_t4 = w10_5.madd(f10_1_t1, f10_7_t3);
-    let wd11_4 = L::load(cpu, load(&a[814]));
+    let wd11_4 = L::load(cpu, load(&a[751]));
     let f10_7_1 = f9_1_t6.madd(f10_1_t6, f10_7_t2 - f10_1_t15) + wd11_4;
-    let wd9_5 = L::load(cpu, load(&a[761]));
     let f10_7_2 = wd9_5 + ((-w10_0).madd(f10_1_t5, f10_7_t1 + (f10_1_t14 + f10_7_t4)));
     let f10_7_4 = wd10_2 + (f10_1_t12 - f10_6_t1);
     let f10_7_5 = f10_1_t16 - f10_1_t10 - wd10_1;
-    let e10_5 = L::load(cpu, load(&a[812]));
-    let e9_5 = L::load(cpu, load(&a[767]));
-    let e10_3 = L::load(cpu, load(&a[811]));
+    let e10_5 = L::load(cpu, load(&a[749]));
+    let e10_3 = L::load(cpu, load(&a[748]));
     let p10_7 = L::load(cpu, load(&a[180]));
     let adot10_7 = -(p10_7
         * (e10_5
@@ -3907,9 +3492,9 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f10_8_4 = f10_5_t1 - (f10_4_t2 + f10_5_t2);
     let f10_8_t2 = L::c(cpu, 2.0) * (f9_1_t6 * w10_2);
     let f10_8_t3 = L::c(cpu, 2.0) * (w10_1 * f10_1_t5);
-    let wd10_5 = L::load(cpu, load(&a[807]));
+    let wd10_5 = L::load(cpu, load(&a[744]));
     let f10_8_0 = wd10_5 + (L::c(cpu, 2.0).madd(f10_1_t15, -f10_7_t2));
-    let wd10_3 = L::load(cpu, load(&a[806]));
+    let wd10_3 = L::load(cpu, load(&a[743]));
     let f10_8_2 = f10_8_t2 - f10_1_t13 - f10_8_t3 - f10_8_t1 - wd10_3;
     let f10_8_3 = f10_6_t2 - wd10_2;
     let p10_8 = L::load(cpu, load(&a[181]));
@@ -3933,8 +3518,8 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f10_9_t2 = wd9_5 + (f10_7_t1 + (f10_7_t4 + f10_9_t1));
     let f10_9_1 = wd10_3 + (f10_8_t1 + (f10_8_t3 + (f10_1_t13 - f10_8_t2)));
     let f10_9_3 = wd10_1 + f10_6_t3;
-    let wd10_t5 = L::load(cpu, load(&a[802]));
-    let wd10_t6 = L::load(cpu, load(&a[803]));
+    let wd10_t5 = L::load(cpu, load(&a[739]));
+    let wd10_t6 = L::load(cpu, load(&a[740]));
     let f10_9_4 = f10_5_t3 + (wd10_t6 - wd10_t5);
     let p10_9 = L::load(cpu, load(&a[182]));
     let adot10_9 = -(p10_9
@@ -3961,6 +3546,7 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(
             .madd(f10_8_0, e9_5.madd(f10_10_4, e10_3.madd(f10_9_1, e10_0 * f10_10_0)))));
     store(&a[435], adot10_10.store());
     if let Some(u) = update {
+        u.update(a, 12, 8);
         u.update(a, 12, 9);
     }
     let a10_8 = L::load(cpu, load(&a[301]));
@@ -3997,7 +3583,7 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1024], n5727.store());
+    store(&a[896], n5727.store());
     let n5728 = a10_9
         .madd(
             f10_9_2,
@@ -4023,7 +3609,7 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1025], n5728.store());
+    store(&a[897], n5728.store());
     let a10_10 = L::load(cpu, load(&a[303]));
     let n5736 = a10_10
         .madd(
@@ -4050,76 +3636,170 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1026], n5736.store());
+    store(&a[898], n5736.store());
     let n5737 = a10_10
         .madd(f10_9_1, a10_9.madd(f10_9_3, a10_8.madd(f10_8_3, a10_7 * f10_7_3)));
-    store(&a[1027], n5737.store());
+    store(&a[899], n5737.store());
     let n5738 = a10_10
         .madd(f10_10_4, a10_9.madd(f10_9_4, a10_8.madd(f10_8_4, a10_7 * f10_7_4)));
-    store(&a[1028], n5738.store());
+    store(&a[900], n5738.store());
     let n5739 = a10_10
         .madd(f10_8_0, a10_9.madd(f10_9_5, a10_8.madd(f10_4_1, a10_7 * f10_7_5)));
-    store(&a[1029], n5739.store());
+    store(&a[901], n5739.store());
+    let a9_8 = L::load(cpu, load(&a[291]));
+    let a9_7 = L::load(cpu, load(&a[290]));
+    let a9_6 = L::load(cpu, load(&a[289]));
+    let a9_5 = L::load(cpu, load(&a[288]));
+    let a9_4 = L::load(cpu, load(&a[287]));
+    let a9_3 = L::load(cpu, load(&a[286]));
+    let a9_2 = L::load(cpu, load(&a[285]));
+    let a9_1 = L::load(cpu, load(&a[284]));
+    let a9_9 = L::load(cpu, load(&a[292]));
+    let n5833 = a9_9
+        .madd(
+            f9_9_0,
+            a9_8
+                .madd(
+                    f9_8_0,
+                    (-a9_7)
+                        .madd(
+                            f9_8_1,
+                            a9_6
+                                .madd(
+                                    f9_6_0,
+                                    a9_5
+                                        .madd(
+                                            f9_5_0,
+                                            a9_4
+                                                .madd(
+                                                    f9_4_0,
+                                                    a9_3.madd(f9_3_0, a9_2.madd(f9_2_0, a9_1 * f9_1_0)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[902], n5833.store());
+    let n5834 = a9_9
+        .madd(
+            f9_9_1,
+            a9_8
+                .madd(
+                    f9_8_1,
+                    (-a9_7)
+                        .madd(
+                            f9_8_0,
+                            a9_6
+                                .madd(
+                                    f9_6_1,
+                                    a9_5
+                                        .madd(
+                                            f9_5_1,
+                                            a9_4
+                                                .madd(
+                                                    f9_4_1,
+                                                    (-a9_3).madd(f9_1_1, a9_2.madd(f9_2_1, a9_1 * f9_1_1)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[903], n5834.store());
+    let a9_10 = L::load(cpu, load(&a[293]));
+    let n5842 = a9_10
+        .madd(
+            f9_10_2,
+            a9_8
+                .madd(
+                    f9_8_2,
+                    a9_7
+                        .madd(
+                            f9_7_2,
+                            a9_6
+                                .madd(
+                                    f9_6_2,
+                                    a9_5
+                                        .madd(
+                                            f9_5_2,
+                                            a9_4
+                                                .madd(
+                                                    f9_4_2,
+                                                    a9_3.madd(f9_3_2, a9_2.madd(f9_2_2, a9_1 * f9_1_2)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[904], n5842.store());
+    let n5843 = a9_10.madd(f9_10_3, a9_9.madd(f9_9_3, a9_8.madd(f9_8_3, a9_7 * f9_7_3)));
+    store(&a[905], n5843.store());
+    let n5844 = a9_10.madd(f9_7_2, a9_9.madd(f9_9_4, a9_8.madd(f9_8_4, a9_7 * f9_5_0)));
+    store(&a[906], n5844.store());
+    let n5845 = a9_10.madd(f9_8_0, a9_9.madd(f9_9_5, a9_8.madd(f9_8_5, a9_7 * f9_7_5)));
+    store(&a[907], n5845.store());
 }
-/// Task 22 `cols_11`: 270 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 11's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_22(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+/// Task 11 `cols_11-12`: 553 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 11 to 12: runs `update` once their `ȧ` are stored.
+pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_22_fma(a, update) };
+        return unsafe { task_11_fma(a, update) };
     }
-    task_22_body::<f64>((), a, update)
+    task_11_body::<f64>((), a, update)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_22_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_22_body::<arcgen_controller::lane::Fused>((), a, update)
+fn task_11_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+    task_11_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
-fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(
+fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
     a: &[AtomicU64; ARENA_LEN],
     update: Update<'_, '_>,
 ) {
-    let v11_0 = L::load(cpu, load(&a[834]));
+    let v11_0 = L::load(cpu, load(&a[770]));
     let f11_1_t1 = L::c(cpu, 0.5) * v11_0;
-    let v11_1 = L::load(cpu, load(&a[835]));
+    let v11_1 = L::load(cpu, load(&a[771]));
     let f11_1_t2 = L::c(cpu, 0.5) * v11_1;
-    let v11_2 = L::load(cpu, load(&a[836]));
+    let v11_2 = L::load(cpu, load(&a[772]));
     let f11_1_t3 = L::c(cpu, 0.5) * v11_2;
-    let v11_3 = L::load(cpu, load(&a[837]));
+    let v11_3 = L::load(cpu, load(&a[773]));
     let f11_1_t4 = L::c(cpu, 0.5) * v11_3;
-    let v11_4 = L::load(cpu, load(&a[838]));
+    let v11_4 = L::load(cpu, load(&a[774]));
     let f11_1_t5 = L::c(cpu, 0.5) * v11_4;
-    let w11_t4 = L::load(cpu, load(&a[841]));
-    let w11_t5 = L::load(cpu, load(&a[842]));
+    let w11_t4 = L::load(cpu, load(&a[777]));
+    let w11_t5 = L::load(cpu, load(&a[778]));
     let f11_1_t7 = w11_t4 - w11_t5;
     let f11_1_t8 = f11_1_t2 * f11_1_t7;
-    let w11_t1 = L::load(cpu, load(&a[839]));
+    let w11_t1 = L::load(cpu, load(&a[775]));
     let f11_1_t9 = w11_t1 * f11_1_t3;
-    let w11_2 = L::load(cpu, load(&a[843]));
+    let w11_2 = L::load(cpu, load(&a[779]));
     let f11_1_t10 = w11_2 * f11_1_t1;
-    let w11_0 = L::load(cpu, load(&a[840]));
+    let w11_0 = L::load(cpu, load(&a[776]));
     let f11_1_t11 = w11_0 * f11_1_t3;
     let f11_1_t12 = w11_t1 * f11_1_t1;
     let f11_1_t13 = w11_0 * f11_1_t2;
-    let w11_4 = L::load(cpu, load(&a[813]));
+    let w11_4 = L::load(cpu, load(&a[750]));
     let f11_1_t14 = w11_4 * f11_1_t3;
     let f11_1_t15 = f11_1_t5 * f11_1_t7;
     let f11_1_t16 = w11_2 * f11_1_t4;
     let f11_1_1 = f11_1_t10 + f11_1_t11;
     let f11_1_2 = f11_1_t12 - f11_1_t13;
-    let wd11_0 = L::load(cpu, load(&a[846]));
+    let wd11_0 = L::load(cpu, load(&a[781]));
     let f11_1_0 = wd11_0 + (f11_1_t8 - f11_1_t9);
-    let e11_1 = L::load(cpu, load(&a[853]));
+    let e11_1 = L::load(cpu, load(&a[788]));
     let adot11_1_t1 = e11_1 * f11_1_1;
-    let e11_2 = L::load(cpu, load(&a[854]));
-    let e11_0 = L::load(cpu, load(&a[852]));
+    let e11_2 = L::load(cpu, load(&a[789]));
+    let e11_0 = L::load(cpu, load(&a[787]));
     let p11_1 = L::load(cpu, load(&a[184]));
     let adot11_1 = -(p11_1 * (e11_2.madd(f11_1_2, e11_0.madd(f11_1_0, adot11_1_t1))));
     store(&a[436], adot11_1.store());
     let f11_2_0 = f11_1_t8 + f11_1_t9;
     let f11_2_2 = f11_1_t13 - f11_1_t12;
-    let wd11_t1 = L::load(cpu, load(&a[845]));
+    let wd11_t1 = L::load(cpu, load(&a[780]));
     let f11_2_1 = f11_1_t10 - f11_1_t11 - wd11_t1;
     let p11_2 = L::load(cpu, load(&a[185]));
     let adot11_2 = -(p11_2
@@ -4127,7 +3807,7 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(
     store(&a[437], adot11_2.store());
     let f11_3_t1 = w11_2 * f11_1_t2;
     let f11_3_0 = f11_3_t1 - f11_1_t9;
-    let wd11_2 = L::load(cpu, load(&a[849]));
+    let wd11_2 = L::load(cpu, load(&a[784]));
     let f11_3_2 = wd11_2 + (f11_1_t12 + f11_1_t13);
     let p11_3 = L::load(cpu, load(&a[186]));
     let adot11_3 = -(p11_3 * (e11_2.madd(f11_3_2, e11_0.madd(f11_3_0, -adot11_1_t1))));
@@ -4163,12 +3843,12 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot11_6 = -(p11_6
         * (e11_2.madd(f11_6_2, e11_1.madd(f11_6_1, e11_0 * f11_6_0))));
     store(&a[441], adot11_6.store());
-    let f11_1_t6 = L::load(cpu, load(&a[858]));
+    let f11_1_t6 = L::load(cpu, load(&a[793]));
     let f11_8_1 = f11_1_t6.madd(f11_1_t7, w11_2 * f11_1_t6);
     let f11_7_3 = f11_6_t1 + (f11_4_t4 - f11_5_t1);
     let f11_7_t1 = L::c(cpu, 2.0) * (w11_0 * f11_1_t6);
-    let wd11_5 = L::load(cpu, load(&a[851]));
-    let w10_5 = L::load(cpu, load(&a[800]));
+    let wd11_5 = L::load(cpu, load(&a[786]));
+    let w10_5 = L::load(cpu, load(&a[737]));
     let f11_8_0 = wd11_5
         + (w11_4
             .madd(
@@ -4179,12 +3859,12 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(
                         L::c(cpu, 2.0).madd(w11_t1 * f11_1_t4, w10_5 * f11_1_t1),
                     ),
             ));
-    let wd11_4 = L::load(cpu, load(&a[814]));
+    let wd11_4 = L::load(cpu, load(&a[751]));
     let f11_7_2 = wd11_4 + (L::c(cpu, 2.0).madd(f11_1_t16, -f11_7_t1));
     let f11_7_5 = wd11_t1 + f11_4_t6;
-    let e11_5 = L::load(cpu, load(&a[857]));
-    let e11_4 = L::load(cpu, load(&a[856]));
-    let e11_3 = L::load(cpu, load(&a[855]));
+    let e11_5 = L::load(cpu, load(&a[792]));
+    let e11_4 = L::load(cpu, load(&a[791]));
+    let e11_3 = L::load(cpu, load(&a[790]));
     let p11_7 = L::load(cpu, load(&a[190]));
     let adot11_7 = -(p11_7
         * (e11_5
@@ -4205,10 +3885,10 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f11_8_4 = f11_6_t1 + (L::c(cpu, -2.0).madd(f11_4_t2, -f11_5_t1));
     let f11_8_t2 = L::c(cpu, 2.0) * f11_1_t15;
     let f11_8_t3 = L::c(cpu, 2.0) * (w11_t1 * f11_1_t6);
-    let wd11_3 = L::load(cpu, load(&a[850]));
+    let wd11_3 = L::load(cpu, load(&a[785]));
     let f11_8_2 = f11_8_t3 - (f11_1_t14 + f11_8_t2) - f11_8_t1 - wd11_3;
-    let wd11_t9 = L::load(cpu, load(&a[848]));
-    let wd11_t8 = L::load(cpu, load(&a[847]));
+    let wd11_t9 = L::load(cpu, load(&a[783]));
+    let wd11_t8 = L::load(cpu, load(&a[782]));
     let f11_8_3 = wd11_t8 - wd11_t9 - f11_6_t2;
     let f11_8_5 = wd11_0 - f11_4_t7;
     let p11_8 = L::load(cpu, load(&a[191]));
@@ -4228,7 +3908,7 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(
             )));
     store(&a[443], adot11_8.store());
     let f11_9_5 = f11_4_t4 - f11_4_t5;
-    let wd10_5 = L::load(cpu, load(&a[807]));
+    let wd10_5 = L::load(cpu, load(&a[744]));
     let f11_9_0 = wd10_5 + (f11_1_t4.madd(f11_1_t7, f11_7_t1 - f11_1_t16));
     let f11_9_1 = wd11_3
         + ((-w11_2).madd(f11_1_t5, f11_8_t1 + (f11_1_t14 + f11_1_t15 - f11_8_t3)));
@@ -4256,171 +3936,50 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(
                 e11_4.madd(f11_7_2, e11_3.madd(f11_10_3, e11_2 * f11_10_2)),
             )));
     store(&a[445], adot11_10.store());
-    if let Some(u) = update {
-        u.update(a, 12, 10);
-    }
-    let a11_8 = L::load(cpu, load(&a[311]));
-    let a11_7 = L::load(cpu, load(&a[310]));
-    let a11_6 = L::load(cpu, load(&a[309]));
-    let a11_5 = L::load(cpu, load(&a[308]));
-    let a11_4 = L::load(cpu, load(&a[307]));
-    let a11_3 = L::load(cpu, load(&a[306]));
-    let a11_2 = L::load(cpu, load(&a[305]));
-    let a11_1 = L::load(cpu, load(&a[304]));
-    let a11_9 = L::load(cpu, load(&a[312]));
-    let n5615 = a11_9
-        .madd(
-            f11_9_0,
-            a11_8
-                .madd(
-                    f11_8_0,
-                    (-a11_7)
-                        .madd(
-                            f11_8_1,
-                            a11_6
-                                .madd(
-                                    f11_6_0,
-                                    a11_5
-                                        .madd(
-                                            f11_5_0,
-                                            a11_4
-                                                .madd(
-                                                    f11_4_0,
-                                                    a11_3.madd(f11_3_0, a11_2.madd(f11_2_0, a11_1 * f11_1_0)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1040], n5615.store());
-    let n5616 = a11_9
-        .madd(
-            f11_9_1,
-            a11_8
-                .madd(
-                    f11_8_1,
-                    (-a11_7)
-                        .madd(
-                            f11_8_0,
-                            a11_6
-                                .madd(
-                                    f11_6_1,
-                                    a11_5
-                                        .madd(
-                                            f11_5_1,
-                                            a11_4
-                                                .madd(
-                                                    f11_4_1,
-                                                    (-a11_3).madd(f11_1_1, a11_2.madd(f11_2_1, a11_1 * f11_1_1)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1041], n5616.store());
-    let a11_10 = L::load(cpu, load(&a[313]));
-    let n5624 = a11_10
-        .madd(
-            f11_10_2,
-            a11_8
-                .madd(
-                    f11_8_2,
-                    a11_7
-                        .madd(
-                            f11_7_2,
-                            a11_6
-                                .madd(
-                                    f11_6_2,
-                                    a11_5
-                                        .madd(
-                                            f11_5_2,
-                                            a11_4
-                                                .madd(
-                                                    f11_4_2,
-                                                    a11_3.madd(f11_3_2, a11_2.madd(f11_2_2, a11_1 * f11_1_2)),
-                                                ),
-                                        ),
-                                ),
-                        ),
-                ),
-        );
-    store(&a[1042], n5624.store());
-    let n5625 = a11_10
-        .madd(f11_10_3, a11_9.madd(f11_9_3, a11_8.madd(f11_8_3, a11_7 * f11_7_3)));
-    store(&a[1043], n5625.store());
-    let n5626 = a11_10
-        .madd(f11_7_2, a11_9.madd(f11_9_4, a11_8.madd(f11_8_4, a11_7 * f11_5_0)));
-    store(&a[1044], n5626.store());
-    let n5627 = a11_10
-        .madd(f11_8_0, a11_9.madd(f11_9_5, a11_8.madd(f11_8_5, a11_7 * f11_7_5)));
-    store(&a[1045], n5627.store());
-}
-/// Task 23 `cols_12`: 283 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 12's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_23_fma(a, update) };
-    }
-    task_23_body::<f64>((), a, update)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
-    task_23_body::<arcgen_controller::lane::Fused>((), a, update)
-}
-#[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(
-    cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
-    update: Update<'_, '_>,
-) {
-    let wd12_t1 = L::load(cpu, load(&a[879]));
-    let X12_01 = L::load(cpu, load(&a[859]));
-    let wd12_t2 = L::load(cpu, load(&a[880]));
-    let X12_00 = L::load(cpu, load(&a[860]));
+    let wd12_t1 = L::load(cpu, load(&a[810]));
+    let X12_01 = L::load(cpu, load(&a[794]));
+    let wd12_t2 = L::load(cpu, load(&a[811]));
+    let X12_00 = L::load(cpu, load(&a[795]));
     let wd12_t7 = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
-    let v12_0 = L::load(cpu, load(&a[866]));
+    let v12_0 = L::load(cpu, load(&a[797]));
     let f12_1_t1 = L::c(cpu, 0.5) * v12_0;
-    let v12_1 = L::load(cpu, load(&a[867]));
+    let v12_1 = L::load(cpu, load(&a[798]));
     let f12_1_t2 = L::c(cpu, 0.5) * v12_1;
-    let v12_2 = L::load(cpu, load(&a[865]));
+    let v12_2 = L::load(cpu, load(&a[796]));
     let f12_1_t3 = L::c(cpu, 0.5) * v12_2;
-    let v12_3 = L::load(cpu, load(&a[868]));
+    let v12_3 = L::load(cpu, load(&a[799]));
     let f12_1_t4 = L::c(cpu, 0.5) * v12_3;
-    let v12_4 = L::load(cpu, load(&a[869]));
+    let v12_4 = L::load(cpu, load(&a[800]));
     let f12_1_t5 = L::c(cpu, 0.5) * v12_4;
-    let w12_t2 = L::load(cpu, load(&a[872]));
-    let w12_t1 = L::load(cpu, load(&a[871]));
+    let w12_t2 = L::load(cpu, load(&a[803]));
+    let w12_t1 = L::load(cpu, load(&a[802]));
     let f12_1_t6 = w12_t2 - w12_t1;
-    let w12_t4 = L::load(cpu, load(&a[875]));
-    let w12_t5 = L::load(cpu, load(&a[876]));
+    let w12_t4 = L::load(cpu, load(&a[806]));
+    let w12_t5 = L::load(cpu, load(&a[807]));
     let f12_1_t7 = w12_t4 - w12_t5;
-    let w12_2 = L::load(cpu, load(&a[870]));
+    let w12_2 = L::load(cpu, load(&a[801]));
     let f12_1_t8 = w12_2 * f12_1_t2;
-    let w12_t3 = L::load(cpu, load(&a[874]));
+    let w12_t3 = L::load(cpu, load(&a[805]));
     let f12_1_t9 = w12_t3 * f12_1_t3;
     let f12_1_t10 = w12_2 * f12_1_t1;
     let f12_1_t11 = f12_1_t3 * f12_1_t6;
     let f12_1_t12 = w12_t3 * f12_1_t1;
-    let w12_0 = L::load(cpu, load(&a[873]));
+    let w12_0 = L::load(cpu, load(&a[804]));
     let f12_1_t13 = w12_0 * f12_1_t2;
-    let w12_4 = L::load(cpu, load(&a[877]));
+    let w12_4 = L::load(cpu, load(&a[808]));
     let f12_1_t14 = w12_4 * f12_1_t3;
     let f12_1_t15 = w12_2 * f12_1_t5;
     let f12_1_t16 = w12_2 * f12_1_t4;
-    let f11_1_t6 = L::load(cpu, load(&a[858]));
     let f12_1_t17 = f11_1_t6 * f12_1_t6;
     let f12_1_t18 = w12_0 * f12_1_t5;
     let f12_1_t19 = w12_0 * f12_1_t3;
     let f12_1_1 = f12_1_t10 + f12_1_t19;
     let f12_1_2 = f12_1_t12 - f12_1_t13;
-    let wd12_0 = L::load(cpu, load(&a[883]));
+    let wd12_0 = L::load(cpu, load(&a[814]));
     let f12_1_0 = wd12_0 - (f12_1_t8 + f12_1_t9);
-    let e12_2 = L::load(cpu, load(&a[890]));
-    let e12_1 = L::load(cpu, load(&a[889]));
-    let e12_0 = L::load(cpu, load(&a[888]));
+    let e12_2 = L::load(cpu, load(&a[821]));
+    let e12_1 = L::load(cpu, load(&a[820]));
+    let e12_0 = L::load(cpu, load(&a[819]));
     let p12_1 = L::load(cpu, load(&a[194]));
     let adot12_1 = -(p12_1
         * (e12_2.madd(f12_1_2, e12_1.madd(f12_1_1, e12_0 * f12_1_0))));
@@ -4434,7 +3993,7 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(
     store(&a[447], adot12_2.store());
     let f12_3_0 = f12_1_t8 - f12_1_t9;
     let f12_3_1 = f12_1_t11 - f12_1_t10;
-    let wd12_2 = L::load(cpu, load(&a[878]));
+    let wd12_2 = L::load(cpu, load(&a[809]));
     let f12_3_2 = wd12_2 + (f12_1_t12 + f12_1_t13);
     let p12_3 = L::load(cpu, load(&a[196]));
     let adot12_3 = -(p12_3
@@ -4474,15 +4033,13 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f12_7_3 = f12_4_t3 - f12_5_t2;
     let f12_7_t2 = L::c(cpu, 2.0).madd(w12_t3 * f12_1_t4, f12_1_t1 * f12_1_t7);
     let f12_7_t3 = L::c(cpu, 2.0) * f12_1_t16;
-    let wd11_5 = L::load(cpu, load(&a[851]));
     let f12_7_1 = f12_1_t5.madd(f12_1_t6, -(f12_7_t1 + (f12_1_t18 + f12_7_t2))) - wd11_5;
-    let wd12_4 = L::load(cpu, load(&a[887]));
+    let wd12_4 = L::load(cpu, load(&a[818]));
     let f12_7_2 = wd12_4 + ((-f11_1_t6).madd(w12_0, f12_1_t17 + f12_7_t3));
     let f12_7_4 = wd12_2 + (f12_1_t13 - f12_6_t1);
     let f12_7_5 = wd12_t7 + (f12_1_t19 - f12_1_t11);
-    let e11_5 = L::load(cpu, load(&a[857]));
-    let e12_4 = L::load(cpu, load(&a[892]));
-    let e12_3 = L::load(cpu, load(&a[891]));
+    let e12_4 = L::load(cpu, load(&a[823]));
+    let e12_3 = L::load(cpu, load(&a[822]));
     let p12_7 = L::load(cpu, load(&a[200]));
     let adot12_7 = -(p12_7
         * (e11_5
@@ -4501,7 +4058,7 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f12_8_t2 = L::c(cpu, 2.0) * f12_1_t15;
     let f12_8_t3 = L::c(cpu, 2.0) * (f11_1_t6 * w12_t3);
     let f12_8_0 = wd11_5 + (f12_7_t1 + (L::c(cpu, 2.0).madd(f12_1_t18, f12_7_t2)));
-    let wd12_3 = L::load(cpu, load(&a[884]));
+    let wd12_3 = L::load(cpu, load(&a[815]));
     let f12_8_2 = f12_8_t2 - f12_1_t14 + f12_8_t3 - f12_8_t1 - wd12_3;
     let f12_8_t4 = wd12_2 + f12_6_t2;
     let p12_8 = L::load(cpu, load(&a[201]));
@@ -4522,13 +4079,13 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(
     store(&a[453], adot12_8.store());
     let f12_9_5 = f12_5_t1 + (f12_4_t3 - f12_4_t2);
     let f12_9_t1 = L::c(cpu, 2.0) * f12_1_t17;
-    let wd12_t9 = L::load(cpu, load(&a[886]));
-    let wd12_t8 = L::load(cpu, load(&a[885]));
+    let wd12_t9 = L::load(cpu, load(&a[817]));
+    let wd12_t8 = L::load(cpu, load(&a[816]));
     let f12_9_0 = L::c(cpu, -2.0).madd(f12_1_t16, -f12_9_t1) + (wd12_t8 - wd12_t9);
     let f12_9_1 = wd12_3 + (f12_8_t1 + (f12_1_t14 - f12_8_t2 - f12_8_t3));
     let f12_9_3 = f12_6_t3 - wd12_t7;
-    let wd12_t5 = L::load(cpu, load(&a[881]));
-    let wd12_t6 = L::load(cpu, load(&a[882]));
+    let wd12_t5 = L::load(cpu, load(&a[812]));
+    let wd12_t6 = L::load(cpu, load(&a[813]));
     let f12_9_4 = f12_5_t3 + (wd12_t6 - wd12_t5);
     let p12_9 = L::load(cpu, load(&a[202]));
     let adot12_9 = -(p12_9
@@ -4558,6 +4115,7 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(
             )));
     store(&a[455], adot12_10.store());
     if let Some(u) = update {
+        u.update(a, 12, 10);
         u.update(a, 12, 11);
     }
     let a12_8 = L::load(cpu, load(&a[321]));
@@ -4589,7 +4147,7 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1056], F12_0.store());
+    store(&a[912], F12_0.store());
     let a12_7 = L::load(cpu, load(&a[320]));
     let F12_1 = a12_9
         .madd(
@@ -4616,7 +4174,7 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1057], F12_1.store());
+    store(&a[913], F12_1.store());
     let a12_10 = L::load(cpu, load(&a[323]));
     let F12_2 = a12_10
         .madd(
@@ -4647,228 +4205,280 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1058], F12_2.store());
+    store(&a[914], F12_2.store());
     let F12_3 = a12_10
         .madd(f12_10_3, a12_9.madd(f12_9_3, (-a12_8).madd(f12_8_t4, a12_7 * f12_7_3)));
-    store(&a[1059], F12_3.store());
+    store(&a[915], F12_3.store());
     let F12_4 = a12_10
         .madd(f12_10_4, a12_9.madd(f12_9_4, a12_8.madd(f12_8_4, a12_7 * f12_7_4)));
-    store(&a[1060], F12_4.store());
+    store(&a[916], F12_4.store());
     let F12_5 = a12_10
         .madd(f12_8_0, a12_9.madd(f12_9_5, a12_8.madd(f12_4_1, a12_7 * f12_7_5)));
-    store(&a[1061], F12_5.store());
+    store(&a[917], F12_5.store());
+    let a11_8 = L::load(cpu, load(&a[311]));
+    let a11_7 = L::load(cpu, load(&a[310]));
+    let a11_6 = L::load(cpu, load(&a[309]));
+    let a11_5 = L::load(cpu, load(&a[308]));
+    let a11_4 = L::load(cpu, load(&a[307]));
+    let a11_3 = L::load(cpu, load(&a[306]));
+    let a11_2 = L::load(cpu, load(&a[305]));
+    let a11_1 = L::load(cpu, load(&a[304]));
+    let a11_9 = L::load(cpu, load(&a[312]));
+    let n5615 = a11_9
+        .madd(
+            f11_9_0,
+            a11_8
+                .madd(
+                    f11_8_0,
+                    (-a11_7)
+                        .madd(
+                            f11_8_1,
+                            a11_6
+                                .madd(
+                                    f11_6_0,
+                                    a11_5
+                                        .madd(
+                                            f11_5_0,
+                                            a11_4
+                                                .madd(
+                                                    f11_4_0,
+                                                    a11_3.madd(f11_3_0, a11_2.madd(f11_2_0, a11_1 * f11_1_0)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[918], n5615.store());
+    let n5616 = a11_9
+        .madd(
+            f11_9_1,
+            a11_8
+                .madd(
+                    f11_8_1,
+                    (-a11_7)
+                        .madd(
+                            f11_8_0,
+                            a11_6
+                                .madd(
+                                    f11_6_1,
+                                    a11_5
+                                        .madd(
+                                            f11_5_1,
+                                            a11_4
+                                                .madd(
+                                                    f11_4_1,
+                                                    (-a11_3).madd(f11_1_1, a11_2.madd(f11_2_1, a11_1 * f11_1_1)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[919], n5616.store());
+    let a11_10 = L::load(cpu, load(&a[313]));
+    let n5624 = a11_10
+        .madd(
+            f11_10_2,
+            a11_8
+                .madd(
+                    f11_8_2,
+                    a11_7
+                        .madd(
+                            f11_7_2,
+                            a11_6
+                                .madd(
+                                    f11_6_2,
+                                    a11_5
+                                        .madd(
+                                            f11_5_2,
+                                            a11_4
+                                                .madd(
+                                                    f11_4_2,
+                                                    a11_3.madd(f11_3_2, a11_2.madd(f11_2_2, a11_1 * f11_1_2)),
+                                                ),
+                                        ),
+                                ),
+                        ),
+                ),
+        );
+    store(&a[920], n5624.store());
+    let n5625 = a11_10
+        .madd(f11_10_3, a11_9.madd(f11_9_3, a11_8.madd(f11_8_3, a11_7 * f11_7_3)));
+    store(&a[921], n5625.store());
+    let n5626 = a11_10
+        .madd(f11_7_2, a11_9.madd(f11_9_4, a11_8.madd(f11_8_4, a11_7 * f11_5_0)));
+    store(&a[922], n5626.store());
+    let n5627 = a11_10
+        .madd(f11_8_0, a11_9.madd(f11_9_5, a11_8.madd(f11_8_5, a11_7 * f11_7_5)));
+    store(&a[923], n5627.store());
 }
-/// Task 24 `down_11`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 12 `down_11-12`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_24_fma(a) };
+        return unsafe { task_12_fma(a) };
     }
-    task_24_body::<f64>((), a)
+    task_12_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_24_body::<arcgen_controller::lane::Fused>((), a)
+fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F12_1 = L::load(cpu, load(&a[1057]));
-    let X12_01 = L::load(cpu, load(&a[859]));
-    let F12_0 = L::load(cpu, load(&a[1056]));
-    let X12_00 = L::load(cpu, load(&a[860]));
-    let n5615 = L::load(cpu, load(&a[1040]));
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let F12_2 = L::load(cpu, load(&a[914]));
+    let s12 = L::load(cpu, load(&a[769]));
+    let kd12 = L::load(cpu, load(&a[83]));
+    let tau12 = (-kd12).madd(s12, F12_2);
+    store(&a[335], tau12.store());
+    let F12_1 = L::load(cpu, load(&a[913]));
+    let X12_01 = L::load(cpu, load(&a[794]));
+    let F12_0 = L::load(cpu, load(&a[912]));
+    let X12_00 = L::load(cpu, load(&a[795]));
+    let n5615 = L::load(cpu, load(&a[918]));
     let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0) + n5615;
-    store(&a[1072], F11_0.store());
-    let n5616 = L::load(cpu, load(&a[1041]));
+    store(&a[928], F11_0.store());
+    let n5616 = L::load(cpu, load(&a[919]));
     let F11_1 = X12_00.madd(F12_1, X12_01 * F12_0) + n5616;
-    store(&a[1073], F11_1.store());
-    let F12_2 = L::load(cpu, load(&a[1058]));
-    let n5624 = L::load(cpu, load(&a[1042]));
+    store(&a[929], F11_1.store());
+    let n5624 = L::load(cpu, load(&a[920]));
     let F11_2 = F12_2 + n5624;
-    store(&a[1074], F11_2.store());
-    let F12_4 = L::load(cpu, load(&a[1060]));
-    let F12_3 = L::load(cpu, load(&a[1059]));
-    let n5625 = L::load(cpu, load(&a[1043]));
+    store(&a[930], F11_2.store());
+    let F12_4 = L::load(cpu, load(&a[916]));
+    let F12_3 = L::load(cpu, load(&a[915]));
+    let n5625 = L::load(cpu, load(&a[921]));
     let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3) + n5625;
-    store(&a[1075], F11_3.store());
-    let n5626 = L::load(cpu, load(&a[1044]));
+    store(&a[931], F11_3.store());
+    let n5626 = L::load(cpu, load(&a[922]));
     let F11_4 = X12_00.madd(F12_4, X12_01 * F12_3) + n5626;
-    store(&a[1076], F11_4.store());
-    let F12_5 = L::load(cpu, load(&a[1061]));
-    let n5627 = L::load(cpu, load(&a[1045]));
+    store(&a[932], F11_4.store());
+    let F12_5 = L::load(cpu, load(&a[917]));
+    let n5627 = L::load(cpu, load(&a[923]));
     let F11_5 = F12_5 + n5627;
-    store(&a[1077], F11_5.store());
-    let s11 = L::load(cpu, load(&a[832]));
+    store(&a[933], F11_5.store());
+    let s11 = L::load(cpu, load(&a[768]));
     let kd11 = L::load(cpu, load(&a[82]));
     let tau11 = -(kd11.madd(s11, F11_1));
     store(&a[334], tau11.store());
 }
-/// Task 25 `down_12`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 13 `down_9-10`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_25_fma(a) };
+        return unsafe { task_13_fma(a) };
     }
-    task_25_body::<f64>((), a)
+    task_13_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_25_body::<arcgen_controller::lane::Fused>((), a)
+fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_13_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F12_2 = L::load(cpu, load(&a[1058]));
-    let s12 = L::load(cpu, load(&a[864]));
-    let kd12 = L::load(cpu, load(&a[83]));
-    let tau12 = (-kd12).madd(s12, F12_2);
-    store(&a[335], tau12.store());
-}
-/// Task 26 `down_10`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_26_fma(a) };
-    }
-    task_26_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_26_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X11_01 = L::load(cpu, load(&a[815]));
-    let F11_3 = L::load(cpu, load(&a[1075]));
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let X11_01 = L::load(cpu, load(&a[752]));
+    let F11_3 = L::load(cpu, load(&a[931]));
     let tau11_t1 = X11_01 * F11_3;
-    let X11_00 = L::load(cpu, load(&a[816]));
-    let F11_5 = L::load(cpu, load(&a[1077]));
+    let X11_00 = L::load(cpu, load(&a[753]));
+    let F11_5 = L::load(cpu, load(&a[933]));
     let tau11_t2 = X11_00 * F11_5;
     let tau11_t3 = X11_00 * F11_3;
     let tau11_t4 = X11_01 * F11_5;
-    let F11_2 = L::load(cpu, load(&a[1074]));
-    let F11_0 = L::load(cpu, load(&a[1072]));
-    let n5736 = L::load(cpu, load(&a[1026]));
+    let F11_2 = L::load(cpu, load(&a[930]));
+    let F11_0 = L::load(cpu, load(&a[928]));
+    let n5736 = L::load(cpu, load(&a[898]));
     let F10_0 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t2,
             (-L::c(cpu, 0.1)).madd(tau11_t1, (-X11_01).madd(F11_2, X11_00 * F11_0)),
         ) + n5736;
-    store(&a[1088], F10_0.store());
-    let n5727 = L::load(cpu, load(&a[1024]));
+    let n5727 = L::load(cpu, load(&a[896]));
     let F10_1 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t4,
             L::c(cpu, 0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)),
         ) + n5727;
-    store(&a[1089], F10_1.store());
-    let n5728 = L::load(cpu, load(&a[1025]));
-    let F11_1 = L::load(cpu, load(&a[1073]));
+    let n5728 = L::load(cpu, load(&a[897]));
+    let F11_1 = L::load(cpu, load(&a[929]));
     let F10_2 = n5728 - F11_1;
-    store(&a[1090], F10_2.store());
-    let n5737 = L::load(cpu, load(&a[1027]));
+    let n5737 = L::load(cpu, load(&a[899]));
     let F10_3 = tau11_t3 - tau11_t4 + n5737;
-    store(&a[1091], F10_3.store());
-    let n5738 = L::load(cpu, load(&a[1028]));
+    let n5738 = L::load(cpu, load(&a[900]));
     let F10_4 = tau11_t1 + tau11_t2 + n5738;
-    store(&a[1092], F10_4.store());
-    let n5739 = L::load(cpu, load(&a[1029]));
-    let F11_4 = L::load(cpu, load(&a[1076]));
+    let n5739 = L::load(cpu, load(&a[901]));
+    let F11_4 = L::load(cpu, load(&a[932]));
     let F10_5 = n5739 - F11_4;
-    store(&a[1093], F10_5.store());
-    let s10 = L::load(cpu, load(&a[784]));
-    let kd10 = L::load(cpu, load(&a[81]));
-    let tau10 = (-kd10).madd(s10, F10_1);
-    store(&a[333], tau10.store());
-}
-/// Task 27 `down_9`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_27_fma(a) };
-    }
-    task_27_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_27_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X10_01 = L::load(cpu, load(&a[769]));
-    let F10_3 = L::load(cpu, load(&a[1091]));
+    let X10_01 = L::load(cpu, load(&a[720]));
     let tau10_t1 = X10_01 * F10_3;
-    let X10_00 = L::load(cpu, load(&a[770]));
-    let F10_5 = L::load(cpu, load(&a[1093]));
+    let X10_00 = L::load(cpu, load(&a[721]));
     let tau10_t2 = X10_00 * F10_5;
     let tau10_t3 = X10_00 * F10_3;
     let tau10_t4 = X10_01 * F10_5;
-    let F10_2 = L::load(cpu, load(&a[1090]));
-    let F10_0 = L::load(cpu, load(&a[1088]));
-    let n5833 = L::load(cpu, load(&a[1008]));
+    let s10 = L::load(cpu, load(&a[689]));
+    let kd10 = L::load(cpu, load(&a[81]));
+    let tau10 = (-kd10).madd(s10, F10_1);
+    store(&a[333], tau10.store());
+    let n5833 = L::load(cpu, load(&a[902]));
     let F9_0 = L::c(cpu, 0.4318)
         .madd(
             tau10_t2,
             (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, X10_00 * F10_0)),
         ) + n5833;
-    store(&a[1104], F9_0.store());
-    let n5834 = L::load(cpu, load(&a[1009]));
+    store(&a[944], F9_0.store());
+    let n5834 = L::load(cpu, load(&a[903]));
     let F9_1 = L::c(cpu, 0.4318)
         .madd(
             tau10_t4,
             L::c(cpu, 0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, X10_01 * F10_0)),
         ) + n5834;
-    let F10_1 = L::load(cpu, load(&a[1089]));
-    let n5842 = L::load(cpu, load(&a[1010]));
+    let n5842 = L::load(cpu, load(&a[904]));
     let F9_2 = F10_1 + n5842;
-    store(&a[1105], F9_2.store());
-    let n5843 = L::load(cpu, load(&a[1011]));
+    store(&a[945], F9_2.store());
+    let n5843 = L::load(cpu, load(&a[905]));
     let F9_3 = tau10_t3 + tau10_t4 + n5843;
-    store(&a[1106], F9_3.store());
-    let n5844 = L::load(cpu, load(&a[1012]));
+    store(&a[946], F9_3.store());
+    let n5844 = L::load(cpu, load(&a[906]));
     let F9_4 = tau10_t1 - tau10_t2 + n5844;
-    store(&a[1107], F9_4.store());
-    let F10_4 = L::load(cpu, load(&a[1092]));
-    let n5845 = L::load(cpu, load(&a[1013]));
+    store(&a[947], F9_4.store());
+    let n5845 = L::load(cpu, load(&a[907]));
     let F9_5 = F10_4 + n5845;
-    store(&a[1108], F9_5.store());
+    store(&a[948], F9_5.store());
     let tau9_t5 = L::c(cpu, 0.0203).madd(F9_5, -F9_1);
-    store(&a[1109], tau9_t5.store());
-    let s9 = L::load(cpu, load(&a[736]));
+    store(&a[949], tau9_t5.store());
+    let s9 = L::load(cpu, load(&a[688]));
     let kd9 = L::load(cpu, load(&a[80]));
     let tau9 = (-kd9).madd(s9, tau9_t5);
     store(&a[332], tau9.store());
 }
-/// Task 28 `down_8`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 14 `down_7-8`: 62 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_28_fma(a) };
+        return unsafe { task_14_fma(a) };
     }
-    task_28_body::<f64>((), a)
+    task_14_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_28_body::<arcgen_controller::lane::Fused>((), a)
+fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X9_01 = L::load(cpu, load(&a[733]));
-    let F9_3 = L::load(cpu, load(&a[1106]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let X9_01 = L::load(cpu, load(&a[683]));
+    let F9_3 = L::load(cpu, load(&a[946]));
     let tau9_t1 = X9_01 * F9_3;
-    let X9_00 = L::load(cpu, load(&a[734]));
-    let F9_5 = L::load(cpu, load(&a[1108]));
+    let X9_00 = L::load(cpu, load(&a[684]));
+    let F9_5 = L::load(cpu, load(&a[948]));
     let tau9_t2 = X9_00 * F9_5;
     let tau9_t3 = X9_00 * F9_3;
     let tau9_t4 = X9_01 * F9_5;
-    let F9_4 = L::load(cpu, load(&a[1107]));
-    let F9_2 = L::load(cpu, load(&a[1105]));
-    let F9_0 = L::load(cpu, load(&a[1104]));
-    let n5951 = L::load(cpu, load(&a[992]));
+    let F9_4 = L::load(cpu, load(&a[947]));
+    let F9_2 = L::load(cpu, load(&a[945]));
+    let F9_0 = L::load(cpu, load(&a[944]));
+    let n5951 = L::load(cpu, load(&a[880]));
     let F8_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t2,
@@ -4879,8 +4489,7 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
                 ),
         ) + n5951;
-    store(&a[1120], F8_0.store());
-    let n5952 = L::load(cpu, load(&a[993]));
+    let n5952 = L::load(cpu, load(&a[881]));
     let F8_1 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t4,
@@ -4890,322 +4499,239 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
                 ),
         ) + n5952;
-    store(&a[1121], F8_1.store());
-    let tau9_t5 = L::load(cpu, load(&a[1109]));
-    let n5953 = L::load(cpu, load(&a[994]));
+    let tau9_t5 = L::load(cpu, load(&a[949]));
+    let n5953 = L::load(cpu, load(&a[882]));
     let F8_2 = tau9_t5 + n5953;
-    let n5960 = L::load(cpu, load(&a[995]));
+    let n5960 = L::load(cpu, load(&a[883]));
     let F8_3 = tau9_t3 - tau9_t4 + n5960;
-    store(&a[1122], F8_3.store());
-    let n5961 = L::load(cpu, load(&a[996]));
+    let n5961 = L::load(cpu, load(&a[884]));
     let F8_4 = tau9_t1 + tau9_t2 + n5961;
-    store(&a[1123], F8_4.store());
-    let n5962 = L::load(cpu, load(&a[997]));
+    let n5962 = L::load(cpu, load(&a[885]));
     let F8_5 = n5962 - F9_4;
-    store(&a[1124], F8_5.store());
     let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
-    store(&a[1125], tau8_t1.store());
-    let s8 = L::load(cpu, load(&a[704]));
+    let s8 = L::load(cpu, load(&a[625]));
     let kd8 = L::load(cpu, load(&a[79]));
     let tau8 = (-kd8).madd(s8, tau8_t1);
     store(&a[331], tau8.store());
-}
-/// Task 29 `down_7`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_29_fma(a) };
-    }
-    task_29_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_29_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F8_5 = L::load(cpu, load(&a[1124]));
-    let X8_01 = L::load(cpu, load(&a[701]));
-    let F8_1 = L::load(cpu, load(&a[1121]));
-    let F8_0 = L::load(cpu, load(&a[1120]));
-    let X8_00 = L::load(cpu, load(&a[702]));
-    let n6067 = L::load(cpu, load(&a[977]));
+    let X8_01 = L::load(cpu, load(&a[653]));
+    let X8_00 = L::load(cpu, load(&a[654]));
+    let n6067 = L::load(cpu, load(&a[887]));
     let F7_0 = L::c(cpu, 0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
         + n6067;
-    store(&a[1136], F7_0.store());
-    let n6058 = L::load(cpu, load(&a[976]));
+    store(&a[960], F7_0.store());
+    let n6058 = L::load(cpu, load(&a[886]));
     let F7_1 = (-L::c(cpu, 0.4318)).madd(X8_00 * F8_5, X8_00.madd(F8_1, X8_01 * F8_0))
         + n6058;
-    store(&a[1137], F7_1.store());
-    let tau8_t1 = L::load(cpu, load(&a[1125]));
-    let n6068 = L::load(cpu, load(&a[978]));
+    store(&a[961], F7_1.store());
+    let n6068 = L::load(cpu, load(&a[888]));
     let F7_2 = tau8_t1 + n6068;
-    store(&a[1138], F7_2.store());
-    let F8_4 = L::load(cpu, load(&a[1123]));
-    let F8_3 = L::load(cpu, load(&a[1122]));
-    let n6069 = L::load(cpu, load(&a[979]));
+    store(&a[962], F7_2.store());
+    let n6069 = L::load(cpu, load(&a[889]));
     let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3) + n6069;
-    store(&a[1139], F7_3.store());
-    let n6070 = L::load(cpu, load(&a[980]));
+    store(&a[963], F7_3.store());
+    let n6070 = L::load(cpu, load(&a[890]));
     let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3) + n6070;
-    store(&a[1140], F7_4.store());
-    let n6071 = L::load(cpu, load(&a[981]));
+    store(&a[964], F7_4.store());
+    let n6071 = L::load(cpu, load(&a[891]));
     let F7_5 = F8_5 + n6071;
-    store(&a[1141], F7_5.store());
-    let s7 = L::load(cpu, load(&a[672]));
+    store(&a[965], F7_5.store());
+    let s7 = L::load(cpu, load(&a[624]));
     let kd7 = L::load(cpu, load(&a[78]));
     let tau7 = (-kd7).madd(s7, F7_1);
     store(&a[330], tau7.store());
 }
-/// Task 30 `down_6`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 15 `down_5-6`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_30_fma(a) };
+        return unsafe { task_15_fma(a) };
     }
-    task_30_body::<f64>((), a)
+    task_15_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_30_body::<arcgen_controller::lane::Fused>((), a)
+fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_01 = L::load(cpu, load(&a[670]));
-    let F7_3 = L::load(cpu, load(&a[1139]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let X7_01 = L::load(cpu, load(&a[619]));
+    let F7_3 = L::load(cpu, load(&a[963]));
     let tau7_t1 = X7_01 * F7_3;
-    let X7_00 = L::load(cpu, load(&a[671]));
-    let F7_5 = L::load(cpu, load(&a[1141]));
+    let X7_00 = L::load(cpu, load(&a[620]));
+    let F7_5 = L::load(cpu, load(&a[965]));
     let tau7_t2 = X7_00 * F7_5;
     let tau7_t3 = X7_00 * F7_3;
     let tau7_t4 = X7_01 * F7_5;
-    let F7_2 = L::load(cpu, load(&a[1138]));
-    let F7_0 = L::load(cpu, load(&a[1136]));
-    let n6175 = L::load(cpu, load(&a[962]));
+    let F7_2 = L::load(cpu, load(&a[962]));
+    let F7_0 = L::load(cpu, load(&a[960]));
+    let n6175 = L::load(cpu, load(&a[866]));
     let F6_0 = L::c(cpu, 0.2)
         .madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, X7_01.madd(F7_2, X7_00 * F7_0)))
         + n6175;
-    store(&a[1152], F6_0.store());
-    let n6166 = L::load(cpu, load(&a[960]));
+    let n6166 = L::load(cpu, load(&a[864]));
     let F6_1 = L::c(cpu, 0.2)
         .madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, (-X7_00).madd(F7_2, X7_01 * F7_0)))
         + n6166;
-    store(&a[1153], F6_1.store());
-    let F7_1 = L::load(cpu, load(&a[1137]));
-    let n6167 = L::load(cpu, load(&a[961]));
+    let F7_1 = L::load(cpu, load(&a[961]));
+    let n6167 = L::load(cpu, load(&a[865]));
     let F6_2 = F7_1 + n6167;
-    store(&a[1154], F6_2.store());
-    let n6176 = L::load(cpu, load(&a[963]));
+    let n6176 = L::load(cpu, load(&a[867]));
     let F6_3 = tau7_t3 + tau7_t4 + n6176;
-    store(&a[1155], F6_3.store());
-    let n6177 = L::load(cpu, load(&a[964]));
+    let n6177 = L::load(cpu, load(&a[868]));
     let F6_4 = tau7_t1 - tau7_t2 + n6177;
-    store(&a[1156], F6_4.store());
-    let F7_4 = L::load(cpu, load(&a[1140]));
-    let n6178 = L::load(cpu, load(&a[965]));
+    let F7_4 = L::load(cpu, load(&a[964]));
+    let n6178 = L::load(cpu, load(&a[869]));
     let F6_5 = F7_4 + n6178;
-    store(&a[1157], F6_5.store());
-    let s6 = L::load(cpu, load(&a[640]));
-    let kd6 = L::load(cpu, load(&a[77]));
-    let tau6 = (-kd6).madd(s6, F6_1);
-    store(&a[329], tau6.store());
-}
-/// Task 31 `down_5`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_31_fma(a) };
-    }
-    task_31_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_31_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_01 = L::load(cpu, load(&a[637]));
-    let F6_3 = L::load(cpu, load(&a[1155]));
+    let X6_01 = L::load(cpu, load(&a[588]));
     let tau6_t1 = X6_01 * F6_3;
-    let X6_00 = L::load(cpu, load(&a[638]));
-    let F6_5 = L::load(cpu, load(&a[1157]));
+    let X6_00 = L::load(cpu, load(&a[589]));
     let tau6_t2 = X6_00 * F6_5;
     let tau6_t3 = X6_00 * F6_3;
     let tau6_t4 = X6_01 * F6_5;
-    let F6_2 = L::load(cpu, load(&a[1154]));
-    let F6_0 = L::load(cpu, load(&a[1152]));
-    let n6272 = L::load(cpu, load(&a[944]));
+    let s6 = L::load(cpu, load(&a[561]));
+    let kd6 = L::load(cpu, load(&a[77]));
+    let tau6 = (-kd6).madd(s6, F6_1);
+    store(&a[329], tau6.store());
+    let n6272 = L::load(cpu, load(&a[870]));
     let F5_0 = L::c(cpu, 0.1)
         .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)))
         + n6272;
-    store(&a[1168], F5_0.store());
-    let n6273 = L::load(cpu, load(&a[945]));
+    store(&a[976], F5_0.store());
+    let n6273 = L::load(cpu, load(&a[871]));
     let F5_1 = L::c(cpu, 0.1)
         .madd(tau6_t4, L::c(cpu, 0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)))
         + n6273;
-    store(&a[1169], F5_1.store());
-    let F6_1 = L::load(cpu, load(&a[1153]));
-    let n6281 = L::load(cpu, load(&a[946]));
+    store(&a[977], F5_1.store());
+    let n6281 = L::load(cpu, load(&a[872]));
     let F5_2 = F6_1 + n6281;
-    store(&a[1170], F5_2.store());
-    let n6282 = L::load(cpu, load(&a[947]));
+    store(&a[978], F5_2.store());
+    let n6282 = L::load(cpu, load(&a[873]));
     let F5_3 = tau6_t3 + tau6_t4 + n6282;
-    store(&a[1171], F5_3.store());
-    let n6283 = L::load(cpu, load(&a[948]));
+    store(&a[979], F5_3.store());
+    let n6283 = L::load(cpu, load(&a[874]));
     let F5_4 = tau6_t1 - tau6_t2 + n6283;
-    store(&a[1172], F5_4.store());
-    let F6_4 = L::load(cpu, load(&a[1156]));
-    let n6284 = L::load(cpu, load(&a[949]));
+    store(&a[980], F5_4.store());
+    let n6284 = L::load(cpu, load(&a[875]));
     let F5_5 = F6_4 + n6284;
-    store(&a[1173], F5_5.store());
-    let s5 = L::load(cpu, load(&a[608]));
+    store(&a[981], F5_5.store());
+    let s5 = L::load(cpu, load(&a[560]));
     let kd5 = L::load(cpu, load(&a[76]));
     let tau5 = -(kd5.madd(s5, F5_1));
     store(&a[328], tau5.store());
 }
-/// Task 32 `down_4`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 16 `down_3-4`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_32_fma(a) };
+        return unsafe { task_16_fma(a) };
     }
-    task_32_body::<f64>((), a)
+    task_16_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_32_body::<arcgen_controller::lane::Fused>((), a)
+fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_01 = L::load(cpu, load(&a[591]));
-    let F5_3 = L::load(cpu, load(&a[1171]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let X5_01 = L::load(cpu, load(&a[557]));
+    let F5_3 = L::load(cpu, load(&a[979]));
     let tau5_t1 = X5_01 * F5_3;
-    let X5_00 = L::load(cpu, load(&a[592]));
-    let F5_5 = L::load(cpu, load(&a[1173]));
+    let X5_00 = L::load(cpu, load(&a[558]));
+    let F5_5 = L::load(cpu, load(&a[981]));
     let tau5_t2 = X5_00 * F5_5;
     let tau5_t3 = X5_00 * F5_3;
     let tau5_t4 = X5_01 * F5_5;
-    let F5_2 = L::load(cpu, load(&a[1170]));
-    let F5_0 = L::load(cpu, load(&a[1168]));
-    let n6393 = L::load(cpu, load(&a[930]));
+    let F5_2 = L::load(cpu, load(&a[978]));
+    let F5_0 = L::load(cpu, load(&a[976]));
+    let n6393 = L::load(cpu, load(&a[850]));
     let F4_0 = (-L::c(cpu, 0.1))
         .madd(
             tau5_t2,
             (-L::c(cpu, 0.1)).madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)),
         ) + n6393;
-    store(&a[1184], F4_0.store());
-    let n6384 = L::load(cpu, load(&a[928]));
+    let n6384 = L::load(cpu, load(&a[848]));
     let F4_1 = (-L::c(cpu, 0.1))
         .madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)))
         + n6384;
-    store(&a[1185], F4_1.store());
-    let n6385 = L::load(cpu, load(&a[929]));
-    let F5_1 = L::load(cpu, load(&a[1169]));
+    let n6385 = L::load(cpu, load(&a[849]));
+    let F5_1 = L::load(cpu, load(&a[977]));
     let F4_2 = n6385 - F5_1;
-    store(&a[1186], F4_2.store());
-    let n6394 = L::load(cpu, load(&a[931]));
+    let n6394 = L::load(cpu, load(&a[851]));
     let F4_3 = tau5_t3 - tau5_t4 + n6394;
-    store(&a[1187], F4_3.store());
-    let n6395 = L::load(cpu, load(&a[932]));
+    let n6395 = L::load(cpu, load(&a[852]));
     let F4_4 = tau5_t1 + tau5_t2 + n6395;
-    store(&a[1188], F4_4.store());
-    let n6396 = L::load(cpu, load(&a[933]));
-    let F5_4 = L::load(cpu, load(&a[1172]));
+    let n6396 = L::load(cpu, load(&a[853]));
+    let F5_4 = L::load(cpu, load(&a[980]));
     let F4_5 = n6396 - F5_4;
-    store(&a[1189], F4_5.store());
-    let s4 = L::load(cpu, load(&a[560]));
-    let kd4 = L::load(cpu, load(&a[75]));
-    let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[327], tau4.store());
-}
-/// Task 33 `down_3`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_33_fma(a) };
-    }
-    task_33_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_33_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X4_01 = L::load(cpu, load(&a[543]));
-    let F4_3 = L::load(cpu, load(&a[1187]));
+    let X4_01 = L::load(cpu, load(&a[525]));
     let tau4_t1 = X4_01 * F4_3;
-    let X4_00 = L::load(cpu, load(&a[544]));
-    let F4_5 = L::load(cpu, load(&a[1189]));
+    let X4_00 = L::load(cpu, load(&a[526]));
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
-    let F4_2 = L::load(cpu, load(&a[1186]));
-    let F4_0 = L::load(cpu, load(&a[1184]));
-    let n6489 = L::load(cpu, load(&a[913]));
+    let s4 = L::load(cpu, load(&a[497]));
+    let kd4 = L::load(cpu, load(&a[75]));
+    let tau4 = (-kd4).madd(s4, F4_1);
+    store(&a[327], tau4.store());
+    let n6489 = L::load(cpu, load(&a[855]));
     let F3_0 = L::c(cpu, 0.4318)
         .madd(
             tau4_t2,
             (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
         ) + n6489;
-    store(&a[1200], F3_0.store());
-    let n6490 = L::load(cpu, load(&a[914]));
+    store(&a[992], F3_0.store());
+    let n6490 = L::load(cpu, load(&a[856]));
     let F3_1 = L::c(cpu, 0.4318)
         .madd(
             tau4_t4,
             L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
         ) + n6490;
-    let F4_1 = L::load(cpu, load(&a[1185]));
-    let n6480 = L::load(cpu, load(&a[912]));
+    let n6480 = L::load(cpu, load(&a[854]));
     let F3_2 = F4_1 + n6480;
-    store(&a[1201], F3_2.store());
-    let n6497 = L::load(cpu, load(&a[915]));
+    store(&a[993], F3_2.store());
+    let n6497 = L::load(cpu, load(&a[857]));
     let F3_3 = tau4_t3 + tau4_t4 + n6497;
-    store(&a[1202], F3_3.store());
-    let n6498 = L::load(cpu, load(&a[916]));
+    store(&a[994], F3_3.store());
+    let n6498 = L::load(cpu, load(&a[858]));
     let F3_4 = tau4_t1 - tau4_t2 + n6498;
-    store(&a[1203], F3_4.store());
-    let F4_4 = L::load(cpu, load(&a[1188]));
-    let n6499 = L::load(cpu, load(&a[917]));
+    store(&a[995], F3_4.store());
+    let n6499 = L::load(cpu, load(&a[859]));
     let F3_5 = F4_4 + n6499;
-    store(&a[1204], F3_5.store());
+    store(&a[996], F3_5.store());
     let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    store(&a[1205], tau3_t3.store());
-    let s3 = L::load(cpu, load(&a[512]));
+    store(&a[997], tau3_t3.store());
+    let s3 = L::load(cpu, load(&a[496]));
     let kd3 = L::load(cpu, load(&a[74]));
     let tau3 = (-kd3).madd(s3, tau3_t3);
     store(&a[326], tau3.store());
 }
-/// Task 34 `down_2`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+/// Task 17 `down_1-2`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_34_fma(a) };
+        return unsafe { task_17_fma(a) };
     }
-    task_34_body::<f64>((), a)
+    task_17_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_34_body::<arcgen_controller::lane::Fused>((), a)
+fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+    task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_01 = L::load(cpu, load(&a[504]));
-    let F3_3 = L::load(cpu, load(&a[1202]));
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
+    let X3_01 = L::load(cpu, load(&a[492]));
+    let F3_3 = L::load(cpu, load(&a[994]));
     let tau3_t1 = X3_01 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[505]));
-    let F3_5 = L::load(cpu, load(&a[1204]));
+    let X3_00 = L::load(cpu, load(&a[493]));
+    let F3_5 = L::load(cpu, load(&a[996]));
     let tau3_t2 = X3_00 * F3_5;
-    let F3_4 = L::load(cpu, load(&a[1203]));
-    let F3_2 = L::load(cpu, load(&a[1201]));
-    let F3_0 = L::load(cpu, load(&a[1200]));
-    let n6606 = L::load(cpu, load(&a[897]));
+    let F3_4 = L::load(cpu, load(&a[995]));
+    let F3_2 = L::load(cpu, load(&a[993]));
+    let F3_0 = L::load(cpu, load(&a[992]));
+    let n6606 = L::load(cpu, load(&a[833]));
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
@@ -5216,8 +4742,7 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
         ) + n6606;
-    store(&a[1216], F2_0.store());
-    let n6607 = L::load(cpu, load(&a[898]));
+    let n6607 = L::load(cpu, load(&a[834]));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
             X3_01 * F3_5,
@@ -5227,48 +4752,27 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
         ) + n6607;
-    store(&a[1217], F2_1.store());
-    let tau3_t3 = L::load(cpu, load(&a[1205]));
-    let n6597 = L::load(cpu, load(&a[896]));
+    let tau3_t3 = L::load(cpu, load(&a[997]));
+    let n6597 = L::load(cpu, load(&a[832]));
     let F2_2 = tau3_t3 + n6597;
-    let n6615 = L::load(cpu, load(&a[899]));
+    let n6615 = L::load(cpu, load(&a[835]));
     let F2_4 = tau3_t1 + tau3_t2 + n6615;
-    let n6616 = L::load(cpu, load(&a[900]));
+    let n6616 = L::load(cpu, load(&a[836]));
     let F2_5 = n6616 - F3_4;
-    store(&a[1218], F2_5.store());
-    let s2 = L::load(cpu, load(&a[483]));
+    let s2 = L::load(cpu, load(&a[469]));
     let kd2 = L::load(cpu, load(&a[73]));
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
     store(&a[325], tau2.store());
-}
-/// Task 35 `down_1`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_35_fma(a) };
-    }
-    task_35_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
-    task_35_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F2_5 = L::load(cpu, load(&a[1218]));
-    let X2_00 = L::load(cpu, load(&a[468]));
-    let F2_1 = L::load(cpu, load(&a[1217]));
-    let F2_0 = L::load(cpu, load(&a[1216]));
-    let X2_01 = L::load(cpu, load(&a[467]));
-    let qddr1 = L::load(cpu, load(&a[465]));
+    let X2_00 = L::load(cpu, load(&a[471]));
+    let X2_01 = L::load(cpu, load(&a[470]));
+    let qddr1 = L::load(cpu, load(&a[464]));
     let a1_2 = L::load(cpu, load(&a[205]));
     let F1_1 = a1_2
         .madd(
             qddr1,
             (-L::c(cpu, 0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)),
         );
-    let s1 = L::load(cpu, load(&a[466]));
+    let s1 = L::load(cpu, load(&a[465]));
     let kd1 = L::load(cpu, load(&a[72]));
     let tau1 = (-kd1).madd(s1, F1_1);
     store(&a[324], tau1.store());
@@ -5278,298 +4782,142 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "arm12",
     preset: "links",
-    grain_tasks: 36,
+    grain_tasks: 18,
     op_critical_path: 171,
     dof: 12,
     arena_len: ARENA_LEN,
     tasks: &[
         TaskSpec {
-            name: "up_1",
-            cost: 23,
+            name: "up_1-2",
+            cost: 74,
             preds: &[],
             run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
+            updates: &[],
         },
         TaskSpec {
-            name: "up_2",
-            cost: 51,
-            preds: &[(0, 4)],
+            name: "up_3-4",
+            cost: 216,
+            preds: &[(0, 15)],
             run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
+            updates: &[],
         },
         TaskSpec {
-            name: "up_3",
-            cost: 115,
-            preds: &[(1, 15)],
+            name: "up_5-6",
+            cost: 206,
+            preds: &[(1, 23)],
             run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
+            updates: &[],
         },
         TaskSpec {
-            name: "up_4",
-            cost: 101,
-            preds: &[(2, 17)],
+            name: "up_7-8",
+            cost: 194,
+            preds: &[(2, 22)],
             run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
+            updates: &[],
         },
         TaskSpec {
-            name: "up_5",
-            cost: 104,
-            preds: &[(2, 3), (3, 19)],
+            name: "up_9-10",
+            cost: 221,
+            preds: &[(3, 20)],
             run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
+            updates: &[],
         },
         TaskSpec {
-            name: "up_6",
-            cost: 102,
-            preds: &[(3, 2), (4, 15)],
+            name: "up_11-12",
+            cost: 161,
+            preds: &[(4, 23)],
             run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
+            updates: &[],
         },
         TaskSpec {
-            name: "up_7",
-            cost: 100,
-            preds: &[(4, 3), (5, 16)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
+            name: "cols_1-2",
+            cost: 223,
+            preds: &[(0, 24)],
+            run: |a, update| task_6(a.try_into().expect("arena sized by GRAPH"), update),
+            updates: &[0, 1],
         },
         TaskSpec {
-            name: "up_8",
-            cost: 94,
-            preds: &[(5, 3), (6, 17)],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
+            name: "cols_3-4",
+            cost: 526,
+            preds: &[(1, 50)],
+            run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
+            updates: &[2, 3],
         },
         TaskSpec {
-            name: "up_9",
-            cost: 120,
-            preds: &[(7, 20)],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
+            name: "cols_5-6",
+            cost: 539,
+            preds: &[(1, 4), (2, 49)],
+            run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
+            updates: &[4, 5],
         },
         TaskSpec {
-            name: "up_10",
-            cost: 101,
-            preds: &[(8, 17)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
+            name: "cols_7-8",
+            cost: 550,
+            preds: &[(2, 6), (3, 52)],
+            run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
+            updates: &[6, 7],
         },
         TaskSpec {
-            name: "up_11",
-            cost: 104,
-            preds: &[(8, 3), (9, 19)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
+            name: "cols_9-10",
+            cost: 542,
+            preds: &[(3, 2), (4, 53)],
+            run: |a, update| task_10(
+                a.try_into().expect("arena sized by GRAPH"),
+                update,
+            ),
+            updates: &[8, 9],
         },
         TaskSpec {
-            name: "up_12",
+            name: "cols_11-12",
+            cost: 553,
+            preds: &[(4, 4), (5, 54)],
+            run: |a, update| task_11(
+                a.try_into().expect("arena sized by GRAPH"),
+                update,
+            ),
+            updates: &[10, 11],
+        },
+        TaskSpec {
+            name: "down_11-12",
+            cost: 23,
+            preds: &[(5, 4), (11, 12)],
+            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "down_9-10",
+            cost: 58,
+            preds: &[(4, 6), (10, 12), (12, 6)],
+            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "down_7-8",
+            cost: 62,
+            preds: &[(3, 6), (9, 12), (13, 6)],
+            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "down_5-6",
             cost: 57,
-            preds: &[(9, 2), (10, 15)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
+            preds: &[(2, 6), (8, 12), (14, 6)],
+            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
         },
         TaskSpec {
-            name: "cols_1",
-            cost: 3,
-            preds: &[(0, 2)],
-            run: |a, update| task_12(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
-            updates: Some(0),
+            name: "down_3-4",
+            cost: 58,
+            preds: &[(1, 6), (7, 12), (15, 6)],
+            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
         },
         TaskSpec {
-            name: "cols_2",
-            cost: 220,
-            preds: &[(1, 22)],
-            run: |a, update| task_13(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
-            updates: Some(1),
-        },
-        TaskSpec {
-            name: "cols_3",
-            cost: 256,
-            preds: &[(2, 25)],
-            run: |a, update| task_14(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
-            updates: Some(2),
-        },
-        TaskSpec {
-            name: "cols_4",
-            cost: 270,
-            preds: &[(2, 3), (3, 25)],
-            run: |a, update| task_15(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
-            updates: Some(3),
-        },
-        TaskSpec {
-            name: "cols_5",
-            cost: 270,
-            preds: &[(3, 4), (4, 24)],
-            run: |a, update| task_16(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
-            updates: Some(4),
-        },
-        TaskSpec {
-            name: "cols_6",
-            cost: 269,
-            preds: &[(4, 3), (5, 25)],
-            run: |a, update| task_17(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
-            updates: Some(5),
-        },
-        TaskSpec {
-            name: "cols_7",
-            cost: 296,
-            preds: &[(5, 6), (6, 27)],
-            run: |a, update| task_18(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
-            updates: Some(6),
-        },
-        TaskSpec {
-            name: "cols_8",
-            cost: 254,
-            preds: &[(7, 25)],
-            run: |a, update| task_19(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
-            updates: Some(7),
-        },
-        TaskSpec {
-            name: "cols_9",
-            cost: 272,
-            preds: &[(7, 2), (8, 28)],
-            run: |a, update| task_20(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
-            updates: Some(8),
-        },
-        TaskSpec {
-            name: "cols_10",
-            cost: 270,
-            preds: &[(8, 3), (9, 25)],
-            run: |a, update| task_21(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
-            updates: Some(9),
-        },
-        TaskSpec {
-            name: "cols_11",
-            cost: 270,
-            preds: &[(9, 4), (10, 24)],
-            run: |a, update| task_22(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
-            updates: Some(10),
-        },
-        TaskSpec {
-            name: "cols_12",
-            cost: 283,
-            preds: &[(10, 5), (11, 28)],
-            run: |a, update| task_23(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
-            updates: Some(11),
-        },
-        TaskSpec {
-            name: "down_11",
-            cost: 21,
-            preds: &[(10, 3), (22, 6), (23, 6)],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
-        },
-        TaskSpec {
-            name: "down_12",
-            cost: 2,
-            preds: &[(11, 1), (23, 1)],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
-        },
-        TaskSpec {
-            name: "down_10",
-            cost: 28,
-            preds: &[(9, 3), (21, 6), (24, 6)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
-        },
-        TaskSpec {
-            name: "down_9",
-            cost: 30,
-            preds: &[(8, 3), (20, 6), (26, 6)],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
-        },
-        TaskSpec {
-            name: "down_8",
-            cost: 36,
-            preds: &[(7, 3), (19, 6), (27, 6)],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
-        },
-        TaskSpec {
-            name: "down_7",
-            cost: 26,
-            preds: &[(6, 3), (18, 6), (28, 6)],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
-        },
-        TaskSpec {
-            name: "down_6",
-            cost: 28,
-            preds: &[(5, 3), (17, 6), (29, 6)],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
-        },
-        TaskSpec {
-            name: "down_5",
-            cost: 29,
-            preds: &[(4, 3), (16, 6), (30, 6)],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
-        },
-        TaskSpec {
-            name: "down_4",
-            cost: 28,
-            preds: &[(3, 3), (15, 6), (31, 6)],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
-        },
-        TaskSpec {
-            name: "down_3",
-            cost: 30,
-            preds: &[(2, 3), (14, 6), (32, 6)],
-            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
-        },
-        TaskSpec {
-            name: "down_2",
-            cost: 34,
-            preds: &[(1, 3), (13, 5), (33, 6)],
-            run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
-        },
-        TaskSpec {
-            name: "down_1",
-            cost: 10,
-            preds: &[(0, 4), (12, 0), (34, 3)],
-            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
-            updates: None,
+            name: "down_1-2",
+            cost: 44,
+            preds: &[(0, 7), (6, 5), (16, 6)],
+            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            updates: &[],
         },
     ],
     constant_outputs: &[

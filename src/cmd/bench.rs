@@ -219,8 +219,53 @@ struct Measured {
     predicted_ns: Option<f64>,
     latency: LatencyStats,
     deadline_misses: u64,
-    /// Kernel median over this median: above 1 is faster than the fused kernel.
+    /// Kernel median over this median (both pooled over the interleaved rounds): above 1 is
+    /// faster than the fused kernel.
     speedup: f64,
+    /// The lowest and highest of the per-round speed-ups.
+    speedup_range: [f64; 2],
+}
+
+/// Rounds the configurations are timed in. Each round times the kernel, every configuration
+/// and the serial controller once, for a share of the cycles, so that all of them meet the
+/// same spells of a noisy machine (on this 2-vCPU VM the kernel alone varies by 1.5× from one
+/// minute to the next); the samples are pooled.
+const ROUNDS: usize = 5;
+
+/// One configuration's timed cycles, pooled over the rounds.
+#[derive(Default)]
+struct Pool {
+    samples: Vec<u64>,
+    /// Each round's median, ns.
+    round_medians: Vec<f64>,
+    misses: u64,
+}
+
+impl Pool {
+    /// Times one round with `time` (which appends its samples and records misses in the
+    /// monitor it is given).
+    fn round<T>(
+        &mut self,
+        period: Duration,
+        time: impl FnOnce(&mut Vec<u64>, &mut DeadlineMonitor) -> Result<T, Box<dyn Error>>,
+    ) -> Result<T, Box<dyn Error>> {
+        let (start, mut monitor) = (self.samples.len(), DeadlineMonitor::new(period));
+        let facts = time(&mut self.samples, &mut monitor)?;
+        let mut round: Vec<f64> = self.samples[start..].iter().map(|&s| s as f64).collect();
+        self.round_medians.push(median(&mut round));
+        self.misses += monitor.missed();
+        Ok(facts)
+    }
+
+    fn stats(&mut self) -> LatencyStats {
+        LatencyStats::from_ns(&mut self.samples).expect("every round times a cycle")
+    }
+
+    /// The lowest and highest per-round ratio of `kernel`'s median over this one's.
+    fn speedup_range(&self, kernel: &Pool) -> [f64; 2] {
+        let ratios = kernel.round_medians.iter().zip(&self.round_medians).map(|(k, c)| k / c);
+        ratios.fold([f64::MAX, f64::MIN], |[lo, hi], r| [lo.min(r), hi.max(r)])
+    }
 }
 
 /// What the executor part of the benchmark shares between configurations.
@@ -232,20 +277,42 @@ struct Bench<'a> {
     period: Duration,
 }
 
+/// An executor's shape, as measured.
+struct Shape {
+    threads: usize,
+    handoffs: usize,
+    pinned: Vec<Option<usize>>,
+}
+
 impl Bench<'_> {
-    fn warmup(&self) -> usize {
-        (self.cycles / 10).clamp(100, 10_000)
+    /// Cycles per round.
+    fn round_cycles(&self) -> usize {
+        (self.cycles / ROUNDS).max(1)
     }
 
-    /// The fused kernel, timed cycle by cycle.
-    fn kernel(&self) -> Result<Measured, Box<dyn Error>> {
-        let mut out = LawOutput::zeros(self.built.dof);
-        let mut monitor = DeadlineMonitor::new(self.period);
-        let n = self.inputs.len();
-        let latency = LatencyStats::measure(self.warmup(), self.cycles, Some(&mut monitor), |i| {
-            self.built.step(black_box(&self.inputs[i % n]), &mut out)
-        })?;
-        Ok(Measured {
+    fn warmup(&self) -> usize {
+        (self.round_cycles() / 10).clamp(100, 10_000)
+    }
+
+    /// The kernel, every configuration of `setups` and the serial controller, timed cycle by
+    /// cycle in [`ROUNDS`] interleaved rounds: the kernel's row first, then one row per setup,
+    /// and the controller's latencies.
+    fn measure(&self, setups: &[Setup]) -> Result<(Vec<Measured>, LatencyStats), Box<dyn Error>> {
+        let (mut kernel, mut controller) = (Pool::default(), Pool::default());
+        let mut pools: Vec<Pool> = setups.iter().map(|_| Pool::default()).collect();
+        let mut shapes = Vec::new();
+        for round in 0..ROUNDS {
+            kernel.round(self.period, |samples, monitor| self.kernel(samples, monitor))?;
+            for (setup, pool) in setups.iter().zip(&mut pools) {
+                let shape = pool.round(self.period, |samples, monitor| self.executor(setup, samples, monitor))?;
+                if round == 0 {
+                    shapes.push(shape);
+                }
+            }
+            controller.round(self.period, |samples, _| self.controller(samples))?;
+        }
+        let k = kernel.stats();
+        let mut rows = vec![Measured {
             name: "kernel".into(),
             kind: "kernel",
             preset: None,
@@ -256,16 +323,46 @@ impl Bench<'_> {
             pinned: vec![],
             schedule_ns: None,
             predicted_ns: None,
-            latency,
-            deadline_misses: monitor.missed(),
+            latency: k,
+            deadline_misses: kernel.misses,
             speedup: 1.0,
-        })
+            speedup_range: [1.0, 1.0],
+        }];
+        for ((setup, mut pool), shape) in setups.iter().zip(pools).zip(shapes) {
+            let latency = pool.stats();
+            rows.push(Measured {
+                name: setup.name.clone(),
+                kind: if setup.resident { "resident" } else { "executor" },
+                preset: Some(setup.graph.preset),
+                workers: setup.workers,
+                comm: Some(setup.comm),
+                threads: shape.threads,
+                handoffs: shape.handoffs,
+                pinned: shape.pinned,
+                schedule_ns: Some(setup.schedule_ns),
+                predicted_ns: Some(setup.predicted_ns),
+                speedup: k.median_ns / latency.median_ns,
+                speedup_range: pool.speedup_range(&kernel),
+                latency,
+                deadline_misses: pool.misses,
+            });
+        }
+        Ok((rows, controller.stats()))
     }
 
-    /// [`AdaptiveController`] on the fused kernel (what the CLI, C and Python run serially: one
-    /// pass of the kernel with the update between `ȧ` and the force sums), timed cycle by cycle
-    /// on the same inputs: the figure a resident configuration's whole cycle compares with.
-    fn controller(&self) -> Result<LatencyStats, Box<dyn Error>> {
+    /// One round of the fused kernel.
+    fn kernel(&self, samples: &mut Vec<u64>, monitor: &mut DeadlineMonitor) -> Result<(), Box<dyn Error>> {
+        let mut out = LawOutput::zeros(self.built.dof);
+        let n = self.inputs.len();
+        Ok(LatencyStats::sample(self.warmup(), self.round_cycles(), Some(monitor), samples, |i| {
+            self.built.step(black_box(&self.inputs[i % n]), &mut out)
+        })?)
+    }
+
+    /// One round of [`AdaptiveController`] on the fused kernel (what the CLI, C and Python run
+    /// serially: one pass of the kernel with the update between `ȧ` and the force sums), on
+    /// the same inputs: the figure a resident configuration's whole cycle compares with.
+    fn controller(&self, samples: &mut Vec<u64>) -> Result<(), Box<dyn Error>> {
         use InputBlock::*;
         let first = &self.inputs[0];
         let gains = Gains {
@@ -281,17 +378,22 @@ impl Bench<'_> {
             .map(|i| Desired { q: i.get(QDes).to_vec(), qd: i.get(QdDes).to_vec(), qdd: i.get(QddDes).to_vec() })
             .collect();
         let n = self.inputs.len();
-        Ok(LatencyStats::measure(self.warmup(), self.cycles, None, |i| {
+        Ok(LatencyStats::sample(self.warmup(), self.round_cycles(), None, samples, |i| {
             let input = black_box(&self.inputs[i % n]);
             c.step(input.get(Q), input.get(Qd), &desired[i % n], 1e-3).map(|_| ())
         })?)
     }
 
-    /// One executor configuration, timed cycle by cycle.
-    fn executor(&self, setup: &Setup, cycles: usize, kernel_median: f64) -> Result<Measured, Box<dyn Error>> {
+    /// One round of an executor configuration, on an executor built for the round (and
+    /// dropped after it: no idle helper spins beside the next configuration's).
+    fn executor(
+        &self,
+        setup: &Setup,
+        samples: &mut Vec<u64>,
+        monitor: &mut DeadlineMonitor,
+    ) -> Result<Shape, Box<dyn Error>> {
         let config = Config { wait: self.wait, pin: Pin::All, deadline: None };
         let mut out = LawOutput::zeros(self.built.dof);
-        let mut monitor = DeadlineMonitor::new(self.period);
         let n = self.inputs.len();
         let mut ex = if setup.resident {
             let estimates = self.inputs[0].get(InputBlock::AHat);
@@ -301,25 +403,11 @@ impl Bench<'_> {
             Executor::new(setup.graph, &setup.schedule, config)?
         };
         let tick = Tick { dt: 1e-3, integrate: true, adapt: true };
-        let latency = LatencyStats::measure(self.warmup(), cycles, Some(&mut monitor), |i| {
+        LatencyStats::sample(self.warmup(), self.round_cycles(), Some(monitor), samples, |i| {
             let input = black_box(&self.inputs[i % n]);
             if setup.resident { ex.step_adapting(input, tick, &mut out) } else { ex.step(input, &mut out) }
         })?;
-        Ok(Measured {
-            name: setup.name.clone(),
-            kind: if setup.resident { "resident" } else { "executor" },
-            preset: Some(setup.graph.preset),
-            workers: setup.workers,
-            comm: Some(setup.comm),
-            threads: ex.threads(),
-            handoffs: ex.handoffs(),
-            pinned: ex.pinned().to_vec(),
-            schedule_ns: Some(setup.schedule_ns),
-            predicted_ns: Some(setup.predicted_ns),
-            speedup: kernel_median / latency.median_ns,
-            latency,
-            deadline_misses: monitor.missed(),
-        })
+        Ok(Shape { threads: ex.threads(), handoffs: ex.handoffs(), pinned: ex.pinned().to_vec() })
     }
 }
 
@@ -425,7 +513,9 @@ fn best_link_split(
     comm: &CommModel,
     io: &[TaskIo],
 ) -> Option<(usize, Schedule, u64)> {
-    (1..graph.dof)
+    graph
+        .link_splits()
+        .into_iter()
         .filter_map(|split| {
             let schedule = from_lists(tg, &graph.link_lists(&[split])?, comm)?;
             let predicted = predicted_cycle(tg, &schedule, comm, io)?;
@@ -434,7 +524,6 @@ fn best_link_split(
         .min_by_key(|&(split, _, predicted)| (predicted, split))
 }
 
-/// 64 random inputs of the robot, cycled through.
 /// What every configuration is timed on: 64 inputs of a control stream (gains and
 /// adaptation rates fixed, state, trajectory and estimates changing every cycle).
 fn inputs(built: &BuiltRobot) -> Result<Vec<LawInput>, Box<dyn Error>> {
@@ -449,9 +538,10 @@ struct Auto {
     reason: String,
 }
 
-/// Picks the fastest configuration by median; an executor configuration only if it also beats
-/// the kernel's median and p99 in a re-measurement that interleaves the two.
-fn auto(bench: &Bench, setups: &[Setup], measured: &[Measured], handoff_ns: f64) -> Result<Auto, Box<dyn Error>> {
+/// Picks the fastest configuration by median (all timed in the same interleaved rounds); an
+/// executor configuration only if it beats the kernel's median by 2 %, its p99, and its
+/// median in every round.
+fn auto(measured: &[Measured], handoff_ns: f64) -> Result<Auto, Box<dyn Error>> {
     let kernel = &measured[0];
     let best = measured[1..]
         .iter()
@@ -481,34 +571,23 @@ fn auto(bench: &Bench, setups: &[Setup], measured: &[Measured], handoff_ns: f64)
         }
         return Ok(Auto { choice: "kernel".into(), reason });
     }
-    let setup = setups.iter().find(|s| s.name == best.name).ok_or("the best configuration has no setup")?;
-    let rounds = 5;
-    let round_cycles = (bench.cycles / rounds).max(1);
-    let (mut km, mut cm, mut kp, mut cp) = (vec![], vec![], vec![], vec![]);
-    for _ in 0..rounds {
-        let kr = Bench { cycles: round_cycles, ..*bench }.kernel()?;
-        let cr = bench.executor(setup, round_cycles, k)?;
-        km.push(kr.latency.median_ns);
-        kp.push(kr.latency.p99_ns);
-        cm.push(cr.latency.median_ns);
-        cp.push(cr.latency.p99_ns);
-    }
-    let (km, cm, kp, cp) = (median(&mut km), median(&mut cm), median(&mut kp), median(&mut cp));
-    if cm < 0.98 * km && cp <= kp {
+    let [lo, _] = best.speedup_range;
+    let (cm, cp, kp) = (best.latency.median_ns, best.latency.p99_ns, kernel.latency.p99_ns);
+    if cm < 0.98 * k && cp <= kp && lo > 1.0 {
         Ok(Auto {
             choice: best.name.clone(),
             reason: format!(
-                "{} is {:.2}x faster than the fused kernel: {cm:.0} ns against {km:.0} ns median, p99 {cp:.0} against {kp:.0} ns, in {rounds} rounds of {round_cycles} cycles interleaving the two",
+                "{} is {:.2}x faster than the fused kernel: {cm:.0} ns against {k:.0} ns median, p99 {cp:.0} against {kp:.0} ns, faster in each of {ROUNDS} interleaved rounds",
                 best.name,
-                km / cm
+                k / cm
             ),
         })
     } else {
         Ok(Auto {
             choice: "kernel".into(),
             reason: format!(
-                "{} looked faster ({:.0} ns against {k:.0} ns median) but not when re-measured interleaved with the kernel in {rounds} rounds of {round_cycles} cycles ({cm:.0} against {km:.0} ns median, p99 {cp:.0} against {kp:.0} ns): the gain is within the noise, so the fused serial kernel",
-                best.name, best.latency.median_ns
+                "{} is the fastest executor configuration ({cm:.0} ns against {k:.0} ns median, p99 {cp:.0} against {kp:.0} ns, {lo:.2}x in its worst of {ROUNDS} interleaved rounds) but not faster in every round, or by 2 %, or at the p99: the gain is within the noise, so the fused serial kernel",
+                best.name
             ),
         })
     }
@@ -578,10 +657,9 @@ fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error
         let inputs = inputs(built)?;
         let cal = Calibration::measure(built.graphs, &inputs[0]);
         let b = Bench { built, inputs: &inputs, ..*bench };
-        let kernel = b.kernel()?;
-        let k = kernel.latency.median_ns;
         let setups = setups(built, &cal, &[2], budget)?;
-        let configs = setups.iter().map(|s| b.executor(s, b.cycles, k)).collect::<Result<Vec<_>, _>>()?;
+        let (mut configs, _) = b.measure(&setups)?;
+        let k = configs.remove(0).latency.median_ns;
         let best = configs
             .iter()
             .min_by(|a, b| a.latency.median_ns.total_cmp(&b.latency.median_ns))
@@ -621,7 +699,7 @@ fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error
 fn print_table(out: &mut impl Write, rows: &[Measured], period: Duration) -> std::io::Result<()> {
     writeln!(
         out,
-        "  {:<24} {:>3} {:>5} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8} {:>6}",
+        "  {:<24} {:>3} {:>5} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8} {:>11} {:>6}",
         "configuration",
         "thr",
         "h-off",
@@ -632,13 +710,14 @@ fn print_table(out: &mut impl Write, rows: &[Measured], period: Duration) -> std
         "p99.9",
         "max",
         "speed-up",
+        "in rounds",
         format!(">{}", fmt_period(period))
     )?;
     let opt = |x: Option<f64>| x.map_or_else(|| "-".to_string(), |v| format!("{v:.0}"));
     for r in rows {
         writeln!(
             out,
-            "  {:<24} {:>3} {:>5} {:>9} {:>9} {:>9.0} {:>9.0} {:>9.0} {:>10.0} {:>7.2}x {:>6}",
+            "  {:<24} {:>3} {:>5} {:>9} {:>9} {:>9.0} {:>9.0} {:>9.0} {:>10.0} {:>7.2}x {:>11} {:>6}",
             r.name,
             r.threads,
             r.handoffs,
@@ -649,6 +728,7 @@ fn print_table(out: &mut impl Write, rows: &[Measured], period: Duration) -> std
             r.latency.p999_ns,
             r.latency.max_ns,
             r.speedup,
+            format!("{:.2}-{:.2}", r.speedup_range[0], r.speedup_range[1]),
             r.deadline_misses
         )?;
     }
@@ -737,13 +817,8 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     let bench = Bench { built, inputs: &inputs, cycles, wait, period };
     let clock = LatencyStats::measure(1000, 10_000, None, |_| Ok::<(), std::convert::Infallible>(()))?;
     let setups = setups(built, &cal, &workers, args.budget)?;
-    let mut measured = vec![bench.kernel()?];
-    let k = measured[0].latency.median_ns;
-    for s in &setups {
-        measured.push(bench.executor(s, cycles, k)?);
-    }
-    let controller = bench.controller()?;
-    let chosen = if args.auto { Some(auto(&bench, &setups, &measured, cal.handoff.latency_ns)?) } else { None };
+    let (measured, controller) = bench.measure(&setups)?;
+    let chosen = if args.auto { Some(auto(&measured, cal.handoff.latency_ns)?) } else { None };
     let scale = if args.scale { Some(scale_up(&bench, args.budget)?) } else { None };
 
     if args.json {
@@ -777,7 +852,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     writeln!(stdout)?;
     writeln!(
         stdout,
-        "executor: {cycles} cycles per configuration, workers wait: {wait}, load average {load} on {} cores",
+        "executor: {cycles} cycles per configuration in {ROUNDS} rounds interleaving all of them, workers wait: {wait}, load average {load} on {} cores",
         machine.cores
     )?;
     writeln!(
@@ -877,7 +952,9 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
 
 #[cfg(test)]
 mod tests {
-    use super::{data_bound, sync_bound};
+    use std::time::Duration;
+
+    use super::{Pool, data_bound, sync_bound};
 
     #[test]
     fn bounds_have_their_limits() {
@@ -886,5 +963,31 @@ mod tests {
         assert!(sync_bound(500.0, 300.0) < 1.0, "a short kernel loses on two cores");
         assert_eq!(data_bound(100.0, 0.0), 2.0, "free traffic: the helper keeps pace");
         assert!((data_bound(26.0, 1.0) - 1.5).abs() < 1e-12, "traffic as long as the work: 1.5x");
+    }
+
+    /// A pool keeps every round's median and pools the samples; the speed-up range is the
+    /// per-round ratio of the kernel's median over the configuration's, lowest and highest.
+    #[test]
+    fn pools_keep_round_medians_and_ratios() {
+        let (mut kernel, mut config) = (Pool::default(), Pool::default());
+        let period = Duration::from_millis(1);
+        for (k, c) in [(100, 50), (300, 200), (200, 250)] {
+            kernel
+                .round(period, |s, _| {
+                    s.extend([k - 1, k, k + 1]);
+                    Ok(())
+                })
+                .unwrap();
+            config
+                .round(period, |s, _| {
+                    s.extend([c, c + 1, c - 1]);
+                    Ok(())
+                })
+                .unwrap();
+        }
+        assert_eq!(kernel.round_medians, [100.0, 300.0, 200.0]);
+        assert_eq!(config.speedup_range(&kernel), [0.8, 2.0]);
+        let pooled = config.stats();
+        assert_eq!((pooled.cycles, pooled.median_ns, pooled.max_ns), (9, 200.0, 251.0));
     }
 }

@@ -1,14 +1,22 @@
-//! The whole-link cut: three tasks per link, so that a schedule can give each worker a
-//! contiguous range of the chain and nothing but the two chains crosses between workers.
+//! The whole-link cut: three tasks per segment of the chain, so that a schedule can give each
+//! worker a contiguous range of it and nothing but the two chains crosses between workers.
+//!
+//! A segment is one link, or for chains longer than [`MAX_SEGMENTS`] links a run of
+//! `⌈n / MAX_SEGMENTS⌉` consecutive links ([`segments`]): each task is then straight-line code
+//! over its links, and values that pass from one link to the next inside a segment stay in
+//! registers instead of going through the arena (and one task call, with its dispatch, covers
+//! several links). Tasks are named `up_k` for a one-link segment, `up_a-b` for links `a..=b`.
 //!
 //! Per link `k`: `up_k` (the upward chain: `q̇_r,k`, `q̈_r,k`, `s_k`, `X_k`, `v_k`, `w_k`,
 //! `w'_k`, `e_k`), `cols_k` (the regressor columns `f_k^i`, the updates `ȧ_k^i` and every part
 //! of `F_k` and `τ_k` that does not depend on the force coming down from link `k + 1`: the local
 //! sum `Σ_i f_k^i â_k^i` and `K_d,k s_k`) and `down_k` (the rest: `F_k = X_{k+1}ᵀ F_{k+1} + …`
 //! and `τ_k`). Link `k`'s upward step and columns read only inputs and upward steps of links at
-//! or below `k`; its downward step reads its own link's tasks and those of the links above. So
-//! on a split after link `j` the helper waits for `up_j` once (which implies every upward step
-//! below it) and the caller for `down_{j+1}` once; `codegen/tests/partition.rs` checks the edges.
+//! or below `k`; its downward step reads its own link's tasks and those of the links above. A
+//! segment's task holds these parts of each of its links. So on a split after a segment
+//! ending at link `j` the helper waits once for the `up` task that ends at `j` (which implies
+//! every upward step below it) and the caller once for the `down` task that starts at `j + 1`;
+//! `codegen/tests/partition.rs` checks the edges.
 
 use super::{Grain, Partition};
 use crate::expr::{Node, NodeId};
@@ -23,7 +31,8 @@ enum Pass {
     Down,
 }
 
-/// Cuts `law` into `up_k`, `cols_k` and `down_k` for every link (see the module documentation).
+/// Cuts `law` into `up_k`, `cols_k` and `down_k` for every link, then joins each pass's tasks
+/// of a segment into one (see the module documentation).
 ///
 /// A value the downward chain's forces feed into goes to the highest link whose `F_k` or `τ_k`
 /// needs it (the downward chain runs from the tip). Any other value goes to the lowest link
@@ -120,16 +129,35 @@ pub fn cut(law: &SymbolicLaw, grain: Grain) -> Partition {
             up[up_min[i].min(cols_min[i])].push(id);
         }
     }
-    let units = (0..n)
-        .map(|k| (format!("up_{}", k + 1), std::mem::take(&mut up[k])))
-        .chain((0..n).map(|k| (format!("cols_{}", k + 1), std::mem::take(&mut cols[k]))))
-        .chain((0..n).rev().map(|k| (format!("down_{}", k + 1), std::mem::take(&mut down[k]))))
-        .collect();
-    // `down_k` comes after `cols_k` even where it reads nothing from it (a fused product can
-    // take the last value it did read, see `keep_fused_products`): so every task that reads
-    // link k's estimates comes after the one that updates them, `cols_k`.
-    let order: Vec<(String, String)> = (1..=n).map(|k| (format!("cols_{k}"), format!("down_{k}"))).collect();
+    let segments = segments(n);
+    let name = |pass: &str, &(a, b): &(usize, usize)| match b - a {
+        1 => format!("{pass}_{b}"),
+        _ => format!("{pass}_{}-{b}", a + 1),
+    };
+    let take = |tasks: &mut Vec<Vec<NodeId>>, &(a, b): &(usize, usize)| -> Vec<NodeId> {
+        tasks[a..b].iter_mut().flat_map(std::mem::take).collect()
+    };
+    let mut units: Vec<(String, Vec<NodeId>)> = Vec::with_capacity(3 * segments.len());
+    units.extend(segments.iter().map(|s| (name("up", s), take(&mut up, s))));
+    units.extend(segments.iter().map(|s| (name("cols", s), take(&mut cols, s))));
+    units.extend(segments.iter().rev().map(|s| (name("down", s), take(&mut down, s))));
+    // A segment's `down` comes after its `cols` even where it reads nothing from it (a fused
+    // product can take the last value it did read, see `keep_fused_products`): so every task
+    // that reads link k's estimates comes after the one that updates them, its `cols`.
+    let order: Vec<(String, String)> = segments.iter().map(|s| (name("cols", s), name("down", s))).collect();
     Partition::from_tasks_ordered(law, grain, units, &order)
+}
+
+/// At most this many segments per chain: enough for two or more per worker on up to four
+/// workers, few enough that a task's fixed cost (the call and its dispatch, about 50
+/// instructions) stays small against its links' work.
+pub const MAX_SEGMENTS: usize = 8;
+
+/// The chain of `n` links cut into segments of `⌈n / MAX_SEGMENTS⌉` links (the last may be
+/// shorter), as 0-based half-open ranges from the base.
+pub fn segments(n: usize) -> Vec<(usize, usize)> {
+    let len = n.div_ceil(MAX_SEGMENTS).max(1);
+    (0..n).step_by(len).map(|a| (a, (a + len).min(n))).collect()
 }
 
 /// The pass whose task computes a quantity.

@@ -84,7 +84,7 @@ pub struct Executor {
     /// Worker 0's recorded rates (resident estimates), also those of the links no task hosts.
     rates0: Rates,
     /// The gains `Λ`, `K_d`, `P` the arena holds (see [`GeneratedGraph::scatter_cycle`]).
-    gains: Vec<f64>,
+    gains: Vec<u64>,
     /// Helper threads with their worker numbers (processors with an empty list get none).
     helpers: Vec<(usize, JoinHandle<()>)>,
     procs: usize,
@@ -184,7 +184,10 @@ impl Executor {
             shared,
             plan0,
             rates0: Rates::new(graph.layout()),
-            gains: vec![f64::NAN; graph.layout().estimates_start() - graph.layout().block(InputBlock::Lambda).start],
+            gains: vec![
+                f64::NAN.to_bits();
+                graph.layout().estimates_start() - graph.layout().block(InputBlock::Lambda).start
+            ],
             helpers: Vec::new(),
             procs,
             handoffs,
@@ -279,7 +282,7 @@ impl Executor {
         if let (Some(resident), Some(tick)) = (&shared.resident, tick) {
             // Links whose estimates no task reads: nothing waits for them, so the caller updates them last.
             let mut updater = resident.updater(tick, &mut self.rates0);
-            for k in (0..dof).filter(|&k| resident.host[k].is_none()) {
+            for &k in &resident.orphans {
                 updater.update(shared.arena(), dof, k);
             }
         }

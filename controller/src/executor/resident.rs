@@ -34,9 +34,9 @@ pub(crate) struct Resident {
     /// `dt` bits, and the flags `integrate` (bit 0), `adapt` (bit 1) and `update` (bit 2: the
     /// cycle updates at all), of the cycle.
     tick: Padded<[AtomicU64; 2]>,
-    /// Per link, the task that hosts its update; `None`: no task reads `â_k` (every `f_k^i`
-    /// folded to zero), and the caller updates it after the cycle.
-    pub(crate) host: Vec<Option<usize>>,
+    /// The links no task hosts (no task reads `â_k`: every `f_k^i` folded to zero), which the
+    /// caller updates after the cycle, ascending.
+    pub(crate) orphans: Vec<usize>,
 }
 
 /// One worker's record of the `ȧ` it integrated last cycle, for the links it owns (allocated
@@ -63,7 +63,7 @@ impl Resident {
         let layout = graph.layout();
         let mut host = vec![None; layout.n];
         for (t, task) in graph.tasks.iter().enumerate() {
-            if let Some(k) = task.updates.map(|k| k as usize) {
+            for k in task.updates.iter().map(|&k| k as usize) {
                 if k >= layout.n || host[k].is_some() {
                     return Err(ExecutorError::EstimateHost { robot: graph.robot, preset: graph.preset, link: k + 1 });
                 }
@@ -86,7 +86,8 @@ impl Resident {
             }
         }
         let tick = Padded([AtomicU64::new(0), AtomicU64::new(0)]);
-        Ok(Resident { rule, tick, host })
+        let orphans = (0..layout.n).filter(|&k| host[k].is_none()).collect();
+        Ok(Resident { rule, tick, orphans })
     }
 
     /// Publishes the tick of the next cycle, `None` for one that leaves the estimates alone

@@ -63,13 +63,30 @@ impl LatencyStats {
     pub fn measure<E>(
         warmup: usize,
         cycles: usize,
-        mut monitor: Option<&mut DeadlineMonitor>,
-        mut cycle: impl FnMut(usize) -> Result<(), E>,
+        monitor: Option<&mut DeadlineMonitor>,
+        cycle: impl FnMut(usize) -> Result<(), E>,
     ) -> Result<LatencyStats, E> {
+        let mut samples = Vec::with_capacity(cycles.max(1));
+        LatencyStats::sample(warmup, cycles, monitor, &mut samples, cycle)?;
+        Ok(LatencyStats::from_ns(&mut samples).expect("at least one cycle was timed"))
+    }
+
+    /// As [`LatencyStats::measure`], but appends the timed latencies (ns) to `samples`, so
+    /// that runs interleaved with other measurements can be pooled into one summary.
+    ///
+    /// # Errors
+    /// The first error `cycle` returns.
+    pub fn sample<E>(
+        warmup: usize,
+        cycles: usize,
+        mut monitor: Option<&mut DeadlineMonitor>,
+        samples: &mut Vec<u64>,
+        mut cycle: impl FnMut(usize) -> Result<(), E>,
+    ) -> Result<(), E> {
         for i in 0..warmup {
             cycle(i)?;
         }
-        let mut samples = Vec::with_capacity(cycles.max(1));
+        samples.reserve(cycles.max(1));
         for i in 0..cycles.max(1) {
             let start = Instant::now();
             cycle(warmup + i)?;
@@ -79,6 +96,6 @@ impl LatencyStats {
                 m.record(i as u64 + 1, latency);
             }
         }
-        Ok(LatencyStats::from_ns(&mut samples).expect("at least one cycle was timed"))
+        Ok(())
     }
 }
