@@ -342,6 +342,9 @@ fn the_cost_model_replays_the_orders_with_fork_join_and_hand_offs() {
     assert_eq!(predicted_cycle(&g, &s, &comm, &io), Some(305));
     // On the caller alone, inputs and outputs cost nothing extra.
     assert_eq!(predicted_cycle(&g, &schedule(&[&[0, 1, 2]]), &comm, &io), Some(35));
+    // Gains that hold still stay in the helper's cache: of c's 4 inputs, 3 gains cost nothing.
+    let held = [io[0], io[1], TaskIo { gains: 3, ..io[2] }];
+    assert_eq!(predicted_cycle(&g, &s, &comm, &held), Some(275));
 }
 
 #[test]
@@ -353,10 +356,11 @@ fn task_io_counts_what_each_task_reads_from_and_writes_for_the_caller() {
         inputs,
         outputs,
         estimates: 0,
+        gains: 0,
         rates,
     });
     assert_eq!(io, want);
-    assert_eq!(io[2].resident(), TaskIo { inputs: 1, outputs: 0, estimates: 0, rates: 0 });
+    assert_eq!(io[2].resident(), TaskIo { inputs: 1, outputs: 0, estimates: 0, gains: 0, rates: 0 });
 }
 
 #[test]

@@ -11,7 +11,9 @@
 //! every scalar from the other core's cache, and that `per_scalar` time is spent by the
 //! consumer whenever it reads (slack hides none of it). The caller's inputs and outputs are
 //! hand-offs too: a helper reads its tasks' inputs from the caller's core, and the caller
-//! reads the helpers' outputs back.
+//! reads the helpers' outputs back. Gains (`Λ`, `K_d`, `P`) are the exception: the caller
+//! writes them only when their bits change, which a control loop's do not, so they stay in
+//! the helper's cache and are not charged.
 
 use super::error::ExecutorError;
 use super::proof::{input_reads, prove};
@@ -27,6 +29,8 @@ pub struct TaskIo {
     pub outputs: u32,
     /// Of its inputs, the estimates `â`.
     pub estimates: u32,
+    /// Of its inputs, the gains `Λ`, `K_d`, `P` (written only when they change).
+    pub gains: u32,
     /// Of its outputs, the updates `ȧ`.
     pub rates: u32,
 }
@@ -35,7 +39,13 @@ impl TaskIo {
     /// What it exchanges with the caller when the estimates are resident
     /// ([`Executor::with_estimates`](super::Executor::with_estimates)): neither `â` nor `ȧ`.
     pub fn resident(self) -> TaskIo {
-        TaskIo { inputs: self.inputs - self.estimates, outputs: self.outputs - self.rates, estimates: 0, rates: 0 }
+        TaskIo {
+            inputs: self.inputs - self.estimates,
+            outputs: self.outputs - self.rates,
+            estimates: 0,
+            rates: 0,
+            ..self
+        }
     }
 }
 
@@ -54,10 +64,11 @@ pub fn task_io(graph: &GeneratedGraph) -> Result<Vec<TaskIo>, ExecutorError> {
     Ok(reads
         .into_iter()
         .zip(&proof.writes)
-        .map(|((inputs, estimates), w)| TaskIo {
+        .map(|((inputs, estimates, gains), w)| TaskIo {
             inputs,
             outputs: count(w, &outputs),
             estimates,
+            gains,
             rates: count(w, &rates),
         })
         .collect())
@@ -71,7 +82,7 @@ pub fn task_io(graph: &GeneratedGraph) -> Result<Vec<TaskIo>, ExecutorError> {
 /// each predecessor, its finish has been seen: at once on the same processor, one
 /// `comm.latency` later from another one; helpers start one `comm.latency` into the cycle.
 /// A task then takes its cost plus `comm.per_scalar` for each scalar it pulls from another
-/// processor (edge volumes, and its inputs if it runs on a helper). The caller sees each
+/// processor (edge volumes, and its inputs but the gains if it runs on a helper). The caller sees each
 /// helper's end one `comm.latency` later, and then pulls all helpers' outputs. Scattering and
 /// gathering on the caller's side are not included. `None` if the schedule does not place
 /// every task of `graph` exactly once on its processors, or if its orders deadlock.
@@ -112,7 +123,7 @@ pub fn predicted_cycle(graph: &TaskGraph, schedule: &Schedule, comm: &CommModel,
                     }
                 }
                 if p != 0 {
-                    pulled += u64::from(io_of(t).inputs);
+                    pulled += u64::from(io_of(t).inputs - io_of(t).gains);
                     outputs[p] += u64::from(io_of(t).outputs);
                 }
                 let end = start.saturating_add(graph.tasks()[t].cost).saturating_add(pull(pulled));

@@ -82,17 +82,23 @@ pub(crate) fn prove(graph: &GeneratedGraph) -> Result<Proof, ExecutorError> {
     Ok(Proof { ancestry, writes })
 }
 
-/// How many input slots each task reads, and how many of them are estimates `â`: for each
-/// input slot, the tasks whose writes turn NaN when that slot alone is NaN (the same
-/// propagation argument as for the reads check).
-pub(crate) fn input_reads(graph: &GeneratedGraph, writes: &[Vec<usize>]) -> Result<Vec<(u32, u32)>, ExecutorError> {
+/// How many input slots each task reads, and how many of them are estimates `â` and gains
+/// (`Λ`, `K_d`, `P`): for each input slot, the tasks whose writes turn NaN when that slot alone
+/// is NaN (the same propagation argument as for the reads check).
+pub(crate) fn input_reads(
+    graph: &GeneratedGraph,
+    writes: &[Vec<usize>],
+) -> Result<Vec<(u32, u32, u32)>, ExecutorError> {
     let arena = filled_arena(graph);
-    let estimates = graph.layout().block(InputBlock::AHat);
-    let mut reads = vec![(0u32, 0u32); graph.tasks.len()];
-    for i in 0..graph.layout().input_len() {
+    let layout = graph.layout();
+    let (estimates, gains) =
+        (layout.block(InputBlock::AHat), layout.block(InputBlock::Lambda).start..layout.estimates_start());
+    let mut reads = vec![(0u32, 0u32, 0u32); graph.tasks.len()];
+    for i in 0..layout.input_len() {
         for t in readers(graph, writes, &arena, i..i + 1)? {
             reads[t].0 += 1;
             reads[t].1 += u32::from(estimates.contains(&i));
+            reads[t].2 += u32::from(gains.contains(&i));
         }
     }
     Ok(reads)
