@@ -91,7 +91,7 @@ fn update_hosts(law: &SymbolicLaw, part: &Partition) -> (Vec<Vec<usize>>, Vec<bo
     }
     let mut hosts = vec![Vec::new(); part.tasks.len()];
     for k in 0..n {
-        let rates = &law.outputs[n + PARAMS_PER_LINK * k..n + PARAMS_PER_LINK * (k + 1)];
+        let rates = &law.outputs[n_rates(n, k)];
         let owners: BTreeSet<usize> = rates
             .iter()
             .filter(|&&o| law.graph.constant_value(o).is_none())
@@ -104,6 +104,11 @@ fn update_hosts(law: &SymbolicLaw, part: &Partition) -> (Vec<Vec<usize>>, Vec<bo
         }
     }
     (hosts, reads_estimate)
+}
+
+/// The output indices of link `k`'s rates `ȧ_k` in a law of `n` links.
+fn n_rates(n: usize, k: usize) -> std::ops::Range<usize> {
+    n + PARAMS_PER_LINK * k..n + PARAMS_PER_LINK * (k + 1)
 }
 
 /// The `tasks_<preset>.rs` file of a robot.
@@ -153,10 +158,22 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             false => task.nodes.iter().partition(|&&id| !reads_estimate[id as usize]),
             true => (task.nodes.clone(), Vec::new()),
         };
+        // Each hosted link's `ȧ_k` goes to the update as computed (constants as literals),
+        // not back through the arena.
         let hook = (!host.is_empty()).then(|| {
             let n = Literal::usize_unsuffixed(layout.n);
-            let links = host.iter().map(|&k| Literal::usize_unsuffixed(k));
-            quote!(if let Some(u) = update { #(u.update(a, #n, #links);)* })
+            let calls = host.iter().map(|&k| {
+                let rates = law.outputs[n_rates(layout.n, k)].iter().map(|&o| match law.graph.constant_value(o) {
+                    Some(c) => float(c),
+                    None => {
+                        let v = ident(&names[&o]);
+                        quote!(#v.store())
+                    }
+                });
+                let k = Literal::usize_unsuffixed(k);
+                quote!(u.update(a, #n, #k, [#(#rates),*]);)
+            });
+            quote!(if let Some(u) = update { #(#calls)* })
         });
         for (i, &id) in before.iter().chain(&after).enumerate() {
             if i == before.len() {

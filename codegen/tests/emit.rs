@@ -168,28 +168,48 @@ fn a_host_task_updates_its_links_between_storing_their_rates_and_loading_their_e
             let text = tasks_file(&law, &part, "robots/test.toml");
             let mut hosted = Vec::new();
             for t in 0..part.tasks.len() {
-                let body = statements(&text, &format!("fn task_{t}_body<"));
-                // The hook: `if let Some(u) = update { u.update(a, n, k); .. }`, its calls in
-                // consecutive statements. (A host may read no estimate itself: then its
+                // (prettyplease breaks a long call over lines, with trailing commas.)
+                let tidy = |s: String| {
+                    s.replace("( ", "(").replace("[ ", "[").replace(", ]", "]").replace(", )", ")").replace(" ]", "]")
+                };
+                let body: Vec<String> =
+                    statements(&text, &format!("fn task_{t}_body<")).into_iter().map(tidy).collect();
+                // The hook: `if let Some(u) = update { u.update(a, n, k, [ȧ_k]); .. }`, its
+                // calls in consecutive statements. (A host may read no estimate itself: then its
                 // descendants do.)
                 let hook: Vec<usize> = (0..body.len()).filter(|&i| body[i].contains("u.update(a,")).collect();
                 let (Some(&at), Some(&end)) = (hook.first(), hook.last()) else { continue };
                 assert_eq!(hook.len(), end - at + 1, "{name} task {t}: the updates are not one block");
                 assert!(body[at].starts_with("if let Some(u) = update {"), "{name} task {t}: {}", body[at]);
                 let prefix = format!("u.update(a, {n}, ");
-                let links: Vec<usize> = body[at..=end]
+                // (link, the ten `ȧ` arguments)
+                let calls: Vec<(usize, Vec<String>)> = body[at..=end]
                     .iter()
                     .map(|s| {
                         let call =
                             &s[s.find(&prefix).unwrap_or_else(|| panic!("{name} task {t}: {s}")) + prefix.len()..];
-                        call[..call.find(')').unwrap()].parse().unwrap()
+                        let args = &call[call.find('[').unwrap() + 1..call.find(']').unwrap()];
+                        let args = args.split(',').map(|a| a.trim().to_string()).filter(|a| !a.is_empty()).collect();
+                        (call[..call.find(',').unwrap()].parse().unwrap(), args)
                     })
                     .collect();
+                let links: Vec<usize> = calls.iter().map(|c| c.0).collect();
                 assert!(links.windows(2).all(|w| w[0] < w[1]), "{name} task {t}: links {links:?}");
                 let slot = |s: &str, call: &str| -> Option<usize> {
                     let rest = &s[s.find(call)? + call.len()..];
                     rest[..rest.find(']')?].parse().ok()
                 };
+                // The update gets each `ȧ_k^i` as the task stored it (a constant as a literal).
+                for (k, args) in &calls {
+                    assert_eq!(args.len(), 10, "{name} task {t}: link {k}'s rates {args:?}");
+                    for (i, arg) in args.iter().enumerate() {
+                        let stored = format!("store(&a[{}], ", nin + n + 10 * k + i);
+                        match body.iter().find(|s| s.starts_with(&stored)) {
+                            Some(s) => assert_eq!(format!("{stored}{arg})"), *s, "{name} task {t}: ȧ argument {i}"),
+                            None => assert!(arg.parse::<f64>().is_ok(), "{name} task {t}: `{arg}` is stored nowhere"),
+                        }
+                    }
+                }
                 for &k in &links {
                     let rates = nin + n + 10 * k..nin + n + 10 * (k + 1);
                     let estimates = 17 * n + 10 * k..17 * n + 10 * (k + 1);

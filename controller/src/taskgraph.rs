@@ -58,24 +58,32 @@ impl<'a> Updater<'a> {
         Updater { rule, tick, rates }
     }
 
-    /// Link `k`'s update on an arena laid out for `n` joints: reads `ȧ_k` (its output slots)
-    /// and `â_k` (its input slots), applies the rule, writes `â_k` back.
+    /// Link `k`'s update on an arena laid out for `n` joints, with this cycle's `ȧ_k`: reads
+    /// `â_k` (its input slots), applies the rule, writes `â_k` back. A host task passes its
+    /// `ȧ_k` as it computed them (in registers), not through the arena.
     #[inline(always)]
-    pub fn update(&mut self, arena: &[AtomicU64], n: usize, k: usize) {
-        let layout = Layout { n };
+    pub fn update(&mut self, arena: &[AtomicU64], n: usize, k: usize, a_dot: [f64; PARAMS_PER_LINK]) {
         let first = PARAMS_PER_LINK * k;
-        let a_slots = &arena[layout.estimates_start() + first..][..PARAMS_PER_LINK];
-        let rate_slots = &arena[layout.input_len() + n + first..][..PARAMS_PER_LINK];
+        let a_slots = &arena[Layout { n }.estimates_start() + first..][..PARAMS_PER_LINK];
         let mut a = [0.0; PARAMS_PER_LINK];
-        let mut a_dot = [0.0; PARAMS_PER_LINK];
-        for i in 0..PARAMS_PER_LINK {
-            a[i] = load(&a_slots[i]);
-            a_dot[i] = load(&rate_slots[i]);
+        for (a, slot) in a.iter_mut().zip(a_slots) {
+            *a = load(slot);
         }
         self.rule.update(self.tick, first, &mut a, &mut self.rates[first..first + PARAMS_PER_LINK], &a_dot);
         for (slot, &a) in a_slots.iter().zip(&a) {
             store(slot, a);
         }
+    }
+
+    /// As [`Updater::update`], with `ȧ_k` read from its output slots (for a link no task
+    /// hosts, after the cycle).
+    pub fn update_from_outputs(&mut self, arena: &[AtomicU64], n: usize, k: usize) {
+        let rates = &arena[Layout { n }.input_len() + n + PARAMS_PER_LINK * k..][..PARAMS_PER_LINK];
+        let mut a_dot = [0.0; PARAMS_PER_LINK];
+        for (r, slot) in a_dot.iter_mut().zip(rates) {
+            *r = load(slot);
+        }
+        self.update(arena, n, k, a_dot);
     }
 }
 

@@ -154,7 +154,12 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     let w5_t5 = w4_1 * X5_00;
     store(&a[512], w5_t5.store());
     if let Some(u) = update {
-        u.update(a, 12, 0);
+        u.update(
+            a,
+            12,
+            0,
+            [0.0, adot1_2.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
     }
 }
 /// Task 1 `qdr_5+X_6+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
@@ -1000,7 +1005,23 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, e2_4 * f2_7_2)));
     store(&a[355], adot2_10.store());
     if let Some(u) = update {
-        u.update(a, 12, 1);
+        u.update(
+            a,
+            12,
+            1,
+            [
+                adot2_1.store(),
+                adot2_2.store(),
+                adot2_3.store(),
+                adot2_4.store(),
+                adot2_5.store(),
+                adot2_6.store(),
+                adot2_7.store(),
+                adot2_8.store(),
+                adot2_9.store(),
+                adot2_10.store(),
+            ],
+        );
     }
     let a2_7 = L::load(cpu, load(&a[220]));
     let a2_6 = L::load(cpu, load(&a[219]));
@@ -2028,7 +2049,23 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, n1237))));
     store(&a[365], adot3_10.store());
     if let Some(u) = update {
-        u.update(a, 12, 2);
+        u.update(
+            a,
+            12,
+            2,
+            [
+                adot3_1.store(),
+                adot3_2.store(),
+                adot3_3.store(),
+                adot3_4.store(),
+                adot3_5.store(),
+                adot3_6.store(),
+                adot3_7.store(),
+                adot3_8.store(),
+                adot3_9.store(),
+                adot3_10.store(),
+            ],
+        );
     }
     let a3_7 = L::load(cpu, load(&a[230]));
     let n6468 = a3_7 * f3_7_5;

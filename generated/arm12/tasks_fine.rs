@@ -78,7 +78,12 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     let w3_2 = w3_t5 - w3_t4;
     store(&a[482], w3_2.store());
     if let Some(u) = update {
-        u.update(a, 12, 0);
+        u.update(
+            a,
+            12,
+            0,
+            [0.0, adot1_2.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
     }
 }
 /// Task 1 `v_3..4+X_4+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.

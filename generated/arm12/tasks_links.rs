@@ -1513,8 +1513,29 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, e2_4 * f2_7_2)));
     store(&a[355], adot2_10.store());
     if let Some(u) = update {
-        u.update(a, 12, 0);
-        u.update(a, 12, 1);
+        u.update(
+            a,
+            12,
+            0,
+            [0.0, adot1_2.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
+        u.update(
+            a,
+            12,
+            1,
+            [
+                adot2_1.store(),
+                adot2_2.store(),
+                adot2_3.store(),
+                adot2_4.store(),
+                adot2_5.store(),
+                adot2_6.store(),
+                adot2_7.store(),
+                adot2_8.store(),
+                adot2_9.store(),
+                adot2_10.store(),
+            ],
+        );
     }
     let a2_7 = L::load(cpu, load(&a[220]));
     let a2_6 = L::load(cpu, load(&a[219]));
@@ -1931,8 +1952,40 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
         * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, e4_3.madd(f4_9_1, e4_0 * f4_10_0)))));
     store(&a[375], adot4_10.store());
     if let Some(u) = update {
-        u.update(a, 12, 2);
-        u.update(a, 12, 3);
+        u.update(
+            a,
+            12,
+            2,
+            [
+                adot3_1.store(),
+                adot3_2.store(),
+                adot3_3.store(),
+                adot3_4.store(),
+                adot3_5.store(),
+                adot3_6.store(),
+                adot3_7.store(),
+                adot3_8.store(),
+                adot3_9.store(),
+                adot3_10.store(),
+            ],
+        );
+        u.update(
+            a,
+            12,
+            3,
+            [
+                adot4_1.store(),
+                adot4_2.store(),
+                adot4_3.store(),
+                adot4_4.store(),
+                adot4_5.store(),
+                adot4_6.store(),
+                adot4_7.store(),
+                adot4_8.store(),
+                adot4_9.store(),
+                adot4_10.store(),
+            ],
+        );
     }
     let a4_8 = L::load(cpu, load(&a[241]));
     let a4_7 = L::load(cpu, load(&a[240]));
@@ -2458,8 +2511,40 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
         * (e6_5.madd(f6_8_0, e5_5.madd(f6_10_4, e6_3.madd(f6_9_1, e6_0 * f6_10_0)))));
     store(&a[395], adot6_10.store());
     if let Some(u) = update {
-        u.update(a, 12, 4);
-        u.update(a, 12, 5);
+        u.update(
+            a,
+            12,
+            4,
+            [
+                adot5_1.store(),
+                adot5_2.store(),
+                adot5_3.store(),
+                adot5_4.store(),
+                adot5_5.store(),
+                adot5_6.store(),
+                adot5_7.store(),
+                adot5_8.store(),
+                adot5_9.store(),
+                adot5_10.store(),
+            ],
+        );
+        u.update(
+            a,
+            12,
+            5,
+            [
+                adot6_1.store(),
+                adot6_2.store(),
+                adot6_3.store(),
+                adot6_4.store(),
+                adot6_5.store(),
+                adot6_6.store(),
+                adot6_7.store(),
+                adot6_8.store(),
+                adot6_9.store(),
+                adot6_10.store(),
+            ],
+        );
     }
     let a6_8 = L::load(cpu, load(&a[261]));
     let a6_7 = L::load(cpu, load(&a[260]));
@@ -3002,8 +3087,40 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot8_10 = -(p8_10 * (e8_5.madd(f8_10_5, e8_4.madd(f8_7_2, e8_3 * f8_9_1))));
     store(&a[415], adot8_10.store());
     if let Some(u) = update {
-        u.update(a, 12, 6);
-        u.update(a, 12, 7);
+        u.update(
+            a,
+            12,
+            6,
+            [
+                adot7_1.store(),
+                adot7_2.store(),
+                adot7_3.store(),
+                adot7_4.store(),
+                adot7_5.store(),
+                adot7_6.store(),
+                adot7_7.store(),
+                adot7_8.store(),
+                adot7_9.store(),
+                adot7_10.store(),
+            ],
+        );
+        u.update(
+            a,
+            12,
+            7,
+            [
+                adot8_1.store(),
+                adot8_2.store(),
+                adot8_3.store(),
+                adot8_4.store(),
+                adot8_5.store(),
+                adot8_6.store(),
+                adot8_7.store(),
+                adot8_8.store(),
+                adot8_9.store(),
+                adot8_10.store(),
+            ],
+        );
     }
     let a8_8 = L::load(cpu, load(&a[281]));
     let a8_7 = L::load(cpu, load(&a[280]));
@@ -3546,8 +3663,40 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             .madd(f10_8_0, e9_5.madd(f10_10_4, e10_3.madd(f10_9_1, e10_0 * f10_10_0)))));
     store(&a[435], adot10_10.store());
     if let Some(u) = update {
-        u.update(a, 12, 8);
-        u.update(a, 12, 9);
+        u.update(
+            a,
+            12,
+            8,
+            [
+                adot9_1.store(),
+                adot9_2.store(),
+                adot9_3.store(),
+                adot9_4.store(),
+                adot9_5.store(),
+                adot9_6.store(),
+                adot9_7.store(),
+                adot9_8.store(),
+                adot9_9.store(),
+                adot9_10.store(),
+            ],
+        );
+        u.update(
+            a,
+            12,
+            9,
+            [
+                adot10_1.store(),
+                adot10_2.store(),
+                adot10_3.store(),
+                adot10_4.store(),
+                adot10_5.store(),
+                adot10_6.store(),
+                adot10_7.store(),
+                adot10_8.store(),
+                adot10_9.store(),
+                adot10_10.store(),
+            ],
+        );
     }
     let a10_8 = L::load(cpu, load(&a[301]));
     let a10_7 = L::load(cpu, load(&a[300]));
@@ -4115,8 +4264,40 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             )));
     store(&a[455], adot12_10.store());
     if let Some(u) = update {
-        u.update(a, 12, 10);
-        u.update(a, 12, 11);
+        u.update(
+            a,
+            12,
+            10,
+            [
+                adot11_1.store(),
+                adot11_2.store(),
+                adot11_3.store(),
+                adot11_4.store(),
+                adot11_5.store(),
+                adot11_6.store(),
+                adot11_7.store(),
+                adot11_8.store(),
+                adot11_9.store(),
+                adot11_10.store(),
+            ],
+        );
+        u.update(
+            a,
+            12,
+            11,
+            [
+                adot12_1.store(),
+                adot12_2.store(),
+                adot12_3.store(),
+                adot12_4.store(),
+                adot12_5.store(),
+                adot12_6.store(),
+                adot12_7.store(),
+                adot12_8.store(),
+                adot12_9.store(),
+                adot12_10.store(),
+            ],
+        );
     }
     let a12_8 = L::load(cpu, load(&a[321]));
     let a12_6 = L::load(cpu, load(&a[319]));

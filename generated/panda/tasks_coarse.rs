@@ -178,7 +178,12 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
     let v5_t4 = v4_2 * X5_00;
     store(&a[339], v5_t4.store());
     if let Some(u) = update {
-        u.update(a, 7, 0);
+        u.update(
+            a,
+            7,
+            0,
+            [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
     }
 }
 /// Task 4 `qddr_2..4+wd_2..5+…`: 60 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.

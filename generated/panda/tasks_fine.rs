@@ -183,7 +183,12 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(
     let n927 = X2_00 * X4_00;
     store(&a[353], n927.store());
     if let Some(u) = update {
-        u.update(a, 7, 0);
+        u.update(
+            a,
+            7,
+            0,
+            [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
     }
 }
 /// Task 5 `v_2..4+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.

@@ -152,7 +152,23 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot1_10 = -(p1_10 * adot1_7_t1);
     store(&a[65], adot1_10.store());
     if let Some(u) = update {
-        u.update(a, 2, 0);
+        u.update(
+            a,
+            2,
+            0,
+            [
+                0.0,
+                0.0,
+                adot1_3.store(),
+                0.0,
+                0.0,
+                0.0,
+                adot1_7.store(),
+                adot1_8.store(),
+                0.0,
+                adot1_10.store(),
+            ],
+        );
     }
     let a1_7 = L::load(cpu, load(&a[40]));
     let a1_3 = L::load(cpu, load(&a[36]));
@@ -212,7 +228,23 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot2_10 = -(p2_10 * (e2_4.madd(f2_7_2, e2_3 * f2_9_1)));
     store(&a[75], adot2_10.store());
     if let Some(u) = update {
-        u.update(a, 2, 1);
+        u.update(
+            a,
+            2,
+            1,
+            [
+                0.0,
+                0.0,
+                adot2_3.store(),
+                0.0,
+                0.0,
+                0.0,
+                adot2_7.store(),
+                adot2_8.store(),
+                0.0,
+                adot2_10.store(),
+            ],
+        );
     }
     let a2_7 = L::load(cpu, load(&a[50]));
     let a2_3 = L::load(cpu, load(&a[46]));

@@ -107,7 +107,12 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     let n639 = qdr2 * X3_00;
     store(&a[269], n639.store());
     if let Some(u) = update {
-        u.update(a, 6, 0);
+        u.update(
+            a,
+            6,
+            0,
+            [0.0, adot1_2.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
     }
 }
 /// Task 1 `qdr_4+s_4`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.

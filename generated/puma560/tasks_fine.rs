@@ -164,7 +164,12 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(
     let n629 = L::c(cpu, 0.0203) * w3_t5;
     store(&a[316], n629.store());
     if let Some(u) = update {
-        u.update(a, 6, 0);
+        u.update(
+            a,
+            6,
+            0,
+            [0.0, adot1_2.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
     }
 }
 /// Task 5 `qdr_2..3+w_2..3+wd_2..3+v_3+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.

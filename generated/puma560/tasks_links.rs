@@ -689,7 +689,12 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot1_2 = -(p1_2 * (qddr1 * s1));
     store(&a[169], adot1_2.store());
     if let Some(u) = update {
-        u.update(a, 6, 0);
+        u.update(
+            a,
+            6,
+            0,
+            [0.0, adot1_2.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
     }
 }
 /// Task 7 `cols_2`: 220 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
@@ -831,7 +836,23 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot2_10 = -(p2_10 * (e2_5.madd(f2_8_0, e2_4 * f2_7_2)));
     store(&a[187], adot2_10.store());
     if let Some(u) = update {
-        u.update(a, 6, 1);
+        u.update(
+            a,
+            6,
+            1,
+            [
+                adot2_1.store(),
+                adot2_2.store(),
+                adot2_3.store(),
+                adot2_4.store(),
+                adot2_5.store(),
+                adot2_6.store(),
+                adot2_7.store(),
+                adot2_8.store(),
+                adot2_9.store(),
+                adot2_10.store(),
+            ],
+        );
     }
     let a2_7 = L::load(cpu, load(&a[118]));
     let a2_6 = L::load(cpu, load(&a[117]));
@@ -1092,7 +1113,23 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot3_10 = -(p3_10 * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3 * f3_10_3))));
     store(&a[197], adot3_10.store());
     if let Some(u) = update {
-        u.update(a, 6, 2);
+        u.update(
+            a,
+            6,
+            2,
+            [
+                adot3_1.store(),
+                adot3_2.store(),
+                adot3_3.store(),
+                adot3_4.store(),
+                adot3_5.store(),
+                adot3_6.store(),
+                adot3_7.store(),
+                adot3_8.store(),
+                adot3_9.store(),
+                adot3_10.store(),
+            ],
+        );
     }
     let a3_7 = L::load(cpu, load(&a[128]));
     let a3_6 = L::load(cpu, load(&a[127]));
@@ -1364,7 +1401,23 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
         * (e4_5.madd(f4_8_0, e3_5.madd(f4_10_4, e4_3.madd(f4_9_1, e4_0 * f4_10_0)))));
     store(&a[207], adot4_10.store());
     if let Some(u) = update {
-        u.update(a, 6, 3);
+        u.update(
+            a,
+            6,
+            3,
+            [
+                adot4_1.store(),
+                adot4_2.store(),
+                adot4_3.store(),
+                adot4_4.store(),
+                adot4_5.store(),
+                adot4_6.store(),
+                adot4_7.store(),
+                adot4_8.store(),
+                adot4_9.store(),
+                adot4_10.store(),
+            ],
+        );
     }
     let a4_8 = L::load(cpu, load(&a[139]));
     let a4_7 = L::load(cpu, load(&a[138]));
@@ -1665,7 +1718,23 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             )));
     store(&a[217], adot5_10.store());
     if let Some(u) = update {
-        u.update(a, 6, 4);
+        u.update(
+            a,
+            6,
+            4,
+            [
+                adot5_1.store(),
+                adot5_2.store(),
+                adot5_3.store(),
+                adot5_4.store(),
+                adot5_5.store(),
+                adot5_6.store(),
+                adot5_7.store(),
+                adot5_8.store(),
+                adot5_9.store(),
+                adot5_10.store(),
+            ],
+        );
     }
     let a5_8 = L::load(cpu, load(&a[149]));
     let a5_7 = L::load(cpu, load(&a[148]));
@@ -1967,7 +2036,23 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             )));
     store(&a[227], adot6_10.store());
     if let Some(u) = update {
-        u.update(a, 6, 5);
+        u.update(
+            a,
+            6,
+            5,
+            [
+                adot6_1.store(),
+                adot6_2.store(),
+                adot6_3.store(),
+                adot6_4.store(),
+                adot6_5.store(),
+                adot6_6.store(),
+                adot6_7.store(),
+                adot6_8.store(),
+                adot6_9.store(),
+                adot6_10.store(),
+            ],
+        );
     }
     let a6_8 = L::load(cpu, load(&a[159]));
     let a6_7 = L::load(cpu, load(&a[158]));

@@ -43,7 +43,12 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot1_2 = p1_2 * (wd1_1 * (qd1 + w1_1));
     store(&a[169], adot1_2.store());
     if let Some(u) = update {
-        u.update(a, 6, 0);
+        u.update(
+            a,
+            6,
+            0,
+            [0.0, adot1_2.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
     }
 }
 /// Task 1 `qdr_2+f_2^1,4,3^1,4..5+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.

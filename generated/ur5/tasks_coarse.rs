@@ -92,7 +92,12 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     let w3_1 = qdr2 + qdr3;
     store(&a[262], w3_1.store());
     if let Some(u) = update {
-        u.update(a, 6, 0);
+        u.update(
+            a,
+            6,
+            0,
+            [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
     }
 }
 /// Task 1 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.

@@ -41,7 +41,12 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot1_3 = -(p1_3 * (qddr1 * s1));
     store(&a[170], adot1_3.store());
     if let Some(u) = update {
-        u.update(a, 6, 0);
+        u.update(
+            a,
+            6,
+            0,
+            [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
     }
 }
 /// Task 1 `qdr_2..4+f_3^1,4,4^1+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.

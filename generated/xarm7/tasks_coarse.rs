@@ -119,7 +119,12 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
             .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_t2));
     store(&a[300], w3_2.store());
     if let Some(u) = update {
-        u.update(a, 7, 0);
+        u.update(
+            a,
+            7,
+            0,
+            [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
     }
 }
 /// Task 1 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
@@ -1246,7 +1251,23 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             .madd(sin_q2 * e2_1, L::c(cpu, 9.809999999933819) * (X2_00 * e2_0))));
     store(&a[214], adot2_9.store());
     if let Some(u) = update {
-        u.update(a, 7, 1);
+        u.update(
+            a,
+            7,
+            1,
+            [
+                adot2_1.store(),
+                adot2_2.store(),
+                adot2_3.store(),
+                adot2_4.store(),
+                adot2_5.store(),
+                adot2_6.store(),
+                adot2_7.store(),
+                adot2_8.store(),
+                adot2_9.store(),
+                0.0,
+            ],
+        );
     }
     let a2_6 = L::load(cpu, load(&a[134]));
     let a2_5 = L::load(cpu, load(&a[133]));

@@ -76,7 +76,12 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     let X3_00 = sincos_q3.1;
     store(&a[286], X3_00.store());
     if let Some(u) = update {
-        u.update(a, 7, 0);
+        u.update(
+            a,
+            7,
+            0,
+            [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
     }
 }
 /// Task 1 `wd_2..3+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.

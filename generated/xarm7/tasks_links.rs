@@ -1333,7 +1333,12 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot1_3 = -(p1_3 * (qddr1 * s1));
     store(&a[198], adot1_3.store());
     if let Some(u) = update {
-        u.update(a, 7, 0);
+        u.update(
+            a,
+            7,
+            0,
+            [0.0, 0.0, adot1_3.store(), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
     }
 }
 /// Task 8 `cols_2`: 167 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
@@ -1444,7 +1449,23 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
             .madd(sin_q2 * e2_1, L::c(cpu, 9.809999999933819) * (X2_00 * e2_0))));
     store(&a[214], adot2_9.store());
     if let Some(u) = update {
-        u.update(a, 7, 1);
+        u.update(
+            a,
+            7,
+            1,
+            [
+                adot2_1.store(),
+                adot2_2.store(),
+                adot2_3.store(),
+                adot2_4.store(),
+                adot2_5.store(),
+                adot2_6.store(),
+                adot2_7.store(),
+                adot2_8.store(),
+                adot2_9.store(),
+                0.0,
+            ],
+        );
     }
     let a2_7 = L::load(cpu, load(&a[135]));
     let a2_6 = L::load(cpu, load(&a[134]));
@@ -1680,7 +1701,23 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
         * (e3_5.madd(f3_8_0, e3_4.madd(f3_7_2, e3_3.madd(f3_10_3, e3_2 * f3_10_2)))));
     store(&a[225], adot3_10.store());
     if let Some(u) = update {
-        u.update(a, 7, 2);
+        u.update(
+            a,
+            7,
+            2,
+            [
+                adot3_1.store(),
+                adot3_2.store(),
+                adot3_3.store(),
+                adot3_4.store(),
+                adot3_5.store(),
+                adot3_6.store(),
+                adot3_7.store(),
+                adot3_8.store(),
+                adot3_9.store(),
+                adot3_10.store(),
+            ],
+        );
     }
     let a3_8 = L::load(cpu, load(&a[146]));
     let a3_6 = L::load(cpu, load(&a[144]));
@@ -1967,7 +2004,23 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             )));
     store(&a[235], adot4_10.store());
     if let Some(u) = update {
-        u.update(a, 7, 3);
+        u.update(
+            a,
+            7,
+            3,
+            [
+                adot4_1.store(),
+                adot4_2.store(),
+                adot4_3.store(),
+                adot4_4.store(),
+                adot4_5.store(),
+                adot4_6.store(),
+                adot4_7.store(),
+                adot4_8.store(),
+                adot4_9.store(),
+                adot4_10.store(),
+            ],
+        );
     }
     let a4_8 = L::load(cpu, load(&a[156]));
     let a4_7 = L::load(cpu, load(&a[155]));
@@ -2252,7 +2305,23 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
         * (e5_5.madd(f5_10_5, e5_4.madd(f5_10_4, e5_3.madd(f5_9_1, e5_0 * f5_10_0)))));
     store(&a[245], adot5_10.store());
     if let Some(u) = update {
-        u.update(a, 7, 4);
+        u.update(
+            a,
+            7,
+            4,
+            [
+                adot5_1.store(),
+                adot5_2.store(),
+                adot5_3.store(),
+                adot5_4.store(),
+                adot5_5.store(),
+                adot5_6.store(),
+                adot5_7.store(),
+                adot5_8.store(),
+                adot5_9.store(),
+                adot5_10.store(),
+            ],
+        );
     }
     let a5_7 = L::load(cpu, load(&a[165]));
     let a5_6 = L::load(cpu, load(&a[164]));
@@ -2570,7 +2639,23 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
             )));
     store(&a[255], adot6_10.store());
     if let Some(u) = update {
-        u.update(a, 7, 5);
+        u.update(
+            a,
+            7,
+            5,
+            [
+                adot6_1.store(),
+                adot6_2.store(),
+                adot6_3.store(),
+                adot6_4.store(),
+                adot6_5.store(),
+                adot6_6.store(),
+                adot6_7.store(),
+                adot6_8.store(),
+                adot6_9.store(),
+                adot6_10.store(),
+            ],
+        );
     }
     let a6_9 = L::load(cpu, load(&a[177]));
     let a6_8 = L::load(cpu, load(&a[176]));
@@ -2898,7 +2983,23 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
             )));
     store(&a[265], adot7_10.store());
     if let Some(u) = update {
-        u.update(a, 7, 6);
+        u.update(
+            a,
+            7,
+            6,
+            [
+                adot7_1.store(),
+                adot7_2.store(),
+                adot7_3.store(),
+                adot7_4.store(),
+                adot7_5.store(),
+                adot7_6.store(),
+                adot7_7.store(),
+                adot7_8.store(),
+                adot7_9.store(),
+                adot7_10.store(),
+            ],
+        );
     }
     let a7_9 = L::load(cpu, load(&a[187]));
     let a7_8 = L::load(cpu, load(&a[186]));

@@ -283,7 +283,7 @@ impl Executor {
             // Links whose estimates no task reads: nothing waits for them, so the caller updates them last.
             let mut updater = resident.updater(tick, &mut self.rates0);
             for &k in &resident.orphans {
-                updater.update(shared.arena(), dof, k);
+                updater.update_from_outputs(shared.arena(), dof, k);
             }
         }
         self.cycle = cycle;
