@@ -91,7 +91,7 @@ fn update_hosts(law: &SymbolicLaw, part: &Partition) -> (Vec<Vec<usize>>, Vec<bo
     }
     let mut hosts = vec![Vec::new(); part.tasks.len()];
     for k in 0..n {
-        let rates = &law.outputs[n_rates(n, k)];
+        let rates = &law.outputs[layout.link_a_dot(k)];
         let owners: BTreeSet<usize> = rates
             .iter()
             .filter(|&&o| law.graph.constant_value(o).is_none())
@@ -104,11 +104,6 @@ fn update_hosts(law: &SymbolicLaw, part: &Partition) -> (Vec<Vec<usize>>, Vec<bo
         }
     }
     (hosts, reads_estimate)
-}
-
-/// The output indices of link `k`'s rates `ȧ_k` in a law of `n` links.
-fn n_rates(n: usize, k: usize) -> std::ops::Range<usize> {
-    n + PARAMS_PER_LINK * k..n + PARAMS_PER_LINK * (k + 1)
 }
 
 /// The `tasks_<preset>.rs` file of a robot.
@@ -163,7 +158,7 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
         let hook = (!host.is_empty()).then(|| {
             let n = Literal::usize_unsuffixed(layout.n);
             let calls = host.iter().map(|&k| {
-                let rates = law.outputs[n_rates(layout.n, k)].iter().map(|&o| match law.graph.constant_value(o) {
+                let rates = law.outputs[layout.link_a_dot(k)].iter().map(|&o| match law.graph.constant_value(o) {
                     Some(c) => float(c),
                     None => {
                         let v = ident(&names[&o]);

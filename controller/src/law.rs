@@ -110,6 +110,18 @@ impl Layout {
         self.input_len() - PARAMS_PER_LINK * self.n
     }
 
+    /// Index range of the gains `Λ`, `K_d` and the adaptation rates `P` in the input (they
+    /// lie between the state and desired motion and the estimates).
+    pub fn gains(&self) -> Range<usize> {
+        self.block(InputBlock::Lambda).start..self.estimates_start()
+    }
+
+    /// Index range of link `k`'s estimates `â_k` (0-based `k`) in the input.
+    pub fn link_estimates(&self, k: usize) -> Range<usize> {
+        let start = self.estimates_start() + PARAMS_PER_LINK * k;
+        start..start + PARAMS_PER_LINK
+    }
+
     /// Total input length, `27·n`.
     #[inline]
     pub fn input_len(&self) -> usize {
@@ -124,6 +136,12 @@ impl Layout {
     /// Index range of `ȧ` in the output.
     pub fn a_dot(&self) -> Range<usize> {
         self.n..self.n + PARAMS_PER_LINK * self.n
+    }
+
+    /// Index range of link `k`'s rates `ȧ_k` (0-based `k`) in the output.
+    pub fn link_a_dot(&self, k: usize) -> Range<usize> {
+        let start = self.n + PARAMS_PER_LINK * k;
+        start..start + PARAMS_PER_LINK
     }
 
     /// Total output length, `11·n`.
@@ -397,5 +415,28 @@ impl LawKernel for ReferenceLaw {
     }
     fn run(&mut self, input: &LawInput, out: &mut LawOutput) {
         *out = slotine_li(&self.0, input);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{InputBlock, Layout, PARAMS_PER_LINK};
+
+    /// The per-link and gain ranges tile the blocks they come from.
+    #[test]
+    fn link_ranges_tile_their_blocks() {
+        for n in 1..=12 {
+            let layout = Layout { n };
+            let gains =
+                InputBlock::ALL.iter().filter(|b| matches!(b, InputBlock::Lambda | InputBlock::Kd | InputBlock::P));
+            assert_eq!(layout.gains().len(), gains.map(|&b| layout.block_len(b)).sum::<usize>(), "{n} links");
+            assert_eq!(layout.gains().start, layout.block(InputBlock::Lambda).start);
+            assert_eq!(layout.gains().end, layout.block(InputBlock::AHat).start);
+            let estimates: Vec<usize> = (0..n).flat_map(|k| layout.link_estimates(k)).collect();
+            assert_eq!(estimates, layout.block(InputBlock::AHat).collect::<Vec<_>>(), "{n} links");
+            let rates: Vec<usize> = (0..n).flat_map(|k| layout.link_a_dot(k)).collect();
+            assert_eq!(rates, layout.a_dot().collect::<Vec<_>>(), "{n} links");
+            assert!((0..n).all(|k| layout.link_a_dot(k).len() == PARAMS_PER_LINK));
+        }
     }
 }

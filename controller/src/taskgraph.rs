@@ -7,11 +7,12 @@
 //! task. Relaxed loads and stores compile to plain moves; the executor orders them across
 //! threads with Release/Acquire on per-task completion flags. No `unsafe` is needed.
 
+use std::ops::Range;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::control::{Adaptation, Tick};
 use crate::inertia::PARAMS_PER_LINK;
-use crate::law::{InputBlock, LawInput, LawOutput, Layout};
+use crate::law::{LawInput, LawOutput, Layout};
 use crate::schedule::{Edge, ScheduleError, Task, TaskGraph};
 
 /// Reads a slot.
@@ -64,7 +65,7 @@ impl<'a> Updater<'a> {
     #[inline(always)]
     pub fn update(&mut self, arena: &[AtomicU64], n: usize, k: usize, a_dot: [f64; PARAMS_PER_LINK]) {
         let first = PARAMS_PER_LINK * k;
-        let a_slots = &arena[Layout { n }.estimates_start() + first..][..PARAMS_PER_LINK];
+        let a_slots = &arena[Layout { n }.link_estimates(k)];
         let mut a = [0.0; PARAMS_PER_LINK];
         for (a, slot) in a.iter_mut().zip(a_slots) {
             *a = load(slot);
@@ -78,7 +79,9 @@ impl<'a> Updater<'a> {
     /// As [`Updater::update`], with `ȧ_k` read from its output slots (for a link no task
     /// hosts, after the cycle).
     pub fn update_from_outputs(&mut self, arena: &[AtomicU64], n: usize, k: usize) {
-        let rates = &arena[Layout { n }.input_len() + n + PARAMS_PER_LINK * k..][..PARAMS_PER_LINK];
+        let layout = Layout { n };
+        let (nin, Range { start, end }) = (layout.input_len(), layout.link_a_dot(k));
+        let rates = &arena[nin + start..nin + end];
         let mut a_dot = [0.0; PARAMS_PER_LINK];
         for (r, slot) in a_dot.iter_mut().zip(rates) {
             *r = load(slot);
@@ -173,7 +176,7 @@ impl GeneratedGraph {
     pub fn scatter_cycle(&self, input: &LawInput, arena: &[AtomicU64], gains: &mut [u64], resident: bool) {
         let layout = self.layout();
         let input = input.as_slice();
-        let (state, estimates) = (layout.block(InputBlock::Lambda).start, layout.estimates_start());
+        let Range { start: state, end: estimates } = layout.gains();
         for (slot, &v) in arena[..state].iter().zip(&input[..state]) {
             store(slot, v);
         }
@@ -238,11 +241,11 @@ impl GeneratedGraph {
     /// in. `starts` must rise strictly and be among [`GeneratedGraph::link_splits`]. `None`
     /// for another cut or bad `starts`.
     pub fn link_lists(&self, starts: &[usize]) -> Option<Vec<Vec<usize>>> {
-        if starts.windows(2).any(|w| w[0] >= w[1]) {
+        let splits = self.link_splits();
+        if starts.windows(2).any(|w| w[0] >= w[1]) || !starts.iter().all(|s| splits.contains(s)) {
             return None;
         }
         let mut keyed: Vec<Vec<(u8, isize, usize)>> = vec![Vec::new(); starts.len() + 1];
-        let mut ends = Vec::new();
         for (t, task) in self.tasks.iter().enumerate() {
             let (pass, (a, b)) = self.segment(task)?;
             if starts.iter().any(|&s| (a..b).contains(&s)) {
@@ -256,10 +259,6 @@ impl GeneratedGraph {
                 _ => return None,
             };
             keyed[worker].push((key.0, key.1, t));
-            ends.push(b);
-        }
-        if !starts.iter().all(|s| ends.contains(s) && *s < self.dof) {
-            return None;
         }
         Some(
             keyed
@@ -276,11 +275,9 @@ impl GeneratedGraph {
     /// segment but the tip's (every link of a chain of up to eight links), ascending. Empty
     /// for another cut.
     pub fn link_splits(&self) -> Vec<usize> {
-        let mut ends: Vec<usize> =
-            self.tasks.iter().filter_map(|t| self.segment(t)).map(|(_, (_, b))| b).filter(|&b| b < self.dof).collect();
-        if self.tasks.iter().any(|t| self.segment(t).is_none()) {
-            return Vec::new();
-        }
+        let ends: Option<Vec<usize>> = self.tasks.iter().map(|t| self.segment(t).map(|(_, (_, b))| b)).collect();
+        let mut ends = ends.unwrap_or_default();
+        ends.retain(|&b| b < self.dof);
         ends.sort_unstable();
         ends.dedup();
         ends

@@ -68,7 +68,7 @@ pub use wait::Wait;
 
 use crate::control::{Adaptation, Tick};
 use crate::inertia::PARAMS_PER_LINK;
-use crate::law::{InputBlock, LawInput, LawOutput};
+use crate::law::{LawInput, LawOutput};
 use crate::schedule::Schedule;
 use crate::taskgraph::{GeneratedGraph, load, store};
 use plan::Plan;
@@ -184,10 +184,7 @@ impl Executor {
             shared,
             plan0,
             rates0: Rates::new(graph.layout()),
-            gains: vec![
-                f64::NAN.to_bits();
-                graph.layout().estimates_start() - graph.layout().block(InputBlock::Lambda).start
-            ],
+            gains: vec![f64::NAN.to_bits(); graph.layout().gains().len()],
             helpers: Vec::new(),
             procs,
             handoffs,

@@ -91,8 +91,7 @@ pub(crate) fn input_reads(
 ) -> Result<Vec<(u32, u32, u32)>, ExecutorError> {
     let arena = filled_arena(graph);
     let layout = graph.layout();
-    let (estimates, gains) =
-        (layout.block(InputBlock::AHat), layout.block(InputBlock::Lambda).start..layout.estimates_start());
+    let (estimates, gains) = (layout.block(InputBlock::AHat), layout.gains());
     let mut reads = vec![(0u32, 0u32, 0u32); graph.tasks.len()];
     for i in 0..layout.input_len() {
         for t in readers(graph, writes, &arena, i..i + 1)? {

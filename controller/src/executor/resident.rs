@@ -73,8 +73,7 @@ impl Resident {
         let arena = proof::filled_arena(graph);
         for (k, &h) in host.iter().enumerate() {
             // Every reader must see the update: the host itself, or a task after it.
-            let first = layout.estimates_start() + PARAMS_PER_LINK * k;
-            let readers = proof::readers(graph, writes, &arena, first..first + PARAMS_PER_LINK)?;
+            let readers = proof::readers(graph, writes, &arena, layout.link_estimates(k))?;
             if let Some(&reader) = readers.iter().find(|&&t| h.is_none_or(|h| t != h && !ancestry.is_ancestor(h, t))) {
                 return Err(ExecutorError::EstimatesShared {
                     robot: graph.robot,
